@@ -1,0 +1,55 @@
+# crosschain: derive/ -> generated/ -> crosschain/.  `make test` is what CI runs.
+PYTHON ?= python3
+VENV   := .venv
+PY     := $(VENV)/bin/python
+STAMP  := $(VENV)/.installed
+export PYTHONHASHSEED := 0
+export MPLBACKEND := Agg
+
+.PHONY: venv generate check-generated check-install lint test test-fast demo montecarlo \
+        montecarlo-ci bench bench-ci clean
+
+venv: $(STAMP)
+
+$(STAMP): pyproject.toml constraints.txt
+	$(PYTHON) -m venv $(VENV)
+	$(PY) -m pip install --quiet --upgrade pip
+	$(PY) -m pip install --quiet -c constraints.txt -e ".[dev]"
+	touch $(STAMP)
+
+generate: venv                 ## rewrite generated/ from the SymPy derivation
+	$(PY) -m derive
+
+check-generated: venv          ## fail, naming the files, if generated/ is stale
+	$(PY) -m derive --check
+
+check-install: venv            ## non-editable install into a fresh venv, import from elsewhere
+	$(PY) tools/check_install.py
+
+lint: venv
+	$(PY) -m ruff check derive crosschain tests bench tools
+
+test-fast: venv                ## the pytest suite alone
+	$(PY) -m pytest -q
+
+test: venv check-generated lint check-install   ## everything CI runs
+	$(PY) -m pytest -q
+	$(MAKE) --no-print-directory montecarlo-ci bench-ci
+
+demo: venv                     ## reproduce Section IV: timeline + Figs. 6-9 in out/
+	$(PY) -m crosschain paper --out out
+
+montecarlo: venv               ## full Monte-Carlo of issue 4 (long)
+	$(PY) -m crosschain montecarlo --suite full --json > out/montecarlo.json || (cat out/montecarlo.json; exit 1)
+
+montecarlo-ci: venv            ## a small, seeded Monte-Carlo run
+	$(PY) -m crosschain montecarlo --n 200 --seed 1 --box 2 --jobs 2
+
+bench: venv                    ## benchmarks: bench/results.json and the README table
+	$(PY) bench/run.py
+
+bench-ci: venv                 ## the benchmark suite at small sizes
+	$(PY) bench/run.py --quick --out bench/tmp/results.json
+
+clean:
+	rm -rf $(VENV) out bench/tmp .pytest_cache .ruff_cache build *.egg-info

@@ -1,0 +1,73 @@
+"""The system (1), its Lie brackets, and the derived mu-dynamics (26)-(27)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from crosschain._generated import numpy_kernels as K
+from crosschain._kernels import by_gamma
+from crosschain._validate import as_array, gamma_index, positive
+
+
+def _pair(a, a_name: str, a_len: int, b, b_name: str, b_len: int):
+    av, sa = as_array(a, a_name, a_len)
+    bv, sb = as_array(b, b_name, b_len)
+    if av.ndim == 2 and bv.ndim == 2 and av.shape[0] != bv.shape[0]:
+        raise ValueError(f"{b_name}: batch of {bv.shape[0]} does not match {a_name}'s {av.shape[0]}")
+    return av, bv, sa and sb
+
+
+def f(x, u) -> np.ndarray:
+    """x_dot = h1(x) u1 + h2(x) u2 of (1).
+
+    Parameters
+    ----------
+    x : array_like, shape (5,) or (n, 5)
+        State.
+    u : array_like, shape (2,) or (n, 2)
+        Inputs.
+
+    Returns
+    -------
+    numpy.ndarray, shape (5,) or (n, 5)
+    """
+    xs, us, single = _pair(x, "x", 5, u, "u", 2)
+    return K.crosschain_f(xs, us)
+
+
+def brackets(x) -> np.ndarray:
+    """Columns h1, h2, h3, h4, h5 of (1)-(4) at x, shape (5, 5) or (n, 5, 5); det = 72."""
+    xs, single = as_array(x, "x", 5)
+    out = np.concatenate([K.crosschain_vector_fields(xs), K.crosschain_brackets(xs)], axis=-1)
+    return out
+
+
+def xi_dot(xi, mu, alpha: float = 1.0, gamma: float = math.pi) -> np.ndarray:
+    """Derived mu-dynamics xi_dot (26), corrected: see generated/ERRATA.md.
+
+    Parameters
+    ----------
+    xi : array_like, shape (5,) or (n, 5)
+        (r, d, phi, z1, z2).
+    mu : array_like, shape (2,) or (n, 2)
+        (mu1, mu2) of (27).
+    alpha : float
+        Aspect ratio, > 0.
+    gamma : {0, pi}
+        Final reference of phi (43).
+
+    Returns
+    -------
+    numpy.ndarray, shape (5,) or (n, 5)
+    """
+    xs, ms, single = _pair(xi, "xi", 5, mu, "mu", 2)
+    a = positive(alpha, "alpha")
+    return by_gamma("xi_dot", gamma_index(gamma))(xs, ms, a)
+
+
+def mu_to_u(xi, mu, alpha: float = 1.0) -> np.ndarray:
+    """Feedback transformation (27): u from mu at xi."""
+    xs, ms, single = _pair(xi, "xi", 5, mu, "mu", 2)
+    return K.crosschain_mu_to_u(xs, ms, positive(alpha, "alpha"))

@@ -1,0 +1,132 @@
+"""The switched state feedback of Section III-D, on the generated (derived) law.
+
+The case selection, the signs of mu1 and the travel directions are generated
+from the derived dynamics by derive/law.py; this module only chooses the
+tolerances that make the switching sets {phi = const}, {z = 0}, {r = 0} usable
+in floating point, and packages the result.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from crosschain._kernels import LAW_FIELDS, by_gamma
+from crosschain._transform import prerotation_angle
+from crosschain._validate import GAMMA_C, as_array, gamma_index, positive, real
+
+MODE_NAMES = (
+    "origin (Case 0)",
+    "d -> 0 (Case 1)",
+    "r -> 0 (Case 2)",
+    "z1 -> 0 at the far end of D1 (Case 3)",
+    "z2 -> 0 at D2 (Case 3)",
+    "travel along the loop (Case 3)",
+    "exit from D (Case 4)",
+)
+MODE_CASE = (0, 1, 2, 3, 3, 3, 4)
+
+
+def homogeneous_size(x) -> float:
+    """max(|x1|, |x2|, |x3|^(1/2), |x4|^(1/3), |x5|^(1/3)): the size that matches the
+    dilation of (1) (x1, x2 of weight 1, x3 of weight 2, x4, x5 of weight 3)."""
+    xs = np.abs(np.asarray(x, dtype=float))
+    return float(max(xs[0], xs[1], xs[2] ** 0.5, xs[3] ** (1 / 3), xs[4] ** (1 / 3)))
+
+
+@dataclass(frozen=True)
+class LawOutput:
+    """What the law decides at a batch of states (leading axis n)."""
+
+    case: np.ndarray  # (n,) int, 0-4 as in Section III-D
+    mode: np.ndarray  # (n,) int, index into MODE_NAMES
+    mu: np.ndarray  # (n, 2), zero in the modes realised in u directly (0, 1, 6)
+    u: np.ndarray  # (n, 2) inputs of (1)
+    psi: np.ndarray  # (n,) phi - gamma in (-pi, pi], +-pi at the far end by branch
+    r: np.ndarray
+    d: np.ndarray
+    z1: np.ndarray  # z1 on the branch the law uses
+    z2: np.ndarray
+    branch: np.ndarray  # sgn(x4_bar): side of the far end of D1
+
+
+class SwitchedFeedback:
+    """Static switched feedback u = K(x) of Section III-D (corrected).
+
+    Parameters
+    ----------
+    alpha : float
+        Aspect ratio of the figure-8 loop (14), > 0.
+    gamma : {0, pi}
+        Final reference of phi (43).
+    theta : float
+        Pre-rotation angle (34): the law acts on Rot_theta^-1 x (36)-(39).
+    tol : float
+        Switching-set tolerance: |phi - phi_set| <= tol, r <= tol * scale and
+        |z| <= tol * scale^3 count as on the set.
+    scale : float
+        Size of the states the law will see (tolerances follow the dilation of (1)).
+
+    Examples
+    --------
+    >>> import crosschain
+    >>> K = crosschain.SwitchedFeedback(alpha=1.0, gamma=0.0)
+    >>> int(K.case([1.0, 0.0, 0.0, 0.0, 0.0]))
+    2
+    """
+
+    def __init__(self, alpha: float = 1.0, gamma: float = math.pi, theta: float = 0.0, *,
+                 tol: float = 1e-9, scale: float = 1.0) -> None:
+        self.alpha = positive(alpha, "alpha")
+        self.gamma_index = gamma_index(gamma)
+        self.gamma = (0.0, math.pi)[self.gamma_index]
+        self.gamma_c = GAMMA_C[self.gamma_index]
+        self.theta = real(theta, "theta")
+        self.tol = positive(tol, "tol")
+        self.scale = positive(scale, "scale")
+        self.eps = (self.tol, self.tol * self.scale, self.tol * self.scale**3)
+        self._law = by_gamma("law", self.gamma_index)
+
+    @classmethod
+    def for_initial_state(cls, x0, alpha: float = 1.0, gamma: float = math.pi, *,
+                          prerotate: bool = True, tol: float = 1e-11) -> SwitchedFeedback:
+        """The feedback a simulation from x0 uses: theta of (34) and tolerances scaled to x0."""
+        xs, single = as_array(x0, "x0", 5)
+        if not single:
+            raise ValueError("x0: expected one state of shape (5,)")
+        theta = prerotation_angle(xs) if prerotate else 0.0
+        return cls(alpha, gamma, theta, tol=tol, scale=1.0 + homogeneous_size(xs))
+
+    def with_eps(self, eps_phi: float, eps_r: float, eps_z: float) -> SwitchedFeedback:
+        """A copy with explicit tolerances (the sampled realisation widens them with dt)."""
+        out = SwitchedFeedback(self.alpha, self.gamma, self.theta, tol=self.tol, scale=self.scale)
+        out.eps = (positive(eps_phi, "eps_phi"), positive(eps_r, "eps_r"), positive(eps_z, "eps_z"))
+        return out
+
+    def law(self, x) -> LawOutput:
+        """Evaluate the whole law at a batch of states (shape (n, 5) or (5,) -> n = 1)."""
+        xs, _ = as_array(x, "x", 5)
+        out = self._law(np.atleast_2d(xs), self.alpha, self.theta, *self.eps)
+        col = {k: out[:, i] for i, k in enumerate(LAW_FIELDS)}
+        return LawOutput(
+            case=col["case"].astype(int), mode=col["mode"].astype(int),
+            mu=out[:, 2:4].copy(), u=out[:, 4:6].copy(), psi=col["psi"], r=col["r"],
+            d=col["d"], z1=col["z1"], z2=col["z2"], branch=col["branch"])
+
+    def __call__(self, x) -> np.ndarray:
+        """u = K(x), shape (2,) for one state or (n, 2) for a batch."""
+        xs, single = as_array(x, "x", 5)
+        u = self.law(xs).u
+        return u[0] if single else u
+
+    def case(self, x):
+        """Case 0-4 of Section III-D: an int for one state, an int array for a batch."""
+        xs, single = as_array(x, "x", 5)
+        c = self.law(xs).case
+        return int(c[0]) if single else c
+
+    def __repr__(self) -> str:
+        return (f"SwitchedFeedback(alpha={self.alpha}, gamma={self.gamma}, theta={self.theta}, "
+                f"tol={self.tol}, scale={self.scale})")

@@ -1,0 +1,88 @@
+"""Figure-8 coordinates: Lemma 1 and (13)-(17), with (44) and its companion for gamma = pi."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from crosschain._generated import numpy_kernels as K
+from crosschain._kernels import by_gamma
+from crosschain._validate import GAMMA_C, as_array, gamma_index, positive, real
+
+
+def _finish(out: np.ndarray, single: bool) -> np.ndarray:
+    return out[0] if single else out
+
+
+def to_xi(x, alpha: float = 1.0, gamma: float = math.pi) -> np.ndarray:
+    """Inverse transform x -> xi = (r, d, phi, z1, z2) (Lemma 1, corrected (25)).
+
+    Parameters
+    ----------
+    x : array_like, shape (5,) or (n, 5)
+        State of (1).
+    alpha : float
+        Aspect ratio of the loop (14), > 0.
+    gamma : {0, pi}
+        Final reference of phi (43). phi is returned in the branch
+        (-pi, pi] for gamma = 0 and (-2 pi, 0] for gamma = pi, as (44) requires.
+
+    Returns
+    -------
+    numpy.ndarray, shape (5,) or (n, 5)
+        (r, d, phi, z1, z2). On r = 0 (x1 = x3 = 0, which includes D of (20)),
+        phi is indefinite and set to gamma's representative (0 or -pi), and z = (x4, x5).
+    """
+    xs, single = as_array(x, "x", 5)
+    a = positive(alpha, "alpha")
+    gi = gamma_index(gamma)
+    xi = by_gamma("x_to_xi", gi)(xs, a)
+    xi[..., 2] = np.where(xi[..., 0] == 0.0, GAMMA_C[gi], xi[..., 2])
+    return _finish(xi, single)
+
+
+def to_x(xi, alpha: float = 1.0, gamma: float = math.pi) -> np.ndarray:
+    """Forward transform xi -> x of (13)-(17) (gamma = 0) or with (44) (gamma = pi).
+
+    Parameters
+    ----------
+    xi : array_like, shape (5,) or (n, 5)
+        (r, d, phi, z1, z2) with r >= 0; any real phi (beyond the branch it
+        counts the extra windings of the loop).
+    alpha : float
+        Aspect ratio of the loop (14), > 0.
+    gamma : {0, pi}
+        Final reference of phi (43).
+
+    Returns
+    -------
+    numpy.ndarray, shape (5,) or (n, 5)
+        The state x of (1).
+    """
+    xis, single = as_array(xi, "xi", 5)
+    if np.any(xis[..., 0] < 0):
+        raise ValueError("xi: r (first component) must be >= 0")
+    a = positive(alpha, "alpha")
+    return _finish(by_gamma("xi_to_x", gamma_index(gamma))(xis, a), single)
+
+
+def jacobian(xi, alpha: float = 1.0, gamma: float = math.pi) -> np.ndarray:
+    """dx/dxi of the forward transform, shape (5, 5) or (n, 5, 5); singular iff r = 0."""
+    xis, single = as_array(xi, "xi", 5)
+    a = positive(alpha, "alpha")
+    return _finish(by_gamma("jacobian", gamma_index(gamma))(xis, a), single)
+
+
+def prerotation_angle(x0) -> float:
+    """theta of (34): atan2(x2, x1) of the initial state, 0 where x1 = x2 = 0."""
+    xs, single = as_array(x0, "x0", 5)
+    if not single:
+        raise ValueError("x0: expected one state of shape (5,)")
+    return float(math.atan2(xs[1], xs[0])) if (xs[0] != 0.0 or xs[1] != 0.0) else 0.0
+
+
+def rotate(x, theta: float) -> np.ndarray:
+    """x_bar = Rot_theta^-1 x of (36)-(38): (x1, x2) and (x4, x5) rotated by -theta."""
+    xs, single = as_array(x, "x", 5)
+    return _finish(K.crosschain_rotate(xs, real(theta, "theta")), single)

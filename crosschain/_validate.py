@@ -1,0 +1,74 @@
+"""Input checks shared by the public API: every bad input is a ValueError naming it."""
+
+from __future__ import annotations
+
+import math
+import numbers
+
+import numpy as np
+
+GAMMA_C = {0: 0.0, 1: -math.pi}  # branch centre of phi for gamma = 0 and gamma = pi (44)
+
+
+def as_array(value, name: str, last: int) -> tuple[np.ndarray, bool]:
+    """A finite float array of shape (last,) or (n, last); returns it and whether it was single."""
+    try:
+        arr = np.asarray(value)
+    except Exception as exc:  # ragged nested sequences
+        raise ValueError(f"{name}: not an array of numbers ({exc})") from None
+    if arr.dtype == object or arr.dtype.kind not in "biuf":
+        raise ValueError(f"{name}: expected real numbers, got dtype {arr.dtype}")
+    if arr.dtype.kind == "b":
+        raise ValueError(f"{name}: expected real numbers, got booleans")
+    arr = arr.astype(float)
+    if arr.ndim not in (1, 2) or arr.shape[-1] != last:
+        raise ValueError(f"{name}: expected shape ({last},) or (n, {last}), got {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        raise ValueError(f"{name}: contains NaN or infinity")
+    return arr, arr.ndim == 1
+
+
+def real(value, name: str) -> float:
+    """A finite real scalar."""
+    if isinstance(value, bool) or not isinstance(value, numbers.Real):
+        try:
+            if isinstance(value, np.ndarray) and value.shape == () and value.dtype.kind in "iuf":
+                value = value.item()
+            else:
+                raise TypeError
+        except TypeError:
+            raise ValueError(f"{name}: expected a real number, got {value!r}") from None
+    value = float(value)
+    if not math.isfinite(value):
+        raise ValueError(f"{name}: must be finite, got {value}")
+    return value
+
+
+def positive(value, name: str) -> float:
+    """A finite real scalar > 0."""
+    v = real(value, name)
+    if v <= 0:
+        raise ValueError(f"{name}: must be > 0, got {v}")
+    return v
+
+
+def gamma_index(gamma) -> int:
+    """0 for gamma = 0, 1 for gamma = pi; accepts the strings "0" and "pi" too."""
+    if isinstance(gamma, str):
+        key = gamma.strip().lower()
+        if key in ("0", "pi"):
+            return 0 if key == "0" else 1
+        raise ValueError(f"gamma: must be 0 or pi, got {gamma!r}")
+    g = real(gamma, "gamma")
+    if g == 0.0:
+        return 0
+    if abs(g - math.pi) <= 1e-12:
+        return 1
+    raise ValueError(f"gamma: must be 0 or pi (43), got {g}")
+
+
+def choice(value, name: str, options: tuple[str, ...]) -> str:
+    """One of the given strings."""
+    if not isinstance(value, str) or value not in options:
+        raise ValueError(f"{name}: must be one of {', '.join(options)}, got {value!r}")
+    return value

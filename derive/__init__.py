@@ -1,0 +1,7 @@
+"""SymPy derivation of the cross-chained system (Ishikawa & Astolfi).
+
+Run ``python -m derive`` (or ``make generate``) to rebuild ``generated/``.
+Each stage derives a quantity from the vector fields of (1), compares it
+with the formula as printed in the paper (``derive/paper.py``) and hands
+the derived expression to the code generators in ``derive/codegen.py``.
+"""
