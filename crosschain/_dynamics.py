@@ -33,13 +33,13 @@ def f(x, u) -> np.ndarray:
     -------
     numpy.ndarray, shape (5,) or (n, 5)
     """
-    xs, us, single = _pair(x, "x", 5, u, "u", 2)
+    xs, us, _single = _pair(x, "x", 5, u, "u", 2)
     return K.crosschain_f(xs, us)
 
 
 def brackets(x) -> np.ndarray:
     """Columns h1, h2, h3, h4, h5 of (1)-(4) at x, shape (5, 5) or (n, 5, 5); det = 72."""
-    xs, single = as_array(x, "x", 5)
+    xs, _single = as_array(x, "x", 5)
     out = np.concatenate([K.crosschain_vector_fields(xs), K.crosschain_brackets(xs)], axis=-1)
     return out
 
@@ -62,12 +62,12 @@ def xi_dot(xi, mu, alpha: float = 1.0, gamma: float = math.pi) -> np.ndarray:
     -------
     numpy.ndarray, shape (5,) or (n, 5)
     """
-    xs, ms, single = _pair(xi, "xi", 5, mu, "mu", 2)
+    xs, ms, _single = _pair(xi, "xi", 5, mu, "mu", 2)
     a = positive(alpha, "alpha")
     return by_gamma("xi_dot", gamma_index(gamma))(xs, ms, a)
 
 
 def mu_to_u(xi, mu, alpha: float = 1.0) -> np.ndarray:
     """Feedback transformation (27): u from mu at xi."""
-    xs, ms, single = _pair(xi, "xi", 5, mu, "mu", 2)
+    xs, ms, _single = _pair(xi, "xi", 5, mu, "mu", 2)
     return K.crosschain_mu_to_u(xs, ms, positive(alpha, "alpha"))

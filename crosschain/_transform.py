@@ -11,10 +11,6 @@ from crosschain._kernels import by_gamma
 from crosschain._validate import GAMMA_C, as_array, gamma_index, positive, real
 
 
-def _finish(out: np.ndarray, single: bool) -> np.ndarray:
-    return out[0] if single else out
-
-
 def to_xi(x, alpha: float = 1.0, gamma: float = math.pi) -> np.ndarray:
     """Inverse transform x -> xi = (r, d, phi, z1, z2) (Lemma 1, corrected (25)).
 
@@ -34,12 +30,12 @@ def to_xi(x, alpha: float = 1.0, gamma: float = math.pi) -> np.ndarray:
         (r, d, phi, z1, z2). On r = 0 (x1 = x3 = 0, which includes D of (20)),
         phi is indefinite and set to gamma's representative (0 or -pi), and z = (x4, x5).
     """
-    xs, single = as_array(x, "x", 5)
+    xs, _single = as_array(x, "x", 5)
     a = positive(alpha, "alpha")
     gi = gamma_index(gamma)
     xi = by_gamma("x_to_xi", gi)(xs, a)
     xi[..., 2] = np.where(xi[..., 0] == 0.0, GAMMA_C[gi], xi[..., 2])
-    return _finish(xi, single)
+    return xi
 
 
 def to_x(xi, alpha: float = 1.0, gamma: float = math.pi) -> np.ndarray:
@@ -60,18 +56,18 @@ def to_x(xi, alpha: float = 1.0, gamma: float = math.pi) -> np.ndarray:
     numpy.ndarray, shape (5,) or (n, 5)
         The state x of (1).
     """
-    xis, single = as_array(xi, "xi", 5)
+    xis, _single = as_array(xi, "xi", 5)
     if np.any(xis[..., 0] < 0):
         raise ValueError("xi: r (first component) must be >= 0")
     a = positive(alpha, "alpha")
-    return _finish(by_gamma("xi_to_x", gamma_index(gamma))(xis, a), single)
+    return by_gamma("xi_to_x", gamma_index(gamma))(xis, a)
 
 
 def jacobian(xi, alpha: float = 1.0, gamma: float = math.pi) -> np.ndarray:
     """dx/dxi of the forward transform, shape (5, 5) or (n, 5, 5); singular iff r = 0."""
-    xis, single = as_array(xi, "xi", 5)
+    xis, _single = as_array(xi, "xi", 5)
     a = positive(alpha, "alpha")
-    return _finish(by_gamma("jacobian", gamma_index(gamma))(xis, a), single)
+    return by_gamma("jacobian", gamma_index(gamma))(xis, a)
 
 
 def prerotation_angle(x0) -> float:
@@ -84,5 +80,5 @@ def prerotation_angle(x0) -> float:
 
 def rotate(x, theta: float) -> np.ndarray:
     """x_bar = Rot_theta^-1 x of (36)-(38): (x1, x2) and (x4, x5) rotated by -theta."""
-    xs, single = as_array(x, "x", 5)
-    return _finish(K.crosschain_rotate(xs, real(theta, "theta")), single)
+    xs, _single = as_array(x, "x", 5)
+    return K.crosschain_rotate(xs, real(theta, "theta"))

@@ -54,7 +54,9 @@ def law_program(fig: Figure8, inv: Inverse, dyn: MuDynamics) -> tuple[Steps, lis
     at_gamma = sp.Abs(psi) <= eps_phi
     z1_ok = sp.Abs(z1_eff) <= eps_z
     z2_ok = sp.Abs(z2_x) <= eps_z
-    r_small = r_x <= eps_r
+    # r = 0 iff x1 = x3 = 0; x3 has weight 2 under the dilation of (1), so its tolerance is
+    # the geometric mean of eps_r (weight 1) and eps_z (weight 3)
+    r_small = (sp.Abs(xb[0]) <= eps_r) & (sp.Abs(xb[2]) <= sp.sqrt(eps_r * eps_z))
     x2_ok = sp.Abs(xb[1]) <= eps_r
     # sensitivity of xi to mu1 from the derived dynamics ((26), corrected)
     g = [sp.diff(e, mu1) for e in dyn.xi_dot]

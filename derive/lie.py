@@ -24,7 +24,7 @@ Word = int | tuple["Word", "Word"]
 def _check_symbols(x: Sequence[sp.Symbol]) -> tuple[sp.Symbol, ...]:
     """Validate the state symbols and return them as a tuple."""
     if isinstance(x, (str, sp.Basic)) or not isinstance(x, Sequence):
-        raise ValueError("x must be a sequence of sympy Symbols")  # noqa: TRY004
+        raise ValueError("x must be a sequence of sympy Symbols")
     syms = tuple(x)
     if not syms or not all(isinstance(s, sp.Symbol) for s in syms):
         raise ValueError("x must be a non-empty sequence of sympy Symbols")
@@ -43,7 +43,7 @@ def _check_field(field: sp.Matrix, n: int, name: str) -> sp.Matrix:
 def _check_fields(fields: Sequence[sp.Matrix], n: int) -> list[sp.Matrix]:
     """Validate a non-empty sequence of ``(n, 1)`` vector fields."""
     if isinstance(fields, sp.MatrixBase) or not isinstance(fields, Sequence):
-        raise ValueError("fields must be a sequence of sympy Matrices")  # noqa: TRY004
+        raise ValueError("fields must be a sequence of sympy Matrices")
     if not fields:
         raise ValueError("fields must not be empty")
     return [_check_field(f, n, f"fields[{i}]") for i, f in enumerate(fields)]
@@ -243,7 +243,7 @@ def _point_substitution(
         if len(values) != len(x):
             raise ValueError(f"point must have {len(x)} entries, got {len(values)}")
     subs: dict[sp.Symbol, sp.Expr] = {}
-    for s, value in zip(x, values):
+    for s, value in zip(x, values, strict=False):
         try:
             num = sp.sympify(value)
         except (sp.SympifyError, TypeError) as exc:

@@ -10,8 +10,8 @@ import sympy as sp
 
 from derive import lie
 from derive.check import Row, compare, equal, is_zero, pretty, statement
-from derive.dynamics import MuDynamics, ddot, phidot, rdot
-from derive.model import U, X, alpha, d, f, h1, h2, mu1, mu2, phi, r, theta, x1, x2, x3, x4, x5
+from derive.dynamics import MuDynamics, ddot, rdot
+from derive.model import U, X, f, h1, h2, mu1, phi, r, theta, x1, x2, x3, x4, x5
 from derive.paper import PRINTED, qdot2, s, zeta
 from derive.transform import Figure8, Inverse, literal_loop_integrals, rotation_block, w, zeta_sym
 

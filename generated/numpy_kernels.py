@@ -507,25 +507,26 @@ def crosschain_law_g0(x, alpha, theta, eps_phi, eps_r, eps_z):
         g1far_ = -1/2*alpha*r_**2*(2*_c10**5 - 5*_c10**3 + 3*_c10 + 9*phifar_*numpy.cos(phifar_))
         _c11 = numpy.sin(phi_)
         g2_ = -8/15*alpha**2*r_**2*(4*_c11**6 - 12*_c11**4 + 27*_c11**2 + 9*numpy.cos(phi_) - 9)
-        _c12 = numpy.less_equal(r_, eps_r)
+        _c12 = numpy.less_equal(abs(xb1), eps_r)
         _c13 = abs(z1eff_)
         _c14 = numpy.less_equal(_c13, eps_z)
         _c15 = abs(z2_)
         _c16 = numpy.less_equal(_c15, eps_z)
-        _c17 = abs(psi_)
-        mode_ = numpy.select([numpy.logical_and.reduce((_c12,_c14,_c16)),_c12,numpy.logical_and.reduce((_c14,_c16,numpy.less_equal(_c17, eps_phi))),numpy.logical_and.reduce((numpy.greater(_c13, eps_z),numpy.greater_equal(_c17, numpy.pi - eps_phi))),numpy.logical_and.reduce((_c14,numpy.greater(_c15, eps_z),numpy.greater_equal(eps_phi, abs(_c17 - 1/2*numpy.pi)))),True], [numpy.select([numpy.greater_equal(eps_r, abs(xb2)),True], [0,1], default=numpy.nan),6,2,3,4,5], default=numpy.nan)
-        mu1_ = numpy.select([numpy.equal(mode_, 2),numpy.equal(mode_, 3),numpy.equal(mode_, 4),True], [-numpy.select([numpy.greater_equal(numpy.cos(phi_), 0),True], [1,-1], default=numpy.nan),-numpy.select([numpy.greater_equal(g1far_*z1far_, 0),True], [1,-1], default=numpy.nan),-numpy.select([numpy.greater_equal(g2_*z2_, 0),True], [1,-1], default=numpy.nan),0], default=numpy.nan)
+        _c17 = numpy.less_equal(abs(xb3), numpy.sqrt(eps_r)*numpy.sqrt(eps_z))
         _c18 = abs(psi_)
-        _c19 = numpy.select([numpy.greater_equal(psi_, 0),True], [1,-1], default=numpy.nan)
-        _c20 = -_c19
-        mu2_ = numpy.select([numpy.equal(mode_, 5),True], [numpy.select([numpy.greater_equal(_c18, numpy.pi - eps_phi),numpy.less(eps_z, abs(z1eff_)),numpy.less(eps_z, abs(z2_)),True], [-branch_,_c19,numpy.select([numpy.greater(_c18, (1/2)*numpy.pi),True], [_c20,_c19], default=numpy.nan),_c20], default=numpy.nan),0], default=numpy.nan)
+        mode_ = numpy.select([numpy.logical_and.reduce((_c12,_c14,_c16,_c17)),numpy.logical_and.reduce((_c12,_c17)),numpy.logical_and.reduce((_c14,_c16,numpy.less_equal(_c18, eps_phi))),numpy.logical_and.reduce((numpy.greater(_c13, eps_z),numpy.greater_equal(_c18, numpy.pi - eps_phi))),numpy.logical_and.reduce((_c14,numpy.greater(_c15, eps_z),numpy.greater_equal(eps_phi, abs(_c18 - 1/2*numpy.pi)))),True], [numpy.select([numpy.greater_equal(eps_r, abs(xb2)),True], [0,1], default=numpy.nan),6,2,3,4,5], default=numpy.nan)
+        mu1_ = numpy.select([numpy.equal(mode_, 2),numpy.equal(mode_, 3),numpy.equal(mode_, 4),True], [-numpy.select([numpy.greater_equal(numpy.cos(phi_), 0),True], [1,-1], default=numpy.nan),-numpy.select([numpy.greater_equal(g1far_*z1far_, 0),True], [1,-1], default=numpy.nan),-numpy.select([numpy.greater_equal(g2_*z2_, 0),True], [1,-1], default=numpy.nan),0], default=numpy.nan)
+        _c19 = abs(psi_)
+        _c20 = numpy.select([numpy.greater_equal(psi_, 0),True], [1,-1], default=numpy.nan)
+        _c21 = -_c20
+        mu2_ = numpy.select([numpy.equal(mode_, 5),True], [numpy.select([numpy.greater_equal(_c19, numpy.pi - eps_phi),numpy.less(eps_z, abs(z1eff_)),numpy.less(eps_z, abs(z2_)),True], [-branch_,_c20,numpy.select([numpy.greater(_c19, (1/2)*numpy.pi),True], [_c21,_c20], default=numpy.nan),_c21], default=numpy.nan),0], default=numpy.nan)
         ub1_ = numpy.select([numpy.equal(mode_, 1),numpy.equal(mode_, 6),numpy.equal(mode_, 0),True], [0,1,0,mu1_*numpy.cos(phi_)**2 - mu2_*r_*numpy.sin(phi_)], default=numpy.nan)
-        _c21 = mu2_*r_
-        _c22 = numpy.sin(phi_)
-        ub2_ = numpy.select([numpy.equal(mode_, 1),numpy.logical_or.reduce((numpy.equal(mode_, 0),numpy.equal(mode_, 6))),True], [-numpy.select([numpy.greater_equal(xb2, 0),True], [1,-1], default=numpy.nan),0,-2/3*alpha*(6*_c21*_c22**2 - 3*_c21 + 4*_c22**3*mu1_ - 6*_c22*mu1_)], default=numpy.nan)
-        _c23 = numpy.cos(theta)
-        _c24 = numpy.sin(theta)
-        _out = numpy.broadcast_arrays(numpy.select([numpy.equal(mode_, 0),numpy.equal(mode_, 1),numpy.equal(mode_, 2),numpy.logical_or.reduce((numpy.equal(mode_, 3),numpy.equal(mode_, 4),numpy.equal(mode_, 5))),True], [0,1,2,3,4], default=numpy.nan), mode_, mu1_, mu2_, _c23*ub1_ - _c24*ub2_, _c23*ub2_ + _c24*ub1_, numpy.select([numpy.greater_equal(abs(psi_), numpy.pi - eps_phi),True], [numpy.pi*branch_,psi_], default=numpy.nan), r_, d_, z1eff_, z2_, branch_, 0.0 * x1 + 0.0 * alpha + 0.0 * theta + 0.0 * eps_phi + 0.0 * eps_r + 0.0 * eps_z)[:-1]
+        _c22 = mu2_*r_
+        _c23 = numpy.sin(phi_)
+        ub2_ = numpy.select([numpy.equal(mode_, 1),numpy.logical_or.reduce((numpy.equal(mode_, 0),numpy.equal(mode_, 6))),True], [-numpy.select([numpy.greater_equal(xb2, 0),True], [1,-1], default=numpy.nan),0,-2/3*alpha*(6*_c22*_c23**2 - 3*_c22 + 4*_c23**3*mu1_ - 6*_c23*mu1_)], default=numpy.nan)
+        _c24 = numpy.cos(theta)
+        _c25 = numpy.sin(theta)
+        _out = numpy.broadcast_arrays(numpy.select([numpy.equal(mode_, 0),numpy.equal(mode_, 1),numpy.equal(mode_, 2),numpy.logical_or.reduce((numpy.equal(mode_, 3),numpy.equal(mode_, 4),numpy.equal(mode_, 5))),True], [0,1,2,3,4], default=numpy.nan), mode_, mu1_, mu2_, _c24*ub1_ - _c25*ub2_, _c24*ub2_ + _c25*ub1_, numpy.select([numpy.greater_equal(abs(psi_), numpy.pi - eps_phi),True], [numpy.pi*branch_,psi_], default=numpy.nan), r_, d_, z1eff_, z2_, branch_, 0.0 * x1 + 0.0 * alpha + 0.0 * theta + 0.0 * eps_phi + 0.0 * eps_r + 0.0 * eps_z)[:-1]
         return numpy.stack(_out, axis=-1).reshape(_out[0].shape + (12,))
 
 
@@ -605,25 +606,26 @@ def crosschain_feedback_g0(x, alpha, theta, eps_phi, eps_r, eps_z):
         g1far_ = -1/2*alpha*r_**2*(2*_c10**5 - 5*_c10**3 + 3*_c10 + 9*phifar_*numpy.cos(phifar_))
         _c11 = numpy.sin(phi_)
         g2_ = -8/15*alpha**2*r_**2*(4*_c11**6 - 12*_c11**4 + 27*_c11**2 + 9*numpy.cos(phi_) - 9)
-        _c12 = numpy.less_equal(r_, eps_r)
+        _c12 = numpy.less_equal(abs(xb1), eps_r)
         _c13 = abs(z1eff_)
         _c14 = numpy.less_equal(_c13, eps_z)
         _c15 = abs(z2_)
         _c16 = numpy.less_equal(_c15, eps_z)
-        _c17 = abs(psi_)
-        mode_ = numpy.select([numpy.logical_and.reduce((_c12,_c14,_c16)),_c12,numpy.logical_and.reduce((_c14,_c16,numpy.less_equal(_c17, eps_phi))),numpy.logical_and.reduce((numpy.greater(_c13, eps_z),numpy.greater_equal(_c17, numpy.pi - eps_phi))),numpy.logical_and.reduce((_c14,numpy.greater(_c15, eps_z),numpy.greater_equal(eps_phi, abs(_c17 - 1/2*numpy.pi)))),True], [numpy.select([numpy.greater_equal(eps_r, abs(xb2)),True], [0,1], default=numpy.nan),6,2,3,4,5], default=numpy.nan)
-        mu1_ = numpy.select([numpy.equal(mode_, 2),numpy.equal(mode_, 3),numpy.equal(mode_, 4),True], [-numpy.select([numpy.greater_equal(numpy.cos(phi_), 0),True], [1,-1], default=numpy.nan),-numpy.select([numpy.greater_equal(g1far_*z1far_, 0),True], [1,-1], default=numpy.nan),-numpy.select([numpy.greater_equal(g2_*z2_, 0),True], [1,-1], default=numpy.nan),0], default=numpy.nan)
+        _c17 = numpy.less_equal(abs(xb3), numpy.sqrt(eps_r)*numpy.sqrt(eps_z))
         _c18 = abs(psi_)
-        _c19 = numpy.select([numpy.greater_equal(psi_, 0),True], [1,-1], default=numpy.nan)
-        _c20 = -_c19
-        mu2_ = numpy.select([numpy.equal(mode_, 5),True], [numpy.select([numpy.greater_equal(_c18, numpy.pi - eps_phi),numpy.less(eps_z, abs(z1eff_)),numpy.less(eps_z, abs(z2_)),True], [-branch_,_c19,numpy.select([numpy.greater(_c18, (1/2)*numpy.pi),True], [_c20,_c19], default=numpy.nan),_c20], default=numpy.nan),0], default=numpy.nan)
+        mode_ = numpy.select([numpy.logical_and.reduce((_c12,_c14,_c16,_c17)),numpy.logical_and.reduce((_c12,_c17)),numpy.logical_and.reduce((_c14,_c16,numpy.less_equal(_c18, eps_phi))),numpy.logical_and.reduce((numpy.greater(_c13, eps_z),numpy.greater_equal(_c18, numpy.pi - eps_phi))),numpy.logical_and.reduce((_c14,numpy.greater(_c15, eps_z),numpy.greater_equal(eps_phi, abs(_c18 - 1/2*numpy.pi)))),True], [numpy.select([numpy.greater_equal(eps_r, abs(xb2)),True], [0,1], default=numpy.nan),6,2,3,4,5], default=numpy.nan)
+        mu1_ = numpy.select([numpy.equal(mode_, 2),numpy.equal(mode_, 3),numpy.equal(mode_, 4),True], [-numpy.select([numpy.greater_equal(numpy.cos(phi_), 0),True], [1,-1], default=numpy.nan),-numpy.select([numpy.greater_equal(g1far_*z1far_, 0),True], [1,-1], default=numpy.nan),-numpy.select([numpy.greater_equal(g2_*z2_, 0),True], [1,-1], default=numpy.nan),0], default=numpy.nan)
+        _c19 = abs(psi_)
+        _c20 = numpy.select([numpy.greater_equal(psi_, 0),True], [1,-1], default=numpy.nan)
+        _c21 = -_c20
+        mu2_ = numpy.select([numpy.equal(mode_, 5),True], [numpy.select([numpy.greater_equal(_c19, numpy.pi - eps_phi),numpy.less(eps_z, abs(z1eff_)),numpy.less(eps_z, abs(z2_)),True], [-branch_,_c20,numpy.select([numpy.greater(_c19, (1/2)*numpy.pi),True], [_c21,_c20], default=numpy.nan),_c21], default=numpy.nan),0], default=numpy.nan)
         ub1_ = numpy.select([numpy.equal(mode_, 1),numpy.equal(mode_, 6),numpy.equal(mode_, 0),True], [0,1,0,mu1_*numpy.cos(phi_)**2 - mu2_*r_*numpy.sin(phi_)], default=numpy.nan)
-        _c21 = mu2_*r_
-        _c22 = numpy.sin(phi_)
-        ub2_ = numpy.select([numpy.equal(mode_, 1),numpy.logical_or.reduce((numpy.equal(mode_, 0),numpy.equal(mode_, 6))),True], [-numpy.select([numpy.greater_equal(xb2, 0),True], [1,-1], default=numpy.nan),0,-2/3*alpha*(6*_c21*_c22**2 - 3*_c21 + 4*_c22**3*mu1_ - 6*_c22*mu1_)], default=numpy.nan)
-        _c23 = numpy.cos(theta)
-        _c24 = numpy.sin(theta)
-        _out = numpy.broadcast_arrays(_c23*ub1_ - _c24*ub2_, _c23*ub2_ + _c24*ub1_, 0.0 * x1 + 0.0 * alpha + 0.0 * theta + 0.0 * eps_phi + 0.0 * eps_r + 0.0 * eps_z)[:-1]
+        _c22 = mu2_*r_
+        _c23 = numpy.sin(phi_)
+        ub2_ = numpy.select([numpy.equal(mode_, 1),numpy.logical_or.reduce((numpy.equal(mode_, 0),numpy.equal(mode_, 6))),True], [-numpy.select([numpy.greater_equal(xb2, 0),True], [1,-1], default=numpy.nan),0,-2/3*alpha*(6*_c22*_c23**2 - 3*_c22 + 4*_c23**3*mu1_ - 6*_c23*mu1_)], default=numpy.nan)
+        _c24 = numpy.cos(theta)
+        _c25 = numpy.sin(theta)
+        _out = numpy.broadcast_arrays(_c24*ub1_ - _c25*ub2_, _c24*ub2_ + _c25*ub1_, 0.0 * x1 + 0.0 * alpha + 0.0 * theta + 0.0 * eps_phi + 0.0 * eps_r + 0.0 * eps_z)[:-1]
         return numpy.stack(_out, axis=-1).reshape(_out[0].shape + (2,))
 
 
@@ -928,25 +930,26 @@ def crosschain_law_gpi(x, alpha, theta, eps_phi, eps_r, eps_z):
         g1far_ = -1/2*alpha*r_**2*(2*_c12**5 - 5*_c12**3 + 3*_c12 + _c13*phifar_ + numpy.pi*_c13)
         _c14 = numpy.sin(phi_)
         g2_ = (8/15)*alpha**2*r_**2*(-4*_c14**6 + 12*_c14**4 - 27*_c14**2 + 9*numpy.cos(phi_) + 9)
-        _c15 = numpy.less_equal(r_, eps_r)
+        _c15 = numpy.less_equal(abs(xb1), eps_r)
         _c16 = abs(z1eff_)
         _c17 = numpy.less_equal(_c16, eps_z)
         _c18 = abs(z2_)
         _c19 = numpy.less_equal(_c18, eps_z)
-        _c20 = abs(psi_)
-        mode_ = numpy.select([numpy.logical_and.reduce((_c15,_c17,_c19)),_c15,numpy.logical_and.reduce((_c17,_c19,numpy.less_equal(_c20, eps_phi))),numpy.logical_and.reduce((numpy.greater(_c16, eps_z),numpy.greater_equal(_c20, numpy.pi - eps_phi))),numpy.logical_and.reduce((_c17,numpy.greater(_c18, eps_z),numpy.greater_equal(eps_phi, abs(_c20 - 1/2*numpy.pi)))),True], [numpy.select([numpy.greater_equal(eps_r, abs(xb2)),True], [0,1], default=numpy.nan),6,2,3,4,5], default=numpy.nan)
-        mu1_ = numpy.select([numpy.equal(mode_, 2),numpy.equal(mode_, 3),numpy.equal(mode_, 4),True], [-numpy.select([numpy.greater_equal(numpy.cos(phi_), 0),True], [1,-1], default=numpy.nan),-numpy.select([numpy.greater_equal(g1far_*z1far_, 0),True], [1,-1], default=numpy.nan),-numpy.select([numpy.greater_equal(g2_*z2_, 0),True], [1,-1], default=numpy.nan),0], default=numpy.nan)
+        _c20 = numpy.less_equal(abs(xb3), numpy.sqrt(eps_r)*numpy.sqrt(eps_z))
         _c21 = abs(psi_)
-        _c22 = numpy.select([numpy.greater_equal(psi_, 0),True], [1,-1], default=numpy.nan)
-        _c23 = -_c22
-        mu2_ = numpy.select([numpy.equal(mode_, 5),True], [numpy.select([numpy.greater_equal(_c21, numpy.pi - eps_phi),numpy.less(eps_z, abs(z1eff_)),numpy.less(eps_z, abs(z2_)),True], [-branch_,_c22,numpy.select([numpy.greater(_c21, (1/2)*numpy.pi),True], [_c23,_c22], default=numpy.nan),_c23], default=numpy.nan),0], default=numpy.nan)
+        mode_ = numpy.select([numpy.logical_and.reduce((_c15,_c17,_c19,_c20)),numpy.logical_and.reduce((_c15,_c20)),numpy.logical_and.reduce((_c17,_c19,numpy.less_equal(_c21, eps_phi))),numpy.logical_and.reduce((numpy.greater(_c16, eps_z),numpy.greater_equal(_c21, numpy.pi - eps_phi))),numpy.logical_and.reduce((_c17,numpy.greater(_c18, eps_z),numpy.greater_equal(eps_phi, abs(_c21 - 1/2*numpy.pi)))),True], [numpy.select([numpy.greater_equal(eps_r, abs(xb2)),True], [0,1], default=numpy.nan),6,2,3,4,5], default=numpy.nan)
+        mu1_ = numpy.select([numpy.equal(mode_, 2),numpy.equal(mode_, 3),numpy.equal(mode_, 4),True], [-numpy.select([numpy.greater_equal(numpy.cos(phi_), 0),True], [1,-1], default=numpy.nan),-numpy.select([numpy.greater_equal(g1far_*z1far_, 0),True], [1,-1], default=numpy.nan),-numpy.select([numpy.greater_equal(g2_*z2_, 0),True], [1,-1], default=numpy.nan),0], default=numpy.nan)
+        _c22 = abs(psi_)
+        _c23 = numpy.select([numpy.greater_equal(psi_, 0),True], [1,-1], default=numpy.nan)
+        _c24 = -_c23
+        mu2_ = numpy.select([numpy.equal(mode_, 5),True], [numpy.select([numpy.greater_equal(_c22, numpy.pi - eps_phi),numpy.less(eps_z, abs(z1eff_)),numpy.less(eps_z, abs(z2_)),True], [-branch_,_c23,numpy.select([numpy.greater(_c22, (1/2)*numpy.pi),True], [_c24,_c23], default=numpy.nan),_c24], default=numpy.nan),0], default=numpy.nan)
         ub1_ = numpy.select([numpy.equal(mode_, 1),numpy.equal(mode_, 6),numpy.equal(mode_, 0),True], [0,-1,0,mu1_*numpy.cos(phi_)**2 - mu2_*r_*numpy.sin(phi_)], default=numpy.nan)
-        _c24 = mu2_*r_
-        _c25 = numpy.sin(phi_)
-        ub2_ = numpy.select([numpy.equal(mode_, 1),numpy.logical_or.reduce((numpy.equal(mode_, 0),numpy.equal(mode_, 6))),True], [-numpy.select([numpy.greater_equal(xb2, 0),True], [1,-1], default=numpy.nan),0,-2/3*alpha*(6*_c24*_c25**2 - 3*_c24 + 4*_c25**3*mu1_ - 6*_c25*mu1_)], default=numpy.nan)
-        _c26 = numpy.cos(theta)
-        _c27 = numpy.sin(theta)
-        _out = numpy.broadcast_arrays(numpy.select([numpy.equal(mode_, 0),numpy.equal(mode_, 1),numpy.equal(mode_, 2),numpy.logical_or.reduce((numpy.equal(mode_, 3),numpy.equal(mode_, 4),numpy.equal(mode_, 5))),True], [0,1,2,3,4], default=numpy.nan), mode_, mu1_, mu2_, _c26*ub1_ - _c27*ub2_, _c26*ub2_ + _c27*ub1_, numpy.select([numpy.greater_equal(abs(psi_), numpy.pi - eps_phi),True], [numpy.pi*branch_,psi_], default=numpy.nan), r_, d_, z1eff_, z2_, branch_, 0.0 * x1 + 0.0 * alpha + 0.0 * theta + 0.0 * eps_phi + 0.0 * eps_r + 0.0 * eps_z)[:-1]
+        _c25 = mu2_*r_
+        _c26 = numpy.sin(phi_)
+        ub2_ = numpy.select([numpy.equal(mode_, 1),numpy.logical_or.reduce((numpy.equal(mode_, 0),numpy.equal(mode_, 6))),True], [-numpy.select([numpy.greater_equal(xb2, 0),True], [1,-1], default=numpy.nan),0,-2/3*alpha*(6*_c25*_c26**2 - 3*_c25 + 4*_c26**3*mu1_ - 6*_c26*mu1_)], default=numpy.nan)
+        _c27 = numpy.cos(theta)
+        _c28 = numpy.sin(theta)
+        _out = numpy.broadcast_arrays(numpy.select([numpy.equal(mode_, 0),numpy.equal(mode_, 1),numpy.equal(mode_, 2),numpy.logical_or.reduce((numpy.equal(mode_, 3),numpy.equal(mode_, 4),numpy.equal(mode_, 5))),True], [0,1,2,3,4], default=numpy.nan), mode_, mu1_, mu2_, _c27*ub1_ - _c28*ub2_, _c27*ub2_ + _c28*ub1_, numpy.select([numpy.greater_equal(abs(psi_), numpy.pi - eps_phi),True], [numpy.pi*branch_,psi_], default=numpy.nan), r_, d_, z1eff_, z2_, branch_, 0.0 * x1 + 0.0 * alpha + 0.0 * theta + 0.0 * eps_phi + 0.0 * eps_r + 0.0 * eps_z)[:-1]
         return numpy.stack(_out, axis=-1).reshape(_out[0].shape + (12,))
 
 
@@ -1029,23 +1032,24 @@ def crosschain_feedback_gpi(x, alpha, theta, eps_phi, eps_r, eps_z):
         g1far_ = -1/2*alpha*r_**2*(2*_c12**5 - 5*_c12**3 + 3*_c12 + _c13*phifar_ + numpy.pi*_c13)
         _c14 = numpy.sin(phi_)
         g2_ = (8/15)*alpha**2*r_**2*(-4*_c14**6 + 12*_c14**4 - 27*_c14**2 + 9*numpy.cos(phi_) + 9)
-        _c15 = numpy.less_equal(r_, eps_r)
+        _c15 = numpy.less_equal(abs(xb1), eps_r)
         _c16 = abs(z1eff_)
         _c17 = numpy.less_equal(_c16, eps_z)
         _c18 = abs(z2_)
         _c19 = numpy.less_equal(_c18, eps_z)
-        _c20 = abs(psi_)
-        mode_ = numpy.select([numpy.logical_and.reduce((_c15,_c17,_c19)),_c15,numpy.logical_and.reduce((_c17,_c19,numpy.less_equal(_c20, eps_phi))),numpy.logical_and.reduce((numpy.greater(_c16, eps_z),numpy.greater_equal(_c20, numpy.pi - eps_phi))),numpy.logical_and.reduce((_c17,numpy.greater(_c18, eps_z),numpy.greater_equal(eps_phi, abs(_c20 - 1/2*numpy.pi)))),True], [numpy.select([numpy.greater_equal(eps_r, abs(xb2)),True], [0,1], default=numpy.nan),6,2,3,4,5], default=numpy.nan)
-        mu1_ = numpy.select([numpy.equal(mode_, 2),numpy.equal(mode_, 3),numpy.equal(mode_, 4),True], [-numpy.select([numpy.greater_equal(numpy.cos(phi_), 0),True], [1,-1], default=numpy.nan),-numpy.select([numpy.greater_equal(g1far_*z1far_, 0),True], [1,-1], default=numpy.nan),-numpy.select([numpy.greater_equal(g2_*z2_, 0),True], [1,-1], default=numpy.nan),0], default=numpy.nan)
+        _c20 = numpy.less_equal(abs(xb3), numpy.sqrt(eps_r)*numpy.sqrt(eps_z))
         _c21 = abs(psi_)
-        _c22 = numpy.select([numpy.greater_equal(psi_, 0),True], [1,-1], default=numpy.nan)
-        _c23 = -_c22
-        mu2_ = numpy.select([numpy.equal(mode_, 5),True], [numpy.select([numpy.greater_equal(_c21, numpy.pi - eps_phi),numpy.less(eps_z, abs(z1eff_)),numpy.less(eps_z, abs(z2_)),True], [-branch_,_c22,numpy.select([numpy.greater(_c21, (1/2)*numpy.pi),True], [_c23,_c22], default=numpy.nan),_c23], default=numpy.nan),0], default=numpy.nan)
+        mode_ = numpy.select([numpy.logical_and.reduce((_c15,_c17,_c19,_c20)),numpy.logical_and.reduce((_c15,_c20)),numpy.logical_and.reduce((_c17,_c19,numpy.less_equal(_c21, eps_phi))),numpy.logical_and.reduce((numpy.greater(_c16, eps_z),numpy.greater_equal(_c21, numpy.pi - eps_phi))),numpy.logical_and.reduce((_c17,numpy.greater(_c18, eps_z),numpy.greater_equal(eps_phi, abs(_c21 - 1/2*numpy.pi)))),True], [numpy.select([numpy.greater_equal(eps_r, abs(xb2)),True], [0,1], default=numpy.nan),6,2,3,4,5], default=numpy.nan)
+        mu1_ = numpy.select([numpy.equal(mode_, 2),numpy.equal(mode_, 3),numpy.equal(mode_, 4),True], [-numpy.select([numpy.greater_equal(numpy.cos(phi_), 0),True], [1,-1], default=numpy.nan),-numpy.select([numpy.greater_equal(g1far_*z1far_, 0),True], [1,-1], default=numpy.nan),-numpy.select([numpy.greater_equal(g2_*z2_, 0),True], [1,-1], default=numpy.nan),0], default=numpy.nan)
+        _c22 = abs(psi_)
+        _c23 = numpy.select([numpy.greater_equal(psi_, 0),True], [1,-1], default=numpy.nan)
+        _c24 = -_c23
+        mu2_ = numpy.select([numpy.equal(mode_, 5),True], [numpy.select([numpy.greater_equal(_c22, numpy.pi - eps_phi),numpy.less(eps_z, abs(z1eff_)),numpy.less(eps_z, abs(z2_)),True], [-branch_,_c23,numpy.select([numpy.greater(_c22, (1/2)*numpy.pi),True], [_c24,_c23], default=numpy.nan),_c24], default=numpy.nan),0], default=numpy.nan)
         ub1_ = numpy.select([numpy.equal(mode_, 1),numpy.equal(mode_, 6),numpy.equal(mode_, 0),True], [0,-1,0,mu1_*numpy.cos(phi_)**2 - mu2_*r_*numpy.sin(phi_)], default=numpy.nan)
-        _c24 = mu2_*r_
-        _c25 = numpy.sin(phi_)
-        ub2_ = numpy.select([numpy.equal(mode_, 1),numpy.logical_or.reduce((numpy.equal(mode_, 0),numpy.equal(mode_, 6))),True], [-numpy.select([numpy.greater_equal(xb2, 0),True], [1,-1], default=numpy.nan),0,-2/3*alpha*(6*_c24*_c25**2 - 3*_c24 + 4*_c25**3*mu1_ - 6*_c25*mu1_)], default=numpy.nan)
-        _c26 = numpy.cos(theta)
-        _c27 = numpy.sin(theta)
-        _out = numpy.broadcast_arrays(_c26*ub1_ - _c27*ub2_, _c26*ub2_ + _c27*ub1_, 0.0 * x1 + 0.0 * alpha + 0.0 * theta + 0.0 * eps_phi + 0.0 * eps_r + 0.0 * eps_z)[:-1]
+        _c25 = mu2_*r_
+        _c26 = numpy.sin(phi_)
+        ub2_ = numpy.select([numpy.equal(mode_, 1),numpy.logical_or.reduce((numpy.equal(mode_, 0),numpy.equal(mode_, 6))),True], [-numpy.select([numpy.greater_equal(xb2, 0),True], [1,-1], default=numpy.nan),0,-2/3*alpha*(6*_c25*_c26**2 - 3*_c25 + 4*_c26**3*mu1_ - 6*_c26*mu1_)], default=numpy.nan)
+        _c27 = numpy.cos(theta)
+        _c28 = numpy.sin(theta)
+        _out = numpy.broadcast_arrays(_c27*ub1_ - _c28*ub2_, _c27*ub2_ + _c28*ub1_, 0.0 * x1 + 0.0 * alpha + 0.0 * theta + 0.0 * eps_phi + 0.0 * eps_r + 0.0 * eps_z)[:-1]
         return numpy.stack(_out, axis=-1).reshape(_out[0].shape + (2,))

@@ -153,7 +153,7 @@ def test_growth_vector_symbolic_and_at_random_point(fields, syms, depth, expecte
     assert growth_vector(fields, syms, depth) == expected
     point = np.random.default_rng(0).normal(size=len(syms))
     assert growth_vector(fields, syms, depth, point=point) == expected
-    as_dict = dict(zip(syms, point.tolist()))
+    as_dict = dict(zip(syms, point.tolist(), strict=False))
     assert growth_vector(fields, syms, depth, point=as_dict) == expected
 
 

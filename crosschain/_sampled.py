@@ -1,0 +1,106 @@
+"""The feedback as a digital controller: zero-order hold at period dt on (1).
+
+Between samples the input is constant, so (1) is integrated exactly (its flow
+is affine in t for constant u). Evaluated only at samples, the static law
+would chatter across each switching set; the realisation here holds the mode
+the law chose until that mode's own target is crossed (phi reaches the next
+switching set, z1 or z2 or x2 changes sign, r stops decreasing), then asks the
+law again with tolerances that cover one sample of overshoot. The number of
+mode changes is then that of the hybrid run, and the final error is O(dt).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from crosschain._dynamics import mu_to_u
+from crosschain._feedback import SwitchedFeedback
+from crosschain._integrate import flow_constant_input
+from crosschain._kernels import by_gamma
+from crosschain._transform import rotate, to_x
+
+# z tolerance: Z_OVERSHOOT samples of z at the largest derived rate |z_dot/mu1| at the
+# switching sets ((9 pi/2) alpha r^2 at the far end of D1, (48/5 + 16/3) alpha^2 r^2 for z2),
+# plus Z_DRIFT * dt * alpha r^3 for the O(dt) drift that a held travel accumulates
+Z_OVERSHOOT = 1.0
+Z_DRIFT = 4.0
+
+
+def _wrap(a: float) -> float:
+    return (a + math.pi) % (2.0 * math.pi) - math.pi
+
+
+def sampled_eps(K: SwitchedFeedback, dt: float, r: float) -> tuple[float, float, float]:
+    """Tolerances (eps_phi, eps_r, eps_z) of the sampled realisation at period dt and size r."""
+    a = K.alpha
+    rate = (4.5 * math.pi * a + (48 / 5 + 16 / 3) * a * a) * r * r
+    drift = (a + a * a) * r**3
+    return 1.5 * dt, 1.5 * dt, dt * (Z_OVERSHOOT * rate + Z_DRIFT * drift) + 1e-12 * K.scale**3
+
+
+def sampled_run(K: SwitchedFeedback, x0: np.ndarray, dt: float, t_max: float, rec):
+    """Run the sampled closed loop; returns (recorder, reached, t_final, x_final)."""
+    from crosschain._simulate import _next_set  # shared with the hybrid planner
+
+    to_xi_k = by_gamma("x_to_xi", K.gamma_index)
+    c, s = math.cos(K.theta), math.sin(K.theta)
+    rot = np.array([[c, -s], [s, c]])
+    x = x0.copy()
+    n_steps = math.ceil(t_max / dt)
+    r_ref = 0.0  # z errors made at the largest loop persist: tolerances never shrink
+    hold = None
+    for k in range(n_steps + 1):
+        t = k * dt
+        xb = rotate(x, K.theta)
+        xi = to_xi_k(xb, K.alpha)
+        if hold is None:
+            r_ref = max(r_ref, float(xi[0]))
+            o = K.with_eps(*sampled_eps(K, dt, r_ref)).law(x)
+            mode = int(o.mode[0])
+            rec.switch(t, mode)
+            if mode == 0:
+                rec.add(t, x, np.zeros(2), np.zeros(2), 0)
+                return rec, True, t, x
+            mu = o.mu[0].copy()
+            psi = float(o.psi[0])
+            phi_far = K.gamma_c + o.branch[0] * math.pi
+            k_far = to_x([1.0, float(o.d[0]), phi_far, 0.0, 0.0], K.alpha, K.gamma)[3]
+            target = {1: xb[1], 2: xb[0] * math.cos(K.gamma_c), 3: o.z1[0], 4: o.z2[0],
+                      5: _next_set(psi, mu[1], 1.5 * dt) if mode == 5 else 0.0}.get(mode, 0.0)
+            ubar = {1: np.array([0.0, -math.copysign(1.0, xb[1])]),
+                    6: np.array([math.cos(K.gamma_c), 0.0])}.get(mode)
+            hold = (mode, mu, ubar, target, k_far)
+        mode, mu, ubar, target, k_far = hold
+        if k == n_steps:
+            break
+        u = rot @ (ubar if ubar is not None else mu_to_u(xi, mu, K.alpha))
+        rec.add(t, x, u, mu, mode)
+        x = flow_constant_input(x, u, dt)
+        xb = rotate(x, K.theta)
+        if mode == 6:
+            done = True
+        elif mode == 1:
+            done = xb[1] * target <= 0
+        elif mode == 2:
+            done = xb[0] * math.cos(K.gamma_c) <= 0
+        else:
+            xi_new = to_xi_k(xb, K.alpha)
+            if mode == 3:  # z1 on the law's branch of the far end: x4_bar - k r^3
+                done = (xb[3] - k_far * xi_new[0] ** 3) * target <= 0
+            elif mode == 4:
+                done = xi_new[4] * target <= 0
+            else:
+                psi_prev = xi[2] - K.gamma_c
+                psi = psi_prev + _wrap(float(xi_new[2] - K.gamma_c) - psi_prev)
+                # psi is tracked continuously from the held target's side of the branch cut
+                done = (target - _unwrap_towards(psi, target)) * mu[1] <= 0
+        if done:
+            hold = None
+    return rec, False, math.nan, x
+
+
+def _unwrap_towards(psi: float, target: float) -> float:
+    """psi + 2 pi k nearest to target (psi and target differ by less than pi on a held travel)."""
+    return target + _wrap(psi - target)
