@@ -20,7 +20,7 @@ from crosschain._dynamics import mu_to_u, xi_dot
 from crosschain._feedback import MODE_CASE, MODE_NAMES, SwitchedFeedback, homogeneous_size
 from crosschain._integrate import flow_constant_input, integrate_inputs
 from crosschain._transform import rotate, to_x
-from crosschain._validate import as_array, choice, gamma_index, positive
+from crosschain._validate import as_array, choice, gamma_index, positive, real
 
 HALF_PI = 0.5 * math.pi
 
@@ -193,7 +193,7 @@ def _hybrid(K: SwitchedFeedback, x0: np.ndarray, dt: float, t_max: float, dense:
 
 def simulate(x0, alpha: float = 1.0, gamma: float = math.pi, method: str = "hybrid",
              dt: float = 1e-3, t_max: float = 100.0, *, prerotate: bool = True,
-             dense: bool = True, max_phases: int = 10_000) -> Trajectory:
+             theta: float | None = None, dense: bool = True, max_phases: int = 10_000) -> Trajectory:
     """Simulate (1) in closed loop with the switched feedback from x0.
 
     Parameters
@@ -214,6 +214,9 @@ def simulate(x0, alpha: float = 1.0, gamma: float = math.pi, method: str = "hybr
     prerotate : bool
         Apply the pre-rotation of Section III-C (theta of (34)); with x1 = x2 = 0
         it is undefined and theta = 0 is used.
+    theta : float, optional
+        An explicit pre-rotation angle instead of (34) (any angle is admissible:
+        (1) is invariant under (35)-(39)); overrides ``prerotate``.
     dense : bool
         Hybrid only: sample each phase every dt (else only the switching instants).
     max_phases : int
@@ -232,6 +235,8 @@ def simulate(x0, alpha: float = 1.0, gamma: float = math.pi, method: str = "hybr
     dt = positive(dt, "dt")
     t_max = positive(t_max, "t_max")
     K = SwitchedFeedback.for_initial_state(xs, a, (0.0, math.pi)[gi], prerotate=bool(prerotate))
+    if theta is not None:
+        K = SwitchedFeedback(a, (0.0, math.pi)[gi], real(theta, "theta"), tol=K.tol, scale=K.scale)
     if method == "hybrid":
         rec, reached, t_final, x_final = _hybrid(K, xs, dt, t_max, dense, int(max_phases))
     else:

@@ -1,0 +1,123 @@
+"""Closed loop in the original coordinates (1): the final judge of every formula."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from numpy.testing import assert_allclose
+from scipy.integrate import solve_ivp
+
+import crosschain
+from crosschain._feedback import MODE_CASE
+
+PAPER_SEQUENCE = ["far end of D1 reached", "z1 = 0", "D2 reached", "z2 = 0", "phi = gamma (sigma2)",
+                  "r = 0 (sigma1)", "origin reached"]
+
+
+@pytest.fixture(scope="module")
+def paper():
+    return crosschain.simulate(crosschain.PAPER_X0, alpha=1.0, gamma=math.pi)
+
+
+def test_paper_case_reaches_origin(paper):
+    assert paper.reached
+    # exact phases: only rounding remains (states of size ~3, x4 ~ size^3)
+    assert np.linalg.norm(paper.x_final) < 1e-12
+    assert [name for _, name in paper.events] == PAPER_SEQUENCE
+    assert paper.n_switches == len(PAPER_SEQUENCE)
+    assert paper.t_final == paper.events[-1][0]
+
+
+def test_paper_phase_lengths_follow_the_derived_dynamics(paper):
+    """Event times from the initial xi: travel pi - |psi0|, then |r0 - r*|, pi/2, ..."""
+    xb = crosschain.rotate(crosschain.PAPER_X0, paper.theta)
+    r0, d0, phi0, z10, z20 = crosschain.to_xi(xb, 1.0, math.pi)
+    psi0 = phi0 + math.pi
+    t = [e[0] for e in paper.events]
+    assert_allclose(t[0], math.pi - abs(psi0), rtol=1e-12)
+    x4_far = z10 + 1.5 * math.pi * r0**3  # z1 is constant while mu1 = 0; x4 at phi = 0 (44)
+    r_star = (x4_far / (1.5 * math.pi)) ** (1 / 3)
+    assert_allclose(t[1] - t[0], abs(r0 - r_star), rtol=1e-10)
+    assert_allclose(t[2] - t[1], math.pi / 2, rtol=1e-12)
+    assert_allclose(t[4] - t[3], math.pi / 2, rtol=1e-12)
+    assert_allclose(t[5] - t[4], r_star, rtol=1e-10)  # Case 2: r_dot = -1
+
+
+def test_trajectory_is_a_solution_of_1(paper):
+    """Finite differences of the dense output against f(x, u) inside each phase."""
+    t, x, u, mode = paper.t, paper.x, paper.u, paper.mode
+    same = (mode[1:-1] == mode[:-2]) & (mode[2:] == mode[1:-1]) & (np.diff(t)[1:] > 0) & (np.diff(t)[:-1] > 0)
+    i = np.nonzero(same)[0] + 1
+    h1, h2 = t[i] - t[i - 1], t[i + 1] - t[i]
+    fd = (x[i + 1] - x[i - 1]) / (h1 + h2)[:, None]
+    # central differences on the output grid (dt = 1e-3): O(dt^2 |x'''|) ~ 1e-5 for this state
+    assert_allclose(fd, crosschain.f(x[i], u[i]), atol=5e-5)
+    assert_allclose(paper.x[0], crosschain.PAPER_X0, rtol=0, atol=0)
+    assert np.all(np.diff(paper.t) >= 0)
+    assert np.array_equal(paper.case, np.asarray(MODE_CASE)[paper.mode])
+
+
+@pytest.mark.parametrize("gamma", [0.0, math.pi])
+@pytest.mark.parametrize("alpha", [0.5, 1.0, 2.0])
+def test_random_states_reach_origin(gamma, alpha):
+    rng = np.random.default_rng(11)
+    for x0 in rng.uniform(-2, 2, size=(20, 5)):
+        tr = crosschain.simulate(x0, alpha=alpha, gamma=gamma, dense=False, t_max=1e4)
+        assert tr.reached, x0
+        assert np.linalg.norm(tr.x_final) <= 1e-9 + 1e-12 * np.linalg.norm(x0) ** 3
+        assert tr.n_switches <= 10  # travel, z1, travel, z2, travel, Case 2, Case 1 (+ D exit)
+
+
+@pytest.mark.parametrize("dt", [1e-2, 1e-3])
+def test_sampled_has_the_hybrid_event_sequence(paper, dt):
+    tr = crosschain.simulate(crosschain.PAPER_X0, method="sampled", dt=dt)
+    assert tr.reached
+    assert [n for _, n in tr.events] == [n for _, n in paper.events]
+    # each event within a few samples of the hybrid instant: the hold overshoots by < 1 sample per phase
+    assert_allclose([e[0] for e in tr.events], [e[0] for e in paper.events], atol=4 * dt * len(paper.events))
+
+
+def test_sampled_error_shrinks_with_dt():
+    errors, switches = [], []
+    for dt in (1e-2, 1e-3, 1e-4):
+        tr = crosschain.simulate(crosschain.PAPER_X0, method="sampled", dt=dt)
+        assert tr.reached
+        errors.append(np.linalg.norm(tr.x_final))
+        switches.append(tr.n_switches)
+    assert errors[0] > errors[1] > errors[2]
+    assert switches == [switches[0]] * 3  # bounded: no chattering as dt -> 0
+
+
+def test_sampled_run_is_the_zoh_of_1():
+    """Re-integrate the recorded piecewise-constant u with an independent integrator."""
+    tr = crosschain.simulate(crosschain.PAPER_X0, method="sampled", dt=1e-2)
+    x = np.array(crosschain.PAPER_X0, dtype=float)
+    for k in range(len(tr.t) - 1):
+        sol = solve_ivp(lambda _t, y, u=tr.u[k]: crosschain.f(y, u), (tr.t[k], tr.t[k + 1]), x,
+                        method="DOP853", rtol=1e-12, atol=1e-12)
+        x = sol.y[:, -1]
+    # ~570 steps with DOP853 at 1e-12 each: accumulated error well below 1e-8
+    assert_allclose(x, tr.x[-1], atol=1e-8)
+
+
+def test_not_reached_within_t_max_says_so():
+    tr = crosschain.simulate(crosschain.PAPER_X0, t_max=1.0)
+    assert not tr.reached
+    assert math.isnan(tr.t_final)
+    assert tr.t[-1] <= 1.0 + 1e-12
+
+
+def test_deterministic_bits():
+    a = crosschain.simulate(crosschain.PAPER_X0, method="sampled", dt=1e-2)
+    b = crosschain.simulate(crosschain.PAPER_X0, method="sampled", dt=1e-2)
+    assert np.array_equal(a.x, b.x) and np.array_equal(a.u, b.u) and a.events == b.events
+
+
+@pytest.mark.parametrize("gamma", [0.0, math.pi])
+def test_any_prerotation_angle_works(gamma):
+    """(1) is invariant under (35)-(39), so the law works for every theta, not only (34)."""
+    for theta in np.linspace(-math.pi, math.pi, 9):
+        tr = crosschain.simulate(crosschain.PAPER_X0, gamma=gamma, theta=theta, dense=False)
+        assert tr.reached and np.linalg.norm(tr.x_final) < 1e-11
