@@ -33,7 +33,7 @@ def test_paper_case_reaches_origin(paper):
 def test_paper_phase_lengths_follow_the_derived_dynamics(paper):
     """Event times from the initial xi: travel pi - |psi0|, then |r0 - r*|, pi/2, ..."""
     xb = crosschain.rotate(crosschain.PAPER_X0, paper.theta)
-    r0, d0, phi0, z10, z20 = crosschain.to_xi(xb, 1.0, math.pi)
+    r0, _, phi0, z10, _ = crosschain.to_xi(xb, 1.0, math.pi)
     psi0 = phi0 + math.pi
     t = [e[0] for e in paper.events]
     assert_allclose(t[0], math.pi - abs(psi0), rtol=1e-12)
