@@ -25,8 +25,9 @@ MODE_NAMES = (
     "z2 -> 0 at D2 (Case 3)",
     "travel along the loop (Case 3)",
     "exit from D (Case 4)",
+    "enlarge r at phi = gamma (Case 3)",
 )
-MODE_CASE = (0, 1, 2, 3, 3, 3, 4)
+MODE_CASE = (0, 1, 2, 3, 3, 3, 4, 3)
 
 
 def homogeneous_size(x) -> float:
@@ -50,6 +51,7 @@ class LawOutput:
     z1: np.ndarray  # z1 on the branch the law uses
     z2: np.ndarray
     branch: np.ndarray  # sgn(x4_bar): side of the far end of D1
+    r_target: np.ndarray  # loop size that mode 7 (enlarge) and mode 6 (exit from D) steer r to
 
 
 class SwitchedFeedback:
@@ -113,7 +115,8 @@ class SwitchedFeedback:
         return LawOutput(
             case=col["case"].astype(int), mode=col["mode"].astype(int),
             mu=out[:, 2:4].copy(), u=out[:, 4:6].copy(), psi=col["psi"], r=col["r"],
-            d=col["d"], z1=col["z1"], z2=col["z2"], branch=col["branch"])
+            d=col["d"], z1=col["z1"], z2=col["z2"], branch=col["branch"],
+            r_target=col["r_target"])
 
     def __call__(self, x) -> np.ndarray:
         """u = K(x), shape (2,) for one state or (n, 2) for a batch."""

@@ -12,4 +12,4 @@ def by_gamma(quantity: str, gi: int):
     return getattr(K, f"crosschain_{quantity}_{SUFFIX[gi]}")
 
 
-LAW_FIELDS = ("case", "mode", "mu1", "mu2", "u1", "u2", "psi", "r", "d", "z1", "z2", "branch")
+LAW_FIELDS = ("case", "mode", "mu1", "mu2", "u1", "u2", "psi", "r", "d", "z1", "z2", "branch", "r_target")

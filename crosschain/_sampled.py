@@ -67,7 +67,7 @@ def sampled_run(K: SwitchedFeedback, x0: np.ndarray, dt: float, t_max: float, re
             psi = float(o.psi[0])
             phi_far = K.gamma_c + o.branch[0] * math.pi
             k_far = to_x([1.0, float(o.d[0]), phi_far, 0.0, 0.0], K.alpha, K.gamma)[3]
-            target = {1: xb[1], 2: xb[0] * math.cos(K.gamma_c), 3: o.z1[0], 4: o.z2[0],
+            target = {1: xb[1], 2: xb[0] * math.cos(K.gamma_c), 3: o.z1[0], 4: o.z2[0], 6: o.r_target[0], 7: o.r_target[0],
                       5: _next_set(psi, mu[1], 1.5 * dt) if mode == 5 else 0.0}.get(mode, 0.0)
             ubar = {1: np.array([0.0, -math.copysign(1.0, xb[1])]),
                     6: np.array([math.cos(K.gamma_c), 0.0])}.get(mode)
@@ -79,12 +79,12 @@ def sampled_run(K: SwitchedFeedback, x0: np.ndarray, dt: float, t_max: float, re
         rec.add(t, x, u, mu, mode)
         x = flow_constant_input(x, u, dt)
         xb = rotate(x, K.theta)
-        if mode == 6:
-            done = True
-        elif mode == 1:
+        if mode == 1:
             done = xb[1] * target <= 0
         elif mode == 2:
             done = xb[0] * math.cos(K.gamma_c) <= 0
+        elif mode in (6, 7):
+            done = to_xi_k(xb, K.alpha)[0] >= target
         else:
             xi_new = to_xi_k(xb, K.alpha)
             if mode == 3:  # z1 on the law's branch of the far end: x4_bar - k r^3

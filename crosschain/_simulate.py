@@ -81,8 +81,11 @@ def event_name(old: int, new: int) -> str:
         return "z2 = 0"
     if old == 6:
         return "left D"
+    if old == 7:
+        return "loop enlarged"
     return {0: "origin reached", 1: "r = 0 (sigma1)", 2: "phi = gamma (sigma2)",
-            3: "far end of D1 reached", 4: "D2 reached", 5: "travel", 6: "entered D"}[new]
+            3: "far end of D1 reached", 4: "D2 reached", 5: "travel", 6: "entered D",
+            7: "phi = gamma (loop too small)"}[new]
 
 
 class _Recorder:
@@ -155,7 +158,10 @@ def _phase(K: SwitchedFeedback, x: np.ndarray):
             return mu_to_u(xis, np.broadcast_to([0.0, m2], (len(t), 2)), K.alpha) @ rot.T
 
         return mode, mu, u_of_t, abs(target - psi)
-    return mode, mu, u, 4.0 * K.eps[1]  # 6: leave D along gamma's radial direction
+    if mode == 7:  # enlarge r at phi = gamma, where only r moves
+        return mode, mu, u, abs(out.r_target[0] - r) / abs(math.cos(phi))
+    # 6: leave D along gamma's radial segment, where r = t, to the law's exit radius
+    return mode, mu, u, float(out.r_target[0])
 
 
 def _hybrid(K: SwitchedFeedback, x0: np.ndarray, dt: float, t_max: float, dense: bool,

@@ -14,9 +14,16 @@ the derived mu-dynamics (derive.dynamics), never from the printed Lemma 3:
 - Case 1 and Case 4 are realised in the original inputs: at r = 0 the
   coordinates are singular and (27) cannot produce u2.
 
+- Free design choices the paper leaves open are made by a static cost: which
+  end of D1 to steer z1 at (the nearer one, as in Section IV, or the one where
+  the half loop adds to |x4| so that r* >= r), and whether to first enlarge a
+  loop that is too small for z2 (at phi = gamma only r moves, so this is free).
+  Each option's time is estimated from the derived rates; the cheapest is taken.
+
 Modes (``mode`` output) and the paper's cases (``case``):
 0 origin (Case 0); 1 d -> 0 (Case 1); 2 r -> 0 (Case 2); 3 z1 at the far end
-of D1, 4 z2 at D2, 5 travel along the loop (Case 3); 6 exit from D (Case 4).
+of D1, 4 z2 at D2, 5 travel along the loop, 7 enlarge r at phi = gamma (Case 3);
+6 exit from D (Case 4).
 """
 
 from __future__ import annotations
@@ -30,8 +37,9 @@ from derive.transform import Figure8, Inverse, Steps, _sgnp, r_steps, rotation_b
 eps_phi, eps_r, eps_z = sp.symbols("eps_phi eps_r eps_z", positive=True)
 theta = sp.Symbol("theta", real=True)
 
-LAW_OUTPUTS = ("case", "mode", "mu1", "mu2", "u1", "u2", "psi", "r", "d", "z1", "z2", "branch")
-MODE_CASE = (0, 1, 2, 3, 3, 3, 4)
+LAW_OUTPUTS = ("case", "mode", "mu1", "mu2", "u1", "u2", "psi", "r", "d", "z1", "z2", "branch",
+               "r_target")
+MODE_CASE = (0, 1, 2, 3, 3, 3, 4, 3)
 
 
 def _pw(*pairs) -> sp.Piecewise:
@@ -49,6 +57,8 @@ def law_program(fig: Figure8, inv: Inverse, dyn: MuDynamics) -> tuple[Steps, lis
     gc = fig.gamma_c
     psi, branch, phi_far, z1_far, z1_eff, g1_far, g2_here, mode, m1, m2, ub1, ub2 = sp.symbols(
         "psi_ branch_ phifar_ z1far_ z1eff_ g1far_ g2_ mode_ mu1_ mu2_ ub1_ ub2_", real=True)
+    s_near, s_con, rn, rc, rg, rgc, cost_n, cost_c, cost_g, choice, cost_d, cost_gd, grow2 = sp.symbols(
+        "snear_ scon_ rn_ rc_ rg_ rgc_ costn_ costc_ costg_ choice_ costd_ costgd_ grow2_", real=True)
     far = sp.Abs(psi) >= sp.pi - eps_phi
     at_d2 = sp.Abs(sp.Abs(psi) - sp.pi / 2) <= eps_phi
     at_gamma = sp.Abs(psi) <= eps_phi
@@ -60,8 +70,35 @@ def law_program(fig: Figure8, inv: Inverse, dyn: MuDynamics) -> tuple[Steps, lis
     x2_ok = sp.Abs(xb[1]) <= eps_r
     # sensitivity of xi to mu1 from the derived dynamics ((26), corrected)
     g = [sp.diff(e, mu1) for e in dyn.xi_dot]
+    # rates at the switching sets from the derived dynamics, per unit r^2 (or r^3 for F4):
+    k4 = sp.Abs(fig.F[1].subs({r: 1, phi: gc + sp.pi}))  # |x4 - z1| at the far end = k4 r^3
+    g2u = sp.Abs(g[4].subs({r: 1, phi: gc + sp.pi / 2}))  # |z2_dot / mu1| at D2 = g2u r^2
+    gfar = sp.Abs(g[4].subs({r: 1, phi: gc + sp.pi})) / 3  # |dz2| = gfar |r*^3 - r^3| at the far end
+
+    def t_z2(z2_abs, r_from, r_to):
+        """Time of the z2 phase at D2 after moving r_from -> r_to at the far end."""
+        return _pw(((z2_abs + gfar * sp.Abs(r_to**3 - r_from**3)) / (g2u * r_to**2), r_to > 0),
+                   (sp.oo, True))
+
+    z2a = sp.Abs(z2_x)
+    d2_dist = _pw((sp.Abs(psi) - sp.pi / 2, sp.Abs(psi) > sp.pi / 2), (sp.pi / 2 - sp.Abs(psi), True))
     steps += [
         (psi, ph - gc),
+        (s_near, _sgnp(psi)),
+        (s_con, _sgnp(z1_x)),
+        (rn, sp.cbrt(sp.Abs(z1_x + s_near * k4 * r_x**3) / k4)),
+        (rc, sp.cbrt(r_x**3 + sp.Abs(z1_x) / k4)),
+        (rg, sp.cbrt(z2a / g2u)),
+        (rgc, sp.cbrt(rg**3 + sp.Abs(z1_x) / k4)),
+        (cost_n, sp.Abs(s_near * sp.pi - psi) + sp.Abs(r_x - rn) + t_z2(z2a, r_x, rn) + rn),
+        (cost_c, sp.Abs(s_con * sp.pi - psi) + sp.Abs(r_x - rc) + t_z2(z2a, r_x, rc) + rc),
+        (cost_g, _pw((sp.Abs(psi) + rg - r_x + sp.pi + rgc - rg + t_z2(z2a, rg, rgc) + rgc,
+                      rg > r_x * (1 + sp.Rational(1, 10**9))), (sp.oo, True))),
+        (choice, _pw((2, cost_g < sp.Min(cost_n, cost_c)), (0, cost_n <= cost_c), (1, True))),
+        (cost_d, d2_dist + t_z2(z2a, r_x, r_x) + r_x),
+        (cost_gd, _pw((sp.Abs(psi) + rg - r_x + sp.pi / 2 + t_z2(z2a, rg, rg) + rg,
+                       rg > r_x * (1 + sp.Rational(1, 10**9))), (sp.oo, True))),
+        (grow2, _pw((1, cost_gd < cost_d), (0, True))),
         (branch, _sgnp(xb[3])),
         (phi_far, gc + branch * sp.pi),
         (z1_far, xb[3] - fig.F[1].subs({r: r_x, d: d_x, phi: phi_far})),
@@ -72,7 +109,8 @@ def law_program(fig: Figure8, inv: Inverse, dyn: MuDynamics) -> tuple[Steps, lis
             (_pw((0, x2_ok), (1, True)), r_small & z1_ok & z2_ok),
             (6, r_small),
             (2, z1_ok & z2_ok & at_gamma),
-            (3, far & ~z1_ok),
+            (7, at_gamma & ((~z1_ok & sp.Eq(choice, 2)) | (z1_ok & ~z2_ok & sp.Eq(grow2, 1)))),
+            (3, far & ~z1_ok & sp.Ne(choice, 2)),
             (4, at_d2 & z1_ok & ~z2_ok),
             (5, True),
         )),
@@ -80,13 +118,15 @@ def law_program(fig: Figure8, inv: Inverse, dyn: MuDynamics) -> tuple[Steps, lis
             (-_sgnp(sp.cos(ph)), sp.Eq(mode, 2)),
             (-_sgnp(z1_far * g1_far), sp.Eq(mode, 3)),
             (-_sgnp(z2_x * g2_here), sp.Eq(mode, 4)),
+            (_sgnp(sp.cos(ph)), sp.Eq(mode, 7)),  # r_dot = C mu1 > 0
             (0, True),
         )),
         (m2, _pw(
             (_pw(
                 (-branch, far),
-                (_sgnp(psi), ~z1_ok),
-                (_pw((-_sgnp(psi), sp.Abs(psi) > sp.pi / 2), (_sgnp(psi), True)), ~z2_ok),
+                (_pw((-_sgnp(psi), sp.Eq(choice, 2)), (s_near, sp.Eq(choice, 0)), (s_con, True)), ~z1_ok),
+                (_pw((-_sgnp(psi), sp.Eq(grow2, 1) | (sp.Abs(psi) > sp.pi / 2)), (_sgnp(psi), True)),
+                 ~z2_ok),
                 (-_sgnp(psi), True),
             ), sp.Eq(mode, 5)),
             (0, True),
@@ -101,11 +141,14 @@ def law_program(fig: Figure8, inv: Inverse, dyn: MuDynamics) -> tuple[Steps, lis
     ]
     c, s = sp.cos(theta), sp.sin(theta)
     outputs = [
-        _pw(*[(k, sp.Eq(mode, i)) for i, k in enumerate(MODE_CASE) if i < 6], (4, True)),
+        _pw(*[(k, sp.Eq(mode, i)) for i, k in enumerate(MODE_CASE)]),
         mode, m1, m2,
         c * ub1 - s * ub2,  # (39): u = Rot_theta u_bar
         s * ub1 + c * ub2,
         _pw((branch * sp.pi, far), (psi, True)),
         r_x, d_x, z1_eff, z2_x, branch,
+        # Case 4 leaves D radially along gamma to the loop on which both z can be steered
+        # in a time of the order of its size: r^3 = |x4|/k4 + |x5|/g2u
+        _pw((sp.cbrt(sp.Abs(xb[3]) / k4 + sp.Abs(xb[4]) / g2u), sp.Eq(mode, 6)), (rg, True)),
     ]
     return steps, outputs
