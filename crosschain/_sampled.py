@@ -67,7 +67,8 @@ def sampled_run(K: SwitchedFeedback, x0: np.ndarray, dt: float, t_max: float, re
             psi = float(o.psi[0])
             phi_far = K.gamma_c + o.branch[0] * math.pi
             k_far = to_x([1.0, float(o.d[0]), phi_far, 0.0, 0.0], K.alpha, K.gamma)[3]
-            target = {1: xb[1], 2: xb[0] * math.cos(K.gamma_c), 3: o.z1[0], 4: o.z2[0], 6: o.r_target[0], 7: o.r_target[0],
+            target = {1: xb[1], 2: xb[0] * math.cos(K.gamma_c), 3: o.z1[0], 4: o.z2[0],
+                      6: o.r_target[0], 7: o.r_target[0],
                       5: _next_set(psi, mu[1], 1.5 * dt) if mode == 5 else 0.0}.get(mode, 0.0)
             ubar = {1: np.array([0.0, -math.copysign(1.0, xb[1])]),
                     6: np.array([math.cos(K.gamma_c), 0.0])}.get(mode)
