@@ -133,6 +133,21 @@ def write_reports(out: Path, rows: list[check.Row]) -> None:
     write_text(out / "ERRATA.md", "\n".join(lines) + "\n")
 
 
+def write_manifest(out: Path) -> None:
+    """Provenance of the generated files that cannot start with a comment (JSON, CasADi)."""
+    import hashlib
+
+    import casadi
+
+    files = sorted([out / "paper_check.json", *(out / "casadi").glob("*.casadi")])
+    manifest = {"generated_by": SCRIPT, "regenerate": "make generate  (python -m derive)",
+                "sympy": sp.__version__, "casadi": casadi.__version__,
+                "note": "files that cannot carry a text header, with their sha256",
+                "files": {p.relative_to(out).as_posix(): hashlib.sha256(p.read_bytes()).hexdigest()
+                          for p in files}}
+    write_text(out / "MANIFEST.json", json.dumps(manifest, indent=2, sort_keys=True) + "\n")
+
+
 def generate(out: Path) -> dict[str, float]:
     """All stages into out; returns the stage times."""
     st = Stages()
@@ -156,6 +171,7 @@ def generate(out: Path) -> dict[str, float]:
     st.run("emit numpy", emit_numpy_module, out / "numpy_kernels.py", specs, SCRIPT)
     st.run("emit casadi + C", emit_casadi, out, specs, SCRIPT)
     st.run("reports", write_reports, out, rows)
+    write_manifest(out)
     total = time.perf_counter() - t0
     print(f"  {'total':<28s} {total:6.2f} s")
     st.times["total"] = total

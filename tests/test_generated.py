@@ -1,0 +1,189 @@
+"""The generated NumPy module (crosschain._generated.numpy_kernels) as a piece of code.
+
+Docstrings (numpydoc, argument order and shapes) are checked against the functions'
+signatures and against the shapes the functions really return; batched calls must agree
+with one-state calls; the module and the runtime package must not import SymPy, which is
+also checked by importing crosschain with SymPy blocked and running the paper's case.
+"""
+
+from __future__ import annotations
+
+import ast
+import inspect
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+from numpy.testing import assert_allclose
+
+from crosschain._generated import numpy_kernels as K
+
+ROOT = Path(__file__).resolve().parent.parent
+KERNELS_PY = ROOT / "generated" / "numpy_kernels.py"
+SEED = 20240614
+FUNCTIONS = list(K.__all__)
+
+
+def parse_docstring(doc: str) -> tuple[list[tuple[str, str]], str]:
+    """(name, type) of each entry under Parameters, and the type line under Returns."""
+    lines = inspect.cleandoc(doc).splitlines()
+    assert "Parameters" in lines and "Returns" in lines, "numpydoc sections missing"
+    i_par, i_ret = lines.index("Parameters"), lines.index("Returns")
+    assert lines[i_par + 1] == "-" * len("Parameters") and lines[i_ret + 1] == "-" * len("Returns")
+    assert lines[0].strip() and not lines[0].startswith(" "), "no one-line summary"
+    params = []
+    block = lines[i_par + 2:i_ret]
+    for k, line in enumerate(block):
+        m = re.match(r"^(\w+) : (.+)$", line)
+        if m:
+            params.append((m.group(1), m.group(2)))
+            assert k + 1 < len(block) and block[k + 1].startswith("    ") and block[k + 1].strip(), (
+                f"parameter {m.group(1)} has no description")
+    returns = [ln for ln in lines[i_ret + 2:] if ln.strip()]
+    assert returns and returns[0].startswith("numpy.ndarray, shape ("), returns
+    assert len(returns) >= 2 and returns[1].startswith("    "), "return value has no description"
+    return params, returns[0]
+
+
+def documented_shapes(name: str):
+    """Per argument: trailing length n (vector, "shape (..., n)") or None (scalar); and the
+    output's trailing shape."""
+    fn = getattr(K, name)
+    params, ret = parse_docstring(fn.__doc__)
+    args = []
+    for pname, ptype in params:
+        m = re.match(r"^array_like, shape \(\.\.\., (\d+)\)$", ptype)
+        if m:
+            args.append((pname, int(m.group(1))))
+        else:
+            assert ptype == "float or array_like, broadcast against the batch", ptype
+            args.append((pname, None))
+    m = re.match(r"^numpy\.ndarray, shape \(\.\.\.((?:, \d+)*)\)$", ret)
+    assert m, ret
+    out = tuple(int(v) for v in re.findall(r"\d+", m.group(1)))
+    return args, out
+
+
+@pytest.mark.parametrize("name", FUNCTIONS)
+def test_docstring_is_numpydoc_with_argument_order(name):
+    fn = getattr(K, name)
+    assert fn.__doc__, f"{name} has no docstring"
+    params, _ = parse_docstring(fn.__doc__)
+    assert [p for p, _ in params] == list(inspect.signature(fn).parameters), (
+        f"{name}: documented parameters are not the signature's, in order")
+
+
+def test_every_public_function_is_in_all():
+    tree = ast.parse(KERNELS_PY.read_text(encoding="utf-8"))
+    defs = [n.name for n in tree.body if isinstance(n, ast.FunctionDef)]
+    assert defs == FUNCTIONS and len(defs) > 10
+
+
+def _arguments(name: str, rng: np.random.Generator, batch: int):
+    """Realistic arguments for kernel `name`, batched over `batch` states."""
+    args, _ = documented_shapes(name)
+    values = {}
+    for pname, n in args:
+        if n is not None:
+            v = rng.uniform(-2, 2, (batch, n))
+            if pname == "xi":
+                v[:, 0] = np.abs(v[:, 0]) + 0.05  # r >= 0
+            values[pname] = v
+        elif pname == "alpha":
+            values[pname] = 1.3
+        elif pname == "theta":
+            values[pname] = 0.4
+        elif pname == "r":
+            values[pname] = K.crosschain_inverse_r(values["x"], 1.3)  # batch-shaped
+        elif pname.startswith("eps_"):
+            values[pname] = 1e-6
+        else:
+            raise AssertionError(f"{name}: no test value for argument {pname}")
+    return values
+
+
+@pytest.mark.parametrize("name", FUNCTIONS)
+def test_documented_shapes_and_batch_agree_with_single_calls(name):
+    fn = getattr(K, name)
+    _, out_shape = documented_shapes(name)
+    rng = np.random.default_rng(SEED)
+    n = 7
+    values = _arguments(name, rng, n)
+    batch = fn(**values)
+    assert batch.shape == (n, *out_shape), f"{name}: documented (..., {out_shape}), got {batch.shape}"
+    assert batch.dtype == np.float64
+    for i in range(n):
+        one = {k: (v[i] if isinstance(v, np.ndarray) else v) for k, v in values.items()}
+        single = fn(**one)
+        assert single.shape == out_shape
+        # the same scalar formula per element; only SIMD vs scalar libm may differ in the last ulp
+        assert_allclose(batch[i], single, rtol=1e-14, atol=1e-14 * max(1.0, float(np.max(np.abs(single)))))
+    # a 2-D batch (3, 7) reshapes consistently
+    grid = {k: (np.stack([v] * 3) if isinstance(v, np.ndarray) else v) for k, v in values.items()}
+    assert_allclose(fn(**grid), np.stack([batch] * 3), rtol=1e-14, atol=1e-14 * max(1.0, np.max(np.abs(batch))))
+
+
+# ---------------------------------------------------------------------------- no SymPy
+
+
+def _imports(path: Path) -> set[str]:
+    tree = ast.parse(path.read_text(encoding="utf-8"))
+    mods = set()
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import):
+            mods |= {a.name.split(".")[0] for a in node.names}
+        elif isinstance(node, ast.ImportFrom):
+            mods.add((node.module or "").split(".")[0] if node.level == 0 else ".")
+        elif isinstance(node, ast.Call) and getattr(node.func, "id", "") in ("__import__", "import_module"):
+            mods.add("<dynamic>")
+    return mods
+
+
+def test_generated_numpy_never_imports_sympy():
+    assert _imports(KERNELS_PY) == {"numpy"}
+    assert _imports(ROOT / "generated" / "__init__.py") <= {"numpy"}
+    tree = ast.parse(KERNELS_PY.read_text(encoding="utf-8"))
+    names = {n.id for n in ast.walk(tree) if isinstance(n, ast.Name)}
+    assert "sympy" not in names and "sp" not in names
+
+
+def test_runtime_package_never_imports_sympy():
+    for path in sorted((ROOT / "crosschain").glob("*.py")):
+        mods = _imports(path)
+        assert "sympy" not in mods and "derive" not in mods and "mpmath" not in mods, path.name
+
+
+BLOCKED_RUN = """
+import importlib.abc, sys
+
+class BlockSympy(importlib.abc.MetaPathFinder):
+    def find_spec(self, name, path=None, target=None):
+        if name == "sympy" or name.startswith("sympy."):
+            raise ImportError(f"sympy is blocked in this test: {name}")
+        return None
+
+sys.meta_path.insert(0, BlockSympy())
+import crosschain
+t = crosschain.simulate(crosschain.PAPER_X0, dense=False)
+assert t.reached, "the paper's case did not reach the origin"
+assert "sympy" not in sys.modules
+try:
+    import sympy  # noqa: F401
+except ImportError:
+    pass
+else:
+    raise SystemExit("the sympy blocker was not active")
+print("reached", t.t_final, t.n_switches)
+"""
+
+
+def test_import_and_simulate_with_sympy_blocked(tmp_path):
+    proc = subprocess.run([sys.executable, "-c", BLOCKED_RUN], cwd=ROOT, capture_output=True, text=True,
+                          timeout=120)
+    assert proc.returncode == 0, proc.stderr
+    m = re.match(r"^reached (\S+) (\d+)$", proc.stdout.strip())
+    assert m, proc.stdout
+    assert 0 < float(m.group(1)) < 100 and int(m.group(2)) > 0
