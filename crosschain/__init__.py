@@ -21,16 +21,35 @@ PAPER_EVENT_TIMES = (0.4, 1.0, 2.5, 4.4, 6.0, 6.9, 8.7)  # Section IV, as report
 
 __version__ = "0.1.0"
 
+_CASADI = ("CFeedback", "casadi_batch", "compile_library", "compiled_function", "feedback_function",
+           "load_function")
+
+
+def __getattr__(name: str):
+    """The CasADi / compiled-C backends, imported on first use (casadi loads in ~0.3 s)."""
+    if name in _CASADI:
+        from crosschain import _casadi
+
+        return getattr(_casadi, name)
+    raise AttributeError(f"module 'crosschain' has no attribute {name!r}")
+
+
 __all__ = [
     "MODE_NAMES",
     "PAPER_EVENT_TIMES",
     "PAPER_X0",
+    "CFeedback",
     "LawOutput",
     "SwitchedFeedback",
     "Trajectory",
     "brackets",
+    "casadi_batch",
+    "compile_library",
+    "compiled_function",
     "f",
+    "feedback_function",
     "jacobian",
+    "load_function",
     "mu_to_u",
     "prerotation_angle",
     "rotate",
