@@ -182,8 +182,9 @@ def compile_library(build_dir: str | Path | None = None) -> Path:
         return known
     if build_dir is None:  # a shared temporary folder: never trust one another user created
         _private_dir(base)
-    src = _generated() / "c" / "crosschain.c"
-    code = src.read_bytes()
+    cdir = _generated() / "c"
+    sources = [cdir / "crosschain.c", cdir / "crosschain_batch.c"]  # the functions and the batch driver
+    code = b"".join(p.read_bytes() for p in sources)
     digest = hashlib.sha256(code + "\0".join((*CFLAGS, *LIBS)).encode()).hexdigest()
     folder = base / digest[:16]
     lib = folder / f"libcrosschain{_lib_suffix()}"
@@ -198,9 +199,9 @@ def compile_library(build_dir: str | Path | None = None) -> Path:
     fd, tmp = tempfile.mkstemp(dir=folder, prefix=".build-", suffix=_lib_suffix())
     os.close(fd)
     try:
-        with importlib.resources.as_file(src) as src_path:
-            cmd = [gcc, *CFLAGS, str(src_path), "-o", tmp, *LIBS]
-            proc = subprocess.run(cmd, capture_output=True, text=True, check=False)
+        # an installed package is a folder on disk (pip never installs crosschain zipped)
+        cmd = [gcc, *CFLAGS, f"-I{cdir}", *(str(p) for p in sources), "-o", tmp, *LIBS]
+        proc = subprocess.run(cmd, capture_output=True, text=True, check=False)
         if proc.returncode != 0:
             raise RuntimeError(f"compile_library: `{' '.join(cmd)}` failed with exit code {proc.returncode}:\n"
                                f"{proc.stderr.strip()}")
@@ -274,7 +275,6 @@ class CFeedback:
     array([-1.,  0.])
     """
 
-    MAP_MIN = 256  # smallest batch call_batch sends through Function.map
 
     def __init__(self, gamma: float = math.pi, alpha: float = 1.0, theta: float = 0.0, tol: float = 1e-9,
                  scale: float = 1.0, *, library: str | Path | None = None) -> None:
@@ -317,6 +317,13 @@ class CFeedback:
             getattr(cdll, f"{self.name}_{fname}")()
         self._mem = 0
         self._call_args = (self._arg, self._res, self._iw, self._w, self._mem)
+        batch = self._batch = cdll.crosschain_batch
+        batch.argtypes = [ctypes.c_void_p, cint, ctypes.c_void_p, ctypes.c_void_p, cint, ctypes.c_void_p, cint,
+                          ctypes.c_void_p, ctypes.c_void_p, ctypes.c_void_p, ctypes.c_void_p]
+        batch.restype = ctypes.c_int
+        self._fn_addr = ctypes.cast(getattr(cdll, self.name), ctypes.c_void_p).value
+        self._base = (ctypes.c_void_p * 6)(*[self._par.ctypes.data + 8 * (i - 1) for i in range(6)])
+        self._stride = (cint * 6)(5, 0, 0, 0, 0, 0)
         self.eps = (self.tol, self.tol * self.scale, self.tol * self.scale**3)
 
     @property
@@ -372,29 +379,22 @@ class CFeedback:
     def call_batch(self, X) -> np.ndarray:
         """u = K(x) for a batch X of shape (n, 5); returns shape (n, 2).
 
-        Batches of at least ``MAP_MIN`` states go through ``Function.map`` of
-        the same compiled function (the loop runs in C); smaller ones through
-        ctypes, one call per state.
+        One ctypes call: the loop over the states runs in C
+        (generated/c/crosschain_batch.c).
         """
         xs, single = as_array(X, "X", 5)
         if single:
             raise ValueError(f"X: expected a batch of shape (n, 5), got {xs.shape}")
-        n = xs.shape[0]
-        if n >= self.MAP_MIN:
-            return casadi_batch(self.name, xs, *self._par, compiled=True, library=self.library)
         xs = np.ascontiguousarray(xs)
-        out = np.empty((n, 2))
-        arg, res, fn, iw, w, mem = self._arg, self._res, self._fn, self._iw, self._w, self._mem
-        x0, u0 = xs.ctypes.data, out.ctypes.data
+        out = np.empty((xs.shape[0], 2))
+        self._base[0] = xs.ctypes.data
         try:
-            for i in range(n):
-                arg[0] = x0 + 40 * i
-                res[0] = u0 + 16 * i
-                if fn(arg, res, iw, w, mem):
-                    raise RuntimeError(f"{self.name} returned an error")
+            if self._batch(self._fn_addr, 6, self._base, self._stride, xs.shape[0], out.ctypes.data, 2,
+                           self._arg, self._res, self._iw, self._w):
+                raise RuntimeError(f"{self.name} returned an error")
         finally:
-            arg[0] = self._x.ctypes.data
-            res[0] = self._u.ctypes.data
+            self._arg[0] = self._x.ctypes.data
+            self._res[0] = self._u.ctypes.data
         return out
 
     def __repr__(self) -> str:
