@@ -38,7 +38,18 @@ def f(x, u) -> np.ndarray:
 
 
 def brackets(x) -> np.ndarray:
-    """Columns h1, h2, h3, h4, h5 of (1)-(4) at x, shape (5, 5) or (n, 5, 5); det = 72."""
+    """The vector fields h1, h2 of (1) and the derived brackets h3, h4, h5 of (2)-(4).
+
+    Parameters
+    ----------
+    x : array_like, shape (5,) or (n, 5)
+        State.
+
+    Returns
+    -------
+    numpy.ndarray, shape (5, 5) or (n, 5, 5)
+        Columns h1, ..., h5 at x; the determinant is 72 everywhere (LARC (5)).
+    """
     xs, _single = as_array(x, "x", 5)
     out = np.concatenate([K.crosschain_vector_fields(xs), K.crosschain_brackets(xs)], axis=-1)
     return out
@@ -68,6 +79,21 @@ def xi_dot(xi, mu, alpha: float = 1.0, gamma: float = math.pi) -> np.ndarray:
 
 
 def mu_to_u(xi, mu, alpha: float = 1.0) -> np.ndarray:
-    """Feedback transformation (27): u from mu at xi."""
+    """Feedback transformation (27), derived: u from mu at xi (the same for both gamma).
+
+    Parameters
+    ----------
+    xi : array_like, shape (5,) or (n, 5)
+        (r, d, phi, z1, z2).
+    mu : array_like, shape (2,) or (n, 2)
+        (mu1, mu2).
+    alpha : float
+        Aspect ratio of the loop (14), > 0.
+
+    Returns
+    -------
+    numpy.ndarray, shape (2,) or (n, 2)
+        (u1, u2) = (C^2 mu1 - r S mu2, alpha (2/3 S3 + 2 S) mu1 + 2 r alpha C2 mu2).
+    """
     xs, ms, _single = _pair(xi, "xi", 5, mu, "mu", 2)
     return K.crosschain_mu_to_u(xs, ms, positive(alpha, "alpha"))

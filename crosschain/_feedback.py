@@ -39,7 +39,29 @@ def homogeneous_size(x) -> float:
 
 @dataclass(frozen=True)
 class LawOutput:
-    """What the law decides at a batch of states (leading axis n)."""
+    """What the law decides at a batch of states (leading axis n).
+
+    Attributes
+    ----------
+    case : numpy.ndarray of int, shape (n,)
+        Case 0-4 of Section III-D.
+    mode : numpy.ndarray of int, shape (n,)
+        Sub-mode, an index into MODE_NAMES.
+    mu : numpy.ndarray, shape (n, 2)
+        New inputs of (27); zero in the modes that act on u directly (0, 1, 6).
+    u : numpy.ndarray, shape (n, 2)
+        Inputs of (1).
+    psi : numpy.ndarray, shape (n,)
+        phi - gamma in (-pi, pi]; +-pi at the far end of D1, by the law's branch.
+    r, d : numpy.ndarray, shape (n,)
+        Loop size and offset (13)-(14) of the pre-rotated state.
+    z1, z2 : numpy.ndarray, shape (n,)
+        Integral invariants; z1 on the branch the law uses at the far end.
+    branch : numpy.ndarray, shape (n,)
+        sgn(x4_bar): the side of the far end of D1 where z1 = 0 is reachable.
+    r_target : numpy.ndarray, shape (n,)
+        Loop size that mode 7 (enlarge) and mode 6 (exit from D) steer r to.
+    """
 
     case: np.ndarray  # (n,) int, 0-4 as in Section III-D
     mode: np.ndarray  # (n,) int, index into MODE_NAMES

@@ -53,6 +53,12 @@ class Trajectory:
         Last state.
     n_switches : int
         Number of mode changes.
+    method : str
+        "hybrid" or "sampled".
+    alpha, gamma, theta : float
+        The law's aspect ratio, final reference and pre-rotation angle.
+    x0 : numpy.ndarray, shape (5,)
+        Initial state.
     """
 
     t: np.ndarray

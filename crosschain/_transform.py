@@ -64,14 +64,42 @@ def to_x(xi, alpha: float = 1.0, gamma: float = math.pi) -> np.ndarray:
 
 
 def jacobian(xi, alpha: float = 1.0, gamma: float = math.pi) -> np.ndarray:
-    """dx/dxi of the forward transform, shape (5, 5) or (n, 5, 5); singular iff r = 0."""
+    """Jacobian dx/dxi of the forward transform (13)-(17) (or with (44) for gamma = pi).
+
+    Parameters
+    ----------
+    xi : array_like, shape (5,) or (n, 5)
+        (r, d, phi, z1, z2).
+    alpha : float
+        Aspect ratio of the loop (14), > 0.
+    gamma : {0, pi}
+        Final reference of phi (43).
+
+    Returns
+    -------
+    numpy.ndarray, shape (5, 5) or (n, 5, 5)
+        Row i, column j: dx_i / dxi_j. Its determinant is 4 alpha r^2 (2C^4 - C^2 + 2)/3,
+        zero iff r = 0.
+    """
     xis, _single = as_array(xi, "xi", 5)
     a = positive(alpha, "alpha")
     return by_gamma("jacobian", gamma_index(gamma))(xis, a)
 
 
 def prerotation_angle(x0) -> float:
-    """theta of (34): atan2(x2, x1) of the initial state, 0 where x1 = x2 = 0."""
+    """Pre-rotation angle theta of (34).
+
+    Parameters
+    ----------
+    x0 : array_like, shape (5,)
+        Initial state.
+
+    Returns
+    -------
+    float
+        atan2(x2, x1), so that Rot_theta^-1 (x1, x2) = (|(x1, x2)|, 0); 0 where
+        x1 = x2 = 0 (there (34) is undefined).
+    """
     xs, single = as_array(x0, "x0", 5)
     if not single:
         raise ValueError("x0: expected one state of shape (5,)")
@@ -79,6 +107,20 @@ def prerotation_angle(x0) -> float:
 
 
 def rotate(x, theta: float) -> np.ndarray:
-    """x_bar = Rot_theta^-1 x of (36)-(38): (x1, x2) and (x4, x5) rotated by -theta."""
+    """Pre-rotation (36)-(38): x_bar = Rot_theta^-1 x.
+
+    Parameters
+    ----------
+    x : array_like, shape (5,) or (n, 5)
+        State of (1).
+    theta : float
+        Rotation angle; (x1, x2) and (x4, x5) are rotated by -theta, x3 is kept.
+
+    Returns
+    -------
+    numpy.ndarray, shape (5,) or (n, 5)
+        x_bar. (1) is invariant: d/dt x_bar = h1(x_bar) u1_bar + h2(x_bar) u2_bar with
+        u_bar = Rot_theta^-1 u (39).
+    """
     xs, _single = as_array(x, "x", 5)
     return K.crosschain_rotate(xs, real(theta, "theta"))
