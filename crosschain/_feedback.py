@@ -123,6 +123,29 @@ class SwitchedFeedback:
         theta = prerotation_angle(xs) if prerotate else 0.0
         return cls(alpha, gamma, theta, tol=tol, scale=1.0 + homogeneous_size(xs))
 
+    @classmethod
+    def tuned(cls, x0, **search) -> SwitchedFeedback:
+        """The feedback whose free design choices (alpha, gamma, theta) reach the origin
+        fastest from x0, found by simulating every candidate (crosschain._tuning.tune).
+
+        Parameters
+        ----------
+        x0 : array_like, shape (5,)
+            Initial state.
+        **search
+            Passed to ``tune``: ``alphas``, ``gammas``, ``thetas``, ``method``, ``dt``, ``t_max``.
+
+        Returns
+        -------
+        SwitchedFeedback
+            With the chosen alpha, gamma, theta and the tolerances ``simulate`` uses for x0.
+        """
+        from crosschain._tuning import tune
+
+        c = tune(x0, **search)
+        base = cls.for_initial_state(x0, c.alpha, c.gamma)
+        return cls(c.alpha, c.gamma, c.theta, tol=base.tol, scale=base.scale)
+
     def with_eps(self, eps_phi: float, eps_r: float, eps_z: float) -> SwitchedFeedback:
         """A copy with explicit tolerances (the sampled realisation widens them with dt)."""
         out = SwitchedFeedback(self.alpha, self.gamma, self.theta, tol=self.tol, scale=self.scale)

@@ -205,7 +205,8 @@ def _hybrid(K: SwitchedFeedback, x0: np.ndarray, dt: float, t_max: float, dense:
 
 def simulate(x0, alpha: float = 1.0, gamma: float = math.pi, method: str = "hybrid",
              dt: float = 1e-3, t_max: float = 100.0, *, prerotate: bool = True,
-             theta: float | None = None, dense: bool = True, max_phases: int = 10_000) -> Trajectory:
+             theta: float | None = None, tuned: bool = False, dense: bool = True,
+             max_phases: int = 10_000) -> Trajectory:
     """Simulate (1) in closed loop with the switched feedback from x0.
 
     Parameters
@@ -229,6 +230,9 @@ def simulate(x0, alpha: float = 1.0, gamma: float = math.pi, method: str = "hybr
     theta : float, optional
         An explicit pre-rotation angle instead of (34) (any angle is admissible:
         (1) is invariant under (35)-(39)); overrides ``prerotate``.
+    tuned : bool
+        Choose alpha, gamma and theta per x0 for the shortest reach time
+        (``SwitchedFeedback.tuned``); the alpha and gamma arguments are then ignored.
     dense : bool
         Hybrid only: sample each phase every dt (else only the switching instants).
     max_phases : int
@@ -246,8 +250,12 @@ def simulate(x0, alpha: float = 1.0, gamma: float = math.pi, method: str = "hybr
     method = choice(method, "method", ("hybrid", "sampled"))
     dt = positive(dt, "dt")
     t_max = positive(t_max, "t_max")
-    K = SwitchedFeedback.for_initial_state(xs, a, (0.0, math.pi)[gi], prerotate=bool(prerotate))
-    if theta is not None:
+    if tuned:
+        K = SwitchedFeedback.tuned(xs, method=method, dt=dt, t_max=t_max)
+        a, gi = K.alpha, K.gamma_index
+    else:
+        K = SwitchedFeedback.for_initial_state(xs, a, (0.0, math.pi)[gi], prerotate=bool(prerotate))
+    if theta is not None and not tuned:
         K = SwitchedFeedback(a, (0.0, math.pi)[gi], real(theta, "theta"), tol=K.tol, scale=K.scale)
     if method == "hybrid":
         rec, reached, t_final, x_final = _hybrid(K, xs, dt, t_max, dense, int(max_phases))

@@ -121,3 +121,13 @@ def test_any_prerotation_angle_works(gamma):
     for theta in np.linspace(-math.pi, math.pi, 9):
         tr = crosschain.simulate(crosschain.PAPER_X0, gamma=gamma, theta=theta, dense=False)
         assert tr.reached and np.linalg.norm(tr.x_final) < 1e-11
+
+
+def test_tuned_is_no_slower_than_the_default():
+    """simulate(tuned=True) searches alpha, gamma, theta; the default choice is a candidate."""
+    default = crosschain.simulate(crosschain.PAPER_X0, dense=False)
+    tuned = crosschain.simulate(crosschain.PAPER_X0, tuned=True, dense=False)
+    assert tuned.reached and np.linalg.norm(tuned.x_final) < 1e-11
+    assert tuned.t_final <= default.t_final
+    K = crosschain.SwitchedFeedback.tuned(crosschain.PAPER_X0)
+    assert (K.alpha, K.gamma, K.theta) == (tuned.alpha, tuned.gamma, tuned.theta)
