@@ -1,0 +1,94 @@
+"""Tests for crosschain._tuning: per-state choice of alpha, gamma and theta."""
+
+from __future__ import annotations
+
+import itertools
+import math
+
+import numpy as np
+import pytest
+
+import crosschain
+from crosschain._tuning import N_THETA, default_thetas, tune
+
+SEED = 5
+
+
+@pytest.fixture(scope="module")
+def paper_choice():
+    return tune(crosschain.PAPER_X0)
+
+
+def test_tuned_choice_reproduces_its_time_and_beats_the_default(paper_choice):
+    c = paper_choice
+    tr = crosschain.simulate(crosschain.PAPER_X0, alpha=c.alpha, gamma=c.gamma, theta=c.theta)
+    assert tr.reached
+    assert tr.t_final == c.t_final  # the same computation, so exactly the same number
+    default = crosschain.simulate(crosschain.PAPER_X0)
+    assert c.t_final <= default.t_final
+    assert c.t_default == default.t_final
+    assert c.n_evaluated == 4 * 2 * (N_THETA + 1)
+
+
+def test_tune_is_deterministic(paper_choice):
+    assert tune(crosschain.PAPER_X0) == paper_choice
+
+
+def test_tuned_time_is_the_least_over_the_candidates():
+    # brute force over a small grid, independently of tune's loop
+    x0 = np.random.default_rng(SEED).uniform(-2.0, 2.0, 5)
+    alphas, gammas, thetas = (0.5, 2.0), (0.0, math.pi), (0.0, 1.0, -2.0)
+    times = [crosschain.simulate(x0, alpha=a, gamma=g, theta=th, dense=False).t_final
+             for th, a, g in itertools.product(thetas, alphas, gammas)]
+    c = tune(x0, alphas=alphas, gammas=gammas, thetas=thetas)
+    assert c.t_final == min(times)
+    assert c.n_evaluated == len(times) == c.n_reached
+    assert math.isnan(c.t_default)  # alpha = 1 is not a candidate
+
+
+def test_single_candidate_is_the_default_simulation():
+    x0 = np.random.default_rng(SEED + 1).uniform(-2.0, 2.0, 5)
+    theta = crosschain.prerotation_angle(x0)
+    c = tune(x0, alphas=(1.0,), gammas=(math.pi,), thetas=(theta,))
+    assert c.t_final == crosschain.simulate(x0).t_final == c.t_default
+    assert (c.alpha, c.gamma, c.theta, c.n_evaluated) == (1.0, math.pi, theta, 1)
+
+
+def test_ties_go_to_the_earlier_candidate():
+    # theta and theta + 2 pi are the same rotation: reach times agree to rounding (~1e-16
+    # relative), which is a tie; the first one listed must win in either order
+    th = 1.0
+    kw = {"alphas": (1.0,), "gammas": (math.pi,)}
+    assert tune(crosschain.PAPER_X0, thetas=(th, th + 2 * math.pi), **kw).theta == th
+    assert tune(crosschain.PAPER_X0, thetas=(th + 2 * math.pi, th), **kw).theta == th + 2 * math.pi
+
+
+def test_default_thetas_start_with_the_prerotation_angle():
+    x0 = np.array(crosschain.PAPER_X0)
+    th = default_thetas(x0)
+    assert th[0] == crosschain.prerotation_angle(x0)
+    assert len(th) == N_THETA + 1
+    assert all(-math.pi < t <= math.pi for t in th[1:])
+    assert len(set(np.round(th[1:], 12))) == N_THETA
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "match"),
+    [
+        ({"x0": [1.0, 2.0]}, "x0"),
+        ({"x0": crosschain.PAPER_X0, "alphas": ()}, "alphas"),
+        ({"x0": crosschain.PAPER_X0, "alphas": (1.0, -1.0)}, "alphas"),
+        ({"x0": crosschain.PAPER_X0, "gammas": (1.0,)}, "gamma"),
+        ({"x0": crosschain.PAPER_X0, "thetas": (math.inf,)}, "thetas"),
+        ({"x0": crosschain.PAPER_X0, "method": "euler"}, "method"),
+        ({"x0": crosschain.PAPER_X0, "t_max": 0.0}, "t_max"),
+    ],
+)
+def test_bad_input_is_a_value_error_naming_it(kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        tune(**kwargs)
+
+
+def test_no_candidate_reaching_is_a_runtime_error():
+    with pytest.raises(RuntimeError, match="t_max"):
+        tune(crosschain.PAPER_X0, alphas=(1.0,), gammas=(math.pi,), thetas=(0.0,), t_max=0.1)
