@@ -38,7 +38,7 @@ import casadi
 import numpy as np
 
 from crosschain._kernels import SUFFIX
-from crosschain._validate import as_array, choice, gamma_index, positive, real
+from crosschain._validate import as_array, choice, flag, gamma_index, path_like, positive, real, real_array
 
 GCC = "gcc"  # the compiler; a module attribute so that tests can point it elsewhere
 CFLAGS = ("-O2", "-fPIC", "-shared")
@@ -176,7 +176,7 @@ def compile_library(build_dir: str | Path | None = None) -> Path:
     RuntimeError
         If gcc is not on PATH or fails (its stderr is included).
     """
-    base = default_build_dir() if build_dir is None else Path(build_dir)
+    base = default_build_dir() if build_dir is None else Path(path_like(build_dir, "build_dir"))
     known = _LIBS.get(str(base))
     if known is not None and known.is_file():
         return known
@@ -229,7 +229,7 @@ def compiled_function(name: str, library: str | Path | None = None) -> casadi.Fu
         Same inputs and output as :func:`load_function` ``(name)``.
     """
     _check_name(name)
-    lib = str(compile_library() if library is None else Path(library))
+    lib = str(compile_library() if library is None else Path(path_like(library, "library")))
     with _LOCK:
         fn = _EXTERNAL.get((name, lib))
         if fn is None:
@@ -447,9 +447,10 @@ def casadi_batch(name: str, *inputs, compiled: bool = False, library: str | Path
     """
     _check_name(name)
     choice(parallelization, "parallelization", ("serial", "thread"))
+    compiled = flag(compiled, "compiled")
     lib = None
     if compiled:
-        lib = str(compile_library() if library is None else Path(library))
+        lib = str(compile_library() if library is None else Path(path_like(library, "library")))
     spec = manifest()[name]
     sizes, names = spec["input_sizes"], spec["inputs"]
     if len(inputs) != len(sizes):
@@ -457,10 +458,7 @@ def casadi_batch(name: str, *inputs, compiled: bool = False, library: str | Path
     n = None
     cols: list[tuple[bool, np.ndarray]] = []
     for value, k, nm in zip(inputs, sizes, names, strict=True):
-        try:
-            arr = np.asarray(value, dtype=float)
-        except (TypeError, ValueError):
-            raise ValueError(f"{nm}: expected real numbers") from None
+        arr = real_array(value, nm)
         if k == 1 and arr.ndim == 1 and arr.shape != (1,):
             arr = arr[:, None]
         if arr.ndim == 2 and arr.shape[1] == k:

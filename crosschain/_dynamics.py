@@ -8,11 +8,11 @@ import numpy as np
 
 from crosschain._generated import numpy_kernels as K
 from crosschain._kernels import by_gamma
-from crosschain._validate import as_array, gamma_index, positive
+from crosschain._validate import as_array, as_xi, gamma_index, positive
 
 
 def _pair(a, a_name: str, a_len: int, b, b_name: str, b_len: int):
-    av, sa = as_array(a, a_name, a_len)
+    av, sa = as_xi(a) if a_name == "xi" else as_array(a, a_name, a_len)
     bv, sb = as_array(b, b_name, b_len)
     if av.ndim == 2 and bv.ndim == 2 and av.shape[0] != bv.shape[0]:
         raise ValueError(f"{b_name}: batch of {bv.shape[0]} does not match {a_name}'s {av.shape[0]}")

@@ -20,7 +20,7 @@ from crosschain._dynamics import mu_to_u, xi_dot
 from crosschain._feedback import MODE_CASE, MODE_NAMES, SwitchedFeedback, homogeneous_size
 from crosschain._integrate import flow_constant_input, integrate_inputs
 from crosschain._transform import rotate, to_x
-from crosschain._validate import as_array, choice, gamma_index, positive, real
+from crosschain._validate import as_array, choice, flag, gamma_index, positive, positive_int, real
 
 HALF_PI = 0.5 * math.pi
 
@@ -250,15 +250,17 @@ def simulate(x0, alpha: float = 1.0, gamma: float = math.pi, method: str = "hybr
     method = choice(method, "method", ("hybrid", "sampled"))
     dt = positive(dt, "dt")
     t_max = positive(t_max, "t_max")
+    prerotate, dense, tuned = flag(prerotate, "prerotate"), flag(dense, "dense"), flag(tuned, "tuned")
+    max_phases = positive_int(max_phases, "max_phases")
     if tuned:
         K = SwitchedFeedback.tuned(xs, method=method, dt=dt, t_max=t_max)
         a, gi = K.alpha, K.gamma_index
     else:
-        K = SwitchedFeedback.for_initial_state(xs, a, (0.0, math.pi)[gi], prerotate=bool(prerotate))
+        K = SwitchedFeedback.for_initial_state(xs, a, (0.0, math.pi)[gi], prerotate=prerotate)
     if theta is not None and not tuned:
         K = SwitchedFeedback(a, (0.0, math.pi)[gi], real(theta, "theta"), tol=K.tol, scale=K.scale)
     if method == "hybrid":
-        rec, reached, t_final, x_final = _hybrid(K, xs, dt, t_max, dense, int(max_phases))
+        rec, reached, t_final, x_final = _hybrid(K, xs, dt, t_max, dense, max_phases)
     else:
         from crosschain._sampled import sampled_run
 

@@ -8,7 +8,7 @@ import numpy as np
 
 from crosschain._generated import numpy_kernels as K
 from crosschain._kernels import by_gamma
-from crosschain._validate import GAMMA_C, as_array, gamma_index, positive, real
+from crosschain._validate import GAMMA_C, as_array, as_xi, gamma_index, positive, real
 
 
 def to_xi(x, alpha: float = 1.0, gamma: float = math.pi) -> np.ndarray:
@@ -56,9 +56,7 @@ def to_x(xi, alpha: float = 1.0, gamma: float = math.pi) -> np.ndarray:
     numpy.ndarray, shape (5,) or (n, 5)
         The state x of (1).
     """
-    xis, _single = as_array(xi, "xi", 5)
-    if np.any(xis[..., 0] < 0):
-        raise ValueError("xi: r (first component) must be >= 0")
+    xis, _single = as_xi(xi)
     a = positive(alpha, "alpha")
     return by_gamma("xi_to_x", gamma_index(gamma))(xis, a)
 
@@ -81,7 +79,7 @@ def jacobian(xi, alpha: float = 1.0, gamma: float = math.pi) -> np.ndarray:
         Row i, column j: dx_i / dxi_j. Its determinant is 4 alpha r^2 (2C^4 - C^2 + 2)/3,
         zero iff r = 0.
     """
-    xis, _single = as_array(xi, "xi", 5)
+    xis, _single = as_xi(xi)
     a = positive(alpha, "alpha")
     return by_gamma("jacobian", gamma_index(gamma))(xis, a)
 

@@ -38,7 +38,10 @@ def real(value, name: str) -> float:
                 raise TypeError
         except TypeError:
             raise ValueError(f"{name}: expected a real number, got {value!r}") from None
-    value = float(value)
+    try:
+        value = float(value)
+    except OverflowError:
+        raise ValueError(f"{name}: too large for a float") from None
     if not math.isfinite(value):
         raise ValueError(f"{name}: must be finite, got {value}")
     return value
@@ -71,4 +74,51 @@ def choice(value, name: str, options: tuple[str, ...]) -> str:
     """One of the given strings."""
     if not isinstance(value, str) or value not in options:
         raise ValueError(f"{name}: must be one of {', '.join(options)}, got {value!r}")
+    return value
+
+
+def as_xi(value, name: str = "xi") -> tuple[np.ndarray, bool]:
+    """Figure-8 coordinates (r, d, phi, z1, z2): shape (5,) or (n, 5), with r >= 0."""
+    arr, single = as_array(value, name, 5)
+    if np.any(arr[..., 0] < 0):
+        raise ValueError(f"{name}: r (first component) must be >= 0")
+    return arr, single
+
+
+def flag(value, name: str) -> bool:
+    """A boolean option: True or False (numpy booleans too), nothing merely truthy."""
+    if isinstance(value, (bool, np.bool_)):
+        return bool(value)
+    raise ValueError(f"{name}: expected True or False, got {value!r}")
+
+
+def positive_int(value, name: str) -> int:
+    """An integer >= 1 (not a bool, not a float)."""
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer)):
+        raise ValueError(f"{name}: expected a positive integer, got {value!r}")
+    if value < 1:
+        raise ValueError(f"{name}: must be >= 1, got {value}")
+    return int(value)
+
+
+def real_array(value, name: str) -> np.ndarray:
+    """A finite float array of any shape, from real numbers only."""
+    try:
+        arr = np.asarray(value)
+    except Exception as exc:
+        raise ValueError(f"{name}: not an array of numbers ({exc})") from None
+    if arr.dtype == object or arr.dtype.kind not in "iuf":
+        raise ValueError(f"{name}: expected real numbers, got dtype {arr.dtype}")
+    arr = arr.astype(float)
+    if not np.all(np.isfinite(arr)):
+        raise ValueError(f"{name}: contains NaN or infinity")
+    return arr
+
+
+def path_like(value, name: str):
+    """A str or os.PathLike (returned as given)."""
+    import os
+
+    if not isinstance(value, (str, os.PathLike)):
+        raise ValueError(f"{name}: expected a path (str or os.PathLike), got {type(value).__name__}")
     return value
