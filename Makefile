@@ -39,8 +39,10 @@ test: venv check-generated lint check-install   ## everything CI runs
 demo: venv                     ## reproduce Section IV: timeline + Figs. 6-9 in out/
 	$(PY) -m crosschain paper --out out
 
-montecarlo: venv               ## full Monte-Carlo of issue 4 (long)
-	$(PY) -m crosschain montecarlo --suite full --json > out/montecarlo.json || (cat out/montecarlo.json; exit 1)
+montecarlo: venv               ## full Monte-Carlo of issue 4 (long): out/montecarlo.json
+	mkdir -p out
+	$(PY) -m crosschain montecarlo --suite full --jobs 2 --json > out/montecarlo.json || \
+	  (cat out/montecarlo.json; exit 1)
 
 montecarlo-ci: venv            ## a small, seeded Monte-Carlo run
 	$(PY) -m crosschain montecarlo --n 200 --seed 1 --box 2 --jobs 2
