@@ -1,0 +1,255 @@
+"""The Monte-Carlo check (crosschain._montecarlo) at CI size, and the special states.
+
+300 states in [-2, 2]^5 and 50 in [-10, 10]^5 for each gamma in {0, pi} and
+alpha in {0.5, 1, 2}; every special state for the same grid; determinism and
+the parallel path (bit-identical to the serial one); a tiny t_max that must
+end in reached = False without hanging. The full suite (10,000 + 1,000 states
+per configuration) is ``make montecarlo``.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import shlex
+
+import numpy as np
+import pytest
+from numpy.testing import assert_allclose
+
+import crosschain
+from crosschain import cli
+from crosschain._feedback import homogeneous_size
+from crosschain._montecarlo import (
+    ABS_TOL,
+    REL_TOL,
+    MonteCarloReport,
+    default_t_max,
+    draw_states,
+    final_tolerance,
+    report_text,
+    rerun_command,
+    run_montecarlo,
+    run_one,
+    run_special,
+    run_suite,
+    special_states,
+    succeeded,
+)
+
+SEED = 20240917
+GRID = [(g, a) for g in (0.0, math.pi) for a in (0.5, 1.0, 2.0)]
+GRID_IDS = [f"gamma={'pi' if g else '0'}-alpha={a:g}" for g, a in GRID]
+# mode changes of the longest plan the law has (derive/law.py): left D, phi = gamma with the
+# loop too small, loop enlarged, far end reached, z1 = 0, D2 reached, z2 = 0, phi = gamma,
+# r = 0, origin: 10; one more for an extra travel event. More means the law cycles.
+MAX_SWITCHES = 11
+
+
+def _failures(report: MonteCarloReport) -> str:
+    return "\n".join(f"{f['reason']}\n  {f['rerun']}" for f in report.failures[:5])
+
+
+@pytest.mark.parametrize(("gamma", "alpha"), GRID, ids=GRID_IDS)
+def test_random_states_reach_the_origin(gamma, alpha):
+    for n, box in ((300, 2.0), (50, 10.0)):
+        rep = run_montecarlo(n, SEED, box, alpha=alpha, gamma=gamma, jobs=2, progress=False)
+        assert rep.success_rate == 1.0, _failures(rep)
+        assert rep.failures == []
+        assert rep.max_switches <= MAX_SWITCHES
+        # the hybrid criterion on the worst run, with the largest ||x0|| of the box
+        assert rep.max_final_error <= ABS_TOL + REL_TOL * (math.sqrt(5) * box) ** 3
+        rt = rep.reach_time
+        assert 0 < rt["min"] <= rt["median"] <= rt["p95"] <= rt["max"] < rep.t_max
+
+
+def test_parallel_equals_serial_bit_for_bit():
+    """jobs only splits the work: the states are drawn up front and the runs are independent."""
+    a = run_montecarlo(40, SEED + 1, 2.0, alpha=1.0, gamma=math.pi, jobs=1, progress=False).to_dict()
+    b = run_montecarlo(40, SEED + 1, 2.0, alpha=1.0, gamma=math.pi, jobs=2, progress=False).to_dict()
+    a.pop("elapsed_s")
+    b.pop("elapsed_s")
+    assert a == b  # floats compared with ==: bit for bit
+
+
+def test_same_seed_same_report_and_different_seed_different_states():
+    runs = [run_montecarlo(25, s, 2.0, alpha=2.0, gamma=0.0, progress=False) for s in (7, 7, 8)]
+    d = [r.to_dict() for r in runs]
+    for x in d:
+        x.pop("elapsed_s")
+    assert d[0] == d[1]
+    assert d[0]["reach_time"] != d[2]["reach_time"]
+    assert not np.array_equal(draw_states(25, 7, 2.0), draw_states(25, 8, 2.0))
+    assert np.array_equal(draw_states(25, 7, 2.0), np.random.default_rng(7).uniform(-2.0, 2.0, (25, 5)))
+
+
+def _rerun(cmd: str, capsys) -> tuple[int, dict]:
+    """Run a rerun command line through the CLI entry point (JSON output)."""
+    argv = shlex.split(cmd)
+    assert argv[:2] == ["crosschain", "simulate"]
+    capsys.readouterr()
+    rc = cli.main([*argv[1:], "--json"])
+    return rc, json.loads(capsys.readouterr().out)
+
+
+def test_tiny_t_max_fails_cleanly_and_reports_a_rerun(capsys):
+    rep = run_montecarlo(6, SEED, 2.0, t_max=1e-3, progress=False)
+    assert rep.success_rate == 0.0
+    assert len(rep.failures) == 6
+    states = draw_states(6, SEED, 2.0)
+    for fl, x in zip(rep.failures, states, strict=True):
+        assert "not reached" in fl["reason"]
+        assert fl["x0"] == x.tolist()
+        rc, out = _rerun(fl["rerun"], capsys)
+        assert rc == 1 and out["reached"] is False  # the rerun fails the same way
+        assert out["x0"] == x.tolist()  # full-precision floats: bit for bit
+        assert (out["alpha"], out["gamma"], out["method"]) == (1.0, math.pi, "hybrid")
+    assert math.isnan(rep.reach_time["median"])
+    assert rep.to_dict()["reach_time"]["median"] is None  # JSON-ready
+
+
+def test_run_one_records_not_reached():
+    res = run_one(crosschain.PAPER_X0, 1.0, math.pi, "hybrid", 1e-3, 0.5)
+    assert not res.ok and not res.reached
+    assert math.isnan(res.t_final)
+    assert res.final_error > 1.0  # still far from the origin after 0.5 s
+
+
+def test_rerun_reproduces_the_run(capsys):
+    """The rerun command of a state simulates the same trajectory (full-precision floats)."""
+    x = draw_states(1, SEED, 10.0)[0]
+    rc, out = _rerun(rerun_command(x, 0.5, 0.0, "hybrid", 1e3, 1e-3), capsys)
+    b = crosschain.simulate(x, 0.5, 0.0, "hybrid", 1e-3, 1e3, dense=False)
+    assert rc == 0 and b.reached
+    assert out["t_final"] == b.t_final
+    assert out["x_final"] == b.x_final.tolist()
+    assert out["n_switches"] == b.n_switches
+
+
+def test_success_criterion():
+    x0 = np.array([2.0, -1.0, 0.5, 3.0, -2.0])
+    tol = ABS_TOL + REL_TOL * np.linalg.norm(x0) ** 3
+    assert succeeded(x0, np.full(5, 0.99 * tol / math.sqrt(5)))
+    assert not succeeded(x0, np.array([1.01 * tol, 0, 0, 0, 0]))
+    # sampled: per coordinate, linear in dt, weights (1, 1, 2, 3, 3) of the dilation
+    t1 = final_tolerance(x0, "sampled", 1e-3, 1.0)
+    t2 = final_tolerance(x0, "sampled", 2e-3, 1.0)
+    assert_allclose(t2, 2 * t1, rtol=1e-15)  # exactly linear in dt up to rounding
+    s = homogeneous_size(x0)
+    assert_allclose(t1[3] / t1[0], (1 + s) ** 2, rtol=1e-15)
+
+
+def test_default_t_max_grows_with_the_box():
+    assert default_t_max(10.0) > default_t_max(2.0) >= 1e4
+    assert default_t_max(2.0, "sampled") < default_t_max(2.0)
+
+
+def test_report_text_shows_the_numbers():
+    rep = run_montecarlo(5, 1, 2.0, progress=False)
+    text = report_text(rep)
+    assert "5/5" in text and f"{rep.reach_time['median']:.3f}" in text
+    failed = run_montecarlo(2, 1, 2.0, t_max=1e-3, progress=False)
+    assert "rerun: crosschain simulate --x0" in report_text(failed)
+
+
+def test_sampled_runs_meet_the_dt_criterion():
+    rep = run_montecarlo(4, 1, 1.0, alpha=2.0, gamma=0.0, method="sampled", dt=1e-2, progress=False)
+    assert rep.success_rate == 1.0, _failures(rep)
+    assert rep.method == "sampled" and "--dt 0.01" in rerun_command(X_SAMPLED, 2.0, 0.0, "sampled", 1.0, 1e-2)
+
+
+X_SAMPLED = [4.149911346743547, -9.976006328263427, 0.067279311073289, -1.2666589564869462, -5.934943277708705]
+
+
+@pytest.mark.xfail(strict=True, reason="crosschain/_sampled.py: eps_z grows like dt r_ref^3, so at r ~ 10 the "
+                   "sampled law takes |z| ~ 5 for z = 0 and goes straight to Case 2 (docs/montecarlo.md)")
+def test_sampled_run_steers_z_for_a_large_loop():
+    res = run_one(X_SAMPLED, 0.5, 0.0, "sampled", 1e-3, 1100.0)
+    assert res.ok, res.reason
+
+
+# --------------------------------------------------------------------------- special states
+
+
+@pytest.mark.parametrize(("gamma", "alpha"), GRID, ids=GRID_IDS)
+def test_special_states_reach_the_origin(gamma, alpha):
+    results = run_special(alpha, gamma)
+    bad = [f"{r.name}: {r.reason}\n  {r.rerun}" for r in results if not r.ok]
+    assert not bad, "\n".join(bad)
+    assert max(r.n_switches for r in results) <= MAX_SWITCHES
+    assert [r.name for r in results] == [n for n, _ in special_states(alpha=alpha, gamma=gamma)]
+
+
+@pytest.mark.parametrize("gamma", [0.0, math.pi])
+def test_special_states_lie_on_their_sets(gamma):
+    """Each named state is what its name says (so the test above covers those sets)."""
+    gc = 0.0 if gamma == 0.0 else -math.pi
+    states = dict(special_states(alpha=1.0, gamma=gamma))
+    assert len(states) == len(special_states())  # names are unique
+    for name, x in states.items():
+        xi = crosschain.to_xi(x, 1.0, gamma)
+        if name.startswith("D"):
+            assert x[0] == 0 and x[2] == 0 and (x[3], x[4]) != (0, 0)
+        if name.startswith("x1 = x2 = 0"):
+            assert x[0] == x[1] == 0
+            assert crosschain.prerotation_angle(x) == 0.0
+        if name.startswith("zeta = 0"):
+            assert x[2] == -x[0] * x[1]
+        if name.startswith("r = 1e-8"):
+            assert_allclose(xi[0], 1e-8, rtol=1e-6)  # r recovered from the cubic (21) near its double root
+        if name.startswith("sigma1"):
+            assert x[0] == x[2] == x[3] == x[4] == 0 and x[1] != 0
+        if name.startswith("sigma2"):
+            assert_allclose(xi[2], gc, atol=1e-12)  # phi = gamma (angle, O(1))
+            assert_allclose(xi[3:], 0, atol=1e-12)  # z = 0 (values of size r^3 < 1)
+        if name.startswith("z1 = 0"):
+            # at the far end phi = gamma +- pi is the branch cut: z1 there is 0 on one side and
+            # -+3 pi alpha r^3 on the other (x4 jumps by the half loop (16)); r^3 < 1 here
+            jump = 3 * math.pi * xi[0] ** 3
+            assert min(abs(xi[3]), abs(abs(xi[3]) - jump)) <= 1e-12
+            assert abs(xi[4]) > 0.1
+        if name.startswith("size 1e3"):
+            assert_allclose(np.linalg.norm(x), 1e3, rtol=1e-15)
+    assert not np.any(states["origin"])
+
+
+def test_special_states_scale_by_the_dilation():
+    lam = 0.1
+    for (n1, x1), (n2, x2) in zip(special_states(), special_states(lam), strict=True):
+        assert n1 == n2
+        assert_allclose(x2, x1 * lam ** np.array([1, 1, 2, 3, 3]), rtol=1e-15)
+
+
+# --------------------------------------------------------------------------- arguments
+
+
+@pytest.mark.parametrize(("kw", "value"), [
+    ("n", 0), ("n", 2.5), ("n", True), ("seed", -1), ("seed", "1"), ("box", 0.0), ("box", math.nan),
+    ("alpha", -1.0), ("gamma", 1.0), ("method", "euler"), ("jobs", 0), ("progress", "yes"),
+    ("t_max", 0.0), ("t_max", math.inf), ("dt", -1e-3)])
+def test_run_montecarlo_rejects_bad_arguments(kw, value):
+    args = {"n": 3, "seed": 0, "box": 1.0, "progress": False, kw: value}
+    with pytest.raises(ValueError, match=kw):
+        run_montecarlo(**args)
+
+
+def test_run_suite_and_special_reject_bad_arguments():
+    with pytest.raises(ValueError, match="name"):
+        run_suite("medium")
+    with pytest.raises(ValueError, match="jobs"):
+        run_suite("small", jobs=0)
+    with pytest.raises(ValueError, match="scale"):
+        special_states(-1.0)
+    with pytest.raises(ValueError, match="gamma"):
+        run_special(1.0, 2.0)
+    with pytest.raises(ValueError, match="report"):
+        report_text({"n": 1})
+
+
+@pytest.mark.slow
+def test_small_suite():
+    reps = run_suite("small", jobs=2, progress=False)
+    assert [(r.box, r.gamma, r.alpha) for r in reps] == [
+        (b, g, a) for b in (2.0, 10.0) for g in (0.0, math.pi) for a in (0.5, 1.0, 2.0)]
+    assert [r.n for r in reps] == [100] * 6 + [20] * 6
+    assert all(r.success_rate == 1.0 for r in reps), "\n".join(_failures(r) for r in reps)

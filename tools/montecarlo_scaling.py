@@ -1,0 +1,233 @@
+"""Switches and reach time of the switched feedback against the size of x0 (docs/montecarlo.md).
+
+Draws N states x0 = l v / ||v||, v uniform in [-1, 1]^5, with log10 l uniform in
+[-2, 3] (seeded), simulates each with the hybrid simulator, and compares the
+reach time with the time the structure of the law predicts, in closed form
+from x0 alone (no integration): the phase sequence travel -> z1 at the far end
+of D1 -> travel -> z2 at D2 -> travel -> Case 2 -> Case 1, whose durations are
+the rates of the derived mu-dynamics (see :func:`plan_times`).
+
+Usage: ``python tools/montecarlo_scaling.py [--n 2000] [--seed 11] [--jobs 2]
+[--out docs/figures/montecarlo_scaling.png]``. Prints a summary table (Markdown).
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import multiprocessing
+import sys
+from functools import partial
+from pathlib import Path
+
+import numpy as np
+
+import crosschain
+from crosschain._feedback import homogeneous_size
+
+ROOT = Path(__file__).resolve().parent.parent
+GAMMA_C = {0.0: 0.0, math.pi: -math.pi}
+HALF_PI = 0.5 * math.pi
+
+
+def _sgnp(v: float) -> float:
+    return 1.0 if v >= 0 else -1.0
+
+
+def _cbrt(v: float) -> float:
+    return math.copysign(abs(v) ** (1.0 / 3.0), v)
+
+
+def plan_times(x0, alpha: float, gamma: float) -> dict:
+    """Closed-form reach times of the law's plans from x0 (r > 0 after the pre-rotation).
+
+    Plans (derive/law.py): ``near`` (the paper's: travel to the nearer far end of
+    D1 and move r to r* there), ``consistent`` (the far end on the side of
+    sgn(z1), where r* = (r^3 + |z1|/k4)^(1/3) >= r), ``grow`` (enlarge r at
+    phi = gamma first, then the consistent plan). Each is the sum of
+
+    - travel: |Delta phi| at unit speed (mu2 = +-1): to the far end, pi/2 to D2,
+      pi/2 back to phi = gamma;
+    - z1 at the far end: |r - r*| (r_dot = +-mu1), which also moves z2 by
+      (z2_dot / r_dot) = c r^2, i.e. by c (r*^3 - r^3) / 3;
+    - z2 at D2: |z2| / ((16/3) alpha^2 r*^2), during which d moves at
+      d_dot = (alpha (9 sin phi + sin 3 phi) / 6) mu1 = +-(4/3) alpha mu1;
+    - Case 2: r* (r_dot = -1 at phi = gamma); Case 1: |d| (x2 -> 0 at unit speed).
+
+    Returns
+    -------
+    dict
+        ``near``, ``consistent``, ``grow`` (nan when not applicable), ``choice``
+        (the plan the law's cost picks: 0 near, 1 consistent, 2 grow) and
+        ``predicted`` (the time of that plan).
+    """
+    x0 = np.asarray(x0, dtype=float)
+    a = float(alpha)
+    gc = GAMMA_C[float(gamma)]
+    theta = crosschain.prerotation_angle(x0)
+    r, d, phi, z1, z2 = crosschain.to_xi(crosschain.rotate(x0, theta), a, gamma)
+    psi = phi - gc
+    k4 = 1.5 * math.pi * a  # |x4 - z1| = k4 r^3 at the far end (16)
+    g2u = 16.0 / 3.0 * a * a  # |z2_dot / mu1| = g2u r^2 at D2
+    gfar = 16.0 / 5.0 * a * a  # |Delta z2| = gfar |r*^3 - r^3| at the far end
+
+    def rate(quantity: int, ph: float) -> float:
+        """xi_dot[quantity] per unit mu1 at r = 1 (the z rates scale with r^2)."""
+        return float(crosschain.xi_dot([1.0, d, ph, 0.0, 0.0], [1.0, 0.0], a, gamma)[quantity])
+
+    def after_far_end(side: float, r_from: float, r_to: float, x4_far: float, z2_now: float, d_now: float):
+        """Time from arriving at the far end (on `side`) to the origin."""
+        if r_to <= 0.0:
+            return math.inf
+        phi_f = gc + side * math.pi
+        dz2 = rate(4, phi_f) / math.cos(phi_f) * (r_to**3 - r_from**3) / 3.0  # dz2/dr = (z2_dot/r_dot)
+        z2p = z2_now + dz2
+        b = _sgnp(x4_far)  # the law's branch at the far end: D2 is reached at psi = b pi / 2
+        phi2 = gc + b * HALF_PI
+        t_z2 = abs(z2p) / (g2u * r_to**2)
+        d_rate = a * (9.0 * math.sin(phi2) + math.sin(3.0 * phi2)) / 6.0  # d_dot per mu1 at D2
+        dp = d_now + d_rate * _sgnp(z2p) * t_z2  # mu1 = sgn(z2) in the z2 phase
+        return abs(r_from - r_to) + HALF_PI + t_z2 + HALF_PI + r_to + abs(dp)
+
+    def far_plan(side: float, r_now: float, psi_now: float, z2_now: float) -> tuple[float, float]:
+        x4_far = z1 + side * k4 * r_now**3  # x4_bar on arrival (z1 is constant while travelling)
+        r_star = _cbrt(abs(x4_far) / k4)
+        return abs(side * math.pi - psi_now) + after_far_end(side, r_now, r_star, x4_far, z2_now, d), r_star
+
+    def t_z2_est(z2_abs, r_from, r_to):
+        return (z2_abs + gfar * abs(r_to**3 - r_from**3)) / (g2u * r_to**2) if r_to > 0 else math.inf
+
+    s_near, s_con = _sgnp(psi), _sgnp(z1)
+    t_near, rn = far_plan(s_near, r, psi, z2)
+    t_con, rc = far_plan(s_con, r, psi, z2)
+    rg = _cbrt(abs(z2) / g2u)
+    rgc = _cbrt(rg**3 + abs(z1) / k4)
+    t_grow = math.nan
+    if rg > r * (1 + 1e-9):
+        # at phi = gamma with r = rg the law re-plans; psi = 0 there, so sgn(psi) = +1
+        t_after, _ = far_plan(s_con, rg, 0.0, z2)
+        t_grow = abs(psi) + (rg - r) + t_after
+    # the law's cost of each plan (derive/law.py): its estimate of the time to the end of Case 2
+    # minus the two quarter-turn travels, which all plans share
+    cost_n = abs(s_near * math.pi - psi) + abs(r - rn) + t_z2_est(abs(z2), r, rn) + rn
+    cost_c = abs(s_con * math.pi - psi) + abs(r - rc) + t_z2_est(abs(z2), r, rc) + rc
+    cost_g = (abs(psi) + rg - r + math.pi + rgc - rg + t_z2_est(abs(z2), rg, rgc) + rgc
+              if rg > r * (1 + 1e-9) else math.inf)
+    choice = 2 if cost_g < min(cost_n, cost_c) else (0 if cost_n <= cost_c else 1)
+    predicted = (t_near, t_con, t_grow)[choice]
+    best = float(np.nanmin([t_near, t_con, t_grow]))
+    return {"near": t_near, "consistent": t_con, "grow": t_grow, "choice": choice, "predicted": predicted,
+            "best": best, "r": float(r), "psi": float(psi)}
+
+
+def _one(x0, alpha: float, gamma: float) -> tuple[float, int, bool, dict]:
+    traj = crosschain.simulate(x0, alpha, gamma, dense=False, t_max=1e7)
+    return traj.t_final, traj.n_switches, traj.reached, plan_times(x0, alpha, gamma)
+
+
+def draw(n: int, seed: int) -> np.ndarray:
+    rng = np.random.default_rng(seed)
+    v = rng.uniform(-1.0, 1.0, (n, 5))
+    lam = 10.0 ** rng.uniform(-2.0, 3.0, n)
+    return v / np.linalg.norm(v, axis=1, keepdims=True) * lam[:, None]
+
+
+def run(n: int, seed: int, alpha: float, gamma: float, jobs: int) -> dict:
+    X = draw(n, seed)
+    work = partial(_one, alpha=alpha, gamma=gamma)
+    if jobs > 1:
+        with multiprocessing.get_context().Pool(jobs) as pool:
+            out = pool.map(work, X, chunksize=25)
+    else:
+        out = [work(x) for x in X]
+    return {
+        "x0": X, "norm": np.linalg.norm(X, axis=1), "hsize": np.array([homogeneous_size(x) for x in X]),
+        "T": np.array([o[0] for o in out]), "switches": np.array([o[1] for o in out]),
+        "reached": np.array([o[2] for o in out]),
+        "pred": np.array([o[3]["predicted"] for o in out]), "near": np.array([o[3]["near"] for o in out]),
+        "choice": np.array([o[3]["choice"] for o in out]), "best": np.array([o[3]["best"] for o in out]),
+    }
+
+
+def envelope(hs: np.ndarray, T: np.ndarray, travel_max: float) -> float:
+    """Smallest c with T <= travel_max + c s over the sample (the homogeneous part of the time)."""
+    return float(np.max((T - travel_max) / hs))
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--n", type=int, default=2000, help="states per gamma (default 2000)")
+    p.add_argument("--seed", type=int, default=11)
+    p.add_argument("--alpha", type=float, default=1.0)
+    p.add_argument("--jobs", type=int, default=2)
+    p.add_argument("--out", default=str(ROOT / "docs" / "figures" / "montecarlo_scaling.png"))
+    args = p.parse_args(argv)
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    results = {g: run(args.n, args.seed, args.alpha, g, args.jobs) for g in (0.0, math.pi)}
+    fig, axs = plt.subplots(2, 3, figsize=(16, 8.5))
+    ax = axs[:, :2]
+    colors = {0.0: "tab:blue", math.pi: "tab:orange"}
+    names = {0.0: "gamma = 0", math.pi: "gamma = pi"}
+    print(f"alpha = {args.alpha}, {args.n} states per gamma, seed {args.seed}, "
+          "||x0|| log-uniform in [1e-2, 1e3]\n")
+    print("| gamma | reached | max switches | max \\|T/T_pred - 1\\| | near / consistent / grow chosen "
+          "| T min / median / max [s] | c in T <= 3 pi + c s | median T_best [s] | T > 1.01 T_best |")
+    print("|---|---|---|---|---|---|---|---|---|")
+    for g, res in results.items():
+        ok = res["reached"]
+        rel = np.abs(res["T"][ok] / res["pred"][ok] - 1.0)
+        slow = np.mean(res["T"][ok] > 1.01 * res["best"][ok])
+        counts = [int(np.sum(res["choice"] == k)) for k in range(3)]
+        c = envelope(res["hsize"][ok], res["T"][ok], 3 * math.pi)
+        T = res["T"][ok]
+        print(f"| {'pi' if g else '0'} | {ok.sum()}/{ok.size} | {res['switches'].max()} | {rel.max():.2e} | "
+              f"{counts[0]} / {counts[1]} / {counts[2]} | {T.min():.3f} / {np.median(T):.2f} / {T.max():.1f} | "
+              f"{c:.2f} | {np.median(res['best'][ok]):.2f} | {100 * slow:.1f} % |")
+        kw = {"s": 6, "alpha": 0.5, "color": colors[g], "label": names[g]}
+        jitter = (0.15 if g else -0.15)
+        ax[0, 0].scatter(res["norm"], res["switches"] + jitter, **kw)
+        ax[0, 1].scatter(res["norm"], res["T"], **kw)
+        ax[1, 0].scatter(res["hsize"], res["T"], **kw)
+        ax[1, 1].scatter(res["pred"][ok], res["T"][ok], **kw)
+        ratio = res["T"][ok] / res["best"][ok]
+        axs[0, 2].hist(ratio, bins=np.logspace(0, math.log10(max(ratio.max(), 1.01)) + 0.01, 40), histtype="step",
+                       color=colors[g], label=names[g])
+        axs[1, 2].scatter(res["best"][ok], res["T"][ok], **kw)
+        s_line = np.logspace(-2, 3, 100)
+        ax[1, 0].plot(s_line, 3 * math.pi + c * s_line, color=colors[g], lw=1,
+                      label=f"3 pi + {c:.2f} s ({names[g]})")
+    ax[0, 0].axhline(8, color="k", ls="--", lw=1, label="8: the paper's sequence + D exit")
+    ax[0, 0].axhline(10, color="k", ls=":", lw=1, label="10: with the loop enlargement")
+    ax[0, 0].set(xscale="log", xlabel="||x0||", ylabel="mode changes",
+                 title="switches (gamma = 0 drawn 0.15 lower, pi 0.15 higher)")
+    ax[0, 1].set(xscale="log", yscale="log", xlabel="||x0||", ylabel="reach time T [s]", title="reach time")
+    ax[1, 0].set(xscale="log", yscale="log", xlabel="homogeneous size s", ylabel="T [s]",
+                 title="reach time vs homogeneous size")
+    lim = [min(r["pred"].min() for r in results.values()), max(r["pred"].max() for r in results.values())]
+    ax[1, 1].plot(lim, lim, "k--", lw=1, label="T = T_pred")
+    ax[1, 1].set(xscale="log", yscale="log", xlabel="T_pred (closed form from x0) [s]", ylabel="T simulated [s]",
+                 title="simulated vs predicted")
+    axs[0, 2].set(xscale="log", yscale="log", xlabel="T / T_best", ylabel="states",
+                  title="law's plan vs the fastest of its three plans")
+    blim = [min(r["best"].min() for r in results.values()), max(r["T"].max() for r in results.values())]
+    axs[1, 2].plot(blim, blim, "k--", lw=1, label="T = T_best")
+    axs[1, 2].set(xscale="log", yscale="log", xlabel="T_best = min(near, consistent, grow) [s]",
+                  ylabel="T simulated [s]", title="reach time vs the fastest plan")
+    for a_ in axs.flat:
+        a_.legend(fontsize=7, loc="best")
+        a_.grid(True, which="both", alpha=0.3)
+    fig.suptitle(f"Hybrid closed loop, alpha = {args.alpha}: {args.n} states per gamma")
+    fig.tight_layout()
+    out = Path(args.out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(out, dpi=110)
+    print(f"\nfigure: {out}", file=sys.stderr)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
