@@ -73,12 +73,14 @@ def law_program(fig: Figure8, inv: Inverse, dyn: MuDynamics) -> tuple[Steps, lis
     # rates at the switching sets from the derived dynamics, per unit r^2 (or r^3 for F4):
     k4 = sp.Abs(fig.F[1].subs({r: 1, phi: gc + sp.pi}))  # |x4 - z1| at the far end = k4 r^3
     g2u = sp.Abs(g[4].subs({r: 1, phi: gc + sp.pi / 2}))  # |z2_dot / mu1| at D2 = g2u r^2
-    gfar = sp.Abs(g[4].subs({r: 1, phi: gc + sp.pi})) / 3  # |dz2| = gfar |r*^3 - r^3| at the far end
+    # at the far end of side s, dz2/dr = (z2_dot/mu1) / (r_dot/mu1) = c_s r^2: dz2 = c_s/3 (r*^3 - r^3)
+    c_far = {side: sp.simplify((g[4] / sp.cos(phi)).subs({r: 1, phi: gc + side * sp.pi}) / 3)
+             for side in (1, -1)}
 
-    def t_z2(z2_abs, r_from, r_to):
-        """Time of the z2 phase at D2 after moving r_from -> r_to at the far end."""
-        return _pw(((z2_abs + gfar * sp.Abs(r_to**3 - r_from**3)) / (g2u * r_to**2), r_to > 0),
-                   (sp.oo, True))
+    def t_z2(side, r_from, r_to):
+        """Time of the z2 phase at D2 after moving r_from -> r_to at the far end of side (+-1)."""
+        z2_then = z2_x + _pw((c_far[1], sp.Eq(side, 1)), (c_far[-1], True)) * (r_to**3 - r_from**3)
+        return _pw((sp.Abs(z2_then) / (g2u * r_to**2), r_to > 0), (sp.oo, True))
 
     z2a = sp.Abs(z2_x)
     d2_dist = _pw((sp.Abs(psi) - sp.pi / 2, sp.Abs(psi) > sp.pi / 2), (sp.pi / 2 - sp.Abs(psi), True))
@@ -90,13 +92,13 @@ def law_program(fig: Figure8, inv: Inverse, dyn: MuDynamics) -> tuple[Steps, lis
         (rc, sp.cbrt(r_x**3 + sp.Abs(z1_x) / k4)),
         (rg, sp.cbrt(z2a / g2u)),
         (rgc, sp.cbrt(rg**3 + sp.Abs(z1_x) / k4)),
-        (cost_n, sp.Abs(s_near * sp.pi - psi) + sp.Abs(r_x - rn) + t_z2(z2a, r_x, rn) + rn),
-        (cost_c, sp.Abs(s_con * sp.pi - psi) + sp.Abs(r_x - rc) + t_z2(z2a, r_x, rc) + rc),
-        (cost_g, _pw((sp.Abs(psi) + rg - r_x + sp.pi + rgc - rg + t_z2(z2a, rg, rgc) + rgc,
+        (cost_n, sp.Abs(s_near * sp.pi - psi) + sp.Abs(r_x - rn) + t_z2(s_near, r_x, rn) + rn),
+        (cost_c, sp.Abs(s_con * sp.pi - psi) + sp.Abs(r_x - rc) + t_z2(s_con, r_x, rc) + rc),
+        (cost_g, _pw((sp.Abs(psi) + rg - r_x + sp.pi + rgc - rg + t_z2(s_con, rg, rgc) + rgc,
                       rg > r_x * (1 + sp.Rational(1, 10**9))), (sp.oo, True))),
         (choice, _pw((2, cost_g < sp.Min(cost_n, cost_c)), (0, cost_n <= cost_c), (1, True))),
-        (cost_d, d2_dist + t_z2(z2a, r_x, r_x) + r_x),
-        (cost_gd, _pw((sp.Abs(psi) + rg - r_x + sp.pi / 2 + t_z2(z2a, rg, rg) + rg,
+        (cost_d, d2_dist + t_z2(1, r_x, r_x) + r_x),
+        (cost_gd, _pw((sp.Abs(psi) + rg - r_x + sp.pi / 2 + t_z2(1, rg, rg) + rg,
                        rg > r_x * (1 + sp.Rational(1, 10**9))), (sp.oo, True))),
         (grow2, _pw((1, cost_gd < cost_d), (0, True))),
         (branch, _sgnp(xb[3])),

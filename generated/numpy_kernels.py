@@ -503,54 +503,57 @@ def crosschain_law_g0(x, alpha, theta, eps_phi, eps_r, eps_z):
         rg_ = (1/4)*2**(2/3)*3**(1/3)*abs(z2_)**(1/3)/alpha**(2/3)
         rgc_ = (rg_**3 + (2/3)*abs(z1_)/(numpy.pi*alpha))**(1/3)
         _c7 = alpha**2
-        costn_ = rn_ + numpy.select([numpy.greater(rn_, 0),True], [(3/16)*((16/5)*_c7*abs(r_**3 - rn_**3) + abs(z2_))/(_c7*rn_**2),numpy.inf], default=numpy.nan) + abs(psi_ - numpy.pi*snear_) + abs(r_ - rn_)
-        _c8 = alpha**2
-        costc_ = rc_ + numpy.select([numpy.greater(rc_, 0),True], [(3/16)*((16/5)*_c8*abs(r_**3 - rc_**3) + abs(z2_))/(_c8*rc_**2),numpy.inf], default=numpy.nan) + abs(psi_ - numpy.pi*scon_) + abs(r_ - rc_)
+        _c8 = -16/5*_c7
+        costn_ = rn_ + numpy.select([numpy.greater(rn_, 0),True], [(3/16)*abs(_c8*(r_**3 - rn_**3) - z2_)/(_c7*rn_**2),numpy.inf], default=numpy.nan) + abs(psi_ - numpy.pi*snear_) + abs(r_ - rn_)
         _c9 = alpha**2
-        costg_ = numpy.select([numpy.greater(rg_, (1000000001/1000000000)*r_),True], [-r_ + 2*rgc_ + numpy.select([numpy.greater(rgc_, 0),True], [(3/16)*((16/5)*_c9*abs(rg_**3 - rgc_**3) + abs(z2_))/(_c9*rgc_**2),numpy.inf], default=numpy.nan) + abs(psi_) + numpy.pi,numpy.inf], default=numpy.nan)
+        _c10 = -16/5*_c9
+        costc_ = rc_ + numpy.select([numpy.greater(rc_, 0),True], [(3/16)*abs(_c10*(r_**3 - rc_**3) - z2_)/(_c9*rc_**2),numpy.inf], default=numpy.nan) + abs(psi_ - numpy.pi*scon_) + abs(r_ - rc_)
+        _c11 = alpha**2
+        _c12 = -16/5*_c11
+        costg_ = numpy.select([numpy.greater(rg_, (1000000001/1000000000)*r_),True], [-r_ + 2*rgc_ + numpy.select([numpy.greater(rgc_, 0),True], [(3/16)*abs(_c12*(rg_**3 - rgc_**3) - z2_)/(_c11*rgc_**2),numpy.inf], default=numpy.nan) + abs(psi_) + numpy.pi,numpy.inf], default=numpy.nan)
         choice_ = numpy.select([numpy.less(costg_, numpy.minimum(costc_, costn_)),numpy.greater_equal(costc_, costn_),True], [2,0,1], default=numpy.nan)
-        _c10 = abs(psi_)
-        _c11 = (1/2)*numpy.pi
-        _c12 = _c10 - _c11
-        costd_ = r_ + numpy.select([numpy.greater(_c10, _c11),True], [_c12,-_c12], default=numpy.nan) + numpy.select([numpy.greater(r_, 0),True], [(3/16)*abs(z2_)/(alpha**2*r_**2),numpy.inf], default=numpy.nan)
+        _c13 = abs(psi_)
+        _c14 = (1/2)*numpy.pi
+        _c15 = _c13 - _c14
+        costd_ = r_ + numpy.select([numpy.greater(_c13, _c14),True], [_c15,-_c15], default=numpy.nan) + numpy.select([numpy.greater(r_, 0),True], [(3/16)*abs(z2_)/(alpha**2*r_**2),numpy.inf], default=numpy.nan)
         costgd_ = numpy.select([numpy.greater(rg_, (1000000001/1000000000)*r_),True], [-r_ + 2*rg_ + numpy.select([numpy.greater(rg_, 0),True], [(3/16)*abs(z2_)/(alpha**2*rg_**2),numpy.inf], default=numpy.nan) + abs(psi_) + (1/2)*numpy.pi,numpy.inf], default=numpy.nan)
         grow2_ = numpy.select([numpy.greater(costd_, costgd_),True], [1,0], default=numpy.nan)
         branch_ = numpy.select([numpy.greater_equal(xb4, 0),True], [1,-1], default=numpy.nan)
         phifar_ = numpy.pi*branch_
-        _c13 = alpha*r_**3
-        _c14 = numpy.cos(phifar_)
-        _c15 = _c13*numpy.sin(phifar_)
-        z1far_ = -3/2*_c13*phifar_ - 1/3*_c14**3*_c15 - 1/6*_c14*_c15 + xb4
+        _c16 = alpha*r_**3
+        _c17 = numpy.cos(phifar_)
+        _c18 = _c16*numpy.sin(phifar_)
+        z1far_ = -3/2*_c16*phifar_ - 1/3*_c17**3*_c18 - 1/6*_c17*_c18 + xb4
         z1eff_ = numpy.select([numpy.greater_equal(abs(psi_), numpy.pi - eps_phi),True], [z1far_,z1_], default=numpy.nan)
-        _c16 = numpy.sin(phifar_)
-        g1far_ = -1/2*alpha*r_**2*(2*_c16**5 - 5*_c16**3 + 3*_c16 + 9*phifar_*numpy.cos(phifar_))
-        _c17 = numpy.sin(phi_)
-        g2_ = -8/15*alpha**2*r_**2*(4*_c17**6 - 12*_c17**4 + 27*_c17**2 + 9*numpy.cos(phi_) - 9)
-        _c18 = numpy.less_equal(abs(xb1), eps_r)
-        _c19 = abs(z1eff_)
-        _c20 = numpy.less_equal(_c19, eps_z)
-        _c21 = abs(z2_)
-        _c22 = numpy.less_equal(_c21, eps_z)
-        _c23 = numpy.less_equal(abs(xb3), numpy.sqrt(eps_r)*numpy.sqrt(eps_z))
-        _c24 = abs(psi_)
-        _c25 = numpy.less_equal(_c24, eps_phi)
-        _c26 = numpy.greater(_c19, eps_z)
-        _c27 = numpy.greater(_c21, eps_z)
-        mode_ = numpy.select([numpy.logical_and.reduce((_c18,_c20,_c22,_c23)),numpy.logical_and.reduce((_c18,_c23)),numpy.logical_and.reduce((_c20,_c22,_c25)),numpy.logical_and.reduce((_c25,numpy.logical_or.reduce((numpy.logical_and.reduce((_c26,numpy.equal(choice_, 2))),numpy.logical_and.reduce((_c20,_c27,numpy.equal(grow2_, 1))))))),numpy.logical_and.reduce((_c26,numpy.not_equal(choice_, 2),numpy.greater_equal(_c24, numpy.pi - eps_phi))),numpy.logical_and.reduce((_c20,_c27,numpy.greater_equal(eps_phi, abs(_c24 - 1/2*numpy.pi)))),True], [numpy.select([numpy.greater_equal(eps_r, abs(xb2)),True], [0,1], default=numpy.nan),6,2,7,3,4,5], default=numpy.nan)
-        _c28 = numpy.select([numpy.greater_equal(numpy.cos(phi_), 0),True], [1,-1], default=numpy.nan)
-        mu1_ = numpy.select([numpy.equal(mode_, 2),numpy.equal(mode_, 3),numpy.equal(mode_, 4),numpy.equal(mode_, 7),True], [-_c28,-numpy.select([numpy.greater_equal(g1far_*z1far_, 0),True], [1,-1], default=numpy.nan),-numpy.select([numpy.greater_equal(g2_*z2_, 0),True], [1,-1], default=numpy.nan),_c28,0], default=numpy.nan)
-        _c29 = abs(psi_)
-        _c30 = numpy.select([numpy.greater_equal(psi_, 0),True], [1,-1], default=numpy.nan)
-        _c31 = -_c30
-        mu2_ = numpy.select([numpy.equal(mode_, 5),True], [numpy.select([numpy.greater_equal(_c29, numpy.pi - eps_phi),numpy.less(eps_z, abs(z1eff_)),numpy.less(eps_z, abs(z2_)),True], [-branch_,numpy.select([numpy.equal(choice_, 2),numpy.equal(choice_, 0),True], [_c31,snear_,scon_], default=numpy.nan),numpy.select([numpy.logical_or.reduce((numpy.equal(grow2_, 1),numpy.greater(_c29, (1/2)*numpy.pi))),True], [_c31,_c30], default=numpy.nan),_c31], default=numpy.nan),0], default=numpy.nan)
+        _c19 = numpy.sin(phifar_)
+        g1far_ = -1/2*alpha*r_**2*(2*_c19**5 - 5*_c19**3 + 3*_c19 + 9*phifar_*numpy.cos(phifar_))
+        _c20 = numpy.sin(phi_)
+        g2_ = -8/15*alpha**2*r_**2*(4*_c20**6 - 12*_c20**4 + 27*_c20**2 + 9*numpy.cos(phi_) - 9)
+        _c21 = numpy.less_equal(abs(xb1), eps_r)
+        _c22 = abs(z1eff_)
+        _c23 = numpy.less_equal(_c22, eps_z)
+        _c24 = abs(z2_)
+        _c25 = numpy.less_equal(_c24, eps_z)
+        _c26 = numpy.less_equal(abs(xb3), numpy.sqrt(eps_r)*numpy.sqrt(eps_z))
+        _c27 = abs(psi_)
+        _c28 = numpy.less_equal(_c27, eps_phi)
+        _c29 = numpy.greater(_c22, eps_z)
+        _c30 = numpy.greater(_c24, eps_z)
+        mode_ = numpy.select([numpy.logical_and.reduce((_c21,_c23,_c25,_c26)),numpy.logical_and.reduce((_c21,_c26)),numpy.logical_and.reduce((_c23,_c25,_c28)),numpy.logical_and.reduce((_c28,numpy.logical_or.reduce((numpy.logical_and.reduce((_c29,numpy.equal(choice_, 2))),numpy.logical_and.reduce((_c23,_c30,numpy.equal(grow2_, 1))))))),numpy.logical_and.reduce((_c29,numpy.not_equal(choice_, 2),numpy.greater_equal(_c27, numpy.pi - eps_phi))),numpy.logical_and.reduce((_c23,_c30,numpy.greater_equal(eps_phi, abs(_c27 - 1/2*numpy.pi)))),True], [numpy.select([numpy.greater_equal(eps_r, abs(xb2)),True], [0,1], default=numpy.nan),6,2,7,3,4,5], default=numpy.nan)
+        _c31 = numpy.select([numpy.greater_equal(numpy.cos(phi_), 0),True], [1,-1], default=numpy.nan)
+        mu1_ = numpy.select([numpy.equal(mode_, 2),numpy.equal(mode_, 3),numpy.equal(mode_, 4),numpy.equal(mode_, 7),True], [-_c31,-numpy.select([numpy.greater_equal(g1far_*z1far_, 0),True], [1,-1], default=numpy.nan),-numpy.select([numpy.greater_equal(g2_*z2_, 0),True], [1,-1], default=numpy.nan),_c31,0], default=numpy.nan)
+        _c32 = abs(psi_)
+        _c33 = numpy.select([numpy.greater_equal(psi_, 0),True], [1,-1], default=numpy.nan)
+        _c34 = -_c33
+        mu2_ = numpy.select([numpy.equal(mode_, 5),True], [numpy.select([numpy.greater_equal(_c32, numpy.pi - eps_phi),numpy.less(eps_z, abs(z1eff_)),numpy.less(eps_z, abs(z2_)),True], [-branch_,numpy.select([numpy.equal(choice_, 2),numpy.equal(choice_, 0),True], [_c34,snear_,scon_], default=numpy.nan),numpy.select([numpy.logical_or.reduce((numpy.equal(grow2_, 1),numpy.greater(_c32, (1/2)*numpy.pi))),True], [_c34,_c33], default=numpy.nan),_c34], default=numpy.nan),0], default=numpy.nan)
         ub1_ = numpy.select([numpy.equal(mode_, 1),numpy.equal(mode_, 6),numpy.equal(mode_, 0),True], [0,1,0,mu1_*numpy.cos(phi_)**2 - mu2_*r_*numpy.sin(phi_)], default=numpy.nan)
-        _c32 = mu2_*r_
-        _c33 = numpy.sin(phi_)
-        ub2_ = numpy.select([numpy.equal(mode_, 1),numpy.logical_or.reduce((numpy.equal(mode_, 0),numpy.equal(mode_, 6))),True], [-numpy.select([numpy.greater_equal(xb2, 0),True], [1,-1], default=numpy.nan),0,-2/3*alpha*(6*_c32*_c33**2 - 3*_c32 + 4*_c33**3*mu1_ - 6*_c33*mu1_)], default=numpy.nan)
-        _c34 = numpy.equal(mode_, 6)
-        _c35 = numpy.cos(theta)
-        _c36 = numpy.sin(theta)
-        _out = numpy.broadcast_arrays(numpy.select([numpy.equal(mode_, 0),numpy.equal(mode_, 1),numpy.equal(mode_, 2),numpy.logical_or.reduce((numpy.equal(mode_, 3),numpy.equal(mode_, 4),numpy.equal(mode_, 5))),_c34,numpy.equal(mode_, 7)], [0,1,2,3,4,3], default=numpy.nan), mode_, mu1_, mu2_, _c35*ub1_ - _c36*ub2_, _c35*ub2_ + _c36*ub1_, numpy.select([numpy.greater_equal(abs(psi_), numpy.pi - eps_phi),True], [numpy.pi*branch_,psi_], default=numpy.nan), r_, d_, z1eff_, z2_, branch_, numpy.select([_c34,True], [((2/3)*abs(xb4)/(numpy.pi*alpha) + (3/16)*abs(xb5)/alpha**2)**(1/3),rg_], default=numpy.nan), 0.0 * x1 + 0.0 * alpha + 0.0 * theta + 0.0 * eps_phi + 0.0 * eps_r + 0.0 * eps_z)[:-1]
+        _c35 = mu2_*r_
+        _c36 = numpy.sin(phi_)
+        ub2_ = numpy.select([numpy.equal(mode_, 1),numpy.logical_or.reduce((numpy.equal(mode_, 0),numpy.equal(mode_, 6))),True], [-numpy.select([numpy.greater_equal(xb2, 0),True], [1,-1], default=numpy.nan),0,-2/3*alpha*(6*_c35*_c36**2 - 3*_c35 + 4*_c36**3*mu1_ - 6*_c36*mu1_)], default=numpy.nan)
+        _c37 = numpy.equal(mode_, 6)
+        _c38 = numpy.cos(theta)
+        _c39 = numpy.sin(theta)
+        _out = numpy.broadcast_arrays(numpy.select([numpy.equal(mode_, 0),numpy.equal(mode_, 1),numpy.equal(mode_, 2),numpy.logical_or.reduce((numpy.equal(mode_, 3),numpy.equal(mode_, 4),numpy.equal(mode_, 5))),_c37,numpy.equal(mode_, 7)], [0,1,2,3,4,3], default=numpy.nan), mode_, mu1_, mu2_, _c38*ub1_ - _c39*ub2_, _c38*ub2_ + _c39*ub1_, numpy.select([numpy.greater_equal(abs(psi_), numpy.pi - eps_phi),True], [numpy.pi*branch_,psi_], default=numpy.nan), r_, d_, z1eff_, z2_, branch_, numpy.select([_c37,True], [((2/3)*abs(xb4)/(numpy.pi*alpha) + (3/16)*abs(xb5)/alpha**2)**(1/3),rg_], default=numpy.nan), 0.0 * x1 + 0.0 * alpha + 0.0 * theta + 0.0 * eps_phi + 0.0 * eps_r + 0.0 * eps_z)[:-1]
         return numpy.stack(_out, axis=-1).reshape(_out[0].shape + (13,))
 
 
@@ -626,53 +629,56 @@ def crosschain_feedback_g0(x, alpha, theta, eps_phi, eps_r, eps_z):
         rg_ = (1/4)*2**(2/3)*3**(1/3)*abs(z2_)**(1/3)/alpha**(2/3)
         rgc_ = (rg_**3 + (2/3)*abs(z1_)/(numpy.pi*alpha))**(1/3)
         _c7 = alpha**2
-        costn_ = rn_ + numpy.select([numpy.greater(rn_, 0),True], [(3/16)*((16/5)*_c7*abs(r_**3 - rn_**3) + abs(z2_))/(_c7*rn_**2),numpy.inf], default=numpy.nan) + abs(psi_ - numpy.pi*snear_) + abs(r_ - rn_)
-        _c8 = alpha**2
-        costc_ = rc_ + numpy.select([numpy.greater(rc_, 0),True], [(3/16)*((16/5)*_c8*abs(r_**3 - rc_**3) + abs(z2_))/(_c8*rc_**2),numpy.inf], default=numpy.nan) + abs(psi_ - numpy.pi*scon_) + abs(r_ - rc_)
+        _c8 = -16/5*_c7
+        costn_ = rn_ + numpy.select([numpy.greater(rn_, 0),True], [(3/16)*abs(_c8*(r_**3 - rn_**3) - z2_)/(_c7*rn_**2),numpy.inf], default=numpy.nan) + abs(psi_ - numpy.pi*snear_) + abs(r_ - rn_)
         _c9 = alpha**2
-        costg_ = numpy.select([numpy.greater(rg_, (1000000001/1000000000)*r_),True], [-r_ + 2*rgc_ + numpy.select([numpy.greater(rgc_, 0),True], [(3/16)*((16/5)*_c9*abs(rg_**3 - rgc_**3) + abs(z2_))/(_c9*rgc_**2),numpy.inf], default=numpy.nan) + abs(psi_) + numpy.pi,numpy.inf], default=numpy.nan)
+        _c10 = -16/5*_c9
+        costc_ = rc_ + numpy.select([numpy.greater(rc_, 0),True], [(3/16)*abs(_c10*(r_**3 - rc_**3) - z2_)/(_c9*rc_**2),numpy.inf], default=numpy.nan) + abs(psi_ - numpy.pi*scon_) + abs(r_ - rc_)
+        _c11 = alpha**2
+        _c12 = -16/5*_c11
+        costg_ = numpy.select([numpy.greater(rg_, (1000000001/1000000000)*r_),True], [-r_ + 2*rgc_ + numpy.select([numpy.greater(rgc_, 0),True], [(3/16)*abs(_c12*(rg_**3 - rgc_**3) - z2_)/(_c11*rgc_**2),numpy.inf], default=numpy.nan) + abs(psi_) + numpy.pi,numpy.inf], default=numpy.nan)
         choice_ = numpy.select([numpy.less(costg_, numpy.minimum(costc_, costn_)),numpy.greater_equal(costc_, costn_),True], [2,0,1], default=numpy.nan)
-        _c10 = abs(psi_)
-        _c11 = (1/2)*numpy.pi
-        _c12 = _c10 - _c11
-        costd_ = r_ + numpy.select([numpy.greater(_c10, _c11),True], [_c12,-_c12], default=numpy.nan) + numpy.select([numpy.greater(r_, 0),True], [(3/16)*abs(z2_)/(alpha**2*r_**2),numpy.inf], default=numpy.nan)
+        _c13 = abs(psi_)
+        _c14 = (1/2)*numpy.pi
+        _c15 = _c13 - _c14
+        costd_ = r_ + numpy.select([numpy.greater(_c13, _c14),True], [_c15,-_c15], default=numpy.nan) + numpy.select([numpy.greater(r_, 0),True], [(3/16)*abs(z2_)/(alpha**2*r_**2),numpy.inf], default=numpy.nan)
         costgd_ = numpy.select([numpy.greater(rg_, (1000000001/1000000000)*r_),True], [-r_ + 2*rg_ + numpy.select([numpy.greater(rg_, 0),True], [(3/16)*abs(z2_)/(alpha**2*rg_**2),numpy.inf], default=numpy.nan) + abs(psi_) + (1/2)*numpy.pi,numpy.inf], default=numpy.nan)
         grow2_ = numpy.select([numpy.greater(costd_, costgd_),True], [1,0], default=numpy.nan)
         branch_ = numpy.select([numpy.greater_equal(xb4, 0),True], [1,-1], default=numpy.nan)
         phifar_ = numpy.pi*branch_
-        _c13 = alpha*r_**3
-        _c14 = numpy.cos(phifar_)
-        _c15 = _c13*numpy.sin(phifar_)
-        z1far_ = -3/2*_c13*phifar_ - 1/3*_c14**3*_c15 - 1/6*_c14*_c15 + xb4
+        _c16 = alpha*r_**3
+        _c17 = numpy.cos(phifar_)
+        _c18 = _c16*numpy.sin(phifar_)
+        z1far_ = -3/2*_c16*phifar_ - 1/3*_c17**3*_c18 - 1/6*_c17*_c18 + xb4
         z1eff_ = numpy.select([numpy.greater_equal(abs(psi_), numpy.pi - eps_phi),True], [z1far_,z1_], default=numpy.nan)
-        _c16 = numpy.sin(phifar_)
-        g1far_ = -1/2*alpha*r_**2*(2*_c16**5 - 5*_c16**3 + 3*_c16 + 9*phifar_*numpy.cos(phifar_))
-        _c17 = numpy.sin(phi_)
-        g2_ = -8/15*alpha**2*r_**2*(4*_c17**6 - 12*_c17**4 + 27*_c17**2 + 9*numpy.cos(phi_) - 9)
-        _c18 = numpy.less_equal(abs(xb1), eps_r)
-        _c19 = abs(z1eff_)
-        _c20 = numpy.less_equal(_c19, eps_z)
-        _c21 = abs(z2_)
-        _c22 = numpy.less_equal(_c21, eps_z)
-        _c23 = numpy.less_equal(abs(xb3), numpy.sqrt(eps_r)*numpy.sqrt(eps_z))
-        _c24 = abs(psi_)
-        _c25 = numpy.less_equal(_c24, eps_phi)
-        _c26 = numpy.greater(_c19, eps_z)
-        _c27 = numpy.greater(_c21, eps_z)
-        mode_ = numpy.select([numpy.logical_and.reduce((_c18,_c20,_c22,_c23)),numpy.logical_and.reduce((_c18,_c23)),numpy.logical_and.reduce((_c20,_c22,_c25)),numpy.logical_and.reduce((_c25,numpy.logical_or.reduce((numpy.logical_and.reduce((_c26,numpy.equal(choice_, 2))),numpy.logical_and.reduce((_c20,_c27,numpy.equal(grow2_, 1))))))),numpy.logical_and.reduce((_c26,numpy.not_equal(choice_, 2),numpy.greater_equal(_c24, numpy.pi - eps_phi))),numpy.logical_and.reduce((_c20,_c27,numpy.greater_equal(eps_phi, abs(_c24 - 1/2*numpy.pi)))),True], [numpy.select([numpy.greater_equal(eps_r, abs(xb2)),True], [0,1], default=numpy.nan),6,2,7,3,4,5], default=numpy.nan)
-        _c28 = numpy.select([numpy.greater_equal(numpy.cos(phi_), 0),True], [1,-1], default=numpy.nan)
-        mu1_ = numpy.select([numpy.equal(mode_, 2),numpy.equal(mode_, 3),numpy.equal(mode_, 4),numpy.equal(mode_, 7),True], [-_c28,-numpy.select([numpy.greater_equal(g1far_*z1far_, 0),True], [1,-1], default=numpy.nan),-numpy.select([numpy.greater_equal(g2_*z2_, 0),True], [1,-1], default=numpy.nan),_c28,0], default=numpy.nan)
-        _c29 = abs(psi_)
-        _c30 = numpy.select([numpy.greater_equal(psi_, 0),True], [1,-1], default=numpy.nan)
-        _c31 = -_c30
-        mu2_ = numpy.select([numpy.equal(mode_, 5),True], [numpy.select([numpy.greater_equal(_c29, numpy.pi - eps_phi),numpy.less(eps_z, abs(z1eff_)),numpy.less(eps_z, abs(z2_)),True], [-branch_,numpy.select([numpy.equal(choice_, 2),numpy.equal(choice_, 0),True], [_c31,snear_,scon_], default=numpy.nan),numpy.select([numpy.logical_or.reduce((numpy.equal(grow2_, 1),numpy.greater(_c29, (1/2)*numpy.pi))),True], [_c31,_c30], default=numpy.nan),_c31], default=numpy.nan),0], default=numpy.nan)
+        _c19 = numpy.sin(phifar_)
+        g1far_ = -1/2*alpha*r_**2*(2*_c19**5 - 5*_c19**3 + 3*_c19 + 9*phifar_*numpy.cos(phifar_))
+        _c20 = numpy.sin(phi_)
+        g2_ = -8/15*alpha**2*r_**2*(4*_c20**6 - 12*_c20**4 + 27*_c20**2 + 9*numpy.cos(phi_) - 9)
+        _c21 = numpy.less_equal(abs(xb1), eps_r)
+        _c22 = abs(z1eff_)
+        _c23 = numpy.less_equal(_c22, eps_z)
+        _c24 = abs(z2_)
+        _c25 = numpy.less_equal(_c24, eps_z)
+        _c26 = numpy.less_equal(abs(xb3), numpy.sqrt(eps_r)*numpy.sqrt(eps_z))
+        _c27 = abs(psi_)
+        _c28 = numpy.less_equal(_c27, eps_phi)
+        _c29 = numpy.greater(_c22, eps_z)
+        _c30 = numpy.greater(_c24, eps_z)
+        mode_ = numpy.select([numpy.logical_and.reduce((_c21,_c23,_c25,_c26)),numpy.logical_and.reduce((_c21,_c26)),numpy.logical_and.reduce((_c23,_c25,_c28)),numpy.logical_and.reduce((_c28,numpy.logical_or.reduce((numpy.logical_and.reduce((_c29,numpy.equal(choice_, 2))),numpy.logical_and.reduce((_c23,_c30,numpy.equal(grow2_, 1))))))),numpy.logical_and.reduce((_c29,numpy.not_equal(choice_, 2),numpy.greater_equal(_c27, numpy.pi - eps_phi))),numpy.logical_and.reduce((_c23,_c30,numpy.greater_equal(eps_phi, abs(_c27 - 1/2*numpy.pi)))),True], [numpy.select([numpy.greater_equal(eps_r, abs(xb2)),True], [0,1], default=numpy.nan),6,2,7,3,4,5], default=numpy.nan)
+        _c31 = numpy.select([numpy.greater_equal(numpy.cos(phi_), 0),True], [1,-1], default=numpy.nan)
+        mu1_ = numpy.select([numpy.equal(mode_, 2),numpy.equal(mode_, 3),numpy.equal(mode_, 4),numpy.equal(mode_, 7),True], [-_c31,-numpy.select([numpy.greater_equal(g1far_*z1far_, 0),True], [1,-1], default=numpy.nan),-numpy.select([numpy.greater_equal(g2_*z2_, 0),True], [1,-1], default=numpy.nan),_c31,0], default=numpy.nan)
+        _c32 = abs(psi_)
+        _c33 = numpy.select([numpy.greater_equal(psi_, 0),True], [1,-1], default=numpy.nan)
+        _c34 = -_c33
+        mu2_ = numpy.select([numpy.equal(mode_, 5),True], [numpy.select([numpy.greater_equal(_c32, numpy.pi - eps_phi),numpy.less(eps_z, abs(z1eff_)),numpy.less(eps_z, abs(z2_)),True], [-branch_,numpy.select([numpy.equal(choice_, 2),numpy.equal(choice_, 0),True], [_c34,snear_,scon_], default=numpy.nan),numpy.select([numpy.logical_or.reduce((numpy.equal(grow2_, 1),numpy.greater(_c32, (1/2)*numpy.pi))),True], [_c34,_c33], default=numpy.nan),_c34], default=numpy.nan),0], default=numpy.nan)
         ub1_ = numpy.select([numpy.equal(mode_, 1),numpy.equal(mode_, 6),numpy.equal(mode_, 0),True], [0,1,0,mu1_*numpy.cos(phi_)**2 - mu2_*r_*numpy.sin(phi_)], default=numpy.nan)
-        _c32 = mu2_*r_
-        _c33 = numpy.sin(phi_)
-        ub2_ = numpy.select([numpy.equal(mode_, 1),numpy.logical_or.reduce((numpy.equal(mode_, 0),numpy.equal(mode_, 6))),True], [-numpy.select([numpy.greater_equal(xb2, 0),True], [1,-1], default=numpy.nan),0,-2/3*alpha*(6*_c32*_c33**2 - 3*_c32 + 4*_c33**3*mu1_ - 6*_c33*mu1_)], default=numpy.nan)
-        _c34 = numpy.cos(theta)
-        _c35 = numpy.sin(theta)
-        _out = numpy.broadcast_arrays(_c34*ub1_ - _c35*ub2_, _c34*ub2_ + _c35*ub1_, 0.0 * x1 + 0.0 * alpha + 0.0 * theta + 0.0 * eps_phi + 0.0 * eps_r + 0.0 * eps_z)[:-1]
+        _c35 = mu2_*r_
+        _c36 = numpy.sin(phi_)
+        ub2_ = numpy.select([numpy.equal(mode_, 1),numpy.logical_or.reduce((numpy.equal(mode_, 0),numpy.equal(mode_, 6))),True], [-numpy.select([numpy.greater_equal(xb2, 0),True], [1,-1], default=numpy.nan),0,-2/3*alpha*(6*_c35*_c36**2 - 3*_c35 + 4*_c36**3*mu1_ - 6*_c36*mu1_)], default=numpy.nan)
+        _c37 = numpy.cos(theta)
+        _c38 = numpy.sin(theta)
+        _out = numpy.broadcast_arrays(_c37*ub1_ - _c38*ub2_, _c37*ub2_ + _c38*ub1_, 0.0 * x1 + 0.0 * alpha + 0.0 * theta + 0.0 * eps_phi + 0.0 * eps_r + 0.0 * eps_z)[:-1]
         return numpy.stack(_out, axis=-1).reshape(_out[0].shape + (2,))
 
 
@@ -971,56 +977,59 @@ def crosschain_law_gpi(x, alpha, theta, eps_phi, eps_r, eps_z):
         rg_ = (1/4)*2**(2/3)*3**(1/3)*abs(z2_)**(1/3)/alpha**(2/3)
         rgc_ = (rg_**3 + (2/3)*abs(z1_)/(numpy.pi*alpha))**(1/3)
         _c8 = alpha**2
-        costn_ = rn_ + numpy.select([numpy.greater(rn_, 0),True], [(3/16)*((16/5)*_c8*abs(r_**3 - rn_**3) + abs(z2_))/(_c8*rn_**2),numpy.inf], default=numpy.nan) + abs(psi_ - numpy.pi*snear_) + abs(r_ - rn_)
-        _c9 = alpha**2
-        costc_ = rc_ + numpy.select([numpy.greater(rc_, 0),True], [(3/16)*((16/5)*_c9*abs(r_**3 - rc_**3) + abs(z2_))/(_c9*rc_**2),numpy.inf], default=numpy.nan) + abs(psi_ - numpy.pi*scon_) + abs(r_ - rc_)
+        _c9 = (16/5)*_c8
+        costn_ = rn_ + numpy.select([numpy.greater(rn_, 0),True], [(3/16)*abs(_c9*(r_**3 - rn_**3) - z2_)/(_c8*rn_**2),numpy.inf], default=numpy.nan) + abs(psi_ - numpy.pi*snear_) + abs(r_ - rn_)
         _c10 = alpha**2
-        costg_ = numpy.select([numpy.greater(rg_, (1000000001/1000000000)*r_),True], [-r_ + 2*rgc_ + numpy.select([numpy.greater(rgc_, 0),True], [(3/16)*((16/5)*_c10*abs(rg_**3 - rgc_**3) + abs(z2_))/(_c10*rgc_**2),numpy.inf], default=numpy.nan) + abs(psi_) + numpy.pi,numpy.inf], default=numpy.nan)
+        _c11 = (16/5)*_c10
+        costc_ = rc_ + numpy.select([numpy.greater(rc_, 0),True], [(3/16)*abs(_c11*(r_**3 - rc_**3) - z2_)/(_c10*rc_**2),numpy.inf], default=numpy.nan) + abs(psi_ - numpy.pi*scon_) + abs(r_ - rc_)
+        _c12 = alpha**2
+        _c13 = (16/5)*_c12
+        costg_ = numpy.select([numpy.greater(rg_, (1000000001/1000000000)*r_),True], [-r_ + 2*rgc_ + numpy.select([numpy.greater(rgc_, 0),True], [(3/16)*abs(_c13*(rg_**3 - rgc_**3) - z2_)/(_c12*rgc_**2),numpy.inf], default=numpy.nan) + abs(psi_) + numpy.pi,numpy.inf], default=numpy.nan)
         choice_ = numpy.select([numpy.less(costg_, numpy.minimum(costc_, costn_)),numpy.greater_equal(costc_, costn_),True], [2,0,1], default=numpy.nan)
-        _c11 = abs(psi_)
-        _c12 = (1/2)*numpy.pi
-        _c13 = _c11 - _c12
-        costd_ = r_ + numpy.select([numpy.greater(_c11, _c12),True], [_c13,-_c13], default=numpy.nan) + numpy.select([numpy.greater(r_, 0),True], [(3/16)*abs(z2_)/(alpha**2*r_**2),numpy.inf], default=numpy.nan)
+        _c14 = abs(psi_)
+        _c15 = (1/2)*numpy.pi
+        _c16 = _c14 - _c15
+        costd_ = r_ + numpy.select([numpy.greater(_c14, _c15),True], [_c16,-_c16], default=numpy.nan) + numpy.select([numpy.greater(r_, 0),True], [(3/16)*abs(z2_)/(alpha**2*r_**2),numpy.inf], default=numpy.nan)
         costgd_ = numpy.select([numpy.greater(rg_, (1000000001/1000000000)*r_),True], [-r_ + 2*rg_ + numpy.select([numpy.greater(rg_, 0),True], [(3/16)*abs(z2_)/(alpha**2*rg_**2),numpy.inf], default=numpy.nan) + abs(psi_) + (1/2)*numpy.pi,numpy.inf], default=numpy.nan)
         grow2_ = numpy.select([numpy.greater(costd_, costgd_),True], [1,0], default=numpy.nan)
         branch_ = numpy.select([numpy.greater_equal(xb4, 0),True], [1,-1], default=numpy.nan)
         phifar_ = numpy.pi*branch_ - numpy.pi
-        _c14 = alpha*r_**3
-        _c15 = (3/2)*_c14
-        _c16 = numpy.cos(phifar_)
-        _c17 = _c14*numpy.sin(phifar_)
-        z1far_ = -_c15*phifar_ - numpy.pi*_c15 - 1/3*_c16**3*_c17 - 1/6*_c16*_c17 + xb4
+        _c17 = alpha*r_**3
+        _c18 = (3/2)*_c17
+        _c19 = numpy.cos(phifar_)
+        _c20 = _c17*numpy.sin(phifar_)
+        z1far_ = -_c18*phifar_ - numpy.pi*_c18 - 1/3*_c19**3*_c20 - 1/6*_c19*_c20 + xb4
         z1eff_ = numpy.select([numpy.greater_equal(abs(psi_), numpy.pi - eps_phi),True], [z1far_,z1_], default=numpy.nan)
-        _c18 = numpy.sin(phifar_)
-        _c19 = 9*numpy.cos(phifar_)
-        g1far_ = -1/2*alpha*r_**2*(2*_c18**5 - 5*_c18**3 + 3*_c18 + _c19*phifar_ + numpy.pi*_c19)
-        _c20 = numpy.sin(phi_)
-        g2_ = (8/15)*alpha**2*r_**2*(-4*_c20**6 + 12*_c20**4 - 27*_c20**2 + 9*numpy.cos(phi_) + 9)
-        _c21 = numpy.less_equal(abs(xb1), eps_r)
-        _c22 = abs(z1eff_)
-        _c23 = numpy.less_equal(_c22, eps_z)
-        _c24 = abs(z2_)
-        _c25 = numpy.less_equal(_c24, eps_z)
-        _c26 = numpy.less_equal(abs(xb3), numpy.sqrt(eps_r)*numpy.sqrt(eps_z))
-        _c27 = abs(psi_)
-        _c28 = numpy.less_equal(_c27, eps_phi)
-        _c29 = numpy.greater(_c22, eps_z)
-        _c30 = numpy.greater(_c24, eps_z)
-        mode_ = numpy.select([numpy.logical_and.reduce((_c21,_c23,_c25,_c26)),numpy.logical_and.reduce((_c21,_c26)),numpy.logical_and.reduce((_c23,_c25,_c28)),numpy.logical_and.reduce((_c28,numpy.logical_or.reduce((numpy.logical_and.reduce((_c29,numpy.equal(choice_, 2))),numpy.logical_and.reduce((_c23,_c30,numpy.equal(grow2_, 1))))))),numpy.logical_and.reduce((_c29,numpy.not_equal(choice_, 2),numpy.greater_equal(_c27, numpy.pi - eps_phi))),numpy.logical_and.reduce((_c23,_c30,numpy.greater_equal(eps_phi, abs(_c27 - 1/2*numpy.pi)))),True], [numpy.select([numpy.greater_equal(eps_r, abs(xb2)),True], [0,1], default=numpy.nan),6,2,7,3,4,5], default=numpy.nan)
-        _c31 = numpy.select([numpy.greater_equal(numpy.cos(phi_), 0),True], [1,-1], default=numpy.nan)
-        mu1_ = numpy.select([numpy.equal(mode_, 2),numpy.equal(mode_, 3),numpy.equal(mode_, 4),numpy.equal(mode_, 7),True], [-_c31,-numpy.select([numpy.greater_equal(g1far_*z1far_, 0),True], [1,-1], default=numpy.nan),-numpy.select([numpy.greater_equal(g2_*z2_, 0),True], [1,-1], default=numpy.nan),_c31,0], default=numpy.nan)
-        _c32 = abs(psi_)
-        _c33 = numpy.select([numpy.greater_equal(psi_, 0),True], [1,-1], default=numpy.nan)
-        _c34 = -_c33
-        mu2_ = numpy.select([numpy.equal(mode_, 5),True], [numpy.select([numpy.greater_equal(_c32, numpy.pi - eps_phi),numpy.less(eps_z, abs(z1eff_)),numpy.less(eps_z, abs(z2_)),True], [-branch_,numpy.select([numpy.equal(choice_, 2),numpy.equal(choice_, 0),True], [_c34,snear_,scon_], default=numpy.nan),numpy.select([numpy.logical_or.reduce((numpy.equal(grow2_, 1),numpy.greater(_c32, (1/2)*numpy.pi))),True], [_c34,_c33], default=numpy.nan),_c34], default=numpy.nan),0], default=numpy.nan)
+        _c21 = numpy.sin(phifar_)
+        _c22 = 9*numpy.cos(phifar_)
+        g1far_ = -1/2*alpha*r_**2*(2*_c21**5 - 5*_c21**3 + 3*_c21 + _c22*phifar_ + numpy.pi*_c22)
+        _c23 = numpy.sin(phi_)
+        g2_ = (8/15)*alpha**2*r_**2*(-4*_c23**6 + 12*_c23**4 - 27*_c23**2 + 9*numpy.cos(phi_) + 9)
+        _c24 = numpy.less_equal(abs(xb1), eps_r)
+        _c25 = abs(z1eff_)
+        _c26 = numpy.less_equal(_c25, eps_z)
+        _c27 = abs(z2_)
+        _c28 = numpy.less_equal(_c27, eps_z)
+        _c29 = numpy.less_equal(abs(xb3), numpy.sqrt(eps_r)*numpy.sqrt(eps_z))
+        _c30 = abs(psi_)
+        _c31 = numpy.less_equal(_c30, eps_phi)
+        _c32 = numpy.greater(_c25, eps_z)
+        _c33 = numpy.greater(_c27, eps_z)
+        mode_ = numpy.select([numpy.logical_and.reduce((_c24,_c26,_c28,_c29)),numpy.logical_and.reduce((_c24,_c29)),numpy.logical_and.reduce((_c26,_c28,_c31)),numpy.logical_and.reduce((_c31,numpy.logical_or.reduce((numpy.logical_and.reduce((_c32,numpy.equal(choice_, 2))),numpy.logical_and.reduce((_c26,_c33,numpy.equal(grow2_, 1))))))),numpy.logical_and.reduce((_c32,numpy.not_equal(choice_, 2),numpy.greater_equal(_c30, numpy.pi - eps_phi))),numpy.logical_and.reduce((_c26,_c33,numpy.greater_equal(eps_phi, abs(_c30 - 1/2*numpy.pi)))),True], [numpy.select([numpy.greater_equal(eps_r, abs(xb2)),True], [0,1], default=numpy.nan),6,2,7,3,4,5], default=numpy.nan)
+        _c34 = numpy.select([numpy.greater_equal(numpy.cos(phi_), 0),True], [1,-1], default=numpy.nan)
+        mu1_ = numpy.select([numpy.equal(mode_, 2),numpy.equal(mode_, 3),numpy.equal(mode_, 4),numpy.equal(mode_, 7),True], [-_c34,-numpy.select([numpy.greater_equal(g1far_*z1far_, 0),True], [1,-1], default=numpy.nan),-numpy.select([numpy.greater_equal(g2_*z2_, 0),True], [1,-1], default=numpy.nan),_c34,0], default=numpy.nan)
+        _c35 = abs(psi_)
+        _c36 = numpy.select([numpy.greater_equal(psi_, 0),True], [1,-1], default=numpy.nan)
+        _c37 = -_c36
+        mu2_ = numpy.select([numpy.equal(mode_, 5),True], [numpy.select([numpy.greater_equal(_c35, numpy.pi - eps_phi),numpy.less(eps_z, abs(z1eff_)),numpy.less(eps_z, abs(z2_)),True], [-branch_,numpy.select([numpy.equal(choice_, 2),numpy.equal(choice_, 0),True], [_c37,snear_,scon_], default=numpy.nan),numpy.select([numpy.logical_or.reduce((numpy.equal(grow2_, 1),numpy.greater(_c35, (1/2)*numpy.pi))),True], [_c37,_c36], default=numpy.nan),_c37], default=numpy.nan),0], default=numpy.nan)
         ub1_ = numpy.select([numpy.equal(mode_, 1),numpy.equal(mode_, 6),numpy.equal(mode_, 0),True], [0,-1,0,mu1_*numpy.cos(phi_)**2 - mu2_*r_*numpy.sin(phi_)], default=numpy.nan)
-        _c35 = mu2_*r_
-        _c36 = numpy.sin(phi_)
-        ub2_ = numpy.select([numpy.equal(mode_, 1),numpy.logical_or.reduce((numpy.equal(mode_, 0),numpy.equal(mode_, 6))),True], [-numpy.select([numpy.greater_equal(xb2, 0),True], [1,-1], default=numpy.nan),0,-2/3*alpha*(6*_c35*_c36**2 - 3*_c35 + 4*_c36**3*mu1_ - 6*_c36*mu1_)], default=numpy.nan)
-        _c37 = numpy.equal(mode_, 6)
-        _c38 = numpy.cos(theta)
-        _c39 = numpy.sin(theta)
-        _out = numpy.broadcast_arrays(numpy.select([numpy.equal(mode_, 0),numpy.equal(mode_, 1),numpy.equal(mode_, 2),numpy.logical_or.reduce((numpy.equal(mode_, 3),numpy.equal(mode_, 4),numpy.equal(mode_, 5))),_c37,numpy.equal(mode_, 7)], [0,1,2,3,4,3], default=numpy.nan), mode_, mu1_, mu2_, _c38*ub1_ - _c39*ub2_, _c38*ub2_ + _c39*ub1_, numpy.select([numpy.greater_equal(abs(psi_), numpy.pi - eps_phi),True], [numpy.pi*branch_,psi_], default=numpy.nan), r_, d_, z1eff_, z2_, branch_, numpy.select([_c37,True], [((2/3)*abs(xb4)/(numpy.pi*alpha) + (3/16)*abs(xb5)/alpha**2)**(1/3),rg_], default=numpy.nan), 0.0 * x1 + 0.0 * alpha + 0.0 * theta + 0.0 * eps_phi + 0.0 * eps_r + 0.0 * eps_z)[:-1]
+        _c38 = mu2_*r_
+        _c39 = numpy.sin(phi_)
+        ub2_ = numpy.select([numpy.equal(mode_, 1),numpy.logical_or.reduce((numpy.equal(mode_, 0),numpy.equal(mode_, 6))),True], [-numpy.select([numpy.greater_equal(xb2, 0),True], [1,-1], default=numpy.nan),0,-2/3*alpha*(6*_c38*_c39**2 - 3*_c38 + 4*_c39**3*mu1_ - 6*_c39*mu1_)], default=numpy.nan)
+        _c40 = numpy.equal(mode_, 6)
+        _c41 = numpy.cos(theta)
+        _c42 = numpy.sin(theta)
+        _out = numpy.broadcast_arrays(numpy.select([numpy.equal(mode_, 0),numpy.equal(mode_, 1),numpy.equal(mode_, 2),numpy.logical_or.reduce((numpy.equal(mode_, 3),numpy.equal(mode_, 4),numpy.equal(mode_, 5))),_c40,numpy.equal(mode_, 7)], [0,1,2,3,4,3], default=numpy.nan), mode_, mu1_, mu2_, _c41*ub1_ - _c42*ub2_, _c41*ub2_ + _c42*ub1_, numpy.select([numpy.greater_equal(abs(psi_), numpy.pi - eps_phi),True], [numpy.pi*branch_,psi_], default=numpy.nan), r_, d_, z1eff_, z2_, branch_, numpy.select([_c40,True], [((2/3)*abs(xb4)/(numpy.pi*alpha) + (3/16)*abs(xb5)/alpha**2)**(1/3),rg_], default=numpy.nan), 0.0 * x1 + 0.0 * alpha + 0.0 * theta + 0.0 * eps_phi + 0.0 * eps_r + 0.0 * eps_z)[:-1]
         return numpy.stack(_out, axis=-1).reshape(_out[0].shape + (13,))
 
 
@@ -1097,53 +1106,56 @@ def crosschain_feedback_gpi(x, alpha, theta, eps_phi, eps_r, eps_z):
         rg_ = (1/4)*2**(2/3)*3**(1/3)*abs(z2_)**(1/3)/alpha**(2/3)
         rgc_ = (rg_**3 + (2/3)*abs(z1_)/(numpy.pi*alpha))**(1/3)
         _c8 = alpha**2
-        costn_ = rn_ + numpy.select([numpy.greater(rn_, 0),True], [(3/16)*((16/5)*_c8*abs(r_**3 - rn_**3) + abs(z2_))/(_c8*rn_**2),numpy.inf], default=numpy.nan) + abs(psi_ - numpy.pi*snear_) + abs(r_ - rn_)
-        _c9 = alpha**2
-        costc_ = rc_ + numpy.select([numpy.greater(rc_, 0),True], [(3/16)*((16/5)*_c9*abs(r_**3 - rc_**3) + abs(z2_))/(_c9*rc_**2),numpy.inf], default=numpy.nan) + abs(psi_ - numpy.pi*scon_) + abs(r_ - rc_)
+        _c9 = (16/5)*_c8
+        costn_ = rn_ + numpy.select([numpy.greater(rn_, 0),True], [(3/16)*abs(_c9*(r_**3 - rn_**3) - z2_)/(_c8*rn_**2),numpy.inf], default=numpy.nan) + abs(psi_ - numpy.pi*snear_) + abs(r_ - rn_)
         _c10 = alpha**2
-        costg_ = numpy.select([numpy.greater(rg_, (1000000001/1000000000)*r_),True], [-r_ + 2*rgc_ + numpy.select([numpy.greater(rgc_, 0),True], [(3/16)*((16/5)*_c10*abs(rg_**3 - rgc_**3) + abs(z2_))/(_c10*rgc_**2),numpy.inf], default=numpy.nan) + abs(psi_) + numpy.pi,numpy.inf], default=numpy.nan)
+        _c11 = (16/5)*_c10
+        costc_ = rc_ + numpy.select([numpy.greater(rc_, 0),True], [(3/16)*abs(_c11*(r_**3 - rc_**3) - z2_)/(_c10*rc_**2),numpy.inf], default=numpy.nan) + abs(psi_ - numpy.pi*scon_) + abs(r_ - rc_)
+        _c12 = alpha**2
+        _c13 = (16/5)*_c12
+        costg_ = numpy.select([numpy.greater(rg_, (1000000001/1000000000)*r_),True], [-r_ + 2*rgc_ + numpy.select([numpy.greater(rgc_, 0),True], [(3/16)*abs(_c13*(rg_**3 - rgc_**3) - z2_)/(_c12*rgc_**2),numpy.inf], default=numpy.nan) + abs(psi_) + numpy.pi,numpy.inf], default=numpy.nan)
         choice_ = numpy.select([numpy.less(costg_, numpy.minimum(costc_, costn_)),numpy.greater_equal(costc_, costn_),True], [2,0,1], default=numpy.nan)
-        _c11 = abs(psi_)
-        _c12 = (1/2)*numpy.pi
-        _c13 = _c11 - _c12
-        costd_ = r_ + numpy.select([numpy.greater(_c11, _c12),True], [_c13,-_c13], default=numpy.nan) + numpy.select([numpy.greater(r_, 0),True], [(3/16)*abs(z2_)/(alpha**2*r_**2),numpy.inf], default=numpy.nan)
+        _c14 = abs(psi_)
+        _c15 = (1/2)*numpy.pi
+        _c16 = _c14 - _c15
+        costd_ = r_ + numpy.select([numpy.greater(_c14, _c15),True], [_c16,-_c16], default=numpy.nan) + numpy.select([numpy.greater(r_, 0),True], [(3/16)*abs(z2_)/(alpha**2*r_**2),numpy.inf], default=numpy.nan)
         costgd_ = numpy.select([numpy.greater(rg_, (1000000001/1000000000)*r_),True], [-r_ + 2*rg_ + numpy.select([numpy.greater(rg_, 0),True], [(3/16)*abs(z2_)/(alpha**2*rg_**2),numpy.inf], default=numpy.nan) + abs(psi_) + (1/2)*numpy.pi,numpy.inf], default=numpy.nan)
         grow2_ = numpy.select([numpy.greater(costd_, costgd_),True], [1,0], default=numpy.nan)
         branch_ = numpy.select([numpy.greater_equal(xb4, 0),True], [1,-1], default=numpy.nan)
         phifar_ = numpy.pi*branch_ - numpy.pi
-        _c14 = alpha*r_**3
-        _c15 = (3/2)*_c14
-        _c16 = numpy.cos(phifar_)
-        _c17 = _c14*numpy.sin(phifar_)
-        z1far_ = -_c15*phifar_ - numpy.pi*_c15 - 1/3*_c16**3*_c17 - 1/6*_c16*_c17 + xb4
+        _c17 = alpha*r_**3
+        _c18 = (3/2)*_c17
+        _c19 = numpy.cos(phifar_)
+        _c20 = _c17*numpy.sin(phifar_)
+        z1far_ = -_c18*phifar_ - numpy.pi*_c18 - 1/3*_c19**3*_c20 - 1/6*_c19*_c20 + xb4
         z1eff_ = numpy.select([numpy.greater_equal(abs(psi_), numpy.pi - eps_phi),True], [z1far_,z1_], default=numpy.nan)
-        _c18 = numpy.sin(phifar_)
-        _c19 = 9*numpy.cos(phifar_)
-        g1far_ = -1/2*alpha*r_**2*(2*_c18**5 - 5*_c18**3 + 3*_c18 + _c19*phifar_ + numpy.pi*_c19)
-        _c20 = numpy.sin(phi_)
-        g2_ = (8/15)*alpha**2*r_**2*(-4*_c20**6 + 12*_c20**4 - 27*_c20**2 + 9*numpy.cos(phi_) + 9)
-        _c21 = numpy.less_equal(abs(xb1), eps_r)
-        _c22 = abs(z1eff_)
-        _c23 = numpy.less_equal(_c22, eps_z)
-        _c24 = abs(z2_)
-        _c25 = numpy.less_equal(_c24, eps_z)
-        _c26 = numpy.less_equal(abs(xb3), numpy.sqrt(eps_r)*numpy.sqrt(eps_z))
-        _c27 = abs(psi_)
-        _c28 = numpy.less_equal(_c27, eps_phi)
-        _c29 = numpy.greater(_c22, eps_z)
-        _c30 = numpy.greater(_c24, eps_z)
-        mode_ = numpy.select([numpy.logical_and.reduce((_c21,_c23,_c25,_c26)),numpy.logical_and.reduce((_c21,_c26)),numpy.logical_and.reduce((_c23,_c25,_c28)),numpy.logical_and.reduce((_c28,numpy.logical_or.reduce((numpy.logical_and.reduce((_c29,numpy.equal(choice_, 2))),numpy.logical_and.reduce((_c23,_c30,numpy.equal(grow2_, 1))))))),numpy.logical_and.reduce((_c29,numpy.not_equal(choice_, 2),numpy.greater_equal(_c27, numpy.pi - eps_phi))),numpy.logical_and.reduce((_c23,_c30,numpy.greater_equal(eps_phi, abs(_c27 - 1/2*numpy.pi)))),True], [numpy.select([numpy.greater_equal(eps_r, abs(xb2)),True], [0,1], default=numpy.nan),6,2,7,3,4,5], default=numpy.nan)
-        _c31 = numpy.select([numpy.greater_equal(numpy.cos(phi_), 0),True], [1,-1], default=numpy.nan)
-        mu1_ = numpy.select([numpy.equal(mode_, 2),numpy.equal(mode_, 3),numpy.equal(mode_, 4),numpy.equal(mode_, 7),True], [-_c31,-numpy.select([numpy.greater_equal(g1far_*z1far_, 0),True], [1,-1], default=numpy.nan),-numpy.select([numpy.greater_equal(g2_*z2_, 0),True], [1,-1], default=numpy.nan),_c31,0], default=numpy.nan)
-        _c32 = abs(psi_)
-        _c33 = numpy.select([numpy.greater_equal(psi_, 0),True], [1,-1], default=numpy.nan)
-        _c34 = -_c33
-        mu2_ = numpy.select([numpy.equal(mode_, 5),True], [numpy.select([numpy.greater_equal(_c32, numpy.pi - eps_phi),numpy.less(eps_z, abs(z1eff_)),numpy.less(eps_z, abs(z2_)),True], [-branch_,numpy.select([numpy.equal(choice_, 2),numpy.equal(choice_, 0),True], [_c34,snear_,scon_], default=numpy.nan),numpy.select([numpy.logical_or.reduce((numpy.equal(grow2_, 1),numpy.greater(_c32, (1/2)*numpy.pi))),True], [_c34,_c33], default=numpy.nan),_c34], default=numpy.nan),0], default=numpy.nan)
+        _c21 = numpy.sin(phifar_)
+        _c22 = 9*numpy.cos(phifar_)
+        g1far_ = -1/2*alpha*r_**2*(2*_c21**5 - 5*_c21**3 + 3*_c21 + _c22*phifar_ + numpy.pi*_c22)
+        _c23 = numpy.sin(phi_)
+        g2_ = (8/15)*alpha**2*r_**2*(-4*_c23**6 + 12*_c23**4 - 27*_c23**2 + 9*numpy.cos(phi_) + 9)
+        _c24 = numpy.less_equal(abs(xb1), eps_r)
+        _c25 = abs(z1eff_)
+        _c26 = numpy.less_equal(_c25, eps_z)
+        _c27 = abs(z2_)
+        _c28 = numpy.less_equal(_c27, eps_z)
+        _c29 = numpy.less_equal(abs(xb3), numpy.sqrt(eps_r)*numpy.sqrt(eps_z))
+        _c30 = abs(psi_)
+        _c31 = numpy.less_equal(_c30, eps_phi)
+        _c32 = numpy.greater(_c25, eps_z)
+        _c33 = numpy.greater(_c27, eps_z)
+        mode_ = numpy.select([numpy.logical_and.reduce((_c24,_c26,_c28,_c29)),numpy.logical_and.reduce((_c24,_c29)),numpy.logical_and.reduce((_c26,_c28,_c31)),numpy.logical_and.reduce((_c31,numpy.logical_or.reduce((numpy.logical_and.reduce((_c32,numpy.equal(choice_, 2))),numpy.logical_and.reduce((_c26,_c33,numpy.equal(grow2_, 1))))))),numpy.logical_and.reduce((_c32,numpy.not_equal(choice_, 2),numpy.greater_equal(_c30, numpy.pi - eps_phi))),numpy.logical_and.reduce((_c26,_c33,numpy.greater_equal(eps_phi, abs(_c30 - 1/2*numpy.pi)))),True], [numpy.select([numpy.greater_equal(eps_r, abs(xb2)),True], [0,1], default=numpy.nan),6,2,7,3,4,5], default=numpy.nan)
+        _c34 = numpy.select([numpy.greater_equal(numpy.cos(phi_), 0),True], [1,-1], default=numpy.nan)
+        mu1_ = numpy.select([numpy.equal(mode_, 2),numpy.equal(mode_, 3),numpy.equal(mode_, 4),numpy.equal(mode_, 7),True], [-_c34,-numpy.select([numpy.greater_equal(g1far_*z1far_, 0),True], [1,-1], default=numpy.nan),-numpy.select([numpy.greater_equal(g2_*z2_, 0),True], [1,-1], default=numpy.nan),_c34,0], default=numpy.nan)
+        _c35 = abs(psi_)
+        _c36 = numpy.select([numpy.greater_equal(psi_, 0),True], [1,-1], default=numpy.nan)
+        _c37 = -_c36
+        mu2_ = numpy.select([numpy.equal(mode_, 5),True], [numpy.select([numpy.greater_equal(_c35, numpy.pi - eps_phi),numpy.less(eps_z, abs(z1eff_)),numpy.less(eps_z, abs(z2_)),True], [-branch_,numpy.select([numpy.equal(choice_, 2),numpy.equal(choice_, 0),True], [_c37,snear_,scon_], default=numpy.nan),numpy.select([numpy.logical_or.reduce((numpy.equal(grow2_, 1),numpy.greater(_c35, (1/2)*numpy.pi))),True], [_c37,_c36], default=numpy.nan),_c37], default=numpy.nan),0], default=numpy.nan)
         ub1_ = numpy.select([numpy.equal(mode_, 1),numpy.equal(mode_, 6),numpy.equal(mode_, 0),True], [0,-1,0,mu1_*numpy.cos(phi_)**2 - mu2_*r_*numpy.sin(phi_)], default=numpy.nan)
-        _c35 = mu2_*r_
-        _c36 = numpy.sin(phi_)
-        ub2_ = numpy.select([numpy.equal(mode_, 1),numpy.logical_or.reduce((numpy.equal(mode_, 0),numpy.equal(mode_, 6))),True], [-numpy.select([numpy.greater_equal(xb2, 0),True], [1,-1], default=numpy.nan),0,-2/3*alpha*(6*_c35*_c36**2 - 3*_c35 + 4*_c36**3*mu1_ - 6*_c36*mu1_)], default=numpy.nan)
-        _c37 = numpy.cos(theta)
-        _c38 = numpy.sin(theta)
-        _out = numpy.broadcast_arrays(_c37*ub1_ - _c38*ub2_, _c37*ub2_ + _c38*ub1_, 0.0 * x1 + 0.0 * alpha + 0.0 * theta + 0.0 * eps_phi + 0.0 * eps_r + 0.0 * eps_z)[:-1]
+        _c38 = mu2_*r_
+        _c39 = numpy.sin(phi_)
+        ub2_ = numpy.select([numpy.equal(mode_, 1),numpy.logical_or.reduce((numpy.equal(mode_, 0),numpy.equal(mode_, 6))),True], [-numpy.select([numpy.greater_equal(xb2, 0),True], [1,-1], default=numpy.nan),0,-2/3*alpha*(6*_c38*_c39**2 - 3*_c38 + 4*_c39**3*mu1_ - 6*_c39*mu1_)], default=numpy.nan)
+        _c40 = numpy.cos(theta)
+        _c41 = numpy.sin(theta)
+        _out = numpy.broadcast_arrays(_c40*ub1_ - _c41*ub2_, _c40*ub2_ + _c41*ub1_, 0.0 * x1 + 0.0 * alpha + 0.0 * theta + 0.0 * eps_phi + 0.0 * eps_r + 0.0 * eps_z)[:-1]
         return numpy.stack(_out, axis=-1).reshape(_out[0].shape + (2,))
