@@ -40,7 +40,7 @@ def sampled_eps(K: SwitchedFeedback, dt: float, r: float) -> tuple[float, float,
     return 1.5 * dt, 1.5 * dt, dt * (Z_OVERSHOOT * rate + Z_DRIFT * drift) + 1e-12 * K.scale**3
 
 
-def sampled_run(K: SwitchedFeedback, x0: np.ndarray, dt: float, t_max: float, rec):
+def sampled_run(K: SwitchedFeedback, x0: np.ndarray, dt: float, t_max: float, rec, dense: bool = True):
     """Run the sampled closed loop; returns (recorder, reached, t_final, x_final)."""
     from crosschain._simulate import _next_set  # shared with the hybrid planner
 
@@ -76,8 +76,15 @@ def sampled_run(K: SwitchedFeedback, x0: np.ndarray, dt: float, t_max: float, re
         mode, mu, ubar, target, k_far = hold
         if k == n_steps:
             break
+        if ubar is None and mode == 5:
+            # travel: evaluate (27) at the mid-sample phi, so that the held u follows the
+            # loop to second order and z drifts by O(dt^2) per loop instead of O(dt)
+            xi = xi.copy()
+            xi[2] += 0.5 * dt * mu[1]
         u = rot @ (ubar if ubar is not None else mu_to_u(xi, mu, K.alpha))
-        rec.add(t, x, u, mu, mode)
+        if dense or k == 0 or rec.last_added != (mode, len(rec.events)):
+            rec.add(t, x, u, mu, mode)  # without dense output: the first sample of each mode only
+            rec.last_added = (mode, len(rec.events))
         x = flow_constant_input(x, u, dt)
         xb = rotate(x, K.theta)
         if mode == 1:
@@ -99,6 +106,7 @@ def sampled_run(K: SwitchedFeedback, x0: np.ndarray, dt: float, t_max: float, re
                 done = (target - _unwrap_towards(psi, target)) * mu[1] <= 0
         if done:
             hold = None
+    rec.add(t, x, np.zeros(2), np.zeros(2), hold[0] if hold is not None else 5)
     return rec, False, math.nan, x
 
 

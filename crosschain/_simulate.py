@@ -101,6 +101,7 @@ class _Recorder:
         self.t, self.x, self.u, self.mu, self.mode = [], [], [], [], []
         self.events: list[tuple[float, str]] = []
         self.last_mode: int | None = None
+        self.last_added: tuple[int, int] | None = None
 
     def add(self, t, x, u, mu, mode) -> None:
         t = np.atleast_1d(t)
@@ -234,7 +235,8 @@ def simulate(x0, alpha: float = 1.0, gamma: float = math.pi, method: str = "hybr
         Choose alpha, gamma and theta per x0 for the shortest reach time
         (``SwitchedFeedback.tuned``); the alpha and gamma arguments are then ignored.
     dense : bool
-        Hybrid only: sample each phase every dt (else only the switching instants).
+        Record every output sample (hybrid: every dt within each phase; sampled: every
+        sample); else only the switching instants and the final state.
     max_phases : int
         Safety bound on the number of phases (hybrid).
 
@@ -264,7 +266,7 @@ def simulate(x0, alpha: float = 1.0, gamma: float = math.pi, method: str = "hybr
     else:
         from crosschain._sampled import sampled_run
 
-        rec, reached, t_final, x_final = sampled_run(K, xs, dt, t_max, _Recorder())
+        rec, reached, t_final, x_final = sampled_run(K, xs, dt, t_max, _Recorder(), dense)
     return rec.result(reached, t_final, x_final, method=method, alpha=a,
                       gamma=(0.0, math.pi)[gi], theta=K.theta, x0=xs.copy())
 

@@ -131,3 +131,14 @@ def test_tuned_is_no_slower_than_the_default():
     assert tuned.t_final <= default.t_final
     K = crosschain.SwitchedFeedback.tuned(crosschain.PAPER_X0)
     assert (K.alpha, K.gamma, K.theta) == (tuned.alpha, tuned.gamma, tuned.theta)
+
+
+def test_sampled_travel_holds_the_loop_to_second_order():
+    """Found by the Monte-Carlo: with u held from the start of each sample, z1 drifted by O(dt r^3)
+    along the travel from the far end to D2, past the tolerance, and the run cycled between the
+    far end and D2 (696 mode changes). Evaluated at the mid-sample phi, the drift is O(dt^2)."""
+    x0 = (8.820019504852038, 9.833534339803926, 4.473525093015926, 6.176876180693398, -6.942699537086543)
+    tr = crosschain.simulate(x0, alpha=0.5, gamma=0.0, method="sampled", dt=1e-3, t_max=60.0, dense=False)
+    assert tr.reached
+    assert tr.n_switches <= 10
+    assert len(tr.t) <= 2 * tr.n_switches + 2  # dense=False keeps the switching samples only
