@@ -69,7 +69,6 @@ def plan_times(x0, alpha: float, gamma: float) -> dict:
     psi = phi - gc
     k4 = 1.5 * math.pi * a  # |x4 - z1| = k4 r^3 at the far end (16)
     g2u = 16.0 / 3.0 * a * a  # |z2_dot / mu1| = g2u r^2 at D2
-    gfar = 16.0 / 5.0 * a * a  # |Delta z2| = gfar |r*^3 - r^3| at the far end
 
     def rate(quantity: int, ph: float) -> float:
         """xi_dot[quantity] per unit mu1 at r = 1 (the z rates scale with r^2)."""
@@ -94,8 +93,13 @@ def plan_times(x0, alpha: float, gamma: float) -> dict:
         r_star = _cbrt(abs(x4_far) / k4)
         return abs(side * math.pi - psi_now) + after_far_end(side, r_now, r_star, x4_far, z2_now, d), r_star
 
-    def t_z2_est(z2_abs, r_from, r_to):
-        return (z2_abs + gfar * abs(r_to**3 - r_from**3)) / (g2u * r_to**2) if r_to > 0 else math.inf
+    def t_z2_est(side, r_from, r_to):
+        """The law's estimate: the signed change of z2 at the far end of side, then |z2'| at D2."""
+        if r_to <= 0:
+            return math.inf
+        phi_f = gc + side * math.pi
+        c_s = rate(4, phi_f) / math.cos(phi_f) / 3.0
+        return abs(z2 + c_s * (r_to**3 - r_from**3)) / (g2u * r_to**2)
 
     s_near, s_con = _sgnp(psi), _sgnp(z1)
     t_near, rn = far_plan(s_near, r, psi, z2)
@@ -109,9 +113,9 @@ def plan_times(x0, alpha: float, gamma: float) -> dict:
         t_grow = abs(psi) + (rg - r) + t_after
     # the law's cost of each plan (derive/law.py): its estimate of the time to the end of Case 2
     # minus the two quarter-turn travels, which all plans share
-    cost_n = abs(s_near * math.pi - psi) + abs(r - rn) + t_z2_est(abs(z2), r, rn) + rn
-    cost_c = abs(s_con * math.pi - psi) + abs(r - rc) + t_z2_est(abs(z2), r, rc) + rc
-    cost_g = (abs(psi) + rg - r + math.pi + rgc - rg + t_z2_est(abs(z2), rg, rgc) + rgc
+    cost_n = abs(s_near * math.pi - psi) + abs(r - rn) + t_z2_est(s_near, r, rn) + rn
+    cost_c = abs(s_con * math.pi - psi) + abs(r - rc) + t_z2_est(s_con, r, rc) + rc
+    cost_g = (abs(psi) + rg - r + math.pi + rgc - rg + t_z2_est(s_con, rg, rgc) + rgc
               if rg > r * (1 + 1e-9) else math.inf)
     choice = 2 if cost_g < min(cost_n, cost_c) else (0 if cost_n <= cost_c else 1)
     predicted = (t_near, t_con, t_grow)[choice]
