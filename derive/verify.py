@@ -256,3 +256,22 @@ def law_rows(dyn0: MuDynamics) -> list[Row]:
                   "in the original inputs"),
     ]
     return rows
+
+
+def law_rows_gamma_pi(dynpi: MuDynamics) -> list[Row]:
+    """Section III-D for gamma = pi: the same rules at phi = -pi (gamma), 0 and -2 pi (far ends), -pi/2 (D2)."""
+    g = [sp.diff(e, mu1) for e in dynpi.xi_dot]
+    at = {p: [sp.simplify(e.subs(phi, p)) for e in g] for p in (-sp.pi, 0, -2 * sp.pi, -sp.pi / 2)}
+    return [
+        statement("III-D Case 3, D1 (gamma=pi)", False, "phi in D1, z1 != 0: mu1 = -sgn(z1)",
+                  f"z1_dot/mu1 = {pretty(at[-sp.pi][3])} at phi = gamma = -pi, "
+                  f"{pretty(at[0][3])} at 0, {pretty(at[-2 * sp.pi][3])} at -2pi",
+                  "as for gamma = 0: z1 moves only at the far end, with the sign of the branch"),
+        statement("III-D Case 3, D2 (gamma=pi)", at[-sp.pi / 2][4].could_extract_minus_sign(),
+                  "phi in D2, z2 != 0: mu1 = sgn(z2)", f"z2_dot/mu1 = {pretty(at[-sp.pi / 2][4])}",
+                  "z2_dot/mu1 < 0 on D2 for gamma = pi too, so mu1 = sgn(z2) is right"),
+        statement("III-D Case 2 (gamma=pi)", at[-sp.pi][3] == 0 and at[-sp.pi][4] == 0 and at[-sp.pi][1] == 0,
+                  "mu1 = -sgn(C), mu2 = 0", f"at phi = -pi: (r,d,z1,z2)_dot/mu1 = "
+                  f"{pretty([at[-sp.pi][0], at[-sp.pi][1], at[-sp.pi][3], at[-sp.pi][4]])}",
+                  "only r moves at phi = gamma, given the z2 companion of (44) (8/5 -> -8/5)"),
+    ]

@@ -494,6 +494,7 @@ def _xi_dot_fn(key: str):
 
 
 GAMMA_C = {"0": 0.0, "pi": -math.pi}
+GAMMA_ROW = {"0": "", "pi": " (gamma=pi)"}  # suffix of the Section III-D rows for gamma = pi
 
 
 @pytest.mark.parametrize("key", ["0", "pi"])
@@ -509,7 +510,7 @@ def test_iiid_case3_d1_printed_rule_fails(key):
         # d|z1|/dt at the two far ends gamma -+ pi: the rule is right at one, wrong at the other
         rates = [np.sign(zz1) * fn(rr, dd_, far, aa, m1, 0.0)[3] for far in (gc - math.pi, gc + math.pi)]
         assert sorted(np.sign(rates)) == [-1.0, 1.0]
-    assert BY_EQ["III-D Case 3, D1"]["status"] == "erratum"
+    assert BY_EQ["III-D Case 3, D1" + GAMMA_ROW[key]]["status"] == "erratum"
 
 
 def test_iiid_case3_d2_printed_rule_holds():
@@ -523,6 +524,7 @@ def test_iiid_case3_d2_printed_rule_holds():
             for p in (gc + math.pi / 2, gc - math.pi / 2):
                 assert np.sign(zz2) * fn(rr, dd_, p, aa, np.sign(zz2), 0.0)[4] < 0
     assert BY_EQ["III-D Case 3, D2"]["status"] == "holds"
+    assert BY_EQ["III-D Case 3, D2 (gamma=pi)"]["status"] == "holds"
 
 
 def test_50_printed_rule_stops_at_phi_gamma():
@@ -543,7 +545,7 @@ def test_iiid_case2_moves_r_alone(key):
     for rr, dd_, aa in rng.uniform(0.05, 2, size=(N_POINTS, 3)):
         v = np.array(fn(rr, dd_ - 1, gc, aa, -np.sign(math.cos(gc)), 0.0), dtype=float)
         assert_allclose(v, [-1.0, 0.0, 0.0, 0.0, 0.0], atol=1e-12 * max(1, dd_**2 + rr**2))
-    assert BY_EQ["III-D Case 2"]["status"] == "holds"
+    assert BY_EQ["III-D Case 2" + GAMMA_ROW[key]]["status"] == "holds"
 
 
 def test_iiid_case1_printed_rule_cannot_move_d():
@@ -558,7 +560,8 @@ def test_iiid_case1_printed_rule_cannot_move_d():
 
 STATEMENT_ROWS = {"(5)", "(5) growth", "(8) area", "(9) area", "(10) area", "(15) integral", "(16) integral",
                   "(17) integral", "(20)", "(21) root", "III-C singular set", "(34)", "(35)-(39)",
-                  "III-D Case 3, D1", "III-D Case 3, D2", "(50)", "III-D Case 2", "III-D Case 1"}
+                  "III-D Case 3, D1", "III-D Case 3, D2", "(50)", "III-D Case 2", "III-D Case 1",
+                  "III-D Case 3, D1 (gamma=pi)", "III-D Case 3, D2 (gamma=pi)", "III-D Case 2 (gamma=pi)"}
 
 
 def test_every_row_is_rechecked_numerically():
