@@ -51,10 +51,10 @@ def sampled_run(K: SwitchedFeedback, x0: np.ndarray, dt: float, t_max: float, re
     n_steps = math.ceil(t_max / dt)
     r_ref = 0.0  # z errors made at the largest loop persist: tolerances never shrink
     hold = None
+    xb = rotate(x, K.theta)
+    xi = to_xi_k(xb, K.alpha)
     for k in range(n_steps + 1):
         t = k * dt
-        xb = rotate(x, K.theta)
-        xi = to_xi_k(xb, K.alpha)
         if hold is None:
             r_ref = max(r_ref, float(xi[0]))
             o = K.with_eps(*sampled_eps(K, dt, r_ref)).law(x)
@@ -76,36 +76,37 @@ def sampled_run(K: SwitchedFeedback, x0: np.ndarray, dt: float, t_max: float, re
         mode, mu, ubar, target, k_far = hold
         if k == n_steps:
             break
+        xi_u = xi
         if ubar is None and mode == 5:
             # travel: evaluate (27) at the mid-sample phi, so that the held u follows the
             # loop to second order and z drifts by O(dt^2) per loop instead of O(dt)
-            xi = xi.copy()
-            xi[2] += 0.5 * dt * mu[1]
-        u = rot @ (ubar if ubar is not None else mu_to_u(xi, mu, K.alpha))
+            xi_u = xi.copy()
+            xi_u[2] += 0.5 * dt * mu[1]
+        u = rot @ (ubar if ubar is not None else mu_to_u(xi_u, mu, K.alpha))
         if dense or k == 0 or rec.last_added != (mode, len(rec.events)):
             rec.add(t, x, u, mu, mode)  # without dense output: the first sample of each mode only
             rec.last_added = (mode, len(rec.events))
         x = flow_constant_input(x, u, dt)
         xb = rotate(x, K.theta)
+        xi_new = to_xi_k(xb, K.alpha)  # also the next sample's xi: one inverse transform a step
         if mode == 1:
             done = xb[1] * target <= 0
         elif mode == 2:
             done = xb[0] * math.cos(K.gamma_c) <= 0
         elif mode in (6, 7):
-            done = to_xi_k(xb, K.alpha)[0] >= target
+            done = xi_new[0] >= target
+        elif mode == 3:  # z1 on the law's branch of the far end: x4_bar - k r^3
+            done = (xb[3] - k_far * xi_new[0] ** 3) * target <= 0
+        elif mode == 4:
+            done = xi_new[4] * target <= 0
         else:
-            xi_new = to_xi_k(xb, K.alpha)
-            if mode == 3:  # z1 on the law's branch of the far end: x4_bar - k r^3
-                done = (xb[3] - k_far * xi_new[0] ** 3) * target <= 0
-            elif mode == 4:
-                done = xi_new[4] * target <= 0
-            else:
-                psi_prev = xi[2] - K.gamma_c
-                psi = psi_prev + _wrap(float(xi_new[2] - K.gamma_c) - psi_prev)
-                # psi is tracked continuously from the held target's side of the branch cut
-                done = (target - _unwrap_towards(psi, target)) * mu[1] <= 0
+            psi_prev = xi[2] - K.gamma_c
+            psi = psi_prev + _wrap(float(xi_new[2] - K.gamma_c) - psi_prev)
+            # psi is tracked continuously from the held target's side of the branch cut
+            done = (target - _unwrap_towards(psi, target)) * mu[1] <= 0
         if done:
             hold = None
+        xi = xi_new
     rec.add(t, x, np.zeros(2), np.zeros(2), hold[0] if hold is not None else 5)
     return rec, False, math.nan, x
 
