@@ -27,7 +27,6 @@ MODE_NAMES = (
     "exit from D (Case 4)",
     "enlarge r at phi = gamma (Case 3)",
 )
-MODE_CASE = (0, 1, 2, 3, 3, 3, 4, 3)
 
 
 def homogeneous_size(x) -> float:

@@ -12,4 +12,5 @@ def by_gamma(quantity: str, gi: int):
     return getattr(K, f"crosschain_{quantity}_{SUFFIX[gi]}")
 
 
-LAW_FIELDS = ("case", "mode", "mu1", "mu2", "u1", "u2", "psi", "r", "d", "z1", "z2", "branch", "r_target")
+LAW_FIELDS = K.LAW_OUTPUTS  # order of the law outputs, emitted by derive/law.py
+MODE_CASE = K.MODE_CASE  # the paper's case of each mode, emitted by derive/law.py

@@ -17,8 +17,9 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from crosschain._dynamics import mu_to_u, xi_dot
-from crosschain._feedback import MODE_CASE, MODE_NAMES, SwitchedFeedback, homogeneous_size
+from crosschain._feedback import MODE_NAMES, SwitchedFeedback, homogeneous_size
 from crosschain._integrate import flow_constant_input, integrate_inputs
+from crosschain._kernels import MODE_CASE
 from crosschain._transform import rotate, to_x
 from crosschain._validate import as_array, choice, flag, gamma_index, positive, positive_int, real
 

@@ -270,10 +270,20 @@ def write_text(path: Path, text: str) -> None:
     path.write_text(text, encoding="utf-8", newline="\n")
 
 
-def emit_numpy_module(path: Path, specs: Sequence[Spec], script: str) -> None:
-    """Write all NumPy functions into one module with a provenance header."""
+def emit_numpy_module(path: Path, specs: Sequence[Spec], script: str, constants: dict | None = None) -> None:
+    """Write all NumPy functions into one module with a provenance header.
+
+    constants: name -> (value, comment), module-level tuples the runtime reads instead of
+    keeping its own copy (e.g. the order of the law's outputs).
+    """
+    constants = constants or {}
     parts = [header(script), '"""Generated NumPy kernels of the cross-chained system."""', "",
              "import numpy", "", "__all__ = [" + ", ".join(f'"{s.name}"' for s in specs) + "]", ""]
+    for name, (value, comment) in constants.items():
+        parts.append(f"# {comment}")
+        parts.append(f"{name} = {tuple(value)!r}")
+    if constants:
+        parts.append("")
     for s in specs:
         parts += ["", numpy_source(s)]
     write_text(path, "\n".join(parts))

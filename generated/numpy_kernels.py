@@ -9,6 +9,11 @@ import numpy
 
 __all__ = ["crosschain_f", "crosschain_vector_fields", "crosschain_brackets", "crosschain_mu_to_u", "crosschain_jacobian_det", "crosschain_rotate", "crosschain_inverse_r", "crosschain_xi_to_x_g0", "crosschain_jacobian_g0", "crosschain_inverse_rest_g0", "crosschain_x_to_xi_g0", "crosschain_xi_dot_g0", "crosschain_law_g0", "crosschain_feedback_g0", "crosschain_xi_to_x_gpi", "crosschain_jacobian_gpi", "crosschain_inverse_rest_gpi", "crosschain_x_to_xi_gpi", "crosschain_xi_dot_gpi", "crosschain_law_gpi", "crosschain_feedback_gpi"]
 
+# order of the outputs of crosschain_law_g0 / _gpi
+LAW_OUTPUTS = ('case', 'mode', 'mu1', 'mu2', 'u1', 'u2', 'psi', 'r', 'd', 'z1', 'z2', 'branch', 'r_target')
+# the paper's case (0-4) of each mode of the law
+MODE_CASE = (0, 1, 2, 3, 3, 3, 4, 3)
+
 
 def crosschain_f(x, u):
     """Right-hand side of (1).

@@ -10,7 +10,7 @@ from numpy.testing import assert_allclose
 from scipy.integrate import solve_ivp
 
 import crosschain
-from crosschain._feedback import MODE_CASE
+from crosschain._kernels import MODE_CASE
 
 PAPER_SEQUENCE = ["far end of D1 reached", "z1 = 0", "D2 reached", "z2 = 0", "phi = gamma (sigma2)",
                   "r = 0 (sigma1)", "origin reached"]
