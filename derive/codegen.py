@@ -74,21 +74,27 @@ class Spec:
 
 
 class _Printer(NumPyPrinter):
-    """NumPy printer whose Min/Max broadcast (numpy.minimum/maximum)."""
+    """NumPy printer whose Min/Max/And/Or broadcast scalars against batches (binary ufuncs:
+    ``logical_and.reduce`` stacks its operands and fails on a scalar beside an array)."""
+
+    def _chain(self, ufunc: str, expr) -> str:
+        args = [self._print(a) for a in expr.args]
+        out = args[0]
+        for a in args[1:]:
+            out = f"numpy.{ufunc}({out}, {a})"
+        return out
+
+    def _print_And(self, expr):
+        return self._chain("logical_and", expr)
+
+    def _print_Or(self, expr):
+        return self._chain("logical_or", expr)
 
     def _print_Min(self, expr):
-        args = [self._print(a) for a in expr.args]
-        out = args[0]
-        for a in args[1:]:
-            out = f"numpy.minimum({out}, {a})"
-        return out
+        return self._chain("minimum", expr)
 
     def _print_Max(self, expr):
-        args = [self._print(a) for a in expr.args]
-        out = args[0]
-        for a in args[1:]:
-            out = f"numpy.maximum({out}, {a})"
-        return out
+        return self._chain("maximum", expr)
 
 
 def _cse(outputs: Sequence[sp.Expr], names=None):
