@@ -58,7 +58,7 @@ class Baseline:
         from sympy.printing.numpy import NumPyPrinter
 
         from derive.dynamics import mu_dynamics
-        from derive.law import eps_phi, eps_r, eps_z, law_program, theta
+        from derive.law import d2_point, direction, eps_phi, eps_r, eps_z, law_program, theta
         from derive.model import X, alpha
         from derive.transform import figure8, inverse
 
@@ -77,7 +77,7 @@ class Baseline:
         t0 = time.perf_counter()
         printer = Inline({"fully_qualified_modules": True, "allow_unknown_functions": False})
         modules = [{"numpy": np, "functools": functools}, "numpy"]
-        args = [list(X), alpha, theta, eps_phi, eps_r, eps_z]
+        args = [list(X), alpha, theta, eps_phi, eps_r, eps_z, direction, d2_point]
         kept: list = []
         self._stages = []
         self.code_chars = 0
@@ -94,11 +94,12 @@ class Baseline:
         self.n_kept = len(kept)
         self.lambdify_s = time.perf_counter() - t0
 
-    def __call__(self, x, alpha: float, theta: float, eps) -> np.ndarray:
-        """u for one state (5,) -> (2,) or a batch (n, 5) -> (n, 2)."""
+    def __call__(self, x, alpha: float, theta: float, eps, plan=(0, 0)) -> np.ndarray:
+        """u for one state (5,) -> (2,) or a batch (n, 5) -> (n, 2); plan = (direction, d2_point)."""
         xs = np.asarray(x, dtype=float)
         xt = xs.T  # lambdify unpacks x1..x5 from the leading axis
-        par = (alpha, theta, *eps)
+        # the plan inputs enter logical_and.reduce beside batch arrays, which needs equal shapes
+        par = (alpha, theta, *eps, *(np.full(xt.shape[1:], float(p)) for p in plan))
         vals: list = []
         with np.errstate(all="ignore"):  # discarded Piecewise branches divide by zero, as generated code
             for stage in self._stages:

@@ -38,7 +38,7 @@ import casadi
 import numpy as np
 
 from crosschain._kernels import SUFFIX
-from crosschain._validate import as_array, choice, flag, gamma_index, path_like, positive, real, real_array
+from crosschain._validate import as_array, choice, flag, gamma_index, path_like, plan_sign, positive, real, real_array
 
 GCC = "gcc"  # the compiler; a module attribute so that tests can point it elsewhere
 CFLAGS = ("-O2", "-fPIC", "-shared")
@@ -119,7 +119,7 @@ def feedback_function(gamma=math.pi) -> casadi.Function:
     -------
     casadi.Function
         ``crosschain_feedback_g0`` or ``crosschain_feedback_gpi``: inputs
-        x (5), alpha, theta, eps_phi, eps_r, eps_z; output u (2).
+        x (5), alpha, theta, eps_phi, eps_r, eps_z, direction, d2_point; output u (2).
     """
     return load_function(f"crosschain_feedback_{SUFFIX[gamma_index(gamma)]}")
 
@@ -265,6 +265,8 @@ class CFeedback:
     tol, scale : float
         Switching-set tolerances as in SwitchedFeedback:
         eps = (tol, tol * scale, tol * scale**3) for (phi, r, z).
+    direction, d2_point : {0, 1, -1}
+        The law's plan inputs, as in SwitchedFeedback (0: the law's cost chooses).
     library : str or Path, optional
         The compiled library; default :func:`compile_library` ``()``.
 
@@ -277,10 +279,14 @@ class CFeedback:
 
 
     def __init__(self, gamma: float = math.pi, alpha: float = 1.0, theta: float = 0.0, tol: float = 1e-9,
-                 scale: float = 1.0, *, library: str | Path | None = None) -> None:
+                 scale: float = 1.0, *, direction: int = 0, d2_point: int = 0,
+                 library: str | Path | None = None) -> None:
         self.gamma_index = gamma_index(gamma)
         self.gamma = (0.0, math.pi)[self.gamma_index]
-        self._par = np.array([positive(alpha, "alpha"), real(theta, "theta"), 0.0, 0.0, 0.0])
+        # the scalar inputs of crosschain_feedback_*, in order: alpha, theta, eps (3), direction, d2_point
+        self._par = np.array([positive(alpha, "alpha"), real(theta, "theta"), 0.0, 0.0, 0.0,
+                              plan_sign(direction, "direction"), plan_sign(d2_point, "d2_point")], dtype=float)
+        n_par = self._par.size
         self.tol = positive(tol, "tol")
         self.scale = positive(scale, "scale")
         self.name = f"crosschain_feedback_{SUFFIX[self.gamma_index]}"
@@ -300,9 +306,10 @@ class CFeedback:
         if work(*sz) != 0:
             raise RuntimeError(f"CFeedback: {self.name}_work failed")
         n_arg, n_res, n_iw, n_w = (max(int(s.value), 1) for s in sz)
-        if n_arg < 6 or n_res < 1:
-            raise RuntimeError(f"CFeedback: {self.name} expects {n_arg} inputs and {n_res} outputs, not 6 and 1")
-        # buffers: x (5), the 5 scalar parameters, u (2), casadi's work vectors
+        if n_arg < 1 + n_par or n_res < 1:
+            raise RuntimeError(f"CFeedback: {self.name} expects {n_arg} inputs and {n_res} outputs, "
+                               f"not {1 + n_par} and 1")
+        # buffers: x (5), the scalar parameters, u (2), casadi's work vectors
         self._x = np.zeros(5)
         self._u = np.zeros(2)
         self._iw = (cint * n_iw)()
@@ -310,7 +317,7 @@ class CFeedback:
         self._arg = (ctypes.c_void_p * n_arg)()
         self._res = (ctypes.c_void_p * n_res)()
         self._arg[0] = self._x.ctypes.data
-        for i in range(5):
+        for i in range(n_par):
             self._arg[1 + i] = self._par.ctypes.data + 8 * i
         self._res[0] = self._u.ctypes.data
         for fname in ("incref", "checkout"):  # no-ops for this generated code, kept for the C API contract
@@ -322,8 +329,9 @@ class CFeedback:
                           ctypes.c_void_p, ctypes.c_void_p, ctypes.c_void_p, ctypes.c_void_p]
         batch.restype = ctypes.c_int
         self._fn_addr = ctypes.cast(getattr(cdll, self.name), ctypes.c_void_p).value
-        self._base = (ctypes.c_void_p * 6)(*[self._par.ctypes.data + 8 * (i - 1) for i in range(6)])
-        self._stride = (cint * 6)(5, 0, 0, 0, 0, 0)
+        self._n_in = 1 + n_par
+        self._base = (ctypes.c_void_p * self._n_in)(*[self._par.ctypes.data + 8 * (i - 1) for i in range(self._n_in)])
+        self._stride = (cint * self._n_in)(5, *[0] * n_par)
         self.eps = (self.tol, self.tol * self.scale, self.tol * self.scale**3)
 
     @property
@@ -335,6 +343,16 @@ class CFeedback:
     def theta(self) -> float:
         """Pre-rotation angle (34) (read-only)."""
         return float(self._par[1])
+
+    @property
+    def direction(self) -> int:
+        """Plan input: direction of travel to the far end of D1 (read-only)."""
+        return int(self._par[5])
+
+    @property
+    def d2_point(self) -> int:
+        """Plan input: point of D2 where z2 is steered (read-only)."""
+        return int(self._par[6])
 
     @property
     def eps(self) -> tuple[float, float, float]:
@@ -353,8 +371,9 @@ class CFeedback:
 
     @classmethod
     def from_feedback(cls, feedback, *, library: str | Path | None = None) -> CFeedback:
-        """The compiled twin of a :class:`crosschain.SwitchedFeedback` (same alpha, gamma, theta, eps)."""
-        out = cls(feedback.gamma, feedback.alpha, feedback.theta, feedback.tol, feedback.scale, library=library)
+        """The compiled twin of a :class:`crosschain.SwitchedFeedback` (same alpha, gamma, theta, eps, plan)."""
+        out = cls(feedback.gamma, feedback.alpha, feedback.theta, feedback.tol, feedback.scale,
+                  direction=feedback.direction, d2_point=feedback.d2_point, library=library)
         out.eps = feedback.eps
         return out
 
@@ -389,7 +408,7 @@ class CFeedback:
         out = np.empty((xs.shape[0], 2))
         self._base[0] = xs.ctypes.data
         try:
-            if self._batch(self._fn_addr, 6, self._base, self._stride, xs.shape[0], out.ctypes.data, 2,
+            if self._batch(self._fn_addr, self._n_in, self._base, self._stride, xs.shape[0], out.ctypes.data, 2,
                            self._arg, self._res, self._iw, self._w):
                 raise RuntimeError(f"{self.name} returned an error")
         finally:
@@ -399,7 +418,7 @@ class CFeedback:
 
     def __repr__(self) -> str:
         return (f"CFeedback(gamma={self.gamma}, alpha={self.alpha}, theta={self.theta}, tol={self.tol}, "
-                f"scale={self.scale})")
+                f"scale={self.scale}, direction={self.direction}, d2_point={self.d2_point})")
 
 
 # --- batches through Function.map ---------------------------------------------------------

@@ -15,7 +15,7 @@ import numpy as np
 
 from crosschain._kernels import LAW_FIELDS, by_gamma
 from crosschain._transform import prerotation_angle
-from crosschain._validate import GAMMA_C, as_array, gamma_index, positive, real
+from crosschain._validate import GAMMA_C, as_array, gamma_index, plan_sign, positive, real
 
 MODE_NAMES = (
     "origin (Case 0)",
@@ -91,6 +91,13 @@ class SwitchedFeedback:
         |z| <= tol * scale^3 count as on the set.
     scale : float
         Size of the states the law will see (tolerances follow the dilation of (1)).
+    direction : {0, 1, -1}
+        Direction of travel on the loop to the far end of D1: +1 (-1) steers z1 at
+        psi = phi - gamma = +pi (-pi); 0 lets the law's cost choose (nearer end, or the end
+        that needs no smaller loop, or enlarging the loop first).
+    d2_point : {0, 1, -1}
+        Point of D2 where z2 is steered: +1 (-1) only at psi = +pi/2 (-pi/2); 0 uses the
+        nearer point. Its side sets the sign of d_dot there, hence the Case 1 time.
 
     Examples
     --------
@@ -101,7 +108,7 @@ class SwitchedFeedback:
     """
 
     def __init__(self, alpha: float = 1.0, gamma: float = math.pi, theta: float = 0.0, *,
-                 tol: float = 1e-9, scale: float = 1.0) -> None:
+                 tol: float = 1e-9, scale: float = 1.0, direction: int = 0, d2_point: int = 0) -> None:
         self.alpha = positive(alpha, "alpha")
         self.gamma_index = gamma_index(gamma)
         self.gamma = (0.0, math.pi)[self.gamma_index]
@@ -109,52 +116,61 @@ class SwitchedFeedback:
         self.theta = real(theta, "theta")
         self.tol = positive(tol, "tol")
         self.scale = positive(scale, "scale")
+        self.direction = plan_sign(direction, "direction")
+        self.d2_point = plan_sign(d2_point, "d2_point")
         self.eps = (self.tol, self.tol * self.scale, self.tol * self.scale**3)
         self._law = by_gamma("law", self.gamma_index)
 
     @classmethod
     def for_initial_state(cls, x0, alpha: float = 1.0, gamma: float = math.pi, *,
-                          prerotate: bool = True, tol: float = 1e-11) -> SwitchedFeedback:
+                          prerotate: bool = True, tol: float = 1e-11, direction: int = 0,
+                          d2_point: int = 0) -> SwitchedFeedback:
         """The feedback a simulation from x0 uses: theta of (34) and tolerances scaled to x0."""
         xs, single = as_array(x0, "x0", 5)
         if not single:
             raise ValueError("x0: expected one state of shape (5,)")
         theta = prerotation_angle(xs) if prerotate else 0.0
-        return cls(alpha, gamma, theta, tol=tol, scale=1.0 + homogeneous_size(xs))
+        return cls(alpha, gamma, theta, tol=tol, scale=1.0 + homogeneous_size(xs), direction=direction,
+                   d2_point=d2_point)
 
     @classmethod
     def tuned(cls, x0, **search) -> SwitchedFeedback:
-        """The feedback whose free design choices (alpha, gamma, theta) reach the origin
-        fastest from x0, found by simulating every candidate (crosschain._tuning.tune).
+        """The feedback whose free design choices (alpha, gamma, theta, direction of travel,
+        point of D2) reach the origin fastest from x0, found by simulation
+        (crosschain._tuning.tune).
 
         Parameters
         ----------
         x0 : array_like, shape (5,)
             Initial state.
         **search
-            Passed to ``tune``: ``alphas``, ``gammas``, ``thetas``, ``method``, ``dt``, ``t_max``.
+            Passed to ``tune``: ``alphas``, ``gammas``, ``thetas``, ``directions``, ``d2_points``,
+            ``refine``, ``method``, ``dt``, ``t_max``.
 
         Returns
         -------
         SwitchedFeedback
-            With the chosen alpha, gamma, theta and the tolerances ``simulate`` uses for x0.
+            With the chosen alpha, gamma, theta, direction, d2_point and the tolerances
+            ``simulate`` uses for x0.
         """
         from crosschain._tuning import tune
 
         c = tune(x0, **search)
         base = cls.for_initial_state(x0, c.alpha, c.gamma)
-        return cls(c.alpha, c.gamma, c.theta, tol=base.tol, scale=base.scale)
+        return cls(c.alpha, c.gamma, c.theta, tol=base.tol, scale=base.scale, direction=c.direction,
+                   d2_point=c.d2_point)
 
     def with_eps(self, eps_phi: float, eps_r: float, eps_z: float) -> SwitchedFeedback:
         """A copy with explicit tolerances (the sampled realisation widens them with dt)."""
-        out = SwitchedFeedback(self.alpha, self.gamma, self.theta, tol=self.tol, scale=self.scale)
+        out = SwitchedFeedback(self.alpha, self.gamma, self.theta, tol=self.tol, scale=self.scale,
+                               direction=self.direction, d2_point=self.d2_point)
         out.eps = (positive(eps_phi, "eps_phi"), positive(eps_r, "eps_r"), positive(eps_z, "eps_z"))
         return out
 
     def law(self, x) -> LawOutput:
         """Evaluate the whole law at a batch of states (shape (n, 5) or (5,) -> n = 1)."""
         xs, _ = as_array(x, "x", 5)
-        out = self._law(np.atleast_2d(xs), self.alpha, self.theta, *self.eps)
+        out = self._law(np.atleast_2d(xs), self.alpha, self.theta, *self.eps, self.direction, self.d2_point)
         col = {k: out[:, i] for i, k in enumerate(LAW_FIELDS)}
         return LawOutput(
             case=col["case"].astype(int), mode=col["mode"].astype(int),
@@ -176,4 +192,4 @@ class SwitchedFeedback:
 
     def __repr__(self) -> str:
         return (f"SwitchedFeedback(alpha={self.alpha}, gamma={self.gamma}, theta={self.theta}, "
-                f"tol={self.tol}, scale={self.scale})")
+                f"tol={self.tol}, scale={self.scale}, direction={self.direction}, d2_point={self.d2_point})")

@@ -21,7 +21,7 @@ from crosschain._feedback import MODE_NAMES, SwitchedFeedback, homogeneous_size
 from crosschain._integrate import flow_constant_input, integrate_inputs
 from crosschain._kernels import MODE_CASE
 from crosschain._transform import rotate, to_x
-from crosschain._validate import as_array, choice, flag, gamma_index, positive, positive_int, real
+from crosschain._validate import as_array, choice, flag, gamma_index, plan_sign, positive, positive_int, real
 
 HALF_PI = 0.5 * math.pi
 
@@ -58,6 +58,8 @@ class Trajectory:
         "hybrid" or "sampled".
     alpha, gamma, theta : float
         The law's aspect ratio, final reference and pre-rotation angle.
+    direction, d2_point : int
+        The law's plan inputs (0: chosen by the law's cost), see SwitchedFeedback.
     x0 : numpy.ndarray, shape (5,)
         Initial state.
     """
@@ -77,6 +79,8 @@ class Trajectory:
     alpha: float = 1.0
     gamma: float = math.pi
     theta: float = 0.0
+    direction: int = 0
+    d2_point: int = 0
     x0: np.ndarray = field(default_factory=lambda: np.zeros(5))
 
 
@@ -207,8 +211,8 @@ def _hybrid(K: SwitchedFeedback, x0: np.ndarray, dt: float, t_max: float, dense:
 
 def simulate(x0, alpha: float = 1.0, gamma: float = math.pi, method: str = "hybrid",
              dt: float = 1e-3, t_max: float = 100.0, *, prerotate: bool = True,
-             theta: float | None = None, tuned: bool = False, dense: bool = True,
-             max_phases: int = 10_000) -> Trajectory:
+             theta: float | None = None, direction: int = 0, d2_point: int = 0, tuned: bool = False,
+             dense: bool = True, max_phases: int = 10_000) -> Trajectory:
     """Simulate (1) in closed loop with the switched feedback from x0.
 
     Parameters
@@ -232,9 +236,15 @@ def simulate(x0, alpha: float = 1.0, gamma: float = math.pi, method: str = "hybr
     theta : float, optional
         An explicit pre-rotation angle instead of (34) (any angle is admissible:
         (1) is invariant under (35)-(39)); overrides ``prerotate``.
+    direction : {0, 1, -1}
+        Direction of travel on the loop to the far end of D1 (psi = direction * pi);
+        0 lets the law's cost choose. See SwitchedFeedback.
+    d2_point : {0, 1, -1}
+        Point of D2 (psi = d2_point * pi/2) where z2 is steered; 0: the nearer one.
     tuned : bool
-        Choose alpha, gamma and theta per x0 for the shortest reach time
-        (``SwitchedFeedback.tuned``); the alpha and gamma arguments are then ignored.
+        Choose alpha, gamma, theta, direction and d2_point per x0 for the shortest reach
+        time (``SwitchedFeedback.tuned``); the alpha, gamma, theta, direction and d2_point
+        arguments are then ignored.
     dense : bool
         Record every output sample (hybrid: every dt within each phase; sampled: every
         sample); else only the switching instants and the final state.
@@ -255,13 +265,14 @@ def simulate(x0, alpha: float = 1.0, gamma: float = math.pi, method: str = "hybr
     t_max = positive(t_max, "t_max")
     prerotate, dense, tuned = flag(prerotate, "prerotate"), flag(dense, "dense"), flag(tuned, "tuned")
     max_phases = positive_int(max_phases, "max_phases")
+    plan = {"direction": plan_sign(direction, "direction"), "d2_point": plan_sign(d2_point, "d2_point")}
     if tuned:
         K = SwitchedFeedback.tuned(xs, method=method, dt=dt, t_max=t_max)
         a, gi = K.alpha, K.gamma_index
     else:
-        K = SwitchedFeedback.for_initial_state(xs, a, (0.0, math.pi)[gi], prerotate=prerotate)
+        K = SwitchedFeedback.for_initial_state(xs, a, (0.0, math.pi)[gi], prerotate=prerotate, **plan)
     if theta is not None and not tuned:
-        K = SwitchedFeedback(a, (0.0, math.pi)[gi], real(theta, "theta"), tol=K.tol, scale=K.scale)
+        K = SwitchedFeedback(a, (0.0, math.pi)[gi], real(theta, "theta"), tol=K.tol, scale=K.scale, **plan)
     if method == "hybrid":
         rec, reached, t_final, x_final = _hybrid(K, xs, dt, t_max, dense, max_phases)
     else:
@@ -269,7 +280,8 @@ def simulate(x0, alpha: float = 1.0, gamma: float = math.pi, method: str = "hybr
 
         rec, reached, t_final, x_final = sampled_run(K, xs, dt, t_max, _Recorder(), dense)
     return rec.result(reached, t_final, x_final, method=method, alpha=a,
-                      gamma=(0.0, math.pi)[gi], theta=K.theta, x0=xs.copy())
+                      gamma=(0.0, math.pi)[gi], theta=K.theta, direction=K.direction, d2_point=K.d2_point,
+                      x0=xs.copy())
 
 
 __all__ = ["Trajectory", "event_name", "homogeneous_size", "simulate"]

@@ -1,10 +1,14 @@
 """Per-state tuning of the switched law's free design choices for the shortest reach time.
 
-The law of Section III-D leaves three choices free: the aspect ratio alpha of the loop
-(14), the final reference gamma in {0, pi} of (43), and the pre-rotation angle theta
-((34) is one admissible choice; (1) is invariant under every rotation (35)-(39)). Every
+The law of Section III-D leaves these choices free: the aspect ratio alpha of the loop
+(14), the final reference gamma in {0, pi} of (43), the pre-rotation angle theta ((34) is
+one admissible choice; (1) is invariant under every rotation (35)-(39)), the direction of
+travel on the loop to the far end of D1, and the point of D2 where z2 is steered (the
+law's plan inputs ``direction`` and ``d2_point``; 0 lets the law's own cost decide). Every
 choice reaches the origin in finite time, but not in the same time. ``tune`` simulates
-each candidate (a full hybrid simulation, ~8 ms) and keeps the fastest.
+candidates (a full hybrid simulation each, ~8 ms) and keeps the fastest: first every
+(theta, alpha, gamma) with the first plan (by default the law's cost), then every other
+plan for the ``refine`` fastest of those.
 """
 
 from __future__ import annotations
@@ -16,10 +20,12 @@ from dataclasses import dataclass
 import numpy as np
 
 from crosschain._transform import prerotation_angle
-from crosschain._validate import as_array, choice, gamma_index, positive, real
+from crosschain._validate import as_array, choice, gamma_index, plan_sign, positive, positive_int, real
 
 DEFAULT_ALPHAS = (0.5, 1.0, 2.0, 4.0)
 DEFAULT_GAMMAS = (0.0, math.pi)
+DEFAULT_PLAN_SIGNS = (0, 1, -1)  # 0 first: the law's own cost is the plan of the first stage
+DEFAULT_REFINE = 4
 N_THETA = 12
 # two reach times closer than this (relative) are a tie, broken by the candidate order
 TIE_RTOL = 1e-12
@@ -37,6 +43,8 @@ class TunedChoice:
         Final reference of phi, 0 or pi (43).
     theta : float
         Pre-rotation angle; pass it to ``crosschain.simulate(..., theta=theta)``.
+    direction, d2_point : int
+        Plan inputs of the law in {-1, 0, 1} (0: the law's cost chooses).
     t_final : float
         Reach time of the hybrid (or sampled) simulation with this choice.
     n_evaluated : int
@@ -44,17 +52,23 @@ class TunedChoice:
     n_reached : int
         Number of candidates that reached the origin within t_max.
     t_default : float
-        Reach time of the default choice (alpha = 1, gamma = pi, theta of (34)), nan when
-        it is not among the candidates or did not reach the origin.
+        Reach time of the default choice (alpha = 1, gamma = pi, theta of (34), the law's
+        own plan), nan when it is not among the candidates or did not reach the origin.
+    t_first_plan : float
+        Least reach time of the first stage (every theta, alpha, gamma with the first plan,
+        by default the law's own): ``t_first_plan / t_final`` is what the plan search bought.
     """
 
     alpha: float
     gamma: float
     theta: float
     t_final: float
-    n_evaluated: int
+    direction: int = 0
+    d2_point: int = 0
+    n_evaluated: int = 0
     n_reached: int = 0
     t_default: float = math.nan
+    t_first_plan: float = math.nan
 
 
 def default_thetas(x0) -> tuple[float, ...]:
@@ -74,8 +88,10 @@ def _floats(values, name: str, check) -> tuple[float, ...]:
 
 
 def tune(x0, alphas=DEFAULT_ALPHAS, gammas=DEFAULT_GAMMAS, thetas=None, method: str = "hybrid", *,
+         directions=DEFAULT_PLAN_SIGNS, d2_points=DEFAULT_PLAN_SIGNS, refine: int | None = DEFAULT_REFINE,
          dt: float = 1e-3, t_max: float = 100.0) -> TunedChoice:
-    """Search alpha, gamma and theta for the shortest reach time from x0.
+    """Search alpha, gamma, theta, the direction of travel and the point of D2 for the
+    shortest reach time from x0.
 
     Parameters
     ----------
@@ -90,6 +106,14 @@ def tune(x0, alphas=DEFAULT_ALPHAS, gammas=DEFAULT_GAMMAS, thetas=None, method: 
         k pi / 6 (``default_thetas``).
     method : {"hybrid", "sampled"}
         Simulator of each candidate (sampled is ~200 times slower).
+    directions : sequence of {0, 1, -1}
+        Candidate directions of travel to the far end of D1 (``SwitchedFeedback``).
+    d2_points : sequence of {0, 1, -1}
+        Candidate points of D2 for the z2 phase.
+    refine : int or None
+        The plans (direction, d2_point) other than the first are tried for the ``refine``
+        fastest (theta, alpha, gamma) of the first stage only (>= 1); None tries every
+        plan with every (theta, alpha, gamma).
     dt : float
         Sampling period of the sampled method (> 0).
     t_max : float
@@ -100,9 +124,10 @@ def tune(x0, alphas=DEFAULT_ALPHAS, gammas=DEFAULT_GAMMAS, thetas=None, method: 
     -------
     TunedChoice
         The candidate with the least reach time. Ties (relative difference <= 1e-12) go to
-        the earliest candidate in the order thetas (outer), alphas, gammas (inner), so the
-        result is deterministic; with the defaults the first candidate is the law's default
-        theta of (34) and the smallest alpha.
+        the earliest candidate in the order plans (outer: directions, then d2_points),
+        thetas, alphas, gammas (inner), so the result is deterministic; with the defaults
+        the first candidate is the law's own plan, the default theta of (34) and the
+        smallest alpha.
 
     Raises
     ------
@@ -113,8 +138,9 @@ def tune(x0, alphas=DEFAULT_ALPHAS, gammas=DEFAULT_GAMMAS, thetas=None, method: 
 
     Notes
     -----
-    ``crosschain.simulate(x0, alpha=c.alpha, gamma=c.gamma, theta=c.theta, method=method,
-    dt=dt)`` reproduces ``c.t_final`` exactly (the same computation).
+    ``crosschain.simulate(x0, alpha=c.alpha, gamma=c.gamma, theta=c.theta,
+    direction=c.direction, d2_point=c.d2_point, method=method, dt=dt)`` reproduces
+    ``c.t_final`` exactly (the same computation).
     """
     from crosschain._simulate import simulate
 
@@ -124,33 +150,56 @@ def tune(x0, alphas=DEFAULT_ALPHAS, gammas=DEFAULT_GAMMAS, thetas=None, method: 
     a_list = _floats(alphas, "alphas", positive)
     g_list = tuple((0.0, math.pi)[gamma_index(g)] for g in _floats(gammas, "gammas", lambda v, n: v))
     th_list = default_thetas(xs) if thetas is None else _floats(thetas, "thetas", real)
+    plans = [(dr, d2) for dr in _signs(directions, "directions") for d2 in _signs(d2_points, "d2_points")]
+    if refine is not None:
+        refine = positive_int(refine, "refine")
     method = choice(method, "method", ("hybrid", "sampled"))
     dt = positive(dt, "dt")
     t_max = positive(t_max, "t_max")
     theta34 = prerotation_angle(xs)
-    best: tuple[float, float, float, float] | None = None
-    n_eval = n_reached = 0
+    grid = [(th, a, g) for th in th_list for a in a_list for g in g_list]
+
+    def reach_time(th, a, g, plan) -> float:
+        try:
+            tr = simulate(xs, alpha=a, gamma=g, method=method, dt=dt, t_max=t_max, theta=th,
+                          direction=plan[0], d2_point=plan[1], dense=False)
+        except RuntimeError:  # a phase without finite duration: this choice fails here
+            return math.nan
+        return float(tr.t_final) if tr.reached and math.isfinite(tr.t_final) else math.nan
+
+    times: list[tuple[float, tuple]] = []  # (t, (plan, th, a, g)) in candidate order
+    first = [(reach_time(*c, plans[0]), (plans[0], *c)) for c in grid]
+    times += first
+    if len(plans) > 1:
+        ranked = sorted((t, i) for i, (t, _) in enumerate(first) if math.isfinite(t))
+        keep = grid if refine is None else [grid[i] for _, i in ranked[:refine]]
+        keep = [c for c in grid if c in keep]  # candidate order, not rank order
+        times += [(reach_time(*c, p), (p, *c)) for p in plans[1:] for c in keep]
+    best = None
     t_default = math.nan
-    for th in th_list:
-        for a in a_list:
-            for g in g_list:
-                n_eval += 1
-                try:
-                    tr = simulate(xs, alpha=a, gamma=g, method=method, dt=dt, t_max=t_max, theta=th,
-                                  dense=False)
-                except RuntimeError:  # a phase without finite duration: this choice fails here
-                    continue
-                if not tr.reached or not math.isfinite(tr.t_final):
-                    continue
-                n_reached += 1
-                t = float(tr.t_final)
-                if th == theta34 and a == 1.0 and g == math.pi and math.isnan(t_default):
-                    t_default = t
-                if best is None or t < best[3] * (1.0 - TIE_RTOL):
-                    best = (a, g, th, t)
+    for t, (plan, th, a, g) in times:
+        if not math.isfinite(t):
+            continue
+        if (th, a, g, plan) == (theta34, 1.0, math.pi, (0, 0)) and math.isnan(t_default):
+            t_default = t
+        if best is None or t < best[0] * (1.0 - TIE_RTOL):
+            best = (t, plan, th, a, g)
+    n_reached = sum(math.isfinite(t) for t, _ in times)
     if best is None:
-        raise RuntimeError(f"tune: none of the {n_eval} candidates reached the origin within t_max = {t_max}")
-    return TunedChoice(best[0], best[1], best[2], best[3], n_eval, n_reached, t_default)
+        raise RuntimeError(f"tune: none of the {len(times)} candidates reached the origin within t_max = {t_max}")
+    t, (dr, d2), th, a, g = best
+    t_first = min((t1 for t1, _ in first if math.isfinite(t1)), default=math.nan)
+    return TunedChoice(alpha=a, gamma=g, theta=th, t_final=t, direction=dr, d2_point=d2,
+                       n_evaluated=len(times), n_reached=n_reached, t_default=t_default, t_first_plan=t_first)
+
+
+def _signs(values, name: str) -> tuple[int, ...]:
+    if isinstance(values, (str, bytes)) or not isinstance(values, Iterable):
+        values = (values,)
+    out = tuple(dict.fromkeys(plan_sign(v, name) for v in values))
+    if not out:
+        raise ValueError(f"{name}: must contain at least one value")
+    return out
 
 
 def tuned_gain(x0, **kwargs) -> float:
@@ -159,4 +208,5 @@ def tuned_gain(x0, **kwargs) -> float:
     return float(c.t_default / c.t_final) if np.isfinite(c.t_default) else math.nan
 
 
-__all__ = ["DEFAULT_ALPHAS", "DEFAULT_GAMMAS", "TunedChoice", "default_thetas", "tune", "tuned_gain"]
+__all__ = ["DEFAULT_ALPHAS", "DEFAULT_GAMMAS", "DEFAULT_PLAN_SIGNS", "DEFAULT_REFINE", "TunedChoice", "default_thetas",
+           "tune", "tuned_gain"]

@@ -70,6 +70,15 @@ def gamma_index(gamma) -> int:
     raise ValueError(f"gamma: must be 0 or pi (43), got {g}")
 
 
+def plan_sign(value, name: str) -> int:
+    """A plan input of the law: -1, 0 or +1 (an int, or a float with that value; not a bool)."""
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (numbers.Real, np.integer, np.floating)):
+        raise ValueError(f"{name}: must be -1, 0 or +1, got {value!r}")
+    if value not in (-1, 0, 1):
+        raise ValueError(f"{name}: must be -1, 0 or +1, got {value!r}")
+    return int(value)
+
+
 def choice(value, name: str, options: tuple[str, ...]) -> str:
     """One of the given strings."""
     if not isinstance(value, str) or value not in options:

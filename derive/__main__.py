@@ -20,7 +20,7 @@ import sympy as sp
 from derive import check, verify
 from derive.codegen import Arg, Spec, emit_casadi, emit_numpy_module, header, write_text
 from derive.dynamics import mu_dynamics
-from derive.law import LAW_OUTPUTS, MODE_CASE, eps_phi, eps_r, eps_z, law_program
+from derive.law import LAW_OUTPUTS, MODE_CASE, d2_point, direction, eps_phi, eps_r, eps_z, law_program
 from derive.model import MU, XI, U, X, alpha, f, h1, h2, theta
 from derive.transform import figure8, inverse, r_steps, rotation_block, xi_steps
 
@@ -39,6 +39,10 @@ A_R = Arg("r", (sp.Symbol("r_in", nonnegative=True),), "loop size r >= 0 (from c
 A_EPS = [Arg("eps_phi", (eps_phi,), "tolerance on phi for the switching sets D1, D2", vector=False),
          Arg("eps_r", (eps_r,), "tolerance on r (r <= eps_r counts as r = 0)", vector=False),
          Arg("eps_z", (eps_z,), "tolerance on z1, z2 (|z| <= eps_z counts as z = 0)", vector=False)]
+A_PLAN = [Arg("direction", (direction,), "travel to the far end of D1 at psi = direction * pi (+-1), "
+              "0: the law's cost chooses", vector=False),
+          Arg("d2_point", (d2_point,), "steer z2 at psi = d2_point * pi/2 only (+-1), 0: the nearer point",
+              vector=False)]
 
 
 class Stages:
@@ -103,10 +107,10 @@ def build_specs(figs, invs, dyns) -> list[Spec]:
         ]
         law_prog, law = law_program(fig, inv, dyn)
         specs += [
-            Spec(f"crosschain_law_{k}", [A_X, A_ALPHA, A_THETA, *A_EPS], law, (len(law),),
+            Spec(f"crosschain_law_{k}", [A_X, A_ALPHA, A_THETA, *A_EPS, *A_PLAN], law, (len(law),),
                  f"Switched state feedback of Section III-D (corrected), gamma = {g}.",
                  "(" + ", ".join(LAW_OUTPUTS) + ")", singular=True, steps=law_prog),
-            Spec(f"crosschain_feedback_{k}", [A_X, A_ALPHA, A_THETA, *A_EPS], law[4:6], (2,),
+            Spec(f"crosschain_feedback_{k}", [A_X, A_ALPHA, A_THETA, *A_EPS, *A_PLAN], law[4:6], (2,),
                  f"The complete static feedback u = K(x), gamma = {g}.", "(u1, u2)", singular=True,
                  steps=law_prog),
         ]

@@ -19,6 +19,12 @@ the derived mu-dynamics (derive.dynamics), never from the printed Lemma 3:
   the half loop adds to |x4| so that r* >= r), and whether to first enlarge a
   loop that is too small for z2 (at phi = gamma only r moves, so this is free).
   Each option's time is estimated from the derived rates; the cheapest is taken.
+- Two plan inputs override the cost (0 keeps it): ``direction`` = +-1 travels
+  to the far end of D1 at psi = +-pi (the direction of travel on the loop), and
+  ``d2_point`` = +-1 steers z2 at psi = +-pi/2 only (which point of D2; its
+  side sets the sign of d_dot there, hence the offset d that Case 1 removes).
+  Each forced plan is a static rule too: it is the same at every state of its
+  own trajectory, so the closed loop still switches finitely often.
 
 Modes (``mode`` output) and the paper's cases (``case``):
 0 origin (Case 0); 1 d -> 0 (Case 1); 2 r -> 0 (Case 2); 3 z1 at the far end
@@ -36,6 +42,8 @@ from derive.transform import Figure8, Inverse, Steps, _sgnp, r_steps, rotation_b
 
 eps_phi, eps_r, eps_z = sp.symbols("eps_phi eps_r eps_z", positive=True)
 theta = sp.Symbol("theta", real=True)
+# plan inputs in {-1, 0, +1}; 0 leaves the choice to the law's cost
+direction, d2_point = sp.symbols("direction d2_point", real=True)
 
 LAW_OUTPUTS = ("case", "mode", "mu1", "mu2", "u1", "u2", "psi", "r", "d", "z1", "z2", "branch",
                "r_target")
@@ -60,7 +68,9 @@ def law_program(fig: Figure8, inv: Inverse, dyn: MuDynamics) -> tuple[Steps, lis
     s_near, s_con, rn, rc, rg, rgc, cost_n, cost_c, cost_g, choice, cost_d, cost_gd, grow2 = sp.symbols(
         "snear_ scon_ rn_ rc_ rg_ rgc_ costn_ costc_ costg_ choice_ costd_ costgd_ grow2_", real=True)
     far = sp.Abs(psi) >= sp.pi - eps_phi
-    at_d2 = sp.Abs(sp.Abs(psi) - sp.pi / 2) <= eps_phi
+    # a forced point of D2 is the only one: travel passes the other without stopping
+    at_d2 = ((sp.Eq(d2_point, 0) & (sp.Abs(sp.Abs(psi) - sp.pi / 2) <= eps_phi))
+             | (sp.Ne(d2_point, 0) & (sp.Abs(psi - d2_point * sp.pi / 2) <= eps_phi)))
     at_gamma = sp.Abs(psi) <= eps_phi
     z1_ok = sp.Abs(z1_eff) <= eps_z
     z2_ok = sp.Abs(z2_x) <= eps_z
@@ -83,11 +93,14 @@ def law_program(fig: Figure8, inv: Inverse, dyn: MuDynamics) -> tuple[Steps, lis
         return _pw((sp.Abs(z2_then) / (g2u * r_to**2), r_to > 0), (sp.oo, True))
 
     z2a = sp.Abs(z2_x)
-    d2_dist = _pw((sp.Abs(psi) - sp.pi / 2, sp.Abs(psi) > sp.pi / 2), (sp.pi / 2 - sp.Abs(psi), True))
+    d2_dist = _pw((sp.Abs(psi - d2_point * sp.pi / 2), sp.Ne(d2_point, 0)),
+                  (sp.Abs(psi) - sp.pi / 2, sp.Abs(psi) > sp.pi / 2), (sp.pi / 2 - sp.Abs(psi), True))
     steps += [
         (psi, ph - gc),
-        (s_near, _sgnp(psi)),
-        (s_con, _sgnp(z1_x)),
+        # a forced direction makes both candidate ends the same end: the cost then only
+        # decides whether to enlarge the loop first
+        (s_near, _pw((direction, sp.Ne(direction, 0)), (_sgnp(psi), True))),
+        (s_con, _pw((direction, sp.Ne(direction, 0)), (_sgnp(z1_x), True))),
         (rn, sp.cbrt(sp.Abs(z1_x + s_near * k4 * r_x**3) / k4)),
         (rc, sp.cbrt(r_x**3 + sp.Abs(z1_x) / k4)),
         (rg, sp.cbrt(z2a / g2u)),
@@ -127,7 +140,10 @@ def law_program(fig: Figure8, inv: Inverse, dyn: MuDynamics) -> tuple[Steps, lis
             (_pw(
                 (-branch, far),
                 (_pw((-_sgnp(psi), sp.Eq(choice, 2)), (s_near, sp.Eq(choice, 0)), (s_con, True)), ~z1_ok),
-                (_pw((-_sgnp(psi), sp.Eq(grow2, 1) | (sp.Abs(psi) > sp.pi / 2)), (_sgnp(psi), True)),
+                (_pw((-_sgnp(psi), sp.Eq(grow2, 1)),
+                     # within (-pi, pi]: a forced point of D2 is reached without crossing the far end
+                     (_sgnp(d2_point * sp.pi / 2 - psi), sp.Ne(d2_point, 0)),
+                     (-_sgnp(psi), sp.Abs(psi) > sp.pi / 2), (_sgnp(psi), True)),
                  ~z2_ok),
                 (-_sgnp(psi), True),
             ), sp.Eq(mode, 5)),

@@ -436,7 +436,7 @@ def crosschain_xi_dot_g0(xi, mu, alpha):
     return numpy.stack(_out, axis=-1).reshape(_out[0].shape + (5,))
 
 
-def crosschain_law_g0(x, alpha, theta, eps_phi, eps_r, eps_z):
+def crosschain_law_g0(x, alpha, theta, eps_phi, eps_r, eps_z, direction, d2_point):
     """Switched state feedback of Section III-D (corrected), gamma = 0.
 
     Parameters
@@ -453,6 +453,10 @@ def crosschain_law_g0(x, alpha, theta, eps_phi, eps_r, eps_z):
         tolerance on r (r <= eps_r counts as r = 0)
     eps_z : float or array_like, broadcast against the batch
         tolerance on z1, z2 (|z| <= eps_z counts as z = 0)
+    direction : float or array_like, broadcast against the batch
+        travel to the far end of D1 at psi = direction * pi (+-1), 0: the law's cost chooses
+    d2_point : float or array_like, broadcast against the batch
+        steer z2 at psi = d2_point * pi/2 only (+-1), 0: the nearer point
 
     Returns
     -------
@@ -472,6 +476,8 @@ def crosschain_law_g0(x, alpha, theta, eps_phi, eps_r, eps_z):
         eps_phi = numpy.asarray(eps_phi, dtype=float)
         eps_r = numpy.asarray(eps_r, dtype=float)
         eps_z = numpy.asarray(eps_z, dtype=float)
+        direction = numpy.asarray(direction, dtype=float)
+        d2_point = numpy.asarray(d2_point, dtype=float)
         xb1 = x1*numpy.cos(theta) + x2*numpy.sin(theta)
         xb2 = -x1*numpy.sin(theta) + x2*numpy.cos(theta)
         xb3 = x3
@@ -501,8 +507,8 @@ def crosschain_law_g0(x, alpha, theta, eps_phi, eps_r, eps_z):
         _c6 = alpha*d_*r_**2
         z2_ = (4/15)*_c3**5*_c4 - 4/3*_c3**3*_c4 + (8/3)*_c3*_c4 + _c3*d_**2*r_ - 8/5*_c4 + (4/3)*_c5**3*_c6 - 4*_c5*_c6 + xb5
         psi_ = phi_
-        snear_ = numpy.select([numpy.greater_equal(psi_, 0),True], [1,-1], default=numpy.nan)
-        scon_ = numpy.select([numpy.greater_equal(z1_, 0),True], [1,-1], default=numpy.nan)
+        snear_ = numpy.select([numpy.not_equal(direction, 0),True], [direction,numpy.select([numpy.greater_equal(psi_, 0),True], [1,-1], default=numpy.nan)], default=numpy.nan)
+        scon_ = numpy.select([numpy.not_equal(direction, 0),True], [direction,numpy.select([numpy.greater_equal(z1_, 0),True], [1,-1], default=numpy.nan)], default=numpy.nan)
         rn_ = (1/3)*2**(1/3)*3**(2/3)*abs((3/2)*numpy.pi*alpha*r_**3*snear_ + z1_)**(1/3)/(numpy.pi**(1/3)*alpha**(1/3))
         rc_ = (r_**3 + (2/3)*abs(z1_)/(numpy.pi*alpha))**(1/3)
         rg_ = (1/4)*2**(2/3)*3**(1/3)*abs(z2_)**(1/3)/alpha**(2/3)
@@ -517,10 +523,10 @@ def crosschain_law_g0(x, alpha, theta, eps_phi, eps_r, eps_z):
         _c12 = -16/5*_c11
         costg_ = numpy.select([numpy.greater(rg_, (1000000001/1000000000)*r_),True], [-r_ + 2*rgc_ + numpy.select([numpy.greater(rgc_, 0),True], [(3/16)*abs(_c12*(rg_**3 - rgc_**3) - z2_)/(_c11*rgc_**2),numpy.inf], default=numpy.nan) + abs(psi_) + numpy.pi,numpy.inf], default=numpy.nan)
         choice_ = numpy.select([numpy.less(costg_, numpy.minimum(costc_, costn_)),numpy.greater_equal(costc_, costn_),True], [2,0,1], default=numpy.nan)
-        _c13 = abs(psi_)
-        _c14 = (1/2)*numpy.pi
-        _c15 = _c13 - _c14
-        costd_ = r_ + numpy.select([numpy.greater(_c13, _c14),True], [_c15,-_c15], default=numpy.nan) + numpy.select([numpy.greater(r_, 0),True], [(3/16)*abs(z2_)/(alpha**2*r_**2),numpy.inf], default=numpy.nan)
+        _c13 = (1/2)*numpy.pi
+        _c14 = abs(psi_)
+        _c15 = -_c13 + _c14
+        costd_ = r_ + numpy.select([numpy.greater(r_, 0),True], [(3/16)*abs(z2_)/(alpha**2*r_**2),numpy.inf], default=numpy.nan) + numpy.select([numpy.not_equal(d2_point, 0),numpy.less(_c13, _c14),True], [abs(_c13*d2_point - psi_),_c15,-_c15], default=numpy.nan)
         costgd_ = numpy.select([numpy.greater(rg_, (1000000001/1000000000)*r_),True], [-r_ + 2*rg_ + numpy.select([numpy.greater(rg_, 0),True], [(3/16)*abs(z2_)/(alpha**2*rg_**2),numpy.inf], default=numpy.nan) + abs(psi_) + (1/2)*numpy.pi,numpy.inf], default=numpy.nan)
         grow2_ = numpy.select([numpy.greater(costd_, costgd_),True], [1,0], default=numpy.nan)
         branch_ = numpy.select([numpy.greater_equal(xb4, 0),True], [1,-1], default=numpy.nan)
@@ -544,25 +550,27 @@ def crosschain_law_g0(x, alpha, theta, eps_phi, eps_r, eps_z):
         _c28 = numpy.less_equal(_c27, eps_phi)
         _c29 = numpy.greater(_c22, eps_z)
         _c30 = numpy.greater(_c24, eps_z)
-        mode_ = numpy.select([numpy.logical_and(numpy.logical_and(numpy.logical_and(_c21, _c23), _c25), _c26),numpy.logical_and(_c21, _c26),numpy.logical_and(numpy.logical_and(_c23, _c25), _c28),numpy.logical_and(_c28, numpy.logical_or(numpy.logical_and(_c29, numpy.equal(choice_, 2)), numpy.logical_and(numpy.logical_and(_c23, _c30), numpy.equal(grow2_, 1)))),numpy.logical_and(numpy.logical_and(_c29, numpy.not_equal(choice_, 2)), numpy.greater_equal(_c27, numpy.pi - eps_phi)),numpy.logical_and(numpy.logical_and(_c23, _c30), numpy.greater_equal(eps_phi, abs(_c27 - 1/2*numpy.pi))),True], [numpy.select([numpy.greater_equal(eps_r, abs(xb2)),True], [0,1], default=numpy.nan),6,2,7,3,4,5], default=numpy.nan)
-        _c31 = numpy.select([numpy.greater_equal(numpy.cos(phi_), 0),True], [1,-1], default=numpy.nan)
-        mu1_ = numpy.select([numpy.equal(mode_, 2),numpy.equal(mode_, 3),numpy.equal(mode_, 4),numpy.equal(mode_, 7),True], [-_c31,-numpy.select([numpy.greater_equal(g1far_*z1far_, 0),True], [1,-1], default=numpy.nan),-numpy.select([numpy.greater_equal(g2_*z2_, 0),True], [1,-1], default=numpy.nan),_c31,0], default=numpy.nan)
-        _c32 = abs(psi_)
-        _c33 = numpy.select([numpy.greater_equal(psi_, 0),True], [1,-1], default=numpy.nan)
-        _c34 = -_c33
-        mu2_ = numpy.select([numpy.equal(mode_, 5),True], [numpy.select([numpy.greater_equal(_c32, numpy.pi - eps_phi),numpy.less(eps_z, abs(z1eff_)),numpy.less(eps_z, abs(z2_)),True], [-branch_,numpy.select([numpy.equal(choice_, 2),numpy.equal(choice_, 0),True], [_c34,snear_,scon_], default=numpy.nan),numpy.select([numpy.logical_or(numpy.equal(grow2_, 1), numpy.greater(_c32, (1/2)*numpy.pi)),True], [_c34,_c33], default=numpy.nan),_c34], default=numpy.nan),0], default=numpy.nan)
+        _c31 = (1/2)*numpy.pi
+        mode_ = numpy.select([numpy.logical_and(numpy.logical_and(numpy.logical_and(_c21, _c23), _c25), _c26),numpy.logical_and(_c21, _c26),numpy.logical_and(numpy.logical_and(_c23, _c25), _c28),numpy.logical_and(_c28, numpy.logical_or(numpy.logical_and(_c29, numpy.equal(choice_, 2)), numpy.logical_and(numpy.logical_and(_c23, _c30), numpy.equal(grow2_, 1)))),numpy.logical_and(numpy.logical_and(_c29, numpy.not_equal(choice_, 2)), numpy.greater_equal(_c27, numpy.pi - eps_phi)),numpy.logical_and(numpy.logical_and(_c23, _c30), numpy.logical_or(numpy.logical_and(numpy.equal(d2_point, 0), numpy.greater_equal(eps_phi, abs(_c27 - _c31))), numpy.logical_and(numpy.not_equal(d2_point, 0), numpy.greater_equal(eps_phi, abs(_c31*d2_point - psi_))))),True], [numpy.select([numpy.greater_equal(eps_r, abs(xb2)),True], [0,1], default=numpy.nan),6,2,7,3,4,5], default=numpy.nan)
+        _c32 = numpy.select([numpy.greater_equal(numpy.cos(phi_), 0),True], [1,-1], default=numpy.nan)
+        mu1_ = numpy.select([numpy.equal(mode_, 2),numpy.equal(mode_, 3),numpy.equal(mode_, 4),numpy.equal(mode_, 7),True], [-_c32,-numpy.select([numpy.greater_equal(g1far_*z1far_, 0),True], [1,-1], default=numpy.nan),-numpy.select([numpy.greater_equal(g2_*z2_, 0),True], [1,-1], default=numpy.nan),_c32,0], default=numpy.nan)
+        _c33 = abs(psi_)
+        _c34 = numpy.select([numpy.greater_equal(psi_, 0),True], [1,-1], default=numpy.nan)
+        _c35 = -_c34
+        _c36 = (1/2)*numpy.pi
+        mu2_ = numpy.select([numpy.equal(mode_, 5),True], [numpy.select([numpy.greater_equal(_c33, numpy.pi - eps_phi),numpy.less(eps_z, abs(z1eff_)),numpy.less(eps_z, abs(z2_)),True], [-branch_,numpy.select([numpy.equal(choice_, 2),numpy.equal(choice_, 0),True], [_c35,snear_,scon_], default=numpy.nan),numpy.select([numpy.equal(grow2_, 1),numpy.not_equal(d2_point, 0),numpy.greater(_c33, _c36),True], [_c35,numpy.select([numpy.greater_equal(_c36*d2_point - psi_, 0),True], [1,-1], default=numpy.nan),_c35,_c34], default=numpy.nan),_c35], default=numpy.nan),0], default=numpy.nan)
         ub1_ = numpy.select([numpy.equal(mode_, 1),numpy.equal(mode_, 6),numpy.equal(mode_, 0),True], [0,1,0,mu1_*numpy.cos(phi_)**2 - mu2_*r_*numpy.sin(phi_)], default=numpy.nan)
-        _c35 = mu2_*r_
-        _c36 = numpy.sin(phi_)
-        ub2_ = numpy.select([numpy.equal(mode_, 1),numpy.logical_or(numpy.equal(mode_, 0), numpy.equal(mode_, 6)),True], [-numpy.select([numpy.greater_equal(xb2, 0),True], [1,-1], default=numpy.nan),0,-2/3*alpha*(6*_c35*_c36**2 - 3*_c35 + 4*_c36**3*mu1_ - 6*_c36*mu1_)], default=numpy.nan)
-        _c37 = numpy.equal(mode_, 6)
-        _c38 = numpy.cos(theta)
-        _c39 = numpy.sin(theta)
-        _out = numpy.broadcast_arrays(numpy.select([numpy.equal(mode_, 0),numpy.equal(mode_, 1),numpy.equal(mode_, 2),numpy.logical_or(numpy.logical_or(numpy.equal(mode_, 3), numpy.equal(mode_, 4)), numpy.equal(mode_, 5)),_c37,numpy.equal(mode_, 7)], [0,1,2,3,4,3], default=numpy.nan), mode_, mu1_, mu2_, _c38*ub1_ - _c39*ub2_, _c38*ub2_ + _c39*ub1_, numpy.select([numpy.greater_equal(abs(psi_), numpy.pi - eps_phi),True], [numpy.pi*branch_,psi_], default=numpy.nan), r_, d_, z1eff_, z2_, branch_, numpy.select([_c37,True], [((2/3)*abs(xb4)/(numpy.pi*alpha) + (3/16)*abs(xb5)/alpha**2)**(1/3),rg_], default=numpy.nan), 0.0 * x1 + 0.0 * alpha + 0.0 * theta + 0.0 * eps_phi + 0.0 * eps_r + 0.0 * eps_z)[:-1]
+        _c37 = mu2_*r_
+        _c38 = numpy.sin(phi_)
+        ub2_ = numpy.select([numpy.equal(mode_, 1),numpy.logical_or(numpy.equal(mode_, 0), numpy.equal(mode_, 6)),True], [-numpy.select([numpy.greater_equal(xb2, 0),True], [1,-1], default=numpy.nan),0,-2/3*alpha*(6*_c37*_c38**2 - 3*_c37 + 4*_c38**3*mu1_ - 6*_c38*mu1_)], default=numpy.nan)
+        _c39 = numpy.equal(mode_, 6)
+        _c40 = numpy.cos(theta)
+        _c41 = numpy.sin(theta)
+        _out = numpy.broadcast_arrays(numpy.select([numpy.equal(mode_, 0),numpy.equal(mode_, 1),numpy.equal(mode_, 2),numpy.logical_or(numpy.logical_or(numpy.equal(mode_, 3), numpy.equal(mode_, 4)), numpy.equal(mode_, 5)),_c39,numpy.equal(mode_, 7)], [0,1,2,3,4,3], default=numpy.nan), mode_, mu1_, mu2_, _c40*ub1_ - _c41*ub2_, _c40*ub2_ + _c41*ub1_, numpy.select([numpy.greater_equal(abs(psi_), numpy.pi - eps_phi),True], [numpy.pi*branch_,psi_], default=numpy.nan), r_, d_, z1eff_, z2_, branch_, numpy.select([_c39,True], [((2/3)*abs(xb4)/(numpy.pi*alpha) + (3/16)*abs(xb5)/alpha**2)**(1/3),rg_], default=numpy.nan), 0.0 * x1 + 0.0 * alpha + 0.0 * theta + 0.0 * eps_phi + 0.0 * eps_r + 0.0 * eps_z + 0.0 * direction + 0.0 * d2_point)[:-1]
         return numpy.stack(_out, axis=-1).reshape(_out[0].shape + (13,))
 
 
-def crosschain_feedback_g0(x, alpha, theta, eps_phi, eps_r, eps_z):
+def crosschain_feedback_g0(x, alpha, theta, eps_phi, eps_r, eps_z, direction, d2_point):
     """The complete static feedback u = K(x), gamma = 0.
 
     Parameters
@@ -579,6 +587,10 @@ def crosschain_feedback_g0(x, alpha, theta, eps_phi, eps_r, eps_z):
         tolerance on r (r <= eps_r counts as r = 0)
     eps_z : float or array_like, broadcast against the batch
         tolerance on z1, z2 (|z| <= eps_z counts as z = 0)
+    direction : float or array_like, broadcast against the batch
+        travel to the far end of D1 at psi = direction * pi (+-1), 0: the law's cost chooses
+    d2_point : float or array_like, broadcast against the batch
+        steer z2 at psi = d2_point * pi/2 only (+-1), 0: the nearer point
 
     Returns
     -------
@@ -598,6 +610,8 @@ def crosschain_feedback_g0(x, alpha, theta, eps_phi, eps_r, eps_z):
         eps_phi = numpy.asarray(eps_phi, dtype=float)
         eps_r = numpy.asarray(eps_r, dtype=float)
         eps_z = numpy.asarray(eps_z, dtype=float)
+        direction = numpy.asarray(direction, dtype=float)
+        d2_point = numpy.asarray(d2_point, dtype=float)
         xb1 = x1*numpy.cos(theta) + x2*numpy.sin(theta)
         xb2 = -x1*numpy.sin(theta) + x2*numpy.cos(theta)
         xb3 = x3
@@ -627,8 +641,8 @@ def crosschain_feedback_g0(x, alpha, theta, eps_phi, eps_r, eps_z):
         _c6 = alpha*d_*r_**2
         z2_ = (4/15)*_c3**5*_c4 - 4/3*_c3**3*_c4 + (8/3)*_c3*_c4 + _c3*d_**2*r_ - 8/5*_c4 + (4/3)*_c5**3*_c6 - 4*_c5*_c6 + xb5
         psi_ = phi_
-        snear_ = numpy.select([numpy.greater_equal(psi_, 0),True], [1,-1], default=numpy.nan)
-        scon_ = numpy.select([numpy.greater_equal(z1_, 0),True], [1,-1], default=numpy.nan)
+        snear_ = numpy.select([numpy.not_equal(direction, 0),True], [direction,numpy.select([numpy.greater_equal(psi_, 0),True], [1,-1], default=numpy.nan)], default=numpy.nan)
+        scon_ = numpy.select([numpy.not_equal(direction, 0),True], [direction,numpy.select([numpy.greater_equal(z1_, 0),True], [1,-1], default=numpy.nan)], default=numpy.nan)
         rn_ = (1/3)*2**(1/3)*3**(2/3)*abs((3/2)*numpy.pi*alpha*r_**3*snear_ + z1_)**(1/3)/(numpy.pi**(1/3)*alpha**(1/3))
         rc_ = (r_**3 + (2/3)*abs(z1_)/(numpy.pi*alpha))**(1/3)
         rg_ = (1/4)*2**(2/3)*3**(1/3)*abs(z2_)**(1/3)/alpha**(2/3)
@@ -643,10 +657,10 @@ def crosschain_feedback_g0(x, alpha, theta, eps_phi, eps_r, eps_z):
         _c12 = -16/5*_c11
         costg_ = numpy.select([numpy.greater(rg_, (1000000001/1000000000)*r_),True], [-r_ + 2*rgc_ + numpy.select([numpy.greater(rgc_, 0),True], [(3/16)*abs(_c12*(rg_**3 - rgc_**3) - z2_)/(_c11*rgc_**2),numpy.inf], default=numpy.nan) + abs(psi_) + numpy.pi,numpy.inf], default=numpy.nan)
         choice_ = numpy.select([numpy.less(costg_, numpy.minimum(costc_, costn_)),numpy.greater_equal(costc_, costn_),True], [2,0,1], default=numpy.nan)
-        _c13 = abs(psi_)
-        _c14 = (1/2)*numpy.pi
-        _c15 = _c13 - _c14
-        costd_ = r_ + numpy.select([numpy.greater(_c13, _c14),True], [_c15,-_c15], default=numpy.nan) + numpy.select([numpy.greater(r_, 0),True], [(3/16)*abs(z2_)/(alpha**2*r_**2),numpy.inf], default=numpy.nan)
+        _c13 = (1/2)*numpy.pi
+        _c14 = abs(psi_)
+        _c15 = -_c13 + _c14
+        costd_ = r_ + numpy.select([numpy.greater(r_, 0),True], [(3/16)*abs(z2_)/(alpha**2*r_**2),numpy.inf], default=numpy.nan) + numpy.select([numpy.not_equal(d2_point, 0),numpy.less(_c13, _c14),True], [abs(_c13*d2_point - psi_),_c15,-_c15], default=numpy.nan)
         costgd_ = numpy.select([numpy.greater(rg_, (1000000001/1000000000)*r_),True], [-r_ + 2*rg_ + numpy.select([numpy.greater(rg_, 0),True], [(3/16)*abs(z2_)/(alpha**2*rg_**2),numpy.inf], default=numpy.nan) + abs(psi_) + (1/2)*numpy.pi,numpy.inf], default=numpy.nan)
         grow2_ = numpy.select([numpy.greater(costd_, costgd_),True], [1,0], default=numpy.nan)
         branch_ = numpy.select([numpy.greater_equal(xb4, 0),True], [1,-1], default=numpy.nan)
@@ -670,20 +684,22 @@ def crosschain_feedback_g0(x, alpha, theta, eps_phi, eps_r, eps_z):
         _c28 = numpy.less_equal(_c27, eps_phi)
         _c29 = numpy.greater(_c22, eps_z)
         _c30 = numpy.greater(_c24, eps_z)
-        mode_ = numpy.select([numpy.logical_and(numpy.logical_and(numpy.logical_and(_c21, _c23), _c25), _c26),numpy.logical_and(_c21, _c26),numpy.logical_and(numpy.logical_and(_c23, _c25), _c28),numpy.logical_and(_c28, numpy.logical_or(numpy.logical_and(_c29, numpy.equal(choice_, 2)), numpy.logical_and(numpy.logical_and(_c23, _c30), numpy.equal(grow2_, 1)))),numpy.logical_and(numpy.logical_and(_c29, numpy.not_equal(choice_, 2)), numpy.greater_equal(_c27, numpy.pi - eps_phi)),numpy.logical_and(numpy.logical_and(_c23, _c30), numpy.greater_equal(eps_phi, abs(_c27 - 1/2*numpy.pi))),True], [numpy.select([numpy.greater_equal(eps_r, abs(xb2)),True], [0,1], default=numpy.nan),6,2,7,3,4,5], default=numpy.nan)
-        _c31 = numpy.select([numpy.greater_equal(numpy.cos(phi_), 0),True], [1,-1], default=numpy.nan)
-        mu1_ = numpy.select([numpy.equal(mode_, 2),numpy.equal(mode_, 3),numpy.equal(mode_, 4),numpy.equal(mode_, 7),True], [-_c31,-numpy.select([numpy.greater_equal(g1far_*z1far_, 0),True], [1,-1], default=numpy.nan),-numpy.select([numpy.greater_equal(g2_*z2_, 0),True], [1,-1], default=numpy.nan),_c31,0], default=numpy.nan)
-        _c32 = abs(psi_)
-        _c33 = numpy.select([numpy.greater_equal(psi_, 0),True], [1,-1], default=numpy.nan)
-        _c34 = -_c33
-        mu2_ = numpy.select([numpy.equal(mode_, 5),True], [numpy.select([numpy.greater_equal(_c32, numpy.pi - eps_phi),numpy.less(eps_z, abs(z1eff_)),numpy.less(eps_z, abs(z2_)),True], [-branch_,numpy.select([numpy.equal(choice_, 2),numpy.equal(choice_, 0),True], [_c34,snear_,scon_], default=numpy.nan),numpy.select([numpy.logical_or(numpy.equal(grow2_, 1), numpy.greater(_c32, (1/2)*numpy.pi)),True], [_c34,_c33], default=numpy.nan),_c34], default=numpy.nan),0], default=numpy.nan)
+        _c31 = (1/2)*numpy.pi
+        mode_ = numpy.select([numpy.logical_and(numpy.logical_and(numpy.logical_and(_c21, _c23), _c25), _c26),numpy.logical_and(_c21, _c26),numpy.logical_and(numpy.logical_and(_c23, _c25), _c28),numpy.logical_and(_c28, numpy.logical_or(numpy.logical_and(_c29, numpy.equal(choice_, 2)), numpy.logical_and(numpy.logical_and(_c23, _c30), numpy.equal(grow2_, 1)))),numpy.logical_and(numpy.logical_and(_c29, numpy.not_equal(choice_, 2)), numpy.greater_equal(_c27, numpy.pi - eps_phi)),numpy.logical_and(numpy.logical_and(_c23, _c30), numpy.logical_or(numpy.logical_and(numpy.equal(d2_point, 0), numpy.greater_equal(eps_phi, abs(_c27 - _c31))), numpy.logical_and(numpy.not_equal(d2_point, 0), numpy.greater_equal(eps_phi, abs(_c31*d2_point - psi_))))),True], [numpy.select([numpy.greater_equal(eps_r, abs(xb2)),True], [0,1], default=numpy.nan),6,2,7,3,4,5], default=numpy.nan)
+        _c32 = numpy.select([numpy.greater_equal(numpy.cos(phi_), 0),True], [1,-1], default=numpy.nan)
+        mu1_ = numpy.select([numpy.equal(mode_, 2),numpy.equal(mode_, 3),numpy.equal(mode_, 4),numpy.equal(mode_, 7),True], [-_c32,-numpy.select([numpy.greater_equal(g1far_*z1far_, 0),True], [1,-1], default=numpy.nan),-numpy.select([numpy.greater_equal(g2_*z2_, 0),True], [1,-1], default=numpy.nan),_c32,0], default=numpy.nan)
+        _c33 = abs(psi_)
+        _c34 = numpy.select([numpy.greater_equal(psi_, 0),True], [1,-1], default=numpy.nan)
+        _c35 = -_c34
+        _c36 = (1/2)*numpy.pi
+        mu2_ = numpy.select([numpy.equal(mode_, 5),True], [numpy.select([numpy.greater_equal(_c33, numpy.pi - eps_phi),numpy.less(eps_z, abs(z1eff_)),numpy.less(eps_z, abs(z2_)),True], [-branch_,numpy.select([numpy.equal(choice_, 2),numpy.equal(choice_, 0),True], [_c35,snear_,scon_], default=numpy.nan),numpy.select([numpy.equal(grow2_, 1),numpy.not_equal(d2_point, 0),numpy.greater(_c33, _c36),True], [_c35,numpy.select([numpy.greater_equal(_c36*d2_point - psi_, 0),True], [1,-1], default=numpy.nan),_c35,_c34], default=numpy.nan),_c35], default=numpy.nan),0], default=numpy.nan)
         ub1_ = numpy.select([numpy.equal(mode_, 1),numpy.equal(mode_, 6),numpy.equal(mode_, 0),True], [0,1,0,mu1_*numpy.cos(phi_)**2 - mu2_*r_*numpy.sin(phi_)], default=numpy.nan)
-        _c35 = mu2_*r_
-        _c36 = numpy.sin(phi_)
-        ub2_ = numpy.select([numpy.equal(mode_, 1),numpy.logical_or(numpy.equal(mode_, 0), numpy.equal(mode_, 6)),True], [-numpy.select([numpy.greater_equal(xb2, 0),True], [1,-1], default=numpy.nan),0,-2/3*alpha*(6*_c35*_c36**2 - 3*_c35 + 4*_c36**3*mu1_ - 6*_c36*mu1_)], default=numpy.nan)
-        _c37 = numpy.cos(theta)
-        _c38 = numpy.sin(theta)
-        _out = numpy.broadcast_arrays(_c37*ub1_ - _c38*ub2_, _c37*ub2_ + _c38*ub1_, 0.0 * x1 + 0.0 * alpha + 0.0 * theta + 0.0 * eps_phi + 0.0 * eps_r + 0.0 * eps_z)[:-1]
+        _c37 = mu2_*r_
+        _c38 = numpy.sin(phi_)
+        ub2_ = numpy.select([numpy.equal(mode_, 1),numpy.logical_or(numpy.equal(mode_, 0), numpy.equal(mode_, 6)),True], [-numpy.select([numpy.greater_equal(xb2, 0),True], [1,-1], default=numpy.nan),0,-2/3*alpha*(6*_c37*_c38**2 - 3*_c37 + 4*_c38**3*mu1_ - 6*_c38*mu1_)], default=numpy.nan)
+        _c39 = numpy.cos(theta)
+        _c40 = numpy.sin(theta)
+        _out = numpy.broadcast_arrays(_c39*ub1_ - _c40*ub2_, _c39*ub2_ + _c40*ub1_, 0.0 * x1 + 0.0 * alpha + 0.0 * theta + 0.0 * eps_phi + 0.0 * eps_r + 0.0 * eps_z + 0.0 * direction + 0.0 * d2_point)[:-1]
         return numpy.stack(_out, axis=-1).reshape(_out[0].shape + (2,))
 
 
@@ -909,7 +925,7 @@ def crosschain_xi_dot_gpi(xi, mu, alpha):
     return numpy.stack(_out, axis=-1).reshape(_out[0].shape + (5,))
 
 
-def crosschain_law_gpi(x, alpha, theta, eps_phi, eps_r, eps_z):
+def crosschain_law_gpi(x, alpha, theta, eps_phi, eps_r, eps_z, direction, d2_point):
     """Switched state feedback of Section III-D (corrected), gamma = pi.
 
     Parameters
@@ -926,6 +942,10 @@ def crosschain_law_gpi(x, alpha, theta, eps_phi, eps_r, eps_z):
         tolerance on r (r <= eps_r counts as r = 0)
     eps_z : float or array_like, broadcast against the batch
         tolerance on z1, z2 (|z| <= eps_z counts as z = 0)
+    direction : float or array_like, broadcast against the batch
+        travel to the far end of D1 at psi = direction * pi (+-1), 0: the law's cost chooses
+    d2_point : float or array_like, broadcast against the batch
+        steer z2 at psi = d2_point * pi/2 only (+-1), 0: the nearer point
 
     Returns
     -------
@@ -945,6 +965,8 @@ def crosschain_law_gpi(x, alpha, theta, eps_phi, eps_r, eps_z):
         eps_phi = numpy.asarray(eps_phi, dtype=float)
         eps_r = numpy.asarray(eps_r, dtype=float)
         eps_z = numpy.asarray(eps_z, dtype=float)
+        direction = numpy.asarray(direction, dtype=float)
+        d2_point = numpy.asarray(d2_point, dtype=float)
         xb1 = x1*numpy.cos(theta) + x2*numpy.sin(theta)
         xb2 = -x1*numpy.sin(theta) + x2*numpy.cos(theta)
         xb3 = x3
@@ -975,8 +997,8 @@ def crosschain_law_gpi(x, alpha, theta, eps_phi, eps_r, eps_z):
         _c7 = alpha*d_*r_**2
         z2_ = (4/15)*_c4**5*_c5 - 4/3*_c4**3*_c5 + (8/3)*_c4*_c5 + _c4*d_**2*r_ + (8/5)*_c5 + (4/3)*_c6**3*_c7 - 4*_c6*_c7 + xb5
         psi_ = phi_ + numpy.pi
-        snear_ = numpy.select([numpy.greater_equal(psi_, 0),True], [1,-1], default=numpy.nan)
-        scon_ = numpy.select([numpy.greater_equal(z1_, 0),True], [1,-1], default=numpy.nan)
+        snear_ = numpy.select([numpy.not_equal(direction, 0),True], [direction,numpy.select([numpy.greater_equal(psi_, 0),True], [1,-1], default=numpy.nan)], default=numpy.nan)
+        scon_ = numpy.select([numpy.not_equal(direction, 0),True], [direction,numpy.select([numpy.greater_equal(z1_, 0),True], [1,-1], default=numpy.nan)], default=numpy.nan)
         rn_ = (1/3)*2**(1/3)*3**(2/3)*abs((3/2)*numpy.pi*alpha*r_**3*snear_ + z1_)**(1/3)/(numpy.pi**(1/3)*alpha**(1/3))
         rc_ = (r_**3 + (2/3)*abs(z1_)/(numpy.pi*alpha))**(1/3)
         rg_ = (1/4)*2**(2/3)*3**(1/3)*abs(z2_)**(1/3)/alpha**(2/3)
@@ -991,10 +1013,10 @@ def crosschain_law_gpi(x, alpha, theta, eps_phi, eps_r, eps_z):
         _c13 = (16/5)*_c12
         costg_ = numpy.select([numpy.greater(rg_, (1000000001/1000000000)*r_),True], [-r_ + 2*rgc_ + numpy.select([numpy.greater(rgc_, 0),True], [(3/16)*abs(_c13*(rg_**3 - rgc_**3) - z2_)/(_c12*rgc_**2),numpy.inf], default=numpy.nan) + abs(psi_) + numpy.pi,numpy.inf], default=numpy.nan)
         choice_ = numpy.select([numpy.less(costg_, numpy.minimum(costc_, costn_)),numpy.greater_equal(costc_, costn_),True], [2,0,1], default=numpy.nan)
-        _c14 = abs(psi_)
-        _c15 = (1/2)*numpy.pi
-        _c16 = _c14 - _c15
-        costd_ = r_ + numpy.select([numpy.greater(_c14, _c15),True], [_c16,-_c16], default=numpy.nan) + numpy.select([numpy.greater(r_, 0),True], [(3/16)*abs(z2_)/(alpha**2*r_**2),numpy.inf], default=numpy.nan)
+        _c14 = (1/2)*numpy.pi
+        _c15 = abs(psi_)
+        _c16 = -_c14 + _c15
+        costd_ = r_ + numpy.select([numpy.greater(r_, 0),True], [(3/16)*abs(z2_)/(alpha**2*r_**2),numpy.inf], default=numpy.nan) + numpy.select([numpy.not_equal(d2_point, 0),numpy.less(_c14, _c15),True], [abs(_c14*d2_point - psi_),_c16,-_c16], default=numpy.nan)
         costgd_ = numpy.select([numpy.greater(rg_, (1000000001/1000000000)*r_),True], [-r_ + 2*rg_ + numpy.select([numpy.greater(rg_, 0),True], [(3/16)*abs(z2_)/(alpha**2*rg_**2),numpy.inf], default=numpy.nan) + abs(psi_) + (1/2)*numpy.pi,numpy.inf], default=numpy.nan)
         grow2_ = numpy.select([numpy.greater(costd_, costgd_),True], [1,0], default=numpy.nan)
         branch_ = numpy.select([numpy.greater_equal(xb4, 0),True], [1,-1], default=numpy.nan)
@@ -1020,25 +1042,27 @@ def crosschain_law_gpi(x, alpha, theta, eps_phi, eps_r, eps_z):
         _c31 = numpy.less_equal(_c30, eps_phi)
         _c32 = numpy.greater(_c25, eps_z)
         _c33 = numpy.greater(_c27, eps_z)
-        mode_ = numpy.select([numpy.logical_and(numpy.logical_and(numpy.logical_and(_c24, _c26), _c28), _c29),numpy.logical_and(_c24, _c29),numpy.logical_and(numpy.logical_and(_c26, _c28), _c31),numpy.logical_and(_c31, numpy.logical_or(numpy.logical_and(_c32, numpy.equal(choice_, 2)), numpy.logical_and(numpy.logical_and(_c26, _c33), numpy.equal(grow2_, 1)))),numpy.logical_and(numpy.logical_and(_c32, numpy.not_equal(choice_, 2)), numpy.greater_equal(_c30, numpy.pi - eps_phi)),numpy.logical_and(numpy.logical_and(_c26, _c33), numpy.greater_equal(eps_phi, abs(_c30 - 1/2*numpy.pi))),True], [numpy.select([numpy.greater_equal(eps_r, abs(xb2)),True], [0,1], default=numpy.nan),6,2,7,3,4,5], default=numpy.nan)
-        _c34 = numpy.select([numpy.greater_equal(numpy.cos(phi_), 0),True], [1,-1], default=numpy.nan)
-        mu1_ = numpy.select([numpy.equal(mode_, 2),numpy.equal(mode_, 3),numpy.equal(mode_, 4),numpy.equal(mode_, 7),True], [-_c34,-numpy.select([numpy.greater_equal(g1far_*z1far_, 0),True], [1,-1], default=numpy.nan),-numpy.select([numpy.greater_equal(g2_*z2_, 0),True], [1,-1], default=numpy.nan),_c34,0], default=numpy.nan)
-        _c35 = abs(psi_)
-        _c36 = numpy.select([numpy.greater_equal(psi_, 0),True], [1,-1], default=numpy.nan)
-        _c37 = -_c36
-        mu2_ = numpy.select([numpy.equal(mode_, 5),True], [numpy.select([numpy.greater_equal(_c35, numpy.pi - eps_phi),numpy.less(eps_z, abs(z1eff_)),numpy.less(eps_z, abs(z2_)),True], [-branch_,numpy.select([numpy.equal(choice_, 2),numpy.equal(choice_, 0),True], [_c37,snear_,scon_], default=numpy.nan),numpy.select([numpy.logical_or(numpy.equal(grow2_, 1), numpy.greater(_c35, (1/2)*numpy.pi)),True], [_c37,_c36], default=numpy.nan),_c37], default=numpy.nan),0], default=numpy.nan)
+        _c34 = (1/2)*numpy.pi
+        mode_ = numpy.select([numpy.logical_and(numpy.logical_and(numpy.logical_and(_c24, _c26), _c28), _c29),numpy.logical_and(_c24, _c29),numpy.logical_and(numpy.logical_and(_c26, _c28), _c31),numpy.logical_and(_c31, numpy.logical_or(numpy.logical_and(_c32, numpy.equal(choice_, 2)), numpy.logical_and(numpy.logical_and(_c26, _c33), numpy.equal(grow2_, 1)))),numpy.logical_and(numpy.logical_and(_c32, numpy.not_equal(choice_, 2)), numpy.greater_equal(_c30, numpy.pi - eps_phi)),numpy.logical_and(numpy.logical_and(_c26, _c33), numpy.logical_or(numpy.logical_and(numpy.equal(d2_point, 0), numpy.greater_equal(eps_phi, abs(_c30 - _c34))), numpy.logical_and(numpy.not_equal(d2_point, 0), numpy.greater_equal(eps_phi, abs(_c34*d2_point - psi_))))),True], [numpy.select([numpy.greater_equal(eps_r, abs(xb2)),True], [0,1], default=numpy.nan),6,2,7,3,4,5], default=numpy.nan)
+        _c35 = numpy.select([numpy.greater_equal(numpy.cos(phi_), 0),True], [1,-1], default=numpy.nan)
+        mu1_ = numpy.select([numpy.equal(mode_, 2),numpy.equal(mode_, 3),numpy.equal(mode_, 4),numpy.equal(mode_, 7),True], [-_c35,-numpy.select([numpy.greater_equal(g1far_*z1far_, 0),True], [1,-1], default=numpy.nan),-numpy.select([numpy.greater_equal(g2_*z2_, 0),True], [1,-1], default=numpy.nan),_c35,0], default=numpy.nan)
+        _c36 = abs(psi_)
+        _c37 = numpy.select([numpy.greater_equal(psi_, 0),True], [1,-1], default=numpy.nan)
+        _c38 = -_c37
+        _c39 = (1/2)*numpy.pi
+        mu2_ = numpy.select([numpy.equal(mode_, 5),True], [numpy.select([numpy.greater_equal(_c36, numpy.pi - eps_phi),numpy.less(eps_z, abs(z1eff_)),numpy.less(eps_z, abs(z2_)),True], [-branch_,numpy.select([numpy.equal(choice_, 2),numpy.equal(choice_, 0),True], [_c38,snear_,scon_], default=numpy.nan),numpy.select([numpy.equal(grow2_, 1),numpy.not_equal(d2_point, 0),numpy.greater(_c36, _c39),True], [_c38,numpy.select([numpy.greater_equal(_c39*d2_point - psi_, 0),True], [1,-1], default=numpy.nan),_c38,_c37], default=numpy.nan),_c38], default=numpy.nan),0], default=numpy.nan)
         ub1_ = numpy.select([numpy.equal(mode_, 1),numpy.equal(mode_, 6),numpy.equal(mode_, 0),True], [0,-1,0,mu1_*numpy.cos(phi_)**2 - mu2_*r_*numpy.sin(phi_)], default=numpy.nan)
-        _c38 = mu2_*r_
-        _c39 = numpy.sin(phi_)
-        ub2_ = numpy.select([numpy.equal(mode_, 1),numpy.logical_or(numpy.equal(mode_, 0), numpy.equal(mode_, 6)),True], [-numpy.select([numpy.greater_equal(xb2, 0),True], [1,-1], default=numpy.nan),0,-2/3*alpha*(6*_c38*_c39**2 - 3*_c38 + 4*_c39**3*mu1_ - 6*_c39*mu1_)], default=numpy.nan)
-        _c40 = numpy.equal(mode_, 6)
-        _c41 = numpy.cos(theta)
-        _c42 = numpy.sin(theta)
-        _out = numpy.broadcast_arrays(numpy.select([numpy.equal(mode_, 0),numpy.equal(mode_, 1),numpy.equal(mode_, 2),numpy.logical_or(numpy.logical_or(numpy.equal(mode_, 3), numpy.equal(mode_, 4)), numpy.equal(mode_, 5)),_c40,numpy.equal(mode_, 7)], [0,1,2,3,4,3], default=numpy.nan), mode_, mu1_, mu2_, _c41*ub1_ - _c42*ub2_, _c41*ub2_ + _c42*ub1_, numpy.select([numpy.greater_equal(abs(psi_), numpy.pi - eps_phi),True], [numpy.pi*branch_,psi_], default=numpy.nan), r_, d_, z1eff_, z2_, branch_, numpy.select([_c40,True], [((2/3)*abs(xb4)/(numpy.pi*alpha) + (3/16)*abs(xb5)/alpha**2)**(1/3),rg_], default=numpy.nan), 0.0 * x1 + 0.0 * alpha + 0.0 * theta + 0.0 * eps_phi + 0.0 * eps_r + 0.0 * eps_z)[:-1]
+        _c40 = mu2_*r_
+        _c41 = numpy.sin(phi_)
+        ub2_ = numpy.select([numpy.equal(mode_, 1),numpy.logical_or(numpy.equal(mode_, 0), numpy.equal(mode_, 6)),True], [-numpy.select([numpy.greater_equal(xb2, 0),True], [1,-1], default=numpy.nan),0,-2/3*alpha*(6*_c40*_c41**2 - 3*_c40 + 4*_c41**3*mu1_ - 6*_c41*mu1_)], default=numpy.nan)
+        _c42 = numpy.equal(mode_, 6)
+        _c43 = numpy.cos(theta)
+        _c44 = numpy.sin(theta)
+        _out = numpy.broadcast_arrays(numpy.select([numpy.equal(mode_, 0),numpy.equal(mode_, 1),numpy.equal(mode_, 2),numpy.logical_or(numpy.logical_or(numpy.equal(mode_, 3), numpy.equal(mode_, 4)), numpy.equal(mode_, 5)),_c42,numpy.equal(mode_, 7)], [0,1,2,3,4,3], default=numpy.nan), mode_, mu1_, mu2_, _c43*ub1_ - _c44*ub2_, _c43*ub2_ + _c44*ub1_, numpy.select([numpy.greater_equal(abs(psi_), numpy.pi - eps_phi),True], [numpy.pi*branch_,psi_], default=numpy.nan), r_, d_, z1eff_, z2_, branch_, numpy.select([_c42,True], [((2/3)*abs(xb4)/(numpy.pi*alpha) + (3/16)*abs(xb5)/alpha**2)**(1/3),rg_], default=numpy.nan), 0.0 * x1 + 0.0 * alpha + 0.0 * theta + 0.0 * eps_phi + 0.0 * eps_r + 0.0 * eps_z + 0.0 * direction + 0.0 * d2_point)[:-1]
         return numpy.stack(_out, axis=-1).reshape(_out[0].shape + (13,))
 
 
-def crosschain_feedback_gpi(x, alpha, theta, eps_phi, eps_r, eps_z):
+def crosschain_feedback_gpi(x, alpha, theta, eps_phi, eps_r, eps_z, direction, d2_point):
     """The complete static feedback u = K(x), gamma = pi.
 
     Parameters
@@ -1055,6 +1079,10 @@ def crosschain_feedback_gpi(x, alpha, theta, eps_phi, eps_r, eps_z):
         tolerance on r (r <= eps_r counts as r = 0)
     eps_z : float or array_like, broadcast against the batch
         tolerance on z1, z2 (|z| <= eps_z counts as z = 0)
+    direction : float or array_like, broadcast against the batch
+        travel to the far end of D1 at psi = direction * pi (+-1), 0: the law's cost chooses
+    d2_point : float or array_like, broadcast against the batch
+        steer z2 at psi = d2_point * pi/2 only (+-1), 0: the nearer point
 
     Returns
     -------
@@ -1074,6 +1102,8 @@ def crosschain_feedback_gpi(x, alpha, theta, eps_phi, eps_r, eps_z):
         eps_phi = numpy.asarray(eps_phi, dtype=float)
         eps_r = numpy.asarray(eps_r, dtype=float)
         eps_z = numpy.asarray(eps_z, dtype=float)
+        direction = numpy.asarray(direction, dtype=float)
+        d2_point = numpy.asarray(d2_point, dtype=float)
         xb1 = x1*numpy.cos(theta) + x2*numpy.sin(theta)
         xb2 = -x1*numpy.sin(theta) + x2*numpy.cos(theta)
         xb3 = x3
@@ -1104,8 +1134,8 @@ def crosschain_feedback_gpi(x, alpha, theta, eps_phi, eps_r, eps_z):
         _c7 = alpha*d_*r_**2
         z2_ = (4/15)*_c4**5*_c5 - 4/3*_c4**3*_c5 + (8/3)*_c4*_c5 + _c4*d_**2*r_ + (8/5)*_c5 + (4/3)*_c6**3*_c7 - 4*_c6*_c7 + xb5
         psi_ = phi_ + numpy.pi
-        snear_ = numpy.select([numpy.greater_equal(psi_, 0),True], [1,-1], default=numpy.nan)
-        scon_ = numpy.select([numpy.greater_equal(z1_, 0),True], [1,-1], default=numpy.nan)
+        snear_ = numpy.select([numpy.not_equal(direction, 0),True], [direction,numpy.select([numpy.greater_equal(psi_, 0),True], [1,-1], default=numpy.nan)], default=numpy.nan)
+        scon_ = numpy.select([numpy.not_equal(direction, 0),True], [direction,numpy.select([numpy.greater_equal(z1_, 0),True], [1,-1], default=numpy.nan)], default=numpy.nan)
         rn_ = (1/3)*2**(1/3)*3**(2/3)*abs((3/2)*numpy.pi*alpha*r_**3*snear_ + z1_)**(1/3)/(numpy.pi**(1/3)*alpha**(1/3))
         rc_ = (r_**3 + (2/3)*abs(z1_)/(numpy.pi*alpha))**(1/3)
         rg_ = (1/4)*2**(2/3)*3**(1/3)*abs(z2_)**(1/3)/alpha**(2/3)
@@ -1120,10 +1150,10 @@ def crosschain_feedback_gpi(x, alpha, theta, eps_phi, eps_r, eps_z):
         _c13 = (16/5)*_c12
         costg_ = numpy.select([numpy.greater(rg_, (1000000001/1000000000)*r_),True], [-r_ + 2*rgc_ + numpy.select([numpy.greater(rgc_, 0),True], [(3/16)*abs(_c13*(rg_**3 - rgc_**3) - z2_)/(_c12*rgc_**2),numpy.inf], default=numpy.nan) + abs(psi_) + numpy.pi,numpy.inf], default=numpy.nan)
         choice_ = numpy.select([numpy.less(costg_, numpy.minimum(costc_, costn_)),numpy.greater_equal(costc_, costn_),True], [2,0,1], default=numpy.nan)
-        _c14 = abs(psi_)
-        _c15 = (1/2)*numpy.pi
-        _c16 = _c14 - _c15
-        costd_ = r_ + numpy.select([numpy.greater(_c14, _c15),True], [_c16,-_c16], default=numpy.nan) + numpy.select([numpy.greater(r_, 0),True], [(3/16)*abs(z2_)/(alpha**2*r_**2),numpy.inf], default=numpy.nan)
+        _c14 = (1/2)*numpy.pi
+        _c15 = abs(psi_)
+        _c16 = -_c14 + _c15
+        costd_ = r_ + numpy.select([numpy.greater(r_, 0),True], [(3/16)*abs(z2_)/(alpha**2*r_**2),numpy.inf], default=numpy.nan) + numpy.select([numpy.not_equal(d2_point, 0),numpy.less(_c14, _c15),True], [abs(_c14*d2_point - psi_),_c16,-_c16], default=numpy.nan)
         costgd_ = numpy.select([numpy.greater(rg_, (1000000001/1000000000)*r_),True], [-r_ + 2*rg_ + numpy.select([numpy.greater(rg_, 0),True], [(3/16)*abs(z2_)/(alpha**2*rg_**2),numpy.inf], default=numpy.nan) + abs(psi_) + (1/2)*numpy.pi,numpy.inf], default=numpy.nan)
         grow2_ = numpy.select([numpy.greater(costd_, costgd_),True], [1,0], default=numpy.nan)
         branch_ = numpy.select([numpy.greater_equal(xb4, 0),True], [1,-1], default=numpy.nan)
@@ -1149,18 +1179,20 @@ def crosschain_feedback_gpi(x, alpha, theta, eps_phi, eps_r, eps_z):
         _c31 = numpy.less_equal(_c30, eps_phi)
         _c32 = numpy.greater(_c25, eps_z)
         _c33 = numpy.greater(_c27, eps_z)
-        mode_ = numpy.select([numpy.logical_and(numpy.logical_and(numpy.logical_and(_c24, _c26), _c28), _c29),numpy.logical_and(_c24, _c29),numpy.logical_and(numpy.logical_and(_c26, _c28), _c31),numpy.logical_and(_c31, numpy.logical_or(numpy.logical_and(_c32, numpy.equal(choice_, 2)), numpy.logical_and(numpy.logical_and(_c26, _c33), numpy.equal(grow2_, 1)))),numpy.logical_and(numpy.logical_and(_c32, numpy.not_equal(choice_, 2)), numpy.greater_equal(_c30, numpy.pi - eps_phi)),numpy.logical_and(numpy.logical_and(_c26, _c33), numpy.greater_equal(eps_phi, abs(_c30 - 1/2*numpy.pi))),True], [numpy.select([numpy.greater_equal(eps_r, abs(xb2)),True], [0,1], default=numpy.nan),6,2,7,3,4,5], default=numpy.nan)
-        _c34 = numpy.select([numpy.greater_equal(numpy.cos(phi_), 0),True], [1,-1], default=numpy.nan)
-        mu1_ = numpy.select([numpy.equal(mode_, 2),numpy.equal(mode_, 3),numpy.equal(mode_, 4),numpy.equal(mode_, 7),True], [-_c34,-numpy.select([numpy.greater_equal(g1far_*z1far_, 0),True], [1,-1], default=numpy.nan),-numpy.select([numpy.greater_equal(g2_*z2_, 0),True], [1,-1], default=numpy.nan),_c34,0], default=numpy.nan)
-        _c35 = abs(psi_)
-        _c36 = numpy.select([numpy.greater_equal(psi_, 0),True], [1,-1], default=numpy.nan)
-        _c37 = -_c36
-        mu2_ = numpy.select([numpy.equal(mode_, 5),True], [numpy.select([numpy.greater_equal(_c35, numpy.pi - eps_phi),numpy.less(eps_z, abs(z1eff_)),numpy.less(eps_z, abs(z2_)),True], [-branch_,numpy.select([numpy.equal(choice_, 2),numpy.equal(choice_, 0),True], [_c37,snear_,scon_], default=numpy.nan),numpy.select([numpy.logical_or(numpy.equal(grow2_, 1), numpy.greater(_c35, (1/2)*numpy.pi)),True], [_c37,_c36], default=numpy.nan),_c37], default=numpy.nan),0], default=numpy.nan)
+        _c34 = (1/2)*numpy.pi
+        mode_ = numpy.select([numpy.logical_and(numpy.logical_and(numpy.logical_and(_c24, _c26), _c28), _c29),numpy.logical_and(_c24, _c29),numpy.logical_and(numpy.logical_and(_c26, _c28), _c31),numpy.logical_and(_c31, numpy.logical_or(numpy.logical_and(_c32, numpy.equal(choice_, 2)), numpy.logical_and(numpy.logical_and(_c26, _c33), numpy.equal(grow2_, 1)))),numpy.logical_and(numpy.logical_and(_c32, numpy.not_equal(choice_, 2)), numpy.greater_equal(_c30, numpy.pi - eps_phi)),numpy.logical_and(numpy.logical_and(_c26, _c33), numpy.logical_or(numpy.logical_and(numpy.equal(d2_point, 0), numpy.greater_equal(eps_phi, abs(_c30 - _c34))), numpy.logical_and(numpy.not_equal(d2_point, 0), numpy.greater_equal(eps_phi, abs(_c34*d2_point - psi_))))),True], [numpy.select([numpy.greater_equal(eps_r, abs(xb2)),True], [0,1], default=numpy.nan),6,2,7,3,4,5], default=numpy.nan)
+        _c35 = numpy.select([numpy.greater_equal(numpy.cos(phi_), 0),True], [1,-1], default=numpy.nan)
+        mu1_ = numpy.select([numpy.equal(mode_, 2),numpy.equal(mode_, 3),numpy.equal(mode_, 4),numpy.equal(mode_, 7),True], [-_c35,-numpy.select([numpy.greater_equal(g1far_*z1far_, 0),True], [1,-1], default=numpy.nan),-numpy.select([numpy.greater_equal(g2_*z2_, 0),True], [1,-1], default=numpy.nan),_c35,0], default=numpy.nan)
+        _c36 = abs(psi_)
+        _c37 = numpy.select([numpy.greater_equal(psi_, 0),True], [1,-1], default=numpy.nan)
+        _c38 = -_c37
+        _c39 = (1/2)*numpy.pi
+        mu2_ = numpy.select([numpy.equal(mode_, 5),True], [numpy.select([numpy.greater_equal(_c36, numpy.pi - eps_phi),numpy.less(eps_z, abs(z1eff_)),numpy.less(eps_z, abs(z2_)),True], [-branch_,numpy.select([numpy.equal(choice_, 2),numpy.equal(choice_, 0),True], [_c38,snear_,scon_], default=numpy.nan),numpy.select([numpy.equal(grow2_, 1),numpy.not_equal(d2_point, 0),numpy.greater(_c36, _c39),True], [_c38,numpy.select([numpy.greater_equal(_c39*d2_point - psi_, 0),True], [1,-1], default=numpy.nan),_c38,_c37], default=numpy.nan),_c38], default=numpy.nan),0], default=numpy.nan)
         ub1_ = numpy.select([numpy.equal(mode_, 1),numpy.equal(mode_, 6),numpy.equal(mode_, 0),True], [0,-1,0,mu1_*numpy.cos(phi_)**2 - mu2_*r_*numpy.sin(phi_)], default=numpy.nan)
-        _c38 = mu2_*r_
-        _c39 = numpy.sin(phi_)
-        ub2_ = numpy.select([numpy.equal(mode_, 1),numpy.logical_or(numpy.equal(mode_, 0), numpy.equal(mode_, 6)),True], [-numpy.select([numpy.greater_equal(xb2, 0),True], [1,-1], default=numpy.nan),0,-2/3*alpha*(6*_c38*_c39**2 - 3*_c38 + 4*_c39**3*mu1_ - 6*_c39*mu1_)], default=numpy.nan)
-        _c40 = numpy.cos(theta)
-        _c41 = numpy.sin(theta)
-        _out = numpy.broadcast_arrays(_c40*ub1_ - _c41*ub2_, _c40*ub2_ + _c41*ub1_, 0.0 * x1 + 0.0 * alpha + 0.0 * theta + 0.0 * eps_phi + 0.0 * eps_r + 0.0 * eps_z)[:-1]
+        _c40 = mu2_*r_
+        _c41 = numpy.sin(phi_)
+        ub2_ = numpy.select([numpy.equal(mode_, 1),numpy.logical_or(numpy.equal(mode_, 0), numpy.equal(mode_, 6)),True], [-numpy.select([numpy.greater_equal(xb2, 0),True], [1,-1], default=numpy.nan),0,-2/3*alpha*(6*_c40*_c41**2 - 3*_c40 + 4*_c41**3*mu1_ - 6*_c41*mu1_)], default=numpy.nan)
+        _c42 = numpy.cos(theta)
+        _c43 = numpy.sin(theta)
+        _out = numpy.broadcast_arrays(_c42*ub1_ - _c43*ub2_, _c42*ub2_ + _c43*ub1_, 0.0 * x1 + 0.0 * alpha + 0.0 * theta + 0.0 * eps_phi + 0.0 * eps_r + 0.0 * eps_z + 0.0 * direction + 0.0 * d2_point)[:-1]
         return numpy.stack(_out, axis=-1).reshape(_out[0].shape + (2,))

@@ -267,11 +267,13 @@ def continuous(law: np.ndarray) -> np.ndarray:
 
 @pytest.mark.parametrize("g", GKEYS)
 @pytest.mark.parametrize(("a", "theta"), [(1.0, 0.0), (0.6, 0.9)])
-def test_controller_all_backends_agree(library, g, a, theta):
+@pytest.mark.parametrize("plan", [(0, 0), (1, -1), (-1, 1)], ids=["own plan", "dir+ d2-", "dir- d2+"])
+def test_controller_all_backends_agree(library, g, a, theta, plan):
     rng = np.random.default_rng([SEED, 5, len(g), int(10 * a)])
     x = switching_states(g, a, theta, rng)
-    fb = crosschain.SwitchedFeedback(alpha=a, gamma=GAMMA[g], theta=theta, tol=1e-9, scale=1.0)
-    eps = fb.eps
+    fb = crosschain.SwitchedFeedback(alpha=a, gamma=GAMMA[g], theta=theta, tol=1e-9, scale=1.0,
+                                     direction=plan[0], d2_point=plan[1])
+    eps = (*fb.eps, *plan)  # every scalar input after alpha, theta
     law_np = K.__dict__[f"crosschain_law_{GKEYS[g]}"](x, a, theta, *eps)
     # every mode of Section III-D occurs, so the switching sets are really exercised
     assert law_np.shape == (len(x), len(LAW_FIELDS))
@@ -288,8 +290,9 @@ def test_controller_all_backends_agree(library, g, a, theta):
         assert_array_equal(out[:, DISCRETE], law_np[:, DISCRETE], err_msg=label)
         assert_close(continuous(out), continuous(law_np), label)
     u_np = law_np[:, U_COLS]
-    cf = CFeedback(gamma=GAMMA[g], alpha=a, theta=theta, tol=1e-9, scale=1.0, library=library)
-    assert cf.eps == eps
+    cf = CFeedback(gamma=GAMMA[g], alpha=a, theta=theta, tol=1e-9, scale=1.0, direction=plan[0],
+                   d2_point=plan[1], library=library)
+    assert (*cf.eps, cf.direction, cf.d2_point) == eps
     us = {
         "numpy feedback": K.__dict__[f"crosschain_feedback_{GKEYS[g]}"](x, a, theta, *eps),
         "casadi feedback": casadi_batch(f"crosschain_feedback_{GKEYS[g]}", x, a, theta, *eps),
@@ -311,7 +314,7 @@ def test_feedback_function_single_call_matches_kernel(library):
     """feedback_function and compiled_function called once, outside any map."""
     x = np.array([-1.5, -0.1, -2.55, -1.58, 3.12])
     for g in GKEYS:
-        eps = (1e-9, 1e-9, 1e-9)
+        eps = (1e-9, 1e-9, 1e-9, 0, 0)  # tolerances, then the law's own plan
         ref = K.__dict__[f"crosschain_feedback_{GKEYS[g]}"](x, 1.0, 0.2, *eps)
         for fn in (feedback_function(GAMMA[g]), feedback_function(g),
                    compiled_function(f"crosschain_feedback_{GKEYS[g]}", library)):

@@ -44,21 +44,25 @@ CALLS = {
     "rotate": (lambda x, theta: crosschain.rotate(x, theta), {"x": X0, "theta": 0.3}),
     "prerotation_angle": (lambda x0: crosschain.prerotation_angle(x0), {"x0": X0}),
     # t_max small: the valid call is cheap; the bad argument is rejected before any simulation
-    "simulate": (lambda x0, alpha, gamma, method, dt, t_max: crosschain.simulate(
-        x0, alpha, gamma, method, dt, t_max, dense=False),
-        {"x0": X0, "alpha": 1.0, "gamma": math.pi, "method": "hybrid", "dt": 1e-3, "t_max": 0.01}),
-    "SwitchedFeedback": (lambda alpha, gamma, theta, tol, scale: crosschain.SwitchedFeedback(
-        alpha, gamma, theta, tol=tol, scale=scale), {"alpha": 1.0, "gamma": 0.0, "theta": 0.0, "tol": 1e-9,
-                                                      "scale": 1.0}),
-    "SwitchedFeedback.for_initial_state": (lambda x0, alpha, gamma: crosschain.SwitchedFeedback.for_initial_state(
-        x0, alpha, gamma), {"x0": X0, "alpha": 1.0, "gamma": math.pi}),
+    "simulate": (lambda x0, alpha, gamma, method, dt, t_max, direction, d2_point: crosschain.simulate(
+        x0, alpha, gamma, method, dt, t_max, direction=direction, d2_point=d2_point, dense=False),
+        {"x0": X0, "alpha": 1.0, "gamma": math.pi, "method": "hybrid", "dt": 1e-3, "t_max": 0.01,
+         "direction": 0, "d2_point": 0}),
+    "SwitchedFeedback": (lambda alpha, gamma, theta, tol, scale, direction, d2_point: crosschain.SwitchedFeedback(
+        alpha, gamma, theta, tol=tol, scale=scale, direction=direction, d2_point=d2_point),
+        {"alpha": 1.0, "gamma": 0.0, "theta": 0.0, "tol": 1e-9, "scale": 1.0, "direction": 1, "d2_point": -1}),
+    "SwitchedFeedback.for_initial_state": (
+        lambda x0, alpha, gamma, direction, d2_point: crosschain.SwitchedFeedback.for_initial_state(
+            x0, alpha, gamma, direction=direction, d2_point=d2_point),
+        {"x0": X0, "alpha": 1.0, "gamma": math.pi, "direction": 0, "d2_point": 1}),
     "SwitchedFeedback.__call__": (lambda x: K(x), {"x": X0}),
     "SwitchedFeedback.law": (lambda x: K.law(x), {"x": X0}),
     "SwitchedFeedback.case": (lambda x: K.case(x), {"x": X0}),
     "SwitchedFeedback.with_eps": (lambda eps_phi, eps_r, eps_z: K.with_eps(eps_phi, eps_r, eps_z),
                                   {"eps_phi": 1e-9, "eps_r": 1e-9, "eps_z": 1e-9}),
-    "CFeedback": (lambda gamma, alpha, theta, tol, scale: crosschain.CFeedback(gamma, alpha, theta, tol, scale),
-                  {"gamma": 0.0, "alpha": 1.0, "theta": 0.0, "tol": 1e-9, "scale": 1.0}),
+    "CFeedback": (lambda gamma, alpha, theta, tol, scale, direction, d2_point: crosschain.CFeedback(
+        gamma, alpha, theta, tol, scale, direction=direction, d2_point=d2_point),
+        {"gamma": 0.0, "alpha": 1.0, "theta": 0.0, "tol": 1e-9, "scale": 1.0, "direction": -1, "d2_point": 0}),
     "CFeedback.__call__": (lambda x: cfeedback()(x), {"x": X0}),
     "CFeedback.call_batch": (lambda X: cfeedback().call_batch(X), {"X": XB}),
     "casadi_batch": (lambda name, x, u, parallelization, compiled: crosschain.casadi_batch(
@@ -125,10 +129,13 @@ BAD_REAL = [("nan", math.nan), ("+inf", math.inf), ("-inf", -math.inf), ("string
 BAD_POSITIVE = [*BAD_REAL, ("zero", 0.0), ("negative", -1.0)]
 BAD_GAMMA = [*BAD_REAL, ("one", 1.0), ("-pi", -math.pi), ("2 pi", 2 * math.pi), ("pi/2", math.pi / 2),
              ("'tau'", "tau")]
+BAD_PLAN = [("two", 2), ("-2", -2), ("half", 0.5), ("nan", math.nan), ("inf", math.inf), ("string", "1"),
+            ("None", None), ("boolean", True), ("list", [1]), ("complex", 1j)]
 BAD_METHOD = [("unknown", "euler"), ("None", None), ("int", 1), ("upper case", "HYBRID")]
 KIND = {"alpha": BAD_POSITIVE, "dt": BAD_POSITIVE, "t_max": BAD_POSITIVE, "tol": BAD_POSITIVE,
         "scale": BAD_POSITIVE, "eps_phi": BAD_POSITIVE, "eps_r": BAD_POSITIVE, "eps_z": BAD_POSITIVE,
-        "theta": BAD_REAL, "gamma": BAD_GAMMA, "method": BAD_METHOD, "name": BAD_NAME,
+        "theta": BAD_REAL, "gamma": BAD_GAMMA, "direction": BAD_PLAN, "d2_point": BAD_PLAN, "method": BAD_METHOD,
+        "name": BAD_NAME,
         "build_dir": BAD_PATH, "library": BAD_PATH, "compiled": BAD_FLAG,
         "parallelization": [("unknown", "process"), ("None", None), ("int", 1)]}
 

@@ -85,6 +85,31 @@ def test_d2_moves_z2_to_zero_and_keeps_z1_r(gamma, psi, z2):
     assert_allclose(xi1[[0, 3]], xi0[[0, 3]], atol=1e-5)  # r, z1: O(tau^2) drift only
 
 
+# (state at psi = phi - gamma, plan (direction, d2_point), expected mode, expected mu2):
+# the plan inputs override the law's own choice of the far end and of the point of D2
+PLAN_RULES = [
+    ("z1 != 0, psi = 0.4, own plan: the nearer end +pi", 0.4, 0.5, -0.2, (0, 0), 5, 1.0),
+    ("z1 != 0, psi = 0.4, direction -1: the far end -pi", 0.4, 0.5, -0.2, (-1, 0), 5, -1.0),
+    ("z1 != 0, psi = -0.4, direction +1: the far end +pi", -0.4, 0.5, -0.2, (1, 0), 5, 1.0),
+    ("z1 = 0 at psi = -pi/2, own plan: steer z2 here", -math.pi / 2, 0.0, -0.2, (0, 0), 4, 0.0),
+    ("z1 = 0 at psi = -pi/2, d2_point +1: travel on", -math.pi / 2, 0.0, -0.2, (0, 1), 5, 1.0),
+    ("z1 = 0 at psi = +pi/2, d2_point -1: travel back", math.pi / 2, 0.0, -0.2, (0, -1), 5, -1.0),
+    ("z1 = 0 at psi = +pi/2, d2_point +1: steer z2 here", math.pi / 2, 0.0, -0.2, (0, 1), 4, 0.0),
+    ("z1 = 0 at psi = 0.3 pi, own plan: on to +pi/2", 0.3 * math.pi, 0.0, -0.2, (0, 0), 5, 1.0),
+    ("z1 = 0 at psi = 0.3 pi, d2_point -1: back through gamma", 0.3 * math.pi, 0.0, -0.2, (0, -1), 5, -1.0),
+]
+
+
+@pytest.mark.parametrize("gamma", GAMMAS)
+@pytest.mark.parametrize(("where", "psi", "z1", "z2", "plan", "mode", "mu2"), PLAN_RULES,
+                         ids=[p[0] for p in PLAN_RULES])
+def test_plan_inputs_choose_the_far_end_and_the_point_of_d2(gamma, where, psi, z1, z2, plan, mode, mu2):
+    # r = 1.2 keeps the loop large enough that the law does not enlarge it first (mode 7)
+    x = _state(gamma, 1.2, 0.2, psi, z1, z2)
+    out = crosschain.SwitchedFeedback(gamma=gamma, direction=plan[0], d2_point=plan[1]).law(x)
+    assert (int(out.mode[0]), out.mu[0, 1]) == (mode, mu2)
+
+
 @pytest.mark.parametrize("gamma", GAMMAS)
 def test_case2_shrinks_r_and_keeps_z(gamma):
     K = crosschain.SwitchedFeedback(alpha=1.0, gamma=gamma)

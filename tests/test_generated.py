@@ -100,6 +100,8 @@ def _arguments(name: str, rng: np.random.Generator, batch: int):
             values[pname] = K.crosschain_inverse_r(values["x"], 1.3)  # batch-shaped
         elif pname.startswith("eps_"):
             values[pname] = 1e-6
+        elif pname in ("direction", "d2_point"):
+            values[pname] = -1.0  # a forced plan: the branches that 0 (the law's cost) skips
         else:
             raise AssertionError(f"{name}: no test value for argument {pname}")
     return values

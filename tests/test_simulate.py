@@ -79,6 +79,19 @@ def test_sampled_has_the_hybrid_event_sequence(paper, dt):
     assert_allclose([e[0] for e in tr.events], [e[0] for e in paper.events], atol=4 * dt * len(paper.events))
 
 
+@pytest.mark.parametrize(("direction", "d2_point"), [(-1, 1), (1, -1)])
+def test_sampled_follows_a_forced_plan_like_the_hybrid(paper, direction, d2_point):
+    hybrid = crosschain.simulate(crosschain.PAPER_X0, direction=direction, d2_point=d2_point, dense=False)
+    dt = 1e-3
+    tr = crosschain.simulate(crosschain.PAPER_X0, method="sampled", dt=dt, direction=direction, d2_point=d2_point,
+                             dense=False)
+    assert tr.reached and hybrid.reached
+    assert [n for _, n in tr.events] == [n for _, n in hybrid.events]
+    assert hybrid.t_final > paper.t_final  # a plan other than the law's own: another, longer run
+    # as for the law's own plan: each event within a few samples of the hybrid instant
+    assert_allclose([e[0] for e in tr.events], [e[0] for e in hybrid.events], atol=4 * dt * len(hybrid.events))
+
+
 def test_sampled_error_shrinks_with_dt():
     errors, switches = [], []
     for dt in (1e-2, 1e-3, 1e-4):
@@ -124,13 +137,67 @@ def test_any_prerotation_angle_works(gamma):
 
 
 def test_tuned_is_no_slower_than_the_default():
-    """simulate(tuned=True) searches alpha, gamma, theta; the default choice is a candidate."""
+    """simulate(tuned=True) searches alpha, gamma, theta and the plan; the default choice is a candidate."""
     default = crosschain.simulate(crosschain.PAPER_X0, dense=False)
     tuned = crosschain.simulate(crosschain.PAPER_X0, tuned=True, dense=False)
     assert tuned.reached and np.linalg.norm(tuned.x_final) < 1e-11
     assert tuned.t_final <= default.t_final
     K = crosschain.SwitchedFeedback.tuned(crosschain.PAPER_X0)
     assert (K.alpha, K.gamma, K.theta) == (tuned.alpha, tuned.gamma, tuned.theta)
+    assert (K.direction, K.d2_point) == (tuned.direction, tuned.d2_point)
+
+
+# the law's plan inputs (direction of travel to the far end of D1, point of D2), as the
+# paper leaves them free: 0 = the law's own cost, +-1 = forced
+PLANS = [(0, 0), (1, 0), (-1, 0), (0, 1), (0, -1), (1, 1), (1, -1), (-1, 1), (-1, -1)]
+
+
+@pytest.mark.parametrize("gamma", [0.0, math.pi])
+@pytest.mark.parametrize(("direction", "d2_point"), PLANS)
+def test_every_plan_reaches_the_origin(gamma, direction, d2_point):
+    rng = np.random.default_rng([11, direction + 1, d2_point + 1])
+    for x0 in rng.uniform(-2, 2, size=(8, 5)):
+        tr = crosschain.simulate(x0, gamma=gamma, direction=direction, d2_point=d2_point, dense=False)
+        assert tr.reached, x0
+        assert np.linalg.norm(tr.x_final) <= 1e-9
+        # exit D, travel, enlarge, travel, z1, travel, enlarge, travel, z2, travel, Case 2,
+        # Case 1, origin: 12 mode changes at most, forced plan or not
+        assert tr.n_switches <= 12
+        assert (tr.direction, tr.d2_point) == (direction, d2_point)
+
+
+def _law_along(tr):
+    K = crosschain.SwitchedFeedback.for_initial_state(tr.x0, tr.alpha, tr.gamma, direction=tr.direction,
+                                                      d2_point=tr.d2_point)
+    return K.law(tr.x)
+
+
+@pytest.mark.parametrize("gamma", [0.0, math.pi])
+@pytest.mark.parametrize("direction", [1, -1])
+def test_forced_direction_is_the_travel_into_the_far_end(gamma, direction):
+    rng = np.random.default_rng([12, direction + 1])
+    for x0 in rng.uniform(-2, 2, size=(6, 5)):
+        tr = crosschain.simulate(x0, gamma=gamma, direction=direction)
+        first_z1 = int(np.argmax(tr.mode == 3))
+        assert tr.mode[first_z1] == 3
+        travel = np.flatnonzero(tr.mode[:first_z1] == 5)
+        # the travel that ends at the far end of D1 runs in the forced direction
+        assert tr.mu[travel[-1], 1] == direction
+
+
+@pytest.mark.parametrize("gamma", [0.0, math.pi])
+@pytest.mark.parametrize("d2_point", [1, -1])
+def test_forced_d2_point_is_the_only_place_z2_moves(gamma, d2_point):
+    rng = np.random.default_rng([13, d2_point + 1])
+    seen = 0
+    for x0 in rng.uniform(-2, 2, size=(6, 5)):
+        tr = crosschain.simulate(x0, gamma=gamma, d2_point=d2_point)
+        at_d2 = tr.mode == 4
+        seen += at_d2.sum()
+        psi = _law_along(tr).psi[at_d2]
+        # psi is held at the set to the law's tolerance (tol scaled to x0, <= 1e-9 here)
+        assert_allclose(psi, d2_point * math.pi / 2, atol=1e-9)
+    assert seen > 0  # the z2 phase really happened
 
 
 def test_sampled_travel_holds_the_loop_to_second_order():

@@ -1,4 +1,4 @@
-"""Tests for crosschain._tuning: per-state choice of alpha, gamma and theta."""
+"""Tests for crosschain._tuning: per-state choice of alpha, gamma, theta and the law's plan."""
 
 from __future__ import annotations
 
@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 import crosschain
-from crosschain._tuning import N_THETA, default_thetas, tune
+from crosschain._tuning import DEFAULT_REFINE, N_THETA, default_thetas, tune
 
 SEED = 5
 
@@ -21,37 +21,64 @@ def paper_choice():
 
 def test_tuned_choice_reproduces_its_time_and_beats_the_default(paper_choice):
     c = paper_choice
-    tr = crosschain.simulate(crosschain.PAPER_X0, alpha=c.alpha, gamma=c.gamma, theta=c.theta)
+    tr = crosschain.simulate(crosschain.PAPER_X0, alpha=c.alpha, gamma=c.gamma, theta=c.theta,
+                             direction=c.direction, d2_point=c.d2_point)
     assert tr.reached
     assert tr.t_final == c.t_final  # the same computation, so exactly the same number
     default = crosschain.simulate(crosschain.PAPER_X0)
     assert c.t_final <= default.t_final
     assert c.t_default == default.t_final
-    assert c.n_evaluated == 4 * 2 * (N_THETA + 1)
+    # first stage: every (theta, alpha, gamma) with the law's own plan; second: the 8 forced
+    # plans (direction, d2_point) for the DEFAULT_REFINE fastest of those
+    assert c.n_evaluated == 4 * 2 * (N_THETA + 1) + 8 * DEFAULT_REFINE
 
 
 def test_tune_is_deterministic(paper_choice):
     assert tune(crosschain.PAPER_X0) == paper_choice
 
 
+PLANS = list(itertools.product((0, 1, -1), (0, 1, -1)))  # (direction, d2_point), tune's order
+
+
 def test_tuned_time_is_the_least_over_the_candidates():
-    # brute force over a small grid, independently of tune's loop
+    # brute force over a small grid with every plan, independently of tune's loop
     x0 = np.random.default_rng(SEED).uniform(-2.0, 2.0, 5)
     alphas, gammas, thetas = (0.5, 2.0), (0.0, math.pi), (0.0, 1.0, -2.0)
-    times = [crosschain.simulate(x0, alpha=a, gamma=g, theta=th, dense=False).t_final
-             for th, a, g in itertools.product(thetas, alphas, gammas)]
-    c = tune(x0, alphas=alphas, gammas=gammas, thetas=thetas)
-    assert c.t_final == min(times)
+    times = {(p, th, a, g): crosschain.simulate(x0, alpha=a, gamma=g, theta=th, direction=p[0], d2_point=p[1],
+                                                dense=False).t_final
+             for p, th, a, g in itertools.product(PLANS, thetas, alphas, gammas)}
+    c = tune(x0, alphas=alphas, gammas=gammas, thetas=thetas, refine=None)
+    assert c.t_final == min(times.values())
+    assert times[((c.direction, c.d2_point), c.theta, c.alpha, c.gamma)] == c.t_final
     assert c.n_evaluated == len(times) == c.n_reached
     assert math.isnan(c.t_default)  # alpha = 1 is not a candidate
+    # the plan search only adds candidates: never slower than the law's own plan alone
+    own = tune(x0, alphas=alphas, gammas=gammas, thetas=thetas, directions=(0,), d2_points=(0,))
+    assert own.n_evaluated == len(thetas) * len(alphas) * len(gammas)
+    assert c.t_final <= own.t_final
+    assert c.t_first_plan == own.t_final == own.t_first_plan
+
+
+def test_refine_tries_the_other_plans_on_the_fastest_first_stage_candidates():
+    x0 = np.random.default_rng(SEED + 2).uniform(-2.0, 2.0, 5)
+    alphas, gammas, thetas = (0.5, 1.0, 2.0), (0.0, math.pi), (0.0,)
+    first = sorted((crosschain.simulate(x0, alpha=a, gamma=g, theta=0.0, dense=False).t_final, a, g)
+                   for a, g in itertools.product(alphas, gammas))
+    kept = {(a, g) for _, a, g in first[:2]}
+    best = min([first[0][0]] + [crosschain.simulate(x0, alpha=a, gamma=g, theta=0.0, direction=p[0], d2_point=p[1],
+                                                    dense=False).t_final
+                                for p in PLANS[1:] for a, g in kept])
+    c = tune(x0, alphas=alphas, gammas=gammas, thetas=thetas, refine=2)
+    assert c.n_evaluated == len(first) + 2 * (len(PLANS) - 1)
+    assert c.t_final == best
 
 
 def test_single_candidate_is_the_default_simulation():
     x0 = np.random.default_rng(SEED + 1).uniform(-2.0, 2.0, 5)
     theta = crosschain.prerotation_angle(x0)
-    c = tune(x0, alphas=(1.0,), gammas=(math.pi,), thetas=(theta,))
+    c = tune(x0, alphas=(1.0,), gammas=(math.pi,), thetas=(theta,), directions=(0,), d2_points=(0,))
     assert c.t_final == crosschain.simulate(x0).t_final == c.t_default
-    assert (c.alpha, c.gamma, c.theta, c.n_evaluated) == (1.0, math.pi, theta, 1)
+    assert (c.alpha, c.gamma, c.theta, c.direction, c.d2_point, c.n_evaluated) == (1.0, math.pi, theta, 0, 0, 1)
 
 
 def test_ties_go_to_the_earlier_candidate():
@@ -81,6 +108,12 @@ def test_default_thetas_start_with_the_prerotation_angle():
         ({"x0": crosschain.PAPER_X0, "gammas": (1.0,)}, "gamma"),
         ({"x0": crosschain.PAPER_X0, "thetas": (math.inf,)}, "thetas"),
         ({"x0": crosschain.PAPER_X0, "method": "euler"}, "method"),
+        ({"x0": crosschain.PAPER_X0, "directions": (2,)}, "directions"),
+        ({"x0": crosschain.PAPER_X0, "directions": ()}, "directions"),
+        ({"x0": crosschain.PAPER_X0, "d2_points": (0.5,)}, "d2_points"),
+        ({"x0": crosschain.PAPER_X0, "d2_points": (True,)}, "d2_points"),
+        ({"x0": crosschain.PAPER_X0, "refine": 0}, "refine"),
+        ({"x0": crosschain.PAPER_X0, "refine": 1.5}, "refine"),
         ({"x0": crosschain.PAPER_X0, "t_max": 0.0}, "t_max"),
     ],
 )

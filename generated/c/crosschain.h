@@ -253,7 +253,7 @@ const casadi_int* crosschain_law_g0_sparsity_in(casadi_int i);
 const casadi_int* crosschain_law_g0_sparsity_out(casadi_int i);
 int crosschain_law_g0_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
 int crosschain_law_g0_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
-#define crosschain_law_g0_SZ_ARG 6
+#define crosschain_law_g0_SZ_ARG 8
 #define crosschain_law_g0_SZ_RES 1
 #define crosschain_law_g0_SZ_IW 0
 #define crosschain_law_g0_SZ_W 0
@@ -271,7 +271,7 @@ const casadi_int* crosschain_feedback_g0_sparsity_in(casadi_int i);
 const casadi_int* crosschain_feedback_g0_sparsity_out(casadi_int i);
 int crosschain_feedback_g0_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
 int crosschain_feedback_g0_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
-#define crosschain_feedback_g0_SZ_ARG 6
+#define crosschain_feedback_g0_SZ_ARG 8
 #define crosschain_feedback_g0_SZ_RES 1
 #define crosschain_feedback_g0_SZ_IW 0
 #define crosschain_feedback_g0_SZ_W 0
@@ -379,7 +379,7 @@ const casadi_int* crosschain_law_gpi_sparsity_in(casadi_int i);
 const casadi_int* crosschain_law_gpi_sparsity_out(casadi_int i);
 int crosschain_law_gpi_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
 int crosschain_law_gpi_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
-#define crosschain_law_gpi_SZ_ARG 6
+#define crosschain_law_gpi_SZ_ARG 8
 #define crosschain_law_gpi_SZ_RES 1
 #define crosschain_law_gpi_SZ_IW 0
 #define crosschain_law_gpi_SZ_W 0
@@ -397,7 +397,7 @@ const casadi_int* crosschain_feedback_gpi_sparsity_in(casadi_int i);
 const casadi_int* crosschain_feedback_gpi_sparsity_out(casadi_int i);
 int crosschain_feedback_gpi_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
 int crosschain_feedback_gpi_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
-#define crosschain_feedback_gpi_SZ_ARG 6
+#define crosschain_feedback_gpi_SZ_ARG 8
 #define crosschain_feedback_gpi_SZ_RES 1
 #define crosschain_feedback_gpi_SZ_IW 0
 #define crosschain_feedback_gpi_SZ_W 0
