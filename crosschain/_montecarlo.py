@@ -42,7 +42,7 @@ import numpy as np
 from crosschain._feedback import homogeneous_size
 from crosschain._simulate import simulate
 from crosschain._transform import to_x
-from crosschain._validate import as_array, choice, gamma_index, positive
+from crosschain._validate import as_array, choice, gamma_index, plan_sign, positive
 
 ABS_TOL = 1e-9  # hybrid success: ||x_final|| <= ABS_TOL + REL_TOL ||x0||^3
 REL_TOL = 1e-12
@@ -54,6 +54,9 @@ SUITE_BOXES = (2.0, 10.0)
 SUITE_SEEDS = (20240, 20241)  # one seed per box: the same states for every (alpha, gamma)
 SUITE_ALPHAS = (0.5, 1.0, 2.0)
 SUITE_GAMMAS = (0.0, math.pi)
+# forced plans (direction, d2_point) of the law, run on the first box's first states at alpha = 1
+SUITE_PLANS = tuple((dr, d2) for dr in (0, 1, -1) for d2 in (0, 1, -1) if (dr, d2) != (0, 0))
+SUITE_PLAN_STATES = {"full": 1_000, "small": 20}
 
 
 # --------------------------------------------------------------------------- validation
@@ -125,13 +128,16 @@ def _fmt(v: float) -> str:
     return repr(float(v))
 
 
-def rerun_command(x0, alpha: float, gamma: float, method: str, t_max: float, dt: float) -> str:
+def rerun_command(x0, alpha: float, gamma: float, method: str, t_max: float, dt: float,
+                  direction: int = 0, d2_point: int = 0) -> str:
     """The ``crosschain simulate`` command line that reproduces one run."""
     g = "pi" if gamma_index(gamma) == 1 else "0"
     cmd = (f"crosschain simulate --x0 {','.join(_fmt(v) for v in np.asarray(x0, dtype=float))} "
            f"--alpha {_fmt(alpha)} --gamma {g} --method {method} --t-max {_fmt(t_max)}")
     if method == "sampled":
         cmd += f" --dt {_fmt(dt)}"
+    if direction or d2_point:
+        cmd += f" --direction={direction} --d2-point={d2_point}"
     return cmd
 
 
@@ -169,13 +175,14 @@ class RunResult:
     last_event: str = ""
 
 
-def run_one(x0, alpha: float, gamma: float, method: str, dt: float, t_max: float) -> RunResult:
+def run_one(x0, alpha: float, gamma: float, method: str, dt: float, t_max: float, direction: int = 0,
+            d2_point: int = 0) -> RunResult:
     """Simulate one state and judge it; never raises for a failing law (the failure is recorded)."""
     x0 = np.asarray(x0, dtype=float)
     xl = [float(v) for v in x0]
     try:
         traj = simulate(x0, alpha=alpha, gamma=gamma, method=method, dt=dt, t_max=t_max,
-                        dense=False)
+                        direction=direction, d2_point=d2_point, dense=False)
     except Exception as exc:  # the failure is the result, with its rerun command
         return RunResult(xl, False, False, math.nan, -1, math.nan, f"{type(exc).__name__}: {exc}")
     err = float(np.linalg.norm(traj.x_final))
@@ -192,8 +199,8 @@ def run_one(x0, alpha: float, gamma: float, method: str, dt: float, t_max: float
 
 
 def _run_batch(states: np.ndarray, alpha: float, gamma: float, method: str, dt: float,
-               t_max: float) -> list[RunResult]:
-    return [run_one(x, alpha, gamma, method, dt, t_max) for x in states]
+               t_max: float, direction: int = 0, d2_point: int = 0) -> list[RunResult]:
+    return [run_one(x, alpha, gamma, method, dt, t_max, direction, d2_point) for x in states]
 
 
 # --------------------------------------------------------------------------- progress
@@ -236,6 +243,8 @@ class MonteCarloReport:
     ----------
     n, seed, box, alpha, gamma, method
         The configuration (states uniform in [-box, box]^5 from default_rng(seed)).
+    direction, d2_point : int
+        The law's plan inputs (0: the law's own cost), see ``crosschain.SwitchedFeedback``.
     success_rate : float
         Fraction of the n runs that meet the success criterion.
     reach_time : dict
@@ -267,6 +276,8 @@ class MonteCarloReport:
     elapsed_s: float = 0.0
     t_max: float = math.nan
     dt: float = 1e-3
+    direction: int = 0
+    d2_point: int = 0
 
     def to_dict(self) -> dict:
         """A JSON-ready dict (nan becomes None)."""
@@ -284,7 +295,8 @@ class MonteCarloReport:
 
 
 def summarize(results: list[RunResult], *, n: int, seed: int, box: float, alpha: float, gamma: float,
-              method: str, t_max: float, dt: float, elapsed_s: float) -> MonteCarloReport:
+              method: str, t_max: float, dt: float, elapsed_s: float, direction: int = 0,
+              d2_point: int = 0) -> MonteCarloReport:
     """Build the report from the per-state results (in the order the states were drawn)."""
     ok = [r for r in results if r.ok]
     times = np.array([r.t_final for r in ok], dtype=float)
@@ -295,13 +307,13 @@ def summarize(results: list[RunResult], *, n: int, seed: int, box: float, alpha:
         rt = dict.fromkeys(("min", "median", "p95", "max"), math.nan)
     ran = [r.n_switches for r in results if r.n_switches >= 0]
     failures = [{"x0": r.x0, "reason": r.reason, "last_event": r.last_event,
-                 "rerun": rerun_command(r.x0, alpha, gamma, method, t_max, dt)}
+                 "rerun": rerun_command(r.x0, alpha, gamma, method, t_max, dt, direction, d2_point)}
                 for r in results if not r.ok]
     return MonteCarloReport(
         n=n, seed=seed, box=box, alpha=alpha, gamma=gamma, method=method,
         success_rate=len(ok) / n, reach_time=rt, max_switches=max(ran) if ran else -1,
         max_final_error=max((r.final_error for r in ok), default=math.nan),
-        failures=failures, elapsed_s=elapsed_s, t_max=t_max, dt=dt)
+        failures=failures, elapsed_s=elapsed_s, t_max=t_max, dt=dt, direction=direction, d2_point=d2_point)
 
 
 def draw_states(n: int, seed: int, box: float) -> np.ndarray:
@@ -314,7 +326,8 @@ def draw_states(n: int, seed: int, box: float) -> np.ndarray:
 
 def run_montecarlo(n: int, seed: int, box: float, alpha: float = 1.0, gamma: float = math.pi,
                    method: str = "hybrid", jobs: int = 1, progress: bool = True,
-                   t_max: float | None = None, dt: float = 1e-3) -> MonteCarloReport:
+                   t_max: float | None = None, dt: float = 1e-3, direction: int = 0,
+                   d2_point: int = 0) -> MonteCarloReport:
     """Simulate n random initial states and report how many reach the origin.
 
     Parameters
@@ -340,6 +353,9 @@ def run_montecarlo(n: int, seed: int, box: float, alpha: float = 1.0, gamma: flo
         Time limit of each run, > 0; None uses :func:`default_t_max`.
     dt : float
         Sampling period (sampled) > 0; unused by the hybrid runs except in the rerun command.
+    direction, d2_point : {0, 1, -1}
+        The law's plan inputs (see ``crosschain.SwitchedFeedback``); 0 leaves the choice to
+        the law's cost.
 
     Returns
     -------
@@ -354,12 +370,16 @@ def run_montecarlo(n: int, seed: int, box: float, alpha: float = 1.0, gamma: flo
     jobs = _int(jobs, "jobs", 1)
     progress = _bool(progress, "progress")
     dt = positive(dt, "dt")
+    direction, d2_point = plan_sign(direction, "direction"), plan_sign(d2_point, "d2_point")
     t_max = default_t_max(box, method) if t_max is None else positive(t_max, "t_max")
     states = draw_states(n, seed, box)
     label = f"montecarlo {method} B={box:g} alpha={alpha:g} gamma={'pi' if gamma else '0'}"
+    if direction or d2_point:
+        label += f" plan=({direction:+d},{d2_point:+d})"
     bar = _Progress(n, label, progress)
     t0 = time.perf_counter()
-    work = partial(_run_batch, alpha=alpha, gamma=gamma, method=method, dt=dt, t_max=t_max)
+    work = partial(_run_batch, alpha=alpha, gamma=gamma, method=method, dt=dt, t_max=t_max, direction=direction,
+                   d2_point=d2_point)
     chunk = max(1, min(50, n // (8 * jobs) or 1))
     batches = [states[i:i + chunk] for i in range(0, n, chunk)]
     results: list[RunResult] = []
@@ -374,19 +394,22 @@ def run_montecarlo(n: int, seed: int, box: float, alpha: float = 1.0, gamma: flo
                 results += res
                 bar.update(len(results))
     return summarize(results, n=n, seed=seed, box=box, alpha=alpha, gamma=gamma, method=method,
-                     t_max=t_max, dt=dt, elapsed_s=time.perf_counter() - t0)
+                     t_max=t_max, dt=dt, elapsed_s=time.perf_counter() - t0, direction=direction,
+                     d2_point=d2_point)
 
 
 def run_suite(name: str, jobs: int = 2, progress: bool = True) -> list[MonteCarloReport]:
     """The fixed Monte-Carlo suites of issue 4 (hybrid).
 
     ``"full"``: 10,000 states in [-2, 2]^5 and 1,000 in [-10, 10]^5;
-    ``"small"``: 100 and 20; each for gamma in {0, pi} and alpha in {0.5, 1, 2}.
+    ``"small"``: 100 and 20; each for gamma in {0, pi} and alpha in {0.5, 1, 2}, with the
+    law's own plan. Then each of the 8 forced plans (direction, d2_point) in SUITE_PLANS on
+    the first 1,000 (small: 20) states of [-2, 2]^5, alpha = 1, gamma in {0, pi}.
 
     Returns
     -------
     list of MonteCarloReport
-        Box, then gamma, then alpha (12 reports).
+        Box, then gamma, then alpha (12 reports), then plan, then gamma (16 reports).
     """
     name = choice(name, "name", tuple(SUITES))
     jobs = _int(jobs, "jobs", 1)
@@ -396,6 +419,11 @@ def run_suite(name: str, jobs: int = 2, progress: bool = True) -> list[MonteCarl
         for gamma in SUITE_GAMMAS:
             for alpha in SUITE_ALPHAS:
                 out.append(run_montecarlo(n, seed, box, alpha=alpha, gamma=gamma, jobs=jobs, progress=progress))
+    for direction, d2_point in SUITE_PLANS:
+        for gamma in SUITE_GAMMAS:
+            out.append(run_montecarlo(SUITE_PLAN_STATES[name], SUITE_SEEDS[0], SUITE_BOXES[0], alpha=1.0,
+                                      gamma=gamma, jobs=jobs, progress=progress, direction=direction,
+                                      d2_point=d2_point))
     return out
 
 
@@ -408,7 +436,9 @@ def report_text(report: MonteCarloReport) -> str:
     n_ok = round(r.success_rate * r.n)
     lines = [
         f"Monte-Carlo ({r.method}): {r.n} states in [-{r.box:g}, {r.box:g}]^5, seed {r.seed}, "
-        f"alpha = {r.alpha:g}, gamma = {'pi' if r.gamma else '0'}, t_max = {r.t_max:g}",
+        f"alpha = {r.alpha:g}, gamma = {'pi' if r.gamma else '0'}, t_max = {r.t_max:g}"
+        + (f", plan (direction, d2_point) = ({r.direction:+d}, {r.d2_point:+d})" if r.direction or r.d2_point
+           else ""),
         f"  reached the origin: {n_ok}/{r.n} ({100 * r.success_rate:.2f} %)",
         f"  reach time [s]: min {rt['min']:.3f}, median {rt['median']:.3f}, p95 {rt['p95']:.3f}, "
         f"max {rt['max']:.3f}",

@@ -133,6 +133,20 @@ def _add_method(p: argparse.ArgumentParser, default: str | None = "hybrid") -> N
                    help="event-driven exact phases (hybrid) or a zero-order hold (sampled); default hybrid")
 
 
+def _plan_sign(text: str) -> int:
+    """-1, 0 or 1."""
+    if text.strip() not in ("-1", "0", "1", "+1"):
+        raise argparse.ArgumentTypeError(f"must be -1, 0 or 1, got {text!r}")
+    return int(text)
+
+
+def _add_plan(p: argparse.ArgumentParser, default: int | None = 0) -> None:
+    p.add_argument("--direction", type=_plan_sign, default=default, metavar="{-1,0,1}",
+                   help="travel to the far end of D1 at psi = direction * pi; 0 (default): the law's cost decides")
+    p.add_argument("--d2-point", type=_plan_sign, default=default, metavar="{-1,0,1}",
+                   help="steer z2 at psi = d2_point * pi/2 only; 0 (default): the nearer point of D2")
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argparse parser of the ``crosschain`` command."""
     parser = _Parser(prog=PROG, description="Finite-time switched feedback for the cross-chained system "
@@ -162,6 +176,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--dt", type=_positive_float, default=1e-3, help="sampling period / output resolution [s]")
     p.add_argument("--t-max", type=_positive_float, default=100.0, help="time limit [s]; default 100")
     p.add_argument("--no-prerotate", action="store_true", help="skip the pre-rotation (34)")
+    _add_plan(p)
+    p.add_argument("--tuned", action="store_true",
+                   help="search alpha, gamma, theta and the plan for the shortest reach time from --x0 "
+                   "(ignores --alpha, --gamma, --direction, --d2-point, --no-prerotate)")
     p.add_argument("--json", action="store_true", help="print a JSON summary instead of the table")
     p.add_argument("--plot", metavar="FILE", help="write a 2x2 summary figure to FILE")
 
@@ -175,6 +193,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--alpha", type=_positive_float, default=None, help="aspect ratio of the loop; default 1")
     p.add_argument("--gamma", type=_gamma, default=None, metavar="{0,pi}", help="final reference of phi; default pi")
     _add_method(p, default=None)
+    _add_plan(p, default=None)
     p.add_argument("--jobs", type=_positive_int, default=1, help="worker processes (default 1)")
     p.add_argument("--json", action="store_true", help="print the report(s) as JSON")
     p.add_argument("--suite", choices=("small", "full"), help="run a fixed suite of configurations instead")
@@ -187,7 +206,8 @@ def _fix_negative_values(argv: list[str]) -> list[str]:
     i = 0
     while i < len(argv):
         a = argv[i]
-        if a in ("--x0", "--alpha", "--box", "--dt", "--t-max", "--gamma", "--seed", "--n", "--jobs") \
+        if a in ("--x0", "--alpha", "--box", "--dt", "--t-max", "--gamma", "--seed", "--n", "--jobs", "--direction",
+                 "--d2-point") \
                 and i + 1 < len(argv) and argv[i + 1].startswith("-") and argv[i + 1][1:2] not in ("", "-") \
                 and not argv[i + 1][1:2].isalpha():
             out.append(f"{a}={argv[i + 1]}")
@@ -437,6 +457,8 @@ def trajectory_json(traj: Trajectory) -> dict:
         "gamma": traj.gamma,
         "method": traj.method,
         "theta": traj.theta,
+        "direction": traj.direction,
+        "d2_point": traj.d2_point,
         "reached": bool(traj.reached),
         "t_final": _json_number(traj.t_final),
         "x_final": [float(v) for v in traj.x_final],
@@ -479,7 +501,8 @@ def _cmd_paper(args) -> int:
 
 def _cmd_simulate(args) -> int:
     traj = simulate(args.x0, alpha=args.alpha, gamma=args.gamma, method=args.method, dt=args.dt,
-                    t_max=args.t_max, prerotate=not args.no_prerotate)
+                    t_max=args.t_max, prerotate=not args.no_prerotate, direction=args.direction,
+                    d2_point=args.d2_point, tuned=args.tuned)
     plot = None
     if args.plot:
         from crosschain._plots import summary_figure
@@ -499,7 +522,8 @@ def _cmd_simulate(args) -> int:
 
 def _cmd_montecarlo(args) -> int:
     fixed = {"--n": args.n, "--seed": args.seed, "--box": args.box, "--alpha": args.alpha,
-             "--gamma": args.gamma, "--method": args.method}
+             "--gamma": args.gamma, "--method": args.method, "--direction": args.direction,
+             "--d2-point": args.d2_point}
     if args.suite is not None:
         given = [k for k, v in fixed.items() if v is not None]
         if given:
@@ -515,7 +539,8 @@ def _cmd_montecarlo(args) -> int:
             1.0 if args.box is None else args.box,
             alpha=1.0 if args.alpha is None else args.alpha,
             gamma=math.pi if args.gamma is None else args.gamma,
-            method=args.method or "hybrid", jobs=args.jobs, progress=progress)]
+            method=args.method or "hybrid", jobs=args.jobs, progress=progress,
+            direction=args.direction or 0, d2_point=args.d2_point or 0)]
     if args.json:
         if args.suite is not None:
             _print_json({"suite": args.suite, "reports": [r.to_dict() for r in reports]})

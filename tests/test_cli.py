@@ -206,6 +206,23 @@ def test_simulate_no_prerotate_is_passed_on(capsys):
     assert json.loads(out_raw)["theta"] == 0.0
 
 
+def test_simulate_plan_and_tuned_are_passed_on(capsys):
+    x0 = (0.4, 0.3, -0.2, 0.1, 0.05)
+    text = ",".join(map(str, x0))
+    status, out, err = _run(capsys, "simulate", "--x0", text, "--json", "--direction", "-1", "--d2-point", "1")
+    assert status == 0, err
+    data = json.loads(out)
+    ref = crosschain.simulate(x0, direction=-1, d2_point=1)
+    assert (data["direction"], data["d2_point"], data["t_final"]) == (-1, 1, ref.t_final)
+    assert data["t_final"] != crosschain.simulate(x0).t_final  # the plan really changed the run
+    status, out, err = _run(capsys, "simulate", "--x0", text, "--json", "--tuned")
+    assert status == 0, err
+    data = json.loads(out)
+    ref = crosschain.simulate(x0, tuned=True)
+    assert (data["alpha"], data["gamma"], data["theta"], data["t_final"]) == (ref.alpha, ref.gamma, ref.theta,
+                                                                              ref.t_final)
+
+
 # ------------------------------------------------------------------ montecarlo dispatch
 
 
@@ -224,8 +241,9 @@ def fake_montecarlo(monkeypatch):
     mod = types.ModuleType("crosschain._montecarlo")
     mod.rate = 1.0
 
-    def run_montecarlo(n, seed, box, alpha=1.0, gamma=math.pi, method="hybrid", jobs=1, progress=True):
-        calls.append(("run", n, seed, box, alpha, gamma, method, jobs))
+    def run_montecarlo(n, seed, box, alpha=1.0, gamma=math.pi, method="hybrid", jobs=1, progress=True,
+                       direction=0, d2_point=0):
+        calls.append(("run", n, seed, box, alpha, gamma, method, jobs, direction, d2_point))
         return _Report(mod.rate, "single")
 
     def run_suite(name, jobs, progress):
@@ -241,9 +259,10 @@ def fake_montecarlo(monkeypatch):
 
 def test_montecarlo_passes_its_arguments(capsys, fake_montecarlo):
     status, out, _err = _run(capsys, "montecarlo", "--n", "12", "--seed", "3", "--box", "0.5", "--alpha", "2",
-                             "--gamma", "0", "--method", "sampled", "--jobs", "2")
+                             "--gamma", "0", "--method", "sampled", "--jobs", "2", "--direction", "-1",
+                             "--d2-point", "1")
     assert status == 0
-    assert fake_montecarlo.calls == [("run", 12, 3, 0.5, 2.0, 0.0, "sampled", 2)]
+    assert fake_montecarlo.calls == [("run", 12, 3, 0.5, 2.0, 0.0, "sampled", 2, -1, 1)]
     assert out.strip() == "report single: 100%"
 
 
@@ -279,6 +298,10 @@ BAD = [
     ["simulate", "--x0", "1,1,1,1,1", "--dt", "-1e-3"],
     ["simulate", "--x0", "1,1,1,1,1", "--t-max", "0"],
     ["simulate", "--x0", "1,1,1,1,1", "--t-max", "-5"],
+    ["simulate", "--x0", "1,1,1,1,1", "--direction", "2"],
+    ["simulate", "--x0", "1,1,1,1,1", "--direction", "0.5"],
+    ["simulate", "--x0", "1,1,1,1,1", "--d2-point", "-2"],
+    ["simulate", "--x0", "1,1,1,1,1", "--d2-point", "x"],
     ["simulate"],
     ["paper", "--method", "euler"],
     ["paper", "--dt", "0"],
@@ -296,6 +319,8 @@ BAD = [
     ["montecarlo", "--method", "rk4"],
     ["montecarlo", "--suite", "huge"],
     ["montecarlo", "--suite", "small", "--n", "10"],
+    ["montecarlo", "--suite", "small", "--direction", "1"],
+    ["montecarlo", "--direction", "3"],
     [],
     ["frobnicate"],
 ]

@@ -126,6 +126,14 @@ def test_rerun_reproduces_the_run(capsys):
     assert out["n_switches"] == b.n_switches
 
 
+def test_rerun_reproduces_a_forced_plan(capsys):
+    x = draw_states(1, SEED + 1, 2.0)[0]
+    res = run_one(x, 1.0, math.pi, "hybrid", 1e-3, 100.0, direction=-1, d2_point=1)
+    rc, out = _rerun(rerun_command(x, 1.0, math.pi, "hybrid", 100.0, 1e-3, -1, 1), capsys)
+    assert rc == 0 and res.ok
+    assert (out["direction"], out["d2_point"], out["t_final"]) == (-1, 1, res.t_final)
+
+
 def test_success_criterion():
     x0 = np.array([2.0, -1.0, 0.5, 3.0, -2.0])
     tol = ABS_TOL + REL_TOL * np.linalg.norm(x0) ** 3
@@ -249,7 +257,10 @@ def test_run_suite_and_special_reject_bad_arguments():
 @pytest.mark.slow
 def test_small_suite():
     reps = run_suite("small", jobs=2, progress=False)
-    assert [(r.box, r.gamma, r.alpha) for r in reps] == [
+    assert [(r.box, r.gamma, r.alpha) for r in reps[:12]] == [
         (b, g, a) for b in (2.0, 10.0) for g in (0.0, math.pi) for a in (0.5, 1.0, 2.0)]
-    assert [r.n for r in reps] == [100] * 6 + [20] * 6
+    assert [r.n for r in reps] == [100] * 6 + [20] * 6 + [20] * 16
+    # then every forced plan (direction, d2_point) at alpha = 1 for both gammas
+    assert [(r.direction, r.d2_point, r.gamma, r.alpha) for r in reps[12:]] == [
+        (dr, d2, g, 1.0) for dr in (0, 1, -1) for d2 in (0, 1, -1) if (dr, d2) != (0, 0) for g in (0.0, math.pi)]
     assert all(r.success_rate == 1.0 for r in reps), "\n".join(_failures(r) for r in reps)
