@@ -48,7 +48,7 @@ CHUNK = 4096  # largest Function.map size built by casadi_batch (building a map 
 _LOCK = threading.Lock()
 _FUNCTIONS: dict[str, casadi.Function] = {}
 _EXTERNAL: dict[tuple[str, str], casadi.Function] = {}
-_MAPS: dict[tuple[str, str | None, int, str], casadi.Function] = {}
+_MAPS: dict[tuple[str, str | None, int, str], _MappedBuffers] = {}
 _CDLL: dict[str, ctypes.CDLL] = {}
 _LIBS: dict[str, Path] = {}  # build_dir -> library compiled (or found) by this process
 _MANIFEST: dict | None = None
@@ -424,15 +424,39 @@ class CFeedback:
 # --- batches through Function.map ---------------------------------------------------------
 
 
-def _mapped(name: str, library: str | None, m: int, parallelization: str) -> casadi.Function:
+class _MappedBuffers:
+    """A ``Function.map`` of m states bound to NumPy buffers (``Function.buffer``).
+
+    The map reads its inputs from and writes its output to these arrays without
+    conversion: an input of k rows over m states is k x m column-major, which is the
+    C-order array of shape (m, k). Converting each chunk to ``casadi.DM`` instead costs
+    ~45 ns per number, more than evaluating the compiled law. One set of buffers per
+    map, guarded by ``lock`` (evaluations of the same map are serialised).
+    """
+
+    def __init__(self, fn: casadi.Function) -> None:
+        self.fn = fn
+        self.ins = [np.zeros((fn.size2_in(i), fn.size1_in(i))) for i in range(fn.n_in())]
+        self.out = np.zeros((fn.size2_out(0), fn.size1_out(0)))
+        self.lock = threading.Lock()
+        self.buf, self.trigger = fn.buffer()
+        for i, arr in enumerate(self.ins):
+            self.buf.set_arg(i, memoryview(arr))
+        self.buf.set_res(0, memoryview(self.out))
+
+
+def _mapped(name: str, library: str | None, m: int, parallelization: str) -> _MappedBuffers:
     key = (name, library, m, parallelization)
-    fn = _MAPS.get(key)
-    if fn is None:
+    mapped = _MAPS.get(key)
+    if mapped is None:
         base = load_function(name) if library is None else compiled_function(name, library)
+        if not all(base.sparsity_in(i).is_dense() for i in range(base.n_in())) or not base.sparsity_out(0).is_dense():
+            raise RuntimeError(f"{name}: casadi_batch needs dense inputs and output")
         fn = base.map(m, parallelization, 2) if parallelization == "thread" else base.map(m, parallelization)
+        mapped = _MappedBuffers(fn)
         with _LOCK:
-            _MAPS[key] = fn
-    return fn
+            mapped = _MAPS.setdefault(key, mapped)
+    return mapped
 
 
 def casadi_batch(name: str, *inputs, compiled: bool = False, library: str | Path | None = None,
@@ -501,17 +525,17 @@ def casadi_batch(name: str, *inputs, compiled: bool = False, library: str | Path
         rest = n - start
         m = CHUNK if rest >= CHUNK else 1 << (rest - 1).bit_length()  # pad the tail to a power of 2
         stop = min(start + m, n)
-        args = []
-        for batched, arr in cols:
-            if batched:
-                block = arr[start:stop]
-                if stop - start < m:
-                    block = np.concatenate([block, np.repeat(block[-1:], m - (stop - start), axis=0)])
-                args.append(casadi.DM(block.T))
-            else:
-                args.append(casadi.DM(arr))
-        out = _mapped(name, lib, m, parallelization).call(args)[0]
-        result[start:stop] = np.asarray(out).T[: stop - start]
+        rows = stop - start
+        mapped = _mapped(name, lib, m, parallelization)
+        with mapped.lock:
+            for (batched, arr), buf in zip(cols, mapped.ins, strict=True):
+                if batched:
+                    buf[:rows] = arr[start:stop]
+                    buf[rows:] = arr[stop - 1]  # the padding repeats the last state
+                else:
+                    buf[:] = arr.reshape(1, -1)  # a shared input, repeated for every state
+            mapped.trigger()
+            result[start:stop] = mapped.out[:rows]
         start = stop
     return result.reshape((n, *out_shape))
 
