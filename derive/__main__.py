@@ -27,6 +27,7 @@ from derive.transform import figure8, inverse, r_steps, rotation_block, xi_steps
 ROOT = Path(__file__).resolve().parent.parent
 SCRIPT = "derive/__main__.py"
 GKEY = {"0": "g0", "pi": "gpi"}
+U_SLICE = slice(LAW_OUTPUTS.index("u1"), LAW_OUTPUTS.index("u2") + 1)  # u = K(x) among the law's outputs
 
 A_X = Arg("x", X, "state (x1, x2, x3, x4, x5) of (1)")
 A_U = Arg("u", U, "inputs (u1, u2) of (1)")
@@ -110,9 +111,9 @@ def build_specs(figs, invs, dyns) -> list[Spec]:
             Spec(f"crosschain_law_{k}", [A_X, A_ALPHA, A_THETA, *A_EPS, *A_PLAN], law, (len(law),),
                  f"Switched state feedback of Section III-D (corrected), gamma = {g}.",
                  "(" + ", ".join(LAW_OUTPUTS) + ")", singular=True, steps=law_prog),
-            Spec(f"crosschain_feedback_{k}", [A_X, A_ALPHA, A_THETA, *A_EPS, *A_PLAN], law[4:6], (2,),
+            Spec(f"crosschain_feedback_{k}", [A_X, A_ALPHA, A_THETA, *A_EPS, *A_PLAN], law[U_SLICE], (2,),
                  f"The complete static feedback u = K(x), gamma = {g}.", "(u1, u2)", singular=True,
-                 steps=law_prog),
+                 steps=law_prog, numpy_slice_of=(f"crosschain_law_{k}", U_SLICE.start, U_SLICE.stop)),
         ]
     return specs
 

@@ -56,6 +56,10 @@ class Spec:
     out_doc: str
     singular: bool = False  # evaluates discarded branches that may divide by zero
     steps: Sequence[tuple[sp.Symbol, sp.Expr]] = field(default_factory=list)
+    # NumPy only: the outputs are outputs [start:stop] of the earlier function `name` with the
+    # same arguments, so the NumPy body calls it instead of repeating it (C and CasADi keep a
+    # standalone body: a compiled u = K(x) must not compute the law's other outputs)
+    numpy_slice_of: tuple[str, int, int] | None = None
 
     def check_free_symbols(self) -> None:
         """PyDy-style guard: every free symbol must be a declared argument (or earlier step)."""
@@ -123,6 +127,10 @@ def numpy_source(spec: Spec) -> str:
     doc += ["", "    Returns", "    -------", f"    numpy.ndarray, shape (...{', ' if shape else ''}{shape})",
             f"        {spec.out_doc}", '    """']
     lines += doc
+    if spec.numpy_slice_of is not None:
+        name, start, stop = spec.numpy_slice_of
+        lines.append(f"    return numpy.array({name}({argnames})[..., {start}:{stop}])")
+        return "\n".join(lines) + "\n"
     body = []
     for a in spec.args:
         if a.vector:
