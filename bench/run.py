@@ -116,7 +116,7 @@ def _backends():
     C = CFeedback.from_feedback(K)
     F = feedback_function(GAMMA)
     name = F.name()
-    par = (K.alpha, K.theta, *K.eps)
+    par = (K.alpha, K.theta, *K.eps, K.direction, K.d2_point)  # the scalar inputs of crosschain_feedback_*
     return K, C, F, name, par, casadi_batch
 
 
@@ -292,10 +292,13 @@ def _quality_one(x0) -> dict:
     out.update(bounds=list(b), theta=tr.theta, t_opt=opt.T, opt_success=opt.success, opt_guess=opt.guess,
                opt_all=opt.all_T, ratio=tr.t_final / opt.T if opt.success else math.nan)
     c = tune(x0)
-    trt = crosschain.simulate(x0, alpha=c.alpha, gamma=c.gamma, theta=c.theta, dt=1e-3)
+    trt = crosschain.simulate(x0, alpha=c.alpha, gamma=c.gamma, theta=c.theta, direction=c.direction,
+                              d2_point=c.d2_point, dt=1e-3)
     bt = switched_bounds(trt)
     optt = min_time(x0, *bt, theta=trt.theta, guesses=[trt])
-    out.update(t_tuned=trt.t_final, tuned=dict(alpha=c.alpha, gamma=c.gamma, theta=c.theta),
+    out.update(t_tuned=trt.t_final, t_tuned_own_plan=c.t_first_plan,
+               tuned=dict(alpha=c.alpha, gamma=c.gamma, theta=c.theta, direction=c.direction,
+                          d2_point=c.d2_point),
                tuned_reproduces=bool(trt.t_final == c.t_final), bounds_tuned=list(bt), t_opt_tuned=optt.T,
                opt_tuned_success=optt.success,
                ratio_tuned=trt.t_final / optt.T if optt.success else math.nan)
@@ -324,6 +327,9 @@ def bench_quality(quick: bool) -> dict:
     ratios = [r.get("ratio", math.nan) for r in mc_rows]
     ratios_t = [r.get("ratio_tuned", math.nan) for r in mc_rows]
     gains = [r["t_switched"] / r["t_tuned"] for r in mc_rows if "t_tuned" in r]
+    # what the plan search (direction of travel, point of D2) adds to tuning alpha, gamma, theta
+    plan_gains = [r["t_tuned_own_plan"] / r["t_tuned"] for r in mc_rows if "t_tuned" in r]
+    forced = sum(1 for r in mc_rows if "tuned" in r and (r["tuned"]["direction"] or r["tuned"]["d2_point"]))
     s, st = _stats(ratios), _stats(ratios_t)
     # discretisation: the paper's case again on a twice finer grid
     tr = crosschain.simulate(crosschain.PAPER_X0, dt=1e-3)
@@ -349,6 +355,9 @@ def bench_quality(quick: bool) -> dict:
         "tuned_speedup": _stats(gains),
         "tuned_speedup_paper": paper["t_switched"] / paper["t_tuned"],
         "tuned_paper": paper.get("tuned"),
+        "tuned_plan_speedup_median": float(np.median(plan_gains)) if plan_gains else math.nan,
+        "tuned_plan_speedup": _stats(plan_gains),
+        "tuned_forced_plan_states": forced,
         "quality_states": n,
         "quality_opt_failures": n - s["n"],
         "quality_opt_tuned_failures": n - st["n"],
@@ -525,7 +534,9 @@ def table(res: dict) -> str:
         rows.append(f"| T_switched / T_opt, {n} states of [-2, 2]^5, median (max) | "
                     f"{_fmt(res['t_ratio_opt_median'])} ({_fmt(res['t_ratio_opt_max'])}) | >= 1 | |")
         rows.append(f"| tuned law: T_tuned / T_opt, median | {_fmt(res['t_ratio_opt_tuned_median'])} | >= 1 | "
-                    f"tuning shortens the reach time {_fmt(res['tuned_speedup_median'])}x (median) |")
+                    f"tuning shortens the reach time {_fmt(res['tuned_speedup_median'])}x (median); the plan "
+                    f"search's share {_fmt(res['tuned_plan_speedup_median'])}x, max "
+                    f"{_fmt(res['tuned_plan_speedup'].get('max', math.nan))}x |")
     return "\n".join(rows)
 
 
