@@ -44,8 +44,9 @@ montecarlo: venv               ## full Monte-Carlo of issue 4 (long): out/montec
 	$(PY) -m crosschain montecarlo --suite full --jobs 2 --json > out/montecarlo.json || \
 	  (cat out/montecarlo.json; exit 1)
 
-montecarlo-ci: venv            ## a small, seeded Monte-Carlo run
+montecarlo-ci: venv            ## small, seeded Monte-Carlo runs: hybrid, and sampled on large states
 	$(PY) -m crosschain montecarlo --n 200 --seed 1 --box 2 --jobs 2
+	$(PY) -m crosschain montecarlo --n 20 --seed 5 --box 10 --alpha 0.5 --gamma 0 --method sampled --jobs 2
 
 bench: venv                    ## benchmarks: bench/results.json and the README table
 	$(PY) bench/run.py

@@ -23,13 +23,28 @@ from crosschain._transform import rotate, to_x
 
 # z tolerance: Z_OVERSHOOT samples of z at the largest derived rate |z_dot/mu1| at the
 # switching sets ((9 pi/2) alpha r^2 at the far end of D1, (48/5 + 16/3) alpha^2 r^2 for z2),
-# plus Z_DRIFT * dt * alpha r^3 for the O(dt) drift that a held travel accumulates
+# plus Z_DRIFT dt^2 (alpha + alpha^2) r^3 for the drift of the held travels after a z
+# correction: with (27) at the mid-sample phi a quarter loop drifts z by at most
+# 1.5 dt^2 (alpha + alpha^2) r^3 (alpha in [0.25, 4], any d; tests/test_simulate.py), and
+# at most 4 quarter loops follow a correction (far end -> the other point of D2 -> gamma)
 Z_OVERSHOOT = 1.0
-Z_DRIFT = 4.0
+Z_DRIFT = 8.0
 
 
 def _wrap(a: float) -> float:
     return (a + math.pi) % (2.0 * math.pi) - math.pi
+
+
+def held_input(xi: np.ndarray, mu: np.ndarray, alpha: float, dt: float, travel: bool) -> np.ndarray:
+    """u_bar held for one sample from xi: (27) at xi, or on a travel at the mid-sample phi.
+
+    On a travel (mu = (0, +-1)) u varies along the loop; evaluated at the middle of the
+    sample the held u follows it to second order, so z drifts by O(dt^2) per loop, not O(dt).
+    """
+    if travel:
+        xi = xi.copy()
+        xi[2] += 0.5 * dt * mu[1]
+    return mu_to_u(xi, mu, alpha)
 
 
 def sampled_eps(K: SwitchedFeedback, dt: float, r: float) -> tuple[float, float, float]:
@@ -37,7 +52,7 @@ def sampled_eps(K: SwitchedFeedback, dt: float, r: float) -> tuple[float, float,
     a = K.alpha
     rate = (4.5 * math.pi * a + (48 / 5 + 16 / 3) * a * a) * r * r
     drift = (a + a * a) * r**3
-    return 1.5 * dt, 1.5 * dt, dt * (Z_OVERSHOOT * rate + Z_DRIFT * drift) + 1e-12 * K.scale**3
+    return 1.5 * dt, 1.5 * dt, dt * (Z_OVERSHOOT * rate + Z_DRIFT * dt * drift) + 1e-12 * K.scale**3
 
 
 def sampled_run(K: SwitchedFeedback, x0: np.ndarray, dt: float, t_max: float, rec, dense: bool = True):
@@ -76,13 +91,7 @@ def sampled_run(K: SwitchedFeedback, x0: np.ndarray, dt: float, t_max: float, re
         mode, mu, ubar, target, k_far = hold
         if k == n_steps:
             break
-        xi_u = xi
-        if ubar is None and mode == 5:
-            # travel: evaluate (27) at the mid-sample phi, so that the held u follows the
-            # loop to second order and z drifts by O(dt^2) per loop instead of O(dt)
-            xi_u = xi.copy()
-            xi_u[2] += 0.5 * dt * mu[1]
-        u = rot @ (ubar if ubar is not None else mu_to_u(xi_u, mu, K.alpha))
+        u = rot @ (ubar if ubar is not None else held_input(xi, mu, K.alpha, dt, mode == 5))
         if dense or k == 0 or rec.last_added != (mode, len(rec.events)):
             rec.add(t, x, u, mu, mode)  # without dense output: the first sample of each mode only
             rec.last_added = (mode, len(rec.events))

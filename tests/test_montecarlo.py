@@ -169,11 +169,12 @@ def test_sampled_runs_meet_the_dt_criterion():
 X_SAMPLED = [4.149911346743547, -9.976006328263427, 0.067279311073289, -1.2666589564869462, -5.934943277708705]
 
 
-@pytest.mark.xfail(strict=True, reason="crosschain/_sampled.py: eps_z grows like dt r_ref^3, so at r ~ 10 the "
-                   "sampled law takes |z| ~ 5 for z = 0 and goes straight to Case 2 (docs/montecarlo.md)")
 def test_sampled_run_steers_z_for_a_large_loop():
+    """Found by a sampled spot check: with a drift allowance of O(dt r^3) the z tolerance was ~5
+    at r = 10.8, so the law took |z1| = 4.6, |z2| = 3.4 for 0 and went straight to Case 2."""
     res = run_one(X_SAMPLED, 0.5, 0.0, "sampled", 1e-3, 1100.0)
     assert res.ok, res.reason
+    assert res.final_error < 1.0  # z is steered: x4, x5 of x0 were 1.3 and 5.9
 
 
 # --------------------------------------------------------------------------- special states

@@ -10,6 +10,7 @@ from numpy.testing import assert_allclose
 from scipy.integrate import solve_ivp
 
 import crosschain
+from crosschain._integrate import flow_constant_input
 from crosschain._kernels import MODE_CASE
 
 PAPER_SEQUENCE = ["far end of D1 reached", "z1 = 0", "D2 reached", "z2 = 0", "phi = gamma (sigma2)",
@@ -198,6 +199,34 @@ def test_forced_d2_point_is_the_only_place_z2_moves(gamma, d2_point):
         # psi is held at the set to the law's tolerance (tol scaled to x0, <= 1e-9 here)
         assert_allclose(psi, d2_point * math.pi / 2, atol=1e-9)
     assert seen > 0  # the z2 phase really happened
+
+
+@pytest.mark.parametrize("alpha", [0.25, 1.0, 4.0])
+@pytest.mark.parametrize("gamma", [0.0, math.pi])
+@pytest.mark.parametrize(("psi0", "psi1"), [(0.0, math.pi / 2), (math.pi / 2, 0.999 * math.pi),
+                                            (0.0, -math.pi / 2), (-math.pi / 2, 0.0)])
+def test_sampled_travel_drift_is_within_the_z_allowance(alpha, gamma, psi0, psi1):
+    """The drift term of crosschain._sampled.sampled_eps: a held quarter loop moves z by at most
+    1.5 dt^2 (alpha + alpha^2) r^3, whatever d (1.41 at alpha = 0.25), and Z_DRIFT covers 4 quarter loops."""
+    from crosschain._sampled import Z_DRIFT, held_input
+
+    r, dt = 3.0, 1e-2
+    gc = 0.0 if gamma == 0.0 else -math.pi
+    mu = np.array([0.0, math.copysign(1.0, psi1 - psi0)])
+    bound = 1.5 * dt**2 * (alpha + alpha**2) * r**3
+    assert Z_DRIFT >= 4 * 1.5
+    drifts = []
+    for d in (0.0, 0.5 * r, -2.0 * r):
+        x = crosschain.to_x([r, d, gc + psi0, 0.0, 0.0], alpha, gamma)
+        for _ in range(round(abs(psi1 - psi0) / dt)):
+            x = flow_constant_input(x, held_input(crosschain.to_xi(x, alpha, gamma), mu, alpha, dt, True), dt)
+        drifts.append(np.abs(crosschain.to_xi(x, alpha, gamma)[3:]).max())
+    assert max(drifts) <= bound
+    # and the drift is second order: held at the start of each sample it is 1/dt times larger
+    x = crosschain.to_x([r, 0.0, gc + psi0, 0.0, 0.0], alpha, gamma)
+    for _ in range(round(abs(psi1 - psi0) / dt)):
+        x = flow_constant_input(x, held_input(crosschain.to_xi(x, alpha, gamma), mu, alpha, dt, False), dt)
+    assert np.abs(crosschain.to_xi(x, alpha, gamma)[3:]).max() > 3 * bound
 
 
 def test_sampled_travel_holds_the_loop_to_second_order():
