@@ -189,3 +189,48 @@ def test_import_and_simulate_with_sympy_blocked(tmp_path):
     m = re.match(r"^reached (\S+) (\d+)$", proc.stdout.strip())
     assert m, proc.stdout
     assert 0 < float(m.group(1)) < 100 and int(m.group(2)) > 0
+
+
+# --------------------------------------------------------------------------- the C alone
+
+C_EXAMPLE = ROOT / "docs" / "examples" / "feedback_main.c"
+
+
+@pytest.fixture(scope="module")
+def c_program(tmp_path_factory):
+    """docs/examples/feedback_main.c built against generated/c only, as the README says."""
+    import shutil
+
+    from crosschain._casadi import GCC
+
+    gcc = shutil.which(GCC)
+    assert gcc is not None, f"{GCC} is needed to build the generated C (as for compile_library)"
+    exe = tmp_path_factory.mktemp("cprog") / "feedback"
+    cmd = [gcc, "-O2", "-Wall", "-Wextra", "-Werror=implicit-function-declaration", f"-I{ROOT / 'generated' / 'c'}",
+           str(C_EXAMPLE), str(ROOT / "generated" / "c" / "crosschain.c"), "-lm", "-o", str(exe)]
+    proc = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stderr
+    return exe
+
+
+def test_standalone_c_controller_matches_the_numpy_kernel(c_program):
+    """A C program that includes only crosschain.h computes the same u = K(x) (gamma = pi)."""
+    rng = np.random.default_rng(20241212)
+    runs = [((-1.5, -0.1, -2.55, -1.58, 3.12), None)]  # the paper's x(0) of (51), default parameters
+    for x in rng.uniform(-2.0, 2.0, (6, 5)):
+        runs.append((tuple(x), (float(rng.uniform(0.5, 2.0)), float(rng.uniform(-3, 3)), 1e-9,
+                                int(rng.integers(-1, 2)), int(rng.integers(-1, 2)))))
+    for x, par in runs:
+        args = [repr(float(v)) for v in x] + ([] if par is None else [repr(v) for v in par])
+        proc = subprocess.run([str(c_program), *args], capture_output=True, text=True, timeout=30)
+        assert proc.returncode == 0, proc.stderr
+        u_c = np.array([float(v) for v in proc.stdout.split()])
+        a, th, tol, dr, d2 = (1.0, 0.0, 1e-9, 0, 0) if par is None else par
+        u_np = K.crosschain_feedback_gpi(np.array(x), a, th, tol, tol, tol, dr, d2)
+        # printed with 17 significant digits: the same number; 1e-12 as for every backend
+        assert_allclose(u_c, u_np, rtol=1e-12, atol=1e-12)
+
+
+def test_standalone_c_controller_rejects_a_wrong_call(c_program):
+    proc = subprocess.run([str(c_program), "1", "2"], capture_output=True, text=True, timeout=30)
+    assert proc.returncode == 2 and "usage" in proc.stderr
