@@ -352,6 +352,23 @@ def test_casadi_batch_chunks_and_broadcasts(library, monkeypatch):
     assert casadi_batch("crosschain_inverse_r", x[:1], 1.0).shape == (1,)
 
 
+def test_casadi_batch_from_several_threads_is_the_serial_result(library, monkeypatch):
+    """The cached maps share their NumPy buffers; concurrent calls must not mix their chunks."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    monkeypatch.setattr(_casadi, "CHUNK", 32)  # many chunks per call, so the calls interleave
+    rng = np.random.default_rng([SEED, 7])
+    batches = [rng.uniform(-2, 2, (300, 5)) for _ in range(8)]
+    par = (1.0, 0.4, 1e-9, 1e-9, 1e-9, 0, 0)  # alpha, theta, eps, the law's own plan
+    serial = [casadi_batch("crosschain_feedback_gpi", x, *par, compiled=True, library=library) for x in batches]
+    with ThreadPoolExecutor(4) as pool:
+        threaded = list(pool.map(lambda x: casadi_batch("crosschain_feedback_gpi", x, *par, compiled=True,
+                                                        library=library), batches))
+    for s_, t_ in zip(serial, threaded, strict=True):
+        assert_array_equal(t_, s_)
+    assert not np.array_equal(serial[0], serial[1])  # distinct batches, so a mix-up would show
+
+
 # --------------------------------------------------------------------------- errors and caching
 
 
