@@ -466,7 +466,8 @@ def casadi_batch(name: str, *inputs, compiled: bool = False, library: str | Path
     Each input is either batched, shape (n, k) (or (n,) for a scalar input),
     or shared by the whole batch, shape (k,) or a scalar. The batch is cut into
     chunks of at most ``CHUNK`` states, each evaluated by a cached
-    ``Function.map``.
+    ``Function.map`` that reads and writes NumPy buffers directly. Safe to call
+    from several threads: evaluations of the same cached map take turns.
 
     Parameters
     ----------
