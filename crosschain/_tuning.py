@@ -78,7 +78,7 @@ def default_thetas(x0) -> tuple[float, ...]:
     return (prerotation_angle(xs), *grid)
 
 
-def _floats(values, name: str, check) -> tuple[float, ...]:
+def _floats(values, name: str, check) -> tuple:
     if isinstance(values, (str, bytes)) or not isinstance(values, Iterable):
         values = (values,)
     out = tuple(check(v, name) for v in values)
@@ -172,8 +172,8 @@ def tune(x0, alphas=DEFAULT_ALPHAS, gammas=DEFAULT_GAMMAS, thetas=None, method: 
     times += first
     if len(plans) > 1:
         ranked = sorted((t, i) for i, (t, _) in enumerate(first) if math.isfinite(t))
-        keep = grid if refine is None else [grid[i] for _, i in ranked[:refine]]
-        keep = [c for c in grid if c in keep]  # candidate order, not rank order
+        # the refine fastest, in candidate order (not rank order), so that ties keep that order
+        keep = grid if refine is None else [grid[i] for i in sorted(i for _, i in ranked[:refine])]
         times += [(reach_time(*c, p), (p, *c)) for p in plans[1:] for c in keep]
     best = None
     t_default = math.nan
@@ -194,12 +194,7 @@ def tune(x0, alphas=DEFAULT_ALPHAS, gammas=DEFAULT_GAMMAS, thetas=None, method: 
 
 
 def _signs(values, name: str) -> tuple[int, ...]:
-    if isinstance(values, (str, bytes)) or not isinstance(values, Iterable):
-        values = (values,)
-    out = tuple(dict.fromkeys(plan_sign(v, name) for v in values))
-    if not out:
-        raise ValueError(f"{name}: must contain at least one value")
-    return out
+    return tuple(dict.fromkeys(_floats(values, name, plan_sign)))  # repeated plans are tried once
 
 
 def tuned_gain(x0, **kwargs) -> float:

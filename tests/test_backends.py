@@ -273,16 +273,16 @@ def test_controller_all_backends_agree(library, g, a, theta, plan):
     x = switching_states(g, a, theta, rng)
     fb = crosschain.SwitchedFeedback(alpha=a, gamma=GAMMA[g], theta=theta, tol=1e-9, scale=1.0,
                                      direction=plan[0], d2_point=plan[1])
-    eps = (*fb.eps, *plan)  # every scalar input after alpha, theta
-    law_np = K.__dict__[f"crosschain_law_{GKEYS[g]}"](x, a, theta, *eps)
+    par = (*fb.eps, *plan)  # every scalar input after alpha, theta: tolerances, then the plan
+    law_np = K.__dict__[f"crosschain_law_{GKEYS[g]}"](x, a, theta, *par)
     # every mode of Section III-D occurs, so the switching sets are really exercised
     assert law_np.shape == (len(x), len(LAW_FIELDS))
     modes = law_np[:, LAW_FIELDS.index("mode")].astype(int)
     assert set(modes) == set(range(len(MODE_NAMES))), np.unique(modes, return_counts=True)
     laws = {
-        "casadi": casadi_batch(f"crosschain_law_{GKEYS[g]}", x, a, theta, *eps),
-        "casadi-thread": casadi_batch(f"crosschain_law_{GKEYS[g]}", x, a, theta, *eps, parallelization="thread"),
-        "compiled": casadi_batch(f"crosschain_law_{GKEYS[g]}", x, a, theta, *eps, compiled=True, library=library),
+        "casadi": casadi_batch(f"crosschain_law_{GKEYS[g]}", x, a, theta, *par),
+        "casadi-thread": casadi_batch(f"crosschain_law_{GKEYS[g]}", x, a, theta, *par, parallelization="thread"),
+        "compiled": casadi_batch(f"crosschain_law_{GKEYS[g]}", x, a, theta, *par, compiled=True, library=library),
     }
     # continuous outputs: assert_close; u (= B(xi) mu, |mu| <= 1, |u| <= ~30 here) below at 1e-12
     # relative and absolute; the discrete outputs exactly
@@ -292,11 +292,11 @@ def test_controller_all_backends_agree(library, g, a, theta, plan):
     u_np = law_np[:, U_COLS]
     cf = CFeedback(gamma=GAMMA[g], alpha=a, theta=theta, tol=1e-9, scale=1.0, direction=plan[0],
                    d2_point=plan[1], library=library)
-    assert (*cf.eps, cf.direction, cf.d2_point) == eps
+    assert (*cf.eps, cf.direction, cf.d2_point) == par
     us = {
-        "numpy feedback": K.__dict__[f"crosschain_feedback_{GKEYS[g]}"](x, a, theta, *eps),
-        "casadi feedback": casadi_batch(f"crosschain_feedback_{GKEYS[g]}", x, a, theta, *eps),
-        "compiled feedback": casadi_batch(f"crosschain_feedback_{GKEYS[g]}", x, a, theta, *eps, compiled=True,
+        "numpy feedback": K.__dict__[f"crosschain_feedback_{GKEYS[g]}"](x, a, theta, *par),
+        "casadi feedback": casadi_batch(f"crosschain_feedback_{GKEYS[g]}", x, a, theta, *par),
+        "compiled feedback": casadi_batch(f"crosschain_feedback_{GKEYS[g]}", x, a, theta, *par, compiled=True,
                                           library=library),
         "CFeedback.__call__": np.array([cf(xr) for xr in x]),
         "CFeedback.call_batch (map)": cf.call_batch(x),
@@ -314,12 +314,12 @@ def test_feedback_function_single_call_matches_kernel(library):
     """feedback_function and compiled_function called once, outside any map."""
     x = np.array([-1.5, -0.1, -2.55, -1.58, 3.12])
     for g in GKEYS:
-        eps = (1e-9, 1e-9, 1e-9, 0, 0)  # tolerances, then the law's own plan
-        ref = K.__dict__[f"crosschain_feedback_{GKEYS[g]}"](x, 1.0, 0.2, *eps)
+        par = (1e-9, 1e-9, 1e-9, 0, 0)  # tolerances, then the law's own plan
+        ref = K.__dict__[f"crosschain_feedback_{GKEYS[g]}"](x, 1.0, 0.2, *par)
         for fn in (feedback_function(GAMMA[g]), feedback_function(g),
                    compiled_function(f"crosschain_feedback_{GKEYS[g]}", library)):
             assert fn.name() == f"crosschain_feedback_{GKEYS[g]}"
-            u = np.asarray(fn(x, 1.0, 0.2, *eps)).ravel()
+            u = np.asarray(fn(x, 1.0, 0.2, *par)).ravel()
             assert_allclose(u, ref, rtol=RTOL, atol=RTOL)
 
 

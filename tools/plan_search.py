@@ -22,9 +22,9 @@ import numpy as np
 
 import crosschain
 from crosschain._montecarlo import draw_states
-from crosschain._tuning import tune
+from crosschain._tuning import DEFAULT_PLAN_SIGNS, tune
 
-PLANS = list(itertools.product((0, 1, -1), (0, 1, -1)))
+PLANS = list(itertools.product(DEFAULT_PLAN_SIGNS, DEFAULT_PLAN_SIGNS))  # the law's own plan first
 
 
 def _fixed_theta(x0) -> list[float]:
