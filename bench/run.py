@@ -13,6 +13,7 @@ Sections (docs/performance.md says what each measures and why):
                sympy.lambdify of the unsimplified expressions (bench/_baseline.py)
 3. simulate    the paper's case (hybrid and sampled), the 10,000-state Monte-Carlo
 4. optimal     reach time of the switched law over the minimum time under the same bounds
+               (its own input box, and the frame-free ||u|| <= 1 at equal authority)
 5. tuned       the same ratio for the per-state tuned law (crosschain._tuning)
 6. scaling     time per state vs batch size; reach time vs ||x0||
 """
@@ -41,7 +42,7 @@ for p in (str(ROOT), str(ROOT / "bench")):
         sys.path.insert(0, p)
 
 import crosschain  # noqa: E402
-from crosschain._optimal import min_time, switched_bounds  # noqa: E402
+from crosschain._optimal import min_time, min_time_norm, switched_bounds  # noqa: E402
 from crosschain._tuning import tune  # noqa: E402
 
 SEED = 20240  # the Monte-Carlo suite's seed for box 2 (crosschain._montecarlo.SUITE_SEEDS)
@@ -302,6 +303,22 @@ def _quality_one(x0) -> dict:
                tuned_reproduces=bool(trt.t_final == c.t_final), bounds_tuned=list(bt), t_opt_tuned=optt.T,
                opt_tuned_success=optt.success,
                ratio_tuned=trt.t_final / optt.T if optt.success else math.nan)
+    # equal actuator authority: ||u|| <= 1 in every frame, each law's path run at peak norm 1
+    cn = tune(x0, objective="normalized")
+    trn = crosschain.simulate(x0, alpha=cn.alpha, gamma=cn.gamma, theta=cn.theta, direction=cn.direction,
+                              d2_point=cn.d2_point, dt=1e-3)
+    optn = min_time_norm(x0, 1.0, guesses=[tr, trn])
+    ok = optn.success
+    out.update(u_peak=tr.u_peak, u_peak_tuned=trt.u_peak, t_opt_norm=optn.T, opt_norm_success=ok,
+               opt_norm_guess=optn.guess, opt_norm_all=optn.all_T,
+               tuned_norm=dict(alpha=cn.alpha, gamma=cn.gamma, theta=cn.theta, direction=cn.direction,
+                               d2_point=cn.d2_point),
+               t_tuned_norm=trn.t_final, u_peak_tuned_norm=trn.u_peak,
+               tuned_norm_reproduces=bool(trn.t_final == cn.t_final and trn.u_peak == cn.u_peak),
+               t_tuned_norm_own_plan=cn.t_first_plan, t_default_norm=tr.t_final * tr.u_peak,
+               ratio_norm=tr.t_final * tr.u_peak / optn.T if ok else math.nan,
+               ratio_norm_tuned=cn.score / optn.T if ok else math.nan,
+               ratio_norm_time_tuned=trt.t_final * trt.u_peak / optn.T if ok else math.nan)
     out["elapsed_s"] = time.perf_counter() - t_start
     return out
 
@@ -335,10 +352,20 @@ def bench_quality(quick: bool) -> dict:
     tr = crosschain.simulate(crosschain.PAPER_X0, dt=1e-3)
     fine = min_time(crosschain.PAPER_X0, *switched_bounds(tr), theta=tr.theta, N=120, guesses=[tr])
     below = [r for r in mc_rows if math.isfinite(r.get("ratio", math.nan)) and r["ratio"] < 1.0]
+    sn, snt, sntt = (_stats([r.get(k, math.nan) for r in mc_rows])
+                     for k in ("ratio_norm", "ratio_norm_tuned", "ratio_norm_time_tuned"))
+    gains_n = [r["t_default_norm"] / (r["t_tuned_norm"] * r["u_peak_tuned_norm"]) for r in mc_rows
+               if "t_tuned_norm" in r]
+    below_n = [r for r in mc_rows for k in ("ratio_norm", "ratio_norm_tuned")
+               if math.isfinite(r.get(k, math.nan)) and r[k] < 1.0]
     log(f"  T_switched / T_opt: paper {paper['ratio']:.3f} (N=60: T_opt {paper['t_opt']:.4f}, N=120: "
         f"{fine.T:.4f}); {n} states median {s.get('median', math.nan):.3f} max {s.get('max', math.nan):.3f} "
         f"min {s.get('min', math.nan):.3f}; tuned median {st.get('median', math.nan):.3f}; "
         f"failures {n - s['n']} / {n - st['n']}; {wall:.1f} s")
+    log(f"  at ||u|| <= 1: paper {paper.get('ratio_norm', math.nan):.3f} -> tuned "
+        f"{paper.get('ratio_norm_tuned', math.nan):.3f}; {n} states median {sn.get('median', math.nan):.3f} -> "
+        f"{snt.get('median', math.nan):.3f} (time-tuned {sntt.get('median', math.nan):.3f}); failures "
+        f"{n - sn['n']}")
     return {
         "t_ratio_opt_paper": paper["ratio"],
         "t_opt_paper": paper["t_opt"],
@@ -358,6 +385,22 @@ def bench_quality(quick: bool) -> dict:
         "tuned_plan_speedup_median": float(np.median(plan_gains)) if plan_gains else math.nan,
         "tuned_plan_speedup": _stats(plan_gains),
         "tuned_forced_plan_states": forced,
+        # the same at equal actuator authority (||u|| <= 1, min_time_norm; objective "normalized")
+        "t_ratio_opt_norm_paper": paper.get("ratio_norm", math.nan),
+        "t_opt_norm_paper": paper.get("t_opt_norm", math.nan),
+        "t_ratio_opt_norm_median": sn.get("median", math.nan),
+        "t_ratio_opt_norm_max": sn.get("max", math.nan),
+        "t_ratio_opt_norm": sn,
+        "t_ratio_opt_norm_tuned_paper": paper.get("ratio_norm_tuned", math.nan),
+        "t_ratio_opt_norm_tuned_median": snt.get("median", math.nan),
+        "t_ratio_opt_norm_tuned": snt,
+        "t_ratio_opt_norm_time_tuned_median": sntt.get("median", math.nan),
+        "t_ratio_opt_norm_time_tuned": sntt,
+        "tuned_norm_speedup_median": float(np.median(gains_n)) if gains_n else math.nan,
+        "tuned_norm_speedup": _stats(gains_n),
+        "tuned_norm_paper": paper.get("tuned_norm"),
+        "quality_opt_norm_failures": n - sn["n"],
+        "quality_norm_ratio_below_1": len(below_n),
         "quality_states": n,
         "quality_opt_failures": n - s["n"],
         "quality_opt_tuned_failures": n - st["n"],
@@ -537,6 +580,14 @@ def table(res: dict) -> str:
                     f"tuning shortens the reach time {_fmt(res['tuned_speedup_median'])}x (median); the plan "
                     f"search's share {_fmt(res['tuned_plan_speedup_median'])}x, max "
                     f"{_fmt(res['tuned_plan_speedup'].get('max', math.nan))}x |")
+    if "t_ratio_opt_norm_median" in res:
+        rows.append(f"| at equal authority ‖u‖ <= 1: T_switched max‖u‖ / T_opt, paper (median) | "
+                    f"{_fmt(res['t_ratio_opt_norm_paper'])} ({_fmt(res['t_ratio_opt_norm_median'])}) | >= 1 | "
+                    f"the time-tuned law: median {_fmt(res['t_ratio_opt_norm_time_tuned_median'])} |")
+        rows.append(f"| law tuned at equal authority (`objective=\"normalized\"`), paper (median) | "
+                    f"{_fmt(res['t_ratio_opt_norm_tuned_paper'])} ({_fmt(res['t_ratio_opt_norm_tuned_median'])}) "
+                    f"| >= 1 | {_fmt(res['tuned_norm_speedup_median'])}x faster than the default at the same "
+                    f"‖u‖ (median) |")
     return "\n".join(rows)
 
 

@@ -145,7 +145,8 @@ class SwitchedFeedback:
             Initial state.
         **search
             Passed to ``tune``: ``alphas``, ``gammas``, ``thetas``, ``directions``, ``d2_points``,
-            ``refine``, ``method``, ``dt``, ``t_max``.
+            ``refine``, ``method``, ``dt``, ``t_max``, ``objective`` ("time", or "normalized":
+            the shortest reach time at peak input norm 1).
 
         Returns
         -------

@@ -18,7 +18,9 @@ switched law's own trajectory resampled on the grid, straight-line and time-scal
 variants) and the best feasible solution is returned.
 
 Because (1) is invariant under the rotation (35)-(39), the problem in x_bar = Rot^-1 x has
-the same dynamics; only the input box is tied to the frame.
+the same dynamics; only the input box is tied to the frame. ``min_time_norm`` bounds the
+input norm ||u|| <= u_max instead, which no rotation changes: the frame-free limit against
+which switched laws with different pre-rotations and loop sizes can be compared.
 """
 
 from __future__ import annotations
@@ -116,12 +118,13 @@ def _field_fn() -> ca.Function:
 
 
 @lru_cache(maxsize=8)
-def _problem(N: int, max_iter: int):
+def _problem(N: int, max_iter: int, euclidean: bool = False):
     """An Opti problem for N intervals, parametrised by the scaled x0 and the bounds.
 
     The state is scaled by the dilation of (1): x = D(s) x_s with D(s) = diag(s, s, s^2,
     s^3, s^3) and time by s as well (a trajectory of size s takes time ~ s at unit inputs),
-    so the NLP always sees states and times of order one.
+    so the NLP always sees states and times of order one. ``euclidean`` replaces the box
+    |u_i| <= u_max_i by the disc u1^2 + u2^2 <= u_max_1^2.
     """
     opti = ca.Opti()
     X = opti.variable(5, N + 1)
@@ -136,8 +139,11 @@ def _problem(N: int, max_iter: int):
     for k in range(N):
         opti.subject_to(X[:, k + 1] == _rk4_step(f, X[:, k], U[:, k], h))
     opti.subject_to(X[:, N] == 0)
-    opti.subject_to(opti.bounded(-p_um[0], U[0, :], p_um[0]))
-    opti.subject_to(opti.bounded(-p_um[1], U[1, :], p_um[1]))
+    if euclidean:
+        opti.subject_to(U[0, :] ** 2 + U[1, :] ** 2 <= p_um[0] ** 2)
+    else:
+        opti.subject_to(opti.bounded(-p_um[0], U[0, :], p_um[0]))
+        opti.subject_to(opti.bounded(-p_um[1], U[1, :], p_um[1]))
     opti.subject_to(opti.bounded(1e-6, T, 1e3))
     opti.solver("ipopt", {"print_time": False, "error_on_fail": False, "expand": True},
                 {"print_level": 0, "sb": "yes", "max_iter": max_iter, "tol": 1e-10,
@@ -240,40 +246,119 @@ def min_time(x0, u1_max: float, u2_max: float, theta: float = 0.0, N: int = 60,
         The feasible solution with the least T over all guesses (``success`` False and
         T = nan when none converged). ``x`` and ``u`` are in the pre-rotated frame.
     """
+    xs = _one_state(x0)
+    um = (positive(u1_max, "u1_max"), positive(u2_max, "u2_max"))
+    th = real(theta, "theta")
+    N = _intervals(N)
+    if guesses is None:
+        guesses = _own_trajectory(xs, th)
+    base = [_as_guess(g, th, N, f"guess{i}") for i, g in enumerate(guesses)]
+    return _solve(rotate(xs, th), um, False, th, N, base, int(max_iter))
+
+
+def min_time_norm(x0, u_max: float = 1.0, N: int = 60, guesses: Sequence | None = None, *,
+                  max_iter: int = 1500) -> OptimalResult:
+    """Minimum-time steering of (1) from x0 to the origin under ||u|| = sqrt(u1^2 + u2^2) <= u_max.
+
+    The Euclidean bound is invariant under the rotation (35)-(39), like (1) itself, so the
+    problem has no frame: every pre-rotation angle of the switched law faces the same
+    limit. And since (1) is driftless, a trajectory whose peak input norm is m can be run
+    at the bound u_max in time T m / u_max (same path, time rescaled), so
+    ``T_switched * max ||u|| / min_time_norm(x0, 1).T`` compares switched laws with
+    different loop sizes, alphas and thetas at equal actuator authority.
+
+    Parameters
+    ----------
+    x0 : array_like, shape (5,)
+        Initial state of (1).
+    u_max : float
+        Bound (> 0) on the input norm.
+    N : int
+        Number of shooting intervals (piecewise-constant inputs), >= 2.
+    guesses : sequence, optional
+        Extra initial guesses, as for ``min_time`` (trajectories are first rescaled in time
+        to peak norm u_max). Without any, the switched law's own trajectory is used.
+    max_iter : int
+        IPOPT iteration limit per guess.
+
+    Returns
+    -------
+    OptimalResult
+        As ``min_time``, with theta = 0 (x, u in the original frame) and u_max = (u_max, u_max).
+    """
+    xs = _one_state(x0)
+    um = positive(u_max, "u_max")
+    N = _intervals(N)
+    if guesses is None:
+        guesses = _own_trajectory(xs, 0.0)
+    base = []
+    for i, g in enumerate(guesses):
+        name, (T, x, u) = _as_guess(g, 0.0, N, f"guess{i}")
+        peak = float(np.max(np.hypot(u[:, 0], u[:, 1]))) if u.size else 0.0
+        k = peak / um if peak > 0 else 1.0  # run the guess at the bound: same path, time x k
+        base.append((name, (T * k, x, u / k)))
+    return _solve(xs, (um, um), True, 0.0, N, base, int(max_iter))
+
+
+def _one_state(x0) -> np.ndarray:
     xs, single = as_array(x0, "x0", 5)
     if not single:
         raise ValueError("x0: expected one state of shape (5,)")
-    um = (positive(u1_max, "u1_max"), positive(u2_max, "u2_max"))
-    th = real(theta, "theta")
+    return xs
+
+
+def _intervals(N) -> int:
     if isinstance(N, bool) or not isinstance(N, (int, np.integer)) or N < 2:
         raise ValueError(f"N: must be an integer >= 2, got {N!r}")
-    N = int(N)
-    x_bar0 = rotate(xs, th)
+    return int(N)
+
+
+def _own_trajectory(xs: np.ndarray, theta: float) -> list:
+    from crosschain._simulate import simulate
+
+    if not np.any(xs):  # at the origin already: nothing to guess
+        return []
+    tr = simulate(xs, theta=theta, dense=True)
+    return [tr] if tr.reached else []
+
+
+def _clip(u: np.ndarray, um: tuple[float, float], euclidean: bool) -> np.ndarray:
+    if not euclidean:
+        return np.clip(u, -np.array(um), np.array(um))
+    n = np.hypot(u[:, 0], u[:, 1])
+    return u * np.minimum(1.0, um[0] / np.maximum(n, 1e-300))[:, None]
+
+
+def _violation(u: np.ndarray, um: tuple[float, float], euclidean: bool) -> float:
+    excess = np.hypot(u[:, 0], u[:, 1]) - um[0] if euclidean else np.abs(u) - np.array(um)
+    return float(max(np.max(excess), 0.0))
+
+
+def _solve(x_bar0: np.ndarray, um: tuple[float, float], euclidean: bool, th: float, N: int,
+           base: list, max_iter: int) -> OptimalResult:
+    """The best feasible solution over the guesses in ``base`` and their variants."""
     if not np.any(x_bar0):
         return OptimalResult(0.0, np.zeros(N + 1), np.zeros((N + 1, 5)), np.zeros((N, 2)), True, th, um,
                              0.0, 0.0, "origin", 0, 0, "trivial")
-    if guesses is None:
-        from crosschain._simulate import simulate
-
-        tr = simulate(xs, theta=th, dense=True)
-        guesses = [tr] if tr.reached else []
-    base = [_as_guess(g, th, N, f"guess{i}") for i, g in enumerate(guesses)]
     # a lower bound on T: x1_bar, x2_bar move at most at u_max
-    t_lb = max(abs(x_bar0[0]) / um[0], abs(x_bar0[1]) / um[1])
+    if euclidean:
+        t_lb = math.hypot(x_bar0[0], x_bar0[1]) / um[0]
+    else:
+        t_lb = max(abs(x_bar0[0]) / um[0], abs(x_bar0[1]) / um[1])
     s = _scale(x_bar0)
     t_refs = sorted({round(g[1][0], 12) for g in base} or {max(3.0 * s / min(um), 2.0 * t_lb)})
     candidates: list[tuple[str, tuple[float, np.ndarray, np.ndarray]]] = []
     for name, (T, x, u) in base:
-        candidates.append((name, (T, x, np.clip(u, -np.array(um), np.array(um)))))
+        candidates.append((name, (T, x, _clip(u, um, euclidean))))
         for k in (0.75, 0.5):
             if k * T > t_lb:
-                candidates.append((f"{name} x{k}", (k * T, x, np.clip(u / k, -np.array(um), np.array(um)))))
+                candidates.append((f"{name} x{k}", (k * T, x, _clip(u / k, um, euclidean))))
     for T in t_refs:
         candidates.append((f"straight T={T:.3g}", _straight(x_bar0, T, N)))
         if 0.5 * T > t_lb:
             candidates.append((f"straight T={0.5 * T:.3g}", _straight(x_bar0, 0.5 * T, N)))
 
-    opti, X, U, Tv, p_x0, p_um = _problem(N, int(max_iter))
+    opti, X, U, Tv, p_x0, p_um = _problem(N, max_iter, euclidean)
     D = _dil(s)
     ts = s  # time scale: at unit inputs, size s is crossed in time ~ s
     # in scaled variables x = D x_s, t = ts t_s, u = (s / ts) u_s = u_s: (1) is homogeneous
@@ -286,15 +371,18 @@ def min_time(x0, u1_max: float, u2_max: float, theta: float = 0.0, N: int = 60,
         opti.set_initial(X, (x / D).T)
         opti.set_initial(U, u.T)
         opti.set_initial(Tv, T / ts)
-        sol = opti.solve()
+        try:
+            sol = opti.solve()
+        except RuntimeError:  # IPOPT gave up from this guess (e.g. local infeasibility): try the next
+            all_T[name] = math.nan
+            continue
         stats = opti.stats()
         status = str(stats.get("return_status", ""))
         Ts = float(sol.value(Tv)) * ts
         xv = np.asarray(sol.value(X)).reshape(5, N + 1).T * D
         uv = np.asarray(sol.value(U)).reshape(2, N).T
         end = _exact_end(x_bar0, uv, Ts)
-        viol = float(max(np.max(np.abs(uv) - np.array(um)), 0.0))
-        defect = max(float(np.max(np.abs(end / D))), viol)
+        defect = max(float(np.max(np.abs(end / D))), _violation(uv, um, euclidean))
         ok = status in ("Solve_Succeeded", "Solved_To_Acceptable_Level") and defect <= FEASIBILITY_TOL
         all_T[name] = Ts if ok else math.nan
         if not ok:
@@ -330,4 +418,4 @@ def switched_bounds(traj) -> tuple[float, float]:
     return float(m[0]), float(m[1])
 
 
-__all__ = ["OptimalResult", "min_time", "switched_bounds"]
+__all__ = ["OptimalResult", "min_time", "min_time_norm", "switched_bounds"]

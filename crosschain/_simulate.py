@@ -21,6 +21,7 @@ from crosschain._feedback import MODE_NAMES, SwitchedFeedback, homogeneous_size
 from crosschain._integrate import flow_constant_input, integrate_inputs
 from crosschain._kernels import MODE_CASE
 from crosschain._transform import rotate, to_x
+from crosschain._tuning import OBJECTIVES
 from crosschain._validate import as_array, choice, flag, gamma_index, plan_sign, positive, positive_int, real
 
 HALF_PI = 0.5 * math.pi
@@ -82,6 +83,18 @@ class Trajectory:
     direction: int = 0
     d2_point: int = 0
     x0: np.ndarray = field(default_factory=lambda: np.zeros(5))
+
+    @property
+    def u_peak(self) -> float:
+        """max ||u|| over the recorded samples before t_final (rotation invariant).
+
+        The travel phases vary u, so it is exact only as fine as the output (dense, dt).
+        Since (1) is driftless, ``t_final * u_peak`` is the reach time of the same path with
+        the inputs scaled to peak norm 1.
+        """
+        keep = self.t < self.t_final if self.reached else np.ones(self.t.size, bool)
+        u = self.u[keep]
+        return float(np.max(np.hypot(u[:, 0], u[:, 1]))) if u.size else 0.0
 
 
 def event_name(old: int, new: int) -> str:
@@ -211,7 +224,7 @@ def _hybrid(K: SwitchedFeedback, x0: np.ndarray, dt: float, t_max: float, dense:
 
 def simulate(x0, alpha: float = 1.0, gamma: float = math.pi, method: str = "hybrid",
              dt: float = 1e-3, t_max: float = 100.0, *, prerotate: bool = True,
-             theta: float | None = None, direction: int = 0, d2_point: int = 0, tuned: bool = False,
+             theta: float | None = None, direction: int = 0, d2_point: int = 0, tuned: bool | str = False,
              dense: bool = True, max_phases: int = 10_000) -> Trajectory:
     """Simulate (1) in closed loop with the switched feedback from x0.
 
@@ -241,10 +254,11 @@ def simulate(x0, alpha: float = 1.0, gamma: float = math.pi, method: str = "hybr
         0 lets the law's cost choose. See SwitchedFeedback.
     d2_point : {0, 1, -1}
         Point of D2 (psi = d2_point * pi/2) where z2 is steered; 0: the nearer one.
-    tuned : bool
+    tuned : bool or {"time", "normalized"}
         Choose alpha, gamma, theta, direction and d2_point per x0 for the shortest reach
-        time (``SwitchedFeedback.tuned``); the alpha, gamma, theta, direction and d2_point
-        arguments are then ignored.
+        time (``SwitchedFeedback.tuned``; True means "time", "normalized" the shortest
+        reach time at peak input norm 1, crosschain._tuning); the alpha, gamma, theta,
+        direction and d2_point arguments are then ignored.
     dense : bool
         Record every output sample (hybrid: every dt within each phase; sampled: every
         sample); else only the switching instants and the final state.
@@ -263,11 +277,16 @@ def simulate(x0, alpha: float = 1.0, gamma: float = math.pi, method: str = "hybr
     method = choice(method, "method", ("hybrid", "sampled"))
     dt = positive(dt, "dt")
     t_max = positive(t_max, "t_max")
-    prerotate, dense, tuned = flag(prerotate, "prerotate"), flag(dense, "dense"), flag(tuned, "tuned")
+    prerotate, dense = flag(prerotate, "prerotate"), flag(dense, "dense")
+    if isinstance(tuned, str):
+        objective = choice(tuned, "tuned", OBJECTIVES)
+    else:
+        objective = "time" if flag(tuned, "tuned") else None
+    tuned = objective is not None
     max_phases = positive_int(max_phases, "max_phases")
     plan = {"direction": plan_sign(direction, "direction"), "d2_point": plan_sign(d2_point, "d2_point")}
     if tuned:
-        K = SwitchedFeedback.tuned(xs, method=method, dt=dt, t_max=t_max)
+        K = SwitchedFeedback.tuned(xs, method=method, dt=dt, t_max=t_max, objective=objective)
         a, gi = K.alpha, K.gamma_index
     else:
         K = SwitchedFeedback.for_initial_state(xs, a, (0.0, math.pi)[gi], prerotate=prerotate, **plan)

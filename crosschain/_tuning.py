@@ -9,6 +9,14 @@ choice reaches the origin in finite time, but not in the same time. ``tune`` sim
 candidates (a full hybrid simulation each, ~8 ms) and keeps the fastest: first every
 (theta, alpha, gamma) with the first plan (by default the law's cost), then every other
 plan for the ``refine`` fastest of those.
+
+"Fastest" is one of two objectives. ``"time"`` is the reach time itself; but the inputs u
+of (27) grow with the loop's size and with alpha, so a larger loop can be faster only by
+using larger inputs. ``"normalized"`` is the reach time at equal actuator authority,
+``t_final * max ||u||``: (1) is driftless, so running the same path with the inputs
+scaled to peak norm 1 takes exactly that long, and the Euclidean norm, like (1), is
+rotation invariant, so every theta faces the same bound (crosschain._optimal.min_time_norm
+is the matching physical limit).
 """
 
 from __future__ import annotations
@@ -26,6 +34,7 @@ DEFAULT_ALPHAS = (0.5, 1.0, 2.0, 4.0)
 DEFAULT_GAMMAS = (0.0, math.pi)
 DEFAULT_PLAN_SIGNS = (0, 1, -1)  # 0 first: the law's own cost is the plan of the first stage
 DEFAULT_REFINE = 4
+OBJECTIVES = ("time", "normalized")
 N_THETA = 12
 # two reach times closer than this (relative) are a tie, broken by the candidate order
 TIE_RTOL = 1e-12
@@ -47,16 +56,21 @@ class TunedChoice:
         Plan inputs of the law in {-1, 0, 1} (0: the law's cost chooses).
     t_final : float
         Reach time of the hybrid (or sampled) simulation with this choice.
+    objective : {"time", "normalized"}
+        What was minimised: ``score`` is t_final, or t_final * u_peak.
+    u_peak : float
+        max ||u|| along the chosen trajectory (computed for objective "normalized", else nan).
     n_evaluated : int
         Number of candidates simulated.
     n_reached : int
         Number of candidates that reached the origin within t_max.
     t_default : float
-        Reach time of the default choice (alpha = 1, gamma = pi, theta of (34), the law's
-        own plan), nan when it is not among the candidates or did not reach the origin.
+        Objective (``score``) of the default choice (alpha = 1, gamma = pi, theta of (34),
+        the law's own plan), nan when it is not among the candidates or did not reach the
+        origin: ``t_default / score`` is what the tuning bought.
     t_first_plan : float
-        Least reach time of the first stage (every theta, alpha, gamma with the first plan,
-        by default the law's own): ``t_first_plan / t_final`` is what the plan search bought.
+        Least objective of the first stage (every theta, alpha, gamma with the first plan,
+        by default the law's own): ``t_first_plan / score`` is what the plan search bought.
     """
 
     alpha: float
@@ -69,6 +83,13 @@ class TunedChoice:
     n_reached: int = 0
     t_default: float = math.nan
     t_first_plan: float = math.nan
+    objective: str = "time"
+    u_peak: float = math.nan
+
+    @property
+    def score(self) -> float:
+        """The minimised objective: t_final, or t_final * u_peak for "normalized"."""
+        return self.t_final * self.u_peak if self.objective == "normalized" else self.t_final
 
 
 def default_thetas(x0) -> tuple[float, ...]:
@@ -89,9 +110,9 @@ def _floats(values, name: str, check) -> tuple:
 
 def tune(x0, alphas=DEFAULT_ALPHAS, gammas=DEFAULT_GAMMAS, thetas=None, method: str = "hybrid", *,
          directions=DEFAULT_PLAN_SIGNS, d2_points=DEFAULT_PLAN_SIGNS, refine: int | None = DEFAULT_REFINE,
-         dt: float = 1e-3, t_max: float = 100.0) -> TunedChoice:
+         dt: float = 1e-3, t_max: float = 100.0, objective: str = "time") -> TunedChoice:
     """Search alpha, gamma, theta, the direction of travel and the point of D2 for the
-    shortest reach time from x0.
+    shortest reach time from x0 (raw, or at peak input norm 1).
 
     Parameters
     ----------
@@ -115,15 +136,19 @@ def tune(x0, alphas=DEFAULT_ALPHAS, gammas=DEFAULT_GAMMAS, thetas=None, method: 
         fastest (theta, alpha, gamma) of the first stage only (>= 1); None tries every
         plan with every (theta, alpha, gamma).
     dt : float
-        Sampling period of the sampled method (> 0).
+        Sampling period of the sampled method, and the output resolution at which the
+        peak input norm is measured for objective "normalized" (> 0).
     t_max : float
         Time limit of each simulation (> 0); a candidate that does not reach the origin by
         then is discarded.
+    objective : {"time", "normalized"}
+        Minimise the reach time t_final, or t_final * max ||u|| (the reach time with the
+        inputs scaled to peak norm 1; see the module docstring).
 
     Returns
     -------
     TunedChoice
-        The candidate with the least reach time. Ties (relative difference <= 1e-12) go to
+        The candidate with the least objective. Ties (relative difference <= 1e-12) go to
         the earliest candidate in the order plans (outer: directions, then d2_points),
         thetas, alphas, gammas (inner), so the result is deterministic; with the defaults
         the first candidate is the law's own plan, the default theta of (34) and the
@@ -156,18 +181,27 @@ def tune(x0, alphas=DEFAULT_ALPHAS, gammas=DEFAULT_GAMMAS, thetas=None, method: 
     method = choice(method, "method", ("hybrid", "sampled"))
     dt = positive(dt, "dt")
     t_max = positive(t_max, "t_max")
+    objective = choice(objective, "objective", OBJECTIVES)
+    normalized = objective == "normalized"
     theta34 = prerotation_angle(xs)
     grid = [(th, a, g) for th in th_list for a in a_list for g in g_list]
+    peaks: dict[tuple, tuple[float, float]] = {}  # candidate -> (max ||u||, t_final), "normalized" only
 
     def reach_time(th, a, g, plan) -> float:
         try:
             tr = simulate(xs, alpha=a, gamma=g, method=method, dt=dt, t_max=t_max, theta=th,
-                          direction=plan[0], d2_point=plan[1], dense=False)
+                          direction=plan[0], d2_point=plan[1], dense=normalized)
         except RuntimeError:  # a phase without finite duration: this choice fails here
             return math.nan
-        return float(tr.t_final) if tr.reached and math.isfinite(tr.t_final) else math.nan
+        if not (tr.reached and math.isfinite(tr.t_final)):
+            return math.nan
+        if not normalized:
+            return float(tr.t_final)
+        u_peak = tr.u_peak
+        peaks[(plan, th, a, g)] = (u_peak, float(tr.t_final))
+        return float(tr.t_final) * u_peak
 
-    times: list[tuple[float, tuple]] = []  # (t, (plan, th, a, g)) in candidate order
+    times: list[tuple[float, tuple]] = []  # (objective, (plan, th, a, g)) in candidate order
     first = [(reach_time(*c, plans[0]), (plans[0], *c)) for c in grid]
     times += first
     if len(plans) > 1:
@@ -187,10 +221,12 @@ def tune(x0, alphas=DEFAULT_ALPHAS, gammas=DEFAULT_GAMMAS, thetas=None, method: 
     n_reached = sum(math.isfinite(t) for t, _ in times)
     if best is None:
         raise RuntimeError(f"tune: none of the {len(times)} candidates reached the origin within t_max = {t_max}")
-    t, (dr, d2), th, a, g = best
+    score, (dr, d2), th, a, g = best
+    u_peak, t = peaks[((dr, d2), th, a, g)] if normalized else (math.nan, score)
     t_first = min((t1 for t1, _ in first if math.isfinite(t1)), default=math.nan)
     return TunedChoice(alpha=a, gamma=g, theta=th, t_final=t, direction=dr, d2_point=d2,
-                       n_evaluated=len(times), n_reached=n_reached, t_default=t_default, t_first_plan=t_first)
+                       n_evaluated=len(times), n_reached=n_reached, t_default=t_default, t_first_plan=t_first,
+                       objective=objective, u_peak=u_peak)
 
 
 def _signs(values, name: str) -> tuple[int, ...]:
@@ -198,10 +234,10 @@ def _signs(values, name: str) -> tuple[int, ...]:
 
 
 def tuned_gain(x0, **kwargs) -> float:
-    """t_final of the default choice divided by the tuned one (>= 1 when the default is a candidate)."""
+    """The default choice's objective over the tuned one's (>= 1 when the default is a candidate)."""
     c = tune(x0, **kwargs)
-    return float(c.t_default / c.t_final) if np.isfinite(c.t_default) else math.nan
+    return float(c.t_default / c.score) if np.isfinite(c.t_default) else math.nan
 
 
-__all__ = ["DEFAULT_ALPHAS", "DEFAULT_GAMMAS", "DEFAULT_PLAN_SIGNS", "DEFAULT_REFINE", "TunedChoice", "default_thetas",
-           "tune", "tuned_gain"]
+__all__ = ["DEFAULT_ALPHAS", "DEFAULT_GAMMAS", "DEFAULT_PLAN_SIGNS", "DEFAULT_REFINE", "OBJECTIVES", "TunedChoice",
+           "default_thetas", "tune", "tuned_gain"]

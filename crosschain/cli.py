@@ -177,8 +177,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--t-max", type=_positive_float, default=100.0, help="time limit [s]; default 100")
     p.add_argument("--no-prerotate", action="store_true", help="skip the pre-rotation (34)")
     _add_plan(p)
-    p.add_argument("--tuned", action="store_true",
-                   help="search alpha, gamma, theta and the plan for the shortest reach time from --x0 "
+    p.add_argument("--tuned", nargs="?", const="time", default=None, choices=("time", "normalized"),
+                   help="search alpha, gamma, theta and the plan for the shortest reach time from --x0, "
+                   "raw (time, the default) or at peak input norm 1 (normalized) "
                    "(ignores --alpha, --gamma, --direction, --d2-point, --no-prerotate)")
     p.add_argument("--json", action="store_true", help="print a JSON summary instead of the table")
     p.add_argument("--plot", metavar="FILE", help="write a 2x2 summary figure to FILE")
@@ -464,6 +465,7 @@ def trajectory_json(traj: Trajectory) -> dict:
         "x_final": [float(v) for v in traj.x_final],
         "final_error": float(np.linalg.norm(traj.x_final)),
         "n_switches": int(traj.n_switches),
+        "u_peak": traj.u_peak,
         "events": [{"t": float(t), "name": n} for t, n in traj.events],
     }
 
@@ -502,7 +504,7 @@ def _cmd_paper(args) -> int:
 def _cmd_simulate(args) -> int:
     traj = simulate(args.x0, alpha=args.alpha, gamma=args.gamma, method=args.method, dt=args.dt,
                     t_max=args.t_max, prerotate=not args.no_prerotate, direction=args.direction,
-                    d2_point=args.d2_point, tuned=args.tuned)
+                    d2_point=args.d2_point, tuned=args.tuned or False)
     plot = None
     if args.plot:
         from crosschain._plots import summary_figure

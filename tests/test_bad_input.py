@@ -198,9 +198,10 @@ def test_batch_mismatch_names_the_second_argument():
 
 @pytest.mark.parametrize(("kw", "value"), [
     ("prerotate", "no"), ("prerotate", None), ("dense", "x"), ("max_phases", -1), ("max_phases", 2.7),
-    ("max_phases", "5"), ("max_phases", math.nan), ("max_phases", True)])
+    ("max_phases", "5"), ("max_phases", math.nan), ("max_phases", True), ("tuned", "fast"), ("tuned", None),
+    ("tuned", 1)])
 def test_simulate_rejects_bad_flags(kw, value):
-    """prerotate/dense must be booleans and max_phases a positive integer."""
+    """prerotate/dense must be booleans, tuned a boolean or an objective, max_phases a positive integer."""
     kwargs = {"t_max": 0.01, "dense": False, kw: value}
     with pytest.raises(ValueError, match=kw):
         crosschain.simulate(X0, **kwargs)

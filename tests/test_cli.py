@@ -221,6 +221,12 @@ def test_simulate_plan_and_tuned_are_passed_on(capsys):
     ref = crosschain.simulate(x0, tuned=True)
     assert (data["alpha"], data["gamma"], data["theta"], data["t_final"]) == (ref.alpha, ref.gamma, ref.theta,
                                                                               ref.t_final)
+    status, out, err = _run(capsys, "simulate", "--x0", text, "--json", "--tuned", "normalized")
+    assert status == 0, err
+    data = json.loads(out)
+    ref = crosschain.simulate(x0, tuned="normalized")
+    assert (data["alpha"], data["gamma"], data["theta"], data["t_final"], data["u_peak"]) == (
+        ref.alpha, ref.gamma, ref.theta, ref.t_final, ref.u_peak)
 
 
 # ------------------------------------------------------------------ montecarlo dispatch
@@ -302,6 +308,7 @@ BAD = [
     ["simulate", "--x0", "1,1,1,1,1", "--direction", "0.5"],
     ["simulate", "--x0", "1,1,1,1,1", "--d2-point", "-2"],
     ["simulate", "--x0", "1,1,1,1,1", "--d2-point", "x"],
+    ["simulate", "--x0", "1,1,1,1,1", "--tuned", "fastest"],
     ["simulate"],
     ["paper", "--method", "euler"],
     ["paper", "--dt", "0"],

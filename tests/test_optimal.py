@@ -1,4 +1,4 @@
-"""Tests for crosschain._optimal: minimum-time steering of (1) under box input bounds."""
+"""Tests for crosschain._optimal: minimum-time steering of (1) under box and norm input bounds."""
 
 from __future__ import annotations
 
@@ -10,7 +10,7 @@ from numpy.testing import assert_allclose
 
 import crosschain
 from crosschain._integrate import flow_constant_input
-from crosschain._optimal import min_time, switched_bounds
+from crosschain._optimal import min_time, min_time_norm, switched_bounds
 
 # IPOPT converges to tol = 1e-10 on a problem scaled to O(1); 1e-6 leaves room for the
 # scaling of the states and is far below any discretisation effect we check against
@@ -82,8 +82,55 @@ def test_paper_case_in_the_original_frame_reaches_the_origin(paper):
     assert_allclose(apply_inputs(crosschain.PAPER_X0, u, res.T), np.zeros(5), atol=END_TOL)
 
 
+@pytest.mark.parametrize(
+    ("x0", "u_max"),
+    [
+        # a straight line in (x1, x2) keeps x3 = x4 = x5 = 0 (their rates vanish on it), so the
+        # lower bound ||(x1, x2)|| / u_max is attained: T = 1 / 2 here
+        ((0.6, 0.8, 0.0, 0.0, 0.0), 2.0),
+        ((-0.3, 0.0, 0.0, 0.0, 0.0), 1.0),
+    ],
+)
+def test_norm_bound_straight_moves_have_exact_minimum_time(x0, u_max):
+    res = min_time_norm(x0, u_max, N=20)
+    assert res.success
+    assert_allclose(res.T, math.hypot(x0[0], x0[1]) / u_max, rtol=0, atol=T_TOL)
+    assert np.all(np.hypot(res.u[:, 0], res.u[:, 1]) <= u_max + 1e-12)
+    assert_allclose(apply_inputs(x0, res.u, res.T), np.zeros(5), atol=END_TOL)
+
+
+@pytest.fixture(scope="module")
+def paper_norm():
+    tr = crosschain.simulate(crosschain.PAPER_X0, dt=1e-3)
+    return tr, min_time_norm(crosschain.PAPER_X0, 1.0, guesses=[tr])
+
+
+def test_paper_case_at_unit_norm_beats_the_rescaled_switched_law(paper_norm):
+    tr, res = paper_norm
+    assert res.success and res.theta == 0.0
+    # the switched path run at peak norm 1 takes t_final * u_peak and is feasible: an upper bound
+    assert res.T <= tr.t_final * tr.u_peak
+    x0 = np.asarray(crosschain.PAPER_X0)
+    assert res.T >= math.hypot(x0[0], x0[1])
+    assert np.all(np.hypot(res.u[:, 0], res.u[:, 1]) <= 1.0 + 1e-12)
+    assert_allclose(apply_inputs(x0, res.u, res.T), np.zeros(5), atol=END_TOL)
+
+
+def test_norm_bound_is_frame_free_and_scales_time(paper_norm):
+    _tr, res = paper_norm
+    x0 = np.asarray(crosschain.PAPER_X0)
+    # (1) and ||u|| are rotation invariant: the rotated state has the same minimum time
+    rotated = min_time_norm(crosschain.rotate(x0, 0.7), 1.0)
+    assert_allclose(rotated.T, res.T, rtol=1e-6)
+    # driftless: twice the authority, half the time (u -> 2u, t -> t/2 on the same path)
+    faster = min_time_norm(x0, 2.0)
+    assert_allclose(faster.T, res.T / 2.0, rtol=1e-6)
+
+
 def test_origin_takes_no_time():
     res = min_time(np.zeros(5), 1.0, 1.0)
+    assert res.success and res.T == 0.0
+    res = min_time_norm(np.zeros(5), 1.0)
     assert res.success and res.T == 0.0
 
 
@@ -101,3 +148,17 @@ def test_origin_takes_no_time():
 def test_bad_input_is_a_value_error_naming_it(kwargs, match):
     with pytest.raises(ValueError, match=match):
         min_time(**kwargs)
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "match"),
+    [
+        ({"x0": [1.0, 2.0, 3.0]}, "x0"),
+        ({"x0": [1.0, 0, 0, 0, 0], "u_max": 0.0}, "u_max"),
+        ({"x0": [1.0, 0, 0, 0, 0], "u_max": math.inf}, "u_max"),
+        ({"x0": [1.0, 0, 0, 0, 0], "N": 2.0}, "N"),
+    ],
+)
+def test_norm_bad_input_is_a_value_error_naming_it(kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        min_time_norm(**kwargs)

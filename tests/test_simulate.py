@@ -148,6 +148,18 @@ def test_tuned_is_no_slower_than_the_default():
     assert (K.direction, K.d2_point) == (tuned.direction, tuned.d2_point)
 
 
+def test_u_peak_is_the_largest_input_norm_of_the_run():
+    # x0 on the x2 axis is Case 1 only: u = (0, -1) until the origin, so max ||u|| = 1 exactly
+    assert crosschain.simulate([0.0, 0.5, 0.0, 0.0, 0.0]).u_peak == 1.0
+    # on the paper's case the travel phases have u = mu2 r (-S, 2 alpha C2) (27): the peak
+    # is at least r times the loop's largest |(-S, 2 alpha C2)| over the travel, and a finer
+    # output can only find a larger peak, by O(dt^2) relative (a smooth maximum)
+    coarse = crosschain.simulate(crosschain.PAPER_X0, dt=1e-2).u_peak
+    fine = crosschain.simulate(crosschain.PAPER_X0, dt=1e-4).u_peak
+    assert coarse <= fine <= coarse * (1.0 + 1e-3)
+    assert crosschain.simulate(crosschain.PAPER_X0, t_max=1e-3).u_peak > 0.0  # not reached: every sample counts
+
+
 # the law's plan inputs (direction of travel to the far end of D1, point of D2), as the
 # paper leaves them free: 0 = the law's own cost, +-1 = forced
 PLANS = [(0, 0), (1, 0), (-1, 0), (0, 1), (0, -1), (1, 1), (1, -1), (-1, 1), (-1, -1)]

@@ -99,6 +99,41 @@ def test_default_thetas_start_with_the_prerotation_angle():
     assert len(set(np.round(th[1:], 12))) == N_THETA
 
 
+def test_normalized_objective_is_the_least_time_at_unit_input_norm():
+    # brute force over a small grid: score = t_final * max ||u|| of the dense trajectory
+    x0 = np.random.default_rng(SEED + 3).uniform(-2.0, 2.0, 5)
+    alphas, gammas, thetas = (0.5, 1.0, 2.0), (0.0, math.pi), (0.0, 2.0)
+    runs = {(th, a, g): crosschain.simulate(x0, alpha=a, gamma=g, theta=th)
+            for th, a, g in itertools.product(thetas, alphas, gammas)}
+    scores = {k: tr.t_final * tr.u_peak for k, tr in runs.items()}
+    c = tune(x0, alphas=alphas, gammas=gammas, thetas=thetas, directions=(0,), d2_points=(0,),
+             objective="normalized")
+    best = runs[(c.theta, c.alpha, c.gamma)]
+    assert c.score == min(scores.values()) == best.t_final * best.u_peak
+    assert (c.t_final, c.u_peak, c.objective) == (best.t_final, best.u_peak, "normalized")
+    # the raw-time tuning over the same grid is never slower, and never better at unit norm
+    fast = tune(x0, alphas=alphas, gammas=gammas, thetas=thetas, directions=(0,), d2_points=(0,))
+    t_fast = runs[(fast.theta, fast.alpha, fast.gamma)]
+    assert fast.t_final <= c.t_final
+    assert c.score <= t_fast.t_final * t_fast.u_peak
+    assert math.isnan(fast.u_peak) and fast.score == fast.t_final
+
+
+def test_paper_case_tuned_at_equal_authority_is_a_smaller_input_choice(paper_choice):
+    # the raw-time tuning of the paper's state wins with a larger loop (larger ||u||); at
+    # equal authority the tuned law must beat the default law, and pick smaller inputs
+    c = tune(crosschain.PAPER_X0, objective="normalized")
+    default = crosschain.simulate(crosschain.PAPER_X0)
+    assert c.t_default == default.t_final * default.u_peak
+    assert c.score < c.t_default
+    fast = crosschain.simulate(crosschain.PAPER_X0, alpha=paper_choice.alpha, gamma=paper_choice.gamma,
+                               theta=paper_choice.theta, direction=paper_choice.direction,
+                               d2_point=paper_choice.d2_point)
+    assert c.u_peak < fast.u_peak
+    tr = crosschain.simulate(crosschain.PAPER_X0, tuned="normalized")
+    assert (tr.alpha, tr.gamma, tr.theta, tr.t_final, tr.u_peak) == (c.alpha, c.gamma, c.theta, c.t_final, c.u_peak)
+
+
 @pytest.mark.parametrize(
     ("kwargs", "match"),
     [
@@ -115,6 +150,8 @@ def test_default_thetas_start_with_the_prerotation_angle():
         ({"x0": crosschain.PAPER_X0, "refine": 0}, "refine"),
         ({"x0": crosschain.PAPER_X0, "refine": 1.5}, "refine"),
         ({"x0": crosschain.PAPER_X0, "t_max": 0.0}, "t_max"),
+        ({"x0": crosschain.PAPER_X0, "objective": "fast"}, "objective"),
+        ({"x0": crosschain.PAPER_X0, "objective": None}, "objective"),
     ],
 )
 def test_bad_input_is_a_value_error_naming_it(kwargs, match):
