@@ -255,8 +255,7 @@ def test_run_suite_and_special_reject_bad_arguments():
         report_text({"n": 1})
 
 
-@pytest.mark.slow
-def test_small_suite():
+def test_small_suite():  # ~1,200 hybrid runs, ~9 s on 2 cores
     reps = run_suite("small", jobs=2, progress=False)
     assert [(r.box, r.gamma, r.alpha) for r in reps[:12]] == [
         (b, g, a) for b in (2.0, 10.0) for g in (0.0, math.pi) for a in (0.5, 1.0, 2.0)]
