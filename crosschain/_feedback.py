@@ -15,7 +15,7 @@ import numpy as np
 
 from crosschain._kernels import LAW_FIELDS, by_gamma
 from crosschain._transform import prerotation_angle
-from crosschain._validate import GAMMA_C, as_array, gamma_index, plan_sign, positive, real
+from crosschain._validate import GAMMA_C, as_array, gamma_index, one_state, plan_sign, positive, real
 
 MODE_NAMES = (
     "origin (Case 0)",
@@ -126,9 +126,7 @@ class SwitchedFeedback:
                           prerotate: bool = True, tol: float = 1e-11, direction: int = 0,
                           d2_point: int = 0) -> SwitchedFeedback:
         """The feedback a simulation from x0 uses: theta of (34) and tolerances scaled to x0."""
-        xs, single = as_array(x0, "x0", 5)
-        if not single:
-            raise ValueError("x0: expected one state of shape (5,)")
+        xs = one_state(x0)
         theta = prerotation_angle(xs) if prerotate else 0.0
         return cls(alpha, gamma, theta, tol=tol, scale=1.0 + homogeneous_size(xs), direction=direction,
                    d2_point=d2_point)

@@ -42,7 +42,7 @@ import numpy as np
 from crosschain._feedback import homogeneous_size
 from crosschain._simulate import simulate
 from crosschain._transform import to_x
-from crosschain._validate import as_array, choice, gamma_index, plan_sign, positive
+from crosschain._validate import as_array, choice, gamma_index, one_state, plan_sign, positive
 
 ABS_TOL = 1e-9  # hybrid success: ||x_final|| <= ABS_TOL + REL_TOL ||x0||^3
 REL_TOL = 1e-12
@@ -99,9 +99,7 @@ def final_tolerance(x0, method: str = "hybrid", dt: float = 1e-3, alpha: float =
     is applied instead, see :func:`succeeded`); for ``sampled`` they follow the
     dilation weights.
     """
-    xs, single = as_array(x0, "x0", 5)
-    if not single:
-        raise ValueError("x0: expected one state of shape (5,)")
+    xs = one_state(x0)
     method = choice(method, "method", METHODS)
     dt = positive(dt, "dt")
     a = positive(alpha, "alpha")

@@ -35,7 +35,7 @@ import numpy as np
 
 from crosschain._integrate import flow_constant_input
 from crosschain._transform import rotate
-from crosschain._validate import as_array, positive, real
+from crosschain._validate import one_state, positive, real
 
 # a solution counts as feasible when the continuity defects, the end point and the
 # bound violations are below this (the state has size O(1) after the scaling below)
@@ -246,7 +246,7 @@ def min_time(x0, u1_max: float, u2_max: float, theta: float = 0.0, N: int = 60,
         The feasible solution with the least T over all guesses (``success`` False and
         T = nan when none converged). ``x`` and ``u`` are in the pre-rotated frame.
     """
-    xs = _one_state(x0)
+    xs = one_state(x0)
     um = (positive(u1_max, "u1_max"), positive(u2_max, "u2_max"))
     th = real(theta, "theta")
     N = _intervals(N)
@@ -286,7 +286,7 @@ def min_time_norm(x0, u_max: float = 1.0, N: int = 60, guesses: Sequence | None 
     OptimalResult
         As ``min_time``, with theta = 0 (x, u in the original frame) and u_max = (u_max, u_max).
     """
-    xs = _one_state(x0)
+    xs = one_state(x0)
     um = positive(u_max, "u_max")
     N = _intervals(N)
     if guesses is None:
@@ -298,13 +298,6 @@ def min_time_norm(x0, u_max: float = 1.0, N: int = 60, guesses: Sequence | None 
         k = peak / um if peak > 0 else 1.0  # run the guess at the bound: same path, time x k
         base.append((name, (T * k, x, u / k)))
     return _solve(xs, (um, um), True, 0.0, N, base, int(max_iter))
-
-
-def _one_state(x0) -> np.ndarray:
-    xs, single = as_array(x0, "x0", 5)
-    if not single:
-        raise ValueError("x0: expected one state of shape (5,)")
-    return xs
 
 
 def _intervals(N) -> int:
@@ -412,8 +405,7 @@ def switched_bounds(traj) -> tuple[float, float]:
     tuple of float
     """
     c, s = math.cos(traj.theta), math.sin(traj.theta)
-    keep = traj.t < traj.t_final if traj.reached else np.ones(traj.t.size, bool)
-    ub = traj.u[keep] @ np.array([[c, -s], [s, c]])
+    ub = traj.u_applied @ np.array([[c, -s], [s, c]])
     m = np.max(np.abs(ub), axis=0) if ub.size else np.zeros(2)
     return float(m[0]), float(m[1])
 

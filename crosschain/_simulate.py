@@ -22,7 +22,7 @@ from crosschain._integrate import flow_constant_input, integrate_inputs
 from crosschain._kernels import MODE_CASE
 from crosschain._transform import rotate, to_x
 from crosschain._tuning import OBJECTIVES
-from crosschain._validate import as_array, choice, flag, gamma_index, plan_sign, positive, positive_int, real
+from crosschain._validate import choice, flag, gamma_index, one_state, plan_sign, positive, positive_int, real
 
 HALF_PI = 0.5 * math.pi
 
@@ -85,15 +85,22 @@ class Trajectory:
     x0: np.ndarray = field(default_factory=lambda: np.zeros(5))
 
     @property
+    def u_applied(self) -> np.ndarray:
+        """The inputs of the samples before t_final (all samples when not reached), shape (k, 2).
+
+        The sample at t_final records u = 0 at the origin; it is not an input of the run.
+        """
+        return self.u[self.t < self.t_final] if self.reached else self.u
+
+    @property
     def u_peak(self) -> float:
-        """max ||u|| over the recorded samples before t_final (rotation invariant).
+        """max ||u|| over ``u_applied`` (rotation invariant).
 
         The travel phases vary u, so it is exact only as fine as the output (dense, dt).
         Since (1) is driftless, ``t_final * u_peak`` is the reach time of the same path with
         the inputs scaled to peak norm 1.
         """
-        keep = self.t < self.t_final if self.reached else np.ones(self.t.size, bool)
-        u = self.u[keep]
+        u = self.u_applied
         return float(np.max(np.hypot(u[:, 0], u[:, 1]))) if u.size else 0.0
 
 
@@ -269,9 +276,7 @@ def simulate(x0, alpha: float = 1.0, gamma: float = math.pi, method: str = "hybr
     -------
     Trajectory
     """
-    xs, single = as_array(x0, "x0", 5)
-    if not single:
-        raise ValueError("x0: expected one state of shape (5,)")
+    xs = one_state(x0)
     a = positive(alpha, "alpha")
     gi = gamma_index(gamma)
     method = choice(method, "method", ("hybrid", "sampled"))

@@ -8,7 +8,7 @@ import numpy as np
 
 from crosschain._generated import numpy_kernels as K
 from crosschain._kernels import by_gamma
-from crosschain._validate import GAMMA_C, as_array, as_xi, gamma_index, positive, real
+from crosschain._validate import GAMMA_C, as_array, as_xi, gamma_index, one_state, positive, real
 
 
 def to_xi(x, alpha: float = 1.0, gamma: float = math.pi) -> np.ndarray:
@@ -98,9 +98,7 @@ def prerotation_angle(x0) -> float:
         atan2(x2, x1), so that Rot_theta^-1 (x1, x2) = (|(x1, x2)|, 0); 0 where
         x1 = x2 = 0 (there (34) is undefined).
     """
-    xs, single = as_array(x0, "x0", 5)
-    if not single:
-        raise ValueError("x0: expected one state of shape (5,)")
+    xs = one_state(x0)
     return float(math.atan2(xs[1], xs[0])) if (xs[0] != 0.0 or xs[1] != 0.0) else 0.0
 
 

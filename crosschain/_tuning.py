@@ -28,7 +28,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from crosschain._transform import prerotation_angle
-from crosschain._validate import as_array, choice, gamma_index, plan_sign, positive, positive_int, real
+from crosschain._validate import as_array, choice, gamma_index, one_state, plan_sign, positive, positive_int, real
 
 DEFAULT_ALPHAS = (0.5, 1.0, 2.0, 4.0)
 DEFAULT_GAMMAS = (0.0, math.pi)
@@ -169,9 +169,7 @@ def tune(x0, alphas=DEFAULT_ALPHAS, gammas=DEFAULT_GAMMAS, thetas=None, method: 
     """
     from crosschain._simulate import simulate
 
-    xs, single = as_array(x0, "x0", 5)
-    if not single:
-        raise ValueError("x0: expected one state of shape (5,)")
+    xs = one_state(x0)
     a_list = _floats(alphas, "alphas", positive)
     g_list = tuple((0.0, math.pi)[gamma_index(g)] for g in _floats(gammas, "gammas", lambda v, n: v))
     th_list = default_thetas(xs) if thetas is None else _floats(thetas, "thetas", real)

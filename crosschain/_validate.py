@@ -28,6 +28,14 @@ def as_array(value, name: str, last: int) -> tuple[np.ndarray, bool]:
     return arr, arr.ndim == 1
 
 
+def one_state(value, name: str = "x0") -> np.ndarray:
+    """One finite state of (1), shape (5,)."""
+    arr, single = as_array(value, name, 5)
+    if not single:
+        raise ValueError(f"{name}: expected one state of shape (5,)")
+    return arr
+
+
 def real(value, name: str) -> float:
     """A finite real scalar."""
     if isinstance(value, bool) or not isinstance(value, numbers.Real):
