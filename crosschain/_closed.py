@@ -12,6 +12,12 @@ closed-loop run is therefore a loop over that one function, with no numerical in
   (Monte-Carlo runs, tuning candidates). Each state may carry its own alpha, gamma, theta,
   plan and tolerances.
 
+With ``unit_input`` (Design.unit_input, u = K(x) / ||K(x)||) the phases, their order and
+their end states are the same; only the clock changes, dt_unit = ||u_law|| dt_law ((1) is
+driftless). A constant-u phase lasts ||u|| tau; a travel (|phi_dot| = 1) lasts
+int ||u|| dphi over its quarter loop, ``travel_time`` (Gauss-Legendre on the generated
+integrand ``crosschain_travel_norm``).
+
 Both evaluate the generated CasADi Function (its virtual machine, no compiler needed): one
 state through a Function bound to NumPy buffers (~3 us a call), a batch through
 ``Function.map`` (``crosschain._casadi.casadi_batch``). The map evaluates the same
@@ -34,6 +40,7 @@ from crosschain._generated import scalar_kernels as S
 from crosschain._kernels import SUFFIX
 from crosschain._modes import Gamma, Mode
 from crosschain._transform import angle34
+from crosschain._unit import unit_inputs
 
 STEP_FIELDS = K.STEP_OUTPUTS
 GAMMA_C = (Gamma.ZERO.center, Gamma.PI.center)  # branch centre of phi by gamma index (44)
@@ -44,6 +51,15 @@ TRAVEL, ORIGIN = 5, 0
 # a phase this short (relative to 1 + t) is "vanishing"; more than STALL_AFTER in a row: the law has stalled
 SHORT_RTOL = 1e-13
 STALL_AFTER = 3
+QUARTER = 0.5 * math.pi
+# travel_time: 16 Gauss-Legendre nodes on each of 12 panels of a quarter loop [k, k + 1] pi/2, graded
+# towards its ends (c = cos 2 phi = +-1, where ||u|| ~ sqrt(phi^2 + 4 alpha^2) nears a complex zero for
+# small alpha) and its middle (c = 0, where ||u|| ~ sqrt(1/2 + 4 alpha^2 c^2) does for large alpha):
+# relative error <= 1e-14 against scipy's quad over ALPHA_RANGE (tests/test_unit_input.py)
+TRAVEL_GL_NODES = 16
+_GRADING = (1 / 8, 1 / 64)
+TRAVEL_BREAKS = tuple(sorted({0.0, 0.5, 1.0} | {b for f in _GRADING for b in (f, 1 - f, 0.5 - f / 2, 0.5 + f / 2)}))
+_GL_X, _GL_W = np.polynomial.legendre.leggauss(TRAVEL_GL_NODES)
 
 
 def no_duration(mode: int, t: float) -> str:
@@ -105,13 +121,70 @@ def travel_states(xi0, mu2: float, ts, alpha: float, gi: int, theta: float) -> t
     return out[:, :5], out[:, 5:]
 
 
+def travel_time(phi_a, phi_b, r, alpha) -> np.ndarray:
+    """Duration at ||u|| = 1 of a travel from phi_a to phi_b: r int ||u||/r dphi (|phi_dot| = 1 in law time).
+
+    Arrays broadcast (shape (n,) or scalars). [phi_a, phi_b] must lie in one quarter loop
+    [k, k + 1] pi/2 (up to the law's tolerance: travels end at the next multiple of pi/2), the
+    quarter of its midpoint; the integrand ``crosschain_travel_norm`` is smooth and positive
+    there, and the fixed rule (TRAVEL_GL_NODES on TRAVEL_BREAKS) is accurate to rounding.
+    """
+    a, b, r, alpha = np.broadcast_arrays(*(np.asarray(v, dtype=float) for v in (phi_a, phi_b, r, alpha)))
+    lo, hi = np.minimum(a, b)[..., None], np.maximum(a, b)[..., None]
+    q = np.floor(0.5 * (lo + hi) / QUARTER)
+    pts = np.sort(np.concatenate([lo, hi, np.clip((q + np.array(TRAVEL_BREAKS)) * QUARTER, lo, hi)], axis=-1),
+                  axis=-1)
+    half, mid = 0.5 * np.diff(pts, axis=-1), 0.5 * (pts[..., 1:] + pts[..., :-1])
+    phi = mid[..., None] + half[..., None] * _GL_X
+    g = K.crosschain_travel_norm(phi, 1.0, alpha[..., None, None])
+    return r * np.sum(half * np.sum(_GL_W * g, axis=-1), axis=-1)
+
+
+def unit_durations(S: np.ndarray, gi: int, alpha, tau=None) -> np.ndarray:
+    """The unit-input durations of the phases in step rows S (n, len(STEP_FIELDS)) lasting tau
+    (law time; default their full tau): ||u|| tau, a travel's travel_time, 0 at the origin.
+    alpha: scalar or shape (n,)."""
+    S = np.atleast_2d(S)
+    n = S.shape[0]
+    tau = S[:, I_TAU] if tau is None else np.broadcast_to(np.asarray(tau, dtype=float), (n,))
+    alpha = np.broadcast_to(np.asarray(alpha, dtype=float), (n,))
+    mode = S[:, I_MODE].astype(int)
+    with np.errstate(invalid="ignore"):  # inf * 0: a phase without finite duration stays inf / nan
+        out = np.hypot(S[:, I_U], S[:, I_U + 1]) * tau
+    tr = np.flatnonzero((mode == TRAVEL) & np.isfinite(tau))
+    if tr.size:
+        phi0 = S[tr, I_PSI] + GAMMA_C[gi]
+        out[tr] = travel_time(phi0, phi0 + S[tr, I_MU + 1] * tau[tr], S[tr, F["r"]], alpha[tr])
+    out[mode == ORIGIN] = 0.0
+    return out
+
+
+def law_time_within(row: np.ndarray, gi: int, alpha: float, budget: float) -> float:
+    """The law time after which the phase of ``row`` has used ``budget`` of unit-input time
+    (budget < its unit duration): exact for constant u, bisection on travel_time for a travel."""
+    tau = float(row[I_TAU])
+    if int(row[I_MODE]) != TRAVEL:
+        return budget / float(np.hypot(row[I_U], row[I_U + 1]))
+    phi0, m2, r = float(row[I_PSI]) + GAMMA_C[gi], float(row[I_MU + 1]), float(row[F["r"]])
+    lo, hi = 0.0, tau
+    for _ in range(60):  # the unit time is increasing in the law time: 60 halvings reach rounding
+        mid = 0.5 * (lo + hi)
+        if float(travel_time(phi0, phi0 + m2 * mid, r, alpha)) < budget:
+            lo = mid
+        else:
+            hi = mid
+    return lo
+
+
 @dataclass
 class Phase:
     """One phase of a closed-loop run: it starts at time t in state x and lasts tau.
 
-    mode, mu, u: the law's decision at x (u constant unless mode is travel); xi0: (r, d,
-    phi, z1, z2) at the start (phi in the law's branch, z1 on it); u_peak: max ||u|| over
-    the phase (exact: travel peaks at one of its ends, derive/phases.py).
+    mode, mu, u: the law's decision at x (u constant unless mode is travel; normalised for a
+    unit-input run); xi0: (r, d, phi, z1, z2) at the start (phi in the law's branch, z1 on
+    it); u_peak: max ||u|| over the phase (exact: travel peaks at one of its ends,
+    derive/phases.py; 1 for a unit-input run); tau_law: its duration in the paper law's time
+    (phi_dot = mu2 on a travel; = tau unless the run is unit-input).
     """
 
     t: float
@@ -122,6 +195,8 @@ class Phase:
     xi0: np.ndarray
     x: np.ndarray
     u_peak: float
+    tau_law: float = 0.0
+    u_law: np.ndarray | None = None  # the paper law's u at x (None: u itself)
 
 
 @dataclass
@@ -136,6 +211,7 @@ class PhaseRun:
     alpha: float
     gamma_index: int
     theta: float
+    unit_input: bool = False  # times on the unit-input clock, u normalised (Design.unit_input)
 
     @property
     def u_peak(self) -> float:
@@ -158,8 +234,12 @@ def _end_state(x, row, tau, gi, alpha, theta) -> np.ndarray:
 
 
 def run_phases(x0, *, alpha: float, gamma_index: int, theta: float, eps: tuple[float, float, float],
-               direction: int = 0, d2_point: int = 0, t_max: float = 100.0, max_phases: int = 10_000) -> PhaseRun:
+               direction: int = 0, d2_point: int = 0, t_max: float = 100.0, max_phases: int = 10_000,
+               unit_input: bool = False) -> PhaseRun:
     """The event sequence from x0, phase by phase on the closed forms (inputs already validated).
+
+    With ``unit_input`` the same phases in the same order, on the unit-input clock (times,
+    t_max and the recorded inputs u / ||u||; see the module docstring).
 
     Raises
     ------
@@ -168,28 +248,34 @@ def run_phases(x0, *, alpha: float, gamma_index: int, theta: float, eps: tuple[f
     """
     gi = int(gamma_index)
     par = (float(alpha), float(theta), *map(float, eps), float(direction), float(d2_point))
-    x, t, short = np.array(x0, dtype=float), 0.0, 0
+    x, t, t_law, short = np.array(x0, dtype=float), 0.0, 0.0, 0
     phases: list[Phase] = []
     for _ in range(max_phases):
         row = step_one(x, gi, par)
         mode, tau = int(row[I_MODE]), float(row[I_TAU])
-        # a law that keeps asking for vanishing phases has stalled: stop, do not spin
-        short = short + 1 if tau <= SHORT_RTOL * (1.0 + t) else 0
+        # a law that keeps asking for vanishing phases has stalled: stop, do not spin (in law time, so that
+        # a unit-input run stops at the same phase)
+        short = short + 1 if tau <= SHORT_RTOL * (1.0 + t_law) else 0
         if short > STALL_AFTER:
             break
-        ph = Phase(t, 0.0, mode, row[I_MU:I_MU + 2].copy(), row[I_U:I_U + 2].copy(), _xi0(row, gi), x,
-                   float(row[I_PEAK]))
+        u, peak, u_law = row[I_U:I_U + 2].copy(), float(row[I_PEAK]), None
+        if unit_input:
+            u, peak, u_law = unit_inputs(u), (1.0 if peak > 0 else 0.0), u
+        ph = Phase(t, 0.0, mode, row[I_MU:I_MU + 2].copy(), u, _xi0(row, gi), x, peak, u_law=u_law)
         phases.append(ph)
         if mode == ORIGIN:
-            return PhaseRun(phases, True, t, t, x, alpha, gi, theta)
+            return PhaseRun(phases, True, t, t, x, alpha, gi, theta, unit_input)
         if not math.isfinite(tau) or tau < 0:
             raise RuntimeError(no_duration(mode, t))
-        tau = min(tau, t_max - t)
-        ph.tau = tau
-        x, t = _end_state(x, row, tau, gi, alpha, theta), t + tau
+        tau_u = float(unit_durations(row, gi, alpha)[0]) if unit_input else tau
+        if tau_u > t_max - t:  # cut at t_max (the user's clock)
+            tau_u = t_max - t
+            tau = law_time_within(row, gi, alpha, tau_u) if unit_input else tau_u
+        ph.tau, ph.tau_law = tau_u, tau
+        x, t, t_law = _end_state(x, row, tau, gi, alpha, theta), t + tau_u, t_law + tau
         if t >= t_max:
             break
-    return PhaseRun(phases, False, math.nan, t, x, alpha, gi, theta)
+    return PhaseRun(phases, False, math.nan, t, x, alpha, gi, theta, unit_input)
 
 
 def phase_samples(run: PhaseRun, ph: Phase, dt: float, dense: bool) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -197,13 +283,19 @@ def phase_samples(run: PhaseRun, ph: Phase, dt: float, dense: bool) -> tuple[np.
     if not dense:  # the phase's start only: the state and the law's input there
         return np.zeros(1), ph.x[None, :], ph.u[None, :]
     n_out = int(min(max(math.ceil(ph.tau / dt), 1), 4000))
-    ts = np.arange(n_out) * (ph.tau / n_out)  # the hybrid's grid, linspace(0, tau, n_out + 1)[:-1]
+    ts = np.arange(n_out) * (ph.tau_law / n_out)  # the hybrid's grid, linspace(0, tau, n_out + 1)[:-1]
     if ph.mode == TRAVEL:
         xs, us = travel_states(ph.xi0, ph.mu[1], ts, run.alpha, run.gamma_index, run.theta)
         xs[0], us[0] = ph.x, ph.u  # the phase starts exactly where the last one ended, with the law's input
+        if run.unit_input:  # the same samples of the path, at their unit-input times
+            us = unit_inputs(us)
+            ts = travel_time(ph.xi0[2], ph.xi0[2] + ph.mu[1] * ts, ph.xi0[0], run.alpha)
         return ts, xs, us
     # one state's velocity from the plain-float kernel (the NumPy kernel costs ~15 us on one state)
-    xs = ph.x + ts[:, None] * np.array(S.crosschain_f(ph.x.tolist(), ph.u.tolist()))
+    u_law = ph.u if ph.u_law is None else ph.u_law
+    xs = ph.x + ts[:, None] * np.array(S.crosschain_f(ph.x.tolist(), u_law.tolist()))
+    if run.unit_input and ph.tau_law > 0:
+        ts = ts * (ph.tau / ph.tau_law)  # constant u: unit time = ||u_law|| law time
     return ts, xs, np.broadcast_to(ph.u, (ts.size, 2))
 
 
@@ -266,7 +358,7 @@ def _per_state(v, n: int, name: str) -> np.ndarray:
 
 
 def run_batch(X0, *, alpha=1.0, gamma_index=1, theta=None, direction=0, d2_point=0, tol: float = 1e-11,
-              scale=None, t_max=100.0, max_phases: int = 10_000) -> BatchResult:
+              scale=None, t_max=100.0, max_phases: int = 10_000, unit_input=False) -> BatchResult:
     """Run the closed loop from every row of X0 at once (the hybrid simulator's event sequence).
 
     Parameters
@@ -283,6 +375,9 @@ def run_batch(X0, *, alpha=1.0, gamma_index=1, theta=None, direction=0, d2_point
         Time limit per state.
     max_phases : int
         Bound on the phases of one state.
+    unit_input : bool or array_like of bool, shape (n,)
+        Run the unit-input law (Design.unit_input) for these states: the same phases, times
+        on the unit-input clock (t_max too), u_peak 1.
 
     Returns
     -------
@@ -299,9 +394,10 @@ def run_batch(X0, *, alpha=1.0, gamma_index=1, theta=None, direction=0, d2_point
     eps = (np.full(n, float(tol)), tol * sc, tol * sc**3)
     dr, d2 = _per_state(direction, n, "direction"), _per_state(d2_point, n, "d2_point")
     tm = _per_state(t_max, n, "t_max")
+    unit = np.array(np.broadcast_to(np.asarray(unit_input, dtype=bool), (n,)))
     res = BatchResult(np.zeros(n, bool), np.full(n, math.nan), np.zeros(n), X.copy(), np.zeros(n, int),
                       np.zeros(n, int), np.zeros(n), np.full((n, 2), -1), [""] * n)
-    t, short, last = np.zeros(n), np.zeros(n, int), np.full(n, -1)
+    t, t_law, short, last = np.zeros(n), np.zeros(n), np.zeros(n, int), np.full(n, -1)
     last_dir = np.zeros(n)  # sign of the last travel (0: not a travel), as Recorder.switch counts reversals
     for gi in (0, 1):
         act = np.flatnonzero(gis == gi)
@@ -312,7 +408,8 @@ def run_batch(X0, *, alpha=1.0, gamma_index=1, theta=None, direction=0, d2_point
             S = step_batch(x, gi, (a[act], th[act], eps[0][act], eps[1][act], eps[2][act], dr[act], d2[act]))
             mode, tau = S[:, I_MODE].astype(int), S[:, I_TAU]
             ta = t[act]
-            short[act] = np.where(tau <= SHORT_RTOL * (1.0 + ta), short[act] + 1, 0)
+            # stall test in law time: a unit-input run stops at the same phase as the paper's
+            short[act] = np.where(tau <= SHORT_RTOL * (1.0 + t_law[act]), short[act] + 1, 0)
             go = short[act] <= STALL_AFTER
             d = np.where(mode == TRAVEL, np.sign(S[:, I_MU + 1]), 0.0)
             reversed_ = (mode == last[act]) & (d != 0) & (last_dir[act] != 0) & (d != last_dir[act])
@@ -329,18 +426,28 @@ def run_batch(X0, *, alpha=1.0, gamma_index=1, theta=None, direction=0, d2_point
             for i in act[bad]:
                 res.error[i] = f"RuntimeError: {no_duration(last[i], t[i])}"
             move = go & ~origin & ~bad
-            tau_c = np.minimum(tau, tm[act] - ta)
+            ua = unit[act]
+            tau_u = tau.copy()  # the phase's duration on each state's clock
+            if ua.any():
+                iu = np.flatnonzero(ua & move)
+                tau_u[iu] = unit_durations(S[iu], gi, a[act][iu])
+            tau_uc = np.minimum(tau_u, tm[act] - ta)
+            tau_c = tau.copy()  # and in law time, cut at t_max
             xe = S[:, I_XEND:I_XEND + 5].copy()
-            for j in np.flatnonzero(move & (tau_c < tau)):  # cut at t_max: rare, one by one
+            for j in np.flatnonzero(move & (tau_uc < tau_u)):  # cut at t_max: rare, one by one
+                tau_c[j] = (law_time_within(S[j], gi, a[act][j], tau_uc[j]) if ua[j] else tau_uc[j])
                 xe[j] = _end_state(x[j], S[j], tau_c[j], gi, a[act][j], th[act][j])
             mv = act[move]
             res.x_final[mv] = xe[move]
-            res.u_peak[mv] = np.maximum(res.u_peak[mv], S[move, I_PEAK])
-            t[mv] = ta[move] + tau_c[move]
+            peak = np.where(ua[move], np.where(S[move, I_PEAK] > 0, 1.0, 0.0), S[move, I_PEAK])
+            res.u_peak[mv] = np.maximum(res.u_peak[mv], peak)
+            t_law[mv] = t_law[mv] + tau_c[move]
+            t[mv] = ta[move] + tau_uc[move]
             act = mv[t[mv] < tm[mv]]
     res.t_end = t
     return res
 
 
-__all__ = ["BatchResult", "Phase", "PhaseRun", "no_duration", "phase_samples", "record", "run_batch", "run_phases",
-           "step_batch", "step_one", "travel_states"]
+__all__ = ["TRAVEL_BREAKS", "TRAVEL_GL_NODES", "BatchResult", "Phase", "PhaseRun", "law_time_within", "no_duration",
+           "phase_samples", "record", "run_batch", "run_phases", "step_batch", "step_one", "travel_states",
+           "travel_time", "unit_durations"]

@@ -33,6 +33,7 @@ import numpy as np
 
 from crosschain._design import Design, design_from
 from crosschain._kernels import check_name
+from crosschain._unit import unit_inputs
 from crosschain._validate import as_array, check_switching_tol, path_like, positive
 
 if TYPE_CHECKING:
@@ -227,6 +228,10 @@ class CFeedback:
     library : str or Path, optional
         The compiled library; default :func:`compile_library` ``()``.
 
+    With ``design.unit_input`` the wrapper returns K(x) / ||K(x)||_2 after the C call (0 at
+    the origin). A C user calling ``crosschain_feedback_<g>`` directly adds one line after it:
+    ``double n = hypot(u[0], u[1]); if (n > 0) { u[0] /= n; u[1] /= n; }``.
+
     Examples
     --------
     >>> K = CFeedback(alpha=1.0, gamma=0.0)  # doctest: +SKIP
@@ -339,7 +344,7 @@ class CFeedback:
             raise ValueError("x: contains NaN or infinity")
         if self._fn(*ws.call_args):
             raise RuntimeError(f"{self.name} returned an error")
-        return ws.u.copy()
+        return self._scaled(ws.u.copy())
 
     def call_batch(self, X) -> np.ndarray:
         """u = K(x) for a batch X of shape (n, 5); returns shape (n, 2).
@@ -361,7 +366,11 @@ class CFeedback:
         finally:  # the driver re-points arg[0] and res[0]; single calls read x and u from the workspace
             ws.arg[0] = ws.x.ctypes.data
             ws.res[0] = ws.u.ctypes.data
-        return out
+        return self._scaled(out)
+
+    def _scaled(self, u: np.ndarray) -> np.ndarray:
+        """The paper's u, or u / ||u|| for a unit-input design (Design.unit_input)."""
+        return unit_inputs(u) if self.design.unit_input else u
 
     def __repr__(self) -> str:
         return f"CFeedback(design={self.design!r}, tol={self.tol}, scale={self.scale})"

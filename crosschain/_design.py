@@ -7,7 +7,7 @@ from dataclasses import dataclass, replace
 
 from crosschain._modes import Gamma
 from crosschain._transform import angle34
-from crosschain._validate import ALPHA_RANGE, check_alpha, one_state, plan_sign, real
+from crosschain._validate import ALPHA_RANGE, check_alpha, flag, one_state, plan_sign, real
 
 __all__ = ["ALPHA_RANGE", "Design", "check_alpha", "design_from"]
 
@@ -29,6 +29,13 @@ class Design:
         the law's cost choose.
     d2_point : {0, 1, -1}
         Point of D2 (psi = d2_point * pi/2) where z2 is steered; 0: the nearer one.
+    unit_input : bool
+        False (default): the paper's law, u = K(x) with each phase at |mu| = 1, so ||u||
+        differs between phases. True: the unit-input law u = K(x) / ||K(x)||_2 (0 where
+        K(x) = 0, i.e. at the origin): the same switching sets, modes and path, run at
+        ||u|| = 1 throughout. (1) is driftless, so this is a time reparametrization,
+        dt_unit = ||K(x)|| dt_law (docs/control_law.md); the inputs are then no longer in
+        {0, +-1}.
 
     Raises
     ------
@@ -47,6 +54,7 @@ class Design:
     theta: float | None = None
     direction: int = 0
     d2_point: int = 0
+    unit_input: bool = False
 
     def __post_init__(self) -> None:
         set_ = object.__setattr__  # frozen: normalise the fields once, here
@@ -56,6 +64,7 @@ class Design:
             set_(self, "theta", real(self.theta, "theta"))
         set_(self, "direction", plan_sign(self.direction, "direction"))
         set_(self, "d2_point", plan_sign(self.d2_point, "d2_point"))
+        set_(self, "unit_input", flag(self.unit_input, "unit_input"))
 
     def for_state(self, x0) -> Design:
         """This design with theta fixed: (34) at x0 when theta is None, else unchanged."""

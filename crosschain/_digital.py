@@ -52,7 +52,9 @@ class DigitalController:
         Plan inputs of the law (see SwitchedFeedback).
     design : object, optional
         Anything with ``alpha``, ``gamma``, ``theta``, ``direction``, ``d2_point``
-        attributes (crosschain's Design); overrides those keywords.
+        attributes (crosschain's Design); overrides those keywords. A Design with
+        ``unit_input=True`` is refused (ValueError): the controller's sample timing is
+        planned in the paper law's time (docs/control_law.md).
 
     Attributes
     ----------
@@ -77,6 +79,11 @@ class DigitalController:
         # one Design (crosschain.Design) carries alpha, gamma, theta and the plan, validated there
         self.design = design_from(design, alpha=alpha, gamma=gamma, theta=theta, direction=direction,
                                   d2_point=d2_point)
+        if getattr(self.design, "unit_input", False):
+            raise ValueError("design: unit_input=True is not supported by the DigitalController: its generated step "
+                             "plans each phase's samples in the paper law's time (|mu| = 1; the last sample of a "
+                             "phase is scaled to land on its set), so u / ||u|| would end phases at the wrong "
+                             "samples; use simulate(method='hybrid') or solve_switched for the unit-input law")
         self.dt = positive(dt, "dt")
         if self.dt < MIN_DT:
             raise ValueError(f"dt: must be >= {MIN_DT:g}, got {self.dt:g}")

@@ -32,6 +32,7 @@ from crosschain._integrate import rhs as _rhs_unchecked
 from crosschain._kernels import by_gamma
 from crosschain._modes import MODE_NAMES
 from crosschain._transform import rotate, to_x
+from crosschain._unit import unit_inputs
 from crosschain._validate import MAX_REACH_TOL, choice, one_state, positive, positive_int
 
 __all__ = ["EventSolution", "SwitchingPhase", "solve_switched", "switching_events"]
@@ -73,7 +74,8 @@ class SwitchingPhase:
     fun : callable
         ``fun(t, x) -> xdot``: (1) with the mode held, for ``solve_ivp``. In the modes with
         mu2 = 0 (1, 2, 3, 4, 6, 7) phi does not move, so the input of (27) is the constant
-        ``u_start``; on a travel (mode 5) u = Rot_theta (27)(xi(x), (0, mu2)) follows the state.
+        ``u_start``; on a travel (mode 5) u = Rot_theta (27)(xi(x), (0, mu2)) follows the state
+        (divided by its norm when ``K.unit_input``: the same events, reached at the unit-input times).
     events : tuple of callables
         ``g(t, x)``: zero on the switching set that ends the mode, ``terminal = True``,
         ``direction`` the sign of g's crossing. Empty in mode 0 (the origin).
@@ -169,6 +171,8 @@ def switching_events(K: SwitchedFeedback, x) -> SwitchingPhase:
         cos_far = math.cos(phi_far)  # r_dot = C mu1 (26)
         if mu[0] * cos_far < 0:
             horizon = float(out.r[0]) / abs(cos_far)
+            if K.unit_input:  # at ||u|| = 1 the law's time stretches by its ||u|| (constant here)
+                horizon *= float(np.hypot(*mu_to_u(xi_of(xs), mu, alpha)))
     elif mode == 4:
         z2_0 = float(xi_of(xs)[4])
         events = (_event(lambda t, y: xi_of(y)[4], -math.copysign(1.0, z2_0), "z2"),)
@@ -179,9 +183,11 @@ def switching_events(K: SwitchedFeedback, x) -> SwitchingPhase:
         m2 = float(mu[1])
         target = _next_set(float(out.psi[0]), m2, K.eps[0])
 
+        unit = K.unit_input
+
         def travel(t: float, y: np.ndarray) -> np.ndarray:
-            xi = xi_of(y)
-            return _rhs_unchecked(y, rot @ mu_to_u(xi, (0.0, m2), alpha))
+            u = rot @ mu_to_u(xi_of(y), (0.0, m2), alpha)
+            return _rhs_unchecked(y, unit_inputs(u) if unit else u)
 
         # continuous within a quarter loop: the wrap cut is at the point opposite the target
         events = (_event(lambda t, y: _wrap(float(xi_of(y)[2]) - gc - target), m2, "psi"),)

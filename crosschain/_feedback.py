@@ -17,6 +17,7 @@ from crosschain import _onestate
 from crosschain._design import Design, design_from
 from crosschain._kernels import LAW_FIELDS, PLAN_COST_NAMES, RATE_NAMES, by_gamma
 from crosschain._modes import MODE_NAMES
+from crosschain._unit import unit_inputs
 from crosschain._validate import MAX_SIZE, as_array, check_switching_tol, homogeneous_size, one_state, positive
 
 HALF_PI = 0.5 * math.pi
@@ -42,9 +43,10 @@ class LawOutput:
     mode : numpy.ndarray of int, shape (n,)
         Mode of the law (values of crosschain.Mode; MODE_NAMES[mode] names it).
     mu : numpy.ndarray, shape (n, 2)
-        New inputs of (27); zero in the modes that act on u directly (0, 1, 6).
+        New inputs of (27) as the paper's law picks them; zero in the modes that act on u
+        directly (0, 1, 6). Not rescaled by ``unit_input`` (their signs name the phase).
     u : numpy.ndarray, shape (n, 2)
-        Inputs of (1).
+        Inputs of (1); with ``design.unit_input`` the law's u / ||u||_2 (0 at the origin).
     psi : numpy.ndarray, shape (n,)
         phi - gamma in (-pi, pi]; +-pi at the far end of D1, by the law's branch.
     r, d : numpy.ndarray, shape (n,)
@@ -85,8 +87,10 @@ class SwitchedFeedback:
     Parameters
     ----------
     design : Design, optional
-        The law's design choices (alpha, gamma, theta, plan), with theta fixed. Without it,
-        the keywords below build one.
+        The law's design choices (alpha, gamma, theta, plan, unit_input), with theta fixed.
+        Without it, the keywords below build one (the paper's law, unit_input False). With
+        ``design.unit_input`` the feedback returns K(x) / ||K(x)||_2 (0 at the origin): the
+        same modes and switching sets, ||u|| = 1.
     alpha : float
         Aspect ratio of the figure-8 loop (14), in [0.01, 50] (``crosschain.ALPHA_RANGE``).
     gamma : {0, pi}
@@ -139,6 +143,7 @@ class SwitchedFeedback:
     theta = property(lambda self: self.design.theta, doc="Pre-rotation angle (34).")
     direction = property(lambda self: self.design.direction, doc="Plan input: direction of travel.")
     d2_point = property(lambda self: self.design.d2_point, doc="Plan input: point of D2.")
+    unit_input = property(lambda self: self.design.unit_input, doc="u = K(x) / ||K(x)|| (Design.unit_input).")
     gamma_index = property(lambda self: self.design.gamma.index, doc="0 for gamma = 0, 1 for pi.")
     gamma_c = property(lambda self: self.design.gamma.center, doc="Branch centre of phi (44).")
 
@@ -190,9 +195,10 @@ class SwitchedFeedback:
             raise ValueError(f"x: the law overflows at state {bad} (homogeneous size "
                              f"{homogeneous_size(np.atleast_2d(xs)[bad]):.3g}; at most {MAX_SIZE:g} can be steered)")
         col = {k: out[:, i] for i, k in enumerate(LAW_FIELDS)}
+        u = unit_inputs(out[:, 4:6]) if self.design.unit_input else out[:, 4:6].copy()
         return LawOutput(
             case=col["case"].astype(int), mode=col["mode"].astype(int),
-            mu=out[:, 2:4].copy(), u=out[:, 4:6].copy(), psi=col["psi"], r=col["r"],
+            mu=out[:, 2:4].copy(), u=u, psi=col["psi"], r=col["r"],
             d=col["d"], z1=col["z1"], z2=col["z2"], branch=col["branch"],
             r_target=col["r_target"])
 
@@ -229,7 +235,7 @@ class SwitchedFeedback:
             u = np.array(_onestate.law(self.gamma_index, xl, self.alpha, self.theta, self.eps, self.direction,
                                        self.d2_point)[4:6])
             if np.all(np.isfinite(u)):
-                return u
+                return unit_inputs(u) if self.design.unit_input else u
             return self.law(np.array([xl])).u[0]  # raises the ValueError that names the overflow
         xs, single = as_array(x, "x", 5)
         u = self.law(xs).u
@@ -246,8 +252,9 @@ class SwitchedFeedback:
         return int(c[0]) if single else c
 
     def __repr__(self) -> str:
+        unit = ", unit_input=True" if self.unit_input else ""
         return (f"SwitchedFeedback(alpha={self.alpha}, gamma={float(self.gamma)}, theta={self.theta}, "
-                f"direction={self.direction}, d2_point={self.d2_point}, tol={self.tol}, scale={self.scale})")
+                f"direction={self.direction}, d2_point={self.d2_point}{unit}, tol={self.tol}, scale={self.scale})")
 
 
 __all__ = ["MODE_NAMES", "LawOutput", "SwitchedFeedback", "homogeneous_size", "next_set"]

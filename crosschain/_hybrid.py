@@ -32,5 +32,6 @@ def hybrid_run(K: SwitchedFeedback, x0: np.ndarray, dt: float, t_max: float, den
         When a phase has no finite duration.
     """
     run = run_phases(x0, alpha=K.alpha, gamma_index=K.gamma_index, theta=K.theta, eps=K.eps,
-                     direction=K.direction, d2_point=K.d2_point, t_max=t_max, max_phases=max_phases)
+                     direction=K.direction, d2_point=K.d2_point, t_max=t_max, max_phases=max_phases,
+                     unit_input=K.unit_input)
     return record(run, Recorder(), dt, dense), run.reached, run.t_final, run.x_final

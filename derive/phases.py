@@ -159,6 +159,25 @@ def loop_program(fig: Figure8, dyn: MuDynamics) -> tuple[Steps, list[sp.Expr]]:
     return steps, [*x, *u]
 
 
+def travel_norm_specs(figs, invs, dyns) -> list[Spec]:
+    """``crosschain_travel_norm``: ||u|| along a travel, the integrand of a travel's unit-input duration.
+
+    On a travel |phi_dot| = 1, so at ||u|| = 1 (Design.unit_input) the same quarter loop takes
+    int ||u|| dphi = r int sqrt((1 - c)/2 + 4 alpha^2 c^2) dphi, c = cos 2 phi (travel_norm2,
+    the same for both gamma). The integrand is smooth and positive for alpha > 0: at c = 1
+    it is 2 alpha, and for alpha >= 1/4 its minimum over c is 1/2 - 1/(64 alpha^2) > 0.
+    """
+    g = {}
+    for key, dyn in dyns.items():
+        g[key] = sp.expand(travel_norm2(dyn) / r**2)
+    if sp.simplify(g["0"] - g["pi"]) != 0:
+        raise ValueError(f"||u|| along a travel depends on gamma: {g}")
+    return [Spec("crosschain_travel_norm", [A_LOOP[0], A_LOOP[1], A_ALPHA], [r * sp.sqrt(g["0"])], (),
+                 "||u||_2 along a travel phase (mu1 = 0, |mu2| = 1), both gamma: r sqrt((1 - c)/2 + "
+                 "4 alpha^2 c^2), c = cos 2 phi (derived from (27), derive/phases.py travel_norm2); "
+                 "the integrand of a travel's duration at ||u|| = 1.", "||u|| >= 0")]
+
+
 def phase_specs(figs, invs, dyns) -> list[Spec]:
     """``crosschain_step_<g>``: the law and the closed form of the phase it starts, on the law's
     inputs (x, alpha, theta, eps_phi, eps_r, eps_z, direction, d2_point);
@@ -184,4 +203,4 @@ def phase_specs(figs, invs, dyns) -> list[Spec]:
 
 
 __all__ = ["PHASE_CONSTANTS", "PHASE_OUTPUTS", "STEP_OUTPUTS", "check_affine_flow", "far_end_cubic", "loop_program",
-           "phase_specs", "step_program", "travel_norm2"]
+           "phase_specs", "step_program", "travel_norm2", "travel_norm_specs"]

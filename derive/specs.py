@@ -32,7 +32,7 @@ from derive.law import (
     rate_and_cost_specs,
 )
 from derive.model import MU, XI, U, X, alpha, f, h1, h2, theta
-from derive.phases import PHASE_CONSTANTS, phase_specs
+from derive.phases import PHASE_CONSTANTS, phase_specs, travel_norm_specs
 from derive.sphere import sphere_specs
 from derive.transform import r_steps, rotation_block, xi_steps
 
@@ -132,6 +132,7 @@ CATALOGUE: list[SpecSource] = [
     phase_specs,  # derive/phases.py: the closed-form phases (crosschain._closed)
     sphere_specs,  # the rolling sphere of Fig. 1 through its nilpotent approximation (derive/sphere.py)
     digital_specs,  # the sampled-data controller's step (derive/digital.py, crosschain._digital)
+    travel_norm_specs,  # ||u|| along a travel: the unit-input law's travel time (derive/phases.py)
 ]
 
 # name -> (value, comment): tuples emitted into numpy_kernels.py for the runtime to read

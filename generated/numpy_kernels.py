@@ -7,7 +7,7 @@
 
 import numpy
 
-__all__ = ["crosschain_f", "crosschain_vector_fields", "crosschain_brackets", "crosschain_mu_to_u", "crosschain_jacobian_det", "crosschain_rotate", "crosschain_inverse_r", "crosschain_xi_to_x_g0", "crosschain_jacobian_g0", "crosschain_x_to_xi_g0", "crosschain_xi_dot_g0", "crosschain_law_g0", "crosschain_feedback_g0", "crosschain_xi_to_x_gpi", "crosschain_jacobian_gpi", "crosschain_x_to_xi_gpi", "crosschain_xi_dot_gpi", "crosschain_law_gpi", "crosschain_feedback_gpi", "crosschain_rates_g0", "crosschain_plan_cost_g0", "crosschain_rates_gpi", "crosschain_plan_cost_gpi", "crosschain_step_g0", "crosschain_loop_g0", "crosschain_step_gpi", "crosschain_loop_gpi", "crosschain_sphere_f", "crosschain_sphere_error_chart", "crosschain_sphere_fields", "crosschain_sphere_brackets", "crosschain_sphere_privileged", "crosschain_sphere_approx_fields", "crosschain_sphere_to_x", "crosschain_sphere_from_x", "crosschain_digital_step_g0", "crosschain_digital_step_gpi"]
+__all__ = ["crosschain_f", "crosschain_vector_fields", "crosschain_brackets", "crosschain_mu_to_u", "crosschain_jacobian_det", "crosschain_rotate", "crosschain_inverse_r", "crosschain_xi_to_x_g0", "crosschain_jacobian_g0", "crosschain_x_to_xi_g0", "crosschain_xi_dot_g0", "crosschain_law_g0", "crosschain_feedback_g0", "crosschain_xi_to_x_gpi", "crosschain_jacobian_gpi", "crosschain_x_to_xi_gpi", "crosschain_xi_dot_gpi", "crosschain_law_gpi", "crosschain_feedback_gpi", "crosschain_rates_g0", "crosschain_plan_cost_g0", "crosschain_rates_gpi", "crosschain_plan_cost_gpi", "crosschain_step_g0", "crosschain_loop_g0", "crosschain_step_gpi", "crosschain_loop_gpi", "crosschain_sphere_f", "crosschain_sphere_error_chart", "crosschain_sphere_fields", "crosschain_sphere_brackets", "crosschain_sphere_privileged", "crosschain_sphere_approx_fields", "crosschain_sphere_to_x", "crosschain_sphere_from_x", "crosschain_digital_step_g0", "crosschain_digital_step_gpi", "crosschain_travel_norm"]
 
 # order of the outputs of crosschain_law_g0 / _gpi
 LAW_OUTPUTS = ('case', 'mode', 'mu1', 'mu2', 'u1', 'u2', 'psi', 'r', 'd', 'z1', 'z2', 'branch', 'r_target')
@@ -2309,3 +2309,28 @@ def crosschain_digital_step_gpi(x, m, alpha, dt, tol, u_max, theta, theta_fixed,
         _c68 = numpy.greater(steer2_, 1/2)
         _out = numpy.broadcast_arrays(u1o_, u2o_, 1, th_, modeo_, done_b_, numpy.select([_c62,True], [m4,cyclen_], default=numpy.nan), numpy.select([_c62,True], [m5,targeta_], default=numpy.nan), numpy.select([_c62,True], [m6,speeda_], default=numpy.nan), numpy.select([_c62,True], [0,fin2_], default=numpy.nan), numpy.select([_c62,True], [m8,dpsi_ + psist_], default=numpy.nan), numpy.select([_c62,True], [m9,signa_], default=numpy.nan), m10 + numpy.select([numpy.logical_and(numpy.equal(started_b_, 1), numpy.not_equal(m2, modeo_)),True], [1,0], default=numpy.nan), numpy.select([numpy.logical_or(numpy.equal(started_b_, 0), numpy.logical_and(_c63, numpy.greater(over_, 1/2))),True], [size_,m11], default=numpy.nan), numpy.select([_c62,True], [m12,ka_], default=numpy.nan), numpy.select([_c62,True], [m13,rmaxn_], default=numpy.nan), numpy.select([_c64,_c65,numpy.logical_or(numpy.logical_or(numpy.logical_or(_c63, _c66), _c67), numpy.equal(nmode_, 3)),True], [m14,-1,0,choice_ + 1], default=numpy.nan), numpy.select([_c64,_c68,numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.logical_or(_c63, _c66), numpy.logical_not(_c67)), numpy.equal(nmode_, 4)), numpy.logical_and(numpy.less(need2_, 1/2), numpy.logical_or(_c68, numpy.greater_equal(ez_, abs(z2_))))),True], [m15,-1,0,grow2_ + 1], default=numpy.nan), 0.0 * x1 + 0.0 * m0 + 0.0 * alpha + 0.0 * dt + 0.0 * tol + 0.0 * u_max + 0.0 * theta_in + 0.0 * theta_fixed + 0.0 * direction + 0.0 * d2_point)[:-1]
         return numpy.stack(_out, axis=-1).reshape(_out[0].shape + (18,))
+
+
+def crosschain_travel_norm(phi, r, alpha):
+    """||u||_2 along a travel phase (mu1 = 0, |mu2| = 1), both gamma: r sqrt((1 - c)/2 + 4 alpha^2 c^2), c = cos 2 phi (derived from (27), derive/phases.py travel_norm2); the integrand of a travel's duration at ||u|| = 1.
+
+    Parameters
+    ----------
+    phi : float or array_like, broadcast against the batch
+        path parameter phi of the loop (an array of samples)
+    r : float or array_like, broadcast against the batch
+        loop size r >= 0
+    alpha : float or array_like, broadcast against the batch
+        aspect ratio alpha > 0 of the loop (14)
+
+    Returns
+    -------
+    numpy.ndarray, shape (...)
+        ||u|| >= 0
+    """
+    phi = numpy.asarray(phi, dtype=float)
+    r = numpy.asarray(r, dtype=float)
+    alpha = numpy.asarray(alpha, dtype=float)
+    _c0 = numpy.cos(phi)**2
+    _out = numpy.broadcast_arrays(r*numpy.sqrt(-_c0 + 4*alpha**2*(2*_c0 - 1)**2 + 1), 0.0 * phi + 0.0 * r + 0.0 * alpha)[:-1]
+    return numpy.asarray(_out[0], dtype=float)

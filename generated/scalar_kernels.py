@@ -8,7 +8,7 @@
 
 from math import acos, atan2, ceil, copysign, cos, floor, inf, nan, pi, sin, sqrt
 
-__all__ = ["crosschain_f", "crosschain_vector_fields", "crosschain_brackets", "crosschain_mu_to_u", "crosschain_jacobian_det", "crosschain_rotate", "crosschain_inverse_r", "crosschain_xi_to_x_g0", "crosschain_jacobian_g0", "crosschain_x_to_xi_g0", "crosschain_xi_dot_g0", "crosschain_law_g0", "crosschain_feedback_g0", "crosschain_xi_to_x_gpi", "crosschain_jacobian_gpi", "crosschain_x_to_xi_gpi", "crosschain_xi_dot_gpi", "crosschain_law_gpi", "crosschain_feedback_gpi", "crosschain_rates_g0", "crosschain_plan_cost_g0", "crosschain_rates_gpi", "crosschain_plan_cost_gpi", "crosschain_step_g0", "crosschain_loop_g0", "crosschain_step_gpi", "crosschain_loop_gpi", "crosschain_sphere_f", "crosschain_sphere_error_chart", "crosschain_sphere_fields", "crosschain_sphere_brackets", "crosschain_sphere_privileged", "crosschain_sphere_approx_fields", "crosschain_sphere_to_x", "crosschain_sphere_from_x", "crosschain_digital_step_g0", "crosschain_digital_step_gpi"]
+__all__ = ["crosschain_f", "crosschain_vector_fields", "crosschain_brackets", "crosschain_mu_to_u", "crosschain_jacobian_det", "crosschain_rotate", "crosschain_inverse_r", "crosschain_xi_to_x_g0", "crosschain_jacobian_g0", "crosschain_x_to_xi_g0", "crosschain_xi_dot_g0", "crosschain_law_g0", "crosschain_feedback_g0", "crosschain_xi_to_x_gpi", "crosschain_jacobian_gpi", "crosschain_x_to_xi_gpi", "crosschain_xi_dot_gpi", "crosschain_law_gpi", "crosschain_feedback_gpi", "crosschain_rates_g0", "crosschain_plan_cost_g0", "crosschain_rates_gpi", "crosschain_plan_cost_gpi", "crosschain_step_g0", "crosschain_loop_g0", "crosschain_step_gpi", "crosschain_loop_gpi", "crosschain_sphere_f", "crosschain_sphere_error_chart", "crosschain_sphere_fields", "crosschain_sphere_brackets", "crosschain_sphere_privileged", "crosschain_sphere_approx_fields", "crosschain_sphere_to_x", "crosschain_sphere_from_x", "crosschain_digital_step_g0", "crosschain_digital_step_gpi", "crosschain_travel_norm"]
 
 # order of the outputs of crosschain_law_g0 / _gpi
 LAW_OUTPUTS = ('case', 'mode', 'mu1', 'mu2', 'u1', 'u2', 'psi', 'r', 'd', 'z1', 'z2', 'branch', 'r_target')
@@ -2091,3 +2091,26 @@ def crosschain_digital_step_gpi(x, m, alpha, dt, tol, u_max, theta, theta_fixed,
     _c67 = ((need1_ < 1/2) and (_c65 or (abs(z1eff_) <= ez_)))
     _c68 = (steer2_ > 1/2)
     return (u1o_, u2o_, 1.0, th_, modeo_, done_b_, (m4 if _c62 else cyclen_), (m5 if _c62 else targeta_), (m6 if _c62 else speeda_), (0.0 if _c62 else fin2_), (m8 if _c62 else dpsi_ + psist_), (m9 if _c62 else signa_), m10 + (1.0 if ((started_b_ == 1.0) and (m2 != modeo_)) else 0.0), (size_ if ((started_b_ == 0.0) or (_c63 and (over_ > 1/2))) else m11), (m12 if _c62 else ka_), (m13 if _c62 else rmaxn_), (m14 if _c64 else ((-1.0) if _c65 else (0.0 if (_c63 or _c66 or _c67 or (nmode_ == 3.0)) else choice_ + 1.0))), (m15 if _c64 else ((-1.0) if _c68 else (0.0 if (_c63 or _c66 or (not _c67) or (nmode_ == 4.0) or ((need2_ < 1/2) and (_c68 or (ez_ >= abs(z2_))))) else grow2_ + 1.0))))
+
+
+def crosschain_travel_norm(phi, r, alpha):
+    """||u||_2 along a travel phase (mu1 = 0, |mu2| = 1), both gamma: r sqrt((1 - c)/2 + 4 alpha^2 c^2), c = cos 2 phi (derived from (27), derive/phases.py travel_norm2); the integrand of a travel's duration at ||u|| = 1.
+
+    One state, plain floats (the NumPy kernel of the same name on a batch).
+
+    Parameters
+    ----------
+    phi : float
+        path parameter phi of the loop (an array of samples)
+    r : float
+        loop size r >= 0
+    alpha : float
+        aspect ratio alpha > 0 of the loop (14)
+
+    Returns
+    -------
+    float
+        ||u|| >= 0
+    """
+    _c0 = ((_t1 := cos(phi))*_t1)
+    return r*(sqrt(_t3) if (_t3 := -_c0 + 4.0*(alpha*alpha)*((_t2 := 2.0*_c0 + (-1.0))*_t2) + 1.0) >= 0 else nan)

@@ -66,6 +66,7 @@ extern "C" {
 #define casadi_f34 CASADI_PREFIX(f34)
 #define casadi_f35 CASADI_PREFIX(f35)
 #define casadi_f36 CASADI_PREFIX(f36)
+#define casadi_f37 CASADI_PREFIX(f37)
 #define casadi_f4 CASADI_PREFIX(f4)
 #define casadi_f5 CASADI_PREFIX(f5)
 #define casadi_f6 CASADI_PREFIX(f6)
@@ -12462,6 +12463,106 @@ CASADI_SYMBOL_EXPORT int crosschain_digital_step_gpi_work(casadi_int *sz_arg, ca
 
 CASADI_SYMBOL_EXPORT int crosschain_digital_step_gpi_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   if (sz_arg) *sz_arg = 10*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 1*sizeof(casadi_real*);
+  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
+  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
+/* crosschain_travel_norm:(phi,r,alpha)->(out) */
+static int casadi_f37(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real a0, a1, a2, a3, a4;
+  a0=arg[1]? arg[1][0] : 0;
+  a1=1.;
+  a2=arg[0]? arg[0][0] : 0;
+  a2=cos(a2);
+  a2=casadi_sq(a2);
+  a1=(a1-a2);
+  a3=4.;
+  a4=arg[2]? arg[2][0] : 0;
+  a4=casadi_sq(a4);
+  a3=(a3*a4);
+  a4=-1.;
+  a2=(2.*a2);
+  a4=(a4+a2);
+  a4=casadi_sq(a4);
+  a3=(a3*a4);
+  a1=(a1+a3);
+  a1=sqrt(a1);
+  a0=(a0*a1);
+  if (res[0]!=0) res[0][0]=a0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int crosschain_travel_norm(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+  return casadi_f37(arg, res, iw, w, mem);
+}
+
+CASADI_SYMBOL_EXPORT int crosschain_travel_norm_checkout(void) {
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT void crosschain_travel_norm_release(int mem) {
+}
+
+CASADI_SYMBOL_EXPORT void crosschain_travel_norm_incref(void) {
+}
+
+CASADI_SYMBOL_EXPORT void crosschain_travel_norm_decref(void) {
+}
+
+CASADI_SYMBOL_EXPORT casadi_int crosschain_travel_norm_n_in(void) { return 3;}
+
+CASADI_SYMBOL_EXPORT casadi_int crosschain_travel_norm_n_out(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_real crosschain_travel_norm_default_in(casadi_int i) {
+  switch (i) {
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* crosschain_travel_norm_name_in(casadi_int i) {
+  switch (i) {
+    case 0: return "phi";
+    case 1: return "r";
+    case 2: return "alpha";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* crosschain_travel_norm_name_out(casadi_int i) {
+  switch (i) {
+    case 0: return "out";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* crosschain_travel_norm_sparsity_in(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s4;
+    case 1: return casadi_s4;
+    case 2: return casadi_s4;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* crosschain_travel_norm_sparsity_out(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s4;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT int crosschain_travel_norm_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 3;
+  if (sz_res) *sz_res = 1;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int crosschain_travel_norm_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 3*sizeof(const casadi_real*);
   if (sz_res) *sz_res = 1*sizeof(casadi_real*);
   if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
   if (sz_w) *sz_w = 0*sizeof(casadi_real);

@@ -689,6 +689,24 @@ int crosschain_digital_step_gpi_work_bytes(casadi_int *sz_arg, casadi_int* sz_re
 #define crosschain_digital_step_gpi_SZ_RES 1
 #define crosschain_digital_step_gpi_SZ_IW 0
 #define crosschain_digital_step_gpi_SZ_W 0
+int crosschain_travel_norm(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int crosschain_travel_norm_checkout(void);
+void crosschain_travel_norm_release(int mem);
+void crosschain_travel_norm_incref(void);
+void crosschain_travel_norm_decref(void);
+casadi_int crosschain_travel_norm_n_in(void);
+casadi_int crosschain_travel_norm_n_out(void);
+casadi_real crosschain_travel_norm_default_in(casadi_int i);
+const char* crosschain_travel_norm_name_in(casadi_int i);
+const char* crosschain_travel_norm_name_out(casadi_int i);
+const casadi_int* crosschain_travel_norm_sparsity_in(casadi_int i);
+const casadi_int* crosschain_travel_norm_sparsity_out(casadi_int i);
+int crosschain_travel_norm_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int crosschain_travel_norm_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define crosschain_travel_norm_SZ_ARG 3
+#define crosschain_travel_norm_SZ_RES 1
+#define crosschain_travel_norm_SZ_IW 0
+#define crosschain_travel_norm_SZ_W 0
 void crosschain_casadi_version(int* major, int* minor, int* patch);
 int crosschain_casadi_int_size(void);
 int crosschain_casadi_real_size(void);
