@@ -1,5 +1,11 @@
 """Sections 4/5: reach time of the switched (and the tuned) law over the minimum time under the same
-bounds (its own input box, and the frame-free ||u|| <= 1 at equal authority)."""
+bounds (its own input box, and the frame-free ||u|| <= 1 at equal authority).
+
+At equal authority four laws are compared on the same states and the same T_opt: the paper's law
+(default design, and fine-tuned at T max||u||), and the unit-input law u = K(x) / ||K(x)||
+(Design(unit_input=True): the same paths at ||u|| = 1 throughout; default design, and fine-tuned).
+The target key ``t_ratio_opt_norm_tuned_median`` is the fine-tuned **unit-input** law; the paper's
+law fine-tuned is ``t_ratio_opt_norm_paper_tuned_median``."""
 
 from __future__ import annotations
 
@@ -15,6 +21,10 @@ from crosschain.optimal import min_time, min_time_norm, switched_bounds
 from crosschain.tuning import tune
 
 NAME = "optimal"
+# key -> (op, value, unit, what), the protocol of bench/run.py (issue 10 item 3)
+TARGETS = {"t_ratio_opt_norm_tuned_median": ("<=", 2.0, "", "unit-input law (u = K/||K||), fine-tuned: T / T_opt at "
+                                                            "||u|| <= 1, median")}
+LAWS = ("paper_default", "paper_fine", "unit_default", "unit_fine")  # the equal-authority comparison
 
 def _quality_one(x0) -> dict:
     """Switched, tuned, and the minimum time under each one's own input bounds, for one state."""
@@ -45,7 +55,12 @@ def _quality_one(x0) -> dict:
     cn = tune(x0, objective="normalized", search="fine")  # the finest search (issue 10 item 3)
     trn = crosschain.simulate(x0, alpha=cn.alpha, gamma=cn.gamma, theta=cn.theta, direction=cn.direction,
                               d2_point=cn.d2_point, dt=1e-3)
-    optn = min_time_norm(x0, 1.0, guesses=[tr, trn])
+    # the unit-input law u = K(x)/||K(x)||: the same paths at ||u|| = 1 (its reach time is already at the bound)
+    tru = crosschain.simulate(x0, design=crosschain.Design(unit_input=True), dt=1e-3)
+    cu = tune(x0, objective="normalized", search="fine", unit_input=True)
+    truf = crosschain.simulate(x0, design=cu.design, dt=1e-3)
+    # T_opt: the best solve from each law's trajectory (a further guess can only lower it)
+    optn = min_time_norm(x0, 1.0, guesses=[tr, trn, truf])
     ok = optn.success
     out.update(u_peak=tr.u_peak, u_peak_tuned=trt.u_peak, t_opt_norm=optn.T, opt_norm_success=ok,
                opt_norm_guess=optn.guess, opt_norm_all=optn.all_T,
@@ -56,7 +71,13 @@ def _quality_one(x0) -> dict:
                t_tuned_norm_own_plan=cn.t_first_plan, t_default_norm=tr.t_final * tr.u_peak,
                ratio_norm=tr.t_final * tr.u_peak / optn.T if ok else math.nan,
                ratio_norm_tuned=cn.score / optn.T if ok else math.nan,
-               ratio_norm_time_tuned=trt.t_final * trt.u_peak / optn.T if ok else math.nan)
+               ratio_norm_time_tuned=trt.t_final * trt.u_peak / optn.T if ok else math.nan,
+               t_unit_default=tru.t_final, u_peak_unit_default=tru.u_peak, t_unit_fine=cu.t_final,
+               u_peak_unit_fine=truf.u_peak, unit_fine_reproduces=bool(truf.t_final == cu.t_final),
+               tuned_unit=dict(alpha=cu.alpha, gamma=cu.gamma, theta=cu.theta, direction=cu.direction,
+                               d2_point=cu.d2_point),
+               ratio_norm_unit=tru.t_final / optn.T if ok and tru.reached else math.nan,
+               ratio_norm_unit_tuned=cu.t_final / optn.T if ok else math.nan)
     out["elapsed_s"] = time.perf_counter() - t_start
     return out
 
@@ -82,11 +103,14 @@ def run(quick: bool) -> dict:
     tr = crosschain.simulate(crosschain.PAPER_X0, dt=1e-3)
     fine = min_time(crosschain.PAPER_X0, *switched_bounds(tr), theta=tr.theta, N=120, guesses=[tr])
     below = [r for r in mc_rows if math.isfinite(r.get("ratio", math.nan)) and r["ratio"] < 1.0]
-    sn, snt, sntt = (stats([r.get(k, math.nan) for r in mc_rows])
-                     for k in ("ratio_norm", "ratio_norm_tuned", "ratio_norm_time_tuned"))
+    sn, snt, sntt, snu, snut = (stats([r.get(k, math.nan) for r in mc_rows])
+                                for k in ("ratio_norm", "ratio_norm_tuned", "ratio_norm_time_tuned", "ratio_norm_unit",
+                                          "ratio_norm_unit_tuned"))
+    laws = dict(zip(LAWS, (sn, snt, snu, snut), strict=True))
     gains_n = [r["t_default_norm"] / (r["t_tuned_norm"] * r["u_peak_tuned_norm"]) for r in mc_rows
                if "t_tuned_norm" in r]
-    below_n = [r for r in mc_rows for k in ("ratio_norm", "ratio_norm_tuned")
+    below_n = [r for r in mc_rows
+               for k in ("ratio_norm", "ratio_norm_tuned", "ratio_norm_unit", "ratio_norm_unit_tuned")
                if math.isfinite(r.get(k, math.nan)) and r[k] < 1.0]
     log(f"  T_switched / T_opt: paper {paper['ratio']:.3f} (N=60: T_opt {paper['t_opt']:.4f}, N=120: "
         f"{fine.T:.4f}); {n} states median {s.get('median', math.nan):.3f} max {s.get('max', math.nan):.3f} "
@@ -96,6 +120,8 @@ def run(quick: bool) -> dict:
         f"{paper.get('ratio_norm_tuned', math.nan):.3f}; {n} states median {sn.get('median', math.nan):.3f} -> "
         f"{snt.get('median', math.nan):.3f} (time-tuned {sntt.get('median', math.nan):.3f}); failures "
         f"{n - sn['n']}")
+    log("  equal authority, median (p90): " + "; ".join(
+        f"{k} {v.get('median', math.nan):.3f} ({v.get('p90', math.nan):.3f})" for k, v in laws.items()))
     return {
         "t_ratio_opt_paper": paper["ratio"],
         "t_opt_paper": paper["t_opt"],
@@ -121,9 +147,18 @@ def run(quick: bool) -> dict:
         "t_ratio_opt_norm_median": sn.get("median", math.nan),
         "t_ratio_opt_norm_max": sn.get("max", math.nan),
         "t_ratio_opt_norm": sn,
-        "t_ratio_opt_norm_tuned_paper": paper.get("ratio_norm_tuned", math.nan),
-        "t_ratio_opt_norm_tuned_median": snt.get("median", math.nan),
-        "t_ratio_opt_norm_tuned": snt,
+        # the paper's law fine-tuned at T max||u|| (the target key until the unit-input law)
+        "t_ratio_opt_norm_paper_tuned_paper": paper.get("ratio_norm_tuned", math.nan),
+        "t_ratio_opt_norm_paper_tuned_median": snt.get("median", math.nan),
+        "t_ratio_opt_norm_paper_tuned": snt,
+        # the target: the unit-input law u = K/||K|| fine-tuned (its reach time is at ||u|| = 1)
+        "t_ratio_opt_norm_tuned_paper": paper.get("ratio_norm_unit_tuned", math.nan),
+        "t_ratio_opt_norm_tuned_median": snut.get("median", math.nan),
+        "t_ratio_opt_norm_tuned": snut,
+        "t_ratio_opt_norm_unit_median": snu.get("median", math.nan),
+        "t_ratio_opt_norm_unit_paper": paper.get("ratio_norm_unit", math.nan),
+        "t_ratio_opt_norm_laws": laws,
+        "unit_fine_reproduces": all(r.get("unit_fine_reproduces", False) for r in rows),
         "t_ratio_opt_norm_time_tuned_median": sntt.get("median", math.nan),
         "t_ratio_opt_norm_time_tuned": sntt,
         "tuned_norm_speedup_median": float(np.median(gains_n)) if gains_n else math.nan,
@@ -159,8 +194,16 @@ def rows(res: dict) -> list[tuple[str, str, str, str]]:
         out.append(("at equal authority ‖u‖ <= 1: T_switched max‖u‖ / T_opt, paper (median)",
                     f"{fmt(res['t_ratio_opt_norm_paper'])} ({fmt(res['t_ratio_opt_norm_median'])})", ">= 1",
                     f"the time-tuned law: median {fmt(res['t_ratio_opt_norm_time_tuned_median'])}"))
-        out.append(("law tuned at equal authority (`objective=\"normalized\"`), paper (median)",
-                    f"{fmt(res['t_ratio_opt_norm_tuned_paper'])} ({fmt(res['t_ratio_opt_norm_tuned_median'])})",
-                    ">= 1", f"{fmt(res['tuned_norm_speedup_median'])}x faster than the default at the same "
-                    "‖u‖ (median)"))
+        laws = res.get("t_ratio_opt_norm_laws", {})
+        pt = laws.get("paper_fine", {})
+        out.append(("paper's law fine-tuned at equal authority (`objective=\"normalized\"`), median (p90)",
+                    f"{fmt(pt.get('median', math.nan))} ({fmt(pt.get('p90', math.nan))})", ">= 1",
+                    f"{fmt(res['tuned_norm_speedup_median'])}x faster than the default at the same ‖u‖ (median)"))
+        ud, uf = laws.get("unit_default", {}), laws.get("unit_fine", {})
+        met = math.isfinite(res["t_ratio_opt_norm_tuned_median"]) and res["t_ratio_opt_norm_tuned_median"] <= 2.0
+        out.append(("**unit-input law** u = K/‖K‖ (`Design(unit_input=True)`), fine-tuned: T / T_opt, median (p90)",
+                    f"{fmt(uf.get('median', math.nan))} ({fmt(uf.get('p90', math.nan))})",
+                    f"<= 2 {'(met)' if met else '(**missed**)'}",
+                    f"default design {fmt(ud.get('median', math.nan))} (p90 {fmt(ud.get('p90', math.nan))}); the "
+                    "same paths as the paper's law at ‖u‖ = 1 throughout"))
     return out

@@ -37,7 +37,7 @@ from crosschain._feedback import SwitchedFeedback, homogeneous_size
 from crosschain._modes import Gamma
 from crosschain._simulate import METHODS, SWITCHING_TOL, simulate
 from crosschain._transform import angle34, prerotation_angle
-from crosschain._validate import as_array, choice, one_state, plan_sign, positive, positive_int, real
+from crosschain._validate import as_array, choice, flag, one_state, plan_sign, positive, positive_int, real
 
 DEFAULT_ALPHAS = (0.5, 1.0, 2.0, 4.0)
 DEFAULT_GAMMAS = (0.0, math.pi)
@@ -73,6 +73,9 @@ class TunedChoice:
         What was minimised: ``score`` is t_final, or t_final * u_peak.
     x0 : tuple of float
         The initial state the choice was tuned for.
+    unit_input : bool
+        The law searched: the paper's (False) or the unit-input law u = K(x) / ||K(x)||
+        (``Design.unit_input``; its u_peak is 1, so both objectives are its reach time).
     u_peak : float
         max ||u|| along the chosen trajectory (computed for objective "normalized", else nan).
     n_evaluated : int
@@ -101,12 +104,13 @@ class TunedChoice:
     objective: str = "time"
     u_peak: float = math.nan
     x0: tuple[float, ...] = (0.0, 0.0, 0.0, 0.0, 0.0)
+    unit_input: bool = False
 
     @property
     def design(self) -> Design:
         """The chosen design: ``crosschain.simulate(x0, design=c.design)`` reproduces ``t_final``."""
         return Design(alpha=self.alpha, gamma=self.gamma, theta=self.theta, direction=self.direction,
-                      d2_point=self.d2_point)
+                      d2_point=self.d2_point, unit_input=self.unit_input)
 
     def feedback(self) -> SwitchedFeedback:
         """The static feedback u = K(x) with this design and the tolerances simulate uses for x0."""
@@ -137,7 +141,8 @@ def _floats(values, name: str, check) -> tuple:
 Candidate = tuple  # (plan, theta, alpha, gamma) with plan = (direction, d2_point)
 
 
-def _run_hybrid(xs: np.ndarray, cands: list, t_max: float, normalized: bool) -> list[tuple[float, float, float]]:
+def _run_hybrid(xs: np.ndarray, cands: list, t_max: float, normalized: bool,
+                unit_input: bool = False) -> list[tuple[float, float, float]]:
     """(objective, t_final, max ||u||) of every candidate, all at once on the batch engine (nan: failed)."""
     if not cands:
         return []
@@ -145,7 +150,7 @@ def _run_hybrid(xs: np.ndarray, cands: list, t_max: float, normalized: bool) -> 
     B = run_batch(np.broadcast_to(xs, (n, 5)), alpha=[c[2] for c in cands], gamma_index=[c[3].index for c in cands],
                   theta=[c[1] for c in cands], direction=[c[0][0] for c in cands],
                   d2_point=[c[0][1] for c in cands], tol=SWITCHING_TOL, scale=1.0 + homogeneous_size(xs),
-                  t_max=t_max)
+                  t_max=t_max, unit_input=unit_input)
     out = []
     for i in range(n):
         if not B.reached[i] or B.error[i] or not math.isfinite(B.t_final[i]):
@@ -177,7 +182,8 @@ def _run_simulate(xs, cands: list, method: str, dt: float, t_max: float, normali
 
 def tune(x0, alphas=DEFAULT_ALPHAS, gammas=DEFAULT_GAMMAS, thetas=None, method: str = "hybrid", *,
          directions=DEFAULT_PLAN_SIGNS, d2_points=DEFAULT_PLAN_SIGNS, refine: int | None = DEFAULT_REFINE,
-         dt: float = 1e-3, t_max: float = 100.0, objective: str = "time", search: str = "grid") -> TunedChoice:
+         dt: float = 1e-3, t_max: float = 100.0, objective: str = "time", search: str = "grid",
+         unit_input: bool = False) -> TunedChoice:
     """Search alpha, gamma, theta, the direction of travel and the point of D2 for the
     shortest reach time from x0 (raw, or at peak input norm 1).
 
@@ -221,6 +227,10 @@ def tune(x0, alphas=DEFAULT_ALPHAS, gammas=DEFAULT_GAMMAS, thetas=None, method: 
         FINE_REFINE_ROUNDS rounds of a pattern search in (log alpha, theta) from the
         FINE_REFINE_SEEDS best (8 neighbours each, the step halved when none is better),
         plan and gamma fixed: 739 candidates by default.
+    unit_input : bool
+        Search the unit-input law (every candidate a ``Design(unit_input=True)``: u = K(x) /
+        ||K(x)||, the same paths at ||u|| = 1; hybrid only). Its reach time is already at
+        ||u|| = 1, so "normalized" and "time" rank its candidates alike.
 
     Returns
     -------
@@ -252,13 +262,17 @@ def tune(x0, alphas=DEFAULT_ALPHAS, gammas=DEFAULT_GAMMAS, thetas=None, method: 
     t_max = positive(t_max, "t_max")
     objective = choice(objective, "objective", OBJECTIVES)
     normalized = objective == "normalized"
+    unit_input = flag(unit_input, "unit_input")
+    if unit_input and method != "hybrid":
+        raise ValueError("unit_input: the unit-input law runs on the hybrid engine only (the DigitalController "
+                         "plans its samples in the paper law's time); use method='hybrid'")
     if search == "fine":
         if method != "hybrid":
             raise ValueError("search: 'fine' runs on the hybrid batch engine; use method='hybrid'")
         if alphas is not DEFAULT_ALPHAS or thetas is not None or refine != DEFAULT_REFINE:
             raise ValueError("search: 'fine' chooses alpha and theta itself; alphas, thetas and refine are for "
                              "search='grid'")
-        return _fine(xs, g_list, plans, t_max, objective)
+        return _fine(xs, g_list, plans, t_max, objective, unit_input)
     a_list = _floats(alphas, "alphas", check_alpha)
     th_list = default_thetas(xs) if thetas is None else _floats(thetas, "thetas", real)
     if refine is not None:
@@ -268,7 +282,7 @@ def tune(x0, alphas=DEFAULT_ALPHAS, gammas=DEFAULT_GAMMAS, thetas=None, method: 
 
     def run(cands: list) -> list:
         if method == "hybrid":
-            return _run_hybrid(xs, cands, t_max, normalized)
+            return _run_hybrid(xs, cands, t_max, normalized, unit_input)
         return _run_simulate(xs, cands, method, dt, t_max, normalized)
 
     first_c = [(plans[0], *c) for c in grid]
@@ -299,10 +313,11 @@ def tune(x0, alphas=DEFAULT_ALPHAS, gammas=DEFAULT_GAMMAS, thetas=None, method: 
     return TunedChoice(alpha=a, gamma=g, theta=th, t_final=t, direction=dr, d2_point=d2,
                        n_evaluated=len(cands), n_reached=n_reached, t_default=t_default, t_first_plan=t_first,
                        objective=objective, u_peak=u_peak if normalized else math.nan,
-                       x0=tuple(float(v) for v in xs))
+                       x0=tuple(float(v) for v in xs), unit_input=unit_input)
 
 
-def _fine(xs: np.ndarray, g_list: tuple, plans: list, t_max: float, objective: str) -> TunedChoice:
+def _fine(xs: np.ndarray, g_list: tuple, plans: list, t_max: float, objective: str,
+          unit_input: bool = False) -> TunedChoice:
     """The fine search of ``tune(search="fine")`` (see there); inputs validated."""
     normalized = objective == "normalized"
     lo, hi = FINE_ALPHA_RANGE
@@ -312,7 +327,7 @@ def _fine(xs: np.ndarray, g_list: tuple, plans: list, t_max: float, objective: s
     default = (plans[0], th34, 1.0, Gamma.PI)
     cands: list = [default]  # the default design first (t_default)
     cands += [(plans[0], th, float(a), g) for th in thetas for a in alphas for g in g_list]
-    results = _run_hybrid(xs, cands, t_max, normalized)
+    results = _run_hybrid(xs, cands, t_max, normalized, unit_input)
     t_default = results[0][0]
     n_first = len(cands)
     # every other plan on the best designs of the grid
@@ -321,7 +336,7 @@ def _fine(xs: np.ndarray, g_list: tuple, plans: list, t_max: float, objective: s
     seeds = [cands[i] for i in order[:FINE_PLAN_SEEDS]]
     more = [(p, th, a, g) for (_, th, a, g) in seeds for p in plans[1:]]
     cands += more
-    results += _run_hybrid(xs, more, t_max, normalized)
+    results += _run_hybrid(xs, more, t_max, normalized, unit_input)
     # pattern search in (log alpha, theta) from the best few, plan and gamma fixed
     order = [i for i in np.argsort([r[0] if math.isfinite(r[0]) else math.inf for r in results], kind="stable")
              if math.isfinite(results[i][0])]
@@ -334,7 +349,7 @@ def _fine(xs: np.ndarray, g_list: tuple, plans: list, t_max: float, objective: s
             for da, dth in moves:
                 la = min(max(math.log(a) + da * sa, math.log(lo)), math.log(hi))
                 rnd.append((plan, math.remainder(th + dth * st, 2 * math.pi), math.exp(la), g))
-        res = _run_hybrid(xs, rnd, t_max, normalized)
+        res = _run_hybrid(xs, rnd, t_max, normalized, unit_input)
         cands += rnd
         results += res
         for k, p in enumerate(pts):
@@ -356,7 +371,8 @@ def _fine(xs: np.ndarray, g_list: tuple, plans: list, t_max: float, objective: s
     return TunedChoice(alpha=float(a), gamma=g, theta=float(th), t_final=t, direction=dr, d2_point=d2,
                        n_evaluated=len(cands), n_reached=sum(math.isfinite(r[0]) for r in results),
                        t_default=t_default, t_first_plan=t_first, objective=objective,
-                       u_peak=u_peak if normalized else math.nan, x0=tuple(float(v) for v in xs))
+                       u_peak=u_peak if normalized else math.nan, x0=tuple(float(v) for v in xs),
+                       unit_input=unit_input)
 
 
 def _signs(values, name: str) -> tuple[int, ...]:
