@@ -581,3 +581,29 @@ def test_closed_form_step_all_backends_agree(library, g):
                        "compiled": casadi_batch(name, x, *p.T, compiled=True, library=library)}.items():
         assert_array_equal(out[:, DISCRETE], ref[:, DISCRETE], err_msg=label)
         assert_close(out[:, tail], ref[:, tail], label)
+
+
+def test_unit_input_law_agrees_on_every_backend(library):
+    """Design(unit_input=True): u = K(x) / ||K(x)||. SwitchedFeedback (scalar and batch kernels),
+    CFeedback (one call and call_batch) and the solve_ivp phases give the same u, of norm 1; the
+    generated travel integrand agrees between NumPy, CasADi and the compiled C."""
+    rng = np.random.default_rng(41)
+    X = rng.uniform(-2, 2, (200, 5))
+    for i, g in enumerate(GAMMA):
+        d = crosschain.Design(alpha=0.8 + i, gamma=GAMMA[g], theta=0.4, unit_input=True)
+        fb = crosschain.SwitchedFeedback(design=d)
+        cf = CFeedback.from_feedback(fb, library=library)
+        assert cf.design.unit_input
+        U = fb(X)
+        assert_allclose(np.hypot(U[:, 0], U[:, 1]), 1.0, rtol=0, atol=4e-16)
+        assert_allclose(cf.call_batch(X), U, rtol=RTOL, atol=RTOL)
+        for x in X[:25]:
+            assert_allclose(cf(x), fb(x), rtol=RTOL, atol=RTOL)
+            assert_allclose(crosschain.switching_events(fb, x).u_start, fb(x), rtol=0, atol=0)
+        assert_array_equal(cf(np.zeros(5)), np.zeros(2))  # the origin: 0, not 0 / 0
+    phi, r, a = rng.uniform(-7, 7, 30), rng.uniform(0, 3, 30), rng.uniform(0.01, 50, 30)
+    ref = K.crosschain_travel_norm(phi, r, a)
+    for fn in (crosschain.load_function("crosschain_travel_norm"),
+               compiled_function("crosschain_travel_norm", library)):
+        got = np.array([float(fn(p, rr, aa)) for p, rr, aa in zip(phi, r, a, strict=True)])
+        assert_allclose(got, ref, rtol=RTOL, atol=RTOL)
