@@ -6,7 +6,7 @@ STAMP  := $(VENV)/.installed
 export PYTHONHASHSEED := 0
 export MPLBACKEND := Agg
 
-.PHONY: venv generate check-generated check-install lint test test-fast test-slow demo montecarlo \
+.PHONY: venv generate check-generated check-install lint test test-fast test-slow demo montecarlo montecarlo-memory \
         montecarlo-ci reach-time-1e6 bench bench-ci docs clean sphere-sweep demo-sphere \
         digital-sweep bench-digital robustness
 
@@ -64,6 +64,11 @@ reach-time-1e6: venv           ## reach-time distribution of the default law, 1e
 	mkdir -p out
 	$(PY) tools/reach_time_1e6.py --n 1000000 --seed 20240 --jobs 2 --json out/reach_time_1e6.json \
 	  --figure docs/figures/montecarlo_reach_time_1e6.png
+
+montecarlo-memory: venv        ## memory and states/s of the streamed Monte-Carlo at 1e5, 1e6, 1e7 states (~15 min)
+	mkdir -p out
+	$(PY) tools/montecarlo_memory.py --sizes 100000 1000000 10000000 --exact-sizes 100000 1000000 \
+	  --jobs 2 --json out/montecarlo_memory.json
 
 digital-sweep: venv            ## DigitalController targets on the full suites, both dt (long): out/digital_sweep.json
 	mkdir -p out

@@ -3,6 +3,7 @@ and the law's generated plan cost only, is the simulated reach time."""
 
 from __future__ import annotations
 
+import json
 import math
 import sys
 from pathlib import Path
@@ -13,6 +14,7 @@ import pytest
 import crosschain
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tools"))
+import montecarlo_memory
 import montecarlo_scaling
 
 
@@ -56,3 +58,27 @@ def test_plan_cost_is_the_plan_the_law_takes():
         assert cost["choice"] in (0.0, 1.0, 2.0)
         pick = min(cost["cost_near"], cost["cost_consistent"], cost["cost_grow"])
         assert (cost["cost_near"], cost["cost_consistent"], cost["cost_grow"])[int(cost["choice"])] == pick
+
+
+def test_montecarlo_memory_tool_measures_both_paths_on_the_same_states(tmp_path):
+    """tools/montecarlo_memory.py (make montecarlo-memory): each path in its own child process; the
+    streamed and the exact run of the same seed report the same statistics, bit for bit."""
+    out = tmp_path / "m.json"
+    assert montecarlo_memory.main(["--sizes", "1500", "--exact-sizes", "1500", "--jobs", "1", "--seed", "4",
+                                   "--json", str(out)]) == 0
+    rows = json.loads(out.read_text(encoding="utf-8"))
+    assert [(r["path"], r["n"]) for r in rows] == [("exact", 1500), ("streamed", 1500)]
+    exact, streamed = rows
+    assert exact["success_rate"] == streamed["success_rate"] == 1.0
+    assert exact["reach_time"] == streamed["reach_time"]
+    assert exact["max_final_error"] == streamed["max_final_error"]
+    for r in rows:  # a real measurement: the child's own peak, above the interpreter it started from
+        assert r["parent_peak_mb"] >= r["parent_peak_mb_before_run"] > 0
+        assert r["states_per_s"] == pytest.approx(r["n"] / r["wall_s"], rel=1e-12)
+
+
+@pytest.mark.parametrize("argv", [["--sizes", "0"], ["--jobs", "0"], ["--exact-sizes", "2000000"]])
+def test_montecarlo_memory_tool_refuses_bad_sizes(argv, capsys):
+    assert montecarlo_memory.main(argv) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "montecarlo_memory:" in err
