@@ -96,12 +96,43 @@ def step_batch(X: np.ndarray, gi: int, par: tuple[np.ndarray, ...]) -> np.ndarra
     return casadi_batch(_step_name(gi), X, *par)
 
 
+_MONOMIALS = K.LOOP_MONOMIALS  # (a, b, e): the column phi^a cos^b sin^e of crosschain_loop_coeffs_<g>
+_TOP_C = max(b for _, b, _ in _MONOMIALS)
+_TOP_S = max(e for _, _, e in _MONOMIALS)
+
+
+def _powers(v: np.ndarray, top: int) -> list:
+    out = [None, v]  # None: the power 0, a factor 1 left out
+    for _ in range(top - 1):
+        out.append(out[-1] * v)
+    return out
+
+
+def loop_basis(phi: np.ndarray) -> np.ndarray:
+    """The travel's monomials (LOOP_MONOMIALS) at the samples phi, shape (K, n): one sin and one
+    cos a sample, the powers as products."""
+    cs, ss = _powers(np.cos(phi), _TOP_C), _powers(np.sin(phi), _TOP_S)
+    rows = []
+    for a, b, e in _MONOMIALS:
+        factors = [f for f in (phi if a else None, cs[b], ss[e]) if f is not None]
+        row = factors[0] if factors else np.ones_like(phi)
+        for f in factors[1:]:
+            row = row * f
+        rows.append(row)
+    return np.stack(rows)
+
+
 def travel_states(xi0, mu2: float, ts, alpha: float, gi: int, theta: float) -> tuple[np.ndarray, np.ndarray]:
-    """x(t) and u(t) along a travel phase from xi0 = (r, d, phi0, z1, z2): phi = phi0 + mu2 t
-    (the generated crosschain_loop_<g>: the loop in closed form, one sin and cos a sample)."""
+    """x(t) and u(t) along a travel phase from xi0 = (r, d, phi0, z1, z2): phi = phi0 + mu2 t.
+
+    The loop in closed form, crosschain_loop_<g>, as (its coefficients, generated
+    crosschain_loop_coeffs_<g>, evaluated once for the phase's r, d, z) @ (its monomials at the
+    samples): the same polynomial in a few array passes.
+    """
     phi = xi0[2] + mu2 * np.asarray(ts, dtype=float)
     r, d, _, z1, z2 = (float(v) for v in xi0)
-    out = (K.crosschain_loop_gpi if gi else K.crosschain_loop_g0)(phi, r, d, z1, z2, mu2, alpha, theta)
+    coeffs = (S.crosschain_loop_coeffs_gpi if gi else S.crosschain_loop_coeffs_g0)(r, d, z1, z2, mu2, alpha, theta)
+    out = (np.array(coeffs).reshape(7, -1) @ loop_basis(phi)).T
     return out[:, :5], out[:, 5:]
 
 

@@ -124,19 +124,19 @@ class Recorder:
     """Collects the samples and the mode changes of either simulator."""
 
     def __init__(self) -> None:
-        self.t, self.x, self.u, self.mu, self.mode = [], [], [], [], []
+        self.blocks: list[tuple] = []  # (t, x, u, mu, mode) as given: stacked once, in result()
         self.events: list[tuple[float, str]] = []
         self.last_mode: int | None = None
         self.last_direction = 0.0
         self.last_added: tuple[int, int] | None = None
 
     def add(self, t, x, u, mu, mode) -> None:
-        t = np.atleast_1d(t)
-        self.t.append(t)
-        self.x.append(np.atleast_2d(x))
-        self.u.append(np.broadcast_to(u, (t.size, 2)))
-        self.mu.append(np.broadcast_to(mu, (t.size, 2)))
-        self.mode.append(np.full(t.size, int(mode)))
+        """Samples at t (a time, or n times with x (n, 5)); u (2,) or (n, 2), mu (2,), one mode.
+
+        The arrays are copied into the trajectory by :meth:`result` (the caller may reuse them
+        only after that).
+        """
+        self.blocks.append((t, x, u, mu, int(mode)))
 
     def switch(self, t: float, mode: int, direction: float = 0.0) -> None:
         """A new phase in ``mode`` at t; ``direction``: sign of the travel (0: none or unknown).
@@ -152,10 +152,17 @@ class Recorder:
 
     def result(self, reached: bool, t_final: float, x_final, *, method: str, design: Design,
                x0: np.ndarray, tol: float) -> Trajectory:
-        mode = np.concatenate(self.mode).astype(int)
+        sizes = [1 if np.ndim(b[0]) == 0 else len(b[0]) for b in self.blocks]
+        n = sum(sizes)
+        t, x, u, mu = np.empty(n), np.empty((n, 5)), np.empty((n, 2)), np.empty((n, 2))
+        mode = np.empty(n, dtype=int)
+        i = 0
+        for size, (bt, bx, bu, bmu, bmode) in zip(sizes, self.blocks, strict=True):
+            j = i + size  # one slice assignment a field: a block's constant u, mu, mode broadcast
+            t[i:j], x[i:j], u[i:j], mu[i:j], mode[i:j] = bt, bx, bu, bmu, bmode
+            i = j
         return Trajectory(
-            t=np.concatenate(self.t), x=np.concatenate(self.x), u=np.concatenate(self.u),
-            mu=np.concatenate(self.mu), case=np.asarray(MODE_CASE)[mode], mode=mode,
+            t=t, x=x, u=u, mu=mu, case=np.asarray(MODE_CASE)[mode], mode=mode,
             events=self.events, reached=bool(reached), t_final=float(t_final),
             x_final=np.asarray(x_final, dtype=float), n_switches=len(self.events), method=method,
             design=design, x0=x0, tol=tol)

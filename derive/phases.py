@@ -128,9 +128,9 @@ def step_program(fig: Figure8, inv: Inverse, dyn: MuDynamics) -> tuple[Steps, li
     return steps, [*o, tau, *x_end, u_peak]
 
 
-def loop_program(fig: Figure8, dyn: MuDynamics) -> tuple[Steps, list[sp.Expr]]:
-    """x and u along a travel (mu1 = 0) as polynomials in S = sin phi and C = cos phi: the dense
-    output of a travel phase needs one sin and one cos a sample instead of one per multiple angle."""
+def _loop_polys(fig: Figure8, dyn: MuDynamics):
+    """x(xi) and u(xi, (0, mu2)) along a travel (mu1 = 0) as polynomials in C = cos phi, S = sin phi
+    and phi (the secular term of x4, x5), before the pre-rotation; returns (C, S, x, u)."""
     c, s = sp.symbols("cphi_ sphi_", real=True)
 
     def poly(e):
@@ -141,22 +141,63 @@ def loop_program(fig: Figure8, dyn: MuDynamics) -> tuple[Steps, list[sp.Expr]]:
     for e in (*xb, *ub):
         if e.has(sp.sin) or e.has(sp.cos):
             raise ValueError(f"the loop is not a polynomial in sin phi, cos phi: {e}")
-    # integer powers of the sampled C, S as products (NumPy's ** n > 2 on arrays calls pow: ~100x a multiply)
+    return c, s, xb, ub
+
+
+def _rotated(xb, ub) -> list[sp.Expr]:
+    """(x, u) of the pre-rotated system back in the user's coordinates: Rot_theta, the inverse of (36)-(39)."""
+    x = rotation_block(-theta) * sp.Matrix(xb)
+    ct, st = sp.cos(theta), sp.sin(theta)
+    return [*x, ct * ub[0] - st * ub[1], st * ub[0] + ct * ub[1]]
+
+
+def _power_steps(c: sp.Symbol, s: sp.Symbol, exprs) -> tuple[Steps, dict]:
+    """cos phi, sin phi and their integer powers as products (NumPy's ** n > 2 on arrays calls pow:
+    ~100x a multiply); returns the steps and the map C^k -> its step symbol."""
     steps: Steps = [(c, sp.cos(phi)), (s, sp.sin(phi))]
     powers = {}
     for base, name in ((c, "cphi"), (s, "sphi")):
-        top = max([1] + [int(p.exp) for e in (*xb, *ub) for p in e.atoms(sp.Pow) if p.base == base])
+        top = max([1] + [int(p.exp) for e in exprs for p in sp.sympify(e).atoms(sp.Pow) if p.base == base])
         prev = base
         for k in range(2, top + 1):
             sym = sp.Symbol(f"{name}{k}_", real=True)
             steps.append((sym, base**2 if k == 2 else prev * base))
             powers[base**k] = prev = sym
-    xb = [e.xreplace(powers) for e in xb]
-    ub = [e.xreplace(powers) for e in ub]
-    x = rotation_block(-theta) * sp.Matrix(xb)  # Rot_theta, the inverse of (36)-(38)
-    ct, st = sp.cos(theta), sp.sin(theta)
-    u = [ct * ub[0] - st * ub[1], st * ub[0] + ct * ub[1]]  # (39)
-    return steps, [*x, *u]
+    return steps, powers
+
+
+def loop_program(fig: Figure8, dyn: MuDynamics) -> tuple[Steps, list[sp.Expr]]:
+    """x and u along a travel (mu1 = 0) as polynomials in S = sin phi and C = cos phi: the dense
+    output of a travel phase needs one sin and one cos a sample instead of one per multiple angle."""
+    c, s, xb, ub = _loop_polys(fig, dyn)
+    steps, powers = _power_steps(c, s, [*xb, *ub])
+    return steps, _rotated([e.xreplace(powers) for e in xb], [e.xreplace(powers) for e in ub])
+
+
+def loop_monomials(figs, dyns) -> list[tuple[int, int, int]]:
+    """The exponents (of phi, C, S) of every monomial of the travel's x and u, both gammas, sorted."""
+    mons = set()
+    for g in ("0", "pi"):
+        c, s, xb, ub = _loop_polys(figs[g], dyns[g])
+        for e in _rotated(xb, ub):
+            mons |= set(sp.Poly(e, phi, c, s).monoms())
+    if max(m[0] for m in mons) > 1:
+        raise ValueError("the travel's x is not affine in phi")
+    return sorted(mons)
+
+
+def loop_coefficients(fig: Figure8, dyn: MuDynamics, mons) -> list[sp.Expr]:
+    """Row-major (7, K): the coefficient of monomial k in output j (x1..x5, u1, u2) along a travel;
+    basis(phi) @ coefficients.T is crosschain_loop_<g>, a phase's terms in r, d, z evaluated once."""
+    c, s, xb, ub = _loop_polys(fig, dyn)
+    rows = []
+    for e in _rotated(xb, ub):
+        p = sp.Poly(e, phi, c, s)
+        extra = set(p.monoms()) - set(mons)
+        if extra:
+            raise ValueError(f"monomials {sorted(extra)} are not in the basis")
+        rows += [sp.factor_terms(p.coeff_monomial(m)) for m in mons]
+    return rows
 
 
 def phase_specs(figs, invs, dyns) -> list[Spec]:
@@ -180,8 +221,25 @@ def phase_specs(figs, invs, dyns) -> list[Spec]:
             f"State and input along a travel phase (mu1 = 0), gamma = {g}: x = Rot_theta x(xi) and "
             "u = Rot_theta u(xi, (0, mu2)), as polynomials in sin phi, cos phi.", "(x1, ..., x5, u1, u2)",
             steps=prog))
+    # the same loop as (its monomials at the samples) @ (their coefficients, once a phase): LOOP_MONOMIALS
+    mons = loop_monomials(figs, dyns)
+    for g, k in (("0", "g0"), ("pi", "gpi")):
+        coeffs = loop_coefficients(figs[g], dyns[g], mons)
+        specs.append(Spec(
+            f"crosschain_loop_coeffs_{k}", [*A_LOOP[1:], A_MU2, A_ALPHA, A_THETA], coeffs, (7, len(mons)),
+            f"Coefficients of a travel's (x1, ..., x5, u1, u2) in its monomials, gamma = {g}: "
+            f"sum_k C[j, k] phi^a_k cos(phi)^b_k sin(phi)^e_k, (a_k, b_k, e_k) = LOOP_MONOMIALS[k], is output j of "
+            f"crosschain_loop_{k}.", "C (row j: output j of crosschain_loop, column k: monomial k)"))
     return specs
 
 
-__all__ = ["PHASE_CONSTANTS", "PHASE_OUTPUTS", "STEP_OUTPUTS", "check_affine_flow", "far_end_cubic", "loop_program",
-           "phase_specs", "step_program", "travel_norm2"]
+def loop_constants(figs, dyns) -> dict[str, tuple[tuple, str]]:
+    """LOOP_MONOMIALS, emitted beside the kernels: the columns of crosschain_loop_coeffs_<g>."""
+    return {"LOOP_MONOMIALS": (tuple(loop_monomials(figs, dyns)),
+                               "exponents (of phi, cos phi, sin phi) of the monomial of each column of "
+                               "crosschain_loop_coeffs_g0 / _gpi")}
+
+
+__all__ = ["PHASE_CONSTANTS", "PHASE_OUTPUTS", "STEP_OUTPUTS", "check_affine_flow", "far_end_cubic",
+           "loop_coefficients", "loop_constants", "loop_monomials", "loop_program", "phase_specs", "step_program",
+           "travel_norm2"]

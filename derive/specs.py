@@ -32,7 +32,7 @@ from derive.law import (
     rate_and_cost_specs,
 )
 from derive.model import MU, XI, U, X, alpha, f, h1, h2, theta
-from derive.phases import PHASE_CONSTANTS, phase_specs
+from derive.phases import PHASE_CONSTANTS, loop_constants, phase_specs
 from derive.sphere import sphere_specs
 from derive.transform import r_steps, rotation_block, xi_steps
 
@@ -142,6 +142,11 @@ CONSTANTS: dict[str, tuple[tuple, str]] = {  # derive/law.py, derive/phases.py, 
 }
 
 
+def build_constants(figs, dyns) -> dict[str, tuple[tuple, str]]:
+    """:data:`CONSTANTS` and the constants read off the derivation (the travel's monomials)."""
+    return {**CONSTANTS, **loop_constants(figs, dyns)}
+
+
 def build_specs(figs, invs, dyns) -> list[Spec]:
     """Every generated function, in the order of :data:`CATALOGUE`; names must be unique."""
     specs = [s for source in CATALOGUE for s in source(figs, invs, dyns)]
@@ -153,5 +158,5 @@ def build_specs(figs, invs, dyns) -> list[Spec]:
     return specs
 
 
-__all__ = ["CATALOGUE", "CONSTANTS", "GKEY", "U_SLICE", "build_specs", "controller_specs", "per_gamma", "system_specs",
-           "transform_specs"]
+__all__ = ["CATALOGUE", "CONSTANTS", "GKEY", "U_SLICE", "build_constants", "build_specs", "controller_specs",
+           "per_gamma", "system_specs", "transform_specs"]

@@ -7,7 +7,7 @@
 
 import numpy
 
-__all__ = ["crosschain_f", "crosschain_vector_fields", "crosschain_brackets", "crosschain_mu_to_u", "crosschain_jacobian_det", "crosschain_rotate", "crosschain_inverse_r", "crosschain_xi_to_x_g0", "crosschain_jacobian_g0", "crosschain_x_to_xi_g0", "crosschain_xi_dot_g0", "crosschain_law_g0", "crosschain_feedback_g0", "crosschain_xi_to_x_gpi", "crosschain_jacobian_gpi", "crosschain_x_to_xi_gpi", "crosschain_xi_dot_gpi", "crosschain_law_gpi", "crosschain_feedback_gpi", "crosschain_rates_g0", "crosschain_plan_cost_g0", "crosschain_rates_gpi", "crosschain_plan_cost_gpi", "crosschain_step_g0", "crosschain_loop_g0", "crosschain_step_gpi", "crosschain_loop_gpi", "crosschain_sphere_f", "crosschain_sphere_error_chart", "crosschain_sphere_fields", "crosschain_sphere_brackets", "crosschain_sphere_privileged", "crosschain_sphere_approx_fields", "crosschain_sphere_to_x", "crosschain_sphere_from_x", "crosschain_digital_step_g0", "crosschain_digital_step_gpi"]
+__all__ = ["crosschain_f", "crosschain_vector_fields", "crosschain_brackets", "crosschain_mu_to_u", "crosschain_jacobian_det", "crosschain_rotate", "crosschain_inverse_r", "crosschain_xi_to_x_g0", "crosschain_jacobian_g0", "crosschain_x_to_xi_g0", "crosschain_xi_dot_g0", "crosschain_law_g0", "crosschain_feedback_g0", "crosschain_xi_to_x_gpi", "crosschain_jacobian_gpi", "crosschain_x_to_xi_gpi", "crosschain_xi_dot_gpi", "crosschain_law_gpi", "crosschain_feedback_gpi", "crosschain_rates_g0", "crosschain_plan_cost_g0", "crosschain_rates_gpi", "crosschain_plan_cost_gpi", "crosschain_step_g0", "crosschain_loop_g0", "crosschain_step_gpi", "crosschain_loop_gpi", "crosschain_loop_coeffs_g0", "crosschain_loop_coeffs_gpi", "crosschain_sphere_f", "crosschain_sphere_error_chart", "crosschain_sphere_fields", "crosschain_sphere_brackets", "crosschain_sphere_privileged", "crosschain_sphere_approx_fields", "crosschain_sphere_to_x", "crosschain_sphere_from_x", "crosschain_digital_step_g0", "crosschain_digital_step_gpi"]
 
 # order of the outputs of crosschain_law_g0 / _gpi
 LAW_OUTPUTS = ('case', 'mode', 'mu1', 'mu2', 'u1', 'u2', 'psi', 'r', 'd', 'z1', 'z2', 'branch', 'r_target')
@@ -25,6 +25,8 @@ STEP_OUTPUTS = ('case', 'mode', 'mu1', 'mu2', 'u1', 'u2', 'psi', 'r', 'd', 'z1',
 DIGITAL_OUTPUTS = ('u1', 'u2', 'm_started', 'm_theta', 'm_mode', 'm_done', 'm_cycle', 'm_target', 'm_speed', 'm_final', 'm_psi_prev', 'm_sign', 'm_n_changes', 'm_size_cycle', 'm_k', 'm_r_max', 'm_plan_end', 'm_plan_d2')
 # fields of the digital controller's memory vector
 DIGITAL_MEMORY = ('started', 'theta', 'mode', 'done', 'cycle', 'target', 'speed', 'final', 'psi_prev', 'sign', 'n_changes', 'size_cycle', 'k', 'r_max', 'plan_end', 'plan_d2')
+# exponents (of phi, cos phi, sin phi) of the monomial of each column of crosschain_loop_coeffs_g0 / _gpi
+LOOP_MONOMIALS = ((0, 0, 0), (0, 0, 1), (0, 0, 2), (0, 0, 3), (0, 1, 0), (0, 1, 1), (0, 3, 0), (0, 3, 1), (0, 5, 0), (1, 0, 0))
 
 
 def crosschain_f(x, u):
@@ -1620,6 +1622,128 @@ def crosschain_loop_gpi(phi, r, d, z1, z2, mu2, alpha, theta):
     _c16 = -4*_c14*alpha*sphi2_ + 2*alpha*mu2*r
     _out = numpy.broadcast_arrays(_c0*_c1 - _c2*_c3, _c0*_c3 + _c1*_c2, -_c1*d + 2*_c4*alpha*sphi_ - 2/3*_c5, _c0*_c10 - _c13*_c2, _c0*_c13 + _c10*_c2, -_c0*_c15 - _c16*_c2, _c0*_c16 - _c15*_c2, 0.0 * phi + 0.0 * r + 0.0 * d + 0.0 * z1 + 0.0 * z2 + 0.0 * mu2 + 0.0 * alpha + 0.0 * theta)[:-1]
     return numpy.stack(_out, axis=-1).reshape(_out[0].shape + (7,))
+
+
+def crosschain_loop_coeffs_g0(r, d, z1, z2, mu2, alpha, theta):
+    """Coefficients of a travel's (x1, ..., x5, u1, u2) in its monomials, gamma = 0: sum_k C[j, k] phi^a_k cos(phi)^b_k sin(phi)^e_k, (a_k, b_k, e_k) = LOOP_MONOMIALS[k], is output j of crosschain_loop_g0.
+
+    Parameters
+    ----------
+    r : float or array_like, broadcast against the batch
+        loop size r >= 0
+    d : float or array_like, broadcast against the batch
+        loop offset d
+    z1 : float or array_like, broadcast against the batch
+        integral invariant z1
+    z2 : float or array_like, broadcast against the batch
+        integral invariant z2
+    mu2 : float or array_like, broadcast against the batch
+        tangential input mu2 = phi_dot of the travel (+-1)
+    alpha : float or array_like, broadcast against the batch
+        aspect ratio alpha > 0 of the loop (14)
+    theta : float or array_like, broadcast against the batch
+        pre-rotation angle theta of (34)
+
+    Returns
+    -------
+    numpy.ndarray, shape (..., 7, 10)
+        C (row j: output j of crosschain_loop, column k: monomial k)
+    """
+    r = numpy.asarray(r, dtype=float)
+    d = numpy.asarray(d, dtype=float)
+    z1 = numpy.asarray(z1, dtype=float)
+    z2 = numpy.asarray(z2, dtype=float)
+    mu2 = numpy.asarray(mu2, dtype=float)
+    alpha = numpy.asarray(alpha, dtype=float)
+    theta = numpy.asarray(theta, dtype=float)
+    _c0 = numpy.sin(theta)
+    _c1 = _c0*d
+    _c2 = numpy.cos(theta)
+    _c3 = _c2*r
+    _c4 = _c0*r
+    _c5 = 2*alpha
+    _c6 = _c2*d
+    _c7 = r**2
+    _c8 = _c7*alpha
+    _c9 = alpha**2
+    _c10 = (r*r*r)
+    _c11 = _c0*_c10
+    _c12 = _c11*_c9
+    _c13 = _c1*_c8
+    _c14 = (8/3)*_c7*_c9 + d**2
+    _c15 = _c10*_c2
+    _c16 = (1/6)*alpha
+    _c17 = _c15*alpha
+    _c18 = _c15*_c9
+    _c19 = _c6*_c8
+    _c20 = _c11*alpha
+    _c21 = _c4*mu2
+    _c22 = _c3*mu2
+    _c23 = 4*alpha
+    _out = numpy.broadcast_arrays(-_c1, 0, 0, 0, _c3, -_c4*_c5, 0, 0, 0, 0, _c6, 0, 0, 0, _c4, _c3*_c5, 0, 0, 0, 0, 0, 2*_c8, 0, -2/3*_c8, -d*r, 0, 0, 0, 0, 0, -_c0*z2 - 8/5*_c12 + _c2*z1, -4*_c13, 0, (4/3)*_c13, _c14*_c4, _c15*_c16, -4/3*_c12, (1/3)*_c17, (4/15)*_c12, (3/2)*_c17, _c0*z1 + (8/5)*_c18 + _c2*z2, 4*_c19, 0, -4/3*_c19, -_c14*_c3, _c11*_c16, (4/3)*_c18, (1/3)*_c20, -4/15*_c18, (3/2)*_c20, -_c21*_c5, -_c22, _c21*_c23, 0, 0, 0, 0, 0, 0, 0, _c22*_c5, -_c21, -_c22*_c23, 0, 0, 0, 0, 0, 0, 0, 0.0 * r + 0.0 * d + 0.0 * z1 + 0.0 * z2 + 0.0 * mu2 + 0.0 * alpha + 0.0 * theta)[:-1]
+    return numpy.stack(_out, axis=-1).reshape(_out[0].shape + (7, 10))
+
+
+def crosschain_loop_coeffs_gpi(r, d, z1, z2, mu2, alpha, theta):
+    """Coefficients of a travel's (x1, ..., x5, u1, u2) in its monomials, gamma = pi: sum_k C[j, k] phi^a_k cos(phi)^b_k sin(phi)^e_k, (a_k, b_k, e_k) = LOOP_MONOMIALS[k], is output j of crosschain_loop_gpi.
+
+    Parameters
+    ----------
+    r : float or array_like, broadcast against the batch
+        loop size r >= 0
+    d : float or array_like, broadcast against the batch
+        loop offset d
+    z1 : float or array_like, broadcast against the batch
+        integral invariant z1
+    z2 : float or array_like, broadcast against the batch
+        integral invariant z2
+    mu2 : float or array_like, broadcast against the batch
+        tangential input mu2 = phi_dot of the travel (+-1)
+    alpha : float or array_like, broadcast against the batch
+        aspect ratio alpha > 0 of the loop (14)
+    theta : float or array_like, broadcast against the batch
+        pre-rotation angle theta of (34)
+
+    Returns
+    -------
+    numpy.ndarray, shape (..., 7, 10)
+        C (row j: output j of crosschain_loop, column k: monomial k)
+    """
+    r = numpy.asarray(r, dtype=float)
+    d = numpy.asarray(d, dtype=float)
+    z1 = numpy.asarray(z1, dtype=float)
+    z2 = numpy.asarray(z2, dtype=float)
+    mu2 = numpy.asarray(mu2, dtype=float)
+    alpha = numpy.asarray(alpha, dtype=float)
+    theta = numpy.asarray(theta, dtype=float)
+    _c0 = numpy.sin(theta)
+    _c1 = _c0*d
+    _c2 = numpy.cos(theta)
+    _c3 = _c2*r
+    _c4 = _c0*r
+    _c5 = 2*alpha
+    _c6 = _c2*d
+    _c7 = r**2
+    _c8 = _c7*alpha
+    _c9 = (r*r*r)
+    _c10 = _c2*_c9
+    _c11 = _c10*alpha
+    _c12 = (3/2)*_c11
+    _c13 = alpha**2
+    _c14 = _c0*_c9
+    _c15 = _c13*_c14
+    _c16 = _c1*_c8
+    _c17 = (8/3)*_c13*_c7 + d**2
+    _c18 = (1/6)*alpha
+    _c19 = _c14*alpha
+    _c20 = (3/2)*_c19
+    _c21 = _c10*_c13
+    _c22 = _c6*_c8
+    _c23 = _c4*mu2
+    _c24 = _c3*mu2
+    _c25 = 4*alpha
+    _out = numpy.broadcast_arrays(-_c1, 0, 0, 0, _c3, -_c4*_c5, 0, 0, 0, 0, _c6, 0, 0, 0, _c4, _c3*_c5, 0, 0, 0, 0, 0, 2*_c8, 0, -2/3*_c8, -d*r, 0, 0, 0, 0, 0, -_c0*z2 + numpy.pi*_c12 + (8/5)*_c15 + _c2*z1, -4*_c16, 0, (4/3)*_c16, _c17*_c4, _c10*_c18, -4/3*_c15, (1/3)*_c11, (4/15)*_c15, _c12, _c0*z1 + _c2*z2 + numpy.pi*_c20 - 8/5*_c21, 4*_c22, 0, -4/3*_c22, -_c17*_c3, _c14*_c18, (4/3)*_c21, (1/3)*_c19, -4/15*_c21, _c20, -_c23*_c5, -_c24, _c23*_c25, 0, 0, 0, 0, 0, 0, 0, _c24*_c5, -_c23, -_c24*_c25, 0, 0, 0, 0, 0, 0, 0, 0.0 * r + 0.0 * d + 0.0 * z1 + 0.0 * z2 + 0.0 * mu2 + 0.0 * alpha + 0.0 * theta)[:-1]
+    return numpy.stack(_out, axis=-1).reshape(_out[0].shape + (7, 10))
 
 
 def crosschain_sphere_f(q, u, rho):

@@ -162,6 +162,27 @@ def test_exact_peak_bounds_the_dense_samples():
 
 
 @pytest.mark.parametrize("gi", [0, 1])
+def test_loop_coefficients_times_monomials_is_the_loop_kernel(gi):
+    """The dense travel (generated coefficients @ LOOP_MONOMIALS at the samples) against the
+    generated one-function loop crosschain_loop_<g>: the same polynomial, summed in another order."""
+    from crosschain._generated import numpy_kernels as NK
+
+    loop = NK.crosschain_loop_gpi if gi else NK.crosschain_loop_g0
+    rng = np.random.default_rng(31 + gi)
+    for _ in range(20):
+        xi0 = np.array([rng.uniform(1e-3, 5), rng.uniform(-5, 5), rng.uniform(-4 * math.pi, 4 * math.pi),
+                        rng.uniform(-50, 50), rng.uniform(-50, 50)])
+        alpha, theta, mu2 = rng.uniform(0.25, 4), rng.uniform(-math.pi, math.pi), rng.choice([-1.0, 1.0])
+        ts = np.sort(rng.uniform(0, math.pi / 2, 50))
+        x, u = travel_states(xi0, mu2, ts, alpha, gi, theta)
+        ref = loop(xi0[2] + mu2 * ts, *xi0[[0, 1, 3, 4]], mu2, alpha, theta)
+        # rounding of the two summation orders, relative to the largest term (r^3 alpha^2 |phi|, d^2 r, z)
+        size = (1 + xi0[0]) ** 3 * (1 + alpha) ** 2 * (1 + abs(xi0[1])) ** 2 * (1 + abs(xi0[2]) + math.pi)
+        size += abs(xi0[3]) + abs(xi0[4])
+        assert_allclose(np.hstack([x, u]), ref, rtol=0, atol=1e-14 * size)
+
+
+@pytest.mark.parametrize("gi", [0, 1])
 def test_loop_polynomial_is_the_transform(gi):
     """crosschain_loop_<g> (sin/cos of multiple angles expanded) against the forward transform and (27)."""
     rng = np.random.default_rng(11 + gi)

@@ -66,6 +66,8 @@ extern "C" {
 #define casadi_f34 CASADI_PREFIX(f34)
 #define casadi_f35 CASADI_PREFIX(f35)
 #define casadi_f36 CASADI_PREFIX(f36)
+#define casadi_f37 CASADI_PREFIX(f37)
+#define casadi_f38 CASADI_PREFIX(f38)
 #define casadi_f4 CASADI_PREFIX(f4)
 #define casadi_f5 CASADI_PREFIX(f5)
 #define casadi_f6 CASADI_PREFIX(f6)
@@ -79,6 +81,7 @@ extern "C" {
 #define casadi_s1 CASADI_PREFIX(s1)
 #define casadi_s10 CASADI_PREFIX(s10)
 #define casadi_s11 CASADI_PREFIX(s11)
+#define casadi_s12 CASADI_PREFIX(s12)
 #define casadi_s2 CASADI_PREFIX(s2)
 #define casadi_s3 CASADI_PREFIX(s3)
 #define casadi_s4 CASADI_PREFIX(s4)
@@ -159,9 +162,10 @@ static const casadi_int casadi_s5[3] = {25, 1, 1};
 static const casadi_int casadi_s6[3] = {13, 1, 1};
 static const casadi_int casadi_s7[3] = {7, 1, 1};
 static const casadi_int casadi_s8[3] = {20, 1, 1};
-static const casadi_int casadi_s9[3] = {6, 1, 1};
-static const casadi_int casadi_s10[3] = {16, 1, 1};
-static const casadi_int casadi_s11[3] = {18, 1, 1};
+static const casadi_int casadi_s9[3] = {70, 1, 1};
+static const casadi_int casadi_s10[3] = {6, 1, 1};
+static const casadi_int casadi_s11[3] = {16, 1, 1};
+static const casadi_int casadi_s12[3] = {18, 1, 1};
 
 /* crosschain_f:(x[5],u[2])->(out[5]) */
 static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
@@ -8946,8 +8950,515 @@ CASADI_SYMBOL_EXPORT int crosschain_loop_gpi_work_bytes(casadi_int *sz_arg, casa
   return 0;
 }
 
-/* crosschain_sphere_f:(q[6],u[2],rho)->(out[6]) */
+/* crosschain_loop_coeffs_g0:(r,d,z1,z2,mu2,alpha,theta)->(out[70]) */
 static int casadi_f27(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
+  casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21;
+  a00=arg[6]? arg[6][0] : 0;
+  a01=sin(a00);
+  a02=arg[1]? arg[1][0] : 0;
+  a03=(a01*a02);
+  a04=(-a03);
+  if (res[0]!=0) res[0][0]=a04;
+  a04=0.;
+  if (res[0]!=0) res[0][1]=a04;
+  if (res[0]!=0) res[0][2]=a04;
+  if (res[0]!=0) res[0][3]=a04;
+  a00=cos(a00);
+  a05=arg[0]? arg[0][0] : 0;
+  a06=(a00*a05);
+  if (res[0]!=0) res[0][4]=a06;
+  a07=(a01*a05);
+  a08=arg[5]? arg[5][0] : 0;
+  a09=(2.*a08);
+  a10=(a07*a09);
+  a10=(-a10);
+  if (res[0]!=0) res[0][5]=a10;
+  if (res[0]!=0) res[0][6]=a04;
+  if (res[0]!=0) res[0][7]=a04;
+  if (res[0]!=0) res[0][8]=a04;
+  if (res[0]!=0) res[0][9]=a04;
+  a10=(a00*a02);
+  if (res[0]!=0) res[0][10]=a10;
+  if (res[0]!=0) res[0][11]=a04;
+  if (res[0]!=0) res[0][12]=a04;
+  if (res[0]!=0) res[0][13]=a04;
+  if (res[0]!=0) res[0][14]=a07;
+  a11=(a06*a09);
+  if (res[0]!=0) res[0][15]=a11;
+  if (res[0]!=0) res[0][16]=a04;
+  if (res[0]!=0) res[0][17]=a04;
+  if (res[0]!=0) res[0][18]=a04;
+  if (res[0]!=0) res[0][19]=a04;
+  if (res[0]!=0) res[0][20]=a04;
+  a11=casadi_sq(a05);
+  a12=(a11*a08);
+  a13=(2.*a12);
+  if (res[0]!=0) res[0][21]=a13;
+  if (res[0]!=0) res[0][22]=a04;
+  a13=-6.6666666666666663e-01;
+  a13=(a13*a12);
+  if (res[0]!=0) res[0][23]=a13;
+  a13=(a02*a05);
+  a13=(-a13);
+  if (res[0]!=0) res[0][24]=a13;
+  if (res[0]!=0) res[0][25]=a04;
+  if (res[0]!=0) res[0][26]=a04;
+  if (res[0]!=0) res[0][27]=a04;
+  if (res[0]!=0) res[0][28]=a04;
+  if (res[0]!=0) res[0][29]=a04;
+  a13=-1.6000000000000001e+00;
+  a05=(a05*a11);
+  a14=(a01*a05);
+  a15=casadi_sq(a08);
+  a16=(a14*a15);
+  a13=(a13*a16);
+  a17=arg[2]? arg[2][0] : 0;
+  a18=(a00*a17);
+  a13=(a13+a18);
+  a18=arg[3]? arg[3][0] : 0;
+  a19=(a01*a18);
+  a13=(a13-a19);
+  if (res[0]!=0) res[0][30]=a13;
+  a13=-4.;
+  a03=(a03*a12);
+  a13=(a13*a03);
+  if (res[0]!=0) res[0][31]=a13;
+  if (res[0]!=0) res[0][32]=a04;
+  a13=1.3333333333333333e+00;
+  a03=(a13*a03);
+  if (res[0]!=0) res[0][33]=a03;
+  a02=casadi_sq(a02);
+  a03=2.6666666666666665e+00;
+  a03=(a03*a11);
+  a03=(a03*a15);
+  a02=(a02+a03);
+  a03=(a02*a07);
+  if (res[0]!=0) res[0][34]=a03;
+  a05=(a05*a00);
+  a03=1.6666666666666666e-01;
+  a03=(a03*a08);
+  a11=(a05*a03);
+  if (res[0]!=0) res[0][35]=a11;
+  a11=-1.3333333333333333e+00;
+  a19=(a11*a16);
+  if (res[0]!=0) res[0][36]=a19;
+  a19=3.3333333333333331e-01;
+  a20=(a05*a08);
+  a21=(a19*a20);
+  if (res[0]!=0) res[0][37]=a21;
+  a21=2.6666666666666666e-01;
+  a21=(a21*a16);
+  if (res[0]!=0) res[0][38]=a21;
+  a21=1.5000000000000000e+00;
+  a20=(a21*a20);
+  if (res[0]!=0) res[0][39]=a20;
+  a20=1.6000000000000001e+00;
+  a05=(a05*a15);
+  a20=(a20*a05);
+  a01=(a01*a17);
+  a20=(a20+a01);
+  a00=(a00*a18);
+  a20=(a20+a00);
+  if (res[0]!=0) res[0][40]=a20;
+  a20=4.;
+  a10=(a10*a12);
+  a12=(a20*a10);
+  if (res[0]!=0) res[0][41]=a12;
+  if (res[0]!=0) res[0][42]=a04;
+  a11=(a11*a10);
+  if (res[0]!=0) res[0][43]=a11;
+  a02=(a02*a06);
+  a02=(-a02);
+  if (res[0]!=0) res[0][44]=a02;
+  a03=(a14*a03);
+  if (res[0]!=0) res[0][45]=a03;
+  a13=(a13*a05);
+  if (res[0]!=0) res[0][46]=a13;
+  a14=(a14*a08);
+  a19=(a19*a14);
+  if (res[0]!=0) res[0][47]=a19;
+  a19=-2.6666666666666666e-01;
+  a19=(a19*a05);
+  if (res[0]!=0) res[0][48]=a19;
+  a21=(a21*a14);
+  if (res[0]!=0) res[0][49]=a21;
+  a21=arg[4]? arg[4][0] : 0;
+  a07=(a07*a21);
+  a14=(a07*a09);
+  a14=(-a14);
+  if (res[0]!=0) res[0][50]=a14;
+  a06=(a06*a21);
+  a21=(-a06);
+  if (res[0]!=0) res[0][51]=a21;
+  a20=(a20*a08);
+  a08=(a07*a20);
+  if (res[0]!=0) res[0][52]=a08;
+  if (res[0]!=0) res[0][53]=a04;
+  if (res[0]!=0) res[0][54]=a04;
+  if (res[0]!=0) res[0][55]=a04;
+  if (res[0]!=0) res[0][56]=a04;
+  if (res[0]!=0) res[0][57]=a04;
+  if (res[0]!=0) res[0][58]=a04;
+  if (res[0]!=0) res[0][59]=a04;
+  a09=(a06*a09);
+  if (res[0]!=0) res[0][60]=a09;
+  a07=(-a07);
+  if (res[0]!=0) res[0][61]=a07;
+  a06=(a06*a20);
+  a06=(-a06);
+  if (res[0]!=0) res[0][62]=a06;
+  if (res[0]!=0) res[0][63]=a04;
+  if (res[0]!=0) res[0][64]=a04;
+  if (res[0]!=0) res[0][65]=a04;
+  if (res[0]!=0) res[0][66]=a04;
+  if (res[0]!=0) res[0][67]=a04;
+  if (res[0]!=0) res[0][68]=a04;
+  if (res[0]!=0) res[0][69]=a04;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int crosschain_loop_coeffs_g0(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+  return casadi_f27(arg, res, iw, w, mem);
+}
+
+CASADI_SYMBOL_EXPORT int crosschain_loop_coeffs_g0_checkout(void) {
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT void crosschain_loop_coeffs_g0_release(int mem) {
+}
+
+CASADI_SYMBOL_EXPORT void crosschain_loop_coeffs_g0_incref(void) {
+}
+
+CASADI_SYMBOL_EXPORT void crosschain_loop_coeffs_g0_decref(void) {
+}
+
+CASADI_SYMBOL_EXPORT casadi_int crosschain_loop_coeffs_g0_n_in(void) { return 7;}
+
+CASADI_SYMBOL_EXPORT casadi_int crosschain_loop_coeffs_g0_n_out(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_real crosschain_loop_coeffs_g0_default_in(casadi_int i) {
+  switch (i) {
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* crosschain_loop_coeffs_g0_name_in(casadi_int i) {
+  switch (i) {
+    case 0: return "r";
+    case 1: return "d";
+    case 2: return "z1";
+    case 3: return "z2";
+    case 4: return "mu2";
+    case 5: return "alpha";
+    case 6: return "theta";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* crosschain_loop_coeffs_g0_name_out(casadi_int i) {
+  switch (i) {
+    case 0: return "out";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* crosschain_loop_coeffs_g0_sparsity_in(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s4;
+    case 1: return casadi_s4;
+    case 2: return casadi_s4;
+    case 3: return casadi_s4;
+    case 4: return casadi_s4;
+    case 5: return casadi_s4;
+    case 6: return casadi_s4;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* crosschain_loop_coeffs_g0_sparsity_out(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s9;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT int crosschain_loop_coeffs_g0_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 7;
+  if (sz_res) *sz_res = 1;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int crosschain_loop_coeffs_g0_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 7*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 1*sizeof(casadi_real*);
+  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
+  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
+/* crosschain_loop_coeffs_gpi:(r,d,z1,z2,mu2,alpha,theta)->(out[70]) */
+static int casadi_f28(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
+  casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22;
+  a00=arg[6]? arg[6][0] : 0;
+  a01=sin(a00);
+  a02=arg[1]? arg[1][0] : 0;
+  a03=(a01*a02);
+  a04=(-a03);
+  if (res[0]!=0) res[0][0]=a04;
+  a04=0.;
+  if (res[0]!=0) res[0][1]=a04;
+  if (res[0]!=0) res[0][2]=a04;
+  if (res[0]!=0) res[0][3]=a04;
+  a00=cos(a00);
+  a05=arg[0]? arg[0][0] : 0;
+  a06=(a00*a05);
+  if (res[0]!=0) res[0][4]=a06;
+  a07=(a01*a05);
+  a08=arg[5]? arg[5][0] : 0;
+  a09=(2.*a08);
+  a10=(a07*a09);
+  a10=(-a10);
+  if (res[0]!=0) res[0][5]=a10;
+  if (res[0]!=0) res[0][6]=a04;
+  if (res[0]!=0) res[0][7]=a04;
+  if (res[0]!=0) res[0][8]=a04;
+  if (res[0]!=0) res[0][9]=a04;
+  a10=(a00*a02);
+  if (res[0]!=0) res[0][10]=a10;
+  if (res[0]!=0) res[0][11]=a04;
+  if (res[0]!=0) res[0][12]=a04;
+  if (res[0]!=0) res[0][13]=a04;
+  if (res[0]!=0) res[0][14]=a07;
+  a11=(a06*a09);
+  if (res[0]!=0) res[0][15]=a11;
+  if (res[0]!=0) res[0][16]=a04;
+  if (res[0]!=0) res[0][17]=a04;
+  if (res[0]!=0) res[0][18]=a04;
+  if (res[0]!=0) res[0][19]=a04;
+  if (res[0]!=0) res[0][20]=a04;
+  a11=casadi_sq(a05);
+  a12=(a11*a08);
+  a13=(2.*a12);
+  if (res[0]!=0) res[0][21]=a13;
+  if (res[0]!=0) res[0][22]=a04;
+  a13=-6.6666666666666663e-01;
+  a13=(a13*a12);
+  if (res[0]!=0) res[0][23]=a13;
+  a13=(a02*a05);
+  a13=(-a13);
+  if (res[0]!=0) res[0][24]=a13;
+  if (res[0]!=0) res[0][25]=a04;
+  if (res[0]!=0) res[0][26]=a04;
+  if (res[0]!=0) res[0][27]=a04;
+  if (res[0]!=0) res[0][28]=a04;
+  if (res[0]!=0) res[0][29]=a04;
+  a13=1.6000000000000001e+00;
+  a14=casadi_sq(a08);
+  a05=(a05*a11);
+  a15=(a01*a05);
+  a16=(a14*a15);
+  a13=(a13*a16);
+  a17=4.7123889803846897e+00;
+  a05=(a00*a05);
+  a18=(a05*a08);
+  a19=(a17*a18);
+  a13=(a13+a19);
+  a19=arg[2]? arg[2][0] : 0;
+  a20=(a00*a19);
+  a13=(a13+a20);
+  a20=arg[3]? arg[3][0] : 0;
+  a21=(a01*a20);
+  a13=(a13-a21);
+  if (res[0]!=0) res[0][30]=a13;
+  a13=-4.;
+  a03=(a03*a12);
+  a13=(a13*a03);
+  if (res[0]!=0) res[0][31]=a13;
+  if (res[0]!=0) res[0][32]=a04;
+  a13=1.3333333333333333e+00;
+  a03=(a13*a03);
+  if (res[0]!=0) res[0][33]=a03;
+  a02=casadi_sq(a02);
+  a03=2.6666666666666665e+00;
+  a03=(a03*a14);
+  a03=(a03*a11);
+  a02=(a02+a03);
+  a03=(a02*a07);
+  if (res[0]!=0) res[0][34]=a03;
+  a03=1.6666666666666666e-01;
+  a03=(a03*a08);
+  a11=(a05*a03);
+  if (res[0]!=0) res[0][35]=a11;
+  a11=-1.3333333333333333e+00;
+  a21=(a11*a16);
+  if (res[0]!=0) res[0][36]=a21;
+  a21=3.3333333333333331e-01;
+  a22=(a21*a18);
+  if (res[0]!=0) res[0][37]=a22;
+  a22=2.6666666666666666e-01;
+  a22=(a22*a16);
+  if (res[0]!=0) res[0][38]=a22;
+  a22=1.5000000000000000e+00;
+  a18=(a22*a18);
+  if (res[0]!=0) res[0][39]=a18;
+  a18=-1.6000000000000001e+00;
+  a05=(a05*a14);
+  a18=(a18*a05);
+  a14=(a15*a08);
+  a17=(a17*a14);
+  a18=(a18+a17);
+  a01=(a01*a19);
+  a18=(a18+a01);
+  a00=(a00*a20);
+  a18=(a18+a00);
+  if (res[0]!=0) res[0][40]=a18;
+  a18=4.;
+  a10=(a10*a12);
+  a12=(a18*a10);
+  if (res[0]!=0) res[0][41]=a12;
+  if (res[0]!=0) res[0][42]=a04;
+  a11=(a11*a10);
+  if (res[0]!=0) res[0][43]=a11;
+  a02=(a02*a06);
+  a02=(-a02);
+  if (res[0]!=0) res[0][44]=a02;
+  a15=(a15*a03);
+  if (res[0]!=0) res[0][45]=a15;
+  a13=(a13*a05);
+  if (res[0]!=0) res[0][46]=a13;
+  a21=(a21*a14);
+  if (res[0]!=0) res[0][47]=a21;
+  a21=-2.6666666666666666e-01;
+  a21=(a21*a05);
+  if (res[0]!=0) res[0][48]=a21;
+  a22=(a22*a14);
+  if (res[0]!=0) res[0][49]=a22;
+  a22=arg[4]? arg[4][0] : 0;
+  a07=(a07*a22);
+  a14=(a07*a09);
+  a14=(-a14);
+  if (res[0]!=0) res[0][50]=a14;
+  a06=(a06*a22);
+  a22=(-a06);
+  if (res[0]!=0) res[0][51]=a22;
+  a18=(a18*a08);
+  a08=(a07*a18);
+  if (res[0]!=0) res[0][52]=a08;
+  if (res[0]!=0) res[0][53]=a04;
+  if (res[0]!=0) res[0][54]=a04;
+  if (res[0]!=0) res[0][55]=a04;
+  if (res[0]!=0) res[0][56]=a04;
+  if (res[0]!=0) res[0][57]=a04;
+  if (res[0]!=0) res[0][58]=a04;
+  if (res[0]!=0) res[0][59]=a04;
+  a09=(a06*a09);
+  if (res[0]!=0) res[0][60]=a09;
+  a07=(-a07);
+  if (res[0]!=0) res[0][61]=a07;
+  a06=(a06*a18);
+  a06=(-a06);
+  if (res[0]!=0) res[0][62]=a06;
+  if (res[0]!=0) res[0][63]=a04;
+  if (res[0]!=0) res[0][64]=a04;
+  if (res[0]!=0) res[0][65]=a04;
+  if (res[0]!=0) res[0][66]=a04;
+  if (res[0]!=0) res[0][67]=a04;
+  if (res[0]!=0) res[0][68]=a04;
+  if (res[0]!=0) res[0][69]=a04;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int crosschain_loop_coeffs_gpi(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+  return casadi_f28(arg, res, iw, w, mem);
+}
+
+CASADI_SYMBOL_EXPORT int crosschain_loop_coeffs_gpi_checkout(void) {
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT void crosschain_loop_coeffs_gpi_release(int mem) {
+}
+
+CASADI_SYMBOL_EXPORT void crosschain_loop_coeffs_gpi_incref(void) {
+}
+
+CASADI_SYMBOL_EXPORT void crosschain_loop_coeffs_gpi_decref(void) {
+}
+
+CASADI_SYMBOL_EXPORT casadi_int crosschain_loop_coeffs_gpi_n_in(void) { return 7;}
+
+CASADI_SYMBOL_EXPORT casadi_int crosschain_loop_coeffs_gpi_n_out(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_real crosschain_loop_coeffs_gpi_default_in(casadi_int i) {
+  switch (i) {
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* crosschain_loop_coeffs_gpi_name_in(casadi_int i) {
+  switch (i) {
+    case 0: return "r";
+    case 1: return "d";
+    case 2: return "z1";
+    case 3: return "z2";
+    case 4: return "mu2";
+    case 5: return "alpha";
+    case 6: return "theta";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* crosschain_loop_coeffs_gpi_name_out(casadi_int i) {
+  switch (i) {
+    case 0: return "out";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* crosschain_loop_coeffs_gpi_sparsity_in(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s4;
+    case 1: return casadi_s4;
+    case 2: return casadi_s4;
+    case 3: return casadi_s4;
+    case 4: return casadi_s4;
+    case 5: return casadi_s4;
+    case 6: return casadi_s4;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* crosschain_loop_coeffs_gpi_sparsity_out(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s9;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT int crosschain_loop_coeffs_gpi_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 7;
+  if (sz_res) *sz_res = 1;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int crosschain_loop_coeffs_gpi_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 7*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 1*sizeof(casadi_real*);
+  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
+  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
+/* crosschain_sphere_f:(q[6],u[2],rho)->(out[6]) */
+static int casadi_f29(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a0, a1, a2, a3, a4, a5, a6, a7;
   a0=arg[1]? arg[1][0] : 0;
   if (res[0]!=0) res[0][0]=a0;
@@ -8984,7 +9495,7 @@ static int casadi_f27(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int crosschain_sphere_f(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f27(arg, res, iw, w, mem);
+  return casadi_f29(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int crosschain_sphere_f_checkout(void) {
@@ -9028,7 +9539,7 @@ CASADI_SYMBOL_EXPORT const char* crosschain_sphere_f_name_out(casadi_int i) {
 
 CASADI_SYMBOL_EXPORT const casadi_int* crosschain_sphere_f_sparsity_in(casadi_int i) {
   switch (i) {
-    case 0: return casadi_s9;
+    case 0: return casadi_s10;
     case 1: return casadi_s1;
     case 2: return casadi_s4;
     default: return 0;
@@ -9037,7 +9548,7 @@ CASADI_SYMBOL_EXPORT const casadi_int* crosschain_sphere_f_sparsity_in(casadi_in
 
 CASADI_SYMBOL_EXPORT const casadi_int* crosschain_sphere_f_sparsity_out(casadi_int i) {
   switch (i) {
-    case 0: return casadi_s9;
+    case 0: return casadi_s10;
     default: return 0;
   }
 }
@@ -9059,7 +9570,7 @@ CASADI_SYMBOL_EXPORT int crosschain_sphere_f_work_bytes(casadi_int *sz_arg, casa
 }
 
 /* crosschain_sphere_error_chart:(q[6],q_target[6],rho)->(out[5]) */
-static int casadi_f28(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f30(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10;
   a00=arg[0]? arg[0][0] : 0;
   a01=arg[1]? arg[1][0] : 0;
@@ -9118,7 +9629,7 @@ static int casadi_f28(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int crosschain_sphere_error_chart(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f28(arg, res, iw, w, mem);
+  return casadi_f30(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int crosschain_sphere_error_chart_checkout(void) {
@@ -9162,8 +9673,8 @@ CASADI_SYMBOL_EXPORT const char* crosschain_sphere_error_chart_name_out(casadi_i
 
 CASADI_SYMBOL_EXPORT const casadi_int* crosschain_sphere_error_chart_sparsity_in(casadi_int i) {
   switch (i) {
-    case 0: return casadi_s9;
-    case 1: return casadi_s9;
+    case 0: return casadi_s10;
+    case 1: return casadi_s10;
     case 2: return casadi_s4;
     default: return 0;
   }
@@ -9193,7 +9704,7 @@ CASADI_SYMBOL_EXPORT int crosschain_sphere_error_chart_work_bytes(casadi_int *sz
 }
 
 /* crosschain_sphere_fields:(s[5])->(out[10]) */
-static int casadi_f29(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f31(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a0, a1, a2, a3, a4, a5, a6, a7, a8;
   a0=1.;
   if (res[0]!=0) res[0][0]=a0;
@@ -9233,7 +9744,7 @@ static int casadi_f29(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int crosschain_sphere_fields(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f29(arg, res, iw, w, mem);
+  return casadi_f31(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int crosschain_sphere_fields_checkout(void) {
@@ -9304,7 +9815,7 @@ CASADI_SYMBOL_EXPORT int crosschain_sphere_fields_work_bytes(casadi_int *sz_arg,
 }
 
 /* crosschain_sphere_brackets:(s[5])->(out[15]) */
-static int casadi_f30(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f32(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a0, a1, a2, a3, a4, a5, a6, a7, a8, a9;
   a0=0.;
   if (res[0]!=0) res[0][0]=a0;
@@ -9353,7 +9864,7 @@ static int casadi_f30(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int crosschain_sphere_brackets(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f30(arg, res, iw, w, mem);
+  return casadi_f32(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int crosschain_sphere_brackets_checkout(void) {
@@ -9424,7 +9935,7 @@ CASADI_SYMBOL_EXPORT int crosschain_sphere_brackets_work_bytes(casadi_int *sz_ar
 }
 
 /* crosschain_sphere_privileged:(s[5])->(out[5]) */
-static int casadi_f31(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f33(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a0, a1, a2, a3;
   a0=arg[0]? arg[0][0] : 0;
   if (res[0]!=0) res[0][0]=a0;
@@ -9446,7 +9957,7 @@ static int casadi_f31(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int crosschain_sphere_privileged(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f31(arg, res, iw, w, mem);
+  return casadi_f33(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int crosschain_sphere_privileged_checkout(void) {
@@ -9517,7 +10028,7 @@ CASADI_SYMBOL_EXPORT int crosschain_sphere_privileged_work_bytes(casadi_int *sz_
 }
 
 /* crosschain_sphere_approx_fields:(w[5])->(out[10]) */
-static int casadi_f32(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f34(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a0, a1, a2, a3, a4, a5;
   a0=1.;
   if (res[0]!=0) res[0][0]=a0;
@@ -9554,7 +10065,7 @@ static int casadi_f32(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int crosschain_sphere_approx_fields(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f32(arg, res, iw, w, mem);
+  return casadi_f34(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int crosschain_sphere_approx_fields_checkout(void) {
@@ -9625,7 +10136,7 @@ CASADI_SYMBOL_EXPORT int crosschain_sphere_approx_fields_work_bytes(casadi_int *
 }
 
 /* crosschain_sphere_to_x:(s[5])->(out[5]) */
-static int casadi_f33(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f35(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a0, a1, a2, a3, a4, a5, a6, a7;
   a0=arg[0]? arg[0][0] : 0;
   if (res[0]!=0) res[0][0]=a0;
@@ -9673,7 +10184,7 @@ static int casadi_f33(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int crosschain_sphere_to_x(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f33(arg, res, iw, w, mem);
+  return casadi_f35(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int crosschain_sphere_to_x_checkout(void) {
@@ -9744,7 +10255,7 @@ CASADI_SYMBOL_EXPORT int crosschain_sphere_to_x_work_bytes(casadi_int *sz_arg, c
 }
 
 /* crosschain_sphere_from_x:(x[5])->(out[5]) */
-static int casadi_f34(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f36(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a0, a1, a2, a3, a4, a5, a6, a7, a8, a9;
   a0=arg[0]? arg[0][0] : 0;
   if (res[0]!=0) res[0][0]=a0;
@@ -9792,7 +10303,7 @@ static int casadi_f34(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int crosschain_sphere_from_x(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f34(arg, res, iw, w, mem);
+  return casadi_f36(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int crosschain_sphere_from_x_checkout(void) {
@@ -9863,7 +10374,7 @@ CASADI_SYMBOL_EXPORT int crosschain_sphere_from_x_work_bytes(casadi_int *sz_arg,
 }
 
 /* crosschain_digital_step_g0:(x[5],m[16],alpha,dt,tol,u_max,theta,theta_fixed,direction,d2_point)->(out[18]) */
-static int casadi_f35(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f37(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a000, a001, a002, a003, a004, a005, a006, a007, a008, a009, a010, a011;
   casadi_real a012, a013, a014, a015, a016, a017, a018, a019, a020, a021, a022, a023;
   casadi_real a024, a025, a026, a027, a028, a029, a030, a031, a032, a033, a034, a035;
@@ -11071,7 +11582,7 @@ static int casadi_f35(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int crosschain_digital_step_g0(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f35(arg, res, iw, w, mem);
+  return casadi_f37(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int crosschain_digital_step_g0_checkout(void) {
@@ -11123,7 +11634,7 @@ CASADI_SYMBOL_EXPORT const char* crosschain_digital_step_g0_name_out(casadi_int 
 CASADI_SYMBOL_EXPORT const casadi_int* crosschain_digital_step_g0_sparsity_in(casadi_int i) {
   switch (i) {
     case 0: return casadi_s0;
-    case 1: return casadi_s10;
+    case 1: return casadi_s11;
     case 2: return casadi_s4;
     case 3: return casadi_s4;
     case 4: return casadi_s4;
@@ -11138,7 +11649,7 @@ CASADI_SYMBOL_EXPORT const casadi_int* crosschain_digital_step_g0_sparsity_in(ca
 
 CASADI_SYMBOL_EXPORT const casadi_int* crosschain_digital_step_g0_sparsity_out(casadi_int i) {
   switch (i) {
-    case 0: return casadi_s11;
+    case 0: return casadi_s12;
     default: return 0;
   }
 }
@@ -11160,7 +11671,7 @@ CASADI_SYMBOL_EXPORT int crosschain_digital_step_g0_work_bytes(casadi_int *sz_ar
 }
 
 /* crosschain_digital_step_gpi:(x[5],m[16],alpha,dt,tol,u_max,theta,theta_fixed,direction,d2_point)->(out[18]) */
-static int casadi_f36(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f38(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a000, a001, a002, a003, a004, a005, a006, a007, a008, a009, a010, a011;
   casadi_real a012, a013, a014, a015, a016, a017, a018, a019, a020, a021, a022, a023;
   casadi_real a024, a025, a026, a027, a028, a029, a030, a031, a032, a033, a034, a035;
@@ -12380,7 +12891,7 @@ static int casadi_f36(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int crosschain_digital_step_gpi(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f36(arg, res, iw, w, mem);
+  return casadi_f38(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int crosschain_digital_step_gpi_checkout(void) {
@@ -12432,7 +12943,7 @@ CASADI_SYMBOL_EXPORT const char* crosschain_digital_step_gpi_name_out(casadi_int
 CASADI_SYMBOL_EXPORT const casadi_int* crosschain_digital_step_gpi_sparsity_in(casadi_int i) {
   switch (i) {
     case 0: return casadi_s0;
-    case 1: return casadi_s10;
+    case 1: return casadi_s11;
     case 2: return casadi_s4;
     case 3: return casadi_s4;
     case 4: return casadi_s4;
@@ -12447,7 +12958,7 @@ CASADI_SYMBOL_EXPORT const casadi_int* crosschain_digital_step_gpi_sparsity_in(c
 
 CASADI_SYMBOL_EXPORT const casadi_int* crosschain_digital_step_gpi_sparsity_out(casadi_int i) {
   switch (i) {
-    case 0: return casadi_s11;
+    case 0: return casadi_s12;
     default: return 0;
   }
 }

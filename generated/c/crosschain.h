@@ -509,6 +509,42 @@ int crosschain_loop_gpi_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casad
 #define crosschain_loop_gpi_SZ_RES 1
 #define crosschain_loop_gpi_SZ_IW 0
 #define crosschain_loop_gpi_SZ_W 0
+int crosschain_loop_coeffs_g0(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int crosschain_loop_coeffs_g0_checkout(void);
+void crosschain_loop_coeffs_g0_release(int mem);
+void crosschain_loop_coeffs_g0_incref(void);
+void crosschain_loop_coeffs_g0_decref(void);
+casadi_int crosschain_loop_coeffs_g0_n_in(void);
+casadi_int crosschain_loop_coeffs_g0_n_out(void);
+casadi_real crosschain_loop_coeffs_g0_default_in(casadi_int i);
+const char* crosschain_loop_coeffs_g0_name_in(casadi_int i);
+const char* crosschain_loop_coeffs_g0_name_out(casadi_int i);
+const casadi_int* crosschain_loop_coeffs_g0_sparsity_in(casadi_int i);
+const casadi_int* crosschain_loop_coeffs_g0_sparsity_out(casadi_int i);
+int crosschain_loop_coeffs_g0_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int crosschain_loop_coeffs_g0_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define crosschain_loop_coeffs_g0_SZ_ARG 7
+#define crosschain_loop_coeffs_g0_SZ_RES 1
+#define crosschain_loop_coeffs_g0_SZ_IW 0
+#define crosschain_loop_coeffs_g0_SZ_W 0
+int crosschain_loop_coeffs_gpi(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int crosschain_loop_coeffs_gpi_checkout(void);
+void crosschain_loop_coeffs_gpi_release(int mem);
+void crosschain_loop_coeffs_gpi_incref(void);
+void crosschain_loop_coeffs_gpi_decref(void);
+casadi_int crosschain_loop_coeffs_gpi_n_in(void);
+casadi_int crosschain_loop_coeffs_gpi_n_out(void);
+casadi_real crosschain_loop_coeffs_gpi_default_in(casadi_int i);
+const char* crosschain_loop_coeffs_gpi_name_in(casadi_int i);
+const char* crosschain_loop_coeffs_gpi_name_out(casadi_int i);
+const casadi_int* crosschain_loop_coeffs_gpi_sparsity_in(casadi_int i);
+const casadi_int* crosschain_loop_coeffs_gpi_sparsity_out(casadi_int i);
+int crosschain_loop_coeffs_gpi_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int crosschain_loop_coeffs_gpi_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define crosschain_loop_coeffs_gpi_SZ_ARG 7
+#define crosschain_loop_coeffs_gpi_SZ_RES 1
+#define crosschain_loop_coeffs_gpi_SZ_IW 0
+#define crosschain_loop_coeffs_gpi_SZ_W 0
 int crosschain_sphere_f(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
 int crosschain_sphere_f_checkout(void);
 void crosschain_sphere_f_release(int mem);
