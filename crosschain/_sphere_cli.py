@@ -8,34 +8,15 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 
 import numpy as np
+
+from crosschain._argtypes import finite_float, vector
 
 IDENTITY = "0,0,1,0,0,0"
 
 
-def _state(text: str) -> list[float]:
-    parts = text.split(",")
-    if len(parts) != 6:
-        raise argparse.ArgumentTypeError(f"expected six comma-separated numbers x,y,qw,qx,qy,qz, got {text!r}")
-    try:
-        values = [float(p) for p in parts]
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not six numbers") from None
-    if not all(math.isfinite(v) for v in values):
-        raise argparse.ArgumentTypeError(f"must be finite, got {text!r}")
-    return values
-
-
-def _float(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
-    if not math.isfinite(value):
-        raise argparse.ArgumentTypeError(f"must be finite, got {text!r}")
-    return value
+_state = vector(6, "x,y,qw,qx,qy,qz")  # contact point and unit quaternion
 
 
 def add_parser(subparsers) -> argparse.ArgumentParser:
@@ -48,10 +29,10 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     p.add_argument("--q0", type=_state, required=True, metavar="X,Y,QW,QX,QY,QZ", help="initial state")
     p.add_argument("--target", type=_state, default=_state(IDENTITY), metavar="X,Y,QW,QX,QY,QZ",
                    help=f"target state (default {IDENTITY}: identity at the origin)")
-    p.add_argument("--radius", type=_float, default=1.0, help="radius rho > 0 (default 1)")
-    p.add_argument("--dt", type=_float, default=1e-2, help="hold length of the law's inputs on the unit-size "
+    p.add_argument("--radius", type=finite_float, default=1.0, help="radius rho > 0 (default 1)")
+    p.add_argument("--dt", type=finite_float, default=1e-2, help="hold length of the law's inputs on the unit-size "
                    "error (default 1e-2)")
-    p.add_argument("--tol", type=_float, default=1e-8, help="position / rho and angle tolerance (default 1e-8)")
+    p.add_argument("--tol", type=finite_float, default=1e-8, help="position / rho and angle tolerance (default 1e-8)")
     p.add_argument("--json", action="store_true", help="print a JSON summary instead of the table")
     p.add_argument("--plot", metavar="FILE", help="write path, inputs and error against iteration (PNG)")
     p.add_argument("--gif", metavar="FILE", help="write an animation of the ball rolling (GIF)")

@@ -411,6 +411,11 @@ BAD = [
     ["montecarlo", "--suite", "small", "--n", "10"],
     ["montecarlo", "--suite", "small", "--direction", "1"],
     ["montecarlo", "--direction", "3"],
+    ["sphere", "--q0", "0,0,1,0,0"],
+    ["sphere", "--q0", "0,0,1,0,0,x"],
+    ["sphere", "--q0", "0,0,1,0,0,nan"],
+    ["sphere", "--q0", "0,0,1,0,0,0", "--radius", "inf"],
+    ["sphere", "--q0", "0,0,1,0,0,0", "--tol", "tight"],
     [],
     ["frobnicate"],
 ]
@@ -425,6 +430,24 @@ def test_bad_input_is_one_line_and_status_2(capsys, argv):
     assert len(lines) == 1, err
     assert lines[0].startswith("crosschain: error: ")
     assert "Traceback" not in err and "usage:" not in err
+
+
+VECTOR_ERRORS = [  # one parser for the vectors of every subcommand (crosschain._argtypes): one message style
+    (["simulate", "--x0", "1,2,3"], "argument --x0: expected 5 comma-separated numbers, got 3: '1,2,3'"),
+    (["sphere", "--q0", "1,2,3"], "argument --q0: expected 6 comma-separated numbers x,y,qw,qx,qy,qz, got 3: '1,2,3'"),
+    (["simulate", "--x0", "1,2,x,4,5"], "argument --x0: 'x' is not a number"),
+    (["sphere", "--q0", "0,0,1,x,0,0"], "argument --q0: 'x' is not a number"),
+    (["simulate", "--x0", "1,2,inf,4,5"], "argument --x0: contains NaN or infinity: '1,2,inf,4,5'"),
+    (["sphere", "--target", "0,0,nan,0,0,0", "--q0", "0,0,1,0,0,0"],
+     "argument --target: contains NaN or infinity: '0,0,nan,0,0,0'"),
+]
+
+
+@pytest.mark.parametrize(("argv", "expected"), VECTOR_ERRORS, ids=lambda a: " ".join(a) if isinstance(a, list) else "")
+def test_vector_arguments_share_one_message_style(capsys, argv, expected):
+    status, out, err = _run(capsys, *argv)
+    assert (status, out) == (2, "")
+    assert err == f"crosschain: error: {expected}\n"
 
 
 TYPOS = [

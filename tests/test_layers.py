@@ -17,7 +17,8 @@ PKG = Path(__file__).resolve().parent.parent / "crosschain"
 LAYERS = [
     {"_generated"},
     {"_modes"},
-    {"_validate", "_kernels", "_onestate"},  # _onestate: the generated scalar kernels, one state
+    {"_validate", "_kernels", "_onestate", "_argtypes"},  # _onestate: the generated scalar kernels, one state;
+    # _argtypes: the argparse types of every subcommand (cli and _sphere_cli)
     {"_transform", "_dynamics", "_integrate", "_control"},  # _control: python-control adaptor (no crosschain imports)
     {"_design"},
     {"_feedback", "_compiled"},

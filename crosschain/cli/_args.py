@@ -8,6 +8,7 @@ import math
 import re
 
 from crosschain import _sphere_cli
+from crosschain._argtypes import nonnegative_int, positive_float, positive_int, vector
 from crosschain._validate import gamma_index
 
 PROG = "crosschain"
@@ -63,40 +64,9 @@ def _subparsers(parser: argparse.ArgumentParser) -> dict[str, argparse.ArgumentP
 # ---------------------------------------------------------------- argument types
 
 
-def _float(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
-    if not math.isfinite(value):
-        raise argparse.ArgumentTypeError(f"must be finite, got {text!r}")
-    return value
-
-
-def _positive_float(text: str) -> float:
-    value = _float(text)
-    if value <= 0:
-        raise argparse.ArgumentTypeError(f"must be > 0, got {text}")
-    return value
-
-
-def _int(text: str) -> int:
-    try:
-        return int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
-
-
-def _positive_int(text: str) -> int:
-    value = _int(text)
-    if value <= 0:
-        raise argparse.ArgumentTypeError(f"must be > 0, got {value}")
-    return value
-
-
 def _count(text: str) -> int:
     """An integer in [1, MAX_N]."""
-    value = _positive_int(text)
+    value = positive_int(text)
     if value > MAX_N:
         raise argparse.ArgumentTypeError(f"must be <= {MAX_N:,} states per run (they are held in memory), "
                                          f"got {value:,}; split a larger study into runs with different --seed")
@@ -105,16 +75,9 @@ def _count(text: str) -> int:
 
 def _jobs(text: str) -> int:
     """An integer in [1, MAX_JOBS]."""
-    value = _positive_int(text)
+    value = positive_int(text)
     if value > MAX_JOBS:
         raise argparse.ArgumentTypeError(f"must be <= {MAX_JOBS} worker processes, got {value}")
-    return value
-
-
-def _nonnegative_int(text: str) -> int:
-    value = _int(text)
-    if value < 0:
-        raise argparse.ArgumentTypeError(f"must be >= 0, got {value}")
     return value
 
 
@@ -130,21 +93,7 @@ def _gamma(text: str) -> float:
     return (0.0, math.pi)[gi]
 
 
-def _state(text: str) -> tuple[float, ...]:
-    """Five comma-separated finite numbers."""
-    parts = [p.strip() for p in text.split(",")]
-    if len(parts) != 5:
-        raise argparse.ArgumentTypeError(f"expected 5 comma-separated numbers, got {len(parts)}: {text!r}")
-    values = []
-    for p in parts:
-        try:
-            v = float(p)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"{p!r} is not a number") from None
-        if not math.isfinite(v):
-            raise argparse.ArgumentTypeError(f"contains NaN or infinity: {text!r}")
-        values.append(v)
-    return tuple(values)
+_state = vector(5)  # x0 of (1)
 
 
 def _plan_sign(text: str) -> int:
@@ -185,19 +134,19 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--json", action="store_true", help="print a JSON summary instead of the table")
     p.add_argument("--no-plots", action="store_true", help="do not write the figures")
     _add_method(p)
-    p.add_argument("--dt", type=_positive_float, default=1e-3,
+    p.add_argument("--dt", type=positive_float, default=1e-3,
                    help="sampling period (sampled) or output resolution (hybrid) [s]; default 1e-3")
 
     p = sub.add_parser("simulate", help="simulate the closed loop from any state",
                        description="Simulate (1) under the switched feedback from --x0 and print its events.")
     p.add_argument("--x0", type=_state, required=True, metavar="A,B,C,D,E",
                    help="initial state of (1), five comma-separated numbers")
-    p.add_argument("--alpha", type=_positive_float, default=1.0, help="aspect ratio of the loop (14); default 1")
+    p.add_argument("--alpha", type=positive_float, default=1.0, help="aspect ratio of the loop (14); default 1")
     p.add_argument("--gamma", type=_gamma, default=math.pi, metavar="{0,pi}",
                    help="final reference of phi (43); default pi")
     _add_method(p)
-    p.add_argument("--dt", type=_positive_float, default=1e-3, help="sampling period / output resolution [s]")
-    p.add_argument("--t-max", type=_positive_float, default=100.0, help="time limit [s]; default 100")
+    p.add_argument("--dt", type=positive_float, default=1e-3, help="sampling period / output resolution [s]")
+    p.add_argument("--t-max", type=positive_float, default=100.0, help="time limit [s]; default 100")
     p.add_argument("--no-prerotate", action="store_true", help="skip the pre-rotation (34)")
     _add_plan(p)
     p.add_argument("--tuned", nargs="?", const="time", default=None, choices=("time", "normalized"),
@@ -212,13 +161,13 @@ def build_parser() -> argparse.ArgumentParser:
                        "run reaches the origin, 1 otherwise.")
     p.add_argument("--n", type=_count, default=None, metavar="N",
                    help=f"number of initial states, 1 to {MAX_N:,} (default 100)")
-    p.add_argument("--seed", type=_nonnegative_int, default=None, help="seed of numpy.random.default_rng (default 0)")
-    p.add_argument("--box", type=_positive_float, default=None, metavar="B",
+    p.add_argument("--seed", type=nonnegative_int, default=None, help="seed of numpy.random.default_rng (default 0)")
+    p.add_argument("--box", type=positive_float, default=None, metavar="B",
                    help="the states are drawn uniformly from the box [-B, B]^5 (default B = 1)")
-    p.add_argument("--alpha", type=_positive_float, default=None, help="aspect ratio of the loop; default 1")
+    p.add_argument("--alpha", type=positive_float, default=None, help="aspect ratio of the loop; default 1")
     p.add_argument("--gamma", type=_gamma, default=None, metavar="{0,pi}", help="final reference of phi; default pi")
     _add_method(p, default=None)
-    p.add_argument("--dt", type=_positive_float, default=None,
+    p.add_argument("--dt", type=positive_float, default=None,
                    help="sampling period of --method sampled / output resolution of hybrid [s]; default 1e-3")
     _add_plan(p, default=None)
     p.add_argument("--jobs", type=_jobs, default=1, help=f"worker processes, 1 to {MAX_JOBS} (default 1)")
