@@ -165,9 +165,7 @@ def paper_timeline(traj: Trajectory) -> Timeline:
                       f"(paper {tp[1] - tp[0]:.1f} s). The derived z1_dot = -(9 pi/2) alpha r^2 mu1 at the "
                       f"far end (the printed (40) has 3/2 alpha r^2).")
     if i_z1 is not None and i_d2 is not None:
-        travel = abs(float(xi[i_d2, 2] - xi[i_z1, 2]))
-        notes["c"] = (f"phi travels {travel / (math.pi / 2):.3f} x pi/2 from the far end to D2: "
-                      f"{travel:.3f} s (paper {tp[2] - tp[1]:.1f} s): agrees.")
+        notes["c"] = _phi_travel_note(xi, i_z1, i_d2, "the far end to D2", tp[2] - tp[1])
     if i_d2 is not None and i_z2 is not None:
         xi_d2 = xi[i_d2]  # phi enters z2_dot, d_dot and the printed (25) 2 pi-periodically
         z2 = float(xi_d2[4])
@@ -186,9 +184,7 @@ def paper_timeline(traj: Trajectory) -> Timeline:
                       f"paper's {p_paper:.1f} s either. Relative to D2 the run is {shift:+.3f} s off the paper here, "
                       f"and the later events keep that offset.")
     if i_z2 is not None and i_g is not None:
-        travel = abs(float(xi[i_g, 2] - xi[i_z2, 2]))
-        notes["e"] = (f"phi travels {travel / (math.pi / 2):.3f} x pi/2 from D2 to gamma: {travel:.3f} s "
-                      f"(paper {tp[4] - tp[3]:.1f} s): agrees.")
+        notes["e"] = _phi_travel_note(xi, i_z2, i_g, "D2 to gamma", tp[4] - tp[3])
     if i_g is not None and i_r is not None:
         r_g = float(xi[i_g, 0])
         facts.update(r_gamma=r_g, phase_r=float(traj.t[i_r] - traj.t[i_g]))
@@ -252,6 +248,13 @@ def paper_figures(traj: Trajectory, out_dir) -> list[Path]:
     from crosschain.plots import paper_figures as write
 
     return write(traj, out_dir)
+
+
+def _phi_travel_note(xi: np.ndarray, i_from: int, i_to: int, where: str, phase_paper: float) -> str:
+    """The note of a phase in which only phi moves, at |phi_dot| = 1: its travel in units of pi/2 and its time."""
+    travel = abs(float(xi[i_to, 2] - xi[i_from, 2]))
+    return (f"phi travels {travel / (math.pi / 2):.3f} x pi/2 from {where}: {travel:.3f} s "
+            f"(paper {phase_paper:.1f} s): agrees.")
 
 
 def _num(v: float, digits: int = 3) -> str:
