@@ -1,4 +1,4 @@
-"""What every bench section shares: the seeded states, timing, logging, number formatting."""
+"""What every bench section shares: the seeded states, timing, logging, number formatting, figures."""
 
 from __future__ import annotations
 
@@ -58,6 +58,24 @@ def rel(p: Path) -> str:
         return str(p.resolve().relative_to(ROOT))
     except ValueError:
         return str(p)
+
+
+def pyplot():
+    """matplotlib.pyplot on the Agg backend (the figures are files; no display)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def save_figure(fig, path: Path) -> str:
+    """Lay out fig, write it to path at 120 dpi and close it; the path relative to the repo."""
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    pyplot().close(fig)
+    return rel(path)
 
 
 def fmt(v, digits: int = 3) -> str:

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import _common
 import numpy as np
-from _common import BOX, SEED, log, rel, stats, timed
+from _common import BOX, SEED, log, pyplot, save_figure, stats, timed
 from controller import backends
 
 import crosschain
@@ -34,11 +34,7 @@ def _batch(quick: bool, fig_dir: Path) -> dict:
             res[k].append(r["best"] / n)
     log("  per-state time vs batch size: " + ", ".join(
         f"{k} {v[-1] * 1e9:.0f} ns at {sizes[-1]:.0e}" for k, v in res.items()))
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
+    plt = pyplot()
     fig, ax = plt.subplots(figsize=(6.4, 4.2))
     for (k, v), mk in zip(res.items(), "osd^", strict=True):
         ax.loglog(sizes, np.array(v) * 1e6, marker=mk, label=k)
@@ -49,12 +45,8 @@ def _batch(quick: bool, fig_dir: Path) -> dict:
     ax.set_title("u = K(x): time per state vs batch size")
     ax.grid(True, which="both", alpha=0.3)
     ax.legend()
-    fig.tight_layout()
-    path = fig_dir / "bench_batch_scaling.png"
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return {"batch_scaling": {"sizes": sizes, "s_per_state": res, "figure": rel(path)}}
-
+    figure = save_figure(fig, fig_dir / "bench_batch_scaling.png")
+    return {"batch_scaling": {"sizes": sizes, "s_per_state": res, "figure": figure}}
 
 
 def _reach(quick: bool, fig_dir: Path) -> dict:
@@ -74,11 +66,7 @@ def _reach(quick: bool, fig_dir: Path) -> dict:
     norms = np.linalg.norm(X0, axis=1)
     hs = np.array([homogeneous_size(x) for x in X0])
     ok = np.isfinite(T)
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
+    plt = pyplot()
     # large states: the reach time grows like c s (s the homogeneous size); small ones: the
     # travel along the loop takes O(1) whatever the size (phi has weight 0 in the dilation)
     big = ok & (hs > 10.0)
@@ -101,18 +89,14 @@ def _reach(quick: bool, fig_dir: Path) -> dict:
     a2.set_title("against the dilation of (1)")
     a2.grid(True, which="both", alpha=0.3)
     a2.legend()
-    fig.tight_layout()
-    path = fig_dir / "bench_reach_time.png"
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
+    figure = save_figure(fig, fig_dir / "bench_reach_time.png")
     q = T[ok] / (2 * math.pi + hs[ok])
     log(f"  reach time vs size: {int(ok.sum())}/{n} reached; T / (2 pi + s) in [{q.min():.2f}, {q.max():.2f}]; "
         f"fit T ~ 2 pi + {c_fit:.2f} s for s > 10")
     return {"reach_scaling": {"n": n, "reached": int(ok.sum()), "norms": norms.tolist(), "hsize": hs.tolist(),
                               "t_final": [None if not math.isfinite(t) else float(t) for t in T],
                               "t_over_2pi_plus_s": stats(q.tolist()), "c_fit": c_fit,
-                              "figure": rel(path)}}
-
+                              "figure": figure}}
 
 
 def run(quick: bool) -> dict:
