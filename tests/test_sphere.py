@@ -1,8 +1,8 @@
 """The rolling sphere steered through (1) (issue 12): every plan is replayed on an independent model.
 
-The replay model below shares no code with crosschain: rotation matrices (not quaternions), Rodrigues'
-formula for each constant-input segment (a rotation about the horizontal axis (-u2, u1, 0) by
-|u| h / rho) and a straight translation h u.
+The replay model (tools/sphere_sweep.py, which make sphere-sweep runs on the same model) shares no code
+with crosschain: rotation matrices (not quaternions), Rodrigues' formula for each constant-input segment
+(a rotation about the horizontal axis (-u2, u1, 0) by |u| h / rho) and a straight translation h u.
 """
 
 from __future__ import annotations
@@ -11,6 +11,7 @@ import json
 import math
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -18,44 +19,11 @@ import pytest
 import crosschain
 from crosschain.systems import RollingSphere
 
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tools"))  # tools/ is not a package
+import sphere_sweep
+from sphere_sweep import random_state, replay, rotation_angle, rotation_matrix
+
 SEED = 20261216
-
-
-def _matrix(q):
-    w, x, y, z = np.asarray(q, dtype=float) / np.linalg.norm(q)
-    return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
-                     [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
-                     [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)]])
-
-
-def _rodrigues(axis, angle):
-    k = np.asarray(axis, dtype=float)
-    K = np.array([[0, -k[2], k[1]], [k[2], 0, -k[0]], [-k[1], k[0], 0]])
-    return np.eye(3) + math.sin(angle) * K + (1 - math.cos(angle)) * K @ K
-
-
-def replay(q0, t, u, rho):
-    """Independent exact model: (position, R) at the end of the plan."""
-    p = np.array(q0[:2], dtype=float)
-    R = _matrix(q0[2:])
-    for h, (a, b) in zip(np.diff(t), u, strict=True):
-        speed = math.hypot(a, b)
-        if speed > 0:
-            R = _rodrigues((-b / speed, a / speed, 0.0), speed * h / rho) @ R
-        p = p + h * np.array([a, b])
-    return p, R
-
-
-def _angle(R):
-    # atan2(sin, cos): acos of the trace alone loses all digits below ~1e-8
-    s = np.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]])
-    return math.atan2(np.linalg.norm(s) / 2, (np.trace(R) - 1) / 2)
-
-
-def _random_state(rng, disc):
-    q = rng.normal(size=4)  # uniform on SO(3): a normalised Gaussian quaternion
-    r, a = disc * math.sqrt(rng.uniform()), rng.uniform(0, 2 * math.pi)
-    return np.concatenate([[r * math.cos(a), r * math.sin(a)], q / np.linalg.norm(q)])
 
 
 def _check(res, ball, q0, qt, tol):
@@ -63,7 +31,7 @@ def _check(res, ball, q0, qt, tol):
     assert res.reached
     # the replay must agree: position within tol * rho, angle of R R_t^T within tol
     assert np.linalg.norm(p - qt[:2]) <= tol * ball.radius
-    assert _angle(R @ _matrix(qt[2:]).T) <= tol
+    assert rotation_angle(R @ rotation_matrix(qt[2:]).T) <= tol
     assert res.t.shape == (len(res.u) + 1,) and res.u.shape[1:] == (2,) and np.all(np.diff(res.t) > 0)
     assert res.q.shape == (len(res.t), 6)
 
@@ -73,7 +41,7 @@ def test_seeded_random_states_to_identity_replayed_independently():
     ball = RollingSphere(radius=1.0)
     qt = np.array([0, 0, 1, 0, 0, 0.0])
     for _ in range(6):
-        q0 = _random_state(rng, 5.0)
+        q0 = random_state(rng, 5.0)
         res = crosschain.steer(ball, q0, qt, tol=1e-8)
         _check(res, ball, q0, qt, 1e-8)
         assert res.errors[0, 0] > 1e-3 or res.errors[0, 1] > 1e-3  # the state did move
@@ -83,7 +51,7 @@ def test_random_pairs_with_another_radius():
     rng = np.random.default_rng(SEED + 1)
     ball = RollingSphere(radius=0.37)
     for _ in range(3):
-        q0, qt = _random_state(rng, 5 * 0.37), _random_state(rng, 5 * 0.37)
+        q0, qt = random_state(rng, 5 * 0.37), random_state(rng, 5 * 0.37)
         _check(crosschain.steer(ball, q0, qt), ball, q0, qt, 1e-8)
 
 
@@ -111,7 +79,7 @@ def test_flow_is_the_generated_kinematics():
     rng = np.random.default_rng(SEED + 3)
     ball = RollingSphere(radius=0.8)
     for _ in range(5):
-        q = _random_state(rng, 2.0)
+        q = random_state(rng, 2.0)
         u = rng.uniform(-1, 1, 2)
         h = 1e-5
         fd = (ball.flow(q, u, h) - ball.flow(q, u, -h)) / (2 * h)
@@ -181,11 +149,6 @@ def test_plot_and_animation(tmp_path):
 
 @pytest.mark.slow  # ~1 min: the quick sweep of make sphere-sweep (20 + 5 + 20 states, replayed)
 def test_quick_sweep_reaches_every_state():
-    from pathlib import Path
-
-    sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tools"))
-    import sphere_sweep
-
     assert sphere_sweep.main(["--quick"]) == 0
 
 

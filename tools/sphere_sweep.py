@@ -20,33 +20,52 @@ import crosschain
 from crosschain.systems import RollingSphere
 
 
-def _matrix(q):
+def rotation_matrix(q):
+    """R of a quaternion (w, x, y, z), normalised first."""
     w, x, y, z = np.asarray(q, dtype=float) / np.linalg.norm(q)
     return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
                      [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
                      [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)]])
 
 
-def _rodrigues(k, angle):
+def rodrigues(axis, angle):
+    """Rotation by angle about the unit vector axis (Rodrigues' formula)."""
+    k = np.asarray(axis, dtype=float)
     K = np.array([[0, -k[2], k[1]], [k[2], 0, -k[0]], [-k[1], k[0], 0]])
     return np.eye(3) + math.sin(angle) * K + (1 - math.cos(angle)) * K @ K
 
 
-def replay_errors(q0, qt, t, u, rho) -> tuple[float, float]:
-    """(position error / rho, angle) of the plan on the independent model."""
-    p, R = np.array(q0[:2], dtype=float), _matrix(q0[2:])
+def replay(q0, t, u, rho):
+    """The independent exact model: (position, R) at the end of the plan.
+
+    Each constant-input segment of length h rotates about the horizontal axis (-u2, u1, 0) by
+    |u| h / rho and translates by h u; no code shared with crosschain.
+    """
+    p, R = np.array(q0[:2], dtype=float), rotation_matrix(q0[2:])
     for h, (a, b) in zip(np.diff(t), u, strict=True):
         s = math.hypot(a, b)
         if s > 0:
-            R = _rodrigues((-b / s, a / s, 0.0), s * h / rho) @ R
+            R = rodrigues((-b / s, a / s, 0.0), s * h / rho) @ R
         p = p + h * np.array([a, b])
-    E = R @ _matrix(qt[2:]).T
-    v = np.array([E[2, 1] - E[1, 2], E[0, 2] - E[2, 0], E[1, 0] - E[0, 1]])
-    return float(np.linalg.norm(p - qt[:2]) / rho), float(math.atan2(np.linalg.norm(v) / 2, (np.trace(E) - 1) / 2))
+    return p, R
+
+
+def rotation_angle(R) -> float:
+    """The angle of the rotation R."""
+    # atan2(sin, cos): acos of the trace alone loses all digits below ~1e-8
+    v = np.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]])
+    return float(math.atan2(np.linalg.norm(v) / 2, (np.trace(R) - 1) / 2))
+
+
+def replay_errors(q0, qt, t, u, rho) -> tuple[float, float]:
+    """(position error / rho, angle) of the plan on the independent model."""
+    p, R = replay(q0, t, u, rho)
+    return float(np.linalg.norm(p - qt[:2]) / rho), rotation_angle(R @ rotation_matrix(qt[2:]).T)
 
 
 def random_state(rng, disc):
-    q = rng.normal(size=4)
+    """A state with its contact point uniform in the disc of radius disc and its orientation uniform on SO(3)."""
+    q = rng.normal(size=4)  # uniform on SO(3): a normalised Gaussian quaternion
     r, a = disc * math.sqrt(rng.uniform()), rng.uniform(0, 2 * math.pi)
     return np.concatenate([[r * math.cos(a), r * math.sin(a)], q / np.linalg.norm(q)])
 
