@@ -9,6 +9,8 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
+import numpy as np
+
 ROOT = Path(__file__).resolve().parent.parent  # the repository
 GENERATED = ROOT / "generated"
 
@@ -23,3 +25,25 @@ GAMMA_C = {"0": 0.0, "pi": -math.pi}
 PAPER_ORDER = ["far end of D1 reached", "z1 = 0", "D2 reached", "z2 = 0", "phi = gamma (sigma2)",
                "r = 0 (sigma1)", "origin reached"]
 
+
+
+def switching_set_xi(rng: np.random.Generator, gamma_c: float, *, per_psi: int, per_r0: int) -> np.ndarray:
+    """xi = (r, d, phi, z1, z2) on the switching sets of Section III-D, for branch centre gamma_c (44).
+
+    psi = phi - gamma_c in {0, +-pi/2, +-pi} or random, each with z free, z1 = 0, z2 = 0 or z = 0
+    (per_psi states each); then r = 0 (the set D and sigma1) with z free, z = 0 or d = 0 (per_r0 each).
+    """
+    rows = []
+    for psi in (0.0, math.pi / 2, -math.pi / 2, math.pi, -math.pi, None):
+        for zmode in ("free", "z1=0", "z2=0", "z=0"):
+            for _ in range(per_psi):
+                z1, z2 = rng.uniform(-2, 2, 2)
+                z1 = 0.0 if zmode in ("z1=0", "z=0") else z1
+                z2 = 0.0 if zmode in ("z2=0", "z=0") else z2
+                p = rng.uniform(-math.pi, math.pi) if psi is None else psi
+                rows.append([rng.uniform(0.1, 2.0), rng.uniform(-1.5, 1.5), gamma_c + p, z1, z2])
+    for zmode in ("free", "z=0", "d=0"):
+        for _ in range(per_r0):
+            z1, z2 = (0.0, 0.0) if zmode != "free" else tuple(rng.uniform(-2, 2, 2))
+            rows.append([0.0, 0.0 if zmode == "d=0" else rng.uniform(-1.5, 1.5), gamma_c, z1, z2])
+    return np.array(rows)

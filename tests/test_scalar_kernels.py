@@ -30,6 +30,8 @@ from crosschain._kernels import LAW_FIELDS
 from derive.codegen import Arg, Spec
 from derive.codegen_scalar import scalar_source
 
+from conftest import switching_set_xi
+
 SEED = 20261216
 EPS = np.finfo(float).eps
 ULPS = 16  # see the module docstring
@@ -57,20 +59,8 @@ def assert_ulps(got, ref, what: str) -> None:
 def states(rng, g: str, lam: float, alpha: float, theta: float) -> np.ndarray:
     """Box states, states exactly on the switching sets (pre-rotated frame), r = 0, the origin;
     dilated by lam ((lam x1, lam x2, lam^2 x3, lam^3 x4, lam^3 x5) maps every set onto itself)."""
-    rows = []
-    for psi in (0.0, math.pi / 2, -math.pi / 2, math.pi, -math.pi, None):
-        for z in ("free", "z1=0", "z2=0", "z=0"):
-            for _ in range(12):
-                z1, z2 = rng.uniform(-2, 2, 2)
-                z1 = 0.0 if z in ("z1=0", "z=0") else z1
-                z2 = 0.0 if z in ("z2=0", "z=0") else z2
-                p = rng.uniform(-math.pi, math.pi) if psi is None else psi
-                rows.append([rng.uniform(0.1, 2.0), rng.uniform(-1.5, 1.5), GAMMA_C[g] + p, z1, z2])
-    for z in ("free", "z=0", "d=0"):  # r = 0: the set D and sigma1
-        for _ in range(20):
-            z1, z2 = (0.0, 0.0) if z != "free" else tuple(rng.uniform(-2, 2, 2))
-            rows.append([0.0, 0.0 if z == "d=0" else rng.uniform(-1.5, 1.5), GAMMA_C[g], z1, z2])
-    on_sets = crosschain.rotate(crosschain.to_x(np.array(rows), alpha, GAMMA[g]), -theta)
+    xi = switching_set_xi(rng, GAMMA_C[g], per_psi=12, per_r0=20)
+    on_sets = crosschain.rotate(crosschain.to_x(xi, alpha, GAMMA[g]), -theta)
     x = np.vstack([rng.uniform(-3, 3, (600, 5)), on_sets, np.zeros((1, 5))])
     return x * lam ** WEIGHTS
 
