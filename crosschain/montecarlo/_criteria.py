@@ -17,6 +17,7 @@ import numbers
 
 import numpy as np
 
+from crosschain._design import Design, design_from
 from crosschain._modes import Gamma
 from crosschain._simulate import METHODS
 from crosschain._validate import as_array, choice, one_state, positive
@@ -38,6 +39,26 @@ def _bool(value, name: str) -> bool:
     if not isinstance(value, (bool, np.bool_)):
         raise ValueError(f"{name}: expected True or False, got {value!r}")
     return bool(value)
+
+
+def check_run(seed, box, *, design: Design | None, alpha, gamma, direction, d2_point, method, jobs, progress,
+              dt, t_max) -> tuple[int, float, Design, str, int, bool, float, float]:
+    """The arguments every Monte-Carlo entry point takes, validated in one place (ValueError naming the argument).
+
+    Returns (seed, box, design, method, jobs, progress, dt, t_max), t_max None replaced by
+    :func:`default_t_max`; the design's theta must be None (each state gets its angle (34)).
+    """
+    seed = _int(seed, "seed", 0)
+    box = positive(box, "box")
+    design = design_from(design, alpha=alpha, gamma=gamma, direction=direction, d2_point=d2_point)
+    if design.theta is not None:
+        raise ValueError("design: theta must be None in a Monte-Carlo (each state gets its angle (34))")
+    method = choice(method, "method", METHODS)
+    jobs = _int(jobs, "jobs", 1)
+    progress = _bool(progress, "progress")
+    dt = positive(dt, "dt")
+    t_max = default_t_max(box, method) if t_max is None else positive(t_max, "t_max")
+    return seed, box, design, method, jobs, progress, dt, t_max
 
 
 def _gamma(gamma) -> Gamma:

@@ -29,9 +29,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from crosschain._design import Design, design_from
-from crosschain._validate import choice, positive
-from crosschain.montecarlo._criteria import _bool, _int, default_t_max
+from crosschain._design import Design
+from crosschain.montecarlo._criteria import _int, check_run
 from crosschain.montecarlo._report import MonteCarloReport, rerun_command
 
 EXACT_LIMIT = 1_000_000  # up to this n the reach times are kept: exact percentiles
@@ -301,17 +300,11 @@ def run_streamed(n: int, seed: int, box: float, *, design: Design | None = None,
     from crosschain.montecarlo._runner import _Progress
 
     n = _int(n, "n", 1)
-    seed = _int(seed, "seed", 0)
-    box = positive(box, "box")
-    design = design_from(design, alpha=alpha, gamma=gamma, direction=direction, d2_point=d2_point)
-    if design.theta is not None:
-        raise ValueError("design: theta must be None in a Monte-Carlo (each state gets its angle (34))")
-    method = choice(method, "method", ("hybrid", "sampled"))
-    jobs = _int(jobs, "jobs", 1)
+    seed, box, design, method, jobs, progress, dt, t_max = check_run(
+        seed, box, design=design, alpha=alpha, gamma=gamma, direction=direction, d2_point=d2_point, method=method,
+        jobs=jobs, progress=progress, dt=dt, t_max=t_max)
     chunk_size = _int(chunk_size, "chunk_size", 1)
-    progress = _bool(progress, "progress")
-    cfg = RunConfig(n=n, seed=seed, box=box, design=design, method=method, dt=positive(dt, "dt"),
-                    t_max=default_t_max(box, method) if t_max is None else positive(t_max, "t_max"),
+    cfg = RunConfig(n=n, seed=seed, box=box, design=design, method=method, dt=dt, t_max=t_max,
                     chunk_size=chunk_size, keep_times=n <= EXACT_LIMIT)
     bar = _Progress(cfg.n, f"montecarlo (chunks of {cfg.chunk_size})", progress)
     t0 = time.perf_counter()

@@ -13,9 +13,9 @@ import numpy as np
 from crosschain._closed import run_batch
 from crosschain._design import Design, design_from
 from crosschain._modes import event_name
-from crosschain._simulate import METHODS, REACH_TOL, SWITCHING_TOL, simulate
-from crosschain._validate import choice, positive, steerable_state
-from crosschain.montecarlo._criteria import _bool, _int, default_t_max, final_tolerance, succeeded
+from crosschain._simulate import REACH_TOL, SWITCHING_TOL, simulate
+from crosschain._validate import positive, steerable_state
+from crosschain.montecarlo._criteria import _int, check_run, final_tolerance, succeeded
 from crosschain.montecarlo._report import MonteCarloReport, RunResult, summarize
 
 
@@ -185,17 +185,10 @@ def run_montecarlo(n: int, seed: int, box: float, *, design: Design | None = Non
         return _distributed.run_streamed(n, seed, box, design=design, alpha=alpha, gamma=gamma, method=method,
                                          jobs=jobs, t_max=t_max, dt=dt, direction=direction, d2_point=d2_point,
                                          scheduler=scheduler, progress=progress).report
-    seed = _int(seed, "seed", 0)
-    box = positive(box, "box")
-    design = design_from(design, alpha=alpha, gamma=gamma, direction=direction, d2_point=d2_point)
-    if design.theta is not None:
-        raise ValueError("design: theta must be None in a Monte-Carlo (each state gets its angle (34))")
+    seed, box, design, method, jobs, progress, dt, t_max = check_run(
+        seed, box, design=design, alpha=alpha, gamma=gamma, direction=direction, d2_point=d2_point, method=method,
+        jobs=jobs, progress=progress, dt=dt, t_max=t_max)
     alpha, gamma, (direction, d2_point) = design.alpha, design.gamma, design.plan
-    method = choice(method, "method", METHODS)
-    jobs = _int(jobs, "jobs", 1)
-    progress = _bool(progress, "progress")
-    dt = positive(dt, "dt")
-    t_max = default_t_max(box, method) if t_max is None else positive(t_max, "t_max")
     states = draw_states(n, seed, box)
     label = f"montecarlo {method} B={box:g} alpha={alpha:g} gamma={'pi' if gamma else '0'}"
     if direction or d2_point:
