@@ -43,6 +43,14 @@ def assert_reached(ctrl, xs: np.ndarray, x0) -> None:
     assert np.max(np.abs(xs - np.asarray(x0))) > 0.5
 
 
+def assert_loop_reaches(propagate, gamma: float) -> None:
+    """The user's loop with this plant step reaches from (51) and two seeded states, within the budget."""
+    for x0 in [X0, *clients.seeded_states(2)]:
+        ctrl = DigitalController(DT, gamma=gamma)
+        xs, _ = clients.run_loop(ctrl, x0, t_limit(x0, gamma, DT), propagate)
+        assert_reached(ctrl, xs, x0)
+
+
 # -- scipy.integrate.solve_ivp over each sample -------------------------------------------
 
 
@@ -50,10 +58,7 @@ def assert_reached(ctrl, xs: np.ndarray, x0) -> None:
 def test_solve_ivp_per_sample_reaches(gamma: float) -> None:
     pytest.importorskip("scipy")
     propagate = clients.solve_ivp_map(DT)
-    for x0 in [X0, *clients.seeded_states(2)]:
-        ctrl = DigitalController(DT, gamma=gamma)
-        xs, _ = clients.run_loop(ctrl, x0, t_limit(x0, gamma, DT), propagate)
-        assert_reached(ctrl, xs, x0)
+    assert_loop_reaches(propagate, gamma)
 
 
 # -- a CasADi integrator over each sample, u a parameter ------------------------------------
@@ -62,10 +67,7 @@ def test_solve_ivp_per_sample_reaches(gamma: float) -> None:
 @pytest.mark.parametrize("gamma", GAMMAS)
 def test_casadi_integrator_per_sample_reaches(gamma: float) -> None:
     propagate = clients.casadi_map(DT)
-    for x0 in [X0, *clients.seeded_states(2)]:
-        ctrl = DigitalController(DT, gamma=gamma)
-        xs, _ = clients.run_loop(ctrl, x0, t_limit(x0, gamma, DT), propagate)
-        assert_reached(ctrl, xs, x0)
+    assert_loop_reaches(propagate, gamma)
 
 
 # -- python-control ------------------------------------------------------------------------
