@@ -83,6 +83,8 @@ def run(quick: bool) -> dict:
 
 def rows(results: dict) -> list[tuple[str, str, str, str]]:
     r = results
+    if "python_step_median_us" not in r:  # the section did not run (bench/run.py --sections ...)
+        return []
     c = "n/a (no gcc)" if r["c_step_ns"] is None else f"{r['c_step_ns'] / 1e3:.3f} us"
     return [
         ("DigitalController step from Python (median, loop from (51))", f"{r['python_step_median_us']:.1f} us",

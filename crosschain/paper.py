@@ -144,7 +144,8 @@ def paper_timeline(traj: Trajectory) -> Timeline:
     missing = "n/a: the run has no such event, so there is nothing to compare"
 
     if i_d1 is not None:
-        speed = abs(float(traj.mu[0, 1])) or 1.0
+        # |phi_dot| = |mu2|; the sampled run records no mu: there, the rate measured up to D1
+        speed = abs(float(traj.mu[0, 1])) or abs(_rate(traj, xi, 2, 0, i_d1)) or 1.0  # 1.0: no travel
         travel = abs(float(xi[i_d1, 2] - xi[0, 2]))
         facts.update(phi_D1=float(xi[i_d1, 2]), phi_speed=speed, phase_D1=travel / speed)
         notes["a"] = (f"after the pre-rotation (theta = {traj.theta:.4f} rad, (34)) the initial phi is "
@@ -157,7 +158,8 @@ def paper_timeline(traj: Trajectory) -> Timeline:
         # the loop on which z1 = 0 at the far end: |x4bar| = k4 r*^3, k4 derived (SwitchedFeedback.rates)
         k4 = SwitchedFeedback(design=traj.design).rates["x4_far_per_r3"]
         r_star = (abs(x4b) / k4) ** (1 / 3)
-        speed = abs(float(traj.mu[i_d1, 0]))
+        # |r_dot| = |mu1|; the sampled run records no mu: there, the rate measured over the phase
+        speed = abs(float(traj.mu[i_d1, 0])) or abs(_rate(traj, xi, 0, i_d1, i_z1)) or 1.0  # 1.0: r did not move
         facts.update(r0=r0, x4bar_D1=x4b, r_star=r_star, r_z1=float(xi[i_z1, 0]))
         notes["b"] = (f"at the far end r moves from r0 = {r0:.3f} to r* = (|x4bar|/k4)^(1/3) = {r_star:.3f} "
                       f"(x4bar = {x4b:.3f}, derived k4 = {k4:.4f}) at |r_dot| = {speed:g}: "
@@ -195,6 +197,8 @@ def paper_timeline(traj: Trajectory) -> Timeline:
         mu_z2 = traj.mu[i_d2]
         xi_d2 = xi[i_d2]  # phi enters z2_dot, d_dot and the printed (25) 2 pi-periodically
         d_rate = float(xi_dot(xi_d2, mu_z2, a, traj.gamma)[1])  # signed, with the run's mu1
+        if not mu_z2.any():  # the sampled run records no mu: the rate measured over the z2 phase
+            d_rate = _rate(traj, xi, 1, i_d2, i_z2)
         p_paper = tp[3] - tp[2]
         d_paper = d_start + d_rate * p_paper
         d_r0 = float(xb_all[i_r, 1])
@@ -209,6 +213,12 @@ def paper_timeline(traj: Trajectory) -> Timeline:
     for key in NOTE_KEYS:
         notes.setdefault(key, missing)
     return Timeline(rows, notes, facts)
+
+
+def _rate(traj: Trajectory, xi: np.ndarray, k: int, i0: int, i1: int) -> float:
+    """d xi_k / dt between samples i0 and i1 (0 when they are at the same time)."""
+    dt = float(traj.t[i1] - traj.t[i0])
+    return float(xi[i1, k] - xi[i0, k]) / dt if dt > 0 else 0.0
 
 
 def paper_run(*, method: str = "hybrid", dt: float = 1e-3) -> Trajectory:

@@ -109,6 +109,18 @@ def test_paper_table_lists_each_event_beside_the_papers_time(capsys):
     assert "n/a" not in out
 
 
+def test_paper_timeline_of_the_sampled_run_uses_its_measured_rates():
+    """The sampled run records no mu (zeros): the notes take the rates the run shows, not 0 (which
+    divided by zero) and not an assumed 1: they agree with the hybrid's unit rates to O(dt)."""
+    traj = paper.paper_run(method="sampled", dt=1e-3)
+    assert traj.reached and not traj.mu.any()
+    f = paper.paper_timeline(traj).facts
+    # r and d move at |mu1| = 1 and (4/3) alpha |mu1| in the digital phases too, up to the
+    # sample that ends each phase (dt = 1e-3 over phases of ~0.6 s and ~0.5 s: 1e-2 relative)
+    assert f["phi_speed"] == pytest.approx(1.0, rel=1e-2)
+    assert f["d_rate"] == pytest.approx(-4 / 3, rel=1e-2)
+
+
 def test_paper_timeline_marks_a_missing_event():
     # a run that stops before the origin: the paper's later events get no run time and an n/a note
     traj = crosschain.simulate(crosschain.PAPER_X0, t_max=2.0)
