@@ -23,7 +23,7 @@ from concurrent.futures import ProcessPoolExecutor
 import numpy as np
 
 import crosschain
-from crosschain._closed import phase_samples, run_batch, run_phases
+from crosschain._closed import dense_samples, run_batch, run_phases
 from crosschain._feedback import SwitchedFeedback
 from crosschain.montecarlo import default_t_max, draw_states, run_montecarlo, succeeded
 from crosschain.tuning import DEFAULT_ALPHAS, DEFAULT_REFINE, default_thetas, tune
@@ -53,7 +53,7 @@ def _engine(x0, dense: bool):
     K = SwitchedFeedback.for_initial_state(x0)
     run = run_phases(x0, alpha=K.alpha, gamma_index=K.gamma_index, theta=K.theta, eps=K.eps, t_max=100.0)
     if dense:
-        return run, [phase_samples(run, ph, 1e-3, True) for ph in run.phases[:-1]]
+        return run, dense_samples(run, 1e-3)
     return run, None
 
 

@@ -112,14 +112,25 @@ def loop_basis(phi: np.ndarray) -> np.ndarray:
     """The travel's monomials (LOOP_MONOMIALS) at the samples phi, shape (K, n): one sin and one
     cos a sample, the powers as products."""
     cs, ss = _powers(np.cos(phi), _TOP_C), _powers(np.sin(phi), _TOP_S)
-    rows = []
-    for a, b, e in _MONOMIALS:
+    out = np.empty((len(_MONOMIALS), phi.size))
+    for row, (a, b, e) in zip(out, _MONOMIALS, strict=True):
         factors = [f for f in (phi if a else None, cs[b], ss[e]) if f is not None]
-        row = factors[0] if factors else np.ones_like(phi)
-        for f in factors[1:]:
-            row = row * f
-        rows.append(row)
-    return np.stack(rows)
+        if not factors:
+            row.fill(1.0)
+        elif len(factors) == 1:
+            row[:] = factors[0]
+        else:
+            np.multiply(factors[0], factors[1], out=row)
+            for f in factors[2:]:
+                row *= f
+    return out
+
+
+def _loop_coeffs(xi0, mu2: float, alpha: float, gi: int, theta: float) -> np.ndarray:
+    """(7, K): the coefficients of a travel's x, u in its monomials (generated crosschain_loop_coeffs_<g>)."""
+    r, d, _, z1, z2 = (float(v) for v in xi0)
+    coeffs = (S.crosschain_loop_coeffs_gpi if gi else S.crosschain_loop_coeffs_g0)(r, d, z1, z2, mu2, alpha, theta)
+    return np.array(coeffs).reshape(7, -1)
 
 
 def travel_states(xi0, mu2: float, ts, alpha: float, gi: int, theta: float) -> tuple[np.ndarray, np.ndarray]:
@@ -130,9 +141,7 @@ def travel_states(xi0, mu2: float, ts, alpha: float, gi: int, theta: float) -> t
     samples): the same polynomial in a few array passes.
     """
     phi = xi0[2] + mu2 * np.asarray(ts, dtype=float)
-    r, d, _, z1, z2 = (float(v) for v in xi0)
-    coeffs = (S.crosschain_loop_coeffs_gpi if gi else S.crosschain_loop_coeffs_g0)(r, d, z1, z2, mu2, alpha, theta)
-    out = (np.array(coeffs).reshape(7, -1) @ loop_basis(phi)).T
+    out = (_loop_coeffs(xi0, mu2, alpha, gi, theta) @ loop_basis(phi)).T
     return out[:, :5], out[:, 5:]
 
 
@@ -223,30 +232,59 @@ def run_phases(x0, *, alpha: float, gamma_index: int, theta: float, eps: tuple[f
     return PhaseRun(phases, False, math.nan, t, x, alpha, gi, theta)
 
 
-def phase_samples(run: PhaseRun, ph: Phase, dt: float, dense: bool) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Times (from the phase start), states and inputs recorded for one phase (the hybrid's grid)."""
-    if not dense:  # the phase's start only: the state and the law's input there
-        return np.zeros(1), ph.x[None, :], ph.u[None, :]
+def _grid(ph: Phase, dt: float) -> np.ndarray:
+    """The hybrid's sample times within a phase: linspace(0, tau, n_out + 1)[:-1]."""
     n_out = int(min(max(math.ceil(ph.tau / dt), 1), 4000))
-    ts = np.arange(n_out) * (ph.tau / n_out)  # the hybrid's grid, linspace(0, tau, n_out + 1)[:-1]
-    if ph.mode == TRAVEL:
-        xs, us = travel_states(ph.xi0, ph.mu[1], ts, run.alpha, run.gamma_index, run.theta)
-        xs[0], us[0] = ph.x, ph.u  # the phase starts exactly where the last one ended, with the law's input
-        return ts, xs, us
+    return np.arange(n_out) * (ph.tau / n_out)
+
+
+def _affine_samples(ph: Phase, ts: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     # one state's velocity from the plain-float kernel (the NumPy kernel costs ~15 us on one state)
     xs = ph.x + ts[:, None] * np.array(S.crosschain_f(ph.x.tolist(), ph.u.tolist()))
     return ts, xs, np.broadcast_to(ph.u, (ts.size, 2))
 
 
+def phase_samples(run: PhaseRun, ph: Phase, dt: float, dense: bool) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Times (from the phase start), states and inputs recorded for one phase (the hybrid's grid)."""
+    if not dense:  # the phase's start only: the state and the law's input there
+        return np.zeros(1), ph.x[None, :], ph.u[None, :]
+    ts = _grid(ph, dt)
+    if ph.mode == TRAVEL:
+        xs, us = travel_states(ph.xi0, ph.mu[1], ts, run.alpha, run.gamma_index, run.theta)
+        xs[0], us[0] = ph.x, ph.u  # the phase starts exactly where the last one ended, with the law's input
+        return ts, xs, us
+    return _affine_samples(ph, ts)
+
+
+def dense_samples(run: PhaseRun, dt: float) -> list[tuple[np.ndarray, np.ndarray, np.ndarray]]:
+    """``phase_samples(run, ph, dt, True)`` of every phase before the origin, the monomials of all
+    the travels evaluated in one pass (their fixed cost paid once a run, not once a phase)."""
+    phases = [ph for ph in run.phases if ph.mode != ORIGIN]
+    grids = [_grid(ph, dt) for ph in phases]
+    travels = [k for k, ph in enumerate(phases) if ph.mode == TRAVEL]
+    out = [None if ph.mode == TRAVEL else _affine_samples(ph, ts) for ph, ts in zip(phases, grids, strict=True)]
+    if travels:
+        basis = loop_basis(np.concatenate([phases[k].xi0[2] + phases[k].mu[1] * grids[k] for k in travels]))
+        i = 0
+        for k in travels:
+            ph, n = phases[k], grids[k].size
+            xu = (_loop_coeffs(ph.xi0, ph.mu[1], run.alpha, run.gamma_index, run.theta) @ basis[:, i:i + n]).T
+            i += n
+            xu[0, :5], xu[0, 5:] = ph.x, ph.u  # the phase starts exactly where the last one ended
+            out[k] = (grids[k], xu[:, :5], xu[:, 5:])
+    return out
+
+
 def record(run: PhaseRun, rec, dt: float, dense: bool):
     """Feed a recorder (``.switch(t, mode)``, ``.add(t, x, u, mu, mode)``) with the run's samples,
     as the hybrid simulator records them; returns rec."""
+    samples = iter(dense_samples(run, dt)) if dense else None
     for ph in run.phases:
         rec.switch(ph.t, ph.mode, float(np.sign(ph.mu[1])) if ph.mode == TRAVEL else 0.0)
         if ph.mode == ORIGIN:
             rec.add(ph.t, ph.x, np.zeros(2), ph.mu, ph.mode)
             return rec
-        ts, xs, us = phase_samples(run, ph, dt, dense)
+        ts, xs, us = next(samples) if dense else phase_samples(run, ph, dt, False)
         rec.add(ph.t + ts, xs, us, ph.mu, ph.mode)
     last = rec.last_mode if rec.last_mode is not None else TRAVEL
     rec.add(run.t_end, run.x_final, np.zeros(2), np.zeros(2), last)

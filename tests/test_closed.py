@@ -161,6 +161,23 @@ def test_exact_peak_bounds_the_dense_samples():
         assert run.u_peak - dense <= 1e-4 * run.u_peak
 
 
+def test_dense_samples_of_a_run_are_the_samples_phase_by_phase():
+    """record's one-pass dense output (all travels' monomials at once) against phase_samples per phase."""
+    from crosschain._closed import dense_samples, phase_samples
+
+    for x0 in np.random.default_rng(8).uniform(-2, 2, (6, 5)):
+        K = crosschain.SwitchedFeedback.for_initial_state(x0)
+        run = run_phases(x0, alpha=K.alpha, gamma_index=K.gamma_index, theta=K.theta, eps=K.eps, t_max=100.0)
+        together = dense_samples(run, 1e-3)
+        apart = [phase_samples(run, ph, 1e-3, True) for ph in run.phases if ph.mode != crosschain.Mode.ORIGIN]
+        assert len(together) == len(apart) == len(run.phases) - 1  # every phase but the origin
+        for (t1, x1, u1), (t2, x2, u2) in zip(together, apart, strict=True):
+            assert np.array_equal(t1, t2)
+            # the same products summed by one matrix product on a slice or on its own: rounding
+            assert_allclose(x1, x2, rtol=0, atol=1e-13 * (1 + np.abs(x2).max()))
+            assert_allclose(u1, u2, rtol=0, atol=1e-13 * (1 + np.abs(u2).max()))
+
+
 @pytest.mark.parametrize("gi", [0, 1])
 def test_loop_coefficients_times_monomials_is_the_loop_kernel(gi):
     """The dense travel (generated coefficients @ LOOP_MONOMIALS at the samples) against the
