@@ -4,7 +4,8 @@ Each figure is measured in the same run as its baseline, the implementation befo
 closed forms (bench/hybrid_spectral.py: hand-written durations, Chebyshev integration of
 the travel phases, one NumPy law call a phase):
 
-- the paper's case (51): one hybrid run, dense (dt = 1e-3) and events only;
+- the paper's case (51): crosschain.simulate (the target), the engine with dense samples (dt = 1e-3) and
+  events only, each as the best CPU time of this process;
 - the 10,000-state Monte-Carlo of box 2 (seed 20240) on 2 processes, batch engine; the
   baseline's per-state time on a subset, extrapolated to 10,000 states on 2 ideal cores;
 - ``tune``'s grid (136 candidates) a state, batch engine, against the same grid run
@@ -33,19 +34,21 @@ PLANS = tuple((dr, d2) for dr in (0, 1, -1) for d2 in (0, 1, -1))
 NAME = "closed"
 SEED, BOX = 20240, 2.0
 # key -> (op, value, unit, what), the protocol of bench/run.py (issue 10 item 2 and 3 targets)
-TARGETS = {"closed_paper_ms": ("<=", 0.5, "ms", "paper's case (51), closed-form hybrid, dense output"),
+TARGETS = {"closed_paper_simulate_ms": ("<=", 0.5, "ms", "(51): crosschain.simulate, hybrid, dense output"),
            "closed_mc_10000_s": ("<=", 3.0, "s", "10,000-state Monte-Carlo of box 2 on 2 cores"),
            "closed_tune_ms": ("<=", 50.0, "ms", "tune() a state"),
            "t_ratio_opt_norm_fine_median": ("<=", 2.0, "", "T max||u|| / T_opt, fine tuning, median")}
 
 
 def _best_of(fn, repeat: int) -> float:
+    """Best CPU time of this process over repeat calls (one thread: the machine is shared, and wall
+    time would count the other jobs)."""
     fn()
     best = math.inf
     for _ in range(repeat):
-        t0 = time.perf_counter()
+        t0 = time.process_time()
         fn()
-        best = min(best, time.perf_counter() - t0)
+        best = min(best, time.process_time() - t0)
     return best
 
 
@@ -62,7 +65,7 @@ def _paper(quick: bool) -> dict:
 
     x0 = np.array(crosschain.PAPER_X0)
     K = SwitchedFeedback.for_initial_state(x0)
-    rep = 5 if quick else 20
+    rep = 5 if quick else 50
     out = {
         "closed_paper_ms": _best_of(lambda: _engine(x0, True), rep) * 1e3,
         "closed_paper_events_ms": _best_of(lambda: _engine(x0, False), rep) * 1e3,
@@ -211,8 +214,9 @@ def rows(results: dict) -> list[tuple[str, str, str, str]]:
     r = results
     out = []
     if "closed_paper_ms" in r:
-        out.append(("paper's case (51), closed-form hybrid, dense output dt = 1e-3", f"{_f(r['closed_paper_ms'])} ms",
-                    _target(r, "closed_paper_ms", "ms"),
+        out.append(("paper's case (51): `crosschain.simulate(x0)`, hybrid, dense output dt = 1e-3",
+                    f"{_f(r['closed_paper_simulate_ms'])} ms", _target(r, "closed_paper_simulate_ms", "ms"),
+                    f"engine + samples {_f(r['closed_paper_ms'])} ms, "
                     f"{_f(r['baseline_paper_ms'] / r['closed_paper_ms'])}x faster than the spectral hybrid "
                     f"({_f(r['baseline_paper_ms'])} ms); events only {_f(r['closed_paper_events_ms'])} ms vs "
                     f"{_f(r['baseline_paper_events_ms'])} ms"))
