@@ -82,9 +82,11 @@ def _by_mode(mode_sym, table: dict, default):
     return _pw(*[(v, sp.Eq(mode_sym, k)) for k, v in table.items()], (default, True))
 
 
-def _hold_not_ok(expr, z, need):
-    """The law's tests |z| <= eps_z (z steered) made false, |z| > eps_z made true, while need = 1."""
+def _force_small_test(expr, z, flag, small_value: bool):
+    """Force the law's tests of |z| against eps_z while flag = 1: the tests |z| <= eps_z ("z is
+    small") become small_value, the tests |z| > eps_z its negation; flag = 0 leaves them as they are."""
     a = sp.Abs(z)
+    on, off = flag > sp.Rational(1, 2), flag < sp.Rational(1, 2)
 
     def rep(rel):
         lhs, rhs = rel.lhs, rel.rhs
@@ -92,24 +94,21 @@ def _hold_not_ok(expr, z, need):
             return rel
         small = (isinstance(rel, (sp.LessThan, sp.StrictLessThan)) and lhs == a) or \
                 (isinstance(rel, (sp.GreaterThan, sp.StrictGreaterThan)) and rhs == a)
-        return sp.And(rel, need < sp.Rational(1, 2)) if small else sp.Or(rel, need > sp.Rational(1, 2))
+        if small == small_value:  # the test that flag = 1 makes true
+            return sp.Or(rel, on)
+        return sp.And(rel, off)
 
     return expr.replace(lambda e: isinstance(e, sp.core.relational.Relational), rep)
+
+
+def _hold_not_ok(expr, z, need):
+    """The law's tests |z| <= eps_z (z steered) made false, |z| > eps_z made true, while need = 1."""
+    return _force_small_test(expr, z, need, False)
 
 
 def _hold_ok(expr, z, steered):
     """The law's tests |z| <= eps_z made true, |z| > eps_z made false, while steered = 1."""
-    a = sp.Abs(z)
-
-    def rep(rel):
-        lhs, rhs = rel.lhs, rel.rhs
-        if {lhs, rhs} != {a, eps_z}:
-            return rel
-        small = (isinstance(rel, (sp.LessThan, sp.StrictLessThan)) and lhs == a) or \
-                (isinstance(rel, (sp.GreaterThan, sp.StrictGreaterThan)) and rhs == a)
-        return sp.Or(rel, steered > sp.Rational(1, 2)) if small else sp.And(rel, steered < sp.Rational(1, 2))
-
-    return expr.replace(lambda e: isinstance(e, sp.core.relational.Relational), rep)
+    return _force_small_test(expr, z, steered, True)
 
 
 def _wrap(a):
