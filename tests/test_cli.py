@@ -109,6 +109,18 @@ def test_paper_table_lists_each_event_beside_the_papers_time(capsys):
     assert "n/a" not in out
 
 
+def test_paper_timeline_of_the_sampled_run_uses_its_measured_rates():
+    """The sampled run records no mu (zeros): the notes take the rates the run shows, not 0 (which
+    divided by zero) and not an assumed 1: they agree with the hybrid's unit rates to O(dt)."""
+    traj = paper.paper_run(method="sampled", dt=1e-3)
+    assert traj.reached and not traj.mu.any()
+    f = paper.paper_timeline(traj).facts
+    # r and d move at |mu1| = 1 and (4/3) alpha |mu1| in the digital phases too, up to the
+    # sample that ends each phase (dt = 1e-3 over phases of ~0.6 s and ~0.5 s: 1e-2 relative)
+    assert f["phi_speed"] == pytest.approx(1.0, rel=1e-2)
+    assert f["d_rate"] == pytest.approx(-4 / 3, rel=1e-2)
+
+
 def test_paper_timeline_marks_a_missing_event():
     # a run that stops before the origin: the paper's later events get no run time and an n/a note
     traj = crosschain.simulate(crosschain.PAPER_X0, t_max=2.0)
@@ -411,6 +423,11 @@ BAD = [
     ["montecarlo", "--suite", "small", "--n", "10"],
     ["montecarlo", "--suite", "small", "--direction", "1"],
     ["montecarlo", "--direction", "3"],
+    ["sphere", "--q0", "0,0,1,0,0"],
+    ["sphere", "--q0", "0,0,1,0,0,x"],
+    ["sphere", "--q0", "0,0,1,0,0,nan"],
+    ["sphere", "--q0", "0,0,1,0,0,0", "--radius", "inf"],
+    ["sphere", "--q0", "0,0,1,0,0,0", "--tol", "tight"],
     [],
     ["frobnicate"],
 ]
@@ -425,6 +442,24 @@ def test_bad_input_is_one_line_and_status_2(capsys, argv):
     assert len(lines) == 1, err
     assert lines[0].startswith("crosschain: error: ")
     assert "Traceback" not in err and "usage:" not in err
+
+
+VECTOR_ERRORS = [  # one parser for the vectors of every subcommand (crosschain._argtypes): one message style
+    (["simulate", "--x0", "1,2,3"], "argument --x0: expected 5 comma-separated numbers, got 3: '1,2,3'"),
+    (["sphere", "--q0", "1,2,3"], "argument --q0: expected 6 comma-separated numbers x,y,qw,qx,qy,qz, got 3: '1,2,3'"),
+    (["simulate", "--x0", "1,2,x,4,5"], "argument --x0: 'x' is not a number"),
+    (["sphere", "--q0", "0,0,1,x,0,0"], "argument --q0: 'x' is not a number"),
+    (["simulate", "--x0", "1,2,inf,4,5"], "argument --x0: contains NaN or infinity: '1,2,inf,4,5'"),
+    (["sphere", "--target", "0,0,nan,0,0,0", "--q0", "0,0,1,0,0,0"],
+     "argument --target: contains NaN or infinity: '0,0,nan,0,0,0'"),
+]
+
+
+@pytest.mark.parametrize(("argv", "expected"), VECTOR_ERRORS, ids=lambda a: " ".join(a) if isinstance(a, list) else "")
+def test_vector_arguments_share_one_message_style(capsys, argv, expected):
+    status, out, err = _run(capsys, *argv)
+    assert (status, out) == (2, "")
+    assert err == f"crosschain: error: {expected}\n"
 
 
 TYPOS = [
