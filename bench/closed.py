@@ -10,8 +10,9 @@ the travel phases, one NumPy law call a phase):
   baseline's per-state time on a subset, extrapolated to 10,000 states on 2 ideal cores;
 - ``tune``'s grid (136 candidates) a state, batch engine, against the same grid run
   candidate by candidate on the baseline;
-- quality: ``tune(x0, objective="normalized", search="fine")`` on the 100 bench states, against
-  the minimum time at ||u|| <= 1 (crosschain.optimal.min_time_norm).
+- quality: ``tune(x0, objective="normalized", search="fine")`` on the 100 bench states, for the
+  paper's law and (the target key) the unit-input law ``unit_input=True``, against the minimum
+  time at ||u|| <= 1 (crosschain.optimal.min_time_norm).
 """
 
 from __future__ import annotations
@@ -37,7 +38,8 @@ SEED, BOX = 20240, 2.0
 TARGETS = {"closed_paper_simulate_ms": ("<=", 0.5, "ms", "(51): crosschain.simulate, hybrid, dense output"),
            "closed_mc_10000_s": ("<=", 3.0, "s", "10,000-state Monte-Carlo of box 2 on 2 cores"),
            "closed_tune_ms": ("<=", 50.0, "ms", "tune() a state"),
-           "t_ratio_opt_norm_fine_median": ("<=", 2.0, "", "T max||u|| / T_opt, fine tuning, median")}
+           "t_ratio_opt_norm_fine_median": ("<=", 2.0, "", "unit-input law (u = K/||K||), fine tuning: T / T_opt at "
+                                                           "||u|| <= 1, median")}
 
 
 def _best_of(fn, repeat: int) -> float:
@@ -155,12 +157,22 @@ def _quality_one(x0) -> dict:
     fine_s = time.perf_counter() - t0
     tr = crosschain.simulate(x0)
     trf = crosschain.simulate(x0, design=s.design)
-    opt = min_time_norm(x0, 1.0, guesses=[tr, trf])
-    return {"x0": list(map(float, x0)), "score": s.score, "t_final": s.t_final, "u_peak": s.u_peak,
+    # the unit-input law u = K/||K|| (the target): the same paths at ||u|| = 1, fine-tuned
+    su = tune(x0, objective="normalized", search="fine", unit_input=True)
+    tru = crosschain.simulate(x0, design=su.design)
+    opt = min_time_norm(x0, 1.0, guesses=[tr, trf, tru])  # a further guess can only lower T_opt
+    ok = bool(opt.success)
+    return {"unit_t_final": su.t_final, "unit_t_default": su.t_default,
+            "unit_design": {"alpha": su.alpha, "gamma": float(su.gamma), "theta": su.theta,
+                            "direction": su.direction, "d2_point": su.d2_point},
+            "ratio_unit": su.score / opt.T if ok else math.nan,
+            "ratio_unit_default": su.t_default / opt.T if ok else math.nan,
+            "unit_reproduces_t_final": bool(tru.t_final == su.t_final),
+            "x0": list(map(float, x0)), "score": s.score, "t_final": s.t_final, "u_peak": s.u_peak,
             "design": {"alpha": s.alpha, "gamma": float(s.gamma), "theta": s.theta, "direction": s.direction,
                        "d2_point": s.d2_point},
             "n_evaluated": s.n_evaluated, "fine_s": fine_s, "t_opt_norm": opt.T, "opt_success": bool(opt.success),
-            "ratio": s.score / opt.T if opt.success else math.nan,
+            "ratio_paper_law": s.score / opt.T if opt.success else math.nan,
             "ratio_grid": s.t_first_plan / opt.T if opt.success else math.nan,
             "ratio_default": s.t_default / opt.T if opt.success else math.nan,
             "reproduces_t_final": bool(trf.t_final == s.t_final)}
@@ -180,8 +192,11 @@ def _quality(quick: bool) -> dict:
     with ProcessPoolExecutor(2, mp_context=multiprocessing.get_context()) as pool:
         rows = list(pool.map(_quality_one, states))
     wall = time.perf_counter() - t0
-    st = _stats([r["ratio"] for r in rows])
+    st = _stats([r["ratio_unit"] for r in rows])
     return {"t_ratio_opt_norm_fine_median": st.get("median", math.nan), "t_ratio_opt_norm_fine": st,
+            "t_ratio_opt_norm_fine_unit_default": _stats([r["ratio_unit_default"] for r in rows]),
+            "t_ratio_opt_norm_fine_paper_law": _stats([r["ratio_paper_law"] for r in rows]),
+            "fine_unit_reproduces": all(r["unit_reproduces_t_final"] for r in rows),
             "t_ratio_opt_norm_fine_grid": _stats([r["ratio_grid"] for r in rows]),
             "t_ratio_opt_norm_fine_default": _stats([r["ratio_default"] for r in rows]),
             "fine_tune_ms_median": float(np.median([r["fine_s"] for r in rows])) * 1e3,
@@ -234,10 +249,13 @@ def rows(results: dict) -> list[tuple[str, str, str, str]]:
                     f"hybrid ({_f(r['baseline_tune_s'])} s)"))
     if "t_ratio_opt_norm_fine_median" in r:
         s = r["t_ratio_opt_norm_fine"]
-        out.append((f"`tune(objective='normalized', search='fine')` ({r['fine_tune_candidates']} candidates, "
-                    f"{_f(r['fine_tune_ms_median'])} ms a state): T max||u|| / T_opt, median (p90, max)",
+        pl = r.get("t_ratio_opt_norm_fine_paper_law", {})
+        out.append((f"**unit-input law** (u = K/‖K‖), `tune(objective='normalized', search='fine', unit_input=True)` "
+                    f"({r['fine_tune_candidates']} candidates): T / T_opt at ‖u‖ <= 1, median (p90, max)",
                     f"{_f(s.get('median'))} ({_f(s.get('p90'))}, {_f(s.get('max'))})",
                     _target(r, "t_ratio_opt_norm_fine_median", ""),
-                    f"default law {_f(r['t_ratio_opt_norm_fine_default'].get('median'))}, grid stage "
-                    f"{_f(r['t_ratio_opt_norm_fine_grid'].get('median'))}"))
+                    f"unit-input default design {_f(r.get('t_ratio_opt_norm_fine_unit_default', {}).get('median'))}; "
+                    f"paper's law fine-tuned {_f(pl.get('median'))} (p90 {_f(pl.get('p90'))}, "
+                    f"{_f(r['fine_tune_ms_median'])} ms a state), default "
+                    f"{_f(r['t_ratio_opt_norm_fine_default'].get('median'))}"))
     return out
