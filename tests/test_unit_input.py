@@ -18,9 +18,10 @@ import pytest
 
 import crosschain
 from crosschain import Design, SwitchedFeedback, simulate, solve_switched
-from crosschain._closed import TRAVEL, run_batch, run_phases, travel_time
+from crosschain._closed import TRAVEL, run_batch, run_phases, travel_states, travel_time
 from crosschain._generated import numpy_kernels as NK
 from crosschain._integrate import flow_constant_input
+from crosschain._unit import unit_inputs
 from crosschain._validate import ALPHA_RANGE
 from crosschain.montecarlo import draw_states
 from crosschain.tuning import tune
@@ -252,25 +253,54 @@ def test_solve_ivp_through_the_events_reaches_the_origin_at_the_predicted_time(d
                 assert abs(np.linalg.norm(_inputs_of_field(ph.fun, t0, z)) - 1.0) <= 1e-12
 
 
+def _unit_input_of_time(run):
+    """u(t) of a unit-input closed-form run: the phase's constant u, or a travel's u at the law time
+    whose unit-input time is t (the smooth increasing map inverted on a fine grid: its
+    interpolation error, ~(tau / 4000)^2, is far below the hold's O(dt))."""
+    phases = [p for p in run.phases if p.mode != 0]
+    starts = np.array([p.t for p in phases])
+
+    def u_at(t):
+        out = np.zeros((t.size, 2))
+        k = np.clip(np.searchsorted(starts, t, side="right") - 1, 0, len(phases) - 1)
+        for j, ph in enumerate(phases):
+            sel = np.flatnonzero(k == j)
+            if ph.mode != TRAVEL:
+                out[sel] = ph.u
+                continue
+            s_grid = np.linspace(0.0, ph.tau_law, 4001)
+            t_grid = travel_time(ph.xi0[2], ph.xi0[2] + ph.mu[1] * s_grid, ph.xi0[0], run.alpha)
+            s = np.interp(t[sel] - ph.t, t_grid, s_grid)
+            _, us = travel_states(ph.xi0, ph.mu[1], s, run.alpha, run.gamma_index, run.theta)
+            out[sel] = unit_inputs(us)
+        return out
+
+    return u_at
+
+
 def test_zero_order_hold_replay_of_the_unit_inputs_converges_with_dt():
-    """A plain ZOH loop (exact flow of (1) under each held input) replaying the unit-input law's
-    input sequence u(t): the final error is O(dt) (each switch inside a sample costs O(dt)), so a
-    10x smaller dt must shrink it at least 3x; ||u|| = 1 at every sample."""
+    """A plain ZOH loop (the exact flow of (1) under each held input) replaying the unit-input
+    law's input sequence u(t), each sample holding u at its middle, for the predicted reach time.
+
+    The hold costs O(dt) at each switch that falls inside a sample (its constant depends on where
+    the switch falls, so the decrease is not exactly 10x per decade): the error must decrease with
+    dt and be 10x smaller at dt = 1e-4 than at 1e-2 (measured 1.5e-2, 1.1e-3, 5.1e-4 on the
+    paper's state). Had the clock been wrong (e.g. the paper's law times with unit inputs) the
+    final error would be O(1) at every dt. ||u|| = 1 at every sample."""
     x0 = STATES[0]
-    tr = simulate(x0, design=Design(unit_input=True), dt=1e-5)  # the input sequence, densely
+    run = _run(x0, Design(unit_input=True), True)
+    u_at = _unit_input_of_time(run)
     errs = []
-    for dt in (1e-2, 1e-3):
-        n = math.ceil(tr.t_final / dt)
-        mids = (np.arange(n) + 0.5) * dt
-        idx = np.clip(np.searchsorted(tr.t, mids, side="right") - 1, 0, tr.t.size - 1)
+    for dt in (1e-2, 1e-3, 1e-4):
+        n = math.ceil(run.t_final / dt)
+        U = u_at(np.minimum((np.arange(n) + 0.5) * dt, run.t_final))
+        np.testing.assert_allclose(np.hypot(U[:, 0], U[:, 1]), 1.0, rtol=0, atol=4e-16)
         x = x0.copy()
         for k in range(n):
-            u = tr.u[idx[k]]  # the input applied from the last sample before the mid-sample instant
-            assert abs(np.hypot(*u) - 1.0) <= 4e-16 or np.all(u == 0)
-            x = flow_constant_input(x, u, min(dt, tr.t_final - k * dt))
+            x = flow_constant_input(x, U[k], min(dt, run.t_final - k * dt))
         errs.append(float(np.max(np.abs(x))))
-    assert errs[1] <= errs[0] / 3, errs
-    assert errs[1] <= 5e-2, errs  # O(dt): a few switches of a unit input, ~10 dt at most
+    assert errs[0] > errs[1] > errs[2], errs
+    assert errs[2] <= errs[0] / 10, errs
 
 
 # --------------------------------------------------------------------------- tuning
