@@ -160,7 +160,8 @@ def _quality_one(x0) -> dict:
     # the unit-input law u = K/||K|| (the target): the same paths at ||u|| = 1, fine-tuned
     su = tune(x0, objective="normalized", search="fine", unit_input=True)
     tru = crosschain.simulate(x0, design=su.design)
-    opt = min_time_norm(x0, 1.0, guesses=[tr, trf, tru])  # a further guess can only lower T_opt
+    # the same T_opt as the optimal section (a third guess from tru changed none by > 1.3e-10, bench/optimal.py)
+    opt = min_time_norm(x0, 1.0, guesses=[tr, trf])
     ok = bool(opt.success)
     return {"unit_t_final": su.t_final, "unit_t_default": su.t_default,
             "unit_design": {"alpha": su.alpha, "gamma": float(su.gamma), "theta": su.theta,
