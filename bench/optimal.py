@@ -61,7 +61,7 @@ def _quality_one(x0) -> dict:
     truf = crosschain.simulate(x0, design=cu.design, dt=1e-3)
     # T_opt as before the unit-input law (guesses: the default and the fine-tuned paper law). Adding the
     # fine-tuned unit-input trajectory as a third guess changed no T_opt of the 100 states by more than
-    # 1.3e-10 (relative; measured 2026-12-16) and tripled this section's time, so it is not a guess here
+    # 1.3e-10 (relative; measured 2026-12-16) and costs one more IPOPT solve a state, so it is not a guess here
     optn = min_time_norm(x0, 1.0, guesses=[tr, trn])
     ok = optn.success
     out.update(u_peak=tr.u_peak, u_peak_tuned=trt.u_peak, t_opt_norm=optn.T, opt_norm_success=ok,
