@@ -21,6 +21,10 @@ using larger inputs. ``"normalized"`` is the reach time at equal actuator author
 scaled to peak norm 1 takes exactly that long, and the Euclidean norm, like (1), is
 rotation invariant, so every theta faces the same bound (crosschain._optimal.min_time_norm
 is the matching physical limit).
+
+``tune(..., unit_input=True)`` searches the unit-input law instead (``Design(unit_input=True)``,
+u = K(x) / ||K(x)||): the same paths at ||u|| = 1 throughout, so its reach time is already the
+time at equal authority, and the searched designs are compared on that.
 """
 
 from __future__ import annotations

@@ -325,3 +325,11 @@ def test_tune_searches_the_unit_input_law():
         warnings.simplefilter("error")
         same = simulate(x0, design=Design(**{**p.design.__dict__, "unit_input": True}))
     assert same.t_final <= p.score * (1 + 1e-12)
+
+
+def test_montecarlo_refuses_the_unit_input_law():
+    """Its report describes the paper's law only: refused, not silently run as the paper's law."""
+    from crosschain.montecarlo import run_montecarlo
+
+    with pytest.raises(ValueError, match="unit_input"):
+        run_montecarlo(2, 1, 1.0, design=Design(unit_input=True), progress=False)

@@ -73,7 +73,8 @@ def _run_closed(states: np.ndarray, design: Design, dt: float, t_max: float) -> 
         valid.append(i)
     if valid:
         B = run_batch(states[valid], alpha=design.alpha, gamma_index=design.gamma.index,
-                      direction=design.direction, d2_point=design.d2_point, tol=SWITCHING_TOL, t_max=t_max)
+                      direction=design.direction, d2_point=design.d2_point, tol=SWITCHING_TOL, t_max=t_max,
+                      unit_input=design.unit_input)
     for j, i in enumerate(valid):
         x0 = states[i]
         xl = [float(v) for v in x0]
