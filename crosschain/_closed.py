@@ -180,6 +180,28 @@ def travel_time(phi_a, phi_b, r, alpha) -> np.ndarray:
     return r * np.sum(half * np.sum(_GL_W * g, axis=-1), axis=-1)
 
 
+def travel_times_along(phi0: float, mu2: float, s, r: float, alpha: float) -> np.ndarray:
+    """travel_time(phi0, phi0 + mu2 s_k, r, alpha) at every sample s_k (law time, ascending from 0) of
+    one travel: one composite rule on the samples and TRAVEL_BREAKS together, summed cumulatively.
+
+    Every panel lies inside one of travel_time's graded panels, so each is integrated at least
+    as accurately, with TRAVEL_GL_NODES (n + 13) evaluations instead of 12 TRAVEL_GL_NODES n.
+    """
+    s = np.asarray(s, dtype=float)
+    if s.size < 2:
+        return np.zeros(s.size)
+    ends = phi0 + mu2 * s[[0, -1]]
+    lo, hi = float(ends.min()), float(ends.max())
+    q = math.floor(0.5 * (lo + hi) / QUARTER)
+    br = (q + np.array(TRAVEL_BREAKS)) * QUARTER
+    s_br = (br[(br > lo) & (br < hi)] - phi0) / mu2
+    pts = np.unique(np.concatenate([s, s_br]))
+    half, mid = 0.5 * np.diff(pts), 0.5 * (pts[1:] + pts[:-1])
+    g = K.crosschain_travel_norm(phi0 + mu2 * (mid[:, None] + half[:, None] * _GL_X), 1.0, alpha)
+    cum = np.concatenate([[0.0], np.cumsum(half * (g @ _GL_W))])
+    return r * cum[np.searchsorted(pts, s)] - r * cum[np.searchsorted(pts, s[0])]
+
+
 def unit_durations(S: np.ndarray, gi: int, alpha, tau=None) -> np.ndarray:
     """The unit-input durations of the phases in step rows S (n, len(STEP_FIELDS)) lasting tau
     (law time; default their full tau): ||u|| tau, a travel's travel_time, 0 at the origin.
@@ -338,7 +360,7 @@ def _unit_travel(run: PhaseRun, ph: Phase, ts, us) -> tuple[np.ndarray, np.ndarr
     """A travel's law-time samples at their unit-input times, with u / ||u|| (unit-input runs)."""
     if not run.unit_input:
         return ts, us
-    return travel_time(ph.xi0[2], ph.xi0[2] + ph.mu[1] * ts, ph.xi0[0], run.alpha), unit_inputs(us)
+    return travel_times_along(ph.xi0[2], ph.mu[1], ts, ph.xi0[0], run.alpha), unit_inputs(us)
 
 
 def phase_samples(run: PhaseRun, ph: Phase, dt: float, dense: bool) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -527,4 +549,4 @@ def run_batch(X0, *, alpha=1.0, gamma_index=1, theta=None, direction=0, d2_point
 
 __all__ = ["TRAVEL_BREAKS", "TRAVEL_GL_NODES", "BatchResult", "Phase", "PhaseRun", "law_time_within", "no_duration",
            "phase_samples", "record", "run_batch", "run_phases", "step_batch", "step_one", "travel_states",
-           "travel_time", "unit_durations"]
+           "travel_time", "travel_times_along", "unit_durations"]

@@ -18,7 +18,7 @@ import pytest
 
 import crosschain
 from crosschain import Design, SwitchedFeedback, simulate, solve_switched
-from crosschain._closed import TRAVEL, run_batch, run_phases, travel_states, travel_time
+from crosschain._closed import TRAVEL, run_batch, run_phases, travel_states, travel_time, travel_times_along
 from crosschain._generated import numpy_kernels as NK
 from crosschain._integrate import flow_constant_input
 from crosschain._unit import unit_inputs
@@ -132,6 +132,14 @@ def test_travel_time_matches_adaptive_quadrature():
                           max(pa, pb), epsabs=0.0, epsrel=2e-14, limit=500, points=pts or None)
             got = float(travel_time(pa, pb, r, alpha))
             assert abs(got - ref) <= 1e-12 * ref, (alpha, a, b, got, ref)
+    # the dense output's cumulative form agrees with the rule at every sample (to rounding of the sums:
+    # 3000 panels, each to ~1e-16 of the total)
+    for alpha in (0.01, 1.0, 50.0):
+        for m2, phi0 in ((1.0, 0.3 - 4 * QUARTER), (-1.0, 1.4)):
+            ts = np.arange(3000) * (1.2 / 3000)
+            ref = travel_time(phi0, phi0 + m2 * ts, 1.7, alpha)
+            np.testing.assert_allclose(travel_times_along(phi0, m2, ts, 1.7, alpha), ref, rtol=0,
+                                       atol=1e-13 * ref[-1])
     # direction does not matter, and a batch gives each row's own value
     assert float(travel_time(1.2, 0.4, 2.0, 1.0)) == float(travel_time(0.4, 1.2, 2.0, 1.0))
     B = travel_time(np.array([0.0, 0.3]), np.array([QUARTER, 1.0]), np.array([1.0, 2.0]), np.array([0.5, 3.0]))
