@@ -65,21 +65,33 @@ def load_function(name: str) -> casadi.Function:
     return fn
 
 
-def feedback_function(gamma=math.pi) -> casadi.Function:
+def feedback_function(gamma=math.pi, *, unit_input: bool = False) -> casadi.Function:
     """The complete static feedback u = K(x) as a CasADi Function.
 
     Parameters
     ----------
     gamma : {0, pi} or {"0", "pi"}
         Final reference of phi (43).
+    unit_input : bool
+        False: the paper's law, the generated Function itself. True: the unit-input law
+        u = K(x) / ||K(x)||_2, 0 where K(x) = 0 (``Design(unit_input=True)``), a Function
+        ``crosschain_feedback_<g>_unit`` wrapping the generated one.
 
     Returns
     -------
     casadi.Function
-        ``crosschain_feedback_g0`` or ``crosschain_feedback_gpi``: inputs
-        x (5), alpha, theta, eps_phi, eps_r, eps_z, direction, d2_point; output u (2).
+        ``crosschain_feedback_g0`` or ``crosschain_feedback_gpi`` (or its ``_unit`` wrapper):
+        inputs x (5), alpha, theta, eps_phi, eps_r, eps_z, direction, d2_point; output u (2).
     """
-    return load_function(f"crosschain_feedback_{Gamma.of(gamma).suffix}")
+    fn = load_function(f"crosschain_feedback_{Gamma.of(gamma).suffix}")
+    if not flag(unit_input, "unit_input"):
+        return fn
+    args = [casadi.SX.sym(fn.name_in(i), fn.sparsity_in(i)) for i in range(fn.n_in())]
+    u = fn(*args)
+    n = casadi.norm_2(u)
+    # if_else(c, a, b) selects without mixing: a = u / n is never taken where n = 0
+    return casadi.Function(f"{fn.name()}_unit", args, [casadi.if_else(n > 0, u / n, casadi.DM.zeros(2))],
+                           [fn.name_in(i) for i in range(fn.n_in())], [fn.name_out(0)])
 
 
 # --- batches through Function.map ---------------------------------------------------------

@@ -585,7 +585,8 @@ def test_closed_form_step_all_backends_agree(library, g):
 
 def test_unit_input_law_agrees_on_every_backend(library):
     """Design(unit_input=True): u = K(x) / ||K(x)||. SwitchedFeedback (scalar and batch kernels),
-    CFeedback (one call and call_batch) and the solve_ivp phases give the same u, of norm 1; the
+    CFeedback (one call and call_batch), feedback_function(unit_input=True) (CasADi) and the
+    solve_ivp phases give the same u, of norm 1; the
     generated travel integrand agrees between NumPy, CasADi and the compiled C."""
     rng = np.random.default_rng(41)
     X = rng.uniform(-2, 2, (200, 5))
@@ -601,6 +602,10 @@ def test_unit_input_law_agrees_on_every_backend(library):
             assert_allclose(cf(x), fb(x), rtol=RTOL, atol=RTOL)
             assert_allclose(crosschain.switching_events(fb, x).u_start, fb(x), rtol=0, atol=0)
         assert_array_equal(cf(np.zeros(5)), np.zeros(2))  # the origin: 0, not 0 / 0
+        # the CasADi Function (the generated law wrapped with the normalisation)
+        fu = crosschain.feedback_function(GAMMA[g], unit_input=True)
+        for x in (*X[:10], np.zeros(5)):
+            assert_allclose(np.array(fu(x, d.alpha, d.theta, *fb.eps, 0, 0)).ravel(), fb(x), rtol=RTOL, atol=RTOL)
     phi, r, a = rng.uniform(-7, 7, 30), rng.uniform(0, 3, 30), rng.uniform(0.01, 50, 30)
     ref = K.crosschain_travel_norm(phi, r, a)
     for fn in (crosschain.load_function("crosschain_travel_norm"),
