@@ -335,9 +335,35 @@ def test_tune_searches_the_unit_input_law():
     assert same.t_final <= p.score * (1 + 1e-12)
 
 
-def test_montecarlo_refuses_the_unit_input_law():
-    """Its report describes the paper's law only: refused, not silently run as the paper's law."""
-    from crosschain.montecarlo import run_montecarlo
+def test_montecarlo_runs_the_unit_input_law():
+    """run_montecarlo / run_streamed with a unit-input design: the batch engine's unit-input times,
+    the same as simulate's one state at a time; the same successes as the paper's law (same paths)."""
+    import subprocess
+    import sys
 
+    from crosschain.montecarlo import run_montecarlo
+    from crosschain.montecarlo._distributed import run_streamed
+    from crosschain.montecarlo._report import rerun_command
+
+    n, seed, box = 40, 77, 2.0
+    d = Design(unit_input=True)
+    rep = run_montecarlo(n, seed, box, design=d, progress=False)
+    paper = run_montecarlo(n, seed, box, progress=False)
+    assert rep.unit_input and rep.design == d and "unit-input" in crosschain.montecarlo.report_text(rep)
+    assert rep.success_rate == paper.success_rate == 1.0
+    times = [simulate(x0, design=d, dense=False, t_max=1e4).t_final for x0 in draw_states(n, seed, box)]
+    assert rep.reach_time["median"] == float(np.median(times)) and rep.reach_time["max"] == max(times)
+    assert rep.reach_time["median"] != paper.reach_time["median"]
+    par = run_montecarlo(n, seed, box, design=d, progress=False, jobs=2)
+    assert par.reach_time == rep.reach_time
+    streamed = run_streamed(n, seed, box, design=d, progress=False, chunk_size=16).report
+    assert streamed.unit_input and streamed.reach_time == rep.reach_time
     with pytest.raises(ValueError, match="unit_input"):
-        run_montecarlo(2, 1, 1.0, design=Design(unit_input=True), progress=False)
+        run_montecarlo(2, 1, 1.0, design=d, method="sampled", progress=False)
+    # a failure's rerun line (the command line has no unit-input option: a python -c call) reproduces the run
+    x0 = draw_states(1, seed, box)[0]
+    cmd = rerun_command(x0, 1.0, math.pi, "hybrid", 50.0, 1e-3, unit_input=True)
+    assert cmd.startswith('python -c "') and cmd.endswith('"')
+    out = subprocess.run([sys.executable, "-c", cmd[len('python -c "'):-1]], capture_output=True, text=True,
+                         check=True).stdout
+    assert out.split()[:2] == ["True", repr(times[0])], out

@@ -53,11 +53,9 @@ def check_run(seed, box, *, design: Design | None, alpha, gamma, direction, d2_p
     design = design_from(design, alpha=alpha, gamma=gamma, direction=direction, d2_point=d2_point)
     if design.theta is not None:
         raise ValueError("design: theta must be None in a Monte-Carlo (each state gets its angle (34))")
-    if design.unit_input:  # the report, its rerun commands and the workers carry the paper law's design only
-        raise ValueError("design: unit_input=True is not supported by the Monte-Carlo runner (its report and rerun "
-                         "commands describe the paper's law); the unit-input law has the same paths, so the same "
-                         "successes: use run_batch(..., unit_input=True) for its reach times")
     method = choice(method, "method", METHODS)
+    if design.unit_input and method != "hybrid":  # the DigitalController plans its samples in the law's time
+        raise ValueError("design: unit_input=True runs on the hybrid engine only; use method='hybrid'")
     jobs = _int(jobs, "jobs", 1)
     progress = _bool(progress, "progress")
     dt = positive(dt, "dt")

@@ -129,7 +129,7 @@ def run_chunk(cfg: RunConfig, start: int, stop: int) -> ChunkSummary:
             if len(s.failures) < MAX_FAILURES:
                 s.failures.append({"x0": r.x0, "reason": r.reason, "last_event": r.last_event,
                                    "rerun": rerun_command(r.x0, d.alpha, d.gamma, cfg.method, cfg.t_max, cfg.dt,
-                                                          *d.plan)})
+                                                          *d.plan, d.unit_input)})
     t = np.array(times, dtype=float)
     if t.size:
         s.t_min, s.t_max = float(t.min()), float(t.max())
@@ -320,7 +320,7 @@ def run_streamed(n: int, seed: int, box: float, *, design: Design | None = None,
         success_rate=total.n_ok / cfg.n, reach_time=rt, max_switches=total.max_switches,
         max_final_error=total.max_final_error if total.n_ok else math.nan, failures=total.failures,
         elapsed_s=time.perf_counter() - t0, t_max=cfg.t_max, dt=cfg.dt, direction=direction,
-        d2_point=d2_point)
+        d2_point=d2_point, unit_input=design.unit_input)
     return StreamedReport(rep, total.n_failed, exact, total.hist, cfg.chunk_size)
 
 

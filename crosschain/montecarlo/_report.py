@@ -17,9 +17,16 @@ def _fmt(v: float) -> str:
 
 
 def rerun_command(x0, alpha: float, gamma: float, method: str, t_max: float, dt: float,
-                  direction: int = 0, d2_point: int = 0) -> str:
-    """The ``crosschain simulate`` command line that reproduces one run."""
+                  direction: int = 0, d2_point: int = 0, unit_input: bool = False) -> str:
+    """The ``crosschain simulate`` command line that reproduces one run (for the unit-input law,
+    which the command line does not offer, the equivalent ``python -c`` call of crosschain.simulate)."""
     g = str(Gamma.of(gamma))
+    if unit_input:
+        x = ", ".join(_fmt(v) for v in np.asarray(x0, dtype=float))
+        return (f"python -c \"import crosschain; tr = crosschain.simulate([{x}], design=crosschain.Design("
+                f"alpha={_fmt(alpha)}, gamma={_fmt(Gamma.of(gamma).value)}, direction={direction}, "
+                f"d2_point={d2_point}, unit_input=True), method='{method}', t_max={_fmt(t_max)}, dense=False); "
+                f"print(tr.reached, tr.t_final, abs(tr.x_final).max())\"")
     cmd = (f"crosschain simulate --x0 {','.join(_fmt(v) for v in np.asarray(x0, dtype=float))} "
            f"--alpha {_fmt(alpha)} --gamma {g} --method {method} --t-max {_fmt(t_max)}")
     if method == "sampled":
@@ -88,6 +95,9 @@ class MonteCarloReport:
         Wall time of the run (the only field that is not reproducible).
     t_max, dt : float
         Time limit and sampling period used.
+    unit_input : bool
+        The runs used the unit-input law u = K(x) / ||K(x)|| (``Design.unit_input``): the same
+        paths and successes as the paper's law, reach times at ||u|| = 1.
     """
 
     n: int
@@ -106,11 +116,13 @@ class MonteCarloReport:
     dt: float = 1e-3
     direction: int = 0
     d2_point: int = 0
+    unit_input: bool = False
 
     @property
     def design(self) -> Design:
         """The design every run used (theta None: each state's own angle (34))."""
-        return Design(alpha=self.alpha, gamma=self.gamma, direction=self.direction, d2_point=self.d2_point)
+        return Design(alpha=self.alpha, gamma=self.gamma, direction=self.direction, d2_point=self.d2_point,
+                      unit_input=self.unit_input)
 
     def to_dict(self) -> dict:
         """A JSON-ready dict (nan becomes None)."""
@@ -129,7 +141,7 @@ class MonteCarloReport:
 
 def summarize(results: list[RunResult], *, n: int, seed: int, box: float, alpha: float, gamma: float,
               method: str, t_max: float, dt: float, elapsed_s: float, direction: int = 0,
-              d2_point: int = 0) -> MonteCarloReport:
+              d2_point: int = 0, unit_input: bool = False) -> MonteCarloReport:
     """Build the report from the per-state results (in the order the states were drawn)."""
     ok = [r for r in results if r.ok]
     times = np.array([r.t_final for r in ok], dtype=float)
@@ -140,13 +152,14 @@ def summarize(results: list[RunResult], *, n: int, seed: int, box: float, alpha:
         rt = dict.fromkeys(("min", "median", "p95", "max"), math.nan)
     ran = [r.n_switches for r in results if r.n_switches >= 0]
     failures = [{"x0": r.x0, "reason": r.reason, "last_event": r.last_event,
-                 "rerun": rerun_command(r.x0, alpha, gamma, method, t_max, dt, direction, d2_point)}
+                 "rerun": rerun_command(r.x0, alpha, gamma, method, t_max, dt, direction, d2_point, unit_input)}
                 for r in results if not r.ok]
     return MonteCarloReport(
         n=n, seed=seed, box=box, alpha=alpha, gamma=gamma, method=method,
         success_rate=len(ok) / n, reach_time=rt, max_switches=max(ran) if ran else -1,
         max_final_error=max((r.final_error for r in ok), default=math.nan),
-        failures=failures, elapsed_s=elapsed_s, t_max=t_max, dt=dt, direction=direction, d2_point=d2_point)
+        failures=failures, elapsed_s=elapsed_s, t_max=t_max, dt=dt, direction=direction, d2_point=d2_point,
+        unit_input=unit_input)
 
 
 def report_text(report: MonteCarloReport) -> str:
@@ -160,7 +173,7 @@ def report_text(report: MonteCarloReport) -> str:
         f"Monte-Carlo ({r.method}): {r.n} states in [-{r.box:g}, {r.box:g}]^5, seed {r.seed}, "
         f"alpha = {r.alpha:g}, gamma = {'pi' if r.gamma else '0'}, t_max = {r.t_max:g}"
         + (f", plan (direction, d2_point) = ({r.direction:+d}, {r.d2_point:+d})" if r.direction or r.d2_point
-           else ""),
+           else "") + (", unit-input law u = K/||K||" if r.unit_input else ""),
         f"  reached the origin: {n_ok}/{r.n} ({100 * r.success_rate:.2f} %)",
         f"  reach time [s]: min {rt['min']:.3f}, median {rt['median']:.3f}, p95 {rt['p95']:.3f}, "
         f"max {rt['max']:.3f}",

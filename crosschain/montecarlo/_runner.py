@@ -194,6 +194,8 @@ def run_montecarlo(n: int, seed: int, box: float, *, design: Design | None = Non
     label = f"montecarlo {method} B={box:g} alpha={alpha:g} gamma={'pi' if gamma else '0'}"
     if direction or d2_point:
         label += f" plan=({direction:+d},{d2_point:+d})"
+    if design.unit_input:
+        label += " unit-input"
     bar = _Progress(n, label, progress)
     t0 = time.perf_counter()
     work = partial(_run_batch, design=design, method=method, dt=dt, t_max=t_max)
@@ -213,7 +215,7 @@ def run_montecarlo(n: int, seed: int, box: float, *, design: Design | None = Non
                 bar.update(len(results))
     return summarize(results, n=n, seed=seed, box=box, alpha=alpha, gamma=gamma, method=method,
                      t_max=t_max, dt=dt, elapsed_s=time.perf_counter() - t0, direction=direction,
-                     d2_point=d2_point)
+                     d2_point=d2_point, unit_input=design.unit_input)
 
 
 __all__ = ["draw_states", "run_montecarlo", "run_one"]
