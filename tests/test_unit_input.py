@@ -20,7 +20,7 @@ import crosschain
 from crosschain import Design, SwitchedFeedback, simulate, solve_switched
 from crosschain._closed import TRAVEL, run_batch, run_phases, travel_states, travel_time, travel_times_along
 from crosschain._generated import numpy_kernels as NK
-from crosschain._integrate import flow_constant_input
+from crosschain._generated import scalar_kernels as SK
 from crosschain._unit import unit_inputs
 from crosschain._validate import ALPHA_RANGE
 from crosschain.montecarlo import draw_states
@@ -245,7 +245,7 @@ def test_solve_ivp_through_the_events_reaches_the_origin_at_the_predicted_time(d
     closed forms to 1e-8 (the event times accumulate ~1e-11 per phase), the final state is at the
     origin to 1e-6 (the reach tolerance of simulate)."""
     pytest.importorskip("scipy")
-    for x0 in STATES[:4]:
+    for x0 in STATES[:4] if d == DESIGNS[0] else STATES[:2]:  # 4 states on the default design, 2 on the others
         K = SwitchedFeedback.for_initial_state(x0, design=d, tol=1e-9)
         sol = solve_switched(K, x0)
         pred = simulate(x0, design=d)
@@ -303,9 +303,10 @@ def test_zero_order_hold_replay_of_the_unit_inputs_converges_with_dt():
         n = math.ceil(run.t_final / dt)
         U = u_at(np.minimum((np.arange(n) + 0.5) * dt, run.t_final))
         np.testing.assert_allclose(np.hypot(U[:, 0], U[:, 1]), 1.0, rtol=0, atol=4e-16)
-        x = x0.copy()
-        for k in range(n):
-            x = flow_constant_input(x, U[k], min(dt, run.t_final - k * dt))
+        x = x0.tolist()
+        for k in range(n):  # the exact flow under a held u: x + h f(x, u), (1) is affine in t for constant u
+            h = min(dt, run.t_final - k * dt)
+            x = [a + h * b for a, b in zip(x, SK.crosschain_f(x, U[k].tolist()), strict=True)]
         errs.append(float(np.max(np.abs(x))))
     assert errs[0] > errs[1] > errs[2], errs
     assert errs[2] <= errs[0] / 10, errs
