@@ -52,7 +52,7 @@ TRAVEL, ORIGIN = 5, 0
 SHORT_RTOL = 1e-13
 STALL_AFTER = 3
 QUARTER = 0.5 * math.pi
-# travel_time: 16 Gauss-Legendre nodes on each of 12 panels of a quarter loop [k, k + 1] pi/2, graded
+# travel_time: 16 Gauss-Legendre nodes on each of the 10 panels of a quarter loop [k, k + 1] pi/2, graded
 # towards its ends (c = cos 2 phi = +-1, where ||u|| ~ sqrt(phi^2 + 4 alpha^2) nears a complex zero for
 # small alpha) and its middle (c = 0, where ||u|| ~ sqrt(1/2 + 4 alpha^2 c^2) does for large alpha):
 # relative error <= 1e-14 against scipy's quad over ALPHA_RANGE (tests/test_unit_input.py)
@@ -185,7 +185,7 @@ def travel_times_along(phi0: float, mu2: float, s, r: float, alpha: float) -> np
     one travel: one composite rule on the samples and TRAVEL_BREAKS together, summed cumulatively.
 
     Every panel lies inside one of travel_time's graded panels, so each is integrated at least
-    as accurately, with TRAVEL_GL_NODES (n + 13) evaluations instead of 12 TRAVEL_GL_NODES n.
+    as accurately, with at most TRAVEL_GL_NODES (n + 10) evaluations instead of 12 TRAVEL_GL_NODES n.
     """
     s = np.asarray(s, dtype=float)
     if s.size < 2:

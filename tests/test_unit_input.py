@@ -112,7 +112,7 @@ def test_generated_travel_norm_is_the_norm_of_the_law_on_a_travel():
 def test_travel_time_matches_adaptive_quadrature():
     """The fixed Gauss-Legendre rule against scipy's adaptive quad, over ALPHA_RANGE.
 
-    quad is asked for 2e-14 relative (its floor); the rule, 16 nodes on 12 graded panels, measures
+    quad is asked for 2e-14 relative (its floor); the rule, 16 nodes on 10 graded panels, measures
     <= 1e-14 on these intervals; 1e-12 leaves a margin for quad's own error estimate (which it only
     bounds) while still failing any rule that lost its spectral accuracy (16 nodes on one panel:
     ~1e-3 at alpha = 50)."""
