@@ -19,6 +19,7 @@ import sympy as sp
 
 from derive import check, verify
 from derive.codegen import REGENERATE, emit_casadi, emit_numpy_module, header, write_text
+from derive.codegen_c import emit_feedback_c
 from derive.codegen_digital import write_digital
 from derive.codegen_scalar import emit_scalar_module
 from derive.dynamics import mu_dynamics
@@ -106,6 +107,7 @@ def generate(out: Path) -> dict[str, float]:
     st.run("emit scalar (one state)", emit_scalar_module, out / "scalar_kernels.py", specs, SCRIPT, CONSTANTS)
     functions = st.run("emit casadi + C", emit_casadi, out, specs, SCRIPT)
     st.run("emit digital (scalar, C)", write_digital, out, specs, SCRIPT)
+    st.run("emit branching C feedback", emit_feedback_c, out, specs, SCRIPT)
     st.run("reports", write_reports, out, rows)
     write_manifest(out, functions)
     total = time.perf_counter() - t0
