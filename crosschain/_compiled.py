@@ -8,7 +8,8 @@ derive/ writes every generated function as C into ``generated/c/crosschain.c``
 - :func:`compiled_function`: wraps one function of the library as a
   ``casadi.Function`` (``casadi.external``);
 - :class:`CFeedback`: calls the complete static feedback u = K(x) directly
-  through ctypes (about a microsecond a call), thread-safe.
+  through ctypes (about a microsecond a call), thread-safe, in the branching
+  C of ``generated/c/crosschain_feedback.c`` (derive/codegen_c.py).
 
 The runtime needs NumPy, the standard library and gcc here (CasADi only for
 :func:`compiled_function`).
@@ -49,7 +50,6 @@ _LIBS: dict[str, Path] = {}  # build_dir -> library compiled (or found) by this 
 _SCALAR_TYPES = (float, int, np.float64)  # list or tuple entries CFeedback copies without as_array
 _F64 = np.dtype(np.float64)  # native-order float64: the dtype CFeedback copies without as_array
 _isfinite = math.isfinite
-_CINT = ctypes.c_longlong  # casadi_int of the generated header (checked against the library)
 
 
 def _lib_suffix() -> str:
@@ -77,7 +77,7 @@ def _private_dir(path: Path) -> None:
 
 
 def compile_library(build_dir: str | Path | None = None) -> Path:
-    """Compile generated/c/crosschain.c into a shared library, once per source digest.
+    """Compile the C of generated/c (crosschain.c and its companions) into a shared library, once per source digest.
 
     The library is ``<build_dir>/<sha256[:16]>/libcrosschain.so``, where the
     digest covers the C source and the compiler flags; when that file exists it
@@ -108,8 +108,9 @@ def compile_library(build_dir: str | Path | None = None) -> Path:
     if build_dir is None:  # a shared temporary folder: never trust one another user created
         _private_dir(base)
     cdir = importlib.resources.files("crosschain._generated") / "c"
-    # the functions, the batch driver and the digital controller's state struct (generated/c)
-    sources = [cdir / "crosschain.c", cdir / "crosschain_batch.c", cdir / "crosschain_digital.c"]
+    # the functions, the batch driver, the digital controller's state struct, the branching feedback (generated/c)
+    sources = [cdir / "crosschain.c", cdir / "crosschain_batch.c", cdir / "crosschain_digital.c",
+               cdir / "crosschain_feedback.c"]
     code = b"".join(p.read_bytes() for p in sources)
     digest = hashlib.sha256(code + "\0".join((*CFLAGS, *LIBS)).encode()).hexdigest()
     folder = base / digest[:16]
@@ -175,38 +176,32 @@ def _cdll(lib: Path) -> ctypes.CDLL:
 
 
 class _Workspace:
-    """One thread's buffers for a CFeedback: x, u, casadi's work vectors and the pointer tables.
+    """One thread's buffers for a CFeedback: x, u and the pointers the C function takes.
 
     ctypes releases the GIL during the call, so two threads sharing these buffers would
     overwrite each other's x or u mid-call (issue 9 item 7); each thread gets its own.
     """
 
-    __slots__ = ("arg", "base", "call_args", "iw", "res", "u", "w", "x")
+    __slots__ = ("call_args", "u", "x")
 
-    def __init__(self, par: np.ndarray, n_arg: int, n_res: int, n_iw: int, n_w: int) -> None:
+    def __init__(self, k: np.ndarray) -> None:
         self.x = np.zeros(5)
         self.u = np.zeros(2)
-        self.iw = (_CINT * n_iw)()
-        self.w = (ctypes.c_double * n_w)()
-        self.arg = (ctypes.c_void_p * n_arg)()
-        self.res = (ctypes.c_void_p * n_res)()
-        self.arg[0] = self.x.ctypes.data
-        for i in range(par.size):
-            self.arg[1 + i] = par.ctypes.data + 8 * i
-        self.res[0] = self.u.ctypes.data
-        self.call_args = (self.arg, self.res, self.iw, self.w, 0)  # mem = 0: the generated code keeps no memory
-        # batch driver: input i of state k at base[i] + k * stride[i] (x batched, the parameters shared)
-        self.base = (ctypes.c_void_p * (1 + par.size))(0, *[par.ctypes.data + 8 * i for i in range(par.size)])
+        ptr = ctypes.c_void_p
+        self.call_args = (ptr(self.x.ctypes.data), ptr(k.ctypes.data), ptr(self.u.ctypes.data))
 
 
 class CFeedback:
     """The static switched feedback u = K(x) of Section III-D, called directly in compiled C.
 
     The same law as :class:`crosschain.SwitchedFeedback` (the generated
-    ``crosschain_feedback_<g0|gpi>``), called through ctypes with preallocated
-    buffers, so one call costs about a microsecond. Thread-safe: each thread
-    calling an instance gets its own buffers (created on its first call).
-    The parameters are keyword-only, with the names of SwitchedFeedback.
+    ``crosschain_feedback_<g0|gpi>``), in the branching C of
+    generated/c/crosschain_feedback.c (``crosschain_feedback_<g0|gpi>_fast``: only
+    the state's own mode and case are evaluated, unlike CasADi's C, which
+    :func:`compiled_function` keeps serving), called through ctypes with
+    preallocated buffers, so one call costs about a microsecond. Thread-safe:
+    each thread calling an instance gets its own buffers (created on its first
+    call). The parameters are keyword-only, with the names of SwitchedFeedback.
 
     Parameters
     ----------
@@ -249,36 +244,27 @@ class CFeedback:
                              dtype=float)
         self.tol = check_switching_tol(tol)
         self.scale = positive(scale, "scale")
-        self.name = f"crosschain_feedback_{design.gamma.suffix}"
+        self.name = f"crosschain_feedback_{design.gamma.suffix}_fast"
         self.library = compile_library() if library is None else Path(path_like(library, "library"))
         cdll = _cdll(self.library)
-        # int name(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem),
-        # called with the ctypes arrays of a _Workspace (passed as pointers) and a Python int for mem: a
+        try:
+            fn, prepare, nk = (getattr(cdll, self.name + s) for s in ("", "_prepare", "_nk"))
+        except AttributeError:
+            raise RuntimeError(f"CFeedback: {self.library} has no {self.name}; build it with compile_library "
+                               "(it compiles generated/c/crosschain_feedback.c)") from None
+        # int name(const double *x, const double *k, double *u), called with the c_void_p of a _Workspace: a
         # private prototype without argtypes, which skips ctypes' per-argument conversion (~0.3 us a call)
-        self._fn_addr = ctypes.cast(getattr(cdll, self.name), ctypes.c_void_p).value
+        self._fn_addr = ctypes.cast(fn, ctypes.c_void_p).value
         self._fn = ctypes.CFUNCTYPE(ctypes.c_int)(self._fn_addr)
-        if cdll.crosschain_casadi_int_size() != ctypes.sizeof(_CINT):
-            raise RuntimeError("CFeedback: casadi_int of the library is not long long int")
-        sz = [_CINT() for _ in range(4)]
-        work = getattr(cdll, f"{self.name}_work")
-        work.argtypes = [ctypes.POINTER(_CINT)] * 4
-        work.restype = ctypes.c_int
-        if work(*sz) != 0:
-            raise RuntimeError(f"CFeedback: {self.name}_work failed")
-        self._sizes = tuple(max(int(s.value), 1) for s in sz)  # n_arg, n_res, n_iw, n_w
-        n_arg, n_res = self._sizes[:2]
-        n_par = self._par.size
-        if n_arg < 1 + n_par or n_res < 1:
-            raise RuntimeError(f"CFeedback: {self.name} expects {n_arg} inputs and {n_res} outputs, "
-                               f"not {1 + n_par} and 1")
-        for fname in ("incref", "checkout"):  # no-ops for this generated code, kept for the C API contract
-            getattr(cdll, f"{self.name}_{fname}")()
-        batch = self._batch = cdll.crosschain_batch
-        batch.argtypes = [ctypes.c_void_p, _CINT, ctypes.c_void_p, ctypes.c_void_p, _CINT, ctypes.c_void_p, _CINT,
-                          ctypes.c_void_p, ctypes.c_void_p, ctypes.c_void_p, ctypes.c_void_p]
+        prepare.argtypes = [ctypes.c_void_p, ctypes.c_void_p]
+        prepare.restype = ctypes.c_int
+        nk.restype = ctypes.c_int
+        self._prepare = prepare
+        self._k = np.zeros(nk())  # the parameters and what depends on them alone (<name>_prepare)
+        batch = self._batch = cdll.crosschain_fast_batch
+        batch.argtypes = [ctypes.c_void_p, ctypes.c_long, ctypes.c_void_p, ctypes.c_long, ctypes.c_void_p,
+                          ctypes.c_void_p, ctypes.c_long]
         batch.restype = ctypes.c_int
-        self._n_in = 1 + n_par
-        self._stride = (_CINT * self._n_in)(5, *[0] * n_par)
         self._local = threading.local()
         self.eps = (self.tol, self.tol * self.scale, self.tol * self.scale**3)
 
@@ -287,7 +273,7 @@ class CFeedback:
         try:
             return self._local.ws
         except AttributeError:
-            ws = self._local.ws = _Workspace(self._par, *self._sizes)
+            ws = self._local.ws = _Workspace(self._k)
             return ws
 
     alpha = property(lambda self: self.design.alpha, doc="Aspect ratio of the loop (14).")
@@ -311,6 +297,8 @@ class CFeedback:
         if len(items) != 3:
             raise ValueError(f"eps: expected 3 tolerances (eps_phi, eps_r, eps_z), got {len(items)}")
         self._par[2:5] = [positive(v, n) for v, n in zip(items, ("eps_phi", "eps_r", "eps_z"), strict=True)]
+        if self._prepare(self._par.ctypes.data, self._k.ctypes.data):  # in place: the workspaces point at k
+            raise RuntimeError(f"{self.name}_prepare returned an error")
 
     @classmethod
     def from_feedback(cls, feedback, *, library: str | Path | None = None) -> CFeedback:
@@ -345,22 +333,15 @@ class CFeedback:
         """u = K(x) for a batch X of shape (n, 5); returns shape (n, 2).
 
         One ctypes call: the loop over the states runs in C
-        (generated/c/crosschain_batch.c).
+        (``crosschain_fast_batch`` of generated/c/crosschain_feedback.c).
         """
         xs, single = as_array(X, "X", 5)
         if single:
             raise ValueError(f"X: expected a batch of shape (n, 5), got {xs.shape}")
         xs = np.ascontiguousarray(xs)
         out = np.empty((xs.shape[0], 2))
-        ws = self._workspace()
-        ws.base[0] = xs.ctypes.data
-        try:
-            if self._batch(self._fn_addr, self._n_in, ws.base, self._stride, xs.shape[0], out.ctypes.data, 2,
-                           ws.arg, ws.res, ws.iw, ws.w):
-                raise RuntimeError(f"{self.name} returned an error")
-        finally:  # the driver re-points arg[0] and res[0]; single calls read x and u from the workspace
-            ws.arg[0] = ws.x.ctypes.data
-            ws.res[0] = ws.u.ctypes.data
+        if self._batch(self._fn_addr, xs.shape[0], xs.ctypes.data, 5, self._k.ctypes.data, out.ctypes.data, 2):
+            raise RuntimeError(f"{self.name} returned an error")
         return out
 
     def __repr__(self) -> str:
