@@ -219,7 +219,7 @@ int crosschain_law_g0_fast(const double *x, const double *k, double *out) {
     double choice_;
     if (costg_ < crosschain_fmin(costc_, costn_)) {
         choice_ = 2;
-    } else if (costc_ >= costn_) {
+    } else if (costn_ <= costc_) {
         choice_ = 0;
     } else {
         choice_ = 1;
@@ -235,7 +235,7 @@ int crosschain_law_g0_fast(const double *x, const double *k, double *out) {
         costgd_ = INFINITY;
     }
     double grow2_;
-    if (costd_ > costgd_) {
+    if (costgd_ < costd_) {
         grow2_ = 1;
     } else {
         grow2_ = 0;
@@ -254,32 +254,32 @@ int crosschain_law_g0_fast(const double *x, const double *k, double *out) {
     } else {
         z1eff_ = z1_;
     }
-    const double _c7 = eps_r >= fabs(xb1);
-    const double _c8 = fabs(z1eff_);
-    const double _c9 = eps_z >= _c8;
-    const double _c10 = fabs(z2_);
-    const double _c11 = eps_z >= _c10;
-    const double _c12 = fabs(xb3) <= _k24;
+    const double _c7 = fabs(xb1) <= eps_r;
+    const double _c8 = fabs(xb3) <= _k24;
+    const double _c9 = fabs(z1eff_);
+    const double _c10 = _c9 <= eps_z;
+    const double _c11 = fabs(z2_);
+    const double _c12 = _c11 <= eps_z;
     const double _c13 = fabs(psi_);
-    const double _c14 = eps_phi >= _c13;
-    const double _c15 = eps_z < _c8;
-    const double _c16 = eps_z < _c10;
+    const double _c14 = _c13 <= eps_phi;
+    const double _c15 = _c9 > eps_z;
+    const double _c16 = _c11 > eps_z;
     double mode_;
-    if ((_c11 && _c12 && _c7 && _c9)) {
-        if (eps_r >= fabs(xb2)) {
+    if ((_c10 && _c12 && _c7 && _c8)) {
+        if (fabs(xb2) <= eps_r) {
             mode_ = 0;
         } else {
             mode_ = 1;
         }
-    } else if ((_c12 && _c7)) {
+    } else if ((_c7 && _c8)) {
         mode_ = 6;
-    } else if ((_c11 && _c14 && _c9)) {
+    } else if ((_c10 && _c12 && _c14)) {
         mode_ = 2;
-    } else if ((_c14 && (((_c15 && choice_ == 2) || (_c16 && _c9 && grow2_ == 1))))) {
+    } else if ((_c14 && (((_c15 && choice_ == 2) || (_c10 && _c16 && grow2_ == 1))))) {
         mode_ = 7;
     } else if ((_c15 && _c13 >= _k21 && choice_ != 2)) {
         mode_ = 3;
-    } else if ((_c16 && _c9 && (((d2_point == 0 && eps_phi >= fabs(_c13 - 1.0/2.0*M_PI)) || (eps_phi >= fabs(_k20 - psi_) && d2_point != 0))))) {
+    } else if ((_c10 && _c16 && (((d2_point == 0 && fabs(_c13 - 1.0/2.0*M_PI) <= eps_phi) || (fabs(_k20 - psi_) <= eps_phi && d2_point != 0))))) {
         mode_ = 4;
     } else {
         mode_ = 5;
@@ -306,7 +306,7 @@ int crosschain_law_g0_fast(const double *x, const double *k, double *out) {
     if (mode_ == 5) {
         if (fabs(psi_) >= _k21) {
             mu2_ = -branch_;
-        } else if (eps_z < fabs(z1eff_)) {
+        } else if (fabs(z1eff_) > eps_z) {
             if (choice_ == 2) {
                 mu2_ = -((psi_ >= 0) ? (1) : (-1));
             } else if (choice_ == 0) {
@@ -314,7 +314,7 @@ int crosschain_law_g0_fast(const double *x, const double *k, double *out) {
             } else {
                 mu2_ = scon_;
             }
-        } else if (eps_z < fabs(z2_)) {
+        } else if (fabs(z2_) > eps_z) {
             if (grow2_ == 1) {
                 mu2_ = -((psi_ >= 0) ? (1) : (-1));
             } else if (d2_point != 0) {
@@ -547,7 +547,7 @@ int crosschain_feedback_g0_fast(const double *x, const double *k, double *out) {
     double choice_;
     if (costg_ < crosschain_fmin(costc_, costn_)) {
         choice_ = 2;
-    } else if (costc_ >= costn_) {
+    } else if (costn_ <= costc_) {
         choice_ = 0;
     } else {
         choice_ = 1;
@@ -563,7 +563,7 @@ int crosschain_feedback_g0_fast(const double *x, const double *k, double *out) {
         costgd_ = INFINITY;
     }
     double grow2_;
-    if (costd_ > costgd_) {
+    if (costgd_ < costd_) {
         grow2_ = 1;
     } else {
         grow2_ = 0;
@@ -582,32 +582,32 @@ int crosschain_feedback_g0_fast(const double *x, const double *k, double *out) {
     } else {
         z1eff_ = z1_;
     }
-    const double _c7 = eps_r >= fabs(xb1);
-    const double _c8 = fabs(z1eff_);
-    const double _c9 = eps_z >= _c8;
-    const double _c10 = fabs(z2_);
-    const double _c11 = eps_z >= _c10;
-    const double _c12 = fabs(xb3) <= _k24;
+    const double _c7 = fabs(xb1) <= eps_r;
+    const double _c8 = fabs(xb3) <= _k24;
+    const double _c9 = fabs(z1eff_);
+    const double _c10 = _c9 <= eps_z;
+    const double _c11 = fabs(z2_);
+    const double _c12 = _c11 <= eps_z;
     const double _c13 = fabs(psi_);
-    const double _c14 = eps_phi >= _c13;
-    const double _c15 = eps_z < _c8;
-    const double _c16 = eps_z < _c10;
+    const double _c14 = _c13 <= eps_phi;
+    const double _c15 = _c9 > eps_z;
+    const double _c16 = _c11 > eps_z;
     double mode_;
-    if ((_c11 && _c12 && _c7 && _c9)) {
-        if (eps_r >= fabs(xb2)) {
+    if ((_c10 && _c12 && _c7 && _c8)) {
+        if (fabs(xb2) <= eps_r) {
             mode_ = 0;
         } else {
             mode_ = 1;
         }
-    } else if ((_c12 && _c7)) {
+    } else if ((_c7 && _c8)) {
         mode_ = 6;
-    } else if ((_c11 && _c14 && _c9)) {
+    } else if ((_c10 && _c12 && _c14)) {
         mode_ = 2;
-    } else if ((_c14 && (((_c15 && choice_ == 2) || (_c16 && _c9 && grow2_ == 1))))) {
+    } else if ((_c14 && (((_c15 && choice_ == 2) || (_c10 && _c16 && grow2_ == 1))))) {
         mode_ = 7;
     } else if ((_c15 && _c13 >= _k21 && choice_ != 2)) {
         mode_ = 3;
-    } else if ((_c16 && _c9 && (((d2_point == 0 && eps_phi >= fabs(_c13 - 1.0/2.0*M_PI)) || (eps_phi >= fabs(_k20 - psi_) && d2_point != 0))))) {
+    } else if ((_c10 && _c16 && (((d2_point == 0 && fabs(_c13 - 1.0/2.0*M_PI) <= eps_phi) || (fabs(_k20 - psi_) <= eps_phi && d2_point != 0))))) {
         mode_ = 4;
     } else {
         mode_ = 5;
@@ -634,7 +634,7 @@ int crosschain_feedback_g0_fast(const double *x, const double *k, double *out) {
     if (mode_ == 5) {
         if (fabs(psi_) >= _k21) {
             mu2_ = -branch_;
-        } else if (eps_z < fabs(z1eff_)) {
+        } else if (fabs(z1eff_) > eps_z) {
             if (choice_ == 2) {
                 mu2_ = -((psi_ >= 0) ? (1) : (-1));
             } else if (choice_ == 0) {
@@ -642,7 +642,7 @@ int crosschain_feedback_g0_fast(const double *x, const double *k, double *out) {
             } else {
                 mu2_ = scon_;
             }
-        } else if (eps_z < fabs(z2_)) {
+        } else if (fabs(z2_) > eps_z) {
             if (grow2_ == 1) {
                 mu2_ = -((psi_ >= 0) ? (1) : (-1));
             } else if (d2_point != 0) {
@@ -871,7 +871,7 @@ int crosschain_law_gpi_fast(const double *x, const double *k, double *out) {
     double choice_;
     if (costg_ < crosschain_fmin(costc_, costn_)) {
         choice_ = 2;
-    } else if (costc_ >= costn_) {
+    } else if (costn_ <= costc_) {
         choice_ = 0;
     } else {
         choice_ = 1;
@@ -887,7 +887,7 @@ int crosschain_law_gpi_fast(const double *x, const double *k, double *out) {
         costgd_ = INFINITY;
     }
     double grow2_;
-    if (costd_ > costgd_) {
+    if (costgd_ < costd_) {
         grow2_ = 1;
     } else {
         grow2_ = 0;
@@ -907,32 +907,32 @@ int crosschain_law_gpi_fast(const double *x, const double *k, double *out) {
     } else {
         z1eff_ = z1_;
     }
-    const double _c8 = eps_r >= fabs(xb1);
-    const double _c9 = fabs(z1eff_);
-    const double _c10 = eps_z >= _c9;
-    const double _c11 = fabs(z2_);
-    const double _c12 = eps_z >= _c11;
-    const double _c13 = fabs(xb3) <= _k25;
+    const double _c8 = fabs(xb1) <= eps_r;
+    const double _c9 = fabs(xb3) <= _k25;
+    const double _c10 = fabs(z1eff_);
+    const double _c11 = _c10 <= eps_z;
+    const double _c12 = fabs(z2_);
+    const double _c13 = _c12 <= eps_z;
     const double _c14 = fabs(psi_);
-    const double _c15 = eps_phi >= _c14;
-    const double _c16 = eps_z < _c9;
-    const double _c17 = eps_z < _c11;
+    const double _c15 = _c14 <= eps_phi;
+    const double _c16 = _c10 > eps_z;
+    const double _c17 = _c12 > eps_z;
     double mode_;
-    if ((_c10 && _c12 && _c13 && _c8)) {
-        if (eps_r >= fabs(xb2)) {
+    if ((_c11 && _c13 && _c8 && _c9)) {
+        if (fabs(xb2) <= eps_r) {
             mode_ = 0;
         } else {
             mode_ = 1;
         }
-    } else if ((_c13 && _c8)) {
+    } else if ((_c8 && _c9)) {
         mode_ = 6;
-    } else if ((_c10 && _c12 && _c15)) {
+    } else if ((_c11 && _c13 && _c15)) {
         mode_ = 2;
-    } else if ((_c15 && (((_c16 && choice_ == 2) || (_c10 && _c17 && grow2_ == 1))))) {
+    } else if ((_c15 && (((_c16 && choice_ == 2) || (_c11 && _c17 && grow2_ == 1))))) {
         mode_ = 7;
     } else if ((_c16 && _c14 >= _k22 && choice_ != 2)) {
         mode_ = 3;
-    } else if ((_c10 && _c17 && (((d2_point == 0 && eps_phi >= fabs(_c14 - 1.0/2.0*M_PI)) || (eps_phi >= fabs(_k21 - psi_) && d2_point != 0))))) {
+    } else if ((_c11 && _c17 && (((d2_point == 0 && fabs(_c14 - 1.0/2.0*M_PI) <= eps_phi) || (fabs(_k21 - psi_) <= eps_phi && d2_point != 0))))) {
         mode_ = 4;
     } else {
         mode_ = 5;
@@ -959,7 +959,7 @@ int crosschain_law_gpi_fast(const double *x, const double *k, double *out) {
     if (mode_ == 5) {
         if (fabs(psi_) >= _k22) {
             mu2_ = -branch_;
-        } else if (eps_z < fabs(z1eff_)) {
+        } else if (fabs(z1eff_) > eps_z) {
             if (choice_ == 2) {
                 mu2_ = -((psi_ >= 0) ? (1) : (-1));
             } else if (choice_ == 0) {
@@ -967,7 +967,7 @@ int crosschain_law_gpi_fast(const double *x, const double *k, double *out) {
             } else {
                 mu2_ = scon_;
             }
-        } else if (eps_z < fabs(z2_)) {
+        } else if (fabs(z2_) > eps_z) {
             if (grow2_ == 1) {
                 mu2_ = -((psi_ >= 0) ? (1) : (-1));
             } else if (d2_point != 0) {
@@ -1208,7 +1208,7 @@ int crosschain_feedback_gpi_fast(const double *x, const double *k, double *out) 
     double choice_;
     if (costg_ < crosschain_fmin(costc_, costn_)) {
         choice_ = 2;
-    } else if (costc_ >= costn_) {
+    } else if (costn_ <= costc_) {
         choice_ = 0;
     } else {
         choice_ = 1;
@@ -1224,7 +1224,7 @@ int crosschain_feedback_gpi_fast(const double *x, const double *k, double *out) 
         costgd_ = INFINITY;
     }
     double grow2_;
-    if (costd_ > costgd_) {
+    if (costgd_ < costd_) {
         grow2_ = 1;
     } else {
         grow2_ = 0;
@@ -1244,32 +1244,32 @@ int crosschain_feedback_gpi_fast(const double *x, const double *k, double *out) 
     } else {
         z1eff_ = z1_;
     }
-    const double _c8 = eps_r >= fabs(xb1);
-    const double _c9 = fabs(z1eff_);
-    const double _c10 = eps_z >= _c9;
-    const double _c11 = fabs(z2_);
-    const double _c12 = eps_z >= _c11;
-    const double _c13 = fabs(xb3) <= _k25;
+    const double _c8 = fabs(xb1) <= eps_r;
+    const double _c9 = fabs(xb3) <= _k25;
+    const double _c10 = fabs(z1eff_);
+    const double _c11 = _c10 <= eps_z;
+    const double _c12 = fabs(z2_);
+    const double _c13 = _c12 <= eps_z;
     const double _c14 = fabs(psi_);
-    const double _c15 = eps_phi >= _c14;
-    const double _c16 = eps_z < _c9;
-    const double _c17 = eps_z < _c11;
+    const double _c15 = _c14 <= eps_phi;
+    const double _c16 = _c10 > eps_z;
+    const double _c17 = _c12 > eps_z;
     double mode_;
-    if ((_c10 && _c12 && _c13 && _c8)) {
-        if (eps_r >= fabs(xb2)) {
+    if ((_c11 && _c13 && _c8 && _c9)) {
+        if (fabs(xb2) <= eps_r) {
             mode_ = 0;
         } else {
             mode_ = 1;
         }
-    } else if ((_c13 && _c8)) {
+    } else if ((_c8 && _c9)) {
         mode_ = 6;
-    } else if ((_c10 && _c12 && _c15)) {
+    } else if ((_c11 && _c13 && _c15)) {
         mode_ = 2;
-    } else if ((_c15 && (((_c16 && choice_ == 2) || (_c10 && _c17 && grow2_ == 1))))) {
+    } else if ((_c15 && (((_c16 && choice_ == 2) || (_c11 && _c17 && grow2_ == 1))))) {
         mode_ = 7;
     } else if ((_c16 && _c14 >= _k22 && choice_ != 2)) {
         mode_ = 3;
-    } else if ((_c10 && _c17 && (((d2_point == 0 && eps_phi >= fabs(_c14 - 1.0/2.0*M_PI)) || (eps_phi >= fabs(_k21 - psi_) && d2_point != 0))))) {
+    } else if ((_c11 && _c17 && (((d2_point == 0 && fabs(_c14 - 1.0/2.0*M_PI) <= eps_phi) || (fabs(_k21 - psi_) <= eps_phi && d2_point != 0))))) {
         mode_ = 4;
     } else {
         mode_ = 5;
@@ -1296,7 +1296,7 @@ int crosschain_feedback_gpi_fast(const double *x, const double *k, double *out) 
     if (mode_ == 5) {
         if (fabs(psi_) >= _k22) {
             mu2_ = -branch_;
-        } else if (eps_z < fabs(z1eff_)) {
+        } else if (fabs(z1eff_) > eps_z) {
             if (choice_ == 2) {
                 mu2_ = -((psi_ >= 0) ? (1) : (-1));
             } else if (choice_ == 0) {
@@ -1304,7 +1304,7 @@ int crosschain_feedback_gpi_fast(const double *x, const double *k, double *out) 
             } else {
                 mu2_ = scon_;
             }
-        } else if (eps_z < fabs(z2_)) {
+        } else if (fabs(z2_) > eps_z) {
             if (grow2_ == 1) {
                 mu2_ = -((psi_ >= 0) ? (1) : (-1));
             } else if (d2_point != 0) {
