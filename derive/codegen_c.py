@@ -14,7 +14,8 @@ inside an expression a ?: (only the selected branch runs). Before printing, iden
   gamma = pi) are Y/h and X/h, h = sqrt(X^2 + Y^2), instead of two more library calls;
 - steps with finitely many values (the branch b = sgn(x4) of derive/law.py): sin and cos of an
   angle that depends on them alone are folded per value (sin(b pi) = 0, cos(b pi) = -1);
-- sin, cos of multiple angles and cube roots as in derive/rewrite.py (cbrt, never pow(., 1/3)).
+- sin, cos of multiple angles and cube roots as in derive/rewrite.py (cbrt, never pow(., 1/3)); the cube
+  root and cos(acos(a)/3) of Lemma 1's trigonometric root by inline C (C_PRELUDE), not glibc's calls.
 
 Like every generator here it refuses undeclared free symbols (Spec.check_free_symbols).
 """
@@ -69,6 +70,9 @@ class CPrinter(C99CodePrinter):
     def _print_Max(self, expr):
         return self._chain(expr, "crosschain_fmax")
 
+    def _print_cos_acos3(self, expr):
+        return f"crosschain_cos_acos3({self._print(expr.args[0])})"
+
     def _print_And(self, expr):
         return "(" + super()._print_And(expr) + ")"
 
@@ -90,6 +94,19 @@ def _with_default(expr: sp.Piecewise) -> list:
 
 
 # --- rewrites (identities) ------------------------------------------------------------------
+
+
+class cos_acos3(sp.Function):  # printed as the C helper crosschain_cos_acos3
+    """cos(acos(a) / 3): the root of 4 c^3 - 3 c = a in [1/2, 1] (the trigonometric root of Lemma 1's cubic)."""
+
+    nargs = 1
+
+
+def _is_cos_acos3(e) -> bool:
+    if not isinstance(e, sp.cos):
+        return False
+    k, rest = e.args[0].as_coeff_Mul()
+    return k == sp.Rational(1, 3) and isinstance(rest, sp.acos)
 
 
 def _finite_values(expr, finite: dict) -> list | None:
@@ -194,6 +211,7 @@ class Program:
         steps: list = []
         for sym, e in spec.steps:
             e = cheaper(sp.sympify(e))
+            e = e.replace(_is_cos_acos3, lambda c: cos_acos3(c.args[0].as_coeff_Mul()[1].args[0]))
             e = self._trig_of_angles(e, angles)
             e = _fold_finite(e, finite)
             vals = _finite_values(e, finite)
@@ -402,6 +420,22 @@ C_PRELUDE = """#include <math.h>
 static inline double crosschain_fmin(double a, double b) { return (a < b || b != b) ? a : b; }
 static inline double crosschain_fmax(double a, double b) { return (a > b || b != b) ? a : b; }
 
+/* cos(acos(a) / 3) for a in [-1/2, 1] (Lemma 1's cubic keeps a in [-0.45, 1]) as the root of
+ * T3(c) = 4 c^3 - 3 c = a: a cubic first guess (error < 6e-4) and two Halley steps (cubic
+ * convergence): < 0.9 ulp, where acos then cos cost ~19 ns and err by 1.1 ulp; other a: the library. */
+static inline double crosschain_cos_acos3(double a) {
+    double c, f, d;
+    int k;
+    if (!(a >= -0.5 && a <= 1.0)) return cos(acos(a) / 3);
+    c = 0.8662 + a * (0.1687 + a * (-0.0523 + a * 0.0177));
+    for (k = 0; k < 2; ++k) {
+        f = (4 * c * c - 3) * c - a;
+        d = 12 * c * c - 3;
+        c -= 2 * f * d / (2 * d * d - 24 * c * f);
+    }
+    return c;
+}
+
 /* The real cube root: a first guess from the exponent bits (5 bits), two Halley steps (45 bits), t
  * rounded to 23 bits so that t*t is exact, and one Newton step in the form of Kahan's cbrt (FreeBSD
  * msun s_cbrt.c): error < 0.67 ulp. 0, subnormals, inf and nan go to the library. */
@@ -414,9 +448,9 @@ static inline double crosschain_cbrt(double x) {
     i = i / 3 + 0x2a9f789300000000ULL;
     memcpy(&t, &i, sizeof t);
     t3 = t * t * t;
-    t = t * (t3 + 2 * a) / (2 * t3 + a);
+    t = t * ((t3 + 2 * a) / (2 * t3 + a));
     t3 = t * t * t;
-    t = t * (t3 + 2 * a) / (2 * t3 + a);
+    t = t * ((t3 + 2 * a) / (2 * t3 + a));
     memcpy(&i, &t, sizeof i);
     i = (i + 0x80000000ULL) & 0xffffffffc0000000ULL;
     memcpy(&t, &i, sizeof t);

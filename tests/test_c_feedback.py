@@ -188,3 +188,47 @@ int main(void) {
                     str(exe), "-lm"], check=True)
     got = [float(v) for v in subprocess.run([str(exe)], check=True, capture_output=True, text=True).stdout.split()]
     assert_allclose(got, [2.0 * math.cos(0.5), 3.0], rtol=1e-15)
+
+
+def test_inline_cbrt_and_cos_acos3_to_one_ulp(tmp_path):
+    """The two helpers the branching C uses instead of glibc's calls, against 40-digit mpmath."""
+    import subprocess
+
+    import mpmath
+
+    from crosschain._compiled import GCC
+    from derive.codegen_c import C_PRELUDE
+
+    rng = np.random.default_rng([SEED, 9])
+    xs = np.concatenate([rng.uniform(-1, 1, 1500) * 2.0 ** rng.integers(-1100, 1000, 1500),
+                         [0.0, -0.0, 5e-324, -1e-310, 1e300, -8.0, 27.0, np.inf, -np.inf, np.nan]])
+    args = np.concatenate([rng.uniform(-1, 1, 1500), [-1.0, -0.5, -0.4473, 0.0, 1 - 1e-16, 1.0]])
+    (tmp_path / "crosschain_feedback.h").write_text("")
+    (tmp_path / "h.c").write_text(C_PRELUDE + r"""
+#include <stdio.h>
+int main(void) {
+    double v[2];
+    while (fread(v, sizeof(double), 2, stdin) == 2) {
+        double out[2] = {crosschain_cbrt(v[0]), crosschain_cos_acos3(v[1])};
+        fwrite(out, sizeof(double), 2, stdout);
+    }
+    return 0;
+}
+""")
+    exe = tmp_path / "h"
+    subprocess.run([GCC, "-std=c99", "-O2", "-Wall", "-Werror", f"-I{tmp_path}", str(tmp_path / "h.c"), "-o", str(exe),
+                    "-lm"], check=True)
+    n = max(len(xs), len(args))
+    inp = np.stack([np.resize(xs, n), np.resize(args, n)], axis=1)
+    got = np.frombuffer(subprocess.run([str(exe)], input=inp.tobytes(), check=True, capture_output=True).stdout)
+    got = got.reshape(n, 2)
+    mpmath.mp.dps = 40
+    for (x, a), (c, ca) in zip(inp, got, strict=True):
+        if not math.isfinite(x):
+            assert (math.isnan(x) and math.isnan(c)) or c == x
+        else:
+            ref = float(mpmath.cbrt(abs(mpmath.mpf(x)))) * math.copysign(1.0, x)
+            assert abs(c - ref) <= math.ulp(ref), (x, c, ref)
+            assert math.copysign(1.0, c) == math.copysign(1.0, x)  # cbrt(-0) = -0
+        ref = float(mpmath.cos(mpmath.acos(mpmath.mpf(a)) / 3))
+        assert abs(ca - ref) <= math.ulp(ref), (a, ca, ref)
