@@ -161,6 +161,44 @@ def test_exact_peak_bounds_the_dense_samples():
         assert run.u_peak - dense <= 1e-4 * run.u_peak
 
 
+def test_dense_samples_of_a_run_are_the_samples_phase_by_phase():
+    """record's one-pass dense output (all travels' monomials at once) against phase_samples per phase."""
+    from crosschain._closed import dense_samples, phase_samples
+
+    for x0 in np.random.default_rng(8).uniform(-2, 2, (6, 5)):
+        K = crosschain.SwitchedFeedback.for_initial_state(x0)
+        run = run_phases(x0, alpha=K.alpha, gamma_index=K.gamma_index, theta=K.theta, eps=K.eps, t_max=100.0)
+        together = dense_samples(run, 1e-3)
+        apart = [phase_samples(run, ph, 1e-3, True) for ph in run.phases if ph.mode != crosschain.Mode.ORIGIN]
+        assert len(together) == len(apart) == len(run.phases) - 1  # every phase but the origin
+        for (t1, x1, u1), (t2, x2, u2) in zip(together, apart, strict=True):
+            assert np.array_equal(t1, t2)
+            # the same products summed by one matrix product on a slice or on its own: rounding
+            assert_allclose(x1, x2, rtol=0, atol=1e-13 * (1 + np.abs(x2).max()))
+            assert_allclose(u1, u2, rtol=0, atol=1e-13 * (1 + np.abs(u2).max()))
+
+
+@pytest.mark.parametrize("gi", [0, 1])
+def test_loop_coefficients_times_monomials_is_the_loop_kernel(gi):
+    """The dense travel (generated coefficients @ LOOP_MONOMIALS at the samples) against the
+    generated one-function loop crosschain_loop_<g>: the same polynomial, summed in another order."""
+    from crosschain._generated import numpy_kernels as NK
+
+    loop = NK.crosschain_loop_gpi if gi else NK.crosschain_loop_g0
+    rng = np.random.default_rng(31 + gi)
+    for _ in range(20):
+        xi0 = np.array([rng.uniform(1e-3, 5), rng.uniform(-5, 5), rng.uniform(-4 * math.pi, 4 * math.pi),
+                        rng.uniform(-50, 50), rng.uniform(-50, 50)])
+        alpha, theta, mu2 = rng.uniform(0.25, 4), rng.uniform(-math.pi, math.pi), rng.choice([-1.0, 1.0])
+        ts = np.sort(rng.uniform(0, math.pi / 2, 50))
+        x, u = travel_states(xi0, mu2, ts, alpha, gi, theta)
+        ref = loop(xi0[2] + mu2 * ts, *xi0[[0, 1, 3, 4]], mu2, alpha, theta)
+        # rounding of the two summation orders, relative to the largest term (r^3 alpha^2 |phi|, d^2 r, z)
+        size = (1 + xi0[0]) ** 3 * (1 + alpha) ** 2 * (1 + abs(xi0[1])) ** 2 * (1 + abs(xi0[2]) + math.pi)
+        size += abs(xi0[3]) + abs(xi0[4])
+        assert_allclose(np.hstack([x, u]), ref, rtol=0, atol=1e-14 * size)
+
+
 @pytest.mark.parametrize("gi", [0, 1])
 def test_loop_polynomial_is_the_transform(gi):
     """crosschain_loop_<g> (sin/cos of multiple angles expanded) against the forward transform and (27)."""
