@@ -403,11 +403,9 @@ def c_source(spec: Spec) -> tuple[str, str]:
 
 
 # glibc's cbrt costs ~15 ns (frexp, scalbn) and errs by up to 3 ulp; this one ~8 ns, < 0.67 ulp
-C_PRELUDE = """#include <math.h>
+C_HELPERS = """#include <math.h>
 #include <stdint.h>
 #include <string.h>
-
-#include "crosschain_feedback.h"
 
 #ifndef M_PI
 #define M_PI 3.14159265358979323846
@@ -462,6 +460,10 @@ static inline double crosschain_cbrt(double x) {
 }
 
 """
+
+# the branching feedback's C: the helpers, then its own header
+C_PRELUDE = C_HELPERS.replace("#ifndef M_PI", '#include "crosschain_feedback.h"\n\n#ifndef M_PI', 1)
+
 
 C_BATCH = """
 int crosschain_fast_batch(int (*fn)(const double *, const double *, double *), long n, const double *x,

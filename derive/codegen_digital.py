@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import sympy as sp
 
+from derive.codegen_c import C_HELPERS, CPrinter
 from derive.digital import DIGITAL_OUTPUTS, LAZY, MEMORY, NM, _inv
 
 
@@ -73,19 +74,17 @@ def scalar_source(spec, lazy=None) -> str:
 
 
 def c_step_source(spec, lazy) -> str:
-    """The same program as a C function (C99 printer, lazy ?: and the guarded decision block).
+    """The same program as a C function (derive.codegen_c.CPrinter, lazy ?: and the guarded decision block).
 
     ``int <name>(const double *x, const double *m, const double *par, double *out)``: par holds
     the scalar arguments in the order of spec.args[2:], out the outputs (DIGITAL_OUTPUTS).
     CasADi's C of the same Spec (crosschain.c) evaluates every branch; this one only the path
     the state takes, which is what a robot's sample costs.
     """
-    from sympy.printing.c import C99CodePrinter
-
     from derive.codegen import _cse
 
     spec.check_free_symbols()
-    printer = C99CodePrinter()
+    printer = CPrinter()
     names = sp.numbered_symbols("_c")
     flag, lazy_syms = lazy
     vec = [a for a in spec.args if a.vector]
@@ -181,14 +180,8 @@ int crosschain_digital_done(const crosschain_digital *c);  /* 1 once max|x_i| <=
 """
 
 C_SOURCE = """/* The digital controller's state struct around the generated step (see crosschain_digital.h). */
-#include <math.h>
-#include <string.h>
-
+@HELPERS@
 #include "crosschain_digital.h"
-
-#ifndef M_PI
-#define M_PI 3.14159265358979323846
-#endif
 
 @STEPS@
 
@@ -227,4 +220,5 @@ def c_wrapper(specs) -> tuple[str, str]:
     """(header, source) of the C controller: struct, init / reset / step, and the steps themselves."""
     enum = "enum {\n" + "".join(f"    CROSSCHAIN_MEM_{name.upper()} = {i},\n" for i, name in enumerate(MEMORY)) + "};\n"
     steps = "\n".join("static " + c_step_source(s, LAZY["0" if s.name.endswith("_g0") else "pi"]) for s in specs)
-    return C_HEADER.replace("@NM@", str(NM)).replace("@ENUM@", enum), C_SOURCE.replace("@STEPS@", steps)
+    source = C_SOURCE.replace("@HELPERS@", C_HELPERS).replace("@STEPS@", steps)
+    return C_HEADER.replace("@NM@", str(NM)).replace("@ENUM@", enum), source

@@ -6,13 +6,63 @@
  */
 /* The digital controller's state struct around the generated step (see crosschain_digital.h). */
 #include <math.h>
+#include <stdint.h>
 #include <string.h>
-
-#include "crosschain_digital.h"
 
 #ifndef M_PI
 #define M_PI 3.14159265358979323846
 #endif
+#ifndef M_PI_2
+#define M_PI_2 1.57079632679489661923
+#endif
+
+/* C99 fmin / fmax (a NaN operand yields the other), inline: gcc calls the library for fmin, fmax */
+static inline double crosschain_fmin(double a, double b) { return (a < b || b != b) ? a : b; }
+static inline double crosschain_fmax(double a, double b) { return (a > b || b != b) ? a : b; }
+
+/* cos(acos(a) / 3) for a in [-1/2, 1] (Lemma 1's cubic keeps a in [-0.45, 1]) as the root of
+ * T3(c) = 4 c^3 - 3 c = a: a cubic first guess (error < 6e-4) and two Halley steps (cubic
+ * convergence): < 0.9 ulp, where acos then cos cost ~19 ns and err by 1.1 ulp; other a: the library. */
+static inline double crosschain_cos_acos3(double a) {
+    double c, f, d;
+    int k;
+    if (!(a >= -0.5 && a <= 1.0)) return cos(acos(a) / 3);
+    c = 0.8662 + a * (0.1687 + a * (-0.0523 + a * 0.0177));
+    for (k = 0; k < 2; ++k) {
+        f = (4 * c * c - 3) * c - a;
+        d = 12 * c * c - 3;
+        c -= 2 * f * d / (2 * d * d - 24 * c * f);
+    }
+    return c;
+}
+
+/* The real cube root: a first guess from the exponent bits (5 bits), two Halley steps (45 bits), t
+ * rounded to 23 bits so that t*t is exact, and one Newton step in the form of Kahan's cbrt (FreeBSD
+ * msun s_cbrt.c): error < 0.67 ulp. 0, subnormals, inf and nan go to the library. */
+static inline double crosschain_cbrt(double x) {
+    const double a = fabs(x);
+    uint64_t i;
+    double t, t3, s, r;
+    if (!(a >= 0x1p-1000 && a <= 0x1p1000)) return cbrt(x);
+    memcpy(&i, &a, sizeof i);
+    i = i / 3 + 0x2a9f789300000000ULL;
+    memcpy(&t, &i, sizeof t);
+    t3 = t * t * t;
+    t = t * ((t3 + 2 * a) / (2 * t3 + a));
+    t3 = t * t * t;
+    t = t * ((t3 + 2 * a) / (2 * t3 + a));
+    memcpy(&i, &t, sizeof i);
+    i = (i + 0x80000000ULL) & 0xffffffffc0000000ULL;
+    memcpy(&t, &i, sizeof t);
+    s = t * t;
+    r = a / s;
+    r = (r - t) / (t + t + r);
+    t = t + t * r;
+    return copysign(t, x);
+}
+
+
+#include "crosschain_digital.h"
 
 static /* One sample of the digital controller (Section III-D as a sampled-data hybrid controller with memory), gamma = 0.
  * x: measured state (x1, ..., x5) of (1); m: memory (16 floats); par: alpha, dt, tol, u_max, theta, theta_fixed, direction, d2_point;
@@ -87,717 +137,167 @@ int crosschain_digital_step_g0_c(const double *x, const double *m, const double 
     double nsign_ = 0.0;
     double ntarget_ = 0.0;
     double tau0_ = 0.0;
-    const double started_b_ = ((m0 > 1.0/2.0) ? (
-       1
-    )
-    : (
-       0
-    ));
-    const double th_ = ((started_b_ == 1) ? (
-       m1
-    )
-    : ((theta_fixed > 1.0/2.0) ? (
-       theta_in
-    )
-    : ((pow(x1, 2) + pow(x2, 2) > 0) ? (
-       atan2(x2, x1)
-    )
-    : (
-       0
-    ))));
+    const double started_b_ = ((m0 > 1.0/2.0) ? (1) : (0));
+    const double th_ = ((started_b_ == 1) ? (m1) : (((theta_fixed > 1.0/2.0) ? (theta_in) : ((((x1*x1) + (x2*x2) > 0) ? (atan2(x2, x1)) : (0))))));
     const double xb1 = x1*cos(th_) + x2*sin(th_);
     const double xb2 = -x1*sin(th_) + x2*cos(th_);
     const double xb3 = x3;
     const double xb4 = x4*cos(th_) + x5*sin(th_);
     const double xb5 = -x4*sin(th_) + x5*cos(th_);
-    const double a_ = pow(xb1, 2);
+    const double a_ = (xb1*xb1);
     const double zeta_ = (1.0/4.0)*(3*xb1*xb2 + 3*xb3)/alpha;
-    const double m_ = pow(a_, 2) + (1.0/3.0)*pow(zeta_, 2);
-    const double q_ = a_*(-2*pow(a_, 2) + pow(zeta_, 2));
-    const double arg_ = fmax(-1, fmin(1, -1.0/2.0*q_/pow(m_, 3.0/2.0)));
-    const double w0_ = ((m_ <= 0) ? (
-       0
-    )
-    : (
-       -a_ + 2*sqrt(m_)*cos((1.0/3.0)*acos(arg_))
-    ));
-    const double dP0_ = 6*a_*w0_ + 3*pow(w0_, 2) - pow(zeta_, 2);
-    const double w1_ = w0_ - ((dP0_ > 0) ? (
-       (-4*pow(a_, 3) + 3*a_*pow(w0_, 2) + pow(w0_, 3) - w0_*pow(zeta_, 2))/dP0_
-    )
-    : (
-       0
-    ));
-    const double dP1_ = 6*a_*w1_ + 3*pow(w1_, 2) - pow(zeta_, 2);
-    const double w2_ = w1_ - ((dP1_ > 0) ? (
-       (-4*pow(a_, 3) + 3*a_*pow(w1_, 2) + pow(w1_, 3) - w1_*pow(zeta_, 2))/dP1_
-    )
-    : (
-       0
-    ));
-    const double r_ = sqrt(fmax(0, w2_));
-    const double phiraw_ = atan2((1.0/4.0)*r_*(3*xb1*xb2 + 3*xb3)/alpha, xb1*(pow(r_, 2) + 2*pow(xb1, 2)));
+    const double m_ = (a_*a_) + (1.0/3.0)*(zeta_*zeta_);
+    const double q_ = a_*(-2*(a_*a_) + (zeta_*zeta_));
+    const double arg_ = crosschain_fmax(-1, crosschain_fmin(1, -1.0/2.0*q_/(m_*sqrt(m_))));
+    const double w0_ = ((m_ <= 0) ? (0) : (-a_ + 2*sqrt(m_)*cos((1.0/3.0)*acos(arg_))));
+    const double dP0_ = 6*a_*w0_ + 3*(w0_*w0_) - (zeta_*zeta_);
+    const double w1_ = w0_ - ((dP0_ > 0) ? ((-4*(a_*a_*a_) + 3*a_*(w0_*w0_) + (w0_*w0_*w0_) - w0_*(zeta_*zeta_))/dP0_) : (0));
+    const double dP1_ = 6*a_*w1_ + 3*(w1_*w1_) - (zeta_*zeta_);
+    const double w2_ = w1_ - ((dP1_ > 0) ? ((-4*(a_*a_*a_) + 3*a_*(w1_*w1_) + (w1_*w1_*w1_) - w1_*(zeta_*zeta_))/dP1_) : (0));
+    const double r_ = sqrt(crosschain_fmax(0, w2_));
+    const double phiraw_ = atan2((1.0/4.0)*r_*(3*xb1*xb2 + 3*xb3)/alpha, xb1*((r_*r_) + 2*(xb1*xb1)));
     const double phi_ = phiraw_;
     const double d_ = -2*alpha*r_*sin(phi_)*cos(phi_) + xb2;
-    const double _c0 = alpha*pow(r_, 3);
+    const double _c0 = alpha*(r_*r_*r_);
     const double _c1 = cos(phi_);
     const double _c2 = _c0*sin(phi_);
-    const double z1_ = -3.0/2.0*_c0*phi_ - 1.0/3.0*pow(_c1, 3)*_c2 - 1.0/6.0*_c1*_c2 + xb4;
+    const double z1_ = -3.0/2.0*_c0*phi_ - 1.0/3.0*(_c1*_c1*_c1)*_c2 - 1.0/6.0*_c1*_c2 + xb4;
     const double _c3 = cos(phi_);
-    const double _c4 = pow(alpha, 2)*pow(r_, 3);
+    const double _c4 = (alpha*alpha)*(r_*r_*r_);
     const double _c5 = sin(phi_);
-    const double _c6 = alpha*d_*pow(r_, 2);
-    const double z2_ = (4.0/15.0)*pow(_c3, 5)*_c4 - 4.0/3.0*pow(_c3, 3)*_c4 + (8.0/3.0)*_c3*_c4 + _c3*pow(d_, 2)*r_ - 8.0/5.0*_c4 + (4.0/3.0)*pow(_c5, 3)*_c6 - 4*_c5*_c6 + xb5;
-    const double xinf_ = fmax(fabs(x1), fmax(fabs(x2), fmax(fabs(x3), fmax(fabs(x4), fabs(x5)))));
-    const double done_b_ = ((tol >= xinf_ || m3 > 1.0/2.0) ? (
-       1
-    )
-    : (
-       0
-    ));
+    const double _c6 = alpha*d_*(r_*r_);
+    const double z2_ = (4.0/15.0)*(_c3*_c3*_c3*_c3*_c3)*_c4 - 4.0/3.0*(_c3*_c3*_c3)*_c4 + (8.0/3.0)*_c3*_c4 + _c3*(d_*d_)*r_ - 8.0/5.0*_c4 + (4.0/3.0)*(_c5*_c5*_c5)*_c6 - 4*_c5*_c6 + xb5;
+    const double xinf_ = crosschain_fmax(crosschain_fmax(crosschain_fmax(crosschain_fmax(fabs(x1), fabs(x2)), fabs(x3)), fabs(x4)), fabs(x5));
+    const double done_b_ = (((tol >= xinf_ || m3 > 1.0/2.0)) ? (1) : (0));
     const double _c7 = m8 - phi_;
     const double psiu_ = m8 + atan2(-sin(_c7), cos(_c7));
     const double _c8 = 1.0/m9;
     const double _c9 = cos(phi_);
-    const double tauc_ = ((m2 == 1) ? (
-       m9*xb2
-    )
-    : ((m2 == 2) ? (
-       m9*xb1
-    )
-    : ((m2 == 3) ? (
-       _c8*(-r_ + (1.0/3.0)*cbrt(2)*pow(3, 2.0/3.0)*cbrt(fmax(0, m5*xb4))/(cbrt(M_PI)*cbrt(alpha)))/_c9
-    )
-    : ((m2 == 4) ? (
-       (3.0/16.0)*_c8*z2_/(pow(alpha, 2)*pow(r_, 2))
-    )
-    : ((m2 == 5) ? (
-       m9*(m5 - psiu_)/m12
-    )
-    : ((m2 == 6) ? (
-       m5 - xb1
-    )
-    : ((m2 == 7) ? (
-       (m5 - r_)/fabs(_c9)
-    )
-    : (
-       0
-    ))))))));
-    const double over_ = ((started_b_ == 0 || tauc_ <= 0 || m7 > 1.0/2.0) ? (
-       1
-    )
-    : (
-       0
-    ));
-    const double cyclen_ = (((m2 == 1 || m2 == 2) && over_ > 1.0/2.0 || started_b_ == 0) ? (
-       m4 + 1
-    )
-    : (
-       m4
-    ));
-    const double kk_ = ((cyclen_ <= 1) ? (
-       1
-    )
-    : (
-       fmin(4, (3.0/100.0)/dt)
-    ));
-    const double rmaxn_ = ((cyclen_ != m4) ? (
-       r_
-    )
-    : (
-       fmax(m13, r_)
-    ));
+    const double tauc_ = ((m2 == 1) ? (m9*xb2) : (((m2 == 2) ? (m9*xb1) : (((m2 == 3) ? (_c8*(-r_ + (1.0/3.0)*cbrt(2)*(cbrt(3)*cbrt(3))*crosschain_cbrt(crosschain_fmax(0, m5*xb4))/(cbrt(M_PI)*crosschain_cbrt(alpha)))/_c9) : (((m2 == 4) ? ((3.0/16.0)*_c8*z2_/((alpha*alpha)*(r_*r_))) : (((m2 == 5) ? (m9*(m5 - psiu_)/m12) : (((m2 == 6) ? (m5 - xb1) : (((m2 == 7) ? ((m5 - r_)/fabs(_c9)) : (0))))))))))))));
+    const double over_ = (((started_b_ == 0 || tauc_ <= 0 || m7 > 1.0/2.0)) ? (1) : (0));
+    const double cyclen_ = ((((((m2 == 1 || m2 == 2)) && over_ > 1.0/2.0) || started_b_ == 0)) ? (m4 + 1) : (m4));
+    const double kk_ = ((cyclen_ <= 1) ? (1) : (crosschain_fmin(4, (3.0/100.0)/dt)));
+    const double rmaxn_ = ((cyclen_ != m4) ? (r_) : (crosschain_fmax(m13, r_)));
     if (over_ > 0.5) {
-        size_ = fmax(fabs(xb1), fmax(fabs(xb2), fmax(sqrt(fabs(xb3)), fmax(cbrt(fabs(xb4)), cbrt(fabs(xb5))))));
-        loop_ = fmax(rmaxn_, cbrt(fabs(z2_)));
+        size_ = crosschain_fmax(crosschain_fmax(crosschain_fmax(crosschain_fmax(fabs(xb1), fabs(xb2)), sqrt(fabs(xb3))), crosschain_cbrt(fabs(xb4))), crosschain_cbrt(fabs(xb5)));
+        loop_ = crosschain_fmax(rmaxn_, crosschain_cbrt(fabs(z2_)));
         hang_ = dt*kk_;
         ephi_ = 1.0/1000.0;
-        er_ = ((started_b_ == 1 && (m2 == 1 || m2 == 2)) ? (
-       1.0000000000000001e+300
-    )
-    : (
-       fmax((1.0/1000.0)*loop_, (1.0/8.0)*tol)
-    ));
-        ez_ = fmax((1.0/8.0)*tol, pow(loop_, 3)*(8*pow(hang_, 2)*(pow(alpha, 2) + alpha) + 1.0/1000000.0));
-        need1_ = ((cyclen_ == m4 && m14 > 1.0/2.0) ? (
-       1
-    )
-    : (
-       0
-    ));
-        need2_ = ((cyclen_ == m4 && m15 > 1.0/2.0) ? (
-       1
-    )
-    : (
-       0
-    ));
-        steer1_ = ((cyclen_ == m4 && started_b_ == 1 && (m2 == 3 || m14 < -1.0/2.0)) ? (
-       1
-    )
-    : (
-       0
-    ));
-        steer2_ = ((cyclen_ == m4 && started_b_ == 1 && (m15 < -1.0/2.0 && m2 != 3 || m2 == 4)) ? (
-       1
-    )
-    : (
-       0
-    ));
-        psi_ = ((started_b_ == 1) ? (
-       ((m2 == 5) ? (
-          atan2(sin(m5), cos(m5))
-       )
-       : ((m2 == 6) ? (
-          0
-       )
-       : ((m2 == 3 || m2 == 4 || m2 == 7) ? (
-          atan2(sin(m8), cos(m8))
-       )
-       : (
-          phi_
-       ))))
-    )
-    : (
-       phi_
-    ));
-        snear_ = ((direction != 0) ? (
-       direction
-    )
-    : (
-       ((psi_ >= 0) ? (
-          1
-       )
-       : (
-          -1
-       ))
-    ));
-        scon_ = ((direction != 0) ? (
-       direction
-    )
-    : (
-       ((z1_ >= 0) ? (
-          1
-       )
-       : (
-          -1
-       ))
-    ));
-        rn_ = (1.0/3.0)*cbrt(2)*pow(3, 2.0/3.0)*cbrt(fabs((3.0/2.0)*M_PI*alpha*pow(r_, 3)*snear_ + z1_))/(cbrt(M_PI)*cbrt(alpha));
-        rc_ = cbrt(pow(r_, 3) + (2.0/3.0)*fabs(z1_)/(M_PI*alpha));
-        rg_ = (1.0/4.0)*pow(2, 2.0/3.0)*cbrt(3)*cbrt(fabs(z2_))/pow(alpha, 2.0/3.0);
-        rgc_ = cbrt(pow(rg_, 3) + (2.0/3.0)*fabs(z1_)/(M_PI*alpha));
-        const double _c10 = pow(alpha, 2);
-        costn_ = rn_ + ((rn_ > 0) ? (
-       (3.0/16.0)*fabs(-16.0/5.0*_c10*(-pow(r_, 3) + pow(rn_, 3)) + z2_)/(_c10*pow(rn_, 2))
-    )
-    : (
-       INFINITY
-    )) + fabs(psi_ - M_PI*snear_) + fabs(r_ - rn_);
-        const double _c11 = pow(alpha, 2);
-        costc_ = rc_ + ((rc_ > 0) ? (
-       (3.0/16.0)*fabs(-16.0/5.0*_c11*(-pow(r_, 3) + pow(rc_, 3)) + z2_)/(_c11*pow(rc_, 2))
-    )
-    : (
-       INFINITY
-    )) + fabs(psi_ - M_PI*scon_) + fabs(r_ - rc_);
-        const double _c12 = pow(alpha, 2);
-        costg_ = ((rg_ > (1000000001.0/1000000000.0)*r_) ? (
-       -r_ + 2*rgc_ + ((rgc_ > 0) ? (
-          (3.0/16.0)*fabs(-16.0/5.0*_c12*(-pow(rg_, 3) + pow(rgc_, 3)) + z2_)/(_c12*pow(rgc_, 2))
-       )
-       : (
-          INFINITY
-       )) + fabs(psi_) + M_PI
-    )
-    : (
-       INFINITY
-    ));
-        choice_ = ((cyclen_ == m4 && (costg_ < 1.0000000000000001e+300 || m14 < 5.0/2.0) && m14 > 1.0/2.0) ? (
-       m14 - 1
-    )
-    : (
-       ((costg_ < fmin(costc_, costn_)) ? (
-          2
-       )
-       : ((costc_ >= costn_) ? (
-          0
-       )
-       : (
-          1
-       )))
-    ));
+        er_ = (((started_b_ == 1 && ((m2 == 1 || m2 == 2)))) ? (1.0000000000000001e+300) : (crosschain_fmax((1.0/1000.0)*loop_, (1.0/8.0)*tol)));
+        ez_ = crosschain_fmax((1.0/8.0)*tol, (loop_*loop_*loop_)*(8*(hang_*hang_)*((alpha*alpha) + alpha) + 1.0/1000000.0));
+        need1_ = (((cyclen_ == m4 && m14 > 1.0/2.0)) ? (1) : (0));
+        need2_ = (((cyclen_ == m4 && m15 > 1.0/2.0)) ? (1) : (0));
+        steer1_ = (((cyclen_ == m4 && started_b_ == 1 && ((m2 == 3 || m14 < -1.0/2.0)))) ? (1) : (0));
+        steer2_ = (((cyclen_ == m4 && started_b_ == 1 && (((m15 < -1.0/2.0 && m2 != 3) || m2 == 4)))) ? (1) : (0));
+        psi_ = ((started_b_ == 1) ? (((m2 == 5) ? (atan2(sin(m5), cos(m5))) : (((m2 == 6) ? (0) : ((((m2 == 3 || m2 == 4 || m2 == 7)) ? (atan2(sin(m8), cos(m8))) : (phi_))))))) : (phi_));
+        snear_ = ((direction != 0) ? (direction) : (((psi_ >= 0) ? (1) : (-1))));
+        scon_ = ((direction != 0) ? (direction) : (((z1_ >= 0) ? (1) : (-1))));
+        rn_ = (1.0/3.0)*cbrt(2)*(cbrt(3)*cbrt(3))*crosschain_cbrt(fabs((3.0/2.0)*M_PI*alpha*(r_*r_*r_)*snear_ + z1_))/(cbrt(M_PI)*crosschain_cbrt(alpha));
+        rc_ = crosschain_cbrt((r_*r_*r_) + (2.0/3.0)*fabs(z1_)/(M_PI*alpha));
+        rg_ = (1.0/4.0)*(cbrt(2)*cbrt(2))*cbrt(3)*crosschain_cbrt(fabs(z2_))/(crosschain_cbrt(alpha)*crosschain_cbrt(alpha));
+        rgc_ = crosschain_cbrt((rg_*rg_*rg_) + (2.0/3.0)*fabs(z1_)/(M_PI*alpha));
+        const double _c10 = (alpha*alpha);
+        costn_ = rn_ + ((rn_ > 0) ? ((3.0/16.0)*fabs(-16.0/5.0*_c10*(-(r_*r_*r_) + (rn_*rn_*rn_)) + z2_)/(_c10*(rn_*rn_))) : (INFINITY)) + fabs(psi_ - M_PI*snear_) + fabs(r_ - rn_);
+        const double _c11 = (alpha*alpha);
+        costc_ = rc_ + ((rc_ > 0) ? ((3.0/16.0)*fabs(-16.0/5.0*_c11*(-(r_*r_*r_) + (rc_*rc_*rc_)) + z2_)/(_c11*(rc_*rc_))) : (INFINITY)) + fabs(psi_ - M_PI*scon_) + fabs(r_ - rc_);
+        const double _c12 = (alpha*alpha);
+        costg_ = ((rg_ > (1000000001.0/1000000000.0)*r_) ? (-r_ + 2*rgc_ + ((rgc_ > 0) ? ((3.0/16.0)*fabs(-16.0/5.0*_c12*(-(rg_*rg_*rg_) + (rgc_*rgc_*rgc_)) + z2_)/(_c12*(rgc_*rgc_))) : (INFINITY)) + fabs(psi_) + M_PI) : (INFINITY));
+        choice_ = (((cyclen_ == m4 && ((costg_ < 1.0000000000000001e+300 || m14 < 5.0/2.0)) && m14 > 1.0/2.0)) ? (m14 - 1) : (((costg_ < crosschain_fmin(costc_, costn_)) ? (2) : (((costc_ >= costn_) ? (0) : (1))))));
         const double _c13 = M_PI_2;
         const double _c14 = fabs(psi_);
         const double _c15 = -_c13 + _c14;
-        costd_ = r_ + ((r_ > 0) ? (
-       (3.0/16.0)*fabs(z2_)/(pow(alpha, 2)*pow(r_, 2))
-    )
-    : (
-       INFINITY
-    )) + ((d2_point != 0) ? (
-       fabs(_c13*d2_point - psi_)
-    )
-    : ((_c13 < _c14) ? (
-       _c15
-    )
-    : (
-       -_c15
-    )));
-        costgd_ = ((rg_ > (1000000001.0/1000000000.0)*r_) ? (
-       -r_ + 2*rg_ + ((rg_ > 0) ? (
-          (3.0/16.0)*fabs(z2_)/(pow(alpha, 2)*pow(rg_, 2))
-       )
-       : (
-          INFINITY
-       )) + fabs(psi_) + M_PI_2
-    )
-    : (
-       INFINITY
-    ));
-        grow2_ = ((cyclen_ == m4 && (costgd_ < 1.0000000000000001e+300 || m15 < 3.0/2.0) && m15 > 1.0/2.0) ? (
-       m15 - 1
-    )
-    : (
-       ((costd_ > costgd_) ? (
-          1
-       )
-       : (
-          0
-       ))
-    ));
-        branch_ = ((xb4 >= 0) ? (
-       1
-    )
-    : (
-       -1
-    ));
+        costd_ = r_ + ((r_ > 0) ? ((3.0/16.0)*fabs(z2_)/((alpha*alpha)*(r_*r_))) : (INFINITY)) + ((d2_point != 0) ? (fabs(_c13*d2_point - psi_)) : (((_c13 < _c14) ? (_c15) : (-_c15))));
+        costgd_ = ((rg_ > (1000000001.0/1000000000.0)*r_) ? (-r_ + 2*rg_ + ((rg_ > 0) ? ((3.0/16.0)*fabs(z2_)/((alpha*alpha)*(rg_*rg_))) : (INFINITY)) + fabs(psi_) + M_PI_2) : (INFINITY));
+        grow2_ = (((cyclen_ == m4 && ((costgd_ < 1.0000000000000001e+300 || m15 < 3.0/2.0)) && m15 > 1.0/2.0)) ? (m15 - 1) : (((costd_ > costgd_) ? (1) : (0))));
+        branch_ = ((xb4 >= 0) ? (1) : (-1));
         phifar_ = M_PI*branch_;
-        const double _c16 = alpha*pow(r_, 3);
+        const double _c16 = alpha*(r_*r_*r_);
         const double _c17 = cos(phifar_);
         const double _c18 = _c16*sin(phifar_);
-        z1far_ = -3.0/2.0*_c16*phifar_ - 1.0/3.0*pow(_c17, 3)*_c18 - 1.0/6.0*_c17*_c18 + xb4;
-        z1eff_ = ((fabs(psi_) >= M_PI - ephi_) ? (
-       z1far_
-    )
-    : (
-       z1_
-    ));
+        z1far_ = -3.0/2.0*_c16*phifar_ - 1.0/3.0*(_c17*_c17*_c17)*_c18 - 1.0/6.0*_c17*_c18 + xb4;
+        z1eff_ = ((fabs(psi_) >= M_PI - ephi_) ? (z1far_) : (z1_));
         const double _c19 = sin(phifar_);
-        g1far_ = -1.0/2.0*alpha*pow(r_, 2)*(2*pow(_c19, 5) - 5*pow(_c19, 3) + 3*_c19 + 9*phifar_*cos(phifar_));
+        g1far_ = -1.0/2.0*alpha*(r_*r_)*(2*(_c19*_c19*_c19*_c19*_c19) - 5*(_c19*_c19*_c19) + 3*_c19 + 9*phifar_*cos(phifar_));
         const double _c20 = sin(phi_);
-        g2_ = -8.0/15.0*pow(alpha, 2)*pow(r_, 2)*(4*pow(_c20, 6) - 12*pow(_c20, 4) + 27*pow(_c20, 2) + 9*cos(phi_) - 9);
+        g2_ = -8.0/15.0*(alpha*alpha)*(r_*r_)*(4*(_c20*_c20*_c20*_c20*_c20*_c20) - 12*(_c20*_c20*_c20*_c20) + 27*(_c20*_c20) + 9*cos(phi_) - 9);
         const double _c21 = need1_ < 1.0/2.0;
         const double _c22 = need2_ < 1.0/2.0;
         const double _c23 = er_ >= fabs(xb1);
         const double _c24 = fabs(z1eff_);
-        const double _c25 = ez_ >= _c24 || steer1_ > 1.0/2.0;
+        const double _c25 = (ez_ >= _c24 || steer1_ > 1.0/2.0);
         const double _c26 = fabs(z2_);
-        const double _c27 = ez_ >= _c26 || steer2_ > 1.0/2.0;
+        const double _c27 = (ez_ >= _c26 || steer2_ > 1.0/2.0);
         const double _c28 = fabs(xb3) <= sqrt(er_)*sqrt(ez_);
         const double _c29 = fabs(psi_);
         const double _c30 = ephi_ >= _c29;
-        const double _c31 = ez_ < _c24 && steer1_ < 1.0/2.0 || need1_ > 1.0/2.0;
-        const double _c32 = ez_ < _c26 && steer2_ < 1.0/2.0 || need2_ > 1.0/2.0;
+        const double _c31 = ((ez_ < _c24 && steer1_ < 1.0/2.0) || need1_ > 1.0/2.0);
+        const double _c32 = ((ez_ < _c26 && steer2_ < 1.0/2.0) || need2_ > 1.0/2.0);
         const double _c33 = M_PI_2;
-        mode_ = ((_c21 && _c22 && _c23 && _c25 && _c27 && _c28) ? (
-       ((er_ >= fabs(xb2)) ? (
-          0
-       )
-       : (
-          1
-       ))
-    )
-    : ((_c23 && _c28) ? (
-       6
-    )
-    : ((_c21 && _c22 && _c25 && _c27 && _c30) ? (
-       2
-    )
-    : ((_c30 && (_c31 && choice_ == 2 || _c21 && _c25 && _c32 && grow2_ == 1)) ? (
-       7
-    )
-    : ((_c31 && _c29 >= M_PI - ephi_ && choice_ != 2) ? (
-       3
-    )
-    : ((_c21 && _c25 && _c32 && (d2_point == 0 && ephi_ >= fabs(_c29 - _c33) || ephi_ >= fabs(_c33*d2_point - psi_) && d2_point != 0)) ? (
-       4
-    )
-    : (
-       5
-    )))))));
-        const double _c34 = ((cos(phi_) >= 0) ? (
-       1
-    )
-    : (
-       -1
-    ));
-        mu1_ = ((mode_ == 2) ? (
-       -_c34
-    )
-    : ((mode_ == 3) ? (
-       -((g1far_*z1far_ >= 0) ? (
-          1
-       )
-       : (
-          -1
-       ))
-    )
-    : ((mode_ == 4) ? (
-       -((g2_*z2_ >= 0) ? (
-          1
-       )
-       : (
-          -1
-       ))
-    )
-    : ((mode_ == 7) ? (
-       _c34
-    )
-    : (
-       0
-    )))));
+        mode_ = (((_c21 && _c22 && _c23 && _c25 && _c27 && _c28)) ? (((er_ >= fabs(xb2)) ? (0) : (1))) : ((((_c23 && _c28)) ? (6) : ((((_c21 && _c22 && _c25 && _c27 && _c30)) ? (2) : ((((_c30 && (((_c31 && choice_ == 2) || (_c21 && _c25 && _c32 && grow2_ == 1))))) ? (7) : ((((_c31 && _c29 >= M_PI - ephi_ && choice_ != 2)) ? (3) : ((((_c21 && _c25 && _c32 && (((d2_point == 0 && ephi_ >= fabs(_c29 - _c33)) || (ephi_ >= fabs(_c33*d2_point - psi_) && d2_point != 0))))) ? (4) : (5))))))))))));
+        const double _c34 = ((cos(phi_) >= 0) ? (1) : (-1));
+        mu1_ = ((mode_ == 2) ? (-_c34) : (((mode_ == 3) ? (-((g1far_*z1far_ >= 0) ? (1) : (-1))) : (((mode_ == 4) ? (-((g2_*z2_ >= 0) ? (1) : (-1))) : (((mode_ == 7) ? (_c34) : (0))))))));
         const double _c35 = fabs(psi_);
-        const double _c36 = ((psi_ >= 0) ? (
-       1
-    )
-    : (
-       -1
-    ));
+        const double _c36 = ((psi_ >= 0) ? (1) : (-1));
         const double _c37 = -_c36;
         const double _c38 = M_PI_2;
-        mu2_ = ((mode_ == 5) ? (
-       ((_c35 >= M_PI - ephi_) ? (
-          -branch_
-       )
-       : ((ez_ < fabs(z1eff_) && steer1_ < 1.0/2.0 || need1_ > 1.0/2.0) ? (
-          ((choice_ == 2) ? (
-             _c37
-          )
-          : ((choice_ == 0) ? (
-             snear_
-          )
-          : (
-             scon_
-          )))
-       )
-       : ((ez_ < fabs(z2_) && steer2_ < 1.0/2.0 || need2_ > 1.0/2.0) ? (
-          ((grow2_ == 1) ? (
-             _c37
-          )
-          : ((d2_point != 0) ? (
-             ((_c38*d2_point - psi_ >= 0) ? (
-                1
-             )
-             : (
-                -1
-             ))
-          )
-          : ((_c35 > _c38) ? (
-             _c37
-          )
-          : (
-             _c36
-          ))))
-       )
-       : (
-          _c37
-       ))))
-    )
-    : (
-       0
-    ));
-        ub1_ = ((mode_ == 1) ? (
-       0
-    )
-    : ((mode_ == 6) ? (
-       1
-    )
-    : ((mode_ == 0) ? (
-       0
-    )
-    : (
-       mu1_*pow(cos(phi_), 2) - mu2_*r_*sin(phi_)
-    ))));
+        mu2_ = ((mode_ == 5) ? (((_c35 >= M_PI - ephi_) ? (-branch_) : (((((ez_ < fabs(z1eff_) && steer1_ < 1.0/2.0) || need1_ > 1.0/2.0)) ? (((choice_ == 2) ? (_c37) : (((choice_ == 0) ? (snear_) : (scon_))))) : (((((ez_ < fabs(z2_) && steer2_ < 1.0/2.0) || need2_ > 1.0/2.0)) ? (((grow2_ == 1) ? (_c37) : (((d2_point != 0) ? (((_c38*d2_point - psi_ >= 0) ? (1) : (-1))) : (((_c35 > _c38) ? (_c37) : (_c36))))))) : (_c37))))))) : (0));
+        ub1_ = ((mode_ == 1) ? (0) : (((mode_ == 6) ? (1) : (((mode_ == 0) ? (0) : (mu1_*((cos(phi_))*(cos(phi_))) - mu2_*r_*sin(phi_)))))));
         const double _c39 = mu2_*r_;
         const double _c40 = sin(phi_);
-        ub2_ = ((mode_ == 1) ? (
-       -((xb2 >= 0) ? (
-          1
-       )
-       : (
-          -1
-       ))
-    )
-    : ((mode_ == 0 || mode_ == 6) ? (
-       0
-    )
-    : (
-       -2.0/3.0*alpha*(6*_c39*pow(_c40, 2) - 3*_c39 + 4*pow(_c40, 3)*mu1_ - 6*_c40*mu1_)
-    )));
+        ub2_ = ((mode_ == 1) ? (-((xb2 >= 0) ? (1) : (-1))) : ((((mode_ == 0 || mode_ == 6)) ? (0) : (-2.0/3.0*alpha*(6*_c39*(_c40*_c40) - 3*_c39 + 4*(_c40*_c40*_c40)*mu1_ - 6*_c40*mu1_)))));
         const double _c41 = (1.0/8.0)*tol;
         const double _c42 = fabs(xb2) > _c41;
         const double _c43 = mode_ == 0;
-        nmode_ = ((_c42 && m2 == 2 && started_b_ == 1) ? (
-       1
-    )
-    : ((_c43 && _c41 < fabs(xb1)) ? (
-       2
-    )
-    : ((_c42 && _c43) ? (
-       1
-    )
-    : ((_c43) ? (
-       6
-    )
-    : (
-       mode_
-    )))));
-        psi0_ = ((fabs(psi_) >= M_PI - ephi_) ? (
-       M_PI*branch_
-    )
-    : (
-       psi_
-    ));
-        nsign_ = ((nmode_ == 1) ? (
-       ((xb2 >= 0) ? (
-          1
-       )
-       : (
-          -1
-       ))
-    )
-    : ((nmode_ == 2) ? (
-       ((xb1 >= 0) ? (
-          1
-       )
-       : (
-          -1
-       ))
-    )
-    : ((nmode_ == 3 || nmode_ == 4) ? (
-       mu1_
-    )
-    : ((nmode_ == 5) ? (
-       mu2_
-    )
-    : ((nmode_ == 7) ? (
-       mu1_
-    )
-    : (
-       1
-    ))))));
+        nmode_ = (((_c42 && m2 == 2 && started_b_ == 1)) ? (1) : ((((_c43 && _c41 < fabs(xb1))) ? (2) : ((((_c42 && _c43)) ? (1) : (((_c43) ? (6) : (mode_))))))));
+        psi0_ = ((fabs(psi_) >= M_PI - ephi_) ? (M_PI*branch_) : (psi_));
+        nsign_ = ((nmode_ == 1) ? (((xb2 >= 0) ? (1) : (-1))) : (((nmode_ == 2) ? (((xb1 >= 0) ? (1) : (-1))) : ((((nmode_ == 3 || nmode_ == 4)) ? (mu1_) : (((nmode_ == 5) ? (mu2_) : (((nmode_ == 7) ? (mu1_) : (1))))))))));
         const double _c44 = M_1_PI;
         const double _c45 = 2*_c44*((1.0/500.0)*nsign_ + psi0_);
         const double _c46 = M_PI_2;
-        const double _c47 = ((mode_ == 6) ? (
-       cbrt((2.0/3.0)*_c44*fabs(xb4)/alpha + (3.0/16.0)*fabs(xb5)/pow(alpha, 2))
-    )
-    : (
-       rg_
-    ));
-        ntarget_ = ((nmode_ == 3) ? (
-       branch_
-    )
-    : ((nmode_ == 5) ? (
-       ((nsign_ > 0) ? (
-          _c46*(floor(_c45) + 1)
-       )
-       : (
-          _c46*(ceil(_c45) - 1)
-       ))
-    )
-    : ((nmode_ == 6 || nmode_ == 7) ? (
-       _c47
-    )
-    : (
-       0
-    ))));
+        const double _c47 = ((mode_ == 6) ? (crosschain_cbrt((2.0/3.0)*_c44*fabs(xb4)/alpha + (3.0/16.0)*fabs(xb5)/(alpha*alpha))) : (rg_));
+        ntarget_ = ((nmode_ == 3) ? (branch_) : (((nmode_ == 5) ? (((nsign_ > 0) ? (_c46*(floor(_c45) + 1)) : (_c46*(ceil(_c45) - 1)))) : ((((nmode_ == 6 || nmode_ == 7)) ? (_c47) : (0))))));
         const double _c48 = 1.0/nsign_;
         const double _c49 = cos(phi_);
-        tau0_ = ((nmode_ == 1) ? (
-       fabs(xb2)
-    )
-    : ((nmode_ == 2) ? (
-       fabs(xb1)
-    )
-    : ((nmode_ == 3) ? (
-       _c48*(-r_ + (1.0/3.0)*cbrt(2)*pow(3, 2.0/3.0)*cbrt(fmax(0, ntarget_*xb4))/(cbrt(M_PI)*cbrt(alpha)))/_c49
-    )
-    : ((nmode_ == 4) ? (
-       (3.0/16.0)*_c48*z2_/(pow(alpha, 2)*pow(r_, 2))
-    )
-    : ((nmode_ == 5) ? (
-       nsign_*(ntarget_ - psi0_)/kk_
-    )
-    : ((nmode_ == 6) ? (
-       ntarget_ - xb1
-    )
-    : ((nmode_ == 7) ? (
-       (ntarget_ - r_)/fabs(_c49)
-    )
-    : (
-       0
-    ))))))));
+        tau0_ = ((nmode_ == 1) ? (fabs(xb2)) : (((nmode_ == 2) ? (fabs(xb1)) : (((nmode_ == 3) ? (_c48*(-r_ + (1.0/3.0)*cbrt(2)*(cbrt(3)*cbrt(3))*crosschain_cbrt(crosschain_fmax(0, ntarget_*xb4))/(cbrt(M_PI)*crosschain_cbrt(alpha)))/_c49) : (((nmode_ == 4) ? ((3.0/16.0)*_c48*z2_/((alpha*alpha)*(r_*r_))) : (((nmode_ == 5) ? (nsign_*(ntarget_ - psi0_)/kk_) : (((nmode_ == 6) ? (ntarget_ - xb1) : (((nmode_ == 7) ? ((ntarget_ - r_)/fabs(_c49)) : (0))))))))))))));
     }
-    const double modea_ = ((over_ > 1.0/2.0) ? (
-       nmode_
-    )
-    : (
-       m2
-    ));
-    const double signa_ = ((over_ > 1.0/2.0) ? (
-       nsign_
-    )
-    : (
-       m9
-    ));
-    const double targeta_ = ((over_ > 1.0/2.0) ? (
-       ntarget_
-    )
-    : (
-       m5
-    ));
-    const double taua_ = ((over_ > 1.0/2.0) ? (
-       tau0_
-    )
-    : (
-       tauc_
-    ));
-    const double ka_ = ((over_ > 1.0/2.0) ? (
-       kk_
-    )
-    : (
-       m12
-    ));
-    const double speeda_ = ((over_ > 1.0/2.0) ? (
-       fmin(1, (1.0/2.0)*fmax(0, tau0_)/dt)
-    )
-    : (
-       m6
-    ));
-    const double psist_ = ((over_ > 1.0/2.0) ? (
-       psi0_
-    )
-    : ((m2 == 5) ? (
-       psiu_
-    )
-    : (
-       m8
-    )));
-    const double ub1u_ = ((modea_ == 1) ? (
-       0
-    )
-    : ((modea_ == 2) ? (
-       -signa_
-    )
-    : ((modea_ == 5) ? (
-       -ka_*r_*signa_*sin(phi_)
-    )
-    : ((modea_ == 6) ? (
-       1
-    )
-    : (
-       signa_*pow(cos(phi_), 2)
-    )))));
+    const double modea_ = ((over_ > 1.0/2.0) ? (nmode_) : (m2));
+    const double signa_ = ((over_ > 1.0/2.0) ? (nsign_) : (m9));
+    const double targeta_ = ((over_ > 1.0/2.0) ? (ntarget_) : (m5));
+    const double taua_ = ((over_ > 1.0/2.0) ? (tau0_) : (tauc_));
+    const double ka_ = ((over_ > 1.0/2.0) ? (kk_) : (m12));
+    const double speeda_ = ((over_ > 1.0/2.0) ? (crosschain_fmin(1, (1.0/2.0)*crosschain_fmax(0, tau0_)/dt)) : (m6));
+    const double psist_ = ((over_ > 1.0/2.0) ? (psi0_) : (((m2 == 5) ? (psiu_) : (m8))));
+    const double ub1u_ = ((modea_ == 1) ? (0) : (((modea_ == 2) ? (-signa_) : (((modea_ == 5) ? (-ka_*r_*signa_*sin(phi_)) : (((modea_ == 6) ? (1) : (signa_*((cos(phi_))*(cos(phi_)))))))))));
     const double _c50 = ka_*r_;
     const double _c51 = sin(phi_);
     const double _c52 = 6*signa_;
     const double _c53 = (2.0/3.0)*alpha;
-    const double ub2u_ = ((modea_ == 1) ? (
-       -signa_
-    )
-    : ((modea_ == 2) ? (
-       0
-    )
-    : ((modea_ == 5) ? (
-       -_c53*(_c50*pow(_c51, 2)*_c52 - 3*_c50*signa_)
-    )
-    : ((modea_ == 6) ? (
-       0
-    )
-    : (
-       -_c53*(4*pow(_c51, 3)*signa_ - _c51*_c52)
-    )))));
+    const double ub2u_ = ((modea_ == 1) ? (-signa_) : (((modea_ == 2) ? (0) : (((modea_ == 5) ? (-_c53*(_c50*(_c51*_c51)*_c52 - 3*_c50*signa_)) : (((modea_ == 6) ? (0) : (-_c53*(4*(_c51*_c51*_c51)*signa_ - _c51*_c52)))))))));
     const double _c54 = sin(th_);
     const double _c55 = cos(th_);
-    const double umag_ = fmax(fabs(_c54*ub1u_ + _c55*ub2u_), fabs(_c54*ub2u_ - _c55*ub1u_));
-    const double sig0_ = ((u_max > 0 && umag_ > 0) ? (
-       fmin(speeda_, u_max/umag_)
-    )
-    : (
-       speeda_
-    ));
-    const double fin_ = ((taua_ <= (1000000001.0/1000000000.0)*dt*sig0_) ? (
-       1
-    )
-    : (
-       0
-    ));
-    const double sig_ = ((fin_ == 1) ? (
-       fmax(0, taua_)/dt
-    )
-    : (
-       sig0_
-    ));
-    const double dpsi_ = ((modea_ == 5) ? (
-       dt*ka_*sig_*signa_
-    )
-    : (
-       0
-    ));
+    const double umag_ = crosschain_fmax(fabs(_c54*ub1u_ + _c55*ub2u_), fabs(_c54*ub2u_ - _c55*ub1u_));
+    const double sig0_ = (((u_max > 0 && umag_ > 0)) ? (crosschain_fmin(speeda_, u_max/umag_)) : (speeda_));
+    const double fin_ = ((taua_ <= (1000000001.0/1000000000.0)*dt*sig0_) ? (1) : (0));
+    const double sig_ = ((fin_ == 1) ? (crosschain_fmax(0, taua_)/dt) : (sig0_));
+    const double dpsi_ = ((modea_ == 5) ? (dt*ka_*sig_*signa_) : (0));
     const double phim_ = (1.0/2.0)*dpsi_ + phi_;
-    const double ubf1_ = ((modea_ == 5) ? (
-       -ka_*r_*sig_*signa_*sin(phim_)
-    )
-    : (
-       sig_*ub1u_
-    ));
+    const double ubf1_ = ((modea_ == 5) ? (-ka_*r_*sig_*signa_*sin(phim_)) : (sig_*ub1u_));
     const double _c56 = ka_*r_*sig_*signa_;
-    const double ubf2_ = ((modea_ == 5) ? (
-       -2.0/3.0*alpha*(6*_c56*pow(sin(phim_), 2) - 3*_c56)
-    )
-    : (
-       sig_*ub2u_
-    ));
+    const double ubf2_ = ((modea_ == 5) ? (-2.0/3.0*alpha*(6*_c56*((sin(phim_))*(sin(phim_))) - 3*_c56)) : (sig_*ub2u_));
     const double u1r_ = ubf1_*cos(th_) - ubf2_*sin(th_);
     const double u2r_ = ubf1_*sin(th_) + ubf2_*cos(th_);
-    const double _c57 = fmax(fabs(u1r_), fabs(u2r_));
-    const double clamp_ = ((_c57 > u_max && u_max > 0) ? (
-       fmin(1, u_max/_c57)
-    )
-    : (
-       1
-    ));
-    const double fin2_ = ((clamp_ < 1) ? (
-       0
-    )
-    : (
-       fin_
-    ));
-    const double u1o_ = ((done_b_ == 1) ? (
-       0
-    )
-    : (
-       clamp_*u1r_
-    ));
-    const double u2o_ = ((done_b_ == 1) ? (
-       0
-    )
-    : (
-       clamp_*u2r_
-    ));
-    const double modeo_ = ((done_b_ == 1) ? (
-       0
-    )
-    : (
-       modea_
-    ));
+    const double _c57 = crosschain_fmax(fabs(u1r_), fabs(u2r_));
+    const double clamp_ = (((_c57 > u_max && u_max > 0)) ? (crosschain_fmin(1, u_max/_c57)) : (1));
+    const double fin2_ = ((clamp_ < 1) ? (0) : (fin_));
+    const double u1o_ = ((done_b_ == 1) ? (0) : (clamp_*u1r_));
+    const double u2o_ = ((done_b_ == 1) ? (0) : (clamp_*u2r_));
+    const double modeo_ = ((done_b_ == 1) ? (0) : (modea_));
     const double _c58 = done_b_ == 1;
     const double _c59 = cyclen_ != m4;
-    const double _c60 = _c58 || over_ < 1.0/2.0;
+    const double _c60 = (_c58 || over_ < 1.0/2.0);
     const double _c61 = steer1_ > 1.0/2.0;
     const double _c62 = nmode_ == 7;
-    const double _c63 = (_c61 || fabs(z1eff_) <= ez_) && need1_ < 1.0/2.0;
+    const double _c63 = (((_c61 || fabs(z1eff_) <= ez_)) && need1_ < 1.0/2.0);
     const double _c64 = steer2_ > 1.0/2.0;
     out[0] = u1o_;
     out[1] = u2o_;
@@ -805,90 +305,18 @@ int crosschain_digital_step_g0_c(const double *x, const double *m, const double 
     out[3] = th_;
     out[4] = modeo_;
     out[5] = done_b_;
-    out[6] = ((_c58) ? (
-       m4
-    )
-    : (
-       cyclen_
-    ));
-    out[7] = ((_c58) ? (
-       m5
-    )
-    : (
-       targeta_
-    ));
-    out[8] = ((_c58) ? (
-       m6
-    )
-    : (
-       speeda_
-    ));
-    out[9] = ((_c58) ? (
-       0
-    )
-    : (
-       fin2_
-    ));
-    out[10] = ((_c58) ? (
-       m8
-    )
-    : (
-       dpsi_ + psist_
-    ));
-    out[11] = ((_c58) ? (
-       m9
-    )
-    : (
-       signa_
-    ));
-    out[12] = m10 + ((started_b_ == 1 && m2 != modeo_) ? (
-       1
-    )
-    : (
-       0
-    ));
-    out[13] = ((_c59 && over_ > 1.0/2.0 || started_b_ == 0) ? (
-       size_
-    )
-    : (
-       m11
-    ));
-    out[14] = ((_c58) ? (
-       m12
-    )
-    : (
-       ka_
-    ));
-    out[15] = ((_c58) ? (
-       m13
-    )
-    : (
-       rmaxn_
-    ));
-    out[16] = ((_c60) ? (
-       m14
-    )
-    : ((_c61) ? (
-       -1
-    )
-    : ((_c59 || _c62 || _c63 || nmode_ == 3) ? (
-       0
-    )
-    : (
-       choice_ + 1
-    ))));
-    out[17] = ((_c60) ? (
-       m15
-    )
-    : ((_c64) ? (
-       -1
-    )
-    : ((_c59 || _c62 || (_c64 || ez_ >= fabs(z2_)) && need2_ < 1.0/2.0 || nmode_ == 4 || !_c63) ? (
-       0
-    )
-    : (
-       grow2_ + 1
-    ))));
+    out[6] = ((_c58) ? (m4) : (cyclen_));
+    out[7] = ((_c58) ? (m5) : (targeta_));
+    out[8] = ((_c58) ? (m6) : (speeda_));
+    out[9] = ((_c58) ? (0) : (fin2_));
+    out[10] = ((_c58) ? (m8) : (dpsi_ + psist_));
+    out[11] = ((_c58) ? (m9) : (signa_));
+    out[12] = m10 + (((started_b_ == 1 && m2 != modeo_)) ? (1) : (0));
+    out[13] = ((((_c59 && over_ > 1.0/2.0) || started_b_ == 0)) ? (size_) : (m11));
+    out[14] = ((_c58) ? (m12) : (ka_));
+    out[15] = ((_c58) ? (m13) : (rmaxn_));
+    out[16] = ((_c60) ? (m14) : (((_c61) ? (-1) : ((((_c59 || _c62 || _c63 || nmode_ == 3)) ? (0) : (choice_ + 1))))));
+    out[17] = ((_c60) ? (m15) : (((_c64) ? (-1) : ((((_c59 || _c62 || (((_c64 || ez_ >= fabs(z2_))) && need2_ < 1.0/2.0) || nmode_ == 4 || !_c63)) ? (0) : (grow2_ + 1))))));
     return 0;
 }
 
@@ -965,726 +393,171 @@ int crosschain_digital_step_gpi_c(const double *x, const double *m, const double
     double nsign_ = 0.0;
     double ntarget_ = 0.0;
     double tau0_ = 0.0;
-    const double started_b_ = ((m0 > 1.0/2.0) ? (
-       1
-    )
-    : (
-       0
-    ));
-    const double th_ = ((started_b_ == 1) ? (
-       m1
-    )
-    : ((theta_fixed > 1.0/2.0) ? (
-       theta_in
-    )
-    : ((pow(x1, 2) + pow(x2, 2) > 0) ? (
-       atan2(x2, x1)
-    )
-    : (
-       0
-    ))));
+    const double started_b_ = ((m0 > 1.0/2.0) ? (1) : (0));
+    const double th_ = ((started_b_ == 1) ? (m1) : (((theta_fixed > 1.0/2.0) ? (theta_in) : ((((x1*x1) + (x2*x2) > 0) ? (atan2(x2, x1)) : (0))))));
     const double xb1 = x1*cos(th_) + x2*sin(th_);
     const double xb2 = -x1*sin(th_) + x2*cos(th_);
     const double xb3 = x3;
     const double xb4 = x4*cos(th_) + x5*sin(th_);
     const double xb5 = -x4*sin(th_) + x5*cos(th_);
-    const double a_ = pow(xb1, 2);
+    const double a_ = (xb1*xb1);
     const double zeta_ = (1.0/4.0)*(3*xb1*xb2 + 3*xb3)/alpha;
-    const double m_ = pow(a_, 2) + (1.0/3.0)*pow(zeta_, 2);
-    const double q_ = a_*(-2*pow(a_, 2) + pow(zeta_, 2));
-    const double arg_ = fmax(-1, fmin(1, -1.0/2.0*q_/pow(m_, 3.0/2.0)));
-    const double w0_ = ((m_ <= 0) ? (
-       0
-    )
-    : (
-       -a_ + 2*sqrt(m_)*cos((1.0/3.0)*acos(arg_))
-    ));
-    const double dP0_ = 6*a_*w0_ + 3*pow(w0_, 2) - pow(zeta_, 2);
-    const double w1_ = w0_ - ((dP0_ > 0) ? (
-       (-4*pow(a_, 3) + 3*a_*pow(w0_, 2) + pow(w0_, 3) - w0_*pow(zeta_, 2))/dP0_
-    )
-    : (
-       0
-    ));
-    const double dP1_ = 6*a_*w1_ + 3*pow(w1_, 2) - pow(zeta_, 2);
-    const double w2_ = w1_ - ((dP1_ > 0) ? (
-       (-4*pow(a_, 3) + 3*a_*pow(w1_, 2) + pow(w1_, 3) - w1_*pow(zeta_, 2))/dP1_
-    )
-    : (
-       0
-    ));
-    const double r_ = sqrt(fmax(0, w2_));
-    const double phiraw_ = atan2((1.0/4.0)*r_*(3*xb1*xb2 + 3*xb3)/alpha, xb1*(pow(r_, 2) + 2*pow(xb1, 2)));
-    const double phi_ = ((phiraw_ > 0) ? (
-       phiraw_ - 2*M_PI
-    )
-    : (
-       phiraw_
-    ));
+    const double m_ = (a_*a_) + (1.0/3.0)*(zeta_*zeta_);
+    const double q_ = a_*(-2*(a_*a_) + (zeta_*zeta_));
+    const double arg_ = crosschain_fmax(-1, crosschain_fmin(1, -1.0/2.0*q_/(m_*sqrt(m_))));
+    const double w0_ = ((m_ <= 0) ? (0) : (-a_ + 2*sqrt(m_)*cos((1.0/3.0)*acos(arg_))));
+    const double dP0_ = 6*a_*w0_ + 3*(w0_*w0_) - (zeta_*zeta_);
+    const double w1_ = w0_ - ((dP0_ > 0) ? ((-4*(a_*a_*a_) + 3*a_*(w0_*w0_) + (w0_*w0_*w0_) - w0_*(zeta_*zeta_))/dP0_) : (0));
+    const double dP1_ = 6*a_*w1_ + 3*(w1_*w1_) - (zeta_*zeta_);
+    const double w2_ = w1_ - ((dP1_ > 0) ? ((-4*(a_*a_*a_) + 3*a_*(w1_*w1_) + (w1_*w1_*w1_) - w1_*(zeta_*zeta_))/dP1_) : (0));
+    const double r_ = sqrt(crosschain_fmax(0, w2_));
+    const double phiraw_ = atan2((1.0/4.0)*r_*(3*xb1*xb2 + 3*xb3)/alpha, xb1*((r_*r_) + 2*(xb1*xb1)));
+    const double phi_ = ((phiraw_ > 0) ? (phiraw_ - 2*M_PI) : (phiraw_));
     const double d_ = -2*alpha*r_*sin(phi_)*cos(phi_) + xb2;
-    const double _c0 = alpha*pow(r_, 3);
+    const double _c0 = alpha*(r_*r_*r_);
     const double _c1 = (3.0/2.0)*_c0;
     const double _c2 = cos(phi_);
     const double _c3 = _c0*sin(phi_);
-    const double z1_ = -_c1*phi_ - M_PI*_c1 - 1.0/3.0*pow(_c2, 3)*_c3 - 1.0/6.0*_c2*_c3 + xb4;
+    const double z1_ = -_c1*phi_ - M_PI*_c1 - 1.0/3.0*(_c2*_c2*_c2)*_c3 - 1.0/6.0*_c2*_c3 + xb4;
     const double _c4 = cos(phi_);
-    const double _c5 = pow(alpha, 2)*pow(r_, 3);
+    const double _c5 = (alpha*alpha)*(r_*r_*r_);
     const double _c6 = sin(phi_);
-    const double _c7 = alpha*d_*pow(r_, 2);
-    const double z2_ = (4.0/15.0)*pow(_c4, 5)*_c5 - 4.0/3.0*pow(_c4, 3)*_c5 + (8.0/3.0)*_c4*_c5 + _c4*pow(d_, 2)*r_ + (8.0/5.0)*_c5 + (4.0/3.0)*pow(_c6, 3)*_c7 - 4*_c6*_c7 + xb5;
-    const double xinf_ = fmax(fabs(x1), fmax(fabs(x2), fmax(fabs(x3), fmax(fabs(x4), fabs(x5)))));
-    const double done_b_ = ((tol >= xinf_ || m3 > 1.0/2.0) ? (
-       1
-    )
-    : (
-       0
-    ));
+    const double _c7 = alpha*d_*(r_*r_);
+    const double z2_ = (4.0/15.0)*(_c4*_c4*_c4*_c4*_c4)*_c5 - 4.0/3.0*(_c4*_c4*_c4)*_c5 + (8.0/3.0)*_c4*_c5 + _c4*(d_*d_)*r_ + (8.0/5.0)*_c5 + (4.0/3.0)*(_c6*_c6*_c6)*_c7 - 4*_c6*_c7 + xb5;
+    const double xinf_ = crosschain_fmax(crosschain_fmax(crosschain_fmax(crosschain_fmax(fabs(x1), fabs(x2)), fabs(x3)), fabs(x4)), fabs(x5));
+    const double done_b_ = (((tol >= xinf_ || m3 > 1.0/2.0)) ? (1) : (0));
     const double _c8 = m8 - phi_;
     const double psiu_ = m8 + atan2(sin(_c8), -cos(_c8));
     const double _c9 = 1.0/m9;
     const double _c10 = cos(phi_);
-    const double tauc_ = ((m2 == 1) ? (
-       m9*xb2
-    )
-    : ((m2 == 2) ? (
-       m9*xb1
-    )
-    : ((m2 == 3) ? (
-       _c9*(-r_ + (1.0/3.0)*cbrt(2)*pow(3, 2.0/3.0)*cbrt(fmax(0, m5*xb4))/(cbrt(M_PI)*cbrt(alpha)))/_c10
-    )
-    : ((m2 == 4) ? (
-       (3.0/16.0)*_c9*z2_/(pow(alpha, 2)*pow(r_, 2))
-    )
-    : ((m2 == 5) ? (
-       m9*(m5 - psiu_)/m12
-    )
-    : ((m2 == 6) ? (
-       m5 + xb1
-    )
-    : ((m2 == 7) ? (
-       (m5 - r_)/fabs(_c10)
-    )
-    : (
-       0
-    ))))))));
-    const double over_ = ((started_b_ == 0 || tauc_ <= 0 || m7 > 1.0/2.0) ? (
-       1
-    )
-    : (
-       0
-    ));
-    const double cyclen_ = (((m2 == 1 || m2 == 2) && over_ > 1.0/2.0 || started_b_ == 0) ? (
-       m4 + 1
-    )
-    : (
-       m4
-    ));
-    const double kk_ = ((cyclen_ <= 1) ? (
-       1
-    )
-    : (
-       fmin(4, (3.0/100.0)/dt)
-    ));
-    const double rmaxn_ = ((cyclen_ != m4) ? (
-       r_
-    )
-    : (
-       fmax(m13, r_)
-    ));
+    const double tauc_ = ((m2 == 1) ? (m9*xb2) : (((m2 == 2) ? (m9*xb1) : (((m2 == 3) ? (_c9*(-r_ + (1.0/3.0)*cbrt(2)*(cbrt(3)*cbrt(3))*crosschain_cbrt(crosschain_fmax(0, m5*xb4))/(cbrt(M_PI)*crosschain_cbrt(alpha)))/_c10) : (((m2 == 4) ? ((3.0/16.0)*_c9*z2_/((alpha*alpha)*(r_*r_))) : (((m2 == 5) ? (m9*(m5 - psiu_)/m12) : (((m2 == 6) ? (m5 + xb1) : (((m2 == 7) ? ((m5 - r_)/fabs(_c10)) : (0))))))))))))));
+    const double over_ = (((started_b_ == 0 || tauc_ <= 0 || m7 > 1.0/2.0)) ? (1) : (0));
+    const double cyclen_ = ((((((m2 == 1 || m2 == 2)) && over_ > 1.0/2.0) || started_b_ == 0)) ? (m4 + 1) : (m4));
+    const double kk_ = ((cyclen_ <= 1) ? (1) : (crosschain_fmin(4, (3.0/100.0)/dt)));
+    const double rmaxn_ = ((cyclen_ != m4) ? (r_) : (crosschain_fmax(m13, r_)));
     if (over_ > 0.5) {
-        size_ = fmax(fabs(xb1), fmax(fabs(xb2), fmax(sqrt(fabs(xb3)), fmax(cbrt(fabs(xb4)), cbrt(fabs(xb5))))));
-        loop_ = fmax(rmaxn_, cbrt(fabs(z2_)));
+        size_ = crosschain_fmax(crosschain_fmax(crosschain_fmax(crosschain_fmax(fabs(xb1), fabs(xb2)), sqrt(fabs(xb3))), crosschain_cbrt(fabs(xb4))), crosschain_cbrt(fabs(xb5)));
+        loop_ = crosschain_fmax(rmaxn_, crosschain_cbrt(fabs(z2_)));
         hang_ = dt*kk_;
         ephi_ = 1.0/1000.0;
-        er_ = ((started_b_ == 1 && (m2 == 1 || m2 == 2)) ? (
-       1.0000000000000001e+300
-    )
-    : (
-       fmax((1.0/1000.0)*loop_, (1.0/8.0)*tol)
-    ));
-        ez_ = fmax((1.0/8.0)*tol, pow(loop_, 3)*(8*pow(hang_, 2)*(pow(alpha, 2) + alpha) + 1.0/1000000.0));
-        need1_ = ((cyclen_ == m4 && m14 > 1.0/2.0) ? (
-       1
-    )
-    : (
-       0
-    ));
-        need2_ = ((cyclen_ == m4 && m15 > 1.0/2.0) ? (
-       1
-    )
-    : (
-       0
-    ));
-        steer1_ = ((cyclen_ == m4 && started_b_ == 1 && (m2 == 3 || m14 < -1.0/2.0)) ? (
-       1
-    )
-    : (
-       0
-    ));
-        steer2_ = ((cyclen_ == m4 && started_b_ == 1 && (m15 < -1.0/2.0 && m2 != 3 || m2 == 4)) ? (
-       1
-    )
-    : (
-       0
-    ));
+        er_ = (((started_b_ == 1 && ((m2 == 1 || m2 == 2)))) ? (1.0000000000000001e+300) : (crosschain_fmax((1.0/1000.0)*loop_, (1.0/8.0)*tol)));
+        ez_ = crosschain_fmax((1.0/8.0)*tol, (loop_*loop_*loop_)*(8*(hang_*hang_)*((alpha*alpha) + alpha) + 1.0/1000000.0));
+        need1_ = (((cyclen_ == m4 && m14 > 1.0/2.0)) ? (1) : (0));
+        need2_ = (((cyclen_ == m4 && m15 > 1.0/2.0)) ? (1) : (0));
+        steer1_ = (((cyclen_ == m4 && started_b_ == 1 && ((m2 == 3 || m14 < -1.0/2.0)))) ? (1) : (0));
+        steer2_ = (((cyclen_ == m4 && started_b_ == 1 && (((m15 < -1.0/2.0 && m2 != 3) || m2 == 4)))) ? (1) : (0));
         const double _c11 = phi_ + M_PI;
-        psi_ = ((started_b_ == 1) ? (
-       ((m2 == 5) ? (
-          atan2(sin(m5), cos(m5))
-       )
-       : ((m2 == 6) ? (
-          0
-       )
-       : ((m2 == 3 || m2 == 4 || m2 == 7) ? (
-          atan2(sin(m8), cos(m8))
-       )
-       : (
-          _c11
-       ))))
-    )
-    : (
-       _c11
-    ));
-        snear_ = ((direction != 0) ? (
-       direction
-    )
-    : (
-       ((psi_ >= 0) ? (
-          1
-       )
-       : (
-          -1
-       ))
-    ));
-        scon_ = ((direction != 0) ? (
-       direction
-    )
-    : (
-       ((z1_ >= 0) ? (
-          1
-       )
-       : (
-          -1
-       ))
-    ));
-        rn_ = (1.0/3.0)*cbrt(2)*pow(3, 2.0/3.0)*cbrt(fabs((3.0/2.0)*M_PI*alpha*pow(r_, 3)*snear_ + z1_))/(cbrt(M_PI)*cbrt(alpha));
-        rc_ = cbrt(pow(r_, 3) + (2.0/3.0)*fabs(z1_)/(M_PI*alpha));
-        rg_ = (1.0/4.0)*pow(2, 2.0/3.0)*cbrt(3)*cbrt(fabs(z2_))/pow(alpha, 2.0/3.0);
-        rgc_ = cbrt(pow(rg_, 3) + (2.0/3.0)*fabs(z1_)/(M_PI*alpha));
-        const double _c12 = pow(alpha, 2);
-        costn_ = rn_ + ((rn_ > 0) ? (
-       (3.0/16.0)*fabs((16.0/5.0)*_c12*(pow(r_, 3) - pow(rn_, 3)) - z2_)/(_c12*pow(rn_, 2))
-    )
-    : (
-       INFINITY
-    )) + fabs(psi_ - M_PI*snear_) + fabs(r_ - rn_);
-        const double _c13 = pow(alpha, 2);
-        costc_ = rc_ + ((rc_ > 0) ? (
-       (3.0/16.0)*fabs((16.0/5.0)*_c13*(pow(r_, 3) - pow(rc_, 3)) - z2_)/(_c13*pow(rc_, 2))
-    )
-    : (
-       INFINITY
-    )) + fabs(psi_ - M_PI*scon_) + fabs(r_ - rc_);
-        const double _c14 = pow(alpha, 2);
-        costg_ = ((rg_ > (1000000001.0/1000000000.0)*r_) ? (
-       -r_ + 2*rgc_ + ((rgc_ > 0) ? (
-          (3.0/16.0)*fabs((16.0/5.0)*_c14*(pow(rg_, 3) - pow(rgc_, 3)) - z2_)/(_c14*pow(rgc_, 2))
-       )
-       : (
-          INFINITY
-       )) + fabs(psi_) + M_PI
-    )
-    : (
-       INFINITY
-    ));
-        choice_ = ((cyclen_ == m4 && (costg_ < 1.0000000000000001e+300 || m14 < 5.0/2.0) && m14 > 1.0/2.0) ? (
-       m14 - 1
-    )
-    : (
-       ((costg_ < fmin(costc_, costn_)) ? (
-          2
-       )
-       : ((costc_ >= costn_) ? (
-          0
-       )
-       : (
-          1
-       )))
-    ));
+        psi_ = ((started_b_ == 1) ? (((m2 == 5) ? (atan2(sin(m5), cos(m5))) : (((m2 == 6) ? (0) : ((((m2 == 3 || m2 == 4 || m2 == 7)) ? (atan2(sin(m8), cos(m8))) : (_c11))))))) : (_c11));
+        snear_ = ((direction != 0) ? (direction) : (((psi_ >= 0) ? (1) : (-1))));
+        scon_ = ((direction != 0) ? (direction) : (((z1_ >= 0) ? (1) : (-1))));
+        rn_ = (1.0/3.0)*cbrt(2)*(cbrt(3)*cbrt(3))*crosschain_cbrt(fabs((3.0/2.0)*M_PI*alpha*(r_*r_*r_)*snear_ + z1_))/(cbrt(M_PI)*crosschain_cbrt(alpha));
+        rc_ = crosschain_cbrt((r_*r_*r_) + (2.0/3.0)*fabs(z1_)/(M_PI*alpha));
+        rg_ = (1.0/4.0)*(cbrt(2)*cbrt(2))*cbrt(3)*crosschain_cbrt(fabs(z2_))/(crosschain_cbrt(alpha)*crosschain_cbrt(alpha));
+        rgc_ = crosschain_cbrt((rg_*rg_*rg_) + (2.0/3.0)*fabs(z1_)/(M_PI*alpha));
+        const double _c12 = (alpha*alpha);
+        costn_ = rn_ + ((rn_ > 0) ? ((3.0/16.0)*fabs((16.0/5.0)*_c12*((r_*r_*r_) - (rn_*rn_*rn_)) - z2_)/(_c12*(rn_*rn_))) : (INFINITY)) + fabs(psi_ - M_PI*snear_) + fabs(r_ - rn_);
+        const double _c13 = (alpha*alpha);
+        costc_ = rc_ + ((rc_ > 0) ? ((3.0/16.0)*fabs((16.0/5.0)*_c13*((r_*r_*r_) - (rc_*rc_*rc_)) - z2_)/(_c13*(rc_*rc_))) : (INFINITY)) + fabs(psi_ - M_PI*scon_) + fabs(r_ - rc_);
+        const double _c14 = (alpha*alpha);
+        costg_ = ((rg_ > (1000000001.0/1000000000.0)*r_) ? (-r_ + 2*rgc_ + ((rgc_ > 0) ? ((3.0/16.0)*fabs((16.0/5.0)*_c14*((rg_*rg_*rg_) - (rgc_*rgc_*rgc_)) - z2_)/(_c14*(rgc_*rgc_))) : (INFINITY)) + fabs(psi_) + M_PI) : (INFINITY));
+        choice_ = (((cyclen_ == m4 && ((costg_ < 1.0000000000000001e+300 || m14 < 5.0/2.0)) && m14 > 1.0/2.0)) ? (m14 - 1) : (((costg_ < crosschain_fmin(costc_, costn_)) ? (2) : (((costc_ >= costn_) ? (0) : (1))))));
         const double _c15 = M_PI_2;
         const double _c16 = fabs(psi_);
         const double _c17 = -_c15 + _c16;
-        costd_ = r_ + ((r_ > 0) ? (
-       (3.0/16.0)*fabs(z2_)/(pow(alpha, 2)*pow(r_, 2))
-    )
-    : (
-       INFINITY
-    )) + ((d2_point != 0) ? (
-       fabs(_c15*d2_point - psi_)
-    )
-    : ((_c15 < _c16) ? (
-       _c17
-    )
-    : (
-       -_c17
-    )));
-        costgd_ = ((rg_ > (1000000001.0/1000000000.0)*r_) ? (
-       -r_ + 2*rg_ + ((rg_ > 0) ? (
-          (3.0/16.0)*fabs(z2_)/(pow(alpha, 2)*pow(rg_, 2))
-       )
-       : (
-          INFINITY
-       )) + fabs(psi_) + M_PI_2
-    )
-    : (
-       INFINITY
-    ));
-        grow2_ = ((cyclen_ == m4 && (costgd_ < 1.0000000000000001e+300 || m15 < 3.0/2.0) && m15 > 1.0/2.0) ? (
-       m15 - 1
-    )
-    : (
-       ((costd_ > costgd_) ? (
-          1
-       )
-       : (
-          0
-       ))
-    ));
-        branch_ = ((xb4 >= 0) ? (
-       1
-    )
-    : (
-       -1
-    ));
+        costd_ = r_ + ((r_ > 0) ? ((3.0/16.0)*fabs(z2_)/((alpha*alpha)*(r_*r_))) : (INFINITY)) + ((d2_point != 0) ? (fabs(_c15*d2_point - psi_)) : (((_c15 < _c16) ? (_c17) : (-_c17))));
+        costgd_ = ((rg_ > (1000000001.0/1000000000.0)*r_) ? (-r_ + 2*rg_ + ((rg_ > 0) ? ((3.0/16.0)*fabs(z2_)/((alpha*alpha)*(rg_*rg_))) : (INFINITY)) + fabs(psi_) + M_PI_2) : (INFINITY));
+        grow2_ = (((cyclen_ == m4 && ((costgd_ < 1.0000000000000001e+300 || m15 < 3.0/2.0)) && m15 > 1.0/2.0)) ? (m15 - 1) : (((costd_ > costgd_) ? (1) : (0))));
+        branch_ = ((xb4 >= 0) ? (1) : (-1));
         phifar_ = M_PI*branch_ - M_PI;
-        const double _c18 = alpha*pow(r_, 3);
+        const double _c18 = alpha*(r_*r_*r_);
         const double _c19 = (3.0/2.0)*_c18;
         const double _c20 = cos(phifar_);
         const double _c21 = _c18*sin(phifar_);
-        z1far_ = -_c19*phifar_ - M_PI*_c19 - 1.0/3.0*pow(_c20, 3)*_c21 - 1.0/6.0*_c20*_c21 + xb4;
-        z1eff_ = ((fabs(psi_) >= M_PI - ephi_) ? (
-       z1far_
-    )
-    : (
-       z1_
-    ));
+        z1far_ = -_c19*phifar_ - M_PI*_c19 - 1.0/3.0*(_c20*_c20*_c20)*_c21 - 1.0/6.0*_c20*_c21 + xb4;
+        z1eff_ = ((fabs(psi_) >= M_PI - ephi_) ? (z1far_) : (z1_));
         const double _c22 = sin(phifar_);
         const double _c23 = 9*cos(phifar_);
-        g1far_ = -1.0/2.0*alpha*pow(r_, 2)*(2*pow(_c22, 5) - 5*pow(_c22, 3) + 3*_c22 + _c23*phifar_ + M_PI*_c23);
+        g1far_ = -1.0/2.0*alpha*(r_*r_)*(2*(_c22*_c22*_c22*_c22*_c22) - 5*(_c22*_c22*_c22) + 3*_c22 + _c23*phifar_ + M_PI*_c23);
         const double _c24 = sin(phi_);
-        g2_ = (8.0/15.0)*pow(alpha, 2)*pow(r_, 2)*(-4*pow(_c24, 6) + 12*pow(_c24, 4) - 27*pow(_c24, 2) + 9*cos(phi_) + 9);
+        g2_ = (8.0/15.0)*(alpha*alpha)*(r_*r_)*(-4*(_c24*_c24*_c24*_c24*_c24*_c24) + 12*(_c24*_c24*_c24*_c24) - 27*(_c24*_c24) + 9*cos(phi_) + 9);
         const double _c25 = need1_ < 1.0/2.0;
         const double _c26 = need2_ < 1.0/2.0;
         const double _c27 = er_ >= fabs(xb1);
         const double _c28 = fabs(z1eff_);
-        const double _c29 = ez_ >= _c28 || steer1_ > 1.0/2.0;
+        const double _c29 = (ez_ >= _c28 || steer1_ > 1.0/2.0);
         const double _c30 = fabs(z2_);
-        const double _c31 = ez_ >= _c30 || steer2_ > 1.0/2.0;
+        const double _c31 = (ez_ >= _c30 || steer2_ > 1.0/2.0);
         const double _c32 = fabs(xb3) <= sqrt(er_)*sqrt(ez_);
         const double _c33 = fabs(psi_);
         const double _c34 = ephi_ >= _c33;
-        const double _c35 = ez_ < _c28 && steer1_ < 1.0/2.0 || need1_ > 1.0/2.0;
-        const double _c36 = ez_ < _c30 && steer2_ < 1.0/2.0 || need2_ > 1.0/2.0;
+        const double _c35 = ((ez_ < _c28 && steer1_ < 1.0/2.0) || need1_ > 1.0/2.0);
+        const double _c36 = ((ez_ < _c30 && steer2_ < 1.0/2.0) || need2_ > 1.0/2.0);
         const double _c37 = M_PI_2;
-        mode_ = ((_c25 && _c26 && _c27 && _c29 && _c31 && _c32) ? (
-       ((er_ >= fabs(xb2)) ? (
-          0
-       )
-       : (
-          1
-       ))
-    )
-    : ((_c27 && _c32) ? (
-       6
-    )
-    : ((_c25 && _c26 && _c29 && _c31 && _c34) ? (
-       2
-    )
-    : ((_c34 && (_c35 && choice_ == 2 || _c25 && _c29 && _c36 && grow2_ == 1)) ? (
-       7
-    )
-    : ((_c35 && _c33 >= M_PI - ephi_ && choice_ != 2) ? (
-       3
-    )
-    : ((_c25 && _c29 && _c36 && (d2_point == 0 && ephi_ >= fabs(_c33 - _c37) || ephi_ >= fabs(_c37*d2_point - psi_) && d2_point != 0)) ? (
-       4
-    )
-    : (
-       5
-    )))))));
-        const double _c38 = ((cos(phi_) >= 0) ? (
-       1
-    )
-    : (
-       -1
-    ));
-        mu1_ = ((mode_ == 2) ? (
-       -_c38
-    )
-    : ((mode_ == 3) ? (
-       -((g1far_*z1far_ >= 0) ? (
-          1
-       )
-       : (
-          -1
-       ))
-    )
-    : ((mode_ == 4) ? (
-       -((g2_*z2_ >= 0) ? (
-          1
-       )
-       : (
-          -1
-       ))
-    )
-    : ((mode_ == 7) ? (
-       _c38
-    )
-    : (
-       0
-    )))));
+        mode_ = (((_c25 && _c26 && _c27 && _c29 && _c31 && _c32)) ? (((er_ >= fabs(xb2)) ? (0) : (1))) : ((((_c27 && _c32)) ? (6) : ((((_c25 && _c26 && _c29 && _c31 && _c34)) ? (2) : ((((_c34 && (((_c35 && choice_ == 2) || (_c25 && _c29 && _c36 && grow2_ == 1))))) ? (7) : ((((_c35 && _c33 >= M_PI - ephi_ && choice_ != 2)) ? (3) : ((((_c25 && _c29 && _c36 && (((d2_point == 0 && ephi_ >= fabs(_c33 - _c37)) || (ephi_ >= fabs(_c37*d2_point - psi_) && d2_point != 0))))) ? (4) : (5))))))))))));
+        const double _c38 = ((cos(phi_) >= 0) ? (1) : (-1));
+        mu1_ = ((mode_ == 2) ? (-_c38) : (((mode_ == 3) ? (-((g1far_*z1far_ >= 0) ? (1) : (-1))) : (((mode_ == 4) ? (-((g2_*z2_ >= 0) ? (1) : (-1))) : (((mode_ == 7) ? (_c38) : (0))))))));
         const double _c39 = fabs(psi_);
-        const double _c40 = ((psi_ >= 0) ? (
-       1
-    )
-    : (
-       -1
-    ));
+        const double _c40 = ((psi_ >= 0) ? (1) : (-1));
         const double _c41 = -_c40;
         const double _c42 = M_PI_2;
-        mu2_ = ((mode_ == 5) ? (
-       ((_c39 >= M_PI - ephi_) ? (
-          -branch_
-       )
-       : ((ez_ < fabs(z1eff_) && steer1_ < 1.0/2.0 || need1_ > 1.0/2.0) ? (
-          ((choice_ == 2) ? (
-             _c41
-          )
-          : ((choice_ == 0) ? (
-             snear_
-          )
-          : (
-             scon_
-          )))
-       )
-       : ((ez_ < fabs(z2_) && steer2_ < 1.0/2.0 || need2_ > 1.0/2.0) ? (
-          ((grow2_ == 1) ? (
-             _c41
-          )
-          : ((d2_point != 0) ? (
-             ((_c42*d2_point - psi_ >= 0) ? (
-                1
-             )
-             : (
-                -1
-             ))
-          )
-          : ((_c39 > _c42) ? (
-             _c41
-          )
-          : (
-             _c40
-          ))))
-       )
-       : (
-          _c41
-       ))))
-    )
-    : (
-       0
-    ));
-        ub1_ = ((mode_ == 1) ? (
-       0
-    )
-    : ((mode_ == 6) ? (
-       -1
-    )
-    : ((mode_ == 0) ? (
-       0
-    )
-    : (
-       mu1_*pow(cos(phi_), 2) - mu2_*r_*sin(phi_)
-    ))));
+        mu2_ = ((mode_ == 5) ? (((_c39 >= M_PI - ephi_) ? (-branch_) : (((((ez_ < fabs(z1eff_) && steer1_ < 1.0/2.0) || need1_ > 1.0/2.0)) ? (((choice_ == 2) ? (_c41) : (((choice_ == 0) ? (snear_) : (scon_))))) : (((((ez_ < fabs(z2_) && steer2_ < 1.0/2.0) || need2_ > 1.0/2.0)) ? (((grow2_ == 1) ? (_c41) : (((d2_point != 0) ? (((_c42*d2_point - psi_ >= 0) ? (1) : (-1))) : (((_c39 > _c42) ? (_c41) : (_c40))))))) : (_c41))))))) : (0));
+        ub1_ = ((mode_ == 1) ? (0) : (((mode_ == 6) ? (-1) : (((mode_ == 0) ? (0) : (mu1_*((cos(phi_))*(cos(phi_))) - mu2_*r_*sin(phi_)))))));
         const double _c43 = mu2_*r_;
         const double _c44 = sin(phi_);
-        ub2_ = ((mode_ == 1) ? (
-       -((xb2 >= 0) ? (
-          1
-       )
-       : (
-          -1
-       ))
-    )
-    : ((mode_ == 0 || mode_ == 6) ? (
-       0
-    )
-    : (
-       -2.0/3.0*alpha*(6*_c43*pow(_c44, 2) - 3*_c43 + 4*pow(_c44, 3)*mu1_ - 6*_c44*mu1_)
-    )));
+        ub2_ = ((mode_ == 1) ? (-((xb2 >= 0) ? (1) : (-1))) : ((((mode_ == 0 || mode_ == 6)) ? (0) : (-2.0/3.0*alpha*(6*_c43*(_c44*_c44) - 3*_c43 + 4*(_c44*_c44*_c44)*mu1_ - 6*_c44*mu1_)))));
         const double _c45 = (1.0/8.0)*tol;
         const double _c46 = fabs(xb2) > _c45;
         const double _c47 = mode_ == 0;
-        nmode_ = ((_c46 && m2 == 2 && started_b_ == 1) ? (
-       1
-    )
-    : ((_c47 && _c45 < fabs(xb1)) ? (
-       2
-    )
-    : ((_c46 && _c47) ? (
-       1
-    )
-    : ((_c47) ? (
-       6
-    )
-    : (
-       mode_
-    )))));
-        psi0_ = ((fabs(psi_) >= M_PI - ephi_) ? (
-       M_PI*branch_
-    )
-    : (
-       psi_
-    ));
-        nsign_ = ((nmode_ == 1) ? (
-       ((xb2 >= 0) ? (
-          1
-       )
-       : (
-          -1
-       ))
-    )
-    : ((nmode_ == 2) ? (
-       ((xb1 >= 0) ? (
-          1
-       )
-       : (
-          -1
-       ))
-    )
-    : ((nmode_ == 3 || nmode_ == 4) ? (
-       mu1_
-    )
-    : ((nmode_ == 5) ? (
-       mu2_
-    )
-    : ((nmode_ == 7) ? (
-       mu1_
-    )
-    : (
-       1
-    ))))));
+        nmode_ = (((_c46 && m2 == 2 && started_b_ == 1)) ? (1) : ((((_c47 && _c45 < fabs(xb1))) ? (2) : ((((_c46 && _c47)) ? (1) : (((_c47) ? (6) : (mode_))))))));
+        psi0_ = ((fabs(psi_) >= M_PI - ephi_) ? (M_PI*branch_) : (psi_));
+        nsign_ = ((nmode_ == 1) ? (((xb2 >= 0) ? (1) : (-1))) : (((nmode_ == 2) ? (((xb1 >= 0) ? (1) : (-1))) : ((((nmode_ == 3 || nmode_ == 4)) ? (mu1_) : (((nmode_ == 5) ? (mu2_) : (((nmode_ == 7) ? (mu1_) : (1))))))))));
         const double _c48 = M_1_PI;
         const double _c49 = 2*_c48*((1.0/500.0)*nsign_ + psi0_);
         const double _c50 = M_PI_2;
-        const double _c51 = ((mode_ == 6) ? (
-       cbrt((2.0/3.0)*_c48*fabs(xb4)/alpha + (3.0/16.0)*fabs(xb5)/pow(alpha, 2))
-    )
-    : (
-       rg_
-    ));
-        ntarget_ = ((nmode_ == 3) ? (
-       branch_
-    )
-    : ((nmode_ == 5) ? (
-       ((nsign_ > 0) ? (
-          _c50*(floor(_c49) + 1)
-       )
-       : (
-          _c50*(ceil(_c49) - 1)
-       ))
-    )
-    : ((nmode_ == 6 || nmode_ == 7) ? (
-       _c51
-    )
-    : (
-       0
-    ))));
+        const double _c51 = ((mode_ == 6) ? (crosschain_cbrt((2.0/3.0)*_c48*fabs(xb4)/alpha + (3.0/16.0)*fabs(xb5)/(alpha*alpha))) : (rg_));
+        ntarget_ = ((nmode_ == 3) ? (branch_) : (((nmode_ == 5) ? (((nsign_ > 0) ? (_c50*(floor(_c49) + 1)) : (_c50*(ceil(_c49) - 1)))) : ((((nmode_ == 6 || nmode_ == 7)) ? (_c51) : (0))))));
         const double _c52 = 1.0/nsign_;
         const double _c53 = cos(phi_);
-        tau0_ = ((nmode_ == 1) ? (
-       fabs(xb2)
-    )
-    : ((nmode_ == 2) ? (
-       fabs(xb1)
-    )
-    : ((nmode_ == 3) ? (
-       _c52*(-r_ + (1.0/3.0)*cbrt(2)*pow(3, 2.0/3.0)*cbrt(fmax(0, ntarget_*xb4))/(cbrt(M_PI)*cbrt(alpha)))/_c53
-    )
-    : ((nmode_ == 4) ? (
-       (3.0/16.0)*_c52*z2_/(pow(alpha, 2)*pow(r_, 2))
-    )
-    : ((nmode_ == 5) ? (
-       nsign_*(ntarget_ - psi0_)/kk_
-    )
-    : ((nmode_ == 6) ? (
-       ntarget_ + xb1
-    )
-    : ((nmode_ == 7) ? (
-       (ntarget_ - r_)/fabs(_c53)
-    )
-    : (
-       0
-    ))))))));
+        tau0_ = ((nmode_ == 1) ? (fabs(xb2)) : (((nmode_ == 2) ? (fabs(xb1)) : (((nmode_ == 3) ? (_c52*(-r_ + (1.0/3.0)*cbrt(2)*(cbrt(3)*cbrt(3))*crosschain_cbrt(crosschain_fmax(0, ntarget_*xb4))/(cbrt(M_PI)*crosschain_cbrt(alpha)))/_c53) : (((nmode_ == 4) ? ((3.0/16.0)*_c52*z2_/((alpha*alpha)*(r_*r_))) : (((nmode_ == 5) ? (nsign_*(ntarget_ - psi0_)/kk_) : (((nmode_ == 6) ? (ntarget_ + xb1) : (((nmode_ == 7) ? ((ntarget_ - r_)/fabs(_c53)) : (0))))))))))))));
     }
-    const double modea_ = ((over_ > 1.0/2.0) ? (
-       nmode_
-    )
-    : (
-       m2
-    ));
-    const double signa_ = ((over_ > 1.0/2.0) ? (
-       nsign_
-    )
-    : (
-       m9
-    ));
-    const double targeta_ = ((over_ > 1.0/2.0) ? (
-       ntarget_
-    )
-    : (
-       m5
-    ));
-    const double taua_ = ((over_ > 1.0/2.0) ? (
-       tau0_
-    )
-    : (
-       tauc_
-    ));
-    const double ka_ = ((over_ > 1.0/2.0) ? (
-       kk_
-    )
-    : (
-       m12
-    ));
-    const double speeda_ = ((over_ > 1.0/2.0) ? (
-       fmin(1, (1.0/2.0)*fmax(0, tau0_)/dt)
-    )
-    : (
-       m6
-    ));
-    const double psist_ = ((over_ > 1.0/2.0) ? (
-       psi0_
-    )
-    : ((m2 == 5) ? (
-       psiu_
-    )
-    : (
-       m8
-    )));
-    const double ub1u_ = ((modea_ == 1) ? (
-       0
-    )
-    : ((modea_ == 2) ? (
-       -signa_
-    )
-    : ((modea_ == 5) ? (
-       -ka_*r_*signa_*sin(phi_)
-    )
-    : ((modea_ == 6) ? (
-       -1
-    )
-    : (
-       signa_*pow(cos(phi_), 2)
-    )))));
+    const double modea_ = ((over_ > 1.0/2.0) ? (nmode_) : (m2));
+    const double signa_ = ((over_ > 1.0/2.0) ? (nsign_) : (m9));
+    const double targeta_ = ((over_ > 1.0/2.0) ? (ntarget_) : (m5));
+    const double taua_ = ((over_ > 1.0/2.0) ? (tau0_) : (tauc_));
+    const double ka_ = ((over_ > 1.0/2.0) ? (kk_) : (m12));
+    const double speeda_ = ((over_ > 1.0/2.0) ? (crosschain_fmin(1, (1.0/2.0)*crosschain_fmax(0, tau0_)/dt)) : (m6));
+    const double psist_ = ((over_ > 1.0/2.0) ? (psi0_) : (((m2 == 5) ? (psiu_) : (m8))));
+    const double ub1u_ = ((modea_ == 1) ? (0) : (((modea_ == 2) ? (-signa_) : (((modea_ == 5) ? (-ka_*r_*signa_*sin(phi_)) : (((modea_ == 6) ? (-1) : (signa_*((cos(phi_))*(cos(phi_)))))))))));
     const double _c54 = ka_*r_;
     const double _c55 = sin(phi_);
     const double _c56 = 6*signa_;
     const double _c57 = (2.0/3.0)*alpha;
-    const double ub2u_ = ((modea_ == 1) ? (
-       -signa_
-    )
-    : ((modea_ == 2) ? (
-       0
-    )
-    : ((modea_ == 5) ? (
-       -_c57*(_c54*pow(_c55, 2)*_c56 - 3*_c54*signa_)
-    )
-    : ((modea_ == 6) ? (
-       0
-    )
-    : (
-       -_c57*(4*pow(_c55, 3)*signa_ - _c55*_c56)
-    )))));
+    const double ub2u_ = ((modea_ == 1) ? (-signa_) : (((modea_ == 2) ? (0) : (((modea_ == 5) ? (-_c57*(_c54*(_c55*_c55)*_c56 - 3*_c54*signa_)) : (((modea_ == 6) ? (0) : (-_c57*(4*(_c55*_c55*_c55)*signa_ - _c55*_c56)))))))));
     const double _c58 = sin(th_);
     const double _c59 = cos(th_);
-    const double umag_ = fmax(fabs(_c58*ub1u_ + _c59*ub2u_), fabs(_c58*ub2u_ - _c59*ub1u_));
-    const double sig0_ = ((u_max > 0 && umag_ > 0) ? (
-       fmin(speeda_, u_max/umag_)
-    )
-    : (
-       speeda_
-    ));
-    const double fin_ = ((taua_ <= (1000000001.0/1000000000.0)*dt*sig0_) ? (
-       1
-    )
-    : (
-       0
-    ));
-    const double sig_ = ((fin_ == 1) ? (
-       fmax(0, taua_)/dt
-    )
-    : (
-       sig0_
-    ));
-    const double dpsi_ = ((modea_ == 5) ? (
-       dt*ka_*sig_*signa_
-    )
-    : (
-       0
-    ));
+    const double umag_ = crosschain_fmax(fabs(_c58*ub1u_ + _c59*ub2u_), fabs(_c58*ub2u_ - _c59*ub1u_));
+    const double sig0_ = (((u_max > 0 && umag_ > 0)) ? (crosschain_fmin(speeda_, u_max/umag_)) : (speeda_));
+    const double fin_ = ((taua_ <= (1000000001.0/1000000000.0)*dt*sig0_) ? (1) : (0));
+    const double sig_ = ((fin_ == 1) ? (crosschain_fmax(0, taua_)/dt) : (sig0_));
+    const double dpsi_ = ((modea_ == 5) ? (dt*ka_*sig_*signa_) : (0));
     const double phim_ = (1.0/2.0)*dpsi_ + phi_;
-    const double ubf1_ = ((modea_ == 5) ? (
-       -ka_*r_*sig_*signa_*sin(phim_)
-    )
-    : (
-       sig_*ub1u_
-    ));
+    const double ubf1_ = ((modea_ == 5) ? (-ka_*r_*sig_*signa_*sin(phim_)) : (sig_*ub1u_));
     const double _c60 = ka_*r_*sig_*signa_;
-    const double ubf2_ = ((modea_ == 5) ? (
-       -2.0/3.0*alpha*(6*_c60*pow(sin(phim_), 2) - 3*_c60)
-    )
-    : (
-       sig_*ub2u_
-    ));
+    const double ubf2_ = ((modea_ == 5) ? (-2.0/3.0*alpha*(6*_c60*((sin(phim_))*(sin(phim_))) - 3*_c60)) : (sig_*ub2u_));
     const double u1r_ = ubf1_*cos(th_) - ubf2_*sin(th_);
     const double u2r_ = ubf1_*sin(th_) + ubf2_*cos(th_);
-    const double _c61 = fmax(fabs(u1r_), fabs(u2r_));
-    const double clamp_ = ((_c61 > u_max && u_max > 0) ? (
-       fmin(1, u_max/_c61)
-    )
-    : (
-       1
-    ));
-    const double fin2_ = ((clamp_ < 1) ? (
-       0
-    )
-    : (
-       fin_
-    ));
-    const double u1o_ = ((done_b_ == 1) ? (
-       0
-    )
-    : (
-       clamp_*u1r_
-    ));
-    const double u2o_ = ((done_b_ == 1) ? (
-       0
-    )
-    : (
-       clamp_*u2r_
-    ));
-    const double modeo_ = ((done_b_ == 1) ? (
-       0
-    )
-    : (
-       modea_
-    ));
+    const double _c61 = crosschain_fmax(fabs(u1r_), fabs(u2r_));
+    const double clamp_ = (((_c61 > u_max && u_max > 0)) ? (crosschain_fmin(1, u_max/_c61)) : (1));
+    const double fin2_ = ((clamp_ < 1) ? (0) : (fin_));
+    const double u1o_ = ((done_b_ == 1) ? (0) : (clamp_*u1r_));
+    const double u2o_ = ((done_b_ == 1) ? (0) : (clamp_*u2r_));
+    const double modeo_ = ((done_b_ == 1) ? (0) : (modea_));
     const double _c62 = done_b_ == 1;
     const double _c63 = cyclen_ != m4;
-    const double _c64 = _c62 || over_ < 1.0/2.0;
+    const double _c64 = (_c62 || over_ < 1.0/2.0);
     const double _c65 = steer1_ > 1.0/2.0;
     const double _c66 = nmode_ == 7;
-    const double _c67 = (_c65 || fabs(z1eff_) <= ez_) && need1_ < 1.0/2.0;
+    const double _c67 = (((_c65 || fabs(z1eff_) <= ez_)) && need1_ < 1.0/2.0);
     const double _c68 = steer2_ > 1.0/2.0;
     out[0] = u1o_;
     out[1] = u2o_;
@@ -1692,90 +565,18 @@ int crosschain_digital_step_gpi_c(const double *x, const double *m, const double
     out[3] = th_;
     out[4] = modeo_;
     out[5] = done_b_;
-    out[6] = ((_c62) ? (
-       m4
-    )
-    : (
-       cyclen_
-    ));
-    out[7] = ((_c62) ? (
-       m5
-    )
-    : (
-       targeta_
-    ));
-    out[8] = ((_c62) ? (
-       m6
-    )
-    : (
-       speeda_
-    ));
-    out[9] = ((_c62) ? (
-       0
-    )
-    : (
-       fin2_
-    ));
-    out[10] = ((_c62) ? (
-       m8
-    )
-    : (
-       dpsi_ + psist_
-    ));
-    out[11] = ((_c62) ? (
-       m9
-    )
-    : (
-       signa_
-    ));
-    out[12] = m10 + ((started_b_ == 1 && m2 != modeo_) ? (
-       1
-    )
-    : (
-       0
-    ));
-    out[13] = ((_c63 && over_ > 1.0/2.0 || started_b_ == 0) ? (
-       size_
-    )
-    : (
-       m11
-    ));
-    out[14] = ((_c62) ? (
-       m12
-    )
-    : (
-       ka_
-    ));
-    out[15] = ((_c62) ? (
-       m13
-    )
-    : (
-       rmaxn_
-    ));
-    out[16] = ((_c64) ? (
-       m14
-    )
-    : ((_c65) ? (
-       -1
-    )
-    : ((_c63 || _c66 || _c67 || nmode_ == 3) ? (
-       0
-    )
-    : (
-       choice_ + 1
-    ))));
-    out[17] = ((_c64) ? (
-       m15
-    )
-    : ((_c68) ? (
-       -1
-    )
-    : ((_c63 || _c66 || (_c68 || ez_ >= fabs(z2_)) && need2_ < 1.0/2.0 || nmode_ == 4 || !_c67) ? (
-       0
-    )
-    : (
-       grow2_ + 1
-    ))));
+    out[6] = ((_c62) ? (m4) : (cyclen_));
+    out[7] = ((_c62) ? (m5) : (targeta_));
+    out[8] = ((_c62) ? (m6) : (speeda_));
+    out[9] = ((_c62) ? (0) : (fin2_));
+    out[10] = ((_c62) ? (m8) : (dpsi_ + psist_));
+    out[11] = ((_c62) ? (m9) : (signa_));
+    out[12] = m10 + (((started_b_ == 1 && m2 != modeo_)) ? (1) : (0));
+    out[13] = ((((_c63 && over_ > 1.0/2.0) || started_b_ == 0)) ? (size_) : (m11));
+    out[14] = ((_c62) ? (m12) : (ka_));
+    out[15] = ((_c62) ? (m13) : (rmaxn_));
+    out[16] = ((_c64) ? (m14) : (((_c65) ? (-1) : ((((_c63 || _c66 || _c67 || nmode_ == 3)) ? (0) : (choice_ + 1))))));
+    out[17] = ((_c64) ? (m15) : (((_c68) ? (-1) : ((((_c63 || _c66 || (((_c68 || ez_ >= fabs(z2_))) && need2_ < 1.0/2.0) || nmode_ == 4 || !_c67)) ? (0) : (grow2_ + 1))))));
     return 0;
 }
 
