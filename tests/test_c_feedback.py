@@ -232,3 +232,28 @@ int main(void) {
             assert math.copysign(1.0, c) == math.copysign(1.0, x)  # cbrt(-0) = -0
         ref = float(mpmath.cos(mpmath.acos(mpmath.mpf(a)) / 3))
         assert abs(ca - ref) <= math.ulp(ref), (a, ca, ref)
+
+
+def test_standalone_branching_c_example_matches_the_numpy_kernel(tmp_path):
+    """docs/examples/feedback_fast_main.c, built against generated/c/crosschain_feedback.c only."""
+    import subprocess
+    from pathlib import Path
+
+    from crosschain._compiled import GCC
+
+    root = Path(__file__).resolve().parent.parent
+    exe = tmp_path / "feedback_fast"
+    subprocess.run([GCC, "-std=c99", "-O2", "-Wall", "-Wextra", "-Werror", f"-I{root / 'generated' / 'c'}",
+                    str(root / "docs" / "examples" / "feedback_fast_main.c"),
+                    str(root / "generated" / "c" / "crosschain_feedback.c"), "-lm", "-o", str(exe)], check=True)
+    rng = np.random.default_rng([SEED, 11])
+    runs = [((-1.5, -0.1, -2.55, -1.58, 3.12), None)]  # the paper's x(0) of (51), default parameters
+    for x in rng.uniform(-2.0, 2.0, (6, 5)):
+        runs.append((tuple(x), (float(rng.uniform(0.5, 2.0)), float(rng.uniform(-3, 3)), 1e-9,
+                                int(rng.integers(-1, 2)), int(rng.integers(-1, 2)))))
+    for x, par in runs:
+        args = [repr(float(v)) for v in x] + ([] if par is None else [repr(v) for v in par])
+        proc = subprocess.run([str(exe), *args], capture_output=True, text=True, timeout=30, check=True)
+        a, th, tol, dr, d2 = (1.0, 0.0, 1e-9, 0, 0) if par is None else par
+        u_np = K.crosschain_feedback_gpi(np.array(x), a, th, tol, tol, tol, dr, d2)
+        assert_allclose([float(v) for v in proc.stdout.split()], u_np, rtol=1e-12, atol=1e-12)
