@@ -37,8 +37,9 @@ SEED = 20241216
 
 
 @pytest.fixture(scope="module")
-def library(tmp_path_factory):
-    return compile_library(tmp_path_factory.mktemp("clib_fast"))
+def library():
+    """The default per-user build (compiled once per source digest, shared with the other tests that use it)."""
+    return compile_library()
 
 
 def fast(library, name: str, X: np.ndarray, par) -> np.ndarray:
