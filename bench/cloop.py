@@ -9,7 +9,7 @@ seeded states, interleaved, best of several rounds:
   baseline (and what ``compiled_function`` still serves).
 
 Both are compiled with the flags of the compiled backend (-O2, portable: a robot build; without
--fPIC/-shared); -O3 -march=native is reported beside them for information only. call_batch (the branching
+-fPIC/-shared); -O3 -march=native is reported beside them for information only (full runs). call_batch (the branching
 C through ctypes) is timed from Python. Every time is CPU time of the calling thread (the machine is
 shared: wall time would count the others).
 """
@@ -100,10 +100,11 @@ def run(quick: bool) -> dict:
         tmp = Path(tmp)
         (tmp / "loop.c").write_text(LOOP_C, encoding="utf-8")
         exes = {"shipped": _build(gcc, flags, name, tmp, "o2")}
-        try:
-            exes["native"] = _build(gcc, native, name, tmp, "native")
-        except subprocess.CalledProcessError:  # -march=native is not every compiler's
-            pass
+        if not quick:  # information only: not worth a second build in make test's bench-ci
+            try:
+                exes["native"] = _build(gcc, native, name, tmp, "native")
+            except subprocess.CalledProcessError:  # -march=native is not every compiler's
+                pass
         X.tofile(tmp / "X.bin")
         best = {(tag, kind): math.inf for tag in exes for kind in ("fast", "casadi")}
         batch_s = math.inf
