@@ -1,4 +1,7 @@
-"""The branching C of the switched feedback (generated/c/crosschain_feedback.{h,c}) and its C printer.
+"""The C printer of derive/ and the branching C of the switched feedback (generated/c/crosschain_feedback.{h,c}).
+
+:class:`CPrinter` prints every C that derive/ writes itself (this file's and the digital step's,
+derive/codegen_digital.py); generated/c/crosschain.c is CasADi's own.
 
 CasADi's C of the law (generated/c/crosschain.c) evaluates every branch of every ``if_else``:
 each state pays for all the modes and cases of Section III-D. This emitter prints the same
@@ -15,7 +18,7 @@ inside an expression a ?: (only the selected branch runs). Before printing, iden
 - steps with finitely many values (the branch b = sgn(x4) of derive/law.py): sin and cos of an
   angle that depends on them alone are folded per value (sin(b pi) = 0, cos(b pi) = -1);
 - sin, cos of multiple angles and cube roots as in derive/rewrite.py (cbrt, never pow(., 1/3)); the cube
-  root and cos(acos(a)/3) of Lemma 1's trigonometric root by inline C (C_PRELUDE), not glibc's calls.
+  root and cos(acos(a)/3) of Lemma 1's trigonometric root by inline C (C_HELPERS), not glibc's calls.
 
 Like every generator here it refuses undeclared free symbols (Spec.check_free_symbols).
 """
@@ -32,7 +35,7 @@ from derive.rewrite import cheaper
 
 SUFFIX = "_fast"  # crosschain_<name>_fast: the branching C of the catalogue's crosschain_<name>
 MAX_PRODUCT_POWER = 6
-CBRT = "crosschain_cbrt"  # the cube root of C_PRELUDE
+CBRT = "crosschain_cbrt"  # the cube root of C_HELPERS
 # |h|^2 of an atan2 outside [TINY, HUGE] (denormal or overflowing squares): sin and cos by the library
 TINY, HUGE = 1e-290, 1e290
 
