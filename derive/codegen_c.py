@@ -34,6 +34,7 @@ from derive.codegen import Spec, header, write_text
 from derive.rewrite import cheaper
 
 SUFFIX = "_fast"  # crosschain_<name>_fast: the branching C of the catalogue's crosschain_<name>
+BRANCHING = tuple(f"crosschain_{f}_{g}" for f in ("law", "feedback") for g in ("g0", "gpi"))  # what it prints
 MAX_PRODUCT_POWER = 6
 CBRT = "crosschain_cbrt"  # the cube root of C_HELPERS
 # |h|^2 of an atan2 outside [TINY, HUGE] (denormal or overflowing squares): sin and cos by the library
@@ -486,7 +487,7 @@ int crosschain_fast_batch(int (*fn)(const double *, const double *, double *), l
 
 def emit_feedback_c(out, specs: Sequence[Spec], script: str) -> None:
     """generated/c/crosschain_feedback.{h,c}: the branching C of the law and u = K(x), both gamma."""
-    mine = [s for s in specs if s.name.startswith(("crosschain_law_", "crosschain_feedback_"))]
+    mine = [s for s in specs if s.name in BRANCHING]
     decls, srcs = zip(*(c_source(s) for s in mine), strict=True)
     h = (header(script, "/*") + "/* The switched feedback of Section III-D in branching C (derive/codegen_c.py);\n"
          " * needs only the C99 library. Call <name>_prepare once per parameter set, then <name> per state. */\n"
