@@ -422,6 +422,9 @@ BAD = [
     ["montecarlo", "--suite", "huge"],
     ["montecarlo", "--suite", "small", "--n", "10"],
     ["montecarlo", "--suite", "small", "--direction", "1"],
+    ["montecarlo", "--suite", "small", "--unit-input"],
+    ["montecarlo", "--n", "2", "--unit-input", "--method", "sampled"],
+    ["simulate", "--x0", "1,1,1,1,1", "--unit-input", "--method", "sampled"],
     ["montecarlo", "--direction", "3"],
     ["sphere", "--q0", "0,0,1,0,0"],
     ["sphere", "--q0", "0,0,1,0,0,x"],
@@ -431,6 +434,25 @@ BAD = [
     [],
     ["frobnicate"],
 ]
+
+
+def test_unit_input_flag_runs_the_unit_input_law(capsys):
+    """--unit-input: the same events as the paper's law, on the unit clock, at ||u|| = 1."""
+    x0 = "1.2,-0.4,0.7,0.3,-0.9"
+    runs = {}
+    for flag in ((), ("--unit-input",)):
+        status, out, err = _run(capsys, "simulate", "--x0", x0, "--json", *flag)
+        assert status == 0, err
+        runs[bool(flag)] = json.loads(out)
+    paper, unit = runs[False], runs[True]
+    assert unit["unit_input"] is True and paper["unit_input"] is False
+    assert [e["name"] for e in unit["events"]] == [e["name"] for e in paper["events"]]
+    assert unit["t_final"] != paper["t_final"]
+    assert unit["u_peak"] == pytest.approx(1.0, abs=1e-12)  # u / ||u|| sampled: 1 to rounding
+    status, out, err = _run(capsys, "montecarlo", "--n", "12", "--seed", "3", "--unit-input", "--json")
+    assert status == 0, err
+    rep = json.loads(out)
+    assert rep["unit_input"] is True and rep["success_rate"] == 1.0
 
 
 @pytest.mark.parametrize("argv", BAD, ids=lambda a: " ".join(a) or "<none>")

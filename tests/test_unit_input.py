@@ -10,14 +10,16 @@ closed-form input sequence reaches the origin with an error that shrinks with dt
 
 from __future__ import annotations
 
+import json
 import math
+import shlex
 import warnings
 
 import numpy as np
 import pytest
 
 import crosschain
-from crosschain import Design, SwitchedFeedback, simulate, solve_switched
+from crosschain import Design, SwitchedFeedback, cli, simulate, solve_switched
 from crosschain._closed import TRAVEL, run_batch, run_phases, travel_states, travel_time, travel_times_along
 from crosschain._generated import numpy_kernels as NK
 from crosschain._generated import scalar_kernels as SK
@@ -336,12 +338,9 @@ def test_tune_searches_the_unit_input_law():
     assert same.t_final <= p.score * (1 + 1e-12)
 
 
-def test_montecarlo_runs_the_unit_input_law():
+def test_montecarlo_runs_the_unit_input_law(capsys):
     """run_montecarlo / run_streamed with a unit-input design: the batch engine's unit-input times,
     the same as simulate's one state at a time; the same successes as the paper's law (same paths)."""
-    import subprocess
-    import sys
-
     from crosschain.montecarlo import run_montecarlo
     from crosschain.montecarlo._distributed import run_streamed
     from crosschain.montecarlo._report import rerun_command
@@ -361,10 +360,12 @@ def test_montecarlo_runs_the_unit_input_law():
     assert streamed.unit_input and streamed.reach_time == rep.reach_time
     with pytest.raises(ValueError, match="unit_input"):
         run_montecarlo(2, 1, 1.0, design=d, method="sampled", progress=False)
-    # a failure's rerun line (the command line has no unit-input option: a python -c call) reproduces the run
+    # a failure's rerun line reproduces the run, bit for bit, through the command line's --unit-input
     x0 = draw_states(1, seed, box)[0]
     cmd = rerun_command(x0, 1.0, math.pi, "hybrid", 50.0, 1e-3, unit_input=True)
-    assert cmd.startswith('python -c "') and cmd.endswith('"')
-    out = subprocess.run([sys.executable, "-c", cmd[len('python -c "'):-1]], capture_output=True, text=True,
-                         check=True).stdout
-    assert out.split()[:2] == ["True", repr(times[0])], out
+    argv = shlex.split(cmd)
+    assert argv[:2] == ["crosschain", "simulate"] and argv[-1] == "--unit-input"
+    capsys.readouterr()
+    assert cli.main([*argv[1:], "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["unit_input"] is True and out["reached"] is True and out["t_final"] == times[0]

@@ -118,6 +118,12 @@ def _add_plan(p: argparse.ArgumentParser, default: int | None = 0) -> None:
                    help="steer z2 at psi = d2_point * pi/2 only; 0 (default): the nearer point of D2")
 
 
+def _add_unit_input(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--unit-input", action="store_true",
+                   help="the unit-input law u = K(x) / ||K(x)|| (Design.unit_input): the paper's path at "
+                   "||u|| = 1 throughout; hybrid only")
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argparse parser of the ``crosschain`` command."""
     parser = _Parser(prog=PROG, description="Finite-time switched feedback for the cross-chained system "
@@ -149,10 +155,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--t-max", type=positive_float, default=100.0, help="time limit [s]; default 100")
     p.add_argument("--no-prerotate", action="store_true", help="skip the pre-rotation (34)")
     _add_plan(p)
+    _add_unit_input(p)
     p.add_argument("--tuned", nargs="?", const="time", default=None, choices=("time", "normalized"),
                    help="search alpha, gamma, theta and the plan for the shortest reach time from --x0, "
                    "raw (time, the default) or at peak input norm 1 (normalized) "
-                   "(ignores --alpha, --gamma, --direction, --d2-point, --no-prerotate)")
+                   "(ignores --alpha, --gamma, --direction, --d2-point, --no-prerotate; with --unit-input it "
+                   "searches the unit-input law)")
     p.add_argument("--json", action="store_true", help="print a JSON summary instead of the table")
     p.add_argument("--plot", metavar="FILE", help="write a 2x2 summary figure to FILE")
 
@@ -170,6 +178,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--dt", type=positive_float, default=None,
                    help="sampling period of --method sampled / output resolution of hybrid [s]; default 1e-3")
     _add_plan(p, default=None)
+    _add_unit_input(p)
     p.add_argument("--jobs", type=_jobs, default=1, help=f"worker processes, 1 to {MAX_JOBS} (default 1)")
     p.add_argument("--scheduler", metavar="ADDRESS", default=None,
                    help="run on the Dask scheduler at ADDRESS (crosschain[dask]); the same report as locally")

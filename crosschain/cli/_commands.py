@@ -28,10 +28,11 @@ def cmd_simulate(args) -> int:
     if args.tuned:  # tuning is a study above simulate: it chooses the design, simulate runs it
         from crosschain.tuning import tune
 
-        design = tune(args.x0, method=args.method, dt=args.dt, t_max=args.t_max, objective=args.tuned).design
+        design = tune(args.x0, method=args.method, dt=args.dt, t_max=args.t_max, objective=args.tuned,
+                      unit_input=args.unit_input).design
     else:  # theta None: (34) at x0
         design = Design(alpha=args.alpha, gamma=args.gamma, theta=0.0 if args.no_prerotate else None,
-                        direction=args.direction, d2_point=args.d2_point)
+                        direction=args.direction, d2_point=args.d2_point, unit_input=args.unit_input)
     traj = simulate(args.x0, design=design, method=args.method, dt=args.dt, t_max=args.t_max)
     plot = None
     if args.plot:
@@ -53,7 +54,7 @@ def cmd_simulate(args) -> int:
 def cmd_montecarlo(args) -> int:
     fixed = {"--n": args.n, "--seed": args.seed, "--box": args.box, "--alpha": args.alpha,
              "--gamma": args.gamma, "--method": args.method, "--direction": args.direction,
-             "--d2-point": args.d2_point, "--dt": args.dt}
+             "--d2-point": args.d2_point, "--dt": args.dt, "--unit-input": args.unit_input or None}
     if args.suite is not None:
         given = [k for k, v in fixed.items() if v is not None]
         if given:
@@ -64,14 +65,14 @@ def cmd_montecarlo(args) -> int:
     if args.suite is not None:
         reports = list(run_suite(args.suite, args.jobs, progress, scheduler=args.scheduler))
     else:
+        design = Design(alpha=1.0 if args.alpha is None else args.alpha,
+                        gamma=math.pi if args.gamma is None else args.gamma, direction=args.direction or 0,
+                        d2_point=args.d2_point or 0, unit_input=args.unit_input)
         reports = [run_montecarlo(
             100 if args.n is None else args.n, 0 if args.seed is None else args.seed,
-            1.0 if args.box is None else args.box,
-            alpha=1.0 if args.alpha is None else args.alpha,
-            gamma=math.pi if args.gamma is None else args.gamma,
+            1.0 if args.box is None else args.box, design=design,
             method=args.method or "hybrid", jobs=args.jobs, progress=progress,
-            dt=1e-3 if args.dt is None else args.dt, direction=args.direction or 0,
-            d2_point=args.d2_point or 0, scheduler=args.scheduler)]
+            dt=1e-3 if args.dt is None else args.dt, scheduler=args.scheduler)]
     if args.json:
         if args.suite is not None:
             print_json({"suite": args.suite, "reports": [r.to_dict() for r in reports]})

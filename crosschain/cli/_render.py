@@ -74,6 +74,7 @@ def trajectory_json(traj: Trajectory) -> dict:
         "theta": traj.theta,
         "direction": traj.direction,
         "d2_point": traj.d2_point,
+        "unit_input": traj.design.unit_input,
         "reached": bool(traj.reached),
         "t_final": _json_number(traj.t_final),
         "x_final": [float(v) for v in traj.x_final],

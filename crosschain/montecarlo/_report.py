@@ -18,21 +18,16 @@ def _fmt(v: float) -> str:
 
 def rerun_command(x0, alpha: float, gamma: float, method: str, t_max: float, dt: float,
                   direction: int = 0, d2_point: int = 0, unit_input: bool = False) -> str:
-    """The ``crosschain simulate`` command line that reproduces one run (for the unit-input law,
-    which the command line does not offer, the equivalent ``python -c`` call of crosschain.simulate)."""
+    """The ``crosschain simulate`` command line that reproduces one run."""
     g = str(Gamma.of(gamma))
-    if unit_input:
-        x = ", ".join(_fmt(v) for v in np.asarray(x0, dtype=float))
-        return (f"python -c \"import crosschain; tr = crosschain.simulate([{x}], design=crosschain.Design("
-                f"alpha={_fmt(alpha)}, gamma={_fmt(Gamma.of(gamma).value)}, direction={direction}, "
-                f"d2_point={d2_point}, unit_input=True), method='{method}', t_max={_fmt(t_max)}, dense=False); "
-                f"print(tr.reached, tr.t_final, abs(tr.x_final).max())\"")
     cmd = (f"crosschain simulate --x0 {','.join(_fmt(v) for v in np.asarray(x0, dtype=float))} "
            f"--alpha {_fmt(alpha)} --gamma {g} --method {method} --t-max {_fmt(t_max)}")
     if method == "sampled":
         cmd += f" --dt {_fmt(dt)}"
     if direction or d2_point:
         cmd += f" --direction={direction} --d2-point={d2_point}"
+    if unit_input:
+        cmd += " --unit-input"
     return cmd
 
 
