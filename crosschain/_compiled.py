@@ -32,10 +32,10 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from crosschain._design import Design, design_from
+from crosschain._design import Design, fixed_design
 from crosschain._kernels import check_name
 from crosschain._unit import unit_inputs
-from crosschain._validate import as_array, check_switching_tol, path_like, positive
+from crosschain._validate import as_array, check_switching_tol, check_tolerance_scale, path_like, positive
 
 if TYPE_CHECKING:
     import casadi
@@ -237,18 +237,13 @@ class CFeedback:
     def __init__(self, *, design: Design | None = None, alpha: float = 1.0, gamma: float = math.pi,
                  theta: float = 0.0, direction: int = 0, d2_point: int = 0, tol: float = 1e-9, scale: float = 1.0,
                  library: str | Path | None = None) -> None:
-        if design is None and theta is None:
-            raise ValueError("theta: CFeedback needs a fixed angle (Design.for_state(x0) gives (34))")
-        design = design_from(design, alpha=alpha, gamma=gamma, theta=theta, direction=direction,
-                             d2_point=d2_point, theta_default=0.0)
-        if design.theta is None:
-            raise ValueError("design: theta is None; fix the angle with design.for_state(x0)")
-        self.design = design
+        self.design = design = fixed_design("CFeedback", design, alpha=alpha, gamma=gamma, theta=theta,
+                                            direction=direction, d2_point=d2_point)
         # the scalar inputs of crosschain_feedback_*, in order: alpha, theta, eps (3), direction, d2_point
         self._par = np.array([design.alpha, design.theta, 0.0, 0.0, 0.0, design.direction, design.d2_point],
                              dtype=float)
         self.tol = check_switching_tol(tol)
-        self.scale = positive(scale, "scale")
+        self.scale = check_tolerance_scale(scale)
         self.name = f"crosschain_feedback_{design.gamma.suffix}_fast"
         self.library = compile_library() if library is None else Path(path_like(library, "library"))
         cdll = _cdll(self.library)

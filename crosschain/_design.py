@@ -9,7 +9,7 @@ from crosschain._modes import Gamma
 from crosschain._transform import angle34
 from crosschain._validate import ALPHA_RANGE, check_alpha, flag, one_state, plan_sign, real
 
-__all__ = ["ALPHA_RANGE", "Design", "check_alpha", "design_from"]
+__all__ = ["ALPHA_RANGE", "Design", "check_alpha", "design_from", "fixed_design"]
 
 @dataclass(frozen=True, kw_only=True)
 class Design:
@@ -80,6 +80,18 @@ class Design:
     def plan(self) -> tuple[int, int]:
         """The plan inputs (direction, d2_point)."""
         return self.direction, self.d2_point
+
+
+def fixed_design(owner: str, design, *, alpha, gamma, theta, direction, d2_point) -> Design:
+    """The Design a feedback (``owner``: its class name) is built with: ``design`` or the loose
+    keywords (theta default 0), with theta fixed; ValueError naming theta or design otherwise."""
+    if design is None and theta is None:
+        raise ValueError(f"theta: {owner} needs a fixed angle (Design.for_state(x0) gives (34))")
+    design = design_from(design, alpha=alpha, gamma=gamma, theta=theta, direction=direction, d2_point=d2_point,
+                         theta_default=0.0)
+    if design.theta is None:
+        raise ValueError("design: theta is None; fix the angle with design.for_state(x0)")
+    return design
 
 
 def design_from(design, *, alpha=1.0, gamma=math.pi, theta=None, direction=0, d2_point=0,

@@ -14,11 +14,19 @@ from dataclasses import dataclass
 import numpy as np
 
 from crosschain import _onestate
-from crosschain._design import Design, design_from
+from crosschain._design import Design, design_from, fixed_design
 from crosschain._kernels import LAW_FIELDS, PLAN_COST_NAMES, RATE_NAMES, by_gamma
 from crosschain._modes import MODE_NAMES
 from crosschain._unit import unit_inputs
-from crosschain._validate import MAX_SIZE, as_array, check_switching_tol, homogeneous_size, one_state, positive
+from crosschain._validate import (
+    MAX_SIZE,
+    as_array,
+    check_switching_tol,
+    check_tolerance_scale,
+    homogeneous_size,
+    one_state,
+    positive,
+)
 
 HALF_PI = 0.5 * math.pi
 
@@ -123,18 +131,10 @@ class SwitchedFeedback:
     def __init__(self, *, design: Design | None = None, alpha: float = 1.0, gamma: float = math.pi,
                  theta: float = 0.0, direction: int = 0, d2_point: int = 0, tol: float = 1e-9,
                  scale: float = 1.0) -> None:
-        if design is None and theta is None:
-            raise ValueError("theta: SwitchedFeedback needs a fixed angle (Design.for_state(x0) gives (34))")
-        design = design_from(design, alpha=alpha, gamma=gamma, theta=theta, direction=direction,
-                             d2_point=d2_point, theta_default=0.0)
-        if design.theta is None:
-            raise ValueError("design: theta is None; fix the angle with design.for_state(x0)")
-        self.design = design
+        self.design = design = fixed_design("SwitchedFeedback", design, alpha=alpha, gamma=gamma, theta=theta,
+                                            direction=direction, d2_point=d2_point)
         self.tol = check_switching_tol(tol)
-        self.scale = positive(scale, "scale")
-        if self.scale > 1.0 + MAX_SIZE:
-            raise ValueError(f"scale: must be <= 1 + {MAX_SIZE:g}, the largest size the law can steer, "
-                             f"got {self.scale:g}")
+        self.scale = check_tolerance_scale(scale)
         self.eps = (self.tol, self.tol * self.scale, self.tol * self.scale**3)
         self._law = by_gamma("law", design.gamma)
 

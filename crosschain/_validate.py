@@ -96,6 +96,14 @@ def check_switching_tol(value, name: str = "tol") -> float:
     return t
 
 
+def check_tolerance_scale(value, name: str = "scale") -> float:
+    """The size factor of a feedback's tolerances: a float in (0, 1 + MAX_SIZE]; ValueError naming ``name``."""
+    s = positive(value, name)
+    if s > 1.0 + MAX_SIZE:
+        raise ValueError(f"{name}: must be <= 1 + {MAX_SIZE:g}, the largest size the law can steer, got {s:g}")
+    return s
+
+
 def homogeneous_size(x) -> float:
     """max(|x1|, |x2|, |x3|^(1/2), |x4|^(1/3), |x5|^(1/3)): the size that matches the
     dilation of (1) (x1, x2 of weight 1, x3 of weight 2, x4, x5 of weight 3)."""

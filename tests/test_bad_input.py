@@ -158,7 +158,8 @@ BAD_PLAN = [("two", 2), ("-2", -2), ("half", 0.5), ("nan", math.nan), ("inf", ma
             ("None", None), ("boolean", True), ("list", [1]), ("complex", 1j)]
 BAD_METHOD = [("unknown", "euler"), ("None", None), ("int", 1), ("upper case", "HYBRID")]
 KIND = {"alpha": BAD_ALPHA, "dt": [*BAD_POSITIVE, ("tiny", 1e-300)], "t_max": BAD_POSITIVE, "tol": BAD_TOL,
-        "scale": BAD_POSITIVE, "eps_phi": BAD_POSITIVE, "eps_r": BAD_POSITIVE, "eps_z": BAD_POSITIVE,
+        "scale": [*BAD_POSITIVE, ("huge", 1e300)],  # above 1 + MAX_SIZE: the law cannot steer that size
+        "eps_phi": BAD_POSITIVE, "eps_r": BAD_POSITIVE, "eps_z": BAD_POSITIVE,
         "theta": BAD_REAL, "gamma": BAD_GAMMA, "direction": BAD_PLAN, "d2_point": BAD_PLAN, "method": BAD_METHOD,
         "name": BAD_NAME,
         "build_dir": BAD_PATH, "library": BAD_PATH, "compiled": BAD_FLAG,
