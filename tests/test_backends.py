@@ -42,7 +42,7 @@ from derive.dynamics import mu_dynamics
 from derive.model import MU, XI, U, X, alpha, f
 from derive.transform import figure8, inverse, w, zeta_sym
 
-from conftest import GAMMA, GAMMA_C, GKEYS
+from conftest import GAMMA, GAMMA_C, GKEYS, switching_set_xi
 
 SEED = 20240917
 N_REF = 120  # points per function and gamma for the 40-digit reference
@@ -244,20 +244,8 @@ def test_inverse_transform(derivation, library, g):
 def switching_states(g, a, theta, rng, n_box=2000):
     """Box states and states placed exactly on the switching sets (in the pre-rotated frame)."""
     box = rng.uniform(-3, 3, (n_box, 5))
-    rows = []
-    for psi in (0.0, np.pi / 2, -np.pi / 2, np.pi, -np.pi, None):
-        for zmode in ("free", "z1=0", "z2=0", "z=0"):
-            for _ in range(25):
-                z1, z2 = rng.uniform(-2, 2, 2)
-                z1 = 0.0 if zmode in ("z1=0", "z=0") else z1
-                z2 = 0.0 if zmode in ("z2=0", "z=0") else z2
-                p = rng.uniform(-np.pi, np.pi) if psi is None else psi
-                rows.append([rng.uniform(0.1, 2.0), rng.uniform(-1.5, 1.5), GAMMA_C[g] + p, z1, z2])
-    for zmode in ("free", "z=0", "d=0"):  # r = 0 (the set D and sigma1)
-        for _ in range(40):
-            z1, z2 = (0.0, 0.0) if zmode != "free" else tuple(rng.uniform(-2, 2, 2))
-            rows.append([0.0, 0.0 if zmode == "d=0" else rng.uniform(-1.5, 1.5), GAMMA_C[g], z1, z2])
-    on_sets = crosschain.to_x(np.array(rows), a, GAMMA[g])
+    rows = switching_set_xi(rng, GAMMA_C[g], per_psi=25, per_r0=40)
+    on_sets = crosschain.to_x(rows, a, GAMMA[g])
     on_sets = crosschain.rotate(on_sets, -theta)  # x = Rot_theta x_bar
     return np.vstack([box, on_sets, np.zeros((1, 5))])
 
