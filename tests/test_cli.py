@@ -297,10 +297,12 @@ def fake_montecarlo(monkeypatch):
     mod = types.ModuleType("crosschain.montecarlo")
     mod.rate = 1.0
 
-    def run_montecarlo(n, seed, box, alpha=1.0, gamma=math.pi, method="hybrid", jobs=1, progress=True,
-                       direction=0, d2_point=0, scheduler=None, dt=1e-3):
-        calls.append(("run", n, seed, box, alpha, gamma, method, jobs, direction, d2_point)
-                     + ((scheduler,) if scheduler is not None else ()) + ((dt,) if dt != 1e-3 else ()))
+    def run_montecarlo(n, seed, box, *, design, method="hybrid", jobs=1, progress=True, scheduler=None, dt=1e-3):
+        d = design  # the CLI builds the Design (theta None: (34) at each state)
+        assert d.theta is None
+        calls.append(("run", n, seed, box, d.alpha, float(d.gamma), method, jobs, d.direction, d.d2_point)
+                     + ((scheduler,) if scheduler is not None else ()) + ((dt,) if dt != 1e-3 else ())
+                     + (("unit_input",) if d.unit_input else ()))
         return _Report(mod.rate, "single")
 
     def run_suite(name, jobs, progress, scheduler=None):
@@ -327,6 +329,9 @@ def test_montecarlo_passes_its_arguments(capsys, fake_montecarlo):
     status, out, _err = _run(capsys, "montecarlo", "--n", "4", "--scheduler", "tcp://10.0.0.1:8786")
     assert status == 0
     assert fake_montecarlo.calls[-1] == ("run", 4, 0, 1.0, 1.0, math.pi, "hybrid", 1, 0, 0, "tcp://10.0.0.1:8786")
+    status, out, _err = _run(capsys, "montecarlo", "--n", "4", "--unit-input")
+    assert status == 0
+    assert fake_montecarlo.calls[-1] == ("run", 4, 0, 1.0, 1.0, math.pi, "hybrid", 1, 0, 0, "unit_input")
     status, out, _err = _run(capsys, "montecarlo", "--suite", "small", "--scheduler", "tcp://10.0.0.1:8786")
     assert fake_montecarlo.calls[-1] == ("suite", "small", 1, "tcp://10.0.0.1:8786")
 
