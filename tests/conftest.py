@@ -47,3 +47,13 @@ def switching_set_xi(rng: np.random.Generator, gamma_c: float, *, per_psi: int, 
             z1, z2 = (0.0, 0.0) if zmode != "free" else tuple(rng.uniform(-2, 2, 2))
             rows.append([0.0, 0.0 if zmode == "d=0" else rng.uniform(-1.5, 1.5), gamma_c, z1, z2])
     return np.array(rows)
+
+
+def c_example_runs(rng: np.random.Generator) -> list[tuple[tuple, tuple | None]]:
+    """(x, parameters) for the standalone C examples: the paper's x(0) of (51) with the default
+    parameters (None), then 6 states of [-2, 2]^5, each with (alpha, theta, tol, direction, d2_point)."""
+    runs: list[tuple[tuple, tuple | None]] = [((-1.5, -0.1, -2.55, -1.58, 3.12), None)]
+    for x in rng.uniform(-2.0, 2.0, (6, 5)):
+        runs.append((tuple(x), (float(rng.uniform(0.5, 2.0)), float(rng.uniform(-3, 3)), 1e-9,
+                                int(rng.integers(-1, 2)), int(rng.integers(-1, 2)))))
+    return runs

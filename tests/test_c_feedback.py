@@ -30,7 +30,7 @@ from crosschain import CFeedback, casadi_batch, compile_library
 from crosschain._generated import numpy_kernels as K
 from crosschain._kernels import LAW_FIELDS
 
-from conftest import GAMMA, GKEYS
+from conftest import GAMMA, GKEYS, c_example_runs
 from test_backends import DISCRETE, U_COLS, assert_close, continuous, switching_states
 
 SEED = 20241216
@@ -248,11 +248,7 @@ def test_standalone_branching_c_example_matches_the_numpy_kernel(tmp_path):
                     str(root / "docs" / "examples" / "feedback_fast_main.c"),
                     str(root / "generated" / "c" / "crosschain_feedback.c"), "-lm", "-o", str(exe)], check=True)
     rng = np.random.default_rng([SEED, 11])
-    runs = [((-1.5, -0.1, -2.55, -1.58, 3.12), None)]  # the paper's x(0) of (51), default parameters
-    for x in rng.uniform(-2.0, 2.0, (6, 5)):
-        runs.append((tuple(x), (float(rng.uniform(0.5, 2.0)), float(rng.uniform(-3, 3)), 1e-9,
-                                int(rng.integers(-1, 2)), int(rng.integers(-1, 2)))))
-    for x, par in runs:
+    for x, par in c_example_runs(rng):
         args = [repr(float(v)) for v in x] + ([] if par is None else [repr(v) for v in par])
         proc = subprocess.run([str(exe), *args], capture_output=True, text=True, timeout=30, check=True)
         a, th, tol, dr, d2 = (1.0, 0.0, 1e-9, 0, 0) if par is None else par

@@ -21,6 +21,8 @@ from numpy.testing import assert_allclose
 
 from crosschain._generated import numpy_kernels as K
 
+from conftest import c_example_runs
+
 ROOT = Path(__file__).resolve().parent.parent
 KERNELS_PY = ROOT / "generated" / "numpy_kernels.py"
 SEED = 20240614
@@ -239,11 +241,7 @@ def c_program(tmp_path_factory):
 def test_standalone_c_controller_matches_the_numpy_kernel(c_program):
     """A C program that includes only crosschain.h computes the same u = K(x) (gamma = pi)."""
     rng = np.random.default_rng(20241212)
-    runs = [((-1.5, -0.1, -2.55, -1.58, 3.12), None)]  # the paper's x(0) of (51), default parameters
-    for x in rng.uniform(-2.0, 2.0, (6, 5)):
-        runs.append((tuple(x), (float(rng.uniform(0.5, 2.0)), float(rng.uniform(-3, 3)), 1e-9,
-                                int(rng.integers(-1, 2)), int(rng.integers(-1, 2)))))
-    for x, par in runs:
+    for x, par in c_example_runs(rng):
         args = [repr(float(v)) for v in x] + ([] if par is None else [repr(v) for v in par])
         proc = subprocess.run([str(c_program), *args], capture_output=True, text=True, timeout=30)
         assert proc.returncode == 0, proc.stderr
