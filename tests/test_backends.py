@@ -571,6 +571,27 @@ def test_closed_form_step_all_backends_agree(library, g):
         assert_close(out[:, tail], ref[:, tail], label)
 
 
+@pytest.mark.parametrize("g", ["0", "pi"])
+def test_loop_coefficients_all_backends_agree(library, g):
+    """crosschain_loop_coeffs_<g> (the travel's x, u in LOOP_MONOMIALS, derive/phases.py) in NumPy,
+    the plain-float kernel the dense output calls, CasADi's virtual machine and compiled C."""
+    from crosschain._generated import scalar_kernels as SK
+
+    rng = np.random.default_rng([SEED, 19, len(g)])
+    n = 40
+    args = (rng.uniform(0, 3, n), rng.uniform(-5, 5, n), rng.uniform(-5, 5, n), rng.uniform(-5, 5, n),
+            rng.choice([-1.0, 1.0], n), rng.uniform(0.01, 50, n), rng.uniform(-np.pi, np.pi, n))
+    name = f"crosschain_loop_coeffs_{GKEYS[g]}"
+    ref = K.__dict__[name](*args)  # (n, 7, K)
+    assert ref.shape[1:] == (7, len(K.LOOP_MONOMIALS))
+    scalar = np.array([SK.__dict__[name](*(float(a[i]) for a in args)) for i in range(n)]).reshape(ref.shape)
+    assert_close(scalar, ref, "scalar")
+    for label, fn in {"casadi": crosschain.load_function(name), "compiled": compiled_function(name, library)}.items():
+        # CasADi and C return the 70 outputs flat, in the spec's row-major order of (7, K)
+        out = np.array([np.array(fn(*(float(a[i]) for a in args))) for i in range(n)])
+        assert_close(out.reshape(ref.shape), ref, label)
+
+
 def test_unit_input_law_agrees_on_every_backend(library):
     """Design(unit_input=True): u = K(x) / ||K(x)||. SwitchedFeedback (scalar and batch kernels),
     CFeedback (one call and call_batch), feedback_function(unit_input=True) (CasADi) and the
