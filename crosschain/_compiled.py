@@ -32,7 +32,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from crosschain._design import Design, fixed_design
+from crosschain._design import Design, DesignFields, fixed_design
 from crosschain._kernels import check_name
 from crosschain._unit import unit_inputs
 from crosschain._validate import as_array, check_switching_tol, check_tolerance_scale, path_like, positive
@@ -192,7 +192,7 @@ class _Workspace:
         self.call_args = (ptr(self.x.ctypes.data), ptr(k.ctypes.data), ptr(self.u.ctypes.data))
 
 
-class CFeedback:
+class CFeedback(DesignFields):
     """The static switched feedback u = K(x) of Section III-D, called directly in compiled C.
 
     The same law as :class:`crosschain.SwitchedFeedback` (the generated
@@ -275,13 +275,6 @@ class CFeedback:
         except AttributeError:
             ws = self._local.ws = _Workspace(self._k)
             return ws
-
-    alpha = property(lambda self: self.design.alpha, doc="Aspect ratio of the loop (14).")
-    gamma = property(lambda self: self.design.gamma, doc="Final reference of phi (43), a Gamma.")
-    theta = property(lambda self: self.design.theta, doc="Pre-rotation angle (34).")
-    direction = property(lambda self: self.design.direction, doc="Plan input: direction of travel.")
-    d2_point = property(lambda self: self.design.d2_point, doc="Plan input: point of D2.")
-    gamma_index = property(lambda self: self.design.gamma.index, doc="0 for gamma = 0, 1 for pi.")
 
     @property
     def eps(self) -> tuple[float, float, float]:

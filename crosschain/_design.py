@@ -9,7 +9,7 @@ from crosschain._modes import Gamma
 from crosschain._transform import angle34
 from crosschain._validate import ALPHA_RANGE, check_alpha, flag, one_state, plan_sign, real
 
-__all__ = ["ALPHA_RANGE", "Design", "check_alpha", "design_from", "fixed_design"]
+__all__ = ["ALPHA_RANGE", "Design", "DesignFields", "check_alpha", "design_from", "fixed_design"]
 
 @dataclass(frozen=True, kw_only=True)
 class Design:
@@ -80,6 +80,52 @@ class Design:
     def plan(self) -> tuple[int, int]:
         """The plan inputs (direction, d2_point)."""
         return self.direction, self.d2_point
+
+
+class DesignFields:
+    """The fields of ``self.design`` read as attributes (the feedbacks and Trajectory carry a Design)."""
+
+    design: Design
+
+    @property
+    def alpha(self) -> float:
+        """Aspect ratio of the loop (14) (``design.alpha``)."""
+        return self.design.alpha
+
+    @property
+    def gamma(self) -> Gamma:
+        """Final reference of phi (43), a Gamma (``design.gamma``)."""
+        return self.design.gamma
+
+    @property
+    def theta(self) -> float:
+        """Pre-rotation angle (34) (``design.theta``)."""
+        return self.design.theta
+
+    @property
+    def direction(self) -> int:
+        """Plan input: direction of travel to the far end of D1 (``design.direction``)."""
+        return self.design.direction
+
+    @property
+    def d2_point(self) -> int:
+        """Plan input: point of D2 (``design.d2_point``)."""
+        return self.design.d2_point
+
+    @property
+    def unit_input(self) -> bool:
+        """u = K(x) / ||K(x)|| (``design.unit_input``)."""
+        return self.design.unit_input
+
+    @property
+    def gamma_index(self) -> int:
+        """0 for gamma = 0, 1 for pi."""
+        return self.design.gamma.index
+
+    @property
+    def gamma_c(self) -> float:
+        """Branch centre of phi (44)."""
+        return self.design.gamma.center
 
 
 def fixed_design(owner: str, design, *, alpha, gamma, theta, direction, d2_point) -> Design:

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from crosschain import _onestate
-from crosschain._design import Design, design_from, fixed_design
+from crosschain._design import Design, DesignFields, design_from, fixed_design
 from crosschain._kernels import LAW_FIELDS, PLAN_COST_NAMES, RATE_NAMES, by_gamma
 from crosschain._modes import MODE_NAMES
 from crosschain._unit import unit_inputs
@@ -80,7 +80,7 @@ class LawOutput:
     r_target: np.ndarray  # loop size that mode 7 (enlarge) and mode 6 (exit from D) steer r to
 
 
-class SwitchedFeedback:
+class SwitchedFeedback(DesignFields):
     """Static switched feedback u = K(x) of Section III-D (corrected).
 
     This is the paper's object, and it is discontinuous: its switching sets (psi in
@@ -137,15 +137,6 @@ class SwitchedFeedback:
         self.scale = check_tolerance_scale(scale)
         self.eps = (self.tol, self.tol * self.scale, self.tol * self.scale**3)
         self._law = by_gamma("law", design.gamma)
-
-    alpha = property(lambda self: self.design.alpha, doc="Aspect ratio of the loop (14).")
-    gamma = property(lambda self: self.design.gamma, doc="Final reference of phi (43), a Gamma.")
-    theta = property(lambda self: self.design.theta, doc="Pre-rotation angle (34).")
-    direction = property(lambda self: self.design.direction, doc="Plan input: direction of travel.")
-    d2_point = property(lambda self: self.design.d2_point, doc="Plan input: point of D2.")
-    unit_input = property(lambda self: self.design.unit_input, doc="u = K(x) / ||K(x)|| (Design.unit_input).")
-    gamma_index = property(lambda self: self.design.gamma.index, doc="0 for gamma = 0, 1 for pi.")
-    gamma_c = property(lambda self: self.design.gamma.center, doc="Branch centre of phi (44).")
 
     @classmethod
     def for_initial_state(cls, x0, *, design: Design | None = None, alpha: float = 1.0,

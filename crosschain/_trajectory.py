@@ -6,15 +6,15 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from crosschain._design import Design
+from crosschain._design import Design, DesignFields
 from crosschain._kernels import MODE_CASE
-from crosschain._modes import REVERSAL, Gamma, event_name
+from crosschain._modes import REVERSAL, event_name
 
 __all__ = ["Recorder", "Trajectory"]
 
 
 @dataclass
-class Trajectory:
+class Trajectory(DesignFields):
     """A closed-loop run of (1).
 
     Attributes
@@ -68,31 +68,6 @@ class Trajectory:
     design: Design = field(default_factory=lambda: Design(theta=0.0))
     x0: np.ndarray = field(default_factory=lambda: np.zeros(5))
     tol: float = 1e-6
-
-    @property
-    def alpha(self) -> float:
-        """Aspect ratio of the loop (14) (``design.alpha``)."""
-        return self.design.alpha
-
-    @property
-    def gamma(self) -> Gamma:
-        """Final reference of phi (43) (``design.gamma``)."""
-        return self.design.gamma
-
-    @property
-    def theta(self) -> float:
-        """Pre-rotation angle (``design.theta``)."""
-        return self.design.theta
-
-    @property
-    def direction(self) -> int:
-        """Plan input: direction of travel to the far end of D1 (``design.direction``)."""
-        return self.design.direction
-
-    @property
-    def d2_point(self) -> int:
-        """Plan input: point of D2 (``design.d2_point``)."""
-        return self.design.d2_point
 
     @property
     def u_applied(self) -> np.ndarray:
