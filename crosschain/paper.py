@@ -142,7 +142,7 @@ def paper_timeline(traj: Trajectory) -> Timeline:
     facts: dict[str, float] = {"theta": traj.theta, "phi0": float(xi[0, 2])}
     notes: dict[str, str] = {}
     missing = "n/a: the run has no such event, so there is nothing to compare"
-    how = "|mu2| = " if traj.mu.any() else "(measured) "  # the sampled run records no mu
+    measured = "" if traj.mu.any() else "(measured) "  # the sampled run records no mu: rates from its samples
 
     if i_d1 is not None:
         # |phi_dot| = |mu2|; the sampled run records no mu: there, the rate measured up to D1
@@ -150,7 +150,7 @@ def paper_timeline(traj: Trajectory) -> Timeline:
         travel = abs(float(xi[i_d1, 2] - xi[0, 2]))
         facts.update(phi_D1=float(xi[i_d1, 2]), phi_speed=speed, phase_D1=travel / speed)
         notes["a"] = (f"after the pre-rotation (theta = {traj.theta:.4f} rad, (34)) the initial phi is "
-                      f"{xi[0, 2]:.3f} rad and |phi_dot| = {how}{speed:g}, so the far end of D1 "
+                      f"{xi[0, 2]:.3f} rad and |phi_dot| = {measured or '|mu2| = '}{speed:g}, so the far end of D1 "
                       f"(phi = {_num(xi[i_d1, 2])}) is reached after {travel:.3f} s; the paper reports "
                       f"\"around {tp[0]:g}\".")
     if i_d1 is not None and i_z1 is not None:
@@ -163,7 +163,7 @@ def paper_timeline(traj: Trajectory) -> Timeline:
         speed = abs(float(traj.mu[i_d1, 0])) or abs(_rate(traj, xi, 0, i_d1, i_z1)) or 1.0  # 1.0: r did not move
         facts.update(r0=r0, x4bar_D1=x4b, r_star=r_star, r_z1=float(xi[i_z1, 0]))
         notes["b"] = (f"at the far end r moves from r0 = {r0:.3f} to r* = (|x4bar|/k4)^(1/3) = {r_star:.3f} "
-                      f"(x4bar = {x4b:.3f}, derived k4 = {k4:.4f}) at |r_dot| = {how.replace('mu2', 'mu1')}{speed:g}: "
+                      f"(x4bar = {x4b:.3f}, derived k4 = {k4:.4f}) at |r_dot| = {measured or '|mu1| = '}{speed:g}: "
                       f"{abs(r0 - r_star) / speed:.3f} s "
                       f"(paper {tp[1] - tp[0]:.1f} s). The derived z1_dot = -(9 pi/2) alpha r^2 mu1 at the "
                       f"far end (the printed (40) has 3/2 alpha r^2).")
