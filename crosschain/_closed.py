@@ -370,10 +370,16 @@ def phase_samples(run: PhaseRun, ph: Phase, dt: float, dense: bool) -> tuple[np.
     ts = _grid(ph, dt)
     if ph.mode == TRAVEL:
         xs, us = travel_states(ph.xi0, ph.mu[1], ts, run.alpha, run.gamma_index, run.theta)
-        ts, us = _unit_travel(run, ph, ts, us)
-        xs[0], us[0] = ph.x, ph.u  # the phase starts exactly where the last one ended, with the law's input
-        return ts, xs, us
+        return _travel_samples(run, ph, ts, xs, us)
     return _affine_samples(ph, ts)
+
+
+def _travel_samples(run: PhaseRun, ph: Phase, ts, xs, us) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """A travel's samples as recorded: on the run's clock, starting exactly where the last phase
+    ended, with the law's input there."""
+    ts, us = _unit_travel(run, ph, ts, us)
+    xs[0], us[0] = ph.x, ph.u
+    return ts, xs, us
 
 
 def dense_samples(run: PhaseRun, dt: float) -> list[tuple[np.ndarray, np.ndarray, np.ndarray]]:
@@ -390,10 +396,7 @@ def dense_samples(run: PhaseRun, dt: float) -> list[tuple[np.ndarray, np.ndarray
             ph, n = phases[k], grids[k].size
             xu = (_loop_coeffs(ph.xi0, ph.mu[1], run.alpha, run.gamma_index, run.theta) @ basis[:, i:i + n]).T
             i += n
-            ts, us = _unit_travel(run, ph, grids[k], xu[:, 5:])
-            xu[0, :5] = ph.x  # the phase starts exactly where the last one ended
-            us[0] = ph.u
-            out[k] = (ts, xu[:, :5], us)
+            out[k] = _travel_samples(run, ph, grids[k], xu[:, :5], xu[:, 5:])
     return out
 
 
