@@ -23,6 +23,7 @@ import time
 from concurrent.futures import ProcessPoolExecutor
 
 import numpy as np
+from _common import BOX, SEED, stats, timed
 
 import crosschain
 from crosschain._closed import dense_samples, run_batch, run_phases
@@ -33,7 +34,6 @@ from crosschain.tuning import DEFAULT_ALPHAS, DEFAULT_REFINE, default_thetas, tu
 PLANS = tuple((dr, d2) for dr in (0, 1, -1) for d2 in (0, 1, -1))
 
 NAME = "closed"
-SEED, BOX = 20240, 2.0
 # key -> (op, value, unit, what), the protocol of bench/run.py (issue 10 item 2 and 3 targets)
 TARGETS = {"closed_paper_simulate_ms": ("<=", 0.5, "ms", "(51): crosschain.simulate, hybrid, dense output"),
            "closed_mc_10000_s": ("<=", 3.0, "s", "10,000-state Monte-Carlo of box 2 on 2 cores"),
@@ -45,13 +45,7 @@ TARGETS = {"closed_paper_simulate_ms": ("<=", 0.5, "ms", "(51): crosschain.simul
 def _best_of(fn, repeat: int) -> float:
     """Best CPU time of this process over repeat calls (one thread: the machine is shared, and wall
     time would count the other jobs)."""
-    fn()
-    best = math.inf
-    for _ in range(repeat):
-        t0 = time.process_time()
-        fn()
-        best = min(best, time.process_time() - t0)
-    return best
+    return timed(fn, min_time_s=0.0, max_number=1, repeat=repeat, clock=time.process_time)["best"]
 
 
 def _engine(x0, dense: bool):
@@ -179,27 +173,19 @@ def _quality_one(x0) -> dict:
             "reproduces_t_final": bool(trf.t_final == s.t_final)}
 
 
-def _stats(v) -> dict:
-    a = np.array([x for x in v if math.isfinite(x)])
-    if a.size == 0:
-        return {"n": 0}
-    return {"n": int(a.size), "min": float(a.min()), "median": float(np.median(a)),
-            "p90": float(np.quantile(a, 0.9)), "max": float(a.max())}
-
-
 def _quality(quick: bool) -> dict:
     states = draw_states(3 if quick else 100, SEED, BOX)  # the optimal section's 100 states
     t0 = time.perf_counter()
     with ProcessPoolExecutor(2, mp_context=multiprocessing.get_context()) as pool:
         rows = list(pool.map(_quality_one, states))
     wall = time.perf_counter() - t0
-    st = _stats([r["ratio_unit"] for r in rows])
+    st = stats([r["ratio_unit"] for r in rows])
     return {"t_ratio_opt_norm_fine_median": st.get("median", math.nan), "t_ratio_opt_norm_fine": st,
-            "t_ratio_opt_norm_fine_unit_default": _stats([r["ratio_unit_default"] for r in rows]),
-            "t_ratio_opt_norm_fine_paper_law": _stats([r["ratio_paper_law"] for r in rows]),
+            "t_ratio_opt_norm_fine_unit_default": stats([r["ratio_unit_default"] for r in rows]),
+            "t_ratio_opt_norm_fine_paper_law": stats([r["ratio_paper_law"] for r in rows]),
             "fine_unit_reproduces": all(r["unit_reproduces_t_final"] for r in rows),
-            "t_ratio_opt_norm_fine_grid": _stats([r["ratio_grid"] for r in rows]),
-            "t_ratio_opt_norm_fine_default": _stats([r["ratio_default"] for r in rows]),
+            "t_ratio_opt_norm_fine_grid": stats([r["ratio_grid"] for r in rows]),
+            "t_ratio_opt_norm_fine_default": stats([r["ratio_default"] for r in rows]),
             "fine_tune_ms_median": float(np.median([r["fine_s"] for r in rows])) * 1e3,
             "fine_tune_candidates": rows[0]["n_evaluated"],
             "fine_reproduces": all(r["reproduces_t_final"] for r in rows),
