@@ -50,7 +50,7 @@ test: venv check-generated lint check-install   ## everything CI runs (incl. the
 demo: venv                     ## reproduce Section IV: timeline, Figs. 6-9, the other figures and a GIF in out/
 	$(PY) -m crosschain paper --out out
 
-montecarlo: venv               ## full Monte-Carlo of issue 4 (long): out/montecarlo.json
+montecarlo: venv               ## the full Monte-Carlo suite (long): out/montecarlo.json
 	mkdir -p out
 	$(PY) -m crosschain montecarlo --suite full --jobs 2 --json > out/montecarlo.json || \
 	  (cat out/montecarlo.json; exit 1)
@@ -83,7 +83,7 @@ bench: venv                    ## benchmarks: bench/results.json and the README 
 bench-ci: venv                 ## the benchmark suite at small sizes
 	$(PY) bench/run.py --quick --out bench/tmp/results.json
 
-sphere-sweep: venv            ## issue 12: 1,000 states + 100 pairs + 200 near, replayed: out/sphere_sweep.json
+sphere-sweep: venv            ## the sphere: 1,000 states + 100 pairs + 200 near, replayed: out/sphere_sweep.json
 	mkdir -p out
 	$(PY) tools/sphere_sweep.py --out out/sphere_sweep.json
 

@@ -1,4 +1,4 @@
-"""Section 2c: the generated C feedback in a plain C loop, and ``CFeedback.call_batch`` against it (issue 10 item 5).
+"""Section 2c: the generated C feedback in a plain C loop, and ``CFeedback.call_batch`` against it.
 
 Two generated C versions of the same u = K(x), in one plain C loop program, timed inside C on the same
 seeded states, interleaved, best of several rounds:
@@ -82,7 +82,8 @@ def _build(gcc: str, flags: list[str], name: str, tmp: Path, tag: str) -> Path:
 
 
 def run(quick: bool) -> dict:
-    from crosschain._compiled import CFLAGS, CFeedback
+    from crosschain import CFeedback
+    from crosschain._backends.build import CFLAGS
 
     gcc = shutil.which("gcc")
     if gcc is None:

@@ -1,4 +1,4 @@
-"""Bench section ``closed``: the closed-form phases (derive/phases.py, crosschain._closed).
+"""Bench section ``closed``: the closed-form phases (derive/phases.py, crosschain._sim.hybrid).
 
 Each figure is measured in the same run as its baseline, the implementation before the
 closed forms (bench/hybrid_spectral.py: hand-written durations, Chebyshev integration of
@@ -26,15 +26,16 @@ import numpy as np
 from _common import BOX, SEED, stats, timed
 
 import crosschain
-from crosschain._closed import dense_samples, run_batch, run_phases
-from crosschain._feedback import SwitchedFeedback
+from crosschain._law.feedback import SwitchedFeedback
+from crosschain._sim.batch import run_batch
+from crosschain._sim.hybrid import dense_samples, run_phases
 from crosschain.montecarlo import default_t_max, draw_states, run_montecarlo, succeeded
 from crosschain.tuning import DEFAULT_ALPHAS, DEFAULT_REFINE, default_thetas, tune
 
 PLANS = tuple((dr, d2) for dr in (0, 1, -1) for d2 in (0, 1, -1))
 
 NAME = "closed"
-# key -> (op, value, unit, what), the protocol of bench/run.py (issue 10 item 2 and 3 targets)
+# key -> (op, value, unit, what), the protocol of bench/run.py (the (51) and the equal-authority targets)
 TARGETS = {"closed_paper_simulate_ms": ("<=", 0.5, "ms", "(51): crosschain.simulate, hybrid, dense output"),
            "closed_mc_10000_s": ("<=", 3.0, "s", "10,000-state Monte-Carlo of box 2 on 2 cores"),
            "closed_tune_ms": ("<=", 50.0, "ms", "tune() a state"),

@@ -17,8 +17,8 @@ TARGETS = {
 }
 
 def backends():
-    from crosschain._casadi import casadi_batch, feedback_function
-    from crosschain._compiled import CFeedback
+    from crosschain import CFeedback
+    from crosschain._backends.casadi import casadi_batch, feedback_function
 
     K = crosschain.SwitchedFeedback.for_initial_state(crosschain.PAPER_X0, alpha=1.0, gamma=GAMMA)
     C = CFeedback.from_feedback(K)

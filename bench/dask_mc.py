@@ -1,6 +1,6 @@
 """Section 3b: the streamed Monte-Carlo (crosschain.montecarlo._distributed) on a Dask LocalCluster of 2 worker
 processes against the same engine on 2 local processes: states/s, the same report, and the memory
-of the merge (issue 10 item 4).
+of the merge.
 
 Memory: tracemalloc's peak of the driving process while it merges, for two run sizes with the
 reach times kept (n <= EXACT_LIMIT: exact percentiles) and with the histogram only (the regime

@@ -32,7 +32,7 @@ NAME = "digital"
 
 def _python_step_us(n_runs: int) -> tuple[float, float, int]:
     import crosschain
-    from crosschain._integrate import flow_constant_input
+    from crosschain import flow_constant_input
 
     per = []
     for _ in range(n_runs):

@@ -2,8 +2,8 @@
 
 Each phase's duration comes from the law's outputs by hand-written formulas, constant-input
 phases use the affine flow of (1), and travel phases are integrated in x by the Chebyshev
-spectral method (crosschain._integrate.integrate_inputs). The bench measures
-crosschain._closed against it in the same run, and tests/test_closed.py uses it as the
+spectral method (crosschain._model.flow.integrate_inputs). The bench measures
+crosschain._sim.hybrid against it in the same run, and tests/test_closed.py uses it as the
 reference event sequence (its durations and its integrator are independent of
 derive/phases.py).
 """
@@ -14,9 +14,10 @@ import math
 
 import numpy as np
 
-from crosschain._dynamics import mu_to_u, xi_dot
-from crosschain._integrate import flow_constant_input, integrate_inputs
-from crosschain._transform import rotate, to_x
+from bench._spectral import integrate_inputs
+from crosschain import Mode, flow_constant_input
+from crosschain._model.dynamics import mu_to_u, xi_dot
+from crosschain._model.transform import rotate, to_x
 
 HALF_PI = 0.5 * math.pi
 
@@ -37,20 +38,20 @@ def _phase(K, x: np.ndarray):
     r, d, psi = float(out.r[0]), float(out.d[0]), float(out.psi[0])
     phi = psi + K.gamma_c
     xi = np.array([r, d, phi, out.z1[0], out.z2[0]])
-    if mode == 0:
+    if mode == Mode.ORIGIN:
         return mode, mu, u, 0.0
-    if mode == 1:
+    if mode == Mode.D_TO_ZERO:
         return mode, mu, u, abs(rotate(x, K.theta)[1])
-    if mode == 2:
+    if mode == Mode.R_TO_ZERO:
         return mode, mu, u, r / abs(math.cos(phi))
-    if mode == 3:
+    if mode == Mode.Z1_AT_FAR_END:
         k = to_x([1.0, d, phi, 0.0, 0.0], K.alpha, K.gamma)[3]
         r_star = (rotate(x, K.theta)[3] / k) ** (1.0 / 3.0)
         return mode, mu, u, abs(r - r_star) / abs(math.cos(phi))
-    if mode == 4:
+    if mode == Mode.Z2_AT_D2:
         g2 = xi_dot(xi, [1.0, 0.0], K.alpha, K.gamma)[4]
         return mode, mu, u, abs(out.z2[0] / g2)
-    if mode == 5:
+    if mode == Mode.TRAVEL:
         target = _next_set(psi, mu[1], K.eps[0])
         c, s = math.cos(K.theta), math.sin(K.theta)
         rot = np.array([[c, -s], [s, c]])
@@ -61,7 +62,7 @@ def _phase(K, x: np.ndarray):
             return mu_to_u(xis, np.broadcast_to([0.0, m2], (len(t), 2)), K.alpha) @ rot.T
 
         return mode, mu, u_of_t, abs(target - psi)
-    if mode == 7:
+    if mode == Mode.ENLARGE_R:
         return mode, mu, u, abs(out.r_target[0] - r) / abs(math.cos(phi))
     return mode, mu, u, float(out.r_target[0])
 
@@ -79,7 +80,7 @@ def spectral_hybrid(K, x0, dt: float = 1e-3, t_max: float = 100.0, dense: bool =
             break
         modes.append(mode)
         starts.append(t)
-        if mode == 0:
+        if mode == Mode.ORIGIN:
             return {"modes": modes, "starts": starts, "reached": True, "t_final": t, "x_final": x,
                     "t": ts_all, "x": xs_all, "u": us_all}
         if not math.isfinite(tau) or tau < 0:

@@ -1,5 +1,5 @@
 """Section 2b: one state through the public functions (the generated scalar kernels) against the
-NumPy kernel on a batch of one, today's path before the scalar kernels (issue 10 item 1)."""
+NumPy kernel on a batch of one, the path the scalar kernels replaced."""
 
 from __future__ import annotations
 

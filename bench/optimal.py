@@ -21,7 +21,7 @@ from crosschain.optimal import min_time, min_time_norm, switched_bounds
 from crosschain.tuning import tune
 
 NAME = "optimal"
-# key -> (op, value, unit, what), the protocol of bench/run.py (issue 10 item 3)
+# key -> (op, value, unit, what), the protocol of bench/run.py (the equal-authority targets)
 TARGETS = {"t_ratio_opt_norm_tuned_median": ("<=", 2.0, "", "unit-input law (u = K/||K||), fine-tuned: T / T_opt at "
                                                             "||u|| <= 1, median")}
 LAWS = ("paper_default", "paper_fine", "unit_default", "unit_fine")  # the equal-authority comparison
@@ -52,7 +52,7 @@ def _quality_one(x0) -> dict:
                opt_tuned_success=optt.success,
                ratio_tuned=trt.t_final / optt.T if optt.success else math.nan)
     # equal actuator authority: ||u|| <= 1 in every frame, each law's path run at peak norm 1
-    cn = tune(x0, objective="normalized", search="fine")  # the finest search (issue 10 item 3)
+    cn = tune(x0, objective="normalized", search="fine")  # the finest search
     trn = crosschain.simulate(x0, alpha=cn.alpha, gamma=cn.gamma, theta=cn.theta, direction=cn.direction,
                               d2_point=cn.d2_point, dt=1e-3)
     # the unit-input law u = K(x)/||K(x)||: the same paths at ||u|| = 1 (its reach time is already at the bound)

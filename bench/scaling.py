@@ -50,7 +50,7 @@ def _batch(quick: bool, fig_dir: Path) -> dict:
 
 
 def _reach(quick: bool, fig_dir: Path) -> dict:
-    from crosschain._feedback import homogeneous_size
+    from crosschain._law.feedback import homogeneous_size
 
     n = 40 if quick else 400
     rng = np.random.default_rng(SEED + 2)

@@ -11,26 +11,30 @@ generated/ERRATA.md); the runtime needs NumPy and CasADi only.
 True
 """
 
-from crosschain import _kernels  # noqa: F401  first: without an install, a one-line hint (see _kernels)
-from crosschain._control import as_nlsys
-from crosschain._design import ALPHA_RANGE, Design
-from crosschain._digital import DigitalController
-from crosschain._dynamics import brackets, f, mu_to_u, xi_dot
-from crosschain._events import EventSolution, SwitchingPhase, solve_switched, switching_events
-from crosschain._feedback import LawOutput, SwitchedFeedback
-from crosschain._modes import MODE_NAMES, Gamma, Mode
-from crosschain._simulate import simulate
-from crosschain._steer import SteerResult, steer
-from crosschain._trajectory import Trajectory
-from crosschain._transform import jacobian, prerotation_angle, rotate, to_x, to_xi
+from crosschain._core import kernels as _kernels  # noqa: F401  first: without an install, a one-line hint (see _kernels)
+
+# isort: split
+from crosschain._backends.control import as_nlsys
+from crosschain._core.design import ALPHA_RANGE, Design
+from crosschain._core.modes import MODE_NAMES, Gamma, Mode
+from crosschain._law.digital import DigitalController
+from crosschain._law.events import EventSolution, SwitchingPhase, solve_switched, switching_events
+from crosschain._law.feedback import LawOutput, SwitchedFeedback
+from crosschain._model.dynamics import brackets, f, mu_to_u, xi_dot
+from crosschain._model.flow import flow_constant_input
+from crosschain._model.transform import jacobian, prerotation_angle, rotate, to_x, to_xi
+from crosschain._sim.simulate import simulate
+from crosschain._sim.trajectory import Trajectory
+from crosschain.systems._steering import SteerResult, steer
 
 PAPER_X0 = (-1.5, -0.1, -2.55, -1.58, 3.12)  # (51), Section IV
 PAPER_EVENT_TIMES = (0.4, 1.0, 2.5, 4.4, 6.0, 6.9, 8.7)  # Section IV, as reported
 
 __version__ = "0.1.0"
 
-_BACKENDS = {"casadi_batch": "_casadi", "feedback_function": "_casadi", "load_function": "_casadi",
-             "CFeedback": "_compiled", "compile_library": "_compiled", "compiled_function": "_compiled"}
+_BACKENDS = {"casadi_batch": "_backends.casadi", "feedback_function": "_backends.casadi",
+             "load_function": "_backends.casadi", "CFeedback": "_backends.cfeedback",
+             "compile_library": "_backends.build", "compiled_function": "_backends.build"}
 
 
 def __getattr__(name: str):
@@ -65,6 +69,7 @@ __all__ = [
     "compiled_function",
     "f",
     "feedback_function",
+    "flow_constant_input",
     "jacobian",
     "load_function",
     "mu_to_u",

@@ -103,12 +103,27 @@ def paper_timeline(traj: Trajectory) -> Timeline:
     -------
     Timeline
     """
-    from crosschain.plots import trajectory_xi  # the continuous xi along the run, as the figures
-
     if not isinstance(traj, Trajectory):
         raise ValueError(f"traj: expected a crosschain.Trajectory, got {type(traj).__name__}")
+    rows, at = _matched_rows(traj)
+    run = _Run.of(traj, at)
+    facts: dict[str, float] = {"theta": traj.theta, "phi0": float(run.xi[0, 2])}
+    notes: dict[str, str] = {}
+    for key, note in _NOTES.items():
+        text = note(run, facts)
+        if text is not None:
+            notes[key] = text
+    missing = "n/a: the run has no such event, so there is nothing to compare"
+    for key in NOTE_KEYS:
+        notes.setdefault(key, missing)
+    return Timeline(rows, notes, facts)
+
+
+def _matched_rows(traj: Trajectory) -> tuple[list[TimelineRow], dict[str, int]]:
+    """The timeline's rows (the paper's events matched in order by name, the run's others between them)
+    with their phase durations, and each matched paper event's index into traj.events."""
     rows: list[TimelineRow] = []
-    at: dict[str, int] = {}  # paper event name -> index into traj.events
+    at: dict[str, int] = {}
     k = 0
     events = traj.events
     for j, ((name, says), tp) in enumerate(zip(PAPER_EVENTS, PAPER_EVENT_TIMES, strict=True)):
@@ -127,93 +142,140 @@ def paper_timeline(traj: Trajectory) -> Timeline:
             row.phase, prev_run = row.t - prev_run, row.t
         if row.t_paper is not None:
             row.phase_paper, prev_paper = row.t_paper - prev_paper, row.t_paper
+    return rows, at
 
-    xi = trajectory_xi(traj)
-    xb_all = rotate(traj.x, traj.theta)
-    a = traj.alpha
 
-    def idx(name: str) -> int | None:
-        if name not in at:
-            return None
-        return int(np.clip(np.searchsorted(traj.t, events[at[name]][0]), 0, len(traj.t) - 1))
+@dataclass
+class _Run:
+    """A run as the notes read it: xi along it, the rotated states, the samples of the paper's events."""
 
-    i_d1, i_z1, i_d2, i_z2, i_g, i_r, i_0 = (idx(n) for n in PAPER_EVENT_NAMES)
-    tp = PAPER_EVENT_TIMES
-    facts: dict[str, float] = {"theta": traj.theta, "phi0": float(xi[0, 2])}
-    notes: dict[str, str] = {}
-    missing = "n/a: the run has no such event, so there is nothing to compare"
-    measured = "" if traj.mu.any() else "(measured) "  # the sampled run records no mu: rates from its samples
+    traj: Trajectory
+    xi: np.ndarray
+    xb: np.ndarray
+    i: dict[str, int | None]  # paper event name -> sample index (None: not in the run)
+    measured: str  # "(measured) " for a run without recorded mu (sampled): its rates are measured
 
-    if i_d1 is not None:
-        # |phi_dot| = |mu2|; the sampled run records no mu: there, the rate measured up to D1
-        speed = abs(float(traj.mu[0, 1])) or abs(_rate(traj, xi, 2, 0, i_d1)) or 1.0  # 1.0: no travel
-        travel = abs(float(xi[i_d1, 2] - xi[0, 2]))
-        facts.update(phi_D1=float(xi[i_d1, 2]), phi_speed=speed, phase_D1=travel / speed)
-        notes["a"] = (f"after the pre-rotation (theta = {traj.theta:.4f} rad, (34)) the initial phi is "
-                      f"{xi[0, 2]:.3f} rad and |phi_dot| = {measured or '|mu2| = '}{speed:g}, so the far end of D1 "
-                      f"(phi = {_num(xi[i_d1, 2])}) is reached after {travel:.3f} s; the paper reports "
-                      f"\"around {tp[0]:g}\".")
-    if i_d1 is not None and i_z1 is not None:
-        r0 = float(xi[i_d1, 0])
-        x4b = float(xb_all[i_d1, 3])
-        # the loop on which z1 = 0 at the far end: |x4bar| = k4 r*^3, k4 derived (SwitchedFeedback.rates)
-        k4 = SwitchedFeedback(design=traj.design).rates["x4_far_per_r3"]
-        r_star = (abs(x4b) / k4) ** (1 / 3)
-        # |r_dot| = |mu1|; the sampled run records no mu: there, the rate measured over the phase
-        speed = abs(float(traj.mu[i_d1, 0])) or abs(_rate(traj, xi, 0, i_d1, i_z1)) or 1.0  # 1.0: r did not move
-        facts.update(r0=r0, x4bar_D1=x4b, r_star=r_star, r_z1=float(xi[i_z1, 0]))
-        notes["b"] = (f"at the far end r moves from r0 = {r0:.3f} to r* = (|x4bar|/k4)^(1/3) = {r_star:.3f} "
-                      f"(x4bar = {x4b:.3f}, derived k4 = {k4:.4f}) at |r_dot| = {measured or '|mu1| = '}{speed:g}: "
-                      f"{abs(r0 - r_star) / speed:.3f} s "
-                      f"(paper {tp[1] - tp[0]:.1f} s). The derived z1_dot = -(9 pi/2) alpha r^2 mu1 at the "
-                      f"far end (the printed (40) has 3/2 alpha r^2).")
-    if i_z1 is not None and i_d2 is not None:
-        notes["c"] = _phi_travel_note(xi, i_z1, i_d2, "the far end to D2", tp[2] - tp[1])
-    if i_d2 is not None and i_z2 is not None:
-        xi_d2 = xi[i_d2]  # phi enters z2_dot, d_dot and the printed (25) 2 pi-periodically
-        z2 = float(xi_d2[4])
-        rate = abs(float(xi_dot(xi_d2, [1.0, 0.0], a, traj.gamma)[4]))
-        phase = traj.t[i_z2] - traj.t[i_d2]
-        p_paper = tp[3] - tp[2]
-        printed = printed_z2_25(xb_all[i_d2], float(xi_d2[0]), float(xi_d2[1]), float(xi_d2[2]), a)
-        shift = (traj.t[i_z2] - tp[3]) - (traj.t[i_d2] - tp[2])
-        facts.update(z2_D2=z2, z2_rate=rate, phase_z2=float(phase), phase_z2_paper=p_paper,
-                     z2_paper_implied=rate * p_paper, z2_printed_25=printed, shift_z2=float(shift))
-        notes["d"] = (f"the derived z2 at D2 is {z2:.3f} and |z2_dot| = (16/3) alpha^2 r^2 = {rate:.3f}, so the "
-                      f"z2 phase lasts {phase:.3f} s; the paper's {p_paper:.1f} s would need |z2| = "
-                      f"{rate * p_paper:.2f} at that rate. The paper's (25) has a sign error in d (d x1 + 2 x3) "
-                      f"and its (17) keeps +8/5 for gamma = pi (generated/ERRATA.md); evaluated here the printed "
-                      f"(25) gives z2 = {printed:.3f} ({abs(printed) / rate:.3f} s), so it does not reproduce the "
-                      f"paper's {p_paper:.1f} s either. Relative to D2 the run is {shift:+.3f} s off the paper here, "
-                      f"and the later events keep that offset.")
-    if i_z2 is not None and i_g is not None:
-        notes["e"] = _phi_travel_note(xi, i_z2, i_g, "D2 to gamma", tp[4] - tp[3])
-    if i_g is not None and i_r is not None:
-        r_g = float(xi[i_g, 0])
-        facts.update(r_gamma=r_g, phase_r=float(traj.t[i_r] - traj.t[i_g]))
-        notes["f"] = (f"Case 2 takes r from r* = {r_g:.3f} to 0 at unit speed: {traj.t[i_r] - traj.t[i_g]:.3f} s "
-                      f"(paper {tp[5]:g} - {tp[4]:g} = {tp[5] - tp[4]:.1f} s): agrees.")
-    if i_d2 is not None and i_z2 is not None and i_r is not None and i_0 is not None:
-        d_start, d_end = float(xi[i_d2, 1]), float(xi[i_z2, 1])
-        mu_z2 = traj.mu[i_d2]
-        xi_d2 = xi[i_d2]  # phi enters z2_dot, d_dot and the printed (25) 2 pi-periodically
-        d_rate = float(xi_dot(xi_d2, mu_z2, a, traj.gamma)[1])  # signed, with the run's mu1
-        if not mu_z2.any():  # the sampled run records no mu: the rate measured over the z2 phase
-            d_rate = _rate(traj, xi, 1, i_d2, i_z2)
-        p_paper = tp[3] - tp[2]
-        d_paper = d_start + d_rate * p_paper
-        d_r0 = float(xb_all[i_r, 1])
-        facts.update(d_D2=d_start, d_z2=d_end, d_rate=d_rate, d_paper=d_paper, phase_d=float(traj.t[i_0] - traj.t[i_r]))
-        notes["g"] = (f"Case 1 takes |d| = {abs(d_r0):.3f} at unit speed: {traj.t[i_0] - traj.t[i_r]:.3f} s. "
-                      f"d moved at d_dot = {d_rate:+.3f} (= -(4/3) alpha mu1) during the z2 phase, from "
-                      f"{d_start:.3f} to {d_end:.3f}; the paper's {p_paper:.1f} s z2 phase would leave "
-                      f"d = {d_start:.3f} {'-' if d_rate < 0 else '+'} {abs(d_rate):.3f} x {p_paper:.1f} "
-                      f"= {d_paper:.3f}, "
-                      f"i.e. a last phase of "
-                      f"{abs(d_paper):.2f} s, against the paper's {tp[6] - tp[5]:.1f} s.")
-    for key in NOTE_KEYS:
-        notes.setdefault(key, missing)
-    return Timeline(rows, notes, facts)
+    @classmethod
+    def of(cls, traj: Trajectory, at: dict[str, int]) -> _Run:
+        from crosschain.plots import trajectory_xi  # the continuous xi along the run, as the figures
+
+        def idx(name: str) -> int | None:
+            if name not in at:
+                return None
+            return int(np.clip(np.searchsorted(traj.t, traj.events[at[name]][0]), 0, len(traj.t) - 1))
+
+        return cls(traj, trajectory_xi(traj), rotate(traj.x, traj.theta), {n: idx(n) for n in PAPER_EVENT_NAMES},
+                   "" if traj.mu.any() else "(measured) ")
+
+    def at(self, *names: str) -> tuple[int, ...] | None:
+        """The sample indices of these paper events, or None when one is missing."""
+        idx = tuple(self.i[PAPER_EVENT_NAMES[n]] for n in names)
+        return None if any(v is None for v in idx) else idx  # type: ignore[return-value]
+
+
+# the paper's events by position in PAPER_EVENT_NAMES: far end of D1, z1 = 0, D2, z2 = 0, phi = gamma, r = 0, origin
+_D1, _Z1, _D2, _Z2, _G, _R, _O = range(7)
+TP = PAPER_EVENT_TIMES
+
+
+def _note_far_end(run: _Run, facts: dict) -> str | None:
+    if (i := run.at(_D1)) is None:
+        return None
+    (i_d1,), traj, xi = i, run.traj, run.xi
+    # |phi_dot| = |mu2|; the sampled run records no mu: there, the rate measured up to D1
+    speed = abs(float(traj.mu[0, 1])) or abs(_rate(traj, xi, 2, 0, i_d1)) or 1.0  # 1.0: no travel
+    travel = abs(float(xi[i_d1, 2] - xi[0, 2]))
+    facts.update(phi_D1=float(xi[i_d1, 2]), phi_speed=speed, phase_D1=travel / speed)
+    return (f"after the pre-rotation (theta = {traj.theta:.4f} rad, (34)) the initial phi is "
+            f"{xi[0, 2]:.3f} rad and |phi_dot| = {run.measured or '|mu2| = '}{speed:g}, so the far end of D1 "
+            f"(phi = {_num(xi[i_d1, 2])}) is reached after {travel:.3f} s; the paper reports "
+            f"\"around {TP[0]:g}\".")
+
+
+def _note_z1(run: _Run, facts: dict) -> str | None:
+    if (i := run.at(_D1, _Z1)) is None:
+        return None
+    (i_d1, i_z1), traj, xi = i, run.traj, run.xi
+    r0 = float(xi[i_d1, 0])
+    x4b = float(run.xb[i_d1, 3])
+    # the loop on which z1 = 0 at the far end: |x4bar| = k4 r*^3, k4 derived (SwitchedFeedback.rates)
+    k4 = SwitchedFeedback(design=traj.design).rates["x4_far_per_r3"]
+    r_star = (abs(x4b) / k4) ** (1 / 3)
+    # |r_dot| = |mu1|; the sampled run records no mu: there, the rate measured over the phase
+    speed = abs(float(traj.mu[i_d1, 0])) or abs(_rate(traj, xi, 0, i_d1, i_z1)) or 1.0  # 1.0: r did not move
+    facts.update(r0=r0, x4bar_D1=x4b, r_star=r_star, r_z1=float(xi[i_z1, 0]))
+    return (f"at the far end r moves from r0 = {r0:.3f} to r* = (|x4bar|/k4)^(1/3) = {r_star:.3f} "
+            f"(x4bar = {x4b:.3f}, derived k4 = {k4:.4f}) at |r_dot| = {run.measured or '|mu1| = '}{speed:g}: "
+            f"{abs(r0 - r_star) / speed:.3f} s "
+            f"(paper {TP[1] - TP[0]:.1f} s). The derived z1_dot = -(9 pi/2) alpha r^2 mu1 at the "
+            f"far end (the printed (40) has 3/2 alpha r^2).")
+
+
+def _note_to_d2(run: _Run, facts: dict) -> str | None:
+    i = run.at(_Z1, _D2)
+    return None if i is None else _phi_travel_note(run.xi, *i, "the far end to D2", TP[2] - TP[1])
+
+
+def _note_z2(run: _Run, facts: dict) -> str | None:
+    if (i := run.at(_D2, _Z2)) is None:
+        return None
+    (i_d2, i_z2), traj = i, run.traj
+    xi_d2 = run.xi[i_d2]  # phi enters z2_dot, d_dot and the printed (25) 2 pi-periodically
+    z2 = float(xi_d2[4])
+    rate = abs(float(xi_dot(xi_d2, [1.0, 0.0], traj.alpha, traj.gamma)[4]))
+    phase = traj.t[i_z2] - traj.t[i_d2]
+    p_paper = TP[3] - TP[2]
+    printed = printed_z2_25(run.xb[i_d2], float(xi_d2[0]), float(xi_d2[1]), float(xi_d2[2]), traj.alpha)
+    shift = (traj.t[i_z2] - TP[3]) - (traj.t[i_d2] - TP[2])
+    facts.update(z2_D2=z2, z2_rate=rate, phase_z2=float(phase), phase_z2_paper=p_paper,
+                 z2_paper_implied=rate * p_paper, z2_printed_25=printed, shift_z2=float(shift))
+    return (f"the derived z2 at D2 is {z2:.3f} and |z2_dot| = (16/3) alpha^2 r^2 = {rate:.3f}, so the "
+            f"z2 phase lasts {phase:.3f} s; the paper's {p_paper:.1f} s would need |z2| = "
+            f"{rate * p_paper:.2f} at that rate. The paper's (25) has a sign error in d (d x1 + 2 x3) "
+            f"and its (17) keeps +8/5 for gamma = pi (generated/ERRATA.md); evaluated here the printed "
+            f"(25) gives z2 = {printed:.3f} ({abs(printed) / rate:.3f} s), so it does not reproduce the "
+            f"paper's {p_paper:.1f} s either. Relative to D2 the run is {shift:+.3f} s off the paper here, "
+            f"and the later events keep that offset.")
+
+
+def _note_to_gamma(run: _Run, facts: dict) -> str | None:
+    i = run.at(_Z2, _G)
+    return None if i is None else _phi_travel_note(run.xi, *i, "D2 to gamma", TP[4] - TP[3])
+
+
+def _note_r(run: _Run, facts: dict) -> str | None:
+    if (i := run.at(_G, _R)) is None:
+        return None
+    (i_g, i_r), t = i, run.traj.t
+    r_g = float(run.xi[i_g, 0])
+    facts.update(r_gamma=r_g, phase_r=float(t[i_r] - t[i_g]))
+    return (f"Case 2 takes r from r* = {r_g:.3f} to 0 at unit speed: {t[i_r] - t[i_g]:.3f} s "
+            f"(paper {TP[5]:g} - {TP[4]:g} = {TP[5] - TP[4]:.1f} s): agrees.")
+
+
+def _note_d(run: _Run, facts: dict) -> str | None:
+    if (i := run.at(_D2, _Z2, _R, _O)) is None:
+        return None
+    (i_d2, i_z2, i_r, i_0), traj, xi = i, run.traj, run.xi
+    d_start, d_end = float(xi[i_d2, 1]), float(xi[i_z2, 1])
+    mu_z2 = traj.mu[i_d2]
+    d_rate = float(xi_dot(xi[i_d2], mu_z2, traj.alpha, traj.gamma)[1])  # signed, with the run's mu1
+    if not mu_z2.any():  # the sampled run records no mu: the rate measured over the z2 phase
+        d_rate = _rate(traj, xi, 1, i_d2, i_z2)
+    p_paper = TP[3] - TP[2]
+    d_paper = d_start + d_rate * p_paper
+    d_r0 = float(run.xb[i_r, 1])
+    facts.update(d_D2=d_start, d_z2=d_end, d_rate=d_rate, d_paper=d_paper, phase_d=float(traj.t[i_0] - traj.t[i_r]))
+    return (f"Case 1 takes |d| = {abs(d_r0):.3f} at unit speed: {traj.t[i_0] - traj.t[i_r]:.3f} s. "
+            f"d moved at d_dot = {d_rate:+.3f} (= -(4/3) alpha mu1) during the z2 phase, from "
+            f"{d_start:.3f} to {d_end:.3f}; the paper's {p_paper:.1f} s z2 phase would leave "
+            f"d = {d_start:.3f} {'-' if d_rate < 0 else '+'} {abs(d_rate):.3f} x {p_paper:.1f} "
+            f"= {d_paper:.3f}, i.e. a last phase of {abs(d_paper):.2f} s, against the paper's {TP[6] - TP[5]:.1f} s.")
+
+
+# one note per key of NOTE_KEYS, in the order they fill `facts`
+_NOTES = {"a": _note_far_end, "b": _note_z1, "c": _note_to_d2, "d": _note_z2, "e": _note_to_gamma, "f": _note_r,
+          "g": _note_d}
 
 
 def _rate(traj: Trajectory, xi: np.ndarray, k: int, i0: int, i1: int) -> float:

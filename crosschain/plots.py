@@ -8,82 +8,44 @@ pre-rotated frame (`plot_loop`), a 2x2 summary (`summary_figure`) and an animate
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
-from crosschain._animation import animate_paper, animate_trajectory
-from crosschain._plots import (
+from crosschain import PAPER_X0, simulate
+from crosschain._plotting.animation import animate_trajectory
+from crosschain._plotting.figures import (
     ANIMATION,
     EXTRA_FIGURES,
     PAPER_FIGURES,
-    _check,
-    _Figures,
-    _mu_axes,
-    _projection,
-    _xi_axes,
-    _z_axes,
     loop_points,
     plot_loop,
     plot_trajectory,
     summary_figure,
     trajectory_xi,
 )
-from crosschain._trajectory import Trajectory
-from crosschain._validate import flag, path_like
+from crosschain._plotting.paper import paper_figures
+from crosschain._plotting.sphere import animate_steer, plot_steer
 
 
-def paper_figures(traj: Trajectory, out_dir, *, extra: bool = True, animation: bool = True) -> list[Path]:
-    """Figs. 6-9 of Section IV for a run, and the figures the paper does not have, in out_dir.
+def animate_paper(path, **kw) -> Path:
+    """The GIF of `animate_trajectory` for the paper's case: x(0) of (51), alpha = 1, gamma = pi.
 
     Parameters
     ----------
-    traj : Trajectory
-        A dense run (``crosschain.simulate(..., dense=True)``).
-    out_dir : str or pathlib.Path
-        Directory, created if missing.
-    extra : bool, default True
-        Also write trajectory.png (`plot_trajectory`) and loop.png (`plot_loop`).
-    animation : bool, default True
-        Also write paper.gif (`animate_trajectory`, a few seconds).
+    path : str or pathlib.Path
+        Output .gif file.
+    **kw
+        frames, fps, dpi of `animate_trajectory`.
 
     Returns
     -------
-    list of pathlib.Path
-        fig6_projections.png (x1-x2 and x1-x3 planes), fig7_r_d_phi.png,
-        fig8_z.png, fig9_mu.png (mu1, mu2 versus t), then trajectory.png,
-        loop.png and paper.gif as asked for.
+    pathlib.Path
     """
-    _check(traj)
-    extra, animation = flag(extra, "extra"), flag(animation, "animation")
-    figs = _Figures(managed=False)
-    out = Path(path_like(out_dir, "out_dir"))
-    out.mkdir(parents=True, exist_ok=True)
-    xi = trajectory_xi(traj)
-    paths = [out / name for name in PAPER_FIGURES]
-    with figs.rc_context():
-        fig, axes = figs.subplots(1, 2, figsize=(6.6, 3.0), layout="constrained")
-        for ax, j, tag in zip(axes, (1, 2), ("(a)", "(b)"), strict=True):
-            _projection(ax, traj, j)
-            ax.set_title(rf"{tag} $x_1$ - $x_{j + 1}$ plane")
-        axes[0].legend(loc="best")
-        figs.done(fig, paths[0])
-
-        for path, draw in ((paths[1], _xi_axes), (paths[2], _z_axes)):
-            fig, ax = figs.subplots(figsize=(4.6, 3.0), layout="constrained")
-            draw(ax, traj, xi)
-            figs.done(fig, path)
-
-        fig, ax = figs.subplots(figsize=(4.6, 2.6), layout="constrained")
-        _mu_axes(ax, traj)
-        figs.done(fig, paths[3])
-    if extra:
-        for name, plot in zip(EXTRA_FIGURES, (plot_trajectory, plot_loop), strict=True):
-            plot(traj, out / name)
-            paths.append(out / name)
-    if animation:
-        paths.append(animate_trajectory(traj, out / ANIMATION))
-    return paths
+    return animate_trajectory(simulate(PAPER_X0, alpha=1.0, gamma=math.pi), path, **kw)
 
 
 
-__all__ = ["ANIMATION", "EXTRA_FIGURES", "PAPER_FIGURES", "animate_paper", "animate_trajectory", "loop_points",
-           "paper_figures", "plot_loop", "plot_trajectory", "summary_figure", "trajectory_xi"]
+
+__all__ = ["ANIMATION", "EXTRA_FIGURES", "PAPER_FIGURES", "animate_paper", "animate_steer", "animate_trajectory",
+           "loop_points", "paper_figures", "plot_loop", "plot_steer", "plot_trajectory", "summary_figure",
+           "trajectory_xi"]

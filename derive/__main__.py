@@ -65,7 +65,7 @@ def write_reports(out: Path, rows: list[check.Row]) -> None:
 
 
 def write_manifest(out: Path, functions: dict) -> None:
-    """generated/MANIFEST.json: the table of the generated functions (read by crosschain._casadi) and the
+    """generated/MANIFEST.json: the table of the generated functions (read by crosschain._backends.casadi) and the
     provenance and sha256 of the files that cannot start with a comment (JSON, CasADi serialisations)."""
     import hashlib
 

@@ -13,7 +13,7 @@ next switching set, and in xi every phase has a closed form:
 
 ``step_program`` appends these closed forms to the law's program, so one generated function
 ``crosschain_step_<g>`` gives the law's decision and the whole phase it starts: the event
-sequence of the closed loop is a loop over this function (crosschain._closed).
+sequence of the closed loop is a loop over this function (crosschain._sim.hybrid).
 """
 
 from __future__ import annotations

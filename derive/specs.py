@@ -129,9 +129,9 @@ CATALOGUE: list[SpecSource] = [
     system_specs,
     per_gamma(transform_specs, controller_specs),
     rate_and_cost_specs,  # the law's switching-set rates and plan cost (derive/law.py)
-    phase_specs,  # derive/phases.py: the closed-form phases (crosschain._closed)
+    phase_specs,  # derive/phases.py: the closed-form phases (crosschain._sim.hybrid)
     sphere_specs,  # the rolling sphere of Fig. 1 through its nilpotent approximation (derive/sphere.py)
-    digital_specs,  # the sampled-data controller's step (derive/digital.py, crosschain._digital)
+    digital_specs,  # the sampled-data controller's step (derive/digital.py, crosschain._law.digital)
     travel_norm_specs,  # ||u|| along a travel: the unit-input law's travel time (derive/phases.py)
 ]
 

@@ -10,8 +10,8 @@ import inspect
 import pytest
 
 import crosschain
-import crosschain._design
-import crosschain._feedback
+import crosschain._core.design
+import crosschain._law.feedback
 
 # enums (Gamma, Mode) are value types: calling one looks a value up; their docs list Attributes
 PUBLIC = [name for name in crosschain.__all__ if callable(getattr(crosschain, name))
@@ -60,7 +60,7 @@ def test_enums_and_design_are_exported():
     assert {"Gamma", "Mode"} <= set(ENUMS) and "Design" in PUBLIC
 
 
-@pytest.mark.parametrize("module", [crosschain, crosschain._feedback, crosschain._design])
+@pytest.mark.parametrize("module", [crosschain, crosschain._law.feedback, crosschain._core.design])
 def test_docstring_examples_run(module):
     result = doctest.testmod(module, raise_on_error=False)
     assert result.attempted > 0 and result.failed == 0

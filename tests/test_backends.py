@@ -27,17 +27,17 @@ import crosschain
 from crosschain import (
     MODE_NAMES,
     CFeedback,
-    _casadi,  # private modules only to patch the compiler, the cache and the chunk size
-    _compiled,
     casadi_batch,
     compile_library,
     compiled_function,
     feedback_function,
     load_function,
 )
+from crosschain._backends import build as _compiled  # private modules only to patch the compiler, the cache
+from crosschain._backends import casadi as _casadi  # and the chunk size
+from crosschain._core.kernels import LAW_FIELDS
 from crosschain._generated import numpy_kernels as K
 from crosschain._generated import scalar_kernels as S
-from crosschain._kernels import LAW_FIELDS
 from derive.dynamics import mu_dynamics
 from derive.model import MU, XI, U, X, alpha, f
 from derive.transform import figure8, inverse, w, zeta_sym
@@ -518,7 +518,7 @@ def test_cfeedback_takes_the_design_keywords_of_switched_feedback(library):
 
 
 def test_cfeedback_shared_by_8_threads_is_the_serial_result(library):
-    """One instance, 8 threads, 20,000 calls (issue 9 item 7): every u is the serial u of its own state."""
+    """One instance, 8 threads, 20,000 calls: every u is the serial u of its own state."""
     from concurrent.futures import ThreadPoolExecutor
 
     rng = np.random.default_rng([SEED, 8])
@@ -550,7 +550,8 @@ def test_cfeedback_shared_by_8_threads_is_the_serial_result(library):
 def test_closed_form_step_all_backends_agree(library, g):
     """crosschain_step_<g> (the law and the closed form of its phase, derive/phases.py) in NumPy, CasADi's
     virtual machine and compiled C, at the start of every phase of real runs (every phase kind occurs)."""
-    from crosschain._closed import STEP_FIELDS, run_phases
+    from crosschain._sim.closed_form import STEP_FIELDS
+    from crosschain._sim.hybrid import run_phases
 
     rng = np.random.default_rng([SEED, 17, len(g)])
     rows, pars = [], []

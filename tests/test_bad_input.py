@@ -35,6 +35,8 @@ def cfeedback():
 CALLS = {
     "f": (lambda x, u: crosschain.f(x, u), {"x": X0, "u": [1.0, 0.5]}),
     "brackets": (lambda x: crosschain.brackets(x), {"x": X0}),
+    "flow_constant_input": (lambda x, u, t: crosschain.flow_constant_input(x, u, t),
+                            {"x": X0, "u": [1.0, 0.5], "t": 0.1}),
     "to_xi": (lambda x, alpha, gamma: crosschain.to_xi(x, alpha, gamma), {"x": X0, "alpha": 1.0, "gamma": math.pi}),
     "to_x": (lambda xi, alpha, gamma: crosschain.to_x(xi, alpha, gamma), {"xi": XI0, "alpha": 1.0, "gamma": 0.0}),
     "jacobian": (lambda xi, alpha, gamma: crosschain.jacobian(xi, alpha, gamma),
@@ -80,7 +82,7 @@ CALLS = {
                           {"name": "crosschain_f", "library": None}),
     "feedback_function": (lambda gamma: crosschain.feedback_function(gamma), {"gamma": math.pi}),
     "load_function": (lambda name: crosschain.load_function(name), {"name": "crosschain_f"}),
-    # the rolling sphere (issue 12): a state one global phase away, so the valid call is cheap
+    # the rolling sphere: a state one global phase away, so the valid call is cheap
     "steer": (lambda q0, q_target, dt, tol: crosschain.steer(RollingSphere(), q0, q_target, dt=dt, tol=tol),
               {"q0": [1.0, 0.0, 1.0, 0.0, 0.0, 0.0], "q_target": [0.0, 0.0, 1.0, 0.0, 0.0, 0.0], "dt": 1e-2,
                "tol": 1e-8}),
@@ -148,7 +150,7 @@ BAD_REAL = [("nan", math.nan), ("+inf", math.inf), ("-inf", -math.inf), ("string
             ("boolean", True), ("list", [1.0]), ("array", np.array([1.0])), ("object", object()),
             ("complex", 1j)]
 BAD_POSITIVE = [*BAD_REAL, ("zero", 0.0), ("negative", -1.0)]
-# alpha: also outside the supported range ALPHA_RANGE = [0.01, 50] (issue 9 item 7)
+# alpha: also outside the supported range ALPHA_RANGE = [0.01, 50], where the law is tested
 BAD_ALPHA = [*BAD_POSITIVE, ("huge", 1e300), ("denormal", 5e-324), ("above the range", 51.0), ("below", 1e-3)]
 # tolerances: also absurdly large (a switching set or a reach tolerance of 1e308 accepts anything)
 BAD_TOL = [*BAD_POSITIVE, ("huge", 1e308)]
@@ -165,6 +167,8 @@ KIND = {"alpha": BAD_ALPHA, "dt": [*BAD_POSITIVE, ("tiny", 1e-300)], "t_max": BA
         "build_dir": BAD_PATH, "library": BAD_PATH, "compiled": BAD_FLAG,
         "parallelization": [("unknown", "process"), ("None", None), ("int", 1)],
         "rtol": BAD_POSITIVE, "atol": BAD_POSITIVE,
+        # a hold time: any finite real (negative flows backwards), or a 1-D array of them
+        "t": [*(b for b in BAD_REAL if b[0] not in ("list", "array")), ("2-d", np.zeros((2, 2)))],
         "ctrl": [("object", object()), ("None", None), ("int", 3), ("static law", K)]}
 
 
@@ -258,7 +262,7 @@ def test_huge_integer_alpha_is_a_value_error():
 
 
 @pytest.mark.parametrize("call", [
-    lambda: crosschain.SwitchedFeedback(math.pi),  # once silently alpha = pi (issue 11)
+    lambda: crosschain.SwitchedFeedback(math.pi),  # positional: it would silently be alpha = pi
     lambda: crosschain.Design(1.0),
     lambda: crosschain.simulate(X0, 1.0),
     lambda: crosschain.SwitchedFeedback.for_initial_state(X0, 1.0),
@@ -282,6 +286,6 @@ def test_a_design_and_loose_design_keywords_are_exclusive(call):
 
 @pytest.mark.parametrize("x0", [[1e200] * 5, [-1e8, 0.0, 0.0, 0.0, 0.0], [0.0, 0.0, 0.0, 0.0, 1e300]])
 def test_simulate_rejects_states_beyond_double_precision(x0):
-    """1e200 raised OverflowError; (-1e8, 0, 0, 0, 0) was 'reached' 8.6e8 away (issue 9 item 7)."""
+    """1e200 raised OverflowError; (-1e8, 0, 0, 0, 0) was 'reached' 8.6e8 away: both are rejected now."""
     with pytest.raises(ValueError, match="x0"):
         crosschain.simulate(x0, t_max=0.01)

@@ -27,8 +27,8 @@ from numpy.testing import assert_allclose, assert_array_equal
 
 import crosschain
 from crosschain import CFeedback, casadi_batch, compile_library
+from crosschain._core.kernels import LAW_FIELDS
 from crosschain._generated import numpy_kernels as K
-from crosschain._kernels import LAW_FIELDS
 
 from conftest import GAMMA, GKEYS, c_example_runs
 from test_backends import DISCRETE, U_COLS, assert_close, continuous, switching_states
@@ -159,7 +159,7 @@ def test_emitter_branches_and_documents(tmp_path):
     subexpression is prepared once, and the comment names the argument order and sizes."""
     import subprocess
 
-    from crosschain._compiled import GCC
+    from crosschain._backends.build import GCC
     from derive.codegen import Arg, Spec
     from derive.codegen_c import C_PRELUDE, c_source
 
@@ -197,7 +197,7 @@ def test_inline_cbrt_and_cos_acos3_to_one_ulp(tmp_path):
 
     import mpmath
 
-    from crosschain._compiled import GCC
+    from crosschain._backends.build import GCC
     from derive.codegen_c import C_PRELUDE
 
     rng = np.random.default_rng([SEED, 9])
@@ -240,7 +240,7 @@ def test_standalone_branching_c_example_matches_the_numpy_kernel(tmp_path):
     import subprocess
     from pathlib import Path
 
-    from crosschain._compiled import GCC
+    from crosschain._backends.build import GCC
 
     root = Path(__file__).resolve().parent.parent
     exe = tmp_path / "feedback_fast"

@@ -210,7 +210,7 @@ def test_simulate_plot_writes_a_png(capsys, tmp_path):
     status, _out, err = _run(capsys, "simulate", "--x0", "0.3,-0.2,0.1,0.05,-0.04", "--method", "sampled",
                              "--dt", "0.005", "--plot", str(path))
     # exit 1 (not reached within tol = 1e-6) until the DigitalController replaces the mode-holding
-    # sampled realisation, which ends O(dt) from the origin (issue 9 item 3, branch digital)
+    # sampled realisation, which ends O(dt) from the origin (the controller is done once max|x_i| <= tol is measured)
     assert status == 0, err
     data = path.read_bytes()
     assert data[:8] == PNG_SIGNATURE and len(data) > 1000
@@ -471,7 +471,7 @@ def test_bad_input_is_one_line_and_status_2(capsys, argv):
     assert "Traceback" not in err and "usage:" not in err
 
 
-VECTOR_ERRORS = [  # one parser for the vectors of every subcommand (crosschain._argtypes): one message style
+VECTOR_ERRORS = [  # one parser for the vectors of every subcommand (crosschain.cli._args): one message style
     (["simulate", "--x0", "1,2,3"], "argument --x0: expected 5 comma-separated numbers, got 3: '1,2,3'"),
     (["sphere", "--q0", "1,2,3"], "argument --q0: expected 6 comma-separated numbers x,y,qw,qx,qy,qz, got 3: '1,2,3'"),
     (["simulate", "--x0", "1,2,x,4,5"], "argument --x0: 'x' is not a number"),

@@ -1,4 +1,4 @@
-"""The digital controller in loops its users write (issue 9 item 5).
+"""The digital controller in loops its users write.
 
 Each loop (tools/clients.py) is written as a user would, from the paper alone: the plant
 is (1) with h1, h2 copied from Section II-A (not crosschain's generated field), the input
@@ -17,7 +17,7 @@ import numpy as np
 import pytest
 
 import crosschain
-import crosschain._control
+import crosschain._backends.control
 from tools import clients
 
 DigitalController = getattr(crosschain, "DigitalController", None)
@@ -26,11 +26,11 @@ pytestmark = pytest.mark.skipif(DigitalController is None, reason="DigitalContro
 X0 = np.array(crosschain.PAPER_X0)
 GAMMAS = [math.pi, 0.0]
 DT = 1e-2
-REACH = 1e-6  # issue 9: done means ||x||_inf <= 1e-6, the controller's default tol
+REACH = 1e-6  # done means ||x||_inf <= 1e-6, the controller's default tol
 
 
 def t_limit(x0, gamma: float, dt: float) -> float:
-    """Issue 9's budget: 3x the event-driven (hybrid) reach time + 50 samples."""
+    """The digital controller's time budget: 3x the event-driven (hybrid) reach time + 50 samples."""
     hyb = crosschain.simulate(x0, gamma=gamma, dense=False)
     assert hyb.reached
     return 3.0 * hyb.t_final + 50 * dt
@@ -109,7 +109,7 @@ def test_python_control_input_output_response_reaches(gamma: float) -> None:
 
 def test_as_nlsys_docstring_example_runs() -> None:
     pytest.importorskip("control")
-    result = doctest.testmod(crosschain._control, raise_on_error=False)
+    result = doctest.testmod(crosschain._backends.control, raise_on_error=False)
     assert result.attempted > 0 and result.failed == 0
 
 

@@ -16,17 +16,11 @@ from scipy.integrate import solve_ivp
 
 import crosschain
 from bench.hybrid_spectral import spectral_hybrid
-from crosschain._closed import (
-    I_XEND,
-    TRAVEL,
-    _end_state,
-    phase_samples,
-    run_batch,
-    run_phases,
-    step_one,
-    travel_states,
-)
-from crosschain._feedback import SwitchedFeedback, homogeneous_size
+from crosschain._core.modes import Mode
+from crosschain._law.feedback import SwitchedFeedback, homogeneous_size
+from crosschain._sim.batch import run_batch
+from crosschain._sim.closed_form import I_XEND, end_state, step_one, travel_states
+from crosschain._sim.hybrid import phase_samples, run_phases
 
 GAMMAS = (0.0, math.pi)
 ALPHAS = (0.5, 1.0, 2.0)
@@ -75,7 +69,7 @@ def test_same_phases_as_the_spectral_hybrid_forced_plans(gamma):
 def _input_of_phase(ph, K):
     """u(t) of a phase from the law's decision at its start: constant, or along a travel the
     derived (27) at xi0 + (0, 0, mu2 t, 0, 0) rotated by (39) -- not the closed-form path x(xi)."""
-    if ph.mode != TRAVEL:
+    if ph.mode != Mode.TRAVEL:
         return lambda _t: ph.u
     c, s = math.cos(K.theta), math.sin(K.theta)
 
@@ -147,7 +141,7 @@ def test_batch_stops_at_t_max_on_the_closed_form():
         assert not B.reached[0] and B.t_end[0] == pytest.approx(t_cut, abs=1e-12)
         ph = next(p for p in full.phases if p.t <= t_cut < p.t + p.tau)
         row = step_one(ph.x, 1, (K.alpha, K.theta, *K.eps, 0.0, 0.0))
-        assert_allclose(B.x_final[0], _end_state(ph.x, row, t_cut - ph.t, 1, K.alpha, K.theta), atol=1e-12)
+        assert_allclose(B.x_final[0], end_state(ph.x, row, t_cut - ph.t, 1, K.alpha, K.theta), atol=1e-12)
 
 
 def test_exact_peak_bounds_the_dense_samples():
@@ -163,7 +157,7 @@ def test_exact_peak_bounds_the_dense_samples():
 
 def test_dense_samples_of_a_run_are_the_samples_phase_by_phase():
     """record's one-pass dense output (all travels' monomials at once) against phase_samples per phase."""
-    from crosschain._closed import dense_samples, phase_samples
+    from crosschain._sim.hybrid import dense_samples, phase_samples
 
     for x0 in np.random.default_rng(8).uniform(-2, 2, (6, 5)):
         K = crosschain.SwitchedFeedback.for_initial_state(x0)

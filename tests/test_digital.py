@@ -11,8 +11,7 @@ import numpy as np
 import pytest
 
 import crosschain
-from crosschain import DigitalController
-from crosschain._integrate import flow_constant_input
+from crosschain import DigitalController, flow_constant_input
 
 X51 = np.array(crosschain.PAPER_X0)
 
@@ -128,7 +127,7 @@ def test_c_and_python_controllers_give_the_same_inputs_along_whole_runs(x0, kw):
     are printed from one SymPy program: on the same measured states, the same u at every sample
     of a whole run, to 1e-12 (the same formulas; C and Python may round a few operations
     differently, and the last sample of a phase divides a remaining time by dt)."""
-    from crosschain._digital import CDigitalController
+    from crosschain._law.digital import CDigitalController
 
     u_py, xs, done = _u_sequence(DigitalController(1e-2, **kw), x0)
     assert done
@@ -142,7 +141,7 @@ def test_c_and_python_controllers_give_the_same_inputs_along_whole_runs(x0, kw):
 @pytest.fixture(scope="module")
 def digital_program(tmp_path_factory):
     """docs/examples/digital_main.c built against generated/c only, as docs/digital.md says."""
-    from crosschain._compiled import GCC
+    from crosschain._backends.build import GCC
 
     gcc = shutil.which(GCC)
     assert gcc is not None, f"{GCC} is needed to build the generated C (as for compile_library)"
@@ -179,11 +178,11 @@ def test_standalone_c_program_reaches_1e6_with_the_python_inputs(digital_program
     (1.0, math.pi, 16, 4), (0.5, 0.0, 6, 2),
     pytest.param(1.0, 0.0, 16, 4, marks=pytest.mark.slow), pytest.param(2.0, math.pi, 6, 2, marks=pytest.mark.slow)])
 def test_targets_on_seeded_suites_at_dt_1e2(alpha, gamma, n2, n10):
-    """Issue 9 item 2, CI-sized (make digital-sweep runs the full suites): every state done with
+    """The digital controller's targets, CI-sized (make digital-sweep runs the full suites): every state done with
     max|x_i| <= 1e-6 within 3 T_hybrid + 50 dt, no mode held for a single sample, mode changes
     bounded (the full sweep's maximum is 29, docs/digital.md)."""
-    from crosschain._digital_study import hybrid_times, judge, run_zoh_batch
     from crosschain.montecarlo import draw_states, special_states
+    from tools.digital_study import hybrid_times, judge, run_zoh_batch
 
     dt = 1e-2
     x0s = np.concatenate([draw_states(10_000, 0, 2.0)[:n2], draw_states(1_000, 1, 10.0)[:n10],

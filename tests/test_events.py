@@ -1,4 +1,4 @@
-"""The static law as solve_ivp events (issue 9 item 6): why it needs them, and that they reach the origin."""
+"""The static law as solve_ivp events: why it needs them, and that they reach the origin."""
 
 from __future__ import annotations
 
@@ -12,8 +12,8 @@ import numpy as np
 import pytest
 
 import crosschain
-import crosschain._events
-from crosschain._integrate import flow_constant_input
+import crosschain._law.events
+from crosschain import flow_constant_input
 
 pytest.importorskip("scipy")
 
@@ -38,7 +38,7 @@ def test_static_law_in_a_plain_zoh_loop_stalls() -> None:
 
     From (51) the law travels to the far end of D1 (mode 5); in a user's ZOH loop
     x <- flow(x, K(x), dt) psi steps over psi = +-pi and the law keeps travelling back and
-    forth, so the state never comes near the origin (issue 9: ||x|| ~ 4 at every dt).
+    forth, so the state never comes near the origin (||x|| ~ 4 at every dt).
     """
     K = crosschain.SwitchedFeedback.for_initial_state(X0)
     dt = 1e-2
@@ -127,7 +127,7 @@ def test_switching_events_rejects_bad_input() -> None:
 
 
 def test_docstring_examples_run() -> None:
-    result = doctest.testmod(crosschain._events, raise_on_error=False)
+    result = doctest.testmod(crosschain._law.events, raise_on_error=False)
     assert result.attempted > 0 and result.failed == 0
 
 

@@ -9,7 +9,7 @@ import pytest
 from numpy.testing import assert_allclose
 
 import crosschain
-from crosschain._integrate import flow_constant_input
+from crosschain import flow_constant_input
 
 GAMMAS = [0.0, math.pi]
 

@@ -101,7 +101,7 @@ def _arguments(name: str, rng: np.random.Generator, batch: int):
         elif pname == "theta":
             values[pname] = 0.4
         elif pname == "rho":
-            values[pname] = 0.7  # the sphere's radius (issue 12)
+            values[pname] = 0.7  # the sphere's radius
         elif pname == "r" and "x" in values:
             values[pname] = K.crosschain_inverse_r(values["x"], 1.3)  # batch-shaped
         elif pname == "r":  # a loop's size without a state (crosschain_loop_*): batch-shaped, r > 0
@@ -226,7 +226,7 @@ def c_program(tmp_path_factory):
     """docs/examples/feedback_main.c built against generated/c only, as the README says."""
     import shutil
 
-    from crosschain._compiled import GCC
+    from crosschain._backends.build import GCC
 
     gcc = shutil.which(GCC)
     assert gcc is not None, f"{GCC} is needed to build the generated C (as for compile_library)"

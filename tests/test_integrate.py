@@ -1,4 +1,5 @@
-"""Tests for crosschain._integrate (exact constant-input flow and spectral integrator)."""
+"""The exact constant-input flow of (1) (crosschain.flow_constant_input) and the spectral baseline
+(bench/_spectral.py)."""
 
 from __future__ import annotations
 
@@ -7,7 +8,9 @@ import pytest
 from numpy.testing import assert_allclose
 from scipy.integrate import solve_ivp
 
-from crosschain._integrate import SpectralArc, flow_constant_input, integrate_inputs, rhs
+from bench._spectral import SpectralArc, integrate_inputs
+from crosschain import f as rhs
+from crosschain import flow_constant_input
 
 SEED = 20240611
 
@@ -56,16 +59,15 @@ def scale(y: np.ndarray) -> float:
 
 def test_rhs_matches_h_fields_and_batches():
     rng = np.random.default_rng(SEED)
-    x = rng.normal(size=(4, 3, 5))
-    u = rng.normal(size=(3, 2))  # broadcasts against the (4, 3) batch of x
+    x = rng.normal(size=(12, 5))
+    u = rng.normal(size=(12, 2))
     out = rhs(x, u)
-    assert out.shape == (4, 3, 5)
-    for i in range(4):
-        for j in range(3):
-            h1, h2 = h_fields(x[i, j])
-            # a handful of flops on O(1) numbers: agreement to a few ulps
-            assert_allclose(out[i, j], h1 * u[j, 0] + h2 * u[j, 1], rtol=1e-14, atol=1e-14)
-    assert rhs(x[0, 0], u[0]).shape == (5,)
+    assert out.shape == (12, 5)
+    for i in range(12):
+        h1, h2 = h_fields(x[i])
+        # a handful of flops on O(1) numbers: agreement to a few ulps
+        assert_allclose(out[i], h1 * u[i, 0] + h2 * u[i, 1], rtol=1e-14, atol=1e-14)
+    assert rhs(x[0], u[0]).shape == (5,)
 
 
 # ------------------------------------------------------------ flow_constant_input
@@ -115,12 +117,13 @@ def test_flow_shapes():
     assert flow_constant_input(x0, u, 0.5).shape == (5,)
     traj = flow_constant_input(x0, u, ts)
     assert traj.shape == (7, 5)
-    xb, ub = rng.normal(size=(3, 1, 5)), rng.normal(size=(4, 2))
-    assert flow_constant_input(xb, ub, 0.5).shape == (3, 4, 5)
+    xb, ub = rng.normal(size=(4, 5)), rng.normal(size=(4, 2))
+    assert flow_constant_input(xb, ub, 0.5).shape == (4, 5)
+    assert flow_constant_input(xb, ub[0], 0.5).shape == (4, 5)  # one input for the whole batch
     batch = flow_constant_input(xb, ub, ts)
-    assert batch.shape == (7, 3, 4, 5)
+    assert batch.shape == (7, 4, 5)
     # batched entries equal the unbatched computation (same flops, so exact up to 1 ulp)
-    assert_allclose(batch[:, 2, 1], flow_constant_input(xb[2, 0], ub[1], ts), rtol=1e-15, atol=0)
+    assert_allclose(batch[:, 2], flow_constant_input(xb[2], ub[2], ts), rtol=1e-15, atol=0)
     assert_allclose(traj[3], flow_constant_input(x0, u, ts[3]), rtol=1e-15, atol=0)
 
 
@@ -210,7 +213,7 @@ GOOD_U = constant([1.0, 0.5])
         (lambda: rhs(np.zeros(5), np.zeros(3)), "u"),
         (lambda: rhs(np.full(5, np.nan), np.zeros(2)), "x"),
         (lambda: rhs(np.zeros((3, 5)), np.zeros((4, 2))), "batch"),
-        (lambda: flow_constant_input(np.zeros(6), np.zeros(2), 1.0), "x0"),
+        (lambda: flow_constant_input(np.zeros(6), np.zeros(2), 1.0), "x"),
         (lambda: flow_constant_input(np.zeros(5), [np.inf, 0.0], 1.0), "u"),
         (lambda: flow_constant_input(np.zeros(5), np.zeros(2), np.nan), "t"),
         (lambda: flow_constant_input(np.zeros(5), np.zeros(2), np.zeros((2, 2))), "t"),

@@ -150,7 +150,7 @@ SCALES = [1e-9, 1e-6, 1e-3, 1.0, 1e3, 1e6, 1e9, 1e30]
 
 @pytest.mark.parametrize("scale", SCALES)
 def test_a_state_that_did_not_move_never_succeeds(scale):
-    """succeeded(x0, x0) is False for every x0 != 0 (issue 9: it was True for ||x0|| >= 1e6)."""
+    """succeeded(x0, x0) is False for every x0 != 0 (it was True for ||x0|| >= 1e6: float rounding)."""
     X = np.random.default_rng(11).uniform(-1, 1, (500, 5)) * scale
     X[:5] = np.eye(5) * scale  # one coordinate only
     assert not any(succeeded(x, x) for x in X)
@@ -176,7 +176,7 @@ def test_reached_is_the_criterion():
 
 
 def test_states_beyond_double_precision_fail_honestly():
-    """From (-1e8, 0, 0, 0, 0) the run 'reached' with max|x| = 8.6e8 (issue 9): now rejected; the
+    """From (-1e8, 0, 0, 0, 0) the run 'reached' with max|x| = 8.6e8 once: now rejected; the
     largest steerable size still succeeds."""
     res = run_one([-1e8, 0.0, 0.0, 0.0, 0.0], t_max=1e12)
     assert not res.ok and "homogeneous size" in res.reason
@@ -309,12 +309,12 @@ def test_small_suite():  # ~1,200 hybrid runs, ~9 s on 2 cores
 def test_batch_runner_is_run_one_field_for_field(t_max):
     """Hybrid Monte-Carlo runs go through the closed-form batch engine: every RunResult is the
     one run_one (simulate, one state) gives, bit for bit, also for runs cut by t_max."""
-    from crosschain.montecarlo._runner import _run_closed
+    from crosschain.montecarlo._batch import run_closed
 
     states = draw_states(40, SEED + 3, 2.0)
     for gamma, alpha, plan in ((math.pi, 1.0, (0, 0)), (0.0, 0.5, (1, -1))):
         design = crosschain.Design(alpha=alpha, gamma=gamma, direction=plan[0], d2_point=plan[1])
-        batch = _run_closed(states, design, 1e-3, t_max)
+        batch = run_closed(states, design, 1e-3, t_max)
         for x0, b in zip(states, batch, strict=True):
             one = run_one(x0, design=design, t_max=t_max)
             assert b == one or (math.isnan(one.t_final) and {**b.__dict__, "t_final": 0} == {**one.__dict__,

@@ -1,4 +1,4 @@
-"""derive/nilpotent.py on the rolling sphere and on (1) in disguise (issue 12).
+"""derive/nilpotent.py on the rolling sphere and on (1) in disguise.
 
 Symbolic, exact: the map pushes the nilpotent approximation's fields onto h1, h2 of (1) with zero
 remainder; the approximation error has weighted order >= the coordinate's weight; the growth vector

@@ -9,13 +9,13 @@ import pytest
 from numpy.testing import assert_allclose
 
 import crosschain
-from crosschain._integrate import flow_constant_input
+from crosschain import flow_constant_input
 from crosschain.optimal import min_time, min_time_norm, switched_bounds
 
 # IPOPT converges to tol = 1e-10 on a problem scaled to O(1); 1e-6 leaves room for the
 # scaling of the states and is far below any discretisation effect we check against
 T_TOL = 1e-6
-# the solver's own feasibility threshold on the exact end point (crosschain._optimal)
+# the solver's own feasibility threshold on the exact end point (crosschain.optimal._mintime)
 END_TOL = 1e-6
 
 

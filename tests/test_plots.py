@@ -160,7 +160,7 @@ def test_summary_title_shows_gamma_as_pi(traj, tmp_path, monkeypatch):
 
 
 def test_missing_matplotlib_hint_needs_no_index():
-    from crosschain._plots import MATPLOTLIB_HINT
+    from crosschain._plotting.style import MATPLOTLIB_HINT
 
     assert "pip install matplotlib" in MATPLOTLIB_HINT
     assert "crosschain[plot]'" not in MATPLOTLIB_HINT.replace("-e '.[plot]'", "")

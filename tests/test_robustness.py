@@ -1,4 +1,4 @@
-"""Input limit and measurement noise on a user-written exact ZOH loop (issue 9 item 2, robustness half).
+"""Input limit and measurement noise on a user-written exact ZOH loop.
 
 The small seeded version of ``make robustness`` (tools/robustness.py, docs/robustness.md):
 from (51), gamma = pi, dt = 1e-2, u_max = 1, sigma in {0, 1e-6, 1e-4, 1e-2}, 30 s runs, the

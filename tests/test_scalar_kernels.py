@@ -23,10 +23,10 @@ import pytest
 import sympy as sp
 
 import crosschain
-from crosschain import _onestate
+from crosschain._core import scalar as _onestate
+from crosschain._core.kernels import LAW_FIELDS
 from crosschain._generated import numpy_kernels as N
 from crosschain._generated import scalar_kernels as S
-from crosschain._kernels import LAW_FIELDS
 from derive.codegen import Arg, Spec
 from derive.codegen_scalar import scalar_source
 

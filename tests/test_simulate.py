@@ -11,8 +11,8 @@ from numpy.testing import assert_allclose
 from scipy.integrate import solve_ivp
 
 import crosschain
+from crosschain import flow_constant_input
 from crosschain._generated.numpy_kernels import MODE_CASE
-from crosschain._integrate import flow_constant_input
 from crosschain.tuning import tune
 
 PAPER_SEQUENCE = ["far end of D1 reached", "z1 = 0", "D2 reached", "z2 = 0", "phi = gamma (sigma2)",
@@ -270,9 +270,9 @@ def test_forced_d2_point_is_the_only_place_z2_moves(gamma, d2_point):
 @pytest.mark.parametrize(("psi0", "psi1"), [(0.0, math.pi / 2), (math.pi / 2, 0.999 * math.pi),
                                             (0.0, -math.pi / 2), (-math.pi / 2, 0.0)])
 def test_sampled_travel_drift_is_within_the_z_allowance(alpha, gamma, psi0, psi1):
-    """The drift term of crosschain._sampled.sampled_eps: a held quarter loop moves z by at most
+    """The drift term of crosschain._sim.sampled.sampled_eps: a held quarter loop moves z by at most
     1.5 dt^2 (alpha + alpha^2) r^3, whatever d (1.41 at alpha = 0.25), and Z_DRIFT covers 4 quarter loops."""
-    from crosschain._sampled import Z_DRIFT, held_input
+    from crosschain._sim.sampled import Z_DRIFT, held_input
 
     r, dt = 3.0, 1e-2
     gc = 0.0 if gamma == 0.0 else -math.pi
@@ -304,7 +304,7 @@ def test_sampled_travel_holds_the_loop_to_second_order():
     assert len(tr.t) <= 2 * tr.n_switches + 2  # dense=False keeps the switching samples only
 
 
-# --------------------------------------------------------------------------- honest outcomes (issue 9)
+# --------------------------------------------------------------------------- honest outcomes
 
 
 def test_reached_only_within_tol(paper):
@@ -326,8 +326,8 @@ def test_tol_cannot_make_a_state_that_did_not_move_reached():
 
 
 def test_reversals_count_as_switches():
-    """n_switches counts every mode change and every reversal of a travel (issue 9 item 3)."""
-    from crosschain._trajectory import Recorder
+    """n_switches counts every mode change and every reversal of a travel."""
+    from crosschain._sim.trajectory import Recorder
 
     rec = Recorder()
     seq = [(crosschain.Mode.TRAVEL, 1.0), (crosschain.Mode.TRAVEL, 1.0), (crosschain.Mode.TRAVEL, -1.0),
@@ -412,21 +412,23 @@ def test_huge_switching_tol_is_rejected():
 
 
 def test_trajectory_plot_delegates_to_the_plotting_study(paper, monkeypatch):
-    """Trajectory.plot(**kw) is crosschain.plots.plot_trajectory(traj, **kw), imported on use."""
+    """Trajectory.plot(**kw) is plot_trajectory(traj, **kw) (crosschain.plots' function), imported on use."""
     import crosschain.plots
+    from crosschain._plotting import figures
 
+    assert crosschain.plots.plot_trajectory is figures.plot_trajectory
     calls = []
-    monkeypatch.setattr(crosschain.plots, "plot_trajectory", lambda tr, **kw: calls.append((tr, kw)) or "fig",
+    monkeypatch.setattr(figures, "plot_trajectory", lambda tr, **kw: calls.append((tr, kw)) or "fig",
                         raising=False)
     assert paper.plot(log=True) == "fig"
     assert calls == [(paper, {"log": True})]
 
 
 def test_x0_is_validated_once_per_simulate_call(monkeypatch):
-    """issue 11: x0 was checked about five times per call; every module's one_state is counted."""
+    """x0 is checked once per call (it was checked five times); every module's one_state is counted."""
     import sys
 
-    import crosschain._validate as V
+    import crosschain._core.validate as V
 
     calls = []
     real_check = V.one_state

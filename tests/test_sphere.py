@@ -1,4 +1,4 @@
-"""The rolling sphere steered through (1) (issue 12): every plan is replayed on an independent model.
+"""The rolling sphere steered through (1): every plan is replayed on an independent model.
 
 The replay model (tools/sphere_sweep.py, which make sphere-sweep runs on the same model) shares no code
 with crosschain: rotation matrices (not quaternions), Rodrigues' formula for each constant-input segment
@@ -138,7 +138,7 @@ def test_cli_json_and_bad_input():
 
 def test_plot_and_animation(tmp_path):
     pytest.importorskip("matplotlib")
-    from crosschain._sphere_plots import animate_steer
+    from crosschain.plots import animate_steer
 
     res = crosschain.steer(RollingSphere(), [0.5, -0.5, 0.8, 0.6, 0, 0], [0, 0, 1, 0, 0, 0])
     fig = res.plot(path=tmp_path / "p.png")

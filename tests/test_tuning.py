@@ -100,7 +100,7 @@ def test_default_thetas_start_with_the_prerotation_angle():
 
 def _exact_peak(x0, tr) -> float:
     """max ||u|| of the run in closed form (derive/phases.py), what tune's hybrid candidates use."""
-    from crosschain._closed import run_phases
+    from crosschain._sim.hybrid import run_phases
 
     K = crosschain.SwitchedFeedback.for_initial_state(x0, design=tr.design)
     return run_phases(x0, alpha=K.alpha, gamma_index=K.gamma_index, theta=K.theta, eps=K.eps,

@@ -24,7 +24,7 @@ def _score(x0, th, a, g, plan, objective):
 
 
 def _exact_peak(x0, tr):
-    from crosschain._closed import run_phases
+    from crosschain._sim.hybrid import run_phases
 
     K = crosschain.SwitchedFeedback.for_initial_state(x0, design=tr.design)
     return run_phases(x0, alpha=K.alpha, gamma_index=K.gamma_index, theta=K.theta, eps=K.eps,

@@ -1,4 +1,4 @@
-"""The unit-input law u = K(x) / ||K(x)|| (Design(unit_input=True), issue 10 item 3).
+"""The unit-input law u = K(x) / ||K(x)|| (Design(unit_input=True)).
 
 The same switching sets, modes and path as the paper's law, run at ||u|| = 1: (1) is driftless,
 so it is the paper's closed loop on another clock, dt_unit = ||K(x)|| dt_law. The judges here:
@@ -20,11 +20,15 @@ import pytest
 
 import crosschain
 from crosschain import Design, SwitchedFeedback, cli, simulate, solve_switched
-from crosschain._closed import TRAVEL, run_batch, run_phases, travel_states, travel_time, travel_times_along
+from crosschain._core.modes import Mode
+from crosschain._core.unit import unit_inputs
+from crosschain._core.validate import ALPHA_RANGE
 from crosschain._generated import numpy_kernels as NK
 from crosschain._generated import scalar_kernels as SK
-from crosschain._unit import unit_inputs
-from crosschain._validate import ALPHA_RANGE
+from crosschain._sim.batch import run_batch
+from crosschain._sim.closed_form import travel_states
+from crosschain._sim.hybrid import run_phases
+from crosschain._sim.unit_clock import travel_time, travel_times_along
 from crosschain.montecarlo import draw_states
 from crosschain.tuning import tune
 
@@ -166,7 +170,7 @@ def test_same_phases_and_path_on_the_unit_clock(d):
         for pu, pp in zip(ru.phases, rp.phases, strict=True):
             assert np.array_equal(pu.x, pp.x)  # the same path, bit for bit: the clock does not enter the state
             assert pu.tau_law == pp.tau
-            if pu.mode == TRAVEL:
+            if pu.mode == Mode.TRAVEL:
                 # each travel lies in one quarter [k, k + 1] pi/2 of phi (up to the law's 2 eps_phi past a set)
                 phi0, phi1 = pu.xi0[2], pu.xi0[2] + pu.mu[1] * pu.tau_law
                 k = math.floor(0.5 * (phi0 + phi1) / QUARTER)
@@ -275,7 +279,7 @@ def _unit_input_of_time(run):
         k = np.clip(np.searchsorted(starts, t, side="right") - 1, 0, len(phases) - 1)
         for j, ph in enumerate(phases):
             sel = np.flatnonzero(k == j)
-            if ph.mode != TRAVEL:
+            if ph.mode != Mode.TRAVEL:
                 out[sel] = ph.u
                 continue
             s_grid = np.linspace(0.0, ph.tau_law, 4001)

@@ -217,7 +217,7 @@ def check_install(keep: bool = False) -> float:
         build_log = run([sys.executable, "-m", "build", "--outdir", str(dist), str(src)], tmp,
                         "building the sdist and wheel", stderr=True)
         warned = [line.strip() for line in build_log.splitlines() if PACKAGING_WARNING.search(line)]
-        if warned:  # the packaging warnings of issue 13 (deprecated pyproject forms, undeclared packages)
+        if warned:  # packaging warnings (deprecated pyproject forms, undeclared packages)
             raise CheckFailed("python -m build warned about the packaging:\n" + "\n".join(warned[:10]))
         sdists, wheels = sorted(dist.glob("*.tar.gz")), sorted(dist.glob("*.whl"))
         if len(sdists) != 1 or len(wheels) != 1:

@@ -1,4 +1,4 @@
-"""``make digital-sweep``: the targets of issue 9 item 2 for DigitalController, measured.
+"""``make digital-sweep``: the targets of DigitalController (docs/digital.md), measured.
 
 Suites (as crosschain.montecarlo): 10,000 states of [-2, 2]^5 (seed 0), 1,000 of
 [-10, 10]^5 (seed 1), the special states; both gamma; alpha in {0.5, 1, 2}; dt in
@@ -22,8 +22,8 @@ import numpy as np
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from crosschain._digital_study import hybrid_times, judge, run_zoh_batch, run_zoh_scalar  # noqa: E402
 from crosschain.montecarlo import draw_states, special_states  # noqa: E402
+from tools.digital_study import hybrid_times, judge, run_zoh_batch, run_zoh_scalar  # noqa: E402
 
 
 def _states(suite: str, n2: int, n10: int, alpha: float, gamma: float) -> np.ndarray:

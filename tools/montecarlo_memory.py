@@ -1,6 +1,6 @@
 """Memory and throughput of the streamed Monte-Carlo at 1e5, 1e6 and 1e7 states (``make montecarlo-memory``).
 
-Issue 10 item 4: work is chunked and streamed so that 1e8 states need memory for the summary
+Work is chunked and streamed so that 1e8 states need memory for the summary
 statistics only. Each run is one call in a fresh child process, so that its peak resident set is its own: the
 merging process's peak (``ru_maxrss``) and the largest worker's (``RUSAGE_CHILDREN``). Two paths:
 

@@ -23,7 +23,7 @@ from pathlib import Path
 import numpy as np
 
 import crosschain
-from crosschain._feedback import homogeneous_size
+from crosschain._law.feedback import homogeneous_size
 
 ROOT = Path(__file__).resolve().parent.parent
 HALF_PI = 0.5 * math.pi

@@ -3,7 +3,7 @@
 The default law (alpha = 1, gamma = pi, theta of (34), the law's own plan, simulate's
 tolerances) from N states drawn by ``crosschain.montecarlo.draw_states(N, seed, 2)`` (the
 Monte-Carlo suite's seed: its first 10,000 states are the suite's box-2 states), each run by
-the closed-form event engine (crosschain._closed.run_batch) in chunks over worker processes.
+the closed-form event engine (crosschain._sim.batch.run_batch) in chunks over worker processes.
 Success is the hybrid criterion of crosschain.montecarlo (||x_final|| <= 1e-9 + 1e-12
 ||x0||^3 after the simulator reports the origin). Writes a JSON summary and the histogram
 figure; prints the percentiles.
@@ -27,7 +27,7 @@ ROOT = Path(__file__).resolve().parent.parent
 if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
-from crosschain._closed import run_batch  # noqa: E402
+from crosschain._sim.batch import run_batch  # noqa: E402
 from crosschain.montecarlo import default_t_max, draw_states  # noqa: E402
 
 BOX = 2.0

@@ -1,4 +1,4 @@
-"""Steer plans against the shortest rolling path (IPOPT, crosschain._sphere_optimal) on seeded states.
+"""Steer plans against the shortest rolling path (IPOPT, crosschain.optimal._sphere) on seeded states.
 
 Prints and writes (``--out``) the ratio rolled distance of steer / shortest length found, for states
 to the identity (contact point in a disc of 5 rho, random orientation) and for near states.
@@ -18,7 +18,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from sphere_sweep import near_state, random_state
 
 import crosschain
-from crosschain._sphere_optimal import plan_guess, shortest_path
+from crosschain.optimal._sphere import plan_guess, shortest_path
 from crosschain.systems import RollingSphere
 
 

@@ -1,4 +1,4 @@
-"""Sphere sweep of issue 12: seeded initial states to the identity, random pairs, and near states.
+"""Sphere sweep (make sphere-sweep): seeded initial states to the identity, random pairs, and near states.
 
 Every plan is replayed on an independent model (rotation matrices, Rodrigues per segment) and
 counts as reached only when the replay is within tol. Writes a JSON report (``--out``) and prints a

@@ -1,20 +1,100 @@
-"""Parsing: the argument types, the argparse parser of ``crosschain``, and one-line usage errors."""
+"""Parsing: the argument types of every subcommand, the argparse parser of ``crosschain``, one-line usage errors.
+
+Each argument type raises argparse.ArgumentTypeError; argparse prefixes the argument's name and
+crosschain.cli.main prints the one line on stderr with exit status 2. Defaults and choices are read
+from the library (the signatures of simulate and steer, the tuning objectives), not typed again.
+"""
 
 from __future__ import annotations
 
 import argparse
 import difflib
+import inspect
 import math
 import re
+from collections.abc import Callable
 
-from crosschain import _sphere_cli
-from crosschain._argtypes import nonnegative_int, positive_float, positive_int, vector
-from crosschain._validate import gamma_index
+from crosschain import steer
+from crosschain._core.validate import gamma_index
+from crosschain._sim.simulate import METHODS
+from crosschain.tuning import OBJECTIVES
 
 PROG = "crosschain"
 MAX_N = 1_000_000  # largest --n of one montecarlo run: its states and results are held in memory
 MAX_JOBS = 256  # largest --jobs: one process each
 _CHOICE = re.compile(r"invalid choice: '(?P<got>[^']*)' \(choose from (?P<options>.*)\)")
+
+
+# ---------------------------------------------------------------- argument types
+
+
+def finite_float(text: str) -> float:
+    """A finite number."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+    if not math.isfinite(value):
+        raise argparse.ArgumentTypeError(f"must be finite, got {text!r}")
+    return value
+
+
+def positive_float(text: str) -> float:
+    """A finite number > 0."""
+    value = finite_float(text)
+    if value <= 0:
+        raise argparse.ArgumentTypeError(f"must be > 0, got {text}")
+    return value
+
+
+def integer(text: str) -> int:
+    """An integer, written as one (no '2.5', no '1e3')."""
+    try:
+        return int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
+
+
+def positive_int(text: str) -> int:
+    """An integer > 0."""
+    value = integer(text)
+    if value <= 0:
+        raise argparse.ArgumentTypeError(f"must be > 0, got {value}")
+    return value
+
+
+def nonnegative_int(text: str) -> int:
+    """An integer >= 0."""
+    value = integer(text)
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"must be >= 0, got {value}")
+    return value
+
+
+def vector(n: int, names: str = "") -> Callable[[str], tuple[float, ...]]:
+    """The type of an argument of n comma-separated finite numbers (names, e.g. 'x,y,qw', in the message)."""
+    what = f"{n} comma-separated numbers" + (f" {names}" if names else "")
+
+    def parse(text: str) -> tuple[float, ...]:
+        parts = [p.strip() for p in text.split(",")]
+        if len(parts) != n:
+            raise argparse.ArgumentTypeError(f"expected {what}, got {len(parts)}: {text!r}")
+        values = []
+        for p in parts:
+            try:
+                v = float(p)
+            except ValueError:
+                raise argparse.ArgumentTypeError(f"{p!r} is not a number") from None
+            if not math.isfinite(v):
+                raise argparse.ArgumentTypeError(f"contains NaN or infinity: {text!r}")
+            values.append(v)
+        return tuple(values)
+
+    parse.__name__ = f"vector{n}"
+    return parse
+
+
+# ---------------------------------------------------------------- parser
 
 
 class UsageError(Exception):
@@ -107,7 +187,7 @@ def _plan_sign(text: str) -> int:
 
 
 def _add_method(p: argparse.ArgumentParser, default: str | None = "hybrid") -> None:
-    p.add_argument("--method", choices=("hybrid", "sampled"), default=default,
+    p.add_argument("--method", choices=METHODS, default=default,
                    help="event-driven exact phases (hybrid) or a zero-order hold (sampled); default hybrid")
 
 
@@ -122,6 +202,32 @@ def _add_unit_input(p: argparse.ArgumentParser) -> None:
     p.add_argument("--unit-input", action="store_true",
                    help="the unit-input law u = K(x) / ||K(x)|| (Design.unit_input): the paper's path at "
                    "||u|| = 1 throughout; hybrid only")
+
+
+IDENTITY = "0,0,1,0,0,0"
+_sphere_state = vector(6, "x,y,qw,qx,qy,qz")  # contact point and unit quaternion
+
+
+def _add_sphere(subparsers) -> argparse.ArgumentParser:
+    """The ``sphere`` subcommand: steer the rolling sphere from --q0 to --target."""
+    defaults = {k: v.default for k, v in inspect.signature(steer).parameters.items()}
+    p = subparsers.add_parser(
+        "sphere", help="steer the rolling sphere (position and orientation) through the normal form (1)",
+        description="Iterative steering of a sphere rolling without slipping or spinning: the error in the "
+        "coordinates of (1) of its nilpotent approximation, steered by the switched law, applied exactly, "
+        "repeated until under --tol. State: x,y,qw,qx,qy,qz (contact point, unit quaternion body -> space).")
+    p.add_argument("--q0", type=_sphere_state, required=True, metavar="X,Y,QW,QX,QY,QZ", help="initial state")
+    p.add_argument("--target", type=_sphere_state, default=_sphere_state(IDENTITY), metavar="X,Y,QW,QX,QY,QZ",
+                   help=f"target state (default {IDENTITY}: identity at the origin)")
+    p.add_argument("--radius", type=finite_float, default=1.0, help="radius rho > 0 (default 1)")
+    p.add_argument("--dt", type=finite_float, default=defaults["dt"], help="hold length of the law's inputs on the "
+                   f"unit-size error (default {defaults['dt']:g})")
+    p.add_argument("--tol", type=finite_float, default=defaults["tol"],
+                   help=f"position / rho and angle tolerance (default {defaults['tol']:g})")
+    p.add_argument("--json", action="store_true", help="print a JSON summary instead of the table")
+    p.add_argument("--plot", metavar="FILE", help="write path, inputs and error against iteration (PNG)")
+    p.add_argument("--gif", metavar="FILE", help="write an animation of the ball rolling (GIF)")
+    return p
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -156,7 +262,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--no-prerotate", action="store_true", help="skip the pre-rotation (34)")
     _add_plan(p)
     _add_unit_input(p)
-    p.add_argument("--tuned", nargs="?", const="time", default=None, choices=("time", "normalized"),
+    p.add_argument("--tuned", nargs="?", const="time", default=None, choices=OBJECTIVES,
                    help="search alpha, gamma, theta and the plan for the shortest reach time from --x0, "
                    "raw (time, the default) or at peak input norm 1 (normalized) "
                    "(ignores --alpha, --gamma, --direction, --d2-point, --no-prerotate; with --unit-input it "
@@ -184,7 +290,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="run on the Dask scheduler at ADDRESS (crosschain[dask]); the same report as locally")
     p.add_argument("--json", action="store_true", help="print the report(s) as JSON")
     p.add_argument("--suite", choices=("small", "full"), help="run a fixed suite of configurations instead")
-    _sphere_cli.add_parser(sub)
+    _add_sphere(sub)
     return parser
 
 

@@ -2,13 +2,23 @@
 
 from __future__ import annotations
 
+import json
 import math
 import sys
 
-from crosschain import Design, _sphere_cli, simulate
+from crosschain import Design, simulate, steer
 from crosschain.cli._args import UsageError
-from crosschain.cli._render import events_text, print_json, timeline_json, timeline_text, trajectory_json
+from crosschain.cli._render import (
+    events_text,
+    print_json,
+    steer_json,
+    steer_text,
+    timeline_json,
+    timeline_text,
+    trajectory_json,
+)
 from crosschain.paper import paper_figures, paper_run, paper_timeline
+from crosschain.systems import RollingSphere
 
 
 def cmd_paper(args) -> int:
@@ -83,6 +93,22 @@ def cmd_montecarlo(args) -> int:
     return 0 if all(r.success_rate == 1.0 for r in reports) else 1
 
 
-COMMANDS = {"paper": cmd_paper, "simulate": cmd_simulate, "montecarlo": cmd_montecarlo, "sphere": _sphere_cli.run}
+
+def cmd_sphere(args) -> int:
+    """``crosschain sphere``: 0 reached, 1 not reached (ValueError: bad input, exit 2 in main)."""
+
+    ball = RollingSphere(radius=args.radius)
+    result = steer(ball, args.q0, args.target, dt=args.dt, tol=args.tol)
+    if args.plot:
+        result.plot(path=args.plot)
+    if args.gif:
+        from crosschain.plots import animate_steer
+
+        animate_steer(result, args.gif)
+    print(json.dumps(steer_json(result), indent=2) if args.json else steer_text(result))
+    return 0 if result.reached else 1
+
+
+COMMANDS = {"paper": cmd_paper, "simulate": cmd_simulate, "montecarlo": cmd_montecarlo, "sphere": cmd_sphere}
 
 __all__ = ["COMMANDS", "cmd_montecarlo", "cmd_paper", "cmd_simulate"]

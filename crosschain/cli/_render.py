@@ -8,7 +8,7 @@ import textwrap
 
 import numpy as np
 
-from crosschain._trajectory import Trajectory
+from crosschain._sim.trajectory import Trajectory
 from crosschain.paper import NOTE_KEYS, PAPER_EVENT_NAMES, PAPER_EVENT_TIMES, Timeline
 
 
@@ -94,6 +94,34 @@ def timeline_json(traj: Trajectory, timeline: Timeline, figures) -> dict:
     out["notes"] = timeline.notes
     out["figures"] = [str(p) for p in figures]
     return out
+
+
+def steer_json(result) -> dict:
+    """JSON-able summary of a SteerResult."""
+    return {"reached": result.reached, "radius": result.radius, "tol": result.tol,
+            "position_error": result.position_error, "angle_error": result.angle_error,
+            "iterations": result.iterations, "phases": list(result.phases),
+            "errors": result.errors.tolist(), "sizes": [None if not np.isfinite(s) else float(s)
+                                                        for s in result.sizes],
+            "contraction": result.contraction.tolist(), "time": result.time,
+            "rolled_distance": result.rolled_distance, "segments": len(result.u),
+            "q0": result.q0.tolist(), "q_target": result.q_target.tolist(), "q_final": result.q[-1].tolist()}
+
+
+def steer_text(result) -> str:
+    """The human-readable report."""
+    lines = [f"sphere of radius {result.radius:g}: {'reached' if result.reached else 'NOT reached'} "
+             f"(tol {result.tol:g})",
+             f"  time {result.time:.3f}, rolled distance {result.rolled_distance:.3f}, "
+             f"{len(result.u)} constant-input segments",
+             f"  final position error {result.position_error:.3e}, angle {result.angle_error:.3e} rad",
+             "  iter  phase    pos/rho      angle        size in (1)"]
+    lines.append(f"  {0:4d}  {'start':7s}  {result.errors[0, 0]:.3e}  {result.errors[0, 1]:.3e}  "
+                 f"{result.sizes[0]:.3e}")
+    for k, phase in enumerate(result.phases, start=1):
+        lines.append(f"  {k:4d}  {phase:7s}  {result.errors[k, 0]:.3e}  {result.errors[k, 1]:.3e}  "
+                     f"{result.sizes[k]:.3e}")
+    return "\n".join(lines)
 
 
 def print_json(obj) -> None:

@@ -17,13 +17,15 @@ the box corner. The reach time of the law grows like ``2 pi + c(alpha) s``
 (docs/montecarlo.md), orders of magnitude below it. The sampled simulator pays
 for every sample, so its default is ``100 (1 + s_B)``.
 
-Modules: ``_criteria`` (the success criterion), ``_report`` (results and their text),
-``_runner`` (one run, many runs), ``_suites`` (the fixed suites and the special states).
+Modules: ``_criteria`` (the success criterion), ``_report`` (results and their text), ``_batch`` (one
+run, a batch), ``_runner`` (many runs, locally), ``_distributed`` (streamed chunks, Dask), ``_suites``
+(the fixed suites and the special states).
 """
 
+from crosschain.montecarlo._batch import run_one
 from crosschain.montecarlo._criteria import ABS_TOL, REL_TOL, default_t_max, final_tolerance, succeeded
 from crosschain.montecarlo._report import MonteCarloReport, RunResult, report_text, rerun_command, summarize
-from crosschain.montecarlo._runner import draw_states, run_montecarlo, run_one
+from crosschain.montecarlo._runner import draw_states, run_montecarlo
 from crosschain.montecarlo._suites import SpecialResult, run_special, run_suite, special_states
 
 __all__ = ["ABS_TOL", "REL_TOL", "MonteCarloReport", "RunResult", "SpecialResult", "default_t_max", "draw_states",

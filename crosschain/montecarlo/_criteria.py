@@ -17,17 +17,17 @@ import numbers
 
 import numpy as np
 
-from crosschain._design import Design, design_from
-from crosschain._modes import Gamma
-from crosschain._simulate import METHODS
-from crosschain._validate import as_array, choice, one_state, positive
+from crosschain._core.design import Design, design_from
+from crosschain._core.modes import Gamma
+from crosschain._core.validate import as_array, choice, one_state, positive
+from crosschain._sim.simulate import METHODS
 
 ABS_TOL = 1e-6  # max|x_final| <= ABS_TOL max(1, s)^3 ...
 REL_TOL = 1e-3  # ... and <= REL_TOL s, s = max|x0_i| (module docstring)
 WEIGHTS = np.array([1, 1, 2, 3, 3])  # dilation weights of x1..x5 in (1)
 
 
-def _int(value, name: str, minimum: int) -> int:
+def integer_at_least(value, name: str, minimum: int) -> int:
     if isinstance(value, bool) or not isinstance(value, numbers.Integral):
         raise ValueError(f"{name}: expected an integer, got {value!r}")
     if int(value) < minimum:
@@ -35,7 +35,7 @@ def _int(value, name: str, minimum: int) -> int:
     return int(value)
 
 
-def _bool(value, name: str) -> bool:
+def boolean(value, name: str) -> bool:
     if not isinstance(value, (bool, np.bool_)):
         raise ValueError(f"{name}: expected True or False, got {value!r}")
     return bool(value)
@@ -48,7 +48,7 @@ def check_run(seed, box, *, design: Design | None, alpha, gamma, direction, d2_p
     Returns (seed, box, design, method, jobs, progress, dt, t_max), t_max None replaced by
     :func:`default_t_max`; the design's theta must be None (each state gets its angle (34)).
     """
-    seed = _int(seed, "seed", 0)
+    seed = integer_at_least(seed, "seed", 0)
     box = positive(box, "box")
     design = design_from(design, alpha=alpha, gamma=gamma, direction=direction, d2_point=d2_point)
     if design.theta is not None:
@@ -56,14 +56,14 @@ def check_run(seed, box, *, design: Design | None, alpha, gamma, direction, d2_p
     method = choice(method, "method", METHODS)
     if design.unit_input and method != "hybrid":  # the DigitalController plans its samples in the law's time
         raise ValueError("design: unit_input=True runs on the hybrid engine only; use method='hybrid'")
-    jobs = _int(jobs, "jobs", 1)
-    progress = _bool(progress, "progress")
+    jobs = integer_at_least(jobs, "jobs", 1)
+    progress = boolean(progress, "progress")
     dt = positive(dt, "dt")
     t_max = default_t_max(box, method) if t_max is None else positive(t_max, "t_max")
     return seed, box, design, method, jobs, progress, dt, t_max
 
 
-def _gamma(gamma) -> Gamma:
+def gamma_value(gamma) -> Gamma:
     return Gamma.of(gamma)
 
 

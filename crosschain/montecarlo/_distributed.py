@@ -29,8 +29,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from crosschain._design import Design
-from crosschain.montecarlo._criteria import _int, check_run
+from crosschain._core.design import Design
+from crosschain.montecarlo._batch import Progress, run_states  # what run_montecarlo runs on its batches
+from crosschain.montecarlo._criteria import check_run, integer_at_least
 from crosschain.montecarlo._report import MonteCarloReport, rerun_command
 
 EXACT_LIMIT = 1_000_000  # up to this n the reach times are kept: exact percentiles
@@ -111,13 +112,12 @@ def _bin(times: np.ndarray) -> np.ndarray:
 
 def run_chunk(cfg: RunConfig, start: int, stop: int) -> ChunkSummary:
     """Simulate states start:stop of the run and reduce them to a ChunkSummary (runs on a worker)."""
-    from crosschain.montecarlo._runner import _run_batch  # what run_montecarlo runs on its batches
 
     states = draw_chunk(cfg.seed, cfg.box, start, stop)
     s = ChunkSummary(n=stop - start)
     times = []
     d = cfg.design
-    for r in _run_batch(states, d, cfg.method, cfg.dt, cfg.t_max):
+    for r in run_states(states, d, cfg.method, cfg.dt, cfg.t_max):
         if r.n_switches >= 0:
             s.max_switches = max(s.max_switches, r.n_switches)
         if r.ok:
@@ -297,22 +297,21 @@ def run_streamed(n: int, seed: int, box: float, *, design: Design | None = None,
     -------
     StreamedReport
     """
-    from crosschain.montecarlo._runner import _Progress
 
-    n = _int(n, "n", 1)
+    n = integer_at_least(n, "n", 1)
     seed, box, design, method, jobs, progress, dt, t_max = check_run(
         seed, box, design=design, alpha=alpha, gamma=gamma, direction=direction, d2_point=d2_point, method=method,
         jobs=jobs, progress=progress, dt=dt, t_max=t_max)
-    chunk_size = _int(chunk_size, "chunk_size", 1)
+    chunk_size = integer_at_least(chunk_size, "chunk_size", 1)
     cfg = RunConfig(n=n, seed=seed, box=box, design=design, method=method, dt=dt, t_max=t_max,
                     chunk_size=chunk_size, keep_times=n <= EXACT_LIMIT)
-    bar = _Progress(cfg.n, f"montecarlo (chunks of {cfg.chunk_size})", progress)
+    bar = Progress(cfg.n, f"montecarlo (chunks of {cfg.chunk_size})", progress)
     t0 = time.perf_counter()
     if scheduler is None:
         total = _stream_local(cfg, jobs, bar.update)
     else:
-        total = _stream_dask(cfg, scheduler, DEFAULT_WINDOW if window is None else _int(window, "window", 1),
-                             bar.update)
+        window = DEFAULT_WINDOW if window is None else integer_at_least(window, "window", 1)
+        total = _stream_dask(cfg, scheduler, window, bar.update)
     rt, exact = summary_stats(total)
     direction, d2_point = design.plan
     rep = MonteCarloReport(

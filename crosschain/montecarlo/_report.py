@@ -7,8 +7,8 @@ from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
-from crosschain._design import Design
-from crosschain._modes import Gamma
+from crosschain._core.design import Design
+from crosschain._core.modes import Gamma
 
 
 def _fmt(v: float) -> str:

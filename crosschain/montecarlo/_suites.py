@@ -1,4 +1,5 @@
-"""The fixed suites of issue 4 and the special initial states (singular and degenerate sets)."""
+"""The fixed Monte-Carlo suites (small: CI, full: make montecarlo) and the special initial states (singular and
+degenerate sets)."""
 
 from __future__ import annotations
 
@@ -7,11 +8,12 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from crosschain._transform import to_x
-from crosschain._validate import choice, positive
-from crosschain.montecarlo._criteria import WEIGHTS, _bool, _gamma, _int, default_t_max
+from crosschain._core.validate import choice, positive
+from crosschain._model.transform import to_x
+from crosschain.montecarlo._batch import run_one
+from crosschain.montecarlo._criteria import WEIGHTS, boolean, default_t_max, gamma_value, integer_at_least
 from crosschain.montecarlo._report import MonteCarloReport, RunResult, rerun_command
-from crosschain.montecarlo._runner import run_montecarlo, run_one
+from crosschain.montecarlo._runner import run_montecarlo
 
 SUITES = {"full": (10_000, 1_000), "small": (100, 20)}  # states in [-2, 2]^5 and in [-10, 10]^5
 SUITE_BOXES = (2.0, 10.0)
@@ -24,7 +26,7 @@ SUITE_PLAN_STATES = {"full": 1_000, "small": 20}
 
 
 def run_suite(name: str, jobs: int = 2, progress: bool = True, scheduler=None) -> list[MonteCarloReport]:
-    """The fixed Monte-Carlo suites of issue 4 (hybrid).
+    """The fixed Monte-Carlo suites (hybrid): every alpha, gamma, plan and box of the design space.
 
     ``"full"``: 10,000 states in [-2, 2]^5 and 1,000 in [-10, 10]^5;
     ``"small"``: 100 and 20; each for gamma in {0, pi} and alpha in {0.5, 1, 2}, with the
@@ -37,8 +39,8 @@ def run_suite(name: str, jobs: int = 2, progress: bool = True, scheduler=None) -
         Box, then gamma, then alpha (12 reports), then plan, then gamma (16 reports).
     """
     name = choice(name, "name", tuple(SUITES))
-    jobs = _int(jobs, "jobs", 1)
-    progress = _bool(progress, "progress")
+    jobs = integer_at_least(jobs, "jobs", 1)
+    progress = boolean(progress, "progress")
     out = []
     for box, n, seed in zip(SUITE_BOXES, SUITES[name], SUITE_SEEDS, strict=True):
         for gamma in SUITE_GAMMAS:
@@ -82,7 +84,7 @@ def special_states(scale: float = 1.0, *, alpha: float = 1.0, gamma: float = mat
     """
     lam = positive(scale, "scale")
     a = positive(alpha, "alpha")
-    g = _gamma(gamma)
+    g = gamma_value(gamma)
     gc = g.center  # gamma's representative in its branch of phi
 
     def fig8(r, d, dphi, z1, z2):
@@ -152,7 +154,7 @@ def run_special(*, alpha: float = 1.0, gamma: float = math.pi, scale: float = 1.
         In the order of :func:`special_states`.
     """
     a = positive(alpha, "alpha")
-    g = _gamma(gamma)
+    g = gamma_value(gamma)
     lam = positive(scale, "scale")
     t_max = default_t_max(1e3 * lam**3) if t_max is None else positive(t_max, "t_max")
     out = []
