@@ -25,6 +25,8 @@ from crosschain._model.flow import flow_constant_input
 from crosschain._model.transform import jacobian, prerotation_angle, rotate, to_x, to_xi
 from crosschain._sim.simulate import simulate
 from crosschain._sim.trajectory import Trajectory
+from crosschain.systems._iteration import Segment
+from crosschain.systems._plan import plan_next
 from crosschain.systems._steering import SteerResult, steer
 
 PAPER_X0 = (-1.5, -0.1, -2.55, -1.58, 3.12)  # (51), Section IV
@@ -58,6 +60,7 @@ __all__ = [
     "Gamma",
     "LawOutput",
     "Mode",
+    "Segment",
     "SteerResult",
     "SwitchedFeedback",
     "SwitchingPhase",
@@ -73,6 +76,7 @@ __all__ = [
     "jacobian",
     "load_function",
     "mu_to_u",
+    "plan_next",
     "prerotation_angle",
     "rotate",
     "simulate",

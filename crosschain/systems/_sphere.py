@@ -49,6 +49,41 @@ class RollingSphere:
 
     state_names = ("x", "y", "qw", "qx", "qy", "qz")
     input_names = ("u1", "u2")
+    name = "sphere"
+    reference = ("Ishikawa & Astolfi, Section I, ref. [7]: a ball of radius rho rolling on a plane without "
+                 "slipping or spinning; inputs the velocity of the contact point")
+    singular_set = "none (the distribution is (2, 3, 5) everywhere)"
+    flow_tolerance = 0.0  # flow() is the closed form
+
+    @property
+    def params(self) -> dict[str, float]:
+        return {"radius": self.radius}
+
+    def to_chart(self, q, q_ref) -> np.ndarray:
+        """((x - x_ref)/rho, (y - y_ref)/rho, Gibbs vector of q * conj(q_ref)): 0 at q_ref."""
+        from crosschain._generated.numpy_kernels import crosschain_sphere_error_chart
+
+        return crosschain_sphere_error_chart(q, q_ref, self.radius)
+
+    def from_chart(self, s, q_ref) -> np.ndarray:
+        """The inverse of :meth:`to_chart`."""
+        s, q_ref = np.asarray(s, dtype=float), np.asarray(q_ref, dtype=float)
+        e = np.concatenate([[1.0], s[2:]]) / math.sqrt(1.0 + float(s[2:] @ s[2:]))
+        return np.concatenate([q_ref[:2] + self.radius * s[:2], quat_mul(e, q_ref[2:])])
+
+    def casadi_fields(self):
+        """(s, q_ref) -> the (5, 2) fields in the chart (inputs u, so the generated fields / rho)."""
+        import casadi
+
+        from crosschain._backends.casadi import load_function
+
+        s, q_ref = casadi.SX.sym("s", 5), casadi.SX.sym("q_ref", 6)
+        F = casadi.reshape(load_function("crosschain_sphere_fields")(s), 2, 5).T / self.radius
+        return casadi.Function("sphere_fields", [s, q_ref], [F], ["s", "q_ref"], ["fields"])
+
+    def distance(self, q, q_target) -> float:
+        """max(position error / rho, rotation angle of R R_target^T): what ``tol`` is compared with."""
+        return max(self.errors(q, q_target))
 
     def state(self, q, name: str = "q") -> np.ndarray:
         """One validated state, shape (6,), the quaternion renormalised (after the unit-norm check).

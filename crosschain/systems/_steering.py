@@ -1,19 +1,10 @@
-"""Steer the rolling sphere through the normal form (1): iterative steering after Lafferriere & Sussmann.
+"""Steer any (2, 3, 5) system through the normal form (1): ``steer`` is a loop over ``plan_next``.
 
-One local iteration: the error state (relative to the target) in the chart of SO(3) at the target,
-mapped by the derived polynomial map (derive/sphere.py, generated crosschain_sphere_to_x) into the
-coordinates of (1), where the sphere's nilpotent approximation *is* (1); the switched law steers
-(1) to its origin (crosschain.simulate, hybrid, on the dilated state of homogeneous size 1); its
-inputs, made piecewise constant on a grid, are applied to the true sphere, whose constant-input
-motion is exact. The approximation error has homogeneous order >= 0, so the new error is of
-higher order than the old one (the homogeneous size contracts superlinearly near the target).
-
-Far from the target (the chart's Gibbs vector large, or the homogeneous size of the error above
-the local radius) a global phase of straight rolls comes first: three rolls about horizontal axes
-cancel the orientation error (an X-Y-X or Y-X-Y Euler decomposition: rolling along -y turns the
-ball about x, along +x about y), preceded by one straight roll found by Newton so that they end on
-the target point, or, when that is longer or fails, followed by an even number of full turns (a
-straight roll of 2 pi rho is the identity rotation) that carry the ball to the target point.
+Each step is a segment of ``plan_next`` (crosschain.systems._plan): a Lafferriere-Sussmann
+iteration to the goal through its nilpotent approximation mapped onto (1) (numerically, from the
+fields' jets: crosschain.systems._local_map), an iteration to a waypoint through the regular set,
+or a system's own global phase. The segments are applied to the system's model (its flow), so the
+result's ``reached`` is measured there, against ``system.distance``.
 """
 
 from __future__ import annotations
@@ -24,46 +15,52 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from crosschain._core.validate import positive, positive_int
-from crosschain._generated.numpy_kernels import crosschain_sphere_error_chart, crosschain_sphere_to_x
-from crosschain._law.feedback import homogeneous_size
-from crosschain._model.rotation import quat_conj, quat_mul, quat_to_matrix
-from crosschain.systems._normal_form import normal_form_inputs
+from crosschain.systems._plan import MIN_REGULARITY, check_options, next_segment, resolve_goal
 from crosschain.systems._sphere import RollingSphere
 
-LOCAL_SIZE = 1.5  # homogeneous size of the error in (1) up to which the local iteration goes first
-GIBBS_MAX = 2.0  # |g| <= 2: rotation error below 2 atan(2) = 127 deg, where the chart is tame
-DIRECT_RESIDUAL = 0.25  # contact-point residual (/ rho) after the Euler rolls left to the local iteration
-DT_RANGE = (1e-5, 0.1)  # finer: millions of segments; coarser: the travel average spans a quarter loop
-TOL_RANGE = (1e-14, 0.1)  # below: rounding of the exact flow; above: not steering
+MAX_ITERATIONS = 200  # segments of one plan: local iterations (~6-10) plus waypoints on a long path
+REACH_GROWTH = 1.5  # after a waypoint that contracted, the next one is placed this much farther
 
 
 @dataclass
 class SteerResult:
-    """A plan that steers the sphere: inputs held constant on a grid, and what they do.
+    """A plan that steers a system: inputs held constant on a grid, and what they do on its model.
 
     Attributes
     ----------
     t : numpy.ndarray, shape (n + 1,)
         Grid; u[k] is held on [t[k], t[k+1]).
     u : numpy.ndarray, shape (n, 2)
-        Velocity of the contact point.
-    q : numpy.ndarray, shape (n + 1, 6)
-        States of the exact model at the grid.
-    errors : numpy.ndarray, shape (m + 1, 2)
-        (position error / rho, rotation angle of R R_target^T) before the first and after each
-        of the m iterations.
+        Inputs (the sphere: velocity of the contact point).
+    q : numpy.ndarray, shape (n + 1, len(state))
+        States of the model at the grid.
+    errors : numpy.ndarray, shape (m + 1, k)
+        Before the first and after each of the m segments: the sphere's (position error / rho,
+        rotation angle of R R_target^T); other systems' ``system.distance`` to the goal (k = 1).
     sizes : numpy.ndarray, shape (m + 1,)
-        Homogeneous size of the error in the coordinates of (1) (nan outside the chart).
+        Homogeneous size of the error to the goal in the coordinates of (1) (nan outside the chart).
     phases : list of str
-        "global" or "local", one per iteration.
+        The kind of each segment: "local", "waypoint" or "global".
     reached : bool
-        position error <= tol * rho and angle <= tol at the end.
+        ``system.distance(q[-1], goal) <= tol`` (the sphere: position error <= tol rho and angle <= tol).
     position_error, angle_error : float
-        Final errors (position in length units, angle in radians).
-    q0, q_target : numpy.ndarray, shape (6,)
-    radius, tol, dt : float
+        The sphere's final errors (length units, radians); nan for other systems.
+    q0, q_target : numpy.ndarray
+    radius : float
+        The sphere's radius (nan for other systems).
+    tol, dt : float
     iteration_index : numpy.ndarray of int, shape (n,)
-        The iteration (index into ``phases``) each segment belongs to.
+        The segment (index into ``phases``) each grid interval belongs to.
+    system : object
+        The system steered.
+    goal : numpy.ndarray
+        Where the plan ends: q_target, or the nearest regular point (``near_singular``).
+    note : str
+        Why the goal is not q_target, or why the plan stopped short; empty otherwise.
+    distances : numpy.ndarray, shape (m + 1,)
+        ``system.distance`` to the goal before and after each segment.
+    segments : list of Segment
+        The segments of ``plan_next`` (their sizes relative to their own aims).
     """
 
     t: np.ndarray
@@ -81,11 +78,16 @@ class SteerResult:
     tol: float
     dt: float
     iteration_index: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=int))
+    system: object = None
+    goal: np.ndarray | None = None
+    note: str = ""
+    distances: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    segments: list = field(default_factory=list)
 
     @property
     def iterations(self) -> int:
-        """Number of local (Lafferriere-Sussmann) iterations."""
-        return sum(p == "local" for p in self.phases)
+        """Number of Lafferriere-Sussmann iterations (to the goal and to waypoints)."""
+        return sum(p in ("local", "waypoint") for p in self.phases)
 
     @property
     def time(self) -> float:
@@ -93,170 +95,68 @@ class SteerResult:
         return float(self.t[-1] - self.t[0])
 
     @property
-    def rolled_distance(self) -> float:
-        """Length of the contact path, sum |u[k]| (t[k+1] - t[k])."""
+    def path_length(self) -> float:
+        """sum |u[k]| (t[k+1] - t[k]): the length in the metric that makes the two fields orthonormal."""
         return float(np.sum(np.hypot(self.u[:, 0], self.u[:, 1]) * np.diff(self.t)))
 
     @property
+    def rolled_distance(self) -> float:
+        """The sphere's contact path length (= ``path_length``)."""
+        return self.path_length
+
+    @property
     def contraction(self) -> np.ndarray:
-        """Ratio of consecutive homogeneous sizes over the local iterations."""
-        s = self.sizes
-        idx = [k for k, p in enumerate(self.phases) if p == "local" and np.isfinite(s[k]) and s[k] > 0]
-        return np.array([s[k + 1] / s[k] for k in idx])
+        """size after / size before of each iteration, each relative to its own aim (goal or waypoint)."""
+        return np.array([s.contraction for s in self.segments if s.kind in ("local", "waypoint")])
 
     def states_at(self, times) -> np.ndarray:
-        """States of the exact model at ``times`` (the constant-input flow from the last grid point)."""
+        """States of the model at ``times`` (the constant-input flow from the last grid point)."""
         times = np.asarray(times, dtype=float)
         if not len(self.u):
             return np.broadcast_to(self.q[0], (times.size, self.q.shape[1])).copy()
-        ball = RollingSphere(radius=self.radius)
+        system = self.system if self.system is not None else RollingSphere(radius=self.radius)
         idx = np.clip(np.searchsorted(self.t, times, side="right") - 1, 0, len(self.u) - 1)
-        return np.array([ball.flow(self.q[i], self.u[i], s - self.t[i]) for i, s in zip(idx, times, strict=True)])
+        return np.array([system.flow(self.q[i], self.u[i], s - self.t[i]) for i, s in zip(idx, times, strict=True)])
 
     def plot(self, **kwargs):
-        """Contact path, inputs and the error against iteration (drawn by crosschain._plotting, lazily)."""
+        """The sphere's contact path, inputs and the error against iteration (crosschain._plotting, lazily)."""
         from crosschain._plotting.sphere import plot_steer
 
         return plot_steer(self, **kwargs)
 
 
-def normal_form_state(ball: RollingSphere, q, q_target) -> np.ndarray | None:
-    """The error of q relative to q_target in the coordinates of (1), None outside the chart."""
-    s = crosschain_sphere_error_chart(q, q_target, ball.radius)
-    if not np.all(np.isfinite(s)) or np.linalg.norm(s[2:]) > GIBBS_MAX:
-        return None
-    return crosschain_sphere_to_x(s)
+def _errors(system, q, goal) -> tuple[float, ...]:
+    if isinstance(system, RollingSphere):
+        return system.errors(q, goal)
+    return (float(system.distance(q, goal)),)
 
 
-def _axis_roll(axis: str, angle: float, rho: float) -> tuple[float, np.ndarray]:
-    """(duration, input) of the straight roll at unit speed that turns the ball by angle about x or y."""
-    sign = 1.0 if angle >= 0 else -1.0
-    u = np.array([0.0, -sign]) if axis == "x" else np.array([sign, 0.0])
-    return rho * abs(angle), u
-
-
-def _euler(M: np.ndarray, first: str) -> tuple[float, float, float]:
-    """(a, b, c) with M = R_p(a) R_s(b) R_p(c), p = first axis, s the other horizontal one."""
-    if first == "x":  # M = Rx(a) Ry(b) Rx(c)
-        cb, sb_sc, sb_cc, sa_sb, ca_sb = M[0, 0], M[0, 1], M[0, 2], M[1, 0], -M[2, 0]
-    else:  # M = Ry(a) Rx(b) Ry(c): the same with the axes x, y exchanged and z reversed
-        cb, sb_sc, sb_cc, sa_sb, ca_sb = M[1, 1], M[1, 0], -M[1, 2], M[0, 1], M[2, 1]
-    b = math.acos(max(-1.0, min(1.0, cb)))
-    if math.sin(b) < 1e-9:  # gimbal: the two outer rolls are about the same axis
-        c = 0.0
-        R = M @ _rot(("y" if first == "x" else "x"), b).T
-        a = math.atan2(R[2, 1], R[1, 1]) if first == "x" else math.atan2(R[0, 2], R[0, 0])
-        return a, b, c
-    return math.atan2(sa_sb, ca_sb), b, math.atan2(sb_sc, sb_cc)
-
-
-def _rot(axis: str, angle: float) -> np.ndarray:
-    c, s = math.cos(angle), math.sin(angle)
-    if axis == "x":
-        return np.array([[1, 0, 0], [0, c, -s], [0, s, c]])
-    return np.array([[c, 0, s], [0, 1, 0], [-s, 0, c]])
-
-
-def _euler_rolls(q, q_target, rho: float) -> tuple[list, np.ndarray]:
-    """Three straight rolls cancelling the orientation error of q; (rolls, end contact point).
-
-    Of the two Euler decompositions (X-Y-X, Y-X-Y) the one ending nearer the target is taken.
-    """
-    E = quat_to_matrix(quat_mul(np.asarray(q)[2:], quat_conj(np.asarray(q_target)[2:])))
-    best = None
-    for first in ("x", "y"):
-        other = "y" if first == "x" else "x"
-        a, b, c = _euler(E.T, first)  # rolls R3 R2 R1 E = I, so R3 R2 R1 = E^T
-        rolls = [_axis_roll(first, c, rho), _axis_roll(other, b, rho), _axis_roll(first, a, rho)]
-        end = np.asarray(q, dtype=float)[:2] + sum(h * u for h, u in rolls)
-        residual = float(np.linalg.norm(np.asarray(q_target)[:2] - end))
-        if best is None or residual < best[0]:
-            best = (residual, rolls, end)
-    return best[1], best[2]
-
-
-def _lead_roll(ball: RollingSphere, q, q_target) -> np.ndarray | None:
-    """A first straight roll v after which the Euler rolls end on the target contact point (Newton).
-
-    Solves v + D(q after v) = p_target - p, D the Euler rolls' displacement; None when Newton does
-    not converge from the two starts tried.
-    """
-    rho = ball.radius
-    target = np.asarray(q_target, dtype=float)[:2]
-
-    def residual(v):
-        speed = float(np.linalg.norm(v))
-        moved = ball.flow(q, v / speed, speed) if speed > 0 else np.asarray(q, dtype=float)
-        return _euler_rolls(moved, q_target, rho)[1] - target
-
-    starts = [target - _euler_rolls(q, q_target, rho)[1], target - np.asarray(q, dtype=float)[:2]]
-    for v in starts:
-        v = v + np.array([1e-3, -2e-3]) * rho  # away from the singular v = 0
-        for _ in range(30):
-            r = residual(v)
-            if np.linalg.norm(r) <= 1e-13 * rho * (1 + np.linalg.norm(v) / rho):
-                return v
-            step = 1e-7 * rho
-            J = np.column_stack([(residual(v + step * e) - r) / step for e in np.eye(2)])
-            try:
-                dv = np.linalg.solve(J, -r)
-            except np.linalg.LinAlgError:
-                break
-            if not np.all(np.isfinite(dv)):
-                break
-            v = v + dv * min(1.0, 2.0 * rho / max(np.linalg.norm(dv), 1e-300))  # trust region 2 rho
-    return None
-
-
-def global_phase(ball: RollingSphere, q, q_target) -> tuple[np.ndarray, np.ndarray]:
-    """Holds and inputs of straight rolls: orientation exactly, and the contact point.
-
-    Two plans, the shorter is taken: (a) a first straight roll, found by Newton, after which the
-    three Euler rolls end on the target point; (b) the Euler rolls from q and then, when the contact
-    point is still more than DIRECT_RESIDUAL * rho away, an even number of full turns (each a
-    straight roll of 2 pi rho: the identity rotation) carrying it there.
-    """
-    rho = ball.radius
-    q = np.asarray(q, dtype=float)
-    rolls, end = _euler_rolls(q, q_target, rho)
-    d = np.asarray(q_target, dtype=float)[:2] - end
-    residual = float(np.linalg.norm(d))
-    if residual > DIRECT_RESIDUAL * rho:
-        n_pairs = max(1, math.ceil(residual / (4 * math.pi * rho)))
-        half_angle = math.acos(min(1.0, residual / (4 * math.pi * rho * n_pairs)))
-        base = math.atan2(d[1], d[0])
-        for sign in (1.0, -1.0):
-            direction = np.array([math.cos(base + sign * half_angle), math.sin(base + sign * half_angle)])
-            rolls += [(2 * math.pi * rho, direction)] * n_pairs
-    v = _lead_roll(ball, q, q_target)
-    if v is not None:
-        speed = float(np.linalg.norm(v))
-        lead = [(speed, v / speed), *_euler_rolls(ball.flow(q, v / speed, speed), q_target, rho)[0]]
-        if sum(h for h, _ in lead) < sum(h for h, _ in rolls):
-            rolls = lead
-    holds = np.array([h for h, _ in rolls])
-    inputs = np.array([u for _, u in rolls])
-    keep = holds > 0
-    return holds[keep], inputs[keep]
-
-
-def steer(system: RollingSphere, q0, q_target, *, dt: float = 1e-2, tol: float = 1e-8,
-          max_iterations: int = 40) -> SteerResult:
-    """Steer the rolling sphere from q0 to q_target (iterative steering through (1)).
+def steer(system, q0, q_target, *, dt: float = 1e-2, tol: float = 1e-8, max_iterations: int = MAX_ITERATIONS,
+          strategy: str = "auto", near_singular: float | None = None,
+          min_regularity: float = MIN_REGULARITY) -> SteerResult:
+    """Steer a (2, 3, 5) system from q0 to q_target (iterative steering through (1)).
 
     Parameters
     ----------
-    system : RollingSphere
-    q0, q_target : array_like, shape (6,)
-        (x, y, qw, qx, qy, qz); the quaternions of unit norm (within 1e-3).
+    system : crosschain.systems.System
+        Any system of the contract: ``RollingSphere`` and the other built-ins, or the user's own.
+    q0, q_target : array_like
+        States (the sphere: (x, y, qw, qx, qy, qz), the quaternions of unit norm within 1e-3).
     dt : float
         Output grid of the switched law on the dilated error (homogeneous size 1): the travel
         inputs are averaged over holds of at most dt times the size of the error; in [1e-5, 0.1].
     tol : float
-        Reached when the position error <= tol * rho and the angle of R R_target^T <= tol;
-        in [1e-14, 0.1].
+        Reached when ``system.distance(q, goal) <= tol`` (the sphere: position error <= tol rho
+        and the angle of R R_target^T <= tol); in [1e-14, 0.1].
     max_iterations : int
-        Bound on the number of iterations (global + local).
+        Bound on the number of segments (local, waypoint and global).
+    strategy : {"auto", "waypoints", "system"}
+        The global strategy far from the goal (see :func:`plan_next`).
+    near_singular : float, optional
+        A q_target on the singular set: stop at the nearest regular point within this distance
+        (the result's ``goal`` and ``note`` say so) instead of raising.
+    min_regularity : float
+        The regular set: regularity >= min_regularity, in (0, 1).
 
     Returns
     -------
@@ -265,78 +165,51 @@ def steer(system: RollingSphere, q0, q_target, *, dt: float = 1e-2, tol: float =
     Raises
     ------
     ValueError
-        On a system that is not a RollingSphere, bad states (shape, non-finite, non-unit
-        quaternion), dt or tol outside their ranges.
+        On a system without the System interface, bad states, dt, tol or strategy, or a target
+        on the singular set (naming the set) without ``near_singular``.
     """
-    if not isinstance(system, RollingSphere):
-        raise ValueError(f"system: expected a crosschain.systems.RollingSphere, got {type(system).__name__}")
+    dt, tol, strategy, min_regularity = check_options(system, dt, tol, strategy, min_regularity)
     q0 = system.state(q0, "q0")
     qt = system.state(q_target, "q_target")
-    dt = positive(dt, "dt")
-    if not DT_RANGE[0] <= dt <= DT_RANGE[1]:
-        raise ValueError(f"dt: must be in [{DT_RANGE[0]:g}, {DT_RANGE[1]:g}] (hold on the unit-size error), got {dt:g}")
-    tol = positive(tol, "tol")
-    if not TOL_RANGE[0] <= tol <= TOL_RANGE[1]:
-        raise ValueError(f"tol: must be in [{TOL_RANGE[0]:g}, {TOL_RANGE[1]:g}], got {tol:g}")
+    if near_singular is not None:
+        near_singular = positive(near_singular, "near_singular")
     max_iterations = positive_int(max_iterations, "max_iterations")
-    rho = system.radius
+    goal, note = resolve_goal(system, qt, near_singular, min_regularity)
 
-    holds: list[np.ndarray] = []
-    inputs: list[np.ndarray] = []
-    states = [q0[None, :]]
-    q = q0
-    errors = [system.errors(q, qt)]
-    sizes = []
-    phases: list[str] = []
-    global_done = False
-
-    def size_of(state) -> float:
-        xi = normal_form_state(system, state, qt)
-        return math.nan if xi is None else homogeneous_size(xi)
-
-    sizes.append(size_of(q))
+    segments, reach, q = [], None, q0
     for _ in range(max_iterations):
-        pos, ang = errors[-1]
-        if pos <= tol and ang <= tol:
+        seg = next_segment(system, q, goal, dt=dt, tol=tol, strategy=strategy, min_regularity=min_regularity,
+                           reach=reach)
+        if seg.kind in ("done", "failed"):
+            note = "; ".join(filter(None, [note, seg.note]))
             break
-        size = sizes[-1]
-        plan = None
-        if math.isfinite(size) and (size <= LOCAL_SIZE or global_done):
-            xi = normal_form_state(system, q, qt)
-            try:
-                h, v = normal_form_inputs(xi, dt)
-            except RuntimeError:  # the law did not reach the origin of (1): try the global phase instead
-                h = None
-            if h is not None:
-                t_grid = np.concatenate([[0.0], np.cumsum(h)])
-                cand = system.rollout(q, t_grid, rho * v)
-                new_size = size_of(cand[-1])
-                if global_done or (math.isfinite(new_size) and new_size < size):
-                    plan = (h, rho * v, cand, "local")
-        if plan is None:
-            if global_done:
-                break
-            h, u = global_phase(system, q, qt)
-            t_grid = np.concatenate([[0.0], np.cumsum(h)])
-            plan = (h, u, system.rollout(q, t_grid, u), "global")
-            global_done = True
-        h, u, cand, phase = plan
-        holds.append(h)
-        inputs.append(u)
-        states.append(cand[1:])
-        q = cand[-1]
-        phases.append(phase)
-        errors.append(system.errors(q, qt))
-        sizes.append(size_of(q))
+        segments.append(seg)
+        q = seg.predicted
+        reach = None if seg.reach is None else seg.reach * (REACH_GROWTH if seg.kind == "waypoint" else 1.0)
+    return _result(system, q0, qt, goal, segments, tol=tol, dt=dt, note=note)
 
+
+def _result(system, q0, qt, goal, segments, *, tol, dt, note) -> SteerResult:
+    from crosschain.systems._iteration import error_size, map_at
+
+    lmap = map_at(system, goal)
+    holds = [np.diff(s.t) for s in segments]
     h_all = np.concatenate(holds) if holds else np.zeros(0)
-    u_all = np.concatenate(inputs) if inputs else np.zeros((0, 2))
-    t = np.concatenate([[0.0], np.cumsum(h_all)])
-    pos, ang = errors[-1]
-    return SteerResult(t=t, u=u_all, q=np.concatenate(states), errors=np.array(errors), sizes=np.array(sizes),
-                       phases=phases, reached=bool(pos <= tol and ang <= tol), position_error=pos * rho,
-                       angle_error=ang, q0=q0, q_target=qt, radius=rho, tol=tol, dt=dt,
-                       iteration_index=np.repeat(np.arange(len(holds)), [len(x) for x in holds]))
+    states = [q0[None, :]] + [s.q[1:] for s in segments]
+    ends = [q0] + [s.predicted for s in segments]
+    errors = np.array([_errors(system, e, goal) for e in ends])
+    distances = np.array([float(system.distance(e, goal)) for e in ends])
+    sphere = isinstance(system, RollingSphere)
+    rho = system.radius if sphere else math.nan
+    return SteerResult(
+        t=np.concatenate([[0.0], np.cumsum(h_all)]),
+        u=np.concatenate([s.u for s in segments]) if segments else np.zeros((0, 2)),
+        q=np.concatenate(states), errors=errors,
+        sizes=np.array([error_size(system, lmap, e, goal) for e in ends]), phases=[s.kind for s in segments],
+        reached=bool(distances[-1] <= tol), position_error=errors[-1, 0] * rho if sphere else math.nan,
+        angle_error=errors[-1, 1] if sphere else math.nan, q0=q0, q_target=qt, radius=rho, tol=tol, dt=dt,
+        iteration_index=np.repeat(np.arange(len(holds)), [len(x) for x in holds]).astype(int), system=system,
+        goal=goal, note=note, distances=distances, segments=segments)
 
 
-__all__ = ["SteerResult", "global_phase", "normal_form_state", "steer"]
+__all__ = ["SteerResult", "steer"]

@@ -1,0 +1,166 @@
+"""``plan_next``: the next segment of a steering plan from a (measured) state, for any (2, 3, 5) system.
+
+In order: within ``tol`` of the goal, nothing ("done"); a local Lafferriere-Sussmann iteration to
+the goal when its error is within LOCAL_SIZE in (1) and the iteration contracts on the model
+("local"); else the global strategy: the system's own global phase (``strategy="system"``, or
+"auto" for a system that has one: the sphere's Euler rolls), or a waypoint through the regular set
+(``strategy="waypoints"``, or "auto" for every other system). Between a non-contracting local
+iteration and the system's global phase, the one ending nearer the goal is taken.
+
+A target on the singular set (regularity below ``min_regularity``) is a ValueError naming the set,
+or, with ``near_singular=distance``, the goal is the nearest regular point within that distance.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from crosschain._core.validate import choice, positive
+from crosschain.systems._iteration import (
+    LOCAL_SIZE,
+    Segment,
+    empty_segment,
+    error_size,
+    local_iteration,
+    map_at,
+    rollout_segment,
+)
+from crosschain.systems._waypoints import nearest_regular, regularity, waypoint_segment
+
+DT_RANGE = (1e-5, 0.1)  # finer: millions of segments; coarser: the travel average spans a quarter loop
+TOL_RANGE = (1e-14, 0.1)  # below: rounding of the exact flow; above: not steering
+MIN_REGULARITY = 1e-6  # default floor of the regular set (normalised det of the Hall frame)
+STRATEGIES = ("auto", "waypoints", "system")
+REQUIRED = ("state", "to_chart", "from_chart", "casadi_fields", "rollout", "distance")
+
+
+def _system_phase(system):
+    """The system's own global phase ``(q, goal) -> (holds, inputs)``, or None."""
+    from crosschain.systems._sphere import RollingSphere
+
+    if isinstance(system, RollingSphere):
+        from crosschain.systems._sphere_rolls import global_phase
+
+        return lambda q, goal: global_phase(system, q, goal)
+    return getattr(system, "global_phase", None)
+
+
+def check_options(system, dt, tol, strategy, min_regularity) -> tuple[float, float, str, float]:
+    """Validated (dt, tol, strategy, min_regularity); ValueError naming the argument."""
+    missing = [m for m in REQUIRED if not callable(getattr(system, m, None))]
+    if missing:
+        raise ValueError(f"system: expected a crosschain.systems System (with {', '.join(REQUIRED)}), "
+                         f"got {type(system).__name__} without {', '.join(missing)}")
+    dt = positive(dt, "dt")
+    if not DT_RANGE[0] <= dt <= DT_RANGE[1]:
+        raise ValueError(f"dt: must be in [{DT_RANGE[0]:g}, {DT_RANGE[1]:g}] (hold on the unit-size error), got {dt:g}")
+    tol = positive(tol, "tol")
+    if not TOL_RANGE[0] <= tol <= TOL_RANGE[1]:
+        raise ValueError(f"tol: must be in [{TOL_RANGE[0]:g}, {TOL_RANGE[1]:g}], got {tol:g}")
+    strategy = choice(strategy, "strategy", STRATEGIES)
+    if strategy == "system" and _system_phase(system) is None:
+        raise ValueError(f"strategy: {type(system).__name__} has no global phase of its own; use 'waypoints'")
+    min_regularity = positive(min_regularity, "min_regularity")
+    if min_regularity >= 1.0:
+        raise ValueError(f"min_regularity: must be below 1 (the regularity of an orthonormal frame), "
+                         f"got {min_regularity:g}")
+    return dt, tol, strategy, min_regularity
+
+
+def resolve_goal(system, q_target, near_singular, min_regularity: float) -> tuple[np.ndarray, str]:
+    """(goal, note): q_target itself when regular, else the nearest regular point (``near_singular``)."""
+    reg = regularity(system, q_target)
+    if reg >= min_regularity:
+        return q_target, ""
+    where = getattr(system, "singular_set", "the singular set")
+    if near_singular is None:
+        raise ValueError(f"q_target: on the singular set {where} (regularity {reg:.3g} < min_regularity "
+                         f"{min_regularity:g}); pass near_singular=distance to stop at the nearest regular point")
+    budget = positive(near_singular, "near_singular")
+    goal = nearest_regular(system, q_target, budget, min_regularity)
+    if goal is None:
+        raise ValueError(f"near_singular: no regular point (regularity >= {min_regularity:g}) within distance "
+                         f"{budget:g} of q_target, which is on the singular set {where}")
+    d = system.distance(goal, q_target)
+    return goal, (f"q_target is on the singular set {where} (regularity {reg:.3g}); the plan stops at the nearest "
+                  f"regular point found, at distance {d:.3g}")
+
+
+def next_segment(system, q, goal, *, dt: float, tol: float, strategy: str, min_regularity: float,
+                 reach: float | None) -> Segment:
+    """plan_next on validated arguments and a regular goal."""
+    if system.distance(q, goal) <= tol:
+        return empty_segment(q, "done", goal, reach=reach)
+    lmap = map_at(system, goal)
+    size = error_size(system, lmap, q, goal)
+    candidate = None
+    if math.isfinite(size) and size <= LOCAL_SIZE:
+        candidate = local_iteration(system, q, goal, lmap, dt)
+        if candidate is not None and candidate.size_after < candidate.size_before:
+            candidate.reach = reach
+            return candidate
+    phase = _system_phase(system) if strategy in ("auto", "system") else None
+    if phase is not None:
+        holds, inputs = phase(q, goal)
+        seg = rollout_segment(system, q, holds, inputs, "global", goal, lmap)
+        seg.reach = reach
+        if candidate is None or system.distance(seg.predicted, goal) <= system.distance(candidate.predicted, goal):
+            return seg
+        return candidate
+    seg = waypoint_segment(system, q, goal, dt, reach=reach, min_regularity=min_regularity)
+    if seg is not None:
+        return seg
+    return empty_segment(q, "failed", goal, size=size, reach=reach,
+                         note="no local iteration contracts and no waypoint of the straight chart path through the "
+                              f"regular set (regularity >= {min_regularity:g}) does")
+
+
+def plan_next(system, q, q_target, *, dt: float = 1e-2, tol: float = 1e-8, strategy: str = "auto",
+              near_singular: float | None = None, min_regularity: float = MIN_REGULARITY,
+              reach: float | None = None) -> Segment:
+    """The next segment of the plan from a (measured) state q to q_target.
+
+    Parameters
+    ----------
+    system : crosschain.systems.System
+        Any (2, 3, 5) system of the contract (``RollingSphere`` and the other built-ins).
+    q, q_target : array_like
+        States (``system.state`` validates them, naming the argument).
+    dt : float
+        Output grid of the switched law on the dilated error (homogeneous size 1), in [1e-5, 0.1].
+    tol : float
+        Done when ``system.distance(q, goal) <= tol``; in [1e-14, 0.1].
+    strategy : {"auto", "waypoints", "system"}
+        The global strategy: waypoints through the regular set, the system's own global phase,
+        or "auto" (the system's own when it has one).
+    near_singular : float, optional
+        When q_target is on the singular set, stop at the nearest regular point within this
+        distance (``system.distance``) instead of raising.
+    min_regularity : float
+        The regular set: ``regularity(q) >= min_regularity``, in (0, 1).
+    reach : float, optional
+        Homogeneous size at which the next waypoint is placed (the previous segment's ``reach``);
+        default REACH_DEFAULT.
+
+    Returns
+    -------
+    Segment
+
+    Raises
+    ------
+    ValueError
+        Bad arguments, or a target on the singular set (naming it) without ``near_singular``.
+    """
+    dt, tol, strategy, min_regularity = check_options(system, dt, tol, strategy, min_regularity)
+    q = system.state(q, "q")
+    goal, _note = resolve_goal(system, system.state(q_target, "q_target"), near_singular, min_regularity)
+    if reach is not None:
+        reach = positive(reach, "reach")
+    return next_segment(system, q, goal, dt=dt, tol=tol, strategy=strategy, min_regularity=min_regularity,
+                        reach=reach)
+
+
+__all__ = ["DT_RANGE", "MIN_REGULARITY", "STRATEGIES", "TOL_RANGE", "check_options", "next_segment", "plan_next",
+           "resolve_goal"]
