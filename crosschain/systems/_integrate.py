@@ -1,0 +1,95 @@
+"""The flow of a held input where no closed form exists: Gragg-Bulirsch-Stoer extrapolation.
+
+One step of length H runs the explicit midpoint rule with n_j = 2, 4, ..., 2 K substeps and
+extrapolates the K results to h -> 0 (Aitken-Neville in h^2: the midpoint rule's error has an
+expansion in even powers of h when n is even; Hairer, Norsett & Wanner, Solving ODEs I, II.9).
+The step is one CasADi Function built from the system's generated field Function, so the
+coefficients are computed (n_j), not transcribed. The last two columns of the tableau differ by
+an estimate of the error of the lower one (order 2 K - 2); the step is accepted when that estimate
+is below ATOL + RTOL |q| in every component, so the accepted value (order 2 K) is more accurate
+than the bound. The step size control is the usual one (Hairer & Wanner's ODEX, simplified to a
+fixed order).
+"""
+
+from __future__ import annotations
+
+import math
+
+import casadi
+import numpy as np
+
+COLUMNS = 8  # K: order 2 K = 16; 65 field evaluations per step
+ATOL = 1e-13  # per-step bound on the error estimate, absolute part (state units)
+RTOL = 1e-13  # and relative part
+MAX_STEPS = 20_000  # per held segment: beyond it the flow is taken to run into a singularity
+SAFETY, SHRINK, GROW = 0.9, 0.2, 4.0  # the step size controller's factor and its limits
+EXPONENT = 1.0 / (2 * COLUMNS - 1)  # the estimate is of order 2 K - 2: local error ~ step^(2 K - 1)
+
+
+def extrapolation_step(rhs: casadi.Function, n: int, columns: int = COLUMNS) -> casadi.Function:
+    """casadi.Function (q, u, H) -> (q_new, err): one extrapolated step of the field u1 g1 + u2 g2.
+
+    Parameters
+    ----------
+    rhs : casadi.Function
+        (q, u) -> q_dot, q of size n, u of size 2.
+    n : int
+        Dimension of the state.
+    columns : int
+        K, the number of midpoint sequences (n_j = 2 j, j = 1..K).
+    """
+    q = casadi.SX.sym("q", n)
+    u = casadi.SX.sym("u", 2)
+    H = casadi.SX.sym("H")
+    f0 = rhs(q, u)
+    table: list[list[casadi.SX]] = []
+    seq = [2 * (j + 1) for j in range(columns)]
+    for j, nj in enumerate(seq):
+        h = H / nj
+        prev, cur = q, q + h * f0
+        for _ in range(nj - 1):
+            prev, cur = cur, prev + 2 * h * rhs(cur, u)
+        row = [cur]
+        for k in range(1, j + 1):
+            ratio = (seq[j] / seq[j - k]) ** 2 - 1.0
+            row.append(row[k - 1] + (row[k - 1] - table[j - 1][k - 1]) / ratio)
+        table.append(row)
+    best, lower = table[-1][-1], table[-1][-2]
+    return casadi.Function("gbs_step", [q, u, H], [best, best - lower], ["q", "u", "H"], ["q_new", "err"])
+
+
+class HeldFlow:
+    """The adaptive flow q(h) of q_dot = g(q) u under a held u, on a CasADi extrapolation step."""
+
+    def __init__(self, rhs: casadi.Function, n: int) -> None:
+        self._step = extrapolation_step(rhs, n)
+        self._last = math.inf  # the last accepted step size: where the next segment starts
+
+    def __call__(self, q: np.ndarray, u: np.ndarray, h: float) -> np.ndarray:
+        """The state after holding u for h (h of either sign); ValueError naming h when it cannot finish."""
+        q = np.asarray(q, dtype=float).copy()
+        if h == 0.0:
+            return q
+        sign, remaining = math.copysign(1.0, h), abs(h)
+        step = min(remaining, self._last)
+        for _ in range(MAX_STEPS):
+            step = min(step, remaining)
+            new, err = self._step(q, u, sign * step)
+            new, err = np.asarray(new).ravel(), np.asarray(err).ravel()
+            ratio = float(np.max(np.abs(err) / (ATOL + RTOL * np.maximum(np.abs(q), np.abs(new)))))
+            if math.isfinite(ratio) and ratio <= 1.0:
+                q, remaining = new, remaining - step
+                if remaining <= 1e-15 * abs(h):
+                    self._last = step
+                    return q
+                step *= min(GROW, SAFETY * ratio ** -EXPONENT) if ratio > 0 else GROW
+            else:
+                step *= max(SHRINK, SAFETY * ratio ** -EXPONENT) if math.isfinite(ratio) else SHRINK
+            if step <= 1e-14 * abs(h):
+                break
+        raise ValueError(f"h: the flow under u = {np.asarray(u).tolist()} does not reach h = {h:g} "
+                         f"(the step size fell to {step:.3g} at {abs(h) - remaining:.6g}): the state runs into "
+                         "the singular set, where the fields blow up")
+
+
+__all__ = ["ATOL", "COLUMNS", "RTOL", "HeldFlow", "extrapolation_step"]

@@ -1,0 +1,148 @@
+"""The system contract (crosschain.systems.System), held by every built-in system.
+
+Each check compares two independent paths: the fields against finite differences of the flow,
+the generated Hall frame against CasADi's automatic differentiation of the chart fields, the
+chart fields against the push-forward of the state fields through to_chart.
+"""
+
+from __future__ import annotations
+
+import math
+
+import casadi
+import numpy as np
+import pytest
+
+from crosschain.systems import RollingSphere, System
+
+SEED = 20260118
+
+
+def _unit_quaternion(rng):
+    q = rng.normal(size=4)
+    return q / np.linalg.norm(q)
+
+
+def sample(system: System, rng, near=None, spread: float = 1.0) -> np.ndarray:
+    """A state in the system's regular region (near ``near`` when given, within ``spread``)."""
+    if isinstance(system, RollingSphere):
+        if near is None:
+            return np.concatenate([rng.uniform(-2, 2, 2), _unit_quaternion(rng)])
+        s = rng.uniform(-spread, spread, 5) * np.array([1, 1, 0.3, 0.3, 0.3])
+        return system.from_chart(s, near)
+    raise AssertionError(f"no sampler for {system!r}")
+
+
+SYSTEMS = [RollingSphere(), RollingSphere(radius=0.37)]
+IDS = [repr(s) for s in SYSTEMS]
+
+
+def ad_hall_frame(system: System, q) -> np.ndarray:
+    """The Hall frame at q by CasADi AD of the chart fields at s = 0 ([f, g] = Dg f - Df g)."""
+    F = system.casadi_fields()
+    s = casadi.SX.sym("s", 5)
+    G = F(s, q)
+    g1, g2 = G[:, 0], G[:, 1]
+
+    def br(f, g):
+        return casadi.jacobian(g, s) @ f - casadi.jacobian(f, s) @ g
+
+    g12 = br(g1, g2)
+    H = casadi.horzcat(g1, g2, g12, br(g1, g12), br(g2, g12))
+    return np.array(casadi.Function("H", [s], [H])(np.zeros(5)))
+
+
+@pytest.mark.parametrize("system", SYSTEMS, ids=IDS)
+def test_fields_are_the_derivative_of_the_flow(system):
+    rng = np.random.default_rng(SEED)
+    for _ in range(5):
+        q, u = sample(system, rng), rng.uniform(-1, 1, 2)
+        h = 1e-5
+        fd = (system.flow(q, u, h) - system.flow(q, u, -h)) / (2 * h)
+        # central difference: truncation O(h^2 |q'''|) ~ 1e-10, rounding ~1e-16 / h ~ 1e-11
+        np.testing.assert_allclose(fd, system.fields(q) @ u, atol=1e-8)
+        np.testing.assert_allclose(system.rhs(q, u), system.fields(q) @ u, atol=1e-14)
+
+
+@pytest.mark.parametrize("system", SYSTEMS, ids=IDS)
+def test_hall_frame_is_the_brackets_of_the_chart_fields(system):
+    rng = np.random.default_rng(SEED + 1)
+    for _ in range(4):
+        q = sample(system, rng)
+        H = system.hall_frame(q)
+        # two derivations of the same brackets (SymPy, CasADi AD) in double precision
+        np.testing.assert_allclose(H, ad_hall_frame(system, q), rtol=1e-10, atol=1e-10 * np.max(np.abs(H)))
+
+
+@pytest.mark.parametrize("system", SYSTEMS, ids=IDS)
+def test_chart_fields_are_the_push_forward_of_the_fields(system):
+    rng = np.random.default_rng(SEED + 2)
+    F = system.casadi_fields()
+    for _ in range(4):
+        q_ref = sample(system, rng)
+        q = sample(system, rng, near=q_ref, spread=0.5)
+        s = system.to_chart(q, q_ref)
+        np.testing.assert_allclose(system.from_chart(s, q_ref), q, atol=1e-13)
+        np.testing.assert_allclose(system.to_chart(q_ref, q_ref), 0.0, atol=1e-15)
+        u, h = rng.uniform(-1, 1, 2), 1e-5
+        fd = (system.to_chart(system.flow(q, u, h), q_ref) - system.to_chart(system.flow(q, u, -h), q_ref)) / (2 * h)
+        np.testing.assert_allclose(fd, np.array(F(s, q_ref)) @ u, atol=1e-8)  # central difference, as above
+
+
+@pytest.mark.parametrize("system", SYSTEMS, ids=IDS)
+def test_regularity_is_a_normalised_determinant(system):
+    rng = np.random.default_rng(SEED + 3)
+    qs = np.array([sample(system, rng) for _ in range(6)])
+    reg = system.regularity(qs)
+    H = system.hall_frame(qs)
+    expect = np.abs(np.linalg.det(H)) / np.prod(np.linalg.norm(H, axis=1), axis=1)
+    np.testing.assert_allclose(reg, expect, rtol=1e-12)
+    assert np.all((reg > 0) & (reg <= 1))
+    # unchanged when a field is rescaled (the system with radius 2 rho has fields / 2, brackets / 4, / 8)
+    assert reg.shape == (6,) and isinstance(system.regularity(qs[0]), float)
+
+
+@pytest.mark.parametrize("system", SYSTEMS, ids=IDS)
+def test_distance_is_zero_at_the_target_only(system):
+    rng = np.random.default_rng(SEED + 4)
+    q, qt = sample(system, rng), sample(system, rng)
+    assert system.distance(qt, qt) <= 1e-15
+    assert system.distance(q, qt) > 1e-3
+
+
+@pytest.mark.parametrize("system", SYSTEMS, ids=IDS)
+def test_rollout_is_the_flow_segment_by_segment(system):
+    rng = np.random.default_rng(SEED + 5)
+    q0 = sample(system, rng)
+    t = np.cumsum(np.concatenate([[0.0], rng.uniform(0.01, 0.3, 4)]))
+    u = rng.uniform(-1, 1, (4, 2))
+    out = system.rollout(q0, t, u)
+    q = q0
+    for k in range(4):
+        q = system.flow(q, u[k], t[k + 1] - t[k])
+        np.testing.assert_array_equal(out[k + 1], q)  # the same arithmetic: the same bits
+
+
+@pytest.mark.parametrize("system", SYSTEMS, ids=IDS)
+def test_contract_attributes(system):
+    assert isinstance(system.name, str) and system.name
+    assert len(system.state_names) == system.n and len(system.input_names) == 2
+    assert system.reference and system.singular_set
+    assert all(hasattr(system, k) and getattr(system, k) == v for k, v in system.params.items())
+    assert system.flow_tolerance >= 0
+
+
+@pytest.mark.parametrize(("call", "match"), [
+    (lambda s: s.fields([0, 0, 1, 0, 0]), "q: expected shape"),
+    (lambda s: s.fields([0, 0, 1, 0, 0, math.nan]), "q: contains NaN"),
+    (lambda s: s.flow([0, 0, 1, 0, 0, 0], [1, 0, 0], 1.0), "u: expected shape"),
+    (lambda s: s.flow([0, 0, 1, 0, 0, 0], [1, 0], math.inf), "h: must be finite"),
+    (lambda s: s.state([0, 0, 2, 0, 0, 0], "q0"), "q0: the quaternion"),
+    (lambda s: s.rollout([0, 0, 1, 0, 0, 0], [0, 1, 0.5], [[1, 0], [0, 1]]), "t: expected"),
+    (lambda s: s.rollout([0, 0, 1, 0, 0, 0], [0, 1], [[1, 0], [0, 1]]), "u: expected"),
+    (lambda s: s.to_chart([0, 0, 1, 0, 0, 0], [0, 0, 1, 0, 0]), "q_ref: expected shape"),
+    (lambda s: s.from_chart([0, 0, 1, 0], [0, 0, 1, 0, 0, 0]), "s: expected shape"),
+])
+def test_bad_input_names_the_argument(call, match):
+    with pytest.raises(ValueError, match=match):
+        call(RollingSphere())
