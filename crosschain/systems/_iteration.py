@@ -25,6 +25,7 @@ from crosschain._core.validate import homogeneous_size
 from crosschain.systems._local_map import LocalMap, local_map
 from crosschain.systems._normal_form import normal_form_inputs
 
+DEADBAND = 0.1  # components of the error in (1) moving the chart by less than DEADBAND * tol are left
 LOCAL_SIZE = 1.5  # homogeneous size of the error in (1) up to which a local iteration to the goal is tried first
 KINDS = ("local", "waypoint", "global", "done", "failed")
 _CACHE_SIZE = 256  # LocalMaps kept (one per aim: the goal and the recent waypoints)
@@ -112,44 +113,73 @@ def map_at(system, aim) -> LocalMap | None:
     return lmap
 
 
-def error_size(system, lmap: LocalMap | None, q, aim) -> float:
+def error_state(system, lmap: LocalMap, q, aim, tol: float) -> np.ndarray:
+    """The error of q relative to aim in (1), its components below the dead band zeroed (nan outside).
+
+    A component whose chart displacement (``lmap.gain``) is below DEADBAND * tol is left alone: in a
+    weak direction (a near-singular Hall frame) the rounding of the flow alone gives |xi_5| ~ 1e-12,
+    whose homogeneous size 1e-4 would make the law loop on the light coordinates instead of reaching tol.
+    """
+    with np.errstate(all="ignore"):
+        xi = lmap.to_xi(system.to_chart(q, aim))
+    if not np.all(np.isfinite(xi)):
+        return np.full(5, math.nan)
+    return np.where(np.abs(xi) * lmap.gain <= DEADBAND * tol, 0.0, xi)
+
+
+def error_size(system, lmap: LocalMap | None, q, aim, tol: float = 0.0) -> float:
     """Homogeneous size in (1) of the error of q relative to aim (nan outside the chart or the map)."""
     if lmap is None:
         return math.nan
-    with np.errstate(all="ignore"):
-        xi = lmap.to_xi(system.to_chart(q, aim))
+    xi = error_state(system, lmap, q, aim, tol)
     return homogeneous_size(xi) if np.all(np.isfinite(xi)) else math.nan
 
 
-def local_iteration(system, q, aim, lmap: LocalMap, dt: float, kind: str = "local") -> Segment | None:
+def merge_holds(h: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Consecutive holds of the same input as one (the same motion, half the segments of a law's plan)."""
+    keep = h > 0
+    h, v = h[keep], v[keep]
+    if not len(h):
+        return h, v
+    start = np.concatenate([[True], np.any(v[1:] != v[:-1], axis=1)])
+    group = np.cumsum(start) - 1
+    return np.bincount(group, weights=h), v[start]
+
+
+def local_iteration(system, q, aim, lmap: LocalMap, dt: float, kind: str = "local", *,
+                    tol: float = 0.0) -> Segment | None:
     """One Lafferriere-Sussmann iteration from q to aim (None when the law cannot steer that error)."""
-    with np.errstate(all="ignore"):
-        xi = lmap.to_xi(system.to_chart(q, aim))
+    xi = error_state(system, lmap, q, aim, tol)
     if not np.all(np.isfinite(xi)):
         return None
     size = homogeneous_size(xi)
     if size == 0.0:
         return None
     try:
-        h, v = normal_form_inputs(xi, dt)
+        h, v = merge_holds(*normal_form_inputs(xi, dt))
     except (RuntimeError, ValueError):  # beyond the law's range, or it did not reach the origin of (1)
         return None
     t = np.concatenate([[0.0], np.cumsum(h)])
-    states = system.rollout(q, t, v)
+    try:
+        states = system.rollout(q, t, v)
+    except ValueError:  # the plan runs into the singular set, where the fields blow up
+        return None
     if not np.all(np.isfinite(states)):
         return None
     return Segment(t=t, u=v, kind=kind, size_before=size, predicted=states[-1],
-                   size_after=error_size(system, lmap, states[-1], aim), aim=np.asarray(aim, dtype=float), q=states)
+                   size_after=error_size(system, lmap, states[-1], aim, tol), aim=np.asarray(aim, dtype=float),
+                   q=states)
 
 
-def rollout_segment(system, q, holds, inputs, kind: str, goal, lmap) -> Segment:
+def rollout_segment(system, q, holds, inputs, kind: str, goal, lmap, tol: float = 0.0) -> Segment:
     """A Segment of given holds and inputs (a global phase), rolled out on the model."""
     t = np.concatenate([[0.0], np.cumsum(holds)])
     states = system.rollout(q, t, inputs)
     return Segment(t=t, u=np.asarray(inputs, dtype=float).reshape(-1, 2), kind=kind,
-                   size_before=error_size(system, lmap, q, goal), predicted=states[-1],
-                   size_after=error_size(system, lmap, states[-1], goal), aim=np.asarray(goal, dtype=float), q=states)
+                   size_before=error_size(system, lmap, q, goal, tol), predicted=states[-1],
+                   size_after=error_size(system, lmap, states[-1], goal, tol), aim=np.asarray(goal, dtype=float),
+                   q=states)
 
 
-__all__ = ["KINDS", "LOCAL_SIZE", "Segment", "empty_segment", "error_size", "local_iteration", "map_at",
-           "rollout_segment"]
+__all__ = ["DEADBAND", "KINDS", "LOCAL_SIZE", "Segment", "empty_segment", "error_size", "error_state",
+           "local_iteration", "map_at", "merge_holds", "rollout_segment"]

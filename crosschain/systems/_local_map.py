@@ -185,6 +185,8 @@ class LocalMap:
         xi_j = sum_m psi[j, m] z^m over the monomials of crosschain.systems._wpoly.
     regularity : float
         |det A| / prod |A_k| (0 on the singular set).
+    gain : numpy.ndarray, shape (5,)
+        max_i |d s_i / d xi_j| at the target: the chart displacement of a unit of xi_j (to first order).
     """
 
     A: np.ndarray
@@ -192,6 +194,7 @@ class LocalMap:
     corrections: np.ndarray
     psi: np.ndarray
     regularity: float
+    gain: np.ndarray
 
     def privileged(self, s) -> np.ndarray:
         """z of chart points s, shape (..., 5)."""
@@ -228,7 +231,13 @@ def map_from_jets(F, D, H) -> LocalMap:
         raise ValueError("the Hall frame is singular at the target: not a (2, 3, 5) point")
     A_inv = np.linalg.inv(A)
     c, Zhat = _approximation(D, H, A, A_inv)
-    return LocalMap(A=A, A_inv=A_inv, corrections=c, psi=_map_onto_normal_form(Zhat), regularity=reg)
+    psi = _map_onto_normal_form(Zhat)
+    lin = np.zeros((5, 5))  # d xi / d z at 0: block diagonal over the weight levels
+    for level in LEVELS:
+        cols = [int(np.flatnonzero((wp.EXPONENTS == np.eye(5, dtype=int)[v]).all(axis=1))[0]) for v in level]
+        lin[np.ix_(level, level)] = psi[np.ix_(level, cols)]
+    gain = np.abs(A @ np.linalg.inv(lin)).max(axis=0)
+    return LocalMap(A=A, A_inv=A_inv, corrections=c, psi=psi, regularity=reg, gain=gain)
 
 
 def local_map(system, q_target) -> LocalMap:

@@ -94,17 +94,17 @@ def next_segment(system, q, goal, *, dt: float, tol: float, strategy: str, min_r
     if system.distance(q, goal) <= tol:
         return empty_segment(q, "done", goal, reach=reach)
     lmap = map_at(system, goal)
-    size = error_size(system, lmap, q, goal)
+    size = error_size(system, lmap, q, goal, tol)
     candidate = None
-    if math.isfinite(size) and size <= LOCAL_SIZE:
-        candidate = local_iteration(system, q, goal, lmap, dt)
+    if math.isfinite(size) and size <= (LOCAL_SIZE if reach is None else min(LOCAL_SIZE, 2 * reach)):
+        candidate = local_iteration(system, q, goal, lmap, dt, tol=tol)
         if candidate is not None and candidate.size_after < candidate.size_before:
             candidate.reach = reach
             return candidate
     phase = _system_phase(system) if strategy in ("auto", "system") else None
     if phase is not None:
         holds, inputs = phase(q, goal)
-        seg = rollout_segment(system, q, holds, inputs, "global", goal, lmap)
+        seg = rollout_segment(system, q, holds, inputs, "global", goal, lmap, tol)
         seg.reach = reach
         if candidate is None or system.distance(seg.predicted, goal) <= system.distance(candidate.predicted, goal):
             return seg

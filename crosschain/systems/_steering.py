@@ -19,7 +19,7 @@ from crosschain.systems._plan import MIN_REGULARITY, check_options, next_segment
 from crosschain.systems._sphere import RollingSphere
 
 MAX_ITERATIONS = 200  # segments of one plan: local iterations (~6-10) plus waypoints on a long path
-REACH_GROWTH = 1.5  # after a waypoint that contracted, the next one is placed this much farther
+REACH_GROWTH = 1.25  # after a waypoint that contracted, the next one is placed this much farther
 
 
 @dataclass
@@ -205,7 +205,7 @@ def _result(system, q0, qt, goal, segments, *, tol, dt, note) -> SteerResult:
         t=np.concatenate([[0.0], np.cumsum(h_all)]),
         u=np.concatenate([s.u for s in segments]) if segments else np.zeros((0, 2)),
         q=np.concatenate(states), errors=errors,
-        sizes=np.array([error_size(system, lmap, e, goal) for e in ends]), phases=[s.kind for s in segments],
+        sizes=np.array([error_size(system, lmap, e, goal, tol) for e in ends]), phases=[s.kind for s in segments],
         reached=bool(distances[-1] <= tol), position_error=errors[-1, 0] * rho if sphere else math.nan,
         angle_error=errors[-1, 1] if sphere else math.nan, q0=q0, q_target=qt, radius=rho, tol=tol, dt=dt,
         iteration_index=np.repeat(np.arange(len(holds)), [len(x) for x in holds]).astype(int), system=system,

@@ -22,9 +22,10 @@ import numpy as np
 from crosschain.systems._iteration import Segment, error_size, local_iteration, map_at
 
 PATH_SAMPLES = 33  # regularity checked at these points of the path (ends included)
-BISECTIONS = 12  # placing the waypoint: 2^-12 of the path
+BISECTIONS = 8  # placing the waypoint: to 2^-8 of its distance along the path
+MIN_STEP = 2.0**-40  # a waypoint nearer than this fraction of the path: none
 HALVINGS = 8  # reach halved at most this often before the strategy gives up
-WAYPOINT_CONTRACT = 0.5  # an iteration to a waypoint must halve the error to it
+WAYPOINT_CONTRACT = 0.8  # an iteration to a waypoint must contract the error to it (in (1)) by this
 REACH_DEFAULT = 0.5  # homogeneous size of the first waypoint's error (the local iteration tried 1.5 first)
 RAY_DIRECTIONS = 16  # near_singular: rays of the chart searched (the 10 axis directions and seeded ones)
 RAY_SEED = 20240
@@ -58,26 +59,29 @@ def path_is_regular(system, path, min_regularity: float) -> bool:
     return all(regularity(system, path(lam)) >= min_regularity for lam in np.linspace(0.0, 1.0, PATH_SAMPLES))
 
 
-def place_waypoint(system, q, path, reach: float):
-    """(w, its LocalMap): the farthest point of the path whose error q - w has size <= reach in w's map."""
+def place_waypoint(system, q, path, reach: float, lmap_q) -> np.ndarray | None:
+    """The farthest point w of the path with error size <= reach, measured in q's own LocalMap.
 
-    def size_to(lam):
-        w = path(lam)
-        lmap = map_at(system, w)
-        return w, lmap, error_size(system, lmap, q, w)
+    The size of w - q in q's map stands for the size of q - w in w's (both are the homogeneous
+    distance between the two points, up to terms of higher order), so one map serves the search:
+    lambda = 2^-k down to the first that fits, then bisection on [2^-k, 2^-k+1].
+    """
 
-    w, lmap, size = size_to(1.0)
-    if lmap is not None and size <= reach:
-        return w, lmap
-    lo, hi, best = 0.0, 1.0, None
+    def fits(lam):
+        return error_size(system, lmap_q, path(lam), q) <= reach
+
+    if fits(1.0):
+        return path(1.0)
+    lo = 0.5
+    while not fits(lo):
+        lo *= 0.5
+        if lo < MIN_STEP:
+            return None
+    hi = 2 * lo
     for _ in range(BISECTIONS):
         mid = 0.5 * (lo + hi)
-        w, lmap, size = size_to(mid)
-        if lmap is not None and size <= reach:
-            lo, best = mid, (w, lmap)
-        else:
-            hi = mid
-    return best if best is not None else (None, None)
+        lo, hi = (mid, hi) if fits(mid) else (lo, mid)
+    return path(lo)
 
 
 def waypoint_segment(system, q, goal, dt: float, *, reach: float | None, min_regularity: float) -> Segment | None:
@@ -85,9 +89,13 @@ def waypoint_segment(system, q, goal, dt: float, *, reach: float | None, min_reg
     path = chart_path(system, q, goal)
     if path is None or not path_is_regular(system, path, min_regularity):
         return None
+    lmap_q = map_at(system, q)
+    if lmap_q is None:
+        return None
     r = REACH_DEFAULT if reach is None else float(reach)
     for _ in range(HALVINGS):
-        w, lmap = place_waypoint(system, q, path, r)
+        w = place_waypoint(system, q, path, r, lmap_q)
+        lmap = None if w is None else map_at(system, w)
         if lmap is not None:
             seg = local_iteration(system, q, w, lmap, dt, kind="waypoint")
             if seg is not None and seg.size_after <= WAYPOINT_CONTRACT * seg.size_before:
