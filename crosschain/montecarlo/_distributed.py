@@ -139,10 +139,6 @@ def run_chunk(cfg: RunConfig, start: int, stop: int) -> ChunkSummary:
     return s
 
 
-def _run_chunk_args(args: tuple[RunConfig, int, int]) -> ChunkSummary:
-    return run_chunk(*args)
-
-
 def _quantile_from_hist(hist: np.ndarray, q: float, lo: float, hi: float) -> float:
     """The q-quantile (numpy's 'linear' rank, as np.percentile) located in the histogram, at its bin's
     geometric centre, clipped to the exact [min, max]."""
@@ -196,55 +192,63 @@ def _client(scheduler):
         raise ValueError(f"scheduler: cannot connect to {scheduler!r}: {exc}") from None
 
 
-def _stream_dask(cfg: RunConfig, scheduler, window: int, on_chunk) -> ChunkSummary:
-    """Submit the chunks (at most `window` in flight) and merge the summaries in chunk order."""
+def _stream_dask(run, cfg, scheduler, window: int) -> Iterator:
+    """Submit the chunks (at most `window` in flight) and yield the summaries in chunk order."""
     from distributed import as_completed
 
     client, owned = _client(scheduler)
     try:
         chunks = list(cfg.chunks())  # (k, start, stop): three ints a chunk
-        nxt = 0
         futures = {}
         for k, start, stop in chunks[:window]:
-            futures[client.submit(run_chunk, cfg, start, stop, pure=False)] = k
+            futures[client.submit(run, cfg, start, stop, pure=False)] = k
         nxt = len(futures)
-        pending: dict[int, ChunkSummary] = {}
-        total, done = ChunkSummary(), 0
+        pending: dict[int, object] = {}
+        done = 0
         ac = as_completed(list(futures))
         for fut in ac:
             k = futures.pop(fut)
             pending[k] = fut.result()
             fut.release()
-            while done in pending:  # merge in chunk order: the report does not depend on completion order
-                part = pending.pop(done)
-                total.merge(part)
+            while done in pending:  # in chunk order: the merge does not depend on completion order
+                yield pending.pop(done)
                 done += 1
-                on_chunk(total.n)
             if nxt < len(chunks):
                 k2, start, stop = chunks[nxt]
-                f2 = client.submit(run_chunk, cfg, start, stop, pure=False)
+                f2 = client.submit(run, cfg, start, stop, pure=False)
                 futures[f2] = k2
                 ac.add(f2)
                 nxt += 1
-        return total
     finally:
         if owned:
             client.close()
 
 
-def _stream_local(cfg: RunConfig, jobs: int, on_chunk) -> ChunkSummary:
-    total = ChunkSummary()
-    tasks = ((cfg, start, stop) for _k, start, stop in cfg.chunks())
+def _call(args):
+    run, cfg, start, stop = args
+    return run(cfg, start, stop)
+
+
+def _stream_local(run, cfg, jobs: int) -> Iterator:
+    tasks = ((run, cfg, start, stop) for _k, start, stop in cfg.chunks())
     if jobs == 1:
-        for args in tasks:
-            total.merge(_run_chunk_args(args))
-            on_chunk(total.n)
-        return total
+        yield from map(_call, tasks)
+        return
     with multiprocessing.get_context().Pool(jobs) as pool:
-        for part in pool.imap(_run_chunk_args, tasks):  # imap returns the chunks in order
-            total.merge(part)
-            on_chunk(total.n)
-    return total
+        yield from pool.imap(_call, tasks)  # imap returns the chunks in order
+
+
+def stream_chunks(run, cfg, *, jobs: int = 1, scheduler=None, window: int = DEFAULT_WINDOW) -> Iterator:
+    """``run(cfg, start, stop)`` on every chunk of ``cfg.chunks()``, the results in chunk order.
+
+    The engine of every streamed sweep (this module's Monte-Carlo, the steering sweeps): local
+    worker processes (``scheduler=None``) or a Dask cluster; ``run`` and ``cfg`` must pickle, and a
+    chunk's result may depend on (cfg, start, stop) only, so the merged report is the same bits
+    whatever the scheduler, the number of workers or the order in which the chunks finish.
+    """
+    if scheduler is None:
+        return _stream_local(run, cfg, jobs)
+    return _stream_dask(run, cfg, scheduler, window)
 
 
 @dataclass
@@ -307,11 +311,11 @@ def run_streamed(n: int, seed: int, box: float, *, design: Design | None = None,
                     chunk_size=chunk_size, keep_times=n <= EXACT_LIMIT)
     bar = Progress(cfg.n, f"montecarlo (chunks of {cfg.chunk_size})", progress)
     t0 = time.perf_counter()
-    if scheduler is None:
-        total = _stream_local(cfg, jobs, bar.update)
-    else:
-        window = DEFAULT_WINDOW if window is None else integer_at_least(window, "window", 1)
-        total = _stream_dask(cfg, scheduler, window, bar.update)
+    window = DEFAULT_WINDOW if window is None else integer_at_least(window, "window", 1)
+    total = ChunkSummary()
+    for part in stream_chunks(run_chunk, cfg, jobs=jobs, scheduler=scheduler, window=window):
+        total.merge(part)
+        bar.update(total.n)
     rt, exact = summary_stats(total)
     direction, d2_point = design.plan
     rep = MonteCarloReport(
@@ -324,4 +328,4 @@ def run_streamed(n: int, seed: int, box: float, *, design: Design | None = None,
 
 
 __all__ = ["EXACT_LIMIT", "MAX_FAILURES", "ChunkSummary", "RunConfig", "StreamedReport", "draw_chunk", "hist_edges",
-           "run_chunk", "run_streamed"]
+           "run_chunk", "run_streamed", "stream_chunks"]

@@ -26,6 +26,9 @@ from crosschain.systems._local_map import LocalMap, local_map
 from crosschain.systems._normal_form import normal_form_inputs
 
 DEADBAND = 0.1  # components of the error in (1) moving the chart by less than DEADBAND * tol are left
+RETRY_CONTRACTION = 0.25  # an iteration contracting less than this tries the balanced input scaling too
+MAX_SCALE = 8.0  # bound of that scaling a (and 1 / a)
+PREDICTED_SAMPLES = 17  # points of a plan's predicted path whose regularity is checked before the rollout
 LOCAL_SIZE = 1.5  # homogeneous size of the error in (1) up to which a local iteration to the goal is tried first
 KINDS = ("local", "waypoint", "global", "done", "failed")
 _CACHE_SIZE = 256  # LocalMaps kept (one per aim: the goal and the recent waypoints)
@@ -113,6 +116,16 @@ def map_at(system, aim) -> LocalMap | None:
     return lmap
 
 
+def regularity(system, q) -> float:
+    """The system's regularity of q (its ``regularity`` method, else the LocalMap's frame measure)."""
+    fn = getattr(system, "regularity", None)
+    if fn is not None:
+        value = float(fn(np.asarray(q, dtype=float)))
+        return value if math.isfinite(value) else 0.0
+    lmap = map_at(system, q)
+    return 0.0 if lmap is None else lmap.regularity
+
+
 def error_state(system, lmap: LocalMap, q, aim, tol: float) -> np.ndarray:
     """The error of q relative to aim in (1), its components below the dead band zeroed (nan outside).
 
@@ -146,19 +159,44 @@ def merge_holds(h: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return np.bincount(group, weights=h), v[start]
 
 
-def local_iteration(system, q, aim, lmap: LocalMap, dt: float, kind: str = "local", *,
-                    tol: float = 0.0) -> Segment | None:
-    """One Lafferriere-Sussmann iteration from q to aim (None when the law cannot steer that error)."""
-    xi = error_state(system, lmap, q, aim, tol)
-    if not np.all(np.isfinite(xi)):
-        return None
-    size = homogeneous_size(xi)
-    if size == 0.0:
-        return None
+def _predicted_regular(system, aim, lmap: LocalMap, xi, h, v, min_regularity: float) -> bool:
+    """Whether the plan's path, predicted on (1) and mapped back, stays in the regular set (sampled).
+
+    (1) under a held input is affine in time (crosschain.flow_constant_input), so the plan's states
+    in (1) are exact; their chart points through the inverse map predict the system's. A plan that
+    would run into the singular set is refused here, before a rollout that would grind to a halt there.
+    """
+    x1, x2, x3, x4, x5 = (float(c) for c in xi)
+    picks = set(np.linspace(0, len(h), PREDICTED_SAMPLES, dtype=int).tolist())
+    points = [np.array([x1, x2, x3, x4, x5])] if 0 in picks else []
+    for k, (hk, (a, b)) in enumerate(zip(h, v, strict=True), start=1):
+        x3, x4, x5 = (x3 + (b * x1 - a * x2) * hk, x4 + (b * x1 * x1 - a * (x3 + x1 * x2)) * hk,
+                      x5 + (b * (x1 * x2 - x3) - a * x2 * x2) * hk)
+        x1, x2 = x1 + a * hk, x2 + b * hk
+        if k in picks:
+            points.append(np.array([x1, x2, x3, x4, x5]))
+    with np.errstate(all="ignore"):
+        for s in lmap.from_xi(np.array(points)):
+            if not np.all(np.isfinite(s)) or regularity(system, system.from_chart(s, aim)) < min_regularity:
+                return False
+    return True
+
+
+def _law_plan(system, q, aim, lmap, xi, dt, tol, scale: float, min_regularity: float = 0.0):
+    """(t, u, states, size after) of the law's plan for xi under the input scaling (scale, 1 / scale), or None.
+
+    (1) is invariant under x -> (a x1, b x2, a b x3, a^2 b x4, a b^2 x5), u -> (a u1, b u2): the law
+    steers the scaled error and its inputs are scaled back; a = b = 1 is the law's own plan.
+    """
+    a, b = scale, 1.0 / scale
+    weights = np.array([a, b, a * b, a * a * b, a * b * b])
     try:
-        h, v = merge_holds(*normal_form_inputs(xi, dt))
+        h, v = merge_holds(*normal_form_inputs(xi / weights, dt))
     except (RuntimeError, ValueError):  # beyond the law's range, or it did not reach the origin of (1)
         return None
+    if min_regularity > 0 and not _predicted_regular(system, aim, lmap, xi / weights, h, v, min_regularity):
+        return None
+    v = v * np.array([a, b])
     t = np.concatenate([[0.0], np.cumsum(h)])
     try:
         states = system.rollout(q, t, v)
@@ -166,9 +204,35 @@ def local_iteration(system, q, aim, lmap: LocalMap, dt: float, kind: str = "loca
         return None
     if not np.all(np.isfinite(states)):
         return None
-    return Segment(t=t, u=v, kind=kind, size_before=size, predicted=states[-1],
-                   size_after=error_size(system, lmap, states[-1], aim, tol), aim=np.asarray(aim, dtype=float),
-                   q=states)
+    return t, v, states, error_size(system, lmap, states[-1], aim, tol)
+
+
+def local_iteration(system, q, aim, lmap: LocalMap, dt: float, kind: str = "local", *,
+                    tol: float = 0.0, min_regularity: float = 0.0) -> Segment | None:
+    """One Lafferriere-Sussmann iteration from q to aim (None when the law cannot steer that error).
+
+    The law's own plan, and, when it contracts by less than RETRY_CONTRACTION, the plan of the error
+    scaled so that its two weight-3 components balance (|x4| / a^2 b = |x5| / a b^2, a b = 1): near a
+    weak direction (a near-singular Hall frame) that halves the contraction ratio typically. The
+    plan ending nearer the aim on the model is kept.
+    """
+    xi = error_state(system, lmap, q, aim, tol)
+    if not np.all(np.isfinite(xi)):
+        return None
+    size = homogeneous_size(xi)
+    if size == 0.0:
+        return None
+    best = _law_plan(system, q, aim, lmap, xi, dt, tol, 1.0, min_regularity)
+    balance = float(np.clip(math.sqrt(abs(xi[3]) / abs(xi[4])), 1 / MAX_SCALE, MAX_SCALE)) if xi[4] else 1.0
+    if (best is None or best[3] > RETRY_CONTRACTION * size) and abs(math.log(balance)) > 0.1:
+        other = _law_plan(system, q, aim, lmap, xi, dt, tol, balance, min_regularity)
+        if other is not None and (best is None or other[3] < best[3]):
+            best = other
+    if best is None:
+        return None
+    t, v, states, size_after = best
+    return Segment(t=t, u=v, kind=kind, size_before=size, predicted=states[-1], size_after=size_after,
+                   aim=np.asarray(aim, dtype=float), q=states)
 
 
 def rollout_segment(system, q, holds, inputs, kind: str, goal, lmap, tol: float = 0.0) -> Segment:
@@ -182,4 +246,4 @@ def rollout_segment(system, q, holds, inputs, kind: str, goal, lmap, tol: float 
 
 
 __all__ = ["DEADBAND", "KINDS", "LOCAL_SIZE", "Segment", "empty_segment", "error_size", "error_state",
-           "local_iteration", "map_at", "merge_holds", "rollout_segment"]
+           "local_iteration", "map_at", "merge_holds", "regularity", "rollout_segment"]

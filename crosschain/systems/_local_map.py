@@ -32,7 +32,7 @@ from crosschain._generated.numpy_kernels import crosschain_vector_fields
 from crosschain.systems import _wpoly as wp
 
 LEVELS = ((0, 1), (2,), (3, 4))  # the coordinates of weight 1, 2, 3
-SOLVE_RTOL = 1e-9  # relative residual of a level's linear system above which the map does not exist
+SOLVE_RTOL = 1e-9  # residual of a level's linear system, relative to its rounding scale, above which no map exists
 
 _LOCK = threading.Lock()
 _JETS: dict[int, tuple[weakref.ref, object]] = {}
@@ -162,7 +162,8 @@ def _map_onto_normal_form(Zhat) -> np.ndarray:
                 M[r0:r0 + n_e, a * n_u:(a + 1) * n_u] = block[i].T
                 b[r0:r0 + n_e] = _compose(_H[i][j], subs)[rows]
         sol, *_ = np.linalg.lstsq(M, b, rcond=None)
-        if np.linalg.matrix_rank(M) < M.shape[1] or np.linalg.norm(M @ sol - b) > SOLVE_RTOL * (1 + np.linalg.norm(b)):
+        scale = np.linalg.norm(M) * np.linalg.norm(sol) + np.linalg.norm(b)  # rounding of M sol: eps |M| |sol|
+        if np.linalg.matrix_rank(M) < M.shape[1] or np.linalg.norm(M @ sol - b) > SOLVE_RTOL * scale:
             raise ValueError(f"no weighted-homogeneous map onto (1) at weight {w}: the point is not a regular "
                              "(2, 3, 5) point of the fields")
         for a, j in enumerate(level):

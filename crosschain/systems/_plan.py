@@ -25,9 +25,10 @@ from crosschain.systems._iteration import (
     error_size,
     local_iteration,
     map_at,
+    regularity,
     rollout_segment,
 )
-from crosschain.systems._waypoints import nearest_regular, regularity, waypoint_segment
+from crosschain.systems._waypoints import nearest_regular, waypoint_segment
 
 DT_RANGE = (1e-5, 0.1)  # finer: millions of segments; coarser: the travel average spans a quarter loop
 TOL_RANGE = (1e-14, 0.1)  # below: rounding of the exact flow; above: not steering
@@ -97,7 +98,7 @@ def next_segment(system, q, goal, *, dt: float, tol: float, strategy: str, min_r
     size = error_size(system, lmap, q, goal, tol)
     candidate = None
     if math.isfinite(size) and size <= (LOCAL_SIZE if reach is None else min(LOCAL_SIZE, 2 * reach)):
-        candidate = local_iteration(system, q, goal, lmap, dt, tol=tol)
+        candidate = local_iteration(system, q, goal, lmap, dt, tol=tol, min_regularity=min_regularity)
         if candidate is not None and candidate.size_after < candidate.size_before:
             candidate.reach = reach
             return candidate

@@ -19,7 +19,7 @@ import math
 
 import numpy as np
 
-from crosschain.systems._iteration import Segment, error_size, local_iteration, map_at
+from crosschain.systems._iteration import Segment, error_size, local_iteration, map_at, regularity
 
 PATH_SAMPLES = 33  # regularity checked at these points of the path (ends included)
 BISECTIONS = 8  # placing the waypoint: to 2^-8 of its distance along the path
@@ -29,16 +29,6 @@ WAYPOINT_CONTRACT = 0.8  # an iteration to a waypoint must contract the error to
 REACH_DEFAULT = 0.5  # homogeneous size of the first waypoint's error (the local iteration tried 1.5 first)
 RAY_DIRECTIONS = 16  # near_singular: rays of the chart searched (the 10 axis directions and seeded ones)
 RAY_SEED = 20240
-
-
-def regularity(system, q) -> float:
-    """The system's regularity of q (its ``regularity`` method, else the LocalMap's frame measure)."""
-    fn = getattr(system, "regularity", None)
-    if fn is not None:
-        value = float(fn(np.asarray(q, dtype=float)))
-        return value if math.isfinite(value) else 0.0
-    lmap = map_at(system, q)
-    return 0.0 if lmap is None else lmap.regularity
 
 
 def chart_path(system, q, goal):
@@ -97,7 +87,7 @@ def waypoint_segment(system, q, goal, dt: float, *, reach: float | None, min_reg
         w = place_waypoint(system, q, path, r, lmap_q)
         lmap = None if w is None else map_at(system, w)
         if lmap is not None:
-            seg = local_iteration(system, q, w, lmap, dt, kind="waypoint")
+            seg = local_iteration(system, q, w, lmap, dt, kind="waypoint", min_regularity=min_regularity)
             if seg is not None and seg.size_after <= WAYPOINT_CONTRACT * seg.size_before:
                 seg.reach = r
                 return seg
@@ -135,4 +125,4 @@ def nearest_regular(system, q_target, max_distance: float, min_regularity: float
 
 
 __all__ = ["REACH_DEFAULT", "WAYPOINT_CONTRACT", "chart_path", "nearest_regular", "path_is_regular",
-           "place_waypoint", "regularity", "waypoint_segment"]
+           "place_waypoint", "waypoint_segment"]
