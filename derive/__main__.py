@@ -82,6 +82,15 @@ def write_manifest(out: Path, functions: dict) -> None:
     write_text(out / "MANIFEST.json", json.dumps(manifest, indent=2, sort_keys=True) + "\n")
 
 
+def write_systems(out: Path) -> None:
+    """generated/systems/<name>/ for every built-in machine (derive/systems), and their checks."""
+    from derive.systems import builtin_models
+    from derive.systems.emit import emit
+
+    for name, model in builtin_models().items():
+        emit(model, out / "systems" / name, SCRIPT)
+
+
 def generate(out: Path) -> dict[str, float]:
     """All stages into out; returns the stage times."""
     st = Stages()
@@ -111,6 +120,7 @@ def generate(out: Path) -> dict[str, float]:
     st.run("emit branching C feedback", emit_feedback_c, out, specs, SCRIPT)
     st.run("reports", write_reports, out, rows)
     write_manifest(out, functions)
+    st.run("systems of Fig. 1", write_systems, out)
     total = time.perf_counter() - t0
     print(f"  {'total':<28s} {total:6.2f} s")
     st.times["total"] = total
@@ -127,6 +137,11 @@ def _compare_dirs(a: Path, b: Path) -> list[str]:
 
 
 def main(argv: list[str] | None = None) -> int:
+    argv = sys.argv[1:] if argv is None else argv
+    if argv[:1] == ["system"]:  # python -m derive system FILE --out DIR: a user's own system
+        from derive.systems.user import main as system_main
+
+        return system_main(argv[1:])
     p = argparse.ArgumentParser(prog="python -m derive", description=__doc__.splitlines()[0])
     p.add_argument("--out", type=Path, default=ROOT / "generated")
     p.add_argument("--check", action="store_true")

@@ -13,7 +13,7 @@ import casadi
 import numpy as np
 import pytest
 
-from crosschain.systems import RollingSphere, System
+from crosschain.systems import MomentumWheelBody, MongeSystem, RollingSphere, System, ThreeLinkSnake, TwoTrailer
 
 SEED = 20260118
 
@@ -23,17 +23,37 @@ def _unit_quaternion(rng):
     return q / np.linalg.norm(q)
 
 
+def _far(system: System, rng) -> np.ndarray:
+    """A state of the regular region: the singular function bounded away from 0 (stated per system)."""
+    while True:
+        if isinstance(system, (RollingSphere, MomentumWheelBody)):
+            quat = _unit_quaternion(rng)
+            return np.concatenate([rng.uniform(-2, 2, 2), quat] if isinstance(system, RollingSphere)
+                                  else [quat, rng.uniform(-3, 3, 2)])
+        if isinstance(system, ThreeLinkSnake):  # shapes within +-70 deg, |D| >= 0.1
+            q = np.concatenate([rng.uniform(-2, 2, 2), rng.uniform(-np.pi, np.pi, 1), rng.uniform(-1.2, 1.2, 2)])
+        elif isinstance(system, TwoTrailer):  # b1, b2 within +-60 deg, |Sigma| >= 0.02 (d0 = 0.3)
+            x1, x2, phi = rng.uniform(-2, 2), rng.uniform(-2, 2), rng.uniform(-np.pi, np.pi)
+            b1, b2 = rng.uniform(-np.pi / 3, np.pi / 3, 2)
+            q = np.array([x1, x2, phi, phi - b1, phi - b1 - b2])
+        else:  # Monge: the box [-1, 1]^5 with |1 + q| >= 0.2
+            q = rng.uniform(-1, 1, 5)
+        if abs(system.singular_value(q)) >= 0.02 * (system.params.get("d0", 1.0) ** 2) * (
+                5 if isinstance(system, ThreeLinkSnake) else 1) * (10 if isinstance(system, MongeSystem) else 1):
+            return q
+
+
 def sample(system: System, rng, near=None, spread: float = 1.0) -> np.ndarray:
-    """A state in the system's regular region (near ``near`` when given, within ``spread``)."""
-    if isinstance(system, RollingSphere):
-        if near is None:
-            return np.concatenate([rng.uniform(-2, 2, 2), _unit_quaternion(rng)])
-        s = rng.uniform(-spread, spread, 5) * np.array([1, 1, 0.3, 0.3, 0.3])
-        return system.from_chart(s, near)
-    raise AssertionError(f"no sampler for {system!r}")
+    """A state in the system's regular region (near ``near`` when given: chart coordinates within spread)."""
+    if near is None:
+        return _far(system, rng)
+    scale = np.array([1, 1, 0.3, 0.3, 0.3]) if isinstance(system, RollingSphere) else np.full(5, 0.1)
+    return system.from_chart(rng.uniform(-spread, spread, 5) * scale, near)
 
 
-SYSTEMS = [RollingSphere(), RollingSphere(radius=0.37)]
+SYSTEMS = [RollingSphere(), RollingSphere(radius=0.37), ThreeLinkSnake(), ThreeLinkSnake(h0=0.5, h1=1.0, h2=0.8),
+           TwoTrailer(), TwoTrailer(d0=0.1, l1=1.0, d1=0.1, l2=1.0), MomentumWheelBody(),
+           MomentumWheelBody(J1=2.0, J2=1.0, J3=3.0, I1=0.3, I2=0.2, alpha=1.0), MongeSystem()]
 IDS = [repr(s) for s in SYSTEMS]
 
 
@@ -146,3 +166,59 @@ def test_contract_attributes(system):
 def test_bad_input_names_the_argument(call, match):
     with pytest.raises(ValueError, match=match):
         call(RollingSphere())
+
+
+INTEGRATED = [s for s in SYSTEMS if s.flow_tolerance > 0]
+
+
+@pytest.mark.parametrize("system", INTEGRATED, ids=[repr(s) for s in INTEGRATED])
+def test_integrated_flow_meets_its_stated_error(system):
+    from scipy.integrate import solve_ivp
+
+    rng = np.random.default_rng(SEED + 6)
+    worst = 0.0
+    for _ in range(6):
+        q, u, h = sample(system, rng), rng.uniform(-1, 1, 2), rng.uniform(0.01, 1.0)
+        # the reference: another method (DOP853) at its tightest tolerances, error ~1e-14 here
+        ref = solve_ivp(lambda t, x, u=u: system.fields(x) @ u, (0, h), q, method="DOP853", rtol=2.3e-14,
+                        atol=1e-15).y[:, -1]
+        worst = max(worst, float(np.max(np.abs(system.flow(q, u, h) - ref) / (1 + np.abs(ref)))))
+    assert worst <= system.flow_tolerance
+
+
+EXACT = [s for s in SYSTEMS if s.flow_tolerance == 0 and not isinstance(s, RollingSphere)]
+
+
+@pytest.mark.parametrize("system", EXACT, ids=[repr(s) for s in EXACT])
+def test_exact_flow_agrees_with_the_integrator(system):
+    from crosschain.systems._integrate import HeldFlow
+
+    rng = np.random.default_rng(SEED + 7)
+    integ = HeldFlow(system._casadi_rhs(), system.n)
+    for _ in range(5):
+        q, u, h = sample(system, rng), rng.uniform(-1, 1, 2), rng.uniform(-2, 2)
+        # the closed form and the extrapolation integrator (per-step error bound 1e-13) over |h| <= 2
+        np.testing.assert_allclose(system.flow(q, u, h), integ(q, u, h), atol=1e-11)
+
+
+def test_snake_regularity_vanishes_towards_the_straight_shape():
+    snake = ThreeLinkSnake()
+    regs = [snake.regularity([0, 0, 0, 0.5 * e, -0.5 * e]) for e in (1.0, 0.1, 0.01)]
+    assert regs[0] > regs[1] > regs[2] >= 0  # the five directions become dependent as D -> 0
+    assert regs[2] < 1e-3 * regs[0]
+    with pytest.raises(ValueError, match="q: the fields are not defined on the singular set D = "):
+        snake.fields([0, 0, 0, 0.3, 0.3])  # equal links, an arc: D = 0
+
+
+def test_trailer_regularity_vanishes_on_sigma_not_at_jackknife():
+    tr = TwoTrailer()
+    aligned = tr.regularity([0, 0, 0.4, 0.4, 0.4])
+    jack = tr.regularity([0, 0, 0, -np.pi / 2, -np.pi / 2])  # b1 = 90 deg, b2 = 0
+    assert aligned < 1e-12 and jack > 1e-3
+
+
+def test_bad_parameters_name_themselves():
+    for call, match in [(lambda: ThreeLinkSnake(h1=0.0), "h1"), (lambda: TwoTrailer(d0=-1), "d0"),
+                        (lambda: MomentumWheelBody(alpha=0.0), "alpha"), (lambda: MomentumWheelBody(J2="x"), "J2")]:
+        with pytest.raises(ValueError, match=match):
+            call()

@@ -21,6 +21,7 @@ import numpy as np
 COLUMNS = 8  # K: order 2 K = 16; 65 field evaluations per step
 ATOL = 1e-13  # per-step bound on the error estimate, absolute part (state units)
 RTOL = 1e-13  # and relative part
+STATED_ERROR = 1e-11  # a held segment's error, max-norm relative to 1 + |q|: tests/test_systems.py measures it
 MAX_STEPS = 20_000  # per held segment: beyond it the flow is taken to run into a singularity
 SAFETY, SHRINK, GROW = 0.9, 0.2, 4.0  # the step size controller's factor and its limits
 EXPONENT = 1.0 / (2 * COLUMNS - 1)  # the estimate is of order 2 K - 2: local error ~ step^(2 K - 1)
@@ -63,7 +64,6 @@ class HeldFlow:
 
     def __init__(self, rhs: casadi.Function, n: int) -> None:
         self._step = extrapolation_step(rhs, n)
-        self._last = math.inf  # the last accepted step size: where the next segment starts
 
     def __call__(self, q: np.ndarray, u: np.ndarray, h: float) -> np.ndarray:
         """The state after holding u for h (h of either sign); ValueError naming h when it cannot finish."""
@@ -71,7 +71,7 @@ class HeldFlow:
         if h == 0.0:
             return q
         sign, remaining = math.copysign(1.0, h), abs(h)
-        step = min(remaining, self._last)
+        step = remaining  # every call starts afresh: the same inputs give the same bits
         for _ in range(MAX_STEPS):
             step = min(step, remaining)
             new, err = self._step(q, u, sign * step)
@@ -80,7 +80,6 @@ class HeldFlow:
             if math.isfinite(ratio) and ratio <= 1.0:
                 q, remaining = new, remaining - step
                 if remaining <= 1e-15 * abs(h):
-                    self._last = step
                     return q
                 step *= min(GROW, SAFETY * ratio ** -EXPONENT) if ratio > 0 else GROW
             else:
@@ -92,4 +91,4 @@ class HeldFlow:
                          "the singular set, where the fields blow up")
 
 
-__all__ = ["ATOL", "COLUMNS", "RTOL", "HeldFlow", "extrapolation_step"]
+__all__ = ["ATOL", "COLUMNS", "RTOL", "STATED_ERROR", "HeldFlow", "extrapolation_step"]

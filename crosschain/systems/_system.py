@@ -231,7 +231,7 @@ class System:
     def _to_chart(self, q: np.ndarray, q_ref: np.ndarray) -> np.ndarray:
         s = q - q_ref
         for k in self.angles:
-            s[:, k] = _wrap(s[:, k])
+            s[:, k] = wrap(s[:, k])
         return s
 
     def _from_chart(self, s: np.ndarray, q_ref: np.ndarray) -> np.ndarray:
@@ -242,7 +242,7 @@ class System:
         return f"{type(self).__name__}({args})"
 
 
-def _wrap(a: np.ndarray) -> np.ndarray:
+def wrap(a: np.ndarray) -> np.ndarray:
     """Angles to [-pi, pi)."""
     return (a + math.pi) % (2 * math.pi) - math.pi
 
@@ -254,4 +254,4 @@ def _input(u) -> np.ndarray:
     return arr
 
 
-__all__ = ["HALL_WORDS", "System"]
+__all__ = ["HALL_WORDS", "System", "wrap"]
