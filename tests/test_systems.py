@@ -115,11 +115,22 @@ def test_regularity_is_a_normalised_determinant(system):
     qs = np.array([sample(system, rng) for _ in range(6)])
     reg = system.regularity(qs)
     H = system.hall_frame(qs)
-    expect = np.abs(np.linalg.det(H)) / np.prod(np.linalg.norm(H, axis=1), axis=1)
+    expect = np.abs(np.linalg.det(H)) / (np.linalg.norm(H[:, :, 0], axis=1) * np.linalg.norm(H[:, :, 1], axis=1))**5
     np.testing.assert_allclose(reg, expect, rtol=1e-12)
-    assert np.all((reg > 0) & (reg <= 1))
-    # unchanged when a field is rescaled (the system with radius 2 rho has fields / 2, brackets / 4, / 8)
+    assert np.all(reg > 0)
     assert reg.shape == (6,) and isinstance(system.regularity(qs[0]), float)
+
+
+def test_regularity_ignores_the_inputs_units():
+    # a ball of radius 2 rho has fields / 2 (the inputs in other units) and the same regularity
+    q = np.array([0.3, -0.2, 0.8, 0.6, 0, 0])
+    assert RollingSphere(radius=2.0).regularity(q) == pytest.approx(RollingSphere(radius=1.0).regularity(q), rel=1e-12)
+
+
+def test_monge_regularity_vanishes_at_q_minus_one():
+    m = MongeSystem()
+    regs = [m.regularity([0.1, 0.2, 0.3, -1 + e, 0.5]) for e in (0.5, 0.05, 0.0)]
+    assert regs[0] > regs[1] > 0 and regs[2] == 0.0  # det H = -(1 + q): exactly 0 there
 
 
 @pytest.mark.parametrize("system", SYSTEMS, ids=IDS)

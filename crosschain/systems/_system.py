@@ -182,17 +182,18 @@ class System:
         return out[0] if single else out
 
     def regularity(self, q) -> float | np.ndarray:
-        """|det H| / (|H_1| ... |H_5|) of the Hall frame H at q: in [0, 1], 0 exactly on the singular set.
+        """|det H| / (|g1| |g2|)^5 of the Hall frame H at q: 0 exactly on the singular set.
 
-        The ratio (Hadamard's) is unchanged by a rescaling of any field; it measures how far the
-        five directions are from dependent, in the chart's units (lengths and radians). Where the
-        fields blow up (the snake's D = 0) the frame's limit directions are dependent: 0.
+        The ratio is unchanged when either input is rescaled (g1 -> a g1 and g2 -> b g2 scale det H
+        by a^5 b^5), so it measures the frame, not the units of the inputs; it is written in the
+        chart's units (lengths and radians). Where the fields blow up (the snake's D = 0) it tends
+        to 0 with the determinant's lower order (the snake: like D^6).
         """
         H = self.hall_frame(q)
         with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-            norms = np.linalg.norm(H, axis=-2)
-            ratio = np.abs(np.linalg.det(H)) / np.prod(norms, axis=-1)
-        ratio = np.where(np.isfinite(ratio), np.clip(ratio, 0.0, 1.0), 0.0)
+            scale = (np.linalg.norm(H[..., :, 0], axis=-1) * np.linalg.norm(H[..., :, 1], axis=-1)) ** 5
+            ratio = np.abs(np.linalg.det(H)) / scale
+        ratio = np.where(np.isfinite(ratio), ratio, 0.0)
         return float(ratio) if ratio.ndim == 0 else ratio
 
     def to_chart(self, q, q_ref) -> np.ndarray:
