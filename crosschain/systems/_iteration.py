@@ -29,7 +29,8 @@ DEADBAND = 0.1  # components of the error in (1) moving the chart by less than D
 RETRY_CONTRACTION = 0.25  # an iteration contracting less than this tries the balanced input scaling too
 MAX_SCALE = 8.0  # bound of that scaling a (and 1 / a)
 PREDICTED_SAMPLES = 17  # points of a plan's predicted path whose regularity is checked before the rollout
-LOCAL_SIZE = 1.5  # homogeneous size of the error in (1) up to which a local iteration to the goal is tried first
+LOCAL_FACTOR = 1.0  # a local iteration to the goal is tried first up to this times the goal's LocalMap.radius
+PATH_FRACTION = 0.05  # a path or plan may not fall below this fraction of its ends' regularity
 KINDS = ("local", "waypoint", "global", "done", "failed")
 _CACHE_SIZE = 256  # LocalMaps kept (one per aim: the goal and the recent waypoints)
 
@@ -124,6 +125,11 @@ def regularity(system, q) -> float:
         return value if math.isfinite(value) else 0.0
     lmap = map_at(system, q)
     return 0.0 if lmap is None else lmap.regularity
+
+
+def path_floor(system, q, aim, min_regularity: float) -> float:
+    """The regularity a path or plan from q to aim must keep: PATH_FRACTION of its ends', at least min_regularity."""
+    return max(min_regularity, PATH_FRACTION * min(regularity(system, q), regularity(system, aim)))
 
 
 def error_state(system, lmap: LocalMap, q, aim, tol: float) -> np.ndarray:
@@ -245,5 +251,5 @@ def rollout_segment(system, q, holds, inputs, kind: str, goal, lmap, tol: float 
                    q=states)
 
 
-__all__ = ["DEADBAND", "KINDS", "LOCAL_SIZE", "Segment", "empty_segment", "error_size", "error_state",
-           "local_iteration", "map_at", "merge_holds", "regularity", "rollout_segment"]
+__all__ = ["DEADBAND", "KINDS", "LOCAL_FACTOR", "PATH_FRACTION", "Segment", "empty_segment", "error_size",
+           "error_state", "local_iteration", "map_at", "merge_holds", "path_floor", "regularity", "rollout_segment"]

@@ -22,6 +22,7 @@ Lafferriere-Sussmann iteration (crosschain.systems._iteration) contracts.
 
 from __future__ import annotations
 
+import math
 import threading
 import weakref
 from dataclasses import dataclass
@@ -120,8 +121,26 @@ def _compose(p: np.ndarray, subs: list[np.ndarray]) -> np.ndarray:
     return out
 
 
+def approximation_radius(DY: np.ndarray, HY: np.ndarray) -> float:
+    """min over the jet's terms of weighted degree d >= w_j in component j of |c|^(-1 / (d - w_j + 1)).
+
+    In the adapted coordinates y the approximation keeps, in component j, the part of degree w_j - 1;
+    a term c y^m of degree d >= w_j is of the error, and equals a term of the approximation's degree
+    at the size |c|^(-1 / (d - w_j + 1)). The smallest such size is the scale of the local domain.
+    """
+    w = np.array(wp.WEIGHTS, dtype=float)
+    radius = math.inf
+    terms = ((np.abs(DY), w[None, None, :]), (np.abs(HY) / 2, w[None, None, :, None] + w[None, None, None, :]))
+    for coef, degree in terms:
+        excess = degree - w.reshape((1, 5) + (1,) * (coef.ndim - 2)) + 1
+        keep = (excess > 0) & (coef > 0)
+        if keep.any():
+            radius = min(radius, float(np.min(coef[keep] ** (-1.0 / np.broadcast_to(excess, coef.shape)[keep]))))
+    return radius
+
+
 def _approximation(D, H, A, A_inv):
-    """(corrections c (2, 3), Zhat[i][j] in the ring) from the jets in the chart."""
+    """(corrections c (2, 3), Zhat[i][j] in the ring, approximation radius) from the jets in the chart."""
     DY = np.einsum("ab,ibc,cd->iad", A_inv, D, A)
     HY = np.einsum("ab,ibcd,ce,df->iaef", A_inv, H, A, A)
     # privileged corrections of z4, z5 (coefficients of y1^2, y1 y2, y2^2): Y_a Y_b z_j = 0 at 0
@@ -139,7 +158,7 @@ def _approximation(D, H, A, A_inv):
     dz[3:, 1] += c[:, [1]] * z[0] + 2 * c[:, [2]] * z[1]
     Z = wp.mul(dz[None, :, :, :], Y[:, None, :, :]).sum(axis=2)  # (2, 5, 15): sum_k dz_j/dy_k Y_i,k
     Zhat = [[wp.part(Z[i, j], wp.WEIGHTS[j] - 1) for j in range(5)] for i in range(2)]
-    return c, Zhat
+    return c, Zhat, approximation_radius(DY, HY)
 
 
 def _map_onto_normal_form(Zhat) -> np.ndarray:
@@ -188,6 +207,10 @@ class LocalMap:
         |det A| / prod |A_k| (0 on the singular set).
     gain : numpy.ndarray, shape (5,)
         max_i |d s_i / d xi_j| at the target: the chart displacement of a unit of xi_j (to first order).
+    radius : float
+        The homogeneous size at which the 2-jet's terms beyond the approximation equal its own
+        (:func:`approximation_radius`): the scale of the local iteration's domain (inf when the
+        2-jet holds no such term, e.g. polynomial fields of low degree).
     """
 
     A: np.ndarray
@@ -196,6 +219,7 @@ class LocalMap:
     psi: np.ndarray
     regularity: float
     gain: np.ndarray
+    radius: float = math.inf
 
     def privileged(self, s) -> np.ndarray:
         """z of chart points s, shape (..., 5)."""
@@ -231,14 +255,14 @@ def map_from_jets(F, D, H) -> LocalMap:
     if reg == 0.0 or not np.isfinite(np.linalg.cond(A)) or np.linalg.cond(A) > 1e14:
         raise ValueError("the Hall frame is singular at the target: not a (2, 3, 5) point")
     A_inv = np.linalg.inv(A)
-    c, Zhat = _approximation(D, H, A, A_inv)
+    c, Zhat, radius = _approximation(D, H, A, A_inv)
     psi = _map_onto_normal_form(Zhat)
     lin = np.zeros((5, 5))  # d xi / d z at 0: block diagonal over the weight levels
     for level in LEVELS:
         cols = [int(np.flatnonzero((wp.EXPONENTS == np.eye(5, dtype=int)[v]).all(axis=1))[0]) for v in level]
         lin[np.ix_(level, level)] = psi[np.ix_(level, cols)]
     gain = np.abs(A @ np.linalg.inv(lin)).max(axis=0)
-    return LocalMap(A=A, A_inv=A_inv, corrections=c, psi=psi, regularity=reg, gain=gain)
+    return LocalMap(A=A, A_inv=A_inv, corrections=c, psi=psi, regularity=reg, gain=gain, radius=radius)
 
 
 def local_map(system, q_target) -> LocalMap:
@@ -246,5 +270,5 @@ def local_map(system, q_target) -> LocalMap:
     return map_from_jets(*field_jets(system, q_target))
 
 
-__all__ = ["LocalMap", "field_jets", "frame_regularity", "hall_frame_from_jets", "jets_function", "local_map",
-           "map_from_jets"]
+__all__ = ["LocalMap", "approximation_radius", "field_jets", "frame_regularity", "hall_frame_from_jets",
+           "jets_function", "local_map", "map_from_jets"]

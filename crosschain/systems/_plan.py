@@ -1,7 +1,8 @@
 """``plan_next``: the next segment of a steering plan from a (measured) state, for any (2, 3, 5) system.
 
 In order: within ``tol`` of the goal, nothing ("done"); a local Lafferriere-Sussmann iteration to
-the goal when its error is within LOCAL_SIZE in (1) and the iteration contracts on the model
+the goal when its error is within the goal's local radius in (1) (LOCAL_FACTOR times LocalMap.radius,
+the scale of the 2-jet's terms beyond the approximation) and the iteration contracts on the model
 ("local"); else the global strategy: the system's own global phase (``strategy="system"``, or
 "auto" for a system that has one: the sphere's Euler rolls), or a waypoint through the regular set
 (``strategy="waypoints"``, or "auto" for every other system). Between a non-contracting local
@@ -19,12 +20,13 @@ import numpy as np
 
 from crosschain._core.validate import choice, positive
 from crosschain.systems._iteration import (
-    LOCAL_SIZE,
+    LOCAL_FACTOR,
     Segment,
     empty_segment,
     error_size,
     local_iteration,
     map_at,
+    path_floor,
     regularity,
     rollout_segment,
 )
@@ -32,7 +34,7 @@ from crosschain.systems._waypoints import nearest_regular, waypoint_segment
 
 DT_RANGE = (1e-5, 0.1)  # finer: millions of segments; coarser: the travel average spans a quarter loop
 TOL_RANGE = (1e-14, 0.1)  # below: rounding of the exact flow; above: not steering
-MIN_REGULARITY = 1e-6  # default floor of the regular set (normalised det of the Hall frame)
+MIN_REGULARITY = 1e-14  # the singular set: system.regularity is 0 there (rounding: ~1e-17), > 1e-10 off it
 STRATEGIES = ("auto", "waypoints", "system")
 REQUIRED = ("state", "to_chart", "from_chart", "casadi_fields", "rollout", "distance")
 
@@ -64,9 +66,6 @@ def check_options(system, dt, tol, strategy, min_regularity) -> tuple[float, flo
     if strategy == "system" and _system_phase(system) is None:
         raise ValueError(f"strategy: {type(system).__name__} has no global phase of its own; use 'waypoints'")
     min_regularity = positive(min_regularity, "min_regularity")
-    if min_regularity >= 1.0:
-        raise ValueError(f"min_regularity: must be below 1 (the regularity of an orthonormal frame), "
-                         f"got {min_regularity:g}")
     return dt, tol, strategy, min_regularity
 
 
@@ -97,8 +96,10 @@ def next_segment(system, q, goal, *, dt: float, tol: float, strategy: str, min_r
     lmap = map_at(system, goal)
     size = error_size(system, lmap, q, goal, tol)
     candidate = None
-    if math.isfinite(size) and size <= (LOCAL_SIZE if reach is None else min(LOCAL_SIZE, 2 * reach)):
-        candidate = local_iteration(system, q, goal, lmap, dt, tol=tol, min_regularity=min_regularity)
+    local_max = math.inf if lmap is None else LOCAL_FACTOR * lmap.radius
+    floor = path_floor(system, q, goal, min_regularity)
+    if math.isfinite(size) and size <= (local_max if reach is None else min(local_max, 2 * reach)):
+        candidate = local_iteration(system, q, goal, lmap, dt, tol=tol, min_regularity=floor)
         if candidate is not None and candidate.size_after < candidate.size_before:
             candidate.reach = reach
             return candidate
@@ -140,10 +141,11 @@ def plan_next(system, q, q_target, *, dt: float = 1e-2, tol: float = 1e-8, strat
         When q_target is on the singular set, stop at the nearest regular point within this
         distance (``system.distance``) instead of raising.
     min_regularity : float
-        The regular set: ``regularity(q) >= min_regularity``, in (0, 1).
+        The regular set: ``system.regularity(q) >= min_regularity`` (default: off the singular set,
+        where the regularity is 0); a path or plan also keeps 5 % of its ends' regularity.
     reach : float, optional
         Homogeneous size at which the next waypoint is placed (the previous segment's ``reach``);
-        default REACH_DEFAULT.
+        default: half the local radius at q.
 
     Returns
     -------

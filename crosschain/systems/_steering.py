@@ -156,7 +156,8 @@ def steer(system, q0, q_target, *, dt: float = 1e-2, tol: float = 1e-8, max_iter
         A q_target on the singular set: stop at the nearest regular point within this distance
         (the result's ``goal`` and ``note`` say so) instead of raising.
     min_regularity : float
-        The regular set: regularity >= min_regularity, in (0, 1).
+        The regular set: ``system.regularity(q) >= min_regularity`` (default: off the singular set);
+        with ``near_singular``, raise it to stop farther from the set.
 
     Returns
     -------

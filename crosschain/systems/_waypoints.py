@@ -19,16 +19,18 @@ import math
 
 import numpy as np
 
-from crosschain.systems._iteration import Segment, error_size, local_iteration, map_at, regularity
+from crosschain.systems._iteration import Segment, error_size, local_iteration, map_at, path_floor, regularity
 
 PATH_SAMPLES = 33  # regularity checked at these points of the path (ends included)
 BISECTIONS = 8  # placing the waypoint: to 2^-8 of its distance along the path
 MIN_STEP = 2.0**-40  # a waypoint nearer than this fraction of the path: none
 HALVINGS = 8  # reach halved at most this often before the strategy gives up
 WAYPOINT_CONTRACT = 0.8  # an iteration to a waypoint must contract the error to it (in (1)) by this
-REACH_DEFAULT = 0.5  # homogeneous size of the first waypoint's error (the local iteration tried 1.5 first)
+REACH_FACTOR = 0.5  # the first waypoint's error: this times the state's LocalMap.radius (at most REACH_CAP)
+REACH_CAP = 1.0  # the radius of polynomial fields of low degree is inf: a first waypoint at size 0.5
 RAY_DIRECTIONS = 16  # near_singular: rays of the chart searched (the 10 axis directions and seeded ones)
 RAY_SEED = 20240
+NEAR_FRACTION = 0.5  # near_singular: the goal is at least this fraction as regular as the best point within reach
 
 
 def chart_path(system, q, goal):
@@ -45,8 +47,8 @@ def chart_path(system, q, goal):
     return None
 
 
-def path_is_regular(system, path, min_regularity: float) -> bool:
-    return all(regularity(system, path(lam)) >= min_regularity for lam in np.linspace(0.0, 1.0, PATH_SAMPLES))
+def path_is_regular(system, path, floor: float) -> bool:
+    return all(regularity(system, path(lam)) >= floor for lam in np.linspace(0.0, 1.0, PATH_SAMPLES))
 
 
 def place_waypoint(system, q, path, reach: float, lmap_q) -> np.ndarray | None:
@@ -77,17 +79,18 @@ def place_waypoint(system, q, path, reach: float, lmap_q) -> np.ndarray | None:
 def waypoint_segment(system, q, goal, dt: float, *, reach: float | None, min_regularity: float) -> Segment | None:
     """One iteration to a waypoint on the way to goal (None when no waypoint contracts)."""
     path = chart_path(system, q, goal)
-    if path is None or not path_is_regular(system, path, min_regularity):
+    floor = path_floor(system, q, goal, min_regularity)
+    if path is None or not path_is_regular(system, path, floor):
         return None
     lmap_q = map_at(system, q)
     if lmap_q is None:
         return None
-    r = REACH_DEFAULT if reach is None else float(reach)
+    r = (REACH_FACTOR * min(lmap_q.radius, REACH_CAP)) if reach is None else float(reach)
     for _ in range(HALVINGS):
         w = place_waypoint(system, q, path, r, lmap_q)
         lmap = None if w is None else map_at(system, w)
         if lmap is not None:
-            seg = local_iteration(system, q, w, lmap, dt, kind="waypoint", min_regularity=min_regularity)
+            seg = local_iteration(system, q, w, lmap, dt, kind="waypoint", min_regularity=floor)
             if seg is not None and seg.size_after <= WAYPOINT_CONTRACT * seg.size_before:
                 seg.reach = r
                 return seg
@@ -95,28 +98,40 @@ def waypoint_segment(system, q, goal, dt: float, *, reach: float | None, min_reg
     return None
 
 
-def nearest_regular(system, q_target, max_distance: float, min_regularity: float) -> np.ndarray | None:
-    """The regular point nearest q_target (``system.distance``) found along rays of its chart, or None."""
-    qt = np.asarray(q_target, dtype=float)
+def _ray_points(system, q_target, max_distance: float):
+    """Per ray of the chart at q_target: the parameters t (doubling from 1e-9) up to the distance budget."""
     rng = np.random.default_rng(RAY_SEED)
     dirs = np.vstack([np.eye(5), -np.eye(5), rng.normal(size=(RAY_DIRECTIONS - 10, 5))])
     dirs /= np.linalg.norm(dirs, axis=1, keepdims=True)
-    best, best_d = None, math.inf
     for d in dirs:
-        t, found = 1e-9, None
-        while found is None:  # double t until regular or beyond the distance
-            q = system.from_chart(t * d, qt)
-            if system.distance(q, qt) > min(max_distance, best_d):
-                break
-            if regularity(system, q) >= min_regularity:
-                found = t
+        ts, t = [], 1e-9
+        while system.distance(system.from_chart(t * d, q_target), q_target) <= max_distance:
+            ts.append(t)
             t *= 2.0
-        if found is None:
+        yield d, ts
+
+
+def nearest_regular(system, q_target, max_distance: float, min_regularity: float) -> np.ndarray | None:
+    """The point nearest q_target (``system.distance``, along rays of its chart) that is regular enough.
+
+    Regular enough: regularity >= max(min_regularity, NEAR_FRACTION r_best), r_best the largest
+    regularity on the rays within the distance: the nearest point that is about as steerable as
+    any within the budget (the local radius shrinks to 0 at the singular set). None when none is.
+    """
+    qt = np.asarray(q_target, dtype=float)
+    rays = [(d, ts, [regularity(system, system.from_chart(t * d, qt)) for t in ts])
+            for d, ts in _ray_points(system, qt, max_distance)]
+    r_best = max((max(regs) for _, _, regs in rays if regs), default=0.0)
+    floor = max(min_regularity, NEAR_FRACTION * r_best)
+    best, best_d = None, math.inf
+    for d, ts, regs in rays:
+        hit = next((k for k, r in enumerate(regs) if r >= floor), None)
+        if hit is None or r_best == 0.0:
             continue
-        lo, hi = found / 2, found
-        for _ in range(30):  # the boundary along the ray, to 2^-30 of the last step
+        lo, hi = (ts[hit - 1] if hit else 0.0), ts[hit]
+        for _ in range(30):  # the first regular enough point along the ray, to 2^-30 of the last step
             mid = 0.5 * (lo + hi)
-            lo, hi = (lo, mid) if regularity(system, system.from_chart(mid * d, qt)) >= min_regularity else (mid, hi)
+            lo, hi = (lo, mid) if regularity(system, system.from_chart(mid * d, qt)) >= floor else (mid, hi)
         q = system.from_chart(hi * d, qt)
         dist = system.distance(q, qt)
         if dist <= max_distance and dist < best_d:
@@ -124,5 +139,5 @@ def nearest_regular(system, q_target, max_distance: float, min_regularity: float
     return best
 
 
-__all__ = ["REACH_DEFAULT", "WAYPOINT_CONTRACT", "chart_path", "nearest_regular", "path_is_regular",
+__all__ = ["REACH_FACTOR", "WAYPOINT_CONTRACT", "chart_path", "nearest_regular", "path_is_regular",
            "place_waypoint", "waypoint_segment"]
