@@ -91,6 +91,26 @@ def _trailer_fields(p):
     return fields
 
 
+def _body_fields(p):
+    J = np.diag([p["J1"], p["J2"], p["J3"]])
+    b1, b2 = np.array([1.0, 0.0, 0.0]), np.array([math.cos(p["alpha"]), math.sin(p["alpha"]), 0.0])
+    rates = [-np.linalg.solve(J, p["I1"] * b1), -np.linalg.solve(J, p["I2"] * b2)]  # zero total momentum
+
+    def fields(q):
+        out = np.zeros((6, 2))
+        for i, w in enumerate(rates):  # q_dot = 1/2 q * (0, omega): omega in the body frame
+            out[:4, i] = 0.5 * _quat_mul(q[:4], np.concatenate([[0.0], w]))
+            out[4 + i, i] = 1.0
+        return out
+
+    return fields
+
+
+def _body_distance(q, qt, _p):
+    e = _quat_mul(qt[:4] * np.array([1, -1, -1, -1]), q[:4] / np.linalg.norm(q[:4]))
+    return max(2 * math.atan2(np.linalg.norm(e[1:]), abs(e[0])), float(np.max(np.abs(q[4:] - qt[4:]))))
+
+
 def _chart_distance(angles):
     def distance(q, qt, _p):
         d = np.asarray(q, dtype=float) - np.asarray(qt, dtype=float)
@@ -111,6 +131,7 @@ REPLAY = {
     "monge": Replay(_monge_fields, _chart_distance(())),
     "snake": Replay(_snake_fields, _chart_distance((2, 3, 4))),
     "trailer": Replay(_trailer_fields, _chart_distance((2, 3, 4))),
+    "body": Replay(_body_fields, _body_distance),
 }
 
 
@@ -150,6 +171,37 @@ def _perturbed(delta):
     return pair
 
 
+def _local(lo=0.1, hi=1.0):
+    """q0 within the local radius of the target: its error in (1) of homogeneous size in [lo, hi] x the radius.
+
+    The error's direction uniform in [-1, 1]^5 normalised to homogeneous size 1, dilated to the size,
+    mapped back by the target's LocalMap (crosschain.systems._local_map): the local iteration's own domain.
+    """
+    from crosschain._core.validate import homogeneous_size
+    from crosschain.systems._local_map import local_map
+
+    weights = np.array([1, 1, 2, 3, 3])
+
+    def pair(target):
+        def draw(rng, system):
+            qt = target(rng, system)
+            lmap = local_map(system, qt)
+            xi = rng.uniform(-1, 1, 5)
+            xi = xi / homogeneous_size(xi) ** weights * (rng.uniform(lo, hi) * lmap.local_radius) ** weights
+            return system.from_chart(lmap.from_xi(xi), qt), qt
+
+        return draw
+
+    return pair
+
+
+def _body_pair(rng, _system):
+    def one():
+        return np.concatenate([_unit_quaternion(rng), rng.uniform(-math.pi, math.pi, 2)])
+
+    return one(), one()
+
+
 def _snake_target(rng, _system):
     return np.array([*rng.uniform(-1, 1, 2), rng.uniform(-math.pi, math.pi), rng.uniform(0.7, 1.3),
                      rng.uniform(-1.3, -0.7)])
@@ -178,7 +230,7 @@ class SetSpec:
     extra: dict = field(default_factory=dict)
 
 
-SNAKE_DELTA, TRAILER_DELTA, TRAILER_SMALL_DELTA = 0.01, 0.002, 0.0005
+SNAKE_DELTA = 0.01
 
 SETS = {
     "sphere": SetSpec("sphere", {"radius": 1.0}, lambda: cs.RollingSphere(radius=1.0), _sphere_pair,
@@ -198,15 +250,18 @@ SETS = {
                              f"[-{SNAKE_DELTA}, {SNAKE_DELTA}]^5"),
     "trailer": SetSpec("trailer", {"d0": 0.3, "l1": 1.0, "d1": 0.3, "l2": 1.0},
                        lambda: _builtin("TwoTrailer", "trailer", d0=0.3, l1=1.0, d1=0.3, l2=1.0),
-                       _perturbed(TRAILER_DELTA)(_trailer_target(0.005)),
-                       f"d0 = d1 = 0.3, l1 = l2 = 1: q_target x1, x2 in [-1, 1], phi in [-pi, pi), "
-                       f"phi - theta1, theta1 - theta2 in [-60, 60] deg, regularity >= 0.005 (away from Sigma); "
-                       f"q0 = q_target + [-{TRAILER_DELTA}, {TRAILER_DELTA}]^5"),
+                       _local()(_trailer_target(0.005)),
+                       "d0 = d1 = 0.3, l1 = l2 = 1: q_target x1, x2 in [-1, 1], phi in [-pi, pi), phi - theta1, "
+                       "theta1 - theta2 in [-60, 60] deg, regularity >= 0.005 (away from Sigma: 90 % of that box); "
+                       "q0 at homogeneous size [0.1, 1] x the local radius from q_target (in its map onto (1))"),
     "trailer-small": SetSpec("trailer", {"d0": 0.1, "l1": 1.0, "d1": 0.1, "l2": 1.0},
                              lambda: _builtin("TwoTrailer", "trailer", d0=0.1, l1=1.0, d1=0.1, l2=1.0),
-                             _perturbed(TRAILER_SMALL_DELTA)(_trailer_target(0.0005)),
-                             f"small offsets d0 = d1 = 0.1 (the paper's set (26)), l1 = l2 = 1: the angles of "
-                             f"'trailer', regularity >= 0.0005; q0 = q_target + [-{TRAILER_SMALL_DELTA}, "
-                             f"{TRAILER_SMALL_DELTA}]^5"),
+                             _local()(_trailer_target(0.0005)),
+                             "small offsets d0 = d1 = 0.1 (the paper's set (26)), l1 = l2 = 1: the angles of "
+                             "'trailer', regularity >= 0.0005 (90 %); q0 within the local radius as in 'trailer'"),
+    "body": SetSpec("body", {"J1": 1.0, "J2": 1.2, "J3": 1.5, "I1": 0.1, "I2": 0.1, "alpha": math.pi / 2},
+                    lambda: cs.MomentumWheelBody(), _body_pair,
+                    "the default body (J = diag(1, 1.2, 1.5), wheels I = 0.1 on the first two axes): q0, q_target "
+                    "attitude uniform on SO(3), wheel angles uniform in [-pi, pi)"),
 }
 SET_INDEX = {name: k for k, name in enumerate(SETS)}

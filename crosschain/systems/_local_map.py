@@ -33,6 +33,8 @@ from crosschain._generated.numpy_kernels import crosschain_vector_fields
 from crosschain.systems import _wpoly as wp
 
 LEVELS = ((0, 1), (2,), (3, 4))  # the coordinates of weight 1, 2, 3
+JET_ROUNDING = 1e-9  # jet coefficients below this fraction of the largest are rounding of exact zeros
+FALLBACK_RADIUS = 1.5  # homogeneous size of the local domain where the 2-jet has no term beyond the approximation
 SOLVE_RTOL = 1e-9  # residual of a level's linear system, relative to its rounding scale, above which no map exists
 
 _LOCK = threading.Lock()
@@ -133,7 +135,7 @@ def approximation_radius(DY: np.ndarray, HY: np.ndarray) -> float:
     terms = ((np.abs(DY), w[None, None, :]), (np.abs(HY) / 2, w[None, None, :, None] + w[None, None, None, :]))
     for coef, degree in terms:
         excess = degree - w.reshape((1, 5) + (1,) * (coef.ndim - 2)) + 1
-        keep = (excess > 0) & (coef > 0)
+        keep = (excess > 0) & (coef > JET_ROUNDING * coef.max())  # a rounded zero is no term
         if keep.any():
             radius = min(radius, float(np.min(coef[keep] ** (-1.0 / np.broadcast_to(excess, coef.shape)[keep]))))
     return radius
@@ -220,6 +222,11 @@ class LocalMap:
     regularity: float
     gain: np.ndarray
     radius: float = math.inf
+
+    @property
+    def local_radius(self) -> float:
+        """``radius``, or FALLBACK_RADIUS where the 2-jet shows none (the size the law's own scale suits)."""
+        return self.radius if math.isfinite(self.radius) else FALLBACK_RADIUS
 
     def privileged(self, s) -> np.ndarray:
         """z of chart points s, shape (..., 5)."""

@@ -30,12 +30,13 @@ from crosschain.systems._iteration import (
     regularity,
     rollout_segment,
 )
-from crosschain.systems._waypoints import nearest_regular, waypoint_segment
+from crosschain.systems._waypoints import escape_segment, nearest_regular, waypoint_segment
 
 DT_RANGE = (1e-5, 0.1)  # finer: millions of segments; coarser: the travel average spans a quarter loop
 TOL_RANGE = (1e-14, 0.1)  # below: rounding of the exact flow; above: not steering
 MIN_REGULARITY = 1e-14  # the singular set: system.regularity is 0 there (rounding: ~1e-17), > 1e-10 off it
 STRATEGIES = ("auto", "waypoints", "system")
+ESCAPE_RADIUS = 0.01  # a state whose local radius is below this fraction of the goal's is next to the singular set
 REQUIRED = ("state", "to_chart", "from_chart", "casadi_fields", "rollout", "distance")
 
 
@@ -96,7 +97,7 @@ def next_segment(system, q, goal, *, dt: float, tol: float, strategy: str, min_r
     lmap = map_at(system, goal)
     size = error_size(system, lmap, q, goal, tol)
     candidate = None
-    local_max = math.inf if lmap is None else LOCAL_FACTOR * lmap.radius
+    local_max = math.inf if lmap is None else LOCAL_FACTOR * lmap.local_radius
     floor = path_floor(system, q, goal, min_regularity)
     if math.isfinite(size) and size <= (local_max if reach is None else min(local_max, 2 * reach)):
         candidate = local_iteration(system, q, goal, lmap, dt, tol=tol, min_regularity=floor)
@@ -114,6 +115,12 @@ def next_segment(system, q, goal, *, dt: float, tol: float, strategy: str, min_r
     seg = waypoint_segment(system, q, goal, dt, reach=reach, min_regularity=min_regularity)
     if seg is not None:
         return seg
+    lmap_q = map_at(system, q)
+    if lmap_q is None or (lmap is not None and lmap_q.local_radius < ESCAPE_RADIUS * lmap.local_radius):
+        seg = escape_segment(system, q, goal)  # on or next to the singular set: into the regular set first
+        if seg is not None:
+            seg.reach = None
+            return seg
     return empty_segment(q, "failed", goal, size=size, reach=reach,
                          note="no local iteration contracts and no waypoint of the straight chart path through the "
                               f"regular set (regularity >= {min_regularity:g}) does")

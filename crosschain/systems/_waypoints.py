@@ -26,10 +26,14 @@ BISECTIONS = 8  # placing the waypoint: to 2^-8 of its distance along the path
 MIN_STEP = 2.0**-40  # a waypoint nearer than this fraction of the path: none
 HALVINGS = 8  # reach halved at most this often before the strategy gives up
 WAYPOINT_CONTRACT = 0.8  # an iteration to a waypoint must contract the error to it (in (1)) by this
-REACH_FACTOR = 0.5  # the first waypoint's error: this times the state's LocalMap.radius (at most REACH_CAP)
-REACH_CAP = 1.0  # the radius of polynomial fields of low degree is inf: a first waypoint at size 0.5
+REACH_FACTOR = 0.5  # the first waypoint's error: this times the state's local radius
 RAY_DIRECTIONS = 16  # near_singular: rays of the chart searched (the 10 axis directions and seeded ones)
 RAY_SEED = 20240
+ESCAPE_INPUTS = tuple(np.array(u) / np.linalg.norm(u) for u in
+                      ((1, 0), (-1, 0), (0, 1), (0, -1), (1, 1), (1, -1), (-1, 1), (-1, -1)))
+ESCAPE_HOLDS = (0.1, 0.3, 1.0)  # x the distance to the goal (unit inputs: a path of that length)
+ESCAPE_SLACK = 1.5  # the escape may end at most this much farther from the goal than it started
+START_MAPS = (0.0, 1e-3, 1e-2, 0.05)  # where along the path the step's map is taken, first that exists
 NEAR_FRACTION = 0.5  # near_singular: the goal is at least this fraction as regular as the best point within reach
 
 
@@ -48,7 +52,8 @@ def chart_path(system, q, goal):
 
 
 def path_is_regular(system, path, floor: float) -> bool:
-    return all(regularity(system, path(lam)) >= floor for lam in np.linspace(0.0, 1.0, PATH_SAMPLES))
+    """Every sample after the start at least ``floor`` (the start is where the state is: it may lie on the set)."""
+    return all(regularity(system, path(lam)) >= floor for lam in np.linspace(0.0, 1.0, PATH_SAMPLES)[1:])
 
 
 def place_waypoint(system, q, path, reach: float, lmap_q) -> np.ndarray | None:
@@ -82,10 +87,12 @@ def waypoint_segment(system, q, goal, dt: float, *, reach: float | None, min_reg
     floor = path_floor(system, q, goal, min_regularity)
     if path is None or not path_is_regular(system, path, floor):
         return None
-    lmap_q = map_at(system, q)
+    # q's own map sizes the step; from a state on the singular set (an aligned trailer), the nearest
+    # point of the path that has one
+    lmap_q = next((m for m in (map_at(system, path(lam)) for lam in START_MAPS) if m is not None), None)
     if lmap_q is None:
         return None
-    r = (REACH_FACTOR * min(lmap_q.radius, REACH_CAP)) if reach is None else float(reach)
+    r = REACH_FACTOR * lmap_q.local_radius if reach is None else float(reach)
     for _ in range(HALVINGS):
         w = place_waypoint(system, q, path, r, lmap_q)
         lmap = None if w is None else map_at(system, w)
@@ -96,6 +103,39 @@ def waypoint_segment(system, q, goal, dt: float, *, reach: float | None, min_reg
                 return seg
         r *= 0.5
     return None
+
+
+def escape_segment(system, q, goal) -> Segment | None:
+    """A straight hold that takes a state on (or next to) the singular set into the regular set.
+
+    There the local radius is 0 (at an aligned trailer the distribution is (2, 3, 4, 5)), so no
+    iteration contracts. Of the holds u in {+-e1, +-e2, (+-1, +-1)/sqrt 2} for h in ESCAPE_HOLDS x
+    the distance to the goal, the one ending most regular without moving farther than ESCAPE_SLACK x
+    that distance from the goal is taken (None when none gains regularity).
+    """
+    q = np.asarray(q, dtype=float)
+    d = system.distance(q, goal)
+    start = regularity(system, q)
+    best, best_reg = None, start
+    for u in ESCAPE_INPUTS:
+        for h in d * np.asarray(ESCAPE_HOLDS):
+            try:
+                end = system.flow(q, u, h)
+            except ValueError:  # the hold runs into the singular set where the fields blow up
+                continue
+            if system.distance(end, goal) > ESCAPE_SLACK * d:
+                continue
+            reg = regularity(system, end)
+            if reg > best_reg:
+                best, best_reg = (u, h, end), reg
+    if best is None:
+        return None
+    u, h, end = best
+    lmap = map_at(system, goal)
+    return Segment(t=np.array([0.0, h]), u=np.asarray(u, dtype=float)[None, :], kind="global",
+                   size_before=error_size(system, lmap, q, goal), predicted=end,
+                   size_after=error_size(system, lmap, end, goal), aim=np.asarray(goal, dtype=float),
+                   q=np.vstack([q, end]))
 
 
 def _ray_points(system, q_target, max_distance: float):
@@ -139,5 +179,5 @@ def nearest_regular(system, q_target, max_distance: float, min_regularity: float
     return best
 
 
-__all__ = ["REACH_FACTOR", "WAYPOINT_CONTRACT", "chart_path", "nearest_regular", "path_is_regular",
+__all__ = ["REACH_FACTOR", "WAYPOINT_CONTRACT", "chart_path", "escape_segment", "nearest_regular", "path_is_regular",
            "place_waypoint", "waypoint_segment"]
