@@ -84,11 +84,13 @@ def write_manifest(out: Path, functions: dict) -> None:
 
 def write_systems(out: Path) -> None:
     """generated/systems/<name>/ for every built-in machine (derive/systems), and their checks."""
-    from derive.systems import builtin_models
+    from derive.systems import builtin_models, report
     from derive.systems.emit import emit
 
-    for name, model in builtin_models().items():
+    models = builtin_models()
+    for name, model in models.items():
         emit(model, out / "systems" / name, SCRIPT)
+    report.write(out, report.all_rows(models), SCRIPT)
 
 
 def generate(out: Path) -> dict[str, float]:
