@@ -28,7 +28,7 @@ EXPONENT = 1.0 / (2 * COLUMNS - 1)  # the estimate is of order 2 K - 2: local er
 
 
 def extrapolation_step(rhs: casadi.Function, n: int, columns: int = COLUMNS) -> casadi.Function:
-    """casadi.Function (q, u, H) -> (q_new, err): one extrapolated step of the field u1 g1 + u2 g2.
+    """casadi.Function (q, u, H) -> (q_new, err) stacked: one extrapolated step of the field u1 g1 + u2 g2.
 
     Parameters
     ----------
@@ -56,7 +56,8 @@ def extrapolation_step(rhs: casadi.Function, n: int, columns: int = COLUMNS) -> 
             row.append(row[k - 1] + (row[k - 1] - table[j - 1][k - 1]) / ratio)
         table.append(row)
     best, lower = table[-1][-1], table[-1][-2]
-    return casadi.Function("gbs_step", [q, u, H], [best, best - lower], ["q", "u", "H"], ["q_new", "err"])
+    # one output (q_new, err) stacked: one conversion per call instead of two
+    return casadi.Function("gbs_step", [q, u, H], [casadi.vertcat(best, best - lower)], ["q", "u", "H"], ["out"])
 
 
 class HeldFlow:
@@ -64,6 +65,7 @@ class HeldFlow:
 
     def __init__(self, rhs: casadi.Function, n: int) -> None:
         self._step = extrapolation_step(rhs, n)
+        self._n = n
 
     def __call__(self, q: np.ndarray, u: np.ndarray, h: float) -> np.ndarray:
         """The state after holding u for h (h of either sign); ValueError naming h when it cannot finish."""
@@ -74,8 +76,8 @@ class HeldFlow:
         step = remaining  # every call starts afresh: the same inputs give the same bits
         for _ in range(MAX_STEPS):
             step = min(step, remaining)
-            new, err = self._step(q, u, sign * step)
-            new, err = np.asarray(new).ravel(), np.asarray(err).ravel()
+            out = self._step(q, u, sign * step).full().ravel()
+            new, err = out[:self._n], out[self._n:]
             ratio = float(np.max(np.abs(err) / (ATOL + RTOL * np.maximum(np.abs(q), np.abs(new)))))
             if math.isfinite(ratio) and ratio <= 1.0:
                 q, remaining = new, remaining - step

@@ -44,6 +44,12 @@ class Kernels:
             raise ValueError(f"path: {folder} holds no kernels.py")
         self.numpy = importlib.util.module_from_spec(spec)
         spec.loader.exec_module(self.numpy)
+        self.scalar = None
+        if (folder / "scalar.py").is_file():
+            spec = importlib.util.spec_from_file_location(f"crosschain_system_{name}_{abs(hash(folder))}_scalar",
+                                                          folder / "scalar.py")
+            self.scalar = importlib.util.module_from_spec(spec)
+            spec.loader.exec_module(self.scalar)
         self._casadi: dict[str, casadi.Function] = {}
 
     def np(self, what: str):
@@ -87,10 +93,19 @@ class GeneratedSystem(System):
     def _kernels(self) -> Kernels:
         raise NotImplementedError
 
-    @property
+    @cached_property
     def _p(self) -> list[np.ndarray]:
         vals = [self.params[p["name"]] for p in self._kernels.manifest["params"]]
         return [np.array(vals, dtype=float)] if vals else []
+
+    @cached_property
+    def _scalar_flow(self):
+        k = self._kernels
+        return getattr(k.scalar, f"{k.manifest['name']}_flow") if k.scalar is not None else None
+
+    @cached_property
+    def _plist(self) -> list[float]:
+        return [float(v) for v in self._p[0]] if self._p else []
 
     @property
     def name(self) -> str:  # type: ignore[override]
@@ -162,8 +177,9 @@ class GeneratedSystem(System):
         return self._kernels.np("from_chart")(s, q_ref, *self._p)
 
     def _flow(self, q, u, h):
-        if self._kernels.has("flow"):
-            return self._kernels.np("flow")(q, u, h, *self._p)
+        if self._scalar_flow is not None:  # the closed form on plain floats: a few microseconds a segment
+            args = (self._plist,) if self._plist else ()
+            return np.array(self._scalar_flow(q.tolist(), u.tolist(), float(h), *args))
         return self._held_flow(q, u, h)
 
 

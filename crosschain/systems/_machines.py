@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, fields
+from functools import cached_property
 
 import numpy as np
 
@@ -24,7 +25,7 @@ class _Machine(GeneratedSystem):
 
     _folder = ""
 
-    @property
+    @cached_property
     def _kernels(self) -> Kernels:
         return kernels(builtin_folder(self._folder))
 

@@ -4,6 +4,7 @@ Folder layout (the same for the built-in machines in generated/systems/<name>/ a
 system written by ``python -m derive system``):
 
 - ``kernels.py``: NumPy functions, vectorised over a leading batch axis;
+- ``scalar.py`` (where a closed-form flow exists): the flow on one state in plain floats;
 - ``casadi/<function>.casadi``: the same as serialised casadi.Functions;
 - ``c/<name>.c``, ``c/<name>.h``: the same in C (CasADi's code generator);
 - ``manifest.json``: the system (name, state and input names, parameters with defaults and
@@ -100,6 +101,23 @@ def manifest_entry(m: Model) -> dict:
             "flow": "exact" if m.flow is not None else "integrator"}
 
 
+def scalar_source(spec: Spec) -> str:
+    """One state in plain floats (the math module): the flow of a held input, called once per segment."""
+    from sympy.printing.pycode import PythonCodePrinter
+
+    printer = PythonCodePrinter({"fully_qualified_modules": True})
+    lines = [f"def {spec.name}({', '.join(a.name for a in spec.args)}):", f'    """{spec.summary} (one state)."""']
+    for a in spec.args:
+        if a.vector:
+            lines.append(f"    {', '.join(str(s) for s in a.symbols)}{',' if len(a.symbols) == 1 else ''} = {a.name}")
+        elif str(a.symbols[0]) != a.name:
+            lines.append(f"    {a.symbols[0]} = {a.name}")
+    reps, outs = sp.cse(list(spec.outputs), symbols=sp.numbered_symbols("_c"), order="canonical")
+    lines += [f"    {sym} = {printer.doprint(e)}" for sym, e in reps]
+    lines.append("    return [" + ", ".join(printer.doprint(e) for e in outs) + "]")
+    return "\n".join(lines) + "\n"
+
+
 def emit(m: Model, out: Path, script: str) -> list[Path]:
     """Write the folder of one system; returns the files written."""
     out = Path(out)
@@ -109,6 +127,12 @@ def emit(m: Model, out: Path, script: str) -> list[Path]:
     parts += ["\n" + numpy_source(s) for s in sp_list]
     write_text(out / "kernels.py", "\n".join(parts))
     written = [out / "kernels.py"]
+    flows = [s for s in sp_list if s.name.endswith("_flow")]
+    if flows:
+        scalar = [header(script), f'"""Generated one-state kernels of the {m.name} system (plain floats)."""', "",
+                  "import math", "", f'__all__ = ["{flows[0].name}"]', "", "", scalar_source(flows[0])]
+        write_text(out / "scalar.py", "\n".join(scalar))
+        written.append(out / "scalar.py")
     funcs = [casadi_function(s) for s in sp_list]
     table = {}
     for fn, s in zip(funcs, sp_list, strict=True):
@@ -137,4 +161,4 @@ def emit(m: Model, out: Path, script: str) -> list[Path]:
     return [*written, out / "manifest.json"]
 
 
-__all__ = ["FORMAT", "RESERVED", "check_names", "emit", "manifest_entry", "specs"]
+__all__ = ["FORMAT", "RESERVED", "check_names", "emit", "manifest_entry", "scalar_source", "specs"]
