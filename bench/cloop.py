@@ -3,7 +3,7 @@
 Two generated C versions of the same u = K(x), in one plain C loop program, timed inside C on the same
 seeded states, interleaved, best of several rounds:
 
-- the branching C (generated/c/crosschain_feedback.c, ``crosschain_feedback_<g>_fast``, derive/codegen_c.py):
+- the branching C (generated/c/crosschain_feedback.c, ``crosschain_feedback_<g>_fast``, derive/codegen/c_branching.py):
   what CFeedback calls, the headline;
 - CasADi's C (generated/c/crosschain.c, ``crosschain_feedback_<g>``): every branch of every if_else, the
   baseline (and what ``compiled_function`` still serves).

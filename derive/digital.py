@@ -42,6 +42,7 @@ from __future__ import annotations
 
 import sympy as sp
 
+from derive.codegen.spec import Arg, LazySteps, Spec
 from derive.dynamics import MuDynamics
 from derive.law import LAW_OUTPUTS, d2_point, direction, eps_phi, eps_r, eps_z, law_program, theta
 from derive.model import X, alpha, d, mu1, mu2, phi, r
@@ -343,15 +344,8 @@ def digital_program(fig: Figure8, inv: Inverse, dyn: MuDynamics) -> tuple[Steps,
     return steps, outputs
 
 
-# --- scalar Python kernel (math module, lazy conditionals, CSE) ---------------------------
-
-_inv = sp.Function("_inv")  # 1/b that is inf (not ZeroDivisionError) at b = 0, as in NumPy and C
-
-
 def digital_specs(figs, invs, dyns) -> list:
     """The controller step for both gamma: crosschain_digital_step_g0 / _gpi."""
-    from derive.codegen import Arg, Spec
-
     args = [Arg("x", X, "measured state (x1, ..., x5) of (1)"),
             Arg("m", M, f"controller memory ({', '.join(MEMORY)}); all zeros = not started"),
             Arg("alpha", (alpha,), "aspect ratio alpha > 0 of the loop (14)", vector=False),
@@ -368,5 +362,5 @@ def digital_specs(figs, invs, dyns) -> list:
         out.append(Spec(f"crosschain_digital_step_{k}", args, outputs, (len(outputs),),
                         f"One sample of the digital controller (Section III-D as a sampled-data hybrid "
                         f"controller with memory), gamma = {g}.", "(" + ", ".join(DIGITAL_OUTPUTS) + ")",
-                        singular=True, steps=steps))
+                        singular=True, steps=steps, lazy=LazySteps(LAZY[g][0], frozenset(LAZY[g][1]))))
     return out

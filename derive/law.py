@@ -116,7 +116,7 @@ _PLAN_COST_SYMBOLS = ("costn_", "costc_", "costg_", "choice_", "rn_", "rc_", "rg
 
 def rate_and_cost_specs(figs: dict, invs: dict, dyns: dict) -> list:
     """Generated functions of the law besides the law itself: its rates and its plan cost."""
-    from derive.codegen import Arg, Spec
+    from derive.codegen.spec import Arg, Spec
     from derive.model import alpha
 
     a_alpha = Arg("alpha", (alpha,), "aspect ratio alpha > 0 of the loop (14)", vector=False)

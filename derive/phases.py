@@ -20,7 +20,7 @@ from __future__ import annotations
 
 import sympy as sp
 
-from derive.codegen import Arg, Spec
+from derive.codegen.spec import Arg, Spec
 from derive.dynamics import MuDynamics
 from derive.law import LAW_OUTPUTS, M, eps_phi, law_program, theta
 from derive.model import XI, X, alpha, d, f, mu1, mu2, phi, r, u1, u2, z1, z2

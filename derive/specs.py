@@ -18,7 +18,7 @@ from collections.abc import Callable
 import sympy as sp
 
 from derive import lie
-from derive.codegen import Arg, Spec
+from derive.codegen.spec import Arg, Spec
 from derive.digital import DIGITAL_OUTPUTS, MEMORY, digital_specs
 from derive.law import (
     LAW_CONSTANTS,

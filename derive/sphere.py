@@ -18,7 +18,7 @@ from __future__ import annotations
 import sympy as sp
 
 from derive import nilpotent
-from derive.codegen import Arg, Spec
+from derive.codegen.spec import Arg, Spec
 from derive.model import X, h1, h2
 
 # state of the sphere and its chart

@@ -1,4 +1,5 @@
-"""The branching C of the law (generated/c/crosschain_feedback.c, derive/codegen_c.py) against the other backends.
+"""The branching C of the law (generated/c/crosschain_feedback.c, derive/codegen/c_branching.py) against the
+other backends.
 
 ``crosschain_law_<g>_fast`` (all 13 outputs) and ``crosschain_feedback_<g>_fast`` (u, what CFeedback calls)
 against the generated NumPy kernel and CasADi's C of the same Spec, on seeded box states and on the
@@ -142,8 +143,8 @@ def test_branching_c_on_cfeedback_eps_change(library):
 
 
 def test_emitter_refuses_undeclared_symbols():
-    from derive.codegen import Arg, Spec
-    from derive.codegen_c import c_source
+    from derive.codegen.c_branching import c_source
+    from derive.codegen.spec import Arg, Spec
 
     x, y, hidden = sp.symbols("x y hidden", real=True)
     a = Arg("x", (x, y), "a state")
@@ -160,8 +161,9 @@ def test_emitter_branches_and_documents(tmp_path):
     import subprocess
 
     from crosschain._compiled import GCC
-    from derive.codegen import Arg, Spec
-    from derive.codegen_c import C_PRELUDE, c_source
+    from derive.codegen.c_branching import c_source
+    from derive.codegen.c_printer import HELPERS, helpers_source
+    from derive.codegen.spec import Arg, Spec
 
     x1, x2, p = sp.symbols("x1 x2 p", real=True)
     heavy, out = sp.symbols("heavy_ out_", real=True)
@@ -174,7 +176,8 @@ def test_emitter_branches_and_documents(tmp_path):
     assert body.index("if (x1 > 0) {") < body.index("const double heavy_") < body.index("} else {")
     assert "cos(p)" not in body and "cos(p)" in src  # prepared once, not per state
     (tmp_path / "probe.h").write_text(decl)
-    code = C_PRELUDE.replace('"crosschain_feedback.h"', '"probe.h"') + src
+    (tmp_path / HELPERS).write_text(helpers_source())
+    code = f'#include "{HELPERS}"\n#include "probe.h"\n' + src
     (tmp_path / "probe.c").write_text(code + r"""
 #include <stdio.h>
 int main(void) {
@@ -198,14 +201,14 @@ def test_inline_cbrt_and_cos_acos3_to_one_ulp(tmp_path):
     import mpmath
 
     from crosschain._compiled import GCC
-    from derive.codegen_c import C_PRELUDE
+    from derive.codegen.c_printer import HELPERS, helpers_source
 
     rng = np.random.default_rng([SEED, 9])
     xs = np.concatenate([rng.uniform(-1, 1, 1500) * 2.0 ** rng.integers(-1100, 1000, 1500),
                          [0.0, -0.0, 5e-324, -1e-310, 1e300, -8.0, 27.0, np.inf, -np.inf, np.nan]])
     args = np.concatenate([rng.uniform(-1, 1, 1500), [-1.0, -0.5, -0.4473, 0.0, 1 - 1e-16, 1.0]])
-    (tmp_path / "crosschain_feedback.h").write_text("")
-    (tmp_path / "h.c").write_text(C_PRELUDE + r"""
+    (tmp_path / HELPERS).write_text(helpers_source())
+    (tmp_path / "h.c").write_text(f'#include "{HELPERS}"\n' + r"""
 #include <stdio.h>
 int main(void) {
     double v[2];

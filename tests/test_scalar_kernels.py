@@ -25,10 +25,11 @@ import sympy as sp
 import crosschain
 from crosschain import _onestate
 from crosschain._generated import numpy_kernels as N
+from crosschain._generated import scalar_helpers as H
 from crosschain._generated import scalar_kernels as S
 from crosschain._kernels import LAW_FIELDS
-from derive.codegen import Arg, Spec
-from derive.codegen_scalar import scalar_source
+from derive.codegen.scalar_python import scalar_source
+from derive.codegen.spec import Arg, Spec
 
 from conftest import switching_set_xi
 
@@ -128,21 +129,21 @@ def test_arithmetic_only_kernels_agree_to_the_bit():
 
 
 def test_numpy_semantics_of_the_helpers():
-    """_div, _pow, _fmin, _fmax, _sign return NumPy's values to the bit (sign of zero, nan, inf) where
+    """_div, _pow, _fmin, _fmax, _sign (generated/scalar_helpers.py) return NumPy's values to the bit (sign of zero, nan, inf) where
     plain Python would raise, go complex or drop a nan."""
     vals = [0.0, -0.0, 1.5, -2.0, math.inf, -math.inf, math.nan]
     same = lambda a, b: (math.isnan(a) and math.isnan(b)) or (a == b and math.copysign(1, a) == math.copysign(1, b))  # noqa: E731
     with np.errstate(all="ignore"):
         for a in vals:
-            assert same(S._sign(a), float(np.sign(np.array([a]))[0])), a
+            assert same(H._sign(a), float(np.sign(np.array([a]))[0])), a
             for b in vals:
                 A, B = np.array([a]), np.array([b])
-                assert same(S._div(a, b), float((A / B)[0])), (a, b)
-                assert same(S._fmin(a, b), float(np.minimum(A, B)[0])), (a, b)
-                assert same(S._fmax(a, b), float(np.maximum(A, B)[0])), (a, b)
+                assert same(H._div(a, b), float((A / B)[0])), (a, b)
+                assert same(H._fmin(a, b), float(np.minimum(A, B)[0])), (a, b)
+                assert same(H._fmax(a, b), float(np.maximum(A, B)[0])), (a, b)
             for e in (1 / 3, 1.5, -0.5):
                 if not math.isinf(a):
-                    assert same(S._pow(a, e) if a <= 0 else a**e, float((A ** e)[0])), (a, e)
+                    assert same(H._pow(a, e) if a <= 0 else a**e, float((A ** e)[0])), (a, e)
 
 
 def test_emitter_refuses_undeclared_symbols_and_unknown_functions():

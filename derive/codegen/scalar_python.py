@@ -1,6 +1,8 @@
-"""Emit the same Spec objects as plain-float Python on the ``math`` module (one state per call).
+"""The scalar Python backend: the same Spec objects as plain-float Python on the ``math`` module, one
+state per call (generated/scalar_kernels.py, generated/digital_scalar.py and their helpers,
+generated/scalar_helpers.py, from templates/scalar_helpers.py).
 
-The NumPy kernels (derive/codegen.py) pay ~1 ms of array overhead for a single state; these
+The NumPy kernels (derive/codegen/numpy_batch.py) pay ~1 ms of array overhead for a single state; these
 functions take floats and return a tuple of floats, for the loops users write (one state at
 a time: the one-state path of ``SwitchedFeedback``, ``to_xi``, ``to_x``, ``xi_dot``, the
 digital controller's step).
@@ -23,74 +25,42 @@ callers that must accept such states catch it and use the NumPy kernel.
 The values are those of the NumPy kernels to the last bit for +, -, *, /, sqrt, sin, cos
 and abs; NumPy's array loops evaluate pow, arccos and arctan2 with their own SIMD
 routines, which can differ from the C library's by an ulp (tests/test_scalar_kernels.py).
+
+A Spec with lazy steps (Spec.lazy, the digital controller's step) runs them in one guarded block
+``if flag > 0.5: ... else: <those steps> = 0.0``: a sample that ends no phase skips the law.
 """
 
 from __future__ import annotations
 
+import re
 from collections.abc import Sequence
+from pathlib import Path
 
 import sympy as sp
 from sympy.printing.precedence import PRECEDENCE, precedence
 from sympy.printing.pycode import PythonCodePrinter
 
-from derive.codegen import Spec, _cse, fractional_power, header, integer_power, write_text
+from derive.codegen.printing import (
+    emitter_path,
+    fold,
+    header,
+    lazy_blocks,
+    pieces,
+    power_as_product,
+    python_all,
+    python_constants,
+    straight_line,
+    template,
+    three_halves,
+    walrus,
+    write_text,
+)
+from derive.codegen.spec import Spec
 
-_HELPERS = '''
-def _div(a, b):
-    """a / b with NumPy's IEEE semantics for b = 0 (+-inf, or nan for 0/0 and nan/0)."""
-    if b:
-        return a / b
-    if a != a or a == 0:
-        return nan
-    return copysign(inf, a) * copysign(1.0, b)
-
-
-def _pow(b, e):
-    """b ** e for a non-integer or negative e with NumPy's semantics (nan for b < 0, inf for 0 ** -e)."""
-    if b > 0:
-        return b ** e
-    if b == 0:
-        return 0.0 if e > 0 else inf
-    return nan
-
-
-def _sqrt(a):
-    """numpy.sqrt: nan below 0."""
-    return sqrt(a) if a >= 0 else nan
-
-
-try:
-    from math import cbrt as _cbrt
-except ImportError:  # Python < 3.11
-    def _cbrt(a):
-        """numpy.cbrt: the real cube root."""
-        return copysign(abs(a) ** (1 / 3), a)
-
-
-def _fmin(a, b):
-    """numpy.minimum: nan if either is nan, the second argument on ties."""
-    return a if (a < b or a != a) else b
-
-
-def _fmax(a, b):
-    """numpy.maximum: nan if either is nan, the second argument on ties."""
-    return a if (a > b or a != a) else b
-
-
-def _ceil(a):
-    """numpy.ceil: a float; nan and +-inf unchanged (math.ceil raises on them)."""
-    return float(ceil(a)) if a - a == 0 else a
-
-
-def _floor(a):
-    """numpy.floor: a float; nan and +-inf unchanged (math.floor raises on them)."""
-    return float(floor(a)) if a - a == 0 else a
-
-
-def _sign(a):
-    """numpy.sign: -1, 0 or 1, nan for nan."""
-    return 1.0 if a > 0 else (-1.0 if a < 0 else (0.0 if a == 0 else nan))
-'''
+EMITTER = emitter_path(__name__)
+HELPERS = "scalar_helpers"  # generated/scalar_helpers.py, imported by every scalar module
+_HELPER_CALL = re.compile(r"\b(_[a-z]+)\(")
+_HELPER_NAMES = ("_cbrt", "_ceil", "_div", "_floor", "_fmax", "_fmin", "_pow", "_sign", "_sqrt")
 
 
 # functions with a translation whose semantics match NumPy's (acos, asin, sqrt guarded below);
@@ -213,17 +183,14 @@ class ScalarPrinter(PythonCodePrinter):
         if ex is sp.S.NegativeOne:
             return self._div("1.0", base, self.parenthesize(base, PREC, strict=False))
         b_str = self.parenthesize(base, PREC, strict=False)
-        if not ex.is_Integer:  # as the NumPy kernels: b*sqrt(b), cube roots (derive.codegen.fractional_power)
-            frac = fractional_power(self, expr, "_sqrt", "_cbrt")
+        if not ex.is_Integer:  # as the NumPy kernels: b*sqrt(b) (derive.codegen.printing)
+            frac = three_halves(expr, walrus(self, symbols_inline=False), "_sqrt", "1")
             if frac is not None:
                 return frac
         if ex.is_Integer and ex > 0:
-            if ex == 2:  # numpy squares by x*x, not pow(x, 2)
-                if base.is_Symbol:  # parenthesised: a*x**2 is a*(x*x), not (a*x)*x
-                    return f"({b_str}*{b_str})"
-                t = self._tmp()
-                return f"(({t} := {self._print(base)})*{t})"
-            product = integer_power(self, expr)  # the NumPy kernels' product, to the bit
+            # the NumPy kernels' products, to the bit (numpy squares by x*x, not pow(x, 2)); a symbol
+            # base parenthesised: a*x**2 is a*(x*x), not (a*x)*x
+            product = power_as_product(expr, walrus(self))
             return product if product is not None else f"{b_str}**{int(ex)}"
         if ex.is_Integer:  # a negative integer power outside a product
             return self._div("1.0", base**-ex, self._print(base**-ex))
@@ -255,11 +222,7 @@ class ScalarPrinter(PythonCodePrinter):
         return f"_sign({self._print(expr.args[0])})"
 
     def _chain(self, fn: str, expr) -> str:
-        args = [self._print(a) for a in expr.args]
-        out = args[0]
-        for a in args[1:]:
-            out = f"{fn}({out}, {a})"
-        return out
+        return fold(lambda a, b: f"{fn}({a}, {b})", [self._print(a) for a in expr.args])
 
     def _print_Min(self, expr):
         return self._chain("_fmin", expr)
@@ -269,13 +232,9 @@ class ScalarPrinter(PythonCodePrinter):
 
     # control flow and logic --------------------------------------------------------------
     def _print_Piecewise(self, expr):
-        pieces = list(expr.args)
-        if pieces[-1].cond in (sp.true, True):
-            out = self._print(pieces[-1].expr)
-            pieces = pieces[:-1]
-        else:
-            out = self._module_format("math.nan")  # numpy.select's default
-        for val, cond in reversed(pieces):
+        pairs = pieces(expr)  # nan where no piece holds: numpy.select's default
+        out = self._print(pairs[-1][0])
+        for val, cond in reversed(pairs[:-1]):
             out = f"({self._print(val)} if {self._print(cond)} else {out})"
         return out
 
@@ -293,16 +252,8 @@ class ScalarPrinter(PythonCodePrinter):
         return f"(not {self._print(expr.args[0])})"
 
 
-def scalar_source(spec: Spec) -> tuple[str, list[str]]:
-    """Source of one plain-float function (vector arguments as sequences, a tuple of floats out)
-    and the names it imports from math."""
-    spec.check_free_symbols()
-    _check_functions(spec)
-    printer = ScalarPrinter()
-    names = sp.numbered_symbols("_c")
-    argnames = ", ".join(a.name for a in spec.args)
+def _docstring(spec: Spec) -> list[str]:
     n_out = len(spec.outputs)
-    lines = [f"def {spec.name}({argnames}):"]
     doc = [f'    """{spec.summary}', "", "    One state, plain floats (the NumPy kernel of the same name on a batch).",
            "", "    Parameters", "    ----------"]
     for a in spec.args:
@@ -317,55 +268,76 @@ def scalar_source(spec: Spec) -> tuple[str, list[str]]:
                                                               else "")
     else:
         ret = "    float"
-    doc += ["", "    Returns", "    -------", ret, f"        {spec.out_doc}", '    """']
-    lines += doc
-    if spec.numpy_slice_of is not None:
-        name, start, stop = spec.numpy_slice_of
-        lines.append(f"    return {name}({argnames})[{start}:{stop}]")
-        return "\n".join(lines) + "\n", []
+    return [*doc, "", "    Returns", "    -------", ret, f"        {spec.out_doc}", '    """']
+
+
+def _body(spec: Spec, printer: ScalarPrinter) -> list[str]:
     body = []
     for a in spec.args:
         if a.vector:
             body.append(", ".join(str(s) for s in a.symbols) + f" = {a.name}")
         elif a.symbols[0].name != a.name:
             body.append(f"{a.symbols[0]} = {a.name}")
-    for step_sym, step_expr in spec.steps:
-        reps, (reduced,) = _cse([step_expr], names)
-        body += [f"{sym} = {printer.doprint(expr)}" for sym, expr in reps]
-        body.append(f"{step_sym} = {printer.doprint(reduced)}")
-    reps, outs = _cse(spec.outputs, names)
-    body += [f"{sym} = {printer.doprint(expr)}" for sym, expr in reps]
-    outs_src = [printer.doprint(e) for e in outs]
+    prog = straight_line(spec)
+    for block in lazy_blocks(prog, spec.lazy):
+        lines = []
+        for step in block.steps:
+            lines += [f"{sym} = {printer.doprint(expr)}" for sym, expr in step.temps]
+            lines.append(f"{step.symbol} = {printer.doprint(step.value)}")
+        if not block.lazy:
+            body += lines
+            continue
+        body.append(f"if {spec.lazy.flag} > 0.5:")
+        body += ["    " + line for line in lines]
+        body += ["else:", "    " + " = ".join(str(step.symbol) for step in block.steps) + " = 0.0"]
+    body += [f"{sym} = {printer.doprint(expr)}" for sym, expr in prog.temps]
+    outs_src = [printer.doprint(e) for e in prog.outputs]
     if spec.out_shape:
-        body.append("return (" + ", ".join(outs_src) + ("," if n_out == 1 else "") + ")")
+        body.append("return (" + ", ".join(outs_src) + ("," if len(outs_src) == 1 else "") + ")")
     else:
         body.append(f"return {outs_src[0]}")
-    lines += ["    " + b for b in body]
+    return body
+
+
+def scalar_source(spec: Spec) -> tuple[str, list[str]]:
+    """Source of one plain-float function (vector arguments as sequences, a tuple of floats out)
+    and the names it imports from math."""
+    spec.check_free_symbols()
+    _check_functions(spec)
+    argnames = ", ".join(a.name for a in spec.args)
+    lines = [f"def {spec.name}({argnames}):", *_docstring(spec)]
+    if spec.numpy_slice_of is not None:
+        name, start, stop = spec.numpy_slice_of
+        lines.append(f"    return {name}({argnames})[{start}:{stop}]")
+        return "\n".join(lines) + "\n", []
+    printer = ScalarPrinter()
+    lines += ["    " + b for b in _body(spec, printer)]
     imports = sorted({name for mod, names_ in printer.module_imports.items() if mod == "math" for name in names_})
     if any(mod != "math" for mod in printer.module_imports):
         raise ValueError(f"{spec.name}: needs modules other than math: {sorted(printer.module_imports)}")
     return "\n".join(lines) + "\n", imports
 
 
-def emit_scalar_module(path, specs: Sequence[Spec], script: str, constants: dict | None = None) -> None:
-    """Write every function of specs as plain-float Python into one module (path)."""
-    constants = constants or {}
-    sources, imports = [], {"ceil", "copysign", "floor", "inf", "nan", "sqrt"}  # the helpers use these
+def emit(out: Path, specs: Sequence[Spec], *, module: str = "scalar_kernels", doc: str = "",
+         constants: dict | None = None) -> list[Path]:
+    """generated/<module>.py: every function of specs as plain-float Python, and generated/scalar_helpers.py.
+
+    doc: the module's docstring; constants: name -> (value, comment), module-level tuples.
+    """
+    sources, imports = [], set()
     for s in specs:
         src, imp = scalar_source(s)
         sources.append(src)
         imports.update(imp)
-    parts = [header(script), '"""Generated one-state kernels of the cross-chained system: plain floats on the math '
-             'module\n(derive/codegen_scalar.py says how they match the NumPy kernels)."""', "",
-             f"from math import {', '.join(sorted(imports))}", "",
-             "__all__ = [" + ", ".join(f'"{s.name}"' for s in specs) + "]", ""]
-    for name, (value, comment) in constants.items():
-        parts.append(f"# {comment}")
-        parts.append(f"{name} = {tuple(value)!r}")
-    if constants:
-        parts.append("")
-    parts.append(_HELPERS.strip("\n"))
-    parts.append("")
+    used = sorted({name for src in sources for name in _HELPER_CALL.findall(src)} & set(_HELPER_NAMES))
+    parts = [header(EMITTER), f'"""{doc}"""', "",
+             *([f"from math import {', '.join(sorted(imports))}"] if imports else []),
+             *([f"from .{HELPERS} import {', '.join(used)}"] if used else []), "", python_all(specs), "",
+             *python_constants(constants or {})]
     for src in sources:
         parts += ["", src]
-    write_text(path, "\n".join(parts))
+    helpers = write_text(out / f"{HELPERS}.py", header(EMITTER) + "\n" + template(f"{HELPERS}.py"))
+    return [write_text(out / f"{module}.py", "\n".join(parts)), helpers]
+
+
+__all__ = ["ALLOWED", "EMITTER", "ScalarPrinter", "emit", "scalar_source"]

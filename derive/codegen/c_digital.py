@@ -1,0 +1,63 @@
+"""The C of the digital controller's step (generated/c/crosschain_digital.{h,c}): the step printed by
+the C printer with its lazy block (Spec.lazy), inside the state struct of templates/crosschain_digital.{h,c}.
+
+The step program itself is derive/digital.py; here only how it is printed. CasADi's C of the same Spec
+(crosschain.c) evaluates every branch; this one only the path the state takes, which is what a
+robot's sample costs.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from pathlib import Path
+
+from derive.codegen.c_printer import HELPERS, CPrinter
+from derive.codegen.printing import emitter_path, header, lazy_blocks, straight_line, template, write_text
+from derive.codegen.spec import Spec
+
+EMITTER = emitter_path(__name__)
+
+
+def c_step_source(spec: Spec) -> str:
+    """The step as a C function (only the selected branch of a ?: runs, the lazy steps in one ``if``).
+
+    ``int <name>_c(const double *x, const double *m, const double *par, double *out)``: x and m the
+    two vector arguments, par the scalar arguments in the order of spec.args, out the outputs.
+    """
+    printer = CPrinter()
+    prog = straight_line(spec)
+    vec = [a for a in spec.args if a.vector]
+    sca = [a for a in spec.args if not a.vector]
+    body = []
+    for a, ptr in zip(vec, ("x", "m"), strict=True):
+        body += [f"const double {s} = {ptr}[{k}];" for k, s in enumerate(a.symbols)]
+    body += [f"const double {a.symbols[0]} = par[{k}];" for k, a in enumerate(sca)]
+    blocks = lazy_blocks(prog, spec.lazy)
+    body += [f"double {step.symbol} = 0.0;" for b in blocks if b.lazy for step in b.steps]
+    for block in blocks:
+        lines = []
+        for step in block.steps:
+            lines += [f"const double {s} = {printer.doprint(e)};" for s, e in step.temps]
+            lines.append(f"{'' if block.lazy else 'const double '}{step.symbol} = {printer.doprint(step.value)};")
+        body += [f"if ({spec.lazy.flag} > 0.5) {{", *("    " + line for line in lines), "}"] if block.lazy else lines
+    body += [f"const double {s} = {printer.doprint(e)};" for s, e in prog.temps]
+    body += [f"out[{k}] = {printer.doprint(e)};" for k, e in enumerate(prog.outputs)]
+    body.append("return 0;")
+    sig = f"int {spec.name}_c(const double *x, const double *m, const double *par, double *out)"
+    doc = (f"/* {spec.summary}\n * x: {vec[0].doc}; m: memory ({len(vec[1].symbols)} floats); par: "
+           + ", ".join(a.name for a in sca) + f";\n * out: {spec.out_doc}. */\n")
+    return doc + sig + " {\n" + "\n".join("    " + line for b in body for line in b.split("\n")) + "\n}\n"
+
+
+def emit(out: Path, specs: Sequence[Spec], *, memory: Sequence[str]) -> list[Path]:
+    """generated/c/crosschain_digital.{h,c}: the struct, init / reset / step, and the steps of specs
+    (crosschain_digital_step_g0, then _gpi); memory names the fields of the memory vector."""
+    enum = "enum {\n" + "".join(f"    CROSSCHAIN_MEM_{name.upper()} = {i},\n" for i, name in enumerate(memory)) + "};\n"
+    steps = "\n".join("static " + c_step_source(s) for s in specs)
+    h = template("crosschain_digital.h", NM=str(len(memory)), ENUM=enum)
+    c = template("crosschain_digital.c", HELPERS=HELPERS, STEPS=steps)
+    return [write_text(out / "c" / "crosschain_digital.h", header(EMITTER, "/*") + h),
+            write_text(out / "c" / "crosschain_digital.c", header(EMITTER, "/*") + c)]
+
+
+__all__ = ["EMITTER", "c_step_source", "emit"]
