@@ -26,13 +26,15 @@ the derived mu-dynamics (derive.dynamics), never from the printed Lemma 3:
   Each forced plan is a static rule too: it is the same at every state of its
   own trajectory, so the closed loop still switches finitely often.
 
-Modes (``mode`` output) and the paper's cases (``case``):
-0 origin (Case 0); 1 d -> 0 (Case 1); 2 r -> 0 (Case 2); 3 z1 at the far end
-of D1, 4 z2 at D2, 5 travel along the loop, 7 enlarge r at phi = gamma (Case 3);
-6 exit from D (Case 4).
+The modes (``mode`` output) and the paper's cases (``case``) are the rows of
+MODE_TABLE; the law is written in five stages (:func:`switched_law`): the
+coordinates, the switching sets, the plan cost, the decision, the inputs.
 """
 
 from __future__ import annotations
+
+from dataclasses import dataclass
+from enum import IntEnum
 
 import sympy as sp
 
@@ -61,7 +63,7 @@ MODE_TABLE = (
     (6, "EXIT_D", 4, "entered D", "left D", "exit from D"),
     (7, "ENLARGE_R", 3, "phi = gamma (loop too small)", "loop enlarged", "enlarge r at phi = gamma"),
 )
-M = {row[1]: row[0] for row in MODE_TABLE}  # mode value by name, as the law below uses them
+Mode = IntEnum("Mode", [(row[1], row[0]) for row in MODE_TABLE])  # the modes by name, as the law uses them
 MODE_CASE = tuple(row[2] for row in MODE_TABLE)
 # the switching-set rates of the law, in the order of crosschain_rates_<g0|gpi>
 RATE_NAMES = ("x4_far_per_r3", "z1_far", "z2_far", "z2_d2", "d_d2", "c_far_plus", "c_far_minus")
@@ -111,63 +113,100 @@ def switching_rates(fig: Figure8, dyn: MuDynamics) -> dict[str, sp.Expr]:
     return out
 
 
-_PLAN_COST_SYMBOLS = ("costn_", "costc_", "costg_", "choice_", "rn_", "rc_", "rg_", "costd_", "costgd_", "grow2_")
+@dataclass(frozen=True)
+class LawCoordinates:
+    """Stage 1: the pre-rotated state x_bar = Rot_theta^-1 x (36)-(38) and its figure-8 coordinates (Lemma 1)."""
+
+    steps: Steps
+    xb: tuple[sp.Symbol, ...]
+    r: sp.Expr
+    d: sp.Expr
+    phi: sp.Expr
+    z1: sp.Expr
+    z2: sp.Expr
 
 
-def rate_and_cost_specs(figs: dict, invs: dict, dyns: dict) -> list:
-    """Generated functions of the law besides the law itself: its rates and its plan cost."""
-    from derive.codegen.spec import Arg, Spec
-    from derive.model import alpha
+@dataclass(frozen=True)
+class SwitchingSets:
+    """Stage 2: where the state is, as conditions: the sets of Section III-D within the tolerances.
 
-    a_alpha = Arg("alpha", (alpha,), "aspect ratio alpha > 0 of the loop (14)", vector=False)
-    a_x = Arg("x", tuple(X), "state (x1, x2, x3, x4, x5) of (1)")
-    a_theta = Arg("theta", (theta,), "pre-rotation angle theta of (34)", vector=False)
-    a_plan = [Arg("direction", (direction,), "plan input direction (0: the law's cost chooses)", vector=False),
-              Arg("d2_point", (d2_point,), "plan input d2_point (0: the nearer point of D2)", vector=False)]
-    specs = []
-    for g, key in (("0", "g0"), ("pi", "gpi")):
-        rates = switching_rates(figs[g], dyns[g])
-        specs.append(Spec(
-            f"crosschain_rates_{key}", [a_alpha], [rates[n] for n in RATE_NAMES], (len(RATE_NAMES),),
-            f"Derived rates of the law at the switching sets, gamma = {g} (derive/law.py switching_rates).",
-            "(" + ", ".join(RATE_NAMES) + ")"))
-        steps, _ = law_program(figs[g], invs[g], dyns[g])
-        syms = [sp.Symbol(n, real=True) for n in _PLAN_COST_SYMBOLS]
-        last = max(i for i, (s_, _) in enumerate(steps) if s_ in syms)
-        specs.append(Spec(
-            f"crosschain_plan_cost_{key}", [a_x, a_alpha, a_theta, *a_plan], syms, (len(syms),),
-            f"The law's estimated time of each plan at x and its choice, gamma = {g} (the steps of "
-            f"crosschain_law_{key} that choose: 0 near, 1 consistent, 2 grow the loop first).",
-            "(" + ", ".join(PLAN_COST_NAMES) + ")", singular=True, steps=steps[: last + 1]))
-    return specs
+    psi = phi - gamma_c (assigned by the plan stage) and z1_eff, the z1 that the far end would
+    leave (assigned by the decision), are the step symbols the conditions read.
+    """
+
+    psi: sp.Symbol
+    z1_eff: sp.Symbol
+    far: sp.Basic  # the far end of D1
+    at_d2: sp.Basic  # a point of D2 (the forced one when d2_point != 0)
+    at_gamma: sp.Basic  # phi = gamma
+    z1_ok: sp.Basic
+    z2_ok: sp.Basic
+    r_small: sp.Basic  # r = 0
+    x2_ok: sp.Basic  # d = 0 where r = 0 (Case 1 done)
 
 
-def law_program(fig: Figure8, inv: Inverse, dyn: MuDynamics) -> tuple[Steps, list[sp.Expr]]:
-    """Assignments and outputs (LAW_OUTPUTS) of the static law at state X, for fig's gamma."""
+@dataclass(frozen=True)
+class PlanChoice:
+    """Stage 3: the plan cost, each option's time estimated from the derived rates, and the choice."""
+
+    steps: Steps
+    s_near: sp.Symbol  # the nearer end of D1 (or the forced direction)
+    s_con: sp.Symbol  # the end where the half loop adds to |x4|
+    rg: sp.Symbol  # the loop size z2 needs
+    choice: sp.Symbol  # 0 near, 1 consistent, 2 grow the loop first
+    grow2: sp.Symbol  # 1: enlarge the loop before steering z2
+    costs: tuple[sp.Symbol, ...]  # the outputs of crosschain_plan_cost_<g>, in PLAN_COST_NAMES order
+
+
+@dataclass(frozen=True)
+class Decision:
+    """Stage 4: the branch of the far end, the mode and the new inputs mu (27) the law applies."""
+
+    steps: Steps
+    branch: sp.Symbol
+    mode: sp.Symbol
+    mu1: sp.Symbol
+    mu2: sp.Symbol
+
+
+@dataclass(frozen=True)
+class SwitchedLaw:
+    """The static law at state X for one gamma, stage by stage; steps and outputs (LAW_OUTPUTS) are its program."""
+
+    coordinates: LawCoordinates
+    sets: SwitchingSets
+    plan: PlanChoice
+    decision: Decision
+    steps: Steps
+    outputs: list[sp.Expr]
+
+
+def _coordinates(fig: Figure8, inv: Inverse) -> LawCoordinates:
     xb = sp.symbols("xb1:6", real=True)
     steps: Steps = list(zip(xb, rotation_block(theta) * sp.Matrix(X), strict=True))  # (36)-(38)
     st, r_x = r_steps(sp.Matrix(xb), inv)
     steps += st
     st, (r_x, d_x, ph, z1_x, z2_x) = xi_steps(fig, inv, sp.Matrix(xb), r_x)
-    steps += st
-    gc = fig.gamma_c
-    psi, branch, phi_far, z1_far, z1_eff, g1_far, g2_here, mode, m1, m2, ub1, ub2 = sp.symbols(
-        "psi_ branch_ phifar_ z1far_ z1eff_ g1far_ g2_ mode_ mu1_ mu2_ ub1_ ub2_", real=True)
-    s_near, s_con, rn, rc, rg, rgc, cost_n, cost_c, cost_g, choice, cost_d, cost_gd, grow2 = sp.symbols(
-        "snear_ scon_ rn_ rc_ rg_ rgc_ costn_ costc_ costg_ choice_ costd_ costgd_ grow2_", real=True)
-    far = sp.Abs(psi) >= sp.pi - eps_phi
+    return LawCoordinates([*steps, *st], xb, r_x, d_x, ph, z1_x, z2_x)
+
+
+def _switching_sets(c: LawCoordinates) -> SwitchingSets:
+    psi, z1_eff = sp.symbols("psi_ z1eff_", real=True)
     # a forced point of D2 is the only one: travel passes the other without stopping
     at_d2 = ((sp.Eq(d2_point, 0) & (sp.Abs(sp.Abs(psi) - sp.pi / 2) <= eps_phi))
              | (sp.Ne(d2_point, 0) & (sp.Abs(psi - d2_point * sp.pi / 2) <= eps_phi)))
-    at_gamma = sp.Abs(psi) <= eps_phi
-    z1_ok = sp.Abs(z1_eff) <= eps_z
-    z2_ok = sp.Abs(z2_x) <= eps_z
     # r = 0 iff x1 = x3 = 0; x3 has weight 2 under the dilation of (1), so its tolerance is
     # the geometric mean of eps_r (weight 1) and eps_z (weight 3)
-    r_small = (sp.Abs(xb[0]) <= eps_r) & (sp.Abs(xb[2]) <= sp.sqrt(eps_r * eps_z))
-    x2_ok = sp.Abs(xb[1]) <= eps_r
-    g = _mu1_sensitivity(dyn)
-    rates = switching_rates(fig, dyn)
+    r_small = (sp.Abs(c.xb[0]) <= eps_r) & (sp.Abs(c.xb[2]) <= sp.sqrt(eps_r * eps_z))
+    return SwitchingSets(psi, z1_eff, far=sp.Abs(psi) >= sp.pi - eps_phi, at_d2=at_d2,
+                         at_gamma=sp.Abs(psi) <= eps_phi, z1_ok=sp.Abs(z1_eff) <= eps_z,
+                         z2_ok=sp.Abs(c.z2) <= eps_z, r_small=r_small, x2_ok=sp.Abs(c.xb[1]) <= eps_r)
+
+
+def _plan(fig: Figure8, c: LawCoordinates, sets: SwitchingSets, rates: dict) -> PlanChoice:
+    s_near, s_con, rn, rc, rg, rgc, cost_n, cost_c, cost_g, choice, cost_d, cost_gd, grow2 = sp.symbols(
+        "snear_ scon_ rn_ rc_ rg_ rgc_ costn_ costc_ costg_ choice_ costd_ costgd_ grow2_", real=True)
+    psi, r_x, z1_x, z2_x = sets.psi, c.r, c.z1, c.z2
     k4, g2u = rates["x4_far_per_r3"], rates["z2_d2"]
     c_far = {1: rates["c_far_plus"], -1: rates["c_far_minus"]}
 
@@ -176,18 +215,17 @@ def law_program(fig: Figure8, inv: Inverse, dyn: MuDynamics) -> tuple[Steps, lis
         z2_then = z2_x + _pw((c_far[1], sp.Eq(side, 1)), (c_far[-1], True)) * (r_to**3 - r_from**3)
         return _pw((sp.Abs(z2_then) / (g2u * r_to**2), r_to > 0), (sp.oo, True))
 
-    z2a = sp.Abs(z2_x)
     d2_dist = _pw((sp.Abs(psi - d2_point * sp.pi / 2), sp.Ne(d2_point, 0)),
                   (sp.Abs(psi) - sp.pi / 2, sp.Abs(psi) > sp.pi / 2), (sp.pi / 2 - sp.Abs(psi), True))
-    steps += [
-        (psi, ph - gc),
+    steps = [
+        (psi, c.phi - fig.gamma_c),
         # a forced direction makes both candidate ends the same end: the cost then only
         # decides whether to enlarge the loop first
         (s_near, _pw((direction, sp.Ne(direction, 0)), (_sgnp(psi), True))),
         (s_con, _pw((direction, sp.Ne(direction, 0)), (_sgnp(z1_x), True))),
         (rn, sp.cbrt(sp.Abs(z1_x + s_near * k4 * r_x**3) / k4)),
         (rc, sp.cbrt(r_x**3 + sp.Abs(z1_x) / k4)),
-        (rg, sp.cbrt(z2a / g2u)),
+        (rg, sp.cbrt(sp.Abs(z2_x) / g2u)),
         (rgc, sp.cbrt(rg**3 + sp.Abs(z1_x) / k4)),
         (cost_n, sp.Abs(s_near * sp.pi - psi) + sp.Abs(r_x - rn) + t_z2(s_near, r_x, rn) + rn),
         (cost_c, sp.Abs(s_con * sp.pi - psi) + sp.Abs(r_x - rc) + t_z2(s_con, r_x, rc) + rc),
@@ -198,59 +236,102 @@ def law_program(fig: Figure8, inv: Inverse, dyn: MuDynamics) -> tuple[Steps, lis
         (cost_gd, _pw((sp.Abs(psi) + rg - r_x + sp.pi / 2 + t_z2(1, rg, rg) + rg,
                        rg > r_x * (1 + sp.Rational(1, 10**9))), (sp.oo, True))),
         (grow2, _pw((1, cost_gd < cost_d), (0, True))),
-        (branch, _sgnp(xb[3])),
-        (phi_far, gc + branch * sp.pi),
-        (z1_far, xb[3] - fig.F[1].subs({r: r_x, d: d_x, phi: phi_far})),
-        (z1_eff, _pw((z1_far, far), (z1_x, True))),
-        (g1_far, g[3].subs({r: r_x, d: d_x, phi: phi_far})),
-        (g2_here, g[4].subs({r: r_x, d: d_x, phi: ph})),
-        (mode, _pw(
-            (_pw((M["ORIGIN"], x2_ok), (M["D_TO_ZERO"], True)), r_small & z1_ok & z2_ok),
-            (M["EXIT_D"], r_small),
-            (M["R_TO_ZERO"], z1_ok & z2_ok & at_gamma),
-            (M["ENLARGE_R"], at_gamma & ((~z1_ok & sp.Eq(choice, 2)) | (z1_ok & ~z2_ok & sp.Eq(grow2, 1)))),
-            (M["Z1_AT_FAR_END"], far & ~z1_ok & sp.Ne(choice, 2)),
-            (M["Z2_AT_D2"], at_d2 & z1_ok & ~z2_ok),
-            (M["TRAVEL"], True),
-        )),
+    ]
+    costs = (cost_n, cost_c, cost_g, choice, rn, rc, rg, cost_d, cost_gd, grow2)
+    return PlanChoice(steps, s_near, s_con, rg, choice, grow2, costs)
+
+
+def _mode(sets: SwitchingSets, plan: PlanChoice) -> sp.Piecewise:
+    """Which phase of Section III-D the state is in (MODE_TABLE), first match wins."""
+    s, choice, grow2 = sets, plan.choice, plan.grow2
+    return _pw(
+        (_pw((Mode.ORIGIN, s.x2_ok), (Mode.D_TO_ZERO, True)), s.r_small & s.z1_ok & s.z2_ok),
+        (Mode.EXIT_D, s.r_small),
+        (Mode.R_TO_ZERO, s.z1_ok & s.z2_ok & s.at_gamma),
+        (Mode.ENLARGE_R, s.at_gamma & ((~s.z1_ok & sp.Eq(choice, 2)) | (s.z1_ok & ~s.z2_ok & sp.Eq(grow2, 1)))),
+        (Mode.Z1_AT_FAR_END, s.far & ~s.z1_ok & sp.Ne(choice, 2)),
+        (Mode.Z2_AT_D2, s.at_d2 & s.z1_ok & ~s.z2_ok),
+        (Mode.TRAVEL, True),
+    )
+
+
+def _decision(fig: Figure8, c: LawCoordinates, sets: SwitchingSets, plan: PlanChoice, g: list) -> Decision:
+    branch, phi_far, z1_far, g1_far, g2_here, mode, m1, m2 = sp.symbols(
+        "branch_ phifar_ z1far_ g1far_ g2_ mode_ mu1_ mu2_", real=True)
+    psi, far, ph = sets.psi, sets.far, c.phi
+    at = {r: c.r, d: c.d}
+    travel_mu2 = _pw(
+        (-branch, far),
+        (_pw((-_sgnp(psi), sp.Eq(plan.choice, 2)), (plan.s_near, sp.Eq(plan.choice, 0)), (plan.s_con, True)),
+         ~sets.z1_ok),
+        (_pw((-_sgnp(psi), sp.Eq(plan.grow2, 1)),
+             # within (-pi, pi]: a forced point of D2 is reached without crossing the far end
+             (_sgnp(d2_point * sp.pi / 2 - psi), sp.Ne(d2_point, 0)),
+             (-_sgnp(psi), sp.Abs(psi) > sp.pi / 2), (_sgnp(psi), True)),
+         ~sets.z2_ok),
+        (-_sgnp(psi), True),
+    )
+    steps = [
+        (branch, _sgnp(c.xb[3])),
+        (phi_far, fig.gamma_c + branch * sp.pi),
+        (z1_far, c.xb[3] - fig.F[1].subs({**at, phi: phi_far})),
+        (sets.z1_eff, _pw((z1_far, far), (c.z1, True))),
+        (g1_far, g[3].subs({**at, phi: phi_far})),
+        (g2_here, g[4].subs({**at, phi: ph})),
+        (mode, _mode(sets, plan)),
         (m1, _pw(
-            (-_sgnp(sp.cos(ph)), sp.Eq(mode, M["R_TO_ZERO"])),
-            (-_sgnp(z1_far * g1_far), sp.Eq(mode, M["Z1_AT_FAR_END"])),
-            (-_sgnp(z2_x * g2_here), sp.Eq(mode, M["Z2_AT_D2"])),
-            (_sgnp(sp.cos(ph)), sp.Eq(mode, M["ENLARGE_R"])),  # r_dot = C mu1 > 0
+            (-_sgnp(sp.cos(ph)), sp.Eq(mode, Mode.R_TO_ZERO)),
+            (-_sgnp(z1_far * g1_far), sp.Eq(mode, Mode.Z1_AT_FAR_END)),
+            (-_sgnp(c.z2 * g2_here), sp.Eq(mode, Mode.Z2_AT_D2)),
+            (_sgnp(sp.cos(ph)), sp.Eq(mode, Mode.ENLARGE_R)),  # r_dot = C mu1 > 0
             (0, True),
         )),
-        (m2, _pw(
-            (_pw(
-                (-branch, far),
-                (_pw((-_sgnp(psi), sp.Eq(choice, 2)), (s_near, sp.Eq(choice, 0)), (s_con, True)), ~z1_ok),
-                (_pw((-_sgnp(psi), sp.Eq(grow2, 1)),
-                     # within (-pi, pi]: a forced point of D2 is reached without crossing the far end
-                     (_sgnp(d2_point * sp.pi / 2 - psi), sp.Ne(d2_point, 0)),
-                     (-_sgnp(psi), sp.Abs(psi) > sp.pi / 2), (_sgnp(psi), True)),
-                 ~z2_ok),
-                (-_sgnp(psi), True),
-            ), sp.Eq(mode, M["TRAVEL"])),
-            (0, True),
-        )),
+        (m2, _pw((travel_mu2, sp.Eq(mode, Mode.TRAVEL)), (0, True))),
     ]
-    ub = dyn.u_of_mu.subs({r: r_x, d: d_x, phi: ph, mu1: m1, mu2: m2})
-    steps += [
-        (ub1, _pw((0, sp.Eq(mode, M["D_TO_ZERO"])), (sp.cos(gc), sp.Eq(mode, M["EXIT_D"])),
-                  (0, sp.Eq(mode, M["ORIGIN"])), (ub[0], True))),
-        (ub2, _pw((-_sgnp(xb[1]), sp.Eq(mode, M["D_TO_ZERO"])), (0, sp.Eq(mode, M["EXIT_D"])),
-                  (0, sp.Eq(mode, M["ORIGIN"])), (ub[1], True))),
+    return Decision(steps, branch, mode, m1, m2)
+
+
+def _inputs_and_outputs(fig: Figure8, dyn: MuDynamics, c: LawCoordinates, sets: SwitchingSets,
+                        plan: PlanChoice, dec: Decision, rates: dict) -> tuple[Steps, list[sp.Expr]]:
+    """Stage 5: u_bar (Cases 1 and 4 in the original inputs, the others by (27)), then LAW_OUTPUTS."""
+    ub1, ub2 = sp.symbols("ub1_ ub2_", real=True)
+    mode, gc = dec.mode, fig.gamma_c
+    ub = dyn.u_of_mu.subs({r: c.r, d: c.d, phi: c.phi, mu1: dec.mu1, mu2: dec.mu2})
+    steps = [
+        (ub1, _pw((0, sp.Eq(mode, Mode.D_TO_ZERO)), (sp.cos(gc), sp.Eq(mode, Mode.EXIT_D)),
+                  (0, sp.Eq(mode, Mode.ORIGIN)), (ub[0], True))),
+        (ub2, _pw((-_sgnp(c.xb[1]), sp.Eq(mode, Mode.D_TO_ZERO)), (0, sp.Eq(mode, Mode.EXIT_D)),
+                  (0, sp.Eq(mode, Mode.ORIGIN)), (ub[1], True))),
     ]
-    c, s = sp.cos(theta), sp.sin(theta)
+    k4, g2u = rates["x4_far_per_r3"], rates["z2_d2"]
+    cos_t, sin_t = sp.cos(theta), sp.sin(theta)
     outputs = [
         _pw(*[(k, sp.Eq(mode, i)) for i, k in enumerate(MODE_CASE)]),
-        mode, m1, m2,
-        c * ub1 - s * ub2,  # (39): u = Rot_theta u_bar
-        s * ub1 + c * ub2,
-        _pw((branch * sp.pi, far), (psi, True)),
-        r_x, d_x, z1_eff, z2_x, branch,
+        mode, dec.mu1, dec.mu2,
+        cos_t * ub1 - sin_t * ub2,  # (39): u = Rot_theta u_bar
+        sin_t * ub1 + cos_t * ub2,
+        _pw((dec.branch * sp.pi, sets.far), (sets.psi, True)),
+        c.r, c.d, sets.z1_eff, c.z2, dec.branch,
         # Case 4 leaves D radially along gamma to the loop on which both z can be steered
         # in a time of the order of its size: r^3 = |x4|/k4 + |x5|/g2u
-        _pw((sp.cbrt(sp.Abs(xb[3]) / k4 + sp.Abs(xb[4]) / g2u), sp.Eq(mode, M["EXIT_D"])), (rg, True)),
+        _pw((sp.cbrt(sp.Abs(c.xb[3]) / k4 + sp.Abs(c.xb[4]) / g2u), sp.Eq(mode, Mode.EXIT_D)), (plan.rg, True)),
     ]
     return steps, outputs
+
+
+def switched_law(fig: Figure8, inv: Inverse, dyn: MuDynamics) -> SwitchedLaw:
+    """The static law at state X, for fig's gamma: coordinates, sets, plan, decision, then the inputs."""
+    rates = switching_rates(fig, dyn)
+    coords = _coordinates(fig, inv)
+    sets = _switching_sets(coords)
+    plan = _plan(fig, coords, sets, rates)
+    dec = _decision(fig, coords, sets, plan, _mu1_sensitivity(dyn))
+    u_steps, outputs = _inputs_and_outputs(fig, dyn, coords, sets, plan, dec, rates)
+    steps = [*coords.steps, *plan.steps, *dec.steps, *u_steps]
+    return SwitchedLaw(coords, sets, plan, dec, steps, outputs)
+
+
+def law_program(fig: Figure8, inv: Inverse, dyn: MuDynamics) -> tuple[Steps, list[sp.Expr]]:
+    """Assignments and outputs (LAW_OUTPUTS) of the static law at state X, for fig's gamma."""
+    law = switched_law(fig, inv, dyn)
+    return law.steps, law.outputs

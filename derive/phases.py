@@ -3,10 +3,10 @@
 Each phase of the law (derive.law) holds mu (or, in Cases 1 and 4, u) constant until the
 next switching set, and in xi every phase has a closed form:
 
-- travel (mode 5, mu1 = 0): phi moves at mu2 = +-1 with r, d, z constant (the loop is an
+- travel (Mode.TRAVEL, mu1 = 0): phi moves at mu2 = +-1 with r, d, z constant (the loop is an
   integral curve of (1), derive.dynamics), so x(t) = Rot_theta x(r, d, phi0 + mu2 t, z1, z2)
   with x(xi) from derive.transform: no integration. It ends at the next multiple of pi/2.
-- every other phase (modes 1, 2, 3, 4, 6, 7) has phi fixed and mu2 = 0 (or acts on u
+- every other phase has phi fixed and mu2 = 0 (or acts on u
   directly), so u is constant, and for a constant u the flow of (1) is affine in t,
   x(t) = x + t f(x, u), because Df f = 0 (checked below). The durations come from the
   derived rates: r_dot = C mu1, z2_dot = g2(xi) mu1, x4 - z1 = k r^3 at the far end of D1.
@@ -20,24 +20,17 @@ from __future__ import annotations
 
 import sympy as sp
 
-from derive.codegen.spec import Arg, Spec
+from derive.args import A_ALPHA, A_LAW, A_LOOP, A_MU2, A_THETA
+from derive.codegen.spec import Spec
 from derive.dynamics import MuDynamics
-from derive.law import LAW_OUTPUTS, M, eps_phi, law_program, theta
-from derive.model import XI, X, alpha, d, f, mu1, mu2, phi, r, u1, u2, z1, z2
+from derive.law import LAW_OUTPUTS, Mode, eps_phi, law_program, theta
+from derive.model import XI, X, alpha, d, f, mu1, mu2, phi, r, u1, u2
 from derive.transform import Figure8, Inverse, Steps, rotation_block
 
 PHASE_OUTPUTS = ("tau", "x1_end", "x2_end", "x3_end", "x4_end", "x5_end", "u_peak")
 STEP_OUTPUTS = LAW_OUTPUTS + PHASE_OUTPUTS
 # module-level constants emitted into generated/numpy_kernels.py: name -> (value, comment)
 PHASE_CONSTANTS = {"STEP_OUTPUTS": (STEP_OUTPUTS, "order of the outputs of crosschain_step_g0 / _gpi")}
-# along a travel only phi varies: r, d, z1, z2 are scalars so that NumPy evaluates their terms once
-A_LOOP = [Arg("phi", (phi,), "path parameter phi of the loop (an array of samples)", vector=False),
-          Arg("r", (r,), "loop size r >= 0", vector=False), Arg("d", (d,), "loop offset d", vector=False),
-          Arg("z1", (z1,), "integral invariant z1", vector=False), Arg("z2", (z2,), "integral invariant z2",
-                                                                       vector=False)]
-A_MU2 = Arg("mu2", (mu2,), "tangential input mu2 = phi_dot of the travel (+-1)", vector=False)
-A_ALPHA = Arg("alpha", (alpha,), "aspect ratio alpha > 0 of the loop (14)", vector=False)
-A_THETA = Arg("theta", (theta,), "pre-rotation angle theta of (34)", vector=False)
 
 
 def _pw(*pairs) -> sp.Piecewise:
@@ -105,14 +98,14 @@ def step_program(fig: Figure8, inv: Inverse, dyn: MuDynamics) -> tuple[Steps, li
         (target, _pw(((sp.floor(kq + 2 * eps_phi / quarter) + 1) * quarter, out["mu2"] > 0),
                      ((sp.ceiling(kq - 2 * eps_phi / quarter) - 1) * quarter, True))),
         (tau, _pw(
-            (0, sp.Eq(mode, M["ORIGIN"])),
-            (sp.Abs(xb2), sp.Eq(mode, M["D_TO_ZERO"])),
-            (r_o / rate_r, sp.Eq(mode, M["R_TO_ZERO"])),
-            (sp.Abs(r_o - r_star) / rate_r, sp.Eq(mode, M["Z1_AT_FAR_END"])),
-            (sp.Abs(z2_o / g2), sp.Eq(mode, M["Z2_AT_D2"])),
-            (sp.Abs(target - psi), sp.Eq(mode, M["TRAVEL"])),
+            (0, sp.Eq(mode, Mode.ORIGIN)),
+            (sp.Abs(xb2), sp.Eq(mode, Mode.D_TO_ZERO)),
+            (r_o / rate_r, sp.Eq(mode, Mode.R_TO_ZERO)),
+            (sp.Abs(r_o - r_star) / rate_r, sp.Eq(mode, Mode.Z1_AT_FAR_END)),
+            (sp.Abs(z2_o / g2), sp.Eq(mode, Mode.Z2_AT_D2)),
+            (sp.Abs(target - psi), sp.Eq(mode, Mode.TRAVEL)),
             # Case 4 leaves D along gamma's radial segment, on which r = t
-            (out["r_target"], sp.Eq(mode, M["EXIT_D"])),
+            (out["r_target"], sp.Eq(mode, Mode.EXIT_D)),
             (sp.Abs(out["r_target"] - r_o) / rate_r, True),
         )),
         (n2_end, n2.subs({r: r_o, phi: gc + target})),
@@ -122,8 +115,8 @@ def step_program(fig: Figure8, inv: Inverse, dyn: MuDynamics) -> tuple[Steps, li
     x_travel = rotation_block(-theta) * fig.x.subs(xi_end)
     # every other phase: constant u, affine flow of (1)
     x_affine = sp.Matrix(X) + tau * f.subs({u1: out["u1"], u2: out["u2"]})
-    x_end = [_pw((x_travel[k], sp.Eq(mode, M["TRAVEL"])), (x_affine[k], True)) for k in range(5)]
-    u_peak = _pw((sp.sqrt(sp.Max(n2.subs({r: r_o, phi: ph}), n2_end)), sp.Eq(mode, M["TRAVEL"])),
+    x_end = [_pw((x_travel[k], sp.Eq(mode, Mode.TRAVEL)), (x_affine[k], True)) for k in range(5)]
+    u_peak = _pw((sp.sqrt(sp.Max(n2.subs({r: r_o, phi: ph}), n2_end)), sp.Eq(mode, Mode.TRAVEL)),
                  (sp.sqrt(out["u1"] ** 2 + out["u2"] ** 2), True))
     return steps, [*o, tau, *x_end, u_peak]
 
@@ -223,8 +216,6 @@ def phase_specs(figs, invs, dyns) -> list[Spec]:
     """``crosschain_step_<g>``: the law and the closed form of the phase it starts, on the law's
     inputs (x, alpha, theta, eps_phi, eps_r, eps_z, direction, d2_point);
     ``crosschain_loop_<g>``: x and u along a travel phase (its dense output)."""
-    from derive.specs import A_LAW  # the catalogue imports this module
-
     args = A_LAW
     specs = []
     for g, k in (("0", "g0"), ("pi", "gpi")):

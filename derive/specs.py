@@ -18,41 +18,17 @@ from collections.abc import Callable
 import sympy as sp
 
 from derive import lie
-from derive.codegen.spec import Arg, Spec
+from derive.args import A_ALPHA, A_LAW, A_MU, A_PLAN, A_THETA, A_U, A_X, A_XI
+from derive.codegen.spec import Spec
 from derive.digital import DIGITAL_OUTPUTS, MEMORY, digital_specs
-from derive.law import (
-    LAW_CONSTANTS,
-    LAW_OUTPUTS,
-    d2_point,
-    direction,
-    eps_phi,
-    eps_r,
-    eps_z,
-    law_program,
-    rate_and_cost_specs,
-)
-from derive.model import MU, XI, U, X, alpha, f, h1, h2, theta
+from derive.law import LAW_CONSTANTS, LAW_OUTPUTS, PLAN_COST_NAMES, RATE_NAMES, switched_law, switching_rates
+from derive.model import X, f, h1, h2, theta
 from derive.phases import PHASE_CONSTANTS, loop_constants, phase_specs, travel_norm_specs
 from derive.sphere import sphere_specs
 from derive.transform import r_steps, rotation_block, xi_steps
 
 GKEY = {"0": "g0", "pi": "gpi"}  # gamma (43) -> suffix of the function names
 U_SLICE = slice(LAW_OUTPUTS.index("u1"), LAW_OUTPUTS.index("u2") + 1)  # u = K(x) among the law's outputs
-
-A_X = Arg("x", X, "state (x1, x2, x3, x4, x5) of (1)")
-A_U = Arg("u", U, "inputs (u1, u2) of (1)")
-A_XI = Arg("xi", XI, "figure-8 coordinates (r, d, phi, z1, z2) of (18)")
-A_MU = Arg("mu", MU, "new inputs (mu1, mu2) of (27)")
-A_ALPHA = Arg("alpha", (alpha,), "aspect ratio alpha > 0 of the loop (14)", vector=False)
-A_THETA = Arg("theta", (theta,), "pre-rotation angle theta of (34)", vector=False)
-A_EPS = [Arg("eps_phi", (eps_phi,), "tolerance on phi for the switching sets D1, D2", vector=False),
-         Arg("eps_r", (eps_r,), "tolerance on r (r <= eps_r counts as r = 0)", vector=False),
-         Arg("eps_z", (eps_z,), "tolerance on z1, z2 (|z| <= eps_z counts as z = 0)", vector=False)]
-A_PLAN = [Arg("direction", (direction,), "travel to the far end of D1 at psi = direction * pi (+-1), "
-              "0: the law's cost chooses", vector=False),
-          Arg("d2_point", (d2_point,), "steer z2 at psi = d2_point * pi/2 only (+-1), 0: the nearer point",
-              vector=False)]
-A_LAW = [A_X, A_ALPHA, A_THETA, *A_EPS, *A_PLAN]  # the inputs of the law and of u = K(x)
 
 SpecSource = Callable[[dict, dict, dict], list[Spec]]
 
@@ -103,7 +79,8 @@ def transform_specs(figs, invs, dyns, g: str) -> list[Spec]:
 def controller_specs(figs, invs, dyns, g: str) -> list[Spec]:
     """The switched law of Section III-D (all its outputs) and u = K(x) alone, for one gamma."""
     k = GKEY[g]
-    law_prog, law = law_program(figs[g], invs[g], dyns[g])
+    program = switched_law(figs[g], invs[g], dyns[g])
+    law_prog, law = program.steps, program.outputs
     return [
         Spec(f"crosschain_law_{k}", A_LAW, law, (len(law),),
              f"Switched state feedback of Section III-D (corrected), gamma = {g}.",
@@ -112,6 +89,25 @@ def controller_specs(figs, invs, dyns, g: str) -> list[Spec]:
              f"The complete static feedback u = K(x), gamma = {g}.", "(u1, u2)", singular=True,
              steps=law_prog, numpy_slice_of=(f"crosschain_law_{k}", U_SLICE.start, U_SLICE.stop)),
     ]
+
+
+def rate_and_cost_specs(figs, invs, dyns) -> list[Spec]:
+    """Generated functions of the law besides the law itself: its rates and its plan cost."""
+    specs = []
+    for g, key in GKEY.items():
+        rates = switching_rates(figs[g], dyns[g])
+        specs.append(Spec(
+            f"crosschain_rates_{key}", [A_ALPHA], [rates[n] for n in RATE_NAMES], (len(RATE_NAMES),),
+            f"Derived rates of the law at the switching sets, gamma = {g} (derive/law.py switching_rates).",
+            "(" + ", ".join(RATE_NAMES) + ")"))
+        law = switched_law(figs[g], invs[g], dyns[g])
+        specs.append(Spec(
+            f"crosschain_plan_cost_{key}", [A_X, A_ALPHA, A_THETA, *A_PLAN], list(law.plan.costs),
+            (len(law.plan.costs),),
+            f"The law's estimated time of each plan at x and its choice, gamma = {g} (the steps of "
+            f"crosschain_law_{key} that choose: 0 near, 1 consistent, 2 grow the loop first).",
+            "(" + ", ".join(PLAN_COST_NAMES) + ")", singular=True, steps=[*law.coordinates.steps, *law.plan.steps]))
+    return specs
 
 
 def per_gamma(*parts: Callable[..., list[Spec]]) -> SpecSource:
@@ -160,4 +156,4 @@ def build_specs(figs, invs, dyns) -> list[Spec]:
 
 
 __all__ = ["CATALOGUE", "CONSTANTS", "GKEY", "U_SLICE", "build_constants", "build_specs", "controller_specs",
-           "per_gamma", "system_specs", "transform_specs"]
+           "per_gamma", "rate_and_cost_specs", "system_specs", "transform_specs"]

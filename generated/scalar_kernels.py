@@ -845,9 +845,9 @@ def crosschain_plan_cost_g0(x, alpha, theta, direction, d2_point):
     theta : float
         pre-rotation angle theta of (34)
     direction : float
-        plan input direction (0: the law's cost chooses)
+        travel to the far end of D1 at psi = direction * pi (+-1), 0: the law's cost chooses
     d2_point : float
-        plan input d2_point (0: the nearer point of D2)
+        steer z2 at psi = d2_point * pi/2 only (+-1), 0: the nearer point
 
     Returns
     -------
@@ -944,9 +944,9 @@ def crosschain_plan_cost_gpi(x, alpha, theta, direction, d2_point):
     theta : float
         pre-rotation angle theta of (34)
     direction : float
-        plan input direction (0: the law's cost chooses)
+        travel to the far end of D1 at psi = direction * pi (+-1), 0: the law's cost chooses
     d2_point : float
-        plan input d2_point (0: the nearer point of D2)
+        steer z2 at psi = d2_point * pi/2 only (+-1), 0: the nearer point
 
     Returns
     -------

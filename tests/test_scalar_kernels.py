@@ -129,8 +129,8 @@ def test_arithmetic_only_kernels_agree_to_the_bit():
 
 
 def test_numpy_semantics_of_the_helpers():
-    """_div, _pow, _fmin, _fmax, _sign (generated/scalar_helpers.py) return NumPy's values to the bit (sign of zero, nan, inf) where
-    plain Python would raise, go complex or drop a nan."""
+    """_div, _pow, _fmin, _fmax, _sign (generated/scalar_helpers.py) return NumPy's values to the bit (sign of
+    zero, nan, inf) where plain Python would raise, go complex or drop a nan."""
     vals = [0.0, -0.0, 1.5, -2.0, math.inf, -math.inf, math.nan]
     same = lambda a, b: (math.isnan(a) and math.isnan(b)) or (a == b and math.copysign(1, a) == math.copysign(1, b))  # noqa: E731
     with np.errstate(all="ignore"):
