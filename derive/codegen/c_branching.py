@@ -221,9 +221,13 @@ def _placement(steps, outputs) -> dict:
     steps placed there): its code then runs inside that branch only."""
     syms = {s for s, _ in steps}
     use_locs: dict = {s: set() for s in syms}
+
+    def used_at(expr, loc) -> None:
+        for s in sp.sympify(expr).free_symbols & syms:
+            use_locs[s].add(loc)
+
     for e in outputs:
-        for s in sp.sympify(e).free_symbols & syms:
-            use_locs[s].add(None)
+        used_at(e, None)
     placed: dict = {}
     for t, e in reversed(steps):
         locs = use_locs[t]
@@ -232,15 +236,12 @@ def _placement(steps, outputs) -> dict:
             placed[t] = loc_t
         branches = _branches(e)
         if branches is None:
-            for s in sp.sympify(e).free_symbols & syms:
-                use_locs[s].add(loc_t)
+            used_at(e, loc_t)
             continue
         for _, c in branches[:-1]:  # the conditions run where t runs
-            for s in sp.sympify(c).free_symbols & syms:
-                use_locs[s].add(loc_t)
+            used_at(c, loc_t)
         for i, (v, _) in enumerate(branches):
-            for s in sp.sympify(v).free_symbols & syms:
-                use_locs[s].add((t, i))
+            used_at(v, (t, i))
     return placed
 
 

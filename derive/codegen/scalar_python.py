@@ -168,9 +168,9 @@ class ScalarPrinter(PythonCodePrinter):
         den = b_str[0] if len(b) == 1 else "({})".format("*".join(b_str))
         return self._div(num, den_expr, den)
 
-    def _print_Pow(self, expr, rational=False):
+    def _print_sqrt_or_reciprocal(self, expr) -> str | None:
+        """b**(1/2) (guarded below 0), b**(-1/2) and b**(-1) (guarded division), else None."""
         base, ex = expr.base, expr.exp
-        PREC = precedence(expr)
         if ex == sp.S.Half:
             arg = self._print(base)
             if base.is_nonnegative:
@@ -181,7 +181,15 @@ class ScalarPrinter(PythonCodePrinter):
         if ex == -sp.S.Half:
             return self._div("1.0", sp.sqrt(base), self._print(sp.sqrt(base)))
         if ex is sp.S.NegativeOne:
-            return self._div("1.0", base, self.parenthesize(base, PREC, strict=False))
+            return self._div("1.0", base, self.parenthesize(base, precedence(expr), strict=False))
+        return None
+
+    def _print_Pow(self, expr, rational=False):
+        base, ex = expr.base, expr.exp
+        PREC = precedence(expr)
+        special = self._print_sqrt_or_reciprocal(expr)
+        if special is not None:
+            return special
         b_str = self.parenthesize(base, PREC, strict=False)
         if not ex.is_Integer:  # as the NumPy kernels: b*sqrt(b) (derive.codegen.printing)
             frac = three_halves(expr, walrus(self, symbols_inline=False), "_sqrt", "1")
@@ -195,9 +203,7 @@ class ScalarPrinter(PythonCodePrinter):
         if ex.is_Integer:  # a negative integer power outside a product
             return self._div("1.0", base**-ex, self._print(base**-ex))
         e_str = self.parenthesize(ex, PREC, strict=False)
-        if ex.is_Number and ex > 0 and base.is_nonnegative:
-            return f"{b_str}**{e_str}"
-        if ex.is_Number and base.is_positive:
+        if ex.is_Number and (base.is_positive or (ex > 0 and base.is_nonnegative)):
             return f"{b_str}**{e_str}"
         t = self._tmp()
         return f"({t}**{e_str} if ({t} := {self._print(base)}) > 0 else _pow({t}, {e_str}))"
