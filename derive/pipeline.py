@@ -34,7 +34,8 @@ BRANCHING = tuple(f"crosschain_{f}_{k}" for f in ("law", "feedback") for k in GK
 DIGITAL = tuple(f"crosschain_digital_step_{k}" for k in GKEY.values())
 SCALAR_DOC = ("Generated one-state kernels of the cross-chained system: plain floats on the math module\n"
               "(derive/codegen/scalar_python.py says how they match the NumPy kernels).")
-DIGITAL_DOC = "Generated scalar kernels of the digital controller (plain Python, math module)."
+DIGITAL_DOC = ("Generated scalar kernels of the digital controller (plain Python, math module): the step\n"
+               "functions of scalar_kernels.py, with the names of its memory and outputs.")
 DIGITAL_CONSTANTS = {"MEMORY": (MEMORY, "fields of the digital controller's memory vector"),
                      "OUTPUTS": (DIGITAL_OUTPUTS, "order of the outputs of crosschain_digital_step_*")}
 
@@ -78,7 +79,8 @@ def emit_all(st: Stages, out: Path, specs: list[Spec], constants: dict, rows: li
         ("emit C batch driver", c_batch, [], {}),
         ("emit C helpers", c_printer, [], {}),
         ("emit digital (scalar)", scalar_python, digital,
-         {"module": "digital_scalar", "doc": DIGITAL_DOC, "constants": DIGITAL_CONSTANTS}),
+         {"module": "digital_scalar", "doc": DIGITAL_DOC, "constants": DIGITAL_CONSTANTS,
+          "printed_in": "scalar_kernels"}),
         ("emit digital (C struct)", c_digital, digital, {"memory": MEMORY}),
         ("emit branching C feedback", c_branching, branching, {}),
         ("reports", reports, [], {"rows": [r.as_dict() for r in rows]}),

@@ -8,13 +8,14 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from pathlib import Path
+from typing import ClassVar
 
 import sympy as sp
 from sympy.printing.c import C99CodePrinter
 
 from derive.codegen.printing import (
+    Folds,
     emitter_path,
-    fold,
     header,
     pieces,
     power_as_product,
@@ -35,9 +36,12 @@ class cos_acos3(sp.Function):  # printed as the C helper crosschain_cos_acos3
     nargs = 1
 
 
-class CPrinter(C99CodePrinter):
+class CPrinter(Folds, C99CodePrinter):
     """C99 printer: small integer powers as products (the power rule of derive.codegen.printing),
     b^(3/2) as b sqrt(b), cube roots by the helpers' cbrt, a Piecewise as nested ?: on one line."""
+
+    # inline, with C99 fmin / fmax semantics (crosschain_helpers.h)
+    FOLDS: ClassVar[dict[str, str]] = {"Min": "crosschain_fmin", "Max": "crosschain_fmax"}
 
     def _print_Pow(self, expr):
         b, n = expr.base, expr.exp
@@ -59,15 +63,6 @@ class CPrinter(C99CodePrinter):
             root = f"{fn}({self._print(b)})"
             return root if n == sp.Rational(1, 3) else f"({root}*{root})"
         return super()._print_Pow(expr)
-
-    def _chain(self, expr, fn: str) -> str:
-        return fold(lambda a, b: f"{fn}({a}, {b})", [self._print(a) for a in expr.args])
-
-    def _print_Min(self, expr):
-        return self._chain(expr, "crosschain_fmin")
-
-    def _print_Max(self, expr):
-        return self._chain(expr, "crosschain_fmax")
 
     def _print_cos_acos3(self, expr):
         return f"crosschain_cos_acos3({self._print(expr.args[0])})"

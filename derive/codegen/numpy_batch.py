@@ -8,16 +8,18 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from pathlib import Path
+from typing import ClassVar
 
 from sympy.printing.numpy import NumPyPrinter
 
 from derive.codegen.printing import (
+    Folds,
     emitter_path,
-    fold,
     header,
     power_as_product,
     python_all,
     python_constants,
+    python_parameters,
     straight_line,
     three_halves,
     walrus,
@@ -29,30 +31,18 @@ EMITTER = emitter_path(__name__)
 FILE = "numpy_kernels.py"
 
 
-class NumPyBatchPrinter(NumPyPrinter):
+class NumPyBatchPrinter(Folds, NumPyPrinter):
     """NumPy printer whose Min/Max/And/Or broadcast scalars against batches (binary ufuncs:
     ``logical_and.reduce`` stacks its operands and fails on a scalar beside an array)."""
 
+    FOLDS: ClassVar[dict[str, str]] = {"Min": "numpy.minimum", "Max": "numpy.maximum", "And": "numpy.logical_and",
+                                       "Or": "numpy.logical_or"}
+    _print_And = _print_Or = Folds.fold_call
     _n_tmp = 0
 
     def _tmp(self) -> str:
         self._n_tmp += 1
         return f"_p{self._n_tmp}"
-
-    def _chain(self, ufunc: str, expr) -> str:
-        return fold(lambda a, b: f"numpy.{ufunc}({a}, {b})", [self._print(a) for a in expr.args])
-
-    def _print_And(self, expr):
-        return self._chain("logical_and", expr)
-
-    def _print_Or(self, expr):
-        return self._chain("logical_or", expr)
-
-    def _print_Min(self, expr):
-        return self._chain("minimum", expr)
-
-    def _print_Max(self, expr):
-        return self._chain("maximum", expr)
 
     def _print_Pow(self, expr, rational=False):
         # x**2 stays numpy's square (x*x already); 3 <= n as products (derive.codegen.printing)
@@ -64,13 +54,8 @@ class NumPyBatchPrinter(NumPyPrinter):
 
 
 def _docstring(spec: Spec) -> list[str]:
-    doc = [f'    """{spec.summary}', "", "    Parameters", "    ----------"]
-    for a in spec.args:
-        if a.vector:
-            doc.append(f"    {a.name} : array_like, shape (..., {len(a.symbols)})")
-        else:
-            doc.append(f"    {a.name} : float or array_like, broadcast against the batch")
-        doc.append(f"        {a.doc}")
+    doc = [f'    """{spec.summary}', "", *python_parameters(spec, lambda n: f"array_like, shape (..., {n})",
+                                                          "float or array_like, broadcast against the batch")]
     shape = ", ".join(str(n) for n in spec.out_shape)
     return [*doc, "", "    Returns", "    -------", f"    numpy.ndarray, shape (...{', ' if shape else ''}{shape})",
             f"        {spec.out_doc}", '    """']

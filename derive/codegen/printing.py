@@ -10,6 +10,7 @@ from __future__ import annotations
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import ClassVar
 
 import casadi as ca
 import sympy as sp
@@ -63,6 +64,14 @@ def python_constants(constants: dict) -> list[str]:
     for name, (value, comment) in constants.items():
         lines += [f"# {comment}", f"{name} = {tuple(value)!r}"]
     return [*lines, ""] if lines else []
+
+
+def python_parameters(spec: Spec, vector: Callable[[int], str], scalar: str) -> list[str]:
+    """The numpydoc Parameters section of a generated Python function; vector(n) types a vector of n."""
+    doc = ["    Parameters", "    ----------"]
+    for a in spec.args:
+        doc += [f"    {a.name} : {vector(len(a.symbols)) if a.vector else scalar}", f"        {a.doc}"]
+    return doc
 
 
 def python_all(specs: Sequence[Spec]) -> str:
@@ -161,6 +170,26 @@ def fold(op: Callable, items: Sequence):
     return out
 
 
+class Folds:
+    """Printer mixin: Min and Max (and whatever else a backend names) as left folds of a binary call.
+
+    FOLDS maps the SymPy class name (``"Min"``, ``"Max"``, ``"And"``, ...) to the function the
+    backend calls on two operands; a printer binds other classes with ``_print_And = Folds.fold_call``.
+    """
+
+    FOLDS: ClassVar[dict[str, str]] = {}
+
+    def fold_call(self, expr) -> str:
+        fn = self.FOLDS[type(expr).__name__]
+        return fold(lambda a, b: f"{fn}({a}, {b})", [self._print(a) for a in expr.args])
+
+    def _print_Min(self, expr):
+        return self.fold_call(expr)
+
+    def _print_Max(self, expr):
+        return self.fold_call(expr)
+
+
 def pieces(expr: sp.Piecewise) -> list[tuple]:
     """The (value, condition) pairs of expr, ending in (nan, True) when it has no default (NumPy's select)."""
     pairs = [tuple(p) for p in expr.args]
@@ -219,6 +248,7 @@ def walrus(printer, *, symbols_inline: bool = True) -> Bind:
     return bind
 
 
-__all__ = ["FRACTIONAL_POWERS", "MAX_PRODUCT_POWER", "REGENERATE", "Block", "StepCode", "StraightLine", "cheaper",
-           "cse", "emitter_path", "fold", "header", "lazy_blocks", "pieces", "power_as_product", "python_all",
-           "python_constants", "straight_line", "template", "three_halves", "walrus", "write_text"]
+__all__ = ["FRACTIONAL_POWERS", "MAX_PRODUCT_POWER", "REGENERATE", "Block", "Folds", "StepCode", "StraightLine",
+           "cheaper", "cse", "emitter_path", "fold", "header", "lazy_blocks", "pieces", "power_as_product",
+           "python_all", "python_constants", "python_parameters", "straight_line", "template", "three_halves",
+           "walrus", "write_text"]

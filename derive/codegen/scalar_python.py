@@ -35,20 +35,22 @@ from __future__ import annotations
 import re
 from collections.abc import Sequence
 from pathlib import Path
+from typing import ClassVar
 
 import sympy as sp
 from sympy.printing.precedence import PRECEDENCE, precedence
 from sympy.printing.pycode import PythonCodePrinter
 
 from derive.codegen.printing import (
+    Folds,
     emitter_path,
-    fold,
     header,
     lazy_blocks,
     pieces,
     power_as_product,
     python_all,
     python_constants,
+    python_parameters,
     straight_line,
     template,
     three_halves,
@@ -81,8 +83,10 @@ def _nonzero(e: sp.Expr) -> bool:
     return bool(e.is_positive or e.is_negative)
 
 
-class ScalarPrinter(PythonCodePrinter):
+class ScalarPrinter(Folds, PythonCodePrinter):
     """Python printer on plain floats with the NumPy kernels' semantics (module docstring)."""
+
+    FOLDS: ClassVar[dict[str, str]] = {"Min": "_fmin", "Max": "_fmax"}  # numpy.minimum, numpy.maximum (the helpers)
 
     def __init__(self) -> None:
         super().__init__({"fully_qualified_modules": False, "allow_unknown_functions": False,
@@ -227,15 +231,6 @@ class ScalarPrinter(PythonCodePrinter):
     def _print_sign(self, expr):
         return f"_sign({self._print(expr.args[0])})"
 
-    def _chain(self, fn: str, expr) -> str:
-        return fold(lambda a, b: f"{fn}({a}, {b})", [self._print(a) for a in expr.args])
-
-    def _print_Min(self, expr):
-        return self._chain("_fmin", expr)
-
-    def _print_Max(self, expr):
-        return self._chain("_fmax", expr)
-
     # control flow and logic --------------------------------------------------------------
     def _print_Piecewise(self, expr):
         pairs = pieces(expr)  # nan where no piece holds: numpy.select's default
@@ -261,13 +256,7 @@ class ScalarPrinter(PythonCodePrinter):
 def _docstring(spec: Spec) -> list[str]:
     n_out = len(spec.outputs)
     doc = [f'    """{spec.summary}', "", "    One state, plain floats (the NumPy kernel of the same name on a batch).",
-           "", "    Parameters", "    ----------"]
-    for a in spec.args:
-        if a.vector:
-            doc.append(f"    {a.name} : sequence of {len(a.symbols)} floats, shape ({len(a.symbols)},)")
-        else:
-            doc.append(f"    {a.name} : float")
-        doc.append(f"        {a.doc}")
+           "", *python_parameters(spec, lambda n: f"sequence of {n} floats, shape ({n},)", "float")]
     if spec.out_shape:
         shape = "(" + ", ".join(str(n) for n in spec.out_shape) + ("," if len(spec.out_shape) == 1 else "") + ")"
         ret = f"    tuple of {n_out} floats, shape {shape}" + (" flattened row by row" if len(spec.out_shape) > 1
@@ -325,11 +314,18 @@ def scalar_source(spec: Spec) -> tuple[str, list[str]]:
 
 
 def emit(out: Path, specs: Sequence[Spec], *, module: str = "scalar_kernels", doc: str = "",
-         constants: dict | None = None) -> list[Path]:
+         constants: dict | None = None, printed_in: str | None = None) -> list[Path]:
     """generated/<module>.py: every function of specs as plain-float Python, and generated/scalar_helpers.py.
 
-    doc: the module's docstring; constants: name -> (value, comment), module-level tuples.
+    doc: the module's docstring; constants: name -> (value, comment), module-level tuples;
+    printed_in: another module this emitter wrote with these functions in it, which this module
+    imports them from (one printed copy of each function).
     """
+    if printed_in is not None:
+        names = ", ".join(s.name for s in specs)
+        parts = [header(EMITTER), f'"""{doc}"""', "", f"from .{printed_in} import {names}", "",
+                 python_all(specs), "", *python_constants(constants or {})]
+        return [write_text(out / f"{module}.py", "\n".join(parts))]
     sources, imports = [], set()
     for s in specs:
         src, imp = scalar_source(s)
