@@ -1,5 +1,5 @@
 """The C batch driver of CasADi's C (generated/c/crosschain_batch.c, from templates/crosschain_batch.c):
-any function of crosschain.c on n states in one call, for the compiled backend (crosschain._compiled)."""
+any function of crosschain.c on n states in one call, for the compiled backend (crosschain._backends.build)."""
 
 from __future__ import annotations
 

@@ -1,6 +1,6 @@
 """The files that describe generated/ itself: the package's __init__.py and MANIFEST.json.
 
-MANIFEST.json holds the table of the generated functions (read by crosschain._casadi), the
+MANIFEST.json holds the table of the generated functions (read by crosschain._backends.casadi), the
 emitter module that wrote each generated file, and the sha256 of the files that cannot start
 with a comment (JSON, CasADi serialisations).
 """
