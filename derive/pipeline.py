@@ -11,7 +11,6 @@ import time
 from collections.abc import Callable
 from pathlib import Path
 
-from derive import verify
 from derive.codegen import (
     c_batch,
     c_branching,
@@ -26,6 +25,7 @@ from derive.codegen import (
 from derive.codegen.spec import Spec
 from derive.digital import DIGITAL_OUTPUTS, MEMORY
 from derive.dynamics import mu_dynamics
+from derive.paper import verify
 from derive.specs import GKEY, build_constants, build_specs
 from derive.transform import figure8, inverse
 
@@ -55,7 +55,7 @@ class Stages:
 
 
 def paper_rows(st: Stages, figs: dict, invs: dict, dyns: dict) -> list:
-    """The rows of the paper check (derive/verify.py), one stage per group of equations."""
+    """The rows of the paper check (derive/paper/verify.py), one stage per group of equations."""
     rows = []
     rows += st.run("check lie (2)-(5)", verify.lie_rows)
     rows += st.run("check (6)-(10)", verify.virtual_form_rows)

@@ -82,15 +82,13 @@ def figure8(gamma_key: str) -> Figure8:
     return Figure8(gamma_key, gamma_c, x, F, J, det)
 
 
-def literal_loop_integrals() -> tuple[sp.Expr, sp.Expr, sp.Expr]:
+def literal_loop_integrals(x3_printed: sp.Expr) -> tuple[sp.Expr, sp.Expr, sp.Expr]:
     """The first lines of (15)-(17) read literally: integrals along the loop from phi = 0,
-    each using the closed form of x3 printed in (15) (as (16)-(17) do)."""
+    each using x3_printed, the closed form of x3 printed in (15) (as (16)-(17) do)."""
     q1, q2 = loop_q(_t)
     x3_lit = _integrate((h1[2] * sp.diff(q1, _t) + h2[2] * sp.diff(q2, _t)).subs({x1: q1, x2: q2}),
                         0, phi)
-    from derive.paper import PRINTED
-
-    x3_closed = PRINTED["(15)"].subs(phi, _t)
+    x3_closed = x3_printed.subs(phi, _t)
     on_path = {x1: q1, x2: q2, x3: x3_closed}
     x4_lit = _integrate((h1[3] * sp.diff(q1, _t) + h2[3] * sp.diff(q2, _t)).subs(on_path), 0, phi)
     x5_lit = _integrate((h1[4] * sp.diff(q1, _t) + h2[4] * sp.diff(q2, _t)).subs(on_path), 0, phi)

@@ -1,7 +1,7 @@
 """The paper check (generated/paper_check.json) re-verified numerically, and the generated tree.
 
-derive/verify.py decides every row by symbolic simplification. Here each row built from a
-printed formula (derive.paper.PRINTED) is decided again by evaluation: the printed formula
+derive/paper/verify.py decides every row by symbolic simplification. Here each row built from a
+printed formula (derive.paper.printed.PRINTED) is decided again by evaluation: the printed formula
 and the quantity re-derived by derive.transform / derive.dynamics / derive.lie are evaluated
 at 50 seeded random points in 30-digit mpmath arithmetic. "holds" rows must agree to 1e-12
 relative, "erratum" rows must differ somewhere by more than 1e-6, so a wrong symbolic verdict
@@ -44,7 +44,7 @@ from derive.codegen.numpy_batch import numpy_source
 from derive.codegen.spec import Arg, Spec
 from derive.dynamics import ddot, mu_dynamics, rdot
 from derive.model import U, X, alpha, d, f, h1, h2, mu1, mu2, phi, r, theta, x1, x2, x3, x4, x5, z1, z2
-from derive.paper import PRINTED, qdot2, s, zeta
+from derive.paper.printed import PRINTED, qdot2, s, zeta
 from derive.transform import figure8, inverse, literal_loop_integrals, rotation_block, w, zeta_sym
 
 from conftest import GAMMA_C, GENERATED, ROOT
@@ -134,7 +134,7 @@ def derivation() -> dict:
     figs = {g: figure8(g) for g in ("0", "pi")}
     invs = {g: inverse(figs[g]) for g in ("0", "pi")}
     dyns = {g: mu_dynamics(figs[g]) for g in ("0", "pi")}
-    return {"fig": figs, "inv": invs, "dyn": dyns, "lit": literal_loop_integrals()}
+    return {"fig": figs, "inv": invs, "dyn": dyns, "lit": literal_loop_integrals(PRINTED["(15)"])}
 
 
 def _flat(obj) -> list[sp.Expr]:
@@ -146,10 +146,10 @@ def _flat(obj) -> list[sp.Expr]:
 
 
 def formula_pairs() -> dict[str, tuple[list[sp.Expr], list[sp.Expr]]]:
-    """(printed, derived) per row label, with the substitutions derive/verify.py makes.
+    """(printed, derived) per row label, with the substitutions derive/paper/verify.py makes.
 
     The derived side comes from derive.lie / derive.transform / derive.dynamics; the printed
-    side is derive.paper.PRINTED. Rows that are statements are checked in their own tests.
+    side is derive.paper.printed.PRINTED. Rows that are statements are checked in their own tests.
     """
     D = derivation()
     fig0, figpi, inv0 = D["fig"]["0"], D["fig"]["pi"], D["inv"]["0"]

@@ -38,6 +38,17 @@ LAYERS: dict[str, list[set[str]]] = {
         {"cli"},
         {"__main__"},
     ],
+    "derive": [
+        {"__init__", "codegen", "model", "lie"},  # the emitters (they know Specs, not the paper), (1), Lie brackets
+        {"nilpotent", "transform"},  # nilpotent approximations; the figure-8 coordinates (13)-(17), Lemma 1
+        {"dynamics"},  # the mu-dynamics (26)
+        {"law", "paper"},  # the switched law of Section III-D; the paper check (printed, derived, errata)
+        {"args", "digital", "sphere"},  # the shared Args; the sampled-data controller; the rolling sphere
+        {"phases"},  # the closed-form phases of the law
+        {"specs"},  # the catalogue of every generated function
+        {"pipeline"},  # make generate, stage by stage
+        {"__main__"},
+    ],
 }
 
 

@@ -1,6 +1,6 @@
 """The paper check as files: generated/paper_check.json (for machines) and generated/ERRATA.md (for people).
 
-The rows come from derive/verify.py (one per checked equation: eq, status "holds" or "erratum",
+The rows come from derive/paper/verify.py (one per checked equation: eq, status "holds" or "erratum",
 printed, derived, note); this module only writes them.
 """
 

@@ -1,6 +1,6 @@
 """The paper's algebra, equation by equation: derived against printed.
 
-Each function returns rows of derive.check.Row; derive/__main__.py writes them
+Each function returns rows of derive.paper.check.Row; derive/codegen/reports.py writes them
 to generated/paper_check.json and generated/ERRATA.md.
 """
 
@@ -9,10 +9,10 @@ from __future__ import annotations
 import sympy as sp
 
 from derive import lie
-from derive.check import Row, compare, equal, is_zero, pretty, statement
 from derive.dynamics import MuDynamics, ddot, rdot
 from derive.model import U, X, f, h1, h2, mu1, phi, r, theta, x1, x2, x3, x4, x5
-from derive.paper import PRINTED, qdot2, s, zeta
+from derive.paper.check import Row, compare, equal, is_zero, pretty, statement
+from derive.paper.printed import PRINTED, qdot2, s, zeta
 from derive.transform import Figure8, Inverse, literal_loop_integrals, rotation_block, w, zeta_sym
 
 C, S = sp.cos(phi), sp.sin(phi)
@@ -76,7 +76,7 @@ def virtual_form_rows() -> list[Row]:
 def transform_rows(fig0: Figure8, figpi: Figure8) -> list[Row]:
     """(15)-(17) and (44): closed forms and the printed integrals."""
     rows = []
-    lit = literal_loop_integrals()
+    lit = literal_loop_integrals(PRINTED["(15)"])
     x3c = PRINTED["(15)"]
     names = ("(15)", "(16)", "(17)")
     closed = (x3c, PRINTED["(16)"] - sp.Symbol("z1", real=True), PRINTED["(17)"] - sp.Symbol("z2", real=True))
