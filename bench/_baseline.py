@@ -2,7 +2,7 @@
 
 derive/law.py writes the law as a program: assignments (steps) followed by outputs. The
 generated code evaluates the steps in order with common subexpressions eliminated
-(derive/codegen.py). The baseline is what one gets without that work: each output is
+(derive/codegen/). The baseline is what one gets without that work: each output is
 the *substituted* expression -- every step inlined where it is used -- lambdified by
 SymPy with ``cse=False``.
 
