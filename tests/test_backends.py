@@ -395,6 +395,31 @@ def test_compile_library_caches(library, monkeypatch):
     assert [p.name for p in library.parent.iterdir()] == [library.name]  # no temporary files left behind
 
 
+def test_compile_library_digest_covers_the_included_headers(library, tmp_path, monkeypatch):
+    """An edited helper header (#included by the sources) is a new library, not the cached one."""
+    import importlib.resources
+    import shutil
+
+    src = importlib.resources.files("crosschain._generated") / "c"
+    copy = tmp_path / "pkg" / "c"
+    shutil.copytree(str(src), copy)
+    helpers = copy / "crosschain_helpers.h"
+    assert helpers.is_file()  # the hand-written helpers, emitted once and included
+    monkeypatch.setattr(_compiled.importlib.resources, "files", lambda name: tmp_path / "pkg")
+
+    def no_compiler(*args, **kwargs):
+        raise RuntimeError("compiler started")  # the signal that the cache was (correctly) not used
+
+    monkeypatch.setattr(_compiled.subprocess, "run", no_compiler)
+    build_dir = library.parent.parent
+    monkeypatch.setattr(_compiled, "_LIBS", {})
+    assert compile_library(build_dir) == library  # the same sources: the cached library
+    helpers.write_text(helpers.read_text() + "\n/* edited */\n")
+    monkeypatch.setattr(_compiled, "_LIBS", {})
+    with pytest.raises(RuntimeError, match="compiler started"):
+        compile_library(build_dir)
+
+
 def test_compile_library_without_or_with_failing_gcc(tmp_path, monkeypatch):
     monkeypatch.setattr(_compiled, "GCC", "no-such-compiler-for-crosschain")
     with pytest.raises(RuntimeError, match="not on PATH"):

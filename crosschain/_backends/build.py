@@ -103,7 +103,10 @@ def compile_library(build_dir: str | Path | None = None) -> Path:
     # the functions, the batch driver, the digital controller's state struct, the branching feedback (generated/c)
     sources = [cdir / "crosschain.c", cdir / "crosschain_batch.c", cdir / "crosschain_digital.c",
                cdir / "crosschain_feedback.c"]
-    code = b"".join(p.read_bytes() for p in sources)
+    # the digest covers every header the sources include (crosschain_helpers.h among them): an edited
+    # helper must not reuse a library built from the old one
+    headers = sorted((p for p in cdir.iterdir() if p.name.endswith(".h")), key=lambda p: p.name)
+    code = b"".join(p.read_bytes() for p in [*sources, *headers])
     digest = hashlib.sha256(code + "\0".join((*CFLAGS, *LIBS)).encode()).hexdigest()
     folder = base / digest[:16]
     lib = folder / f"libcrosschain{_lib_suffix()}"
