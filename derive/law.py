@@ -43,6 +43,9 @@ from derive.model import X, d, mu1, mu2, phi, r
 from derive.transform import Figure8, Inverse, Steps, _sgnp, r_steps, rotation_block, xi_steps
 
 eps_phi, eps_r, eps_z = sp.symbols("eps_phi eps_r eps_z", positive=True)
+# the unit roundoff of double precision, and the largest angle tolerance the rounding floor may ask for
+UNIT_ROUNDOFF = sp.Float(2.0**-53, 17)
+PHI_TOL_CAP = sp.Float(1e-6, 17)  # rad: a state whose phi is not resolved to 1e-6 is treated as at the set
 theta = sp.Symbol("theta", real=True)
 # plan inputs in {-1, 0, +1}; 0 leaves the choice to the law's cost
 direction, d2_point = sp.symbols("direction d2_point", real=True)
@@ -134,6 +137,7 @@ class SwitchingSets:
     leave (assigned by the decision), are the step symbols the conditions read.
     """
 
+    steps: Steps  # the angle tolerance in force (eps_phi, or the rounding of phi(x) where that is larger)
     psi: sp.Symbol
     z1_eff: sp.Symbol
     far: sp.Basic  # the far end of D1
@@ -190,16 +194,43 @@ def _coordinates(fig: Figure8, inv: Inverse) -> LawCoordinates:
     return LawCoordinates([*steps, *st], xb, r_x, d_x, ph, z1_x, z2_x)
 
 
-def _switching_sets(c: LawCoordinates) -> SwitchingSets:
+def _phi_tolerance(fig: Figure8, c: LawCoordinates) -> tuple[Steps, sp.Symbol]:
+    """The angle tolerance in force: eps_phi, raised to the rounding of phi(x) where that is larger.
+
+    A state on a set (a travel's closed-form end) is stored in double precision; phi recomputed
+    from it moves by sum_j |dphi/dxb_j| dxb_j, with dxb1, dxb2 ~ u (|x1| + |x2|) (the rotation
+    (36)) and dxb3 ~ u (|x3| + |xb1 xb2|) (the cancellation in zeta, (21)). Below that a test
+    |psi| <= eps_phi is decided by rounding and the law chatters between the two sides of the
+    set. dphi/dxb is the phi row of J^-1, J = d(x1, x2, x3)/d(r, d, phi) of (13)-(15), as
+    cofactors over |det J|, so that det J = 0 (r = 0) gives PHI_TOL_CAP instead of 0/0. The
+    factor 2 covers the rounding of the arithmetic inside the inverse transform (first order).
+    """
+    J = sp.Matrix(fig.x[:3]).jacobian(sp.Matrix([r, d, phi]))
+    cof = [sp.trigsimp(c) for c in J.adjugate()[2, :]]
+    det = sp.trigsimp(J.det())
+    xb, at = c.xb, {r: c.r, d: c.d, phi: c.phi}
+    num, den, tol = sp.symbols("phinum_ phiden_ epsphi_", real=True)
+    mag = (sp.Abs(X[0]) + sp.Abs(X[1]), sp.Abs(X[0]) + sp.Abs(X[1]), sp.Abs(xb[2]) + sp.Abs(xb[0] * xb[1]))
+    steps: Steps = [
+        (num, 2 * UNIT_ROUNDOFF * sum(sp.Abs(c.subs(at)) * m for c, m in zip(cof, mag, strict=True))),
+        (den, sp.Abs(det.subs(at))),
+        (tol, sp.Piecewise((eps_phi, num <= eps_phi * den), (PHI_TOL_CAP, num >= PHI_TOL_CAP * den),
+                           (num / den, True))),
+    ]
+    return steps, tol
+
+
+def _switching_sets(fig: Figure8, c: LawCoordinates) -> SwitchingSets:
     psi, z1_eff = sp.symbols("psi_ z1eff_", real=True)
+    steps, tol = _phi_tolerance(fig, c)  # eps_phi, or the rounding of phi(x) where that is larger
     # a forced point of D2 is the only one: travel passes the other without stopping
-    at_d2 = ((sp.Eq(d2_point, 0) & (sp.Abs(sp.Abs(psi) - sp.pi / 2) <= eps_phi))
-             | (sp.Ne(d2_point, 0) & (sp.Abs(psi - d2_point * sp.pi / 2) <= eps_phi)))
+    at_d2 = ((sp.Eq(d2_point, 0) & (sp.Abs(sp.Abs(psi) - sp.pi / 2) <= tol))
+             | (sp.Ne(d2_point, 0) & (sp.Abs(psi - d2_point * sp.pi / 2) <= tol)))
     # r = 0 iff x1 = x3 = 0; x3 has weight 2 under the dilation of (1), so its tolerance is
     # the geometric mean of eps_r (weight 1) and eps_z (weight 3)
     r_small = (sp.Abs(c.xb[0]) <= eps_r) & (sp.Abs(c.xb[2]) <= sp.sqrt(eps_r * eps_z))
-    return SwitchingSets(psi, z1_eff, far=sp.Abs(psi) >= sp.pi - eps_phi, at_d2=at_d2,
-                         at_gamma=sp.Abs(psi) <= eps_phi, z1_ok=sp.Abs(z1_eff) <= eps_z,
+    return SwitchingSets(steps, psi, z1_eff, far=sp.Abs(psi) >= sp.pi - tol, at_d2=at_d2,
+                         at_gamma=sp.Abs(psi) <= tol, z1_ok=sp.Abs(z1_eff) <= eps_z,
                          z2_ok=sp.Abs(c.z2) <= eps_z, r_small=r_small, x2_ok=sp.Abs(c.xb[1]) <= eps_r)
 
 
@@ -323,11 +354,12 @@ def switched_law(fig: Figure8, inv: Inverse, dyn: MuDynamics) -> SwitchedLaw:
     """The static law at state X, for fig's gamma: coordinates, sets, plan, decision, then the inputs."""
     rates = switching_rates(fig, dyn)
     coords = _coordinates(fig, inv)
-    sets = _switching_sets(coords)
+    sets = _switching_sets(fig, coords)
     plan = _plan(fig, coords, sets, rates)
     dec = _decision(fig, coords, sets, plan, _mu1_sensitivity(dyn))
     u_steps, outputs = _inputs_and_outputs(fig, dyn, coords, sets, plan, dec, rates)
-    steps = [*coords.steps, *plan.steps, *dec.steps, *u_steps]
+    # the tolerance steps after the plan's (which do not read it): the plan cost is coordinates + plan alone
+    steps = [*coords.steps, *plan.steps, *sets.steps, *dec.steps, *u_steps]
     return SwitchedLaw(coords, sets, plan, dec, steps, outputs)
 
 

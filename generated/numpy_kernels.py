@@ -500,44 +500,52 @@ def crosschain_law_g0(x, alpha, theta, eps_phi, eps_r, eps_z, direction, d2_poin
         costd_ = r_ + numpy.select([numpy.greater(r_, 0),True], [(3/16)*abs(z2_)/(alpha**2*r_**2),numpy.inf], default=numpy.nan) + numpy.select([numpy.not_equal(d2_point, 0),numpy.less(_c13, _c14),True], [abs(_c13*d2_point - psi_),_c15,-_c15], default=numpy.nan)
         costgd_ = numpy.select([numpy.greater(rg_, (1000000001/1000000000)*r_),True], [-r_ + 2*rg_ + numpy.select([numpy.greater(rg_, 0),True], [(3/16)*abs(z2_)/(alpha**2*rg_**2),numpy.inf], default=numpy.nan) + abs(psi_) + (1/2)*numpy.pi,numpy.inf], default=numpy.nan)
         grow2_ = numpy.select([numpy.greater(costd_, costgd_),True], [1,0], default=numpy.nan)
+        _c16 = numpy.cos(phi_)
+        _c17 = 2.2204460492503131e-16*abs(x1) + 2.2204460492503131e-16*abs(x2)
+        _c18 = numpy.sin(phi_)
+        _c19 = alpha*r_
+        phinum_ = _c16**2*_c17*r_ + _c17*abs(_c16*d_ + (10/3)*(_c18*_c18*_c18)*_c19 - 6*_c18*_c19) + 2.2204460492503131e-16*(abs(xb3) + abs(xb1*xb2))*abs(_c16)
+        _c20 = numpy.cos(phi_)**2
+        phiden_ = 4*alpha*r_**2*(_c20 + (2/3)*(_c20 - 1)**2)
+        epsphi_ = numpy.select([numpy.less_equal(phinum_, eps_phi*phiden_),numpy.greater_equal(phinum_, 9.9999999999999995e-7*phiden_),True], [eps_phi,9.9999999999999995e-7,phinum_/phiden_], default=numpy.nan)
         branch_ = numpy.select([numpy.greater_equal(xb4, 0),True], [1,-1], default=numpy.nan)
         phifar_ = numpy.pi*branch_
-        _c16 = alpha*(r_*r_*r_)
-        _c17 = numpy.cos(phifar_)
-        _c18 = _c16*numpy.sin(phifar_)
-        z1far_ = -3/2*_c16*phifar_ - 1/3*(_c17*_c17*_c17)*_c18 - 1/6*_c17*_c18 + xb4
-        z1eff_ = numpy.select([numpy.greater_equal(abs(psi_), numpy.pi - eps_phi),True], [z1far_,z1_], default=numpy.nan)
-        _c19 = numpy.sin(phifar_)
-        g1far_ = -1/2*alpha*r_**2*(2*(_c19*_c19*_c19*_c19*_c19) - 5*(_c19*_c19*_c19) + 3*_c19 + 9*phifar_*numpy.cos(phifar_))
-        _c20 = numpy.sin(phi_)
-        g2_ = -8/15*alpha**2*r_**2*(4*(_c20*_c20*_c20*_c20*_c20*_c20) - 12*(_c20*_c20*_c20*_c20) + 27*_c20**2 + 9*numpy.cos(phi_) - 9)
-        _c21 = numpy.less_equal(abs(xb1), eps_r)
-        _c22 = abs(z1eff_)
-        _c23 = numpy.less_equal(_c22, eps_z)
-        _c24 = abs(z2_)
-        _c25 = numpy.less_equal(_c24, eps_z)
-        _c26 = numpy.less_equal(abs(xb3), numpy.sqrt(eps_r)*numpy.sqrt(eps_z))
-        _c27 = abs(psi_)
-        _c28 = numpy.less_equal(_c27, eps_phi)
-        _c29 = numpy.greater(_c22, eps_z)
-        _c30 = numpy.greater(_c24, eps_z)
-        _c31 = (1/2)*numpy.pi
-        mode_ = numpy.select([numpy.logical_and(numpy.logical_and(numpy.logical_and(_c21, _c23), _c25), _c26),numpy.logical_and(_c21, _c26),numpy.logical_and(numpy.logical_and(_c23, _c25), _c28),numpy.logical_and(_c28, numpy.logical_or(numpy.logical_and(_c29, numpy.equal(choice_, 2)), numpy.logical_and(numpy.logical_and(_c23, _c30), numpy.equal(grow2_, 1)))),numpy.logical_and(numpy.logical_and(_c29, numpy.not_equal(choice_, 2)), numpy.greater_equal(_c27, numpy.pi - eps_phi)),numpy.logical_and(numpy.logical_and(_c23, _c30), numpy.logical_or(numpy.logical_and(numpy.equal(d2_point, 0), numpy.greater_equal(eps_phi, abs(_c27 - _c31))), numpy.logical_and(numpy.not_equal(d2_point, 0), numpy.greater_equal(eps_phi, abs(_c31*d2_point - psi_))))),True], [numpy.select([numpy.greater_equal(eps_r, abs(xb2)),True], [0,1], default=numpy.nan),6,2,7,3,4,5], default=numpy.nan)
-        _c32 = numpy.select([numpy.greater_equal(numpy.cos(phi_), 0),True], [1,-1], default=numpy.nan)
-        mu1_ = numpy.select([numpy.equal(mode_, 2),numpy.equal(mode_, 3),numpy.equal(mode_, 4),numpy.equal(mode_, 7),True], [-_c32,-numpy.select([numpy.greater_equal(g1far_*z1far_, 0),True], [1,-1], default=numpy.nan),-numpy.select([numpy.greater_equal(g2_*z2_, 0),True], [1,-1], default=numpy.nan),_c32,0], default=numpy.nan)
-        _c33 = abs(psi_)
-        _c34 = numpy.select([numpy.greater_equal(psi_, 0),True], [1,-1], default=numpy.nan)
-        _c35 = -_c34
+        _c21 = alpha*(r_*r_*r_)
+        _c22 = numpy.cos(phifar_)
+        _c23 = _c21*numpy.sin(phifar_)
+        z1far_ = -3/2*_c21*phifar_ - 1/3*(_c22*_c22*_c22)*_c23 - 1/6*_c22*_c23 + xb4
+        z1eff_ = numpy.select([numpy.greater_equal(abs(psi_), numpy.pi - epsphi_),True], [z1far_,z1_], default=numpy.nan)
+        _c24 = numpy.sin(phifar_)
+        g1far_ = -1/2*alpha*r_**2*(2*(_c24*_c24*_c24*_c24*_c24) - 5*(_c24*_c24*_c24) + 3*_c24 + 9*phifar_*numpy.cos(phifar_))
+        _c25 = numpy.sin(phi_)
+        g2_ = -8/15*alpha**2*r_**2*(4*(_c25*_c25*_c25*_c25*_c25*_c25) - 12*(_c25*_c25*_c25*_c25) + 27*_c25**2 + 9*numpy.cos(phi_) - 9)
+        _c26 = numpy.less_equal(abs(xb1), eps_r)
+        _c27 = abs(z1eff_)
+        _c28 = numpy.less_equal(_c27, eps_z)
+        _c29 = abs(z2_)
+        _c30 = numpy.less_equal(_c29, eps_z)
+        _c31 = numpy.less_equal(abs(xb3), numpy.sqrt(eps_r)*numpy.sqrt(eps_z))
+        _c32 = abs(psi_)
+        _c33 = numpy.less_equal(_c32, epsphi_)
+        _c34 = numpy.greater(_c27, eps_z)
+        _c35 = numpy.greater(_c29, eps_z)
         _c36 = (1/2)*numpy.pi
-        mu2_ = numpy.select([numpy.equal(mode_, 5),True], [numpy.select([numpy.greater_equal(_c33, numpy.pi - eps_phi),numpy.less(eps_z, abs(z1eff_)),numpy.less(eps_z, abs(z2_)),True], [-branch_,numpy.select([numpy.equal(choice_, 2),numpy.equal(choice_, 0),True], [_c35,snear_,scon_], default=numpy.nan),numpy.select([numpy.equal(grow2_, 1),numpy.not_equal(d2_point, 0),numpy.greater(_c33, _c36),True], [_c35,numpy.select([numpy.greater_equal(_c36*d2_point - psi_, 0),True], [1,-1], default=numpy.nan),_c35,_c34], default=numpy.nan),_c35], default=numpy.nan),0], default=numpy.nan)
+        mode_ = numpy.select([numpy.logical_and(numpy.logical_and(numpy.logical_and(_c26, _c28), _c30), _c31),numpy.logical_and(_c26, _c31),numpy.logical_and(numpy.logical_and(_c28, _c30), _c33),numpy.logical_and(_c33, numpy.logical_or(numpy.logical_and(_c34, numpy.equal(choice_, 2)), numpy.logical_and(numpy.logical_and(_c28, _c35), numpy.equal(grow2_, 1)))),numpy.logical_and(numpy.logical_and(_c34, numpy.not_equal(choice_, 2)), numpy.greater_equal(_c32, numpy.pi - epsphi_)),numpy.logical_and(numpy.logical_and(_c28, _c35), numpy.logical_or(numpy.logical_and(numpy.equal(d2_point, 0), numpy.greater_equal(epsphi_, abs(_c32 - _c36))), numpy.logical_and(numpy.not_equal(d2_point, 0), numpy.greater_equal(epsphi_, abs(_c36*d2_point - psi_))))),True], [numpy.select([numpy.greater_equal(eps_r, abs(xb2)),True], [0,1], default=numpy.nan),6,2,7,3,4,5], default=numpy.nan)
+        _c37 = numpy.select([numpy.greater_equal(numpy.cos(phi_), 0),True], [1,-1], default=numpy.nan)
+        mu1_ = numpy.select([numpy.equal(mode_, 2),numpy.equal(mode_, 3),numpy.equal(mode_, 4),numpy.equal(mode_, 7),True], [-_c37,-numpy.select([numpy.greater_equal(g1far_*z1far_, 0),True], [1,-1], default=numpy.nan),-numpy.select([numpy.greater_equal(g2_*z2_, 0),True], [1,-1], default=numpy.nan),_c37,0], default=numpy.nan)
+        _c38 = abs(psi_)
+        _c39 = numpy.select([numpy.greater_equal(psi_, 0),True], [1,-1], default=numpy.nan)
+        _c40 = -_c39
+        _c41 = (1/2)*numpy.pi
+        mu2_ = numpy.select([numpy.equal(mode_, 5),True], [numpy.select([numpy.greater_equal(_c38, numpy.pi - epsphi_),numpy.less(eps_z, abs(z1eff_)),numpy.less(eps_z, abs(z2_)),True], [-branch_,numpy.select([numpy.equal(choice_, 2),numpy.equal(choice_, 0),True], [_c40,snear_,scon_], default=numpy.nan),numpy.select([numpy.equal(grow2_, 1),numpy.not_equal(d2_point, 0),numpy.greater(_c38, _c41),True], [_c40,numpy.select([numpy.greater_equal(_c41*d2_point - psi_, 0),True], [1,-1], default=numpy.nan),_c40,_c39], default=numpy.nan),_c40], default=numpy.nan),0], default=numpy.nan)
         ub1_ = numpy.select([numpy.equal(mode_, 1),numpy.equal(mode_, 6),numpy.equal(mode_, 0),True], [0,1,0,mu1_*numpy.cos(phi_)**2 - mu2_*r_*numpy.sin(phi_)], default=numpy.nan)
-        _c37 = mu2_*r_
-        _c38 = numpy.sin(phi_)
-        ub2_ = numpy.select([numpy.equal(mode_, 1),numpy.logical_or(numpy.equal(mode_, 0), numpy.equal(mode_, 6)),True], [-numpy.select([numpy.greater_equal(xb2, 0),True], [1,-1], default=numpy.nan),0,-2/3*alpha*(6*_c37*_c38**2 - 3*_c37 + 4*(_c38*_c38*_c38)*mu1_ - 6*_c38*mu1_)], default=numpy.nan)
-        _c39 = numpy.equal(mode_, 6)
-        _c40 = numpy.cos(theta)
-        _c41 = numpy.sin(theta)
-        _out = numpy.broadcast_arrays(numpy.select([numpy.equal(mode_, 0),numpy.equal(mode_, 1),numpy.equal(mode_, 2),numpy.logical_or(numpy.logical_or(numpy.equal(mode_, 3), numpy.equal(mode_, 4)), numpy.equal(mode_, 5)),_c39,numpy.equal(mode_, 7)], [0,1,2,3,4,3], default=numpy.nan), mode_, mu1_, mu2_, _c40*ub1_ - _c41*ub2_, _c40*ub2_ + _c41*ub1_, numpy.select([numpy.greater_equal(abs(psi_), numpy.pi - eps_phi),True], [numpy.pi*branch_,psi_], default=numpy.nan), r_, d_, z1eff_, z2_, branch_, numpy.select([_c39,True], [((2/3)*abs(xb4)/(numpy.pi*alpha) + (3/16)*abs(xb5)/alpha**2)**(1/3),rg_], default=numpy.nan), 0.0 * x1 + 0.0 * alpha + 0.0 * theta + 0.0 * eps_phi + 0.0 * eps_r + 0.0 * eps_z + 0.0 * direction + 0.0 * d2_point)[:-1]
+        _c42 = mu2_*r_
+        _c43 = numpy.sin(phi_)
+        ub2_ = numpy.select([numpy.equal(mode_, 1),numpy.logical_or(numpy.equal(mode_, 0), numpy.equal(mode_, 6)),True], [-numpy.select([numpy.greater_equal(xb2, 0),True], [1,-1], default=numpy.nan),0,-2/3*alpha*(6*_c42*_c43**2 - 3*_c42 + 4*(_c43*_c43*_c43)*mu1_ - 6*_c43*mu1_)], default=numpy.nan)
+        _c44 = numpy.equal(mode_, 6)
+        _c45 = numpy.cos(theta)
+        _c46 = numpy.sin(theta)
+        _out = numpy.broadcast_arrays(numpy.select([numpy.equal(mode_, 0),numpy.equal(mode_, 1),numpy.equal(mode_, 2),numpy.logical_or(numpy.logical_or(numpy.equal(mode_, 3), numpy.equal(mode_, 4)), numpy.equal(mode_, 5)),_c44,numpy.equal(mode_, 7)], [0,1,2,3,4,3], default=numpy.nan), mode_, mu1_, mu2_, _c45*ub1_ - _c46*ub2_, _c45*ub2_ + _c46*ub1_, numpy.select([numpy.greater_equal(abs(psi_), numpy.pi - epsphi_),True], [numpy.pi*branch_,psi_], default=numpy.nan), r_, d_, z1eff_, z2_, branch_, numpy.select([_c44,True], [((2/3)*abs(xb4)/(numpy.pi*alpha) + (3/16)*abs(xb5)/alpha**2)**(1/3),rg_], default=numpy.nan), 0.0 * x1 + 0.0 * alpha + 0.0 * theta + 0.0 * eps_phi + 0.0 * eps_r + 0.0 * eps_z + 0.0 * direction + 0.0 * d2_point)[:-1]
         return numpy.stack(_out, axis=-1).reshape(_out[0].shape + (13,))
 
 
@@ -843,46 +851,54 @@ def crosschain_law_gpi(x, alpha, theta, eps_phi, eps_r, eps_z, direction, d2_poi
         costd_ = r_ + numpy.select([numpy.greater(r_, 0),True], [(3/16)*abs(z2_)/(alpha**2*r_**2),numpy.inf], default=numpy.nan) + numpy.select([numpy.not_equal(d2_point, 0),numpy.less(_c14, _c15),True], [abs(_c14*d2_point - psi_),_c16,-_c16], default=numpy.nan)
         costgd_ = numpy.select([numpy.greater(rg_, (1000000001/1000000000)*r_),True], [-r_ + 2*rg_ + numpy.select([numpy.greater(rg_, 0),True], [(3/16)*abs(z2_)/(alpha**2*rg_**2),numpy.inf], default=numpy.nan) + abs(psi_) + (1/2)*numpy.pi,numpy.inf], default=numpy.nan)
         grow2_ = numpy.select([numpy.greater(costd_, costgd_),True], [1,0], default=numpy.nan)
+        _c17 = numpy.cos(phi_)
+        _c18 = 2.2204460492503131e-16*abs(x1) + 2.2204460492503131e-16*abs(x2)
+        _c19 = numpy.sin(phi_)
+        _c20 = alpha*r_
+        phinum_ = _c17**2*_c18*r_ + _c18*abs(_c17*d_ + (10/3)*(_c19*_c19*_c19)*_c20 - 6*_c19*_c20) + 2.2204460492503131e-16*(abs(xb3) + abs(xb1*xb2))*abs(_c17)
+        _c21 = numpy.cos(phi_)**2
+        phiden_ = 4*alpha*r_**2*(_c21 + (2/3)*(_c21 - 1)**2)
+        epsphi_ = numpy.select([numpy.less_equal(phinum_, eps_phi*phiden_),numpy.greater_equal(phinum_, 9.9999999999999995e-7*phiden_),True], [eps_phi,9.9999999999999995e-7,phinum_/phiden_], default=numpy.nan)
         branch_ = numpy.select([numpy.greater_equal(xb4, 0),True], [1,-1], default=numpy.nan)
         phifar_ = numpy.pi*branch_ - numpy.pi
-        _c17 = alpha*(r_*r_*r_)
-        _c18 = (3/2)*_c17
-        _c19 = numpy.cos(phifar_)
-        _c20 = _c17*numpy.sin(phifar_)
-        z1far_ = -_c18*phifar_ - numpy.pi*_c18 - 1/3*(_c19*_c19*_c19)*_c20 - 1/6*_c19*_c20 + xb4
-        z1eff_ = numpy.select([numpy.greater_equal(abs(psi_), numpy.pi - eps_phi),True], [z1far_,z1_], default=numpy.nan)
-        _c21 = numpy.sin(phifar_)
-        _c22 = 9*numpy.cos(phifar_)
-        g1far_ = -1/2*alpha*r_**2*(2*(_c21*_c21*_c21*_c21*_c21) - 5*(_c21*_c21*_c21) + 3*_c21 + _c22*phifar_ + numpy.pi*_c22)
-        _c23 = numpy.sin(phi_)
-        g2_ = (8/15)*alpha**2*r_**2*(-4*(_c23*_c23*_c23*_c23*_c23*_c23) + 12*(_c23*_c23*_c23*_c23) - 27*_c23**2 + 9*numpy.cos(phi_) + 9)
-        _c24 = numpy.less_equal(abs(xb1), eps_r)
-        _c25 = abs(z1eff_)
-        _c26 = numpy.less_equal(_c25, eps_z)
-        _c27 = abs(z2_)
-        _c28 = numpy.less_equal(_c27, eps_z)
-        _c29 = numpy.less_equal(abs(xb3), numpy.sqrt(eps_r)*numpy.sqrt(eps_z))
-        _c30 = abs(psi_)
-        _c31 = numpy.less_equal(_c30, eps_phi)
-        _c32 = numpy.greater(_c25, eps_z)
-        _c33 = numpy.greater(_c27, eps_z)
-        _c34 = (1/2)*numpy.pi
-        mode_ = numpy.select([numpy.logical_and(numpy.logical_and(numpy.logical_and(_c24, _c26), _c28), _c29),numpy.logical_and(_c24, _c29),numpy.logical_and(numpy.logical_and(_c26, _c28), _c31),numpy.logical_and(_c31, numpy.logical_or(numpy.logical_and(_c32, numpy.equal(choice_, 2)), numpy.logical_and(numpy.logical_and(_c26, _c33), numpy.equal(grow2_, 1)))),numpy.logical_and(numpy.logical_and(_c32, numpy.not_equal(choice_, 2)), numpy.greater_equal(_c30, numpy.pi - eps_phi)),numpy.logical_and(numpy.logical_and(_c26, _c33), numpy.logical_or(numpy.logical_and(numpy.equal(d2_point, 0), numpy.greater_equal(eps_phi, abs(_c30 - _c34))), numpy.logical_and(numpy.not_equal(d2_point, 0), numpy.greater_equal(eps_phi, abs(_c34*d2_point - psi_))))),True], [numpy.select([numpy.greater_equal(eps_r, abs(xb2)),True], [0,1], default=numpy.nan),6,2,7,3,4,5], default=numpy.nan)
-        _c35 = numpy.select([numpy.greater_equal(numpy.cos(phi_), 0),True], [1,-1], default=numpy.nan)
-        mu1_ = numpy.select([numpy.equal(mode_, 2),numpy.equal(mode_, 3),numpy.equal(mode_, 4),numpy.equal(mode_, 7),True], [-_c35,-numpy.select([numpy.greater_equal(g1far_*z1far_, 0),True], [1,-1], default=numpy.nan),-numpy.select([numpy.greater_equal(g2_*z2_, 0),True], [1,-1], default=numpy.nan),_c35,0], default=numpy.nan)
-        _c36 = abs(psi_)
-        _c37 = numpy.select([numpy.greater_equal(psi_, 0),True], [1,-1], default=numpy.nan)
-        _c38 = -_c37
+        _c22 = alpha*(r_*r_*r_)
+        _c23 = (3/2)*_c22
+        _c24 = numpy.cos(phifar_)
+        _c25 = _c22*numpy.sin(phifar_)
+        z1far_ = -_c23*phifar_ - numpy.pi*_c23 - 1/3*(_c24*_c24*_c24)*_c25 - 1/6*_c24*_c25 + xb4
+        z1eff_ = numpy.select([numpy.greater_equal(abs(psi_), numpy.pi - epsphi_),True], [z1far_,z1_], default=numpy.nan)
+        _c26 = numpy.sin(phifar_)
+        _c27 = 9*numpy.cos(phifar_)
+        g1far_ = -1/2*alpha*r_**2*(2*(_c26*_c26*_c26*_c26*_c26) - 5*(_c26*_c26*_c26) + 3*_c26 + _c27*phifar_ + numpy.pi*_c27)
+        _c28 = numpy.sin(phi_)
+        g2_ = (8/15)*alpha**2*r_**2*(-4*(_c28*_c28*_c28*_c28*_c28*_c28) + 12*(_c28*_c28*_c28*_c28) - 27*_c28**2 + 9*numpy.cos(phi_) + 9)
+        _c29 = numpy.less_equal(abs(xb1), eps_r)
+        _c30 = abs(z1eff_)
+        _c31 = numpy.less_equal(_c30, eps_z)
+        _c32 = abs(z2_)
+        _c33 = numpy.less_equal(_c32, eps_z)
+        _c34 = numpy.less_equal(abs(xb3), numpy.sqrt(eps_r)*numpy.sqrt(eps_z))
+        _c35 = abs(psi_)
+        _c36 = numpy.less_equal(_c35, epsphi_)
+        _c37 = numpy.greater(_c30, eps_z)
+        _c38 = numpy.greater(_c32, eps_z)
         _c39 = (1/2)*numpy.pi
-        mu2_ = numpy.select([numpy.equal(mode_, 5),True], [numpy.select([numpy.greater_equal(_c36, numpy.pi - eps_phi),numpy.less(eps_z, abs(z1eff_)),numpy.less(eps_z, abs(z2_)),True], [-branch_,numpy.select([numpy.equal(choice_, 2),numpy.equal(choice_, 0),True], [_c38,snear_,scon_], default=numpy.nan),numpy.select([numpy.equal(grow2_, 1),numpy.not_equal(d2_point, 0),numpy.greater(_c36, _c39),True], [_c38,numpy.select([numpy.greater_equal(_c39*d2_point - psi_, 0),True], [1,-1], default=numpy.nan),_c38,_c37], default=numpy.nan),_c38], default=numpy.nan),0], default=numpy.nan)
+        mode_ = numpy.select([numpy.logical_and(numpy.logical_and(numpy.logical_and(_c29, _c31), _c33), _c34),numpy.logical_and(_c29, _c34),numpy.logical_and(numpy.logical_and(_c31, _c33), _c36),numpy.logical_and(_c36, numpy.logical_or(numpy.logical_and(_c37, numpy.equal(choice_, 2)), numpy.logical_and(numpy.logical_and(_c31, _c38), numpy.equal(grow2_, 1)))),numpy.logical_and(numpy.logical_and(_c37, numpy.not_equal(choice_, 2)), numpy.greater_equal(_c35, numpy.pi - epsphi_)),numpy.logical_and(numpy.logical_and(_c31, _c38), numpy.logical_or(numpy.logical_and(numpy.equal(d2_point, 0), numpy.greater_equal(epsphi_, abs(_c35 - _c39))), numpy.logical_and(numpy.not_equal(d2_point, 0), numpy.greater_equal(epsphi_, abs(_c39*d2_point - psi_))))),True], [numpy.select([numpy.greater_equal(eps_r, abs(xb2)),True], [0,1], default=numpy.nan),6,2,7,3,4,5], default=numpy.nan)
+        _c40 = numpy.select([numpy.greater_equal(numpy.cos(phi_), 0),True], [1,-1], default=numpy.nan)
+        mu1_ = numpy.select([numpy.equal(mode_, 2),numpy.equal(mode_, 3),numpy.equal(mode_, 4),numpy.equal(mode_, 7),True], [-_c40,-numpy.select([numpy.greater_equal(g1far_*z1far_, 0),True], [1,-1], default=numpy.nan),-numpy.select([numpy.greater_equal(g2_*z2_, 0),True], [1,-1], default=numpy.nan),_c40,0], default=numpy.nan)
+        _c41 = abs(psi_)
+        _c42 = numpy.select([numpy.greater_equal(psi_, 0),True], [1,-1], default=numpy.nan)
+        _c43 = -_c42
+        _c44 = (1/2)*numpy.pi
+        mu2_ = numpy.select([numpy.equal(mode_, 5),True], [numpy.select([numpy.greater_equal(_c41, numpy.pi - epsphi_),numpy.less(eps_z, abs(z1eff_)),numpy.less(eps_z, abs(z2_)),True], [-branch_,numpy.select([numpy.equal(choice_, 2),numpy.equal(choice_, 0),True], [_c43,snear_,scon_], default=numpy.nan),numpy.select([numpy.equal(grow2_, 1),numpy.not_equal(d2_point, 0),numpy.greater(_c41, _c44),True], [_c43,numpy.select([numpy.greater_equal(_c44*d2_point - psi_, 0),True], [1,-1], default=numpy.nan),_c43,_c42], default=numpy.nan),_c43], default=numpy.nan),0], default=numpy.nan)
         ub1_ = numpy.select([numpy.equal(mode_, 1),numpy.equal(mode_, 6),numpy.equal(mode_, 0),True], [0,-1,0,mu1_*numpy.cos(phi_)**2 - mu2_*r_*numpy.sin(phi_)], default=numpy.nan)
-        _c40 = mu2_*r_
-        _c41 = numpy.sin(phi_)
-        ub2_ = numpy.select([numpy.equal(mode_, 1),numpy.logical_or(numpy.equal(mode_, 0), numpy.equal(mode_, 6)),True], [-numpy.select([numpy.greater_equal(xb2, 0),True], [1,-1], default=numpy.nan),0,-2/3*alpha*(6*_c40*_c41**2 - 3*_c40 + 4*(_c41*_c41*_c41)*mu1_ - 6*_c41*mu1_)], default=numpy.nan)
-        _c42 = numpy.equal(mode_, 6)
-        _c43 = numpy.cos(theta)
-        _c44 = numpy.sin(theta)
-        _out = numpy.broadcast_arrays(numpy.select([numpy.equal(mode_, 0),numpy.equal(mode_, 1),numpy.equal(mode_, 2),numpy.logical_or(numpy.logical_or(numpy.equal(mode_, 3), numpy.equal(mode_, 4)), numpy.equal(mode_, 5)),_c42,numpy.equal(mode_, 7)], [0,1,2,3,4,3], default=numpy.nan), mode_, mu1_, mu2_, _c43*ub1_ - _c44*ub2_, _c43*ub2_ + _c44*ub1_, numpy.select([numpy.greater_equal(abs(psi_), numpy.pi - eps_phi),True], [numpy.pi*branch_,psi_], default=numpy.nan), r_, d_, z1eff_, z2_, branch_, numpy.select([_c42,True], [((2/3)*abs(xb4)/(numpy.pi*alpha) + (3/16)*abs(xb5)/alpha**2)**(1/3),rg_], default=numpy.nan), 0.0 * x1 + 0.0 * alpha + 0.0 * theta + 0.0 * eps_phi + 0.0 * eps_r + 0.0 * eps_z + 0.0 * direction + 0.0 * d2_point)[:-1]
+        _c45 = mu2_*r_
+        _c46 = numpy.sin(phi_)
+        ub2_ = numpy.select([numpy.equal(mode_, 1),numpy.logical_or(numpy.equal(mode_, 0), numpy.equal(mode_, 6)),True], [-numpy.select([numpy.greater_equal(xb2, 0),True], [1,-1], default=numpy.nan),0,-2/3*alpha*(6*_c45*_c46**2 - 3*_c45 + 4*(_c46*_c46*_c46)*mu1_ - 6*_c46*mu1_)], default=numpy.nan)
+        _c47 = numpy.equal(mode_, 6)
+        _c48 = numpy.cos(theta)
+        _c49 = numpy.sin(theta)
+        _out = numpy.broadcast_arrays(numpy.select([numpy.equal(mode_, 0),numpy.equal(mode_, 1),numpy.equal(mode_, 2),numpy.logical_or(numpy.logical_or(numpy.equal(mode_, 3), numpy.equal(mode_, 4)), numpy.equal(mode_, 5)),_c47,numpy.equal(mode_, 7)], [0,1,2,3,4,3], default=numpy.nan), mode_, mu1_, mu2_, _c48*ub1_ - _c49*ub2_, _c48*ub2_ + _c49*ub1_, numpy.select([numpy.greater_equal(abs(psi_), numpy.pi - epsphi_),True], [numpy.pi*branch_,psi_], default=numpy.nan), r_, d_, z1eff_, z2_, branch_, numpy.select([_c47,True], [((2/3)*abs(xb4)/(numpy.pi*alpha) + (3/16)*abs(xb5)/alpha**2)**(1/3),rg_], default=numpy.nan), 0.0 * x1 + 0.0 * alpha + 0.0 * theta + 0.0 * eps_phi + 0.0 * eps_r + 0.0 * eps_z + 0.0 * direction + 0.0 * d2_point)[:-1]
         return numpy.stack(_out, axis=-1).reshape(_out[0].shape + (13,))
 
 
@@ -1228,47 +1244,55 @@ def crosschain_step_g0(x, alpha, theta, eps_phi, eps_r, eps_z, direction, d2_poi
         costd_ = r_ + numpy.select([numpy.greater(r_, 0),True], [(3/16)*abs(z2_)/(alpha**2*r_**2),numpy.inf], default=numpy.nan) + numpy.select([numpy.not_equal(d2_point, 0),numpy.less(_c13, _c14),True], [abs(_c13*d2_point - psi_),_c15,-_c15], default=numpy.nan)
         costgd_ = numpy.select([numpy.greater(rg_, (1000000001/1000000000)*r_),True], [-r_ + 2*rg_ + numpy.select([numpy.greater(rg_, 0),True], [(3/16)*abs(z2_)/(alpha**2*rg_**2),numpy.inf], default=numpy.nan) + abs(psi_) + (1/2)*numpy.pi,numpy.inf], default=numpy.nan)
         grow2_ = numpy.select([numpy.greater(costd_, costgd_),True], [1,0], default=numpy.nan)
+        _c16 = numpy.cos(phi_)
+        _c17 = 2.2204460492503131e-16*abs(x1) + 2.2204460492503131e-16*abs(x2)
+        _c18 = numpy.sin(phi_)
+        _c19 = alpha*r_
+        phinum_ = _c16**2*_c17*r_ + _c17*abs(_c16*d_ + (10/3)*(_c18*_c18*_c18)*_c19 - 6*_c18*_c19) + 2.2204460492503131e-16*(abs(xb3) + abs(xb1*xb2))*abs(_c16)
+        _c20 = numpy.cos(phi_)**2
+        phiden_ = 4*alpha*r_**2*(_c20 + (2/3)*(_c20 - 1)**2)
+        epsphi_ = numpy.select([numpy.less_equal(phinum_, eps_phi*phiden_),numpy.greater_equal(phinum_, 9.9999999999999995e-7*phiden_),True], [eps_phi,9.9999999999999995e-7,phinum_/phiden_], default=numpy.nan)
         branch_ = numpy.select([numpy.greater_equal(xb4, 0),True], [1,-1], default=numpy.nan)
         phifar_ = numpy.pi*branch_
-        _c16 = alpha*(r_*r_*r_)
-        _c17 = numpy.cos(phifar_)
-        _c18 = _c16*numpy.sin(phifar_)
-        z1far_ = -3/2*_c16*phifar_ - 1/3*(_c17*_c17*_c17)*_c18 - 1/6*_c17*_c18 + xb4
-        z1eff_ = numpy.select([numpy.greater_equal(abs(psi_), numpy.pi - eps_phi),True], [z1far_,z1_], default=numpy.nan)
-        _c19 = numpy.sin(phifar_)
-        g1far_ = -1/2*alpha*r_**2*(2*(_c19*_c19*_c19*_c19*_c19) - 5*(_c19*_c19*_c19) + 3*_c19 + 9*phifar_*numpy.cos(phifar_))
-        _c20 = numpy.sin(phi_)
-        g2_ = -8/15*alpha**2*r_**2*(4*(_c20*_c20*_c20*_c20*_c20*_c20) - 12*(_c20*_c20*_c20*_c20) + 27*_c20**2 + 9*numpy.cos(phi_) - 9)
-        _c21 = numpy.less_equal(abs(xb1), eps_r)
-        _c22 = abs(z1eff_)
-        _c23 = numpy.less_equal(_c22, eps_z)
-        _c24 = abs(z2_)
-        _c25 = numpy.less_equal(_c24, eps_z)
-        _c26 = numpy.less_equal(abs(xb3), numpy.sqrt(eps_r)*numpy.sqrt(eps_z))
-        _c27 = abs(psi_)
-        _c28 = numpy.less_equal(_c27, eps_phi)
-        _c29 = numpy.greater(_c22, eps_z)
-        _c30 = numpy.greater(_c24, eps_z)
-        _c31 = (1/2)*numpy.pi
-        mode_ = numpy.select([numpy.logical_and(numpy.logical_and(numpy.logical_and(_c21, _c23), _c25), _c26),numpy.logical_and(_c21, _c26),numpy.logical_and(numpy.logical_and(_c23, _c25), _c28),numpy.logical_and(_c28, numpy.logical_or(numpy.logical_and(_c29, numpy.equal(choice_, 2)), numpy.logical_and(numpy.logical_and(_c23, _c30), numpy.equal(grow2_, 1)))),numpy.logical_and(numpy.logical_and(_c29, numpy.not_equal(choice_, 2)), numpy.greater_equal(_c27, numpy.pi - eps_phi)),numpy.logical_and(numpy.logical_and(_c23, _c30), numpy.logical_or(numpy.logical_and(numpy.equal(d2_point, 0), numpy.greater_equal(eps_phi, abs(_c27 - _c31))), numpy.logical_and(numpy.not_equal(d2_point, 0), numpy.greater_equal(eps_phi, abs(_c31*d2_point - psi_))))),True], [numpy.select([numpy.greater_equal(eps_r, abs(xb2)),True], [0,1], default=numpy.nan),6,2,7,3,4,5], default=numpy.nan)
-        _c32 = numpy.select([numpy.greater_equal(numpy.cos(phi_), 0),True], [1,-1], default=numpy.nan)
-        mu1_ = numpy.select([numpy.equal(mode_, 2),numpy.equal(mode_, 3),numpy.equal(mode_, 4),numpy.equal(mode_, 7),True], [-_c32,-numpy.select([numpy.greater_equal(g1far_*z1far_, 0),True], [1,-1], default=numpy.nan),-numpy.select([numpy.greater_equal(g2_*z2_, 0),True], [1,-1], default=numpy.nan),_c32,0], default=numpy.nan)
-        _c33 = abs(psi_)
-        _c34 = numpy.select([numpy.greater_equal(psi_, 0),True], [1,-1], default=numpy.nan)
-        _c35 = -_c34
+        _c21 = alpha*(r_*r_*r_)
+        _c22 = numpy.cos(phifar_)
+        _c23 = _c21*numpy.sin(phifar_)
+        z1far_ = -3/2*_c21*phifar_ - 1/3*(_c22*_c22*_c22)*_c23 - 1/6*_c22*_c23 + xb4
+        z1eff_ = numpy.select([numpy.greater_equal(abs(psi_), numpy.pi - epsphi_),True], [z1far_,z1_], default=numpy.nan)
+        _c24 = numpy.sin(phifar_)
+        g1far_ = -1/2*alpha*r_**2*(2*(_c24*_c24*_c24*_c24*_c24) - 5*(_c24*_c24*_c24) + 3*_c24 + 9*phifar_*numpy.cos(phifar_))
+        _c25 = numpy.sin(phi_)
+        g2_ = -8/15*alpha**2*r_**2*(4*(_c25*_c25*_c25*_c25*_c25*_c25) - 12*(_c25*_c25*_c25*_c25) + 27*_c25**2 + 9*numpy.cos(phi_) - 9)
+        _c26 = numpy.less_equal(abs(xb1), eps_r)
+        _c27 = abs(z1eff_)
+        _c28 = numpy.less_equal(_c27, eps_z)
+        _c29 = abs(z2_)
+        _c30 = numpy.less_equal(_c29, eps_z)
+        _c31 = numpy.less_equal(abs(xb3), numpy.sqrt(eps_r)*numpy.sqrt(eps_z))
+        _c32 = abs(psi_)
+        _c33 = numpy.less_equal(_c32, epsphi_)
+        _c34 = numpy.greater(_c27, eps_z)
+        _c35 = numpy.greater(_c29, eps_z)
         _c36 = (1/2)*numpy.pi
-        mu2_ = numpy.select([numpy.equal(mode_, 5),True], [numpy.select([numpy.greater_equal(_c33, numpy.pi - eps_phi),numpy.less(eps_z, abs(z1eff_)),numpy.less(eps_z, abs(z2_)),True], [-branch_,numpy.select([numpy.equal(choice_, 2),numpy.equal(choice_, 0),True], [_c35,snear_,scon_], default=numpy.nan),numpy.select([numpy.equal(grow2_, 1),numpy.not_equal(d2_point, 0),numpy.greater(_c33, _c36),True], [_c35,numpy.select([numpy.greater_equal(_c36*d2_point - psi_, 0),True], [1,-1], default=numpy.nan),_c35,_c34], default=numpy.nan),_c35], default=numpy.nan),0], default=numpy.nan)
+        mode_ = numpy.select([numpy.logical_and(numpy.logical_and(numpy.logical_and(_c26, _c28), _c30), _c31),numpy.logical_and(_c26, _c31),numpy.logical_and(numpy.logical_and(_c28, _c30), _c33),numpy.logical_and(_c33, numpy.logical_or(numpy.logical_and(_c34, numpy.equal(choice_, 2)), numpy.logical_and(numpy.logical_and(_c28, _c35), numpy.equal(grow2_, 1)))),numpy.logical_and(numpy.logical_and(_c34, numpy.not_equal(choice_, 2)), numpy.greater_equal(_c32, numpy.pi - epsphi_)),numpy.logical_and(numpy.logical_and(_c28, _c35), numpy.logical_or(numpy.logical_and(numpy.equal(d2_point, 0), numpy.greater_equal(epsphi_, abs(_c32 - _c36))), numpy.logical_and(numpy.not_equal(d2_point, 0), numpy.greater_equal(epsphi_, abs(_c36*d2_point - psi_))))),True], [numpy.select([numpy.greater_equal(eps_r, abs(xb2)),True], [0,1], default=numpy.nan),6,2,7,3,4,5], default=numpy.nan)
+        _c37 = numpy.select([numpy.greater_equal(numpy.cos(phi_), 0),True], [1,-1], default=numpy.nan)
+        mu1_ = numpy.select([numpy.equal(mode_, 2),numpy.equal(mode_, 3),numpy.equal(mode_, 4),numpy.equal(mode_, 7),True], [-_c37,-numpy.select([numpy.greater_equal(g1far_*z1far_, 0),True], [1,-1], default=numpy.nan),-numpy.select([numpy.greater_equal(g2_*z2_, 0),True], [1,-1], default=numpy.nan),_c37,0], default=numpy.nan)
+        _c38 = abs(psi_)
+        _c39 = numpy.select([numpy.greater_equal(psi_, 0),True], [1,-1], default=numpy.nan)
+        _c40 = -_c39
+        _c41 = (1/2)*numpy.pi
+        mu2_ = numpy.select([numpy.equal(mode_, 5),True], [numpy.select([numpy.greater_equal(_c38, numpy.pi - epsphi_),numpy.less(eps_z, abs(z1eff_)),numpy.less(eps_z, abs(z2_)),True], [-branch_,numpy.select([numpy.equal(choice_, 2),numpy.equal(choice_, 0),True], [_c40,snear_,scon_], default=numpy.nan),numpy.select([numpy.equal(grow2_, 1),numpy.not_equal(d2_point, 0),numpy.greater(_c38, _c41),True], [_c40,numpy.select([numpy.greater_equal(_c41*d2_point - psi_, 0),True], [1,-1], default=numpy.nan),_c40,_c39], default=numpy.nan),_c40], default=numpy.nan),0], default=numpy.nan)
         ub1_ = numpy.select([numpy.equal(mode_, 1),numpy.equal(mode_, 6),numpy.equal(mode_, 0),True], [0,1,0,mu1_*numpy.cos(phi_)**2 - mu2_*r_*numpy.sin(phi_)], default=numpy.nan)
-        _c37 = mu2_*r_
-        _c38 = numpy.sin(phi_)
-        ub2_ = numpy.select([numpy.equal(mode_, 1),numpy.logical_or(numpy.equal(mode_, 0), numpy.equal(mode_, 6)),True], [-numpy.select([numpy.greater_equal(xb2, 0),True], [1,-1], default=numpy.nan),0,-2/3*alpha*(6*_c37*_c38**2 - 3*_c37 + 4*(_c38*_c38*_c38)*mu1_ - 6*_c38*mu1_)], default=numpy.nan)
+        _c42 = mu2_*r_
+        _c43 = numpy.sin(phi_)
+        ub2_ = numpy.select([numpy.equal(mode_, 1),numpy.logical_or(numpy.equal(mode_, 0), numpy.equal(mode_, 6)),True], [-numpy.select([numpy.greater_equal(xb2, 0),True], [1,-1], default=numpy.nan),0,-2/3*alpha*(6*_c42*_c43**2 - 3*_c42 + 4*(_c43*_c43*_c43)*mu1_ - 6*_c43*mu1_)], default=numpy.nan)
         o_case_ = numpy.select([numpy.equal(mode_, 0),numpy.equal(mode_, 1),numpy.equal(mode_, 2),numpy.logical_or(numpy.logical_or(numpy.equal(mode_, 3), numpy.equal(mode_, 4)), numpy.equal(mode_, 5)),numpy.equal(mode_, 6),numpy.equal(mode_, 7)], [0,1,2,3,4,3], default=numpy.nan)
         o_mode_ = mode_
         o_mu1_ = mu1_
         o_mu2_ = mu2_
         o_u1_ = ub1_*numpy.cos(theta) - ub2_*numpy.sin(theta)
         o_u2_ = ub1_*numpy.sin(theta) + ub2_*numpy.cos(theta)
-        o_psi_ = numpy.select([numpy.greater_equal(abs(psi_), numpy.pi - eps_phi),True], [numpy.pi*branch_,psi_], default=numpy.nan)
+        o_psi_ = numpy.select([numpy.greater_equal(abs(psi_), numpy.pi - epsphi_),True], [numpy.pi*branch_,psi_], default=numpy.nan)
         o_r_ = r_
         o_d_ = d_
         o_z1_ = z1eff_
@@ -1277,39 +1301,39 @@ def crosschain_step_g0(x, alpha, theta, eps_phi, eps_r, eps_z, direction, d2_poi
         o_r_target_ = numpy.select([numpy.equal(mode_, 6),True], [((2/3)*abs(xb4)/(numpy.pi*alpha) + (3/16)*abs(xb5)/alpha**2)**(1/3),rg_], default=numpy.nan)
         ph_o_ = o_psi_
         rate_r_ = abs(numpy.cos(ph_o_))
-        _c39 = numpy.sin(ph_o_)
-        g2_o_ = -8/15*alpha**2*o_r_**2*(4*(_c39*_c39*_c39*_c39*_c39*_c39) - 12*(_c39*_c39*_c39*_c39) + 27*_c39**2 + 9*numpy.cos(ph_o_) - 9)
-        _c40 = (3/2)*numpy.pi*alpha
-        kfar_ = numpy.select([numpy.greater(o_psi_, 0),True], [_c40,-_c40], default=numpy.nan)
+        _c44 = numpy.sin(ph_o_)
+        g2_o_ = -8/15*alpha**2*o_r_**2*(4*(_c44*_c44*_c44*_c44*_c44*_c44) - 12*(_c44*_c44*_c44*_c44) + 27*_c44**2 + 9*numpy.cos(ph_o_) - 9)
+        _c45 = (3/2)*numpy.pi*alpha
+        kfar_ = numpy.select([numpy.greater(o_psi_, 0),True], [_c45,-_c45], default=numpy.nan)
         r_star_ = abs((o_r_*o_r_*o_r_) + o_z1_/kfar_)**(1/3)
         kq_ = 2*o_psi_/numpy.pi
-        _c41 = 4*eps_phi/numpy.pi
-        _c42 = (1/2)*numpy.pi
-        target_ = numpy.select([numpy.greater(o_mu2_, 0),True], [_c42*(numpy.floor(_c41 + kq_) + 1),_c42*(numpy.ceil(-_c41 + kq_) - 1)], default=numpy.nan)
-        _c43 = rate_r_**(-1.0)
-        tau_ = numpy.select([numpy.equal(o_mode_, 0),numpy.equal(o_mode_, 1),numpy.equal(o_mode_, 2),numpy.equal(o_mode_, 3),numpy.equal(o_mode_, 4),numpy.equal(o_mode_, 5),numpy.equal(o_mode_, 6),True], [0,abs(x1*numpy.sin(theta) - x2*numpy.cos(theta)),_c43*o_r_,_c43*abs(o_r_ - r_star_),abs(o_z2_/g2_o_),abs(o_psi_ - target_),o_r_target_,_c43*abs(o_r_ - o_r_target_)], default=numpy.nan)
-        _c44 = numpy.cos(target_)**2
-        n2_end_ = o_r_**2*(-_c44 + 4*alpha**2*(2*_c44 - 1)**2 + 1)
-        _c45 = numpy.cos(theta)
-        _c46 = numpy.cos(target_)
-        _c47 = _c46*o_r_
-        _c48 = numpy.sin(theta)
-        _c49 = numpy.sin(target_)
-        _c50 = 2*_c47*_c49*alpha + o_d_
-        _c51 = numpy.equal(o_mode_, 5)
-        _c52 = o_r_**2
-        _c53 = (_c49*_c49*_c49)*_c52*alpha
-        _c54 = (o_r_*o_r_*o_r_)
-        _c55 = _c54*alpha
-        _c56 = _c49*_c55
-        _c57 = (_c46*_c46*_c46)
-        _c58 = (1/6)*_c46*_c56 + (3/2)*_c55*target_ + (1/3)*_c56*_c57 + o_z1_
-        _c59 = alpha**2
-        _c60 = _c54*_c59
-        _c61 = -4/15*(_c46*_c46*_c46*_c46*_c46)*_c60 - 8/3*_c46*_c60 - _c47*o_d_**2 + 4*_c49*_c52*alpha*o_d_ - 4/3*_c53*o_d_ + (4/3)*_c54*_c57*_c59 + (8/5)*_c54*_c59 + o_z2_
-        _c62 = x1*x2
-        _c63 = numpy.cos(ph_o_)**2
-        _out = numpy.broadcast_arrays(o_case_, o_mode_, o_mu1_, o_mu2_, o_u1_, o_u2_, o_psi_, o_r_, o_d_, o_z1_, o_z2_, o_branch_, o_r_target_, tau_, numpy.select([_c51,True], [_c45*_c47 - _c48*_c50,o_u1_*tau_ + x1], default=numpy.nan), numpy.select([_c51,True], [_c45*_c50 + _c47*_c48,o_u2_*tau_ + x2], default=numpy.nan), numpy.select([_c51,True], [-_c47*o_d_ + 2*_c49*_c52*alpha - 2/3*_c53,tau_*(-o_u1_*x2 + o_u2_*x1) + x3], default=numpy.nan), numpy.select([_c51,True], [_c45*_c58 - _c48*_c61,tau_*(o_u1_*(-_c62 - x3) + o_u2_*x1**2) + x4], default=numpy.nan), numpy.select([_c51,True], [_c45*_c61 + _c48*_c58,tau_*(-o_u1_*x2**2 + o_u2_*(_c62 - x3)) + x5], default=numpy.nan), numpy.select([_c51,True], [numpy.sqrt(numpy.maximum(n2_end_, _c52*(4*_c59*(2*_c63 - 1)**2 - _c63 + 1))),numpy.sqrt(o_u1_**2 + o_u2_**2)], default=numpy.nan), 0.0 * x1 + 0.0 * alpha + 0.0 * theta + 0.0 * eps_phi + 0.0 * eps_r + 0.0 * eps_z + 0.0 * direction + 0.0 * d2_point)[:-1]
+        _c46 = 4*eps_phi/numpy.pi
+        _c47 = (1/2)*numpy.pi
+        target_ = numpy.select([numpy.greater(o_mu2_, 0),True], [_c47*(numpy.floor(_c46 + kq_) + 1),_c47*(numpy.ceil(-_c46 + kq_) - 1)], default=numpy.nan)
+        _c48 = rate_r_**(-1.0)
+        tau_ = numpy.select([numpy.equal(o_mode_, 0),numpy.equal(o_mode_, 1),numpy.equal(o_mode_, 2),numpy.equal(o_mode_, 3),numpy.equal(o_mode_, 4),numpy.equal(o_mode_, 5),numpy.equal(o_mode_, 6),True], [0,abs(x1*numpy.sin(theta) - x2*numpy.cos(theta)),_c48*o_r_,_c48*abs(o_r_ - r_star_),abs(o_z2_/g2_o_),abs(o_psi_ - target_),o_r_target_,_c48*abs(o_r_ - o_r_target_)], default=numpy.nan)
+        _c49 = numpy.cos(target_)**2
+        n2_end_ = o_r_**2*(-_c49 + 4*alpha**2*(2*_c49 - 1)**2 + 1)
+        _c50 = numpy.cos(theta)
+        _c51 = numpy.cos(target_)
+        _c52 = _c51*o_r_
+        _c53 = numpy.sin(theta)
+        _c54 = numpy.sin(target_)
+        _c55 = 2*_c52*_c54*alpha + o_d_
+        _c56 = numpy.equal(o_mode_, 5)
+        _c57 = o_r_**2
+        _c58 = (_c54*_c54*_c54)*_c57*alpha
+        _c59 = (o_r_*o_r_*o_r_)
+        _c60 = _c59*alpha
+        _c61 = _c54*_c60
+        _c62 = (_c51*_c51*_c51)
+        _c63 = (1/6)*_c51*_c61 + (3/2)*_c60*target_ + (1/3)*_c61*_c62 + o_z1_
+        _c64 = alpha**2
+        _c65 = _c59*_c64
+        _c66 = -4/15*(_c51*_c51*_c51*_c51*_c51)*_c65 - 8/3*_c51*_c65 - _c52*o_d_**2 + 4*_c54*_c57*alpha*o_d_ - 4/3*_c58*o_d_ + (4/3)*_c59*_c62*_c64 + (8/5)*_c59*_c64 + o_z2_
+        _c67 = x1*x2
+        _c68 = numpy.cos(ph_o_)**2
+        _out = numpy.broadcast_arrays(o_case_, o_mode_, o_mu1_, o_mu2_, o_u1_, o_u2_, o_psi_, o_r_, o_d_, o_z1_, o_z2_, o_branch_, o_r_target_, tau_, numpy.select([_c56,True], [_c50*_c52 - _c53*_c55,o_u1_*tau_ + x1], default=numpy.nan), numpy.select([_c56,True], [_c50*_c55 + _c52*_c53,o_u2_*tau_ + x2], default=numpy.nan), numpy.select([_c56,True], [-_c52*o_d_ + 2*_c54*_c57*alpha - 2/3*_c58,tau_*(-o_u1_*x2 + o_u2_*x1) + x3], default=numpy.nan), numpy.select([_c56,True], [_c50*_c63 - _c53*_c66,tau_*(o_u1_*(-_c67 - x3) + o_u2_*x1**2) + x4], default=numpy.nan), numpy.select([_c56,True], [_c50*_c66 + _c53*_c63,tau_*(-o_u1_*x2**2 + o_u2_*(_c67 - x3)) + x5], default=numpy.nan), numpy.select([_c56,True], [numpy.sqrt(numpy.maximum(n2_end_, _c57*(4*_c64*(2*_c68 - 1)**2 - _c68 + 1))),numpy.sqrt(o_u1_**2 + o_u2_**2)], default=numpy.nan), 0.0 * x1 + 0.0 * alpha + 0.0 * theta + 0.0 * eps_phi + 0.0 * eps_r + 0.0 * eps_z + 0.0 * direction + 0.0 * d2_point)[:-1]
         return numpy.stack(_out, axis=-1).reshape(_out[0].shape + (20,))
 
 
@@ -1470,49 +1494,57 @@ def crosschain_step_gpi(x, alpha, theta, eps_phi, eps_r, eps_z, direction, d2_po
         costd_ = r_ + numpy.select([numpy.greater(r_, 0),True], [(3/16)*abs(z2_)/(alpha**2*r_**2),numpy.inf], default=numpy.nan) + numpy.select([numpy.not_equal(d2_point, 0),numpy.less(_c14, _c15),True], [abs(_c14*d2_point - psi_),_c16,-_c16], default=numpy.nan)
         costgd_ = numpy.select([numpy.greater(rg_, (1000000001/1000000000)*r_),True], [-r_ + 2*rg_ + numpy.select([numpy.greater(rg_, 0),True], [(3/16)*abs(z2_)/(alpha**2*rg_**2),numpy.inf], default=numpy.nan) + abs(psi_) + (1/2)*numpy.pi,numpy.inf], default=numpy.nan)
         grow2_ = numpy.select([numpy.greater(costd_, costgd_),True], [1,0], default=numpy.nan)
+        _c17 = numpy.cos(phi_)
+        _c18 = 2.2204460492503131e-16*abs(x1) + 2.2204460492503131e-16*abs(x2)
+        _c19 = numpy.sin(phi_)
+        _c20 = alpha*r_
+        phinum_ = _c17**2*_c18*r_ + _c18*abs(_c17*d_ + (10/3)*(_c19*_c19*_c19)*_c20 - 6*_c19*_c20) + 2.2204460492503131e-16*(abs(xb3) + abs(xb1*xb2))*abs(_c17)
+        _c21 = numpy.cos(phi_)**2
+        phiden_ = 4*alpha*r_**2*(_c21 + (2/3)*(_c21 - 1)**2)
+        epsphi_ = numpy.select([numpy.less_equal(phinum_, eps_phi*phiden_),numpy.greater_equal(phinum_, 9.9999999999999995e-7*phiden_),True], [eps_phi,9.9999999999999995e-7,phinum_/phiden_], default=numpy.nan)
         branch_ = numpy.select([numpy.greater_equal(xb4, 0),True], [1,-1], default=numpy.nan)
         phifar_ = numpy.pi*branch_ - numpy.pi
-        _c17 = alpha*(r_*r_*r_)
-        _c18 = (3/2)*_c17
-        _c19 = numpy.cos(phifar_)
-        _c20 = _c17*numpy.sin(phifar_)
-        z1far_ = -_c18*phifar_ - numpy.pi*_c18 - 1/3*(_c19*_c19*_c19)*_c20 - 1/6*_c19*_c20 + xb4
-        z1eff_ = numpy.select([numpy.greater_equal(abs(psi_), numpy.pi - eps_phi),True], [z1far_,z1_], default=numpy.nan)
-        _c21 = numpy.sin(phifar_)
-        _c22 = 9*numpy.cos(phifar_)
-        g1far_ = -1/2*alpha*r_**2*(2*(_c21*_c21*_c21*_c21*_c21) - 5*(_c21*_c21*_c21) + 3*_c21 + _c22*phifar_ + numpy.pi*_c22)
-        _c23 = numpy.sin(phi_)
-        g2_ = (8/15)*alpha**2*r_**2*(-4*(_c23*_c23*_c23*_c23*_c23*_c23) + 12*(_c23*_c23*_c23*_c23) - 27*_c23**2 + 9*numpy.cos(phi_) + 9)
-        _c24 = numpy.less_equal(abs(xb1), eps_r)
-        _c25 = abs(z1eff_)
-        _c26 = numpy.less_equal(_c25, eps_z)
-        _c27 = abs(z2_)
-        _c28 = numpy.less_equal(_c27, eps_z)
-        _c29 = numpy.less_equal(abs(xb3), numpy.sqrt(eps_r)*numpy.sqrt(eps_z))
-        _c30 = abs(psi_)
-        _c31 = numpy.less_equal(_c30, eps_phi)
-        _c32 = numpy.greater(_c25, eps_z)
-        _c33 = numpy.greater(_c27, eps_z)
-        _c34 = (1/2)*numpy.pi
-        mode_ = numpy.select([numpy.logical_and(numpy.logical_and(numpy.logical_and(_c24, _c26), _c28), _c29),numpy.logical_and(_c24, _c29),numpy.logical_and(numpy.logical_and(_c26, _c28), _c31),numpy.logical_and(_c31, numpy.logical_or(numpy.logical_and(_c32, numpy.equal(choice_, 2)), numpy.logical_and(numpy.logical_and(_c26, _c33), numpy.equal(grow2_, 1)))),numpy.logical_and(numpy.logical_and(_c32, numpy.not_equal(choice_, 2)), numpy.greater_equal(_c30, numpy.pi - eps_phi)),numpy.logical_and(numpy.logical_and(_c26, _c33), numpy.logical_or(numpy.logical_and(numpy.equal(d2_point, 0), numpy.greater_equal(eps_phi, abs(_c30 - _c34))), numpy.logical_and(numpy.not_equal(d2_point, 0), numpy.greater_equal(eps_phi, abs(_c34*d2_point - psi_))))),True], [numpy.select([numpy.greater_equal(eps_r, abs(xb2)),True], [0,1], default=numpy.nan),6,2,7,3,4,5], default=numpy.nan)
-        _c35 = numpy.select([numpy.greater_equal(numpy.cos(phi_), 0),True], [1,-1], default=numpy.nan)
-        mu1_ = numpy.select([numpy.equal(mode_, 2),numpy.equal(mode_, 3),numpy.equal(mode_, 4),numpy.equal(mode_, 7),True], [-_c35,-numpy.select([numpy.greater_equal(g1far_*z1far_, 0),True], [1,-1], default=numpy.nan),-numpy.select([numpy.greater_equal(g2_*z2_, 0),True], [1,-1], default=numpy.nan),_c35,0], default=numpy.nan)
-        _c36 = abs(psi_)
-        _c37 = numpy.select([numpy.greater_equal(psi_, 0),True], [1,-1], default=numpy.nan)
-        _c38 = -_c37
+        _c22 = alpha*(r_*r_*r_)
+        _c23 = (3/2)*_c22
+        _c24 = numpy.cos(phifar_)
+        _c25 = _c22*numpy.sin(phifar_)
+        z1far_ = -_c23*phifar_ - numpy.pi*_c23 - 1/3*(_c24*_c24*_c24)*_c25 - 1/6*_c24*_c25 + xb4
+        z1eff_ = numpy.select([numpy.greater_equal(abs(psi_), numpy.pi - epsphi_),True], [z1far_,z1_], default=numpy.nan)
+        _c26 = numpy.sin(phifar_)
+        _c27 = 9*numpy.cos(phifar_)
+        g1far_ = -1/2*alpha*r_**2*(2*(_c26*_c26*_c26*_c26*_c26) - 5*(_c26*_c26*_c26) + 3*_c26 + _c27*phifar_ + numpy.pi*_c27)
+        _c28 = numpy.sin(phi_)
+        g2_ = (8/15)*alpha**2*r_**2*(-4*(_c28*_c28*_c28*_c28*_c28*_c28) + 12*(_c28*_c28*_c28*_c28) - 27*_c28**2 + 9*numpy.cos(phi_) + 9)
+        _c29 = numpy.less_equal(abs(xb1), eps_r)
+        _c30 = abs(z1eff_)
+        _c31 = numpy.less_equal(_c30, eps_z)
+        _c32 = abs(z2_)
+        _c33 = numpy.less_equal(_c32, eps_z)
+        _c34 = numpy.less_equal(abs(xb3), numpy.sqrt(eps_r)*numpy.sqrt(eps_z))
+        _c35 = abs(psi_)
+        _c36 = numpy.less_equal(_c35, epsphi_)
+        _c37 = numpy.greater(_c30, eps_z)
+        _c38 = numpy.greater(_c32, eps_z)
         _c39 = (1/2)*numpy.pi
-        mu2_ = numpy.select([numpy.equal(mode_, 5),True], [numpy.select([numpy.greater_equal(_c36, numpy.pi - eps_phi),numpy.less(eps_z, abs(z1eff_)),numpy.less(eps_z, abs(z2_)),True], [-branch_,numpy.select([numpy.equal(choice_, 2),numpy.equal(choice_, 0),True], [_c38,snear_,scon_], default=numpy.nan),numpy.select([numpy.equal(grow2_, 1),numpy.not_equal(d2_point, 0),numpy.greater(_c36, _c39),True], [_c38,numpy.select([numpy.greater_equal(_c39*d2_point - psi_, 0),True], [1,-1], default=numpy.nan),_c38,_c37], default=numpy.nan),_c38], default=numpy.nan),0], default=numpy.nan)
+        mode_ = numpy.select([numpy.logical_and(numpy.logical_and(numpy.logical_and(_c29, _c31), _c33), _c34),numpy.logical_and(_c29, _c34),numpy.logical_and(numpy.logical_and(_c31, _c33), _c36),numpy.logical_and(_c36, numpy.logical_or(numpy.logical_and(_c37, numpy.equal(choice_, 2)), numpy.logical_and(numpy.logical_and(_c31, _c38), numpy.equal(grow2_, 1)))),numpy.logical_and(numpy.logical_and(_c37, numpy.not_equal(choice_, 2)), numpy.greater_equal(_c35, numpy.pi - epsphi_)),numpy.logical_and(numpy.logical_and(_c31, _c38), numpy.logical_or(numpy.logical_and(numpy.equal(d2_point, 0), numpy.greater_equal(epsphi_, abs(_c35 - _c39))), numpy.logical_and(numpy.not_equal(d2_point, 0), numpy.greater_equal(epsphi_, abs(_c39*d2_point - psi_))))),True], [numpy.select([numpy.greater_equal(eps_r, abs(xb2)),True], [0,1], default=numpy.nan),6,2,7,3,4,5], default=numpy.nan)
+        _c40 = numpy.select([numpy.greater_equal(numpy.cos(phi_), 0),True], [1,-1], default=numpy.nan)
+        mu1_ = numpy.select([numpy.equal(mode_, 2),numpy.equal(mode_, 3),numpy.equal(mode_, 4),numpy.equal(mode_, 7),True], [-_c40,-numpy.select([numpy.greater_equal(g1far_*z1far_, 0),True], [1,-1], default=numpy.nan),-numpy.select([numpy.greater_equal(g2_*z2_, 0),True], [1,-1], default=numpy.nan),_c40,0], default=numpy.nan)
+        _c41 = abs(psi_)
+        _c42 = numpy.select([numpy.greater_equal(psi_, 0),True], [1,-1], default=numpy.nan)
+        _c43 = -_c42
+        _c44 = (1/2)*numpy.pi
+        mu2_ = numpy.select([numpy.equal(mode_, 5),True], [numpy.select([numpy.greater_equal(_c41, numpy.pi - epsphi_),numpy.less(eps_z, abs(z1eff_)),numpy.less(eps_z, abs(z2_)),True], [-branch_,numpy.select([numpy.equal(choice_, 2),numpy.equal(choice_, 0),True], [_c43,snear_,scon_], default=numpy.nan),numpy.select([numpy.equal(grow2_, 1),numpy.not_equal(d2_point, 0),numpy.greater(_c41, _c44),True], [_c43,numpy.select([numpy.greater_equal(_c44*d2_point - psi_, 0),True], [1,-1], default=numpy.nan),_c43,_c42], default=numpy.nan),_c43], default=numpy.nan),0], default=numpy.nan)
         ub1_ = numpy.select([numpy.equal(mode_, 1),numpy.equal(mode_, 6),numpy.equal(mode_, 0),True], [0,-1,0,mu1_*numpy.cos(phi_)**2 - mu2_*r_*numpy.sin(phi_)], default=numpy.nan)
-        _c40 = mu2_*r_
-        _c41 = numpy.sin(phi_)
-        ub2_ = numpy.select([numpy.equal(mode_, 1),numpy.logical_or(numpy.equal(mode_, 0), numpy.equal(mode_, 6)),True], [-numpy.select([numpy.greater_equal(xb2, 0),True], [1,-1], default=numpy.nan),0,-2/3*alpha*(6*_c40*_c41**2 - 3*_c40 + 4*(_c41*_c41*_c41)*mu1_ - 6*_c41*mu1_)], default=numpy.nan)
+        _c45 = mu2_*r_
+        _c46 = numpy.sin(phi_)
+        ub2_ = numpy.select([numpy.equal(mode_, 1),numpy.logical_or(numpy.equal(mode_, 0), numpy.equal(mode_, 6)),True], [-numpy.select([numpy.greater_equal(xb2, 0),True], [1,-1], default=numpy.nan),0,-2/3*alpha*(6*_c45*_c46**2 - 3*_c45 + 4*(_c46*_c46*_c46)*mu1_ - 6*_c46*mu1_)], default=numpy.nan)
         o_case_ = numpy.select([numpy.equal(mode_, 0),numpy.equal(mode_, 1),numpy.equal(mode_, 2),numpy.logical_or(numpy.logical_or(numpy.equal(mode_, 3), numpy.equal(mode_, 4)), numpy.equal(mode_, 5)),numpy.equal(mode_, 6),numpy.equal(mode_, 7)], [0,1,2,3,4,3], default=numpy.nan)
         o_mode_ = mode_
         o_mu1_ = mu1_
         o_mu2_ = mu2_
         o_u1_ = ub1_*numpy.cos(theta) - ub2_*numpy.sin(theta)
         o_u2_ = ub1_*numpy.sin(theta) + ub2_*numpy.cos(theta)
-        o_psi_ = numpy.select([numpy.greater_equal(abs(psi_), numpy.pi - eps_phi),True], [numpy.pi*branch_,psi_], default=numpy.nan)
+        o_psi_ = numpy.select([numpy.greater_equal(abs(psi_), numpy.pi - epsphi_),True], [numpy.pi*branch_,psi_], default=numpy.nan)
         o_r_ = r_
         o_d_ = d_
         o_z1_ = z1eff_
@@ -1521,42 +1553,42 @@ def crosschain_step_gpi(x, alpha, theta, eps_phi, eps_r, eps_z, direction, d2_po
         o_r_target_ = numpy.select([numpy.equal(mode_, 6),True], [((2/3)*abs(xb4)/(numpy.pi*alpha) + (3/16)*abs(xb5)/alpha**2)**(1/3),rg_], default=numpy.nan)
         ph_o_ = o_psi_ - numpy.pi
         rate_r_ = abs(numpy.cos(ph_o_))
-        _c42 = numpy.sin(ph_o_)
-        g2_o_ = (8/15)*alpha**2*o_r_**2*(-4*(_c42*_c42*_c42*_c42*_c42*_c42) + 12*(_c42*_c42*_c42*_c42) - 27*_c42**2 + 9*numpy.cos(ph_o_) + 9)
-        _c43 = (3/2)*numpy.pi*alpha
-        kfar_ = numpy.select([numpy.greater(o_psi_, 0),True], [_c43,-_c43], default=numpy.nan)
+        _c47 = numpy.sin(ph_o_)
+        g2_o_ = (8/15)*alpha**2*o_r_**2*(-4*(_c47*_c47*_c47*_c47*_c47*_c47) + 12*(_c47*_c47*_c47*_c47) - 27*_c47**2 + 9*numpy.cos(ph_o_) + 9)
+        _c48 = (3/2)*numpy.pi*alpha
+        kfar_ = numpy.select([numpy.greater(o_psi_, 0),True], [_c48,-_c48], default=numpy.nan)
         r_star_ = abs((o_r_*o_r_*o_r_) + o_z1_/kfar_)**(1/3)
         kq_ = 2*o_psi_/numpy.pi
-        _c44 = 4*eps_phi/numpy.pi
-        _c45 = (1/2)*numpy.pi
-        target_ = numpy.select([numpy.greater(o_mu2_, 0),True], [_c45*(numpy.floor(_c44 + kq_) + 1),_c45*(numpy.ceil(-_c44 + kq_) - 1)], default=numpy.nan)
-        _c46 = rate_r_**(-1.0)
-        tau_ = numpy.select([numpy.equal(o_mode_, 0),numpy.equal(o_mode_, 1),numpy.equal(o_mode_, 2),numpy.equal(o_mode_, 3),numpy.equal(o_mode_, 4),numpy.equal(o_mode_, 5),numpy.equal(o_mode_, 6),True], [0,abs(x1*numpy.sin(theta) - x2*numpy.cos(theta)),_c46*o_r_,_c46*abs(o_r_ - r_star_),abs(o_z2_/g2_o_),abs(o_psi_ - target_),o_r_target_,_c46*abs(o_r_ - o_r_target_)], default=numpy.nan)
-        _c47 = numpy.cos(target_)**2
-        n2_end_ = o_r_**2*(-_c47 + 4*alpha**2*(2*_c47 - 1)**2 + 1)
-        _c48 = numpy.cos(theta)
-        _c49 = numpy.cos(target_)
-        _c50 = _c49*o_r_
-        _c51 = numpy.sin(theta)
-        _c52 = numpy.sin(target_)
-        _c53 = 2*_c52
-        _c54 = _c50*_c53*alpha + o_d_
-        _c55 = numpy.equal(o_mode_, 5)
-        _c56 = o_r_**2
-        _c57 = _c56*alpha
-        _c58 = (_c52*_c52*_c52)*_c57
-        _c59 = (o_r_*o_r_*o_r_)
-        _c60 = _c59*alpha
-        _c61 = (3/2)*_c60
-        _c62 = _c52*_c60
-        _c63 = (_c49*_c49*_c49)
-        _c64 = (1/6)*_c49*_c62 + _c61*(target_ - numpy.pi) + numpy.pi*_c61 + (1/3)*_c62*_c63 + o_z1_
-        _c65 = alpha**2
-        _c66 = _c59*_c65
-        _c67 = (4/15)*(_c49*_c49*_c49*_c49*_c49)*_c66 + (8/3)*_c49*_c66 + _c50*o_d_**2 - 4*_c52*_c57*o_d_ + (4/3)*_c58*o_d_ - 4/3*_c63*_c66 - 8/5*_c66 + o_z2_
-        _c68 = x1*x2
-        _c69 = numpy.cos(ph_o_)**2
-        _out = numpy.broadcast_arrays(o_case_, o_mode_, o_mu1_, o_mu2_, o_u1_, o_u2_, o_psi_, o_r_, o_d_, o_z1_, o_z2_, o_branch_, o_r_target_, tau_, numpy.select([_c55,True], [-_c48*_c50 - _c51*_c54,o_u1_*tau_ + x1], default=numpy.nan), numpy.select([_c55,True], [_c48*_c54 - _c50*_c51,o_u2_*tau_ + x2], default=numpy.nan), numpy.select([_c55,True], [_c50*o_d_ - _c53*_c57 + (2/3)*_c58,tau_*(-o_u1_*x2 + o_u2_*x1) + x3], default=numpy.nan), numpy.select([_c55,True], [_c48*_c64 - _c51*_c67,tau_*(o_u1_*(-_c68 - x3) + o_u2_*x1**2) + x4], default=numpy.nan), numpy.select([_c55,True], [_c48*_c67 + _c51*_c64,tau_*(-o_u1_*x2**2 + o_u2_*(_c68 - x3)) + x5], default=numpy.nan), numpy.select([_c55,True], [numpy.sqrt(numpy.maximum(n2_end_, _c56*(4*_c65*(2*_c69 - 1)**2 - _c69 + 1))),numpy.sqrt(o_u1_**2 + o_u2_**2)], default=numpy.nan), 0.0 * x1 + 0.0 * alpha + 0.0 * theta + 0.0 * eps_phi + 0.0 * eps_r + 0.0 * eps_z + 0.0 * direction + 0.0 * d2_point)[:-1]
+        _c49 = 4*eps_phi/numpy.pi
+        _c50 = (1/2)*numpy.pi
+        target_ = numpy.select([numpy.greater(o_mu2_, 0),True], [_c50*(numpy.floor(_c49 + kq_) + 1),_c50*(numpy.ceil(-_c49 + kq_) - 1)], default=numpy.nan)
+        _c51 = rate_r_**(-1.0)
+        tau_ = numpy.select([numpy.equal(o_mode_, 0),numpy.equal(o_mode_, 1),numpy.equal(o_mode_, 2),numpy.equal(o_mode_, 3),numpy.equal(o_mode_, 4),numpy.equal(o_mode_, 5),numpy.equal(o_mode_, 6),True], [0,abs(x1*numpy.sin(theta) - x2*numpy.cos(theta)),_c51*o_r_,_c51*abs(o_r_ - r_star_),abs(o_z2_/g2_o_),abs(o_psi_ - target_),o_r_target_,_c51*abs(o_r_ - o_r_target_)], default=numpy.nan)
+        _c52 = numpy.cos(target_)**2
+        n2_end_ = o_r_**2*(-_c52 + 4*alpha**2*(2*_c52 - 1)**2 + 1)
+        _c53 = numpy.cos(theta)
+        _c54 = numpy.cos(target_)
+        _c55 = _c54*o_r_
+        _c56 = numpy.sin(theta)
+        _c57 = numpy.sin(target_)
+        _c58 = 2*_c57
+        _c59 = _c55*_c58*alpha + o_d_
+        _c60 = numpy.equal(o_mode_, 5)
+        _c61 = o_r_**2
+        _c62 = _c61*alpha
+        _c63 = (_c57*_c57*_c57)*_c62
+        _c64 = (o_r_*o_r_*o_r_)
+        _c65 = _c64*alpha
+        _c66 = (3/2)*_c65
+        _c67 = _c57*_c65
+        _c68 = (_c54*_c54*_c54)
+        _c69 = (1/6)*_c54*_c67 + _c66*(target_ - numpy.pi) + numpy.pi*_c66 + (1/3)*_c67*_c68 + o_z1_
+        _c70 = alpha**2
+        _c71 = _c64*_c70
+        _c72 = (4/15)*(_c54*_c54*_c54*_c54*_c54)*_c71 + (8/3)*_c54*_c71 + _c55*o_d_**2 - 4*_c57*_c62*o_d_ + (4/3)*_c63*o_d_ - 4/3*_c68*_c71 - 8/5*_c71 + o_z2_
+        _c73 = x1*x2
+        _c74 = numpy.cos(ph_o_)**2
+        _out = numpy.broadcast_arrays(o_case_, o_mode_, o_mu1_, o_mu2_, o_u1_, o_u2_, o_psi_, o_r_, o_d_, o_z1_, o_z2_, o_branch_, o_r_target_, tau_, numpy.select([_c60,True], [-_c53*_c55 - _c56*_c59,o_u1_*tau_ + x1], default=numpy.nan), numpy.select([_c60,True], [_c53*_c59 - _c55*_c56,o_u2_*tau_ + x2], default=numpy.nan), numpy.select([_c60,True], [_c55*o_d_ - _c58*_c62 + (2/3)*_c63,tau_*(-o_u1_*x2 + o_u2_*x1) + x3], default=numpy.nan), numpy.select([_c60,True], [_c53*_c69 - _c56*_c72,tau_*(o_u1_*(-_c73 - x3) + o_u2_*x1**2) + x4], default=numpy.nan), numpy.select([_c60,True], [_c53*_c72 + _c56*_c69,tau_*(-o_u1_*x2**2 + o_u2_*(_c73 - x3)) + x5], default=numpy.nan), numpy.select([_c60,True], [numpy.sqrt(numpy.maximum(n2_end_, _c61*(4*_c70*(2*_c74 - 1)**2 - _c74 + 1))),numpy.sqrt(o_u1_**2 + o_u2_**2)], default=numpy.nan), 0.0 * x1 + 0.0 * alpha + 0.0 * theta + 0.0 * eps_phi + 0.0 * eps_r + 0.0 * eps_z + 0.0 * direction + 0.0 * d2_point)[:-1]
         return numpy.stack(_out, axis=-1).reshape(_out[0].shape + (20,))
 
 
@@ -2109,56 +2141,64 @@ def crosschain_digital_step_g0(x, m, alpha, dt, tol, u_max, theta, theta_fixed, 
         costd_ = r_ + numpy.select([numpy.greater(r_, 0),True], [(3/16)*abs(z2_)/(alpha**2*r_**2),numpy.inf], default=numpy.nan) + numpy.select([numpy.not_equal(d2_point, 0),numpy.less(_c13, _c14),True], [abs(_c13*d2_point - psi_),_c15,-_c15], default=numpy.nan)
         costgd_ = numpy.select([numpy.greater(rg_, (1000000001/1000000000)*r_),True], [-r_ + 2*rg_ + numpy.select([numpy.greater(rg_, 0),True], [(3/16)*abs(z2_)/(alpha**2*rg_**2),numpy.inf], default=numpy.nan) + abs(psi_) + (1/2)*numpy.pi,numpy.inf], default=numpy.nan)
         grow2_ = numpy.select([numpy.logical_and(numpy.logical_and(numpy.equal(cyclen_, m4), numpy.greater(m15, 1/2)), numpy.logical_or(numpy.less(costgd_, 1.0e+300), numpy.less(m15, 3/2))),True], [m15 - 1,numpy.select([numpy.greater(costd_, costgd_),True], [1,0], default=numpy.nan)], default=numpy.nan)
+        _c16 = numpy.cos(phi_)
+        _c17 = 2.2204460492503131e-16*abs(x1) + 2.2204460492503131e-16*abs(x2)
+        _c18 = numpy.sin(phi_)
+        _c19 = alpha*r_
+        phinum_ = _c16**2*_c17*r_ + _c17*abs(_c16*d_ + (10/3)*(_c18*_c18*_c18)*_c19 - 6*_c18*_c19) + 2.2204460492503131e-16*(abs(xb3) + abs(xb1*xb2))*abs(_c16)
+        _c20 = numpy.cos(phi_)**2
+        phiden_ = 4*alpha*r_**2*(_c20 + (2/3)*(_c20 - 1)**2)
+        epsphi_ = numpy.select([numpy.less_equal(phinum_, ephi_*phiden_),numpy.greater_equal(phinum_, 9.9999999999999995e-7*phiden_),True], [ephi_,9.9999999999999995e-7,phinum_/phiden_], default=numpy.nan)
         branch_ = numpy.select([numpy.greater_equal(xb4, 0),True], [1,-1], default=numpy.nan)
         phifar_ = numpy.pi*branch_
-        _c16 = alpha*(r_*r_*r_)
-        _c17 = numpy.cos(phifar_)
-        _c18 = _c16*numpy.sin(phifar_)
-        z1far_ = -3/2*_c16*phifar_ - 1/3*(_c17*_c17*_c17)*_c18 - 1/6*_c17*_c18 + xb4
-        z1eff_ = numpy.select([numpy.greater_equal(abs(psi_), numpy.pi - ephi_),True], [z1far_,z1_], default=numpy.nan)
-        _c19 = numpy.sin(phifar_)
-        g1far_ = -1/2*alpha*r_**2*(2*(_c19*_c19*_c19*_c19*_c19) - 5*(_c19*_c19*_c19) + 3*_c19 + 9*phifar_*numpy.cos(phifar_))
-        _c20 = numpy.sin(phi_)
-        g2_ = -8/15*alpha**2*r_**2*(4*(_c20*_c20*_c20*_c20*_c20*_c20) - 12*(_c20*_c20*_c20*_c20) + 27*_c20**2 + 9*numpy.cos(phi_) - 9)
-        _c21 = numpy.less(need1_, 1/2)
-        _c22 = numpy.less(need2_, 1/2)
-        _c23 = numpy.greater_equal(er_, abs(xb1))
-        _c24 = abs(z1eff_)
-        _c25 = numpy.logical_or(numpy.greater_equal(ez_, _c24), numpy.greater(steer1_, 1/2))
-        _c26 = abs(z2_)
-        _c27 = numpy.logical_or(numpy.greater_equal(ez_, _c26), numpy.greater(steer2_, 1/2))
-        _c28 = numpy.less_equal(abs(xb3), numpy.sqrt(er_)*numpy.sqrt(ez_))
-        _c29 = abs(psi_)
-        _c30 = numpy.greater_equal(ephi_, _c29)
-        _c31 = numpy.logical_or(numpy.greater(need1_, 1/2), numpy.logical_and(numpy.less(ez_, _c24), numpy.less(steer1_, 1/2)))
-        _c32 = numpy.logical_or(numpy.greater(need2_, 1/2), numpy.logical_and(numpy.less(ez_, _c26), numpy.less(steer2_, 1/2)))
-        _c33 = (1/2)*numpy.pi
-        mode_ = numpy.select([numpy.logical_and(numpy.logical_and(numpy.logical_and(numpy.logical_and(numpy.logical_and(_c21, _c22), _c23), _c25), _c27), _c28),numpy.logical_and(_c23, _c28),numpy.logical_and(numpy.logical_and(numpy.logical_and(numpy.logical_and(_c21, _c22), _c25), _c27), _c30),numpy.logical_and(_c30, numpy.logical_or(numpy.logical_and(_c31, numpy.equal(choice_, 2)), numpy.logical_and(numpy.logical_and(numpy.logical_and(_c21, _c25), _c32), numpy.equal(grow2_, 1)))),numpy.logical_and(numpy.logical_and(_c31, numpy.not_equal(choice_, 2)), numpy.greater_equal(_c29, numpy.pi - ephi_)),numpy.logical_and(numpy.logical_and(numpy.logical_and(_c21, _c25), _c32), numpy.logical_or(numpy.logical_and(numpy.equal(d2_point, 0), numpy.greater_equal(ephi_, abs(_c29 - _c33))), numpy.logical_and(numpy.not_equal(d2_point, 0), numpy.greater_equal(ephi_, abs(_c33*d2_point - psi_))))),True], [numpy.select([numpy.greater_equal(er_, abs(xb2)),True], [0,1], default=numpy.nan),6,2,7,3,4,5], default=numpy.nan)
-        _c34 = numpy.select([numpy.greater_equal(numpy.cos(phi_), 0),True], [1,-1], default=numpy.nan)
-        mu1_ = numpy.select([numpy.equal(mode_, 2),numpy.equal(mode_, 3),numpy.equal(mode_, 4),numpy.equal(mode_, 7),True], [-_c34,-numpy.select([numpy.greater_equal(g1far_*z1far_, 0),True], [1,-1], default=numpy.nan),-numpy.select([numpy.greater_equal(g2_*z2_, 0),True], [1,-1], default=numpy.nan),_c34,0], default=numpy.nan)
-        _c35 = abs(psi_)
-        _c36 = numpy.select([numpy.greater_equal(psi_, 0),True], [1,-1], default=numpy.nan)
-        _c37 = -_c36
+        _c21 = alpha*(r_*r_*r_)
+        _c22 = numpy.cos(phifar_)
+        _c23 = _c21*numpy.sin(phifar_)
+        z1far_ = -3/2*_c21*phifar_ - 1/3*(_c22*_c22*_c22)*_c23 - 1/6*_c22*_c23 + xb4
+        z1eff_ = numpy.select([numpy.greater_equal(abs(psi_), numpy.pi - epsphi_),True], [z1far_,z1_], default=numpy.nan)
+        _c24 = numpy.sin(phifar_)
+        g1far_ = -1/2*alpha*r_**2*(2*(_c24*_c24*_c24*_c24*_c24) - 5*(_c24*_c24*_c24) + 3*_c24 + 9*phifar_*numpy.cos(phifar_))
+        _c25 = numpy.sin(phi_)
+        g2_ = -8/15*alpha**2*r_**2*(4*(_c25*_c25*_c25*_c25*_c25*_c25) - 12*(_c25*_c25*_c25*_c25) + 27*_c25**2 + 9*numpy.cos(phi_) - 9)
+        _c26 = numpy.less(need1_, 1/2)
+        _c27 = numpy.less(need2_, 1/2)
+        _c28 = numpy.greater_equal(er_, abs(xb1))
+        _c29 = abs(z1eff_)
+        _c30 = numpy.logical_or(numpy.greater_equal(ez_, _c29), numpy.greater(steer1_, 1/2))
+        _c31 = abs(z2_)
+        _c32 = numpy.logical_or(numpy.greater_equal(ez_, _c31), numpy.greater(steer2_, 1/2))
+        _c33 = numpy.less_equal(abs(xb3), numpy.sqrt(er_)*numpy.sqrt(ez_))
+        _c34 = abs(psi_)
+        _c35 = numpy.greater_equal(epsphi_, _c34)
+        _c36 = numpy.logical_or(numpy.greater(need1_, 1/2), numpy.logical_and(numpy.less(ez_, _c29), numpy.less(steer1_, 1/2)))
+        _c37 = numpy.logical_or(numpy.greater(need2_, 1/2), numpy.logical_and(numpy.less(ez_, _c31), numpy.less(steer2_, 1/2)))
         _c38 = (1/2)*numpy.pi
-        mu2_ = numpy.select([numpy.equal(mode_, 5),True], [numpy.select([numpy.greater_equal(_c35, numpy.pi - ephi_),numpy.logical_or(numpy.greater(need1_, 1/2), numpy.logical_and(numpy.less(steer1_, 1/2), numpy.less(ez_, abs(z1eff_)))),numpy.logical_or(numpy.greater(need2_, 1/2), numpy.logical_and(numpy.less(steer2_, 1/2), numpy.less(ez_, abs(z2_)))),True], [-branch_,numpy.select([numpy.equal(choice_, 2),numpy.equal(choice_, 0),True], [_c37,snear_,scon_], default=numpy.nan),numpy.select([numpy.equal(grow2_, 1),numpy.not_equal(d2_point, 0),numpy.greater(_c35, _c38),True], [_c37,numpy.select([numpy.greater_equal(_c38*d2_point - psi_, 0),True], [1,-1], default=numpy.nan),_c37,_c36], default=numpy.nan),_c37], default=numpy.nan),0], default=numpy.nan)
+        mode_ = numpy.select([numpy.logical_and(numpy.logical_and(numpy.logical_and(numpy.logical_and(numpy.logical_and(_c26, _c27), _c28), _c30), _c32), _c33),numpy.logical_and(_c28, _c33),numpy.logical_and(numpy.logical_and(numpy.logical_and(numpy.logical_and(_c26, _c27), _c30), _c32), _c35),numpy.logical_and(_c35, numpy.logical_or(numpy.logical_and(_c36, numpy.equal(choice_, 2)), numpy.logical_and(numpy.logical_and(numpy.logical_and(_c26, _c30), _c37), numpy.equal(grow2_, 1)))),numpy.logical_and(numpy.logical_and(_c36, numpy.not_equal(choice_, 2)), numpy.greater_equal(_c34, numpy.pi - epsphi_)),numpy.logical_and(numpy.logical_and(numpy.logical_and(_c26, _c30), _c37), numpy.logical_or(numpy.logical_and(numpy.equal(d2_point, 0), numpy.greater_equal(epsphi_, abs(_c34 - _c38))), numpy.logical_and(numpy.not_equal(d2_point, 0), numpy.greater_equal(epsphi_, abs(_c38*d2_point - psi_))))),True], [numpy.select([numpy.greater_equal(er_, abs(xb2)),True], [0,1], default=numpy.nan),6,2,7,3,4,5], default=numpy.nan)
+        _c39 = numpy.select([numpy.greater_equal(numpy.cos(phi_), 0),True], [1,-1], default=numpy.nan)
+        mu1_ = numpy.select([numpy.equal(mode_, 2),numpy.equal(mode_, 3),numpy.equal(mode_, 4),numpy.equal(mode_, 7),True], [-_c39,-numpy.select([numpy.greater_equal(g1far_*z1far_, 0),True], [1,-1], default=numpy.nan),-numpy.select([numpy.greater_equal(g2_*z2_, 0),True], [1,-1], default=numpy.nan),_c39,0], default=numpy.nan)
+        _c40 = abs(psi_)
+        _c41 = numpy.select([numpy.greater_equal(psi_, 0),True], [1,-1], default=numpy.nan)
+        _c42 = -_c41
+        _c43 = (1/2)*numpy.pi
+        mu2_ = numpy.select([numpy.equal(mode_, 5),True], [numpy.select([numpy.greater_equal(_c40, numpy.pi - epsphi_),numpy.logical_or(numpy.greater(need1_, 1/2), numpy.logical_and(numpy.less(steer1_, 1/2), numpy.less(ez_, abs(z1eff_)))),numpy.logical_or(numpy.greater(need2_, 1/2), numpy.logical_and(numpy.less(steer2_, 1/2), numpy.less(ez_, abs(z2_)))),True], [-branch_,numpy.select([numpy.equal(choice_, 2),numpy.equal(choice_, 0),True], [_c42,snear_,scon_], default=numpy.nan),numpy.select([numpy.equal(grow2_, 1),numpy.not_equal(d2_point, 0),numpy.greater(_c40, _c43),True], [_c42,numpy.select([numpy.greater_equal(_c43*d2_point - psi_, 0),True], [1,-1], default=numpy.nan),_c42,_c41], default=numpy.nan),_c42], default=numpy.nan),0], default=numpy.nan)
         ub1_ = numpy.select([numpy.equal(mode_, 1),numpy.equal(mode_, 6),numpy.equal(mode_, 0),True], [0,1,0,mu1_*numpy.cos(phi_)**2 - mu2_*r_*numpy.sin(phi_)], default=numpy.nan)
-        _c39 = mu2_*r_
-        _c40 = numpy.sin(phi_)
-        ub2_ = numpy.select([numpy.equal(mode_, 1),numpy.logical_or(numpy.equal(mode_, 0), numpy.equal(mode_, 6)),True], [-numpy.select([numpy.greater_equal(xb2, 0),True], [1,-1], default=numpy.nan),0,-2/3*alpha*(6*_c39*_c40**2 - 3*_c39 + 4*(_c40*_c40*_c40)*mu1_ - 6*_c40*mu1_)], default=numpy.nan)
-        _c41 = (1/8)*tol
-        _c42 = numpy.greater(abs(xb2), _c41)
-        _c43 = numpy.equal(mode_, 0)
-        nmode_ = numpy.select([numpy.logical_and(numpy.logical_and(_c42, numpy.equal(m2, 2)), numpy.equal(started_b_, 1)),numpy.logical_and(_c43, numpy.less(_c41, abs(xb1))),numpy.logical_and(_c42, _c43),_c43,True], [1,2,1,6,mode_], default=numpy.nan)
-        psi0_ = numpy.select([numpy.greater_equal(abs(psi_), numpy.pi - ephi_),True], [numpy.pi*branch_,psi_], default=numpy.nan)
+        _c44 = mu2_*r_
+        _c45 = numpy.sin(phi_)
+        ub2_ = numpy.select([numpy.equal(mode_, 1),numpy.logical_or(numpy.equal(mode_, 0), numpy.equal(mode_, 6)),True], [-numpy.select([numpy.greater_equal(xb2, 0),True], [1,-1], default=numpy.nan),0,-2/3*alpha*(6*_c44*_c45**2 - 3*_c44 + 4*(_c45*_c45*_c45)*mu1_ - 6*_c45*mu1_)], default=numpy.nan)
+        _c46 = (1/8)*tol
+        _c47 = numpy.greater(abs(xb2), _c46)
+        _c48 = numpy.equal(mode_, 0)
+        nmode_ = numpy.select([numpy.logical_and(numpy.logical_and(_c47, numpy.equal(m2, 2)), numpy.equal(started_b_, 1)),numpy.logical_and(_c48, numpy.less(_c46, abs(xb1))),numpy.logical_and(_c47, _c48),_c48,True], [1,2,1,6,mode_], default=numpy.nan)
+        psi0_ = numpy.select([numpy.greater_equal(abs(psi_), numpy.pi - epsphi_),True], [numpy.pi*branch_,psi_], default=numpy.nan)
         nsign_ = numpy.select([numpy.equal(nmode_, 1),numpy.equal(nmode_, 2),numpy.logical_or(numpy.equal(nmode_, 3), numpy.equal(nmode_, 4)),numpy.equal(nmode_, 5),numpy.equal(nmode_, 7),True], [numpy.select([numpy.greater_equal(xb2, 0),True], [1,-1], default=numpy.nan),numpy.select([numpy.greater_equal(xb1, 0),True], [1,-1], default=numpy.nan),mu1_,mu2_,mu1_,1], default=numpy.nan)
-        _c44 = numpy.pi**(-1.0)
-        _c45 = 2*_c44*((1/500)*nsign_ + psi0_)
-        _c46 = (1/2)*numpy.pi
-        _c47 = numpy.select([numpy.equal(mode_, 6),True], [((2/3)*_c44*abs(xb4)/alpha + (3/16)*abs(xb5)/alpha**2)**(1/3),rg_], default=numpy.nan)
-        ntarget_ = numpy.select([numpy.equal(nmode_, 3),numpy.equal(nmode_, 5),numpy.logical_or(numpy.equal(nmode_, 6), numpy.equal(nmode_, 7)),True], [branch_,numpy.select([numpy.greater(nsign_, 0),True], [_c46*(numpy.floor(_c45) + 1),_c46*(numpy.ceil(_c45) - 1)], default=numpy.nan),_c47,0], default=numpy.nan)
-        _c48 = nsign_**(-1.0)
-        _c49 = numpy.cos(phi_)
-        tau0_ = numpy.select([numpy.equal(nmode_, 1),numpy.equal(nmode_, 2),numpy.equal(nmode_, 3),numpy.equal(nmode_, 4),numpy.equal(nmode_, 5),numpy.equal(nmode_, 6),numpy.equal(nmode_, 7),True], [abs(xb2),abs(xb1),_c48*(-r_ + (1/3)*2**(1/3)*3**(2/3)*numpy.maximum(0, ntarget_*xb4)**(1/3)/(numpy.pi**(1/3)*alpha**(1/3)))/_c49,(3/16)*_c48*z2_/(alpha**2*r_**2),nsign_*(ntarget_ - psi0_)/kk_,ntarget_ - xb1,(ntarget_ - r_)/abs(_c49),0], default=numpy.nan)
+        _c49 = numpy.pi**(-1.0)
+        _c50 = 2*_c49*((1/500)*nsign_ + psi0_)
+        _c51 = (1/2)*numpy.pi
+        _c52 = numpy.select([numpy.equal(mode_, 6),True], [((2/3)*_c49*abs(xb4)/alpha + (3/16)*abs(xb5)/alpha**2)**(1/3),rg_], default=numpy.nan)
+        ntarget_ = numpy.select([numpy.equal(nmode_, 3),numpy.equal(nmode_, 5),numpy.logical_or(numpy.equal(nmode_, 6), numpy.equal(nmode_, 7)),True], [branch_,numpy.select([numpy.greater(nsign_, 0),True], [_c51*(numpy.floor(_c50) + 1),_c51*(numpy.ceil(_c50) - 1)], default=numpy.nan),_c52,0], default=numpy.nan)
+        _c53 = nsign_**(-1.0)
+        _c54 = numpy.cos(phi_)
+        tau0_ = numpy.select([numpy.equal(nmode_, 1),numpy.equal(nmode_, 2),numpy.equal(nmode_, 3),numpy.equal(nmode_, 4),numpy.equal(nmode_, 5),numpy.equal(nmode_, 6),numpy.equal(nmode_, 7),True], [abs(xb2),abs(xb1),_c53*(-r_ + (1/3)*2**(1/3)*3**(2/3)*numpy.maximum(0, ntarget_*xb4)**(1/3)/(numpy.pi**(1/3)*alpha**(1/3)))/_c54,(3/16)*_c53*z2_/(alpha**2*r_**2),nsign_*(ntarget_ - psi0_)/kk_,ntarget_ - xb1,(ntarget_ - r_)/abs(_c54),0], default=numpy.nan)
         modea_ = numpy.select([numpy.greater(over_, 1/2),True], [nmode_,m2], default=numpy.nan)
         signa_ = numpy.select([numpy.greater(over_, 1/2),True], [nsign_,m9], default=numpy.nan)
         targeta_ = numpy.select([numpy.greater(over_, 1/2),True], [ntarget_,m5], default=numpy.nan)
@@ -2167,38 +2207,38 @@ def crosschain_digital_step_g0(x, m, alpha, dt, tol, u_max, theta, theta_fixed, 
         speeda_ = numpy.select([numpy.greater(over_, 1/2),True], [numpy.minimum(1, (1/2)*numpy.maximum(0, tau0_)/dt),m6], default=numpy.nan)
         psist_ = numpy.select([numpy.greater(over_, 1/2),numpy.equal(m2, 5),True], [psi0_,psiu_,m8], default=numpy.nan)
         ub1u_ = numpy.select([numpy.equal(modea_, 1),numpy.equal(modea_, 2),numpy.equal(modea_, 5),numpy.equal(modea_, 6),True], [0,-signa_,-ka_*r_*signa_*numpy.sin(phi_),1,signa_*numpy.cos(phi_)**2], default=numpy.nan)
-        _c50 = ka_*r_
-        _c51 = numpy.sin(phi_)
-        _c52 = 6*signa_
-        _c53 = (2/3)*alpha
-        ub2u_ = numpy.select([numpy.equal(modea_, 1),numpy.equal(modea_, 2),numpy.equal(modea_, 5),numpy.equal(modea_, 6),True], [-signa_,0,-_c53*(_c50*_c51**2*_c52 - 3*_c50*signa_),0,-_c53*(4*(_c51*_c51*_c51)*signa_ - _c51*_c52)], default=numpy.nan)
-        _c54 = numpy.sin(th_)
-        _c55 = numpy.cos(th_)
-        umag_ = numpy.maximum(abs(_c54*ub1u_ + _c55*ub2u_), abs(_c54*ub2u_ - _c55*ub1u_))
+        _c55 = ka_*r_
+        _c56 = numpy.sin(phi_)
+        _c57 = 6*signa_
+        _c58 = (2/3)*alpha
+        ub2u_ = numpy.select([numpy.equal(modea_, 1),numpy.equal(modea_, 2),numpy.equal(modea_, 5),numpy.equal(modea_, 6),True], [-signa_,0,-_c58*(_c55*_c56**2*_c57 - 3*_c55*signa_),0,-_c58*(4*(_c56*_c56*_c56)*signa_ - _c56*_c57)], default=numpy.nan)
+        _c59 = numpy.sin(th_)
+        _c60 = numpy.cos(th_)
+        umag_ = numpy.maximum(abs(_c59*ub1u_ + _c60*ub2u_), abs(_c59*ub2u_ - _c60*ub1u_))
         sig0_ = numpy.select([numpy.logical_and(numpy.greater(u_max, 0), numpy.greater(umag_, 0)),True], [numpy.minimum(speeda_, u_max/umag_),speeda_], default=numpy.nan)
         fin_ = numpy.select([numpy.less_equal(taua_, (1000000001/1000000000)*dt*sig0_),True], [1,0], default=numpy.nan)
         sig_ = numpy.select([numpy.equal(fin_, 1),True], [numpy.maximum(0, taua_)/dt,sig0_], default=numpy.nan)
         dpsi_ = numpy.select([numpy.equal(modea_, 5),True], [dt*ka_*sig_*signa_,0], default=numpy.nan)
         phim_ = (1/2)*dpsi_ + phi_
         ubf1_ = numpy.select([numpy.equal(modea_, 5),True], [-ka_*r_*sig_*signa_*numpy.sin(phim_),sig_*ub1u_], default=numpy.nan)
-        _c56 = ka_*r_*sig_*signa_
-        ubf2_ = numpy.select([numpy.equal(modea_, 5),True], [-2/3*alpha*(6*_c56*numpy.sin(phim_)**2 - 3*_c56),sig_*ub2u_], default=numpy.nan)
+        _c61 = ka_*r_*sig_*signa_
+        ubf2_ = numpy.select([numpy.equal(modea_, 5),True], [-2/3*alpha*(6*_c61*numpy.sin(phim_)**2 - 3*_c61),sig_*ub2u_], default=numpy.nan)
         u1r_ = ubf1_*numpy.cos(th_) - ubf2_*numpy.sin(th_)
         u2r_ = ubf1_*numpy.sin(th_) + ubf2_*numpy.cos(th_)
-        _c57 = numpy.maximum(abs(u1r_), abs(u2r_))
-        clamp_ = numpy.select([numpy.logical_and(numpy.greater(_c57, u_max), numpy.greater(u_max, 0)),True], [numpy.minimum(1, u_max/_c57),1], default=numpy.nan)
+        _c62 = numpy.maximum(abs(u1r_), abs(u2r_))
+        clamp_ = numpy.select([numpy.logical_and(numpy.greater(_c62, u_max), numpy.greater(u_max, 0)),True], [numpy.minimum(1, u_max/_c62),1], default=numpy.nan)
         fin2_ = numpy.select([numpy.less(clamp_, 1),True], [0,fin_], default=numpy.nan)
         u1o_ = numpy.select([numpy.equal(done_b_, 1),True], [0,clamp_*u1r_], default=numpy.nan)
         u2o_ = numpy.select([numpy.equal(done_b_, 1),True], [0,clamp_*u2r_], default=numpy.nan)
         modeo_ = numpy.select([numpy.equal(done_b_, 1),True], [0,modea_], default=numpy.nan)
-        _c58 = numpy.equal(done_b_, 1)
-        _c59 = numpy.not_equal(cyclen_, m4)
-        _c60 = numpy.logical_or(_c58, numpy.less(over_, 1/2))
-        _c61 = numpy.greater(steer1_, 1/2)
-        _c62 = numpy.equal(nmode_, 7)
-        _c63 = numpy.logical_and(numpy.less(need1_, 1/2), numpy.logical_or(_c61, numpy.less_equal(abs(z1eff_), ez_)))
-        _c64 = numpy.greater(steer2_, 1/2)
-        _out = numpy.broadcast_arrays(u1o_, u2o_, 1, th_, modeo_, done_b_, numpy.select([_c58,True], [m4,cyclen_], default=numpy.nan), numpy.select([_c58,True], [m5,targeta_], default=numpy.nan), numpy.select([_c58,True], [m6,speeda_], default=numpy.nan), numpy.select([_c58,True], [0,fin2_], default=numpy.nan), numpy.select([_c58,True], [m8,dpsi_ + psist_], default=numpy.nan), numpy.select([_c58,True], [m9,signa_], default=numpy.nan), m10 + numpy.select([numpy.logical_and(numpy.equal(started_b_, 1), numpy.not_equal(m2, modeo_)),True], [1,0], default=numpy.nan), numpy.select([numpy.logical_or(numpy.equal(started_b_, 0), numpy.logical_and(_c59, numpy.greater(over_, 1/2))),True], [size_,m11], default=numpy.nan), numpy.select([_c58,True], [m12,ka_], default=numpy.nan), numpy.select([_c58,True], [m13,rmaxn_], default=numpy.nan), numpy.select([_c60,_c61,numpy.logical_or(numpy.logical_or(numpy.logical_or(_c59, _c62), _c63), numpy.equal(nmode_, 3)),True], [m14,-1,0,choice_ + 1], default=numpy.nan), numpy.select([_c60,_c64,numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.logical_or(_c59, _c62), numpy.logical_not(_c63)), numpy.equal(nmode_, 4)), numpy.logical_and(numpy.less(need2_, 1/2), numpy.logical_or(_c64, numpy.greater_equal(ez_, abs(z2_))))),True], [m15,-1,0,grow2_ + 1], default=numpy.nan), 0.0 * x1 + 0.0 * m0 + 0.0 * alpha + 0.0 * dt + 0.0 * tol + 0.0 * u_max + 0.0 * theta_in + 0.0 * theta_fixed + 0.0 * direction + 0.0 * d2_point)[:-1]
+        _c63 = numpy.equal(done_b_, 1)
+        _c64 = numpy.not_equal(cyclen_, m4)
+        _c65 = numpy.logical_or(_c63, numpy.less(over_, 1/2))
+        _c66 = numpy.greater(steer1_, 1/2)
+        _c67 = numpy.equal(nmode_, 7)
+        _c68 = numpy.logical_and(numpy.less(need1_, 1/2), numpy.logical_or(_c66, numpy.less_equal(abs(z1eff_), ez_)))
+        _c69 = numpy.greater(steer2_, 1/2)
+        _out = numpy.broadcast_arrays(u1o_, u2o_, 1, th_, modeo_, done_b_, numpy.select([_c63,True], [m4,cyclen_], default=numpy.nan), numpy.select([_c63,True], [m5,targeta_], default=numpy.nan), numpy.select([_c63,True], [m6,speeda_], default=numpy.nan), numpy.select([_c63,True], [0,fin2_], default=numpy.nan), numpy.select([_c63,True], [m8,dpsi_ + psist_], default=numpy.nan), numpy.select([_c63,True], [m9,signa_], default=numpy.nan), m10 + numpy.select([numpy.logical_and(numpy.equal(started_b_, 1), numpy.not_equal(m2, modeo_)),True], [1,0], default=numpy.nan), numpy.select([numpy.logical_or(numpy.equal(started_b_, 0), numpy.logical_and(_c64, numpy.greater(over_, 1/2))),True], [size_,m11], default=numpy.nan), numpy.select([_c63,True], [m12,ka_], default=numpy.nan), numpy.select([_c63,True], [m13,rmaxn_], default=numpy.nan), numpy.select([_c65,_c66,numpy.logical_or(numpy.logical_or(numpy.logical_or(_c64, _c67), _c68), numpy.equal(nmode_, 3)),True], [m14,-1,0,choice_ + 1], default=numpy.nan), numpy.select([_c65,_c69,numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.logical_or(_c64, _c67), numpy.logical_not(_c68)), numpy.equal(nmode_, 4)), numpy.logical_and(numpy.less(need2_, 1/2), numpy.logical_or(_c69, numpy.greater_equal(ez_, abs(z2_))))),True], [m15,-1,0,grow2_ + 1], default=numpy.nan), 0.0 * x1 + 0.0 * m0 + 0.0 * alpha + 0.0 * dt + 0.0 * tol + 0.0 * u_max + 0.0 * theta_in + 0.0 * theta_fixed + 0.0 * direction + 0.0 * d2_point)[:-1]
         return numpy.stack(_out, axis=-1).reshape(_out[0].shape + (18,))
 
 
@@ -2340,58 +2380,66 @@ def crosschain_digital_step_gpi(x, m, alpha, dt, tol, u_max, theta, theta_fixed,
         costd_ = r_ + numpy.select([numpy.greater(r_, 0),True], [(3/16)*abs(z2_)/(alpha**2*r_**2),numpy.inf], default=numpy.nan) + numpy.select([numpy.not_equal(d2_point, 0),numpy.less(_c15, _c16),True], [abs(_c15*d2_point - psi_),_c17,-_c17], default=numpy.nan)
         costgd_ = numpy.select([numpy.greater(rg_, (1000000001/1000000000)*r_),True], [-r_ + 2*rg_ + numpy.select([numpy.greater(rg_, 0),True], [(3/16)*abs(z2_)/(alpha**2*rg_**2),numpy.inf], default=numpy.nan) + abs(psi_) + (1/2)*numpy.pi,numpy.inf], default=numpy.nan)
         grow2_ = numpy.select([numpy.logical_and(numpy.logical_and(numpy.equal(cyclen_, m4), numpy.greater(m15, 1/2)), numpy.logical_or(numpy.less(costgd_, 1.0e+300), numpy.less(m15, 3/2))),True], [m15 - 1,numpy.select([numpy.greater(costd_, costgd_),True], [1,0], default=numpy.nan)], default=numpy.nan)
+        _c18 = numpy.cos(phi_)
+        _c19 = 2.2204460492503131e-16*abs(x1) + 2.2204460492503131e-16*abs(x2)
+        _c20 = numpy.sin(phi_)
+        _c21 = alpha*r_
+        phinum_ = _c18**2*_c19*r_ + _c19*abs(_c18*d_ + (10/3)*(_c20*_c20*_c20)*_c21 - 6*_c20*_c21) + 2.2204460492503131e-16*(abs(xb3) + abs(xb1*xb2))*abs(_c18)
+        _c22 = numpy.cos(phi_)**2
+        phiden_ = 4*alpha*r_**2*(_c22 + (2/3)*(_c22 - 1)**2)
+        epsphi_ = numpy.select([numpy.less_equal(phinum_, ephi_*phiden_),numpy.greater_equal(phinum_, 9.9999999999999995e-7*phiden_),True], [ephi_,9.9999999999999995e-7,phinum_/phiden_], default=numpy.nan)
         branch_ = numpy.select([numpy.greater_equal(xb4, 0),True], [1,-1], default=numpy.nan)
         phifar_ = numpy.pi*branch_ - numpy.pi
-        _c18 = alpha*(r_*r_*r_)
-        _c19 = (3/2)*_c18
-        _c20 = numpy.cos(phifar_)
-        _c21 = _c18*numpy.sin(phifar_)
-        z1far_ = -_c19*phifar_ - numpy.pi*_c19 - 1/3*(_c20*_c20*_c20)*_c21 - 1/6*_c20*_c21 + xb4
-        z1eff_ = numpy.select([numpy.greater_equal(abs(psi_), numpy.pi - ephi_),True], [z1far_,z1_], default=numpy.nan)
-        _c22 = numpy.sin(phifar_)
-        _c23 = 9*numpy.cos(phifar_)
-        g1far_ = -1/2*alpha*r_**2*(2*(_c22*_c22*_c22*_c22*_c22) - 5*(_c22*_c22*_c22) + 3*_c22 + _c23*phifar_ + numpy.pi*_c23)
-        _c24 = numpy.sin(phi_)
-        g2_ = (8/15)*alpha**2*r_**2*(-4*(_c24*_c24*_c24*_c24*_c24*_c24) + 12*(_c24*_c24*_c24*_c24) - 27*_c24**2 + 9*numpy.cos(phi_) + 9)
-        _c25 = numpy.less(need1_, 1/2)
-        _c26 = numpy.less(need2_, 1/2)
-        _c27 = numpy.greater_equal(er_, abs(xb1))
-        _c28 = abs(z1eff_)
-        _c29 = numpy.logical_or(numpy.greater_equal(ez_, _c28), numpy.greater(steer1_, 1/2))
-        _c30 = abs(z2_)
-        _c31 = numpy.logical_or(numpy.greater_equal(ez_, _c30), numpy.greater(steer2_, 1/2))
-        _c32 = numpy.less_equal(abs(xb3), numpy.sqrt(er_)*numpy.sqrt(ez_))
-        _c33 = abs(psi_)
-        _c34 = numpy.greater_equal(ephi_, _c33)
-        _c35 = numpy.logical_or(numpy.greater(need1_, 1/2), numpy.logical_and(numpy.less(ez_, _c28), numpy.less(steer1_, 1/2)))
-        _c36 = numpy.logical_or(numpy.greater(need2_, 1/2), numpy.logical_and(numpy.less(ez_, _c30), numpy.less(steer2_, 1/2)))
-        _c37 = (1/2)*numpy.pi
-        mode_ = numpy.select([numpy.logical_and(numpy.logical_and(numpy.logical_and(numpy.logical_and(numpy.logical_and(_c25, _c26), _c27), _c29), _c31), _c32),numpy.logical_and(_c27, _c32),numpy.logical_and(numpy.logical_and(numpy.logical_and(numpy.logical_and(_c25, _c26), _c29), _c31), _c34),numpy.logical_and(_c34, numpy.logical_or(numpy.logical_and(_c35, numpy.equal(choice_, 2)), numpy.logical_and(numpy.logical_and(numpy.logical_and(_c25, _c29), _c36), numpy.equal(grow2_, 1)))),numpy.logical_and(numpy.logical_and(_c35, numpy.not_equal(choice_, 2)), numpy.greater_equal(_c33, numpy.pi - ephi_)),numpy.logical_and(numpy.logical_and(numpy.logical_and(_c25, _c29), _c36), numpy.logical_or(numpy.logical_and(numpy.equal(d2_point, 0), numpy.greater_equal(ephi_, abs(_c33 - _c37))), numpy.logical_and(numpy.not_equal(d2_point, 0), numpy.greater_equal(ephi_, abs(_c37*d2_point - psi_))))),True], [numpy.select([numpy.greater_equal(er_, abs(xb2)),True], [0,1], default=numpy.nan),6,2,7,3,4,5], default=numpy.nan)
-        _c38 = numpy.select([numpy.greater_equal(numpy.cos(phi_), 0),True], [1,-1], default=numpy.nan)
-        mu1_ = numpy.select([numpy.equal(mode_, 2),numpy.equal(mode_, 3),numpy.equal(mode_, 4),numpy.equal(mode_, 7),True], [-_c38,-numpy.select([numpy.greater_equal(g1far_*z1far_, 0),True], [1,-1], default=numpy.nan),-numpy.select([numpy.greater_equal(g2_*z2_, 0),True], [1,-1], default=numpy.nan),_c38,0], default=numpy.nan)
-        _c39 = abs(psi_)
-        _c40 = numpy.select([numpy.greater_equal(psi_, 0),True], [1,-1], default=numpy.nan)
-        _c41 = -_c40
+        _c23 = alpha*(r_*r_*r_)
+        _c24 = (3/2)*_c23
+        _c25 = numpy.cos(phifar_)
+        _c26 = _c23*numpy.sin(phifar_)
+        z1far_ = -_c24*phifar_ - numpy.pi*_c24 - 1/3*(_c25*_c25*_c25)*_c26 - 1/6*_c25*_c26 + xb4
+        z1eff_ = numpy.select([numpy.greater_equal(abs(psi_), numpy.pi - epsphi_),True], [z1far_,z1_], default=numpy.nan)
+        _c27 = numpy.sin(phifar_)
+        _c28 = 9*numpy.cos(phifar_)
+        g1far_ = -1/2*alpha*r_**2*(2*(_c27*_c27*_c27*_c27*_c27) - 5*(_c27*_c27*_c27) + 3*_c27 + _c28*phifar_ + numpy.pi*_c28)
+        _c29 = numpy.sin(phi_)
+        g2_ = (8/15)*alpha**2*r_**2*(-4*(_c29*_c29*_c29*_c29*_c29*_c29) + 12*(_c29*_c29*_c29*_c29) - 27*_c29**2 + 9*numpy.cos(phi_) + 9)
+        _c30 = numpy.less(need1_, 1/2)
+        _c31 = numpy.less(need2_, 1/2)
+        _c32 = numpy.greater_equal(er_, abs(xb1))
+        _c33 = abs(z1eff_)
+        _c34 = numpy.logical_or(numpy.greater_equal(ez_, _c33), numpy.greater(steer1_, 1/2))
+        _c35 = abs(z2_)
+        _c36 = numpy.logical_or(numpy.greater_equal(ez_, _c35), numpy.greater(steer2_, 1/2))
+        _c37 = numpy.less_equal(abs(xb3), numpy.sqrt(er_)*numpy.sqrt(ez_))
+        _c38 = abs(psi_)
+        _c39 = numpy.greater_equal(epsphi_, _c38)
+        _c40 = numpy.logical_or(numpy.greater(need1_, 1/2), numpy.logical_and(numpy.less(ez_, _c33), numpy.less(steer1_, 1/2)))
+        _c41 = numpy.logical_or(numpy.greater(need2_, 1/2), numpy.logical_and(numpy.less(ez_, _c35), numpy.less(steer2_, 1/2)))
         _c42 = (1/2)*numpy.pi
-        mu2_ = numpy.select([numpy.equal(mode_, 5),True], [numpy.select([numpy.greater_equal(_c39, numpy.pi - ephi_),numpy.logical_or(numpy.greater(need1_, 1/2), numpy.logical_and(numpy.less(steer1_, 1/2), numpy.less(ez_, abs(z1eff_)))),numpy.logical_or(numpy.greater(need2_, 1/2), numpy.logical_and(numpy.less(steer2_, 1/2), numpy.less(ez_, abs(z2_)))),True], [-branch_,numpy.select([numpy.equal(choice_, 2),numpy.equal(choice_, 0),True], [_c41,snear_,scon_], default=numpy.nan),numpy.select([numpy.equal(grow2_, 1),numpy.not_equal(d2_point, 0),numpy.greater(_c39, _c42),True], [_c41,numpy.select([numpy.greater_equal(_c42*d2_point - psi_, 0),True], [1,-1], default=numpy.nan),_c41,_c40], default=numpy.nan),_c41], default=numpy.nan),0], default=numpy.nan)
+        mode_ = numpy.select([numpy.logical_and(numpy.logical_and(numpy.logical_and(numpy.logical_and(numpy.logical_and(_c30, _c31), _c32), _c34), _c36), _c37),numpy.logical_and(_c32, _c37),numpy.logical_and(numpy.logical_and(numpy.logical_and(numpy.logical_and(_c30, _c31), _c34), _c36), _c39),numpy.logical_and(_c39, numpy.logical_or(numpy.logical_and(_c40, numpy.equal(choice_, 2)), numpy.logical_and(numpy.logical_and(numpy.logical_and(_c30, _c34), _c41), numpy.equal(grow2_, 1)))),numpy.logical_and(numpy.logical_and(_c40, numpy.not_equal(choice_, 2)), numpy.greater_equal(_c38, numpy.pi - epsphi_)),numpy.logical_and(numpy.logical_and(numpy.logical_and(_c30, _c34), _c41), numpy.logical_or(numpy.logical_and(numpy.equal(d2_point, 0), numpy.greater_equal(epsphi_, abs(_c38 - _c42))), numpy.logical_and(numpy.not_equal(d2_point, 0), numpy.greater_equal(epsphi_, abs(_c42*d2_point - psi_))))),True], [numpy.select([numpy.greater_equal(er_, abs(xb2)),True], [0,1], default=numpy.nan),6,2,7,3,4,5], default=numpy.nan)
+        _c43 = numpy.select([numpy.greater_equal(numpy.cos(phi_), 0),True], [1,-1], default=numpy.nan)
+        mu1_ = numpy.select([numpy.equal(mode_, 2),numpy.equal(mode_, 3),numpy.equal(mode_, 4),numpy.equal(mode_, 7),True], [-_c43,-numpy.select([numpy.greater_equal(g1far_*z1far_, 0),True], [1,-1], default=numpy.nan),-numpy.select([numpy.greater_equal(g2_*z2_, 0),True], [1,-1], default=numpy.nan),_c43,0], default=numpy.nan)
+        _c44 = abs(psi_)
+        _c45 = numpy.select([numpy.greater_equal(psi_, 0),True], [1,-1], default=numpy.nan)
+        _c46 = -_c45
+        _c47 = (1/2)*numpy.pi
+        mu2_ = numpy.select([numpy.equal(mode_, 5),True], [numpy.select([numpy.greater_equal(_c44, numpy.pi - epsphi_),numpy.logical_or(numpy.greater(need1_, 1/2), numpy.logical_and(numpy.less(steer1_, 1/2), numpy.less(ez_, abs(z1eff_)))),numpy.logical_or(numpy.greater(need2_, 1/2), numpy.logical_and(numpy.less(steer2_, 1/2), numpy.less(ez_, abs(z2_)))),True], [-branch_,numpy.select([numpy.equal(choice_, 2),numpy.equal(choice_, 0),True], [_c46,snear_,scon_], default=numpy.nan),numpy.select([numpy.equal(grow2_, 1),numpy.not_equal(d2_point, 0),numpy.greater(_c44, _c47),True], [_c46,numpy.select([numpy.greater_equal(_c47*d2_point - psi_, 0),True], [1,-1], default=numpy.nan),_c46,_c45], default=numpy.nan),_c46], default=numpy.nan),0], default=numpy.nan)
         ub1_ = numpy.select([numpy.equal(mode_, 1),numpy.equal(mode_, 6),numpy.equal(mode_, 0),True], [0,-1,0,mu1_*numpy.cos(phi_)**2 - mu2_*r_*numpy.sin(phi_)], default=numpy.nan)
-        _c43 = mu2_*r_
-        _c44 = numpy.sin(phi_)
-        ub2_ = numpy.select([numpy.equal(mode_, 1),numpy.logical_or(numpy.equal(mode_, 0), numpy.equal(mode_, 6)),True], [-numpy.select([numpy.greater_equal(xb2, 0),True], [1,-1], default=numpy.nan),0,-2/3*alpha*(6*_c43*_c44**2 - 3*_c43 + 4*(_c44*_c44*_c44)*mu1_ - 6*_c44*mu1_)], default=numpy.nan)
-        _c45 = (1/8)*tol
-        _c46 = numpy.greater(abs(xb2), _c45)
-        _c47 = numpy.equal(mode_, 0)
-        nmode_ = numpy.select([numpy.logical_and(numpy.logical_and(_c46, numpy.equal(m2, 2)), numpy.equal(started_b_, 1)),numpy.logical_and(_c47, numpy.less(_c45, abs(xb1))),numpy.logical_and(_c46, _c47),_c47,True], [1,2,1,6,mode_], default=numpy.nan)
-        psi0_ = numpy.select([numpy.greater_equal(abs(psi_), numpy.pi - ephi_),True], [numpy.pi*branch_,psi_], default=numpy.nan)
+        _c48 = mu2_*r_
+        _c49 = numpy.sin(phi_)
+        ub2_ = numpy.select([numpy.equal(mode_, 1),numpy.logical_or(numpy.equal(mode_, 0), numpy.equal(mode_, 6)),True], [-numpy.select([numpy.greater_equal(xb2, 0),True], [1,-1], default=numpy.nan),0,-2/3*alpha*(6*_c48*_c49**2 - 3*_c48 + 4*(_c49*_c49*_c49)*mu1_ - 6*_c49*mu1_)], default=numpy.nan)
+        _c50 = (1/8)*tol
+        _c51 = numpy.greater(abs(xb2), _c50)
+        _c52 = numpy.equal(mode_, 0)
+        nmode_ = numpy.select([numpy.logical_and(numpy.logical_and(_c51, numpy.equal(m2, 2)), numpy.equal(started_b_, 1)),numpy.logical_and(_c52, numpy.less(_c50, abs(xb1))),numpy.logical_and(_c51, _c52),_c52,True], [1,2,1,6,mode_], default=numpy.nan)
+        psi0_ = numpy.select([numpy.greater_equal(abs(psi_), numpy.pi - epsphi_),True], [numpy.pi*branch_,psi_], default=numpy.nan)
         nsign_ = numpy.select([numpy.equal(nmode_, 1),numpy.equal(nmode_, 2),numpy.logical_or(numpy.equal(nmode_, 3), numpy.equal(nmode_, 4)),numpy.equal(nmode_, 5),numpy.equal(nmode_, 7),True], [numpy.select([numpy.greater_equal(xb2, 0),True], [1,-1], default=numpy.nan),numpy.select([numpy.greater_equal(xb1, 0),True], [1,-1], default=numpy.nan),mu1_,mu2_,mu1_,1], default=numpy.nan)
-        _c48 = numpy.pi**(-1.0)
-        _c49 = 2*_c48*((1/500)*nsign_ + psi0_)
-        _c50 = (1/2)*numpy.pi
-        _c51 = numpy.select([numpy.equal(mode_, 6),True], [((2/3)*_c48*abs(xb4)/alpha + (3/16)*abs(xb5)/alpha**2)**(1/3),rg_], default=numpy.nan)
-        ntarget_ = numpy.select([numpy.equal(nmode_, 3),numpy.equal(nmode_, 5),numpy.logical_or(numpy.equal(nmode_, 6), numpy.equal(nmode_, 7)),True], [branch_,numpy.select([numpy.greater(nsign_, 0),True], [_c50*(numpy.floor(_c49) + 1),_c50*(numpy.ceil(_c49) - 1)], default=numpy.nan),_c51,0], default=numpy.nan)
-        _c52 = nsign_**(-1.0)
-        _c53 = numpy.cos(phi_)
-        tau0_ = numpy.select([numpy.equal(nmode_, 1),numpy.equal(nmode_, 2),numpy.equal(nmode_, 3),numpy.equal(nmode_, 4),numpy.equal(nmode_, 5),numpy.equal(nmode_, 6),numpy.equal(nmode_, 7),True], [abs(xb2),abs(xb1),_c52*(-r_ + (1/3)*2**(1/3)*3**(2/3)*numpy.maximum(0, ntarget_*xb4)**(1/3)/(numpy.pi**(1/3)*alpha**(1/3)))/_c53,(3/16)*_c52*z2_/(alpha**2*r_**2),nsign_*(ntarget_ - psi0_)/kk_,ntarget_ + xb1,(ntarget_ - r_)/abs(_c53),0], default=numpy.nan)
+        _c53 = numpy.pi**(-1.0)
+        _c54 = 2*_c53*((1/500)*nsign_ + psi0_)
+        _c55 = (1/2)*numpy.pi
+        _c56 = numpy.select([numpy.equal(mode_, 6),True], [((2/3)*_c53*abs(xb4)/alpha + (3/16)*abs(xb5)/alpha**2)**(1/3),rg_], default=numpy.nan)
+        ntarget_ = numpy.select([numpy.equal(nmode_, 3),numpy.equal(nmode_, 5),numpy.logical_or(numpy.equal(nmode_, 6), numpy.equal(nmode_, 7)),True], [branch_,numpy.select([numpy.greater(nsign_, 0),True], [_c55*(numpy.floor(_c54) + 1),_c55*(numpy.ceil(_c54) - 1)], default=numpy.nan),_c56,0], default=numpy.nan)
+        _c57 = nsign_**(-1.0)
+        _c58 = numpy.cos(phi_)
+        tau0_ = numpy.select([numpy.equal(nmode_, 1),numpy.equal(nmode_, 2),numpy.equal(nmode_, 3),numpy.equal(nmode_, 4),numpy.equal(nmode_, 5),numpy.equal(nmode_, 6),numpy.equal(nmode_, 7),True], [abs(xb2),abs(xb1),_c57*(-r_ + (1/3)*2**(1/3)*3**(2/3)*numpy.maximum(0, ntarget_*xb4)**(1/3)/(numpy.pi**(1/3)*alpha**(1/3)))/_c58,(3/16)*_c57*z2_/(alpha**2*r_**2),nsign_*(ntarget_ - psi0_)/kk_,ntarget_ + xb1,(ntarget_ - r_)/abs(_c58),0], default=numpy.nan)
         modea_ = numpy.select([numpy.greater(over_, 1/2),True], [nmode_,m2], default=numpy.nan)
         signa_ = numpy.select([numpy.greater(over_, 1/2),True], [nsign_,m9], default=numpy.nan)
         targeta_ = numpy.select([numpy.greater(over_, 1/2),True], [ntarget_,m5], default=numpy.nan)
@@ -2400,38 +2448,38 @@ def crosschain_digital_step_gpi(x, m, alpha, dt, tol, u_max, theta, theta_fixed,
         speeda_ = numpy.select([numpy.greater(over_, 1/2),True], [numpy.minimum(1, (1/2)*numpy.maximum(0, tau0_)/dt),m6], default=numpy.nan)
         psist_ = numpy.select([numpy.greater(over_, 1/2),numpy.equal(m2, 5),True], [psi0_,psiu_,m8], default=numpy.nan)
         ub1u_ = numpy.select([numpy.equal(modea_, 1),numpy.equal(modea_, 2),numpy.equal(modea_, 5),numpy.equal(modea_, 6),True], [0,-signa_,-ka_*r_*signa_*numpy.sin(phi_),-1,signa_*numpy.cos(phi_)**2], default=numpy.nan)
-        _c54 = ka_*r_
-        _c55 = numpy.sin(phi_)
-        _c56 = 6*signa_
-        _c57 = (2/3)*alpha
-        ub2u_ = numpy.select([numpy.equal(modea_, 1),numpy.equal(modea_, 2),numpy.equal(modea_, 5),numpy.equal(modea_, 6),True], [-signa_,0,-_c57*(_c54*_c55**2*_c56 - 3*_c54*signa_),0,-_c57*(4*(_c55*_c55*_c55)*signa_ - _c55*_c56)], default=numpy.nan)
-        _c58 = numpy.sin(th_)
-        _c59 = numpy.cos(th_)
-        umag_ = numpy.maximum(abs(_c58*ub1u_ + _c59*ub2u_), abs(_c58*ub2u_ - _c59*ub1u_))
+        _c59 = ka_*r_
+        _c60 = numpy.sin(phi_)
+        _c61 = 6*signa_
+        _c62 = (2/3)*alpha
+        ub2u_ = numpy.select([numpy.equal(modea_, 1),numpy.equal(modea_, 2),numpy.equal(modea_, 5),numpy.equal(modea_, 6),True], [-signa_,0,-_c62*(_c59*_c60**2*_c61 - 3*_c59*signa_),0,-_c62*(4*(_c60*_c60*_c60)*signa_ - _c60*_c61)], default=numpy.nan)
+        _c63 = numpy.sin(th_)
+        _c64 = numpy.cos(th_)
+        umag_ = numpy.maximum(abs(_c63*ub1u_ + _c64*ub2u_), abs(_c63*ub2u_ - _c64*ub1u_))
         sig0_ = numpy.select([numpy.logical_and(numpy.greater(u_max, 0), numpy.greater(umag_, 0)),True], [numpy.minimum(speeda_, u_max/umag_),speeda_], default=numpy.nan)
         fin_ = numpy.select([numpy.less_equal(taua_, (1000000001/1000000000)*dt*sig0_),True], [1,0], default=numpy.nan)
         sig_ = numpy.select([numpy.equal(fin_, 1),True], [numpy.maximum(0, taua_)/dt,sig0_], default=numpy.nan)
         dpsi_ = numpy.select([numpy.equal(modea_, 5),True], [dt*ka_*sig_*signa_,0], default=numpy.nan)
         phim_ = (1/2)*dpsi_ + phi_
         ubf1_ = numpy.select([numpy.equal(modea_, 5),True], [-ka_*r_*sig_*signa_*numpy.sin(phim_),sig_*ub1u_], default=numpy.nan)
-        _c60 = ka_*r_*sig_*signa_
-        ubf2_ = numpy.select([numpy.equal(modea_, 5),True], [-2/3*alpha*(6*_c60*numpy.sin(phim_)**2 - 3*_c60),sig_*ub2u_], default=numpy.nan)
+        _c65 = ka_*r_*sig_*signa_
+        ubf2_ = numpy.select([numpy.equal(modea_, 5),True], [-2/3*alpha*(6*_c65*numpy.sin(phim_)**2 - 3*_c65),sig_*ub2u_], default=numpy.nan)
         u1r_ = ubf1_*numpy.cos(th_) - ubf2_*numpy.sin(th_)
         u2r_ = ubf1_*numpy.sin(th_) + ubf2_*numpy.cos(th_)
-        _c61 = numpy.maximum(abs(u1r_), abs(u2r_))
-        clamp_ = numpy.select([numpy.logical_and(numpy.greater(_c61, u_max), numpy.greater(u_max, 0)),True], [numpy.minimum(1, u_max/_c61),1], default=numpy.nan)
+        _c66 = numpy.maximum(abs(u1r_), abs(u2r_))
+        clamp_ = numpy.select([numpy.logical_and(numpy.greater(_c66, u_max), numpy.greater(u_max, 0)),True], [numpy.minimum(1, u_max/_c66),1], default=numpy.nan)
         fin2_ = numpy.select([numpy.less(clamp_, 1),True], [0,fin_], default=numpy.nan)
         u1o_ = numpy.select([numpy.equal(done_b_, 1),True], [0,clamp_*u1r_], default=numpy.nan)
         u2o_ = numpy.select([numpy.equal(done_b_, 1),True], [0,clamp_*u2r_], default=numpy.nan)
         modeo_ = numpy.select([numpy.equal(done_b_, 1),True], [0,modea_], default=numpy.nan)
-        _c62 = numpy.equal(done_b_, 1)
-        _c63 = numpy.not_equal(cyclen_, m4)
-        _c64 = numpy.logical_or(_c62, numpy.less(over_, 1/2))
-        _c65 = numpy.greater(steer1_, 1/2)
-        _c66 = numpy.equal(nmode_, 7)
-        _c67 = numpy.logical_and(numpy.less(need1_, 1/2), numpy.logical_or(_c65, numpy.less_equal(abs(z1eff_), ez_)))
-        _c68 = numpy.greater(steer2_, 1/2)
-        _out = numpy.broadcast_arrays(u1o_, u2o_, 1, th_, modeo_, done_b_, numpy.select([_c62,True], [m4,cyclen_], default=numpy.nan), numpy.select([_c62,True], [m5,targeta_], default=numpy.nan), numpy.select([_c62,True], [m6,speeda_], default=numpy.nan), numpy.select([_c62,True], [0,fin2_], default=numpy.nan), numpy.select([_c62,True], [m8,dpsi_ + psist_], default=numpy.nan), numpy.select([_c62,True], [m9,signa_], default=numpy.nan), m10 + numpy.select([numpy.logical_and(numpy.equal(started_b_, 1), numpy.not_equal(m2, modeo_)),True], [1,0], default=numpy.nan), numpy.select([numpy.logical_or(numpy.equal(started_b_, 0), numpy.logical_and(_c63, numpy.greater(over_, 1/2))),True], [size_,m11], default=numpy.nan), numpy.select([_c62,True], [m12,ka_], default=numpy.nan), numpy.select([_c62,True], [m13,rmaxn_], default=numpy.nan), numpy.select([_c64,_c65,numpy.logical_or(numpy.logical_or(numpy.logical_or(_c63, _c66), _c67), numpy.equal(nmode_, 3)),True], [m14,-1,0,choice_ + 1], default=numpy.nan), numpy.select([_c64,_c68,numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.logical_or(_c63, _c66), numpy.logical_not(_c67)), numpy.equal(nmode_, 4)), numpy.logical_and(numpy.less(need2_, 1/2), numpy.logical_or(_c68, numpy.greater_equal(ez_, abs(z2_))))),True], [m15,-1,0,grow2_ + 1], default=numpy.nan), 0.0 * x1 + 0.0 * m0 + 0.0 * alpha + 0.0 * dt + 0.0 * tol + 0.0 * u_max + 0.0 * theta_in + 0.0 * theta_fixed + 0.0 * direction + 0.0 * d2_point)[:-1]
+        _c67 = numpy.equal(done_b_, 1)
+        _c68 = numpy.not_equal(cyclen_, m4)
+        _c69 = numpy.logical_or(_c67, numpy.less(over_, 1/2))
+        _c70 = numpy.greater(steer1_, 1/2)
+        _c71 = numpy.equal(nmode_, 7)
+        _c72 = numpy.logical_and(numpy.less(need1_, 1/2), numpy.logical_or(_c70, numpy.less_equal(abs(z1eff_), ez_)))
+        _c73 = numpy.greater(steer2_, 1/2)
+        _out = numpy.broadcast_arrays(u1o_, u2o_, 1, th_, modeo_, done_b_, numpy.select([_c67,True], [m4,cyclen_], default=numpy.nan), numpy.select([_c67,True], [m5,targeta_], default=numpy.nan), numpy.select([_c67,True], [m6,speeda_], default=numpy.nan), numpy.select([_c67,True], [0,fin2_], default=numpy.nan), numpy.select([_c67,True], [m8,dpsi_ + psist_], default=numpy.nan), numpy.select([_c67,True], [m9,signa_], default=numpy.nan), m10 + numpy.select([numpy.logical_and(numpy.equal(started_b_, 1), numpy.not_equal(m2, modeo_)),True], [1,0], default=numpy.nan), numpy.select([numpy.logical_or(numpy.equal(started_b_, 0), numpy.logical_and(_c68, numpy.greater(over_, 1/2))),True], [size_,m11], default=numpy.nan), numpy.select([_c67,True], [m12,ka_], default=numpy.nan), numpy.select([_c67,True], [m13,rmaxn_], default=numpy.nan), numpy.select([_c69,_c70,numpy.logical_or(numpy.logical_or(numpy.logical_or(_c68, _c71), _c72), numpy.equal(nmode_, 3)),True], [m14,-1,0,choice_ + 1], default=numpy.nan), numpy.select([_c69,_c73,numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.logical_or(_c68, _c71), numpy.logical_not(_c72)), numpy.equal(nmode_, 4)), numpy.logical_and(numpy.less(need2_, 1/2), numpy.logical_or(_c73, numpy.greater_equal(ez_, abs(z2_))))),True], [m15,-1,0,grow2_ + 1], default=numpy.nan), 0.0 * x1 + 0.0 * m0 + 0.0 * alpha + 0.0 * dt + 0.0 * tol + 0.0 * u_max + 0.0 * theta_in + 0.0 * theta_fixed + 0.0 * direction + 0.0 * d2_point)[:-1]
         return numpy.stack(_out, axis=-1).reshape(_out[0].shape + (18,))
 
 

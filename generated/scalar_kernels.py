@@ -428,44 +428,52 @@ def crosschain_law_g0(x, alpha, theta, eps_phi, eps_r, eps_z, direction, d2_poin
     costd_ = r_ + (_div((3/16)*abs(z2_), ((alpha*alpha)*(r_*r_))) if (r_ > 0.0) else inf) + (abs(_c13*d2_point - psi_) if (d2_point != 0.0) else (_c15 if (_c13 < _c14) else -_c15))
     costgd_ = (-r_ + 2.0*rg_ + (_div((3/16)*abs(z2_), ((alpha*alpha)*(rg_*rg_))) if (rg_ > 0.0) else inf) + abs(psi_) + (1/2)*pi if (rg_ > (1000000001/1000000000)*r_) else inf)
     grow2_ = (1.0 if (costd_ > costgd_) else 0.0)
+    _c16 = cos(phi_)
+    _c17 = 2.2204460492503131e-16*abs(x1) + 2.2204460492503131e-16*abs(x2)
+    _c18 = sin(phi_)
+    _c19 = alpha*r_
+    phinum_ = (_c16*_c16)*_c17*r_ + _c17*abs(_c16*d_ + (10/3)*(_c18*_c18*_c18)*_c19 - 6.0*_c18*_c19) + 2.2204460492503131e-16*(abs(xb3) + abs(xb1*xb2))*abs(_c16)
+    _c20 = ((_t5 := cos(phi_))*_t5)
+    phiden_ = 4.0*alpha*(r_*r_)*(_c20 + (2/3)*((_t6 := _c20 + (-1.0))*_t6))
+    epsphi_ = (eps_phi if (phinum_ <= eps_phi*phiden_) else (9.9999999999999995e-7 if (phinum_ >= 9.9999999999999995e-7*phiden_) else _div(phinum_, phiden_)))
     branch_ = (1.0 if (xb4 >= 0.0) else (-1.0))
     phifar_ = pi*branch_
-    _c16 = alpha*(r_*r_*r_)
-    _c17 = cos(phifar_)
-    _c18 = _c16*sin(phifar_)
-    z1far_ = -3/2*_c16*phifar_ - 1/3*(_c17*_c17*_c17)*_c18 - 1/6*_c17*_c18 + xb4
-    z1eff_ = (z1far_ if (abs(psi_) >= pi - eps_phi) else z1_)
-    _c19 = sin(phifar_)
-    g1far_ = -1/2*alpha*(r_*r_)*(2.0*(_c19*_c19*_c19*_c19*_c19) - 5.0*(_c19*_c19*_c19) + 3.0*_c19 + 9.0*phifar_*cos(phifar_))
-    _c20 = sin(phi_)
-    g2_ = -8/15*(alpha*alpha)*(r_*r_)*(4.0*(_c20*_c20*_c20*_c20*_c20*_c20) - 12.0*(_c20*_c20*_c20*_c20) + 27.0*(_c20*_c20) + 9.0*cos(phi_) + (-9.0))
-    _c21 = (abs(xb1) <= eps_r)
-    _c22 = abs(z1eff_)
-    _c23 = (_c22 <= eps_z)
-    _c24 = abs(z2_)
-    _c25 = (_c24 <= eps_z)
-    _c26 = (abs(xb3) <= sqrt(eps_r)*sqrt(eps_z))
-    _c27 = abs(psi_)
-    _c28 = (_c27 <= eps_phi)
-    _c29 = (_c22 > eps_z)
-    _c30 = (_c24 > eps_z)
-    _c31 = (1/2)*pi
-    mode_ = ((0.0 if (eps_r >= abs(xb2)) else 1.0) if (_c21 and _c23 and _c25 and _c26) else (6.0 if (_c21 and _c26) else (2.0 if (_c23 and _c25 and _c28) else (7.0 if (_c28 and ((_c29 and (choice_ == 2.0)) or (_c23 and _c30 and (grow2_ == 1.0)))) else (3.0 if (_c29 and (choice_ != 2.0) and (_c27 >= pi - eps_phi)) else (4.0 if (_c23 and _c30 and (((d2_point == 0.0) and (eps_phi >= abs(_c27 - _c31))) or ((d2_point != 0.0) and (eps_phi >= abs(_c31*d2_point - psi_))))) else 5.0))))))
-    _c32 = (1.0 if (cos(phi_) >= 0.0) else (-1.0))
-    mu1_ = (-_c32 if (mode_ == 2.0) else (-(1.0 if (g1far_*z1far_ >= 0.0) else (-1.0)) if (mode_ == 3.0) else (-(1.0 if (g2_*z2_ >= 0.0) else (-1.0)) if (mode_ == 4.0) else (_c32 if (mode_ == 7.0) else 0.0))))
-    _c33 = abs(psi_)
-    _c34 = (1.0 if (psi_ >= 0.0) else (-1.0))
-    _c35 = -_c34
+    _c21 = alpha*(r_*r_*r_)
+    _c22 = cos(phifar_)
+    _c23 = _c21*sin(phifar_)
+    z1far_ = -3/2*_c21*phifar_ - 1/3*(_c22*_c22*_c22)*_c23 - 1/6*_c22*_c23 + xb4
+    z1eff_ = (z1far_ if (abs(psi_) >= pi - epsphi_) else z1_)
+    _c24 = sin(phifar_)
+    g1far_ = -1/2*alpha*(r_*r_)*(2.0*(_c24*_c24*_c24*_c24*_c24) - 5.0*(_c24*_c24*_c24) + 3.0*_c24 + 9.0*phifar_*cos(phifar_))
+    _c25 = sin(phi_)
+    g2_ = -8/15*(alpha*alpha)*(r_*r_)*(4.0*(_c25*_c25*_c25*_c25*_c25*_c25) - 12.0*(_c25*_c25*_c25*_c25) + 27.0*(_c25*_c25) + 9.0*cos(phi_) + (-9.0))
+    _c26 = (abs(xb1) <= eps_r)
+    _c27 = abs(z1eff_)
+    _c28 = (_c27 <= eps_z)
+    _c29 = abs(z2_)
+    _c30 = (_c29 <= eps_z)
+    _c31 = (abs(xb3) <= sqrt(eps_r)*sqrt(eps_z))
+    _c32 = abs(psi_)
+    _c33 = (_c32 <= epsphi_)
+    _c34 = (_c27 > eps_z)
+    _c35 = (_c29 > eps_z)
     _c36 = (1/2)*pi
-    mu2_ = ((-branch_ if (_c33 >= pi - eps_phi) else ((_c35 if (choice_ == 2.0) else (snear_ if (choice_ == 0.0) else scon_)) if (eps_z < abs(z1eff_)) else ((_c35 if (grow2_ == 1.0) else ((1.0 if (_c36*d2_point - psi_ >= 0.0) else (-1.0)) if (d2_point != 0.0) else (_c35 if (_c33 > _c36) else _c34))) if (eps_z < abs(z2_)) else _c35))) if (mode_ == 5.0) else 0.0)
-    ub1_ = (0.0 if (mode_ == 1.0) else (1.0 if (mode_ == 6.0) else (0.0 if (mode_ == 0.0) else mu1_*((_t5 := cos(phi_))*_t5) - mu2_*r_*sin(phi_))))
-    _c37 = mu2_*r_
-    _c38 = sin(phi_)
-    ub2_ = (-(1.0 if (xb2 >= 0.0) else (-1.0)) if (mode_ == 1.0) else (0.0 if ((mode_ == 0.0) or (mode_ == 6.0)) else -2/3*alpha*(6.0*_c37*(_c38*_c38) - 3.0*_c37 + 4.0*(_c38*_c38*_c38)*mu1_ - 6.0*_c38*mu1_)))
-    _c39 = (mode_ == 6.0)
-    _c40 = cos(theta)
-    _c41 = sin(theta)
-    return ((0.0 if (mode_ == 0.0) else (1.0 if (mode_ == 1.0) else (2.0 if (mode_ == 2.0) else (3.0 if ((mode_ == 3.0) or (mode_ == 4.0) or (mode_ == 5.0)) else (4.0 if _c39 else (3.0 if (mode_ == 7.0) else nan)))))), mode_, mu1_, mu2_, _c40*ub1_ - _c41*ub2_, _c40*ub2_ + _c41*ub1_, (pi*branch_ if (abs(psi_) >= pi - eps_phi) else psi_), r_, d_, z1eff_, z2_, branch_, (((2/3)*abs(xb4)/(pi*alpha) + (3/16)*abs(xb5)/(alpha*alpha))**(1/3) if _c39 else rg_))
+    mode_ = ((0.0 if (eps_r >= abs(xb2)) else 1.0) if (_c26 and _c28 and _c30 and _c31) else (6.0 if (_c26 and _c31) else (2.0 if (_c28 and _c30 and _c33) else (7.0 if (_c33 and ((_c34 and (choice_ == 2.0)) or (_c28 and _c35 and (grow2_ == 1.0)))) else (3.0 if (_c34 and (choice_ != 2.0) and (_c32 >= pi - epsphi_)) else (4.0 if (_c28 and _c35 and (((d2_point == 0.0) and (epsphi_ >= abs(_c32 - _c36))) or ((d2_point != 0.0) and (epsphi_ >= abs(_c36*d2_point - psi_))))) else 5.0))))))
+    _c37 = (1.0 if (cos(phi_) >= 0.0) else (-1.0))
+    mu1_ = (-_c37 if (mode_ == 2.0) else (-(1.0 if (g1far_*z1far_ >= 0.0) else (-1.0)) if (mode_ == 3.0) else (-(1.0 if (g2_*z2_ >= 0.0) else (-1.0)) if (mode_ == 4.0) else (_c37 if (mode_ == 7.0) else 0.0))))
+    _c38 = abs(psi_)
+    _c39 = (1.0 if (psi_ >= 0.0) else (-1.0))
+    _c40 = -_c39
+    _c41 = (1/2)*pi
+    mu2_ = ((-branch_ if (_c38 >= pi - epsphi_) else ((_c40 if (choice_ == 2.0) else (snear_ if (choice_ == 0.0) else scon_)) if (eps_z < abs(z1eff_)) else ((_c40 if (grow2_ == 1.0) else ((1.0 if (_c41*d2_point - psi_ >= 0.0) else (-1.0)) if (d2_point != 0.0) else (_c40 if (_c38 > _c41) else _c39))) if (eps_z < abs(z2_)) else _c40))) if (mode_ == 5.0) else 0.0)
+    ub1_ = (0.0 if (mode_ == 1.0) else (1.0 if (mode_ == 6.0) else (0.0 if (mode_ == 0.0) else mu1_*((_t7 := cos(phi_))*_t7) - mu2_*r_*sin(phi_))))
+    _c42 = mu2_*r_
+    _c43 = sin(phi_)
+    ub2_ = (-(1.0 if (xb2 >= 0.0) else (-1.0)) if (mode_ == 1.0) else (0.0 if ((mode_ == 0.0) or (mode_ == 6.0)) else -2/3*alpha*(6.0*_c42*(_c43*_c43) - 3.0*_c42 + 4.0*(_c43*_c43*_c43)*mu1_ - 6.0*_c43*mu1_)))
+    _c44 = (mode_ == 6.0)
+    _c45 = cos(theta)
+    _c46 = sin(theta)
+    return ((0.0 if (mode_ == 0.0) else (1.0 if (mode_ == 1.0) else (2.0 if (mode_ == 2.0) else (3.0 if ((mode_ == 3.0) or (mode_ == 4.0) or (mode_ == 5.0)) else (4.0 if _c44 else (3.0 if (mode_ == 7.0) else nan)))))), mode_, mu1_, mu2_, _c45*ub1_ - _c46*ub2_, _c45*ub2_ + _c46*ub1_, (pi*branch_ if (abs(psi_) >= pi - epsphi_) else psi_), r_, d_, z1eff_, z2_, branch_, (((2/3)*abs(xb4)/(pi*alpha) + (3/16)*abs(xb5)/(alpha*alpha))**(1/3) if _c44 else rg_))
 
 
 def crosschain_feedback_g0(x, alpha, theta, eps_phi, eps_r, eps_z, direction, d2_point):
@@ -736,46 +744,54 @@ def crosschain_law_gpi(x, alpha, theta, eps_phi, eps_r, eps_z, direction, d2_poi
     costd_ = r_ + (_div((3/16)*abs(z2_), ((alpha*alpha)*(r_*r_))) if (r_ > 0.0) else inf) + (abs(_c14*d2_point - psi_) if (d2_point != 0.0) else (_c16 if (_c14 < _c15) else -_c16))
     costgd_ = (-r_ + 2.0*rg_ + (_div((3/16)*abs(z2_), ((alpha*alpha)*(rg_*rg_))) if (rg_ > 0.0) else inf) + abs(psi_) + (1/2)*pi if (rg_ > (1000000001/1000000000)*r_) else inf)
     grow2_ = (1.0 if (costd_ > costgd_) else 0.0)
+    _c17 = cos(phi_)
+    _c18 = 2.2204460492503131e-16*abs(x1) + 2.2204460492503131e-16*abs(x2)
+    _c19 = sin(phi_)
+    _c20 = alpha*r_
+    phinum_ = (_c17*_c17)*_c18*r_ + _c18*abs(_c17*d_ + (10/3)*(_c19*_c19*_c19)*_c20 - 6.0*_c19*_c20) + 2.2204460492503131e-16*(abs(xb3) + abs(xb1*xb2))*abs(_c17)
+    _c21 = ((_t5 := cos(phi_))*_t5)
+    phiden_ = 4.0*alpha*(r_*r_)*(_c21 + (2/3)*((_t6 := _c21 + (-1.0))*_t6))
+    epsphi_ = (eps_phi if (phinum_ <= eps_phi*phiden_) else (9.9999999999999995e-7 if (phinum_ >= 9.9999999999999995e-7*phiden_) else _div(phinum_, phiden_)))
     branch_ = (1.0 if (xb4 >= 0.0) else (-1.0))
     phifar_ = pi*branch_ - pi
-    _c17 = alpha*(r_*r_*r_)
-    _c18 = (3/2)*_c17
-    _c19 = cos(phifar_)
-    _c20 = _c17*sin(phifar_)
-    z1far_ = -_c18*phifar_ - pi*_c18 - 1/3*(_c19*_c19*_c19)*_c20 - 1/6*_c19*_c20 + xb4
-    z1eff_ = (z1far_ if (abs(psi_) >= pi - eps_phi) else z1_)
-    _c21 = sin(phifar_)
-    _c22 = 9.0*cos(phifar_)
-    g1far_ = -1/2*alpha*(r_*r_)*(2.0*(_c21*_c21*_c21*_c21*_c21) - 5.0*(_c21*_c21*_c21) + 3.0*_c21 + _c22*phifar_ + pi*_c22)
-    _c23 = sin(phi_)
-    g2_ = (8/15)*(alpha*alpha)*(r_*r_)*(-4.0*(_c23*_c23*_c23*_c23*_c23*_c23) + 12.0*(_c23*_c23*_c23*_c23) - 27.0*(_c23*_c23) + 9.0*cos(phi_) + 9.0)
-    _c24 = (abs(xb1) <= eps_r)
-    _c25 = abs(z1eff_)
-    _c26 = (_c25 <= eps_z)
-    _c27 = abs(z2_)
-    _c28 = (_c27 <= eps_z)
-    _c29 = (abs(xb3) <= sqrt(eps_r)*sqrt(eps_z))
-    _c30 = abs(psi_)
-    _c31 = (_c30 <= eps_phi)
-    _c32 = (_c25 > eps_z)
-    _c33 = (_c27 > eps_z)
-    _c34 = (1/2)*pi
-    mode_ = ((0.0 if (eps_r >= abs(xb2)) else 1.0) if (_c24 and _c26 and _c28 and _c29) else (6.0 if (_c24 and _c29) else (2.0 if (_c26 and _c28 and _c31) else (7.0 if (_c31 and ((_c32 and (choice_ == 2.0)) or (_c26 and _c33 and (grow2_ == 1.0)))) else (3.0 if (_c32 and (choice_ != 2.0) and (_c30 >= pi - eps_phi)) else (4.0 if (_c26 and _c33 and (((d2_point == 0.0) and (eps_phi >= abs(_c30 - _c34))) or ((d2_point != 0.0) and (eps_phi >= abs(_c34*d2_point - psi_))))) else 5.0))))))
-    _c35 = (1.0 if (cos(phi_) >= 0.0) else (-1.0))
-    mu1_ = (-_c35 if (mode_ == 2.0) else (-(1.0 if (g1far_*z1far_ >= 0.0) else (-1.0)) if (mode_ == 3.0) else (-(1.0 if (g2_*z2_ >= 0.0) else (-1.0)) if (mode_ == 4.0) else (_c35 if (mode_ == 7.0) else 0.0))))
-    _c36 = abs(psi_)
-    _c37 = (1.0 if (psi_ >= 0.0) else (-1.0))
-    _c38 = -_c37
+    _c22 = alpha*(r_*r_*r_)
+    _c23 = (3/2)*_c22
+    _c24 = cos(phifar_)
+    _c25 = _c22*sin(phifar_)
+    z1far_ = -_c23*phifar_ - pi*_c23 - 1/3*(_c24*_c24*_c24)*_c25 - 1/6*_c24*_c25 + xb4
+    z1eff_ = (z1far_ if (abs(psi_) >= pi - epsphi_) else z1_)
+    _c26 = sin(phifar_)
+    _c27 = 9.0*cos(phifar_)
+    g1far_ = -1/2*alpha*(r_*r_)*(2.0*(_c26*_c26*_c26*_c26*_c26) - 5.0*(_c26*_c26*_c26) + 3.0*_c26 + _c27*phifar_ + pi*_c27)
+    _c28 = sin(phi_)
+    g2_ = (8/15)*(alpha*alpha)*(r_*r_)*(-4.0*(_c28*_c28*_c28*_c28*_c28*_c28) + 12.0*(_c28*_c28*_c28*_c28) - 27.0*(_c28*_c28) + 9.0*cos(phi_) + 9.0)
+    _c29 = (abs(xb1) <= eps_r)
+    _c30 = abs(z1eff_)
+    _c31 = (_c30 <= eps_z)
+    _c32 = abs(z2_)
+    _c33 = (_c32 <= eps_z)
+    _c34 = (abs(xb3) <= sqrt(eps_r)*sqrt(eps_z))
+    _c35 = abs(psi_)
+    _c36 = (_c35 <= epsphi_)
+    _c37 = (_c30 > eps_z)
+    _c38 = (_c32 > eps_z)
     _c39 = (1/2)*pi
-    mu2_ = ((-branch_ if (_c36 >= pi - eps_phi) else ((_c38 if (choice_ == 2.0) else (snear_ if (choice_ == 0.0) else scon_)) if (eps_z < abs(z1eff_)) else ((_c38 if (grow2_ == 1.0) else ((1.0 if (_c39*d2_point - psi_ >= 0.0) else (-1.0)) if (d2_point != 0.0) else (_c38 if (_c36 > _c39) else _c37))) if (eps_z < abs(z2_)) else _c38))) if (mode_ == 5.0) else 0.0)
-    ub1_ = (0.0 if (mode_ == 1.0) else ((-1.0) if (mode_ == 6.0) else (0.0 if (mode_ == 0.0) else mu1_*((_t5 := cos(phi_))*_t5) - mu2_*r_*sin(phi_))))
-    _c40 = mu2_*r_
-    _c41 = sin(phi_)
-    ub2_ = (-(1.0 if (xb2 >= 0.0) else (-1.0)) if (mode_ == 1.0) else (0.0 if ((mode_ == 0.0) or (mode_ == 6.0)) else -2/3*alpha*(6.0*_c40*(_c41*_c41) - 3.0*_c40 + 4.0*(_c41*_c41*_c41)*mu1_ - 6.0*_c41*mu1_)))
-    _c42 = (mode_ == 6.0)
-    _c43 = cos(theta)
-    _c44 = sin(theta)
-    return ((0.0 if (mode_ == 0.0) else (1.0 if (mode_ == 1.0) else (2.0 if (mode_ == 2.0) else (3.0 if ((mode_ == 3.0) or (mode_ == 4.0) or (mode_ == 5.0)) else (4.0 if _c42 else (3.0 if (mode_ == 7.0) else nan)))))), mode_, mu1_, mu2_, _c43*ub1_ - _c44*ub2_, _c43*ub2_ + _c44*ub1_, (pi*branch_ if (abs(psi_) >= pi - eps_phi) else psi_), r_, d_, z1eff_, z2_, branch_, (((2/3)*abs(xb4)/(pi*alpha) + (3/16)*abs(xb5)/(alpha*alpha))**(1/3) if _c42 else rg_))
+    mode_ = ((0.0 if (eps_r >= abs(xb2)) else 1.0) if (_c29 and _c31 and _c33 and _c34) else (6.0 if (_c29 and _c34) else (2.0 if (_c31 and _c33 and _c36) else (7.0 if (_c36 and ((_c37 and (choice_ == 2.0)) or (_c31 and _c38 and (grow2_ == 1.0)))) else (3.0 if (_c37 and (choice_ != 2.0) and (_c35 >= pi - epsphi_)) else (4.0 if (_c31 and _c38 and (((d2_point == 0.0) and (epsphi_ >= abs(_c35 - _c39))) or ((d2_point != 0.0) and (epsphi_ >= abs(_c39*d2_point - psi_))))) else 5.0))))))
+    _c40 = (1.0 if (cos(phi_) >= 0.0) else (-1.0))
+    mu1_ = (-_c40 if (mode_ == 2.0) else (-(1.0 if (g1far_*z1far_ >= 0.0) else (-1.0)) if (mode_ == 3.0) else (-(1.0 if (g2_*z2_ >= 0.0) else (-1.0)) if (mode_ == 4.0) else (_c40 if (mode_ == 7.0) else 0.0))))
+    _c41 = abs(psi_)
+    _c42 = (1.0 if (psi_ >= 0.0) else (-1.0))
+    _c43 = -_c42
+    _c44 = (1/2)*pi
+    mu2_ = ((-branch_ if (_c41 >= pi - epsphi_) else ((_c43 if (choice_ == 2.0) else (snear_ if (choice_ == 0.0) else scon_)) if (eps_z < abs(z1eff_)) else ((_c43 if (grow2_ == 1.0) else ((1.0 if (_c44*d2_point - psi_ >= 0.0) else (-1.0)) if (d2_point != 0.0) else (_c43 if (_c41 > _c44) else _c42))) if (eps_z < abs(z2_)) else _c43))) if (mode_ == 5.0) else 0.0)
+    ub1_ = (0.0 if (mode_ == 1.0) else ((-1.0) if (mode_ == 6.0) else (0.0 if (mode_ == 0.0) else mu1_*((_t7 := cos(phi_))*_t7) - mu2_*r_*sin(phi_))))
+    _c45 = mu2_*r_
+    _c46 = sin(phi_)
+    ub2_ = (-(1.0 if (xb2 >= 0.0) else (-1.0)) if (mode_ == 1.0) else (0.0 if ((mode_ == 0.0) or (mode_ == 6.0)) else -2/3*alpha*(6.0*_c45*(_c46*_c46) - 3.0*_c45 + 4.0*(_c46*_c46*_c46)*mu1_ - 6.0*_c46*mu1_)))
+    _c47 = (mode_ == 6.0)
+    _c48 = cos(theta)
+    _c49 = sin(theta)
+    return ((0.0 if (mode_ == 0.0) else (1.0 if (mode_ == 1.0) else (2.0 if (mode_ == 2.0) else (3.0 if ((mode_ == 3.0) or (mode_ == 4.0) or (mode_ == 5.0)) else (4.0 if _c47 else (3.0 if (mode_ == 7.0) else nan)))))), mode_, mu1_, mu2_, _c48*ub1_ - _c49*ub2_, _c48*ub2_ + _c49*ub1_, (pi*branch_ if (abs(psi_) >= pi - epsphi_) else psi_), r_, d_, z1eff_, z2_, branch_, (((2/3)*abs(xb4)/(pi*alpha) + (3/16)*abs(xb5)/(alpha*alpha))**(1/3) if _c47 else rg_))
 
 
 def crosschain_feedback_gpi(x, alpha, theta, eps_phi, eps_r, eps_z, direction, d2_point):
@@ -1090,47 +1106,55 @@ def crosschain_step_g0(x, alpha, theta, eps_phi, eps_r, eps_z, direction, d2_poi
     costd_ = r_ + (_div((3/16)*abs(z2_), ((alpha*alpha)*(r_*r_))) if (r_ > 0.0) else inf) + (abs(_c13*d2_point - psi_) if (d2_point != 0.0) else (_c15 if (_c13 < _c14) else -_c15))
     costgd_ = (-r_ + 2.0*rg_ + (_div((3/16)*abs(z2_), ((alpha*alpha)*(rg_*rg_))) if (rg_ > 0.0) else inf) + abs(psi_) + (1/2)*pi if (rg_ > (1000000001/1000000000)*r_) else inf)
     grow2_ = (1.0 if (costd_ > costgd_) else 0.0)
+    _c16 = cos(phi_)
+    _c17 = 2.2204460492503131e-16*abs(x1) + 2.2204460492503131e-16*abs(x2)
+    _c18 = sin(phi_)
+    _c19 = alpha*r_
+    phinum_ = (_c16*_c16)*_c17*r_ + _c17*abs(_c16*d_ + (10/3)*(_c18*_c18*_c18)*_c19 - 6.0*_c18*_c19) + 2.2204460492503131e-16*(abs(xb3) + abs(xb1*xb2))*abs(_c16)
+    _c20 = ((_t5 := cos(phi_))*_t5)
+    phiden_ = 4.0*alpha*(r_*r_)*(_c20 + (2/3)*((_t6 := _c20 + (-1.0))*_t6))
+    epsphi_ = (eps_phi if (phinum_ <= eps_phi*phiden_) else (9.9999999999999995e-7 if (phinum_ >= 9.9999999999999995e-7*phiden_) else _div(phinum_, phiden_)))
     branch_ = (1.0 if (xb4 >= 0.0) else (-1.0))
     phifar_ = pi*branch_
-    _c16 = alpha*(r_*r_*r_)
-    _c17 = cos(phifar_)
-    _c18 = _c16*sin(phifar_)
-    z1far_ = -3/2*_c16*phifar_ - 1/3*(_c17*_c17*_c17)*_c18 - 1/6*_c17*_c18 + xb4
-    z1eff_ = (z1far_ if (abs(psi_) >= pi - eps_phi) else z1_)
-    _c19 = sin(phifar_)
-    g1far_ = -1/2*alpha*(r_*r_)*(2.0*(_c19*_c19*_c19*_c19*_c19) - 5.0*(_c19*_c19*_c19) + 3.0*_c19 + 9.0*phifar_*cos(phifar_))
-    _c20 = sin(phi_)
-    g2_ = -8/15*(alpha*alpha)*(r_*r_)*(4.0*(_c20*_c20*_c20*_c20*_c20*_c20) - 12.0*(_c20*_c20*_c20*_c20) + 27.0*(_c20*_c20) + 9.0*cos(phi_) + (-9.0))
-    _c21 = (abs(xb1) <= eps_r)
-    _c22 = abs(z1eff_)
-    _c23 = (_c22 <= eps_z)
-    _c24 = abs(z2_)
-    _c25 = (_c24 <= eps_z)
-    _c26 = (abs(xb3) <= sqrt(eps_r)*sqrt(eps_z))
-    _c27 = abs(psi_)
-    _c28 = (_c27 <= eps_phi)
-    _c29 = (_c22 > eps_z)
-    _c30 = (_c24 > eps_z)
-    _c31 = (1/2)*pi
-    mode_ = ((0.0 if (eps_r >= abs(xb2)) else 1.0) if (_c21 and _c23 and _c25 and _c26) else (6.0 if (_c21 and _c26) else (2.0 if (_c23 and _c25 and _c28) else (7.0 if (_c28 and ((_c29 and (choice_ == 2.0)) or (_c23 and _c30 and (grow2_ == 1.0)))) else (3.0 if (_c29 and (choice_ != 2.0) and (_c27 >= pi - eps_phi)) else (4.0 if (_c23 and _c30 and (((d2_point == 0.0) and (eps_phi >= abs(_c27 - _c31))) or ((d2_point != 0.0) and (eps_phi >= abs(_c31*d2_point - psi_))))) else 5.0))))))
-    _c32 = (1.0 if (cos(phi_) >= 0.0) else (-1.0))
-    mu1_ = (-_c32 if (mode_ == 2.0) else (-(1.0 if (g1far_*z1far_ >= 0.0) else (-1.0)) if (mode_ == 3.0) else (-(1.0 if (g2_*z2_ >= 0.0) else (-1.0)) if (mode_ == 4.0) else (_c32 if (mode_ == 7.0) else 0.0))))
-    _c33 = abs(psi_)
-    _c34 = (1.0 if (psi_ >= 0.0) else (-1.0))
-    _c35 = -_c34
+    _c21 = alpha*(r_*r_*r_)
+    _c22 = cos(phifar_)
+    _c23 = _c21*sin(phifar_)
+    z1far_ = -3/2*_c21*phifar_ - 1/3*(_c22*_c22*_c22)*_c23 - 1/6*_c22*_c23 + xb4
+    z1eff_ = (z1far_ if (abs(psi_) >= pi - epsphi_) else z1_)
+    _c24 = sin(phifar_)
+    g1far_ = -1/2*alpha*(r_*r_)*(2.0*(_c24*_c24*_c24*_c24*_c24) - 5.0*(_c24*_c24*_c24) + 3.0*_c24 + 9.0*phifar_*cos(phifar_))
+    _c25 = sin(phi_)
+    g2_ = -8/15*(alpha*alpha)*(r_*r_)*(4.0*(_c25*_c25*_c25*_c25*_c25*_c25) - 12.0*(_c25*_c25*_c25*_c25) + 27.0*(_c25*_c25) + 9.0*cos(phi_) + (-9.0))
+    _c26 = (abs(xb1) <= eps_r)
+    _c27 = abs(z1eff_)
+    _c28 = (_c27 <= eps_z)
+    _c29 = abs(z2_)
+    _c30 = (_c29 <= eps_z)
+    _c31 = (abs(xb3) <= sqrt(eps_r)*sqrt(eps_z))
+    _c32 = abs(psi_)
+    _c33 = (_c32 <= epsphi_)
+    _c34 = (_c27 > eps_z)
+    _c35 = (_c29 > eps_z)
     _c36 = (1/2)*pi
-    mu2_ = ((-branch_ if (_c33 >= pi - eps_phi) else ((_c35 if (choice_ == 2.0) else (snear_ if (choice_ == 0.0) else scon_)) if (eps_z < abs(z1eff_)) else ((_c35 if (grow2_ == 1.0) else ((1.0 if (_c36*d2_point - psi_ >= 0.0) else (-1.0)) if (d2_point != 0.0) else (_c35 if (_c33 > _c36) else _c34))) if (eps_z < abs(z2_)) else _c35))) if (mode_ == 5.0) else 0.0)
-    ub1_ = (0.0 if (mode_ == 1.0) else (1.0 if (mode_ == 6.0) else (0.0 if (mode_ == 0.0) else mu1_*((_t5 := cos(phi_))*_t5) - mu2_*r_*sin(phi_))))
-    _c37 = mu2_*r_
-    _c38 = sin(phi_)
-    ub2_ = (-(1.0 if (xb2 >= 0.0) else (-1.0)) if (mode_ == 1.0) else (0.0 if ((mode_ == 0.0) or (mode_ == 6.0)) else -2/3*alpha*(6.0*_c37*(_c38*_c38) - 3.0*_c37 + 4.0*(_c38*_c38*_c38)*mu1_ - 6.0*_c38*mu1_)))
+    mode_ = ((0.0 if (eps_r >= abs(xb2)) else 1.0) if (_c26 and _c28 and _c30 and _c31) else (6.0 if (_c26 and _c31) else (2.0 if (_c28 and _c30 and _c33) else (7.0 if (_c33 and ((_c34 and (choice_ == 2.0)) or (_c28 and _c35 and (grow2_ == 1.0)))) else (3.0 if (_c34 and (choice_ != 2.0) and (_c32 >= pi - epsphi_)) else (4.0 if (_c28 and _c35 and (((d2_point == 0.0) and (epsphi_ >= abs(_c32 - _c36))) or ((d2_point != 0.0) and (epsphi_ >= abs(_c36*d2_point - psi_))))) else 5.0))))))
+    _c37 = (1.0 if (cos(phi_) >= 0.0) else (-1.0))
+    mu1_ = (-_c37 if (mode_ == 2.0) else (-(1.0 if (g1far_*z1far_ >= 0.0) else (-1.0)) if (mode_ == 3.0) else (-(1.0 if (g2_*z2_ >= 0.0) else (-1.0)) if (mode_ == 4.0) else (_c37 if (mode_ == 7.0) else 0.0))))
+    _c38 = abs(psi_)
+    _c39 = (1.0 if (psi_ >= 0.0) else (-1.0))
+    _c40 = -_c39
+    _c41 = (1/2)*pi
+    mu2_ = ((-branch_ if (_c38 >= pi - epsphi_) else ((_c40 if (choice_ == 2.0) else (snear_ if (choice_ == 0.0) else scon_)) if (eps_z < abs(z1eff_)) else ((_c40 if (grow2_ == 1.0) else ((1.0 if (_c41*d2_point - psi_ >= 0.0) else (-1.0)) if (d2_point != 0.0) else (_c40 if (_c38 > _c41) else _c39))) if (eps_z < abs(z2_)) else _c40))) if (mode_ == 5.0) else 0.0)
+    ub1_ = (0.0 if (mode_ == 1.0) else (1.0 if (mode_ == 6.0) else (0.0 if (mode_ == 0.0) else mu1_*((_t7 := cos(phi_))*_t7) - mu2_*r_*sin(phi_))))
+    _c42 = mu2_*r_
+    _c43 = sin(phi_)
+    ub2_ = (-(1.0 if (xb2 >= 0.0) else (-1.0)) if (mode_ == 1.0) else (0.0 if ((mode_ == 0.0) or (mode_ == 6.0)) else -2/3*alpha*(6.0*_c42*(_c43*_c43) - 3.0*_c42 + 4.0*(_c43*_c43*_c43)*mu1_ - 6.0*_c43*mu1_)))
     o_case_ = (0.0 if (mode_ == 0.0) else (1.0 if (mode_ == 1.0) else (2.0 if (mode_ == 2.0) else (3.0 if ((mode_ == 3.0) or (mode_ == 4.0) or (mode_ == 5.0)) else (4.0 if (mode_ == 6.0) else (3.0 if (mode_ == 7.0) else nan))))))
     o_mode_ = mode_
     o_mu1_ = mu1_
     o_mu2_ = mu2_
     o_u1_ = ub1_*cos(theta) - ub2_*sin(theta)
     o_u2_ = ub1_*sin(theta) + ub2_*cos(theta)
-    o_psi_ = (pi*branch_ if (abs(psi_) >= pi - eps_phi) else psi_)
+    o_psi_ = (pi*branch_ if (abs(psi_) >= pi - epsphi_) else psi_)
     o_r_ = r_
     o_d_ = d_
     o_z1_ = z1eff_
@@ -1139,39 +1163,39 @@ def crosschain_step_g0(x, alpha, theta, eps_phi, eps_r, eps_z, direction, d2_poi
     o_r_target_ = (((2/3)*abs(xb4)/(pi*alpha) + (3/16)*abs(xb5)/(alpha*alpha))**(1/3) if (mode_ == 6.0) else rg_)
     ph_o_ = o_psi_
     rate_r_ = abs(cos(ph_o_))
-    _c39 = sin(ph_o_)
-    g2_o_ = -8/15*(alpha*alpha)*(o_r_*o_r_)*(4.0*(_c39*_c39*_c39*_c39*_c39*_c39) - 12.0*(_c39*_c39*_c39*_c39) + 27.0*(_c39*_c39) + 9.0*cos(ph_o_) + (-9.0))
-    _c40 = (3/2)*pi*alpha
-    kfar_ = (_c40 if (o_psi_ > 0.0) else -_c40)
-    r_star_ = (_t6**(1/3) if (_t6 := abs((o_r_*o_r_*o_r_) + _div(o_z1_, kfar_))) > 0 else _pow(_t6, (1/3)))
+    _c44 = sin(ph_o_)
+    g2_o_ = -8/15*(alpha*alpha)*(o_r_*o_r_)*(4.0*(_c44*_c44*_c44*_c44*_c44*_c44) - 12.0*(_c44*_c44*_c44*_c44) + 27.0*(_c44*_c44) + 9.0*cos(ph_o_) + (-9.0))
+    _c45 = (3/2)*pi*alpha
+    kfar_ = (_c45 if (o_psi_ > 0.0) else -_c45)
+    r_star_ = (_t8**(1/3) if (_t8 := abs((o_r_*o_r_*o_r_) + _div(o_z1_, kfar_))) > 0 else _pow(_t8, (1/3)))
     kq_ = 2.0*o_psi_/pi
-    _c41 = 4.0*eps_phi/pi
-    _c42 = (1/2)*pi
-    target_ = (_c42*(_floor(_c41 + kq_) + 1.0) if (o_mu2_ > 0.0) else _c42*(_ceil(-_c41 + kq_) + (-1.0)))
-    _c43 = _div(1.0, rate_r_)
-    tau_ = (0.0 if (o_mode_ == 0.0) else (abs(x1*sin(theta) - x2*cos(theta)) if (o_mode_ == 1.0) else (_c43*o_r_ if (o_mode_ == 2.0) else (_c43*abs(o_r_ - r_star_) if (o_mode_ == 3.0) else (abs(_div(o_z2_, g2_o_)) if (o_mode_ == 4.0) else (abs(o_psi_ - target_) if (o_mode_ == 5.0) else (o_r_target_ if (o_mode_ == 6.0) else _c43*abs(o_r_ - o_r_target_))))))))
-    _c44 = ((_t7 := cos(target_))*_t7)
-    n2_end_ = (o_r_*o_r_)*(-_c44 + 4.0*(alpha*alpha)*((_t8 := 2.0*_c44 + (-1.0))*_t8) + 1.0)
-    _c45 = cos(theta)
-    _c46 = cos(target_)
-    _c47 = _c46*o_r_
-    _c48 = sin(theta)
-    _c49 = sin(target_)
-    _c50 = 2.0*_c47*_c49*alpha + o_d_
-    _c51 = (o_mode_ == 5.0)
-    _c52 = (o_r_*o_r_)
-    _c53 = (_c49*_c49*_c49)*_c52*alpha
-    _c54 = (o_r_*o_r_*o_r_)
-    _c55 = _c54*alpha
-    _c56 = _c49*_c55
-    _c57 = (_c46*_c46*_c46)
-    _c58 = (1/6)*_c46*_c56 + (3/2)*_c55*target_ + (1/3)*_c56*_c57 + o_z1_
-    _c59 = (alpha*alpha)
-    _c60 = _c54*_c59
-    _c61 = -4/15*(_c46*_c46*_c46*_c46*_c46)*_c60 - 8/3*_c46*_c60 - _c47*(o_d_*o_d_) + 4.0*_c49*_c52*alpha*o_d_ - 4/3*_c53*o_d_ + (4/3)*_c54*_c57*_c59 + (8/5)*_c54*_c59 + o_z2_
-    _c62 = x1*x2
-    _c63 = ((_t9 := cos(ph_o_))*_t9)
-    return (o_case_, o_mode_, o_mu1_, o_mu2_, o_u1_, o_u2_, o_psi_, o_r_, o_d_, o_z1_, o_z2_, o_branch_, o_r_target_, tau_, (_c45*_c47 - _c48*_c50 if _c51 else o_u1_*tau_ + x1), (_c45*_c50 + _c47*_c48 if _c51 else o_u2_*tau_ + x2), (-_c47*o_d_ + 2.0*_c49*_c52*alpha - 2/3*_c53 if _c51 else tau_*(-o_u1_*x2 + o_u2_*x1) + x3), (_c45*_c58 - _c48*_c61 if _c51 else tau_*(o_u1_*(-_c62 - x3) + o_u2_*(x1*x1)) + x4), (_c45*_c61 + _c48*_c58 if _c51 else tau_*(-o_u1_*(x2*x2) + o_u2_*(_c62 - x3)) + x5), ((sqrt(_t11) if (_t11 := _fmax(n2_end_, _c52*(4.0*_c59*((_t10 := 2.0*_c63 + (-1.0))*_t10) - _c63 + 1.0))) >= 0 else nan) if _c51 else sqrt((o_u1_*o_u1_) + (o_u2_*o_u2_))))
+    _c46 = 4.0*eps_phi/pi
+    _c47 = (1/2)*pi
+    target_ = (_c47*(_floor(_c46 + kq_) + 1.0) if (o_mu2_ > 0.0) else _c47*(_ceil(-_c46 + kq_) + (-1.0)))
+    _c48 = _div(1.0, rate_r_)
+    tau_ = (0.0 if (o_mode_ == 0.0) else (abs(x1*sin(theta) - x2*cos(theta)) if (o_mode_ == 1.0) else (_c48*o_r_ if (o_mode_ == 2.0) else (_c48*abs(o_r_ - r_star_) if (o_mode_ == 3.0) else (abs(_div(o_z2_, g2_o_)) if (o_mode_ == 4.0) else (abs(o_psi_ - target_) if (o_mode_ == 5.0) else (o_r_target_ if (o_mode_ == 6.0) else _c48*abs(o_r_ - o_r_target_))))))))
+    _c49 = ((_t9 := cos(target_))*_t9)
+    n2_end_ = (o_r_*o_r_)*(-_c49 + 4.0*(alpha*alpha)*((_t10 := 2.0*_c49 + (-1.0))*_t10) + 1.0)
+    _c50 = cos(theta)
+    _c51 = cos(target_)
+    _c52 = _c51*o_r_
+    _c53 = sin(theta)
+    _c54 = sin(target_)
+    _c55 = 2.0*_c52*_c54*alpha + o_d_
+    _c56 = (o_mode_ == 5.0)
+    _c57 = (o_r_*o_r_)
+    _c58 = (_c54*_c54*_c54)*_c57*alpha
+    _c59 = (o_r_*o_r_*o_r_)
+    _c60 = _c59*alpha
+    _c61 = _c54*_c60
+    _c62 = (_c51*_c51*_c51)
+    _c63 = (1/6)*_c51*_c61 + (3/2)*_c60*target_ + (1/3)*_c61*_c62 + o_z1_
+    _c64 = (alpha*alpha)
+    _c65 = _c59*_c64
+    _c66 = -4/15*(_c51*_c51*_c51*_c51*_c51)*_c65 - 8/3*_c51*_c65 - _c52*(o_d_*o_d_) + 4.0*_c54*_c57*alpha*o_d_ - 4/3*_c58*o_d_ + (4/3)*_c59*_c62*_c64 + (8/5)*_c59*_c64 + o_z2_
+    _c67 = x1*x2
+    _c68 = ((_t11 := cos(ph_o_))*_t11)
+    return (o_case_, o_mode_, o_mu1_, o_mu2_, o_u1_, o_u2_, o_psi_, o_r_, o_d_, o_z1_, o_z2_, o_branch_, o_r_target_, tau_, (_c50*_c52 - _c53*_c55 if _c56 else o_u1_*tau_ + x1), (_c50*_c55 + _c52*_c53 if _c56 else o_u2_*tau_ + x2), (-_c52*o_d_ + 2.0*_c54*_c57*alpha - 2/3*_c58 if _c56 else tau_*(-o_u1_*x2 + o_u2_*x1) + x3), (_c50*_c63 - _c53*_c66 if _c56 else tau_*(o_u1_*(-_c67 - x3) + o_u2_*(x1*x1)) + x4), (_c50*_c66 + _c53*_c63 if _c56 else tau_*(-o_u1_*(x2*x2) + o_u2_*(_c67 - x3)) + x5), ((sqrt(_t13) if (_t13 := _fmax(n2_end_, _c57*(4.0*_c64*((_t12 := 2.0*_c68 + (-1.0))*_t12) - _c68 + 1.0))) >= 0 else nan) if _c56 else sqrt((o_u1_*o_u1_) + (o_u2_*o_u2_))))
 
 
 def crosschain_loop_g0(phi, r, d, z1, z2, mu2, alpha, theta):
@@ -1312,49 +1336,57 @@ def crosschain_step_gpi(x, alpha, theta, eps_phi, eps_r, eps_z, direction, d2_po
     costd_ = r_ + (_div((3/16)*abs(z2_), ((alpha*alpha)*(r_*r_))) if (r_ > 0.0) else inf) + (abs(_c14*d2_point - psi_) if (d2_point != 0.0) else (_c16 if (_c14 < _c15) else -_c16))
     costgd_ = (-r_ + 2.0*rg_ + (_div((3/16)*abs(z2_), ((alpha*alpha)*(rg_*rg_))) if (rg_ > 0.0) else inf) + abs(psi_) + (1/2)*pi if (rg_ > (1000000001/1000000000)*r_) else inf)
     grow2_ = (1.0 if (costd_ > costgd_) else 0.0)
+    _c17 = cos(phi_)
+    _c18 = 2.2204460492503131e-16*abs(x1) + 2.2204460492503131e-16*abs(x2)
+    _c19 = sin(phi_)
+    _c20 = alpha*r_
+    phinum_ = (_c17*_c17)*_c18*r_ + _c18*abs(_c17*d_ + (10/3)*(_c19*_c19*_c19)*_c20 - 6.0*_c19*_c20) + 2.2204460492503131e-16*(abs(xb3) + abs(xb1*xb2))*abs(_c17)
+    _c21 = ((_t5 := cos(phi_))*_t5)
+    phiden_ = 4.0*alpha*(r_*r_)*(_c21 + (2/3)*((_t6 := _c21 + (-1.0))*_t6))
+    epsphi_ = (eps_phi if (phinum_ <= eps_phi*phiden_) else (9.9999999999999995e-7 if (phinum_ >= 9.9999999999999995e-7*phiden_) else _div(phinum_, phiden_)))
     branch_ = (1.0 if (xb4 >= 0.0) else (-1.0))
     phifar_ = pi*branch_ - pi
-    _c17 = alpha*(r_*r_*r_)
-    _c18 = (3/2)*_c17
-    _c19 = cos(phifar_)
-    _c20 = _c17*sin(phifar_)
-    z1far_ = -_c18*phifar_ - pi*_c18 - 1/3*(_c19*_c19*_c19)*_c20 - 1/6*_c19*_c20 + xb4
-    z1eff_ = (z1far_ if (abs(psi_) >= pi - eps_phi) else z1_)
-    _c21 = sin(phifar_)
-    _c22 = 9.0*cos(phifar_)
-    g1far_ = -1/2*alpha*(r_*r_)*(2.0*(_c21*_c21*_c21*_c21*_c21) - 5.0*(_c21*_c21*_c21) + 3.0*_c21 + _c22*phifar_ + pi*_c22)
-    _c23 = sin(phi_)
-    g2_ = (8/15)*(alpha*alpha)*(r_*r_)*(-4.0*(_c23*_c23*_c23*_c23*_c23*_c23) + 12.0*(_c23*_c23*_c23*_c23) - 27.0*(_c23*_c23) + 9.0*cos(phi_) + 9.0)
-    _c24 = (abs(xb1) <= eps_r)
-    _c25 = abs(z1eff_)
-    _c26 = (_c25 <= eps_z)
-    _c27 = abs(z2_)
-    _c28 = (_c27 <= eps_z)
-    _c29 = (abs(xb3) <= sqrt(eps_r)*sqrt(eps_z))
-    _c30 = abs(psi_)
-    _c31 = (_c30 <= eps_phi)
-    _c32 = (_c25 > eps_z)
-    _c33 = (_c27 > eps_z)
-    _c34 = (1/2)*pi
-    mode_ = ((0.0 if (eps_r >= abs(xb2)) else 1.0) if (_c24 and _c26 and _c28 and _c29) else (6.0 if (_c24 and _c29) else (2.0 if (_c26 and _c28 and _c31) else (7.0 if (_c31 and ((_c32 and (choice_ == 2.0)) or (_c26 and _c33 and (grow2_ == 1.0)))) else (3.0 if (_c32 and (choice_ != 2.0) and (_c30 >= pi - eps_phi)) else (4.0 if (_c26 and _c33 and (((d2_point == 0.0) and (eps_phi >= abs(_c30 - _c34))) or ((d2_point != 0.0) and (eps_phi >= abs(_c34*d2_point - psi_))))) else 5.0))))))
-    _c35 = (1.0 if (cos(phi_) >= 0.0) else (-1.0))
-    mu1_ = (-_c35 if (mode_ == 2.0) else (-(1.0 if (g1far_*z1far_ >= 0.0) else (-1.0)) if (mode_ == 3.0) else (-(1.0 if (g2_*z2_ >= 0.0) else (-1.0)) if (mode_ == 4.0) else (_c35 if (mode_ == 7.0) else 0.0))))
-    _c36 = abs(psi_)
-    _c37 = (1.0 if (psi_ >= 0.0) else (-1.0))
-    _c38 = -_c37
+    _c22 = alpha*(r_*r_*r_)
+    _c23 = (3/2)*_c22
+    _c24 = cos(phifar_)
+    _c25 = _c22*sin(phifar_)
+    z1far_ = -_c23*phifar_ - pi*_c23 - 1/3*(_c24*_c24*_c24)*_c25 - 1/6*_c24*_c25 + xb4
+    z1eff_ = (z1far_ if (abs(psi_) >= pi - epsphi_) else z1_)
+    _c26 = sin(phifar_)
+    _c27 = 9.0*cos(phifar_)
+    g1far_ = -1/2*alpha*(r_*r_)*(2.0*(_c26*_c26*_c26*_c26*_c26) - 5.0*(_c26*_c26*_c26) + 3.0*_c26 + _c27*phifar_ + pi*_c27)
+    _c28 = sin(phi_)
+    g2_ = (8/15)*(alpha*alpha)*(r_*r_)*(-4.0*(_c28*_c28*_c28*_c28*_c28*_c28) + 12.0*(_c28*_c28*_c28*_c28) - 27.0*(_c28*_c28) + 9.0*cos(phi_) + 9.0)
+    _c29 = (abs(xb1) <= eps_r)
+    _c30 = abs(z1eff_)
+    _c31 = (_c30 <= eps_z)
+    _c32 = abs(z2_)
+    _c33 = (_c32 <= eps_z)
+    _c34 = (abs(xb3) <= sqrt(eps_r)*sqrt(eps_z))
+    _c35 = abs(psi_)
+    _c36 = (_c35 <= epsphi_)
+    _c37 = (_c30 > eps_z)
+    _c38 = (_c32 > eps_z)
     _c39 = (1/2)*pi
-    mu2_ = ((-branch_ if (_c36 >= pi - eps_phi) else ((_c38 if (choice_ == 2.0) else (snear_ if (choice_ == 0.0) else scon_)) if (eps_z < abs(z1eff_)) else ((_c38 if (grow2_ == 1.0) else ((1.0 if (_c39*d2_point - psi_ >= 0.0) else (-1.0)) if (d2_point != 0.0) else (_c38 if (_c36 > _c39) else _c37))) if (eps_z < abs(z2_)) else _c38))) if (mode_ == 5.0) else 0.0)
-    ub1_ = (0.0 if (mode_ == 1.0) else ((-1.0) if (mode_ == 6.0) else (0.0 if (mode_ == 0.0) else mu1_*((_t5 := cos(phi_))*_t5) - mu2_*r_*sin(phi_))))
-    _c40 = mu2_*r_
-    _c41 = sin(phi_)
-    ub2_ = (-(1.0 if (xb2 >= 0.0) else (-1.0)) if (mode_ == 1.0) else (0.0 if ((mode_ == 0.0) or (mode_ == 6.0)) else -2/3*alpha*(6.0*_c40*(_c41*_c41) - 3.0*_c40 + 4.0*(_c41*_c41*_c41)*mu1_ - 6.0*_c41*mu1_)))
+    mode_ = ((0.0 if (eps_r >= abs(xb2)) else 1.0) if (_c29 and _c31 and _c33 and _c34) else (6.0 if (_c29 and _c34) else (2.0 if (_c31 and _c33 and _c36) else (7.0 if (_c36 and ((_c37 and (choice_ == 2.0)) or (_c31 and _c38 and (grow2_ == 1.0)))) else (3.0 if (_c37 and (choice_ != 2.0) and (_c35 >= pi - epsphi_)) else (4.0 if (_c31 and _c38 and (((d2_point == 0.0) and (epsphi_ >= abs(_c35 - _c39))) or ((d2_point != 0.0) and (epsphi_ >= abs(_c39*d2_point - psi_))))) else 5.0))))))
+    _c40 = (1.0 if (cos(phi_) >= 0.0) else (-1.0))
+    mu1_ = (-_c40 if (mode_ == 2.0) else (-(1.0 if (g1far_*z1far_ >= 0.0) else (-1.0)) if (mode_ == 3.0) else (-(1.0 if (g2_*z2_ >= 0.0) else (-1.0)) if (mode_ == 4.0) else (_c40 if (mode_ == 7.0) else 0.0))))
+    _c41 = abs(psi_)
+    _c42 = (1.0 if (psi_ >= 0.0) else (-1.0))
+    _c43 = -_c42
+    _c44 = (1/2)*pi
+    mu2_ = ((-branch_ if (_c41 >= pi - epsphi_) else ((_c43 if (choice_ == 2.0) else (snear_ if (choice_ == 0.0) else scon_)) if (eps_z < abs(z1eff_)) else ((_c43 if (grow2_ == 1.0) else ((1.0 if (_c44*d2_point - psi_ >= 0.0) else (-1.0)) if (d2_point != 0.0) else (_c43 if (_c41 > _c44) else _c42))) if (eps_z < abs(z2_)) else _c43))) if (mode_ == 5.0) else 0.0)
+    ub1_ = (0.0 if (mode_ == 1.0) else ((-1.0) if (mode_ == 6.0) else (0.0 if (mode_ == 0.0) else mu1_*((_t7 := cos(phi_))*_t7) - mu2_*r_*sin(phi_))))
+    _c45 = mu2_*r_
+    _c46 = sin(phi_)
+    ub2_ = (-(1.0 if (xb2 >= 0.0) else (-1.0)) if (mode_ == 1.0) else (0.0 if ((mode_ == 0.0) or (mode_ == 6.0)) else -2/3*alpha*(6.0*_c45*(_c46*_c46) - 3.0*_c45 + 4.0*(_c46*_c46*_c46)*mu1_ - 6.0*_c46*mu1_)))
     o_case_ = (0.0 if (mode_ == 0.0) else (1.0 if (mode_ == 1.0) else (2.0 if (mode_ == 2.0) else (3.0 if ((mode_ == 3.0) or (mode_ == 4.0) or (mode_ == 5.0)) else (4.0 if (mode_ == 6.0) else (3.0 if (mode_ == 7.0) else nan))))))
     o_mode_ = mode_
     o_mu1_ = mu1_
     o_mu2_ = mu2_
     o_u1_ = ub1_*cos(theta) - ub2_*sin(theta)
     o_u2_ = ub1_*sin(theta) + ub2_*cos(theta)
-    o_psi_ = (pi*branch_ if (abs(psi_) >= pi - eps_phi) else psi_)
+    o_psi_ = (pi*branch_ if (abs(psi_) >= pi - epsphi_) else psi_)
     o_r_ = r_
     o_d_ = d_
     o_z1_ = z1eff_
@@ -1363,42 +1395,42 @@ def crosschain_step_gpi(x, alpha, theta, eps_phi, eps_r, eps_z, direction, d2_po
     o_r_target_ = (((2/3)*abs(xb4)/(pi*alpha) + (3/16)*abs(xb5)/(alpha*alpha))**(1/3) if (mode_ == 6.0) else rg_)
     ph_o_ = o_psi_ - pi
     rate_r_ = abs(cos(ph_o_))
-    _c42 = sin(ph_o_)
-    g2_o_ = (8/15)*(alpha*alpha)*(o_r_*o_r_)*(-4.0*(_c42*_c42*_c42*_c42*_c42*_c42) + 12.0*(_c42*_c42*_c42*_c42) - 27.0*(_c42*_c42) + 9.0*cos(ph_o_) + 9.0)
-    _c43 = (3/2)*pi*alpha
-    kfar_ = (_c43 if (o_psi_ > 0.0) else -_c43)
-    r_star_ = (_t6**(1/3) if (_t6 := abs((o_r_*o_r_*o_r_) + _div(o_z1_, kfar_))) > 0 else _pow(_t6, (1/3)))
+    _c47 = sin(ph_o_)
+    g2_o_ = (8/15)*(alpha*alpha)*(o_r_*o_r_)*(-4.0*(_c47*_c47*_c47*_c47*_c47*_c47) + 12.0*(_c47*_c47*_c47*_c47) - 27.0*(_c47*_c47) + 9.0*cos(ph_o_) + 9.0)
+    _c48 = (3/2)*pi*alpha
+    kfar_ = (_c48 if (o_psi_ > 0.0) else -_c48)
+    r_star_ = (_t8**(1/3) if (_t8 := abs((o_r_*o_r_*o_r_) + _div(o_z1_, kfar_))) > 0 else _pow(_t8, (1/3)))
     kq_ = 2.0*o_psi_/pi
-    _c44 = 4.0*eps_phi/pi
-    _c45 = (1/2)*pi
-    target_ = (_c45*(_floor(_c44 + kq_) + 1.0) if (o_mu2_ > 0.0) else _c45*(_ceil(-_c44 + kq_) + (-1.0)))
-    _c46 = _div(1.0, rate_r_)
-    tau_ = (0.0 if (o_mode_ == 0.0) else (abs(x1*sin(theta) - x2*cos(theta)) if (o_mode_ == 1.0) else (_c46*o_r_ if (o_mode_ == 2.0) else (_c46*abs(o_r_ - r_star_) if (o_mode_ == 3.0) else (abs(_div(o_z2_, g2_o_)) if (o_mode_ == 4.0) else (abs(o_psi_ - target_) if (o_mode_ == 5.0) else (o_r_target_ if (o_mode_ == 6.0) else _c46*abs(o_r_ - o_r_target_))))))))
-    _c47 = ((_t7 := cos(target_))*_t7)
-    n2_end_ = (o_r_*o_r_)*(-_c47 + 4.0*(alpha*alpha)*((_t8 := 2.0*_c47 + (-1.0))*_t8) + 1.0)
-    _c48 = cos(theta)
-    _c49 = cos(target_)
-    _c50 = _c49*o_r_
-    _c51 = sin(theta)
-    _c52 = sin(target_)
-    _c53 = 2.0*_c52
-    _c54 = _c50*_c53*alpha + o_d_
-    _c55 = (o_mode_ == 5.0)
-    _c56 = (o_r_*o_r_)
-    _c57 = _c56*alpha
-    _c58 = (_c52*_c52*_c52)*_c57
-    _c59 = (o_r_*o_r_*o_r_)
-    _c60 = _c59*alpha
-    _c61 = (3/2)*_c60
-    _c62 = _c52*_c60
-    _c63 = (_c49*_c49*_c49)
-    _c64 = (1/6)*_c49*_c62 + _c61*(target_ - pi) + pi*_c61 + (1/3)*_c62*_c63 + o_z1_
-    _c65 = (alpha*alpha)
-    _c66 = _c59*_c65
-    _c67 = (4/15)*(_c49*_c49*_c49*_c49*_c49)*_c66 + (8/3)*_c49*_c66 + _c50*(o_d_*o_d_) - 4.0*_c52*_c57*o_d_ + (4/3)*_c58*o_d_ - 4/3*_c63*_c66 - 8/5*_c66 + o_z2_
-    _c68 = x1*x2
-    _c69 = ((_t9 := cos(ph_o_))*_t9)
-    return (o_case_, o_mode_, o_mu1_, o_mu2_, o_u1_, o_u2_, o_psi_, o_r_, o_d_, o_z1_, o_z2_, o_branch_, o_r_target_, tau_, (-_c48*_c50 - _c51*_c54 if _c55 else o_u1_*tau_ + x1), (_c48*_c54 - _c50*_c51 if _c55 else o_u2_*tau_ + x2), (_c50*o_d_ - _c53*_c57 + (2/3)*_c58 if _c55 else tau_*(-o_u1_*x2 + o_u2_*x1) + x3), (_c48*_c64 - _c51*_c67 if _c55 else tau_*(o_u1_*(-_c68 - x3) + o_u2_*(x1*x1)) + x4), (_c48*_c67 + _c51*_c64 if _c55 else tau_*(-o_u1_*(x2*x2) + o_u2_*(_c68 - x3)) + x5), ((sqrt(_t11) if (_t11 := _fmax(n2_end_, _c56*(4.0*_c65*((_t10 := 2.0*_c69 + (-1.0))*_t10) - _c69 + 1.0))) >= 0 else nan) if _c55 else sqrt((o_u1_*o_u1_) + (o_u2_*o_u2_))))
+    _c49 = 4.0*eps_phi/pi
+    _c50 = (1/2)*pi
+    target_ = (_c50*(_floor(_c49 + kq_) + 1.0) if (o_mu2_ > 0.0) else _c50*(_ceil(-_c49 + kq_) + (-1.0)))
+    _c51 = _div(1.0, rate_r_)
+    tau_ = (0.0 if (o_mode_ == 0.0) else (abs(x1*sin(theta) - x2*cos(theta)) if (o_mode_ == 1.0) else (_c51*o_r_ if (o_mode_ == 2.0) else (_c51*abs(o_r_ - r_star_) if (o_mode_ == 3.0) else (abs(_div(o_z2_, g2_o_)) if (o_mode_ == 4.0) else (abs(o_psi_ - target_) if (o_mode_ == 5.0) else (o_r_target_ if (o_mode_ == 6.0) else _c51*abs(o_r_ - o_r_target_))))))))
+    _c52 = ((_t9 := cos(target_))*_t9)
+    n2_end_ = (o_r_*o_r_)*(-_c52 + 4.0*(alpha*alpha)*((_t10 := 2.0*_c52 + (-1.0))*_t10) + 1.0)
+    _c53 = cos(theta)
+    _c54 = cos(target_)
+    _c55 = _c54*o_r_
+    _c56 = sin(theta)
+    _c57 = sin(target_)
+    _c58 = 2.0*_c57
+    _c59 = _c55*_c58*alpha + o_d_
+    _c60 = (o_mode_ == 5.0)
+    _c61 = (o_r_*o_r_)
+    _c62 = _c61*alpha
+    _c63 = (_c57*_c57*_c57)*_c62
+    _c64 = (o_r_*o_r_*o_r_)
+    _c65 = _c64*alpha
+    _c66 = (3/2)*_c65
+    _c67 = _c57*_c65
+    _c68 = (_c54*_c54*_c54)
+    _c69 = (1/6)*_c54*_c67 + _c66*(target_ - pi) + pi*_c66 + (1/3)*_c67*_c68 + o_z1_
+    _c70 = (alpha*alpha)
+    _c71 = _c64*_c70
+    _c72 = (4/15)*(_c54*_c54*_c54*_c54*_c54)*_c71 + (8/3)*_c54*_c71 + _c55*(o_d_*o_d_) - 4.0*_c57*_c62*o_d_ + (4/3)*_c63*o_d_ - 4/3*_c68*_c71 - 8/5*_c71 + o_z2_
+    _c73 = x1*x2
+    _c74 = ((_t11 := cos(ph_o_))*_t11)
+    return (o_case_, o_mode_, o_mu1_, o_mu2_, o_u1_, o_u2_, o_psi_, o_r_, o_d_, o_z1_, o_z2_, o_branch_, o_r_target_, tau_, (-_c53*_c55 - _c56*_c59 if _c60 else o_u1_*tau_ + x1), (_c53*_c59 - _c55*_c56 if _c60 else o_u2_*tau_ + x2), (_c55*o_d_ - _c58*_c62 + (2/3)*_c63 if _c60 else tau_*(-o_u1_*x2 + o_u2_*x1) + x3), (_c53*_c69 - _c56*_c72 if _c60 else tau_*(o_u1_*(-_c73 - x3) + o_u2_*(x1*x1)) + x4), (_c53*_c72 + _c56*_c69 if _c60 else tau_*(-o_u1_*(x2*x2) + o_u2_*(_c73 - x3)) + x5), ((sqrt(_t13) if (_t13 := _fmax(n2_end_, _c61*(4.0*_c70*((_t12 := 2.0*_c74 + (-1.0))*_t12) - _c74 + 1.0))) >= 0 else nan) if _c60 else sqrt((o_u1_*o_u1_) + (o_u2_*o_u2_))))
 
 
 def crosschain_loop_gpi(phi, r, d, z1, z2, mu2, alpha, theta):
@@ -1857,58 +1889,66 @@ def crosschain_digital_step_g0(x, m, alpha, dt, tol, u_max, theta, theta_fixed, 
         costd_ = r_ + (_div((3/16)*abs(z2_), ((alpha*alpha)*(r_*r_))) if (r_ > 0.0) else inf) + (abs(_c13*d2_point - psi_) if (d2_point != 0.0) else (_c15 if (_c13 < _c14) else -_c15))
         costgd_ = (-r_ + 2.0*rg_ + (_div((3/16)*abs(z2_), ((alpha*alpha)*(rg_*rg_))) if (rg_ > 0.0) else inf) + abs(psi_) + (1/2)*pi if (rg_ > (1000000001/1000000000)*r_) else inf)
         grow2_ = (m15 + (-1.0) if ((cyclen_ == m4) and (m15 > 1/2) and ((costgd_ < 1.0e+300) or (m15 < 3/2))) else (1.0 if (costd_ > costgd_) else 0.0))
+        _c16 = cos(phi_)
+        _c17 = 2.2204460492503131e-16*abs(x1) + 2.2204460492503131e-16*abs(x2)
+        _c18 = sin(phi_)
+        _c19 = alpha*r_
+        phinum_ = (_c16*_c16)*_c17*r_ + _c17*abs(_c16*d_ + (10/3)*(_c18*_c18*_c18)*_c19 - 6.0*_c18*_c19) + 2.2204460492503131e-16*(abs(xb3) + abs(xb1*xb2))*abs(_c16)
+        _c20 = ((_t5 := cos(phi_))*_t5)
+        phiden_ = 4.0*alpha*(r_*r_)*(_c20 + (2/3)*((_t6 := _c20 + (-1.0))*_t6))
+        epsphi_ = (ephi_ if (phinum_ <= ephi_*phiden_) else (9.9999999999999995e-7 if (phinum_ >= 9.9999999999999995e-7*phiden_) else _div(phinum_, phiden_)))
         branch_ = (1.0 if (xb4 >= 0.0) else (-1.0))
         phifar_ = pi*branch_
-        _c16 = alpha*(r_*r_*r_)
-        _c17 = cos(phifar_)
-        _c18 = _c16*sin(phifar_)
-        z1far_ = -3/2*_c16*phifar_ - 1/3*(_c17*_c17*_c17)*_c18 - 1/6*_c17*_c18 + xb4
-        z1eff_ = (z1far_ if (abs(psi_) >= pi - ephi_) else z1_)
-        _c19 = sin(phifar_)
-        g1far_ = -1/2*alpha*(r_*r_)*(2.0*(_c19*_c19*_c19*_c19*_c19) - 5.0*(_c19*_c19*_c19) + 3.0*_c19 + 9.0*phifar_*cos(phifar_))
-        _c20 = sin(phi_)
-        g2_ = -8/15*(alpha*alpha)*(r_*r_)*(4.0*(_c20*_c20*_c20*_c20*_c20*_c20) - 12.0*(_c20*_c20*_c20*_c20) + 27.0*(_c20*_c20) + 9.0*cos(phi_) + (-9.0))
-        _c21 = (need1_ < 1/2)
-        _c22 = (need2_ < 1/2)
-        _c23 = (er_ >= abs(xb1))
-        _c24 = abs(z1eff_)
-        _c25 = ((ez_ >= _c24) or (steer1_ > 1/2))
-        _c26 = abs(z2_)
-        _c27 = ((ez_ >= _c26) or (steer2_ > 1/2))
-        _c28 = (abs(xb3) <= (sqrt(_t5) if (_t5 := er_) >= 0 else nan)*(sqrt(_t6) if (_t6 := ez_) >= 0 else nan))
-        _c29 = abs(psi_)
-        _c30 = (ephi_ >= _c29)
-        _c31 = ((need1_ > 1/2) or ((ez_ < _c24) and (steer1_ < 1/2)))
-        _c32 = ((need2_ > 1/2) or ((ez_ < _c26) and (steer2_ < 1/2)))
-        _c33 = (1/2)*pi
-        mode_ = ((0.0 if (er_ >= abs(xb2)) else 1.0) if (_c21 and _c22 and _c23 and _c25 and _c27 and _c28) else (6.0 if (_c23 and _c28) else (2.0 if (_c21 and _c22 and _c25 and _c27 and _c30) else (7.0 if (_c30 and ((_c31 and (choice_ == 2.0)) or (_c21 and _c25 and _c32 and (grow2_ == 1.0)))) else (3.0 if (_c31 and (choice_ != 2.0) and (_c29 >= pi - ephi_)) else (4.0 if (_c21 and _c25 and _c32 and (((d2_point == 0.0) and (ephi_ >= abs(_c29 - _c33))) or ((d2_point != 0.0) and (ephi_ >= abs(_c33*d2_point - psi_))))) else 5.0))))))
-        _c34 = (1.0 if (cos(phi_) >= 0.0) else (-1.0))
-        mu1_ = (-_c34 if (mode_ == 2.0) else (-(1.0 if (g1far_*z1far_ >= 0.0) else (-1.0)) if (mode_ == 3.0) else (-(1.0 if (g2_*z2_ >= 0.0) else (-1.0)) if (mode_ == 4.0) else (_c34 if (mode_ == 7.0) else 0.0))))
-        _c35 = abs(psi_)
-        _c36 = (1.0 if (psi_ >= 0.0) else (-1.0))
-        _c37 = -_c36
+        _c21 = alpha*(r_*r_*r_)
+        _c22 = cos(phifar_)
+        _c23 = _c21*sin(phifar_)
+        z1far_ = -3/2*_c21*phifar_ - 1/3*(_c22*_c22*_c22)*_c23 - 1/6*_c22*_c23 + xb4
+        z1eff_ = (z1far_ if (abs(psi_) >= pi - epsphi_) else z1_)
+        _c24 = sin(phifar_)
+        g1far_ = -1/2*alpha*(r_*r_)*(2.0*(_c24*_c24*_c24*_c24*_c24) - 5.0*(_c24*_c24*_c24) + 3.0*_c24 + 9.0*phifar_*cos(phifar_))
+        _c25 = sin(phi_)
+        g2_ = -8/15*(alpha*alpha)*(r_*r_)*(4.0*(_c25*_c25*_c25*_c25*_c25*_c25) - 12.0*(_c25*_c25*_c25*_c25) + 27.0*(_c25*_c25) + 9.0*cos(phi_) + (-9.0))
+        _c26 = (need1_ < 1/2)
+        _c27 = (need2_ < 1/2)
+        _c28 = (er_ >= abs(xb1))
+        _c29 = abs(z1eff_)
+        _c30 = ((ez_ >= _c29) or (steer1_ > 1/2))
+        _c31 = abs(z2_)
+        _c32 = ((ez_ >= _c31) or (steer2_ > 1/2))
+        _c33 = (abs(xb3) <= (sqrt(_t7) if (_t7 := er_) >= 0 else nan)*(sqrt(_t8) if (_t8 := ez_) >= 0 else nan))
+        _c34 = abs(psi_)
+        _c35 = (epsphi_ >= _c34)
+        _c36 = ((need1_ > 1/2) or ((ez_ < _c29) and (steer1_ < 1/2)))
+        _c37 = ((need2_ > 1/2) or ((ez_ < _c31) and (steer2_ < 1/2)))
         _c38 = (1/2)*pi
-        mu2_ = ((-branch_ if (_c35 >= pi - ephi_) else ((_c37 if (choice_ == 2.0) else (snear_ if (choice_ == 0.0) else scon_)) if ((need1_ > 1/2) or ((steer1_ < 1/2) and (ez_ < abs(z1eff_)))) else ((_c37 if (grow2_ == 1.0) else ((1.0 if (_c38*d2_point - psi_ >= 0.0) else (-1.0)) if (d2_point != 0.0) else (_c37 if (_c35 > _c38) else _c36))) if ((need2_ > 1/2) or ((steer2_ < 1/2) and (ez_ < abs(z2_)))) else _c37))) if (mode_ == 5.0) else 0.0)
-        ub1_ = (0.0 if (mode_ == 1.0) else (1.0 if (mode_ == 6.0) else (0.0 if (mode_ == 0.0) else mu1_*((_t7 := cos(phi_))*_t7) - mu2_*r_*sin(phi_))))
-        _c39 = mu2_*r_
-        _c40 = sin(phi_)
-        ub2_ = (-(1.0 if (xb2 >= 0.0) else (-1.0)) if (mode_ == 1.0) else (0.0 if ((mode_ == 0.0) or (mode_ == 6.0)) else -2/3*alpha*(6.0*_c39*(_c40*_c40) - 3.0*_c39 + 4.0*(_c40*_c40*_c40)*mu1_ - 6.0*_c40*mu1_)))
-        _c41 = (1/8)*tol
-        _c42 = (abs(xb2) > _c41)
-        _c43 = (mode_ == 0.0)
-        nmode_ = (1.0 if (_c42 and (m2 == 2.0) and (started_b_ == 1.0)) else (2.0 if (_c43 and (_c41 < abs(xb1))) else (1.0 if (_c42 and _c43) else (6.0 if _c43 else mode_))))
-        psi0_ = (pi*branch_ if (abs(psi_) >= pi - ephi_) else psi_)
+        mode_ = ((0.0 if (er_ >= abs(xb2)) else 1.0) if (_c26 and _c27 and _c28 and _c30 and _c32 and _c33) else (6.0 if (_c28 and _c33) else (2.0 if (_c26 and _c27 and _c30 and _c32 and _c35) else (7.0 if (_c35 and ((_c36 and (choice_ == 2.0)) or (_c26 and _c30 and _c37 and (grow2_ == 1.0)))) else (3.0 if (_c36 and (choice_ != 2.0) and (_c34 >= pi - epsphi_)) else (4.0 if (_c26 and _c30 and _c37 and (((d2_point == 0.0) and (epsphi_ >= abs(_c34 - _c38))) or ((d2_point != 0.0) and (epsphi_ >= abs(_c38*d2_point - psi_))))) else 5.0))))))
+        _c39 = (1.0 if (cos(phi_) >= 0.0) else (-1.0))
+        mu1_ = (-_c39 if (mode_ == 2.0) else (-(1.0 if (g1far_*z1far_ >= 0.0) else (-1.0)) if (mode_ == 3.0) else (-(1.0 if (g2_*z2_ >= 0.0) else (-1.0)) if (mode_ == 4.0) else (_c39 if (mode_ == 7.0) else 0.0))))
+        _c40 = abs(psi_)
+        _c41 = (1.0 if (psi_ >= 0.0) else (-1.0))
+        _c42 = -_c41
+        _c43 = (1/2)*pi
+        mu2_ = ((-branch_ if (_c40 >= pi - epsphi_) else ((_c42 if (choice_ == 2.0) else (snear_ if (choice_ == 0.0) else scon_)) if ((need1_ > 1/2) or ((steer1_ < 1/2) and (ez_ < abs(z1eff_)))) else ((_c42 if (grow2_ == 1.0) else ((1.0 if (_c43*d2_point - psi_ >= 0.0) else (-1.0)) if (d2_point != 0.0) else (_c42 if (_c40 > _c43) else _c41))) if ((need2_ > 1/2) or ((steer2_ < 1/2) and (ez_ < abs(z2_)))) else _c42))) if (mode_ == 5.0) else 0.0)
+        ub1_ = (0.0 if (mode_ == 1.0) else (1.0 if (mode_ == 6.0) else (0.0 if (mode_ == 0.0) else mu1_*((_t9 := cos(phi_))*_t9) - mu2_*r_*sin(phi_))))
+        _c44 = mu2_*r_
+        _c45 = sin(phi_)
+        ub2_ = (-(1.0 if (xb2 >= 0.0) else (-1.0)) if (mode_ == 1.0) else (0.0 if ((mode_ == 0.0) or (mode_ == 6.0)) else -2/3*alpha*(6.0*_c44*(_c45*_c45) - 3.0*_c44 + 4.0*(_c45*_c45*_c45)*mu1_ - 6.0*_c45*mu1_)))
+        _c46 = (1/8)*tol
+        _c47 = (abs(xb2) > _c46)
+        _c48 = (mode_ == 0.0)
+        nmode_ = (1.0 if (_c47 and (m2 == 2.0) and (started_b_ == 1.0)) else (2.0 if (_c48 and (_c46 < abs(xb1))) else (1.0 if (_c47 and _c48) else (6.0 if _c48 else mode_))))
+        psi0_ = (pi*branch_ if (abs(psi_) >= pi - epsphi_) else psi_)
         nsign_ = ((1.0 if (xb2 >= 0.0) else (-1.0)) if (nmode_ == 1.0) else ((1.0 if (xb1 >= 0.0) else (-1.0)) if (nmode_ == 2.0) else (mu1_ if ((nmode_ == 3.0) or (nmode_ == 4.0)) else (mu2_ if (nmode_ == 5.0) else (mu1_ if (nmode_ == 7.0) else 1.0)))))
-        _c44 = 1.0/pi
-        _c45 = 2.0*_c44*((1/500)*nsign_ + psi0_)
-        _c46 = (1/2)*pi
-        _c47 = ((_t8**(1/3) if (_t8 := (2/3)*_c44*abs(xb4)/alpha + (3/16)*abs(xb5)/(alpha*alpha)) > 0 else _pow(_t8, (1/3))) if (mode_ == 6.0) else rg_)
-        ntarget_ = (branch_ if (nmode_ == 3.0) else ((_c46*(_floor(_c45) + 1.0) if (nsign_ > 0.0) else _c46*(_ceil(_c45) + (-1.0))) if (nmode_ == 5.0) else (_c47 if ((nmode_ == 6.0) or (nmode_ == 7.0)) else 0.0)))
-        _c48 = _div(1.0, nsign_)
-        _c49 = cos(phi_)
-        tau0_ = (abs(xb2) if (nmode_ == 1.0) else (abs(xb1) if (nmode_ == 2.0) else (_div(_c48*(-r_ + (1/3)*2.0**(1/3)*3.0**(2/3)*_fmax(0.0, ntarget_*xb4)**(1/3)/(pi**(1/3)*alpha**(1/3))), _c49) if (nmode_ == 3.0) else (_div((3/16)*_c48*z2_, ((alpha*alpha)*(r_*r_))) if (nmode_ == 4.0) else (_div(nsign_*(ntarget_ - psi0_), kk_) if (nmode_ == 5.0) else (ntarget_ - xb1 if (nmode_ == 6.0) else (_div((ntarget_ - r_), abs(_c49)) if (nmode_ == 7.0) else 0.0)))))))
+        _c49 = 1.0/pi
+        _c50 = 2.0*_c49*((1/500)*nsign_ + psi0_)
+        _c51 = (1/2)*pi
+        _c52 = ((_t10**(1/3) if (_t10 := (2/3)*_c49*abs(xb4)/alpha + (3/16)*abs(xb5)/(alpha*alpha)) > 0 else _pow(_t10, (1/3))) if (mode_ == 6.0) else rg_)
+        ntarget_ = (branch_ if (nmode_ == 3.0) else ((_c51*(_floor(_c50) + 1.0) if (nsign_ > 0.0) else _c51*(_ceil(_c50) + (-1.0))) if (nmode_ == 5.0) else (_c52 if ((nmode_ == 6.0) or (nmode_ == 7.0)) else 0.0)))
+        _c53 = _div(1.0, nsign_)
+        _c54 = cos(phi_)
+        tau0_ = (abs(xb2) if (nmode_ == 1.0) else (abs(xb1) if (nmode_ == 2.0) else (_div(_c53*(-r_ + (1/3)*2.0**(1/3)*3.0**(2/3)*_fmax(0.0, ntarget_*xb4)**(1/3)/(pi**(1/3)*alpha**(1/3))), _c54) if (nmode_ == 3.0) else (_div((3/16)*_c53*z2_, ((alpha*alpha)*(r_*r_))) if (nmode_ == 4.0) else (_div(nsign_*(ntarget_ - psi0_), kk_) if (nmode_ == 5.0) else (ntarget_ - xb1 if (nmode_ == 6.0) else (_div((ntarget_ - r_), abs(_c54)) if (nmode_ == 7.0) else 0.0)))))))
     else:
-        size_ = loop_ = hang_ = ephi_ = er_ = ez_ = need1_ = need2_ = steer1_ = steer2_ = psi_ = snear_ = scon_ = rn_ = rc_ = rg_ = rgc_ = costn_ = costc_ = costg_ = choice_ = costd_ = costgd_ = grow2_ = branch_ = phifar_ = z1far_ = z1eff_ = g1far_ = g2_ = mode_ = mu1_ = mu2_ = ub1_ = ub2_ = nmode_ = psi0_ = nsign_ = ntarget_ = tau0_ = 0.0
+        size_ = loop_ = hang_ = ephi_ = er_ = ez_ = need1_ = need2_ = steer1_ = steer2_ = psi_ = snear_ = scon_ = rn_ = rc_ = rg_ = rgc_ = costn_ = costc_ = costg_ = choice_ = costd_ = costgd_ = grow2_ = phinum_ = phiden_ = epsphi_ = branch_ = phifar_ = z1far_ = z1eff_ = g1far_ = g2_ = mode_ = mu1_ = mu2_ = ub1_ = ub2_ = nmode_ = psi0_ = nsign_ = ntarget_ = tau0_ = 0.0
     modea_ = (nmode_ if (over_ > 1/2) else m2)
     signa_ = (nsign_ if (over_ > 1/2) else m9)
     targeta_ = (ntarget_ if (over_ > 1/2) else m5)
@@ -1916,39 +1956,39 @@ def crosschain_digital_step_g0(x, m, alpha, dt, tol, u_max, theta, theta_fixed, 
     ka_ = (kk_ if (over_ > 1/2) else m12)
     speeda_ = (_fmin(1.0, _div((1/2)*_fmax(0.0, tau0_), dt)) if (over_ > 1/2) else m6)
     psist_ = (psi0_ if (over_ > 1/2) else (psiu_ if (m2 == 5.0) else m8))
-    ub1u_ = (0.0 if (modea_ == 1.0) else (-signa_ if (modea_ == 2.0) else (-ka_*r_*signa_*sin(phi_) if (modea_ == 5.0) else (1.0 if (modea_ == 6.0) else signa_*((_t9 := cos(phi_))*_t9)))))
-    _c50 = ka_*r_
-    _c51 = sin(phi_)
-    _c52 = 6.0*signa_
-    _c53 = (2/3)*alpha
-    ub2u_ = (-signa_ if (modea_ == 1.0) else (0.0 if (modea_ == 2.0) else (-_c53*(_c50*(_c51*_c51)*_c52 - 3.0*_c50*signa_) if (modea_ == 5.0) else (0.0 if (modea_ == 6.0) else -_c53*(4.0*(_c51*_c51*_c51)*signa_ - _c51*_c52)))))
-    _c54 = sin(th_)
-    _c55 = cos(th_)
-    umag_ = _fmax(abs(_c54*ub1u_ + _c55*ub2u_), abs(_c54*ub2u_ - _c55*ub1u_))
+    ub1u_ = (0.0 if (modea_ == 1.0) else (-signa_ if (modea_ == 2.0) else (-ka_*r_*signa_*sin(phi_) if (modea_ == 5.0) else (1.0 if (modea_ == 6.0) else signa_*((_t11 := cos(phi_))*_t11)))))
+    _c55 = ka_*r_
+    _c56 = sin(phi_)
+    _c57 = 6.0*signa_
+    _c58 = (2/3)*alpha
+    ub2u_ = (-signa_ if (modea_ == 1.0) else (0.0 if (modea_ == 2.0) else (-_c58*(_c55*(_c56*_c56)*_c57 - 3.0*_c55*signa_) if (modea_ == 5.0) else (0.0 if (modea_ == 6.0) else -_c58*(4.0*(_c56*_c56*_c56)*signa_ - _c56*_c57)))))
+    _c59 = sin(th_)
+    _c60 = cos(th_)
+    umag_ = _fmax(abs(_c59*ub1u_ + _c60*ub2u_), abs(_c59*ub2u_ - _c60*ub1u_))
     sig0_ = (_fmin(speeda_, _div(u_max, umag_)) if ((u_max > 0.0) and (umag_ > 0.0)) else speeda_)
     fin_ = (1.0 if (taua_ <= (1000000001/1000000000)*dt*sig0_) else 0.0)
     sig_ = (_div(_fmax(0.0, taua_), dt) if (fin_ == 1.0) else sig0_)
     dpsi_ = (dt*ka_*sig_*signa_ if (modea_ == 5.0) else 0.0)
     phim_ = (1/2)*dpsi_ + phi_
     ubf1_ = (-ka_*r_*sig_*signa_*sin(phim_) if (modea_ == 5.0) else sig_*ub1u_)
-    _c56 = ka_*r_*sig_*signa_
-    ubf2_ = (-2/3*alpha*(6.0*_c56*((_t10 := sin(phim_))*_t10) - 3.0*_c56) if (modea_ == 5.0) else sig_*ub2u_)
+    _c61 = ka_*r_*sig_*signa_
+    ubf2_ = (-2/3*alpha*(6.0*_c61*((_t12 := sin(phim_))*_t12) - 3.0*_c61) if (modea_ == 5.0) else sig_*ub2u_)
     u1r_ = ubf1_*cos(th_) - ubf2_*sin(th_)
     u2r_ = ubf1_*sin(th_) + ubf2_*cos(th_)
-    _c57 = _fmax(abs(u1r_), abs(u2r_))
-    clamp_ = (_fmin(1.0, _div(u_max, _c57)) if ((_c57 > u_max) and (u_max > 0.0)) else 1.0)
+    _c62 = _fmax(abs(u1r_), abs(u2r_))
+    clamp_ = (_fmin(1.0, _div(u_max, _c62)) if ((_c62 > u_max) and (u_max > 0.0)) else 1.0)
     fin2_ = (0.0 if (clamp_ < 1.0) else fin_)
     u1o_ = (0.0 if (done_b_ == 1.0) else clamp_*u1r_)
     u2o_ = (0.0 if (done_b_ == 1.0) else clamp_*u2r_)
     modeo_ = (0.0 if (done_b_ == 1.0) else modea_)
-    _c58 = (done_b_ == 1.0)
-    _c59 = (cyclen_ != m4)
-    _c60 = (_c58 or (over_ < 1/2))
-    _c61 = (steer1_ > 1/2)
-    _c62 = (nmode_ == 7.0)
-    _c63 = ((need1_ < 1/2) and (_c61 or (abs(z1eff_) <= ez_)))
-    _c64 = (steer2_ > 1/2)
-    return (u1o_, u2o_, 1.0, th_, modeo_, done_b_, (m4 if _c58 else cyclen_), (m5 if _c58 else targeta_), (m6 if _c58 else speeda_), (0.0 if _c58 else fin2_), (m8 if _c58 else dpsi_ + psist_), (m9 if _c58 else signa_), m10 + (1.0 if ((started_b_ == 1.0) and (m2 != modeo_)) else 0.0), (size_ if ((started_b_ == 0.0) or (_c59 and (over_ > 1/2))) else m11), (m12 if _c58 else ka_), (m13 if _c58 else rmaxn_), (m14 if _c60 else ((-1.0) if _c61 else (0.0 if (_c59 or _c62 or _c63 or (nmode_ == 3.0)) else choice_ + 1.0))), (m15 if _c60 else ((-1.0) if _c64 else (0.0 if (_c59 or _c62 or (not _c63) or (nmode_ == 4.0) or ((need2_ < 1/2) and (_c64 or (ez_ >= abs(z2_))))) else grow2_ + 1.0))))
+    _c63 = (done_b_ == 1.0)
+    _c64 = (cyclen_ != m4)
+    _c65 = (_c63 or (over_ < 1/2))
+    _c66 = (steer1_ > 1/2)
+    _c67 = (nmode_ == 7.0)
+    _c68 = ((need1_ < 1/2) and (_c66 or (abs(z1eff_) <= ez_)))
+    _c69 = (steer2_ > 1/2)
+    return (u1o_, u2o_, 1.0, th_, modeo_, done_b_, (m4 if _c63 else cyclen_), (m5 if _c63 else targeta_), (m6 if _c63 else speeda_), (0.0 if _c63 else fin2_), (m8 if _c63 else dpsi_ + psist_), (m9 if _c63 else signa_), m10 + (1.0 if ((started_b_ == 1.0) and (m2 != modeo_)) else 0.0), (size_ if ((started_b_ == 0.0) or (_c64 and (over_ > 1/2))) else m11), (m12 if _c63 else ka_), (m13 if _c63 else rmaxn_), (m14 if _c65 else ((-1.0) if _c66 else (0.0 if (_c64 or _c67 or _c68 or (nmode_ == 3.0)) else choice_ + 1.0))), (m15 if _c65 else ((-1.0) if _c69 else (0.0 if (_c64 or _c67 or (not _c68) or (nmode_ == 4.0) or ((need2_ < 1/2) and (_c69 or (ez_ >= abs(z2_))))) else grow2_ + 1.0))))
 
 
 def crosschain_digital_step_gpi(x, m, alpha, dt, tol, u_max, theta, theta_fixed, direction, d2_point):
@@ -2061,60 +2101,68 @@ def crosschain_digital_step_gpi(x, m, alpha, dt, tol, u_max, theta, theta_fixed,
         costd_ = r_ + (_div((3/16)*abs(z2_), ((alpha*alpha)*(r_*r_))) if (r_ > 0.0) else inf) + (abs(_c15*d2_point - psi_) if (d2_point != 0.0) else (_c17 if (_c15 < _c16) else -_c17))
         costgd_ = (-r_ + 2.0*rg_ + (_div((3/16)*abs(z2_), ((alpha*alpha)*(rg_*rg_))) if (rg_ > 0.0) else inf) + abs(psi_) + (1/2)*pi if (rg_ > (1000000001/1000000000)*r_) else inf)
         grow2_ = (m15 + (-1.0) if ((cyclen_ == m4) and (m15 > 1/2) and ((costgd_ < 1.0e+300) or (m15 < 3/2))) else (1.0 if (costd_ > costgd_) else 0.0))
+        _c18 = cos(phi_)
+        _c19 = 2.2204460492503131e-16*abs(x1) + 2.2204460492503131e-16*abs(x2)
+        _c20 = sin(phi_)
+        _c21 = alpha*r_
+        phinum_ = (_c18*_c18)*_c19*r_ + _c19*abs(_c18*d_ + (10/3)*(_c20*_c20*_c20)*_c21 - 6.0*_c20*_c21) + 2.2204460492503131e-16*(abs(xb3) + abs(xb1*xb2))*abs(_c18)
+        _c22 = ((_t5 := cos(phi_))*_t5)
+        phiden_ = 4.0*alpha*(r_*r_)*(_c22 + (2/3)*((_t6 := _c22 + (-1.0))*_t6))
+        epsphi_ = (ephi_ if (phinum_ <= ephi_*phiden_) else (9.9999999999999995e-7 if (phinum_ >= 9.9999999999999995e-7*phiden_) else _div(phinum_, phiden_)))
         branch_ = (1.0 if (xb4 >= 0.0) else (-1.0))
         phifar_ = pi*branch_ - pi
-        _c18 = alpha*(r_*r_*r_)
-        _c19 = (3/2)*_c18
-        _c20 = cos(phifar_)
-        _c21 = _c18*sin(phifar_)
-        z1far_ = -_c19*phifar_ - pi*_c19 - 1/3*(_c20*_c20*_c20)*_c21 - 1/6*_c20*_c21 + xb4
-        z1eff_ = (z1far_ if (abs(psi_) >= pi - ephi_) else z1_)
-        _c22 = sin(phifar_)
-        _c23 = 9.0*cos(phifar_)
-        g1far_ = -1/2*alpha*(r_*r_)*(2.0*(_c22*_c22*_c22*_c22*_c22) - 5.0*(_c22*_c22*_c22) + 3.0*_c22 + _c23*phifar_ + pi*_c23)
-        _c24 = sin(phi_)
-        g2_ = (8/15)*(alpha*alpha)*(r_*r_)*(-4.0*(_c24*_c24*_c24*_c24*_c24*_c24) + 12.0*(_c24*_c24*_c24*_c24) - 27.0*(_c24*_c24) + 9.0*cos(phi_) + 9.0)
-        _c25 = (need1_ < 1/2)
-        _c26 = (need2_ < 1/2)
-        _c27 = (er_ >= abs(xb1))
-        _c28 = abs(z1eff_)
-        _c29 = ((ez_ >= _c28) or (steer1_ > 1/2))
-        _c30 = abs(z2_)
-        _c31 = ((ez_ >= _c30) or (steer2_ > 1/2))
-        _c32 = (abs(xb3) <= (sqrt(_t5) if (_t5 := er_) >= 0 else nan)*(sqrt(_t6) if (_t6 := ez_) >= 0 else nan))
-        _c33 = abs(psi_)
-        _c34 = (ephi_ >= _c33)
-        _c35 = ((need1_ > 1/2) or ((ez_ < _c28) and (steer1_ < 1/2)))
-        _c36 = ((need2_ > 1/2) or ((ez_ < _c30) and (steer2_ < 1/2)))
-        _c37 = (1/2)*pi
-        mode_ = ((0.0 if (er_ >= abs(xb2)) else 1.0) if (_c25 and _c26 and _c27 and _c29 and _c31 and _c32) else (6.0 if (_c27 and _c32) else (2.0 if (_c25 and _c26 and _c29 and _c31 and _c34) else (7.0 if (_c34 and ((_c35 and (choice_ == 2.0)) or (_c25 and _c29 and _c36 and (grow2_ == 1.0)))) else (3.0 if (_c35 and (choice_ != 2.0) and (_c33 >= pi - ephi_)) else (4.0 if (_c25 and _c29 and _c36 and (((d2_point == 0.0) and (ephi_ >= abs(_c33 - _c37))) or ((d2_point != 0.0) and (ephi_ >= abs(_c37*d2_point - psi_))))) else 5.0))))))
-        _c38 = (1.0 if (cos(phi_) >= 0.0) else (-1.0))
-        mu1_ = (-_c38 if (mode_ == 2.0) else (-(1.0 if (g1far_*z1far_ >= 0.0) else (-1.0)) if (mode_ == 3.0) else (-(1.0 if (g2_*z2_ >= 0.0) else (-1.0)) if (mode_ == 4.0) else (_c38 if (mode_ == 7.0) else 0.0))))
-        _c39 = abs(psi_)
-        _c40 = (1.0 if (psi_ >= 0.0) else (-1.0))
-        _c41 = -_c40
+        _c23 = alpha*(r_*r_*r_)
+        _c24 = (3/2)*_c23
+        _c25 = cos(phifar_)
+        _c26 = _c23*sin(phifar_)
+        z1far_ = -_c24*phifar_ - pi*_c24 - 1/3*(_c25*_c25*_c25)*_c26 - 1/6*_c25*_c26 + xb4
+        z1eff_ = (z1far_ if (abs(psi_) >= pi - epsphi_) else z1_)
+        _c27 = sin(phifar_)
+        _c28 = 9.0*cos(phifar_)
+        g1far_ = -1/2*alpha*(r_*r_)*(2.0*(_c27*_c27*_c27*_c27*_c27) - 5.0*(_c27*_c27*_c27) + 3.0*_c27 + _c28*phifar_ + pi*_c28)
+        _c29 = sin(phi_)
+        g2_ = (8/15)*(alpha*alpha)*(r_*r_)*(-4.0*(_c29*_c29*_c29*_c29*_c29*_c29) + 12.0*(_c29*_c29*_c29*_c29) - 27.0*(_c29*_c29) + 9.0*cos(phi_) + 9.0)
+        _c30 = (need1_ < 1/2)
+        _c31 = (need2_ < 1/2)
+        _c32 = (er_ >= abs(xb1))
+        _c33 = abs(z1eff_)
+        _c34 = ((ez_ >= _c33) or (steer1_ > 1/2))
+        _c35 = abs(z2_)
+        _c36 = ((ez_ >= _c35) or (steer2_ > 1/2))
+        _c37 = (abs(xb3) <= (sqrt(_t7) if (_t7 := er_) >= 0 else nan)*(sqrt(_t8) if (_t8 := ez_) >= 0 else nan))
+        _c38 = abs(psi_)
+        _c39 = (epsphi_ >= _c38)
+        _c40 = ((need1_ > 1/2) or ((ez_ < _c33) and (steer1_ < 1/2)))
+        _c41 = ((need2_ > 1/2) or ((ez_ < _c35) and (steer2_ < 1/2)))
         _c42 = (1/2)*pi
-        mu2_ = ((-branch_ if (_c39 >= pi - ephi_) else ((_c41 if (choice_ == 2.0) else (snear_ if (choice_ == 0.0) else scon_)) if ((need1_ > 1/2) or ((steer1_ < 1/2) and (ez_ < abs(z1eff_)))) else ((_c41 if (grow2_ == 1.0) else ((1.0 if (_c42*d2_point - psi_ >= 0.0) else (-1.0)) if (d2_point != 0.0) else (_c41 if (_c39 > _c42) else _c40))) if ((need2_ > 1/2) or ((steer2_ < 1/2) and (ez_ < abs(z2_)))) else _c41))) if (mode_ == 5.0) else 0.0)
-        ub1_ = (0.0 if (mode_ == 1.0) else ((-1.0) if (mode_ == 6.0) else (0.0 if (mode_ == 0.0) else mu1_*((_t7 := cos(phi_))*_t7) - mu2_*r_*sin(phi_))))
-        _c43 = mu2_*r_
-        _c44 = sin(phi_)
-        ub2_ = (-(1.0 if (xb2 >= 0.0) else (-1.0)) if (mode_ == 1.0) else (0.0 if ((mode_ == 0.0) or (mode_ == 6.0)) else -2/3*alpha*(6.0*_c43*(_c44*_c44) - 3.0*_c43 + 4.0*(_c44*_c44*_c44)*mu1_ - 6.0*_c44*mu1_)))
-        _c45 = (1/8)*tol
-        _c46 = (abs(xb2) > _c45)
-        _c47 = (mode_ == 0.0)
-        nmode_ = (1.0 if (_c46 and (m2 == 2.0) and (started_b_ == 1.0)) else (2.0 if (_c47 and (_c45 < abs(xb1))) else (1.0 if (_c46 and _c47) else (6.0 if _c47 else mode_))))
-        psi0_ = (pi*branch_ if (abs(psi_) >= pi - ephi_) else psi_)
+        mode_ = ((0.0 if (er_ >= abs(xb2)) else 1.0) if (_c30 and _c31 and _c32 and _c34 and _c36 and _c37) else (6.0 if (_c32 and _c37) else (2.0 if (_c30 and _c31 and _c34 and _c36 and _c39) else (7.0 if (_c39 and ((_c40 and (choice_ == 2.0)) or (_c30 and _c34 and _c41 and (grow2_ == 1.0)))) else (3.0 if (_c40 and (choice_ != 2.0) and (_c38 >= pi - epsphi_)) else (4.0 if (_c30 and _c34 and _c41 and (((d2_point == 0.0) and (epsphi_ >= abs(_c38 - _c42))) or ((d2_point != 0.0) and (epsphi_ >= abs(_c42*d2_point - psi_))))) else 5.0))))))
+        _c43 = (1.0 if (cos(phi_) >= 0.0) else (-1.0))
+        mu1_ = (-_c43 if (mode_ == 2.0) else (-(1.0 if (g1far_*z1far_ >= 0.0) else (-1.0)) if (mode_ == 3.0) else (-(1.0 if (g2_*z2_ >= 0.0) else (-1.0)) if (mode_ == 4.0) else (_c43 if (mode_ == 7.0) else 0.0))))
+        _c44 = abs(psi_)
+        _c45 = (1.0 if (psi_ >= 0.0) else (-1.0))
+        _c46 = -_c45
+        _c47 = (1/2)*pi
+        mu2_ = ((-branch_ if (_c44 >= pi - epsphi_) else ((_c46 if (choice_ == 2.0) else (snear_ if (choice_ == 0.0) else scon_)) if ((need1_ > 1/2) or ((steer1_ < 1/2) and (ez_ < abs(z1eff_)))) else ((_c46 if (grow2_ == 1.0) else ((1.0 if (_c47*d2_point - psi_ >= 0.0) else (-1.0)) if (d2_point != 0.0) else (_c46 if (_c44 > _c47) else _c45))) if ((need2_ > 1/2) or ((steer2_ < 1/2) and (ez_ < abs(z2_)))) else _c46))) if (mode_ == 5.0) else 0.0)
+        ub1_ = (0.0 if (mode_ == 1.0) else ((-1.0) if (mode_ == 6.0) else (0.0 if (mode_ == 0.0) else mu1_*((_t9 := cos(phi_))*_t9) - mu2_*r_*sin(phi_))))
+        _c48 = mu2_*r_
+        _c49 = sin(phi_)
+        ub2_ = (-(1.0 if (xb2 >= 0.0) else (-1.0)) if (mode_ == 1.0) else (0.0 if ((mode_ == 0.0) or (mode_ == 6.0)) else -2/3*alpha*(6.0*_c48*(_c49*_c49) - 3.0*_c48 + 4.0*(_c49*_c49*_c49)*mu1_ - 6.0*_c49*mu1_)))
+        _c50 = (1/8)*tol
+        _c51 = (abs(xb2) > _c50)
+        _c52 = (mode_ == 0.0)
+        nmode_ = (1.0 if (_c51 and (m2 == 2.0) and (started_b_ == 1.0)) else (2.0 if (_c52 and (_c50 < abs(xb1))) else (1.0 if (_c51 and _c52) else (6.0 if _c52 else mode_))))
+        psi0_ = (pi*branch_ if (abs(psi_) >= pi - epsphi_) else psi_)
         nsign_ = ((1.0 if (xb2 >= 0.0) else (-1.0)) if (nmode_ == 1.0) else ((1.0 if (xb1 >= 0.0) else (-1.0)) if (nmode_ == 2.0) else (mu1_ if ((nmode_ == 3.0) or (nmode_ == 4.0)) else (mu2_ if (nmode_ == 5.0) else (mu1_ if (nmode_ == 7.0) else 1.0)))))
-        _c48 = 1.0/pi
-        _c49 = 2.0*_c48*((1/500)*nsign_ + psi0_)
-        _c50 = (1/2)*pi
-        _c51 = ((_t8**(1/3) if (_t8 := (2/3)*_c48*abs(xb4)/alpha + (3/16)*abs(xb5)/(alpha*alpha)) > 0 else _pow(_t8, (1/3))) if (mode_ == 6.0) else rg_)
-        ntarget_ = (branch_ if (nmode_ == 3.0) else ((_c50*(_floor(_c49) + 1.0) if (nsign_ > 0.0) else _c50*(_ceil(_c49) + (-1.0))) if (nmode_ == 5.0) else (_c51 if ((nmode_ == 6.0) or (nmode_ == 7.0)) else 0.0)))
-        _c52 = _div(1.0, nsign_)
-        _c53 = cos(phi_)
-        tau0_ = (abs(xb2) if (nmode_ == 1.0) else (abs(xb1) if (nmode_ == 2.0) else (_div(_c52*(-r_ + (1/3)*2.0**(1/3)*3.0**(2/3)*_fmax(0.0, ntarget_*xb4)**(1/3)/(pi**(1/3)*alpha**(1/3))), _c53) if (nmode_ == 3.0) else (_div((3/16)*_c52*z2_, ((alpha*alpha)*(r_*r_))) if (nmode_ == 4.0) else (_div(nsign_*(ntarget_ - psi0_), kk_) if (nmode_ == 5.0) else (ntarget_ + xb1 if (nmode_ == 6.0) else (_div((ntarget_ - r_), abs(_c53)) if (nmode_ == 7.0) else 0.0)))))))
+        _c53 = 1.0/pi
+        _c54 = 2.0*_c53*((1/500)*nsign_ + psi0_)
+        _c55 = (1/2)*pi
+        _c56 = ((_t10**(1/3) if (_t10 := (2/3)*_c53*abs(xb4)/alpha + (3/16)*abs(xb5)/(alpha*alpha)) > 0 else _pow(_t10, (1/3))) if (mode_ == 6.0) else rg_)
+        ntarget_ = (branch_ if (nmode_ == 3.0) else ((_c55*(_floor(_c54) + 1.0) if (nsign_ > 0.0) else _c55*(_ceil(_c54) + (-1.0))) if (nmode_ == 5.0) else (_c56 if ((nmode_ == 6.0) or (nmode_ == 7.0)) else 0.0)))
+        _c57 = _div(1.0, nsign_)
+        _c58 = cos(phi_)
+        tau0_ = (abs(xb2) if (nmode_ == 1.0) else (abs(xb1) if (nmode_ == 2.0) else (_div(_c57*(-r_ + (1/3)*2.0**(1/3)*3.0**(2/3)*_fmax(0.0, ntarget_*xb4)**(1/3)/(pi**(1/3)*alpha**(1/3))), _c58) if (nmode_ == 3.0) else (_div((3/16)*_c57*z2_, ((alpha*alpha)*(r_*r_))) if (nmode_ == 4.0) else (_div(nsign_*(ntarget_ - psi0_), kk_) if (nmode_ == 5.0) else (ntarget_ + xb1 if (nmode_ == 6.0) else (_div((ntarget_ - r_), abs(_c58)) if (nmode_ == 7.0) else 0.0)))))))
     else:
-        size_ = loop_ = hang_ = ephi_ = er_ = ez_ = need1_ = need2_ = steer1_ = steer2_ = psi_ = snear_ = scon_ = rn_ = rc_ = rg_ = rgc_ = costn_ = costc_ = costg_ = choice_ = costd_ = costgd_ = grow2_ = branch_ = phifar_ = z1far_ = z1eff_ = g1far_ = g2_ = mode_ = mu1_ = mu2_ = ub1_ = ub2_ = nmode_ = psi0_ = nsign_ = ntarget_ = tau0_ = 0.0
+        size_ = loop_ = hang_ = ephi_ = er_ = ez_ = need1_ = need2_ = steer1_ = steer2_ = psi_ = snear_ = scon_ = rn_ = rc_ = rg_ = rgc_ = costn_ = costc_ = costg_ = choice_ = costd_ = costgd_ = grow2_ = phinum_ = phiden_ = epsphi_ = branch_ = phifar_ = z1far_ = z1eff_ = g1far_ = g2_ = mode_ = mu1_ = mu2_ = ub1_ = ub2_ = nmode_ = psi0_ = nsign_ = ntarget_ = tau0_ = 0.0
     modea_ = (nmode_ if (over_ > 1/2) else m2)
     signa_ = (nsign_ if (over_ > 1/2) else m9)
     targeta_ = (ntarget_ if (over_ > 1/2) else m5)
@@ -2122,39 +2170,39 @@ def crosschain_digital_step_gpi(x, m, alpha, dt, tol, u_max, theta, theta_fixed,
     ka_ = (kk_ if (over_ > 1/2) else m12)
     speeda_ = (_fmin(1.0, _div((1/2)*_fmax(0.0, tau0_), dt)) if (over_ > 1/2) else m6)
     psist_ = (psi0_ if (over_ > 1/2) else (psiu_ if (m2 == 5.0) else m8))
-    ub1u_ = (0.0 if (modea_ == 1.0) else (-signa_ if (modea_ == 2.0) else (-ka_*r_*signa_*sin(phi_) if (modea_ == 5.0) else ((-1.0) if (modea_ == 6.0) else signa_*((_t9 := cos(phi_))*_t9)))))
-    _c54 = ka_*r_
-    _c55 = sin(phi_)
-    _c56 = 6.0*signa_
-    _c57 = (2/3)*alpha
-    ub2u_ = (-signa_ if (modea_ == 1.0) else (0.0 if (modea_ == 2.0) else (-_c57*(_c54*(_c55*_c55)*_c56 - 3.0*_c54*signa_) if (modea_ == 5.0) else (0.0 if (modea_ == 6.0) else -_c57*(4.0*(_c55*_c55*_c55)*signa_ - _c55*_c56)))))
-    _c58 = sin(th_)
-    _c59 = cos(th_)
-    umag_ = _fmax(abs(_c58*ub1u_ + _c59*ub2u_), abs(_c58*ub2u_ - _c59*ub1u_))
+    ub1u_ = (0.0 if (modea_ == 1.0) else (-signa_ if (modea_ == 2.0) else (-ka_*r_*signa_*sin(phi_) if (modea_ == 5.0) else ((-1.0) if (modea_ == 6.0) else signa_*((_t11 := cos(phi_))*_t11)))))
+    _c59 = ka_*r_
+    _c60 = sin(phi_)
+    _c61 = 6.0*signa_
+    _c62 = (2/3)*alpha
+    ub2u_ = (-signa_ if (modea_ == 1.0) else (0.0 if (modea_ == 2.0) else (-_c62*(_c59*(_c60*_c60)*_c61 - 3.0*_c59*signa_) if (modea_ == 5.0) else (0.0 if (modea_ == 6.0) else -_c62*(4.0*(_c60*_c60*_c60)*signa_ - _c60*_c61)))))
+    _c63 = sin(th_)
+    _c64 = cos(th_)
+    umag_ = _fmax(abs(_c63*ub1u_ + _c64*ub2u_), abs(_c63*ub2u_ - _c64*ub1u_))
     sig0_ = (_fmin(speeda_, _div(u_max, umag_)) if ((u_max > 0.0) and (umag_ > 0.0)) else speeda_)
     fin_ = (1.0 if (taua_ <= (1000000001/1000000000)*dt*sig0_) else 0.0)
     sig_ = (_div(_fmax(0.0, taua_), dt) if (fin_ == 1.0) else sig0_)
     dpsi_ = (dt*ka_*sig_*signa_ if (modea_ == 5.0) else 0.0)
     phim_ = (1/2)*dpsi_ + phi_
     ubf1_ = (-ka_*r_*sig_*signa_*sin(phim_) if (modea_ == 5.0) else sig_*ub1u_)
-    _c60 = ka_*r_*sig_*signa_
-    ubf2_ = (-2/3*alpha*(6.0*_c60*((_t10 := sin(phim_))*_t10) - 3.0*_c60) if (modea_ == 5.0) else sig_*ub2u_)
+    _c65 = ka_*r_*sig_*signa_
+    ubf2_ = (-2/3*alpha*(6.0*_c65*((_t12 := sin(phim_))*_t12) - 3.0*_c65) if (modea_ == 5.0) else sig_*ub2u_)
     u1r_ = ubf1_*cos(th_) - ubf2_*sin(th_)
     u2r_ = ubf1_*sin(th_) + ubf2_*cos(th_)
-    _c61 = _fmax(abs(u1r_), abs(u2r_))
-    clamp_ = (_fmin(1.0, _div(u_max, _c61)) if ((_c61 > u_max) and (u_max > 0.0)) else 1.0)
+    _c66 = _fmax(abs(u1r_), abs(u2r_))
+    clamp_ = (_fmin(1.0, _div(u_max, _c66)) if ((_c66 > u_max) and (u_max > 0.0)) else 1.0)
     fin2_ = (0.0 if (clamp_ < 1.0) else fin_)
     u1o_ = (0.0 if (done_b_ == 1.0) else clamp_*u1r_)
     u2o_ = (0.0 if (done_b_ == 1.0) else clamp_*u2r_)
     modeo_ = (0.0 if (done_b_ == 1.0) else modea_)
-    _c62 = (done_b_ == 1.0)
-    _c63 = (cyclen_ != m4)
-    _c64 = (_c62 or (over_ < 1/2))
-    _c65 = (steer1_ > 1/2)
-    _c66 = (nmode_ == 7.0)
-    _c67 = ((need1_ < 1/2) and (_c65 or (abs(z1eff_) <= ez_)))
-    _c68 = (steer2_ > 1/2)
-    return (u1o_, u2o_, 1.0, th_, modeo_, done_b_, (m4 if _c62 else cyclen_), (m5 if _c62 else targeta_), (m6 if _c62 else speeda_), (0.0 if _c62 else fin2_), (m8 if _c62 else dpsi_ + psist_), (m9 if _c62 else signa_), m10 + (1.0 if ((started_b_ == 1.0) and (m2 != modeo_)) else 0.0), (size_ if ((started_b_ == 0.0) or (_c63 and (over_ > 1/2))) else m11), (m12 if _c62 else ka_), (m13 if _c62 else rmaxn_), (m14 if _c64 else ((-1.0) if _c65 else (0.0 if (_c63 or _c66 or _c67 or (nmode_ == 3.0)) else choice_ + 1.0))), (m15 if _c64 else ((-1.0) if _c68 else (0.0 if (_c63 or _c66 or (not _c67) or (nmode_ == 4.0) or ((need2_ < 1/2) and (_c68 or (ez_ >= abs(z2_))))) else grow2_ + 1.0))))
+    _c67 = (done_b_ == 1.0)
+    _c68 = (cyclen_ != m4)
+    _c69 = (_c67 or (over_ < 1/2))
+    _c70 = (steer1_ > 1/2)
+    _c71 = (nmode_ == 7.0)
+    _c72 = ((need1_ < 1/2) and (_c70 or (abs(z1eff_) <= ez_)))
+    _c73 = (steer2_ > 1/2)
+    return (u1o_, u2o_, 1.0, th_, modeo_, done_b_, (m4 if _c67 else cyclen_), (m5 if _c67 else targeta_), (m6 if _c67 else speeda_), (0.0 if _c67 else fin2_), (m8 if _c67 else dpsi_ + psist_), (m9 if _c67 else signa_), m10 + (1.0 if ((started_b_ == 1.0) and (m2 != modeo_)) else 0.0), (size_ if ((started_b_ == 0.0) or (_c68 and (over_ > 1/2))) else m11), (m12 if _c67 else ka_), (m13 if _c67 else rmaxn_), (m14 if _c69 else ((-1.0) if _c70 else (0.0 if (_c68 or _c71 or _c72 or (nmode_ == 3.0)) else choice_ + 1.0))), (m15 if _c69 else ((-1.0) if _c73 else (0.0 if (_c68 or _c71 or (not _c72) or (nmode_ == 4.0) or ((need2_ < 1/2) and (_c73 or (ez_ >= abs(z2_))))) else grow2_ + 1.0))))
 
 
 def crosschain_travel_norm(phi, r, alpha):

@@ -216,9 +216,28 @@ def test_loop_polynomial_is_the_transform(gi):
         assert_allclose(u, u_ref, rtol=0, atol=1e-13 * size)
 
 
-@pytest.mark.xfail(strict=True, reason="known: at |d| = 128 on r = 0.067 phi(x) rounds by ~5e-11, above the law's "
-                   "eps_phi = 1e-11 (scaled by x0 only), so the law chatters at phi = gamma (docs/montecarlo.md)")
 def test_forced_plan_state_with_large_d_reaches_the_origin():
+    """At |d| = 128 on r = 0.067 phi(x) rounds by ~5e-11, above eps_phi = 1e-11 (scaled by x0 only): the law's
+    angle tolerance is never below the rounding of phi(x) (derive/law.py, _phi_tolerance), so the run does
+    not chatter at phi = gamma (it made 10,000 vanishing travels there) but reaches the origin."""
     x0 = [0.24693993507172474, 0.14068479167257975, -0.6193734255195129, -1.8163162665439652, 0.3204995377073421]
     tr = crosschain.simulate(x0, gamma=0.0, direction=1, d2_point=0, t_max=3e4, dense=False)
-    assert tr.reached
+    assert tr.reached and np.max(np.abs(tr.x_final)) <= 1e-6
+    assert tr.n_switches <= 20  # a short finite sequence (14 phases), not a chatter
+
+
+@pytest.mark.parametrize("gamma", GAMMAS)
+def test_a_state_on_sigma2_is_at_gamma_whatever_its_offset(gamma):
+    """x(r, d, phi = gamma, z = 0), rotated by a random theta: on sigma2 by construction, so the law's mode is
+    R_TO_ZERO (Case 2), also where |d| / r is large and phi(x) is resolved only to ~u |x| |d| / r^2.
+
+    With the tolerances simulate uses (eps_phi = 1e-11), 569 of 4,000 such states (both gamma) were sent
+    travelling by rounding alone; the tolerance in force now covers that rounding."""
+    rng = np.random.default_rng(7 + int(gamma))
+    gc = 0.0 if gamma == 0.0 else -math.pi
+    for _ in range(500):
+        r, d = 10 ** rng.uniform(-2, 0), rng.choice([-1, 1]) * 10 ** rng.uniform(0, 2.3)
+        theta = rng.uniform(-math.pi, math.pi)
+        x = crosschain.rotate(crosschain.to_x([r, d, gc, 0.0, 0.0], 1.0, gamma), -theta)
+        K = SwitchedFeedback(alpha=1.0, gamma=gamma, theta=theta, tol=1e-11, scale=1.0 + homogeneous_size(x))
+        assert int(K.law(x).mode[0]) == crosschain.Mode.R_TO_ZERO, (r, d, theta)

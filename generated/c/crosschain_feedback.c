@@ -12,7 +12,6 @@ int crosschain_law_g0_fast_nk(void) { return CROSSCHAIN_LAW_G0_FAST_NK; }
 int crosschain_law_g0_fast_prepare(const double *par, double *k) {
     const double alpha = par[0];
     const double theta = par[1];
-    const double eps_phi = par[2];
     const double eps_r = par[3];
     const double eps_z = par[4];
     const double d2_point = par[6];
@@ -27,6 +26,7 @@ int crosschain_law_g0_fast_prepare(const double *par, double *k) {
     const double _c1 = 1.0/alpha;
     const double _c2 = (3.0/2.0)*alpha;
     const double _c3 = (alpha*alpha);
+    const double _c4 = 4*alpha;
     k[7] = cos(theta);
     k[8] = _c0;
     k[9] = -_c0;
@@ -39,7 +39,7 @@ int crosschain_law_g0_fast_prepare(const double *par, double *k) {
     k[16] = -4.0/3.0*_c3;
     k[17] = (4.0/15.0)*_c3;
     k[18] = (8.0/3.0)*_c3;
-    k[19] = -4*alpha;
+    k[19] = -_c4;
     k[20] = (4.0/3.0)*alpha;
     k[21] = (1.0/3.0)*cbrt(2)*(cbrt(3)*cbrt(3))/(cbrt(M_PI)*crosschain_cbrt(alpha));
     k[22] = M_PI*_c2;
@@ -48,11 +48,13 @@ int crosschain_law_g0_fast_prepare(const double *par, double *k) {
     k[25] = (3.0/16.0)/_c3;
     k[26] = -16.0/5.0*_c3;
     k[27] = (1.0/2.0)*M_PI*d2_point;
-    k[28] = M_PI - eps_phi;
-    k[29] = (9.0/2.0)*alpha;
-    k[30] = -8.0/15.0*_c3;
-    k[31] = sqrt(eps_r)*sqrt(eps_z);
-    k[32] = -2.0/3.0*alpha;
+    k[28] = -6*alpha;
+    k[29] = (10.0/3.0)*alpha;
+    k[30] = _c4;
+    k[31] = (9.0/2.0)*alpha;
+    k[32] = -8.0/15.0*_c3;
+    k[33] = sqrt(eps_r)*sqrt(eps_z);
+    k[34] = -2.0/3.0*alpha;
     return 0;
 }
 
@@ -93,6 +95,8 @@ int crosschain_law_g0_fast(const double *x, const double *k, double *out) {
     const double _k23 = k[30];
     const double _k24 = k[31];
     const double _k25 = k[32];
+    const double _k26 = k[33];
+    const double _k27 = k[34];
     const double xb1 = _k0*x1 + _k1*x2;
     const double xb2 = _k0*x2 + _k2*x1;
     const double xb3 = x3;
@@ -201,6 +205,18 @@ int crosschain_law_g0_fast(const double *x, const double *k, double *out) {
     } else {
         grow2_ = 0;
     }
+    const double _c7 = 2.2204460492503131e-16*fabs(x1) + 2.2204460492503131e-16*fabs(x2);
+    const double phinum_ = _c7*(phiraw_C*phiraw_C)*r_ + _c7*fabs(_k21*phiraw_S*r_ + _k22*(phiraw_S*phiraw_S*phiraw_S)*r_ + d_*phiraw_C) + 2.2204460492503131e-16*(fabs(xb3) + fabs(xb1*xb2))*fabs(phiraw_C);
+    const double _c8 = (phiraw_C*phiraw_C);
+    const double phiden_ = _k23*(r_*r_)*(_c8 + (2.0/3.0)*((_c8 - 1)*(_c8 - 1)));
+    double epsphi_;
+    if (phinum_ <= eps_phi*phiden_) {
+        epsphi_ = eps_phi;
+    } else if (phinum_ >= 9.9999999999999995e-7*phiden_) {
+        epsphi_ = 9.9999999999999995e-7;
+    } else {
+        epsphi_ = phinum_/phiden_;
+    }
     double branch_;
     if (xb4 >= 0) {
         branch_ = 1;
@@ -210,37 +226,37 @@ int crosschain_law_g0_fast(const double *x, const double *k, double *out) {
     const double phifar_ = M_PI*branch_;
     const double z1far_ = _k5*phifar_*(r_*r_*r_) + xb4;
     double z1eff_;
-    if (fabs(psi_) >= _k21) {
+    if (fabs(psi_) >= M_PI - epsphi_) {
         z1eff_ = z1far_;
     } else {
         z1eff_ = z1_;
     }
-    const double _c7 = fabs(xb1) <= eps_r;
-    const double _c8 = fabs(xb3) <= _k24;
-    const double _c9 = fabs(z1eff_);
-    const double _c10 = _c9 <= eps_z;
-    const double _c11 = fabs(z2_);
+    const double _c9 = fabs(xb1) <= eps_r;
+    const double _c10 = fabs(xb3) <= _k26;
+    const double _c11 = fabs(z1eff_);
     const double _c12 = _c11 <= eps_z;
-    const double _c13 = fabs(psi_);
-    const double _c14 = _c13 <= eps_phi;
-    const double _c15 = _c9 > eps_z;
-    const double _c16 = _c11 > eps_z;
+    const double _c13 = fabs(z2_);
+    const double _c14 = _c13 <= eps_z;
+    const double _c15 = fabs(psi_);
+    const double _c16 = _c15 <= epsphi_;
+    const double _c17 = _c11 > eps_z;
+    const double _c18 = _c13 > eps_z;
     double mode_;
-    if ((_c10 && _c12 && _c7 && _c8)) {
+    if ((_c10 && _c12 && _c14 && _c9)) {
         if (fabs(xb2) <= eps_r) {
             mode_ = 0;
         } else {
             mode_ = 1;
         }
-    } else if ((_c7 && _c8)) {
+    } else if ((_c10 && _c9)) {
         mode_ = 6;
-    } else if ((_c10 && _c12 && _c14)) {
+    } else if ((_c12 && _c14 && _c16)) {
         mode_ = 2;
-    } else if ((_c14 && (((_c15 && choice_ == 2) || (_c10 && _c16 && grow2_ == 1))))) {
+    } else if ((_c16 && (((_c17 && choice_ == 2) || (_c12 && _c18 && grow2_ == 1))))) {
         mode_ = 7;
-    } else if ((_c15 && _c13 >= _k21 && choice_ != 2)) {
+    } else if ((_c17 && _c15 >= M_PI - epsphi_ && choice_ != 2)) {
         mode_ = 3;
-    } else if ((_c10 && _c16 && (((d2_point == 0 && fabs(_c13 - 1.0/2.0*M_PI) <= eps_phi) || (fabs(_k20 - psi_) <= eps_phi && d2_point != 0))))) {
+    } else if ((_c12 && _c18 && (((d2_point == 0 && fabs(_c15 - 1.0/2.0*M_PI) <= epsphi_) || (fabs(_k20 - psi_) <= epsphi_ && d2_point != 0))))) {
         mode_ = 4;
     } else {
         mode_ = 5;
@@ -249,10 +265,10 @@ int crosschain_law_g0_fast(const double *x, const double *k, double *out) {
     if (mode_ == 2) {
         mu1_ = -((phiraw_C >= 0) ? (1) : (-1));
     } else if (mode_ == 3) {
-        const double g1far_ = _k22*phifar_*(r_*r_);
+        const double g1far_ = _k24*phifar_*(r_*r_);
         mu1_ = -((g1far_*z1far_ >= 0) ? (1) : (-1));
     } else if (mode_ == 4) {
-        const double g2_ = _k23*(r_*r_)*(9*phiraw_C + 4*(phiraw_S*phiraw_S*phiraw_S*phiraw_S*phiraw_S*phiraw_S) - 12*(phiraw_S*phiraw_S*phiraw_S*phiraw_S) + 27*(phiraw_S*phiraw_S) - 9);
+        const double g2_ = _k25*(r_*r_)*(9*phiraw_C + 4*(phiraw_S*phiraw_S*phiraw_S*phiraw_S*phiraw_S*phiraw_S) - 12*(phiraw_S*phiraw_S*phiraw_S*phiraw_S) + 27*(phiraw_S*phiraw_S) - 9);
         mu1_ = -((g2_*z2_ >= 0) ? (1) : (-1));
     } else if (mode_ == 7) {
         if (phiraw_C >= 0) {
@@ -265,7 +281,7 @@ int crosschain_law_g0_fast(const double *x, const double *k, double *out) {
     }
     double mu2_;
     if (mode_ == 5) {
-        if (fabs(psi_) >= _k21) {
+        if (fabs(psi_) >= M_PI - epsphi_) {
             mu2_ = -branch_;
         } else if (fabs(z1eff_) > eps_z) {
             if (choice_ == 2) {
@@ -315,23 +331,23 @@ int crosschain_law_g0_fast(const double *x, const double *k, double *out) {
     } else if ((mode_ == 0 || mode_ == 6)) {
         ub2_ = 0;
     } else {
-        const double _c17 = mu2_*r_;
-        ub2_ = _k25*(6*_c17*(phiraw_S*phiraw_S) - 3*_c17 + 4*mu1_*(phiraw_S*phiraw_S*phiraw_S) - 6*mu1_*phiraw_S);
+        const double _c19 = mu2_*r_;
+        ub2_ = _k27*(6*_c19*(phiraw_S*phiraw_S) - 3*_c19 + 4*mu1_*(phiraw_S*phiraw_S*phiraw_S) - 6*mu1_*phiraw_S);
     }
-    const double _c18 = mode_ == 6;
-    out[0] = ((mode_ == 0) ? (0) : (((mode_ == 1) ? (1) : (((mode_ == 2) ? (2) : ((((mode_ == 3 || mode_ == 4 || mode_ == 5)) ? (3) : (((_c18) ? (4) : (((mode_ == 7) ? (3) : (NAN))))))))))));
+    const double _c20 = mode_ == 6;
+    out[0] = ((mode_ == 0) ? (0) : (((mode_ == 1) ? (1) : (((mode_ == 2) ? (2) : ((((mode_ == 3 || mode_ == 4 || mode_ == 5)) ? (3) : (((_c20) ? (4) : (((mode_ == 7) ? (3) : (NAN))))))))))));
     out[1] = mode_;
     out[2] = mu1_;
     out[3] = mu2_;
     out[4] = _k0*ub1_ + _k2*ub2_;
     out[5] = _k0*ub2_ + _k1*ub1_;
-    out[6] = ((_k21 <= fabs(psi_)) ? (M_PI*branch_) : (psi_));
+    out[6] = ((fabs(psi_) >= M_PI - epsphi_) ? (M_PI*branch_) : (psi_));
     out[7] = r_;
     out[8] = d_;
     out[9] = z1eff_;
     out[10] = z2_;
     out[11] = branch_;
-    out[12] = ((_c18) ? (crosschain_cbrt(_k16*fabs(xb4) + _k18*fabs(xb5))) : (rg_));
+    out[12] = ((_c20) ? (crosschain_cbrt(_k16*fabs(xb4) + _k18*fabs(xb5))) : (rg_));
     return 0;
 }
 
@@ -340,7 +356,6 @@ int crosschain_feedback_g0_fast_nk(void) { return CROSSCHAIN_FEEDBACK_G0_FAST_NK
 int crosschain_feedback_g0_fast_prepare(const double *par, double *k) {
     const double alpha = par[0];
     const double theta = par[1];
-    const double eps_phi = par[2];
     const double eps_r = par[3];
     const double eps_z = par[4];
     const double d2_point = par[6];
@@ -355,6 +370,7 @@ int crosschain_feedback_g0_fast_prepare(const double *par, double *k) {
     const double _c1 = 1.0/alpha;
     const double _c2 = (3.0/2.0)*alpha;
     const double _c3 = (alpha*alpha);
+    const double _c4 = 4*alpha;
     k[7] = cos(theta);
     k[8] = _c0;
     k[9] = -_c0;
@@ -367,7 +383,7 @@ int crosschain_feedback_g0_fast_prepare(const double *par, double *k) {
     k[16] = -4.0/3.0*_c3;
     k[17] = (4.0/15.0)*_c3;
     k[18] = (8.0/3.0)*_c3;
-    k[19] = -4*alpha;
+    k[19] = -_c4;
     k[20] = (4.0/3.0)*alpha;
     k[21] = (1.0/3.0)*cbrt(2)*(cbrt(3)*cbrt(3))/(cbrt(M_PI)*crosschain_cbrt(alpha));
     k[22] = M_PI*_c2;
@@ -376,11 +392,13 @@ int crosschain_feedback_g0_fast_prepare(const double *par, double *k) {
     k[25] = (3.0/16.0)/_c3;
     k[26] = -16.0/5.0*_c3;
     k[27] = (1.0/2.0)*M_PI*d2_point;
-    k[28] = M_PI - eps_phi;
-    k[29] = (9.0/2.0)*alpha;
-    k[30] = -8.0/15.0*_c3;
-    k[31] = sqrt(eps_r)*sqrt(eps_z);
-    k[32] = -2.0/3.0*alpha;
+    k[28] = -6*alpha;
+    k[29] = (10.0/3.0)*alpha;
+    k[30] = _c4;
+    k[31] = (9.0/2.0)*alpha;
+    k[32] = -8.0/15.0*_c3;
+    k[33] = sqrt(eps_r)*sqrt(eps_z);
+    k[34] = -2.0/3.0*alpha;
     return 0;
 }
 
@@ -421,6 +439,8 @@ int crosschain_feedback_g0_fast(const double *x, const double *k, double *out) {
     const double _k23 = k[30];
     const double _k24 = k[31];
     const double _k25 = k[32];
+    const double _k26 = k[33];
+    const double _k27 = k[34];
     const double xb1 = _k0*x1 + _k1*x2;
     const double xb2 = _k0*x2 + _k2*x1;
     const double xb3 = x3;
@@ -529,6 +549,18 @@ int crosschain_feedback_g0_fast(const double *x, const double *k, double *out) {
     } else {
         grow2_ = 0;
     }
+    const double _c7 = 2.2204460492503131e-16*fabs(x1) + 2.2204460492503131e-16*fabs(x2);
+    const double phinum_ = _c7*(phiraw_C*phiraw_C)*r_ + _c7*fabs(_k21*phiraw_S*r_ + _k22*(phiraw_S*phiraw_S*phiraw_S)*r_ + d_*phiraw_C) + 2.2204460492503131e-16*(fabs(xb3) + fabs(xb1*xb2))*fabs(phiraw_C);
+    const double _c8 = (phiraw_C*phiraw_C);
+    const double phiden_ = _k23*(r_*r_)*(_c8 + (2.0/3.0)*((_c8 - 1)*(_c8 - 1)));
+    double epsphi_;
+    if (phinum_ <= eps_phi*phiden_) {
+        epsphi_ = eps_phi;
+    } else if (phinum_ >= 9.9999999999999995e-7*phiden_) {
+        epsphi_ = 9.9999999999999995e-7;
+    } else {
+        epsphi_ = phinum_/phiden_;
+    }
     double branch_;
     if (xb4 >= 0) {
         branch_ = 1;
@@ -538,37 +570,37 @@ int crosschain_feedback_g0_fast(const double *x, const double *k, double *out) {
     const double phifar_ = M_PI*branch_;
     const double z1far_ = _k5*phifar_*(r_*r_*r_) + xb4;
     double z1eff_;
-    if (fabs(psi_) >= _k21) {
+    if (fabs(psi_) >= M_PI - epsphi_) {
         z1eff_ = z1far_;
     } else {
         z1eff_ = z1_;
     }
-    const double _c7 = fabs(xb1) <= eps_r;
-    const double _c8 = fabs(xb3) <= _k24;
-    const double _c9 = fabs(z1eff_);
-    const double _c10 = _c9 <= eps_z;
-    const double _c11 = fabs(z2_);
+    const double _c9 = fabs(xb1) <= eps_r;
+    const double _c10 = fabs(xb3) <= _k26;
+    const double _c11 = fabs(z1eff_);
     const double _c12 = _c11 <= eps_z;
-    const double _c13 = fabs(psi_);
-    const double _c14 = _c13 <= eps_phi;
-    const double _c15 = _c9 > eps_z;
-    const double _c16 = _c11 > eps_z;
+    const double _c13 = fabs(z2_);
+    const double _c14 = _c13 <= eps_z;
+    const double _c15 = fabs(psi_);
+    const double _c16 = _c15 <= epsphi_;
+    const double _c17 = _c11 > eps_z;
+    const double _c18 = _c13 > eps_z;
     double mode_;
-    if ((_c10 && _c12 && _c7 && _c8)) {
+    if ((_c10 && _c12 && _c14 && _c9)) {
         if (fabs(xb2) <= eps_r) {
             mode_ = 0;
         } else {
             mode_ = 1;
         }
-    } else if ((_c7 && _c8)) {
+    } else if ((_c10 && _c9)) {
         mode_ = 6;
-    } else if ((_c10 && _c12 && _c14)) {
+    } else if ((_c12 && _c14 && _c16)) {
         mode_ = 2;
-    } else if ((_c14 && (((_c15 && choice_ == 2) || (_c10 && _c16 && grow2_ == 1))))) {
+    } else if ((_c16 && (((_c17 && choice_ == 2) || (_c12 && _c18 && grow2_ == 1))))) {
         mode_ = 7;
-    } else if ((_c15 && _c13 >= _k21 && choice_ != 2)) {
+    } else if ((_c17 && _c15 >= M_PI - epsphi_ && choice_ != 2)) {
         mode_ = 3;
-    } else if ((_c10 && _c16 && (((d2_point == 0 && fabs(_c13 - 1.0/2.0*M_PI) <= eps_phi) || (fabs(_k20 - psi_) <= eps_phi && d2_point != 0))))) {
+    } else if ((_c12 && _c18 && (((d2_point == 0 && fabs(_c15 - 1.0/2.0*M_PI) <= epsphi_) || (fabs(_k20 - psi_) <= epsphi_ && d2_point != 0))))) {
         mode_ = 4;
     } else {
         mode_ = 5;
@@ -577,10 +609,10 @@ int crosschain_feedback_g0_fast(const double *x, const double *k, double *out) {
     if (mode_ == 2) {
         mu1_ = -((phiraw_C >= 0) ? (1) : (-1));
     } else if (mode_ == 3) {
-        const double g1far_ = _k22*phifar_*(r_*r_);
+        const double g1far_ = _k24*phifar_*(r_*r_);
         mu1_ = -((g1far_*z1far_ >= 0) ? (1) : (-1));
     } else if (mode_ == 4) {
-        const double g2_ = _k23*(r_*r_)*(9*phiraw_C + 4*(phiraw_S*phiraw_S*phiraw_S*phiraw_S*phiraw_S*phiraw_S) - 12*(phiraw_S*phiraw_S*phiraw_S*phiraw_S) + 27*(phiraw_S*phiraw_S) - 9);
+        const double g2_ = _k25*(r_*r_)*(9*phiraw_C + 4*(phiraw_S*phiraw_S*phiraw_S*phiraw_S*phiraw_S*phiraw_S) - 12*(phiraw_S*phiraw_S*phiraw_S*phiraw_S) + 27*(phiraw_S*phiraw_S) - 9);
         mu1_ = -((g2_*z2_ >= 0) ? (1) : (-1));
     } else if (mode_ == 7) {
         if (phiraw_C >= 0) {
@@ -593,7 +625,7 @@ int crosschain_feedback_g0_fast(const double *x, const double *k, double *out) {
     }
     double mu2_;
     if (mode_ == 5) {
-        if (fabs(psi_) >= _k21) {
+        if (fabs(psi_) >= M_PI - epsphi_) {
             mu2_ = -branch_;
         } else if (fabs(z1eff_) > eps_z) {
             if (choice_ == 2) {
@@ -643,8 +675,8 @@ int crosschain_feedback_g0_fast(const double *x, const double *k, double *out) {
     } else if ((mode_ == 0 || mode_ == 6)) {
         ub2_ = 0;
     } else {
-        const double _c17 = mu2_*r_;
-        ub2_ = _k25*(6*_c17*(phiraw_S*phiraw_S) - 3*_c17 + 4*mu1_*(phiraw_S*phiraw_S*phiraw_S) - 6*mu1_*phiraw_S);
+        const double _c19 = mu2_*r_;
+        ub2_ = _k27*(6*_c19*(phiraw_S*phiraw_S) - 3*_c19 + 4*mu1_*(phiraw_S*phiraw_S*phiraw_S) - 6*mu1_*phiraw_S);
     }
     out[0] = _k0*ub1_ + _k2*ub2_;
     out[1] = _k0*ub2_ + _k1*ub1_;
@@ -656,7 +688,6 @@ int crosschain_law_gpi_fast_nk(void) { return CROSSCHAIN_LAW_GPI_FAST_NK; }
 int crosschain_law_gpi_fast_prepare(const double *par, double *k) {
     const double alpha = par[0];
     const double theta = par[1];
-    const double eps_phi = par[2];
     const double eps_r = par[3];
     const double eps_z = par[4];
     const double d2_point = par[6];
@@ -672,6 +703,7 @@ int crosschain_law_gpi_fast_prepare(const double *par, double *k) {
     const double _c2 = (3.0/2.0)*alpha;
     const double _c3 = M_PI*_c2;
     const double _c4 = (alpha*alpha);
+    const double _c5 = 4*alpha;
     k[7] = cos(theta);
     k[8] = _c0;
     k[9] = -_c0;
@@ -685,7 +717,7 @@ int crosschain_law_gpi_fast_prepare(const double *par, double *k) {
     k[17] = -4.0/3.0*_c4;
     k[18] = (4.0/15.0)*_c4;
     k[19] = (8.0/3.0)*_c4;
-    k[20] = -4*alpha;
+    k[20] = -_c5;
     k[21] = (4.0/3.0)*alpha;
     k[22] = (1.0/3.0)*cbrt(2)*(cbrt(3)*cbrt(3))/(cbrt(M_PI)*crosschain_cbrt(alpha));
     k[23] = _c3;
@@ -694,11 +726,13 @@ int crosschain_law_gpi_fast_prepare(const double *par, double *k) {
     k[26] = (3.0/16.0)/_c4;
     k[27] = (16.0/5.0)*_c4;
     k[28] = (1.0/2.0)*M_PI*d2_point;
-    k[29] = M_PI - eps_phi;
-    k[30] = -1.0/2.0*alpha;
-    k[31] = (8.0/15.0)*_c4;
-    k[32] = sqrt(eps_r)*sqrt(eps_z);
-    k[33] = -2.0/3.0*alpha;
+    k[29] = -6*alpha;
+    k[30] = (10.0/3.0)*alpha;
+    k[31] = _c5;
+    k[32] = -1.0/2.0*alpha;
+    k[33] = (8.0/15.0)*_c4;
+    k[34] = sqrt(eps_r)*sqrt(eps_z);
+    k[35] = -2.0/3.0*alpha;
     return 0;
 }
 
@@ -740,6 +774,8 @@ int crosschain_law_gpi_fast(const double *x, const double *k, double *out) {
     const double _k24 = k[31];
     const double _k25 = k[32];
     const double _k26 = k[33];
+    const double _k27 = k[34];
+    const double _k28 = k[35];
     const double xb1 = _k0*x1 + _k1*x2;
     const double xb2 = _k0*x2 + _k2*x1;
     const double xb3 = x3;
@@ -853,6 +889,18 @@ int crosschain_law_gpi_fast(const double *x, const double *k, double *out) {
     } else {
         grow2_ = 0;
     }
+    const double _c7 = 2.2204460492503131e-16*fabs(x1) + 2.2204460492503131e-16*fabs(x2);
+    const double phinum_ = _c7*(phiraw_C*phiraw_C)*r_ + _c7*fabs(_k22*phiraw_S*r_ + _k23*(phiraw_S*phiraw_S*phiraw_S)*r_ + d_*phiraw_C) + 2.2204460492503131e-16*(fabs(xb3) + fabs(xb1*xb2))*fabs(phiraw_C);
+    const double _c8 = (phiraw_C*phiraw_C);
+    const double phiden_ = _k24*(r_*r_)*(_c8 + (2.0/3.0)*((_c8 - 1)*(_c8 - 1)));
+    double epsphi_;
+    if (phinum_ <= eps_phi*phiden_) {
+        epsphi_ = eps_phi;
+    } else if (phinum_ >= 9.9999999999999995e-7*phiden_) {
+        epsphi_ = 9.9999999999999995e-7;
+    } else {
+        epsphi_ = phinum_/phiden_;
+    }
     double branch_;
     if (xb4 >= 0) {
         branch_ = 1;
@@ -860,40 +908,40 @@ int crosschain_law_gpi_fast(const double *x, const double *k, double *out) {
         branch_ = -1;
     }
     const double phifar_ = M_PI*branch_ - M_PI;
-    const double _c7 = (r_*r_*r_);
-    const double z1far_ = _c7*_k5 + _c7*_k6*phifar_ + xb4;
+    const double _c9 = (r_*r_*r_);
+    const double z1far_ = _c9*_k5 + _c9*_k6*phifar_ + xb4;
     double z1eff_;
-    if (fabs(psi_) >= _k22) {
+    if (fabs(psi_) >= M_PI - epsphi_) {
         z1eff_ = z1far_;
     } else {
         z1eff_ = z1_;
     }
-    const double _c8 = fabs(xb1) <= eps_r;
-    const double _c9 = fabs(xb3) <= _k25;
-    const double _c10 = fabs(z1eff_);
-    const double _c11 = _c10 <= eps_z;
-    const double _c12 = fabs(z2_);
+    const double _c10 = fabs(xb1) <= eps_r;
+    const double _c11 = fabs(xb3) <= _k27;
+    const double _c12 = fabs(z1eff_);
     const double _c13 = _c12 <= eps_z;
-    const double _c14 = fabs(psi_);
-    const double _c15 = _c14 <= eps_phi;
-    const double _c16 = _c10 > eps_z;
-    const double _c17 = _c12 > eps_z;
+    const double _c14 = fabs(z2_);
+    const double _c15 = _c14 <= eps_z;
+    const double _c16 = fabs(psi_);
+    const double _c17 = _c16 <= epsphi_;
+    const double _c18 = _c12 > eps_z;
+    const double _c19 = _c14 > eps_z;
     double mode_;
-    if ((_c11 && _c13 && _c8 && _c9)) {
+    if ((_c10 && _c11 && _c13 && _c15)) {
         if (fabs(xb2) <= eps_r) {
             mode_ = 0;
         } else {
             mode_ = 1;
         }
-    } else if ((_c8 && _c9)) {
+    } else if ((_c10 && _c11)) {
         mode_ = 6;
-    } else if ((_c11 && _c13 && _c15)) {
+    } else if ((_c13 && _c15 && _c17)) {
         mode_ = 2;
-    } else if ((_c15 && (((_c16 && choice_ == 2) || (_c11 && _c17 && grow2_ == 1))))) {
+    } else if ((_c17 && (((_c18 && choice_ == 2) || (_c13 && _c19 && grow2_ == 1))))) {
         mode_ = 7;
-    } else if ((_c16 && _c14 >= _k22 && choice_ != 2)) {
+    } else if ((_c18 && _c16 >= M_PI - epsphi_ && choice_ != 2)) {
         mode_ = 3;
-    } else if ((_c11 && _c17 && (((d2_point == 0 && fabs(_c14 - 1.0/2.0*M_PI) <= eps_phi) || (fabs(_k21 - psi_) <= eps_phi && d2_point != 0))))) {
+    } else if ((_c13 && _c19 && (((d2_point == 0 && fabs(_c16 - 1.0/2.0*M_PI) <= epsphi_) || (fabs(_k21 - psi_) <= epsphi_ && d2_point != 0))))) {
         mode_ = 4;
     } else {
         mode_ = 5;
@@ -902,10 +950,10 @@ int crosschain_law_gpi_fast(const double *x, const double *k, double *out) {
     if (mode_ == 2) {
         mu1_ = -((phiraw_C >= 0) ? (1) : (-1));
     } else if (mode_ == 3) {
-        const double g1far_ = _k23*(r_*r_)*(9*phifar_ + 9*M_PI);
+        const double g1far_ = _k25*(r_*r_)*(9*phifar_ + 9*M_PI);
         mu1_ = -((g1far_*z1far_ >= 0) ? (1) : (-1));
     } else if (mode_ == 4) {
-        const double g2_ = _k24*(r_*r_)*(9*phiraw_C - 4*(phiraw_S*phiraw_S*phiraw_S*phiraw_S*phiraw_S*phiraw_S) + 12*(phiraw_S*phiraw_S*phiraw_S*phiraw_S) - 27*(phiraw_S*phiraw_S) + 9);
+        const double g2_ = _k26*(r_*r_)*(9*phiraw_C - 4*(phiraw_S*phiraw_S*phiraw_S*phiraw_S*phiraw_S*phiraw_S) + 12*(phiraw_S*phiraw_S*phiraw_S*phiraw_S) - 27*(phiraw_S*phiraw_S) + 9);
         mu1_ = -((g2_*z2_ >= 0) ? (1) : (-1));
     } else if (mode_ == 7) {
         if (phiraw_C >= 0) {
@@ -918,7 +966,7 @@ int crosschain_law_gpi_fast(const double *x, const double *k, double *out) {
     }
     double mu2_;
     if (mode_ == 5) {
-        if (fabs(psi_) >= _k22) {
+        if (fabs(psi_) >= M_PI - epsphi_) {
             mu2_ = -branch_;
         } else if (fabs(z1eff_) > eps_z) {
             if (choice_ == 2) {
@@ -968,23 +1016,23 @@ int crosschain_law_gpi_fast(const double *x, const double *k, double *out) {
     } else if ((mode_ == 0 || mode_ == 6)) {
         ub2_ = 0;
     } else {
-        const double _c18 = mu2_*r_;
-        ub2_ = _k26*(6*_c18*(phiraw_S*phiraw_S) - 3*_c18 + 4*mu1_*(phiraw_S*phiraw_S*phiraw_S) - 6*mu1_*phiraw_S);
+        const double _c20 = mu2_*r_;
+        ub2_ = _k28*(6*_c20*(phiraw_S*phiraw_S) - 3*_c20 + 4*mu1_*(phiraw_S*phiraw_S*phiraw_S) - 6*mu1_*phiraw_S);
     }
-    const double _c19 = mode_ == 6;
-    out[0] = ((mode_ == 0) ? (0) : (((mode_ == 1) ? (1) : (((mode_ == 2) ? (2) : ((((mode_ == 3 || mode_ == 4 || mode_ == 5)) ? (3) : (((_c19) ? (4) : (((mode_ == 7) ? (3) : (NAN))))))))))));
+    const double _c21 = mode_ == 6;
+    out[0] = ((mode_ == 0) ? (0) : (((mode_ == 1) ? (1) : (((mode_ == 2) ? (2) : ((((mode_ == 3 || mode_ == 4 || mode_ == 5)) ? (3) : (((_c21) ? (4) : (((mode_ == 7) ? (3) : (NAN))))))))))));
     out[1] = mode_;
     out[2] = mu1_;
     out[3] = mu2_;
     out[4] = _k0*ub1_ + _k2*ub2_;
     out[5] = _k0*ub2_ + _k1*ub1_;
-    out[6] = ((_k22 <= fabs(psi_)) ? (M_PI*branch_) : (psi_));
+    out[6] = ((fabs(psi_) >= M_PI - epsphi_) ? (M_PI*branch_) : (psi_));
     out[7] = r_;
     out[8] = d_;
     out[9] = z1eff_;
     out[10] = z2_;
     out[11] = branch_;
-    out[12] = ((_c19) ? (crosschain_cbrt(_k17*fabs(xb4) + _k19*fabs(xb5))) : (rg_));
+    out[12] = ((_c21) ? (crosschain_cbrt(_k17*fabs(xb4) + _k19*fabs(xb5))) : (rg_));
     return 0;
 }
 
@@ -993,7 +1041,6 @@ int crosschain_feedback_gpi_fast_nk(void) { return CROSSCHAIN_FEEDBACK_GPI_FAST_
 int crosschain_feedback_gpi_fast_prepare(const double *par, double *k) {
     const double alpha = par[0];
     const double theta = par[1];
-    const double eps_phi = par[2];
     const double eps_r = par[3];
     const double eps_z = par[4];
     const double d2_point = par[6];
@@ -1009,6 +1056,7 @@ int crosschain_feedback_gpi_fast_prepare(const double *par, double *k) {
     const double _c2 = (3.0/2.0)*alpha;
     const double _c3 = M_PI*_c2;
     const double _c4 = (alpha*alpha);
+    const double _c5 = 4*alpha;
     k[7] = cos(theta);
     k[8] = _c0;
     k[9] = -_c0;
@@ -1022,7 +1070,7 @@ int crosschain_feedback_gpi_fast_prepare(const double *par, double *k) {
     k[17] = -4.0/3.0*_c4;
     k[18] = (4.0/15.0)*_c4;
     k[19] = (8.0/3.0)*_c4;
-    k[20] = -4*alpha;
+    k[20] = -_c5;
     k[21] = (4.0/3.0)*alpha;
     k[22] = (1.0/3.0)*cbrt(2)*(cbrt(3)*cbrt(3))/(cbrt(M_PI)*crosschain_cbrt(alpha));
     k[23] = _c3;
@@ -1031,11 +1079,13 @@ int crosschain_feedback_gpi_fast_prepare(const double *par, double *k) {
     k[26] = (3.0/16.0)/_c4;
     k[27] = (16.0/5.0)*_c4;
     k[28] = (1.0/2.0)*M_PI*d2_point;
-    k[29] = M_PI - eps_phi;
-    k[30] = -1.0/2.0*alpha;
-    k[31] = (8.0/15.0)*_c4;
-    k[32] = sqrt(eps_r)*sqrt(eps_z);
-    k[33] = -2.0/3.0*alpha;
+    k[29] = -6*alpha;
+    k[30] = (10.0/3.0)*alpha;
+    k[31] = _c5;
+    k[32] = -1.0/2.0*alpha;
+    k[33] = (8.0/15.0)*_c4;
+    k[34] = sqrt(eps_r)*sqrt(eps_z);
+    k[35] = -2.0/3.0*alpha;
     return 0;
 }
 
@@ -1077,6 +1127,8 @@ int crosschain_feedback_gpi_fast(const double *x, const double *k, double *out) 
     const double _k24 = k[31];
     const double _k25 = k[32];
     const double _k26 = k[33];
+    const double _k27 = k[34];
+    const double _k28 = k[35];
     const double xb1 = _k0*x1 + _k1*x2;
     const double xb2 = _k0*x2 + _k2*x1;
     const double xb3 = x3;
@@ -1190,6 +1242,18 @@ int crosschain_feedback_gpi_fast(const double *x, const double *k, double *out) 
     } else {
         grow2_ = 0;
     }
+    const double _c7 = 2.2204460492503131e-16*fabs(x1) + 2.2204460492503131e-16*fabs(x2);
+    const double phinum_ = _c7*(phiraw_C*phiraw_C)*r_ + _c7*fabs(_k22*phiraw_S*r_ + _k23*(phiraw_S*phiraw_S*phiraw_S)*r_ + d_*phiraw_C) + 2.2204460492503131e-16*(fabs(xb3) + fabs(xb1*xb2))*fabs(phiraw_C);
+    const double _c8 = (phiraw_C*phiraw_C);
+    const double phiden_ = _k24*(r_*r_)*(_c8 + (2.0/3.0)*((_c8 - 1)*(_c8 - 1)));
+    double epsphi_;
+    if (phinum_ <= eps_phi*phiden_) {
+        epsphi_ = eps_phi;
+    } else if (phinum_ >= 9.9999999999999995e-7*phiden_) {
+        epsphi_ = 9.9999999999999995e-7;
+    } else {
+        epsphi_ = phinum_/phiden_;
+    }
     double branch_;
     if (xb4 >= 0) {
         branch_ = 1;
@@ -1197,40 +1261,40 @@ int crosschain_feedback_gpi_fast(const double *x, const double *k, double *out) 
         branch_ = -1;
     }
     const double phifar_ = M_PI*branch_ - M_PI;
-    const double _c7 = (r_*r_*r_);
-    const double z1far_ = _c7*_k5 + _c7*_k6*phifar_ + xb4;
+    const double _c9 = (r_*r_*r_);
+    const double z1far_ = _c9*_k5 + _c9*_k6*phifar_ + xb4;
     double z1eff_;
-    if (fabs(psi_) >= _k22) {
+    if (fabs(psi_) >= M_PI - epsphi_) {
         z1eff_ = z1far_;
     } else {
         z1eff_ = z1_;
     }
-    const double _c8 = fabs(xb1) <= eps_r;
-    const double _c9 = fabs(xb3) <= _k25;
-    const double _c10 = fabs(z1eff_);
-    const double _c11 = _c10 <= eps_z;
-    const double _c12 = fabs(z2_);
+    const double _c10 = fabs(xb1) <= eps_r;
+    const double _c11 = fabs(xb3) <= _k27;
+    const double _c12 = fabs(z1eff_);
     const double _c13 = _c12 <= eps_z;
-    const double _c14 = fabs(psi_);
-    const double _c15 = _c14 <= eps_phi;
-    const double _c16 = _c10 > eps_z;
-    const double _c17 = _c12 > eps_z;
+    const double _c14 = fabs(z2_);
+    const double _c15 = _c14 <= eps_z;
+    const double _c16 = fabs(psi_);
+    const double _c17 = _c16 <= epsphi_;
+    const double _c18 = _c12 > eps_z;
+    const double _c19 = _c14 > eps_z;
     double mode_;
-    if ((_c11 && _c13 && _c8 && _c9)) {
+    if ((_c10 && _c11 && _c13 && _c15)) {
         if (fabs(xb2) <= eps_r) {
             mode_ = 0;
         } else {
             mode_ = 1;
         }
-    } else if ((_c8 && _c9)) {
+    } else if ((_c10 && _c11)) {
         mode_ = 6;
-    } else if ((_c11 && _c13 && _c15)) {
+    } else if ((_c13 && _c15 && _c17)) {
         mode_ = 2;
-    } else if ((_c15 && (((_c16 && choice_ == 2) || (_c11 && _c17 && grow2_ == 1))))) {
+    } else if ((_c17 && (((_c18 && choice_ == 2) || (_c13 && _c19 && grow2_ == 1))))) {
         mode_ = 7;
-    } else if ((_c16 && _c14 >= _k22 && choice_ != 2)) {
+    } else if ((_c18 && _c16 >= M_PI - epsphi_ && choice_ != 2)) {
         mode_ = 3;
-    } else if ((_c11 && _c17 && (((d2_point == 0 && fabs(_c14 - 1.0/2.0*M_PI) <= eps_phi) || (fabs(_k21 - psi_) <= eps_phi && d2_point != 0))))) {
+    } else if ((_c13 && _c19 && (((d2_point == 0 && fabs(_c16 - 1.0/2.0*M_PI) <= epsphi_) || (fabs(_k21 - psi_) <= epsphi_ && d2_point != 0))))) {
         mode_ = 4;
     } else {
         mode_ = 5;
@@ -1239,10 +1303,10 @@ int crosschain_feedback_gpi_fast(const double *x, const double *k, double *out) 
     if (mode_ == 2) {
         mu1_ = -((phiraw_C >= 0) ? (1) : (-1));
     } else if (mode_ == 3) {
-        const double g1far_ = _k23*(r_*r_)*(9*phifar_ + 9*M_PI);
+        const double g1far_ = _k25*(r_*r_)*(9*phifar_ + 9*M_PI);
         mu1_ = -((g1far_*z1far_ >= 0) ? (1) : (-1));
     } else if (mode_ == 4) {
-        const double g2_ = _k24*(r_*r_)*(9*phiraw_C - 4*(phiraw_S*phiraw_S*phiraw_S*phiraw_S*phiraw_S*phiraw_S) + 12*(phiraw_S*phiraw_S*phiraw_S*phiraw_S) - 27*(phiraw_S*phiraw_S) + 9);
+        const double g2_ = _k26*(r_*r_)*(9*phiraw_C - 4*(phiraw_S*phiraw_S*phiraw_S*phiraw_S*phiraw_S*phiraw_S) + 12*(phiraw_S*phiraw_S*phiraw_S*phiraw_S) - 27*(phiraw_S*phiraw_S) + 9);
         mu1_ = -((g2_*z2_ >= 0) ? (1) : (-1));
     } else if (mode_ == 7) {
         if (phiraw_C >= 0) {
@@ -1255,7 +1319,7 @@ int crosschain_feedback_gpi_fast(const double *x, const double *k, double *out) 
     }
     double mu2_;
     if (mode_ == 5) {
-        if (fabs(psi_) >= _k22) {
+        if (fabs(psi_) >= M_PI - epsphi_) {
             mu2_ = -branch_;
         } else if (fabs(z1eff_) > eps_z) {
             if (choice_ == 2) {
@@ -1305,8 +1369,8 @@ int crosschain_feedback_gpi_fast(const double *x, const double *k, double *out) 
     } else if ((mode_ == 0 || mode_ == 6)) {
         ub2_ = 0;
     } else {
-        const double _c18 = mu2_*r_;
-        ub2_ = _k26*(6*_c18*(phiraw_S*phiraw_S) - 3*_c18 + 4*mu1_*(phiraw_S*phiraw_S*phiraw_S) - 6*mu1_*phiraw_S);
+        const double _c20 = mu2_*r_;
+        ub2_ = _k28*(6*_c20*(phiraw_S*phiraw_S) - 3*_c20 + 4*mu1_*(phiraw_S*phiraw_S*phiraw_S) - 6*mu1_*phiraw_S);
     }
     out[0] = _k0*ub1_ + _k2*ub2_;
     out[1] = _k0*ub2_ + _k1*ub1_;

@@ -11,44 +11,44 @@
 
 /* Switched state feedback of Section III-D (corrected), gamma = 0.
  * Branching C of crosschain_law_g0 (derive/codegen/c_branching.py): the same outputs, only the state's own branch run.
- * crosschain_law_g0_fast_prepare(par, k): par = (alpha, theta, eps_phi, eps_r, eps_z, direction, d2_point) (7 doubles), k: 33 doubles
+ * crosschain_law_g0_fast_prepare(par, k): par = (alpha, theta, eps_phi, eps_r, eps_z, direction, d2_point) (7 doubles), k: 35 doubles
  *   (CROSSCHAIN_LAW_G0_FAST_NK), the parameters and what depends on them alone; returns 0.
  * crosschain_law_g0_fast(x, k, out): x = state (x1, x2, x3, x4, x5) of (1) (5 doubles), k from _prepare,
  *   out = (case, mode, mu1, mu2, u1, u2, psi, r, d, z1, z2, branch, r_target) (13 doubles); returns 0. */
-#define CROSSCHAIN_LAW_G0_FAST_NK 33
+#define CROSSCHAIN_LAW_G0_FAST_NK 35
 int crosschain_law_g0_fast_prepare(const double *par, double *k);
 int crosschain_law_g0_fast(const double *x, const double *k, double *out);
 int crosschain_law_g0_fast_nk(void);  /* CROSSCHAIN_LAW_G0_FAST_NK, for callers without the header */
 
 /* The complete static feedback u = K(x), gamma = 0.
  * Branching C of crosschain_feedback_g0 (derive/codegen/c_branching.py): the same outputs, only the state's own branch run.
- * crosschain_feedback_g0_fast_prepare(par, k): par = (alpha, theta, eps_phi, eps_r, eps_z, direction, d2_point) (7 doubles), k: 33 doubles
+ * crosschain_feedback_g0_fast_prepare(par, k): par = (alpha, theta, eps_phi, eps_r, eps_z, direction, d2_point) (7 doubles), k: 35 doubles
  *   (CROSSCHAIN_FEEDBACK_G0_FAST_NK), the parameters and what depends on them alone; returns 0.
  * crosschain_feedback_g0_fast(x, k, out): x = state (x1, x2, x3, x4, x5) of (1) (5 doubles), k from _prepare,
  *   out = (u1, u2) (2 doubles); returns 0. */
-#define CROSSCHAIN_FEEDBACK_G0_FAST_NK 33
+#define CROSSCHAIN_FEEDBACK_G0_FAST_NK 35
 int crosschain_feedback_g0_fast_prepare(const double *par, double *k);
 int crosschain_feedback_g0_fast(const double *x, const double *k, double *out);
 int crosschain_feedback_g0_fast_nk(void);  /* CROSSCHAIN_FEEDBACK_G0_FAST_NK, for callers without the header */
 
 /* Switched state feedback of Section III-D (corrected), gamma = pi.
  * Branching C of crosschain_law_gpi (derive/codegen/c_branching.py): the same outputs, only the state's own branch run.
- * crosschain_law_gpi_fast_prepare(par, k): par = (alpha, theta, eps_phi, eps_r, eps_z, direction, d2_point) (7 doubles), k: 34 doubles
+ * crosschain_law_gpi_fast_prepare(par, k): par = (alpha, theta, eps_phi, eps_r, eps_z, direction, d2_point) (7 doubles), k: 36 doubles
  *   (CROSSCHAIN_LAW_GPI_FAST_NK), the parameters and what depends on them alone; returns 0.
  * crosschain_law_gpi_fast(x, k, out): x = state (x1, x2, x3, x4, x5) of (1) (5 doubles), k from _prepare,
  *   out = (case, mode, mu1, mu2, u1, u2, psi, r, d, z1, z2, branch, r_target) (13 doubles); returns 0. */
-#define CROSSCHAIN_LAW_GPI_FAST_NK 34
+#define CROSSCHAIN_LAW_GPI_FAST_NK 36
 int crosschain_law_gpi_fast_prepare(const double *par, double *k);
 int crosschain_law_gpi_fast(const double *x, const double *k, double *out);
 int crosschain_law_gpi_fast_nk(void);  /* CROSSCHAIN_LAW_GPI_FAST_NK, for callers without the header */
 
 /* The complete static feedback u = K(x), gamma = pi.
  * Branching C of crosschain_feedback_gpi (derive/codegen/c_branching.py): the same outputs, only the state's own branch run.
- * crosschain_feedback_gpi_fast_prepare(par, k): par = (alpha, theta, eps_phi, eps_r, eps_z, direction, d2_point) (7 doubles), k: 34 doubles
+ * crosschain_feedback_gpi_fast_prepare(par, k): par = (alpha, theta, eps_phi, eps_r, eps_z, direction, d2_point) (7 doubles), k: 36 doubles
  *   (CROSSCHAIN_FEEDBACK_GPI_FAST_NK), the parameters and what depends on them alone; returns 0.
  * crosschain_feedback_gpi_fast(x, k, out): x = state (x1, x2, x3, x4, x5) of (1) (5 doubles), k from _prepare,
  *   out = (u1, u2) (2 doubles); returns 0. */
-#define CROSSCHAIN_FEEDBACK_GPI_FAST_NK 34
+#define CROSSCHAIN_FEEDBACK_GPI_FAST_NK 36
 int crosschain_feedback_gpi_fast_prepare(const double *par, double *k);
 int crosschain_feedback_gpi_fast(const double *x, const double *k, double *out);
 int crosschain_feedback_gpi_fast_nk(void);  /* CROSSCHAIN_FEEDBACK_GPI_FAST_NK, for callers without the header */
