@@ -72,7 +72,7 @@ montecarlo-memory: venv        ## memory and states/s of the streamed Monte-Carl
 
 digital-sweep: venv            ## DigitalController targets on the full suites, both dt (long): out/digital_sweep.json
 	mkdir -p out
-	$(PY) tools/digital_sweep.py --jobs 2 --out out/digital_sweep.json
+	$(PY) tools/digital_sweep.py --jobs 2 --out out/digital_sweep.json --doc docs/digital_sweep.md
 
 bench-digital: venv            ## the digital controller's step cost (Python and C)
 	$(PY) bench/digital.py

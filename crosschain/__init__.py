@@ -18,6 +18,7 @@ from crosschain._backends.control import as_nlsys
 from crosschain._core.design import ALPHA_RANGE, Design
 from crosschain._core.modes import MODE_NAMES, Gamma, Mode
 from crosschain._law.digital import DigitalController
+from crosschain._law.digital import step_batch as digital_step_batch
 from crosschain._law.events import EventSolution, SwitchingPhase, solve_switched, switching_events
 from crosschain._law.feedback import LawOutput, SwitchedFeedback
 from crosschain._model.dynamics import brackets, f, mu_to_u, xi_dot
@@ -34,11 +35,12 @@ __version__ = "0.1.0"
 
 _BACKENDS = {"casadi_batch": "_backends.casadi", "feedback_function": "_backends.casadi",
              "load_function": "_backends.casadi", "CFeedback": "_backends.cfeedback",
-             "compile_library": "_backends.build", "compiled_function": "_backends.build"}
+             "compile_library": "_backends.build", "compiled_function": "_backends.build",
+             "CDigitalController": "_law.digital"}
 
 
 def __getattr__(name: str):
-    """The CasADi / compiled-C backends, imported on first use (casadi loads in ~0.3 s)."""
+    """The CasADi / compiled-C backends, imported on first use (casadi loads in ~0.3 s; C needs gcc)."""
     if name in _BACKENDS:
         import importlib
 
@@ -51,6 +53,7 @@ __all__ = [
     "MODE_NAMES",
     "PAPER_EVENT_TIMES",
     "PAPER_X0",
+    "CDigitalController",
     "CFeedback",
     "Design",
     "DigitalController",
@@ -67,6 +70,7 @@ __all__ = [
     "casadi_batch",
     "compile_library",
     "compiled_function",
+    "digital_step_batch",
     "f",
     "feedback_function",
     "flow_constant_input",

@@ -2,13 +2,11 @@
 
 Pages are Markdown (myst-parser); the API reference is generated from the numpydoc docstrings
 (autosummary + numpydoc); the scripts of docs/examples/ are executed by sphinx-gallery and their
-figures put in the pages. Pages that other branches write (docs/digital.md, docs/architecture.md)
-are listed when present, and stand-ins from docs/placeholders/ are listed while they are not.
+figures put in the pages.
 """
 
 from __future__ import annotations
 
-import importlib
 import os
 import re
 import sys
@@ -46,14 +44,8 @@ html_theme_options = {"description": "Finite-time switched feedback for the cros
 html_static_path: list[str] = []
 html_last_updated_fmt = None
 
-# Pages owned by other branches: (page, placeholder). A page present in docs/ is listed; otherwise
-# its placeholder (which says what is missing) takes its place in the table of contents.
-OPTIONAL_PAGES = {"digital": "placeholders/digital", "architecture": "placeholders/architecture"}
-PRESENT = {page: (DOCS / f"{page}.md").is_file() for page in OPTIONAL_PAGES}
-
 exclude_patterns = ["_build", "Thumbs.db", ".DS_Store", "examples/GALLERY_HEADER.rst", "auto_examples/*.ipynb",
                     "auto_examples/*.py", "auto_examples/*.zip", "auto_examples/*.md5"]
-exclude_patterns += [placeholder + ".md" for page, placeholder in OPTIONAL_PAGES.items() if PRESENT[page]]
 
 # Markdown: $...$ and $$...$$ maths, ::: fences, definition lists (the glossary), heading anchors
 myst_enable_extensions = ["dollarmath", "amsmath", "colon_fence", "deflist"]
@@ -70,7 +62,7 @@ numpydoc_show_class_members = False  # autosummary lists them; numpydoc's table 
 numpydoc_class_members_toctree = False
 numpydoc_xref_param_type = False
 
-# modules of the reference: (module, what it is); crosschain.systems once the sphere branch is merged
+# modules of the reference: (module, what it is)
 API_MODULES = [
     ("crosschain", "simulation, the switched feedback, transforms and the backends"),
     ("crosschain.tuning", "per-state tuning of the law's free design choices"),
@@ -81,17 +73,6 @@ API_MODULES = [
     ("crosschain.systems", "the mechanical systems of Fig. 1 (rolling sphere)"),
 ]
 
-
-def _importable(name: str) -> bool:
-    try:
-        importlib.import_module(name)
-    except ImportError:
-        return False
-    return True
-
-
-API_PRESENT = [(name, what) for name, what in API_MODULES if _importable(name)]
-API_MISSING = [name for name, _ in API_MODULES if (name, _) not in API_PRESENT]
 
 # Example gallery: every docs/examples/*.py is executed by the build; figures land in the pages
 sphinx_gallery_conf = {
@@ -118,14 +99,10 @@ def _write_reference() -> None:
     """docs/reference/index.md: the module list and the autosummary directive (read by autosummary's scan)."""
     ref = DOCS / "reference"
     ref.mkdir(exist_ok=True)
-    table = "\n".join(f"- [`{name}`]({name}.rst): {what}" for name, what in API_PRESENT)
-    rows = "\n".join(f"   {name}" for name, _ in API_PRESENT)
-    missing = ""
-    if API_MISSING:
-        missing = (":::{note}\nNot in this build yet (their branches are not merged): "
-                   + ", ".join(f"`{m}`" for m in API_MISSING) + ".\n:::\n")
+    table = "\n".join(f"- [`{name}`]({name}.rst): {what}" for name, what in API_MODULES)
+    rows = "\n".join(f"   {name}" for name, _ in API_MODULES)
     text = (f"# API reference\n\nThe public modules and their `__all__`, from the numpydoc docstrings. "
-            f"Names starting with `_` are private and may change.\n\n{table}\n\n{missing}\n"
+            f"Names starting with `_` are private and may change.\n\n{table}\n\n"
             f"```{{eval-rst}}\n.. autosummary::\n   :toctree: .\n   :template: autosummary/module.rst\n\n{rows}\n```\n")
     index = ref / "index.md"
     if not index.is_file() or index.read_text() != text:  # unchanged sources keep incremental builds fast
@@ -133,17 +110,8 @@ def _write_reference() -> None:
 
 
 _write_reference()
-for _name in getattr(crosschain, "_CASADI", ()):  # lazy names (module __getattr__) are not in dir()
+for _name in crosschain._BACKENDS:  # lazy names (module __getattr__) are not in dir()
     setattr(crosschain, _name, getattr(crosschain, _name))
-
-
-def _source_read(app, docname: str, source: list[str]) -> None:
-    """The table of contents of index.md: a page of another branch, or its placeholder."""
-    if docname == "index":
-        text = source[0]
-        for page, placeholder in OPTIONAL_PAGES.items():
-            text = text.replace(f"\n{page}\n", f"\n{page if PRESENT[page] else placeholder}\n")
-        source[0] = text
 
 
 _LITERAL = re.compile(r"(``.*?``)")
@@ -167,6 +135,5 @@ def _plain_math(app, what, name, obj, options, lines: list[str]) -> None:
 
 
 def setup(app):
-    app.connect("source-read", _source_read)
     app.connect("autodoc-process-docstring", _plain_math, priority=100)
     return {"parallel_read_safe": True}

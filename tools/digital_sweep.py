@@ -2,9 +2,11 @@
 
 Suites (as crosschain.montecarlo): 10,000 states of [-2, 2]^5 (seed 0), 1,000 of
 [-10, 10]^5 (seed 1), the special states; both gamma; alpha in {0.5, 1, 2}; dt in
-{1e-2, 1e-3}; each state on a user's exact ZOH loop. Writes out/digital_sweep.json.
+{1e-2, 1e-3}; each state on a user's exact ZOH loop. Writes out/digital_sweep.json and, with
+--doc, the table of docs/digital_sweep.md (between its markers; --from-json redraws it).
 
     python tools/digital_sweep.py [--n2 10000] [--n10 1000] [--dts 1e-2,1e-3] [--jobs 2] [--out FILE]
+                                  [--doc docs/digital_sweep.md] [--from-json FILE]
 """
 
 from __future__ import annotations
@@ -52,6 +54,31 @@ def _one(job):
     return out
 
 
+SUITE_NAMES = {"special": "special (29 states)", "box10": "[-10, 10]^5 (1,000, seed 1)",
+               "box2": "[-2, 2]^5 (10,000, seed 0)"}
+MARK_BEGIN, MARK_END = "<!-- digital-sweep: begin -->", "<!-- digital-sweep: end -->"
+
+
+def table(results: list[dict]) -> str:
+    """The Markdown table of docs/digital_sweep.md: one row per configuration of the sweep."""
+    lines = ["| suite | dt | alpha | gamma | done (<= 1e-6) | in time | one-sample modes | max changes "
+             "| t/budget max | contraction |", "|---|---|---|---|---|---|---|---|---|---|"]
+    for r in results:
+        lines.append(f"| {SUITE_NAMES.get(r['suite'], r['suite'])} | {r['dt']:g} | {r['alpha']:g} | {r['gamma']} "
+                     f"| {r['done']}/{r['n']} | {r['in_time']} | {r['single_sample_mode']} | {r['max_mode_changes']} "
+                     f"| {r['t_ratio_budget']['max']:.3f} | {r['contraction_per_cycle']['median']:.3g} |")
+    return "\n".join(lines)
+
+
+def write_doc(doc: Path, text: str) -> None:
+    """Replace the text between the markers of doc by text."""
+    src = doc.read_text()
+    if MARK_BEGIN not in src or MARK_END not in src:
+        raise SystemExit(f"{doc}: markers {MARK_BEGIN} / {MARK_END} not found")
+    pre, rest = src.split(MARK_BEGIN, 1)
+    doc.write_text(f"{pre}{MARK_BEGIN}\n{text}\n{MARK_END}{rest.split(MARK_END, 1)[1]}")
+
+
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--n2", type=int, default=10_000)
@@ -61,7 +88,15 @@ def main(argv=None) -> int:
     p.add_argument("--suites", default="special,box10,box2")
     p.add_argument("--jobs", type=int, default=2)
     p.add_argument("--out", type=Path, default=ROOT / "out" / "digital_sweep.json")
+    p.add_argument("--doc", type=Path, default=None, help="Markdown page whose table is rewritten")
+    p.add_argument("--from-json", type=Path, default=None, help="render the table of an earlier run, run nothing")
     a = p.parse_args(argv)
+    if a.from_json is not None:
+        results = json.loads(a.from_json.read_text())["runs"]
+        print(table(results))
+        if a.doc:
+            write_doc(a.doc, table(results))
+        return 0
     jobs = [(s, float(al), g, float(dt), a.n2, a.n10) for dt in a.dts.split(",") for s in a.suites.split(",")
             for al in a.alphas.split(",") for g in (0.0, math.pi)]
     a.out.parent.mkdir(parents=True, exist_ok=True)
@@ -73,6 +108,8 @@ def main(argv=None) -> int:
             a.out.write_text(json.dumps({"criteria_met": ok, "complete": len(results) == len(jobs),
                                          "runs": results}, indent=1) + "\n")
     print(f"criteria met: {ok}; wrote {a.out}")
+    if a.doc:
+        write_doc(a.doc, table(results))
     return 0 if ok else 1
 
 

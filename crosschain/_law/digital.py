@@ -215,21 +215,41 @@ def step_batch(X, M, *, dt: float, alpha=1.0, gamma: float = math.pi, tol: float
                theta=None, direction=0, d2_point=0) -> tuple[np.ndarray, np.ndarray]:
     """One sample for a batch of independent controllers (vectorised generated NumPy step).
 
+    Public as ``crosschain.digital_step_batch``: row i is ``DigitalController.step(M[i], X[i])``
+    of a controller with the same parameters.
+
     Parameters
     ----------
     X : array_like, shape (n, 5)
         Measured states.
     M : array_like, shape (n, N_MEMORY)
-        Their memories.
+        Their memories (all zeros: not started).
+    dt : float
+        Sampling period, > 0.
     alpha, theta : float or array_like of shape (n,)
         Per-controller design (theta None: (34) at each controller's first sample).
+    gamma : {0, pi}
+        Final reference of phi (43), one for the batch.
+    tol : float
+        Done tolerance on max|x_i|.
     u_max : float
-        0 for no limit.
+        Bound on |u_i|; 0 for no limit.
+    direction, d2_point : {0, 1, -1} or array_like of shape (n,)
+        Plan inputs of the law.
 
     Returns
     -------
     U : numpy.ndarray, shape (n, 2)
     M : numpy.ndarray, shape (n, N_MEMORY)
+
+    Examples
+    --------
+    >>> import numpy as np, crosschain
+    >>> X = np.array([crosschain.PAPER_X0, [0.3, -0.2, 0.1, 0.05, -0.4]])
+    >>> M0 = np.zeros((2, len(crosschain.DigitalController(1e-2).memory)))  # not started
+    >>> U, M = crosschain.digital_step_batch(X, M0, dt=1e-2)
+    >>> U.shape, M.shape[0]
+    ((2, 2), 2)
     """
     from crosschain._generated import numpy_kernels as K
 
@@ -240,15 +260,22 @@ def step_batch(X, M, *, dt: float, alpha=1.0, gamma: float = math.pi, tol: float
     return out[:, :2], out[:, 2:]
 
 
-
-
-
 class CDigitalController(DigitalController):
     """The same controller, its step in compiled C (generated/c/crosschain_digital.c via ctypes).
 
-    Same parameters and protocol as DigitalController; needs gcc once (crosschain.compile_library).
-    Used to check that the C and Python controllers give the same inputs, and by C users as the
-    reference of the struct API (crosschain_digital_init / _step).
+    Same protocol as DigitalController; needs gcc once (crosschain.compile_library). It gives the
+    same inputs as the Python step (tests/test_digital.py) and is the reference of the C struct
+    API (crosschain_digital_init / _step / _done).
+
+    Parameters
+    ----------
+    dt : float
+        Sampling period, > 0.
+    library : str or path, optional
+        A compiled crosschain library; default: the cached one of crosschain.compile_library().
+    **kw
+        The keyword parameters of DigitalController (alpha, gamma, tol, u_max, theta, direction,
+        d2_point, design).
     """
 
     def __init__(self, dt: float, *, library=None, **kw) -> None:
