@@ -81,7 +81,9 @@ class TunedChoice:
         The law searched: the paper's (False) or the unit-input law u = K(x) / ||K(x)||
         (``Design.unit_input``; its u_peak is 1, so both objectives are its reach time).
     u_peak : float
-        max ||u|| along the chosen trajectory (computed for objective "normalized", else nan).
+        max ||u|| along the chosen trajectory: the exact peak of the closed forms for hybrid
+        candidates, the dense output's for sampled ones (nan for a sampled run tuned for time,
+        which records no dense output).
     n_evaluated : int
         Number of candidates simulated.
     n_reached : int
@@ -238,7 +240,7 @@ def _choice(xs, cands: list[Candidate], results: list[Score], n_first: int, t_de
     return TunedChoice(alpha=float(c.alpha), gamma=c.gamma, theta=float(c.theta), t_final=r.t_final,
                        direction=c.direction, d2_point=c.d2_point, n_evaluated=len(cands),
                        n_reached=sum(s.ok for s in results), t_default=t_default, t_first_plan=t_first,
-                       objective=objective, u_peak=r.u_peak if objective == "normalized" else math.nan,
+                       objective=objective, u_peak=r.u_peak,
                        x0=tuple(float(v) for v in xs), unit_input=unit_input)
 
 

@@ -205,6 +205,81 @@ def test_simulate_not_reached_exits_1(capsys):
     assert data["reached"] is False and data["t_final"] is None
 
 
+def test_version_is_the_packages(capsys):
+    status, out, err = _run(capsys, "--version")
+    assert (status, out.strip(), err) == (0, f"crosschain {crosschain.__version__}", "")
+
+
+def test_default_t_max_follows_the_size_of_x0_and_the_limit_is_named(capsys):
+    """(100, ..., 100) needs ~160 s: a fixed limit of 100 s stops it, and says which limit did."""
+    x0 = "100,100,100,100,100"
+    status, out, err = _run(capsys, "simulate", "--x0", x0, "--t-max", "100")
+    assert status == 1, err
+    assert "NOT reached: stopped by the time limit --t-max = 100 s" in out and "; 1 mode change\n" in out
+    assert "t_final = -" not in out and "1 switches" not in out
+    status, out, err = _run(capsys, "simulate", "--x0", x0, "--json")
+    data = json.loads(out)
+    assert status == 0 and data["reached"], err
+    size = 100.0  # homogeneous size of x0: max(100, 100^(1/2), 100^(1/3))
+    assert data["t_max"] == 1e4 * (1 + size) and data["t_final"] > 100.0
+
+
+def test_reached_names_its_tolerance_and_tol_reaches_simulate(capsys):
+    x0 = "0.3,-0.2,0.1,0.05,-0.4"
+    status, out, err = _run(capsys, "simulate", "--x0", x0)
+    assert status == 0 and "<= tol = 1e-06" in out, err
+    status, out, err = _run(capsys, "simulate", "--x0", x0, "--tol", "1e-4", "--json")
+    assert status == 0 and json.loads(out)["tol"] == 1e-4, err
+
+
+@pytest.mark.parametrize("suffix", [".csv", ".json", ".npz"])
+def test_simulate_out_writes_the_trajectory(capsys, tmp_path, suffix):
+    x0 = (0.4, 0.3, -0.2, 0.1, 0.05)
+    path = tmp_path / f"traj{suffix}"
+    status, out, err = _run(capsys, "simulate", "--x0", ",".join(map(repr, x0)), "--out", str(path))
+    assert status == 0 and f"trajectory: {path}" in out, err
+    ref = crosschain.simulate(x0, t_max=crosschain.montecarlo.state_t_max(x0))
+    if suffix == ".csv":
+        lines = path.read_text().splitlines()
+        assert lines[0] == "t,x1,x2,x3,x4,x5,u1,u2,mode"
+        meta = dict(ln[2:].split(": ", 1) for ln in lines if ln.startswith("# "))
+        meta = {k: json.loads(v) for k, v in meta.items()}
+        table = np.loadtxt(path, delimiter=",", skiprows=1)  # the comment lines are skipped
+        assert np.genfromtxt(path, delimiter=",", names=True).dtype.names == tuple(lines[0].split(","))
+        t, x, u, mode = table[:, 0], table[:, 1:6], table[:, 6:8], table[:, 8]
+    elif suffix == ".json":
+        doc = json.loads(path.read_text())
+        meta, t, x, u, mode = doc["meta"], *(np.array(doc[k]) for k in ("t", "x", "u", "mode"))
+    else:
+        with np.load(path) as doc:
+            meta, t, x, u, mode = json.loads(str(doc["meta"])), doc["t"], doc["x"], doc["u"], doc["mode"]
+    # repr floats in CSV and JSON: the library's run to the bit
+    for got, want in ((t, ref.t), (x, ref.x), (u, ref.u), (mode, ref.mode)):
+        np.testing.assert_array_equal(got, want)
+    assert meta["reached"] is True and meta["tol"] == 1e-6 and meta["mode_names"]["5"] == "TRAVEL"
+
+
+def test_sphere_out_writes_the_plan_and_the_text_counts_as_the_api(capsys, tmp_path):
+    q0 = (0.05, -0.04, 0.9950, 0.0998, 0.0, 0.0)
+    path = tmp_path / "plan.csv"
+    status, out, err = _run(capsys, "sphere", "--q0", ",".join(map(str, q0)), "--out", str(path))
+    assert status == 0, err
+    from crosschain.systems import RollingSphere
+
+    ref = crosschain.steer(RollingSphere(radius=1.0), q0, [0, 0, 1, 0, 0, 0])
+    assert f"{ref.iterations} local iterations" in out
+    assert out.count("  local ") == ref.iterations  # one row per local iteration, numbered as the API counts
+    table = np.loadtxt(path, delimiter=",", skiprows=1)
+    np.testing.assert_array_equal(table[:, 0], ref.t)
+    np.testing.assert_array_equal(table[:-1, 1:3], ref.u)  # u[k] held on [t[k], t[k+1])
+    np.testing.assert_array_equal(table[-1, 1:3], [0.0, 0.0])
+    np.testing.assert_array_equal(table[:, 3:], ref.q)
+    status, out, err = _run(capsys, "sphere", "--q0", ",".join(map(str, q0)), "--json")
+    plan = json.loads(out)["plan"]
+    np.testing.assert_array_equal(plan["t"], ref.t)
+    np.testing.assert_array_equal(plan["u"], ref.u)
+
+
 def test_simulate_plot_writes_a_png(capsys, tmp_path):
     path = tmp_path / "sub" / "summary.png"
     status, _out, err = _run(capsys, "simulate", "--x0", "0.3,-0.2,0.1,0.05,-0.04", "--method", "sampled",
@@ -436,6 +511,9 @@ BAD = [
     ["sphere", "--q0", "0,0,1,0,0,nan"],
     ["sphere", "--q0", "0,0,1,0,0,0", "--radius", "inf"],
     ["sphere", "--q0", "0,0,1,0,0,0", "--tol", "tight"],
+    ["sphere", "--q0", "0,0,1,0,0,0", "--out", "plan.txt"],
+    ["simulate", "--x0", "1,1,1,1,1", "--out", "traj.xlsx"],
+    ["simulate", "--x0", "1,1,1,1,1", "--tol", "0"],
     [],
     ["frobnicate"],
 ]

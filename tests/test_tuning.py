@@ -127,7 +127,7 @@ def test_normalized_objective_is_the_least_time_at_unit_input_norm():
     kf = (fast.theta, fast.alpha, fast.gamma)
     assert fast.t_final <= c.t_final
     assert c.score <= runs[kf].t_final * peaks[kf]
-    assert math.isnan(fast.u_peak) and fast.score == fast.t_final
+    assert fast.u_peak == peaks[kf] and fast.score == fast.t_final  # the peak is reported whatever the objective
 
 
 def test_paper_case_tuned_at_equal_authority_is_a_smaller_input_choice(paper_choice):

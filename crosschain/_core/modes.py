@@ -133,6 +133,15 @@ class Mode(enum.IntEnum):
     def label(self) -> str:
         return _ROWS[int(self)][5]
 
+    def __str__(self) -> str:
+        return f"Mode.{self.name}"
+
+    def __format__(self, spec: str) -> str:
+        # a number when formatted as one (f"{m:d}"), its name otherwise (f"{m}", print(m))
+        return format(int(self), spec) if spec else str(self)
+
+    __repr__ = __str__
+
 
 def event_name(old: int, new: int) -> str:
     """What a change of mode from old to new means on the paper's timeline (MODE_TABLE).

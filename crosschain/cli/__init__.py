@@ -1,17 +1,19 @@
-"""Command-line interface: ``crosschain paper | simulate | montecarlo``.
+"""Command-line interface: ``crosschain paper | simulate | montecarlo | sphere`` (``--version``).
 
 ``paper`` reproduces Section IV (:mod:`crosschain.paper`): it simulates x(0)
 of (51) with alpha = 1 and gamma = pi, prints each event of the run beside the
 time the paper reports, explains every difference with numbers taken from the
 trajectory, and writes Figs. 6-9 with the other figures of crosschain.plots.
-``simulate`` does the same for any state; ``montecarlo`` runs the randomised check of :mod:`crosschain.montecarlo`.
+``simulate`` does the same for any state (``--out`` writes its trajectory); ``montecarlo`` runs the
+randomised check of :mod:`crosschain.montecarlo`; ``sphere`` steers the rolling sphere (``--out``
+writes its plan).
 
-The package only parses (``_args``), dispatches (``_commands``) and renders
-(``_render``); the computation lives in the library.
+The package only parses (``_args``), dispatches (``_commands``), renders (``_render``) and
+writes series (``_output``); the computation lives in the library.
 
 Bad input prints one line, ``crosschain: error: <message>``, on stderr and
 exits with status 2 (a typo'd option or subcommand names the nearest one). A
-run that does not reach the origin exits with 1.
+run that does not reach the origin exits with 1, and its report names what stopped it.
 """
 
 from __future__ import annotations
@@ -46,7 +48,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     """
     args_in = list(sys.argv[1:] if argv is None else argv)
     try:
-        args = parse(args_in)
+        try:
+            args = parse(args_in)
+        except SystemExit as exc:  # --help, --version: printed by argparse
+            return int(exc.code or 0)
         return COMMANDS[args.command](args)
     except UsageError as exc:
         return _fail(str(exc), 2)

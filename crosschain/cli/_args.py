@@ -14,9 +14,10 @@ import math
 import re
 from collections.abc import Callable
 
-from crosschain import steer
+from crosschain import __version__, steer
 from crosschain._core.validate import gamma_index
-from crosschain._sim.simulate import METHODS
+from crosschain._sim.simulate import METHODS, REACH_TOL
+from crosschain.cli._output import FORMATS
 from crosschain.tuning import OBJECTIVES
 
 PROG = "crosschain"
@@ -176,6 +177,13 @@ def _gamma(text: str) -> float:
 _state = vector(5)  # x0 of (1)
 
 
+def out_file(text: str) -> str:
+    """A file name ending in .csv, .json or .npz (the format of --out)."""
+    if not text.lower().endswith(FORMATS):
+        raise argparse.ArgumentTypeError(f"the file must end in {', '.join(FORMATS)}, got {text!r}")
+    return text
+
+
 def _plan_sign(text: str) -> int:
     """-1, 0 or 1."""
     if text.strip() not in ("-1", "0", "1", "+1"):
@@ -225,6 +233,8 @@ def _add_sphere(subparsers) -> argparse.ArgumentParser:
     p.add_argument("--tol", type=finite_float, default=defaults["tol"],
                    help=f"position / rho and angle tolerance (default {defaults['tol']:g})")
     p.add_argument("--json", action="store_true", help="print a JSON summary instead of the table")
+    p.add_argument("--out", type=out_file, metavar="FILE", help="write the plan: t, u (held on [t[k], t[k+1])) "
+                   "and q at t, as .csv, .json or .npz")
     p.add_argument("--plot", metavar="FILE", help="write path, inputs and error against iteration (PNG)")
     p.add_argument("--gif", metavar="FILE", help="write an animation of the ball rolling (GIF)")
     return p
@@ -234,6 +244,7 @@ def build_parser() -> argparse.ArgumentParser:
     """The argparse parser of the ``crosschain`` command."""
     parser = _Parser(prog=PROG, description="Finite-time switched feedback for the cross-chained system "
                      "(Ishikawa & Astolfi), derived and checked against the paper.")
+    parser.add_argument("--version", action="version", version=f"{PROG} {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="{paper,simulate,montecarlo,sphere}")
     sub.required = True
 
@@ -258,7 +269,11 @@ def build_parser() -> argparse.ArgumentParser:
                    help="final reference of phi (43); default pi")
     _add_method(p)
     p.add_argument("--dt", type=positive_float, default=1e-3, help="sampling period / output resolution [s]")
-    p.add_argument("--t-max", type=positive_float, default=100.0, help="time limit [s]; default 100")
+    p.add_argument("--t-max", type=positive_float, default=None,
+                   help="time limit [s]; default: 1e4 (hybrid) or 100 (sampled) times 1 + the homogeneous size "
+                   "of --x0 (crosschain.montecarlo.state_t_max; the reach time grows linearly with that size)")
+    p.add_argument("--tol", type=positive_float, default=REACH_TOL,
+                   help=f"reached means max|x_i| <= tol at the end; default {REACH_TOL:g}")
     p.add_argument("--no-prerotate", action="store_true", help="skip the pre-rotation (34)")
     _add_plan(p)
     _add_unit_input(p)
@@ -268,6 +283,8 @@ def build_parser() -> argparse.ArgumentParser:
                    "(ignores --alpha, --gamma, --direction, --d2-point, --no-prerotate; with --unit-input it "
                    "searches the unit-input law)")
     p.add_argument("--json", action="store_true", help="print a JSON summary instead of the table")
+    p.add_argument("--out", type=out_file, metavar="FILE", help="write the trajectory: t, x, u (applied from "
+                   "t on) and mode at every output sample, as .csv, .json or .npz")
     p.add_argument("--plot", metavar="FILE", help="write a 2x2 summary figure to FILE")
 
     p = sub.add_parser("montecarlo", help="random initial states: does every run reach the origin?",
@@ -294,7 +311,7 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-_VALUED = ("--x0", "--alpha", "--box", "--dt", "--t-max", "--gamma", "--seed", "--n", "--jobs", "--direction",
+_VALUED = ("--x0", "--alpha", "--box", "--dt", "--t-max", "--tol", "--gamma", "--seed", "--n", "--jobs", "--direction",
            "--d2-point", "--q0", "--target")
 
 
@@ -322,4 +339,5 @@ def parse(argv: list[str]) -> argparse.Namespace:
     return args
 
 
-__all__ = ["MAX_JOBS", "MAX_N", "PROG", "UsageError", "build_parser", "fix_negative_values", "parse", "suggestion"]
+__all__ = ["MAX_JOBS", "MAX_N", "PROG", "UsageError", "build_parser", "fix_negative_values", "out_file", "parse",
+           "suggestion"]

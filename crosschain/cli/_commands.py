@@ -8,15 +8,19 @@ import sys
 
 from crosschain import Design, simulate, steer
 from crosschain.cli._args import UsageError
+from crosschain.cli._output import write_series
 from crosschain.cli._render import (
     events_text,
+    plan_series,
     print_json,
     steer_json,
     steer_text,
     timeline_json,
     timeline_text,
     trajectory_json,
+    trajectory_series,
 )
+from crosschain.montecarlo import state_t_max
 from crosschain.paper import paper_figures, paper_run, paper_timeline
 from crosschain.systems import RollingSphere
 
@@ -35,29 +39,32 @@ def cmd_paper(args) -> int:
 
 
 def cmd_simulate(args) -> int:
+    # the reach time grows linearly with the homogeneous size of x0: so does the default limit
+    t_max = state_t_max(args.x0, args.method) if args.t_max is None else args.t_max
     if args.tuned:  # tuning is a study above simulate: it chooses the design, simulate runs it
         from crosschain.tuning import tune
 
-        design = tune(args.x0, method=args.method, dt=args.dt, t_max=args.t_max, objective=args.tuned,
+        design = tune(args.x0, method=args.method, dt=args.dt, t_max=t_max, objective=args.tuned,
                       unit_input=args.unit_input).design
     else:  # theta None: (34) at x0
         design = Design(alpha=args.alpha, gamma=args.gamma, theta=0.0 if args.no_prerotate else None,
                         direction=args.direction, d2_point=args.d2_point, unit_input=args.unit_input)
-    traj = simulate(args.x0, design=design, method=args.method, dt=args.dt, t_max=args.t_max)
-    plot = None
+    traj = simulate(args.x0, design=design, method=args.method, dt=args.dt, t_max=t_max, tol=args.tol)
+    written = {}
     if args.plot:
         from crosschain.plots import summary_figure
 
-        plot = summary_figure(traj, args.plot)
+        written["plot"] = summary_figure(traj, args.plot)
+    if args.out:
+        written["out"] = write_series(args.out, *trajectory_series(traj))
     if args.json:
         out = trajectory_json(traj)
-        if plot is not None:
-            out["plot"] = str(plot)
-        print_json(out)
+        out["t_max"] = t_max
+        print_json(out | {k: str(v) for k, v in written.items()})
     else:
-        print(events_text(traj, args.dt))
-        if plot is not None:
-            print(f"figure: {plot}")
+        print(events_text(traj, args.dt, t_max))
+        for what, path in written.items():
+            print(f"{'figure' if what == 'plot' else 'trajectory'}: {path}")
     return 0 if traj.reached else 1
 
 
@@ -93,7 +100,6 @@ def cmd_montecarlo(args) -> int:
     return 0 if all(r.success_rate == 1.0 for r in reports) else 1
 
 
-
 def cmd_sphere(args) -> int:
     """``crosschain sphere``: 0 reached, 1 not reached (ValueError: bad input, exit 2 in main)."""
 
@@ -105,10 +111,14 @@ def cmd_sphere(args) -> int:
         from crosschain.plots import animate_steer
 
         animate_steer(result, args.gif)
+    if args.out:
+        write_series(args.out, *plan_series(result))
     print(json.dumps(steer_json(result), indent=2) if args.json else steer_text(result))
+    if args.out and not args.json:
+        print(f"plan: {args.out}")
     return 0 if result.reached else 1
 
 
 COMMANDS = {"paper": cmd_paper, "simulate": cmd_simulate, "montecarlo": cmd_montecarlo, "sphere": cmd_sphere}
 
-__all__ = ["COMMANDS", "cmd_montecarlo", "cmd_paper", "cmd_simulate"]
+__all__ = ["COMMANDS", "cmd_montecarlo", "cmd_paper", "cmd_simulate", "cmd_sphere"]

@@ -23,11 +23,11 @@ run, a batch), ``_runner`` (many runs, locally), ``_distributed`` (streamed chun
 """
 
 from crosschain.montecarlo._batch import run_one
-from crosschain.montecarlo._criteria import ABS_TOL, REL_TOL, default_t_max, final_tolerance, succeeded
+from crosschain.montecarlo._criteria import ABS_TOL, REL_TOL, default_t_max, final_tolerance, state_t_max, succeeded
 from crosschain.montecarlo._report import MonteCarloReport, RunResult, report_text, rerun_command, summarize
 from crosschain.montecarlo._runner import draw_states, run_montecarlo
 from crosschain.montecarlo._suites import SpecialResult, run_special, run_suite, special_states
 
 __all__ = ["ABS_TOL", "REL_TOL", "MonteCarloReport", "RunResult", "SpecialResult", "default_t_max", "draw_states",
            "final_tolerance", "report_text", "rerun_command", "run_montecarlo", "run_one", "run_special", "run_suite",
-           "special_states", "succeeded", "summarize"]
+           "special_states", "state_t_max", "succeeded", "summarize"]

@@ -19,7 +19,7 @@ import numpy as np
 
 from crosschain._core.design import Design, design_from
 from crosschain._core.modes import Gamma
-from crosschain._core.validate import as_array, choice, one_state, positive
+from crosschain._core.validate import as_array, choice, homogeneous_size, one_state, positive
 from crosschain._sim.simulate import METHODS
 
 ABS_TOL = 1e-6  # max|x_final| <= ABS_TOL max(1, s)^3 ...
@@ -72,11 +72,25 @@ def box_size(box: float) -> float:
     return max(box, box ** 0.5, box ** (1.0 / 3.0))
 
 
+T_MAX_PER_SIZE = {"hybrid": 1e4, "sampled": 100.0}  # t_max = factor (1 + homogeneous size) [s]
+
+
 def default_t_max(box: float, method: str = "hybrid") -> float:
     """Default time limit for states in [-box, box]^5 (see the module docstring)."""
     b = positive(box, "box")
     method = choice(method, "method", METHODS)
-    return (1e4 if method == "hybrid" else 100.0) * (1.0 + box_size(b))
+    return T_MAX_PER_SIZE[method] * (1.0 + box_size(b))
+
+
+def state_t_max(x0, method: str = "hybrid") -> float:
+    """Default time limit for one state: ``default_t_max`` with the state's own homogeneous size.
+
+    The law's reach time is at most 3 pi + c(alpha, gamma) s, s = max(|x1|, |x2|, |x3|^(1/2),
+    |x4|^(1/3), |x5|^(1/3)) (docs/montecarlo.md); the limit is orders of magnitude above it, and
+    the same as a Monte-Carlo's for a box whose corner has the size of x0.
+    """
+    method = choice(method, "method", METHODS)
+    return T_MAX_PER_SIZE[method] * (1.0 + homogeneous_size(one_state(x0)))
 
 
 def final_tolerance(x0) -> float:

@@ -9,6 +9,7 @@ import numpy as np
 
 from crosschain._core.design import Design
 from crosschain._core.modes import Gamma
+from crosschain.montecarlo._criteria import ABS_TOL, REL_TOL, final_tolerance
 
 
 def _fmt(v: float) -> str:
@@ -18,10 +19,13 @@ def _fmt(v: float) -> str:
 
 def rerun_command(x0, alpha: float, gamma: float, method: str, t_max: float, dt: float,
                   direction: int = 0, d2_point: int = 0, unit_input: bool = False) -> str:
-    """The ``crosschain simulate`` command line that reproduces one run."""
+    """The ``crosschain simulate`` command line that reproduces one run, judged by the same tolerance."""
     g = str(Gamma.of(gamma))
     cmd = (f"crosschain simulate --x0 {','.join(_fmt(v) for v in np.asarray(x0, dtype=float))} "
            f"--alpha {_fmt(alpha)} --gamma {g} --method {method} --t-max {_fmt(t_max)}")
+    tol = final_tolerance(x0)
+    if tol > 0:  # 0 only at the origin, which the CLI's default tolerance judges the same
+        cmd += f" --tol {_fmt(tol)}"
     if method == "sampled":
         cmd += f" --dt {_fmt(dt)}"
     if direction or d2_point:
@@ -169,7 +173,8 @@ def report_text(report: MonteCarloReport) -> str:
         f"alpha = {r.alpha:g}, gamma = {'pi' if r.gamma else '0'}, t_max = {r.t_max:g}"
         + (f", plan (direction, d2_point) = ({r.direction:+d}, {r.d2_point:+d})" if r.direction or r.d2_point
            else "") + (", unit-input law u = K/||K||" if r.unit_input else ""),
-        f"  reached the origin: {n_ok}/{r.n} ({100 * r.success_rate:.2f} %)",
+        f"  reached the origin: {n_ok}/{r.n} ({100 * r.success_rate:.2f} %), each within its final_tolerance(x0): "
+        f"max|x_final_i| <= min({ABS_TOL:g} max(1, s)^3, {REL_TOL:g} s), s = max|x0_i|",
         f"  reach time [s]: min {rt['min']:.3f}, median {rt['median']:.3f}, p95 {rt['p95']:.3f}, "
         f"max {rt['max']:.3f}",
         f"  mode changes: at most {r.max_switches}; largest final max|x_i|: {r.max_final_error:.3g}",

@@ -36,6 +36,8 @@ class RollingSphere:
 
     Examples
     --------
+    >>> import numpy as np
+    >>> from crosschain.systems import RollingSphere
     >>> ball = RollingSphere(radius=0.5)
     >>> q = ball.flow([0, 0, 1, 0, 0, 0], [1.0, 0.0], 0.25 * np.pi)  # roll a quarter turn along x
     >>> np.round(q, 12).tolist()
