@@ -50,10 +50,10 @@ test: venv check-generated lint check-install   ## everything CI runs (incl. the
 demo: venv                     ## reproduce Section IV: timeline, Figs. 6-9, the other figures and a GIF in out/
 	$(PY) -m crosschain paper --out out
 
-montecarlo: venv               ## the full Monte-Carlo suite (long): out/montecarlo.json
+montecarlo: venv               ## the full Monte-Carlo suite: out/montecarlo.json, the tables of docs/montecarlo_suite.md
 	mkdir -p out
-	$(PY) -m crosschain montecarlo --suite full --jobs 2 --json > out/montecarlo.json || \
-	  (cat out/montecarlo.json; exit 1)
+	$(PY) -m crosschain montecarlo --suite full --jobs 2 --json > out/montecarlo.json; status=$$?; \
+	  $(PY) tools/montecarlo_tables.py out/montecarlo.json --doc docs/montecarlo_suite.md && exit $$status
 
 montecarlo-ci: venv            ## small, seeded Monte-Carlo runs: hybrid, and sampled on large states
 	$(PY) -m crosschain montecarlo --n 200 --seed 1 --box 2 --jobs 2

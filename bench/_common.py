@@ -61,19 +61,25 @@ def rel(p: Path) -> str:
 
 
 def pyplot():
-    """matplotlib.pyplot on the Agg backend (the figures are files; no display)."""
+    """matplotlib.pyplot on the Agg backend (the figures are files; no display), in crosschain's style."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    from crosschain.plots import use_style
+
+    use_style()
     return plt
 
 
 def save_figure(fig, path: Path) -> str:
-    """Lay out fig, write it to path at 120 dpi and close it; the path relative to the repo."""
+    """Lay out fig, write it to path at 120 dpi with its labels (crosschain's save) and close it; the
+    path relative to the repo."""
+    from crosschain._plotting.style import save
+
     fig.tight_layout()
-    fig.savefig(path, dpi=120)
+    save(fig, path, dpi=120)
     pyplot().close(fig)
     return rel(path)
 

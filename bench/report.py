@@ -81,13 +81,36 @@ def write_results(res: dict, out: Path) -> None:
     out.write_text(json.dumps(clean(res), indent=1) + "\n", encoding="utf-8")
 
 
-def update_readme(text: str, readme: Path) -> bool:
-    """Replace the table between the bench markers; False when the markers are missing."""
+LAWS = (("paper_default", "(a) paper's law, default design (T max‖u‖)"),
+        ("paper_fine", "(b) paper's law, `tune(objective=\"normalized\", search=\"fine\")` (T max‖u‖)"),
+        ("unit_default", "(c) unit-input law, default design (T)"),
+        ("unit_fine", "(d) unit-input law, `tune(..., search=\"fine\", unit_input=True)` (T)"))
+LAWS_START, LAWS_END = "<!-- bench-laws:start -->", "<!-- bench-laws:end -->"
+
+
+def laws_table(res: dict) -> str:
+    """The distributions of T / T_opt at ‖u‖ <= 1 of the four laws (docs/performance.md), from results.json."""
+    laws = res.get("t_ratio_opt_norm_laws")
+    if not laws:
+        return ""
+    n = next(iter(laws.values()))["n"]
+    lines = [f"| law (T ‖u‖-bound time / T_opt, ‖u‖ <= 1, {n} states) | min | median | p90 | max |",
+             "|---|---|---|---|---|"]
+    for key, name in LAWS:
+        if key in laws:
+            d = laws[key]
+            lines.append(f"| {name} | {d['min']:.2f} | {d['median']:.2f} | {d['p90']:.2f} | {d['max']:.2f} |")
+    return "\n".join(lines)
+
+
+def update_readme(text: str, readme: Path, start: str | None = None, end: str | None = None) -> bool:
+    """Replace the table between the bench markers (or start / end); False when the markers are missing."""
+    start, end = start or MARK_START, end or MARK_END
     src = readme.read_text(encoding="utf-8") if readme.is_file() else ""
-    i, j = src.find(MARK_START), src.find(MARK_END)
+    i, j = src.find(start), src.find(end)
     if i < 0 or j < i:
         return False
-    new = src[: i + len(MARK_START)] + "\n" + text + "\n" + src[j:]
+    new = src[: i + len(start)] + "\n" + text + "\n" + src[j:]
     if new != src:
         readme.write_text(new, encoding="utf-8")
     return True

@@ -100,6 +100,9 @@ def main(argv: list[str] | None = None) -> int:
             log("README.md: table updated between the bench markers")
         else:
             log("README.md: markers <!-- bench:start --> / <!-- bench:end --> not found; table printed only")
+        laws = report.laws_table(res)
+        if laws and report.update_readme(laws, ROOT / "docs" / "performance.md", report.LAWS_START, report.LAWS_END):
+            log("docs/performance.md: the four laws' table updated")
     missed = [k for k, v in res["targets"].items() if not v["met"]]
     if missed:
         log("targets missed: " + ", ".join(missed))

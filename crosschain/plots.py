@@ -3,7 +3,8 @@
 The paper's Figs. 6-9 (`paper_figures`), the time responses x1..x5, u1, u2 and ||x|| on a log scale
 (`plot_trajectory`, also ``Trajectory.plot()``), the figure-8 loops over the travelled path in the
 pre-rotated frame (`plot_loop`), a 2x2 summary (`summary_figure`) and an animated GIF
-(`animate_trajectory`, `animate_paper`). ``crosschain paper`` writes all of them.
+(`animate_trajectory`, `animate_paper`). ``crosschain paper`` writes all of them. `use_style` applies
+their style (serif, inward ticks) to figures of your own.
 """
 
 from __future__ import annotations
@@ -25,6 +26,7 @@ from crosschain._plotting.figures import (
 )
 from crosschain._plotting.paper import paper_figures
 from crosschain._plotting.sphere import animate_steer, plot_steer
+from crosschain._plotting.style import use_style
 
 
 def animate_paper(path, **kw) -> Path:
@@ -44,8 +46,6 @@ def animate_paper(path, **kw) -> Path:
     return animate_trajectory(simulate(PAPER_X0, alpha=1.0, gamma=math.pi), path, **kw)
 
 
-
-
 __all__ = ["ANIMATION", "EXTRA_FIGURES", "PAPER_FIGURES", "animate_paper", "animate_steer", "animate_trajectory",
            "loop_points", "paper_figures", "plot_loop", "plot_steer", "plot_trajectory", "summary_figure",
-           "trajectory_xi"]
+           "trajectory_xi", "use_style"]

@@ -15,6 +15,7 @@ from pathlib import Path
 DOCS = Path(__file__).resolve().parent
 ROOT = DOCS.parent
 sys.path.insert(0, str(ROOT))  # derive/ is not installed; crosschain comes from the (editable) install
+sys.path.insert(0, str(DOCS))  # _gallery: the gallery's image scraper
 os.environ.setdefault("MPLBACKEND", "Agg")
 
 import crosschain  # noqa: E402
@@ -62,6 +63,17 @@ numpydoc_show_class_members = False  # autosummary lists them; numpydoc's table 
 numpydoc_class_members_toctree = False
 numpydoc_xref_param_type = False
 
+
+def _abbreviations() -> None:
+    """The API tables show a docstring's first sentence; "Fig. 1" and "ref. [7]" do not end one."""
+    import sphinx.ext.autosummary as autosummary
+
+    extra = ("Fig.", "Figs.", "Sec.", "Eq.", "eq.", "ref.", "refs.", "cf.")
+    autosummary.WELL_KNOWN_ABBREVIATIONS = (*autosummary.WELL_KNOWN_ABBREVIATIONS, *extra)
+
+
+_abbreviations()
+
 # modules of the reference: (module, what it is)
 API_MODULES = [
     ("crosschain", "simulation, the switched feedback, transforms and the backends"),
@@ -86,7 +98,7 @@ sphinx_gallery_conf = {
     "run_stale_examples": True,  # re-run every example each build: a code change must not leave stale output
     "only_warn_on_example_error": False,
     "matplotlib_animations": False,
-    "image_scrapers": ("matplotlib",),
+    "image_scrapers": ("_gallery.scraper",),  # matplotlib's, after the label rule (units, no code names)
     "reset_modules": ("matplotlib",),
     "within_subsection_order": "FileNameSortKey",
     "write_computation_times": False,

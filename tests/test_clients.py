@@ -10,18 +10,15 @@ input_output_response). "Reached" is ||x||_inf <= 1e-6 at the end, never "the ru
 
 from __future__ import annotations
 
-import doctest
 import math
 
 import numpy as np
 import pytest
 
 import crosschain
-import crosschain._backends.control
 from tools import clients
 
-DigitalController = getattr(crosschain, "DigitalController", None)
-pytestmark = pytest.mark.skipif(DigitalController is None, reason="DigitalController (branch digital) not merged")
+DigitalController = crosschain.DigitalController
 
 X0 = np.array(crosschain.PAPER_X0)
 GAMMAS = [math.pi, 0.0]
@@ -105,12 +102,6 @@ def test_python_control_input_output_response_reaches(gamma: float) -> None:
     assert np.allclose(x[k:], ref[-1], rtol=0.0, atol=1e-12)  # u = 0 once done: the state rests
     # the memory in python-control's state says done from the sample after the one that was done
     assert DigitalController.done_of(memory[k]) and not DigitalController.done_of(memory[k - 1])
-
-
-def test_as_nlsys_docstring_example_runs() -> None:
-    pytest.importorskip("control")
-    result = doctest.testmod(crosschain._backends.control, raise_on_error=False)
-    assert result.attempted > 0 and result.failed == 0
 
 
 def test_as_nlsys_rejects_a_non_controller() -> None:

@@ -32,7 +32,7 @@ PUBLIC_MODULES = ["crosschain", "crosschain.tuning", "crosschain.optimal", "cros
 PARTIAL_MAX = 3  # fragments a page shows on purpose (the C struct API in a robot's loop); the rest run
 CODE = {"python", "sh", "c"}  # fenced languages that are code; "text" is a formula or an output
 SETUP = ("source ", "python3 -m venv", "python -m venv", ".venv/bin/pip ", "pip ")  # the environment itself
-_FENCE = re.compile(r"^```(?P<lang>[^\s`{]*)[^\n]*\n(?P<body>.*?)^```\s*$", re.S | re.M)
+_FENCE = re.compile(r"^```(?P<info>[^\n`]*)\n(?P<body>.*?)^```\s*$", re.S | re.M)
 _PRIVATE = re.compile(r"\bcrosschain\._(?!generated\b)\w+")
 
 
@@ -54,9 +54,13 @@ def _blocks() -> list[Block]:
     for page in PAGES:
         text = page.read_text()
         for m in _FENCE.finditer(text):
+            info = m.group("info").strip()
+            if info.startswith("{"):  # a MyST directive (toctree, include, ...): no code of its own
+                continue
             line = text.count("\n", 0, m.start()) + 1
             before = text[:m.start()].rstrip("\n").rsplit("\n", 1)[-1]
-            out.append(Block(page, line, m.group("lang"), m.group("body"), "<!-- snippet: partial -->" in before))
+            lang = info.split()[0] if info else ""
+            out.append(Block(page, line, lang, m.group("body"), "<!-- snippet: partial -->" in before))
     return out
 
 
@@ -65,8 +69,25 @@ PYTHON = [b for b in BLOCKS if b.lang == "python" and not b.partial]
 SHELL = [b for b in BLOCKS if b.lang == "sh" and not b.partial]
 
 
+def _indented_blocks() -> list[str]:
+    """Indented (4-space) code blocks outside fences and lists: code a reader cannot tell from a formula."""
+    found = []
+    for page in PAGES:
+        lines, fenced, prev = page.read_text().splitlines(), False, ""
+        for i, line in enumerate(lines):
+            if line.startswith("```"):
+                fenced = not fenced
+            elif not fenced and line.startswith("    ") and i and not lines[i - 1].strip() \
+                    and not re.match(r"\s*([-*]|\d+\.)\s", prev) and not prev.startswith("  "):
+                found.append(f"{page.relative_to(ROOT)}:{i + 1}")
+            if line.strip():
+                prev = line
+    return found
+
+
 def test_every_fenced_block_names_its_language():
     """A bare fence hides whether it is code to run or a formula; indented code blocks likewise."""
+    assert not _indented_blocks(), f"indented code blocks (fence them as python, sh or text): {_indented_blocks()}"
     bare = [b.id for b in BLOCKS if not b.lang]
     assert not bare, f"fenced blocks without a language (python, sh, c, or text for formulas): {bare}"
     unknown = [(b.id, b.lang) for b in BLOCKS if b.lang not in CODE | {"text"}]

@@ -7,9 +7,10 @@ the controller is called exactly once per sample. Sample maps: the exact zero-or
 CasADi integrator over the sample with u a parameter; and python-control (as_nlsys +
 interconnect + input_output_response).
 
-Usage: ``python tools/clients.py [--dt 1e-2] [--n 4]``: prints, per client and state, the
-final ||x||_inf, the time the controller reported done, and the hybrid (event-driven)
-reach time, as the Markdown table of docs/clients.md.
+Usage: ``python tools/clients.py [--dt 1e-2] [--n 2] [--doc docs/clients.md]``: prints, per
+client and state, the final ||x||_inf, the time the controller reported done, and the hybrid
+(event-driven) reach time, as the Markdown table of docs/clients.md (written between its
+markers with --doc).
 """
 
 from __future__ import annotations
@@ -17,7 +18,7 @@ from __future__ import annotations
 import argparse
 import math
 import time
-import warnings
+from pathlib import Path
 
 import numpy as np
 
@@ -104,10 +105,8 @@ def python_control_run(ctrl, x0, t_max: float) -> tuple[np.ndarray, np.ndarray]:
     cl = control.interconnect([discrete_plant(control, ctrl.dt), nlsys_of(ctrl)], inplist=[],
                               outlist=STATE_NAMES, name="closed_loop")
     T = np.arange(math.ceil(t_max / ctrl.dt) + 1) * ctrl.dt
-    with warnings.catch_warnings():
-        # the documented use: X0 for the plant only, the controller's memory padded with zeros
-        warnings.filterwarnings("ignore", message="X0 too short", category=UserWarning)
-        resp = control.input_output_response(cl, T, 0, X0=[np.asarray(x0, dtype=float)])
+    # the documented use: the plant's state, then the controller's fresh (zero) memory
+    resp = control.input_output_response(cl, T, 0, X0=[np.asarray(x0, dtype=float), ctrl.memory])
     return resp.outputs.T, resp.states[5:].T
 
 
@@ -115,37 +114,56 @@ def seeded_states(n: int, seed: int = 9) -> np.ndarray:
     return np.random.default_rng(seed).uniform(-2.0, 2.0, (n, 5))
 
 
+MARK_BEGIN, MARK_END = "<!-- clients-measured: begin -->", "<!-- clients-measured: end -->"
+
+
+def table(dt: float, n: int) -> str:
+    """The Markdown table of docs/clients.md: every client from (51) and n seeded states, both gamma."""
+    states = [np.array(crosschain.PAPER_X0), *seeded_states(n)]
+    maps = {"ZOH": exact_zoh(dt), "solve_ivp": solve_ivp_map(dt), "CasADi cvodes": casadi_map(dt)}
+    lines = [f"`python tools/clients.py --dt {dt:g} --n {n} --doc docs/clients.md`, dt = {dt:g} s:", "",
+             "| client | state | γ | done at (s) | event-driven reach (s) | final ‖x‖∞ | wall (s) |",
+             "|---|---|---|---|---|---|---|"]
+    for gamma in (math.pi, 0.0):
+        for i, x0 in enumerate(states):
+            hyb = crosschain.simulate(x0, gamma=gamma, dense=False)
+            t_max = 3.0 * hyb.t_final + 50 * dt
+            label = "(51)" if i == 0 else f"seed 9 #{i - 1}"
+            g = "π" if gamma else "0"
+            for name, prop in maps.items():
+                ctrl = crosschain.DigitalController(dt, gamma=gamma)
+                t0 = time.perf_counter()
+                xs, _ = run_loop(ctrl, x0, t_max, prop)
+                wall = time.perf_counter() - t0
+                t_done = (len(xs) - 1) * dt if ctrl.done else math.nan  # the sample that measured done
+                lines.append(f"| {name} | {label} | {g} | {t_done:.2f} | {hyb.t_final:.2f} "
+                             f"| {np.max(np.abs(xs[-1])):.2e} | {wall:.2f} |")
+            if i == 0:
+                t0 = time.perf_counter()
+                ctrl = crosschain.DigitalController(dt, gamma=gamma)
+                xs, mem = python_control_run(ctrl, x0, t_max)
+                wall = time.perf_counter() - t0
+                done = [k for k, m in enumerate(mem) if ctrl.done_of(m)]
+                t_done = (done[0] - 1) * dt if done else math.nan  # memory k holds the step of sample k-1
+                lines.append(f"| python-control | {label} | {g} | {t_done:.2f} | {hyb.t_final:.2f} "
+                             f"| {np.max(np.abs(xs[-1])):.2e} | {wall:.2f} |")
+    return "\n".join(lines)
+
+
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--dt", type=float, default=1e-2)
     p.add_argument("--n", type=int, default=2, help="seeded states besides (51)")
+    p.add_argument("--doc", type=Path, default=None, help="Markdown page whose measured table is rewritten")
     a = p.parse_args(argv)
-    states = [np.array(crosschain.PAPER_X0), *seeded_states(a.n)]
-    maps = {"ZOH": exact_zoh(a.dt), "solve_ivp": solve_ivp_map(a.dt), "CasADi cvodes": casadi_map(a.dt)}
-    print("| client | state | γ | done at (s) | hybrid reach (s) | final ‖x‖∞ | wall (s) |")
-    print("|---|---|---|---|---|---|---|")
-    for gamma in (math.pi, 0.0):
-        for i, x0 in enumerate(states):
-            hyb = crosschain.simulate(x0, gamma=gamma, dense=False)
-            t_max = 3.0 * hyb.t_final + 50 * a.dt
-            label = "(51)" if i == 0 else f"seed 9 #{i - 1}"
-            for name, prop in maps.items():
-                ctrl = crosschain.DigitalController(a.dt, gamma=gamma)
-                t0 = time.perf_counter()
-                xs, _ = run_loop(ctrl, x0, t_max, prop)
-                wall = time.perf_counter() - t0
-                t_done = (len(xs) - 1) * a.dt if ctrl.done else math.nan
-                print(f"| {name} | {label} | {gamma:.4g} | {t_done:.2f} | {hyb.t_final:.2f} "
-                      f"| {np.max(np.abs(xs[-1])):.2e} | {wall:.2f} |")
-            if i == 0:
-                t0 = time.perf_counter()
-                ctrl = crosschain.DigitalController(a.dt, gamma=gamma)
-                xs, mem = python_control_run(ctrl, x0, t_max)
-                wall = time.perf_counter() - t0
-                done = [k for k, m in enumerate(mem) if ctrl.done_of(m)]
-                t_done = (done[0] - 1) * a.dt if done else math.nan  # memory k holds the step of sample k-1
-                print(f"| python-control | {label} | {gamma:.4g} | {t_done:.2f} | {hyb.t_final:.2f} "
-                      f"| {np.max(np.abs(xs[-1])):.2e} | {wall:.2f} |")
+    text = table(a.dt, a.n)
+    print(text)
+    if a.doc:
+        src = a.doc.read_text()
+        if MARK_BEGIN not in src or MARK_END not in src:
+            raise SystemExit(f"{a.doc}: markers {MARK_BEGIN} / {MARK_END} not found")
+        pre, rest = src.split(MARK_BEGIN, 1)
+        a.doc.write_text(f"{pre}{MARK_BEGIN}\n{text}\n{MARK_END}{rest.split(MARK_END, 1)[1]}")
     return 0
 
 

@@ -8,7 +8,8 @@ of D1 -> travel -> z2 at D2 -> travel -> Case 2 -> Case 1, whose durations are
 the rates of the derived mu-dynamics (see :func:`plan_times`).
 
 Usage: ``python tools/montecarlo_scaling.py [--n 2000] [--seed 11] [--jobs 2]
-[--out docs/figures/montecarlo_scaling.png]``. Prints a summary table (Markdown).
+[--out docs/figures/montecarlo_scaling.png] [--doc docs/montecarlo.md]``. Prints a summary table
+(Markdown), which --doc writes between the page's markers.
 """
 
 from __future__ import annotations
@@ -24,6 +25,7 @@ import numpy as np
 
 import crosschain
 from crosschain._law.feedback import homogeneous_size
+from crosschain.montecarlo import final_tolerance
 
 ROOT = Path(__file__).resolve().parent.parent
 HALF_PI = 0.5 * math.pi
@@ -111,7 +113,8 @@ def plan_times(x0, alpha: float, gamma: float) -> dict:
 
 
 def _one(x0, alpha: float, gamma: float) -> tuple[float, int, bool, dict]:
-    traj = crosschain.simulate(x0, alpha=alpha, gamma=gamma, dense=False, t_max=1e7)
+    # judged as the Monte-Carlo judges: within final_tolerance(x0), which grows like the rounding of large loops
+    traj = crosschain.simulate(x0, alpha=alpha, gamma=gamma, dense=False, t_max=1e7, tol=final_tolerance(x0))
     return traj.t_final, traj.n_switches, traj.reached, plan_times(x0, alpha, gamma)
 
 
@@ -151,22 +154,26 @@ def main(argv=None) -> int:
     p.add_argument("--alpha", type=float, default=1.0)
     p.add_argument("--jobs", type=int, default=2)
     p.add_argument("--out", default=str(ROOT / "docs" / "figures" / "montecarlo_scaling.png"))
+    p.add_argument("--doc", type=Path, default=None, help="Markdown page whose table (between markers) is rewritten")
     args = p.parse_args(argv)
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    from crosschain._plotting.style import save
+    from crosschain.plots import use_style
+
+    use_style()
+
     results = {g: run(args.n, args.seed, args.alpha, g, args.jobs) for g in (0.0, math.pi)}
-    fig, axs = plt.subplots(2, 3, figsize=(16, 8.5))
+    fig, axs = plt.subplots(2, 3, figsize=(16, 8.5), layout="constrained")
     ax = axs[:, :2]
     colors = {0.0: "tab:blue", math.pi: "tab:orange"}
-    names = {0.0: "gamma = 0", math.pi: "gamma = pi"}
-    print(f"alpha = {args.alpha}, {args.n} states per gamma, seed {args.seed}, "
-          "||x0|| log-uniform in [1e-2, 1e3]\n")
-    print("| gamma | reached | max switches | max \\|T/T_pred - 1\\| | near / consistent / grow chosen "
-          "| T min / median / max [s] | c in T <= 3 pi + c s | median T_best [s] | T > 1.01 T_best |")
-    print("|---|---|---|---|---|---|---|---|---|")
+    names = {0.0: r"$\gamma = 0$", math.pi: r"$\gamma = \pi$"}
+    rows = ["| gamma | reached | max mode changes | max \\|T/T_pred - 1\\| | near / consistent / grow chosen "
+            "| T min / median / max [s] | c in T <= 3 pi + c s | median T_best [s] | T > 1.01 T_best |",
+            "|---|---|---|---|---|---|---|---|---|"]
     for g, res in results.items():
         ok = res["reached"]
         rel = np.abs(res["T"][ok] / res["pred"][ok] - 1.0)
@@ -174,9 +181,9 @@ def main(argv=None) -> int:
         counts = [int(np.sum(res["choice"] == k)) for k in range(3)]
         c = envelope(res["hsize"][ok], res["T"][ok], 3 * math.pi)
         T = res["T"][ok]
-        print(f"| {'pi' if g else '0'} | {ok.sum()}/{ok.size} | {res['switches'].max()} | {rel.max():.2e} | "
-              f"{counts[0]} / {counts[1]} / {counts[2]} | {T.min():.3f} / {np.median(T):.2f} / {T.max():.1f} | "
-              f"{c:.2f} | {np.median(res['best'][ok]):.2f} | {100 * slow:.1f} % |")
+        rows.append(f"| {'pi' if g else '0'} | {ok.sum()}/{ok.size} | {res['switches'].max()} | {rel.max():.2e} | "
+                    f"{counts[0]} / {counts[1]} / {counts[2]} | {T.min():.3f} / {np.median(T):.2f} / {T.max():.1f} | "
+                    f"{c:.2f} | {np.median(res['best'][ok]):.2f} | {100 * slow:.1f} % |")
         kw = {"s": 6, "alpha": 0.5, "color": colors[g], "label": names[g]}
         jitter = (0.15 if g else -0.15)
         ax[0, 0].scatter(res["norm"], res["switches"] + jitter, **kw)
@@ -189,33 +196,41 @@ def main(argv=None) -> int:
         axs[1, 2].scatter(res["best"][ok], res["T"][ok], **kw)
         s_line = np.logspace(-2, 3, 100)
         ax[1, 0].plot(s_line, 3 * math.pi + c * s_line, color=colors[g], lw=1,
-                      label=f"3 pi + {c:.2f} s ({names[g]})")
+                      label=rf"$3\pi + {c:.2f}\,s$ ({names[g]})")
     ax[0, 0].axhline(8, color="k", ls="--", lw=1, label="8: the paper's sequence + D exit")
     ax[0, 0].axhline(10, color="k", ls=":", lw=1, label="10: with the loop enlargement")
-    ax[0, 0].set(xscale="log", xlabel="||x0||", ylabel="mode changes",
-                 title="switches (gamma = 0 drawn 0.15 lower, pi 0.15 higher)")
-    ax[0, 1].set(xscale="log", yscale="log", xlabel="||x0||", ylabel="reach time T [s]", title="reach time")
-    ax[1, 0].set(xscale="log", yscale="log", xlabel="homogeneous size s", ylabel="T [s]",
+    ax[0, 0].set(xscale="log", xlabel=r"$\|x_0\|_2$ [-]", ylabel="mode changes",
+                 title=r"mode changes ($\gamma = 0$ drawn 0.15 lower, $\pi$ 0.15 higher)")
+    ax[0, 1].set(xscale="log", yscale="log", xlabel=r"$\|x_0\|_2$ [-]", ylabel="reach time T [s]",
+                 title="reach time")
+    ax[1, 0].set(xscale="log", yscale="log", xlabel="homogeneous size s of x0 [-]", ylabel="reach time T [s]",
                  title="reach time vs homogeneous size")
     lim = [min(r["pred"].min() for r in results.values()), max(r["pred"].max() for r in results.values())]
-    ax[1, 1].plot(lim, lim, "k--", lw=1, label="T = T_pred")
-    ax[1, 1].set(xscale="log", yscale="log", xlabel="T_pred (closed form from x0) [s]", ylabel="T simulated [s]",
-                 title="simulated vs predicted")
-    axs[0, 2].set(xscale="log", yscale="log", xlabel="T / T_best", ylabel="states",
+    ax[1, 1].plot(lim, lim, "k--", lw=1, label=r"$T = T_{pred}$")
+    ax[1, 1].set(xscale="log", yscale="log", xlabel=r"$T_{pred}$ (closed form from x0) [s]",
+                 ylabel="T simulated [s]", title="simulated vs predicted")
+    axs[0, 2].set(xscale="log", yscale="log", xlabel=r"$T / T_{best}$ [-]", ylabel="states",
                   title="law's plan vs the fastest of its three plans")
     blim = [min(r["best"].min() for r in results.values()), max(r["T"].max() for r in results.values())]
-    axs[1, 2].plot(blim, blim, "k--", lw=1, label="T = T_best")
-    axs[1, 2].set(xscale="log", yscale="log", xlabel="T_best = min(near, consistent, grow) [s]",
+    axs[1, 2].plot(blim, blim, "k--", lw=1, label=r"$T = T_{best}$")
+    axs[1, 2].set(xscale="log", yscale="log", xlabel=r"$T_{best}$ = min(near, consistent, grow) [s]",
                   ylabel="T simulated [s]", title="reach time vs the fastest plan")
     for a_ in axs.flat:
         a_.legend(fontsize=7, loc="best")
         a_.grid(True, which="both", alpha=0.3)
-    fig.suptitle(f"Hybrid closed loop, alpha = {args.alpha}: {args.n} states per gamma")
-    fig.tight_layout()
+    fig.suptitle(rf"Hybrid closed loop, $\alpha = {args.alpha}$: {args.n} states per $\gamma$")
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out, dpi=110)
+    save(fig, out, dpi=110)
+    print("\n".join(rows))
     print(f"\nfigure: {out}", file=sys.stderr)
+    if args.doc:
+        begin, end = "<!-- montecarlo-scaling: begin -->", "<!-- montecarlo-scaling: end -->"
+        src = args.doc.read_text()
+        if begin not in src or end not in src:
+            raise SystemExit(f"{args.doc}: markers {begin} / {end} not found")
+        pre, rest = src.split(begin, 1)
+        args.doc.write_text(f"{pre}{begin}\n" + "\n".join(rows) + f"\n{end}{rest.split(end, 1)[1]}")
     return 0
 
 

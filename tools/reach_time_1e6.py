@@ -75,7 +75,11 @@ def figure(res: dict, t: np.ndarray | None, path: Path) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, (a1, a2) = plt.subplots(1, 2, figsize=(10, 4.0))
+    from crosschain._plotting.style import save
+    from crosschain.plots import use_style
+
+    use_style()
+    fig, (a1, a2) = plt.subplots(1, 2, figsize=(10, 4.0), layout="constrained")
     a1.hist(t, bins=200, color="C0")
     a1.set_yscale("log")
     pct = res["reach_time_percentiles"]
@@ -83,7 +87,7 @@ def figure(res: dict, t: np.ndarray | None, path: Path) -> None:
         a1.axvline(pct[k], color="k", ls=ls, lw=0.8, label=f"{k} = {pct[k]:.2f} s")
     a1.set_xlabel("reach time [s]")
     a1.set_ylabel("states")
-    a1.set_title(f"default law, {res['n']:,} states of [-2, 2]^5")
+    a1.set_title(rf"default law, {res['n']:,} states of $[-2, 2]^5$")
     a1.legend(fontsize=8)
     sw = np.array(res["switches_hist"])
     a2.bar(np.arange(sw.size), sw, color="C1")
@@ -91,9 +95,8 @@ def figure(res: dict, t: np.ndarray | None, path: Path) -> None:
     a2.set_xlabel("mode changes")
     a2.set_ylabel("states")
     a2.set_title("mode changes per run")
-    fig.tight_layout()
     path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110)
+    save(fig, path, dpi=110)
     plt.close(fig)
 
 

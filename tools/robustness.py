@@ -188,33 +188,42 @@ def table(rows: list[dict]) -> str:
 
 
 def figure(rows: list[dict], path: Path) -> None:
+    """Ultimate bound, switching rate and peak input against sigma, at u_max = 1 (crosschain's style)."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, ax = plt.subplots(1, 2, figsize=(10, 4))
+    from crosschain._plotting.style import save
+    from crosschain.plots import use_style
+
+    use_style()
+    fig, ax = plt.subplots(1, 3, figsize=(11, 3.6), layout="constrained")
     for dt, mk, col in zip(sorted({r["dt"] for r in rows}, reverse=True), "os", ("C0", "C3"), strict=False):
         sel = [r for r in rows if r["dt"] == dt and r["sigma"] > 0 and r["u_max"] == 1.0]
         s = np.array([r["sigma"] for r in sel])
-        kw = {"color": col, "marker": mk}
-        ax[0].loglog(s, [r["bound_hom"] for r in sel], "-", label=f"|x|hom worst, dt = {dt:g}", **kw)
-        ax[0].loglog(s, [r["bound_hom_median"] for r in sel], ":", label=f"|x|hom median, dt = {dt:g}", **kw)
-        ax[0].loglog(s, [r["bound_inf"] for r in sel], "--", label=f"||x||inf worst, dt = {dt:g}", **kw)
-        ax[1].semilogx(s, [r["rate"] for r in sel], "-", label=f"tail, dt = {dt:g}", **kw)
-        ax[1].semilogx(s, [r["peak_rate"] for r in sel], ":", label=f"peak 1 s, dt = {dt:g}", **kw)
+        kw = {"color": col, "marker": mk, "ms": 4}
+        ax[0].loglog(s, [r["bound_hom"] for r in sel], "-", label=rf"$|x|_{{hom}}$ worst, dt = {dt:g} s", **kw)
+        ax[0].loglog(s, [r["bound_hom_median"] for r in sel], ":", label=rf"$|x|_{{hom}}$ median, dt = {dt:g} s",
+                     **kw)
+        ax[0].loglog(s, [r["bound_inf"] for r in sel], "--", label=rf"$\|x\|_\infty$ worst, dt = {dt:g} s", **kw)
+        ax[1].semilogx(s, [r["rate"] for r in sel], "-", label=f"last {T_TAIL:g} s, dt = {dt:g} s", **kw)
+        ax[1].semilogx(s, [r["peak_rate"] for r in sel], ":", label=f"most in 1 s, dt = {dt:g} s", **kw)
+        ax[2].semilogx(s, [r["u_peak"] for r in sel], "-", label=f"dt = {dt:g} s", **kw)
     s = np.array([1e-6, 1e-2])
-    ax[0].loglog(s, s ** (1 / 3), "k:", label="sigma^(1/3)")
-    ax[0].loglog(s, s, "k-.", label="sigma")
-    ax[0].set(xlabel="noise sigma", ylabel="ultimate bound over the last T_TAIL",
-              title="ultimate bound, u_max = 1")
-    ax[1].set(xlabel="noise sigma", ylabel="mode changes per second", title="switching rate, u_max = 1")
+    ax[0].loglog(s, s ** (1 / 3), "k:", label=r"$\sigma^{1/3}$")
+    ax[0].loglog(s, s, "k-.", label=r"$\sigma$")
+    ax[0].set(xlabel=r"noise $\sigma$ [-]", ylabel=f"ultimate bound over the last {T_TAIL:g} s [-]",
+              title=r"ultimate bound, $u_{max} = 1$")
+    ax[1].set(xlabel=r"noise $\sigma$ [-]", ylabel="mode changes [1/s]", title=r"switching rate, $u_{max} = 1$")
+    ax[2].axhline(1.0, color="k", ls="--", lw=0.8, label=r"limit $u_{max} = 1$")
+    ax[2].set(xlabel=r"noise $\sigma$ [-]", ylabel=r"peak $\|u\|_\infty$ over the run [1/s]",
+              title="input against its limit", ylim=(0, 1.25))
     for a in ax:
         a.grid(True, which="both", alpha=0.3)
-        a.legend(fontsize=7)
-    fig.tight_layout()
+        a.legend(fontsize=6.5)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110)
+    save(fig, path, dpi=110)
 
 
 def write_doc(doc: Path, text: str) -> None:

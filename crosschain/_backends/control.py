@@ -2,9 +2,9 @@
 
 ``as_nlsys(ctrl)`` wraps a controller with memory (``crosschain.DigitalController``) as a
 discrete-time ``control.NonlinearIOSystem``: inputs the measured state x (5), outputs the
-held input u (2), states the controller's memory, ``dt = ctrl.dt``. python-control pads a
-short ``X0`` with zeros, and a zero memory means "not started": the controller starts at
-the first sample it sees, as ``ctrl(x)`` does.
+held input u (2), states the controller's memory, ``dt = ctrl.dt``. A zero memory means "not started":
+the controller starts at the first sample it sees, as ``ctrl(x)`` does, so the closed loop's
+initial state is ``X0=[x0, ctrl.memory]`` (the plant's state, then the fresh memory).
 
 python-control evaluates a system's output function several times per sample (the
 interconnection resolves its signals by iteration, starting from zero inputs) and its
@@ -62,7 +62,7 @@ def as_nlsys(ctrl: Any, *, name: str = "ctrl") -> Any:
 
     Examples
     --------
-    >>> import warnings, numpy as np, control, crosschain
+    >>> import numpy as np, control, crosschain
     >>> dt = 1e-2
     >>> ctrl = crosschain.DigitalController(dt)
     >>> def zoh(t, x, u, params):  # exact sample map of (1): the flow under constant u is affine in t
@@ -71,9 +71,8 @@ def as_nlsys(ctrl: Any, *, name: str = "ctrl") -> Any:
     ...                       states=5, dt=dt, name="plant")
     >>> cl = control.interconnect([plant, ctrl.as_nlsys()], inplist=[], outlist=[f"x[{i}]" for i in range(5)])
     >>> T = np.arange(1001) * dt
-    >>> with warnings.catch_warnings():
-    ...     warnings.simplefilter("ignore")  # "X0 too short; padding with zeros": the memory starts at 0
-    ...     resp = control.input_output_response(cl, T, 0, X0=[crosschain.PAPER_X0])
+    >>> # the closed loop's state: the plant's, then the controller's memory (zeros: not started)
+    >>> resp = control.input_output_response(cl, T, 0, X0=[crosschain.PAPER_X0, ctrl.memory])
     >>> bool(np.max(np.abs(resp.outputs[:, -1])) <= 1e-6)
     True
     """

@@ -94,10 +94,16 @@ def _events(ax, traj: Trajectory, labels: bool) -> None:
         top.tick_params(direction="in", length=2, pad=1.5)
 
 
+def time_limits(traj: Trajectory) -> tuple[float, float]:
+    """The time axis of a run, 3 % past its end: a line at the arrival stays inside the axes."""
+    t0, t1 = float(traj.t[0]), float(traj.t[-1])
+    return t0, t1 + 0.03 * max(t1 - t0, 1e-12)
+
+
 def _time_axes(ax, traj: Trajectory, ylabel: str, labels: bool = True) -> None:
     ax.set_xlabel(r"$t$ [s]")
     ax.set_ylabel(ylabel)
-    ax.set_xlim(traj.t[0], traj.t[-1])
+    ax.set_xlim(*time_limits(traj))
     ax.axhline(0.0, color="0.3", lw=0.4, zorder=0)
     _events(ax, traj, labels)
 
@@ -111,8 +117,8 @@ def projection_axes(ax, traj: Trajectory, j: int) -> None:
     if traj.events:
         idx = np.searchsorted(traj.t, [t for t, _ in traj.events]).clip(0, len(traj.t) - 1)
         ax.plot(x[idx, 0], x[idx, j], ".", ms=4, color="0.45", label="switching")
-    ax.set_xlabel(r"$x_1$")
-    ax.set_ylabel(rf"$x_{j + 1}$")
+    ax.set_xlabel(r"$x_1$ [-]")
+    ax.set_ylabel(rf"$x_{j + 1}$ [-]")
     ax.axhline(0.0, color="0.8", lw=0.4, zorder=0)
     ax.axvline(0.0, color="0.8", lw=0.4, zorder=0)
 
@@ -122,23 +128,23 @@ def mu_axes(ax, traj: Trajectory) -> None:
     ax.step(traj.t, traj.mu[:, 1], where="post", color="k", ls="--", label=r"$\mu_2$")
     ax.set_ylim(-1.3, 1.3)
     ax.set_yticks([-1, 0, 1])
-    _time_axes(ax, traj, r"$\mu_1,\ \mu_2$")
+    _time_axes(ax, traj, r"$\mu_1$ [1/s], $\mu_2$ [rad/s]")
     ax.legend(loc="best")
 
 
 def xi_axes(ax, traj: Trajectory, xi: np.ndarray) -> None:
     ax.plot(traj.t, xi[:, 0], color="k", label=r"$r$")
     ax.plot(traj.t, xi[:, 1], color="k", ls="--", label=r"$d$")
-    ax.plot(traj.t, xi[:, 2], color="0.45", ls="-.", label=r"$\phi$ [rad]")
+    ax.plot(traj.t, xi[:, 2], color="0.45", ls="-.", label=r"$\phi$")
     ax.axhline(-math.pi if traj.gamma else 0.0, color="0.6", lw=0.5, ls="-", zorder=0)
-    _time_axes(ax, traj, r"$r,\ d,\ \phi$")
+    _time_axes(ax, traj, r"$r,\ d$ [-], $\phi$ [rad]")
     ax.legend(loc="best")
 
 
 def z_axes(ax, traj: Trajectory, xi: np.ndarray) -> None:
     ax.plot(traj.t, xi[:, 3], color="k", label=r"$z_1$")
     ax.plot(traj.t, xi[:, 4], color="k", ls="--", label=r"$z_2$")
-    _time_axes(ax, traj, r"$z_1,\ z_2$")
+    _time_axes(ax, traj, r"$z_1,\ z_2$ [-]")
     ax.legend(loc="best")
 
 
@@ -170,8 +176,8 @@ def summary_figure(traj: Trajectory, path) -> Path:
         ax.plot(traj.x[0, 0], traj.x[0, 1], "o", ms=4, mfc="white", mec="k")
         ax.plot(traj.x[0, 0], traj.x[0, 2], "o", ms=4, mfc="white", mec="0.45")
         ax.plot(0.0, 0.0, "+", ms=8, color="k", mew=1.0)
-        ax.set_xlabel(r"$x_1$")
-        ax.set_ylabel(r"$x_2$, $x_3$")
+        ax.set_xlabel(r"$x_1$ [-]")
+        ax.set_ylabel(r"$x_2$, $x_3$ [-]")
         ax.set_title("projections")
         ax.legend(loc="best")
         xi_axes(axes[0, 1], traj, xi)
@@ -237,8 +243,8 @@ def _loop_axes(ax, traj: Trajectory, xi: np.ndarray, t: float) -> None:
             label=rf"loop at $t = {traj.t[i]:.2f}$: $r = {xi[i, 0]:.3f}$, $d = {xi[i, 1]:.3f}$", zorder=3)
     ax.plot(xb[0, 0], xb[0, 1], "o", ms=4, mfc="white", mec="k", label="start", zorder=4)
     ax.plot(0.0, 0.0, "+", ms=8, color="k", mew=1.0, zorder=4)
-    ax.set_xlabel(r"$\bar x_1$")
-    ax.set_ylabel(r"$\bar x_2$")
+    ax.set_xlabel(r"$\bar x_1$ [-]")
+    ax.set_ylabel(r"$\bar x_2$ [-]")
     ax.set_aspect("equal", adjustable="datalim")
     ax.set_title(rf"figure-8 loops (13)-(14), pre-rotated by $\theta = {traj.theta:.3f}$")
     ax.legend(loc="best")
@@ -251,7 +257,7 @@ def _plain_time_axes(ax, traj: Trajectory, ylabel: str, events: bool) -> None:
     else:
         ax.set_xlabel(r"$t$ [s]")
         ax.set_ylabel(ylabel)
-        ax.set_xlim(traj.t[0], traj.t[-1])
+        ax.set_xlim(*time_limits(traj))
 
 
 def plot_loop(traj: Trajectory, path=None, *, t: float = 0.0):
@@ -323,15 +329,16 @@ def plot_trajectory(traj: Trajectory, path=None, *, loop: bool = True, loop_t: f
         styles = ("-", "--", "-.", ":", (0, (5, 1, 1, 1, 1, 1)))
         for k in range(5):
             ax.plot(traj.t, traj.x[:, k], color=f"C{k}", ls=styles[k], label=rf"$x_{k + 1}$")
-        _plain_time_axes(ax, traj, r"$x$", events)
+        _plain_time_axes(ax, traj, r"$x_i$ [-]", events)
         ax.set_title(r"state of (1)")
         ax.legend(loc="best", ncol=5)
 
         ax = axes[0, 1]
         ax.step(traj.t, traj.u[:, 0], where="post", color="C0", label=r"$u_1$")
         ax.step(traj.t, traj.u[:, 1], where="post", color="C3", ls="--", label=r"$u_2$")
-        _plain_time_axes(ax, traj, r"$u$", events)
-        ax.set_title(r"inputs $u = (u_1, u_2)$ of (1), held from each sample")
+        _plain_time_axes(ax, traj, r"$u_i$ [1/s]", events)
+        held = "held for each sample" if traj.method == "sampled" else "constant in each phase but the travels"
+        ax.set_title(rf"inputs $u = (u_1, u_2)$ of (1), {held}")
         ax.legend(loc="best")
 
         ax = axes[1, 0]
@@ -342,9 +349,9 @@ def plot_trajectory(traj: Trajectory, path=None, *, loop: bool = True, loop_t: f
             _events(ax, traj, labels=True)
         if traj.reached:
             ax.axvline(end, color="tab:red", lw=0.8, label=rf"origin, $t = {end:.3f}$ s")
-        ax.set_xlim(traj.t[0], traj.t[-1])
+        ax.set_xlim(*time_limits(traj))
         ax.set_xlabel(r"$t$ [s]")
-        ax.set_ylabel(r"$\|x\|$")
+        ax.set_ylabel(r"$\|x\|_2$ [-]")
         ax.set_title(r"finite-time convergence: $\|x\|$ on a log scale")
         ax.legend(loc="lower left")
 
@@ -354,7 +361,7 @@ def plot_trajectory(traj: Trajectory, path=None, *, loop: bool = True, loop_t: f
             axes[1, 1].remove()
         status = f"origin at t = {end:.3f} s" if traj.reached else "origin not reached"
         fig.suptitle(rf"$\alpha = {traj.alpha:g}$, $\gamma = {gamma_tex(traj.gamma)}$, {traj.method}: {status}, "
-                     f"{traj.n_switches} switches", fontsize=9)
+                     f"{traj.n_switches} mode changes", fontsize=9)
         if path is not None:
             Path(path).parent.mkdir(parents=True, exist_ok=True)
         figs.done(fig, path)

@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from crosschain._model.rotation import quat_to_matrix
+from crosschain._plotting.style import Figures
 
 
 def _pyplot():
@@ -25,47 +26,55 @@ def plot_steer(result, *, path=None):
     ----------
     result : SteerResult
     path : str or Path, optional
-        Save the figure there (PNG).
+        Save the figure there (PNG) and close it; without a path the figure stays open in pyplot.
 
     Returns
     -------
     matplotlib.figure.Figure
     """
-    plt = _pyplot()
-    fig, ax = plt.subplots(1, 3, figsize=(13, 4))
-    q = result.q
-    ax[0].plot(q[:, 0], q[:, 1], lw=0.8)
-    ax[0].plot(q[0, 0], q[0, 1], "o", label="start")
-    ax[0].plot(result.q_target[0], result.q_target[1], "*", ms=12, label="target")
-    ax[0].set_aspect("equal")
-    ax[0].set_xlabel("x")
-    ax[0].set_ylabel("y")
-    ax[0].set_title("contact path")
-    ax[0].legend(loc="best", fontsize=8)
-    if len(result.u):
-        held = np.vstack([result.u, result.u[-1:]])  # u[k] on [t[k], t[k+1]): repeat the last to t[-1]
-        ax[1].step(result.t, held[:, 0], where="post", lw=0.7, label="u1")
-        ax[1].step(result.t, held[:, 1], where="post", lw=0.7, label="u2")
-    ax[1].set_xlabel("t")
-    ax[1].set_title("inputs (held constant)")
-    ax[1].legend(loc="best", fontsize=8)
-    k = np.arange(len(result.errors))
-    floor = 1e-18  # an error of exactly 0 has no logarithm
-    ax[2].semilogy(k, np.maximum(result.errors[:, 0], floor), "o-", label="position / rho")
-    ax[2].semilogy(k, np.maximum(result.errors[:, 1], floor), "s-", label="angle [rad]")
-    ax[2].semilogy(k, np.maximum(np.nan_to_num(result.sizes, nan=np.nan), floor), "^-",
-                   label="homogeneous size in (1)")
-    ax[2].axhline(result.tol, color="k", ls=":", lw=0.8, label="tol")
-    for i, p in enumerate(result.phases):
-        if p == "global":
-            ax[2].axvspan(i, i + 1, color="0.9")
-    ax[2].set_xlabel("iteration (shaded: global phase)")
-    ax[2].set_title("error against iteration")
-    ax[2].legend(loc="best", fontsize=8)
-    fig.tight_layout()
-    if path is not None:
-        fig.savefig(path, dpi=110)
+    figs = Figures(managed=path is None)
+    with figs.rc_context():
+        fig, ax = figs.subplots(1, 3, figsize=(11, 3.6), layout="constrained")
+        q = result.q
+        ax[0].plot(q[:, 0], q[:, 1], color="k", lw=0.8)
+        ax[0].plot(q[0, 0], q[0, 1], "o", ms=4, mfc="white", mec="k", label="start")
+        ax[0].plot(result.q_target[0], result.q_target[1], "*", ms=10, color="tab:red", label="target")
+        ax[0].set_aspect("equal", adjustable="datalim")
+        ax[0].set_xlabel(r"$x$ [unit of $\rho$]")
+        ax[0].set_ylabel(r"$y$ [unit of $\rho$]")
+        ax[0].set_title("contact path")
+        ax[0].legend(loc="best")
+        if len(result.u):
+            held = np.vstack([result.u, result.u[-1:]])  # u[k] on [t[k], t[k+1]): repeat the last to t[-1]
+            ax[1].step(result.t, held[:, 0], where="post", lw=0.7, color="C0", label=r"$u_1$")
+            ax[1].step(result.t, held[:, 1], where="post", lw=0.7, color="C3", ls="--", label=r"$u_2$")
+        ax[1].set_xlabel(r"$t$ [s]")
+        ax[1].set_ylabel(r"$u_i$ [unit of $\rho$ / s]")
+        ax[1].set_title("velocity of the contact point, held on each segment")
+        ax[1].legend(loc="best")
+        k = np.arange(len(result.errors))
+        floor = 1e-18  # an error of exactly 0 has no logarithm
+        ax[2].semilogy(k, np.maximum(result.errors[:, 0], floor), "o-", label=r"position error / $\rho$")
+        ax[2].semilogy(k, np.maximum(result.errors[:, 1], floor), "s-", label="angle error")
+        ax[2].semilogy(k, np.maximum(np.nan_to_num(result.sizes, nan=np.nan), floor), "^-",
+                       label="homogeneous size in (1)")
+        ax[2].axhline(result.tol, color="k", ls=":", lw=0.8, label="tolerance")
+        for i, p in enumerate(result.phases):
+            if p == "global":
+                ax[2].axvspan(i, i + 1, color="0.9")
+        ax[2].set_xlabel("iteration (shaded: global phase)")
+        ax[2].set_ylabel("error [-], [rad]")
+        ax[2].xaxis.set_major_locator(_integer_locator())
+        ax[2].set_title("error against iteration")
+        ax[2].legend(loc="best")
+        figs.done(fig, path)
     return fig
+
+
+def _integer_locator():
+    from matplotlib.ticker import MaxNLocator
+
+    return MaxNLocator(integer=True)
 
 
 def animate_steer(result, path, *, frames: int = 120, fps: int = 20) -> None:
@@ -103,11 +112,12 @@ def animate_steer(result, path, *, frames: int = 120, fps: int = 20) -> None:
         trace = np.vstack([q[:upto, :2], s[None, :2]])
         ax.plot(trace[:, 0], trace[:, 1], np.zeros(len(trace)), "k", lw=0.8)
         ax.plot([result.q_target[0]], [result.q_target[1]], [0], "m*", ms=10)
-        ax.set_title(f"t = {times[k]:.2f}")
+        ax.set_title(f"t = {times[k]:.2f} s")
         return []
 
     anim = FuncAnimation(fig, draw, frames=frames, blit=False)
-    anim.save(str(path), writer=PillowWriter(fps=fps))
+    with Figures(managed=True).rc_context():  # the one style, also for the frames drawn while saving
+        anim.save(str(path), writer=PillowWriter(fps=fps))
     plt.close(fig)
 
 
