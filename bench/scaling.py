@@ -11,6 +11,7 @@ from _common import BOX, SEED, log, pyplot, save_figure, stats, timed
 from controller import backends
 
 import crosschain
+from crosschain.montecarlo import final_tolerance
 
 NAME = "scaling"
 
@@ -60,7 +61,8 @@ def _reach(quick: bool, fig_dir: Path) -> dict:
     X0 = dirs * scales[:, None]
     T = np.full(n, math.nan)
     for i, x0 in enumerate(X0):
-        tr = crosschain.simulate(x0, dense=False, t_max=1e5)
+        # judged as the Monte-Carlo judges: within final_tolerance(x0), which grows like the rounding of large loops
+        tr = crosschain.simulate(x0, dense=False, t_max=1e5, tol=final_tolerance(x0))
         if tr.reached:
             T[i] = tr.t_final
     norms = np.linalg.norm(X0, axis=1)

@@ -58,7 +58,7 @@ def test_plot_trajectory_draws_the_states_inputs_and_norm(traj):
             np.testing.assert_allclose(dotted, event_times)
         red = [ln for ln in ax_n.get_lines() if ln.get_label().startswith("origin")]
         assert len(red) == 1 and float(red[0].get_xdata()[0]) == pytest.approx(traj.t_final)
-        assert ax_loop.get_xlabel() == r"$\bar x_1$"
+        assert ax_loop.get_xlabel() == r"$\bar x_1$ [-]"
         assert r"\gamma = \pi" in fig.get_suptitle()  # the symbol, not the letters "pi"
     finally:
         plt.close(fig)

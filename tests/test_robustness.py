@@ -15,9 +15,6 @@ import pytest
 import crosschain
 from tools.robustness import hom_size, noisy_zoh_run
 
-pytestmark = pytest.mark.skipif(not hasattr(crosschain, "DigitalController"),
-                                reason="DigitalController (branch digital) not merged")
-
 X0 = np.array(crosschain.PAPER_X0)
 DT, T_RUN, T_TAIL = 1e-2, 30.0, 10.0
 NOISY = (1e-6, 1e-4, 1e-2)

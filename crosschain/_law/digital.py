@@ -207,7 +207,7 @@ class DigitalController:
         return as_nlsys(self, **kw)
 
     def __repr__(self) -> str:
-        return (f"DigitalController(dt={self.dt}, alpha={self.alpha}, gamma={self.gamma}, tol={self.tol}, "
+        return (f"DigitalController(dt={self.dt}, alpha={self.alpha}, gamma={self.design.gamma!r}, tol={self.tol}, "
                 f"u_max={self.u_max}, theta={self.theta}, direction={self.direction}, d2_point={self.d2_point})")
 
 

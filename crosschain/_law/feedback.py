@@ -244,7 +244,7 @@ class SwitchedFeedback(DesignFields):
 
     def __repr__(self) -> str:
         unit = ", unit_input=True" if self.unit_input else ""
-        return (f"SwitchedFeedback(alpha={self.alpha}, gamma={float(self.gamma)}, theta={self.theta}, "
+        return (f"SwitchedFeedback(alpha={self.alpha}, gamma={self.design.gamma!r}, theta={self.theta}, "
                 f"direction={self.direction}, d2_point={self.d2_point}{unit}, tol={self.tol}, scale={self.scale})")
 
 

@@ -337,8 +337,8 @@ def plot_trajectory(traj: Trajectory, path=None, *, loop: bool = True, loop_t: f
         ax.step(traj.t, traj.u[:, 0], where="post", color="C0", label=r"$u_1$")
         ax.step(traj.t, traj.u[:, 1], where="post", color="C3", ls="--", label=r"$u_2$")
         _plain_time_axes(ax, traj, r"$u_i$ [1/s]", events)
-        held = "held for each sample" if traj.method == "sampled" else "constant in each phase but the travels"
-        ax.set_title(rf"inputs $u = (u_1, u_2)$ of (1), {held}")
+        held = "held for each sample" if traj.method == "sampled" else "event-driven"
+        ax.set_title(rf"inputs $u$ of (1), {held}")
         ax.legend(loc="best")
 
         ax = axes[1, 0]

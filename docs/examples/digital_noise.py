@@ -5,7 +5,7 @@ The digital controller under measurement noise
 ``crosschain.DigitalController`` evaluates the law once per sample, as a microcontroller would.
 Here it runs in a plain loop: a zero-order hold on (1), integrated by classical Runge-Kutta
 (4 steps per sample), with Gaussian noise on every measurement (seeded) and the inputs limited
-to |u_i| <= 2. The controller's tolerance is set above the noise: no controller can tell states
+to ``|u_i| <= 2``. The controller's tolerance is set above the noise: no controller can tell states
 apart that the noise does not.
 """
 
