@@ -63,7 +63,7 @@ montecarlo-ci: venv            ## small, seeded Monte-Carlo runs: hybrid, and sa
 reach-time-1e6: venv           ## reach-time distribution of the default law, 1e6 states of box 2 (~1-2 min)
 	mkdir -p out
 	$(PY) tools/reach_time_1e6.py --n 1000000 --seed 20240 --jobs 2 --json out/reach_time_1e6.json \
-	  --figure docs/figures/montecarlo_reach_time_1e6.png
+	  --figure docs/figures/montecarlo_reach_time_1e6.png --doc docs/montecarlo.md
 
 montecarlo-memory: venv        ## memory and states/s of the streamed Monte-Carlo at 1e5, 1e6, 1e7 states (~15 min)
 	mkdir -p out

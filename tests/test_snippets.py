@@ -17,6 +17,7 @@ import inspect
 import io
 import re
 import shlex
+import warnings
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -95,6 +96,10 @@ def test_every_fenced_block_names_its_language():
 
 
 def test_partial_blocks_are_few_and_python_ones_compile():
+    """C on a page is a fragment of a machine's loop (the complete programs are docs/examples/*.c, built by
+    tests/test_generated.py and tests/test_digital.py): it says so."""
+    unmarked = [b.id for b in BLOCKS if b.lang == "c" and not b.partial]
+    assert not unmarked, f"C blocks not marked partial: {unmarked}"
     partial = [b for b in BLOCKS if b.partial]
     assert len(partial) <= PARTIAL_MAX, [b.id for b in partial]
     for b in partial:
@@ -107,8 +112,13 @@ def test_partial_blocks_are_few_and_python_ones_compile():
 def test_python_block_runs_alone(block, tmp_path, monkeypatch):
     assert not _PRIVATE.search(block.body), f"{block.id} uses a private module: {_PRIVATE.search(block.body)[0]}"
     monkeypatch.chdir(tmp_path)  # blocks write their figures where they run
-    with contextlib.redirect_stdout(io.StringIO()):
+    with contextlib.redirect_stdout(io.StringIO()), warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
         exec(compile(block.body, block.id, "exec"), {"__name__": "__main__"})
+    # a block a reader copies prints no warning (such as python-control's "X0 too short")
+    loud = [f"{w.category.__name__}: {w.message}" for w in caught
+            if issubclass(w.category, (UserWarning, RuntimeWarning))]
+    assert not loud, f"{block.id} warns: {loud}"
 
 
 def _commands(body: str) -> list[str]:

@@ -4,9 +4,9 @@ The default law (alpha = 1, gamma = pi, theta of (34), the law's own plan, simul
 tolerances) from N states drawn by ``crosschain.montecarlo.draw_states(N, seed, 2)`` (the
 Monte-Carlo suite's seed: its first 10,000 states are the suite's box-2 states), each run by
 the closed-form event engine (crosschain._sim.batch.run_batch) in chunks over worker processes.
-Success is the hybrid criterion of crosschain.montecarlo (||x_final|| <= 1e-9 + 1e-12
-||x0||^3 after the simulator reports the origin). Writes a JSON summary and the histogram
-figure; prints the percentiles.
+Success is the criterion of crosschain.montecarlo: the simulator reports the origin and
+max|x_final_i| <= final_tolerance(x0) = min(1e-6 max(1, s)^3, 1e-3 s), s = max|x0_i|. Writes a
+JSON summary and the histogram figure; prints the percentiles.
 
     python tools/reach_time_1e6.py [--n 1000000] [--seed 20240] [--jobs 2] [--json out/reach_time_1e6.json]
         [--figure docs/figures/montecarlo_reach_time_1e6.png]
@@ -28,18 +28,20 @@ if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
 from crosschain._sim.batch import run_batch  # noqa: E402
-from crosschain.montecarlo import default_t_max, draw_states  # noqa: E402
+from crosschain.montecarlo import ABS_TOL, REL_TOL, default_t_max, draw_states  # noqa: E402
 
 BOX = 2.0
 CHUNK = 20_000
 PERCENTILES = (0.0, 1.0, 5.0, 25.0, 50.0, 75.0, 95.0, 99.0, 99.9, 99.99, 100.0)
-ABS_TOL, REL_TOL = 1e-9, 1e-12  # the hybrid success criterion of crosschain.montecarlo
+
 
 
 def _chunk(X: np.ndarray) -> dict:
     B = run_batch(X, alpha=1.0, gamma_index=1, t_max=default_t_max(BOX))
-    err = np.linalg.norm(B.x_final, axis=1)
-    ok = B.reached & (err <= ABS_TOL + REL_TOL * np.linalg.norm(X, axis=1) ** 3) & np.array([not e for e in B.error])
+    err = np.max(np.abs(B.x_final), axis=1)
+    s = np.max(np.abs(X), axis=1)  # final_tolerance(x0) of crosschain.montecarlo, for the whole chunk at once
+    tol = np.minimum(ABS_TOL * np.maximum(1.0, s) ** 3, REL_TOL * s)
+    ok = B.reached & (err <= tol) & np.array([not e for e in B.error])
     return {"ok": ok, "t": B.t_final, "sw": B.n_switches, "ph": B.n_phases, "err": err}
 
 
@@ -100,6 +102,26 @@ def figure(res: dict, t: np.ndarray | None, path: Path) -> None:
     plt.close(fig)
 
 
+MARK_BEGIN, MARK_END = "<!-- reach-time-1e6: begin -->", "<!-- reach-time-1e6: end -->"
+
+
+def doc_text(res: dict) -> str:
+    """The numbers of docs/montecarlo.md's section on this run."""
+    pct = res["reach_time_percentiles"]
+    keys = ("p0", "p1", "p5", "p25", "p50", "p75", "p95", "p99", "p99.9", "p99.99", "p100")
+    names = ("min", "p1", "p5", "p25", "median", "p75", "p95", "p99", "p99.9", "p99.99", "max")
+    hist = {k: v for k, v in enumerate(res["switches_hist"]) if v}
+    return "\n".join([
+        f"- reached the origin: {res['n_success']:,}/{res['n']:,}; largest final max|x_i| "
+        f"{res['max_final_error']:.2g}; {res['wall_s']:.0f} s wall on {res['jobs']} processes "
+        f"({res['states_per_s']:,.0f} states/s)",
+        f"- reach time [s]: mean {res['reach_time_mean']:.3f}, standard deviation {res['reach_time_std']:.3f}",
+        "", "| " + " | ".join(names) + " |", "|---" * len(names) + "|",
+        "| " + " | ".join(f"{pct[k]:.3f}" for k in keys) + " |", "",
+        "- mode changes: " + ", ".join(f"{v:,} runs with {k}" for k, v in hist.items())
+        + f"; at most {res['max_phases']} phases a run"])
+
+
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--n", type=int, default=1_000_000)
@@ -107,6 +129,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--jobs", type=int, default=2)
     p.add_argument("--json", type=Path, default=ROOT / "out" / "reach_time_1e6.json")
     p.add_argument("--figure", type=Path, default=ROOT / "docs" / "figures" / "montecarlo_reach_time_1e6.png")
+    p.add_argument("--doc", type=Path, default=None, help="Markdown page whose numbers (between markers) are rewritten")
     args = p.parse_args(argv)
     if args.n < 1 or args.jobs < 1 or args.seed < 0:
         print("reach_time_1e6: --n and --jobs must be >= 1, --seed >= 0", file=sys.stderr)
@@ -116,6 +139,12 @@ def main(argv: list[str] | None = None) -> int:
     args.json.parent.mkdir(parents=True, exist_ok=True)
     args.json.write_text(json.dumps(res, indent=1) + "\n", encoding="utf-8")
     print(json.dumps({k: v for k, v in res.items() if k not in ("failures_first_20",)}, indent=1))
+    if args.doc:
+        src = args.doc.read_text()
+        if MARK_BEGIN not in src or MARK_END not in src:
+            raise SystemExit(f"{args.doc}: markers {MARK_BEGIN} / {MARK_END} not found")
+        pre, rest = src.split(MARK_BEGIN, 1)
+        args.doc.write_text(f"{pre}{MARK_BEGIN}\n{doc_text(res)}\n{MARK_END}{rest.split(MARK_END, 1)[1]}")
     return 0 if res["success_rate"] == 1.0 else 1
 
 
