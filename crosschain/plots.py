@@ -3,7 +3,8 @@
 The paper's Figs. 6-9 (`paper_figures`), the time responses x1..x5, u1, u2 and ||x|| on a log scale
 (`plot_trajectory`, also ``Trajectory.plot()``), the figure-8 loops over the travelled path in the
 pre-rotated frame (`plot_loop`), a 2x2 summary (`summary_figure`) and an animated GIF
-(`animate_trajectory`, `animate_paper`). ``crosschain paper`` writes all of them. `use_style` applies
+(`animate_trajectory`, `animate_paper`); a sampled loop of your own beside the event-driven run
+(`plot_sampled_run`). ``crosschain paper`` writes the paper's. `use_style` applies
 their style (serif, inward ticks) to figures of your own.
 """
 
@@ -25,6 +26,7 @@ from crosschain._plotting.figures import (
     trajectory_xi,
 )
 from crosschain._plotting.paper import paper_figures
+from crosschain._plotting.sampled import plot_sampled_run
 from crosschain._plotting.sphere import animate_steer, plot_steer
 from crosschain._plotting.style import use_style
 
@@ -47,5 +49,5 @@ def animate_paper(path, **kw) -> Path:
 
 
 __all__ = ["ANIMATION", "EXTRA_FIGURES", "PAPER_FIGURES", "animate_paper", "animate_steer", "animate_trajectory",
-           "loop_points", "paper_figures", "plot_loop", "plot_steer", "plot_trajectory", "summary_figure",
-           "trajectory_xi", "use_style"]
+           "loop_points", "paper_figures", "plot_loop", "plot_sampled_run", "plot_steer", "plot_trajectory",
+           "summary_figure", "trajectory_xi", "use_style"]

@@ -11,6 +11,7 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 import crosschain
@@ -49,6 +50,15 @@ def written(tmp_path_factory) -> list[Path]:
     plots.plot_trajectory(sampled, out / "sampled.png")
     paths.append(out / "sampled.png")
     paths.append(plots.summary_figure(hybrid, out / "summary.png"))
+    ctrl, x, xs, us = crosschain.DigitalController(1e-2), np.array(crosschain.PAPER_X0), [], []
+    while not ctrl.done:
+        xs.append(x)
+        us.append(ctrl(x))
+        x = crosschain.flow_constant_input(x, us[-1], 1e-2)
+    t = np.arange(len(xs) + 1) * 1e-2
+    plots.plot_sampled_run(t, [*xs, x], us, reference=hybrid, tol=ctrl.tol, u_max=5.0, noise=1e-8,
+                           path=out / "loop.png")
+    paths.append(out / "loop.png")
     plan = crosschain.steer(RollingSphere(radius=1.0), [0.05, -0.04, 0.9950, 0.0998, 0, 0], [0, 0, 1, 0, 0, 0])
     plots.plot_steer(plan, path=out / "sphere.png")
     paths.append(out / "sphere.png")
@@ -56,7 +66,7 @@ def written(tmp_path_factory) -> list[Path]:
 
 
 def test_library_figures_have_units_and_no_code_names(written):
-    assert len(written) == 9  # Figs. 6-9, trajectory, loop, the sampled run, the summary, the sphere
+    assert len(written) == 10  # Figs. 6-9, trajectory, loop, the sampled run, the summary, a user's loop, the sphere
     for path in written:
         labels = saved_labels(path)
         assert labels, f"{path.name}: no axes recorded"
@@ -76,3 +86,11 @@ def test_the_input_panel_says_how_the_input_was_held(written):
 def test_committed_figures_have_units_and_no_code_names(path):
     labels = saved_labels(path)  # KeyError: written without crosschain's save, so not checked
     assert label_problems(labels) == [], f"{path.name}: {label_problems(labels)}"
+
+
+def test_a_sampled_run_of_the_wrong_shape_is_refused_by_name():
+    t = np.arange(4) * 0.1
+    with pytest.raises(ValueError, match=r"^x: expected shape"):
+        plots.plot_sampled_run(t, np.zeros((3, 5)), np.zeros((3, 2)))
+    with pytest.raises(ValueError, match=r"^u: expected shape"):
+        plots.plot_sampled_run(t, np.zeros((4, 5)), np.zeros((2, 2)))

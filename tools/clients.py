@@ -17,12 +17,18 @@ from __future__ import annotations
 
 import argparse
 import math
+import sys
 import time
 from pathlib import Path
 
 import numpy as np
 
 import crosschain
+
+ROOT = Path(__file__).resolve().parent.parent
+if str(ROOT) not in sys.path:  # run as a script: tools/ is not a package on the path
+    sys.path.insert(0, str(ROOT))
+from tools._pages import write_between  # noqa: E402
 
 STATE_NAMES = [f"x[{i}]" for i in range(5)]
 
@@ -114,9 +120,6 @@ def seeded_states(n: int, seed: int = 9) -> np.ndarray:
     return np.random.default_rng(seed).uniform(-2.0, 2.0, (n, 5))
 
 
-MARK_BEGIN, MARK_END = "<!-- clients-measured: begin -->", "<!-- clients-measured: end -->"
-
-
 def table(dt: float, n: int) -> str:
     """The Markdown table of docs/clients.md: every client from (51) and n seeded states, both gamma."""
     states = [np.array(crosschain.PAPER_X0), *seeded_states(n)]
@@ -159,11 +162,7 @@ def main(argv: list[str] | None = None) -> int:
     text = table(a.dt, a.n)
     print(text)
     if a.doc:
-        src = a.doc.read_text()
-        if MARK_BEGIN not in src or MARK_END not in src:
-            raise SystemExit(f"{a.doc}: markers {MARK_BEGIN} / {MARK_END} not found")
-        pre, rest = src.split(MARK_BEGIN, 1)
-        a.doc.write_text(f"{pre}{MARK_BEGIN}\n{text}\n{MARK_END}{rest.split(MARK_END, 1)[1]}")
+        write_between(a.doc, "clients-measured", text)
     return 0
 
 

@@ -25,6 +25,7 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
 from crosschain.montecarlo import draw_states, special_states  # noqa: E402
+from tools._pages import write_between  # noqa: E402
 from tools.digital_study import hybrid_times, judge, run_zoh_batch, run_zoh_scalar  # noqa: E402
 
 
@@ -56,7 +57,6 @@ def _one(job):
 
 SUITE_NAMES = {"special": "special (29 states)", "box10": "[-10, 10]^5 (1,000, seed 1)",
                "box2": "[-2, 2]^5 (10,000, seed 0)"}
-MARK_BEGIN, MARK_END = "<!-- digital-sweep: begin -->", "<!-- digital-sweep: end -->"
 
 
 def table(results: list[dict]) -> str:
@@ -68,15 +68,6 @@ def table(results: list[dict]) -> str:
                      f"| {r['done']}/{r['n']} | {r['in_time']} | {r['single_sample_mode']} | {r['max_mode_changes']} "
                      f"| {r['t_ratio_budget']['max']:.3f} | {r['contraction_per_cycle']['median']:.3g} |")
     return "\n".join(lines)
-
-
-def write_doc(doc: Path, text: str) -> None:
-    """Replace the text between the markers of doc by text."""
-    src = doc.read_text()
-    if MARK_BEGIN not in src or MARK_END not in src:
-        raise SystemExit(f"{doc}: markers {MARK_BEGIN} / {MARK_END} not found")
-    pre, rest = src.split(MARK_BEGIN, 1)
-    doc.write_text(f"{pre}{MARK_BEGIN}\n{text}\n{MARK_END}{rest.split(MARK_END, 1)[1]}")
 
 
 def main(argv=None) -> int:
@@ -95,7 +86,7 @@ def main(argv=None) -> int:
         results = json.loads(a.from_json.read_text())["runs"]
         print(table(results))
         if a.doc:
-            write_doc(a.doc, table(results))
+            write_between(a.doc, "digital-sweep", table(results))
         return 0
     jobs = [(s, float(al), g, float(dt), a.n2, a.n10) for dt in a.dts.split(",") for s in a.suites.split(",")
             for al in a.alphas.split(",") for g in (0.0, math.pi)]
@@ -109,7 +100,7 @@ def main(argv=None) -> int:
                                          "runs": results}, indent=1) + "\n")
     print(f"criteria met: {ok}; wrote {a.out}")
     if a.doc:
-        write_doc(a.doc, table(results))
+        write_between(a.doc, "digital-sweep", table(results))
     return 0 if ok else 1
 
 

@@ -225,12 +225,10 @@ def main(argv=None) -> int:
     print("\n".join(rows))
     print(f"\nfigure: {out}", file=sys.stderr)
     if args.doc:
-        begin, end = "<!-- montecarlo-scaling: begin -->", "<!-- montecarlo-scaling: end -->"
-        src = args.doc.read_text()
-        if begin not in src or end not in src:
-            raise SystemExit(f"{args.doc}: markers {begin} / {end} not found")
-        pre, rest = src.split(begin, 1)
-        args.doc.write_text(f"{pre}{begin}\n" + "\n".join(rows) + f"\n{end}{rest.split(end, 1)[1]}")
+        sys.path.insert(0, str(ROOT))
+        from tools._pages import write_between
+
+        write_between(args.doc, "montecarlo-scaling", "\n".join(rows))
     return 0
 
 

@@ -16,7 +16,11 @@ import json
 import sys
 from pathlib import Path
 
-MARK_BEGIN, MARK_END = "<!-- montecarlo-suite: begin -->", "<!-- montecarlo-suite: end -->"
+ROOT = Path(__file__).resolve().parent.parent
+if str(ROOT) not in sys.path:  # run as a script: tools/ is not a package on the path
+    sys.path.insert(0, str(ROOT))
+from tools._pages import write_between  # noqa: E402
+
 STATS = "| reached | T min | T median | T p95 | T max | max mode changes | max final max\\|x_i\\| | wall [s] |"
 
 
@@ -50,14 +54,6 @@ def tables(reports: list[dict]) -> str:
     return "\n".join(lines)
 
 
-def write_doc(doc: Path, text: str) -> None:
-    src = doc.read_text()
-    if MARK_BEGIN not in src or MARK_END not in src:
-        raise SystemExit(f"{doc}: markers {MARK_BEGIN} / {MARK_END} not found")
-    pre, rest = src.split(MARK_BEGIN, 1)
-    doc.write_text(f"{pre}{MARK_BEGIN}\n{text}\n{MARK_END}{rest.split(MARK_END, 1)[1]}")
-
-
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("json", type=Path, help="the output of crosschain montecarlo --suite full --json")
@@ -71,7 +67,7 @@ def main(argv: list[str] | None = None) -> int:
     text = tables(reports)
     print(text)
     if a.doc:
-        write_doc(a.doc, text)
+        write_between(a.doc, "montecarlo-suite", text)
     return 0
 
 

@@ -102,9 +102,6 @@ def figure(res: dict, t: np.ndarray | None, path: Path) -> None:
     plt.close(fig)
 
 
-MARK_BEGIN, MARK_END = "<!-- reach-time-1e6: begin -->", "<!-- reach-time-1e6: end -->"
-
-
 def doc_text(res: dict) -> str:
     """The numbers of docs/montecarlo.md's section on this run."""
     pct = res["reach_time_percentiles"]
@@ -140,11 +137,9 @@ def main(argv: list[str] | None = None) -> int:
     args.json.write_text(json.dumps(res, indent=1) + "\n", encoding="utf-8")
     print(json.dumps({k: v for k, v in res.items() if k not in ("failures_first_20",)}, indent=1))
     if args.doc:
-        src = args.doc.read_text()
-        if MARK_BEGIN not in src or MARK_END not in src:
-            raise SystemExit(f"{args.doc}: markers {MARK_BEGIN} / {MARK_END} not found")
-        pre, rest = src.split(MARK_BEGIN, 1)
-        args.doc.write_text(f"{pre}{MARK_BEGIN}\n{doc_text(res)}\n{MARK_END}{rest.split(MARK_END, 1)[1]}")
+        from tools._pages import write_between
+
+        write_between(args.doc, "reach-time-1e6", doc_text(res))
     return 0 if res["success_rate"] == 1.0 else 1
 
 

@@ -57,24 +57,5 @@ print(f"tolerance {TOL:g}, noise {NOISE:g}, dt {DT:g} s, largest |u_i| {np.abs(u
 # The input is drawn as held on each sample, with its limit; the distance to the origin against
 # the tolerance and the noise level.
 
-import matplotlib.pyplot as plt
-
-plots.use_style()
-fig, (a1, a2, a3) = plt.subplots(3, 1, figsize=(7, 7), sharex=True, layout="constrained")
-for j in range(5):
-    a1.plot(ts, xs[:, j], color=f"C{j}", label=f"$x_{j + 1}$")
-a1.legend(ncol=5)
-a1.set_ylabel("$x_i$ [-]")
-a1.set_title(f"zero-order hold, dt = {DT:g} s, measurement noise {NOISE:g}, $|u_i| \\leq {U_MAX:g}$")
-a2.step(ts[:-1], us[:, 0], where="post", color="C0", label="$u_1$")
-a2.step(ts[:-1], us[:, 1], where="post", color="C3", label="$u_2$")
-for bound in (U_MAX, -U_MAX):
-    a2.axhline(bound, color="k", lw=0.8, ls="--")
-a2.set_ylabel("$u_i$ [1/s]")
-a2.legend(ncol=2, title=f"limit $\\pm${U_MAX:g} dashed")
-a3.semilogy(ts, np.abs(xs).max(axis=1), color="k", label=r"$\max_i |x_i|$")
-a3.axhline(TOL, color="tab:red", lw=0.8, ls=":", label=f"tolerance {TOL:g}")
-a3.axhline(NOISE, color="0.5", lw=0.8, ls="-.", label=f"noise {NOISE:g}")
-a3.set_ylabel(r"$\max_i |x_i|$ [-]")
-a3.set_xlabel("$t$ [s]")
-a3.legend()
+fig = plots.plot_sampled_run(ts, xs, us, tol=TOL, u_max=U_MAX, noise=NOISE,
+                             name=f"noisy loop, dt = {DT:g} s")

@@ -38,26 +38,7 @@ print(f"max|x_i| <= {ctrl.tol:g} from t = {T[done[0]]:.2f} s on; max|x_i| at 9 s
 # %%
 # State, input and distance to the origin
 # ---------------------------------------
-# The input is the controller's output at each sample, held until the next one.
+# The input is the controller's output at each sample, held until the next one; the
+# event-driven run dashed.
 
-import matplotlib.pyplot as plt
-
-plots.use_style()
-fig, (a1, a2, a3) = plt.subplots(3, 1, figsize=(7, 7), sharex=True, layout="constrained")
-for i in range(5):
-    a1.plot(T, xs[:, i], color=f"C{i}", label=f"$x_{i + 1}$")
-    a1.plot(reference.t, reference.x[:, i], color=f"C{i}", lw=0.6, ls="--")
-a1.set_ylabel("$x_i$ [-]")
-a1.set_title("python-control closed loop (solid) and the event-driven run (dashed)")
-a1.legend(ncol=5)
-a2.step(T, us[:, 0], where="post", color="C0", label="$u_1$, python-control")
-a2.step(T, us[:, 1], where="post", color="C3", label="$u_2$, python-control")
-a2.plot(reference.t, reference.u[:, 0], color="C0", lw=0.6, ls="--", label="$u_1$, event-driven")
-a2.plot(reference.t, reference.u[:, 1], color="C3", lw=0.6, ls="--", label="$u_2$, event-driven")
-a2.set_ylabel("$u_i$ [1/s]")
-a2.legend(ncol=2)
-a3.semilogy(T, np.maximum(np.abs(xs).max(axis=1), 1e-17), color="k", label="python-control")
-a3.axhline(ctrl.tol, color="tab:red", lw=0.8, ls=":", label=f"tolerance {ctrl.tol:g}")
-a3.set_ylabel(r"$\max_i |x_i|$ [-]")
-a3.set_xlabel("$t$ [s]")
-a3.legend()
+fig = plots.plot_sampled_run(T, xs, us, reference=reference, tol=ctrl.tol, name="python-control")

@@ -35,26 +35,6 @@ print(f"done at t = {t_done:.2f} s ({ctrl.cycle} cycles), max|x_i| = {np.abs(xs[
 # %%
 # State, input and distance to the origin
 # ---------------------------------------
-# The input is drawn as held: ``u[k]`` on ``[t[k], t[k+1])``.
+# The input is drawn as held: ``u[k]`` on ``[t[k], t[k+1])``; the event-driven run dashed.
 
-import matplotlib.pyplot as plt
-
-plots.use_style()
-fig, (a1, a2, a3) = plt.subplots(3, 1, figsize=(7, 7), sharex=True, layout="constrained")
-for i in range(5):
-    a1.plot(ts, xs[:, i], color=f"C{i}", label=f"$x_{i + 1}$")
-    a1.plot(reference.t, reference.x[:, i], color=f"C{i}", lw=0.6, ls="--")
-a1.set_ylabel("$x_i$ [-]")
-a1.set_title("SciPy RK45 loop (solid) and the event-driven run (dashed)")
-a1.legend(ncol=5)
-a2.step(ts[:-1], us[:, 0], where="post", color="C0", label="$u_1$, SciPy loop")
-a2.step(ts[:-1], us[:, 1], where="post", color="C3", label="$u_2$, SciPy loop")
-a2.plot(reference.t, reference.u[:, 0], color="C0", lw=0.6, ls="--", label="$u_1$, event-driven")
-a2.plot(reference.t, reference.u[:, 1], color="C3", lw=0.6, ls="--", label="$u_2$, event-driven")
-a2.set_ylabel("$u_i$ [1/s]")
-a2.legend(ncol=2)
-a3.semilogy(ts, np.abs(xs).max(axis=1), color="k", label="SciPy loop")
-a3.axhline(ctrl.tol, color="tab:red", lw=0.8, ls=":", label=f"tolerance {ctrl.tol:g}")
-a3.set_ylabel(r"$\max_i |x_i|$ [-]")
-a3.set_xlabel("$t$ [s]")
-a3.legend()
+fig = plots.plot_sampled_run(ts, xs, us, reference=reference, tol=ctrl.tol, name="SciPy RK45 loop")
