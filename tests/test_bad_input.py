@@ -95,6 +95,14 @@ CALLS = {
         K, x0, t_max=t_max, tol=tol, method=method, rtol=rtol, atol=atol),
         {"x0": X0, "t_max": 0.01, "tol": 1e-6, "method": "DOP853", "rtol": 1e-9, "atol": 1e-9}),
     "as_nlsys": (lambda ctrl: crosschain.as_nlsys(ctrl), {"ctrl": crosschain.DigitalController(1e-2)}),
+    "CDigitalController": (lambda dt, alpha, gamma, tol: crosschain.CDigitalController(dt, alpha=alpha, gamma=gamma,
+                                                                                        tol=tol),
+                           {"dt": 1e-2, "alpha": 1.0, "gamma": math.pi, "tol": 1e-6}),
+    "digital_step_batch": (lambda X, dt, alpha, gamma, tol, theta, direction, d2_point: crosschain.digital_step_batch(
+        X, np.zeros((3, len(crosschain.DigitalController(1e-2).memory))), dt=dt, alpha=alpha, gamma=gamma, tol=tol,
+        theta=theta, direction=direction, d2_point=d2_point),
+        {"X": XB, "dt": 1e-2, "alpha": 1.0, "gamma": math.pi, "tol": 1e-6, "theta": 0.0, "direction": 0,
+         "d2_point": 0}),
 }
 NOT_CALLABLE = {"ALPHA_RANGE", "MODE_NAMES", "PAPER_EVENT_TIMES", "PAPER_X0"}
 VOCABULARY = {"Mode"}  # an IntEnum of the generated mode table: Mode(v) is a lookup, tested in test_simulate
@@ -195,8 +203,8 @@ def table():
             for label, value in bads:
                 if fname == "casadi_batch" and label == "one state":
                     continue  # a (5,) x is valid there: an input shared by the whole batch
-                if fname == "Design" and arg == "theta" and value is None:
-                    continue  # a Design's theta None means (34) at the first state
+                if fname in ("Design", "digital_step_batch") and arg == "theta" and value is None:
+                    continue  # theta None means (34) at the first state
                 if fname == "CFeedback" and label in NEW_LIMITS and not CFEEDBACK_TAKES_DESIGN:
                     continue  # the range checks arrive with CFeedback(design=...) (branch r2, INTERFACES.md)
                 tid = f"{fname}-{arg}-{label}"

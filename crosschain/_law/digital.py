@@ -14,7 +14,17 @@ import numpy as np
 
 from crosschain._core.design import design_from
 from crosschain._core.modes import Mode
-from crosschain._core.validate import MAX_REACH_TOL, MIN_DT, as_array, gamma_index, positive
+from crosschain._core.validate import (
+    MAX_REACH_TOL,
+    MIN_DT,
+    as_array,
+    check_alpha,
+    gamma_index,
+    plan_sign,
+    positive,
+    real,
+    real_array,
+)
 from crosschain._generated import digital_scalar as _scalar
 
 MEMORY_FIELDS: tuple[str, ...] = tuple(_scalar.MEMORY)
@@ -253,11 +263,45 @@ def step_batch(X, M, *, dt: float, alpha=1.0, gamma: float = math.pi, tol: float
     """
     from crosschain._generated import numpy_kernels as K
 
+    X, M, par = _batch_arguments(X, M, dt=dt, alpha=alpha, tol=tol, u_max=u_max, theta=theta, direction=direction,
+                                 d2_point=d2_point)
     fn = getattr(K, _NUMPY_STEP[gamma_index(gamma)])
-    fixed = 0.0 if theta is None else 1.0
-    th = 0.0 if theta is None else theta
-    out = fn(X, M, alpha, dt, tol, u_max, th, fixed, direction, d2_point)
+    out = fn(X, M, *par)
     return out[:, :2], out[:, 2:]
+
+
+def _batch_arguments(X, M, *, dt, alpha, tol, u_max, theta, direction, d2_point) -> tuple:
+    """The arguments of step_batch, validated (ValueError naming the argument), in the kernel's order."""
+    X, single = as_array(X, "X", 5)
+    if single:
+        raise ValueError("X: expected a batch of states of shape (n, 5); DigitalController.step takes one")
+    n = X.shape[0]
+    M = real_array(M, "M")
+    if M.shape != (n, N_MEMORY):
+        raise ValueError(f"M: expected shape ({n}, {N_MEMORY}) (a memory per state of X), got {M.shape}")
+
+    def per_state(value, name: str, check) -> np.ndarray | float:
+        if np.ndim(value) == 0:
+            return check(value, name)
+        arr = real_array(value, name)
+        if arr.shape != (n,):
+            raise ValueError(f"{name}: expected a number or shape ({n},), got {arr.shape}")
+        for v in arr:
+            check(v, name)
+        return arr
+
+    dt = positive(dt, "dt")
+    if dt < MIN_DT:
+        raise ValueError(f"dt: must be >= {MIN_DT:g}, got {dt:g}")
+    tol = positive(tol, "tol")
+    if tol > MAX_REACH_TOL:
+        raise ValueError(f"tol: the done tolerance must be <= {MAX_REACH_TOL:g}, got {tol:g}")
+    u_max = 0.0 if u_max == 0 else positive(u_max, "u_max")  # 0: no limit
+    alpha = per_state(alpha, "alpha", check_alpha)
+    th = 0.0 if theta is None else per_state(theta, "theta", real)
+    direction = per_state(direction, "direction", plan_sign)
+    d2_point = per_state(d2_point, "d2_point", plan_sign)
+    return X, M, (alpha, dt, tol, u_max, th, 0.0 if theta is None else 1.0, direction, d2_point)
 
 
 class CDigitalController(DigitalController):
