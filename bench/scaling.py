@@ -11,6 +11,7 @@ from _common import BOX, SEED, log, pyplot, save_figure, stats, timed
 from controller import backends
 
 import crosschain
+from crosschain.montecarlo import final_tolerance
 
 NAME = "scaling"
 
@@ -39,9 +40,9 @@ def _batch(quick: bool, fig_dir: Path) -> dict:
     for (k, v), mk in zip(res.items(), "osd^", strict=True):
         ax.loglog(sizes, np.array(v) * 1e6, marker=mk, label=k)
     ax.axhline(1.0, color="grey", lw=0.8, ls="--")
-    ax.text(sizes[0], 1.05, "1 us/state (1e6 states/s)", color="grey", fontsize=8, va="bottom")
-    ax.set_xlabel("batch size (states)")
-    ax.set_ylabel("time per state (us)")
+    ax.text(sizes[0], 1.05, "1 µs a state (1e6 states/s)", color="grey", fontsize=8, va="bottom")
+    ax.set_xlabel("states in the batch")
+    ax.set_ylabel("time per state [µs]")
     ax.set_title("u = K(x): time per state vs batch size")
     ax.grid(True, which="both", alpha=0.3)
     ax.legend()
@@ -60,7 +61,8 @@ def _reach(quick: bool, fig_dir: Path) -> dict:
     X0 = dirs * scales[:, None]
     T = np.full(n, math.nan)
     for i, x0 in enumerate(X0):
-        tr = crosschain.simulate(x0, dense=False, t_max=1e5)
+        # judged as the Monte-Carlo judges: within final_tolerance(x0), which grows like the rounding of large loops
+        tr = crosschain.simulate(x0, dense=False, t_max=1e5, tol=final_tolerance(x0))
         if tr.reached:
             T[i] = tr.t_final
     norms = np.linalg.norm(X0, axis=1)
@@ -76,16 +78,16 @@ def _reach(quick: bool, fig_dir: Path) -> dict:
     a1.axhline(2 * math.pi, color="k", ls="--", lw=0.8, label=r"$2\pi$")
     xs = np.logspace(-2, 3, 50)
     a1.loglog(xs, xs, "k:", lw=0.8, label=r"$\|x_0\|$")
-    a1.set_xlabel(r"$\|x_0\|$")
-    a1.set_ylabel("reach time (hybrid)")
+    a1.set_xlabel(r"$\|x_0\|_2$ [-]")
+    a1.set_ylabel("reach time, hybrid [s]")
     a1.set_title(r"reach time vs $\|x_0\|$ ($\alpha = 1$, $\gamma = \pi$, $\theta$ of (34))")
     a1.grid(True, which="both", alpha=0.3)
     a1.legend()
     a2.loglog(hs[ok], T[ok], ".", ms=4)
     ss = np.logspace(math.log10(max(hs[ok].min(), 1e-3)), math.log10(hs[ok].max()), 50)
     a2.loglog(ss, 2 * math.pi + c_fit * ss, "k--", lw=0.8, label=rf"$2\pi + {c_fit:.2f}\,s$ (median fit, s > 10)")
-    a2.set_xlabel(r"homogeneous size s = max(|x1|, |x2|, |x3|$^{1/2}$, |x4|$^{1/3}$, |x5|$^{1/3}$)")
-    a2.set_ylabel("reach time (hybrid)")
+    a2.set_xlabel(r"homogeneous size s = max(|x1|, |x2|, |x3|$^{1/2}$, |x4|$^{1/3}$, |x5|$^{1/3}$) [-]")
+    a2.set_ylabel("reach time, hybrid [s]")
     a2.set_title("against the dilation of (1)")
     a2.grid(True, which="both", alpha=0.3)
     a2.legend()

@@ -14,7 +14,17 @@ import numpy as np
 
 from crosschain._core.design import design_from
 from crosschain._core.modes import Mode
-from crosschain._core.validate import MAX_REACH_TOL, MIN_DT, as_array, gamma_index, positive
+from crosschain._core.validate import (
+    MAX_REACH_TOL,
+    MIN_DT,
+    as_array,
+    check_alpha,
+    gamma_index,
+    plan_sign,
+    positive,
+    real,
+    real_array,
+)
 from crosschain._generated import digital_scalar as _scalar
 
 MEMORY_FIELDS: tuple[str, ...] = tuple(_scalar.MEMORY)
@@ -207,7 +217,7 @@ class DigitalController:
         return as_nlsys(self, **kw)
 
     def __repr__(self) -> str:
-        return (f"DigitalController(dt={self.dt}, alpha={self.alpha}, gamma={self.gamma}, tol={self.tol}, "
+        return (f"DigitalController(dt={self.dt}, alpha={self.alpha}, gamma={self.design.gamma!r}, tol={self.tol}, "
                 f"u_max={self.u_max}, theta={self.theta}, direction={self.direction}, d2_point={self.d2_point})")
 
 
@@ -215,40 +225,101 @@ def step_batch(X, M, *, dt: float, alpha=1.0, gamma: float = math.pi, tol: float
                theta=None, direction=0, d2_point=0) -> tuple[np.ndarray, np.ndarray]:
     """One sample for a batch of independent controllers (vectorised generated NumPy step).
 
+    Public as ``crosschain.digital_step_batch``: row i is ``DigitalController.step(M[i], X[i])``
+    of a controller with the same parameters.
+
     Parameters
     ----------
     X : array_like, shape (n, 5)
         Measured states.
     M : array_like, shape (n, N_MEMORY)
-        Their memories.
+        Their memories (all zeros: not started).
+    dt : float
+        Sampling period, > 0.
     alpha, theta : float or array_like of shape (n,)
         Per-controller design (theta None: (34) at each controller's first sample).
+    gamma : {0, pi}
+        Final reference of phi (43), one for the batch.
+    tol : float
+        Done tolerance on max|x_i|.
     u_max : float
-        0 for no limit.
+        Bound on |u_i|; 0 for no limit.
+    direction, d2_point : {0, 1, -1} or array_like of shape (n,)
+        Plan inputs of the law.
 
     Returns
     -------
     U : numpy.ndarray, shape (n, 2)
     M : numpy.ndarray, shape (n, N_MEMORY)
+
+    Examples
+    --------
+    >>> import numpy as np, crosschain
+    >>> X = np.array([crosschain.PAPER_X0, [0.3, -0.2, 0.1, 0.05, -0.4]])
+    >>> M0 = np.zeros((2, len(crosschain.DigitalController(1e-2).memory)))  # not started
+    >>> U, M = crosschain.digital_step_batch(X, M0, dt=1e-2)
+    >>> U.shape, M.shape[0]
+    ((2, 2), 2)
     """
     from crosschain._generated import numpy_kernels as K
 
+    X, M, par = _batch_arguments(X, M, dt=dt, alpha=alpha, tol=tol, u_max=u_max, theta=theta, direction=direction,
+                                 d2_point=d2_point)
     fn = getattr(K, _NUMPY_STEP[gamma_index(gamma)])
-    fixed = 0.0 if theta is None else 1.0
-    th = 0.0 if theta is None else theta
-    out = fn(X, M, alpha, dt, tol, u_max, th, fixed, direction, d2_point)
+    out = fn(X, M, *par)
     return out[:, :2], out[:, 2:]
 
 
+def _batch_arguments(X, M, *, dt, alpha, tol, u_max, theta, direction, d2_point) -> tuple:
+    """The arguments of step_batch, validated (ValueError naming the argument), in the kernel's order."""
+    X, single = as_array(X, "X", 5)
+    if single:
+        raise ValueError("X: expected a batch of states of shape (n, 5); DigitalController.step takes one")
+    n = X.shape[0]
+    M = real_array(M, "M")
+    if M.shape != (n, N_MEMORY):
+        raise ValueError(f"M: expected shape ({n}, {N_MEMORY}) (a memory per state of X), got {M.shape}")
 
+    def per_state(value, name: str, check) -> np.ndarray | float:
+        if np.ndim(value) == 0:
+            return check(value, name)
+        arr = real_array(value, name)
+        if arr.shape != (n,):
+            raise ValueError(f"{name}: expected a number or shape ({n},), got {arr.shape}")
+        for v in arr:
+            check(v, name)
+        return arr
+
+    dt = positive(dt, "dt")
+    if dt < MIN_DT:
+        raise ValueError(f"dt: must be >= {MIN_DT:g}, got {dt:g}")
+    tol = positive(tol, "tol")
+    if tol > MAX_REACH_TOL:
+        raise ValueError(f"tol: the done tolerance must be <= {MAX_REACH_TOL:g}, got {tol:g}")
+    u_max = 0.0 if u_max == 0 else positive(u_max, "u_max")  # 0: no limit
+    alpha = per_state(alpha, "alpha", check_alpha)
+    th = 0.0 if theta is None else per_state(theta, "theta", real)
+    direction = per_state(direction, "direction", plan_sign)
+    d2_point = per_state(d2_point, "d2_point", plan_sign)
+    return X, M, (alpha, dt, tol, u_max, th, 0.0 if theta is None else 1.0, direction, d2_point)
 
 
 class CDigitalController(DigitalController):
     """The same controller, its step in compiled C (generated/c/crosschain_digital.c via ctypes).
 
-    Same parameters and protocol as DigitalController; needs gcc once (crosschain.compile_library).
-    Used to check that the C and Python controllers give the same inputs, and by C users as the
-    reference of the struct API (crosschain_digital_init / _step).
+    Same protocol as DigitalController; needs gcc once (crosschain.compile_library). It gives the
+    same inputs as the Python step (tests/test_digital.py) and is the reference of the C struct
+    API (crosschain_digital_init / _step / _done).
+
+    Parameters
+    ----------
+    dt : float
+        Sampling period, > 0.
+    library : str or path, optional
+        A compiled crosschain library; default: the cached one of crosschain.compile_library().
+    **kw
+        The keyword parameters of DigitalController (alpha, gamma, tol, u_max, theta, direction,
+        d2_point, design).
     """
 
     def __init__(self, dt: float, *, library=None, **kw) -> None:
