@@ -50,10 +50,10 @@ test: venv check-generated lint check-install   ## everything CI runs (incl. the
 demo: venv                     ## reproduce Section IV: timeline, Figs. 6-9, the other figures and a GIF in out/
 	$(PY) -m crosschain paper --out out
 
-montecarlo: venv               ## the full Monte-Carlo suite (long): out/montecarlo.json
+montecarlo: venv               ## the full Monte-Carlo suite: out/montecarlo.json, the tables of docs/montecarlo_suite.md
 	mkdir -p out
-	$(PY) -m crosschain montecarlo --suite full --jobs 2 --json > out/montecarlo.json || \
-	  (cat out/montecarlo.json; exit 1)
+	$(PY) -m crosschain montecarlo --suite full --jobs 2 --json > out/montecarlo.json; status=$$?; \
+	  $(PY) tools/montecarlo_tables.py out/montecarlo.json --doc docs/montecarlo_suite.md && exit $$status
 
 montecarlo-ci: venv            ## small, seeded Monte-Carlo runs: hybrid, and sampled on large states
 	$(PY) -m crosschain montecarlo --n 200 --seed 1 --box 2 --jobs 2
@@ -63,7 +63,7 @@ montecarlo-ci: venv            ## small, seeded Monte-Carlo runs: hybrid, and sa
 reach-time-1e6: venv           ## reach-time distribution of the default law, 1e6 states of box 2 (~1-2 min)
 	mkdir -p out
 	$(PY) tools/reach_time_1e6.py --n 1000000 --seed 20240 --jobs 2 --json out/reach_time_1e6.json \
-	  --figure docs/figures/montecarlo_reach_time_1e6.png
+	  --figure docs/figures/montecarlo_reach_time_1e6.png --doc docs/montecarlo.md
 
 montecarlo-memory: venv        ## memory and states/s of the streamed Monte-Carlo at 1e5, 1e6, 1e7 states (~15 min)
 	mkdir -p out
@@ -72,7 +72,7 @@ montecarlo-memory: venv        ## memory and states/s of the streamed Monte-Carl
 
 digital-sweep: venv            ## DigitalController targets on the full suites, both dt (long): out/digital_sweep.json
 	mkdir -p out
-	$(PY) tools/digital_sweep.py --jobs 2 --out out/digital_sweep.json
+	$(PY) tools/digital_sweep.py --jobs 2 --out out/digital_sweep.json --doc docs/digital_sweep.md
 
 bench-digital: venv            ## the digital controller's step cost (Python and C)
 	$(PY) bench/digital.py

@@ -23,7 +23,7 @@ ENV = {"PYTHONPATH": str(ROOT), "PATH": "/usr/bin:/bin"}  # derive/ from the sou
 
 
 def _blocks():
-    return re.findall(r"```(python|console)\n(.*?)```", PAGE.read_text(), flags=re.S)
+    return re.findall(r"```(python|text)\n(.*?)```", PAGE.read_text(), flags=re.S)
 
 
 @pytest.fixture(scope="module")
@@ -34,7 +34,7 @@ def tutorial(tmp_path_factory):
     for kind, body in _blocks():
         if kind == "python" and body.startswith("# monge.py"):
             (tmp / "monge.py").write_text(body)
-        elif kind == "console":
+        elif kind == "text" and body.startswith("$ "):
             cmd = body.splitlines()[0]
             assert cmd.startswith("$ python -m derive system")
             args = cmd[len("$ python "):].split()
@@ -61,8 +61,10 @@ def test_the_page_runs_verbatim(tutorial, monkeypatch):
         if "crosschain.steer" in body:
             import crosschain
 
+            from crosschain.systems import load
+
             try:
-                crosschain.steer(ns["monge"], ns["q0"], ns["q0"])
+                crosschain.steer(load(tmp / "monge"), [0, 0, 0, 0.5, 0], [0, 0, 0, 0.5, 0])
             except ValueError as exc:
                 if "RollingSphere" in str(exc):
                     pytest.skip("crosschain.steer takes only the sphere until the steering method lands")

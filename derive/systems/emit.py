@@ -28,10 +28,14 @@ from pathlib import Path
 import casadi as ca
 import sympy as sp
 
-from derive.codegen import Arg, Spec, casadi_function, header, numpy_source, write_text
+from derive.codegen.casadi_functions import casadi_function
+from derive.codegen.numpy_batch import numpy_source
+from derive.codegen.printing import emitter_path, header, write_text
+from derive.codegen.spec import Arg, Spec
 from derive.systems.model import HOLD, Model, U, hall_frame
 
 FORMAT = 1  # the folder format crosschain.systems.load reads
+EMITTER = emitter_path(__name__)  # what the header of every file written here names
 
 
 def specs(m: Model) -> list[Spec]:
@@ -118,8 +122,8 @@ def scalar_source(spec: Spec) -> str:
     return "\n".join(lines) + "\n"
 
 
-def emit(m: Model, out: Path, script: str) -> list[Path]:
-    """Write the folder of one system; returns the files written."""
+def emit(m: Model, out: Path, script: str = EMITTER) -> list[Path]:
+    """Write the folder of one system (headers naming ``script``, the program that ran it); returns the files."""
     out = Path(out)
     sp_list = specs(m)
     parts = [header(script), f'"""Generated NumPy kernels of the {m.name} system (derive/systems)."""', "",
@@ -161,4 +165,4 @@ def emit(m: Model, out: Path, script: str) -> list[Path]:
     return [*written, out / "manifest.json"]
 
 
-__all__ = ["FORMAT", "RESERVED", "check_names", "emit", "manifest_entry", "scalar_source", "specs"]
+__all__ = ["EMITTER", "FORMAT", "RESERVED", "check_names", "emit", "manifest_entry", "scalar_source", "specs"]

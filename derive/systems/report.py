@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 import sympy as sp
 
-from derive.codegen import header, write_text
+from derive.codegen.printing import emitter_path, header, write_text
 from derive.sphere import quaternion_rhs
 from derive.systems import body, quoted, snake, trailer
 from derive.systems.check import Row, det_at_points, fields_row, growth_counts, growth_exact, same
@@ -171,7 +171,10 @@ def all_rows(models: dict) -> list[Row]:
             *monge_rows(models["monge"]), *sphere_rows()]
 
 
-def write(out: Path, rows: list[Row], script: str) -> None:
+EMITTER = emitter_path(__name__)
+
+
+def write(out: Path, rows: list[Row], script: str = EMITTER) -> list[Path]:
     data = [r.as_dict() for r in rows]
     write_text(out / "systems_check.json", json.dumps(data, indent=2, ensure_ascii=False) + "\n")
     n_diff = sum(r.status == "differs" for r in rows)
@@ -189,6 +192,7 @@ def write(out: Path, rows: list[Row], script: str) -> None:
             derived = r.derived if len(r.derived) <= 160 else r.derived[:157] + "..."
             lines.append(f"| {r.system} | {r.item} | `{derived}` | {r.note} |")
     write_text(out / "SYSTEMS.md", "\n".join(lines) + "\n")
+    return [out / "systems_check.json", out / "SYSTEMS.md"]
 
 
-__all__ = ["all_rows", "write"]
+__all__ = ["EMITTER", "all_rows", "write"]

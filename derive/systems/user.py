@@ -27,7 +27,7 @@ import sympy as sp
 from derive.systems.emit import emit
 from derive.systems.model import Model, Param, hall_frame
 
-SCRIPT = "python -m derive system"
+SCRIPT = "python -m derive system"  # the program its files name
 RANK_TOL = 1e-9  # relative singular value below which a direction counts as dependent
 
 
