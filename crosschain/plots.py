@@ -25,6 +25,7 @@ from crosschain._plotting.figures import (
     summary_figure,
     trajectory_xi,
 )
+from crosschain._plotting.machines import animate_system, plot_iterations
 from crosschain._plotting.paper import paper_figures
 from crosschain._plotting.sampled import plot_sampled_run
 from crosschain._plotting.sphere import animate_steer, plot_steer
@@ -48,6 +49,6 @@ def animate_paper(path, **kw) -> Path:
     return animate_trajectory(simulate(PAPER_X0, alpha=1.0, gamma=math.pi), path, **kw)
 
 
-__all__ = ["ANIMATION", "EXTRA_FIGURES", "PAPER_FIGURES", "animate_paper", "animate_steer", "animate_trajectory",
-           "loop_points", "paper_figures", "plot_loop", "plot_sampled_run", "plot_steer", "plot_trajectory",
-           "summary_figure", "trajectory_xi", "use_style"]
+__all__ = ["ANIMATION", "EXTRA_FIGURES", "PAPER_FIGURES", "animate_paper", "animate_steer", "animate_system",
+           "animate_trajectory", "loop_points", "paper_figures", "plot_iterations", "plot_loop", "plot_sampled_run",
+           "plot_steer", "plot_trajectory", "summary_figure", "trajectory_xi", "use_style"]

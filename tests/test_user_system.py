@@ -60,7 +60,6 @@ def test_the_page_runs_verbatim(tutorial, monkeypatch):
             continue
         if "crosschain.steer" in body:
             import crosschain
-
             from crosschain.systems import load
 
             try:

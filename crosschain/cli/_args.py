@@ -240,12 +240,52 @@ def _add_sphere(subparsers) -> argparse.ArgumentParser:
     return p
 
 
+def numbers(text: str) -> tuple[float, ...]:
+    """Comma-separated finite numbers, any count (the system checks the count: ValueError naming the option)."""
+    return vector(len(text.split(",")))(text)
+
+
+def parameter(text: str) -> tuple[str, float]:
+    """NAME=VALUE, a system's parameter."""
+    name, sep, value = text.partition("=")
+    if not sep or not name.strip().isidentifier():
+        raise argparse.ArgumentTypeError(f"expected NAME=VALUE (e.g. h0=0.4), got {text!r}")
+    return name.strip(), finite_float(value)
+
+
+def _add_steer(subparsers) -> argparse.ArgumentParser:
+    """The ``steer`` subcommand: any built-in system from --q0 to --target."""
+    from crosschain.systems import MACHINES
+
+    defaults = {k: v.default for k, v in inspect.signature(steer).parameters.items()}
+    names = ", ".join(f"{k} ({','.join(cls().state_names)})" for k, cls in MACHINES.items())
+    p = subparsers.add_parser(
+        "steer", help="steer a machine of Fig. 1 (sphere, snake, trailer, body, monge) from --q0 to --target",
+        description="Iterative steering through the normal form (1) of any built-in (2, 3, 5) system. States: "
+        + names + ".")
+    p.add_argument("--system", required=True, choices=tuple(MACHINES), help="which machine")
+    p.add_argument("--q0", type=numbers, required=True, metavar="Q", help="initial state, comma-separated")
+    p.add_argument("--target", type=numbers, required=True, metavar="Q", help="target state, comma-separated")
+    p.add_argument("--param", type=parameter, action="append", default=[], metavar="NAME=VALUE",
+                   help="a parameter of the system (repeatable), e.g. --param h0=0.4; the others keep their defaults")
+    p.add_argument("--dt", type=finite_float, default=defaults["dt"],
+                   help=f"hold length of the law's inputs on the unit-size error (default {defaults['dt']:g})")
+    p.add_argument("--tol", type=finite_float, default=defaults["tol"],
+                   help=f"reached means system.distance(q, target) <= tol (default {defaults['tol']:g})")
+    p.add_argument("--json", action="store_true", help="print a JSON summary (with the plan t, u) instead of text")
+    p.add_argument("--out", type=out_file, metavar="FILE", help="write the plan: t, u (held on [t[k], t[k+1])) "
+                   "and q at t, as .csv, .json or .npz")
+    p.add_argument("--plot", metavar="FILE", help="write the error per iteration on a log scale (PNG)")
+    p.add_argument("--gif", metavar="FILE", help="write an animation of the machine following the plan (GIF)")
+    return p
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argparse parser of the ``crosschain`` command."""
     parser = _Parser(prog=PROG, description="Finite-time switched feedback for the cross-chained system "
                      "(Ishikawa & Astolfi), derived and checked against the paper.")
     parser.add_argument("--version", action="version", version=f"{PROG} {__version__}")
-    sub = parser.add_subparsers(dest="command", metavar="{paper,simulate,montecarlo,sphere}")
+    sub = parser.add_subparsers(dest="command", metavar="{paper,simulate,montecarlo,sphere,steer}")
     sub.required = True
 
     p = sub.add_parser("paper", help="reproduce Section IV: timeline versus the paper, Figs. 6-9",
@@ -308,6 +348,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--json", action="store_true", help="print the report(s) as JSON")
     p.add_argument("--suite", choices=("small", "full"), help="run a fixed suite of configurations instead")
     _add_sphere(sub)
+    _add_steer(sub)
     return parser
 
 

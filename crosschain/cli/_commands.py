@@ -15,6 +15,9 @@ from crosschain.cli._render import (
     print_json,
     steer_json,
     steer_text,
+    system_plan_series,
+    system_steer_json,
+    system_steer_text,
     timeline_json,
     timeline_text,
     trajectory_json,
@@ -119,6 +122,37 @@ def cmd_sphere(args) -> int:
     return 0 if result.reached else 1
 
 
-COMMANDS = {"paper": cmd_paper, "simulate": cmd_simulate, "montecarlo": cmd_montecarlo, "sphere": cmd_sphere}
+def cmd_steer(args) -> int:
+    """``crosschain steer``: 0 reached, 1 not reached (ValueError: bad input, exit 2 in main)."""
+    from crosschain.systems import MACHINES
 
-__all__ = ["COMMANDS", "cmd_montecarlo", "cmd_paper", "cmd_simulate", "cmd_sphere"]
+    cls = MACHINES[args.system]
+    params = dict(args.param)
+    known = set(cls().params)
+    unknown = sorted(set(params) - known)
+    if unknown:
+        raise UsageError(f"argument --param: {args.system} has no parameter {unknown[0]!r} "
+                         f"(its parameters: {', '.join(sorted(known)) or 'none'})")
+    system = cls(**params)
+    q0, target = system.state(args.q0, "q0"), system.state(args.target, "q_target")
+    result = steer(system, q0, target, dt=args.dt, tol=args.tol)
+    if args.plot:
+        from crosschain.plots import plot_iterations
+
+        plot_iterations(system, result, path=args.plot)
+    if args.gif:
+        from crosschain.plots import animate_system
+
+        animate_system(system, result, args.gif)
+    if args.out:
+        write_series(args.out, *system_plan_series(system, result))
+    print(json.dumps(system_steer_json(system, result), indent=2) if args.json else system_steer_text(system, result))
+    if args.out and not args.json:
+        print(f"plan: {args.out}")
+    return 0 if result.reached else 1
+
+
+COMMANDS = {"paper": cmd_paper, "simulate": cmd_simulate, "montecarlo": cmd_montecarlo, "sphere": cmd_sphere,
+            "steer": cmd_steer}
+
+__all__ = ["COMMANDS", "cmd_montecarlo", "cmd_paper", "cmd_simulate", "cmd_sphere", "cmd_steer"]

@@ -190,5 +190,51 @@ def print_json(obj) -> None:
     print(json.dumps(obj, indent=2, allow_nan=False))
 
 
+
+def _states(system, result) -> np.ndarray:
+    """The plan's states at its grid: the result's own, else the system's rollout of the plan."""
+    q = getattr(result, "q", None)
+    return np.asarray(q) if q is not None and len(q) == len(result.t) else system.rollout(result.q0, result.t, result.u)
+
+
+def _sizes(result) -> list:
+    return [None if not np.isfinite(s) else float(s) for s in np.asarray(getattr(result, "sizes", []), dtype=float)]
+
+
+def system_steer_json(system, result) -> dict:
+    """JSON-able summary of a steering result on any System (the plan t, u included)."""
+    q = _states(system, result)
+    return {"system": system.name, "params": system.params, "reached": bool(result.reached), "tol": result.tol,
+            "distance": system.distance(q[-1], result.q_target),
+            "iterations": int(getattr(result, "iterations", 0)), "sizes": _sizes(result),
+            "segments": len(result.u), "time": float(result.t[-1] - result.t[0]),
+            "q0": np.asarray(result.q0).tolist(), "q_target": np.asarray(result.q_target).tolist(),
+            "q_final": q[-1].tolist(), "plan": {"t": np.asarray(result.t).tolist(), "u": np.asarray(result.u).tolist()}}
+
+
+def system_steer_text(system, result) -> str:
+    """The human-readable report of a steering result on any System."""
+    q = _states(system, result)
+    sizes = _sizes(result)
+    lines = [f"{system!r}: {'reached' if result.reached else 'NOT reached'} (distance <= tol = {result.tol:g})",
+             f"  final distance {system.distance(q[-1], result.q_target):.3e}, time {result.t[-1] - result.t[0]:.3f}, "
+             f"{_plural(len(result.u), 'constant-input segment')}, "
+             f"{_plural(int(getattr(result, 'iterations', 0)), 'local iteration')}"]
+    if sizes:
+        lines.append("  size per iteration: " + ", ".join("-" if s is None else f"{s:.2e}" for s in sizes))
+    return "\n".join(lines)
+
+
+def system_plan_series(system, result) -> tuple[dict, dict]:
+    """The columns (t, u, q) and metadata of a plan on any System, for ``--out`` (u = 0 in the last row)."""
+    u = np.vstack([np.asarray(result.u).reshape(-1, 2), np.zeros((1, 2))])
+    columns = {"t": np.asarray(result.t), "u": u, "q": _states(system, result)}
+    meta = {"what": f"steering plan of the {system.name}: u[k] held on [t[k], t[k+1]) (u = 0 in the last row), "
+            f"q = ({', '.join(system.state_names)}) at t", "system": system.name, "params": system.params,
+            "inputs": list(system.input_names), "reached": bool(result.reached), "tol": result.tol,
+            "q0": np.asarray(result.q0).tolist(), "q_target": np.asarray(result.q_target).tolist()}
+    return columns, meta
+
 __all__ = ["events_text", "plan_series", "print_json", "status_line", "steer_json", "steer_text", "stop_reason",
-           "timeline_json", "timeline_text", "trajectory_json", "trajectory_series"]
+           "system_plan_series", "system_steer_json", "system_steer_text", "timeline_json", "timeline_text",
+           "trajectory_json", "trajectory_series"]

@@ -15,5 +15,8 @@ from crosschain.systems._machines import MomentumWheelBody, MongeSystem, ThreeLi
 from crosschain.systems._sphere import RollingSphere
 from crosschain.systems._system import HALL_WORDS, System
 
-__all__ = ["HALL_WORDS", "LoadedSystem", "MomentumWheelBody", "MongeSystem", "RollingSphere", "System",
+MACHINES = {"sphere": RollingSphere, "snake": ThreeLinkSnake, "trailer": TwoTrailer, "body": MomentumWheelBody,
+            "monge": MongeSystem}  # the built-in systems by name (crosschain steer --system)
+
+__all__ = ["HALL_WORDS", "MACHINES", "LoadedSystem", "MomentumWheelBody", "MongeSystem", "RollingSphere", "System",
            "ThreeLinkSnake", "TwoTrailer", "load", "quat_conj", "quat_mul", "quat_to_matrix", "rotation_angle"]
