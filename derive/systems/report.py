@@ -125,7 +125,25 @@ def body_rows(m) -> list[Row]:
     dz = sp.simplify(Hz.det())
     rows.append(Row("body", "det of the Hall frame in ZYX angles", q["source"], str(q["det_zyx"]), str(dz),
                     "holds" if sp.simplify(dz - q["det_zyx"]) == 0 else "differs"))
-    return rows
+    return rows + equivalence_rows(m)
+
+
+def equivalence_rows(m) -> list[Row]:
+    """The body onto the sphere by the pipeline of derive/systems/equivalence.py, at the default parameters."""
+    from derive.systems.equivalence import find_equivalence
+
+    values = {p.symbol: sp.nsimplify(p.default) if p.symbol != body.alpha else sp.pi / 2 for p in m.params}
+    r = find_equivalence(m, values)
+    src = "issue 18; models.md §4"
+    found = (f"u = M v with M = {r['M'].tolist()}, constant rotation C = {r['C'].tolist()} "
+             f"(quaternion {list(r['c'])}): q_sphere = c * conj(q_body), p = M^-1 r")
+    ok = r["blocks"] and r["rotation"] and r["translation"] and r["pushes"]
+    return [Row("body", "maps onto the rolling sphere (rho = 1) by a linear input change and a constant rotation",
+                src, "a linear input change and a constant rotation map it onto the rolling sphere", found,
+                "holds" if ok else "differs",
+                "found by matching the structure constants of the two Lie algebras at the identity (M, gauge "
+                "m12 = 0), L = H_sphere H_body^-1 (its rotation block -C, C in SO(3); translation block M^-1); "
+                "the map's push-forward of the body's fields is the sphere's, symbolically; default parameters")]
 
 
 def monge_rows(m) -> list[Row]:
