@@ -14,9 +14,10 @@ import math
 import re
 from collections.abc import Callable
 
-from crosschain import steer
+from crosschain import __version__, steer
 from crosschain._core.validate import gamma_index
-from crosschain._sim.simulate import METHODS
+from crosschain._sim.simulate import METHODS, REACH_TOL
+from crosschain.cli._output import FORMATS
 from crosschain.tuning import OBJECTIVES
 
 PROG = "crosschain"
@@ -176,6 +177,13 @@ def _gamma(text: str) -> float:
 _state = vector(5)  # x0 of (1)
 
 
+def out_file(text: str) -> str:
+    """A file name ending in .csv, .json or .npz (the format of --out)."""
+    if not text.lower().endswith(FORMATS):
+        raise argparse.ArgumentTypeError(f"the file must end in {', '.join(FORMATS)}, got {text!r}")
+    return text
+
+
 def _plan_sign(text: str) -> int:
     """-1, 0 or 1."""
     if text.strip() not in ("-1", "0", "1", "+1"):
@@ -225,8 +233,50 @@ def _add_sphere(subparsers) -> argparse.ArgumentParser:
     p.add_argument("--tol", type=finite_float, default=defaults["tol"],
                    help=f"position / rho and angle tolerance (default {defaults['tol']:g})")
     p.add_argument("--json", action="store_true", help="print a JSON summary instead of the table")
+    p.add_argument("--out", type=out_file, metavar="FILE", help="write the plan: t, u (held on [t[k], t[k+1])) "
+                   "and q at t, as .csv, .json or .npz")
     p.add_argument("--plot", metavar="FILE", help="write path, inputs and error against iteration (PNG)")
     p.add_argument("--gif", metavar="FILE", help="write an animation of the ball rolling (GIF)")
+    return p
+
+
+def numbers(text: str) -> tuple[float, ...]:
+    """Comma-separated finite numbers, any count (the system checks the count: ValueError naming the option)."""
+    return vector(len(text.split(",")))(text)
+
+
+def parameter(text: str) -> tuple[str, float]:
+    """NAME=VALUE, a system's parameter."""
+    name, sep, value = text.partition("=")
+    if not sep or not name.strip().isidentifier():
+        raise argparse.ArgumentTypeError(f"expected NAME=VALUE (e.g. h0=0.4), got {text!r}")
+    return name.strip(), finite_float(value)
+
+
+def _add_steer(subparsers) -> argparse.ArgumentParser:
+    """The ``steer`` subcommand: any built-in system from --q0 to --target."""
+    from crosschain.systems import MACHINES
+
+    defaults = {k: v.default for k, v in inspect.signature(steer).parameters.items()}
+    names = ", ".join(f"{k} ({','.join(cls().state_names)})" for k, cls in MACHINES.items())
+    p = subparsers.add_parser(
+        "steer", help="steer a machine of Fig. 1 (sphere, snake, trailer, body, monge) from --q0 to --target",
+        description="Iterative steering through the normal form (1) of any built-in (2, 3, 5) system. States: "
+        + names + ".")
+    p.add_argument("--system", required=True, choices=tuple(MACHINES), help="which machine")
+    p.add_argument("--q0", type=numbers, required=True, metavar="Q", help="initial state, comma-separated")
+    p.add_argument("--target", type=numbers, required=True, metavar="Q", help="target state, comma-separated")
+    p.add_argument("--param", type=parameter, action="append", default=[], metavar="NAME=VALUE",
+                   help="a parameter of the system (repeatable), e.g. --param h0=0.4; the others keep their defaults")
+    p.add_argument("--dt", type=finite_float, default=defaults["dt"],
+                   help=f"hold length of the law's inputs on the unit-size error (default {defaults['dt']:g})")
+    p.add_argument("--tol", type=finite_float, default=defaults["tol"],
+                   help=f"reached means system.distance(q, target) <= tol (default {defaults['tol']:g})")
+    p.add_argument("--json", action="store_true", help="print a JSON summary (with the plan t, u) instead of text")
+    p.add_argument("--out", type=out_file, metavar="FILE", help="write the plan: t, u (held on [t[k], t[k+1])) "
+                   "and q at t, as .csv, .json or .npz")
+    p.add_argument("--plot", metavar="FILE", help="write the error per iteration on a log scale (PNG)")
+    p.add_argument("--gif", metavar="FILE", help="write an animation of the machine following the plan (GIF)")
     return p
 
 
@@ -234,7 +284,8 @@ def build_parser() -> argparse.ArgumentParser:
     """The argparse parser of the ``crosschain`` command."""
     parser = _Parser(prog=PROG, description="Finite-time switched feedback for the cross-chained system "
                      "(Ishikawa & Astolfi), derived and checked against the paper.")
-    sub = parser.add_subparsers(dest="command", metavar="{paper,simulate,montecarlo,sphere}")
+    parser.add_argument("--version", action="version", version=f"{PROG} {__version__}")
+    sub = parser.add_subparsers(dest="command", metavar="{paper,simulate,montecarlo,sphere,steer}")
     sub.required = True
 
     p = sub.add_parser("paper", help="reproduce Section IV: timeline versus the paper, Figs. 6-9",
@@ -258,7 +309,11 @@ def build_parser() -> argparse.ArgumentParser:
                    help="final reference of phi (43); default pi")
     _add_method(p)
     p.add_argument("--dt", type=positive_float, default=1e-3, help="sampling period / output resolution [s]")
-    p.add_argument("--t-max", type=positive_float, default=100.0, help="time limit [s]; default 100")
+    p.add_argument("--t-max", type=positive_float, default=None,
+                   help="time limit [s]; default: 1e4 (hybrid) or 100 (sampled) times 1 + the homogeneous size "
+                   "of --x0 (crosschain.montecarlo.state_t_max; the reach time grows linearly with that size)")
+    p.add_argument("--tol", type=positive_float, default=REACH_TOL,
+                   help=f"reached means max|x_i| <= tol at the end; default {REACH_TOL:g}")
     p.add_argument("--no-prerotate", action="store_true", help="skip the pre-rotation (34)")
     _add_plan(p)
     _add_unit_input(p)
@@ -268,6 +323,8 @@ def build_parser() -> argparse.ArgumentParser:
                    "(ignores --alpha, --gamma, --direction, --d2-point, --no-prerotate; with --unit-input it "
                    "searches the unit-input law)")
     p.add_argument("--json", action="store_true", help="print a JSON summary instead of the table")
+    p.add_argument("--out", type=out_file, metavar="FILE", help="write the trajectory: t, x, u (applied from "
+                   "t on) and mode at every output sample, as .csv, .json or .npz")
     p.add_argument("--plot", metavar="FILE", help="write a 2x2 summary figure to FILE")
 
     p = sub.add_parser("montecarlo", help="random initial states: does every run reach the origin?",
@@ -291,10 +348,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--json", action="store_true", help="print the report(s) as JSON")
     p.add_argument("--suite", choices=("small", "full"), help="run a fixed suite of configurations instead")
     _add_sphere(sub)
+    _add_steer(sub)
     return parser
 
 
-_VALUED = ("--x0", "--alpha", "--box", "--dt", "--t-max", "--gamma", "--seed", "--n", "--jobs", "--direction",
+_VALUED = ("--x0", "--alpha", "--box", "--dt", "--t-max", "--tol", "--gamma", "--seed", "--n", "--jobs", "--direction",
            "--d2-point", "--q0", "--target")
 
 
@@ -322,4 +380,5 @@ def parse(argv: list[str]) -> argparse.Namespace:
     return args
 
 
-__all__ = ["MAX_JOBS", "MAX_N", "PROG", "UsageError", "build_parser", "fix_negative_values", "parse", "suggestion"]
+__all__ = ["MAX_JOBS", "MAX_N", "PROG", "UsageError", "build_parser", "fix_negative_values", "out_file", "parse",
+           "suggestion"]
