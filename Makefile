@@ -5,6 +5,7 @@ PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 export PYTHONHASHSEED := 0
 export MPLBACKEND := Agg
+PYTEST_WORKERS ?= 2
 
 .PHONY: venv generate check-generated check-install lint test test-fast test-slow demo montecarlo montecarlo-memory \
         montecarlo-ci reach-time-1e6 bench bench-ci docs clean sphere-sweep demo-sphere \
@@ -43,8 +44,10 @@ test-fast: venv                ## under a minute: the runtime, backends, CLI and
 test-slow: venv                ## the tests marked @pytest.mark.slow (make test deselects them)
 	$(PY) -m pytest -q -m slow || test $$? -eq 5  # 5: none collected, i.e. no test is marked slow
 
+# the suite on every core (pytest-xdist; CI has 2): the tests share no state but the compiled-library cache,
+# which is written atomically
 test: venv check-generated lint check-install   ## everything CI runs (incl. the docs build)
-	$(PY) -m pytest -q -m "not slow"
+	$(PY) -m pytest -q -m "not slow" -n $(PYTEST_WORKERS)
 	$(MAKE) --no-print-directory docs montecarlo-ci bench-ci
 
 demo: venv                     ## reproduce Section IV: timeline, Figs. 6-9, the other figures and a GIF in out/
