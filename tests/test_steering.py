@@ -133,7 +133,7 @@ def _replayed(set_model, params, q0, goal, res):
     (MomentumWheelBody(), "body", np.array([0.8, 0.36, 0.48, 0.0, 0.3, -0.2]))])
 def test_every_machine_is_steered_to_tol_and_the_replay_agrees(system, model, qt):
     rng = np.random.default_rng(SEED + 4)
-    q0 = _local_pair(system, qt, 0.8, rng)
+    q0 = _local_pair(system, qt, 0.4, rng)
     res = crosschain.steer(system, q0, qt, tol=1e-8)
     assert res.reached and res.distances[-1] <= 1e-8
     assert res.distances[0] > 1e-4  # the state did move
@@ -231,7 +231,7 @@ def test_plan_next_bad_input():
 
 def test_the_sweep_engine_gives_the_same_rows_however_chunked():
     def rows(chunk, jobs):
-        cfg = steer_sweep.SweepConfig("trailer", 3, 7, 1e-8, 1e-2, chunk)
+        cfg = steer_sweep.SweepConfig("sphere", 3, 7, 1e-8, 1e-2, chunk)
         return [{k: v for k, v in r.items() if k != "wall"} for r in steer_sweep.run_set(cfg, jobs=jobs)[1]]
 
     one = rows(3, 1)

@@ -165,27 +165,56 @@ def merge_holds(h: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return np.bincount(group, weights=h), v[start]
 
 
+def predicted_path(xi, h: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """The states of (1) at the plan's grid, from xi (shape (n + 1, 5)): exact, (1) is affine in a hold's time.
+
+    With u = (a, b) held for h from x: x1 += a h, x2 += b h, x3 += (b x1 - a x2) h,
+    x4 += (b x1^2 - a (x3 + x1 x2)) h, x5 += (b (x1 x2 - x3) - a x2^2) h (crosschain.flow_constant_input),
+    each increment a function of the lighter coordinates at the hold's start: cumulative sums, lightest first.
+    """
+    a, b = v[:, 0] * h, v[:, 1] * h
+
+    def run(start, steps):
+        return start + np.concatenate([[0.0], np.cumsum(steps)])
+
+    x1, x2 = run(xi[0], a), run(xi[1], b)
+    x3 = run(xi[2], b * x1[:-1] - a * x2[:-1])
+    x4 = run(xi[3], b * x1[:-1] ** 2 - a * (x3[:-1] + x1[:-1] * x2[:-1]))
+    x5 = run(xi[4], b * (x1[:-1] * x2[:-1] - x3[:-1]) - a * x2[:-1] ** 2)
+    return np.column_stack([x1, x2, x3, x4, x5])
+
+
+def regularities(system, states: np.ndarray) -> np.ndarray:
+    """``regularity`` of many states (one batched call where the system takes a batch)."""
+    fn = getattr(system, "regularity", None)
+    if fn is not None:
+        try:
+            values = np.atleast_1d(np.asarray(fn(states), dtype=float))
+        except ValueError:  # a state the system refuses (e.g. a quaternion far from unit norm): not regular
+            values = np.array([regularity(system, q) for q in states])
+        if values.shape == (len(states),):
+            return np.where(np.isfinite(values), values, 0.0)
+    return np.array([regularity(system, q) for q in states])
+
+
 def _predicted_regular(system, aim, lmap: LocalMap, xi, h, v, min_regularity: float) -> bool:
     """Whether the plan's path, predicted on (1) and mapped back, stays in the regular set (sampled).
 
-    (1) under a held input is affine in time (crosschain.flow_constant_input), so the plan's states
-    in (1) are exact; their chart points through the inverse map predict the system's. A plan that
-    would run into the singular set is refused here, before a rollout that would grind to a halt there.
+    (1) under a held input is affine in time, so the plan's states in (1) are exact
+    (:func:`predicted_path`); their chart points through the inverse map predict the system's. A plan
+    that would run into the singular set is refused here, before a rollout that would grind to a halt there.
     """
-    x1, x2, x3, x4, x5 = (float(c) for c in xi)
-    picks = set(np.linspace(0, len(h), PREDICTED_SAMPLES, dtype=int).tolist())
-    points = [np.array([x1, x2, x3, x4, x5])] if 0 in picks else []
-    for k, (hk, (a, b)) in enumerate(zip(h, v, strict=True), start=1):
-        x3, x4, x5 = (x3 + (b * x1 - a * x2) * hk, x4 + (b * x1 * x1 - a * (x3 + x1 * x2)) * hk,
-                      x5 + (b * (x1 * x2 - x3) - a * x2 * x2) * hk)
-        x1, x2 = x1 + a * hk, x2 + b * hk
-        if k in picks:
-            points.append(np.array([x1, x2, x3, x4, x5]))
+    path = predicted_path(xi, h, v)
+    picks = np.unique(np.linspace(0, len(h), PREDICTED_SAMPLES, dtype=int))
     with np.errstate(all="ignore"):
-        for s in lmap.from_xi(np.array(points)):
-            if not np.all(np.isfinite(s)) or regularity(system, system.from_chart(s, aim)) < min_regularity:
-                return False
-    return True
+        s = lmap.from_xi(path[picks])
+        if not np.all(np.isfinite(s)):
+            return False
+        try:
+            states = np.atleast_2d(system.from_chart(s, aim))
+        except ValueError:  # a chart point the system cannot map back: leaves the chart
+            return False
+    return bool(np.all(regularities(system, states) >= min_regularity))
 
 
 def _law_plan(system, q, aim, lmap, xi, dt, tol, scale: float, min_regularity: float = 0.0):
@@ -252,4 +281,5 @@ def rollout_segment(system, q, holds, inputs, kind: str, goal, lmap, tol: float 
 
 
 __all__ = ["DEADBAND", "KINDS", "LOCAL_FACTOR", "PATH_FRACTION", "Segment", "empty_segment", "error_size",
-           "error_state", "local_iteration", "map_at", "merge_holds", "path_floor", "regularity", "rollout_segment"]
+           "error_state", "local_iteration", "map_at", "merge_holds", "path_floor", "predicted_path", "regularities",
+           "regularity", "rollout_segment"]

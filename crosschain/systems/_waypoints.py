@@ -19,7 +19,15 @@ import math
 
 import numpy as np
 
-from crosschain.systems._iteration import Segment, error_size, local_iteration, map_at, path_floor, regularity
+from crosschain.systems._iteration import (
+    Segment,
+    error_size,
+    local_iteration,
+    map_at,
+    path_floor,
+    regularities,
+    regularity,
+)
 
 PATH_SAMPLES = 33  # regularity checked at these points of the path (ends included)
 BISECTIONS = 8  # placing the waypoint: to 2^-8 of its distance along the path
@@ -53,7 +61,8 @@ def chart_path(system, q, goal):
 
 def path_is_regular(system, path, floor: float) -> bool:
     """Every sample after the start at least ``floor`` (the start is where the state is: it may lie on the set)."""
-    return all(regularity(system, path(lam)) >= floor for lam in np.linspace(0.0, 1.0, PATH_SAMPLES)[1:])
+    states = np.array([path(lam) for lam in np.linspace(0.0, 1.0, PATH_SAMPLES)[1:]])
+    return bool(np.all(regularities(system, states) >= floor))
 
 
 def place_waypoint(system, q, path, reach: float, lmap_q) -> np.ndarray | None:
