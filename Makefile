@@ -8,7 +8,7 @@ export MPLBACKEND := Agg
 PYTEST_WORKERS ?= 2
 
 .PHONY: venv generate check-generated check-install lint test test-fast test-slow demo montecarlo montecarlo-memory \
-        montecarlo-ci reach-time-1e6 bench bench-ci docs clean sphere-sweep demo-sphere \
+        montecarlo-ci reach-time-1e6 bench bench-ci docs clean sphere-sweep demo-sphere steer-sweep steer-compare \
         digital-sweep bench-digital robustness
 
 # test-fast leaves out the files that re-derive with SymPy or run long closed-loop sweeps; make test runs them
@@ -89,6 +89,14 @@ bench-ci: venv                 ## the benchmark suite at small sizes
 sphere-sweep: venv            ## the sphere: 1,000 states + 100 pairs + 200 near, replayed: out/sphere_sweep.json
 	mkdir -p out
 	$(PY) tools/sphere_sweep.py --out out/sphere_sweep.json
+
+steer-sweep: venv             ## every machine: 1,000 seeded pairs a set, each plan replayed by DOP853: out/steer_sweep.json
+	mkdir -p out
+	nice -n 10 $(PY) tools/steer_sweep.py --n 1000 --jobs 2 --out out/steer_sweep.json --doc docs/steering.md
+
+steer-compare: venv           ## steer against IPOPT shortest paths, the snake's 5 m, the trailer's start: out/steer_compare.json
+	mkdir -p out
+	nice -n 10 $(PY) tools/steer_compare.py --n 5 --published --out out/steer_compare.json --doc docs/steering.md
 
 demo-sphere: venv             ## the rolling sphere steered: out/sphere.gif, out/sphere.png, the table
 	mkdir -p out

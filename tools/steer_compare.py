@@ -82,6 +82,34 @@ def trailer_zg(budget: float = 0.05) -> dict:
         "wall_s": time.perf_counter() - t0}
 
 
+def compare_table(report: dict) -> str:
+    """The page's table (docs/steering.md, between its steer-compare markers)."""
+    lines = ["| set | pairs (IPOPT solved) | steer length median | shortest found median | steer / shortest median "
+             "(range) | iterations median |", "|---|---|---|---|---|---|"]
+    for name, s in report["sets"].items():
+        rng = s["ratio_range"]
+        ratio = f"{s['ratio_median']:.2f} ({rng[0]:.2f}-{rng[1]:.2f})" if s["ratio_median"] else "-"
+        lines.append(f"| {name} | {s['n']} ({s['solved']}) | {s['length_median']:.3g} | {s['shortest_median']:.3g} | "
+                     f"{ratio} | {s['iterations_median']:.0f} |")
+    text = "\n".join(lines)
+    snake = report.get("snake_sideways_5m")
+    if snake:
+        text += (f"\n\nThe snake 5 m sideways (head (0, 0) -> (0, 5) at heading 0, shape (1, -1) rad): "
+                 f"reached {snake['reached']} to {snake['distance']:.1e} in {snake['local_iterations']} local "
+                 f"iterations after {snake['waypoints']} waypoints, path length {snake['length']:.1f} (joint "
+                 f"radians), time {snake['time']:.1f}, the head at most {snake['max_forward_excursion_m']:.2f} m "
+                 f"along the body and the heading within {snake['max_heading_excursion_rad']:.2f} rad.")
+    zg = report.get("trailer_zuyev_grushkovskaya")
+    if zg:
+        text += (f"\n\nThe trailers from Zuyev-Grushkovskaya's aligned start (-0.2, -0.2, 45, 45, 45 deg, TurtleBot "
+                 f"geometry): the origin is on Sigma, the goal the nearest regular point "
+                 f"({zg['goal_distance_from_origin']:.3g} from it); reached {zg['reached']}, the distance to the "
+                 f"goal {zg['distance_to_goal'][0]:.3g} -> {zg['distance_to_goal'][1]:.3g}, "
+                 f"{zg['time_at_limits_s']:.1f} s at the robot's limits; their controller moves z1 from -0.2000 "
+                 "to -0.19992 in 12 s.")
+    return text
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--sets", nargs="*", default=list(regions.SETS), choices=list(regions.SETS))
@@ -90,6 +118,7 @@ def main(argv=None) -> int:
     ap.add_argument("--grid", type=int, default=60, help="constant-input intervals of the shortest path")
     ap.add_argument("--published", action="store_true", help="also the snake's 5 m and the trailer's start")
     ap.add_argument("--out", type=Path, default=None)
+    ap.add_argument("--doc", type=Path, default=None, help="write the table into this page (steer-compare markers)")
     args = ap.parse_args(argv)
     report = {"seed": args.seed, "grid": args.grid, "sets": {}}
     for name in args.sets:
@@ -117,6 +146,10 @@ def main(argv=None) -> int:
     if args.out:
         args.out.parent.mkdir(parents=True, exist_ok=True)
         args.out.write_text(json.dumps(report, indent=1) + "\n", encoding="utf-8")
+    if args.doc:
+        from _pages import write_between
+
+        write_between(args.doc, "steer-compare", compare_table(report))
     return 0
 
 

@@ -138,6 +138,20 @@ def run_set(cfg: SweepConfig, *, jobs: int = 1, scheduler=None) -> tuple[dict, l
     return summarize(cfg, rows), rows
 
 
+def sweep_table(report: dict) -> str:
+    """The page's table (docs/steering.md, between its steer-sweep markers) of a sweep report."""
+    lines = ["| set | region | reached (replayed) | iterations median / max (waypoints) | contraction median / p90 "
+             "| length median / p90 | plan time median | replay max | plan wall median |",
+             "|---|---|---|---|---|---|---|---|---|"]
+    for name, entry in report["sets"].items():
+        s = entry["summary"]
+        lines.append(f"| {name} | {s['region']} | {s['reached']}/{s['n']} | {s['iterations_median']:.0f} / "
+                     f"{s['iterations_max']} ({s['waypoints_median']:.0f}) | {s['contraction_median']:.3g} / "
+                     f"{s['contraction_p90']:.3g} | {s['length_median']:.3g} / {s['length_p90']:.3g} | "
+                     f"{s['time_median']:.3g} | {s['replay_max']:.1e} | {s['wall_median_s']:.2f} s |")
+    return "\n".join(lines) + f"\n\nseed {report['seed']}, tol {report['tol']:g}, dt {report['dt']:g}."
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--sets", nargs="*", default=list(regions.SETS), choices=list(regions.SETS))
@@ -149,7 +163,14 @@ def main(argv=None) -> int:
     ap.add_argument("--chunk", type=int, default=10, help="pairs per chunk")
     ap.add_argument("--scheduler", default=None, help="a Dask scheduler address (default: local processes)")
     ap.add_argument("--out", type=Path, default=None, help="JSON report (summaries and rows)")
+    ap.add_argument("--doc", type=Path, default=None, help="write the table into this page (its steer-sweep markers)")
+    ap.add_argument("--from-json", type=Path, default=None, help="only write --doc from a saved report")
     args = ap.parse_args(argv)
+    if args.from_json:
+        from _pages import write_between
+
+        write_between(args.doc, "steer-sweep", sweep_table(json.loads(args.from_json.read_text())))
+        return 0
     report = {"seed": args.seed, "tol": args.tol, "dt": args.dt, "sets": {}}
     ok = True
     for name in args.sets:
@@ -167,6 +188,10 @@ def main(argv=None) -> int:
         if args.out:
             args.out.parent.mkdir(parents=True, exist_ok=True)
             args.out.write_text(json.dumps(report, indent=1) + "\n", encoding="utf-8")
+    if args.doc:
+        from _pages import write_between
+
+        write_between(args.doc, "steer-sweep", sweep_table(report))
     return 0 if ok else 1
 
 
