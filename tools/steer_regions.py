@@ -258,7 +258,8 @@ SETS = {
                              lambda: _builtin("TwoTrailer", "trailer", d0=0.1, l1=1.0, d1=0.1, l2=1.0),
                              _local()(_trailer_target(0.0015)),
                              "small offsets d0 = d1 = 0.1 (the paper's set (26)), l1 = l2 = 1: the angles of "
-                             "'trailer', regularity >= 0.0015 (60 % of that box); q0 within the local radius as in 'trailer'"),
+                             "'trailer', regularity >= 0.0015 (60 % of that box); q0 within the local radius "
+                             "as in 'trailer'"),
     "body": SetSpec("body", {"J1": 1.0, "J2": 1.2, "J3": 1.5, "I1": 0.1, "I2": 0.1, "alpha": math.pi / 2},
                     lambda: cs.MomentumWheelBody(), _body_pair,
                     "the default body (J = diag(1, 1.2, 1.5), wheels I = 0.1 on the first two axes): q0, q_target "
