@@ -112,7 +112,7 @@ def next_segment(system, q, goal, *, dt: float, tol: float, strategy: str, min_r
         if candidate is None or system.distance(seg.predicted, goal) <= system.distance(candidate.predicted, goal):
             return seg
         return candidate
-    seg = waypoint_segment(system, q, goal, dt, reach=reach, min_regularity=min_regularity)
+    seg = waypoint_segment(system, q, goal, dt, reach=reach, min_regularity=min_regularity, tol=tol)
     if seg is not None:
         return seg
     lmap_q = map_at(system, q)

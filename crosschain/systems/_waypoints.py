@@ -90,7 +90,8 @@ def place_waypoint(system, q, path, reach: float, lmap_q) -> np.ndarray | None:
     return path(lo)
 
 
-def waypoint_segment(system, q, goal, dt: float, *, reach: float | None, min_regularity: float) -> Segment | None:
+def waypoint_segment(system, q, goal, dt: float, *, reach: float | None, min_regularity: float,
+                     tol: float = 0.0) -> Segment | None:
     """One iteration to a waypoint on the way to goal (None when no waypoint contracts)."""
     path = chart_path(system, q, goal)
     floor = path_floor(system, q, goal, min_regularity)
@@ -106,7 +107,7 @@ def waypoint_segment(system, q, goal, dt: float, *, reach: float | None, min_reg
         w = place_waypoint(system, q, path, r, lmap_q)
         lmap = None if w is None else map_at(system, w)
         if lmap is not None:
-            seg = local_iteration(system, q, w, lmap, dt, kind="waypoint", min_regularity=floor)
+            seg = local_iteration(system, q, w, lmap, dt, kind="waypoint", tol=tol, min_regularity=floor)
             if seg is not None and seg.size_after <= WAYPOINT_CONTRACT * seg.size_before:
                 seg.reach = r
                 return seg
