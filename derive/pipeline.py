@@ -93,7 +93,7 @@ def emit_all(st: Stages, out: Path, specs: list[Spec], constants: dict, rows: li
 
 
 def write_systems(out: Path) -> list[Path]:
-    """generated/systems/<name>/ for every built-in machine (derive/systems), SYSTEMS.md and systems_check.json."""
+    """generated/systems/<name>/ for every built-in machine (derive/systems), SYSTEMS.md and check.json."""
     from derive.systems import builtin_models, report
     from derive.systems.emit import emit
 

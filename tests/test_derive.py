@@ -597,7 +597,10 @@ def test_errata_md_lists_exactly_the_erratum_rows():
 
 
 def generated_files(root: Path = GENERATED) -> list[Path]:
-    return sorted(p for p in root.rglob("*") if p.is_file() and "__pycache__" not in p.parts)
+    """The files MANIFEST.json describes: all of generated/ but generated/systems/, whose folders carry their own
+    manifest.json (the format crosschain.systems.load reads; tests/test_systems_generated.py checks them)."""
+    return sorted(p for p in root.rglob("*") if p.is_file() and "__pycache__" not in p.parts
+                  and p.relative_to(root).parts[0] != "systems")
 
 
 def header_lines(emitter: str) -> list[str]:

@@ -1,4 +1,4 @@
-"""generated/systems_check.json: every machine derived from its constraints against its quoted form.
+"""generated/systems/check.json: every machine derived from its constraints against its quoted form.
 
 The rows are written by make generate (derive/systems/report.py) and kept byte-identical by
 make check-generated; here they are held to what the issue and the literature note claim: every
@@ -10,7 +10,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-ROWS = json.loads((Path(__file__).resolve().parent.parent / "generated" / "systems_check.json").read_text())
+ROWS = json.loads((Path(__file__).resolve().parent.parent / "generated" / "systems" / "check.json").read_text())
 
 
 def test_every_row_holds_but_the_recorded_difference():

@@ -218,7 +218,6 @@ _sphere_state = vector(6, "x,y,qw,qx,qy,qz")  # contact point and unit quaternio
 
 def _add_sphere(subparsers) -> argparse.ArgumentParser:
     """The ``sphere`` subcommand: steer the rolling sphere from --q0 to --target."""
-    defaults = {k: v.default for k, v in inspect.signature(steer).parameters.items()}
     p = subparsers.add_parser(
         "sphere", help="steer the rolling sphere (position and orientation) through the normal form (1)",
         description="Iterative steering of a sphere rolling without slipping or spinning: the error in the "
@@ -228,16 +227,22 @@ def _add_sphere(subparsers) -> argparse.ArgumentParser:
     p.add_argument("--target", type=_sphere_state, default=_sphere_state(IDENTITY), metavar="X,Y,QW,QX,QY,QZ",
                    help=f"target state (default {IDENTITY}: identity at the origin)")
     p.add_argument("--radius", type=finite_float, default=1.0, help="radius rho > 0 (default 1)")
+    _add_plan_options(p, tol="position / rho and angle tolerance", json="a JSON summary instead of the table",
+                      plot="path, inputs and error against iteration", gif="the ball rolling")
+    return p
+
+
+def _add_plan_options(p: argparse.ArgumentParser, *, tol: str, json: str, plot: str, gif: str) -> None:
+    """--dt, --tol (defaults read from crosschain.steer), --json, --out, --plot, --gif of a steering subcommand."""
+    defaults = {k: v.default for k, v in inspect.signature(steer).parameters.items()}
     p.add_argument("--dt", type=finite_float, default=defaults["dt"], help="hold length of the law's inputs on the "
                    f"unit-size error (default {defaults['dt']:g})")
-    p.add_argument("--tol", type=finite_float, default=defaults["tol"],
-                   help=f"position / rho and angle tolerance (default {defaults['tol']:g})")
-    p.add_argument("--json", action="store_true", help="print a JSON summary instead of the table")
+    p.add_argument("--tol", type=finite_float, default=defaults["tol"], help=f"{tol} (default {defaults['tol']:g})")
+    p.add_argument("--json", action="store_true", help=f"print {json}")
     p.add_argument("--out", type=out_file, metavar="FILE", help="write the plan: t, u (held on [t[k], t[k+1])) "
                    "and q at t, as .csv, .json or .npz")
-    p.add_argument("--plot", metavar="FILE", help="write path, inputs and error against iteration (PNG)")
-    p.add_argument("--gif", metavar="FILE", help="write an animation of the ball rolling (GIF)")
-    return p
+    p.add_argument("--plot", metavar="FILE", help=f"write {plot} (PNG)")
+    p.add_argument("--gif", metavar="FILE", help=f"write an animation of {gif} (GIF)")
 
 
 def numbers(text: str) -> tuple[float, ...]:
@@ -257,7 +262,6 @@ def _add_steer(subparsers) -> argparse.ArgumentParser:
     """The ``steer`` subcommand: any built-in system from --q0 to --target."""
     from crosschain.systems import MACHINES
 
-    defaults = {k: v.default for k, v in inspect.signature(steer).parameters.items()}
     names = ", ".join(f"{k} ({','.join(cls().state_names)})" for k, cls in MACHINES.items())
     p = subparsers.add_parser(
         "steer", help="steer a machine of Fig. 1 (sphere, snake, trailer, body, monge) from --q0 to --target",
@@ -268,15 +272,9 @@ def _add_steer(subparsers) -> argparse.ArgumentParser:
     p.add_argument("--target", type=numbers, required=True, metavar="Q", help="target state, comma-separated")
     p.add_argument("--param", type=parameter, action="append", default=[], metavar="NAME=VALUE",
                    help="a parameter of the system (repeatable), e.g. --param h0=0.4; the others keep their defaults")
-    p.add_argument("--dt", type=finite_float, default=defaults["dt"],
-                   help=f"hold length of the law's inputs on the unit-size error (default {defaults['dt']:g})")
-    p.add_argument("--tol", type=finite_float, default=defaults["tol"],
-                   help=f"reached means system.distance(q, target) <= tol (default {defaults['tol']:g})")
-    p.add_argument("--json", action="store_true", help="print a JSON summary (with the plan t, u) instead of text")
-    p.add_argument("--out", type=out_file, metavar="FILE", help="write the plan: t, u (held on [t[k], t[k+1])) "
-                   "and q at t, as .csv, .json or .npz")
-    p.add_argument("--plot", metavar="FILE", help="write the error per iteration on a log scale (PNG)")
-    p.add_argument("--gif", metavar="FILE", help="write an animation of the machine following the plan (GIF)")
+    _add_plan_options(p, tol="reached means system.distance(q, target) <= tol",
+                      json="a JSON summary (with the plan t, u) instead of text",
+                      plot="the error per iteration on a log scale", gif="the machine following the plan")
     return p
 
 

@@ -1,7 +1,7 @@
 """The machines of Fig. 1 beside the sphere: snake, two-trailer, momentum-wheel body, Monge's system.
 
 Each is a frozen dataclass of its parameters on the generated folder generated/systems/<name>/
-(derive/systems/<name>.py derives its fields from its own constraints; generated/SYSTEMS.md compares
+(derive/systems/<name>.py derives its fields from its own constraints; generated/systems/SYSTEMS.md compares
 them with the published ones). The reference, state and input names and the singular set are
 read from the folder's manifest.
 """

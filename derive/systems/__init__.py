@@ -3,7 +3,7 @@
 One module per machine (snake, trailer, body, monge; the sphere in derive/sphere.py) builds a
 :class:`~derive.systems.model.Model`; ``emit`` writes a Model into a folder that
 crosschain.systems loads; ``check`` compares every derived model with the published one
-(generated/SYSTEMS.md, generated/systems_check.json); ``user`` reads a user's file of two fields.
+(generated/systems/SYSTEMS.md, generated/systems/check.json); ``user`` reads a user's file of two fields.
 """
 
 BUILTIN = ("snake", "trailer", "body", "monge")  # generated/systems/<name>/, in this order

@@ -1,4 +1,4 @@
-"""Every derived machine against its published form: the rows of generated/SYSTEMS.md and systems_check.json.
+"""Every derived machine against its published form: the rows of generated/systems/SYSTEMS.md and check.json.
 
 A row compares one quantity as derived (derive/systems/<machine>.py, from the machine's own
 constraints) with the quoted form (derive/systems/quoted.py): "holds" when they are equal, exactly

@@ -1,7 +1,7 @@
 """The published models as quoted (issue 18 and the literature note models.md): formulas as data.
 
 Nothing here is used to build a system; derive/systems/check.py compares each with the derivation
-of derive/systems/<machine>.py and records every difference in generated/SYSTEMS.md.
+of derive/systems/<machine>.py and records every difference in generated/systems/SYSTEMS.md.
 """
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""The rows of the systems check (derive/systems/check.py), written as generated/SYSTEMS.md and systems_check.json."""
+"""The rows of the systems check (derive/systems/check.py), written as generated/systems/SYSTEMS.md and check.json."""
 
 from __future__ import annotations
 
@@ -194,12 +194,13 @@ EMITTER = emitter_path(__name__)
 
 def write(out: Path, rows: list[Row], script: str = EMITTER) -> list[Path]:
     data = [r.as_dict() for r in rows]
-    write_text(out / "systems_check.json", json.dumps(data, indent=2, ensure_ascii=False) + "\n")
+    out = out / "systems"
+    write_text(out / "check.json", json.dumps(data, indent=2, ensure_ascii=False) + "\n")
     n_diff = sum(r.status == "differs" for r in rows)
     lines = [header(script, "<!--"), "# The machines of Fig. 1: derived against quoted", "",
              f"{len(rows)} checks, {len(rows) - n_diff} hold, {n_diff} differ. Each machine is derived in "
              "derive/systems/ from its own constraints; the quoted forms are those of the issue and of the "
-             "literature note (derive/systems/quoted.py). The machine-readable table is `systems_check.json`.", ""]
+             "literature note (derive/systems/quoted.py). The machine-readable table is `check.json`.", ""]
     for r in rows:
         if r.status == "differs":
             lines += [f"## {r.system}: {r.item}", "", f"- quoted ({r.source}): `{r.quoted}`",
@@ -210,7 +211,7 @@ def write(out: Path, rows: list[Row], script: str = EMITTER) -> list[Path]:
             derived = r.derived if len(r.derived) <= 160 else r.derived[:157] + "..."
             lines.append(f"| {r.system} | {r.item} | `{derived}` | {r.note} |")
     write_text(out / "SYSTEMS.md", "\n".join(lines) + "\n")
-    return [out / "systems_check.json", out / "SYSTEMS.md"]
+    return [out / "check.json", out / "SYSTEMS.md"]  # generated/systems/: described by its own manifests
 
 
 __all__ = ["EMITTER", "all_rows", "write"]
