@@ -8,7 +8,7 @@ export MPLBACKEND := Agg
 PYTEST_WORKERS ?= 2
 
 .PHONY: venv generate check-generated check-install lint test test-fast test-slow demo montecarlo montecarlo-memory \
-        montecarlo-ci reach-time-1e6 bench bench-ci docs clean sphere-sweep demo-sphere steer-sweep steer-compare \
+        montecarlo-ci reach-time-1e6 bench bench-ci docs clean sphere-sweep demo-sphere steer-sweep systems-sweep steer-compare \
         digital-sweep bench-digital robustness
 
 # test-fast leaves out the files that re-derive with SymPy or run long closed-loop sweeps; make test runs them
@@ -93,6 +93,8 @@ sphere-sweep: venv            ## the sphere: 1,000 states + 100 pairs + 200 near
 steer-sweep: venv             ## every machine: 1,000 seeded pairs a set, each plan replayed by DOP853: out/steer_sweep.json
 	mkdir -p out
 	nice -n 10 $(PY) tools/steer_sweep.py --n 1000 --jobs 2 --out out/steer_sweep.json --doc docs/steering.md
+
+systems-sweep: steer-sweep    ## the issue's name of the steering sweep of every machine
 
 steer-compare: venv           ## steer against IPOPT shortest paths, the snake's 5 m, the trailer's start: out/steer_compare.json
 	mkdir -p out

@@ -152,6 +152,17 @@ def sweep_table(report: dict) -> str:
     return "\n".join(lines) + f"\n\nseed {report['seed']}, tol {report['tol']:g}, dt {report['dt']:g}."
 
 
+def _commit() -> str:
+    """The git commit the sweep ran (what its numbers describe), or "" outside a repository."""
+    import subprocess
+
+    try:
+        return subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True, check=True,
+                              cwd=Path(__file__).resolve().parent).stdout.strip()
+    except (OSError, subprocess.CalledProcessError):
+        return ""
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--sets", nargs="*", default=list(regions.SETS), choices=list(regions.SETS))
@@ -171,7 +182,7 @@ def main(argv=None) -> int:
 
         write_between(args.doc, "steer-sweep", sweep_table(json.loads(args.from_json.read_text())))
         return 0
-    report = {"seed": args.seed, "tol": args.tol, "dt": args.dt, "sets": {}}
+    report = {"seed": args.seed, "tol": args.tol, "dt": args.dt, "commit": _commit(), "sets": {}}
     ok = True
     for name in args.sets:
         cfg = SweepConfig(name, args.n, args.seed, args.tol, args.dt, args.chunk)
