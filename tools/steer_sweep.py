@@ -94,7 +94,10 @@ def run_pair(cfg: SweepConfig, k: int) -> dict:
         model_distance=float(res.distances[-1]), kinds={p: res.phases.count(p) for p in sorted(set(res.phases))},
         iterations=res.iterations, local_iterations=res.phases.count("local"), time=res.time,
         length=res.path_length, segments=len(res.u), size0=float(res.sizes[0]) if np.isfinite(res.sizes[0]) else None,
-        contraction=[float(c) for c in contraction if np.isfinite(c)], moved=float(res.distances[0]), wall=wall,
+        contraction=[float(c) for c in contraction if np.isfinite(c)],
+        local_contraction=[float(s.contraction) for s in res.segments
+                           if s.kind == "local" and np.isfinite(s.contraction)],
+        moved=float(res.distances[0]), wall=wall,
         note=res.note)
     return row
 
@@ -109,7 +112,7 @@ def _q(vals, p):
 
 def summarize(cfg: SweepConfig, rows: list[dict]) -> dict:
     ok = [r for r in rows if r["reached"]]
-    contraction = np.concatenate([r["contraction"] for r in ok if r.get("contraction")] or [np.zeros(0)])
+    contraction = np.concatenate([r["local_contraction"] for r in ok if r.get("local_contraction")] or [np.zeros(0)])
     return {
         "set": cfg.set_name, "region": regions.SETS[cfg.set_name].region, "n": len(rows), "reached": len(ok),
         "rate": len(ok) / max(1, len(rows)), "seed": cfg.seed, "tol": cfg.tol, "dt": cfg.dt,
@@ -140,8 +143,8 @@ def run_set(cfg: SweepConfig, *, jobs: int = 1, scheduler=None) -> tuple[dict, l
 
 def sweep_table(report: dict) -> str:
     """The page's table (docs/steering.md, between its steer-sweep markers) of a sweep report."""
-    lines = ["| set | region | reached (replayed) | iterations median / max (waypoints) | contraction median / p90 "
-             "| length median / p90 | plan time median | replay max | plan wall median |",
+    lines = ["| set | region | reached (replayed) | iterations median / max (waypoints) | local contraction median / "
+             "p90 | length median / p90 | plan time median | replay max | plan wall median |",
              "|---|---|---|---|---|---|---|---|---|"]
     for name, entry in report["sets"].items():
         s = entry["summary"]
