@@ -92,6 +92,16 @@ def emit_all(st: Stages, out: Path, specs: list[Spec], constants: dict, rows: li
     return written
 
 
+def write_systems(out: Path) -> list[Path]:
+    """generated/systems/<name>/ for every built-in machine (derive/systems), SYSTEMS.md and check.json."""
+    from derive.systems import builtin_models, report
+    from derive.systems.emit import emit
+
+    models = builtin_models()
+    written = [p for name, model in models.items() for p in emit(model, out / "systems" / name)]
+    return written + report.write(out, report.all_rows(models))
+
+
 def generate(out: Path) -> dict[str, float]:
     """All stages into out; returns the stage times."""
     st = Stages()
@@ -103,10 +113,11 @@ def generate(out: Path) -> dict[str, float]:
     specs = st.run("build specs", build_specs, figs, invs, dyns)
     out.mkdir(parents=True, exist_ok=True)
     emit_all(st, out, specs, build_constants(figs, dyns), rows)
+    st.run("systems of Fig. 1", write_systems, out)
     total = time.perf_counter() - t0
     print(f"  {'total':<28s} {total:6.2f} s")
     st.times["total"] = total
     return st.times
 
 
-__all__ = ["BRANCHING", "DIGITAL", "Stages", "emit_all", "generate", "paper_rows"]
+__all__ = ["BRANCHING", "DIGITAL", "Stages", "emit_all", "generate", "paper_rows", "write_systems"]
