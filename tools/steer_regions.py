@@ -41,17 +41,16 @@ def _quat_mul(a, b):
     return np.concatenate([[aw * bw - av @ bv], aw * bv + bw * av + np.cross(av, bv)])
 
 
-def _sphere_fields(p):
+def _sphere_rhs(p):
     rho = p["radius"]
 
-    def fields(q):
-        out = np.zeros((6, 2))
-        for i, w in enumerate(([0.0, 1.0, 0.0], [-1.0, 0.0, 0.0])):  # omega of u = e1, e2: (-u2, u1, 0) / rho
-            out[i, i] = 1.0
-            out[2:, i] = 0.5 * _quat_mul(np.concatenate([[0.0], np.array(w) / rho]), q[2:])
-        return out
+    def rhs(q, u):  # omega = (-u2, u1, 0) / rho (space frame); q_dot = 1/2 (0, omega) * q
+        wx, wy = -u[1] / rho, u[0] / rho
+        a, b, c, d = q[2], q[3], q[4], q[5]
+        return [u[0], u[1], -0.5 * (wx * b + wy * c), 0.5 * (a * wx + wy * d), 0.5 * (a * wy - wx * d),
+                0.5 * (wx * c - wy * b)]
 
-    return fields
+    return rhs
 
 
 def _sphere_distance(q, qt, p):
@@ -60,50 +59,50 @@ def _sphere_distance(q, qt, p):
     return max(math.hypot(q[0] - qt[0], q[1] - qt[1]) / p["radius"], angle)
 
 
-def _monge_fields(_p):
-    return lambda q: np.array([[1, 0], [q[2], 0], [q[3], 0], [0, 1], [q[3] ** 2 / 2 + q[3] ** 3 / 6, 0]], dtype=float)
+def _monge_rhs(_p):
+    return lambda q, u: [u[0], q[2] * u[0], q[3] * u[0], u[1], (q[3] ** 2 / 2 + q[3] ** 3 / 6) * u[0]]
 
 
-def _snake_fields(p):
+def _snake_rhs(p):
     h0, h1, h2 = p["h0"], p["h1"], p["h2"]
 
-    def fields(q):
+    def rhs(q, u):
         th, q1, q2 = q[2], q[3], q[4]
         D = h0 * math.sin(q2) - h1 * math.sin(q1 - q2) - h2 * math.sin(q1)
         a, b = h0 * (h1 * math.cos(q1 - q2) + h2 * math.cos(q1)), h2 * (h0 * math.cos(q1) + h1)
-        return np.array([[-a * math.cos(th) / D, -b * math.cos(th) / D], [-a * math.sin(th) / D, -b * math.sin(th) / D],
-                         [(h1 * math.sin(q1 - q2) + h2 * math.sin(q1)) / D, h2 * math.sin(q1) / D], [1, 0], [0, 1]])
+        speed = -(a * u[0] + b * u[1]) / D
+        return [speed * math.cos(th), speed * math.sin(th),
+                ((h1 * math.sin(q1 - q2) + h2 * math.sin(q1)) * u[0] + h2 * math.sin(q1) * u[1]) / D, u[0], u[1]]
 
-    return fields
+    return rhs
 
 
-def _trailer_fields(p):
+def _trailer_rhs(p):
     d0, l1, d1, l2 = p["d0"], p["l1"], p["d1"], p["l2"]
 
-    def fields(q):
+    def rhs(q, u):
         phi, t1, t2 = q[2], q[3], q[4]
         c1, c12 = math.cos(phi - t1), math.cos(t1 - t2)
-        return np.array([[math.cos(phi), 0], [math.sin(phi), 0], [0, 1],
-                         [math.sin(phi - t1) / l1, -d0 * c1 / l1],
-                         [math.sin(phi - t2) / l2 - (d1 + l1) * math.sin(phi - t1) * c12 / (l1 * l2),
-                          d0 * (d1 + l1) * c1 * c12 / (l1 * l2) - d0 * math.cos(phi - t2) / l2]])
+        return [math.cos(phi) * u[0], math.sin(phi) * u[0], u[1],
+                math.sin(phi - t1) / l1 * u[0] - d0 * c1 / l1 * u[1],
+                (math.sin(phi - t2) / l2 - (d1 + l1) * math.sin(phi - t1) * c12 / (l1 * l2)) * u[0]
+                + (d0 * (d1 + l1) * c1 * c12 / (l1 * l2) - d0 * math.cos(phi - t2) / l2) * u[1]]
 
-    return fields
+    return rhs
 
 
-def _body_fields(p):
+def _body_rhs(p):
     J = np.diag([p["J1"], p["J2"], p["J3"]])
     b1, b2 = np.array([1.0, 0.0, 0.0]), np.array([math.cos(p["alpha"]), math.sin(p["alpha"]), 0.0])
-    rates = [-np.linalg.solve(J, p["I1"] * b1), -np.linalg.solve(J, p["I2"] * b2)]  # zero total momentum
+    r1, r2 = (-np.linalg.solve(J, p["I1"] * b1)).tolist(), (-np.linalg.solve(J, p["I2"] * b2)).tolist()  # zero momentum
 
-    def fields(q):
-        out = np.zeros((6, 2))
-        for i, w in enumerate(rates):  # q_dot = 1/2 q * (0, omega): omega in the body frame
-            out[:4, i] = 0.5 * _quat_mul(q[:4], np.concatenate([[0.0], w]))
-            out[4 + i, i] = 1.0
-        return out
+    def rhs(q, u):  # omega = u1 r1 + u2 r2 in the body frame; q_dot = 1/2 q * (0, omega)
+        wx, wy, wz = (r1[k] * u[0] + r2[k] * u[1] for k in range(3))
+        a, b, c, d = q[0], q[1], q[2], q[3]
+        return [-0.5 * (b * wx + c * wy + d * wz), 0.5 * (a * wx + c * wz - d * wy), 0.5 * (a * wy + d * wx - b * wz),
+                0.5 * (a * wz + b * wy - c * wx), u[0], u[1]]
 
-    return fields
+    return rhs
 
 
 def _body_distance(q, qt, _p):
@@ -122,16 +121,16 @@ def _chart_distance(angles):
 
 @dataclass(frozen=True)
 class Replay:
-    fields_of: Callable  # params -> (q -> (n, 2))
+    rhs_of: Callable  # params -> ((q, u) -> q_dot as a list of floats)
     distance: Callable  # (q, q_target, params) -> float
 
 
 REPLAY = {
-    "sphere": Replay(_sphere_fields, _sphere_distance),
-    "monge": Replay(_monge_fields, _chart_distance(())),
-    "snake": Replay(_snake_fields, _chart_distance((2, 3, 4))),
-    "trailer": Replay(_trailer_fields, _chart_distance((2, 3, 4))),
-    "body": Replay(_body_fields, _body_distance),
+    "sphere": Replay(_sphere_rhs, _sphere_distance),
+    "monge": Replay(_monge_rhs, _chart_distance(())),
+    "snake": Replay(_snake_rhs, _chart_distance((2, 3, 4))),
+    "trailer": Replay(_trailer_rhs, _chart_distance((2, 3, 4))),
+    "body": Replay(_body_rhs, _body_distance),
 }
 
 

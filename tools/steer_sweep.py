@@ -34,16 +34,16 @@ import steer_regions as regions
 RTOL, ATOL = 1e-12, 1e-14  # DOP853 per segment: ~1e-12 a segment, ~1e-10 over the longest plans, << tol
 
 
-def _dop853(fields, q0, t, u):
-    """The end state of u held on the grid t, by DOP853 on q_dot = fields(q) @ u, one call per segment."""
+def _dop853(rhs, q0, t, u):
+    """The end state of u held on the grid t, by DOP853 on q_dot = rhs(q, u), one call per segment."""
     from scipy.integrate import ode
 
-    r = ode(lambda _t, q, uk: fields(q) @ uk).set_integrator("dop853", rtol=RTOL, atol=ATOL, nsteps=100_000)
+    r = ode(lambda _t, q, uk: rhs(q, uk)).set_integrator("dop853", rtol=RTOL, atol=ATOL, nsteps=100_000)
     q = np.array(q0, dtype=float)
     for h, uk in zip(np.diff(t), u, strict=True):
         if h <= 0:
             continue
-        r.set_initial_value(q, 0.0).set_f_params(uk)
+        r.set_initial_value(q, 0.0).set_f_params(uk.tolist())
         q = r.integrate(h)
         if not r.successful():
             return np.full_like(q, math.nan)
@@ -53,7 +53,7 @@ def _dop853(fields, q0, t, u):
 def replay_distance(set_name: str, q0, goal, t, u) -> float:
     """The distance of the replayed end state from the goal (nan when the integrator failed)."""
     model = regions.REPLAY[regions.SETS[set_name].model]
-    end = _dop853(model.fields_of(regions.SETS[set_name].params), q0, t, u)
+    end = _dop853(model.rhs_of(regions.SETS[set_name].params), q0, t, u)
     return float(model.distance(end, goal, regions.SETS[set_name].params)) if np.all(np.isfinite(end)) else math.nan
 
 
