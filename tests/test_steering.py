@@ -237,3 +237,18 @@ def test_the_sweep_engine_gives_the_same_rows_however_chunked():
     one = rows(3, 1)
     assert rows(1, 1) == one and len(one) == 3  # the worker processes: tests/test_distributed.py
     assert all(r["reached"] for r in one)
+
+
+@pytest.mark.parametrize("name", list(steer_regions.SETS))
+def test_the_replay_models_are_the_published_fields_of_the_systems(name):
+    # tools/steer_regions.py writes each machine's fields again from the published form; they must be
+    # the system's (an independent model that differs would make every replay fail, or pass wrongly)
+    spec = steer_regions.SETS[name]
+    system = spec.system()
+    rng = np.random.default_rng([SEED, steer_regions.SET_INDEX[name]])
+    q0, qt = spec.draw(rng, system)
+    rhs = steer_regions.REPLAY[spec.model].rhs_of(spec.params)
+    for q in (q0, qt):
+        u = rng.uniform(-1, 1, 2)
+        # the same formulas in another order of operations: rounding of O(1 / |D|) terms
+        np.testing.assert_allclose(rhs(q, u.tolist()), system.rhs(q, u), rtol=1e-12, atol=1e-12)
