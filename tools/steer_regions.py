@@ -8,25 +8,12 @@ issue's formulas, the sphere's quaternion kinematics), sharing no code with cros
 from __future__ import annotations
 
 import math
-import sys
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from pathlib import Path
 
 import numpy as np
 
 import crosschain.systems as cs
-
-
-def _builtin(name: str, fallback: str, **params):
-    """The built-in system, or the tests' stand-in until crosschain.systems holds it."""
-    cls = getattr(cs, name, None)
-    if cls is not None:
-        return cls(**params)
-    sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tests"))
-    import steer_stand_ins
-
-    return getattr(steer_stand_ins, fallback)(**params)
 
 
 def wrap(a):
@@ -234,27 +221,27 @@ SNAKE_DELTA = 0.01
 SETS = {
     "sphere": SetSpec("sphere", {"radius": 1.0}, lambda: cs.RollingSphere(radius=1.0), _sphere_pair,
                       "q0, q_target: contact point uniform in the disc of radius 5 rho, attitude uniform on SO(3)"),
-    "monge": SetSpec("monge", {}, lambda: _builtin("MongeSystem", "monge"), _monge_pair,
+    "monge": SetSpec("monge", {}, lambda: cs.MongeSystem(), _monge_pair,
                      "q0, q_target uniform in the box x, y, p, z in [-1, 1], q in [-0.5, 1] (F''(q) = 1 + q >= 0.5)"),
     "snake": SetSpec("snake", {"h0": 0.5, "h1": 0.5, "h2": 0.5},
-                     lambda: _builtin("ThreeLinkSnake", "snake", h0=0.5, h1=0.5, h2=0.5),
+                     lambda: cs.ThreeLinkSnake(h0=0.5, h1=0.5, h2=0.5),
                      _perturbed(SNAKE_DELTA)(_snake_target),
                      f"equal links h = 0.5: q_target x, y in [-1, 1], theta in [-pi, pi), q1 in [0.7, 1.3], q2 in "
                      f"[-1.3, -0.7] (the zig-zag component of D != 0, |D| >= 0.63); q0 = q_target + "
                      f"[-{SNAKE_DELTA}, {SNAKE_DELTA}]^5"),
     "snake-unequal": SetSpec("snake", {"h0": 0.5, "h1": 1.0, "h2": 0.8},
-                             lambda: _builtin("ThreeLinkSnake", "snake", h0=0.5, h1=1.0, h2=0.8),
+                             lambda: cs.ThreeLinkSnake(h0=0.5, h1=1.0, h2=0.8),
                              _perturbed(SNAKE_DELTA)(_snake_target),
                              f"h = (0.5, 1.0, 0.8), the shapes and offsets of 'snake'; q0 = q_target + "
                              f"[-{SNAKE_DELTA}, {SNAKE_DELTA}]^5"),
     "trailer": SetSpec("trailer", {"d0": 0.3, "l1": 1.0, "d1": 0.3, "l2": 1.0},
-                       lambda: _builtin("TwoTrailer", "trailer", d0=0.3, l1=1.0, d1=0.3, l2=1.0),
+                       lambda: cs.TwoTrailer(d0=0.3, l1=1.0, d1=0.3, l2=1.0),
                        _local()(_trailer_target(0.005)),
                        "d0 = d1 = 0.3, l1 = l2 = 1: q_target x1, x2 in [-1, 1], phi in [-pi, pi), phi - theta1, "
                        "theta1 - theta2 in [-60, 60] deg, regularity >= 0.005 (away from Sigma: 90 % of that box); "
                        "q0 at homogeneous size [0.1, 1] x the local radius from q_target (in its map onto (1))"),
     "trailer-small": SetSpec("trailer", {"d0": 0.1, "l1": 1.0, "d1": 0.1, "l2": 1.0},
-                             lambda: _builtin("TwoTrailer", "trailer", d0=0.1, l1=1.0, d1=0.1, l2=1.0),
+                             lambda: cs.TwoTrailer(d0=0.1, l1=1.0, d1=0.1, l2=1.0),
                              _local()(_trailer_target(0.0015)),
                              "small offsets d0 = d1 = 0.1 (the paper's set (26)), l1 = l2 = 1: the angles of "
                              "'trailer', regularity >= 0.0015 (60 % of that box); q0 within the local radius "
