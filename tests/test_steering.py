@@ -8,6 +8,7 @@ replayed by tools/steer_sweep.py's DOP853 on fields written there from their pub
 
 from __future__ import annotations
 
+import json
 import math
 import sys
 from pathlib import Path
@@ -252,3 +253,15 @@ def test_the_replay_models_are_the_published_fields_of_the_systems(name):
         u = rng.uniform(-1, 1, 2)
         # the same formulas in another order of operations: rounding of O(1 / |D|) terms
         np.testing.assert_allclose(rhs(q, u.tolist()), system.rhs(q, u), rtol=1e-12, atol=1e-12)
+
+
+def test_the_sweep_tool_writes_its_report_and_its_table(tmp_path):
+    page = tmp_path / "page.md"
+    page.write_text("before\n<!-- steer-sweep: begin -->\nold\n<!-- steer-sweep: end -->\nafter\n")
+    out = tmp_path / "sweep.json"
+    assert steer_sweep.main(["--sets", "sphere", "--n", "2", "--out", str(out), "--doc", str(page)]) == 0
+    report = json.loads(out.read_text())
+    summary = report["sets"]["sphere"]["summary"]
+    assert summary["reached"] == summary["n"] == 2 and summary["replay_max"] <= 1e-8
+    text = page.read_text()
+    assert "| sphere |" in text and "old" not in text and text.startswith("before") and text.endswith("after\n")
