@@ -230,14 +230,24 @@ def test_plan_next_bad_input():
         crosschain.plan_next(MongeSystem(), np.zeros(5), np.full(5, 0.1), reach=0.0)
 
 
-def test_the_sweep_engine_gives_the_same_rows_however_chunked():
-    def rows(chunk, jobs):
-        cfg = steer_sweep.SweepConfig("sphere", 3, 7, 1e-8, 1e-2, chunk)
-        return [{k: v for k, v in r.items() if k != "wall"} for r in steer_sweep.run_set(cfg, jobs=jobs)[1]]
+def _rows(chunk, jobs=1, scheduler=None):
+    cfg = steer_sweep.SweepConfig("sphere", 2, 7, 1e-8, 1e-2, chunk)  # two pairs: one Euler-roll phase each
+    rows = steer_sweep.run_set(cfg, jobs=jobs, scheduler=scheduler)[1]
+    return [{k: v for k, v in r.items() if k != "wall"} for r in rows]  # all but the wall time
 
-    one = rows(3, 1)
-    assert rows(1, 1) == one and len(one) == 3  # the worker processes: tests/test_distributed.py
+
+def test_the_sweep_engine_gives_the_same_rows_however_chunked():
+    one = _rows(2)
+    assert _rows(1) == one and len(one) == 2
     assert all(r["reached"] for r in one)
+
+
+def test_the_sweep_on_a_dask_cluster_gives_the_same_rows():
+    # the workers are other processes: the tool's modules travel by value (tools/ is not installed)
+    distributed = pytest.importorskip("distributed")
+    cluster = distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=True, dashboard_address=None)
+    with cluster, distributed.Client(cluster) as client:
+        assert _rows(1, scheduler=client) == _rows(2)
 
 
 @pytest.mark.parametrize("name", list(steer_regions.SETS))
