@@ -58,21 +58,10 @@ def test_the_page_runs_verbatim(tutorial, monkeypatch):
     for kind, body in _blocks():
         if kind != "python" or body.startswith("# monge.py"):
             continue
-        if "crosschain.steer" in body:
-            import crosschain
-            from crosschain.systems import load
-
-            try:
-                crosschain.steer(load(tmp / "monge"), [0, 0, 0, 0.5, 0], [0, 0, 0, 0.5, 0])
-            except ValueError as exc:
-                if "RollingSphere" in str(exc):
-                    pytest.skip("crosschain.steer takes only the sphere until the steering method lands")
-                raise
         exec(compile(body, str(PAGE), "exec"), ns)
     monge = ns["monge"]
     assert monge.regularity([0, 0, 0, -1, 0]) == 0.0
-    if "plan" in ns:
-        assert ns["plan"].reached
+    assert ns["plan"].reached  # the page's own plan reaches its target to tol on the loaded system
 
 
 def test_the_loaded_system_is_the_derived_monge_system(tutorial):
