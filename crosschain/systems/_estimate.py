@@ -1,0 +1,149 @@
+"""The plant's effective parameters and input gains, estimated from measured segments (least squares).
+
+The steering plans on a model; the plant (a MuJoCo ball, a machine) differs from it. The systematic
+part of the difference is a model with other parameters (the ball's effective radius, shorter than
+its radius by the contacts' compression; a robot's link lengths) and other input gains (an actuator
+that delivers 0.9 of its command). Each segment gives a measurement: the state before, the inputs
+commanded, the state after. The estimate is the parameter vector whose model predicts the measured
+ends best: Gauss-Newton on the residuals in the chart at the prediction (what ``tol`` is measured in),
+each segment linearised at the estimate of its time and re-linearised when the estimate has moved,
+with a weak prior at the nominal values that keeps unobserved directions where they were.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+PRIOR = 0.1  # std of the prior on each relative parameter deviation: 10 %, the size of the errors expected
+NOISE = 1e-7  # std of a residual the estimator assumes (chart units): only the prior's weight depends on it
+STEP = 1e-6  # relative finite-difference step: the rollouts are exact or to ~1e-12, the curvature ~1
+RELINEARISE = 1e-5  # a segment is linearised again when the estimate moved more than this (relative)
+BOUNDS = (0.5, 2.0)  # an estimate stays within these factors of the nominal value (a diverging fit stops there)
+ITERATIONS = 6  # Gauss-Newton passes per update; each stops early once the step is below RELINEARISE / 10
+
+
+def chart_residual(system, q, q_ref) -> np.ndarray:
+    """Local coordinates of q around q_ref (the system's chart; the sphere's error chart on main)."""
+    if hasattr(system, "to_chart"):
+        return np.asarray(system.to_chart(q, q_ref), dtype=float)
+    from crosschain._generated.numpy_kernels import crosschain_sphere_error_chart
+
+    return np.asarray(crosschain_sphere_error_chart(q, q_ref, system.radius), dtype=float)
+
+
+def system_params(system) -> dict[str, float]:
+    """The system's parameters by name (``System.params``; the radius of a sphere that predates it)."""
+    params = getattr(system, "params", None)
+    if params is None:
+        params = {"radius": system.radius}
+    return {k: float(v) for k, v in dict(params).items()}
+
+
+def with_params(system, params: dict[str, float]):
+    """The same kind of system with other parameter values."""
+    return type(system)(**{**system_params(system), **params})
+
+
+class ModelEstimator:
+    """Least-squares estimate of a system's parameters and input gains from measured segments.
+
+    Parameters
+    ----------
+    system : System
+        The nominal model (its parameters are the prior's mean).
+    params : sequence of str
+        Which of ``system.params`` to estimate (the others stay nominal).
+    gains : bool
+        Estimate a gain per input (the plant moves as the model under ``gain * u``).
+    """
+
+    def __init__(self, system, *, params=(), gains: bool = True) -> None:
+        self.nominal = system
+        nominal = system_params(system)
+        unknown = [p for p in params if p not in nominal]
+        if unknown:
+            raise ValueError(f"estimate: {unknown} are not parameters of the system (it has {sorted(nominal)})")
+        self.param_names = tuple(params)
+        self.names = self.param_names + (("gain_u1", "gain_u2") if gains else ())
+        self._scale = np.array([nominal[p] for p in self.param_names] + [1.0] * (2 if gains else 0))
+        self.phi = np.zeros(len(self.names))  # relative deviations from nominal
+        self._segments: list[dict] = []
+        self._model_cache: tuple[tuple, object] | None = None
+
+    @property
+    def values(self) -> dict[str, float]:
+        """The current estimate by name (parameters, then gain_u1, gain_u2)."""
+        return dict(zip(self.names, (self._scale * (1.0 + self.phi)).tolist(), strict=True))
+
+    def model(self, phi=None):
+        """The system with the estimated parameters (the gains are applied to the inputs, not here)."""
+        phi = self.phi if phi is None else phi
+        k = len(self.param_names)
+        key = tuple(phi[:k].tolist())
+        if self._model_cache is None or self._model_cache[0] != key:
+            values = dict(zip(self.param_names, (self._scale[:k] * (1.0 + phi[:k])).tolist(), strict=True))
+            self._model_cache = (key, with_params(self.nominal, values) if values else self.nominal)
+        return self._model_cache[1]
+
+    def gains(self, phi=None) -> np.ndarray:
+        """The estimated input gains, shape (2,) (ones when gains are not estimated)."""
+        phi = self.phi if phi is None else phi
+        if len(self.names) == len(self.param_names):
+            return np.ones(2)
+        return 1.0 + phi[-2:]
+
+    def predict(self, q0, t, u, phi=None) -> np.ndarray:
+        """The end state the estimated plant reaches from q0 under the commanded inputs u on the grid t."""
+        return self.model(phi).rollout(q0, t, np.asarray(u) * self.gains(phi))[-1]
+
+    def update(self, q0, t, u, q1) -> None:
+        """Add a measured segment (q0, commanded (t, u), measured end q1) and re-estimate."""
+        if not self.names or not len(u):
+            return
+        self._segments.append({"q0": np.asarray(q0, float), "t": np.asarray(t, float),
+                               "u": np.asarray(u, float), "q1": np.asarray(q1, float), "at": None})
+        self._solve()
+
+    def _linearise(self, seg: dict) -> None:
+        base = chart_residual(self.nominal, seg["q1"], self.predict(seg["q0"], seg["t"], seg["u"]))
+        J = np.empty((base.size, self.phi.size))
+        for j in range(self.phi.size):
+            phi = self.phi.copy()
+            phi[j] += STEP
+            r = chart_residual(self.nominal, seg["q1"], self.predict(seg["q0"], seg["t"], seg["u"], phi))
+            J[:, j] = (r - base) / STEP
+        seg.update(r=base, J=J, at=self.phi.copy())
+
+    def _solve(self) -> None:
+        low, high = BOUNDS[0] - 1.0, BOUNDS[1] - 1.0
+        for _ in range(ITERATIONS):
+            for seg in self._segments:
+                if seg["at"] is None or np.max(np.abs(seg["at"] - self.phi)) > RELINEARISE:
+                    self._linearise(seg)
+            # minimise sum |r_k + J_k (phi - phi_k)|^2 / NOISE^2 + |phi|^2 / PRIOR^2
+            A = np.eye(self.phi.size) * (NOISE / PRIOR) ** 2
+            b = np.zeros(self.phi.size)
+            for seg in self._segments:
+                A += seg["J"].T @ seg["J"]
+                b += seg["J"].T @ (seg["J"] @ seg["at"] - seg["r"])
+            try:
+                new = np.linalg.solve(A, b)
+            except np.linalg.LinAlgError:
+                return
+            if not np.all(np.isfinite(new)):
+                return
+            new = np.clip(new, low, high)
+            step = float(np.max(np.abs(new - self.phi)))
+            self.phi = new
+            if step <= RELINEARISE / 10 or math.isclose(step, 0.0):
+                return
+
+    def reset(self) -> None:
+        """Forget every segment; the estimate back to nominal."""
+        self.phi = np.zeros(len(self.names))
+        self._segments = []
+
+
+__all__ = ["ModelEstimator", "chart_residual", "system_params", "with_params"]

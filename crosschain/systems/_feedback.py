@@ -1,0 +1,210 @@
+"""Steering as a feedback: the next segment of the open-loop method, planned from each measured state.
+
+``Steering(system, q_target)`` is the iterative steering of crosschain.steer closed through the
+plant: every call ``next(q_measured)`` plans one step of the method (a local Lafferriere-Sussmann
+iteration through (1), or the global phase far from the target) from the state measured at the end
+of the last one. The plan is made on a model whose parameters and input gains are estimated from the
+segments already run (crosschain.systems._estimate): a plant that differs from the nominal model by a
+parameter error eps contracts each segment by ~3 eps only (the weight-3 coordinates of the error scale
+like (1 + eps)^3 under the wrong length scale), the estimated model removes that systematic part and
+leaves the plant's unmodelled motion and the measurement noise, which set the floor (docs/physics.md).
+
+A run always ends: ``done`` once the measured error is within ``tol`` ("reached"), after
+``max_segments`` segments, when the error has not halved over ``patience`` segments ("stalled": the
+floor), or when the planner finds no plan ("failed"); ``status`` and ``reason`` say which.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from crosschain._core.validate import positive, positive_int
+from crosschain.systems._estimate import ModelEstimator, system_params
+
+STALL_FACTOR = 0.5  # "progress": the best error of the last `patience` segments below half the best before
+TERMINAL = ("max_segments", "stalled", "failed")
+
+
+@dataclass
+class FeedbackSegment:
+    """One segment the feedback planned: its inputs and what it was planned from.
+
+    Attributes
+    ----------
+    t : numpy.ndarray, shape (n + 1,)
+        Grid from 0; u[k] is held on [t[k], t[k+1]).
+    u : numpy.ndarray, shape (n, 2)
+        The commanded inputs (the plan divided by the estimated input gains).
+    kind : str
+        "local" (one iteration through (1)) or "global" (the straight rolls far from the target).
+    error : float
+        The measured distance to the target it was planned from.
+    predicted : numpy.ndarray
+        The end state the estimated model predicts.
+    estimate : dict
+        The parameters and gains of the model it was planned on.
+    """
+
+    t: np.ndarray
+    u: np.ndarray
+    kind: str
+    error: float
+    predicted: np.ndarray
+    estimate: dict = field(default_factory=dict)
+
+
+def _distance(system, q, q_target) -> float:
+    if hasattr(system, "distance"):
+        return float(system.distance(q, q_target))
+    return float(max(system.errors(q, q_target)))
+
+
+def _plan(model, q, q_target, dt: float, tol: float) -> tuple[np.ndarray, np.ndarray, str]:
+    """The next step of the open-loop method from q on the model: (t, u, kind)."""
+    from crosschain.systems import _steering
+
+    plan_next = getattr(_steering, "plan_next", None)
+    if plan_next is not None:
+        seg = plan_next(model, q, q_target, dt=dt, tol=tol)
+        return np.asarray(seg.t, float), np.asarray(seg.u, float).reshape(-1, 2), str(seg.kind)
+    res = _steering.steer(model, q, q_target, dt=dt, tol=tol, max_iterations=1)
+    kind = res.phases[0] if res.phases else "none"
+    return res.t, res.u, kind
+
+
+class Steering:
+    """Closed-loop steering of a (2, 3, 5) system to ``q_target``, one re-planned segment per measurement.
+
+    Parameters
+    ----------
+    system : System
+        The planner's model (e.g. ``RollingSphere(radius=0.05)``): the nominal parameters.
+    q_target : array_like
+        The target state.
+    dt : float
+        Output grid of the switched law on the unit-size error (as in crosschain.steer).
+    tol : float
+        Reached when ``system.distance(q_measured, q_target) <= tol``.
+    max_segments : int
+        Bound on the number of segments planned.
+    patience : int
+        Stalled when the best measured error of the last ``patience`` segments is not below half the
+        best before them (the floor of noise and unmodelled motion).
+    estimate : sequence of str or None
+        The parameters of ``system.params`` to estimate from the measured motion (None: all of them;
+        ``()``: none, plan on the nominal model).
+    gains : bool
+        Estimate the gain of each input as well.
+
+    Examples
+    --------
+    >>> from crosschain.systems import RollingSphere
+    >>> ball = RollingSphere(radius=1.0)
+    >>> plant = RollingSphere(radius=0.97)              # the ball rolls on a 3 % smaller radius
+    >>> ctl = Steering(ball, [0, 0, 1, 0, 0, 0], tol=1e-6)
+    >>> q = np.array([0.3, -0.2, 0.99, 0.1, 0.0, 0.1]) / [1, 1, 1.00995, 1.00995, 1.00995, 1.00995]
+    >>> while not ctl.done:
+    ...     t, u = ctl.next(q)
+    ...     q = plant.rollout(q, t, u)[-1] if len(u) else q
+    >>> ctl.status, ctl.errors[-1] <= 1e-6, round(ctl.estimate["radius"], 6)
+    ('reached', True, 0.97)
+    """
+
+    def __init__(self, system, q_target, *, dt: float = 1e-2, tol: float = 1e-8, max_segments: int = 100,
+                 patience: int = 6, estimate=None, gains: bool = True) -> None:
+        self.system = system
+        self.q_target = system.state(q_target, "q_target")
+        self.dt = positive(dt, "dt")
+        self.tol = positive(tol, "tol")
+        self.max_segments = positive_int(max_segments, "max_segments")
+        self.patience = positive_int(patience, "patience")
+        names = tuple(system_params(system)) if estimate is None else tuple(estimate)
+        if not all(isinstance(n, str) for n in names):
+            raise ValueError(f"estimate: expected parameter names, got {estimate!r}")
+        self.estimator = ModelEstimator(system, params=names, gains=bool(gains))
+        self.reset()
+
+    def reset(self) -> None:
+        """Start again: no segment, the estimate back to nominal."""
+        self.estimator.reset()
+        self.errors: list[float] = []
+        self.segments: list[FeedbackSegment] = []
+        self.status = "running"
+        self.reason = ""
+        self._pending: tuple[np.ndarray, FeedbackSegment] | None = None
+
+    @property
+    def done(self) -> bool:
+        """True once the last measurement was within tol, or the run has ended (status says why)."""
+        return self.status != "running"
+
+    @property
+    def estimate(self) -> dict[str, float]:
+        """The current estimate of the plant's parameters and input gains."""
+        return self.estimator.values
+
+    def next(self, q_measured) -> tuple[np.ndarray, np.ndarray]:
+        """The next segment (t, u) from the measured state; empty (t = [0], u of shape (0, 2)) when done.
+
+        Parameters
+        ----------
+        q_measured : array_like
+            The plant's state at the end of the previous segment (or at the start).
+
+        Returns
+        -------
+        t : numpy.ndarray, shape (n + 1,)
+            From 0; u[k] is held on [t[k], t[k+1]).
+        u : numpy.ndarray, shape (n, 2)
+        """
+        q = self.system.state(q_measured, "q_measured")
+        if self._pending is not None:
+            q0, seg = self._pending
+            self.estimator.update(q0, seg.t, seg.u, q)
+            self._pending = None
+        error = _distance(self.system, q, self.q_target)
+        self.errors.append(error)
+        empty = (np.zeros(1), np.zeros((0, 2)))
+        if self.status in TERMINAL:
+            return empty
+        if error <= self.tol:
+            self.status, self.reason = "reached", f"measured error {error:.3g} <= tol {self.tol:.3g}"
+            return empty
+        if len(self.segments) >= self.max_segments:
+            self.status, self.reason = "max_segments", f"{self.max_segments} segments planned, error {error:.3g}"
+            return empty
+        if self._stalled():
+            best = min(self.errors)
+            self.status = "stalled"
+            self.reason = (f"the error has not fallen below {STALL_FACTOR:g} x {best:.3g} in {self.patience} "
+                           "segments: the floor of measurement noise and unmodelled plant motion")
+            return empty
+        model = self.estimator.model()
+        try:
+            t, u, kind = _plan(model, q, self.q_target, self.dt, self.tol)
+        except (RuntimeError, ValueError) as exc:
+            self.status, self.reason = "failed", f"no plan from the measured state: {exc}"
+            return empty
+        if not len(u):
+            self.status, self.reason = "stalled", "the estimated model is within tol where the measurement is not"
+            return empty
+        u_cmd = u / self.estimator.gains()
+        seg = FeedbackSegment(t=t - t[0], u=u_cmd, kind=kind, error=error,
+                              predicted=self.estimator.predict(q, t, u_cmd), estimate=self.estimate)
+        self.segments.append(seg)
+        self._pending = (q, seg)
+        self.status, self.reason = "running", ""
+        return seg.t.copy(), seg.u.copy()
+
+    def _stalled(self) -> bool:
+        p = self.patience
+        if len(self.errors) <= p:
+            return False
+        before, recent = min(self.errors[:-p]), min(self.errors[-p:])
+        return not recent < STALL_FACTOR * before and math.isfinite(recent)
+
+
+__all__ = ["FeedbackSegment", "Steering"]
