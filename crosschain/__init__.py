@@ -25,6 +25,7 @@ from crosschain._model.flow import flow_constant_input
 from crosschain._model.transform import jacobian, prerotation_angle, rotate, to_x, to_xi
 from crosschain._sim.simulate import simulate
 from crosschain._sim.trajectory import Trajectory
+from crosschain.systems._feedback import Steering
 from crosschain.systems._steering import SteerResult, steer
 
 PAPER_X0 = (-1.5, -0.1, -2.55, -1.58, 3.12)  # (51), Section IV
@@ -59,6 +60,7 @@ __all__ = [
     "LawOutput",
     "Mode",
     "SteerResult",
+    "Steering",
     "SwitchedFeedback",
     "SwitchingPhase",
     "Trajectory",

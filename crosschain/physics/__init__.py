@@ -6,6 +6,7 @@ segments of contact-point velocities on it and measures the ball (MuJoCo is the 
 """
 
 from crosschain.physics._ballplate import BallPlate, PlantRecord
+from crosschain.physics._loop import ClosedLoopRun, KinematicPlant, measure, run_closed_loop
 from crosschain.physics._mjcf import BallPlateModel
 
-__all__ = ["BallPlate", "BallPlateModel", "PlantRecord"]
+__all__ = ["BallPlate", "BallPlateModel", "ClosedLoopRun", "KinematicPlant", "PlantRecord", "measure", "run_closed_loop"]

@@ -26,6 +26,8 @@ from crosschain.systems._estimate import ModelEstimator, system_params
 
 STALL_FACTOR = 0.5  # "progress": the best error of the last `patience` segments below half the best before
 TERMINAL = ("max_segments", "stalled", "failed")
+REFINE_RATIO = 0.1  # a plan the model predicts to contract the error less than 10x is re-planned on a finer grid
+DT_MIN = 1e-3  # the finest grid tried (~10^4 holds per plan, ~0.5 s to plan; residual ~1e-2 of dt = 1e-2's)
 
 
 @dataclass
@@ -46,6 +48,8 @@ class FeedbackSegment:
         The end state the estimated model predicts.
     estimate : dict
         The parameters and gains of the model it was planned on.
+    dt : float
+        The grid it was planned on (``Steering.dt`` or finer near the target).
     """
 
     t: np.ndarray
@@ -54,6 +58,11 @@ class FeedbackSegment:
     error: float
     predicted: np.ndarray
     estimate: dict = field(default_factory=dict)
+    dt: float = math.nan
+
+
+def _segment(t, u, kind, error, predicted, estimate, dt) -> FeedbackSegment:
+    return FeedbackSegment(t=t - t[0], u=u, kind=kind, error=error, predicted=predicted, estimate=estimate, dt=dt)
 
 
 def _distance(system, q, q_target) -> float:
@@ -182,22 +191,42 @@ class Steering:
             self.reason = (f"the error has not fallen below {STALL_FACTOR:g} x {best:.3g} in {self.patience} "
                            "segments: the floor of measurement noise and unmodelled plant motion")
             return empty
-        model = self.estimator.model()
         try:
-            t, u, kind = _plan(model, q, self.q_target, self.dt, self.tol)
+            seg = self._segment(q, error)
         except (RuntimeError, ValueError) as exc:
             self.status, self.reason = "failed", f"no plan from the measured state: {exc}"
             return empty
-        if not len(u):
+        if seg is None:
             self.status, self.reason = "stalled", "the estimated model is within tol where the measurement is not"
             return empty
-        u_cmd = u / self.estimator.gains()
-        seg = FeedbackSegment(t=t - t[0], u=u_cmd, kind=kind, error=error,
-                              predicted=self.estimator.predict(q, t, u_cmd), estimate=self.estimate)
         self.segments.append(seg)
         self._pending = (q, seg)
         self.status, self.reason = "running", ""
         return seg.t.copy(), seg.u.copy()
+
+    def _segment(self, q: np.ndarray, error: float) -> FeedbackSegment | None:
+        """The plan from q on the estimated model; on a finer grid while it would not contract enough.
+
+        The switched law's travel inputs are averaged over holds of dt (unit-size error): the plan
+        ends ~dt^2 from the origin in the weight-1 coordinates of (1), which costs ~dt^2 e^(1/3) on
+        an error e (a floor ~1e-8 at dt = 1e-2). Near the target the grid is refined by 3 (down to
+        DT_MIN) while the model predicts a contraction above REFINE_RATIO and the finer grid halves it.
+        """
+        model, gains = self.estimator.model(), self.estimator.gains()
+        best, dt = None, self.dt
+        while True:
+            t, u, kind = _plan(model, q, self.q_target, dt, self.tol)
+            if not len(u):
+                return best
+            u_cmd = u / gains
+            predicted = self.estimator.predict(q, t, u_cmd)
+            ratio = _distance(self.system, predicted, self.q_target) / error
+            if best is not None and ratio > 0.5 * best[0]:  # the grid was not what limited it
+                return best[1] if best[0] <= ratio else _segment(t, u_cmd, kind, error, predicted, self.estimate, dt)
+            best = (ratio, _segment(t, u_cmd, kind, error, predicted, self.estimate, dt))
+            if ratio <= REFINE_RATIO or dt / 3 < DT_MIN:
+                return best[1]
+            dt /= 3
 
     def _stalled(self) -> bool:
         p = self.patience

@@ -1,0 +1,183 @@
+"""Steering as a feedback, measured on the MuJoCo ball-plate and on perturbed kinematic models (docs/physics.md).
+
+MuJoCo (``crosschain.physics.BallPlate``, radius 0.05 m): N seeded starts (contact point uniform in a
+disc of 5 radii, orientation uniform on SO(3)) steered to the identity by ``crosschain.Steering``,
+measured at each segment's end, for SEGMENTS + STAY calls of ``next``. A start counts as reached when
+the true error (MuJoCo's state: contact point / radius and rotation angle) is <= 1e-4 from some segment
+<= SEGMENTS on and stays there through the STAY calls after (rests once the feedback is done). Cases:
+the planner's radius exact and off by +-5 %, measurement noise 1e-5 and 1e-4 (position in radii,
+orientation in rad), re-planning without the estimate (naive), the open-loop plan of crosschain.steer
+run in MuJoCo at once, and the floor: the smallest error reached with tol = 1e-11.
+
+Kinematic (``crosschain.physics.KinematicPlant``): every built-in system the toolkit has, the plant
+with the planner's parameters each off by +-5 % (random signs), actuator gains uniform in [0.9, 1.1],
+and measurement noise, the same feedback.
+
+Usage: ``python tools/physics_sweep.py [--quick] [--jobs 2] [--json out/physics_sweep.json]
+[--doc docs/physics.md] [--from-json out/physics_sweep.json]`` (``make physics-sweep``). The tables are
+printed and written between the markers of the doc.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import multiprocessing
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+import crosschain
+from crosschain.physics import BallPlate, KinematicPlant, run_closed_loop
+from crosschain.systems import RollingSphere
+
+RADIUS = 0.05  # m, the ball of the MuJoCo model
+TARGET = np.array([0.0, 0.0, 1.0, 0.0, 0.0, 0.0])
+REACH = 1e-4  # radii and rad: the MuJoCo target
+SEGMENTS = 40  # the segments allowed to get there
+STAY = 10  # calls after them that must stay within REACH
+TOL = 1e-6  # the feedback's own tol in the reach cases: it goes on below REACH
+FLOOR_TOL = 1e-11  # the floor case: as far as it goes
+SEED = 19
+MARKS = {"mujoco": ("<!-- physics-mujoco: begin -->", "<!-- physics-mujoco: end -->"),
+         "kinematic": ("<!-- physics-kinematic: begin -->", "<!-- physics-kinematic: end -->")}
+
+MUJOCO_CASES = [  # (name, radius factor of the planner, noise, estimate, tol)
+    ("radius exact", 1.00, 0.0, True, TOL),
+    ("radius +5 %", 1.05, 0.0, True, TOL),
+    ("radius -5 %", 0.95, 0.0, True, TOL),
+    ("noise 1e-5", 1.00, 1e-5, True, TOL),
+    ("noise 1e-4", 1.00, 1e-4, True, TOL),
+    ("naive, radius exact", 1.00, 0.0, False, TOL),
+    ("naive, radius +5 %", 1.05, 0.0, False, TOL),
+    ("floor (tol 1e-11)", 1.00, 0.0, True, FLOOR_TOL),
+]
+
+
+def sphere_starts(n: int, seed: int, radius: float) -> np.ndarray:
+    """n states: contact point uniform in the disc of 5 radii, orientation uniform on SO(3)."""
+    rng = np.random.default_rng(seed)
+    r = 5.0 * radius * np.sqrt(rng.uniform(size=n))
+    a = rng.uniform(0.0, 2.0 * np.pi, size=n)
+    quat = rng.normal(size=(n, 4))
+    quat /= np.linalg.norm(quat, axis=1, keepdims=True)
+    return np.column_stack([r * np.cos(a), r * np.sin(a), quat])
+
+
+def _plant() -> BallPlate:
+    global _PLANT
+    if "_PLANT" not in globals():
+        _PLANT = BallPlate()
+    return _PLANT
+
+
+def mujoco_feedback(job: dict) -> dict:
+    """One closed-loop run in MuJoCo; what the tables need."""
+    plant = _plant()
+    planner = RollingSphere(radius=RADIUS * job["factor"])
+    ctl = crosschain.Steering(planner, TARGET, tol=job["tol"], max_segments=SEGMENTS,
+                              estimate=None if job["estimate"] else (), gains=job["estimate"])
+    rng = np.random.default_rng([SEED, job["index"]])
+    start = time.perf_counter()
+    run = run_closed_loop(ctl, plant, job["q0"], segments=SEGMENTS + STAY, noise=job["noise"], rng=rng)
+    k = run.settled_within(REACH)
+    reached = k is not None and k <= SEGMENTS
+    return {"case": job["case"], "index": job["index"], "reached": bool(reached), "segments": k,
+            "rolled": float(np.sum(run.rolled[:k]) / RADIUS) if reached else None,
+            "floor": run.floor, "final": float(run.errors[-1]), "status": run.status,
+            "estimate": run.estimate, "wall": time.perf_counter() - start}
+
+
+def mujoco_open_loop(job: dict) -> dict:
+    """The open-loop plan of crosschain.steer (exact radius) run in MuJoCo at once."""
+    plant = _plant()
+    ball = RollingSphere(radius=RADIUS)
+    res = crosschain.steer(ball, job["q0"], TARGET)
+    plant.reset(job["q0"])
+    plant.apply(res.t, res.u)
+    pos, ang = ball.errors(plant.state(), TARGET)
+    return {"case": "open loop", "index": job["index"], "reached": bool(max(pos, ang) <= REACH), "segments": 1,
+            "rolled": res.rolled_distance / RADIUS, "floor": max(pos, ang), "final": max(pos, ang),
+            "status": "reached" if res.reached else "not reached (plan)", "estimate": {}, "wall": 0.0}
+
+
+def _run(job: dict) -> dict:
+    return mujoco_open_loop(job) if job["case"] == "open loop" else mujoco_feedback(job)
+
+
+def mujoco_jobs(n: int, floor_n: int) -> list[dict]:
+    starts = sphere_starts(n, SEED, RADIUS)
+    jobs = [{"case": "open loop", "index": i, "q0": q0} for i, q0 in enumerate(starts)]
+    for name, factor, noise, estimate, tol in MUJOCO_CASES:
+        count = floor_n if tol == FLOOR_TOL or name.startswith("naive") else n
+        jobs += [{"case": name, "index": i, "q0": q0, "factor": factor, "noise": noise, "estimate": estimate,
+                  "tol": tol} for i, q0 in enumerate(starts[:count])]
+    return jobs
+
+
+def _stat(values, fmt: str = "{:.3g}") -> str:
+    values = [v for v in values if v is not None]
+    if not values:
+        return "-"
+    return f"{fmt.format(float(np.median(values)))} / {fmt.format(float(np.max(values)))}"
+
+
+def mujoco_table(rows: list[dict]) -> str:
+    names = ["open loop"] + [c[0] for c in MUJOCO_CASES]
+    out = ["| case | starts | reached (<= 1e-4 by segment 40, staying) | segments to it (median / max) "
+           "| rolled to it / radius (median / max) | smallest error (median / max) | final error (median / max) |",
+           "|---|---|---|---|---|---|---|"]
+    for name in names:
+        sel = [r for r in rows if r["case"] == name]
+        if not sel:
+            continue
+        reached = sum(r["reached"] for r in sel)
+        out.append(f"| {name} | {len(sel)} | {reached}/{len(sel)} | {_stat([r['segments'] for r in sel if r['reached']], '{:.0f}')} "
+                   f"| {_stat([r['rolled'] for r in sel if r['reached'] or name == 'open loop'], '{:.1f}')} "
+                   f"| {_stat([r['floor'] for r in sel], '{:.1e}')} | {_stat([r['final'] for r in sel], '{:.1e}')} |")
+    return "\n".join(out)
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--quick", action="store_true", help="a few starts per case (what make test runs)")
+    p.add_argument("--n", type=int, default=100, help="starts per MuJoCo case")
+    p.add_argument("--floor-n", type=int, default=20, help="starts of the floor and the naive cases")
+    p.add_argument("--jobs", type=int, default=2)
+    p.add_argument("--json", type=Path, default=None)
+    p.add_argument("--doc", type=Path, default=None)
+    p.add_argument("--from-json", type=Path, default=None)
+    a = p.parse_args(argv)
+    if a.from_json:
+        data = json.loads(a.from_json.read_text())
+    else:
+        n, floor_n = (3, 1) if a.quick else (a.n, a.floor_n)
+        jobs = mujoco_jobs(n, floor_n)
+        with multiprocessing.Pool(a.jobs) as pool:
+            rows = pool.map(_run, jobs, chunksize=1)
+        data = {"mujoco": rows, "kinematic": []}
+        if a.json:
+            a.json.parent.mkdir(parents=True, exist_ok=True)
+            a.json.write_text(json.dumps(data, indent=1, default=float))
+    tables = {"mujoco": mujoco_table(data["mujoco"])}
+    for key, text in tables.items():
+        print(text)
+        if a.doc:
+            write_doc(a.doc, key, text)
+    return 0
+
+
+def write_doc(doc: Path, key: str, text: str) -> None:
+    begin, end = MARKS[key]
+    src = doc.read_text()
+    if begin not in src or end not in src:
+        raise SystemExit(f"{doc}: markers {begin} / {end} not found")
+    pre, rest = src.split(begin, 1)
+    post = rest.split(end, 1)[1]
+    doc.write_text(f"{pre}{begin}\n{text}\n{end}{post}")
+
+
+if __name__ == "__main__":
+    sys.exit(main())
