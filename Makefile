@@ -8,7 +8,7 @@ export MPLBACKEND := Agg
 
 .PHONY: venv generate check-generated check-install lint test test-fast test-slow demo montecarlo montecarlo-memory \
         montecarlo-ci reach-time-1e6 bench bench-ci docs clean sphere-sweep demo-sphere \
-        digital-sweep bench-digital robustness
+        digital-sweep bench-digital robustness physics-sweep demo-ballplate
 
 # test-fast leaves out the files that re-derive with SymPy or run long closed-loop sweeps; make test runs them
 FAST_SKIP := --ignore=tests/test_derive.py --ignore=tests/test_properties.py --ignore=tests/test_simulate.py \
@@ -92,6 +92,15 @@ demo-sphere: venv             ## the rolling sphere steered: out/sphere.gif, out
 	$(PY) -m crosschain sphere --q0 1.5,-1,0.5,0.5,0.5,0.5 --target 0,0,1,0,0,0 --gif out/sphere.gif \
 	  --plot out/sphere.png
 	$(PY) -m crosschain sphere --q0 0.05,-0.04,0.9950,0.0998,0,0 --plot out/sphere_local.png
+
+physics-sweep: venv           ## Steering on the MuJoCo ball-plate and on perturbed kinematics: docs/physics.md tables
+	mkdir -p out
+	nice -n 10 $(PY) tools/physics_sweep.py --jobs 2 --json out/physics_sweep.json --doc docs/physics.md
+
+demo-ballplate: venv          ## the ball-plate in MuJoCo steered by the feedback: out/ballplate.gif, out/ballplate.png
+	mkdir -p out
+	$(PY) -m crosschain sphere --plant mujoco --radius 0.05 --q0 0.15,-0.1,0.5,0.5,0.5,0.5 --tol 1e-6 \
+	  --gif out/ballplate.gif --plot out/ballplate.png
 
 robustness: venv               ## input limit + measurement noise sweep: docs/robustness.md table, docs/figures/robustness.png
 	mkdir -p out

@@ -33,7 +33,7 @@ LAYERS: dict[str, list[set[str]]] = {
         {"_sim"},  # simulate, Trajectory, the closed-form phases, the unit-input clock, the batch engine
         {"systems"},  # the mechanical systems of Fig. 1 and their steering
         {"__init__"},  # the facade: crosschain.simulate, SwitchedFeedback, ...
-        {"optimal", "tuning", "montecarlo", "plots"},  # the studies
+        {"optimal", "tuning", "montecarlo", "plots", "physics"},  # the studies; plants no one here wrote
         {"paper"},  # Section IV, drawn with plots
         {"cli"},
         {"__main__"},

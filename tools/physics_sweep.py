@@ -104,6 +104,8 @@ def mujoco_open_loop(job: dict) -> dict:
 
 
 def _run(job: dict) -> dict:
+    if "system" in job:
+        return kinematic_run(job)
     return mujoco_open_loop(job) if job["case"] == "open loop" else mujoco_feedback(job)
 
 
@@ -115,6 +117,66 @@ def mujoco_jobs(n: int, floor_n: int) -> list[dict]:
         jobs += [{"case": name, "index": i, "q0": q0, "factor": factor, "noise": noise, "estimate": estimate,
                   "tol": tol} for i, q0 in enumerate(starts[:count])]
     return jobs
+
+
+KIN_REACH = 1e-6  # the kinematic target, in the system's distance (lengths and rad)
+KIN_SEGMENTS = 40
+KIN_CASES = [  # (name, relative parameter error, gain spread, noise, estimate)
+    ("parameters +-5 %", 0.05, 0.0, 0.0, True),
+    ("gains in [0.9, 1.1]", 0.0, 0.1, 0.0, True),
+    ("both, noise 1e-7", 0.05, 0.1, 1e-7, True),
+    ("both, noise 1e-5", 0.05, 0.1, 1e-5, True),
+    ("both, naive (no estimate)", 0.05, 0.1, 0.0, False),
+]
+
+
+def kinematic_systems() -> dict:
+    """name -> (planner, starts(n, seed), target): the built-in systems the steering takes."""
+    out = {"sphere": (RollingSphere(radius=1.0), lambda n, seed: sphere_starts(n, seed, 1.0), TARGET)}
+    return out
+
+
+def kinematic_run(job: dict) -> dict:
+    """One closed loop of a system's planner against its own kinematics, perturbed."""
+    from crosschain.systems._estimate import system_params, with_params
+
+    planner, _, target = kinematic_systems()[job["system"]]
+    rng = np.random.default_rng([SEED, job["index"], job["case_index"]])
+    params = system_params(planner)
+    signs = rng.choice([-1.0, 1.0], size=len(params))
+    true = with_params(planner, {k: v * (1 + job["param_error"] * sg) for (k, v), sg in zip(params.items(), signs)})
+    gains = tuple(1.0 + rng.uniform(-job["gain_spread"], job["gain_spread"], 2)) if job["gain_spread"] else (1.0, 1.0)
+    ctl = crosschain.Steering(planner, target, tol=KIN_REACH / 10, max_segments=KIN_SEGMENTS,
+                              estimate=None if job["estimate"] else (), gains=job["estimate"])
+    run = run_closed_loop(ctl, KinematicPlant(true, gains), job["q0"], segments=KIN_SEGMENTS + STAY,
+                          noise=job["noise"], rng=rng)
+    k = run.settled_within(KIN_REACH)
+    return {"system": job["system"], "case": job["case"], "index": job["index"],
+            "reached": k is not None and k <= KIN_SEGMENTS, "segments": k, "floor": run.floor,
+            "final": float(run.errors[-1])}
+
+
+def kinematic_jobs(n: int) -> list[dict]:
+    jobs = []
+    for name, (_, starts, _) in kinematic_systems().items():
+        for c, (case, perr, spread, noise, estimate) in enumerate(KIN_CASES):
+            jobs += [{"system": name, "case": case, "case_index": c, "index": i, "q0": q0, "param_error": perr,
+                      "gain_spread": spread, "noise": noise, "estimate": estimate}
+                     for i, q0 in enumerate(starts(n, SEED))]
+    return jobs
+
+
+def kinematic_table(rows: list[dict]) -> str:
+    out = ["| system | case | starts | reached (<= 1e-6 by segment 40, staying) | segments to it (median / max) "
+           "| smallest error (median / max) | final error (median / max) |", "|---|---|---|---|---|---|---|"]
+    for name in dict.fromkeys(r["system"] for r in rows):
+        for case, *_ in KIN_CASES:
+            sel = [r for r in rows if r["system"] == name and r["case"] == case]
+            reached = sum(r["reached"] for r in sel)
+            out.append(f"| {name} | {case} | {len(sel)} | {reached}/{len(sel)} "
+                       f"| {_stat([r['segments'] for r in sel if r['reached']], '{:.0f}')} "
+                       f"| {_stat([r['floor'] for r in sel], '{:.1e}')} | {_stat([r['final'] for r in sel], '{:.1e}')} |")
+    return "\n".join(out)
 
 
 def _stat(values, fmt: str = "{:.3g}") -> str:
@@ -145,6 +207,7 @@ def main(argv=None) -> int:
     p.add_argument("--quick", action="store_true", help="a few starts per case (what make test runs)")
     p.add_argument("--n", type=int, default=100, help="starts per MuJoCo case")
     p.add_argument("--floor-n", type=int, default=20, help="starts of the floor and the naive cases")
+    p.add_argument("--kin-n", type=int, default=50, help="starts per kinematic case and system")
     p.add_argument("--jobs", type=int, default=2)
     p.add_argument("--json", type=Path, default=None)
     p.add_argument("--doc", type=Path, default=None)
@@ -154,14 +217,14 @@ def main(argv=None) -> int:
         data = json.loads(a.from_json.read_text())
     else:
         n, floor_n = (3, 1) if a.quick else (a.n, a.floor_n)
-        jobs = mujoco_jobs(n, floor_n)
+        jobs = kinematic_jobs(a.kin_n if not a.quick else 3) + mujoco_jobs(n, floor_n)
         with multiprocessing.Pool(a.jobs) as pool:
             rows = pool.map(_run, jobs, chunksize=1)
-        data = {"mujoco": rows, "kinematic": []}
+        data = {"mujoco": [r for r in rows if "system" not in r], "kinematic": [r for r in rows if "system" in r]}
         if a.json:
             a.json.parent.mkdir(parents=True, exist_ok=True)
             a.json.write_text(json.dumps(data, indent=1, default=float))
-    tables = {"mujoco": mujoco_table(data["mujoco"])}
+    tables = {"mujoco": mujoco_table(data["mujoco"]), "kinematic": kinematic_table(data["kinematic"])}
     for key, text in tables.items():
         print(text)
         if a.doc:

@@ -227,6 +227,13 @@ def _add_sphere(subparsers) -> argparse.ArgumentParser:
     p.add_argument("--json", action="store_true", help="print a JSON summary instead of the table")
     p.add_argument("--plot", metavar="FILE", help="write path, inputs and error against iteration (PNG)")
     p.add_argument("--gif", metavar="FILE", help="write an animation of the ball rolling (GIF)")
+    p.add_argument("--plant", choices=("kinematic", "mujoco"), default="kinematic",
+                   help="kinematic: the open-loop plan on the exact model (default); mujoco: crosschain.Steering "
+                   "against the MuJoCo ball-plate (needs crosschain[physics]), re-planned at each segment's end")
+    p.add_argument("--segments", type=positive_int, default=40, help="mujoco: most segments (default 40)")
+    p.add_argument("--noise", type=finite_float, default=0.0,
+                   help="mujoco: measurement noise std (position / rho and rad; default 0)")
+    p.add_argument("--seed", type=int, default=0, help="mujoco: seed of the measurement noise (default 0)")
     return p
 
 

@@ -97,6 +97,10 @@ def cmd_montecarlo(args) -> int:
 def cmd_sphere(args) -> int:
     """``crosschain sphere``: 0 reached, 1 not reached (ValueError: bad input, exit 2 in main)."""
 
+    if args.plant == "mujoco":
+        from crosschain.cli._physics import cmd_ballplate
+
+        return cmd_ballplate(args)
     ball = RollingSphere(radius=args.radius)
     result = steer(ball, args.q0, args.target, dt=args.dt, tol=args.tol)
     if args.plot:
