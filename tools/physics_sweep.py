@@ -144,7 +144,8 @@ def kinematic_run(job: dict) -> dict:
     rng = np.random.default_rng([SEED, job["index"], job["case_index"]])
     params = system_params(planner)
     signs = rng.choice([-1.0, 1.0], size=len(params))
-    true = with_params(planner, {k: v * (1 + job["param_error"] * sg) for (k, v), sg in zip(params.items(), signs)})
+    off = {k: v * (1 + job["param_error"] * sg) for (k, v), sg in zip(params.items(), signs, strict=True)}
+    true = with_params(planner, off)
     gains = tuple(1.0 + rng.uniform(-job["gain_spread"], job["gain_spread"], 2)) if job["gain_spread"] else (1.0, 1.0)
     ctl = crosschain.Steering(planner, target, tol=KIN_REACH / 10, max_segments=KIN_SEGMENTS,
                               estimate=None if job["estimate"] else (), gains=job["estimate"])
@@ -175,7 +176,8 @@ def kinematic_table(rows: list[dict]) -> str:
             reached = sum(r["reached"] for r in sel)
             out.append(f"| {name} | {case} | {len(sel)} | {reached}/{len(sel)} "
                        f"| {_stat([r['segments'] for r in sel if r['reached']], '{:.0f}')} "
-                       f"| {_stat([r['floor'] for r in sel], '{:.1e}')} | {_stat([r['final'] for r in sel], '{:.1e}')} |")
+                       f"| {_stat([r['floor'] for r in sel], '{:.1e}')} "
+                       f"| {_stat([r['final'] for r in sel], '{:.1e}')} |")
     return "\n".join(out)
 
 
@@ -196,7 +198,8 @@ def mujoco_table(rows: list[dict]) -> str:
         if not sel:
             continue
         reached = sum(r["reached"] for r in sel)
-        out.append(f"| {name} | {len(sel)} | {reached}/{len(sel)} | {_stat([r['segments'] for r in sel if r['reached']], '{:.0f}')} "
+        out.append(f"| {name} | {len(sel)} | {reached}/{len(sel)} "
+                   f"| {_stat([r['segments'] for r in sel if r['reached']], '{:.0f}')} "
                    f"| {_stat([r['rolled'] for r in sel if r['reached'] or name == 'open loop'], '{:.1f}')} "
                    f"| {_stat([r['floor'] for r in sel], '{:.1e}')} | {_stat([r['final'] for r in sel], '{:.1e}')} |")
     return "\n".join(out)

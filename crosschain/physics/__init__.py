@@ -9,4 +9,5 @@ from crosschain.physics._ballplate import BallPlate, PlantRecord
 from crosschain.physics._loop import ClosedLoopRun, KinematicPlant, measure, run_closed_loop
 from crosschain.physics._mjcf import BallPlateModel
 
-__all__ = ["BallPlate", "BallPlateModel", "ClosedLoopRun", "KinematicPlant", "PlantRecord", "measure", "run_closed_loop"]
+__all__ = ["BallPlate", "BallPlateModel", "ClosedLoopRun", "KinematicPlant", "PlantRecord", "measure",
+           "run_closed_loop"]

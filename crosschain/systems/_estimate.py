@@ -50,7 +50,8 @@ def end_state(system, q0, t, u) -> np.ndarray:
     speed = np.hypot(u[:, 0], u[:, 1])
     half = 0.5 * speed * h / system.radius
     with np.errstate(invalid="ignore", divide="ignore"):
-        axis = np.where(speed[:, None] > 0, np.column_stack([-u[:, 1], u[:, 0], np.zeros(len(u))]) / speed[:, None], 0.0)
+        axis = np.column_stack([-u[:, 1], u[:, 0], np.zeros(len(u))]) / speed[:, None]
+    axis = np.where(speed[:, None] > 0, axis, 0.0)
     rot = np.column_stack([np.cos(half), np.sin(half)[:, None] * axis])
     while len(rot) > 1:
         if len(rot) % 2:
