@@ -138,11 +138,11 @@ def kinematic_systems() -> dict:
 
 def kinematic_run(job: dict) -> dict:
     """One closed loop of a system's planner against its own kinematics, perturbed."""
-    from crosschain.systems._estimate import system_params, with_params
+    from crosschain.systems._estimate import with_params
 
     planner, _, target = kinematic_systems()[job["system"]]
     rng = np.random.default_rng([SEED, job["index"], job["case_index"]])
-    params = system_params(planner)
+    params = planner.params
     signs = rng.choice([-1.0, 1.0], size=len(params))
     off = {k: v * (1 + job["param_error"] * sg) for (k, v), sg in zip(params.items(), signs, strict=True)}
     true = with_params(planner, off)

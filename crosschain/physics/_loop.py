@@ -145,8 +145,7 @@ def run_closed_loop(ctl, plant, q0, *, segments: int = 40, noise: float = 0.0, r
     ctl.reset()
     plant.reset(q0)
     system = ctl.system
-    errors = [float(system.distance(plant.state(), ctl.q_target)) if hasattr(system, "distance")
-              else float(max(system.errors(plant.state(), ctl.q_target)))]
+    errors = [float(system.distance(plant.state(), ctl.q_target))]
     measured, kinds, rolled = [], [], []
     for _ in range(segments):
         if stop_when_done and ctl.done:
@@ -158,8 +157,7 @@ def run_closed_loop(ctl, plant, q0, *, segments: int = 40, noise: float = 0.0, r
         kinds.append(ctl.segments[-1].kind if len(ctl.segments) > n_before else "rest")
         rolled.append(float(np.sum(np.hypot(u[:, 0], u[:, 1]) * np.diff(t))) if len(u) else 0.0)
         q = plant.state()
-        errors.append(float(system.distance(q, ctl.q_target)) if hasattr(system, "distance")
-                      else float(max(system.errors(q, ctl.q_target))))
+        errors.append(float(system.distance(q, ctl.q_target)))
     return ClosedLoopRun(errors=np.array(errors), measured=np.array(measured), kinds=kinds,
                          rolled=np.array(rolled), status=ctl.status, reason=ctl.reason, estimate=ctl.estimate)
 

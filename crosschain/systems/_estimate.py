@@ -27,15 +27,6 @@ BOUNDS = (0.5, 2.0)  # an estimate stays within these factors of the nominal val
 ITERATIONS = 6  # Gauss-Newton passes per update; each stops early once the step is below RELINEARISE / 10
 
 
-def chart_residual(system, q, q_ref) -> np.ndarray:
-    """Local coordinates of q around q_ref (the system's chart; the sphere's error chart on main)."""
-    if hasattr(system, "to_chart"):
-        return np.asarray(system.to_chart(q, q_ref), dtype=float)
-    from crosschain._generated.numpy_kernels import crosschain_sphere_error_chart
-
-    return np.asarray(crosschain_sphere_error_chart(q, q_ref, system.radius), dtype=float)
-
-
 def end_state(system, q0, t, u) -> np.ndarray:
     """The state at the end of a segment (u[k] held on [t[k], t[k+1])) on the system's exact flow.
 
@@ -61,17 +52,9 @@ def end_state(system, q0, t, u) -> np.ndarray:
     return np.concatenate([q0[:2] + h @ u, quat / np.linalg.norm(quat)])
 
 
-def system_params(system) -> dict[str, float]:
-    """The system's parameters by name (``System.params``; the radius of a sphere that predates it)."""
-    params = getattr(system, "params", None)
-    if params is None:
-        params = {"radius": system.radius}
-    return {k: float(v) for k, v in dict(params).items()}
-
-
 def with_params(system, params: dict[str, float]):
     """The same kind of system with other parameter values."""
-    return type(system)(**{**system_params(system), **params})
+    return type(system)(**{**system.params, **params})
 
 
 class ModelEstimator:
@@ -89,7 +72,7 @@ class ModelEstimator:
 
     def __init__(self, system, *, params=(), gains: bool = True) -> None:
         self.nominal = system
-        nominal = system_params(system)
+        nominal = system.params
         unknown = [p for p in params if p not in nominal]
         if unknown:
             raise ValueError(f"estimate: {unknown} are not parameters of the system (it has {sorted(nominal)})")
@@ -135,12 +118,12 @@ class ModelEstimator:
         self._solve()
 
     def _linearise(self, seg: dict) -> None:
-        base = chart_residual(self.nominal, seg["q1"], self.predict(seg["q0"], seg["t"], seg["u"]))
+        base = self.nominal.to_chart(seg["q1"], self.predict(seg["q0"], seg["t"], seg["u"]))
         J = np.empty((base.size, self.phi.size))
         for j in range(self.phi.size):
             phi = self.phi.copy()
             phi[j] += STEP
-            r = chart_residual(self.nominal, seg["q1"], self.predict(seg["q0"], seg["t"], seg["u"], phi))
+            r = self.nominal.to_chart(seg["q1"], self.predict(seg["q0"], seg["t"], seg["u"], phi))
             J[:, j] = (r - base) / STEP
         seg.update(r=base, J=J, at=self.phi.copy())
 
@@ -174,4 +157,4 @@ class ModelEstimator:
         self._segments = []
 
 
-__all__ = ["ModelEstimator", "chart_residual", "end_state", "system_params", "with_params"]
+__all__ = ["ModelEstimator", "end_state", "with_params"]

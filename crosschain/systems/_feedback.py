@@ -22,7 +22,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from crosschain._core.validate import positive, positive_int
-from crosschain.systems._estimate import ModelEstimator, system_params
+from crosschain.systems._estimate import ModelEstimator
+from crosschain.systems._plan import STRATEGIES, plan_next
 
 STALL_FACTOR = 0.5  # "progress": the best error of the last `patience` segments below half the best before
 TERMINAL = ("max_segments", "stalled", "failed")
@@ -41,11 +42,12 @@ class FeedbackSegment:
     u : numpy.ndarray, shape (n, 2)
         The commanded inputs (the plan divided by the estimated input gains).
     kind : str
-        "local" (one iteration through (1)) or "global" (the straight rolls far from the target).
+        ``plan_next``'s: "local" (one iteration through (1) to the target), "waypoint" (to a waypoint
+        through the regular set) or "global" (a system's own global phase, the sphere's rolls).
     error : float
         The measured distance to the target it was planned from.
     predicted : numpy.ndarray
-        The end state the estimated model predicts.
+        The end state the estimated model predicts (``plan_next``'s prediction).
     estimate : dict
         The parameters and gains of the model it was planned on.
     dt : float
@@ -63,25 +65,6 @@ class FeedbackSegment:
 
 def _segment(t, u, kind, error, predicted, estimate, dt) -> FeedbackSegment:
     return FeedbackSegment(t=t - t[0], u=u, kind=kind, error=error, predicted=predicted, estimate=estimate, dt=dt)
-
-
-def _distance(system, q, q_target) -> float:
-    if hasattr(system, "distance"):
-        return float(system.distance(q, q_target))
-    return float(max(system.errors(q, q_target)))
-
-
-def _plan(model, q, q_target, dt: float, tol: float) -> tuple[np.ndarray, np.ndarray, str]:
-    """The next step of the open-loop method from q on the model: (t, u, kind)."""
-    from crosschain.systems import _steering
-
-    plan_next = getattr(_steering, "plan_next", None)
-    if plan_next is not None:
-        seg = plan_next(model, q, q_target, dt=dt, tol=tol)
-        return np.asarray(seg.t, float), np.asarray(seg.u, float).reshape(-1, 2), str(seg.kind)
-    res = _steering.steer(model, q, q_target, dt=dt, tol=tol, max_iterations=1)
-    kind = res.phases[0] if res.phases else "none"
-    return res.t, res.u, kind
 
 
 class Steering:
@@ -107,6 +90,8 @@ class Steering:
         ``()``: none, plan on the nominal model).
     gains : bool
         Estimate the gain of each input as well.
+    strategy : {"auto", "waypoints", "system"}
+        The global strategy of ``crosschain.plan_next``.
 
     Examples
     --------
@@ -123,14 +108,17 @@ class Steering:
     """
 
     def __init__(self, system, q_target, *, dt: float = 1e-2, tol: float = 1e-8, max_segments: int = 100,
-                 patience: int = 6, estimate=None, gains: bool = True) -> None:
+                 patience: int = 6, estimate=None, gains: bool = True, strategy: str = "auto") -> None:
         self.system = system
         self.q_target = system.state(q_target, "q_target")
         self.dt = positive(dt, "dt")
         self.tol = positive(tol, "tol")
         self.max_segments = positive_int(max_segments, "max_segments")
         self.patience = positive_int(patience, "patience")
-        names = tuple(system_params(system)) if estimate is None else tuple(estimate)
+        if strategy not in STRATEGIES:
+            raise ValueError(f"strategy: expected one of {STRATEGIES}, got {strategy!r}")
+        self.strategy = strategy
+        names = tuple(system.params) if estimate is None else tuple(estimate)
         if not all(isinstance(n, str) for n in names):
             raise ValueError(f"estimate: expected parameter names, got {estimate!r}")
         self.estimator = ModelEstimator(system, params=names, gains=bool(gains))
@@ -144,6 +132,7 @@ class Steering:
         self.status = "running"
         self.reason = ""
         self._pending: tuple[np.ndarray, FeedbackSegment] | None = None
+        self._reach: float | None = None
 
     @property
     def done(self) -> bool:
@@ -174,7 +163,7 @@ class Steering:
             q0, seg = self._pending
             self.estimator.update(q0, seg.t, seg.u, q)
             self._pending = None
-        error = _distance(self.system, q, self.q_target)
+        error = self._distance(q, self.q_target)
         self.errors.append(error)
         empty = (np.zeros(1), np.zeros((0, 2)))
         if self.status in TERMINAL:
@@ -204,6 +193,9 @@ class Steering:
         self.status, self.reason = "running", ""
         return seg.t.copy(), seg.u.copy()
 
+    def _distance(self, q, q_target) -> float:
+        return float(self.system.distance(q, q_target))
+
     def _segment(self, q: np.ndarray, error: float) -> FeedbackSegment | None:
         """The plan from q on the estimated model; on a finer grid while it would not contract enough.
 
@@ -215,12 +207,15 @@ class Steering:
         model, gains = self.estimator.model(), self.estimator.gains()
         best, dt = None, self.dt
         while True:
-            t, u, kind = _plan(model, q, self.q_target, dt, self.tol)
-            if not len(u):
+            plan = plan_next(model, q, self.q_target, dt=dt, tol=self.tol, strategy=self.strategy, reach=self._reach)
+            if plan.kind == "failed":
+                raise RuntimeError(plan.note)
+            if not len(plan.u):
                 return best
-            u_cmd = u / gains
-            predicted = self.estimator.predict(q, t, u_cmd)
-            ratio = _distance(self.system, predicted, self.q_target) / error
+            self._reach = plan.reach
+            # the plant moves as the model under gains * u_cmd = the plan's u: the model's prediction holds
+            t, u_cmd, kind, predicted = plan.t, plan.u / gains, plan.kind, plan.predicted
+            ratio = self._distance(predicted, self.q_target) / error
             if best is not None and ratio > 0.5 * best[0]:  # the grid was not what limited it
                 return best[1] if best[0] <= ratio else _segment(t, u_cmd, kind, error, predicted, self.estimate, dt)
             best = (ratio, _segment(t, u_cmd, kind, error, predicted, self.estimate, dt))
