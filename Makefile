@@ -95,7 +95,7 @@ demo-sphere: venv             ## the rolling sphere steered: out/sphere.gif, out
 
 physics-sweep: venv           ## Steering on the MuJoCo ball-plate and on perturbed kinematics: docs/physics.md tables
 	mkdir -p out
-	nice -n 10 $(PY) tools/physics_sweep.py --jobs 2 --json out/physics_sweep.json --doc docs/physics.md
+	nice -n 10 $(PY) tools/physics_sweep.py --jobs 2 --json out/physics_sweep.jsonl --doc docs/physics.md
 
 demo-ballplate: venv          ## the ball-plate in MuJoCo steered by the feedback: out/ballplate.gif, out/ballplate.png
 	mkdir -p out

@@ -7,6 +7,10 @@ would stop short of the target here.
 
 from __future__ import annotations
 
+import doctest
+import re
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -147,3 +151,21 @@ def test_bad_measurement_names_itself():
         ctl.next([0.0, 0.0, 2.0, 0.0, 0.0, 0.0])
     with pytest.raises(ValueError, match="q_target"):
         crosschain.Steering(RollingSphere(radius=1.0), [0.0, 0.0, 1.0])
+
+
+def test_docstring_example_runs():
+    import crosschain.systems._feedback as module
+
+    result = doctest.testmod(module, raise_on_error=False)
+    assert result.attempted > 0 and result.failed == 0
+
+
+def test_the_physics_page_runs_as_written():
+    # every Python block of docs/physics.md, in order (they print what the page says they print)
+    page = Path(__file__).resolve().parent.parent / "docs" / "physics.md"
+    blocks = re.findall(r"```python\n(.*?)```", page.read_text(), flags=re.S)
+    assert blocks
+    ns: dict = {}
+    for block in blocks:
+        exec(compile(block, str(page), "exec"), ns)
+    assert ns["ctl"].status == "reached"

@@ -13,9 +13,10 @@ Kinematic (``crosschain.physics.KinematicPlant``): every built-in system the too
 with the planner's parameters each off by +-5 % (random signs), actuator gains uniform in [0.9, 1.1],
 and measurement noise, the same feedback.
 
-Usage: ``python tools/physics_sweep.py [--quick] [--jobs 2] [--json out/physics_sweep.json]
-[--doc docs/physics.md] [--from-json out/physics_sweep.json]`` (``make physics-sweep``). The tables are
-printed and written between the markers of the doc.
+Usage: ``python tools/physics_sweep.py [--quick] [--jobs 2] [--json out/physics_sweep.jsonl]
+[--doc docs/physics.md] [--from-json out/physics_sweep.jsonl]`` (``make physics-sweep``). The tables are
+printed and written between the markers of the doc; ``--json`` gets one line per run as it ends, and
+``--from-json`` tabulates such a file (a sweep cut short included: the tables count the starts run).
 """
 
 from __future__ import annotations
@@ -49,7 +50,7 @@ MUJOCO_CASES = [  # (name, radius factor of the planner, noise, estimate, tol)
     ("radius +5 %", 1.05, 0.0, True, TOL),
     ("radius -5 %", 0.95, 0.0, True, TOL),
     ("noise 1e-5", 1.00, 1e-5, True, TOL),
-    ("noise 1e-4", 1.00, 1e-4, True, TOL),
+    ("noise 1e-4 (its floor)", 1.00, 1e-4, True, TOL),
     ("naive, radius exact", 1.00, 0.0, False, TOL),
     ("naive, radius +5 %", 1.05, 0.0, False, TOL),
     ("floor (tol 1e-11)", 1.00, 0.0, True, FLOOR_TOL),
@@ -113,7 +114,7 @@ def mujoco_jobs(n: int, floor_n: int) -> list[dict]:
     starts = sphere_starts(n, SEED, RADIUS)
     jobs = [{"case": "open loop", "index": i, "q0": q0} for i, q0 in enumerate(starts)]
     for name, factor, noise, estimate, tol in MUJOCO_CASES:
-        count = floor_n if tol == FLOOR_TOL or name.startswith("naive") else n
+        count = floor_n if tol == FLOOR_TOL or name.startswith("naive") or noise > 1e-5 else n
         jobs += [{"case": name, "index": i, "q0": q0, "factor": factor, "noise": noise, "estimate": estimate,
                   "tol": tol} for i, q0 in enumerate(starts[:count])]
     return jobs
@@ -217,16 +218,23 @@ def main(argv=None) -> int:
     p.add_argument("--from-json", type=Path, default=None)
     a = p.parse_args(argv)
     if a.from_json:
-        data = json.loads(a.from_json.read_text())
+        rows = [json.loads(line) for line in a.from_json.read_text().splitlines() if line.strip()]
     else:
         n, floor_n = (3, 1) if a.quick else (a.n, a.floor_n)
-        jobs = kinematic_jobs(a.kin_n if not a.quick else 3) + mujoco_jobs(n, floor_n)
-        with multiprocessing.Pool(a.jobs) as pool:
-            rows = pool.map(_run, jobs, chunksize=1)
-        data = {"mujoco": [r for r in rows if "system" not in r], "kinematic": [r for r in rows if "system" in r]}
+        # start by start, every case: a sweep cut short has every case on its first starts
+        jobs = sorted(mujoco_jobs(n, floor_n) + kinematic_jobs(a.kin_n if not a.quick else 3),
+                      key=lambda job: job["index"])
+        rows = []
         if a.json:
             a.json.parent.mkdir(parents=True, exist_ok=True)
-            a.json.write_text(json.dumps(data, indent=1, default=float))
+            a.json.write_text("")
+        with multiprocessing.Pool(a.jobs) as pool:  # one JSON line per run as it ends: a long sweep keeps its part
+            for row in pool.imap(_run, jobs, chunksize=1):
+                rows.append(row)
+                if a.json:
+                    with a.json.open("a") as fh:
+                        fh.write(json.dumps(row, default=float) + "\n")
+    data = {"mujoco": [r for r in rows if "system" not in r], "kinematic": [r for r in rows if "system" in r]}
     tables = {"mujoco": mujoco_table(data["mujoco"]), "kinematic": kinematic_table(data["kinematic"])}
     for key, text in tables.items():
         print(text)

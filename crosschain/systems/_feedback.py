@@ -99,7 +99,7 @@ class Steering:
     >>> ball = RollingSphere(radius=1.0)
     >>> plant = RollingSphere(radius=0.97)              # the ball rolls on a 3 % smaller radius
     >>> ctl = Steering(ball, [0, 0, 1, 0, 0, 0], tol=1e-6)
-    >>> q = np.array([0.3, -0.2, 0.99, 0.1, 0.0, 0.1]) / [1, 1, 1.00995, 1.00995, 1.00995, 1.00995]
+    >>> q = np.array([0.3, -0.2, 0.8, 0.0, 0.6, 0.0])    # 0.3 rho, -0.2 rho, turned 74 deg about y
     >>> while not ctl.done:
     ...     t, u = ctl.next(q)
     ...     q = plant.rollout(q, t, u)[-1] if len(u) else q
