@@ -206,6 +206,29 @@ def mujoco_table(rows: list[dict]) -> str:
     return "\n".join(out)
 
 
+def rounded_driver(n: int = 3, replans: int = 12) -> list[list[float]]:
+    """Re-planning with a naive driver: crosschain.steer's whole plan from each measured state, run in real
+    time with each hold rounded to whole MuJoCo steps (what BallPlate's re-timing avoids)."""
+    import mujoco
+
+    plant, ball = _plant(), RollingSphere(radius=RADIUS)
+    m, d = plant.mj_model, plant.mj_data
+    out = []
+    for q0 in sphere_starts(n, 1, RADIUS):
+        plant.reset(q0)
+        errors = []
+        for _ in range(replans):
+            res = crosschain.steer(ball, plant.state(), TARGET)
+            for h, u in zip(np.diff(res.t), res.u, strict=True):
+                d.ctrl[:] = 2.0 * u
+                mujoco.mj_step(m, d, round(h / m.opt.timestep))
+            d.ctrl[:] = 0.0
+            mujoco.mj_step(m, d, round(plant.settle / m.opt.timestep))
+            errors.append(max(ball.errors(plant.state(), TARGET)))
+        out.append(errors)
+    return out
+
+
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--quick", action="store_true", help="a few starts per case (what make test runs)")
@@ -216,7 +239,13 @@ def main(argv=None) -> int:
     p.add_argument("--json", type=Path, default=None)
     p.add_argument("--doc", type=Path, default=None)
     p.add_argument("--from-json", type=Path, default=None)
+    p.add_argument("--rounded-driver", action="store_true",
+                   help="only the naive driver (real time, holds rounded to MuJoCo steps): its errors per re-plan")
     a = p.parse_args(argv)
+    if a.rounded_driver:
+        for errors in rounded_driver():
+            print(" ".join(f"{e:.1e}" for e in errors))
+        return 0
     if a.from_json:
         rows = [json.loads(line) for line in a.from_json.read_text().splitlines() if line.strip()]
     else:
