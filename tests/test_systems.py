@@ -120,7 +120,12 @@ def test_rollout_is_the_flow_segment_by_segment(system):
     q = q0
     for k in range(4):
         q = system.flow(q, u[k], t[k + 1] - t[k])
-        np.testing.assert_array_equal(out[k + 1], q)  # the same arithmetic: the same bits
+        if isinstance(system, RollingSphere):
+            # the sphere's rollout multiplies the holds' rotations in a scan (another association of the
+            # same products): equal to rounding, 2 products of unit quaternions per level, 2 levels
+            np.testing.assert_allclose(out[k + 1], q, rtol=0, atol=1e-15)
+        else:
+            np.testing.assert_array_equal(out[k + 1], q)  # the same arithmetic: the same bits
 
 
 @pytest.mark.parametrize("system", SYSTEMS, ids=IDS)

@@ -16,9 +16,6 @@ import math
 
 import numpy as np
 
-from crosschain._model.rotation import quat_mul
-from crosschain.systems._sphere import RollingSphere
-
 PRIOR = 0.1  # std of the prior on each relative parameter deviation: 10 %, the size of the errors expected
 NOISE = 1e-7  # std of a residual the estimator assumes (chart units): only the prior's weight depends on it
 STEP = 1e-6  # relative finite-difference step: the rollouts are exact or to ~1e-12, the curvature ~1
@@ -28,28 +25,8 @@ ITERATIONS = 6  # Gauss-Newton passes per update; each stops early once the step
 
 
 def end_state(system, q0, t, u) -> np.ndarray:
-    """The state at the end of a segment (u[k] held on [t[k], t[k+1])) on the system's exact flow.
-
-    The sphere's turn under a held input does not depend on the state (omega = (-u2, u1, 0) / rho in
-    the space frame), so its end is q0 turned by the product of the holds' rotations, reduced in
-    pairs (log2 n vectorised products instead of n flows); other systems roll out hold by hold.
-    """
-    if not isinstance(system, RollingSphere):
-        return system.rollout(q0, t, u)[-1]
-    q0, u = np.asarray(q0, dtype=float), np.asarray(u, dtype=float).reshape(-1, 2)
-    h = np.diff(np.asarray(t, dtype=float))
-    speed = np.hypot(u[:, 0], u[:, 1])
-    half = 0.5 * speed * h / system.radius
-    with np.errstate(invalid="ignore", divide="ignore"):
-        axis = np.column_stack([-u[:, 1], u[:, 0], np.zeros(len(u))]) / speed[:, None]
-    axis = np.where(speed[:, None] > 0, axis, 0.0)
-    rot = np.column_stack([np.cos(half), np.sin(half)[:, None] * axis])
-    while len(rot) > 1:
-        if len(rot) % 2:
-            rot = np.vstack([rot, [1.0, 0.0, 0.0, 0.0]])
-        rot = quat_mul(rot[1::2], rot[0::2])  # the later hold on the left
-    quat = quat_mul(rot[0], q0[2:]) if len(rot) else q0[2:]
-    return np.concatenate([q0[:2] + h @ u, quat / np.linalg.norm(quat)])
+    """The state at the end of a segment (u[k] held on [t[k], t[k+1]]) on the system's flow."""
+    return system.rollout(q0, t, u)[-1]
 
 
 def with_params(system, params: dict[str, float]):

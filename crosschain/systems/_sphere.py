@@ -130,6 +130,27 @@ class RollingSphere(System):
         out[2:] = quat / np.linalg.norm(quat)
         return out
 
+    def _rollout(self, q: np.ndarray, h: np.ndarray, u: np.ndarray) -> np.ndarray:
+        """Every state of a segment at once: the turn of a hold does not depend on the state (omega =
+        (-u2, u1, 0) / rho in the space frame), so the attitudes are q turned by the prefix products of
+        the holds' rotations (log2 k vectorised products instead of k flows; rounding ~1e-16 log2 k)."""
+        speed = np.hypot(u[:, 0], u[:, 1])
+        half = 0.5 * speed * h / self.radius
+        moving = speed > 0
+        axis = np.zeros((len(u), 3))
+        axis[moving, 0], axis[moving, 1] = -u[moving, 1] / speed[moving], u[moving, 0] / speed[moving]
+        prefix = np.column_stack([np.cos(half), np.sin(half)[:, None] * axis])
+        shift = 1
+        while shift < len(prefix):  # Hillis-Steele scan: prefix[j] = rot[j] ... rot[0], the later on the left
+            prefix[shift:] = quat_mul(prefix[shift:], prefix[:-shift])
+            shift *= 2
+        quat = quat_mul(prefix, q[2:]) if len(prefix) else np.zeros((0, 4))
+        out = np.empty((len(u) + 1, 6))
+        out[0] = q
+        out[1:, :2] = q[:2] + np.cumsum(h[:, None] * u, axis=0)
+        out[1:, 2:] = quat / np.linalg.norm(quat, axis=1, keepdims=True)
+        return out
+
     def flow(self, q, u, h) -> np.ndarray:
         """Exact state after holding the constant input u for time h (any sign of h).
 

@@ -161,9 +161,13 @@ class System:
         u = np.asarray(u, dtype=float).reshape(-1, 2) if np.size(u) else np.zeros((0, 2))
         if u.shape != (t.size - 1, 2) or not np.all(np.isfinite(u)):
             raise ValueError(f"u: expected finite inputs of shape ({t.size - 1}, 2), got {np.shape(u)}")
-        out = np.empty((t.size, self.n))
+        return self._rollout(q, np.diff(t), u)
+
+    def _rollout(self, q: np.ndarray, h: np.ndarray, u: np.ndarray) -> np.ndarray:
+        """States after each hold h[j] of u[j] from q, validated (default: one flow per hold)."""
+        out = np.empty((h.size + 1, self.n))
         out[0] = q
-        for k, (hk, uk) in enumerate(zip(np.diff(t), u, strict=True)):
+        for k, (hk, uk) in enumerate(zip(h, u, strict=True)):
             q = self._flow(q, uk, float(hk))
             out[k + 1] = q
         return out
