@@ -101,3 +101,26 @@ def test_bad_plant_input_names_itself(plant):
         plant.reset([0.0, 0.0, 2.0, 0.0, 0.0, 0.0])
     with pytest.raises(ValueError, match="t"):
         plant.apply([0.0, 1.0, 0.5], [[0.0, 0.0], [0.0, 0.0]])
+
+
+def test_cli_steers_the_mujoco_ball(capsys):
+    import json
+
+    from crosschain import cli
+
+    status = cli.main(["sphere", "--plant", "mujoco", "--radius", "0.05", "--q0", "0.1,-0.05,0.8,0,0.6,0",
+                       "--tol", "1e-4", "--json"])
+    out, err = capsys.readouterr()
+    summary = json.loads(out)
+    assert status == 0 and err == ""
+    # MuJoCo's own state within tol, in at most 8 segments (4 measured from this start)
+    assert summary["reached"] and summary["errors"][-1] <= 1e-4 and summary["segments"] <= 8
+    assert summary["errors"][0] > 1.0  # it started far: a state that did not move never passes
+
+
+def test_cli_bad_noise_is_one_line_exit_2(capsys):
+    from crosschain import cli
+
+    status = cli.main(["sphere", "--plant", "mujoco", "--q0", "0.1,0,1,0,0,0", "--noise", "-1"])
+    _, err = capsys.readouterr()
+    assert status == 2 and len(err.strip().splitlines()) == 1 and "noise" in err
