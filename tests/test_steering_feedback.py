@@ -137,12 +137,18 @@ def test_sphere_end_state_is_the_rollout():
     assert np.max(np.abs(end_state(ball, q0, t, u) - ball.rollout(q0, t, u)[-1])) < 1e-12
 
 
-@pytest.mark.parametrize(("kwargs", "name"), [({"dt": -1.0}, "dt"), ({"tol": 0.0}, "tol"),
+@pytest.mark.parametrize(("kwargs", "name"), [({"dt": -1.0}, "dt"), ({"dt": 1.0}, "dt"), ({"tol": 0.0}, "tol"),
+                                              ({"strategy": "fastest"}, "strategy"), ({"patience": 0}, "patience"),
                                               ({"max_segments": 0}, "max_segments"),
                                               ({"estimate": ("length",)}, "estimate")])
 def test_bad_arguments_name_themselves(kwargs, name):
     with pytest.raises(ValueError, match=name):
         crosschain.Steering(RollingSphere(radius=1.0), TARGET, **kwargs)
+
+
+def test_not_a_system_is_refused():
+    with pytest.raises(ValueError, match="system"):
+        crosschain.Steering("sphere", TARGET)
 
 
 def test_bad_measurement_names_itself():

@@ -21,9 +21,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from crosschain._core.validate import positive, positive_int
+from crosschain._core.validate import positive_int
 from crosschain.systems._estimate import ModelEstimator
-from crosschain.systems._plan import STRATEGIES, plan_next
+from crosschain.systems._plan import MIN_REGULARITY, check_options, plan_next
 
 STALL_FACTOR = 0.5  # "progress": the best error of the last `patience` segments below half the best before
 TERMINAL = ("max_segments", "stalled", "failed")
@@ -93,6 +93,25 @@ class Steering:
     strategy : {"auto", "waypoints", "system"}
         The global strategy of ``crosschain.plan_next``.
 
+    Attributes
+    ----------
+    status : str
+        "running", "reached", "stalled", "max_segments" or "failed"; ``reason`` says why in words.
+    done : bool
+        ``status != "running"``.
+    errors : list of float
+        The measured distance to the target at each call of ``next``.
+    segments : list of FeedbackSegment
+        Every segment planned.
+    estimate : dict
+        The current estimate of the plant's parameters and input gains.
+
+    Raises
+    ------
+    ValueError
+        Naming the argument: not a System, dt or tol outside plan_next's ranges, a bad strategy,
+        max_segments or patience not a positive int, an unknown parameter in ``estimate``.
+
     Examples
     --------
     >>> from crosschain.systems import RollingSphere
@@ -109,15 +128,12 @@ class Steering:
 
     def __init__(self, system, q_target, *, dt: float = 1e-2, tol: float = 1e-8, max_segments: int = 100,
                  patience: int = 6, estimate=None, gains: bool = True, strategy: str = "auto") -> None:
+        # plan_next's own checks (a System, dt and tol in its ranges, the strategy), named as there
+        self.dt, self.tol, self.strategy, _ = check_options(system, dt, tol, strategy, MIN_REGULARITY)
         self.system = system
         self.q_target = system.state(q_target, "q_target")
-        self.dt = positive(dt, "dt")
-        self.tol = positive(tol, "tol")
         self.max_segments = positive_int(max_segments, "max_segments")
         self.patience = positive_int(patience, "patience")
-        if strategy not in STRATEGIES:
-            raise ValueError(f"strategy: expected one of {STRATEGIES}, got {strategy!r}")
-        self.strategy = strategy
         names = tuple(system.params) if estimate is None else tuple(estimate)
         if not all(isinstance(n, str) for n in names):
             raise ValueError(f"estimate: expected parameter names, got {estimate!r}")
