@@ -86,6 +86,11 @@ CALLS = {
     "steer": (lambda q0, q_target, dt, tol: crosschain.steer(RollingSphere(), q0, q_target, dt=dt, tol=tol),
               {"q0": [1.0, 0.0, 1.0, 0.0, 0.0, 0.0], "q_target": [0.0, 0.0, 1.0, 0.0, 0.0, 0.0], "dt": 1e-2,
                "tol": 1e-8}),
+    "Steering": (lambda q_target, dt, tol: crosschain.Steering(RollingSphere(), q_target, dt=dt, tol=tol),
+                 {"q_target": [0.0, 0.0, 1.0, 0.0, 0.0, 0.0], "dt": 1e-2, "tol": 1e-8}),
+    "plan_next": (lambda q, q_target, dt, tol: crosschain.plan_next(RollingSphere(), q, q_target, dt=dt, tol=tol),
+                  {"q": [1.0, 0.0, 1.0, 0.0, 0.0, 0.0], "q_target": [0.0, 0.0, 1.0, 0.0, 0.0, 0.0], "dt": 1e-2,
+                   "tol": 1e-8}),
     "DigitalController": (lambda dt, alpha, gamma, tol: crosschain.DigitalController(dt, alpha=alpha, gamma=gamma,
                                                                                       tol=tol),
                           {"dt": 1e-2, "alpha": 1.0, "gamma": math.pi, "tol": 1e-6}),
@@ -98,10 +103,10 @@ CALLS = {
 }
 NOT_CALLABLE = {"ALPHA_RANGE", "MODE_NAMES", "PAPER_EVENT_TIMES", "PAPER_X0"}
 VOCABULARY = {"Mode"}  # an IntEnum of the generated mode table: Mode(v) is a lookup, tested in test_simulate
-CONTAINERS = {"Trajectory", "LawOutput", "SteerResult", "SwitchingPhase", "EventSolution"}
-LENGTH = {"x": 5, "x0": 5, "xi": 5, "u": 2, "mu": 2, "q0": 6, "q_target": 6}
+CONTAINERS = {"Trajectory", "LawOutput", "SteerResult", "Segment", "SwitchingPhase", "EventSolution"}
+LENGTH = {"x": 5, "x0": 5, "xi": 5, "u": 2, "mu": 2, "q": 6, "q0": 6, "q_target": 6}
 BATCH = {"X"}  # a batch of states, shape (n, 5) only
-SINGLE_ONLY = {"x0", "q0", "q_target"}  # one state, shape (5,) only
+SINGLE_ONLY = {"x0", "q", "q0", "q_target"}  # one state, shape (5,) only
 
 
 def bad_batches() -> list[tuple[str, object]]:
