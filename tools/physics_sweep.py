@@ -229,6 +229,25 @@ def rounded_driver(n: int = 3, replans: int = 12) -> list[list[float]]:
     return out
 
 
+PAIRS = [("radius exact", "naive, radius exact"), ("radius +5 %", "naive, radius +5 %")]
+
+
+def paired_table(rows: list[dict]) -> str:
+    """The estimate against the naive re-planning on the same starts: segments to 1e-4, their sum and median."""
+    out = ["| planner's radius | starts (both run) | segments with the estimate (sum / median / max) "
+           "| segments without (sum / median / max) |", "|---|---|---|---|"]
+    for est, naive in PAIRS:
+        a = {r["index"]: r["segments"] for r in rows if r["case"] == est and r["reached"]}
+        b = {r["index"]: r["segments"] for r in rows if r["case"] == naive and r["reached"]}
+        both = sorted(set(a) & set(b))
+        if not both:
+            continue
+        cells = [f"{sum(d[i] for i in both)} / {np.median([d[i] for i in both]):.1f} / {max(d[i] for i in both)}"
+                 for d in (a, b)]
+        out.append(f"| {est.removeprefix('radius ')} | {len(both)} | {cells[0]} | {cells[1]} |")
+    return "\n".join(out)
+
+
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--quick", action="store_true", help="a few starts per case (what make test runs)")
@@ -264,7 +283,8 @@ def main(argv=None) -> int:
                     with a.json.open("a") as fh:
                         fh.write(json.dumps(row, default=float) + "\n")
     data = {"mujoco": [r for r in rows if "system" not in r], "kinematic": [r for r in rows if "system" in r]}
-    tables = {"mujoco": mujoco_table(data["mujoco"]), "kinematic": kinematic_table(data["kinematic"])}
+    tables = {"mujoco": mujoco_table(data["mujoco"]) + "\n\n" + paired_table(data["mujoco"]),
+              "kinematic": kinematic_table(data["kinematic"])}
     for key, text in tables.items():
         print(text)
         if a.doc:
