@@ -26,6 +26,7 @@ from crosschain._model.flow import flow_constant_input
 from crosschain._model.transform import jacobian, prerotation_angle, rotate, to_x, to_xi
 from crosschain._sim.simulate import simulate
 from crosschain._sim.trajectory import Trajectory
+from crosschain.systems._feedback import Steering
 from crosschain.systems._iteration import Segment
 from crosschain.systems._plan import plan_next
 from crosschain.systems._steering import SteerResult, steer
@@ -65,6 +66,7 @@ __all__ = [
     "Mode",
     "Segment",
     "SteerResult",
+    "Steering",
     "SwitchedFeedback",
     "SwitchingPhase",
     "Trajectory",

@@ -86,6 +86,8 @@ CALLS = {
     "steer": (lambda q0, q_target, dt, tol: crosschain.steer(RollingSphere(), q0, q_target, dt=dt, tol=tol),
               {"q0": [1.0, 0.0, 1.0, 0.0, 0.0, 0.0], "q_target": [0.0, 0.0, 1.0, 0.0, 0.0, 0.0], "dt": 1e-2,
                "tol": 1e-8}),
+    "Steering": (lambda q_target, dt, tol: crosschain.Steering(RollingSphere(), q_target, dt=dt, tol=tol),
+                 {"q_target": [0.0, 0.0, 1.0, 0.0, 0.0, 0.0], "dt": 1e-2, "tol": 1e-8}),
     "plan_next": (lambda q, q_target, dt, tol: crosschain.plan_next(RollingSphere(), q, q_target, dt=dt, tol=tol),
                   {"q": [1.0, 0.0, 1.0, 0.0, 0.0, 0.0], "q_target": [0.0, 0.0, 1.0, 0.0, 0.0, 0.0], "dt": 1e-2,
                    "tol": 1e-8}),
@@ -112,7 +114,7 @@ VOCABULARY = {"Mode"}  # an IntEnum of the generated mode table: Mode(v) is a lo
 CONTAINERS = {"Trajectory", "LawOutput", "SteerResult", "Segment", "SwitchingPhase", "EventSolution"}
 LENGTH = {"x": 5, "x0": 5, "xi": 5, "u": 2, "mu": 2, "q0": 6, "q_target": 6, "q": 6}
 BATCH = {"X"}  # a batch of states, shape (n, 5) only
-SINGLE_ONLY = {"x0", "q0", "q_target"}  # one state, shape (5,) only
+SINGLE_ONLY = {"x0", "q", "q0", "q_target"}  # one state, shape (5,) only
 
 
 def bad_batches() -> list[tuple[str, object]]:

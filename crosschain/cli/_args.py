@@ -229,6 +229,7 @@ def _add_sphere(subparsers) -> argparse.ArgumentParser:
     p.add_argument("--radius", type=finite_float, default=1.0, help="radius rho > 0 (default 1)")
     _add_plan_options(p, tol="position / rho and angle tolerance", json="a JSON summary instead of the table",
                       plot="path, inputs and error against iteration", gif="the ball rolling")
+    _add_plant_options(p)
     return p
 
 
@@ -243,6 +244,18 @@ def _add_plan_options(p: argparse.ArgumentParser, *, tol: str, json: str, plot: 
                    "and q at t, as .csv, .json or .npz")
     p.add_argument("--plot", metavar="FILE", help=f"write {plot} (PNG)")
     p.add_argument("--gif", metavar="FILE", help=f"write an animation of {gif} (GIF)")
+
+
+def _add_plant_options(p: argparse.ArgumentParser) -> None:
+    """--plant, --segments, --noise, --seed: the open-loop plan, or the feedback against the MuJoCo ball-plate."""
+    p.add_argument("--plant", choices=("kinematic", "mujoco"), default="kinematic",
+                   help="kinematic: the open-loop plan on the exact model (default); mujoco (the sphere only): "
+                   "crosschain.Steering against the MuJoCo ball-plate (needs crosschain[physics]), re-planned at "
+                   "each segment's end")
+    p.add_argument("--segments", type=positive_int, default=40, help="mujoco: most segments (default 40)")
+    p.add_argument("--noise", type=finite_float, default=0.0,
+                   help="mujoco: measurement noise std (position / rho and rad; default 0)")
+    p.add_argument("--seed", type=int, default=0, help="mujoco: seed of the measurement noise (default 0)")
 
 
 def numbers(text: str) -> tuple[float, ...]:
@@ -275,6 +288,7 @@ def _add_steer(subparsers) -> argparse.ArgumentParser:
     _add_plan_options(p, tol="reached means system.distance(q, target) <= tol",
                       json="a JSON summary (with the plan t, u) instead of text",
                       plot="the error per iteration on a log scale", gif="the machine following the plan")
+    _add_plant_options(p)
     return p
 
 

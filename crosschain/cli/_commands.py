@@ -106,6 +106,10 @@ def cmd_montecarlo(args) -> int:
 def cmd_sphere(args) -> int:
     """``crosschain sphere``: 0 reached, 1 not reached (ValueError: bad input, exit 2 in main)."""
 
+    if args.plant == "mujoco":
+        from crosschain.cli._physics import cmd_ballplate
+
+        return cmd_ballplate(args)
     ball = RollingSphere(radius=args.radius)
     result = steer(ball, args.q0, args.target, dt=args.dt, tol=args.tol)
     if args.plot:
@@ -135,6 +139,13 @@ def cmd_steer(args) -> int:
                          f"(its parameters: {', '.join(sorted(known)) or 'none'})")
     system = cls(**params)
     q0, target = system.state(args.q0, "q0"), system.state(args.target, "q_target")
+    if args.plant == "mujoco":
+        if args.system != "sphere":
+            raise UsageError(f"argument --plant: mujoco is the ball-plate of the sphere, not the {args.system}")
+        from crosschain.cli._physics import cmd_ballplate
+
+        args.radius, args.q0, args.target = system.params["radius"], q0, target
+        return cmd_ballplate(args)
     result = steer(system, q0, target, dt=args.dt, tol=args.tol)
     if args.plot:
         from crosschain.plots import plot_iterations
