@@ -8,7 +8,7 @@ export MPLBACKEND := Agg
 
 .PHONY: venv generate check-generated check-install lint test test-fast test-slow demo montecarlo montecarlo-memory \
         montecarlo-ci reach-time-1e6 bench bench-ci docs clean sphere-sweep demo-sphere \
-        digital-sweep bench-digital robustness
+        digital-sweep bench-digital robustness shortest-table
 
 # test-fast leaves out the files that re-derive with SymPy or run long closed-loop sweeps; make test runs them
 FAST_SKIP := --ignore=tests/test_derive.py --ignore=tests/test_properties.py --ignore=tests/test_simulate.py \
@@ -82,6 +82,9 @@ bench: venv                    ## benchmarks: bench/results.json and the README 
 
 bench-ci: venv                 ## the benchmark suite at small sizes
 	$(PY) bench/run.py --quick --out bench/tmp/results.json
+
+shortest-table: venv         ## rewrite crosschain/systems/_data/shortest16.npy: shortest plans of (1) that seed steering (~10 min)
+	nice $(PY) tools/shortest_table.py --n 2000 --seed 21 --jobs 2
 
 sphere-sweep: venv            ## the sphere: 1,000 states + 100 pairs + 200 near, replayed: out/sphere_sweep.json
 	mkdir -p out

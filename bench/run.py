@@ -41,6 +41,7 @@ REGISTRY = {
     "dask": "dask_mc",  # 3b. the streamed Monte-Carlo: Dask LocalCluster vs local processes
     "optimal": "optimal",  # 4./5. reach time over the minimum time; the tuned law
     "scaling": "scaling",  # 6. time per state vs batch size; reach time vs ||x0||
+    "steer": "steer",  # 7. the rolling sphere steered: plans against the shortest path, their cost vs the old method
 }
 SECTIONS = tuple(REGISTRY)
 

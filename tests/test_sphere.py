@@ -17,7 +17,10 @@ import numpy as np
 import pytest
 
 import crosschain
+from crosschain._law.feedback import homogeneous_size
 from crosschain.systems import RollingSphere
+from crosschain.systems._normal_form import normal_form_inputs
+from crosschain.systems._steering import normal_form_state
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tools"))  # tools/ is not a package
 import sphere_sweep
@@ -55,9 +58,9 @@ def test_random_pairs_with_another_radius():
         _check(crosschain.steer(ball, q0, qt), ball, q0, qt, 1e-8)
 
 
-def test_near_target_the_local_iteration_alone_contracts_superlinearly():
-    # small errors: no global phase; the homogeneous size of the error in (1) shrinks every
-    # iteration and faster at the end (approximation error of order >= 0: size^(4/3) near 0)
+def test_near_target_one_local_iteration_lands():
+    # small errors: no global phase; the normal form's shortest plan, re-aimed on the sphere, ends on
+    # the target in one iteration (the replay within tol), and no longer than the unaimed plan by much
     rng = np.random.default_rng(SEED + 2)
     ball = RollingSphere()
     qt = np.array([0.3, -0.2, 1, 0, 0, 0.0])
@@ -68,10 +71,30 @@ def test_near_target_the_local_iteration_alone_contracts_superlinearly():
         q0 = np.concatenate([qt[:2] + rng.uniform(-0.03, 0.03, 2), [math.cos(a / 2)], math.sin(a / 2) * axis])
         res = crosschain.steer(ball, q0, qt)
         _check(res, ball, q0, qt, 1e-8)
-        assert set(res.phases) == {"local"} and res.iterations >= 3
-        ratios = res.contraction
-        assert np.all(ratios < 1.0)
-        assert ratios[-1] < ratios[0]
+        assert res.phases == ["local"]
+        h, _ = normal_form_inputs(normal_form_state(ball, q0, qt), 1e-2)
+        # the aimed plan is a shortest plan of the sphere, the unaimed one of its nilpotent approximation:
+        # equal to first order in the size of the error (here ~0.3): within 10 %
+        assert abs(res.rolled_distance - h.sum()) <= 0.1 * h.sum()
+
+
+def test_the_unaimed_normal_form_plan_contracts_superlinearly():
+    # the plan of (1) applied to the sphere as it is: the new error is of higher homogeneous order
+    # (approximation error of order >= 0), so repeated plans contract, faster at the end
+    rng = np.random.default_rng(SEED + 2)
+    ball = RollingSphere()
+    qt = np.array([0.3, -0.2, 1, 0, 0, 0.0])
+    for _ in range(3):
+        axis = rng.normal(size=3)
+        axis /= np.linalg.norm(axis)
+        q = np.concatenate([qt[:2] + rng.uniform(-0.03, 0.03, 2), [math.cos(0.05)], math.sin(0.05) * axis])
+        sizes = [homogeneous_size(normal_form_state(ball, q, qt))]
+        for _ in range(3):
+            h, v = normal_form_inputs(normal_form_state(ball, q, qt), 1e-2)
+            q = ball.rollout(q, np.concatenate([[0.0], np.cumsum(h)]), v)[-1]
+            sizes.append(homogeneous_size(normal_form_state(ball, q, qt)))
+        ratios = np.array(sizes[1:]) / np.array(sizes[:-1])
+        assert np.all(ratios < 1.0) and ratios[-1] < ratios[0]
 
 
 def test_flow_is_the_generated_kinematics():

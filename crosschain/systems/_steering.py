@@ -23,11 +23,13 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from crosschain._core.validate import positive, positive_int
+from crosschain._core.validate import flag, positive, positive_int
 from crosschain._generated.numpy_kernels import crosschain_sphere_error_chart, crosschain_sphere_to_x
 from crosschain._law.feedback import homogeneous_size
 from crosschain._model.rotation import quat_conj, quat_mul, quat_to_matrix
+from crosschain.systems._landing import land_plan
 from crosschain.systems._normal_form import normal_form_inputs
+from crosschain.systems._refine import Refined, refine_plan
 from crosschain.systems._sphere import RollingSphere
 
 LOCAL_SIZE = 1.5  # homogeneous size of the error in (1) up to which the local iteration goes first
@@ -64,6 +66,9 @@ class SteerResult:
     radius, tol, dt : float
     iteration_index : numpy.ndarray of int, shape (n,)
         The iteration (index into ``phases``) each segment belongs to.
+    refinement : Refined or None
+        With ``steer(..., refine=True)``: the plan before the polish, both lengths, and whether
+        the polished plan (phase "refine") replaced it.
     """
 
     t: np.ndarray
@@ -81,6 +86,7 @@ class SteerResult:
     tol: float
     dt: float
     iteration_index: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=int))
+    refinement: Refined | None = None
 
     @property
     def iterations(self) -> int:
@@ -240,8 +246,58 @@ def global_phase(ball: RollingSphere, q, q_target) -> tuple[np.ndarray, np.ndarr
     return holds[keep], inputs[keep]
 
 
+def land_far(ball: RollingSphere, q, q_target, tol: float) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+    """Straight rolls that cancel the orientation error (Euler X-Y-X, else Y-X-Y) and then roll
+    straight to the target point, re-aimed and shortened on the sphere (crosschain.systems._landing);
+    None when neither lands."""
+    q = np.asarray(q, dtype=float)
+    for first in ("x", "y"):
+        other = "y" if first == "x" else "x"
+        E = quat_to_matrix(quat_mul(q[2:], quat_conj(np.asarray(q_target)[2:])))
+        a, b, c = _euler(E.T, first)
+        rolls = [_axis_roll(axis, angle, ball.radius) for axis, angle in ((first, c), (other, b), (first, a))]
+        rest = np.asarray(q_target)[:2] - q[:2] - sum(h * u for h, u in rolls)
+        rolls.append((float(np.linalg.norm(rest)), rest / max(float(np.linalg.norm(rest)), 1e-300)))
+        holds = np.array([h for h, _ in rolls])
+        inputs = np.array([u for _, u in rolls])
+        keep = holds > 0
+        landed = land_plan(ball, q, q_target, holds[keep], inputs[keep], tol=tol) if keep.any() else None
+        if landed is not None:
+            return landed[:3]
+    return None
+
+
+def _local_plan(ball: RollingSphere, q, q_target, dt: float, tol: float, size_of, size_max: float):
+    """(holds, inputs, states, "local") of one local iteration, None when it would not contract below size_max.
+
+    The normal form's shortest plan re-aimed on the sphere (crosschain.systems._landing) ends on the
+    target; when it does not land, the plan as it is (its end's error of higher homogeneous order).
+    """
+    try:
+        h, v = normal_form_inputs(normal_form_state(ball, q, q_target), dt)
+    except RuntimeError:  # the law did not reach the origin of (1): the global phase instead
+        return None
+    u = ball.radius * v
+    landed = land_plan(ball, q, q_target, h, u, tol=tol)
+    if landed is not None:
+        return (*landed[:3], "local")
+    cand = ball.rollout(q, np.concatenate([[0.0], np.cumsum(h)]), u)
+    new_size = size_of(cand[-1])
+    return (h, u, cand, "local") if (math.isfinite(new_size) and new_size < size_max) or size_max == math.inf else None
+
+
+def _global_plan(ball: RollingSphere, q, q_target, tol: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(holds, inputs, states) of the global phase: the straight rolls landed on the sphere, else the rolls of
+    ``global_phase`` as they are."""
+    landed = land_far(ball, q, q_target, tol)
+    if landed is not None:
+        return landed
+    h, u = global_phase(ball, q, q_target)
+    return h, u, ball.rollout(q, np.concatenate([[0.0], np.cumsum(h)]), u)
+
+
 def steer(system: RollingSphere, q0, q_target, *, dt: float = 1e-2, tol: float = 1e-8,
-          max_iterations: int = 40) -> SteerResult:
+          max_iterations: int = 40, refine: bool = False) -> SteerResult:
     """Steer the rolling sphere from q0 to q_target (iterative steering through (1)).
 
     Parameters
@@ -257,6 +313,9 @@ def steer(system: RollingSphere, q0, q_target, *, dt: float = 1e-2, tol: float =
         in [1e-14, 0.1].
     max_iterations : int
         Bound on the number of iterations (global + local).
+    refine : bool
+        Polish the plan with IPOPT on the exact kinematics (crosschain.systems._refine), kept
+        only when its replay is within tol and it is shorter (``SteerResult.refinement``).
 
     Returns
     -------
@@ -279,6 +338,7 @@ def steer(system: RollingSphere, q0, q_target, *, dt: float = 1e-2, tol: float =
     if not TOL_RANGE[0] <= tol <= TOL_RANGE[1]:
         raise ValueError(f"tol: must be in [{TOL_RANGE[0]:g}, {TOL_RANGE[1]:g}], got {tol:g}")
     max_iterations = positive_int(max_iterations, "max_iterations")
+    refine = flag(refine, "refine")
     rho = system.radius
 
     holds: list[np.ndarray] = []
@@ -302,23 +362,11 @@ def steer(system: RollingSphere, q0, q_target, *, dt: float = 1e-2, tol: float =
         size = sizes[-1]
         plan = None
         if math.isfinite(size) and (size <= LOCAL_SIZE or global_done):
-            xi = normal_form_state(system, q, qt)
-            try:
-                h, v = normal_form_inputs(xi, dt)
-            except RuntimeError:  # the law did not reach the origin of (1): try the global phase instead
-                h = None
-            if h is not None:
-                t_grid = np.concatenate([[0.0], np.cumsum(h)])
-                cand = system.rollout(q, t_grid, rho * v)
-                new_size = size_of(cand[-1])
-                if global_done or (math.isfinite(new_size) and new_size < size):
-                    plan = (h, rho * v, cand, "local")
+            plan = _local_plan(system, q, qt, dt, tol, size_of, size if not global_done else math.inf)
         if plan is None:
             if global_done:
                 break
-            h, u = global_phase(system, q, qt)
-            t_grid = np.concatenate([[0.0], np.cumsum(h)])
-            plan = (h, u, system.rollout(q, t_grid, u), "global")
+            plan = (*_global_plan(system, q, qt, tol), "global")
             global_done = True
         h, u, cand, phase = plan
         holds.append(h)
@@ -331,12 +379,22 @@ def steer(system: RollingSphere, q0, q_target, *, dt: float = 1e-2, tol: float =
 
     h_all = np.concatenate(holds) if holds else np.zeros(0)
     u_all = np.concatenate(inputs) if inputs else np.zeros((0, 2))
+    index = np.repeat(np.arange(len(holds)), [len(x) for x in holds])
+    refinement = None
+    if refine and len(h_all) and errors[-1][0] <= tol and errors[-1][1] <= tol:
+        refinement = refine_plan(system, q0, qt, h_all, u_all, tol=tol)
+        if refinement.accepted:  # one more phase: the whole plan, polished
+            h_all, u_all, states = refinement.holds, refinement.inputs, [refinement.states]
+            phases.append("refine")
+            errors.append(system.errors(refinement.states[-1], qt))
+            sizes.append(size_of(refinement.states[-1]))
+            index = np.full(len(h_all), len(phases) - 1)
     t = np.concatenate([[0.0], np.cumsum(h_all)])
     pos, ang = errors[-1]
     return SteerResult(t=t, u=u_all, q=np.concatenate(states), errors=np.array(errors), sizes=np.array(sizes),
                        phases=phases, reached=bool(pos <= tol and ang <= tol), position_error=pos * rho,
                        angle_error=ang, q0=q0, q_target=qt, radius=rho, tol=tol, dt=dt,
-                       iteration_index=np.repeat(np.arange(len(holds)), [len(x) for x in holds]))
+                       iteration_index=index, refinement=refinement)
 
 
 __all__ = ["SteerResult", "global_phase", "normal_form_state", "steer"]

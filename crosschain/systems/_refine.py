@@ -1,0 +1,123 @@
+"""steer(..., refine=True): a plan polished by IPOPT on the true system, verified by its exact replay.
+
+The plan is split into ``intervals`` pieces (exactly: each piece into whole parts, so the start is
+the plan itself), and IPOPT solves min 1/2 |d|^2 s.t. the end error = 0 on the system's exact
+motion (crosschain.systems._landing) from there. The polished plan replaces the plan only when the
+system's own rollout of it ends within tol of the target and it is shorter: a refined plan is never
+longer than the plan it started from and is verified like it.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from functools import lru_cache
+
+import casadi as ca
+import numpy as np
+
+from crosschain.systems._landing import error_state, roll, sides
+from crosschain.systems._normal_form import plan_of
+from crosschain.systems._sphere import RollingSphere
+
+INTERVALS = 60  # as the shortest-path baseline (crosschain.optimal.shortest_path): ~1 % above the limit
+MAX_ITER = 200
+IPOPT_TOL = 1e-12
+
+
+@dataclass
+class Refined:
+    """The outcome of ``refine_plan``.
+
+    Attributes
+    ----------
+    holds, inputs : numpy.ndarray
+        The plan kept (the polished one when accepted, else the original).
+    states : numpy.ndarray
+        The system's rollout of the plan kept, at its grid.
+    accepted : bool
+        The polished plan replaced the original.
+    length_before, length_after : float
+        Rolled distance of the original plan and of the plan kept.
+    status : str
+        IPOPT's return status, or why the polished plan was refused.
+    holds_before, inputs_before : numpy.ndarray
+        The original plan.
+    """
+
+    holds: np.ndarray
+    inputs: np.ndarray
+    states: np.ndarray
+    accepted: bool
+    length_before: float
+    length_after: float
+    status: str
+    holds_before: np.ndarray
+    inputs_before: np.ndarray
+
+
+@lru_cache(maxsize=4)
+def _solver(intervals: int) -> ca.Function:
+    e0 = ca.SX.sym("e0", 6)
+    d = ca.SX.sym("d", 2 * intervals)
+    q = e0
+    for k in range(intervals):
+        q = roll(q, d[2 * k], d[2 * k + 1])
+    g = ca.vertcat(q[0], q[1], q[3], q[4], q[5])
+    return ca.nlpsol("refine", "ipopt", {"x": d, "p": e0, "f": 0.5 * ca.sumsqr(d), "g": g},
+                     {"print_time": False, "error_on_fail": False,
+                      "ipopt": {"print_level": 0, "sb": "yes", "tol": IPOPT_TOL, "max_iter": MAX_ITER}})
+
+
+def _length(holds, inputs) -> float:
+    return float(np.sum(np.asarray(holds) * np.hypot(*np.asarray(inputs, dtype=float).T)))
+
+
+def refine_plan(system: RollingSphere, q0, q_target, holds, inputs, *, tol: float,
+                intervals: int = INTERVALS) -> Refined:
+    """The plan (holds, inputs) from q0 to q_target polished by IPOPT, kept when it replays within tol and is shorter.
+
+    Parameters
+    ----------
+    system : RollingSphere
+    q0, q_target : numpy.ndarray, shape (6,)
+        Validated states.
+    holds, inputs : numpy.ndarray, shapes (n,), (n, 2)
+        A plan (inputs[k] held for holds[k]).
+    tol : float
+        Position error <= tol rho and angle <= tol for the polished plan's rollout.
+    intervals : int
+        Pieces of the polished plan (the plan is split into them exactly when n <= intervals).
+
+    Returns
+    -------
+    Refined
+    """
+    holds, inputs = np.asarray(holds, dtype=float), np.asarray(inputs, dtype=float)
+    rho = system.radius
+    before = _length(holds, inputs)
+    t = np.concatenate([[0.0], np.cumsum(holds)])
+
+    def keep(status: str) -> Refined:
+        return Refined(holds, inputs, system.rollout(q0, t, inputs), False, before, before, status, holds, inputs)
+
+    if not len(holds):
+        return keep("empty plan")
+    solver = _solver(int(intervals))
+    sol = solver(x0=sides(holds, inputs, int(intervals)) / rho, p=error_state(system, q0, q_target), lbg=0, ubg=0)
+    status = str(solver.stats().get("return_status", ""))
+    d = np.array(sol["x"]).ravel()
+    if not np.all(np.isfinite(d)):
+        return keep(f"{status}: not finite")
+    h, u = plan_of(d, rho)
+    states = system.rollout(q0, np.concatenate([[0.0], np.cumsum(h)]), u)
+    pos, ang = system.errors(states[-1], q_target)
+    if not (math.isfinite(pos) and pos <= tol and ang <= tol):
+        return keep(f"{status}: the replay ends {pos:.1e} rho, {ang:.1e} rad from the target")
+    after = float(h.sum())
+    if after >= before:
+        return keep(f"{status}: not shorter ({after:.6g} >= {before:.6g})")
+    return Refined(h, u, states, True, before, after, status, holds, inputs)
+
+
+__all__ = ["INTERVALS", "Refined", "refine_plan"]
