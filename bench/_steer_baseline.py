@@ -3,8 +3,9 @@
 Each local iteration steers (1) with the switched law (alpha 1, gamma pi; crosschain.simulate,
 dense hybrid output) from the dilated error, averages the travel inputs on the grid dt and applies
 them to the sphere; far from the target, the global phase of straight rolls (a Newton lead roll and
-Euler rolls). Kept verbatim, only SteerResult reduced to (t, u, reached), so that the bench times
-and measures the method it replaces in the same run.
+Euler rolls). Kept verbatim, only SteerResult reduced to (t, u, reached), and the sphere's flow of
+that commit too (``OldSphere``: NumPy arrays a segment, ~40 us), so that the bench times and
+measures the method it replaces in the same run.
 """
 
 from __future__ import annotations
@@ -24,6 +25,25 @@ SMOOTH_JUMP = 0.3
 LOCAL_SIZE = 1.5
 GIBBS_MAX = 2.0
 DIRECT_RESIDUAL = 0.25
+
+
+class OldSphere(RollingSphere):
+    """RollingSphere with the flow of fa283b5 (NumPy arrays a segment; the plans' rollouts were most of their cost)."""
+
+    def flow(self, q, u, h) -> np.ndarray:
+        q = np.asarray(q, dtype=float)
+        u = np.asarray(u, dtype=float)
+        speed = math.hypot(u[0], u[1])
+        out = q.copy()
+        out[:2] = q[:2] + h * u
+        if speed == 0.0:
+            return out
+        half = 0.5 * speed * h / self.radius
+        axis = np.array([-u[1], u[0], 0.0]) / speed
+        rot = np.concatenate([[math.cos(half)], math.sin(half) * axis])
+        quat = quat_mul(rot, q[2:])
+        out[2:] = quat / np.linalg.norm(quat)
+        return out
 
 
 def normal_form_inputs(xi: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
@@ -174,7 +194,8 @@ def global_phase(ball: RollingSphere, q, q_target) -> tuple[np.ndarray, np.ndarr
 
 def steer(system: RollingSphere, q0, q_target, *, dt: float = 1e-2, tol: float = 1e-8,
           max_iterations: int = 40) -> tuple[np.ndarray, np.ndarray, bool]:
-    """The old steer on valid arguments (the bench's states): (t, u, reached)."""
+    """The old steer on valid arguments (the bench's states): (t, u, reached), on the old flow."""
+    system = OldSphere(radius=system.radius)
     q0 = system.state(q0, "q0")
     qt = system.state(q_target, "q_target")
     rho = system.radius

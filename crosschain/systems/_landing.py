@@ -32,7 +32,8 @@ from crosschain.systems._sphere import RollingSphere
 from crosschain.systems._sqp import EndMap, Shot, min_energy
 
 SMALL_TURN = 1e-12  # |d|^2 below this: the rotation's half-angle terms by their Taylor series (no 0/0)
-LAND_TOL = 1e-13  # the SQP's KKT tolerance (the end error in radii and radians, as the replay sees it)
+LAND_TOL = 1e-13  # the SQP's tolerance on the end error (in radii and radians, as the replay sees it)
+STATIONARITY = 1e-5  # the length is then within ~1e-10 / kappa (relative) of the local minimum's
 MAX_ITER = 60
 
 
@@ -121,8 +122,8 @@ def land_plan(system: RollingSphere, q0, q_target, holds, inputs, *, tol: float,
     if not np.all(np.isfinite(d0)) or not d0.any():
         return None
     shot = min_energy(sphere_end_map(pieces), error_state(system, q0, q_target), d0, tol=LAND_TOL,
-                      max_iter=MAX_ITER)
-    if not shot.converged:
+                      max_iter=MAX_ITER, stationarity=STATIONARITY)
+    if not shot.landed:
         return None
     h, u = plan_of(shot.d, rho)
     states = system.rollout(q0, np.concatenate([[0.0], np.cumsum(h)]), u)

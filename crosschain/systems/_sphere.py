@@ -87,19 +87,19 @@ class RollingSphere:
         -------
         numpy.ndarray, shape (6,)
         """
-        q = np.asarray(q, dtype=float)
-        u = np.asarray(u, dtype=float)
-        speed = math.hypot(u[0], u[1])
-        out = q.copy()
-        out[:2] = q[:2] + h * u
+        x, y, w, a, b, c = np.asarray(q, dtype=float).tolist()  # one state in plain floats: ~3 us, not ~40
+        u1, u2 = np.asarray(u, dtype=float).tolist()
+        h = float(h)
+        speed = math.hypot(u1, u2)
         if speed == 0.0:
-            return out
+            return np.array([x + h * u1, y + h * u2, w, a, b, c])
         half = 0.5 * speed * h / self.radius
-        axis = np.array([-u[1], u[0], 0.0]) / speed
-        rot = np.concatenate([[math.cos(half)], math.sin(half) * axis])
-        quat = quat_mul(rot, q[2:])
-        out[2:] = quat / np.linalg.norm(quat)
-        return out
+        k = math.sin(half) / speed
+        rw, rx, ry = math.cos(half), -u2 * k, u1 * k  # (cos, sin axis) of the turn about (-u2, u1, 0) / |u|
+        qw, qx = rw * w - rx * a - ry * b, rw * a + rx * w + ry * c  # (rw, rx, ry, 0) * q (Hamilton)
+        qy, qz = rw * b - rx * c + ry * w, rw * c + rx * b - ry * a
+        n = math.sqrt(qw * qw + qx * qx + qy * qy + qz * qz)
+        return np.array([x + h * u1, y + h * u2, qw / n, qx / n, qy / n, qz / n])
 
     def rollout(self, q0, t, u) -> np.ndarray:
         """States at the grid t (shape (n + 1,)) under u (shape (n, 2)) held on [t[k], t[k+1])."""

@@ -26,7 +26,9 @@ import numpy as np
 GAMMA_THETA, GAMMA_F, ETA = 1e-5, 1e-5, 1e-4
 S_THETA, S_F, DELTA = 1.1, 2.3, 1.0
 ALPHA_MIN = 1e-10
-RANK_TOL = 1e-10  # a Cholesky diagonal of J J^T below this (relative): J rank deficient, a Gauss-Newton step
+ALPHA_STALL, STALL = 0.05, 2  # with a stationarity tolerance: 2 steps in a row shorter than 0.05 are a stall
+FEASIBILITY_STEPS = 8  # Gauss-Newton steps towards F = 0 after a stall (quadratic: 1e-4 -> 1e-16 in ~3)
+RANK_TOL = 1e-10  # |R_ii| of J^T's QR below this (relative): J rank deficient, a Gauss-Newton step instead
 SHIFT0 = 1e-4  # the first shift of the reduced Hessian when it is not positive definite (then x10)
 
 
@@ -41,10 +43,13 @@ class Shot:
     lam : numpy.ndarray, shape (m,)
         Multipliers of F = 0.
     converged : bool
-        The KKT residual max(|d + J^T lam|, |F|) fell below the tolerance.
+        |F| and the stationarity |d + J^T lam| fell below their tolerances: a local shortest plan.
     iterations : int
     residual : float
         max |F| at d.
+    landed : bool
+        |F| fell below its tolerance (the plan lands; ``converged`` or a stalled SQP landed by
+        Gauss-Newton steps).
     """
 
     d: np.ndarray
@@ -52,6 +57,7 @@ class Shot:
     converged: bool
     iterations: int
     residual: float
+    landed: bool = False
 
     @property
     def length(self) -> float:
@@ -124,50 +130,34 @@ class EndMap:
 
 
 class _Linearised:
-    """The SQP subproblem at d: min over p of d.p + 1/2 p^T W p s.t. J p = -F, W = I + H.
+    """The SQP subproblem at d: min over p of d.p + 1/2 p^T W p s.t. J p = -F (W = I + H), null-space method.
 
-    When W is positive definite (most iterations: W = I + sum lam_i H_i with small multipliers),
-    by its Cholesky factorisation (the range-space method: (J W^-1 J^T) lam = F - J W^-1 d,
-    p = -W^-1 (d + J^T lam)). Otherwise by the null-space method (J^T = [Y Z] [R; 0], QR):
-    p = Y p_y + Z p_z with R^T p_y = -F, and the reduced Hessian Z^T W Z shifted by delta I, delta
-    from SHIFT0 up by factors of 10, until its Cholesky factorisation succeeds (the inertia
-    correction of Waechter & Biegler): the step is a descent direction of the model either way.
+    J^T = [Y Z] [R; 0] (QR); p = Y p_y + Z p_z with R^T p_y = -F, and p_z minimising the model on
+    the null space of J, whose Hessian Z^T W Z is shifted by delta I, delta from SHIFT0 up by
+    factors of 10, until its Cholesky factorisation succeeds (the inertia correction of Waechter &
+    Biegler, on the reduced Hessian): the step is a descent direction of the model. (W itself is
+    indefinite on most iterations: the multipliers are O(1).)
     """
 
     def __init__(self, d, F, J, H) -> None:
+        m = J.shape[0]
+        Q, R = np.linalg.qr(J.T, mode="complete")
+        self.Y, self.Z = Q[:, :m], Q[:, m:]
+        diag = np.abs(np.diagonal(R))
+        self.rank_ok = bool(diag.min() > RANK_TOL * max(1.0, diag.max()))
+        self.Rinv = np.linalg.inv(R[:m]) if self.rank_ok else None
         self.J, self.H = J, H
-        self.JJt = J @ J.T
-        try:  # J J^T = L L^T; J has full rank when no diagonal of L is negligible
-            diag = np.abs(np.diagonal(np.linalg.cholesky(self.JJt)))
-            self.rank_ok = bool(diag.min() > RANK_TOL * diag.max())
-        except np.linalg.LinAlgError:
-            self.rank_ok = False
 
     def land(self, F) -> np.ndarray:
-        """The least change of d that lands the linearisation: -J^T (J J^T)^-1 F."""
-        if not self.rank_ok:
-            return -self.J.T @ np.linalg.lstsq(self.JJt, F, rcond=None)[0]
-        return -self.J.T @ np.linalg.solve(self.JJt, F)
+        """The least change of d that lands the linearisation: -J^T (J J^T)^-1 F = -Y R^-T F."""
+        if self.Rinv is None:
+            return -self.J.T @ np.linalg.lstsq(self.J @ self.J.T, F, rcond=None)[0]
+        return -self.Y @ (self.Rinv.T @ F)
 
     def step(self, d, F) -> tuple[np.ndarray, np.ndarray]:
         """(p, lam): the SQP step and the multipliers of the linearised constraints."""
-        J, H = self.J, self.H
-        W = H.copy()
-        W.reshape(-1)[::W.shape[0] + 1] += 1.0
-        try:
-            np.linalg.cholesky(W)
-        except np.linalg.LinAlgError:
-            return self._null_space_step(d, F)
-        X = np.linalg.solve(W, np.column_stack([J.T, d]))  # W^-1 [J^T, d]
-        lam = np.linalg.solve(J @ X[:, :-1], F - J @ X[:, -1])
-        return -X[:, -1] - X[:, :-1] @ lam, lam
-
-    def _null_space_step(self, d, F) -> tuple[np.ndarray, np.ndarray]:
-        J, H = self.J, self.H
-        m = J.shape[0]
-        Q, R = np.linalg.qr(J.T, mode="complete")
-        Y, Z, Rinv = Q[:, :m], Q[:, m:], np.linalg.inv(R[:m])
-        y = -Y @ (Rinv.T @ F)
+        Y, Z, H = self.Y, self.Z, self.H
+        y = self.land(F)
         HZ = H @ Z
         Hz = Z.T @ HZ
         diag = Hz.reshape(-1)[::Hz.shape[0] + 1]  # a view of the diagonal
@@ -183,7 +173,7 @@ class _Linearised:
                 diag += new - shift
                 shift = new
         p = y - Z @ np.linalg.solve(Hz, g)
-        lam = -Rinv @ (Y.T @ (d + p + H @ p))
+        lam = -self.Rinv @ (Y.T @ (d + p + H @ p))
         return p, lam
 
 
@@ -200,7 +190,8 @@ def _acceptable(f, th, filt) -> bool:
     return all(f < fj or th < tj for fj, tj in filt)
 
 
-def min_energy(problem: EndMap, p, d0, *, lam0=None, tol: float = 1e-12, max_iter: int = 80) -> Shot:
+def min_energy(problem: EndMap, p, d0, *, lam0=None, tol: float = 1e-12, max_iter: int = 80,
+               stationarity: float | None = None) -> Shot:
     """min 1/2 |d|^2 s.t. F(p, d) = 0 from d0 (a local minimum; SQP with a filter line search).
 
     Parameters
@@ -213,8 +204,15 @@ def min_energy(problem: EndMap, p, d0, *, lam0=None, tol: float = 1e-12, max_ite
     lam0 : array_like, shape (m,), optional
         Initial multipliers (a warm start); default: least squares at d0.
     tol : float
-        On the KKT residual max(|d + J^T lam|_inf, |F|_inf), relative to max(1, |d|_inf).
+        On the end error |F|_inf (and on the stationarity |d + J^T lam|_inf unless
+        ``stationarity`` is given), relative to max(1, |d|_inf).
     max_iter : int
+    stationarity : float, optional
+        A looser tolerance on the stationarity, for a plan that must land exactly but need only
+        be nearly shortest. Then also, when the line search stalls (STALL steps in a row shorter
+        than ALPHA_STALL: a nearly flat valley of the energy, where the length changes little),
+        Gauss-Newton steps towards F = 0 alone (least change of d) land the plan where it is:
+        ``landed`` without ``converged``.
 
     Returns
     -------
@@ -226,17 +224,37 @@ def min_energy(problem: EndMap, p, d0, *, lam0=None, tol: float = 1e-12, max_ite
     lam = np.linalg.lstsq(J.T, -d, rcond=None)[0] if lam0 is None else np.array(lam0, dtype=float)
     filt: list[tuple[float, float]] = []
     theta_max = 1e4 * max(1.0, float(np.abs(F).sum()))
-    it = 0
+    tol_s = tol if stationarity is None else stationarity
+    it = stalls = 0
     while True:
         F, J, H = problem.kkt(p, d, lam)
         scale = max(1.0, float(np.abs(d).max()))
-        err = max(float(np.abs(d + J.T @ lam).max()), float(np.abs(F).max()))
-        if err <= tol * scale or it == max_iter:
-            return Shot(d, lam, err <= tol * scale, it, float(np.abs(F).max()))
+        feasible = float(np.abs(F).max()) <= tol * scale
+        done = feasible and float(np.abs(d + J.T @ lam).max()) <= tol_s * scale
+        if done or it >= max_iter:
+            return Shot(d, lam, done, it, float(np.abs(F).max()), feasible)
         step, lam_new, lin = _step(d, F, J, H)
         d, alpha = _line_search(problem, p, d, F, J, lin, step, filt, theta_max)
         lam = lam + alpha * (lam_new - lam)
         it += 1
+        stalls = stalls + 1 if alpha < ALPHA_STALL else 0
+        if stationarity is not None and stalls >= STALL:
+            d, k, F = _land(problem, p, d, tol * scale)
+            return Shot(d, lam, False, it + k, float(np.abs(F).max()), bool(np.abs(F).max() <= tol * scale))
+
+
+def _land(problem, p, d, tol: float) -> tuple[np.ndarray, int, np.ndarray]:
+    """Gauss-Newton steps towards F = 0 (least change of d) while |F| falls; (d, steps taken, F)."""
+    F, J = problem.jacobian(p, d)
+    for k in range(FEASIBILITY_STEPS):
+        if float(np.abs(F).max()) <= tol:
+            return d, k, F
+        trial = d - J.T @ np.linalg.lstsq(J @ J.T, F, rcond=None)[0]
+        Ft, Jt = problem.jacobian(p, trial)
+        if not float(np.abs(Ft).sum()) < float(np.abs(F).sum()):
+            return d, k, F
+        d, F, J = trial, Ft, Jt
+    return d, FEASIBILITY_STEPS, F
 
 
 def _line_search(problem, p, d, F, J, lin, step, filt, theta_max) -> tuple[np.ndarray, float]:
