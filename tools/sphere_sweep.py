@@ -12,6 +12,7 @@ import json
 import math
 import sys
 import time
+from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 import numpy as np
@@ -82,21 +83,27 @@ def near_state(rng, qt, pos, angle):
     return np.concatenate([qt[:2] + offset, quat_mul(dq, qt[2:])])
 
 
-def run_set(name, pairs, rho, tol):
-    ball = RollingSphere(radius=rho)
-    rows = []
+def plan_row(args) -> dict:
+    """One plan, replayed on the independent model: what the report keeps of it."""
+    q0, qt, rho, tol = args
+    try:
+        t0 = time.thread_time()
+        res = crosschain.steer(RollingSphere(radius=rho), q0, qt, tol=tol)
+        cpu = time.thread_time() - t0
+        pe, ae = replay_errors(q0, qt, res.t, res.u, rho)
+        return {"reached": bool(res.reached and pe <= tol and ae <= tol), "replay": [pe, ae],
+                "phases": res.phases, "iterations": res.iterations, "time": res.time,
+                "rolled": res.rolled_distance / rho, "contraction": res.contraction.tolist(),
+                "size0": None if not np.isfinite(res.sizes[0]) else float(res.sizes[0]),
+                "segments": len(res.u), "cpu_s": cpu}
+    except (RuntimeError, ValueError) as exc:
+        return {"reached": False, "error": str(exc)}
+
+
+def run_set(name, pairs, rho, tol, pool=None):
     t0 = time.perf_counter()
-    for q0, qt in pairs:
-        try:
-            res = crosschain.steer(ball, q0, qt, tol=tol)
-            pe, ae = replay_errors(q0, qt, res.t, res.u, rho)
-            rows.append({"reached": bool(res.reached and pe <= tol and ae <= tol), "replay": [pe, ae],
-                         "phases": res.phases, "iterations": res.iterations, "time": res.time,
-                         "rolled": res.rolled_distance / rho, "contraction": res.contraction.tolist(),
-                         "size0": None if not np.isfinite(res.sizes[0]) else float(res.sizes[0]),
-                         "segments": len(res.u)})
-        except (RuntimeError, ValueError) as exc:
-            rows.append({"reached": False, "error": str(exc)})
+    jobs = [(q0, qt, rho, tol) for q0, qt in pairs]
+    rows = list(pool.map(plan_row, jobs, chunksize=8)) if pool is not None else [plan_row(j) for j in jobs]
     wall = time.perf_counter() - t0
     ok = [r for r in rows if r["reached"]]
     contraction = np.concatenate([r["contraction"] for r in ok if r["contraction"]] or [np.zeros(0)])
@@ -115,6 +122,8 @@ def run_set(name, pairs, rho, tol):
         "contraction_max": float(contraction.max()) if contraction.size else math.nan,
         "rolled_median": q([r["rolled"] for r in ok], 50), "rolled_p90": q([r["rolled"] for r in ok], 90),
         "time_median": q([r["time"] for r in ok], 50),
+        "plan_cpu_ms_median": 1e3 * q([r["cpu_s"] for r in ok], 50),
+        "plan_cpu_ms_p90": 1e3 * q([r["cpu_s"] for r in ok], 90),
         "replay_pos_max": max((r["replay"][0] for r in ok), default=math.nan),
         "replay_angle_max": max((r["replay"][1] for r in ok), default=math.nan),
         "failures": [r.get("error", "not reached") for r in rows if not r["reached"]][:5],
@@ -128,6 +137,7 @@ def main(argv=None) -> int:
     ap.add_argument("--seed", type=int, default=12)
     ap.add_argument("--tol", type=float, default=1e-8)
     ap.add_argument("--out", type=Path, default=None)
+    ap.add_argument("--jobs", type=int, default=2, help="worker processes (1: in this process)")
     args = ap.parse_args(argv)
     n_id, n_pairs, n_near = (20, 5, 20) if args.quick else (1000, 100, 200)
     rng = np.random.default_rng(args.seed)
@@ -139,18 +149,24 @@ def main(argv=None) -> int:
     }
     targets = [random_state(rng, 5 * rho) for _ in range(n_near)]
     sets["near"] = [(near_state(rng, qt, 0.1 * rho, 0.3), qt) for qt in targets]
-    report = {"seed": args.seed, "tol": args.tol, "radius": rho, "sets": {}}
+    report = {"seed": args.seed, "tol": args.tol, "radius": rho, "jobs": args.jobs, "sets": {}}
     ok = True
+    t_all = time.perf_counter()
+    pool = ProcessPoolExecutor(args.jobs) if args.jobs > 1 else None
     for name, pairs in sets.items():
-        summary, _rows = run_set(name, pairs, rho, args.tol)
+        summary, _rows = run_set(name, pairs, rho, args.tol, pool)
         report["sets"][name] = summary
         ok &= summary["rate"] == 1.0
         print(f"{name:13s} {summary['reached']}/{summary['n']} reached (replayed), global phase "
               f"{summary['with_global_phase']}, local {summary['with_local_iterations']} (median "
               f"{summary['local_iterations_median']} iterations, contraction median "
               f"{summary['contraction_median']:.3g} p90 {summary['contraction_p90']:.3g}), rolled median "
-              f"{summary['rolled_median']:.2f} rho, time median {summary['time_median']:.2f}, "
-              f"{summary['wall_s']:.1f} s", flush=True)
+              f"{summary['rolled_median']:.2f} rho, time median {summary['time_median']:.2f}, plan CPU median "
+              f"{summary['plan_cpu_ms_median']:.1f} ms, {summary['wall_s']:.1f} s", flush=True)
+    if pool is not None:
+        pool.shutdown()
+    report["wall_s"] = time.perf_counter() - t_all
+    print(f"all sets: {report['wall_s']:.1f} s on {args.jobs} process(es)", flush=True)
     if args.out:
         args.out.parent.mkdir(parents=True, exist_ok=True)
         args.out.write_text(json.dumps(report, indent=2) + "\n", encoding="utf-8")

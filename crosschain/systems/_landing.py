@@ -35,6 +35,7 @@ SMALL_TURN = 1e-12  # |d|^2 below this: the rotation's half-angle terms by their
 LAND_TOL = 1e-13  # the SQP's tolerance on the end error (in radii and radians, as the replay sees it)
 STATIONARITY = 1e-5  # the length is then within ~1e-10 / kappa (relative) of the local minimum's
 MAX_ITER = 60
+LONGER_MAX = 1.25  # a landed plan longer than this times its seed is refused (a stalled SQP far from the seed)
 
 
 def roll(q, a, b):
@@ -108,7 +109,7 @@ def land_plan(system: RollingSphere, q0, q_target, holds, inputs, *, tol: float,
         The seed (length units for the inputs' displacement h u).
     tol : float
         The plan is accepted only when the system's rollout of it ends with position error
-        <= tol rho and angle <= tol.
+        <= tol rho and angle <= tol, and when it is at most LONGER_MAX times as long as the seed.
     pieces : int
         Pieces of the landed plan.
 
@@ -123,7 +124,7 @@ def land_plan(system: RollingSphere, q0, q_target, holds, inputs, *, tol: float,
         return None
     shot = min_energy(sphere_end_map(pieces), error_state(system, q0, q_target), d0, tol=LAND_TOL,
                       max_iter=MAX_ITER, stationarity=STATIONARITY)
-    if not shot.landed:
+    if not shot.landed or shot.length > LONGER_MAX * float(np.sum(np.hypot(d0[0::2], d0[1::2]))):
         return None
     h, u = plan_of(shot.d, rho)
     states = system.rollout(q0, np.concatenate([[0.0], np.cumsum(h)]), u)

@@ -27,6 +27,8 @@ GAMMA_THETA, GAMMA_F, ETA = 1e-5, 1e-5, 1e-4
 S_THETA, S_F, DELTA = 1.1, 2.3, 1.0
 ALPHA_MIN = 1e-10
 ALPHA_STALL, STALL = 0.05, 2  # with a stationarity tolerance: 2 steps in a row shorter than 0.05 are a stall
+STALL_RESIDUAL = 1e-2  # ... once |F| is this small (relative): from there Gauss-Newton lands in a few steps
+ENERGY_CAP = 4.0  # trial points above this times the seed's energy are refused (twice its length: another plan)
 FEASIBILITY_STEPS = 8  # Gauss-Newton steps towards F = 0 after a stall (quadratic: 1e-4 -> 1e-16 in ~3)
 RANK_TOL = 1e-10  # |R_ii| of J^T's QR below this (relative): J rank deficient, a Gauss-Newton step instead
 SHIFT0 = 1e-4  # the first shift of the reduced Hessian when it is not positive definite (then x10)
@@ -154,8 +156,9 @@ class _Linearised:
             return -self.J.T @ np.linalg.lstsq(self.J @ self.J.T, F, rcond=None)[0]
         return -self.Y @ (self.Rinv.T @ F)
 
-    def step(self, d, F) -> tuple[np.ndarray, np.ndarray]:
-        """(p, lam): the SQP step and the multipliers of the linearised constraints."""
+    def step(self, d, F, shift0: float = 0.0) -> tuple[np.ndarray, np.ndarray, float]:
+        """(p, lam, shift): the SQP step, the multipliers of the linearised constraints and the shift
+        used (the search starts at a third of ``shift0``, the last one, as Waechter & Biegler's)."""
         Y, Z, H = self.Y, self.Z, self.H
         y = self.land(F)
         HZ = H @ Z
@@ -169,21 +172,22 @@ class _Linearised:
                 np.linalg.cholesky(Hz)
                 break
             except np.linalg.LinAlgError:
-                new = SHIFT0 if shift == 0.0 else 10.0 * shift
+                new = max(SHIFT0, shift0 / 3.0) if shift == 0.0 else 10.0 * shift
                 diag += new - shift
                 shift = new
         p = y - Z @ np.linalg.solve(Hz, g)
         lam = -self.Rinv @ (Y.T @ (d + p + H @ p))
-        return p, lam
+        return p, lam, shift
 
 
-def _step(d, F, J, H) -> tuple[np.ndarray, np.ndarray, _Linearised]:
-    """The SQP step and the new multipliers (J rank deficient: a Gauss-Newton step towards F = 0)."""
+def _step(d, F, J, H, shift0: float) -> tuple[np.ndarray, np.ndarray, _Linearised, float]:
+    """The SQP step, the new multipliers, the linearisation and the Hessian's shift (J rank
+    deficient: a Gauss-Newton step towards F = 0)."""
     lin = _Linearised(d, F, J, H)
     if not lin.rank_ok:
-        return lin.land(F), np.zeros(J.shape[0]), lin
-    p, lam = lin.step(d, F)
-    return p, lam, lin
+        return lin.land(F), np.zeros(J.shape[0]), lin, shift0
+    p, lam, shift = lin.step(d, F, shift0)
+    return p, lam, lin, shift
 
 
 def _acceptable(f, th, filt) -> bool:
@@ -222,10 +226,12 @@ def min_energy(problem: EndMap, p, d0, *, lam0=None, tol: float = 1e-12, max_ite
     d = np.array(d0, dtype=float)
     F, J = problem.jacobian(p, d)
     lam = np.linalg.lstsq(J.T, -d, rcond=None)[0] if lam0 is None else np.array(lam0, dtype=float)
-    filt: list[tuple[float, float]] = []
+    f0 = 0.5 * float(d @ d)
+    filt: list[tuple[float, float]] = [(ENERGY_CAP * f0, 0.0)] if f0 > 0 else []  # the cap: blocks f >= it at any |F|
     theta_max = 1e4 * max(1.0, float(np.abs(F).sum()))
     tol_s = tol if stationarity is None else stationarity
     it = stalls = 0
+    shift = 0.0
     while True:
         F, J, H = problem.kkt(p, d, lam)
         scale = max(1.0, float(np.abs(d).max()))
@@ -233,11 +239,11 @@ def min_energy(problem: EndMap, p, d0, *, lam0=None, tol: float = 1e-12, max_ite
         done = feasible and float(np.abs(d + J.T @ lam).max()) <= tol_s * scale
         if done or it >= max_iter:
             return Shot(d, lam, done, it, float(np.abs(F).max()), feasible)
-        step, lam_new, lin = _step(d, F, J, H)
+        step, lam_new, lin, shift = _step(d, F, J, H, shift)
         d, alpha = _line_search(problem, p, d, F, J, lin, step, filt, theta_max)
         lam = lam + alpha * (lam_new - lam)
         it += 1
-        stalls = stalls + 1 if alpha < ALPHA_STALL else 0
+        stalls = stalls + 1 if alpha < ALPHA_STALL and float(np.abs(F).max()) <= STALL_RESIDUAL * scale else 0
         if stationarity is not None and stalls >= STALL:
             d, k, F = _land(problem, p, d, tol * scale)
             return Shot(d, lam, False, it + k, float(np.abs(F).max()), bool(np.abs(F).max() <= tol * scale))
