@@ -83,9 +83,10 @@ CALLS = {
     "feedback_function": (lambda gamma: crosschain.feedback_function(gamma), {"gamma": math.pi}),
     "load_function": (lambda name: crosschain.load_function(name), {"name": "crosschain_f"}),
     # the rolling sphere: a state one global phase away, so the valid call is cheap
-    "steer": (lambda q0, q_target, dt, tol: crosschain.steer(RollingSphere(), q0, q_target, dt=dt, tol=tol),
+    "steer": (lambda q0, q_target, dt, tol, refine: crosschain.steer(RollingSphere(), q0, q_target, dt=dt, tol=tol,
+                                                                     refine=refine),
               {"q0": [1.0, 0.0, 1.0, 0.0, 0.0, 0.0], "q_target": [0.0, 0.0, 1.0, 0.0, 0.0, 0.0], "dt": 1e-2,
-               "tol": 1e-8}),
+               "tol": 1e-8, "refine": False}),
     "DigitalController": (lambda dt, alpha, gamma, tol: crosschain.DigitalController(dt, alpha=alpha, gamma=gamma,
                                                                                       tol=tol),
                           {"dt": 1e-2, "alpha": 1.0, "gamma": math.pi, "tol": 1e-6}),
@@ -164,7 +165,7 @@ KIND = {"alpha": BAD_ALPHA, "dt": [*BAD_POSITIVE, ("tiny", 1e-300)], "t_max": BA
         "eps_phi": BAD_POSITIVE, "eps_r": BAD_POSITIVE, "eps_z": BAD_POSITIVE,
         "theta": BAD_REAL, "gamma": BAD_GAMMA, "direction": BAD_PLAN, "d2_point": BAD_PLAN, "method": BAD_METHOD,
         "name": BAD_NAME,
-        "build_dir": BAD_PATH, "library": BAD_PATH, "compiled": BAD_FLAG,
+        "build_dir": BAD_PATH, "library": BAD_PATH, "compiled": BAD_FLAG, "refine": BAD_FLAG,
         "parallelization": [("unknown", "process"), ("None", None), ("int", 1)],
         "rtol": BAD_POSITIVE, "atol": BAD_POSITIVE,
         # a hold time: any finite real (negative flows backwards), or a 1-D array of them
