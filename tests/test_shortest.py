@@ -252,7 +252,7 @@ def test_landed_near_plans_replay_and_are_short():
         h, v = normal_form_inputs(normal_form_state(ball, q0, qt), 1e-2)
         landed = land_plan(ball, q0, qt, h, v, tol=1e-8)
         assert landed is not None
-        hh, uu, states, _ = landed
+        hh, uu, states = landed.holds, landed.inputs, landed.states
         pe, ae = replay_errors(q0, qt, np.concatenate([[0.0], np.cumsum(hh)]), uu, 1.0)
         assert pe <= 1e-12 and ae <= 1e-12  # exact landing: rounding of 16 rotations
         np.testing.assert_allclose(states[-1, :2], qt[:2], atol=1e-12)
@@ -296,3 +296,60 @@ def test_refine_is_never_longer_and_replays():
 def test_steer_without_refine_has_no_refinement():
     res = crosschain.steer(RollingSphere(), [0.05, -0.04, 0.995, 0.0998, 0, 0], [0, 0, 1, 0, 0, 0])
     assert res.refinement is None and "refine" not in res.phases
+
+
+class ChartSphere:
+    """The sphere seen only through the contract's chart methods: the generic landing's path.
+
+    Its chart is the generated one (x/rho, y/rho, Gibbs vector of q conj(q_ref)) with the generated
+    fields in it (divided by rho: the inputs are velocities); its rollout and distance the sphere's.
+    """
+
+    def __init__(self, ball: RollingSphere) -> None:
+        self.ball = ball
+
+    def state(self, q, name="q"):
+        return self.ball.state(q, name)
+
+    def rollout(self, q0, t, u):
+        return self.ball.rollout(q0, t, u)
+
+    def to_chart(self, q, q_ref):
+        from crosschain._generated.numpy_kernels import crosschain_sphere_error_chart
+
+        return crosschain_sphere_error_chart(q, q_ref, self.ball.radius)
+
+    def distance(self, q, q_ref):
+        return max(self.ball.errors(q, q_ref))
+
+    def casadi_fields(self):
+        import casadi as ca
+
+        from crosschain._backends.casadi import load_function
+
+        s, q_ref = ca.SX.sym("s", 5), ca.SX.sym("q_ref", 6)
+        X = load_function("crosschain_sphere_fields")(s)  # rows flattened, inputs u / rho
+        return ca.Function("chart_fields", [s, q_ref], [X / self.ball.radius])
+
+
+def test_the_generic_landing_lands_through_the_chart():
+    # a system known only by to_chart, casadi_fields, rollout and distance lands by Gauss-Newton on
+    # its rollout (an RK4 model's Jacobian): the sphere through its chart, against its exact landing
+    rng = np.random.default_rng(SEED + 13)
+    ball = RollingSphere(radius=0.8)
+    generic = ChartSphere(ball)
+    for _ in range(3):
+        qt = random_state(rng, 3.0)
+        q0 = near_state(rng, qt, 0.08, 0.25)
+        h, v = normal_form_inputs(normal_form_state(ball, q0, qt), 1e-2)
+        u = ball.radius * v
+        landed = land_plan(generic, q0, qt, h, u, tol=1e-8)
+        exact = land_plan(ball, q0, qt, h, u, tol=1e-8)
+        assert landed is not None and exact is not None and not landed.shortest
+        pe, ae = replay_errors(q0, qt, np.concatenate([[0.0], np.cumsum(landed.holds)]), landed.inputs,
+                               ball.radius)
+        assert pe <= 1e-8 and ae <= 1e-8 and landed.iterations <= 6
+        # the least change that lands the nilpotent plan, against the sphere's own shortest plan (the SQP
+        # shortens it further): both equal the (1)-plan to first order in the error's size (~0.3 here)
+        assert exact.length <= landed.length * 1.01
+        assert abs(landed.length - ball.radius * h.sum()) <= 0.15 * ball.radius * h.sum()

@@ -1,4 +1,4 @@
-"""A plan that lands: a seed plan re-aimed and shortened on the true system, verified by its exact replay.
+"""A plan that lands: a seed plan re-aimed and shortened on the true system, verified by its own rollout.
 
 The normal form's shortest plan steers the nilpotent approximation exactly; on the true system it
 ends off the target by the approximation error (of higher homogeneous order). Instead of a further
@@ -16,11 +16,20 @@ horizontal axis), so its end map is exact too: the error state (x - x_t, y - y_t
 e = q * conj(q_t) obeys the same equations as the state (R -> R R_t^T commutes with
 R_dot = [omega]x R), and the end error is ((x - x_t, y - y_t) / rho, the vector part of e), zero
 exactly when the ball is on the target (e = +-1 are the same rotation).
+
+Any other system of the contract (crosschain.systems.System) lands by Gauss-Newton steps of least
+change of the sides: the residual is the chart of the end of the system's own rollout at the aim
+(``to_chart``), the Jacobian that of a model, RK4 on the fields in that chart (``casadi_fields``,
+SUBSTEPS steps a piece). A model's error only slows the steps (linear convergence at the rate of
+that error); the plan is accepted by ``distance`` on the rollout, never by the model.
 """
 
 from __future__ import annotations
 
 import math
+import threading
+import weakref
+from dataclasses import dataclass
 from functools import lru_cache
 
 import casadi as ca
@@ -29,12 +38,15 @@ import numpy as np
 from crosschain._model.rotation import quat_conj, quat_mul
 from crosschain.systems._normal_form import PIECES, plan_of
 from crosschain.systems._sphere import RollingSphere
-from crosschain.systems._sqp import EndMap, Shot, min_energy
+from crosschain.systems._sqp import EndMap, min_energy
 
 SMALL_TURN = 1e-12  # |d|^2 below this: the rotation's half-angle terms by their Taylor series (no 0/0)
 LAND_TOL = 1e-13  # the SQP's tolerance on the end error (in radii and radians, as the replay sees it)
 STATIONARITY = 1e-5  # the length is then within ~1e-10 / kappa (relative) of the local minimum's
 MAX_ITER = 60
+SUBSTEPS = 4  # RK4 steps a piece in the generic model (its Jacobian only: accuracy sets the rate, not the result)
+GN_STEPS = 10  # Gauss-Newton steps of the generic landing (each one rollout and one model Jacobian)
+LAND_MARGIN = 1e-3  # the generic landing stops at distance <= LAND_MARGIN tol
 LONGER_MAX = 1.25  # a landed plan longer than this times its seed is refused (a stalled SQP far from the seed)
 
 
@@ -96,42 +108,138 @@ def sides(holds, inputs, pieces: int) -> np.ndarray:
     return np.repeat(disp / parts[:, None], parts, axis=0).ravel()
 
 
-def land_plan(system: RollingSphere, q0, q_target, holds, inputs, *, tol: float,
-              pieces: int = PIECES) -> tuple[np.ndarray, np.ndarray, np.ndarray, Shot] | None:
-    """The seed plan (holds, inputs) re-aimed and shortened on the system; None when it does not land.
+@dataclass
+class Landing:
+    """A landed plan: unit-speed inputs held for ``holds``, its rollout, and how it was found.
+
+    Attributes
+    ----------
+    holds, inputs : numpy.ndarray, shapes (n,), (n, 2)
+    states : numpy.ndarray, shape (n + 1, len(state))
+        The system's rollout at the plan's grid; its end is within tol of the aim.
+    iterations : int
+        SQP iterations (the sphere) or Gauss-Newton steps (other systems).
+    shortest : bool
+        The plan is a local shortest plan of the system (the SQP converged); else it landed
+        from a stall of the SQP or by Gauss-Newton steps from the seed (near it: a shortest plan of
+        the nilpotent approximation, changed by the least amount that lands it).
+    """
+
+    holds: np.ndarray
+    inputs: np.ndarray
+    states: np.ndarray
+    iterations: int
+    shortest: bool
+
+    @property
+    def length(self) -> float:
+        return float(np.sum(self.holds * np.hypot(self.inputs[:, 0], self.inputs[:, 1])))
+
+
+def land_plan(system, q0, aim, holds, inputs, *, tol: float, pieces: int = PIECES) -> Landing | None:
+    """The seed plan (holds, inputs) re-aimed on the system (and shortened: the sphere); None when it does not land.
 
     Parameters
     ----------
-    system : RollingSphere
-    q0, q_target : numpy.ndarray, shape (6,)
-        Validated states.
+    system : RollingSphere or crosschain.systems.System
+    q0, aim : numpy.ndarray
+        Validated states: the start and where the plan must end.
     holds, inputs : numpy.ndarray, shapes (n,), (n, 2)
-        The seed (length units for the inputs' displacement h u).
+        The seed, in the system's input units (its displacements h u are what counts).
     tol : float
-        The plan is accepted only when the system's rollout of it ends with position error
-        <= tol rho and angle <= tol, and when it is at most LONGER_MAX times as long as the seed.
+        The plan is accepted only when the system's rollout of it ends within tol of the aim (the
+        sphere: position error <= tol rho and angle <= tol; others: ``distance`` <= tol), and
+        when it is at most LONGER_MAX times as long as the seed.
     pieces : int
         Pieces of the landed plan.
 
     Returns
     -------
-    (holds, inputs, states, shot) or None
-        Unit-speed inputs, the rollout at the plan's grid, and the SQP's outcome.
+    Landing or None
     """
-    rho = system.radius
-    d0 = sides(holds, inputs, pieces) / rho
+    d0 = sides(holds, inputs, pieces)
     if not np.all(np.isfinite(d0)) or not d0.any():
         return None
-    shot = min_energy(sphere_end_map(pieces), error_state(system, q0, q_target), d0, tol=LAND_TOL,
+    seed_length = float(np.sum(np.hypot(d0[0::2], d0[1::2])))
+    landing = (_land_sphere if isinstance(system, RollingSphere) else _land_chart)(system, q0, aim, d0, tol)
+    if landing is None or not landing.length <= LONGER_MAX * seed_length:
+        return None
+    return landing
+
+
+def _land_sphere(system: RollingSphere, q0, aim, d0, tol: float) -> Landing | None:
+    rho = system.radius
+    shot = min_energy(sphere_end_map(len(d0) // 2), error_state(system, q0, aim), d0 / rho, tol=LAND_TOL,
                       max_iter=MAX_ITER, stationarity=STATIONARITY)
-    if not shot.landed or shot.length > LONGER_MAX * float(np.sum(np.hypot(d0[0::2], d0[1::2]))):
+    if not shot.landed:
         return None
     h, u = plan_of(shot.d, rho)
     states = system.rollout(q0, np.concatenate([[0.0], np.cumsum(h)]), u)
-    pos, ang = system.errors(states[-1], q_target)
+    pos, ang = system.errors(states[-1], aim)
     if not (pos <= tol and ang <= tol and math.isfinite(pos)):
         return None
-    return h, u, states, shot
+    return Landing(h, u, states, shot.iterations, shot.converged)
 
 
-__all__ = ["error_state", "land_plan", "roll", "sides", "sphere_end_map"]
+def _land_chart(system, q0, aim, d0, tol: float) -> Landing | None:
+    """Gauss-Newton on the system's rollout, with the Jacobian of the RK4 model in the chart at the aim."""
+    jac = chart_jacobian(system, len(d0) // 2)
+    s0 = np.asarray(system.to_chart(q0, aim), dtype=float)
+    d, best = np.array(d0, dtype=float), math.inf
+    for k in range(GN_STEPS + 1):
+        h, u = plan_of(d)
+        try:
+            states = system.rollout(q0, np.concatenate([[0.0], np.cumsum(h)]), u)
+        except ValueError:  # the plan runs into the singular set
+            return None
+        dist = float(system.distance(states[-1], aim))
+        if not math.isfinite(dist) or dist >= best:  # no progress: the model is too far off here
+            return None
+        if dist <= LAND_MARGIN * tol or k == GN_STEPS:
+            return Landing(h, u, states, k, False) if dist <= tol else None
+        best = dist
+        F = np.asarray(system.to_chart(states[-1], aim), dtype=float)
+        J = np.array(jac(s0, aim, d)[1])
+        d = d - J.T @ np.linalg.lstsq(J @ J.T, F, rcond=None)[0]
+    return None  # pragma: no cover (the loop returns)
+
+
+_LOCK = threading.Lock()
+_JACOBIANS: dict[tuple[int, int], tuple[weakref.ref, ca.Function]] = {}
+
+
+def chart_jacobian(system, pieces: int) -> ca.Function:
+    """(s0, aim, d) -> (s_end, d s_end / d d): RK4 on the fields in the chart at the aim, built once per system."""
+    key = (id(system), pieces)
+    with _LOCK:
+        entry = _JACOBIANS.get(key)
+        if entry is not None and entry[0]() is system:
+            return entry[1]
+    fields = system.casadi_fields()
+    if not fields.is_a("SXFunction"):
+        fields = fields.expand()
+    s0 = ca.SX.sym("s0", 5)
+    aim = ca.SX.sym("aim", fields.size1_in(1), fields.size2_in(1))
+    d = ca.SX.sym("d", 2 * pieces)
+
+    def rate(s, a):
+        F = fields(s, aim)
+        F = ca.reshape(F, 2, 5).T if F.shape == (10, 1) else F  # (5, 2), or its rows flattened
+        return ca.mtimes(F, a)
+
+    s, h = s0, 1.0 / SUBSTEPS
+    for k in range(pieces):
+        a = d[2 * k:2 * k + 2]
+        for _ in range(SUBSTEPS):
+            k1 = rate(s, a)
+            k2 = rate(s + 0.5 * h * k1, a)
+            k3 = rate(s + 0.5 * h * k2, a)
+            k4 = rate(s + h * k3, a)
+            s = s + (h / 6.0) * (k1 + 2 * k2 + 2 * k3 + k4)
+    fn = ca.Function("chart_jacobian", [s0, aim, d], [s, ca.jacobian(s, d)], {"cse": True})
+    with _LOCK:
+        _JACOBIANS[key] = (weakref.ref(system, lambda _r, key=key: _JACOBIANS.pop(key, None)), fn)
+    return fn
+
+
+__all__ = ["Landing", "chart_jacobian", "error_state", "land_plan", "roll", "sides", "sphere_end_map"]

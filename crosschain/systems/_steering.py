@@ -263,7 +263,7 @@ def land_far(ball: RollingSphere, q, q_target, tol: float) -> tuple[np.ndarray, 
         keep = holds > 0
         landed = land_plan(ball, q, q_target, holds[keep], inputs[keep], tol=tol) if keep.any() else None
         if landed is not None:
-            return landed[:3]
+            return landed.holds, landed.inputs, landed.states
     return None
 
 
@@ -280,7 +280,7 @@ def _local_plan(ball: RollingSphere, q, q_target, dt: float, tol: float, size_of
     u = ball.radius * v
     landed = land_plan(ball, q, q_target, h, u, tol=tol)
     if landed is not None:
-        return (*landed[:3], "local")
+        return landed.holds, landed.inputs, landed.states, "local"
     cand = ball.rollout(q, np.concatenate([[0.0], np.cumsum(h)]), u)
     new_size = size_of(cand[-1])
     return (h, u, cand, "local") if (math.isfinite(new_size) and new_size < size_max) or size_max == math.inf else None
