@@ -353,3 +353,19 @@ def test_the_generic_landing_lands_through_the_chart():
         # shortens it further): both equal the (1)-plan to first order in the error's size (~0.3 here)
         assert exact.length <= landed.length * 1.01
         assert abs(landed.length - ball.radius * h.sum()) <= 0.15 * ball.radius * h.sum()
+
+
+def test_the_generic_refine_is_never_longer_and_lands():
+    # refine through the chart model (IPOPT, then Gauss-Newton on the rollout): verified like the plan
+    rng = np.random.default_rng(SEED + 14)
+    ball = RollingSphere()
+    qt = random_state(rng, 3.0)
+    q0 = near_state(rng, qt, 0.08, 0.25)
+    plan = crosschain.steer(ball, q0, qt)
+    h = np.diff(plan.t)
+    r = refine_plan(ChartSphere(ball), q0, qt, h, plan.u, tol=1e-8, intervals=24)
+    assert r.length_after <= r.length_before
+    pe, ae = replay_errors(q0, qt, np.concatenate([[0.0], np.cumsum(r.holds)]), r.inputs, 1.0)
+    assert pe <= 1e-8 and ae <= 1e-8
+    # from a 16-piece shortest plan of the sphere, 24 pieces are shorter by the discretisation (~0.5 %)
+    assert r.accepted and r.length_after >= 0.98 * r.length_before, r.status

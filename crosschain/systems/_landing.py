@@ -161,7 +161,7 @@ def land_plan(system, q0, aim, holds, inputs, *, tol: float, pieces: int = PIECE
     if not np.all(np.isfinite(d0)) or not d0.any():
         return None
     seed_length = float(np.sum(np.hypot(d0[0::2], d0[1::2])))
-    landing = (_land_sphere if isinstance(system, RollingSphere) else _land_chart)(system, q0, aim, d0, tol)
+    landing = (_land_sphere if isinstance(system, RollingSphere) else land_chart)(system, q0, aim, d0, tol)
     if landing is None or not landing.length <= LONGER_MAX * seed_length:
         return None
     return landing
@@ -181,7 +181,7 @@ def _land_sphere(system: RollingSphere, q0, aim, d0, tol: float) -> Landing | No
     return Landing(h, u, states, shot.iterations, shot.converged)
 
 
-def _land_chart(system, q0, aim, d0, tol: float) -> Landing | None:
+def land_chart(system, q0, aim, d0, tol: float) -> Landing | None:
     """Gauss-Newton on the system's rollout, with the Jacobian of the RK4 model in the chart at the aim."""
     jac = chart_jacobian(system, len(d0) // 2)
     s0 = np.asarray(system.to_chart(q0, aim), dtype=float)
@@ -205,41 +205,62 @@ def _land_chart(system, q0, aim, d0, tol: float) -> Landing | None:
 
 
 _LOCK = threading.Lock()
-_JACOBIANS: dict[tuple[int, int], tuple[weakref.ref, ca.Function]] = {}
+_MODELS: dict[tuple[int, int, str], tuple[weakref.ref, ca.Function]] = {}
 
 
-def chart_jacobian(system, pieces: int) -> ca.Function:
-    """(s0, aim, d) -> (s_end, d s_end / d d): RK4 on the fields in the chart at the aim, built once per system."""
-    key = (id(system), pieces)
+def _cached(system, pieces: int, kind: str, build) -> ca.Function:
+    key = (id(system), pieces, kind)
     with _LOCK:
-        entry = _JACOBIANS.get(key)
+        entry = _MODELS.get(key)
         if entry is not None and entry[0]() is system:
             return entry[1]
-    fields = system.casadi_fields()
-    if not fields.is_a("SXFunction"):
-        fields = fields.expand()
-    s0 = ca.SX.sym("s0", 5)
-    aim = ca.SX.sym("aim", fields.size1_in(1), fields.size2_in(1))
-    d = ca.SX.sym("d", 2 * pieces)
-
-    def rate(s, a):
-        F = fields(s, aim)
-        F = ca.reshape(F, 2, 5).T if F.shape == (10, 1) else F  # (5, 2), or its rows flattened
-        return ca.mtimes(F, a)
-
-    s, h = s0, 1.0 / SUBSTEPS
-    for k in range(pieces):
-        a = d[2 * k:2 * k + 2]
-        for _ in range(SUBSTEPS):
-            k1 = rate(s, a)
-            k2 = rate(s + 0.5 * h * k1, a)
-            k3 = rate(s + 0.5 * h * k2, a)
-            k4 = rate(s + h * k3, a)
-            s = s + (h / 6.0) * (k1 + 2 * k2 + 2 * k3 + k4)
-    fn = ca.Function("chart_jacobian", [s0, aim, d], [s, ca.jacobian(s, d)], {"cse": True})
+    fn = build()
     with _LOCK:
-        _JACOBIANS[key] = (weakref.ref(system, lambda _r, key=key: _JACOBIANS.pop(key, None)), fn)
+        _MODELS[key] = (weakref.ref(system, lambda _r, key=key: _MODELS.pop(key, None)), fn)
     return fn
 
 
-__all__ = ["Landing", "chart_jacobian", "error_state", "land_plan", "roll", "sides", "sphere_end_map"]
+def chart_model(system, pieces: int) -> ca.Function:
+    """(s0, aim, d) -> s_end: RK4 (SUBSTEPS a piece) on the fields in the chart at the aim, built once per system."""
+
+    def build() -> ca.Function:
+        fields = system.casadi_fields()
+        if not fields.is_a("SXFunction"):
+            fields = fields.expand()
+        s0 = ca.SX.sym("s0", 5)
+        aim = ca.SX.sym("aim", fields.size1_in(1), fields.size2_in(1))
+        d = ca.SX.sym("d", 2 * pieces)
+
+        def rate(s, a):
+            F = fields(s, aim)
+            F = ca.reshape(F, 2, 5).T if F.shape == (10, 1) else F  # (5, 2), or its rows flattened
+            return ca.mtimes(F, a)
+
+        s, h = s0, 1.0 / SUBSTEPS
+        for k in range(pieces):
+            a = d[2 * k:2 * k + 2]
+            for _ in range(SUBSTEPS):
+                k1 = rate(s, a)
+                k2 = rate(s + 0.5 * h * k1, a)
+                k3 = rate(s + 0.5 * h * k2, a)
+                k4 = rate(s + h * k3, a)
+                s = s + (h / 6.0) * (k1 + 2 * k2 + 2 * k3 + k4)
+        return ca.Function("chart_model", [s0, aim, d], [s], {"cse": True})
+
+    return _cached(system, pieces, "model", build)
+
+
+def chart_jacobian(system, pieces: int) -> ca.Function:
+    """(s0, aim, d) -> (s_end, d s_end / d d) of ``chart_model``."""
+
+    def build() -> ca.Function:
+        model = chart_model(system, pieces)
+        s0, aim, d = (ca.SX.sym(n, *model.size_in(i)) for i, n in enumerate(("s0", "aim", "d")))
+        s = model(s0, aim, d)
+        return ca.Function("chart_jacobian", [s0, aim, d], [s, ca.jacobian(s, d)], {"cse": True})
+
+    return _cached(system, pieces, "jacobian", build)
+
+
+__all__ = ["Landing", "chart_jacobian", "chart_model", "error_state", "land_chart", "land_plan", "roll", "sides",
+           "sphere_end_map"]

@@ -1,10 +1,12 @@
-"""steer(..., refine=True): a plan polished by IPOPT on the true system, verified by its exact replay.
+"""steer(..., refine=True): a plan polished by IPOPT on the true system, verified by its own rollout.
 
 The plan is split into ``intervals`` pieces (exactly: each piece into whole parts, so the start is
-the plan itself), and IPOPT solves min 1/2 |d|^2 s.t. the end error = 0 on the system's exact
-motion (crosschain.systems._landing) from there. The polished plan replaces the plan only when the
-system's own rollout of it ends within tol of the target and it is shorter: a refined plan is never
-longer than the plan it started from and is verified like it.
+the plan itself), and IPOPT solves min 1/2 |d|^2 s.t. the end error = 0 from there: on the sphere's
+exact motion (crosschain.systems._landing); for any other system on the RK4 model in the chart at
+the goal (limited-memory Hessian), then landed on the system's own rollout by Gauss-Newton steps
+(``land_chart``). The polished plan replaces the plan only when the system's own rollout of it ends
+within tol of the goal and it is shorter: a refined plan is never longer than the plan it started
+from and is verified like it.
 """
 
 from __future__ import annotations
@@ -16,7 +18,7 @@ from functools import lru_cache
 import casadi as ca
 import numpy as np
 
-from crosschain.systems._landing import error_state, roll, sides
+from crosschain.systems._landing import chart_model, error_state, land_chart, roll, sides
 from crosschain.systems._normal_form import plan_of
 from crosschain.systems._sphere import RollingSphere
 
@@ -57,7 +59,7 @@ class Refined:
 
 
 @lru_cache(maxsize=4)
-def _solver(intervals: int) -> ca.Function:
+def _sphere_solver(intervals: int) -> ca.Function:
     e0 = ca.SX.sym("e0", 6)
     d = ca.SX.sym("d", 2 * intervals)
     q = e0
@@ -67,6 +69,20 @@ def _solver(intervals: int) -> ca.Function:
     return ca.nlpsol("refine", "ipopt", {"x": d, "p": e0, "f": 0.5 * ca.sumsqr(d), "g": g},
                      {"print_time": False, "error_on_fail": False,
                       "ipopt": {"print_level": 0, "sb": "yes", "tol": IPOPT_TOL, "max_iter": MAX_ITER}})
+
+
+def _chart_solver(system, intervals: int) -> ca.Function:
+    model = chart_model(system, intervals)
+    s0, aim, d = (ca.SX.sym(n, *model.size_in(i)) for i, n in enumerate(("s0", "aim", "d")))
+    return ca.nlpsol("refine", "ipopt", {"x": d, "p": ca.vertcat(s0, ca.vec(aim)), "f": 0.5 * ca.sumsqr(d),
+                                         "g": model(s0, aim, d)},
+                     {"print_time": False, "error_on_fail": False,
+                      "ipopt": {"print_level": 0, "sb": "yes", "tol": IPOPT_TOL, "max_iter": MAX_ITER,
+                                "hessian_approximation": "limited-memory"}})
+
+
+def _distance(system, q, goal) -> float:
+    return max(system.errors(q, goal)) if isinstance(system, RollingSphere) else float(system.distance(q, goal))
 
 
 def _length(holds, inputs) -> float:
@@ -79,13 +95,14 @@ def refine_plan(system: RollingSphere, q0, q_target, holds, inputs, *, tol: floa
 
     Parameters
     ----------
-    system : RollingSphere
-    q0, q_target : numpy.ndarray, shape (6,)
+    system : RollingSphere or crosschain.systems.System
+    q0, q_target : numpy.ndarray
         Validated states.
     holds, inputs : numpy.ndarray, shapes (n,), (n, 2)
         A plan (inputs[k] held for holds[k]).
     tol : float
-        Position error <= tol rho and angle <= tol for the polished plan's rollout.
+        For the polished plan's rollout: position error <= tol rho and angle <= tol (the sphere),
+        ``distance`` <= tol (other systems).
     intervals : int
         Pieces of the polished plan (the plan is split into them exactly when n <= intervals).
 
@@ -94,7 +111,6 @@ def refine_plan(system: RollingSphere, q0, q_target, holds, inputs, *, tol: floa
     Refined
     """
     holds, inputs = np.asarray(holds, dtype=float), np.asarray(inputs, dtype=float)
-    rho = system.radius
     before = _length(holds, inputs)
     t = np.concatenate([[0.0], np.cumsum(holds)])
 
@@ -103,18 +119,30 @@ def refine_plan(system: RollingSphere, q0, q_target, holds, inputs, *, tol: floa
 
     if not len(holds):
         return keep("empty plan")
-    solver = _solver(int(intervals))
-    sol = solver(x0=sides(holds, inputs, int(intervals)) / rho, p=error_state(system, q0, q_target), lbg=0, ubg=0)
+    n = int(intervals)
+    if isinstance(system, RollingSphere):
+        solver, scale = _sphere_solver(n), system.radius
+        p = error_state(system, q0, q_target)
+    else:
+        solver, scale = _chart_solver(system, n), 1.0
+        p = np.concatenate([system.to_chart(q0, q_target), np.ravel(q_target, order="F")])
+    sol = solver(x0=sides(holds, inputs, n) / scale, p=p, lbg=0, ubg=0)
     status = str(solver.stats().get("return_status", ""))
-    d = np.array(sol["x"]).ravel()
+    d = np.array(sol["x"]).ravel() * scale
     if not np.all(np.isfinite(d)):
         return keep(f"{status}: not finite")
-    h, u = plan_of(d, rho)
-    states = system.rollout(q0, np.concatenate([[0.0], np.cumsum(h)]), u)
-    pos, ang = system.errors(states[-1], q_target)
-    if not (math.isfinite(pos) and pos <= tol and ang <= tol):
-        return keep(f"{status}: the replay ends {pos:.1e} rho, {ang:.1e} rad from the target")
-    after = float(h.sum())
+    if not isinstance(system, RollingSphere):  # the model's solution, landed on the system's own rollout
+        landing = land_chart(system, q0, q_target, d, tol)
+        if landing is None:
+            return keep(f"{status}: the polished plan does not land on the system's rollout")
+        h, u, states = landing.holds, landing.inputs, landing.states
+    else:
+        h, u = plan_of(d)
+        states = system.rollout(q0, np.concatenate([[0.0], np.cumsum(h)]), u)
+    dist = _distance(system, states[-1], q_target)
+    if not (math.isfinite(dist) and dist <= tol):
+        return keep(f"{status}: the replay ends {dist:.1e} from the target")
+    after = _length(h, u)
     if after >= before:
         return keep(f"{status}: not shorter ({after:.6g} >= {before:.6g})")
     return Refined(h, u, states, True, before, after, status, holds, inputs)
