@@ -48,6 +48,7 @@ SUBSTEPS = 4  # RK4 steps a piece in the generic model (its Jacobian only: accur
 GN_STEPS = 10  # Gauss-Newton steps of the generic landing (each one rollout and one model Jacobian)
 LAND_MARGIN = 1e-3  # the generic landing stops at distance <= LAND_MARGIN tol
 LONGER_MAX = 1.25  # a landed plan longer than this times its seed is refused (a stalled SQP far from the seed)
+LONGER_MAX_ROLLS = 2.0  # the same for straight rolls that leave the orientation they change (the SQP's energy cap)
 
 
 def roll(q, a, b):
@@ -136,7 +137,8 @@ class Landing:
         return float(np.sum(self.holds * np.hypot(self.inputs[:, 0], self.inputs[:, 1])))
 
 
-def land_plan(system, q0, aim, holds, inputs, *, tol: float, pieces: int = PIECES) -> Landing | None:
+def land_plan(system, q0, aim, holds, inputs, *, tol: float, pieces: int = PIECES,
+              longer_max: float = LONGER_MAX) -> Landing | None:
     """The seed plan (holds, inputs) re-aimed on the system (and shortened: the sphere); None when it does not land.
 
     Parameters
@@ -149,9 +151,12 @@ def land_plan(system, q0, aim, holds, inputs, *, tol: float, pieces: int = PIECE
     tol : float
         The plan is accepted only when the system's rollout of it ends within tol of the aim (the
         sphere: position error <= tol rho and angle <= tol; others: ``distance`` <= tol), and
-        when it is at most LONGER_MAX times as long as the seed.
+        when it is at most ``longer_max`` times as long as the seed.
     pieces : int
         Pieces of the landed plan.
+    longer_max : float
+        LONGER_MAX for a seed that nearly lands (the normal form's plan); a seed that does not
+        (straight rolls that ignore the orientation they change) may need more.
 
     Returns
     -------
@@ -162,7 +167,7 @@ def land_plan(system, q0, aim, holds, inputs, *, tol: float, pieces: int = PIECE
         return None
     seed_length = float(np.sum(np.hypot(d0[0::2], d0[1::2])))
     landing = (_land_sphere if isinstance(system, RollingSphere) else land_chart)(system, q0, aim, d0, tol)
-    if landing is None or not landing.length <= LONGER_MAX * seed_length:
+    if landing is None or not landing.length <= longer_max * seed_length:
         return None
     return landing
 
@@ -262,5 +267,5 @@ def chart_jacobian(system, pieces: int) -> ca.Function:
     return _cached(system, pieces, "jacobian", build)
 
 
-__all__ = ["Landing", "chart_jacobian", "chart_model", "error_state", "land_chart", "land_plan", "roll", "sides",
-           "sphere_end_map"]
+__all__ = ["LONGER_MAX", "LONGER_MAX_ROLLS", "Landing", "chart_jacobian", "chart_model", "error_state", "land_chart",
+           "land_plan", "roll", "sides", "sphere_end_map"]

@@ -241,23 +241,26 @@ def min_energy(problem: EndMap, p, d0, *, lam0=None, tol: float = 1e-12, max_ite
             return Shot(d, lam, done, it, float(np.abs(F).max()), feasible)
         step, lam_new, lin, shift = _step(d, F, J, H, shift)
         d, alpha = _line_search(problem, p, d, F, J, lin, step, filt, theta_max)
+        if alpha == 0.0:  # nowhere to go under the energy cap
+            return Shot(d, lam, False, it + 1, float(np.abs(F).max()), feasible)
         lam = lam + alpha * (lam_new - lam)
         it += 1
         stalls = stalls + 1 if alpha < ALPHA_STALL and float(np.abs(F).max()) <= STALL_RESIDUAL * scale else 0
         if stationarity is not None and stalls >= STALL:
-            d, k, F = _land(problem, p, d, tol * scale)
+            d, k, F = _land(problem, p, d, tol * scale, filt[:1])
             return Shot(d, lam, False, it + k, float(np.abs(F).max()), bool(np.abs(F).max() <= tol * scale))
 
 
-def _land(problem, p, d, tol: float) -> tuple[np.ndarray, int, np.ndarray]:
-    """Gauss-Newton steps towards F = 0 (least change of d) while |F| falls; (d, steps taken, F)."""
+def _land(problem, p, d, tol: float, cap: list) -> tuple[np.ndarray, int, np.ndarray]:
+    """Gauss-Newton steps towards F = 0 (least change of d) while |F| falls and the energy stays under
+    the cap (the filter entry ``cap``); (d, steps taken, F)."""
     F, J = problem.jacobian(p, d)
     for k in range(FEASIBILITY_STEPS):
         if float(np.abs(F).max()) <= tol:
             return d, k, F
         trial = d - J.T @ np.linalg.lstsq(J @ J.T, F, rcond=None)[0]
         Ft, Jt = problem.jacobian(p, trial)
-        if not float(np.abs(Ft).sum()) < float(np.abs(F).sum()):
+        if not (float(np.abs(Ft).sum()) < float(np.abs(F).sum()) and _acceptable(0.5 * float(trial @ trial), 1.0, cap)):
             return d, k, F
         d, F, J = trial, Ft, Jt
     return d, FEASIBILITY_STEPS, F
@@ -291,9 +294,11 @@ def _line_search(problem, p, d, F, J, lin, step, filt, theta_max) -> tuple[np.nd
                 filt.append((f0 - GAMMA_F * th0, (1 - GAMMA_THETA) * th0))
             return trial, alpha
         alpha *= 0.5
-    # no acceptable step: a Gauss-Newton step towards F = 0 (least change of d), remembered in the filter
+    # no acceptable step: a Gauss-Newton step towards F = 0 (least change of d), remembered in the filter,
+    # unless it leaves the energy cap (then the step length 0: the SQP gives up, not landed)
     filt.append((f0 - GAMMA_F * th0, (1 - GAMMA_THETA) * th0))
-    return d + lin.land(F), 1.0
+    trial = d + lin.land(F)
+    return (trial, 1.0) if _acceptable(0.5 * float(trial @ trial), 1.0, filt[:1]) else (d, 0.0)
 
 
 __all__ = ["EndMap", "Shot", "min_energy"]
