@@ -110,7 +110,8 @@ class Table:
             q = unit * REFLECT_STATE if reflect else unit
             fq, zq, wq = features(q)
             dist = np.linalg.norm(self._feats - fq, axis=1)
-            for e in np.argsort(dist)[:k]:
+            near = np.argpartition(dist, k)[:k] if k < len(dist) else np.arange(len(dist))
+            for e in near[np.argsort(dist[near])]:
                 found.append((float(dist[e]), reflect, int(e), zq[0], wq[0]))
         found.sort(key=lambda f: f[0])
         out = []

@@ -113,9 +113,9 @@ class EndMap:
         self._res = _Bound(res, [np.zeros(p.numel()), np.zeros(self.n)])
 
     def kkt(self, p, d, lam) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(F (m,), J (m, n), H (n, n)) at (p, d, lam), fresh arrays."""
+        """(F (m,), J (m, n), H (n, n)) at (p, d, lam): views of the buffers, valid until the next ``kkt``."""
         F, Jt, H = self._kkt(p, d, lam)
-        return F.ravel().copy(), Jt.T.copy(), H.copy()  # H is symmetric: its column-major copy is H
+        return F.reshape(-1), Jt.T, H  # column-major buffers: Jt is J^T; H is symmetric, so its buffer is H
 
     def jacobian(self, p, d) -> tuple[np.ndarray, np.ndarray]:
         """(F (m,), J (m, n)) at (p, d), fresh arrays."""
@@ -143,7 +143,7 @@ class _Linearised:
 
     def __init__(self, d, F, J, H) -> None:
         m = J.shape[0]
-        Q, R = np.linalg.qr(J.T, mode="complete")
+        Q, R = np.linalg.qr(np.ascontiguousarray(J.T), mode="complete")
         self.Y, self.Z = Q[:, :m], Q[:, m:]
         diag = np.abs(np.diagonal(R))
         self.rank_ok = bool(diag.min() > RANK_TOL * max(1.0, diag.max()))
