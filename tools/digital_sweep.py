@@ -2,9 +2,11 @@
 
 Suites (as crosschain.montecarlo): 10,000 states of [-2, 2]^5 (seed 0), 1,000 of
 [-10, 10]^5 (seed 1), the special states; both gamma; alpha in {0.5, 1, 2}; dt in
-{1e-2, 1e-3}; each state on a user's exact ZOH loop. Writes out/digital_sweep.json.
+{1e-2, 1e-3}; each state on a user's exact ZOH loop. Writes out/digital_sweep.json and, with
+--doc, the table of docs/digital_sweep.md (between its markers; --from-json redraws it).
 
     python tools/digital_sweep.py [--n2 10000] [--n10 1000] [--dts 1e-2,1e-3] [--jobs 2] [--out FILE]
+                                  [--doc docs/digital_sweep.md] [--from-json FILE]
 """
 
 from __future__ import annotations
@@ -23,6 +25,7 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
 from crosschain.montecarlo import draw_states, special_states  # noqa: E402
+from tools._pages import write_between  # noqa: E402
 from tools.digital_study import hybrid_times, judge, run_zoh_batch, run_zoh_scalar  # noqa: E402
 
 
@@ -52,6 +55,21 @@ def _one(job):
     return out
 
 
+SUITE_NAMES = {"special": "special (29 states)", "box10": "[-10, 10]^5 (1,000, seed 1)",
+               "box2": "[-2, 2]^5 (10,000, seed 0)"}
+
+
+def table(results: list[dict]) -> str:
+    """The Markdown table of docs/digital_sweep.md: one row per configuration of the sweep."""
+    lines = ["| suite | dt | alpha | gamma | done (<= 1e-6) | in time | one-sample modes | max changes "
+             "| t/budget max | contraction |", "|---|---|---|---|---|---|---|---|---|---|"]
+    for r in results:
+        lines.append(f"| {SUITE_NAMES.get(r['suite'], r['suite'])} | {r['dt']:g} | {r['alpha']:g} | {r['gamma']} "
+                     f"| {r['done']}/{r['n']} | {r['in_time']} | {r['single_sample_mode']} | {r['max_mode_changes']} "
+                     f"| {r['t_ratio_budget']['max']:.3f} | {r['contraction_per_cycle']['median']:.3g} |")
+    return "\n".join(lines)
+
+
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--n2", type=int, default=10_000)
@@ -61,7 +79,15 @@ def main(argv=None) -> int:
     p.add_argument("--suites", default="special,box10,box2")
     p.add_argument("--jobs", type=int, default=2)
     p.add_argument("--out", type=Path, default=ROOT / "out" / "digital_sweep.json")
+    p.add_argument("--doc", type=Path, default=None, help="Markdown page whose table is rewritten")
+    p.add_argument("--from-json", type=Path, default=None, help="render the table of an earlier run, run nothing")
     a = p.parse_args(argv)
+    if a.from_json is not None:
+        results = json.loads(a.from_json.read_text())["runs"]
+        print(table(results))
+        if a.doc:
+            write_between(a.doc, "digital-sweep", table(results))
+        return 0
     jobs = [(s, float(al), g, float(dt), a.n2, a.n10) for dt in a.dts.split(",") for s in a.suites.split(",")
             for al in a.alphas.split(",") for g in (0.0, math.pi)]
     a.out.parent.mkdir(parents=True, exist_ok=True)
@@ -73,6 +99,8 @@ def main(argv=None) -> int:
             a.out.write_text(json.dumps({"criteria_met": ok, "complete": len(results) == len(jobs),
                                          "runs": results}, indent=1) + "\n")
     print(f"criteria met: {ok}; wrote {a.out}")
+    if a.doc:
+        write_between(a.doc, "digital-sweep", table(results))
     return 0 if ok else 1
 
 
