@@ -41,7 +41,8 @@ from crosschain.systems._sphere import RollingSphere
 from crosschain.systems._sqp import EndMap, min_energy
 
 SMALL_TURN = 1e-12  # |d|^2 below this: the rotation's half-angle terms by their Taylor series (no 0/0)
-LAND_TOL = 1e-13  # the SQP's tolerance on the end error (in radii and radians, as the replay sees it)
+LAND_TOL = 1e-3  # the SQP's tolerance on the end error (radii, radians) relative to tol: the rollout well inside it
+LAND_TOL_MIN = 1e-15  # ... and no finer than the rounding of 16 rotations
 STATIONARITY = 1e-5  # the length is then within ~1e-10 / kappa (relative) of the local minimum's
 MAX_ITER = 60
 SUBSTEPS = 4  # RK4 steps a piece in the generic model (its Jacobian only: accuracy sets the rate, not the result)
@@ -174,7 +175,8 @@ def land_plan(system, q0, aim, holds, inputs, *, tol: float, pieces: int = PIECE
 
 def _land_sphere(system: RollingSphere, q0, aim, d0, tol: float) -> Landing | None:
     rho = system.radius
-    shot = min_energy(sphere_end_map(len(d0) // 2), error_state(system, q0, aim), d0 / rho, tol=LAND_TOL,
+    shot = min_energy(sphere_end_map(len(d0) // 2), error_state(system, q0, aim), d0 / rho,
+                      tol=max(LAND_TOL * tol, LAND_TOL_MIN),
                       max_iter=MAX_ITER, stationarity=STATIONARITY)
     if not shot.landed:
         return None
