@@ -6,8 +6,9 @@ identity). For every state: ``crosschain.steer`` (the plan), ``steer(..., refine
 IPOPT), and the method before the shortest plans (bench/_steer_baseline.py, main at fa283b5), each
 replayed on the independent model of tools/sphere_sweep.py. The yardstick of the lengths is the
 shortest path IPOPT finds on the exact kinematics (crosschain.optimal.shortest_path, 60 constant
-inputs) from the plan, from the baseline's plan and from random starts, the shortest kept (a local
-optimum: an upper bound of the true shortest). The cost of a plan is the CPU time of the calling
+inputs) from the plan, from the baseline's plan and from random starts, and the refined plan (IPOPT
+from the plan split exactly into 60 pieces), the shortest kept (a local optimum: an upper bound of
+the true shortest). The cost of a plan is the CPU time of the calling
 thread (time.thread_time: what the plan costs, whatever else runs on the machine), best of 3 calls;
 the baseline's from one call, on the same states in the same run.
 """
@@ -123,7 +124,9 @@ def run(quick: bool) -> dict:
 
 
 def _summary(name: str, rows: list, best: list) -> dict:
-    s = np.array([b["shortest"] for b in best])
+    # the yardstick: the shortest of IPOPT's solutions, the refined plan's among them (IPOPT on the exact
+    # kinematics from the plan split exactly into 60 pieces, where the resampled guesses may stray)
+    s = np.fmin(np.array([b["shortest"] for b in best]), np.array([r["length_refine"] for r in rows]))
     col = {k: np.array([r[k] for r in rows], dtype=float) for k in
            ("cpu_s", "wall_s", "cpu_refine_s", "cpu_baseline_s", "length", "length_refine", "length_baseline",
             "replay", "replay_refine", "replay_baseline")}
