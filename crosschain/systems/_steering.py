@@ -246,29 +246,35 @@ def global_phase(ball: RollingSphere, q, q_target) -> tuple[np.ndarray, np.ndarr
     return holds[keep], inputs[keep]
 
 
-def land_far(ball: RollingSphere, q, q_target, tol: float) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
-    """Half the straight roll to the target point, the three rolls that cancel the orientation error
-    (Euler X-Y-X, else Y-X-Y), the other half: re-aimed and shortened on the sphere
-    (crosschain.systems._landing); None when neither lands.
+def _split_rolls(ball: RollingSphere, q, q_target, first: str) -> tuple[np.ndarray, np.ndarray]:
+    """Half the straight roll to the target point, the Euler rolls about ``first``, the other, ``first``
+    that cancel the orientation error, the other half (holds, unit inputs; empty rolls dropped)."""
+    other = "y" if first == "x" else "x"
+    E = quat_to_matrix(quat_mul(q[2:], quat_conj(np.asarray(q_target)[2:])))
+    a, b, c = _euler(E.T, first)
+    rolls = [_axis_roll(axis, angle, ball.radius) for axis, angle in ((first, c), (other, b), (first, a))]
+    rest = np.asarray(q_target)[:2] - q[:2] - sum(h * u for h, u in rolls)
+    half = (0.5 * float(np.linalg.norm(rest)), rest / max(float(np.linalg.norm(rest)), 1e-300))
+    rolls = [half, *rolls, half]
+    holds = np.array([h for h, _ in rolls])
+    keep = holds > 0
+    return holds[keep], np.array([u for _, u in rolls])[keep]
 
-    The seed ignores the turn of its straight halves; landing fixes it. Split around the Euler rolls
-    it lands 8 % shorter (median of 40 seeded far states) than with the straight roll after them,
-    in as many SQP iterations.
+
+def land_far(ball: RollingSphere, q, q_target, tol: float) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+    """Straight rolls re-aimed and shortened on the sphere (crosschain.systems._landing); None when none lands.
+
+    The seed: half the straight roll to the target point, the three rolls that cancel the orientation
+    error (Euler X-Y-X or Y-X-Y, the shorter seed first), the other half. It ignores the turn of its
+    straight halves; landing fixes it. Measured on seeded far states: split around the Euler rolls it
+    lands 8 % shorter than with the straight roll after them (40 states), the shorter seed first 2 %
+    shorter and 14 % faster than X-Y-X first (60 states).
     """
     q = np.asarray(q, dtype=float)
-    for first in ("x", "y"):
-        other = "y" if first == "x" else "x"
-        E = quat_to_matrix(quat_mul(q[2:], quat_conj(np.asarray(q_target)[2:])))
-        a, b, c = _euler(E.T, first)
-        rolls = [_axis_roll(axis, angle, ball.radius) for axis, angle in ((first, c), (other, b), (first, a))]
-        rest = np.asarray(q_target)[:2] - q[:2] - sum(h * u for h, u in rolls)
-        half = (0.5 * float(np.linalg.norm(rest)), rest / max(float(np.linalg.norm(rest)), 1e-300))
-        rolls = [half, *rolls, half]
-        holds = np.array([h for h, _ in rolls])
-        inputs = np.array([u for _, u in rolls])
-        keep = holds > 0
-        landed = (land_plan(ball, q, q_target, holds[keep], inputs[keep], tol=tol, longer_max=LONGER_MAX_ROLLS)
-                  if keep.any() else None)
+    seeds = sorted((_split_rolls(ball, q, q_target, first) for first in ("x", "y")), key=lambda hu: float(hu[0].sum()))
+    for holds, inputs in seeds:
+        landed = (land_plan(ball, q, q_target, holds, inputs, tol=tol, longer_max=LONGER_MAX_ROLLS)
+                  if len(holds) else None)
         if landed is not None:
             return landed.holds, landed.inputs, landed.states
     return None
