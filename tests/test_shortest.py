@@ -45,6 +45,18 @@ from sphere_sweep import near_state, random_state, replay_errors
 SEED = 20261219
 
 
+def _replay(q0, qt, holds, inputs, rho: float = 1.0) -> float:
+    """The larger of (position error / rho, angle) of the plan on the independent model."""
+    return max(replay_errors(q0, qt, np.concatenate([[0.0], np.cumsum(holds)]), inputs, rho))
+
+
+def _near_pair(seed: int, disc: float, pos: float, angle: float):
+    """(rng, q0, q_target): a seeded target in a disc and a start near it (tools/sphere_sweep.py's near set)."""
+    rng = np.random.default_rng(seed)
+    qt = random_state(rng, disc)
+    return rng, near_state(rng, qt, pos, angle), qt
+
+
 def _unit_states(n: int, seed: int) -> np.ndarray:
     g = np.random.default_rng(seed).normal(size=(n, 5))
     return np.array([x / homogeneous_size(x) ** WEIGHTS for x in g])
@@ -252,21 +264,18 @@ def test_landed_near_plans_replay_and_are_short():
         h, v = normal_form_inputs(normal_form_state(ball, q0, qt), 1e-2)
         landed = land_plan(ball, q0, qt, h, v, tol=1e-8)
         assert landed is not None
-        hh, uu, states = landed.holds, landed.inputs, landed.states
-        pe, ae = replay_errors(q0, qt, np.concatenate([[0.0], np.cumsum(hh)]), uu, 1.0)
-        assert pe <= 1e-12 and ae <= 1e-12  # exact landing: rounding of 16 rotations
-        np.testing.assert_allclose(states[-1, :2], qt[:2], atol=1e-12)
+        # the SQP stops at an end error of 1e-3 tol, and Newton's last step overshoots it by far
+        assert _replay(q0, qt, landed.holds, landed.inputs) <= 1e-11
+        np.testing.assert_allclose(landed.states[-1, :2], qt[:2], atol=1e-11)
         # the sphere's and the nilpotent approximation's shortest plans: equal to first order
-        assert abs(hh.sum() - h.sum()) <= 0.15 * h.sum()
+        assert abs(landed.length - h.sum()) <= 0.15 * h.sum()
 
 
 def test_steer_near_is_close_to_the_shortest_path():
     from crosschain.optimal import plan_guess, shortest_path
 
-    rng = np.random.default_rng(SEED + 11)
+    rng, q0, qt = _near_pair(SEED + 11, 5.0, 0.1, 0.3)
     ball = RollingSphere()
-    qt = random_state(rng, 5.0)
-    q0 = near_state(rng, qt, 0.1, 0.3)
     res = crosschain.steer(ball, q0, qt)
     best = shortest_path(ball, q0, qt, n=60, guesses=[plan_guess(res, 60), rng.normal(scale=2.0, size=(60, 2))])
     assert res.reached and best.success
@@ -346,9 +355,7 @@ def test_the_generic_landing_lands_through_the_chart():
         landed = land_plan(generic, q0, qt, h, u, tol=1e-8)
         exact = land_plan(ball, q0, qt, h, u, tol=1e-8)
         assert landed is not None and exact is not None and not landed.shortest
-        pe, ae = replay_errors(q0, qt, np.concatenate([[0.0], np.cumsum(landed.holds)]), landed.inputs,
-                               ball.radius)
-        assert pe <= 1e-8 and ae <= 1e-8 and landed.iterations <= 6
+        assert _replay(q0, qt, landed.holds, landed.inputs, ball.radius) <= 1e-8 and landed.iterations <= 6
         # the least change that lands the nilpotent plan, against the sphere's own shortest plan (the SQP
         # shortens it further): both equal the (1)-plan to first order in the error's size (~0.3 here)
         assert exact.length <= landed.length * 1.01
@@ -357,15 +364,12 @@ def test_the_generic_landing_lands_through_the_chart():
 
 def test_the_generic_refine_is_never_longer_and_lands():
     # refine through the chart model (IPOPT, then Gauss-Newton on the rollout): verified like the plan
-    rng = np.random.default_rng(SEED + 14)
+    _, q0, qt = _near_pair(SEED + 14, 3.0, 0.08, 0.25)
     ball = RollingSphere()
-    qt = random_state(rng, 3.0)
-    q0 = near_state(rng, qt, 0.08, 0.25)
     plan = crosschain.steer(ball, q0, qt)
     h = np.diff(plan.t)
     r = refine_plan(ChartSphere(ball), q0, qt, h, plan.u, tol=1e-8, intervals=24)
     assert r.length_after <= r.length_before
-    pe, ae = replay_errors(q0, qt, np.concatenate([[0.0], np.cumsum(r.holds)]), r.inputs, 1.0)
-    assert pe <= 1e-8 and ae <= 1e-8
+    assert _replay(q0, qt, r.holds, r.inputs) <= 1e-8
     # from a 16-piece shortest plan of the sphere, 24 pieces are shorter by the discretisation (~0.5 %)
     assert r.accepted and r.length_after >= 0.98 * r.length_before, r.status

@@ -58,17 +58,26 @@ def test_random_pairs_with_another_radius():
         _check(crosschain.steer(ball, q0, qt), ball, q0, qt, 1e-8)
 
 
-def test_near_target_one_local_iteration_lands():
-    # small errors: no global phase; the normal form's shortest plan, re-aimed on the sphere, ends on
-    # the target in one iteration (the replay within tol), and no longer than the unaimed plan by much
-    rng = np.random.default_rng(SEED + 2)
-    ball = RollingSphere()
-    qt = np.array([0.3, -0.2, 1, 0, 0, 0.0])
+NEAR_TARGET = np.array([0.3, -0.2, 1, 0, 0, 0.0])
+
+
+def _near_starts(seed: int, angle: float) -> list[np.ndarray]:
+    """Three starts within 0.03 of NEAR_TARGET's contact point, turned by ``angle`` about random axes."""
+    rng = np.random.default_rng(seed)
+    out = []
     for _ in range(3):
         axis = rng.normal(size=3)
         axis /= np.linalg.norm(axis)
-        a = 0.1
-        q0 = np.concatenate([qt[:2] + rng.uniform(-0.03, 0.03, 2), [math.cos(a / 2)], math.sin(a / 2) * axis])
+        turn = np.concatenate([[math.cos(angle / 2)], math.sin(angle / 2) * axis])
+        out.append(np.concatenate([NEAR_TARGET[:2] + rng.uniform(-0.03, 0.03, 2), turn]))
+    return out
+
+
+def test_near_target_one_local_iteration_lands():
+    # small errors: no global phase; the normal form's shortest plan, re-aimed on the sphere, ends on
+    # the target in one iteration (the replay within tol), and no longer than the unaimed plan by much
+    ball, qt = RollingSphere(), NEAR_TARGET
+    for q0 in _near_starts(SEED + 2, 0.1):
         res = crosschain.steer(ball, q0, qt)
         _check(res, ball, q0, qt, 1e-8)
         assert res.phases == ["local"]
@@ -81,13 +90,8 @@ def test_near_target_one_local_iteration_lands():
 def test_the_unaimed_normal_form_plan_contracts_superlinearly():
     # the plan of (1) applied to the sphere as it is: the new error is of higher homogeneous order
     # (approximation error of order >= 0), so repeated plans contract, faster at the end
-    rng = np.random.default_rng(SEED + 2)
-    ball = RollingSphere()
-    qt = np.array([0.3, -0.2, 1, 0, 0, 0.0])
-    for _ in range(3):
-        axis = rng.normal(size=3)
-        axis /= np.linalg.norm(axis)
-        q = np.concatenate([qt[:2] + rng.uniform(-0.03, 0.03, 2), [math.cos(0.05)], math.sin(0.05) * axis])
+    ball, qt = RollingSphere(), NEAR_TARGET
+    for q in _near_starts(SEED + 2, 0.1):
         sizes = [homogeneous_size(normal_form_state(ball, q, qt))]
         for _ in range(3):
             h, v = normal_form_inputs(normal_form_state(ball, q, qt), 1e-2)
