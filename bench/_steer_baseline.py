@@ -14,14 +14,13 @@ import math
 
 import numpy as np
 
-from crosschain._core.modes import Mode
 from crosschain._generated.numpy_kernels import crosschain_sphere_error_chart, crosschain_sphere_to_x
 from crosschain._law.feedback import homogeneous_size
 from crosschain._model.rotation import quat_conj, quat_mul, quat_to_matrix
 from crosschain.systems import RollingSphere
+from crosschain.systems._normal_form import law_inputs
 
 WEIGHTS = np.array([1.0, 1.0, 2.0, 3.0, 3.0])
-SMOOTH_JUMP = 0.3
 LOCAL_SIZE = 1.5
 GIBBS_MAX = 2.0
 DIRECT_RESIDUAL = 0.25
@@ -45,31 +44,14 @@ class OldSphere(RollingSphere):
         out[2:] = quat / np.linalg.norm(quat)
         return out
 
+    _flow = flow  # the System base's rollout calls _flow (crosschain.systems.System)
 
-def normal_form_inputs(xi: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
-    """Holds and inputs (in chart units: time, u / rho) that steer (1) from xi to its origin.
 
-    The law runs on the dilated state of homogeneous size 1 (the fields of (1) have degree -1, so
-    the inputs for xi are the same at times scaled by the size); its travel inputs, which vary
-    along a loop, are replaced by their trapezoidal average on the output grid dt.
-    """
-    from crosschain._sim.simulate import simulate
-
+def normal_form_inputs(xi, dt: float) -> tuple[np.ndarray, np.ndarray]:
+    """The switched law's plan from xi (the plan of fa283b5: crosschain.systems._normal_form.law_inputs)."""
     size = homogeneous_size(xi)
-    unit = xi / size**WEIGHTS
-    traj = simulate(unit, alpha=1.0, gamma=math.pi, method="hybrid", dt=dt, dense=True)
-    if not traj.reached:
-        raise RuntimeError(f"the switched law did not reach the origin of (1) from {unit.tolist()}")
-    keep = traj.t <= traj.t_final
-    t, u, mode = traj.t[keep], traj.u[keep], traj.mode[keep]
-    h = np.diff(t)
-    v = u[:-1].copy()
-    travel = (mode[:-1] == Mode.TRAVEL) & (mode[1:] == Mode.TRAVEL)
-    smooth = travel & (np.linalg.norm(u[1:] - u[:-1], axis=1) <= SMOOTH_JUMP)
-    v[smooth] = 0.5 * (u[:-1][smooth] + u[1:][smooth])
-    pos = h > 0
-    return size * h[pos], v[pos]
-
+    h, v = law_inputs(xi / size**WEIGHTS, dt)
+    return size * h, v
 
 
 def normal_form_state(ball: RollingSphere, q, q_target) -> np.ndarray | None:
