@@ -28,6 +28,7 @@ S_THETA, S_F, DELTA = 1.1, 2.3, 1.0
 ALPHA_MIN = 1e-10
 ALPHA_STALL, STALL = 0.05, 2  # with a stationarity tolerance: 2 steps in a row shorter than 0.05 are a stall
 STALL_RESIDUAL = 1e-2  # ... once |F| is this small (relative): from there Gauss-Newton lands in a few steps
+FINISH_RESIDUAL = 1e-3  # with a stationarity tolerance met, |F| below this is landed by Gauss-Newton steps
 ENERGY_CAP = 4.0  # trial points above this times the seed's energy are refused (twice its length: another plan)
 FEASIBILITY_STEPS = 8  # Gauss-Newton steps towards F = 0 after a stall (quadratic: 1e-4 -> 1e-16 in ~3)
 RANK_TOL = 1e-10  # |R_ii| of J^T's QR below this (relative): J rank deficient, a Gauss-Newton step instead
@@ -236,9 +237,14 @@ def min_energy(problem: EndMap, p, d0, *, lam0=None, tol: float = 1e-12, max_ite
         F, J, H = problem.kkt(p, d, lam)
         scale = max(1.0, float(np.abs(d).max()))
         feasible = float(np.abs(F).max()) <= tol * scale
-        done = feasible and float(np.abs(d + J.T @ lam).max()) <= tol_s * scale
-        if done or it >= max_iter:
-            return Shot(d, lam, done, it, float(np.abs(F).max()), feasible)
+        stationary = float(np.abs(d + J.T @ lam).max()) <= tol_s * scale
+        if (feasible and stationary) or it >= max_iter:
+            return Shot(d, lam, feasible and stationary, it, float(np.abs(F).max()), feasible)
+        if stationarity is not None and stationary and float(np.abs(F).max()) <= FINISH_RESIDUAL * scale:
+            # stationary enough, nearly landed: Gauss-Newton steps (J only) land it, changing d by ~|F|
+            d, k, F = _land(problem, p, d, tol * scale, filt[:1])
+            landed = bool(np.abs(F).max() <= tol * scale)
+            return Shot(d, lam, landed, it + k, float(np.abs(F).max()), landed)
         step, lam_new, lin, shift = _step(d, F, J, H, shift)
         d, alpha = _line_search(problem, p, d, F, J, lin, step, filt, theta_max)
         if alpha == 0.0:  # nowhere to go under the energy cap
