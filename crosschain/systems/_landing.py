@@ -48,6 +48,8 @@ MAX_ITER = 60
 SUBSTEPS = 4  # RK4 steps a piece in the generic model (its Jacobian only: accuracy sets the rate, not the result)
 GN_STEPS = 10  # Gauss-Newton steps of the generic landing (each one rollout and one model Jacobian)
 LAND_MARGIN = 1e-3  # the generic landing stops at distance <= LAND_MARGIN tol
+MODEL_TOL = 1e-13  # the model's own landing (chart units) before the first rollout
+MODEL_TOL_STOP = 1e-6  # ... or where it stops improving, when below this (rounding of the model)
 LONGER_MAX = 1.25  # a landed plan longer than this times its seed is refused (a stalled SQP far from the seed)
 LONGER_MAX_ROLLS = 2.0  # the same for straight rolls that leave the orientation they change (the SQP's energy cap)
 
@@ -189,10 +191,18 @@ def _land_sphere(system: RollingSphere, q0, aim, d0, tol: float) -> Landing | No
 
 
 def land_chart(system, q0, aim, d0, tol: float) -> Landing | None:
-    """Gauss-Newton on the system's rollout, with the Jacobian of the RK4 model in the chart at the aim."""
+    """Gauss-Newton on the system's rollout, with the Jacobian of the RK4 model in the chart at the aim.
+
+    The model lands the plan first (CasADi only: a rollout may cost far more than the model), then
+    each step is one rollout: its chart residual corrected with the model's Jacobian (the model's
+    error sets the rate).
+    """
     jac = chart_jacobian(system, len(d0) // 2)
     s0 = np.asarray(system.to_chart(q0, aim), dtype=float)
-    d, best = np.array(d0, dtype=float), math.inf
+    d = _land_model(jac, s0, aim, np.array(d0, dtype=float))
+    if d is None:
+        return None
+    best = math.inf
     for k in range(GN_STEPS + 1):
         h, u = plan_of(d)
         try:
@@ -209,6 +219,21 @@ def land_chart(system, q0, aim, d0, tol: float) -> Landing | None:
         J = np.array(jac(s0, aim, d)[1])
         d = d - J.T @ np.linalg.lstsq(J @ J.T, F, rcond=None)[0]
     return None  # pragma: no cover (the loop returns)
+
+
+def _land_model(jac, s0, aim, d) -> np.ndarray | None:
+    """Gauss-Newton steps on the model alone until its end is on the aim to MODEL_TOL (None: it diverges)."""
+    best = math.inf
+    for _ in range(GN_STEPS):
+        s_end, J = (np.array(v) for v in jac(s0, aim, d))
+        r = float(np.abs(s_end).max())
+        if not math.isfinite(r) or r >= best:
+            return d if r < MODEL_TOL_STOP else None
+        if r <= MODEL_TOL:
+            return d
+        best = r
+        d = d - J.T @ np.linalg.lstsq(J @ J.T, s_end.ravel(), rcond=None)[0]
+    return d
 
 
 _LOCK = threading.Lock()
