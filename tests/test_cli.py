@@ -267,7 +267,7 @@ def test_sphere_out_writes_the_plan_and_the_text_counts_as_the_api(capsys, tmp_p
     from crosschain.systems import RollingSphere
 
     ref = crosschain.steer(RollingSphere(radius=1.0), q0, [0, 0, 1, 0, 0, 0])
-    assert f"{ref.iterations} local iterations" in out
+    assert f"{ref.iterations} local iteration{'' if ref.iterations == 1 else 's'}\n" in out
     assert out.count("  local ") == ref.iterations  # one row per local iteration, numbered as the API counts
     table = np.loadtxt(path, delimiter=",", skiprows=1)
     np.testing.assert_array_equal(table[:, 0], ref.t)

@@ -138,7 +138,8 @@ def test_every_machine_is_steered_to_tol_and_the_replay_agrees(system, model, qt
     res = crosschain.steer(system, q0, qt, tol=1e-8)
     assert res.reached and res.distances[-1] <= 1e-8
     assert res.distances[0] > 1e-4  # the state did move
-    assert res.iterations >= 2 and set(res.phases) <= {"local", "waypoint"}
+    # a landed iteration ends within tol (the normal form's plan re-aimed on the system): one may suffice
+    assert res.iterations >= 1 and set(res.phases) <= {"local", "waypoint"}
     # DOP853 (rtol 1e-12) on independently written fields: the end within tol of the goal
     assert _replayed(model, system.params, q0, qt, res) <= 1e-8
     assert res.t.shape == (len(res.u) + 1,) and np.all(np.diff(res.t) > 0) and res.q.shape == (len(res.t), len(qt))

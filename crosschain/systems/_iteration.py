@@ -22,6 +22,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from crosschain._core.validate import homogeneous_size
+from crosschain.systems._landing import land_plan
 from crosschain.systems._local_map import LocalMap, local_map
 from crosschain.systems._normal_form import normal_form_inputs
 
@@ -242,14 +243,29 @@ def _law_plan(system, q, aim, lmap, xi, dt, tol, scale: float, min_regularity: f
     return t, v, states, error_size(system, lmap, states[-1], aim, tol)
 
 
+def _landed(system, q, aim, lmap: LocalMap, tol: float, plan):
+    """(t, u, states, size after, landed): the plan re-aimed on the system's own motion to end within tol
+    of the aim (crosschain.systems._landing), or as it is when it does not land."""
+    if plan is None:
+        return None
+    t, v, states, size_after = plan
+    landing = land_plan(system, q, aim, np.diff(t), v, tol=tol) if tol > 0 else None
+    if landing is None:
+        return t, v, states, size_after, False
+    states = landing.states
+    return (np.concatenate([[0.0], np.cumsum(landing.holds)]), landing.inputs, states,
+            error_size(system, lmap, states[-1], aim, tol), True)
+
+
 def local_iteration(system, q, aim, lmap: LocalMap, dt: float, kind: str = "local", *,
                     tol: float = 0.0, min_regularity: float = 0.0) -> Segment | None:
     """One Lafferriere-Sussmann iteration from q to aim (None when the law cannot steer that error).
 
-    The law's own plan, and, when it contracts by less than RETRY_CONTRACTION, the plan of the error
-    scaled so that its two weight-3 components balance (|x4| / a^2 b = |x5| / a b^2, a b = 1): near a
-    weak direction (a near-singular Hall frame) that halves the contraction ratio typically. The
-    plan ending nearer the aim on the model is kept.
+    The normal form's plan, landed on the system's own motion where it lands (crosschain.systems.
+    _landing: re-aimed to end within tol of the aim). When it does not land and contracts by less
+    than RETRY_CONTRACTION, the plan of the error scaled so that its two weight-3 components balance
+    (|x4| / a^2 b = |x5| / a b^2, a b = 1): near a weak direction (a near-singular Hall frame) that
+    halves the contraction ratio typically. The plan ending nearer the aim on the model is kept.
     """
     xi = error_state(system, lmap, q, aim, tol)
     if not np.all(np.isfinite(xi)):
@@ -257,15 +273,17 @@ def local_iteration(system, q, aim, lmap: LocalMap, dt: float, kind: str = "loca
     size = homogeneous_size(xi)
     if size == 0.0:
         return None
-    best = _law_plan(system, q, aim, lmap, xi, dt, tol, 1.0, min_regularity)
+    best = _landed(system, q, aim, lmap, tol, _law_plan(system, q, aim, lmap, xi, dt, tol, 1.0, min_regularity))
     balance = float(np.clip(math.sqrt(abs(xi[3]) / abs(xi[4])), 1 / MAX_SCALE, MAX_SCALE)) if xi[4] else 1.0
-    if (best is None or best[3] > RETRY_CONTRACTION * size) and abs(math.log(balance)) > 0.1:
-        other = _law_plan(system, q, aim, lmap, xi, dt, tol, balance, min_regularity)
+    landed = best is not None and best[4]
+    if not landed and (best is None or best[3] > RETRY_CONTRACTION * size) and abs(math.log(balance)) > 0.1:
+        other = _landed(system, q, aim, lmap, tol, _law_plan(system, q, aim, lmap, xi, dt, tol, balance,
+                                                             min_regularity))
         if other is not None and (best is None or other[3] < best[3]):
             best = other
     if best is None:
         return None
-    t, v, states, size_after = best
+    t, v, states, size_after, _ = best
     return Segment(t=t, u=v, kind=kind, size_before=size, predicted=states[-1], size_after=size_after,
                    aim=np.asarray(aim, dtype=float), q=states)
 

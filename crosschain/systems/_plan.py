@@ -40,14 +40,14 @@ ESCAPE_RADIUS = 0.01  # a state whose local radius is below this fraction of the
 REQUIRED = ("state", "to_chart", "from_chart", "casadi_fields", "rollout", "distance")
 
 
-def _system_phase(system):
-    """The system's own global phase ``(q, goal) -> (holds, inputs)``, or None."""
+def _system_phase(system, tol: float = 0.0):
+    """The system's own global phase ``(q, goal) -> (holds, inputs)``, or None (the sphere's lands within tol)."""
     from crosschain.systems._sphere import RollingSphere
 
     if isinstance(system, RollingSphere):
-        from crosschain.systems._sphere_rolls import global_phase
+        from crosschain.systems._sphere_rolls import sphere_phase
 
-        return lambda q, goal: global_phase(system, q, goal)
+        return lambda q, goal: sphere_phase(system, q, goal, tol)
     return getattr(system, "global_phase", None)
 
 
@@ -104,7 +104,7 @@ def next_segment(system, q, goal, *, dt: float, tol: float, strategy: str, min_r
         if candidate is not None and candidate.size_after < candidate.size_before:
             candidate.reach = reach
             return candidate
-    phase = _system_phase(system) if strategy in ("auto", "system") else None
+    phase = _system_phase(system, tol) if strategy in ("auto", "system") else None
     if phase is not None:
         holds, inputs = phase(q, goal)
         seg = rollout_segment(system, q, holds, inputs, "global", goal, lmap, tol)

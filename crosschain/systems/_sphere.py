@@ -30,6 +30,7 @@ from crosschain._generated import numpy_kernels as K
 from crosschain._model.rotation import quat_conj, quat_mul, rotation_angle
 from crosschain.systems._system import System
 
+GIBBS_MAX = 2.0  # |g| <= 2: rotation error below 2 atan(2) = 127 deg, where the derived chart is tame
 UNIT_TOL = 1e-3  # |q| - 1 up to 1e-3: a quaternion printed to 4 digits; q / |q| is the same rotation
 
 
@@ -120,17 +121,19 @@ class RollingSphere(System):
         return max(self.errors(self.state(q), self.state(q_target, "q_target")))
 
     def _flow(self, q, u, h) -> np.ndarray:
-        speed = math.hypot(u[0], u[1])
-        out = np.array(q, dtype=float)
-        out[:2] = q[:2] + h * u
+        x, y, w, a, b, c = q.tolist()  # one state in plain floats: ~3 us, not ~40
+        u1, u2 = u.tolist()
+        h = float(h)
+        speed = math.hypot(u1, u2)
         if speed == 0.0:
-            return out
+            return np.array([x + h * u1, y + h * u2, w, a, b, c])
         half = 0.5 * speed * h / self.radius
-        axis = np.array([-u[1], u[0], 0.0]) / speed
-        rot = np.concatenate([[math.cos(half)], math.sin(half) * axis])
-        quat = quat_mul(rot, q[2:])
-        out[2:] = quat / np.linalg.norm(quat)
-        return out
+        k = math.sin(half) / speed
+        rw, rx, ry = math.cos(half), -u2 * k, u1 * k  # (cos, sin axis) of the turn about (-u2, u1, 0) / |u|
+        qw, qx = rw * w - rx * a - ry * b, rw * a + rx * w + ry * c  # (rw, rx, ry, 0) * q (Hamilton)
+        qy, qz = rw * b - rx * c + ry * w, rw * c + rx * b - ry * a
+        n = math.sqrt(qw * qw + qx * qx + qy * qy + qz * qz)
+        return np.array([x + h * u1, y + h * u2, qw / n, qx / n, qy / n, qz / n])
 
     def _rollout(self, q: np.ndarray, h: np.ndarray, u: np.ndarray) -> np.ndarray:
         """Every state of a segment at once: the turn of a hold does not depend on the state (omega =
@@ -175,4 +178,13 @@ class RollingSphere(System):
         return pos, float(rotation_angle(quat_mul(q[2:], quat_conj(qt[2:]))))
 
 
-__all__ = ["UNIT_TOL", "RollingSphere"]
+def normal_form_state(ball: RollingSphere, q, q_target) -> np.ndarray | None:
+    """The error of q relative to q_target in the coordinates of (1) by the derived map (generated), None
+    outside the chart (|Gibbs vector| > GIBBS_MAX)."""
+    s = K.crosschain_sphere_error_chart(np.asarray(q, dtype=float), np.asarray(q_target, dtype=float), ball.radius)
+    if not np.all(np.isfinite(s)) or np.linalg.norm(s[2:]) > GIBBS_MAX:
+        return None
+    return K.crosschain_sphere_to_x(s)
+
+
+__all__ = ["GIBBS_MAX", "UNIT_TOL", "RollingSphere", "normal_form_state"]

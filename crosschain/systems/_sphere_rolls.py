@@ -4,8 +4,10 @@ Three rolls about horizontal axes cancel the orientation error (an X-Y-X or Y-X-
 decomposition: rolling along -y turns the ball about x, along +x about y), preceded by one straight
 roll found by Newton so that they end on the target point, or, when that is longer or fails,
 followed by an even number of full turns (a straight roll of 2 pi rho is the identity rotation)
-that carry the ball to the target point. A system-specific shortcut of the steering method
-(``strategy="system"``); the generic global strategy is crosschain.systems._waypoints.
+that carry the ball to the target point. ``land_far`` re-aims and shortens such rolls on the
+sphere's exact motion (crosschain.systems._landing) so that they end on the target. A
+system-specific shortcut of the steering method (``strategy="system"``); the generic global
+strategy is crosschain.systems._waypoints.
 """
 
 from __future__ import annotations
@@ -15,6 +17,7 @@ import math
 import numpy as np
 
 from crosschain._model.rotation import quat_conj, quat_mul, quat_to_matrix
+from crosschain.systems._landing import LONGER_MAX_ROLLS, land_plan
 from crosschain.systems._sphere import RollingSphere
 
 DIRECT_RESIDUAL = 0.25  # contact-point residual (/ rho) after the Euler rolls left to the local iteration
@@ -132,4 +135,44 @@ def global_phase(ball: RollingSphere, q, q_target) -> tuple[np.ndarray, np.ndarr
     return holds[keep], inputs[keep]
 
 
-__all__ = ["global_phase"]
+def _split_rolls(ball: RollingSphere, q, q_target, first: str) -> tuple[np.ndarray, np.ndarray]:
+    """Half the straight roll to the target point, the Euler rolls about ``first``, the other, ``first``
+    that cancel the orientation error, the other half (holds, unit inputs; empty rolls dropped)."""
+    other = "y" if first == "x" else "x"
+    E = quat_to_matrix(quat_mul(q[2:], quat_conj(np.asarray(q_target)[2:])))
+    a, b, c = _euler(E.T, first)
+    rolls = [_axis_roll(axis, angle, ball.radius) for axis, angle in ((first, c), (other, b), (first, a))]
+    rest = np.asarray(q_target)[:2] - q[:2] - sum(h * u for h, u in rolls)
+    half = (0.5 * float(np.linalg.norm(rest)), rest / max(float(np.linalg.norm(rest)), 1e-300))
+    rolls = [half, *rolls, half]
+    holds = np.array([h for h, _ in rolls])
+    keep = holds > 0
+    return holds[keep], np.array([u for _, u in rolls])[keep]
+
+
+def land_far(ball: RollingSphere, q, q_target, tol: float) -> tuple[np.ndarray, np.ndarray] | None:
+    """Straight rolls re-aimed and shortened on the sphere (crosschain.systems._landing); None when none lands.
+
+    The seed: half the straight roll to the target point, the three rolls that cancel the orientation
+    error (Euler X-Y-X or Y-X-Y, the shorter seed first), the other half. It ignores the turn of its
+    straight halves; landing fixes it. Measured on seeded far states: split around the Euler rolls it
+    lands 8 % shorter than with the straight roll after them (40 states), the shorter seed first 2 %
+    shorter and 14 % faster than X-Y-X first (60 states).
+    """
+    q = np.asarray(q, dtype=float)
+    seeds = sorted((_split_rolls(ball, q, q_target, first) for first in ("x", "y")), key=lambda hu: float(hu[0].sum()))
+    for holds, inputs in seeds:
+        landed = (land_plan(ball, q, q_target, holds, inputs, tol=tol, longer_max=LONGER_MAX_ROLLS)
+                  if len(holds) else None)
+        if landed is not None:
+            return landed.holds, landed.inputs
+    return None
+
+
+def sphere_phase(ball: RollingSphere, q, q_target, tol: float) -> tuple[np.ndarray, np.ndarray]:
+    """The sphere's global phase: the straight rolls landed on the target, else ``global_phase``'s rolls."""
+    landed = land_far(ball, q, q_target, tol) if tol > 0 else None
+    return landed if landed is not None else global_phase(ball, q, q_target)
+
+
+__all__ = ["global_phase", "land_far", "sphere_phase"]

@@ -3,8 +3,10 @@
 Each step is a segment of ``plan_next`` (crosschain.systems._plan): a Lafferriere-Sussmann
 iteration to the goal through its nilpotent approximation mapped onto (1) (numerically, from the
 fields' jets: crosschain.systems._local_map), an iteration to a waypoint through the regular set,
-or a system's own global phase. The segments are applied to the system's model (its flow), so the
-result's ``reached`` is measured there, against ``system.distance``.
+or a system's own global phase. Each iteration is the normal form's shortest plan, landed on the
+system's own motion (crosschain.systems._landing). The segments are applied to the system's model
+(its flow), so the result's ``reached`` is measured there, against ``system.distance``;
+``refine=True`` then polishes the whole plan with IPOPT (crosschain.systems._refine).
 """
 
 from __future__ import annotations
@@ -14,8 +16,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from crosschain._core.validate import positive, positive_int
+from crosschain._core.validate import flag, positive, positive_int
 from crosschain.systems._plan import MIN_REGULARITY, check_options, next_segment, resolve_goal
+from crosschain.systems._refine import Refined, refine_plan
 from crosschain.systems._sphere import RollingSphere
 
 MAX_ITERATIONS = 200  # segments of one plan: local iterations (~6-10) plus waypoints on a long path
@@ -40,7 +43,8 @@ class SteerResult:
     sizes : numpy.ndarray, shape (m + 1,)
         Homogeneous size of the error to the goal in the coordinates of (1) (nan outside the chart).
     phases : list of str
-        The kind of each segment: "local", "waypoint" or "global".
+        The kind of each segment: "local", "waypoint" or "global"; a last "refine" when the
+        polished plan replaced them (``refinement``).
     reached : bool
         ``system.distance(q[-1], goal) <= tol`` (the sphere: position error <= tol rho and angle <= tol).
     position_error, angle_error : float
@@ -51,6 +55,9 @@ class SteerResult:
     tol, dt : float
     iteration_index : numpy.ndarray of int, shape (n,)
         The segment (index into ``phases``) each grid interval belongs to.
+    refinement : Refined or None
+        With ``refine=True`` and a plan that reached: the plan before the polish, both lengths,
+        and whether the polished plan (phase "refine") replaced it.
     system : object
         The system steered.
     goal : numpy.ndarray
@@ -83,6 +90,7 @@ class SteerResult:
     note: str = ""
     distances: np.ndarray = field(default_factory=lambda: np.zeros(0))
     segments: list = field(default_factory=list)
+    refinement: Refined | None = None
 
     @property
     def iterations(self) -> int:
@@ -133,7 +141,7 @@ def _errors(system, q, goal) -> tuple[float, ...]:
 
 def steer(system, q0, q_target, *, dt: float = 1e-2, tol: float = 1e-8, max_iterations: int = MAX_ITERATIONS,
           strategy: str = "auto", near_singular: float | None = None,
-          min_regularity: float = MIN_REGULARITY) -> SteerResult:
+          min_regularity: float = MIN_REGULARITY, refine: bool = False) -> SteerResult:
     """Steer a (2, 3, 5) system from q0 to q_target (iterative steering through (1)).
 
     Parameters
@@ -158,6 +166,10 @@ def steer(system, q0, q_target, *, dt: float = 1e-2, tol: float = 1e-8, max_iter
     min_regularity : float
         The regular set: ``system.regularity(q) >= min_regularity`` (default: off the singular set);
         with ``near_singular``, raise it to stop farther from the set.
+    refine : bool
+        Polish the plan that reached with IPOPT on the system's own kinematics (exact for the
+        sphere; the RK4 model in the chart, then landed on the system's rollout for the others),
+        kept only when its replay is within tol and it is shorter (``SteerResult.refinement``).
 
     Returns
     -------
@@ -175,6 +187,7 @@ def steer(system, q0, q_target, *, dt: float = 1e-2, tol: float = 1e-8, max_iter
     if near_singular is not None:
         near_singular = positive(near_singular, "near_singular")
     max_iterations = positive_int(max_iterations, "max_iterations")
+    refine = flag(refine, "refine")
     goal, note = resolve_goal(system, qt, near_singular, min_regularity)
 
     segments, reach, q = [], None, q0
@@ -187,7 +200,31 @@ def steer(system, q0, q_target, *, dt: float = 1e-2, tol: float = 1e-8, max_iter
         segments.append(seg)
         q = seg.predicted
         reach = None if seg.reach is None else seg.reach * (REACH_GROWTH if seg.kind == "waypoint" else 1.0)
-    return _result(system, q0, qt, goal, segments, tol=tol, dt=dt, note=note)
+    result = _result(system, q0, qt, goal, segments, tol=tol, dt=dt, note=note)
+    return _refined(system, result) if refine and result.reached and len(result.u) else result
+
+
+def _refined(system, result: SteerResult) -> SteerResult:
+    """The result with its plan polished (one more phase, "refine") when the polish is accepted."""
+    from crosschain.systems._iteration import error_size, map_at
+
+    refinement = refine_plan(system, result.q0, result.goal, np.diff(result.t), result.u, tol=result.tol)
+    result.refinement = refinement
+    if not refinement.accepted:
+        return result
+    end = refinement.states[-1]
+    result.t = np.concatenate([[0.0], np.cumsum(refinement.holds)])
+    result.u, result.q = refinement.inputs, refinement.states
+    result.phases = [*result.phases, "refine"]
+    result.iteration_index = np.full(len(refinement.holds), len(result.phases) - 1)
+    result.errors = np.vstack([result.errors, _errors(system, end, result.goal)])
+    result.distances = np.append(result.distances, float(system.distance(end, result.goal)))
+    result.sizes = np.append(result.sizes, error_size(system, map_at(system, result.goal), end, result.goal,
+                                                      result.tol))
+    result.reached = bool(result.distances[-1] <= result.tol)
+    if isinstance(system, RollingSphere):
+        result.position_error, result.angle_error = result.errors[-1, 0] * system.radius, result.errors[-1, 1]
+    return result
 
 
 def _result(system, q0, qt, goal, segments, *, tol, dt, note) -> SteerResult:

@@ -1,0 +1,298 @@
+"""A plan that lands: a seed plan re-aimed and shortened on the true system, verified by its own rollout.
+
+The normal form's shortest plan steers the nilpotent approximation exactly; on the true system it
+ends off the target by the approximation error (of higher homogeneous order). Instead of a further
+iteration from there (a further plan, a further length), the same plan is re-aimed: its N sides are
+the unknowns of the shortest-plan problem on the true system's own motion,
+
+    min 1/2 |d|^2   s.t.   the error of the end state = 0,
+
+solved by the SQP of crosschain.systems._sqp from the seed (a few Newton steps: the seed is a
+shortest plan of a close system). The result is a local shortest plan of N pieces of the true
+system; it is accepted only when the system's own ``rollout`` of it ends within tol of the target.
+
+The rolling sphere's motion under a constant input is exact (a translation and a rotation about a
+horizontal axis), so its end map is exact too: the error state (x - x_t, y - y_t) / rho and
+e = q * conj(q_t) obeys the same equations as the state (R -> R R_t^T commutes with
+R_dot = [omega]x R), and the end error is ((x - x_t, y - y_t) / rho, the vector part of e), zero
+exactly when the ball is on the target (e = +-1 are the same rotation).
+
+Any other system of the contract (crosschain.systems.System) lands by Gauss-Newton steps of least
+change of the sides: the residual is the chart of the end of the system's own rollout at the aim
+(``to_chart``), the Jacobian that of a model, RK4 on the fields in that chart (``casadi_fields``,
+SUBSTEPS steps a piece). A model's error only slows the steps (linear convergence at the rate of
+that error); the plan is accepted by ``distance`` on the rollout, never by the model.
+"""
+
+from __future__ import annotations
+
+import math
+import threading
+import weakref
+from dataclasses import dataclass
+from functools import lru_cache
+
+import casadi as ca
+import numpy as np
+
+from crosschain._model.rotation import quat_conj, quat_mul
+from crosschain.systems._normal_form import PIECES, plan_of
+from crosschain.systems._sphere import RollingSphere
+from crosschain.systems._sqp import EndMap, min_energy
+
+SMALL_TURN = 1e-12  # |d|^2 below this: the rotation's half-angle terms by their Taylor series (no 0/0)
+LAND_TOL = 1e-3  # the SQP's tolerance on the end error (radii, radians) relative to tol: the rollout well inside it
+LAND_TOL_MIN = 1e-15  # ... and no finer than the rounding of 16 rotations
+STATIONARITY = 1e-5  # the length is then within ~1e-10 / kappa (relative) of the local minimum's
+MAX_ITER = 60
+SUBSTEPS = 4  # RK4 steps a piece in the generic model (its Jacobian only: accuracy sets the rate, not the result)
+GN_STEPS = 10  # Gauss-Newton steps of the generic landing (each one rollout and one model Jacobian)
+LAND_MARGIN = 1e-3  # the generic landing stops at distance <= LAND_MARGIN tol
+MODEL_TOL = 1e-13  # the model's own landing (chart units) before the first rollout
+MODEL_TOL_STOP = 1e-6  # ... or where it stops improving, when below this (rounding of the model)
+LONGER_MAX = 1.25  # a landed plan longer than this times its seed is refused (a stalled SQP far from the seed)
+LONGER_MAX_ROLLS = 2.0  # the same for straight rolls that leave the orientation they change (the SQP's energy cap)
+
+
+def roll(q, a, b):
+    """The sphere's state (error state, radius 1) after rolling by the displacement (a, b): SX, exact.
+
+    A translation by (a, b) and the rotation by |(a, b)| about the horizontal axis (-b, a, 0) / |(a, b)|,
+    left-multiplied: (cos(|d|/2), sin(|d|/2) (-b, a, 0) / |d|) * q (RollingSphere.flow at u h = (a, b)).
+    """
+    s = a * a + b * b
+    big = s > SMALL_TURN
+    r = ca.sqrt(ca.if_else(big, s, 1.0))
+    c = ca.if_else(big, ca.cos(r / 2), 1 - s / 8)
+    k = ca.if_else(big, ca.sin(r / 2) / r, 0.5 - s / 48)  # sin(|d|/2) / |d|
+    rw, rx, ry = c, -b * k, a * k
+    w, x, y, z = q[2], q[3], q[4], q[5]
+    return ca.vertcat(q[0] + a, q[1] + b, rw * w - rx * x - ry * y, rw * x + rx * w + ry * z,
+                      rw * y - rx * z + ry * w, rw * z + rx * y - ry * x)
+
+
+@lru_cache(maxsize=8)
+def sphere_end_map(pieces: int) -> EndMap:
+    """The end error of the sphere (radius 1) after ``pieces`` rolls, from the error state e0 (6,)."""
+    e0 = ca.SX.sym("e0", 6)
+    d = ca.SX.sym("d", 2 * pieces)
+    q = e0
+    for k in range(pieces):
+        q = roll(q, d[2 * k], d[2 * k + 1])
+    return EndMap(e0, d, ca.vertcat(q[0], q[1], q[3], q[4], q[5]))
+
+
+def error_state(system: RollingSphere, q, q_target) -> np.ndarray:
+    """((x - x_t) / rho, (y - y_t) / rho, q * conj(q_t)): the start of the sphere's end map."""
+    q, qt = np.asarray(q, dtype=float), np.asarray(q_target, dtype=float)
+    return np.concatenate([(q[:2] - qt[:2]) / system.radius, quat_mul(q[2:], quat_conj(qt[2:]))])
+
+
+def sides(holds, inputs, pieces: int) -> np.ndarray:
+    """The plan's displacements h_k u_k as ``pieces`` sides (2 pieces,).
+
+    A plan of at most ``pieces`` pieces is split exactly: each piece into a whole number of equal
+    parts, in proportion to its length (largest remainders), so that the seed's motion is unchanged.
+    A longer plan is resampled at equal arc length (chords: a seed, no longer exact).
+    """
+    disp = np.asarray(holds, dtype=float)[:, None] * np.asarray(inputs, dtype=float)
+    length = np.hypot(disp[:, 0], disp[:, 1])
+    if len(disp) > pieces:
+        pts = np.vstack([np.zeros((1, 2)), np.cumsum(disp, axis=0)])
+        s = np.concatenate([[0.0], np.cumsum(length)])
+        g = np.linspace(0.0, s[-1], pieces + 1)
+        verts = np.column_stack([np.interp(g, s, pts[:, 0]), np.interp(g, s, pts[:, 1])])
+        return np.diff(verts, axis=0).ravel()
+    share = length / length.sum() * pieces
+    parts = np.maximum(np.floor(share).astype(int), 1)
+    while parts.sum() < pieces:  # largest remainders first
+        parts[np.argmax(share - parts)] += 1
+    while parts.sum() > pieces:
+        parts[np.argmax(np.where(parts > 1, parts - share, -np.inf))] -= 1
+    return np.repeat(disp / parts[:, None], parts, axis=0).ravel()
+
+
+@dataclass
+class Landing:
+    """A landed plan: unit-speed inputs held for ``holds``, its rollout, and how it was found.
+
+    Attributes
+    ----------
+    holds, inputs : numpy.ndarray, shapes (n,), (n, 2)
+    states : numpy.ndarray, shape (n + 1, len(state))
+        The system's rollout at the plan's grid; its end is within tol of the aim.
+    iterations : int
+        SQP iterations (the sphere) or Gauss-Newton steps (other systems).
+    shortest : bool
+        The plan is a local shortest plan of the system (the SQP converged); else it landed
+        from a stall of the SQP or by Gauss-Newton steps from the seed (near it: a shortest plan of
+        the nilpotent approximation, changed by the least amount that lands it).
+    """
+
+    holds: np.ndarray
+    inputs: np.ndarray
+    states: np.ndarray
+    iterations: int
+    shortest: bool
+
+    @property
+    def length(self) -> float:
+        return float(np.sum(self.holds * np.hypot(self.inputs[:, 0], self.inputs[:, 1])))
+
+
+def land_plan(system, q0, aim, holds, inputs, *, tol: float, pieces: int = PIECES,
+              longer_max: float = LONGER_MAX) -> Landing | None:
+    """The seed plan (holds, inputs) re-aimed on the system (and shortened: the sphere); None when it does not land.
+
+    Parameters
+    ----------
+    system : RollingSphere or crosschain.systems.System
+    q0, aim : numpy.ndarray
+        Validated states: the start and where the plan must end.
+    holds, inputs : numpy.ndarray, shapes (n,), (n, 2)
+        The seed, in the system's input units (its displacements h u are what counts).
+    tol : float
+        The plan is accepted only when the system's rollout of it ends within tol of the aim (the
+        sphere: position error <= tol rho and angle <= tol; others: ``distance`` <= tol), and
+        when it is at most ``longer_max`` times as long as the seed.
+    pieces : int
+        Pieces of the landed plan.
+    longer_max : float
+        LONGER_MAX for a seed that nearly lands (the normal form's plan); a seed that does not
+        (straight rolls that ignore the orientation they change) may need more.
+
+    Returns
+    -------
+    Landing or None
+    """
+    d0 = sides(holds, inputs, pieces)
+    if not np.all(np.isfinite(d0)) or not d0.any():
+        return None
+    seed_length = float(np.sum(np.hypot(d0[0::2], d0[1::2])))
+    landing = (_land_sphere if isinstance(system, RollingSphere) else land_chart)(system, q0, aim, d0, tol)
+    if landing is None or not landing.length <= longer_max * seed_length:
+        return None
+    return landing
+
+
+def _land_sphere(system: RollingSphere, q0, aim, d0, tol: float) -> Landing | None:
+    rho = system.radius
+    shot = min_energy(sphere_end_map(len(d0) // 2), error_state(system, q0, aim), d0 / rho,
+                      tol=max(LAND_TOL * tol, LAND_TOL_MIN),
+                      max_iter=MAX_ITER, stationarity=STATIONARITY)
+    if not shot.landed:
+        return None
+    h, u = plan_of(shot.d, rho)
+    states = system.rollout(q0, np.concatenate([[0.0], np.cumsum(h)]), u)
+    pos, ang = system.errors(states[-1], aim)
+    if not (pos <= tol and ang <= tol and math.isfinite(pos)):
+        return None
+    return Landing(h, u, states, shot.iterations, shot.converged)
+
+
+def land_chart(system, q0, aim, d0, tol: float) -> Landing | None:
+    """Gauss-Newton on the system's rollout, with the Jacobian of the RK4 model in the chart at the aim.
+
+    The model lands the plan first (CasADi only: a rollout may cost far more than the model), then
+    each step is one rollout: its chart residual corrected with the model's Jacobian (the model's
+    error sets the rate).
+    """
+    jac = chart_jacobian(system, len(d0) // 2)
+    s0 = np.asarray(system.to_chart(q0, aim), dtype=float)
+    d = _land_model(jac, s0, aim, np.array(d0, dtype=float))
+    if d is None:
+        return None
+    best = math.inf
+    for k in range(GN_STEPS + 1):
+        h, u = plan_of(d)
+        try:
+            states = system.rollout(q0, np.concatenate([[0.0], np.cumsum(h)]), u)
+        except ValueError:  # the plan runs into the singular set
+            return None
+        dist = float(system.distance(states[-1], aim))
+        if not math.isfinite(dist) or dist >= best:  # no progress: the model is too far off here
+            return None
+        if dist <= LAND_MARGIN * tol or k == GN_STEPS:
+            return Landing(h, u, states, k, False) if dist <= tol else None
+        best = dist
+        F = np.asarray(system.to_chart(states[-1], aim), dtype=float)
+        J = np.array(jac(s0, aim, d)[1])
+        d = d - J.T @ np.linalg.lstsq(J @ J.T, F, rcond=None)[0]
+    return None  # pragma: no cover (the loop returns)
+
+
+def _land_model(jac, s0, aim, d) -> np.ndarray | None:
+    """Gauss-Newton steps on the model alone until its end is on the aim to MODEL_TOL (None: it diverges)."""
+    best = math.inf
+    for _ in range(GN_STEPS):
+        s_end, J = (np.array(v) for v in jac(s0, aim, d))
+        r = float(np.abs(s_end).max())
+        if not math.isfinite(r) or r >= best:
+            return d if r < MODEL_TOL_STOP else None
+        if r <= MODEL_TOL:
+            return d
+        best = r
+        d = d - J.T @ np.linalg.lstsq(J @ J.T, s_end.ravel(), rcond=None)[0]
+    return d
+
+
+_LOCK = threading.Lock()
+_MODELS: dict[tuple[int, int, str], tuple[weakref.ref, ca.Function]] = {}
+
+
+def _cached(system, pieces: int, kind: str, build) -> ca.Function:
+    key = (id(system), pieces, kind)
+    with _LOCK:
+        entry = _MODELS.get(key)
+        if entry is not None and entry[0]() is system:
+            return entry[1]
+    fn = build()
+    with _LOCK:
+        _MODELS[key] = (weakref.ref(system, lambda _r, key=key: _MODELS.pop(key, None)), fn)
+    return fn
+
+
+def chart_model(system, pieces: int) -> ca.Function:
+    """(s0, aim, d) -> s_end: RK4 (SUBSTEPS a piece) on the fields in the chart at the aim, built once per system."""
+
+    def build() -> ca.Function:
+        fields = system.casadi_fields()
+        if not fields.is_a("SXFunction"):
+            fields = fields.expand()
+        s0 = ca.SX.sym("s0", 5)
+        aim = ca.SX.sym("aim", fields.size1_in(1), fields.size2_in(1))
+        d = ca.SX.sym("d", 2 * pieces)
+
+        def rate(s, a):
+            F = fields(s, aim)
+            F = ca.reshape(F, 2, 5).T if F.shape == (10, 1) else F  # (5, 2), or its rows flattened
+            return ca.mtimes(F, a)
+
+        s, h = s0, 1.0 / SUBSTEPS
+        for k in range(pieces):
+            a = d[2 * k:2 * k + 2]
+            for _ in range(SUBSTEPS):
+                k1 = rate(s, a)
+                k2 = rate(s + 0.5 * h * k1, a)
+                k3 = rate(s + 0.5 * h * k2, a)
+                k4 = rate(s + h * k3, a)
+                s = s + (h / 6.0) * (k1 + 2 * k2 + 2 * k3 + k4)
+        return ca.Function("chart_model", [s0, aim, d], [s], {"cse": True})
+
+    return _cached(system, pieces, "model", build)
+
+
+def chart_jacobian(system, pieces: int) -> ca.Function:
+    """(s0, aim, d) -> (s_end, d s_end / d d) of ``chart_model``."""
+
+    def build() -> ca.Function:
+        model = chart_model(system, pieces)
+        s0, aim, d = (ca.SX.sym(n, *model.size_in(i)) for i, n in enumerate(("s0", "aim", "d")))
+        s = model(s0, aim, d)
+        return ca.Function("chart_jacobian", [s0, aim, d], [s, ca.jacobian(s, d)], {"cse": True})
+
+    return _cached(system, pieces, "jacobian", build)
+
+
+__all__ = ["LONGER_MAX", "LONGER_MAX_ROLLS", "Landing", "chart_jacobian", "chart_model", "error_state", "land_chart",
+           "land_plan", "roll", "sides", "sphere_end_map"]
