@@ -276,3 +276,15 @@ def test_the_sweep_tool_writes_its_report_and_its_table(tmp_path):
     assert summary["reached"] == summary["n"] == 2 and summary["replay_max"] <= 1e-8
     text = page.read_text()
     assert "| sphere |" in text and "old" not in text and text.startswith("before") and text.endswith("after\n")
+
+
+def test_equal_systems_share_their_casadi_models_and_other_parameters_do_not():
+    from crosschain.systems._landing import chart_jacobian
+    from crosschain.systems._local_map import jets_function
+
+    a, b, c = ThreeLinkSnake(h0=0.5), ThreeLinkSnake(h0=0.5), ThreeLinkSnake(h0=0.6)
+    assert chart_jacobian(a, 16) is chart_jacobian(b, 16) and jets_function(a) is jets_function(b)
+    assert chart_jacobian(c, 16) is not chart_jacobian(a, 16) and jets_function(c) is not jets_function(a)
+    q = np.array([0.1, -0.2, 0.3, 1.0, -1.0])
+    # the fields at q differ with h0, and so must the shared models' outputs
+    assert not np.allclose(np.array(jets_function(a)(np.zeros(5), q)[0]), np.array(jets_function(c)(np.zeros(5), q)[0]))

@@ -238,9 +238,21 @@ def _land_model(jac, s0, aim, d) -> np.ndarray | None:
 
 _LOCK = threading.Lock()
 _MODELS: dict[tuple[int, int, str], tuple[weakref.ref, ca.Function]] = {}
+_SHARED: dict[tuple, ca.Function] = {}  # by the fields' key: a handful of systems a process
 
 
 def _cached(system, pieces: int, kind: str, build) -> ca.Function:
+    """One model per fields (``System._fields_key``: equal systems share it), else per object."""
+    fields_key = system._fields_key() if hasattr(system, "_fields_key") else None
+    if fields_key is not None:
+        key = (fields_key, pieces, kind)
+        with _LOCK:
+            fn = _SHARED.get(key)
+        if fn is None:
+            fn = build()
+            with _LOCK:
+                _SHARED[key] = fn
+        return fn
     key = (id(system), pieces, kind)
     with _LOCK:
         entry = _MODELS.get(key)

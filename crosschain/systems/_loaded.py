@@ -107,6 +107,9 @@ class GeneratedSystem(System):
     def _plist(self) -> list[float]:
         return [float(v) for v in self._p[0]] if self._p else []
 
+    def _fields_key(self):
+        return ("generated", str(self._kernels.folder), tuple(self._plist))
+
     @property
     def name(self) -> str:  # type: ignore[override]
         return self._kernels.manifest["name"]

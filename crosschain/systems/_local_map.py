@@ -39,6 +39,7 @@ SOLVE_RTOL = 1e-9  # residual of a level's linear system, relative to its roundi
 
 _LOCK = threading.Lock()
 _JETS: dict[int, tuple[weakref.ref, object]] = {}
+_SHARED: dict[tuple, object] = {}  # by the fields' key: a handful of systems a process
 
 
 def _build_jets(system):
@@ -57,7 +58,17 @@ def _build_jets(system):
 
 
 def jets_function(system):
-    """(s, q_ref) -> (F (5, 2), D X1 (5, 5), D^2 X1 (25, 5), D X2, D^2 X2), built once per system object."""
+    """(s, q_ref) -> (F (5, 2), D X1 (5, 5), D^2 X1 (25, 5), D X2, D^2 X2), built once per fields
+    (``System._fields_key``: equal systems share it), else once per system object."""
+    fields_key = system._fields_key() if hasattr(system, "_fields_key") else None
+    if fields_key is not None:
+        with _LOCK:
+            fn = _SHARED.get(fields_key)
+        if fn is None:
+            fn = _build_jets(system)
+            with _LOCK:
+                _SHARED[fields_key] = fn
+        return fn
     with _LOCK:
         entry = _JETS.get(id(system))
         if entry is not None and entry[0]() is system:

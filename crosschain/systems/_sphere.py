@@ -74,6 +74,9 @@ class RollingSphere(System):
     def params(self) -> dict[str, float]:
         return {"radius": self.radius}
 
+    def _fields_key(self):
+        return ("sphere", float(self.radius))
+
     def _normalise(self, q: np.ndarray, name: str) -> np.ndarray:
         """The quaternion renormalised, after a unit-norm check within 1e-3."""
         norm = float(np.linalg.norm(q[2:]))

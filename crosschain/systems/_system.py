@@ -74,6 +74,11 @@ class System:
         """(q, u) -> q_dot in the state coordinates, the parameters bound (the integrator's field)."""
         raise NotImplementedError
 
+    def _fields_key(self):
+        """A hashable identity of the fields (equal keys, equal fields), or None: the CasADi models built
+        from the fields (jets, landing) are then cached per object instead of shared by equal systems."""
+        return None
+
     def _normalise(self, q: np.ndarray, name: str) -> np.ndarray:
         """Domain checks beyond shape and finiteness (e.g. a unit quaternion); returns the state."""
         return q
