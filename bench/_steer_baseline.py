@@ -46,6 +46,15 @@ class OldSphere(RollingSphere):
 
     _flow = flow  # the System base's rollout calls _flow (crosschain.systems.System)
 
+    def _rollout(self, q, h, u) -> np.ndarray:
+        """One flow a hold, as at that commit (RollingSphere's own rollout is a prefix product of rotations)."""
+        out = np.empty((len(h) + 1, 6))
+        out[0] = q
+        for k, (hk, uk) in enumerate(zip(h, u, strict=True)):
+            q = self.flow(q, uk, float(hk))
+            out[k + 1] = q
+        return out
+
 
 def normal_form_inputs(xi, dt: float) -> tuple[np.ndarray, np.ndarray]:
     """The switched law's plan from xi (the plan of fa283b5: crosschain.systems._normal_form.law_inputs)."""
