@@ -11,6 +11,11 @@ from the plan split exactly into 60 pieces), the shortest kept (a local optimum:
 the true shortest). The cost of a plan is the CPU time of the calling
 thread (time.thread_time: what the plan costs, whatever else runs on the machine), best of 3 calls;
 the baseline's from one call, on the same states in the same run.
+
+The other machines: the pairs of ``make steer-sweep`` (tools/steer_regions.py; the snake's and the
+trailers' starts within their local radius of the target, Monge's and the body's anywhere in their
+box), the CPU time of a plan (one call after a warm-up on another pair), each plan reached on the
+model (the sweep replays them on independent fields).
 """
 
 from __future__ import annotations
@@ -30,6 +35,7 @@ from crosschain.systems import RollingSphere
 
 sys.path.insert(0, str(ROOT / "tools"))
 import _steer_baseline
+import steer_regions
 from sphere_sweep import near_state, random_state, replay_errors
 
 NAME = "steer"
@@ -43,6 +49,12 @@ TARGETS = {
     "steer_near_cpu_ms_median": ("<=", 20.0, "ms", "near plan: CPU time, median (the baseline's beside it)"),
     "steer_far_cpu_ms_median": ("<=", 5.0, "ms", "far plan: CPU time, median (the baseline's beside it)"),
 }
+# the other machines' sets: near ones (start within the local radius) against 20 ms, far ones against 5 ms
+MACHINE_SETS = {"snake": "near", "snake-unequal": "near", "trailer": "near", "trailer-small": "near",
+                "monge": "far", "body": "far"}
+TARGETS.update({f"steer_{name.replace('-', '_')}_cpu_ms_median": ("<=", 20.0 if kind == "near" else 5.0, "ms",
+                                                                   f"{name}: {kind} plan, CPU time, median")
+                for name, kind in MACHINE_SETS.items()})
 
 
 def _sets(quick: bool) -> dict:
@@ -120,6 +132,31 @@ def run(quick: bool) -> dict:
             best = list(pool.map(_shortest, jobs))
         log(f"  {name}: shortest paths ({time.perf_counter() - t0:.0f} s)")
         out.update(_summary(name, rows, best))
+    out.update(_machines(quick))
+    return out
+
+
+def _machines(quick: bool) -> dict:
+    """CPU time a plan (one call) on each other machine's sweep pairs; how many reached on the model."""
+    n = 2 if quick else 10
+    out: dict = {}
+    for name in MACHINE_SETS:
+        spec = steer_regions.SETS[name]
+        system = spec.system()
+        rng = np.random.default_rng([SEED, steer_regions.SET_INDEX[name]])
+        pairs = [spec.draw(rng, system) for _ in range(n + 1)]
+        crosschain.steer(system, *pairs[0], tol=TOL)  # warm up: the jets' and the landing's CasADi functions
+        cpu, reached = [], 0
+        t0 = time.perf_counter()
+        for q0, qt in pairs[1:]:
+            c, res = _cpu(lambda s=system, q0=q0, qt=qt: crosschain.steer(s, q0, qt, tol=TOL), 1)
+            cpu.append(c)
+            reached += bool(res.reached)
+        log(f"  {name}: {n} plans ({time.perf_counter() - t0:.0f} s)")
+        key = f"steer_{name.replace('-', '_')}"
+        out[f"{key}_cpu_ms_median"] = float(1e3 * np.median(cpu))
+        out[f"{key}_cpu_ms"] = stats(1e3 * np.array(cpu))
+        out[f"{key}_reached"], out[f"{key}_n"] = reached, n
     return out
 
 
@@ -168,4 +205,11 @@ def rows(res: dict) -> list[tuple[str, str, str, str]]:
         out += target_row(res, f"steer, {what}: CPU time a plan, median", f"{p}_cpu_ms_median", "ms",
                           f"baseline {fmt(cb.get('median', math.nan))} ms ({fmt(1 / res[f'{p}_cpu_over_baseline'])}x); "
                           f"p90 {fmt(c.get('p90', math.nan))} ms; wall {fmt(wall)} ms; `refine=True` {fmt(refine)} ms")
+    for name, kind in MACHINE_SETS.items():
+        key = f"steer_{name.replace('-', '_')}"
+        if f"{key}_cpu_ms_median" in res:
+            c = res[f"{key}_cpu_ms"]
+            out += target_row(res, f"steer, {name} ({kind} pairs of `make steer-sweep`): CPU time a plan, median",
+                              f"{key}_cpu_ms_median", "ms", f"p90 {fmt(c.get('p90', math.nan))} ms; reached "
+                              f"{res[f'{key}_reached']}/{res[f'{key}_n']}")
     return out
