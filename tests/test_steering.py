@@ -155,11 +155,12 @@ def test_far_pairs_go_through_waypoints_and_contract_near_the_goal():
     assert _replayed("monge", {}, q0, qt, res) <= 1e-8
 
 
-def test_the_sphere_is_steered_by_waypoints_too():
+def test_the_sphere_is_steered_without_its_rolls_too():
     ball = RollingSphere()
     q0, qt = np.array([2.0, -1.5, 0.5, 0.5, 0.5, 0.5]), np.array([0.0, 0.0, 1.0, 0.0, 0.0, 0.0])
     res = crosschain.steer(ball, q0, qt, strategy="waypoints")
-    assert res.reached and "global" not in res.phases and res.phases.count("waypoint") >= 1
+    # the generic method alone: a landed local iteration, or waypoints where it does not land
+    assert res.reached and "global" not in res.phases and set(res.phases) <= {"local", "waypoint"}
     auto = crosschain.steer(ball, q0, qt)
     assert auto.reached  # the Euler rolls, or local iterations: both honest
 
@@ -288,3 +289,15 @@ def test_equal_systems_share_their_casadi_models_and_other_parameters_do_not():
     q = np.array([0.1, -0.2, 0.3, 1.0, -1.0])
     # the fields at q differ with h0, and so must the shared models' outputs
     assert not np.allclose(np.array(jets_function(a)(np.zeros(5), q)[0]), np.array(jets_function(c)(np.zeros(5), q)[0]))
+
+
+def test_beyond_the_local_radius_one_landed_iteration_reaches_the_goal():
+    from crosschain.systems._iteration import map_at
+
+    system = ThreeLinkSnake(h0=0.5, h1=0.5, h2=0.5)
+    qt = np.array([0.3, -0.2, 0.4, 1.0, -1.0])  # the zig-zag shape of the sweep's region (|D| >= 0.63)
+    q0 = qt + np.array([0.01, -0.008, 0.009, -0.01, 0.007])
+    res = crosschain.steer(system, q0, qt, tol=1e-8)
+    assert res.sizes[0] > map_at(system, qt).local_radius  # a start the waypoints would have taken
+    assert res.phases == ["local"] and res.reached
+    assert _replayed("snake", system.params, q0, qt, res) <= 1e-8  # DOP853 on independently written fields

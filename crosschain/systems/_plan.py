@@ -3,7 +3,9 @@
 In order: within ``tol`` of the goal, nothing ("done"); a local Lafferriere-Sussmann iteration to
 the goal when its error is within the goal's local radius in (1) (LOCAL_FACTOR times LocalMap.radius,
 the scale of the 2-jet's terms beyond the approximation) and the iteration contracts on the model
-("local"); else the global strategy: the system's own global phase (``strategy="system"``, or
+("local"), or, beyond that radius and without a global phase of the system's own, when the
+iteration lands on the goal (its plan re-aimed on the system's motion ends within tol); else the
+global strategy: the system's own global phase (``strategy="system"``, or
 "auto" for a system that has one: the sphere's Euler rolls), or a waypoint through the regular set
 (``strategy="waypoints"``, or "auto" for every other system). Between a non-contracting local
 iteration and the system's global phase, the one ending nearer the goal is taken.
@@ -99,12 +101,19 @@ def next_segment(system, q, goal, *, dt: float, tol: float, strategy: str, min_r
     candidate = None
     local_max = math.inf if lmap is None else LOCAL_FACTOR * lmap.local_radius
     floor = path_floor(system, q, goal, min_regularity)
+    phase = _system_phase(system, tol) if strategy in ("auto", "system") else None
     if math.isfinite(size) and size <= (local_max if reach is None else min(local_max, 2 * reach)):
         candidate = local_iteration(system, q, goal, lmap, dt, tol=tol, min_regularity=floor)
         if candidate is not None and candidate.size_after < candidate.size_before:
             candidate.reach = reach
             return candidate
-    phase = _system_phase(system, tol) if strategy in ("auto", "system") else None
+    elif math.isfinite(size) and phase is None and lmap is not None:
+        # beyond the local radius the normal form's plan may still land on the goal (the landing corrects
+        # the approximation's error): one landed iteration is shorter and cheaper than waypoints
+        landed = local_iteration(system, q, goal, lmap, dt, tol=tol, min_regularity=floor)
+        if landed is not None and system.distance(landed.predicted, goal) <= tol:
+            landed.reach = reach
+            return landed
     if phase is not None:
         holds, inputs = phase(q, goal)
         seg = rollout_segment(system, q, holds, inputs, "global", goal, lmap, tol)
