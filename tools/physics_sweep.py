@@ -120,62 +120,97 @@ def mujoco_jobs(n: int, floor_n: int) -> list[dict]:
     return jobs
 
 
-KIN_REACH = 1e-6  # the kinematic target, in the system's distance (lengths and rad)
-KIN_SEGMENTS = 40
+KIN_REACH = 1e-6  # the kinematic target without noise, in the system's distance (lengths and rad)
+NOISE_REACH = 10.0  # with measurement noise sigma the target is 10 sigma (the floor is 1-5 sigma)
+KIN_SEGMENTS = 80  # Monge's waypoint phase alone takes ~40 segments from the far pairs
 KIN_CASES = [  # (name, relative parameter error, gain spread, noise, estimate)
     ("parameters +-5 %", 0.05, 0.0, 0.0, True),
     ("gains in [0.9, 1.1]", 0.0, 0.1, 0.0, True),
-    ("both, noise 1e-7", 0.05, 0.1, 1e-7, True),
+    ("both", 0.05, 0.1, 0.0, True),
+    ("both, noise 1e-6", 0.05, 0.1, 1e-6, True),
     ("both, noise 1e-5", 0.05, 0.1, 1e-5, True),
     ("both, naive (no estimate)", 0.05, 0.1, 0.0, False),
+    ("both, open loop", 0.05, 0.1, 0.0, False),
 ]
+# the regions of tools/steer_regions.py (the steering sweeps'): sphere and body pairs anywhere, Monge in
+# its box, the snakes and the trailer near a regular target
+KIN_SETS = ("sphere", "snake", "snake-unequal", "trailer", "body", "monge")
 
 
-def kinematic_systems() -> dict:
-    """name -> (planner, starts(n, seed), target): the built-in systems the steering takes."""
-    out = {"sphere": (RollingSphere(radius=1.0), lambda n, seed: sphere_starts(n, seed, 1.0), TARGET)}
-    return out
+def _regions():
+    sys.path.insert(0, str(Path(__file__).resolve().parent))
+    import steer_regions
+
+    return steer_regions
 
 
-def kinematic_run(job: dict) -> dict:
-    """One closed loop of a system's planner against its own kinematics, perturbed."""
+def kinematic_case(job: dict):
+    """(planner, q0, q_target, true plant, gains, rng) of a job: seeded, the same pair for every case."""
     from crosschain.systems._estimate import with_params
 
-    planner, _, target = kinematic_systems()[job["system"]]
-    rng = np.random.default_rng([SEED, job["index"], job["case_index"]])
+    regions = _regions()
+    spec = regions.SETS[job["system"]]
+    planner = spec.system()
+    q0, qt = spec.draw(np.random.default_rng([SEED, regions.SET_INDEX[job["system"]], job["index"]]), planner)
+    rng = np.random.default_rng([SEED, job["index"], job["case_index"], regions.SET_INDEX[job["system"]]])
     params = planner.params
     signs = rng.choice([-1.0, 1.0], size=len(params))
     off = {k: v * (1 + job["param_error"] * sg) for (k, v), sg in zip(params.items(), signs, strict=True)}
-    true = with_params(planner, off)
-    gains = tuple(1.0 + rng.uniform(-job["gain_spread"], job["gain_spread"], 2)) if job["gain_spread"] else (1.0, 1.0)
-    ctl = crosschain.Steering(planner, target, tol=KIN_REACH / 10, max_segments=KIN_SEGMENTS,
+    true = with_params(planner, off) if off else planner
+    spread = job["gain_spread"]
+    gains = tuple(float(g) for g in 1.0 + rng.uniform(-spread, spread, 2)) if spread else (1.0, 1.0)
+    return planner, q0, qt, true, gains, rng
+
+
+def kinematic_reach(noise: float) -> float:
+    return max(KIN_REACH, NOISE_REACH * noise)
+
+
+def kinematic_run(job: dict) -> dict:
+    """One closed loop of a system's planner against its own kinematics, perturbed (or its open-loop plan)."""
+    planner, q0, qt, true, gains, rng = kinematic_case(job)
+    reach = kinematic_reach(job["noise"])
+    row = {"system": job["system"], "case": job["case"], "index": job["index"]}
+    start = time.perf_counter()
+    if job["case"].endswith("open loop"):
+        res = crosschain.steer(planner, q0, qt, tol=reach / 10)
+        plant = KinematicPlant(true, gains)
+        plant.reset(q0)
+        plant.apply(res.t, res.u)
+        final = float(planner.distance(plant.state(), qt))
+        return {**row, "reached": bool(res.reached and final <= reach), "segments": res.iterations,
+                "floor": final, "final": final, "wall": time.perf_counter() - start}
+    ctl = crosschain.Steering(planner, qt, tol=reach / 10, max_segments=KIN_SEGMENTS,
                               estimate=None if job["estimate"] else (), gains=job["estimate"])
-    run = run_closed_loop(ctl, KinematicPlant(true, gains), job["q0"], segments=KIN_SEGMENTS + STAY,
+    run = run_closed_loop(ctl, KinematicPlant(true, gains), q0, segments=KIN_SEGMENTS + STAY,
                           noise=job["noise"], rng=rng)
-    k = run.settled_within(KIN_REACH)
-    return {"system": job["system"], "case": job["case"], "index": job["index"],
-            "reached": k is not None and k <= KIN_SEGMENTS, "segments": k, "floor": run.floor,
-            "final": float(run.errors[-1])}
+    k = run.settled_within(reach)
+    return {**row, "reached": k is not None and k <= KIN_SEGMENTS, "segments": k, "floor": run.floor,
+            "final": float(run.errors[-1]), "status": run.status, "wall": time.perf_counter() - start}
 
 
 def kinematic_jobs(n: int) -> list[dict]:
     jobs = []
-    for name, (_, starts, _) in kinematic_systems().items():
+    for name in KIN_SETS:
         for c, (case, perr, spread, noise, estimate) in enumerate(KIN_CASES):
-            jobs += [{"system": name, "case": case, "case_index": c, "index": i, "q0": q0, "param_error": perr,
-                      "gain_spread": spread, "noise": noise, "estimate": estimate}
-                     for i, q0 in enumerate(starts(n, SEED))]
+            if perr and not spread and not _regions().SETS[name].params:
+                continue  # Monge has no parameters
+            jobs += [{"system": name, "case": case, "case_index": c, "index": i, "param_error": perr,
+                      "gain_spread": spread, "noise": noise, "estimate": estimate} for i in range(n)]
     return jobs
 
 
 def kinematic_table(rows: list[dict]) -> str:
-    out = ["| system | case | starts | reached (<= 1e-6 by segment 40, staying) | segments to it (median / max) "
-           "| smallest error (median / max) | final error (median / max) |", "|---|---|---|---|---|---|---|"]
+    out = [f"| system | case | reach | starts | reached (by segment {KIN_SEGMENTS}, staying) "
+           "| segments to it (median / max) | smallest error (median / max) | final error (median / max) |",
+           "|---|---|---|---|---|---|---|---|"]
     for name in dict.fromkeys(r["system"] for r in rows):
-        for case, *_ in KIN_CASES:
+        for case, _, _, noise, _ in KIN_CASES:
             sel = [r for r in rows if r["system"] == name and r["case"] == case]
+            if not sel:
+                continue
             reached = sum(r["reached"] for r in sel)
-            out.append(f"| {name} | {case} | {len(sel)} | {reached}/{len(sel)} "
+            out.append(f"| {name} | {case} | {kinematic_reach(noise):.0e} | {len(sel)} | {reached}/{len(sel)} "
                        f"| {_stat([r['segments'] for r in sel if r['reached']], '{:.0f}')} "
                        f"| {_stat([r['floor'] for r in sel], '{:.1e}')} "
                        f"| {_stat([r['final'] for r in sel], '{:.1e}')} |")
@@ -253,7 +288,8 @@ def main(argv=None) -> int:
     p.add_argument("--quick", action="store_true", help="a few starts per case (what make test runs)")
     p.add_argument("--n", type=int, default=100, help="starts per MuJoCo case")
     p.add_argument("--floor-n", type=int, default=20, help="starts of the floor and the naive cases")
-    p.add_argument("--kin-n", type=int, default=50, help="starts per kinematic case and system")
+    p.add_argument("--kin-n", type=int, default=20, help="pairs per kinematic case and system")
+    p.add_argument("--only", choices=["mujoco", "kinematic"], default=None, help="run one of the two sweeps")
     p.add_argument("--jobs", type=int, default=2)
     p.add_argument("--json", type=Path, default=None)
     p.add_argument("--doc", type=Path, default=None)
@@ -270,8 +306,9 @@ def main(argv=None) -> int:
     else:
         n, floor_n = (3, 1) if a.quick else (a.n, a.floor_n)
         # start by start, every case: a sweep cut short has every case on its first starts
-        jobs = sorted(mujoco_jobs(n, floor_n) + kinematic_jobs(a.kin_n if not a.quick else 3),
-                      key=lambda job: job["index"])
+        jobs = (mujoco_jobs(n, floor_n) if a.only != "kinematic" else []) + \
+            (kinematic_jobs(a.kin_n if not a.quick else 1) if a.only != "mujoco" else [])
+        jobs.sort(key=lambda job: job["index"])
         rows = []
         if a.json:
             a.json.parent.mkdir(parents=True, exist_ok=True)
@@ -286,6 +323,8 @@ def main(argv=None) -> int:
     tables = {"mujoco": mujoco_table(data["mujoco"]) + "\n\n" + paired_table(data["mujoco"]),
               "kinematic": kinematic_table(data["kinematic"])}
     for key, text in tables.items():
+        if not data[key]:  # a sweep not run (--only) leaves its table on the page as it is
+            continue
         print(text)
         if a.doc:
             write_doc(a.doc, key, text)

@@ -14,6 +14,7 @@ import numpy as np
 
 from crosschain._core.validate import real
 from crosschain._model.rotation import quat_mul
+from crosschain.systems._sphere import RollingSphere
 
 
 @dataclass
@@ -53,8 +54,9 @@ def measure(system, q, noise: float, rng: np.random.Generator | None) -> np.ndar
     """q with Gaussian measurement noise of std ``noise`` per coordinate, in the units of ``distance``.
 
     The sphere (a quaternion state): the contact point moves by N(0, (noise rho)^2) per axis, the
-    orientation by a rotation vector N(0, noise^2) per axis. A five-coordinate system: each chart
-    coordinate (lengths and radians) moves by N(0, noise^2).
+    orientation by a rotation vector N(0, noise^2) per axis. Every other system: each of its five chart
+    coordinates (lengths and radians; the body's attitude a Gibbs vector, ~ half the angle) moves by
+    N(0, noise^2).
     """
     noise = real(noise, "noise")
     if noise < 0:
@@ -64,7 +66,7 @@ def measure(system, q, noise: float, rng: np.random.Generator | None) -> np.ndar
         return q
     if rng is None:
         raise ValueError("rng: a seeded numpy Generator is needed for noise > 0")
-    if q.size == 6:
+    if isinstance(system, RollingSphere):
         q[:2] += rng.normal(0.0, noise * system.radius, 2)
         v = rng.normal(0.0, noise, 3)
         angle = float(np.linalg.norm(v))

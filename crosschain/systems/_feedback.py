@@ -23,11 +23,17 @@ import numpy as np
 
 from crosschain._core.validate import positive_int
 from crosschain.systems._estimate import ModelEstimator
-from crosschain.systems._plan import MIN_REGULARITY, check_options, plan_next
+from crosschain.systems._iteration import LOCAL_FACTOR, error_size, local_iteration, map_at, path_floor
+from crosschain.systems._plan import MIN_REGULARITY, _system_phase, check_options, plan_next
+from crosschain.systems._steering import REACH_GROWTH
 
 STALL_FACTOR = 0.5  # "progress": the best error of the last `patience` segments below half the best before
+FOLLOWED = 0.5  # a plant followed a segment when it ended within half the predicted motion of the prediction
 TERMINAL = ("max_segments", "stalled", "failed")
 REFINE_RATIO = 0.1  # a plan the model predicts to contract the error less than 10x is re-planned on a finer grid
+LOCAL_RETRY = 20.0  # after a local segment the local iteration is tried again up to this times the local radius
+RETRY_CONTRACTION = 0.8  # ... taken when the model predicts this contraction of the error's homogeneous size
+# (what a waypoint's iteration must do, crosschain.systems._waypoints.WAYPOINT_CONTRACT)
 DT_MIN = 1e-3  # the finest grid tried (~10^4 holds per plan, ~0.5 s to plan; residual ~1e-2 of dt = 1e-2's)
 
 
@@ -52,6 +58,9 @@ class FeedbackSegment:
         The parameters and gains of the model it was planned on.
     dt : float
         The grid it was planned on (``Steering.dt`` or finer near the target).
+    followed : bool or None
+        Whether the plant followed it: the measured end nearer the prediction than FOLLOWED x the
+        predicted motion (None until measured).
     """
 
     t: np.ndarray
@@ -61,6 +70,7 @@ class FeedbackSegment:
     predicted: np.ndarray
     estimate: dict = field(default_factory=dict)
     dt: float = math.nan
+    followed: bool | None = None
 
 
 def _segment(t, u, kind, error, predicted, estimate, dt) -> FeedbackSegment:
@@ -140,6 +150,8 @@ class Steering:
         if not all(isinstance(n, str) for n in names):
             raise ValueError(f"estimate: expected parameter names, got {estimate!r}")
         self.estimator = ModelEstimator(system, params=names, gains=bool(gains))
+        # plan_next's global strategy is waypoints: a system without a global phase of its own, or asked to
+        self._waypoints = self.strategy == "waypoints" or _system_phase(system) is None
         self.reset()
 
     def reset(self) -> None:
@@ -179,7 +191,8 @@ class Steering:
         q = self.system.state(q_measured, "q_measured")
         if self._pending is not None:
             q0, seg = self._pending
-            self.estimator.update(q0, seg.t, seg.u, q)
+            self.estimator.update(q0, seg.t, seg.u, q, predicted=seg.predicted)
+            seg.followed = self._distance(q, seg.predicted) <= FOLLOWED * self._distance(seg.predicted, q0)
             self._pending = None
         error = self._distance(q, self.q_target)
         self.errors.append(error)
@@ -225,25 +238,58 @@ class Steering:
         model, gains = self.estimator.model(), self.estimator.gains()
         best, dt = None, self.dt
         while True:
-            plan = plan_next(model, q, self.q_target, dt=dt, tol=self.tol, strategy=self.strategy, reach=self._reach)
+            plan = self._plan(model, q, dt)
             if plan.kind == "failed":
                 raise RuntimeError(plan.note)
             if not len(plan.u):
-                return best
-            self._reach = plan.reach
+                return self._chosen(best)
             # the plant moves as the model under gains * u_cmd = the plan's u: the model's prediction holds
-            t, u_cmd, kind, predicted = plan.t, plan.u / gains, plan.kind, plan.predicted
-            ratio = self._distance(predicted, self.q_target) / error
+            seg = _segment(plan.t, plan.u / gains, plan.kind, error, plan.predicted, self.estimate, dt)
+            ratio = self._distance(plan.predicted, self.q_target) / error
             if best is not None and ratio > 0.5 * best[0]:  # the grid was not what limited it
-                return best[1] if best[0] <= ratio else _segment(t, u_cmd, kind, error, predicted, self.estimate, dt)
-            best = (ratio, _segment(t, u_cmd, kind, error, predicted, self.estimate, dt))
-            if ratio <= REFINE_RATIO or dt / 3 < DT_MIN:
-                return best[1]
+                return self._chosen(best if best[0] <= ratio else (ratio, seg, plan.reach))
+            best = (ratio, seg, plan.reach)
+            # a waypoint's or global phase's progress is not the distance to the target: no finer grid
+            if plan.kind != "local" or ratio <= REFINE_RATIO or dt / 3 < DT_MIN:
+                return self._chosen(best)
             dt /= 3
+
+    def _plan(self, model, q: np.ndarray, dt: float):
+        """plan_next's segment; where it would take waypoints, first the local iteration to the target up
+        to LOCAL_RETRY x the local radius, taken when the model predicts a contraction by RETRY_CONTRACTION.
+
+        A local segment planned on a model off by eps leaves, of an error of homogeneous size s, a
+        weight-3 part ~ eps s, of homogeneous size (eps s)^(1/3): above s itself while s^2 < eps (at
+        eps = 5 %, every s below 0.22), so the measured state lands outside the local radius and
+        plan_next would take waypoints (a dozen on the trailers) where, once the estimate holds, the
+        local iteration contracts again at once.
+        """
+        if self._waypoints:
+            lmap = map_at(model, self.q_target)
+            size = math.nan if lmap is None else error_size(model, lmap, q, self.q_target, self.tol)
+            local_max = LOCAL_FACTOR * lmap.local_radius if lmap is not None else math.nan
+            if local_max < size <= LOCAL_RETRY * local_max:  # within local_max plan_next tries it itself
+                seg = local_iteration(model, q, self.q_target, lmap, dt, tol=self.tol,
+                                      min_regularity=path_floor(model, q, self.q_target, MIN_REGULARITY))
+                if seg is not None and seg.size_after <= RETRY_CONTRACTION * seg.size_before:
+                    return seg
+        return plan_next(model, q, self.q_target, dt=dt, tol=self.tol, strategy=self.strategy, reach=self._reach)
+
+    def _chosen(self, best) -> FeedbackSegment | None:
+        """The segment kept, and the waypoint reach it leaves for the next plan (grown as crosschain.steer does)."""
+        if best is None:
+            return None
+        _, seg, reach = best
+        self._reach = None if reach is None else reach * (REACH_GROWTH if seg.kind == "waypoint" else 1.0)
+        return seg
 
     def _stalled(self) -> bool:
         p = self.patience
         if len(self.errors) <= p:
+            return False
+        # waypoints and global phases advance along their path, not in the distance to the target: while
+        # the plant follows them the floor is not judged (max_segments bounds them)
+        if any(seg.kind != "local" and seg.followed for seg in self.segments[-p:]):
             return False
         before, recent = min(self.errors[:-p]), min(self.errors[-p:])
         return not recent < STALL_FACTOR * before and math.isfinite(recent)
