@@ -9,15 +9,20 @@ from __future__ import annotations
 
 import doctest
 import re
+import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
 
 import crosschain
+import crosschain.systems as cs
 from crosschain.physics import KinematicPlant, run_closed_loop
 from crosschain.systems import RollingSphere
-from crosschain.systems._estimate import end_state
+from crosschain.systems._estimate import end_state, with_params
+
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tools"))  # tools/ is not a package
+import steer_regions as regions  # the steering sweeps' regions: the pairs of the physics sweep
 
 TARGET = [0.0, 0.0, 1.0, 0.0, 0.0, 0.0]
 
@@ -175,3 +180,39 @@ def test_the_physics_page_runs_as_written():
     for block in blocks:
         exec(compile(block, str(page), "exec"), ns)
     assert ns["ctl"].status == "reached"
+
+
+# Every built-in against its own kinematics with each parameter off by 5 % (seeded signs) and input
+# gains uniform in [0.9, 1.1]: (planner, the region's pair draw, segments allowed). The pairs are drawn
+# from the steering sweeps' regions (tools/steer_regions.py); the snakes start 2e-3 from the target
+# (a fifth of the sweep's box: their waypoint phase is what costs). Segments allowed: those measured on
+# these seeded pairs plus a third (snake 10, unequal 10, trailer 7, body 12, Monge 28 (23 waypoints), sphere 6).
+BUILT_INS = {
+    "sphere": (lambda: cs.RollingSphere(radius=1.0), regions._sphere_pair, 8),
+    "body": (lambda: cs.MomentumWheelBody(), regions._body_pair, 16),
+    "monge": (lambda: cs.MongeSystem(), regions._monge_pair, 37),
+    "snake": (lambda: cs.ThreeLinkSnake(h0=0.5, h1=0.5, h2=0.5), regions._perturbed(2e-3)(regions._snake_target), 14),
+    "snake-unequal": (lambda: cs.ThreeLinkSnake(h0=0.5, h1=1.0, h2=0.8),
+                      regions._perturbed(2e-3)(regions._snake_target), 14),
+    "trailer": (lambda: cs.TwoTrailer(d0=0.3, l1=1.0, d1=0.3, l2=1.0),
+                regions._local(0.1, 0.5)(regions._trailer_target(0.005)), 10),
+}
+SLOW = ("snake", "snake-unequal", "trailer")  # 40-100 s a run: their flows are integrated (0.3 ms a hold)
+
+
+@pytest.mark.parametrize("name", [pytest.param(n, marks=pytest.mark.slow) if n in SLOW else n for n in BUILT_INS])
+def test_every_built_in_reaches_tol_on_a_perturbed_plant(name):
+    make, draw, allowed = BUILT_INS[name]
+    planner = make()
+    rng = np.random.default_rng([1, len(name)])
+    q0, qt = draw(rng, planner)
+    signs = rng.choice([-1.0, 1.0], size=len(planner.params))
+    off = {k: v * (1 + 0.05 * sg) for (k, v), sg in zip(planner.params.items(), signs, strict=True)}
+    true = with_params(planner, off)
+    gains = tuple(1.0 + rng.uniform(-0.1, 0.1, 2))
+    # tol 1e-7: two decades above the grid's floor (dt = 1e-2, refined near the target: ~1e-9 here)
+    ctl = crosschain.Steering(planner, qt, tol=1e-7, max_segments=allowed)
+    run = run_closed_loop(ctl, KinematicPlant(true, gains), q0, segments=allowed + 1, stop_when_done=True)
+    assert ctl.status == "reached", ctl.reason
+    assert run.errors[-1] <= 1e-7 and run.planned <= allowed  # the plant's true state
+    assert run.errors[0] > 1e3 * run.errors[-1]  # it moved: from 2e-3 (snakes) or more
