@@ -9,9 +9,11 @@ the planner's radius exact and off by +-5 %, measurement noise 1e-5 and 1e-4 (po
 orientation in rad), re-planning without the estimate (naive), the open-loop plan of crosschain.steer
 run in MuJoCo at once, and the floor: the smallest error reached with tol = 1e-11.
 
-Kinematic (``crosschain.physics.KinematicPlant``): every built-in system the toolkit has, the plant
-with the planner's parameters each off by +-5 % (random signs), actuator gains uniform in [0.9, 1.1],
-and measurement noise, the same feedback.
+Kinematic (``crosschain.physics.KinematicPlant``): every built-in system (KIN_SETS) on the pairs of the
+steering sweeps' regions (tools/steer_regions.py), the plant with the planner's parameters each off by
++-5 % (seeded signs), actuator gains uniform in [0.9, 1.1], and measurement noise 1e-6, 1e-5; the same
+feedback, re-planning without the estimate, and the open-loop plan of crosschain.steer on that plant.
+``--only kinematic`` runs these alone (``--kin-n`` pairs a system and case).
 
 Usage: ``python tools/physics_sweep.py [--quick] [--jobs 2] [--json out/physics_sweep.jsonl]
 [--doc docs/physics.md] [--from-json out/physics_sweep.jsonl]`` (``make physics-sweep``). The tables are
