@@ -197,10 +197,7 @@ BUILT_INS = {
     "trailer": (lambda: cs.TwoTrailer(d0=0.3, l1=1.0, d1=0.3, l2=1.0),
                 regions._local(0.1, 0.5)(regions._trailer_target(0.005)), 10),
 }
-SLOW = ("snake", "snake-unequal", "trailer")  # 40-100 s a run: their flows are integrated (0.3 ms a hold)
-
-
-@pytest.mark.parametrize("name", [pytest.param(n, marks=pytest.mark.slow) if n in SLOW else n for n in BUILT_INS])
+@pytest.mark.parametrize("name", list(BUILT_INS))
 def test_every_built_in_reaches_tol_on_a_perturbed_plant(name):
     make, draw, allowed = BUILT_INS[name]
     planner = make()
