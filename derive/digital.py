@@ -1,18 +1,35 @@
 """The switched law as a sampled-data hybrid controller with memory, written once.
 
-``step(x, m) -> (u, m')`` is built here as one SymPy program (assignments + outputs) on
+``step(x, m, t) -> (u, m')`` is built here as one SymPy program (assignments + outputs) on
 top of the static law of derive/law.py, and emitted like every other generated function:
 NumPy (vectorised over a batch of states), CasADi and C, plus a scalar Python kernel
 (math module, lazy conditionals) that DigitalController calls once per sample.
 
-Protocol: the plant holds u for dt; the controller is called exactly once per sample.
-The memory m (MEMORY fields, all zeros = not started) holds the current phase: its mode,
-its target, the sign of its input, its speed factor, whether the sample just applied
-was its last one, the unwrapped psi of the previous sample (travels), the pre-rotation
-theta fixed at the first sample ((34) when not given), the cycle count.
+Protocol: the controller is called once per sample with the measured state x and its time
+stamp t; the input it returns is applied ``delay`` samples later and held for one sample. The
+memory m (MEMORY fields, all zeros = not started) holds the current phase, the inputs in
+flight, the pre-rotation theta fixed at the first sample ((34) when not given), the cycle
+count and the status.
 
-A phase ends when its own closed-form remaining time (unit inputs) reaches zero, never
-by hitting a zero-width set:
+The program is five stages, each a function below returning its assignments and a small
+dataclass of the symbols later stages use:
+
+1. ``_clock``: the hold time of the last sample (time stamps) and the state at the instant
+   the new input starts, predicted from x with the exact hold flow of the inputs in flight
+   (for a held u the flow of (1) is exactly x + h f(x, u)).
+2. the law's coordinates (r, d, phi, z) of that state (derive/law.py).
+3. ``_progress``: the phase's remaining time in closed form from the measured state, the
+   measured rate at which it fell over the last sample, and whether the phase is over:
+   arrived (within its arrival tolerance), out of landing samples, or stopped by a watchdog
+   (measured progress below a fraction of the commanded one, a mu1 phase off its set, the
+   state out of the cycle's ball). Nothing the memory holds overrides the measured state.
+4. ``_decide`` (only where a phase is over): the static law at the measured state with the
+   cycle's tolerances and its hysteresis, the next phase, the cycle accounting and the
+   status (reached / stalled / diverging / exhausted).
+5. ``_act``: the input of the active phase, scaled to land on its set by the measured rate,
+   never below the actuator's smallest input, within u_max.
+
+Remaining times (unit inputs; tau < 0 means the set was passed and the input reverses):
   1 d -> 0:      tau = s x2_bar            (u_bar = (0, -s), exact under ZOH)
   2 r -> 0:      tau = s x1_bar            (u_bar = (-s, 0), exact)
   3 z1 far end:  tau = (r* - r)/(C s),     r*^3 = b x4_bar / ((3 pi/2) alpha)
@@ -20,51 +37,70 @@ by hitting a zero-width set:
   5 travel:      tau = s (psi_target - psi) / k   (mu1 = 0, mu2 = s k)
   6 exit D:      tau = r_target - cos(gamma_c) x1_bar   (u_bar = (cos gamma_c, 0), exact)
   7 enlarge:     tau = (r_target - r) / |C|
-Where less than one sample remains, that sample's input is scaled by tau/dt, so the
-set is reached at the sample instant (exactly for the constant-input phases: (1) is
-driftless and its flow under constant u is exact). Every phase lasts at least two
-samples (its speed factor is min(1, tau0 / (2 dt))), so the mode never changes in two
-successive samples. When a phase ends, the static law is asked for the next one with
-tolerances scaled to the current homogeneous size of the state (dilation of (1):
-weights 1, 1, 2, 3, 3), so that the residual of one cycle is steered by the next: the
-error contracts per cycle down to tol. Travels (mu1 = 0) are held at the mid-sample phi
-(u follows the loop to second order: z drifts O(h^2 r^3) per loop, h = k dt the angle
-per sample), which is what the z tolerance covers.
-
-Measurement noise (issue 9): within a cycle each z is steered at most once (plan_end /
-plan_d2 = -1 once its phase has run), every Case 2 is followed by Case 1 (d -> 0), and where a
-phase ends the law sees the psi and r = 0 that phase achieved by construction, not the noisy
-measurement; the next cycle corrects the residual. The state is then ultimately bounded by
-~2 sigma^(1/3) in the homogeneous size (docs/robustness.md).
 """
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import sympy as sp
 
 from derive.dynamics import MuDynamics
-from derive.law import LAW_OUTPUTS, d2_point, direction, eps_phi, eps_r, eps_z, law_program, theta
-from derive.model import X, alpha, d, mu1, mu2, phi, r
+from derive.law import LAW_OUTPUTS, M as MODE, d2_point, direction, eps_phi, eps_r, eps_z, law_program, theta
+from derive.model import X, alpha, d, f, mu1, mu2, phi, r, u1, u2
 from derive.transform import Figure8, Inverse, Steps
 
-MEMORY = ("started", "theta", "mode", "done", "cycle", "target", "speed", "final", "psi_prev",
-          "sign", "n_changes", "size_cycle", "k", "r_max", "plan_end", "plan_d2")
+MEMORY = ("started", "theta", "mode", "status", "cycle", "target", "speed", "sign", "psi_prev", "n_changes",
+          "size_cycle", "k", "r_max", "plan_end", "plan_d2", "tau_prev", "sig_prev", "rate", "cmd", "tau0",
+          "n_phase", "n_land", "arrive", "psi_set", "size0", "stall", "n_phases", "q1_u1", "q1_u2", "q2_u1",
+          "q2_u2", "q3_u1", "q3_u2", "t_prev", "x1_prev", "x2_prev", "gx1", "gu1", "gx2", "gu2",
+          "e1_prev", "e2_prev", "noise_c0", "noise_c1")
 NM = len(MEMORY)
 M = sp.symbols(f"m0:{NM}", real=True)
+MEM = dict(zip(MEMORY, M, strict=True))
 DIGITAL_OUTPUTS = ("u1", "u2", *(f"m_{name}" for name in MEMORY))
+# the controller's status (memory field "status"): value, name, meaning; 0 runs, every other ends the run
+STATUS_TABLE = (
+    (0, "RUNNING", "running"),
+    (1, "REACHED", "max|x_i| <= tol measured"),
+    (2, "STALLED", "the residual stopped contracting from cycle to cycle"),
+    (3, "DIVERGING", "the state left the ball of the first sample"),
+    (4, "EXHAUSTED", "the limit of cycles or phases was reached without reaching tol"),
+)
+STATUS = {row[1]: row[0] for row in STATUS_TABLE}
 
-dt, tol, u_max, theta_in, theta_fixed = sp.symbols("dt tol u_max theta_in theta_fixed", real=True)
-PARAMS = (alpha, dt, tol, u_max, theta_in, theta_fixed, direction, d2_point)
+t_in, dt, tol, u_max, u_min, theta_in, theta_fixed, delay = sp.symbols(
+    "t dt tol u_max u_min theta_in theta_fixed delay", real=True)
+PARAMS = (alpha, dt, tol, u_max, u_min, theta_in, theta_fixed, direction, d2_point, delay)
 
 # design constants of the sampled realisation (each justified in docs/digital.md)
-EPS_SNAP = sp.Rational(1, 1000)  # |psi - set| that counts as on the set (arrival error ~ h^3)
+EPS_SNAP = sp.Rational(1, 1000)  # |psi - set| that the law counts as on the set
+EPS_ARRIVE = sp.Rational(1, 8000)  # a travel has arrived within EPS_SNAP/8 of its set
+ARR_REL = sp.Rational(1, 1000)  # exit D / enlarge: r within 1e-3 of the phase's length
+N_LAND = 4  # landing samples (scaled by the measured rate) before a phase ends regardless
 KR = sp.Rational(1, 1000)  # eps_r / homogeneous size
 Z_DRIFT = 8  # eps_z covers Z_DRIFT h^2 (alpha + alpha^2) r^3: the drift of 4 held quarter loops
 KZ = sp.Rational(1, 10**6)  # and a floor KZ size^3 (rounding of the transform)
 TOL_FLOOR = sp.Rational(1, 8)  # tolerances never below tol/8: a z or r that small is done
 H_RES = sp.Rational(3, 100)  # angle per sample of the travels after the first cycle
 K_MAX = 4  # their speed at most 4 rad/s (the first cycle travels at mu2 = +-1, as the paper)
-
+RATE_MIN, RATE_MAX = sp.Rational(1, 2), 2  # the measured rate of a phase is clipped to [1/2, 2]
+WATCHDOG = sp.Rational(2, 5)  # a phase whose measured progress is < 0.4 x the commanded one ends
+DRIFT_MAX = sp.Rational(1, 20)  # a mu1 phase whose psi left its set by 0.05 rad ends
+K_HOLD = sp.Rational(1, 2)  # mu1 phases hold psi on their set: mu2 = -K_HOLD (psi - set)/dt
+HOLD_MAX = 1  # at most 1 rad/s
+K_BALL = 6  # the state never leaves K_BALL x the homogeneous size of the cycle start / first sample
+CONTRACT = sp.Rational(9, 10)  # a cycle that starts above 0.9 x the previous start did not contract
+N_STALL = 3  # three such cycles in a row: STALLED
+CYCLES_MAX = 60  # EXHAUSTED after this many cycles
+PHASES_MAX = 1500  # or this many phases
+T_GAIN = 2  # s: the actuator gain estimate forgets with this time constant
+W_PRIOR = sp.Rational(1, 10)  # its prior: gain 1, worth one sample at |u_i| = 0.1
+GAIN_MIN, GAIN_MAX = sp.Rational(1, 2), 2
+T_NOISE = 1  # s: the measurement-noise estimate forgets with this time constant
+N_SIG = 6  # no decision finer than N_SIG x the measured noise (the max of 5 Gaussians over 1e4 samples ~ 4.7)
+PHI_TOL_MAX = sp.pi / 8  # the law's psi tolerance, widened by the noise on small loops, at most pi/8
+HALF = sp.Rational(1, 2)
 
 # gamma -> (flag, symbols): steps that only a phase end needs (the scalar kernel guards them)
 LAZY: dict[str, tuple[sp.Symbol, set]] = {}
@@ -78,15 +114,37 @@ def _sgn(v):
     return _pw((1, v >= 0), (-1, True))
 
 
+def _is(v) -> sp.Basic:
+    """A 0/1 flag as a condition."""
+    return v > HALF
+
+
 def _by_mode(mode_sym, table: dict, default):
-    return _pw(*[(v, sp.Eq(mode_sym, k)) for k, v in table.items()], (default, True))
+    return _pw(*[(v, sp.Eq(mode_sym, MODE[k])) for k, v in table.items()], (default, True))
+
+
+def _in_modes(mode_sym, *names) -> sp.Basic:
+    return sp.Or(*[sp.Eq(mode_sym, MODE[n]) for n in names])
+
+
+def _clip(v, lo, hi):
+    return sp.Max(lo, sp.Min(hi, v))
+
+
+def _wrap(a):
+    """a in (-pi, pi] (atan2 exists in every backend)."""
+    return sp.atan2(sp.sin(a), sp.cos(a))
+
+
+def _syms(names: str) -> tuple[sp.Symbol, ...]:
+    return sp.symbols(names, real=True)
 
 
 def _force_small_test(expr, z, flag, small_value: bool):
     """Force the law's tests of |z| against eps_z while flag = 1: the tests |z| <= eps_z ("z is
     small") become small_value, the tests |z| > eps_z its negation; flag = 0 leaves them as they are."""
     a = sp.Abs(z)
-    on, off = flag > sp.Rational(1, 2), flag < sp.Rational(1, 2)
+    on, off = flag > HALF, flag < HALF
 
     def rep(rel):
         lhs, rhs = rel.lhs, rel.rhs
@@ -101,249 +159,487 @@ def _force_small_test(expr, z, flag, small_value: bool):
     return expr.replace(lambda e: isinstance(e, sp.core.relational.Relational), rep)
 
 
-def _hold_not_ok(expr, z, need):
-    """The law's tests |z| <= eps_z (z steered) made false, |z| > eps_z made true, while need = 1."""
-    return _force_small_test(expr, z, need, False)
+def hold_flow(x, u, h) -> list[sp.Expr]:
+    """The exact flow of (1) for a held input u over h: x + h f(x, u) ((1) is affine in t then)."""
+    sub = {**dict(zip(X, x, strict=True)), u1: u[0], u2: u[1]}
+    return [x[i] + h * f[i].subs(sub, simultaneous=True) for i in range(5)]
 
 
-def _hold_ok(expr, z, steered):
-    """The law's tests |z| <= eps_z made true, |z| > eps_z made false, while steered = 1."""
-    return _force_small_test(expr, z, steered, True)
+# --- stage 1: the clock and the state at the instant the new input starts -------------------
+
+@dataclass(frozen=True)
+class Clock:
+    started: sp.Symbol  # 1 after the first sample
+    h_prev: sp.Symbol  # the measured hold time of the last sample (dt before the first)
+    xp: tuple[sp.Symbol, ...]  # the state when the new input starts: x advanced over the inputs in flight
+    theta: sp.Symbol  # the pre-rotation in use
+    gain: tuple[sp.Symbol, sp.Symbol]  # the measured actuator gains (u applied / u sent)
+    sums: tuple[sp.Symbol, ...]  # their least-squares sums gx1, gu1, gx2, gu2
+    innov: tuple[sp.Symbol, sp.Symbol]  # x1, x2 measured minus predicted from the last sample
+    noise: tuple[sp.Symbol, sp.Symbol]  # the innovations' variance and lag-1 covariance
+    sigma: sp.Symbol  # the measured noise (standard deviation)
 
 
-def _wrap(a):
-    """a in (-pi, pi] (atan2 exists in every backend)."""
-    return sp.atan2(sp.sin(a), sp.cos(a))
+def _clock() -> tuple[Steps, Clock]:
+    started, h_prev, th, lam = _syms("started_b_ hprev_ th_ lam_")
+    ya = _syms("ya1:6")
+    xp = _syms("xp1:6")
+    applied = _syms("ap1:3")
+    sums = _syms("gx1n_ gu1n_ gx2n_ gu2n_")
+    gain = _syms("g1h_ g2h_")
+    m = MEM
+    steps: Steps = [
+        (started, _pw((1, _is(m["started"])), (0, True))),
+        # the time stamps measure the hold of the last sample; a non-increasing one counts as dt
+        (h_prev, _pw((t_in - m["t_prev"], sp.Eq(started, 1) & (t_in > m["t_prev"])), (dt, True))),
+    ]
+    # the actuator's gains, measured: over the last sample x1, x2 moved by g_i a_i h exactly ((1):
+    # x1' = u1, x2' = u2), a the input sent `delay` samples before it; least squares with forgetting
+    steps += [(applied[i], _pw((m[f"q3_u{i + 1}"], delay > sp.Rational(3, 2)), (m[f"q2_u{i + 1}"], delay > HALF),
+                               (m[f"q1_u{i + 1}"], True))) for i in range(2)]
+    steps.append((lam, sp.Max(0, 1 - h_prev / T_GAIN)))
+    prior = (W_PRIOR * dt) ** 2
+    for i in range(2):
+        gx, gu = sums[2 * i], sums[2 * i + 1]
+        ah = applied[i] * h_prev
+        steps += [(gx, _pw((lam * m[f"gx{i + 1}"] + (X[i] - m[f"x{i + 1}_prev"]) * ah, sp.Eq(started, 1)), (0, True))),
+                  (gu, _pw((lam * m[f"gu{i + 1}"] + ah**2, sp.Eq(started, 1)), (0, True))),
+                  (gain[i], _clip((gx + prior) / (gu + prior), GAIN_MIN, GAIN_MAX))]
+    # the measurement noise, measured: x1 and x2 follow x_k = x_{k-1} + g a h exactly, so the
+    # innovations e_k = n_k - n_{k-1} + w_k of white noise n and a white disturbance w (untold
+    # jitter) have c0 = E[e_k^2] = 2 sigma^2 + E[w^2] and c1 = E[e_k e_{k-1}] = -sigma^2, while
+    # gain, bias, lag and delay errors correlate positively: sigma^2 = 2 max(0, -c1 - c0/4) is
+    # sigma^2 for noise alone and 0 where the disturbance dominates (its sample c1 is ~c0/sqrt(n))
+    innov = _syms("e1n_ e2n_")
+    c0, c1, nv, sig_hat, lam_n = _syms("nc0_ nc1_ nvar_ sighat_ lamn_")
+    for i in range(2):
+        steps.append((innov[i], _pw((X[i] - m[f"x{i + 1}_prev"] - gain[i] * applied[i] * h_prev, sp.Eq(started, 1)),
+                                    (0, True))))
+    steps += [(lam_n, sp.Max(0, 1 - h_prev / T_NOISE)),
+              (c0, _pw((lam_n * m["noise_c0"] + (1 - lam_n) * (innov[0] ** 2 + innov[1] ** 2) / 2, sp.Eq(started, 1)),
+                       (0, True))),
+              (c1, _pw((lam_n * m["noise_c1"] + (1 - lam_n) * (innov[0] * m["e1_prev"] + innov[1] * m["e2_prev"]) / 2,
+                        sp.Eq(started, 1)), (0, True))),
+              (nv, 2 * sp.Max(0, -c1 - c0 / 4)),
+              (sig_hat, sp.sqrt(nv))]
+    # delay samples: the inputs sent at the last `delay` samples are applied before the new one,
+    # for dt each (the later hold times are not known yet), the oldest first, at the measured gains
+    older = hold_flow(X, (gain[0] * m["q2_u1"], gain[1] * m["q2_u2"]), dt)
+    steps += [(ya[i], _pw((older[i], delay > sp.Rational(3, 2)), (X[i], True))) for i in range(5)]
+    newer = hold_flow(ya, (gain[0] * m["q1_u1"], gain[1] * m["q1_u2"]), dt)
+    steps += [(xp[i], _pw((newer[i], delay > HALF), (ya[i], True))) for i in range(5)]
+    # (34) at the first sample unless theta is given; 0 where x1 = x2 = 0
+    steps.append((th, _pw((m["theta"], sp.Eq(started, 1)), (theta_in, _is(theta_fixed)),
+                          (sp.atan2(xp[1], xp[0]), (xp[0] ** 2 + xp[1] ** 2) > 0), (0, True))))
+    return steps, Clock(started, h_prev, xp, th, gain, sums, innov, (c0, c1), sig_hat)
+
+
+# --- stage 2 is the law's coordinates: derive/law.py, at the predicted state ----------------
+
+@dataclass(frozen=True)
+class Coords:
+    xb: tuple[sp.Symbol, ...]  # the pre-rotated state (36)-(38)
+    r: sp.Symbol
+    d: sp.Symbol
+    phi: sp.Symbol
+    z2: sp.Symbol
+    sym: dict  # every symbol the law assigns, by name
+
+
+# --- stage 3: the phase's measured progress and whether it is over ----------------------------
+
+@dataclass(frozen=True)
+class Progress:
+    tau: sp.Symbol  # remaining time of the current phase (unit inputs), measured
+    rate: sp.Symbol  # its measured rate of fall over the last sample (1 = as commanded)
+    psi_u: sp.Symbol  # psi continued from the previous sample across the branch cut
+    psi_err: sp.Symbol  # mu1 phases: psi off their set (wrapped)
+    over: sp.Symbol  # 1: the phase is over, the law decides at this sample
+    out_cycle: sp.Symbol  # 1: the state left the cycle's ball (ends the cycle)
+    cycle_end: sp.Symbol  # 1: this sample ends a cycle
+    cycle: sp.Symbol  # the cycle this sample belongs to
+    kk: sp.Symbol  # travel speed of a phase started now
+    rmax: sp.Symbol  # the largest loop of the cycle so far
+    done: sp.Symbol  # 1: max|x_i| <= tol measured (at the instant the new input starts)
+
+
+def _ball(xb, size, k) -> sp.Basic:
+    """The state is outside k x the homogeneous size `size` (weights 1, 1, 2, 3, 3)."""
+    s = k * size
+    return sp.Or(sp.Abs(xb[0]) > s, sp.Abs(xb[1]) > s, sp.Abs(xb[2]) > s**2, sp.Abs(xb[3]) > s**3,
+                 sp.Abs(xb[4]) > s**3)
+
+
+def _progress(clk: Clock, c: Coords, fig: Figure8, k4, g2_d2) -> tuple[Steps, Progress]:
+    m = MEM
+    xb, r_x, ph = c.xb, c.r, c.phi
+    gc = fig.gamma_c
+    cg = sp.cos(gc)
+    C = sp.cos(ph)
+    tau, prog_exp, rate, psi_u, psi_err, over, out_c, cyc_end, cyc, kk, rmax, done, xinf, stop = _syms(
+        "tauc_ pexp_ rate_ psiu_ psierr_ over_ outc_ cycend_ cyclen_ kk_ rmaxn_ done_b_ xinf_ stop_")
+    mode_m, sign_m, target_m, k_m = m["mode"], m["sign"], m["target"], m["k"]
+    rstar = sp.cbrt(sp.Max(target_m * xb[3], 0) / k4)  # the far end's r*; target holds the branch b
+    started = sp.Eq(clk.started, 1)
+    steps: Steps = [
+        (xinf, sp.Max(*[sp.Abs(v) for v in clk.xp])),
+        (done, _pw((1, _is(m["status"]) | (xinf <= tol)), (0, True))),
+        (psi_u, m["psi_prev"] + _wrap(ph - gc - m["psi_prev"])),
+        (tau, _by_mode(mode_m, {
+            "D_TO_ZERO": sign_m * xb[1],
+            "R_TO_ZERO": sign_m * xb[0],
+            "Z1_AT_FAR_END": (rstar - r_x) / (C * sign_m),
+            "Z2_AT_D2": -c.z2 / (g2_d2.subs(r, r_x) * sign_m),
+            "TRAVEL": sign_m * (target_m - psi_u) / k_m,
+            "EXIT_D": target_m - cg * xb[0],
+            "ENLARGE_R": (target_m - r_x) / sp.Abs(C),
+        }, 0)),
+        # measured rate: the fall of tau over the last sample against the commanded sig h
+        (prog_exp, m["sig_prev"] * clk.h_prev),
+        (rate, _pw((_clip((m["tau_prev"] - tau) / prog_exp, RATE_MIN, RATE_MAX),
+                    started & (sp.Abs(prog_exp) > 0)), (1, True))),
+        (psi_err, _pw((_wrap(ph - gc - m["psi_set"]), _in_modes(mode_m, "Z1_AT_FAR_END", "Z2_AT_D2", "ENLARGE_R")),
+                      (0, True))),
+        (out_c, _pw((1, started & _ball(xb, m["size_cycle"], K_BALL)), (0, True))),
+        # a watchdog: after 3 samples the measured progress must be >= WATCHDOG x the commanded one
+        (stop, _pw((1, (m["n_phase"] >= 3) & (sp.Abs(m["tau0"]) - sp.Abs(tau) < WATCHDOG * m["cmd"] - m["arrive"])),
+                   (1, _in_modes(mode_m, "Z1_AT_FAR_END", "Z2_AT_D2", "ENLARGE_R")
+                    & (sp.Abs(psi_err) > sp.Max(DRIFT_MAX, N_SIG * clk.sigma / sp.Max(r_x, tol)))),
+                   (0, True))),
+        (over, _pw((1, ~started | (sp.Abs(tau) <= m["arrive"]) | (m["n_land"] >= N_LAND) | _is(stop)
+                    | _is(out_c)), (0, True))),
+        # a cycle ends with Case 1, or Case 2 when no Case 1 follows, or when it leaves its ball
+        (cyc_end, _pw((1, started & _is(over) & (sp.Eq(mode_m, MODE["D_TO_ZERO"]) | _is(out_c)
+                                                    | (sp.Eq(mode_m, MODE["R_TO_ZERO"])
+                                                       & (sp.Abs(xb[1]) <= TOL_FLOOR * tol)))), (0, True))),
+        (cyc, _pw((m["cycle"] + 1, ~started | _is(cyc_end)), (m["cycle"], True))),
+        # the travels of later cycles are faster; a cycle that did not contract travels slower
+        (kk, _pw((1, cyc <= 1), (sp.Min(K_MAX, H_RES / dt) / (1 + m["stall"]), True))),
+        (rmax, _pw((r_x, sp.Ne(cyc, m["cycle"])), (sp.Max(m["r_max"], r_x), True))),
+    ]
+    _ = cg
+    return steps, Progress(tau, rate, psi_u, psi_err, over, out_c, cyc_end, cyc, kk, rmax, done)
+
+
+# --- stage 4: where a phase is over, the law decides the next one -----------------------------
+
+@dataclass(frozen=True)
+class Decision:
+    mode: sp.Symbol  # the next phase
+    sign: sp.Symbol
+    target: sp.Symbol
+    tau0: sp.Symbol  # its remaining time when it starts
+    arrive: sp.Symbol  # its arrival tolerance (in its remaining time)
+    psi0: sp.Symbol  # psi where it starts (the law's)
+    size: sp.Symbol  # homogeneous size of the state
+    stall: sp.Symbol  # consecutive cycles that did not contract
+    status: sp.Symbol  # STATUS_TABLE value
+    steer1: sp.Symbol  # z1 / z2 steered in this cycle (hysteresis, see _law_with_hysteresis)
+    steer2: sp.Symbol
+    z1_ok: sp.Basic
+    z2_ok: sp.Basic
+
+
+@dataclass(frozen=True)
+class Tolerances:
+    size: sp.Symbol  # homogeneous size of the state
+    phi: sp.Symbol  # the law's eps_phi, eps_r, eps_z
+    r: sp.Symbol
+    z: sp.Symbol
+    floor: sp.Symbol  # no x_i finer than this: tol / 8, or the measured noise
+
+
+def _tolerances(c: Coords, p: Progress, clk: Clock) -> tuple[Steps, Tolerances]:
+    """The law's tolerances, scaled to the cycle's loop (dilation of (1): weights 1, 1, 2, 3, 3),
+    never finer than N_SIG x the measured noise (psi on a loop of radius r: the noise over r)."""
+    size, loop, e_phi, e_r, e_z, floor = _syms("size_ loop_ ephi_ er_ ez_ floor_")
+    xb = c.xb
+    h_ang = p.kk * dt
+    noise = N_SIG * clk.sigma
+    steps: Steps = [
+        (size, sp.Max(sp.Abs(xb[0]), sp.Abs(xb[1]), sp.sqrt(sp.Abs(xb[2])), sp.cbrt(sp.Abs(xb[3])),
+                      sp.cbrt(sp.Abs(xb[4])))),
+        (floor, sp.Max(TOL_FLOOR * tol, noise)),
+        # the size the tolerances follow: the loop (and z2), not the offset d, which no travel
+        # drifts, nor z1, which jumps by 3 pi alpha r^3 across the branch cut at the far end
+        (loop, sp.Max(p.rmax, sp.cbrt(sp.Abs(c.z2)))),
+        (e_phi, sp.Min(PHI_TOL_MAX, sp.Max(EPS_SNAP, noise / sp.Max(c.r, floor)))),
+        (e_r, sp.Max(KR * loop, floor)),
+        (e_z, sp.Max((Z_DRIFT * h_ang**2 * (alpha + alpha**2) + KZ) * loop**3, floor)),
+    ]
+    return steps, Tolerances(size, e_phi, e_r, e_z, floor)
+
+
+def _law_with_hysteresis(law_steps: Steps, c: Coords, p: Progress, clk: Clock, tols) -> tuple[Steps, tuple]:
+    """The law's steps with its hysteresis on decisions (not on the state: the state is measured).
+
+    - a z found not steered at one decision of a cycle stays "not steered" until its phase has
+      run (3 or 7 for z1; 4 or 7 for z2), so that the drift of the sampled travels cannot move a
+      z that sits at the tolerance back and forth across it;
+    - within a cycle each z is steered at most once (robustness to measurement noise): once its
+      phase has run it counts as steered for the rest of the cycle, and the next cycle, at the
+      residual's size, corrects what noise and hold errors left (memory: plan_end / plan_d2 = -1;
+      z1's phase at the far end moves z2, so it clears z2's mark);
+    - the law's two cost choices (which end of D1 or enlarge first; enlarge for z2 or not) are
+      kept from the decision that made them until their action phase starts.
+    """
+    m = MEM
+    e_z = tols.z
+    sym = c.sym
+    need1, need2, steer1, steer2 = _syms("need1_ need2_ steer1_ steer2_")
+    same = sp.Eq(p.cycle, m["cycle"])
+    mode_m, plan1, plan2 = m["mode"], m["plan_end"], m["plan_d2"]
+    same_started = same & sp.Eq(clk.started, 1)
+    steps: Steps = [
+        (need1, _pw((1, _is(plan1) & same), (0, True))),
+        (need2, _pw((1, _is(plan2) & same), (0, True))),
+        (steer1, _pw((1, same_started & ((plan1 < -HALF) | sp.Eq(mode_m, MODE["Z1_AT_FAR_END"]))), (0, True))),
+        (steer2, _pw((1, same_started & (((plan2 < -HALF) & sp.Ne(mode_m, MODE["Z1_AT_FAR_END"]))
+                                         | sp.Eq(mode_m, MODE["Z2_AT_D2"]))), (0, True))),
+    ]
+    z1e, z2 = sym["z1eff_"], c.z2
+    out = []
+    lock = {"choice_": (plan1, sym["costg_"], 3), "grow2_": (plan2, sym["costgd_"], 2)}
+    for s, e in law_steps:
+        e = _force_small_test(_force_small_test(e, z1e, need1, False), z2, need2, False)
+        e = _force_small_test(_force_small_test(e, z1e, steer1, True), z2, steer2, True)
+        e = e.subs({eps_phi: tols.phi, eps_r: tols.r, eps_z: e_z})
+        if str(s) in lock:
+            mem, cost, kept = lock[str(s)]
+            e = _pw((mem - 1, _is(mem) & same & ((mem < kept - HALF) | (cost < sp.Float(1e300)))), (e, True))
+        out.append((s, e))
+    z1_ok = ((sp.Abs(z1e) <= e_z) | _is(steer1)) & (need1 < HALF)
+    z2_ok = ((sp.Abs(z2) <= e_z) | _is(steer2)) & (need2 < HALF)
+    return steps + out, (steer1, steer2, z1_ok, z2_ok)
+
+
+def _next_set(p, s, e_phi):
+    """The next multiple of pi/2 strictly beyond p + s 2 e_phi in the direction s."""
+    q = (p + s * 2 * e_phi) / (sp.pi / 2)
+    return _pw(((sp.floor(q) + 1) * sp.pi / 2, s > 0), ((sp.ceiling(q) - 1) * sp.pi / 2, True))
+
+
+def _decide(c: Coords, p: Progress, clk: Clock, lo: dict, tols, hyst, fig: Figure8, k4, g2_d2) -> tuple[Steps, Decision]:
+    m = MEM
+    xb, r_x = c.xb, c.r
+    size, e_z, floor = tols.size, tols.z, tols.floor
+    steer1, steer2, z1_ok, z2_ok = hyst
+    C = sp.cos(c.phi)
+    cg = sp.cos(fig.gamma_c)
+    law_mode, law_mu1, law_mu2 = c.sym["mode_"], c.sym["mu1_"], c.sym["mu2_"]
+    new_mode, new_sign, psi0, new_target, tau0, arrive, stall, status = _syms(
+        "nmode_ nsign_ psi0_ ntarget_ tau0_ narrive_ nstall_ nstatus_")
+    started = sp.Eq(clk.started, 1)
+    rz = sp.cbrt(sp.Max(new_target * xb[3], 0) / k4)
+    g2 = g2_d2.subs(r, r_x)
+    steps: Steps = [
+        # the law's tolerances follow the cycle's loop, so it can call a state "origin" that is
+        # not within tol yet: then remove x1_bar (Case 2 on the radial segment), then x2_bar
+        # (Case 1), and the next cycle's tolerances follow the residual. Every Case 2 is followed
+        # by Case 1: the offset d is removed at the end of every cycle, never carried into the next
+        (new_mode, _pw((MODE["D_TO_ZERO"], sp.Eq(m["mode"], MODE["R_TO_ZERO"]) & started & (sp.Abs(xb[1]) > floor)),
+                       (MODE["R_TO_ZERO"], sp.Eq(law_mode, 0) & (sp.Abs(xb[0]) > floor)),
+                       (MODE["D_TO_ZERO"], sp.Eq(law_mode, 0) & (sp.Abs(xb[1]) > floor)),
+                       (MODE["EXIT_D"], sp.Eq(law_mode, 0)), (law_mode, True))),
+        (psi0, lo["psi"]),
+        (new_sign, _by_mode(new_mode, {"D_TO_ZERO": _sgn(xb[1]), "R_TO_ZERO": _sgn(xb[0]), "Z1_AT_FAR_END": law_mu1,
+                                       "Z2_AT_D2": law_mu1, "TRAVEL": law_mu2, "ENLARGE_R": law_mu1}, 1)),
+        (new_target, _by_mode(new_mode, {"Z1_AT_FAR_END": c.sym["branch_"], "TRAVEL": _next_set(psi0, new_sign, tols.phi),
+                                         "EXIT_D": lo["r_target"], "ENLARGE_R": lo["r_target"]}, 0)),
+        (tau0, _by_mode(new_mode, {
+            "D_TO_ZERO": sp.Abs(xb[1]), "R_TO_ZERO": sp.Abs(xb[0]),
+            "Z1_AT_FAR_END": (rz - r_x) / (C * new_sign),
+            "Z2_AT_D2": -c.z2 / (g2 * new_sign),
+            "TRAVEL": new_sign * (new_target - psi0) / p.kk,
+            "EXIT_D": new_target - cg * xb[0],
+            "ENLARGE_R": (new_target - r_x) / sp.Abs(C)}, 0)),
+        # how close to its set a phase must come, in its own remaining time: r* to the accuracy
+        # that leaves z1 within eps_z / 2 (z1 = x4 - b k4 r^3), z2 within eps_z / 2, psi within
+        # EPS_ARRIVE, x1 or x2 within tol / 8, the loop of exit D / enlarge within 1e-3
+        (arrive, _by_mode(new_mode, {
+            "D_TO_ZERO": floor, "R_TO_ZERO": floor,
+            "Z1_AT_FAR_END": e_z / (6 * k4 * sp.Max(rz, r_x) ** 2 + e_z / sp.Max(sp.Abs(tau0), floor)),
+            "Z2_AT_D2": e_z / (2 * sp.Abs(g2) + e_z / sp.Max(sp.Abs(tau0), floor)),
+            "TRAVEL": sp.Max(EPS_ARRIVE, tols.phi / 8) / p.kk}, ARR_REL * sp.Abs(tau0) + floor)),
+        # a cycle that did not contract (its start above CONTRACT x the previous start) is counted
+        (stall, _pw((m["stall"] + 1, started & _is(p.cycle_end) & (size > CONTRACT * m["size_cycle"])),
+                    (0, started & _is(p.cycle_end)), (m["stall"], True))),
+        (status, _pw((STATUS["DIVERGING"], started & _ball(xb, m["size0"], K_BALL)),
+                     (STATUS["STALLED"], stall >= N_STALL),
+                     (STATUS["EXHAUSTED"], (p.cycle > CYCLES_MAX) | (m["n_phases"] >= PHASES_MAX)),
+                     (0, True))),
+    ]
+    return steps, Decision(new_mode, new_sign, new_target, tau0, arrive, psi0, size, stall, status, steer1,
+                           steer2, z1_ok, z2_ok)
+
+
+# --- stage 5: the input of the active phase ---------------------------------------------------
+
+def _act(c: Coords, p: Progress, clk: Clock, dc: Decision, fig: Figure8, dyn: MuDynamics, lo: dict,
+         tols) -> tuple[Steps, list[sp.Expr]]:
+    m = MEM
+    xb, r_x, ph = c.xb, c.r, c.phi
+    gc = fig.gamma_c
+    cg = sp.cos(gc)
+    th = clk.theta
+    size = tols.size
+    (mode_a, sign_a, target_a, tau_a, speed_a, k_a, rate_a, arrive_a, pset_a, term, ub1u, ub2u, umag, sig0,
+     sraw, land, sig1, smin, sig, perr, mu2h, dpsi, phim, ub1, ub2, u1r, u2r, clamp, u1o, u2o, mode_o,
+     status_o, dband) = _syms(
+        "modea_ signa_ targeta_ taua_ speeda_ ka_ ratea_ arrivea_ pseta_ term_ ub1u_ ub2u_ umag_ sig0_ "
+        "sraw_ land_ sig1_ smin_ sig_ perr_ mu2h_ dpsi_ phim_ ubf1_ ubf2_ u1r_ u2r_ clamp_ u1o_ u2o_ modeo_ "
+        "statuso_ dband_")
+    over = _is(p.over)
+
+    def active(new, old):
+        return _pw((new, over), (old, True))
+
+    steps: Steps = [
+        (mode_a, active(dc.mode, m["mode"])),
+        (sign_a, active(dc.sign, m["sign"])),
+        (target_a, active(dc.target, m["target"])),
+        (tau_a, active(dc.tau0, p.tau)),
+        (k_a, active(p.kk, m["k"])),
+        (rate_a, active(1, p.rate)),
+        (arrive_a, active(dc.arrive, m["arrive"])),
+        # at least two samples per phase: no mode change in two successive samples
+        (speed_a, active(sp.Min(1, sp.Abs(dc.tau0) / (2 * dt)), m["speed"])),
+        # mu1 phases hold psi on their set (a multiple of pi/2)
+        (pset_a, active(sp.pi / 2 * sp.floor(dc.psi0 / (sp.pi / 2) + HALF), m["psi_set"])),
+        (status_o, _pw((m["status"], _is(m["status"])), (STATUS["REACHED"], _is(p.done)),
+                       (dc.status, over), (0, True))),
+        (term, _pw((1, status_o > HALF), (0, True))),
+    ]
+    u_mu = dyn.u_of_mu
+    at = {r: r_x, d: c.d}
+    u_const = u_mu.subs({**at, phi: ph, mu1: sign_a, mu2: 0})
+    u_trav = u_mu.subs({**at, phi: ph, mu1: 0, mu2: sign_a * k_a})
+    mu1_modes = ("Z1_AT_FAR_END", "Z2_AT_D2", "ENLARGE_R")
+    steps += [
+        (ub1u, _by_mode(mode_a, {"D_TO_ZERO": 0, "R_TO_ZERO": -sign_a, "TRAVEL": u_trav[0], "EXIT_D": cg}, u_const[0])),
+        (ub2u, _by_mode(mode_a, {"D_TO_ZERO": -sign_a, "R_TO_ZERO": 0, "TRAVEL": u_trav[1], "EXIT_D": 0}, u_const[1])),
+        # |u_i| of (1), i.e. after the rotation (39)
+        # and divided by the measured gains: what is sent
+        (umag, sp.Max(sp.Abs(sp.cos(th) * ub1u - sp.sin(th) * ub2u) / clk.gain[0],
+                      sp.Abs(sp.sin(th) * ub1u + sp.cos(th) * ub2u) / clk.gain[1])),
+        # |u_i| <= u_max (0: no limit) by slowing the phase down ((1) is driftless), per sample
+        (sig0, _pw((sp.Min(speed_a, u_max / umag), (u_max > 0) & (umag > 0)), (speed_a, True))),
+        # land on the set: the remaining time at the measured rate (signed: past the set, reverse)
+        (sraw, tau_a / (rate_a * dt)),
+        (land, _pw((1, sp.Abs(sraw) <= sig0 * (1 + sp.Rational(1, 10**9))), (0, True))),
+        (sig1, _clip(sraw, -sig0, sig0)),
+        # never below what the actuator expresses: |u_i| >= u_min (a quantum; 0: no minimum)
+        (smin, _pw((sp.Min(sig0, u_min / umag), (u_min > 0) & (umag > 0)), (0, True))),
+        (sig, _pw((_sgn(sig1) * smin, sp.Abs(sig1) < smin), (sig1, True))),
+        (dpsi, _pw((sign_a * k_a * sig * dt, sp.Eq(mode_a, MODE["TRAVEL"])), (0, True))),
+        (perr, _pw((_wrap(ph - gc - pset_a), _in_modes(mode_a, *mu1_modes)), (0, True))),
+        (dband, sp.Max(EPS_SNAP / 2, N_SIG * clk.sigma / sp.Max(r_x, tol))),
+        (mu2h, -_clip(K_HOLD * (perr - _clip(perr, -dband, dband)) / dt, -HOLD_MAX, HOLD_MAX)),
+        (phim, ph + _pw((dpsi, sp.Eq(mode_a, MODE["TRAVEL"])), (mu2h * dt, True)) / 2),  # (27) at the mid-sample phi
+    ]
+    u_trav_mid = u_mu.subs({**at, phi: phim, mu1: 0, mu2: sign_a * k_a * sig})
+    u_mu1_mid = u_mu.subs({**at, phi: phim, mu1: sign_a * sig, mu2: mu2h})
+    steps += [
+        (ub1, _by_mode(mode_a, {"TRAVEL": u_trav_mid[0], **{n: u_mu1_mid[0] for n in mu1_modes}}, sig * ub1u)),
+        (ub2, _by_mode(mode_a, {"TRAVEL": u_trav_mid[1], **{n: u_mu1_mid[1] for n in mu1_modes}}, sig * ub2u)),
+        (u1r, (sp.cos(th) * ub1 - sp.sin(th) * ub2) / clk.gain[0]),  # (39), over the measured gains
+        (u2r, (sp.sin(th) * ub1 + sp.cos(th) * ub2) / clk.gain[1]),
+        # the travel's u at the mid-sample phi can exceed its estimate at phi: clamp what is sent
+        (clamp, _pw((sp.Min(1, u_max / sp.Max(sp.Abs(u1r), sp.Abs(u2r))),
+                     (u_max > 0) & (sp.Max(sp.Abs(u1r), sp.Abs(u2r)) > u_max)), (1, True))),
+        (u1o, _pw((0, _is(term)), (clamp * u1r, True))),
+        (u2o, _pw((0, _is(term)), (clamp * u2r, True))),
+        (mode_o, _pw((0, _is(term)), (mode_a, True))),
+    ]
+    fin = _is(term)
+
+    def kept(new):
+        return _pw((m_old, fin), (new, True))
+
+    outs = {}
+    for name in MEMORY:
+        m_old = m[name]
+        outs[name] = None
+    hold = {name: m[name] for name in MEMORY}
+
+    def keep_if_term(name, new):
+        return _pw((hold[name], fin & _is(m["status"])), (new, True))
+
+    z1_ok, z2_ok = dc.z1_ok, dc.z2_ok
+    new_mode = dc.mode
+    plan = {}
+    plan["plan_end"] = _pw((m["plan_end"], ~over), (-1, _is(dc.steer1)),
+                           (0, sp.Ne(p.cycle, m["cycle"]) | z1_ok | _in_modes(new_mode, "Z1_AT_FAR_END", "ENLARGE_R")),
+                           (c.sym["choice_"] + 1, True))
+    plan["plan_d2"] = _pw((m["plan_d2"], ~over), (-1, _is(dc.steer2)),
+                          (0, sp.Ne(p.cycle, m["cycle"]) | ~z1_ok | z2_ok | _in_modes(new_mode, "Z2_AT_D2", "ENLARGE_R")),
+                          (c.sym["grow2_"] + 1, True))
+    new = {
+        "started": sp.Integer(1),
+        "theta": th,
+        "mode": mode_o,
+        "status": status_o,
+        "cycle": p.cycle,
+        "target": target_a,
+        "speed": speed_a,
+        "sign": sign_a,
+        "psi_prev": active(dc.psi0, p.psi_u) + dpsi,
+        "n_changes": m["n_changes"] + _pw((1, sp.Ne(mode_o, m["mode"]) & sp.Eq(clk.started, 1)), (0, True)),
+        "size_cycle": _pw((size, sp.Eq(clk.started, 0) | _is(p.cycle_end)), (m["size_cycle"], True)),
+        "k": k_a,
+        "r_max": p.rmax,
+        **plan,
+        "tau_prev": tau_a,
+        "sig_prev": sig,
+        "rate": rate_a,
+        "cmd": active(0, m["cmd"]) + sp.Abs(sig) * dt,
+        "tau0": active(dc.tau0, m["tau0"]),
+        "n_phase": active(0, m["n_phase"]) + 1,
+        "n_land": active(0, m["n_land"]) + land,
+        "arrive": arrive_a,
+        "psi_set": pset_a,
+        "size0": _pw((size, sp.Eq(clk.started, 0)), (m["size0"], True)),
+        "stall": active(dc.stall, m["stall"]),
+        "n_phases": m["n_phases"] + _pw((1, over), (0, True)),
+        "q1_u1": u1o, "q1_u2": u2o, "q2_u1": m["q1_u1"], "q2_u2": m["q1_u2"],
+        "q3_u1": m["q2_u1"], "q3_u2": m["q2_u2"],
+        "t_prev": t_in, "x1_prev": X[0], "x2_prev": X[1],
+        "gx1": clk.sums[0], "gu1": clk.sums[1], "gx2": clk.sums[2], "gu2": clk.sums[3],
+        "e1_prev": clk.innov[0], "e2_prev": clk.innov[1], "noise_c0": clk.noise[0], "noise_c1": clk.noise[1],
+    }
+    # a run that has ended keeps its memory (its status says why), sends u = 0 and forgets nothing
+    outputs = [u1o, u2o] + [new[n] for n in MEMORY]
+    _ = (kept, outs, lo, xb)
+    return steps, outputs
 
 
 def digital_program(fig: Figure8, inv: Inverse, dyn: MuDynamics) -> tuple[Steps, list[sp.Expr]]:
     """Assignments and outputs (DIGITAL_OUTPUTS) of one controller step, for fig's gamma."""
     law_steps, law_out = law_program(fig, inv, dyn)
-    names = [str(s) for s, _ in law_steps]
     sym = {str(s): s for s, _ in law_steps}
-    xb = [sym[f"xb{k}"] for k in range(1, 6)]
-    r_x, d_x, ph, z2_x = sym["r_"], sym["d_"], sym["phi_"], sym["z2_"]
-    gc = fig.gamma_c
-    cg = sp.cos(gc)
+    clk_steps, clk = _clock()
+    # the law at the state the new input starts from, in the pre-rotation of the first sample
+    sub = {**dict(zip(X, clk.xp, strict=True)), theta: clk.theta}
+    law_steps = [(s, e.subs(sub, simultaneous=True)) for s, e in law_steps]
+    law_out = [e.subs(sub, simultaneous=True) for e in law_out]
+    i_psi = [str(s) for s, _ in law_steps].index("psi_")  # xb, r, d, phi, z come before psi_
+    coords = Coords(tuple(sym[f"xb{k}"] for k in range(1, 6)), sym["r_"], sym["d_"], sym["phi_"], sym["z2_"], sym)
     k4 = sp.Rational(3, 2) * sp.pi * alpha  # |x4 - z1| / r^3 at the far end (derived, see law.py)
-    g = [sp.diff(e, mu1) for e in dyn.xi_dot]
-    g2_d2 = g[4].subs(phi, gc + sp.pi / 2)  # z2_dot/mu1 at D2 (-(16/3) alpha^2 r^2 at both points)
-
-    (started, theta_m, mode_m, done_m, cycle_m, target_m, speed_m, final_m, psi_prev_m, sign_m,
-     nch_m, size_c_m, k_m, rmax_m, plan1_m, plan2_m) = M
-    th, started_b = sp.symbols("th_ started_b_", real=True)
-    pre: Steps = [
-        (started_b, _pw((1, started > sp.Rational(1, 2)), (0, True))),
-        # (34) at the first sample unless theta is given; 0 where x1 = x2 = 0
-        (th, _pw((theta_m, sp.Eq(started_b, 1)), (theta_in, theta_fixed > sp.Rational(1, 2)),
-                 (sp.atan2(X[1], X[0]), (X[0] ** 2 + X[1] ** 2) > 0), (0, True))),
-    ]
-    law_steps = [(s, e.subs(theta, th)) for s, e in law_steps]
-    law_out = [e.subs(theta, th) for e in law_out]
-    i_psi = names.index("psi_")  # xb, r, d, phi, z of the measured state come before psi_
-
-    (size, xinf, done_b, tau_c, psi_u, over, cycle_n, kk, h_ang, e_phi, e_r, e_z, rmax_n, loop) = sp.symbols(
-        "size_ xinf_ done_b_ tauc_ psiu_ over_ cyclen_ kk_ hang_ ephi_ er_ ez_ rmaxn_ loop_", real=True)
-    C = sp.cos(ph)
-    rstar_c = sp.cbrt(sp.Max(target_m * xb[3], 0) / k4)  # target_m holds the branch b
-    mid: Steps = [
-        (xinf, sp.Max(*[sp.Abs(v) for v in X])),
-        (done_b, _pw((1, (done_m > sp.Rational(1, 2)) | (xinf <= tol)), (0, True))),
-        # psi of the previous sample, continued across the branch cut (travels)
-        (psi_u, psi_prev_m + _wrap(ph - gc - psi_prev_m)),
-        # remaining time of the current phase at unit speed (closed forms, see module doc)
-        (tau_c, _by_mode(mode_m, {
-            1: sign_m * xb[1],
-            2: sign_m * xb[0],
-            3: (rstar_c - r_x) / (C * sign_m),
-            4: -z2_x / (g2_d2.subs(r, r_x) * sign_m),
-            5: sign_m * (target_m - psi_u) / k_m,
-            6: target_m - cg * xb[0],
-            7: (target_m - r_x) / sp.Abs(C),
-        }, 0)),
-        (over, _pw((1, sp.Eq(started_b, 0) | (final_m > sp.Rational(1, 2)) | (tau_c <= 0)), (0, True))),
-        # a cycle ends with Case 2 or Case 1; the travels of later cycles are faster
-        (cycle_n, _pw((cycle_m + 1, sp.Eq(started_b, 0) | ((over > sp.Rational(1, 2))
-                                                           & (sp.Eq(mode_m, 1) | sp.Eq(mode_m, 2)))),
-                      (cycle_m, True))),
-        (kk, _pw((1, cycle_n <= 1), (sp.Min(K_MAX, H_RES / dt), True))),
-        # the largest loop of this cycle: the z errors of its travels persist until steered
-        (rmax_n, _pw((r_x, sp.Ne(cycle_n, cycle_m)), (sp.Max(rmax_m, r_x), True))),
-    ]
-    # evaluated only where a phase ends (the scalar kernel skips them on the other samples)
-    mid_lazy: Steps = [
-        (size, sp.Max(sp.Abs(xb[0]), sp.Abs(xb[1]), sp.sqrt(sp.Abs(xb[2])), sp.cbrt(sp.Abs(xb[3])),
-                      sp.cbrt(sp.Abs(xb[4])))),
-        # the size the tolerances follow: the loop (and z2), not the offset d, which no travel
-        # drifts, nor z1, which jumps by 3 pi alpha r^3 across the branch cut at the far end
-        (loop, sp.Max(rmax_n, sp.cbrt(sp.Abs(z2_x)))),
-        (h_ang, kk * dt),
-        (e_phi, EPS_SNAP),
-        # after Case 2 or Case 1 the state is at r = 0 by construction (and d = 0 after Case 1):
-        # the law's r test is held true there, since the noise on x1, x3 can exceed any eps_r of
-        # a small loop and the law would then steer a loop whose phi is the noise's
-        (e_r, _pw((sp.Float(1e300), sp.Eq(started_b, 1) & (sp.Eq(mode_m, 1) | sp.Eq(mode_m, 2))),
-                  (sp.Max(KR * loop, TOL_FLOOR * tol), True))),
-        (e_z, sp.Max((Z_DRIFT * h_ang**2 * (alpha + alpha**2) + KZ) * loop**3, TOL_FLOOR * tol)),
-    ]
-    # hysteresis on z = 0: a z found not steered at one decision of a cycle stays "not steered"
-    # until its phase has run (3 or 7 for z1; 4 or 7 for z2), so that the drift of the sampled
-    # travels cannot move a z that sits at the tolerance back and forth across it
-    need1, need2 = sp.symbols("need1_ need2_", real=True)
-    mid_lazy += [(need1, _pw((1, (plan1_m > sp.Rational(1, 2)) & sp.Eq(cycle_n, cycle_m)), (0, True))),
-                 (need2, _pw((1, (plan2_m > sp.Rational(1, 2)) & sp.Eq(cycle_n, cycle_m)), (0, True)))]
-    # and the other side of the hysteresis (robustness to measurement noise, issue 9): within a
-    # cycle each z is steered at most once. Once its phase (3 for z1, 4 for z2) has run, it counts
-    # as steered for the rest of the cycle whatever its measured residual (which carries the noise
-    # of x4, x5 and may never fall inside the loop-sized tolerance); the next cycle, at the
-    # residual's size, corrects what noise and hold errors left. Memory: plan_end / plan_d2 = -1.
-    # z1's phase at the far end moves z2 (dz2 = c (r*^3 - r^3)), so it clears z2's mark.
-    steer1, steer2 = sp.symbols("steer1_ steer2_", real=True)
-    same_cycle = sp.Eq(cycle_n, cycle_m) & sp.Eq(started_b, 1)
-    mid_lazy += [(steer1, _pw((1, same_cycle & ((plan1_m < -sp.Rational(1, 2)) | sp.Eq(mode_m, 3))), (0, True))),
-                 (steer2, _pw((1, same_cycle & (((plan2_m < -sp.Rational(1, 2)) & sp.Ne(mode_m, 3))
-                                                | sp.Eq(mode_m, 4))), (0, True)))]
-    law_steps = [(s, _hold_not_ok(_hold_not_ok(e, sym["z1eff_"], need1), z2_x, need2)) for s, e in law_steps]
-    law_steps = [(s, _hold_ok(_hold_ok(e, sym["z1eff_"], steer1), z2_x, steer2)) for s, e in law_steps]
-    # where a phase ends, the law sees psi where that phase put it (its closed-form arrival), not
-    # the measured psi, whose noise sigma/r can exceed eps_phi: a travel ends at its target, a
-    # mu1 phase (3, 4, 7: phi constant) where it started, exit from D on phi = gamma
-    psi_held = _pw((_wrap(target_m), sp.Eq(mode_m, 5)), (0, sp.Eq(mode_m, 6)),
-                   (_wrap(psi_prev_m), sp.Eq(mode_m, 3) | sp.Eq(mode_m, 4) | sp.Eq(mode_m, 7)),
-                   (ph - gc, True))
-    law_steps = [(s, _pw((psi_held, sp.Eq(started_b, 1)), (e, True)) if str(s) == "psi_" else e)
-                 for s, e in law_steps]
-    law_steps = [(s, e.subs({eps_phi: e_phi, eps_r: e_r, eps_z: e_z})) for s, e in law_steps]
-    # hysteresis on the law's two cost choices (which end of D1 or enlarge first; enlarge for z2
-    # or not): the costs can tie, and the drift of a sampled travel must not flip the plan back
-    # and forth. A choice is kept from the decision that made it until its action phase starts.
-    half = sp.Rational(1, 2)
-    # (memory, cost of the "enlarge" option, its memory value): a kept "enlarge" needs a finite cost
-    lock = {"choice_": (plan1_m, sym["costg_"], 3), "grow2_": (plan2_m, sym["costgd_"], 2)}
-    law_steps = [(s, _pw((lock[str(s)][0] - 1, (lock[str(s)][0] > half) & sp.Eq(cycle_n, cycle_m)
-                          & ((lock[str(s)][0] < lock[str(s)][2] - half) | (lock[str(s)][1] < sp.Float(1e300)))),
-                         (e, True)))
-                 if str(s) in lock else (s, e) for s, e in law_steps]
-    law_out = [e.subs({eps_phi: e_phi, eps_r: e_r, eps_z: e_z}) for e in law_out]
-    lo = dict(zip(LAW_OUTPUTS, law_out, strict=True))
-    law_mode, law_mu1, law_mu2 = sym["mode_"], sym["mu1_"], sym["mu2_"]
-
-    (new_mode, new_sign, psi0, new_target, tau0, mode_a, sign_a, target_a, tau_a, speed_a, k_a,
-     ub1u, ub2u, umag, sig0, fin, sig, dpsi, phim, ub1, ub2, u1o, u2o, psi_store, u1r, u2r, clamp,
-     fin2) = sp.symbols(
-        "nmode_ nsign_ psi0_ ntarget_ tau0_ modea_ signa_ targeta_ taua_ speeda_ ka_ ub1u_ ub2u_ "
-        "umag_ sig0_ fin_ sig_ dpsi_ phim_ ubf1_ ubf2_ u1o_ u2o_ psist_ u1r_ u2r_ clamp_ fin2_", real=True)
-    half_pi = sp.pi / 2
-
-    def next_set(p, s):
-        """The next multiple of pi/2 strictly beyond p + s EPS_SNAP in the direction s."""
-        q = (p + s * 2 * EPS_SNAP) / half_pi
-        return _pw(((sp.floor(q) + 1) * half_pi, s > 0), ((sp.ceiling(q) - 1) * half_pi, True))
-
-    u_mu = dyn.u_of_mu
-    u_const = u_mu.subs({r: r_x, d: d_x, phi: ph, mu1: sign_m, mu2: 0})
-    dec: Steps = [
-        # the law's tolerances follow the cycle's loop, so it can call a state "origin" that is
-        # not within tol yet: then remove x1_bar (Case 2 on the radial segment), then x2_bar (Case 1),
-        # exactly, and the next cycle's tolerances follow the residual
-        # and every Case 2 is followed by Case 1: the offset d is removed at the end of every cycle
-        # (at r = 0, d moves alone), never carried into the next, whose z the noise may keep
-        # outside the law's tolerance
-        (new_mode, _pw((1, sp.Eq(mode_m, 2) & sp.Eq(started_b, 1) & (sp.Abs(xb[1]) > TOL_FLOOR * tol)),
-                       (2, sp.Eq(law_mode, 0) & (sp.Abs(xb[0]) > TOL_FLOOR * tol)),
-                       (1, sp.Eq(law_mode, 0) & (sp.Abs(xb[1]) > TOL_FLOOR * tol)),
-                       (6, sp.Eq(law_mode, 0)), (law_mode, True))),
-        (psi0, lo["psi"]),
-        (new_sign, _by_mode(new_mode, {1: _sgn(xb[1]), 2: _sgn(xb[0]), 3: law_mu1, 4: law_mu1, 5: law_mu2,
-                                       7: law_mu1}, 1)),
-        (new_target, _by_mode(new_mode, {3: sym["branch_"], 5: next_set(psi0, new_sign),
-                                         6: lo["r_target"], 7: lo["r_target"]}, 0)),
-        (tau0, _by_mode(new_mode, {
-            1: sp.Abs(xb[1]), 2: sp.Abs(xb[0]),
-            3: (sp.cbrt(sp.Max(new_target * xb[3], 0) / k4) - r_x) / (C * new_sign),
-            4: -z2_x / (g2_d2.subs(r, r_x) * new_sign),
-            5: new_sign * (new_target - psi0) / kk,
-            6: new_target - cg * xb[0],
-            7: (new_target - r_x) / sp.Abs(C)}, 0)),
-        # the active phase: a new one where the last ended, else the current one
-    ]
-    dec2: Steps = [
-        (mode_a, _pw((new_mode, over > sp.Rational(1, 2)), (mode_m, True))),
-        (sign_a, _pw((new_sign, over > sp.Rational(1, 2)), (sign_m, True))),
-        (target_a, _pw((new_target, over > sp.Rational(1, 2)), (target_m, True))),
-        (tau_a, _pw((tau0, over > sp.Rational(1, 2)), (tau_c, True))),
-        (k_a, _pw((kk, over > sp.Rational(1, 2)), (k_m, True))),
-        # at least two samples per phase: no mode change in two successive samples
-        (speed_a, _pw((sp.Min(1, sp.Max(tau0, 0) / (2 * dt)), over > sp.Rational(1, 2)), (speed_m, True))),
-        # psi is held through the mu1 phases (phi does not move), measured (continued) in travels
-        (psi_store, _pw((psi0, over > sp.Rational(1, 2)), (psi_u, sp.Eq(mode_m, 5)), (psi_prev_m, True))),
-    ]
-    # unit-speed input of the active phase, in the pre-rotated frame (travel: at phi)
-    u_const_a = u_mu.subs({r: r_x, d: d_x, phi: ph, mu1: sign_a, mu2: 0})
-    u_trav_unit = u_mu.subs({r: r_x, d: d_x, phi: ph, mu1: 0, mu2: sign_a * k_a})
-    ub_unit = [_by_mode(mode_a, {1: 0, 2: -sign_a, 5: u_trav_unit[0], 6: cg}, u_const_a[0]),
-               _by_mode(mode_a, {1: -sign_a, 2: 0, 5: u_trav_unit[1], 6: 0}, u_const_a[1])]
-    dec2 += [
-        (ub1u, ub_unit[0]), (ub2u, ub_unit[1]),
-        # |u_i| of (1), i.e. after the rotation (39)
-        (umag, sp.Max(sp.Abs(sp.cos(th) * ub1u - sp.sin(th) * ub2u), sp.Abs(sp.sin(th) * ub1u + sp.cos(th) * ub2u))),
-        # |u_i| <= u_max (0: no limit) by slowing the phase down ((1) is driftless), per sample
-        (sig0, _pw((sp.Min(speed_a, u_max / umag), (u_max > 0) & (umag > 0)), (speed_a, True))),
-        (fin, _pw((1, tau_a <= sig0 * dt * (1 + sp.Rational(1, 10**9))), (0, True))),
-        (sig, _pw((sp.Max(tau_a, 0) / dt, sp.Eq(fin, 1)), (sig0, True))),
-        (dpsi, _pw((sign_a * k_a * sig * dt, sp.Eq(mode_a, 5)), (0, True))),
-        (phim, ph + dpsi / 2),  # travels: (27) at the mid-sample phi
-        (ub1, _by_mode(mode_a, {5: u_mu[0].subs({r: r_x, d: d_x, phi: phim, mu1: 0, mu2: sign_a * k_a * sig})},
-                       sig * ub1u)),
-        (ub2, _by_mode(mode_a, {5: u_mu[1].subs({r: r_x, d: d_x, phi: phim, mu1: 0, mu2: sign_a * k_a * sig})},
-                       sig * ub2u)),
-        (u1r, sp.cos(th) * ub1 - sp.sin(th) * ub2),  # (39)
-        (u2r, sp.sin(th) * ub1 + sp.cos(th) * ub2),
-        # the travel's u at the mid-sample phi can exceed its estimate at phi: clamp what is sent,
-        # and the phase then goes on (its remaining time is measured again at the next sample)
-        (clamp, _pw((sp.Min(1, u_max / sp.Max(sp.Abs(u1r), sp.Abs(u2r))),
-                     (u_max > 0) & (sp.Max(sp.Abs(u1r), sp.Abs(u2r)) > u_max)), (1, True))),
-        (fin2, _pw((0, clamp < 1), (fin, True))),
-        (u1o, _pw((0, sp.Eq(done_b, 1)), (clamp * u1r, True))),
-        (u2o, _pw((0, sp.Eq(done_b, 1)), (clamp * u2r, True))),
-    ]
-    _ = u_const
-    is_done = sp.Eq(done_b, 1)
-    z1_ok = ((sp.Abs(sym["z1eff_"]) <= e_z) | (steer1 > half)) & (need1 < half)
-    z2_ok = ((sp.Abs(z2_x) <= e_z) | (steer2 > half)) & (need2 < half)
-    mode_out = sp.Symbol("modeo_", real=True)
-    dec2.append((mode_out, _pw((0, is_done), (mode_a, True))))
-    outputs = [
-        u1o, u2o,
-        sp.Integer(1),  # started
-        th,
-        mode_out,
-        done_b,
-        _pw((cycle_m, is_done), (cycle_n, True)),
-        _pw((target_m, is_done), (target_a, True)),
-        _pw((speed_m, is_done), (speed_a, True)),
-        _pw((0, is_done), (fin2, True)),
-        _pw((psi_prev_m, is_done), (psi_store + dpsi, True)),
-        _pw((sign_m, is_done), (sign_a, True)),
-        nch_m + _pw((1, sp.Ne(mode_out, mode_m) & sp.Eq(started_b, 1)), (0, True)),
-        _pw((size, sp.Eq(started_b, 0) | ((over > sp.Rational(1, 2)) & sp.Ne(cycle_n, cycle_m))),
-            (size_c_m, True)),
-        _pw((k_m, is_done), (k_a, True)),
-        _pw((rmax_m, is_done), (rmax_n, True)),
-        _pw((plan1_m, is_done | (over < half)), (-1, steer1 > half),
-            (0, sp.Ne(cycle_n, cycle_m) | z1_ok | sp.Eq(new_mode, 3) | sp.Eq(new_mode, 7)),
-            (sym["choice_"] + 1, True)),
-        _pw((plan2_m, is_done | (over < half)), (-1, steer2 > half),
-            (0, sp.Ne(cycle_n, cycle_m) | ~z1_ok | z2_ok | sp.Eq(new_mode, 4) | sp.Eq(new_mode, 7)),
-            (sym["grow2_"] + 1, True)),
-    ]
-    lazy = mid_lazy + law_steps[i_psi:] + dec
-    steps = pre + law_steps[:i_psi] + mid + lazy + dec2
-    LAZY[fig.gamma_key] = (over, {s for s, _ in lazy})
+    g2_d2 = sp.diff(dyn.xi_dot[4], mu1).subs(phi, fig.gamma_c + sp.pi / 2)  # z2_dot/mu1 at D2
+    prog_steps, prog = _progress(clk, coords, fig, k4, g2_d2)
+    tol_steps, tols = _tolerances(coords, prog, clk)
+    hyst_steps, hyst = _law_with_hysteresis(law_steps[i_psi:], coords, prog, clk, tols)
+    lo = dict(zip(LAW_OUTPUTS, [e.subs({eps_phi: tols.phi, eps_r: tols.r, eps_z: tols.z}) for e in law_out],
+                  strict=True))
+    dec_steps, dec = _decide(coords, prog, clk, lo, tols, hyst, fig, k4, g2_d2)
+    act_steps, outputs = _act(coords, prog, clk, dec, fig, dyn, lo, tols)
+    lazy = tol_steps + hyst_steps + dec_steps  # evaluated only where a phase is over
+    steps = clk_steps + law_steps[:i_psi] + prog_steps + lazy + act_steps
+    LAZY[fig.gamma_key] = (prog.over, {s for s, _ in lazy})
     return steps, outputs
 
 
-# --- scalar Python kernel (math module, lazy conditionals, CSE) ---------------------------
+# --- the generated function's arguments ------------------------------------------------------
 
 _inv = sp.Function("_inv")  # 1/b that is inf (not ZeroDivisionError) at b = 0, as in NumPy and C
 
@@ -354,14 +650,18 @@ def digital_specs(figs, invs, dyns) -> list:
 
     args = [Arg("x", X, "measured state (x1, ..., x5) of (1)"),
             Arg("m", M, f"controller memory ({', '.join(MEMORY)}); all zeros = not started"),
+            Arg("t", (t_in,), "time stamp of the measurement (s); without one, t_prev + dt", vector=False),
             Arg("alpha", (alpha,), "aspect ratio alpha > 0 of the loop (14)", vector=False),
             Arg("dt", (dt,), "sampling period > 0 (u is held for dt)", vector=False),
             Arg("tol", (tol,), "done once max|x_i| <= tol; u = 0 from then on", vector=False),
             Arg("u_max", (u_max,), "|u_i| <= u_max by slowing down; 0: no limit", vector=False),
+            Arg("u_min", (u_min,), "the smallest |u_i| the actuator expresses (a quantum); 0: none", vector=False),
             Arg("theta", (theta_in,), "pre-rotation angle, used when theta_fixed = 1", vector=False),
             Arg("theta_fixed", (theta_fixed,), "1: use theta; 0: (34) from the first sample", vector=False),
             Arg("direction", (direction,), "plan input of the law (see crosschain_law_*)", vector=False),
-            Arg("d2_point", (d2_point,), "plan input of the law (see crosschain_law_*)", vector=False)]
+            Arg("d2_point", (d2_point,), "plan input of the law (see crosschain_law_*)", vector=False),
+            Arg("delay", (delay,), "samples between the measurement and the start of its input (0, 1, 2)",
+                vector=False)]
     out = []
     for g, k in (("0", "g0"), ("pi", "gpi")):
         steps, outputs = digital_program(figs[g], invs[g], dyns[g])
