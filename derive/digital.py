@@ -54,7 +54,7 @@ MEMORY = ("started", "theta", "mode", "status", "cycle", "target", "speed", "sig
           "size_cycle", "k", "r_max", "plan_end", "plan_d2", "tau_prev", "sig_prev", "rate", "cmd", "tau0",
           "n_phase", "n_land", "arrive", "psi_set", "size0", "stall", "n_phases", "q1_u1", "q1_u2", "q2_u1",
           "q2_u2", "q3_u1", "q3_u2", "t_prev", "x1_prev", "x2_prev", "gx1", "gu1", "gx2", "gu2",
-          "e1_prev", "e2_prev", "noise_c0", "noise_c1")
+          "e1_prev", "e2_prev", "noise_c0", "noise_c1", "n_stop")
 NM = len(MEMORY)
 M = sp.symbols(f"m0:{NM}", real=True)
 MEM = dict(zip(MEMORY, M, strict=True))
@@ -89,15 +89,15 @@ WATCHDOG = sp.Rational(2, 5)  # a phase whose measured progress is < 0.4 x the c
 DRIFT_MAX = sp.Rational(1, 20)  # a mu1 phase whose psi left its set by 0.05 rad ends
 K_HOLD = sp.Rational(1, 2)  # mu1 phases hold psi on their set: mu2 = -K_HOLD (psi - set)/dt
 HOLD_MAX = 1  # at most 1 rad/s
-K_BALL = 6  # the state never leaves K_BALL x the homogeneous size of the cycle start / first sample
+K_BALL = 16  # the state never leaves K_BALL x the homogeneous size of the cycle start / first sample (the law's own excursion reaches 8.6 x on [-2, 2]^5)
 CONTRACT = sp.Rational(9, 10)  # a cycle that starts above 0.9 x the previous start did not contract
 N_STALL = 3  # three such cycles in a row: STALLED
+N_STOP = 6  # a cycle whose phases are stopped by the watchdog 6 times in a row ends (and did not contract)
 CYCLES_MAX = 60  # EXHAUSTED after this many cycles
 PHASES_MAX = 1500  # or this many phases
-T_GAIN = 2  # s: the actuator gain estimate forgets with this time constant
-W_PRIOR = sp.Rational(1, 10)  # its prior: gain 1, worth one sample at |u_i| = 0.1
+W_PRIOR = sp.Rational(1, 10)  # the gain estimate's prior: gain 1, worth one sample at |u_i| = 0.1
 GAIN_MIN, GAIN_MAX = sp.Rational(1, 2), 2
-T_NOISE = 1  # s: the measurement-noise estimate forgets with this time constant
+N_NOISE = 200  # samples: the measurement-noise estimate forgets with this time constant
 N_SIG = 6  # no decision finer than N_SIG x the measured noise (the max of 5 Gaussians over 1e4 samples ~ 4.7)
 PHI_TOL_MAX = sp.pi / 8  # the law's psi tolerance, widened by the noise on small loops, at most pi/8
 HALF = sp.Rational(1, 2)
@@ -181,7 +181,7 @@ class Clock:
 
 
 def _clock() -> tuple[Steps, Clock]:
-    started, h_prev, th, lam = _syms("started_b_ hprev_ th_ lam_")
+    started, h_prev, th = _syms("started_b_ hprev_ th_")
     ya = _syms("ya1:6")
     xp = _syms("xp1:6")
     applied = _syms("ap1:3")
@@ -194,16 +194,17 @@ def _clock() -> tuple[Steps, Clock]:
         (h_prev, _pw((t_in - m["t_prev"], sp.Eq(started, 1) & (t_in > m["t_prev"])), (dt, True))),
     ]
     # the actuator's gains, measured: over the last sample x1, x2 moved by g_i a_i h exactly ((1):
-    # x1' = u1, x2' = u2), a the input sent `delay` samples before it; least squares with forgetting
+    # x1' = u1, x2' = u2), a the input sent `delay` samples before it; least squares over the run
+    # (no forgetting: an actuator's gain is a constant, and the small inputs of the last cycles
+    # carry too little information to replace what the first cycle measured)
     steps += [(applied[i], _pw((m[f"q3_u{i + 1}"], delay > sp.Rational(3, 2)), (m[f"q2_u{i + 1}"], delay > HALF),
                                (m[f"q1_u{i + 1}"], True))) for i in range(2)]
-    steps.append((lam, sp.Max(0, 1 - h_prev / T_GAIN)))
     prior = (W_PRIOR * dt) ** 2
     for i in range(2):
         gx, gu = sums[2 * i], sums[2 * i + 1]
         ah = applied[i] * h_prev
-        steps += [(gx, _pw((lam * m[f"gx{i + 1}"] + (X[i] - m[f"x{i + 1}_prev"]) * ah, sp.Eq(started, 1)), (0, True))),
-                  (gu, _pw((lam * m[f"gu{i + 1}"] + ah**2, sp.Eq(started, 1)), (0, True))),
+        steps += [(gx, _pw((m[f"gx{i + 1}"] + (X[i] - m[f"x{i + 1}_prev"]) * ah, sp.Eq(started, 1)), (0, True))),
+                  (gu, _pw((m[f"gu{i + 1}"] + ah**2, sp.Eq(started, 1)), (0, True))),
                   (gain[i], _clip((gx + prior) / (gu + prior), GAIN_MIN, GAIN_MAX))]
     # the measurement noise, measured: x1 and x2 follow x_k = x_{k-1} + g a h exactly, so the
     # innovations e_k = n_k - n_{k-1} + w_k of white noise n and a white disturbance w (untold
@@ -215,7 +216,7 @@ def _clock() -> tuple[Steps, Clock]:
     for i in range(2):
         steps.append((innov[i], _pw((X[i] - m[f"x{i + 1}_prev"] - gain[i] * applied[i] * h_prev, sp.Eq(started, 1)),
                                     (0, True))))
-    steps += [(lam_n, sp.Max(0, 1 - h_prev / T_NOISE)),
+    steps += [(lam_n, 1 - sp.Rational(1, N_NOISE)),
               (c0, _pw((lam_n * m["noise_c0"] + (1 - lam_n) * (innov[0] ** 2 + innov[1] ** 2) / 2, sp.Eq(started, 1)),
                        (0, True))),
               (c1, _pw((lam_n * m["noise_c1"] + (1 - lam_n) * (innov[0] * m["e1_prev"] + innov[1] * m["e2_prev"]) / 2,
@@ -261,6 +262,7 @@ class Progress:
     kk: sp.Symbol  # travel speed of a phase started now
     rmax: sp.Symbol  # the largest loop of the cycle so far
     done: sp.Symbol  # 1: max|x_i| <= tol measured (at the instant the new input starts)
+    stop: sp.Symbol  # 1: the watchdog stopped the phase
 
 
 def _ball(xb, size, k) -> sp.Basic:
@@ -310,15 +312,16 @@ def _progress(clk: Clock, c: Coords, fig: Figure8, k4, g2_d2) -> tuple[Steps, Pr
                     | _is(out_c)), (0, True))),
         # a cycle ends with Case 1, or Case 2 when no Case 1 follows, or when it leaves its ball
         (cyc_end, _pw((1, started & _is(over) & (sp.Eq(mode_m, MODE["D_TO_ZERO"]) | _is(out_c)
+                                                    | (_is(stop) & (m["n_stop"] >= N_STOP - 1))
                                                     | (sp.Eq(mode_m, MODE["R_TO_ZERO"])
                                                        & (sp.Abs(xb[1]) <= TOL_FLOOR * tol)))), (0, True))),
         (cyc, _pw((m["cycle"] + 1, ~started | _is(cyc_end)), (m["cycle"], True))),
         # the travels of later cycles are faster; a cycle that did not contract travels slower
-        (kk, _pw((1, cyc <= 1), (sp.Min(K_MAX, H_RES / dt) / (1 + m["stall"]), True))),
+        (kk, _pw((1, cyc <= 1), (sp.Min(K_MAX, H_RES / dt), True))),
         (rmax, _pw((r_x, sp.Ne(cyc, m["cycle"])), (sp.Max(m["r_max"], r_x), True))),
     ]
     _ = cg
-    return steps, Progress(tau, rate, psi_u, psi_err, over, out_c, cyc_end, cyc, kk, rmax, done)
+    return steps, Progress(tau, rate, psi_u, psi_err, over, out_c, cyc_end, cyc, kk, rmax, done, stop)
 
 
 # --- stage 4: where a phase is over, the law decides the next one -----------------------------
@@ -601,6 +604,7 @@ def _act(c: Coords, p: Progress, clk: Clock, dc: Decision, fig: Figure8, dyn: Mu
         "size0": _pw((size, sp.Eq(clk.started, 0)), (m["size0"], True)),
         "stall": active(dc.stall, m["stall"]),
         "n_phases": m["n_phases"] + _pw((1, over), (0, True)),
+        "n_stop": _pw((0, over & ~_is(p.stop)), (m["n_stop"] + 1, over), (m["n_stop"], True)),
         "q1_u1": u1o, "q1_u2": u2o, "q2_u1": m["q1_u1"], "q2_u2": m["q1_u2"],
         "q3_u1": m["q2_u1"], "q3_u2": m["q2_u2"],
         "t_prev": t_in, "x1_prev": X[0], "x2_prev": X[1],
