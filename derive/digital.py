@@ -265,6 +265,19 @@ class Progress:
     stop: sp.Symbol  # 1: the watchdog stopped the phase
 
 
+def far_end_radius(fig: Figure8, c: "Coords", b, k4) -> sp.Expr:
+    """r* of the z1 phase on side b of the far end of D1: z1 = 0 there, r*^3 = r^3 + z1_b / (b k4).
+
+    z1_b = x4_bar - F(r, d, phi_b) is z1 on side b (phi_b = phi continued to that side of the branch
+    cut): it does not move with mu2, so neither does r* when psi is held onto the set (at the far
+    end itself it is r*^3 = b x4_bar / k4, as x4_bar - F = x4_bar - b k4 r^3 there).
+    """
+    phi_far = fig.gamma_c + b * sp.pi
+    phi_b = phi_far + _wrap(c.phi - phi_far)
+    z1_b = c.xb[3] - fig.F[1].subs({r: c.r, d: c.d, phi: phi_b}, simultaneous=True)
+    return sp.cbrt(sp.Max(c.r**3 + z1_b / (b * k4), 0))
+
+
 def _ball(xb, size, k) -> sp.Basic:
     """The state is outside k x the homogeneous size `size` (weights 1, 1, 2, 3, 3)."""
     s = k * size
@@ -281,7 +294,7 @@ def _progress(clk: Clock, c: Coords, fig: Figure8, k4, g2_d2) -> tuple[Steps, Pr
     tau, prog_exp, rate, psi_u, psi_err, over, out_c, cyc_end, cyc, kk, rmax, done, xinf, stop = _syms(
         "tauc_ pexp_ rate_ psiu_ psierr_ over_ outc_ cycend_ cyclen_ kk_ rmaxn_ done_b_ xinf_ stop_")
     mode_m, sign_m, target_m, k_m = m["mode"], m["sign"], m["target"], m["k"]
-    rstar = sp.cbrt(sp.Max(target_m * xb[3], 0) / k4)  # the far end's r*; target holds the branch b
+    rstar = far_end_radius(fig, c, target_m, k4)  # target holds the branch b
     started = sp.Eq(clk.started, 1)
     steps: Steps = [
         (xinf, sp.Max(*[sp.Abs(v) for v in clk.xp])),
@@ -433,7 +446,7 @@ def _decide(c: Coords, p: Progress, clk: Clock, lo: dict, tols, hyst, fig: Figur
     new_mode, new_sign, psi0, new_target, tau0, arrive, stall, status = _syms(
         "nmode_ nsign_ psi0_ ntarget_ tau0_ narrive_ nstall_ nstatus_")
     started = sp.Eq(clk.started, 1)
-    rz = sp.cbrt(sp.Max(new_target * xb[3], 0) / k4)
+    rz = far_end_radius(fig, c, new_target, k4)
     g2 = g2_d2.subs(r, r_x)
     steps: Steps = [
         # the law's tolerances follow the cycle's loop, so it can call a state "origin" that is

@@ -64,7 +64,7 @@ def run_zoh_batch(x0s, *, dt: float, alpha: float = 1.0, gamma: float = math.pi,
         meas = xa + rng.normal(0.0, noise, xa.shape) if noise > 0 else xa
         U, Mn = step_batch(meas, M[active], dt=dt, alpha=alpha, gamma=gamma, tol=tol, u_max=u_max)
         started = M[active, _I["started"]] > 0.5
-        done_now = Mn[:, _I["done"]] > 0.5
+        done_now = Mn[:, _I["status"]] > 0.5
         changed = started & (Mn[:, _I["mode"]] != M[active, _I["mode"]])
         # the switch into Case 0 (done: u = 0 for good) ends the run; it is counted apart
         single[active] |= changed & changed_prev[active] & ~done_now
@@ -76,8 +76,8 @@ def run_zoh_batch(x0s, *, dt: float, alpha: float = 1.0, gamma: float = math.pi,
         cyc_seen[active] = Mn[:, _I["cycle"]]
         M[active] = Mn
         u_peak[active] = np.maximum(u_peak[active], np.abs(U).max(axis=1))
-        done = Mn[:, _I["done"]] > 0.5
-        t_done[active[done]] = k * dt
+        done = Mn[:, _I["status"]] > 0.5  # ended: reached, or a status that says why not
+        t_done[active[done & (Mn[:, _I["status"]] < 1.5)]] = k * dt
         X[active] = flow_constant_input(xa, U, dt)
         active = active[~done]
     err = np.abs(X).max(axis=1)

@@ -1,13 +1,15 @@
 """The switched law of Section III-D as a sampled-data hybrid controller with memory.
 
-``u = ctrl(x)`` exactly once per sample; the plant holds u for ``dt``. The step is the
-generated ``crosschain_digital_step_<g0|gpi>`` (derive/digital.py, one SymPy program
-emitted as a scalar Python kernel, NumPy, CasADi and C); this module validates the
-arguments, keeps the memory vector and names its fields.
+``u = ctrl(x)`` (or ``ctrl(x, t=stamp)``) exactly once per sample; the plant holds u for one
+sample, ``delay`` samples after the measurement. The step is the generated
+``crosschain_digital_step_<g0|gpi>`` (derive/digital.py, one SymPy program emitted as a scalar
+Python kernel, NumPy, CasADi and C); this module validates the arguments, keeps the memory
+vector and names its fields and the status.
 """
 
 from __future__ import annotations
 
+import enum
 import math
 
 import numpy as np
@@ -22,30 +24,67 @@ N_MEMORY = len(MEMORY_FIELDS)
 _I = {name: i for i, name in enumerate(MEMORY_FIELDS)}
 _STEP = (_scalar.crosschain_digital_step_g0, _scalar.crosschain_digital_step_gpi)
 _NUMPY_STEP = ("crosschain_digital_step_g0", "crosschain_digital_step_gpi")
+_IT, _ISTATUS = _I["t_prev"], _I["status"]
+# the paper's law travels its loop at |mu2| = 1 rad/s; a held travel needs an angle per sample of at
+# most 0.2 rad (8 samples per quarter loop) to follow the loop (docs/digital.md, "Sample times")
+DT_MAX = 0.2
+MAX_DELAY = 2
+
+DigitalStatus = enum.IntEnum("DigitalStatus", [(row[1], row[0]) for row in _scalar.STATUS_TABLE])
+DigitalStatus.__doc__ = ("Status of a DigitalController (the generated status table): RUNNING, or why it has ended: "
+                         + "; ".join(f"{row[1]}: {row[2]}" for row in _scalar.STATUS_TABLE[1:]) + ".")
+_MEANING = {row[0]: row[2] for row in _scalar.STATUS_TABLE}
+
+
+def _delay(value) -> int:
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or not 0 <= value <= MAX_DELAY:
+        raise ValueError(f"delay: must be a whole number of samples in 0..{MAX_DELAY}, got {value!r}")
+    return int(value)
+
+
+def _stamp(t, t_prev: float, started: bool) -> float:
+    """A time stamp: finite and after the previous one."""
+    try:
+        value = float(t)
+    except (TypeError, ValueError):
+        raise ValueError(f"t: expected a time stamp (a finite float, seconds), got {t!r}") from None
+    if not math.isfinite(value):
+        raise ValueError(f"t: must be finite, got {value!r}")
+    if started and value <= t_prev:
+        raise ValueError(f"t: time stamps must increase from sample to sample, got {value!r} after {t_prev!r}")
+    return value
 
 
 class DigitalController:
     """The switched feedback of Section III-D (corrected) as a digital controller with memory.
 
-    Call it once per sample with the measured state; hold the returned input for ``dt``.
-    A phase (travel along the loop, z1 at the far end of D1, z2 at D2, r -> 0, d -> 0,
-    exit from D, enlarge) ends when its closed-form remaining time runs out; the last
-    sample of a phase is scaled so that its set is reached at the sample instant. After a
-    cycle the residual is steered again with tolerances scaled to its size, down to
-    ``tol``. See docs/digital.md.
+    Call it once per sample with the measured state (and, when known, its time stamp); hold the
+    returned input for one sample. Every sample re-decides the current phase from the measured
+    state: a phase ends when it has arrived on its set (its closed-form remaining time), and the
+    last samples are scaled by the rate at which the state was measured to approach it; a phase
+    that stops progressing ends (watchdog) and the law decides again. After a cycle the residual
+    is steered again with tolerances scaled to its size, down to ``tol``; a cycle that does not
+    contract is counted, and the controller ends with a status that says why instead of looping.
+    The actuator's gains and the measurement noise are measured along the run. See docs/digital.md.
 
     Parameters
     ----------
     dt : float
-        Sampling period, > 0.
+        Sampling period, in (0, DT_MAX] s.
     alpha : float
         Aspect ratio of the loop (14), > 0.
     gamma : {0, pi}
         Final reference of phi (43).
     tol : float
-        ``done`` once max|x_i| <= tol; u = 0 from then on.
+        ``reached`` once max|x_i| <= tol was measured; u = 0 from then on.
     u_max : float, optional
         |u_i| <= u_max at every sample, by slowing the phase down ((1) is driftless).
+    u_min : float, optional
+        The smallest |u_i| the actuator expresses (a quantum): no phase is slowed below it.
+    delay : {0, 1, 2}
+        Samples between a measurement and the start of its input (computation, transport): the
+        controller predicts the state at that instant with the exact hold flow of the inputs it
+        has already sent.
     theta : float, optional
         Pre-rotation angle (34)-(39); None fixes it from the first sample by (34).
     direction, d2_point : {0, 1, -1}
@@ -66,15 +105,15 @@ class DigitalController:
     >>> import numpy as np, crosschain
     >>> ctrl = crosschain.DigitalController(1e-2)
     >>> x = np.array(crosschain.PAPER_X0)
-    >>> for _ in range(3000):
+    >>> while not ctrl.done:
     ...     x = crosschain.flow_constant_input(x, ctrl(x), 1e-2)
-    >>> ctrl.done, bool(np.abs(x).max() <= 1e-6)
+    >>> ctrl.reached, bool(np.abs(x).max() <= 1e-6)
     (True, True)
     """
 
     def __init__(self, dt: float, *, alpha: float = 1.0, gamma: float = math.pi, tol: float = 1e-6,
-                 u_max: float | None = None, theta: float | None = None, direction: int = 0,
-                 d2_point: int = 0, design=None) -> None:
+                 u_max: float | None = None, u_min: float | None = None, delay: int = 0,
+                 theta: float | None = None, direction: int = 0, d2_point: int = 0, design=None) -> None:
         # one Design (crosschain.Design) carries alpha, gamma, theta and the plan, validated there
         self.design = design_from(design, alpha=alpha, gamma=gamma, theta=theta, direction=direction,
                                   d2_point=d2_point)
@@ -86,6 +125,9 @@ class DigitalController:
         self.dt = positive(dt, "dt")
         if self.dt < MIN_DT:
             raise ValueError(f"dt: must be >= {MIN_DT:g}, got {self.dt:g}")
+        if self.dt > DT_MAX:
+            raise ValueError(f"dt: must be <= {DT_MAX:g} s, got {self.dt:g}: the law travels its loop at 1 rad/s "
+                             f"and a held travel needs at most {DT_MAX:g} rad per sample to follow it")
         self.alpha = self.design.alpha
         self.gamma_index = self.design.gamma.index
         self.gamma = self.design.gamma.value
@@ -94,19 +136,24 @@ class DigitalController:
             raise ValueError(f"tol: the done tolerance must be <= {MAX_REACH_TOL:g} (a larger one is no target), "
                              f"got {self.tol:g}")
         self.u_max = None if u_max is None else positive(u_max, "u_max")
+        self.u_min = None if u_min is None else positive(u_min, "u_min")
+        if self.u_min is not None and self.u_max is not None and self.u_min >= self.u_max:
+            raise ValueError(f"u_min: must be below u_max = {self.u_max:g}, got {self.u_min:g}")
+        self.delay = _delay(delay)
         self.theta = self.design.theta
         self.direction = self.design.direction
         self.d2_point = self.design.d2_point
         self._step = _STEP[self.gamma_index]
         self._par = (self.alpha, self.dt, self.tol, 0.0 if self.u_max is None else self.u_max,
-                     0.0 if self.theta is None else self.theta, 0.0 if self.theta is None else 1.0,
-                     float(self.direction), float(self.d2_point))
+                     0.0 if self.u_min is None else self.u_min, 0.0 if self.theta is None else self.theta,
+                     0.0 if self.theta is None else 1.0, float(self.direction), float(self.d2_point),
+                     float(self.delay))
         self._m: tuple[float, ...] = (0.0,) * N_MEMORY
 
     # --- the pure step (python-control, batch and replay use it) ---------------------------
 
-    def step(self, memory, x) -> tuple[np.ndarray, np.ndarray]:
-        """(u, memory') for the measured state x and memory, without changing ``self``.
+    def step(self, memory, x, t: float | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """(u, memory') for the measured state x, its time stamp t and memory, without changing ``self``.
 
         Parameters
         ----------
@@ -114,6 +161,8 @@ class DigitalController:
             Controller memory (all zeros: not started).
         x : array_like, shape (5,)
             Measured state.
+        t : float, optional
+            Time stamp of the measurement (s), after the previous one; None: the previous plus dt.
 
         Returns
         -------
@@ -126,11 +175,16 @@ class DigitalController:
         xs, single = as_array(x, "x", 5)
         if not single:
             raise ValueError("x: expected one state of shape (5,)")
-        out = self._step(xs.tolist(), m.tolist(), *self._par)
+        ml = m.tolist()
+        ts = ml[_IT] + self.dt if t is None else _stamp(t, ml[_IT], ml[0] > 0.5)
+        out = self._step(xs.tolist(), ml, ts, *self._par)
         return np.array(out[:2]), np.array(out[2:])
 
-    def __call__(self, x) -> np.ndarray:
-        """u for the measured state x (call exactly once per sample), shape (2,)."""
+    def __call__(self, x, t: float | None = None) -> np.ndarray:
+        """u for the measured state x with time stamp t (None: the last one plus dt), shape (2,).
+
+        Call exactly once per sample; the input is applied ``delay`` samples later and held for one.
+        """
         try:
             xs = [float(v) for v in x]
         except (TypeError, ValueError):
@@ -139,7 +193,9 @@ class DigitalController:
             xs = as_array(x, "x", 5)[0].tolist()  # raises the ValueError naming x
             if len(xs) != 5:
                 raise ValueError("x: expected one state of shape (5,)")
-        out = self._step(xs, self._m, *self._par)
+        m = self._m
+        ts = m[_IT] + self.dt if t is None else _stamp(t, m[_IT], m[0] > 0.5)
+        out = self._step(xs, m, ts, *self._par)
         self._m = out[2:]
         return np.array(out[:2])
 
@@ -167,9 +223,14 @@ class DigitalController:
         return round(float(memory[_I["mode"]]))
 
     @staticmethod
+    def status_of(memory) -> DigitalStatus:
+        """The status held in a memory vector."""
+        return DigitalStatus(round(float(memory[_ISTATUS])))
+
+    @staticmethod
     def done_of(memory) -> bool:
-        """True when the memory says the state was within tol."""
-        return float(memory[_I["done"]]) > 0.5
+        """True when the memory says the controller has ended (reached tol, or why not: status_of)."""
+        return float(memory[_ISTATUS]) > 0.5
 
     @property
     def mode(self) -> Mode:
@@ -177,9 +238,30 @@ class DigitalController:
         return Mode(self.mode_of(self._m))
 
     @property
+    def status(self) -> DigitalStatus:
+        """RUNNING, REACHED, or why the controller ended without reaching tol (STALLED, DIVERGING, EXHAUSTED)."""
+        return self.status_of(self._m)
+
+    @property
     def done(self) -> bool:
-        """True once max|x_i| <= tol was measured; u = 0 from then on."""
-        return self.done_of(self._m)
+        """True once the controller has ended: reached tol (``reached``) or not converging (``status``,
+        ``reason``); u = 0 from then on. A loop ``while not ctrl.done`` always ends."""
+        return self._m[_ISTATUS] > 0.5
+
+    @property
+    def reached(self) -> bool:
+        """True once max|x_i| <= tol was measured (at the instant the last input ends, with a delay)."""
+        return self.status is DigitalStatus.REACHED
+
+    @property
+    def reason(self) -> str:
+        """Why the controller is where it is, in one line (the status and the sizes it was judged on)."""
+        m = dict(zip(MEMORY_FIELDS, self._m, strict=True))
+        text = f"{self.status.name}: {_MEANING[self.status.value]}"
+        if self.status.value > 1:
+            text += (f" (after {int(m['cycle'])} cycles and {int(m['n_phases'])} phases; homogeneous size at the last "
+                     f"cycle start {m['size_cycle']:.3g}, at the first sample {m['size0']:.3g})")
+        return text
 
     @property
     def started(self) -> bool:
@@ -187,7 +269,7 @@ class DigitalController:
 
     @property
     def cycle(self) -> int:
-        """Cycles started so far (a cycle ends with Case 2 or Case 1; the next steers the residual)."""
+        """Cycles started so far (a cycle ends with Case 1, or Case 2 when no Case 1 follows)."""
         return int(self._m[_I["cycle"]])
 
     @property
@@ -208,11 +290,13 @@ class DigitalController:
 
     def __repr__(self) -> str:
         return (f"DigitalController(dt={self.dt}, alpha={self.alpha}, gamma={self.gamma}, tol={self.tol}, "
-                f"u_max={self.u_max}, theta={self.theta}, direction={self.direction}, d2_point={self.d2_point})")
+                f"u_max={self.u_max}, u_min={self.u_min}, delay={self.delay}, theta={self.theta}, "
+                f"direction={self.direction}, d2_point={self.d2_point})")
 
 
 def step_batch(X, M, *, dt: float, alpha=1.0, gamma: float = math.pi, tol: float = 1e-6, u_max: float = 0.0,
-               theta=None, direction=0, d2_point=0) -> tuple[np.ndarray, np.ndarray]:
+               u_min: float = 0.0, delay: int = 0, theta=None, direction=0, d2_point=0,
+               t=None) -> tuple[np.ndarray, np.ndarray]:
     """One sample for a batch of independent controllers (vectorised generated NumPy step).
 
     Parameters
@@ -223,8 +307,12 @@ def step_batch(X, M, *, dt: float, alpha=1.0, gamma: float = math.pi, tol: float
         Their memories.
     alpha, theta : float or array_like of shape (n,)
         Per-controller design (theta None: (34) at each controller's first sample).
-    u_max : float
-        0 for no limit.
+    u_max, u_min : float
+        0 for no limit / no minimum.
+    delay : {0, 1, 2}
+        Samples between the measurement and the start of its input.
+    t : float or array_like of shape (n,), optional
+        Time stamps of the measurements; None: each controller's previous stamp plus dt.
 
     Returns
     -------
@@ -234,59 +322,12 @@ def step_batch(X, M, *, dt: float, alpha=1.0, gamma: float = math.pi, tol: float
     from crosschain._generated import numpy_kernels as K
 
     fn = getattr(K, _NUMPY_STEP[gamma_index(gamma)])
+    M = np.asarray(M, dtype=float)
+    stamps = M[..., _IT] + dt if t is None else np.broadcast_to(np.asarray(t, dtype=float), M.shape[:-1])
     fixed = 0.0 if theta is None else 1.0
     th = 0.0 if theta is None else theta
-    out = fn(X, M, alpha, dt, tol, u_max, th, fixed, direction, d2_point)
+    out = fn(X, M, stamps, alpha, dt, tol, u_max, u_min, th, fixed, direction, d2_point, float(_delay(delay)))
     return out[:, :2], out[:, 2:]
 
 
-
-
-
-class CDigitalController(DigitalController):
-    """The same controller, its step in compiled C (generated/c/crosschain_digital.c via ctypes).
-
-    Same parameters and protocol as DigitalController; needs gcc once (crosschain.compile_library).
-    Used to check that the C and Python controllers give the same inputs, and by C users as the
-    reference of the struct API (crosschain_digital_init / _step).
-    """
-
-    def __init__(self, dt: float, *, library=None, **kw) -> None:
-        import ctypes
-
-        from crosschain._backends.build import cdll, compile_library
-
-        super().__init__(dt, **kw)
-        lib = cdll(compile_library() if library is None else library)
-
-        class _State(ctypes.Structure):
-            _fields_ = [("gamma_pi", ctypes.c_int), ("par", ctypes.c_double * 8),
-                        ("m", ctypes.c_double * N_MEMORY)]
-
-        self._state = _State()
-        self._x = (ctypes.c_double * 5)()
-        self._u = (ctypes.c_double * 2)()
-        init = lib.crosschain_digital_init
-        init.argtypes = [ctypes.POINTER(_State), ctypes.c_double, ctypes.c_double, ctypes.c_int, ctypes.c_double,
-                         ctypes.c_double, ctypes.c_double, ctypes.c_int, ctypes.c_int, ctypes.c_int]
-        init.restype = ctypes.c_int
-        p = self._par
-        if init(ctypes.byref(self._state), self.dt, self.alpha, self.gamma_index, self.tol, p[3], p[4], int(p[5]),
-                self.direction, self.d2_point):
-            raise ValueError("crosschain_digital_init rejected the parameters")
-        self._cstep = lib.crosschain_digital_step
-        self._cstep.argtypes = [ctypes.POINTER(_State), ctypes.c_void_p, ctypes.c_void_p]
-        self._cstep.restype = ctypes.c_int
-        self._ref = ctypes.byref(self._state)
-
-    def __call__(self, x) -> np.ndarray:
-        xs = as_array(x, "x", 5)[0]
-        if xs.ndim != 1:
-            raise ValueError("x: expected one state of shape (5,)")
-        self._x[:] = xs.tolist()
-        self._state.m[:] = self._m
-        if self._cstep(self._ref, self._x, self._u):
-            raise RuntimeError("crosschain_digital_step failed")
-        self._m = tuple(self._state.m)
-        return np.array(self._u[:])
-__all__ = ["MEMORY_FIELDS", "N_MEMORY", "CDigitalController", "DigitalController", "step_batch"]
+__all__ = ["DT_MAX", "MEMORY_FIELDS", "N_MEMORY", "DigitalController", "DigitalStatus", "step_batch"]
