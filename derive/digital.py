@@ -53,7 +53,8 @@ from derive.transform import Figure8, Inverse, Steps
 MEMORY = ("started", "theta", "mode", "status", "cycle", "target", "speed", "sign", "psi_prev", "n_changes",
           "size_cycle", "k", "r_max", "plan_end", "plan_d2", "tau_prev", "sig_prev", "rate", "cmd", "tau0",
           "n_phase", "n_land", "arrive", "psi_set", "size0", "stall", "n_phases", "q1_u1", "q1_u2", "q2_u1",
-          "q2_u2", "q3_u1", "q3_u2", "t_prev", "x1_prev", "x2_prev", "gx1", "gu1", "gx2", "gu2",
+          "q2_u2", "q3_u1", "q3_u2", "t_prev", "x1_prev", "x2_prev", "saa1", "sa1", "s111", "sxa1", "sx1", "saa2", "sa2",
+          "s112", "sxa2", "sx2", "see1", "see2", "n_samp", "ua1", "ua2", "looped", "pending", "n_finish", "noise_tau",
           "e1_prev", "e2_prev", "noise_c0", "noise_c1", "n_stop")
 NM = len(MEMORY)
 M = sp.symbols(f"m0:{NM}", real=True)
@@ -66,12 +67,13 @@ STATUS_TABLE = (
     (2, "STALLED", "the residual stopped contracting from cycle to cycle"),
     (3, "DIVERGING", "the state left the ball of the first sample"),
     (4, "EXHAUSTED", "the limit of cycles or phases was reached without reaching tol"),
+    (5, "BOUNDED", "within what the measurement noise or the input quantum resolves, which is above tol"),
 )
 STATUS = {row[1]: row[0] for row in STATUS_TABLE}
 
-t_in, dt, tol, u_max, u_min, theta_in, theta_fixed, delay = sp.symbols(
-    "t dt tol u_max u_min theta_in theta_fixed delay", real=True)
-PARAMS = (alpha, dt, tol, u_max, u_min, theta_in, theta_fixed, direction, d2_point, delay)
+t_in, dt, tol, u_max, u_min, theta_in, theta_fixed, delay, lag = sp.symbols(
+    "t dt tol u_max u_min theta_in theta_fixed delay lag", real=True)
+PARAMS = (alpha, dt, tol, u_max, u_min, theta_in, theta_fixed, direction, d2_point, delay, lag)
 
 # design constants of the sampled realisation (each justified in docs/digital.md)
 EPS_SNAP = sp.Rational(1, 1000)  # |psi - set| that the law counts as on the set
@@ -92,12 +94,16 @@ HOLD_MAX = 1  # at most 1 rad/s
 K_BALL = 16  # the state never leaves K_BALL x the homogeneous size of the cycle start / first sample (the law's own excursion reaches 8.6 x on [-2, 2]^5)
 CONTRACT = sp.Rational(9, 10)  # a cycle that starts above 0.9 x the previous start did not contract
 N_STALL = 3  # three such cycles in a row: STALLED
+N_FINISH = 4  # phases allowed to close the loop before a run ends without tol
 N_STOP = 6  # a cycle whose phases are stopped by the watchdog 6 times in a row ends (and did not contract)
 CYCLES_MAX = 60  # EXHAUSTED after this many cycles
 PHASES_MAX = 1500  # or this many phases
 W_PRIOR = sp.Rational(1, 10)  # the gain estimate's prior: gain 1, worth one sample at |u_i| = 0.1
 GAIN_MIN, GAIN_MAX = sp.Rational(1, 2), 2
+BIAS_MAX = sp.Rational(1, 10)  # |b| <= 0.1 (a larger bias is no actuator the law can steer with)
+BIAS_SIGNIFICANT = 4  # a measured bias is used once it exceeds 4 standard errors (6e-5 false alarms a sample)
 N_NOISE = 200  # samples: the measurement-noise estimate forgets with this time constant
+ARR_SIG = 2  # a phase arrives within 2 sigma of its remaining time's noise
 N_SIG = 6  # no decision finer than N_SIG x the measured noise (the max of 5 Gaussians over 1e4 samples ~ 4.7)
 PHI_TOL_MAX = sp.pi / 8  # the law's psi tolerance, widened by the noise on small loops, at most pi/8
 HALF = sp.Rational(1, 2)
@@ -165,7 +171,7 @@ def hold_flow(x, u, h) -> list[sp.Expr]:
     return [x[i] + h * f[i].subs(sub, simultaneous=True) for i in range(5)]
 
 
-# --- stage 1: the clock and the state at the instant the new input starts -------------------
+# --- stage 1: the clock, the actuator and the state at the instant the new input starts -----
 
 @dataclass(frozen=True)
 class Clock:
@@ -173,66 +179,103 @@ class Clock:
     h_prev: sp.Symbol  # the measured hold time of the last sample (dt before the first)
     xp: tuple[sp.Symbol, ...]  # the state when the new input starts: x advanced over the inputs in flight
     theta: sp.Symbol  # the pre-rotation in use
-    gain: tuple[sp.Symbol, sp.Symbol]  # the measured actuator gains (u applied / u sent)
-    sums: tuple[sp.Symbol, ...]  # their least-squares sums gx1, gu1, gx2, gu2
+    gain: tuple[sp.Symbol, sp.Symbol]  # the measured actuator: u applied = gain u sent + bias
+    bias: tuple[sp.Symbol, sp.Symbol]
+    sums: dict  # the least-squares sums behind them, by memory field
     innov: tuple[sp.Symbol, sp.Symbol]  # x1, x2 measured minus predicted from the last sample
     noise: tuple[sp.Symbol, sp.Symbol]  # the innovations' variance and lag-1 covariance
     sigma: sp.Symbol  # the measured noise (standard deviation)
 
 
+def _actuator(started, h_prev, applied) -> tuple[Steps, tuple, tuple, tuple, dict]:
+    """The actuator's gains and biases, measured: over the last sample x1, x2 moved by (g_i a_i + b_i) h
+    exactly ((1): x1' = u1, x2' = u2), a the input sent ``delay`` samples before it.
+
+    Weighted least squares over the whole run (an actuator's gain and bias are constants, and the
+    small inputs of the last cycles carry too little information to replace what the first cycle
+    measured), each sample weighted by 1 / (a^2 + W_PRIOR^2): an untold jitter of the hold time errs
+    in proportion to a, so the small inputs say most about b. The prior (g, b) = (1, 0) weighs one
+    sample at |a| = W_PRIOR. A bias is used once it is beyond BIAS_SIGNIFICANT of its standard errors
+    (from the weighted mean square innovation of the run): under noise or untold jitter it stays 0.
+    """
+    m = MEM
+    on = sp.Eq(started, 1)
+    prior = dt**2 / 2
+    steps: Steps = []
+    sums, weights, gain, bias = {}, [], [], []
+    for i in (1, 2):
+        w, saa, sa, s11, sxa, sx, det, g, b, se, bu = _syms(
+            f"w{i}_ saa{i}n_ sa{i}n_ s11{i}n_ sxa{i}n_ sx{i}n_ det{i}_ g{i}h_ braw{i}_ se{i}_ b{i}h_")
+        a, dx = applied[i - 1], X[i - 1] - m[f"x{i}_prev"]
+        steps_i = [(w, 1 / (a**2 + W_PRIOR**2))]
+        for sym, name, inc in ((saa, "saa", (a * h_prev) ** 2), (sa, "sa", a * h_prev**2), (s11, "s11", h_prev**2),
+                               (sxa, "sxa", dx * a * h_prev), (sx, "sx", dx * h_prev)):
+            steps_i.append((sym, _pw((m[f"{name}{i}"] + w * inc, on), (0, True))))
+            sums[f"{name}{i}"] = sym
+        steps_i += [
+            (det, (saa + prior) * (s11 + prior) - sa**2),
+            (g, _clip(((sxa + prior) * (s11 + prior) - sa * sx) / det, GAIN_MIN, GAIN_MAX)),
+            (b, ((saa + prior) * sx - sa * (sxa + prior)) / det),
+            (se, sp.sqrt(m[f"see{i}"] / sp.Max(m["n_samp"], 1) * (saa + prior) / det)),
+            (bu, _pw((_clip(b, -BIAS_MAX, BIAS_MAX), sp.Abs(b) > BIAS_SIGNIFICANT * se), (0, True))),
+        ]
+        steps += steps_i
+        gain.append(g)
+        bias.append(bu)
+        weights.append(w)
+    return steps, tuple(gain), tuple(bias), tuple(weights), sums
+
+
+def _noise(started, h_prev, applied, gain, bias, weights) -> tuple[Steps, tuple, tuple, sp.Symbol, dict]:
+    """The measurement noise, measured: x1 and x2 follow x_k = x_{k-1} + (g a + b) h exactly, so the
+    innovations e_k = n_k - n_{k-1} + w_k of white noise n and a white disturbance w (untold jitter)
+    have c0 = E[e_k^2] = 2 sigma^2 + E[w^2] and c1 = E[e_k e_{k-1}] = -sigma^2, while gain, bias, lag
+    and delay errors correlate positively: sigma^2 = 2 max(0, -c1 - c0/4) is sigma^2 for noise alone
+    and 0 where the disturbance dominates (its sample c1 is ~c0/sqrt(n))."""
+    m = MEM
+    on = sp.Eq(started, 1)
+    innov = _syms("e1n_ e2n_")
+    c0, c1, sig_hat = _syms("nc0_ nc1_ sighat_")
+    lam = 1 - sp.Rational(1, N_NOISE)
+    steps: Steps = [(innov[i], _pw((X[i] - m[f"x{i + 1}_prev"] - (gain[i] * applied[i] + bias[i]) * h_prev, on),
+                                   (0, True))) for i in range(2)]
+    # the weighted mean square innovation of the run, for the standard error of the bias
+    see, n_samp = _syms("see1n_ see2n_"), sp.Symbol("nsamp_", real=True)
+    steps += [(see[i], _pw((m[f"see{i + 1}"] + weights[i] * innov[i] ** 2, on), (0, True))) for i in range(2)]
+    steps.append((n_samp, _pw((m["n_samp"] + 1, on), (0, True))))
+    steps += [(c0, _pw((lam * m["noise_c0"] + (1 - lam) * (innov[0] ** 2 + innov[1] ** 2) / 2, on), (0, True))),
+              (c1, _pw((lam * m["noise_c1"] + (1 - lam) * (innov[0] * m["e1_prev"] + innov[1] * m["e2_prev"]) / 2,
+                        on), (0, True))),
+              (sig_hat, sp.sqrt(2 * sp.Max(0, -c1 - c0 / 4)))]
+    return steps, innov, (c0, c1), sig_hat, {"see1": see[0], "see2": see[1], "n_samp": n_samp}
+
+
 def _clock() -> tuple[Steps, Clock]:
     started, h_prev, th = _syms("started_b_ hprev_ th_")
-    ya = _syms("ya1:6")
-    xp = _syms("xp1:6")
-    applied = _syms("ap1:3")
-    sums = _syms("gx1n_ gu1n_ gx2n_ gu2n_")
-    gain = _syms("g1h_ g2h_")
+    ya, xp, applied = _syms("ya1:6"), _syms("xp1:6"), _syms("ap1:3")
     m = MEM
     steps: Steps = [
         (started, _pw((1, _is(m["started"])), (0, True))),
         # the time stamps measure the hold of the last sample; a non-increasing one counts as dt
         (h_prev, _pw((t_in - m["t_prev"], sp.Eq(started, 1) & (t_in > m["t_prev"])), (dt, True))),
     ]
-    # the actuator's gains, measured: over the last sample x1, x2 moved by g_i a_i h exactly ((1):
-    # x1' = u1, x2' = u2), a the input sent `delay` samples before it; least squares over the run
-    # (no forgetting: an actuator's gain is a constant, and the small inputs of the last cycles
-    # carry too little information to replace what the first cycle measured)
+    # the input held over the last sample: the one sent `delay` samples before it
     steps += [(applied[i], _pw((m[f"q3_u{i + 1}"], delay > sp.Rational(3, 2)), (m[f"q2_u{i + 1}"], delay > HALF),
                                (m[f"q1_u{i + 1}"], True))) for i in range(2)]
-    prior = (W_PRIOR * dt) ** 2
-    for i in range(2):
-        gx, gu = sums[2 * i], sums[2 * i + 1]
-        ah = applied[i] * h_prev
-        steps += [(gx, _pw((m[f"gx{i + 1}"] + (X[i] - m[f"x{i + 1}_prev"]) * ah, sp.Eq(started, 1)), (0, True))),
-                  (gu, _pw((m[f"gu{i + 1}"] + ah**2, sp.Eq(started, 1)), (0, True))),
-                  (gain[i], _clip((gx + prior) / (gu + prior), GAIN_MIN, GAIN_MAX))]
-    # the measurement noise, measured: x1 and x2 follow x_k = x_{k-1} + g a h exactly, so the
-    # innovations e_k = n_k - n_{k-1} + w_k of white noise n and a white disturbance w (untold
-    # jitter) have c0 = E[e_k^2] = 2 sigma^2 + E[w^2] and c1 = E[e_k e_{k-1}] = -sigma^2, while
-    # gain, bias, lag and delay errors correlate positively: sigma^2 = 2 max(0, -c1 - c0/4) is
-    # sigma^2 for noise alone and 0 where the disturbance dominates (its sample c1 is ~c0/sqrt(n))
-    innov = _syms("e1n_ e2n_")
-    c0, c1, nv, sig_hat, lam_n = _syms("nc0_ nc1_ nvar_ sighat_ lamn_")
-    for i in range(2):
-        steps.append((innov[i], _pw((X[i] - m[f"x{i + 1}_prev"] - gain[i] * applied[i] * h_prev, sp.Eq(started, 1)),
-                                    (0, True))))
-    steps += [(lam_n, 1 - sp.Rational(1, N_NOISE)),
-              (c0, _pw((lam_n * m["noise_c0"] + (1 - lam_n) * (innov[0] ** 2 + innov[1] ** 2) / 2, sp.Eq(started, 1)),
-                       (0, True))),
-              (c1, _pw((lam_n * m["noise_c1"] + (1 - lam_n) * (innov[0] * m["e1_prev"] + innov[1] * m["e2_prev"]) / 2,
-                        sp.Eq(started, 1)), (0, True))),
-              (nv, 2 * sp.Max(0, -c1 - c0 / 4)),
-              (sig_hat, sp.sqrt(nv))]
+    act_steps, gain, bias, weights, sums = _actuator(started, h_prev, applied)
+    noise_steps, innov, noise, sig_hat, noise_sums = _noise(started, h_prev, applied, gain, bias, weights)
+    sums = {**sums, **noise_sums}
+    steps += act_steps + noise_steps
     # delay samples: the inputs sent at the last `delay` samples are applied before the new one,
-    # for dt each (the later hold times are not known yet), the oldest first, at the measured gains
-    older = hold_flow(X, (gain[0] * m["q2_u1"], gain[1] * m["q2_u2"]), dt)
+    # for dt each (the later hold times are not known yet), the oldest first, by the measured actuator
+    older = hold_flow(X, [gain[i] * m[f"q2_u{i + 1}"] + bias[i] for i in range(2)], dt)
     steps += [(ya[i], _pw((older[i], delay > sp.Rational(3, 2)), (X[i], True))) for i in range(5)]
-    newer = hold_flow(ya, (gain[0] * m["q1_u1"], gain[1] * m["q1_u2"]), dt)
+    newer = hold_flow(ya, [gain[i] * m[f"q1_u{i + 1}"] + bias[i] for i in range(2)], dt)
     steps += [(xp[i], _pw((newer[i], delay > HALF), (ya[i], True))) for i in range(5)]
     # (34) at the first sample unless theta is given; 0 where x1 = x2 = 0
     steps.append((th, _pw((m["theta"], sp.Eq(started, 1)), (theta_in, _is(theta_fixed)),
                           (sp.atan2(xp[1], xp[0]), (xp[0] ** 2 + xp[1] ** 2) > 0), (0, True))))
-    return steps, Clock(started, h_prev, xp, th, gain, sums, innov, (c0, c1), sig_hat)
+    return steps, Clock(started, h_prev, xp, th, gain, bias, sums, innov, noise, sig_hat)
 
 
 # --- stage 2 is the law's coordinates: derive/law.py, at the predicted state ----------------
@@ -317,9 +360,10 @@ def _progress(clk: Clock, c: Coords, fig: Figure8, k4, g2_d2) -> tuple[Steps, Pr
                       (0, True))),
         (out_c, _pw((1, started & _ball(xb, m["size_cycle"], K_BALL)), (0, True))),
         # a watchdog: after 3 samples the measured progress must be >= WATCHDOG x the commanded one
-        (stop, _pw((1, (m["n_phase"] >= 3) & (sp.Abs(m["tau0"]) - sp.Abs(tau) < WATCHDOG * m["cmd"] - m["arrive"])),
+        (stop, _pw((1, (m["n_phase"] >= 3) & (sp.Abs(m["tau0"]) - sp.Abs(tau) < WATCHDOG * m["cmd"] - m["arrive"]
+                                                 - N_SIG * m["noise_tau"])),
                    (1, _in_modes(mode_m, "Z1_AT_FAR_END", "Z2_AT_D2", "ENLARGE_R")
-                    & (sp.Abs(psi_err) > sp.Max(DRIFT_MAX, N_SIG * clk.sigma / sp.Max(r_x, tol)))),
+                    & (sp.Abs(psi_err) > sp.Max(DRIFT_MAX, 2 * N_SIG * clk.sigma / sp.Max(r_x, tol)))),
                    (0, True))),
         (over, _pw((1, ~started | (sp.Abs(tau) <= m["arrive"]) | (m["n_land"] >= N_LAND) | _is(stop)
                     | _is(out_c)), (0, True))),
@@ -354,6 +398,8 @@ class Decision:
     steer2: sp.Symbol
     z1_ok: sp.Basic
     z2_ok: sp.Basic
+    pending: sp.Symbol  # the status the run ends with once its loop is closed (0: none)
+    noise_tau: sp.Symbol  # one standard deviation of the measured noise in the phase's remaining time
 
 
 @dataclass(frozen=True)
@@ -375,7 +421,8 @@ def _tolerances(c: Coords, p: Progress, clk: Clock) -> tuple[Steps, Tolerances]:
     steps: Steps = [
         (size, sp.Max(sp.Abs(xb[0]), sp.Abs(xb[1]), sp.sqrt(sp.Abs(xb[2])), sp.cbrt(sp.Abs(xb[3])),
                       sp.cbrt(sp.Abs(xb[4])))),
-        (floor, sp.Max(TOL_FLOOR * tol, noise)),
+        # (and no finer than one sample of the smallest input the actuator expresses)
+        (floor, sp.Max(TOL_FLOOR * tol, noise, u_min * dt)),
         # the size the tolerances follow: the loop (and z2), not the offset d, which no travel
         # drifts, nor z1, which jumps by 3 pi alpha r^3 across the branch cut at the far end
         (loop, sp.Max(p.rmax, sp.cbrt(sp.Abs(c.z2)))),
@@ -443,17 +490,36 @@ def _decide(c: Coords, p: Progress, clk: Clock, lo: dict, tols, hyst, fig: Figur
     C = sp.cos(c.phi)
     cg = sp.cos(fig.gamma_c)
     law_mode, law_mu1, law_mu2 = c.sym["mode_"], c.sym["mu1_"], c.sym["mu2_"]
-    new_mode, new_sign, psi0, new_target, tau0, arrive, stall, status = _syms(
-        "nmode_ nsign_ psi0_ ntarget_ tau0_ narrive_ nstall_ nstatus_")
+    new_mode, new_sign, psi0, new_target, tau0, arrive, stall, status, noise_tau = _syms(
+        "nmode_ nsign_ psi0_ ntarget_ tau0_ narrive_ nstall_ nstatus_ nnoise_")
     started = sp.Eq(clk.started, 1)
     rz = far_end_radius(fig, c, new_target, k4)
     g2 = g2_d2.subs(r, r_x)
+    pending, finish = _syms("npend_ nfin_")
     steps: Steps = [
+        # a cycle that did not contract (its start above CONTRACT x the previous start) is counted;
+        # (a cycle of Case 2 / Case 1 alone, that only removes x1 / x2, is not judged)
+        (stall, _pw((m["stall"] + 1, started & _is(p.cycle_end) & _is(m["looped"]) & (size > CONTRACT * m["size_cycle"])),
+                    (0, started & _is(p.cycle_end) & _is(m["looped"])), (m["stall"], True))),
+        # the run ends without tol (the status it will end with is pending) after N_STALL such cycles
+        # or at the limits of cycles / phases; it first closes the loop: Case 2 then Case 1 remove x1_bar
+        # and x2_bar (up to N_FINISH phases), so that it never stops on an open loop
+        (pending, _pw((m["pending"], _is(m["pending"])), (STATUS["STALLED"], stall >= N_STALL),
+                      (STATUS["EXHAUSTED"], (p.cycle > CYCLES_MAX) | (m["n_phases"] >= PHASES_MAX)), (0, True))),
+        (finish, _pw((MODE["R_TO_ZERO"], (sp.Abs(xb[0]) > floor) & (m["n_finish"] < N_FINISH)),
+                     (MODE["D_TO_ZERO"], (sp.Abs(xb[1]) > floor) & (m["n_finish"] < N_FINISH)), (0, True))),
+        # the law calls the state its origin, x1_bar and x2_bar are within the floor, and the floor is
+        # the measurement noise or the input quantum, not tol: ultimately bounded there
+        (status, _pw((STATUS["DIVERGING"], started & _ball(xb, m["size0"], K_BALL)),
+                     (pending, _is(pending) & sp.Eq(finish, 0)),
+                     (STATUS["BOUNDED"], sp.Eq(law_mode, 0) & (sp.Abs(xb[0]) <= floor) & (sp.Abs(xb[1]) <= floor)
+                      & (floor > TOL_FLOOR * tol)), (0, True))),
         # the law's tolerances follow the cycle's loop, so it can call a state "origin" that is
         # not within tol yet: then remove x1_bar (Case 2 on the radial segment), then x2_bar
         # (Case 1), and the next cycle's tolerances follow the residual. Every Case 2 is followed
         # by Case 1: the offset d is removed at the end of every cycle, never carried into the next
-        (new_mode, _pw((MODE["D_TO_ZERO"], sp.Eq(m["mode"], MODE["R_TO_ZERO"]) & started & (sp.Abs(xb[1]) > floor)),
+        (new_mode, _pw((finish, _is(pending)),
+                       (MODE["D_TO_ZERO"], sp.Eq(m["mode"], MODE["R_TO_ZERO"]) & started & (sp.Abs(xb[1]) > floor)),
                        (MODE["R_TO_ZERO"], sp.Eq(law_mode, 0) & (sp.Abs(xb[0]) > floor)),
                        (MODE["D_TO_ZERO"], sp.Eq(law_mode, 0) & (sp.Abs(xb[1]) > floor)),
                        (MODE["EXIT_D"], sp.Eq(law_mode, 0)), (law_mode, True))),
@@ -471,22 +537,22 @@ def _decide(c: Coords, p: Progress, clk: Clock, lo: dict, tols, hyst, fig: Figur
             "ENLARGE_R": (new_target - r_x) / sp.Abs(C)}, 0)),
         # how close to its set a phase must come, in its own remaining time: r* to the accuracy
         # that leaves z1 within eps_z / 2 (z1 = x4 - b k4 r^3), z2 within eps_z / 2, psi within
-        # EPS_ARRIVE, x1 or x2 within tol / 8, the loop of exit D / enlarge within 1e-3
-        (arrive, _by_mode(new_mode, {
+        # EPS_ARRIVE, x1 or x2 within tol / 8, the loop of exit D / enlarge within 1e-3; and never
+        # finer than the measured noise makes the remaining time (N_SIG sigma through tau(x): r and r*
+        # carry it once each, z2 over its rate, psi over r; noise_tau: one sigma of it): ARR_SIG sigma,
+        # and the watchdog allows N_SIG sigma
+        (noise_tau, clk.sigma * _by_mode(new_mode, {
+            "Z1_AT_FAR_END": 2, "Z2_AT_D2": (1 + 3 * r_x**2) / sp.Max(sp.Abs(g2), floor),
+            "TRAVEL": 1 / (sp.Max(r_x, floor) * p.kk)}, 1)),
+        (arrive, sp.Max(_by_mode(new_mode, {
             "D_TO_ZERO": floor, "R_TO_ZERO": floor,
             "Z1_AT_FAR_END": e_z / (6 * k4 * sp.Max(rz, r_x) ** 2 + e_z / sp.Max(sp.Abs(tau0), floor)),
             "Z2_AT_D2": e_z / (2 * sp.Abs(g2) + e_z / sp.Max(sp.Abs(tau0), floor)),
-            "TRAVEL": sp.Max(EPS_ARRIVE, tols.phi / 8) / p.kk}, ARR_REL * sp.Abs(tau0) + floor)),
-        # a cycle that did not contract (its start above CONTRACT x the previous start) is counted
-        (stall, _pw((m["stall"] + 1, started & _is(p.cycle_end) & (size > CONTRACT * m["size_cycle"])),
-                    (0, started & _is(p.cycle_end)), (m["stall"], True))),
-        (status, _pw((STATUS["DIVERGING"], started & _ball(xb, m["size0"], K_BALL)),
-                     (STATUS["STALLED"], stall >= N_STALL),
-                     (STATUS["EXHAUSTED"], (p.cycle > CYCLES_MAX) | (m["n_phases"] >= PHASES_MAX)),
-                     (0, True))),
+            "TRAVEL": sp.Max(EPS_ARRIVE, tols.phi / 8) / p.kk}, ARR_REL * sp.Abs(tau0) + floor),
+            ARR_SIG * noise_tau)),
     ]
     return steps, Decision(new_mode, new_sign, new_target, tau0, arrive, psi0, size, stall, status, steer1,
-                           steer2, z1_ok, z2_ok)
+                           steer2, z1_ok, z2_ok, pending, noise_tau)
 
 
 # --- stage 5: the input of the active phase ---------------------------------------------------
@@ -558,29 +624,28 @@ def _act(c: Coords, p: Progress, clk: Clock, dc: Decision, fig: Figure8, dyn: Mu
     steps += [
         (ub1, _by_mode(mode_a, {"TRAVEL": u_trav_mid[0], **{n: u_mu1_mid[0] for n in mu1_modes}}, sig * ub1u)),
         (ub2, _by_mode(mode_a, {"TRAVEL": u_trav_mid[1], **{n: u_mu1_mid[1] for n in mu1_modes}}, sig * ub2u)),
-        (u1r, (sp.cos(th) * ub1 - sp.sin(th) * ub2) / clk.gain[0]),  # (39), over the measured gains
-        (u2r, (sp.sin(th) * ub1 + sp.cos(th) * ub2) / clk.gain[1]),
-        # the travel's u at the mid-sample phi can exceed its estimate at phi: clamp what is sent
-        (clamp, _pw((sp.Min(1, u_max / sp.Max(sp.Abs(u1r), sp.Abs(u2r))),
-                     (u_max > 0) & (sp.Max(sp.Abs(u1r), sp.Abs(u2r)) > u_max)), (1, True))),
-        (u1o, _pw((0, _is(term)), (clamp * u1r, True))),
-        (u2o, _pw((0, _is(term)), (clamp * u2r, True))),
-        (mode_o, _pw((0, _is(term)), (mode_a, True))),
+        (u1r, sp.cos(th) * ub1 - sp.sin(th) * ub2),  # (39): what the plant should receive over the sample
+        (u2r, sp.sin(th) * ub1 + sp.cos(th) * ub2),
     ]
-    fin = _is(term)
-
-    def kept(new):
-        return _pw((m_old, fin), (new, True))
-
-    outs = {}
-    for name in MEMORY:
-        m_old = m[name]
-        outs[name] = None
-    hold = {name: m[name] for name in MEMORY}
-
-    def keep_if_term(name, new):
-        return _pw((hold[name], fin & _is(m["status"])), (new, True))
-
+    # through the actuator: a known first-order lag T is inverted over the sample (the command whose
+    # lagged response, from the actuator's present output ua, integrates to u dt), then the measured
+    # gain and bias (u sent = (command - b) / g); the sent u is clamped to u_max
+    lr, e_lag = _syms("lagr_ lage_")
+    cmd, sent, c_out = _syms("cmd1_ cmd2_"), _syms("snt1_ snt2_"), _syms("cout1_ cout2_")
+    steps += [(lr, _pw(((lag / dt) * (1 - sp.exp(-dt / lag)), lag > 0), (0, True))),
+              (e_lag, _pw((sp.exp(-dt / lag), lag > 0), (0, True)))]
+    for i, ur in enumerate((u1r, u2r)):
+        steps += [(cmd[i], (ur - lr * m[f"ua{i + 1}"]) / (1 - lr)),
+                  (sent[i], (cmd[i] - clk.bias[i]) / clk.gain[i])]
+    steps += [
+        # the travel's u at the mid-sample phi can exceed its estimate at phi: clamp what is sent
+        (clamp, _pw((sp.Min(1, u_max / sp.Max(sp.Abs(sent[0]), sp.Abs(sent[1]))),
+                     (u_max > 0) & (sp.Max(sp.Abs(sent[0]), sp.Abs(sent[1])) > u_max)), (1, True))),
+        (u1o, _pw((0, _is(term)), (clamp * sent[0], True))),
+        (u2o, _pw((0, _is(term)), (clamp * sent[1], True))),
+    ]
+    steps += [(c_out[i], clk.gain[i] * uo + clk.bias[i]) for i, uo in enumerate((u1o, u2o))]
+    steps.append((mode_o, _pw((0, _is(term)), (mode_a, True))))
     z1_ok, z2_ok = dc.z1_ok, dc.z2_ok
     new_mode = dc.mode
     plan = {}
@@ -617,16 +682,24 @@ def _act(c: Coords, p: Progress, clk: Clock, dc: Decision, fig: Figure8, dyn: Mu
         "size0": _pw((size, sp.Eq(clk.started, 0)), (m["size0"], True)),
         "stall": active(dc.stall, m["stall"]),
         "n_phases": m["n_phases"] + _pw((1, over), (0, True)),
+        # the cycle has run a loop (any phase but Case 2 and Case 1)
+        "looped": _pw((0, _is(p.cycle_end) | sp.Eq(clk.started, 0)), (1, ~_in_modes(mode_a, "D_TO_ZERO", "R_TO_ZERO")),
+                      (m["looped"], True)),
+        "pending": active(dc.pending, m["pending"]),
+        "noise_tau": active(dc.noise_tau, m["noise_tau"]),
+        "n_finish": m["n_finish"] + _pw((1, over & _is(dc.pending)), (0, True)),
         "n_stop": _pw((0, over & ~_is(p.stop)), (m["n_stop"] + 1, over), (m["n_stop"], True)),
-        "q1_u1": u1o, "q1_u2": u2o, "q2_u1": m["q1_u1"], "q2_u2": m["q1_u2"],
+        # the queue holds the constant input (in sent units) with the integral the actuator delivers
+        **{f"q1_u{i + 1}": ((1 - lr) * c_out[i] + lr * m[f"ua{i + 1}"] - clk.bias[i]) / clk.gain[i] for i in range(2)},
+        "q2_u1": m["q1_u1"], "q2_u2": m["q1_u2"],
+        **{f"ua{i + 1}": c_out[i] + (m[f"ua{i + 1}"] - c_out[i]) * e_lag for i in range(2)},
         "q3_u1": m["q2_u1"], "q3_u2": m["q2_u2"],
         "t_prev": t_in, "x1_prev": X[0], "x2_prev": X[1],
-        "gx1": clk.sums[0], "gu1": clk.sums[1], "gx2": clk.sums[2], "gu2": clk.sums[3],
+        **clk.sums,
         "e1_prev": clk.innov[0], "e2_prev": clk.innov[1], "noise_c0": clk.noise[0], "noise_c1": clk.noise[1],
     }
     # a run that has ended keeps its memory (its status says why), sends u = 0 and forgets nothing
     outputs = [u1o, u2o] + [new[n] for n in MEMORY]
-    _ = (kept, outs, lo, xb)
     return steps, outputs
 
 
@@ -678,7 +751,8 @@ def digital_specs(figs, invs, dyns) -> list:
             Arg("direction", (direction,), "plan input of the law (see crosschain_law_*)", vector=False),
             Arg("d2_point", (d2_point,), "plan input of the law (see crosschain_law_*)", vector=False),
             Arg("delay", (delay,), "samples between the measurement and the start of its input (0, 1, 2)",
-                vector=False)]
+                vector=False),
+            Arg("lag", (lag,), "time constant of a first-order actuator lag (s) to invert; 0: none", vector=False)]
     out = []
     for g, k in (("0", "g0"), ("pi", "gpi")):
         steps, outputs = digital_program(figs[g], invs[g], dyns[g])

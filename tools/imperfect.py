@@ -35,6 +35,7 @@ class Imperfection:
     continuous: bool = False  # integrate the plant by solve_ivp instead of the exact hold flow
     tell_delay: bool = False  # build the controller with delay=self.delay
     tell_time: bool = False  # call ctrl(y, t=t_k)
+    tell_lag: bool = False  # build the controller with lag=self.lag
 
     def label(self) -> str:
         parts = []
@@ -42,7 +43,7 @@ class Imperfection:
             value = getattr(self, name)
             if value != default and not name.startswith("tell_"):
                 parts.append(f"{name}={value}")
-        told = [n[5:] for n in ("tell_delay", "tell_time") if getattr(self, n)]
+        told = [n[5:] for n in ("tell_delay", "tell_time", "tell_lag") if getattr(self, n)]
         return ", ".join(parts) + (f" (told: {', '.join(told)})" if told else "") if parts or told else "none"
 
 
@@ -181,6 +182,8 @@ def run(x0, imp: Imperfection, *, dt: float = 1e-2, t_max: float = 60.0, seed: i
     kw = dict(ctrl_kw)
     if imp.tell_delay:
         kw["delay"] = imp.delay
+    if imp.tell_lag:
+        kw["lag"] = imp.lag
     ctrl = make(dt, tol=tol, **kw)
     mach = Machine(imp, dt, seed)
     x = [float(v) for v in x0]
