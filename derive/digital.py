@@ -45,6 +45,7 @@ from dataclasses import dataclass
 
 import sympy as sp
 
+from derive.codegen.spec import Arg, LazySteps, Spec
 from derive.dynamics import MuDynamics
 from derive.law import LAW_OUTPUTS, M as MODE, d2_point, direction, eps_phi, eps_r, eps_z, law_program, theta
 from derive.model import X, alpha, d, f, mu1, mu2, phi, r, u1, u2
@@ -731,13 +732,8 @@ def digital_program(fig: Figure8, inv: Inverse, dyn: MuDynamics) -> tuple[Steps,
 
 # --- the generated function's arguments ------------------------------------------------------
 
-_inv = sp.Function("_inv")  # 1/b that is inf (not ZeroDivisionError) at b = 0, as in NumPy and C
-
-
 def digital_specs(figs, invs, dyns) -> list:
     """The controller step for both gamma: crosschain_digital_step_g0 / _gpi."""
-    from derive.codegen import Arg, Spec
-
     args = [Arg("x", X, "measured state (x1, ..., x5) of (1)"),
             Arg("m", M, f"controller memory ({', '.join(MEMORY)}); all zeros = not started"),
             Arg("t", (t_in,), "time stamp of the measurement (s); without one, t_prev + dt", vector=False),
@@ -759,5 +755,5 @@ def digital_specs(figs, invs, dyns) -> list:
         out.append(Spec(f"crosschain_digital_step_{k}", args, outputs, (len(outputs),),
                         f"One sample of the digital controller (Section III-D as a sampled-data hybrid "
                         f"controller with memory), gamma = {g}.", "(" + ", ".join(DIGITAL_OUTPUTS) + ")",
-                        singular=True, steps=steps))
+                        singular=True, steps=steps, lazy=LazySteps(LAZY[g][0], frozenset(LAZY[g][1]))))
     return out
