@@ -47,7 +47,7 @@ import sympy as sp
 
 from derive.codegen.spec import Arg, LazySteps, Spec
 from derive.dynamics import MuDynamics
-from derive.law import LAW_OUTPUTS, M as MODE, d2_point, direction, eps_phi, eps_r, eps_z, law_program, theta
+from derive.law import LAW_OUTPUTS, Mode, d2_point, direction, eps_phi, eps_r, eps_z, law_program, theta
 from derive.model import X, alpha, d, f, mu1, mu2, phi, r, u1, u2
 from derive.transform import Figure8, Inverse, Steps
 
@@ -61,6 +61,7 @@ NM = len(MEMORY)
 M = sp.symbols(f"m0:{NM}", real=True)
 MEM = dict(zip(MEMORY, M, strict=True))
 DIGITAL_OUTPUTS = ("u1", "u2", *(f"m_{name}" for name in MEMORY))
+MODE = {m.name: int(m) for m in Mode}  # the law's mode values by name (derive/law.py MODE_TABLE)
 # the controller's status (memory field "status"): value, name, meaning; 0 runs, every other ends the run
 STATUS_TABLE = (
     (0, "RUNNING", "running"),
@@ -71,6 +72,17 @@ STATUS_TABLE = (
     (5, "BOUNDED", "within what the measurement noise or the input quantum resolves, which is above tol"),
 )
 STATUS = {row[1]: row[0] for row in STATUS_TABLE}
+# the paper's law travels its loop at |mu2| = 1 rad/s; a held travel needs at most 0.2 rad per sample
+# (8 samples a quarter loop) to follow it: the largest sample time served
+DT_MAX = 0.2
+MAX_DELAY = 2  # samples of delay the prediction covers
+# module-level constants of generated/digital_scalar.py (the runtime names its memory, status and limits)
+DIGITAL_CONSTANTS = {
+    "MEMORY": (MEMORY, "fields of the digital controller's memory vector"),
+    "OUTPUTS": (DIGITAL_OUTPUTS, "order of the outputs of crosschain_digital_step_*"),
+    "STATUS_TABLE": (STATUS_TABLE, "the digital controller's status: (value, name, meaning); 0 runs"),
+    "LIMITS": ((("dt_max", DT_MAX), ("max_delay", MAX_DELAY)), "the largest sample time (s) and delay (samples) served"),
+}
 
 t_in, dt, tol, u_max, u_min, theta_in, theta_fixed, delay, lag = sp.symbols(
     "t dt tol u_max u_min theta_in theta_fixed delay lag", real=True)
@@ -206,7 +218,7 @@ def _actuator(started, h_prev, applied) -> tuple[Steps, tuple, tuple, tuple, dic
     sums, weights, gain, bias = {}, [], [], []
     for i in (1, 2):
         w, saa, sa, s11, sxa, sx, det, g, b, se, bu = _syms(
-            f"w{i}_ saa{i}n_ sa{i}n_ s11{i}n_ sxa{i}n_ sx{i}n_ det{i}_ g{i}h_ braw{i}_ se{i}_ b{i}h_")
+            f"wgt{i}_ saa{i}n_ sa{i}n_ s11{i}n_ sxa{i}n_ sx{i}n_ det{i}_ g{i}h_ braw{i}_ se{i}_ b{i}h_")
         a, dx = applied[i - 1], X[i - 1] - m[f"x{i}_prev"]
         steps_i = [(w, 1 / (a**2 + W_PRIOR**2))]
         for sym, name, inc in ((saa, "saa", (a * h_prev) ** 2), (sa, "sa", a * h_prev**2), (s11, "s11", h_prev**2),
@@ -726,6 +738,10 @@ def digital_program(fig: Figure8, inv: Inverse, dyn: MuDynamics) -> tuple[Steps,
     act_steps, outputs = _act(coords, prog, clk, dec, fig, dyn, lo, tols)
     lazy = tol_steps + hyst_steps + dec_steps  # evaluated only where a phase is over
     steps = clk_steps + law_steps[:i_psi] + prog_steps + lazy + act_steps
+    names = [str(s) for s, _ in steps]
+    clash = sorted({n for n in names if names.count(n) > 1})
+    if clash:  # one name, two values: the printers would overwrite one with the other
+        raise ValueError(f"digital_program: steps assigned twice: {', '.join(clash)}")
     LAZY[fig.gamma_key] = (prog.over, {s for s, _ in lazy})
     return steps, outputs
 

@@ -11,6 +11,10 @@ from .scalar_kernels import crosschain_digital_step_g0, crosschain_digital_step_
 __all__ = ["crosschain_digital_step_g0", "crosschain_digital_step_gpi"]
 
 # fields of the digital controller's memory vector
-MEMORY = ('started', 'theta', 'mode', 'done', 'cycle', 'target', 'speed', 'final', 'psi_prev', 'sign', 'n_changes', 'size_cycle', 'k', 'r_max', 'plan_end', 'plan_d2')
+MEMORY = ('started', 'theta', 'mode', 'status', 'cycle', 'target', 'speed', 'sign', 'psi_prev', 'n_changes', 'size_cycle', 'k', 'r_max', 'plan_end', 'plan_d2', 'tau_prev', 'sig_prev', 'rate', 'cmd', 'tau0', 'n_phase', 'n_land', 'arrive', 'psi_set', 'size0', 'stall', 'n_phases', 'q1_u1', 'q1_u2', 'q2_u1', 'q2_u2', 'q3_u1', 'q3_u2', 't_prev', 'x1_prev', 'x2_prev', 'saa1', 'sa1', 's111', 'sxa1', 'sx1', 'saa2', 'sa2', 's112', 'sxa2', 'sx2', 'see1', 'see2', 'n_samp', 'ua1', 'ua2', 'looped', 'pending', 'n_finish', 'noise_tau', 'e1_prev', 'e2_prev', 'noise_c0', 'noise_c1', 'n_stop')
 # order of the outputs of crosschain_digital_step_*
-OUTPUTS = ('u1', 'u2', 'm_started', 'm_theta', 'm_mode', 'm_done', 'm_cycle', 'm_target', 'm_speed', 'm_final', 'm_psi_prev', 'm_sign', 'm_n_changes', 'm_size_cycle', 'm_k', 'm_r_max', 'm_plan_end', 'm_plan_d2')
+OUTPUTS = ('u1', 'u2', 'm_started', 'm_theta', 'm_mode', 'm_status', 'm_cycle', 'm_target', 'm_speed', 'm_sign', 'm_psi_prev', 'm_n_changes', 'm_size_cycle', 'm_k', 'm_r_max', 'm_plan_end', 'm_plan_d2', 'm_tau_prev', 'm_sig_prev', 'm_rate', 'm_cmd', 'm_tau0', 'm_n_phase', 'm_n_land', 'm_arrive', 'm_psi_set', 'm_size0', 'm_stall', 'm_n_phases', 'm_q1_u1', 'm_q1_u2', 'm_q2_u1', 'm_q2_u2', 'm_q3_u1', 'm_q3_u2', 'm_t_prev', 'm_x1_prev', 'm_x2_prev', 'm_saa1', 'm_sa1', 'm_s111', 'm_sxa1', 'm_sx1', 'm_saa2', 'm_sa2', 'm_s112', 'm_sxa2', 'm_sx2', 'm_see1', 'm_see2', 'm_n_samp', 'm_ua1', 'm_ua2', 'm_looped', 'm_pending', 'm_n_finish', 'm_noise_tau', 'm_e1_prev', 'm_e2_prev', 'm_noise_c0', 'm_noise_c1', 'm_n_stop')
+# the digital controller's status: (value, name, meaning); 0 runs
+STATUS_TABLE = ((0, 'RUNNING', 'running'), (1, 'REACHED', 'max|x_i| <= tol measured'), (2, 'STALLED', 'the residual stopped contracting from cycle to cycle'), (3, 'DIVERGING', 'the state left the ball of the first sample'), (4, 'EXHAUSTED', 'the limit of cycles or phases was reached without reaching tol'), (5, 'BOUNDED', 'within what the measurement noise or the input quantum resolves, which is above tol'))
+# the largest sample time (s) and delay (samples) served
+LIMITS = (('dt_max', 0.2), ('max_delay', 2))

@@ -22,9 +22,9 @@ PLAN_COST_NAMES = ('cost_near', 'cost_consistent', 'cost_grow', 'choice', 'r_nea
 # order of the outputs of crosschain_step_g0 / _gpi
 STEP_OUTPUTS = ('case', 'mode', 'mu1', 'mu2', 'u1', 'u2', 'psi', 'r', 'd', 'z1', 'z2', 'branch', 'r_target', 'tau', 'x1_end', 'x2_end', 'x3_end', 'x4_end', 'x5_end', 'u_peak')
 # order of the outputs of crosschain_digital_step_*
-DIGITAL_OUTPUTS = ('u1', 'u2', 'm_started', 'm_theta', 'm_mode', 'm_done', 'm_cycle', 'm_target', 'm_speed', 'm_final', 'm_psi_prev', 'm_sign', 'm_n_changes', 'm_size_cycle', 'm_k', 'm_r_max', 'm_plan_end', 'm_plan_d2')
+DIGITAL_OUTPUTS = ('u1', 'u2', 'm_started', 'm_theta', 'm_mode', 'm_status', 'm_cycle', 'm_target', 'm_speed', 'm_sign', 'm_psi_prev', 'm_n_changes', 'm_size_cycle', 'm_k', 'm_r_max', 'm_plan_end', 'm_plan_d2', 'm_tau_prev', 'm_sig_prev', 'm_rate', 'm_cmd', 'm_tau0', 'm_n_phase', 'm_n_land', 'm_arrive', 'm_psi_set', 'm_size0', 'm_stall', 'm_n_phases', 'm_q1_u1', 'm_q1_u2', 'm_q2_u1', 'm_q2_u2', 'm_q3_u1', 'm_q3_u2', 'm_t_prev', 'm_x1_prev', 'm_x2_prev', 'm_saa1', 'm_sa1', 'm_s111', 'm_sxa1', 'm_sx1', 'm_saa2', 'm_sa2', 'm_s112', 'm_sxa2', 'm_sx2', 'm_see1', 'm_see2', 'm_n_samp', 'm_ua1', 'm_ua2', 'm_looped', 'm_pending', 'm_n_finish', 'm_noise_tau', 'm_e1_prev', 'm_e2_prev', 'm_noise_c0', 'm_noise_c1', 'm_n_stop')
 # fields of the digital controller's memory vector
-DIGITAL_MEMORY = ('started', 'theta', 'mode', 'done', 'cycle', 'target', 'speed', 'final', 'psi_prev', 'sign', 'n_changes', 'size_cycle', 'k', 'r_max', 'plan_end', 'plan_d2')
+DIGITAL_MEMORY = ('started', 'theta', 'mode', 'status', 'cycle', 'target', 'speed', 'sign', 'psi_prev', 'n_changes', 'size_cycle', 'k', 'r_max', 'plan_end', 'plan_d2', 'tau_prev', 'sig_prev', 'rate', 'cmd', 'tau0', 'n_phase', 'n_land', 'arrive', 'psi_set', 'size0', 'stall', 'n_phases', 'q1_u1', 'q1_u2', 'q2_u1', 'q2_u2', 'q3_u1', 'q3_u2', 't_prev', 'x1_prev', 'x2_prev', 'saa1', 'sa1', 's111', 'sxa1', 'sx1', 'saa2', 'sa2', 's112', 'sxa2', 'sx2', 'see1', 'see2', 'n_samp', 'ua1', 'ua2', 'looped', 'pending', 'n_finish', 'noise_tau', 'e1_prev', 'e2_prev', 'noise_c0', 'noise_c1', 'n_stop')
 # exponents (of phi, cos phi, sin phi) of the monomial of each column of crosschain_loop_coeffs_g0 / _gpi
 LOOP_MONOMIALS = ((0, 0, 0), (0, 0, 1), (0, 0, 2), (0, 0, 3), (0, 1, 0), (0, 1, 1), (0, 3, 0), (0, 3, 1), (0, 5, 0), (1, 0, 0))
 
@@ -1973,15 +1973,17 @@ def crosschain_sphere_from_x(x):
     return numpy.stack(_out, axis=-1).reshape(_out[0].shape + (5,))
 
 
-def crosschain_digital_step_g0(x, m, alpha, dt, tol, u_max, theta, theta_fixed, direction, d2_point):
+def crosschain_digital_step_g0(x, m, t, alpha, dt, tol, u_max, u_min, theta, theta_fixed, direction, d2_point, delay, lag):
     """One sample of the digital controller (Section III-D as a sampled-data hybrid controller with memory), gamma = 0.
 
     Parameters
     ----------
     x : array_like, shape (..., 5)
         measured state (x1, ..., x5) of (1)
-    m : array_like, shape (..., 16)
-        controller memory (started, theta, mode, done, cycle, target, speed, final, psi_prev, sign, n_changes, size_cycle, k, r_max, plan_end, plan_d2); all zeros = not started
+    m : array_like, shape (..., 60)
+        controller memory (started, theta, mode, status, cycle, target, speed, sign, psi_prev, n_changes, size_cycle, k, r_max, plan_end, plan_d2, tau_prev, sig_prev, rate, cmd, tau0, n_phase, n_land, arrive, psi_set, size0, stall, n_phases, q1_u1, q1_u2, q2_u1, q2_u2, q3_u1, q3_u2, t_prev, x1_prev, x2_prev, saa1, sa1, s111, sxa1, sx1, saa2, sa2, s112, sxa2, sx2, see1, see2, n_samp, ua1, ua2, looped, pending, n_finish, noise_tau, e1_prev, e2_prev, noise_c0, noise_c1, n_stop); all zeros = not started
+    t : float or array_like, broadcast against the batch
+        time stamp of the measurement (s); without one, t_prev + dt
     alpha : float or array_like, broadcast against the batch
         aspect ratio alpha > 0 of the loop (14)
     dt : float or array_like, broadcast against the batch
@@ -1990,6 +1992,8 @@ def crosschain_digital_step_g0(x, m, alpha, dt, tol, u_max, theta, theta_fixed, 
         done once max|x_i| <= tol; u = 0 from then on
     u_max : float or array_like, broadcast against the batch
         |u_i| <= u_max by slowing down; 0: no limit
+    u_min : float or array_like, broadcast against the batch
+        the smallest |u_i| the actuator expresses (a quantum); 0: none
     theta : float or array_like, broadcast against the batch
         pre-rotation angle, used when theta_fixed = 1
     theta_fixed : float or array_like, broadcast against the batch
@@ -1998,11 +2002,15 @@ def crosschain_digital_step_g0(x, m, alpha, dt, tol, u_max, theta, theta_fixed, 
         plan input of the law (see crosschain_law_*)
     d2_point : float or array_like, broadcast against the batch
         plan input of the law (see crosschain_law_*)
+    delay : float or array_like, broadcast against the batch
+        samples between the measurement and the start of its input (0, 1, 2)
+    lag : float or array_like, broadcast against the batch
+        time constant of a first-order actuator lag (s) to invert; 0: none
 
     Returns
     -------
-    numpy.ndarray, shape (..., 18)
-        (u1, u2, m_started, m_theta, m_mode, m_done, m_cycle, m_target, m_speed, m_final, m_psi_prev, m_sign, m_n_changes, m_size_cycle, m_k, m_r_max, m_plan_end, m_plan_d2)
+    numpy.ndarray, shape (..., 62)
+        (u1, u2, m_started, m_theta, m_mode, m_status, m_cycle, m_target, m_speed, m_sign, m_psi_prev, m_n_changes, m_size_cycle, m_k, m_r_max, m_plan_end, m_plan_d2, m_tau_prev, m_sig_prev, m_rate, m_cmd, m_tau0, m_n_phase, m_n_land, m_arrive, m_psi_set, m_size0, m_stall, m_n_phases, m_q1_u1, m_q1_u2, m_q2_u1, m_q2_u2, m_q3_u1, m_q3_u2, m_t_prev, m_x1_prev, m_x2_prev, m_saa1, m_sa1, m_s111, m_sxa1, m_sx1, m_saa2, m_sa2, m_s112, m_sxa2, m_sx2, m_see1, m_see2, m_n_samp, m_ua1, m_ua2, m_looped, m_pending, m_n_finish, m_noise_tau, m_e1_prev, m_e2_prev, m_noise_c0, m_noise_c1, m_n_stop)
     """
     # singular branches are evaluated and discarded by numpy.select
     with numpy.errstate(divide="ignore", invalid="ignore"):
@@ -2029,22 +2037,119 @@ def crosschain_digital_step_g0(x, m, alpha, dt, tol, u_max, theta, theta_fixed, 
         m13 = m[..., 13]
         m14 = m[..., 14]
         m15 = m[..., 15]
+        m16 = m[..., 16]
+        m17 = m[..., 17]
+        m18 = m[..., 18]
+        m19 = m[..., 19]
+        m20 = m[..., 20]
+        m21 = m[..., 21]
+        m22 = m[..., 22]
+        m23 = m[..., 23]
+        m24 = m[..., 24]
+        m25 = m[..., 25]
+        m26 = m[..., 26]
+        m27 = m[..., 27]
+        m28 = m[..., 28]
+        m29 = m[..., 29]
+        m30 = m[..., 30]
+        m31 = m[..., 31]
+        m32 = m[..., 32]
+        m33 = m[..., 33]
+        m34 = m[..., 34]
+        m35 = m[..., 35]
+        m36 = m[..., 36]
+        m37 = m[..., 37]
+        m38 = m[..., 38]
+        m39 = m[..., 39]
+        m40 = m[..., 40]
+        m41 = m[..., 41]
+        m42 = m[..., 42]
+        m43 = m[..., 43]
+        m44 = m[..., 44]
+        m45 = m[..., 45]
+        m46 = m[..., 46]
+        m47 = m[..., 47]
+        m48 = m[..., 48]
+        m49 = m[..., 49]
+        m50 = m[..., 50]
+        m51 = m[..., 51]
+        m52 = m[..., 52]
+        m53 = m[..., 53]
+        m54 = m[..., 54]
+        m55 = m[..., 55]
+        m56 = m[..., 56]
+        m57 = m[..., 57]
+        m58 = m[..., 58]
+        m59 = m[..., 59]
+        t = numpy.asarray(t, dtype=float)
         alpha = numpy.asarray(alpha, dtype=float)
         dt = numpy.asarray(dt, dtype=float)
         tol = numpy.asarray(tol, dtype=float)
         u_max = numpy.asarray(u_max, dtype=float)
+        u_min = numpy.asarray(u_min, dtype=float)
         theta = numpy.asarray(theta, dtype=float)
         theta_in = theta
         theta_fixed = numpy.asarray(theta_fixed, dtype=float)
         direction = numpy.asarray(direction, dtype=float)
         d2_point = numpy.asarray(d2_point, dtype=float)
+        delay = numpy.asarray(delay, dtype=float)
+        lag = numpy.asarray(lag, dtype=float)
         started_b_ = numpy.select([numpy.greater(m0, 1/2),True], [1,0], default=numpy.nan)
-        th_ = numpy.select([numpy.equal(started_b_, 1),numpy.greater(theta_fixed, 1/2),numpy.greater(x1**2 + x2**2, 0),True], [m1,theta_in,numpy.arctan2(x2, x1),0], default=numpy.nan)
-        xb1 = x1*numpy.cos(th_) + x2*numpy.sin(th_)
-        xb2 = -x1*numpy.sin(th_) + x2*numpy.cos(th_)
-        xb3 = x3
-        xb4 = x4*numpy.cos(th_) + x5*numpy.sin(th_)
-        xb5 = -x4*numpy.sin(th_) + x5*numpy.cos(th_)
+        hprev_ = numpy.select([numpy.logical_and(numpy.equal(started_b_, 1), numpy.less(m33, t)),True], [-m33 + t,dt], default=numpy.nan)
+        ap1 = numpy.select([numpy.greater(delay, 3/2),numpy.greater(delay, 1/2),True], [m31,m29,m27], default=numpy.nan)
+        ap2 = numpy.select([numpy.greater(delay, 3/2),numpy.greater(delay, 1/2),True], [m32,m30,m28], default=numpy.nan)
+        wgt1_ = (ap1**2 + 1/100)**(-1.0)
+        saa1n_ = numpy.select([numpy.equal(started_b_, 1),True], [ap1**2*hprev_**2*wgt1_ + m36,0], default=numpy.nan)
+        sa1n_ = numpy.select([numpy.equal(started_b_, 1),True], [ap1*hprev_**2*wgt1_ + m37,0], default=numpy.nan)
+        s111n_ = numpy.select([numpy.equal(started_b_, 1),True], [hprev_**2*wgt1_ + m38,0], default=numpy.nan)
+        sxa1n_ = numpy.select([numpy.equal(started_b_, 1),True], [ap1*hprev_*wgt1_*(-m34 + x1) + m39,0], default=numpy.nan)
+        sx1n_ = numpy.select([numpy.equal(started_b_, 1),True], [hprev_*wgt1_*(-m34 + x1) + m40,0], default=numpy.nan)
+        _c0 = (1/2)*dt**2
+        det1_ = -sa1n_**2 + (_c0 + s111n_)*(_c0 + saa1n_)
+        _c1 = (1/2)*dt**2
+        g1h_ = numpy.maximum(1/2, numpy.minimum(2, (-sa1n_*sx1n_ + (_c1 + s111n_)*(_c1 + sxa1n_))/det1_))
+        _c2 = (1/2)*dt**2
+        braw1_ = (-sa1n_*(_c2 + sxa1n_) + sx1n_*(_c2 + saa1n_))/det1_
+        se1_ = numpy.sqrt(m46*((1/2)*dt**2 + saa1n_)/det1_)/numpy.sqrt(numpy.maximum(1, m48))
+        b1h_ = numpy.select([numpy.greater(abs(braw1_), 4*se1_),True], [numpy.maximum(-1/10, numpy.minimum(1/10, braw1_)),0], default=numpy.nan)
+        wgt2_ = (ap2**2 + 1/100)**(-1.0)
+        saa2n_ = numpy.select([numpy.equal(started_b_, 1),True], [ap2**2*hprev_**2*wgt2_ + m41,0], default=numpy.nan)
+        sa2n_ = numpy.select([numpy.equal(started_b_, 1),True], [ap2*hprev_**2*wgt2_ + m42,0], default=numpy.nan)
+        s112n_ = numpy.select([numpy.equal(started_b_, 1),True], [hprev_**2*wgt2_ + m43,0], default=numpy.nan)
+        sxa2n_ = numpy.select([numpy.equal(started_b_, 1),True], [ap2*hprev_*wgt2_*(-m35 + x2) + m44,0], default=numpy.nan)
+        sx2n_ = numpy.select([numpy.equal(started_b_, 1),True], [hprev_*wgt2_*(-m35 + x2) + m45,0], default=numpy.nan)
+        _c3 = (1/2)*dt**2
+        det2_ = -sa2n_**2 + (_c3 + s112n_)*(_c3 + saa2n_)
+        _c4 = (1/2)*dt**2
+        g2h_ = numpy.maximum(1/2, numpy.minimum(2, (-sa2n_*sx2n_ + (_c4 + s112n_)*(_c4 + sxa2n_))/det2_))
+        _c5 = (1/2)*dt**2
+        braw2_ = (-sa2n_*(_c5 + sxa2n_) + sx2n_*(_c5 + saa2n_))/det2_
+        se2_ = numpy.sqrt(m47*((1/2)*dt**2 + saa2n_)/det2_)/numpy.sqrt(numpy.maximum(1, m48))
+        b2h_ = numpy.select([numpy.greater(abs(braw2_), 4*se2_),True], [numpy.maximum(-1/10, numpy.minimum(1/10, braw2_)),0], default=numpy.nan)
+        e1n_ = numpy.select([numpy.equal(started_b_, 1),True], [-hprev_*(ap1*g1h_ + b1h_) - m34 + x1,0], default=numpy.nan)
+        e2n_ = numpy.select([numpy.equal(started_b_, 1),True], [-hprev_*(ap2*g2h_ + b2h_) - m35 + x2,0], default=numpy.nan)
+        see1n_ = numpy.select([numpy.equal(started_b_, 1),True], [e1n_**2*wgt1_ + m46,0], default=numpy.nan)
+        see2n_ = numpy.select([numpy.equal(started_b_, 1),True], [e2n_**2*wgt2_ + m47,0], default=numpy.nan)
+        nsamp_ = numpy.select([numpy.equal(started_b_, 1),True], [m48 + 1,0], default=numpy.nan)
+        nc0_ = numpy.select([numpy.equal(started_b_, 1),True], [(1/400)*e1n_**2 + (1/400)*e2n_**2 + (199/200)*m57,0], default=numpy.nan)
+        nc1_ = numpy.select([numpy.equal(started_b_, 1),True], [(1/400)*e1n_*m55 + (1/400)*e2n_*m56 + (199/200)*m58,0], default=numpy.nan)
+        sighat_ = numpy.sqrt(2)*numpy.sqrt(numpy.maximum(0, -1/4*nc0_ - nc1_))
+        ya1 = numpy.select([numpy.greater(delay, 3/2),True], [dt*(b1h_ + g1h_*m29) + x1,x1], default=numpy.nan)
+        ya2 = numpy.select([numpy.greater(delay, 3/2),True], [dt*(b2h_ + g2h_*m30) + x2,x2], default=numpy.nan)
+        ya3 = numpy.select([numpy.greater(delay, 3/2),True], [dt*(x1*(b2h_ + g2h_*m30) - x2*(b1h_ + g1h_*m29)) + x3,x3], default=numpy.nan)
+        ya4 = numpy.select([numpy.greater(delay, 3/2),True], [dt*(x1**2*(b2h_ + g2h_*m30) + (b1h_ + g1h_*m29)*(-x1*x2 - x3)) + x4,x4], default=numpy.nan)
+        ya5 = numpy.select([numpy.greater(delay, 3/2),True], [dt*(-x2**2*(b1h_ + g1h_*m29) + (b2h_ + g2h_*m30)*(x1*x2 - x3)) + x5,x5], default=numpy.nan)
+        xp1 = numpy.select([numpy.greater(delay, 1/2),True], [dt*(b1h_ + g1h_*m27) + ya1,ya1], default=numpy.nan)
+        xp2 = numpy.select([numpy.greater(delay, 1/2),True], [dt*(b2h_ + g2h_*m28) + ya2,ya2], default=numpy.nan)
+        xp3 = numpy.select([numpy.greater(delay, 1/2),True], [dt*(ya1*(b2h_ + g2h_*m28) - ya2*(b1h_ + g1h_*m27)) + ya3,ya3], default=numpy.nan)
+        xp4 = numpy.select([numpy.greater(delay, 1/2),True], [dt*(ya1**2*(b2h_ + g2h_*m28) + (b1h_ + g1h_*m27)*(-ya1*ya2 - ya3)) + ya4,ya4], default=numpy.nan)
+        xp5 = numpy.select([numpy.greater(delay, 1/2),True], [dt*(-ya2**2*(b1h_ + g1h_*m27) + (b2h_ + g2h_*m28)*(ya1*ya2 - ya3)) + ya5,ya5], default=numpy.nan)
+        th_ = numpy.select([numpy.equal(started_b_, 1),numpy.greater(theta_fixed, 1/2),numpy.greater(xp1**2 + xp2**2, 0),True], [m1,theta_in,numpy.arctan2(xp2, xp1),0], default=numpy.nan)
+        xb1 = xp1*numpy.cos(th_) + xp2*numpy.sin(th_)
+        xb2 = -xp1*numpy.sin(th_) + xp2*numpy.cos(th_)
+        xb3 = xp3
+        xb4 = xp4*numpy.cos(th_) + xp5*numpy.sin(th_)
+        xb5 = -xp4*numpy.sin(th_) + xp5*numpy.cos(th_)
         a_ = xb1**2
         zeta_ = (1/4)*(3*xb1*xb2 + 3*xb3)/alpha
         m_ = a_**2 + (1/3)*zeta_**2
@@ -2059,158 +2164,236 @@ def crosschain_digital_step_g0(x, m, alpha, dt, tol, u_max, theta, theta_fixed, 
         phiraw_ = numpy.arctan2((1/4)*r_*(3*xb1*xb2 + 3*xb3)/alpha, xb1*(r_**2 + 2*xb1**2))
         phi_ = phiraw_
         d_ = -2*alpha*r_*numpy.sin(phi_)*numpy.cos(phi_) + xb2
-        _c0 = alpha*(r_*r_*r_)
-        _c1 = numpy.cos(phi_)
-        _c2 = _c0*numpy.sin(phi_)
-        z1_ = -3/2*_c0*phi_ - 1/3*(_c1*_c1*_c1)*_c2 - 1/6*_c1*_c2 + xb4
-        _c3 = numpy.cos(phi_)
-        _c4 = alpha**2*(r_*r_*r_)
-        _c5 = numpy.sin(phi_)
-        _c6 = alpha*d_*r_**2
-        z2_ = (4/15)*(_c3*_c3*_c3*_c3*_c3)*_c4 - 4/3*(_c3*_c3*_c3)*_c4 + (8/3)*_c3*_c4 + _c3*d_**2*r_ - 8/5*_c4 + (4/3)*(_c5*_c5*_c5)*_c6 - 4*_c5*_c6 + xb5
-        xinf_ = numpy.maximum(numpy.maximum(numpy.maximum(numpy.maximum(abs(x1), abs(x2)), abs(x3)), abs(x4)), abs(x5))
-        done_b_ = numpy.select([numpy.logical_or(numpy.greater_equal(tol, xinf_), numpy.greater(m3, 1/2)),True], [1,0], default=numpy.nan)
-        _c7 = m8 - phi_
-        psiu_ = m8 + numpy.arctan2(-numpy.sin(_c7), numpy.cos(_c7))
-        _c8 = m9**(-1.0)
+        _c6 = alpha*(r_*r_*r_)
+        _c7 = numpy.cos(phi_)
+        _c8 = _c6*numpy.sin(phi_)
+        z1_ = -3/2*_c6*phi_ - 1/3*(_c7*_c7*_c7)*_c8 - 1/6*_c7*_c8 + xb4
         _c9 = numpy.cos(phi_)
-        tauc_ = numpy.select([numpy.equal(m2, 1),numpy.equal(m2, 2),numpy.equal(m2, 3),numpy.equal(m2, 4),numpy.equal(m2, 5),numpy.equal(m2, 6),numpy.equal(m2, 7),True], [m9*xb2,m9*xb1,_c8*(-r_ + (1/3)*2**(1/3)*3**(2/3)*numpy.maximum(0, m5*xb4)**(1/3)/(numpy.pi**(1/3)*alpha**(1/3)))/_c9,(3/16)*_c8*z2_/(alpha**2*r_**2),m9*(m5 - psiu_)/m12,m5 - xb1,(m5 - r_)/abs(_c9),0], default=numpy.nan)
-        over_ = numpy.select([numpy.logical_or(numpy.logical_or(numpy.equal(started_b_, 0), numpy.less_equal(tauc_, 0)), numpy.greater(m7, 1/2)),True], [1,0], default=numpy.nan)
-        cyclen_ = numpy.select([numpy.logical_or(numpy.equal(started_b_, 0), numpy.logical_and(numpy.greater(over_, 1/2), numpy.logical_or(numpy.equal(m2, 1), numpy.equal(m2, 2)))),True], [m4 + 1,m4], default=numpy.nan)
+        _c10 = alpha**2*(r_*r_*r_)
+        _c11 = numpy.sin(phi_)
+        _c12 = alpha*d_*r_**2
+        z2_ = (4/15)*_c10*(_c9*_c9*_c9*_c9*_c9) - 4/3*_c10*(_c9*_c9*_c9) + (8/3)*_c10*_c9 - 8/5*_c10 + (4/3)*(_c11*_c11*_c11)*_c12 - 4*_c11*_c12 + _c9*d_**2*r_ + xb5
+        xinf_ = numpy.maximum(numpy.maximum(numpy.maximum(numpy.maximum(abs(xp1), abs(xp2)), abs(xp3)), abs(xp4)), abs(xp5))
+        done_b_ = numpy.select([numpy.logical_or(numpy.greater_equal(tol, xinf_), numpy.greater(m3, 1/2)),True], [1,0], default=numpy.nan)
+        _c13 = m8 - phi_
+        psiu_ = m8 + numpy.arctan2(-numpy.sin(_c13), numpy.cos(_c13))
+        _c14 = m7**(-1.0)
+        _c15 = numpy.cos(phi_)
+        _c16 = (r_*r_*r_)
+        _c17 = numpy.pi*m5
+        _c18 = _c17 - phi_
+        _c19 = _c17 + numpy.arctan2(-numpy.sin(_c18), numpy.cos(_c18))
+        _c20 = _c16*alpha
+        _c21 = numpy.cos(_c19)
+        _c22 = _c20*numpy.sin(_c19)
+        tauc_ = numpy.select([numpy.equal(m2, 1),numpy.equal(m2, 2),numpy.equal(m2, 3),numpy.equal(m2, 4),numpy.equal(m2, 5),numpy.equal(m2, 6),numpy.equal(m2, 7),True], [m7*xb2,m7*xb1,_c14*(-r_ + numpy.maximum(0, _c16 + (2/3)*(-3/2*_c19*_c20 - 1/3*(_c21*_c21*_c21)*_c22 - 1/6*_c21*_c22 + xb4)/(numpy.pi*alpha*m5))**(1/3))/_c15,(3/16)*_c14*z2_/(alpha**2*r_**2),m7*(m5 - psiu_)/m11,m5 - xb1,(m5 - r_)/abs(_c15),0], default=numpy.nan)
+        pexp_ = hprev_*m16
+        rate_ = numpy.select([numpy.logical_and(numpy.equal(started_b_, 1), numpy.greater(abs(pexp_), 0)),True], [numpy.maximum(1/2, numpy.minimum(2, (m15 - tauc_)/pexp_)),1], default=numpy.nan)
+        _c23 = m23 - phi_
+        psierr_ = numpy.select([numpy.logical_or(numpy.logical_or(numpy.equal(m2, 3), numpy.equal(m2, 4)), numpy.equal(m2, 7)),True], [numpy.arctan2(-numpy.sin(_c23), numpy.cos(_c23)),0], default=numpy.nan)
+        _c24 = 16*m10
+        _c25 = 4096*(m10*m10*m10)
+        outc_ = numpy.select([numpy.logical_and(numpy.equal(started_b_, 1), numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.less(_c24, abs(xb1)), numpy.less(_c24, abs(xb2))), numpy.less(_c25, abs(xb4))), numpy.less(_c25, abs(xb5))), numpy.greater(abs(xb3), 256*m10**2))),True], [1,0], default=numpy.nan)
+        stop_ = numpy.select([numpy.logical_and(numpy.logical_and(numpy.logical_and(numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.equal(m2, 3), numpy.equal(m2, 4)), numpy.equal(m2, 7)), numpy.greater_equal(m20, 3)), numpy.logical_or(numpy.greater_equal(m20, 3), numpy.greater(abs(psierr_), numpy.maximum(1/20, 12*sighat_/numpy.maximum(r_, tol))))), numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.equal(m2, 3), numpy.equal(m2, 4)), numpy.equal(m2, 7)), numpy.less(abs(m19) - abs(tauc_), (2/5)*m18 - m22 - 6*m54))), numpy.logical_or(numpy.greater(abs(psierr_), numpy.maximum(1/20, 12*sighat_/numpy.maximum(r_, tol))), numpy.less(abs(m19) - abs(tauc_), (2/5)*m18 - m22 - 6*m54))),True], [1,0], default=numpy.nan)
+        over_ = numpy.select([numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.greater_equal(m21, 4), numpy.greater(outc_, 1/2)), numpy.greater(stop_, 1/2)), numpy.not_equal(started_b_, 1)), numpy.greater_equal(m22, abs(tauc_))),True], [1,0], default=numpy.nan)
+        cycend_ = numpy.select([numpy.logical_and(numpy.logical_and(numpy.equal(started_b_, 1), numpy.greater(over_, 1/2)), numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.equal(m2, 1), numpy.greater(outc_, 1/2)), numpy.logical_and(numpy.greater_equal(m59, 5), numpy.greater(stop_, 1/2))), numpy.logical_and(numpy.equal(m2, 2), numpy.less_equal(abs(xb2), (1/8)*tol)))),True], [1,0], default=numpy.nan)
+        cyclen_ = numpy.select([numpy.logical_or(numpy.greater(cycend_, 1/2), numpy.not_equal(started_b_, 1)),True], [m4 + 1,m4], default=numpy.nan)
         kk_ = numpy.select([numpy.less_equal(cyclen_, 1),True], [1,numpy.minimum(4, (3/100)/dt)], default=numpy.nan)
-        rmaxn_ = numpy.select([numpy.not_equal(cyclen_, m4),True], [r_,numpy.maximum(m13, r_)], default=numpy.nan)
+        rmaxn_ = numpy.select([numpy.not_equal(cyclen_, m4),True], [r_,numpy.maximum(m12, r_)], default=numpy.nan)
         size_ = numpy.maximum(numpy.maximum(numpy.maximum(numpy.maximum(abs(xb1), abs(xb2)), numpy.sqrt(abs(xb3))), abs(xb4)**(1/3)), abs(xb5)**(1/3))
+        floor_ = numpy.maximum(numpy.maximum(6*sighat_, (1/8)*tol), dt*u_min)
         loop_ = numpy.maximum(rmaxn_, abs(z2_)**(1/3))
-        hang_ = dt*kk_
-        ephi_ = 1/1000
-        er_ = numpy.select([numpy.logical_and(numpy.equal(started_b_, 1), numpy.logical_or(numpy.equal(m2, 1), numpy.equal(m2, 2))),True], [1.0e+300,numpy.maximum((1/1000)*loop_, (1/8)*tol)], default=numpy.nan)
-        ez_ = numpy.maximum((1/8)*tol, (loop_*loop_*loop_)*(8*hang_**2*(alpha**2 + alpha) + 1/1000000))
-        need1_ = numpy.select([numpy.logical_and(numpy.equal(cyclen_, m4), numpy.greater(m14, 1/2)),True], [1,0], default=numpy.nan)
-        need2_ = numpy.select([numpy.logical_and(numpy.equal(cyclen_, m4), numpy.greater(m15, 1/2)),True], [1,0], default=numpy.nan)
-        steer1_ = numpy.select([numpy.logical_and(numpy.logical_and(numpy.equal(cyclen_, m4), numpy.equal(started_b_, 1)), numpy.logical_or(numpy.equal(m2, 3), numpy.less(m14, -1/2))),True], [1,0], default=numpy.nan)
-        steer2_ = numpy.select([numpy.logical_and(numpy.logical_and(numpy.equal(cyclen_, m4), numpy.equal(started_b_, 1)), numpy.logical_or(numpy.equal(m2, 4), numpy.logical_and(numpy.less(m15, -1/2), numpy.not_equal(m2, 3)))),True], [1,0], default=numpy.nan)
-        psi_ = numpy.select([numpy.equal(started_b_, 1),True], [numpy.select([numpy.equal(m2, 5),numpy.equal(m2, 6),numpy.logical_or(numpy.logical_or(numpy.equal(m2, 3), numpy.equal(m2, 4)), numpy.equal(m2, 7)),True], [numpy.arctan2(numpy.sin(m5), numpy.cos(m5)),0,numpy.arctan2(numpy.sin(m8), numpy.cos(m8)),phi_], default=numpy.nan),phi_], default=numpy.nan)
+        ephi_ = numpy.minimum((1/8)*numpy.pi, numpy.maximum(1/1000, 6*sighat_/numpy.maximum(floor_, r_)))
+        er_ = numpy.maximum(floor_, (1/1000)*loop_)
+        ez_ = numpy.maximum(floor_, (loop_*loop_*loop_)*(8*dt**2*kk_**2*(alpha**2 + alpha) + 1/1000000))
+        need1_ = numpy.select([numpy.logical_and(numpy.equal(cyclen_, m4), numpy.greater(m13, 1/2)),True], [1,0], default=numpy.nan)
+        need2_ = numpy.select([numpy.logical_and(numpy.equal(cyclen_, m4), numpy.greater(m14, 1/2)),True], [1,0], default=numpy.nan)
+        steer1_ = numpy.select([numpy.logical_and(numpy.logical_and(numpy.equal(cyclen_, m4), numpy.equal(started_b_, 1)), numpy.logical_or(numpy.equal(m2, 3), numpy.less(m13, -1/2))),True], [1,0], default=numpy.nan)
+        steer2_ = numpy.select([numpy.logical_and(numpy.logical_and(numpy.equal(cyclen_, m4), numpy.equal(started_b_, 1)), numpy.logical_or(numpy.equal(m2, 4), numpy.logical_and(numpy.less(m14, -1/2), numpy.not_equal(m2, 3)))),True], [1,0], default=numpy.nan)
+        psi_ = phi_
         snear_ = numpy.select([numpy.not_equal(direction, 0),True], [direction,numpy.select([numpy.greater_equal(psi_, 0),True], [1,-1], default=numpy.nan)], default=numpy.nan)
         scon_ = numpy.select([numpy.not_equal(direction, 0),True], [direction,numpy.select([numpy.greater_equal(z1_, 0),True], [1,-1], default=numpy.nan)], default=numpy.nan)
         rn_ = (1/3)*2**(1/3)*3**(2/3)*abs((3/2)*numpy.pi*alpha*(r_*r_*r_)*snear_ + z1_)**(1/3)/(numpy.pi**(1/3)*alpha**(1/3))
         rc_ = ((r_*r_*r_) + (2/3)*abs(z1_)/(numpy.pi*alpha))**(1/3)
         rg_ = (1/4)*2**(2/3)*3**(1/3)*abs(z2_)**(1/3)/alpha**(2/3)
         rgc_ = ((rg_*rg_*rg_) + (2/3)*abs(z1_)/(numpy.pi*alpha))**(1/3)
-        _c10 = alpha**2
-        costn_ = rn_ + numpy.select([numpy.greater(rn_, 0),True], [(3/16)*abs(-16/5*_c10*(-(r_*r_*r_) + (rn_*rn_*rn_)) + z2_)/(_c10*rn_**2),numpy.inf], default=numpy.nan) + abs(psi_ - numpy.pi*snear_) + abs(r_ - rn_)
-        _c11 = alpha**2
-        costc_ = rc_ + numpy.select([numpy.greater(rc_, 0),True], [(3/16)*abs(-16/5*_c11*(-(r_*r_*r_) + (rc_*rc_*rc_)) + z2_)/(_c11*rc_**2),numpy.inf], default=numpy.nan) + abs(psi_ - numpy.pi*scon_) + abs(r_ - rc_)
-        _c12 = alpha**2
-        costg_ = numpy.select([numpy.greater(rg_, (1000000001/1000000000)*r_),True], [-r_ + 2*rgc_ + numpy.select([numpy.greater(rgc_, 0),True], [(3/16)*abs(-16/5*_c12*(-(rg_*rg_*rg_) + (rgc_*rgc_*rgc_)) + z2_)/(_c12*rgc_**2),numpy.inf], default=numpy.nan) + abs(psi_) + numpy.pi,numpy.inf], default=numpy.nan)
-        choice_ = numpy.select([numpy.logical_and(numpy.logical_and(numpy.equal(cyclen_, m4), numpy.greater(m14, 1/2)), numpy.logical_or(numpy.less(costg_, 1.0e+300), numpy.less(m14, 5/2))),True], [m14 - 1,numpy.select([numpy.less(costg_, numpy.minimum(costc_, costn_)),numpy.greater_equal(costc_, costn_),True], [2,0,1], default=numpy.nan)], default=numpy.nan)
-        _c13 = (1/2)*numpy.pi
-        _c14 = abs(psi_)
-        _c15 = -_c13 + _c14
-        costd_ = r_ + numpy.select([numpy.greater(r_, 0),True], [(3/16)*abs(z2_)/(alpha**2*r_**2),numpy.inf], default=numpy.nan) + numpy.select([numpy.not_equal(d2_point, 0),numpy.less(_c13, _c14),True], [abs(_c13*d2_point - psi_),_c15,-_c15], default=numpy.nan)
+        _c26 = alpha**2
+        costn_ = rn_ + numpy.select([numpy.greater(rn_, 0),True], [(3/16)*abs(-16/5*_c26*(-(r_*r_*r_) + (rn_*rn_*rn_)) + z2_)/(_c26*rn_**2),numpy.inf], default=numpy.nan) + abs(psi_ - numpy.pi*snear_) + abs(r_ - rn_)
+        _c27 = alpha**2
+        costc_ = rc_ + numpy.select([numpy.greater(rc_, 0),True], [(3/16)*abs(-16/5*_c27*(-(r_*r_*r_) + (rc_*rc_*rc_)) + z2_)/(_c27*rc_**2),numpy.inf], default=numpy.nan) + abs(psi_ - numpy.pi*scon_) + abs(r_ - rc_)
+        _c28 = alpha**2
+        costg_ = numpy.select([numpy.greater(rg_, (1000000001/1000000000)*r_),True], [-r_ + 2*rgc_ + numpy.select([numpy.greater(rgc_, 0),True], [(3/16)*abs(-16/5*_c28*(-(rg_*rg_*rg_) + (rgc_*rgc_*rgc_)) + z2_)/(_c28*rgc_**2),numpy.inf], default=numpy.nan) + abs(psi_) + numpy.pi,numpy.inf], default=numpy.nan)
+        choice_ = numpy.select([numpy.logical_and(numpy.logical_and(numpy.equal(cyclen_, m4), numpy.greater(m13, 1/2)), numpy.logical_or(numpy.less(costg_, 1.0e+300), numpy.less(m13, 5/2))),True], [m13 - 1,numpy.select([numpy.less(costg_, numpy.minimum(costc_, costn_)),numpy.greater_equal(costc_, costn_),True], [2,0,1], default=numpy.nan)], default=numpy.nan)
+        _c29 = (1/2)*numpy.pi
+        _c30 = abs(psi_)
+        _c31 = -_c29 + _c30
+        costd_ = r_ + numpy.select([numpy.greater(r_, 0),True], [(3/16)*abs(z2_)/(alpha**2*r_**2),numpy.inf], default=numpy.nan) + numpy.select([numpy.not_equal(d2_point, 0),numpy.less(_c29, _c30),True], [abs(_c29*d2_point - psi_),_c31,-_c31], default=numpy.nan)
         costgd_ = numpy.select([numpy.greater(rg_, (1000000001/1000000000)*r_),True], [-r_ + 2*rg_ + numpy.select([numpy.greater(rg_, 0),True], [(3/16)*abs(z2_)/(alpha**2*rg_**2),numpy.inf], default=numpy.nan) + abs(psi_) + (1/2)*numpy.pi,numpy.inf], default=numpy.nan)
-        grow2_ = numpy.select([numpy.logical_and(numpy.logical_and(numpy.equal(cyclen_, m4), numpy.greater(m15, 1/2)), numpy.logical_or(numpy.less(costgd_, 1.0e+300), numpy.less(m15, 3/2))),True], [m15 - 1,numpy.select([numpy.greater(costd_, costgd_),True], [1,0], default=numpy.nan)], default=numpy.nan)
+        grow2_ = numpy.select([numpy.logical_and(numpy.logical_and(numpy.equal(cyclen_, m4), numpy.greater(m14, 1/2)), numpy.logical_or(numpy.less(costgd_, 1.0e+300), numpy.less(m14, 3/2))),True], [m14 - 1,numpy.select([numpy.greater(costd_, costgd_),True], [1,0], default=numpy.nan)], default=numpy.nan)
         branch_ = numpy.select([numpy.greater_equal(xb4, 0),True], [1,-1], default=numpy.nan)
         phifar_ = numpy.pi*branch_
-        _c16 = alpha*(r_*r_*r_)
-        _c17 = numpy.cos(phifar_)
-        _c18 = _c16*numpy.sin(phifar_)
-        z1far_ = -3/2*_c16*phifar_ - 1/3*(_c17*_c17*_c17)*_c18 - 1/6*_c17*_c18 + xb4
+        _c32 = alpha*(r_*r_*r_)
+        _c33 = numpy.cos(phifar_)
+        _c34 = _c32*numpy.sin(phifar_)
+        z1far_ = -3/2*_c32*phifar_ - 1/3*(_c33*_c33*_c33)*_c34 - 1/6*_c33*_c34 + xb4
         z1eff_ = numpy.select([numpy.greater_equal(abs(psi_), numpy.pi - ephi_),True], [z1far_,z1_], default=numpy.nan)
-        _c19 = numpy.sin(phifar_)
-        g1far_ = -1/2*alpha*r_**2*(2*(_c19*_c19*_c19*_c19*_c19) - 5*(_c19*_c19*_c19) + 3*_c19 + 9*phifar_*numpy.cos(phifar_))
-        _c20 = numpy.sin(phi_)
-        g2_ = -8/15*alpha**2*r_**2*(4*(_c20*_c20*_c20*_c20*_c20*_c20) - 12*(_c20*_c20*_c20*_c20) + 27*_c20**2 + 9*numpy.cos(phi_) - 9)
-        _c21 = numpy.less(need1_, 1/2)
-        _c22 = numpy.less(need2_, 1/2)
-        _c23 = numpy.greater_equal(er_, abs(xb1))
-        _c24 = abs(z1eff_)
-        _c25 = numpy.logical_or(numpy.greater_equal(ez_, _c24), numpy.greater(steer1_, 1/2))
-        _c26 = abs(z2_)
-        _c27 = numpy.logical_or(numpy.greater_equal(ez_, _c26), numpy.greater(steer2_, 1/2))
-        _c28 = numpy.less_equal(abs(xb3), numpy.sqrt(er_)*numpy.sqrt(ez_))
-        _c29 = abs(psi_)
-        _c30 = numpy.greater_equal(ephi_, _c29)
-        _c31 = numpy.logical_or(numpy.greater(need1_, 1/2), numpy.logical_and(numpy.less(ez_, _c24), numpy.less(steer1_, 1/2)))
-        _c32 = numpy.logical_or(numpy.greater(need2_, 1/2), numpy.logical_and(numpy.less(ez_, _c26), numpy.less(steer2_, 1/2)))
-        _c33 = (1/2)*numpy.pi
-        mode_ = numpy.select([numpy.logical_and(numpy.logical_and(numpy.logical_and(numpy.logical_and(numpy.logical_and(_c21, _c22), _c23), _c25), _c27), _c28),numpy.logical_and(_c23, _c28),numpy.logical_and(numpy.logical_and(numpy.logical_and(numpy.logical_and(_c21, _c22), _c25), _c27), _c30),numpy.logical_and(_c30, numpy.logical_or(numpy.logical_and(_c31, numpy.equal(choice_, 2)), numpy.logical_and(numpy.logical_and(numpy.logical_and(_c21, _c25), _c32), numpy.equal(grow2_, 1)))),numpy.logical_and(numpy.logical_and(_c31, numpy.not_equal(choice_, 2)), numpy.greater_equal(_c29, numpy.pi - ephi_)),numpy.logical_and(numpy.logical_and(numpy.logical_and(_c21, _c25), _c32), numpy.logical_or(numpy.logical_and(numpy.equal(d2_point, 0), numpy.greater_equal(ephi_, abs(_c29 - _c33))), numpy.logical_and(numpy.not_equal(d2_point, 0), numpy.greater_equal(ephi_, abs(_c33*d2_point - psi_))))),True], [numpy.select([numpy.greater_equal(er_, abs(xb2)),True], [0,1], default=numpy.nan),6,2,7,3,4,5], default=numpy.nan)
-        _c34 = numpy.select([numpy.greater_equal(numpy.cos(phi_), 0),True], [1,-1], default=numpy.nan)
-        mu1_ = numpy.select([numpy.equal(mode_, 2),numpy.equal(mode_, 3),numpy.equal(mode_, 4),numpy.equal(mode_, 7),True], [-_c34,-numpy.select([numpy.greater_equal(g1far_*z1far_, 0),True], [1,-1], default=numpy.nan),-numpy.select([numpy.greater_equal(g2_*z2_, 0),True], [1,-1], default=numpy.nan),_c34,0], default=numpy.nan)
-        _c35 = abs(psi_)
-        _c36 = numpy.select([numpy.greater_equal(psi_, 0),True], [1,-1], default=numpy.nan)
-        _c37 = -_c36
-        _c38 = (1/2)*numpy.pi
-        mu2_ = numpy.select([numpy.equal(mode_, 5),True], [numpy.select([numpy.greater_equal(_c35, numpy.pi - ephi_),numpy.logical_or(numpy.greater(need1_, 1/2), numpy.logical_and(numpy.less(steer1_, 1/2), numpy.less(ez_, abs(z1eff_)))),numpy.logical_or(numpy.greater(need2_, 1/2), numpy.logical_and(numpy.less(steer2_, 1/2), numpy.less(ez_, abs(z2_)))),True], [-branch_,numpy.select([numpy.equal(choice_, 2),numpy.equal(choice_, 0),True], [_c37,snear_,scon_], default=numpy.nan),numpy.select([numpy.equal(grow2_, 1),numpy.not_equal(d2_point, 0),numpy.greater(_c35, _c38),True], [_c37,numpy.select([numpy.greater_equal(_c38*d2_point - psi_, 0),True], [1,-1], default=numpy.nan),_c37,_c36], default=numpy.nan),_c37], default=numpy.nan),0], default=numpy.nan)
+        _c35 = numpy.sin(phifar_)
+        g1far_ = -1/2*alpha*r_**2*(2*(_c35*_c35*_c35*_c35*_c35) - 5*(_c35*_c35*_c35) + 3*_c35 + 9*phifar_*numpy.cos(phifar_))
+        _c36 = numpy.sin(phi_)
+        g2_ = -8/15*alpha**2*r_**2*(4*(_c36*_c36*_c36*_c36*_c36*_c36) - 12*(_c36*_c36*_c36*_c36) + 27*_c36**2 + 9*numpy.cos(phi_) - 9)
+        _c37 = numpy.less(need1_, 1/2)
+        _c38 = numpy.less(need2_, 1/2)
+        _c39 = numpy.greater_equal(er_, abs(xb1))
+        _c40 = abs(z1eff_)
+        _c41 = numpy.logical_or(numpy.greater_equal(ez_, _c40), numpy.greater(steer1_, 1/2))
+        _c42 = abs(z2_)
+        _c43 = numpy.logical_or(numpy.greater_equal(ez_, _c42), numpy.greater(steer2_, 1/2))
+        _c44 = numpy.less_equal(abs(xb3), numpy.sqrt(er_)*numpy.sqrt(ez_))
+        _c45 = abs(psi_)
+        _c46 = numpy.greater_equal(ephi_, _c45)
+        _c47 = numpy.logical_or(numpy.greater(need1_, 1/2), numpy.logical_and(numpy.less(ez_, _c40), numpy.less(steer1_, 1/2)))
+        _c48 = numpy.logical_or(numpy.greater(need2_, 1/2), numpy.logical_and(numpy.less(ez_, _c42), numpy.less(steer2_, 1/2)))
+        _c49 = (1/2)*numpy.pi
+        mode_ = numpy.select([numpy.logical_and(numpy.logical_and(numpy.logical_and(numpy.logical_and(numpy.logical_and(_c37, _c38), _c39), _c41), _c43), _c44),numpy.logical_and(_c39, _c44),numpy.logical_and(numpy.logical_and(numpy.logical_and(numpy.logical_and(_c37, _c38), _c41), _c43), _c46),numpy.logical_and(_c46, numpy.logical_or(numpy.logical_and(_c47, numpy.equal(choice_, 2)), numpy.logical_and(numpy.logical_and(numpy.logical_and(_c37, _c41), _c48), numpy.equal(grow2_, 1)))),numpy.logical_and(numpy.logical_and(_c47, numpy.not_equal(choice_, 2)), numpy.greater_equal(_c45, numpy.pi - ephi_)),numpy.logical_and(numpy.logical_and(numpy.logical_and(_c37, _c41), _c48), numpy.logical_or(numpy.logical_and(numpy.equal(d2_point, 0), numpy.greater_equal(ephi_, abs(_c45 - _c49))), numpy.logical_and(numpy.not_equal(d2_point, 0), numpy.greater_equal(ephi_, abs(_c49*d2_point - psi_))))),True], [numpy.select([numpy.greater_equal(er_, abs(xb2)),True], [0,1], default=numpy.nan),6,2,7,3,4,5], default=numpy.nan)
+        _c50 = numpy.select([numpy.greater_equal(numpy.cos(phi_), 0),True], [1,-1], default=numpy.nan)
+        mu1_ = numpy.select([numpy.equal(mode_, 2),numpy.equal(mode_, 3),numpy.equal(mode_, 4),numpy.equal(mode_, 7),True], [-_c50,-numpy.select([numpy.greater_equal(g1far_*z1far_, 0),True], [1,-1], default=numpy.nan),-numpy.select([numpy.greater_equal(g2_*z2_, 0),True], [1,-1], default=numpy.nan),_c50,0], default=numpy.nan)
+        _c51 = abs(psi_)
+        _c52 = numpy.select([numpy.greater_equal(psi_, 0),True], [1,-1], default=numpy.nan)
+        _c53 = -_c52
+        _c54 = (1/2)*numpy.pi
+        mu2_ = numpy.select([numpy.equal(mode_, 5),True], [numpy.select([numpy.greater_equal(_c51, numpy.pi - ephi_),numpy.logical_or(numpy.greater(need1_, 1/2), numpy.logical_and(numpy.less(steer1_, 1/2), numpy.less(ez_, abs(z1eff_)))),numpy.logical_or(numpy.greater(need2_, 1/2), numpy.logical_and(numpy.less(steer2_, 1/2), numpy.less(ez_, abs(z2_)))),True], [-branch_,numpy.select([numpy.equal(choice_, 2),numpy.equal(choice_, 0),True], [_c53,snear_,scon_], default=numpy.nan),numpy.select([numpy.equal(grow2_, 1),numpy.not_equal(d2_point, 0),numpy.greater(_c51, _c54),True], [_c53,numpy.select([numpy.greater_equal(_c54*d2_point - psi_, 0),True], [1,-1], default=numpy.nan),_c53,_c52], default=numpy.nan),_c53], default=numpy.nan),0], default=numpy.nan)
         ub1_ = numpy.select([numpy.equal(mode_, 1),numpy.equal(mode_, 6),numpy.equal(mode_, 0),True], [0,1,0,mu1_*numpy.cos(phi_)**2 - mu2_*r_*numpy.sin(phi_)], default=numpy.nan)
-        _c39 = mu2_*r_
-        _c40 = numpy.sin(phi_)
-        ub2_ = numpy.select([numpy.equal(mode_, 1),numpy.logical_or(numpy.equal(mode_, 0), numpy.equal(mode_, 6)),True], [-numpy.select([numpy.greater_equal(xb2, 0),True], [1,-1], default=numpy.nan),0,-2/3*alpha*(6*_c39*_c40**2 - 3*_c39 + 4*(_c40*_c40*_c40)*mu1_ - 6*_c40*mu1_)], default=numpy.nan)
-        _c41 = (1/8)*tol
-        _c42 = numpy.greater(abs(xb2), _c41)
-        _c43 = numpy.equal(mode_, 0)
-        nmode_ = numpy.select([numpy.logical_and(numpy.logical_and(_c42, numpy.equal(m2, 2)), numpy.equal(started_b_, 1)),numpy.logical_and(_c43, numpy.less(_c41, abs(xb1))),numpy.logical_and(_c42, _c43),_c43,True], [1,2,1,6,mode_], default=numpy.nan)
+        _c55 = mu2_*r_
+        _c56 = numpy.sin(phi_)
+        ub2_ = numpy.select([numpy.equal(mode_, 1),numpy.logical_or(numpy.equal(mode_, 0), numpy.equal(mode_, 6)),True], [-numpy.select([numpy.greater_equal(xb2, 0),True], [1,-1], default=numpy.nan),0,-2/3*alpha*(6*_c55*_c56**2 - 3*_c55 + 4*(_c56*_c56*_c56)*mu1_ - 6*_c56*mu1_)], default=numpy.nan)
+        _c57 = numpy.equal(started_b_, 1)
+        _c58 = numpy.greater(cycend_, 1/2)
+        _c59 = numpy.greater(m51, 1/2)
+        nstall_ = numpy.select([numpy.logical_and(numpy.logical_and(numpy.logical_and(_c57, _c58), _c59), numpy.greater(size_, (9/10)*m10)),numpy.logical_and(numpy.logical_and(_c57, _c58), _c59),True], [m25 + 1,0,m25], default=numpy.nan)
+        npend_ = numpy.select([numpy.greater(m52, 1/2),numpy.greater_equal(nstall_, 3),numpy.logical_or(numpy.greater_equal(m26, 1500), numpy.greater(cyclen_, 60)),True], [m52,2,4,0], default=numpy.nan)
+        _c60 = numpy.less(m53, 4)
+        nfin_ = numpy.select([numpy.logical_and(_c60, numpy.less(floor_, abs(xb1))),numpy.logical_and(_c60, numpy.less(floor_, abs(xb2))),True], [2,1,0], default=numpy.nan)
+        _c61 = abs(xb1)
+        _c62 = 16*m24
+        _c63 = abs(xb2)
+        _c64 = 4096*(m24*m24*m24)
+        nstatus_ = numpy.select([numpy.logical_and(numpy.equal(started_b_, 1), numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.greater(_c61, _c62), numpy.less(_c62, _c63)), numpy.less(_c64, abs(xb4))), numpy.less(_c64, abs(xb5))), numpy.greater(abs(xb3), 256*m24**2))),numpy.logical_and(numpy.equal(nfin_, 0), numpy.greater(npend_, 1/2)),numpy.logical_and(numpy.logical_and(numpy.logical_and(numpy.equal(mode_, 0), numpy.less_equal(_c61, floor_)), numpy.less_equal(_c63, floor_)), numpy.greater(floor_, (1/8)*tol)),True], [3,npend_,5,0], default=numpy.nan)
+        _c65 = numpy.greater(abs(xb2), floor_)
+        _c66 = numpy.equal(mode_, 0)
+        nmode_ = numpy.select([numpy.greater(npend_, 1/2),numpy.logical_and(numpy.logical_and(_c65, numpy.equal(m2, 2)), numpy.equal(started_b_, 1)),numpy.logical_and(_c66, numpy.less(floor_, abs(xb1))),numpy.logical_and(_c65, _c66),_c66,True], [nfin_,1,2,1,6,mode_], default=numpy.nan)
         psi0_ = numpy.select([numpy.greater_equal(abs(psi_), numpy.pi - ephi_),True], [numpy.pi*branch_,psi_], default=numpy.nan)
         nsign_ = numpy.select([numpy.equal(nmode_, 1),numpy.equal(nmode_, 2),numpy.logical_or(numpy.equal(nmode_, 3), numpy.equal(nmode_, 4)),numpy.equal(nmode_, 5),numpy.equal(nmode_, 7),True], [numpy.select([numpy.greater_equal(xb2, 0),True], [1,-1], default=numpy.nan),numpy.select([numpy.greater_equal(xb1, 0),True], [1,-1], default=numpy.nan),mu1_,mu2_,mu1_,1], default=numpy.nan)
-        _c44 = numpy.pi**(-1.0)
-        _c45 = 2*_c44*((1/500)*nsign_ + psi0_)
-        _c46 = (1/2)*numpy.pi
-        _c47 = numpy.select([numpy.equal(mode_, 6),True], [((2/3)*_c44*abs(xb4)/alpha + (3/16)*abs(xb5)/alpha**2)**(1/3),rg_], default=numpy.nan)
-        ntarget_ = numpy.select([numpy.equal(nmode_, 3),numpy.equal(nmode_, 5),numpy.logical_or(numpy.equal(nmode_, 6), numpy.equal(nmode_, 7)),True], [branch_,numpy.select([numpy.greater(nsign_, 0),True], [_c46*(numpy.floor(_c45) + 1),_c46*(numpy.ceil(_c45) - 1)], default=numpy.nan),_c47,0], default=numpy.nan)
-        _c48 = nsign_**(-1.0)
-        _c49 = numpy.cos(phi_)
-        tau0_ = numpy.select([numpy.equal(nmode_, 1),numpy.equal(nmode_, 2),numpy.equal(nmode_, 3),numpy.equal(nmode_, 4),numpy.equal(nmode_, 5),numpy.equal(nmode_, 6),numpy.equal(nmode_, 7),True], [abs(xb2),abs(xb1),_c48*(-r_ + (1/3)*2**(1/3)*3**(2/3)*numpy.maximum(0, ntarget_*xb4)**(1/3)/(numpy.pi**(1/3)*alpha**(1/3)))/_c49,(3/16)*_c48*z2_/(alpha**2*r_**2),nsign_*(ntarget_ - psi0_)/kk_,ntarget_ - xb1,(ntarget_ - r_)/abs(_c49),0], default=numpy.nan)
+        _c67 = numpy.pi**(-1.0)
+        _c68 = 2*_c67*(2*ephi_*nsign_ + psi0_)
+        _c69 = (1/2)*numpy.pi
+        _c70 = numpy.select([numpy.equal(mode_, 6),True], [((2/3)*_c67*abs(xb4)/alpha + (3/16)*abs(xb5)/alpha**2)**(1/3),rg_], default=numpy.nan)
+        ntarget_ = numpy.select([numpy.equal(nmode_, 3),numpy.equal(nmode_, 5),numpy.logical_or(numpy.equal(nmode_, 6), numpy.equal(nmode_, 7)),True], [branch_,numpy.select([numpy.greater(nsign_, 0),True], [_c69*(numpy.floor(_c68) + 1),_c69*(numpy.ceil(_c68) - 1)], default=numpy.nan),_c70,0], default=numpy.nan)
+        _c71 = nsign_**(-1.0)
+        _c72 = numpy.cos(phi_)
+        _c73 = (r_*r_*r_)
+        _c74 = numpy.pi*ntarget_
+        _c75 = _c74 - phi_
+        _c76 = _c74 + numpy.arctan2(-numpy.sin(_c75), numpy.cos(_c75))
+        _c77 = _c73*alpha
+        _c78 = numpy.cos(_c76)
+        _c79 = _c77*numpy.sin(_c76)
+        tau0_ = numpy.select([numpy.equal(nmode_, 1),numpy.equal(nmode_, 2),numpy.equal(nmode_, 3),numpy.equal(nmode_, 4),numpy.equal(nmode_, 5),numpy.equal(nmode_, 6),numpy.equal(nmode_, 7),True], [abs(xb2),abs(xb1),_c71*(-r_ + numpy.maximum(0, _c73 + (2/3)*(-3/2*_c76*_c77 - 1/3*(_c78*_c78*_c78)*_c79 - 1/6*_c78*_c79 + xb4)/(numpy.pi*alpha*ntarget_))**(1/3))/_c72,(3/16)*_c71*z2_/(alpha**2*r_**2),nsign_*(ntarget_ - psi0_)/kk_,ntarget_ - xb1,(ntarget_ - r_)/abs(_c72),0], default=numpy.nan)
+        _c80 = r_**2
+        nnoise_ = sighat_*numpy.select([numpy.equal(nmode_, 3),numpy.equal(nmode_, 4),numpy.equal(nmode_, 5),True], [2,(3*_c80 + 1)/numpy.maximum(floor_, (16/3)*_c80*alpha**2),1/(kk_*numpy.maximum(floor_, r_)),1], default=numpy.nan)
+        _c81 = abs(tau0_)
+        _c82 = ez_/numpy.maximum(_c81, floor_)
+        _c83 = (r_*r_*r_)
+        _c84 = numpy.pi*ntarget_
+        _c85 = _c84 - phi_
+        _c86 = _c84 + numpy.arctan2(-numpy.sin(_c85), numpy.cos(_c85))
+        _c87 = _c83*alpha
+        _c88 = numpy.cos(_c86)
+        _c89 = _c87*numpy.sin(_c86)
+        narrive_ = numpy.maximum(2*nnoise_, numpy.select([numpy.logical_or(numpy.equal(nmode_, 1), numpy.equal(nmode_, 2)),numpy.equal(nmode_, 3),numpy.equal(nmode_, 4),numpy.equal(nmode_, 5),True], [floor_,ez_/(_c82 + 9*numpy.pi*alpha*numpy.maximum(r_, numpy.maximum(0, _c83 + (2/3)*(-3/2*_c86*_c87 - 1/3*(_c88*_c88*_c88)*_c89 - 1/6*_c88*_c89 + xb4)/(numpy.pi*alpha*ntarget_))**(1/3))**2),ez_/(_c82 + (32/3)*alpha**2*r_**2),numpy.maximum(1/8000, (1/8)*ephi_)/kk_,(1/1000)*_c81 + floor_], default=numpy.nan))
         modea_ = numpy.select([numpy.greater(over_, 1/2),True], [nmode_,m2], default=numpy.nan)
-        signa_ = numpy.select([numpy.greater(over_, 1/2),True], [nsign_,m9], default=numpy.nan)
+        signa_ = numpy.select([numpy.greater(over_, 1/2),True], [nsign_,m7], default=numpy.nan)
         targeta_ = numpy.select([numpy.greater(over_, 1/2),True], [ntarget_,m5], default=numpy.nan)
         taua_ = numpy.select([numpy.greater(over_, 1/2),True], [tau0_,tauc_], default=numpy.nan)
-        ka_ = numpy.select([numpy.greater(over_, 1/2),True], [kk_,m12], default=numpy.nan)
-        speeda_ = numpy.select([numpy.greater(over_, 1/2),True], [numpy.minimum(1, (1/2)*numpy.maximum(0, tau0_)/dt),m6], default=numpy.nan)
-        psist_ = numpy.select([numpy.greater(over_, 1/2),numpy.equal(m2, 5),True], [psi0_,psiu_,m8], default=numpy.nan)
+        ka_ = numpy.select([numpy.greater(over_, 1/2),True], [kk_,m11], default=numpy.nan)
+        ratea_ = numpy.select([numpy.greater(over_, 1/2),True], [1,rate_], default=numpy.nan)
+        arrivea_ = numpy.select([numpy.greater(over_, 1/2),True], [narrive_,m22], default=numpy.nan)
+        speeda_ = numpy.select([numpy.greater(over_, 1/2),True], [numpy.minimum(1, (1/2)*abs(tau0_)/dt),m6], default=numpy.nan)
+        pseta_ = numpy.select([numpy.greater(over_, 1/2),True], [(1/2)*numpy.pi*numpy.floor(2*psi0_/numpy.pi + 1/2),m23], default=numpy.nan)
+        statuso_ = numpy.select([numpy.greater(m3, 1/2),numpy.greater(done_b_, 1/2),numpy.greater(over_, 1/2),True], [m3,1,nstatus_,0], default=numpy.nan)
+        term_ = numpy.select([numpy.greater(statuso_, 1/2),True], [1,0], default=numpy.nan)
         ub1u_ = numpy.select([numpy.equal(modea_, 1),numpy.equal(modea_, 2),numpy.equal(modea_, 5),numpy.equal(modea_, 6),True], [0,-signa_,-ka_*r_*signa_*numpy.sin(phi_),1,signa_*numpy.cos(phi_)**2], default=numpy.nan)
-        _c50 = ka_*r_
-        _c51 = numpy.sin(phi_)
-        _c52 = 6*signa_
-        _c53 = (2/3)*alpha
-        ub2u_ = numpy.select([numpy.equal(modea_, 1),numpy.equal(modea_, 2),numpy.equal(modea_, 5),numpy.equal(modea_, 6),True], [-signa_,0,-_c53*(_c50*_c51**2*_c52 - 3*_c50*signa_),0,-_c53*(4*(_c51*_c51*_c51)*signa_ - _c51*_c52)], default=numpy.nan)
-        _c54 = numpy.sin(th_)
-        _c55 = numpy.cos(th_)
-        umag_ = numpy.maximum(abs(_c54*ub1u_ + _c55*ub2u_), abs(_c54*ub2u_ - _c55*ub1u_))
+        _c90 = ka_*r_
+        _c91 = numpy.sin(phi_)
+        _c92 = 6*signa_
+        _c93 = (2/3)*alpha
+        ub2u_ = numpy.select([numpy.equal(modea_, 1),numpy.equal(modea_, 2),numpy.equal(modea_, 5),numpy.equal(modea_, 6),True], [-signa_,0,-_c93*(_c90*_c91**2*_c92 - 3*_c90*signa_),0,-_c93*(4*(_c91*_c91*_c91)*signa_ - _c91*_c92)], default=numpy.nan)
+        _c94 = numpy.sin(th_)
+        _c95 = numpy.cos(th_)
+        umag_ = numpy.maximum(abs(_c94*ub1u_ + _c95*ub2u_)/g2h_, abs(_c94*ub2u_ - _c95*ub1u_)/g1h_)
         sig0_ = numpy.select([numpy.logical_and(numpy.greater(u_max, 0), numpy.greater(umag_, 0)),True], [numpy.minimum(speeda_, u_max/umag_),speeda_], default=numpy.nan)
-        fin_ = numpy.select([numpy.less_equal(taua_, (1000000001/1000000000)*dt*sig0_),True], [1,0], default=numpy.nan)
-        sig_ = numpy.select([numpy.equal(fin_, 1),True], [numpy.maximum(0, taua_)/dt,sig0_], default=numpy.nan)
+        sraw_ = taua_/(dt*ratea_)
+        land_ = numpy.select([numpy.less_equal(abs(sraw_), (1000000001/1000000000)*sig0_),True], [1,0], default=numpy.nan)
+        sig1_ = numpy.maximum(-sig0_, numpy.minimum(sig0_, sraw_))
+        smin_ = numpy.select([numpy.logical_and(numpy.greater(u_min, 0), numpy.greater(umag_, 0)),True], [numpy.minimum(sig0_, u_min/umag_),0], default=numpy.nan)
+        sig_ = numpy.select([numpy.greater(smin_, abs(sig1_)),True], [smin_*numpy.select([numpy.greater_equal(sig1_, 0),True], [1,-1], default=numpy.nan),sig1_], default=numpy.nan)
         dpsi_ = numpy.select([numpy.equal(modea_, 5),True], [dt*ka_*sig_*signa_,0], default=numpy.nan)
-        phim_ = (1/2)*dpsi_ + phi_
-        ubf1_ = numpy.select([numpy.equal(modea_, 5),True], [-ka_*r_*sig_*signa_*numpy.sin(phim_),sig_*ub1u_], default=numpy.nan)
-        _c56 = ka_*r_*sig_*signa_
-        ubf2_ = numpy.select([numpy.equal(modea_, 5),True], [-2/3*alpha*(6*_c56*numpy.sin(phim_)**2 - 3*_c56),sig_*ub2u_], default=numpy.nan)
+        _c96 = phi_ - pseta_
+        perr_ = numpy.select([numpy.logical_or(numpy.logical_or(numpy.equal(modea_, 3), numpy.equal(modea_, 4)), numpy.equal(modea_, 7)),True], [numpy.arctan2(numpy.sin(_c96), numpy.cos(_c96)),0], default=numpy.nan)
+        dband_ = numpy.maximum(1/2000, 6*sighat_/numpy.maximum(r_, tol))
+        mu2h_ = -numpy.maximum(-1, numpy.minimum(1, ((1/2)*perr_ - 1/2*numpy.maximum(-dband_, numpy.minimum(dband_, perr_)))/dt))
+        phim_ = phi_ + (1/2)*numpy.select([numpy.equal(modea_, 5),True], [dpsi_,dt*mu2h_], default=numpy.nan)
+        _c97 = r_*numpy.sin(phim_)
+        _c98 = -_c97*mu2h_ + sig_*signa_*numpy.cos(phim_)**2
+        ubf1_ = numpy.select([numpy.equal(modea_, 5),numpy.logical_or(numpy.logical_or(numpy.equal(modea_, 3), numpy.equal(modea_, 4)), numpy.equal(modea_, 7)),True], [-_c97*ka_*sig_*signa_,_c98,sig_*ub1u_], default=numpy.nan)
+        _c99 = sig_*signa_
+        _c100 = ka_*r_
+        _c101 = numpy.sin(phim_)
+        _c102 = _c101**2
+        _c103 = 6*_c99
+        _c104 = (2/3)*alpha
+        _c105 = mu2h_*r_
+        _c106 = -_c104*(4*(_c101*_c101*_c101)*_c99 - _c101*_c103 + 6*_c102*_c105 - 3*_c105)
+        ubf2_ = numpy.select([numpy.equal(modea_, 5),numpy.logical_or(numpy.logical_or(numpy.equal(modea_, 3), numpy.equal(modea_, 4)), numpy.equal(modea_, 7)),True], [-_c104*(_c100*_c102*_c103 - 3*_c100*_c99),_c106,sig_*ub2u_], default=numpy.nan)
         u1r_ = ubf1_*numpy.cos(th_) - ubf2_*numpy.sin(th_)
         u2r_ = ubf1_*numpy.sin(th_) + ubf2_*numpy.cos(th_)
-        _c57 = numpy.maximum(abs(u1r_), abs(u2r_))
-        clamp_ = numpy.select([numpy.logical_and(numpy.greater(_c57, u_max), numpy.greater(u_max, 0)),True], [numpy.minimum(1, u_max/_c57),1], default=numpy.nan)
-        fin2_ = numpy.select([numpy.less(clamp_, 1),True], [0,fin_], default=numpy.nan)
-        u1o_ = numpy.select([numpy.equal(done_b_, 1),True], [0,clamp_*u1r_], default=numpy.nan)
-        u2o_ = numpy.select([numpy.equal(done_b_, 1),True], [0,clamp_*u2r_], default=numpy.nan)
-        modeo_ = numpy.select([numpy.equal(done_b_, 1),True], [0,modea_], default=numpy.nan)
-        _c58 = numpy.equal(done_b_, 1)
-        _c59 = numpy.not_equal(cyclen_, m4)
-        _c60 = numpy.logical_or(_c58, numpy.less(over_, 1/2))
-        _c61 = numpy.greater(steer1_, 1/2)
-        _c62 = numpy.equal(nmode_, 7)
-        _c63 = numpy.logical_and(numpy.less(need1_, 1/2), numpy.logical_or(_c61, numpy.less_equal(abs(z1eff_), ez_)))
-        _c64 = numpy.greater(steer2_, 1/2)
-        _out = numpy.broadcast_arrays(u1o_, u2o_, 1, th_, modeo_, done_b_, numpy.select([_c58,True], [m4,cyclen_], default=numpy.nan), numpy.select([_c58,True], [m5,targeta_], default=numpy.nan), numpy.select([_c58,True], [m6,speeda_], default=numpy.nan), numpy.select([_c58,True], [0,fin2_], default=numpy.nan), numpy.select([_c58,True], [m8,dpsi_ + psist_], default=numpy.nan), numpy.select([_c58,True], [m9,signa_], default=numpy.nan), m10 + numpy.select([numpy.logical_and(numpy.equal(started_b_, 1), numpy.not_equal(m2, modeo_)),True], [1,0], default=numpy.nan), numpy.select([numpy.logical_or(numpy.equal(started_b_, 0), numpy.logical_and(_c59, numpy.greater(over_, 1/2))),True], [size_,m11], default=numpy.nan), numpy.select([_c58,True], [m12,ka_], default=numpy.nan), numpy.select([_c58,True], [m13,rmaxn_], default=numpy.nan), numpy.select([_c60,_c61,numpy.logical_or(numpy.logical_or(numpy.logical_or(_c59, _c62), _c63), numpy.equal(nmode_, 3)),True], [m14,-1,0,choice_ + 1], default=numpy.nan), numpy.select([_c60,_c64,numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.logical_or(_c59, _c62), numpy.logical_not(_c63)), numpy.equal(nmode_, 4)), numpy.logical_and(numpy.less(need2_, 1/2), numpy.logical_or(_c64, numpy.greater_equal(ez_, abs(z2_))))),True], [m15,-1,0,grow2_ + 1], default=numpy.nan), 0.0 * x1 + 0.0 * m0 + 0.0 * alpha + 0.0 * dt + 0.0 * tol + 0.0 * u_max + 0.0 * theta_in + 0.0 * theta_fixed + 0.0 * direction + 0.0 * d2_point)[:-1]
-        return numpy.stack(_out, axis=-1).reshape(_out[0].shape + (18,))
+        lagr_ = numpy.select([numpy.greater(lag, 0),True], [lag*(1 - numpy.exp(-dt/lag))/dt,0], default=numpy.nan)
+        lage_ = numpy.select([numpy.greater(lag, 0),True], [numpy.exp(-dt/lag),0], default=numpy.nan)
+        cmd1_ = (-lagr_*m49 + u1r_)/(1 - lagr_)
+        snt1_ = (-b1h_ + cmd1_)/g1h_
+        cmd2_ = (-lagr_*m50 + u2r_)/(1 - lagr_)
+        snt2_ = (-b2h_ + cmd2_)/g2h_
+        _c107 = numpy.maximum(abs(snt1_), abs(snt2_))
+        clamp_ = numpy.select([numpy.logical_and(numpy.greater(_c107, u_max), numpy.greater(u_max, 0)),True], [numpy.minimum(1, u_max/_c107),1], default=numpy.nan)
+        u1o_ = numpy.select([numpy.greater(term_, 1/2),True], [0,clamp_*snt1_], default=numpy.nan)
+        u2o_ = numpy.select([numpy.greater(term_, 1/2),True], [0,clamp_*snt2_], default=numpy.nan)
+        cout1_ = b1h_ + g1h_*u1o_
+        cout2_ = b2h_ + g2h_*u2o_
+        modeo_ = numpy.select([numpy.greater(term_, 1/2),True], [0,modea_], default=numpy.nan)
+        _c108 = numpy.greater(over_, 1/2)
+        _c109 = numpy.equal(started_b_, 0)
+        _c110 = numpy.logical_or(_c109, numpy.greater(cycend_, 1/2))
+        _c111 = numpy.less_equal(over_, 1/2)
+        _c112 = numpy.greater(steer1_, 1/2)
+        _c113 = numpy.equal(nmode_, 7)
+        _c114 = numpy.not_equal(cyclen_, m4)
+        _c115 = numpy.logical_and(numpy.less(need1_, 1/2), numpy.logical_or(_c112, numpy.less_equal(abs(z1eff_), ez_)))
+        _c116 = numpy.greater(steer2_, 1/2)
+        _c117 = 1 - lagr_
+        _out = numpy.broadcast_arrays(u1o_, u2o_, 1, th_, modeo_, statuso_, cyclen_, targeta_, speeda_, signa_, dpsi_ + numpy.select([_c108,True], [psi0_,psiu_], default=numpy.nan), m9 + numpy.select([numpy.logical_and(numpy.equal(started_b_, 1), numpy.not_equal(m2, modeo_)),True], [1,0], default=numpy.nan), numpy.select([_c110,True], [size_,m10], default=numpy.nan), ka_, rmaxn_, numpy.select([_c111,_c112,numpy.logical_or(numpy.logical_or(numpy.logical_or(_c113, _c114), _c115), numpy.equal(nmode_, 3)),True], [m13,-1,0,choice_ + 1], default=numpy.nan), numpy.select([_c111,_c116,numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.logical_or(_c113, _c114), numpy.logical_not(_c115)), numpy.equal(nmode_, 4)), numpy.logical_and(numpy.less(need2_, 1/2), numpy.logical_or(_c116, numpy.greater_equal(ez_, abs(z2_))))),True], [m14,-1,0,grow2_ + 1], default=numpy.nan), taua_, sig_, ratea_, dt*abs(sig_) + numpy.select([_c108,True], [0,m18], default=numpy.nan), numpy.select([_c108,True], [tau0_,m19], default=numpy.nan), numpy.select([_c108,True], [0,m20], default=numpy.nan) + 1, land_ + numpy.select([_c108,True], [0,m21], default=numpy.nan), arrivea_, pseta_, numpy.select([_c109,True], [size_,m24], default=numpy.nan), numpy.select([_c108,True], [nstall_,m25], default=numpy.nan), m26 + numpy.select([_c108,True], [1,0], default=numpy.nan), (_c117*cout1_ - b1h_ + lagr_*m49)/g1h_, (_c117*cout2_ - b2h_ + lagr_*m50)/g2h_, m27, m28, m29, m30, t, x1, x2, saa1n_, sa1n_, s111n_, sxa1n_, sx1n_, saa2n_, sa2n_, s112n_, sxa2n_, sx2n_, see1n_, see2n_, nsamp_, cout1_ + lage_*(-cout1_ + m49), cout2_ + lage_*(-cout2_ + m50), numpy.select([_c110,numpy.logical_not(numpy.logical_or(numpy.equal(modea_, 1), numpy.equal(modea_, 2))),True], [0,1,m51], default=numpy.nan), numpy.select([_c108,True], [npend_,m52], default=numpy.nan), m53 + numpy.select([numpy.logical_and(_c108, numpy.greater(npend_, 1/2)),True], [1,0], default=numpy.nan), numpy.select([_c108,True], [nnoise_,m54], default=numpy.nan), e1n_, e2n_, nc0_, nc1_, numpy.select([numpy.logical_and(_c108, numpy.less_equal(stop_, 1/2)),_c108,True], [0,m59 + 1,m59], default=numpy.nan), 0.0 * x1 + 0.0 * m0 + 0.0 * t + 0.0 * alpha + 0.0 * dt + 0.0 * tol + 0.0 * u_max + 0.0 * u_min + 0.0 * theta_in + 0.0 * theta_fixed + 0.0 * direction + 0.0 * d2_point + 0.0 * delay + 0.0 * lag)[:-1]
+        return numpy.stack(_out, axis=-1).reshape(_out[0].shape + (62,))
 
 
-def crosschain_digital_step_gpi(x, m, alpha, dt, tol, u_max, theta, theta_fixed, direction, d2_point):
+def crosschain_digital_step_gpi(x, m, t, alpha, dt, tol, u_max, u_min, theta, theta_fixed, direction, d2_point, delay, lag):
     """One sample of the digital controller (Section III-D as a sampled-data hybrid controller with memory), gamma = pi.
 
     Parameters
     ----------
     x : array_like, shape (..., 5)
         measured state (x1, ..., x5) of (1)
-    m : array_like, shape (..., 16)
-        controller memory (started, theta, mode, done, cycle, target, speed, final, psi_prev, sign, n_changes, size_cycle, k, r_max, plan_end, plan_d2); all zeros = not started
+    m : array_like, shape (..., 60)
+        controller memory (started, theta, mode, status, cycle, target, speed, sign, psi_prev, n_changes, size_cycle, k, r_max, plan_end, plan_d2, tau_prev, sig_prev, rate, cmd, tau0, n_phase, n_land, arrive, psi_set, size0, stall, n_phases, q1_u1, q1_u2, q2_u1, q2_u2, q3_u1, q3_u2, t_prev, x1_prev, x2_prev, saa1, sa1, s111, sxa1, sx1, saa2, sa2, s112, sxa2, sx2, see1, see2, n_samp, ua1, ua2, looped, pending, n_finish, noise_tau, e1_prev, e2_prev, noise_c0, noise_c1, n_stop); all zeros = not started
+    t : float or array_like, broadcast against the batch
+        time stamp of the measurement (s); without one, t_prev + dt
     alpha : float or array_like, broadcast against the batch
         aspect ratio alpha > 0 of the loop (14)
     dt : float or array_like, broadcast against the batch
@@ -2219,6 +2402,8 @@ def crosschain_digital_step_gpi(x, m, alpha, dt, tol, u_max, theta, theta_fixed,
         done once max|x_i| <= tol; u = 0 from then on
     u_max : float or array_like, broadcast against the batch
         |u_i| <= u_max by slowing down; 0: no limit
+    u_min : float or array_like, broadcast against the batch
+        the smallest |u_i| the actuator expresses (a quantum); 0: none
     theta : float or array_like, broadcast against the batch
         pre-rotation angle, used when theta_fixed = 1
     theta_fixed : float or array_like, broadcast against the batch
@@ -2227,11 +2412,15 @@ def crosschain_digital_step_gpi(x, m, alpha, dt, tol, u_max, theta, theta_fixed,
         plan input of the law (see crosschain_law_*)
     d2_point : float or array_like, broadcast against the batch
         plan input of the law (see crosschain_law_*)
+    delay : float or array_like, broadcast against the batch
+        samples between the measurement and the start of its input (0, 1, 2)
+    lag : float or array_like, broadcast against the batch
+        time constant of a first-order actuator lag (s) to invert; 0: none
 
     Returns
     -------
-    numpy.ndarray, shape (..., 18)
-        (u1, u2, m_started, m_theta, m_mode, m_done, m_cycle, m_target, m_speed, m_final, m_psi_prev, m_sign, m_n_changes, m_size_cycle, m_k, m_r_max, m_plan_end, m_plan_d2)
+    numpy.ndarray, shape (..., 62)
+        (u1, u2, m_started, m_theta, m_mode, m_status, m_cycle, m_target, m_speed, m_sign, m_psi_prev, m_n_changes, m_size_cycle, m_k, m_r_max, m_plan_end, m_plan_d2, m_tau_prev, m_sig_prev, m_rate, m_cmd, m_tau0, m_n_phase, m_n_land, m_arrive, m_psi_set, m_size0, m_stall, m_n_phases, m_q1_u1, m_q1_u2, m_q2_u1, m_q2_u2, m_q3_u1, m_q3_u2, m_t_prev, m_x1_prev, m_x2_prev, m_saa1, m_sa1, m_s111, m_sxa1, m_sx1, m_saa2, m_sa2, m_s112, m_sxa2, m_sx2, m_see1, m_see2, m_n_samp, m_ua1, m_ua2, m_looped, m_pending, m_n_finish, m_noise_tau, m_e1_prev, m_e2_prev, m_noise_c0, m_noise_c1, m_n_stop)
     """
     # singular branches are evaluated and discarded by numpy.select
     with numpy.errstate(divide="ignore", invalid="ignore"):
@@ -2258,22 +2447,119 @@ def crosschain_digital_step_gpi(x, m, alpha, dt, tol, u_max, theta, theta_fixed,
         m13 = m[..., 13]
         m14 = m[..., 14]
         m15 = m[..., 15]
+        m16 = m[..., 16]
+        m17 = m[..., 17]
+        m18 = m[..., 18]
+        m19 = m[..., 19]
+        m20 = m[..., 20]
+        m21 = m[..., 21]
+        m22 = m[..., 22]
+        m23 = m[..., 23]
+        m24 = m[..., 24]
+        m25 = m[..., 25]
+        m26 = m[..., 26]
+        m27 = m[..., 27]
+        m28 = m[..., 28]
+        m29 = m[..., 29]
+        m30 = m[..., 30]
+        m31 = m[..., 31]
+        m32 = m[..., 32]
+        m33 = m[..., 33]
+        m34 = m[..., 34]
+        m35 = m[..., 35]
+        m36 = m[..., 36]
+        m37 = m[..., 37]
+        m38 = m[..., 38]
+        m39 = m[..., 39]
+        m40 = m[..., 40]
+        m41 = m[..., 41]
+        m42 = m[..., 42]
+        m43 = m[..., 43]
+        m44 = m[..., 44]
+        m45 = m[..., 45]
+        m46 = m[..., 46]
+        m47 = m[..., 47]
+        m48 = m[..., 48]
+        m49 = m[..., 49]
+        m50 = m[..., 50]
+        m51 = m[..., 51]
+        m52 = m[..., 52]
+        m53 = m[..., 53]
+        m54 = m[..., 54]
+        m55 = m[..., 55]
+        m56 = m[..., 56]
+        m57 = m[..., 57]
+        m58 = m[..., 58]
+        m59 = m[..., 59]
+        t = numpy.asarray(t, dtype=float)
         alpha = numpy.asarray(alpha, dtype=float)
         dt = numpy.asarray(dt, dtype=float)
         tol = numpy.asarray(tol, dtype=float)
         u_max = numpy.asarray(u_max, dtype=float)
+        u_min = numpy.asarray(u_min, dtype=float)
         theta = numpy.asarray(theta, dtype=float)
         theta_in = theta
         theta_fixed = numpy.asarray(theta_fixed, dtype=float)
         direction = numpy.asarray(direction, dtype=float)
         d2_point = numpy.asarray(d2_point, dtype=float)
+        delay = numpy.asarray(delay, dtype=float)
+        lag = numpy.asarray(lag, dtype=float)
         started_b_ = numpy.select([numpy.greater(m0, 1/2),True], [1,0], default=numpy.nan)
-        th_ = numpy.select([numpy.equal(started_b_, 1),numpy.greater(theta_fixed, 1/2),numpy.greater(x1**2 + x2**2, 0),True], [m1,theta_in,numpy.arctan2(x2, x1),0], default=numpy.nan)
-        xb1 = x1*numpy.cos(th_) + x2*numpy.sin(th_)
-        xb2 = -x1*numpy.sin(th_) + x2*numpy.cos(th_)
-        xb3 = x3
-        xb4 = x4*numpy.cos(th_) + x5*numpy.sin(th_)
-        xb5 = -x4*numpy.sin(th_) + x5*numpy.cos(th_)
+        hprev_ = numpy.select([numpy.logical_and(numpy.equal(started_b_, 1), numpy.less(m33, t)),True], [-m33 + t,dt], default=numpy.nan)
+        ap1 = numpy.select([numpy.greater(delay, 3/2),numpy.greater(delay, 1/2),True], [m31,m29,m27], default=numpy.nan)
+        ap2 = numpy.select([numpy.greater(delay, 3/2),numpy.greater(delay, 1/2),True], [m32,m30,m28], default=numpy.nan)
+        wgt1_ = (ap1**2 + 1/100)**(-1.0)
+        saa1n_ = numpy.select([numpy.equal(started_b_, 1),True], [ap1**2*hprev_**2*wgt1_ + m36,0], default=numpy.nan)
+        sa1n_ = numpy.select([numpy.equal(started_b_, 1),True], [ap1*hprev_**2*wgt1_ + m37,0], default=numpy.nan)
+        s111n_ = numpy.select([numpy.equal(started_b_, 1),True], [hprev_**2*wgt1_ + m38,0], default=numpy.nan)
+        sxa1n_ = numpy.select([numpy.equal(started_b_, 1),True], [ap1*hprev_*wgt1_*(-m34 + x1) + m39,0], default=numpy.nan)
+        sx1n_ = numpy.select([numpy.equal(started_b_, 1),True], [hprev_*wgt1_*(-m34 + x1) + m40,0], default=numpy.nan)
+        _c0 = (1/2)*dt**2
+        det1_ = -sa1n_**2 + (_c0 + s111n_)*(_c0 + saa1n_)
+        _c1 = (1/2)*dt**2
+        g1h_ = numpy.maximum(1/2, numpy.minimum(2, (-sa1n_*sx1n_ + (_c1 + s111n_)*(_c1 + sxa1n_))/det1_))
+        _c2 = (1/2)*dt**2
+        braw1_ = (-sa1n_*(_c2 + sxa1n_) + sx1n_*(_c2 + saa1n_))/det1_
+        se1_ = numpy.sqrt(m46*((1/2)*dt**2 + saa1n_)/det1_)/numpy.sqrt(numpy.maximum(1, m48))
+        b1h_ = numpy.select([numpy.greater(abs(braw1_), 4*se1_),True], [numpy.maximum(-1/10, numpy.minimum(1/10, braw1_)),0], default=numpy.nan)
+        wgt2_ = (ap2**2 + 1/100)**(-1.0)
+        saa2n_ = numpy.select([numpy.equal(started_b_, 1),True], [ap2**2*hprev_**2*wgt2_ + m41,0], default=numpy.nan)
+        sa2n_ = numpy.select([numpy.equal(started_b_, 1),True], [ap2*hprev_**2*wgt2_ + m42,0], default=numpy.nan)
+        s112n_ = numpy.select([numpy.equal(started_b_, 1),True], [hprev_**2*wgt2_ + m43,0], default=numpy.nan)
+        sxa2n_ = numpy.select([numpy.equal(started_b_, 1),True], [ap2*hprev_*wgt2_*(-m35 + x2) + m44,0], default=numpy.nan)
+        sx2n_ = numpy.select([numpy.equal(started_b_, 1),True], [hprev_*wgt2_*(-m35 + x2) + m45,0], default=numpy.nan)
+        _c3 = (1/2)*dt**2
+        det2_ = -sa2n_**2 + (_c3 + s112n_)*(_c3 + saa2n_)
+        _c4 = (1/2)*dt**2
+        g2h_ = numpy.maximum(1/2, numpy.minimum(2, (-sa2n_*sx2n_ + (_c4 + s112n_)*(_c4 + sxa2n_))/det2_))
+        _c5 = (1/2)*dt**2
+        braw2_ = (-sa2n_*(_c5 + sxa2n_) + sx2n_*(_c5 + saa2n_))/det2_
+        se2_ = numpy.sqrt(m47*((1/2)*dt**2 + saa2n_)/det2_)/numpy.sqrt(numpy.maximum(1, m48))
+        b2h_ = numpy.select([numpy.greater(abs(braw2_), 4*se2_),True], [numpy.maximum(-1/10, numpy.minimum(1/10, braw2_)),0], default=numpy.nan)
+        e1n_ = numpy.select([numpy.equal(started_b_, 1),True], [-hprev_*(ap1*g1h_ + b1h_) - m34 + x1,0], default=numpy.nan)
+        e2n_ = numpy.select([numpy.equal(started_b_, 1),True], [-hprev_*(ap2*g2h_ + b2h_) - m35 + x2,0], default=numpy.nan)
+        see1n_ = numpy.select([numpy.equal(started_b_, 1),True], [e1n_**2*wgt1_ + m46,0], default=numpy.nan)
+        see2n_ = numpy.select([numpy.equal(started_b_, 1),True], [e2n_**2*wgt2_ + m47,0], default=numpy.nan)
+        nsamp_ = numpy.select([numpy.equal(started_b_, 1),True], [m48 + 1,0], default=numpy.nan)
+        nc0_ = numpy.select([numpy.equal(started_b_, 1),True], [(1/400)*e1n_**2 + (1/400)*e2n_**2 + (199/200)*m57,0], default=numpy.nan)
+        nc1_ = numpy.select([numpy.equal(started_b_, 1),True], [(1/400)*e1n_*m55 + (1/400)*e2n_*m56 + (199/200)*m58,0], default=numpy.nan)
+        sighat_ = numpy.sqrt(2)*numpy.sqrt(numpy.maximum(0, -1/4*nc0_ - nc1_))
+        ya1 = numpy.select([numpy.greater(delay, 3/2),True], [dt*(b1h_ + g1h_*m29) + x1,x1], default=numpy.nan)
+        ya2 = numpy.select([numpy.greater(delay, 3/2),True], [dt*(b2h_ + g2h_*m30) + x2,x2], default=numpy.nan)
+        ya3 = numpy.select([numpy.greater(delay, 3/2),True], [dt*(x1*(b2h_ + g2h_*m30) - x2*(b1h_ + g1h_*m29)) + x3,x3], default=numpy.nan)
+        ya4 = numpy.select([numpy.greater(delay, 3/2),True], [dt*(x1**2*(b2h_ + g2h_*m30) + (b1h_ + g1h_*m29)*(-x1*x2 - x3)) + x4,x4], default=numpy.nan)
+        ya5 = numpy.select([numpy.greater(delay, 3/2),True], [dt*(-x2**2*(b1h_ + g1h_*m29) + (b2h_ + g2h_*m30)*(x1*x2 - x3)) + x5,x5], default=numpy.nan)
+        xp1 = numpy.select([numpy.greater(delay, 1/2),True], [dt*(b1h_ + g1h_*m27) + ya1,ya1], default=numpy.nan)
+        xp2 = numpy.select([numpy.greater(delay, 1/2),True], [dt*(b2h_ + g2h_*m28) + ya2,ya2], default=numpy.nan)
+        xp3 = numpy.select([numpy.greater(delay, 1/2),True], [dt*(ya1*(b2h_ + g2h_*m28) - ya2*(b1h_ + g1h_*m27)) + ya3,ya3], default=numpy.nan)
+        xp4 = numpy.select([numpy.greater(delay, 1/2),True], [dt*(ya1**2*(b2h_ + g2h_*m28) + (b1h_ + g1h_*m27)*(-ya1*ya2 - ya3)) + ya4,ya4], default=numpy.nan)
+        xp5 = numpy.select([numpy.greater(delay, 1/2),True], [dt*(-ya2**2*(b1h_ + g1h_*m27) + (b2h_ + g2h_*m28)*(ya1*ya2 - ya3)) + ya5,ya5], default=numpy.nan)
+        th_ = numpy.select([numpy.equal(started_b_, 1),numpy.greater(theta_fixed, 1/2),numpy.greater(xp1**2 + xp2**2, 0),True], [m1,theta_in,numpy.arctan2(xp2, xp1),0], default=numpy.nan)
+        xb1 = xp1*numpy.cos(th_) + xp2*numpy.sin(th_)
+        xb2 = -xp1*numpy.sin(th_) + xp2*numpy.cos(th_)
+        xb3 = xp3
+        xb4 = xp4*numpy.cos(th_) + xp5*numpy.sin(th_)
+        xb5 = -xp4*numpy.sin(th_) + xp5*numpy.cos(th_)
         a_ = xb1**2
         zeta_ = (1/4)*(3*xb1*xb2 + 3*xb3)/alpha
         m_ = a_**2 + (1/3)*zeta_**2
@@ -2288,151 +2574,229 @@ def crosschain_digital_step_gpi(x, m, alpha, dt, tol, u_max, theta, theta_fixed,
         phiraw_ = numpy.arctan2((1/4)*r_*(3*xb1*xb2 + 3*xb3)/alpha, xb1*(r_**2 + 2*xb1**2))
         phi_ = numpy.select([numpy.greater(phiraw_, 0),True], [phiraw_ - 2*numpy.pi,phiraw_], default=numpy.nan)
         d_ = -2*alpha*r_*numpy.sin(phi_)*numpy.cos(phi_) + xb2
-        _c0 = alpha*(r_*r_*r_)
-        _c1 = (3/2)*_c0
-        _c2 = numpy.cos(phi_)
-        _c3 = _c0*numpy.sin(phi_)
-        z1_ = -_c1*phi_ - numpy.pi*_c1 - 1/3*(_c2*_c2*_c2)*_c3 - 1/6*_c2*_c3 + xb4
-        _c4 = numpy.cos(phi_)
-        _c5 = alpha**2*(r_*r_*r_)
-        _c6 = numpy.sin(phi_)
-        _c7 = alpha*d_*r_**2
-        z2_ = (4/15)*(_c4*_c4*_c4*_c4*_c4)*_c5 - 4/3*(_c4*_c4*_c4)*_c5 + (8/3)*_c4*_c5 + _c4*d_**2*r_ + (8/5)*_c5 + (4/3)*(_c6*_c6*_c6)*_c7 - 4*_c6*_c7 + xb5
-        xinf_ = numpy.maximum(numpy.maximum(numpy.maximum(numpy.maximum(abs(x1), abs(x2)), abs(x3)), abs(x4)), abs(x5))
-        done_b_ = numpy.select([numpy.logical_or(numpy.greater_equal(tol, xinf_), numpy.greater(m3, 1/2)),True], [1,0], default=numpy.nan)
-        _c8 = m8 - phi_
-        psiu_ = m8 + numpy.arctan2(numpy.sin(_c8), -numpy.cos(_c8))
-        _c9 = m9**(-1.0)
+        _c6 = alpha*(r_*r_*r_)
+        _c7 = (3/2)*_c6
+        _c8 = numpy.cos(phi_)
+        _c9 = _c6*numpy.sin(phi_)
+        z1_ = -_c7*phi_ - numpy.pi*_c7 - 1/3*(_c8*_c8*_c8)*_c9 - 1/6*_c8*_c9 + xb4
         _c10 = numpy.cos(phi_)
-        tauc_ = numpy.select([numpy.equal(m2, 1),numpy.equal(m2, 2),numpy.equal(m2, 3),numpy.equal(m2, 4),numpy.equal(m2, 5),numpy.equal(m2, 6),numpy.equal(m2, 7),True], [m9*xb2,m9*xb1,_c9*(-r_ + (1/3)*2**(1/3)*3**(2/3)*numpy.maximum(0, m5*xb4)**(1/3)/(numpy.pi**(1/3)*alpha**(1/3)))/_c10,(3/16)*_c9*z2_/(alpha**2*r_**2),m9*(m5 - psiu_)/m12,m5 + xb1,(m5 - r_)/abs(_c10),0], default=numpy.nan)
-        over_ = numpy.select([numpy.logical_or(numpy.logical_or(numpy.equal(started_b_, 0), numpy.less_equal(tauc_, 0)), numpy.greater(m7, 1/2)),True], [1,0], default=numpy.nan)
-        cyclen_ = numpy.select([numpy.logical_or(numpy.equal(started_b_, 0), numpy.logical_and(numpy.greater(over_, 1/2), numpy.logical_or(numpy.equal(m2, 1), numpy.equal(m2, 2)))),True], [m4 + 1,m4], default=numpy.nan)
+        _c11 = alpha**2*(r_*r_*r_)
+        _c12 = numpy.sin(phi_)
+        _c13 = alpha*d_*r_**2
+        z2_ = (4/15)*(_c10*_c10*_c10*_c10*_c10)*_c11 - 4/3*(_c10*_c10*_c10)*_c11 + (8/3)*_c10*_c11 + _c10*d_**2*r_ + (8/5)*_c11 + (4/3)*(_c12*_c12*_c12)*_c13 - 4*_c12*_c13 + xb5
+        xinf_ = numpy.maximum(numpy.maximum(numpy.maximum(numpy.maximum(abs(xp1), abs(xp2)), abs(xp3)), abs(xp4)), abs(xp5))
+        done_b_ = numpy.select([numpy.logical_or(numpy.greater_equal(tol, xinf_), numpy.greater(m3, 1/2)),True], [1,0], default=numpy.nan)
+        _c14 = m8 - phi_
+        psiu_ = m8 + numpy.arctan2(numpy.sin(_c14), -numpy.cos(_c14))
+        _c15 = m7**(-1.0)
+        _c16 = numpy.cos(phi_)
+        _c17 = (r_*r_*r_)
+        _c18 = _c17*alpha
+        _c19 = (3/2)*_c18
+        _c20 = numpy.pi*m5
+        _c21 = _c20 - phi_
+        _c22 = _c20 + numpy.arctan2(numpy.sin(_c21), -numpy.cos(_c21))
+        _c23 = numpy.cos(_c22)
+        _c24 = _c18*numpy.sin(_c22)
+        tauc_ = numpy.select([numpy.equal(m2, 1),numpy.equal(m2, 2),numpy.equal(m2, 3),numpy.equal(m2, 4),numpy.equal(m2, 5),numpy.equal(m2, 6),numpy.equal(m2, 7),True], [m7*xb2,m7*xb1,_c15*(-r_ + numpy.maximum(0, _c17 + (2/3)*(-_c19*(_c22 - numpy.pi) - numpy.pi*_c19 - 1/3*(_c23*_c23*_c23)*_c24 - 1/6*_c23*_c24 + xb4)/(numpy.pi*alpha*m5))**(1/3))/_c16,(3/16)*_c15*z2_/(alpha**2*r_**2),m7*(m5 - psiu_)/m11,m5 + xb1,(m5 - r_)/abs(_c16),0], default=numpy.nan)
+        pexp_ = hprev_*m16
+        rate_ = numpy.select([numpy.logical_and(numpy.equal(started_b_, 1), numpy.greater(abs(pexp_), 0)),True], [numpy.maximum(1/2, numpy.minimum(2, (m15 - tauc_)/pexp_)),1], default=numpy.nan)
+        _c25 = m23 - phi_
+        psierr_ = numpy.select([numpy.logical_or(numpy.logical_or(numpy.equal(m2, 3), numpy.equal(m2, 4)), numpy.equal(m2, 7)),True], [numpy.arctan2(numpy.sin(_c25), -numpy.cos(_c25)),0], default=numpy.nan)
+        _c26 = 16*m10
+        _c27 = 4096*(m10*m10*m10)
+        outc_ = numpy.select([numpy.logical_and(numpy.equal(started_b_, 1), numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.less(_c26, abs(xb1)), numpy.less(_c26, abs(xb2))), numpy.less(_c27, abs(xb4))), numpy.less(_c27, abs(xb5))), numpy.greater(abs(xb3), 256*m10**2))),True], [1,0], default=numpy.nan)
+        stop_ = numpy.select([numpy.logical_and(numpy.logical_and(numpy.logical_and(numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.equal(m2, 3), numpy.equal(m2, 4)), numpy.equal(m2, 7)), numpy.greater_equal(m20, 3)), numpy.logical_or(numpy.greater_equal(m20, 3), numpy.greater(abs(psierr_), numpy.maximum(1/20, 12*sighat_/numpy.maximum(r_, tol))))), numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.equal(m2, 3), numpy.equal(m2, 4)), numpy.equal(m2, 7)), numpy.less(abs(m19) - abs(tauc_), (2/5)*m18 - m22 - 6*m54))), numpy.logical_or(numpy.greater(abs(psierr_), numpy.maximum(1/20, 12*sighat_/numpy.maximum(r_, tol))), numpy.less(abs(m19) - abs(tauc_), (2/5)*m18 - m22 - 6*m54))),True], [1,0], default=numpy.nan)
+        over_ = numpy.select([numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.greater_equal(m21, 4), numpy.greater(outc_, 1/2)), numpy.greater(stop_, 1/2)), numpy.not_equal(started_b_, 1)), numpy.greater_equal(m22, abs(tauc_))),True], [1,0], default=numpy.nan)
+        cycend_ = numpy.select([numpy.logical_and(numpy.logical_and(numpy.equal(started_b_, 1), numpy.greater(over_, 1/2)), numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.equal(m2, 1), numpy.greater(outc_, 1/2)), numpy.logical_and(numpy.greater_equal(m59, 5), numpy.greater(stop_, 1/2))), numpy.logical_and(numpy.equal(m2, 2), numpy.less_equal(abs(xb2), (1/8)*tol)))),True], [1,0], default=numpy.nan)
+        cyclen_ = numpy.select([numpy.logical_or(numpy.greater(cycend_, 1/2), numpy.not_equal(started_b_, 1)),True], [m4 + 1,m4], default=numpy.nan)
         kk_ = numpy.select([numpy.less_equal(cyclen_, 1),True], [1,numpy.minimum(4, (3/100)/dt)], default=numpy.nan)
-        rmaxn_ = numpy.select([numpy.not_equal(cyclen_, m4),True], [r_,numpy.maximum(m13, r_)], default=numpy.nan)
+        rmaxn_ = numpy.select([numpy.not_equal(cyclen_, m4),True], [r_,numpy.maximum(m12, r_)], default=numpy.nan)
         size_ = numpy.maximum(numpy.maximum(numpy.maximum(numpy.maximum(abs(xb1), abs(xb2)), numpy.sqrt(abs(xb3))), abs(xb4)**(1/3)), abs(xb5)**(1/3))
+        floor_ = numpy.maximum(numpy.maximum(6*sighat_, (1/8)*tol), dt*u_min)
         loop_ = numpy.maximum(rmaxn_, abs(z2_)**(1/3))
-        hang_ = dt*kk_
-        ephi_ = 1/1000
-        er_ = numpy.select([numpy.logical_and(numpy.equal(started_b_, 1), numpy.logical_or(numpy.equal(m2, 1), numpy.equal(m2, 2))),True], [1.0e+300,numpy.maximum((1/1000)*loop_, (1/8)*tol)], default=numpy.nan)
-        ez_ = numpy.maximum((1/8)*tol, (loop_*loop_*loop_)*(8*hang_**2*(alpha**2 + alpha) + 1/1000000))
-        need1_ = numpy.select([numpy.logical_and(numpy.equal(cyclen_, m4), numpy.greater(m14, 1/2)),True], [1,0], default=numpy.nan)
-        need2_ = numpy.select([numpy.logical_and(numpy.equal(cyclen_, m4), numpy.greater(m15, 1/2)),True], [1,0], default=numpy.nan)
-        steer1_ = numpy.select([numpy.logical_and(numpy.logical_and(numpy.equal(cyclen_, m4), numpy.equal(started_b_, 1)), numpy.logical_or(numpy.equal(m2, 3), numpy.less(m14, -1/2))),True], [1,0], default=numpy.nan)
-        steer2_ = numpy.select([numpy.logical_and(numpy.logical_and(numpy.equal(cyclen_, m4), numpy.equal(started_b_, 1)), numpy.logical_or(numpy.equal(m2, 4), numpy.logical_and(numpy.less(m15, -1/2), numpy.not_equal(m2, 3)))),True], [1,0], default=numpy.nan)
-        _c11 = phi_ + numpy.pi
-        psi_ = numpy.select([numpy.equal(started_b_, 1),True], [numpy.select([numpy.equal(m2, 5),numpy.equal(m2, 6),numpy.logical_or(numpy.logical_or(numpy.equal(m2, 3), numpy.equal(m2, 4)), numpy.equal(m2, 7)),True], [numpy.arctan2(numpy.sin(m5), numpy.cos(m5)),0,numpy.arctan2(numpy.sin(m8), numpy.cos(m8)),_c11], default=numpy.nan),_c11], default=numpy.nan)
+        ephi_ = numpy.minimum((1/8)*numpy.pi, numpy.maximum(1/1000, 6*sighat_/numpy.maximum(floor_, r_)))
+        er_ = numpy.maximum(floor_, (1/1000)*loop_)
+        ez_ = numpy.maximum(floor_, (loop_*loop_*loop_)*(8*dt**2*kk_**2*(alpha**2 + alpha) + 1/1000000))
+        need1_ = numpy.select([numpy.logical_and(numpy.equal(cyclen_, m4), numpy.greater(m13, 1/2)),True], [1,0], default=numpy.nan)
+        need2_ = numpy.select([numpy.logical_and(numpy.equal(cyclen_, m4), numpy.greater(m14, 1/2)),True], [1,0], default=numpy.nan)
+        steer1_ = numpy.select([numpy.logical_and(numpy.logical_and(numpy.equal(cyclen_, m4), numpy.equal(started_b_, 1)), numpy.logical_or(numpy.equal(m2, 3), numpy.less(m13, -1/2))),True], [1,0], default=numpy.nan)
+        steer2_ = numpy.select([numpy.logical_and(numpy.logical_and(numpy.equal(cyclen_, m4), numpy.equal(started_b_, 1)), numpy.logical_or(numpy.equal(m2, 4), numpy.logical_and(numpy.less(m14, -1/2), numpy.not_equal(m2, 3)))),True], [1,0], default=numpy.nan)
+        psi_ = phi_ + numpy.pi
         snear_ = numpy.select([numpy.not_equal(direction, 0),True], [direction,numpy.select([numpy.greater_equal(psi_, 0),True], [1,-1], default=numpy.nan)], default=numpy.nan)
         scon_ = numpy.select([numpy.not_equal(direction, 0),True], [direction,numpy.select([numpy.greater_equal(z1_, 0),True], [1,-1], default=numpy.nan)], default=numpy.nan)
         rn_ = (1/3)*2**(1/3)*3**(2/3)*abs((3/2)*numpy.pi*alpha*(r_*r_*r_)*snear_ + z1_)**(1/3)/(numpy.pi**(1/3)*alpha**(1/3))
         rc_ = ((r_*r_*r_) + (2/3)*abs(z1_)/(numpy.pi*alpha))**(1/3)
         rg_ = (1/4)*2**(2/3)*3**(1/3)*abs(z2_)**(1/3)/alpha**(2/3)
         rgc_ = ((rg_*rg_*rg_) + (2/3)*abs(z1_)/(numpy.pi*alpha))**(1/3)
-        _c12 = alpha**2
-        costn_ = rn_ + numpy.select([numpy.greater(rn_, 0),True], [(3/16)*abs((16/5)*_c12*((r_*r_*r_) - (rn_*rn_*rn_)) - z2_)/(_c12*rn_**2),numpy.inf], default=numpy.nan) + abs(psi_ - numpy.pi*snear_) + abs(r_ - rn_)
-        _c13 = alpha**2
-        costc_ = rc_ + numpy.select([numpy.greater(rc_, 0),True], [(3/16)*abs((16/5)*_c13*((r_*r_*r_) - (rc_*rc_*rc_)) - z2_)/(_c13*rc_**2),numpy.inf], default=numpy.nan) + abs(psi_ - numpy.pi*scon_) + abs(r_ - rc_)
-        _c14 = alpha**2
-        costg_ = numpy.select([numpy.greater(rg_, (1000000001/1000000000)*r_),True], [-r_ + 2*rgc_ + numpy.select([numpy.greater(rgc_, 0),True], [(3/16)*abs((16/5)*_c14*((rg_*rg_*rg_) - (rgc_*rgc_*rgc_)) - z2_)/(_c14*rgc_**2),numpy.inf], default=numpy.nan) + abs(psi_) + numpy.pi,numpy.inf], default=numpy.nan)
-        choice_ = numpy.select([numpy.logical_and(numpy.logical_and(numpy.equal(cyclen_, m4), numpy.greater(m14, 1/2)), numpy.logical_or(numpy.less(costg_, 1.0e+300), numpy.less(m14, 5/2))),True], [m14 - 1,numpy.select([numpy.less(costg_, numpy.minimum(costc_, costn_)),numpy.greater_equal(costc_, costn_),True], [2,0,1], default=numpy.nan)], default=numpy.nan)
-        _c15 = (1/2)*numpy.pi
-        _c16 = abs(psi_)
-        _c17 = -_c15 + _c16
-        costd_ = r_ + numpy.select([numpy.greater(r_, 0),True], [(3/16)*abs(z2_)/(alpha**2*r_**2),numpy.inf], default=numpy.nan) + numpy.select([numpy.not_equal(d2_point, 0),numpy.less(_c15, _c16),True], [abs(_c15*d2_point - psi_),_c17,-_c17], default=numpy.nan)
+        _c28 = alpha**2
+        costn_ = rn_ + numpy.select([numpy.greater(rn_, 0),True], [(3/16)*abs((16/5)*_c28*((r_*r_*r_) - (rn_*rn_*rn_)) - z2_)/(_c28*rn_**2),numpy.inf], default=numpy.nan) + abs(psi_ - numpy.pi*snear_) + abs(r_ - rn_)
+        _c29 = alpha**2
+        costc_ = rc_ + numpy.select([numpy.greater(rc_, 0),True], [(3/16)*abs((16/5)*_c29*((r_*r_*r_) - (rc_*rc_*rc_)) - z2_)/(_c29*rc_**2),numpy.inf], default=numpy.nan) + abs(psi_ - numpy.pi*scon_) + abs(r_ - rc_)
+        _c30 = alpha**2
+        costg_ = numpy.select([numpy.greater(rg_, (1000000001/1000000000)*r_),True], [-r_ + 2*rgc_ + numpy.select([numpy.greater(rgc_, 0),True], [(3/16)*abs((16/5)*_c30*((rg_*rg_*rg_) - (rgc_*rgc_*rgc_)) - z2_)/(_c30*rgc_**2),numpy.inf], default=numpy.nan) + abs(psi_) + numpy.pi,numpy.inf], default=numpy.nan)
+        choice_ = numpy.select([numpy.logical_and(numpy.logical_and(numpy.equal(cyclen_, m4), numpy.greater(m13, 1/2)), numpy.logical_or(numpy.less(costg_, 1.0e+300), numpy.less(m13, 5/2))),True], [m13 - 1,numpy.select([numpy.less(costg_, numpy.minimum(costc_, costn_)),numpy.greater_equal(costc_, costn_),True], [2,0,1], default=numpy.nan)], default=numpy.nan)
+        _c31 = (1/2)*numpy.pi
+        _c32 = abs(psi_)
+        _c33 = -_c31 + _c32
+        costd_ = r_ + numpy.select([numpy.greater(r_, 0),True], [(3/16)*abs(z2_)/(alpha**2*r_**2),numpy.inf], default=numpy.nan) + numpy.select([numpy.not_equal(d2_point, 0),numpy.less(_c31, _c32),True], [abs(_c31*d2_point - psi_),_c33,-_c33], default=numpy.nan)
         costgd_ = numpy.select([numpy.greater(rg_, (1000000001/1000000000)*r_),True], [-r_ + 2*rg_ + numpy.select([numpy.greater(rg_, 0),True], [(3/16)*abs(z2_)/(alpha**2*rg_**2),numpy.inf], default=numpy.nan) + abs(psi_) + (1/2)*numpy.pi,numpy.inf], default=numpy.nan)
-        grow2_ = numpy.select([numpy.logical_and(numpy.logical_and(numpy.equal(cyclen_, m4), numpy.greater(m15, 1/2)), numpy.logical_or(numpy.less(costgd_, 1.0e+300), numpy.less(m15, 3/2))),True], [m15 - 1,numpy.select([numpy.greater(costd_, costgd_),True], [1,0], default=numpy.nan)], default=numpy.nan)
+        grow2_ = numpy.select([numpy.logical_and(numpy.logical_and(numpy.equal(cyclen_, m4), numpy.greater(m14, 1/2)), numpy.logical_or(numpy.less(costgd_, 1.0e+300), numpy.less(m14, 3/2))),True], [m14 - 1,numpy.select([numpy.greater(costd_, costgd_),True], [1,0], default=numpy.nan)], default=numpy.nan)
         branch_ = numpy.select([numpy.greater_equal(xb4, 0),True], [1,-1], default=numpy.nan)
         phifar_ = numpy.pi*branch_ - numpy.pi
-        _c18 = alpha*(r_*r_*r_)
-        _c19 = (3/2)*_c18
-        _c20 = numpy.cos(phifar_)
-        _c21 = _c18*numpy.sin(phifar_)
-        z1far_ = -_c19*phifar_ - numpy.pi*_c19 - 1/3*(_c20*_c20*_c20)*_c21 - 1/6*_c20*_c21 + xb4
+        _c34 = alpha*(r_*r_*r_)
+        _c35 = (3/2)*_c34
+        _c36 = numpy.cos(phifar_)
+        _c37 = _c34*numpy.sin(phifar_)
+        z1far_ = -_c35*phifar_ - numpy.pi*_c35 - 1/3*(_c36*_c36*_c36)*_c37 - 1/6*_c36*_c37 + xb4
         z1eff_ = numpy.select([numpy.greater_equal(abs(psi_), numpy.pi - ephi_),True], [z1far_,z1_], default=numpy.nan)
-        _c22 = numpy.sin(phifar_)
-        _c23 = 9*numpy.cos(phifar_)
-        g1far_ = -1/2*alpha*r_**2*(2*(_c22*_c22*_c22*_c22*_c22) - 5*(_c22*_c22*_c22) + 3*_c22 + _c23*phifar_ + numpy.pi*_c23)
-        _c24 = numpy.sin(phi_)
-        g2_ = (8/15)*alpha**2*r_**2*(-4*(_c24*_c24*_c24*_c24*_c24*_c24) + 12*(_c24*_c24*_c24*_c24) - 27*_c24**2 + 9*numpy.cos(phi_) + 9)
-        _c25 = numpy.less(need1_, 1/2)
-        _c26 = numpy.less(need2_, 1/2)
-        _c27 = numpy.greater_equal(er_, abs(xb1))
-        _c28 = abs(z1eff_)
-        _c29 = numpy.logical_or(numpy.greater_equal(ez_, _c28), numpy.greater(steer1_, 1/2))
-        _c30 = abs(z2_)
-        _c31 = numpy.logical_or(numpy.greater_equal(ez_, _c30), numpy.greater(steer2_, 1/2))
-        _c32 = numpy.less_equal(abs(xb3), numpy.sqrt(er_)*numpy.sqrt(ez_))
-        _c33 = abs(psi_)
-        _c34 = numpy.greater_equal(ephi_, _c33)
-        _c35 = numpy.logical_or(numpy.greater(need1_, 1/2), numpy.logical_and(numpy.less(ez_, _c28), numpy.less(steer1_, 1/2)))
-        _c36 = numpy.logical_or(numpy.greater(need2_, 1/2), numpy.logical_and(numpy.less(ez_, _c30), numpy.less(steer2_, 1/2)))
-        _c37 = (1/2)*numpy.pi
-        mode_ = numpy.select([numpy.logical_and(numpy.logical_and(numpy.logical_and(numpy.logical_and(numpy.logical_and(_c25, _c26), _c27), _c29), _c31), _c32),numpy.logical_and(_c27, _c32),numpy.logical_and(numpy.logical_and(numpy.logical_and(numpy.logical_and(_c25, _c26), _c29), _c31), _c34),numpy.logical_and(_c34, numpy.logical_or(numpy.logical_and(_c35, numpy.equal(choice_, 2)), numpy.logical_and(numpy.logical_and(numpy.logical_and(_c25, _c29), _c36), numpy.equal(grow2_, 1)))),numpy.logical_and(numpy.logical_and(_c35, numpy.not_equal(choice_, 2)), numpy.greater_equal(_c33, numpy.pi - ephi_)),numpy.logical_and(numpy.logical_and(numpy.logical_and(_c25, _c29), _c36), numpy.logical_or(numpy.logical_and(numpy.equal(d2_point, 0), numpy.greater_equal(ephi_, abs(_c33 - _c37))), numpy.logical_and(numpy.not_equal(d2_point, 0), numpy.greater_equal(ephi_, abs(_c37*d2_point - psi_))))),True], [numpy.select([numpy.greater_equal(er_, abs(xb2)),True], [0,1], default=numpy.nan),6,2,7,3,4,5], default=numpy.nan)
-        _c38 = numpy.select([numpy.greater_equal(numpy.cos(phi_), 0),True], [1,-1], default=numpy.nan)
-        mu1_ = numpy.select([numpy.equal(mode_, 2),numpy.equal(mode_, 3),numpy.equal(mode_, 4),numpy.equal(mode_, 7),True], [-_c38,-numpy.select([numpy.greater_equal(g1far_*z1far_, 0),True], [1,-1], default=numpy.nan),-numpy.select([numpy.greater_equal(g2_*z2_, 0),True], [1,-1], default=numpy.nan),_c38,0], default=numpy.nan)
-        _c39 = abs(psi_)
-        _c40 = numpy.select([numpy.greater_equal(psi_, 0),True], [1,-1], default=numpy.nan)
-        _c41 = -_c40
-        _c42 = (1/2)*numpy.pi
-        mu2_ = numpy.select([numpy.equal(mode_, 5),True], [numpy.select([numpy.greater_equal(_c39, numpy.pi - ephi_),numpy.logical_or(numpy.greater(need1_, 1/2), numpy.logical_and(numpy.less(steer1_, 1/2), numpy.less(ez_, abs(z1eff_)))),numpy.logical_or(numpy.greater(need2_, 1/2), numpy.logical_and(numpy.less(steer2_, 1/2), numpy.less(ez_, abs(z2_)))),True], [-branch_,numpy.select([numpy.equal(choice_, 2),numpy.equal(choice_, 0),True], [_c41,snear_,scon_], default=numpy.nan),numpy.select([numpy.equal(grow2_, 1),numpy.not_equal(d2_point, 0),numpy.greater(_c39, _c42),True], [_c41,numpy.select([numpy.greater_equal(_c42*d2_point - psi_, 0),True], [1,-1], default=numpy.nan),_c41,_c40], default=numpy.nan),_c41], default=numpy.nan),0], default=numpy.nan)
+        _c38 = numpy.sin(phifar_)
+        _c39 = 9*numpy.cos(phifar_)
+        g1far_ = -1/2*alpha*r_**2*(2*(_c38*_c38*_c38*_c38*_c38) - 5*(_c38*_c38*_c38) + 3*_c38 + _c39*phifar_ + numpy.pi*_c39)
+        _c40 = numpy.sin(phi_)
+        g2_ = (8/15)*alpha**2*r_**2*(-4*(_c40*_c40*_c40*_c40*_c40*_c40) + 12*(_c40*_c40*_c40*_c40) - 27*_c40**2 + 9*numpy.cos(phi_) + 9)
+        _c41 = numpy.less(need1_, 1/2)
+        _c42 = numpy.less(need2_, 1/2)
+        _c43 = numpy.greater_equal(er_, abs(xb1))
+        _c44 = abs(z1eff_)
+        _c45 = numpy.logical_or(numpy.greater_equal(ez_, _c44), numpy.greater(steer1_, 1/2))
+        _c46 = abs(z2_)
+        _c47 = numpy.logical_or(numpy.greater_equal(ez_, _c46), numpy.greater(steer2_, 1/2))
+        _c48 = numpy.less_equal(abs(xb3), numpy.sqrt(er_)*numpy.sqrt(ez_))
+        _c49 = abs(psi_)
+        _c50 = numpy.greater_equal(ephi_, _c49)
+        _c51 = numpy.logical_or(numpy.greater(need1_, 1/2), numpy.logical_and(numpy.less(ez_, _c44), numpy.less(steer1_, 1/2)))
+        _c52 = numpy.logical_or(numpy.greater(need2_, 1/2), numpy.logical_and(numpy.less(ez_, _c46), numpy.less(steer2_, 1/2)))
+        _c53 = (1/2)*numpy.pi
+        mode_ = numpy.select([numpy.logical_and(numpy.logical_and(numpy.logical_and(numpy.logical_and(numpy.logical_and(_c41, _c42), _c43), _c45), _c47), _c48),numpy.logical_and(_c43, _c48),numpy.logical_and(numpy.logical_and(numpy.logical_and(numpy.logical_and(_c41, _c42), _c45), _c47), _c50),numpy.logical_and(_c50, numpy.logical_or(numpy.logical_and(_c51, numpy.equal(choice_, 2)), numpy.logical_and(numpy.logical_and(numpy.logical_and(_c41, _c45), _c52), numpy.equal(grow2_, 1)))),numpy.logical_and(numpy.logical_and(_c51, numpy.not_equal(choice_, 2)), numpy.greater_equal(_c49, numpy.pi - ephi_)),numpy.logical_and(numpy.logical_and(numpy.logical_and(_c41, _c45), _c52), numpy.logical_or(numpy.logical_and(numpy.equal(d2_point, 0), numpy.greater_equal(ephi_, abs(_c49 - _c53))), numpy.logical_and(numpy.not_equal(d2_point, 0), numpy.greater_equal(ephi_, abs(_c53*d2_point - psi_))))),True], [numpy.select([numpy.greater_equal(er_, abs(xb2)),True], [0,1], default=numpy.nan),6,2,7,3,4,5], default=numpy.nan)
+        _c54 = numpy.select([numpy.greater_equal(numpy.cos(phi_), 0),True], [1,-1], default=numpy.nan)
+        mu1_ = numpy.select([numpy.equal(mode_, 2),numpy.equal(mode_, 3),numpy.equal(mode_, 4),numpy.equal(mode_, 7),True], [-_c54,-numpy.select([numpy.greater_equal(g1far_*z1far_, 0),True], [1,-1], default=numpy.nan),-numpy.select([numpy.greater_equal(g2_*z2_, 0),True], [1,-1], default=numpy.nan),_c54,0], default=numpy.nan)
+        _c55 = abs(psi_)
+        _c56 = numpy.select([numpy.greater_equal(psi_, 0),True], [1,-1], default=numpy.nan)
+        _c57 = -_c56
+        _c58 = (1/2)*numpy.pi
+        mu2_ = numpy.select([numpy.equal(mode_, 5),True], [numpy.select([numpy.greater_equal(_c55, numpy.pi - ephi_),numpy.logical_or(numpy.greater(need1_, 1/2), numpy.logical_and(numpy.less(steer1_, 1/2), numpy.less(ez_, abs(z1eff_)))),numpy.logical_or(numpy.greater(need2_, 1/2), numpy.logical_and(numpy.less(steer2_, 1/2), numpy.less(ez_, abs(z2_)))),True], [-branch_,numpy.select([numpy.equal(choice_, 2),numpy.equal(choice_, 0),True], [_c57,snear_,scon_], default=numpy.nan),numpy.select([numpy.equal(grow2_, 1),numpy.not_equal(d2_point, 0),numpy.greater(_c55, _c58),True], [_c57,numpy.select([numpy.greater_equal(_c58*d2_point - psi_, 0),True], [1,-1], default=numpy.nan),_c57,_c56], default=numpy.nan),_c57], default=numpy.nan),0], default=numpy.nan)
         ub1_ = numpy.select([numpy.equal(mode_, 1),numpy.equal(mode_, 6),numpy.equal(mode_, 0),True], [0,-1,0,mu1_*numpy.cos(phi_)**2 - mu2_*r_*numpy.sin(phi_)], default=numpy.nan)
-        _c43 = mu2_*r_
-        _c44 = numpy.sin(phi_)
-        ub2_ = numpy.select([numpy.equal(mode_, 1),numpy.logical_or(numpy.equal(mode_, 0), numpy.equal(mode_, 6)),True], [-numpy.select([numpy.greater_equal(xb2, 0),True], [1,-1], default=numpy.nan),0,-2/3*alpha*(6*_c43*_c44**2 - 3*_c43 + 4*(_c44*_c44*_c44)*mu1_ - 6*_c44*mu1_)], default=numpy.nan)
-        _c45 = (1/8)*tol
-        _c46 = numpy.greater(abs(xb2), _c45)
-        _c47 = numpy.equal(mode_, 0)
-        nmode_ = numpy.select([numpy.logical_and(numpy.logical_and(_c46, numpy.equal(m2, 2)), numpy.equal(started_b_, 1)),numpy.logical_and(_c47, numpy.less(_c45, abs(xb1))),numpy.logical_and(_c46, _c47),_c47,True], [1,2,1,6,mode_], default=numpy.nan)
+        _c59 = mu2_*r_
+        _c60 = numpy.sin(phi_)
+        ub2_ = numpy.select([numpy.equal(mode_, 1),numpy.logical_or(numpy.equal(mode_, 0), numpy.equal(mode_, 6)),True], [-numpy.select([numpy.greater_equal(xb2, 0),True], [1,-1], default=numpy.nan),0,-2/3*alpha*(6*_c59*_c60**2 - 3*_c59 + 4*(_c60*_c60*_c60)*mu1_ - 6*_c60*mu1_)], default=numpy.nan)
+        _c61 = numpy.equal(started_b_, 1)
+        _c62 = numpy.greater(cycend_, 1/2)
+        _c63 = numpy.greater(m51, 1/2)
+        nstall_ = numpy.select([numpy.logical_and(numpy.logical_and(numpy.logical_and(_c61, _c62), _c63), numpy.greater(size_, (9/10)*m10)),numpy.logical_and(numpy.logical_and(_c61, _c62), _c63),True], [m25 + 1,0,m25], default=numpy.nan)
+        npend_ = numpy.select([numpy.greater(m52, 1/2),numpy.greater_equal(nstall_, 3),numpy.logical_or(numpy.greater_equal(m26, 1500), numpy.greater(cyclen_, 60)),True], [m52,2,4,0], default=numpy.nan)
+        _c64 = numpy.less(m53, 4)
+        nfin_ = numpy.select([numpy.logical_and(_c64, numpy.less(floor_, abs(xb1))),numpy.logical_and(_c64, numpy.less(floor_, abs(xb2))),True], [2,1,0], default=numpy.nan)
+        _c65 = abs(xb1)
+        _c66 = 16*m24
+        _c67 = abs(xb2)
+        _c68 = 4096*(m24*m24*m24)
+        nstatus_ = numpy.select([numpy.logical_and(numpy.equal(started_b_, 1), numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.greater(_c65, _c66), numpy.less(_c66, _c67)), numpy.less(_c68, abs(xb4))), numpy.less(_c68, abs(xb5))), numpy.greater(abs(xb3), 256*m24**2))),numpy.logical_and(numpy.equal(nfin_, 0), numpy.greater(npend_, 1/2)),numpy.logical_and(numpy.logical_and(numpy.logical_and(numpy.equal(mode_, 0), numpy.less_equal(_c65, floor_)), numpy.less_equal(_c67, floor_)), numpy.greater(floor_, (1/8)*tol)),True], [3,npend_,5,0], default=numpy.nan)
+        _c69 = numpy.greater(abs(xb2), floor_)
+        _c70 = numpy.equal(mode_, 0)
+        nmode_ = numpy.select([numpy.greater(npend_, 1/2),numpy.logical_and(numpy.logical_and(_c69, numpy.equal(m2, 2)), numpy.equal(started_b_, 1)),numpy.logical_and(_c70, numpy.less(floor_, abs(xb1))),numpy.logical_and(_c69, _c70),_c70,True], [nfin_,1,2,1,6,mode_], default=numpy.nan)
         psi0_ = numpy.select([numpy.greater_equal(abs(psi_), numpy.pi - ephi_),True], [numpy.pi*branch_,psi_], default=numpy.nan)
         nsign_ = numpy.select([numpy.equal(nmode_, 1),numpy.equal(nmode_, 2),numpy.logical_or(numpy.equal(nmode_, 3), numpy.equal(nmode_, 4)),numpy.equal(nmode_, 5),numpy.equal(nmode_, 7),True], [numpy.select([numpy.greater_equal(xb2, 0),True], [1,-1], default=numpy.nan),numpy.select([numpy.greater_equal(xb1, 0),True], [1,-1], default=numpy.nan),mu1_,mu2_,mu1_,1], default=numpy.nan)
-        _c48 = numpy.pi**(-1.0)
-        _c49 = 2*_c48*((1/500)*nsign_ + psi0_)
-        _c50 = (1/2)*numpy.pi
-        _c51 = numpy.select([numpy.equal(mode_, 6),True], [((2/3)*_c48*abs(xb4)/alpha + (3/16)*abs(xb5)/alpha**2)**(1/3),rg_], default=numpy.nan)
-        ntarget_ = numpy.select([numpy.equal(nmode_, 3),numpy.equal(nmode_, 5),numpy.logical_or(numpy.equal(nmode_, 6), numpy.equal(nmode_, 7)),True], [branch_,numpy.select([numpy.greater(nsign_, 0),True], [_c50*(numpy.floor(_c49) + 1),_c50*(numpy.ceil(_c49) - 1)], default=numpy.nan),_c51,0], default=numpy.nan)
-        _c52 = nsign_**(-1.0)
-        _c53 = numpy.cos(phi_)
-        tau0_ = numpy.select([numpy.equal(nmode_, 1),numpy.equal(nmode_, 2),numpy.equal(nmode_, 3),numpy.equal(nmode_, 4),numpy.equal(nmode_, 5),numpy.equal(nmode_, 6),numpy.equal(nmode_, 7),True], [abs(xb2),abs(xb1),_c52*(-r_ + (1/3)*2**(1/3)*3**(2/3)*numpy.maximum(0, ntarget_*xb4)**(1/3)/(numpy.pi**(1/3)*alpha**(1/3)))/_c53,(3/16)*_c52*z2_/(alpha**2*r_**2),nsign_*(ntarget_ - psi0_)/kk_,ntarget_ + xb1,(ntarget_ - r_)/abs(_c53),0], default=numpy.nan)
+        _c71 = numpy.pi**(-1.0)
+        _c72 = 2*_c71*(2*ephi_*nsign_ + psi0_)
+        _c73 = (1/2)*numpy.pi
+        _c74 = numpy.select([numpy.equal(mode_, 6),True], [((2/3)*_c71*abs(xb4)/alpha + (3/16)*abs(xb5)/alpha**2)**(1/3),rg_], default=numpy.nan)
+        ntarget_ = numpy.select([numpy.equal(nmode_, 3),numpy.equal(nmode_, 5),numpy.logical_or(numpy.equal(nmode_, 6), numpy.equal(nmode_, 7)),True], [branch_,numpy.select([numpy.greater(nsign_, 0),True], [_c73*(numpy.floor(_c72) + 1),_c73*(numpy.ceil(_c72) - 1)], default=numpy.nan),_c74,0], default=numpy.nan)
+        _c75 = nsign_**(-1.0)
+        _c76 = numpy.cos(phi_)
+        _c77 = (r_*r_*r_)
+        _c78 = _c77*alpha
+        _c79 = (3/2)*_c78
+        _c80 = numpy.pi*ntarget_
+        _c81 = _c80 - phi_
+        _c82 = _c80 + numpy.arctan2(numpy.sin(_c81), -numpy.cos(_c81))
+        _c83 = numpy.cos(_c82)
+        _c84 = _c78*numpy.sin(_c82)
+        tau0_ = numpy.select([numpy.equal(nmode_, 1),numpy.equal(nmode_, 2),numpy.equal(nmode_, 3),numpy.equal(nmode_, 4),numpy.equal(nmode_, 5),numpy.equal(nmode_, 6),numpy.equal(nmode_, 7),True], [abs(xb2),abs(xb1),_c75*(-r_ + numpy.maximum(0, _c77 + (2/3)*(-_c79*(_c82 - numpy.pi) - numpy.pi*_c79 - 1/3*(_c83*_c83*_c83)*_c84 - 1/6*_c83*_c84 + xb4)/(numpy.pi*alpha*ntarget_))**(1/3))/_c76,(3/16)*_c75*z2_/(alpha**2*r_**2),nsign_*(ntarget_ - psi0_)/kk_,ntarget_ + xb1,(ntarget_ - r_)/abs(_c76),0], default=numpy.nan)
+        _c85 = r_**2
+        nnoise_ = sighat_*numpy.select([numpy.equal(nmode_, 3),numpy.equal(nmode_, 4),numpy.equal(nmode_, 5),True], [2,(3*_c85 + 1)/numpy.maximum(floor_, (16/3)*_c85*alpha**2),1/(kk_*numpy.maximum(floor_, r_)),1], default=numpy.nan)
+        _c86 = abs(tau0_)
+        _c87 = ez_/numpy.maximum(_c86, floor_)
+        _c88 = (r_*r_*r_)
+        _c89 = numpy.pi*alpha
+        _c90 = (3/2)*_c88
+        _c91 = numpy.pi*ntarget_
+        _c92 = _c91 - phi_
+        _c93 = _c91 + numpy.arctan2(numpy.sin(_c92), -numpy.cos(_c92))
+        _c94 = numpy.cos(_c93)
+        _c95 = _c88*alpha*numpy.sin(_c93)
+        narrive_ = numpy.maximum(2*nnoise_, numpy.select([numpy.logical_or(numpy.equal(nmode_, 1), numpy.equal(nmode_, 2)),numpy.equal(nmode_, 3),numpy.equal(nmode_, 4),numpy.equal(nmode_, 5),True], [floor_,ez_/(_c87 + 9*_c89*numpy.maximum(r_, numpy.maximum(0, _c88 + (2/3)*(-_c89*_c90 - _c90*alpha*(_c93 - numpy.pi) - 1/3*(_c94*_c94*_c94)*_c95 - 1/6*_c94*_c95 + xb4)/(numpy.pi*alpha*ntarget_))**(1/3))**2),ez_/(_c87 + (32/3)*alpha**2*r_**2),numpy.maximum(1/8000, (1/8)*ephi_)/kk_,(1/1000)*_c86 + floor_], default=numpy.nan))
         modea_ = numpy.select([numpy.greater(over_, 1/2),True], [nmode_,m2], default=numpy.nan)
-        signa_ = numpy.select([numpy.greater(over_, 1/2),True], [nsign_,m9], default=numpy.nan)
+        signa_ = numpy.select([numpy.greater(over_, 1/2),True], [nsign_,m7], default=numpy.nan)
         targeta_ = numpy.select([numpy.greater(over_, 1/2),True], [ntarget_,m5], default=numpy.nan)
         taua_ = numpy.select([numpy.greater(over_, 1/2),True], [tau0_,tauc_], default=numpy.nan)
-        ka_ = numpy.select([numpy.greater(over_, 1/2),True], [kk_,m12], default=numpy.nan)
-        speeda_ = numpy.select([numpy.greater(over_, 1/2),True], [numpy.minimum(1, (1/2)*numpy.maximum(0, tau0_)/dt),m6], default=numpy.nan)
-        psist_ = numpy.select([numpy.greater(over_, 1/2),numpy.equal(m2, 5),True], [psi0_,psiu_,m8], default=numpy.nan)
+        ka_ = numpy.select([numpy.greater(over_, 1/2),True], [kk_,m11], default=numpy.nan)
+        ratea_ = numpy.select([numpy.greater(over_, 1/2),True], [1,rate_], default=numpy.nan)
+        arrivea_ = numpy.select([numpy.greater(over_, 1/2),True], [narrive_,m22], default=numpy.nan)
+        speeda_ = numpy.select([numpy.greater(over_, 1/2),True], [numpy.minimum(1, (1/2)*abs(tau0_)/dt),m6], default=numpy.nan)
+        pseta_ = numpy.select([numpy.greater(over_, 1/2),True], [(1/2)*numpy.pi*numpy.floor(2*psi0_/numpy.pi + 1/2),m23], default=numpy.nan)
+        statuso_ = numpy.select([numpy.greater(m3, 1/2),numpy.greater(done_b_, 1/2),numpy.greater(over_, 1/2),True], [m3,1,nstatus_,0], default=numpy.nan)
+        term_ = numpy.select([numpy.greater(statuso_, 1/2),True], [1,0], default=numpy.nan)
         ub1u_ = numpy.select([numpy.equal(modea_, 1),numpy.equal(modea_, 2),numpy.equal(modea_, 5),numpy.equal(modea_, 6),True], [0,-signa_,-ka_*r_*signa_*numpy.sin(phi_),-1,signa_*numpy.cos(phi_)**2], default=numpy.nan)
-        _c54 = ka_*r_
-        _c55 = numpy.sin(phi_)
-        _c56 = 6*signa_
-        _c57 = (2/3)*alpha
-        ub2u_ = numpy.select([numpy.equal(modea_, 1),numpy.equal(modea_, 2),numpy.equal(modea_, 5),numpy.equal(modea_, 6),True], [-signa_,0,-_c57*(_c54*_c55**2*_c56 - 3*_c54*signa_),0,-_c57*(4*(_c55*_c55*_c55)*signa_ - _c55*_c56)], default=numpy.nan)
-        _c58 = numpy.sin(th_)
-        _c59 = numpy.cos(th_)
-        umag_ = numpy.maximum(abs(_c58*ub1u_ + _c59*ub2u_), abs(_c58*ub2u_ - _c59*ub1u_))
+        _c96 = ka_*r_
+        _c97 = numpy.sin(phi_)
+        _c98 = 6*signa_
+        _c99 = (2/3)*alpha
+        ub2u_ = numpy.select([numpy.equal(modea_, 1),numpy.equal(modea_, 2),numpy.equal(modea_, 5),numpy.equal(modea_, 6),True], [-signa_,0,-_c99*(_c96*_c97**2*_c98 - 3*_c96*signa_),0,-_c99*(4*(_c97*_c97*_c97)*signa_ - _c97*_c98)], default=numpy.nan)
+        _c100 = numpy.sin(th_)
+        _c101 = numpy.cos(th_)
+        umag_ = numpy.maximum(abs(_c100*ub1u_ + _c101*ub2u_)/g2h_, abs(_c100*ub2u_ - _c101*ub1u_)/g1h_)
         sig0_ = numpy.select([numpy.logical_and(numpy.greater(u_max, 0), numpy.greater(umag_, 0)),True], [numpy.minimum(speeda_, u_max/umag_),speeda_], default=numpy.nan)
-        fin_ = numpy.select([numpy.less_equal(taua_, (1000000001/1000000000)*dt*sig0_),True], [1,0], default=numpy.nan)
-        sig_ = numpy.select([numpy.equal(fin_, 1),True], [numpy.maximum(0, taua_)/dt,sig0_], default=numpy.nan)
+        sraw_ = taua_/(dt*ratea_)
+        land_ = numpy.select([numpy.less_equal(abs(sraw_), (1000000001/1000000000)*sig0_),True], [1,0], default=numpy.nan)
+        sig1_ = numpy.maximum(-sig0_, numpy.minimum(sig0_, sraw_))
+        smin_ = numpy.select([numpy.logical_and(numpy.greater(u_min, 0), numpy.greater(umag_, 0)),True], [numpy.minimum(sig0_, u_min/umag_),0], default=numpy.nan)
+        sig_ = numpy.select([numpy.greater(smin_, abs(sig1_)),True], [smin_*numpy.select([numpy.greater_equal(sig1_, 0),True], [1,-1], default=numpy.nan),sig1_], default=numpy.nan)
         dpsi_ = numpy.select([numpy.equal(modea_, 5),True], [dt*ka_*sig_*signa_,0], default=numpy.nan)
-        phim_ = (1/2)*dpsi_ + phi_
-        ubf1_ = numpy.select([numpy.equal(modea_, 5),True], [-ka_*r_*sig_*signa_*numpy.sin(phim_),sig_*ub1u_], default=numpy.nan)
-        _c60 = ka_*r_*sig_*signa_
-        ubf2_ = numpy.select([numpy.equal(modea_, 5),True], [-2/3*alpha*(6*_c60*numpy.sin(phim_)**2 - 3*_c60),sig_*ub2u_], default=numpy.nan)
+        _c102 = phi_ - pseta_
+        perr_ = numpy.select([numpy.logical_or(numpy.logical_or(numpy.equal(modea_, 3), numpy.equal(modea_, 4)), numpy.equal(modea_, 7)),True], [numpy.arctan2(-numpy.sin(_c102), -numpy.cos(_c102)),0], default=numpy.nan)
+        dband_ = numpy.maximum(1/2000, 6*sighat_/numpy.maximum(r_, tol))
+        mu2h_ = -numpy.maximum(-1, numpy.minimum(1, ((1/2)*perr_ - 1/2*numpy.maximum(-dband_, numpy.minimum(dband_, perr_)))/dt))
+        phim_ = phi_ + (1/2)*numpy.select([numpy.equal(modea_, 5),True], [dpsi_,dt*mu2h_], default=numpy.nan)
+        _c103 = r_*numpy.sin(phim_)
+        _c104 = -_c103*mu2h_ + sig_*signa_*numpy.cos(phim_)**2
+        ubf1_ = numpy.select([numpy.equal(modea_, 5),numpy.logical_or(numpy.logical_or(numpy.equal(modea_, 3), numpy.equal(modea_, 4)), numpy.equal(modea_, 7)),True], [-_c103*ka_*sig_*signa_,_c104,sig_*ub1u_], default=numpy.nan)
+        _c105 = sig_*signa_
+        _c106 = ka_*r_
+        _c107 = numpy.sin(phim_)
+        _c108 = _c107**2
+        _c109 = 6*_c105
+        _c110 = (2/3)*alpha
+        _c111 = mu2h_*r_
+        _c112 = -_c110*(4*_c105*(_c107*_c107*_c107) - _c107*_c109 + 6*_c108*_c111 - 3*_c111)
+        ubf2_ = numpy.select([numpy.equal(modea_, 5),numpy.logical_or(numpy.logical_or(numpy.equal(modea_, 3), numpy.equal(modea_, 4)), numpy.equal(modea_, 7)),True], [-_c110*(-3*_c105*_c106 + _c106*_c108*_c109),_c112,sig_*ub2u_], default=numpy.nan)
         u1r_ = ubf1_*numpy.cos(th_) - ubf2_*numpy.sin(th_)
         u2r_ = ubf1_*numpy.sin(th_) + ubf2_*numpy.cos(th_)
-        _c61 = numpy.maximum(abs(u1r_), abs(u2r_))
-        clamp_ = numpy.select([numpy.logical_and(numpy.greater(_c61, u_max), numpy.greater(u_max, 0)),True], [numpy.minimum(1, u_max/_c61),1], default=numpy.nan)
-        fin2_ = numpy.select([numpy.less(clamp_, 1),True], [0,fin_], default=numpy.nan)
-        u1o_ = numpy.select([numpy.equal(done_b_, 1),True], [0,clamp_*u1r_], default=numpy.nan)
-        u2o_ = numpy.select([numpy.equal(done_b_, 1),True], [0,clamp_*u2r_], default=numpy.nan)
-        modeo_ = numpy.select([numpy.equal(done_b_, 1),True], [0,modea_], default=numpy.nan)
-        _c62 = numpy.equal(done_b_, 1)
-        _c63 = numpy.not_equal(cyclen_, m4)
-        _c64 = numpy.logical_or(_c62, numpy.less(over_, 1/2))
-        _c65 = numpy.greater(steer1_, 1/2)
-        _c66 = numpy.equal(nmode_, 7)
-        _c67 = numpy.logical_and(numpy.less(need1_, 1/2), numpy.logical_or(_c65, numpy.less_equal(abs(z1eff_), ez_)))
-        _c68 = numpy.greater(steer2_, 1/2)
-        _out = numpy.broadcast_arrays(u1o_, u2o_, 1, th_, modeo_, done_b_, numpy.select([_c62,True], [m4,cyclen_], default=numpy.nan), numpy.select([_c62,True], [m5,targeta_], default=numpy.nan), numpy.select([_c62,True], [m6,speeda_], default=numpy.nan), numpy.select([_c62,True], [0,fin2_], default=numpy.nan), numpy.select([_c62,True], [m8,dpsi_ + psist_], default=numpy.nan), numpy.select([_c62,True], [m9,signa_], default=numpy.nan), m10 + numpy.select([numpy.logical_and(numpy.equal(started_b_, 1), numpy.not_equal(m2, modeo_)),True], [1,0], default=numpy.nan), numpy.select([numpy.logical_or(numpy.equal(started_b_, 0), numpy.logical_and(_c63, numpy.greater(over_, 1/2))),True], [size_,m11], default=numpy.nan), numpy.select([_c62,True], [m12,ka_], default=numpy.nan), numpy.select([_c62,True], [m13,rmaxn_], default=numpy.nan), numpy.select([_c64,_c65,numpy.logical_or(numpy.logical_or(numpy.logical_or(_c63, _c66), _c67), numpy.equal(nmode_, 3)),True], [m14,-1,0,choice_ + 1], default=numpy.nan), numpy.select([_c64,_c68,numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.logical_or(_c63, _c66), numpy.logical_not(_c67)), numpy.equal(nmode_, 4)), numpy.logical_and(numpy.less(need2_, 1/2), numpy.logical_or(_c68, numpy.greater_equal(ez_, abs(z2_))))),True], [m15,-1,0,grow2_ + 1], default=numpy.nan), 0.0 * x1 + 0.0 * m0 + 0.0 * alpha + 0.0 * dt + 0.0 * tol + 0.0 * u_max + 0.0 * theta_in + 0.0 * theta_fixed + 0.0 * direction + 0.0 * d2_point)[:-1]
-        return numpy.stack(_out, axis=-1).reshape(_out[0].shape + (18,))
+        lagr_ = numpy.select([numpy.greater(lag, 0),True], [lag*(1 - numpy.exp(-dt/lag))/dt,0], default=numpy.nan)
+        lage_ = numpy.select([numpy.greater(lag, 0),True], [numpy.exp(-dt/lag),0], default=numpy.nan)
+        cmd1_ = (-lagr_*m49 + u1r_)/(1 - lagr_)
+        snt1_ = (-b1h_ + cmd1_)/g1h_
+        cmd2_ = (-lagr_*m50 + u2r_)/(1 - lagr_)
+        snt2_ = (-b2h_ + cmd2_)/g2h_
+        _c113 = numpy.maximum(abs(snt1_), abs(snt2_))
+        clamp_ = numpy.select([numpy.logical_and(numpy.greater(_c113, u_max), numpy.greater(u_max, 0)),True], [numpy.minimum(1, u_max/_c113),1], default=numpy.nan)
+        u1o_ = numpy.select([numpy.greater(term_, 1/2),True], [0,clamp_*snt1_], default=numpy.nan)
+        u2o_ = numpy.select([numpy.greater(term_, 1/2),True], [0,clamp_*snt2_], default=numpy.nan)
+        cout1_ = b1h_ + g1h_*u1o_
+        cout2_ = b2h_ + g2h_*u2o_
+        modeo_ = numpy.select([numpy.greater(term_, 1/2),True], [0,modea_], default=numpy.nan)
+        _c114 = numpy.greater(over_, 1/2)
+        _c115 = numpy.equal(started_b_, 0)
+        _c116 = numpy.logical_or(_c115, numpy.greater(cycend_, 1/2))
+        _c117 = numpy.less_equal(over_, 1/2)
+        _c118 = numpy.greater(steer1_, 1/2)
+        _c119 = numpy.equal(nmode_, 7)
+        _c120 = numpy.not_equal(cyclen_, m4)
+        _c121 = numpy.logical_and(numpy.less(need1_, 1/2), numpy.logical_or(_c118, numpy.less_equal(abs(z1eff_), ez_)))
+        _c122 = numpy.greater(steer2_, 1/2)
+        _c123 = 1 - lagr_
+        _out = numpy.broadcast_arrays(u1o_, u2o_, 1, th_, modeo_, statuso_, cyclen_, targeta_, speeda_, signa_, dpsi_ + numpy.select([_c114,True], [psi0_,psiu_], default=numpy.nan), m9 + numpy.select([numpy.logical_and(numpy.equal(started_b_, 1), numpy.not_equal(m2, modeo_)),True], [1,0], default=numpy.nan), numpy.select([_c116,True], [size_,m10], default=numpy.nan), ka_, rmaxn_, numpy.select([_c117,_c118,numpy.logical_or(numpy.logical_or(numpy.logical_or(_c119, _c120), _c121), numpy.equal(nmode_, 3)),True], [m13,-1,0,choice_ + 1], default=numpy.nan), numpy.select([_c117,_c122,numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.logical_or(_c119, _c120), numpy.logical_not(_c121)), numpy.equal(nmode_, 4)), numpy.logical_and(numpy.less(need2_, 1/2), numpy.logical_or(_c122, numpy.greater_equal(ez_, abs(z2_))))),True], [m14,-1,0,grow2_ + 1], default=numpy.nan), taua_, sig_, ratea_, dt*abs(sig_) + numpy.select([_c114,True], [0,m18], default=numpy.nan), numpy.select([_c114,True], [tau0_,m19], default=numpy.nan), numpy.select([_c114,True], [0,m20], default=numpy.nan) + 1, land_ + numpy.select([_c114,True], [0,m21], default=numpy.nan), arrivea_, pseta_, numpy.select([_c115,True], [size_,m24], default=numpy.nan), numpy.select([_c114,True], [nstall_,m25], default=numpy.nan), m26 + numpy.select([_c114,True], [1,0], default=numpy.nan), (_c123*cout1_ - b1h_ + lagr_*m49)/g1h_, (_c123*cout2_ - b2h_ + lagr_*m50)/g2h_, m27, m28, m29, m30, t, x1, x2, saa1n_, sa1n_, s111n_, sxa1n_, sx1n_, saa2n_, sa2n_, s112n_, sxa2n_, sx2n_, see1n_, see2n_, nsamp_, cout1_ + lage_*(-cout1_ + m49), cout2_ + lage_*(-cout2_ + m50), numpy.select([_c116,numpy.logical_not(numpy.logical_or(numpy.equal(modea_, 1), numpy.equal(modea_, 2))),True], [0,1,m51], default=numpy.nan), numpy.select([_c114,True], [npend_,m52], default=numpy.nan), m53 + numpy.select([numpy.logical_and(_c114, numpy.greater(npend_, 1/2)),True], [1,0], default=numpy.nan), numpy.select([_c114,True], [nnoise_,m54], default=numpy.nan), e1n_, e2n_, nc0_, nc1_, numpy.select([numpy.logical_and(_c114, numpy.less_equal(stop_, 1/2)),_c114,True], [0,m59 + 1,m59], default=numpy.nan), 0.0 * x1 + 0.0 * m0 + 0.0 * t + 0.0 * alpha + 0.0 * dt + 0.0 * tol + 0.0 * u_max + 0.0 * u_min + 0.0 * theta_in + 0.0 * theta_fixed + 0.0 * direction + 0.0 * d2_point + 0.0 * delay + 0.0 * lag)[:-1]
+        return numpy.stack(_out, axis=-1).reshape(_out[0].shape + (62,))
 
 
 def crosschain_travel_norm(phi, r, alpha):

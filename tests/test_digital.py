@@ -127,7 +127,7 @@ def test_c_and_python_controllers_give_the_same_inputs_along_whole_runs(x0, kw):
     are printed from one SymPy program: on the same measured states, the same u at every sample
     of a whole run, to 1e-12 (the same formulas; C and Python may round a few operations
     differently, and the last sample of a phase divides a remaining time by dt)."""
-    from crosschain._law.digital import CDigitalController
+    from crosschain._law.cdigital import CDigitalController
 
     u_py, xs, done = _u_sequence(DigitalController(1e-2, **kw), x0)
     assert done

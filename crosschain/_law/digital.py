@@ -25,10 +25,11 @@ _I = {name: i for i, name in enumerate(MEMORY_FIELDS)}
 _STEP = (_scalar.crosschain_digital_step_g0, _scalar.crosschain_digital_step_gpi)
 _NUMPY_STEP = ("crosschain_digital_step_g0", "crosschain_digital_step_gpi")
 _IT, _ISTATUS = _I["t_prev"], _I["status"]
-# the paper's law travels its loop at |mu2| = 1 rad/s; a held travel needs an angle per sample of at
-# most 0.2 rad (8 samples per quarter loop) to follow the loop (docs/digital.md, "Sample times")
-DT_MAX = 0.2
-MAX_DELAY = 2
+# the largest sample time served (the law travels its loop at 1 rad/s, a held travel follows it at up to
+# 0.2 rad a sample) and the largest delay predicted, from derive/digital.py
+_LIMITS = dict(_scalar.LIMITS)
+DT_MAX: float = _LIMITS["dt_max"]
+MAX_DELAY: int = _LIMITS["max_delay"]
 
 DigitalStatus = enum.IntEnum("DigitalStatus", [(row[1], row[0]) for row in _scalar.STATUS_TABLE])
 DigitalStatus.__doc__ = ("Status of a DigitalController (the generated status table): RUNNING, or why it has ended: "
@@ -85,6 +86,9 @@ class DigitalController:
         Samples between a measurement and the start of its input (computation, transport): the
         controller predicts the state at that instant with the exact hold flow of the inputs it
         has already sent.
+    lag : float, optional
+        Time constant (s) of a first-order actuator lag, u' = (command - u) / lag: each command is
+        chosen so that the lagged input integrates over the sample to the one the law wants.
     theta : float, optional
         Pre-rotation angle (34)-(39); None fixes it from the first sample by (34).
     direction, d2_point : {0, 1, -1}
@@ -113,7 +117,7 @@ class DigitalController:
 
     def __init__(self, dt: float, *, alpha: float = 1.0, gamma: float = math.pi, tol: float = 1e-6,
                  u_max: float | None = None, u_min: float | None = None, delay: int = 0,
-                 theta: float | None = None, direction: int = 0, d2_point: int = 0, design=None) -> None:
+                 lag: float | None = None, theta: float | None = None, direction: int = 0, d2_point: int = 0, design=None) -> None:
         # one Design (crosschain.Design) carries alpha, gamma, theta and the plan, validated there
         self.design = design_from(design, alpha=alpha, gamma=gamma, theta=theta, direction=direction,
                                   d2_point=d2_point)
@@ -140,6 +144,7 @@ class DigitalController:
         if self.u_min is not None and self.u_max is not None and self.u_min >= self.u_max:
             raise ValueError(f"u_min: must be below u_max = {self.u_max:g}, got {self.u_min:g}")
         self.delay = _delay(delay)
+        self.lag = None if lag is None else positive(lag, "lag")
         self.theta = self.design.theta
         self.direction = self.design.direction
         self.d2_point = self.design.d2_point
@@ -147,7 +152,7 @@ class DigitalController:
         self._par = (self.alpha, self.dt, self.tol, 0.0 if self.u_max is None else self.u_max,
                      0.0 if self.u_min is None else self.u_min, 0.0 if self.theta is None else self.theta,
                      0.0 if self.theta is None else 1.0, float(self.direction), float(self.d2_point),
-                     float(self.delay))
+                     float(self.delay), 0.0 if self.lag is None else self.lag)
         self._m: tuple[float, ...] = (0.0,) * N_MEMORY
 
     # --- the pure step (python-control, batch and replay use it) ---------------------------
@@ -290,12 +295,12 @@ class DigitalController:
 
     def __repr__(self) -> str:
         return (f"DigitalController(dt={self.dt}, alpha={self.alpha}, gamma={self.gamma}, tol={self.tol}, "
-                f"u_max={self.u_max}, u_min={self.u_min}, delay={self.delay}, theta={self.theta}, "
+                f"u_max={self.u_max}, u_min={self.u_min}, delay={self.delay}, lag={self.lag}, theta={self.theta}, "
                 f"direction={self.direction}, d2_point={self.d2_point})")
 
 
 def step_batch(X, M, *, dt: float, alpha=1.0, gamma: float = math.pi, tol: float = 1e-6, u_max: float = 0.0,
-               u_min: float = 0.0, delay: int = 0, theta=None, direction=0, d2_point=0,
+               u_min: float = 0.0, delay: int = 0, lag: float = 0.0, theta=None, direction=0, d2_point=0,
                t=None) -> tuple[np.ndarray, np.ndarray]:
     """One sample for a batch of independent controllers (vectorised generated NumPy step).
 
@@ -311,6 +316,8 @@ def step_batch(X, M, *, dt: float, alpha=1.0, gamma: float = math.pi, tol: float
         0 for no limit / no minimum.
     delay : {0, 1, 2}
         Samples between the measurement and the start of its input.
+    lag : float
+        Time constant of a first-order actuator lag (s) to invert; 0: none.
     t : float or array_like of shape (n,), optional
         Time stamps of the measurements; None: each controller's previous stamp plus dt.
 
@@ -326,7 +333,7 @@ def step_batch(X, M, *, dt: float, alpha=1.0, gamma: float = math.pi, tol: float
     stamps = M[..., _IT] + dt if t is None else np.broadcast_to(np.asarray(t, dtype=float), M.shape[:-1])
     fixed = 0.0 if theta is None else 1.0
     th = 0.0 if theta is None else theta
-    out = fn(X, M, stamps, alpha, dt, tol, u_max, u_min, th, fixed, direction, d2_point, float(_delay(delay)))
+    out = fn(X, M, stamps, alpha, dt, tol, u_max, u_min, th, fixed, direction, d2_point, float(_delay(delay)), lag)
     return out[:, :2], out[:, 2:]
 
 

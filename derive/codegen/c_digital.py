@@ -49,13 +49,32 @@ def c_step_source(spec: Spec) -> str:
     return doc + sig + " {\n" + "\n".join("    " + line for b in body for line in b.split("\n")) + "\n}\n"
 
 
-def emit(out: Path, specs: Sequence[Spec], *, memory: Sequence[str]) -> list[Path]:
-    """generated/c/crosschain_digital.{h,c}: the struct, init / reset / step, and the steps of specs
-    (crosschain_digital_step_g0, then _gpi); memory names the fields of the memory vector."""
+# the C init / set_machine arguments that fill each scalar argument of the step (par), by name; the
+# time stamp t is written by crosschain_digital_step_at
+INIT_PAR = {"alpha": "alpha", "dt": "dt", "tol": "tol", "u_max": "u_max", "theta": "theta_fixed ? theta : 0.0",
+            "theta_fixed": "theta_fixed ? 1.0 : 0.0", "direction": "direction", "d2_point": "d2_point"}
+MACHINE_PAR = {"u_min": "u_min", "delay": "delay", "lag": "lag"}
+
+
+def emit(out: Path, specs: Sequence[Spec], *, memory: Sequence[str], status: Sequence[tuple],
+         dt_max: float) -> list[Path]:
+    """generated/c/crosschain_digital.{h,c}: the struct, init / set_machine / reset / step, and the steps of
+    specs (crosschain_digital_step_g0, then _gpi); memory names the fields of the memory vector, status
+    the rows (value, name, meaning) of the status table, dt_max the largest sample time served."""
     enum = "enum {\n" + "".join(f"    CROSSCHAIN_MEM_{name.upper()} = {i},\n" for i, name in enumerate(memory)) + "};\n"
+    senum = "enum {\n" + "".join(f"    CROSSCHAIN_STATUS_{name} = {v},  /* {text} */\n" for v, name, text in status) + "};\n"
+    names = [a.name for a in specs[0].args if not a.vector]
+    if set(names) != {"t", *INIT_PAR, *MACHINE_PAR}:
+        raise ValueError(f"the digital step's scalar arguments {names} are not the struct's (t, {', '.join(INIT_PAR)}, "
+                         f"{', '.join(MACHINE_PAR)})")
+    slot = {n: f"par[{k}]" for k, n in enumerate(names)}
     steps = "\n".join("static " + c_step_source(s) for s in specs)
-    h = template("crosschain_digital.h", NM=str(len(memory)), ENUM=enum)
-    c = template("crosschain_digital.c", HELPERS=HELPERS, STEPS=steps)
+    h = template("crosschain_digital.h", NM=str(len(memory)), NPAR=str(len(names)), ENUM=enum, STATUS=senum,
+                 PARNAMES=", ".join(names) + " (t: the time stamp of the sample being stepped)")
+    c = template("crosschain_digital.c", HELPERS=HELPERS, STEPS=steps, DT_MAX=repr(float(dt_max)),
+                 INIT=" ".join(f"c->{slot[n]} = {v};" for n, v in INIT_PAR.items()),
+                 MACHINE=" ".join(f"c->{slot[n]} = {v};" for n, v in MACHINE_PAR.items()),
+                 U_MAX=slot["u_max"], T=slot["t"], DT=slot["dt"])
     return [write_text(out / "c" / "crosschain_digital.h", header(EMITTER, "/*") + h),
             write_text(out / "c" / "crosschain_digital.c", header(EMITTER, "/*") + c)]
 

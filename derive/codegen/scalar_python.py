@@ -67,7 +67,7 @@ _HELPER_NAMES = ("_cbrt", "_ceil", "_div", "_floor", "_fmax", "_fmin", "_pow", "
 
 # functions with a translation whose semantics match NumPy's (acos, asin, sqrt guarded below);
 # anything else is refused rather than printed with Python semantics of its own
-ALLOWED = (sp.sin, sp.cos, sp.tan, sp.atan, sp.atan2, sp.acos, sp.asin, sp.Abs, sp.sign, sp.Min, sp.Max,
+ALLOWED = (sp.sin, sp.cos, sp.tan, sp.atan, sp.atan2, sp.acos, sp.asin, sp.exp, sp.Abs, sp.sign, sp.Min, sp.Max,
            sp.Piecewise, sp.floor, sp.ceiling)
 
 
@@ -221,6 +221,12 @@ class ScalarPrinter(Folds, PythonCodePrinter):
         t = self._tmp()
         return (f"({self._module_format('math.asin')}({t}) if -1.0 <= ({t} := {self._print(expr.args[0])}) <= 1.0 "
                 f"else {self._module_format('math.nan')})")
+
+    def _print_exp(self, expr):
+        # numpy.exp: inf beyond the float range, where math.exp raises OverflowError
+        t = self._tmp()
+        return (f"({self._module_format('math.exp')}({t}) if ({t} := {self._print(expr.args[0])}) <= 709.0 "
+                f"else {self._module_format('math.inf')})")
 
     def _print_ceiling(self, expr):
         return f"_ceil({self._print(expr.args[0])})"

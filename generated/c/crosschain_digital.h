@@ -9,46 +9,114 @@
  * The step is crosschain_digital_step_<g0|gpi>_c of crosschain_digital.c, printed from the
  * same SymPy program as the Python DigitalController (derive/digital.py) and as the CasADi
  * function crosschain_digital_step_<g0|gpi> of crosschain.c; the struct holds its memory and
- * parameters. Needs only <math.h>. Protocol: call crosschain_digital_step exactly once per
- * sample with the measured state and hold u for dt. All-zero memory = not started.
+ * parameters. Needs only <math.h>. Protocol: call crosschain_digital_step (or _step_at with the
+ * measurement's time stamp) exactly once per sample with the measured state; the input is applied
+ * `delay` samples later and held for one sample. All-zero memory = not started. A loop
+ * `while (!crosschain_digital_done(&c))` always ends: with the state within tol
+ * (crosschain_digital_reached), or with a status that says why not (crosschain_digital_status).
+ * Each struct is independent: any number of them, in any number of threads.
  */
 #ifndef CROSSCHAIN_DIGITAL_H
 #define CROSSCHAIN_DIGITAL_H
 
-#define CROSSCHAIN_DIGITAL_NM 16
+#define CROSSCHAIN_DIGITAL_NM 60
+#define CROSSCHAIN_DIGITAL_NPAR 12
 enum {
     CROSSCHAIN_MEM_STARTED = 0,
     CROSSCHAIN_MEM_THETA = 1,
     CROSSCHAIN_MEM_MODE = 2,
-    CROSSCHAIN_MEM_DONE = 3,
+    CROSSCHAIN_MEM_STATUS = 3,
     CROSSCHAIN_MEM_CYCLE = 4,
     CROSSCHAIN_MEM_TARGET = 5,
     CROSSCHAIN_MEM_SPEED = 6,
-    CROSSCHAIN_MEM_FINAL = 7,
+    CROSSCHAIN_MEM_SIGN = 7,
     CROSSCHAIN_MEM_PSI_PREV = 8,
-    CROSSCHAIN_MEM_SIGN = 9,
-    CROSSCHAIN_MEM_N_CHANGES = 10,
-    CROSSCHAIN_MEM_SIZE_CYCLE = 11,
-    CROSSCHAIN_MEM_K = 12,
-    CROSSCHAIN_MEM_R_MAX = 13,
-    CROSSCHAIN_MEM_PLAN_END = 14,
-    CROSSCHAIN_MEM_PLAN_D2 = 15,
+    CROSSCHAIN_MEM_N_CHANGES = 9,
+    CROSSCHAIN_MEM_SIZE_CYCLE = 10,
+    CROSSCHAIN_MEM_K = 11,
+    CROSSCHAIN_MEM_R_MAX = 12,
+    CROSSCHAIN_MEM_PLAN_END = 13,
+    CROSSCHAIN_MEM_PLAN_D2 = 14,
+    CROSSCHAIN_MEM_TAU_PREV = 15,
+    CROSSCHAIN_MEM_SIG_PREV = 16,
+    CROSSCHAIN_MEM_RATE = 17,
+    CROSSCHAIN_MEM_CMD = 18,
+    CROSSCHAIN_MEM_TAU0 = 19,
+    CROSSCHAIN_MEM_N_PHASE = 20,
+    CROSSCHAIN_MEM_N_LAND = 21,
+    CROSSCHAIN_MEM_ARRIVE = 22,
+    CROSSCHAIN_MEM_PSI_SET = 23,
+    CROSSCHAIN_MEM_SIZE0 = 24,
+    CROSSCHAIN_MEM_STALL = 25,
+    CROSSCHAIN_MEM_N_PHASES = 26,
+    CROSSCHAIN_MEM_Q1_U1 = 27,
+    CROSSCHAIN_MEM_Q1_U2 = 28,
+    CROSSCHAIN_MEM_Q2_U1 = 29,
+    CROSSCHAIN_MEM_Q2_U2 = 30,
+    CROSSCHAIN_MEM_Q3_U1 = 31,
+    CROSSCHAIN_MEM_Q3_U2 = 32,
+    CROSSCHAIN_MEM_T_PREV = 33,
+    CROSSCHAIN_MEM_X1_PREV = 34,
+    CROSSCHAIN_MEM_X2_PREV = 35,
+    CROSSCHAIN_MEM_SAA1 = 36,
+    CROSSCHAIN_MEM_SA1 = 37,
+    CROSSCHAIN_MEM_S111 = 38,
+    CROSSCHAIN_MEM_SXA1 = 39,
+    CROSSCHAIN_MEM_SX1 = 40,
+    CROSSCHAIN_MEM_SAA2 = 41,
+    CROSSCHAIN_MEM_SA2 = 42,
+    CROSSCHAIN_MEM_S112 = 43,
+    CROSSCHAIN_MEM_SXA2 = 44,
+    CROSSCHAIN_MEM_SX2 = 45,
+    CROSSCHAIN_MEM_SEE1 = 46,
+    CROSSCHAIN_MEM_SEE2 = 47,
+    CROSSCHAIN_MEM_N_SAMP = 48,
+    CROSSCHAIN_MEM_UA1 = 49,
+    CROSSCHAIN_MEM_UA2 = 50,
+    CROSSCHAIN_MEM_LOOPED = 51,
+    CROSSCHAIN_MEM_PENDING = 52,
+    CROSSCHAIN_MEM_N_FINISH = 53,
+    CROSSCHAIN_MEM_NOISE_TAU = 54,
+    CROSSCHAIN_MEM_E1_PREV = 55,
+    CROSSCHAIN_MEM_E2_PREV = 56,
+    CROSSCHAIN_MEM_NOISE_C0 = 57,
+    CROSSCHAIN_MEM_NOISE_C1 = 58,
+    CROSSCHAIN_MEM_N_STOP = 59,
+};
+
+enum {
+    CROSSCHAIN_STATUS_RUNNING = 0,  /* running */
+    CROSSCHAIN_STATUS_REACHED = 1,  /* max|x_i| <= tol measured */
+    CROSSCHAIN_STATUS_STALLED = 2,  /* the residual stopped contracting from cycle to cycle */
+    CROSSCHAIN_STATUS_DIVERGING = 3,  /* the state left the ball of the first sample */
+    CROSSCHAIN_STATUS_EXHAUSTED = 4,  /* the limit of cycles or phases was reached without reaching tol */
+    CROSSCHAIN_STATUS_BOUNDED = 5,  /* within what the measurement noise or the input quantum resolves, which is above tol */
 };
 
 typedef struct {
-    int gamma_pi;                     /* 0: gamma = 0, 1: gamma = pi (43) */
-    double par[8];                    /* alpha, dt, tol, u_max (0: none), theta, theta_fixed, direction, d2_point */
-    double m[CROSSCHAIN_DIGITAL_NM];  /* memory, fields CROSSCHAIN_MEM_* */
+    int gamma_pi;                       /* 0: gamma = 0, 1: gamma = pi (43) */
+    double par[CROSSCHAIN_DIGITAL_NPAR];  /* t, alpha, dt, tol, u_max, u_min, theta, theta_fixed, direction, d2_point, delay, lag (t: the time stamp of the sample being stepped) */
+    double m[CROSSCHAIN_DIGITAL_NM];    /* memory, fields CROSSCHAIN_MEM_* */
 } crosschain_digital;
 
-/* Returns 0, or 1 for an invalid argument (dt, alpha, tol <= 0, u_max < 0, gamma_pi not 0/1,
- * direction or d2_point not in {-1, 0, 1}). theta_fixed = 0: theta by (34) at the first sample. */
+/* Returns 0, or 1 for an invalid argument (dt not in (0, 0.2], alpha, tol <= 0, u_max < 0,
+ * gamma_pi not 0/1, direction or d2_point not in {-1, 0, 1}). theta_fixed = 0: theta by (34) at
+ * the first sample. The machine options start at u_min = 0, delay = 0, lag = 0. */
 int crosschain_digital_init(crosschain_digital *c, double dt, double alpha, int gamma_pi, double tol,
                             double u_max, double theta, int theta_fixed, int direction, int d2_point);
+/* What is known of the machine: u_min, the smallest |u_i| the actuator expresses (0: none); delay,
+ * samples between a measurement and the start of its input (0, 1, 2); lag, the time constant of a
+ * first-order actuator lag in s (0: none). Returns 0, or 1 for an invalid argument (u_min < 0,
+ * u_min >= u_max > 0, delay not in 0..2, lag < 0). Call it after init, before the first step. */
+int crosschain_digital_set_machine(crosschain_digital *c, double u_min, int delay, double lag);
 void crosschain_digital_reset(crosschain_digital *c);
-/* u for the measured state x; returns 0 on success. */
+/* u for the measured state x, time stamp the previous one + dt; returns 0, or 1 for a non-finite x. */
 int crosschain_digital_step(crosschain_digital *c, const double x[5], double u[2]);
-int crosschain_digital_mode(const crosschain_digital *c);  /* index into the mode table */
-int crosschain_digital_done(const crosschain_digital *c);  /* 1 once max|x_i| <= tol */
+/* the same with the measurement's time stamp t (s): returns 2 if t is not after the previous one. */
+int crosschain_digital_step_at(crosschain_digital *c, const double x[5], double t, double u[2]);
+int crosschain_digital_mode(const crosschain_digital *c);     /* index into the mode table */
+int crosschain_digital_status(const crosschain_digital *c);   /* CROSSCHAIN_STATUS_* */
+int crosschain_digital_done(const crosschain_digital *c);     /* 1 once ended: reached, or the status says why not */
+int crosschain_digital_reached(const crosschain_digital *c);  /* 1 once max|x_i| <= tol was measured */
 
 #endif
