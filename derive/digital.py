@@ -19,14 +19,14 @@ dataclass of the symbols later stages use:
    (for a held u the flow of (1) is exactly x + h f(x, u)).
 2. the law's coordinates (r, d, phi, z) of that state (derive/law.py).
 3. ``_progress``: the phase's remaining time in closed form from the measured state, the
-   measured rate at which it fell over the last sample, and whether the phase is over:
+   and whether the phase is over:
    arrived (within its arrival tolerance), out of landing samples, or stopped by a watchdog
    (measured progress below a fraction of the commanded one, a mu1 phase off its set, the
    state out of the cycle's ball). Nothing the memory holds overrides the measured state.
 4. ``_decide`` (only where a phase is over): the static law at the measured state with the
    cycle's tolerances and its hysteresis, the next phase, the cycle accounting and the
    status (reached / stalled / diverging / exhausted).
-5. ``_act``: the input of the active phase, scaled to land on its set by the measured rate,
+5. ``_act``: the input of the active phase, scaled to land on its set,
    never below the actuator's smallest input, within u_max.
 
 Remaining times (unit inputs; tau < 0 means the set was passed and the input reverses):
@@ -52,7 +52,7 @@ from derive.model import X, alpha, d, f, mu1, mu2, phi, r, u1, u2
 from derive.transform import Figure8, Inverse, Steps
 
 MEMORY = ("started", "theta", "mode", "status", "cycle", "target", "speed", "sign", "psi_prev", "n_changes",
-          "size_cycle", "k", "r_max", "plan_end", "plan_d2", "tau_prev", "sig_prev", "rate", "cmd", "tau0",
+          "size_cycle", "k", "r_max", "plan_end", "plan_d2", "cmd", "tau0",
           "n_phase", "n_land", "arrive", "psi_set", "size0", "stall", "n_phases", "q1_u1", "q1_u2", "q2_u1",
           "q2_u2", "q3_u1", "q3_u2", "t_prev", "x1_prev", "x2_prev", "saa1", "sa1", "s111", "sxa1", "sx1", "saa2", "sa2",
           "s112", "sxa2", "sx2", "see1", "see2", "n_samp", "ua1", "ua2", "looped", "pending", "n_finish", "noise_tau",
@@ -92,14 +92,13 @@ PARAMS = (alpha, dt, tol, u_max, u_min, theta_in, theta_fixed, direction, d2_poi
 EPS_SNAP = sp.Rational(1, 1000)  # |psi - set| that the law counts as on the set
 EPS_ARRIVE = sp.Rational(1, 8000)  # a travel has arrived within EPS_SNAP/8 of its set
 ARR_REL = sp.Rational(1, 1000)  # exit D / enlarge: r within 1e-3 of the phase's length
-N_LAND = 4  # landing samples (scaled by the measured rate) before a phase ends regardless
+N_LAND = 4  # landing samples (each scaled by the measured remaining time) before a phase ends regardless
 KR = sp.Rational(1, 1000)  # eps_r / homogeneous size
 Z_DRIFT = 8  # eps_z covers Z_DRIFT h^2 (alpha + alpha^2) r^3: the drift of 4 held quarter loops
 KZ = sp.Rational(1, 10**6)  # and a floor KZ size^3 (rounding of the transform)
 TOL_FLOOR = sp.Rational(1, 8)  # tolerances never below tol/8: a z or r that small is done
 H_RES = sp.Rational(3, 100)  # angle per sample of the travels after the first cycle
 K_MAX = 4  # their speed at most 4 rad/s (the first cycle travels at mu2 = +-1, as the paper)
-RATE_MIN, RATE_MAX = sp.Rational(1, 2), 2  # the measured rate of a phase is clipped to [1/2, 2]
 WATCHDOG = sp.Rational(2, 5)  # a phase whose measured progress is < 0.4 x the commanded one ends
 DRIFT_MAX = sp.Rational(1, 20)  # a mu1 phase whose psi left its set by 0.05 rad ends
 K_HOLD = sp.Rational(1, 2)  # mu1 phases hold psi on their set: mu2 = -K_HOLD (psi - set)/dt
@@ -308,7 +307,6 @@ class Coords:
 @dataclass(frozen=True)
 class Progress:
     tau: sp.Symbol  # remaining time of the current phase (unit inputs), measured
-    rate: sp.Symbol  # its measured rate of fall over the last sample (1 = as commanded)
     psi_u: sp.Symbol  # psi continued from the previous sample across the branch cut
     psi_err: sp.Symbol  # mu1 phases: psi off their set (wrapped)
     over: sp.Symbol  # 1: the phase is over, the law decides at this sample
@@ -347,8 +345,8 @@ def _progress(clk: Clock, c: Coords, fig: Figure8, k4, g2_d2) -> tuple[Steps, Pr
     gc = fig.gamma_c
     cg = sp.cos(gc)
     C = sp.cos(ph)
-    tau, prog_exp, rate, psi_u, psi_err, over, out_c, cyc_end, cyc, kk, rmax, done, xinf, stop = _syms(
-        "tauc_ pexp_ rate_ psiu_ psierr_ over_ outc_ cycend_ cyclen_ kk_ rmaxn_ done_b_ xinf_ stop_")
+    tau, psi_u, psi_err, over, out_c, cyc_end, cyc, kk, rmax, done, xinf, stop = _syms(
+        "tauc_ psiu_ psierr_ over_ outc_ cycend_ cyclen_ kk_ rmaxn_ done_b_ xinf_ stop_")
     mode_m, sign_m, target_m, k_m = m["mode"], m["sign"], m["target"], m["k"]
     rstar = far_end_radius(fig, c, target_m, k4)  # target holds the branch b
     started = sp.Eq(clk.started, 1)
@@ -365,10 +363,6 @@ def _progress(clk: Clock, c: Coords, fig: Figure8, k4, g2_d2) -> tuple[Steps, Pr
             "EXIT_D": target_m - cg * xb[0],
             "ENLARGE_R": (target_m - r_x) / sp.Abs(C),
         }, 0)),
-        # measured rate: the fall of tau over the last sample against the commanded sig h
-        (prog_exp, m["sig_prev"] * clk.h_prev),
-        (rate, _pw((_clip((m["tau_prev"] - tau) / prog_exp, RATE_MIN, RATE_MAX),
-                    started & (sp.Abs(prog_exp) > 0)), (1, True))),
         (psi_err, _pw((_wrap(ph - gc - m["psi_set"]), _in_modes(mode_m, "Z1_AT_FAR_END", "Z2_AT_D2", "ENLARGE_R")),
                       (0, True))),
         (out_c, _pw((1, started & _ball(xb, m["size_cycle"], K_BALL)), (0, True))),
@@ -391,7 +385,7 @@ def _progress(clk: Clock, c: Coords, fig: Figure8, k4, g2_d2) -> tuple[Steps, Pr
         (rmax, _pw((r_x, sp.Ne(cyc, m["cycle"])), (sp.Max(m["r_max"], r_x), True))),
     ]
     _ = cg
-    return steps, Progress(tau, rate, psi_u, psi_err, over, out_c, cyc_end, cyc, kk, rmax, done, stop)
+    return steps, Progress(tau, psi_u, psi_err, over, out_c, cyc_end, cyc, kk, rmax, done, stop)
 
 
 # --- stage 4: where a phase is over, the law decides the next one -----------------------------
@@ -578,10 +572,10 @@ def _act(c: Coords, p: Progress, clk: Clock, dc: Decision, fig: Figure8, dyn: Mu
     cg = sp.cos(gc)
     th = clk.theta
     size = tols.size
-    (mode_a, sign_a, target_a, tau_a, speed_a, k_a, rate_a, arrive_a, pset_a, term, ub1u, ub2u, umag, sig0,
+    (mode_a, sign_a, target_a, tau_a, speed_a, k_a, arrive_a, pset_a, term, ub1u, ub2u, umag, sig0,
      sraw, land, sig1, smin, sig, perr, mu2h, dpsi, phim, ub1, ub2, u1r, u2r, clamp, u1o, u2o, mode_o,
      status_o, dband) = _syms(
-        "modea_ signa_ targeta_ taua_ speeda_ ka_ ratea_ arrivea_ pseta_ term_ ub1u_ ub2u_ umag_ sig0_ "
+        "modea_ signa_ targeta_ taua_ speeda_ ka_ arrivea_ pseta_ term_ ub1u_ ub2u_ umag_ sig0_ "
         "sraw_ land_ sig1_ smin_ sig_ perr_ mu2h_ dpsi_ phim_ ubf1_ ubf2_ u1r_ u2r_ clamp_ u1o_ u2o_ modeo_ "
         "statuso_ dband_")
     over = _is(p.over)
@@ -595,7 +589,6 @@ def _act(c: Coords, p: Progress, clk: Clock, dc: Decision, fig: Figure8, dyn: Mu
         (target_a, active(dc.target, m["target"])),
         (tau_a, active(dc.tau0, p.tau)),
         (k_a, active(p.kk, m["k"])),
-        (rate_a, active(1, p.rate)),
         (arrive_a, active(dc.arrive, m["arrive"])),
         # at least two samples per phase: no mode change in two successive samples
         (speed_a, active(sp.Min(1, sp.Abs(dc.tau0) / (2 * dt)), m["speed"])),
@@ -619,8 +612,9 @@ def _act(c: Coords, p: Progress, clk: Clock, dc: Decision, fig: Figure8, dyn: Mu
                       sp.Abs(sp.sin(th) * ub1u + sp.cos(th) * ub2u) / clk.gain[1])),
         # |u_i| <= u_max (0: no limit) by slowing the phase down ((1) is driftless), per sample
         (sig0, _pw((sp.Min(speed_a, u_max / umag), (u_max > 0) & (umag > 0)), (speed_a, True))),
-        # land on the set: the remaining time at the measured rate (signed: past the set, reverse)
-        (sraw, tau_a / (rate_a * dt)),
+        # land on the set: the measured remaining time over dt (signed: past the set, reverse); the
+        # measured actuator gains make a unit of sig one unit of remaining time
+        (sraw, tau_a / dt),
         (land, _pw((1, sp.Abs(sraw) <= sig0 * (1 + sp.Rational(1, 10**9))), (0, True))),
         (sig1, _clip(sraw, -sig0, sig0)),
         # never below what the actuator expresses: |u_i| >= u_min (a quantum; 0: no minimum)
@@ -683,9 +677,6 @@ def _act(c: Coords, p: Progress, clk: Clock, dc: Decision, fig: Figure8, dyn: Mu
         "k": k_a,
         "r_max": p.rmax,
         **plan,
-        "tau_prev": tau_a,
-        "sig_prev": sig,
-        "rate": rate_a,
         "cmd": active(0, m["cmd"]) + sp.Abs(sig) * dt,
         "tau0": active(dc.tau0, m["tau0"]),
         "n_phase": active(0, m["n_phase"]) + 1,

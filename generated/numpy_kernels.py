@@ -22,9 +22,9 @@ PLAN_COST_NAMES = ('cost_near', 'cost_consistent', 'cost_grow', 'choice', 'r_nea
 # order of the outputs of crosschain_step_g0 / _gpi
 STEP_OUTPUTS = ('case', 'mode', 'mu1', 'mu2', 'u1', 'u2', 'psi', 'r', 'd', 'z1', 'z2', 'branch', 'r_target', 'tau', 'x1_end', 'x2_end', 'x3_end', 'x4_end', 'x5_end', 'u_peak')
 # order of the outputs of crosschain_digital_step_*
-DIGITAL_OUTPUTS = ('u1', 'u2', 'm_started', 'm_theta', 'm_mode', 'm_status', 'm_cycle', 'm_target', 'm_speed', 'm_sign', 'm_psi_prev', 'm_n_changes', 'm_size_cycle', 'm_k', 'm_r_max', 'm_plan_end', 'm_plan_d2', 'm_tau_prev', 'm_sig_prev', 'm_rate', 'm_cmd', 'm_tau0', 'm_n_phase', 'm_n_land', 'm_arrive', 'm_psi_set', 'm_size0', 'm_stall', 'm_n_phases', 'm_q1_u1', 'm_q1_u2', 'm_q2_u1', 'm_q2_u2', 'm_q3_u1', 'm_q3_u2', 'm_t_prev', 'm_x1_prev', 'm_x2_prev', 'm_saa1', 'm_sa1', 'm_s111', 'm_sxa1', 'm_sx1', 'm_saa2', 'm_sa2', 'm_s112', 'm_sxa2', 'm_sx2', 'm_see1', 'm_see2', 'm_n_samp', 'm_ua1', 'm_ua2', 'm_looped', 'm_pending', 'm_n_finish', 'm_noise_tau', 'm_e1_prev', 'm_e2_prev', 'm_noise_c0', 'm_noise_c1', 'm_n_stop')
+DIGITAL_OUTPUTS = ('u1', 'u2', 'm_started', 'm_theta', 'm_mode', 'm_status', 'm_cycle', 'm_target', 'm_speed', 'm_sign', 'm_psi_prev', 'm_n_changes', 'm_size_cycle', 'm_k', 'm_r_max', 'm_plan_end', 'm_plan_d2', 'm_cmd', 'm_tau0', 'm_n_phase', 'm_n_land', 'm_arrive', 'm_psi_set', 'm_size0', 'm_stall', 'm_n_phases', 'm_q1_u1', 'm_q1_u2', 'm_q2_u1', 'm_q2_u2', 'm_q3_u1', 'm_q3_u2', 'm_t_prev', 'm_x1_prev', 'm_x2_prev', 'm_saa1', 'm_sa1', 'm_s111', 'm_sxa1', 'm_sx1', 'm_saa2', 'm_sa2', 'm_s112', 'm_sxa2', 'm_sx2', 'm_see1', 'm_see2', 'm_n_samp', 'm_ua1', 'm_ua2', 'm_looped', 'm_pending', 'm_n_finish', 'm_noise_tau', 'm_e1_prev', 'm_e2_prev', 'm_noise_c0', 'm_noise_c1', 'm_n_stop')
 # fields of the digital controller's memory vector
-DIGITAL_MEMORY = ('started', 'theta', 'mode', 'status', 'cycle', 'target', 'speed', 'sign', 'psi_prev', 'n_changes', 'size_cycle', 'k', 'r_max', 'plan_end', 'plan_d2', 'tau_prev', 'sig_prev', 'rate', 'cmd', 'tau0', 'n_phase', 'n_land', 'arrive', 'psi_set', 'size0', 'stall', 'n_phases', 'q1_u1', 'q1_u2', 'q2_u1', 'q2_u2', 'q3_u1', 'q3_u2', 't_prev', 'x1_prev', 'x2_prev', 'saa1', 'sa1', 's111', 'sxa1', 'sx1', 'saa2', 'sa2', 's112', 'sxa2', 'sx2', 'see1', 'see2', 'n_samp', 'ua1', 'ua2', 'looped', 'pending', 'n_finish', 'noise_tau', 'e1_prev', 'e2_prev', 'noise_c0', 'noise_c1', 'n_stop')
+DIGITAL_MEMORY = ('started', 'theta', 'mode', 'status', 'cycle', 'target', 'speed', 'sign', 'psi_prev', 'n_changes', 'size_cycle', 'k', 'r_max', 'plan_end', 'plan_d2', 'cmd', 'tau0', 'n_phase', 'n_land', 'arrive', 'psi_set', 'size0', 'stall', 'n_phases', 'q1_u1', 'q1_u2', 'q2_u1', 'q2_u2', 'q3_u1', 'q3_u2', 't_prev', 'x1_prev', 'x2_prev', 'saa1', 'sa1', 's111', 'sxa1', 'sx1', 'saa2', 'sa2', 's112', 'sxa2', 'sx2', 'see1', 'see2', 'n_samp', 'ua1', 'ua2', 'looped', 'pending', 'n_finish', 'noise_tau', 'e1_prev', 'e2_prev', 'noise_c0', 'noise_c1', 'n_stop')
 # exponents (of phi, cos phi, sin phi) of the monomial of each column of crosschain_loop_coeffs_g0 / _gpi
 LOOP_MONOMIALS = ((0, 0, 0), (0, 0, 1), (0, 0, 2), (0, 0, 3), (0, 1, 0), (0, 1, 1), (0, 3, 0), (0, 3, 1), (0, 5, 0), (1, 0, 0))
 
@@ -1980,8 +1980,8 @@ def crosschain_digital_step_g0(x, m, t, alpha, dt, tol, u_max, u_min, theta, the
     ----------
     x : array_like, shape (..., 5)
         measured state (x1, ..., x5) of (1)
-    m : array_like, shape (..., 60)
-        controller memory (started, theta, mode, status, cycle, target, speed, sign, psi_prev, n_changes, size_cycle, k, r_max, plan_end, plan_d2, tau_prev, sig_prev, rate, cmd, tau0, n_phase, n_land, arrive, psi_set, size0, stall, n_phases, q1_u1, q1_u2, q2_u1, q2_u2, q3_u1, q3_u2, t_prev, x1_prev, x2_prev, saa1, sa1, s111, sxa1, sx1, saa2, sa2, s112, sxa2, sx2, see1, see2, n_samp, ua1, ua2, looped, pending, n_finish, noise_tau, e1_prev, e2_prev, noise_c0, noise_c1, n_stop); all zeros = not started
+    m : array_like, shape (..., 57)
+        controller memory (started, theta, mode, status, cycle, target, speed, sign, psi_prev, n_changes, size_cycle, k, r_max, plan_end, plan_d2, cmd, tau0, n_phase, n_land, arrive, psi_set, size0, stall, n_phases, q1_u1, q1_u2, q2_u1, q2_u2, q3_u1, q3_u2, t_prev, x1_prev, x2_prev, saa1, sa1, s111, sxa1, sx1, saa2, sa2, s112, sxa2, sx2, see1, see2, n_samp, ua1, ua2, looped, pending, n_finish, noise_tau, e1_prev, e2_prev, noise_c0, noise_c1, n_stop); all zeros = not started
     t : float or array_like, broadcast against the batch
         time stamp of the measurement (s); without one, t_prev + dt
     alpha : float or array_like, broadcast against the batch
@@ -2009,8 +2009,8 @@ def crosschain_digital_step_g0(x, m, t, alpha, dt, tol, u_max, u_min, theta, the
 
     Returns
     -------
-    numpy.ndarray, shape (..., 62)
-        (u1, u2, m_started, m_theta, m_mode, m_status, m_cycle, m_target, m_speed, m_sign, m_psi_prev, m_n_changes, m_size_cycle, m_k, m_r_max, m_plan_end, m_plan_d2, m_tau_prev, m_sig_prev, m_rate, m_cmd, m_tau0, m_n_phase, m_n_land, m_arrive, m_psi_set, m_size0, m_stall, m_n_phases, m_q1_u1, m_q1_u2, m_q2_u1, m_q2_u2, m_q3_u1, m_q3_u2, m_t_prev, m_x1_prev, m_x2_prev, m_saa1, m_sa1, m_s111, m_sxa1, m_sx1, m_saa2, m_sa2, m_s112, m_sxa2, m_sx2, m_see1, m_see2, m_n_samp, m_ua1, m_ua2, m_looped, m_pending, m_n_finish, m_noise_tau, m_e1_prev, m_e2_prev, m_noise_c0, m_noise_c1, m_n_stop)
+    numpy.ndarray, shape (..., 59)
+        (u1, u2, m_started, m_theta, m_mode, m_status, m_cycle, m_target, m_speed, m_sign, m_psi_prev, m_n_changes, m_size_cycle, m_k, m_r_max, m_plan_end, m_plan_d2, m_cmd, m_tau0, m_n_phase, m_n_land, m_arrive, m_psi_set, m_size0, m_stall, m_n_phases, m_q1_u1, m_q1_u2, m_q2_u1, m_q2_u2, m_q3_u1, m_q3_u2, m_t_prev, m_x1_prev, m_x2_prev, m_saa1, m_sa1, m_s111, m_sxa1, m_sx1, m_saa2, m_sa2, m_s112, m_sxa2, m_sx2, m_see1, m_see2, m_n_samp, m_ua1, m_ua2, m_looped, m_pending, m_n_finish, m_noise_tau, m_e1_prev, m_e2_prev, m_noise_c0, m_noise_c1, m_n_stop)
     """
     # singular branches are evaluated and discarded by numpy.select
     with numpy.errstate(divide="ignore", invalid="ignore"):
@@ -2078,9 +2078,6 @@ def crosschain_digital_step_g0(x, m, t, alpha, dt, tol, u_max, u_min, theta, the
         m54 = m[..., 54]
         m55 = m[..., 55]
         m56 = m[..., 56]
-        m57 = m[..., 57]
-        m58 = m[..., 58]
-        m59 = m[..., 59]
         t = numpy.asarray(t, dtype=float)
         alpha = numpy.asarray(alpha, dtype=float)
         dt = numpy.asarray(dt, dtype=float)
@@ -2095,55 +2092,55 @@ def crosschain_digital_step_g0(x, m, t, alpha, dt, tol, u_max, u_min, theta, the
         delay = numpy.asarray(delay, dtype=float)
         lag = numpy.asarray(lag, dtype=float)
         started_b_ = numpy.select([numpy.greater(m0, 1/2),True], [1,0], default=numpy.nan)
-        hprev_ = numpy.select([numpy.logical_and(numpy.equal(started_b_, 1), numpy.less(m33, t)),True], [-m33 + t,dt], default=numpy.nan)
-        ap1 = numpy.select([numpy.greater(delay, 3/2),numpy.greater(delay, 1/2),True], [m31,m29,m27], default=numpy.nan)
-        ap2 = numpy.select([numpy.greater(delay, 3/2),numpy.greater(delay, 1/2),True], [m32,m30,m28], default=numpy.nan)
+        hprev_ = numpy.select([numpy.logical_and(numpy.equal(started_b_, 1), numpy.less(m30, t)),True], [-m30 + t,dt], default=numpy.nan)
+        ap1 = numpy.select([numpy.greater(delay, 3/2),numpy.greater(delay, 1/2),True], [m28,m26,m24], default=numpy.nan)
+        ap2 = numpy.select([numpy.greater(delay, 3/2),numpy.greater(delay, 1/2),True], [m29,m27,m25], default=numpy.nan)
         wgt1_ = (ap1**2 + 1/100)**(-1.0)
-        saa1n_ = numpy.select([numpy.equal(started_b_, 1),True], [ap1**2*hprev_**2*wgt1_ + m36,0], default=numpy.nan)
-        sa1n_ = numpy.select([numpy.equal(started_b_, 1),True], [ap1*hprev_**2*wgt1_ + m37,0], default=numpy.nan)
-        s111n_ = numpy.select([numpy.equal(started_b_, 1),True], [hprev_**2*wgt1_ + m38,0], default=numpy.nan)
-        sxa1n_ = numpy.select([numpy.equal(started_b_, 1),True], [ap1*hprev_*wgt1_*(-m34 + x1) + m39,0], default=numpy.nan)
-        sx1n_ = numpy.select([numpy.equal(started_b_, 1),True], [hprev_*wgt1_*(-m34 + x1) + m40,0], default=numpy.nan)
+        saa1n_ = numpy.select([numpy.equal(started_b_, 1),True], [ap1**2*hprev_**2*wgt1_ + m33,0], default=numpy.nan)
+        sa1n_ = numpy.select([numpy.equal(started_b_, 1),True], [ap1*hprev_**2*wgt1_ + m34,0], default=numpy.nan)
+        s111n_ = numpy.select([numpy.equal(started_b_, 1),True], [hprev_**2*wgt1_ + m35,0], default=numpy.nan)
+        sxa1n_ = numpy.select([numpy.equal(started_b_, 1),True], [ap1*hprev_*wgt1_*(-m31 + x1) + m36,0], default=numpy.nan)
+        sx1n_ = numpy.select([numpy.equal(started_b_, 1),True], [hprev_*wgt1_*(-m31 + x1) + m37,0], default=numpy.nan)
         _c0 = (1/2)*dt**2
         det1_ = -sa1n_**2 + (_c0 + s111n_)*(_c0 + saa1n_)
         _c1 = (1/2)*dt**2
         g1h_ = numpy.maximum(1/2, numpy.minimum(2, (-sa1n_*sx1n_ + (_c1 + s111n_)*(_c1 + sxa1n_))/det1_))
         _c2 = (1/2)*dt**2
         braw1_ = (-sa1n_*(_c2 + sxa1n_) + sx1n_*(_c2 + saa1n_))/det1_
-        se1_ = numpy.sqrt(m46*((1/2)*dt**2 + saa1n_)/det1_)/numpy.sqrt(numpy.maximum(1, m48))
+        se1_ = numpy.sqrt(m43*((1/2)*dt**2 + saa1n_)/det1_)/numpy.sqrt(numpy.maximum(1, m45))
         b1h_ = numpy.select([numpy.greater(abs(braw1_), 4*se1_),True], [numpy.maximum(-1/10, numpy.minimum(1/10, braw1_)),0], default=numpy.nan)
         wgt2_ = (ap2**2 + 1/100)**(-1.0)
-        saa2n_ = numpy.select([numpy.equal(started_b_, 1),True], [ap2**2*hprev_**2*wgt2_ + m41,0], default=numpy.nan)
-        sa2n_ = numpy.select([numpy.equal(started_b_, 1),True], [ap2*hprev_**2*wgt2_ + m42,0], default=numpy.nan)
-        s112n_ = numpy.select([numpy.equal(started_b_, 1),True], [hprev_**2*wgt2_ + m43,0], default=numpy.nan)
-        sxa2n_ = numpy.select([numpy.equal(started_b_, 1),True], [ap2*hprev_*wgt2_*(-m35 + x2) + m44,0], default=numpy.nan)
-        sx2n_ = numpy.select([numpy.equal(started_b_, 1),True], [hprev_*wgt2_*(-m35 + x2) + m45,0], default=numpy.nan)
+        saa2n_ = numpy.select([numpy.equal(started_b_, 1),True], [ap2**2*hprev_**2*wgt2_ + m38,0], default=numpy.nan)
+        sa2n_ = numpy.select([numpy.equal(started_b_, 1),True], [ap2*hprev_**2*wgt2_ + m39,0], default=numpy.nan)
+        s112n_ = numpy.select([numpy.equal(started_b_, 1),True], [hprev_**2*wgt2_ + m40,0], default=numpy.nan)
+        sxa2n_ = numpy.select([numpy.equal(started_b_, 1),True], [ap2*hprev_*wgt2_*(-m32 + x2) + m41,0], default=numpy.nan)
+        sx2n_ = numpy.select([numpy.equal(started_b_, 1),True], [hprev_*wgt2_*(-m32 + x2) + m42,0], default=numpy.nan)
         _c3 = (1/2)*dt**2
         det2_ = -sa2n_**2 + (_c3 + s112n_)*(_c3 + saa2n_)
         _c4 = (1/2)*dt**2
         g2h_ = numpy.maximum(1/2, numpy.minimum(2, (-sa2n_*sx2n_ + (_c4 + s112n_)*(_c4 + sxa2n_))/det2_))
         _c5 = (1/2)*dt**2
         braw2_ = (-sa2n_*(_c5 + sxa2n_) + sx2n_*(_c5 + saa2n_))/det2_
-        se2_ = numpy.sqrt(m47*((1/2)*dt**2 + saa2n_)/det2_)/numpy.sqrt(numpy.maximum(1, m48))
+        se2_ = numpy.sqrt(m44*((1/2)*dt**2 + saa2n_)/det2_)/numpy.sqrt(numpy.maximum(1, m45))
         b2h_ = numpy.select([numpy.greater(abs(braw2_), 4*se2_),True], [numpy.maximum(-1/10, numpy.minimum(1/10, braw2_)),0], default=numpy.nan)
-        e1n_ = numpy.select([numpy.equal(started_b_, 1),True], [-hprev_*(ap1*g1h_ + b1h_) - m34 + x1,0], default=numpy.nan)
-        e2n_ = numpy.select([numpy.equal(started_b_, 1),True], [-hprev_*(ap2*g2h_ + b2h_) - m35 + x2,0], default=numpy.nan)
-        see1n_ = numpy.select([numpy.equal(started_b_, 1),True], [e1n_**2*wgt1_ + m46,0], default=numpy.nan)
-        see2n_ = numpy.select([numpy.equal(started_b_, 1),True], [e2n_**2*wgt2_ + m47,0], default=numpy.nan)
-        nsamp_ = numpy.select([numpy.equal(started_b_, 1),True], [m48 + 1,0], default=numpy.nan)
-        nc0_ = numpy.select([numpy.equal(started_b_, 1),True], [(1/400)*e1n_**2 + (1/400)*e2n_**2 + (199/200)*m57,0], default=numpy.nan)
-        nc1_ = numpy.select([numpy.equal(started_b_, 1),True], [(1/400)*e1n_*m55 + (1/400)*e2n_*m56 + (199/200)*m58,0], default=numpy.nan)
+        e1n_ = numpy.select([numpy.equal(started_b_, 1),True], [-hprev_*(ap1*g1h_ + b1h_) - m31 + x1,0], default=numpy.nan)
+        e2n_ = numpy.select([numpy.equal(started_b_, 1),True], [-hprev_*(ap2*g2h_ + b2h_) - m32 + x2,0], default=numpy.nan)
+        see1n_ = numpy.select([numpy.equal(started_b_, 1),True], [e1n_**2*wgt1_ + m43,0], default=numpy.nan)
+        see2n_ = numpy.select([numpy.equal(started_b_, 1),True], [e2n_**2*wgt2_ + m44,0], default=numpy.nan)
+        nsamp_ = numpy.select([numpy.equal(started_b_, 1),True], [m45 + 1,0], default=numpy.nan)
+        nc0_ = numpy.select([numpy.equal(started_b_, 1),True], [(1/400)*e1n_**2 + (1/400)*e2n_**2 + (199/200)*m54,0], default=numpy.nan)
+        nc1_ = numpy.select([numpy.equal(started_b_, 1),True], [(1/400)*e1n_*m52 + (1/400)*e2n_*m53 + (199/200)*m55,0], default=numpy.nan)
         sighat_ = numpy.sqrt(2)*numpy.sqrt(numpy.maximum(0, -1/4*nc0_ - nc1_))
-        ya1 = numpy.select([numpy.greater(delay, 3/2),True], [dt*(b1h_ + g1h_*m29) + x1,x1], default=numpy.nan)
-        ya2 = numpy.select([numpy.greater(delay, 3/2),True], [dt*(b2h_ + g2h_*m30) + x2,x2], default=numpy.nan)
-        ya3 = numpy.select([numpy.greater(delay, 3/2),True], [dt*(x1*(b2h_ + g2h_*m30) - x2*(b1h_ + g1h_*m29)) + x3,x3], default=numpy.nan)
-        ya4 = numpy.select([numpy.greater(delay, 3/2),True], [dt*(x1**2*(b2h_ + g2h_*m30) + (b1h_ + g1h_*m29)*(-x1*x2 - x3)) + x4,x4], default=numpy.nan)
-        ya5 = numpy.select([numpy.greater(delay, 3/2),True], [dt*(-x2**2*(b1h_ + g1h_*m29) + (b2h_ + g2h_*m30)*(x1*x2 - x3)) + x5,x5], default=numpy.nan)
-        xp1 = numpy.select([numpy.greater(delay, 1/2),True], [dt*(b1h_ + g1h_*m27) + ya1,ya1], default=numpy.nan)
-        xp2 = numpy.select([numpy.greater(delay, 1/2),True], [dt*(b2h_ + g2h_*m28) + ya2,ya2], default=numpy.nan)
-        xp3 = numpy.select([numpy.greater(delay, 1/2),True], [dt*(ya1*(b2h_ + g2h_*m28) - ya2*(b1h_ + g1h_*m27)) + ya3,ya3], default=numpy.nan)
-        xp4 = numpy.select([numpy.greater(delay, 1/2),True], [dt*(ya1**2*(b2h_ + g2h_*m28) + (b1h_ + g1h_*m27)*(-ya1*ya2 - ya3)) + ya4,ya4], default=numpy.nan)
-        xp5 = numpy.select([numpy.greater(delay, 1/2),True], [dt*(-ya2**2*(b1h_ + g1h_*m27) + (b2h_ + g2h_*m28)*(ya1*ya2 - ya3)) + ya5,ya5], default=numpy.nan)
+        ya1 = numpy.select([numpy.greater(delay, 3/2),True], [dt*(b1h_ + g1h_*m26) + x1,x1], default=numpy.nan)
+        ya2 = numpy.select([numpy.greater(delay, 3/2),True], [dt*(b2h_ + g2h_*m27) + x2,x2], default=numpy.nan)
+        ya3 = numpy.select([numpy.greater(delay, 3/2),True], [dt*(x1*(b2h_ + g2h_*m27) - x2*(b1h_ + g1h_*m26)) + x3,x3], default=numpy.nan)
+        ya4 = numpy.select([numpy.greater(delay, 3/2),True], [dt*(x1**2*(b2h_ + g2h_*m27) + (b1h_ + g1h_*m26)*(-x1*x2 - x3)) + x4,x4], default=numpy.nan)
+        ya5 = numpy.select([numpy.greater(delay, 3/2),True], [dt*(-x2**2*(b1h_ + g1h_*m26) + (b2h_ + g2h_*m27)*(x1*x2 - x3)) + x5,x5], default=numpy.nan)
+        xp1 = numpy.select([numpy.greater(delay, 1/2),True], [dt*(b1h_ + g1h_*m24) + ya1,ya1], default=numpy.nan)
+        xp2 = numpy.select([numpy.greater(delay, 1/2),True], [dt*(b2h_ + g2h_*m25) + ya2,ya2], default=numpy.nan)
+        xp3 = numpy.select([numpy.greater(delay, 1/2),True], [dt*(ya1*(b2h_ + g2h_*m25) - ya2*(b1h_ + g1h_*m24)) + ya3,ya3], default=numpy.nan)
+        xp4 = numpy.select([numpy.greater(delay, 1/2),True], [dt*(ya1**2*(b2h_ + g2h_*m25) + (b1h_ + g1h_*m24)*(-ya1*ya2 - ya3)) + ya4,ya4], default=numpy.nan)
+        xp5 = numpy.select([numpy.greater(delay, 1/2),True], [dt*(-ya2**2*(b1h_ + g1h_*m24) + (b2h_ + g2h_*m25)*(ya1*ya2 - ya3)) + ya5,ya5], default=numpy.nan)
         th_ = numpy.select([numpy.equal(started_b_, 1),numpy.greater(theta_fixed, 1/2),numpy.greater(xp1**2 + xp2**2, 0),True], [m1,theta_in,numpy.arctan2(xp2, xp1),0], default=numpy.nan)
         xb1 = xp1*numpy.cos(th_) + xp2*numpy.sin(th_)
         xb2 = -xp1*numpy.sin(th_) + xp2*numpy.cos(th_)
@@ -2187,16 +2184,14 @@ def crosschain_digital_step_g0(x, m, t, alpha, dt, tol, u_max, u_min, theta, the
         _c21 = numpy.cos(_c19)
         _c22 = _c20*numpy.sin(_c19)
         tauc_ = numpy.select([numpy.equal(m2, 1),numpy.equal(m2, 2),numpy.equal(m2, 3),numpy.equal(m2, 4),numpy.equal(m2, 5),numpy.equal(m2, 6),numpy.equal(m2, 7),True], [m7*xb2,m7*xb1,_c14*(-r_ + numpy.maximum(0, _c16 + (2/3)*(-3/2*_c19*_c20 - 1/3*(_c21*_c21*_c21)*_c22 - 1/6*_c21*_c22 + xb4)/(numpy.pi*alpha*m5))**(1/3))/_c15,(3/16)*_c14*z2_/(alpha**2*r_**2),m7*(m5 - psiu_)/m11,m5 - xb1,(m5 - r_)/abs(_c15),0], default=numpy.nan)
-        pexp_ = hprev_*m16
-        rate_ = numpy.select([numpy.logical_and(numpy.equal(started_b_, 1), numpy.greater(abs(pexp_), 0)),True], [numpy.maximum(1/2, numpy.minimum(2, (m15 - tauc_)/pexp_)),1], default=numpy.nan)
-        _c23 = m23 - phi_
+        _c23 = m20 - phi_
         psierr_ = numpy.select([numpy.logical_or(numpy.logical_or(numpy.equal(m2, 3), numpy.equal(m2, 4)), numpy.equal(m2, 7)),True], [numpy.arctan2(-numpy.sin(_c23), numpy.cos(_c23)),0], default=numpy.nan)
         _c24 = 16*m10
         _c25 = 4096*(m10*m10*m10)
         outc_ = numpy.select([numpy.logical_and(numpy.equal(started_b_, 1), numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.less(_c24, abs(xb1)), numpy.less(_c24, abs(xb2))), numpy.less(_c25, abs(xb4))), numpy.less(_c25, abs(xb5))), numpy.greater(abs(xb3), 256*m10**2))),True], [1,0], default=numpy.nan)
-        stop_ = numpy.select([numpy.logical_and(numpy.logical_and(numpy.logical_and(numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.equal(m2, 3), numpy.equal(m2, 4)), numpy.equal(m2, 7)), numpy.greater_equal(m20, 3)), numpy.logical_or(numpy.greater_equal(m20, 3), numpy.greater(abs(psierr_), numpy.maximum(1/20, 12*sighat_/numpy.maximum(r_, tol))))), numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.equal(m2, 3), numpy.equal(m2, 4)), numpy.equal(m2, 7)), numpy.less(abs(m19) - abs(tauc_), (2/5)*m18 - m22 - 6*m54))), numpy.logical_or(numpy.greater(abs(psierr_), numpy.maximum(1/20, 12*sighat_/numpy.maximum(r_, tol))), numpy.less(abs(m19) - abs(tauc_), (2/5)*m18 - m22 - 6*m54))),True], [1,0], default=numpy.nan)
-        over_ = numpy.select([numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.greater_equal(m21, 4), numpy.greater(outc_, 1/2)), numpy.greater(stop_, 1/2)), numpy.not_equal(started_b_, 1)), numpy.greater_equal(m22, abs(tauc_))),True], [1,0], default=numpy.nan)
-        cycend_ = numpy.select([numpy.logical_and(numpy.logical_and(numpy.equal(started_b_, 1), numpy.greater(over_, 1/2)), numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.equal(m2, 1), numpy.greater(outc_, 1/2)), numpy.logical_and(numpy.greater_equal(m59, 5), numpy.greater(stop_, 1/2))), numpy.logical_and(numpy.equal(m2, 2), numpy.less_equal(abs(xb2), (1/8)*tol)))),True], [1,0], default=numpy.nan)
+        stop_ = numpy.select([numpy.logical_and(numpy.logical_and(numpy.logical_and(numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.equal(m2, 3), numpy.equal(m2, 4)), numpy.equal(m2, 7)), numpy.greater_equal(m17, 3)), numpy.logical_or(numpy.greater_equal(m17, 3), numpy.greater(abs(psierr_), numpy.maximum(1/20, 12*sighat_/numpy.maximum(r_, tol))))), numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.equal(m2, 3), numpy.equal(m2, 4)), numpy.equal(m2, 7)), numpy.less(abs(m16) - abs(tauc_), (2/5)*m15 - m19 - 6*m51))), numpy.logical_or(numpy.greater(abs(psierr_), numpy.maximum(1/20, 12*sighat_/numpy.maximum(r_, tol))), numpy.less(abs(m16) - abs(tauc_), (2/5)*m15 - m19 - 6*m51))),True], [1,0], default=numpy.nan)
+        over_ = numpy.select([numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.greater_equal(m18, 4), numpy.greater(outc_, 1/2)), numpy.greater(stop_, 1/2)), numpy.not_equal(started_b_, 1)), numpy.greater_equal(m19, abs(tauc_))),True], [1,0], default=numpy.nan)
+        cycend_ = numpy.select([numpy.logical_and(numpy.logical_and(numpy.equal(started_b_, 1), numpy.greater(over_, 1/2)), numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.equal(m2, 1), numpy.greater(outc_, 1/2)), numpy.logical_and(numpy.greater_equal(m56, 5), numpy.greater(stop_, 1/2))), numpy.logical_and(numpy.equal(m2, 2), numpy.less_equal(abs(xb2), (1/8)*tol)))),True], [1,0], default=numpy.nan)
         cyclen_ = numpy.select([numpy.logical_or(numpy.greater(cycend_, 1/2), numpy.not_equal(started_b_, 1)),True], [m4 + 1,m4], default=numpy.nan)
         kk_ = numpy.select([numpy.less_equal(cyclen_, 1),True], [1,numpy.minimum(4, (3/100)/dt)], default=numpy.nan)
         rmaxn_ = numpy.select([numpy.not_equal(cyclen_, m4),True], [r_,numpy.maximum(m12, r_)], default=numpy.nan)
@@ -2268,16 +2263,16 @@ def crosschain_digital_step_g0(x, m, t, alpha, dt, tol, u_max, u_min, theta, the
         ub2_ = numpy.select([numpy.equal(mode_, 1),numpy.logical_or(numpy.equal(mode_, 0), numpy.equal(mode_, 6)),True], [-numpy.select([numpy.greater_equal(xb2, 0),True], [1,-1], default=numpy.nan),0,-2/3*alpha*(6*_c55*_c56**2 - 3*_c55 + 4*(_c56*_c56*_c56)*mu1_ - 6*_c56*mu1_)], default=numpy.nan)
         _c57 = numpy.equal(started_b_, 1)
         _c58 = numpy.greater(cycend_, 1/2)
-        _c59 = numpy.greater(m51, 1/2)
-        nstall_ = numpy.select([numpy.logical_and(numpy.logical_and(numpy.logical_and(_c57, _c58), _c59), numpy.greater(size_, (9/10)*m10)),numpy.logical_and(numpy.logical_and(_c57, _c58), _c59),True], [m25 + 1,0,m25], default=numpy.nan)
-        npend_ = numpy.select([numpy.greater(m52, 1/2),numpy.greater_equal(nstall_, 3),numpy.logical_or(numpy.greater_equal(m26, 1500), numpy.greater(cyclen_, 60)),True], [m52,2,4,0], default=numpy.nan)
-        _c60 = numpy.less(m53, 4)
+        _c59 = numpy.greater(m48, 1/2)
+        nstall_ = numpy.select([numpy.logical_and(numpy.logical_and(numpy.logical_and(_c57, _c58), _c59), numpy.greater(size_, (9/10)*m10)),numpy.logical_and(numpy.logical_and(_c57, _c58), _c59),True], [m22 + 1,0,m22], default=numpy.nan)
+        npend_ = numpy.select([numpy.greater(m49, 1/2),numpy.greater_equal(nstall_, 3),numpy.logical_or(numpy.greater_equal(m23, 1500), numpy.greater(cyclen_, 60)),True], [m49,2,4,0], default=numpy.nan)
+        _c60 = numpy.less(m50, 4)
         nfin_ = numpy.select([numpy.logical_and(_c60, numpy.less(floor_, abs(xb1))),numpy.logical_and(_c60, numpy.less(floor_, abs(xb2))),True], [2,1,0], default=numpy.nan)
         _c61 = abs(xb1)
-        _c62 = 16*m24
+        _c62 = 16*m21
         _c63 = abs(xb2)
-        _c64 = 4096*(m24*m24*m24)
-        nstatus_ = numpy.select([numpy.logical_and(numpy.equal(started_b_, 1), numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.greater(_c61, _c62), numpy.less(_c62, _c63)), numpy.less(_c64, abs(xb4))), numpy.less(_c64, abs(xb5))), numpy.greater(abs(xb3), 256*m24**2))),numpy.logical_and(numpy.equal(nfin_, 0), numpy.greater(npend_, 1/2)),numpy.logical_and(numpy.logical_and(numpy.logical_and(numpy.equal(mode_, 0), numpy.less_equal(_c61, floor_)), numpy.less_equal(_c63, floor_)), numpy.greater(floor_, (1/8)*tol)),True], [3,npend_,5,0], default=numpy.nan)
+        _c64 = 4096*(m21*m21*m21)
+        nstatus_ = numpy.select([numpy.logical_and(numpy.equal(started_b_, 1), numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.greater(_c61, _c62), numpy.less(_c62, _c63)), numpy.less(_c64, abs(xb4))), numpy.less(_c64, abs(xb5))), numpy.greater(abs(xb3), 256*m21**2))),numpy.logical_and(numpy.equal(nfin_, 0), numpy.greater(npend_, 1/2)),numpy.logical_and(numpy.logical_and(numpy.logical_and(numpy.equal(mode_, 0), numpy.less_equal(_c61, floor_)), numpy.less_equal(_c63, floor_)), numpy.greater(floor_, (1/8)*tol)),True], [3,npend_,5,0], default=numpy.nan)
         _c65 = numpy.greater(abs(xb2), floor_)
         _c66 = numpy.equal(mode_, 0)
         nmode_ = numpy.select([numpy.greater(npend_, 1/2),numpy.logical_and(numpy.logical_and(_c65, numpy.equal(m2, 2)), numpy.equal(started_b_, 1)),numpy.logical_and(_c66, numpy.less(floor_, abs(xb1))),numpy.logical_and(_c65, _c66),_c66,True], [nfin_,1,2,1,6,mode_], default=numpy.nan)
@@ -2315,10 +2310,9 @@ def crosschain_digital_step_g0(x, m, t, alpha, dt, tol, u_max, u_min, theta, the
         targeta_ = numpy.select([numpy.greater(over_, 1/2),True], [ntarget_,m5], default=numpy.nan)
         taua_ = numpy.select([numpy.greater(over_, 1/2),True], [tau0_,tauc_], default=numpy.nan)
         ka_ = numpy.select([numpy.greater(over_, 1/2),True], [kk_,m11], default=numpy.nan)
-        ratea_ = numpy.select([numpy.greater(over_, 1/2),True], [1,rate_], default=numpy.nan)
-        arrivea_ = numpy.select([numpy.greater(over_, 1/2),True], [narrive_,m22], default=numpy.nan)
+        arrivea_ = numpy.select([numpy.greater(over_, 1/2),True], [narrive_,m19], default=numpy.nan)
         speeda_ = numpy.select([numpy.greater(over_, 1/2),True], [numpy.minimum(1, (1/2)*abs(tau0_)/dt),m6], default=numpy.nan)
-        pseta_ = numpy.select([numpy.greater(over_, 1/2),True], [(1/2)*numpy.pi*numpy.floor(2*psi0_/numpy.pi + 1/2),m23], default=numpy.nan)
+        pseta_ = numpy.select([numpy.greater(over_, 1/2),True], [(1/2)*numpy.pi*numpy.floor(2*psi0_/numpy.pi + 1/2),m20], default=numpy.nan)
         statuso_ = numpy.select([numpy.greater(m3, 1/2),numpy.greater(done_b_, 1/2),numpy.greater(over_, 1/2),True], [m3,1,nstatus_,0], default=numpy.nan)
         term_ = numpy.select([numpy.greater(statuso_, 1/2),True], [1,0], default=numpy.nan)
         ub1u_ = numpy.select([numpy.equal(modea_, 1),numpy.equal(modea_, 2),numpy.equal(modea_, 5),numpy.equal(modea_, 6),True], [0,-signa_,-ka_*r_*signa_*numpy.sin(phi_),1,signa_*numpy.cos(phi_)**2], default=numpy.nan)
@@ -2331,7 +2325,7 @@ def crosschain_digital_step_g0(x, m, t, alpha, dt, tol, u_max, u_min, theta, the
         _c95 = numpy.cos(th_)
         umag_ = numpy.maximum(abs(_c94*ub1u_ + _c95*ub2u_)/g2h_, abs(_c94*ub2u_ - _c95*ub1u_)/g1h_)
         sig0_ = numpy.select([numpy.logical_and(numpy.greater(u_max, 0), numpy.greater(umag_, 0)),True], [numpy.minimum(speeda_, u_max/umag_),speeda_], default=numpy.nan)
-        sraw_ = taua_/(dt*ratea_)
+        sraw_ = taua_/dt
         land_ = numpy.select([numpy.less_equal(abs(sraw_), (1000000001/1000000000)*sig0_),True], [1,0], default=numpy.nan)
         sig1_ = numpy.maximum(-sig0_, numpy.minimum(sig0_, sraw_))
         smin_ = numpy.select([numpy.logical_and(numpy.greater(u_min, 0), numpy.greater(umag_, 0)),True], [numpy.minimum(sig0_, u_min/umag_),0], default=numpy.nan)
@@ -2358,9 +2352,9 @@ def crosschain_digital_step_g0(x, m, t, alpha, dt, tol, u_max, u_min, theta, the
         u2r_ = ubf1_*numpy.sin(th_) + ubf2_*numpy.cos(th_)
         lagr_ = numpy.select([numpy.greater(lag, 0),True], [lag*(1 - numpy.exp(-dt/lag))/dt,0], default=numpy.nan)
         lage_ = numpy.select([numpy.greater(lag, 0),True], [numpy.exp(-dt/lag),0], default=numpy.nan)
-        cmd1_ = (-lagr_*m49 + u1r_)/(1 - lagr_)
+        cmd1_ = (-lagr_*m46 + u1r_)/(1 - lagr_)
         snt1_ = (-b1h_ + cmd1_)/g1h_
-        cmd2_ = (-lagr_*m50 + u2r_)/(1 - lagr_)
+        cmd2_ = (-lagr_*m47 + u2r_)/(1 - lagr_)
         snt2_ = (-b2h_ + cmd2_)/g2h_
         _c107 = numpy.maximum(abs(snt1_), abs(snt2_))
         clamp_ = numpy.select([numpy.logical_and(numpy.greater(_c107, u_max), numpy.greater(u_max, 0)),True], [numpy.minimum(1, u_max/_c107),1], default=numpy.nan)
@@ -2379,8 +2373,8 @@ def crosschain_digital_step_g0(x, m, t, alpha, dt, tol, u_max, u_min, theta, the
         _c115 = numpy.logical_and(numpy.less(need1_, 1/2), numpy.logical_or(_c112, numpy.less_equal(abs(z1eff_), ez_)))
         _c116 = numpy.greater(steer2_, 1/2)
         _c117 = 1 - lagr_
-        _out = numpy.broadcast_arrays(u1o_, u2o_, 1, th_, modeo_, statuso_, cyclen_, targeta_, speeda_, signa_, dpsi_ + numpy.select([_c108,True], [psi0_,psiu_], default=numpy.nan), m9 + numpy.select([numpy.logical_and(numpy.equal(started_b_, 1), numpy.not_equal(m2, modeo_)),True], [1,0], default=numpy.nan), numpy.select([_c110,True], [size_,m10], default=numpy.nan), ka_, rmaxn_, numpy.select([_c111,_c112,numpy.logical_or(numpy.logical_or(numpy.logical_or(_c113, _c114), _c115), numpy.equal(nmode_, 3)),True], [m13,-1,0,choice_ + 1], default=numpy.nan), numpy.select([_c111,_c116,numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.logical_or(_c113, _c114), numpy.logical_not(_c115)), numpy.equal(nmode_, 4)), numpy.logical_and(numpy.less(need2_, 1/2), numpy.logical_or(_c116, numpy.greater_equal(ez_, abs(z2_))))),True], [m14,-1,0,grow2_ + 1], default=numpy.nan), taua_, sig_, ratea_, dt*abs(sig_) + numpy.select([_c108,True], [0,m18], default=numpy.nan), numpy.select([_c108,True], [tau0_,m19], default=numpy.nan), numpy.select([_c108,True], [0,m20], default=numpy.nan) + 1, land_ + numpy.select([_c108,True], [0,m21], default=numpy.nan), arrivea_, pseta_, numpy.select([_c109,True], [size_,m24], default=numpy.nan), numpy.select([_c108,True], [nstall_,m25], default=numpy.nan), m26 + numpy.select([_c108,True], [1,0], default=numpy.nan), (_c117*cout1_ - b1h_ + lagr_*m49)/g1h_, (_c117*cout2_ - b2h_ + lagr_*m50)/g2h_, m27, m28, m29, m30, t, x1, x2, saa1n_, sa1n_, s111n_, sxa1n_, sx1n_, saa2n_, sa2n_, s112n_, sxa2n_, sx2n_, see1n_, see2n_, nsamp_, cout1_ + lage_*(-cout1_ + m49), cout2_ + lage_*(-cout2_ + m50), numpy.select([_c110,numpy.logical_not(numpy.logical_or(numpy.equal(modea_, 1), numpy.equal(modea_, 2))),True], [0,1,m51], default=numpy.nan), numpy.select([_c108,True], [npend_,m52], default=numpy.nan), m53 + numpy.select([numpy.logical_and(_c108, numpy.greater(npend_, 1/2)),True], [1,0], default=numpy.nan), numpy.select([_c108,True], [nnoise_,m54], default=numpy.nan), e1n_, e2n_, nc0_, nc1_, numpy.select([numpy.logical_and(_c108, numpy.less_equal(stop_, 1/2)),_c108,True], [0,m59 + 1,m59], default=numpy.nan), 0.0 * x1 + 0.0 * m0 + 0.0 * t + 0.0 * alpha + 0.0 * dt + 0.0 * tol + 0.0 * u_max + 0.0 * u_min + 0.0 * theta_in + 0.0 * theta_fixed + 0.0 * direction + 0.0 * d2_point + 0.0 * delay + 0.0 * lag)[:-1]
-        return numpy.stack(_out, axis=-1).reshape(_out[0].shape + (62,))
+        _out = numpy.broadcast_arrays(u1o_, u2o_, 1, th_, modeo_, statuso_, cyclen_, targeta_, speeda_, signa_, dpsi_ + numpy.select([_c108,True], [psi0_,psiu_], default=numpy.nan), m9 + numpy.select([numpy.logical_and(numpy.equal(started_b_, 1), numpy.not_equal(m2, modeo_)),True], [1,0], default=numpy.nan), numpy.select([_c110,True], [size_,m10], default=numpy.nan), ka_, rmaxn_, numpy.select([_c111,_c112,numpy.logical_or(numpy.logical_or(numpy.logical_or(_c113, _c114), _c115), numpy.equal(nmode_, 3)),True], [m13,-1,0,choice_ + 1], default=numpy.nan), numpy.select([_c111,_c116,numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.logical_or(_c113, _c114), numpy.logical_not(_c115)), numpy.equal(nmode_, 4)), numpy.logical_and(numpy.less(need2_, 1/2), numpy.logical_or(_c116, numpy.greater_equal(ez_, abs(z2_))))),True], [m14,-1,0,grow2_ + 1], default=numpy.nan), dt*abs(sig_) + numpy.select([_c108,True], [0,m15], default=numpy.nan), numpy.select([_c108,True], [tau0_,m16], default=numpy.nan), numpy.select([_c108,True], [0,m17], default=numpy.nan) + 1, land_ + numpy.select([_c108,True], [0,m18], default=numpy.nan), arrivea_, pseta_, numpy.select([_c109,True], [size_,m21], default=numpy.nan), numpy.select([_c108,True], [nstall_,m22], default=numpy.nan), m23 + numpy.select([_c108,True], [1,0], default=numpy.nan), (_c117*cout1_ - b1h_ + lagr_*m46)/g1h_, (_c117*cout2_ - b2h_ + lagr_*m47)/g2h_, m24, m25, m26, m27, t, x1, x2, saa1n_, sa1n_, s111n_, sxa1n_, sx1n_, saa2n_, sa2n_, s112n_, sxa2n_, sx2n_, see1n_, see2n_, nsamp_, cout1_ + lage_*(-cout1_ + m46), cout2_ + lage_*(-cout2_ + m47), numpy.select([_c110,numpy.logical_not(numpy.logical_or(numpy.equal(modea_, 1), numpy.equal(modea_, 2))),True], [0,1,m48], default=numpy.nan), numpy.select([_c108,True], [npend_,m49], default=numpy.nan), m50 + numpy.select([numpy.logical_and(_c108, numpy.greater(npend_, 1/2)),True], [1,0], default=numpy.nan), numpy.select([_c108,True], [nnoise_,m51], default=numpy.nan), e1n_, e2n_, nc0_, nc1_, numpy.select([numpy.logical_and(_c108, numpy.less_equal(stop_, 1/2)),_c108,True], [0,m56 + 1,m56], default=numpy.nan), 0.0 * x1 + 0.0 * m0 + 0.0 * t + 0.0 * alpha + 0.0 * dt + 0.0 * tol + 0.0 * u_max + 0.0 * u_min + 0.0 * theta_in + 0.0 * theta_fixed + 0.0 * direction + 0.0 * d2_point + 0.0 * delay + 0.0 * lag)[:-1]
+        return numpy.stack(_out, axis=-1).reshape(_out[0].shape + (59,))
 
 
 def crosschain_digital_step_gpi(x, m, t, alpha, dt, tol, u_max, u_min, theta, theta_fixed, direction, d2_point, delay, lag):
@@ -2390,8 +2384,8 @@ def crosschain_digital_step_gpi(x, m, t, alpha, dt, tol, u_max, u_min, theta, th
     ----------
     x : array_like, shape (..., 5)
         measured state (x1, ..., x5) of (1)
-    m : array_like, shape (..., 60)
-        controller memory (started, theta, mode, status, cycle, target, speed, sign, psi_prev, n_changes, size_cycle, k, r_max, plan_end, plan_d2, tau_prev, sig_prev, rate, cmd, tau0, n_phase, n_land, arrive, psi_set, size0, stall, n_phases, q1_u1, q1_u2, q2_u1, q2_u2, q3_u1, q3_u2, t_prev, x1_prev, x2_prev, saa1, sa1, s111, sxa1, sx1, saa2, sa2, s112, sxa2, sx2, see1, see2, n_samp, ua1, ua2, looped, pending, n_finish, noise_tau, e1_prev, e2_prev, noise_c0, noise_c1, n_stop); all zeros = not started
+    m : array_like, shape (..., 57)
+        controller memory (started, theta, mode, status, cycle, target, speed, sign, psi_prev, n_changes, size_cycle, k, r_max, plan_end, plan_d2, cmd, tau0, n_phase, n_land, arrive, psi_set, size0, stall, n_phases, q1_u1, q1_u2, q2_u1, q2_u2, q3_u1, q3_u2, t_prev, x1_prev, x2_prev, saa1, sa1, s111, sxa1, sx1, saa2, sa2, s112, sxa2, sx2, see1, see2, n_samp, ua1, ua2, looped, pending, n_finish, noise_tau, e1_prev, e2_prev, noise_c0, noise_c1, n_stop); all zeros = not started
     t : float or array_like, broadcast against the batch
         time stamp of the measurement (s); without one, t_prev + dt
     alpha : float or array_like, broadcast against the batch
@@ -2419,8 +2413,8 @@ def crosschain_digital_step_gpi(x, m, t, alpha, dt, tol, u_max, u_min, theta, th
 
     Returns
     -------
-    numpy.ndarray, shape (..., 62)
-        (u1, u2, m_started, m_theta, m_mode, m_status, m_cycle, m_target, m_speed, m_sign, m_psi_prev, m_n_changes, m_size_cycle, m_k, m_r_max, m_plan_end, m_plan_d2, m_tau_prev, m_sig_prev, m_rate, m_cmd, m_tau0, m_n_phase, m_n_land, m_arrive, m_psi_set, m_size0, m_stall, m_n_phases, m_q1_u1, m_q1_u2, m_q2_u1, m_q2_u2, m_q3_u1, m_q3_u2, m_t_prev, m_x1_prev, m_x2_prev, m_saa1, m_sa1, m_s111, m_sxa1, m_sx1, m_saa2, m_sa2, m_s112, m_sxa2, m_sx2, m_see1, m_see2, m_n_samp, m_ua1, m_ua2, m_looped, m_pending, m_n_finish, m_noise_tau, m_e1_prev, m_e2_prev, m_noise_c0, m_noise_c1, m_n_stop)
+    numpy.ndarray, shape (..., 59)
+        (u1, u2, m_started, m_theta, m_mode, m_status, m_cycle, m_target, m_speed, m_sign, m_psi_prev, m_n_changes, m_size_cycle, m_k, m_r_max, m_plan_end, m_plan_d2, m_cmd, m_tau0, m_n_phase, m_n_land, m_arrive, m_psi_set, m_size0, m_stall, m_n_phases, m_q1_u1, m_q1_u2, m_q2_u1, m_q2_u2, m_q3_u1, m_q3_u2, m_t_prev, m_x1_prev, m_x2_prev, m_saa1, m_sa1, m_s111, m_sxa1, m_sx1, m_saa2, m_sa2, m_s112, m_sxa2, m_sx2, m_see1, m_see2, m_n_samp, m_ua1, m_ua2, m_looped, m_pending, m_n_finish, m_noise_tau, m_e1_prev, m_e2_prev, m_noise_c0, m_noise_c1, m_n_stop)
     """
     # singular branches are evaluated and discarded by numpy.select
     with numpy.errstate(divide="ignore", invalid="ignore"):
@@ -2488,9 +2482,6 @@ def crosschain_digital_step_gpi(x, m, t, alpha, dt, tol, u_max, u_min, theta, th
         m54 = m[..., 54]
         m55 = m[..., 55]
         m56 = m[..., 56]
-        m57 = m[..., 57]
-        m58 = m[..., 58]
-        m59 = m[..., 59]
         t = numpy.asarray(t, dtype=float)
         alpha = numpy.asarray(alpha, dtype=float)
         dt = numpy.asarray(dt, dtype=float)
@@ -2505,55 +2496,55 @@ def crosschain_digital_step_gpi(x, m, t, alpha, dt, tol, u_max, u_min, theta, th
         delay = numpy.asarray(delay, dtype=float)
         lag = numpy.asarray(lag, dtype=float)
         started_b_ = numpy.select([numpy.greater(m0, 1/2),True], [1,0], default=numpy.nan)
-        hprev_ = numpy.select([numpy.logical_and(numpy.equal(started_b_, 1), numpy.less(m33, t)),True], [-m33 + t,dt], default=numpy.nan)
-        ap1 = numpy.select([numpy.greater(delay, 3/2),numpy.greater(delay, 1/2),True], [m31,m29,m27], default=numpy.nan)
-        ap2 = numpy.select([numpy.greater(delay, 3/2),numpy.greater(delay, 1/2),True], [m32,m30,m28], default=numpy.nan)
+        hprev_ = numpy.select([numpy.logical_and(numpy.equal(started_b_, 1), numpy.less(m30, t)),True], [-m30 + t,dt], default=numpy.nan)
+        ap1 = numpy.select([numpy.greater(delay, 3/2),numpy.greater(delay, 1/2),True], [m28,m26,m24], default=numpy.nan)
+        ap2 = numpy.select([numpy.greater(delay, 3/2),numpy.greater(delay, 1/2),True], [m29,m27,m25], default=numpy.nan)
         wgt1_ = (ap1**2 + 1/100)**(-1.0)
-        saa1n_ = numpy.select([numpy.equal(started_b_, 1),True], [ap1**2*hprev_**2*wgt1_ + m36,0], default=numpy.nan)
-        sa1n_ = numpy.select([numpy.equal(started_b_, 1),True], [ap1*hprev_**2*wgt1_ + m37,0], default=numpy.nan)
-        s111n_ = numpy.select([numpy.equal(started_b_, 1),True], [hprev_**2*wgt1_ + m38,0], default=numpy.nan)
-        sxa1n_ = numpy.select([numpy.equal(started_b_, 1),True], [ap1*hprev_*wgt1_*(-m34 + x1) + m39,0], default=numpy.nan)
-        sx1n_ = numpy.select([numpy.equal(started_b_, 1),True], [hprev_*wgt1_*(-m34 + x1) + m40,0], default=numpy.nan)
+        saa1n_ = numpy.select([numpy.equal(started_b_, 1),True], [ap1**2*hprev_**2*wgt1_ + m33,0], default=numpy.nan)
+        sa1n_ = numpy.select([numpy.equal(started_b_, 1),True], [ap1*hprev_**2*wgt1_ + m34,0], default=numpy.nan)
+        s111n_ = numpy.select([numpy.equal(started_b_, 1),True], [hprev_**2*wgt1_ + m35,0], default=numpy.nan)
+        sxa1n_ = numpy.select([numpy.equal(started_b_, 1),True], [ap1*hprev_*wgt1_*(-m31 + x1) + m36,0], default=numpy.nan)
+        sx1n_ = numpy.select([numpy.equal(started_b_, 1),True], [hprev_*wgt1_*(-m31 + x1) + m37,0], default=numpy.nan)
         _c0 = (1/2)*dt**2
         det1_ = -sa1n_**2 + (_c0 + s111n_)*(_c0 + saa1n_)
         _c1 = (1/2)*dt**2
         g1h_ = numpy.maximum(1/2, numpy.minimum(2, (-sa1n_*sx1n_ + (_c1 + s111n_)*(_c1 + sxa1n_))/det1_))
         _c2 = (1/2)*dt**2
         braw1_ = (-sa1n_*(_c2 + sxa1n_) + sx1n_*(_c2 + saa1n_))/det1_
-        se1_ = numpy.sqrt(m46*((1/2)*dt**2 + saa1n_)/det1_)/numpy.sqrt(numpy.maximum(1, m48))
+        se1_ = numpy.sqrt(m43*((1/2)*dt**2 + saa1n_)/det1_)/numpy.sqrt(numpy.maximum(1, m45))
         b1h_ = numpy.select([numpy.greater(abs(braw1_), 4*se1_),True], [numpy.maximum(-1/10, numpy.minimum(1/10, braw1_)),0], default=numpy.nan)
         wgt2_ = (ap2**2 + 1/100)**(-1.0)
-        saa2n_ = numpy.select([numpy.equal(started_b_, 1),True], [ap2**2*hprev_**2*wgt2_ + m41,0], default=numpy.nan)
-        sa2n_ = numpy.select([numpy.equal(started_b_, 1),True], [ap2*hprev_**2*wgt2_ + m42,0], default=numpy.nan)
-        s112n_ = numpy.select([numpy.equal(started_b_, 1),True], [hprev_**2*wgt2_ + m43,0], default=numpy.nan)
-        sxa2n_ = numpy.select([numpy.equal(started_b_, 1),True], [ap2*hprev_*wgt2_*(-m35 + x2) + m44,0], default=numpy.nan)
-        sx2n_ = numpy.select([numpy.equal(started_b_, 1),True], [hprev_*wgt2_*(-m35 + x2) + m45,0], default=numpy.nan)
+        saa2n_ = numpy.select([numpy.equal(started_b_, 1),True], [ap2**2*hprev_**2*wgt2_ + m38,0], default=numpy.nan)
+        sa2n_ = numpy.select([numpy.equal(started_b_, 1),True], [ap2*hprev_**2*wgt2_ + m39,0], default=numpy.nan)
+        s112n_ = numpy.select([numpy.equal(started_b_, 1),True], [hprev_**2*wgt2_ + m40,0], default=numpy.nan)
+        sxa2n_ = numpy.select([numpy.equal(started_b_, 1),True], [ap2*hprev_*wgt2_*(-m32 + x2) + m41,0], default=numpy.nan)
+        sx2n_ = numpy.select([numpy.equal(started_b_, 1),True], [hprev_*wgt2_*(-m32 + x2) + m42,0], default=numpy.nan)
         _c3 = (1/2)*dt**2
         det2_ = -sa2n_**2 + (_c3 + s112n_)*(_c3 + saa2n_)
         _c4 = (1/2)*dt**2
         g2h_ = numpy.maximum(1/2, numpy.minimum(2, (-sa2n_*sx2n_ + (_c4 + s112n_)*(_c4 + sxa2n_))/det2_))
         _c5 = (1/2)*dt**2
         braw2_ = (-sa2n_*(_c5 + sxa2n_) + sx2n_*(_c5 + saa2n_))/det2_
-        se2_ = numpy.sqrt(m47*((1/2)*dt**2 + saa2n_)/det2_)/numpy.sqrt(numpy.maximum(1, m48))
+        se2_ = numpy.sqrt(m44*((1/2)*dt**2 + saa2n_)/det2_)/numpy.sqrt(numpy.maximum(1, m45))
         b2h_ = numpy.select([numpy.greater(abs(braw2_), 4*se2_),True], [numpy.maximum(-1/10, numpy.minimum(1/10, braw2_)),0], default=numpy.nan)
-        e1n_ = numpy.select([numpy.equal(started_b_, 1),True], [-hprev_*(ap1*g1h_ + b1h_) - m34 + x1,0], default=numpy.nan)
-        e2n_ = numpy.select([numpy.equal(started_b_, 1),True], [-hprev_*(ap2*g2h_ + b2h_) - m35 + x2,0], default=numpy.nan)
-        see1n_ = numpy.select([numpy.equal(started_b_, 1),True], [e1n_**2*wgt1_ + m46,0], default=numpy.nan)
-        see2n_ = numpy.select([numpy.equal(started_b_, 1),True], [e2n_**2*wgt2_ + m47,0], default=numpy.nan)
-        nsamp_ = numpy.select([numpy.equal(started_b_, 1),True], [m48 + 1,0], default=numpy.nan)
-        nc0_ = numpy.select([numpy.equal(started_b_, 1),True], [(1/400)*e1n_**2 + (1/400)*e2n_**2 + (199/200)*m57,0], default=numpy.nan)
-        nc1_ = numpy.select([numpy.equal(started_b_, 1),True], [(1/400)*e1n_*m55 + (1/400)*e2n_*m56 + (199/200)*m58,0], default=numpy.nan)
+        e1n_ = numpy.select([numpy.equal(started_b_, 1),True], [-hprev_*(ap1*g1h_ + b1h_) - m31 + x1,0], default=numpy.nan)
+        e2n_ = numpy.select([numpy.equal(started_b_, 1),True], [-hprev_*(ap2*g2h_ + b2h_) - m32 + x2,0], default=numpy.nan)
+        see1n_ = numpy.select([numpy.equal(started_b_, 1),True], [e1n_**2*wgt1_ + m43,0], default=numpy.nan)
+        see2n_ = numpy.select([numpy.equal(started_b_, 1),True], [e2n_**2*wgt2_ + m44,0], default=numpy.nan)
+        nsamp_ = numpy.select([numpy.equal(started_b_, 1),True], [m45 + 1,0], default=numpy.nan)
+        nc0_ = numpy.select([numpy.equal(started_b_, 1),True], [(1/400)*e1n_**2 + (1/400)*e2n_**2 + (199/200)*m54,0], default=numpy.nan)
+        nc1_ = numpy.select([numpy.equal(started_b_, 1),True], [(1/400)*e1n_*m52 + (1/400)*e2n_*m53 + (199/200)*m55,0], default=numpy.nan)
         sighat_ = numpy.sqrt(2)*numpy.sqrt(numpy.maximum(0, -1/4*nc0_ - nc1_))
-        ya1 = numpy.select([numpy.greater(delay, 3/2),True], [dt*(b1h_ + g1h_*m29) + x1,x1], default=numpy.nan)
-        ya2 = numpy.select([numpy.greater(delay, 3/2),True], [dt*(b2h_ + g2h_*m30) + x2,x2], default=numpy.nan)
-        ya3 = numpy.select([numpy.greater(delay, 3/2),True], [dt*(x1*(b2h_ + g2h_*m30) - x2*(b1h_ + g1h_*m29)) + x3,x3], default=numpy.nan)
-        ya4 = numpy.select([numpy.greater(delay, 3/2),True], [dt*(x1**2*(b2h_ + g2h_*m30) + (b1h_ + g1h_*m29)*(-x1*x2 - x3)) + x4,x4], default=numpy.nan)
-        ya5 = numpy.select([numpy.greater(delay, 3/2),True], [dt*(-x2**2*(b1h_ + g1h_*m29) + (b2h_ + g2h_*m30)*(x1*x2 - x3)) + x5,x5], default=numpy.nan)
-        xp1 = numpy.select([numpy.greater(delay, 1/2),True], [dt*(b1h_ + g1h_*m27) + ya1,ya1], default=numpy.nan)
-        xp2 = numpy.select([numpy.greater(delay, 1/2),True], [dt*(b2h_ + g2h_*m28) + ya2,ya2], default=numpy.nan)
-        xp3 = numpy.select([numpy.greater(delay, 1/2),True], [dt*(ya1*(b2h_ + g2h_*m28) - ya2*(b1h_ + g1h_*m27)) + ya3,ya3], default=numpy.nan)
-        xp4 = numpy.select([numpy.greater(delay, 1/2),True], [dt*(ya1**2*(b2h_ + g2h_*m28) + (b1h_ + g1h_*m27)*(-ya1*ya2 - ya3)) + ya4,ya4], default=numpy.nan)
-        xp5 = numpy.select([numpy.greater(delay, 1/2),True], [dt*(-ya2**2*(b1h_ + g1h_*m27) + (b2h_ + g2h_*m28)*(ya1*ya2 - ya3)) + ya5,ya5], default=numpy.nan)
+        ya1 = numpy.select([numpy.greater(delay, 3/2),True], [dt*(b1h_ + g1h_*m26) + x1,x1], default=numpy.nan)
+        ya2 = numpy.select([numpy.greater(delay, 3/2),True], [dt*(b2h_ + g2h_*m27) + x2,x2], default=numpy.nan)
+        ya3 = numpy.select([numpy.greater(delay, 3/2),True], [dt*(x1*(b2h_ + g2h_*m27) - x2*(b1h_ + g1h_*m26)) + x3,x3], default=numpy.nan)
+        ya4 = numpy.select([numpy.greater(delay, 3/2),True], [dt*(x1**2*(b2h_ + g2h_*m27) + (b1h_ + g1h_*m26)*(-x1*x2 - x3)) + x4,x4], default=numpy.nan)
+        ya5 = numpy.select([numpy.greater(delay, 3/2),True], [dt*(-x2**2*(b1h_ + g1h_*m26) + (b2h_ + g2h_*m27)*(x1*x2 - x3)) + x5,x5], default=numpy.nan)
+        xp1 = numpy.select([numpy.greater(delay, 1/2),True], [dt*(b1h_ + g1h_*m24) + ya1,ya1], default=numpy.nan)
+        xp2 = numpy.select([numpy.greater(delay, 1/2),True], [dt*(b2h_ + g2h_*m25) + ya2,ya2], default=numpy.nan)
+        xp3 = numpy.select([numpy.greater(delay, 1/2),True], [dt*(ya1*(b2h_ + g2h_*m25) - ya2*(b1h_ + g1h_*m24)) + ya3,ya3], default=numpy.nan)
+        xp4 = numpy.select([numpy.greater(delay, 1/2),True], [dt*(ya1**2*(b2h_ + g2h_*m25) + (b1h_ + g1h_*m24)*(-ya1*ya2 - ya3)) + ya4,ya4], default=numpy.nan)
+        xp5 = numpy.select([numpy.greater(delay, 1/2),True], [dt*(-ya2**2*(b1h_ + g1h_*m24) + (b2h_ + g2h_*m25)*(ya1*ya2 - ya3)) + ya5,ya5], default=numpy.nan)
         th_ = numpy.select([numpy.equal(started_b_, 1),numpy.greater(theta_fixed, 1/2),numpy.greater(xp1**2 + xp2**2, 0),True], [m1,theta_in,numpy.arctan2(xp2, xp1),0], default=numpy.nan)
         xb1 = xp1*numpy.cos(th_) + xp2*numpy.sin(th_)
         xb2 = -xp1*numpy.sin(th_) + xp2*numpy.cos(th_)
@@ -2599,16 +2590,14 @@ def crosschain_digital_step_gpi(x, m, t, alpha, dt, tol, u_max, u_min, theta, th
         _c23 = numpy.cos(_c22)
         _c24 = _c18*numpy.sin(_c22)
         tauc_ = numpy.select([numpy.equal(m2, 1),numpy.equal(m2, 2),numpy.equal(m2, 3),numpy.equal(m2, 4),numpy.equal(m2, 5),numpy.equal(m2, 6),numpy.equal(m2, 7),True], [m7*xb2,m7*xb1,_c15*(-r_ + numpy.maximum(0, _c17 + (2/3)*(-_c19*(_c22 - numpy.pi) - numpy.pi*_c19 - 1/3*(_c23*_c23*_c23)*_c24 - 1/6*_c23*_c24 + xb4)/(numpy.pi*alpha*m5))**(1/3))/_c16,(3/16)*_c15*z2_/(alpha**2*r_**2),m7*(m5 - psiu_)/m11,m5 + xb1,(m5 - r_)/abs(_c16),0], default=numpy.nan)
-        pexp_ = hprev_*m16
-        rate_ = numpy.select([numpy.logical_and(numpy.equal(started_b_, 1), numpy.greater(abs(pexp_), 0)),True], [numpy.maximum(1/2, numpy.minimum(2, (m15 - tauc_)/pexp_)),1], default=numpy.nan)
-        _c25 = m23 - phi_
+        _c25 = m20 - phi_
         psierr_ = numpy.select([numpy.logical_or(numpy.logical_or(numpy.equal(m2, 3), numpy.equal(m2, 4)), numpy.equal(m2, 7)),True], [numpy.arctan2(numpy.sin(_c25), -numpy.cos(_c25)),0], default=numpy.nan)
         _c26 = 16*m10
         _c27 = 4096*(m10*m10*m10)
         outc_ = numpy.select([numpy.logical_and(numpy.equal(started_b_, 1), numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.less(_c26, abs(xb1)), numpy.less(_c26, abs(xb2))), numpy.less(_c27, abs(xb4))), numpy.less(_c27, abs(xb5))), numpy.greater(abs(xb3), 256*m10**2))),True], [1,0], default=numpy.nan)
-        stop_ = numpy.select([numpy.logical_and(numpy.logical_and(numpy.logical_and(numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.equal(m2, 3), numpy.equal(m2, 4)), numpy.equal(m2, 7)), numpy.greater_equal(m20, 3)), numpy.logical_or(numpy.greater_equal(m20, 3), numpy.greater(abs(psierr_), numpy.maximum(1/20, 12*sighat_/numpy.maximum(r_, tol))))), numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.equal(m2, 3), numpy.equal(m2, 4)), numpy.equal(m2, 7)), numpy.less(abs(m19) - abs(tauc_), (2/5)*m18 - m22 - 6*m54))), numpy.logical_or(numpy.greater(abs(psierr_), numpy.maximum(1/20, 12*sighat_/numpy.maximum(r_, tol))), numpy.less(abs(m19) - abs(tauc_), (2/5)*m18 - m22 - 6*m54))),True], [1,0], default=numpy.nan)
-        over_ = numpy.select([numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.greater_equal(m21, 4), numpy.greater(outc_, 1/2)), numpy.greater(stop_, 1/2)), numpy.not_equal(started_b_, 1)), numpy.greater_equal(m22, abs(tauc_))),True], [1,0], default=numpy.nan)
-        cycend_ = numpy.select([numpy.logical_and(numpy.logical_and(numpy.equal(started_b_, 1), numpy.greater(over_, 1/2)), numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.equal(m2, 1), numpy.greater(outc_, 1/2)), numpy.logical_and(numpy.greater_equal(m59, 5), numpy.greater(stop_, 1/2))), numpy.logical_and(numpy.equal(m2, 2), numpy.less_equal(abs(xb2), (1/8)*tol)))),True], [1,0], default=numpy.nan)
+        stop_ = numpy.select([numpy.logical_and(numpy.logical_and(numpy.logical_and(numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.equal(m2, 3), numpy.equal(m2, 4)), numpy.equal(m2, 7)), numpy.greater_equal(m17, 3)), numpy.logical_or(numpy.greater_equal(m17, 3), numpy.greater(abs(psierr_), numpy.maximum(1/20, 12*sighat_/numpy.maximum(r_, tol))))), numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.equal(m2, 3), numpy.equal(m2, 4)), numpy.equal(m2, 7)), numpy.less(abs(m16) - abs(tauc_), (2/5)*m15 - m19 - 6*m51))), numpy.logical_or(numpy.greater(abs(psierr_), numpy.maximum(1/20, 12*sighat_/numpy.maximum(r_, tol))), numpy.less(abs(m16) - abs(tauc_), (2/5)*m15 - m19 - 6*m51))),True], [1,0], default=numpy.nan)
+        over_ = numpy.select([numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.greater_equal(m18, 4), numpy.greater(outc_, 1/2)), numpy.greater(stop_, 1/2)), numpy.not_equal(started_b_, 1)), numpy.greater_equal(m19, abs(tauc_))),True], [1,0], default=numpy.nan)
+        cycend_ = numpy.select([numpy.logical_and(numpy.logical_and(numpy.equal(started_b_, 1), numpy.greater(over_, 1/2)), numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.equal(m2, 1), numpy.greater(outc_, 1/2)), numpy.logical_and(numpy.greater_equal(m56, 5), numpy.greater(stop_, 1/2))), numpy.logical_and(numpy.equal(m2, 2), numpy.less_equal(abs(xb2), (1/8)*tol)))),True], [1,0], default=numpy.nan)
         cyclen_ = numpy.select([numpy.logical_or(numpy.greater(cycend_, 1/2), numpy.not_equal(started_b_, 1)),True], [m4 + 1,m4], default=numpy.nan)
         kk_ = numpy.select([numpy.less_equal(cyclen_, 1),True], [1,numpy.minimum(4, (3/100)/dt)], default=numpy.nan)
         rmaxn_ = numpy.select([numpy.not_equal(cyclen_, m4),True], [r_,numpy.maximum(m12, r_)], default=numpy.nan)
@@ -2682,16 +2671,16 @@ def crosschain_digital_step_gpi(x, m, t, alpha, dt, tol, u_max, u_min, theta, th
         ub2_ = numpy.select([numpy.equal(mode_, 1),numpy.logical_or(numpy.equal(mode_, 0), numpy.equal(mode_, 6)),True], [-numpy.select([numpy.greater_equal(xb2, 0),True], [1,-1], default=numpy.nan),0,-2/3*alpha*(6*_c59*_c60**2 - 3*_c59 + 4*(_c60*_c60*_c60)*mu1_ - 6*_c60*mu1_)], default=numpy.nan)
         _c61 = numpy.equal(started_b_, 1)
         _c62 = numpy.greater(cycend_, 1/2)
-        _c63 = numpy.greater(m51, 1/2)
-        nstall_ = numpy.select([numpy.logical_and(numpy.logical_and(numpy.logical_and(_c61, _c62), _c63), numpy.greater(size_, (9/10)*m10)),numpy.logical_and(numpy.logical_and(_c61, _c62), _c63),True], [m25 + 1,0,m25], default=numpy.nan)
-        npend_ = numpy.select([numpy.greater(m52, 1/2),numpy.greater_equal(nstall_, 3),numpy.logical_or(numpy.greater_equal(m26, 1500), numpy.greater(cyclen_, 60)),True], [m52,2,4,0], default=numpy.nan)
-        _c64 = numpy.less(m53, 4)
+        _c63 = numpy.greater(m48, 1/2)
+        nstall_ = numpy.select([numpy.logical_and(numpy.logical_and(numpy.logical_and(_c61, _c62), _c63), numpy.greater(size_, (9/10)*m10)),numpy.logical_and(numpy.logical_and(_c61, _c62), _c63),True], [m22 + 1,0,m22], default=numpy.nan)
+        npend_ = numpy.select([numpy.greater(m49, 1/2),numpy.greater_equal(nstall_, 3),numpy.logical_or(numpy.greater_equal(m23, 1500), numpy.greater(cyclen_, 60)),True], [m49,2,4,0], default=numpy.nan)
+        _c64 = numpy.less(m50, 4)
         nfin_ = numpy.select([numpy.logical_and(_c64, numpy.less(floor_, abs(xb1))),numpy.logical_and(_c64, numpy.less(floor_, abs(xb2))),True], [2,1,0], default=numpy.nan)
         _c65 = abs(xb1)
-        _c66 = 16*m24
+        _c66 = 16*m21
         _c67 = abs(xb2)
-        _c68 = 4096*(m24*m24*m24)
-        nstatus_ = numpy.select([numpy.logical_and(numpy.equal(started_b_, 1), numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.greater(_c65, _c66), numpy.less(_c66, _c67)), numpy.less(_c68, abs(xb4))), numpy.less(_c68, abs(xb5))), numpy.greater(abs(xb3), 256*m24**2))),numpy.logical_and(numpy.equal(nfin_, 0), numpy.greater(npend_, 1/2)),numpy.logical_and(numpy.logical_and(numpy.logical_and(numpy.equal(mode_, 0), numpy.less_equal(_c65, floor_)), numpy.less_equal(_c67, floor_)), numpy.greater(floor_, (1/8)*tol)),True], [3,npend_,5,0], default=numpy.nan)
+        _c68 = 4096*(m21*m21*m21)
+        nstatus_ = numpy.select([numpy.logical_and(numpy.equal(started_b_, 1), numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.greater(_c65, _c66), numpy.less(_c66, _c67)), numpy.less(_c68, abs(xb4))), numpy.less(_c68, abs(xb5))), numpy.greater(abs(xb3), 256*m21**2))),numpy.logical_and(numpy.equal(nfin_, 0), numpy.greater(npend_, 1/2)),numpy.logical_and(numpy.logical_and(numpy.logical_and(numpy.equal(mode_, 0), numpy.less_equal(_c65, floor_)), numpy.less_equal(_c67, floor_)), numpy.greater(floor_, (1/8)*tol)),True], [3,npend_,5,0], default=numpy.nan)
         _c69 = numpy.greater(abs(xb2), floor_)
         _c70 = numpy.equal(mode_, 0)
         nmode_ = numpy.select([numpy.greater(npend_, 1/2),numpy.logical_and(numpy.logical_and(_c69, numpy.equal(m2, 2)), numpy.equal(started_b_, 1)),numpy.logical_and(_c70, numpy.less(floor_, abs(xb1))),numpy.logical_and(_c69, _c70),_c70,True], [nfin_,1,2,1,6,mode_], default=numpy.nan)
@@ -2731,10 +2720,9 @@ def crosschain_digital_step_gpi(x, m, t, alpha, dt, tol, u_max, u_min, theta, th
         targeta_ = numpy.select([numpy.greater(over_, 1/2),True], [ntarget_,m5], default=numpy.nan)
         taua_ = numpy.select([numpy.greater(over_, 1/2),True], [tau0_,tauc_], default=numpy.nan)
         ka_ = numpy.select([numpy.greater(over_, 1/2),True], [kk_,m11], default=numpy.nan)
-        ratea_ = numpy.select([numpy.greater(over_, 1/2),True], [1,rate_], default=numpy.nan)
-        arrivea_ = numpy.select([numpy.greater(over_, 1/2),True], [narrive_,m22], default=numpy.nan)
+        arrivea_ = numpy.select([numpy.greater(over_, 1/2),True], [narrive_,m19], default=numpy.nan)
         speeda_ = numpy.select([numpy.greater(over_, 1/2),True], [numpy.minimum(1, (1/2)*abs(tau0_)/dt),m6], default=numpy.nan)
-        pseta_ = numpy.select([numpy.greater(over_, 1/2),True], [(1/2)*numpy.pi*numpy.floor(2*psi0_/numpy.pi + 1/2),m23], default=numpy.nan)
+        pseta_ = numpy.select([numpy.greater(over_, 1/2),True], [(1/2)*numpy.pi*numpy.floor(2*psi0_/numpy.pi + 1/2),m20], default=numpy.nan)
         statuso_ = numpy.select([numpy.greater(m3, 1/2),numpy.greater(done_b_, 1/2),numpy.greater(over_, 1/2),True], [m3,1,nstatus_,0], default=numpy.nan)
         term_ = numpy.select([numpy.greater(statuso_, 1/2),True], [1,0], default=numpy.nan)
         ub1u_ = numpy.select([numpy.equal(modea_, 1),numpy.equal(modea_, 2),numpy.equal(modea_, 5),numpy.equal(modea_, 6),True], [0,-signa_,-ka_*r_*signa_*numpy.sin(phi_),-1,signa_*numpy.cos(phi_)**2], default=numpy.nan)
@@ -2747,7 +2735,7 @@ def crosschain_digital_step_gpi(x, m, t, alpha, dt, tol, u_max, u_min, theta, th
         _c101 = numpy.cos(th_)
         umag_ = numpy.maximum(abs(_c100*ub1u_ + _c101*ub2u_)/g2h_, abs(_c100*ub2u_ - _c101*ub1u_)/g1h_)
         sig0_ = numpy.select([numpy.logical_and(numpy.greater(u_max, 0), numpy.greater(umag_, 0)),True], [numpy.minimum(speeda_, u_max/umag_),speeda_], default=numpy.nan)
-        sraw_ = taua_/(dt*ratea_)
+        sraw_ = taua_/dt
         land_ = numpy.select([numpy.less_equal(abs(sraw_), (1000000001/1000000000)*sig0_),True], [1,0], default=numpy.nan)
         sig1_ = numpy.maximum(-sig0_, numpy.minimum(sig0_, sraw_))
         smin_ = numpy.select([numpy.logical_and(numpy.greater(u_min, 0), numpy.greater(umag_, 0)),True], [numpy.minimum(sig0_, u_min/umag_),0], default=numpy.nan)
@@ -2774,9 +2762,9 @@ def crosschain_digital_step_gpi(x, m, t, alpha, dt, tol, u_max, u_min, theta, th
         u2r_ = ubf1_*numpy.sin(th_) + ubf2_*numpy.cos(th_)
         lagr_ = numpy.select([numpy.greater(lag, 0),True], [lag*(1 - numpy.exp(-dt/lag))/dt,0], default=numpy.nan)
         lage_ = numpy.select([numpy.greater(lag, 0),True], [numpy.exp(-dt/lag),0], default=numpy.nan)
-        cmd1_ = (-lagr_*m49 + u1r_)/(1 - lagr_)
+        cmd1_ = (-lagr_*m46 + u1r_)/(1 - lagr_)
         snt1_ = (-b1h_ + cmd1_)/g1h_
-        cmd2_ = (-lagr_*m50 + u2r_)/(1 - lagr_)
+        cmd2_ = (-lagr_*m47 + u2r_)/(1 - lagr_)
         snt2_ = (-b2h_ + cmd2_)/g2h_
         _c113 = numpy.maximum(abs(snt1_), abs(snt2_))
         clamp_ = numpy.select([numpy.logical_and(numpy.greater(_c113, u_max), numpy.greater(u_max, 0)),True], [numpy.minimum(1, u_max/_c113),1], default=numpy.nan)
@@ -2795,8 +2783,8 @@ def crosschain_digital_step_gpi(x, m, t, alpha, dt, tol, u_max, u_min, theta, th
         _c121 = numpy.logical_and(numpy.less(need1_, 1/2), numpy.logical_or(_c118, numpy.less_equal(abs(z1eff_), ez_)))
         _c122 = numpy.greater(steer2_, 1/2)
         _c123 = 1 - lagr_
-        _out = numpy.broadcast_arrays(u1o_, u2o_, 1, th_, modeo_, statuso_, cyclen_, targeta_, speeda_, signa_, dpsi_ + numpy.select([_c114,True], [psi0_,psiu_], default=numpy.nan), m9 + numpy.select([numpy.logical_and(numpy.equal(started_b_, 1), numpy.not_equal(m2, modeo_)),True], [1,0], default=numpy.nan), numpy.select([_c116,True], [size_,m10], default=numpy.nan), ka_, rmaxn_, numpy.select([_c117,_c118,numpy.logical_or(numpy.logical_or(numpy.logical_or(_c119, _c120), _c121), numpy.equal(nmode_, 3)),True], [m13,-1,0,choice_ + 1], default=numpy.nan), numpy.select([_c117,_c122,numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.logical_or(_c119, _c120), numpy.logical_not(_c121)), numpy.equal(nmode_, 4)), numpy.logical_and(numpy.less(need2_, 1/2), numpy.logical_or(_c122, numpy.greater_equal(ez_, abs(z2_))))),True], [m14,-1,0,grow2_ + 1], default=numpy.nan), taua_, sig_, ratea_, dt*abs(sig_) + numpy.select([_c114,True], [0,m18], default=numpy.nan), numpy.select([_c114,True], [tau0_,m19], default=numpy.nan), numpy.select([_c114,True], [0,m20], default=numpy.nan) + 1, land_ + numpy.select([_c114,True], [0,m21], default=numpy.nan), arrivea_, pseta_, numpy.select([_c115,True], [size_,m24], default=numpy.nan), numpy.select([_c114,True], [nstall_,m25], default=numpy.nan), m26 + numpy.select([_c114,True], [1,0], default=numpy.nan), (_c123*cout1_ - b1h_ + lagr_*m49)/g1h_, (_c123*cout2_ - b2h_ + lagr_*m50)/g2h_, m27, m28, m29, m30, t, x1, x2, saa1n_, sa1n_, s111n_, sxa1n_, sx1n_, saa2n_, sa2n_, s112n_, sxa2n_, sx2n_, see1n_, see2n_, nsamp_, cout1_ + lage_*(-cout1_ + m49), cout2_ + lage_*(-cout2_ + m50), numpy.select([_c116,numpy.logical_not(numpy.logical_or(numpy.equal(modea_, 1), numpy.equal(modea_, 2))),True], [0,1,m51], default=numpy.nan), numpy.select([_c114,True], [npend_,m52], default=numpy.nan), m53 + numpy.select([numpy.logical_and(_c114, numpy.greater(npend_, 1/2)),True], [1,0], default=numpy.nan), numpy.select([_c114,True], [nnoise_,m54], default=numpy.nan), e1n_, e2n_, nc0_, nc1_, numpy.select([numpy.logical_and(_c114, numpy.less_equal(stop_, 1/2)),_c114,True], [0,m59 + 1,m59], default=numpy.nan), 0.0 * x1 + 0.0 * m0 + 0.0 * t + 0.0 * alpha + 0.0 * dt + 0.0 * tol + 0.0 * u_max + 0.0 * u_min + 0.0 * theta_in + 0.0 * theta_fixed + 0.0 * direction + 0.0 * d2_point + 0.0 * delay + 0.0 * lag)[:-1]
-        return numpy.stack(_out, axis=-1).reshape(_out[0].shape + (62,))
+        _out = numpy.broadcast_arrays(u1o_, u2o_, 1, th_, modeo_, statuso_, cyclen_, targeta_, speeda_, signa_, dpsi_ + numpy.select([_c114,True], [psi0_,psiu_], default=numpy.nan), m9 + numpy.select([numpy.logical_and(numpy.equal(started_b_, 1), numpy.not_equal(m2, modeo_)),True], [1,0], default=numpy.nan), numpy.select([_c116,True], [size_,m10], default=numpy.nan), ka_, rmaxn_, numpy.select([_c117,_c118,numpy.logical_or(numpy.logical_or(numpy.logical_or(_c119, _c120), _c121), numpy.equal(nmode_, 3)),True], [m13,-1,0,choice_ + 1], default=numpy.nan), numpy.select([_c117,_c122,numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.logical_or(_c119, _c120), numpy.logical_not(_c121)), numpy.equal(nmode_, 4)), numpy.logical_and(numpy.less(need2_, 1/2), numpy.logical_or(_c122, numpy.greater_equal(ez_, abs(z2_))))),True], [m14,-1,0,grow2_ + 1], default=numpy.nan), dt*abs(sig_) + numpy.select([_c114,True], [0,m15], default=numpy.nan), numpy.select([_c114,True], [tau0_,m16], default=numpy.nan), numpy.select([_c114,True], [0,m17], default=numpy.nan) + 1, land_ + numpy.select([_c114,True], [0,m18], default=numpy.nan), arrivea_, pseta_, numpy.select([_c115,True], [size_,m21], default=numpy.nan), numpy.select([_c114,True], [nstall_,m22], default=numpy.nan), m23 + numpy.select([_c114,True], [1,0], default=numpy.nan), (_c123*cout1_ - b1h_ + lagr_*m46)/g1h_, (_c123*cout2_ - b2h_ + lagr_*m47)/g2h_, m24, m25, m26, m27, t, x1, x2, saa1n_, sa1n_, s111n_, sxa1n_, sx1n_, saa2n_, sa2n_, s112n_, sxa2n_, sx2n_, see1n_, see2n_, nsamp_, cout1_ + lage_*(-cout1_ + m46), cout2_ + lage_*(-cout2_ + m47), numpy.select([_c116,numpy.logical_not(numpy.logical_or(numpy.equal(modea_, 1), numpy.equal(modea_, 2))),True], [0,1,m48], default=numpy.nan), numpy.select([_c114,True], [npend_,m49], default=numpy.nan), m50 + numpy.select([numpy.logical_and(_c114, numpy.greater(npend_, 1/2)),True], [1,0], default=numpy.nan), numpy.select([_c114,True], [nnoise_,m51], default=numpy.nan), e1n_, e2n_, nc0_, nc1_, numpy.select([numpy.logical_and(_c114, numpy.less_equal(stop_, 1/2)),_c114,True], [0,m56 + 1,m56], default=numpy.nan), 0.0 * x1 + 0.0 * m0 + 0.0 * t + 0.0 * alpha + 0.0 * dt + 0.0 * tol + 0.0 * u_max + 0.0 * u_min + 0.0 * theta_in + 0.0 * theta_fixed + 0.0 * direction + 0.0 * d2_point + 0.0 * delay + 0.0 * lag)[:-1]
+        return numpy.stack(_out, axis=-1).reshape(_out[0].shape + (59,))
 
 
 def crosschain_travel_norm(phi, r, alpha):

@@ -182,14 +182,16 @@ def test_targets_on_seeded_suites_at_dt_1e2(alpha, gamma, n2, n10):
     max|x_i| <= 1e-6 within 3 T_hybrid + 50 dt, no mode held for a single sample, mode changes
     bounded (the full sweep's maximum is 29, docs/digital.md)."""
     from crosschain.montecarlo import draw_states, special_states
-    from tools.digital_study import hybrid_times, judge, run_zoh_batch
+    from tools.digital_study import hybrid_times, judge, run_zoh_scalar
 
     dt = 1e-2
     x0s = np.concatenate([draw_states(10_000, 0, 2.0)[:n2], draw_states(1_000, 1, 10.0)[:n10],
                           np.array([x for name, x in special_states(alpha=alpha, gamma=gamma)
                                     if not name.startswith(("size 1e3: x1", "size 1e3: x2", "size 1e3: diag"))])])
     th = hybrid_times(x0s, alpha=alpha, gamma=gamma)
-    res = run_zoh_batch(x0s, dt=dt, alpha=alpha, gamma=gamma, t_max=float(np.nanmax(3 * th + 50 * dt)) + 1.0)
+    # one scalar controller per state (~50 states: cheaper than the vectorised NumPy step, which
+    # evaluates every branch; test_numpy_batch_equals_the_scalar_step holds the two to each other)
+    res = run_zoh_scalar(x0s, dt=dt, alpha=alpha, gamma=gamma, t_max=float(np.nanmax(3 * th + 50 * dt)) + 1.0)
     out = judge(res, th, dt)
     assert out["done"] == out["n"], out["failures"]
     assert out["in_time"] == out["n"], out["failures"]

@@ -126,8 +126,8 @@ def run_zoh_scalar(x0s, *, dt: float, alpha: float = 1.0, gamma: float = math.pi
             if ctrl.cycle != cyc:
                 sizes.append(residual_size(x, ctrl.memory[_I["theta"]]))
                 cyc = ctrl.cycle
-            if ctrl.done:
-                t_done = k * dt
+            if ctrl.done:  # ended: t_done only where it reached tol
+                t_done = k * dt if ctrl.reached else math.nan
                 break
             peak = max(peak, abs(u[0]), abs(u[1]))
             x = _flow(x, (float(u[0]), float(u[1])), dt)
