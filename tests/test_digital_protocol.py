@@ -39,11 +39,11 @@ def perfect_inputs(x0, dt=1e-2, t_max=60.0, **kw):
 def test_a_told_delay_changes_nothing_in_a_perfect_delayed_loop(x0, delay):
     """u computed from x_k is applied from t_{k+delay}: told the delay, the controller predicts the state
     there with the exact hold flow of the inputs in flight, so it sends the perfect loop's inputs,
-    `delay` samples early: the same mode at every sample, the same u to 1e-12 of |u| (up to 4 in the
-    first cycle's travels) through the first cycle.
-    After it the residual cycles decide on x4, x5 of 1e-3..1e-9 through cube roots, which turn the
-    1e-16 by which the prediction and the plant round the same flow differently into up to 1e-9 of u
-    (measured 2.3e-10): that bound holds for the whole run."""
+    `delay` samples early: the same mode at every sample and the same u. Not to the last bit: the
+    prediction and the plant round the same flow differently (1e-16), a landing sample divides a
+    remaining time by dt (1e-14 of u after the first cycle's travels, measured 1.0e-12 on |u| = 0.14)
+    and the residual cycles decide on x4, x5 of 1e-3..1e-9 through cube roots (measured 2.3e-10): u
+    to 1e-11 through the first cycle, 1e-9 over the whole run."""
     u_ref, _ = perfect_inputs(x0)
     ref = DigitalController(1e-2)
     modes_ref, cycles_ref = [], []
@@ -64,19 +64,21 @@ def test_a_told_delay_changes_nothing_in_a_perfect_delayed_loop(x0, delay):
     us = np.array(us)
     assert modes == modes_ref  # the same phases at the same samples
     first = cycles_ref.index(2)
-    assert np.all(np.abs(us[:first] - u_ref[:first]) <= 1e-12 * np.maximum(1.0, np.abs(u_ref[:first])))
+    assert np.abs(us[:first] - u_ref[:first]).max() <= 1e-11
     assert np.abs(us - u_ref).max() <= 1e-9
     for u in queue:  # what is still in flight when it says done ends the run within tol
         x = hold_flow(x, u, 1e-2)
     assert max(abs(v) for v in x) <= 1e-6
 
 
-def test_time_stamps_of_a_regular_clock_change_nothing():
-    """t = k dt is what the controller assumes without stamps: the same u to 1e-12 (k dt and a sum of
-    dt round differently, and the stamps enter the measured rates)."""
+def test_time_stamps_and_the_machine_options_change_nothing_in_a_perfect_loop():
+    """t = k dt is what the controller assumes without stamps, delay = 0 and no lag or quantum what it
+    assumes without options: on the perfect loop's measured states, the same u to 1e-12 (k dt and a
+    running sum of dt round differently; the stamps enter the measured actuator gains)."""
     u_ref, xs = perfect_inputs(X51)
-    ctrl = DigitalController(1e-2)
+    ctrl = DigitalController(1e-2, delay=0, lag=None, u_min=None)
     us = np.array([ctrl(x, t=5.0 + k * 1e-2) for k, x in enumerate(xs)])
+    assert ctrl.reached
     assert np.abs(us - u_ref).max() <= 1e-12
 
 
