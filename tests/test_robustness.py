@@ -1,8 +1,9 @@
-"""Input limit and measurement noise on a user-written exact ZOH loop.
+"""The digital controller on a machine: the small seeded version of ``make robustness``.
 
-The small seeded version of ``make robustness`` (tools/robustness.py, docs/robustness.md):
-from (51), gamma = pi, dt = 1e-2, u_max = 1, sigma in {0, 1e-6, 1e-4, 1e-2}, 30 s runs, the
-ultimate bound taken over the last 10 s.
+tools/imperfections.py runs every imperfection on 14 states at three sample times; here, at
+dt = 1e-2, the targets on (51), two seeded states of [-2, 2]^5 and a state on sigma2, in Python
+and in C (the C controller on the measured states of each Python run gives the same inputs); and
+the input-limit / measurement-noise study of tools/robustness.py from (51).
 """
 
 from __future__ import annotations
@@ -13,57 +14,137 @@ import numpy as np
 import pytest
 
 import crosschain
+from crosschain.montecarlo import special_states
+from tools.imperfect import Imperfection, run
 from tools.robustness import hom_size, noisy_zoh_run
 
-pytestmark = pytest.mark.skipif(not hasattr(crosschain, "DigitalController"),
-                                reason="DigitalController (branch digital) not merged")
+X51 = np.array(crosschain.PAPER_X0)
+DT = 1e-2
+STATES = [X51, *np.random.default_rng(1).uniform(-2.0, 2.0, (2, 5)),
+          dict(special_states())["sigma2, d > 0"]]
+# the bounds the controller states (docs/robustness.md): cycles of a run that reaches tol, and the
+# safety ball sup |x|_hom <= K_BALL |x0|_hom (derive/digital.py K_BALL, the law's own excursion: 8.6)
+CYCLE_BOUND = 15
+K_BALL = 16.0
 
-X0 = np.array(crosschain.PAPER_X0)
-DT, T_RUN, T_TAIL = 1e-2, 30.0, 10.0
-NOISY = (1e-6, 1e-4, 1e-2)
-
-
-def run(sigma: float, u_max: float | None = 1.0):
-    return noisy_zoh_run(X0, dt=DT, sigma=sigma, gamma=math.pi, u_max=u_max, t_run=T_RUN, t_tail=T_TAIL,
-                         seed=17)
+TARGETS = {  # the imperfections of the targets: every run done to 1e-6
+    "gains (0.8, 0.8)": Imperfection(gains=(0.8, 0.8)),
+    "gains (1.25, 1.25)": Imperfection(gains=(1.25, 1.25)),
+    "gains (0.8, 1.25)": Imperfection(gains=(0.8, 1.25)),
+    "gains (1.2, 0.85)": Imperfection(gains=(1.2, 0.85)),
+    "jitter 5 % untold": Imperfection(jitter=0.05),
+    "jitter 20 % time stamps": Imperfection(jitter=0.2, tell_time=True),
+    "delay 1 told": Imperfection(delay=1, tell_delay=True),
+    "delay 2 told": Imperfection(delay=2, tell_delay=True),
+    "bias 1e-3": Imperfection(bias=(1e-3, -1e-3)),
+    "lag dt told": Imperfection(lag=DT, tell_lag=True),
+}
 
 
 @pytest.fixture(scope="module")
-def runs():
-    return {s: run(s) for s in (0.0, *NOISY)}
+def nominal():
+    """Reach time of each state on the perfect loop: the budget is 5 x it + 100 dt."""
+    return [run(x0, Imperfection(), dt=DT, t_max=200.0).t_end for x0 in STATES]
 
 
-def test_input_limit_holds_at_every_sample(runs) -> None:
-    for sigma, r in runs.items():
+@pytest.mark.parametrize("name", list(TARGETS))
+def test_every_target_imperfection_is_done_to_1e6_in_budget(name, nominal):
+    imp = TARGETS[name]
+    for i, x0 in enumerate(STATES):
+        budget = 5.0 * nominal[i] + 100 * DT
+        r = run(x0, imp, dt=DT, t_max=budget, seed=100 + i)
+        assert r.reached and r.err <= 1e-6, (name, i, r.status, r.err)  # measured on the plant's state
+        assert r.t_end <= budget, (name, i)
+        assert r.cycles <= CYCLE_BOUND, (name, i, r.cycles)
+        assert r.sup_hom <= K_BALL * hom_size(x0), (name, i)
+
+
+@pytest.mark.parametrize("name", ["gains (0.8, 1.25)", "jitter 20 % time stamps", "delay 2 told", "lag dt told"])
+def test_the_c_controller_gives_the_same_inputs_along_each_imperfect_run(name):
+    """The C struct and the scalar Python kernel are printed from one program: on the measured states
+    (and stamps) of a Python run under the imperfection, the same u at every sample (to 1e-12: the
+    same formulas, rounded in another order)."""
+    from crosschain._law.cdigital import CDigitalController
+
+    imp = TARGETS[name]
+    kw = {"delay": imp.delay} if imp.tell_delay else {}
+    kw.update({"lag": imp.lag} if imp.tell_lag else {})
+    r = run(STATES[1], imp, dt=DT, t_max=60.0, seed=7, trace=True)
+    assert r.reached
+    c = CDigitalController(DT, **kw)
+    err = 0.0
+    for row in r.trace:
+        u = c(row[1:6], t=row[0]) if imp.tell_time else c(row[1:6])
+        err = max(err, abs(u[0] - row[6]), abs(u[1] - row[7]))
+    assert err <= 1e-12
+    assert c.reached
+
+
+def test_a_bias_leaves_nothing_and_a_quantum_the_stated_bound():
+    """A quantum q told as u_min leaves max|x_i| <= 2 q dt: no phase is slowed below the quantum, so
+    the controller's floor is q dt (the smallest step the actuator makes) and the last step of a
+    phase lands within one step of it; the controller ends BOUNDED there (or REACHED by chance).
+    (An untold bias is measured and compensated: test_every_target_imperfection_is_done_to_1e6.)"""
+    q = 1e-3
+    for i, x0 in enumerate(STATES[:3]):
+        r = run(x0, Imperfection(quantum=q), dt=DT, t_max=200.0, seed=i, u_min=q)
+        assert math.isfinite(r.t_end) and r.status in ("1", "5"), r.status
+        assert r.err <= 2 * q * DT, (i, r.err)
+
+
+@pytest.mark.parametrize("imp", [Imperfection(delay=1), Imperfection(lag=DT), Imperfection(quantum=1e-3)],
+                         ids=["untold delay 1", "untold lag dt", "untold quantum"])
+def test_what_the_controller_is_not_told_never_takes_it_away(imp):
+    """Imperfections it is not told: it may not reach tol, but it ends, and sup |x|_hom stays within
+    K_BALL times the start (the safety property; the issue's runs grew to 1,790)."""
+    for i, x0 in enumerate(STATES):
+        r = run(x0, imp, dt=DT, t_max=1000.0, seed=i)
+        assert math.isfinite(r.t_end), (i, r.status)
+        assert r.sup_hom <= K_BALL * hom_size(x0), (i, r.sup_hom)
+
+
+# --- measurement noise and the input limit (tools/robustness.py) -----------------------------
+
+NOISY = (1e-6, 1e-4, 1e-2)
+
+
+@pytest.fixture(scope="module")
+def noisy():
+    return {s: noisy_zoh_run(X51, dt=DT, sigma=s, gamma=math.pi, u_max=1.0, t_run=30.0, t_tail=10.0, seed=17)
+            for s in (0.0, *NOISY)}
+
+
+def test_input_limit_holds_at_every_sample(noisy) -> None:
+    for sigma, r in noisy.items():
         assert r.u_peak <= 1.0 + 1e-12, sigma  # u_max = 1: only rounding may exceed it
 
 
-def test_noiseless_run_with_input_limit_is_done(runs) -> None:
-    r = runs[0.0]
+def test_noiseless_run_with_input_limit_is_done(noisy) -> None:
+    r = noisy[0.0]
     assert r.done
     assert r.bound_inf <= 1e-6  # the controller's tol: the state rests there (u = 0 once done)
 
 
-def test_noise_never_makes_the_loop_unbounded(runs) -> None:
+def test_noise_never_makes_the_loop_unbounded(noisy) -> None:
     # the excursion is set by the first cycle's loops; noise of size sigma << |x0|_hom changes
     # their sizes by O(sigma^(1/3)): a factor 2 over the noiseless excursion is already a failure
     for sigma in NOISY:
-        assert runs[sigma].sup <= 2.0 * runs[0.0].sup, sigma
+        assert noisy[sigma].sup <= 2.0 * noisy[0.0].sup, sigma
 
 
-def test_noisy_runs_are_ultimately_bounded_by_the_noise_homogeneous_size(runs) -> None:
+def test_noisy_runs_are_ultimately_bounded_by_the_noise_homogeneous_size(noisy) -> None:
     # the controller cannot see below the noise: the noise alone has |n|_hom up to
     # (4.7 sigma)^(1/3) = 1.7 sigma^(1/3) (max of 5 Gaussians over 3000 samples); a bound
     # within 3x of that (5 sigma^(1/3)) is what "ultimately bounded by the noise" means, and it
     # is below |x0|_hom = 1.6 for every sigma here, so it also says the state contracted
-    assert 5.0 * 1e-2 ** (1 / 3) < hom_size(X0)
+    assert 5.0 * 1e-2 ** (1 / 3) < hom_size(X51)
     for sigma in NOISY:
-        assert runs[sigma].bound_hom <= 5.0 * sigma ** (1 / 3), (sigma, runs[sigma].bound_hom)
+        assert noisy[sigma].bound_hom <= 5.0 * sigma ** (1 / 3), (sigma, noisy[sigma].bound_hom)
 
 
-def test_mode_changes_per_second_stay_bounded_under_noise(runs) -> None:
+def test_mode_changes_per_second_stay_bounded_under_noise(noisy) -> None:
     for sigma in NOISY:
-        r = runs[sigma]
+        r = noisy[sigma]
         # a cycle has at most 12 mode changes (docs/control_law.md item 9) and travels at least
         # half a loop (pi rad) at <= 4 rad/s (docs/digital.md): <= 12 / (pi / 4) = 15.3 per second
         assert r.rate <= 16.0, (sigma, r.rate)

@@ -216,7 +216,7 @@ def run(x0, imp: Imperfection, *, dt: float = 1e-2, t_max: float = 60.0, seed: i
             regrowth = max(regrowth, hs / min_hom)
     err = max(abs(v) for v in x)
     status = str(getattr(ctrl, "status", "done" if ctrl.done else "running"))
-    reached = bool(ctrl.done and err <= tol)
+    reached = bool(getattr(ctrl, "reached", ctrl.done) and err <= tol)
     return Run(label, [float(v) for v in x0], dt, reached, t_end, err, hom_size(x), sup_inf, sup_hom,
                sup_hom / h0 if h0 > 0 else math.inf, min_hom, regrowth, int(ctrl.cycle),
                int(ctrl.n_mode_changes), status, k, rows)
