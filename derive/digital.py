@@ -55,7 +55,7 @@ MEMORY = ("started", "theta", "mode", "status", "cycle", "target", "speed", "sig
           "size_cycle", "k", "r_max", "plan_end", "plan_d2", "cmd", "tau0",
           "n_phase", "n_land", "arrive", "psi_set", "size0", "stall", "n_phases", "q1_u1", "q1_u2", "q2_u1",
           "q2_u2", "q3_u1", "q3_u2", "t_prev", "x1_prev", "x2_prev", "saa1", "sa1", "s111", "sxa1", "sx1", "saa2", "sa2",
-          "s112", "sxa2", "sx2", "see1", "see2", "n_samp", "ua1", "ua2", "looped", "pending", "n_finish", "noise_tau",
+          "s112", "sxa2", "sx2", "see1", "see2", "n_samp", "ua1", "ua2", "dg1", "b1", "dg2", "b2", "looped", "pending", "n_finish", "noise_tau",
           "e1_prev", "e2_prev", "noise_c0", "noise_c1", "n_stop")
 NM = len(MEMORY)
 M = sp.symbols(f"m0:{NM}", real=True)
@@ -199,43 +199,53 @@ class Clock:
     sigma: sp.Symbol  # the measured noise (standard deviation)
 
 
-def _actuator(started, h_prev, applied) -> tuple[Steps, tuple, tuple, tuple, dict]:
+def _actuator_sums(started, h_prev, applied) -> tuple[Steps, tuple, dict]:
+    """The sums of the actuator's least squares (see :func:`_actuator_estimate`), one sample more."""
+    m = MEM
+    on = sp.Eq(started, 1)
+    steps: Steps = []
+    sums, weights = {}, []
+    for i in (1, 2):
+        w = sp.Symbol(f"wgt{i}_", real=True)
+        a, dx = applied[i - 1], X[i - 1] - m[f"x{i}_prev"]
+        steps.append((w, 1 / (a**2 + W_PRIOR**2)))
+        for name, inc in (("saa", (a * h_prev) ** 2), ("sa", a * h_prev**2), ("s11", h_prev**2),
+                          ("sxa", dx * a * h_prev), ("sx", dx * h_prev)):
+            sym = sp.Symbol(f"{name}{i}n_", real=True)
+            steps.append((sym, _pw((m[f"{name}{i}"] + w * inc, on), (0, True))))
+            sums[f"{name}{i}"] = sym
+        weights.append(w)
+    return steps, tuple(weights), sums
+
+
+def _actuator_estimate(sums: dict) -> tuple[Steps, dict]:
     """The actuator's gains and biases, measured: over the last sample x1, x2 moved by (g_i a_i + b_i) h
     exactly ((1): x1' = u1, x2' = u2), a the input sent ``delay`` samples before it.
 
     Weighted least squares over the whole run (an actuator's gain and bias are constants, and the
     small inputs of the last cycles carry too little information to replace what the first cycle
     measured), each sample weighted by 1 / (a^2 + W_PRIOR^2): an untold jitter of the hold time errs
-    in proportion to a, so the small inputs say most about b. The prior (g, b) = (1, 0) weighs one
-    sample at |a| = W_PRIOR. A bias is used once it is beyond BIAS_SIGNIFICANT of its standard errors
-    (from the weighted mean square innovation of the run): under noise or untold jitter it stays 0.
+    in proportion to a, so the small inputs say most about b. The prior (g, b) = (1, 0) weighs half a
+    sample. A bias is used once it is beyond BIAS_SIGNIFICANT of its standard errors (from the
+    weighted mean square innovation of the run): under noise or untold jitter it stays 0. Solved where a
+    phase ends (the lazy block); memory keeps g - 1 and b, so that a zero memory is the prior.
     """
     m = MEM
-    on = sp.Eq(started, 1)
     prior = dt**2 / 2
     steps: Steps = []
-    sums, weights, gain, bias = {}, [], [], []
+    out = {}
     for i in (1, 2):
-        w, saa, sa, s11, sxa, sx, det, g, b, se, bu = _syms(
-            f"wgt{i}_ saa{i}n_ sa{i}n_ s11{i}n_ sxa{i}n_ sx{i}n_ det{i}_ g{i}h_ braw{i}_ se{i}_ b{i}h_")
-        a, dx = applied[i - 1], X[i - 1] - m[f"x{i}_prev"]
-        steps_i = [(w, 1 / (a**2 + W_PRIOR**2))]
-        for sym, name, inc in ((saa, "saa", (a * h_prev) ** 2), (sa, "sa", a * h_prev**2), (s11, "s11", h_prev**2),
-                               (sxa, "sxa", dx * a * h_prev), (sx, "sx", dx * h_prev)):
-            steps_i.append((sym, _pw((m[f"{name}{i}"] + w * inc, on), (0, True))))
-            sums[f"{name}{i}"] = sym
-        steps_i += [
+        saa, sa, s11, sxa, sx = (sums[f"{n}{i}"] for n in ("saa", "sa", "s11", "sxa", "sx"))
+        det, g, b, se, bu = _syms(f"det{i}_ g{i}h_ braw{i}_ se{i}_ b{i}h_")
+        steps += [
             (det, (saa + prior) * (s11 + prior) - sa**2),
             (g, _clip(((sxa + prior) * (s11 + prior) - sa * sx) / det, GAIN_MIN, GAIN_MAX)),
             (b, ((saa + prior) * sx - sa * (sxa + prior)) / det),
             (se, sp.sqrt(m[f"see{i}"] / sp.Max(m["n_samp"], 1) * (saa + prior) / det)),
             (bu, _pw((_clip(b, -BIAS_MAX, BIAS_MAX), sp.Abs(b) > BIAS_SIGNIFICANT * se), (0, True))),
         ]
-        steps += steps_i
-        gain.append(g)
-        bias.append(bu)
-        weights.append(w)
-    return steps, tuple(gain), tuple(bias), tuple(weights), sums
+        out[f"dg{i}"], out[f"b{i}"] = g - 1, bu
+    return steps, out
 
 
 def _noise(started, h_prev, applied, gain, bias, weights) -> tuple[Steps, tuple, tuple, sp.Symbol, dict]:
@@ -274,7 +284,10 @@ def _clock() -> tuple[Steps, Clock]:
     # the input held over the last sample: the one sent `delay` samples before it
     steps += [(applied[i], _pw((m[f"q3_u{i + 1}"], delay > sp.Rational(3, 2)), (m[f"q2_u{i + 1}"], delay > HALF),
                                (m[f"q1_u{i + 1}"], True))) for i in range(2)]
-    act_steps, gain, bias, weights, sums = _actuator(started, h_prev, applied)
+    act_steps, weights, sums = _actuator_sums(started, h_prev, applied)
+    # the actuator as measured at the last phase end (memory holds g - 1 and b: zeros are the prior)
+    gain = (1 + m["dg1"], 1 + m["dg2"])
+    bias = (m["b1"], m["b2"])
     noise_steps, innov, noise, sig_hat, noise_sums = _noise(started, h_prev, applied, gain, bias, weights)
     sums = {**sums, **noise_sums}
     steps += act_steps + noise_steps
@@ -332,6 +345,20 @@ def far_end_radius(fig: Figure8, c: "Coords", b, k4) -> sp.Expr:
     return sp.cbrt(sp.Max(c.r**3 + z1_b / (b * k4), 0))
 
 
+def _far_end_steps(fig: Figure8, c: "Coords", b, k4, when) -> tuple[Steps, sp.Symbol]:
+    """far_end_radius as steps that each compute only while `when` holds (phi_b, its cos and sin
+    first: a CSE would hoist them out of one guarded expression, and the scalar kernel compute them
+    at every sample)."""
+    pb, cb, sb, rs = _syms("phib_ cphib_ sphib_ rstar_")
+    phi_far = fig.gamma_c + b * sp.pi
+    expr = far_end_radius(fig, c, b, k4)
+    expr = expr.subs(phi_far + _wrap(c.phi - phi_far), pb).subs({sp.cos(pb): cb, sp.sin(pb): sb})
+    steps = [(pb, _pw((phi_far + _wrap(c.phi - phi_far), when), (0, True))),
+             (cb, _pw((sp.cos(pb), when), (0, True))), (sb, _pw((sp.sin(pb), when), (0, True))),
+             (rs, _pw((expr, when), (0, True)))]
+    return steps, rs
+
+
 def _ball(xb, size, k) -> sp.Basic:
     """The state is outside k x the homogeneous size `size` (weights 1, 1, 2, 3, 3)."""
     s = k * size
@@ -348,12 +375,16 @@ def _progress(clk: Clock, c: Coords, fig: Figure8, k4, g2_d2) -> tuple[Steps, Pr
     tau, psi_u, psi_err, over, out_c, cyc_end, cyc, kk, rmax, done, xinf, stop = _syms(
         "tauc_ psiu_ psierr_ over_ outc_ cycend_ cyclen_ kk_ rmaxn_ done_b_ xinf_ stop_")
     mode_m, sign_m, target_m, k_m = m["mode"], m["sign"], m["target"], m["k"]
-    rstar = far_end_radius(fig, c, target_m, k4)  # target holds the branch b
+    # the far end's r* (target holds the branch b) and psi continued across the cut, each computed only
+    # in the mode that needs it (a step of its own, so that no CSE hoists its trig out of the branch)
+    far_steps, rstar = _far_end_steps(fig, c, target_m, k4, sp.Eq(mode_m, MODE["Z1_AT_FAR_END"]))
     started = sp.Eq(clk.started, 1)
     steps: Steps = [
+        *far_steps,
         (xinf, sp.Max(*[sp.Abs(v) for v in clk.xp])),
         (done, _pw((1, _is(m["status"]) | (xinf <= tol)), (0, True))),
-        (psi_u, m["psi_prev"] + _wrap(ph - gc - m["psi_prev"])),
+        (psi_u, _pw((m["psi_prev"] + _wrap(ph - gc - m["psi_prev"]), sp.Eq(mode_m, MODE["TRAVEL"])),
+                    (m["psi_prev"], True))),
         (tau, _by_mode(mode_m, {
             "D_TO_ZERO": sign_m * xb[1],
             "R_TO_ZERO": sign_m * xb[0],
@@ -565,7 +596,7 @@ def _decide(c: Coords, p: Progress, clk: Clock, lo: dict, tols, hyst, fig: Figur
 # --- stage 5: the input of the active phase ---------------------------------------------------
 
 def _act(c: Coords, p: Progress, clk: Clock, dc: Decision, fig: Figure8, dyn: MuDynamics, lo: dict,
-         tols) -> tuple[Steps, list[sp.Expr]]:
+         tols, est: dict) -> tuple[Steps, list[sp.Expr]]:
     m = MEM
     xb, r_x, ph = c.xb, c.r, c.phi
     gc = fig.gamma_c
@@ -583,7 +614,12 @@ def _act(c: Coords, p: Progress, clk: Clock, dc: Decision, fig: Figure8, dyn: Mu
     def active(new, old):
         return _pw((new, over), (old, True))
 
+    # the actuator as measured: re-estimated where a phase ends, kept in between
+    ga, ba = _syms("ga1_ ga2_"), _syms("ba1_ ba2_")
+
     steps: Steps = [
+        *[(ga[i], active(1 + est[f"dg{i + 1}"], 1 + m[f"dg{i + 1}"])) for i in range(2)],
+        *[(ba[i], active(est[f"b{i + 1}"], m[f"b{i + 1}"])) for i in range(2)],
         (mode_a, active(dc.mode, m["mode"])),
         (sign_a, active(dc.sign, m["sign"])),
         (target_a, active(dc.target, m["target"])),
@@ -608,8 +644,8 @@ def _act(c: Coords, p: Progress, clk: Clock, dc: Decision, fig: Figure8, dyn: Mu
         (ub2u, _by_mode(mode_a, {"D_TO_ZERO": -sign_a, "R_TO_ZERO": 0, "TRAVEL": u_trav[1], "EXIT_D": 0}, u_const[1])),
         # |u_i| of (1), i.e. after the rotation (39)
         # and divided by the measured gains: what is sent
-        (umag, sp.Max(sp.Abs(sp.cos(th) * ub1u - sp.sin(th) * ub2u) / clk.gain[0],
-                      sp.Abs(sp.sin(th) * ub1u + sp.cos(th) * ub2u) / clk.gain[1])),
+        (umag, sp.Max(sp.Abs(sp.cos(th) * ub1u - sp.sin(th) * ub2u) / ga[0],
+                      sp.Abs(sp.sin(th) * ub1u + sp.cos(th) * ub2u) / ga[1])),
         # |u_i| <= u_max (0: no limit) by slowing the phase down ((1) is driftless), per sample
         (sig0, _pw((sp.Min(speed_a, u_max / umag), (u_max > 0) & (umag > 0)), (speed_a, True))),
         # land on the set: the measured remaining time over dt (signed: past the set, reverse); the
@@ -643,7 +679,7 @@ def _act(c: Coords, p: Progress, clk: Clock, dc: Decision, fig: Figure8, dyn: Mu
               (e_lag, _pw((sp.exp(-dt / lag), lag > 0), (0, True)))]
     for i, ur in enumerate((u1r, u2r)):
         steps += [(cmd[i], (ur - lr * m[f"ua{i + 1}"]) / (1 - lr)),
-                  (sent[i], (cmd[i] - clk.bias[i]) / clk.gain[i])]
+                  (sent[i], (cmd[i] - ba[i]) / ga[i])]
     steps += [
         # the travel's u at the mid-sample phi can exceed its estimate at phi: clamp what is sent
         (clamp, _pw((sp.Min(1, u_max / sp.Max(sp.Abs(sent[0]), sp.Abs(sent[1]))),
@@ -651,7 +687,7 @@ def _act(c: Coords, p: Progress, clk: Clock, dc: Decision, fig: Figure8, dyn: Mu
         (u1o, _pw((0, _is(term)), (clamp * sent[0], True))),
         (u2o, _pw((0, _is(term)), (clamp * sent[1], True))),
     ]
-    steps += [(c_out[i], clk.gain[i] * uo + clk.bias[i]) for i, uo in enumerate((u1o, u2o))]
+    steps += [(c_out[i], ga[i] * uo + ba[i]) for i, uo in enumerate((u1o, u2o))]
     steps.append((mode_o, _pw((0, _is(term)), (mode_a, True))))
     z1_ok, z2_ok = dc.z1_ok, dc.z2_ok
     new_mode = dc.mode
@@ -694,7 +730,8 @@ def _act(c: Coords, p: Progress, clk: Clock, dc: Decision, fig: Figure8, dyn: Mu
         "n_finish": m["n_finish"] + _pw((1, over & _is(dc.pending)), (0, True)),
         "n_stop": _pw((0, over & ~_is(p.stop)), (m["n_stop"] + 1, over), (m["n_stop"], True)),
         # the queue holds the constant input (in sent units) with the integral the actuator delivers
-        **{f"q1_u{i + 1}": ((1 - lr) * c_out[i] + lr * m[f"ua{i + 1}"] - clk.bias[i]) / clk.gain[i] for i in range(2)},
+        **{f"q1_u{i + 1}": ((1 - lr) * c_out[i] + lr * m[f"ua{i + 1}"] - ba[i]) / ga[i] for i in range(2)},
+        **{f"dg{i + 1}": ga[i] - 1 for i in range(2)}, **{f"b{i + 1}": ba[i] for i in range(2)},
         "q2_u1": m["q1_u1"], "q2_u2": m["q1_u2"],
         **{f"ua{i + 1}": c_out[i] + (m[f"ua{i + 1}"] - c_out[i]) * e_lag for i in range(2)},
         "q3_u1": m["q2_u1"], "q3_u2": m["q2_u2"],
@@ -704,6 +741,19 @@ def _act(c: Coords, p: Progress, clk: Clock, dc: Decision, fig: Figure8, dyn: Mu
     }
     # a run that has ended keeps its memory (its status says why), sends u = 0 and forgets nothing
     outputs = [u1o, u2o] + [new[n] for n in MEMORY]
+    return steps, outputs
+
+
+def _shared_trig(steps: Steps, outputs: list, angles) -> tuple[Steps, list]:
+    """cos and sin of each angle computed once, right after it, and used by every later step (each
+    step's own CSE would compute them again: ~15 calls a sample of the scalar kernel)."""
+    for a in angles:
+        k = next(i for i, (s, _) in enumerate(steps) if s == a)
+        c, sn = sp.Symbol(f"cos_{a}", real=True), sp.Symbol(f"sin_{a}", real=True)
+        sub = {sp.cos(a): c, sp.sin(a): sn}
+        steps = [*steps[: k + 1], (c, sp.cos(a)), (sn, sp.sin(a)),
+                 *[(s, e.subs(sub)) for s, e in steps[k + 1:]]]
+        outputs = [e.subs(sub) for e in outputs]
     return steps, outputs
 
 
@@ -726,9 +776,11 @@ def digital_program(fig: Figure8, inv: Inverse, dyn: MuDynamics) -> tuple[Steps,
     lo = dict(zip(LAW_OUTPUTS, [e.subs({eps_phi: tols.phi, eps_r: tols.r, eps_z: tols.z}) for e in law_out],
                   strict=True))
     dec_steps, dec = _decide(coords, prog, clk, lo, tols, hyst, fig, k4, g2_d2)
-    act_steps, outputs = _act(coords, prog, clk, dec, fig, dyn, lo, tols)
-    lazy = tol_steps + hyst_steps + dec_steps  # evaluated only where a phase is over
+    est_steps, est = _actuator_estimate(clk.sums)
+    act_steps, outputs = _act(coords, prog, clk, dec, fig, dyn, lo, tols, est)
+    lazy = tol_steps + hyst_steps + dec_steps + est_steps  # evaluated only where a phase is over
     steps = clk_steps + law_steps[:i_psi] + prog_steps + lazy + act_steps
+    steps, outputs = _shared_trig(steps, outputs, (clk.theta, coords.phi))
     names = [str(s) for s, _ in steps]
     clash = sorted({n for n in names if names.count(n) > 1})
     if clash:  # one name, two values: the printers would overwrite one with the other

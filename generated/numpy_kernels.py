@@ -22,9 +22,9 @@ PLAN_COST_NAMES = ('cost_near', 'cost_consistent', 'cost_grow', 'choice', 'r_nea
 # order of the outputs of crosschain_step_g0 / _gpi
 STEP_OUTPUTS = ('case', 'mode', 'mu1', 'mu2', 'u1', 'u2', 'psi', 'r', 'd', 'z1', 'z2', 'branch', 'r_target', 'tau', 'x1_end', 'x2_end', 'x3_end', 'x4_end', 'x5_end', 'u_peak')
 # order of the outputs of crosschain_digital_step_*
-DIGITAL_OUTPUTS = ('u1', 'u2', 'm_started', 'm_theta', 'm_mode', 'm_status', 'm_cycle', 'm_target', 'm_speed', 'm_sign', 'm_psi_prev', 'm_n_changes', 'm_size_cycle', 'm_k', 'm_r_max', 'm_plan_end', 'm_plan_d2', 'm_cmd', 'm_tau0', 'm_n_phase', 'm_n_land', 'm_arrive', 'm_psi_set', 'm_size0', 'm_stall', 'm_n_phases', 'm_q1_u1', 'm_q1_u2', 'm_q2_u1', 'm_q2_u2', 'm_q3_u1', 'm_q3_u2', 'm_t_prev', 'm_x1_prev', 'm_x2_prev', 'm_saa1', 'm_sa1', 'm_s111', 'm_sxa1', 'm_sx1', 'm_saa2', 'm_sa2', 'm_s112', 'm_sxa2', 'm_sx2', 'm_see1', 'm_see2', 'm_n_samp', 'm_ua1', 'm_ua2', 'm_looped', 'm_pending', 'm_n_finish', 'm_noise_tau', 'm_e1_prev', 'm_e2_prev', 'm_noise_c0', 'm_noise_c1', 'm_n_stop')
+DIGITAL_OUTPUTS = ('u1', 'u2', 'm_started', 'm_theta', 'm_mode', 'm_status', 'm_cycle', 'm_target', 'm_speed', 'm_sign', 'm_psi_prev', 'm_n_changes', 'm_size_cycle', 'm_k', 'm_r_max', 'm_plan_end', 'm_plan_d2', 'm_cmd', 'm_tau0', 'm_n_phase', 'm_n_land', 'm_arrive', 'm_psi_set', 'm_size0', 'm_stall', 'm_n_phases', 'm_q1_u1', 'm_q1_u2', 'm_q2_u1', 'm_q2_u2', 'm_q3_u1', 'm_q3_u2', 'm_t_prev', 'm_x1_prev', 'm_x2_prev', 'm_saa1', 'm_sa1', 'm_s111', 'm_sxa1', 'm_sx1', 'm_saa2', 'm_sa2', 'm_s112', 'm_sxa2', 'm_sx2', 'm_see1', 'm_see2', 'm_n_samp', 'm_ua1', 'm_ua2', 'm_dg1', 'm_b1', 'm_dg2', 'm_b2', 'm_looped', 'm_pending', 'm_n_finish', 'm_noise_tau', 'm_e1_prev', 'm_e2_prev', 'm_noise_c0', 'm_noise_c1', 'm_n_stop')
 # fields of the digital controller's memory vector
-DIGITAL_MEMORY = ('started', 'theta', 'mode', 'status', 'cycle', 'target', 'speed', 'sign', 'psi_prev', 'n_changes', 'size_cycle', 'k', 'r_max', 'plan_end', 'plan_d2', 'cmd', 'tau0', 'n_phase', 'n_land', 'arrive', 'psi_set', 'size0', 'stall', 'n_phases', 'q1_u1', 'q1_u2', 'q2_u1', 'q2_u2', 'q3_u1', 'q3_u2', 't_prev', 'x1_prev', 'x2_prev', 'saa1', 'sa1', 's111', 'sxa1', 'sx1', 'saa2', 'sa2', 's112', 'sxa2', 'sx2', 'see1', 'see2', 'n_samp', 'ua1', 'ua2', 'looped', 'pending', 'n_finish', 'noise_tau', 'e1_prev', 'e2_prev', 'noise_c0', 'noise_c1', 'n_stop')
+DIGITAL_MEMORY = ('started', 'theta', 'mode', 'status', 'cycle', 'target', 'speed', 'sign', 'psi_prev', 'n_changes', 'size_cycle', 'k', 'r_max', 'plan_end', 'plan_d2', 'cmd', 'tau0', 'n_phase', 'n_land', 'arrive', 'psi_set', 'size0', 'stall', 'n_phases', 'q1_u1', 'q1_u2', 'q2_u1', 'q2_u2', 'q3_u1', 'q3_u2', 't_prev', 'x1_prev', 'x2_prev', 'saa1', 'sa1', 's111', 'sxa1', 'sx1', 'saa2', 'sa2', 's112', 'sxa2', 'sx2', 'see1', 'see2', 'n_samp', 'ua1', 'ua2', 'dg1', 'b1', 'dg2', 'b2', 'looped', 'pending', 'n_finish', 'noise_tau', 'e1_prev', 'e2_prev', 'noise_c0', 'noise_c1', 'n_stop')
 # exponents (of phi, cos phi, sin phi) of the monomial of each column of crosschain_loop_coeffs_g0 / _gpi
 LOOP_MONOMIALS = ((0, 0, 0), (0, 0, 1), (0, 0, 2), (0, 0, 3), (0, 1, 0), (0, 1, 1), (0, 3, 0), (0, 3, 1), (0, 5, 0), (1, 0, 0))
 
@@ -1980,8 +1980,8 @@ def crosschain_digital_step_g0(x, m, t, alpha, dt, tol, u_max, u_min, theta, the
     ----------
     x : array_like, shape (..., 5)
         measured state (x1, ..., x5) of (1)
-    m : array_like, shape (..., 57)
-        controller memory (started, theta, mode, status, cycle, target, speed, sign, psi_prev, n_changes, size_cycle, k, r_max, plan_end, plan_d2, cmd, tau0, n_phase, n_land, arrive, psi_set, size0, stall, n_phases, q1_u1, q1_u2, q2_u1, q2_u2, q3_u1, q3_u2, t_prev, x1_prev, x2_prev, saa1, sa1, s111, sxa1, sx1, saa2, sa2, s112, sxa2, sx2, see1, see2, n_samp, ua1, ua2, looped, pending, n_finish, noise_tau, e1_prev, e2_prev, noise_c0, noise_c1, n_stop); all zeros = not started
+    m : array_like, shape (..., 61)
+        controller memory (started, theta, mode, status, cycle, target, speed, sign, psi_prev, n_changes, size_cycle, k, r_max, plan_end, plan_d2, cmd, tau0, n_phase, n_land, arrive, psi_set, size0, stall, n_phases, q1_u1, q1_u2, q2_u1, q2_u2, q3_u1, q3_u2, t_prev, x1_prev, x2_prev, saa1, sa1, s111, sxa1, sx1, saa2, sa2, s112, sxa2, sx2, see1, see2, n_samp, ua1, ua2, dg1, b1, dg2, b2, looped, pending, n_finish, noise_tau, e1_prev, e2_prev, noise_c0, noise_c1, n_stop); all zeros = not started
     t : float or array_like, broadcast against the batch
         time stamp of the measurement (s); without one, t_prev + dt
     alpha : float or array_like, broadcast against the batch
@@ -2009,8 +2009,8 @@ def crosschain_digital_step_g0(x, m, t, alpha, dt, tol, u_max, u_min, theta, the
 
     Returns
     -------
-    numpy.ndarray, shape (..., 59)
-        (u1, u2, m_started, m_theta, m_mode, m_status, m_cycle, m_target, m_speed, m_sign, m_psi_prev, m_n_changes, m_size_cycle, m_k, m_r_max, m_plan_end, m_plan_d2, m_cmd, m_tau0, m_n_phase, m_n_land, m_arrive, m_psi_set, m_size0, m_stall, m_n_phases, m_q1_u1, m_q1_u2, m_q2_u1, m_q2_u2, m_q3_u1, m_q3_u2, m_t_prev, m_x1_prev, m_x2_prev, m_saa1, m_sa1, m_s111, m_sxa1, m_sx1, m_saa2, m_sa2, m_s112, m_sxa2, m_sx2, m_see1, m_see2, m_n_samp, m_ua1, m_ua2, m_looped, m_pending, m_n_finish, m_noise_tau, m_e1_prev, m_e2_prev, m_noise_c0, m_noise_c1, m_n_stop)
+    numpy.ndarray, shape (..., 63)
+        (u1, u2, m_started, m_theta, m_mode, m_status, m_cycle, m_target, m_speed, m_sign, m_psi_prev, m_n_changes, m_size_cycle, m_k, m_r_max, m_plan_end, m_plan_d2, m_cmd, m_tau0, m_n_phase, m_n_land, m_arrive, m_psi_set, m_size0, m_stall, m_n_phases, m_q1_u1, m_q1_u2, m_q2_u1, m_q2_u2, m_q3_u1, m_q3_u2, m_t_prev, m_x1_prev, m_x2_prev, m_saa1, m_sa1, m_s111, m_sxa1, m_sx1, m_saa2, m_sa2, m_s112, m_sxa2, m_sx2, m_see1, m_see2, m_n_samp, m_ua1, m_ua2, m_dg1, m_b1, m_dg2, m_b2, m_looped, m_pending, m_n_finish, m_noise_tau, m_e1_prev, m_e2_prev, m_noise_c0, m_noise_c1, m_n_stop)
     """
     # singular branches are evaluated and discarded by numpy.select
     with numpy.errstate(divide="ignore", invalid="ignore"):
@@ -2078,6 +2078,10 @@ def crosschain_digital_step_g0(x, m, t, alpha, dt, tol, u_max, u_min, theta, the
         m54 = m[..., 54]
         m55 = m[..., 55]
         m56 = m[..., 56]
+        m57 = m[..., 57]
+        m58 = m[..., 58]
+        m59 = m[..., 59]
+        m60 = m[..., 60]
         t = numpy.asarray(t, dtype=float)
         alpha = numpy.asarray(alpha, dtype=float)
         dt = numpy.asarray(dt, dtype=float)
@@ -2101,52 +2105,38 @@ def crosschain_digital_step_g0(x, m, t, alpha, dt, tol, u_max, u_min, theta, the
         s111n_ = numpy.select([numpy.equal(started_b_, 1),True], [hprev_**2*wgt1_ + m35,0], default=numpy.nan)
         sxa1n_ = numpy.select([numpy.equal(started_b_, 1),True], [ap1*hprev_*wgt1_*(-m31 + x1) + m36,0], default=numpy.nan)
         sx1n_ = numpy.select([numpy.equal(started_b_, 1),True], [hprev_*wgt1_*(-m31 + x1) + m37,0], default=numpy.nan)
-        _c0 = (1/2)*dt**2
-        det1_ = -sa1n_**2 + (_c0 + s111n_)*(_c0 + saa1n_)
-        _c1 = (1/2)*dt**2
-        g1h_ = numpy.maximum(1/2, numpy.minimum(2, (-sa1n_*sx1n_ + (_c1 + s111n_)*(_c1 + sxa1n_))/det1_))
-        _c2 = (1/2)*dt**2
-        braw1_ = (-sa1n_*(_c2 + sxa1n_) + sx1n_*(_c2 + saa1n_))/det1_
-        se1_ = numpy.sqrt(m43*((1/2)*dt**2 + saa1n_)/det1_)/numpy.sqrt(numpy.maximum(1, m45))
-        b1h_ = numpy.select([numpy.greater(abs(braw1_), 4*se1_),True], [numpy.maximum(-1/10, numpy.minimum(1/10, braw1_)),0], default=numpy.nan)
         wgt2_ = (ap2**2 + 1/100)**(-1.0)
         saa2n_ = numpy.select([numpy.equal(started_b_, 1),True], [ap2**2*hprev_**2*wgt2_ + m38,0], default=numpy.nan)
         sa2n_ = numpy.select([numpy.equal(started_b_, 1),True], [ap2*hprev_**2*wgt2_ + m39,0], default=numpy.nan)
         s112n_ = numpy.select([numpy.equal(started_b_, 1),True], [hprev_**2*wgt2_ + m40,0], default=numpy.nan)
         sxa2n_ = numpy.select([numpy.equal(started_b_, 1),True], [ap2*hprev_*wgt2_*(-m32 + x2) + m41,0], default=numpy.nan)
         sx2n_ = numpy.select([numpy.equal(started_b_, 1),True], [hprev_*wgt2_*(-m32 + x2) + m42,0], default=numpy.nan)
-        _c3 = (1/2)*dt**2
-        det2_ = -sa2n_**2 + (_c3 + s112n_)*(_c3 + saa2n_)
-        _c4 = (1/2)*dt**2
-        g2h_ = numpy.maximum(1/2, numpy.minimum(2, (-sa2n_*sx2n_ + (_c4 + s112n_)*(_c4 + sxa2n_))/det2_))
-        _c5 = (1/2)*dt**2
-        braw2_ = (-sa2n_*(_c5 + sxa2n_) + sx2n_*(_c5 + saa2n_))/det2_
-        se2_ = numpy.sqrt(m44*((1/2)*dt**2 + saa2n_)/det2_)/numpy.sqrt(numpy.maximum(1, m45))
-        b2h_ = numpy.select([numpy.greater(abs(braw2_), 4*se2_),True], [numpy.maximum(-1/10, numpy.minimum(1/10, braw2_)),0], default=numpy.nan)
-        e1n_ = numpy.select([numpy.equal(started_b_, 1),True], [-hprev_*(ap1*g1h_ + b1h_) - m31 + x1,0], default=numpy.nan)
-        e2n_ = numpy.select([numpy.equal(started_b_, 1),True], [-hprev_*(ap2*g2h_ + b2h_) - m32 + x2,0], default=numpy.nan)
+        e1n_ = numpy.select([numpy.equal(started_b_, 1),True], [-hprev_*(ap1*(m48 + 1) + m49) - m31 + x1,0], default=numpy.nan)
+        e2n_ = numpy.select([numpy.equal(started_b_, 1),True], [-hprev_*(ap2*(m50 + 1) + m51) - m32 + x2,0], default=numpy.nan)
         see1n_ = numpy.select([numpy.equal(started_b_, 1),True], [e1n_**2*wgt1_ + m43,0], default=numpy.nan)
         see2n_ = numpy.select([numpy.equal(started_b_, 1),True], [e2n_**2*wgt2_ + m44,0], default=numpy.nan)
         nsamp_ = numpy.select([numpy.equal(started_b_, 1),True], [m45 + 1,0], default=numpy.nan)
-        nc0_ = numpy.select([numpy.equal(started_b_, 1),True], [(1/400)*e1n_**2 + (1/400)*e2n_**2 + (199/200)*m54,0], default=numpy.nan)
-        nc1_ = numpy.select([numpy.equal(started_b_, 1),True], [(1/400)*e1n_*m52 + (1/400)*e2n_*m53 + (199/200)*m55,0], default=numpy.nan)
+        nc0_ = numpy.select([numpy.equal(started_b_, 1),True], [(1/400)*e1n_**2 + (1/400)*e2n_**2 + (199/200)*m58,0], default=numpy.nan)
+        nc1_ = numpy.select([numpy.equal(started_b_, 1),True], [(1/400)*e1n_*m56 + (1/400)*e2n_*m57 + (199/200)*m59,0], default=numpy.nan)
         sighat_ = numpy.sqrt(2)*numpy.sqrt(numpy.maximum(0, -1/4*nc0_ - nc1_))
-        ya1 = numpy.select([numpy.greater(delay, 3/2),True], [dt*(b1h_ + g1h_*m26) + x1,x1], default=numpy.nan)
-        ya2 = numpy.select([numpy.greater(delay, 3/2),True], [dt*(b2h_ + g2h_*m27) + x2,x2], default=numpy.nan)
-        ya3 = numpy.select([numpy.greater(delay, 3/2),True], [dt*(x1*(b2h_ + g2h_*m27) - x2*(b1h_ + g1h_*m26)) + x3,x3], default=numpy.nan)
-        ya4 = numpy.select([numpy.greater(delay, 3/2),True], [dt*(x1**2*(b2h_ + g2h_*m27) + (b1h_ + g1h_*m26)*(-x1*x2 - x3)) + x4,x4], default=numpy.nan)
-        ya5 = numpy.select([numpy.greater(delay, 3/2),True], [dt*(-x2**2*(b1h_ + g1h_*m26) + (b2h_ + g2h_*m27)*(x1*x2 - x3)) + x5,x5], default=numpy.nan)
-        xp1 = numpy.select([numpy.greater(delay, 1/2),True], [dt*(b1h_ + g1h_*m24) + ya1,ya1], default=numpy.nan)
-        xp2 = numpy.select([numpy.greater(delay, 1/2),True], [dt*(b2h_ + g2h_*m25) + ya2,ya2], default=numpy.nan)
-        xp3 = numpy.select([numpy.greater(delay, 1/2),True], [dt*(ya1*(b2h_ + g2h_*m25) - ya2*(b1h_ + g1h_*m24)) + ya3,ya3], default=numpy.nan)
-        xp4 = numpy.select([numpy.greater(delay, 1/2),True], [dt*(ya1**2*(b2h_ + g2h_*m25) + (b1h_ + g1h_*m24)*(-ya1*ya2 - ya3)) + ya4,ya4], default=numpy.nan)
-        xp5 = numpy.select([numpy.greater(delay, 1/2),True], [dt*(-ya2**2*(b1h_ + g1h_*m24) + (b2h_ + g2h_*m25)*(ya1*ya2 - ya3)) + ya5,ya5], default=numpy.nan)
+        ya1 = numpy.select([numpy.greater(delay, 3/2),True], [dt*(m26*(m48 + 1) + m49) + x1,x1], default=numpy.nan)
+        ya2 = numpy.select([numpy.greater(delay, 3/2),True], [dt*(m27*(m50 + 1) + m51) + x2,x2], default=numpy.nan)
+        ya3 = numpy.select([numpy.greater(delay, 3/2),True], [dt*(x1*(m27*(m50 + 1) + m51) - x2*(m26*(m48 + 1) + m49)) + x3,x3], default=numpy.nan)
+        ya4 = numpy.select([numpy.greater(delay, 3/2),True], [dt*(x1**2*(m27*(m50 + 1) + m51) + (m26*(m48 + 1) + m49)*(-x1*x2 - x3)) + x4,x4], default=numpy.nan)
+        ya5 = numpy.select([numpy.greater(delay, 3/2),True], [dt*(-x2**2*(m26*(m48 + 1) + m49) + (m27*(m50 + 1) + m51)*(x1*x2 - x3)) + x5,x5], default=numpy.nan)
+        xp1 = numpy.select([numpy.greater(delay, 1/2),True], [dt*(m24*(m48 + 1) + m49) + ya1,ya1], default=numpy.nan)
+        xp2 = numpy.select([numpy.greater(delay, 1/2),True], [dt*(m25*(m50 + 1) + m51) + ya2,ya2], default=numpy.nan)
+        xp3 = numpy.select([numpy.greater(delay, 1/2),True], [dt*(ya1*(m25*(m50 + 1) + m51) - ya2*(m24*(m48 + 1) + m49)) + ya3,ya3], default=numpy.nan)
+        xp4 = numpy.select([numpy.greater(delay, 1/2),True], [dt*(ya1**2*(m25*(m50 + 1) + m51) + (m24*(m48 + 1) + m49)*(-ya1*ya2 - ya3)) + ya4,ya4], default=numpy.nan)
+        xp5 = numpy.select([numpy.greater(delay, 1/2),True], [dt*(-ya2**2*(m24*(m48 + 1) + m49) + (m25*(m50 + 1) + m51)*(ya1*ya2 - ya3)) + ya5,ya5], default=numpy.nan)
         th_ = numpy.select([numpy.equal(started_b_, 1),numpy.greater(theta_fixed, 1/2),numpy.greater(xp1**2 + xp2**2, 0),True], [m1,theta_in,numpy.arctan2(xp2, xp1),0], default=numpy.nan)
-        xb1 = xp1*numpy.cos(th_) + xp2*numpy.sin(th_)
-        xb2 = -xp1*numpy.sin(th_) + xp2*numpy.cos(th_)
+        cos_th_ = numpy.cos(th_)
+        sin_th_ = numpy.sin(th_)
+        xb1 = cos_th_*xp1 + sin_th_*xp2
+        xb2 = cos_th_*xp2 - sin_th_*xp1
         xb3 = xp3
-        xb4 = xp4*numpy.cos(th_) + xp5*numpy.sin(th_)
-        xb5 = -xp4*numpy.sin(th_) + xp5*numpy.cos(th_)
+        xb4 = cos_th_*xp4 + sin_th_*xp5
+        xb5 = cos_th_*xp5 - sin_th_*xp4
         a_ = xb1**2
         zeta_ = (1/4)*(3*xb1*xb2 + 3*xb3)/alpha
         m_ = a_**2 + (1/3)*zeta_**2
@@ -2160,38 +2150,44 @@ def crosschain_digital_step_g0(x, m, t, alpha, dt, tol, u_max, u_min, theta, the
         r_ = numpy.sqrt(numpy.maximum(0, w2_))
         phiraw_ = numpy.arctan2((1/4)*r_*(3*xb1*xb2 + 3*xb3)/alpha, xb1*(r_**2 + 2*xb1**2))
         phi_ = phiraw_
+        cos_phi_ = numpy.cos(phi_)
+        sin_phi_ = numpy.sin(phi_)
         d_ = -2*alpha*r_*numpy.sin(phi_)*numpy.cos(phi_) + xb2
-        _c6 = alpha*(r_*r_*r_)
-        _c7 = numpy.cos(phi_)
-        _c8 = _c6*numpy.sin(phi_)
-        z1_ = -3/2*_c6*phi_ - 1/3*(_c7*_c7*_c7)*_c8 - 1/6*_c7*_c8 + xb4
-        _c9 = numpy.cos(phi_)
-        _c10 = alpha**2*(r_*r_*r_)
-        _c11 = numpy.sin(phi_)
-        _c12 = alpha*d_*r_**2
-        z2_ = (4/15)*_c10*(_c9*_c9*_c9*_c9*_c9) - 4/3*_c10*(_c9*_c9*_c9) + (8/3)*_c10*_c9 - 8/5*_c10 + (4/3)*(_c11*_c11*_c11)*_c12 - 4*_c11*_c12 + _c9*d_**2*r_ + xb5
+        _c0 = alpha*(r_*r_*r_)
+        _c1 = _c0*sin_phi_
+        z1_ = -3/2*_c0*phi_ - 1/3*_c1*(cos_phi_*cos_phi_*cos_phi_) - 1/6*_c1*cos_phi_ + xb4
+        _c2 = alpha**2*(r_*r_*r_)
+        _c3 = alpha*d_*r_**2
+        z2_ = (4/15)*_c2*(cos_phi_*cos_phi_*cos_phi_*cos_phi_*cos_phi_) - 4/3*_c2*(cos_phi_*cos_phi_*cos_phi_) + (8/3)*_c2*cos_phi_ - 8/5*_c2 + (4/3)*_c3*(sin_phi_*sin_phi_*sin_phi_) - 4*_c3*sin_phi_ + cos_phi_*d_**2*r_ + xb5
+        _c4 = numpy.pi*m5
+        _c5 = _c4 - phi_
+        phib_ = numpy.select([numpy.equal(m2, 3),True], [_c4 + numpy.arctan2(-numpy.sin(_c5), numpy.cos(_c5)),0], default=numpy.nan)
+        cphib_ = numpy.select([numpy.equal(m2, 3),True], [numpy.cos(phib_),0], default=numpy.nan)
+        sphib_ = numpy.select([numpy.equal(m2, 3),True], [numpy.sin(phib_),0], default=numpy.nan)
+        _c6 = (r_*r_*r_)
+        _c7 = _c6*alpha
+        _c8 = _c7*sphib_
+        rstar_ = numpy.select([numpy.equal(m2, 3),True], [numpy.maximum(0, _c6 + (2/3)*(-3/2*_c7*phib_ - 1/3*_c8*(cphib_*cphib_*cphib_) - 1/6*_c8*cphib_ + xb4)/(numpy.pi*alpha*m5))**(1/3),0], default=numpy.nan)
         xinf_ = numpy.maximum(numpy.maximum(numpy.maximum(numpy.maximum(abs(xp1), abs(xp2)), abs(xp3)), abs(xp4)), abs(xp5))
         done_b_ = numpy.select([numpy.logical_or(numpy.greater_equal(tol, xinf_), numpy.greater(m3, 1/2)),True], [1,0], default=numpy.nan)
-        _c13 = m8 - phi_
-        psiu_ = m8 + numpy.arctan2(-numpy.sin(_c13), numpy.cos(_c13))
-        _c14 = m7**(-1.0)
-        _c15 = numpy.cos(phi_)
-        _c16 = (r_*r_*r_)
-        _c17 = numpy.pi*m5
-        _c18 = _c17 - phi_
-        _c19 = _c17 + numpy.arctan2(-numpy.sin(_c18), numpy.cos(_c18))
-        _c20 = _c16*alpha
-        _c21 = numpy.cos(_c19)
-        _c22 = _c20*numpy.sin(_c19)
-        tauc_ = numpy.select([numpy.equal(m2, 1),numpy.equal(m2, 2),numpy.equal(m2, 3),numpy.equal(m2, 4),numpy.equal(m2, 5),numpy.equal(m2, 6),numpy.equal(m2, 7),True], [m7*xb2,m7*xb1,_c14*(-r_ + numpy.maximum(0, _c16 + (2/3)*(-3/2*_c19*_c20 - 1/3*(_c21*_c21*_c21)*_c22 - 1/6*_c21*_c22 + xb4)/(numpy.pi*alpha*m5))**(1/3))/_c15,(3/16)*_c14*z2_/(alpha**2*r_**2),m7*(m5 - psiu_)/m11,m5 - xb1,(m5 - r_)/abs(_c15),0], default=numpy.nan)
-        _c23 = m20 - phi_
-        psierr_ = numpy.select([numpy.logical_or(numpy.logical_or(numpy.equal(m2, 3), numpy.equal(m2, 4)), numpy.equal(m2, 7)),True], [numpy.arctan2(-numpy.sin(_c23), numpy.cos(_c23)),0], default=numpy.nan)
-        _c24 = 16*m10
-        _c25 = 4096*(m10*m10*m10)
-        outc_ = numpy.select([numpy.logical_and(numpy.equal(started_b_, 1), numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.less(_c24, abs(xb1)), numpy.less(_c24, abs(xb2))), numpy.less(_c25, abs(xb4))), numpy.less(_c25, abs(xb5))), numpy.greater(abs(xb3), 256*m10**2))),True], [1,0], default=numpy.nan)
-        stop_ = numpy.select([numpy.logical_and(numpy.logical_and(numpy.logical_and(numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.equal(m2, 3), numpy.equal(m2, 4)), numpy.equal(m2, 7)), numpy.greater_equal(m17, 3)), numpy.logical_or(numpy.greater_equal(m17, 3), numpy.greater(abs(psierr_), numpy.maximum(1/20, 12*sighat_/numpy.maximum(r_, tol))))), numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.equal(m2, 3), numpy.equal(m2, 4)), numpy.equal(m2, 7)), numpy.less(abs(m16) - abs(tauc_), (2/5)*m15 - m19 - 6*m51))), numpy.logical_or(numpy.greater(abs(psierr_), numpy.maximum(1/20, 12*sighat_/numpy.maximum(r_, tol))), numpy.less(abs(m16) - abs(tauc_), (2/5)*m15 - m19 - 6*m51))),True], [1,0], default=numpy.nan)
+        _c9 = m8 - phi_
+        psiu_ = numpy.select([numpy.equal(m2, 5),True], [m8 + numpy.arctan2(-numpy.sin(_c9), numpy.cos(_c9)),m8], default=numpy.nan)
+        _c10 = m7**(-1.0)
+        tauc_ = numpy.select([numpy.equal(m2, 1),numpy.equal(m2, 2),numpy.equal(m2, 3),numpy.equal(m2, 4),numpy.equal(m2, 5),numpy.equal(m2, 6),numpy.equal(m2, 7),True], [m7*xb2,m7*xb1,_c10*(-r_ + rstar_)/cos_phi_,(3/16)*_c10*z2_/(alpha**2*r_**2),m7*(m5 - psiu_)/m11,m5 - xb1,(m5 - r_)/abs(cos_phi_),0], default=numpy.nan)
+        _c11 = m20 - phi_
+        psierr_ = numpy.select([numpy.logical_or(numpy.logical_or(numpy.equal(m2, 3), numpy.equal(m2, 4)), numpy.equal(m2, 7)),True], [numpy.arctan2(-numpy.sin(_c11), numpy.cos(_c11)),0], default=numpy.nan)
+        _c12 = 16*m10
+        _c13 = 4096*(m10*m10*m10)
+        outc_ = numpy.select([numpy.logical_and(numpy.equal(started_b_, 1), numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.less(_c12, abs(xb1)), numpy.less(_c12, abs(xb2))), numpy.less(_c13, abs(xb4))), numpy.less(_c13, abs(xb5))), numpy.greater(abs(xb3), 256*m10**2))),True], [1,0], default=numpy.nan)
+        _c14 = numpy.equal(m2, 3)
+        _c15 = numpy.equal(m2, 4)
+        _c16 = numpy.equal(m2, 7)
+        _c17 = numpy.greater_equal(m17, 3)
+        _c18 = numpy.greater(abs(psierr_), numpy.maximum(1/20, 12*sighat_/numpy.maximum(r_, tol)))
+        _c19 = numpy.less(abs(m16) - abs(tauc_), (2/5)*m15 - m19 - 6*m55)
+        stop_ = numpy.select([numpy.logical_and(numpy.logical_and(numpy.logical_and(numpy.logical_or(_c17, _c18), numpy.logical_or(_c18, _c19)), numpy.logical_or(numpy.logical_or(numpy.logical_or(_c14, _c15), _c16), _c17)), numpy.logical_or(numpy.logical_or(numpy.logical_or(_c14, _c15), _c16), _c19)),True], [1,0], default=numpy.nan)
         over_ = numpy.select([numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.greater_equal(m18, 4), numpy.greater(outc_, 1/2)), numpy.greater(stop_, 1/2)), numpy.not_equal(started_b_, 1)), numpy.greater_equal(m19, abs(tauc_))),True], [1,0], default=numpy.nan)
-        cycend_ = numpy.select([numpy.logical_and(numpy.logical_and(numpy.equal(started_b_, 1), numpy.greater(over_, 1/2)), numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.equal(m2, 1), numpy.greater(outc_, 1/2)), numpy.logical_and(numpy.greater_equal(m56, 5), numpy.greater(stop_, 1/2))), numpy.logical_and(numpy.equal(m2, 2), numpy.less_equal(abs(xb2), (1/8)*tol)))),True], [1,0], default=numpy.nan)
+        cycend_ = numpy.select([numpy.logical_and(numpy.logical_and(numpy.equal(started_b_, 1), numpy.greater(over_, 1/2)), numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.equal(m2, 1), numpy.greater(outc_, 1/2)), numpy.logical_and(numpy.greater_equal(m60, 5), numpy.greater(stop_, 1/2))), numpy.logical_and(numpy.equal(m2, 2), numpy.less_equal(abs(xb2), (1/8)*tol)))),True], [1,0], default=numpy.nan)
         cyclen_ = numpy.select([numpy.logical_or(numpy.greater(cycend_, 1/2), numpy.not_equal(started_b_, 1)),True], [m4 + 1,m4], default=numpy.nan)
         kk_ = numpy.select([numpy.less_equal(cyclen_, 1),True], [1,numpy.minimum(4, (3/100)/dt)], default=numpy.nan)
         rmaxn_ = numpy.select([numpy.not_equal(cyclen_, m4),True], [r_,numpy.maximum(m12, r_)], default=numpy.nan)
@@ -2212,79 +2208,87 @@ def crosschain_digital_step_g0(x, m, t, alpha, dt, tol, u_max, u_min, theta, the
         rc_ = ((r_*r_*r_) + (2/3)*abs(z1_)/(numpy.pi*alpha))**(1/3)
         rg_ = (1/4)*2**(2/3)*3**(1/3)*abs(z2_)**(1/3)/alpha**(2/3)
         rgc_ = ((rg_*rg_*rg_) + (2/3)*abs(z1_)/(numpy.pi*alpha))**(1/3)
-        _c26 = alpha**2
-        costn_ = rn_ + numpy.select([numpy.greater(rn_, 0),True], [(3/16)*abs(-16/5*_c26*(-(r_*r_*r_) + (rn_*rn_*rn_)) + z2_)/(_c26*rn_**2),numpy.inf], default=numpy.nan) + abs(psi_ - numpy.pi*snear_) + abs(r_ - rn_)
-        _c27 = alpha**2
-        costc_ = rc_ + numpy.select([numpy.greater(rc_, 0),True], [(3/16)*abs(-16/5*_c27*(-(r_*r_*r_) + (rc_*rc_*rc_)) + z2_)/(_c27*rc_**2),numpy.inf], default=numpy.nan) + abs(psi_ - numpy.pi*scon_) + abs(r_ - rc_)
-        _c28 = alpha**2
-        costg_ = numpy.select([numpy.greater(rg_, (1000000001/1000000000)*r_),True], [-r_ + 2*rgc_ + numpy.select([numpy.greater(rgc_, 0),True], [(3/16)*abs(-16/5*_c28*(-(rg_*rg_*rg_) + (rgc_*rgc_*rgc_)) + z2_)/(_c28*rgc_**2),numpy.inf], default=numpy.nan) + abs(psi_) + numpy.pi,numpy.inf], default=numpy.nan)
+        _c20 = alpha**2
+        costn_ = rn_ + numpy.select([numpy.greater(rn_, 0),True], [(3/16)*abs(-16/5*_c20*(-(r_*r_*r_) + (rn_*rn_*rn_)) + z2_)/(_c20*rn_**2),numpy.inf], default=numpy.nan) + abs(psi_ - numpy.pi*snear_) + abs(r_ - rn_)
+        _c21 = alpha**2
+        costc_ = rc_ + numpy.select([numpy.greater(rc_, 0),True], [(3/16)*abs(-16/5*_c21*(-(r_*r_*r_) + (rc_*rc_*rc_)) + z2_)/(_c21*rc_**2),numpy.inf], default=numpy.nan) + abs(psi_ - numpy.pi*scon_) + abs(r_ - rc_)
+        _c22 = alpha**2
+        costg_ = numpy.select([numpy.greater(rg_, (1000000001/1000000000)*r_),True], [-r_ + 2*rgc_ + numpy.select([numpy.greater(rgc_, 0),True], [(3/16)*abs(-16/5*_c22*(-(rg_*rg_*rg_) + (rgc_*rgc_*rgc_)) + z2_)/(_c22*rgc_**2),numpy.inf], default=numpy.nan) + abs(psi_) + numpy.pi,numpy.inf], default=numpy.nan)
         choice_ = numpy.select([numpy.logical_and(numpy.logical_and(numpy.equal(cyclen_, m4), numpy.greater(m13, 1/2)), numpy.logical_or(numpy.less(costg_, 1.0e+300), numpy.less(m13, 5/2))),True], [m13 - 1,numpy.select([numpy.less(costg_, numpy.minimum(costc_, costn_)),numpy.greater_equal(costc_, costn_),True], [2,0,1], default=numpy.nan)], default=numpy.nan)
-        _c29 = (1/2)*numpy.pi
-        _c30 = abs(psi_)
-        _c31 = -_c29 + _c30
-        costd_ = r_ + numpy.select([numpy.greater(r_, 0),True], [(3/16)*abs(z2_)/(alpha**2*r_**2),numpy.inf], default=numpy.nan) + numpy.select([numpy.not_equal(d2_point, 0),numpy.less(_c29, _c30),True], [abs(_c29*d2_point - psi_),_c31,-_c31], default=numpy.nan)
+        _c23 = (1/2)*numpy.pi
+        _c24 = abs(psi_)
+        _c25 = -_c23 + _c24
+        costd_ = r_ + numpy.select([numpy.greater(r_, 0),True], [(3/16)*abs(z2_)/(alpha**2*r_**2),numpy.inf], default=numpy.nan) + numpy.select([numpy.not_equal(d2_point, 0),numpy.less(_c23, _c24),True], [abs(_c23*d2_point - psi_),_c25,-_c25], default=numpy.nan)
         costgd_ = numpy.select([numpy.greater(rg_, (1000000001/1000000000)*r_),True], [-r_ + 2*rg_ + numpy.select([numpy.greater(rg_, 0),True], [(3/16)*abs(z2_)/(alpha**2*rg_**2),numpy.inf], default=numpy.nan) + abs(psi_) + (1/2)*numpy.pi,numpy.inf], default=numpy.nan)
         grow2_ = numpy.select([numpy.logical_and(numpy.logical_and(numpy.equal(cyclen_, m4), numpy.greater(m14, 1/2)), numpy.logical_or(numpy.less(costgd_, 1.0e+300), numpy.less(m14, 3/2))),True], [m14 - 1,numpy.select([numpy.greater(costd_, costgd_),True], [1,0], default=numpy.nan)], default=numpy.nan)
         branch_ = numpy.select([numpy.greater_equal(xb4, 0),True], [1,-1], default=numpy.nan)
         phifar_ = numpy.pi*branch_
-        _c32 = alpha*(r_*r_*r_)
-        _c33 = numpy.cos(phifar_)
-        _c34 = _c32*numpy.sin(phifar_)
-        z1far_ = -3/2*_c32*phifar_ - 1/3*(_c33*_c33*_c33)*_c34 - 1/6*_c33*_c34 + xb4
+        _c26 = alpha*(r_*r_*r_)
+        _c27 = numpy.cos(phifar_)
+        _c28 = _c26*numpy.sin(phifar_)
+        z1far_ = -3/2*_c26*phifar_ - 1/3*(_c27*_c27*_c27)*_c28 - 1/6*_c27*_c28 + xb4
         z1eff_ = numpy.select([numpy.greater_equal(abs(psi_), numpy.pi - ephi_),True], [z1far_,z1_], default=numpy.nan)
-        _c35 = numpy.sin(phifar_)
-        g1far_ = -1/2*alpha*r_**2*(2*(_c35*_c35*_c35*_c35*_c35) - 5*(_c35*_c35*_c35) + 3*_c35 + 9*phifar_*numpy.cos(phifar_))
-        _c36 = numpy.sin(phi_)
-        g2_ = -8/15*alpha**2*r_**2*(4*(_c36*_c36*_c36*_c36*_c36*_c36) - 12*(_c36*_c36*_c36*_c36) + 27*_c36**2 + 9*numpy.cos(phi_) - 9)
-        _c37 = numpy.less(need1_, 1/2)
-        _c38 = numpy.less(need2_, 1/2)
-        _c39 = numpy.greater_equal(er_, abs(xb1))
-        _c40 = abs(z1eff_)
-        _c41 = numpy.logical_or(numpy.greater_equal(ez_, _c40), numpy.greater(steer1_, 1/2))
-        _c42 = abs(z2_)
-        _c43 = numpy.logical_or(numpy.greater_equal(ez_, _c42), numpy.greater(steer2_, 1/2))
-        _c44 = numpy.less_equal(abs(xb3), numpy.sqrt(er_)*numpy.sqrt(ez_))
-        _c45 = abs(psi_)
-        _c46 = numpy.greater_equal(ephi_, _c45)
-        _c47 = numpy.logical_or(numpy.greater(need1_, 1/2), numpy.logical_and(numpy.less(ez_, _c40), numpy.less(steer1_, 1/2)))
-        _c48 = numpy.logical_or(numpy.greater(need2_, 1/2), numpy.logical_and(numpy.less(ez_, _c42), numpy.less(steer2_, 1/2)))
-        _c49 = (1/2)*numpy.pi
-        mode_ = numpy.select([numpy.logical_and(numpy.logical_and(numpy.logical_and(numpy.logical_and(numpy.logical_and(_c37, _c38), _c39), _c41), _c43), _c44),numpy.logical_and(_c39, _c44),numpy.logical_and(numpy.logical_and(numpy.logical_and(numpy.logical_and(_c37, _c38), _c41), _c43), _c46),numpy.logical_and(_c46, numpy.logical_or(numpy.logical_and(_c47, numpy.equal(choice_, 2)), numpy.logical_and(numpy.logical_and(numpy.logical_and(_c37, _c41), _c48), numpy.equal(grow2_, 1)))),numpy.logical_and(numpy.logical_and(_c47, numpy.not_equal(choice_, 2)), numpy.greater_equal(_c45, numpy.pi - ephi_)),numpy.logical_and(numpy.logical_and(numpy.logical_and(_c37, _c41), _c48), numpy.logical_or(numpy.logical_and(numpy.equal(d2_point, 0), numpy.greater_equal(ephi_, abs(_c45 - _c49))), numpy.logical_and(numpy.not_equal(d2_point, 0), numpy.greater_equal(ephi_, abs(_c49*d2_point - psi_))))),True], [numpy.select([numpy.greater_equal(er_, abs(xb2)),True], [0,1], default=numpy.nan),6,2,7,3,4,5], default=numpy.nan)
-        _c50 = numpy.select([numpy.greater_equal(numpy.cos(phi_), 0),True], [1,-1], default=numpy.nan)
-        mu1_ = numpy.select([numpy.equal(mode_, 2),numpy.equal(mode_, 3),numpy.equal(mode_, 4),numpy.equal(mode_, 7),True], [-_c50,-numpy.select([numpy.greater_equal(g1far_*z1far_, 0),True], [1,-1], default=numpy.nan),-numpy.select([numpy.greater_equal(g2_*z2_, 0),True], [1,-1], default=numpy.nan),_c50,0], default=numpy.nan)
-        _c51 = abs(psi_)
-        _c52 = numpy.select([numpy.greater_equal(psi_, 0),True], [1,-1], default=numpy.nan)
-        _c53 = -_c52
-        _c54 = (1/2)*numpy.pi
-        mu2_ = numpy.select([numpy.equal(mode_, 5),True], [numpy.select([numpy.greater_equal(_c51, numpy.pi - ephi_),numpy.logical_or(numpy.greater(need1_, 1/2), numpy.logical_and(numpy.less(steer1_, 1/2), numpy.less(ez_, abs(z1eff_)))),numpy.logical_or(numpy.greater(need2_, 1/2), numpy.logical_and(numpy.less(steer2_, 1/2), numpy.less(ez_, abs(z2_)))),True], [-branch_,numpy.select([numpy.equal(choice_, 2),numpy.equal(choice_, 0),True], [_c53,snear_,scon_], default=numpy.nan),numpy.select([numpy.equal(grow2_, 1),numpy.not_equal(d2_point, 0),numpy.greater(_c51, _c54),True], [_c53,numpy.select([numpy.greater_equal(_c54*d2_point - psi_, 0),True], [1,-1], default=numpy.nan),_c53,_c52], default=numpy.nan),_c53], default=numpy.nan),0], default=numpy.nan)
-        ub1_ = numpy.select([numpy.equal(mode_, 1),numpy.equal(mode_, 6),numpy.equal(mode_, 0),True], [0,1,0,mu1_*numpy.cos(phi_)**2 - mu2_*r_*numpy.sin(phi_)], default=numpy.nan)
-        _c55 = mu2_*r_
-        _c56 = numpy.sin(phi_)
-        ub2_ = numpy.select([numpy.equal(mode_, 1),numpy.logical_or(numpy.equal(mode_, 0), numpy.equal(mode_, 6)),True], [-numpy.select([numpy.greater_equal(xb2, 0),True], [1,-1], default=numpy.nan),0,-2/3*alpha*(6*_c55*_c56**2 - 3*_c55 + 4*(_c56*_c56*_c56)*mu1_ - 6*_c56*mu1_)], default=numpy.nan)
-        _c57 = numpy.equal(started_b_, 1)
-        _c58 = numpy.greater(cycend_, 1/2)
-        _c59 = numpy.greater(m48, 1/2)
-        nstall_ = numpy.select([numpy.logical_and(numpy.logical_and(numpy.logical_and(_c57, _c58), _c59), numpy.greater(size_, (9/10)*m10)),numpy.logical_and(numpy.logical_and(_c57, _c58), _c59),True], [m22 + 1,0,m22], default=numpy.nan)
-        npend_ = numpy.select([numpy.greater(m49, 1/2),numpy.greater_equal(nstall_, 3),numpy.logical_or(numpy.greater_equal(m23, 1500), numpy.greater(cyclen_, 60)),True], [m49,2,4,0], default=numpy.nan)
-        _c60 = numpy.less(m50, 4)
-        nfin_ = numpy.select([numpy.logical_and(_c60, numpy.less(floor_, abs(xb1))),numpy.logical_and(_c60, numpy.less(floor_, abs(xb2))),True], [2,1,0], default=numpy.nan)
-        _c61 = abs(xb1)
-        _c62 = 16*m21
-        _c63 = abs(xb2)
-        _c64 = 4096*(m21*m21*m21)
-        nstatus_ = numpy.select([numpy.logical_and(numpy.equal(started_b_, 1), numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.greater(_c61, _c62), numpy.less(_c62, _c63)), numpy.less(_c64, abs(xb4))), numpy.less(_c64, abs(xb5))), numpy.greater(abs(xb3), 256*m21**2))),numpy.logical_and(numpy.equal(nfin_, 0), numpy.greater(npend_, 1/2)),numpy.logical_and(numpy.logical_and(numpy.logical_and(numpy.equal(mode_, 0), numpy.less_equal(_c61, floor_)), numpy.less_equal(_c63, floor_)), numpy.greater(floor_, (1/8)*tol)),True], [3,npend_,5,0], default=numpy.nan)
-        _c65 = numpy.greater(abs(xb2), floor_)
-        _c66 = numpy.equal(mode_, 0)
-        nmode_ = numpy.select([numpy.greater(npend_, 1/2),numpy.logical_and(numpy.logical_and(_c65, numpy.equal(m2, 2)), numpy.equal(started_b_, 1)),numpy.logical_and(_c66, numpy.less(floor_, abs(xb1))),numpy.logical_and(_c65, _c66),_c66,True], [nfin_,1,2,1,6,mode_], default=numpy.nan)
+        _c29 = numpy.sin(phifar_)
+        g1far_ = -1/2*alpha*r_**2*(2*(_c29*_c29*_c29*_c29*_c29) - 5*(_c29*_c29*_c29) + 3*_c29 + 9*phifar_*numpy.cos(phifar_))
+        g2_ = -8/15*alpha**2*r_**2*(9*cos_phi_ + 4*(sin_phi_*sin_phi_*sin_phi_*sin_phi_*sin_phi_*sin_phi_) - 12*(sin_phi_*sin_phi_*sin_phi_*sin_phi_) + 27*sin_phi_**2 - 9)
+        _c30 = numpy.less(need1_, 1/2)
+        _c31 = numpy.less(need2_, 1/2)
+        _c32 = numpy.greater_equal(er_, abs(xb1))
+        _c33 = abs(z1eff_)
+        _c34 = numpy.logical_or(numpy.greater_equal(ez_, _c33), numpy.greater(steer1_, 1/2))
+        _c35 = abs(z2_)
+        _c36 = numpy.logical_or(numpy.greater_equal(ez_, _c35), numpy.greater(steer2_, 1/2))
+        _c37 = numpy.less_equal(abs(xb3), numpy.sqrt(er_)*numpy.sqrt(ez_))
+        _c38 = abs(psi_)
+        _c39 = numpy.greater_equal(ephi_, _c38)
+        _c40 = numpy.logical_or(numpy.greater(need1_, 1/2), numpy.logical_and(numpy.less(ez_, _c33), numpy.less(steer1_, 1/2)))
+        _c41 = numpy.logical_or(numpy.greater(need2_, 1/2), numpy.logical_and(numpy.less(ez_, _c35), numpy.less(steer2_, 1/2)))
+        _c42 = (1/2)*numpy.pi
+        mode_ = numpy.select([numpy.logical_and(numpy.logical_and(numpy.logical_and(numpy.logical_and(numpy.logical_and(_c30, _c31), _c32), _c34), _c36), _c37),numpy.logical_and(_c32, _c37),numpy.logical_and(numpy.logical_and(numpy.logical_and(numpy.logical_and(_c30, _c31), _c34), _c36), _c39),numpy.logical_and(_c39, numpy.logical_or(numpy.logical_and(_c40, numpy.equal(choice_, 2)), numpy.logical_and(numpy.logical_and(numpy.logical_and(_c30, _c34), _c41), numpy.equal(grow2_, 1)))),numpy.logical_and(numpy.logical_and(_c40, numpy.not_equal(choice_, 2)), numpy.greater_equal(_c38, numpy.pi - ephi_)),numpy.logical_and(numpy.logical_and(numpy.logical_and(_c30, _c34), _c41), numpy.logical_or(numpy.logical_and(numpy.equal(d2_point, 0), numpy.greater_equal(ephi_, abs(_c38 - _c42))), numpy.logical_and(numpy.not_equal(d2_point, 0), numpy.greater_equal(ephi_, abs(_c42*d2_point - psi_))))),True], [numpy.select([numpy.greater_equal(er_, abs(xb2)),True], [0,1], default=numpy.nan),6,2,7,3,4,5], default=numpy.nan)
+        _c43 = numpy.select([numpy.greater_equal(cos_phi_, 0),True], [1,-1], default=numpy.nan)
+        mu1_ = numpy.select([numpy.equal(mode_, 2),numpy.equal(mode_, 3),numpy.equal(mode_, 4),numpy.equal(mode_, 7),True], [-_c43,-numpy.select([numpy.greater_equal(g1far_*z1far_, 0),True], [1,-1], default=numpy.nan),-numpy.select([numpy.greater_equal(g2_*z2_, 0),True], [1,-1], default=numpy.nan),_c43,0], default=numpy.nan)
+        _c44 = abs(psi_)
+        _c45 = numpy.select([numpy.greater_equal(psi_, 0),True], [1,-1], default=numpy.nan)
+        _c46 = -_c45
+        _c47 = (1/2)*numpy.pi
+        mu2_ = numpy.select([numpy.equal(mode_, 5),True], [numpy.select([numpy.greater_equal(_c44, numpy.pi - ephi_),numpy.logical_or(numpy.greater(need1_, 1/2), numpy.logical_and(numpy.less(steer1_, 1/2), numpy.less(ez_, abs(z1eff_)))),numpy.logical_or(numpy.greater(need2_, 1/2), numpy.logical_and(numpy.less(steer2_, 1/2), numpy.less(ez_, abs(z2_)))),True], [-branch_,numpy.select([numpy.equal(choice_, 2),numpy.equal(choice_, 0),True], [_c46,snear_,scon_], default=numpy.nan),numpy.select([numpy.equal(grow2_, 1),numpy.not_equal(d2_point, 0),numpy.greater(_c44, _c47),True], [_c46,numpy.select([numpy.greater_equal(_c47*d2_point - psi_, 0),True], [1,-1], default=numpy.nan),_c46,_c45], default=numpy.nan),_c46], default=numpy.nan),0], default=numpy.nan)
+        ub1_ = numpy.select([numpy.equal(mode_, 1),numpy.equal(mode_, 6),numpy.equal(mode_, 0),True], [0,1,0,cos_phi_**2*mu1_ - mu2_*r_*sin_phi_], default=numpy.nan)
+        _c48 = mu2_*r_
+        ub2_ = numpy.select([numpy.equal(mode_, 1),numpy.logical_or(numpy.equal(mode_, 0), numpy.equal(mode_, 6)),True], [-numpy.select([numpy.greater_equal(xb2, 0),True], [1,-1], default=numpy.nan),0,-2/3*alpha*(6*_c48*sin_phi_**2 - 3*_c48 + 4*mu1_*(sin_phi_*sin_phi_*sin_phi_) - 6*mu1_*sin_phi_)], default=numpy.nan)
+        _c49 = numpy.equal(started_b_, 1)
+        _c50 = numpy.greater(cycend_, 1/2)
+        _c51 = numpy.greater(m52, 1/2)
+        nstall_ = numpy.select([numpy.logical_and(numpy.logical_and(numpy.logical_and(_c49, _c50), _c51), numpy.greater(size_, (9/10)*m10)),numpy.logical_and(numpy.logical_and(_c49, _c50), _c51),True], [m22 + 1,0,m22], default=numpy.nan)
+        npend_ = numpy.select([numpy.greater(m53, 1/2),numpy.greater_equal(nstall_, 3),numpy.logical_or(numpy.greater_equal(m23, 1500), numpy.greater(cyclen_, 60)),True], [m53,2,4,0], default=numpy.nan)
+        _c52 = numpy.less(m54, 4)
+        nfin_ = numpy.select([numpy.logical_and(_c52, numpy.less(floor_, abs(xb1))),numpy.logical_and(_c52, numpy.less(floor_, abs(xb2))),True], [2,1,0], default=numpy.nan)
+        _c53 = abs(xb1)
+        _c54 = 16*m21
+        _c55 = abs(xb2)
+        _c56 = 4096*(m21*m21*m21)
+        nstatus_ = numpy.select([numpy.logical_and(numpy.equal(started_b_, 1), numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.greater(_c53, _c54), numpy.less(_c54, _c55)), numpy.less(_c56, abs(xb4))), numpy.less(_c56, abs(xb5))), numpy.greater(abs(xb3), 256*m21**2))),numpy.logical_and(numpy.equal(nfin_, 0), numpy.greater(npend_, 1/2)),numpy.logical_and(numpy.logical_and(numpy.logical_and(numpy.equal(mode_, 0), numpy.less_equal(_c53, floor_)), numpy.less_equal(_c55, floor_)), numpy.greater(floor_, (1/8)*tol)),True], [3,npend_,5,0], default=numpy.nan)
+        _c57 = numpy.less(floor_, abs(xb2))
+        _c58 = numpy.equal(mode_, 0)
+        nmode_ = numpy.select([numpy.greater(npend_, 1/2),numpy.logical_and(numpy.logical_and(_c57, numpy.equal(m2, 2)), numpy.equal(started_b_, 1)),numpy.logical_and(_c58, numpy.less(floor_, abs(xb1))),numpy.logical_and(_c57, _c58),_c58,True], [nfin_,1,2,1,6,mode_], default=numpy.nan)
         psi0_ = numpy.select([numpy.greater_equal(abs(psi_), numpy.pi - ephi_),True], [numpy.pi*branch_,psi_], default=numpy.nan)
         nsign_ = numpy.select([numpy.equal(nmode_, 1),numpy.equal(nmode_, 2),numpy.logical_or(numpy.equal(nmode_, 3), numpy.equal(nmode_, 4)),numpy.equal(nmode_, 5),numpy.equal(nmode_, 7),True], [numpy.select([numpy.greater_equal(xb2, 0),True], [1,-1], default=numpy.nan),numpy.select([numpy.greater_equal(xb1, 0),True], [1,-1], default=numpy.nan),mu1_,mu2_,mu1_,1], default=numpy.nan)
-        _c67 = numpy.pi**(-1.0)
-        _c68 = 2*_c67*(2*ephi_*nsign_ + psi0_)
-        _c69 = (1/2)*numpy.pi
-        _c70 = numpy.select([numpy.equal(mode_, 6),True], [((2/3)*_c67*abs(xb4)/alpha + (3/16)*abs(xb5)/alpha**2)**(1/3),rg_], default=numpy.nan)
-        ntarget_ = numpy.select([numpy.equal(nmode_, 3),numpy.equal(nmode_, 5),numpy.logical_or(numpy.equal(nmode_, 6), numpy.equal(nmode_, 7)),True], [branch_,numpy.select([numpy.greater(nsign_, 0),True], [_c69*(numpy.floor(_c68) + 1),_c69*(numpy.ceil(_c68) - 1)], default=numpy.nan),_c70,0], default=numpy.nan)
-        _c71 = nsign_**(-1.0)
-        _c72 = numpy.cos(phi_)
+        _c59 = numpy.pi**(-1.0)
+        _c60 = 2*_c59*(2*ephi_*nsign_ + psi0_)
+        _c61 = (1/2)*numpy.pi
+        ntarget_ = numpy.select([numpy.equal(nmode_, 3),numpy.equal(nmode_, 5),numpy.logical_or(numpy.equal(nmode_, 6), numpy.equal(nmode_, 7)),True], [branch_,numpy.select([numpy.greater(nsign_, 0),True], [_c61*(numpy.floor(_c60) + 1),_c61*(numpy.ceil(_c60) - 1)], default=numpy.nan),numpy.select([numpy.equal(mode_, 6),True], [((2/3)*_c59*abs(xb4)/alpha + (3/16)*abs(xb5)/alpha**2)**(1/3),rg_], default=numpy.nan),0], default=numpy.nan)
+        _c62 = nsign_**(-1.0)
+        _c63 = (r_*r_*r_)
+        _c64 = numpy.pi*ntarget_
+        _c65 = _c64 - phi_
+        _c66 = _c64 + numpy.arctan2(-numpy.sin(_c65), numpy.cos(_c65))
+        _c67 = _c63*alpha
+        _c68 = numpy.cos(_c66)
+        _c69 = _c67*numpy.sin(_c66)
+        tau0_ = numpy.select([numpy.equal(nmode_, 1),numpy.equal(nmode_, 2),numpy.equal(nmode_, 3),numpy.equal(nmode_, 4),numpy.equal(nmode_, 5),numpy.equal(nmode_, 6),numpy.equal(nmode_, 7),True], [abs(xb2),abs(xb1),_c62*(-r_ + numpy.maximum(0, _c63 + (2/3)*(-3/2*_c66*_c67 - 1/3*(_c68*_c68*_c68)*_c69 - 1/6*_c68*_c69 + xb4)/(numpy.pi*alpha*ntarget_))**(1/3))/cos_phi_,(3/16)*_c62*z2_/(alpha**2*r_**2),nsign_*(ntarget_ - psi0_)/kk_,ntarget_ - xb1,(ntarget_ - r_)/abs(cos_phi_),0], default=numpy.nan)
+        _c70 = r_**2
+        nnoise_ = sighat_*numpy.select([numpy.equal(nmode_, 3),numpy.equal(nmode_, 4),numpy.equal(nmode_, 5),True], [2,(3*_c70 + 1)/numpy.maximum(floor_, (16/3)*_c70*alpha**2),1/(kk_*numpy.maximum(floor_, r_)),1], default=numpy.nan)
+        _c71 = abs(tau0_)
+        _c72 = ez_/numpy.maximum(_c71, floor_)
         _c73 = (r_*r_*r_)
         _c74 = numpy.pi*ntarget_
         _c75 = _c74 - phi_
@@ -2292,19 +2296,27 @@ def crosschain_digital_step_g0(x, m, t, alpha, dt, tol, u_max, u_min, theta, the
         _c77 = _c73*alpha
         _c78 = numpy.cos(_c76)
         _c79 = _c77*numpy.sin(_c76)
-        tau0_ = numpy.select([numpy.equal(nmode_, 1),numpy.equal(nmode_, 2),numpy.equal(nmode_, 3),numpy.equal(nmode_, 4),numpy.equal(nmode_, 5),numpy.equal(nmode_, 6),numpy.equal(nmode_, 7),True], [abs(xb2),abs(xb1),_c71*(-r_ + numpy.maximum(0, _c73 + (2/3)*(-3/2*_c76*_c77 - 1/3*(_c78*_c78*_c78)*_c79 - 1/6*_c78*_c79 + xb4)/(numpy.pi*alpha*ntarget_))**(1/3))/_c72,(3/16)*_c71*z2_/(alpha**2*r_**2),nsign_*(ntarget_ - psi0_)/kk_,ntarget_ - xb1,(ntarget_ - r_)/abs(_c72),0], default=numpy.nan)
-        _c80 = r_**2
-        nnoise_ = sighat_*numpy.select([numpy.equal(nmode_, 3),numpy.equal(nmode_, 4),numpy.equal(nmode_, 5),True], [2,(3*_c80 + 1)/numpy.maximum(floor_, (16/3)*_c80*alpha**2),1/(kk_*numpy.maximum(floor_, r_)),1], default=numpy.nan)
-        _c81 = abs(tau0_)
-        _c82 = ez_/numpy.maximum(_c81, floor_)
-        _c83 = (r_*r_*r_)
-        _c84 = numpy.pi*ntarget_
-        _c85 = _c84 - phi_
-        _c86 = _c84 + numpy.arctan2(-numpy.sin(_c85), numpy.cos(_c85))
-        _c87 = _c83*alpha
-        _c88 = numpy.cos(_c86)
-        _c89 = _c87*numpy.sin(_c86)
-        narrive_ = numpy.maximum(2*nnoise_, numpy.select([numpy.logical_or(numpy.equal(nmode_, 1), numpy.equal(nmode_, 2)),numpy.equal(nmode_, 3),numpy.equal(nmode_, 4),numpy.equal(nmode_, 5),True], [floor_,ez_/(_c82 + 9*numpy.pi*alpha*numpy.maximum(r_, numpy.maximum(0, _c83 + (2/3)*(-3/2*_c86*_c87 - 1/3*(_c88*_c88*_c88)*_c89 - 1/6*_c88*_c89 + xb4)/(numpy.pi*alpha*ntarget_))**(1/3))**2),ez_/(_c82 + (32/3)*alpha**2*r_**2),numpy.maximum(1/8000, (1/8)*ephi_)/kk_,(1/1000)*_c81 + floor_], default=numpy.nan))
+        narrive_ = numpy.maximum(2*nnoise_, numpy.select([numpy.logical_or(numpy.equal(nmode_, 1), numpy.equal(nmode_, 2)),numpy.equal(nmode_, 3),numpy.equal(nmode_, 4),numpy.equal(nmode_, 5),True], [floor_,ez_/(_c72 + 9*numpy.pi*alpha*numpy.maximum(r_, numpy.maximum(0, _c73 + (2/3)*(-3/2*_c76*_c77 - 1/3*(_c78*_c78*_c78)*_c79 - 1/6*_c78*_c79 + xb4)/(numpy.pi*alpha*ntarget_))**(1/3))**2),ez_/(_c72 + (32/3)*alpha**2*r_**2),numpy.maximum(1/8000, (1/8)*ephi_)/kk_,(1/1000)*_c71 + floor_], default=numpy.nan))
+        _c80 = (1/2)*dt**2
+        det1_ = -sa1n_**2 + (_c80 + s111n_)*(_c80 + saa1n_)
+        _c81 = (1/2)*dt**2
+        g1h_ = numpy.maximum(1/2, numpy.minimum(2, (-sa1n_*sx1n_ + (_c81 + s111n_)*(_c81 + sxa1n_))/det1_))
+        _c82 = (1/2)*dt**2
+        braw1_ = (-sa1n_*(_c82 + sxa1n_) + sx1n_*(_c82 + saa1n_))/det1_
+        se1_ = numpy.sqrt(m43*((1/2)*dt**2 + saa1n_)/det1_)/numpy.sqrt(numpy.maximum(1, m45))
+        b1h_ = numpy.select([numpy.greater(abs(braw1_), 4*se1_),True], [numpy.maximum(-1/10, numpy.minimum(1/10, braw1_)),0], default=numpy.nan)
+        _c83 = (1/2)*dt**2
+        det2_ = -sa2n_**2 + (_c83 + s112n_)*(_c83 + saa2n_)
+        _c84 = (1/2)*dt**2
+        g2h_ = numpy.maximum(1/2, numpy.minimum(2, (-sa2n_*sx2n_ + (_c84 + s112n_)*(_c84 + sxa2n_))/det2_))
+        _c85 = (1/2)*dt**2
+        braw2_ = (-sa2n_*(_c85 + sxa2n_) + sx2n_*(_c85 + saa2n_))/det2_
+        se2_ = numpy.sqrt(m44*((1/2)*dt**2 + saa2n_)/det2_)/numpy.sqrt(numpy.maximum(1, m45))
+        b2h_ = numpy.select([numpy.greater(abs(braw2_), 4*se2_),True], [numpy.maximum(-1/10, numpy.minimum(1/10, braw2_)),0], default=numpy.nan)
+        ga1_ = numpy.select([numpy.greater(over_, 1/2),True], [g1h_,m48 + 1], default=numpy.nan)
+        ga2_ = numpy.select([numpy.greater(over_, 1/2),True], [g2h_,m50 + 1], default=numpy.nan)
+        ba1_ = numpy.select([numpy.greater(over_, 1/2),True], [b1h_,m49], default=numpy.nan)
+        ba2_ = numpy.select([numpy.greater(over_, 1/2),True], [b2h_,m51], default=numpy.nan)
         modea_ = numpy.select([numpy.greater(over_, 1/2),True], [nmode_,m2], default=numpy.nan)
         signa_ = numpy.select([numpy.greater(over_, 1/2),True], [nsign_,m7], default=numpy.nan)
         targeta_ = numpy.select([numpy.greater(over_, 1/2),True], [ntarget_,m5], default=numpy.nan)
@@ -2315,15 +2327,12 @@ def crosschain_digital_step_g0(x, m, t, alpha, dt, tol, u_max, u_min, theta, the
         pseta_ = numpy.select([numpy.greater(over_, 1/2),True], [(1/2)*numpy.pi*numpy.floor(2*psi0_/numpy.pi + 1/2),m20], default=numpy.nan)
         statuso_ = numpy.select([numpy.greater(m3, 1/2),numpy.greater(done_b_, 1/2),numpy.greater(over_, 1/2),True], [m3,1,nstatus_,0], default=numpy.nan)
         term_ = numpy.select([numpy.greater(statuso_, 1/2),True], [1,0], default=numpy.nan)
-        ub1u_ = numpy.select([numpy.equal(modea_, 1),numpy.equal(modea_, 2),numpy.equal(modea_, 5),numpy.equal(modea_, 6),True], [0,-signa_,-ka_*r_*signa_*numpy.sin(phi_),1,signa_*numpy.cos(phi_)**2], default=numpy.nan)
-        _c90 = ka_*r_
-        _c91 = numpy.sin(phi_)
-        _c92 = 6*signa_
-        _c93 = (2/3)*alpha
-        ub2u_ = numpy.select([numpy.equal(modea_, 1),numpy.equal(modea_, 2),numpy.equal(modea_, 5),numpy.equal(modea_, 6),True], [-signa_,0,-_c93*(_c90*_c91**2*_c92 - 3*_c90*signa_),0,-_c93*(4*(_c91*_c91*_c91)*signa_ - _c91*_c92)], default=numpy.nan)
-        _c94 = numpy.sin(th_)
-        _c95 = numpy.cos(th_)
-        umag_ = numpy.maximum(abs(_c94*ub1u_ + _c95*ub2u_)/g2h_, abs(_c94*ub2u_ - _c95*ub1u_)/g1h_)
+        ub1u_ = numpy.select([numpy.equal(modea_, 1),numpy.equal(modea_, 2),numpy.equal(modea_, 5),numpy.equal(modea_, 6),True], [0,-signa_,-ka_*r_*signa_*sin_phi_,1,cos_phi_**2*signa_], default=numpy.nan)
+        _c86 = ka_*r_
+        _c87 = 6*signa_
+        _c88 = (2/3)*alpha
+        ub2u_ = numpy.select([numpy.equal(modea_, 1),numpy.equal(modea_, 2),numpy.equal(modea_, 5),numpy.equal(modea_, 6),True], [-signa_,0,-_c88*(_c86*_c87*sin_phi_**2 - 3*_c86*signa_),0,-_c88*(-_c87*sin_phi_ + 4*signa_*(sin_phi_*sin_phi_*sin_phi_))], default=numpy.nan)
+        umag_ = numpy.maximum(abs(cos_th_*ub2u_ + sin_th_*ub1u_)/ga2_, abs(cos_th_*ub1u_ - sin_th_*ub2u_)/ga1_)
         sig0_ = numpy.select([numpy.logical_and(numpy.greater(u_max, 0), numpy.greater(umag_, 0)),True], [numpy.minimum(speeda_, u_max/umag_),speeda_], default=numpy.nan)
         sraw_ = taua_/dt
         land_ = numpy.select([numpy.less_equal(abs(sraw_), (1000000001/1000000000)*sig0_),True], [1,0], default=numpy.nan)
@@ -2331,50 +2340,48 @@ def crosschain_digital_step_g0(x, m, t, alpha, dt, tol, u_max, u_min, theta, the
         smin_ = numpy.select([numpy.logical_and(numpy.greater(u_min, 0), numpy.greater(umag_, 0)),True], [numpy.minimum(sig0_, u_min/umag_),0], default=numpy.nan)
         sig_ = numpy.select([numpy.greater(smin_, abs(sig1_)),True], [smin_*numpy.select([numpy.greater_equal(sig1_, 0),True], [1,-1], default=numpy.nan),sig1_], default=numpy.nan)
         dpsi_ = numpy.select([numpy.equal(modea_, 5),True], [dt*ka_*sig_*signa_,0], default=numpy.nan)
-        _c96 = phi_ - pseta_
-        perr_ = numpy.select([numpy.logical_or(numpy.logical_or(numpy.equal(modea_, 3), numpy.equal(modea_, 4)), numpy.equal(modea_, 7)),True], [numpy.arctan2(numpy.sin(_c96), numpy.cos(_c96)),0], default=numpy.nan)
+        _c89 = phi_ - pseta_
+        perr_ = numpy.select([numpy.logical_or(numpy.logical_or(numpy.equal(modea_, 3), numpy.equal(modea_, 4)), numpy.equal(modea_, 7)),True], [numpy.arctan2(numpy.sin(_c89), numpy.cos(_c89)),0], default=numpy.nan)
         dband_ = numpy.maximum(1/2000, 6*sighat_/numpy.maximum(r_, tol))
         mu2h_ = -numpy.maximum(-1, numpy.minimum(1, ((1/2)*perr_ - 1/2*numpy.maximum(-dband_, numpy.minimum(dband_, perr_)))/dt))
         phim_ = phi_ + (1/2)*numpy.select([numpy.equal(modea_, 5),True], [dpsi_,dt*mu2h_], default=numpy.nan)
-        _c97 = r_*numpy.sin(phim_)
-        _c98 = -_c97*mu2h_ + sig_*signa_*numpy.cos(phim_)**2
-        ubf1_ = numpy.select([numpy.equal(modea_, 5),numpy.logical_or(numpy.logical_or(numpy.equal(modea_, 3), numpy.equal(modea_, 4)), numpy.equal(modea_, 7)),True], [-_c97*ka_*sig_*signa_,_c98,sig_*ub1u_], default=numpy.nan)
-        _c99 = sig_*signa_
-        _c100 = ka_*r_
-        _c101 = numpy.sin(phim_)
-        _c102 = _c101**2
-        _c103 = 6*_c99
-        _c104 = (2/3)*alpha
-        _c105 = mu2h_*r_
-        _c106 = -_c104*(4*(_c101*_c101*_c101)*_c99 - _c101*_c103 + 6*_c102*_c105 - 3*_c105)
-        ubf2_ = numpy.select([numpy.equal(modea_, 5),numpy.logical_or(numpy.logical_or(numpy.equal(modea_, 3), numpy.equal(modea_, 4)), numpy.equal(modea_, 7)),True], [-_c104*(_c100*_c102*_c103 - 3*_c100*_c99),_c106,sig_*ub2u_], default=numpy.nan)
-        u1r_ = ubf1_*numpy.cos(th_) - ubf2_*numpy.sin(th_)
-        u2r_ = ubf1_*numpy.sin(th_) + ubf2_*numpy.cos(th_)
+        _c90 = r_*numpy.sin(phim_)
+        ubf1_ = numpy.select([numpy.equal(modea_, 5),numpy.logical_or(numpy.logical_or(numpy.equal(modea_, 3), numpy.equal(modea_, 4)), numpy.equal(modea_, 7)),True], [-_c90*ka_*sig_*signa_,-_c90*mu2h_ + sig_*signa_*numpy.cos(phim_)**2,sig_*ub1u_], default=numpy.nan)
+        _c91 = sig_*signa_
+        _c92 = ka_*r_
+        _c93 = numpy.sin(phim_)
+        _c94 = _c93**2
+        _c95 = 6*_c91
+        _c96 = (2/3)*alpha
+        _c97 = mu2h_*r_
+        ubf2_ = numpy.select([numpy.equal(modea_, 5),numpy.logical_or(numpy.logical_or(numpy.equal(modea_, 3), numpy.equal(modea_, 4)), numpy.equal(modea_, 7)),True], [-_c96*(-3*_c91*_c92 + _c92*_c94*_c95),-_c96*(4*_c91*(_c93*_c93*_c93) - _c93*_c95 + 6*_c94*_c97 - 3*_c97),sig_*ub2u_], default=numpy.nan)
+        u1r_ = cos_th_*ubf1_ - sin_th_*ubf2_
+        u2r_ = cos_th_*ubf2_ + sin_th_*ubf1_
         lagr_ = numpy.select([numpy.greater(lag, 0),True], [lag*(1 - numpy.exp(-dt/lag))/dt,0], default=numpy.nan)
         lage_ = numpy.select([numpy.greater(lag, 0),True], [numpy.exp(-dt/lag),0], default=numpy.nan)
         cmd1_ = (-lagr_*m46 + u1r_)/(1 - lagr_)
-        snt1_ = (-b1h_ + cmd1_)/g1h_
+        snt1_ = (-ba1_ + cmd1_)/ga1_
         cmd2_ = (-lagr_*m47 + u2r_)/(1 - lagr_)
-        snt2_ = (-b2h_ + cmd2_)/g2h_
-        _c107 = numpy.maximum(abs(snt1_), abs(snt2_))
-        clamp_ = numpy.select([numpy.logical_and(numpy.greater(_c107, u_max), numpy.greater(u_max, 0)),True], [numpy.minimum(1, u_max/_c107),1], default=numpy.nan)
+        snt2_ = (-ba2_ + cmd2_)/ga2_
+        _c98 = numpy.maximum(abs(snt1_), abs(snt2_))
+        clamp_ = numpy.select([numpy.logical_and(numpy.greater(_c98, u_max), numpy.greater(u_max, 0)),True], [numpy.minimum(1, u_max/_c98),1], default=numpy.nan)
         u1o_ = numpy.select([numpy.greater(term_, 1/2),True], [0,clamp_*snt1_], default=numpy.nan)
         u2o_ = numpy.select([numpy.greater(term_, 1/2),True], [0,clamp_*snt2_], default=numpy.nan)
-        cout1_ = b1h_ + g1h_*u1o_
-        cout2_ = b2h_ + g2h_*u2o_
+        cout1_ = ba1_ + ga1_*u1o_
+        cout2_ = ba2_ + ga2_*u2o_
         modeo_ = numpy.select([numpy.greater(term_, 1/2),True], [0,modea_], default=numpy.nan)
-        _c108 = numpy.greater(over_, 1/2)
-        _c109 = numpy.equal(started_b_, 0)
-        _c110 = numpy.logical_or(_c109, numpy.greater(cycend_, 1/2))
-        _c111 = numpy.less_equal(over_, 1/2)
-        _c112 = numpy.greater(steer1_, 1/2)
-        _c113 = numpy.equal(nmode_, 7)
-        _c114 = numpy.not_equal(cyclen_, m4)
-        _c115 = numpy.logical_and(numpy.less(need1_, 1/2), numpy.logical_or(_c112, numpy.less_equal(abs(z1eff_), ez_)))
-        _c116 = numpy.greater(steer2_, 1/2)
-        _c117 = 1 - lagr_
-        _out = numpy.broadcast_arrays(u1o_, u2o_, 1, th_, modeo_, statuso_, cyclen_, targeta_, speeda_, signa_, dpsi_ + numpy.select([_c108,True], [psi0_,psiu_], default=numpy.nan), m9 + numpy.select([numpy.logical_and(numpy.equal(started_b_, 1), numpy.not_equal(m2, modeo_)),True], [1,0], default=numpy.nan), numpy.select([_c110,True], [size_,m10], default=numpy.nan), ka_, rmaxn_, numpy.select([_c111,_c112,numpy.logical_or(numpy.logical_or(numpy.logical_or(_c113, _c114), _c115), numpy.equal(nmode_, 3)),True], [m13,-1,0,choice_ + 1], default=numpy.nan), numpy.select([_c111,_c116,numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.logical_or(_c113, _c114), numpy.logical_not(_c115)), numpy.equal(nmode_, 4)), numpy.logical_and(numpy.less(need2_, 1/2), numpy.logical_or(_c116, numpy.greater_equal(ez_, abs(z2_))))),True], [m14,-1,0,grow2_ + 1], default=numpy.nan), dt*abs(sig_) + numpy.select([_c108,True], [0,m15], default=numpy.nan), numpy.select([_c108,True], [tau0_,m16], default=numpy.nan), numpy.select([_c108,True], [0,m17], default=numpy.nan) + 1, land_ + numpy.select([_c108,True], [0,m18], default=numpy.nan), arrivea_, pseta_, numpy.select([_c109,True], [size_,m21], default=numpy.nan), numpy.select([_c108,True], [nstall_,m22], default=numpy.nan), m23 + numpy.select([_c108,True], [1,0], default=numpy.nan), (_c117*cout1_ - b1h_ + lagr_*m46)/g1h_, (_c117*cout2_ - b2h_ + lagr_*m47)/g2h_, m24, m25, m26, m27, t, x1, x2, saa1n_, sa1n_, s111n_, sxa1n_, sx1n_, saa2n_, sa2n_, s112n_, sxa2n_, sx2n_, see1n_, see2n_, nsamp_, cout1_ + lage_*(-cout1_ + m46), cout2_ + lage_*(-cout2_ + m47), numpy.select([_c110,numpy.logical_not(numpy.logical_or(numpy.equal(modea_, 1), numpy.equal(modea_, 2))),True], [0,1,m48], default=numpy.nan), numpy.select([_c108,True], [npend_,m49], default=numpy.nan), m50 + numpy.select([numpy.logical_and(_c108, numpy.greater(npend_, 1/2)),True], [1,0], default=numpy.nan), numpy.select([_c108,True], [nnoise_,m51], default=numpy.nan), e1n_, e2n_, nc0_, nc1_, numpy.select([numpy.logical_and(_c108, numpy.less_equal(stop_, 1/2)),_c108,True], [0,m56 + 1,m56], default=numpy.nan), 0.0 * x1 + 0.0 * m0 + 0.0 * t + 0.0 * alpha + 0.0 * dt + 0.0 * tol + 0.0 * u_max + 0.0 * u_min + 0.0 * theta_in + 0.0 * theta_fixed + 0.0 * direction + 0.0 * d2_point + 0.0 * delay + 0.0 * lag)[:-1]
-        return numpy.stack(_out, axis=-1).reshape(_out[0].shape + (59,))
+        _c99 = numpy.greater(over_, 1/2)
+        _c100 = numpy.equal(started_b_, 0)
+        _c101 = numpy.logical_or(_c100, numpy.greater(cycend_, 1/2))
+        _c102 = numpy.less_equal(over_, 1/2)
+        _c103 = numpy.greater(steer1_, 1/2)
+        _c104 = numpy.equal(nmode_, 7)
+        _c105 = numpy.not_equal(cyclen_, m4)
+        _c106 = numpy.logical_and(numpy.less(need1_, 1/2), numpy.logical_or(_c103, numpy.greater_equal(ez_, abs(z1eff_))))
+        _c107 = numpy.greater(steer2_, 1/2)
+        _c108 = 1 - lagr_
+        _out = numpy.broadcast_arrays(u1o_, u2o_, 1, th_, modeo_, statuso_, cyclen_, targeta_, speeda_, signa_, dpsi_ + numpy.select([_c99,True], [psi0_,psiu_], default=numpy.nan), m9 + numpy.select([numpy.logical_and(numpy.equal(started_b_, 1), numpy.not_equal(m2, modeo_)),True], [1,0], default=numpy.nan), numpy.select([_c101,True], [size_,m10], default=numpy.nan), ka_, rmaxn_, numpy.select([_c102,_c103,numpy.logical_or(numpy.logical_or(numpy.logical_or(_c104, _c105), _c106), numpy.equal(nmode_, 3)),True], [m13,-1,0,choice_ + 1], default=numpy.nan), numpy.select([_c102,_c107,numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.logical_or(_c104, _c105), numpy.logical_not(_c106)), numpy.equal(nmode_, 4)), numpy.logical_and(numpy.less(need2_, 1/2), numpy.logical_or(_c107, numpy.greater_equal(ez_, abs(z2_))))),True], [m14,-1,0,grow2_ + 1], default=numpy.nan), dt*abs(sig_) + numpy.select([_c99,True], [0,m15], default=numpy.nan), numpy.select([_c99,True], [tau0_,m16], default=numpy.nan), numpy.select([_c99,True], [0,m17], default=numpy.nan) + 1, land_ + numpy.select([_c99,True], [0,m18], default=numpy.nan), arrivea_, pseta_, numpy.select([_c100,True], [size_,m21], default=numpy.nan), numpy.select([_c99,True], [nstall_,m22], default=numpy.nan), m23 + numpy.select([_c99,True], [1,0], default=numpy.nan), (_c108*cout1_ - ba1_ + lagr_*m46)/ga1_, (_c108*cout2_ - ba2_ + lagr_*m47)/ga2_, m24, m25, m26, m27, t, x1, x2, saa1n_, sa1n_, s111n_, sxa1n_, sx1n_, saa2n_, sa2n_, s112n_, sxa2n_, sx2n_, see1n_, see2n_, nsamp_, cout1_ + lage_*(-cout1_ + m46), cout2_ + lage_*(-cout2_ + m47), ga1_ - 1, ba1_, ga2_ - 1, ba2_, numpy.select([_c101,numpy.logical_not(numpy.logical_or(numpy.equal(modea_, 1), numpy.equal(modea_, 2))),True], [0,1,m52], default=numpy.nan), numpy.select([_c99,True], [npend_,m53], default=numpy.nan), m54 + numpy.select([numpy.logical_and(_c99, numpy.greater(npend_, 1/2)),True], [1,0], default=numpy.nan), numpy.select([_c99,True], [nnoise_,m55], default=numpy.nan), e1n_, e2n_, nc0_, nc1_, numpy.select([numpy.logical_and(_c99, numpy.less_equal(stop_, 1/2)),_c99,True], [0,m60 + 1,m60], default=numpy.nan), 0.0 * x1 + 0.0 * m0 + 0.0 * t + 0.0 * alpha + 0.0 * dt + 0.0 * tol + 0.0 * u_max + 0.0 * u_min + 0.0 * theta_in + 0.0 * theta_fixed + 0.0 * direction + 0.0 * d2_point + 0.0 * delay + 0.0 * lag)[:-1]
+        return numpy.stack(_out, axis=-1).reshape(_out[0].shape + (63,))
 
 
 def crosschain_digital_step_gpi(x, m, t, alpha, dt, tol, u_max, u_min, theta, theta_fixed, direction, d2_point, delay, lag):
@@ -2384,8 +2391,8 @@ def crosschain_digital_step_gpi(x, m, t, alpha, dt, tol, u_max, u_min, theta, th
     ----------
     x : array_like, shape (..., 5)
         measured state (x1, ..., x5) of (1)
-    m : array_like, shape (..., 57)
-        controller memory (started, theta, mode, status, cycle, target, speed, sign, psi_prev, n_changes, size_cycle, k, r_max, plan_end, plan_d2, cmd, tau0, n_phase, n_land, arrive, psi_set, size0, stall, n_phases, q1_u1, q1_u2, q2_u1, q2_u2, q3_u1, q3_u2, t_prev, x1_prev, x2_prev, saa1, sa1, s111, sxa1, sx1, saa2, sa2, s112, sxa2, sx2, see1, see2, n_samp, ua1, ua2, looped, pending, n_finish, noise_tau, e1_prev, e2_prev, noise_c0, noise_c1, n_stop); all zeros = not started
+    m : array_like, shape (..., 61)
+        controller memory (started, theta, mode, status, cycle, target, speed, sign, psi_prev, n_changes, size_cycle, k, r_max, plan_end, plan_d2, cmd, tau0, n_phase, n_land, arrive, psi_set, size0, stall, n_phases, q1_u1, q1_u2, q2_u1, q2_u2, q3_u1, q3_u2, t_prev, x1_prev, x2_prev, saa1, sa1, s111, sxa1, sx1, saa2, sa2, s112, sxa2, sx2, see1, see2, n_samp, ua1, ua2, dg1, b1, dg2, b2, looped, pending, n_finish, noise_tau, e1_prev, e2_prev, noise_c0, noise_c1, n_stop); all zeros = not started
     t : float or array_like, broadcast against the batch
         time stamp of the measurement (s); without one, t_prev + dt
     alpha : float or array_like, broadcast against the batch
@@ -2413,8 +2420,8 @@ def crosschain_digital_step_gpi(x, m, t, alpha, dt, tol, u_max, u_min, theta, th
 
     Returns
     -------
-    numpy.ndarray, shape (..., 59)
-        (u1, u2, m_started, m_theta, m_mode, m_status, m_cycle, m_target, m_speed, m_sign, m_psi_prev, m_n_changes, m_size_cycle, m_k, m_r_max, m_plan_end, m_plan_d2, m_cmd, m_tau0, m_n_phase, m_n_land, m_arrive, m_psi_set, m_size0, m_stall, m_n_phases, m_q1_u1, m_q1_u2, m_q2_u1, m_q2_u2, m_q3_u1, m_q3_u2, m_t_prev, m_x1_prev, m_x2_prev, m_saa1, m_sa1, m_s111, m_sxa1, m_sx1, m_saa2, m_sa2, m_s112, m_sxa2, m_sx2, m_see1, m_see2, m_n_samp, m_ua1, m_ua2, m_looped, m_pending, m_n_finish, m_noise_tau, m_e1_prev, m_e2_prev, m_noise_c0, m_noise_c1, m_n_stop)
+    numpy.ndarray, shape (..., 63)
+        (u1, u2, m_started, m_theta, m_mode, m_status, m_cycle, m_target, m_speed, m_sign, m_psi_prev, m_n_changes, m_size_cycle, m_k, m_r_max, m_plan_end, m_plan_d2, m_cmd, m_tau0, m_n_phase, m_n_land, m_arrive, m_psi_set, m_size0, m_stall, m_n_phases, m_q1_u1, m_q1_u2, m_q2_u1, m_q2_u2, m_q3_u1, m_q3_u2, m_t_prev, m_x1_prev, m_x2_prev, m_saa1, m_sa1, m_s111, m_sxa1, m_sx1, m_saa2, m_sa2, m_s112, m_sxa2, m_sx2, m_see1, m_see2, m_n_samp, m_ua1, m_ua2, m_dg1, m_b1, m_dg2, m_b2, m_looped, m_pending, m_n_finish, m_noise_tau, m_e1_prev, m_e2_prev, m_noise_c0, m_noise_c1, m_n_stop)
     """
     # singular branches are evaluated and discarded by numpy.select
     with numpy.errstate(divide="ignore", invalid="ignore"):
@@ -2482,6 +2489,10 @@ def crosschain_digital_step_gpi(x, m, t, alpha, dt, tol, u_max, u_min, theta, th
         m54 = m[..., 54]
         m55 = m[..., 55]
         m56 = m[..., 56]
+        m57 = m[..., 57]
+        m58 = m[..., 58]
+        m59 = m[..., 59]
+        m60 = m[..., 60]
         t = numpy.asarray(t, dtype=float)
         alpha = numpy.asarray(alpha, dtype=float)
         dt = numpy.asarray(dt, dtype=float)
@@ -2505,52 +2516,38 @@ def crosschain_digital_step_gpi(x, m, t, alpha, dt, tol, u_max, u_min, theta, th
         s111n_ = numpy.select([numpy.equal(started_b_, 1),True], [hprev_**2*wgt1_ + m35,0], default=numpy.nan)
         sxa1n_ = numpy.select([numpy.equal(started_b_, 1),True], [ap1*hprev_*wgt1_*(-m31 + x1) + m36,0], default=numpy.nan)
         sx1n_ = numpy.select([numpy.equal(started_b_, 1),True], [hprev_*wgt1_*(-m31 + x1) + m37,0], default=numpy.nan)
-        _c0 = (1/2)*dt**2
-        det1_ = -sa1n_**2 + (_c0 + s111n_)*(_c0 + saa1n_)
-        _c1 = (1/2)*dt**2
-        g1h_ = numpy.maximum(1/2, numpy.minimum(2, (-sa1n_*sx1n_ + (_c1 + s111n_)*(_c1 + sxa1n_))/det1_))
-        _c2 = (1/2)*dt**2
-        braw1_ = (-sa1n_*(_c2 + sxa1n_) + sx1n_*(_c2 + saa1n_))/det1_
-        se1_ = numpy.sqrt(m43*((1/2)*dt**2 + saa1n_)/det1_)/numpy.sqrt(numpy.maximum(1, m45))
-        b1h_ = numpy.select([numpy.greater(abs(braw1_), 4*se1_),True], [numpy.maximum(-1/10, numpy.minimum(1/10, braw1_)),0], default=numpy.nan)
         wgt2_ = (ap2**2 + 1/100)**(-1.0)
         saa2n_ = numpy.select([numpy.equal(started_b_, 1),True], [ap2**2*hprev_**2*wgt2_ + m38,0], default=numpy.nan)
         sa2n_ = numpy.select([numpy.equal(started_b_, 1),True], [ap2*hprev_**2*wgt2_ + m39,0], default=numpy.nan)
         s112n_ = numpy.select([numpy.equal(started_b_, 1),True], [hprev_**2*wgt2_ + m40,0], default=numpy.nan)
         sxa2n_ = numpy.select([numpy.equal(started_b_, 1),True], [ap2*hprev_*wgt2_*(-m32 + x2) + m41,0], default=numpy.nan)
         sx2n_ = numpy.select([numpy.equal(started_b_, 1),True], [hprev_*wgt2_*(-m32 + x2) + m42,0], default=numpy.nan)
-        _c3 = (1/2)*dt**2
-        det2_ = -sa2n_**2 + (_c3 + s112n_)*(_c3 + saa2n_)
-        _c4 = (1/2)*dt**2
-        g2h_ = numpy.maximum(1/2, numpy.minimum(2, (-sa2n_*sx2n_ + (_c4 + s112n_)*(_c4 + sxa2n_))/det2_))
-        _c5 = (1/2)*dt**2
-        braw2_ = (-sa2n_*(_c5 + sxa2n_) + sx2n_*(_c5 + saa2n_))/det2_
-        se2_ = numpy.sqrt(m44*((1/2)*dt**2 + saa2n_)/det2_)/numpy.sqrt(numpy.maximum(1, m45))
-        b2h_ = numpy.select([numpy.greater(abs(braw2_), 4*se2_),True], [numpy.maximum(-1/10, numpy.minimum(1/10, braw2_)),0], default=numpy.nan)
-        e1n_ = numpy.select([numpy.equal(started_b_, 1),True], [-hprev_*(ap1*g1h_ + b1h_) - m31 + x1,0], default=numpy.nan)
-        e2n_ = numpy.select([numpy.equal(started_b_, 1),True], [-hprev_*(ap2*g2h_ + b2h_) - m32 + x2,0], default=numpy.nan)
+        e1n_ = numpy.select([numpy.equal(started_b_, 1),True], [-hprev_*(ap1*(m48 + 1) + m49) - m31 + x1,0], default=numpy.nan)
+        e2n_ = numpy.select([numpy.equal(started_b_, 1),True], [-hprev_*(ap2*(m50 + 1) + m51) - m32 + x2,0], default=numpy.nan)
         see1n_ = numpy.select([numpy.equal(started_b_, 1),True], [e1n_**2*wgt1_ + m43,0], default=numpy.nan)
         see2n_ = numpy.select([numpy.equal(started_b_, 1),True], [e2n_**2*wgt2_ + m44,0], default=numpy.nan)
         nsamp_ = numpy.select([numpy.equal(started_b_, 1),True], [m45 + 1,0], default=numpy.nan)
-        nc0_ = numpy.select([numpy.equal(started_b_, 1),True], [(1/400)*e1n_**2 + (1/400)*e2n_**2 + (199/200)*m54,0], default=numpy.nan)
-        nc1_ = numpy.select([numpy.equal(started_b_, 1),True], [(1/400)*e1n_*m52 + (1/400)*e2n_*m53 + (199/200)*m55,0], default=numpy.nan)
+        nc0_ = numpy.select([numpy.equal(started_b_, 1),True], [(1/400)*e1n_**2 + (1/400)*e2n_**2 + (199/200)*m58,0], default=numpy.nan)
+        nc1_ = numpy.select([numpy.equal(started_b_, 1),True], [(1/400)*e1n_*m56 + (1/400)*e2n_*m57 + (199/200)*m59,0], default=numpy.nan)
         sighat_ = numpy.sqrt(2)*numpy.sqrt(numpy.maximum(0, -1/4*nc0_ - nc1_))
-        ya1 = numpy.select([numpy.greater(delay, 3/2),True], [dt*(b1h_ + g1h_*m26) + x1,x1], default=numpy.nan)
-        ya2 = numpy.select([numpy.greater(delay, 3/2),True], [dt*(b2h_ + g2h_*m27) + x2,x2], default=numpy.nan)
-        ya3 = numpy.select([numpy.greater(delay, 3/2),True], [dt*(x1*(b2h_ + g2h_*m27) - x2*(b1h_ + g1h_*m26)) + x3,x3], default=numpy.nan)
-        ya4 = numpy.select([numpy.greater(delay, 3/2),True], [dt*(x1**2*(b2h_ + g2h_*m27) + (b1h_ + g1h_*m26)*(-x1*x2 - x3)) + x4,x4], default=numpy.nan)
-        ya5 = numpy.select([numpy.greater(delay, 3/2),True], [dt*(-x2**2*(b1h_ + g1h_*m26) + (b2h_ + g2h_*m27)*(x1*x2 - x3)) + x5,x5], default=numpy.nan)
-        xp1 = numpy.select([numpy.greater(delay, 1/2),True], [dt*(b1h_ + g1h_*m24) + ya1,ya1], default=numpy.nan)
-        xp2 = numpy.select([numpy.greater(delay, 1/2),True], [dt*(b2h_ + g2h_*m25) + ya2,ya2], default=numpy.nan)
-        xp3 = numpy.select([numpy.greater(delay, 1/2),True], [dt*(ya1*(b2h_ + g2h_*m25) - ya2*(b1h_ + g1h_*m24)) + ya3,ya3], default=numpy.nan)
-        xp4 = numpy.select([numpy.greater(delay, 1/2),True], [dt*(ya1**2*(b2h_ + g2h_*m25) + (b1h_ + g1h_*m24)*(-ya1*ya2 - ya3)) + ya4,ya4], default=numpy.nan)
-        xp5 = numpy.select([numpy.greater(delay, 1/2),True], [dt*(-ya2**2*(b1h_ + g1h_*m24) + (b2h_ + g2h_*m25)*(ya1*ya2 - ya3)) + ya5,ya5], default=numpy.nan)
+        ya1 = numpy.select([numpy.greater(delay, 3/2),True], [dt*(m26*(m48 + 1) + m49) + x1,x1], default=numpy.nan)
+        ya2 = numpy.select([numpy.greater(delay, 3/2),True], [dt*(m27*(m50 + 1) + m51) + x2,x2], default=numpy.nan)
+        ya3 = numpy.select([numpy.greater(delay, 3/2),True], [dt*(x1*(m27*(m50 + 1) + m51) - x2*(m26*(m48 + 1) + m49)) + x3,x3], default=numpy.nan)
+        ya4 = numpy.select([numpy.greater(delay, 3/2),True], [dt*(x1**2*(m27*(m50 + 1) + m51) + (m26*(m48 + 1) + m49)*(-x1*x2 - x3)) + x4,x4], default=numpy.nan)
+        ya5 = numpy.select([numpy.greater(delay, 3/2),True], [dt*(-x2**2*(m26*(m48 + 1) + m49) + (m27*(m50 + 1) + m51)*(x1*x2 - x3)) + x5,x5], default=numpy.nan)
+        xp1 = numpy.select([numpy.greater(delay, 1/2),True], [dt*(m24*(m48 + 1) + m49) + ya1,ya1], default=numpy.nan)
+        xp2 = numpy.select([numpy.greater(delay, 1/2),True], [dt*(m25*(m50 + 1) + m51) + ya2,ya2], default=numpy.nan)
+        xp3 = numpy.select([numpy.greater(delay, 1/2),True], [dt*(ya1*(m25*(m50 + 1) + m51) - ya2*(m24*(m48 + 1) + m49)) + ya3,ya3], default=numpy.nan)
+        xp4 = numpy.select([numpy.greater(delay, 1/2),True], [dt*(ya1**2*(m25*(m50 + 1) + m51) + (m24*(m48 + 1) + m49)*(-ya1*ya2 - ya3)) + ya4,ya4], default=numpy.nan)
+        xp5 = numpy.select([numpy.greater(delay, 1/2),True], [dt*(-ya2**2*(m24*(m48 + 1) + m49) + (m25*(m50 + 1) + m51)*(ya1*ya2 - ya3)) + ya5,ya5], default=numpy.nan)
         th_ = numpy.select([numpy.equal(started_b_, 1),numpy.greater(theta_fixed, 1/2),numpy.greater(xp1**2 + xp2**2, 0),True], [m1,theta_in,numpy.arctan2(xp2, xp1),0], default=numpy.nan)
-        xb1 = xp1*numpy.cos(th_) + xp2*numpy.sin(th_)
-        xb2 = -xp1*numpy.sin(th_) + xp2*numpy.cos(th_)
+        cos_th_ = numpy.cos(th_)
+        sin_th_ = numpy.sin(th_)
+        xb1 = cos_th_*xp1 + sin_th_*xp2
+        xb2 = cos_th_*xp2 - sin_th_*xp1
         xb3 = xp3
-        xb4 = xp4*numpy.cos(th_) + xp5*numpy.sin(th_)
-        xb5 = -xp4*numpy.sin(th_) + xp5*numpy.cos(th_)
+        xb4 = cos_th_*xp4 + sin_th_*xp5
+        xb5 = cos_th_*xp5 - sin_th_*xp4
         a_ = xb1**2
         zeta_ = (1/4)*(3*xb1*xb2 + 3*xb3)/alpha
         m_ = a_**2 + (1/3)*zeta_**2
@@ -2564,40 +2561,50 @@ def crosschain_digital_step_gpi(x, m, t, alpha, dt, tol, u_max, u_min, theta, th
         r_ = numpy.sqrt(numpy.maximum(0, w2_))
         phiraw_ = numpy.arctan2((1/4)*r_*(3*xb1*xb2 + 3*xb3)/alpha, xb1*(r_**2 + 2*xb1**2))
         phi_ = numpy.select([numpy.greater(phiraw_, 0),True], [phiraw_ - 2*numpy.pi,phiraw_], default=numpy.nan)
+        cos_phi_ = numpy.cos(phi_)
+        sin_phi_ = numpy.sin(phi_)
         d_ = -2*alpha*r_*numpy.sin(phi_)*numpy.cos(phi_) + xb2
-        _c6 = alpha*(r_*r_*r_)
-        _c7 = (3/2)*_c6
-        _c8 = numpy.cos(phi_)
-        _c9 = _c6*numpy.sin(phi_)
-        z1_ = -_c7*phi_ - numpy.pi*_c7 - 1/3*(_c8*_c8*_c8)*_c9 - 1/6*_c8*_c9 + xb4
-        _c10 = numpy.cos(phi_)
-        _c11 = alpha**2*(r_*r_*r_)
-        _c12 = numpy.sin(phi_)
-        _c13 = alpha*d_*r_**2
-        z2_ = (4/15)*(_c10*_c10*_c10*_c10*_c10)*_c11 - 4/3*(_c10*_c10*_c10)*_c11 + (8/3)*_c10*_c11 + _c10*d_**2*r_ + (8/5)*_c11 + (4/3)*(_c12*_c12*_c12)*_c13 - 4*_c12*_c13 + xb5
+        _c0 = alpha*(r_*r_*r_)
+        _c1 = (3/2)*_c0
+        _c2 = _c0*sin_phi_
+        z1_ = -_c1*phi_ - numpy.pi*_c1 - 1/3*_c2*(cos_phi_*cos_phi_*cos_phi_) - 1/6*_c2*cos_phi_ + xb4
+        _c3 = alpha**2*(r_*r_*r_)
+        _c4 = alpha*d_*r_**2
+        z2_ = (4/15)*_c3*(cos_phi_*cos_phi_*cos_phi_*cos_phi_*cos_phi_) - 4/3*_c3*(cos_phi_*cos_phi_*cos_phi_) + (8/3)*_c3*cos_phi_ + (8/5)*_c3 + (4/3)*_c4*(sin_phi_*sin_phi_*sin_phi_) - 4*_c4*sin_phi_ + cos_phi_*d_**2*r_ + xb5
+        _c5 = numpy.pi*m5
+        _c6 = _c5 - phi_
+        phib_ = numpy.select([numpy.equal(m2, 3),True], [_c5 + numpy.arctan2(numpy.sin(_c6), -numpy.cos(_c6)) - numpy.pi,0], default=numpy.nan)
+        cphib_ = numpy.select([numpy.equal(m2, 3),True], [numpy.cos(phib_),0], default=numpy.nan)
+        sphib_ = numpy.select([numpy.equal(m2, 3),True], [numpy.sin(phib_),0], default=numpy.nan)
+        _c7 = (r_*r_*r_)
+        _c8 = _c7*alpha
+        _c9 = (3/2)*_c8
+        _c10 = numpy.pi*m5
+        _c11 = _c10 - phi_
+        _c12 = _c10 + numpy.arctan2(numpy.sin(_c11), -numpy.cos(_c11))
+        _c13 = numpy.cos(_c12)
+        _c14 = _c8*numpy.sin(_c12)
+        rstar_ = numpy.select([numpy.equal(m2, 3),True], [numpy.maximum(0, _c7 + (2/3)*(-1/3*(_c13*_c13*_c13)*_c14 - 1/6*_c13*_c14 - _c9*phib_ - numpy.pi*_c9 + xb4)/(numpy.pi*alpha*m5))**(1/3),0], default=numpy.nan)
         xinf_ = numpy.maximum(numpy.maximum(numpy.maximum(numpy.maximum(abs(xp1), abs(xp2)), abs(xp3)), abs(xp4)), abs(xp5))
         done_b_ = numpy.select([numpy.logical_or(numpy.greater_equal(tol, xinf_), numpy.greater(m3, 1/2)),True], [1,0], default=numpy.nan)
-        _c14 = m8 - phi_
-        psiu_ = m8 + numpy.arctan2(numpy.sin(_c14), -numpy.cos(_c14))
-        _c15 = m7**(-1.0)
-        _c16 = numpy.cos(phi_)
-        _c17 = (r_*r_*r_)
-        _c18 = _c17*alpha
-        _c19 = (3/2)*_c18
-        _c20 = numpy.pi*m5
-        _c21 = _c20 - phi_
-        _c22 = _c20 + numpy.arctan2(numpy.sin(_c21), -numpy.cos(_c21))
-        _c23 = numpy.cos(_c22)
-        _c24 = _c18*numpy.sin(_c22)
-        tauc_ = numpy.select([numpy.equal(m2, 1),numpy.equal(m2, 2),numpy.equal(m2, 3),numpy.equal(m2, 4),numpy.equal(m2, 5),numpy.equal(m2, 6),numpy.equal(m2, 7),True], [m7*xb2,m7*xb1,_c15*(-r_ + numpy.maximum(0, _c17 + (2/3)*(-_c19*(_c22 - numpy.pi) - numpy.pi*_c19 - 1/3*(_c23*_c23*_c23)*_c24 - 1/6*_c23*_c24 + xb4)/(numpy.pi*alpha*m5))**(1/3))/_c16,(3/16)*_c15*z2_/(alpha**2*r_**2),m7*(m5 - psiu_)/m11,m5 + xb1,(m5 - r_)/abs(_c16),0], default=numpy.nan)
-        _c25 = m20 - phi_
-        psierr_ = numpy.select([numpy.logical_or(numpy.logical_or(numpy.equal(m2, 3), numpy.equal(m2, 4)), numpy.equal(m2, 7)),True], [numpy.arctan2(numpy.sin(_c25), -numpy.cos(_c25)),0], default=numpy.nan)
-        _c26 = 16*m10
-        _c27 = 4096*(m10*m10*m10)
-        outc_ = numpy.select([numpy.logical_and(numpy.equal(started_b_, 1), numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.less(_c26, abs(xb1)), numpy.less(_c26, abs(xb2))), numpy.less(_c27, abs(xb4))), numpy.less(_c27, abs(xb5))), numpy.greater(abs(xb3), 256*m10**2))),True], [1,0], default=numpy.nan)
-        stop_ = numpy.select([numpy.logical_and(numpy.logical_and(numpy.logical_and(numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.equal(m2, 3), numpy.equal(m2, 4)), numpy.equal(m2, 7)), numpy.greater_equal(m17, 3)), numpy.logical_or(numpy.greater_equal(m17, 3), numpy.greater(abs(psierr_), numpy.maximum(1/20, 12*sighat_/numpy.maximum(r_, tol))))), numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.equal(m2, 3), numpy.equal(m2, 4)), numpy.equal(m2, 7)), numpy.less(abs(m16) - abs(tauc_), (2/5)*m15 - m19 - 6*m51))), numpy.logical_or(numpy.greater(abs(psierr_), numpy.maximum(1/20, 12*sighat_/numpy.maximum(r_, tol))), numpy.less(abs(m16) - abs(tauc_), (2/5)*m15 - m19 - 6*m51))),True], [1,0], default=numpy.nan)
+        _c15 = m8 - phi_
+        psiu_ = numpy.select([numpy.equal(m2, 5),True], [m8 + numpy.arctan2(numpy.sin(_c15), -numpy.cos(_c15)),m8], default=numpy.nan)
+        _c16 = m7**(-1.0)
+        tauc_ = numpy.select([numpy.equal(m2, 1),numpy.equal(m2, 2),numpy.equal(m2, 3),numpy.equal(m2, 4),numpy.equal(m2, 5),numpy.equal(m2, 6),numpy.equal(m2, 7),True], [m7*xb2,m7*xb1,_c16*(-r_ + rstar_)/cos_phi_,(3/16)*_c16*z2_/(alpha**2*r_**2),m7*(m5 - psiu_)/m11,m5 + xb1,(m5 - r_)/abs(cos_phi_),0], default=numpy.nan)
+        _c17 = m20 - phi_
+        psierr_ = numpy.select([numpy.logical_or(numpy.logical_or(numpy.equal(m2, 3), numpy.equal(m2, 4)), numpy.equal(m2, 7)),True], [numpy.arctan2(numpy.sin(_c17), -numpy.cos(_c17)),0], default=numpy.nan)
+        _c18 = 16*m10
+        _c19 = 4096*(m10*m10*m10)
+        outc_ = numpy.select([numpy.logical_and(numpy.equal(started_b_, 1), numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.less(_c18, abs(xb1)), numpy.less(_c18, abs(xb2))), numpy.less(_c19, abs(xb4))), numpy.less(_c19, abs(xb5))), numpy.greater(abs(xb3), 256*m10**2))),True], [1,0], default=numpy.nan)
+        _c20 = numpy.equal(m2, 3)
+        _c21 = numpy.equal(m2, 4)
+        _c22 = numpy.equal(m2, 7)
+        _c23 = numpy.greater_equal(m17, 3)
+        _c24 = numpy.greater(abs(psierr_), numpy.maximum(1/20, 12*sighat_/numpy.maximum(r_, tol)))
+        _c25 = numpy.less(abs(m16) - abs(tauc_), (2/5)*m15 - m19 - 6*m55)
+        stop_ = numpy.select([numpy.logical_and(numpy.logical_and(numpy.logical_and(numpy.logical_or(_c23, _c24), numpy.logical_or(_c24, _c25)), numpy.logical_or(numpy.logical_or(numpy.logical_or(_c20, _c21), _c22), _c23)), numpy.logical_or(numpy.logical_or(numpy.logical_or(_c20, _c21), _c22), _c25)),True], [1,0], default=numpy.nan)
         over_ = numpy.select([numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.greater_equal(m18, 4), numpy.greater(outc_, 1/2)), numpy.greater(stop_, 1/2)), numpy.not_equal(started_b_, 1)), numpy.greater_equal(m19, abs(tauc_))),True], [1,0], default=numpy.nan)
-        cycend_ = numpy.select([numpy.logical_and(numpy.logical_and(numpy.equal(started_b_, 1), numpy.greater(over_, 1/2)), numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.equal(m2, 1), numpy.greater(outc_, 1/2)), numpy.logical_and(numpy.greater_equal(m56, 5), numpy.greater(stop_, 1/2))), numpy.logical_and(numpy.equal(m2, 2), numpy.less_equal(abs(xb2), (1/8)*tol)))),True], [1,0], default=numpy.nan)
+        cycend_ = numpy.select([numpy.logical_and(numpy.logical_and(numpy.equal(started_b_, 1), numpy.greater(over_, 1/2)), numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.equal(m2, 1), numpy.greater(outc_, 1/2)), numpy.logical_and(numpy.greater_equal(m60, 5), numpy.greater(stop_, 1/2))), numpy.logical_and(numpy.equal(m2, 2), numpy.less_equal(abs(xb2), (1/8)*tol)))),True], [1,0], default=numpy.nan)
         cyclen_ = numpy.select([numpy.logical_or(numpy.greater(cycend_, 1/2), numpy.not_equal(started_b_, 1)),True], [m4 + 1,m4], default=numpy.nan)
         kk_ = numpy.select([numpy.less_equal(cyclen_, 1),True], [1,numpy.minimum(4, (3/100)/dt)], default=numpy.nan)
         rmaxn_ = numpy.select([numpy.not_equal(cyclen_, m4),True], [r_,numpy.maximum(m12, r_)], default=numpy.nan)
@@ -2618,103 +2625,119 @@ def crosschain_digital_step_gpi(x, m, t, alpha, dt, tol, u_max, u_min, theta, th
         rc_ = ((r_*r_*r_) + (2/3)*abs(z1_)/(numpy.pi*alpha))**(1/3)
         rg_ = (1/4)*2**(2/3)*3**(1/3)*abs(z2_)**(1/3)/alpha**(2/3)
         rgc_ = ((rg_*rg_*rg_) + (2/3)*abs(z1_)/(numpy.pi*alpha))**(1/3)
+        _c26 = alpha**2
+        costn_ = rn_ + numpy.select([numpy.greater(rn_, 0),True], [(3/16)*abs((16/5)*_c26*((r_*r_*r_) - (rn_*rn_*rn_)) - z2_)/(_c26*rn_**2),numpy.inf], default=numpy.nan) + abs(psi_ - numpy.pi*snear_) + abs(r_ - rn_)
+        _c27 = alpha**2
+        costc_ = rc_ + numpy.select([numpy.greater(rc_, 0),True], [(3/16)*abs((16/5)*_c27*((r_*r_*r_) - (rc_*rc_*rc_)) - z2_)/(_c27*rc_**2),numpy.inf], default=numpy.nan) + abs(psi_ - numpy.pi*scon_) + abs(r_ - rc_)
         _c28 = alpha**2
-        costn_ = rn_ + numpy.select([numpy.greater(rn_, 0),True], [(3/16)*abs((16/5)*_c28*((r_*r_*r_) - (rn_*rn_*rn_)) - z2_)/(_c28*rn_**2),numpy.inf], default=numpy.nan) + abs(psi_ - numpy.pi*snear_) + abs(r_ - rn_)
-        _c29 = alpha**2
-        costc_ = rc_ + numpy.select([numpy.greater(rc_, 0),True], [(3/16)*abs((16/5)*_c29*((r_*r_*r_) - (rc_*rc_*rc_)) - z2_)/(_c29*rc_**2),numpy.inf], default=numpy.nan) + abs(psi_ - numpy.pi*scon_) + abs(r_ - rc_)
-        _c30 = alpha**2
-        costg_ = numpy.select([numpy.greater(rg_, (1000000001/1000000000)*r_),True], [-r_ + 2*rgc_ + numpy.select([numpy.greater(rgc_, 0),True], [(3/16)*abs((16/5)*_c30*((rg_*rg_*rg_) - (rgc_*rgc_*rgc_)) - z2_)/(_c30*rgc_**2),numpy.inf], default=numpy.nan) + abs(psi_) + numpy.pi,numpy.inf], default=numpy.nan)
+        costg_ = numpy.select([numpy.greater(rg_, (1000000001/1000000000)*r_),True], [-r_ + 2*rgc_ + numpy.select([numpy.greater(rgc_, 0),True], [(3/16)*abs((16/5)*_c28*((rg_*rg_*rg_) - (rgc_*rgc_*rgc_)) - z2_)/(_c28*rgc_**2),numpy.inf], default=numpy.nan) + abs(psi_) + numpy.pi,numpy.inf], default=numpy.nan)
         choice_ = numpy.select([numpy.logical_and(numpy.logical_and(numpy.equal(cyclen_, m4), numpy.greater(m13, 1/2)), numpy.logical_or(numpy.less(costg_, 1.0e+300), numpy.less(m13, 5/2))),True], [m13 - 1,numpy.select([numpy.less(costg_, numpy.minimum(costc_, costn_)),numpy.greater_equal(costc_, costn_),True], [2,0,1], default=numpy.nan)], default=numpy.nan)
-        _c31 = (1/2)*numpy.pi
-        _c32 = abs(psi_)
-        _c33 = -_c31 + _c32
-        costd_ = r_ + numpy.select([numpy.greater(r_, 0),True], [(3/16)*abs(z2_)/(alpha**2*r_**2),numpy.inf], default=numpy.nan) + numpy.select([numpy.not_equal(d2_point, 0),numpy.less(_c31, _c32),True], [abs(_c31*d2_point - psi_),_c33,-_c33], default=numpy.nan)
+        _c29 = (1/2)*numpy.pi
+        _c30 = abs(psi_)
+        _c31 = -_c29 + _c30
+        costd_ = r_ + numpy.select([numpy.greater(r_, 0),True], [(3/16)*abs(z2_)/(alpha**2*r_**2),numpy.inf], default=numpy.nan) + numpy.select([numpy.not_equal(d2_point, 0),numpy.less(_c29, _c30),True], [abs(_c29*d2_point - psi_),_c31,-_c31], default=numpy.nan)
         costgd_ = numpy.select([numpy.greater(rg_, (1000000001/1000000000)*r_),True], [-r_ + 2*rg_ + numpy.select([numpy.greater(rg_, 0),True], [(3/16)*abs(z2_)/(alpha**2*rg_**2),numpy.inf], default=numpy.nan) + abs(psi_) + (1/2)*numpy.pi,numpy.inf], default=numpy.nan)
         grow2_ = numpy.select([numpy.logical_and(numpy.logical_and(numpy.equal(cyclen_, m4), numpy.greater(m14, 1/2)), numpy.logical_or(numpy.less(costgd_, 1.0e+300), numpy.less(m14, 3/2))),True], [m14 - 1,numpy.select([numpy.greater(costd_, costgd_),True], [1,0], default=numpy.nan)], default=numpy.nan)
         branch_ = numpy.select([numpy.greater_equal(xb4, 0),True], [1,-1], default=numpy.nan)
         phifar_ = numpy.pi*branch_ - numpy.pi
-        _c34 = alpha*(r_*r_*r_)
-        _c35 = (3/2)*_c34
-        _c36 = numpy.cos(phifar_)
-        _c37 = _c34*numpy.sin(phifar_)
-        z1far_ = -_c35*phifar_ - numpy.pi*_c35 - 1/3*(_c36*_c36*_c36)*_c37 - 1/6*_c36*_c37 + xb4
+        _c32 = alpha*(r_*r_*r_)
+        _c33 = (3/2)*_c32
+        _c34 = numpy.cos(phifar_)
+        _c35 = _c32*numpy.sin(phifar_)
+        z1far_ = -_c33*phifar_ - numpy.pi*_c33 - 1/3*(_c34*_c34*_c34)*_c35 - 1/6*_c34*_c35 + xb4
         z1eff_ = numpy.select([numpy.greater_equal(abs(psi_), numpy.pi - ephi_),True], [z1far_,z1_], default=numpy.nan)
-        _c38 = numpy.sin(phifar_)
-        _c39 = 9*numpy.cos(phifar_)
-        g1far_ = -1/2*alpha*r_**2*(2*(_c38*_c38*_c38*_c38*_c38) - 5*(_c38*_c38*_c38) + 3*_c38 + _c39*phifar_ + numpy.pi*_c39)
-        _c40 = numpy.sin(phi_)
-        g2_ = (8/15)*alpha**2*r_**2*(-4*(_c40*_c40*_c40*_c40*_c40*_c40) + 12*(_c40*_c40*_c40*_c40) - 27*_c40**2 + 9*numpy.cos(phi_) + 9)
-        _c41 = numpy.less(need1_, 1/2)
-        _c42 = numpy.less(need2_, 1/2)
-        _c43 = numpy.greater_equal(er_, abs(xb1))
-        _c44 = abs(z1eff_)
-        _c45 = numpy.logical_or(numpy.greater_equal(ez_, _c44), numpy.greater(steer1_, 1/2))
-        _c46 = abs(z2_)
-        _c47 = numpy.logical_or(numpy.greater_equal(ez_, _c46), numpy.greater(steer2_, 1/2))
-        _c48 = numpy.less_equal(abs(xb3), numpy.sqrt(er_)*numpy.sqrt(ez_))
-        _c49 = abs(psi_)
-        _c50 = numpy.greater_equal(ephi_, _c49)
-        _c51 = numpy.logical_or(numpy.greater(need1_, 1/2), numpy.logical_and(numpy.less(ez_, _c44), numpy.less(steer1_, 1/2)))
-        _c52 = numpy.logical_or(numpy.greater(need2_, 1/2), numpy.logical_and(numpy.less(ez_, _c46), numpy.less(steer2_, 1/2)))
-        _c53 = (1/2)*numpy.pi
-        mode_ = numpy.select([numpy.logical_and(numpy.logical_and(numpy.logical_and(numpy.logical_and(numpy.logical_and(_c41, _c42), _c43), _c45), _c47), _c48),numpy.logical_and(_c43, _c48),numpy.logical_and(numpy.logical_and(numpy.logical_and(numpy.logical_and(_c41, _c42), _c45), _c47), _c50),numpy.logical_and(_c50, numpy.logical_or(numpy.logical_and(_c51, numpy.equal(choice_, 2)), numpy.logical_and(numpy.logical_and(numpy.logical_and(_c41, _c45), _c52), numpy.equal(grow2_, 1)))),numpy.logical_and(numpy.logical_and(_c51, numpy.not_equal(choice_, 2)), numpy.greater_equal(_c49, numpy.pi - ephi_)),numpy.logical_and(numpy.logical_and(numpy.logical_and(_c41, _c45), _c52), numpy.logical_or(numpy.logical_and(numpy.equal(d2_point, 0), numpy.greater_equal(ephi_, abs(_c49 - _c53))), numpy.logical_and(numpy.not_equal(d2_point, 0), numpy.greater_equal(ephi_, abs(_c53*d2_point - psi_))))),True], [numpy.select([numpy.greater_equal(er_, abs(xb2)),True], [0,1], default=numpy.nan),6,2,7,3,4,5], default=numpy.nan)
-        _c54 = numpy.select([numpy.greater_equal(numpy.cos(phi_), 0),True], [1,-1], default=numpy.nan)
-        mu1_ = numpy.select([numpy.equal(mode_, 2),numpy.equal(mode_, 3),numpy.equal(mode_, 4),numpy.equal(mode_, 7),True], [-_c54,-numpy.select([numpy.greater_equal(g1far_*z1far_, 0),True], [1,-1], default=numpy.nan),-numpy.select([numpy.greater_equal(g2_*z2_, 0),True], [1,-1], default=numpy.nan),_c54,0], default=numpy.nan)
-        _c55 = abs(psi_)
-        _c56 = numpy.select([numpy.greater_equal(psi_, 0),True], [1,-1], default=numpy.nan)
-        _c57 = -_c56
-        _c58 = (1/2)*numpy.pi
-        mu2_ = numpy.select([numpy.equal(mode_, 5),True], [numpy.select([numpy.greater_equal(_c55, numpy.pi - ephi_),numpy.logical_or(numpy.greater(need1_, 1/2), numpy.logical_and(numpy.less(steer1_, 1/2), numpy.less(ez_, abs(z1eff_)))),numpy.logical_or(numpy.greater(need2_, 1/2), numpy.logical_and(numpy.less(steer2_, 1/2), numpy.less(ez_, abs(z2_)))),True], [-branch_,numpy.select([numpy.equal(choice_, 2),numpy.equal(choice_, 0),True], [_c57,snear_,scon_], default=numpy.nan),numpy.select([numpy.equal(grow2_, 1),numpy.not_equal(d2_point, 0),numpy.greater(_c55, _c58),True], [_c57,numpy.select([numpy.greater_equal(_c58*d2_point - psi_, 0),True], [1,-1], default=numpy.nan),_c57,_c56], default=numpy.nan),_c57], default=numpy.nan),0], default=numpy.nan)
-        ub1_ = numpy.select([numpy.equal(mode_, 1),numpy.equal(mode_, 6),numpy.equal(mode_, 0),True], [0,-1,0,mu1_*numpy.cos(phi_)**2 - mu2_*r_*numpy.sin(phi_)], default=numpy.nan)
-        _c59 = mu2_*r_
-        _c60 = numpy.sin(phi_)
-        ub2_ = numpy.select([numpy.equal(mode_, 1),numpy.logical_or(numpy.equal(mode_, 0), numpy.equal(mode_, 6)),True], [-numpy.select([numpy.greater_equal(xb2, 0),True], [1,-1], default=numpy.nan),0,-2/3*alpha*(6*_c59*_c60**2 - 3*_c59 + 4*(_c60*_c60*_c60)*mu1_ - 6*_c60*mu1_)], default=numpy.nan)
-        _c61 = numpy.equal(started_b_, 1)
-        _c62 = numpy.greater(cycend_, 1/2)
-        _c63 = numpy.greater(m48, 1/2)
-        nstall_ = numpy.select([numpy.logical_and(numpy.logical_and(numpy.logical_and(_c61, _c62), _c63), numpy.greater(size_, (9/10)*m10)),numpy.logical_and(numpy.logical_and(_c61, _c62), _c63),True], [m22 + 1,0,m22], default=numpy.nan)
-        npend_ = numpy.select([numpy.greater(m49, 1/2),numpy.greater_equal(nstall_, 3),numpy.logical_or(numpy.greater_equal(m23, 1500), numpy.greater(cyclen_, 60)),True], [m49,2,4,0], default=numpy.nan)
-        _c64 = numpy.less(m50, 4)
-        nfin_ = numpy.select([numpy.logical_and(_c64, numpy.less(floor_, abs(xb1))),numpy.logical_and(_c64, numpy.less(floor_, abs(xb2))),True], [2,1,0], default=numpy.nan)
-        _c65 = abs(xb1)
-        _c66 = 16*m21
-        _c67 = abs(xb2)
-        _c68 = 4096*(m21*m21*m21)
-        nstatus_ = numpy.select([numpy.logical_and(numpy.equal(started_b_, 1), numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.greater(_c65, _c66), numpy.less(_c66, _c67)), numpy.less(_c68, abs(xb4))), numpy.less(_c68, abs(xb5))), numpy.greater(abs(xb3), 256*m21**2))),numpy.logical_and(numpy.equal(nfin_, 0), numpy.greater(npend_, 1/2)),numpy.logical_and(numpy.logical_and(numpy.logical_and(numpy.equal(mode_, 0), numpy.less_equal(_c65, floor_)), numpy.less_equal(_c67, floor_)), numpy.greater(floor_, (1/8)*tol)),True], [3,npend_,5,0], default=numpy.nan)
-        _c69 = numpy.greater(abs(xb2), floor_)
-        _c70 = numpy.equal(mode_, 0)
-        nmode_ = numpy.select([numpy.greater(npend_, 1/2),numpy.logical_and(numpy.logical_and(_c69, numpy.equal(m2, 2)), numpy.equal(started_b_, 1)),numpy.logical_and(_c70, numpy.less(floor_, abs(xb1))),numpy.logical_and(_c69, _c70),_c70,True], [nfin_,1,2,1,6,mode_], default=numpy.nan)
+        _c36 = numpy.sin(phifar_)
+        _c37 = 9*numpy.cos(phifar_)
+        g1far_ = -1/2*alpha*r_**2*(2*(_c36*_c36*_c36*_c36*_c36) - 5*(_c36*_c36*_c36) + 3*_c36 + _c37*phifar_ + numpy.pi*_c37)
+        g2_ = (8/15)*alpha**2*r_**2*(9*cos_phi_ - 4*(sin_phi_*sin_phi_*sin_phi_*sin_phi_*sin_phi_*sin_phi_) + 12*(sin_phi_*sin_phi_*sin_phi_*sin_phi_) - 27*sin_phi_**2 + 9)
+        _c38 = numpy.less(need1_, 1/2)
+        _c39 = numpy.less(need2_, 1/2)
+        _c40 = numpy.greater_equal(er_, abs(xb1))
+        _c41 = abs(z1eff_)
+        _c42 = numpy.logical_or(numpy.greater_equal(ez_, _c41), numpy.greater(steer1_, 1/2))
+        _c43 = abs(z2_)
+        _c44 = numpy.logical_or(numpy.greater_equal(ez_, _c43), numpy.greater(steer2_, 1/2))
+        _c45 = numpy.less_equal(abs(xb3), numpy.sqrt(er_)*numpy.sqrt(ez_))
+        _c46 = abs(psi_)
+        _c47 = numpy.greater_equal(ephi_, _c46)
+        _c48 = numpy.logical_or(numpy.greater(need1_, 1/2), numpy.logical_and(numpy.less(ez_, _c41), numpy.less(steer1_, 1/2)))
+        _c49 = numpy.logical_or(numpy.greater(need2_, 1/2), numpy.logical_and(numpy.less(ez_, _c43), numpy.less(steer2_, 1/2)))
+        _c50 = (1/2)*numpy.pi
+        mode_ = numpy.select([numpy.logical_and(numpy.logical_and(numpy.logical_and(numpy.logical_and(numpy.logical_and(_c38, _c39), _c40), _c42), _c44), _c45),numpy.logical_and(_c40, _c45),numpy.logical_and(numpy.logical_and(numpy.logical_and(numpy.logical_and(_c38, _c39), _c42), _c44), _c47),numpy.logical_and(_c47, numpy.logical_or(numpy.logical_and(_c48, numpy.equal(choice_, 2)), numpy.logical_and(numpy.logical_and(numpy.logical_and(_c38, _c42), _c49), numpy.equal(grow2_, 1)))),numpy.logical_and(numpy.logical_and(_c48, numpy.not_equal(choice_, 2)), numpy.greater_equal(_c46, numpy.pi - ephi_)),numpy.logical_and(numpy.logical_and(numpy.logical_and(_c38, _c42), _c49), numpy.logical_or(numpy.logical_and(numpy.equal(d2_point, 0), numpy.greater_equal(ephi_, abs(_c46 - _c50))), numpy.logical_and(numpy.not_equal(d2_point, 0), numpy.greater_equal(ephi_, abs(_c50*d2_point - psi_))))),True], [numpy.select([numpy.greater_equal(er_, abs(xb2)),True], [0,1], default=numpy.nan),6,2,7,3,4,5], default=numpy.nan)
+        _c51 = numpy.select([numpy.greater_equal(cos_phi_, 0),True], [1,-1], default=numpy.nan)
+        mu1_ = numpy.select([numpy.equal(mode_, 2),numpy.equal(mode_, 3),numpy.equal(mode_, 4),numpy.equal(mode_, 7),True], [-_c51,-numpy.select([numpy.greater_equal(g1far_*z1far_, 0),True], [1,-1], default=numpy.nan),-numpy.select([numpy.greater_equal(g2_*z2_, 0),True], [1,-1], default=numpy.nan),_c51,0], default=numpy.nan)
+        _c52 = abs(psi_)
+        _c53 = numpy.select([numpy.greater_equal(psi_, 0),True], [1,-1], default=numpy.nan)
+        _c54 = -_c53
+        _c55 = (1/2)*numpy.pi
+        mu2_ = numpy.select([numpy.equal(mode_, 5),True], [numpy.select([numpy.greater_equal(_c52, numpy.pi - ephi_),numpy.logical_or(numpy.greater(need1_, 1/2), numpy.logical_and(numpy.less(steer1_, 1/2), numpy.less(ez_, abs(z1eff_)))),numpy.logical_or(numpy.greater(need2_, 1/2), numpy.logical_and(numpy.less(steer2_, 1/2), numpy.less(ez_, abs(z2_)))),True], [-branch_,numpy.select([numpy.equal(choice_, 2),numpy.equal(choice_, 0),True], [_c54,snear_,scon_], default=numpy.nan),numpy.select([numpy.equal(grow2_, 1),numpy.not_equal(d2_point, 0),numpy.greater(_c52, _c55),True], [_c54,numpy.select([numpy.greater_equal(_c55*d2_point - psi_, 0),True], [1,-1], default=numpy.nan),_c54,_c53], default=numpy.nan),_c54], default=numpy.nan),0], default=numpy.nan)
+        ub1_ = numpy.select([numpy.equal(mode_, 1),numpy.equal(mode_, 6),numpy.equal(mode_, 0),True], [0,-1,0,cos_phi_**2*mu1_ - mu2_*r_*sin_phi_], default=numpy.nan)
+        _c56 = mu2_*r_
+        ub2_ = numpy.select([numpy.equal(mode_, 1),numpy.logical_or(numpy.equal(mode_, 0), numpy.equal(mode_, 6)),True], [-numpy.select([numpy.greater_equal(xb2, 0),True], [1,-1], default=numpy.nan),0,-2/3*alpha*(6*_c56*sin_phi_**2 - 3*_c56 + 4*mu1_*(sin_phi_*sin_phi_*sin_phi_) - 6*mu1_*sin_phi_)], default=numpy.nan)
+        _c57 = numpy.equal(started_b_, 1)
+        _c58 = numpy.greater(cycend_, 1/2)
+        _c59 = numpy.greater(m52, 1/2)
+        nstall_ = numpy.select([numpy.logical_and(numpy.logical_and(numpy.logical_and(_c57, _c58), _c59), numpy.greater(size_, (9/10)*m10)),numpy.logical_and(numpy.logical_and(_c57, _c58), _c59),True], [m22 + 1,0,m22], default=numpy.nan)
+        npend_ = numpy.select([numpy.greater(m53, 1/2),numpy.greater_equal(nstall_, 3),numpy.logical_or(numpy.greater_equal(m23, 1500), numpy.greater(cyclen_, 60)),True], [m53,2,4,0], default=numpy.nan)
+        _c60 = numpy.less(m54, 4)
+        nfin_ = numpy.select([numpy.logical_and(_c60, numpy.less(floor_, abs(xb1))),numpy.logical_and(_c60, numpy.less(floor_, abs(xb2))),True], [2,1,0], default=numpy.nan)
+        _c61 = abs(xb1)
+        _c62 = 16*m21
+        _c63 = abs(xb2)
+        _c64 = 4096*(m21*m21*m21)
+        nstatus_ = numpy.select([numpy.logical_and(numpy.equal(started_b_, 1), numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.greater(_c61, _c62), numpy.less(_c62, _c63)), numpy.less(_c64, abs(xb4))), numpy.less(_c64, abs(xb5))), numpy.greater(abs(xb3), 256*m21**2))),numpy.logical_and(numpy.equal(nfin_, 0), numpy.greater(npend_, 1/2)),numpy.logical_and(numpy.logical_and(numpy.logical_and(numpy.equal(mode_, 0), numpy.less_equal(_c61, floor_)), numpy.less_equal(_c63, floor_)), numpy.greater(floor_, (1/8)*tol)),True], [3,npend_,5,0], default=numpy.nan)
+        _c65 = numpy.less(floor_, abs(xb2))
+        _c66 = numpy.equal(mode_, 0)
+        nmode_ = numpy.select([numpy.greater(npend_, 1/2),numpy.logical_and(numpy.logical_and(_c65, numpy.equal(m2, 2)), numpy.equal(started_b_, 1)),numpy.logical_and(_c66, numpy.less(floor_, abs(xb1))),numpy.logical_and(_c65, _c66),_c66,True], [nfin_,1,2,1,6,mode_], default=numpy.nan)
         psi0_ = numpy.select([numpy.greater_equal(abs(psi_), numpy.pi - ephi_),True], [numpy.pi*branch_,psi_], default=numpy.nan)
         nsign_ = numpy.select([numpy.equal(nmode_, 1),numpy.equal(nmode_, 2),numpy.logical_or(numpy.equal(nmode_, 3), numpy.equal(nmode_, 4)),numpy.equal(nmode_, 5),numpy.equal(nmode_, 7),True], [numpy.select([numpy.greater_equal(xb2, 0),True], [1,-1], default=numpy.nan),numpy.select([numpy.greater_equal(xb1, 0),True], [1,-1], default=numpy.nan),mu1_,mu2_,mu1_,1], default=numpy.nan)
-        _c71 = numpy.pi**(-1.0)
-        _c72 = 2*_c71*(2*ephi_*nsign_ + psi0_)
-        _c73 = (1/2)*numpy.pi
-        _c74 = numpy.select([numpy.equal(mode_, 6),True], [((2/3)*_c71*abs(xb4)/alpha + (3/16)*abs(xb5)/alpha**2)**(1/3),rg_], default=numpy.nan)
-        ntarget_ = numpy.select([numpy.equal(nmode_, 3),numpy.equal(nmode_, 5),numpy.logical_or(numpy.equal(nmode_, 6), numpy.equal(nmode_, 7)),True], [branch_,numpy.select([numpy.greater(nsign_, 0),True], [_c73*(numpy.floor(_c72) + 1),_c73*(numpy.ceil(_c72) - 1)], default=numpy.nan),_c74,0], default=numpy.nan)
-        _c75 = nsign_**(-1.0)
-        _c76 = numpy.cos(phi_)
-        _c77 = (r_*r_*r_)
-        _c78 = _c77*alpha
-        _c79 = (3/2)*_c78
-        _c80 = numpy.pi*ntarget_
-        _c81 = _c80 - phi_
-        _c82 = _c80 + numpy.arctan2(numpy.sin(_c81), -numpy.cos(_c81))
-        _c83 = numpy.cos(_c82)
-        _c84 = _c78*numpy.sin(_c82)
-        tau0_ = numpy.select([numpy.equal(nmode_, 1),numpy.equal(nmode_, 2),numpy.equal(nmode_, 3),numpy.equal(nmode_, 4),numpy.equal(nmode_, 5),numpy.equal(nmode_, 6),numpy.equal(nmode_, 7),True], [abs(xb2),abs(xb1),_c75*(-r_ + numpy.maximum(0, _c77 + (2/3)*(-_c79*(_c82 - numpy.pi) - numpy.pi*_c79 - 1/3*(_c83*_c83*_c83)*_c84 - 1/6*_c83*_c84 + xb4)/(numpy.pi*alpha*ntarget_))**(1/3))/_c76,(3/16)*_c75*z2_/(alpha**2*r_**2),nsign_*(ntarget_ - psi0_)/kk_,ntarget_ + xb1,(ntarget_ - r_)/abs(_c76),0], default=numpy.nan)
-        _c85 = r_**2
-        nnoise_ = sighat_*numpy.select([numpy.equal(nmode_, 3),numpy.equal(nmode_, 4),numpy.equal(nmode_, 5),True], [2,(3*_c85 + 1)/numpy.maximum(floor_, (16/3)*_c85*alpha**2),1/(kk_*numpy.maximum(floor_, r_)),1], default=numpy.nan)
-        _c86 = abs(tau0_)
-        _c87 = ez_/numpy.maximum(_c86, floor_)
-        _c88 = (r_*r_*r_)
-        _c89 = numpy.pi*alpha
-        _c90 = (3/2)*_c88
-        _c91 = numpy.pi*ntarget_
-        _c92 = _c91 - phi_
-        _c93 = _c91 + numpy.arctan2(numpy.sin(_c92), -numpy.cos(_c92))
-        _c94 = numpy.cos(_c93)
-        _c95 = _c88*alpha*numpy.sin(_c93)
-        narrive_ = numpy.maximum(2*nnoise_, numpy.select([numpy.logical_or(numpy.equal(nmode_, 1), numpy.equal(nmode_, 2)),numpy.equal(nmode_, 3),numpy.equal(nmode_, 4),numpy.equal(nmode_, 5),True], [floor_,ez_/(_c87 + 9*_c89*numpy.maximum(r_, numpy.maximum(0, _c88 + (2/3)*(-_c89*_c90 - _c90*alpha*(_c93 - numpy.pi) - 1/3*(_c94*_c94*_c94)*_c95 - 1/6*_c94*_c95 + xb4)/(numpy.pi*alpha*ntarget_))**(1/3))**2),ez_/(_c87 + (32/3)*alpha**2*r_**2),numpy.maximum(1/8000, (1/8)*ephi_)/kk_,(1/1000)*_c86 + floor_], default=numpy.nan))
+        _c67 = numpy.pi**(-1.0)
+        _c68 = 2*_c67*(2*ephi_*nsign_ + psi0_)
+        _c69 = (1/2)*numpy.pi
+        ntarget_ = numpy.select([numpy.equal(nmode_, 3),numpy.equal(nmode_, 5),numpy.logical_or(numpy.equal(nmode_, 6), numpy.equal(nmode_, 7)),True], [branch_,numpy.select([numpy.greater(nsign_, 0),True], [_c69*(numpy.floor(_c68) + 1),_c69*(numpy.ceil(_c68) - 1)], default=numpy.nan),numpy.select([numpy.equal(mode_, 6),True], [((2/3)*_c67*abs(xb4)/alpha + (3/16)*abs(xb5)/alpha**2)**(1/3),rg_], default=numpy.nan),0], default=numpy.nan)
+        _c70 = nsign_**(-1.0)
+        _c71 = (r_*r_*r_)
+        _c72 = _c71*alpha
+        _c73 = (3/2)*_c72
+        _c74 = numpy.pi*ntarget_
+        _c75 = _c74 - phi_
+        _c76 = _c74 + numpy.arctan2(numpy.sin(_c75), -numpy.cos(_c75))
+        _c77 = numpy.cos(_c76)
+        _c78 = _c72*numpy.sin(_c76)
+        tau0_ = numpy.select([numpy.equal(nmode_, 1),numpy.equal(nmode_, 2),numpy.equal(nmode_, 3),numpy.equal(nmode_, 4),numpy.equal(nmode_, 5),numpy.equal(nmode_, 6),numpy.equal(nmode_, 7),True], [abs(xb2),abs(xb1),_c70*(-r_ + numpy.maximum(0, _c71 + (2/3)*(-_c73*(_c76 - numpy.pi) - numpy.pi*_c73 - 1/3*(_c77*_c77*_c77)*_c78 - 1/6*_c77*_c78 + xb4)/(numpy.pi*alpha*ntarget_))**(1/3))/cos_phi_,(3/16)*_c70*z2_/(alpha**2*r_**2),nsign_*(ntarget_ - psi0_)/kk_,ntarget_ + xb1,(ntarget_ - r_)/abs(cos_phi_),0], default=numpy.nan)
+        _c79 = r_**2
+        nnoise_ = sighat_*numpy.select([numpy.equal(nmode_, 3),numpy.equal(nmode_, 4),numpy.equal(nmode_, 5),True], [2,(3*_c79 + 1)/numpy.maximum(floor_, (16/3)*_c79*alpha**2),1/(kk_*numpy.maximum(floor_, r_)),1], default=numpy.nan)
+        _c80 = abs(tau0_)
+        _c81 = ez_/numpy.maximum(_c80, floor_)
+        _c82 = (r_*r_*r_)
+        _c83 = numpy.pi*alpha
+        _c84 = (3/2)*_c82
+        _c85 = numpy.pi*ntarget_
+        _c86 = _c85 - phi_
+        _c87 = _c85 + numpy.arctan2(numpy.sin(_c86), -numpy.cos(_c86))
+        _c88 = numpy.cos(_c87)
+        _c89 = _c82*alpha*numpy.sin(_c87)
+        narrive_ = numpy.maximum(2*nnoise_, numpy.select([numpy.logical_or(numpy.equal(nmode_, 1), numpy.equal(nmode_, 2)),numpy.equal(nmode_, 3),numpy.equal(nmode_, 4),numpy.equal(nmode_, 5),True], [floor_,ez_/(_c81 + 9*_c83*numpy.maximum(r_, numpy.maximum(0, _c82 + (2/3)*(-_c83*_c84 - _c84*alpha*(_c87 - numpy.pi) - 1/3*(_c88*_c88*_c88)*_c89 - 1/6*_c88*_c89 + xb4)/(numpy.pi*alpha*ntarget_))**(1/3))**2),ez_/(_c81 + (32/3)*alpha**2*r_**2),numpy.maximum(1/8000, (1/8)*ephi_)/kk_,(1/1000)*_c80 + floor_], default=numpy.nan))
+        _c90 = (1/2)*dt**2
+        det1_ = -sa1n_**2 + (_c90 + s111n_)*(_c90 + saa1n_)
+        _c91 = (1/2)*dt**2
+        g1h_ = numpy.maximum(1/2, numpy.minimum(2, (-sa1n_*sx1n_ + (_c91 + s111n_)*(_c91 + sxa1n_))/det1_))
+        _c92 = (1/2)*dt**2
+        braw1_ = (-sa1n_*(_c92 + sxa1n_) + sx1n_*(_c92 + saa1n_))/det1_
+        se1_ = numpy.sqrt(m43*((1/2)*dt**2 + saa1n_)/det1_)/numpy.sqrt(numpy.maximum(1, m45))
+        b1h_ = numpy.select([numpy.greater(abs(braw1_), 4*se1_),True], [numpy.maximum(-1/10, numpy.minimum(1/10, braw1_)),0], default=numpy.nan)
+        _c93 = (1/2)*dt**2
+        det2_ = -sa2n_**2 + (_c93 + s112n_)*(_c93 + saa2n_)
+        _c94 = (1/2)*dt**2
+        g2h_ = numpy.maximum(1/2, numpy.minimum(2, (-sa2n_*sx2n_ + (_c94 + s112n_)*(_c94 + sxa2n_))/det2_))
+        _c95 = (1/2)*dt**2
+        braw2_ = (-sa2n_*(_c95 + sxa2n_) + sx2n_*(_c95 + saa2n_))/det2_
+        se2_ = numpy.sqrt(m44*((1/2)*dt**2 + saa2n_)/det2_)/numpy.sqrt(numpy.maximum(1, m45))
+        b2h_ = numpy.select([numpy.greater(abs(braw2_), 4*se2_),True], [numpy.maximum(-1/10, numpy.minimum(1/10, braw2_)),0], default=numpy.nan)
+        ga1_ = numpy.select([numpy.greater(over_, 1/2),True], [g1h_,m48 + 1], default=numpy.nan)
+        ga2_ = numpy.select([numpy.greater(over_, 1/2),True], [g2h_,m50 + 1], default=numpy.nan)
+        ba1_ = numpy.select([numpy.greater(over_, 1/2),True], [b1h_,m49], default=numpy.nan)
+        ba2_ = numpy.select([numpy.greater(over_, 1/2),True], [b2h_,m51], default=numpy.nan)
         modea_ = numpy.select([numpy.greater(over_, 1/2),True], [nmode_,m2], default=numpy.nan)
         signa_ = numpy.select([numpy.greater(over_, 1/2),True], [nsign_,m7], default=numpy.nan)
         targeta_ = numpy.select([numpy.greater(over_, 1/2),True], [ntarget_,m5], default=numpy.nan)
@@ -2725,15 +2748,12 @@ def crosschain_digital_step_gpi(x, m, t, alpha, dt, tol, u_max, u_min, theta, th
         pseta_ = numpy.select([numpy.greater(over_, 1/2),True], [(1/2)*numpy.pi*numpy.floor(2*psi0_/numpy.pi + 1/2),m20], default=numpy.nan)
         statuso_ = numpy.select([numpy.greater(m3, 1/2),numpy.greater(done_b_, 1/2),numpy.greater(over_, 1/2),True], [m3,1,nstatus_,0], default=numpy.nan)
         term_ = numpy.select([numpy.greater(statuso_, 1/2),True], [1,0], default=numpy.nan)
-        ub1u_ = numpy.select([numpy.equal(modea_, 1),numpy.equal(modea_, 2),numpy.equal(modea_, 5),numpy.equal(modea_, 6),True], [0,-signa_,-ka_*r_*signa_*numpy.sin(phi_),-1,signa_*numpy.cos(phi_)**2], default=numpy.nan)
+        ub1u_ = numpy.select([numpy.equal(modea_, 1),numpy.equal(modea_, 2),numpy.equal(modea_, 5),numpy.equal(modea_, 6),True], [0,-signa_,-ka_*r_*signa_*sin_phi_,-1,cos_phi_**2*signa_], default=numpy.nan)
         _c96 = ka_*r_
-        _c97 = numpy.sin(phi_)
-        _c98 = 6*signa_
-        _c99 = (2/3)*alpha
-        ub2u_ = numpy.select([numpy.equal(modea_, 1),numpy.equal(modea_, 2),numpy.equal(modea_, 5),numpy.equal(modea_, 6),True], [-signa_,0,-_c99*(_c96*_c97**2*_c98 - 3*_c96*signa_),0,-_c99*(4*(_c97*_c97*_c97)*signa_ - _c97*_c98)], default=numpy.nan)
-        _c100 = numpy.sin(th_)
-        _c101 = numpy.cos(th_)
-        umag_ = numpy.maximum(abs(_c100*ub1u_ + _c101*ub2u_)/g2h_, abs(_c100*ub2u_ - _c101*ub1u_)/g1h_)
+        _c97 = 6*signa_
+        _c98 = (2/3)*alpha
+        ub2u_ = numpy.select([numpy.equal(modea_, 1),numpy.equal(modea_, 2),numpy.equal(modea_, 5),numpy.equal(modea_, 6),True], [-signa_,0,-_c98*(_c96*_c97*sin_phi_**2 - 3*_c96*signa_),0,-_c98*(-_c97*sin_phi_ + 4*signa_*(sin_phi_*sin_phi_*sin_phi_))], default=numpy.nan)
+        umag_ = numpy.maximum(abs(cos_th_*ub2u_ + sin_th_*ub1u_)/ga2_, abs(cos_th_*ub1u_ - sin_th_*ub2u_)/ga1_)
         sig0_ = numpy.select([numpy.logical_and(numpy.greater(u_max, 0), numpy.greater(umag_, 0)),True], [numpy.minimum(speeda_, u_max/umag_),speeda_], default=numpy.nan)
         sraw_ = taua_/dt
         land_ = numpy.select([numpy.less_equal(abs(sraw_), (1000000001/1000000000)*sig0_),True], [1,0], default=numpy.nan)
@@ -2741,50 +2761,48 @@ def crosschain_digital_step_gpi(x, m, t, alpha, dt, tol, u_max, u_min, theta, th
         smin_ = numpy.select([numpy.logical_and(numpy.greater(u_min, 0), numpy.greater(umag_, 0)),True], [numpy.minimum(sig0_, u_min/umag_),0], default=numpy.nan)
         sig_ = numpy.select([numpy.greater(smin_, abs(sig1_)),True], [smin_*numpy.select([numpy.greater_equal(sig1_, 0),True], [1,-1], default=numpy.nan),sig1_], default=numpy.nan)
         dpsi_ = numpy.select([numpy.equal(modea_, 5),True], [dt*ka_*sig_*signa_,0], default=numpy.nan)
-        _c102 = phi_ - pseta_
-        perr_ = numpy.select([numpy.logical_or(numpy.logical_or(numpy.equal(modea_, 3), numpy.equal(modea_, 4)), numpy.equal(modea_, 7)),True], [numpy.arctan2(-numpy.sin(_c102), -numpy.cos(_c102)),0], default=numpy.nan)
+        _c99 = phi_ - pseta_
+        perr_ = numpy.select([numpy.logical_or(numpy.logical_or(numpy.equal(modea_, 3), numpy.equal(modea_, 4)), numpy.equal(modea_, 7)),True], [numpy.arctan2(-numpy.sin(_c99), -numpy.cos(_c99)),0], default=numpy.nan)
         dband_ = numpy.maximum(1/2000, 6*sighat_/numpy.maximum(r_, tol))
         mu2h_ = -numpy.maximum(-1, numpy.minimum(1, ((1/2)*perr_ - 1/2*numpy.maximum(-dband_, numpy.minimum(dband_, perr_)))/dt))
         phim_ = phi_ + (1/2)*numpy.select([numpy.equal(modea_, 5),True], [dpsi_,dt*mu2h_], default=numpy.nan)
-        _c103 = r_*numpy.sin(phim_)
-        _c104 = -_c103*mu2h_ + sig_*signa_*numpy.cos(phim_)**2
-        ubf1_ = numpy.select([numpy.equal(modea_, 5),numpy.logical_or(numpy.logical_or(numpy.equal(modea_, 3), numpy.equal(modea_, 4)), numpy.equal(modea_, 7)),True], [-_c103*ka_*sig_*signa_,_c104,sig_*ub1u_], default=numpy.nan)
-        _c105 = sig_*signa_
-        _c106 = ka_*r_
-        _c107 = numpy.sin(phim_)
-        _c108 = _c107**2
-        _c109 = 6*_c105
-        _c110 = (2/3)*alpha
-        _c111 = mu2h_*r_
-        _c112 = -_c110*(4*_c105*(_c107*_c107*_c107) - _c107*_c109 + 6*_c108*_c111 - 3*_c111)
-        ubf2_ = numpy.select([numpy.equal(modea_, 5),numpy.logical_or(numpy.logical_or(numpy.equal(modea_, 3), numpy.equal(modea_, 4)), numpy.equal(modea_, 7)),True], [-_c110*(-3*_c105*_c106 + _c106*_c108*_c109),_c112,sig_*ub2u_], default=numpy.nan)
-        u1r_ = ubf1_*numpy.cos(th_) - ubf2_*numpy.sin(th_)
-        u2r_ = ubf1_*numpy.sin(th_) + ubf2_*numpy.cos(th_)
+        _c100 = r_*numpy.sin(phim_)
+        ubf1_ = numpy.select([numpy.equal(modea_, 5),numpy.logical_or(numpy.logical_or(numpy.equal(modea_, 3), numpy.equal(modea_, 4)), numpy.equal(modea_, 7)),True], [-_c100*ka_*sig_*signa_,-_c100*mu2h_ + sig_*signa_*numpy.cos(phim_)**2,sig_*ub1u_], default=numpy.nan)
+        _c101 = sig_*signa_
+        _c102 = ka_*r_
+        _c103 = numpy.sin(phim_)
+        _c104 = _c103**2
+        _c105 = 6*_c101
+        _c106 = (2/3)*alpha
+        _c107 = mu2h_*r_
+        ubf2_ = numpy.select([numpy.equal(modea_, 5),numpy.logical_or(numpy.logical_or(numpy.equal(modea_, 3), numpy.equal(modea_, 4)), numpy.equal(modea_, 7)),True], [-_c106*(-3*_c101*_c102 + _c102*_c104*_c105),-_c106*(4*_c101*(_c103*_c103*_c103) - _c103*_c105 + 6*_c104*_c107 - 3*_c107),sig_*ub2u_], default=numpy.nan)
+        u1r_ = cos_th_*ubf1_ - sin_th_*ubf2_
+        u2r_ = cos_th_*ubf2_ + sin_th_*ubf1_
         lagr_ = numpy.select([numpy.greater(lag, 0),True], [lag*(1 - numpy.exp(-dt/lag))/dt,0], default=numpy.nan)
         lage_ = numpy.select([numpy.greater(lag, 0),True], [numpy.exp(-dt/lag),0], default=numpy.nan)
         cmd1_ = (-lagr_*m46 + u1r_)/(1 - lagr_)
-        snt1_ = (-b1h_ + cmd1_)/g1h_
+        snt1_ = (-ba1_ + cmd1_)/ga1_
         cmd2_ = (-lagr_*m47 + u2r_)/(1 - lagr_)
-        snt2_ = (-b2h_ + cmd2_)/g2h_
-        _c113 = numpy.maximum(abs(snt1_), abs(snt2_))
-        clamp_ = numpy.select([numpy.logical_and(numpy.greater(_c113, u_max), numpy.greater(u_max, 0)),True], [numpy.minimum(1, u_max/_c113),1], default=numpy.nan)
+        snt2_ = (-ba2_ + cmd2_)/ga2_
+        _c108 = numpy.maximum(abs(snt1_), abs(snt2_))
+        clamp_ = numpy.select([numpy.logical_and(numpy.greater(_c108, u_max), numpy.greater(u_max, 0)),True], [numpy.minimum(1, u_max/_c108),1], default=numpy.nan)
         u1o_ = numpy.select([numpy.greater(term_, 1/2),True], [0,clamp_*snt1_], default=numpy.nan)
         u2o_ = numpy.select([numpy.greater(term_, 1/2),True], [0,clamp_*snt2_], default=numpy.nan)
-        cout1_ = b1h_ + g1h_*u1o_
-        cout2_ = b2h_ + g2h_*u2o_
+        cout1_ = ba1_ + ga1_*u1o_
+        cout2_ = ba2_ + ga2_*u2o_
         modeo_ = numpy.select([numpy.greater(term_, 1/2),True], [0,modea_], default=numpy.nan)
-        _c114 = numpy.greater(over_, 1/2)
-        _c115 = numpy.equal(started_b_, 0)
-        _c116 = numpy.logical_or(_c115, numpy.greater(cycend_, 1/2))
-        _c117 = numpy.less_equal(over_, 1/2)
-        _c118 = numpy.greater(steer1_, 1/2)
-        _c119 = numpy.equal(nmode_, 7)
-        _c120 = numpy.not_equal(cyclen_, m4)
-        _c121 = numpy.logical_and(numpy.less(need1_, 1/2), numpy.logical_or(_c118, numpy.less_equal(abs(z1eff_), ez_)))
-        _c122 = numpy.greater(steer2_, 1/2)
-        _c123 = 1 - lagr_
-        _out = numpy.broadcast_arrays(u1o_, u2o_, 1, th_, modeo_, statuso_, cyclen_, targeta_, speeda_, signa_, dpsi_ + numpy.select([_c114,True], [psi0_,psiu_], default=numpy.nan), m9 + numpy.select([numpy.logical_and(numpy.equal(started_b_, 1), numpy.not_equal(m2, modeo_)),True], [1,0], default=numpy.nan), numpy.select([_c116,True], [size_,m10], default=numpy.nan), ka_, rmaxn_, numpy.select([_c117,_c118,numpy.logical_or(numpy.logical_or(numpy.logical_or(_c119, _c120), _c121), numpy.equal(nmode_, 3)),True], [m13,-1,0,choice_ + 1], default=numpy.nan), numpy.select([_c117,_c122,numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.logical_or(_c119, _c120), numpy.logical_not(_c121)), numpy.equal(nmode_, 4)), numpy.logical_and(numpy.less(need2_, 1/2), numpy.logical_or(_c122, numpy.greater_equal(ez_, abs(z2_))))),True], [m14,-1,0,grow2_ + 1], default=numpy.nan), dt*abs(sig_) + numpy.select([_c114,True], [0,m15], default=numpy.nan), numpy.select([_c114,True], [tau0_,m16], default=numpy.nan), numpy.select([_c114,True], [0,m17], default=numpy.nan) + 1, land_ + numpy.select([_c114,True], [0,m18], default=numpy.nan), arrivea_, pseta_, numpy.select([_c115,True], [size_,m21], default=numpy.nan), numpy.select([_c114,True], [nstall_,m22], default=numpy.nan), m23 + numpy.select([_c114,True], [1,0], default=numpy.nan), (_c123*cout1_ - b1h_ + lagr_*m46)/g1h_, (_c123*cout2_ - b2h_ + lagr_*m47)/g2h_, m24, m25, m26, m27, t, x1, x2, saa1n_, sa1n_, s111n_, sxa1n_, sx1n_, saa2n_, sa2n_, s112n_, sxa2n_, sx2n_, see1n_, see2n_, nsamp_, cout1_ + lage_*(-cout1_ + m46), cout2_ + lage_*(-cout2_ + m47), numpy.select([_c116,numpy.logical_not(numpy.logical_or(numpy.equal(modea_, 1), numpy.equal(modea_, 2))),True], [0,1,m48], default=numpy.nan), numpy.select([_c114,True], [npend_,m49], default=numpy.nan), m50 + numpy.select([numpy.logical_and(_c114, numpy.greater(npend_, 1/2)),True], [1,0], default=numpy.nan), numpy.select([_c114,True], [nnoise_,m51], default=numpy.nan), e1n_, e2n_, nc0_, nc1_, numpy.select([numpy.logical_and(_c114, numpy.less_equal(stop_, 1/2)),_c114,True], [0,m56 + 1,m56], default=numpy.nan), 0.0 * x1 + 0.0 * m0 + 0.0 * t + 0.0 * alpha + 0.0 * dt + 0.0 * tol + 0.0 * u_max + 0.0 * u_min + 0.0 * theta_in + 0.0 * theta_fixed + 0.0 * direction + 0.0 * d2_point + 0.0 * delay + 0.0 * lag)[:-1]
-        return numpy.stack(_out, axis=-1).reshape(_out[0].shape + (59,))
+        _c109 = numpy.greater(over_, 1/2)
+        _c110 = numpy.equal(started_b_, 0)
+        _c111 = numpy.logical_or(_c110, numpy.greater(cycend_, 1/2))
+        _c112 = numpy.less_equal(over_, 1/2)
+        _c113 = numpy.greater(steer1_, 1/2)
+        _c114 = numpy.equal(nmode_, 7)
+        _c115 = numpy.not_equal(cyclen_, m4)
+        _c116 = numpy.logical_and(numpy.less(need1_, 1/2), numpy.logical_or(_c113, numpy.greater_equal(ez_, abs(z1eff_))))
+        _c117 = numpy.greater(steer2_, 1/2)
+        _c118 = 1 - lagr_
+        _out = numpy.broadcast_arrays(u1o_, u2o_, 1, th_, modeo_, statuso_, cyclen_, targeta_, speeda_, signa_, dpsi_ + numpy.select([_c109,True], [psi0_,psiu_], default=numpy.nan), m9 + numpy.select([numpy.logical_and(numpy.equal(started_b_, 1), numpy.not_equal(m2, modeo_)),True], [1,0], default=numpy.nan), numpy.select([_c111,True], [size_,m10], default=numpy.nan), ka_, rmaxn_, numpy.select([_c112,_c113,numpy.logical_or(numpy.logical_or(numpy.logical_or(_c114, _c115), _c116), numpy.equal(nmode_, 3)),True], [m13,-1,0,choice_ + 1], default=numpy.nan), numpy.select([_c112,_c117,numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.logical_or(_c114, _c115), numpy.logical_not(_c116)), numpy.equal(nmode_, 4)), numpy.logical_and(numpy.less(need2_, 1/2), numpy.logical_or(_c117, numpy.greater_equal(ez_, abs(z2_))))),True], [m14,-1,0,grow2_ + 1], default=numpy.nan), dt*abs(sig_) + numpy.select([_c109,True], [0,m15], default=numpy.nan), numpy.select([_c109,True], [tau0_,m16], default=numpy.nan), numpy.select([_c109,True], [0,m17], default=numpy.nan) + 1, land_ + numpy.select([_c109,True], [0,m18], default=numpy.nan), arrivea_, pseta_, numpy.select([_c110,True], [size_,m21], default=numpy.nan), numpy.select([_c109,True], [nstall_,m22], default=numpy.nan), m23 + numpy.select([_c109,True], [1,0], default=numpy.nan), (_c118*cout1_ - ba1_ + lagr_*m46)/ga1_, (_c118*cout2_ - ba2_ + lagr_*m47)/ga2_, m24, m25, m26, m27, t, x1, x2, saa1n_, sa1n_, s111n_, sxa1n_, sx1n_, saa2n_, sa2n_, s112n_, sxa2n_, sx2n_, see1n_, see2n_, nsamp_, cout1_ + lage_*(-cout1_ + m46), cout2_ + lage_*(-cout2_ + m47), ga1_ - 1, ba1_, ga2_ - 1, ba2_, numpy.select([_c111,numpy.logical_not(numpy.logical_or(numpy.equal(modea_, 1), numpy.equal(modea_, 2))),True], [0,1,m52], default=numpy.nan), numpy.select([_c109,True], [npend_,m53], default=numpy.nan), m54 + numpy.select([numpy.logical_and(_c109, numpy.greater(npend_, 1/2)),True], [1,0], default=numpy.nan), numpy.select([_c109,True], [nnoise_,m55], default=numpy.nan), e1n_, e2n_, nc0_, nc1_, numpy.select([numpy.logical_and(_c109, numpy.less_equal(stop_, 1/2)),_c109,True], [0,m60 + 1,m60], default=numpy.nan), 0.0 * x1 + 0.0 * m0 + 0.0 * t + 0.0 * alpha + 0.0 * dt + 0.0 * tol + 0.0 * u_max + 0.0 * u_min + 0.0 * theta_in + 0.0 * theta_fixed + 0.0 * direction + 0.0 * d2_point + 0.0 * delay + 0.0 * lag)[:-1]
+        return numpy.stack(_out, axis=-1).reshape(_out[0].shape + (63,))
 
 
 def crosschain_travel_norm(phi, r, alpha):

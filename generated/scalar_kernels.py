@@ -24,9 +24,9 @@ PLAN_COST_NAMES = ('cost_near', 'cost_consistent', 'cost_grow', 'choice', 'r_nea
 # order of the outputs of crosschain_step_g0 / _gpi
 STEP_OUTPUTS = ('case', 'mode', 'mu1', 'mu2', 'u1', 'u2', 'psi', 'r', 'd', 'z1', 'z2', 'branch', 'r_target', 'tau', 'x1_end', 'x2_end', 'x3_end', 'x4_end', 'x5_end', 'u_peak')
 # order of the outputs of crosschain_digital_step_*
-DIGITAL_OUTPUTS = ('u1', 'u2', 'm_started', 'm_theta', 'm_mode', 'm_status', 'm_cycle', 'm_target', 'm_speed', 'm_sign', 'm_psi_prev', 'm_n_changes', 'm_size_cycle', 'm_k', 'm_r_max', 'm_plan_end', 'm_plan_d2', 'm_cmd', 'm_tau0', 'm_n_phase', 'm_n_land', 'm_arrive', 'm_psi_set', 'm_size0', 'm_stall', 'm_n_phases', 'm_q1_u1', 'm_q1_u2', 'm_q2_u1', 'm_q2_u2', 'm_q3_u1', 'm_q3_u2', 'm_t_prev', 'm_x1_prev', 'm_x2_prev', 'm_saa1', 'm_sa1', 'm_s111', 'm_sxa1', 'm_sx1', 'm_saa2', 'm_sa2', 'm_s112', 'm_sxa2', 'm_sx2', 'm_see1', 'm_see2', 'm_n_samp', 'm_ua1', 'm_ua2', 'm_looped', 'm_pending', 'm_n_finish', 'm_noise_tau', 'm_e1_prev', 'm_e2_prev', 'm_noise_c0', 'm_noise_c1', 'm_n_stop')
+DIGITAL_OUTPUTS = ('u1', 'u2', 'm_started', 'm_theta', 'm_mode', 'm_status', 'm_cycle', 'm_target', 'm_speed', 'm_sign', 'm_psi_prev', 'm_n_changes', 'm_size_cycle', 'm_k', 'm_r_max', 'm_plan_end', 'm_plan_d2', 'm_cmd', 'm_tau0', 'm_n_phase', 'm_n_land', 'm_arrive', 'm_psi_set', 'm_size0', 'm_stall', 'm_n_phases', 'm_q1_u1', 'm_q1_u2', 'm_q2_u1', 'm_q2_u2', 'm_q3_u1', 'm_q3_u2', 'm_t_prev', 'm_x1_prev', 'm_x2_prev', 'm_saa1', 'm_sa1', 'm_s111', 'm_sxa1', 'm_sx1', 'm_saa2', 'm_sa2', 'm_s112', 'm_sxa2', 'm_sx2', 'm_see1', 'm_see2', 'm_n_samp', 'm_ua1', 'm_ua2', 'm_dg1', 'm_b1', 'm_dg2', 'm_b2', 'm_looped', 'm_pending', 'm_n_finish', 'm_noise_tau', 'm_e1_prev', 'm_e2_prev', 'm_noise_c0', 'm_noise_c1', 'm_n_stop')
 # fields of the digital controller's memory vector
-DIGITAL_MEMORY = ('started', 'theta', 'mode', 'status', 'cycle', 'target', 'speed', 'sign', 'psi_prev', 'n_changes', 'size_cycle', 'k', 'r_max', 'plan_end', 'plan_d2', 'cmd', 'tau0', 'n_phase', 'n_land', 'arrive', 'psi_set', 'size0', 'stall', 'n_phases', 'q1_u1', 'q1_u2', 'q2_u1', 'q2_u2', 'q3_u1', 'q3_u2', 't_prev', 'x1_prev', 'x2_prev', 'saa1', 'sa1', 's111', 'sxa1', 'sx1', 'saa2', 'sa2', 's112', 'sxa2', 'sx2', 'see1', 'see2', 'n_samp', 'ua1', 'ua2', 'looped', 'pending', 'n_finish', 'noise_tau', 'e1_prev', 'e2_prev', 'noise_c0', 'noise_c1', 'n_stop')
+DIGITAL_MEMORY = ('started', 'theta', 'mode', 'status', 'cycle', 'target', 'speed', 'sign', 'psi_prev', 'n_changes', 'size_cycle', 'k', 'r_max', 'plan_end', 'plan_d2', 'cmd', 'tau0', 'n_phase', 'n_land', 'arrive', 'psi_set', 'size0', 'stall', 'n_phases', 'q1_u1', 'q1_u2', 'q2_u1', 'q2_u2', 'q3_u1', 'q3_u2', 't_prev', 'x1_prev', 'x2_prev', 'saa1', 'sa1', 's111', 'sxa1', 'sx1', 'saa2', 'sa2', 's112', 'sxa2', 'sx2', 'see1', 'see2', 'n_samp', 'ua1', 'ua2', 'dg1', 'b1', 'dg2', 'b2', 'looped', 'pending', 'n_finish', 'noise_tau', 'e1_prev', 'e2_prev', 'noise_c0', 'noise_c1', 'n_stop')
 # exponents (of phi, cos phi, sin phi) of the monomial of each column of crosschain_loop_coeffs_g0 / _gpi
 LOOP_MONOMIALS = ((0, 0, 0), (0, 0, 1), (0, 0, 2), (0, 0, 3), (0, 1, 0), (0, 1, 1), (0, 3, 0), (0, 3, 1), (0, 5, 0), (1, 0, 0))
 
@@ -1758,8 +1758,8 @@ def crosschain_digital_step_g0(x, m, t, alpha, dt, tol, u_max, u_min, theta, the
     ----------
     x : sequence of 5 floats, shape (5,)
         measured state (x1, ..., x5) of (1)
-    m : sequence of 57 floats, shape (57,)
-        controller memory (started, theta, mode, status, cycle, target, speed, sign, psi_prev, n_changes, size_cycle, k, r_max, plan_end, plan_d2, cmd, tau0, n_phase, n_land, arrive, psi_set, size0, stall, n_phases, q1_u1, q1_u2, q2_u1, q2_u2, q3_u1, q3_u2, t_prev, x1_prev, x2_prev, saa1, sa1, s111, sxa1, sx1, saa2, sa2, s112, sxa2, sx2, see1, see2, n_samp, ua1, ua2, looped, pending, n_finish, noise_tau, e1_prev, e2_prev, noise_c0, noise_c1, n_stop); all zeros = not started
+    m : sequence of 61 floats, shape (61,)
+        controller memory (started, theta, mode, status, cycle, target, speed, sign, psi_prev, n_changes, size_cycle, k, r_max, plan_end, plan_d2, cmd, tau0, n_phase, n_land, arrive, psi_set, size0, stall, n_phases, q1_u1, q1_u2, q2_u1, q2_u2, q3_u1, q3_u2, t_prev, x1_prev, x2_prev, saa1, sa1, s111, sxa1, sx1, saa2, sa2, s112, sxa2, sx2, see1, see2, n_samp, ua1, ua2, dg1, b1, dg2, b2, looped, pending, n_finish, noise_tau, e1_prev, e2_prev, noise_c0, noise_c1, n_stop); all zeros = not started
     t : float
         time stamp of the measurement (s); without one, t_prev + dt
     alpha : float
@@ -1787,11 +1787,11 @@ def crosschain_digital_step_g0(x, m, t, alpha, dt, tol, u_max, u_min, theta, the
 
     Returns
     -------
-    tuple of 59 floats, shape (59,)
-        (u1, u2, m_started, m_theta, m_mode, m_status, m_cycle, m_target, m_speed, m_sign, m_psi_prev, m_n_changes, m_size_cycle, m_k, m_r_max, m_plan_end, m_plan_d2, m_cmd, m_tau0, m_n_phase, m_n_land, m_arrive, m_psi_set, m_size0, m_stall, m_n_phases, m_q1_u1, m_q1_u2, m_q2_u1, m_q2_u2, m_q3_u1, m_q3_u2, m_t_prev, m_x1_prev, m_x2_prev, m_saa1, m_sa1, m_s111, m_sxa1, m_sx1, m_saa2, m_sa2, m_s112, m_sxa2, m_sx2, m_see1, m_see2, m_n_samp, m_ua1, m_ua2, m_looped, m_pending, m_n_finish, m_noise_tau, m_e1_prev, m_e2_prev, m_noise_c0, m_noise_c1, m_n_stop)
+    tuple of 63 floats, shape (63,)
+        (u1, u2, m_started, m_theta, m_mode, m_status, m_cycle, m_target, m_speed, m_sign, m_psi_prev, m_n_changes, m_size_cycle, m_k, m_r_max, m_plan_end, m_plan_d2, m_cmd, m_tau0, m_n_phase, m_n_land, m_arrive, m_psi_set, m_size0, m_stall, m_n_phases, m_q1_u1, m_q1_u2, m_q2_u1, m_q2_u2, m_q3_u1, m_q3_u2, m_t_prev, m_x1_prev, m_x2_prev, m_saa1, m_sa1, m_s111, m_sxa1, m_sx1, m_saa2, m_sa2, m_s112, m_sxa2, m_sx2, m_see1, m_see2, m_n_samp, m_ua1, m_ua2, m_dg1, m_b1, m_dg2, m_b2, m_looped, m_pending, m_n_finish, m_noise_tau, m_e1_prev, m_e2_prev, m_noise_c0, m_noise_c1, m_n_stop)
     """
     x1, x2, x3, x4, x5 = x
-    m0, m1, m2, m3, m4, m5, m6, m7, m8, m9, m10, m11, m12, m13, m14, m15, m16, m17, m18, m19, m20, m21, m22, m23, m24, m25, m26, m27, m28, m29, m30, m31, m32, m33, m34, m35, m36, m37, m38, m39, m40, m41, m42, m43, m44, m45, m46, m47, m48, m49, m50, m51, m52, m53, m54, m55, m56 = m
+    m0, m1, m2, m3, m4, m5, m6, m7, m8, m9, m10, m11, m12, m13, m14, m15, m16, m17, m18, m19, m20, m21, m22, m23, m24, m25, m26, m27, m28, m29, m30, m31, m32, m33, m34, m35, m36, m37, m38, m39, m40, m41, m42, m43, m44, m45, m46, m47, m48, m49, m50, m51, m52, m53, m54, m55, m56, m57, m58, m59, m60 = m
     theta_in = theta
     started_b_ = (1.0 if (m0 > 1/2) else 0.0)
     hprev_ = (-m30 + t if ((started_b_ == 1.0) and (m30 < t)) else dt)
@@ -1803,58 +1803,44 @@ def crosschain_digital_step_g0(x, m, t, alpha, dt, tol, u_max, u_min, theta, the
     s111n_ = ((hprev_*hprev_)*wgt1_ + m35 if (started_b_ == 1.0) else 0.0)
     sxa1n_ = (ap1*hprev_*wgt1_*(-m31 + x1) + m36 if (started_b_ == 1.0) else 0.0)
     sx1n_ = (hprev_*wgt1_*(-m31 + x1) + m37 if (started_b_ == 1.0) else 0.0)
-    _c0 = (1/2)*(dt*dt)
-    det1_ = -(sa1n_*sa1n_) + (_c0 + s111n_)*(_c0 + saa1n_)
-    _c1 = (1/2)*(dt*dt)
-    g1h_ = _fmax(1/2, _fmin(2.0, _div((-sa1n_*sx1n_ + (_c1 + s111n_)*(_c1 + sxa1n_)), det1_)))
-    _c2 = (1/2)*(dt*dt)
-    braw1_ = _div((-sa1n_*(_c2 + sxa1n_) + sx1n_*(_c2 + saa1n_)), det1_)
-    se1_ = (sqrt(_t1) if (_t1 := _div(m43*((1/2)*(dt*dt) + saa1n_), det1_)) >= 0 else nan)/sqrt(_fmax(1.0, m45))
-    b1h_ = (_fmax(-1/10, _fmin(1/10, braw1_)) if (abs(braw1_) > 4.0*se1_) else 0.0)
     wgt2_ = 1.0/((ap2*ap2) + 1/100)
     saa2n_ = ((ap2*ap2)*(hprev_*hprev_)*wgt2_ + m38 if (started_b_ == 1.0) else 0.0)
     sa2n_ = (ap2*(hprev_*hprev_)*wgt2_ + m39 if (started_b_ == 1.0) else 0.0)
     s112n_ = ((hprev_*hprev_)*wgt2_ + m40 if (started_b_ == 1.0) else 0.0)
     sxa2n_ = (ap2*hprev_*wgt2_*(-m32 + x2) + m41 if (started_b_ == 1.0) else 0.0)
     sx2n_ = (hprev_*wgt2_*(-m32 + x2) + m42 if (started_b_ == 1.0) else 0.0)
-    _c3 = (1/2)*(dt*dt)
-    det2_ = -(sa2n_*sa2n_) + (_c3 + s112n_)*(_c3 + saa2n_)
-    _c4 = (1/2)*(dt*dt)
-    g2h_ = _fmax(1/2, _fmin(2.0, _div((-sa2n_*sx2n_ + (_c4 + s112n_)*(_c4 + sxa2n_)), det2_)))
-    _c5 = (1/2)*(dt*dt)
-    braw2_ = _div((-sa2n_*(_c5 + sxa2n_) + sx2n_*(_c5 + saa2n_)), det2_)
-    se2_ = (sqrt(_t2) if (_t2 := _div(m44*((1/2)*(dt*dt) + saa2n_), det2_)) >= 0 else nan)/sqrt(_fmax(1.0, m45))
-    b2h_ = (_fmax(-1/10, _fmin(1/10, braw2_)) if (abs(braw2_) > 4.0*se2_) else 0.0)
-    e1n_ = (-hprev_*(ap1*g1h_ + b1h_) - m31 + x1 if (started_b_ == 1.0) else 0.0)
-    e2n_ = (-hprev_*(ap2*g2h_ + b2h_) - m32 + x2 if (started_b_ == 1.0) else 0.0)
+    e1n_ = (-hprev_*(ap1*(m48 + 1.0) + m49) - m31 + x1 if (started_b_ == 1.0) else 0.0)
+    e2n_ = (-hprev_*(ap2*(m50 + 1.0) + m51) - m32 + x2 if (started_b_ == 1.0) else 0.0)
     see1n_ = ((e1n_*e1n_)*wgt1_ + m43 if (started_b_ == 1.0) else 0.0)
     see2n_ = ((e2n_*e2n_)*wgt2_ + m44 if (started_b_ == 1.0) else 0.0)
     nsamp_ = (m45 + 1.0 if (started_b_ == 1.0) else 0.0)
-    nc0_ = ((1/400)*(e1n_*e1n_) + (1/400)*(e2n_*e2n_) + (199/200)*m54 if (started_b_ == 1.0) else 0.0)
-    nc1_ = ((1/400)*e1n_*m52 + (1/400)*e2n_*m53 + (199/200)*m55 if (started_b_ == 1.0) else 0.0)
+    nc0_ = ((1/400)*(e1n_*e1n_) + (1/400)*(e2n_*e2n_) + (199/200)*m58 if (started_b_ == 1.0) else 0.0)
+    nc1_ = ((1/400)*e1n_*m56 + (1/400)*e2n_*m57 + (199/200)*m59 if (started_b_ == 1.0) else 0.0)
     sighat_ = sqrt(2.0)*sqrt(_fmax(0.0, -1/4*nc0_ - nc1_))
-    ya1 = (dt*(b1h_ + g1h_*m26) + x1 if (delay > 3/2) else x1)
-    ya2 = (dt*(b2h_ + g2h_*m27) + x2 if (delay > 3/2) else x2)
-    ya3 = (dt*(x1*(b2h_ + g2h_*m27) - x2*(b1h_ + g1h_*m26)) + x3 if (delay > 3/2) else x3)
-    ya4 = (dt*((x1*x1)*(b2h_ + g2h_*m27) + (b1h_ + g1h_*m26)*(-x1*x2 - x3)) + x4 if (delay > 3/2) else x4)
-    ya5 = (dt*(-(x2*x2)*(b1h_ + g1h_*m26) + (b2h_ + g2h_*m27)*(x1*x2 - x3)) + x5 if (delay > 3/2) else x5)
-    xp1 = (dt*(b1h_ + g1h_*m24) + ya1 if (delay > 1/2) else ya1)
-    xp2 = (dt*(b2h_ + g2h_*m25) + ya2 if (delay > 1/2) else ya2)
-    xp3 = (dt*(ya1*(b2h_ + g2h_*m25) - ya2*(b1h_ + g1h_*m24)) + ya3 if (delay > 1/2) else ya3)
-    xp4 = (dt*((ya1*ya1)*(b2h_ + g2h_*m25) + (b1h_ + g1h_*m24)*(-ya1*ya2 - ya3)) + ya4 if (delay > 1/2) else ya4)
-    xp5 = (dt*(-(ya2*ya2)*(b1h_ + g1h_*m24) + (b2h_ + g2h_*m25)*(ya1*ya2 - ya3)) + ya5 if (delay > 1/2) else ya5)
+    ya1 = (dt*(m26*(m48 + 1.0) + m49) + x1 if (delay > 3/2) else x1)
+    ya2 = (dt*(m27*(m50 + 1.0) + m51) + x2 if (delay > 3/2) else x2)
+    ya3 = (dt*(x1*(m27*(m50 + 1.0) + m51) - x2*(m26*(m48 + 1.0) + m49)) + x3 if (delay > 3/2) else x3)
+    ya4 = (dt*((x1*x1)*(m27*(m50 + 1.0) + m51) + (m26*(m48 + 1.0) + m49)*(-x1*x2 - x3)) + x4 if (delay > 3/2) else x4)
+    ya5 = (dt*(-(x2*x2)*(m26*(m48 + 1.0) + m49) + (m27*(m50 + 1.0) + m51)*(x1*x2 - x3)) + x5 if (delay > 3/2) else x5)
+    xp1 = (dt*(m24*(m48 + 1.0) + m49) + ya1 if (delay > 1/2) else ya1)
+    xp2 = (dt*(m25*(m50 + 1.0) + m51) + ya2 if (delay > 1/2) else ya2)
+    xp3 = (dt*(ya1*(m25*(m50 + 1.0) + m51) - ya2*(m24*(m48 + 1.0) + m49)) + ya3 if (delay > 1/2) else ya3)
+    xp4 = (dt*((ya1*ya1)*(m25*(m50 + 1.0) + m51) + (m24*(m48 + 1.0) + m49)*(-ya1*ya2 - ya3)) + ya4 if (delay > 1/2) else ya4)
+    xp5 = (dt*(-(ya2*ya2)*(m24*(m48 + 1.0) + m49) + (m25*(m50 + 1.0) + m51)*(ya1*ya2 - ya3)) + ya5 if (delay > 1/2) else ya5)
     th_ = (m1 if (started_b_ == 1.0) else (theta_in if (theta_fixed > 1/2) else (atan2(xp2, xp1) if ((xp1*xp1) + (xp2*xp2) > 0.0) else 0.0)))
-    xb1 = xp1*cos(th_) + xp2*sin(th_)
-    xb2 = -xp1*sin(th_) + xp2*cos(th_)
+    cos_th_ = cos(th_)
+    sin_th_ = sin(th_)
+    xb1 = cos_th_*xp1 + sin_th_*xp2
+    xb2 = cos_th_*xp2 - sin_th_*xp1
     xb3 = xp3
-    xb4 = xp4*cos(th_) + xp5*sin(th_)
-    xb5 = -xp4*sin(th_) + xp5*cos(th_)
+    xb4 = cos_th_*xp4 + sin_th_*xp5
+    xb5 = cos_th_*xp5 - sin_th_*xp4
     a_ = (xb1*xb1)
     zeta_ = (1/4)*(3.0*xb1*xb2 + 3.0*xb3)/alpha
     m_ = (a_*a_) + (1/3)*(zeta_*zeta_)
     q_ = a_*(-2.0*(a_*a_) + (zeta_*zeta_))
-    arg_ = _fmax((-1.0), _fmin(1.0, _div(-1/2*q_, ((_t3 := m_)*_sqrt(_t3)))))
-    w0_ = (0.0 if (m_ <= 0.0) else -a_ + 2.0*(sqrt(_t4) if (_t4 := m_) >= 0 else nan)*cos((1/3)*(acos(_t5) if -1.0 <= (_t5 := arg_) <= 1.0 else nan)))
+    arg_ = _fmax((-1.0), _fmin(1.0, _div(-1/2*q_, ((_t1 := m_)*_sqrt(_t1)))))
+    w0_ = (0.0 if (m_ <= 0.0) else -a_ + 2.0*(sqrt(_t2) if (_t2 := m_) >= 0 else nan)*cos((1/3)*(acos(_t3) if -1.0 <= (_t3 := arg_) <= 1.0 else nan)))
     dP0_ = 6.0*a_*w0_ + 3.0*(w0_*w0_) - (zeta_*zeta_)
     w1_ = w0_ - (_div((-4.0*(a_*a_*a_) + 3.0*a_*(w0_*w0_) + (w0_*w0_*w0_) - w0_*(zeta_*zeta_)), dP0_) if (dP0_ > 0.0) else 0.0)
     dP1_ = 6.0*a_*w1_ + 3.0*(w1_*w1_) - (zeta_*zeta_)
@@ -1862,38 +1848,44 @@ def crosschain_digital_step_g0(x, m, t, alpha, dt, tol, u_max, u_min, theta, the
     r_ = sqrt(_fmax(0.0, w2_))
     phiraw_ = atan2((1/4)*r_*(3.0*xb1*xb2 + 3.0*xb3)/alpha, xb1*((r_*r_) + 2.0*(xb1*xb1)))
     phi_ = phiraw_
+    cos_phi_ = cos(phi_)
+    sin_phi_ = sin(phi_)
     d_ = -2.0*alpha*r_*sin(phi_)*cos(phi_) + xb2
-    _c6 = alpha*(r_*r_*r_)
-    _c7 = cos(phi_)
-    _c8 = _c6*sin(phi_)
-    z1_ = -3/2*_c6*phi_ - 1/3*(_c7*_c7*_c7)*_c8 - 1/6*_c7*_c8 + xb4
-    _c9 = cos(phi_)
-    _c10 = (alpha*alpha)*(r_*r_*r_)
-    _c11 = sin(phi_)
-    _c12 = alpha*d_*(r_*r_)
-    z2_ = (4/15)*_c10*(_c9*_c9*_c9*_c9*_c9) - 4/3*_c10*(_c9*_c9*_c9) + (8/3)*_c10*_c9 - 8/5*_c10 + (4/3)*(_c11*_c11*_c11)*_c12 - 4.0*_c11*_c12 + _c9*(d_*d_)*r_ + xb5
+    _c0 = alpha*(r_*r_*r_)
+    _c1 = _c0*sin_phi_
+    z1_ = -3/2*_c0*phi_ - 1/3*_c1*(cos_phi_*cos_phi_*cos_phi_) - 1/6*_c1*cos_phi_ + xb4
+    _c2 = (alpha*alpha)*(r_*r_*r_)
+    _c3 = alpha*d_*(r_*r_)
+    z2_ = (4/15)*_c2*(cos_phi_*cos_phi_*cos_phi_*cos_phi_*cos_phi_) - 4/3*_c2*(cos_phi_*cos_phi_*cos_phi_) + (8/3)*_c2*cos_phi_ - 8/5*_c2 + (4/3)*_c3*(sin_phi_*sin_phi_*sin_phi_) - 4.0*_c3*sin_phi_ + cos_phi_*(d_*d_)*r_ + xb5
+    _c4 = pi*m5
+    _c5 = _c4 - phi_
+    phib_ = (_c4 + atan2(-sin(_c5), cos(_c5)) if (m2 == 3.0) else 0.0)
+    cphib_ = (cos(phib_) if (m2 == 3.0) else 0.0)
+    sphib_ = (sin(phib_) if (m2 == 3.0) else 0.0)
+    _c6 = (r_*r_*r_)
+    _c7 = _c6*alpha
+    _c8 = _c7*sphib_
+    rstar_ = (_fmax(0.0, _c6 + _div((2/3)*(-3/2*_c7*phib_ - 1/3*_c8*(cphib_*cphib_*cphib_) - 1/6*_c8*cphib_ + xb4), (pi*alpha*m5)))**(1/3) if (m2 == 3.0) else 0.0)
     xinf_ = _fmax(_fmax(_fmax(_fmax(abs(xp1), abs(xp2)), abs(xp3)), abs(xp4)), abs(xp5))
     done_b_ = (1.0 if ((tol >= xinf_) or (m3 > 1/2)) else 0.0)
-    _c13 = m8 - phi_
-    psiu_ = m8 + atan2(-sin(_c13), cos(_c13))
-    _c14 = _div(1.0, m7)
-    _c15 = cos(phi_)
-    _c16 = (r_*r_*r_)
-    _c17 = pi*m5
-    _c18 = _c17 - phi_
-    _c19 = _c17 + atan2(-sin(_c18), cos(_c18))
-    _c20 = _c16*alpha
-    _c21 = cos(_c19)
-    _c22 = _c20*sin(_c19)
-    tauc_ = (m7*xb2 if (m2 == 1.0) else (m7*xb1 if (m2 == 2.0) else (_div(_c14*(-r_ + _fmax(0.0, _c16 + _div((2/3)*(-3/2*_c19*_c20 - 1/3*(_c21*_c21*_c21)*_c22 - 1/6*_c21*_c22 + xb4), (pi*alpha*m5)))**(1/3)), _c15) if (m2 == 3.0) else (_div((3/16)*_c14*z2_, ((alpha*alpha)*(r_*r_))) if (m2 == 4.0) else (_div(m7*(m5 - psiu_), m11) if (m2 == 5.0) else (m5 - xb1 if (m2 == 6.0) else (_div((m5 - r_), abs(_c15)) if (m2 == 7.0) else 0.0)))))))
-    _c23 = m20 - phi_
-    psierr_ = (atan2(-sin(_c23), cos(_c23)) if ((m2 == 3.0) or (m2 == 4.0) or (m2 == 7.0)) else 0.0)
-    _c24 = 16.0*m10
-    _c25 = 4096.0*(m10*m10*m10)
-    outc_ = (1.0 if ((started_b_ == 1.0) and ((_c24 < abs(xb1)) or (_c24 < abs(xb2)) or (_c25 < abs(xb4)) or (_c25 < abs(xb5)) or (abs(xb3) > 256.0*(m10*m10)))) else 0.0)
-    stop_ = (1.0 if (((m2 == 3.0) or (m2 == 4.0) or (m2 == 7.0) or (m17 >= 3.0)) and ((m17 >= 3.0) or (abs(psierr_) > _fmax(1/20, _div(12.0*sighat_, _fmax(r_, tol))))) and ((m2 == 3.0) or (m2 == 4.0) or (m2 == 7.0) or (abs(m16) - abs(tauc_) < (2/5)*m15 - m19 - 6.0*m51)) and ((abs(psierr_) > _fmax(1/20, _div(12.0*sighat_, _fmax(r_, tol)))) or (abs(m16) - abs(tauc_) < (2/5)*m15 - m19 - 6.0*m51))) else 0.0)
+    _c9 = m8 - phi_
+    psiu_ = (m8 + atan2(-sin(_c9), cos(_c9)) if (m2 == 5.0) else m8)
+    _c10 = _div(1.0, m7)
+    tauc_ = (m7*xb2 if (m2 == 1.0) else (m7*xb1 if (m2 == 2.0) else (_div(_c10*(-r_ + rstar_), cos_phi_) if (m2 == 3.0) else (_div((3/16)*_c10*z2_, ((alpha*alpha)*(r_*r_))) if (m2 == 4.0) else (_div(m7*(m5 - psiu_), m11) if (m2 == 5.0) else (m5 - xb1 if (m2 == 6.0) else (_div((m5 - r_), abs(cos_phi_)) if (m2 == 7.0) else 0.0)))))))
+    _c11 = m20 - phi_
+    psierr_ = (atan2(-sin(_c11), cos(_c11)) if ((m2 == 3.0) or (m2 == 4.0) or (m2 == 7.0)) else 0.0)
+    _c12 = 16.0*m10
+    _c13 = 4096.0*(m10*m10*m10)
+    outc_ = (1.0 if ((started_b_ == 1.0) and ((_c12 < abs(xb1)) or (_c12 < abs(xb2)) or (_c13 < abs(xb4)) or (_c13 < abs(xb5)) or (abs(xb3) > 256.0*(m10*m10)))) else 0.0)
+    _c14 = (m2 == 3.0)
+    _c15 = (m2 == 4.0)
+    _c16 = (m2 == 7.0)
+    _c17 = (m17 >= 3.0)
+    _c18 = (abs(psierr_) > _fmax(1/20, _div(12.0*sighat_, _fmax(r_, tol))))
+    _c19 = (abs(m16) - abs(tauc_) < (2/5)*m15 - m19 - 6.0*m55)
+    stop_ = (1.0 if ((_c17 or _c18) and (_c18 or _c19) and (_c14 or _c15 or _c16 or _c17) and (_c14 or _c15 or _c16 or _c19)) else 0.0)
     over_ = (1.0 if ((m18 >= 4.0) or (outc_ > 1/2) or (stop_ > 1/2) or (started_b_ != 1.0) or (m19 >= abs(tauc_))) else 0.0)
-    cycend_ = (1.0 if ((started_b_ == 1.0) and (over_ > 1/2) and ((m2 == 1.0) or (outc_ > 1/2) or ((m56 >= 5.0) and (stop_ > 1/2)) or ((m2 == 2.0) and (abs(xb2) <= (1/8)*tol)))) else 0.0)
+    cycend_ = (1.0 if ((started_b_ == 1.0) and (over_ > 1/2) and ((m2 == 1.0) or (outc_ > 1/2) or ((m60 >= 5.0) and (stop_ > 1/2)) or ((m2 == 2.0) and (abs(xb2) <= (1/8)*tol)))) else 0.0)
     cyclen_ = (m4 + 1.0 if ((cycend_ > 1/2) or (started_b_ != 1.0)) else m4)
     kk_ = (1.0 if (cyclen_ <= 1.0) else _fmin(4.0, _div((3/100), dt)))
     rmaxn_ = (r_ if (cyclen_ != m4) else _fmax(m12, r_))
@@ -1914,80 +1906,88 @@ def crosschain_digital_step_g0(x, m, t, alpha, dt, tol, u_max, u_min, theta, the
         rn_ = (1/3)*2.0**(1/3)*3.0**(2/3)*abs((3/2)*pi*alpha*(r_*r_*r_)*snear_ + z1_)**(1/3)/(pi**(1/3)*alpha**(1/3))
         rc_ = ((r_*r_*r_) + (2/3)*abs(z1_)/(pi*alpha))**(1/3)
         rg_ = (1/4)*2.0**(2/3)*3.0**(1/3)*abs(z2_)**(1/3)/alpha**(2/3)
-        rgc_ = (_t6**(1/3) if (_t6 := (rg_*rg_*rg_) + (2/3)*abs(z1_)/(pi*alpha)) > 0 else _pow(_t6, (1/3)))
-        _c26 = (alpha*alpha)
-        costn_ = rn_ + (_div((3/16)*abs(-16/5*_c26*(-(r_*r_*r_) + (rn_*rn_*rn_)) + z2_), (_c26*(rn_*rn_))) if (rn_ > 0.0) else inf) + abs(psi_ - pi*snear_) + abs(r_ - rn_)
-        _c27 = (alpha*alpha)
-        costc_ = rc_ + (_div((3/16)*abs(-16/5*_c27*(-(r_*r_*r_) + (rc_*rc_*rc_)) + z2_), (_c27*(rc_*rc_))) if (rc_ > 0.0) else inf) + abs(psi_ - pi*scon_) + abs(r_ - rc_)
-        _c28 = (alpha*alpha)
-        costg_ = (-r_ + 2.0*rgc_ + (_div((3/16)*abs(-16/5*_c28*(-(rg_*rg_*rg_) + (rgc_*rgc_*rgc_)) + z2_), (_c28*(rgc_*rgc_))) if (rgc_ > 0.0) else inf) + abs(psi_) + pi if (rg_ > (1000000001/1000000000)*r_) else inf)
+        rgc_ = (_t4**(1/3) if (_t4 := (rg_*rg_*rg_) + (2/3)*abs(z1_)/(pi*alpha)) > 0 else _pow(_t4, (1/3)))
+        _c20 = (alpha*alpha)
+        costn_ = rn_ + (_div((3/16)*abs(-16/5*_c20*(-(r_*r_*r_) + (rn_*rn_*rn_)) + z2_), (_c20*(rn_*rn_))) if (rn_ > 0.0) else inf) + abs(psi_ - pi*snear_) + abs(r_ - rn_)
+        _c21 = (alpha*alpha)
+        costc_ = rc_ + (_div((3/16)*abs(-16/5*_c21*(-(r_*r_*r_) + (rc_*rc_*rc_)) + z2_), (_c21*(rc_*rc_))) if (rc_ > 0.0) else inf) + abs(psi_ - pi*scon_) + abs(r_ - rc_)
+        _c22 = (alpha*alpha)
+        costg_ = (-r_ + 2.0*rgc_ + (_div((3/16)*abs(-16/5*_c22*(-(rg_*rg_*rg_) + (rgc_*rgc_*rgc_)) + z2_), (_c22*(rgc_*rgc_))) if (rgc_ > 0.0) else inf) + abs(psi_) + pi if (rg_ > (1000000001/1000000000)*r_) else inf)
         choice_ = (m13 + (-1.0) if ((cyclen_ == m4) and (m13 > 1/2) and ((costg_ < 1.0e+300) or (m13 < 5/2))) else (2.0 if (costg_ < _fmin(costc_, costn_)) else (0.0 if (costc_ >= costn_) else 1.0)))
-        _c29 = (1/2)*pi
-        _c30 = abs(psi_)
-        _c31 = -_c29 + _c30
-        costd_ = r_ + (_div((3/16)*abs(z2_), ((alpha*alpha)*(r_*r_))) if (r_ > 0.0) else inf) + (abs(_c29*d2_point - psi_) if (d2_point != 0.0) else (_c31 if (_c29 < _c30) else -_c31))
+        _c23 = (1/2)*pi
+        _c24 = abs(psi_)
+        _c25 = -_c23 + _c24
+        costd_ = r_ + (_div((3/16)*abs(z2_), ((alpha*alpha)*(r_*r_))) if (r_ > 0.0) else inf) + (abs(_c23*d2_point - psi_) if (d2_point != 0.0) else (_c25 if (_c23 < _c24) else -_c25))
         costgd_ = (-r_ + 2.0*rg_ + (_div((3/16)*abs(z2_), ((alpha*alpha)*(rg_*rg_))) if (rg_ > 0.0) else inf) + abs(psi_) + (1/2)*pi if (rg_ > (1000000001/1000000000)*r_) else inf)
         grow2_ = (m14 + (-1.0) if ((cyclen_ == m4) and (m14 > 1/2) and ((costgd_ < 1.0e+300) or (m14 < 3/2))) else (1.0 if (costd_ > costgd_) else 0.0))
         branch_ = (1.0 if (xb4 >= 0.0) else (-1.0))
         phifar_ = pi*branch_
-        _c32 = alpha*(r_*r_*r_)
-        _c33 = cos(phifar_)
-        _c34 = _c32*sin(phifar_)
-        z1far_ = -3/2*_c32*phifar_ - 1/3*(_c33*_c33*_c33)*_c34 - 1/6*_c33*_c34 + xb4
+        _c26 = alpha*(r_*r_*r_)
+        _c27 = cos(phifar_)
+        _c28 = _c26*sin(phifar_)
+        z1far_ = -3/2*_c26*phifar_ - 1/3*(_c27*_c27*_c27)*_c28 - 1/6*_c27*_c28 + xb4
         z1eff_ = (z1far_ if (abs(psi_) >= pi - ephi_) else z1_)
-        _c35 = sin(phifar_)
-        g1far_ = -1/2*alpha*(r_*r_)*(2.0*(_c35*_c35*_c35*_c35*_c35) - 5.0*(_c35*_c35*_c35) + 3.0*_c35 + 9.0*phifar_*cos(phifar_))
-        _c36 = sin(phi_)
-        g2_ = -8/15*(alpha*alpha)*(r_*r_)*(4.0*(_c36*_c36*_c36*_c36*_c36*_c36) - 12.0*(_c36*_c36*_c36*_c36) + 27.0*(_c36*_c36) + 9.0*cos(phi_) + (-9.0))
-        _c37 = (need1_ < 1/2)
-        _c38 = (need2_ < 1/2)
-        _c39 = (er_ >= abs(xb1))
-        _c40 = abs(z1eff_)
-        _c41 = ((ez_ >= _c40) or (steer1_ > 1/2))
-        _c42 = abs(z2_)
-        _c43 = ((ez_ >= _c42) or (steer2_ > 1/2))
-        _c44 = (abs(xb3) <= (sqrt(_t7) if (_t7 := er_) >= 0 else nan)*(sqrt(_t8) if (_t8 := ez_) >= 0 else nan))
-        _c45 = abs(psi_)
-        _c46 = (ephi_ >= _c45)
-        _c47 = ((need1_ > 1/2) or ((ez_ < _c40) and (steer1_ < 1/2)))
-        _c48 = ((need2_ > 1/2) or ((ez_ < _c42) and (steer2_ < 1/2)))
-        _c49 = (1/2)*pi
-        mode_ = ((0.0 if (er_ >= abs(xb2)) else 1.0) if (_c37 and _c38 and _c39 and _c41 and _c43 and _c44) else (6.0 if (_c39 and _c44) else (2.0 if (_c37 and _c38 and _c41 and _c43 and _c46) else (7.0 if (_c46 and ((_c47 and (choice_ == 2.0)) or (_c37 and _c41 and _c48 and (grow2_ == 1.0)))) else (3.0 if (_c47 and (choice_ != 2.0) and (_c45 >= pi - ephi_)) else (4.0 if (_c37 and _c41 and _c48 and (((d2_point == 0.0) and (ephi_ >= abs(_c45 - _c49))) or ((d2_point != 0.0) and (ephi_ >= abs(_c49*d2_point - psi_))))) else 5.0))))))
-        _c50 = (1.0 if (cos(phi_) >= 0.0) else (-1.0))
-        mu1_ = (-_c50 if (mode_ == 2.0) else (-(1.0 if (g1far_*z1far_ >= 0.0) else (-1.0)) if (mode_ == 3.0) else (-(1.0 if (g2_*z2_ >= 0.0) else (-1.0)) if (mode_ == 4.0) else (_c50 if (mode_ == 7.0) else 0.0))))
-        _c51 = abs(psi_)
-        _c52 = (1.0 if (psi_ >= 0.0) else (-1.0))
-        _c53 = -_c52
-        _c54 = (1/2)*pi
-        mu2_ = ((-branch_ if (_c51 >= pi - ephi_) else ((_c53 if (choice_ == 2.0) else (snear_ if (choice_ == 0.0) else scon_)) if ((need1_ > 1/2) or ((steer1_ < 1/2) and (ez_ < abs(z1eff_)))) else ((_c53 if (grow2_ == 1.0) else ((1.0 if (_c54*d2_point - psi_ >= 0.0) else (-1.0)) if (d2_point != 0.0) else (_c53 if (_c51 > _c54) else _c52))) if ((need2_ > 1/2) or ((steer2_ < 1/2) and (ez_ < abs(z2_)))) else _c53))) if (mode_ == 5.0) else 0.0)
-        ub1_ = (0.0 if (mode_ == 1.0) else (1.0 if (mode_ == 6.0) else (0.0 if (mode_ == 0.0) else mu1_*((_t9 := cos(phi_))*_t9) - mu2_*r_*sin(phi_))))
-        _c55 = mu2_*r_
-        _c56 = sin(phi_)
-        ub2_ = (-(1.0 if (xb2 >= 0.0) else (-1.0)) if (mode_ == 1.0) else (0.0 if ((mode_ == 0.0) or (mode_ == 6.0)) else -2/3*alpha*(6.0*_c55*(_c56*_c56) - 3.0*_c55 + 4.0*(_c56*_c56*_c56)*mu1_ - 6.0*_c56*mu1_)))
-        _c57 = (started_b_ == 1.0)
-        _c58 = (cycend_ > 1/2)
-        _c59 = (m48 > 1/2)
-        nstall_ = (m22 + 1.0 if (_c57 and _c58 and _c59 and (size_ > (9/10)*m10)) else (0.0 if (_c57 and _c58 and _c59) else m22))
-        npend_ = (m49 if (m49 > 1/2) else (2.0 if (nstall_ >= 3.0) else (4.0 if ((m23 >= 1500.0) or (cyclen_ > 60.0)) else 0.0)))
-        _c60 = (m50 < 4.0)
-        nfin_ = (2.0 if (_c60 and (floor_ < abs(xb1))) else (1.0 if (_c60 and (floor_ < abs(xb2))) else 0.0))
-        _c61 = abs(xb1)
-        _c62 = 16.0*m21
-        _c63 = abs(xb2)
-        _c64 = 4096.0*(m21*m21*m21)
-        nstatus_ = (3.0 if ((started_b_ == 1.0) and ((_c61 > _c62) or (_c62 < _c63) or (_c64 < abs(xb4)) or (_c64 < abs(xb5)) or (abs(xb3) > 256.0*(m21*m21)))) else (npend_ if ((nfin_ == 0.0) and (npend_ > 1/2)) else (5.0 if ((mode_ == 0.0) and (_c61 <= floor_) and (_c63 <= floor_) and (floor_ > (1/8)*tol)) else 0.0)))
-        _c65 = (abs(xb2) > floor_)
-        _c66 = (mode_ == 0.0)
-        nmode_ = (nfin_ if (npend_ > 1/2) else (1.0 if (_c65 and (m2 == 2.0) and (started_b_ == 1.0)) else (2.0 if (_c66 and (floor_ < abs(xb1))) else (1.0 if (_c65 and _c66) else (6.0 if _c66 else mode_)))))
+        _c29 = sin(phifar_)
+        g1far_ = -1/2*alpha*(r_*r_)*(2.0*(_c29*_c29*_c29*_c29*_c29) - 5.0*(_c29*_c29*_c29) + 3.0*_c29 + 9.0*phifar_*cos(phifar_))
+        g2_ = -8/15*(alpha*alpha)*(r_*r_)*(9.0*cos_phi_ + 4.0*(sin_phi_*sin_phi_*sin_phi_*sin_phi_*sin_phi_*sin_phi_) - 12.0*(sin_phi_*sin_phi_*sin_phi_*sin_phi_) + 27.0*(sin_phi_*sin_phi_) + (-9.0))
+        _c30 = (need1_ < 1/2)
+        _c31 = (need2_ < 1/2)
+        _c32 = (er_ >= abs(xb1))
+        _c33 = abs(z1eff_)
+        _c34 = ((ez_ >= _c33) or (steer1_ > 1/2))
+        _c35 = abs(z2_)
+        _c36 = ((ez_ >= _c35) or (steer2_ > 1/2))
+        _c37 = (abs(xb3) <= (sqrt(_t5) if (_t5 := er_) >= 0 else nan)*(sqrt(_t6) if (_t6 := ez_) >= 0 else nan))
+        _c38 = abs(psi_)
+        _c39 = (ephi_ >= _c38)
+        _c40 = ((need1_ > 1/2) or ((ez_ < _c33) and (steer1_ < 1/2)))
+        _c41 = ((need2_ > 1/2) or ((ez_ < _c35) and (steer2_ < 1/2)))
+        _c42 = (1/2)*pi
+        mode_ = ((0.0 if (er_ >= abs(xb2)) else 1.0) if (_c30 and _c31 and _c32 and _c34 and _c36 and _c37) else (6.0 if (_c32 and _c37) else (2.0 if (_c30 and _c31 and _c34 and _c36 and _c39) else (7.0 if (_c39 and ((_c40 and (choice_ == 2.0)) or (_c30 and _c34 and _c41 and (grow2_ == 1.0)))) else (3.0 if (_c40 and (choice_ != 2.0) and (_c38 >= pi - ephi_)) else (4.0 if (_c30 and _c34 and _c41 and (((d2_point == 0.0) and (ephi_ >= abs(_c38 - _c42))) or ((d2_point != 0.0) and (ephi_ >= abs(_c42*d2_point - psi_))))) else 5.0))))))
+        _c43 = (1.0 if (cos_phi_ >= 0.0) else (-1.0))
+        mu1_ = (-_c43 if (mode_ == 2.0) else (-(1.0 if (g1far_*z1far_ >= 0.0) else (-1.0)) if (mode_ == 3.0) else (-(1.0 if (g2_*z2_ >= 0.0) else (-1.0)) if (mode_ == 4.0) else (_c43 if (mode_ == 7.0) else 0.0))))
+        _c44 = abs(psi_)
+        _c45 = (1.0 if (psi_ >= 0.0) else (-1.0))
+        _c46 = -_c45
+        _c47 = (1/2)*pi
+        mu2_ = ((-branch_ if (_c44 >= pi - ephi_) else ((_c46 if (choice_ == 2.0) else (snear_ if (choice_ == 0.0) else scon_)) if ((need1_ > 1/2) or ((steer1_ < 1/2) and (ez_ < abs(z1eff_)))) else ((_c46 if (grow2_ == 1.0) else ((1.0 if (_c47*d2_point - psi_ >= 0.0) else (-1.0)) if (d2_point != 0.0) else (_c46 if (_c44 > _c47) else _c45))) if ((need2_ > 1/2) or ((steer2_ < 1/2) and (ez_ < abs(z2_)))) else _c46))) if (mode_ == 5.0) else 0.0)
+        ub1_ = (0.0 if (mode_ == 1.0) else (1.0 if (mode_ == 6.0) else (0.0 if (mode_ == 0.0) else (cos_phi_*cos_phi_)*mu1_ - mu2_*r_*sin_phi_)))
+        _c48 = mu2_*r_
+        ub2_ = (-(1.0 if (xb2 >= 0.0) else (-1.0)) if (mode_ == 1.0) else (0.0 if ((mode_ == 0.0) or (mode_ == 6.0)) else -2/3*alpha*(6.0*_c48*(sin_phi_*sin_phi_) - 3.0*_c48 + 4.0*mu1_*(sin_phi_*sin_phi_*sin_phi_) - 6.0*mu1_*sin_phi_)))
+        _c49 = (started_b_ == 1.0)
+        _c50 = (cycend_ > 1/2)
+        _c51 = (m52 > 1/2)
+        nstall_ = (m22 + 1.0 if (_c49 and _c50 and _c51 and (size_ > (9/10)*m10)) else (0.0 if (_c49 and _c50 and _c51) else m22))
+        npend_ = (m53 if (m53 > 1/2) else (2.0 if (nstall_ >= 3.0) else (4.0 if ((m23 >= 1500.0) or (cyclen_ > 60.0)) else 0.0)))
+        _c52 = (m54 < 4.0)
+        nfin_ = (2.0 if (_c52 and (floor_ < abs(xb1))) else (1.0 if (_c52 and (floor_ < abs(xb2))) else 0.0))
+        _c53 = abs(xb1)
+        _c54 = 16.0*m21
+        _c55 = abs(xb2)
+        _c56 = 4096.0*(m21*m21*m21)
+        nstatus_ = (3.0 if ((started_b_ == 1.0) and ((_c53 > _c54) or (_c54 < _c55) or (_c56 < abs(xb4)) or (_c56 < abs(xb5)) or (abs(xb3) > 256.0*(m21*m21)))) else (npend_ if ((nfin_ == 0.0) and (npend_ > 1/2)) else (5.0 if ((mode_ == 0.0) and (_c53 <= floor_) and (_c55 <= floor_) and (floor_ > (1/8)*tol)) else 0.0)))
+        _c57 = (floor_ < abs(xb2))
+        _c58 = (mode_ == 0.0)
+        nmode_ = (nfin_ if (npend_ > 1/2) else (1.0 if (_c57 and (m2 == 2.0) and (started_b_ == 1.0)) else (2.0 if (_c58 and (floor_ < abs(xb1))) else (1.0 if (_c57 and _c58) else (6.0 if _c58 else mode_)))))
         psi0_ = (pi*branch_ if (abs(psi_) >= pi - ephi_) else psi_)
         nsign_ = ((1.0 if (xb2 >= 0.0) else (-1.0)) if (nmode_ == 1.0) else ((1.0 if (xb1 >= 0.0) else (-1.0)) if (nmode_ == 2.0) else (mu1_ if ((nmode_ == 3.0) or (nmode_ == 4.0)) else (mu2_ if (nmode_ == 5.0) else (mu1_ if (nmode_ == 7.0) else 1.0)))))
-        _c67 = 1.0/pi
-        _c68 = 2.0*_c67*(2.0*ephi_*nsign_ + psi0_)
-        _c69 = (1/2)*pi
-        _c70 = ((_t10**(1/3) if (_t10 := (2/3)*_c67*abs(xb4)/alpha + (3/16)*abs(xb5)/(alpha*alpha)) > 0 else _pow(_t10, (1/3))) if (mode_ == 6.0) else rg_)
-        ntarget_ = (branch_ if (nmode_ == 3.0) else ((_c69*(_floor(_c68) + 1.0) if (nsign_ > 0.0) else _c69*(_ceil(_c68) + (-1.0))) if (nmode_ == 5.0) else (_c70 if ((nmode_ == 6.0) or (nmode_ == 7.0)) else 0.0)))
-        _c71 = _div(1.0, nsign_)
-        _c72 = cos(phi_)
+        _c59 = 1.0/pi
+        _c60 = 2.0*_c59*(2.0*ephi_*nsign_ + psi0_)
+        _c61 = (1/2)*pi
+        ntarget_ = (branch_ if (nmode_ == 3.0) else ((_c61*(_floor(_c60) + 1.0) if (nsign_ > 0.0) else _c61*(_ceil(_c60) + (-1.0))) if (nmode_ == 5.0) else (((_t7**(1/3) if (_t7 := (2/3)*_c59*abs(xb4)/alpha + (3/16)*abs(xb5)/(alpha*alpha)) > 0 else _pow(_t7, (1/3))) if (mode_ == 6.0) else rg_) if ((nmode_ == 6.0) or (nmode_ == 7.0)) else 0.0)))
+        _c62 = _div(1.0, nsign_)
+        _c63 = (r_*r_*r_)
+        _c64 = pi*ntarget_
+        _c65 = _c64 - phi_
+        _c66 = _c64 + atan2(-sin(_c65), cos(_c65))
+        _c67 = _c63*alpha
+        _c68 = cos(_c66)
+        _c69 = _c67*sin(_c66)
+        tau0_ = (abs(xb2) if (nmode_ == 1.0) else (abs(xb1) if (nmode_ == 2.0) else (_div(_c62*(-r_ + _fmax(0.0, _c63 + _div((2/3)*(-3/2*_c66*_c67 - 1/3*(_c68*_c68*_c68)*_c69 - 1/6*_c68*_c69 + xb4), (pi*alpha*ntarget_)))**(1/3)), cos_phi_) if (nmode_ == 3.0) else (_div((3/16)*_c62*z2_, ((alpha*alpha)*(r_*r_))) if (nmode_ == 4.0) else (_div(nsign_*(ntarget_ - psi0_), kk_) if (nmode_ == 5.0) else (ntarget_ - xb1 if (nmode_ == 6.0) else (_div((ntarget_ - r_), abs(cos_phi_)) if (nmode_ == 7.0) else 0.0)))))))
+        _c70 = (r_*r_)
+        nnoise_ = sighat_*(2.0 if (nmode_ == 3.0) else (_div((3.0*_c70 + 1.0), _fmax(floor_, (16/3)*_c70*(alpha*alpha))) if (nmode_ == 4.0) else (_div(1.0, (kk_*_fmax(floor_, r_))) if (nmode_ == 5.0) else 1.0)))
+        _c71 = abs(tau0_)
+        _c72 = _div(ez_, _fmax(_c71, floor_))
         _c73 = (r_*r_*r_)
         _c74 = pi*ntarget_
         _c75 = _c74 - phi_
@@ -1995,21 +1995,29 @@ def crosschain_digital_step_g0(x, m, t, alpha, dt, tol, u_max, u_min, theta, the
         _c77 = _c73*alpha
         _c78 = cos(_c76)
         _c79 = _c77*sin(_c76)
-        tau0_ = (abs(xb2) if (nmode_ == 1.0) else (abs(xb1) if (nmode_ == 2.0) else (_div(_c71*(-r_ + _fmax(0.0, _c73 + _div((2/3)*(-3/2*_c76*_c77 - 1/3*(_c78*_c78*_c78)*_c79 - 1/6*_c78*_c79 + xb4), (pi*alpha*ntarget_)))**(1/3)), _c72) if (nmode_ == 3.0) else (_div((3/16)*_c71*z2_, ((alpha*alpha)*(r_*r_))) if (nmode_ == 4.0) else (_div(nsign_*(ntarget_ - psi0_), kk_) if (nmode_ == 5.0) else (ntarget_ - xb1 if (nmode_ == 6.0) else (_div((ntarget_ - r_), abs(_c72)) if (nmode_ == 7.0) else 0.0)))))))
-        _c80 = (r_*r_)
-        nnoise_ = sighat_*(2.0 if (nmode_ == 3.0) else (_div((3.0*_c80 + 1.0), _fmax(floor_, (16/3)*_c80*(alpha*alpha))) if (nmode_ == 4.0) else (_div(1.0, (kk_*_fmax(floor_, r_))) if (nmode_ == 5.0) else 1.0)))
-        _c81 = abs(tau0_)
-        _c82 = _div(ez_, _fmax(_c81, floor_))
-        _c83 = (r_*r_*r_)
-        _c84 = pi*ntarget_
-        _c85 = _c84 - phi_
-        _c86 = _c84 + atan2(-sin(_c85), cos(_c85))
-        _c87 = _c83*alpha
-        _c88 = cos(_c86)
-        _c89 = _c87*sin(_c86)
-        narrive_ = _fmax(2.0*nnoise_, (floor_ if ((nmode_ == 1.0) or (nmode_ == 2.0)) else (_div(ez_, (_c82 + 9.0*pi*alpha*((_t11 := _fmax(r_, _fmax(0.0, _c83 + _div((2/3)*(-3/2*_c86*_c87 - 1/3*(_c88*_c88*_c88)*_c89 - 1/6*_c88*_c89 + xb4), (pi*alpha*ntarget_)))**(1/3)))*_t11))) if (nmode_ == 3.0) else (_div(ez_, (_c82 + (32/3)*(alpha*alpha)*(r_*r_))) if (nmode_ == 4.0) else (_div(_fmax(1/8000, (1/8)*ephi_), kk_) if (nmode_ == 5.0) else (1/1000)*_c81 + floor_)))))
+        narrive_ = _fmax(2.0*nnoise_, (floor_ if ((nmode_ == 1.0) or (nmode_ == 2.0)) else (_div(ez_, (_c72 + 9.0*pi*alpha*((_t8 := _fmax(r_, _fmax(0.0, _c73 + _div((2/3)*(-3/2*_c76*_c77 - 1/3*(_c78*_c78*_c78)*_c79 - 1/6*_c78*_c79 + xb4), (pi*alpha*ntarget_)))**(1/3)))*_t8))) if (nmode_ == 3.0) else (_div(ez_, (_c72 + (32/3)*(alpha*alpha)*(r_*r_))) if (nmode_ == 4.0) else (_div(_fmax(1/8000, (1/8)*ephi_), kk_) if (nmode_ == 5.0) else (1/1000)*_c71 + floor_)))))
+        _c80 = (1/2)*(dt*dt)
+        det1_ = -(sa1n_*sa1n_) + (_c80 + s111n_)*(_c80 + saa1n_)
+        _c81 = (1/2)*(dt*dt)
+        g1h_ = _fmax(1/2, _fmin(2.0, _div((-sa1n_*sx1n_ + (_c81 + s111n_)*(_c81 + sxa1n_)), det1_)))
+        _c82 = (1/2)*(dt*dt)
+        braw1_ = _div((-sa1n_*(_c82 + sxa1n_) + sx1n_*(_c82 + saa1n_)), det1_)
+        se1_ = (sqrt(_t9) if (_t9 := _div(m43*((1/2)*(dt*dt) + saa1n_), det1_)) >= 0 else nan)/sqrt(_fmax(1.0, m45))
+        b1h_ = (_fmax(-1/10, _fmin(1/10, braw1_)) if (abs(braw1_) > 4.0*se1_) else 0.0)
+        _c83 = (1/2)*(dt*dt)
+        det2_ = -(sa2n_*sa2n_) + (_c83 + s112n_)*(_c83 + saa2n_)
+        _c84 = (1/2)*(dt*dt)
+        g2h_ = _fmax(1/2, _fmin(2.0, _div((-sa2n_*sx2n_ + (_c84 + s112n_)*(_c84 + sxa2n_)), det2_)))
+        _c85 = (1/2)*(dt*dt)
+        braw2_ = _div((-sa2n_*(_c85 + sxa2n_) + sx2n_*(_c85 + saa2n_)), det2_)
+        se2_ = (sqrt(_t10) if (_t10 := _div(m44*((1/2)*(dt*dt) + saa2n_), det2_)) >= 0 else nan)/sqrt(_fmax(1.0, m45))
+        b2h_ = (_fmax(-1/10, _fmin(1/10, braw2_)) if (abs(braw2_) > 4.0*se2_) else 0.0)
     else:
-        size_ = floor_ = loop_ = ephi_ = er_ = ez_ = need1_ = need2_ = steer1_ = steer2_ = psi_ = snear_ = scon_ = rn_ = rc_ = rg_ = rgc_ = costn_ = costc_ = costg_ = choice_ = costd_ = costgd_ = grow2_ = branch_ = phifar_ = z1far_ = z1eff_ = g1far_ = g2_ = mode_ = mu1_ = mu2_ = ub1_ = ub2_ = nstall_ = npend_ = nfin_ = nstatus_ = nmode_ = psi0_ = nsign_ = ntarget_ = tau0_ = nnoise_ = narrive_ = 0.0
+        size_ = ez_ = need1_ = need2_ = steer1_ = steer2_ = choice_ = grow2_ = z1eff_ = nstall_ = npend_ = nstatus_ = nmode_ = psi0_ = nsign_ = ntarget_ = tau0_ = nnoise_ = narrive_ = g1h_ = b1h_ = g2h_ = b2h_ = 0.0
+    ga1_ = (g1h_ if (over_ > 1/2) else m48 + 1.0)
+    ga2_ = (g2h_ if (over_ > 1/2) else m50 + 1.0)
+    ba1_ = (b1h_ if (over_ > 1/2) else m49)
+    ba2_ = (b2h_ if (over_ > 1/2) else m51)
     modea_ = (nmode_ if (over_ > 1/2) else m2)
     signa_ = (nsign_ if (over_ > 1/2) else m7)
     targeta_ = (ntarget_ if (over_ > 1/2) else m5)
@@ -2020,15 +2028,12 @@ def crosschain_digital_step_g0(x, m, t, alpha, dt, tol, u_max, u_min, theta, the
     pseta_ = ((1/2)*pi*_floor(2.0*psi0_/pi + 1/2) if (over_ > 1/2) else m20)
     statuso_ = (m3 if (m3 > 1/2) else (1.0 if (done_b_ > 1/2) else (nstatus_ if (over_ > 1/2) else 0.0)))
     term_ = (1.0 if (statuso_ > 1/2) else 0.0)
-    ub1u_ = (0.0 if (modea_ == 1.0) else (-signa_ if (modea_ == 2.0) else (-ka_*r_*signa_*sin(phi_) if (modea_ == 5.0) else (1.0 if (modea_ == 6.0) else signa_*((_t12 := cos(phi_))*_t12)))))
-    _c90 = ka_*r_
-    _c91 = sin(phi_)
-    _c92 = 6.0*signa_
-    _c93 = (2/3)*alpha
-    ub2u_ = (-signa_ if (modea_ == 1.0) else (0.0 if (modea_ == 2.0) else (-_c93*(_c90*(_c91*_c91)*_c92 - 3.0*_c90*signa_) if (modea_ == 5.0) else (0.0 if (modea_ == 6.0) else -_c93*(4.0*(_c91*_c91*_c91)*signa_ - _c91*_c92)))))
-    _c94 = sin(th_)
-    _c95 = cos(th_)
-    umag_ = _fmax(_div(abs(_c94*ub1u_ + _c95*ub2u_), g2h_), _div(abs(_c94*ub2u_ - _c95*ub1u_), g1h_))
+    ub1u_ = (0.0 if (modea_ == 1.0) else (-signa_ if (modea_ == 2.0) else (-ka_*r_*signa_*sin_phi_ if (modea_ == 5.0) else (1.0 if (modea_ == 6.0) else (cos_phi_*cos_phi_)*signa_))))
+    _c86 = ka_*r_
+    _c87 = 6.0*signa_
+    _c88 = (2/3)*alpha
+    ub2u_ = (-signa_ if (modea_ == 1.0) else (0.0 if (modea_ == 2.0) else (-_c88*(_c86*_c87*(sin_phi_*sin_phi_) - 3.0*_c86*signa_) if (modea_ == 5.0) else (0.0 if (modea_ == 6.0) else -_c88*(-_c87*sin_phi_ + 4.0*signa_*(sin_phi_*sin_phi_*sin_phi_))))))
+    umag_ = _fmax(_div(abs(cos_th_*ub2u_ + sin_th_*ub1u_), ga2_), _div(abs(cos_th_*ub1u_ - sin_th_*ub2u_), ga1_))
     sig0_ = (_fmin(speeda_, _div(u_max, umag_)) if ((u_max > 0.0) and (umag_ > 0.0)) else speeda_)
     sraw_ = _div(taua_, dt)
     land_ = (1.0 if (abs(sraw_) <= (1000000001/1000000000)*sig0_) else 0.0)
@@ -2036,49 +2041,47 @@ def crosschain_digital_step_g0(x, m, t, alpha, dt, tol, u_max, u_min, theta, the
     smin_ = (_fmin(sig0_, _div(u_min, umag_)) if ((u_min > 0.0) and (umag_ > 0.0)) else 0.0)
     sig_ = (smin_*(1.0 if (sig1_ >= 0.0) else (-1.0)) if (smin_ > abs(sig1_)) else sig1_)
     dpsi_ = (dt*ka_*sig_*signa_ if (modea_ == 5.0) else 0.0)
-    _c96 = phi_ - pseta_
-    perr_ = (atan2(sin(_c96), cos(_c96)) if ((modea_ == 3.0) or (modea_ == 4.0) or (modea_ == 7.0)) else 0.0)
+    _c89 = phi_ - pseta_
+    perr_ = (atan2(sin(_c89), cos(_c89)) if ((modea_ == 3.0) or (modea_ == 4.0) or (modea_ == 7.0)) else 0.0)
     dband_ = _fmax(1/2000, _div(6.0*sighat_, _fmax(r_, tol)))
     mu2h_ = -_fmax((-1.0), _fmin(1.0, _div(((1/2)*perr_ - 1/2*_fmax(-dband_, _fmin(dband_, perr_))), dt)))
     phim_ = phi_ + (1/2)*(dpsi_ if (modea_ == 5.0) else dt*mu2h_)
-    _c97 = r_*sin(phim_)
-    _c98 = -_c97*mu2h_ + sig_*signa_*((_t13 := cos(phim_))*_t13)
-    ubf1_ = (-_c97*ka_*sig_*signa_ if (modea_ == 5.0) else (_c98 if ((modea_ == 3.0) or (modea_ == 4.0) or (modea_ == 7.0)) else sig_*ub1u_))
-    _c99 = sig_*signa_
-    _c100 = ka_*r_
-    _c101 = sin(phim_)
-    _c102 = (_c101*_c101)
-    _c103 = 6.0*_c99
-    _c104 = (2/3)*alpha
-    _c105 = mu2h_*r_
-    _c106 = -_c104*(4.0*(_c101*_c101*_c101)*_c99 - _c101*_c103 + 6.0*_c102*_c105 - 3.0*_c105)
-    ubf2_ = (-_c104*(_c100*_c102*_c103 - 3.0*_c100*_c99) if (modea_ == 5.0) else (_c106 if ((modea_ == 3.0) or (modea_ == 4.0) or (modea_ == 7.0)) else sig_*ub2u_))
-    u1r_ = ubf1_*cos(th_) - ubf2_*sin(th_)
-    u2r_ = ubf1_*sin(th_) + ubf2_*cos(th_)
-    lagr_ = (_div(lag*(1.0 - (exp(_t14) if (_t14 := _div(-dt, lag)) <= 709.0 else inf)), dt) if (lag > 0.0) else 0.0)
-    lage_ = ((exp(_t15) if (_t15 := _div(-dt, lag)) <= 709.0 else inf) if (lag > 0.0) else 0.0)
+    _c90 = r_*sin(phim_)
+    ubf1_ = (-_c90*ka_*sig_*signa_ if (modea_ == 5.0) else (-_c90*mu2h_ + sig_*signa_*((_t11 := cos(phim_))*_t11) if ((modea_ == 3.0) or (modea_ == 4.0) or (modea_ == 7.0)) else sig_*ub1u_))
+    _c91 = sig_*signa_
+    _c92 = ka_*r_
+    _c93 = sin(phim_)
+    _c94 = (_c93*_c93)
+    _c95 = 6.0*_c91
+    _c96 = (2/3)*alpha
+    _c97 = mu2h_*r_
+    ubf2_ = (-_c96*(-3.0*_c91*_c92 + _c92*_c94*_c95) if (modea_ == 5.0) else (-_c96*(4.0*_c91*(_c93*_c93*_c93) - _c93*_c95 + 6.0*_c94*_c97 - 3.0*_c97) if ((modea_ == 3.0) or (modea_ == 4.0) or (modea_ == 7.0)) else sig_*ub2u_))
+    u1r_ = cos_th_*ubf1_ - sin_th_*ubf2_
+    u2r_ = cos_th_*ubf2_ + sin_th_*ubf1_
+    lagr_ = (_div(lag*(1.0 - (exp(_t12) if (_t12 := _div(-dt, lag)) <= 709.0 else inf)), dt) if (lag > 0.0) else 0.0)
+    lage_ = ((exp(_t13) if (_t13 := _div(-dt, lag)) <= 709.0 else inf) if (lag > 0.0) else 0.0)
     cmd1_ = _div((-lagr_*m46 + u1r_), (1.0 - lagr_))
-    snt1_ = _div((-b1h_ + cmd1_), g1h_)
+    snt1_ = _div((-ba1_ + cmd1_), ga1_)
     cmd2_ = _div((-lagr_*m47 + u2r_), (1.0 - lagr_))
-    snt2_ = _div((-b2h_ + cmd2_), g2h_)
-    _c107 = _fmax(abs(snt1_), abs(snt2_))
-    clamp_ = (_fmin(1.0, _div(u_max, _c107)) if ((_c107 > u_max) and (u_max > 0.0)) else 1.0)
+    snt2_ = _div((-ba2_ + cmd2_), ga2_)
+    _c98 = _fmax(abs(snt1_), abs(snt2_))
+    clamp_ = (_fmin(1.0, _div(u_max, _c98)) if ((_c98 > u_max) and (u_max > 0.0)) else 1.0)
     u1o_ = (0.0 if (term_ > 1/2) else clamp_*snt1_)
     u2o_ = (0.0 if (term_ > 1/2) else clamp_*snt2_)
-    cout1_ = b1h_ + g1h_*u1o_
-    cout2_ = b2h_ + g2h_*u2o_
+    cout1_ = ba1_ + ga1_*u1o_
+    cout2_ = ba2_ + ga2_*u2o_
     modeo_ = (0.0 if (term_ > 1/2) else modea_)
-    _c108 = (over_ > 1/2)
-    _c109 = (started_b_ == 0.0)
-    _c110 = (_c109 or (cycend_ > 1/2))
-    _c111 = (over_ <= 1/2)
-    _c112 = (steer1_ > 1/2)
-    _c113 = (nmode_ == 7.0)
-    _c114 = (cyclen_ != m4)
-    _c115 = ((need1_ < 1/2) and (_c112 or (abs(z1eff_) <= ez_)))
-    _c116 = (steer2_ > 1/2)
-    _c117 = 1.0 - lagr_
-    return (u1o_, u2o_, 1.0, th_, modeo_, statuso_, cyclen_, targeta_, speeda_, signa_, dpsi_ + (psi0_ if _c108 else psiu_), m9 + (1.0 if ((started_b_ == 1.0) and (m2 != modeo_)) else 0.0), (size_ if _c110 else m10), ka_, rmaxn_, (m13 if _c111 else ((-1.0) if _c112 else (0.0 if (_c113 or _c114 or _c115 or (nmode_ == 3.0)) else choice_ + 1.0))), (m14 if _c111 else ((-1.0) if _c116 else (0.0 if (_c113 or _c114 or (not _c115) or (nmode_ == 4.0) or ((need2_ < 1/2) and (_c116 or (ez_ >= abs(z2_))))) else grow2_ + 1.0))), dt*abs(sig_) + (0.0 if _c108 else m15), (tau0_ if _c108 else m16), (0.0 if _c108 else m17) + 1.0, land_ + (0.0 if _c108 else m18), arrivea_, pseta_, (size_ if _c109 else m21), (nstall_ if _c108 else m22), m23 + (1.0 if _c108 else 0.0), _div((_c117*cout1_ - b1h_ + lagr_*m46), g1h_), _div((_c117*cout2_ - b2h_ + lagr_*m47), g2h_), m24, m25, m26, m27, t, x1, x2, saa1n_, sa1n_, s111n_, sxa1n_, sx1n_, saa2n_, sa2n_, s112n_, sxa2n_, sx2n_, see1n_, see2n_, nsamp_, cout1_ + lage_*(-cout1_ + m46), cout2_ + lage_*(-cout2_ + m47), (0.0 if _c110 else (1.0 if (not ((modea_ == 1.0) or (modea_ == 2.0))) else m48)), (npend_ if _c108 else m49), m50 + (1.0 if (_c108 and (npend_ > 1/2)) else 0.0), (nnoise_ if _c108 else m51), e1n_, e2n_, nc0_, nc1_, (0.0 if (_c108 and (stop_ <= 1/2)) else (m56 + 1.0 if _c108 else m56)))
+    _c99 = (over_ > 1/2)
+    _c100 = (started_b_ == 0.0)
+    _c101 = (_c100 or (cycend_ > 1/2))
+    _c102 = (over_ <= 1/2)
+    _c103 = (steer1_ > 1/2)
+    _c104 = (nmode_ == 7.0)
+    _c105 = (cyclen_ != m4)
+    _c106 = ((need1_ < 1/2) and (_c103 or (ez_ >= abs(z1eff_))))
+    _c107 = (steer2_ > 1/2)
+    _c108 = 1.0 - lagr_
+    return (u1o_, u2o_, 1.0, th_, modeo_, statuso_, cyclen_, targeta_, speeda_, signa_, dpsi_ + (psi0_ if _c99 else psiu_), m9 + (1.0 if ((started_b_ == 1.0) and (m2 != modeo_)) else 0.0), (size_ if _c101 else m10), ka_, rmaxn_, (m13 if _c102 else ((-1.0) if _c103 else (0.0 if (_c104 or _c105 or _c106 or (nmode_ == 3.0)) else choice_ + 1.0))), (m14 if _c102 else ((-1.0) if _c107 else (0.0 if (_c104 or _c105 or (not _c106) or (nmode_ == 4.0) or ((need2_ < 1/2) and (_c107 or (ez_ >= abs(z2_))))) else grow2_ + 1.0))), dt*abs(sig_) + (0.0 if _c99 else m15), (tau0_ if _c99 else m16), (0.0 if _c99 else m17) + 1.0, land_ + (0.0 if _c99 else m18), arrivea_, pseta_, (size_ if _c100 else m21), (nstall_ if _c99 else m22), m23 + (1.0 if _c99 else 0.0), _div((_c108*cout1_ - ba1_ + lagr_*m46), ga1_), _div((_c108*cout2_ - ba2_ + lagr_*m47), ga2_), m24, m25, m26, m27, t, x1, x2, saa1n_, sa1n_, s111n_, sxa1n_, sx1n_, saa2n_, sa2n_, s112n_, sxa2n_, sx2n_, see1n_, see2n_, nsamp_, cout1_ + lage_*(-cout1_ + m46), cout2_ + lage_*(-cout2_ + m47), ga1_ + (-1.0), ba1_, ga2_ + (-1.0), ba2_, (0.0 if _c101 else (1.0 if (not ((modea_ == 1.0) or (modea_ == 2.0))) else m52)), (npend_ if _c99 else m53), m54 + (1.0 if (_c99 and (npend_ > 1/2)) else 0.0), (nnoise_ if _c99 else m55), e1n_, e2n_, nc0_, nc1_, (0.0 if (_c99 and (stop_ <= 1/2)) else (m60 + 1.0 if _c99 else m60)))
 
 
 def crosschain_digital_step_gpi(x, m, t, alpha, dt, tol, u_max, u_min, theta, theta_fixed, direction, d2_point, delay, lag):
@@ -2090,8 +2093,8 @@ def crosschain_digital_step_gpi(x, m, t, alpha, dt, tol, u_max, u_min, theta, th
     ----------
     x : sequence of 5 floats, shape (5,)
         measured state (x1, ..., x5) of (1)
-    m : sequence of 57 floats, shape (57,)
-        controller memory (started, theta, mode, status, cycle, target, speed, sign, psi_prev, n_changes, size_cycle, k, r_max, plan_end, plan_d2, cmd, tau0, n_phase, n_land, arrive, psi_set, size0, stall, n_phases, q1_u1, q1_u2, q2_u1, q2_u2, q3_u1, q3_u2, t_prev, x1_prev, x2_prev, saa1, sa1, s111, sxa1, sx1, saa2, sa2, s112, sxa2, sx2, see1, see2, n_samp, ua1, ua2, looped, pending, n_finish, noise_tau, e1_prev, e2_prev, noise_c0, noise_c1, n_stop); all zeros = not started
+    m : sequence of 61 floats, shape (61,)
+        controller memory (started, theta, mode, status, cycle, target, speed, sign, psi_prev, n_changes, size_cycle, k, r_max, plan_end, plan_d2, cmd, tau0, n_phase, n_land, arrive, psi_set, size0, stall, n_phases, q1_u1, q1_u2, q2_u1, q2_u2, q3_u1, q3_u2, t_prev, x1_prev, x2_prev, saa1, sa1, s111, sxa1, sx1, saa2, sa2, s112, sxa2, sx2, see1, see2, n_samp, ua1, ua2, dg1, b1, dg2, b2, looped, pending, n_finish, noise_tau, e1_prev, e2_prev, noise_c0, noise_c1, n_stop); all zeros = not started
     t : float
         time stamp of the measurement (s); without one, t_prev + dt
     alpha : float
@@ -2119,11 +2122,11 @@ def crosschain_digital_step_gpi(x, m, t, alpha, dt, tol, u_max, u_min, theta, th
 
     Returns
     -------
-    tuple of 59 floats, shape (59,)
-        (u1, u2, m_started, m_theta, m_mode, m_status, m_cycle, m_target, m_speed, m_sign, m_psi_prev, m_n_changes, m_size_cycle, m_k, m_r_max, m_plan_end, m_plan_d2, m_cmd, m_tau0, m_n_phase, m_n_land, m_arrive, m_psi_set, m_size0, m_stall, m_n_phases, m_q1_u1, m_q1_u2, m_q2_u1, m_q2_u2, m_q3_u1, m_q3_u2, m_t_prev, m_x1_prev, m_x2_prev, m_saa1, m_sa1, m_s111, m_sxa1, m_sx1, m_saa2, m_sa2, m_s112, m_sxa2, m_sx2, m_see1, m_see2, m_n_samp, m_ua1, m_ua2, m_looped, m_pending, m_n_finish, m_noise_tau, m_e1_prev, m_e2_prev, m_noise_c0, m_noise_c1, m_n_stop)
+    tuple of 63 floats, shape (63,)
+        (u1, u2, m_started, m_theta, m_mode, m_status, m_cycle, m_target, m_speed, m_sign, m_psi_prev, m_n_changes, m_size_cycle, m_k, m_r_max, m_plan_end, m_plan_d2, m_cmd, m_tau0, m_n_phase, m_n_land, m_arrive, m_psi_set, m_size0, m_stall, m_n_phases, m_q1_u1, m_q1_u2, m_q2_u1, m_q2_u2, m_q3_u1, m_q3_u2, m_t_prev, m_x1_prev, m_x2_prev, m_saa1, m_sa1, m_s111, m_sxa1, m_sx1, m_saa2, m_sa2, m_s112, m_sxa2, m_sx2, m_see1, m_see2, m_n_samp, m_ua1, m_ua2, m_dg1, m_b1, m_dg2, m_b2, m_looped, m_pending, m_n_finish, m_noise_tau, m_e1_prev, m_e2_prev, m_noise_c0, m_noise_c1, m_n_stop)
     """
     x1, x2, x3, x4, x5 = x
-    m0, m1, m2, m3, m4, m5, m6, m7, m8, m9, m10, m11, m12, m13, m14, m15, m16, m17, m18, m19, m20, m21, m22, m23, m24, m25, m26, m27, m28, m29, m30, m31, m32, m33, m34, m35, m36, m37, m38, m39, m40, m41, m42, m43, m44, m45, m46, m47, m48, m49, m50, m51, m52, m53, m54, m55, m56 = m
+    m0, m1, m2, m3, m4, m5, m6, m7, m8, m9, m10, m11, m12, m13, m14, m15, m16, m17, m18, m19, m20, m21, m22, m23, m24, m25, m26, m27, m28, m29, m30, m31, m32, m33, m34, m35, m36, m37, m38, m39, m40, m41, m42, m43, m44, m45, m46, m47, m48, m49, m50, m51, m52, m53, m54, m55, m56, m57, m58, m59, m60 = m
     theta_in = theta
     started_b_ = (1.0 if (m0 > 1/2) else 0.0)
     hprev_ = (-m30 + t if ((started_b_ == 1.0) and (m30 < t)) else dt)
@@ -2135,58 +2138,44 @@ def crosschain_digital_step_gpi(x, m, t, alpha, dt, tol, u_max, u_min, theta, th
     s111n_ = ((hprev_*hprev_)*wgt1_ + m35 if (started_b_ == 1.0) else 0.0)
     sxa1n_ = (ap1*hprev_*wgt1_*(-m31 + x1) + m36 if (started_b_ == 1.0) else 0.0)
     sx1n_ = (hprev_*wgt1_*(-m31 + x1) + m37 if (started_b_ == 1.0) else 0.0)
-    _c0 = (1/2)*(dt*dt)
-    det1_ = -(sa1n_*sa1n_) + (_c0 + s111n_)*(_c0 + saa1n_)
-    _c1 = (1/2)*(dt*dt)
-    g1h_ = _fmax(1/2, _fmin(2.0, _div((-sa1n_*sx1n_ + (_c1 + s111n_)*(_c1 + sxa1n_)), det1_)))
-    _c2 = (1/2)*(dt*dt)
-    braw1_ = _div((-sa1n_*(_c2 + sxa1n_) + sx1n_*(_c2 + saa1n_)), det1_)
-    se1_ = (sqrt(_t1) if (_t1 := _div(m43*((1/2)*(dt*dt) + saa1n_), det1_)) >= 0 else nan)/sqrt(_fmax(1.0, m45))
-    b1h_ = (_fmax(-1/10, _fmin(1/10, braw1_)) if (abs(braw1_) > 4.0*se1_) else 0.0)
     wgt2_ = 1.0/((ap2*ap2) + 1/100)
     saa2n_ = ((ap2*ap2)*(hprev_*hprev_)*wgt2_ + m38 if (started_b_ == 1.0) else 0.0)
     sa2n_ = (ap2*(hprev_*hprev_)*wgt2_ + m39 if (started_b_ == 1.0) else 0.0)
     s112n_ = ((hprev_*hprev_)*wgt2_ + m40 if (started_b_ == 1.0) else 0.0)
     sxa2n_ = (ap2*hprev_*wgt2_*(-m32 + x2) + m41 if (started_b_ == 1.0) else 0.0)
     sx2n_ = (hprev_*wgt2_*(-m32 + x2) + m42 if (started_b_ == 1.0) else 0.0)
-    _c3 = (1/2)*(dt*dt)
-    det2_ = -(sa2n_*sa2n_) + (_c3 + s112n_)*(_c3 + saa2n_)
-    _c4 = (1/2)*(dt*dt)
-    g2h_ = _fmax(1/2, _fmin(2.0, _div((-sa2n_*sx2n_ + (_c4 + s112n_)*(_c4 + sxa2n_)), det2_)))
-    _c5 = (1/2)*(dt*dt)
-    braw2_ = _div((-sa2n_*(_c5 + sxa2n_) + sx2n_*(_c5 + saa2n_)), det2_)
-    se2_ = (sqrt(_t2) if (_t2 := _div(m44*((1/2)*(dt*dt) + saa2n_), det2_)) >= 0 else nan)/sqrt(_fmax(1.0, m45))
-    b2h_ = (_fmax(-1/10, _fmin(1/10, braw2_)) if (abs(braw2_) > 4.0*se2_) else 0.0)
-    e1n_ = (-hprev_*(ap1*g1h_ + b1h_) - m31 + x1 if (started_b_ == 1.0) else 0.0)
-    e2n_ = (-hprev_*(ap2*g2h_ + b2h_) - m32 + x2 if (started_b_ == 1.0) else 0.0)
+    e1n_ = (-hprev_*(ap1*(m48 + 1.0) + m49) - m31 + x1 if (started_b_ == 1.0) else 0.0)
+    e2n_ = (-hprev_*(ap2*(m50 + 1.0) + m51) - m32 + x2 if (started_b_ == 1.0) else 0.0)
     see1n_ = ((e1n_*e1n_)*wgt1_ + m43 if (started_b_ == 1.0) else 0.0)
     see2n_ = ((e2n_*e2n_)*wgt2_ + m44 if (started_b_ == 1.0) else 0.0)
     nsamp_ = (m45 + 1.0 if (started_b_ == 1.0) else 0.0)
-    nc0_ = ((1/400)*(e1n_*e1n_) + (1/400)*(e2n_*e2n_) + (199/200)*m54 if (started_b_ == 1.0) else 0.0)
-    nc1_ = ((1/400)*e1n_*m52 + (1/400)*e2n_*m53 + (199/200)*m55 if (started_b_ == 1.0) else 0.0)
+    nc0_ = ((1/400)*(e1n_*e1n_) + (1/400)*(e2n_*e2n_) + (199/200)*m58 if (started_b_ == 1.0) else 0.0)
+    nc1_ = ((1/400)*e1n_*m56 + (1/400)*e2n_*m57 + (199/200)*m59 if (started_b_ == 1.0) else 0.0)
     sighat_ = sqrt(2.0)*sqrt(_fmax(0.0, -1/4*nc0_ - nc1_))
-    ya1 = (dt*(b1h_ + g1h_*m26) + x1 if (delay > 3/2) else x1)
-    ya2 = (dt*(b2h_ + g2h_*m27) + x2 if (delay > 3/2) else x2)
-    ya3 = (dt*(x1*(b2h_ + g2h_*m27) - x2*(b1h_ + g1h_*m26)) + x3 if (delay > 3/2) else x3)
-    ya4 = (dt*((x1*x1)*(b2h_ + g2h_*m27) + (b1h_ + g1h_*m26)*(-x1*x2 - x3)) + x4 if (delay > 3/2) else x4)
-    ya5 = (dt*(-(x2*x2)*(b1h_ + g1h_*m26) + (b2h_ + g2h_*m27)*(x1*x2 - x3)) + x5 if (delay > 3/2) else x5)
-    xp1 = (dt*(b1h_ + g1h_*m24) + ya1 if (delay > 1/2) else ya1)
-    xp2 = (dt*(b2h_ + g2h_*m25) + ya2 if (delay > 1/2) else ya2)
-    xp3 = (dt*(ya1*(b2h_ + g2h_*m25) - ya2*(b1h_ + g1h_*m24)) + ya3 if (delay > 1/2) else ya3)
-    xp4 = (dt*((ya1*ya1)*(b2h_ + g2h_*m25) + (b1h_ + g1h_*m24)*(-ya1*ya2 - ya3)) + ya4 if (delay > 1/2) else ya4)
-    xp5 = (dt*(-(ya2*ya2)*(b1h_ + g1h_*m24) + (b2h_ + g2h_*m25)*(ya1*ya2 - ya3)) + ya5 if (delay > 1/2) else ya5)
+    ya1 = (dt*(m26*(m48 + 1.0) + m49) + x1 if (delay > 3/2) else x1)
+    ya2 = (dt*(m27*(m50 + 1.0) + m51) + x2 if (delay > 3/2) else x2)
+    ya3 = (dt*(x1*(m27*(m50 + 1.0) + m51) - x2*(m26*(m48 + 1.0) + m49)) + x3 if (delay > 3/2) else x3)
+    ya4 = (dt*((x1*x1)*(m27*(m50 + 1.0) + m51) + (m26*(m48 + 1.0) + m49)*(-x1*x2 - x3)) + x4 if (delay > 3/2) else x4)
+    ya5 = (dt*(-(x2*x2)*(m26*(m48 + 1.0) + m49) + (m27*(m50 + 1.0) + m51)*(x1*x2 - x3)) + x5 if (delay > 3/2) else x5)
+    xp1 = (dt*(m24*(m48 + 1.0) + m49) + ya1 if (delay > 1/2) else ya1)
+    xp2 = (dt*(m25*(m50 + 1.0) + m51) + ya2 if (delay > 1/2) else ya2)
+    xp3 = (dt*(ya1*(m25*(m50 + 1.0) + m51) - ya2*(m24*(m48 + 1.0) + m49)) + ya3 if (delay > 1/2) else ya3)
+    xp4 = (dt*((ya1*ya1)*(m25*(m50 + 1.0) + m51) + (m24*(m48 + 1.0) + m49)*(-ya1*ya2 - ya3)) + ya4 if (delay > 1/2) else ya4)
+    xp5 = (dt*(-(ya2*ya2)*(m24*(m48 + 1.0) + m49) + (m25*(m50 + 1.0) + m51)*(ya1*ya2 - ya3)) + ya5 if (delay > 1/2) else ya5)
     th_ = (m1 if (started_b_ == 1.0) else (theta_in if (theta_fixed > 1/2) else (atan2(xp2, xp1) if ((xp1*xp1) + (xp2*xp2) > 0.0) else 0.0)))
-    xb1 = xp1*cos(th_) + xp2*sin(th_)
-    xb2 = -xp1*sin(th_) + xp2*cos(th_)
+    cos_th_ = cos(th_)
+    sin_th_ = sin(th_)
+    xb1 = cos_th_*xp1 + sin_th_*xp2
+    xb2 = cos_th_*xp2 - sin_th_*xp1
     xb3 = xp3
-    xb4 = xp4*cos(th_) + xp5*sin(th_)
-    xb5 = -xp4*sin(th_) + xp5*cos(th_)
+    xb4 = cos_th_*xp4 + sin_th_*xp5
+    xb5 = cos_th_*xp5 - sin_th_*xp4
     a_ = (xb1*xb1)
     zeta_ = (1/4)*(3.0*xb1*xb2 + 3.0*xb3)/alpha
     m_ = (a_*a_) + (1/3)*(zeta_*zeta_)
     q_ = a_*(-2.0*(a_*a_) + (zeta_*zeta_))
-    arg_ = _fmax((-1.0), _fmin(1.0, _div(-1/2*q_, ((_t3 := m_)*_sqrt(_t3)))))
-    w0_ = (0.0 if (m_ <= 0.0) else -a_ + 2.0*(sqrt(_t4) if (_t4 := m_) >= 0 else nan)*cos((1/3)*(acos(_t5) if -1.0 <= (_t5 := arg_) <= 1.0 else nan)))
+    arg_ = _fmax((-1.0), _fmin(1.0, _div(-1/2*q_, ((_t1 := m_)*_sqrt(_t1)))))
+    w0_ = (0.0 if (m_ <= 0.0) else -a_ + 2.0*(sqrt(_t2) if (_t2 := m_) >= 0 else nan)*cos((1/3)*(acos(_t3) if -1.0 <= (_t3 := arg_) <= 1.0 else nan)))
     dP0_ = 6.0*a_*w0_ + 3.0*(w0_*w0_) - (zeta_*zeta_)
     w1_ = w0_ - (_div((-4.0*(a_*a_*a_) + 3.0*a_*(w0_*w0_) + (w0_*w0_*w0_) - w0_*(zeta_*zeta_)), dP0_) if (dP0_ > 0.0) else 0.0)
     dP1_ = 6.0*a_*w1_ + 3.0*(w1_*w1_) - (zeta_*zeta_)
@@ -2194,40 +2183,50 @@ def crosschain_digital_step_gpi(x, m, t, alpha, dt, tol, u_max, u_min, theta, th
     r_ = sqrt(_fmax(0.0, w2_))
     phiraw_ = atan2((1/4)*r_*(3.0*xb1*xb2 + 3.0*xb3)/alpha, xb1*((r_*r_) + 2.0*(xb1*xb1)))
     phi_ = (phiraw_ - 2.0*pi if (phiraw_ > 0.0) else phiraw_)
+    cos_phi_ = cos(phi_)
+    sin_phi_ = sin(phi_)
     d_ = -2.0*alpha*r_*sin(phi_)*cos(phi_) + xb2
-    _c6 = alpha*(r_*r_*r_)
-    _c7 = (3/2)*_c6
-    _c8 = cos(phi_)
-    _c9 = _c6*sin(phi_)
-    z1_ = -_c7*phi_ - pi*_c7 - 1/3*(_c8*_c8*_c8)*_c9 - 1/6*_c8*_c9 + xb4
-    _c10 = cos(phi_)
-    _c11 = (alpha*alpha)*(r_*r_*r_)
-    _c12 = sin(phi_)
-    _c13 = alpha*d_*(r_*r_)
-    z2_ = (4/15)*(_c10*_c10*_c10*_c10*_c10)*_c11 - 4/3*(_c10*_c10*_c10)*_c11 + (8/3)*_c10*_c11 + _c10*(d_*d_)*r_ + (8/5)*_c11 + (4/3)*(_c12*_c12*_c12)*_c13 - 4.0*_c12*_c13 + xb5
+    _c0 = alpha*(r_*r_*r_)
+    _c1 = (3/2)*_c0
+    _c2 = _c0*sin_phi_
+    z1_ = -_c1*phi_ - pi*_c1 - 1/3*_c2*(cos_phi_*cos_phi_*cos_phi_) - 1/6*_c2*cos_phi_ + xb4
+    _c3 = (alpha*alpha)*(r_*r_*r_)
+    _c4 = alpha*d_*(r_*r_)
+    z2_ = (4/15)*_c3*(cos_phi_*cos_phi_*cos_phi_*cos_phi_*cos_phi_) - 4/3*_c3*(cos_phi_*cos_phi_*cos_phi_) + (8/3)*_c3*cos_phi_ + (8/5)*_c3 + (4/3)*_c4*(sin_phi_*sin_phi_*sin_phi_) - 4.0*_c4*sin_phi_ + cos_phi_*(d_*d_)*r_ + xb5
+    _c5 = pi*m5
+    _c6 = _c5 - phi_
+    phib_ = (_c5 + atan2(sin(_c6), -cos(_c6)) - pi if (m2 == 3.0) else 0.0)
+    cphib_ = (cos(phib_) if (m2 == 3.0) else 0.0)
+    sphib_ = (sin(phib_) if (m2 == 3.0) else 0.0)
+    _c7 = (r_*r_*r_)
+    _c8 = _c7*alpha
+    _c9 = (3/2)*_c8
+    _c10 = pi*m5
+    _c11 = _c10 - phi_
+    _c12 = _c10 + atan2(sin(_c11), -cos(_c11))
+    _c13 = cos(_c12)
+    _c14 = _c8*sin(_c12)
+    rstar_ = (_fmax(0.0, _c7 + _div((2/3)*(-1/3*(_c13*_c13*_c13)*_c14 - 1/6*_c13*_c14 - _c9*phib_ - pi*_c9 + xb4), (pi*alpha*m5)))**(1/3) if (m2 == 3.0) else 0.0)
     xinf_ = _fmax(_fmax(_fmax(_fmax(abs(xp1), abs(xp2)), abs(xp3)), abs(xp4)), abs(xp5))
     done_b_ = (1.0 if ((tol >= xinf_) or (m3 > 1/2)) else 0.0)
-    _c14 = m8 - phi_
-    psiu_ = m8 + atan2(sin(_c14), -cos(_c14))
-    _c15 = _div(1.0, m7)
-    _c16 = cos(phi_)
-    _c17 = (r_*r_*r_)
-    _c18 = _c17*alpha
-    _c19 = (3/2)*_c18
-    _c20 = pi*m5
-    _c21 = _c20 - phi_
-    _c22 = _c20 + atan2(sin(_c21), -cos(_c21))
-    _c23 = cos(_c22)
-    _c24 = _c18*sin(_c22)
-    tauc_ = (m7*xb2 if (m2 == 1.0) else (m7*xb1 if (m2 == 2.0) else (_div(_c15*(-r_ + _fmax(0.0, _c17 + _div((2/3)*(-_c19*(_c22 - pi) - pi*_c19 - 1/3*(_c23*_c23*_c23)*_c24 - 1/6*_c23*_c24 + xb4), (pi*alpha*m5)))**(1/3)), _c16) if (m2 == 3.0) else (_div((3/16)*_c15*z2_, ((alpha*alpha)*(r_*r_))) if (m2 == 4.0) else (_div(m7*(m5 - psiu_), m11) if (m2 == 5.0) else (m5 + xb1 if (m2 == 6.0) else (_div((m5 - r_), abs(_c16)) if (m2 == 7.0) else 0.0)))))))
-    _c25 = m20 - phi_
-    psierr_ = (atan2(sin(_c25), -cos(_c25)) if ((m2 == 3.0) or (m2 == 4.0) or (m2 == 7.0)) else 0.0)
-    _c26 = 16.0*m10
-    _c27 = 4096.0*(m10*m10*m10)
-    outc_ = (1.0 if ((started_b_ == 1.0) and ((_c26 < abs(xb1)) or (_c26 < abs(xb2)) or (_c27 < abs(xb4)) or (_c27 < abs(xb5)) or (abs(xb3) > 256.0*(m10*m10)))) else 0.0)
-    stop_ = (1.0 if (((m2 == 3.0) or (m2 == 4.0) or (m2 == 7.0) or (m17 >= 3.0)) and ((m17 >= 3.0) or (abs(psierr_) > _fmax(1/20, _div(12.0*sighat_, _fmax(r_, tol))))) and ((m2 == 3.0) or (m2 == 4.0) or (m2 == 7.0) or (abs(m16) - abs(tauc_) < (2/5)*m15 - m19 - 6.0*m51)) and ((abs(psierr_) > _fmax(1/20, _div(12.0*sighat_, _fmax(r_, tol)))) or (abs(m16) - abs(tauc_) < (2/5)*m15 - m19 - 6.0*m51))) else 0.0)
+    _c15 = m8 - phi_
+    psiu_ = (m8 + atan2(sin(_c15), -cos(_c15)) if (m2 == 5.0) else m8)
+    _c16 = _div(1.0, m7)
+    tauc_ = (m7*xb2 if (m2 == 1.0) else (m7*xb1 if (m2 == 2.0) else (_div(_c16*(-r_ + rstar_), cos_phi_) if (m2 == 3.0) else (_div((3/16)*_c16*z2_, ((alpha*alpha)*(r_*r_))) if (m2 == 4.0) else (_div(m7*(m5 - psiu_), m11) if (m2 == 5.0) else (m5 + xb1 if (m2 == 6.0) else (_div((m5 - r_), abs(cos_phi_)) if (m2 == 7.0) else 0.0)))))))
+    _c17 = m20 - phi_
+    psierr_ = (atan2(sin(_c17), -cos(_c17)) if ((m2 == 3.0) or (m2 == 4.0) or (m2 == 7.0)) else 0.0)
+    _c18 = 16.0*m10
+    _c19 = 4096.0*(m10*m10*m10)
+    outc_ = (1.0 if ((started_b_ == 1.0) and ((_c18 < abs(xb1)) or (_c18 < abs(xb2)) or (_c19 < abs(xb4)) or (_c19 < abs(xb5)) or (abs(xb3) > 256.0*(m10*m10)))) else 0.0)
+    _c20 = (m2 == 3.0)
+    _c21 = (m2 == 4.0)
+    _c22 = (m2 == 7.0)
+    _c23 = (m17 >= 3.0)
+    _c24 = (abs(psierr_) > _fmax(1/20, _div(12.0*sighat_, _fmax(r_, tol))))
+    _c25 = (abs(m16) - abs(tauc_) < (2/5)*m15 - m19 - 6.0*m55)
+    stop_ = (1.0 if ((_c23 or _c24) and (_c24 or _c25) and (_c20 or _c21 or _c22 or _c23) and (_c20 or _c21 or _c22 or _c25)) else 0.0)
     over_ = (1.0 if ((m18 >= 4.0) or (outc_ > 1/2) or (stop_ > 1/2) or (started_b_ != 1.0) or (m19 >= abs(tauc_))) else 0.0)
-    cycend_ = (1.0 if ((started_b_ == 1.0) and (over_ > 1/2) and ((m2 == 1.0) or (outc_ > 1/2) or ((m56 >= 5.0) and (stop_ > 1/2)) or ((m2 == 2.0) and (abs(xb2) <= (1/8)*tol)))) else 0.0)
+    cycend_ = (1.0 if ((started_b_ == 1.0) and (over_ > 1/2) and ((m2 == 1.0) or (outc_ > 1/2) or ((m60 >= 5.0) and (stop_ > 1/2)) or ((m2 == 2.0) and (abs(xb2) <= (1/8)*tol)))) else 0.0)
     cyclen_ = (m4 + 1.0 if ((cycend_ > 1/2) or (started_b_ != 1.0)) else m4)
     kk_ = (1.0 if (cyclen_ <= 1.0) else _fmin(4.0, _div((3/100), dt)))
     rmaxn_ = (r_ if (cyclen_ != m4) else _fmax(m12, r_))
@@ -2248,106 +2247,122 @@ def crosschain_digital_step_gpi(x, m, t, alpha, dt, tol, u_max, u_min, theta, th
         rn_ = (1/3)*2.0**(1/3)*3.0**(2/3)*abs((3/2)*pi*alpha*(r_*r_*r_)*snear_ + z1_)**(1/3)/(pi**(1/3)*alpha**(1/3))
         rc_ = ((r_*r_*r_) + (2/3)*abs(z1_)/(pi*alpha))**(1/3)
         rg_ = (1/4)*2.0**(2/3)*3.0**(1/3)*abs(z2_)**(1/3)/alpha**(2/3)
-        rgc_ = (_t6**(1/3) if (_t6 := (rg_*rg_*rg_) + (2/3)*abs(z1_)/(pi*alpha)) > 0 else _pow(_t6, (1/3)))
+        rgc_ = (_t4**(1/3) if (_t4 := (rg_*rg_*rg_) + (2/3)*abs(z1_)/(pi*alpha)) > 0 else _pow(_t4, (1/3)))
+        _c26 = (alpha*alpha)
+        costn_ = rn_ + (_div((3/16)*abs((16/5)*_c26*((r_*r_*r_) - (rn_*rn_*rn_)) - z2_), (_c26*(rn_*rn_))) if (rn_ > 0.0) else inf) + abs(psi_ - pi*snear_) + abs(r_ - rn_)
+        _c27 = (alpha*alpha)
+        costc_ = rc_ + (_div((3/16)*abs((16/5)*_c27*((r_*r_*r_) - (rc_*rc_*rc_)) - z2_), (_c27*(rc_*rc_))) if (rc_ > 0.0) else inf) + abs(psi_ - pi*scon_) + abs(r_ - rc_)
         _c28 = (alpha*alpha)
-        costn_ = rn_ + (_div((3/16)*abs((16/5)*_c28*((r_*r_*r_) - (rn_*rn_*rn_)) - z2_), (_c28*(rn_*rn_))) if (rn_ > 0.0) else inf) + abs(psi_ - pi*snear_) + abs(r_ - rn_)
-        _c29 = (alpha*alpha)
-        costc_ = rc_ + (_div((3/16)*abs((16/5)*_c29*((r_*r_*r_) - (rc_*rc_*rc_)) - z2_), (_c29*(rc_*rc_))) if (rc_ > 0.0) else inf) + abs(psi_ - pi*scon_) + abs(r_ - rc_)
-        _c30 = (alpha*alpha)
-        costg_ = (-r_ + 2.0*rgc_ + (_div((3/16)*abs((16/5)*_c30*((rg_*rg_*rg_) - (rgc_*rgc_*rgc_)) - z2_), (_c30*(rgc_*rgc_))) if (rgc_ > 0.0) else inf) + abs(psi_) + pi if (rg_ > (1000000001/1000000000)*r_) else inf)
+        costg_ = (-r_ + 2.0*rgc_ + (_div((3/16)*abs((16/5)*_c28*((rg_*rg_*rg_) - (rgc_*rgc_*rgc_)) - z2_), (_c28*(rgc_*rgc_))) if (rgc_ > 0.0) else inf) + abs(psi_) + pi if (rg_ > (1000000001/1000000000)*r_) else inf)
         choice_ = (m13 + (-1.0) if ((cyclen_ == m4) and (m13 > 1/2) and ((costg_ < 1.0e+300) or (m13 < 5/2))) else (2.0 if (costg_ < _fmin(costc_, costn_)) else (0.0 if (costc_ >= costn_) else 1.0)))
-        _c31 = (1/2)*pi
-        _c32 = abs(psi_)
-        _c33 = -_c31 + _c32
-        costd_ = r_ + (_div((3/16)*abs(z2_), ((alpha*alpha)*(r_*r_))) if (r_ > 0.0) else inf) + (abs(_c31*d2_point - psi_) if (d2_point != 0.0) else (_c33 if (_c31 < _c32) else -_c33))
+        _c29 = (1/2)*pi
+        _c30 = abs(psi_)
+        _c31 = -_c29 + _c30
+        costd_ = r_ + (_div((3/16)*abs(z2_), ((alpha*alpha)*(r_*r_))) if (r_ > 0.0) else inf) + (abs(_c29*d2_point - psi_) if (d2_point != 0.0) else (_c31 if (_c29 < _c30) else -_c31))
         costgd_ = (-r_ + 2.0*rg_ + (_div((3/16)*abs(z2_), ((alpha*alpha)*(rg_*rg_))) if (rg_ > 0.0) else inf) + abs(psi_) + (1/2)*pi if (rg_ > (1000000001/1000000000)*r_) else inf)
         grow2_ = (m14 + (-1.0) if ((cyclen_ == m4) and (m14 > 1/2) and ((costgd_ < 1.0e+300) or (m14 < 3/2))) else (1.0 if (costd_ > costgd_) else 0.0))
         branch_ = (1.0 if (xb4 >= 0.0) else (-1.0))
         phifar_ = pi*branch_ - pi
-        _c34 = alpha*(r_*r_*r_)
-        _c35 = (3/2)*_c34
-        _c36 = cos(phifar_)
-        _c37 = _c34*sin(phifar_)
-        z1far_ = -_c35*phifar_ - pi*_c35 - 1/3*(_c36*_c36*_c36)*_c37 - 1/6*_c36*_c37 + xb4
+        _c32 = alpha*(r_*r_*r_)
+        _c33 = (3/2)*_c32
+        _c34 = cos(phifar_)
+        _c35 = _c32*sin(phifar_)
+        z1far_ = -_c33*phifar_ - pi*_c33 - 1/3*(_c34*_c34*_c34)*_c35 - 1/6*_c34*_c35 + xb4
         z1eff_ = (z1far_ if (abs(psi_) >= pi - ephi_) else z1_)
-        _c38 = sin(phifar_)
-        _c39 = 9.0*cos(phifar_)
-        g1far_ = -1/2*alpha*(r_*r_)*(2.0*(_c38*_c38*_c38*_c38*_c38) - 5.0*(_c38*_c38*_c38) + 3.0*_c38 + _c39*phifar_ + pi*_c39)
-        _c40 = sin(phi_)
-        g2_ = (8/15)*(alpha*alpha)*(r_*r_)*(-4.0*(_c40*_c40*_c40*_c40*_c40*_c40) + 12.0*(_c40*_c40*_c40*_c40) - 27.0*(_c40*_c40) + 9.0*cos(phi_) + 9.0)
-        _c41 = (need1_ < 1/2)
-        _c42 = (need2_ < 1/2)
-        _c43 = (er_ >= abs(xb1))
-        _c44 = abs(z1eff_)
-        _c45 = ((ez_ >= _c44) or (steer1_ > 1/2))
-        _c46 = abs(z2_)
-        _c47 = ((ez_ >= _c46) or (steer2_ > 1/2))
-        _c48 = (abs(xb3) <= (sqrt(_t7) if (_t7 := er_) >= 0 else nan)*(sqrt(_t8) if (_t8 := ez_) >= 0 else nan))
-        _c49 = abs(psi_)
-        _c50 = (ephi_ >= _c49)
-        _c51 = ((need1_ > 1/2) or ((ez_ < _c44) and (steer1_ < 1/2)))
-        _c52 = ((need2_ > 1/2) or ((ez_ < _c46) and (steer2_ < 1/2)))
-        _c53 = (1/2)*pi
-        mode_ = ((0.0 if (er_ >= abs(xb2)) else 1.0) if (_c41 and _c42 and _c43 and _c45 and _c47 and _c48) else (6.0 if (_c43 and _c48) else (2.0 if (_c41 and _c42 and _c45 and _c47 and _c50) else (7.0 if (_c50 and ((_c51 and (choice_ == 2.0)) or (_c41 and _c45 and _c52 and (grow2_ == 1.0)))) else (3.0 if (_c51 and (choice_ != 2.0) and (_c49 >= pi - ephi_)) else (4.0 if (_c41 and _c45 and _c52 and (((d2_point == 0.0) and (ephi_ >= abs(_c49 - _c53))) or ((d2_point != 0.0) and (ephi_ >= abs(_c53*d2_point - psi_))))) else 5.0))))))
-        _c54 = (1.0 if (cos(phi_) >= 0.0) else (-1.0))
-        mu1_ = (-_c54 if (mode_ == 2.0) else (-(1.0 if (g1far_*z1far_ >= 0.0) else (-1.0)) if (mode_ == 3.0) else (-(1.0 if (g2_*z2_ >= 0.0) else (-1.0)) if (mode_ == 4.0) else (_c54 if (mode_ == 7.0) else 0.0))))
-        _c55 = abs(psi_)
-        _c56 = (1.0 if (psi_ >= 0.0) else (-1.0))
-        _c57 = -_c56
-        _c58 = (1/2)*pi
-        mu2_ = ((-branch_ if (_c55 >= pi - ephi_) else ((_c57 if (choice_ == 2.0) else (snear_ if (choice_ == 0.0) else scon_)) if ((need1_ > 1/2) or ((steer1_ < 1/2) and (ez_ < abs(z1eff_)))) else ((_c57 if (grow2_ == 1.0) else ((1.0 if (_c58*d2_point - psi_ >= 0.0) else (-1.0)) if (d2_point != 0.0) else (_c57 if (_c55 > _c58) else _c56))) if ((need2_ > 1/2) or ((steer2_ < 1/2) and (ez_ < abs(z2_)))) else _c57))) if (mode_ == 5.0) else 0.0)
-        ub1_ = (0.0 if (mode_ == 1.0) else ((-1.0) if (mode_ == 6.0) else (0.0 if (mode_ == 0.0) else mu1_*((_t9 := cos(phi_))*_t9) - mu2_*r_*sin(phi_))))
-        _c59 = mu2_*r_
-        _c60 = sin(phi_)
-        ub2_ = (-(1.0 if (xb2 >= 0.0) else (-1.0)) if (mode_ == 1.0) else (0.0 if ((mode_ == 0.0) or (mode_ == 6.0)) else -2/3*alpha*(6.0*_c59*(_c60*_c60) - 3.0*_c59 + 4.0*(_c60*_c60*_c60)*mu1_ - 6.0*_c60*mu1_)))
-        _c61 = (started_b_ == 1.0)
-        _c62 = (cycend_ > 1/2)
-        _c63 = (m48 > 1/2)
-        nstall_ = (m22 + 1.0 if (_c61 and _c62 and _c63 and (size_ > (9/10)*m10)) else (0.0 if (_c61 and _c62 and _c63) else m22))
-        npend_ = (m49 if (m49 > 1/2) else (2.0 if (nstall_ >= 3.0) else (4.0 if ((m23 >= 1500.0) or (cyclen_ > 60.0)) else 0.0)))
-        _c64 = (m50 < 4.0)
-        nfin_ = (2.0 if (_c64 and (floor_ < abs(xb1))) else (1.0 if (_c64 and (floor_ < abs(xb2))) else 0.0))
-        _c65 = abs(xb1)
-        _c66 = 16.0*m21
-        _c67 = abs(xb2)
-        _c68 = 4096.0*(m21*m21*m21)
-        nstatus_ = (3.0 if ((started_b_ == 1.0) and ((_c65 > _c66) or (_c66 < _c67) or (_c68 < abs(xb4)) or (_c68 < abs(xb5)) or (abs(xb3) > 256.0*(m21*m21)))) else (npend_ if ((nfin_ == 0.0) and (npend_ > 1/2)) else (5.0 if ((mode_ == 0.0) and (_c65 <= floor_) and (_c67 <= floor_) and (floor_ > (1/8)*tol)) else 0.0)))
-        _c69 = (abs(xb2) > floor_)
-        _c70 = (mode_ == 0.0)
-        nmode_ = (nfin_ if (npend_ > 1/2) else (1.0 if (_c69 and (m2 == 2.0) and (started_b_ == 1.0)) else (2.0 if (_c70 and (floor_ < abs(xb1))) else (1.0 if (_c69 and _c70) else (6.0 if _c70 else mode_)))))
+        _c36 = sin(phifar_)
+        _c37 = 9.0*cos(phifar_)
+        g1far_ = -1/2*alpha*(r_*r_)*(2.0*(_c36*_c36*_c36*_c36*_c36) - 5.0*(_c36*_c36*_c36) + 3.0*_c36 + _c37*phifar_ + pi*_c37)
+        g2_ = (8/15)*(alpha*alpha)*(r_*r_)*(9.0*cos_phi_ - 4.0*(sin_phi_*sin_phi_*sin_phi_*sin_phi_*sin_phi_*sin_phi_) + 12.0*(sin_phi_*sin_phi_*sin_phi_*sin_phi_) - 27.0*(sin_phi_*sin_phi_) + 9.0)
+        _c38 = (need1_ < 1/2)
+        _c39 = (need2_ < 1/2)
+        _c40 = (er_ >= abs(xb1))
+        _c41 = abs(z1eff_)
+        _c42 = ((ez_ >= _c41) or (steer1_ > 1/2))
+        _c43 = abs(z2_)
+        _c44 = ((ez_ >= _c43) or (steer2_ > 1/2))
+        _c45 = (abs(xb3) <= (sqrt(_t5) if (_t5 := er_) >= 0 else nan)*(sqrt(_t6) if (_t6 := ez_) >= 0 else nan))
+        _c46 = abs(psi_)
+        _c47 = (ephi_ >= _c46)
+        _c48 = ((need1_ > 1/2) or ((ez_ < _c41) and (steer1_ < 1/2)))
+        _c49 = ((need2_ > 1/2) or ((ez_ < _c43) and (steer2_ < 1/2)))
+        _c50 = (1/2)*pi
+        mode_ = ((0.0 if (er_ >= abs(xb2)) else 1.0) if (_c38 and _c39 and _c40 and _c42 and _c44 and _c45) else (6.0 if (_c40 and _c45) else (2.0 if (_c38 and _c39 and _c42 and _c44 and _c47) else (7.0 if (_c47 and ((_c48 and (choice_ == 2.0)) or (_c38 and _c42 and _c49 and (grow2_ == 1.0)))) else (3.0 if (_c48 and (choice_ != 2.0) and (_c46 >= pi - ephi_)) else (4.0 if (_c38 and _c42 and _c49 and (((d2_point == 0.0) and (ephi_ >= abs(_c46 - _c50))) or ((d2_point != 0.0) and (ephi_ >= abs(_c50*d2_point - psi_))))) else 5.0))))))
+        _c51 = (1.0 if (cos_phi_ >= 0.0) else (-1.0))
+        mu1_ = (-_c51 if (mode_ == 2.0) else (-(1.0 if (g1far_*z1far_ >= 0.0) else (-1.0)) if (mode_ == 3.0) else (-(1.0 if (g2_*z2_ >= 0.0) else (-1.0)) if (mode_ == 4.0) else (_c51 if (mode_ == 7.0) else 0.0))))
+        _c52 = abs(psi_)
+        _c53 = (1.0 if (psi_ >= 0.0) else (-1.0))
+        _c54 = -_c53
+        _c55 = (1/2)*pi
+        mu2_ = ((-branch_ if (_c52 >= pi - ephi_) else ((_c54 if (choice_ == 2.0) else (snear_ if (choice_ == 0.0) else scon_)) if ((need1_ > 1/2) or ((steer1_ < 1/2) and (ez_ < abs(z1eff_)))) else ((_c54 if (grow2_ == 1.0) else ((1.0 if (_c55*d2_point - psi_ >= 0.0) else (-1.0)) if (d2_point != 0.0) else (_c54 if (_c52 > _c55) else _c53))) if ((need2_ > 1/2) or ((steer2_ < 1/2) and (ez_ < abs(z2_)))) else _c54))) if (mode_ == 5.0) else 0.0)
+        ub1_ = (0.0 if (mode_ == 1.0) else ((-1.0) if (mode_ == 6.0) else (0.0 if (mode_ == 0.0) else (cos_phi_*cos_phi_)*mu1_ - mu2_*r_*sin_phi_)))
+        _c56 = mu2_*r_
+        ub2_ = (-(1.0 if (xb2 >= 0.0) else (-1.0)) if (mode_ == 1.0) else (0.0 if ((mode_ == 0.0) or (mode_ == 6.0)) else -2/3*alpha*(6.0*_c56*(sin_phi_*sin_phi_) - 3.0*_c56 + 4.0*mu1_*(sin_phi_*sin_phi_*sin_phi_) - 6.0*mu1_*sin_phi_)))
+        _c57 = (started_b_ == 1.0)
+        _c58 = (cycend_ > 1/2)
+        _c59 = (m52 > 1/2)
+        nstall_ = (m22 + 1.0 if (_c57 and _c58 and _c59 and (size_ > (9/10)*m10)) else (0.0 if (_c57 and _c58 and _c59) else m22))
+        npend_ = (m53 if (m53 > 1/2) else (2.0 if (nstall_ >= 3.0) else (4.0 if ((m23 >= 1500.0) or (cyclen_ > 60.0)) else 0.0)))
+        _c60 = (m54 < 4.0)
+        nfin_ = (2.0 if (_c60 and (floor_ < abs(xb1))) else (1.0 if (_c60 and (floor_ < abs(xb2))) else 0.0))
+        _c61 = abs(xb1)
+        _c62 = 16.0*m21
+        _c63 = abs(xb2)
+        _c64 = 4096.0*(m21*m21*m21)
+        nstatus_ = (3.0 if ((started_b_ == 1.0) and ((_c61 > _c62) or (_c62 < _c63) or (_c64 < abs(xb4)) or (_c64 < abs(xb5)) or (abs(xb3) > 256.0*(m21*m21)))) else (npend_ if ((nfin_ == 0.0) and (npend_ > 1/2)) else (5.0 if ((mode_ == 0.0) and (_c61 <= floor_) and (_c63 <= floor_) and (floor_ > (1/8)*tol)) else 0.0)))
+        _c65 = (floor_ < abs(xb2))
+        _c66 = (mode_ == 0.0)
+        nmode_ = (nfin_ if (npend_ > 1/2) else (1.0 if (_c65 and (m2 == 2.0) and (started_b_ == 1.0)) else (2.0 if (_c66 and (floor_ < abs(xb1))) else (1.0 if (_c65 and _c66) else (6.0 if _c66 else mode_)))))
         psi0_ = (pi*branch_ if (abs(psi_) >= pi - ephi_) else psi_)
         nsign_ = ((1.0 if (xb2 >= 0.0) else (-1.0)) if (nmode_ == 1.0) else ((1.0 if (xb1 >= 0.0) else (-1.0)) if (nmode_ == 2.0) else (mu1_ if ((nmode_ == 3.0) or (nmode_ == 4.0)) else (mu2_ if (nmode_ == 5.0) else (mu1_ if (nmode_ == 7.0) else 1.0)))))
-        _c71 = 1.0/pi
-        _c72 = 2.0*_c71*(2.0*ephi_*nsign_ + psi0_)
-        _c73 = (1/2)*pi
-        _c74 = ((_t10**(1/3) if (_t10 := (2/3)*_c71*abs(xb4)/alpha + (3/16)*abs(xb5)/(alpha*alpha)) > 0 else _pow(_t10, (1/3))) if (mode_ == 6.0) else rg_)
-        ntarget_ = (branch_ if (nmode_ == 3.0) else ((_c73*(_floor(_c72) + 1.0) if (nsign_ > 0.0) else _c73*(_ceil(_c72) + (-1.0))) if (nmode_ == 5.0) else (_c74 if ((nmode_ == 6.0) or (nmode_ == 7.0)) else 0.0)))
-        _c75 = _div(1.0, nsign_)
-        _c76 = cos(phi_)
-        _c77 = (r_*r_*r_)
-        _c78 = _c77*alpha
-        _c79 = (3/2)*_c78
-        _c80 = pi*ntarget_
-        _c81 = _c80 - phi_
-        _c82 = _c80 + atan2(sin(_c81), -cos(_c81))
-        _c83 = cos(_c82)
-        _c84 = _c78*sin(_c82)
-        tau0_ = (abs(xb2) if (nmode_ == 1.0) else (abs(xb1) if (nmode_ == 2.0) else (_div(_c75*(-r_ + _fmax(0.0, _c77 + _div((2/3)*(-_c79*(_c82 - pi) - pi*_c79 - 1/3*(_c83*_c83*_c83)*_c84 - 1/6*_c83*_c84 + xb4), (pi*alpha*ntarget_)))**(1/3)), _c76) if (nmode_ == 3.0) else (_div((3/16)*_c75*z2_, ((alpha*alpha)*(r_*r_))) if (nmode_ == 4.0) else (_div(nsign_*(ntarget_ - psi0_), kk_) if (nmode_ == 5.0) else (ntarget_ + xb1 if (nmode_ == 6.0) else (_div((ntarget_ - r_), abs(_c76)) if (nmode_ == 7.0) else 0.0)))))))
-        _c85 = (r_*r_)
-        nnoise_ = sighat_*(2.0 if (nmode_ == 3.0) else (_div((3.0*_c85 + 1.0), _fmax(floor_, (16/3)*_c85*(alpha*alpha))) if (nmode_ == 4.0) else (_div(1.0, (kk_*_fmax(floor_, r_))) if (nmode_ == 5.0) else 1.0)))
-        _c86 = abs(tau0_)
-        _c87 = _div(ez_, _fmax(_c86, floor_))
-        _c88 = (r_*r_*r_)
-        _c89 = pi*alpha
-        _c90 = (3/2)*_c88
-        _c91 = pi*ntarget_
-        _c92 = _c91 - phi_
-        _c93 = _c91 + atan2(sin(_c92), -cos(_c92))
-        _c94 = cos(_c93)
-        _c95 = _c88*alpha*sin(_c93)
-        narrive_ = _fmax(2.0*nnoise_, (floor_ if ((nmode_ == 1.0) or (nmode_ == 2.0)) else (_div(ez_, (_c87 + 9.0*_c89*((_t11 := _fmax(r_, _fmax(0.0, _c88 + _div((2/3)*(-_c89*_c90 - _c90*alpha*(_c93 - pi) - 1/3*(_c94*_c94*_c94)*_c95 - 1/6*_c94*_c95 + xb4), (pi*alpha*ntarget_)))**(1/3)))*_t11))) if (nmode_ == 3.0) else (_div(ez_, (_c87 + (32/3)*(alpha*alpha)*(r_*r_))) if (nmode_ == 4.0) else (_div(_fmax(1/8000, (1/8)*ephi_), kk_) if (nmode_ == 5.0) else (1/1000)*_c86 + floor_)))))
+        _c67 = 1.0/pi
+        _c68 = 2.0*_c67*(2.0*ephi_*nsign_ + psi0_)
+        _c69 = (1/2)*pi
+        ntarget_ = (branch_ if (nmode_ == 3.0) else ((_c69*(_floor(_c68) + 1.0) if (nsign_ > 0.0) else _c69*(_ceil(_c68) + (-1.0))) if (nmode_ == 5.0) else (((_t7**(1/3) if (_t7 := (2/3)*_c67*abs(xb4)/alpha + (3/16)*abs(xb5)/(alpha*alpha)) > 0 else _pow(_t7, (1/3))) if (mode_ == 6.0) else rg_) if ((nmode_ == 6.0) or (nmode_ == 7.0)) else 0.0)))
+        _c70 = _div(1.0, nsign_)
+        _c71 = (r_*r_*r_)
+        _c72 = _c71*alpha
+        _c73 = (3/2)*_c72
+        _c74 = pi*ntarget_
+        _c75 = _c74 - phi_
+        _c76 = _c74 + atan2(sin(_c75), -cos(_c75))
+        _c77 = cos(_c76)
+        _c78 = _c72*sin(_c76)
+        tau0_ = (abs(xb2) if (nmode_ == 1.0) else (abs(xb1) if (nmode_ == 2.0) else (_div(_c70*(-r_ + _fmax(0.0, _c71 + _div((2/3)*(-_c73*(_c76 - pi) - pi*_c73 - 1/3*(_c77*_c77*_c77)*_c78 - 1/6*_c77*_c78 + xb4), (pi*alpha*ntarget_)))**(1/3)), cos_phi_) if (nmode_ == 3.0) else (_div((3/16)*_c70*z2_, ((alpha*alpha)*(r_*r_))) if (nmode_ == 4.0) else (_div(nsign_*(ntarget_ - psi0_), kk_) if (nmode_ == 5.0) else (ntarget_ + xb1 if (nmode_ == 6.0) else (_div((ntarget_ - r_), abs(cos_phi_)) if (nmode_ == 7.0) else 0.0)))))))
+        _c79 = (r_*r_)
+        nnoise_ = sighat_*(2.0 if (nmode_ == 3.0) else (_div((3.0*_c79 + 1.0), _fmax(floor_, (16/3)*_c79*(alpha*alpha))) if (nmode_ == 4.0) else (_div(1.0, (kk_*_fmax(floor_, r_))) if (nmode_ == 5.0) else 1.0)))
+        _c80 = abs(tau0_)
+        _c81 = _div(ez_, _fmax(_c80, floor_))
+        _c82 = (r_*r_*r_)
+        _c83 = pi*alpha
+        _c84 = (3/2)*_c82
+        _c85 = pi*ntarget_
+        _c86 = _c85 - phi_
+        _c87 = _c85 + atan2(sin(_c86), -cos(_c86))
+        _c88 = cos(_c87)
+        _c89 = _c82*alpha*sin(_c87)
+        narrive_ = _fmax(2.0*nnoise_, (floor_ if ((nmode_ == 1.0) or (nmode_ == 2.0)) else (_div(ez_, (_c81 + 9.0*_c83*((_t8 := _fmax(r_, _fmax(0.0, _c82 + _div((2/3)*(-_c83*_c84 - _c84*alpha*(_c87 - pi) - 1/3*(_c88*_c88*_c88)*_c89 - 1/6*_c88*_c89 + xb4), (pi*alpha*ntarget_)))**(1/3)))*_t8))) if (nmode_ == 3.0) else (_div(ez_, (_c81 + (32/3)*(alpha*alpha)*(r_*r_))) if (nmode_ == 4.0) else (_div(_fmax(1/8000, (1/8)*ephi_), kk_) if (nmode_ == 5.0) else (1/1000)*_c80 + floor_)))))
+        _c90 = (1/2)*(dt*dt)
+        det1_ = -(sa1n_*sa1n_) + (_c90 + s111n_)*(_c90 + saa1n_)
+        _c91 = (1/2)*(dt*dt)
+        g1h_ = _fmax(1/2, _fmin(2.0, _div((-sa1n_*sx1n_ + (_c91 + s111n_)*(_c91 + sxa1n_)), det1_)))
+        _c92 = (1/2)*(dt*dt)
+        braw1_ = _div((-sa1n_*(_c92 + sxa1n_) + sx1n_*(_c92 + saa1n_)), det1_)
+        se1_ = (sqrt(_t9) if (_t9 := _div(m43*((1/2)*(dt*dt) + saa1n_), det1_)) >= 0 else nan)/sqrt(_fmax(1.0, m45))
+        b1h_ = (_fmax(-1/10, _fmin(1/10, braw1_)) if (abs(braw1_) > 4.0*se1_) else 0.0)
+        _c93 = (1/2)*(dt*dt)
+        det2_ = -(sa2n_*sa2n_) + (_c93 + s112n_)*(_c93 + saa2n_)
+        _c94 = (1/2)*(dt*dt)
+        g2h_ = _fmax(1/2, _fmin(2.0, _div((-sa2n_*sx2n_ + (_c94 + s112n_)*(_c94 + sxa2n_)), det2_)))
+        _c95 = (1/2)*(dt*dt)
+        braw2_ = _div((-sa2n_*(_c95 + sxa2n_) + sx2n_*(_c95 + saa2n_)), det2_)
+        se2_ = (sqrt(_t10) if (_t10 := _div(m44*((1/2)*(dt*dt) + saa2n_), det2_)) >= 0 else nan)/sqrt(_fmax(1.0, m45))
+        b2h_ = (_fmax(-1/10, _fmin(1/10, braw2_)) if (abs(braw2_) > 4.0*se2_) else 0.0)
     else:
-        size_ = floor_ = loop_ = ephi_ = er_ = ez_ = need1_ = need2_ = steer1_ = steer2_ = psi_ = snear_ = scon_ = rn_ = rc_ = rg_ = rgc_ = costn_ = costc_ = costg_ = choice_ = costd_ = costgd_ = grow2_ = branch_ = phifar_ = z1far_ = z1eff_ = g1far_ = g2_ = mode_ = mu1_ = mu2_ = ub1_ = ub2_ = nstall_ = npend_ = nfin_ = nstatus_ = nmode_ = psi0_ = nsign_ = ntarget_ = tau0_ = nnoise_ = narrive_ = 0.0
+        size_ = ez_ = need1_ = need2_ = steer1_ = steer2_ = choice_ = grow2_ = z1eff_ = nstall_ = npend_ = nstatus_ = nmode_ = psi0_ = nsign_ = ntarget_ = tau0_ = nnoise_ = narrive_ = g1h_ = b1h_ = g2h_ = b2h_ = 0.0
+    ga1_ = (g1h_ if (over_ > 1/2) else m48 + 1.0)
+    ga2_ = (g2h_ if (over_ > 1/2) else m50 + 1.0)
+    ba1_ = (b1h_ if (over_ > 1/2) else m49)
+    ba2_ = (b2h_ if (over_ > 1/2) else m51)
     modea_ = (nmode_ if (over_ > 1/2) else m2)
     signa_ = (nsign_ if (over_ > 1/2) else m7)
     targeta_ = (ntarget_ if (over_ > 1/2) else m5)
@@ -2358,15 +2373,12 @@ def crosschain_digital_step_gpi(x, m, t, alpha, dt, tol, u_max, u_min, theta, th
     pseta_ = ((1/2)*pi*_floor(2.0*psi0_/pi + 1/2) if (over_ > 1/2) else m20)
     statuso_ = (m3 if (m3 > 1/2) else (1.0 if (done_b_ > 1/2) else (nstatus_ if (over_ > 1/2) else 0.0)))
     term_ = (1.0 if (statuso_ > 1/2) else 0.0)
-    ub1u_ = (0.0 if (modea_ == 1.0) else (-signa_ if (modea_ == 2.0) else (-ka_*r_*signa_*sin(phi_) if (modea_ == 5.0) else ((-1.0) if (modea_ == 6.0) else signa_*((_t12 := cos(phi_))*_t12)))))
+    ub1u_ = (0.0 if (modea_ == 1.0) else (-signa_ if (modea_ == 2.0) else (-ka_*r_*signa_*sin_phi_ if (modea_ == 5.0) else ((-1.0) if (modea_ == 6.0) else (cos_phi_*cos_phi_)*signa_))))
     _c96 = ka_*r_
-    _c97 = sin(phi_)
-    _c98 = 6.0*signa_
-    _c99 = (2/3)*alpha
-    ub2u_ = (-signa_ if (modea_ == 1.0) else (0.0 if (modea_ == 2.0) else (-_c99*(_c96*(_c97*_c97)*_c98 - 3.0*_c96*signa_) if (modea_ == 5.0) else (0.0 if (modea_ == 6.0) else -_c99*(4.0*(_c97*_c97*_c97)*signa_ - _c97*_c98)))))
-    _c100 = sin(th_)
-    _c101 = cos(th_)
-    umag_ = _fmax(_div(abs(_c100*ub1u_ + _c101*ub2u_), g2h_), _div(abs(_c100*ub2u_ - _c101*ub1u_), g1h_))
+    _c97 = 6.0*signa_
+    _c98 = (2/3)*alpha
+    ub2u_ = (-signa_ if (modea_ == 1.0) else (0.0 if (modea_ == 2.0) else (-_c98*(_c96*_c97*(sin_phi_*sin_phi_) - 3.0*_c96*signa_) if (modea_ == 5.0) else (0.0 if (modea_ == 6.0) else -_c98*(-_c97*sin_phi_ + 4.0*signa_*(sin_phi_*sin_phi_*sin_phi_))))))
+    umag_ = _fmax(_div(abs(cos_th_*ub2u_ + sin_th_*ub1u_), ga2_), _div(abs(cos_th_*ub1u_ - sin_th_*ub2u_), ga1_))
     sig0_ = (_fmin(speeda_, _div(u_max, umag_)) if ((u_max > 0.0) and (umag_ > 0.0)) else speeda_)
     sraw_ = _div(taua_, dt)
     land_ = (1.0 if (abs(sraw_) <= (1000000001/1000000000)*sig0_) else 0.0)
@@ -2374,49 +2386,47 @@ def crosschain_digital_step_gpi(x, m, t, alpha, dt, tol, u_max, u_min, theta, th
     smin_ = (_fmin(sig0_, _div(u_min, umag_)) if ((u_min > 0.0) and (umag_ > 0.0)) else 0.0)
     sig_ = (smin_*(1.0 if (sig1_ >= 0.0) else (-1.0)) if (smin_ > abs(sig1_)) else sig1_)
     dpsi_ = (dt*ka_*sig_*signa_ if (modea_ == 5.0) else 0.0)
-    _c102 = phi_ - pseta_
-    perr_ = (atan2(-sin(_c102), -cos(_c102)) if ((modea_ == 3.0) or (modea_ == 4.0) or (modea_ == 7.0)) else 0.0)
+    _c99 = phi_ - pseta_
+    perr_ = (atan2(-sin(_c99), -cos(_c99)) if ((modea_ == 3.0) or (modea_ == 4.0) or (modea_ == 7.0)) else 0.0)
     dband_ = _fmax(1/2000, _div(6.0*sighat_, _fmax(r_, tol)))
     mu2h_ = -_fmax((-1.0), _fmin(1.0, _div(((1/2)*perr_ - 1/2*_fmax(-dband_, _fmin(dband_, perr_))), dt)))
     phim_ = phi_ + (1/2)*(dpsi_ if (modea_ == 5.0) else dt*mu2h_)
-    _c103 = r_*sin(phim_)
-    _c104 = -_c103*mu2h_ + sig_*signa_*((_t13 := cos(phim_))*_t13)
-    ubf1_ = (-_c103*ka_*sig_*signa_ if (modea_ == 5.0) else (_c104 if ((modea_ == 3.0) or (modea_ == 4.0) or (modea_ == 7.0)) else sig_*ub1u_))
-    _c105 = sig_*signa_
-    _c106 = ka_*r_
-    _c107 = sin(phim_)
-    _c108 = (_c107*_c107)
-    _c109 = 6.0*_c105
-    _c110 = (2/3)*alpha
-    _c111 = mu2h_*r_
-    _c112 = -_c110*(4.0*_c105*(_c107*_c107*_c107) - _c107*_c109 + 6.0*_c108*_c111 - 3.0*_c111)
-    ubf2_ = (-_c110*(-3.0*_c105*_c106 + _c106*_c108*_c109) if (modea_ == 5.0) else (_c112 if ((modea_ == 3.0) or (modea_ == 4.0) or (modea_ == 7.0)) else sig_*ub2u_))
-    u1r_ = ubf1_*cos(th_) - ubf2_*sin(th_)
-    u2r_ = ubf1_*sin(th_) + ubf2_*cos(th_)
-    lagr_ = (_div(lag*(1.0 - (exp(_t14) if (_t14 := _div(-dt, lag)) <= 709.0 else inf)), dt) if (lag > 0.0) else 0.0)
-    lage_ = ((exp(_t15) if (_t15 := _div(-dt, lag)) <= 709.0 else inf) if (lag > 0.0) else 0.0)
+    _c100 = r_*sin(phim_)
+    ubf1_ = (-_c100*ka_*sig_*signa_ if (modea_ == 5.0) else (-_c100*mu2h_ + sig_*signa_*((_t11 := cos(phim_))*_t11) if ((modea_ == 3.0) or (modea_ == 4.0) or (modea_ == 7.0)) else sig_*ub1u_))
+    _c101 = sig_*signa_
+    _c102 = ka_*r_
+    _c103 = sin(phim_)
+    _c104 = (_c103*_c103)
+    _c105 = 6.0*_c101
+    _c106 = (2/3)*alpha
+    _c107 = mu2h_*r_
+    ubf2_ = (-_c106*(-3.0*_c101*_c102 + _c102*_c104*_c105) if (modea_ == 5.0) else (-_c106*(4.0*_c101*(_c103*_c103*_c103) - _c103*_c105 + 6.0*_c104*_c107 - 3.0*_c107) if ((modea_ == 3.0) or (modea_ == 4.0) or (modea_ == 7.0)) else sig_*ub2u_))
+    u1r_ = cos_th_*ubf1_ - sin_th_*ubf2_
+    u2r_ = cos_th_*ubf2_ + sin_th_*ubf1_
+    lagr_ = (_div(lag*(1.0 - (exp(_t12) if (_t12 := _div(-dt, lag)) <= 709.0 else inf)), dt) if (lag > 0.0) else 0.0)
+    lage_ = ((exp(_t13) if (_t13 := _div(-dt, lag)) <= 709.0 else inf) if (lag > 0.0) else 0.0)
     cmd1_ = _div((-lagr_*m46 + u1r_), (1.0 - lagr_))
-    snt1_ = _div((-b1h_ + cmd1_), g1h_)
+    snt1_ = _div((-ba1_ + cmd1_), ga1_)
     cmd2_ = _div((-lagr_*m47 + u2r_), (1.0 - lagr_))
-    snt2_ = _div((-b2h_ + cmd2_), g2h_)
-    _c113 = _fmax(abs(snt1_), abs(snt2_))
-    clamp_ = (_fmin(1.0, _div(u_max, _c113)) if ((_c113 > u_max) and (u_max > 0.0)) else 1.0)
+    snt2_ = _div((-ba2_ + cmd2_), ga2_)
+    _c108 = _fmax(abs(snt1_), abs(snt2_))
+    clamp_ = (_fmin(1.0, _div(u_max, _c108)) if ((_c108 > u_max) and (u_max > 0.0)) else 1.0)
     u1o_ = (0.0 if (term_ > 1/2) else clamp_*snt1_)
     u2o_ = (0.0 if (term_ > 1/2) else clamp_*snt2_)
-    cout1_ = b1h_ + g1h_*u1o_
-    cout2_ = b2h_ + g2h_*u2o_
+    cout1_ = ba1_ + ga1_*u1o_
+    cout2_ = ba2_ + ga2_*u2o_
     modeo_ = (0.0 if (term_ > 1/2) else modea_)
-    _c114 = (over_ > 1/2)
-    _c115 = (started_b_ == 0.0)
-    _c116 = (_c115 or (cycend_ > 1/2))
-    _c117 = (over_ <= 1/2)
-    _c118 = (steer1_ > 1/2)
-    _c119 = (nmode_ == 7.0)
-    _c120 = (cyclen_ != m4)
-    _c121 = ((need1_ < 1/2) and (_c118 or (abs(z1eff_) <= ez_)))
-    _c122 = (steer2_ > 1/2)
-    _c123 = 1.0 - lagr_
-    return (u1o_, u2o_, 1.0, th_, modeo_, statuso_, cyclen_, targeta_, speeda_, signa_, dpsi_ + (psi0_ if _c114 else psiu_), m9 + (1.0 if ((started_b_ == 1.0) and (m2 != modeo_)) else 0.0), (size_ if _c116 else m10), ka_, rmaxn_, (m13 if _c117 else ((-1.0) if _c118 else (0.0 if (_c119 or _c120 or _c121 or (nmode_ == 3.0)) else choice_ + 1.0))), (m14 if _c117 else ((-1.0) if _c122 else (0.0 if (_c119 or _c120 or (not _c121) or (nmode_ == 4.0) or ((need2_ < 1/2) and (_c122 or (ez_ >= abs(z2_))))) else grow2_ + 1.0))), dt*abs(sig_) + (0.0 if _c114 else m15), (tau0_ if _c114 else m16), (0.0 if _c114 else m17) + 1.0, land_ + (0.0 if _c114 else m18), arrivea_, pseta_, (size_ if _c115 else m21), (nstall_ if _c114 else m22), m23 + (1.0 if _c114 else 0.0), _div((_c123*cout1_ - b1h_ + lagr_*m46), g1h_), _div((_c123*cout2_ - b2h_ + lagr_*m47), g2h_), m24, m25, m26, m27, t, x1, x2, saa1n_, sa1n_, s111n_, sxa1n_, sx1n_, saa2n_, sa2n_, s112n_, sxa2n_, sx2n_, see1n_, see2n_, nsamp_, cout1_ + lage_*(-cout1_ + m46), cout2_ + lage_*(-cout2_ + m47), (0.0 if _c116 else (1.0 if (not ((modea_ == 1.0) or (modea_ == 2.0))) else m48)), (npend_ if _c114 else m49), m50 + (1.0 if (_c114 and (npend_ > 1/2)) else 0.0), (nnoise_ if _c114 else m51), e1n_, e2n_, nc0_, nc1_, (0.0 if (_c114 and (stop_ <= 1/2)) else (m56 + 1.0 if _c114 else m56)))
+    _c109 = (over_ > 1/2)
+    _c110 = (started_b_ == 0.0)
+    _c111 = (_c110 or (cycend_ > 1/2))
+    _c112 = (over_ <= 1/2)
+    _c113 = (steer1_ > 1/2)
+    _c114 = (nmode_ == 7.0)
+    _c115 = (cyclen_ != m4)
+    _c116 = ((need1_ < 1/2) and (_c113 or (ez_ >= abs(z1eff_))))
+    _c117 = (steer2_ > 1/2)
+    _c118 = 1.0 - lagr_
+    return (u1o_, u2o_, 1.0, th_, modeo_, statuso_, cyclen_, targeta_, speeda_, signa_, dpsi_ + (psi0_ if _c109 else psiu_), m9 + (1.0 if ((started_b_ == 1.0) and (m2 != modeo_)) else 0.0), (size_ if _c111 else m10), ka_, rmaxn_, (m13 if _c112 else ((-1.0) if _c113 else (0.0 if (_c114 or _c115 or _c116 or (nmode_ == 3.0)) else choice_ + 1.0))), (m14 if _c112 else ((-1.0) if _c117 else (0.0 if (_c114 or _c115 or (not _c116) or (nmode_ == 4.0) or ((need2_ < 1/2) and (_c117 or (ez_ >= abs(z2_))))) else grow2_ + 1.0))), dt*abs(sig_) + (0.0 if _c109 else m15), (tau0_ if _c109 else m16), (0.0 if _c109 else m17) + 1.0, land_ + (0.0 if _c109 else m18), arrivea_, pseta_, (size_ if _c110 else m21), (nstall_ if _c109 else m22), m23 + (1.0 if _c109 else 0.0), _div((_c118*cout1_ - ba1_ + lagr_*m46), ga1_), _div((_c118*cout2_ - ba2_ + lagr_*m47), ga2_), m24, m25, m26, m27, t, x1, x2, saa1n_, sa1n_, s111n_, sxa1n_, sx1n_, saa2n_, sa2n_, s112n_, sxa2n_, sx2n_, see1n_, see2n_, nsamp_, cout1_ + lage_*(-cout1_ + m46), cout2_ + lage_*(-cout2_ + m47), ga1_ + (-1.0), ba1_, ga2_ + (-1.0), ba2_, (0.0 if _c111 else (1.0 if (not ((modea_ == 1.0) or (modea_ == 2.0))) else m52)), (npend_ if _c109 else m53), m54 + (1.0 if (_c109 and (npend_ > 1/2)) else 0.0), (nnoise_ if _c109 else m55), e1n_, e2n_, nc0_, nc1_, (0.0 if (_c109 and (stop_ <= 1/2)) else (m60 + 1.0 if _c109 else m60)))
 
 
 def crosschain_travel_norm(phi, r, alpha):

@@ -190,11 +190,11 @@ class DigitalController:
 
         Call exactly once per sample; the input is applied ``delay`` samples later and held for one.
         """
-        try:
-            xs = [float(v) for v in x]
+        try:  # a float ndarray converts in one call; anything else element by element
+            xs = x.tolist() if type(x) is np.ndarray and x.dtype == np.float64 else [float(v) for v in x]
         except (TypeError, ValueError):
             xs = []
-        if len(xs) != 5 or not all(math.isfinite(v) for v in xs):
+        if len(xs) != 5 or not all(map(math.isfinite, xs)) or type(xs[0]) is not float:
             xs = as_array(x, "x", 5)[0].tolist()  # raises the ValueError naming x
             if len(xs) != 5:
                 raise ValueError("x: expected one state of shape (5,)")

@@ -272,6 +272,19 @@ def _docstring(spec: Spec) -> list[str]:
     return [*doc, "", "    Returns", "    -------", ret, f"        {spec.out_doc}", '    """']
 
 
+def _read_after(prog, blocks) -> list[set]:
+    """For each block, the symbols that the blocks after it, the output temporaries and the outputs read."""
+    tail = set().union(*(sp.sympify(e).free_symbols for _, e in prog.temps),
+                       *(sp.sympify(e).free_symbols for e in prog.outputs))
+    out = []
+    for block in reversed(blocks):
+        out.append(set(tail))
+        for step in block.steps:
+            tail |= sp.sympify(step.value).free_symbols
+            tail |= set().union(*(sp.sympify(e).free_symbols for _, e in step.temps))
+    return out[::-1]
+
+
 def _body(spec: Spec, printer: ScalarPrinter) -> list[str]:
     body = []
     for a in spec.args:
@@ -280,7 +293,9 @@ def _body(spec: Spec, printer: ScalarPrinter) -> list[str]:
         elif a.symbols[0].name != a.name:
             body.append(f"{a.symbols[0]} = {a.name}")
     prog = straight_line(spec)
-    for block in lazy_blocks(prog, spec.lazy):
+    blocks = lazy_blocks(prog, spec.lazy)
+    later = _read_after(prog, blocks)
+    for k, block in enumerate(blocks):
         lines = []
         for step in block.steps:
             lines += [f"{sym} = {printer.doprint(expr)}" for sym, expr in step.temps]
@@ -290,7 +305,10 @@ def _body(spec: Spec, printer: ScalarPrinter) -> list[str]:
             continue
         body.append(f"if {spec.lazy.flag} > 0.5:")
         body += ["    " + line for line in lines]
-        body += ["else:", "    " + " = ".join(str(step.symbol) for step in block.steps) + " = 0.0"]
+        # only what the rest of the function reads needs a value where the block does not run
+        unset = [str(step.symbol) for step in block.steps if step.symbol in later[k]]
+        if unset:
+            body += ["else:", "    " + " = ".join(unset) + " = 0.0"]
     body += [f"{sym} = {printer.doprint(expr)}" for sym, expr in prog.temps]
     outs_src = [printer.doprint(e) for e in prog.outputs]
     if spec.out_shape:
