@@ -5,6 +5,7 @@ PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 export PYTHONHASHSEED := 0
 export MPLBACKEND := Agg
+PYTEST_WORKERS ?= 2
 
 .PHONY: venv generate check-generated check-install lint test test-fast test-slow demo montecarlo montecarlo-memory \
         montecarlo-ci reach-time-1e6 bench bench-ci docs clean sphere-sweep demo-sphere \
@@ -43,17 +44,19 @@ test-fast: venv                ## under a minute: the runtime, backends, CLI and
 test-slow: venv                ## the tests marked @pytest.mark.slow (make test deselects them)
 	$(PY) -m pytest -q -m slow || test $$? -eq 5  # 5: none collected, i.e. no test is marked slow
 
+# the suite on every core (pytest-xdist; CI has 2): the tests share no state but the compiled-library cache,
+# which is written atomically
 test: venv check-generated lint check-install   ## everything CI runs (incl. the docs build)
-	$(PY) -m pytest -q -m "not slow"
+	$(PY) -m pytest -q -m "not slow" -n $(PYTEST_WORKERS)
 	$(MAKE) --no-print-directory docs montecarlo-ci bench-ci
 
 demo: venv                     ## reproduce Section IV: timeline, Figs. 6-9, the other figures and a GIF in out/
 	$(PY) -m crosschain paper --out out
 
-montecarlo: venv               ## the full Monte-Carlo suite (long): out/montecarlo.json
+montecarlo: venv               ## the full Monte-Carlo suite: out/montecarlo.json, the tables of docs/montecarlo_suite.md
 	mkdir -p out
-	$(PY) -m crosschain montecarlo --suite full --jobs 2 --json > out/montecarlo.json || \
-	  (cat out/montecarlo.json; exit 1)
+	$(PY) -m crosschain montecarlo --suite full --jobs 2 --json > out/montecarlo.json; status=$$?; \
+	  $(PY) tools/montecarlo_tables.py out/montecarlo.json --doc docs/montecarlo_suite.md && exit $$status
 
 montecarlo-ci: venv            ## small, seeded Monte-Carlo runs: hybrid, and sampled on large states
 	$(PY) -m crosschain montecarlo --n 200 --seed 1 --box 2 --jobs 2
@@ -63,7 +66,7 @@ montecarlo-ci: venv            ## small, seeded Monte-Carlo runs: hybrid, and sa
 reach-time-1e6: venv           ## reach-time distribution of the default law, 1e6 states of box 2 (~1-2 min)
 	mkdir -p out
 	$(PY) tools/reach_time_1e6.py --n 1000000 --seed 20240 --jobs 2 --json out/reach_time_1e6.json \
-	  --figure docs/figures/montecarlo_reach_time_1e6.png
+	  --figure docs/figures/montecarlo_reach_time_1e6.png --doc docs/montecarlo.md
 
 montecarlo-memory: venv        ## memory and states/s of the streamed Monte-Carlo at 1e5, 1e6, 1e7 states (~15 min)
 	mkdir -p out
@@ -72,7 +75,7 @@ montecarlo-memory: venv        ## memory and states/s of the streamed Monte-Carl
 
 digital-sweep: venv            ## DigitalController targets on the full suites, both dt (long): out/digital_sweep.json
 	mkdir -p out
-	$(PY) tools/digital_sweep.py --jobs 2 --out out/digital_sweep.json
+	$(PY) tools/digital_sweep.py --jobs 2 --out out/digital_sweep.json --doc docs/digital_sweep.md
 
 bench-digital: venv            ## the digital controller's step cost (Python and C)
 	$(PY) bench/digital.py

@@ -500,44 +500,52 @@ def crosschain_law_g0(x, alpha, theta, eps_phi, eps_r, eps_z, direction, d2_poin
         costd_ = r_ + numpy.select([numpy.greater(r_, 0),True], [(3/16)*abs(z2_)/(alpha**2*r_**2),numpy.inf], default=numpy.nan) + numpy.select([numpy.not_equal(d2_point, 0),numpy.less(_c13, _c14),True], [abs(_c13*d2_point - psi_),_c15,-_c15], default=numpy.nan)
         costgd_ = numpy.select([numpy.greater(rg_, (1000000001/1000000000)*r_),True], [-r_ + 2*rg_ + numpy.select([numpy.greater(rg_, 0),True], [(3/16)*abs(z2_)/(alpha**2*rg_**2),numpy.inf], default=numpy.nan) + abs(psi_) + (1/2)*numpy.pi,numpy.inf], default=numpy.nan)
         grow2_ = numpy.select([numpy.greater(costd_, costgd_),True], [1,0], default=numpy.nan)
+        _c16 = numpy.cos(phi_)
+        _c17 = 2.2204460492503131e-16*abs(x1) + 2.2204460492503131e-16*abs(x2)
+        _c18 = numpy.sin(phi_)
+        _c19 = alpha*r_
+        phinum_ = _c16**2*_c17*r_ + _c17*abs(_c16*d_ + (10/3)*(_c18*_c18*_c18)*_c19 - 6*_c18*_c19) + 2.2204460492503131e-16*(abs(xb3) + abs(xb1*xb2))*abs(_c16)
+        _c20 = numpy.cos(phi_)**2
+        phiden_ = 4*alpha*r_**2*(_c20 + (2/3)*(_c20 - 1)**2)
+        epsphi_ = numpy.select([numpy.less_equal(phinum_, eps_phi*phiden_),numpy.greater_equal(phinum_, 9.9999999999999995e-7*phiden_),True], [eps_phi,9.9999999999999995e-7,phinum_/phiden_], default=numpy.nan)
         branch_ = numpy.select([numpy.greater_equal(xb4, 0),True], [1,-1], default=numpy.nan)
         phifar_ = numpy.pi*branch_
-        _c16 = alpha*(r_*r_*r_)
-        _c17 = numpy.cos(phifar_)
-        _c18 = _c16*numpy.sin(phifar_)
-        z1far_ = -3/2*_c16*phifar_ - 1/3*(_c17*_c17*_c17)*_c18 - 1/6*_c17*_c18 + xb4
-        z1eff_ = numpy.select([numpy.greater_equal(abs(psi_), numpy.pi - eps_phi),True], [z1far_,z1_], default=numpy.nan)
-        _c19 = numpy.sin(phifar_)
-        g1far_ = -1/2*alpha*r_**2*(2*(_c19*_c19*_c19*_c19*_c19) - 5*(_c19*_c19*_c19) + 3*_c19 + 9*phifar_*numpy.cos(phifar_))
-        _c20 = numpy.sin(phi_)
-        g2_ = -8/15*alpha**2*r_**2*(4*(_c20*_c20*_c20*_c20*_c20*_c20) - 12*(_c20*_c20*_c20*_c20) + 27*_c20**2 + 9*numpy.cos(phi_) - 9)
-        _c21 = numpy.less_equal(abs(xb1), eps_r)
-        _c22 = abs(z1eff_)
-        _c23 = numpy.less_equal(_c22, eps_z)
-        _c24 = abs(z2_)
-        _c25 = numpy.less_equal(_c24, eps_z)
-        _c26 = numpy.less_equal(abs(xb3), numpy.sqrt(eps_r)*numpy.sqrt(eps_z))
-        _c27 = abs(psi_)
-        _c28 = numpy.less_equal(_c27, eps_phi)
-        _c29 = numpy.greater(_c22, eps_z)
-        _c30 = numpy.greater(_c24, eps_z)
-        _c31 = (1/2)*numpy.pi
-        mode_ = numpy.select([numpy.logical_and(numpy.logical_and(numpy.logical_and(_c21, _c23), _c25), _c26),numpy.logical_and(_c21, _c26),numpy.logical_and(numpy.logical_and(_c23, _c25), _c28),numpy.logical_and(_c28, numpy.logical_or(numpy.logical_and(_c29, numpy.equal(choice_, 2)), numpy.logical_and(numpy.logical_and(_c23, _c30), numpy.equal(grow2_, 1)))),numpy.logical_and(numpy.logical_and(_c29, numpy.not_equal(choice_, 2)), numpy.greater_equal(_c27, numpy.pi - eps_phi)),numpy.logical_and(numpy.logical_and(_c23, _c30), numpy.logical_or(numpy.logical_and(numpy.equal(d2_point, 0), numpy.greater_equal(eps_phi, abs(_c27 - _c31))), numpy.logical_and(numpy.not_equal(d2_point, 0), numpy.greater_equal(eps_phi, abs(_c31*d2_point - psi_))))),True], [numpy.select([numpy.greater_equal(eps_r, abs(xb2)),True], [0,1], default=numpy.nan),6,2,7,3,4,5], default=numpy.nan)
-        _c32 = numpy.select([numpy.greater_equal(numpy.cos(phi_), 0),True], [1,-1], default=numpy.nan)
-        mu1_ = numpy.select([numpy.equal(mode_, 2),numpy.equal(mode_, 3),numpy.equal(mode_, 4),numpy.equal(mode_, 7),True], [-_c32,-numpy.select([numpy.greater_equal(g1far_*z1far_, 0),True], [1,-1], default=numpy.nan),-numpy.select([numpy.greater_equal(g2_*z2_, 0),True], [1,-1], default=numpy.nan),_c32,0], default=numpy.nan)
-        _c33 = abs(psi_)
-        _c34 = numpy.select([numpy.greater_equal(psi_, 0),True], [1,-1], default=numpy.nan)
-        _c35 = -_c34
+        _c21 = alpha*(r_*r_*r_)
+        _c22 = numpy.cos(phifar_)
+        _c23 = _c21*numpy.sin(phifar_)
+        z1far_ = -3/2*_c21*phifar_ - 1/3*(_c22*_c22*_c22)*_c23 - 1/6*_c22*_c23 + xb4
+        z1eff_ = numpy.select([numpy.greater_equal(abs(psi_), numpy.pi - epsphi_),True], [z1far_,z1_], default=numpy.nan)
+        _c24 = numpy.sin(phifar_)
+        g1far_ = -1/2*alpha*r_**2*(2*(_c24*_c24*_c24*_c24*_c24) - 5*(_c24*_c24*_c24) + 3*_c24 + 9*phifar_*numpy.cos(phifar_))
+        _c25 = numpy.sin(phi_)
+        g2_ = -8/15*alpha**2*r_**2*(4*(_c25*_c25*_c25*_c25*_c25*_c25) - 12*(_c25*_c25*_c25*_c25) + 27*_c25**2 + 9*numpy.cos(phi_) - 9)
+        _c26 = numpy.less_equal(abs(xb1), eps_r)
+        _c27 = abs(z1eff_)
+        _c28 = numpy.less_equal(_c27, eps_z)
+        _c29 = abs(z2_)
+        _c30 = numpy.less_equal(_c29, eps_z)
+        _c31 = numpy.less_equal(abs(xb3), numpy.sqrt(eps_r)*numpy.sqrt(eps_z))
+        _c32 = abs(psi_)
+        _c33 = numpy.less_equal(_c32, epsphi_)
+        _c34 = numpy.greater(_c27, eps_z)
+        _c35 = numpy.greater(_c29, eps_z)
         _c36 = (1/2)*numpy.pi
-        mu2_ = numpy.select([numpy.equal(mode_, 5),True], [numpy.select([numpy.greater_equal(_c33, numpy.pi - eps_phi),numpy.less(eps_z, abs(z1eff_)),numpy.less(eps_z, abs(z2_)),True], [-branch_,numpy.select([numpy.equal(choice_, 2),numpy.equal(choice_, 0),True], [_c35,snear_,scon_], default=numpy.nan),numpy.select([numpy.equal(grow2_, 1),numpy.not_equal(d2_point, 0),numpy.greater(_c33, _c36),True], [_c35,numpy.select([numpy.greater_equal(_c36*d2_point - psi_, 0),True], [1,-1], default=numpy.nan),_c35,_c34], default=numpy.nan),_c35], default=numpy.nan),0], default=numpy.nan)
+        mode_ = numpy.select([numpy.logical_and(numpy.logical_and(numpy.logical_and(_c26, _c28), _c30), _c31),numpy.logical_and(_c26, _c31),numpy.logical_and(numpy.logical_and(_c28, _c30), _c33),numpy.logical_and(_c33, numpy.logical_or(numpy.logical_and(_c34, numpy.equal(choice_, 2)), numpy.logical_and(numpy.logical_and(_c28, _c35), numpy.equal(grow2_, 1)))),numpy.logical_and(numpy.logical_and(_c34, numpy.not_equal(choice_, 2)), numpy.greater_equal(_c32, numpy.pi - epsphi_)),numpy.logical_and(numpy.logical_and(_c28, _c35), numpy.logical_or(numpy.logical_and(numpy.equal(d2_point, 0), numpy.greater_equal(epsphi_, abs(_c32 - _c36))), numpy.logical_and(numpy.not_equal(d2_point, 0), numpy.greater_equal(epsphi_, abs(_c36*d2_point - psi_))))),True], [numpy.select([numpy.greater_equal(eps_r, abs(xb2)),True], [0,1], default=numpy.nan),6,2,7,3,4,5], default=numpy.nan)
+        _c37 = numpy.select([numpy.greater_equal(numpy.cos(phi_), 0),True], [1,-1], default=numpy.nan)
+        mu1_ = numpy.select([numpy.equal(mode_, 2),numpy.equal(mode_, 3),numpy.equal(mode_, 4),numpy.equal(mode_, 7),True], [-_c37,-numpy.select([numpy.greater_equal(g1far_*z1far_, 0),True], [1,-1], default=numpy.nan),-numpy.select([numpy.greater_equal(g2_*z2_, 0),True], [1,-1], default=numpy.nan),_c37,0], default=numpy.nan)
+        _c38 = abs(psi_)
+        _c39 = numpy.select([numpy.greater_equal(psi_, 0),True], [1,-1], default=numpy.nan)
+        _c40 = -_c39
+        _c41 = (1/2)*numpy.pi
+        mu2_ = numpy.select([numpy.equal(mode_, 5),True], [numpy.select([numpy.greater_equal(_c38, numpy.pi - epsphi_),numpy.less(eps_z, abs(z1eff_)),numpy.less(eps_z, abs(z2_)),True], [-branch_,numpy.select([numpy.equal(choice_, 2),numpy.equal(choice_, 0),True], [_c40,snear_,scon_], default=numpy.nan),numpy.select([numpy.equal(grow2_, 1),numpy.not_equal(d2_point, 0),numpy.greater(_c38, _c41),True], [_c40,numpy.select([numpy.greater_equal(_c41*d2_point - psi_, 0),True], [1,-1], default=numpy.nan),_c40,_c39], default=numpy.nan),_c40], default=numpy.nan),0], default=numpy.nan)
         ub1_ = numpy.select([numpy.equal(mode_, 1),numpy.equal(mode_, 6),numpy.equal(mode_, 0),True], [0,1,0,mu1_*numpy.cos(phi_)**2 - mu2_*r_*numpy.sin(phi_)], default=numpy.nan)
-        _c37 = mu2_*r_
-        _c38 = numpy.sin(phi_)
-        ub2_ = numpy.select([numpy.equal(mode_, 1),numpy.logical_or(numpy.equal(mode_, 0), numpy.equal(mode_, 6)),True], [-numpy.select([numpy.greater_equal(xb2, 0),True], [1,-1], default=numpy.nan),0,-2/3*alpha*(6*_c37*_c38**2 - 3*_c37 + 4*(_c38*_c38*_c38)*mu1_ - 6*_c38*mu1_)], default=numpy.nan)
-        _c39 = numpy.equal(mode_, 6)
-        _c40 = numpy.cos(theta)
-        _c41 = numpy.sin(theta)
-        _out = numpy.broadcast_arrays(numpy.select([numpy.equal(mode_, 0),numpy.equal(mode_, 1),numpy.equal(mode_, 2),numpy.logical_or(numpy.logical_or(numpy.equal(mode_, 3), numpy.equal(mode_, 4)), numpy.equal(mode_, 5)),_c39,numpy.equal(mode_, 7)], [0,1,2,3,4,3], default=numpy.nan), mode_, mu1_, mu2_, _c40*ub1_ - _c41*ub2_, _c40*ub2_ + _c41*ub1_, numpy.select([numpy.greater_equal(abs(psi_), numpy.pi - eps_phi),True], [numpy.pi*branch_,psi_], default=numpy.nan), r_, d_, z1eff_, z2_, branch_, numpy.select([_c39,True], [((2/3)*abs(xb4)/(numpy.pi*alpha) + (3/16)*abs(xb5)/alpha**2)**(1/3),rg_], default=numpy.nan), 0.0 * x1 + 0.0 * alpha + 0.0 * theta + 0.0 * eps_phi + 0.0 * eps_r + 0.0 * eps_z + 0.0 * direction + 0.0 * d2_point)[:-1]
+        _c42 = mu2_*r_
+        _c43 = numpy.sin(phi_)
+        ub2_ = numpy.select([numpy.equal(mode_, 1),numpy.logical_or(numpy.equal(mode_, 0), numpy.equal(mode_, 6)),True], [-numpy.select([numpy.greater_equal(xb2, 0),True], [1,-1], default=numpy.nan),0,-2/3*alpha*(6*_c42*_c43**2 - 3*_c42 + 4*(_c43*_c43*_c43)*mu1_ - 6*_c43*mu1_)], default=numpy.nan)
+        _c44 = numpy.equal(mode_, 6)
+        _c45 = numpy.cos(theta)
+        _c46 = numpy.sin(theta)
+        _out = numpy.broadcast_arrays(numpy.select([numpy.equal(mode_, 0),numpy.equal(mode_, 1),numpy.equal(mode_, 2),numpy.logical_or(numpy.logical_or(numpy.equal(mode_, 3), numpy.equal(mode_, 4)), numpy.equal(mode_, 5)),_c44,numpy.equal(mode_, 7)], [0,1,2,3,4,3], default=numpy.nan), mode_, mu1_, mu2_, _c45*ub1_ - _c46*ub2_, _c45*ub2_ + _c46*ub1_, numpy.select([numpy.greater_equal(abs(psi_), numpy.pi - epsphi_),True], [numpy.pi*branch_,psi_], default=numpy.nan), r_, d_, z1eff_, z2_, branch_, numpy.select([_c44,True], [((2/3)*abs(xb4)/(numpy.pi*alpha) + (3/16)*abs(xb5)/alpha**2)**(1/3),rg_], default=numpy.nan), 0.0 * x1 + 0.0 * alpha + 0.0 * theta + 0.0 * eps_phi + 0.0 * eps_r + 0.0 * eps_z + 0.0 * direction + 0.0 * d2_point)[:-1]
         return numpy.stack(_out, axis=-1).reshape(_out[0].shape + (13,))
 
 
@@ -843,46 +851,54 @@ def crosschain_law_gpi(x, alpha, theta, eps_phi, eps_r, eps_z, direction, d2_poi
         costd_ = r_ + numpy.select([numpy.greater(r_, 0),True], [(3/16)*abs(z2_)/(alpha**2*r_**2),numpy.inf], default=numpy.nan) + numpy.select([numpy.not_equal(d2_point, 0),numpy.less(_c14, _c15),True], [abs(_c14*d2_point - psi_),_c16,-_c16], default=numpy.nan)
         costgd_ = numpy.select([numpy.greater(rg_, (1000000001/1000000000)*r_),True], [-r_ + 2*rg_ + numpy.select([numpy.greater(rg_, 0),True], [(3/16)*abs(z2_)/(alpha**2*rg_**2),numpy.inf], default=numpy.nan) + abs(psi_) + (1/2)*numpy.pi,numpy.inf], default=numpy.nan)
         grow2_ = numpy.select([numpy.greater(costd_, costgd_),True], [1,0], default=numpy.nan)
+        _c17 = numpy.cos(phi_)
+        _c18 = 2.2204460492503131e-16*abs(x1) + 2.2204460492503131e-16*abs(x2)
+        _c19 = numpy.sin(phi_)
+        _c20 = alpha*r_
+        phinum_ = _c17**2*_c18*r_ + _c18*abs(_c17*d_ + (10/3)*(_c19*_c19*_c19)*_c20 - 6*_c19*_c20) + 2.2204460492503131e-16*(abs(xb3) + abs(xb1*xb2))*abs(_c17)
+        _c21 = numpy.cos(phi_)**2
+        phiden_ = 4*alpha*r_**2*(_c21 + (2/3)*(_c21 - 1)**2)
+        epsphi_ = numpy.select([numpy.less_equal(phinum_, eps_phi*phiden_),numpy.greater_equal(phinum_, 9.9999999999999995e-7*phiden_),True], [eps_phi,9.9999999999999995e-7,phinum_/phiden_], default=numpy.nan)
         branch_ = numpy.select([numpy.greater_equal(xb4, 0),True], [1,-1], default=numpy.nan)
         phifar_ = numpy.pi*branch_ - numpy.pi
-        _c17 = alpha*(r_*r_*r_)
-        _c18 = (3/2)*_c17
-        _c19 = numpy.cos(phifar_)
-        _c20 = _c17*numpy.sin(phifar_)
-        z1far_ = -_c18*phifar_ - numpy.pi*_c18 - 1/3*(_c19*_c19*_c19)*_c20 - 1/6*_c19*_c20 + xb4
-        z1eff_ = numpy.select([numpy.greater_equal(abs(psi_), numpy.pi - eps_phi),True], [z1far_,z1_], default=numpy.nan)
-        _c21 = numpy.sin(phifar_)
-        _c22 = 9*numpy.cos(phifar_)
-        g1far_ = -1/2*alpha*r_**2*(2*(_c21*_c21*_c21*_c21*_c21) - 5*(_c21*_c21*_c21) + 3*_c21 + _c22*phifar_ + numpy.pi*_c22)
-        _c23 = numpy.sin(phi_)
-        g2_ = (8/15)*alpha**2*r_**2*(-4*(_c23*_c23*_c23*_c23*_c23*_c23) + 12*(_c23*_c23*_c23*_c23) - 27*_c23**2 + 9*numpy.cos(phi_) + 9)
-        _c24 = numpy.less_equal(abs(xb1), eps_r)
-        _c25 = abs(z1eff_)
-        _c26 = numpy.less_equal(_c25, eps_z)
-        _c27 = abs(z2_)
-        _c28 = numpy.less_equal(_c27, eps_z)
-        _c29 = numpy.less_equal(abs(xb3), numpy.sqrt(eps_r)*numpy.sqrt(eps_z))
-        _c30 = abs(psi_)
-        _c31 = numpy.less_equal(_c30, eps_phi)
-        _c32 = numpy.greater(_c25, eps_z)
-        _c33 = numpy.greater(_c27, eps_z)
-        _c34 = (1/2)*numpy.pi
-        mode_ = numpy.select([numpy.logical_and(numpy.logical_and(numpy.logical_and(_c24, _c26), _c28), _c29),numpy.logical_and(_c24, _c29),numpy.logical_and(numpy.logical_and(_c26, _c28), _c31),numpy.logical_and(_c31, numpy.logical_or(numpy.logical_and(_c32, numpy.equal(choice_, 2)), numpy.logical_and(numpy.logical_and(_c26, _c33), numpy.equal(grow2_, 1)))),numpy.logical_and(numpy.logical_and(_c32, numpy.not_equal(choice_, 2)), numpy.greater_equal(_c30, numpy.pi - eps_phi)),numpy.logical_and(numpy.logical_and(_c26, _c33), numpy.logical_or(numpy.logical_and(numpy.equal(d2_point, 0), numpy.greater_equal(eps_phi, abs(_c30 - _c34))), numpy.logical_and(numpy.not_equal(d2_point, 0), numpy.greater_equal(eps_phi, abs(_c34*d2_point - psi_))))),True], [numpy.select([numpy.greater_equal(eps_r, abs(xb2)),True], [0,1], default=numpy.nan),6,2,7,3,4,5], default=numpy.nan)
-        _c35 = numpy.select([numpy.greater_equal(numpy.cos(phi_), 0),True], [1,-1], default=numpy.nan)
-        mu1_ = numpy.select([numpy.equal(mode_, 2),numpy.equal(mode_, 3),numpy.equal(mode_, 4),numpy.equal(mode_, 7),True], [-_c35,-numpy.select([numpy.greater_equal(g1far_*z1far_, 0),True], [1,-1], default=numpy.nan),-numpy.select([numpy.greater_equal(g2_*z2_, 0),True], [1,-1], default=numpy.nan),_c35,0], default=numpy.nan)
-        _c36 = abs(psi_)
-        _c37 = numpy.select([numpy.greater_equal(psi_, 0),True], [1,-1], default=numpy.nan)
-        _c38 = -_c37
+        _c22 = alpha*(r_*r_*r_)
+        _c23 = (3/2)*_c22
+        _c24 = numpy.cos(phifar_)
+        _c25 = _c22*numpy.sin(phifar_)
+        z1far_ = -_c23*phifar_ - numpy.pi*_c23 - 1/3*(_c24*_c24*_c24)*_c25 - 1/6*_c24*_c25 + xb4
+        z1eff_ = numpy.select([numpy.greater_equal(abs(psi_), numpy.pi - epsphi_),True], [z1far_,z1_], default=numpy.nan)
+        _c26 = numpy.sin(phifar_)
+        _c27 = 9*numpy.cos(phifar_)
+        g1far_ = -1/2*alpha*r_**2*(2*(_c26*_c26*_c26*_c26*_c26) - 5*(_c26*_c26*_c26) + 3*_c26 + _c27*phifar_ + numpy.pi*_c27)
+        _c28 = numpy.sin(phi_)
+        g2_ = (8/15)*alpha**2*r_**2*(-4*(_c28*_c28*_c28*_c28*_c28*_c28) + 12*(_c28*_c28*_c28*_c28) - 27*_c28**2 + 9*numpy.cos(phi_) + 9)
+        _c29 = numpy.less_equal(abs(xb1), eps_r)
+        _c30 = abs(z1eff_)
+        _c31 = numpy.less_equal(_c30, eps_z)
+        _c32 = abs(z2_)
+        _c33 = numpy.less_equal(_c32, eps_z)
+        _c34 = numpy.less_equal(abs(xb3), numpy.sqrt(eps_r)*numpy.sqrt(eps_z))
+        _c35 = abs(psi_)
+        _c36 = numpy.less_equal(_c35, epsphi_)
+        _c37 = numpy.greater(_c30, eps_z)
+        _c38 = numpy.greater(_c32, eps_z)
         _c39 = (1/2)*numpy.pi
-        mu2_ = numpy.select([numpy.equal(mode_, 5),True], [numpy.select([numpy.greater_equal(_c36, numpy.pi - eps_phi),numpy.less(eps_z, abs(z1eff_)),numpy.less(eps_z, abs(z2_)),True], [-branch_,numpy.select([numpy.equal(choice_, 2),numpy.equal(choice_, 0),True], [_c38,snear_,scon_], default=numpy.nan),numpy.select([numpy.equal(grow2_, 1),numpy.not_equal(d2_point, 0),numpy.greater(_c36, _c39),True], [_c38,numpy.select([numpy.greater_equal(_c39*d2_point - psi_, 0),True], [1,-1], default=numpy.nan),_c38,_c37], default=numpy.nan),_c38], default=numpy.nan),0], default=numpy.nan)
+        mode_ = numpy.select([numpy.logical_and(numpy.logical_and(numpy.logical_and(_c29, _c31), _c33), _c34),numpy.logical_and(_c29, _c34),numpy.logical_and(numpy.logical_and(_c31, _c33), _c36),numpy.logical_and(_c36, numpy.logical_or(numpy.logical_and(_c37, numpy.equal(choice_, 2)), numpy.logical_and(numpy.logical_and(_c31, _c38), numpy.equal(grow2_, 1)))),numpy.logical_and(numpy.logical_and(_c37, numpy.not_equal(choice_, 2)), numpy.greater_equal(_c35, numpy.pi - epsphi_)),numpy.logical_and(numpy.logical_and(_c31, _c38), numpy.logical_or(numpy.logical_and(numpy.equal(d2_point, 0), numpy.greater_equal(epsphi_, abs(_c35 - _c39))), numpy.logical_and(numpy.not_equal(d2_point, 0), numpy.greater_equal(epsphi_, abs(_c39*d2_point - psi_))))),True], [numpy.select([numpy.greater_equal(eps_r, abs(xb2)),True], [0,1], default=numpy.nan),6,2,7,3,4,5], default=numpy.nan)
+        _c40 = numpy.select([numpy.greater_equal(numpy.cos(phi_), 0),True], [1,-1], default=numpy.nan)
+        mu1_ = numpy.select([numpy.equal(mode_, 2),numpy.equal(mode_, 3),numpy.equal(mode_, 4),numpy.equal(mode_, 7),True], [-_c40,-numpy.select([numpy.greater_equal(g1far_*z1far_, 0),True], [1,-1], default=numpy.nan),-numpy.select([numpy.greater_equal(g2_*z2_, 0),True], [1,-1], default=numpy.nan),_c40,0], default=numpy.nan)
+        _c41 = abs(psi_)
+        _c42 = numpy.select([numpy.greater_equal(psi_, 0),True], [1,-1], default=numpy.nan)
+        _c43 = -_c42
+        _c44 = (1/2)*numpy.pi
+        mu2_ = numpy.select([numpy.equal(mode_, 5),True], [numpy.select([numpy.greater_equal(_c41, numpy.pi - epsphi_),numpy.less(eps_z, abs(z1eff_)),numpy.less(eps_z, abs(z2_)),True], [-branch_,numpy.select([numpy.equal(choice_, 2),numpy.equal(choice_, 0),True], [_c43,snear_,scon_], default=numpy.nan),numpy.select([numpy.equal(grow2_, 1),numpy.not_equal(d2_point, 0),numpy.greater(_c41, _c44),True], [_c43,numpy.select([numpy.greater_equal(_c44*d2_point - psi_, 0),True], [1,-1], default=numpy.nan),_c43,_c42], default=numpy.nan),_c43], default=numpy.nan),0], default=numpy.nan)
         ub1_ = numpy.select([numpy.equal(mode_, 1),numpy.equal(mode_, 6),numpy.equal(mode_, 0),True], [0,-1,0,mu1_*numpy.cos(phi_)**2 - mu2_*r_*numpy.sin(phi_)], default=numpy.nan)
-        _c40 = mu2_*r_
-        _c41 = numpy.sin(phi_)
-        ub2_ = numpy.select([numpy.equal(mode_, 1),numpy.logical_or(numpy.equal(mode_, 0), numpy.equal(mode_, 6)),True], [-numpy.select([numpy.greater_equal(xb2, 0),True], [1,-1], default=numpy.nan),0,-2/3*alpha*(6*_c40*_c41**2 - 3*_c40 + 4*(_c41*_c41*_c41)*mu1_ - 6*_c41*mu1_)], default=numpy.nan)
-        _c42 = numpy.equal(mode_, 6)
-        _c43 = numpy.cos(theta)
-        _c44 = numpy.sin(theta)
-        _out = numpy.broadcast_arrays(numpy.select([numpy.equal(mode_, 0),numpy.equal(mode_, 1),numpy.equal(mode_, 2),numpy.logical_or(numpy.logical_or(numpy.equal(mode_, 3), numpy.equal(mode_, 4)), numpy.equal(mode_, 5)),_c42,numpy.equal(mode_, 7)], [0,1,2,3,4,3], default=numpy.nan), mode_, mu1_, mu2_, _c43*ub1_ - _c44*ub2_, _c43*ub2_ + _c44*ub1_, numpy.select([numpy.greater_equal(abs(psi_), numpy.pi - eps_phi),True], [numpy.pi*branch_,psi_], default=numpy.nan), r_, d_, z1eff_, z2_, branch_, numpy.select([_c42,True], [((2/3)*abs(xb4)/(numpy.pi*alpha) + (3/16)*abs(xb5)/alpha**2)**(1/3),rg_], default=numpy.nan), 0.0 * x1 + 0.0 * alpha + 0.0 * theta + 0.0 * eps_phi + 0.0 * eps_r + 0.0 * eps_z + 0.0 * direction + 0.0 * d2_point)[:-1]
+        _c45 = mu2_*r_
+        _c46 = numpy.sin(phi_)
+        ub2_ = numpy.select([numpy.equal(mode_, 1),numpy.logical_or(numpy.equal(mode_, 0), numpy.equal(mode_, 6)),True], [-numpy.select([numpy.greater_equal(xb2, 0),True], [1,-1], default=numpy.nan),0,-2/3*alpha*(6*_c45*_c46**2 - 3*_c45 + 4*(_c46*_c46*_c46)*mu1_ - 6*_c46*mu1_)], default=numpy.nan)
+        _c47 = numpy.equal(mode_, 6)
+        _c48 = numpy.cos(theta)
+        _c49 = numpy.sin(theta)
+        _out = numpy.broadcast_arrays(numpy.select([numpy.equal(mode_, 0),numpy.equal(mode_, 1),numpy.equal(mode_, 2),numpy.logical_or(numpy.logical_or(numpy.equal(mode_, 3), numpy.equal(mode_, 4)), numpy.equal(mode_, 5)),_c47,numpy.equal(mode_, 7)], [0,1,2,3,4,3], default=numpy.nan), mode_, mu1_, mu2_, _c48*ub1_ - _c49*ub2_, _c48*ub2_ + _c49*ub1_, numpy.select([numpy.greater_equal(abs(psi_), numpy.pi - epsphi_),True], [numpy.pi*branch_,psi_], default=numpy.nan), r_, d_, z1eff_, z2_, branch_, numpy.select([_c47,True], [((2/3)*abs(xb4)/(numpy.pi*alpha) + (3/16)*abs(xb5)/alpha**2)**(1/3),rg_], default=numpy.nan), 0.0 * x1 + 0.0 * alpha + 0.0 * theta + 0.0 * eps_phi + 0.0 * eps_r + 0.0 * eps_z + 0.0 * direction + 0.0 * d2_point)[:-1]
         return numpy.stack(_out, axis=-1).reshape(_out[0].shape + (13,))
 
 
@@ -1228,47 +1244,55 @@ def crosschain_step_g0(x, alpha, theta, eps_phi, eps_r, eps_z, direction, d2_poi
         costd_ = r_ + numpy.select([numpy.greater(r_, 0),True], [(3/16)*abs(z2_)/(alpha**2*r_**2),numpy.inf], default=numpy.nan) + numpy.select([numpy.not_equal(d2_point, 0),numpy.less(_c13, _c14),True], [abs(_c13*d2_point - psi_),_c15,-_c15], default=numpy.nan)
         costgd_ = numpy.select([numpy.greater(rg_, (1000000001/1000000000)*r_),True], [-r_ + 2*rg_ + numpy.select([numpy.greater(rg_, 0),True], [(3/16)*abs(z2_)/(alpha**2*rg_**2),numpy.inf], default=numpy.nan) + abs(psi_) + (1/2)*numpy.pi,numpy.inf], default=numpy.nan)
         grow2_ = numpy.select([numpy.greater(costd_, costgd_),True], [1,0], default=numpy.nan)
+        _c16 = numpy.cos(phi_)
+        _c17 = 2.2204460492503131e-16*abs(x1) + 2.2204460492503131e-16*abs(x2)
+        _c18 = numpy.sin(phi_)
+        _c19 = alpha*r_
+        phinum_ = _c16**2*_c17*r_ + _c17*abs(_c16*d_ + (10/3)*(_c18*_c18*_c18)*_c19 - 6*_c18*_c19) + 2.2204460492503131e-16*(abs(xb3) + abs(xb1*xb2))*abs(_c16)
+        _c20 = numpy.cos(phi_)**2
+        phiden_ = 4*alpha*r_**2*(_c20 + (2/3)*(_c20 - 1)**2)
+        epsphi_ = numpy.select([numpy.less_equal(phinum_, eps_phi*phiden_),numpy.greater_equal(phinum_, 9.9999999999999995e-7*phiden_),True], [eps_phi,9.9999999999999995e-7,phinum_/phiden_], default=numpy.nan)
         branch_ = numpy.select([numpy.greater_equal(xb4, 0),True], [1,-1], default=numpy.nan)
         phifar_ = numpy.pi*branch_
-        _c16 = alpha*(r_*r_*r_)
-        _c17 = numpy.cos(phifar_)
-        _c18 = _c16*numpy.sin(phifar_)
-        z1far_ = -3/2*_c16*phifar_ - 1/3*(_c17*_c17*_c17)*_c18 - 1/6*_c17*_c18 + xb4
-        z1eff_ = numpy.select([numpy.greater_equal(abs(psi_), numpy.pi - eps_phi),True], [z1far_,z1_], default=numpy.nan)
-        _c19 = numpy.sin(phifar_)
-        g1far_ = -1/2*alpha*r_**2*(2*(_c19*_c19*_c19*_c19*_c19) - 5*(_c19*_c19*_c19) + 3*_c19 + 9*phifar_*numpy.cos(phifar_))
-        _c20 = numpy.sin(phi_)
-        g2_ = -8/15*alpha**2*r_**2*(4*(_c20*_c20*_c20*_c20*_c20*_c20) - 12*(_c20*_c20*_c20*_c20) + 27*_c20**2 + 9*numpy.cos(phi_) - 9)
-        _c21 = numpy.less_equal(abs(xb1), eps_r)
-        _c22 = abs(z1eff_)
-        _c23 = numpy.less_equal(_c22, eps_z)
-        _c24 = abs(z2_)
-        _c25 = numpy.less_equal(_c24, eps_z)
-        _c26 = numpy.less_equal(abs(xb3), numpy.sqrt(eps_r)*numpy.sqrt(eps_z))
-        _c27 = abs(psi_)
-        _c28 = numpy.less_equal(_c27, eps_phi)
-        _c29 = numpy.greater(_c22, eps_z)
-        _c30 = numpy.greater(_c24, eps_z)
-        _c31 = (1/2)*numpy.pi
-        mode_ = numpy.select([numpy.logical_and(numpy.logical_and(numpy.logical_and(_c21, _c23), _c25), _c26),numpy.logical_and(_c21, _c26),numpy.logical_and(numpy.logical_and(_c23, _c25), _c28),numpy.logical_and(_c28, numpy.logical_or(numpy.logical_and(_c29, numpy.equal(choice_, 2)), numpy.logical_and(numpy.logical_and(_c23, _c30), numpy.equal(grow2_, 1)))),numpy.logical_and(numpy.logical_and(_c29, numpy.not_equal(choice_, 2)), numpy.greater_equal(_c27, numpy.pi - eps_phi)),numpy.logical_and(numpy.logical_and(_c23, _c30), numpy.logical_or(numpy.logical_and(numpy.equal(d2_point, 0), numpy.greater_equal(eps_phi, abs(_c27 - _c31))), numpy.logical_and(numpy.not_equal(d2_point, 0), numpy.greater_equal(eps_phi, abs(_c31*d2_point - psi_))))),True], [numpy.select([numpy.greater_equal(eps_r, abs(xb2)),True], [0,1], default=numpy.nan),6,2,7,3,4,5], default=numpy.nan)
-        _c32 = numpy.select([numpy.greater_equal(numpy.cos(phi_), 0),True], [1,-1], default=numpy.nan)
-        mu1_ = numpy.select([numpy.equal(mode_, 2),numpy.equal(mode_, 3),numpy.equal(mode_, 4),numpy.equal(mode_, 7),True], [-_c32,-numpy.select([numpy.greater_equal(g1far_*z1far_, 0),True], [1,-1], default=numpy.nan),-numpy.select([numpy.greater_equal(g2_*z2_, 0),True], [1,-1], default=numpy.nan),_c32,0], default=numpy.nan)
-        _c33 = abs(psi_)
-        _c34 = numpy.select([numpy.greater_equal(psi_, 0),True], [1,-1], default=numpy.nan)
-        _c35 = -_c34
+        _c21 = alpha*(r_*r_*r_)
+        _c22 = numpy.cos(phifar_)
+        _c23 = _c21*numpy.sin(phifar_)
+        z1far_ = -3/2*_c21*phifar_ - 1/3*(_c22*_c22*_c22)*_c23 - 1/6*_c22*_c23 + xb4
+        z1eff_ = numpy.select([numpy.greater_equal(abs(psi_), numpy.pi - epsphi_),True], [z1far_,z1_], default=numpy.nan)
+        _c24 = numpy.sin(phifar_)
+        g1far_ = -1/2*alpha*r_**2*(2*(_c24*_c24*_c24*_c24*_c24) - 5*(_c24*_c24*_c24) + 3*_c24 + 9*phifar_*numpy.cos(phifar_))
+        _c25 = numpy.sin(phi_)
+        g2_ = -8/15*alpha**2*r_**2*(4*(_c25*_c25*_c25*_c25*_c25*_c25) - 12*(_c25*_c25*_c25*_c25) + 27*_c25**2 + 9*numpy.cos(phi_) - 9)
+        _c26 = numpy.less_equal(abs(xb1), eps_r)
+        _c27 = abs(z1eff_)
+        _c28 = numpy.less_equal(_c27, eps_z)
+        _c29 = abs(z2_)
+        _c30 = numpy.less_equal(_c29, eps_z)
+        _c31 = numpy.less_equal(abs(xb3), numpy.sqrt(eps_r)*numpy.sqrt(eps_z))
+        _c32 = abs(psi_)
+        _c33 = numpy.less_equal(_c32, epsphi_)
+        _c34 = numpy.greater(_c27, eps_z)
+        _c35 = numpy.greater(_c29, eps_z)
         _c36 = (1/2)*numpy.pi
-        mu2_ = numpy.select([numpy.equal(mode_, 5),True], [numpy.select([numpy.greater_equal(_c33, numpy.pi - eps_phi),numpy.less(eps_z, abs(z1eff_)),numpy.less(eps_z, abs(z2_)),True], [-branch_,numpy.select([numpy.equal(choice_, 2),numpy.equal(choice_, 0),True], [_c35,snear_,scon_], default=numpy.nan),numpy.select([numpy.equal(grow2_, 1),numpy.not_equal(d2_point, 0),numpy.greater(_c33, _c36),True], [_c35,numpy.select([numpy.greater_equal(_c36*d2_point - psi_, 0),True], [1,-1], default=numpy.nan),_c35,_c34], default=numpy.nan),_c35], default=numpy.nan),0], default=numpy.nan)
+        mode_ = numpy.select([numpy.logical_and(numpy.logical_and(numpy.logical_and(_c26, _c28), _c30), _c31),numpy.logical_and(_c26, _c31),numpy.logical_and(numpy.logical_and(_c28, _c30), _c33),numpy.logical_and(_c33, numpy.logical_or(numpy.logical_and(_c34, numpy.equal(choice_, 2)), numpy.logical_and(numpy.logical_and(_c28, _c35), numpy.equal(grow2_, 1)))),numpy.logical_and(numpy.logical_and(_c34, numpy.not_equal(choice_, 2)), numpy.greater_equal(_c32, numpy.pi - epsphi_)),numpy.logical_and(numpy.logical_and(_c28, _c35), numpy.logical_or(numpy.logical_and(numpy.equal(d2_point, 0), numpy.greater_equal(epsphi_, abs(_c32 - _c36))), numpy.logical_and(numpy.not_equal(d2_point, 0), numpy.greater_equal(epsphi_, abs(_c36*d2_point - psi_))))),True], [numpy.select([numpy.greater_equal(eps_r, abs(xb2)),True], [0,1], default=numpy.nan),6,2,7,3,4,5], default=numpy.nan)
+        _c37 = numpy.select([numpy.greater_equal(numpy.cos(phi_), 0),True], [1,-1], default=numpy.nan)
+        mu1_ = numpy.select([numpy.equal(mode_, 2),numpy.equal(mode_, 3),numpy.equal(mode_, 4),numpy.equal(mode_, 7),True], [-_c37,-numpy.select([numpy.greater_equal(g1far_*z1far_, 0),True], [1,-1], default=numpy.nan),-numpy.select([numpy.greater_equal(g2_*z2_, 0),True], [1,-1], default=numpy.nan),_c37,0], default=numpy.nan)
+        _c38 = abs(psi_)
+        _c39 = numpy.select([numpy.greater_equal(psi_, 0),True], [1,-1], default=numpy.nan)
+        _c40 = -_c39
+        _c41 = (1/2)*numpy.pi
+        mu2_ = numpy.select([numpy.equal(mode_, 5),True], [numpy.select([numpy.greater_equal(_c38, numpy.pi - epsphi_),numpy.less(eps_z, abs(z1eff_)),numpy.less(eps_z, abs(z2_)),True], [-branch_,numpy.select([numpy.equal(choice_, 2),numpy.equal(choice_, 0),True], [_c40,snear_,scon_], default=numpy.nan),numpy.select([numpy.equal(grow2_, 1),numpy.not_equal(d2_point, 0),numpy.greater(_c38, _c41),True], [_c40,numpy.select([numpy.greater_equal(_c41*d2_point - psi_, 0),True], [1,-1], default=numpy.nan),_c40,_c39], default=numpy.nan),_c40], default=numpy.nan),0], default=numpy.nan)
         ub1_ = numpy.select([numpy.equal(mode_, 1),numpy.equal(mode_, 6),numpy.equal(mode_, 0),True], [0,1,0,mu1_*numpy.cos(phi_)**2 - mu2_*r_*numpy.sin(phi_)], default=numpy.nan)
-        _c37 = mu2_*r_
-        _c38 = numpy.sin(phi_)
-        ub2_ = numpy.select([numpy.equal(mode_, 1),numpy.logical_or(numpy.equal(mode_, 0), numpy.equal(mode_, 6)),True], [-numpy.select([numpy.greater_equal(xb2, 0),True], [1,-1], default=numpy.nan),0,-2/3*alpha*(6*_c37*_c38**2 - 3*_c37 + 4*(_c38*_c38*_c38)*mu1_ - 6*_c38*mu1_)], default=numpy.nan)
+        _c42 = mu2_*r_
+        _c43 = numpy.sin(phi_)
+        ub2_ = numpy.select([numpy.equal(mode_, 1),numpy.logical_or(numpy.equal(mode_, 0), numpy.equal(mode_, 6)),True], [-numpy.select([numpy.greater_equal(xb2, 0),True], [1,-1], default=numpy.nan),0,-2/3*alpha*(6*_c42*_c43**2 - 3*_c42 + 4*(_c43*_c43*_c43)*mu1_ - 6*_c43*mu1_)], default=numpy.nan)
         o_case_ = numpy.select([numpy.equal(mode_, 0),numpy.equal(mode_, 1),numpy.equal(mode_, 2),numpy.logical_or(numpy.logical_or(numpy.equal(mode_, 3), numpy.equal(mode_, 4)), numpy.equal(mode_, 5)),numpy.equal(mode_, 6),numpy.equal(mode_, 7)], [0,1,2,3,4,3], default=numpy.nan)
         o_mode_ = mode_
         o_mu1_ = mu1_
         o_mu2_ = mu2_
         o_u1_ = ub1_*numpy.cos(theta) - ub2_*numpy.sin(theta)
         o_u2_ = ub1_*numpy.sin(theta) + ub2_*numpy.cos(theta)
-        o_psi_ = numpy.select([numpy.greater_equal(abs(psi_), numpy.pi - eps_phi),True], [numpy.pi*branch_,psi_], default=numpy.nan)
+        o_psi_ = numpy.select([numpy.greater_equal(abs(psi_), numpy.pi - epsphi_),True], [numpy.pi*branch_,psi_], default=numpy.nan)
         o_r_ = r_
         o_d_ = d_
         o_z1_ = z1eff_
@@ -1277,39 +1301,39 @@ def crosschain_step_g0(x, alpha, theta, eps_phi, eps_r, eps_z, direction, d2_poi
         o_r_target_ = numpy.select([numpy.equal(mode_, 6),True], [((2/3)*abs(xb4)/(numpy.pi*alpha) + (3/16)*abs(xb5)/alpha**2)**(1/3),rg_], default=numpy.nan)
         ph_o_ = o_psi_
         rate_r_ = abs(numpy.cos(ph_o_))
-        _c39 = numpy.sin(ph_o_)
-        g2_o_ = -8/15*alpha**2*o_r_**2*(4*(_c39*_c39*_c39*_c39*_c39*_c39) - 12*(_c39*_c39*_c39*_c39) + 27*_c39**2 + 9*numpy.cos(ph_o_) - 9)
-        _c40 = (3/2)*numpy.pi*alpha
-        kfar_ = numpy.select([numpy.greater(o_psi_, 0),True], [_c40,-_c40], default=numpy.nan)
+        _c44 = numpy.sin(ph_o_)
+        g2_o_ = -8/15*alpha**2*o_r_**2*(4*(_c44*_c44*_c44*_c44*_c44*_c44) - 12*(_c44*_c44*_c44*_c44) + 27*_c44**2 + 9*numpy.cos(ph_o_) - 9)
+        _c45 = (3/2)*numpy.pi*alpha
+        kfar_ = numpy.select([numpy.greater(o_psi_, 0),True], [_c45,-_c45], default=numpy.nan)
         r_star_ = abs((o_r_*o_r_*o_r_) + o_z1_/kfar_)**(1/3)
         kq_ = 2*o_psi_/numpy.pi
-        _c41 = 4*eps_phi/numpy.pi
-        _c42 = (1/2)*numpy.pi
-        target_ = numpy.select([numpy.greater(o_mu2_, 0),True], [_c42*(numpy.floor(_c41 + kq_) + 1),_c42*(numpy.ceil(-_c41 + kq_) - 1)], default=numpy.nan)
-        _c43 = rate_r_**(-1.0)
-        tau_ = numpy.select([numpy.equal(o_mode_, 0),numpy.equal(o_mode_, 1),numpy.equal(o_mode_, 2),numpy.equal(o_mode_, 3),numpy.equal(o_mode_, 4),numpy.equal(o_mode_, 5),numpy.equal(o_mode_, 6),True], [0,abs(x1*numpy.sin(theta) - x2*numpy.cos(theta)),_c43*o_r_,_c43*abs(o_r_ - r_star_),abs(o_z2_/g2_o_),abs(o_psi_ - target_),o_r_target_,_c43*abs(o_r_ - o_r_target_)], default=numpy.nan)
-        _c44 = numpy.cos(target_)**2
-        n2_end_ = o_r_**2*(-_c44 + 4*alpha**2*(2*_c44 - 1)**2 + 1)
-        _c45 = numpy.cos(theta)
-        _c46 = numpy.cos(target_)
-        _c47 = _c46*o_r_
-        _c48 = numpy.sin(theta)
-        _c49 = numpy.sin(target_)
-        _c50 = 2*_c47*_c49*alpha + o_d_
-        _c51 = numpy.equal(o_mode_, 5)
-        _c52 = o_r_**2
-        _c53 = (_c49*_c49*_c49)*_c52*alpha
-        _c54 = (o_r_*o_r_*o_r_)
-        _c55 = _c54*alpha
-        _c56 = _c49*_c55
-        _c57 = (_c46*_c46*_c46)
-        _c58 = (1/6)*_c46*_c56 + (3/2)*_c55*target_ + (1/3)*_c56*_c57 + o_z1_
-        _c59 = alpha**2
-        _c60 = _c54*_c59
-        _c61 = -4/15*(_c46*_c46*_c46*_c46*_c46)*_c60 - 8/3*_c46*_c60 - _c47*o_d_**2 + 4*_c49*_c52*alpha*o_d_ - 4/3*_c53*o_d_ + (4/3)*_c54*_c57*_c59 + (8/5)*_c54*_c59 + o_z2_
-        _c62 = x1*x2
-        _c63 = numpy.cos(ph_o_)**2
-        _out = numpy.broadcast_arrays(o_case_, o_mode_, o_mu1_, o_mu2_, o_u1_, o_u2_, o_psi_, o_r_, o_d_, o_z1_, o_z2_, o_branch_, o_r_target_, tau_, numpy.select([_c51,True], [_c45*_c47 - _c48*_c50,o_u1_*tau_ + x1], default=numpy.nan), numpy.select([_c51,True], [_c45*_c50 + _c47*_c48,o_u2_*tau_ + x2], default=numpy.nan), numpy.select([_c51,True], [-_c47*o_d_ + 2*_c49*_c52*alpha - 2/3*_c53,tau_*(-o_u1_*x2 + o_u2_*x1) + x3], default=numpy.nan), numpy.select([_c51,True], [_c45*_c58 - _c48*_c61,tau_*(o_u1_*(-_c62 - x3) + o_u2_*x1**2) + x4], default=numpy.nan), numpy.select([_c51,True], [_c45*_c61 + _c48*_c58,tau_*(-o_u1_*x2**2 + o_u2_*(_c62 - x3)) + x5], default=numpy.nan), numpy.select([_c51,True], [numpy.sqrt(numpy.maximum(n2_end_, _c52*(4*_c59*(2*_c63 - 1)**2 - _c63 + 1))),numpy.sqrt(o_u1_**2 + o_u2_**2)], default=numpy.nan), 0.0 * x1 + 0.0 * alpha + 0.0 * theta + 0.0 * eps_phi + 0.0 * eps_r + 0.0 * eps_z + 0.0 * direction + 0.0 * d2_point)[:-1]
+        _c46 = 4*eps_phi/numpy.pi
+        _c47 = (1/2)*numpy.pi
+        target_ = numpy.select([numpy.greater(o_mu2_, 0),True], [_c47*(numpy.floor(_c46 + kq_) + 1),_c47*(numpy.ceil(-_c46 + kq_) - 1)], default=numpy.nan)
+        _c48 = rate_r_**(-1.0)
+        tau_ = numpy.select([numpy.equal(o_mode_, 0),numpy.equal(o_mode_, 1),numpy.equal(o_mode_, 2),numpy.equal(o_mode_, 3),numpy.equal(o_mode_, 4),numpy.equal(o_mode_, 5),numpy.equal(o_mode_, 6),True], [0,abs(x1*numpy.sin(theta) - x2*numpy.cos(theta)),_c48*o_r_,_c48*abs(o_r_ - r_star_),abs(o_z2_/g2_o_),abs(o_psi_ - target_),o_r_target_,_c48*abs(o_r_ - o_r_target_)], default=numpy.nan)
+        _c49 = numpy.cos(target_)**2
+        n2_end_ = o_r_**2*(-_c49 + 4*alpha**2*(2*_c49 - 1)**2 + 1)
+        _c50 = numpy.cos(theta)
+        _c51 = numpy.cos(target_)
+        _c52 = _c51*o_r_
+        _c53 = numpy.sin(theta)
+        _c54 = numpy.sin(target_)
+        _c55 = 2*_c52*_c54*alpha + o_d_
+        _c56 = numpy.equal(o_mode_, 5)
+        _c57 = o_r_**2
+        _c58 = (_c54*_c54*_c54)*_c57*alpha
+        _c59 = (o_r_*o_r_*o_r_)
+        _c60 = _c59*alpha
+        _c61 = _c54*_c60
+        _c62 = (_c51*_c51*_c51)
+        _c63 = (1/6)*_c51*_c61 + (3/2)*_c60*target_ + (1/3)*_c61*_c62 + o_z1_
+        _c64 = alpha**2
+        _c65 = _c59*_c64
+        _c66 = -4/15*(_c51*_c51*_c51*_c51*_c51)*_c65 - 8/3*_c51*_c65 - _c52*o_d_**2 + 4*_c54*_c57*alpha*o_d_ - 4/3*_c58*o_d_ + (4/3)*_c59*_c62*_c64 + (8/5)*_c59*_c64 + o_z2_
+        _c67 = x1*x2
+        _c68 = numpy.cos(ph_o_)**2
+        _out = numpy.broadcast_arrays(o_case_, o_mode_, o_mu1_, o_mu2_, o_u1_, o_u2_, o_psi_, o_r_, o_d_, o_z1_, o_z2_, o_branch_, o_r_target_, tau_, numpy.select([_c56,True], [_c50*_c52 - _c53*_c55,o_u1_*tau_ + x1], default=numpy.nan), numpy.select([_c56,True], [_c50*_c55 + _c52*_c53,o_u2_*tau_ + x2], default=numpy.nan), numpy.select([_c56,True], [-_c52*o_d_ + 2*_c54*_c57*alpha - 2/3*_c58,tau_*(-o_u1_*x2 + o_u2_*x1) + x3], default=numpy.nan), numpy.select([_c56,True], [_c50*_c63 - _c53*_c66,tau_*(o_u1_*(-_c67 - x3) + o_u2_*x1**2) + x4], default=numpy.nan), numpy.select([_c56,True], [_c50*_c66 + _c53*_c63,tau_*(-o_u1_*x2**2 + o_u2_*(_c67 - x3)) + x5], default=numpy.nan), numpy.select([_c56,True], [numpy.sqrt(numpy.maximum(n2_end_, _c57*(4*_c64*(2*_c68 - 1)**2 - _c68 + 1))),numpy.sqrt(o_u1_**2 + o_u2_**2)], default=numpy.nan), 0.0 * x1 + 0.0 * alpha + 0.0 * theta + 0.0 * eps_phi + 0.0 * eps_r + 0.0 * eps_z + 0.0 * direction + 0.0 * d2_point)[:-1]
         return numpy.stack(_out, axis=-1).reshape(_out[0].shape + (20,))
 
 
@@ -1470,49 +1494,57 @@ def crosschain_step_gpi(x, alpha, theta, eps_phi, eps_r, eps_z, direction, d2_po
         costd_ = r_ + numpy.select([numpy.greater(r_, 0),True], [(3/16)*abs(z2_)/(alpha**2*r_**2),numpy.inf], default=numpy.nan) + numpy.select([numpy.not_equal(d2_point, 0),numpy.less(_c14, _c15),True], [abs(_c14*d2_point - psi_),_c16,-_c16], default=numpy.nan)
         costgd_ = numpy.select([numpy.greater(rg_, (1000000001/1000000000)*r_),True], [-r_ + 2*rg_ + numpy.select([numpy.greater(rg_, 0),True], [(3/16)*abs(z2_)/(alpha**2*rg_**2),numpy.inf], default=numpy.nan) + abs(psi_) + (1/2)*numpy.pi,numpy.inf], default=numpy.nan)
         grow2_ = numpy.select([numpy.greater(costd_, costgd_),True], [1,0], default=numpy.nan)
+        _c17 = numpy.cos(phi_)
+        _c18 = 2.2204460492503131e-16*abs(x1) + 2.2204460492503131e-16*abs(x2)
+        _c19 = numpy.sin(phi_)
+        _c20 = alpha*r_
+        phinum_ = _c17**2*_c18*r_ + _c18*abs(_c17*d_ + (10/3)*(_c19*_c19*_c19)*_c20 - 6*_c19*_c20) + 2.2204460492503131e-16*(abs(xb3) + abs(xb1*xb2))*abs(_c17)
+        _c21 = numpy.cos(phi_)**2
+        phiden_ = 4*alpha*r_**2*(_c21 + (2/3)*(_c21 - 1)**2)
+        epsphi_ = numpy.select([numpy.less_equal(phinum_, eps_phi*phiden_),numpy.greater_equal(phinum_, 9.9999999999999995e-7*phiden_),True], [eps_phi,9.9999999999999995e-7,phinum_/phiden_], default=numpy.nan)
         branch_ = numpy.select([numpy.greater_equal(xb4, 0),True], [1,-1], default=numpy.nan)
         phifar_ = numpy.pi*branch_ - numpy.pi
-        _c17 = alpha*(r_*r_*r_)
-        _c18 = (3/2)*_c17
-        _c19 = numpy.cos(phifar_)
-        _c20 = _c17*numpy.sin(phifar_)
-        z1far_ = -_c18*phifar_ - numpy.pi*_c18 - 1/3*(_c19*_c19*_c19)*_c20 - 1/6*_c19*_c20 + xb4
-        z1eff_ = numpy.select([numpy.greater_equal(abs(psi_), numpy.pi - eps_phi),True], [z1far_,z1_], default=numpy.nan)
-        _c21 = numpy.sin(phifar_)
-        _c22 = 9*numpy.cos(phifar_)
-        g1far_ = -1/2*alpha*r_**2*(2*(_c21*_c21*_c21*_c21*_c21) - 5*(_c21*_c21*_c21) + 3*_c21 + _c22*phifar_ + numpy.pi*_c22)
-        _c23 = numpy.sin(phi_)
-        g2_ = (8/15)*alpha**2*r_**2*(-4*(_c23*_c23*_c23*_c23*_c23*_c23) + 12*(_c23*_c23*_c23*_c23) - 27*_c23**2 + 9*numpy.cos(phi_) + 9)
-        _c24 = numpy.less_equal(abs(xb1), eps_r)
-        _c25 = abs(z1eff_)
-        _c26 = numpy.less_equal(_c25, eps_z)
-        _c27 = abs(z2_)
-        _c28 = numpy.less_equal(_c27, eps_z)
-        _c29 = numpy.less_equal(abs(xb3), numpy.sqrt(eps_r)*numpy.sqrt(eps_z))
-        _c30 = abs(psi_)
-        _c31 = numpy.less_equal(_c30, eps_phi)
-        _c32 = numpy.greater(_c25, eps_z)
-        _c33 = numpy.greater(_c27, eps_z)
-        _c34 = (1/2)*numpy.pi
-        mode_ = numpy.select([numpy.logical_and(numpy.logical_and(numpy.logical_and(_c24, _c26), _c28), _c29),numpy.logical_and(_c24, _c29),numpy.logical_and(numpy.logical_and(_c26, _c28), _c31),numpy.logical_and(_c31, numpy.logical_or(numpy.logical_and(_c32, numpy.equal(choice_, 2)), numpy.logical_and(numpy.logical_and(_c26, _c33), numpy.equal(grow2_, 1)))),numpy.logical_and(numpy.logical_and(_c32, numpy.not_equal(choice_, 2)), numpy.greater_equal(_c30, numpy.pi - eps_phi)),numpy.logical_and(numpy.logical_and(_c26, _c33), numpy.logical_or(numpy.logical_and(numpy.equal(d2_point, 0), numpy.greater_equal(eps_phi, abs(_c30 - _c34))), numpy.logical_and(numpy.not_equal(d2_point, 0), numpy.greater_equal(eps_phi, abs(_c34*d2_point - psi_))))),True], [numpy.select([numpy.greater_equal(eps_r, abs(xb2)),True], [0,1], default=numpy.nan),6,2,7,3,4,5], default=numpy.nan)
-        _c35 = numpy.select([numpy.greater_equal(numpy.cos(phi_), 0),True], [1,-1], default=numpy.nan)
-        mu1_ = numpy.select([numpy.equal(mode_, 2),numpy.equal(mode_, 3),numpy.equal(mode_, 4),numpy.equal(mode_, 7),True], [-_c35,-numpy.select([numpy.greater_equal(g1far_*z1far_, 0),True], [1,-1], default=numpy.nan),-numpy.select([numpy.greater_equal(g2_*z2_, 0),True], [1,-1], default=numpy.nan),_c35,0], default=numpy.nan)
-        _c36 = abs(psi_)
-        _c37 = numpy.select([numpy.greater_equal(psi_, 0),True], [1,-1], default=numpy.nan)
-        _c38 = -_c37
+        _c22 = alpha*(r_*r_*r_)
+        _c23 = (3/2)*_c22
+        _c24 = numpy.cos(phifar_)
+        _c25 = _c22*numpy.sin(phifar_)
+        z1far_ = -_c23*phifar_ - numpy.pi*_c23 - 1/3*(_c24*_c24*_c24)*_c25 - 1/6*_c24*_c25 + xb4
+        z1eff_ = numpy.select([numpy.greater_equal(abs(psi_), numpy.pi - epsphi_),True], [z1far_,z1_], default=numpy.nan)
+        _c26 = numpy.sin(phifar_)
+        _c27 = 9*numpy.cos(phifar_)
+        g1far_ = -1/2*alpha*r_**2*(2*(_c26*_c26*_c26*_c26*_c26) - 5*(_c26*_c26*_c26) + 3*_c26 + _c27*phifar_ + numpy.pi*_c27)
+        _c28 = numpy.sin(phi_)
+        g2_ = (8/15)*alpha**2*r_**2*(-4*(_c28*_c28*_c28*_c28*_c28*_c28) + 12*(_c28*_c28*_c28*_c28) - 27*_c28**2 + 9*numpy.cos(phi_) + 9)
+        _c29 = numpy.less_equal(abs(xb1), eps_r)
+        _c30 = abs(z1eff_)
+        _c31 = numpy.less_equal(_c30, eps_z)
+        _c32 = abs(z2_)
+        _c33 = numpy.less_equal(_c32, eps_z)
+        _c34 = numpy.less_equal(abs(xb3), numpy.sqrt(eps_r)*numpy.sqrt(eps_z))
+        _c35 = abs(psi_)
+        _c36 = numpy.less_equal(_c35, epsphi_)
+        _c37 = numpy.greater(_c30, eps_z)
+        _c38 = numpy.greater(_c32, eps_z)
         _c39 = (1/2)*numpy.pi
-        mu2_ = numpy.select([numpy.equal(mode_, 5),True], [numpy.select([numpy.greater_equal(_c36, numpy.pi - eps_phi),numpy.less(eps_z, abs(z1eff_)),numpy.less(eps_z, abs(z2_)),True], [-branch_,numpy.select([numpy.equal(choice_, 2),numpy.equal(choice_, 0),True], [_c38,snear_,scon_], default=numpy.nan),numpy.select([numpy.equal(grow2_, 1),numpy.not_equal(d2_point, 0),numpy.greater(_c36, _c39),True], [_c38,numpy.select([numpy.greater_equal(_c39*d2_point - psi_, 0),True], [1,-1], default=numpy.nan),_c38,_c37], default=numpy.nan),_c38], default=numpy.nan),0], default=numpy.nan)
+        mode_ = numpy.select([numpy.logical_and(numpy.logical_and(numpy.logical_and(_c29, _c31), _c33), _c34),numpy.logical_and(_c29, _c34),numpy.logical_and(numpy.logical_and(_c31, _c33), _c36),numpy.logical_and(_c36, numpy.logical_or(numpy.logical_and(_c37, numpy.equal(choice_, 2)), numpy.logical_and(numpy.logical_and(_c31, _c38), numpy.equal(grow2_, 1)))),numpy.logical_and(numpy.logical_and(_c37, numpy.not_equal(choice_, 2)), numpy.greater_equal(_c35, numpy.pi - epsphi_)),numpy.logical_and(numpy.logical_and(_c31, _c38), numpy.logical_or(numpy.logical_and(numpy.equal(d2_point, 0), numpy.greater_equal(epsphi_, abs(_c35 - _c39))), numpy.logical_and(numpy.not_equal(d2_point, 0), numpy.greater_equal(epsphi_, abs(_c39*d2_point - psi_))))),True], [numpy.select([numpy.greater_equal(eps_r, abs(xb2)),True], [0,1], default=numpy.nan),6,2,7,3,4,5], default=numpy.nan)
+        _c40 = numpy.select([numpy.greater_equal(numpy.cos(phi_), 0),True], [1,-1], default=numpy.nan)
+        mu1_ = numpy.select([numpy.equal(mode_, 2),numpy.equal(mode_, 3),numpy.equal(mode_, 4),numpy.equal(mode_, 7),True], [-_c40,-numpy.select([numpy.greater_equal(g1far_*z1far_, 0),True], [1,-1], default=numpy.nan),-numpy.select([numpy.greater_equal(g2_*z2_, 0),True], [1,-1], default=numpy.nan),_c40,0], default=numpy.nan)
+        _c41 = abs(psi_)
+        _c42 = numpy.select([numpy.greater_equal(psi_, 0),True], [1,-1], default=numpy.nan)
+        _c43 = -_c42
+        _c44 = (1/2)*numpy.pi
+        mu2_ = numpy.select([numpy.equal(mode_, 5),True], [numpy.select([numpy.greater_equal(_c41, numpy.pi - epsphi_),numpy.less(eps_z, abs(z1eff_)),numpy.less(eps_z, abs(z2_)),True], [-branch_,numpy.select([numpy.equal(choice_, 2),numpy.equal(choice_, 0),True], [_c43,snear_,scon_], default=numpy.nan),numpy.select([numpy.equal(grow2_, 1),numpy.not_equal(d2_point, 0),numpy.greater(_c41, _c44),True], [_c43,numpy.select([numpy.greater_equal(_c44*d2_point - psi_, 0),True], [1,-1], default=numpy.nan),_c43,_c42], default=numpy.nan),_c43], default=numpy.nan),0], default=numpy.nan)
         ub1_ = numpy.select([numpy.equal(mode_, 1),numpy.equal(mode_, 6),numpy.equal(mode_, 0),True], [0,-1,0,mu1_*numpy.cos(phi_)**2 - mu2_*r_*numpy.sin(phi_)], default=numpy.nan)
-        _c40 = mu2_*r_
-        _c41 = numpy.sin(phi_)
-        ub2_ = numpy.select([numpy.equal(mode_, 1),numpy.logical_or(numpy.equal(mode_, 0), numpy.equal(mode_, 6)),True], [-numpy.select([numpy.greater_equal(xb2, 0),True], [1,-1], default=numpy.nan),0,-2/3*alpha*(6*_c40*_c41**2 - 3*_c40 + 4*(_c41*_c41*_c41)*mu1_ - 6*_c41*mu1_)], default=numpy.nan)
+        _c45 = mu2_*r_
+        _c46 = numpy.sin(phi_)
+        ub2_ = numpy.select([numpy.equal(mode_, 1),numpy.logical_or(numpy.equal(mode_, 0), numpy.equal(mode_, 6)),True], [-numpy.select([numpy.greater_equal(xb2, 0),True], [1,-1], default=numpy.nan),0,-2/3*alpha*(6*_c45*_c46**2 - 3*_c45 + 4*(_c46*_c46*_c46)*mu1_ - 6*_c46*mu1_)], default=numpy.nan)
         o_case_ = numpy.select([numpy.equal(mode_, 0),numpy.equal(mode_, 1),numpy.equal(mode_, 2),numpy.logical_or(numpy.logical_or(numpy.equal(mode_, 3), numpy.equal(mode_, 4)), numpy.equal(mode_, 5)),numpy.equal(mode_, 6),numpy.equal(mode_, 7)], [0,1,2,3,4,3], default=numpy.nan)
         o_mode_ = mode_
         o_mu1_ = mu1_
         o_mu2_ = mu2_
         o_u1_ = ub1_*numpy.cos(theta) - ub2_*numpy.sin(theta)
         o_u2_ = ub1_*numpy.sin(theta) + ub2_*numpy.cos(theta)
-        o_psi_ = numpy.select([numpy.greater_equal(abs(psi_), numpy.pi - eps_phi),True], [numpy.pi*branch_,psi_], default=numpy.nan)
+        o_psi_ = numpy.select([numpy.greater_equal(abs(psi_), numpy.pi - epsphi_),True], [numpy.pi*branch_,psi_], default=numpy.nan)
         o_r_ = r_
         o_d_ = d_
         o_z1_ = z1eff_
@@ -1521,42 +1553,42 @@ def crosschain_step_gpi(x, alpha, theta, eps_phi, eps_r, eps_z, direction, d2_po
         o_r_target_ = numpy.select([numpy.equal(mode_, 6),True], [((2/3)*abs(xb4)/(numpy.pi*alpha) + (3/16)*abs(xb5)/alpha**2)**(1/3),rg_], default=numpy.nan)
         ph_o_ = o_psi_ - numpy.pi
         rate_r_ = abs(numpy.cos(ph_o_))
-        _c42 = numpy.sin(ph_o_)
-        g2_o_ = (8/15)*alpha**2*o_r_**2*(-4*(_c42*_c42*_c42*_c42*_c42*_c42) + 12*(_c42*_c42*_c42*_c42) - 27*_c42**2 + 9*numpy.cos(ph_o_) + 9)
-        _c43 = (3/2)*numpy.pi*alpha
-        kfar_ = numpy.select([numpy.greater(o_psi_, 0),True], [_c43,-_c43], default=numpy.nan)
+        _c47 = numpy.sin(ph_o_)
+        g2_o_ = (8/15)*alpha**2*o_r_**2*(-4*(_c47*_c47*_c47*_c47*_c47*_c47) + 12*(_c47*_c47*_c47*_c47) - 27*_c47**2 + 9*numpy.cos(ph_o_) + 9)
+        _c48 = (3/2)*numpy.pi*alpha
+        kfar_ = numpy.select([numpy.greater(o_psi_, 0),True], [_c48,-_c48], default=numpy.nan)
         r_star_ = abs((o_r_*o_r_*o_r_) + o_z1_/kfar_)**(1/3)
         kq_ = 2*o_psi_/numpy.pi
-        _c44 = 4*eps_phi/numpy.pi
-        _c45 = (1/2)*numpy.pi
-        target_ = numpy.select([numpy.greater(o_mu2_, 0),True], [_c45*(numpy.floor(_c44 + kq_) + 1),_c45*(numpy.ceil(-_c44 + kq_) - 1)], default=numpy.nan)
-        _c46 = rate_r_**(-1.0)
-        tau_ = numpy.select([numpy.equal(o_mode_, 0),numpy.equal(o_mode_, 1),numpy.equal(o_mode_, 2),numpy.equal(o_mode_, 3),numpy.equal(o_mode_, 4),numpy.equal(o_mode_, 5),numpy.equal(o_mode_, 6),True], [0,abs(x1*numpy.sin(theta) - x2*numpy.cos(theta)),_c46*o_r_,_c46*abs(o_r_ - r_star_),abs(o_z2_/g2_o_),abs(o_psi_ - target_),o_r_target_,_c46*abs(o_r_ - o_r_target_)], default=numpy.nan)
-        _c47 = numpy.cos(target_)**2
-        n2_end_ = o_r_**2*(-_c47 + 4*alpha**2*(2*_c47 - 1)**2 + 1)
-        _c48 = numpy.cos(theta)
-        _c49 = numpy.cos(target_)
-        _c50 = _c49*o_r_
-        _c51 = numpy.sin(theta)
-        _c52 = numpy.sin(target_)
-        _c53 = 2*_c52
-        _c54 = _c50*_c53*alpha + o_d_
-        _c55 = numpy.equal(o_mode_, 5)
-        _c56 = o_r_**2
-        _c57 = _c56*alpha
-        _c58 = (_c52*_c52*_c52)*_c57
-        _c59 = (o_r_*o_r_*o_r_)
-        _c60 = _c59*alpha
-        _c61 = (3/2)*_c60
-        _c62 = _c52*_c60
-        _c63 = (_c49*_c49*_c49)
-        _c64 = (1/6)*_c49*_c62 + _c61*(target_ - numpy.pi) + numpy.pi*_c61 + (1/3)*_c62*_c63 + o_z1_
-        _c65 = alpha**2
-        _c66 = _c59*_c65
-        _c67 = (4/15)*(_c49*_c49*_c49*_c49*_c49)*_c66 + (8/3)*_c49*_c66 + _c50*o_d_**2 - 4*_c52*_c57*o_d_ + (4/3)*_c58*o_d_ - 4/3*_c63*_c66 - 8/5*_c66 + o_z2_
-        _c68 = x1*x2
-        _c69 = numpy.cos(ph_o_)**2
-        _out = numpy.broadcast_arrays(o_case_, o_mode_, o_mu1_, o_mu2_, o_u1_, o_u2_, o_psi_, o_r_, o_d_, o_z1_, o_z2_, o_branch_, o_r_target_, tau_, numpy.select([_c55,True], [-_c48*_c50 - _c51*_c54,o_u1_*tau_ + x1], default=numpy.nan), numpy.select([_c55,True], [_c48*_c54 - _c50*_c51,o_u2_*tau_ + x2], default=numpy.nan), numpy.select([_c55,True], [_c50*o_d_ - _c53*_c57 + (2/3)*_c58,tau_*(-o_u1_*x2 + o_u2_*x1) + x3], default=numpy.nan), numpy.select([_c55,True], [_c48*_c64 - _c51*_c67,tau_*(o_u1_*(-_c68 - x3) + o_u2_*x1**2) + x4], default=numpy.nan), numpy.select([_c55,True], [_c48*_c67 + _c51*_c64,tau_*(-o_u1_*x2**2 + o_u2_*(_c68 - x3)) + x5], default=numpy.nan), numpy.select([_c55,True], [numpy.sqrt(numpy.maximum(n2_end_, _c56*(4*_c65*(2*_c69 - 1)**2 - _c69 + 1))),numpy.sqrt(o_u1_**2 + o_u2_**2)], default=numpy.nan), 0.0 * x1 + 0.0 * alpha + 0.0 * theta + 0.0 * eps_phi + 0.0 * eps_r + 0.0 * eps_z + 0.0 * direction + 0.0 * d2_point)[:-1]
+        _c49 = 4*eps_phi/numpy.pi
+        _c50 = (1/2)*numpy.pi
+        target_ = numpy.select([numpy.greater(o_mu2_, 0),True], [_c50*(numpy.floor(_c49 + kq_) + 1),_c50*(numpy.ceil(-_c49 + kq_) - 1)], default=numpy.nan)
+        _c51 = rate_r_**(-1.0)
+        tau_ = numpy.select([numpy.equal(o_mode_, 0),numpy.equal(o_mode_, 1),numpy.equal(o_mode_, 2),numpy.equal(o_mode_, 3),numpy.equal(o_mode_, 4),numpy.equal(o_mode_, 5),numpy.equal(o_mode_, 6),True], [0,abs(x1*numpy.sin(theta) - x2*numpy.cos(theta)),_c51*o_r_,_c51*abs(o_r_ - r_star_),abs(o_z2_/g2_o_),abs(o_psi_ - target_),o_r_target_,_c51*abs(o_r_ - o_r_target_)], default=numpy.nan)
+        _c52 = numpy.cos(target_)**2
+        n2_end_ = o_r_**2*(-_c52 + 4*alpha**2*(2*_c52 - 1)**2 + 1)
+        _c53 = numpy.cos(theta)
+        _c54 = numpy.cos(target_)
+        _c55 = _c54*o_r_
+        _c56 = numpy.sin(theta)
+        _c57 = numpy.sin(target_)
+        _c58 = 2*_c57
+        _c59 = _c55*_c58*alpha + o_d_
+        _c60 = numpy.equal(o_mode_, 5)
+        _c61 = o_r_**2
+        _c62 = _c61*alpha
+        _c63 = (_c57*_c57*_c57)*_c62
+        _c64 = (o_r_*o_r_*o_r_)
+        _c65 = _c64*alpha
+        _c66 = (3/2)*_c65
+        _c67 = _c57*_c65
+        _c68 = (_c54*_c54*_c54)
+        _c69 = (1/6)*_c54*_c67 + _c66*(target_ - numpy.pi) + numpy.pi*_c66 + (1/3)*_c67*_c68 + o_z1_
+        _c70 = alpha**2
+        _c71 = _c64*_c70
+        _c72 = (4/15)*(_c54*_c54*_c54*_c54*_c54)*_c71 + (8/3)*_c54*_c71 + _c55*o_d_**2 - 4*_c57*_c62*o_d_ + (4/3)*_c63*o_d_ - 4/3*_c68*_c71 - 8/5*_c71 + o_z2_
+        _c73 = x1*x2
+        _c74 = numpy.cos(ph_o_)**2
+        _out = numpy.broadcast_arrays(o_case_, o_mode_, o_mu1_, o_mu2_, o_u1_, o_u2_, o_psi_, o_r_, o_d_, o_z1_, o_z2_, o_branch_, o_r_target_, tau_, numpy.select([_c60,True], [-_c53*_c55 - _c56*_c59,o_u1_*tau_ + x1], default=numpy.nan), numpy.select([_c60,True], [_c53*_c59 - _c55*_c56,o_u2_*tau_ + x2], default=numpy.nan), numpy.select([_c60,True], [_c55*o_d_ - _c58*_c62 + (2/3)*_c63,tau_*(-o_u1_*x2 + o_u2_*x1) + x3], default=numpy.nan), numpy.select([_c60,True], [_c53*_c69 - _c56*_c72,tau_*(o_u1_*(-_c73 - x3) + o_u2_*x1**2) + x4], default=numpy.nan), numpy.select([_c60,True], [_c53*_c72 + _c56*_c69,tau_*(-o_u1_*x2**2 + o_u2_*(_c73 - x3)) + x5], default=numpy.nan), numpy.select([_c60,True], [numpy.sqrt(numpy.maximum(n2_end_, _c61*(4*_c70*(2*_c74 - 1)**2 - _c74 + 1))),numpy.sqrt(o_u1_**2 + o_u2_**2)], default=numpy.nan), 0.0 * x1 + 0.0 * alpha + 0.0 * theta + 0.0 * eps_phi + 0.0 * eps_r + 0.0 * eps_z + 0.0 * direction + 0.0 * d2_point)[:-1]
         return numpy.stack(_out, axis=-1).reshape(_out[0].shape + (20,))
 
 
@@ -2221,96 +2253,102 @@ def crosschain_digital_step_g0(x, m, t, alpha, dt, tol, u_max, u_min, theta, the
         costd_ = r_ + numpy.select([numpy.greater(r_, 0),True], [(3/16)*abs(z2_)/(alpha**2*r_**2),numpy.inf], default=numpy.nan) + numpy.select([numpy.not_equal(d2_point, 0),numpy.less(_c23, _c24),True], [abs(_c23*d2_point - psi_),_c25,-_c25], default=numpy.nan)
         costgd_ = numpy.select([numpy.greater(rg_, (1000000001/1000000000)*r_),True], [-r_ + 2*rg_ + numpy.select([numpy.greater(rg_, 0),True], [(3/16)*abs(z2_)/(alpha**2*rg_**2),numpy.inf], default=numpy.nan) + abs(psi_) + (1/2)*numpy.pi,numpy.inf], default=numpy.nan)
         grow2_ = numpy.select([numpy.logical_and(numpy.logical_and(numpy.equal(cyclen_, m4), numpy.greater(m14, 1/2)), numpy.logical_or(numpy.less(costgd_, 1.0e+300), numpy.less(m14, 3/2))),True], [m14 - 1,numpy.select([numpy.greater(costd_, costgd_),True], [1,0], default=numpy.nan)], default=numpy.nan)
+        _c26 = 2.2204460492503131e-16*abs(xp1) + 2.2204460492503131e-16*abs(xp2)
+        _c27 = alpha*r_
+        phinum_ = _c26*cos_phi_**2*r_ + _c26*abs((10/3)*_c27*(sin_phi_*sin_phi_*sin_phi_) - 6*_c27*sin_phi_ + cos_phi_*d_) + 2.2204460492503131e-16*(abs(xb3) + abs(xb1*xb2))*abs(cos_phi_)
+        _c28 = cos_phi_**2
+        phiden_ = 4*alpha*r_**2*(_c28 + (2/3)*(_c28 - 1)**2)
+        epsphi_ = numpy.select([numpy.less_equal(phinum_, ephi_*phiden_),numpy.greater_equal(phinum_, 9.9999999999999995e-7*phiden_),True], [ephi_,9.9999999999999995e-7,phinum_/phiden_], default=numpy.nan)
         branch_ = numpy.select([numpy.greater_equal(xb4, 0),True], [1,-1], default=numpy.nan)
         phifar_ = numpy.pi*branch_
-        _c26 = alpha*(r_*r_*r_)
-        _c27 = numpy.cos(phifar_)
-        _c28 = _c26*numpy.sin(phifar_)
-        z1far_ = -3/2*_c26*phifar_ - 1/3*(_c27*_c27*_c27)*_c28 - 1/6*_c27*_c28 + xb4
-        z1eff_ = numpy.select([numpy.greater_equal(abs(psi_), numpy.pi - ephi_),True], [z1far_,z1_], default=numpy.nan)
-        _c29 = numpy.sin(phifar_)
-        g1far_ = -1/2*alpha*r_**2*(2*(_c29*_c29*_c29*_c29*_c29) - 5*(_c29*_c29*_c29) + 3*_c29 + 9*phifar_*numpy.cos(phifar_))
+        _c29 = alpha*(r_*r_*r_)
+        _c30 = numpy.cos(phifar_)
+        _c31 = _c29*numpy.sin(phifar_)
+        z1far_ = -3/2*_c29*phifar_ - 1/3*(_c30*_c30*_c30)*_c31 - 1/6*_c30*_c31 + xb4
+        z1eff_ = numpy.select([numpy.greater_equal(abs(psi_), numpy.pi - epsphi_),True], [z1far_,z1_], default=numpy.nan)
+        _c32 = numpy.sin(phifar_)
+        g1far_ = -1/2*alpha*r_**2*(2*(_c32*_c32*_c32*_c32*_c32) - 5*(_c32*_c32*_c32) + 3*_c32 + 9*phifar_*numpy.cos(phifar_))
         g2_ = -8/15*alpha**2*r_**2*(9*cos_phi_ + 4*(sin_phi_*sin_phi_*sin_phi_*sin_phi_*sin_phi_*sin_phi_) - 12*(sin_phi_*sin_phi_*sin_phi_*sin_phi_) + 27*sin_phi_**2 - 9)
-        _c30 = numpy.less(need1_, 1/2)
-        _c31 = numpy.less(need2_, 1/2)
-        _c32 = numpy.greater_equal(er_, abs(xb1))
-        _c33 = abs(z1eff_)
-        _c34 = numpy.logical_or(numpy.greater_equal(ez_, _c33), numpy.greater(steer1_, 1/2))
-        _c35 = abs(z2_)
-        _c36 = numpy.logical_or(numpy.greater_equal(ez_, _c35), numpy.greater(steer2_, 1/2))
-        _c37 = numpy.less_equal(abs(xb3), numpy.sqrt(er_)*numpy.sqrt(ez_))
-        _c38 = abs(psi_)
-        _c39 = numpy.greater_equal(ephi_, _c38)
-        _c40 = numpy.logical_or(numpy.greater(need1_, 1/2), numpy.logical_and(numpy.less(ez_, _c33), numpy.less(steer1_, 1/2)))
-        _c41 = numpy.logical_or(numpy.greater(need2_, 1/2), numpy.logical_and(numpy.less(ez_, _c35), numpy.less(steer2_, 1/2)))
-        _c42 = (1/2)*numpy.pi
-        mode_ = numpy.select([numpy.logical_and(numpy.logical_and(numpy.logical_and(numpy.logical_and(numpy.logical_and(_c30, _c31), _c32), _c34), _c36), _c37),numpy.logical_and(_c32, _c37),numpy.logical_and(numpy.logical_and(numpy.logical_and(numpy.logical_and(_c30, _c31), _c34), _c36), _c39),numpy.logical_and(_c39, numpy.logical_or(numpy.logical_and(_c40, numpy.equal(choice_, 2)), numpy.logical_and(numpy.logical_and(numpy.logical_and(_c30, _c34), _c41), numpy.equal(grow2_, 1)))),numpy.logical_and(numpy.logical_and(_c40, numpy.not_equal(choice_, 2)), numpy.greater_equal(_c38, numpy.pi - ephi_)),numpy.logical_and(numpy.logical_and(numpy.logical_and(_c30, _c34), _c41), numpy.logical_or(numpy.logical_and(numpy.equal(d2_point, 0), numpy.greater_equal(ephi_, abs(_c38 - _c42))), numpy.logical_and(numpy.not_equal(d2_point, 0), numpy.greater_equal(ephi_, abs(_c42*d2_point - psi_))))),True], [numpy.select([numpy.greater_equal(er_, abs(xb2)),True], [0,1], default=numpy.nan),6,2,7,3,4,5], default=numpy.nan)
-        _c43 = numpy.select([numpy.greater_equal(cos_phi_, 0),True], [1,-1], default=numpy.nan)
-        mu1_ = numpy.select([numpy.equal(mode_, 2),numpy.equal(mode_, 3),numpy.equal(mode_, 4),numpy.equal(mode_, 7),True], [-_c43,-numpy.select([numpy.greater_equal(g1far_*z1far_, 0),True], [1,-1], default=numpy.nan),-numpy.select([numpy.greater_equal(g2_*z2_, 0),True], [1,-1], default=numpy.nan),_c43,0], default=numpy.nan)
-        _c44 = abs(psi_)
-        _c45 = numpy.select([numpy.greater_equal(psi_, 0),True], [1,-1], default=numpy.nan)
-        _c46 = -_c45
-        _c47 = (1/2)*numpy.pi
-        mu2_ = numpy.select([numpy.equal(mode_, 5),True], [numpy.select([numpy.greater_equal(_c44, numpy.pi - ephi_),numpy.logical_or(numpy.greater(need1_, 1/2), numpy.logical_and(numpy.less(steer1_, 1/2), numpy.less(ez_, abs(z1eff_)))),numpy.logical_or(numpy.greater(need2_, 1/2), numpy.logical_and(numpy.less(steer2_, 1/2), numpy.less(ez_, abs(z2_)))),True], [-branch_,numpy.select([numpy.equal(choice_, 2),numpy.equal(choice_, 0),True], [_c46,snear_,scon_], default=numpy.nan),numpy.select([numpy.equal(grow2_, 1),numpy.not_equal(d2_point, 0),numpy.greater(_c44, _c47),True], [_c46,numpy.select([numpy.greater_equal(_c47*d2_point - psi_, 0),True], [1,-1], default=numpy.nan),_c46,_c45], default=numpy.nan),_c46], default=numpy.nan),0], default=numpy.nan)
+        _c33 = numpy.less(need1_, 1/2)
+        _c34 = numpy.less(need2_, 1/2)
+        _c35 = numpy.greater_equal(er_, abs(xb1))
+        _c36 = abs(z1eff_)
+        _c37 = numpy.logical_or(numpy.greater_equal(ez_, _c36), numpy.greater(steer1_, 1/2))
+        _c38 = abs(z2_)
+        _c39 = numpy.logical_or(numpy.greater_equal(ez_, _c38), numpy.greater(steer2_, 1/2))
+        _c40 = numpy.less_equal(abs(xb3), numpy.sqrt(er_)*numpy.sqrt(ez_))
+        _c41 = abs(psi_)
+        _c42 = numpy.greater_equal(epsphi_, _c41)
+        _c43 = numpy.logical_or(numpy.greater(need1_, 1/2), numpy.logical_and(numpy.less(ez_, _c36), numpy.less(steer1_, 1/2)))
+        _c44 = numpy.logical_or(numpy.greater(need2_, 1/2), numpy.logical_and(numpy.less(ez_, _c38), numpy.less(steer2_, 1/2)))
+        _c45 = (1/2)*numpy.pi
+        mode_ = numpy.select([numpy.logical_and(numpy.logical_and(numpy.logical_and(numpy.logical_and(numpy.logical_and(_c33, _c34), _c35), _c37), _c39), _c40),numpy.logical_and(_c35, _c40),numpy.logical_and(numpy.logical_and(numpy.logical_and(numpy.logical_and(_c33, _c34), _c37), _c39), _c42),numpy.logical_and(_c42, numpy.logical_or(numpy.logical_and(_c43, numpy.equal(choice_, 2)), numpy.logical_and(numpy.logical_and(numpy.logical_and(_c33, _c37), _c44), numpy.equal(grow2_, 1)))),numpy.logical_and(numpy.logical_and(_c43, numpy.not_equal(choice_, 2)), numpy.greater_equal(_c41, numpy.pi - epsphi_)),numpy.logical_and(numpy.logical_and(numpy.logical_and(_c33, _c37), _c44), numpy.logical_or(numpy.logical_and(numpy.equal(d2_point, 0), numpy.greater_equal(epsphi_, abs(_c41 - _c45))), numpy.logical_and(numpy.not_equal(d2_point, 0), numpy.greater_equal(epsphi_, abs(_c45*d2_point - psi_))))),True], [numpy.select([numpy.greater_equal(er_, abs(xb2)),True], [0,1], default=numpy.nan),6,2,7,3,4,5], default=numpy.nan)
+        _c46 = numpy.select([numpy.greater_equal(cos_phi_, 0),True], [1,-1], default=numpy.nan)
+        mu1_ = numpy.select([numpy.equal(mode_, 2),numpy.equal(mode_, 3),numpy.equal(mode_, 4),numpy.equal(mode_, 7),True], [-_c46,-numpy.select([numpy.greater_equal(g1far_*z1far_, 0),True], [1,-1], default=numpy.nan),-numpy.select([numpy.greater_equal(g2_*z2_, 0),True], [1,-1], default=numpy.nan),_c46,0], default=numpy.nan)
+        _c47 = abs(psi_)
+        _c48 = numpy.select([numpy.greater_equal(psi_, 0),True], [1,-1], default=numpy.nan)
+        _c49 = -_c48
+        _c50 = (1/2)*numpy.pi
+        mu2_ = numpy.select([numpy.equal(mode_, 5),True], [numpy.select([numpy.greater_equal(_c47, numpy.pi - epsphi_),numpy.logical_or(numpy.greater(need1_, 1/2), numpy.logical_and(numpy.less(steer1_, 1/2), numpy.less(ez_, abs(z1eff_)))),numpy.logical_or(numpy.greater(need2_, 1/2), numpy.logical_and(numpy.less(steer2_, 1/2), numpy.less(ez_, abs(z2_)))),True], [-branch_,numpy.select([numpy.equal(choice_, 2),numpy.equal(choice_, 0),True], [_c49,snear_,scon_], default=numpy.nan),numpy.select([numpy.equal(grow2_, 1),numpy.not_equal(d2_point, 0),numpy.greater(_c47, _c50),True], [_c49,numpy.select([numpy.greater_equal(_c50*d2_point - psi_, 0),True], [1,-1], default=numpy.nan),_c49,_c48], default=numpy.nan),_c49], default=numpy.nan),0], default=numpy.nan)
         ub1_ = numpy.select([numpy.equal(mode_, 1),numpy.equal(mode_, 6),numpy.equal(mode_, 0),True], [0,1,0,cos_phi_**2*mu1_ - mu2_*r_*sin_phi_], default=numpy.nan)
-        _c48 = mu2_*r_
-        ub2_ = numpy.select([numpy.equal(mode_, 1),numpy.logical_or(numpy.equal(mode_, 0), numpy.equal(mode_, 6)),True], [-numpy.select([numpy.greater_equal(xb2, 0),True], [1,-1], default=numpy.nan),0,-2/3*alpha*(6*_c48*sin_phi_**2 - 3*_c48 + 4*mu1_*(sin_phi_*sin_phi_*sin_phi_) - 6*mu1_*sin_phi_)], default=numpy.nan)
-        _c49 = numpy.equal(started_b_, 1)
-        _c50 = numpy.greater(cycend_, 1/2)
-        _c51 = numpy.greater(m52, 1/2)
-        nstall_ = numpy.select([numpy.logical_and(numpy.logical_and(numpy.logical_and(_c49, _c50), _c51), numpy.greater(size_, (9/10)*m10)),numpy.logical_and(numpy.logical_and(_c49, _c50), _c51),True], [m22 + 1,0,m22], default=numpy.nan)
+        _c51 = mu2_*r_
+        ub2_ = numpy.select([numpy.equal(mode_, 1),numpy.logical_or(numpy.equal(mode_, 0), numpy.equal(mode_, 6)),True], [-numpy.select([numpy.greater_equal(xb2, 0),True], [1,-1], default=numpy.nan),0,-2/3*alpha*(6*_c51*sin_phi_**2 - 3*_c51 + 4*mu1_*(sin_phi_*sin_phi_*sin_phi_) - 6*mu1_*sin_phi_)], default=numpy.nan)
+        _c52 = numpy.equal(started_b_, 1)
+        _c53 = numpy.greater(cycend_, 1/2)
+        _c54 = numpy.greater(m52, 1/2)
+        nstall_ = numpy.select([numpy.logical_and(numpy.logical_and(numpy.logical_and(_c52, _c53), _c54), numpy.greater(size_, (9/10)*m10)),numpy.logical_and(numpy.logical_and(_c52, _c53), _c54),True], [m22 + 1,0,m22], default=numpy.nan)
         npend_ = numpy.select([numpy.greater(m53, 1/2),numpy.greater_equal(nstall_, 3),numpy.logical_or(numpy.greater_equal(m23, 1500), numpy.greater(cyclen_, 60)),True], [m53,2,4,0], default=numpy.nan)
-        _c52 = numpy.less(m54, 4)
-        nfin_ = numpy.select([numpy.logical_and(_c52, numpy.less(floor_, abs(xb1))),numpy.logical_and(_c52, numpy.less(floor_, abs(xb2))),True], [2,1,0], default=numpy.nan)
-        _c53 = abs(xb1)
-        _c54 = 16*m21
-        _c55 = abs(xb2)
-        _c56 = 4096*(m21*m21*m21)
-        nstatus_ = numpy.select([numpy.logical_and(numpy.equal(started_b_, 1), numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.greater(_c53, _c54), numpy.less(_c54, _c55)), numpy.less(_c56, abs(xb4))), numpy.less(_c56, abs(xb5))), numpy.greater(abs(xb3), 256*m21**2))),numpy.logical_and(numpy.equal(nfin_, 0), numpy.greater(npend_, 1/2)),numpy.logical_and(numpy.logical_and(numpy.logical_and(numpy.equal(mode_, 0), numpy.less_equal(_c53, floor_)), numpy.less_equal(_c55, floor_)), numpy.greater(floor_, (1/8)*tol)),True], [3,npend_,5,0], default=numpy.nan)
-        _c57 = numpy.less(floor_, abs(xb2))
-        _c58 = numpy.equal(mode_, 0)
-        nmode_ = numpy.select([numpy.greater(npend_, 1/2),numpy.logical_and(numpy.logical_and(_c57, numpy.equal(m2, 2)), numpy.equal(started_b_, 1)),numpy.logical_and(_c58, numpy.less(floor_, abs(xb1))),numpy.logical_and(_c57, _c58),_c58,True], [nfin_,1,2,1,6,mode_], default=numpy.nan)
-        psi0_ = numpy.select([numpy.greater_equal(abs(psi_), numpy.pi - ephi_),True], [numpy.pi*branch_,psi_], default=numpy.nan)
+        _c55 = numpy.less(m54, 4)
+        nfin_ = numpy.select([numpy.logical_and(_c55, numpy.less(floor_, abs(xb1))),numpy.logical_and(_c55, numpy.less(floor_, abs(xb2))),True], [2,1,0], default=numpy.nan)
+        _c56 = abs(xb1)
+        _c57 = 16*m21
+        _c58 = abs(xb2)
+        _c59 = 4096*(m21*m21*m21)
+        nstatus_ = numpy.select([numpy.logical_and(numpy.equal(started_b_, 1), numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.greater(_c56, _c57), numpy.less(_c57, _c58)), numpy.less(_c59, abs(xb4))), numpy.less(_c59, abs(xb5))), numpy.greater(abs(xb3), 256*m21**2))),numpy.logical_and(numpy.equal(nfin_, 0), numpy.greater(npend_, 1/2)),numpy.logical_and(numpy.logical_and(numpy.logical_and(numpy.equal(mode_, 0), numpy.less_equal(_c56, floor_)), numpy.less_equal(_c58, floor_)), numpy.greater(floor_, (1/8)*tol)),True], [3,npend_,5,0], default=numpy.nan)
+        _c60 = numpy.less(floor_, abs(xb2))
+        _c61 = numpy.equal(mode_, 0)
+        nmode_ = numpy.select([numpy.greater(npend_, 1/2),numpy.logical_and(numpy.logical_and(_c60, numpy.equal(m2, 2)), numpy.equal(started_b_, 1)),numpy.logical_and(_c61, numpy.less(floor_, abs(xb1))),numpy.logical_and(_c60, _c61),_c61,True], [nfin_,1,2,1,6,mode_], default=numpy.nan)
+        psi0_ = numpy.select([numpy.greater_equal(abs(psi_), numpy.pi - epsphi_),True], [numpy.pi*branch_,psi_], default=numpy.nan)
         nsign_ = numpy.select([numpy.equal(nmode_, 1),numpy.equal(nmode_, 2),numpy.logical_or(numpy.equal(nmode_, 3), numpy.equal(nmode_, 4)),numpy.equal(nmode_, 5),numpy.equal(nmode_, 7),True], [numpy.select([numpy.greater_equal(xb2, 0),True], [1,-1], default=numpy.nan),numpy.select([numpy.greater_equal(xb1, 0),True], [1,-1], default=numpy.nan),mu1_,mu2_,mu1_,1], default=numpy.nan)
-        _c59 = numpy.pi**(-1.0)
-        _c60 = 2*_c59*(2*ephi_*nsign_ + psi0_)
-        _c61 = (1/2)*numpy.pi
-        ntarget_ = numpy.select([numpy.equal(nmode_, 3),numpy.equal(nmode_, 5),numpy.logical_or(numpy.equal(nmode_, 6), numpy.equal(nmode_, 7)),True], [branch_,numpy.select([numpy.greater(nsign_, 0),True], [_c61*(numpy.floor(_c60) + 1),_c61*(numpy.ceil(_c60) - 1)], default=numpy.nan),numpy.select([numpy.equal(mode_, 6),True], [((2/3)*_c59*abs(xb4)/alpha + (3/16)*abs(xb5)/alpha**2)**(1/3),rg_], default=numpy.nan),0], default=numpy.nan)
-        _c62 = nsign_**(-1.0)
-        _c63 = (r_*r_*r_)
-        _c64 = numpy.pi*ntarget_
-        _c65 = _c64 - phi_
-        _c66 = _c64 + numpy.arctan2(-numpy.sin(_c65), numpy.cos(_c65))
-        _c67 = _c63*alpha
-        _c68 = numpy.cos(_c66)
-        _c69 = _c67*numpy.sin(_c66)
-        tau0_ = numpy.select([numpy.equal(nmode_, 1),numpy.equal(nmode_, 2),numpy.equal(nmode_, 3),numpy.equal(nmode_, 4),numpy.equal(nmode_, 5),numpy.equal(nmode_, 6),numpy.equal(nmode_, 7),True], [abs(xb2),abs(xb1),_c62*(-r_ + numpy.maximum(0, _c63 + (2/3)*(-3/2*_c66*_c67 - 1/3*(_c68*_c68*_c68)*_c69 - 1/6*_c68*_c69 + xb4)/(numpy.pi*alpha*ntarget_))**(1/3))/cos_phi_,(3/16)*_c62*z2_/(alpha**2*r_**2),nsign_*(ntarget_ - psi0_)/kk_,ntarget_ - xb1,(ntarget_ - r_)/abs(cos_phi_),0], default=numpy.nan)
-        _c70 = r_**2
-        nnoise_ = sighat_*numpy.select([numpy.equal(nmode_, 3),numpy.equal(nmode_, 4),numpy.equal(nmode_, 5),True], [2,(3*_c70 + 1)/numpy.maximum(floor_, (16/3)*_c70*alpha**2),1/(kk_*numpy.maximum(floor_, r_)),1], default=numpy.nan)
-        _c71 = abs(tau0_)
-        _c72 = ez_/numpy.maximum(_c71, floor_)
-        _c73 = (r_*r_*r_)
-        _c74 = numpy.pi*ntarget_
-        _c75 = _c74 - phi_
-        _c76 = _c74 + numpy.arctan2(-numpy.sin(_c75), numpy.cos(_c75))
-        _c77 = _c73*alpha
-        _c78 = numpy.cos(_c76)
-        _c79 = _c77*numpy.sin(_c76)
-        narrive_ = numpy.maximum(2*nnoise_, numpy.select([numpy.logical_or(numpy.equal(nmode_, 1), numpy.equal(nmode_, 2)),numpy.equal(nmode_, 3),numpy.equal(nmode_, 4),numpy.equal(nmode_, 5),True], [floor_,ez_/(_c72 + 9*numpy.pi*alpha*numpy.maximum(r_, numpy.maximum(0, _c73 + (2/3)*(-3/2*_c76*_c77 - 1/3*(_c78*_c78*_c78)*_c79 - 1/6*_c78*_c79 + xb4)/(numpy.pi*alpha*ntarget_))**(1/3))**2),ez_/(_c72 + (32/3)*alpha**2*r_**2),numpy.maximum(1/8000, (1/8)*ephi_)/kk_,(1/1000)*_c71 + floor_], default=numpy.nan))
-        _c80 = (1/2)*dt**2
-        det1_ = -sa1n_**2 + (_c80 + s111n_)*(_c80 + saa1n_)
-        _c81 = (1/2)*dt**2
-        g1h_ = numpy.maximum(1/2, numpy.minimum(2, (-sa1n_*sx1n_ + (_c81 + s111n_)*(_c81 + sxa1n_))/det1_))
-        _c82 = (1/2)*dt**2
-        braw1_ = (-sa1n_*(_c82 + sxa1n_) + sx1n_*(_c82 + saa1n_))/det1_
+        _c62 = numpy.pi**(-1.0)
+        _c63 = 2*_c62*(2*ephi_*nsign_ + psi0_)
+        _c64 = (1/2)*numpy.pi
+        ntarget_ = numpy.select([numpy.equal(nmode_, 3),numpy.equal(nmode_, 5),numpy.logical_or(numpy.equal(nmode_, 6), numpy.equal(nmode_, 7)),True], [branch_,numpy.select([numpy.greater(nsign_, 0),True], [_c64*(numpy.floor(_c63) + 1),_c64*(numpy.ceil(_c63) - 1)], default=numpy.nan),numpy.select([numpy.equal(mode_, 6),True], [((2/3)*_c62*abs(xb4)/alpha + (3/16)*abs(xb5)/alpha**2)**(1/3),rg_], default=numpy.nan),0], default=numpy.nan)
+        _c65 = nsign_**(-1.0)
+        _c66 = (r_*r_*r_)
+        _c67 = numpy.pi*ntarget_
+        _c68 = _c67 - phi_
+        _c69 = _c67 + numpy.arctan2(-numpy.sin(_c68), numpy.cos(_c68))
+        _c70 = _c66*alpha
+        _c71 = numpy.cos(_c69)
+        _c72 = _c70*numpy.sin(_c69)
+        tau0_ = numpy.select([numpy.equal(nmode_, 1),numpy.equal(nmode_, 2),numpy.equal(nmode_, 3),numpy.equal(nmode_, 4),numpy.equal(nmode_, 5),numpy.equal(nmode_, 6),numpy.equal(nmode_, 7),True], [abs(xb2),abs(xb1),_c65*(-r_ + numpy.maximum(0, _c66 + (2/3)*(-3/2*_c69*_c70 - 1/3*(_c71*_c71*_c71)*_c72 - 1/6*_c71*_c72 + xb4)/(numpy.pi*alpha*ntarget_))**(1/3))/cos_phi_,(3/16)*_c65*z2_/(alpha**2*r_**2),nsign_*(ntarget_ - psi0_)/kk_,ntarget_ - xb1,(ntarget_ - r_)/abs(cos_phi_),0], default=numpy.nan)
+        _c73 = r_**2
+        nnoise_ = sighat_*numpy.select([numpy.equal(nmode_, 3),numpy.equal(nmode_, 4),numpy.equal(nmode_, 5),True], [2,(3*_c73 + 1)/numpy.maximum(floor_, (16/3)*_c73*alpha**2),1/(kk_*numpy.maximum(floor_, r_)),1], default=numpy.nan)
+        _c74 = abs(tau0_)
+        _c75 = ez_/numpy.maximum(_c74, floor_)
+        _c76 = (r_*r_*r_)
+        _c77 = numpy.pi*ntarget_
+        _c78 = _c77 - phi_
+        _c79 = _c77 + numpy.arctan2(-numpy.sin(_c78), numpy.cos(_c78))
+        _c80 = _c76*alpha
+        _c81 = numpy.cos(_c79)
+        _c82 = _c80*numpy.sin(_c79)
+        narrive_ = numpy.maximum(2*nnoise_, numpy.select([numpy.logical_or(numpy.equal(nmode_, 1), numpy.equal(nmode_, 2)),numpy.equal(nmode_, 3),numpy.equal(nmode_, 4),numpy.equal(nmode_, 5),True], [floor_,ez_/(_c75 + 9*numpy.pi*alpha*numpy.maximum(r_, numpy.maximum(0, _c76 + (2/3)*(-3/2*_c79*_c80 - 1/3*(_c81*_c81*_c81)*_c82 - 1/6*_c81*_c82 + xb4)/(numpy.pi*alpha*ntarget_))**(1/3))**2),ez_/(_c75 + (32/3)*alpha**2*r_**2),numpy.maximum(1/8000, (1/8)*ephi_)/kk_,(1/1000)*_c74 + floor_], default=numpy.nan))
+        _c83 = (1/2)*dt**2
+        det1_ = -sa1n_**2 + (_c83 + s111n_)*(_c83 + saa1n_)
+        _c84 = (1/2)*dt**2
+        g1h_ = numpy.maximum(1/2, numpy.minimum(2, (-sa1n_*sx1n_ + (_c84 + s111n_)*(_c84 + sxa1n_))/det1_))
+        _c85 = (1/2)*dt**2
+        braw1_ = (-sa1n_*(_c85 + sxa1n_) + sx1n_*(_c85 + saa1n_))/det1_
         se1_ = numpy.sqrt(m43*((1/2)*dt**2 + saa1n_)/det1_)/numpy.sqrt(numpy.maximum(1, m45))
         b1h_ = numpy.select([numpy.greater(abs(braw1_), 4*se1_),True], [numpy.maximum(-1/10, numpy.minimum(1/10, braw1_)),0], default=numpy.nan)
-        _c83 = (1/2)*dt**2
-        det2_ = -sa2n_**2 + (_c83 + s112n_)*(_c83 + saa2n_)
-        _c84 = (1/2)*dt**2
-        g2h_ = numpy.maximum(1/2, numpy.minimum(2, (-sa2n_*sx2n_ + (_c84 + s112n_)*(_c84 + sxa2n_))/det2_))
-        _c85 = (1/2)*dt**2
-        braw2_ = (-sa2n_*(_c85 + sxa2n_) + sx2n_*(_c85 + saa2n_))/det2_
+        _c86 = (1/2)*dt**2
+        det2_ = -sa2n_**2 + (_c86 + s112n_)*(_c86 + saa2n_)
+        _c87 = (1/2)*dt**2
+        g2h_ = numpy.maximum(1/2, numpy.minimum(2, (-sa2n_*sx2n_ + (_c87 + s112n_)*(_c87 + sxa2n_))/det2_))
+        _c88 = (1/2)*dt**2
+        braw2_ = (-sa2n_*(_c88 + sxa2n_) + sx2n_*(_c88 + saa2n_))/det2_
         se2_ = numpy.sqrt(m44*((1/2)*dt**2 + saa2n_)/det2_)/numpy.sqrt(numpy.maximum(1, m45))
         b2h_ = numpy.select([numpy.greater(abs(braw2_), 4*se2_),True], [numpy.maximum(-1/10, numpy.minimum(1/10, braw2_)),0], default=numpy.nan)
         ga1_ = numpy.select([numpy.greater(over_, 1/2),True], [g1h_,m48 + 1], default=numpy.nan)
@@ -2328,10 +2366,10 @@ def crosschain_digital_step_g0(x, m, t, alpha, dt, tol, u_max, u_min, theta, the
         statuso_ = numpy.select([numpy.greater(m3, 1/2),numpy.greater(done_b_, 1/2),numpy.greater(over_, 1/2),True], [m3,1,nstatus_,0], default=numpy.nan)
         term_ = numpy.select([numpy.greater(statuso_, 1/2),True], [1,0], default=numpy.nan)
         ub1u_ = numpy.select([numpy.equal(modea_, 1),numpy.equal(modea_, 2),numpy.equal(modea_, 5),numpy.equal(modea_, 6),True], [0,-signa_,-ka_*r_*signa_*sin_phi_,1,cos_phi_**2*signa_], default=numpy.nan)
-        _c86 = ka_*r_
-        _c87 = 6*signa_
-        _c88 = (2/3)*alpha
-        ub2u_ = numpy.select([numpy.equal(modea_, 1),numpy.equal(modea_, 2),numpy.equal(modea_, 5),numpy.equal(modea_, 6),True], [-signa_,0,-_c88*(_c86*_c87*sin_phi_**2 - 3*_c86*signa_),0,-_c88*(-_c87*sin_phi_ + 4*signa_*(sin_phi_*sin_phi_*sin_phi_))], default=numpy.nan)
+        _c89 = ka_*r_
+        _c90 = 6*signa_
+        _c91 = (2/3)*alpha
+        ub2u_ = numpy.select([numpy.equal(modea_, 1),numpy.equal(modea_, 2),numpy.equal(modea_, 5),numpy.equal(modea_, 6),True], [-signa_,0,-_c91*(_c89*_c90*sin_phi_**2 - 3*_c89*signa_),0,-_c91*(-_c90*sin_phi_ + 4*signa_*(sin_phi_*sin_phi_*sin_phi_))], default=numpy.nan)
         umag_ = numpy.maximum(abs(cos_th_*ub2u_ + sin_th_*ub1u_)/ga2_, abs(cos_th_*ub1u_ - sin_th_*ub2u_)/ga1_)
         sig0_ = numpy.select([numpy.logical_and(numpy.greater(u_max, 0), numpy.greater(umag_, 0)),True], [numpy.minimum(speeda_, u_max/umag_),speeda_], default=numpy.nan)
         sraw_ = taua_/dt
@@ -2340,21 +2378,21 @@ def crosschain_digital_step_g0(x, m, t, alpha, dt, tol, u_max, u_min, theta, the
         smin_ = numpy.select([numpy.logical_and(numpy.greater(u_min, 0), numpy.greater(umag_, 0)),True], [numpy.minimum(sig0_, u_min/umag_),0], default=numpy.nan)
         sig_ = numpy.select([numpy.greater(smin_, abs(sig1_)),True], [smin_*numpy.select([numpy.greater_equal(sig1_, 0),True], [1,-1], default=numpy.nan),sig1_], default=numpy.nan)
         dpsi_ = numpy.select([numpy.equal(modea_, 5),True], [dt*ka_*sig_*signa_,0], default=numpy.nan)
-        _c89 = phi_ - pseta_
-        perr_ = numpy.select([numpy.logical_or(numpy.logical_or(numpy.equal(modea_, 3), numpy.equal(modea_, 4)), numpy.equal(modea_, 7)),True], [numpy.arctan2(numpy.sin(_c89), numpy.cos(_c89)),0], default=numpy.nan)
+        _c92 = phi_ - pseta_
+        perr_ = numpy.select([numpy.logical_or(numpy.logical_or(numpy.equal(modea_, 3), numpy.equal(modea_, 4)), numpy.equal(modea_, 7)),True], [numpy.arctan2(numpy.sin(_c92), numpy.cos(_c92)),0], default=numpy.nan)
         dband_ = numpy.maximum(1/2000, 6*sighat_/numpy.maximum(r_, tol))
         mu2h_ = -numpy.maximum(-1, numpy.minimum(1, ((1/2)*perr_ - 1/2*numpy.maximum(-dband_, numpy.minimum(dband_, perr_)))/dt))
         phim_ = phi_ + (1/2)*numpy.select([numpy.equal(modea_, 5),True], [dpsi_,dt*mu2h_], default=numpy.nan)
-        _c90 = r_*numpy.sin(phim_)
-        ubf1_ = numpy.select([numpy.equal(modea_, 5),numpy.logical_or(numpy.logical_or(numpy.equal(modea_, 3), numpy.equal(modea_, 4)), numpy.equal(modea_, 7)),True], [-_c90*ka_*sig_*signa_,-_c90*mu2h_ + sig_*signa_*numpy.cos(phim_)**2,sig_*ub1u_], default=numpy.nan)
-        _c91 = sig_*signa_
-        _c92 = ka_*r_
-        _c93 = numpy.sin(phim_)
-        _c94 = _c93**2
-        _c95 = 6*_c91
-        _c96 = (2/3)*alpha
-        _c97 = mu2h_*r_
-        ubf2_ = numpy.select([numpy.equal(modea_, 5),numpy.logical_or(numpy.logical_or(numpy.equal(modea_, 3), numpy.equal(modea_, 4)), numpy.equal(modea_, 7)),True], [-_c96*(-3*_c91*_c92 + _c92*_c94*_c95),-_c96*(4*_c91*(_c93*_c93*_c93) - _c93*_c95 + 6*_c94*_c97 - 3*_c97),sig_*ub2u_], default=numpy.nan)
+        _c93 = r_*numpy.sin(phim_)
+        ubf1_ = numpy.select([numpy.equal(modea_, 5),numpy.logical_or(numpy.logical_or(numpy.equal(modea_, 3), numpy.equal(modea_, 4)), numpy.equal(modea_, 7)),True], [-_c93*ka_*sig_*signa_,-_c93*mu2h_ + sig_*signa_*numpy.cos(phim_)**2,sig_*ub1u_], default=numpy.nan)
+        _c94 = sig_*signa_
+        _c95 = ka_*r_
+        _c96 = numpy.sin(phim_)
+        _c97 = _c96**2
+        _c98 = 6*_c94
+        _c99 = (2/3)*alpha
+        _c100 = mu2h_*r_
+        ubf2_ = numpy.select([numpy.equal(modea_, 5),numpy.logical_or(numpy.logical_or(numpy.equal(modea_, 3), numpy.equal(modea_, 4)), numpy.equal(modea_, 7)),True], [-_c99*(-3*_c94*_c95 + _c95*_c97*_c98),-_c99*(6*_c100*_c97 - 3*_c100 + 4*_c94*(_c96*_c96*_c96) - _c96*_c98),sig_*ub2u_], default=numpy.nan)
         u1r_ = cos_th_*ubf1_ - sin_th_*ubf2_
         u2r_ = cos_th_*ubf2_ + sin_th_*ubf1_
         lagr_ = numpy.select([numpy.greater(lag, 0),True], [lag*(1 - numpy.exp(-dt/lag))/dt,0], default=numpy.nan)
@@ -2363,24 +2401,24 @@ def crosschain_digital_step_g0(x, m, t, alpha, dt, tol, u_max, u_min, theta, the
         snt1_ = (-ba1_ + cmd1_)/ga1_
         cmd2_ = (-lagr_*m47 + u2r_)/(1 - lagr_)
         snt2_ = (-ba2_ + cmd2_)/ga2_
-        _c98 = numpy.maximum(abs(snt1_), abs(snt2_))
-        clamp_ = numpy.select([numpy.logical_and(numpy.greater(_c98, u_max), numpy.greater(u_max, 0)),True], [numpy.minimum(1, u_max/_c98),1], default=numpy.nan)
+        _c101 = numpy.maximum(abs(snt1_), abs(snt2_))
+        clamp_ = numpy.select([numpy.logical_and(numpy.greater(_c101, u_max), numpy.greater(u_max, 0)),True], [numpy.minimum(1, u_max/_c101),1], default=numpy.nan)
         u1o_ = numpy.select([numpy.greater(term_, 1/2),True], [0,clamp_*snt1_], default=numpy.nan)
         u2o_ = numpy.select([numpy.greater(term_, 1/2),True], [0,clamp_*snt2_], default=numpy.nan)
         cout1_ = ba1_ + ga1_*u1o_
         cout2_ = ba2_ + ga2_*u2o_
         modeo_ = numpy.select([numpy.greater(term_, 1/2),True], [0,modea_], default=numpy.nan)
-        _c99 = numpy.greater(over_, 1/2)
-        _c100 = numpy.equal(started_b_, 0)
-        _c101 = numpy.logical_or(_c100, numpy.greater(cycend_, 1/2))
-        _c102 = numpy.less_equal(over_, 1/2)
-        _c103 = numpy.greater(steer1_, 1/2)
-        _c104 = numpy.equal(nmode_, 7)
-        _c105 = numpy.not_equal(cyclen_, m4)
-        _c106 = numpy.logical_and(numpy.less(need1_, 1/2), numpy.logical_or(_c103, numpy.greater_equal(ez_, abs(z1eff_))))
-        _c107 = numpy.greater(steer2_, 1/2)
-        _c108 = 1 - lagr_
-        _out = numpy.broadcast_arrays(u1o_, u2o_, 1, th_, modeo_, statuso_, cyclen_, targeta_, speeda_, signa_, dpsi_ + numpy.select([_c99,True], [psi0_,psiu_], default=numpy.nan), m9 + numpy.select([numpy.logical_and(numpy.equal(started_b_, 1), numpy.not_equal(m2, modeo_)),True], [1,0], default=numpy.nan), numpy.select([_c101,True], [size_,m10], default=numpy.nan), ka_, rmaxn_, numpy.select([_c102,_c103,numpy.logical_or(numpy.logical_or(numpy.logical_or(_c104, _c105), _c106), numpy.equal(nmode_, 3)),True], [m13,-1,0,choice_ + 1], default=numpy.nan), numpy.select([_c102,_c107,numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.logical_or(_c104, _c105), numpy.logical_not(_c106)), numpy.equal(nmode_, 4)), numpy.logical_and(numpy.less(need2_, 1/2), numpy.logical_or(_c107, numpy.greater_equal(ez_, abs(z2_))))),True], [m14,-1,0,grow2_ + 1], default=numpy.nan), dt*abs(sig_) + numpy.select([_c99,True], [0,m15], default=numpy.nan), numpy.select([_c99,True], [tau0_,m16], default=numpy.nan), numpy.select([_c99,True], [0,m17], default=numpy.nan) + 1, land_ + numpy.select([_c99,True], [0,m18], default=numpy.nan), arrivea_, pseta_, numpy.select([_c100,True], [size_,m21], default=numpy.nan), numpy.select([_c99,True], [nstall_,m22], default=numpy.nan), m23 + numpy.select([_c99,True], [1,0], default=numpy.nan), (_c108*cout1_ - ba1_ + lagr_*m46)/ga1_, (_c108*cout2_ - ba2_ + lagr_*m47)/ga2_, m24, m25, m26, m27, t, x1, x2, saa1n_, sa1n_, s111n_, sxa1n_, sx1n_, saa2n_, sa2n_, s112n_, sxa2n_, sx2n_, see1n_, see2n_, nsamp_, cout1_ + lage_*(-cout1_ + m46), cout2_ + lage_*(-cout2_ + m47), ga1_ - 1, ba1_, ga2_ - 1, ba2_, numpy.select([_c101,numpy.logical_not(numpy.logical_or(numpy.equal(modea_, 1), numpy.equal(modea_, 2))),True], [0,1,m52], default=numpy.nan), numpy.select([_c99,True], [npend_,m53], default=numpy.nan), m54 + numpy.select([numpy.logical_and(_c99, numpy.greater(npend_, 1/2)),True], [1,0], default=numpy.nan), numpy.select([_c99,True], [nnoise_,m55], default=numpy.nan), e1n_, e2n_, nc0_, nc1_, numpy.select([numpy.logical_and(_c99, numpy.less_equal(stop_, 1/2)),_c99,True], [0,m60 + 1,m60], default=numpy.nan), 0.0 * x1 + 0.0 * m0 + 0.0 * t + 0.0 * alpha + 0.0 * dt + 0.0 * tol + 0.0 * u_max + 0.0 * u_min + 0.0 * theta_in + 0.0 * theta_fixed + 0.0 * direction + 0.0 * d2_point + 0.0 * delay + 0.0 * lag)[:-1]
+        _c102 = numpy.greater(over_, 1/2)
+        _c103 = numpy.equal(started_b_, 0)
+        _c104 = numpy.logical_or(_c103, numpy.greater(cycend_, 1/2))
+        _c105 = numpy.less_equal(over_, 1/2)
+        _c106 = numpy.greater(steer1_, 1/2)
+        _c107 = numpy.equal(nmode_, 7)
+        _c108 = numpy.not_equal(cyclen_, m4)
+        _c109 = numpy.logical_and(numpy.less(need1_, 1/2), numpy.logical_or(_c106, numpy.greater_equal(ez_, abs(z1eff_))))
+        _c110 = numpy.greater(steer2_, 1/2)
+        _c111 = 1 - lagr_
+        _out = numpy.broadcast_arrays(u1o_, u2o_, 1, th_, modeo_, statuso_, cyclen_, targeta_, speeda_, signa_, dpsi_ + numpy.select([_c102,True], [psi0_,psiu_], default=numpy.nan), m9 + numpy.select([numpy.logical_and(numpy.equal(started_b_, 1), numpy.not_equal(m2, modeo_)),True], [1,0], default=numpy.nan), numpy.select([_c104,True], [size_,m10], default=numpy.nan), ka_, rmaxn_, numpy.select([_c105,_c106,numpy.logical_or(numpy.logical_or(numpy.logical_or(_c107, _c108), _c109), numpy.equal(nmode_, 3)),True], [m13,-1,0,choice_ + 1], default=numpy.nan), numpy.select([_c105,_c110,numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.logical_or(_c107, _c108), numpy.logical_not(_c109)), numpy.equal(nmode_, 4)), numpy.logical_and(numpy.less(need2_, 1/2), numpy.logical_or(_c110, numpy.greater_equal(ez_, abs(z2_))))),True], [m14,-1,0,grow2_ + 1], default=numpy.nan), dt*abs(sig_) + numpy.select([_c102,True], [0,m15], default=numpy.nan), numpy.select([_c102,True], [tau0_,m16], default=numpy.nan), numpy.select([_c102,True], [0,m17], default=numpy.nan) + 1, land_ + numpy.select([_c102,True], [0,m18], default=numpy.nan), arrivea_, pseta_, numpy.select([_c103,True], [size_,m21], default=numpy.nan), numpy.select([_c102,True], [nstall_,m22], default=numpy.nan), m23 + numpy.select([_c102,True], [1,0], default=numpy.nan), (_c111*cout1_ - ba1_ + lagr_*m46)/ga1_, (_c111*cout2_ - ba2_ + lagr_*m47)/ga2_, m24, m25, m26, m27, t, x1, x2, saa1n_, sa1n_, s111n_, sxa1n_, sx1n_, saa2n_, sa2n_, s112n_, sxa2n_, sx2n_, see1n_, see2n_, nsamp_, cout1_ + lage_*(-cout1_ + m46), cout2_ + lage_*(-cout2_ + m47), ga1_ - 1, ba1_, ga2_ - 1, ba2_, numpy.select([_c104,numpy.logical_not(numpy.logical_or(numpy.equal(modea_, 1), numpy.equal(modea_, 2))),True], [0,1,m52], default=numpy.nan), numpy.select([_c102,True], [npend_,m53], default=numpy.nan), m54 + numpy.select([numpy.logical_and(_c102, numpy.greater(npend_, 1/2)),True], [1,0], default=numpy.nan), numpy.select([_c102,True], [nnoise_,m55], default=numpy.nan), e1n_, e2n_, nc0_, nc1_, numpy.select([numpy.logical_and(_c102, numpy.less_equal(stop_, 1/2)),_c102,True], [0,m60 + 1,m60], default=numpy.nan), 0.0 * x1 + 0.0 * m0 + 0.0 * t + 0.0 * alpha + 0.0 * dt + 0.0 * tol + 0.0 * u_max + 0.0 * u_min + 0.0 * theta_in + 0.0 * theta_fixed + 0.0 * direction + 0.0 * d2_point + 0.0 * delay + 0.0 * lag)[:-1]
         return numpy.stack(_out, axis=-1).reshape(_out[0].shape + (63,))
 
 
@@ -2638,100 +2676,106 @@ def crosschain_digital_step_gpi(x, m, t, alpha, dt, tol, u_max, u_min, theta, th
         costd_ = r_ + numpy.select([numpy.greater(r_, 0),True], [(3/16)*abs(z2_)/(alpha**2*r_**2),numpy.inf], default=numpy.nan) + numpy.select([numpy.not_equal(d2_point, 0),numpy.less(_c29, _c30),True], [abs(_c29*d2_point - psi_),_c31,-_c31], default=numpy.nan)
         costgd_ = numpy.select([numpy.greater(rg_, (1000000001/1000000000)*r_),True], [-r_ + 2*rg_ + numpy.select([numpy.greater(rg_, 0),True], [(3/16)*abs(z2_)/(alpha**2*rg_**2),numpy.inf], default=numpy.nan) + abs(psi_) + (1/2)*numpy.pi,numpy.inf], default=numpy.nan)
         grow2_ = numpy.select([numpy.logical_and(numpy.logical_and(numpy.equal(cyclen_, m4), numpy.greater(m14, 1/2)), numpy.logical_or(numpy.less(costgd_, 1.0e+300), numpy.less(m14, 3/2))),True], [m14 - 1,numpy.select([numpy.greater(costd_, costgd_),True], [1,0], default=numpy.nan)], default=numpy.nan)
+        _c32 = 2.2204460492503131e-16*abs(xp1) + 2.2204460492503131e-16*abs(xp2)
+        _c33 = alpha*r_
+        phinum_ = _c32*cos_phi_**2*r_ + _c32*abs((10/3)*_c33*(sin_phi_*sin_phi_*sin_phi_) - 6*_c33*sin_phi_ + cos_phi_*d_) + 2.2204460492503131e-16*(abs(xb3) + abs(xb1*xb2))*abs(cos_phi_)
+        _c34 = cos_phi_**2
+        phiden_ = 4*alpha*r_**2*(_c34 + (2/3)*(_c34 - 1)**2)
+        epsphi_ = numpy.select([numpy.less_equal(phinum_, ephi_*phiden_),numpy.greater_equal(phinum_, 9.9999999999999995e-7*phiden_),True], [ephi_,9.9999999999999995e-7,phinum_/phiden_], default=numpy.nan)
         branch_ = numpy.select([numpy.greater_equal(xb4, 0),True], [1,-1], default=numpy.nan)
         phifar_ = numpy.pi*branch_ - numpy.pi
-        _c32 = alpha*(r_*r_*r_)
-        _c33 = (3/2)*_c32
-        _c34 = numpy.cos(phifar_)
-        _c35 = _c32*numpy.sin(phifar_)
-        z1far_ = -_c33*phifar_ - numpy.pi*_c33 - 1/3*(_c34*_c34*_c34)*_c35 - 1/6*_c34*_c35 + xb4
-        z1eff_ = numpy.select([numpy.greater_equal(abs(psi_), numpy.pi - ephi_),True], [z1far_,z1_], default=numpy.nan)
-        _c36 = numpy.sin(phifar_)
-        _c37 = 9*numpy.cos(phifar_)
-        g1far_ = -1/2*alpha*r_**2*(2*(_c36*_c36*_c36*_c36*_c36) - 5*(_c36*_c36*_c36) + 3*_c36 + _c37*phifar_ + numpy.pi*_c37)
+        _c35 = alpha*(r_*r_*r_)
+        _c36 = (3/2)*_c35
+        _c37 = numpy.cos(phifar_)
+        _c38 = _c35*numpy.sin(phifar_)
+        z1far_ = -_c36*phifar_ - numpy.pi*_c36 - 1/3*(_c37*_c37*_c37)*_c38 - 1/6*_c37*_c38 + xb4
+        z1eff_ = numpy.select([numpy.greater_equal(abs(psi_), numpy.pi - epsphi_),True], [z1far_,z1_], default=numpy.nan)
+        _c39 = numpy.sin(phifar_)
+        _c40 = 9*numpy.cos(phifar_)
+        g1far_ = -1/2*alpha*r_**2*(2*(_c39*_c39*_c39*_c39*_c39) - 5*(_c39*_c39*_c39) + 3*_c39 + _c40*phifar_ + numpy.pi*_c40)
         g2_ = (8/15)*alpha**2*r_**2*(9*cos_phi_ - 4*(sin_phi_*sin_phi_*sin_phi_*sin_phi_*sin_phi_*sin_phi_) + 12*(sin_phi_*sin_phi_*sin_phi_*sin_phi_) - 27*sin_phi_**2 + 9)
-        _c38 = numpy.less(need1_, 1/2)
-        _c39 = numpy.less(need2_, 1/2)
-        _c40 = numpy.greater_equal(er_, abs(xb1))
-        _c41 = abs(z1eff_)
-        _c42 = numpy.logical_or(numpy.greater_equal(ez_, _c41), numpy.greater(steer1_, 1/2))
-        _c43 = abs(z2_)
-        _c44 = numpy.logical_or(numpy.greater_equal(ez_, _c43), numpy.greater(steer2_, 1/2))
-        _c45 = numpy.less_equal(abs(xb3), numpy.sqrt(er_)*numpy.sqrt(ez_))
-        _c46 = abs(psi_)
-        _c47 = numpy.greater_equal(ephi_, _c46)
-        _c48 = numpy.logical_or(numpy.greater(need1_, 1/2), numpy.logical_and(numpy.less(ez_, _c41), numpy.less(steer1_, 1/2)))
-        _c49 = numpy.logical_or(numpy.greater(need2_, 1/2), numpy.logical_and(numpy.less(ez_, _c43), numpy.less(steer2_, 1/2)))
-        _c50 = (1/2)*numpy.pi
-        mode_ = numpy.select([numpy.logical_and(numpy.logical_and(numpy.logical_and(numpy.logical_and(numpy.logical_and(_c38, _c39), _c40), _c42), _c44), _c45),numpy.logical_and(_c40, _c45),numpy.logical_and(numpy.logical_and(numpy.logical_and(numpy.logical_and(_c38, _c39), _c42), _c44), _c47),numpy.logical_and(_c47, numpy.logical_or(numpy.logical_and(_c48, numpy.equal(choice_, 2)), numpy.logical_and(numpy.logical_and(numpy.logical_and(_c38, _c42), _c49), numpy.equal(grow2_, 1)))),numpy.logical_and(numpy.logical_and(_c48, numpy.not_equal(choice_, 2)), numpy.greater_equal(_c46, numpy.pi - ephi_)),numpy.logical_and(numpy.logical_and(numpy.logical_and(_c38, _c42), _c49), numpy.logical_or(numpy.logical_and(numpy.equal(d2_point, 0), numpy.greater_equal(ephi_, abs(_c46 - _c50))), numpy.logical_and(numpy.not_equal(d2_point, 0), numpy.greater_equal(ephi_, abs(_c50*d2_point - psi_))))),True], [numpy.select([numpy.greater_equal(er_, abs(xb2)),True], [0,1], default=numpy.nan),6,2,7,3,4,5], default=numpy.nan)
-        _c51 = numpy.select([numpy.greater_equal(cos_phi_, 0),True], [1,-1], default=numpy.nan)
-        mu1_ = numpy.select([numpy.equal(mode_, 2),numpy.equal(mode_, 3),numpy.equal(mode_, 4),numpy.equal(mode_, 7),True], [-_c51,-numpy.select([numpy.greater_equal(g1far_*z1far_, 0),True], [1,-1], default=numpy.nan),-numpy.select([numpy.greater_equal(g2_*z2_, 0),True], [1,-1], default=numpy.nan),_c51,0], default=numpy.nan)
-        _c52 = abs(psi_)
-        _c53 = numpy.select([numpy.greater_equal(psi_, 0),True], [1,-1], default=numpy.nan)
-        _c54 = -_c53
-        _c55 = (1/2)*numpy.pi
-        mu2_ = numpy.select([numpy.equal(mode_, 5),True], [numpy.select([numpy.greater_equal(_c52, numpy.pi - ephi_),numpy.logical_or(numpy.greater(need1_, 1/2), numpy.logical_and(numpy.less(steer1_, 1/2), numpy.less(ez_, abs(z1eff_)))),numpy.logical_or(numpy.greater(need2_, 1/2), numpy.logical_and(numpy.less(steer2_, 1/2), numpy.less(ez_, abs(z2_)))),True], [-branch_,numpy.select([numpy.equal(choice_, 2),numpy.equal(choice_, 0),True], [_c54,snear_,scon_], default=numpy.nan),numpy.select([numpy.equal(grow2_, 1),numpy.not_equal(d2_point, 0),numpy.greater(_c52, _c55),True], [_c54,numpy.select([numpy.greater_equal(_c55*d2_point - psi_, 0),True], [1,-1], default=numpy.nan),_c54,_c53], default=numpy.nan),_c54], default=numpy.nan),0], default=numpy.nan)
+        _c41 = numpy.less(need1_, 1/2)
+        _c42 = numpy.less(need2_, 1/2)
+        _c43 = numpy.greater_equal(er_, abs(xb1))
+        _c44 = abs(z1eff_)
+        _c45 = numpy.logical_or(numpy.greater_equal(ez_, _c44), numpy.greater(steer1_, 1/2))
+        _c46 = abs(z2_)
+        _c47 = numpy.logical_or(numpy.greater_equal(ez_, _c46), numpy.greater(steer2_, 1/2))
+        _c48 = numpy.less_equal(abs(xb3), numpy.sqrt(er_)*numpy.sqrt(ez_))
+        _c49 = abs(psi_)
+        _c50 = numpy.greater_equal(epsphi_, _c49)
+        _c51 = numpy.logical_or(numpy.greater(need1_, 1/2), numpy.logical_and(numpy.less(ez_, _c44), numpy.less(steer1_, 1/2)))
+        _c52 = numpy.logical_or(numpy.greater(need2_, 1/2), numpy.logical_and(numpy.less(ez_, _c46), numpy.less(steer2_, 1/2)))
+        _c53 = (1/2)*numpy.pi
+        mode_ = numpy.select([numpy.logical_and(numpy.logical_and(numpy.logical_and(numpy.logical_and(numpy.logical_and(_c41, _c42), _c43), _c45), _c47), _c48),numpy.logical_and(_c43, _c48),numpy.logical_and(numpy.logical_and(numpy.logical_and(numpy.logical_and(_c41, _c42), _c45), _c47), _c50),numpy.logical_and(_c50, numpy.logical_or(numpy.logical_and(_c51, numpy.equal(choice_, 2)), numpy.logical_and(numpy.logical_and(numpy.logical_and(_c41, _c45), _c52), numpy.equal(grow2_, 1)))),numpy.logical_and(numpy.logical_and(_c51, numpy.not_equal(choice_, 2)), numpy.greater_equal(_c49, numpy.pi - epsphi_)),numpy.logical_and(numpy.logical_and(numpy.logical_and(_c41, _c45), _c52), numpy.logical_or(numpy.logical_and(numpy.equal(d2_point, 0), numpy.greater_equal(epsphi_, abs(_c49 - _c53))), numpy.logical_and(numpy.not_equal(d2_point, 0), numpy.greater_equal(epsphi_, abs(_c53*d2_point - psi_))))),True], [numpy.select([numpy.greater_equal(er_, abs(xb2)),True], [0,1], default=numpy.nan),6,2,7,3,4,5], default=numpy.nan)
+        _c54 = numpy.select([numpy.greater_equal(cos_phi_, 0),True], [1,-1], default=numpy.nan)
+        mu1_ = numpy.select([numpy.equal(mode_, 2),numpy.equal(mode_, 3),numpy.equal(mode_, 4),numpy.equal(mode_, 7),True], [-_c54,-numpy.select([numpy.greater_equal(g1far_*z1far_, 0),True], [1,-1], default=numpy.nan),-numpy.select([numpy.greater_equal(g2_*z2_, 0),True], [1,-1], default=numpy.nan),_c54,0], default=numpy.nan)
+        _c55 = abs(psi_)
+        _c56 = numpy.select([numpy.greater_equal(psi_, 0),True], [1,-1], default=numpy.nan)
+        _c57 = -_c56
+        _c58 = (1/2)*numpy.pi
+        mu2_ = numpy.select([numpy.equal(mode_, 5),True], [numpy.select([numpy.greater_equal(_c55, numpy.pi - epsphi_),numpy.logical_or(numpy.greater(need1_, 1/2), numpy.logical_and(numpy.less(steer1_, 1/2), numpy.less(ez_, abs(z1eff_)))),numpy.logical_or(numpy.greater(need2_, 1/2), numpy.logical_and(numpy.less(steer2_, 1/2), numpy.less(ez_, abs(z2_)))),True], [-branch_,numpy.select([numpy.equal(choice_, 2),numpy.equal(choice_, 0),True], [_c57,snear_,scon_], default=numpy.nan),numpy.select([numpy.equal(grow2_, 1),numpy.not_equal(d2_point, 0),numpy.greater(_c55, _c58),True], [_c57,numpy.select([numpy.greater_equal(_c58*d2_point - psi_, 0),True], [1,-1], default=numpy.nan),_c57,_c56], default=numpy.nan),_c57], default=numpy.nan),0], default=numpy.nan)
         ub1_ = numpy.select([numpy.equal(mode_, 1),numpy.equal(mode_, 6),numpy.equal(mode_, 0),True], [0,-1,0,cos_phi_**2*mu1_ - mu2_*r_*sin_phi_], default=numpy.nan)
-        _c56 = mu2_*r_
-        ub2_ = numpy.select([numpy.equal(mode_, 1),numpy.logical_or(numpy.equal(mode_, 0), numpy.equal(mode_, 6)),True], [-numpy.select([numpy.greater_equal(xb2, 0),True], [1,-1], default=numpy.nan),0,-2/3*alpha*(6*_c56*sin_phi_**2 - 3*_c56 + 4*mu1_*(sin_phi_*sin_phi_*sin_phi_) - 6*mu1_*sin_phi_)], default=numpy.nan)
-        _c57 = numpy.equal(started_b_, 1)
-        _c58 = numpy.greater(cycend_, 1/2)
-        _c59 = numpy.greater(m52, 1/2)
-        nstall_ = numpy.select([numpy.logical_and(numpy.logical_and(numpy.logical_and(_c57, _c58), _c59), numpy.greater(size_, (9/10)*m10)),numpy.logical_and(numpy.logical_and(_c57, _c58), _c59),True], [m22 + 1,0,m22], default=numpy.nan)
+        _c59 = mu2_*r_
+        ub2_ = numpy.select([numpy.equal(mode_, 1),numpy.logical_or(numpy.equal(mode_, 0), numpy.equal(mode_, 6)),True], [-numpy.select([numpy.greater_equal(xb2, 0),True], [1,-1], default=numpy.nan),0,-2/3*alpha*(6*_c59*sin_phi_**2 - 3*_c59 + 4*mu1_*(sin_phi_*sin_phi_*sin_phi_) - 6*mu1_*sin_phi_)], default=numpy.nan)
+        _c60 = numpy.equal(started_b_, 1)
+        _c61 = numpy.greater(cycend_, 1/2)
+        _c62 = numpy.greater(m52, 1/2)
+        nstall_ = numpy.select([numpy.logical_and(numpy.logical_and(numpy.logical_and(_c60, _c61), _c62), numpy.greater(size_, (9/10)*m10)),numpy.logical_and(numpy.logical_and(_c60, _c61), _c62),True], [m22 + 1,0,m22], default=numpy.nan)
         npend_ = numpy.select([numpy.greater(m53, 1/2),numpy.greater_equal(nstall_, 3),numpy.logical_or(numpy.greater_equal(m23, 1500), numpy.greater(cyclen_, 60)),True], [m53,2,4,0], default=numpy.nan)
-        _c60 = numpy.less(m54, 4)
-        nfin_ = numpy.select([numpy.logical_and(_c60, numpy.less(floor_, abs(xb1))),numpy.logical_and(_c60, numpy.less(floor_, abs(xb2))),True], [2,1,0], default=numpy.nan)
-        _c61 = abs(xb1)
-        _c62 = 16*m21
-        _c63 = abs(xb2)
-        _c64 = 4096*(m21*m21*m21)
-        nstatus_ = numpy.select([numpy.logical_and(numpy.equal(started_b_, 1), numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.greater(_c61, _c62), numpy.less(_c62, _c63)), numpy.less(_c64, abs(xb4))), numpy.less(_c64, abs(xb5))), numpy.greater(abs(xb3), 256*m21**2))),numpy.logical_and(numpy.equal(nfin_, 0), numpy.greater(npend_, 1/2)),numpy.logical_and(numpy.logical_and(numpy.logical_and(numpy.equal(mode_, 0), numpy.less_equal(_c61, floor_)), numpy.less_equal(_c63, floor_)), numpy.greater(floor_, (1/8)*tol)),True], [3,npend_,5,0], default=numpy.nan)
-        _c65 = numpy.less(floor_, abs(xb2))
-        _c66 = numpy.equal(mode_, 0)
-        nmode_ = numpy.select([numpy.greater(npend_, 1/2),numpy.logical_and(numpy.logical_and(_c65, numpy.equal(m2, 2)), numpy.equal(started_b_, 1)),numpy.logical_and(_c66, numpy.less(floor_, abs(xb1))),numpy.logical_and(_c65, _c66),_c66,True], [nfin_,1,2,1,6,mode_], default=numpy.nan)
-        psi0_ = numpy.select([numpy.greater_equal(abs(psi_), numpy.pi - ephi_),True], [numpy.pi*branch_,psi_], default=numpy.nan)
+        _c63 = numpy.less(m54, 4)
+        nfin_ = numpy.select([numpy.logical_and(_c63, numpy.less(floor_, abs(xb1))),numpy.logical_and(_c63, numpy.less(floor_, abs(xb2))),True], [2,1,0], default=numpy.nan)
+        _c64 = abs(xb1)
+        _c65 = 16*m21
+        _c66 = abs(xb2)
+        _c67 = 4096*(m21*m21*m21)
+        nstatus_ = numpy.select([numpy.logical_and(numpy.equal(started_b_, 1), numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.greater(_c64, _c65), numpy.less(_c65, _c66)), numpy.less(_c67, abs(xb4))), numpy.less(_c67, abs(xb5))), numpy.greater(abs(xb3), 256*m21**2))),numpy.logical_and(numpy.equal(nfin_, 0), numpy.greater(npend_, 1/2)),numpy.logical_and(numpy.logical_and(numpy.logical_and(numpy.equal(mode_, 0), numpy.less_equal(_c64, floor_)), numpy.less_equal(_c66, floor_)), numpy.greater(floor_, (1/8)*tol)),True], [3,npend_,5,0], default=numpy.nan)
+        _c68 = numpy.less(floor_, abs(xb2))
+        _c69 = numpy.equal(mode_, 0)
+        nmode_ = numpy.select([numpy.greater(npend_, 1/2),numpy.logical_and(numpy.logical_and(_c68, numpy.equal(m2, 2)), numpy.equal(started_b_, 1)),numpy.logical_and(_c69, numpy.less(floor_, abs(xb1))),numpy.logical_and(_c68, _c69),_c69,True], [nfin_,1,2,1,6,mode_], default=numpy.nan)
+        psi0_ = numpy.select([numpy.greater_equal(abs(psi_), numpy.pi - epsphi_),True], [numpy.pi*branch_,psi_], default=numpy.nan)
         nsign_ = numpy.select([numpy.equal(nmode_, 1),numpy.equal(nmode_, 2),numpy.logical_or(numpy.equal(nmode_, 3), numpy.equal(nmode_, 4)),numpy.equal(nmode_, 5),numpy.equal(nmode_, 7),True], [numpy.select([numpy.greater_equal(xb2, 0),True], [1,-1], default=numpy.nan),numpy.select([numpy.greater_equal(xb1, 0),True], [1,-1], default=numpy.nan),mu1_,mu2_,mu1_,1], default=numpy.nan)
-        _c67 = numpy.pi**(-1.0)
-        _c68 = 2*_c67*(2*ephi_*nsign_ + psi0_)
-        _c69 = (1/2)*numpy.pi
-        ntarget_ = numpy.select([numpy.equal(nmode_, 3),numpy.equal(nmode_, 5),numpy.logical_or(numpy.equal(nmode_, 6), numpy.equal(nmode_, 7)),True], [branch_,numpy.select([numpy.greater(nsign_, 0),True], [_c69*(numpy.floor(_c68) + 1),_c69*(numpy.ceil(_c68) - 1)], default=numpy.nan),numpy.select([numpy.equal(mode_, 6),True], [((2/3)*_c67*abs(xb4)/alpha + (3/16)*abs(xb5)/alpha**2)**(1/3),rg_], default=numpy.nan),0], default=numpy.nan)
-        _c70 = nsign_**(-1.0)
-        _c71 = (r_*r_*r_)
-        _c72 = _c71*alpha
-        _c73 = (3/2)*_c72
-        _c74 = numpy.pi*ntarget_
-        _c75 = _c74 - phi_
-        _c76 = _c74 + numpy.arctan2(numpy.sin(_c75), -numpy.cos(_c75))
-        _c77 = numpy.cos(_c76)
-        _c78 = _c72*numpy.sin(_c76)
-        tau0_ = numpy.select([numpy.equal(nmode_, 1),numpy.equal(nmode_, 2),numpy.equal(nmode_, 3),numpy.equal(nmode_, 4),numpy.equal(nmode_, 5),numpy.equal(nmode_, 6),numpy.equal(nmode_, 7),True], [abs(xb2),abs(xb1),_c70*(-r_ + numpy.maximum(0, _c71 + (2/3)*(-_c73*(_c76 - numpy.pi) - numpy.pi*_c73 - 1/3*(_c77*_c77*_c77)*_c78 - 1/6*_c77*_c78 + xb4)/(numpy.pi*alpha*ntarget_))**(1/3))/cos_phi_,(3/16)*_c70*z2_/(alpha**2*r_**2),nsign_*(ntarget_ - psi0_)/kk_,ntarget_ + xb1,(ntarget_ - r_)/abs(cos_phi_),0], default=numpy.nan)
-        _c79 = r_**2
-        nnoise_ = sighat_*numpy.select([numpy.equal(nmode_, 3),numpy.equal(nmode_, 4),numpy.equal(nmode_, 5),True], [2,(3*_c79 + 1)/numpy.maximum(floor_, (16/3)*_c79*alpha**2),1/(kk_*numpy.maximum(floor_, r_)),1], default=numpy.nan)
-        _c80 = abs(tau0_)
-        _c81 = ez_/numpy.maximum(_c80, floor_)
-        _c82 = (r_*r_*r_)
-        _c83 = numpy.pi*alpha
-        _c84 = (3/2)*_c82
-        _c85 = numpy.pi*ntarget_
-        _c86 = _c85 - phi_
-        _c87 = _c85 + numpy.arctan2(numpy.sin(_c86), -numpy.cos(_c86))
-        _c88 = numpy.cos(_c87)
-        _c89 = _c82*alpha*numpy.sin(_c87)
-        narrive_ = numpy.maximum(2*nnoise_, numpy.select([numpy.logical_or(numpy.equal(nmode_, 1), numpy.equal(nmode_, 2)),numpy.equal(nmode_, 3),numpy.equal(nmode_, 4),numpy.equal(nmode_, 5),True], [floor_,ez_/(_c81 + 9*_c83*numpy.maximum(r_, numpy.maximum(0, _c82 + (2/3)*(-_c83*_c84 - _c84*alpha*(_c87 - numpy.pi) - 1/3*(_c88*_c88*_c88)*_c89 - 1/6*_c88*_c89 + xb4)/(numpy.pi*alpha*ntarget_))**(1/3))**2),ez_/(_c81 + (32/3)*alpha**2*r_**2),numpy.maximum(1/8000, (1/8)*ephi_)/kk_,(1/1000)*_c80 + floor_], default=numpy.nan))
-        _c90 = (1/2)*dt**2
-        det1_ = -sa1n_**2 + (_c90 + s111n_)*(_c90 + saa1n_)
-        _c91 = (1/2)*dt**2
-        g1h_ = numpy.maximum(1/2, numpy.minimum(2, (-sa1n_*sx1n_ + (_c91 + s111n_)*(_c91 + sxa1n_))/det1_))
-        _c92 = (1/2)*dt**2
-        braw1_ = (-sa1n_*(_c92 + sxa1n_) + sx1n_*(_c92 + saa1n_))/det1_
+        _c70 = numpy.pi**(-1.0)
+        _c71 = 2*_c70*(2*ephi_*nsign_ + psi0_)
+        _c72 = (1/2)*numpy.pi
+        ntarget_ = numpy.select([numpy.equal(nmode_, 3),numpy.equal(nmode_, 5),numpy.logical_or(numpy.equal(nmode_, 6), numpy.equal(nmode_, 7)),True], [branch_,numpy.select([numpy.greater(nsign_, 0),True], [_c72*(numpy.floor(_c71) + 1),_c72*(numpy.ceil(_c71) - 1)], default=numpy.nan),numpy.select([numpy.equal(mode_, 6),True], [((2/3)*_c70*abs(xb4)/alpha + (3/16)*abs(xb5)/alpha**2)**(1/3),rg_], default=numpy.nan),0], default=numpy.nan)
+        _c73 = nsign_**(-1.0)
+        _c74 = (r_*r_*r_)
+        _c75 = _c74*alpha
+        _c76 = (3/2)*_c75
+        _c77 = numpy.pi*ntarget_
+        _c78 = _c77 - phi_
+        _c79 = _c77 + numpy.arctan2(numpy.sin(_c78), -numpy.cos(_c78))
+        _c80 = numpy.cos(_c79)
+        _c81 = _c75*numpy.sin(_c79)
+        tau0_ = numpy.select([numpy.equal(nmode_, 1),numpy.equal(nmode_, 2),numpy.equal(nmode_, 3),numpy.equal(nmode_, 4),numpy.equal(nmode_, 5),numpy.equal(nmode_, 6),numpy.equal(nmode_, 7),True], [abs(xb2),abs(xb1),_c73*(-r_ + numpy.maximum(0, _c74 + (2/3)*(-_c76*(_c79 - numpy.pi) - numpy.pi*_c76 - 1/3*(_c80*_c80*_c80)*_c81 - 1/6*_c80*_c81 + xb4)/(numpy.pi*alpha*ntarget_))**(1/3))/cos_phi_,(3/16)*_c73*z2_/(alpha**2*r_**2),nsign_*(ntarget_ - psi0_)/kk_,ntarget_ + xb1,(ntarget_ - r_)/abs(cos_phi_),0], default=numpy.nan)
+        _c82 = r_**2
+        nnoise_ = sighat_*numpy.select([numpy.equal(nmode_, 3),numpy.equal(nmode_, 4),numpy.equal(nmode_, 5),True], [2,(3*_c82 + 1)/numpy.maximum(floor_, (16/3)*_c82*alpha**2),1/(kk_*numpy.maximum(floor_, r_)),1], default=numpy.nan)
+        _c83 = abs(tau0_)
+        _c84 = ez_/numpy.maximum(_c83, floor_)
+        _c85 = (r_*r_*r_)
+        _c86 = numpy.pi*alpha
+        _c87 = (3/2)*_c85
+        _c88 = numpy.pi*ntarget_
+        _c89 = _c88 - phi_
+        _c90 = _c88 + numpy.arctan2(numpy.sin(_c89), -numpy.cos(_c89))
+        _c91 = numpy.cos(_c90)
+        _c92 = _c85*alpha*numpy.sin(_c90)
+        narrive_ = numpy.maximum(2*nnoise_, numpy.select([numpy.logical_or(numpy.equal(nmode_, 1), numpy.equal(nmode_, 2)),numpy.equal(nmode_, 3),numpy.equal(nmode_, 4),numpy.equal(nmode_, 5),True], [floor_,ez_/(_c84 + 9*_c86*numpy.maximum(r_, numpy.maximum(0, _c85 + (2/3)*(-_c86*_c87 - _c87*alpha*(_c90 - numpy.pi) - 1/3*(_c91*_c91*_c91)*_c92 - 1/6*_c91*_c92 + xb4)/(numpy.pi*alpha*ntarget_))**(1/3))**2),ez_/(_c84 + (32/3)*alpha**2*r_**2),numpy.maximum(1/8000, (1/8)*ephi_)/kk_,(1/1000)*_c83 + floor_], default=numpy.nan))
+        _c93 = (1/2)*dt**2
+        det1_ = -sa1n_**2 + (_c93 + s111n_)*(_c93 + saa1n_)
+        _c94 = (1/2)*dt**2
+        g1h_ = numpy.maximum(1/2, numpy.minimum(2, (-sa1n_*sx1n_ + (_c94 + s111n_)*(_c94 + sxa1n_))/det1_))
+        _c95 = (1/2)*dt**2
+        braw1_ = (-sa1n_*(_c95 + sxa1n_) + sx1n_*(_c95 + saa1n_))/det1_
         se1_ = numpy.sqrt(m43*((1/2)*dt**2 + saa1n_)/det1_)/numpy.sqrt(numpy.maximum(1, m45))
         b1h_ = numpy.select([numpy.greater(abs(braw1_), 4*se1_),True], [numpy.maximum(-1/10, numpy.minimum(1/10, braw1_)),0], default=numpy.nan)
-        _c93 = (1/2)*dt**2
-        det2_ = -sa2n_**2 + (_c93 + s112n_)*(_c93 + saa2n_)
-        _c94 = (1/2)*dt**2
-        g2h_ = numpy.maximum(1/2, numpy.minimum(2, (-sa2n_*sx2n_ + (_c94 + s112n_)*(_c94 + sxa2n_))/det2_))
-        _c95 = (1/2)*dt**2
-        braw2_ = (-sa2n_*(_c95 + sxa2n_) + sx2n_*(_c95 + saa2n_))/det2_
+        _c96 = (1/2)*dt**2
+        det2_ = -sa2n_**2 + (_c96 + s112n_)*(_c96 + saa2n_)
+        _c97 = (1/2)*dt**2
+        g2h_ = numpy.maximum(1/2, numpy.minimum(2, (-sa2n_*sx2n_ + (_c97 + s112n_)*(_c97 + sxa2n_))/det2_))
+        _c98 = (1/2)*dt**2
+        braw2_ = (-sa2n_*(_c98 + sxa2n_) + sx2n_*(_c98 + saa2n_))/det2_
         se2_ = numpy.sqrt(m44*((1/2)*dt**2 + saa2n_)/det2_)/numpy.sqrt(numpy.maximum(1, m45))
         b2h_ = numpy.select([numpy.greater(abs(braw2_), 4*se2_),True], [numpy.maximum(-1/10, numpy.minimum(1/10, braw2_)),0], default=numpy.nan)
         ga1_ = numpy.select([numpy.greater(over_, 1/2),True], [g1h_,m48 + 1], default=numpy.nan)
@@ -2749,10 +2793,10 @@ def crosschain_digital_step_gpi(x, m, t, alpha, dt, tol, u_max, u_min, theta, th
         statuso_ = numpy.select([numpy.greater(m3, 1/2),numpy.greater(done_b_, 1/2),numpy.greater(over_, 1/2),True], [m3,1,nstatus_,0], default=numpy.nan)
         term_ = numpy.select([numpy.greater(statuso_, 1/2),True], [1,0], default=numpy.nan)
         ub1u_ = numpy.select([numpy.equal(modea_, 1),numpy.equal(modea_, 2),numpy.equal(modea_, 5),numpy.equal(modea_, 6),True], [0,-signa_,-ka_*r_*signa_*sin_phi_,-1,cos_phi_**2*signa_], default=numpy.nan)
-        _c96 = ka_*r_
-        _c97 = 6*signa_
-        _c98 = (2/3)*alpha
-        ub2u_ = numpy.select([numpy.equal(modea_, 1),numpy.equal(modea_, 2),numpy.equal(modea_, 5),numpy.equal(modea_, 6),True], [-signa_,0,-_c98*(_c96*_c97*sin_phi_**2 - 3*_c96*signa_),0,-_c98*(-_c97*sin_phi_ + 4*signa_*(sin_phi_*sin_phi_*sin_phi_))], default=numpy.nan)
+        _c99 = ka_*r_
+        _c100 = 6*signa_
+        _c101 = (2/3)*alpha
+        ub2u_ = numpy.select([numpy.equal(modea_, 1),numpy.equal(modea_, 2),numpy.equal(modea_, 5),numpy.equal(modea_, 6),True], [-signa_,0,-_c101*(_c100*_c99*sin_phi_**2 - 3*_c99*signa_),0,-_c101*(-_c100*sin_phi_ + 4*signa_*(sin_phi_*sin_phi_*sin_phi_))], default=numpy.nan)
         umag_ = numpy.maximum(abs(cos_th_*ub2u_ + sin_th_*ub1u_)/ga2_, abs(cos_th_*ub1u_ - sin_th_*ub2u_)/ga1_)
         sig0_ = numpy.select([numpy.logical_and(numpy.greater(u_max, 0), numpy.greater(umag_, 0)),True], [numpy.minimum(speeda_, u_max/umag_),speeda_], default=numpy.nan)
         sraw_ = taua_/dt
@@ -2761,21 +2805,21 @@ def crosschain_digital_step_gpi(x, m, t, alpha, dt, tol, u_max, u_min, theta, th
         smin_ = numpy.select([numpy.logical_and(numpy.greater(u_min, 0), numpy.greater(umag_, 0)),True], [numpy.minimum(sig0_, u_min/umag_),0], default=numpy.nan)
         sig_ = numpy.select([numpy.greater(smin_, abs(sig1_)),True], [smin_*numpy.select([numpy.greater_equal(sig1_, 0),True], [1,-1], default=numpy.nan),sig1_], default=numpy.nan)
         dpsi_ = numpy.select([numpy.equal(modea_, 5),True], [dt*ka_*sig_*signa_,0], default=numpy.nan)
-        _c99 = phi_ - pseta_
-        perr_ = numpy.select([numpy.logical_or(numpy.logical_or(numpy.equal(modea_, 3), numpy.equal(modea_, 4)), numpy.equal(modea_, 7)),True], [numpy.arctan2(-numpy.sin(_c99), -numpy.cos(_c99)),0], default=numpy.nan)
+        _c102 = phi_ - pseta_
+        perr_ = numpy.select([numpy.logical_or(numpy.logical_or(numpy.equal(modea_, 3), numpy.equal(modea_, 4)), numpy.equal(modea_, 7)),True], [numpy.arctan2(-numpy.sin(_c102), -numpy.cos(_c102)),0], default=numpy.nan)
         dband_ = numpy.maximum(1/2000, 6*sighat_/numpy.maximum(r_, tol))
         mu2h_ = -numpy.maximum(-1, numpy.minimum(1, ((1/2)*perr_ - 1/2*numpy.maximum(-dband_, numpy.minimum(dband_, perr_)))/dt))
         phim_ = phi_ + (1/2)*numpy.select([numpy.equal(modea_, 5),True], [dpsi_,dt*mu2h_], default=numpy.nan)
-        _c100 = r_*numpy.sin(phim_)
-        ubf1_ = numpy.select([numpy.equal(modea_, 5),numpy.logical_or(numpy.logical_or(numpy.equal(modea_, 3), numpy.equal(modea_, 4)), numpy.equal(modea_, 7)),True], [-_c100*ka_*sig_*signa_,-_c100*mu2h_ + sig_*signa_*numpy.cos(phim_)**2,sig_*ub1u_], default=numpy.nan)
-        _c101 = sig_*signa_
-        _c102 = ka_*r_
-        _c103 = numpy.sin(phim_)
-        _c104 = _c103**2
-        _c105 = 6*_c101
-        _c106 = (2/3)*alpha
-        _c107 = mu2h_*r_
-        ubf2_ = numpy.select([numpy.equal(modea_, 5),numpy.logical_or(numpy.logical_or(numpy.equal(modea_, 3), numpy.equal(modea_, 4)), numpy.equal(modea_, 7)),True], [-_c106*(-3*_c101*_c102 + _c102*_c104*_c105),-_c106*(4*_c101*(_c103*_c103*_c103) - _c103*_c105 + 6*_c104*_c107 - 3*_c107),sig_*ub2u_], default=numpy.nan)
+        _c103 = r_*numpy.sin(phim_)
+        ubf1_ = numpy.select([numpy.equal(modea_, 5),numpy.logical_or(numpy.logical_or(numpy.equal(modea_, 3), numpy.equal(modea_, 4)), numpy.equal(modea_, 7)),True], [-_c103*ka_*sig_*signa_,-_c103*mu2h_ + sig_*signa_*numpy.cos(phim_)**2,sig_*ub1u_], default=numpy.nan)
+        _c104 = sig_*signa_
+        _c105 = ka_*r_
+        _c106 = numpy.sin(phim_)
+        _c107 = _c106**2
+        _c108 = 6*_c104
+        _c109 = (2/3)*alpha
+        _c110 = mu2h_*r_
+        ubf2_ = numpy.select([numpy.equal(modea_, 5),numpy.logical_or(numpy.logical_or(numpy.equal(modea_, 3), numpy.equal(modea_, 4)), numpy.equal(modea_, 7)),True], [-_c109*(-3*_c104*_c105 + _c105*_c107*_c108),-_c109*(4*_c104*(_c106*_c106*_c106) - _c106*_c108 + 6*_c107*_c110 - 3*_c110),sig_*ub2u_], default=numpy.nan)
         u1r_ = cos_th_*ubf1_ - sin_th_*ubf2_
         u2r_ = cos_th_*ubf2_ + sin_th_*ubf1_
         lagr_ = numpy.select([numpy.greater(lag, 0),True], [lag*(1 - numpy.exp(-dt/lag))/dt,0], default=numpy.nan)
@@ -2784,24 +2828,24 @@ def crosschain_digital_step_gpi(x, m, t, alpha, dt, tol, u_max, u_min, theta, th
         snt1_ = (-ba1_ + cmd1_)/ga1_
         cmd2_ = (-lagr_*m47 + u2r_)/(1 - lagr_)
         snt2_ = (-ba2_ + cmd2_)/ga2_
-        _c108 = numpy.maximum(abs(snt1_), abs(snt2_))
-        clamp_ = numpy.select([numpy.logical_and(numpy.greater(_c108, u_max), numpy.greater(u_max, 0)),True], [numpy.minimum(1, u_max/_c108),1], default=numpy.nan)
+        _c111 = numpy.maximum(abs(snt1_), abs(snt2_))
+        clamp_ = numpy.select([numpy.logical_and(numpy.greater(_c111, u_max), numpy.greater(u_max, 0)),True], [numpy.minimum(1, u_max/_c111),1], default=numpy.nan)
         u1o_ = numpy.select([numpy.greater(term_, 1/2),True], [0,clamp_*snt1_], default=numpy.nan)
         u2o_ = numpy.select([numpy.greater(term_, 1/2),True], [0,clamp_*snt2_], default=numpy.nan)
         cout1_ = ba1_ + ga1_*u1o_
         cout2_ = ba2_ + ga2_*u2o_
         modeo_ = numpy.select([numpy.greater(term_, 1/2),True], [0,modea_], default=numpy.nan)
-        _c109 = numpy.greater(over_, 1/2)
-        _c110 = numpy.equal(started_b_, 0)
-        _c111 = numpy.logical_or(_c110, numpy.greater(cycend_, 1/2))
-        _c112 = numpy.less_equal(over_, 1/2)
-        _c113 = numpy.greater(steer1_, 1/2)
-        _c114 = numpy.equal(nmode_, 7)
-        _c115 = numpy.not_equal(cyclen_, m4)
-        _c116 = numpy.logical_and(numpy.less(need1_, 1/2), numpy.logical_or(_c113, numpy.greater_equal(ez_, abs(z1eff_))))
-        _c117 = numpy.greater(steer2_, 1/2)
-        _c118 = 1 - lagr_
-        _out = numpy.broadcast_arrays(u1o_, u2o_, 1, th_, modeo_, statuso_, cyclen_, targeta_, speeda_, signa_, dpsi_ + numpy.select([_c109,True], [psi0_,psiu_], default=numpy.nan), m9 + numpy.select([numpy.logical_and(numpy.equal(started_b_, 1), numpy.not_equal(m2, modeo_)),True], [1,0], default=numpy.nan), numpy.select([_c111,True], [size_,m10], default=numpy.nan), ka_, rmaxn_, numpy.select([_c112,_c113,numpy.logical_or(numpy.logical_or(numpy.logical_or(_c114, _c115), _c116), numpy.equal(nmode_, 3)),True], [m13,-1,0,choice_ + 1], default=numpy.nan), numpy.select([_c112,_c117,numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.logical_or(_c114, _c115), numpy.logical_not(_c116)), numpy.equal(nmode_, 4)), numpy.logical_and(numpy.less(need2_, 1/2), numpy.logical_or(_c117, numpy.greater_equal(ez_, abs(z2_))))),True], [m14,-1,0,grow2_ + 1], default=numpy.nan), dt*abs(sig_) + numpy.select([_c109,True], [0,m15], default=numpy.nan), numpy.select([_c109,True], [tau0_,m16], default=numpy.nan), numpy.select([_c109,True], [0,m17], default=numpy.nan) + 1, land_ + numpy.select([_c109,True], [0,m18], default=numpy.nan), arrivea_, pseta_, numpy.select([_c110,True], [size_,m21], default=numpy.nan), numpy.select([_c109,True], [nstall_,m22], default=numpy.nan), m23 + numpy.select([_c109,True], [1,0], default=numpy.nan), (_c118*cout1_ - ba1_ + lagr_*m46)/ga1_, (_c118*cout2_ - ba2_ + lagr_*m47)/ga2_, m24, m25, m26, m27, t, x1, x2, saa1n_, sa1n_, s111n_, sxa1n_, sx1n_, saa2n_, sa2n_, s112n_, sxa2n_, sx2n_, see1n_, see2n_, nsamp_, cout1_ + lage_*(-cout1_ + m46), cout2_ + lage_*(-cout2_ + m47), ga1_ - 1, ba1_, ga2_ - 1, ba2_, numpy.select([_c111,numpy.logical_not(numpy.logical_or(numpy.equal(modea_, 1), numpy.equal(modea_, 2))),True], [0,1,m52], default=numpy.nan), numpy.select([_c109,True], [npend_,m53], default=numpy.nan), m54 + numpy.select([numpy.logical_and(_c109, numpy.greater(npend_, 1/2)),True], [1,0], default=numpy.nan), numpy.select([_c109,True], [nnoise_,m55], default=numpy.nan), e1n_, e2n_, nc0_, nc1_, numpy.select([numpy.logical_and(_c109, numpy.less_equal(stop_, 1/2)),_c109,True], [0,m60 + 1,m60], default=numpy.nan), 0.0 * x1 + 0.0 * m0 + 0.0 * t + 0.0 * alpha + 0.0 * dt + 0.0 * tol + 0.0 * u_max + 0.0 * u_min + 0.0 * theta_in + 0.0 * theta_fixed + 0.0 * direction + 0.0 * d2_point + 0.0 * delay + 0.0 * lag)[:-1]
+        _c112 = numpy.greater(over_, 1/2)
+        _c113 = numpy.equal(started_b_, 0)
+        _c114 = numpy.logical_or(_c113, numpy.greater(cycend_, 1/2))
+        _c115 = numpy.less_equal(over_, 1/2)
+        _c116 = numpy.greater(steer1_, 1/2)
+        _c117 = numpy.equal(nmode_, 7)
+        _c118 = numpy.not_equal(cyclen_, m4)
+        _c119 = numpy.logical_and(numpy.less(need1_, 1/2), numpy.logical_or(_c116, numpy.greater_equal(ez_, abs(z1eff_))))
+        _c120 = numpy.greater(steer2_, 1/2)
+        _c121 = 1 - lagr_
+        _out = numpy.broadcast_arrays(u1o_, u2o_, 1, th_, modeo_, statuso_, cyclen_, targeta_, speeda_, signa_, dpsi_ + numpy.select([_c112,True], [psi0_,psiu_], default=numpy.nan), m9 + numpy.select([numpy.logical_and(numpy.equal(started_b_, 1), numpy.not_equal(m2, modeo_)),True], [1,0], default=numpy.nan), numpy.select([_c114,True], [size_,m10], default=numpy.nan), ka_, rmaxn_, numpy.select([_c115,_c116,numpy.logical_or(numpy.logical_or(numpy.logical_or(_c117, _c118), _c119), numpy.equal(nmode_, 3)),True], [m13,-1,0,choice_ + 1], default=numpy.nan), numpy.select([_c115,_c120,numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.logical_or(_c117, _c118), numpy.logical_not(_c119)), numpy.equal(nmode_, 4)), numpy.logical_and(numpy.less(need2_, 1/2), numpy.logical_or(_c120, numpy.greater_equal(ez_, abs(z2_))))),True], [m14,-1,0,grow2_ + 1], default=numpy.nan), dt*abs(sig_) + numpy.select([_c112,True], [0,m15], default=numpy.nan), numpy.select([_c112,True], [tau0_,m16], default=numpy.nan), numpy.select([_c112,True], [0,m17], default=numpy.nan) + 1, land_ + numpy.select([_c112,True], [0,m18], default=numpy.nan), arrivea_, pseta_, numpy.select([_c113,True], [size_,m21], default=numpy.nan), numpy.select([_c112,True], [nstall_,m22], default=numpy.nan), m23 + numpy.select([_c112,True], [1,0], default=numpy.nan), (_c121*cout1_ - ba1_ + lagr_*m46)/ga1_, (_c121*cout2_ - ba2_ + lagr_*m47)/ga2_, m24, m25, m26, m27, t, x1, x2, saa1n_, sa1n_, s111n_, sxa1n_, sx1n_, saa2n_, sa2n_, s112n_, sxa2n_, sx2n_, see1n_, see2n_, nsamp_, cout1_ + lage_*(-cout1_ + m46), cout2_ + lage_*(-cout2_ + m47), ga1_ - 1, ba1_, ga2_ - 1, ba2_, numpy.select([_c114,numpy.logical_not(numpy.logical_or(numpy.equal(modea_, 1), numpy.equal(modea_, 2))),True], [0,1,m52], default=numpy.nan), numpy.select([_c112,True], [npend_,m53], default=numpy.nan), m54 + numpy.select([numpy.logical_and(_c112, numpy.greater(npend_, 1/2)),True], [1,0], default=numpy.nan), numpy.select([_c112,True], [nnoise_,m55], default=numpy.nan), e1n_, e2n_, nc0_, nc1_, numpy.select([numpy.logical_and(_c112, numpy.less_equal(stop_, 1/2)),_c112,True], [0,m60 + 1,m60], default=numpy.nan), 0.0 * x1 + 0.0 * m0 + 0.0 * t + 0.0 * alpha + 0.0 * dt + 0.0 * tol + 0.0 * u_max + 0.0 * u_min + 0.0 * theta_in + 0.0 * theta_fixed + 0.0 * direction + 0.0 * d2_point + 0.0 * delay + 0.0 * lag)[:-1]
         return numpy.stack(_out, axis=-1).reshape(_out[0].shape + (63,))
 
 

@@ -428,44 +428,52 @@ def crosschain_law_g0(x, alpha, theta, eps_phi, eps_r, eps_z, direction, d2_poin
     costd_ = r_ + (_div((3/16)*abs(z2_), ((alpha*alpha)*(r_*r_))) if (r_ > 0.0) else inf) + (abs(_c13*d2_point - psi_) if (d2_point != 0.0) else (_c15 if (_c13 < _c14) else -_c15))
     costgd_ = (-r_ + 2.0*rg_ + (_div((3/16)*abs(z2_), ((alpha*alpha)*(rg_*rg_))) if (rg_ > 0.0) else inf) + abs(psi_) + (1/2)*pi if (rg_ > (1000000001/1000000000)*r_) else inf)
     grow2_ = (1.0 if (costd_ > costgd_) else 0.0)
+    _c16 = cos(phi_)
+    _c17 = 2.2204460492503131e-16*abs(x1) + 2.2204460492503131e-16*abs(x2)
+    _c18 = sin(phi_)
+    _c19 = alpha*r_
+    phinum_ = (_c16*_c16)*_c17*r_ + _c17*abs(_c16*d_ + (10/3)*(_c18*_c18*_c18)*_c19 - 6.0*_c18*_c19) + 2.2204460492503131e-16*(abs(xb3) + abs(xb1*xb2))*abs(_c16)
+    _c20 = ((_t5 := cos(phi_))*_t5)
+    phiden_ = 4.0*alpha*(r_*r_)*(_c20 + (2/3)*((_t6 := _c20 + (-1.0))*_t6))
+    epsphi_ = (eps_phi if (phinum_ <= eps_phi*phiden_) else (9.9999999999999995e-7 if (phinum_ >= 9.9999999999999995e-7*phiden_) else _div(phinum_, phiden_)))
     branch_ = (1.0 if (xb4 >= 0.0) else (-1.0))
     phifar_ = pi*branch_
-    _c16 = alpha*(r_*r_*r_)
-    _c17 = cos(phifar_)
-    _c18 = _c16*sin(phifar_)
-    z1far_ = -3/2*_c16*phifar_ - 1/3*(_c17*_c17*_c17)*_c18 - 1/6*_c17*_c18 + xb4
-    z1eff_ = (z1far_ if (abs(psi_) >= pi - eps_phi) else z1_)
-    _c19 = sin(phifar_)
-    g1far_ = -1/2*alpha*(r_*r_)*(2.0*(_c19*_c19*_c19*_c19*_c19) - 5.0*(_c19*_c19*_c19) + 3.0*_c19 + 9.0*phifar_*cos(phifar_))
-    _c20 = sin(phi_)
-    g2_ = -8/15*(alpha*alpha)*(r_*r_)*(4.0*(_c20*_c20*_c20*_c20*_c20*_c20) - 12.0*(_c20*_c20*_c20*_c20) + 27.0*(_c20*_c20) + 9.0*cos(phi_) + (-9.0))
-    _c21 = (abs(xb1) <= eps_r)
-    _c22 = abs(z1eff_)
-    _c23 = (_c22 <= eps_z)
-    _c24 = abs(z2_)
-    _c25 = (_c24 <= eps_z)
-    _c26 = (abs(xb3) <= sqrt(eps_r)*sqrt(eps_z))
-    _c27 = abs(psi_)
-    _c28 = (_c27 <= eps_phi)
-    _c29 = (_c22 > eps_z)
-    _c30 = (_c24 > eps_z)
-    _c31 = (1/2)*pi
-    mode_ = ((0.0 if (eps_r >= abs(xb2)) else 1.0) if (_c21 and _c23 and _c25 and _c26) else (6.0 if (_c21 and _c26) else (2.0 if (_c23 and _c25 and _c28) else (7.0 if (_c28 and ((_c29 and (choice_ == 2.0)) or (_c23 and _c30 and (grow2_ == 1.0)))) else (3.0 if (_c29 and (choice_ != 2.0) and (_c27 >= pi - eps_phi)) else (4.0 if (_c23 and _c30 and (((d2_point == 0.0) and (eps_phi >= abs(_c27 - _c31))) or ((d2_point != 0.0) and (eps_phi >= abs(_c31*d2_point - psi_))))) else 5.0))))))
-    _c32 = (1.0 if (cos(phi_) >= 0.0) else (-1.0))
-    mu1_ = (-_c32 if (mode_ == 2.0) else (-(1.0 if (g1far_*z1far_ >= 0.0) else (-1.0)) if (mode_ == 3.0) else (-(1.0 if (g2_*z2_ >= 0.0) else (-1.0)) if (mode_ == 4.0) else (_c32 if (mode_ == 7.0) else 0.0))))
-    _c33 = abs(psi_)
-    _c34 = (1.0 if (psi_ >= 0.0) else (-1.0))
-    _c35 = -_c34
+    _c21 = alpha*(r_*r_*r_)
+    _c22 = cos(phifar_)
+    _c23 = _c21*sin(phifar_)
+    z1far_ = -3/2*_c21*phifar_ - 1/3*(_c22*_c22*_c22)*_c23 - 1/6*_c22*_c23 + xb4
+    z1eff_ = (z1far_ if (abs(psi_) >= pi - epsphi_) else z1_)
+    _c24 = sin(phifar_)
+    g1far_ = -1/2*alpha*(r_*r_)*(2.0*(_c24*_c24*_c24*_c24*_c24) - 5.0*(_c24*_c24*_c24) + 3.0*_c24 + 9.0*phifar_*cos(phifar_))
+    _c25 = sin(phi_)
+    g2_ = -8/15*(alpha*alpha)*(r_*r_)*(4.0*(_c25*_c25*_c25*_c25*_c25*_c25) - 12.0*(_c25*_c25*_c25*_c25) + 27.0*(_c25*_c25) + 9.0*cos(phi_) + (-9.0))
+    _c26 = (abs(xb1) <= eps_r)
+    _c27 = abs(z1eff_)
+    _c28 = (_c27 <= eps_z)
+    _c29 = abs(z2_)
+    _c30 = (_c29 <= eps_z)
+    _c31 = (abs(xb3) <= sqrt(eps_r)*sqrt(eps_z))
+    _c32 = abs(psi_)
+    _c33 = (_c32 <= epsphi_)
+    _c34 = (_c27 > eps_z)
+    _c35 = (_c29 > eps_z)
     _c36 = (1/2)*pi
-    mu2_ = ((-branch_ if (_c33 >= pi - eps_phi) else ((_c35 if (choice_ == 2.0) else (snear_ if (choice_ == 0.0) else scon_)) if (eps_z < abs(z1eff_)) else ((_c35 if (grow2_ == 1.0) else ((1.0 if (_c36*d2_point - psi_ >= 0.0) else (-1.0)) if (d2_point != 0.0) else (_c35 if (_c33 > _c36) else _c34))) if (eps_z < abs(z2_)) else _c35))) if (mode_ == 5.0) else 0.0)
-    ub1_ = (0.0 if (mode_ == 1.0) else (1.0 if (mode_ == 6.0) else (0.0 if (mode_ == 0.0) else mu1_*((_t5 := cos(phi_))*_t5) - mu2_*r_*sin(phi_))))
-    _c37 = mu2_*r_
-    _c38 = sin(phi_)
-    ub2_ = (-(1.0 if (xb2 >= 0.0) else (-1.0)) if (mode_ == 1.0) else (0.0 if ((mode_ == 0.0) or (mode_ == 6.0)) else -2/3*alpha*(6.0*_c37*(_c38*_c38) - 3.0*_c37 + 4.0*(_c38*_c38*_c38)*mu1_ - 6.0*_c38*mu1_)))
-    _c39 = (mode_ == 6.0)
-    _c40 = cos(theta)
-    _c41 = sin(theta)
-    return ((0.0 if (mode_ == 0.0) else (1.0 if (mode_ == 1.0) else (2.0 if (mode_ == 2.0) else (3.0 if ((mode_ == 3.0) or (mode_ == 4.0) or (mode_ == 5.0)) else (4.0 if _c39 else (3.0 if (mode_ == 7.0) else nan)))))), mode_, mu1_, mu2_, _c40*ub1_ - _c41*ub2_, _c40*ub2_ + _c41*ub1_, (pi*branch_ if (abs(psi_) >= pi - eps_phi) else psi_), r_, d_, z1eff_, z2_, branch_, (((2/3)*abs(xb4)/(pi*alpha) + (3/16)*abs(xb5)/(alpha*alpha))**(1/3) if _c39 else rg_))
+    mode_ = ((0.0 if (eps_r >= abs(xb2)) else 1.0) if (_c26 and _c28 and _c30 and _c31) else (6.0 if (_c26 and _c31) else (2.0 if (_c28 and _c30 and _c33) else (7.0 if (_c33 and ((_c34 and (choice_ == 2.0)) or (_c28 and _c35 and (grow2_ == 1.0)))) else (3.0 if (_c34 and (choice_ != 2.0) and (_c32 >= pi - epsphi_)) else (4.0 if (_c28 and _c35 and (((d2_point == 0.0) and (epsphi_ >= abs(_c32 - _c36))) or ((d2_point != 0.0) and (epsphi_ >= abs(_c36*d2_point - psi_))))) else 5.0))))))
+    _c37 = (1.0 if (cos(phi_) >= 0.0) else (-1.0))
+    mu1_ = (-_c37 if (mode_ == 2.0) else (-(1.0 if (g1far_*z1far_ >= 0.0) else (-1.0)) if (mode_ == 3.0) else (-(1.0 if (g2_*z2_ >= 0.0) else (-1.0)) if (mode_ == 4.0) else (_c37 if (mode_ == 7.0) else 0.0))))
+    _c38 = abs(psi_)
+    _c39 = (1.0 if (psi_ >= 0.0) else (-1.0))
+    _c40 = -_c39
+    _c41 = (1/2)*pi
+    mu2_ = ((-branch_ if (_c38 >= pi - epsphi_) else ((_c40 if (choice_ == 2.0) else (snear_ if (choice_ == 0.0) else scon_)) if (eps_z < abs(z1eff_)) else ((_c40 if (grow2_ == 1.0) else ((1.0 if (_c41*d2_point - psi_ >= 0.0) else (-1.0)) if (d2_point != 0.0) else (_c40 if (_c38 > _c41) else _c39))) if (eps_z < abs(z2_)) else _c40))) if (mode_ == 5.0) else 0.0)
+    ub1_ = (0.0 if (mode_ == 1.0) else (1.0 if (mode_ == 6.0) else (0.0 if (mode_ == 0.0) else mu1_*((_t7 := cos(phi_))*_t7) - mu2_*r_*sin(phi_))))
+    _c42 = mu2_*r_
+    _c43 = sin(phi_)
+    ub2_ = (-(1.0 if (xb2 >= 0.0) else (-1.0)) if (mode_ == 1.0) else (0.0 if ((mode_ == 0.0) or (mode_ == 6.0)) else -2/3*alpha*(6.0*_c42*(_c43*_c43) - 3.0*_c42 + 4.0*(_c43*_c43*_c43)*mu1_ - 6.0*_c43*mu1_)))
+    _c44 = (mode_ == 6.0)
+    _c45 = cos(theta)
+    _c46 = sin(theta)
+    return ((0.0 if (mode_ == 0.0) else (1.0 if (mode_ == 1.0) else (2.0 if (mode_ == 2.0) else (3.0 if ((mode_ == 3.0) or (mode_ == 4.0) or (mode_ == 5.0)) else (4.0 if _c44 else (3.0 if (mode_ == 7.0) else nan)))))), mode_, mu1_, mu2_, _c45*ub1_ - _c46*ub2_, _c45*ub2_ + _c46*ub1_, (pi*branch_ if (abs(psi_) >= pi - epsphi_) else psi_), r_, d_, z1eff_, z2_, branch_, (((2/3)*abs(xb4)/(pi*alpha) + (3/16)*abs(xb5)/(alpha*alpha))**(1/3) if _c44 else rg_))
 
 
 def crosschain_feedback_g0(x, alpha, theta, eps_phi, eps_r, eps_z, direction, d2_point):
@@ -736,46 +744,54 @@ def crosschain_law_gpi(x, alpha, theta, eps_phi, eps_r, eps_z, direction, d2_poi
     costd_ = r_ + (_div((3/16)*abs(z2_), ((alpha*alpha)*(r_*r_))) if (r_ > 0.0) else inf) + (abs(_c14*d2_point - psi_) if (d2_point != 0.0) else (_c16 if (_c14 < _c15) else -_c16))
     costgd_ = (-r_ + 2.0*rg_ + (_div((3/16)*abs(z2_), ((alpha*alpha)*(rg_*rg_))) if (rg_ > 0.0) else inf) + abs(psi_) + (1/2)*pi if (rg_ > (1000000001/1000000000)*r_) else inf)
     grow2_ = (1.0 if (costd_ > costgd_) else 0.0)
+    _c17 = cos(phi_)
+    _c18 = 2.2204460492503131e-16*abs(x1) + 2.2204460492503131e-16*abs(x2)
+    _c19 = sin(phi_)
+    _c20 = alpha*r_
+    phinum_ = (_c17*_c17)*_c18*r_ + _c18*abs(_c17*d_ + (10/3)*(_c19*_c19*_c19)*_c20 - 6.0*_c19*_c20) + 2.2204460492503131e-16*(abs(xb3) + abs(xb1*xb2))*abs(_c17)
+    _c21 = ((_t5 := cos(phi_))*_t5)
+    phiden_ = 4.0*alpha*(r_*r_)*(_c21 + (2/3)*((_t6 := _c21 + (-1.0))*_t6))
+    epsphi_ = (eps_phi if (phinum_ <= eps_phi*phiden_) else (9.9999999999999995e-7 if (phinum_ >= 9.9999999999999995e-7*phiden_) else _div(phinum_, phiden_)))
     branch_ = (1.0 if (xb4 >= 0.0) else (-1.0))
     phifar_ = pi*branch_ - pi
-    _c17 = alpha*(r_*r_*r_)
-    _c18 = (3/2)*_c17
-    _c19 = cos(phifar_)
-    _c20 = _c17*sin(phifar_)
-    z1far_ = -_c18*phifar_ - pi*_c18 - 1/3*(_c19*_c19*_c19)*_c20 - 1/6*_c19*_c20 + xb4
-    z1eff_ = (z1far_ if (abs(psi_) >= pi - eps_phi) else z1_)
-    _c21 = sin(phifar_)
-    _c22 = 9.0*cos(phifar_)
-    g1far_ = -1/2*alpha*(r_*r_)*(2.0*(_c21*_c21*_c21*_c21*_c21) - 5.0*(_c21*_c21*_c21) + 3.0*_c21 + _c22*phifar_ + pi*_c22)
-    _c23 = sin(phi_)
-    g2_ = (8/15)*(alpha*alpha)*(r_*r_)*(-4.0*(_c23*_c23*_c23*_c23*_c23*_c23) + 12.0*(_c23*_c23*_c23*_c23) - 27.0*(_c23*_c23) + 9.0*cos(phi_) + 9.0)
-    _c24 = (abs(xb1) <= eps_r)
-    _c25 = abs(z1eff_)
-    _c26 = (_c25 <= eps_z)
-    _c27 = abs(z2_)
-    _c28 = (_c27 <= eps_z)
-    _c29 = (abs(xb3) <= sqrt(eps_r)*sqrt(eps_z))
-    _c30 = abs(psi_)
-    _c31 = (_c30 <= eps_phi)
-    _c32 = (_c25 > eps_z)
-    _c33 = (_c27 > eps_z)
-    _c34 = (1/2)*pi
-    mode_ = ((0.0 if (eps_r >= abs(xb2)) else 1.0) if (_c24 and _c26 and _c28 and _c29) else (6.0 if (_c24 and _c29) else (2.0 if (_c26 and _c28 and _c31) else (7.0 if (_c31 and ((_c32 and (choice_ == 2.0)) or (_c26 and _c33 and (grow2_ == 1.0)))) else (3.0 if (_c32 and (choice_ != 2.0) and (_c30 >= pi - eps_phi)) else (4.0 if (_c26 and _c33 and (((d2_point == 0.0) and (eps_phi >= abs(_c30 - _c34))) or ((d2_point != 0.0) and (eps_phi >= abs(_c34*d2_point - psi_))))) else 5.0))))))
-    _c35 = (1.0 if (cos(phi_) >= 0.0) else (-1.0))
-    mu1_ = (-_c35 if (mode_ == 2.0) else (-(1.0 if (g1far_*z1far_ >= 0.0) else (-1.0)) if (mode_ == 3.0) else (-(1.0 if (g2_*z2_ >= 0.0) else (-1.0)) if (mode_ == 4.0) else (_c35 if (mode_ == 7.0) else 0.0))))
-    _c36 = abs(psi_)
-    _c37 = (1.0 if (psi_ >= 0.0) else (-1.0))
-    _c38 = -_c37
+    _c22 = alpha*(r_*r_*r_)
+    _c23 = (3/2)*_c22
+    _c24 = cos(phifar_)
+    _c25 = _c22*sin(phifar_)
+    z1far_ = -_c23*phifar_ - pi*_c23 - 1/3*(_c24*_c24*_c24)*_c25 - 1/6*_c24*_c25 + xb4
+    z1eff_ = (z1far_ if (abs(psi_) >= pi - epsphi_) else z1_)
+    _c26 = sin(phifar_)
+    _c27 = 9.0*cos(phifar_)
+    g1far_ = -1/2*alpha*(r_*r_)*(2.0*(_c26*_c26*_c26*_c26*_c26) - 5.0*(_c26*_c26*_c26) + 3.0*_c26 + _c27*phifar_ + pi*_c27)
+    _c28 = sin(phi_)
+    g2_ = (8/15)*(alpha*alpha)*(r_*r_)*(-4.0*(_c28*_c28*_c28*_c28*_c28*_c28) + 12.0*(_c28*_c28*_c28*_c28) - 27.0*(_c28*_c28) + 9.0*cos(phi_) + 9.0)
+    _c29 = (abs(xb1) <= eps_r)
+    _c30 = abs(z1eff_)
+    _c31 = (_c30 <= eps_z)
+    _c32 = abs(z2_)
+    _c33 = (_c32 <= eps_z)
+    _c34 = (abs(xb3) <= sqrt(eps_r)*sqrt(eps_z))
+    _c35 = abs(psi_)
+    _c36 = (_c35 <= epsphi_)
+    _c37 = (_c30 > eps_z)
+    _c38 = (_c32 > eps_z)
     _c39 = (1/2)*pi
-    mu2_ = ((-branch_ if (_c36 >= pi - eps_phi) else ((_c38 if (choice_ == 2.0) else (snear_ if (choice_ == 0.0) else scon_)) if (eps_z < abs(z1eff_)) else ((_c38 if (grow2_ == 1.0) else ((1.0 if (_c39*d2_point - psi_ >= 0.0) else (-1.0)) if (d2_point != 0.0) else (_c38 if (_c36 > _c39) else _c37))) if (eps_z < abs(z2_)) else _c38))) if (mode_ == 5.0) else 0.0)
-    ub1_ = (0.0 if (mode_ == 1.0) else ((-1.0) if (mode_ == 6.0) else (0.0 if (mode_ == 0.0) else mu1_*((_t5 := cos(phi_))*_t5) - mu2_*r_*sin(phi_))))
-    _c40 = mu2_*r_
-    _c41 = sin(phi_)
-    ub2_ = (-(1.0 if (xb2 >= 0.0) else (-1.0)) if (mode_ == 1.0) else (0.0 if ((mode_ == 0.0) or (mode_ == 6.0)) else -2/3*alpha*(6.0*_c40*(_c41*_c41) - 3.0*_c40 + 4.0*(_c41*_c41*_c41)*mu1_ - 6.0*_c41*mu1_)))
-    _c42 = (mode_ == 6.0)
-    _c43 = cos(theta)
-    _c44 = sin(theta)
-    return ((0.0 if (mode_ == 0.0) else (1.0 if (mode_ == 1.0) else (2.0 if (mode_ == 2.0) else (3.0 if ((mode_ == 3.0) or (mode_ == 4.0) or (mode_ == 5.0)) else (4.0 if _c42 else (3.0 if (mode_ == 7.0) else nan)))))), mode_, mu1_, mu2_, _c43*ub1_ - _c44*ub2_, _c43*ub2_ + _c44*ub1_, (pi*branch_ if (abs(psi_) >= pi - eps_phi) else psi_), r_, d_, z1eff_, z2_, branch_, (((2/3)*abs(xb4)/(pi*alpha) + (3/16)*abs(xb5)/(alpha*alpha))**(1/3) if _c42 else rg_))
+    mode_ = ((0.0 if (eps_r >= abs(xb2)) else 1.0) if (_c29 and _c31 and _c33 and _c34) else (6.0 if (_c29 and _c34) else (2.0 if (_c31 and _c33 and _c36) else (7.0 if (_c36 and ((_c37 and (choice_ == 2.0)) or (_c31 and _c38 and (grow2_ == 1.0)))) else (3.0 if (_c37 and (choice_ != 2.0) and (_c35 >= pi - epsphi_)) else (4.0 if (_c31 and _c38 and (((d2_point == 0.0) and (epsphi_ >= abs(_c35 - _c39))) or ((d2_point != 0.0) and (epsphi_ >= abs(_c39*d2_point - psi_))))) else 5.0))))))
+    _c40 = (1.0 if (cos(phi_) >= 0.0) else (-1.0))
+    mu1_ = (-_c40 if (mode_ == 2.0) else (-(1.0 if (g1far_*z1far_ >= 0.0) else (-1.0)) if (mode_ == 3.0) else (-(1.0 if (g2_*z2_ >= 0.0) else (-1.0)) if (mode_ == 4.0) else (_c40 if (mode_ == 7.0) else 0.0))))
+    _c41 = abs(psi_)
+    _c42 = (1.0 if (psi_ >= 0.0) else (-1.0))
+    _c43 = -_c42
+    _c44 = (1/2)*pi
+    mu2_ = ((-branch_ if (_c41 >= pi - epsphi_) else ((_c43 if (choice_ == 2.0) else (snear_ if (choice_ == 0.0) else scon_)) if (eps_z < abs(z1eff_)) else ((_c43 if (grow2_ == 1.0) else ((1.0 if (_c44*d2_point - psi_ >= 0.0) else (-1.0)) if (d2_point != 0.0) else (_c43 if (_c41 > _c44) else _c42))) if (eps_z < abs(z2_)) else _c43))) if (mode_ == 5.0) else 0.0)
+    ub1_ = (0.0 if (mode_ == 1.0) else ((-1.0) if (mode_ == 6.0) else (0.0 if (mode_ == 0.0) else mu1_*((_t7 := cos(phi_))*_t7) - mu2_*r_*sin(phi_))))
+    _c45 = mu2_*r_
+    _c46 = sin(phi_)
+    ub2_ = (-(1.0 if (xb2 >= 0.0) else (-1.0)) if (mode_ == 1.0) else (0.0 if ((mode_ == 0.0) or (mode_ == 6.0)) else -2/3*alpha*(6.0*_c45*(_c46*_c46) - 3.0*_c45 + 4.0*(_c46*_c46*_c46)*mu1_ - 6.0*_c46*mu1_)))
+    _c47 = (mode_ == 6.0)
+    _c48 = cos(theta)
+    _c49 = sin(theta)
+    return ((0.0 if (mode_ == 0.0) else (1.0 if (mode_ == 1.0) else (2.0 if (mode_ == 2.0) else (3.0 if ((mode_ == 3.0) or (mode_ == 4.0) or (mode_ == 5.0)) else (4.0 if _c47 else (3.0 if (mode_ == 7.0) else nan)))))), mode_, mu1_, mu2_, _c48*ub1_ - _c49*ub2_, _c48*ub2_ + _c49*ub1_, (pi*branch_ if (abs(psi_) >= pi - epsphi_) else psi_), r_, d_, z1eff_, z2_, branch_, (((2/3)*abs(xb4)/(pi*alpha) + (3/16)*abs(xb5)/(alpha*alpha))**(1/3) if _c47 else rg_))
 
 
 def crosschain_feedback_gpi(x, alpha, theta, eps_phi, eps_r, eps_z, direction, d2_point):
@@ -1090,47 +1106,55 @@ def crosschain_step_g0(x, alpha, theta, eps_phi, eps_r, eps_z, direction, d2_poi
     costd_ = r_ + (_div((3/16)*abs(z2_), ((alpha*alpha)*(r_*r_))) if (r_ > 0.0) else inf) + (abs(_c13*d2_point - psi_) if (d2_point != 0.0) else (_c15 if (_c13 < _c14) else -_c15))
     costgd_ = (-r_ + 2.0*rg_ + (_div((3/16)*abs(z2_), ((alpha*alpha)*(rg_*rg_))) if (rg_ > 0.0) else inf) + abs(psi_) + (1/2)*pi if (rg_ > (1000000001/1000000000)*r_) else inf)
     grow2_ = (1.0 if (costd_ > costgd_) else 0.0)
+    _c16 = cos(phi_)
+    _c17 = 2.2204460492503131e-16*abs(x1) + 2.2204460492503131e-16*abs(x2)
+    _c18 = sin(phi_)
+    _c19 = alpha*r_
+    phinum_ = (_c16*_c16)*_c17*r_ + _c17*abs(_c16*d_ + (10/3)*(_c18*_c18*_c18)*_c19 - 6.0*_c18*_c19) + 2.2204460492503131e-16*(abs(xb3) + abs(xb1*xb2))*abs(_c16)
+    _c20 = ((_t5 := cos(phi_))*_t5)
+    phiden_ = 4.0*alpha*(r_*r_)*(_c20 + (2/3)*((_t6 := _c20 + (-1.0))*_t6))
+    epsphi_ = (eps_phi if (phinum_ <= eps_phi*phiden_) else (9.9999999999999995e-7 if (phinum_ >= 9.9999999999999995e-7*phiden_) else _div(phinum_, phiden_)))
     branch_ = (1.0 if (xb4 >= 0.0) else (-1.0))
     phifar_ = pi*branch_
-    _c16 = alpha*(r_*r_*r_)
-    _c17 = cos(phifar_)
-    _c18 = _c16*sin(phifar_)
-    z1far_ = -3/2*_c16*phifar_ - 1/3*(_c17*_c17*_c17)*_c18 - 1/6*_c17*_c18 + xb4
-    z1eff_ = (z1far_ if (abs(psi_) >= pi - eps_phi) else z1_)
-    _c19 = sin(phifar_)
-    g1far_ = -1/2*alpha*(r_*r_)*(2.0*(_c19*_c19*_c19*_c19*_c19) - 5.0*(_c19*_c19*_c19) + 3.0*_c19 + 9.0*phifar_*cos(phifar_))
-    _c20 = sin(phi_)
-    g2_ = -8/15*(alpha*alpha)*(r_*r_)*(4.0*(_c20*_c20*_c20*_c20*_c20*_c20) - 12.0*(_c20*_c20*_c20*_c20) + 27.0*(_c20*_c20) + 9.0*cos(phi_) + (-9.0))
-    _c21 = (abs(xb1) <= eps_r)
-    _c22 = abs(z1eff_)
-    _c23 = (_c22 <= eps_z)
-    _c24 = abs(z2_)
-    _c25 = (_c24 <= eps_z)
-    _c26 = (abs(xb3) <= sqrt(eps_r)*sqrt(eps_z))
-    _c27 = abs(psi_)
-    _c28 = (_c27 <= eps_phi)
-    _c29 = (_c22 > eps_z)
-    _c30 = (_c24 > eps_z)
-    _c31 = (1/2)*pi
-    mode_ = ((0.0 if (eps_r >= abs(xb2)) else 1.0) if (_c21 and _c23 and _c25 and _c26) else (6.0 if (_c21 and _c26) else (2.0 if (_c23 and _c25 and _c28) else (7.0 if (_c28 and ((_c29 and (choice_ == 2.0)) or (_c23 and _c30 and (grow2_ == 1.0)))) else (3.0 if (_c29 and (choice_ != 2.0) and (_c27 >= pi - eps_phi)) else (4.0 if (_c23 and _c30 and (((d2_point == 0.0) and (eps_phi >= abs(_c27 - _c31))) or ((d2_point != 0.0) and (eps_phi >= abs(_c31*d2_point - psi_))))) else 5.0))))))
-    _c32 = (1.0 if (cos(phi_) >= 0.0) else (-1.0))
-    mu1_ = (-_c32 if (mode_ == 2.0) else (-(1.0 if (g1far_*z1far_ >= 0.0) else (-1.0)) if (mode_ == 3.0) else (-(1.0 if (g2_*z2_ >= 0.0) else (-1.0)) if (mode_ == 4.0) else (_c32 if (mode_ == 7.0) else 0.0))))
-    _c33 = abs(psi_)
-    _c34 = (1.0 if (psi_ >= 0.0) else (-1.0))
-    _c35 = -_c34
+    _c21 = alpha*(r_*r_*r_)
+    _c22 = cos(phifar_)
+    _c23 = _c21*sin(phifar_)
+    z1far_ = -3/2*_c21*phifar_ - 1/3*(_c22*_c22*_c22)*_c23 - 1/6*_c22*_c23 + xb4
+    z1eff_ = (z1far_ if (abs(psi_) >= pi - epsphi_) else z1_)
+    _c24 = sin(phifar_)
+    g1far_ = -1/2*alpha*(r_*r_)*(2.0*(_c24*_c24*_c24*_c24*_c24) - 5.0*(_c24*_c24*_c24) + 3.0*_c24 + 9.0*phifar_*cos(phifar_))
+    _c25 = sin(phi_)
+    g2_ = -8/15*(alpha*alpha)*(r_*r_)*(4.0*(_c25*_c25*_c25*_c25*_c25*_c25) - 12.0*(_c25*_c25*_c25*_c25) + 27.0*(_c25*_c25) + 9.0*cos(phi_) + (-9.0))
+    _c26 = (abs(xb1) <= eps_r)
+    _c27 = abs(z1eff_)
+    _c28 = (_c27 <= eps_z)
+    _c29 = abs(z2_)
+    _c30 = (_c29 <= eps_z)
+    _c31 = (abs(xb3) <= sqrt(eps_r)*sqrt(eps_z))
+    _c32 = abs(psi_)
+    _c33 = (_c32 <= epsphi_)
+    _c34 = (_c27 > eps_z)
+    _c35 = (_c29 > eps_z)
     _c36 = (1/2)*pi
-    mu2_ = ((-branch_ if (_c33 >= pi - eps_phi) else ((_c35 if (choice_ == 2.0) else (snear_ if (choice_ == 0.0) else scon_)) if (eps_z < abs(z1eff_)) else ((_c35 if (grow2_ == 1.0) else ((1.0 if (_c36*d2_point - psi_ >= 0.0) else (-1.0)) if (d2_point != 0.0) else (_c35 if (_c33 > _c36) else _c34))) if (eps_z < abs(z2_)) else _c35))) if (mode_ == 5.0) else 0.0)
-    ub1_ = (0.0 if (mode_ == 1.0) else (1.0 if (mode_ == 6.0) else (0.0 if (mode_ == 0.0) else mu1_*((_t5 := cos(phi_))*_t5) - mu2_*r_*sin(phi_))))
-    _c37 = mu2_*r_
-    _c38 = sin(phi_)
-    ub2_ = (-(1.0 if (xb2 >= 0.0) else (-1.0)) if (mode_ == 1.0) else (0.0 if ((mode_ == 0.0) or (mode_ == 6.0)) else -2/3*alpha*(6.0*_c37*(_c38*_c38) - 3.0*_c37 + 4.0*(_c38*_c38*_c38)*mu1_ - 6.0*_c38*mu1_)))
+    mode_ = ((0.0 if (eps_r >= abs(xb2)) else 1.0) if (_c26 and _c28 and _c30 and _c31) else (6.0 if (_c26 and _c31) else (2.0 if (_c28 and _c30 and _c33) else (7.0 if (_c33 and ((_c34 and (choice_ == 2.0)) or (_c28 and _c35 and (grow2_ == 1.0)))) else (3.0 if (_c34 and (choice_ != 2.0) and (_c32 >= pi - epsphi_)) else (4.0 if (_c28 and _c35 and (((d2_point == 0.0) and (epsphi_ >= abs(_c32 - _c36))) or ((d2_point != 0.0) and (epsphi_ >= abs(_c36*d2_point - psi_))))) else 5.0))))))
+    _c37 = (1.0 if (cos(phi_) >= 0.0) else (-1.0))
+    mu1_ = (-_c37 if (mode_ == 2.0) else (-(1.0 if (g1far_*z1far_ >= 0.0) else (-1.0)) if (mode_ == 3.0) else (-(1.0 if (g2_*z2_ >= 0.0) else (-1.0)) if (mode_ == 4.0) else (_c37 if (mode_ == 7.0) else 0.0))))
+    _c38 = abs(psi_)
+    _c39 = (1.0 if (psi_ >= 0.0) else (-1.0))
+    _c40 = -_c39
+    _c41 = (1/2)*pi
+    mu2_ = ((-branch_ if (_c38 >= pi - epsphi_) else ((_c40 if (choice_ == 2.0) else (snear_ if (choice_ == 0.0) else scon_)) if (eps_z < abs(z1eff_)) else ((_c40 if (grow2_ == 1.0) else ((1.0 if (_c41*d2_point - psi_ >= 0.0) else (-1.0)) if (d2_point != 0.0) else (_c40 if (_c38 > _c41) else _c39))) if (eps_z < abs(z2_)) else _c40))) if (mode_ == 5.0) else 0.0)
+    ub1_ = (0.0 if (mode_ == 1.0) else (1.0 if (mode_ == 6.0) else (0.0 if (mode_ == 0.0) else mu1_*((_t7 := cos(phi_))*_t7) - mu2_*r_*sin(phi_))))
+    _c42 = mu2_*r_
+    _c43 = sin(phi_)
+    ub2_ = (-(1.0 if (xb2 >= 0.0) else (-1.0)) if (mode_ == 1.0) else (0.0 if ((mode_ == 0.0) or (mode_ == 6.0)) else -2/3*alpha*(6.0*_c42*(_c43*_c43) - 3.0*_c42 + 4.0*(_c43*_c43*_c43)*mu1_ - 6.0*_c43*mu1_)))
     o_case_ = (0.0 if (mode_ == 0.0) else (1.0 if (mode_ == 1.0) else (2.0 if (mode_ == 2.0) else (3.0 if ((mode_ == 3.0) or (mode_ == 4.0) or (mode_ == 5.0)) else (4.0 if (mode_ == 6.0) else (3.0 if (mode_ == 7.0) else nan))))))
     o_mode_ = mode_
     o_mu1_ = mu1_
     o_mu2_ = mu2_
     o_u1_ = ub1_*cos(theta) - ub2_*sin(theta)
     o_u2_ = ub1_*sin(theta) + ub2_*cos(theta)
-    o_psi_ = (pi*branch_ if (abs(psi_) >= pi - eps_phi) else psi_)
+    o_psi_ = (pi*branch_ if (abs(psi_) >= pi - epsphi_) else psi_)
     o_r_ = r_
     o_d_ = d_
     o_z1_ = z1eff_
@@ -1139,39 +1163,39 @@ def crosschain_step_g0(x, alpha, theta, eps_phi, eps_r, eps_z, direction, d2_poi
     o_r_target_ = (((2/3)*abs(xb4)/(pi*alpha) + (3/16)*abs(xb5)/(alpha*alpha))**(1/3) if (mode_ == 6.0) else rg_)
     ph_o_ = o_psi_
     rate_r_ = abs(cos(ph_o_))
-    _c39 = sin(ph_o_)
-    g2_o_ = -8/15*(alpha*alpha)*(o_r_*o_r_)*(4.0*(_c39*_c39*_c39*_c39*_c39*_c39) - 12.0*(_c39*_c39*_c39*_c39) + 27.0*(_c39*_c39) + 9.0*cos(ph_o_) + (-9.0))
-    _c40 = (3/2)*pi*alpha
-    kfar_ = (_c40 if (o_psi_ > 0.0) else -_c40)
-    r_star_ = (_t6**(1/3) if (_t6 := abs((o_r_*o_r_*o_r_) + _div(o_z1_, kfar_))) > 0 else _pow(_t6, (1/3)))
+    _c44 = sin(ph_o_)
+    g2_o_ = -8/15*(alpha*alpha)*(o_r_*o_r_)*(4.0*(_c44*_c44*_c44*_c44*_c44*_c44) - 12.0*(_c44*_c44*_c44*_c44) + 27.0*(_c44*_c44) + 9.0*cos(ph_o_) + (-9.0))
+    _c45 = (3/2)*pi*alpha
+    kfar_ = (_c45 if (o_psi_ > 0.0) else -_c45)
+    r_star_ = (_t8**(1/3) if (_t8 := abs((o_r_*o_r_*o_r_) + _div(o_z1_, kfar_))) > 0 else _pow(_t8, (1/3)))
     kq_ = 2.0*o_psi_/pi
-    _c41 = 4.0*eps_phi/pi
-    _c42 = (1/2)*pi
-    target_ = (_c42*(_floor(_c41 + kq_) + 1.0) if (o_mu2_ > 0.0) else _c42*(_ceil(-_c41 + kq_) + (-1.0)))
-    _c43 = _div(1.0, rate_r_)
-    tau_ = (0.0 if (o_mode_ == 0.0) else (abs(x1*sin(theta) - x2*cos(theta)) if (o_mode_ == 1.0) else (_c43*o_r_ if (o_mode_ == 2.0) else (_c43*abs(o_r_ - r_star_) if (o_mode_ == 3.0) else (abs(_div(o_z2_, g2_o_)) if (o_mode_ == 4.0) else (abs(o_psi_ - target_) if (o_mode_ == 5.0) else (o_r_target_ if (o_mode_ == 6.0) else _c43*abs(o_r_ - o_r_target_))))))))
-    _c44 = ((_t7 := cos(target_))*_t7)
-    n2_end_ = (o_r_*o_r_)*(-_c44 + 4.0*(alpha*alpha)*((_t8 := 2.0*_c44 + (-1.0))*_t8) + 1.0)
-    _c45 = cos(theta)
-    _c46 = cos(target_)
-    _c47 = _c46*o_r_
-    _c48 = sin(theta)
-    _c49 = sin(target_)
-    _c50 = 2.0*_c47*_c49*alpha + o_d_
-    _c51 = (o_mode_ == 5.0)
-    _c52 = (o_r_*o_r_)
-    _c53 = (_c49*_c49*_c49)*_c52*alpha
-    _c54 = (o_r_*o_r_*o_r_)
-    _c55 = _c54*alpha
-    _c56 = _c49*_c55
-    _c57 = (_c46*_c46*_c46)
-    _c58 = (1/6)*_c46*_c56 + (3/2)*_c55*target_ + (1/3)*_c56*_c57 + o_z1_
-    _c59 = (alpha*alpha)
-    _c60 = _c54*_c59
-    _c61 = -4/15*(_c46*_c46*_c46*_c46*_c46)*_c60 - 8/3*_c46*_c60 - _c47*(o_d_*o_d_) + 4.0*_c49*_c52*alpha*o_d_ - 4/3*_c53*o_d_ + (4/3)*_c54*_c57*_c59 + (8/5)*_c54*_c59 + o_z2_
-    _c62 = x1*x2
-    _c63 = ((_t9 := cos(ph_o_))*_t9)
-    return (o_case_, o_mode_, o_mu1_, o_mu2_, o_u1_, o_u2_, o_psi_, o_r_, o_d_, o_z1_, o_z2_, o_branch_, o_r_target_, tau_, (_c45*_c47 - _c48*_c50 if _c51 else o_u1_*tau_ + x1), (_c45*_c50 + _c47*_c48 if _c51 else o_u2_*tau_ + x2), (-_c47*o_d_ + 2.0*_c49*_c52*alpha - 2/3*_c53 if _c51 else tau_*(-o_u1_*x2 + o_u2_*x1) + x3), (_c45*_c58 - _c48*_c61 if _c51 else tau_*(o_u1_*(-_c62 - x3) + o_u2_*(x1*x1)) + x4), (_c45*_c61 + _c48*_c58 if _c51 else tau_*(-o_u1_*(x2*x2) + o_u2_*(_c62 - x3)) + x5), ((sqrt(_t11) if (_t11 := _fmax(n2_end_, _c52*(4.0*_c59*((_t10 := 2.0*_c63 + (-1.0))*_t10) - _c63 + 1.0))) >= 0 else nan) if _c51 else sqrt((o_u1_*o_u1_) + (o_u2_*o_u2_))))
+    _c46 = 4.0*eps_phi/pi
+    _c47 = (1/2)*pi
+    target_ = (_c47*(_floor(_c46 + kq_) + 1.0) if (o_mu2_ > 0.0) else _c47*(_ceil(-_c46 + kq_) + (-1.0)))
+    _c48 = _div(1.0, rate_r_)
+    tau_ = (0.0 if (o_mode_ == 0.0) else (abs(x1*sin(theta) - x2*cos(theta)) if (o_mode_ == 1.0) else (_c48*o_r_ if (o_mode_ == 2.0) else (_c48*abs(o_r_ - r_star_) if (o_mode_ == 3.0) else (abs(_div(o_z2_, g2_o_)) if (o_mode_ == 4.0) else (abs(o_psi_ - target_) if (o_mode_ == 5.0) else (o_r_target_ if (o_mode_ == 6.0) else _c48*abs(o_r_ - o_r_target_))))))))
+    _c49 = ((_t9 := cos(target_))*_t9)
+    n2_end_ = (o_r_*o_r_)*(-_c49 + 4.0*(alpha*alpha)*((_t10 := 2.0*_c49 + (-1.0))*_t10) + 1.0)
+    _c50 = cos(theta)
+    _c51 = cos(target_)
+    _c52 = _c51*o_r_
+    _c53 = sin(theta)
+    _c54 = sin(target_)
+    _c55 = 2.0*_c52*_c54*alpha + o_d_
+    _c56 = (o_mode_ == 5.0)
+    _c57 = (o_r_*o_r_)
+    _c58 = (_c54*_c54*_c54)*_c57*alpha
+    _c59 = (o_r_*o_r_*o_r_)
+    _c60 = _c59*alpha
+    _c61 = _c54*_c60
+    _c62 = (_c51*_c51*_c51)
+    _c63 = (1/6)*_c51*_c61 + (3/2)*_c60*target_ + (1/3)*_c61*_c62 + o_z1_
+    _c64 = (alpha*alpha)
+    _c65 = _c59*_c64
+    _c66 = -4/15*(_c51*_c51*_c51*_c51*_c51)*_c65 - 8/3*_c51*_c65 - _c52*(o_d_*o_d_) + 4.0*_c54*_c57*alpha*o_d_ - 4/3*_c58*o_d_ + (4/3)*_c59*_c62*_c64 + (8/5)*_c59*_c64 + o_z2_
+    _c67 = x1*x2
+    _c68 = ((_t11 := cos(ph_o_))*_t11)
+    return (o_case_, o_mode_, o_mu1_, o_mu2_, o_u1_, o_u2_, o_psi_, o_r_, o_d_, o_z1_, o_z2_, o_branch_, o_r_target_, tau_, (_c50*_c52 - _c53*_c55 if _c56 else o_u1_*tau_ + x1), (_c50*_c55 + _c52*_c53 if _c56 else o_u2_*tau_ + x2), (-_c52*o_d_ + 2.0*_c54*_c57*alpha - 2/3*_c58 if _c56 else tau_*(-o_u1_*x2 + o_u2_*x1) + x3), (_c50*_c63 - _c53*_c66 if _c56 else tau_*(o_u1_*(-_c67 - x3) + o_u2_*(x1*x1)) + x4), (_c50*_c66 + _c53*_c63 if _c56 else tau_*(-o_u1_*(x2*x2) + o_u2_*(_c67 - x3)) + x5), ((sqrt(_t13) if (_t13 := _fmax(n2_end_, _c57*(4.0*_c64*((_t12 := 2.0*_c68 + (-1.0))*_t12) - _c68 + 1.0))) >= 0 else nan) if _c56 else sqrt((o_u1_*o_u1_) + (o_u2_*o_u2_))))
 
 
 def crosschain_loop_g0(phi, r, d, z1, z2, mu2, alpha, theta):
@@ -1312,49 +1336,57 @@ def crosschain_step_gpi(x, alpha, theta, eps_phi, eps_r, eps_z, direction, d2_po
     costd_ = r_ + (_div((3/16)*abs(z2_), ((alpha*alpha)*(r_*r_))) if (r_ > 0.0) else inf) + (abs(_c14*d2_point - psi_) if (d2_point != 0.0) else (_c16 if (_c14 < _c15) else -_c16))
     costgd_ = (-r_ + 2.0*rg_ + (_div((3/16)*abs(z2_), ((alpha*alpha)*(rg_*rg_))) if (rg_ > 0.0) else inf) + abs(psi_) + (1/2)*pi if (rg_ > (1000000001/1000000000)*r_) else inf)
     grow2_ = (1.0 if (costd_ > costgd_) else 0.0)
+    _c17 = cos(phi_)
+    _c18 = 2.2204460492503131e-16*abs(x1) + 2.2204460492503131e-16*abs(x2)
+    _c19 = sin(phi_)
+    _c20 = alpha*r_
+    phinum_ = (_c17*_c17)*_c18*r_ + _c18*abs(_c17*d_ + (10/3)*(_c19*_c19*_c19)*_c20 - 6.0*_c19*_c20) + 2.2204460492503131e-16*(abs(xb3) + abs(xb1*xb2))*abs(_c17)
+    _c21 = ((_t5 := cos(phi_))*_t5)
+    phiden_ = 4.0*alpha*(r_*r_)*(_c21 + (2/3)*((_t6 := _c21 + (-1.0))*_t6))
+    epsphi_ = (eps_phi if (phinum_ <= eps_phi*phiden_) else (9.9999999999999995e-7 if (phinum_ >= 9.9999999999999995e-7*phiden_) else _div(phinum_, phiden_)))
     branch_ = (1.0 if (xb4 >= 0.0) else (-1.0))
     phifar_ = pi*branch_ - pi
-    _c17 = alpha*(r_*r_*r_)
-    _c18 = (3/2)*_c17
-    _c19 = cos(phifar_)
-    _c20 = _c17*sin(phifar_)
-    z1far_ = -_c18*phifar_ - pi*_c18 - 1/3*(_c19*_c19*_c19)*_c20 - 1/6*_c19*_c20 + xb4
-    z1eff_ = (z1far_ if (abs(psi_) >= pi - eps_phi) else z1_)
-    _c21 = sin(phifar_)
-    _c22 = 9.0*cos(phifar_)
-    g1far_ = -1/2*alpha*(r_*r_)*(2.0*(_c21*_c21*_c21*_c21*_c21) - 5.0*(_c21*_c21*_c21) + 3.0*_c21 + _c22*phifar_ + pi*_c22)
-    _c23 = sin(phi_)
-    g2_ = (8/15)*(alpha*alpha)*(r_*r_)*(-4.0*(_c23*_c23*_c23*_c23*_c23*_c23) + 12.0*(_c23*_c23*_c23*_c23) - 27.0*(_c23*_c23) + 9.0*cos(phi_) + 9.0)
-    _c24 = (abs(xb1) <= eps_r)
-    _c25 = abs(z1eff_)
-    _c26 = (_c25 <= eps_z)
-    _c27 = abs(z2_)
-    _c28 = (_c27 <= eps_z)
-    _c29 = (abs(xb3) <= sqrt(eps_r)*sqrt(eps_z))
-    _c30 = abs(psi_)
-    _c31 = (_c30 <= eps_phi)
-    _c32 = (_c25 > eps_z)
-    _c33 = (_c27 > eps_z)
-    _c34 = (1/2)*pi
-    mode_ = ((0.0 if (eps_r >= abs(xb2)) else 1.0) if (_c24 and _c26 and _c28 and _c29) else (6.0 if (_c24 and _c29) else (2.0 if (_c26 and _c28 and _c31) else (7.0 if (_c31 and ((_c32 and (choice_ == 2.0)) or (_c26 and _c33 and (grow2_ == 1.0)))) else (3.0 if (_c32 and (choice_ != 2.0) and (_c30 >= pi - eps_phi)) else (4.0 if (_c26 and _c33 and (((d2_point == 0.0) and (eps_phi >= abs(_c30 - _c34))) or ((d2_point != 0.0) and (eps_phi >= abs(_c34*d2_point - psi_))))) else 5.0))))))
-    _c35 = (1.0 if (cos(phi_) >= 0.0) else (-1.0))
-    mu1_ = (-_c35 if (mode_ == 2.0) else (-(1.0 if (g1far_*z1far_ >= 0.0) else (-1.0)) if (mode_ == 3.0) else (-(1.0 if (g2_*z2_ >= 0.0) else (-1.0)) if (mode_ == 4.0) else (_c35 if (mode_ == 7.0) else 0.0))))
-    _c36 = abs(psi_)
-    _c37 = (1.0 if (psi_ >= 0.0) else (-1.0))
-    _c38 = -_c37
+    _c22 = alpha*(r_*r_*r_)
+    _c23 = (3/2)*_c22
+    _c24 = cos(phifar_)
+    _c25 = _c22*sin(phifar_)
+    z1far_ = -_c23*phifar_ - pi*_c23 - 1/3*(_c24*_c24*_c24)*_c25 - 1/6*_c24*_c25 + xb4
+    z1eff_ = (z1far_ if (abs(psi_) >= pi - epsphi_) else z1_)
+    _c26 = sin(phifar_)
+    _c27 = 9.0*cos(phifar_)
+    g1far_ = -1/2*alpha*(r_*r_)*(2.0*(_c26*_c26*_c26*_c26*_c26) - 5.0*(_c26*_c26*_c26) + 3.0*_c26 + _c27*phifar_ + pi*_c27)
+    _c28 = sin(phi_)
+    g2_ = (8/15)*(alpha*alpha)*(r_*r_)*(-4.0*(_c28*_c28*_c28*_c28*_c28*_c28) + 12.0*(_c28*_c28*_c28*_c28) - 27.0*(_c28*_c28) + 9.0*cos(phi_) + 9.0)
+    _c29 = (abs(xb1) <= eps_r)
+    _c30 = abs(z1eff_)
+    _c31 = (_c30 <= eps_z)
+    _c32 = abs(z2_)
+    _c33 = (_c32 <= eps_z)
+    _c34 = (abs(xb3) <= sqrt(eps_r)*sqrt(eps_z))
+    _c35 = abs(psi_)
+    _c36 = (_c35 <= epsphi_)
+    _c37 = (_c30 > eps_z)
+    _c38 = (_c32 > eps_z)
     _c39 = (1/2)*pi
-    mu2_ = ((-branch_ if (_c36 >= pi - eps_phi) else ((_c38 if (choice_ == 2.0) else (snear_ if (choice_ == 0.0) else scon_)) if (eps_z < abs(z1eff_)) else ((_c38 if (grow2_ == 1.0) else ((1.0 if (_c39*d2_point - psi_ >= 0.0) else (-1.0)) if (d2_point != 0.0) else (_c38 if (_c36 > _c39) else _c37))) if (eps_z < abs(z2_)) else _c38))) if (mode_ == 5.0) else 0.0)
-    ub1_ = (0.0 if (mode_ == 1.0) else ((-1.0) if (mode_ == 6.0) else (0.0 if (mode_ == 0.0) else mu1_*((_t5 := cos(phi_))*_t5) - mu2_*r_*sin(phi_))))
-    _c40 = mu2_*r_
-    _c41 = sin(phi_)
-    ub2_ = (-(1.0 if (xb2 >= 0.0) else (-1.0)) if (mode_ == 1.0) else (0.0 if ((mode_ == 0.0) or (mode_ == 6.0)) else -2/3*alpha*(6.0*_c40*(_c41*_c41) - 3.0*_c40 + 4.0*(_c41*_c41*_c41)*mu1_ - 6.0*_c41*mu1_)))
+    mode_ = ((0.0 if (eps_r >= abs(xb2)) else 1.0) if (_c29 and _c31 and _c33 and _c34) else (6.0 if (_c29 and _c34) else (2.0 if (_c31 and _c33 and _c36) else (7.0 if (_c36 and ((_c37 and (choice_ == 2.0)) or (_c31 and _c38 and (grow2_ == 1.0)))) else (3.0 if (_c37 and (choice_ != 2.0) and (_c35 >= pi - epsphi_)) else (4.0 if (_c31 and _c38 and (((d2_point == 0.0) and (epsphi_ >= abs(_c35 - _c39))) or ((d2_point != 0.0) and (epsphi_ >= abs(_c39*d2_point - psi_))))) else 5.0))))))
+    _c40 = (1.0 if (cos(phi_) >= 0.0) else (-1.0))
+    mu1_ = (-_c40 if (mode_ == 2.0) else (-(1.0 if (g1far_*z1far_ >= 0.0) else (-1.0)) if (mode_ == 3.0) else (-(1.0 if (g2_*z2_ >= 0.0) else (-1.0)) if (mode_ == 4.0) else (_c40 if (mode_ == 7.0) else 0.0))))
+    _c41 = abs(psi_)
+    _c42 = (1.0 if (psi_ >= 0.0) else (-1.0))
+    _c43 = -_c42
+    _c44 = (1/2)*pi
+    mu2_ = ((-branch_ if (_c41 >= pi - epsphi_) else ((_c43 if (choice_ == 2.0) else (snear_ if (choice_ == 0.0) else scon_)) if (eps_z < abs(z1eff_)) else ((_c43 if (grow2_ == 1.0) else ((1.0 if (_c44*d2_point - psi_ >= 0.0) else (-1.0)) if (d2_point != 0.0) else (_c43 if (_c41 > _c44) else _c42))) if (eps_z < abs(z2_)) else _c43))) if (mode_ == 5.0) else 0.0)
+    ub1_ = (0.0 if (mode_ == 1.0) else ((-1.0) if (mode_ == 6.0) else (0.0 if (mode_ == 0.0) else mu1_*((_t7 := cos(phi_))*_t7) - mu2_*r_*sin(phi_))))
+    _c45 = mu2_*r_
+    _c46 = sin(phi_)
+    ub2_ = (-(1.0 if (xb2 >= 0.0) else (-1.0)) if (mode_ == 1.0) else (0.0 if ((mode_ == 0.0) or (mode_ == 6.0)) else -2/3*alpha*(6.0*_c45*(_c46*_c46) - 3.0*_c45 + 4.0*(_c46*_c46*_c46)*mu1_ - 6.0*_c46*mu1_)))
     o_case_ = (0.0 if (mode_ == 0.0) else (1.0 if (mode_ == 1.0) else (2.0 if (mode_ == 2.0) else (3.0 if ((mode_ == 3.0) or (mode_ == 4.0) or (mode_ == 5.0)) else (4.0 if (mode_ == 6.0) else (3.0 if (mode_ == 7.0) else nan))))))
     o_mode_ = mode_
     o_mu1_ = mu1_
     o_mu2_ = mu2_
     o_u1_ = ub1_*cos(theta) - ub2_*sin(theta)
     o_u2_ = ub1_*sin(theta) + ub2_*cos(theta)
-    o_psi_ = (pi*branch_ if (abs(psi_) >= pi - eps_phi) else psi_)
+    o_psi_ = (pi*branch_ if (abs(psi_) >= pi - epsphi_) else psi_)
     o_r_ = r_
     o_d_ = d_
     o_z1_ = z1eff_
@@ -1363,42 +1395,42 @@ def crosschain_step_gpi(x, alpha, theta, eps_phi, eps_r, eps_z, direction, d2_po
     o_r_target_ = (((2/3)*abs(xb4)/(pi*alpha) + (3/16)*abs(xb5)/(alpha*alpha))**(1/3) if (mode_ == 6.0) else rg_)
     ph_o_ = o_psi_ - pi
     rate_r_ = abs(cos(ph_o_))
-    _c42 = sin(ph_o_)
-    g2_o_ = (8/15)*(alpha*alpha)*(o_r_*o_r_)*(-4.0*(_c42*_c42*_c42*_c42*_c42*_c42) + 12.0*(_c42*_c42*_c42*_c42) - 27.0*(_c42*_c42) + 9.0*cos(ph_o_) + 9.0)
-    _c43 = (3/2)*pi*alpha
-    kfar_ = (_c43 if (o_psi_ > 0.0) else -_c43)
-    r_star_ = (_t6**(1/3) if (_t6 := abs((o_r_*o_r_*o_r_) + _div(o_z1_, kfar_))) > 0 else _pow(_t6, (1/3)))
+    _c47 = sin(ph_o_)
+    g2_o_ = (8/15)*(alpha*alpha)*(o_r_*o_r_)*(-4.0*(_c47*_c47*_c47*_c47*_c47*_c47) + 12.0*(_c47*_c47*_c47*_c47) - 27.0*(_c47*_c47) + 9.0*cos(ph_o_) + 9.0)
+    _c48 = (3/2)*pi*alpha
+    kfar_ = (_c48 if (o_psi_ > 0.0) else -_c48)
+    r_star_ = (_t8**(1/3) if (_t8 := abs((o_r_*o_r_*o_r_) + _div(o_z1_, kfar_))) > 0 else _pow(_t8, (1/3)))
     kq_ = 2.0*o_psi_/pi
-    _c44 = 4.0*eps_phi/pi
-    _c45 = (1/2)*pi
-    target_ = (_c45*(_floor(_c44 + kq_) + 1.0) if (o_mu2_ > 0.0) else _c45*(_ceil(-_c44 + kq_) + (-1.0)))
-    _c46 = _div(1.0, rate_r_)
-    tau_ = (0.0 if (o_mode_ == 0.0) else (abs(x1*sin(theta) - x2*cos(theta)) if (o_mode_ == 1.0) else (_c46*o_r_ if (o_mode_ == 2.0) else (_c46*abs(o_r_ - r_star_) if (o_mode_ == 3.0) else (abs(_div(o_z2_, g2_o_)) if (o_mode_ == 4.0) else (abs(o_psi_ - target_) if (o_mode_ == 5.0) else (o_r_target_ if (o_mode_ == 6.0) else _c46*abs(o_r_ - o_r_target_))))))))
-    _c47 = ((_t7 := cos(target_))*_t7)
-    n2_end_ = (o_r_*o_r_)*(-_c47 + 4.0*(alpha*alpha)*((_t8 := 2.0*_c47 + (-1.0))*_t8) + 1.0)
-    _c48 = cos(theta)
-    _c49 = cos(target_)
-    _c50 = _c49*o_r_
-    _c51 = sin(theta)
-    _c52 = sin(target_)
-    _c53 = 2.0*_c52
-    _c54 = _c50*_c53*alpha + o_d_
-    _c55 = (o_mode_ == 5.0)
-    _c56 = (o_r_*o_r_)
-    _c57 = _c56*alpha
-    _c58 = (_c52*_c52*_c52)*_c57
-    _c59 = (o_r_*o_r_*o_r_)
-    _c60 = _c59*alpha
-    _c61 = (3/2)*_c60
-    _c62 = _c52*_c60
-    _c63 = (_c49*_c49*_c49)
-    _c64 = (1/6)*_c49*_c62 + _c61*(target_ - pi) + pi*_c61 + (1/3)*_c62*_c63 + o_z1_
-    _c65 = (alpha*alpha)
-    _c66 = _c59*_c65
-    _c67 = (4/15)*(_c49*_c49*_c49*_c49*_c49)*_c66 + (8/3)*_c49*_c66 + _c50*(o_d_*o_d_) - 4.0*_c52*_c57*o_d_ + (4/3)*_c58*o_d_ - 4/3*_c63*_c66 - 8/5*_c66 + o_z2_
-    _c68 = x1*x2
-    _c69 = ((_t9 := cos(ph_o_))*_t9)
-    return (o_case_, o_mode_, o_mu1_, o_mu2_, o_u1_, o_u2_, o_psi_, o_r_, o_d_, o_z1_, o_z2_, o_branch_, o_r_target_, tau_, (-_c48*_c50 - _c51*_c54 if _c55 else o_u1_*tau_ + x1), (_c48*_c54 - _c50*_c51 if _c55 else o_u2_*tau_ + x2), (_c50*o_d_ - _c53*_c57 + (2/3)*_c58 if _c55 else tau_*(-o_u1_*x2 + o_u2_*x1) + x3), (_c48*_c64 - _c51*_c67 if _c55 else tau_*(o_u1_*(-_c68 - x3) + o_u2_*(x1*x1)) + x4), (_c48*_c67 + _c51*_c64 if _c55 else tau_*(-o_u1_*(x2*x2) + o_u2_*(_c68 - x3)) + x5), ((sqrt(_t11) if (_t11 := _fmax(n2_end_, _c56*(4.0*_c65*((_t10 := 2.0*_c69 + (-1.0))*_t10) - _c69 + 1.0))) >= 0 else nan) if _c55 else sqrt((o_u1_*o_u1_) + (o_u2_*o_u2_))))
+    _c49 = 4.0*eps_phi/pi
+    _c50 = (1/2)*pi
+    target_ = (_c50*(_floor(_c49 + kq_) + 1.0) if (o_mu2_ > 0.0) else _c50*(_ceil(-_c49 + kq_) + (-1.0)))
+    _c51 = _div(1.0, rate_r_)
+    tau_ = (0.0 if (o_mode_ == 0.0) else (abs(x1*sin(theta) - x2*cos(theta)) if (o_mode_ == 1.0) else (_c51*o_r_ if (o_mode_ == 2.0) else (_c51*abs(o_r_ - r_star_) if (o_mode_ == 3.0) else (abs(_div(o_z2_, g2_o_)) if (o_mode_ == 4.0) else (abs(o_psi_ - target_) if (o_mode_ == 5.0) else (o_r_target_ if (o_mode_ == 6.0) else _c51*abs(o_r_ - o_r_target_))))))))
+    _c52 = ((_t9 := cos(target_))*_t9)
+    n2_end_ = (o_r_*o_r_)*(-_c52 + 4.0*(alpha*alpha)*((_t10 := 2.0*_c52 + (-1.0))*_t10) + 1.0)
+    _c53 = cos(theta)
+    _c54 = cos(target_)
+    _c55 = _c54*o_r_
+    _c56 = sin(theta)
+    _c57 = sin(target_)
+    _c58 = 2.0*_c57
+    _c59 = _c55*_c58*alpha + o_d_
+    _c60 = (o_mode_ == 5.0)
+    _c61 = (o_r_*o_r_)
+    _c62 = _c61*alpha
+    _c63 = (_c57*_c57*_c57)*_c62
+    _c64 = (o_r_*o_r_*o_r_)
+    _c65 = _c64*alpha
+    _c66 = (3/2)*_c65
+    _c67 = _c57*_c65
+    _c68 = (_c54*_c54*_c54)
+    _c69 = (1/6)*_c54*_c67 + _c66*(target_ - pi) + pi*_c66 + (1/3)*_c67*_c68 + o_z1_
+    _c70 = (alpha*alpha)
+    _c71 = _c64*_c70
+    _c72 = (4/15)*(_c54*_c54*_c54*_c54*_c54)*_c71 + (8/3)*_c54*_c71 + _c55*(o_d_*o_d_) - 4.0*_c57*_c62*o_d_ + (4/3)*_c63*o_d_ - 4/3*_c68*_c71 - 8/5*_c71 + o_z2_
+    _c73 = x1*x2
+    _c74 = ((_t11 := cos(ph_o_))*_t11)
+    return (o_case_, o_mode_, o_mu1_, o_mu2_, o_u1_, o_u2_, o_psi_, o_r_, o_d_, o_z1_, o_z2_, o_branch_, o_r_target_, tau_, (-_c53*_c55 - _c56*_c59 if _c60 else o_u1_*tau_ + x1), (_c53*_c59 - _c55*_c56 if _c60 else o_u2_*tau_ + x2), (_c55*o_d_ - _c58*_c62 + (2/3)*_c63 if _c60 else tau_*(-o_u1_*x2 + o_u2_*x1) + x3), (_c53*_c69 - _c56*_c72 if _c60 else tau_*(o_u1_*(-_c73 - x3) + o_u2_*(x1*x1)) + x4), (_c53*_c72 + _c56*_c69 if _c60 else tau_*(-o_u1_*(x2*x2) + o_u2_*(_c73 - x3)) + x5), ((sqrt(_t13) if (_t13 := _fmax(n2_end_, _c61*(4.0*_c70*((_t12 := 2.0*_c74 + (-1.0))*_t12) - _c74 + 1.0))) >= 0 else nan) if _c60 else sqrt((o_u1_*o_u1_) + (o_u2_*o_u2_))))
 
 
 def crosschain_loop_gpi(phi, r, d, z1, z2, mu2, alpha, theta):
@@ -1920,97 +1952,103 @@ def crosschain_digital_step_g0(x, m, t, alpha, dt, tol, u_max, u_min, theta, the
         costd_ = r_ + (_div((3/16)*abs(z2_), ((alpha*alpha)*(r_*r_))) if (r_ > 0.0) else inf) + (abs(_c23*d2_point - psi_) if (d2_point != 0.0) else (_c25 if (_c23 < _c24) else -_c25))
         costgd_ = (-r_ + 2.0*rg_ + (_div((3/16)*abs(z2_), ((alpha*alpha)*(rg_*rg_))) if (rg_ > 0.0) else inf) + abs(psi_) + (1/2)*pi if (rg_ > (1000000001/1000000000)*r_) else inf)
         grow2_ = (m14 + (-1.0) if ((cyclen_ == m4) and (m14 > 1/2) and ((costgd_ < 1.0e+300) or (m14 < 3/2))) else (1.0 if (costd_ > costgd_) else 0.0))
+        _c26 = 2.2204460492503131e-16*abs(xp1) + 2.2204460492503131e-16*abs(xp2)
+        _c27 = alpha*r_
+        phinum_ = _c26*(cos_phi_*cos_phi_)*r_ + _c26*abs((10/3)*_c27*(sin_phi_*sin_phi_*sin_phi_) - 6.0*_c27*sin_phi_ + cos_phi_*d_) + 2.2204460492503131e-16*(abs(xb3) + abs(xb1*xb2))*abs(cos_phi_)
+        _c28 = (cos_phi_*cos_phi_)
+        phiden_ = 4.0*alpha*(r_*r_)*(_c28 + (2/3)*((_t5 := _c28 + (-1.0))*_t5))
+        epsphi_ = (ephi_ if (phinum_ <= ephi_*phiden_) else (9.9999999999999995e-7 if (phinum_ >= 9.9999999999999995e-7*phiden_) else _div(phinum_, phiden_)))
         branch_ = (1.0 if (xb4 >= 0.0) else (-1.0))
         phifar_ = pi*branch_
-        _c26 = alpha*(r_*r_*r_)
-        _c27 = cos(phifar_)
-        _c28 = _c26*sin(phifar_)
-        z1far_ = -3/2*_c26*phifar_ - 1/3*(_c27*_c27*_c27)*_c28 - 1/6*_c27*_c28 + xb4
-        z1eff_ = (z1far_ if (abs(psi_) >= pi - ephi_) else z1_)
-        _c29 = sin(phifar_)
-        g1far_ = -1/2*alpha*(r_*r_)*(2.0*(_c29*_c29*_c29*_c29*_c29) - 5.0*(_c29*_c29*_c29) + 3.0*_c29 + 9.0*phifar_*cos(phifar_))
+        _c29 = alpha*(r_*r_*r_)
+        _c30 = cos(phifar_)
+        _c31 = _c29*sin(phifar_)
+        z1far_ = -3/2*_c29*phifar_ - 1/3*(_c30*_c30*_c30)*_c31 - 1/6*_c30*_c31 + xb4
+        z1eff_ = (z1far_ if (abs(psi_) >= pi - epsphi_) else z1_)
+        _c32 = sin(phifar_)
+        g1far_ = -1/2*alpha*(r_*r_)*(2.0*(_c32*_c32*_c32*_c32*_c32) - 5.0*(_c32*_c32*_c32) + 3.0*_c32 + 9.0*phifar_*cos(phifar_))
         g2_ = -8/15*(alpha*alpha)*(r_*r_)*(9.0*cos_phi_ + 4.0*(sin_phi_*sin_phi_*sin_phi_*sin_phi_*sin_phi_*sin_phi_) - 12.0*(sin_phi_*sin_phi_*sin_phi_*sin_phi_) + 27.0*(sin_phi_*sin_phi_) + (-9.0))
-        _c30 = (need1_ < 1/2)
-        _c31 = (need2_ < 1/2)
-        _c32 = (er_ >= abs(xb1))
-        _c33 = abs(z1eff_)
-        _c34 = ((ez_ >= _c33) or (steer1_ > 1/2))
-        _c35 = abs(z2_)
-        _c36 = ((ez_ >= _c35) or (steer2_ > 1/2))
-        _c37 = (abs(xb3) <= (sqrt(_t5) if (_t5 := er_) >= 0 else nan)*(sqrt(_t6) if (_t6 := ez_) >= 0 else nan))
-        _c38 = abs(psi_)
-        _c39 = (ephi_ >= _c38)
-        _c40 = ((need1_ > 1/2) or ((ez_ < _c33) and (steer1_ < 1/2)))
-        _c41 = ((need2_ > 1/2) or ((ez_ < _c35) and (steer2_ < 1/2)))
-        _c42 = (1/2)*pi
-        mode_ = ((0.0 if (er_ >= abs(xb2)) else 1.0) if (_c30 and _c31 and _c32 and _c34 and _c36 and _c37) else (6.0 if (_c32 and _c37) else (2.0 if (_c30 and _c31 and _c34 and _c36 and _c39) else (7.0 if (_c39 and ((_c40 and (choice_ == 2.0)) or (_c30 and _c34 and _c41 and (grow2_ == 1.0)))) else (3.0 if (_c40 and (choice_ != 2.0) and (_c38 >= pi - ephi_)) else (4.0 if (_c30 and _c34 and _c41 and (((d2_point == 0.0) and (ephi_ >= abs(_c38 - _c42))) or ((d2_point != 0.0) and (ephi_ >= abs(_c42*d2_point - psi_))))) else 5.0))))))
-        _c43 = (1.0 if (cos_phi_ >= 0.0) else (-1.0))
-        mu1_ = (-_c43 if (mode_ == 2.0) else (-(1.0 if (g1far_*z1far_ >= 0.0) else (-1.0)) if (mode_ == 3.0) else (-(1.0 if (g2_*z2_ >= 0.0) else (-1.0)) if (mode_ == 4.0) else (_c43 if (mode_ == 7.0) else 0.0))))
-        _c44 = abs(psi_)
-        _c45 = (1.0 if (psi_ >= 0.0) else (-1.0))
-        _c46 = -_c45
-        _c47 = (1/2)*pi
-        mu2_ = ((-branch_ if (_c44 >= pi - ephi_) else ((_c46 if (choice_ == 2.0) else (snear_ if (choice_ == 0.0) else scon_)) if ((need1_ > 1/2) or ((steer1_ < 1/2) and (ez_ < abs(z1eff_)))) else ((_c46 if (grow2_ == 1.0) else ((1.0 if (_c47*d2_point - psi_ >= 0.0) else (-1.0)) if (d2_point != 0.0) else (_c46 if (_c44 > _c47) else _c45))) if ((need2_ > 1/2) or ((steer2_ < 1/2) and (ez_ < abs(z2_)))) else _c46))) if (mode_ == 5.0) else 0.0)
+        _c33 = (need1_ < 1/2)
+        _c34 = (need2_ < 1/2)
+        _c35 = (er_ >= abs(xb1))
+        _c36 = abs(z1eff_)
+        _c37 = ((ez_ >= _c36) or (steer1_ > 1/2))
+        _c38 = abs(z2_)
+        _c39 = ((ez_ >= _c38) or (steer2_ > 1/2))
+        _c40 = (abs(xb3) <= (sqrt(_t6) if (_t6 := er_) >= 0 else nan)*(sqrt(_t7) if (_t7 := ez_) >= 0 else nan))
+        _c41 = abs(psi_)
+        _c42 = (epsphi_ >= _c41)
+        _c43 = ((need1_ > 1/2) or ((ez_ < _c36) and (steer1_ < 1/2)))
+        _c44 = ((need2_ > 1/2) or ((ez_ < _c38) and (steer2_ < 1/2)))
+        _c45 = (1/2)*pi
+        mode_ = ((0.0 if (er_ >= abs(xb2)) else 1.0) if (_c33 and _c34 and _c35 and _c37 and _c39 and _c40) else (6.0 if (_c35 and _c40) else (2.0 if (_c33 and _c34 and _c37 and _c39 and _c42) else (7.0 if (_c42 and ((_c43 and (choice_ == 2.0)) or (_c33 and _c37 and _c44 and (grow2_ == 1.0)))) else (3.0 if (_c43 and (choice_ != 2.0) and (_c41 >= pi - epsphi_)) else (4.0 if (_c33 and _c37 and _c44 and (((d2_point == 0.0) and (epsphi_ >= abs(_c41 - _c45))) or ((d2_point != 0.0) and (epsphi_ >= abs(_c45*d2_point - psi_))))) else 5.0))))))
+        _c46 = (1.0 if (cos_phi_ >= 0.0) else (-1.0))
+        mu1_ = (-_c46 if (mode_ == 2.0) else (-(1.0 if (g1far_*z1far_ >= 0.0) else (-1.0)) if (mode_ == 3.0) else (-(1.0 if (g2_*z2_ >= 0.0) else (-1.0)) if (mode_ == 4.0) else (_c46 if (mode_ == 7.0) else 0.0))))
+        _c47 = abs(psi_)
+        _c48 = (1.0 if (psi_ >= 0.0) else (-1.0))
+        _c49 = -_c48
+        _c50 = (1/2)*pi
+        mu2_ = ((-branch_ if (_c47 >= pi - epsphi_) else ((_c49 if (choice_ == 2.0) else (snear_ if (choice_ == 0.0) else scon_)) if ((need1_ > 1/2) or ((steer1_ < 1/2) and (ez_ < abs(z1eff_)))) else ((_c49 if (grow2_ == 1.0) else ((1.0 if (_c50*d2_point - psi_ >= 0.0) else (-1.0)) if (d2_point != 0.0) else (_c49 if (_c47 > _c50) else _c48))) if ((need2_ > 1/2) or ((steer2_ < 1/2) and (ez_ < abs(z2_)))) else _c49))) if (mode_ == 5.0) else 0.0)
         ub1_ = (0.0 if (mode_ == 1.0) else (1.0 if (mode_ == 6.0) else (0.0 if (mode_ == 0.0) else (cos_phi_*cos_phi_)*mu1_ - mu2_*r_*sin_phi_)))
-        _c48 = mu2_*r_
-        ub2_ = (-(1.0 if (xb2 >= 0.0) else (-1.0)) if (mode_ == 1.0) else (0.0 if ((mode_ == 0.0) or (mode_ == 6.0)) else -2/3*alpha*(6.0*_c48*(sin_phi_*sin_phi_) - 3.0*_c48 + 4.0*mu1_*(sin_phi_*sin_phi_*sin_phi_) - 6.0*mu1_*sin_phi_)))
-        _c49 = (started_b_ == 1.0)
-        _c50 = (cycend_ > 1/2)
-        _c51 = (m52 > 1/2)
-        nstall_ = (m22 + 1.0 if (_c49 and _c50 and _c51 and (size_ > (9/10)*m10)) else (0.0 if (_c49 and _c50 and _c51) else m22))
+        _c51 = mu2_*r_
+        ub2_ = (-(1.0 if (xb2 >= 0.0) else (-1.0)) if (mode_ == 1.0) else (0.0 if ((mode_ == 0.0) or (mode_ == 6.0)) else -2/3*alpha*(6.0*_c51*(sin_phi_*sin_phi_) - 3.0*_c51 + 4.0*mu1_*(sin_phi_*sin_phi_*sin_phi_) - 6.0*mu1_*sin_phi_)))
+        _c52 = (started_b_ == 1.0)
+        _c53 = (cycend_ > 1/2)
+        _c54 = (m52 > 1/2)
+        nstall_ = (m22 + 1.0 if (_c52 and _c53 and _c54 and (size_ > (9/10)*m10)) else (0.0 if (_c52 and _c53 and _c54) else m22))
         npend_ = (m53 if (m53 > 1/2) else (2.0 if (nstall_ >= 3.0) else (4.0 if ((m23 >= 1500.0) or (cyclen_ > 60.0)) else 0.0)))
-        _c52 = (m54 < 4.0)
-        nfin_ = (2.0 if (_c52 and (floor_ < abs(xb1))) else (1.0 if (_c52 and (floor_ < abs(xb2))) else 0.0))
-        _c53 = abs(xb1)
-        _c54 = 16.0*m21
-        _c55 = abs(xb2)
-        _c56 = 4096.0*(m21*m21*m21)
-        nstatus_ = (3.0 if ((started_b_ == 1.0) and ((_c53 > _c54) or (_c54 < _c55) or (_c56 < abs(xb4)) or (_c56 < abs(xb5)) or (abs(xb3) > 256.0*(m21*m21)))) else (npend_ if ((nfin_ == 0.0) and (npend_ > 1/2)) else (5.0 if ((mode_ == 0.0) and (_c53 <= floor_) and (_c55 <= floor_) and (floor_ > (1/8)*tol)) else 0.0)))
-        _c57 = (floor_ < abs(xb2))
-        _c58 = (mode_ == 0.0)
-        nmode_ = (nfin_ if (npend_ > 1/2) else (1.0 if (_c57 and (m2 == 2.0) and (started_b_ == 1.0)) else (2.0 if (_c58 and (floor_ < abs(xb1))) else (1.0 if (_c57 and _c58) else (6.0 if _c58 else mode_)))))
-        psi0_ = (pi*branch_ if (abs(psi_) >= pi - ephi_) else psi_)
+        _c55 = (m54 < 4.0)
+        nfin_ = (2.0 if (_c55 and (floor_ < abs(xb1))) else (1.0 if (_c55 and (floor_ < abs(xb2))) else 0.0))
+        _c56 = abs(xb1)
+        _c57 = 16.0*m21
+        _c58 = abs(xb2)
+        _c59 = 4096.0*(m21*m21*m21)
+        nstatus_ = (3.0 if ((started_b_ == 1.0) and ((_c56 > _c57) or (_c57 < _c58) or (_c59 < abs(xb4)) or (_c59 < abs(xb5)) or (abs(xb3) > 256.0*(m21*m21)))) else (npend_ if ((nfin_ == 0.0) and (npend_ > 1/2)) else (5.0 if ((mode_ == 0.0) and (_c56 <= floor_) and (_c58 <= floor_) and (floor_ > (1/8)*tol)) else 0.0)))
+        _c60 = (floor_ < abs(xb2))
+        _c61 = (mode_ == 0.0)
+        nmode_ = (nfin_ if (npend_ > 1/2) else (1.0 if (_c60 and (m2 == 2.0) and (started_b_ == 1.0)) else (2.0 if (_c61 and (floor_ < abs(xb1))) else (1.0 if (_c60 and _c61) else (6.0 if _c61 else mode_)))))
+        psi0_ = (pi*branch_ if (abs(psi_) >= pi - epsphi_) else psi_)
         nsign_ = ((1.0 if (xb2 >= 0.0) else (-1.0)) if (nmode_ == 1.0) else ((1.0 if (xb1 >= 0.0) else (-1.0)) if (nmode_ == 2.0) else (mu1_ if ((nmode_ == 3.0) or (nmode_ == 4.0)) else (mu2_ if (nmode_ == 5.0) else (mu1_ if (nmode_ == 7.0) else 1.0)))))
-        _c59 = 1.0/pi
-        _c60 = 2.0*_c59*(2.0*ephi_*nsign_ + psi0_)
-        _c61 = (1/2)*pi
-        ntarget_ = (branch_ if (nmode_ == 3.0) else ((_c61*(_floor(_c60) + 1.0) if (nsign_ > 0.0) else _c61*(_ceil(_c60) + (-1.0))) if (nmode_ == 5.0) else (((_t7**(1/3) if (_t7 := (2/3)*_c59*abs(xb4)/alpha + (3/16)*abs(xb5)/(alpha*alpha)) > 0 else _pow(_t7, (1/3))) if (mode_ == 6.0) else rg_) if ((nmode_ == 6.0) or (nmode_ == 7.0)) else 0.0)))
-        _c62 = _div(1.0, nsign_)
-        _c63 = (r_*r_*r_)
-        _c64 = pi*ntarget_
-        _c65 = _c64 - phi_
-        _c66 = _c64 + atan2(-sin(_c65), cos(_c65))
-        _c67 = _c63*alpha
-        _c68 = cos(_c66)
-        _c69 = _c67*sin(_c66)
-        tau0_ = (abs(xb2) if (nmode_ == 1.0) else (abs(xb1) if (nmode_ == 2.0) else (_div(_c62*(-r_ + _fmax(0.0, _c63 + _div((2/3)*(-3/2*_c66*_c67 - 1/3*(_c68*_c68*_c68)*_c69 - 1/6*_c68*_c69 + xb4), (pi*alpha*ntarget_)))**(1/3)), cos_phi_) if (nmode_ == 3.0) else (_div((3/16)*_c62*z2_, ((alpha*alpha)*(r_*r_))) if (nmode_ == 4.0) else (_div(nsign_*(ntarget_ - psi0_), kk_) if (nmode_ == 5.0) else (ntarget_ - xb1 if (nmode_ == 6.0) else (_div((ntarget_ - r_), abs(cos_phi_)) if (nmode_ == 7.0) else 0.0)))))))
-        _c70 = (r_*r_)
-        nnoise_ = sighat_*(2.0 if (nmode_ == 3.0) else (_div((3.0*_c70 + 1.0), _fmax(floor_, (16/3)*_c70*(alpha*alpha))) if (nmode_ == 4.0) else (_div(1.0, (kk_*_fmax(floor_, r_))) if (nmode_ == 5.0) else 1.0)))
-        _c71 = abs(tau0_)
-        _c72 = _div(ez_, _fmax(_c71, floor_))
-        _c73 = (r_*r_*r_)
-        _c74 = pi*ntarget_
-        _c75 = _c74 - phi_
-        _c76 = _c74 + atan2(-sin(_c75), cos(_c75))
-        _c77 = _c73*alpha
-        _c78 = cos(_c76)
-        _c79 = _c77*sin(_c76)
-        narrive_ = _fmax(2.0*nnoise_, (floor_ if ((nmode_ == 1.0) or (nmode_ == 2.0)) else (_div(ez_, (_c72 + 9.0*pi*alpha*((_t8 := _fmax(r_, _fmax(0.0, _c73 + _div((2/3)*(-3/2*_c76*_c77 - 1/3*(_c78*_c78*_c78)*_c79 - 1/6*_c78*_c79 + xb4), (pi*alpha*ntarget_)))**(1/3)))*_t8))) if (nmode_ == 3.0) else (_div(ez_, (_c72 + (32/3)*(alpha*alpha)*(r_*r_))) if (nmode_ == 4.0) else (_div(_fmax(1/8000, (1/8)*ephi_), kk_) if (nmode_ == 5.0) else (1/1000)*_c71 + floor_)))))
-        _c80 = (1/2)*(dt*dt)
-        det1_ = -(sa1n_*sa1n_) + (_c80 + s111n_)*(_c80 + saa1n_)
-        _c81 = (1/2)*(dt*dt)
-        g1h_ = _fmax(1/2, _fmin(2.0, _div((-sa1n_*sx1n_ + (_c81 + s111n_)*(_c81 + sxa1n_)), det1_)))
-        _c82 = (1/2)*(dt*dt)
-        braw1_ = _div((-sa1n_*(_c82 + sxa1n_) + sx1n_*(_c82 + saa1n_)), det1_)
-        se1_ = (sqrt(_t9) if (_t9 := _div(m43*((1/2)*(dt*dt) + saa1n_), det1_)) >= 0 else nan)/sqrt(_fmax(1.0, m45))
-        b1h_ = (_fmax(-1/10, _fmin(1/10, braw1_)) if (abs(braw1_) > 4.0*se1_) else 0.0)
+        _c62 = 1.0/pi
+        _c63 = 2.0*_c62*(2.0*ephi_*nsign_ + psi0_)
+        _c64 = (1/2)*pi
+        ntarget_ = (branch_ if (nmode_ == 3.0) else ((_c64*(_floor(_c63) + 1.0) if (nsign_ > 0.0) else _c64*(_ceil(_c63) + (-1.0))) if (nmode_ == 5.0) else (((_t8**(1/3) if (_t8 := (2/3)*_c62*abs(xb4)/alpha + (3/16)*abs(xb5)/(alpha*alpha)) > 0 else _pow(_t8, (1/3))) if (mode_ == 6.0) else rg_) if ((nmode_ == 6.0) or (nmode_ == 7.0)) else 0.0)))
+        _c65 = _div(1.0, nsign_)
+        _c66 = (r_*r_*r_)
+        _c67 = pi*ntarget_
+        _c68 = _c67 - phi_
+        _c69 = _c67 + atan2(-sin(_c68), cos(_c68))
+        _c70 = _c66*alpha
+        _c71 = cos(_c69)
+        _c72 = _c70*sin(_c69)
+        tau0_ = (abs(xb2) if (nmode_ == 1.0) else (abs(xb1) if (nmode_ == 2.0) else (_div(_c65*(-r_ + _fmax(0.0, _c66 + _div((2/3)*(-3/2*_c69*_c70 - 1/3*(_c71*_c71*_c71)*_c72 - 1/6*_c71*_c72 + xb4), (pi*alpha*ntarget_)))**(1/3)), cos_phi_) if (nmode_ == 3.0) else (_div((3/16)*_c65*z2_, ((alpha*alpha)*(r_*r_))) if (nmode_ == 4.0) else (_div(nsign_*(ntarget_ - psi0_), kk_) if (nmode_ == 5.0) else (ntarget_ - xb1 if (nmode_ == 6.0) else (_div((ntarget_ - r_), abs(cos_phi_)) if (nmode_ == 7.0) else 0.0)))))))
+        _c73 = (r_*r_)
+        nnoise_ = sighat_*(2.0 if (nmode_ == 3.0) else (_div((3.0*_c73 + 1.0), _fmax(floor_, (16/3)*_c73*(alpha*alpha))) if (nmode_ == 4.0) else (_div(1.0, (kk_*_fmax(floor_, r_))) if (nmode_ == 5.0) else 1.0)))
+        _c74 = abs(tau0_)
+        _c75 = _div(ez_, _fmax(_c74, floor_))
+        _c76 = (r_*r_*r_)
+        _c77 = pi*ntarget_
+        _c78 = _c77 - phi_
+        _c79 = _c77 + atan2(-sin(_c78), cos(_c78))
+        _c80 = _c76*alpha
+        _c81 = cos(_c79)
+        _c82 = _c80*sin(_c79)
+        narrive_ = _fmax(2.0*nnoise_, (floor_ if ((nmode_ == 1.0) or (nmode_ == 2.0)) else (_div(ez_, (_c75 + 9.0*pi*alpha*((_t9 := _fmax(r_, _fmax(0.0, _c76 + _div((2/3)*(-3/2*_c79*_c80 - 1/3*(_c81*_c81*_c81)*_c82 - 1/6*_c81*_c82 + xb4), (pi*alpha*ntarget_)))**(1/3)))*_t9))) if (nmode_ == 3.0) else (_div(ez_, (_c75 + (32/3)*(alpha*alpha)*(r_*r_))) if (nmode_ == 4.0) else (_div(_fmax(1/8000, (1/8)*ephi_), kk_) if (nmode_ == 5.0) else (1/1000)*_c74 + floor_)))))
         _c83 = (1/2)*(dt*dt)
-        det2_ = -(sa2n_*sa2n_) + (_c83 + s112n_)*(_c83 + saa2n_)
+        det1_ = -(sa1n_*sa1n_) + (_c83 + s111n_)*(_c83 + saa1n_)
         _c84 = (1/2)*(dt*dt)
-        g2h_ = _fmax(1/2, _fmin(2.0, _div((-sa2n_*sx2n_ + (_c84 + s112n_)*(_c84 + sxa2n_)), det2_)))
+        g1h_ = _fmax(1/2, _fmin(2.0, _div((-sa1n_*sx1n_ + (_c84 + s111n_)*(_c84 + sxa1n_)), det1_)))
         _c85 = (1/2)*(dt*dt)
-        braw2_ = _div((-sa2n_*(_c85 + sxa2n_) + sx2n_*(_c85 + saa2n_)), det2_)
-        se2_ = (sqrt(_t10) if (_t10 := _div(m44*((1/2)*(dt*dt) + saa2n_), det2_)) >= 0 else nan)/sqrt(_fmax(1.0, m45))
+        braw1_ = _div((-sa1n_*(_c85 + sxa1n_) + sx1n_*(_c85 + saa1n_)), det1_)
+        se1_ = (sqrt(_t10) if (_t10 := _div(m43*((1/2)*(dt*dt) + saa1n_), det1_)) >= 0 else nan)/sqrt(_fmax(1.0, m45))
+        b1h_ = (_fmax(-1/10, _fmin(1/10, braw1_)) if (abs(braw1_) > 4.0*se1_) else 0.0)
+        _c86 = (1/2)*(dt*dt)
+        det2_ = -(sa2n_*sa2n_) + (_c86 + s112n_)*(_c86 + saa2n_)
+        _c87 = (1/2)*(dt*dt)
+        g2h_ = _fmax(1/2, _fmin(2.0, _div((-sa2n_*sx2n_ + (_c87 + s112n_)*(_c87 + sxa2n_)), det2_)))
+        _c88 = (1/2)*(dt*dt)
+        braw2_ = _div((-sa2n_*(_c88 + sxa2n_) + sx2n_*(_c88 + saa2n_)), det2_)
+        se2_ = (sqrt(_t11) if (_t11 := _div(m44*((1/2)*(dt*dt) + saa2n_), det2_)) >= 0 else nan)/sqrt(_fmax(1.0, m45))
         b2h_ = (_fmax(-1/10, _fmin(1/10, braw2_)) if (abs(braw2_) > 4.0*se2_) else 0.0)
     else:
         size_ = ez_ = need1_ = need2_ = steer1_ = steer2_ = choice_ = grow2_ = z1eff_ = nstall_ = npend_ = nstatus_ = nmode_ = psi0_ = nsign_ = ntarget_ = tau0_ = nnoise_ = narrive_ = g1h_ = b1h_ = g2h_ = b2h_ = 0.0
@@ -2029,10 +2067,10 @@ def crosschain_digital_step_g0(x, m, t, alpha, dt, tol, u_max, u_min, theta, the
     statuso_ = (m3 if (m3 > 1/2) else (1.0 if (done_b_ > 1/2) else (nstatus_ if (over_ > 1/2) else 0.0)))
     term_ = (1.0 if (statuso_ > 1/2) else 0.0)
     ub1u_ = (0.0 if (modea_ == 1.0) else (-signa_ if (modea_ == 2.0) else (-ka_*r_*signa_*sin_phi_ if (modea_ == 5.0) else (1.0 if (modea_ == 6.0) else (cos_phi_*cos_phi_)*signa_))))
-    _c86 = ka_*r_
-    _c87 = 6.0*signa_
-    _c88 = (2/3)*alpha
-    ub2u_ = (-signa_ if (modea_ == 1.0) else (0.0 if (modea_ == 2.0) else (-_c88*(_c86*_c87*(sin_phi_*sin_phi_) - 3.0*_c86*signa_) if (modea_ == 5.0) else (0.0 if (modea_ == 6.0) else -_c88*(-_c87*sin_phi_ + 4.0*signa_*(sin_phi_*sin_phi_*sin_phi_))))))
+    _c89 = ka_*r_
+    _c90 = 6.0*signa_
+    _c91 = (2/3)*alpha
+    ub2u_ = (-signa_ if (modea_ == 1.0) else (0.0 if (modea_ == 2.0) else (-_c91*(_c89*_c90*(sin_phi_*sin_phi_) - 3.0*_c89*signa_) if (modea_ == 5.0) else (0.0 if (modea_ == 6.0) else -_c91*(-_c90*sin_phi_ + 4.0*signa_*(sin_phi_*sin_phi_*sin_phi_))))))
     umag_ = _fmax(_div(abs(cos_th_*ub2u_ + sin_th_*ub1u_), ga2_), _div(abs(cos_th_*ub1u_ - sin_th_*ub2u_), ga1_))
     sig0_ = (_fmin(speeda_, _div(u_max, umag_)) if ((u_max > 0.0) and (umag_ > 0.0)) else speeda_)
     sraw_ = _div(taua_, dt)
@@ -2041,47 +2079,47 @@ def crosschain_digital_step_g0(x, m, t, alpha, dt, tol, u_max, u_min, theta, the
     smin_ = (_fmin(sig0_, _div(u_min, umag_)) if ((u_min > 0.0) and (umag_ > 0.0)) else 0.0)
     sig_ = (smin_*(1.0 if (sig1_ >= 0.0) else (-1.0)) if (smin_ > abs(sig1_)) else sig1_)
     dpsi_ = (dt*ka_*sig_*signa_ if (modea_ == 5.0) else 0.0)
-    _c89 = phi_ - pseta_
-    perr_ = (atan2(sin(_c89), cos(_c89)) if ((modea_ == 3.0) or (modea_ == 4.0) or (modea_ == 7.0)) else 0.0)
+    _c92 = phi_ - pseta_
+    perr_ = (atan2(sin(_c92), cos(_c92)) if ((modea_ == 3.0) or (modea_ == 4.0) or (modea_ == 7.0)) else 0.0)
     dband_ = _fmax(1/2000, _div(6.0*sighat_, _fmax(r_, tol)))
     mu2h_ = -_fmax((-1.0), _fmin(1.0, _div(((1/2)*perr_ - 1/2*_fmax(-dband_, _fmin(dband_, perr_))), dt)))
     phim_ = phi_ + (1/2)*(dpsi_ if (modea_ == 5.0) else dt*mu2h_)
-    _c90 = r_*sin(phim_)
-    ubf1_ = (-_c90*ka_*sig_*signa_ if (modea_ == 5.0) else (-_c90*mu2h_ + sig_*signa_*((_t11 := cos(phim_))*_t11) if ((modea_ == 3.0) or (modea_ == 4.0) or (modea_ == 7.0)) else sig_*ub1u_))
-    _c91 = sig_*signa_
-    _c92 = ka_*r_
-    _c93 = sin(phim_)
-    _c94 = (_c93*_c93)
-    _c95 = 6.0*_c91
-    _c96 = (2/3)*alpha
-    _c97 = mu2h_*r_
-    ubf2_ = (-_c96*(-3.0*_c91*_c92 + _c92*_c94*_c95) if (modea_ == 5.0) else (-_c96*(4.0*_c91*(_c93*_c93*_c93) - _c93*_c95 + 6.0*_c94*_c97 - 3.0*_c97) if ((modea_ == 3.0) or (modea_ == 4.0) or (modea_ == 7.0)) else sig_*ub2u_))
+    _c93 = r_*sin(phim_)
+    ubf1_ = (-_c93*ka_*sig_*signa_ if (modea_ == 5.0) else (-_c93*mu2h_ + sig_*signa_*((_t12 := cos(phim_))*_t12) if ((modea_ == 3.0) or (modea_ == 4.0) or (modea_ == 7.0)) else sig_*ub1u_))
+    _c94 = sig_*signa_
+    _c95 = ka_*r_
+    _c96 = sin(phim_)
+    _c97 = (_c96*_c96)
+    _c98 = 6.0*_c94
+    _c99 = (2/3)*alpha
+    _c100 = mu2h_*r_
+    ubf2_ = (-_c99*(-3.0*_c94*_c95 + _c95*_c97*_c98) if (modea_ == 5.0) else (-_c99*(6.0*_c100*_c97 - 3.0*_c100 + 4.0*_c94*(_c96*_c96*_c96) - _c96*_c98) if ((modea_ == 3.0) or (modea_ == 4.0) or (modea_ == 7.0)) else sig_*ub2u_))
     u1r_ = cos_th_*ubf1_ - sin_th_*ubf2_
     u2r_ = cos_th_*ubf2_ + sin_th_*ubf1_
-    lagr_ = (_div(lag*(1.0 - (exp(_t12) if (_t12 := _div(-dt, lag)) <= 709.0 else inf)), dt) if (lag > 0.0) else 0.0)
-    lage_ = ((exp(_t13) if (_t13 := _div(-dt, lag)) <= 709.0 else inf) if (lag > 0.0) else 0.0)
+    lagr_ = (_div(lag*(1.0 - (exp(_t13) if (_t13 := _div(-dt, lag)) <= 709.0 else inf)), dt) if (lag > 0.0) else 0.0)
+    lage_ = ((exp(_t14) if (_t14 := _div(-dt, lag)) <= 709.0 else inf) if (lag > 0.0) else 0.0)
     cmd1_ = _div((-lagr_*m46 + u1r_), (1.0 - lagr_))
     snt1_ = _div((-ba1_ + cmd1_), ga1_)
     cmd2_ = _div((-lagr_*m47 + u2r_), (1.0 - lagr_))
     snt2_ = _div((-ba2_ + cmd2_), ga2_)
-    _c98 = _fmax(abs(snt1_), abs(snt2_))
-    clamp_ = (_fmin(1.0, _div(u_max, _c98)) if ((_c98 > u_max) and (u_max > 0.0)) else 1.0)
+    _c101 = _fmax(abs(snt1_), abs(snt2_))
+    clamp_ = (_fmin(1.0, _div(u_max, _c101)) if ((_c101 > u_max) and (u_max > 0.0)) else 1.0)
     u1o_ = (0.0 if (term_ > 1/2) else clamp_*snt1_)
     u2o_ = (0.0 if (term_ > 1/2) else clamp_*snt2_)
     cout1_ = ba1_ + ga1_*u1o_
     cout2_ = ba2_ + ga2_*u2o_
     modeo_ = (0.0 if (term_ > 1/2) else modea_)
-    _c99 = (over_ > 1/2)
-    _c100 = (started_b_ == 0.0)
-    _c101 = (_c100 or (cycend_ > 1/2))
-    _c102 = (over_ <= 1/2)
-    _c103 = (steer1_ > 1/2)
-    _c104 = (nmode_ == 7.0)
-    _c105 = (cyclen_ != m4)
-    _c106 = ((need1_ < 1/2) and (_c103 or (ez_ >= abs(z1eff_))))
-    _c107 = (steer2_ > 1/2)
-    _c108 = 1.0 - lagr_
-    return (u1o_, u2o_, 1.0, th_, modeo_, statuso_, cyclen_, targeta_, speeda_, signa_, dpsi_ + (psi0_ if _c99 else psiu_), m9 + (1.0 if ((started_b_ == 1.0) and (m2 != modeo_)) else 0.0), (size_ if _c101 else m10), ka_, rmaxn_, (m13 if _c102 else ((-1.0) if _c103 else (0.0 if (_c104 or _c105 or _c106 or (nmode_ == 3.0)) else choice_ + 1.0))), (m14 if _c102 else ((-1.0) if _c107 else (0.0 if (_c104 or _c105 or (not _c106) or (nmode_ == 4.0) or ((need2_ < 1/2) and (_c107 or (ez_ >= abs(z2_))))) else grow2_ + 1.0))), dt*abs(sig_) + (0.0 if _c99 else m15), (tau0_ if _c99 else m16), (0.0 if _c99 else m17) + 1.0, land_ + (0.0 if _c99 else m18), arrivea_, pseta_, (size_ if _c100 else m21), (nstall_ if _c99 else m22), m23 + (1.0 if _c99 else 0.0), _div((_c108*cout1_ - ba1_ + lagr_*m46), ga1_), _div((_c108*cout2_ - ba2_ + lagr_*m47), ga2_), m24, m25, m26, m27, t, x1, x2, saa1n_, sa1n_, s111n_, sxa1n_, sx1n_, saa2n_, sa2n_, s112n_, sxa2n_, sx2n_, see1n_, see2n_, nsamp_, cout1_ + lage_*(-cout1_ + m46), cout2_ + lage_*(-cout2_ + m47), ga1_ + (-1.0), ba1_, ga2_ + (-1.0), ba2_, (0.0 if _c101 else (1.0 if (not ((modea_ == 1.0) or (modea_ == 2.0))) else m52)), (npend_ if _c99 else m53), m54 + (1.0 if (_c99 and (npend_ > 1/2)) else 0.0), (nnoise_ if _c99 else m55), e1n_, e2n_, nc0_, nc1_, (0.0 if (_c99 and (stop_ <= 1/2)) else (m60 + 1.0 if _c99 else m60)))
+    _c102 = (over_ > 1/2)
+    _c103 = (started_b_ == 0.0)
+    _c104 = (_c103 or (cycend_ > 1/2))
+    _c105 = (over_ <= 1/2)
+    _c106 = (steer1_ > 1/2)
+    _c107 = (nmode_ == 7.0)
+    _c108 = (cyclen_ != m4)
+    _c109 = ((need1_ < 1/2) and (_c106 or (ez_ >= abs(z1eff_))))
+    _c110 = (steer2_ > 1/2)
+    _c111 = 1.0 - lagr_
+    return (u1o_, u2o_, 1.0, th_, modeo_, statuso_, cyclen_, targeta_, speeda_, signa_, dpsi_ + (psi0_ if _c102 else psiu_), m9 + (1.0 if ((started_b_ == 1.0) and (m2 != modeo_)) else 0.0), (size_ if _c104 else m10), ka_, rmaxn_, (m13 if _c105 else ((-1.0) if _c106 else (0.0 if (_c107 or _c108 or _c109 or (nmode_ == 3.0)) else choice_ + 1.0))), (m14 if _c105 else ((-1.0) if _c110 else (0.0 if (_c107 or _c108 or (not _c109) or (nmode_ == 4.0) or ((need2_ < 1/2) and (_c110 or (ez_ >= abs(z2_))))) else grow2_ + 1.0))), dt*abs(sig_) + (0.0 if _c102 else m15), (tau0_ if _c102 else m16), (0.0 if _c102 else m17) + 1.0, land_ + (0.0 if _c102 else m18), arrivea_, pseta_, (size_ if _c103 else m21), (nstall_ if _c102 else m22), m23 + (1.0 if _c102 else 0.0), _div((_c111*cout1_ - ba1_ + lagr_*m46), ga1_), _div((_c111*cout2_ - ba2_ + lagr_*m47), ga2_), m24, m25, m26, m27, t, x1, x2, saa1n_, sa1n_, s111n_, sxa1n_, sx1n_, saa2n_, sa2n_, s112n_, sxa2n_, sx2n_, see1n_, see2n_, nsamp_, cout1_ + lage_*(-cout1_ + m46), cout2_ + lage_*(-cout2_ + m47), ga1_ + (-1.0), ba1_, ga2_ + (-1.0), ba2_, (0.0 if _c104 else (1.0 if (not ((modea_ == 1.0) or (modea_ == 2.0))) else m52)), (npend_ if _c102 else m53), m54 + (1.0 if (_c102 and (npend_ > 1/2)) else 0.0), (nnoise_ if _c102 else m55), e1n_, e2n_, nc0_, nc1_, (0.0 if (_c102 and (stop_ <= 1/2)) else (m60 + 1.0 if _c102 else m60)))
 
 
 def crosschain_digital_step_gpi(x, m, t, alpha, dt, tol, u_max, u_min, theta, theta_fixed, direction, d2_point, delay, lag):
@@ -2261,101 +2299,107 @@ def crosschain_digital_step_gpi(x, m, t, alpha, dt, tol, u_max, u_min, theta, th
         costd_ = r_ + (_div((3/16)*abs(z2_), ((alpha*alpha)*(r_*r_))) if (r_ > 0.0) else inf) + (abs(_c29*d2_point - psi_) if (d2_point != 0.0) else (_c31 if (_c29 < _c30) else -_c31))
         costgd_ = (-r_ + 2.0*rg_ + (_div((3/16)*abs(z2_), ((alpha*alpha)*(rg_*rg_))) if (rg_ > 0.0) else inf) + abs(psi_) + (1/2)*pi if (rg_ > (1000000001/1000000000)*r_) else inf)
         grow2_ = (m14 + (-1.0) if ((cyclen_ == m4) and (m14 > 1/2) and ((costgd_ < 1.0e+300) or (m14 < 3/2))) else (1.0 if (costd_ > costgd_) else 0.0))
+        _c32 = 2.2204460492503131e-16*abs(xp1) + 2.2204460492503131e-16*abs(xp2)
+        _c33 = alpha*r_
+        phinum_ = _c32*(cos_phi_*cos_phi_)*r_ + _c32*abs((10/3)*_c33*(sin_phi_*sin_phi_*sin_phi_) - 6.0*_c33*sin_phi_ + cos_phi_*d_) + 2.2204460492503131e-16*(abs(xb3) + abs(xb1*xb2))*abs(cos_phi_)
+        _c34 = (cos_phi_*cos_phi_)
+        phiden_ = 4.0*alpha*(r_*r_)*(_c34 + (2/3)*((_t5 := _c34 + (-1.0))*_t5))
+        epsphi_ = (ephi_ if (phinum_ <= ephi_*phiden_) else (9.9999999999999995e-7 if (phinum_ >= 9.9999999999999995e-7*phiden_) else _div(phinum_, phiden_)))
         branch_ = (1.0 if (xb4 >= 0.0) else (-1.0))
         phifar_ = pi*branch_ - pi
-        _c32 = alpha*(r_*r_*r_)
-        _c33 = (3/2)*_c32
-        _c34 = cos(phifar_)
-        _c35 = _c32*sin(phifar_)
-        z1far_ = -_c33*phifar_ - pi*_c33 - 1/3*(_c34*_c34*_c34)*_c35 - 1/6*_c34*_c35 + xb4
-        z1eff_ = (z1far_ if (abs(psi_) >= pi - ephi_) else z1_)
-        _c36 = sin(phifar_)
-        _c37 = 9.0*cos(phifar_)
-        g1far_ = -1/2*alpha*(r_*r_)*(2.0*(_c36*_c36*_c36*_c36*_c36) - 5.0*(_c36*_c36*_c36) + 3.0*_c36 + _c37*phifar_ + pi*_c37)
+        _c35 = alpha*(r_*r_*r_)
+        _c36 = (3/2)*_c35
+        _c37 = cos(phifar_)
+        _c38 = _c35*sin(phifar_)
+        z1far_ = -_c36*phifar_ - pi*_c36 - 1/3*(_c37*_c37*_c37)*_c38 - 1/6*_c37*_c38 + xb4
+        z1eff_ = (z1far_ if (abs(psi_) >= pi - epsphi_) else z1_)
+        _c39 = sin(phifar_)
+        _c40 = 9.0*cos(phifar_)
+        g1far_ = -1/2*alpha*(r_*r_)*(2.0*(_c39*_c39*_c39*_c39*_c39) - 5.0*(_c39*_c39*_c39) + 3.0*_c39 + _c40*phifar_ + pi*_c40)
         g2_ = (8/15)*(alpha*alpha)*(r_*r_)*(9.0*cos_phi_ - 4.0*(sin_phi_*sin_phi_*sin_phi_*sin_phi_*sin_phi_*sin_phi_) + 12.0*(sin_phi_*sin_phi_*sin_phi_*sin_phi_) - 27.0*(sin_phi_*sin_phi_) + 9.0)
-        _c38 = (need1_ < 1/2)
-        _c39 = (need2_ < 1/2)
-        _c40 = (er_ >= abs(xb1))
-        _c41 = abs(z1eff_)
-        _c42 = ((ez_ >= _c41) or (steer1_ > 1/2))
-        _c43 = abs(z2_)
-        _c44 = ((ez_ >= _c43) or (steer2_ > 1/2))
-        _c45 = (abs(xb3) <= (sqrt(_t5) if (_t5 := er_) >= 0 else nan)*(sqrt(_t6) if (_t6 := ez_) >= 0 else nan))
-        _c46 = abs(psi_)
-        _c47 = (ephi_ >= _c46)
-        _c48 = ((need1_ > 1/2) or ((ez_ < _c41) and (steer1_ < 1/2)))
-        _c49 = ((need2_ > 1/2) or ((ez_ < _c43) and (steer2_ < 1/2)))
-        _c50 = (1/2)*pi
-        mode_ = ((0.0 if (er_ >= abs(xb2)) else 1.0) if (_c38 and _c39 and _c40 and _c42 and _c44 and _c45) else (6.0 if (_c40 and _c45) else (2.0 if (_c38 and _c39 and _c42 and _c44 and _c47) else (7.0 if (_c47 and ((_c48 and (choice_ == 2.0)) or (_c38 and _c42 and _c49 and (grow2_ == 1.0)))) else (3.0 if (_c48 and (choice_ != 2.0) and (_c46 >= pi - ephi_)) else (4.0 if (_c38 and _c42 and _c49 and (((d2_point == 0.0) and (ephi_ >= abs(_c46 - _c50))) or ((d2_point != 0.0) and (ephi_ >= abs(_c50*d2_point - psi_))))) else 5.0))))))
-        _c51 = (1.0 if (cos_phi_ >= 0.0) else (-1.0))
-        mu1_ = (-_c51 if (mode_ == 2.0) else (-(1.0 if (g1far_*z1far_ >= 0.0) else (-1.0)) if (mode_ == 3.0) else (-(1.0 if (g2_*z2_ >= 0.0) else (-1.0)) if (mode_ == 4.0) else (_c51 if (mode_ == 7.0) else 0.0))))
-        _c52 = abs(psi_)
-        _c53 = (1.0 if (psi_ >= 0.0) else (-1.0))
-        _c54 = -_c53
-        _c55 = (1/2)*pi
-        mu2_ = ((-branch_ if (_c52 >= pi - ephi_) else ((_c54 if (choice_ == 2.0) else (snear_ if (choice_ == 0.0) else scon_)) if ((need1_ > 1/2) or ((steer1_ < 1/2) and (ez_ < abs(z1eff_)))) else ((_c54 if (grow2_ == 1.0) else ((1.0 if (_c55*d2_point - psi_ >= 0.0) else (-1.0)) if (d2_point != 0.0) else (_c54 if (_c52 > _c55) else _c53))) if ((need2_ > 1/2) or ((steer2_ < 1/2) and (ez_ < abs(z2_)))) else _c54))) if (mode_ == 5.0) else 0.0)
+        _c41 = (need1_ < 1/2)
+        _c42 = (need2_ < 1/2)
+        _c43 = (er_ >= abs(xb1))
+        _c44 = abs(z1eff_)
+        _c45 = ((ez_ >= _c44) or (steer1_ > 1/2))
+        _c46 = abs(z2_)
+        _c47 = ((ez_ >= _c46) or (steer2_ > 1/2))
+        _c48 = (abs(xb3) <= (sqrt(_t6) if (_t6 := er_) >= 0 else nan)*(sqrt(_t7) if (_t7 := ez_) >= 0 else nan))
+        _c49 = abs(psi_)
+        _c50 = (epsphi_ >= _c49)
+        _c51 = ((need1_ > 1/2) or ((ez_ < _c44) and (steer1_ < 1/2)))
+        _c52 = ((need2_ > 1/2) or ((ez_ < _c46) and (steer2_ < 1/2)))
+        _c53 = (1/2)*pi
+        mode_ = ((0.0 if (er_ >= abs(xb2)) else 1.0) if (_c41 and _c42 and _c43 and _c45 and _c47 and _c48) else (6.0 if (_c43 and _c48) else (2.0 if (_c41 and _c42 and _c45 and _c47 and _c50) else (7.0 if (_c50 and ((_c51 and (choice_ == 2.0)) or (_c41 and _c45 and _c52 and (grow2_ == 1.0)))) else (3.0 if (_c51 and (choice_ != 2.0) and (_c49 >= pi - epsphi_)) else (4.0 if (_c41 and _c45 and _c52 and (((d2_point == 0.0) and (epsphi_ >= abs(_c49 - _c53))) or ((d2_point != 0.0) and (epsphi_ >= abs(_c53*d2_point - psi_))))) else 5.0))))))
+        _c54 = (1.0 if (cos_phi_ >= 0.0) else (-1.0))
+        mu1_ = (-_c54 if (mode_ == 2.0) else (-(1.0 if (g1far_*z1far_ >= 0.0) else (-1.0)) if (mode_ == 3.0) else (-(1.0 if (g2_*z2_ >= 0.0) else (-1.0)) if (mode_ == 4.0) else (_c54 if (mode_ == 7.0) else 0.0))))
+        _c55 = abs(psi_)
+        _c56 = (1.0 if (psi_ >= 0.0) else (-1.0))
+        _c57 = -_c56
+        _c58 = (1/2)*pi
+        mu2_ = ((-branch_ if (_c55 >= pi - epsphi_) else ((_c57 if (choice_ == 2.0) else (snear_ if (choice_ == 0.0) else scon_)) if ((need1_ > 1/2) or ((steer1_ < 1/2) and (ez_ < abs(z1eff_)))) else ((_c57 if (grow2_ == 1.0) else ((1.0 if (_c58*d2_point - psi_ >= 0.0) else (-1.0)) if (d2_point != 0.0) else (_c57 if (_c55 > _c58) else _c56))) if ((need2_ > 1/2) or ((steer2_ < 1/2) and (ez_ < abs(z2_)))) else _c57))) if (mode_ == 5.0) else 0.0)
         ub1_ = (0.0 if (mode_ == 1.0) else ((-1.0) if (mode_ == 6.0) else (0.0 if (mode_ == 0.0) else (cos_phi_*cos_phi_)*mu1_ - mu2_*r_*sin_phi_)))
-        _c56 = mu2_*r_
-        ub2_ = (-(1.0 if (xb2 >= 0.0) else (-1.0)) if (mode_ == 1.0) else (0.0 if ((mode_ == 0.0) or (mode_ == 6.0)) else -2/3*alpha*(6.0*_c56*(sin_phi_*sin_phi_) - 3.0*_c56 + 4.0*mu1_*(sin_phi_*sin_phi_*sin_phi_) - 6.0*mu1_*sin_phi_)))
-        _c57 = (started_b_ == 1.0)
-        _c58 = (cycend_ > 1/2)
-        _c59 = (m52 > 1/2)
-        nstall_ = (m22 + 1.0 if (_c57 and _c58 and _c59 and (size_ > (9/10)*m10)) else (0.0 if (_c57 and _c58 and _c59) else m22))
+        _c59 = mu2_*r_
+        ub2_ = (-(1.0 if (xb2 >= 0.0) else (-1.0)) if (mode_ == 1.0) else (0.0 if ((mode_ == 0.0) or (mode_ == 6.0)) else -2/3*alpha*(6.0*_c59*(sin_phi_*sin_phi_) - 3.0*_c59 + 4.0*mu1_*(sin_phi_*sin_phi_*sin_phi_) - 6.0*mu1_*sin_phi_)))
+        _c60 = (started_b_ == 1.0)
+        _c61 = (cycend_ > 1/2)
+        _c62 = (m52 > 1/2)
+        nstall_ = (m22 + 1.0 if (_c60 and _c61 and _c62 and (size_ > (9/10)*m10)) else (0.0 if (_c60 and _c61 and _c62) else m22))
         npend_ = (m53 if (m53 > 1/2) else (2.0 if (nstall_ >= 3.0) else (4.0 if ((m23 >= 1500.0) or (cyclen_ > 60.0)) else 0.0)))
-        _c60 = (m54 < 4.0)
-        nfin_ = (2.0 if (_c60 and (floor_ < abs(xb1))) else (1.0 if (_c60 and (floor_ < abs(xb2))) else 0.0))
-        _c61 = abs(xb1)
-        _c62 = 16.0*m21
-        _c63 = abs(xb2)
-        _c64 = 4096.0*(m21*m21*m21)
-        nstatus_ = (3.0 if ((started_b_ == 1.0) and ((_c61 > _c62) or (_c62 < _c63) or (_c64 < abs(xb4)) or (_c64 < abs(xb5)) or (abs(xb3) > 256.0*(m21*m21)))) else (npend_ if ((nfin_ == 0.0) and (npend_ > 1/2)) else (5.0 if ((mode_ == 0.0) and (_c61 <= floor_) and (_c63 <= floor_) and (floor_ > (1/8)*tol)) else 0.0)))
-        _c65 = (floor_ < abs(xb2))
-        _c66 = (mode_ == 0.0)
-        nmode_ = (nfin_ if (npend_ > 1/2) else (1.0 if (_c65 and (m2 == 2.0) and (started_b_ == 1.0)) else (2.0 if (_c66 and (floor_ < abs(xb1))) else (1.0 if (_c65 and _c66) else (6.0 if _c66 else mode_)))))
-        psi0_ = (pi*branch_ if (abs(psi_) >= pi - ephi_) else psi_)
+        _c63 = (m54 < 4.0)
+        nfin_ = (2.0 if (_c63 and (floor_ < abs(xb1))) else (1.0 if (_c63 and (floor_ < abs(xb2))) else 0.0))
+        _c64 = abs(xb1)
+        _c65 = 16.0*m21
+        _c66 = abs(xb2)
+        _c67 = 4096.0*(m21*m21*m21)
+        nstatus_ = (3.0 if ((started_b_ == 1.0) and ((_c64 > _c65) or (_c65 < _c66) or (_c67 < abs(xb4)) or (_c67 < abs(xb5)) or (abs(xb3) > 256.0*(m21*m21)))) else (npend_ if ((nfin_ == 0.0) and (npend_ > 1/2)) else (5.0 if ((mode_ == 0.0) and (_c64 <= floor_) and (_c66 <= floor_) and (floor_ > (1/8)*tol)) else 0.0)))
+        _c68 = (floor_ < abs(xb2))
+        _c69 = (mode_ == 0.0)
+        nmode_ = (nfin_ if (npend_ > 1/2) else (1.0 if (_c68 and (m2 == 2.0) and (started_b_ == 1.0)) else (2.0 if (_c69 and (floor_ < abs(xb1))) else (1.0 if (_c68 and _c69) else (6.0 if _c69 else mode_)))))
+        psi0_ = (pi*branch_ if (abs(psi_) >= pi - epsphi_) else psi_)
         nsign_ = ((1.0 if (xb2 >= 0.0) else (-1.0)) if (nmode_ == 1.0) else ((1.0 if (xb1 >= 0.0) else (-1.0)) if (nmode_ == 2.0) else (mu1_ if ((nmode_ == 3.0) or (nmode_ == 4.0)) else (mu2_ if (nmode_ == 5.0) else (mu1_ if (nmode_ == 7.0) else 1.0)))))
-        _c67 = 1.0/pi
-        _c68 = 2.0*_c67*(2.0*ephi_*nsign_ + psi0_)
-        _c69 = (1/2)*pi
-        ntarget_ = (branch_ if (nmode_ == 3.0) else ((_c69*(_floor(_c68) + 1.0) if (nsign_ > 0.0) else _c69*(_ceil(_c68) + (-1.0))) if (nmode_ == 5.0) else (((_t7**(1/3) if (_t7 := (2/3)*_c67*abs(xb4)/alpha + (3/16)*abs(xb5)/(alpha*alpha)) > 0 else _pow(_t7, (1/3))) if (mode_ == 6.0) else rg_) if ((nmode_ == 6.0) or (nmode_ == 7.0)) else 0.0)))
-        _c70 = _div(1.0, nsign_)
-        _c71 = (r_*r_*r_)
-        _c72 = _c71*alpha
-        _c73 = (3/2)*_c72
-        _c74 = pi*ntarget_
-        _c75 = _c74 - phi_
-        _c76 = _c74 + atan2(sin(_c75), -cos(_c75))
-        _c77 = cos(_c76)
-        _c78 = _c72*sin(_c76)
-        tau0_ = (abs(xb2) if (nmode_ == 1.0) else (abs(xb1) if (nmode_ == 2.0) else (_div(_c70*(-r_ + _fmax(0.0, _c71 + _div((2/3)*(-_c73*(_c76 - pi) - pi*_c73 - 1/3*(_c77*_c77*_c77)*_c78 - 1/6*_c77*_c78 + xb4), (pi*alpha*ntarget_)))**(1/3)), cos_phi_) if (nmode_ == 3.0) else (_div((3/16)*_c70*z2_, ((alpha*alpha)*(r_*r_))) if (nmode_ == 4.0) else (_div(nsign_*(ntarget_ - psi0_), kk_) if (nmode_ == 5.0) else (ntarget_ + xb1 if (nmode_ == 6.0) else (_div((ntarget_ - r_), abs(cos_phi_)) if (nmode_ == 7.0) else 0.0)))))))
-        _c79 = (r_*r_)
-        nnoise_ = sighat_*(2.0 if (nmode_ == 3.0) else (_div((3.0*_c79 + 1.0), _fmax(floor_, (16/3)*_c79*(alpha*alpha))) if (nmode_ == 4.0) else (_div(1.0, (kk_*_fmax(floor_, r_))) if (nmode_ == 5.0) else 1.0)))
-        _c80 = abs(tau0_)
-        _c81 = _div(ez_, _fmax(_c80, floor_))
-        _c82 = (r_*r_*r_)
-        _c83 = pi*alpha
-        _c84 = (3/2)*_c82
-        _c85 = pi*ntarget_
-        _c86 = _c85 - phi_
-        _c87 = _c85 + atan2(sin(_c86), -cos(_c86))
-        _c88 = cos(_c87)
-        _c89 = _c82*alpha*sin(_c87)
-        narrive_ = _fmax(2.0*nnoise_, (floor_ if ((nmode_ == 1.0) or (nmode_ == 2.0)) else (_div(ez_, (_c81 + 9.0*_c83*((_t8 := _fmax(r_, _fmax(0.0, _c82 + _div((2/3)*(-_c83*_c84 - _c84*alpha*(_c87 - pi) - 1/3*(_c88*_c88*_c88)*_c89 - 1/6*_c88*_c89 + xb4), (pi*alpha*ntarget_)))**(1/3)))*_t8))) if (nmode_ == 3.0) else (_div(ez_, (_c81 + (32/3)*(alpha*alpha)*(r_*r_))) if (nmode_ == 4.0) else (_div(_fmax(1/8000, (1/8)*ephi_), kk_) if (nmode_ == 5.0) else (1/1000)*_c80 + floor_)))))
-        _c90 = (1/2)*(dt*dt)
-        det1_ = -(sa1n_*sa1n_) + (_c90 + s111n_)*(_c90 + saa1n_)
-        _c91 = (1/2)*(dt*dt)
-        g1h_ = _fmax(1/2, _fmin(2.0, _div((-sa1n_*sx1n_ + (_c91 + s111n_)*(_c91 + sxa1n_)), det1_)))
-        _c92 = (1/2)*(dt*dt)
-        braw1_ = _div((-sa1n_*(_c92 + sxa1n_) + sx1n_*(_c92 + saa1n_)), det1_)
-        se1_ = (sqrt(_t9) if (_t9 := _div(m43*((1/2)*(dt*dt) + saa1n_), det1_)) >= 0 else nan)/sqrt(_fmax(1.0, m45))
-        b1h_ = (_fmax(-1/10, _fmin(1/10, braw1_)) if (abs(braw1_) > 4.0*se1_) else 0.0)
+        _c70 = 1.0/pi
+        _c71 = 2.0*_c70*(2.0*ephi_*nsign_ + psi0_)
+        _c72 = (1/2)*pi
+        ntarget_ = (branch_ if (nmode_ == 3.0) else ((_c72*(_floor(_c71) + 1.0) if (nsign_ > 0.0) else _c72*(_ceil(_c71) + (-1.0))) if (nmode_ == 5.0) else (((_t8**(1/3) if (_t8 := (2/3)*_c70*abs(xb4)/alpha + (3/16)*abs(xb5)/(alpha*alpha)) > 0 else _pow(_t8, (1/3))) if (mode_ == 6.0) else rg_) if ((nmode_ == 6.0) or (nmode_ == 7.0)) else 0.0)))
+        _c73 = _div(1.0, nsign_)
+        _c74 = (r_*r_*r_)
+        _c75 = _c74*alpha
+        _c76 = (3/2)*_c75
+        _c77 = pi*ntarget_
+        _c78 = _c77 - phi_
+        _c79 = _c77 + atan2(sin(_c78), -cos(_c78))
+        _c80 = cos(_c79)
+        _c81 = _c75*sin(_c79)
+        tau0_ = (abs(xb2) if (nmode_ == 1.0) else (abs(xb1) if (nmode_ == 2.0) else (_div(_c73*(-r_ + _fmax(0.0, _c74 + _div((2/3)*(-_c76*(_c79 - pi) - pi*_c76 - 1/3*(_c80*_c80*_c80)*_c81 - 1/6*_c80*_c81 + xb4), (pi*alpha*ntarget_)))**(1/3)), cos_phi_) if (nmode_ == 3.0) else (_div((3/16)*_c73*z2_, ((alpha*alpha)*(r_*r_))) if (nmode_ == 4.0) else (_div(nsign_*(ntarget_ - psi0_), kk_) if (nmode_ == 5.0) else (ntarget_ + xb1 if (nmode_ == 6.0) else (_div((ntarget_ - r_), abs(cos_phi_)) if (nmode_ == 7.0) else 0.0)))))))
+        _c82 = (r_*r_)
+        nnoise_ = sighat_*(2.0 if (nmode_ == 3.0) else (_div((3.0*_c82 + 1.0), _fmax(floor_, (16/3)*_c82*(alpha*alpha))) if (nmode_ == 4.0) else (_div(1.0, (kk_*_fmax(floor_, r_))) if (nmode_ == 5.0) else 1.0)))
+        _c83 = abs(tau0_)
+        _c84 = _div(ez_, _fmax(_c83, floor_))
+        _c85 = (r_*r_*r_)
+        _c86 = pi*alpha
+        _c87 = (3/2)*_c85
+        _c88 = pi*ntarget_
+        _c89 = _c88 - phi_
+        _c90 = _c88 + atan2(sin(_c89), -cos(_c89))
+        _c91 = cos(_c90)
+        _c92 = _c85*alpha*sin(_c90)
+        narrive_ = _fmax(2.0*nnoise_, (floor_ if ((nmode_ == 1.0) or (nmode_ == 2.0)) else (_div(ez_, (_c84 + 9.0*_c86*((_t9 := _fmax(r_, _fmax(0.0, _c85 + _div((2/3)*(-_c86*_c87 - _c87*alpha*(_c90 - pi) - 1/3*(_c91*_c91*_c91)*_c92 - 1/6*_c91*_c92 + xb4), (pi*alpha*ntarget_)))**(1/3)))*_t9))) if (nmode_ == 3.0) else (_div(ez_, (_c84 + (32/3)*(alpha*alpha)*(r_*r_))) if (nmode_ == 4.0) else (_div(_fmax(1/8000, (1/8)*ephi_), kk_) if (nmode_ == 5.0) else (1/1000)*_c83 + floor_)))))
         _c93 = (1/2)*(dt*dt)
-        det2_ = -(sa2n_*sa2n_) + (_c93 + s112n_)*(_c93 + saa2n_)
+        det1_ = -(sa1n_*sa1n_) + (_c93 + s111n_)*(_c93 + saa1n_)
         _c94 = (1/2)*(dt*dt)
-        g2h_ = _fmax(1/2, _fmin(2.0, _div((-sa2n_*sx2n_ + (_c94 + s112n_)*(_c94 + sxa2n_)), det2_)))
+        g1h_ = _fmax(1/2, _fmin(2.0, _div((-sa1n_*sx1n_ + (_c94 + s111n_)*(_c94 + sxa1n_)), det1_)))
         _c95 = (1/2)*(dt*dt)
-        braw2_ = _div((-sa2n_*(_c95 + sxa2n_) + sx2n_*(_c95 + saa2n_)), det2_)
-        se2_ = (sqrt(_t10) if (_t10 := _div(m44*((1/2)*(dt*dt) + saa2n_), det2_)) >= 0 else nan)/sqrt(_fmax(1.0, m45))
+        braw1_ = _div((-sa1n_*(_c95 + sxa1n_) + sx1n_*(_c95 + saa1n_)), det1_)
+        se1_ = (sqrt(_t10) if (_t10 := _div(m43*((1/2)*(dt*dt) + saa1n_), det1_)) >= 0 else nan)/sqrt(_fmax(1.0, m45))
+        b1h_ = (_fmax(-1/10, _fmin(1/10, braw1_)) if (abs(braw1_) > 4.0*se1_) else 0.0)
+        _c96 = (1/2)*(dt*dt)
+        det2_ = -(sa2n_*sa2n_) + (_c96 + s112n_)*(_c96 + saa2n_)
+        _c97 = (1/2)*(dt*dt)
+        g2h_ = _fmax(1/2, _fmin(2.0, _div((-sa2n_*sx2n_ + (_c97 + s112n_)*(_c97 + sxa2n_)), det2_)))
+        _c98 = (1/2)*(dt*dt)
+        braw2_ = _div((-sa2n_*(_c98 + sxa2n_) + sx2n_*(_c98 + saa2n_)), det2_)
+        se2_ = (sqrt(_t11) if (_t11 := _div(m44*((1/2)*(dt*dt) + saa2n_), det2_)) >= 0 else nan)/sqrt(_fmax(1.0, m45))
         b2h_ = (_fmax(-1/10, _fmin(1/10, braw2_)) if (abs(braw2_) > 4.0*se2_) else 0.0)
     else:
         size_ = ez_ = need1_ = need2_ = steer1_ = steer2_ = choice_ = grow2_ = z1eff_ = nstall_ = npend_ = nstatus_ = nmode_ = psi0_ = nsign_ = ntarget_ = tau0_ = nnoise_ = narrive_ = g1h_ = b1h_ = g2h_ = b2h_ = 0.0
@@ -2374,10 +2418,10 @@ def crosschain_digital_step_gpi(x, m, t, alpha, dt, tol, u_max, u_min, theta, th
     statuso_ = (m3 if (m3 > 1/2) else (1.0 if (done_b_ > 1/2) else (nstatus_ if (over_ > 1/2) else 0.0)))
     term_ = (1.0 if (statuso_ > 1/2) else 0.0)
     ub1u_ = (0.0 if (modea_ == 1.0) else (-signa_ if (modea_ == 2.0) else (-ka_*r_*signa_*sin_phi_ if (modea_ == 5.0) else ((-1.0) if (modea_ == 6.0) else (cos_phi_*cos_phi_)*signa_))))
-    _c96 = ka_*r_
-    _c97 = 6.0*signa_
-    _c98 = (2/3)*alpha
-    ub2u_ = (-signa_ if (modea_ == 1.0) else (0.0 if (modea_ == 2.0) else (-_c98*(_c96*_c97*(sin_phi_*sin_phi_) - 3.0*_c96*signa_) if (modea_ == 5.0) else (0.0 if (modea_ == 6.0) else -_c98*(-_c97*sin_phi_ + 4.0*signa_*(sin_phi_*sin_phi_*sin_phi_))))))
+    _c99 = ka_*r_
+    _c100 = 6.0*signa_
+    _c101 = (2/3)*alpha
+    ub2u_ = (-signa_ if (modea_ == 1.0) else (0.0 if (modea_ == 2.0) else (-_c101*(_c100*_c99*(sin_phi_*sin_phi_) - 3.0*_c99*signa_) if (modea_ == 5.0) else (0.0 if (modea_ == 6.0) else -_c101*(-_c100*sin_phi_ + 4.0*signa_*(sin_phi_*sin_phi_*sin_phi_))))))
     umag_ = _fmax(_div(abs(cos_th_*ub2u_ + sin_th_*ub1u_), ga2_), _div(abs(cos_th_*ub1u_ - sin_th_*ub2u_), ga1_))
     sig0_ = (_fmin(speeda_, _div(u_max, umag_)) if ((u_max > 0.0) and (umag_ > 0.0)) else speeda_)
     sraw_ = _div(taua_, dt)
@@ -2386,47 +2430,47 @@ def crosschain_digital_step_gpi(x, m, t, alpha, dt, tol, u_max, u_min, theta, th
     smin_ = (_fmin(sig0_, _div(u_min, umag_)) if ((u_min > 0.0) and (umag_ > 0.0)) else 0.0)
     sig_ = (smin_*(1.0 if (sig1_ >= 0.0) else (-1.0)) if (smin_ > abs(sig1_)) else sig1_)
     dpsi_ = (dt*ka_*sig_*signa_ if (modea_ == 5.0) else 0.0)
-    _c99 = phi_ - pseta_
-    perr_ = (atan2(-sin(_c99), -cos(_c99)) if ((modea_ == 3.0) or (modea_ == 4.0) or (modea_ == 7.0)) else 0.0)
+    _c102 = phi_ - pseta_
+    perr_ = (atan2(-sin(_c102), -cos(_c102)) if ((modea_ == 3.0) or (modea_ == 4.0) or (modea_ == 7.0)) else 0.0)
     dband_ = _fmax(1/2000, _div(6.0*sighat_, _fmax(r_, tol)))
     mu2h_ = -_fmax((-1.0), _fmin(1.0, _div(((1/2)*perr_ - 1/2*_fmax(-dband_, _fmin(dband_, perr_))), dt)))
     phim_ = phi_ + (1/2)*(dpsi_ if (modea_ == 5.0) else dt*mu2h_)
-    _c100 = r_*sin(phim_)
-    ubf1_ = (-_c100*ka_*sig_*signa_ if (modea_ == 5.0) else (-_c100*mu2h_ + sig_*signa_*((_t11 := cos(phim_))*_t11) if ((modea_ == 3.0) or (modea_ == 4.0) or (modea_ == 7.0)) else sig_*ub1u_))
-    _c101 = sig_*signa_
-    _c102 = ka_*r_
-    _c103 = sin(phim_)
-    _c104 = (_c103*_c103)
-    _c105 = 6.0*_c101
-    _c106 = (2/3)*alpha
-    _c107 = mu2h_*r_
-    ubf2_ = (-_c106*(-3.0*_c101*_c102 + _c102*_c104*_c105) if (modea_ == 5.0) else (-_c106*(4.0*_c101*(_c103*_c103*_c103) - _c103*_c105 + 6.0*_c104*_c107 - 3.0*_c107) if ((modea_ == 3.0) or (modea_ == 4.0) or (modea_ == 7.0)) else sig_*ub2u_))
+    _c103 = r_*sin(phim_)
+    ubf1_ = (-_c103*ka_*sig_*signa_ if (modea_ == 5.0) else (-_c103*mu2h_ + sig_*signa_*((_t12 := cos(phim_))*_t12) if ((modea_ == 3.0) or (modea_ == 4.0) or (modea_ == 7.0)) else sig_*ub1u_))
+    _c104 = sig_*signa_
+    _c105 = ka_*r_
+    _c106 = sin(phim_)
+    _c107 = (_c106*_c106)
+    _c108 = 6.0*_c104
+    _c109 = (2/3)*alpha
+    _c110 = mu2h_*r_
+    ubf2_ = (-_c109*(-3.0*_c104*_c105 + _c105*_c107*_c108) if (modea_ == 5.0) else (-_c109*(4.0*_c104*(_c106*_c106*_c106) - _c106*_c108 + 6.0*_c107*_c110 - 3.0*_c110) if ((modea_ == 3.0) or (modea_ == 4.0) or (modea_ == 7.0)) else sig_*ub2u_))
     u1r_ = cos_th_*ubf1_ - sin_th_*ubf2_
     u2r_ = cos_th_*ubf2_ + sin_th_*ubf1_
-    lagr_ = (_div(lag*(1.0 - (exp(_t12) if (_t12 := _div(-dt, lag)) <= 709.0 else inf)), dt) if (lag > 0.0) else 0.0)
-    lage_ = ((exp(_t13) if (_t13 := _div(-dt, lag)) <= 709.0 else inf) if (lag > 0.0) else 0.0)
+    lagr_ = (_div(lag*(1.0 - (exp(_t13) if (_t13 := _div(-dt, lag)) <= 709.0 else inf)), dt) if (lag > 0.0) else 0.0)
+    lage_ = ((exp(_t14) if (_t14 := _div(-dt, lag)) <= 709.0 else inf) if (lag > 0.0) else 0.0)
     cmd1_ = _div((-lagr_*m46 + u1r_), (1.0 - lagr_))
     snt1_ = _div((-ba1_ + cmd1_), ga1_)
     cmd2_ = _div((-lagr_*m47 + u2r_), (1.0 - lagr_))
     snt2_ = _div((-ba2_ + cmd2_), ga2_)
-    _c108 = _fmax(abs(snt1_), abs(snt2_))
-    clamp_ = (_fmin(1.0, _div(u_max, _c108)) if ((_c108 > u_max) and (u_max > 0.0)) else 1.0)
+    _c111 = _fmax(abs(snt1_), abs(snt2_))
+    clamp_ = (_fmin(1.0, _div(u_max, _c111)) if ((_c111 > u_max) and (u_max > 0.0)) else 1.0)
     u1o_ = (0.0 if (term_ > 1/2) else clamp_*snt1_)
     u2o_ = (0.0 if (term_ > 1/2) else clamp_*snt2_)
     cout1_ = ba1_ + ga1_*u1o_
     cout2_ = ba2_ + ga2_*u2o_
     modeo_ = (0.0 if (term_ > 1/2) else modea_)
-    _c109 = (over_ > 1/2)
-    _c110 = (started_b_ == 0.0)
-    _c111 = (_c110 or (cycend_ > 1/2))
-    _c112 = (over_ <= 1/2)
-    _c113 = (steer1_ > 1/2)
-    _c114 = (nmode_ == 7.0)
-    _c115 = (cyclen_ != m4)
-    _c116 = ((need1_ < 1/2) and (_c113 or (ez_ >= abs(z1eff_))))
-    _c117 = (steer2_ > 1/2)
-    _c118 = 1.0 - lagr_
-    return (u1o_, u2o_, 1.0, th_, modeo_, statuso_, cyclen_, targeta_, speeda_, signa_, dpsi_ + (psi0_ if _c109 else psiu_), m9 + (1.0 if ((started_b_ == 1.0) and (m2 != modeo_)) else 0.0), (size_ if _c111 else m10), ka_, rmaxn_, (m13 if _c112 else ((-1.0) if _c113 else (0.0 if (_c114 or _c115 or _c116 or (nmode_ == 3.0)) else choice_ + 1.0))), (m14 if _c112 else ((-1.0) if _c117 else (0.0 if (_c114 or _c115 or (not _c116) or (nmode_ == 4.0) or ((need2_ < 1/2) and (_c117 or (ez_ >= abs(z2_))))) else grow2_ + 1.0))), dt*abs(sig_) + (0.0 if _c109 else m15), (tau0_ if _c109 else m16), (0.0 if _c109 else m17) + 1.0, land_ + (0.0 if _c109 else m18), arrivea_, pseta_, (size_ if _c110 else m21), (nstall_ if _c109 else m22), m23 + (1.0 if _c109 else 0.0), _div((_c118*cout1_ - ba1_ + lagr_*m46), ga1_), _div((_c118*cout2_ - ba2_ + lagr_*m47), ga2_), m24, m25, m26, m27, t, x1, x2, saa1n_, sa1n_, s111n_, sxa1n_, sx1n_, saa2n_, sa2n_, s112n_, sxa2n_, sx2n_, see1n_, see2n_, nsamp_, cout1_ + lage_*(-cout1_ + m46), cout2_ + lage_*(-cout2_ + m47), ga1_ + (-1.0), ba1_, ga2_ + (-1.0), ba2_, (0.0 if _c111 else (1.0 if (not ((modea_ == 1.0) or (modea_ == 2.0))) else m52)), (npend_ if _c109 else m53), m54 + (1.0 if (_c109 and (npend_ > 1/2)) else 0.0), (nnoise_ if _c109 else m55), e1n_, e2n_, nc0_, nc1_, (0.0 if (_c109 and (stop_ <= 1/2)) else (m60 + 1.0 if _c109 else m60)))
+    _c112 = (over_ > 1/2)
+    _c113 = (started_b_ == 0.0)
+    _c114 = (_c113 or (cycend_ > 1/2))
+    _c115 = (over_ <= 1/2)
+    _c116 = (steer1_ > 1/2)
+    _c117 = (nmode_ == 7.0)
+    _c118 = (cyclen_ != m4)
+    _c119 = ((need1_ < 1/2) and (_c116 or (ez_ >= abs(z1eff_))))
+    _c120 = (steer2_ > 1/2)
+    _c121 = 1.0 - lagr_
+    return (u1o_, u2o_, 1.0, th_, modeo_, statuso_, cyclen_, targeta_, speeda_, signa_, dpsi_ + (psi0_ if _c112 else psiu_), m9 + (1.0 if ((started_b_ == 1.0) and (m2 != modeo_)) else 0.0), (size_ if _c114 else m10), ka_, rmaxn_, (m13 if _c115 else ((-1.0) if _c116 else (0.0 if (_c117 or _c118 or _c119 or (nmode_ == 3.0)) else choice_ + 1.0))), (m14 if _c115 else ((-1.0) if _c120 else (0.0 if (_c117 or _c118 or (not _c119) or (nmode_ == 4.0) or ((need2_ < 1/2) and (_c120 or (ez_ >= abs(z2_))))) else grow2_ + 1.0))), dt*abs(sig_) + (0.0 if _c112 else m15), (tau0_ if _c112 else m16), (0.0 if _c112 else m17) + 1.0, land_ + (0.0 if _c112 else m18), arrivea_, pseta_, (size_ if _c113 else m21), (nstall_ if _c112 else m22), m23 + (1.0 if _c112 else 0.0), _div((_c121*cout1_ - ba1_ + lagr_*m46), ga1_), _div((_c121*cout2_ - ba2_ + lagr_*m47), ga2_), m24, m25, m26, m27, t, x1, x2, saa1n_, sa1n_, s111n_, sxa1n_, sx1n_, saa2n_, sa2n_, s112n_, sxa2n_, sx2n_, see1n_, see2n_, nsamp_, cout1_ + lage_*(-cout1_ + m46), cout2_ + lage_*(-cout2_ + m47), ga1_ + (-1.0), ba1_, ga2_ + (-1.0), ba2_, (0.0 if _c114 else (1.0 if (not ((modea_ == 1.0) or (modea_ == 2.0))) else m52)), (npend_ if _c112 else m53), m54 + (1.0 if (_c112 and (npend_ > 1/2)) else 0.0), (nnoise_ if _c112 else m55), e1n_, e2n_, nc0_, nc1_, (0.0 if (_c112 and (stop_ <= 1/2)) else (m60 + 1.0 if _c112 else m60)))
 
 
 def crosschain_travel_norm(phi, r, alpha):

@@ -16,7 +16,17 @@ import numpy as np
 
 from crosschain._core.design import design_from
 from crosschain._core.modes import Mode
-from crosschain._core.validate import MAX_REACH_TOL, MIN_DT, as_array, gamma_index, positive
+from crosschain._core.validate import (
+    MAX_REACH_TOL,
+    MIN_DT,
+    as_array,
+    check_alpha,
+    gamma_index,
+    plan_sign,
+    positive,
+    real,
+    real_array,
+)
 from crosschain._generated import digital_scalar as _scalar
 
 MEMORY_FIELDS: tuple[str, ...] = tuple(_scalar.MEMORY)
@@ -294,7 +304,7 @@ class DigitalController:
         return as_nlsys(self, **kw)
 
     def __repr__(self) -> str:
-        return (f"DigitalController(dt={self.dt}, alpha={self.alpha}, gamma={self.gamma}, tol={self.tol}, "
+        return (f"DigitalController(dt={self.dt}, alpha={self.alpha}, gamma={self.design.gamma!r}, tol={self.tol}, "
                 f"u_max={self.u_max}, u_min={self.u_min}, delay={self.delay}, lag={self.lag}, theta={self.theta}, "
                 f"direction={self.direction}, d2_point={self.d2_point})")
 
@@ -304,20 +314,31 @@ def step_batch(X, M, *, dt: float, alpha=1.0, gamma: float = math.pi, tol: float
                t=None) -> tuple[np.ndarray, np.ndarray]:
     """One sample for a batch of independent controllers (vectorised generated NumPy step).
 
+    Public as ``crosschain.digital_step_batch``: row i is ``DigitalController.step(M[i], X[i], t[i])``
+    of a controller with the same parameters.
+
     Parameters
     ----------
     X : array_like, shape (n, 5)
         Measured states.
     M : array_like, shape (n, N_MEMORY)
-        Their memories.
+        Their memories (all zeros: not started).
+    dt : float
+        Sampling period, in (0, DT_MAX] s.
     alpha, theta : float or array_like of shape (n,)
         Per-controller design (theta None: (34) at each controller's first sample).
+    gamma : {0, pi}
+        Final reference of phi (43), one for the batch.
+    tol : float
+        Done tolerance on max|x_i|.
     u_max, u_min : float
-        0 for no limit / no minimum.
+        Bound on |u_i| and the smallest |u_i| the actuator expresses; 0 for none.
     delay : {0, 1, 2}
         Samples between the measurement and the start of its input.
     lag : float
         Time constant of a first-order actuator lag (s) to invert; 0: none.
+    direction, d2_point : {0, 1, -1} or array_like of shape (n,)
+        Plan inputs of the law.
     t : float or array_like of shape (n,), optional
         Time stamps of the measurements; None: each controller's previous stamp plus dt.
 
@@ -328,13 +349,49 @@ def step_batch(X, M, *, dt: float, alpha=1.0, gamma: float = math.pi, tol: float
     """
     from crosschain._generated import numpy_kernels as K
 
+    X, M, par = _batch_arguments(X, M, dt=dt, alpha=alpha, tol=tol, u_max=u_max, u_min=u_min, delay=delay,
+                                 lag=lag, theta=theta, direction=direction, d2_point=d2_point)
     fn = getattr(K, _NUMPY_STEP[gamma_index(gamma)])
-    M = np.asarray(M, dtype=float)
-    stamps = M[..., _IT] + dt if t is None else np.broadcast_to(np.asarray(t, dtype=float), M.shape[:-1])
-    fixed = 0.0 if theta is None else 1.0
-    th = 0.0 if theta is None else theta
-    out = fn(X, M, stamps, alpha, dt, tol, u_max, u_min, th, fixed, direction, d2_point, float(_delay(delay)), lag)
+    stamps = M[:, _IT] + par[1] if t is None else np.broadcast_to(real_array(t, "t"), (M.shape[0],))
+    out = fn(X, M, stamps, *par)
     return out[:, :2], out[:, 2:]
+
+
+def _batch_arguments(X, M, *, dt, alpha, tol, u_max, u_min, delay, lag, theta, direction, d2_point) -> tuple:
+    """The arguments of step_batch, validated (ValueError naming the argument), in the kernel's order."""
+    X, single = as_array(X, "X", 5)
+    if single:
+        raise ValueError("X: expected a batch of states of shape (n, 5); DigitalController.step takes one")
+    n = X.shape[0]
+    M = real_array(M, "M")
+    if M.shape != (n, N_MEMORY):
+        raise ValueError(f"M: expected shape ({n}, {N_MEMORY}) (a memory per state of X), got {M.shape}")
+
+    def per_state(value, name: str, check) -> np.ndarray | float:
+        if np.ndim(value) == 0:
+            return check(value, name)
+        arr = real_array(value, name)
+        if arr.shape != (n,):
+            raise ValueError(f"{name}: expected a number or shape ({n},), got {arr.shape}")
+        for v in arr:
+            check(v, name)
+        return arr
+
+    dt = positive(dt, "dt")
+    if not MIN_DT <= dt <= DT_MAX:
+        raise ValueError(f"dt: must be in [{MIN_DT:g}, {DT_MAX:g}] s, got {dt:g}")
+    tol = positive(tol, "tol")
+    if tol > MAX_REACH_TOL:
+        raise ValueError(f"tol: the done tolerance must be <= {MAX_REACH_TOL:g}, got {tol:g}")
+    u_max = 0.0 if u_max == 0 else positive(u_max, "u_max")  # 0: no limit
+    u_min = 0.0 if u_min == 0 else positive(u_min, "u_min")  # 0: no minimum
+    lag = 0.0 if lag == 0 else positive(lag, "lag")  # 0: no lag
+    alpha = per_state(alpha, "alpha", check_alpha)
+    th = 0.0 if theta is None else per_state(theta, "theta", real)
+    direction = per_state(direction, "direction", plan_sign)
+    d2_point = per_state(d2_point, "d2_point", plan_sign)
+    return X, M, (alpha, dt, tol, u_max, u_min, th, 0.0 if theta is None else 1.0, direction, d2_point,
+                  float(_delay(delay)), lag)
 
 
 __all__ = ["DT_MAX", "MEMORY_FIELDS", "N_MEMORY", "DigitalController", "DigitalStatus", "step_batch"]
