@@ -97,7 +97,7 @@ KR = sp.Rational(1, 1000)  # eps_r / homogeneous size
 Z_DRIFT = 8  # eps_z covers Z_DRIFT h^2 (alpha + alpha^2) r^3: the drift of 4 held quarter loops
 KZ = sp.Rational(1, 10**6)  # and a floor KZ size^3 (rounding of the transform)
 TOL_FLOOR = sp.Rational(1, 8)  # tolerances never below tol/8: a z or r that small is done
-H_RES = sp.Rational(3, 100)  # angle per sample of the travels after the first cycle
+H_RES = sp.Rational(1, 10)  # angle per sample of the travels after the first cycle
 K_MAX = 4  # their speed at most 4 rad/s (the first cycle travels at mu2 = +-1, as the paper)
 WATCHDOG = sp.Rational(2, 5)  # a phase whose measured progress is < 0.4 x the commanded one ends
 DRIFT_MAX = sp.Rational(1, 20)  # a mu1 phase whose psi left its set by 0.05 rad ends
@@ -379,6 +379,8 @@ def _progress(clk: Clock, c: Coords, fig: Figure8, k4, g2_d2) -> tuple[Steps, Pr
     # in the mode that needs it (a step of its own, so that no CSE hoists its trig out of the branch)
     far_steps, rstar = _far_end_steps(fig, c, target_m, k4, sp.Eq(mode_m, MODE["Z1_AT_FAR_END"]))
     started = sp.Eq(clk.started, 1)
+    # the floor of x1, x2 (see _tolerances): Case 1 follows Case 2 only beyond it
+    p_floor = sp.Max(TOL_FLOOR * tol, N_SIG * clk.sigma, u_min * dt)
     steps: Steps = [
         *far_steps,
         (xinf, sp.Max(*[sp.Abs(v) for v in clk.xp])),
@@ -409,7 +411,7 @@ def _progress(clk: Clock, c: Coords, fig: Figure8, k4, g2_d2) -> tuple[Steps, Pr
         (cyc_end, _pw((1, started & _is(over) & (sp.Eq(mode_m, MODE["D_TO_ZERO"]) | _is(out_c)
                                                     | (_is(stop) & (m["n_stop"] >= N_STOP - 1))
                                                     | (sp.Eq(mode_m, MODE["R_TO_ZERO"])
-                                                       & (sp.Abs(xb[1]) <= TOL_FLOOR * tol)))), (0, True))),
+                                                       & (sp.Abs(xb[1]) <= p_floor)))), (0, True))),
         (cyc, _pw((m["cycle"] + 1, ~started | _is(cyc_end)), (m["cycle"], True))),
         # the travels of later cycles are faster; a cycle that did not contract travels slower
         (kk, _pw((1, cyc <= 1), (sp.Min(K_MAX, H_RES / dt), True))),
@@ -546,12 +548,13 @@ def _decide(c: Coords, p: Progress, clk: Clock, lo: dict, tols, hyst, fig: Figur
                       (STATUS["EXHAUSTED"], (p.cycle > CYCLES_MAX) | (m["n_phases"] >= PHASES_MAX)), (0, True))),
         (finish, _pw((MODE["R_TO_ZERO"], (sp.Abs(xb[0]) > floor) & (m["n_finish"] < N_FINISH)),
                      (MODE["D_TO_ZERO"], (sp.Abs(xb[1]) > floor) & (m["n_finish"] < N_FINISH)), (0, True))),
-        # the law calls the state its origin, x1_bar and x2_bar are within the floor, and the floor is
-        # the measurement noise or the input quantum, not tol: ultimately bounded there
+        # at the start of a cycle (its tolerances the residual's, no hysteresis), the law calls the state
+        # its origin, x1_bar and x2_bar are within the floor, and the floor is the measurement noise or
+        # the input quantum, not tol: ultimately bounded there
         (status, _pw((STATUS["DIVERGING"], started & _ball(xb, m["size0"], K_BALL)),
                      (pending, _is(pending) & sp.Eq(finish, 0)),
                      (STATUS["BOUNDED"], sp.Eq(law_mode, 0) & (sp.Abs(xb[0]) <= floor) & (sp.Abs(xb[1]) <= floor)
-                      & (floor > TOL_FLOOR * tol)), (0, True))),
+                      & (floor > TOL_FLOOR * tol) & sp.Ne(p.cycle, m["cycle"])), (0, True))),
         # the law's tolerances follow the cycle's loop, so it can call a state "origin" that is
         # not within tol yet: then remove x1_bar (Case 2 on the radial segment), then x2_bar
         # (Case 1), and the next cycle's tolerances follow the residual. Every Case 2 is followed

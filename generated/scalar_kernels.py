@@ -1917,9 +1917,9 @@ def crosschain_digital_step_g0(x, m, t, alpha, dt, tol, u_max, u_min, theta, the
     _c19 = (abs(m16) - abs(tauc_) < (2/5)*m15 - m19 - 6.0*m55)
     stop_ = (1.0 if ((_c17 or _c18) and (_c18 or _c19) and (_c14 or _c15 or _c16 or _c17) and (_c14 or _c15 or _c16 or _c19)) else 0.0)
     over_ = (1.0 if ((m18 >= 4.0) or (outc_ > 1/2) or (stop_ > 1/2) or (started_b_ != 1.0) or (m19 >= abs(tauc_))) else 0.0)
-    cycend_ = (1.0 if ((started_b_ == 1.0) and (over_ > 1/2) and ((m2 == 1.0) or (outc_ > 1/2) or ((m60 >= 5.0) and (stop_ > 1/2)) or ((m2 == 2.0) and (abs(xb2) <= (1/8)*tol)))) else 0.0)
+    cycend_ = (1.0 if ((started_b_ == 1.0) and (over_ > 1/2) and ((m2 == 1.0) or (outc_ > 1/2) or ((m60 >= 5.0) and (stop_ > 1/2)) or ((m2 == 2.0) and (abs(xb2) <= _fmax(_fmax(6.0*sighat_, (1/8)*tol), dt*u_min))))) else 0.0)
     cyclen_ = (m4 + 1.0 if ((cycend_ > 1/2) or (started_b_ != 1.0)) else m4)
-    kk_ = (1.0 if (cyclen_ <= 1.0) else _fmin(4.0, _div((3/100), dt)))
+    kk_ = (1.0 if (cyclen_ <= 1.0) else _fmin(4.0, _div((1/10), dt)))
     rmaxn_ = (r_ if (cyclen_ != m4) else _fmax(m12, r_))
     if over_ > 0.5:
         size_ = _fmax(_fmax(_fmax(_fmax(abs(xb1), abs(xb2)), sqrt(abs(xb3))), abs(xb4)**(1/3)), abs(xb5)**(1/3))
@@ -2003,7 +2003,7 @@ def crosschain_digital_step_g0(x, m, t, alpha, dt, tol, u_max, u_min, theta, the
         _c57 = 16.0*m21
         _c58 = abs(xb2)
         _c59 = 4096.0*(m21*m21*m21)
-        nstatus_ = (3.0 if ((started_b_ == 1.0) and ((_c56 > _c57) or (_c57 < _c58) or (_c59 < abs(xb4)) or (_c59 < abs(xb5)) or (abs(xb3) > 256.0*(m21*m21)))) else (npend_ if ((nfin_ == 0.0) and (npend_ > 1/2)) else (5.0 if ((mode_ == 0.0) and (_c56 <= floor_) and (_c58 <= floor_) and (floor_ > (1/8)*tol)) else 0.0)))
+        nstatus_ = (3.0 if ((started_b_ == 1.0) and ((_c56 > _c57) or (_c57 < _c58) or (_c59 < abs(xb4)) or (_c59 < abs(xb5)) or (abs(xb3) > 256.0*(m21*m21)))) else (npend_ if ((nfin_ == 0.0) and (npend_ > 1/2)) else (5.0 if ((mode_ == 0.0) and (_c56 <= floor_) and (_c58 <= floor_) and (cyclen_ != m4) and (floor_ > (1/8)*tol)) else 0.0)))
         _c60 = (floor_ < abs(xb2))
         _c61 = (mode_ == 0.0)
         nmode_ = (nfin_ if (npend_ > 1/2) else (1.0 if (_c60 and (m2 == 2.0) and (started_b_ == 1.0)) else (2.0 if (_c61 and (floor_ < abs(xb1))) else (1.0 if (_c60 and _c61) else (6.0 if _c61 else mode_)))))
@@ -2264,9 +2264,9 @@ def crosschain_digital_step_gpi(x, m, t, alpha, dt, tol, u_max, u_min, theta, th
     _c25 = (abs(m16) - abs(tauc_) < (2/5)*m15 - m19 - 6.0*m55)
     stop_ = (1.0 if ((_c23 or _c24) and (_c24 or _c25) and (_c20 or _c21 or _c22 or _c23) and (_c20 or _c21 or _c22 or _c25)) else 0.0)
     over_ = (1.0 if ((m18 >= 4.0) or (outc_ > 1/2) or (stop_ > 1/2) or (started_b_ != 1.0) or (m19 >= abs(tauc_))) else 0.0)
-    cycend_ = (1.0 if ((started_b_ == 1.0) and (over_ > 1/2) and ((m2 == 1.0) or (outc_ > 1/2) or ((m60 >= 5.0) and (stop_ > 1/2)) or ((m2 == 2.0) and (abs(xb2) <= (1/8)*tol)))) else 0.0)
+    cycend_ = (1.0 if ((started_b_ == 1.0) and (over_ > 1/2) and ((m2 == 1.0) or (outc_ > 1/2) or ((m60 >= 5.0) and (stop_ > 1/2)) or ((m2 == 2.0) and (abs(xb2) <= _fmax(_fmax(6.0*sighat_, (1/8)*tol), dt*u_min))))) else 0.0)
     cyclen_ = (m4 + 1.0 if ((cycend_ > 1/2) or (started_b_ != 1.0)) else m4)
-    kk_ = (1.0 if (cyclen_ <= 1.0) else _fmin(4.0, _div((3/100), dt)))
+    kk_ = (1.0 if (cyclen_ <= 1.0) else _fmin(4.0, _div((1/10), dt)))
     rmaxn_ = (r_ if (cyclen_ != m4) else _fmax(m12, r_))
     if over_ > 0.5:
         size_ = _fmax(_fmax(_fmax(_fmax(abs(xb1), abs(xb2)), sqrt(abs(xb3))), abs(xb4)**(1/3)), abs(xb5)**(1/3))
@@ -2352,7 +2352,7 @@ def crosschain_digital_step_gpi(x, m, t, alpha, dt, tol, u_max, u_min, theta, th
         _c65 = 16.0*m21
         _c66 = abs(xb2)
         _c67 = 4096.0*(m21*m21*m21)
-        nstatus_ = (3.0 if ((started_b_ == 1.0) and ((_c64 > _c65) or (_c65 < _c66) or (_c67 < abs(xb4)) or (_c67 < abs(xb5)) or (abs(xb3) > 256.0*(m21*m21)))) else (npend_ if ((nfin_ == 0.0) and (npend_ > 1/2)) else (5.0 if ((mode_ == 0.0) and (_c64 <= floor_) and (_c66 <= floor_) and (floor_ > (1/8)*tol)) else 0.0)))
+        nstatus_ = (3.0 if ((started_b_ == 1.0) and ((_c64 > _c65) or (_c65 < _c66) or (_c67 < abs(xb4)) or (_c67 < abs(xb5)) or (abs(xb3) > 256.0*(m21*m21)))) else (npend_ if ((nfin_ == 0.0) and (npend_ > 1/2)) else (5.0 if ((mode_ == 0.0) and (_c64 <= floor_) and (_c66 <= floor_) and (cyclen_ != m4) and (floor_ > (1/8)*tol)) else 0.0)))
         _c68 = (floor_ < abs(xb2))
         _c69 = (mode_ == 0.0)
         nmode_ = (nfin_ if (npend_ > 1/2) else (1.0 if (_c68 and (m2 == 2.0) and (started_b_ == 1.0)) else (2.0 if (_c69 and (floor_ < abs(xb1))) else (1.0 if (_c68 and _c69) else (6.0 if _c69 else mode_)))))

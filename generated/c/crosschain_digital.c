@@ -243,9 +243,9 @@ int crosschain_digital_step_g0_c(const double *x, const double *m, const double 
     const double _c19 = fabs(m16) - fabs(tauc_) < (2.0/5.0)*m15 - m19 - 6*m55;
     const double stop_ = (((((_c17 || _c18)) && ((_c18 || _c19)) && ((_c14 || _c15 || _c16 || _c17)) && ((_c14 || _c15 || _c16 || _c19)))) ? (1) : (0));
     const double over_ = (((m18 >= 4 || m19 >= fabs(tauc_) || outc_ > 1.0/2.0 || stop_ > 1.0/2.0 || started_b_ != 1)) ? (1) : (0));
-    const double cycend_ = (((started_b_ == 1 && (((m2 == 2 && fabs(xb2) <= (1.0/8.0)*tol) || (m60 >= 5 && stop_ > 1.0/2.0) || m2 == 1 || outc_ > 1.0/2.0)) && over_ > 1.0/2.0)) ? (1) : (0));
+    const double cycend_ = (((started_b_ == 1 && (((m2 == 2 && fabs(xb2) <= crosschain_fmax(crosschain_fmax(6*sighat_, (1.0/8.0)*tol), dt*u_min)) || (m60 >= 5 && stop_ > 1.0/2.0) || m2 == 1 || outc_ > 1.0/2.0)) && over_ > 1.0/2.0)) ? (1) : (0));
     const double cyclen_ = (((cycend_ > 1.0/2.0 || started_b_ != 1)) ? (m4 + 1) : (m4));
-    const double kk_ = ((cyclen_ <= 1) ? (1) : (crosschain_fmin(4, (3.0/100.0)/dt)));
+    const double kk_ = ((cyclen_ <= 1) ? (1) : (crosschain_fmin(4, (1.0/10.0)/dt)));
     const double rmaxn_ = ((cyclen_ != m4) ? (r_) : (crosschain_fmax(m12, r_)));
     if (over_ > 0.5) {
         size_ = crosschain_fmax(crosschain_fmax(crosschain_fmax(crosschain_fmax(fabs(xb1), fabs(xb2)), sqrt(fabs(xb3))), crosschain_cbrt(fabs(xb4))), crosschain_cbrt(fabs(xb5)));
@@ -329,7 +329,7 @@ int crosschain_digital_step_g0_c(const double *x, const double *m, const double 
         const double _c57 = 16*m21;
         const double _c58 = fabs(xb2);
         const double _c59 = 4096*(m21*m21*m21);
-        nstatus_ = (((started_b_ == 1 && ((_c56 > _c57 || fabs(xb3) > 256*(m21*m21) || _c57 < _c58 || _c59 < fabs(xb4) || _c59 < fabs(xb5))))) ? (3) : ((((nfin_ == 0 && npend_ > 1.0/2.0)) ? (npend_) : ((((mode_ == 0 && _c56 <= floor_ && _c58 <= floor_ && floor_ > (1.0/8.0)*tol)) ? (5) : (0))))));
+        nstatus_ = (((started_b_ == 1 && ((_c56 > _c57 || fabs(xb3) > 256*(m21*m21) || _c57 < _c58 || _c59 < fabs(xb4) || _c59 < fabs(xb5))))) ? (3) : ((((nfin_ == 0 && npend_ > 1.0/2.0)) ? (npend_) : ((((mode_ == 0 && _c56 <= floor_ && _c58 <= floor_ && floor_ > (1.0/8.0)*tol && cyclen_ != m4)) ? (5) : (0))))));
         const double _c60 = floor_ < fabs(xb2);
         const double _c61 = mode_ == 0;
         nmode_ = ((npend_ > 1.0/2.0) ? (nfin_) : ((((_c60 && m2 == 2 && started_b_ == 1)) ? (1) : ((((_c61 && floor_ < fabs(xb1))) ? (2) : ((((_c60 && _c61)) ? (1) : (((_c61) ? (6) : (mode_))))))))));
@@ -749,9 +749,9 @@ int crosschain_digital_step_gpi_c(const double *x, const double *m, const double
     const double _c25 = fabs(m16) - fabs(tauc_) < (2.0/5.0)*m15 - m19 - 6*m55;
     const double stop_ = (((((_c23 || _c24)) && ((_c24 || _c25)) && ((_c20 || _c21 || _c22 || _c23)) && ((_c20 || _c21 || _c22 || _c25)))) ? (1) : (0));
     const double over_ = (((m18 >= 4 || m19 >= fabs(tauc_) || outc_ > 1.0/2.0 || stop_ > 1.0/2.0 || started_b_ != 1)) ? (1) : (0));
-    const double cycend_ = (((started_b_ == 1 && (((m2 == 2 && fabs(xb2) <= (1.0/8.0)*tol) || (m60 >= 5 && stop_ > 1.0/2.0) || m2 == 1 || outc_ > 1.0/2.0)) && over_ > 1.0/2.0)) ? (1) : (0));
+    const double cycend_ = (((started_b_ == 1 && (((m2 == 2 && fabs(xb2) <= crosschain_fmax(crosschain_fmax(6*sighat_, (1.0/8.0)*tol), dt*u_min)) || (m60 >= 5 && stop_ > 1.0/2.0) || m2 == 1 || outc_ > 1.0/2.0)) && over_ > 1.0/2.0)) ? (1) : (0));
     const double cyclen_ = (((cycend_ > 1.0/2.0 || started_b_ != 1)) ? (m4 + 1) : (m4));
-    const double kk_ = ((cyclen_ <= 1) ? (1) : (crosschain_fmin(4, (3.0/100.0)/dt)));
+    const double kk_ = ((cyclen_ <= 1) ? (1) : (crosschain_fmin(4, (1.0/10.0)/dt)));
     const double rmaxn_ = ((cyclen_ != m4) ? (r_) : (crosschain_fmax(m12, r_)));
     if (over_ > 0.5) {
         size_ = crosschain_fmax(crosschain_fmax(crosschain_fmax(crosschain_fmax(fabs(xb1), fabs(xb2)), sqrt(fabs(xb3))), crosschain_cbrt(fabs(xb4))), crosschain_cbrt(fabs(xb5)));
@@ -837,7 +837,7 @@ int crosschain_digital_step_gpi_c(const double *x, const double *m, const double
         const double _c65 = 16*m21;
         const double _c66 = fabs(xb2);
         const double _c67 = 4096*(m21*m21*m21);
-        nstatus_ = (((started_b_ == 1 && ((_c64 > _c65 || fabs(xb3) > 256*(m21*m21) || _c65 < _c66 || _c67 < fabs(xb4) || _c67 < fabs(xb5))))) ? (3) : ((((nfin_ == 0 && npend_ > 1.0/2.0)) ? (npend_) : ((((mode_ == 0 && _c64 <= floor_ && _c66 <= floor_ && floor_ > (1.0/8.0)*tol)) ? (5) : (0))))));
+        nstatus_ = (((started_b_ == 1 && ((_c64 > _c65 || fabs(xb3) > 256*(m21*m21) || _c65 < _c66 || _c67 < fabs(xb4) || _c67 < fabs(xb5))))) ? (3) : ((((nfin_ == 0 && npend_ > 1.0/2.0)) ? (npend_) : ((((mode_ == 0 && _c64 <= floor_ && _c66 <= floor_ && floor_ > (1.0/8.0)*tol && cyclen_ != m4)) ? (5) : (0))))));
         const double _c68 = floor_ < fabs(xb2);
         const double _c69 = mode_ == 0;
         nmode_ = ((npend_ > 1.0/2.0) ? (nfin_) : ((((_c68 && m2 == 2 && started_b_ == 1)) ? (1) : ((((_c69 && floor_ < fabs(xb1))) ? (2) : ((((_c68 && _c69)) ? (1) : (((_c69) ? (6) : (mode_))))))))));
