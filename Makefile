@@ -96,8 +96,10 @@ demo-sphere: venv             ## the rolling sphere steered: out/sphere.gif, out
 	  --plot out/sphere.png
 	$(PY) -m crosschain sphere --q0 0.05,-0.04,0.9950,0.0998,0,0 --plot out/sphere_local.png
 
-robustness: venv               ## input limit + measurement noise sweep: docs/robustness.md table, docs/figures/robustness.png
+robustness: venv               ## the machine's imperfections, input limit and noise: docs/robustness.md tables and figures
 	mkdir -p out
+	nice -n 10 $(PY) tools/imperfections.py --jobs 2 --doc docs/robustness.md --fig docs/figures/robustness_machine.png \
+	  --json out/robustness_machine.json
 	nice -n 10 $(PY) tools/robustness.py --jobs 2 --doc docs/robustness.md --fig docs/figures/robustness.png \
 	  --json out/robustness.json
 
