@@ -2403,22 +2403,38 @@ def crosschain_digital_step_g0(x, m, t, alpha, dt, tol, u_max, u_min, theta, the
         snt2_ = (-ba2_ + cmd2_)/ga2_
         _c101 = numpy.maximum(abs(snt1_), abs(snt2_))
         clamp_ = numpy.select([numpy.logical_and(numpy.greater(_c101, u_max), numpy.greater(u_max, 0)),True], [numpy.minimum(1, u_max/_c101),1], default=numpy.nan)
-        u1o_ = numpy.select([numpy.greater(term_, 1/2),True], [0,clamp_*snt1_], default=numpy.nan)
-        u2o_ = numpy.select([numpy.greater(term_, 1/2),True], [0,clamp_*snt2_], default=numpy.nan)
+        _c102 = lagr_*m47
+        _c103 = lagr_ - 1
+        _c104 = ba2_ + clamp_*ga2_*snt2_
+        _c105 = _c102 - _c103*_c104
+        _c106 = lagr_*m46
+        _c107 = ba1_ + clamp_*ga1_*snt1_
+        _c108 = -_c103*_c107 + _c106
+        _c109 = -_c103
+        _c110 = _c102 + _c104*_c109
+        _c111 = _c106 + _c107*_c109
+        _c112 = (m21*m21*m21)
+        _c113 = xp1*xp2
+        _c114 = dt*(_c105*xp1**2 - _c108*(_c113 + xp3)) + xp4
+        _c115 = dt*(-_c105*(_c113 - xp3) + _c108*xp2**2) - xp5
+        leave_ = numpy.select([numpy.logical_and(numpy.logical_and(numpy.equal(started_b_, 1), numpy.less_equal(term_, 1/2)), numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.less(_c112, (1/4096)*abs(_c114*sin_th_ + _c115*cos_th_)), numpy.less(_c112, (1/4096)*abs(_c114*cos_th_ - _c115*sin_th_))), numpy.less(m21**2, (1/256)*abs(dt*(_c110*xp1 - _c111*xp2) + xp3))), numpy.less(m21, (1/16)*abs(cos_th_*(_c111*dt + xp1) + sin_th_*(_c110*dt + xp2)))), numpy.less(m21, (1/16)*abs(cos_th_*(_c105*dt + xp2) - sin_th_*(_c108*dt + xp1))))),True], [1,0], default=numpy.nan)
+        u1o_ = numpy.select([numpy.logical_or(numpy.greater(leave_, 1/2), numpy.greater(term_, 1/2)),True], [0,clamp_*snt1_], default=numpy.nan)
+        u2o_ = numpy.select([numpy.logical_or(numpy.greater(leave_, 1/2), numpy.greater(term_, 1/2)),True], [0,clamp_*snt2_], default=numpy.nan)
         cout1_ = ba1_ + ga1_*u1o_
         cout2_ = ba2_ + ga2_*u2o_
-        modeo_ = numpy.select([numpy.greater(term_, 1/2),True], [0,modea_], default=numpy.nan)
-        _c102 = numpy.greater(over_, 1/2)
-        _c103 = numpy.equal(started_b_, 0)
-        _c104 = numpy.logical_or(_c103, numpy.greater(cycend_, 1/2))
-        _c105 = numpy.less_equal(over_, 1/2)
-        _c106 = numpy.greater(steer1_, 1/2)
-        _c107 = numpy.equal(nmode_, 7)
-        _c108 = numpy.not_equal(cyclen_, m4)
-        _c109 = numpy.logical_and(numpy.less(need1_, 1/2), numpy.logical_or(_c106, numpy.greater_equal(ez_, abs(z1eff_))))
-        _c110 = numpy.greater(steer2_, 1/2)
-        _c111 = 1 - lagr_
-        _out = numpy.broadcast_arrays(u1o_, u2o_, 1, th_, modeo_, statuso_, cyclen_, targeta_, speeda_, signa_, dpsi_ + numpy.select([_c102,True], [psi0_,psiu_], default=numpy.nan), m9 + numpy.select([numpy.logical_and(numpy.equal(started_b_, 1), numpy.not_equal(m2, modeo_)),True], [1,0], default=numpy.nan), numpy.select([_c104,True], [size_,m10], default=numpy.nan), ka_, rmaxn_, numpy.select([_c105,_c106,numpy.logical_or(numpy.logical_or(numpy.logical_or(_c107, _c108), _c109), numpy.equal(nmode_, 3)),True], [m13,-1,0,choice_ + 1], default=numpy.nan), numpy.select([_c105,_c110,numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.logical_or(_c107, _c108), numpy.logical_not(_c109)), numpy.equal(nmode_, 4)), numpy.logical_and(numpy.less(need2_, 1/2), numpy.logical_or(_c110, numpy.greater_equal(ez_, abs(z2_))))),True], [m14,-1,0,grow2_ + 1], default=numpy.nan), dt*abs(sig_) + numpy.select([_c102,True], [0,m15], default=numpy.nan), numpy.select([_c102,True], [tau0_,m16], default=numpy.nan), numpy.select([_c102,True], [0,m17], default=numpy.nan) + 1, land_ + numpy.select([_c102,True], [0,m18], default=numpy.nan), arrivea_, pseta_, numpy.select([_c103,True], [size_,m21], default=numpy.nan), numpy.select([_c102,True], [nstall_,m22], default=numpy.nan), m23 + numpy.select([_c102,True], [1,0], default=numpy.nan), (_c111*cout1_ - ba1_ + lagr_*m46)/ga1_, (_c111*cout2_ - ba2_ + lagr_*m47)/ga2_, m24, m25, m26, m27, t, x1, x2, saa1n_, sa1n_, s111n_, sxa1n_, sx1n_, saa2n_, sa2n_, s112n_, sxa2n_, sx2n_, see1n_, see2n_, nsamp_, cout1_ + lage_*(-cout1_ + m46), cout2_ + lage_*(-cout2_ + m47), ga1_ - 1, ba1_, ga2_ - 1, ba2_, numpy.select([_c104,numpy.logical_not(numpy.logical_or(numpy.equal(modea_, 1), numpy.equal(modea_, 2))),True], [0,1,m52], default=numpy.nan), numpy.select([_c102,True], [npend_,m53], default=numpy.nan), m54 + numpy.select([numpy.logical_and(_c102, numpy.greater(npend_, 1/2)),True], [1,0], default=numpy.nan), numpy.select([_c102,True], [nnoise_,m55], default=numpy.nan), e1n_, e2n_, nc0_, nc1_, numpy.select([numpy.logical_and(_c102, numpy.less_equal(stop_, 1/2)),_c102,True], [0,m60 + 1,m60], default=numpy.nan), 0.0 * x1 + 0.0 * m0 + 0.0 * t + 0.0 * alpha + 0.0 * dt + 0.0 * tol + 0.0 * u_max + 0.0 * u_min + 0.0 * theta_in + 0.0 * theta_fixed + 0.0 * direction + 0.0 * d2_point + 0.0 * delay + 0.0 * lag)[:-1]
+        modeo_ = numpy.select([numpy.logical_or(numpy.greater(leave_, 1/2), numpy.greater(term_, 1/2)),True], [0,modea_], default=numpy.nan)
+        statusf_ = numpy.select([numpy.greater(leave_, 1/2),True], [3,statuso_], default=numpy.nan)
+        _c116 = numpy.greater(over_, 1/2)
+        _c117 = numpy.equal(started_b_, 0)
+        _c118 = numpy.logical_or(_c117, numpy.greater(cycend_, 1/2))
+        _c119 = numpy.less_equal(over_, 1/2)
+        _c120 = numpy.greater(steer1_, 1/2)
+        _c121 = numpy.equal(nmode_, 7)
+        _c122 = numpy.not_equal(cyclen_, m4)
+        _c123 = numpy.logical_and(numpy.less(need1_, 1/2), numpy.logical_or(_c120, numpy.greater_equal(ez_, abs(z1eff_))))
+        _c124 = numpy.greater(steer2_, 1/2)
+        _c125 = 1 - lagr_
+        _out = numpy.broadcast_arrays(u1o_, u2o_, 1, th_, modeo_, statusf_, cyclen_, targeta_, speeda_, signa_, dpsi_ + numpy.select([_c116,True], [psi0_,psiu_], default=numpy.nan), m9 + numpy.select([numpy.logical_and(numpy.not_equal(m2, modeo_), numpy.not_equal(started_b_, 0)),True], [1,0], default=numpy.nan), numpy.select([_c118,True], [size_,m10], default=numpy.nan), ka_, rmaxn_, numpy.select([_c119,_c120,numpy.logical_or(numpy.logical_or(numpy.logical_or(_c121, _c122), _c123), numpy.equal(nmode_, 3)),True], [m13,-1,0,choice_ + 1], default=numpy.nan), numpy.select([_c119,_c124,numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.logical_or(_c121, _c122), numpy.logical_not(_c123)), numpy.equal(nmode_, 4)), numpy.logical_and(numpy.less(need2_, 1/2), numpy.logical_or(_c124, numpy.greater_equal(ez_, abs(z2_))))),True], [m14,-1,0,grow2_ + 1], default=numpy.nan), dt*abs(sig_) + numpy.select([_c116,True], [0,m15], default=numpy.nan), numpy.select([_c116,True], [tau0_,m16], default=numpy.nan), numpy.select([_c116,True], [0,m17], default=numpy.nan) + 1, land_ + numpy.select([_c116,True], [0,m18], default=numpy.nan), arrivea_, pseta_, numpy.select([_c117,True], [size_,m21], default=numpy.nan), numpy.select([_c116,True], [nstall_,m22], default=numpy.nan), m23 + numpy.select([_c116,True], [1,0], default=numpy.nan), (_c125*cout1_ - ba1_ + lagr_*m46)/ga1_, (_c125*cout2_ - ba2_ + lagr_*m47)/ga2_, m24, m25, m26, m27, t, x1, x2, saa1n_, sa1n_, s111n_, sxa1n_, sx1n_, saa2n_, sa2n_, s112n_, sxa2n_, sx2n_, see1n_, see2n_, nsamp_, cout1_ + lage_*(-cout1_ + m46), cout2_ + lage_*(-cout2_ + m47), ga1_ - 1, ba1_, ga2_ - 1, ba2_, numpy.select([_c118,numpy.logical_not(numpy.logical_or(numpy.equal(modea_, 1), numpy.equal(modea_, 2))),True], [0,1,m52], default=numpy.nan), numpy.select([_c116,True], [npend_,m53], default=numpy.nan), m54 + numpy.select([numpy.logical_and(_c116, numpy.greater(npend_, 1/2)),True], [1,0], default=numpy.nan), numpy.select([_c116,True], [nnoise_,m55], default=numpy.nan), e1n_, e2n_, nc0_, nc1_, numpy.select([numpy.logical_and(_c116, numpy.less_equal(stop_, 1/2)),_c116,True], [0,m60 + 1,m60], default=numpy.nan), 0.0 * x1 + 0.0 * m0 + 0.0 * t + 0.0 * alpha + 0.0 * dt + 0.0 * tol + 0.0 * u_max + 0.0 * u_min + 0.0 * theta_in + 0.0 * theta_fixed + 0.0 * direction + 0.0 * d2_point + 0.0 * delay + 0.0 * lag)[:-1]
         return numpy.stack(_out, axis=-1).reshape(_out[0].shape + (63,))
 
 
@@ -2830,22 +2846,38 @@ def crosschain_digital_step_gpi(x, m, t, alpha, dt, tol, u_max, u_min, theta, th
         snt2_ = (-ba2_ + cmd2_)/ga2_
         _c111 = numpy.maximum(abs(snt1_), abs(snt2_))
         clamp_ = numpy.select([numpy.logical_and(numpy.greater(_c111, u_max), numpy.greater(u_max, 0)),True], [numpy.minimum(1, u_max/_c111),1], default=numpy.nan)
-        u1o_ = numpy.select([numpy.greater(term_, 1/2),True], [0,clamp_*snt1_], default=numpy.nan)
-        u2o_ = numpy.select([numpy.greater(term_, 1/2),True], [0,clamp_*snt2_], default=numpy.nan)
+        _c112 = lagr_*m47
+        _c113 = lagr_ - 1
+        _c114 = ba2_ + clamp_*ga2_*snt2_
+        _c115 = _c112 - _c113*_c114
+        _c116 = lagr_*m46
+        _c117 = ba1_ + clamp_*ga1_*snt1_
+        _c118 = -_c113*_c117 + _c116
+        _c119 = -_c113
+        _c120 = _c112 + _c114*_c119
+        _c121 = _c116 + _c117*_c119
+        _c122 = (m21*m21*m21)
+        _c123 = xp1*xp2
+        _c124 = dt*(_c115*xp1**2 - _c118*(_c123 + xp3)) + xp4
+        _c125 = dt*(-_c115*(_c123 - xp3) + _c118*xp2**2) - xp5
+        leave_ = numpy.select([numpy.logical_and(numpy.logical_and(numpy.equal(started_b_, 1), numpy.less_equal(term_, 1/2)), numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.less(_c122, (1/4096)*abs(_c124*sin_th_ + _c125*cos_th_)), numpy.less(_c122, (1/4096)*abs(_c124*cos_th_ - _c125*sin_th_))), numpy.less(m21**2, (1/256)*abs(dt*(_c120*xp1 - _c121*xp2) + xp3))), numpy.less(m21, (1/16)*abs(cos_th_*(_c121*dt + xp1) + sin_th_*(_c120*dt + xp2)))), numpy.less(m21, (1/16)*abs(cos_th_*(_c115*dt + xp2) - sin_th_*(_c118*dt + xp1))))),True], [1,0], default=numpy.nan)
+        u1o_ = numpy.select([numpy.logical_or(numpy.greater(leave_, 1/2), numpy.greater(term_, 1/2)),True], [0,clamp_*snt1_], default=numpy.nan)
+        u2o_ = numpy.select([numpy.logical_or(numpy.greater(leave_, 1/2), numpy.greater(term_, 1/2)),True], [0,clamp_*snt2_], default=numpy.nan)
         cout1_ = ba1_ + ga1_*u1o_
         cout2_ = ba2_ + ga2_*u2o_
-        modeo_ = numpy.select([numpy.greater(term_, 1/2),True], [0,modea_], default=numpy.nan)
-        _c112 = numpy.greater(over_, 1/2)
-        _c113 = numpy.equal(started_b_, 0)
-        _c114 = numpy.logical_or(_c113, numpy.greater(cycend_, 1/2))
-        _c115 = numpy.less_equal(over_, 1/2)
-        _c116 = numpy.greater(steer1_, 1/2)
-        _c117 = numpy.equal(nmode_, 7)
-        _c118 = numpy.not_equal(cyclen_, m4)
-        _c119 = numpy.logical_and(numpy.less(need1_, 1/2), numpy.logical_or(_c116, numpy.greater_equal(ez_, abs(z1eff_))))
-        _c120 = numpy.greater(steer2_, 1/2)
-        _c121 = 1 - lagr_
-        _out = numpy.broadcast_arrays(u1o_, u2o_, 1, th_, modeo_, statuso_, cyclen_, targeta_, speeda_, signa_, dpsi_ + numpy.select([_c112,True], [psi0_,psiu_], default=numpy.nan), m9 + numpy.select([numpy.logical_and(numpy.equal(started_b_, 1), numpy.not_equal(m2, modeo_)),True], [1,0], default=numpy.nan), numpy.select([_c114,True], [size_,m10], default=numpy.nan), ka_, rmaxn_, numpy.select([_c115,_c116,numpy.logical_or(numpy.logical_or(numpy.logical_or(_c117, _c118), _c119), numpy.equal(nmode_, 3)),True], [m13,-1,0,choice_ + 1], default=numpy.nan), numpy.select([_c115,_c120,numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.logical_or(_c117, _c118), numpy.logical_not(_c119)), numpy.equal(nmode_, 4)), numpy.logical_and(numpy.less(need2_, 1/2), numpy.logical_or(_c120, numpy.greater_equal(ez_, abs(z2_))))),True], [m14,-1,0,grow2_ + 1], default=numpy.nan), dt*abs(sig_) + numpy.select([_c112,True], [0,m15], default=numpy.nan), numpy.select([_c112,True], [tau0_,m16], default=numpy.nan), numpy.select([_c112,True], [0,m17], default=numpy.nan) + 1, land_ + numpy.select([_c112,True], [0,m18], default=numpy.nan), arrivea_, pseta_, numpy.select([_c113,True], [size_,m21], default=numpy.nan), numpy.select([_c112,True], [nstall_,m22], default=numpy.nan), m23 + numpy.select([_c112,True], [1,0], default=numpy.nan), (_c121*cout1_ - ba1_ + lagr_*m46)/ga1_, (_c121*cout2_ - ba2_ + lagr_*m47)/ga2_, m24, m25, m26, m27, t, x1, x2, saa1n_, sa1n_, s111n_, sxa1n_, sx1n_, saa2n_, sa2n_, s112n_, sxa2n_, sx2n_, see1n_, see2n_, nsamp_, cout1_ + lage_*(-cout1_ + m46), cout2_ + lage_*(-cout2_ + m47), ga1_ - 1, ba1_, ga2_ - 1, ba2_, numpy.select([_c114,numpy.logical_not(numpy.logical_or(numpy.equal(modea_, 1), numpy.equal(modea_, 2))),True], [0,1,m52], default=numpy.nan), numpy.select([_c112,True], [npend_,m53], default=numpy.nan), m54 + numpy.select([numpy.logical_and(_c112, numpy.greater(npend_, 1/2)),True], [1,0], default=numpy.nan), numpy.select([_c112,True], [nnoise_,m55], default=numpy.nan), e1n_, e2n_, nc0_, nc1_, numpy.select([numpy.logical_and(_c112, numpy.less_equal(stop_, 1/2)),_c112,True], [0,m60 + 1,m60], default=numpy.nan), 0.0 * x1 + 0.0 * m0 + 0.0 * t + 0.0 * alpha + 0.0 * dt + 0.0 * tol + 0.0 * u_max + 0.0 * u_min + 0.0 * theta_in + 0.0 * theta_fixed + 0.0 * direction + 0.0 * d2_point + 0.0 * delay + 0.0 * lag)[:-1]
+        modeo_ = numpy.select([numpy.logical_or(numpy.greater(leave_, 1/2), numpy.greater(term_, 1/2)),True], [0,modea_], default=numpy.nan)
+        statusf_ = numpy.select([numpy.greater(leave_, 1/2),True], [3,statuso_], default=numpy.nan)
+        _c126 = numpy.greater(over_, 1/2)
+        _c127 = numpy.equal(started_b_, 0)
+        _c128 = numpy.logical_or(_c127, numpy.greater(cycend_, 1/2))
+        _c129 = numpy.less_equal(over_, 1/2)
+        _c130 = numpy.greater(steer1_, 1/2)
+        _c131 = numpy.equal(nmode_, 7)
+        _c132 = numpy.not_equal(cyclen_, m4)
+        _c133 = numpy.logical_and(numpy.less(need1_, 1/2), numpy.logical_or(_c130, numpy.greater_equal(ez_, abs(z1eff_))))
+        _c134 = numpy.greater(steer2_, 1/2)
+        _c135 = 1 - lagr_
+        _out = numpy.broadcast_arrays(u1o_, u2o_, 1, th_, modeo_, statusf_, cyclen_, targeta_, speeda_, signa_, dpsi_ + numpy.select([_c126,True], [psi0_,psiu_], default=numpy.nan), m9 + numpy.select([numpy.logical_and(numpy.not_equal(m2, modeo_), numpy.not_equal(started_b_, 0)),True], [1,0], default=numpy.nan), numpy.select([_c128,True], [size_,m10], default=numpy.nan), ka_, rmaxn_, numpy.select([_c129,_c130,numpy.logical_or(numpy.logical_or(numpy.logical_or(_c131, _c132), _c133), numpy.equal(nmode_, 3)),True], [m13,-1,0,choice_ + 1], default=numpy.nan), numpy.select([_c129,_c134,numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.logical_or(_c131, _c132), numpy.logical_not(_c133)), numpy.equal(nmode_, 4)), numpy.logical_and(numpy.less(need2_, 1/2), numpy.logical_or(_c134, numpy.greater_equal(ez_, abs(z2_))))),True], [m14,-1,0,grow2_ + 1], default=numpy.nan), dt*abs(sig_) + numpy.select([_c126,True], [0,m15], default=numpy.nan), numpy.select([_c126,True], [tau0_,m16], default=numpy.nan), numpy.select([_c126,True], [0,m17], default=numpy.nan) + 1, land_ + numpy.select([_c126,True], [0,m18], default=numpy.nan), arrivea_, pseta_, numpy.select([_c127,True], [size_,m21], default=numpy.nan), numpy.select([_c126,True], [nstall_,m22], default=numpy.nan), m23 + numpy.select([_c126,True], [1,0], default=numpy.nan), (_c135*cout1_ - ba1_ + lagr_*m46)/ga1_, (_c135*cout2_ - ba2_ + lagr_*m47)/ga2_, m24, m25, m26, m27, t, x1, x2, saa1n_, sa1n_, s111n_, sxa1n_, sx1n_, saa2n_, sa2n_, s112n_, sxa2n_, sx2n_, see1n_, see2n_, nsamp_, cout1_ + lage_*(-cout1_ + m46), cout2_ + lage_*(-cout2_ + m47), ga1_ - 1, ba1_, ga2_ - 1, ba2_, numpy.select([_c128,numpy.logical_not(numpy.logical_or(numpy.equal(modea_, 1), numpy.equal(modea_, 2))),True], [0,1,m52], default=numpy.nan), numpy.select([_c126,True], [npend_,m53], default=numpy.nan), m54 + numpy.select([numpy.logical_and(_c126, numpy.greater(npend_, 1/2)),True], [1,0], default=numpy.nan), numpy.select([_c126,True], [nnoise_,m55], default=numpy.nan), e1n_, e2n_, nc0_, nc1_, numpy.select([numpy.logical_and(_c126, numpy.less_equal(stop_, 1/2)),_c126,True], [0,m60 + 1,m60], default=numpy.nan), 0.0 * x1 + 0.0 * m0 + 0.0 * t + 0.0 * alpha + 0.0 * dt + 0.0 * tol + 0.0 * u_max + 0.0 * u_min + 0.0 * theta_in + 0.0 * theta_fixed + 0.0 * direction + 0.0 * d2_point + 0.0 * delay + 0.0 * lag)[:-1]
         return numpy.stack(_out, axis=-1).reshape(_out[0].shape + (63,))
 
 

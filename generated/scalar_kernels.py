@@ -7,7 +7,7 @@
 (derive/codegen/scalar_python.py says how they match the NumPy kernels)."""
 
 from math import acos, atan2, cos, exp, inf, nan, pi, sin, sqrt
-from .scalar_helpers import _ceil, _div, _floor, _fmax, _fmin, _pow, _sqrt
+from .scalar_helpers import _ceil, _div, _floor, _pow, _sqrt
 
 __all__ = ["crosschain_f", "crosschain_vector_fields", "crosschain_brackets", "crosschain_mu_to_u", "crosschain_jacobian_det", "crosschain_rotate", "crosschain_inverse_r", "crosschain_xi_to_x_g0", "crosschain_jacobian_g0", "crosschain_x_to_xi_g0", "crosschain_xi_dot_g0", "crosschain_law_g0", "crosschain_feedback_g0", "crosschain_xi_to_x_gpi", "crosschain_jacobian_gpi", "crosschain_x_to_xi_gpi", "crosschain_xi_dot_gpi", "crosschain_law_gpi", "crosschain_feedback_gpi", "crosschain_rates_g0", "crosschain_plan_cost_g0", "crosschain_rates_gpi", "crosschain_plan_cost_gpi", "crosschain_step_g0", "crosschain_loop_g0", "crosschain_step_gpi", "crosschain_loop_gpi", "crosschain_loop_coeffs_g0", "crosschain_loop_coeffs_gpi", "crosschain_sphere_f", "crosschain_sphere_error_chart", "crosschain_sphere_fields", "crosschain_sphere_brackets", "crosschain_sphere_privileged", "crosschain_sphere_approx_fields", "crosschain_sphere_to_x", "crosschain_sphere_from_x", "crosschain_digital_step_g0", "crosschain_digital_step_gpi", "crosschain_travel_norm"]
 
@@ -186,13 +186,13 @@ def crosschain_inverse_r(x, alpha):
     zeta_ = (1/4)*(3.0*x1*x2 + 3.0*x3)/alpha
     m_ = (a_*a_) + (1/3)*(zeta_*zeta_)
     q_ = a_*(-2.0*(a_*a_) + (zeta_*zeta_))
-    arg_ = _fmax((-1.0), _fmin(1.0, _div(-1/2*q_, ((_t1 := m_)*_sqrt(_t1)))))
-    w0_ = (0.0 if (m_ <= 0.0) else -a_ + 2.0*(sqrt(_t2) if (_t2 := m_) >= 0 else nan)*cos((1/3)*(acos(_t3) if -1.0 <= (_t3 := arg_) <= 1.0 else nan)))
+    arg_ = (_t5 if ((_t5 := (-1.0)) > (_t6 := (_t3 if ((_t3 := 1.0) < (_t4 := (-1/2*q_/_t2 if (_t2 := ((_t1 := m_)*_sqrt(_t1))) else _div(-1/2*q_, _t2))) or _t3 != _t3) else _t4)) or _t5 != _t5) else _t6)
+    w0_ = (0.0 if (m_ <= 0.0) else -a_ + 2.0*(sqrt(_t7) if (_t7 := m_) >= 0 else nan)*cos((1/3)*(acos(_t8) if -1.0 <= (_t8 := arg_) <= 1.0 else nan)))
     dP0_ = 6.0*a_*w0_ + 3.0*(w0_*w0_) - (zeta_*zeta_)
-    w1_ = w0_ - (_div((-4.0*(a_*a_*a_) + 3.0*a_*(w0_*w0_) + (w0_*w0_*w0_) - w0_*(zeta_*zeta_)), dP0_) if (dP0_ > 0.0) else 0.0)
+    w1_ = w0_ - (((-4.0*(a_*a_*a_) + 3.0*a_*(w0_*w0_) + (w0_*w0_*w0_) - w0_*(zeta_*zeta_))/_t9 if (_t9 := dP0_) else _div((-4.0*(a_*a_*a_) + 3.0*a_*(w0_*w0_) + (w0_*w0_*w0_) - w0_*(zeta_*zeta_)), _t9)) if (dP0_ > 0.0) else 0.0)
     dP1_ = 6.0*a_*w1_ + 3.0*(w1_*w1_) - (zeta_*zeta_)
-    w2_ = w1_ - (_div((-4.0*(a_*a_*a_) + 3.0*a_*(w1_*w1_) + (w1_*w1_*w1_) - w1_*(zeta_*zeta_)), dP1_) if (dP1_ > 0.0) else 0.0)
-    r_ = sqrt(_fmax(0.0, w2_))
+    w2_ = w1_ - (((-4.0*(a_*a_*a_) + 3.0*a_*(w1_*w1_) + (w1_*w1_*w1_) - w1_*(zeta_*zeta_))/_t10 if (_t10 := dP1_) else _div((-4.0*(a_*a_*a_) + 3.0*a_*(w1_*w1_) + (w1_*w1_*w1_) - w1_*(zeta_*zeta_)), _t10)) if (dP1_ > 0.0) else 0.0)
+    r_ = sqrt((_t11 if ((_t11 := 0.0) > (_t12 := w2_) or _t11 != _t11) else _t12))
     return r_
 
 
@@ -295,13 +295,13 @@ def crosschain_x_to_xi_g0(x, alpha):
     zeta_ = (1/4)*(3.0*x1*x2 + 3.0*x3)/alpha
     m_ = (a_*a_) + (1/3)*(zeta_*zeta_)
     q_ = a_*(-2.0*(a_*a_) + (zeta_*zeta_))
-    arg_ = _fmax((-1.0), _fmin(1.0, _div(-1/2*q_, ((_t1 := m_)*_sqrt(_t1)))))
-    w0_ = (0.0 if (m_ <= 0.0) else -a_ + 2.0*(sqrt(_t2) if (_t2 := m_) >= 0 else nan)*cos((1/3)*(acos(_t3) if -1.0 <= (_t3 := arg_) <= 1.0 else nan)))
+    arg_ = (_t5 if ((_t5 := (-1.0)) > (_t6 := (_t3 if ((_t3 := 1.0) < (_t4 := (-1/2*q_/_t2 if (_t2 := ((_t1 := m_)*_sqrt(_t1))) else _div(-1/2*q_, _t2))) or _t3 != _t3) else _t4)) or _t5 != _t5) else _t6)
+    w0_ = (0.0 if (m_ <= 0.0) else -a_ + 2.0*(sqrt(_t7) if (_t7 := m_) >= 0 else nan)*cos((1/3)*(acos(_t8) if -1.0 <= (_t8 := arg_) <= 1.0 else nan)))
     dP0_ = 6.0*a_*w0_ + 3.0*(w0_*w0_) - (zeta_*zeta_)
-    w1_ = w0_ - (_div((-4.0*(a_*a_*a_) + 3.0*a_*(w0_*w0_) + (w0_*w0_*w0_) - w0_*(zeta_*zeta_)), dP0_) if (dP0_ > 0.0) else 0.0)
+    w1_ = w0_ - (((-4.0*(a_*a_*a_) + 3.0*a_*(w0_*w0_) + (w0_*w0_*w0_) - w0_*(zeta_*zeta_))/_t9 if (_t9 := dP0_) else _div((-4.0*(a_*a_*a_) + 3.0*a_*(w0_*w0_) + (w0_*w0_*w0_) - w0_*(zeta_*zeta_)), _t9)) if (dP0_ > 0.0) else 0.0)
     dP1_ = 6.0*a_*w1_ + 3.0*(w1_*w1_) - (zeta_*zeta_)
-    w2_ = w1_ - (_div((-4.0*(a_*a_*a_) + 3.0*a_*(w1_*w1_) + (w1_*w1_*w1_) - w1_*(zeta_*zeta_)), dP1_) if (dP1_ > 0.0) else 0.0)
-    r_ = sqrt(_fmax(0.0, w2_))
+    w2_ = w1_ - (((-4.0*(a_*a_*a_) + 3.0*a_*(w1_*w1_) + (w1_*w1_*w1_) - w1_*(zeta_*zeta_))/_t10 if (_t10 := dP1_) else _div((-4.0*(a_*a_*a_) + 3.0*a_*(w1_*w1_) + (w1_*w1_*w1_) - w1_*(zeta_*zeta_)), _t10)) if (dP1_ > 0.0) else 0.0)
+    r_ = sqrt((_t11 if ((_t11 := 0.0) > (_t12 := w2_) or _t11 != _t11) else _t12))
     phiraw_ = atan2((1/4)*r_*(3.0*x1*x2 + 3.0*x3)/alpha, x1*((r_*r_) + 2.0*(x1*x1)))
     phi_ = phiraw_
     d_ = -2.0*alpha*r_*sin(phi_)*cos(phi_) + x2
@@ -386,13 +386,13 @@ def crosschain_law_g0(x, alpha, theta, eps_phi, eps_r, eps_z, direction, d2_poin
     zeta_ = (1/4)*(3.0*xb1*xb2 + 3.0*xb3)/alpha
     m_ = (a_*a_) + (1/3)*(zeta_*zeta_)
     q_ = a_*(-2.0*(a_*a_) + (zeta_*zeta_))
-    arg_ = _fmax((-1.0), _fmin(1.0, _div(-1/2*q_, ((_t1 := m_)*_sqrt(_t1)))))
-    w0_ = (0.0 if (m_ <= 0.0) else -a_ + 2.0*(sqrt(_t2) if (_t2 := m_) >= 0 else nan)*cos((1/3)*(acos(_t3) if -1.0 <= (_t3 := arg_) <= 1.0 else nan)))
+    arg_ = (_t5 if ((_t5 := (-1.0)) > (_t6 := (_t3 if ((_t3 := 1.0) < (_t4 := (-1/2*q_/_t2 if (_t2 := ((_t1 := m_)*_sqrt(_t1))) else _div(-1/2*q_, _t2))) or _t3 != _t3) else _t4)) or _t5 != _t5) else _t6)
+    w0_ = (0.0 if (m_ <= 0.0) else -a_ + 2.0*(sqrt(_t7) if (_t7 := m_) >= 0 else nan)*cos((1/3)*(acos(_t8) if -1.0 <= (_t8 := arg_) <= 1.0 else nan)))
     dP0_ = 6.0*a_*w0_ + 3.0*(w0_*w0_) - (zeta_*zeta_)
-    w1_ = w0_ - (_div((-4.0*(a_*a_*a_) + 3.0*a_*(w0_*w0_) + (w0_*w0_*w0_) - w0_*(zeta_*zeta_)), dP0_) if (dP0_ > 0.0) else 0.0)
+    w1_ = w0_ - (((-4.0*(a_*a_*a_) + 3.0*a_*(w0_*w0_) + (w0_*w0_*w0_) - w0_*(zeta_*zeta_))/_t9 if (_t9 := dP0_) else _div((-4.0*(a_*a_*a_) + 3.0*a_*(w0_*w0_) + (w0_*w0_*w0_) - w0_*(zeta_*zeta_)), _t9)) if (dP0_ > 0.0) else 0.0)
     dP1_ = 6.0*a_*w1_ + 3.0*(w1_*w1_) - (zeta_*zeta_)
-    w2_ = w1_ - (_div((-4.0*(a_*a_*a_) + 3.0*a_*(w1_*w1_) + (w1_*w1_*w1_) - w1_*(zeta_*zeta_)), dP1_) if (dP1_ > 0.0) else 0.0)
-    r_ = sqrt(_fmax(0.0, w2_))
+    w2_ = w1_ - (((-4.0*(a_*a_*a_) + 3.0*a_*(w1_*w1_) + (w1_*w1_*w1_) - w1_*(zeta_*zeta_))/_t10 if (_t10 := dP1_) else _div((-4.0*(a_*a_*a_) + 3.0*a_*(w1_*w1_) + (w1_*w1_*w1_) - w1_*(zeta_*zeta_)), _t10)) if (dP1_ > 0.0) else 0.0)
+    r_ = sqrt((_t11 if ((_t11 := 0.0) > (_t12 := w2_) or _t11 != _t11) else _t12))
     phiraw_ = atan2((1/4)*r_*(3.0*xb1*xb2 + 3.0*xb3)/alpha, xb1*((r_*r_) + 2.0*(xb1*xb1)))
     phi_ = phiraw_
     d_ = -2.0*alpha*r_*sin(phi_)*cos(phi_) + xb2
@@ -411,31 +411,31 @@ def crosschain_law_g0(x, alpha, theta, eps_phi, eps_r, eps_z, direction, d2_poin
     rn_ = (1/3)*2.0**(1/3)*3.0**(2/3)*abs((3/2)*pi*alpha*(r_*r_*r_)*snear_ + z1_)**(1/3)/(pi**(1/3)*alpha**(1/3))
     rc_ = ((r_*r_*r_) + (2/3)*abs(z1_)/(pi*alpha))**(1/3)
     rg_ = (1/4)*2.0**(2/3)*3.0**(1/3)*abs(z2_)**(1/3)/alpha**(2/3)
-    rgc_ = (_t4**(1/3) if (_t4 := (rg_*rg_*rg_) + (2/3)*abs(z1_)/(pi*alpha)) > 0 else _pow(_t4, (1/3)))
+    rgc_ = (_t13**(1/3) if (_t13 := (rg_*rg_*rg_) + (2/3)*abs(z1_)/(pi*alpha)) > 0 else _pow(_t13, (1/3)))
     _c7 = (alpha*alpha)
     _c8 = -16/5*_c7
-    costn_ = rn_ + (_div((3/16)*abs(_c8*((r_*r_*r_) - (rn_*rn_*rn_)) - z2_), (_c7*(rn_*rn_))) if (rn_ > 0.0) else inf) + abs(psi_ - pi*snear_) + abs(r_ - rn_)
+    costn_ = rn_ + (((3/16)*abs(_c8*((r_*r_*r_) - (rn_*rn_*rn_)) - z2_)/_t14 if (_t14 := (_c7*(rn_*rn_))) else _div((3/16)*abs(_c8*((r_*r_*r_) - (rn_*rn_*rn_)) - z2_), _t14)) if (rn_ > 0.0) else inf) + abs(psi_ - pi*snear_) + abs(r_ - rn_)
     _c9 = (alpha*alpha)
     _c10 = -16/5*_c9
-    costc_ = rc_ + (_div((3/16)*abs(_c10*((r_*r_*r_) - (rc_*rc_*rc_)) - z2_), (_c9*(rc_*rc_))) if (rc_ > 0.0) else inf) + abs(psi_ - pi*scon_) + abs(r_ - rc_)
+    costc_ = rc_ + (((3/16)*abs(_c10*((r_*r_*r_) - (rc_*rc_*rc_)) - z2_)/_t15 if (_t15 := (_c9*(rc_*rc_))) else _div((3/16)*abs(_c10*((r_*r_*r_) - (rc_*rc_*rc_)) - z2_), _t15)) if (rc_ > 0.0) else inf) + abs(psi_ - pi*scon_) + abs(r_ - rc_)
     _c11 = (alpha*alpha)
     _c12 = -16/5*_c11
-    costg_ = (-r_ + 2.0*rgc_ + (_div((3/16)*abs(_c12*((rg_*rg_*rg_) - (rgc_*rgc_*rgc_)) - z2_), (_c11*(rgc_*rgc_))) if (rgc_ > 0.0) else inf) + abs(psi_) + pi if (rg_ > (1000000001/1000000000)*r_) else inf)
-    choice_ = (2.0 if (costg_ < _fmin(costc_, costn_)) else (0.0 if (costc_ >= costn_) else 1.0))
+    costg_ = (-r_ + 2.0*rgc_ + (((3/16)*abs(_c12*((rg_*rg_*rg_) - (rgc_*rgc_*rgc_)) - z2_)/_t16 if (_t16 := (_c11*(rgc_*rgc_))) else _div((3/16)*abs(_c12*((rg_*rg_*rg_) - (rgc_*rgc_*rgc_)) - z2_), _t16)) if (rgc_ > 0.0) else inf) + abs(psi_) + pi if (rg_ > (1000000001/1000000000)*r_) else inf)
+    choice_ = (2.0 if (costg_ < (_t17 if ((_t17 := costc_) < (_t18 := costn_) or _t17 != _t17) else _t18)) else (0.0 if (costc_ >= costn_) else 1.0))
     _c13 = (1/2)*pi
     _c14 = abs(psi_)
     _c15 = -_c13 + _c14
-    costd_ = r_ + (_div((3/16)*abs(z2_), ((alpha*alpha)*(r_*r_))) if (r_ > 0.0) else inf) + (abs(_c13*d2_point - psi_) if (d2_point != 0.0) else (_c15 if (_c13 < _c14) else -_c15))
-    costgd_ = (-r_ + 2.0*rg_ + (_div((3/16)*abs(z2_), ((alpha*alpha)*(rg_*rg_))) if (rg_ > 0.0) else inf) + abs(psi_) + (1/2)*pi if (rg_ > (1000000001/1000000000)*r_) else inf)
+    costd_ = r_ + (((3/16)*abs(z2_)/_t19 if (_t19 := ((alpha*alpha)*(r_*r_))) else _div((3/16)*abs(z2_), _t19)) if (r_ > 0.0) else inf) + (abs(_c13*d2_point - psi_) if (d2_point != 0.0) else (_c15 if (_c13 < _c14) else -_c15))
+    costgd_ = (-r_ + 2.0*rg_ + (((3/16)*abs(z2_)/_t20 if (_t20 := ((alpha*alpha)*(rg_*rg_))) else _div((3/16)*abs(z2_), _t20)) if (rg_ > 0.0) else inf) + abs(psi_) + (1/2)*pi if (rg_ > (1000000001/1000000000)*r_) else inf)
     grow2_ = (1.0 if (costd_ > costgd_) else 0.0)
     _c16 = cos(phi_)
     _c17 = 2.2204460492503131e-16*abs(x1) + 2.2204460492503131e-16*abs(x2)
     _c18 = sin(phi_)
     _c19 = alpha*r_
     phinum_ = (_c16*_c16)*_c17*r_ + _c17*abs(_c16*d_ + (10/3)*(_c18*_c18*_c18)*_c19 - 6.0*_c18*_c19) + 2.2204460492503131e-16*(abs(xb3) + abs(xb1*xb2))*abs(_c16)
-    _c20 = ((_t5 := cos(phi_))*_t5)
-    phiden_ = 4.0*alpha*(r_*r_)*(_c20 + (2/3)*((_t6 := _c20 + (-1.0))*_t6))
-    epsphi_ = (eps_phi if (phinum_ <= eps_phi*phiden_) else (9.9999999999999995e-7 if (phinum_ >= 9.9999999999999995e-7*phiden_) else _div(phinum_, phiden_)))
+    _c20 = ((_t21 := cos(phi_))*_t21)
+    phiden_ = 4.0*alpha*(r_*r_)*(_c20 + (2/3)*((_t22 := _c20 + (-1.0))*_t22))
+    epsphi_ = (eps_phi if (phinum_ <= eps_phi*phiden_) else (9.9999999999999995e-7 if (phinum_ >= 9.9999999999999995e-7*phiden_) else (phinum_/_t23 if (_t23 := phiden_) else _div(phinum_, _t23))))
     branch_ = (1.0 if (xb4 >= 0.0) else (-1.0))
     phifar_ = pi*branch_
     _c21 = alpha*(r_*r_*r_)
@@ -466,7 +466,7 @@ def crosschain_law_g0(x, alpha, theta, eps_phi, eps_r, eps_z, direction, d2_poin
     _c40 = -_c39
     _c41 = (1/2)*pi
     mu2_ = ((-branch_ if (_c38 >= pi - epsphi_) else ((_c40 if (choice_ == 2.0) else (snear_ if (choice_ == 0.0) else scon_)) if (eps_z < abs(z1eff_)) else ((_c40 if (grow2_ == 1.0) else ((1.0 if (_c41*d2_point - psi_ >= 0.0) else (-1.0)) if (d2_point != 0.0) else (_c40 if (_c38 > _c41) else _c39))) if (eps_z < abs(z2_)) else _c40))) if (mode_ == 5.0) else 0.0)
-    ub1_ = (0.0 if (mode_ == 1.0) else (1.0 if (mode_ == 6.0) else (0.0 if (mode_ == 0.0) else mu1_*((_t7 := cos(phi_))*_t7) - mu2_*r_*sin(phi_))))
+    ub1_ = (0.0 if (mode_ == 1.0) else (1.0 if (mode_ == 6.0) else (0.0 if (mode_ == 0.0) else mu1_*((_t24 := cos(phi_))*_t24) - mu2_*r_*sin(phi_))))
     _c42 = mu2_*r_
     _c43 = sin(phi_)
     ub2_ = (-(1.0 if (xb2 >= 0.0) else (-1.0)) if (mode_ == 1.0) else (0.0 if ((mode_ == 0.0) or (mode_ == 6.0)) else -2/3*alpha*(6.0*_c42*(_c43*_c43) - 3.0*_c42 + 4.0*(_c43*_c43*_c43)*mu1_ - 6.0*_c43*mu1_)))
@@ -609,13 +609,13 @@ def crosschain_x_to_xi_gpi(x, alpha):
     zeta_ = (1/4)*(3.0*x1*x2 + 3.0*x3)/alpha
     m_ = (a_*a_) + (1/3)*(zeta_*zeta_)
     q_ = a_*(-2.0*(a_*a_) + (zeta_*zeta_))
-    arg_ = _fmax((-1.0), _fmin(1.0, _div(-1/2*q_, ((_t1 := m_)*_sqrt(_t1)))))
-    w0_ = (0.0 if (m_ <= 0.0) else -a_ + 2.0*(sqrt(_t2) if (_t2 := m_) >= 0 else nan)*cos((1/3)*(acos(_t3) if -1.0 <= (_t3 := arg_) <= 1.0 else nan)))
+    arg_ = (_t5 if ((_t5 := (-1.0)) > (_t6 := (_t3 if ((_t3 := 1.0) < (_t4 := (-1/2*q_/_t2 if (_t2 := ((_t1 := m_)*_sqrt(_t1))) else _div(-1/2*q_, _t2))) or _t3 != _t3) else _t4)) or _t5 != _t5) else _t6)
+    w0_ = (0.0 if (m_ <= 0.0) else -a_ + 2.0*(sqrt(_t7) if (_t7 := m_) >= 0 else nan)*cos((1/3)*(acos(_t8) if -1.0 <= (_t8 := arg_) <= 1.0 else nan)))
     dP0_ = 6.0*a_*w0_ + 3.0*(w0_*w0_) - (zeta_*zeta_)
-    w1_ = w0_ - (_div((-4.0*(a_*a_*a_) + 3.0*a_*(w0_*w0_) + (w0_*w0_*w0_) - w0_*(zeta_*zeta_)), dP0_) if (dP0_ > 0.0) else 0.0)
+    w1_ = w0_ - (((-4.0*(a_*a_*a_) + 3.0*a_*(w0_*w0_) + (w0_*w0_*w0_) - w0_*(zeta_*zeta_))/_t9 if (_t9 := dP0_) else _div((-4.0*(a_*a_*a_) + 3.0*a_*(w0_*w0_) + (w0_*w0_*w0_) - w0_*(zeta_*zeta_)), _t9)) if (dP0_ > 0.0) else 0.0)
     dP1_ = 6.0*a_*w1_ + 3.0*(w1_*w1_) - (zeta_*zeta_)
-    w2_ = w1_ - (_div((-4.0*(a_*a_*a_) + 3.0*a_*(w1_*w1_) + (w1_*w1_*w1_) - w1_*(zeta_*zeta_)), dP1_) if (dP1_ > 0.0) else 0.0)
-    r_ = sqrt(_fmax(0.0, w2_))
+    w2_ = w1_ - (((-4.0*(a_*a_*a_) + 3.0*a_*(w1_*w1_) + (w1_*w1_*w1_) - w1_*(zeta_*zeta_))/_t10 if (_t10 := dP1_) else _div((-4.0*(a_*a_*a_) + 3.0*a_*(w1_*w1_) + (w1_*w1_*w1_) - w1_*(zeta_*zeta_)), _t10)) if (dP1_ > 0.0) else 0.0)
+    r_ = sqrt((_t11 if ((_t11 := 0.0) > (_t12 := w2_) or _t11 != _t11) else _t12))
     phiraw_ = atan2((1/4)*r_*(3.0*x1*x2 + 3.0*x3)/alpha, x1*((r_*r_) + 2.0*(x1*x1)))
     phi_ = (phiraw_ - 2.0*pi if (phiraw_ > 0.0) else phiraw_)
     d_ = -2.0*alpha*r_*sin(phi_)*cos(phi_) + x2
@@ -701,13 +701,13 @@ def crosschain_law_gpi(x, alpha, theta, eps_phi, eps_r, eps_z, direction, d2_poi
     zeta_ = (1/4)*(3.0*xb1*xb2 + 3.0*xb3)/alpha
     m_ = (a_*a_) + (1/3)*(zeta_*zeta_)
     q_ = a_*(-2.0*(a_*a_) + (zeta_*zeta_))
-    arg_ = _fmax((-1.0), _fmin(1.0, _div(-1/2*q_, ((_t1 := m_)*_sqrt(_t1)))))
-    w0_ = (0.0 if (m_ <= 0.0) else -a_ + 2.0*(sqrt(_t2) if (_t2 := m_) >= 0 else nan)*cos((1/3)*(acos(_t3) if -1.0 <= (_t3 := arg_) <= 1.0 else nan)))
+    arg_ = (_t5 if ((_t5 := (-1.0)) > (_t6 := (_t3 if ((_t3 := 1.0) < (_t4 := (-1/2*q_/_t2 if (_t2 := ((_t1 := m_)*_sqrt(_t1))) else _div(-1/2*q_, _t2))) or _t3 != _t3) else _t4)) or _t5 != _t5) else _t6)
+    w0_ = (0.0 if (m_ <= 0.0) else -a_ + 2.0*(sqrt(_t7) if (_t7 := m_) >= 0 else nan)*cos((1/3)*(acos(_t8) if -1.0 <= (_t8 := arg_) <= 1.0 else nan)))
     dP0_ = 6.0*a_*w0_ + 3.0*(w0_*w0_) - (zeta_*zeta_)
-    w1_ = w0_ - (_div((-4.0*(a_*a_*a_) + 3.0*a_*(w0_*w0_) + (w0_*w0_*w0_) - w0_*(zeta_*zeta_)), dP0_) if (dP0_ > 0.0) else 0.0)
+    w1_ = w0_ - (((-4.0*(a_*a_*a_) + 3.0*a_*(w0_*w0_) + (w0_*w0_*w0_) - w0_*(zeta_*zeta_))/_t9 if (_t9 := dP0_) else _div((-4.0*(a_*a_*a_) + 3.0*a_*(w0_*w0_) + (w0_*w0_*w0_) - w0_*(zeta_*zeta_)), _t9)) if (dP0_ > 0.0) else 0.0)
     dP1_ = 6.0*a_*w1_ + 3.0*(w1_*w1_) - (zeta_*zeta_)
-    w2_ = w1_ - (_div((-4.0*(a_*a_*a_) + 3.0*a_*(w1_*w1_) + (w1_*w1_*w1_) - w1_*(zeta_*zeta_)), dP1_) if (dP1_ > 0.0) else 0.0)
-    r_ = sqrt(_fmax(0.0, w2_))
+    w2_ = w1_ - (((-4.0*(a_*a_*a_) + 3.0*a_*(w1_*w1_) + (w1_*w1_*w1_) - w1_*(zeta_*zeta_))/_t10 if (_t10 := dP1_) else _div((-4.0*(a_*a_*a_) + 3.0*a_*(w1_*w1_) + (w1_*w1_*w1_) - w1_*(zeta_*zeta_)), _t10)) if (dP1_ > 0.0) else 0.0)
+    r_ = sqrt((_t11 if ((_t11 := 0.0) > (_t12 := w2_) or _t11 != _t11) else _t12))
     phiraw_ = atan2((1/4)*r_*(3.0*xb1*xb2 + 3.0*xb3)/alpha, xb1*((r_*r_) + 2.0*(xb1*xb1)))
     phi_ = (phiraw_ - 2.0*pi if (phiraw_ > 0.0) else phiraw_)
     d_ = -2.0*alpha*r_*sin(phi_)*cos(phi_) + xb2
@@ -727,31 +727,31 @@ def crosschain_law_gpi(x, alpha, theta, eps_phi, eps_r, eps_z, direction, d2_poi
     rn_ = (1/3)*2.0**(1/3)*3.0**(2/3)*abs((3/2)*pi*alpha*(r_*r_*r_)*snear_ + z1_)**(1/3)/(pi**(1/3)*alpha**(1/3))
     rc_ = ((r_*r_*r_) + (2/3)*abs(z1_)/(pi*alpha))**(1/3)
     rg_ = (1/4)*2.0**(2/3)*3.0**(1/3)*abs(z2_)**(1/3)/alpha**(2/3)
-    rgc_ = (_t4**(1/3) if (_t4 := (rg_*rg_*rg_) + (2/3)*abs(z1_)/(pi*alpha)) > 0 else _pow(_t4, (1/3)))
+    rgc_ = (_t13**(1/3) if (_t13 := (rg_*rg_*rg_) + (2/3)*abs(z1_)/(pi*alpha)) > 0 else _pow(_t13, (1/3)))
     _c8 = (alpha*alpha)
     _c9 = (16/5)*_c8
-    costn_ = rn_ + (_div((3/16)*abs(_c9*((r_*r_*r_) - (rn_*rn_*rn_)) - z2_), (_c8*(rn_*rn_))) if (rn_ > 0.0) else inf) + abs(psi_ - pi*snear_) + abs(r_ - rn_)
+    costn_ = rn_ + (((3/16)*abs(_c9*((r_*r_*r_) - (rn_*rn_*rn_)) - z2_)/_t14 if (_t14 := (_c8*(rn_*rn_))) else _div((3/16)*abs(_c9*((r_*r_*r_) - (rn_*rn_*rn_)) - z2_), _t14)) if (rn_ > 0.0) else inf) + abs(psi_ - pi*snear_) + abs(r_ - rn_)
     _c10 = (alpha*alpha)
     _c11 = (16/5)*_c10
-    costc_ = rc_ + (_div((3/16)*abs(_c11*((r_*r_*r_) - (rc_*rc_*rc_)) - z2_), (_c10*(rc_*rc_))) if (rc_ > 0.0) else inf) + abs(psi_ - pi*scon_) + abs(r_ - rc_)
+    costc_ = rc_ + (((3/16)*abs(_c11*((r_*r_*r_) - (rc_*rc_*rc_)) - z2_)/_t15 if (_t15 := (_c10*(rc_*rc_))) else _div((3/16)*abs(_c11*((r_*r_*r_) - (rc_*rc_*rc_)) - z2_), _t15)) if (rc_ > 0.0) else inf) + abs(psi_ - pi*scon_) + abs(r_ - rc_)
     _c12 = (alpha*alpha)
     _c13 = (16/5)*_c12
-    costg_ = (-r_ + 2.0*rgc_ + (_div((3/16)*abs(_c13*((rg_*rg_*rg_) - (rgc_*rgc_*rgc_)) - z2_), (_c12*(rgc_*rgc_))) if (rgc_ > 0.0) else inf) + abs(psi_) + pi if (rg_ > (1000000001/1000000000)*r_) else inf)
-    choice_ = (2.0 if (costg_ < _fmin(costc_, costn_)) else (0.0 if (costc_ >= costn_) else 1.0))
+    costg_ = (-r_ + 2.0*rgc_ + (((3/16)*abs(_c13*((rg_*rg_*rg_) - (rgc_*rgc_*rgc_)) - z2_)/_t16 if (_t16 := (_c12*(rgc_*rgc_))) else _div((3/16)*abs(_c13*((rg_*rg_*rg_) - (rgc_*rgc_*rgc_)) - z2_), _t16)) if (rgc_ > 0.0) else inf) + abs(psi_) + pi if (rg_ > (1000000001/1000000000)*r_) else inf)
+    choice_ = (2.0 if (costg_ < (_t17 if ((_t17 := costc_) < (_t18 := costn_) or _t17 != _t17) else _t18)) else (0.0 if (costc_ >= costn_) else 1.0))
     _c14 = (1/2)*pi
     _c15 = abs(psi_)
     _c16 = -_c14 + _c15
-    costd_ = r_ + (_div((3/16)*abs(z2_), ((alpha*alpha)*(r_*r_))) if (r_ > 0.0) else inf) + (abs(_c14*d2_point - psi_) if (d2_point != 0.0) else (_c16 if (_c14 < _c15) else -_c16))
-    costgd_ = (-r_ + 2.0*rg_ + (_div((3/16)*abs(z2_), ((alpha*alpha)*(rg_*rg_))) if (rg_ > 0.0) else inf) + abs(psi_) + (1/2)*pi if (rg_ > (1000000001/1000000000)*r_) else inf)
+    costd_ = r_ + (((3/16)*abs(z2_)/_t19 if (_t19 := ((alpha*alpha)*(r_*r_))) else _div((3/16)*abs(z2_), _t19)) if (r_ > 0.0) else inf) + (abs(_c14*d2_point - psi_) if (d2_point != 0.0) else (_c16 if (_c14 < _c15) else -_c16))
+    costgd_ = (-r_ + 2.0*rg_ + (((3/16)*abs(z2_)/_t20 if (_t20 := ((alpha*alpha)*(rg_*rg_))) else _div((3/16)*abs(z2_), _t20)) if (rg_ > 0.0) else inf) + abs(psi_) + (1/2)*pi if (rg_ > (1000000001/1000000000)*r_) else inf)
     grow2_ = (1.0 if (costd_ > costgd_) else 0.0)
     _c17 = cos(phi_)
     _c18 = 2.2204460492503131e-16*abs(x1) + 2.2204460492503131e-16*abs(x2)
     _c19 = sin(phi_)
     _c20 = alpha*r_
     phinum_ = (_c17*_c17)*_c18*r_ + _c18*abs(_c17*d_ + (10/3)*(_c19*_c19*_c19)*_c20 - 6.0*_c19*_c20) + 2.2204460492503131e-16*(abs(xb3) + abs(xb1*xb2))*abs(_c17)
-    _c21 = ((_t5 := cos(phi_))*_t5)
-    phiden_ = 4.0*alpha*(r_*r_)*(_c21 + (2/3)*((_t6 := _c21 + (-1.0))*_t6))
-    epsphi_ = (eps_phi if (phinum_ <= eps_phi*phiden_) else (9.9999999999999995e-7 if (phinum_ >= 9.9999999999999995e-7*phiden_) else _div(phinum_, phiden_)))
+    _c21 = ((_t21 := cos(phi_))*_t21)
+    phiden_ = 4.0*alpha*(r_*r_)*(_c21 + (2/3)*((_t22 := _c21 + (-1.0))*_t22))
+    epsphi_ = (eps_phi if (phinum_ <= eps_phi*phiden_) else (9.9999999999999995e-7 if (phinum_ >= 9.9999999999999995e-7*phiden_) else (phinum_/_t23 if (_t23 := phiden_) else _div(phinum_, _t23))))
     branch_ = (1.0 if (xb4 >= 0.0) else (-1.0))
     phifar_ = pi*branch_ - pi
     _c22 = alpha*(r_*r_*r_)
@@ -784,7 +784,7 @@ def crosschain_law_gpi(x, alpha, theta, eps_phi, eps_r, eps_z, direction, d2_poi
     _c43 = -_c42
     _c44 = (1/2)*pi
     mu2_ = ((-branch_ if (_c41 >= pi - epsphi_) else ((_c43 if (choice_ == 2.0) else (snear_ if (choice_ == 0.0) else scon_)) if (eps_z < abs(z1eff_)) else ((_c43 if (grow2_ == 1.0) else ((1.0 if (_c44*d2_point - psi_ >= 0.0) else (-1.0)) if (d2_point != 0.0) else (_c43 if (_c41 > _c44) else _c42))) if (eps_z < abs(z2_)) else _c43))) if (mode_ == 5.0) else 0.0)
-    ub1_ = (0.0 if (mode_ == 1.0) else ((-1.0) if (mode_ == 6.0) else (0.0 if (mode_ == 0.0) else mu1_*((_t7 := cos(phi_))*_t7) - mu2_*r_*sin(phi_))))
+    ub1_ = (0.0 if (mode_ == 1.0) else ((-1.0) if (mode_ == 6.0) else (0.0 if (mode_ == 0.0) else mu1_*((_t24 := cos(phi_))*_t24) - mu2_*r_*sin(phi_))))
     _c45 = mu2_*r_
     _c46 = sin(phi_)
     ub2_ = (-(1.0 if (xb2 >= 0.0) else (-1.0)) if (mode_ == 1.0) else (0.0 if ((mode_ == 0.0) or (mode_ == 6.0)) else -2/3*alpha*(6.0*_c45*(_c46*_c46) - 3.0*_c45 + 4.0*(_c46*_c46*_c46)*mu1_ - 6.0*_c46*mu1_)))
@@ -880,13 +880,13 @@ def crosschain_plan_cost_g0(x, alpha, theta, direction, d2_point):
     zeta_ = (1/4)*(3.0*xb1*xb2 + 3.0*xb3)/alpha
     m_ = (a_*a_) + (1/3)*(zeta_*zeta_)
     q_ = a_*(-2.0*(a_*a_) + (zeta_*zeta_))
-    arg_ = _fmax((-1.0), _fmin(1.0, _div(-1/2*q_, ((_t1 := m_)*_sqrt(_t1)))))
-    w0_ = (0.0 if (m_ <= 0.0) else -a_ + 2.0*(sqrt(_t2) if (_t2 := m_) >= 0 else nan)*cos((1/3)*(acos(_t3) if -1.0 <= (_t3 := arg_) <= 1.0 else nan)))
+    arg_ = (_t5 if ((_t5 := (-1.0)) > (_t6 := (_t3 if ((_t3 := 1.0) < (_t4 := (-1/2*q_/_t2 if (_t2 := ((_t1 := m_)*_sqrt(_t1))) else _div(-1/2*q_, _t2))) or _t3 != _t3) else _t4)) or _t5 != _t5) else _t6)
+    w0_ = (0.0 if (m_ <= 0.0) else -a_ + 2.0*(sqrt(_t7) if (_t7 := m_) >= 0 else nan)*cos((1/3)*(acos(_t8) if -1.0 <= (_t8 := arg_) <= 1.0 else nan)))
     dP0_ = 6.0*a_*w0_ + 3.0*(w0_*w0_) - (zeta_*zeta_)
-    w1_ = w0_ - (_div((-4.0*(a_*a_*a_) + 3.0*a_*(w0_*w0_) + (w0_*w0_*w0_) - w0_*(zeta_*zeta_)), dP0_) if (dP0_ > 0.0) else 0.0)
+    w1_ = w0_ - (((-4.0*(a_*a_*a_) + 3.0*a_*(w0_*w0_) + (w0_*w0_*w0_) - w0_*(zeta_*zeta_))/_t9 if (_t9 := dP0_) else _div((-4.0*(a_*a_*a_) + 3.0*a_*(w0_*w0_) + (w0_*w0_*w0_) - w0_*(zeta_*zeta_)), _t9)) if (dP0_ > 0.0) else 0.0)
     dP1_ = 6.0*a_*w1_ + 3.0*(w1_*w1_) - (zeta_*zeta_)
-    w2_ = w1_ - (_div((-4.0*(a_*a_*a_) + 3.0*a_*(w1_*w1_) + (w1_*w1_*w1_) - w1_*(zeta_*zeta_)), dP1_) if (dP1_ > 0.0) else 0.0)
-    r_ = sqrt(_fmax(0.0, w2_))
+    w2_ = w1_ - (((-4.0*(a_*a_*a_) + 3.0*a_*(w1_*w1_) + (w1_*w1_*w1_) - w1_*(zeta_*zeta_))/_t10 if (_t10 := dP1_) else _div((-4.0*(a_*a_*a_) + 3.0*a_*(w1_*w1_) + (w1_*w1_*w1_) - w1_*(zeta_*zeta_)), _t10)) if (dP1_ > 0.0) else 0.0)
+    r_ = sqrt((_t11 if ((_t11 := 0.0) > (_t12 := w2_) or _t11 != _t11) else _t12))
     phiraw_ = atan2((1/4)*r_*(3.0*xb1*xb2 + 3.0*xb3)/alpha, xb1*((r_*r_) + 2.0*(xb1*xb1)))
     phi_ = phiraw_
     d_ = -2.0*alpha*r_*sin(phi_)*cos(phi_) + xb2
@@ -905,22 +905,22 @@ def crosschain_plan_cost_g0(x, alpha, theta, direction, d2_point):
     rn_ = (1/3)*2.0**(1/3)*3.0**(2/3)*abs((3/2)*pi*alpha*(r_*r_*r_)*snear_ + z1_)**(1/3)/(pi**(1/3)*alpha**(1/3))
     rc_ = ((r_*r_*r_) + (2/3)*abs(z1_)/(pi*alpha))**(1/3)
     rg_ = (1/4)*2.0**(2/3)*3.0**(1/3)*abs(z2_)**(1/3)/alpha**(2/3)
-    rgc_ = (_t4**(1/3) if (_t4 := (rg_*rg_*rg_) + (2/3)*abs(z1_)/(pi*alpha)) > 0 else _pow(_t4, (1/3)))
+    rgc_ = (_t13**(1/3) if (_t13 := (rg_*rg_*rg_) + (2/3)*abs(z1_)/(pi*alpha)) > 0 else _pow(_t13, (1/3)))
     _c7 = (alpha*alpha)
     _c8 = -16/5*_c7
-    costn_ = rn_ + (_div((3/16)*abs(_c8*((r_*r_*r_) - (rn_*rn_*rn_)) - z2_), (_c7*(rn_*rn_))) if (rn_ > 0.0) else inf) + abs(psi_ - pi*snear_) + abs(r_ - rn_)
+    costn_ = rn_ + (((3/16)*abs(_c8*((r_*r_*r_) - (rn_*rn_*rn_)) - z2_)/_t14 if (_t14 := (_c7*(rn_*rn_))) else _div((3/16)*abs(_c8*((r_*r_*r_) - (rn_*rn_*rn_)) - z2_), _t14)) if (rn_ > 0.0) else inf) + abs(psi_ - pi*snear_) + abs(r_ - rn_)
     _c9 = (alpha*alpha)
     _c10 = -16/5*_c9
-    costc_ = rc_ + (_div((3/16)*abs(_c10*((r_*r_*r_) - (rc_*rc_*rc_)) - z2_), (_c9*(rc_*rc_))) if (rc_ > 0.0) else inf) + abs(psi_ - pi*scon_) + abs(r_ - rc_)
+    costc_ = rc_ + (((3/16)*abs(_c10*((r_*r_*r_) - (rc_*rc_*rc_)) - z2_)/_t15 if (_t15 := (_c9*(rc_*rc_))) else _div((3/16)*abs(_c10*((r_*r_*r_) - (rc_*rc_*rc_)) - z2_), _t15)) if (rc_ > 0.0) else inf) + abs(psi_ - pi*scon_) + abs(r_ - rc_)
     _c11 = (alpha*alpha)
     _c12 = -16/5*_c11
-    costg_ = (-r_ + 2.0*rgc_ + (_div((3/16)*abs(_c12*((rg_*rg_*rg_) - (rgc_*rgc_*rgc_)) - z2_), (_c11*(rgc_*rgc_))) if (rgc_ > 0.0) else inf) + abs(psi_) + pi if (rg_ > (1000000001/1000000000)*r_) else inf)
-    choice_ = (2.0 if (costg_ < _fmin(costc_, costn_)) else (0.0 if (costc_ >= costn_) else 1.0))
+    costg_ = (-r_ + 2.0*rgc_ + (((3/16)*abs(_c12*((rg_*rg_*rg_) - (rgc_*rgc_*rgc_)) - z2_)/_t16 if (_t16 := (_c11*(rgc_*rgc_))) else _div((3/16)*abs(_c12*((rg_*rg_*rg_) - (rgc_*rgc_*rgc_)) - z2_), _t16)) if (rgc_ > 0.0) else inf) + abs(psi_) + pi if (rg_ > (1000000001/1000000000)*r_) else inf)
+    choice_ = (2.0 if (costg_ < (_t17 if ((_t17 := costc_) < (_t18 := costn_) or _t17 != _t17) else _t18)) else (0.0 if (costc_ >= costn_) else 1.0))
     _c13 = (1/2)*pi
     _c14 = abs(psi_)
     _c15 = -_c13 + _c14
-    costd_ = r_ + (_div((3/16)*abs(z2_), ((alpha*alpha)*(r_*r_))) if (r_ > 0.0) else inf) + (abs(_c13*d2_point - psi_) if (d2_point != 0.0) else (_c15 if (_c13 < _c14) else -_c15))
-    costgd_ = (-r_ + 2.0*rg_ + (_div((3/16)*abs(z2_), ((alpha*alpha)*(rg_*rg_))) if (rg_ > 0.0) else inf) + abs(psi_) + (1/2)*pi if (rg_ > (1000000001/1000000000)*r_) else inf)
+    costd_ = r_ + (((3/16)*abs(z2_)/_t19 if (_t19 := ((alpha*alpha)*(r_*r_))) else _div((3/16)*abs(z2_), _t19)) if (r_ > 0.0) else inf) + (abs(_c13*d2_point - psi_) if (d2_point != 0.0) else (_c15 if (_c13 < _c14) else -_c15))
+    costgd_ = (-r_ + 2.0*rg_ + (((3/16)*abs(z2_)/_t20 if (_t20 := ((alpha*alpha)*(rg_*rg_))) else _div((3/16)*abs(z2_), _t20)) if (rg_ > 0.0) else inf) + abs(psi_) + (1/2)*pi if (rg_ > (1000000001/1000000000)*r_) else inf)
     grow2_ = (1.0 if (costd_ > costgd_) else 0.0)
     return (costn_, costc_, costg_, choice_, rn_, rc_, rg_, costd_, costgd_, grow2_)
 
@@ -979,13 +979,13 @@ def crosschain_plan_cost_gpi(x, alpha, theta, direction, d2_point):
     zeta_ = (1/4)*(3.0*xb1*xb2 + 3.0*xb3)/alpha
     m_ = (a_*a_) + (1/3)*(zeta_*zeta_)
     q_ = a_*(-2.0*(a_*a_) + (zeta_*zeta_))
-    arg_ = _fmax((-1.0), _fmin(1.0, _div(-1/2*q_, ((_t1 := m_)*_sqrt(_t1)))))
-    w0_ = (0.0 if (m_ <= 0.0) else -a_ + 2.0*(sqrt(_t2) if (_t2 := m_) >= 0 else nan)*cos((1/3)*(acos(_t3) if -1.0 <= (_t3 := arg_) <= 1.0 else nan)))
+    arg_ = (_t5 if ((_t5 := (-1.0)) > (_t6 := (_t3 if ((_t3 := 1.0) < (_t4 := (-1/2*q_/_t2 if (_t2 := ((_t1 := m_)*_sqrt(_t1))) else _div(-1/2*q_, _t2))) or _t3 != _t3) else _t4)) or _t5 != _t5) else _t6)
+    w0_ = (0.0 if (m_ <= 0.0) else -a_ + 2.0*(sqrt(_t7) if (_t7 := m_) >= 0 else nan)*cos((1/3)*(acos(_t8) if -1.0 <= (_t8 := arg_) <= 1.0 else nan)))
     dP0_ = 6.0*a_*w0_ + 3.0*(w0_*w0_) - (zeta_*zeta_)
-    w1_ = w0_ - (_div((-4.0*(a_*a_*a_) + 3.0*a_*(w0_*w0_) + (w0_*w0_*w0_) - w0_*(zeta_*zeta_)), dP0_) if (dP0_ > 0.0) else 0.0)
+    w1_ = w0_ - (((-4.0*(a_*a_*a_) + 3.0*a_*(w0_*w0_) + (w0_*w0_*w0_) - w0_*(zeta_*zeta_))/_t9 if (_t9 := dP0_) else _div((-4.0*(a_*a_*a_) + 3.0*a_*(w0_*w0_) + (w0_*w0_*w0_) - w0_*(zeta_*zeta_)), _t9)) if (dP0_ > 0.0) else 0.0)
     dP1_ = 6.0*a_*w1_ + 3.0*(w1_*w1_) - (zeta_*zeta_)
-    w2_ = w1_ - (_div((-4.0*(a_*a_*a_) + 3.0*a_*(w1_*w1_) + (w1_*w1_*w1_) - w1_*(zeta_*zeta_)), dP1_) if (dP1_ > 0.0) else 0.0)
-    r_ = sqrt(_fmax(0.0, w2_))
+    w2_ = w1_ - (((-4.0*(a_*a_*a_) + 3.0*a_*(w1_*w1_) + (w1_*w1_*w1_) - w1_*(zeta_*zeta_))/_t10 if (_t10 := dP1_) else _div((-4.0*(a_*a_*a_) + 3.0*a_*(w1_*w1_) + (w1_*w1_*w1_) - w1_*(zeta_*zeta_)), _t10)) if (dP1_ > 0.0) else 0.0)
+    r_ = sqrt((_t11 if ((_t11 := 0.0) > (_t12 := w2_) or _t11 != _t11) else _t12))
     phiraw_ = atan2((1/4)*r_*(3.0*xb1*xb2 + 3.0*xb3)/alpha, xb1*((r_*r_) + 2.0*(xb1*xb1)))
     phi_ = (phiraw_ - 2.0*pi if (phiraw_ > 0.0) else phiraw_)
     d_ = -2.0*alpha*r_*sin(phi_)*cos(phi_) + xb2
@@ -1005,22 +1005,22 @@ def crosschain_plan_cost_gpi(x, alpha, theta, direction, d2_point):
     rn_ = (1/3)*2.0**(1/3)*3.0**(2/3)*abs((3/2)*pi*alpha*(r_*r_*r_)*snear_ + z1_)**(1/3)/(pi**(1/3)*alpha**(1/3))
     rc_ = ((r_*r_*r_) + (2/3)*abs(z1_)/(pi*alpha))**(1/3)
     rg_ = (1/4)*2.0**(2/3)*3.0**(1/3)*abs(z2_)**(1/3)/alpha**(2/3)
-    rgc_ = (_t4**(1/3) if (_t4 := (rg_*rg_*rg_) + (2/3)*abs(z1_)/(pi*alpha)) > 0 else _pow(_t4, (1/3)))
+    rgc_ = (_t13**(1/3) if (_t13 := (rg_*rg_*rg_) + (2/3)*abs(z1_)/(pi*alpha)) > 0 else _pow(_t13, (1/3)))
     _c8 = (alpha*alpha)
     _c9 = (16/5)*_c8
-    costn_ = rn_ + (_div((3/16)*abs(_c9*((r_*r_*r_) - (rn_*rn_*rn_)) - z2_), (_c8*(rn_*rn_))) if (rn_ > 0.0) else inf) + abs(psi_ - pi*snear_) + abs(r_ - rn_)
+    costn_ = rn_ + (((3/16)*abs(_c9*((r_*r_*r_) - (rn_*rn_*rn_)) - z2_)/_t14 if (_t14 := (_c8*(rn_*rn_))) else _div((3/16)*abs(_c9*((r_*r_*r_) - (rn_*rn_*rn_)) - z2_), _t14)) if (rn_ > 0.0) else inf) + abs(psi_ - pi*snear_) + abs(r_ - rn_)
     _c10 = (alpha*alpha)
     _c11 = (16/5)*_c10
-    costc_ = rc_ + (_div((3/16)*abs(_c11*((r_*r_*r_) - (rc_*rc_*rc_)) - z2_), (_c10*(rc_*rc_))) if (rc_ > 0.0) else inf) + abs(psi_ - pi*scon_) + abs(r_ - rc_)
+    costc_ = rc_ + (((3/16)*abs(_c11*((r_*r_*r_) - (rc_*rc_*rc_)) - z2_)/_t15 if (_t15 := (_c10*(rc_*rc_))) else _div((3/16)*abs(_c11*((r_*r_*r_) - (rc_*rc_*rc_)) - z2_), _t15)) if (rc_ > 0.0) else inf) + abs(psi_ - pi*scon_) + abs(r_ - rc_)
     _c12 = (alpha*alpha)
     _c13 = (16/5)*_c12
-    costg_ = (-r_ + 2.0*rgc_ + (_div((3/16)*abs(_c13*((rg_*rg_*rg_) - (rgc_*rgc_*rgc_)) - z2_), (_c12*(rgc_*rgc_))) if (rgc_ > 0.0) else inf) + abs(psi_) + pi if (rg_ > (1000000001/1000000000)*r_) else inf)
-    choice_ = (2.0 if (costg_ < _fmin(costc_, costn_)) else (0.0 if (costc_ >= costn_) else 1.0))
+    costg_ = (-r_ + 2.0*rgc_ + (((3/16)*abs(_c13*((rg_*rg_*rg_) - (rgc_*rgc_*rgc_)) - z2_)/_t16 if (_t16 := (_c12*(rgc_*rgc_))) else _div((3/16)*abs(_c13*((rg_*rg_*rg_) - (rgc_*rgc_*rgc_)) - z2_), _t16)) if (rgc_ > 0.0) else inf) + abs(psi_) + pi if (rg_ > (1000000001/1000000000)*r_) else inf)
+    choice_ = (2.0 if (costg_ < (_t17 if ((_t17 := costc_) < (_t18 := costn_) or _t17 != _t17) else _t18)) else (0.0 if (costc_ >= costn_) else 1.0))
     _c14 = (1/2)*pi
     _c15 = abs(psi_)
     _c16 = -_c14 + _c15
-    costd_ = r_ + (_div((3/16)*abs(z2_), ((alpha*alpha)*(r_*r_))) if (r_ > 0.0) else inf) + (abs(_c14*d2_point - psi_) if (d2_point != 0.0) else (_c16 if (_c14 < _c15) else -_c16))
-    costgd_ = (-r_ + 2.0*rg_ + (_div((3/16)*abs(z2_), ((alpha*alpha)*(rg_*rg_))) if (rg_ > 0.0) else inf) + abs(psi_) + (1/2)*pi if (rg_ > (1000000001/1000000000)*r_) else inf)
+    costd_ = r_ + (((3/16)*abs(z2_)/_t19 if (_t19 := ((alpha*alpha)*(r_*r_))) else _div((3/16)*abs(z2_), _t19)) if (r_ > 0.0) else inf) + (abs(_c14*d2_point - psi_) if (d2_point != 0.0) else (_c16 if (_c14 < _c15) else -_c16))
+    costgd_ = (-r_ + 2.0*rg_ + (((3/16)*abs(z2_)/_t20 if (_t20 := ((alpha*alpha)*(rg_*rg_))) else _div((3/16)*abs(z2_), _t20)) if (rg_ > 0.0) else inf) + abs(psi_) + (1/2)*pi if (rg_ > (1000000001/1000000000)*r_) else inf)
     grow2_ = (1.0 if (costd_ > costgd_) else 0.0)
     return (costn_, costc_, costg_, choice_, rn_, rc_, rg_, costd_, costgd_, grow2_)
 
@@ -1064,13 +1064,13 @@ def crosschain_step_g0(x, alpha, theta, eps_phi, eps_r, eps_z, direction, d2_poi
     zeta_ = (1/4)*(3.0*xb1*xb2 + 3.0*xb3)/alpha
     m_ = (a_*a_) + (1/3)*(zeta_*zeta_)
     q_ = a_*(-2.0*(a_*a_) + (zeta_*zeta_))
-    arg_ = _fmax((-1.0), _fmin(1.0, _div(-1/2*q_, ((_t1 := m_)*_sqrt(_t1)))))
-    w0_ = (0.0 if (m_ <= 0.0) else -a_ + 2.0*(sqrt(_t2) if (_t2 := m_) >= 0 else nan)*cos((1/3)*(acos(_t3) if -1.0 <= (_t3 := arg_) <= 1.0 else nan)))
+    arg_ = (_t5 if ((_t5 := (-1.0)) > (_t6 := (_t3 if ((_t3 := 1.0) < (_t4 := (-1/2*q_/_t2 if (_t2 := ((_t1 := m_)*_sqrt(_t1))) else _div(-1/2*q_, _t2))) or _t3 != _t3) else _t4)) or _t5 != _t5) else _t6)
+    w0_ = (0.0 if (m_ <= 0.0) else -a_ + 2.0*(sqrt(_t7) if (_t7 := m_) >= 0 else nan)*cos((1/3)*(acos(_t8) if -1.0 <= (_t8 := arg_) <= 1.0 else nan)))
     dP0_ = 6.0*a_*w0_ + 3.0*(w0_*w0_) - (zeta_*zeta_)
-    w1_ = w0_ - (_div((-4.0*(a_*a_*a_) + 3.0*a_*(w0_*w0_) + (w0_*w0_*w0_) - w0_*(zeta_*zeta_)), dP0_) if (dP0_ > 0.0) else 0.0)
+    w1_ = w0_ - (((-4.0*(a_*a_*a_) + 3.0*a_*(w0_*w0_) + (w0_*w0_*w0_) - w0_*(zeta_*zeta_))/_t9 if (_t9 := dP0_) else _div((-4.0*(a_*a_*a_) + 3.0*a_*(w0_*w0_) + (w0_*w0_*w0_) - w0_*(zeta_*zeta_)), _t9)) if (dP0_ > 0.0) else 0.0)
     dP1_ = 6.0*a_*w1_ + 3.0*(w1_*w1_) - (zeta_*zeta_)
-    w2_ = w1_ - (_div((-4.0*(a_*a_*a_) + 3.0*a_*(w1_*w1_) + (w1_*w1_*w1_) - w1_*(zeta_*zeta_)), dP1_) if (dP1_ > 0.0) else 0.0)
-    r_ = sqrt(_fmax(0.0, w2_))
+    w2_ = w1_ - (((-4.0*(a_*a_*a_) + 3.0*a_*(w1_*w1_) + (w1_*w1_*w1_) - w1_*(zeta_*zeta_))/_t10 if (_t10 := dP1_) else _div((-4.0*(a_*a_*a_) + 3.0*a_*(w1_*w1_) + (w1_*w1_*w1_) - w1_*(zeta_*zeta_)), _t10)) if (dP1_ > 0.0) else 0.0)
+    r_ = sqrt((_t11 if ((_t11 := 0.0) > (_t12 := w2_) or _t11 != _t11) else _t12))
     phiraw_ = atan2((1/4)*r_*(3.0*xb1*xb2 + 3.0*xb3)/alpha, xb1*((r_*r_) + 2.0*(xb1*xb1)))
     phi_ = phiraw_
     d_ = -2.0*alpha*r_*sin(phi_)*cos(phi_) + xb2
@@ -1089,31 +1089,31 @@ def crosschain_step_g0(x, alpha, theta, eps_phi, eps_r, eps_z, direction, d2_poi
     rn_ = (1/3)*2.0**(1/3)*3.0**(2/3)*abs((3/2)*pi*alpha*(r_*r_*r_)*snear_ + z1_)**(1/3)/(pi**(1/3)*alpha**(1/3))
     rc_ = ((r_*r_*r_) + (2/3)*abs(z1_)/(pi*alpha))**(1/3)
     rg_ = (1/4)*2.0**(2/3)*3.0**(1/3)*abs(z2_)**(1/3)/alpha**(2/3)
-    rgc_ = (_t4**(1/3) if (_t4 := (rg_*rg_*rg_) + (2/3)*abs(z1_)/(pi*alpha)) > 0 else _pow(_t4, (1/3)))
+    rgc_ = (_t13**(1/3) if (_t13 := (rg_*rg_*rg_) + (2/3)*abs(z1_)/(pi*alpha)) > 0 else _pow(_t13, (1/3)))
     _c7 = (alpha*alpha)
     _c8 = -16/5*_c7
-    costn_ = rn_ + (_div((3/16)*abs(_c8*((r_*r_*r_) - (rn_*rn_*rn_)) - z2_), (_c7*(rn_*rn_))) if (rn_ > 0.0) else inf) + abs(psi_ - pi*snear_) + abs(r_ - rn_)
+    costn_ = rn_ + (((3/16)*abs(_c8*((r_*r_*r_) - (rn_*rn_*rn_)) - z2_)/_t14 if (_t14 := (_c7*(rn_*rn_))) else _div((3/16)*abs(_c8*((r_*r_*r_) - (rn_*rn_*rn_)) - z2_), _t14)) if (rn_ > 0.0) else inf) + abs(psi_ - pi*snear_) + abs(r_ - rn_)
     _c9 = (alpha*alpha)
     _c10 = -16/5*_c9
-    costc_ = rc_ + (_div((3/16)*abs(_c10*((r_*r_*r_) - (rc_*rc_*rc_)) - z2_), (_c9*(rc_*rc_))) if (rc_ > 0.0) else inf) + abs(psi_ - pi*scon_) + abs(r_ - rc_)
+    costc_ = rc_ + (((3/16)*abs(_c10*((r_*r_*r_) - (rc_*rc_*rc_)) - z2_)/_t15 if (_t15 := (_c9*(rc_*rc_))) else _div((3/16)*abs(_c10*((r_*r_*r_) - (rc_*rc_*rc_)) - z2_), _t15)) if (rc_ > 0.0) else inf) + abs(psi_ - pi*scon_) + abs(r_ - rc_)
     _c11 = (alpha*alpha)
     _c12 = -16/5*_c11
-    costg_ = (-r_ + 2.0*rgc_ + (_div((3/16)*abs(_c12*((rg_*rg_*rg_) - (rgc_*rgc_*rgc_)) - z2_), (_c11*(rgc_*rgc_))) if (rgc_ > 0.0) else inf) + abs(psi_) + pi if (rg_ > (1000000001/1000000000)*r_) else inf)
-    choice_ = (2.0 if (costg_ < _fmin(costc_, costn_)) else (0.0 if (costc_ >= costn_) else 1.0))
+    costg_ = (-r_ + 2.0*rgc_ + (((3/16)*abs(_c12*((rg_*rg_*rg_) - (rgc_*rgc_*rgc_)) - z2_)/_t16 if (_t16 := (_c11*(rgc_*rgc_))) else _div((3/16)*abs(_c12*((rg_*rg_*rg_) - (rgc_*rgc_*rgc_)) - z2_), _t16)) if (rgc_ > 0.0) else inf) + abs(psi_) + pi if (rg_ > (1000000001/1000000000)*r_) else inf)
+    choice_ = (2.0 if (costg_ < (_t17 if ((_t17 := costc_) < (_t18 := costn_) or _t17 != _t17) else _t18)) else (0.0 if (costc_ >= costn_) else 1.0))
     _c13 = (1/2)*pi
     _c14 = abs(psi_)
     _c15 = -_c13 + _c14
-    costd_ = r_ + (_div((3/16)*abs(z2_), ((alpha*alpha)*(r_*r_))) if (r_ > 0.0) else inf) + (abs(_c13*d2_point - psi_) if (d2_point != 0.0) else (_c15 if (_c13 < _c14) else -_c15))
-    costgd_ = (-r_ + 2.0*rg_ + (_div((3/16)*abs(z2_), ((alpha*alpha)*(rg_*rg_))) if (rg_ > 0.0) else inf) + abs(psi_) + (1/2)*pi if (rg_ > (1000000001/1000000000)*r_) else inf)
+    costd_ = r_ + (((3/16)*abs(z2_)/_t19 if (_t19 := ((alpha*alpha)*(r_*r_))) else _div((3/16)*abs(z2_), _t19)) if (r_ > 0.0) else inf) + (abs(_c13*d2_point - psi_) if (d2_point != 0.0) else (_c15 if (_c13 < _c14) else -_c15))
+    costgd_ = (-r_ + 2.0*rg_ + (((3/16)*abs(z2_)/_t20 if (_t20 := ((alpha*alpha)*(rg_*rg_))) else _div((3/16)*abs(z2_), _t20)) if (rg_ > 0.0) else inf) + abs(psi_) + (1/2)*pi if (rg_ > (1000000001/1000000000)*r_) else inf)
     grow2_ = (1.0 if (costd_ > costgd_) else 0.0)
     _c16 = cos(phi_)
     _c17 = 2.2204460492503131e-16*abs(x1) + 2.2204460492503131e-16*abs(x2)
     _c18 = sin(phi_)
     _c19 = alpha*r_
     phinum_ = (_c16*_c16)*_c17*r_ + _c17*abs(_c16*d_ + (10/3)*(_c18*_c18*_c18)*_c19 - 6.0*_c18*_c19) + 2.2204460492503131e-16*(abs(xb3) + abs(xb1*xb2))*abs(_c16)
-    _c20 = ((_t5 := cos(phi_))*_t5)
-    phiden_ = 4.0*alpha*(r_*r_)*(_c20 + (2/3)*((_t6 := _c20 + (-1.0))*_t6))
-    epsphi_ = (eps_phi if (phinum_ <= eps_phi*phiden_) else (9.9999999999999995e-7 if (phinum_ >= 9.9999999999999995e-7*phiden_) else _div(phinum_, phiden_)))
+    _c20 = ((_t21 := cos(phi_))*_t21)
+    phiden_ = 4.0*alpha*(r_*r_)*(_c20 + (2/3)*((_t22 := _c20 + (-1.0))*_t22))
+    epsphi_ = (eps_phi if (phinum_ <= eps_phi*phiden_) else (9.9999999999999995e-7 if (phinum_ >= 9.9999999999999995e-7*phiden_) else (phinum_/_t23 if (_t23 := phiden_) else _div(phinum_, _t23))))
     branch_ = (1.0 if (xb4 >= 0.0) else (-1.0))
     phifar_ = pi*branch_
     _c21 = alpha*(r_*r_*r_)
@@ -1144,7 +1144,7 @@ def crosschain_step_g0(x, alpha, theta, eps_phi, eps_r, eps_z, direction, d2_poi
     _c40 = -_c39
     _c41 = (1/2)*pi
     mu2_ = ((-branch_ if (_c38 >= pi - epsphi_) else ((_c40 if (choice_ == 2.0) else (snear_ if (choice_ == 0.0) else scon_)) if (eps_z < abs(z1eff_)) else ((_c40 if (grow2_ == 1.0) else ((1.0 if (_c41*d2_point - psi_ >= 0.0) else (-1.0)) if (d2_point != 0.0) else (_c40 if (_c38 > _c41) else _c39))) if (eps_z < abs(z2_)) else _c40))) if (mode_ == 5.0) else 0.0)
-    ub1_ = (0.0 if (mode_ == 1.0) else (1.0 if (mode_ == 6.0) else (0.0 if (mode_ == 0.0) else mu1_*((_t7 := cos(phi_))*_t7) - mu2_*r_*sin(phi_))))
+    ub1_ = (0.0 if (mode_ == 1.0) else (1.0 if (mode_ == 6.0) else (0.0 if (mode_ == 0.0) else mu1_*((_t24 := cos(phi_))*_t24) - mu2_*r_*sin(phi_))))
     _c42 = mu2_*r_
     _c43 = sin(phi_)
     ub2_ = (-(1.0 if (xb2 >= 0.0) else (-1.0)) if (mode_ == 1.0) else (0.0 if ((mode_ == 0.0) or (mode_ == 6.0)) else -2/3*alpha*(6.0*_c42*(_c43*_c43) - 3.0*_c42 + 4.0*(_c43*_c43*_c43)*mu1_ - 6.0*_c43*mu1_)))
@@ -1167,15 +1167,15 @@ def crosschain_step_g0(x, alpha, theta, eps_phi, eps_r, eps_z, direction, d2_poi
     g2_o_ = -8/15*(alpha*alpha)*(o_r_*o_r_)*(4.0*(_c44*_c44*_c44*_c44*_c44*_c44) - 12.0*(_c44*_c44*_c44*_c44) + 27.0*(_c44*_c44) + 9.0*cos(ph_o_) + (-9.0))
     _c45 = (3/2)*pi*alpha
     kfar_ = (_c45 if (o_psi_ > 0.0) else -_c45)
-    r_star_ = (_t8**(1/3) if (_t8 := abs((o_r_*o_r_*o_r_) + _div(o_z1_, kfar_))) > 0 else _pow(_t8, (1/3)))
+    r_star_ = (_t26**(1/3) if (_t26 := abs((o_r_*o_r_*o_r_) + (o_z1_/_t27 if (_t27 := kfar_) else _div(o_z1_, _t27)))) > 0 else _pow(_t26, (1/3)))
     kq_ = 2.0*o_psi_/pi
     _c46 = 4.0*eps_phi/pi
     _c47 = (1/2)*pi
     target_ = (_c47*(_floor(_c46 + kq_) + 1.0) if (o_mu2_ > 0.0) else _c47*(_ceil(-_c46 + kq_) + (-1.0)))
-    _c48 = _div(1.0, rate_r_)
-    tau_ = (0.0 if (o_mode_ == 0.0) else (abs(x1*sin(theta) - x2*cos(theta)) if (o_mode_ == 1.0) else (_c48*o_r_ if (o_mode_ == 2.0) else (_c48*abs(o_r_ - r_star_) if (o_mode_ == 3.0) else (abs(_div(o_z2_, g2_o_)) if (o_mode_ == 4.0) else (abs(o_psi_ - target_) if (o_mode_ == 5.0) else (o_r_target_ if (o_mode_ == 6.0) else _c48*abs(o_r_ - o_r_target_))))))))
-    _c49 = ((_t9 := cos(target_))*_t9)
-    n2_end_ = (o_r_*o_r_)*(-_c49 + 4.0*(alpha*alpha)*((_t10 := 2.0*_c49 + (-1.0))*_t10) + 1.0)
+    _c48 = (1.0/_t28 if (_t28 := rate_r_) else _div(1.0, _t28))
+    tau_ = (0.0 if (o_mode_ == 0.0) else (abs(x1*sin(theta) - x2*cos(theta)) if (o_mode_ == 1.0) else (_c48*o_r_ if (o_mode_ == 2.0) else (_c48*abs(o_r_ - r_star_) if (o_mode_ == 3.0) else (abs((o_z2_/_t29 if (_t29 := g2_o_) else _div(o_z2_, _t29))) if (o_mode_ == 4.0) else (abs(o_psi_ - target_) if (o_mode_ == 5.0) else (o_r_target_ if (o_mode_ == 6.0) else _c48*abs(o_r_ - o_r_target_))))))))
+    _c49 = ((_t30 := cos(target_))*_t30)
+    n2_end_ = (o_r_*o_r_)*(-_c49 + 4.0*(alpha*alpha)*((_t31 := 2.0*_c49 + (-1.0))*_t31) + 1.0)
     _c50 = cos(theta)
     _c51 = cos(target_)
     _c52 = _c51*o_r_
@@ -1194,8 +1194,8 @@ def crosschain_step_g0(x, alpha, theta, eps_phi, eps_r, eps_z, direction, d2_poi
     _c65 = _c59*_c64
     _c66 = -4/15*(_c51*_c51*_c51*_c51*_c51)*_c65 - 8/3*_c51*_c65 - _c52*(o_d_*o_d_) + 4.0*_c54*_c57*alpha*o_d_ - 4/3*_c58*o_d_ + (4/3)*_c59*_c62*_c64 + (8/5)*_c59*_c64 + o_z2_
     _c67 = x1*x2
-    _c68 = ((_t11 := cos(ph_o_))*_t11)
-    return (o_case_, o_mode_, o_mu1_, o_mu2_, o_u1_, o_u2_, o_psi_, o_r_, o_d_, o_z1_, o_z2_, o_branch_, o_r_target_, tau_, (_c50*_c52 - _c53*_c55 if _c56 else o_u1_*tau_ + x1), (_c50*_c55 + _c52*_c53 if _c56 else o_u2_*tau_ + x2), (-_c52*o_d_ + 2.0*_c54*_c57*alpha - 2/3*_c58 if _c56 else tau_*(-o_u1_*x2 + o_u2_*x1) + x3), (_c50*_c63 - _c53*_c66 if _c56 else tau_*(o_u1_*(-_c67 - x3) + o_u2_*(x1*x1)) + x4), (_c50*_c66 + _c53*_c63 if _c56 else tau_*(-o_u1_*(x2*x2) + o_u2_*(_c67 - x3)) + x5), ((sqrt(_t13) if (_t13 := _fmax(n2_end_, _c57*(4.0*_c64*((_t12 := 2.0*_c68 + (-1.0))*_t12) - _c68 + 1.0))) >= 0 else nan) if _c56 else sqrt((o_u1_*o_u1_) + (o_u2_*o_u2_))))
+    _c68 = ((_t32 := cos(ph_o_))*_t32)
+    return (o_case_, o_mode_, o_mu1_, o_mu2_, o_u1_, o_u2_, o_psi_, o_r_, o_d_, o_z1_, o_z2_, o_branch_, o_r_target_, tau_, (_c50*_c52 - _c53*_c55 if _c56 else o_u1_*tau_ + x1), (_c50*_c55 + _c52*_c53 if _c56 else o_u2_*tau_ + x2), (-_c52*o_d_ + 2.0*_c54*_c57*alpha - 2/3*_c58 if _c56 else tau_*(-o_u1_*x2 + o_u2_*x1) + x3), (_c50*_c63 - _c53*_c66 if _c56 else tau_*(o_u1_*(-_c67 - x3) + o_u2_*(x1*x1)) + x4), (_c50*_c66 + _c53*_c63 if _c56 else tau_*(-o_u1_*(x2*x2) + o_u2_*(_c67 - x3)) + x5), ((sqrt(_t36) if (_t36 := (_t34 if ((_t34 := n2_end_) > (_t35 := _c57*(4.0*_c64*((_t33 := 2.0*_c68 + (-1.0))*_t33) - _c68 + 1.0)) or _t34 != _t34) else _t35)) >= 0 else nan) if _c56 else sqrt((o_u1_*o_u1_) + (o_u2_*o_u2_))))
 
 
 def crosschain_loop_g0(phi, r, d, z1, z2, mu2, alpha, theta):
@@ -1293,13 +1293,13 @@ def crosschain_step_gpi(x, alpha, theta, eps_phi, eps_r, eps_z, direction, d2_po
     zeta_ = (1/4)*(3.0*xb1*xb2 + 3.0*xb3)/alpha
     m_ = (a_*a_) + (1/3)*(zeta_*zeta_)
     q_ = a_*(-2.0*(a_*a_) + (zeta_*zeta_))
-    arg_ = _fmax((-1.0), _fmin(1.0, _div(-1/2*q_, ((_t1 := m_)*_sqrt(_t1)))))
-    w0_ = (0.0 if (m_ <= 0.0) else -a_ + 2.0*(sqrt(_t2) if (_t2 := m_) >= 0 else nan)*cos((1/3)*(acos(_t3) if -1.0 <= (_t3 := arg_) <= 1.0 else nan)))
+    arg_ = (_t5 if ((_t5 := (-1.0)) > (_t6 := (_t3 if ((_t3 := 1.0) < (_t4 := (-1/2*q_/_t2 if (_t2 := ((_t1 := m_)*_sqrt(_t1))) else _div(-1/2*q_, _t2))) or _t3 != _t3) else _t4)) or _t5 != _t5) else _t6)
+    w0_ = (0.0 if (m_ <= 0.0) else -a_ + 2.0*(sqrt(_t7) if (_t7 := m_) >= 0 else nan)*cos((1/3)*(acos(_t8) if -1.0 <= (_t8 := arg_) <= 1.0 else nan)))
     dP0_ = 6.0*a_*w0_ + 3.0*(w0_*w0_) - (zeta_*zeta_)
-    w1_ = w0_ - (_div((-4.0*(a_*a_*a_) + 3.0*a_*(w0_*w0_) + (w0_*w0_*w0_) - w0_*(zeta_*zeta_)), dP0_) if (dP0_ > 0.0) else 0.0)
+    w1_ = w0_ - (((-4.0*(a_*a_*a_) + 3.0*a_*(w0_*w0_) + (w0_*w0_*w0_) - w0_*(zeta_*zeta_))/_t9 if (_t9 := dP0_) else _div((-4.0*(a_*a_*a_) + 3.0*a_*(w0_*w0_) + (w0_*w0_*w0_) - w0_*(zeta_*zeta_)), _t9)) if (dP0_ > 0.0) else 0.0)
     dP1_ = 6.0*a_*w1_ + 3.0*(w1_*w1_) - (zeta_*zeta_)
-    w2_ = w1_ - (_div((-4.0*(a_*a_*a_) + 3.0*a_*(w1_*w1_) + (w1_*w1_*w1_) - w1_*(zeta_*zeta_)), dP1_) if (dP1_ > 0.0) else 0.0)
-    r_ = sqrt(_fmax(0.0, w2_))
+    w2_ = w1_ - (((-4.0*(a_*a_*a_) + 3.0*a_*(w1_*w1_) + (w1_*w1_*w1_) - w1_*(zeta_*zeta_))/_t10 if (_t10 := dP1_) else _div((-4.0*(a_*a_*a_) + 3.0*a_*(w1_*w1_) + (w1_*w1_*w1_) - w1_*(zeta_*zeta_)), _t10)) if (dP1_ > 0.0) else 0.0)
+    r_ = sqrt((_t11 if ((_t11 := 0.0) > (_t12 := w2_) or _t11 != _t11) else _t12))
     phiraw_ = atan2((1/4)*r_*(3.0*xb1*xb2 + 3.0*xb3)/alpha, xb1*((r_*r_) + 2.0*(xb1*xb1)))
     phi_ = (phiraw_ - 2.0*pi if (phiraw_ > 0.0) else phiraw_)
     d_ = -2.0*alpha*r_*sin(phi_)*cos(phi_) + xb2
@@ -1319,31 +1319,31 @@ def crosschain_step_gpi(x, alpha, theta, eps_phi, eps_r, eps_z, direction, d2_po
     rn_ = (1/3)*2.0**(1/3)*3.0**(2/3)*abs((3/2)*pi*alpha*(r_*r_*r_)*snear_ + z1_)**(1/3)/(pi**(1/3)*alpha**(1/3))
     rc_ = ((r_*r_*r_) + (2/3)*abs(z1_)/(pi*alpha))**(1/3)
     rg_ = (1/4)*2.0**(2/3)*3.0**(1/3)*abs(z2_)**(1/3)/alpha**(2/3)
-    rgc_ = (_t4**(1/3) if (_t4 := (rg_*rg_*rg_) + (2/3)*abs(z1_)/(pi*alpha)) > 0 else _pow(_t4, (1/3)))
+    rgc_ = (_t13**(1/3) if (_t13 := (rg_*rg_*rg_) + (2/3)*abs(z1_)/(pi*alpha)) > 0 else _pow(_t13, (1/3)))
     _c8 = (alpha*alpha)
     _c9 = (16/5)*_c8
-    costn_ = rn_ + (_div((3/16)*abs(_c9*((r_*r_*r_) - (rn_*rn_*rn_)) - z2_), (_c8*(rn_*rn_))) if (rn_ > 0.0) else inf) + abs(psi_ - pi*snear_) + abs(r_ - rn_)
+    costn_ = rn_ + (((3/16)*abs(_c9*((r_*r_*r_) - (rn_*rn_*rn_)) - z2_)/_t14 if (_t14 := (_c8*(rn_*rn_))) else _div((3/16)*abs(_c9*((r_*r_*r_) - (rn_*rn_*rn_)) - z2_), _t14)) if (rn_ > 0.0) else inf) + abs(psi_ - pi*snear_) + abs(r_ - rn_)
     _c10 = (alpha*alpha)
     _c11 = (16/5)*_c10
-    costc_ = rc_ + (_div((3/16)*abs(_c11*((r_*r_*r_) - (rc_*rc_*rc_)) - z2_), (_c10*(rc_*rc_))) if (rc_ > 0.0) else inf) + abs(psi_ - pi*scon_) + abs(r_ - rc_)
+    costc_ = rc_ + (((3/16)*abs(_c11*((r_*r_*r_) - (rc_*rc_*rc_)) - z2_)/_t15 if (_t15 := (_c10*(rc_*rc_))) else _div((3/16)*abs(_c11*((r_*r_*r_) - (rc_*rc_*rc_)) - z2_), _t15)) if (rc_ > 0.0) else inf) + abs(psi_ - pi*scon_) + abs(r_ - rc_)
     _c12 = (alpha*alpha)
     _c13 = (16/5)*_c12
-    costg_ = (-r_ + 2.0*rgc_ + (_div((3/16)*abs(_c13*((rg_*rg_*rg_) - (rgc_*rgc_*rgc_)) - z2_), (_c12*(rgc_*rgc_))) if (rgc_ > 0.0) else inf) + abs(psi_) + pi if (rg_ > (1000000001/1000000000)*r_) else inf)
-    choice_ = (2.0 if (costg_ < _fmin(costc_, costn_)) else (0.0 if (costc_ >= costn_) else 1.0))
+    costg_ = (-r_ + 2.0*rgc_ + (((3/16)*abs(_c13*((rg_*rg_*rg_) - (rgc_*rgc_*rgc_)) - z2_)/_t16 if (_t16 := (_c12*(rgc_*rgc_))) else _div((3/16)*abs(_c13*((rg_*rg_*rg_) - (rgc_*rgc_*rgc_)) - z2_), _t16)) if (rgc_ > 0.0) else inf) + abs(psi_) + pi if (rg_ > (1000000001/1000000000)*r_) else inf)
+    choice_ = (2.0 if (costg_ < (_t17 if ((_t17 := costc_) < (_t18 := costn_) or _t17 != _t17) else _t18)) else (0.0 if (costc_ >= costn_) else 1.0))
     _c14 = (1/2)*pi
     _c15 = abs(psi_)
     _c16 = -_c14 + _c15
-    costd_ = r_ + (_div((3/16)*abs(z2_), ((alpha*alpha)*(r_*r_))) if (r_ > 0.0) else inf) + (abs(_c14*d2_point - psi_) if (d2_point != 0.0) else (_c16 if (_c14 < _c15) else -_c16))
-    costgd_ = (-r_ + 2.0*rg_ + (_div((3/16)*abs(z2_), ((alpha*alpha)*(rg_*rg_))) if (rg_ > 0.0) else inf) + abs(psi_) + (1/2)*pi if (rg_ > (1000000001/1000000000)*r_) else inf)
+    costd_ = r_ + (((3/16)*abs(z2_)/_t19 if (_t19 := ((alpha*alpha)*(r_*r_))) else _div((3/16)*abs(z2_), _t19)) if (r_ > 0.0) else inf) + (abs(_c14*d2_point - psi_) if (d2_point != 0.0) else (_c16 if (_c14 < _c15) else -_c16))
+    costgd_ = (-r_ + 2.0*rg_ + (((3/16)*abs(z2_)/_t20 if (_t20 := ((alpha*alpha)*(rg_*rg_))) else _div((3/16)*abs(z2_), _t20)) if (rg_ > 0.0) else inf) + abs(psi_) + (1/2)*pi if (rg_ > (1000000001/1000000000)*r_) else inf)
     grow2_ = (1.0 if (costd_ > costgd_) else 0.0)
     _c17 = cos(phi_)
     _c18 = 2.2204460492503131e-16*abs(x1) + 2.2204460492503131e-16*abs(x2)
     _c19 = sin(phi_)
     _c20 = alpha*r_
     phinum_ = (_c17*_c17)*_c18*r_ + _c18*abs(_c17*d_ + (10/3)*(_c19*_c19*_c19)*_c20 - 6.0*_c19*_c20) + 2.2204460492503131e-16*(abs(xb3) + abs(xb1*xb2))*abs(_c17)
-    _c21 = ((_t5 := cos(phi_))*_t5)
-    phiden_ = 4.0*alpha*(r_*r_)*(_c21 + (2/3)*((_t6 := _c21 + (-1.0))*_t6))
-    epsphi_ = (eps_phi if (phinum_ <= eps_phi*phiden_) else (9.9999999999999995e-7 if (phinum_ >= 9.9999999999999995e-7*phiden_) else _div(phinum_, phiden_)))
+    _c21 = ((_t21 := cos(phi_))*_t21)
+    phiden_ = 4.0*alpha*(r_*r_)*(_c21 + (2/3)*((_t22 := _c21 + (-1.0))*_t22))
+    epsphi_ = (eps_phi if (phinum_ <= eps_phi*phiden_) else (9.9999999999999995e-7 if (phinum_ >= 9.9999999999999995e-7*phiden_) else (phinum_/_t23 if (_t23 := phiden_) else _div(phinum_, _t23))))
     branch_ = (1.0 if (xb4 >= 0.0) else (-1.0))
     phifar_ = pi*branch_ - pi
     _c22 = alpha*(r_*r_*r_)
@@ -1376,7 +1376,7 @@ def crosschain_step_gpi(x, alpha, theta, eps_phi, eps_r, eps_z, direction, d2_po
     _c43 = -_c42
     _c44 = (1/2)*pi
     mu2_ = ((-branch_ if (_c41 >= pi - epsphi_) else ((_c43 if (choice_ == 2.0) else (snear_ if (choice_ == 0.0) else scon_)) if (eps_z < abs(z1eff_)) else ((_c43 if (grow2_ == 1.0) else ((1.0 if (_c44*d2_point - psi_ >= 0.0) else (-1.0)) if (d2_point != 0.0) else (_c43 if (_c41 > _c44) else _c42))) if (eps_z < abs(z2_)) else _c43))) if (mode_ == 5.0) else 0.0)
-    ub1_ = (0.0 if (mode_ == 1.0) else ((-1.0) if (mode_ == 6.0) else (0.0 if (mode_ == 0.0) else mu1_*((_t7 := cos(phi_))*_t7) - mu2_*r_*sin(phi_))))
+    ub1_ = (0.0 if (mode_ == 1.0) else ((-1.0) if (mode_ == 6.0) else (0.0 if (mode_ == 0.0) else mu1_*((_t24 := cos(phi_))*_t24) - mu2_*r_*sin(phi_))))
     _c45 = mu2_*r_
     _c46 = sin(phi_)
     ub2_ = (-(1.0 if (xb2 >= 0.0) else (-1.0)) if (mode_ == 1.0) else (0.0 if ((mode_ == 0.0) or (mode_ == 6.0)) else -2/3*alpha*(6.0*_c45*(_c46*_c46) - 3.0*_c45 + 4.0*(_c46*_c46*_c46)*mu1_ - 6.0*_c46*mu1_)))
@@ -1399,15 +1399,15 @@ def crosschain_step_gpi(x, alpha, theta, eps_phi, eps_r, eps_z, direction, d2_po
     g2_o_ = (8/15)*(alpha*alpha)*(o_r_*o_r_)*(-4.0*(_c47*_c47*_c47*_c47*_c47*_c47) + 12.0*(_c47*_c47*_c47*_c47) - 27.0*(_c47*_c47) + 9.0*cos(ph_o_) + 9.0)
     _c48 = (3/2)*pi*alpha
     kfar_ = (_c48 if (o_psi_ > 0.0) else -_c48)
-    r_star_ = (_t8**(1/3) if (_t8 := abs((o_r_*o_r_*o_r_) + _div(o_z1_, kfar_))) > 0 else _pow(_t8, (1/3)))
+    r_star_ = (_t26**(1/3) if (_t26 := abs((o_r_*o_r_*o_r_) + (o_z1_/_t27 if (_t27 := kfar_) else _div(o_z1_, _t27)))) > 0 else _pow(_t26, (1/3)))
     kq_ = 2.0*o_psi_/pi
     _c49 = 4.0*eps_phi/pi
     _c50 = (1/2)*pi
     target_ = (_c50*(_floor(_c49 + kq_) + 1.0) if (o_mu2_ > 0.0) else _c50*(_ceil(-_c49 + kq_) + (-1.0)))
-    _c51 = _div(1.0, rate_r_)
-    tau_ = (0.0 if (o_mode_ == 0.0) else (abs(x1*sin(theta) - x2*cos(theta)) if (o_mode_ == 1.0) else (_c51*o_r_ if (o_mode_ == 2.0) else (_c51*abs(o_r_ - r_star_) if (o_mode_ == 3.0) else (abs(_div(o_z2_, g2_o_)) if (o_mode_ == 4.0) else (abs(o_psi_ - target_) if (o_mode_ == 5.0) else (o_r_target_ if (o_mode_ == 6.0) else _c51*abs(o_r_ - o_r_target_))))))))
-    _c52 = ((_t9 := cos(target_))*_t9)
-    n2_end_ = (o_r_*o_r_)*(-_c52 + 4.0*(alpha*alpha)*((_t10 := 2.0*_c52 + (-1.0))*_t10) + 1.0)
+    _c51 = (1.0/_t28 if (_t28 := rate_r_) else _div(1.0, _t28))
+    tau_ = (0.0 if (o_mode_ == 0.0) else (abs(x1*sin(theta) - x2*cos(theta)) if (o_mode_ == 1.0) else (_c51*o_r_ if (o_mode_ == 2.0) else (_c51*abs(o_r_ - r_star_) if (o_mode_ == 3.0) else (abs((o_z2_/_t29 if (_t29 := g2_o_) else _div(o_z2_, _t29))) if (o_mode_ == 4.0) else (abs(o_psi_ - target_) if (o_mode_ == 5.0) else (o_r_target_ if (o_mode_ == 6.0) else _c51*abs(o_r_ - o_r_target_))))))))
+    _c52 = ((_t30 := cos(target_))*_t30)
+    n2_end_ = (o_r_*o_r_)*(-_c52 + 4.0*(alpha*alpha)*((_t31 := 2.0*_c52 + (-1.0))*_t31) + 1.0)
     _c53 = cos(theta)
     _c54 = cos(target_)
     _c55 = _c54*o_r_
@@ -1429,8 +1429,8 @@ def crosschain_step_gpi(x, alpha, theta, eps_phi, eps_r, eps_z, direction, d2_po
     _c71 = _c64*_c70
     _c72 = (4/15)*(_c54*_c54*_c54*_c54*_c54)*_c71 + (8/3)*_c54*_c71 + _c55*(o_d_*o_d_) - 4.0*_c57*_c62*o_d_ + (4/3)*_c63*o_d_ - 4/3*_c68*_c71 - 8/5*_c71 + o_z2_
     _c73 = x1*x2
-    _c74 = ((_t11 := cos(ph_o_))*_t11)
-    return (o_case_, o_mode_, o_mu1_, o_mu2_, o_u1_, o_u2_, o_psi_, o_r_, o_d_, o_z1_, o_z2_, o_branch_, o_r_target_, tau_, (-_c53*_c55 - _c56*_c59 if _c60 else o_u1_*tau_ + x1), (_c53*_c59 - _c55*_c56 if _c60 else o_u2_*tau_ + x2), (_c55*o_d_ - _c58*_c62 + (2/3)*_c63 if _c60 else tau_*(-o_u1_*x2 + o_u2_*x1) + x3), (_c53*_c69 - _c56*_c72 if _c60 else tau_*(o_u1_*(-_c73 - x3) + o_u2_*(x1*x1)) + x4), (_c53*_c72 + _c56*_c69 if _c60 else tau_*(-o_u1_*(x2*x2) + o_u2_*(_c73 - x3)) + x5), ((sqrt(_t13) if (_t13 := _fmax(n2_end_, _c61*(4.0*_c70*((_t12 := 2.0*_c74 + (-1.0))*_t12) - _c74 + 1.0))) >= 0 else nan) if _c60 else sqrt((o_u1_*o_u1_) + (o_u2_*o_u2_))))
+    _c74 = ((_t32 := cos(ph_o_))*_t32)
+    return (o_case_, o_mode_, o_mu1_, o_mu2_, o_u1_, o_u2_, o_psi_, o_r_, o_d_, o_z1_, o_z2_, o_branch_, o_r_target_, tau_, (-_c53*_c55 - _c56*_c59 if _c60 else o_u1_*tau_ + x1), (_c53*_c59 - _c55*_c56 if _c60 else o_u2_*tau_ + x2), (_c55*o_d_ - _c58*_c62 + (2/3)*_c63 if _c60 else tau_*(-o_u1_*x2 + o_u2_*x1) + x3), (_c53*_c69 - _c56*_c72 if _c60 else tau_*(o_u1_*(-_c73 - x3) + o_u2_*(x1*x1)) + x4), (_c53*_c72 + _c56*_c69 if _c60 else tau_*(-o_u1_*(x2*x2) + o_u2_*(_c73 - x3)) + x5), ((sqrt(_t36) if (_t36 := (_t34 if ((_t34 := n2_end_) > (_t35 := _c61*(4.0*_c70*((_t33 := 2.0*_c74 + (-1.0))*_t33) - _c74 + 1.0)) or _t34 != _t34) else _t35)) >= 0 else nan) if _c60 else sqrt((o_u1_*o_u1_) + (o_u2_*o_u2_))))
 
 
 def crosschain_loop_gpi(phi, r, d, z1, z2, mu2, alpha, theta):
@@ -1650,7 +1650,7 @@ def crosschain_sphere_error_chart(q, q_target, rho):
     px, py, qw, qx, qy, qz = q
     tx, ty, tw, tqx, tqy, tqz = q_target
     _c0 = 1.0/rho
-    _c1 = _div(1.0, (qw*tw + qx*tqx + qy*tqy + qz*tqz))
+    _c1 = (1.0/_t1 if (_t1 := (qw*tw + qx*tqx + qy*tqy + qz*tqz)) else _div(1.0, _t1))
     return (_c0*(px - tx), _c0*(py - ty), _c1*(-qw*tqx + qx*tw - qy*tqz + qz*tqy), _c1*(-qw*tqy + qx*tqz + qy*tw - qz*tqx), _c1*(-qw*tqz - qx*tqy + qy*tqx + qz*tw))
 
 
@@ -1848,7 +1848,7 @@ def crosschain_digital_step_g0(x, m, t, alpha, dt, tol, u_max, u_min, theta, the
     nsamp_ = (m45 + 1.0 if (started_b_ == 1.0) else 0.0)
     nc0_ = ((1/400)*(e1n_*e1n_) + (1/400)*(e2n_*e2n_) + (199/200)*m58 if (started_b_ == 1.0) else 0.0)
     nc1_ = ((1/400)*e1n_*m56 + (1/400)*e2n_*m57 + (199/200)*m59 if (started_b_ == 1.0) else 0.0)
-    sighat_ = sqrt(2.0)*sqrt(_fmax(0.0, -1/4*nc0_ - nc1_))
+    sighat_ = sqrt(2.0)*sqrt((_t1 if ((_t1 := 0.0) > (_t2 := -1/4*nc0_ - nc1_) or _t1 != _t1) else _t2))
     ya1 = (dt*(m26*(m48 + 1.0) + m49) + x1 if (delay > 3/2) else x1)
     ya2 = (dt*(m27*(m50 + 1.0) + m51) + x2 if (delay > 3/2) else x2)
     ya3 = (dt*(x1*(m27*(m50 + 1.0) + m51) - x2*(m26*(m48 + 1.0) + m49)) + x3 if (delay > 3/2) else x3)
@@ -1871,13 +1871,13 @@ def crosschain_digital_step_g0(x, m, t, alpha, dt, tol, u_max, u_min, theta, the
     zeta_ = (1/4)*(3.0*xb1*xb2 + 3.0*xb3)/alpha
     m_ = (a_*a_) + (1/3)*(zeta_*zeta_)
     q_ = a_*(-2.0*(a_*a_) + (zeta_*zeta_))
-    arg_ = _fmax((-1.0), _fmin(1.0, _div(-1/2*q_, ((_t1 := m_)*_sqrt(_t1)))))
-    w0_ = (0.0 if (m_ <= 0.0) else -a_ + 2.0*(sqrt(_t2) if (_t2 := m_) >= 0 else nan)*cos((1/3)*(acos(_t3) if -1.0 <= (_t3 := arg_) <= 1.0 else nan)))
+    arg_ = (_t7 if ((_t7 := (-1.0)) > (_t8 := (_t5 if ((_t5 := 1.0) < (_t6 := (-1/2*q_/_t4 if (_t4 := ((_t3 := m_)*_sqrt(_t3))) else _div(-1/2*q_, _t4))) or _t5 != _t5) else _t6)) or _t7 != _t7) else _t8)
+    w0_ = (0.0 if (m_ <= 0.0) else -a_ + 2.0*(sqrt(_t9) if (_t9 := m_) >= 0 else nan)*cos((1/3)*(acos(_t10) if -1.0 <= (_t10 := arg_) <= 1.0 else nan)))
     dP0_ = 6.0*a_*w0_ + 3.0*(w0_*w0_) - (zeta_*zeta_)
-    w1_ = w0_ - (_div((-4.0*(a_*a_*a_) + 3.0*a_*(w0_*w0_) + (w0_*w0_*w0_) - w0_*(zeta_*zeta_)), dP0_) if (dP0_ > 0.0) else 0.0)
+    w1_ = w0_ - (((-4.0*(a_*a_*a_) + 3.0*a_*(w0_*w0_) + (w0_*w0_*w0_) - w0_*(zeta_*zeta_))/_t11 if (_t11 := dP0_) else _div((-4.0*(a_*a_*a_) + 3.0*a_*(w0_*w0_) + (w0_*w0_*w0_) - w0_*(zeta_*zeta_)), _t11)) if (dP0_ > 0.0) else 0.0)
     dP1_ = 6.0*a_*w1_ + 3.0*(w1_*w1_) - (zeta_*zeta_)
-    w2_ = w1_ - (_div((-4.0*(a_*a_*a_) + 3.0*a_*(w1_*w1_) + (w1_*w1_*w1_) - w1_*(zeta_*zeta_)), dP1_) if (dP1_ > 0.0) else 0.0)
-    r_ = sqrt(_fmax(0.0, w2_))
+    w2_ = w1_ - (((-4.0*(a_*a_*a_) + 3.0*a_*(w1_*w1_) + (w1_*w1_*w1_) - w1_*(zeta_*zeta_))/_t12 if (_t12 := dP1_) else _div((-4.0*(a_*a_*a_) + 3.0*a_*(w1_*w1_) + (w1_*w1_*w1_) - w1_*(zeta_*zeta_)), _t12)) if (dP1_ > 0.0) else 0.0)
+    r_ = sqrt((_t13 if ((_t13 := 0.0) > (_t14 := w2_) or _t13 != _t13) else _t14))
     phiraw_ = atan2((1/4)*r_*(3.0*xb1*xb2 + 3.0*xb3)/alpha, xb1*((r_*r_) + 2.0*(xb1*xb1)))
     phi_ = phiraw_
     cos_phi_ = cos(phi_)
@@ -1897,13 +1897,13 @@ def crosschain_digital_step_g0(x, m, t, alpha, dt, tol, u_max, u_min, theta, the
     _c6 = (r_*r_*r_)
     _c7 = _c6*alpha
     _c8 = _c7*sphib_
-    rstar_ = (_fmax(0.0, _c6 + _div((2/3)*(-3/2*_c7*phib_ - 1/3*_c8*(cphib_*cphib_*cphib_) - 1/6*_c8*cphib_ + xb4), (pi*alpha*m5)))**(1/3) if (m2 == 3.0) else 0.0)
-    xinf_ = _fmax(_fmax(_fmax(_fmax(abs(xp1), abs(xp2)), abs(xp3)), abs(xp4)), abs(xp5))
+    rstar_ = ((_t16 if ((_t16 := 0.0) > (_t17 := _c6 + ((2/3)*(-3/2*_c7*phib_ - 1/3*_c8*(cphib_*cphib_*cphib_) - 1/6*_c8*cphib_ + xb4)/_t15 if (_t15 := (pi*alpha*m5)) else _div((2/3)*(-3/2*_c7*phib_ - 1/3*_c8*(cphib_*cphib_*cphib_) - 1/6*_c8*cphib_ + xb4), _t15))) or _t16 != _t16) else _t17)**(1/3) if (m2 == 3.0) else 0.0)
+    xinf_ = (_t24 if ((_t24 := (_t22 if ((_t22 := (_t20 if ((_t20 := (_t18 if ((_t18 := abs(xp1)) > (_t19 := abs(xp2)) or _t18 != _t18) else _t19)) > (_t21 := abs(xp3)) or _t20 != _t20) else _t21)) > (_t23 := abs(xp4)) or _t22 != _t22) else _t23)) > (_t25 := abs(xp5)) or _t24 != _t24) else _t25)
     done_b_ = (1.0 if ((tol >= xinf_) or (m3 > 1/2)) else 0.0)
     _c9 = m8 - phi_
     psiu_ = (m8 + atan2(-sin(_c9), cos(_c9)) if (m2 == 5.0) else m8)
-    _c10 = _div(1.0, m7)
-    tauc_ = (m7*xb2 if (m2 == 1.0) else (m7*xb1 if (m2 == 2.0) else (_div(_c10*(-r_ + rstar_), cos_phi_) if (m2 == 3.0) else (_div((3/16)*_c10*z2_, ((alpha*alpha)*(r_*r_))) if (m2 == 4.0) else (_div(m7*(m5 - psiu_), m11) if (m2 == 5.0) else (m5 - xb1 if (m2 == 6.0) else (_div((m5 - r_), abs(cos_phi_)) if (m2 == 7.0) else 0.0)))))))
+    _c10 = (1.0/_t26 if (_t26 := m7) else _div(1.0, _t26))
+    tauc_ = (m7*xb2 if (m2 == 1.0) else (m7*xb1 if (m2 == 2.0) else ((_c10*(-r_ + rstar_)/_t30 if (_t30 := cos_phi_) else _div(_c10*(-r_ + rstar_), _t30)) if (m2 == 3.0) else (((3/16)*_c10*z2_/_t29 if (_t29 := ((alpha*alpha)*(r_*r_))) else _div((3/16)*_c10*z2_, _t29)) if (m2 == 4.0) else ((m7*(m5 - psiu_)/_t28 if (_t28 := m11) else _div(m7*(m5 - psiu_), _t28)) if (m2 == 5.0) else (m5 - xb1 if (m2 == 6.0) else (((m5 - r_)/_t27 if (_t27 := abs(cos_phi_)) else _div((m5 - r_), _t27)) if (m2 == 7.0) else 0.0)))))))
     _c11 = m20 - phi_
     psierr_ = (atan2(-sin(_c11), cos(_c11)) if ((m2 == 3.0) or (m2 == 4.0) or (m2 == 7.0)) else 0.0)
     _c12 = 16.0*m10
@@ -1913,21 +1913,21 @@ def crosschain_digital_step_g0(x, m, t, alpha, dt, tol, u_max, u_min, theta, the
     _c15 = (m2 == 4.0)
     _c16 = (m2 == 7.0)
     _c17 = (m17 >= 3.0)
-    _c18 = (abs(psierr_) > _fmax(1/20, _div(12.0*sighat_, _fmax(r_, tol))))
+    _c18 = (abs(psierr_) > (_t34 if ((_t34 := 1/20) > (_t35 := (12.0*sighat_/_t33 if (_t33 := (_t31 if ((_t31 := r_) > (_t32 := tol) or _t31 != _t31) else _t32)) else _div(12.0*sighat_, _t33))) or _t34 != _t34) else _t35))
     _c19 = (abs(m16) - abs(tauc_) < (2/5)*m15 - m19 - 6.0*m55)
     stop_ = (1.0 if ((_c17 or _c18) and (_c18 or _c19) and (_c14 or _c15 or _c16 or _c17) and (_c14 or _c15 or _c16 or _c19)) else 0.0)
     over_ = (1.0 if ((m18 >= 4.0) or (outc_ > 1/2) or (stop_ > 1/2) or (started_b_ != 1.0) or (m19 >= abs(tauc_))) else 0.0)
-    cycend_ = (1.0 if ((started_b_ == 1.0) and (over_ > 1/2) and ((m2 == 1.0) or (outc_ > 1/2) or ((m60 >= 5.0) and (stop_ > 1/2)) or ((m2 == 2.0) and (abs(xb2) <= _fmax(_fmax(6.0*sighat_, (1/8)*tol), dt*u_min))))) else 0.0)
+    cycend_ = (1.0 if ((started_b_ == 1.0) and (over_ > 1/2) and ((m2 == 1.0) or (outc_ > 1/2) or ((m60 >= 5.0) and (stop_ > 1/2)) or ((m2 == 2.0) and (abs(xb2) <= (_t38 if ((_t38 := (_t36 if ((_t36 := 6.0*sighat_) > (_t37 := (1/8)*tol) or _t36 != _t36) else _t37)) > (_t39 := dt*u_min) or _t38 != _t38) else _t39))))) else 0.0)
     cyclen_ = (m4 + 1.0 if ((cycend_ > 1/2) or (started_b_ != 1.0)) else m4)
-    kk_ = (1.0 if (cyclen_ <= 1.0) else _fmin(4.0, _div((1/10), dt)))
-    rmaxn_ = (r_ if (cyclen_ != m4) else _fmax(m12, r_))
+    kk_ = (1.0 if (cyclen_ <= 1.0) else (_t41 if ((_t41 := 4.0) < (_t42 := ((1/10)/_t40 if (_t40 := dt) else _div((1/10), _t40))) or _t41 != _t41) else _t42))
+    rmaxn_ = (r_ if (cyclen_ != m4) else (_t43 if ((_t43 := m12) > (_t44 := r_) or _t43 != _t43) else _t44))
     if over_ > 0.5:
-        size_ = _fmax(_fmax(_fmax(_fmax(abs(xb1), abs(xb2)), sqrt(abs(xb3))), abs(xb4)**(1/3)), abs(xb5)**(1/3))
-        floor_ = _fmax(_fmax(6.0*sighat_, (1/8)*tol), dt*u_min)
-        loop_ = _fmax(rmaxn_, abs(z2_)**(1/3))
-        ephi_ = _fmin((1/8)*pi, _fmax(1/1000, _div(6.0*sighat_, _fmax(floor_, r_))))
-        er_ = _fmax(floor_, (1/1000)*loop_)
-        ez_ = _fmax(floor_, (loop_*loop_*loop_)*(8.0*(dt*dt)*(kk_*kk_)*((alpha*alpha) + alpha) + 1/1000000))
+        size_ = (_t51 if ((_t51 := (_t49 if ((_t49 := (_t47 if ((_t47 := (_t45 if ((_t45 := abs(xb1)) > (_t46 := abs(xb2)) or _t45 != _t45) else _t46)) > (_t48 := sqrt(abs(xb3))) or _t47 != _t47) else _t48)) > (_t50 := abs(xb4)**(1/3)) or _t49 != _t49) else _t50)) > (_t52 := abs(xb5)**(1/3)) or _t51 != _t51) else _t52)
+        floor_ = (_t55 if ((_t55 := (_t53 if ((_t53 := 6.0*sighat_) > (_t54 := (1/8)*tol) or _t53 != _t53) else _t54)) > (_t56 := dt*u_min) or _t55 != _t55) else _t56)
+        loop_ = (_t57 if ((_t57 := rmaxn_) > (_t58 := abs(z2_)**(1/3)) or _t57 != _t57) else _t58)
+        ephi_ = (_t64 if ((_t64 := (1/8)*pi) < (_t65 := (_t62 if ((_t62 := 1/1000) > (_t63 := (6.0*sighat_/_t61 if (_t61 := (_t59 if ((_t59 := floor_) > (_t60 := r_) or _t59 != _t59) else _t60)) else _div(6.0*sighat_, _t61))) or _t62 != _t62) else _t63)) or _t64 != _t64) else _t65)
+        er_ = (_t66 if ((_t66 := floor_) > (_t67 := (1/1000)*loop_) or _t66 != _t66) else _t67)
+        ez_ = (_t68 if ((_t68 := floor_) > (_t69 := (loop_*loop_*loop_)*(8.0*(dt*dt)*(kk_*kk_)*((alpha*alpha) + alpha) + 1/1000000)) or _t68 != _t68) else _t69)
         need1_ = (1.0 if ((cyclen_ == m4) and (m13 > 1/2)) else 0.0)
         need2_ = (1.0 if ((cyclen_ == m4) and (m14 > 1/2)) else 0.0)
         steer1_ = (1.0 if ((cyclen_ == m4) and (started_b_ == 1.0) and ((m2 == 3.0) or (m13 < -1/2))) else 0.0)
@@ -1938,26 +1938,26 @@ def crosschain_digital_step_g0(x, m, t, alpha, dt, tol, u_max, u_min, theta, the
         rn_ = (1/3)*2.0**(1/3)*3.0**(2/3)*abs((3/2)*pi*alpha*(r_*r_*r_)*snear_ + z1_)**(1/3)/(pi**(1/3)*alpha**(1/3))
         rc_ = ((r_*r_*r_) + (2/3)*abs(z1_)/(pi*alpha))**(1/3)
         rg_ = (1/4)*2.0**(2/3)*3.0**(1/3)*abs(z2_)**(1/3)/alpha**(2/3)
-        rgc_ = (_t4**(1/3) if (_t4 := (rg_*rg_*rg_) + (2/3)*abs(z1_)/(pi*alpha)) > 0 else _pow(_t4, (1/3)))
+        rgc_ = (_t70**(1/3) if (_t70 := (rg_*rg_*rg_) + (2/3)*abs(z1_)/(pi*alpha)) > 0 else _pow(_t70, (1/3)))
         _c20 = (alpha*alpha)
-        costn_ = rn_ + (_div((3/16)*abs(-16/5*_c20*(-(r_*r_*r_) + (rn_*rn_*rn_)) + z2_), (_c20*(rn_*rn_))) if (rn_ > 0.0) else inf) + abs(psi_ - pi*snear_) + abs(r_ - rn_)
+        costn_ = rn_ + (((3/16)*abs(-16/5*_c20*(-(r_*r_*r_) + (rn_*rn_*rn_)) + z2_)/_t71 if (_t71 := (_c20*(rn_*rn_))) else _div((3/16)*abs(-16/5*_c20*(-(r_*r_*r_) + (rn_*rn_*rn_)) + z2_), _t71)) if (rn_ > 0.0) else inf) + abs(psi_ - pi*snear_) + abs(r_ - rn_)
         _c21 = (alpha*alpha)
-        costc_ = rc_ + (_div((3/16)*abs(-16/5*_c21*(-(r_*r_*r_) + (rc_*rc_*rc_)) + z2_), (_c21*(rc_*rc_))) if (rc_ > 0.0) else inf) + abs(psi_ - pi*scon_) + abs(r_ - rc_)
+        costc_ = rc_ + (((3/16)*abs(-16/5*_c21*(-(r_*r_*r_) + (rc_*rc_*rc_)) + z2_)/_t72 if (_t72 := (_c21*(rc_*rc_))) else _div((3/16)*abs(-16/5*_c21*(-(r_*r_*r_) + (rc_*rc_*rc_)) + z2_), _t72)) if (rc_ > 0.0) else inf) + abs(psi_ - pi*scon_) + abs(r_ - rc_)
         _c22 = (alpha*alpha)
-        costg_ = (-r_ + 2.0*rgc_ + (_div((3/16)*abs(-16/5*_c22*(-(rg_*rg_*rg_) + (rgc_*rgc_*rgc_)) + z2_), (_c22*(rgc_*rgc_))) if (rgc_ > 0.0) else inf) + abs(psi_) + pi if (rg_ > (1000000001/1000000000)*r_) else inf)
-        choice_ = (m13 + (-1.0) if ((cyclen_ == m4) and (m13 > 1/2) and ((costg_ < 1.0e+300) or (m13 < 5/2))) else (2.0 if (costg_ < _fmin(costc_, costn_)) else (0.0 if (costc_ >= costn_) else 1.0)))
+        costg_ = (-r_ + 2.0*rgc_ + (((3/16)*abs(-16/5*_c22*(-(rg_*rg_*rg_) + (rgc_*rgc_*rgc_)) + z2_)/_t73 if (_t73 := (_c22*(rgc_*rgc_))) else _div((3/16)*abs(-16/5*_c22*(-(rg_*rg_*rg_) + (rgc_*rgc_*rgc_)) + z2_), _t73)) if (rgc_ > 0.0) else inf) + abs(psi_) + pi if (rg_ > (1000000001/1000000000)*r_) else inf)
+        choice_ = (m13 + (-1.0) if ((cyclen_ == m4) and (m13 > 1/2) and ((costg_ < 1.0e+300) or (m13 < 5/2))) else (2.0 if (costg_ < (_t74 if ((_t74 := costc_) < (_t75 := costn_) or _t74 != _t74) else _t75)) else (0.0 if (costc_ >= costn_) else 1.0)))
         _c23 = (1/2)*pi
         _c24 = abs(psi_)
         _c25 = -_c23 + _c24
-        costd_ = r_ + (_div((3/16)*abs(z2_), ((alpha*alpha)*(r_*r_))) if (r_ > 0.0) else inf) + (abs(_c23*d2_point - psi_) if (d2_point != 0.0) else (_c25 if (_c23 < _c24) else -_c25))
-        costgd_ = (-r_ + 2.0*rg_ + (_div((3/16)*abs(z2_), ((alpha*alpha)*(rg_*rg_))) if (rg_ > 0.0) else inf) + abs(psi_) + (1/2)*pi if (rg_ > (1000000001/1000000000)*r_) else inf)
+        costd_ = r_ + (((3/16)*abs(z2_)/_t76 if (_t76 := ((alpha*alpha)*(r_*r_))) else _div((3/16)*abs(z2_), _t76)) if (r_ > 0.0) else inf) + (abs(_c23*d2_point - psi_) if (d2_point != 0.0) else (_c25 if (_c23 < _c24) else -_c25))
+        costgd_ = (-r_ + 2.0*rg_ + (((3/16)*abs(z2_)/_t77 if (_t77 := ((alpha*alpha)*(rg_*rg_))) else _div((3/16)*abs(z2_), _t77)) if (rg_ > 0.0) else inf) + abs(psi_) + (1/2)*pi if (rg_ > (1000000001/1000000000)*r_) else inf)
         grow2_ = (m14 + (-1.0) if ((cyclen_ == m4) and (m14 > 1/2) and ((costgd_ < 1.0e+300) or (m14 < 3/2))) else (1.0 if (costd_ > costgd_) else 0.0))
         _c26 = 2.2204460492503131e-16*abs(xp1) + 2.2204460492503131e-16*abs(xp2)
         _c27 = alpha*r_
         phinum_ = _c26*(cos_phi_*cos_phi_)*r_ + _c26*abs((10/3)*_c27*(sin_phi_*sin_phi_*sin_phi_) - 6.0*_c27*sin_phi_ + cos_phi_*d_) + 2.2204460492503131e-16*(abs(xb3) + abs(xb1*xb2))*abs(cos_phi_)
         _c28 = (cos_phi_*cos_phi_)
-        phiden_ = 4.0*alpha*(r_*r_)*(_c28 + (2/3)*((_t5 := _c28 + (-1.0))*_t5))
-        epsphi_ = (ephi_ if (phinum_ <= ephi_*phiden_) else (9.9999999999999995e-7 if (phinum_ >= 9.9999999999999995e-7*phiden_) else _div(phinum_, phiden_)))
+        phiden_ = 4.0*alpha*(r_*r_)*(_c28 + (2/3)*((_t78 := _c28 + (-1.0))*_t78))
+        epsphi_ = (ephi_ if (phinum_ <= ephi_*phiden_) else (9.9999999999999995e-7 if (phinum_ >= 9.9999999999999995e-7*phiden_) else (phinum_/_t79 if (_t79 := phiden_) else _div(phinum_, _t79))))
         branch_ = (1.0 if (xb4 >= 0.0) else (-1.0))
         phifar_ = pi*branch_
         _c29 = alpha*(r_*r_*r_)
@@ -1975,7 +1975,7 @@ def crosschain_digital_step_g0(x, m, t, alpha, dt, tol, u_max, u_min, theta, the
         _c37 = ((ez_ >= _c36) or (steer1_ > 1/2))
         _c38 = abs(z2_)
         _c39 = ((ez_ >= _c38) or (steer2_ > 1/2))
-        _c40 = (abs(xb3) <= (sqrt(_t6) if (_t6 := er_) >= 0 else nan)*(sqrt(_t7) if (_t7 := ez_) >= 0 else nan))
+        _c40 = (abs(xb3) <= (sqrt(_t80) if (_t80 := er_) >= 0 else nan)*(sqrt(_t81) if (_t81 := ez_) >= 0 else nan))
         _c41 = abs(psi_)
         _c42 = (epsphi_ >= _c41)
         _c43 = ((need1_ > 1/2) or ((ez_ < _c36) and (steer1_ < 1/2)))
@@ -2012,8 +2012,8 @@ def crosschain_digital_step_g0(x, m, t, alpha, dt, tol, u_max, u_min, theta, the
         _c62 = 1.0/pi
         _c63 = 2.0*_c62*(2.0*ephi_*nsign_ + psi0_)
         _c64 = (1/2)*pi
-        ntarget_ = (branch_ if (nmode_ == 3.0) else ((_c64*(_floor(_c63) + 1.0) if (nsign_ > 0.0) else _c64*(_ceil(_c63) + (-1.0))) if (nmode_ == 5.0) else (((_t8**(1/3) if (_t8 := (2/3)*_c62*abs(xb4)/alpha + (3/16)*abs(xb5)/(alpha*alpha)) > 0 else _pow(_t8, (1/3))) if (mode_ == 6.0) else rg_) if ((nmode_ == 6.0) or (nmode_ == 7.0)) else 0.0)))
-        _c65 = _div(1.0, nsign_)
+        ntarget_ = (branch_ if (nmode_ == 3.0) else ((_c64*(_floor(_c63) + 1.0) if (nsign_ > 0.0) else _c64*(_ceil(_c63) + (-1.0))) if (nmode_ == 5.0) else (((_t82**(1/3) if (_t82 := (2/3)*_c62*abs(xb4)/alpha + (3/16)*abs(xb5)/(alpha*alpha)) > 0 else _pow(_t82, (1/3))) if (mode_ == 6.0) else rg_) if ((nmode_ == 6.0) or (nmode_ == 7.0)) else 0.0)))
+        _c65 = (1.0/_t83 if (_t83 := nsign_) else _div(1.0, _t83))
         _c66 = (r_*r_*r_)
         _c67 = pi*ntarget_
         _c68 = _c67 - phi_
@@ -2021,11 +2021,11 @@ def crosschain_digital_step_g0(x, m, t, alpha, dt, tol, u_max, u_min, theta, the
         _c70 = _c66*alpha
         _c71 = cos(_c69)
         _c72 = _c70*sin(_c69)
-        tau0_ = (abs(xb2) if (nmode_ == 1.0) else (abs(xb1) if (nmode_ == 2.0) else (_div(_c65*(-r_ + _fmax(0.0, _c66 + _div((2/3)*(-3/2*_c69*_c70 - 1/3*(_c71*_c71*_c71)*_c72 - 1/6*_c71*_c72 + xb4), (pi*alpha*ntarget_)))**(1/3)), cos_phi_) if (nmode_ == 3.0) else (_div((3/16)*_c65*z2_, ((alpha*alpha)*(r_*r_))) if (nmode_ == 4.0) else (_div(nsign_*(ntarget_ - psi0_), kk_) if (nmode_ == 5.0) else (ntarget_ - xb1 if (nmode_ == 6.0) else (_div((ntarget_ - r_), abs(cos_phi_)) if (nmode_ == 7.0) else 0.0)))))))
+        tau0_ = (abs(xb2) if (nmode_ == 1.0) else (abs(xb1) if (nmode_ == 2.0) else ((_c65*(-r_ + (_t88 if ((_t88 := 0.0) > (_t89 := _c66 + ((2/3)*(-3/2*_c69*_c70 - 1/3*(_c71*_c71*_c71)*_c72 - 1/6*_c71*_c72 + xb4)/_t87 if (_t87 := (pi*alpha*ntarget_)) else _div((2/3)*(-3/2*_c69*_c70 - 1/3*(_c71*_c71*_c71)*_c72 - 1/6*_c71*_c72 + xb4), _t87))) or _t88 != _t88) else _t89)**(1/3))/_t90 if (_t90 := cos_phi_) else _div(_c65*(-r_ + (_t88 if ((_t88 := 0.0) > (_t89 := _c66 + ((2/3)*(-3/2*_c69*_c70 - 1/3*(_c71*_c71*_c71)*_c72 - 1/6*_c71*_c72 + xb4)/_t87 if (_t87 := (pi*alpha*ntarget_)) else _div((2/3)*(-3/2*_c69*_c70 - 1/3*(_c71*_c71*_c71)*_c72 - 1/6*_c71*_c72 + xb4), _t87))) or _t88 != _t88) else _t89)**(1/3)), _t90)) if (nmode_ == 3.0) else (((3/16)*_c65*z2_/_t86 if (_t86 := ((alpha*alpha)*(r_*r_))) else _div((3/16)*_c65*z2_, _t86)) if (nmode_ == 4.0) else ((nsign_*(ntarget_ - psi0_)/_t85 if (_t85 := kk_) else _div(nsign_*(ntarget_ - psi0_), _t85)) if (nmode_ == 5.0) else (ntarget_ - xb1 if (nmode_ == 6.0) else (((ntarget_ - r_)/_t84 if (_t84 := abs(cos_phi_)) else _div((ntarget_ - r_), _t84)) if (nmode_ == 7.0) else 0.0)))))))
         _c73 = (r_*r_)
-        nnoise_ = sighat_*(2.0 if (nmode_ == 3.0) else (_div((3.0*_c73 + 1.0), _fmax(floor_, (16/3)*_c73*(alpha*alpha))) if (nmode_ == 4.0) else (_div(1.0, (kk_*_fmax(floor_, r_))) if (nmode_ == 5.0) else 1.0)))
+        nnoise_ = sighat_*(2.0 if (nmode_ == 3.0) else (((3.0*_c73 + 1.0)/_t96 if (_t96 := (_t94 if ((_t94 := floor_) > (_t95 := (16/3)*_c73*(alpha*alpha)) or _t94 != _t94) else _t95)) else _div((3.0*_c73 + 1.0), _t96)) if (nmode_ == 4.0) else ((1.0/_t93 if (_t93 := (kk_*(_t91 if ((_t91 := floor_) > (_t92 := r_) or _t91 != _t91) else _t92))) else _div(1.0, _t93)) if (nmode_ == 5.0) else 1.0)))
         _c74 = abs(tau0_)
-        _c75 = _div(ez_, _fmax(_c74, floor_))
+        _c75 = (ez_/_t99 if (_t99 := (_t97 if ((_t97 := _c74) > (_t98 := floor_) or _t97 != _t97) else _t98)) else _div(ez_, _t99))
         _c76 = (r_*r_*r_)
         _c77 = pi*ntarget_
         _c78 = _c77 - phi_
@@ -2033,23 +2033,23 @@ def crosschain_digital_step_g0(x, m, t, alpha, dt, tol, u_max, u_min, theta, the
         _c80 = _c76*alpha
         _c81 = cos(_c79)
         _c82 = _c80*sin(_c79)
-        narrive_ = _fmax(2.0*nnoise_, (floor_ if ((nmode_ == 1.0) or (nmode_ == 2.0)) else (_div(ez_, (_c75 + 9.0*pi*alpha*((_t9 := _fmax(r_, _fmax(0.0, _c76 + _div((2/3)*(-3/2*_c79*_c80 - 1/3*(_c81*_c81*_c81)*_c82 - 1/6*_c81*_c82 + xb4), (pi*alpha*ntarget_)))**(1/3)))*_t9))) if (nmode_ == 3.0) else (_div(ez_, (_c75 + (32/3)*(alpha*alpha)*(r_*r_))) if (nmode_ == 4.0) else (_div(_fmax(1/8000, (1/8)*ephi_), kk_) if (nmode_ == 5.0) else (1/1000)*_c74 + floor_)))))
+        narrive_ = (_t116 if ((_t116 := 2.0*nnoise_) > (_t117 := (floor_ if ((nmode_ == 1.0) or (nmode_ == 2.0)) else ((ez_/_t115 if (_t115 := (_c75 + 9.0*pi*alpha*((_t109 := (_t113 if ((_t113 := r_) > (_t114 := (_t111 if ((_t111 := 0.0) > (_t112 := _c76 + ((2/3)*(-3/2*_c79*_c80 - 1/3*(_c81*_c81*_c81)*_c82 - 1/6*_c81*_c82 + xb4)/_t110 if (_t110 := (pi*alpha*ntarget_)) else _div((2/3)*(-3/2*_c79*_c80 - 1/3*(_c81*_c81*_c81)*_c82 - 1/6*_c81*_c82 + xb4), _t110))) or _t111 != _t111) else _t112)**(1/3)) or _t113 != _t113) else _t114))*_t109))) else _div(ez_, _t115)) if (nmode_ == 3.0) else ((ez_/_t103 if (_t103 := (_c75 + (32/3)*(alpha*alpha)*(r_*r_))) else _div(ez_, _t103)) if (nmode_ == 4.0) else (((_t100 if ((_t100 := 1/8000) > (_t101 := (1/8)*ephi_) or _t100 != _t100) else _t101)/_t102 if (_t102 := kk_) else _div((_t100 if ((_t100 := 1/8000) > (_t101 := (1/8)*ephi_) or _t100 != _t100) else _t101), _t102)) if (nmode_ == 5.0) else (1/1000)*_c74 + floor_))))) or _t116 != _t116) else _t117)
         _c83 = (1/2)*(dt*dt)
         det1_ = -(sa1n_*sa1n_) + (_c83 + s111n_)*(_c83 + saa1n_)
         _c84 = (1/2)*(dt*dt)
-        g1h_ = _fmax(1/2, _fmin(2.0, _div((-sa1n_*sx1n_ + (_c84 + s111n_)*(_c84 + sxa1n_)), det1_)))
+        g1h_ = (_t121 if ((_t121 := 1/2) > (_t122 := (_t119 if ((_t119 := 2.0) < (_t120 := ((-sa1n_*sx1n_ + (_c84 + s111n_)*(_c84 + sxa1n_))/_t118 if (_t118 := det1_) else _div((-sa1n_*sx1n_ + (_c84 + s111n_)*(_c84 + sxa1n_)), _t118))) or _t119 != _t119) else _t120)) or _t121 != _t121) else _t122)
         _c85 = (1/2)*(dt*dt)
-        braw1_ = _div((-sa1n_*(_c85 + sxa1n_) + sx1n_*(_c85 + saa1n_)), det1_)
-        se1_ = (sqrt(_t10) if (_t10 := _div(m43*((1/2)*(dt*dt) + saa1n_), det1_)) >= 0 else nan)/sqrt(_fmax(1.0, m45))
-        b1h_ = (_fmax(-1/10, _fmin(1/10, braw1_)) if (abs(braw1_) > 4.0*se1_) else 0.0)
+        braw1_ = ((-sa1n_*(_c85 + sxa1n_) + sx1n_*(_c85 + saa1n_))/_t123 if (_t123 := det1_) else _div((-sa1n_*(_c85 + sxa1n_) + sx1n_*(_c85 + saa1n_)), _t123))
+        se1_ = (sqrt(_t125) if (_t125 := (m43*((1/2)*(dt*dt) + saa1n_)/_t124 if (_t124 := det1_) else _div(m43*((1/2)*(dt*dt) + saa1n_), _t124))) >= 0 else nan)/sqrt((_t126 if ((_t126 := 1.0) > (_t127 := m45) or _t126 != _t126) else _t127))
+        b1h_ = ((_t130 if ((_t130 := -1/10) > (_t131 := (_t128 if ((_t128 := 1/10) < (_t129 := braw1_) or _t128 != _t128) else _t129)) or _t130 != _t130) else _t131) if (abs(braw1_) > 4.0*se1_) else 0.0)
         _c86 = (1/2)*(dt*dt)
         det2_ = -(sa2n_*sa2n_) + (_c86 + s112n_)*(_c86 + saa2n_)
         _c87 = (1/2)*(dt*dt)
-        g2h_ = _fmax(1/2, _fmin(2.0, _div((-sa2n_*sx2n_ + (_c87 + s112n_)*(_c87 + sxa2n_)), det2_)))
+        g2h_ = (_t135 if ((_t135 := 1/2) > (_t136 := (_t133 if ((_t133 := 2.0) < (_t134 := ((-sa2n_*sx2n_ + (_c87 + s112n_)*(_c87 + sxa2n_))/_t132 if (_t132 := det2_) else _div((-sa2n_*sx2n_ + (_c87 + s112n_)*(_c87 + sxa2n_)), _t132))) or _t133 != _t133) else _t134)) or _t135 != _t135) else _t136)
         _c88 = (1/2)*(dt*dt)
-        braw2_ = _div((-sa2n_*(_c88 + sxa2n_) + sx2n_*(_c88 + saa2n_)), det2_)
-        se2_ = (sqrt(_t11) if (_t11 := _div(m44*((1/2)*(dt*dt) + saa2n_), det2_)) >= 0 else nan)/sqrt(_fmax(1.0, m45))
-        b2h_ = (_fmax(-1/10, _fmin(1/10, braw2_)) if (abs(braw2_) > 4.0*se2_) else 0.0)
+        braw2_ = ((-sa2n_*(_c88 + sxa2n_) + sx2n_*(_c88 + saa2n_))/_t137 if (_t137 := det2_) else _div((-sa2n_*(_c88 + sxa2n_) + sx2n_*(_c88 + saa2n_)), _t137))
+        se2_ = (sqrt(_t139) if (_t139 := (m44*((1/2)*(dt*dt) + saa2n_)/_t138 if (_t138 := det2_) else _div(m44*((1/2)*(dt*dt) + saa2n_), _t138))) >= 0 else nan)/sqrt((_t140 if ((_t140 := 1.0) > (_t141 := m45) or _t140 != _t140) else _t141))
+        b2h_ = ((_t144 if ((_t144 := -1/10) > (_t145 := (_t142 if ((_t142 := 1/10) < (_t143 := braw2_) or _t142 != _t142) else _t143)) or _t144 != _t144) else _t145) if (abs(braw2_) > 4.0*se2_) else 0.0)
     else:
         size_ = ez_ = need1_ = need2_ = steer1_ = steer2_ = choice_ = grow2_ = z1eff_ = nstall_ = npend_ = nstatus_ = nmode_ = psi0_ = nsign_ = ntarget_ = tau0_ = nnoise_ = narrive_ = g1h_ = b1h_ = g2h_ = b2h_ = 0.0
     ga1_ = (g1h_ if (over_ > 1/2) else m48 + 1.0)
@@ -2062,7 +2062,7 @@ def crosschain_digital_step_g0(x, m, t, alpha, dt, tol, u_max, u_min, theta, the
     taua_ = (tau0_ if (over_ > 1/2) else tauc_)
     ka_ = (kk_ if (over_ > 1/2) else m11)
     arrivea_ = (narrive_ if (over_ > 1/2) else m19)
-    speeda_ = (_fmin(1.0, _div((1/2)*abs(tau0_), dt)) if (over_ > 1/2) else m6)
+    speeda_ = ((_t147 if ((_t147 := 1.0) < (_t148 := ((1/2)*abs(tau0_)/_t146 if (_t146 := dt) else _div((1/2)*abs(tau0_), _t146))) or _t147 != _t147) else _t148) if (over_ > 1/2) else m6)
     pseta_ = ((1/2)*pi*_floor(2.0*psi0_/pi + 1/2) if (over_ > 1/2) else m20)
     statuso_ = (m3 if (m3 > 1/2) else (1.0 if (done_b_ > 1/2) else (nstatus_ if (over_ > 1/2) else 0.0)))
     term_ = (1.0 if (statuso_ > 1/2) else 0.0)
@@ -2071,21 +2071,21 @@ def crosschain_digital_step_g0(x, m, t, alpha, dt, tol, u_max, u_min, theta, the
     _c90 = 6.0*signa_
     _c91 = (2/3)*alpha
     ub2u_ = (-signa_ if (modea_ == 1.0) else (0.0 if (modea_ == 2.0) else (-_c91*(_c89*_c90*(sin_phi_*sin_phi_) - 3.0*_c89*signa_) if (modea_ == 5.0) else (0.0 if (modea_ == 6.0) else -_c91*(-_c90*sin_phi_ + 4.0*signa_*(sin_phi_*sin_phi_*sin_phi_))))))
-    umag_ = _fmax(_div(abs(cos_th_*ub2u_ + sin_th_*ub1u_), ga2_), _div(abs(cos_th_*ub1u_ - sin_th_*ub2u_), ga1_))
-    sig0_ = (_fmin(speeda_, _div(u_max, umag_)) if ((u_max > 0.0) and (umag_ > 0.0)) else speeda_)
-    sraw_ = _div(taua_, dt)
+    umag_ = (_t151 if ((_t151 := (abs(cos_th_*ub2u_ + sin_th_*ub1u_)/_t149 if (_t149 := ga2_) else _div(abs(cos_th_*ub2u_ + sin_th_*ub1u_), _t149))) > (_t152 := (abs(cos_th_*ub1u_ - sin_th_*ub2u_)/_t150 if (_t150 := ga1_) else _div(abs(cos_th_*ub1u_ - sin_th_*ub2u_), _t150))) or _t151 != _t151) else _t152)
+    sig0_ = ((_t154 if ((_t154 := speeda_) < (_t155 := (u_max/_t153 if (_t153 := umag_) else _div(u_max, _t153))) or _t154 != _t154) else _t155) if ((u_max > 0.0) and (umag_ > 0.0)) else speeda_)
+    sraw_ = (taua_/_t156 if (_t156 := dt) else _div(taua_, _t156))
     land_ = (1.0 if (abs(sraw_) <= (1000000001/1000000000)*sig0_) else 0.0)
-    sig1_ = _fmax(-sig0_, _fmin(sig0_, sraw_))
-    smin_ = (_fmin(sig0_, _div(u_min, umag_)) if ((u_min > 0.0) and (umag_ > 0.0)) else 0.0)
+    sig1_ = (_t159 if ((_t159 := -sig0_) > (_t160 := (_t157 if ((_t157 := sig0_) < (_t158 := sraw_) or _t157 != _t157) else _t158)) or _t159 != _t159) else _t160)
+    smin_ = ((_t162 if ((_t162 := sig0_) < (_t163 := (u_min/_t161 if (_t161 := umag_) else _div(u_min, _t161))) or _t162 != _t162) else _t163) if ((u_min > 0.0) and (umag_ > 0.0)) else 0.0)
     sig_ = (smin_*(1.0 if (sig1_ >= 0.0) else (-1.0)) if (smin_ > abs(sig1_)) else sig1_)
     dpsi_ = (dt*ka_*sig_*signa_ if (modea_ == 5.0) else 0.0)
     _c92 = phi_ - pseta_
     perr_ = (atan2(sin(_c92), cos(_c92)) if ((modea_ == 3.0) or (modea_ == 4.0) or (modea_ == 7.0)) else 0.0)
-    dband_ = _fmax(1/2000, _div(6.0*sighat_, _fmax(r_, tol)))
-    mu2h_ = -_fmax((-1.0), _fmin(1.0, _div(((1/2)*perr_ - 1/2*_fmax(-dband_, _fmin(dband_, perr_))), dt)))
+    dband_ = (_t167 if ((_t167 := 1/2000) > (_t168 := (6.0*sighat_/_t166 if (_t166 := (_t164 if ((_t164 := r_) > (_t165 := tol) or _t164 != _t164) else _t165)) else _div(6.0*sighat_, _t166))) or _t167 != _t167) else _t168)
+    mu2h_ = -(_t176 if ((_t176 := (-1.0)) > (_t177 := (_t174 if ((_t174 := 1.0) < (_t175 := (((1/2)*perr_ - 1/2*(_t171 if ((_t171 := -dband_) > (_t172 := (_t169 if ((_t169 := dband_) < (_t170 := perr_) or _t169 != _t169) else _t170)) or _t171 != _t171) else _t172))/_t173 if (_t173 := dt) else _div(((1/2)*perr_ - 1/2*(_t171 if ((_t171 := -dband_) > (_t172 := (_t169 if ((_t169 := dband_) < (_t170 := perr_) or _t169 != _t169) else _t170)) or _t171 != _t171) else _t172)), _t173))) or _t174 != _t174) else _t175)) or _t176 != _t176) else _t177)
     phim_ = phi_ + (1/2)*(dpsi_ if (modea_ == 5.0) else dt*mu2h_)
     _c93 = r_*sin(phim_)
-    ubf1_ = (-_c93*ka_*sig_*signa_ if (modea_ == 5.0) else (-_c93*mu2h_ + sig_*signa_*((_t12 := cos(phim_))*_t12) if ((modea_ == 3.0) or (modea_ == 4.0) or (modea_ == 7.0)) else sig_*ub1u_))
+    ubf1_ = (-_c93*ka_*sig_*signa_ if (modea_ == 5.0) else (-_c93*mu2h_ + sig_*signa_*((_t178 := cos(phim_))*_t178) if ((modea_ == 3.0) or (modea_ == 4.0) or (modea_ == 7.0)) else sig_*ub1u_))
     _c94 = sig_*signa_
     _c95 = ka_*r_
     _c96 = sin(phim_)
@@ -2096,30 +2096,46 @@ def crosschain_digital_step_g0(x, m, t, alpha, dt, tol, u_max, u_min, theta, the
     ubf2_ = (-_c99*(-3.0*_c94*_c95 + _c95*_c97*_c98) if (modea_ == 5.0) else (-_c99*(6.0*_c100*_c97 - 3.0*_c100 + 4.0*_c94*(_c96*_c96*_c96) - _c96*_c98) if ((modea_ == 3.0) or (modea_ == 4.0) or (modea_ == 7.0)) else sig_*ub2u_))
     u1r_ = cos_th_*ubf1_ - sin_th_*ubf2_
     u2r_ = cos_th_*ubf2_ + sin_th_*ubf1_
-    lagr_ = (_div(lag*(1.0 - (exp(_t13) if (_t13 := _div(-dt, lag)) <= 709.0 else inf)), dt) if (lag > 0.0) else 0.0)
-    lage_ = ((exp(_t14) if (_t14 := _div(-dt, lag)) <= 709.0 else inf) if (lag > 0.0) else 0.0)
-    cmd1_ = _div((-lagr_*m46 + u1r_), (1.0 - lagr_))
-    snt1_ = _div((-ba1_ + cmd1_), ga1_)
-    cmd2_ = _div((-lagr_*m47 + u2r_), (1.0 - lagr_))
-    snt2_ = _div((-ba2_ + cmd2_), ga2_)
-    _c101 = _fmax(abs(snt1_), abs(snt2_))
-    clamp_ = (_fmin(1.0, _div(u_max, _c101)) if ((_c101 > u_max) and (u_max > 0.0)) else 1.0)
-    u1o_ = (0.0 if (term_ > 1/2) else clamp_*snt1_)
-    u2o_ = (0.0 if (term_ > 1/2) else clamp_*snt2_)
+    lagr_ = ((lag*(1.0 - (exp(_t179) if (_t179 := (-dt/_t180 if (_t180 := lag) else _div(-dt, _t180))) <= 709.0 else inf))/_t181 if (_t181 := dt) else _div(lag*(1.0 - (exp(_t179) if (_t179 := (-dt/_t180 if (_t180 := lag) else _div(-dt, _t180))) <= 709.0 else inf)), _t181)) if (lag > 0.0) else 0.0)
+    lage_ = ((exp(_t182) if (_t182 := (-dt/_t183 if (_t183 := lag) else _div(-dt, _t183))) <= 709.0 else inf) if (lag > 0.0) else 0.0)
+    cmd1_ = ((-lagr_*m46 + u1r_)/_t184 if (_t184 := (1.0 - lagr_)) else _div((-lagr_*m46 + u1r_), _t184))
+    snt1_ = ((-ba1_ + cmd1_)/_t185 if (_t185 := ga1_) else _div((-ba1_ + cmd1_), _t185))
+    cmd2_ = ((-lagr_*m47 + u2r_)/_t186 if (_t186 := (1.0 - lagr_)) else _div((-lagr_*m47 + u2r_), _t186))
+    snt2_ = ((-ba2_ + cmd2_)/_t187 if (_t187 := ga2_) else _div((-ba2_ + cmd2_), _t187))
+    _c101 = (_t188 if ((_t188 := abs(snt1_)) > (_t189 := abs(snt2_)) or _t188 != _t188) else _t189)
+    clamp_ = ((_t191 if ((_t191 := 1.0) < (_t192 := (u_max/_t190 if (_t190 := _c101) else _div(u_max, _t190))) or _t191 != _t191) else _t192) if ((_c101 > u_max) and (u_max > 0.0)) else 1.0)
+    _c102 = lagr_*m47
+    _c103 = lagr_ + (-1.0)
+    _c104 = ba2_ + clamp_*ga2_*snt2_
+    _c105 = _c102 - _c103*_c104
+    _c106 = lagr_*m46
+    _c107 = ba1_ + clamp_*ga1_*snt1_
+    _c108 = -_c103*_c107 + _c106
+    _c109 = -_c103
+    _c110 = _c102 + _c104*_c109
+    _c111 = _c106 + _c107*_c109
+    _c112 = (m21*m21*m21)
+    _c113 = xp1*xp2
+    _c114 = dt*(_c105*(xp1*xp1) - _c108*(_c113 + xp3)) + xp4
+    _c115 = dt*(-_c105*(_c113 - xp3) + _c108*(xp2*xp2)) - xp5
+    leave_ = (1.0 if ((started_b_ == 1.0) and (term_ <= 1/2) and ((_c112 < (1/4096)*abs(_c114*sin_th_ + _c115*cos_th_)) or (_c112 < (1/4096)*abs(_c114*cos_th_ - _c115*sin_th_)) or ((m21*m21) < (1/256)*abs(dt*(_c110*xp1 - _c111*xp2) + xp3)) or (m21 < (1/16)*abs(cos_th_*(_c111*dt + xp1) + sin_th_*(_c110*dt + xp2))) or (m21 < (1/16)*abs(cos_th_*(_c105*dt + xp2) - sin_th_*(_c108*dt + xp1))))) else 0.0)
+    u1o_ = (0.0 if ((leave_ > 1/2) or (term_ > 1/2)) else clamp_*snt1_)
+    u2o_ = (0.0 if ((leave_ > 1/2) or (term_ > 1/2)) else clamp_*snt2_)
     cout1_ = ba1_ + ga1_*u1o_
     cout2_ = ba2_ + ga2_*u2o_
-    modeo_ = (0.0 if (term_ > 1/2) else modea_)
-    _c102 = (over_ > 1/2)
-    _c103 = (started_b_ == 0.0)
-    _c104 = (_c103 or (cycend_ > 1/2))
-    _c105 = (over_ <= 1/2)
-    _c106 = (steer1_ > 1/2)
-    _c107 = (nmode_ == 7.0)
-    _c108 = (cyclen_ != m4)
-    _c109 = ((need1_ < 1/2) and (_c106 or (ez_ >= abs(z1eff_))))
-    _c110 = (steer2_ > 1/2)
-    _c111 = 1.0 - lagr_
-    return (u1o_, u2o_, 1.0, th_, modeo_, statuso_, cyclen_, targeta_, speeda_, signa_, dpsi_ + (psi0_ if _c102 else psiu_), m9 + (1.0 if ((started_b_ == 1.0) and (m2 != modeo_)) else 0.0), (size_ if _c104 else m10), ka_, rmaxn_, (m13 if _c105 else ((-1.0) if _c106 else (0.0 if (_c107 or _c108 or _c109 or (nmode_ == 3.0)) else choice_ + 1.0))), (m14 if _c105 else ((-1.0) if _c110 else (0.0 if (_c107 or _c108 or (not _c109) or (nmode_ == 4.0) or ((need2_ < 1/2) and (_c110 or (ez_ >= abs(z2_))))) else grow2_ + 1.0))), dt*abs(sig_) + (0.0 if _c102 else m15), (tau0_ if _c102 else m16), (0.0 if _c102 else m17) + 1.0, land_ + (0.0 if _c102 else m18), arrivea_, pseta_, (size_ if _c103 else m21), (nstall_ if _c102 else m22), m23 + (1.0 if _c102 else 0.0), _div((_c111*cout1_ - ba1_ + lagr_*m46), ga1_), _div((_c111*cout2_ - ba2_ + lagr_*m47), ga2_), m24, m25, m26, m27, t, x1, x2, saa1n_, sa1n_, s111n_, sxa1n_, sx1n_, saa2n_, sa2n_, s112n_, sxa2n_, sx2n_, see1n_, see2n_, nsamp_, cout1_ + lage_*(-cout1_ + m46), cout2_ + lage_*(-cout2_ + m47), ga1_ + (-1.0), ba1_, ga2_ + (-1.0), ba2_, (0.0 if _c104 else (1.0 if (not ((modea_ == 1.0) or (modea_ == 2.0))) else m52)), (npend_ if _c102 else m53), m54 + (1.0 if (_c102 and (npend_ > 1/2)) else 0.0), (nnoise_ if _c102 else m55), e1n_, e2n_, nc0_, nc1_, (0.0 if (_c102 and (stop_ <= 1/2)) else (m60 + 1.0 if _c102 else m60)))
+    modeo_ = (0.0 if ((leave_ > 1/2) or (term_ > 1/2)) else modea_)
+    statusf_ = (3.0 if (leave_ > 1/2) else statuso_)
+    _c116 = (over_ > 1/2)
+    _c117 = (started_b_ == 0.0)
+    _c118 = (_c117 or (cycend_ > 1/2))
+    _c119 = (over_ <= 1/2)
+    _c120 = (steer1_ > 1/2)
+    _c121 = (nmode_ == 7.0)
+    _c122 = (cyclen_ != m4)
+    _c123 = ((need1_ < 1/2) and (_c120 or (ez_ >= abs(z1eff_))))
+    _c124 = (steer2_ > 1/2)
+    _c125 = 1.0 - lagr_
+    return (u1o_, u2o_, 1.0, th_, modeo_, statusf_, cyclen_, targeta_, speeda_, signa_, dpsi_ + (psi0_ if _c116 else psiu_), m9 + (1.0 if ((m2 != modeo_) and (started_b_ != 0.0)) else 0.0), (size_ if _c118 else m10), ka_, rmaxn_, (m13 if _c119 else ((-1.0) if _c120 else (0.0 if (_c121 or _c122 or _c123 or (nmode_ == 3.0)) else choice_ + 1.0))), (m14 if _c119 else ((-1.0) if _c124 else (0.0 if (_c121 or _c122 or (not _c123) or (nmode_ == 4.0) or ((need2_ < 1/2) and (_c124 or (ez_ >= abs(z2_))))) else grow2_ + 1.0))), dt*abs(sig_) + (0.0 if _c116 else m15), (tau0_ if _c116 else m16), (0.0 if _c116 else m17) + 1.0, land_ + (0.0 if _c116 else m18), arrivea_, pseta_, (size_ if _c117 else m21), (nstall_ if _c116 else m22), m23 + (1.0 if _c116 else 0.0), ((_c125*cout1_ - ba1_ + lagr_*m46)/_t193 if (_t193 := ga1_) else _div((_c125*cout1_ - ba1_ + lagr_*m46), _t193)), ((_c125*cout2_ - ba2_ + lagr_*m47)/_t194 if (_t194 := ga2_) else _div((_c125*cout2_ - ba2_ + lagr_*m47), _t194)), m24, m25, m26, m27, t, x1, x2, saa1n_, sa1n_, s111n_, sxa1n_, sx1n_, saa2n_, sa2n_, s112n_, sxa2n_, sx2n_, see1n_, see2n_, nsamp_, cout1_ + lage_*(-cout1_ + m46), cout2_ + lage_*(-cout2_ + m47), ga1_ + (-1.0), ba1_, ga2_ + (-1.0), ba2_, (0.0 if _c118 else (1.0 if (not ((modea_ == 1.0) or (modea_ == 2.0))) else m52)), (npend_ if _c116 else m53), m54 + (1.0 if (_c116 and (npend_ > 1/2)) else 0.0), (nnoise_ if _c116 else m55), e1n_, e2n_, nc0_, nc1_, (0.0 if (_c116 and (stop_ <= 1/2)) else (m60 + 1.0 if _c116 else m60)))
 
 
 def crosschain_digital_step_gpi(x, m, t, alpha, dt, tol, u_max, u_min, theta, theta_fixed, direction, d2_point, delay, lag):
@@ -2189,7 +2205,7 @@ def crosschain_digital_step_gpi(x, m, t, alpha, dt, tol, u_max, u_min, theta, th
     nsamp_ = (m45 + 1.0 if (started_b_ == 1.0) else 0.0)
     nc0_ = ((1/400)*(e1n_*e1n_) + (1/400)*(e2n_*e2n_) + (199/200)*m58 if (started_b_ == 1.0) else 0.0)
     nc1_ = ((1/400)*e1n_*m56 + (1/400)*e2n_*m57 + (199/200)*m59 if (started_b_ == 1.0) else 0.0)
-    sighat_ = sqrt(2.0)*sqrt(_fmax(0.0, -1/4*nc0_ - nc1_))
+    sighat_ = sqrt(2.0)*sqrt((_t1 if ((_t1 := 0.0) > (_t2 := -1/4*nc0_ - nc1_) or _t1 != _t1) else _t2))
     ya1 = (dt*(m26*(m48 + 1.0) + m49) + x1 if (delay > 3/2) else x1)
     ya2 = (dt*(m27*(m50 + 1.0) + m51) + x2 if (delay > 3/2) else x2)
     ya3 = (dt*(x1*(m27*(m50 + 1.0) + m51) - x2*(m26*(m48 + 1.0) + m49)) + x3 if (delay > 3/2) else x3)
@@ -2212,13 +2228,13 @@ def crosschain_digital_step_gpi(x, m, t, alpha, dt, tol, u_max, u_min, theta, th
     zeta_ = (1/4)*(3.0*xb1*xb2 + 3.0*xb3)/alpha
     m_ = (a_*a_) + (1/3)*(zeta_*zeta_)
     q_ = a_*(-2.0*(a_*a_) + (zeta_*zeta_))
-    arg_ = _fmax((-1.0), _fmin(1.0, _div(-1/2*q_, ((_t1 := m_)*_sqrt(_t1)))))
-    w0_ = (0.0 if (m_ <= 0.0) else -a_ + 2.0*(sqrt(_t2) if (_t2 := m_) >= 0 else nan)*cos((1/3)*(acos(_t3) if -1.0 <= (_t3 := arg_) <= 1.0 else nan)))
+    arg_ = (_t7 if ((_t7 := (-1.0)) > (_t8 := (_t5 if ((_t5 := 1.0) < (_t6 := (-1/2*q_/_t4 if (_t4 := ((_t3 := m_)*_sqrt(_t3))) else _div(-1/2*q_, _t4))) or _t5 != _t5) else _t6)) or _t7 != _t7) else _t8)
+    w0_ = (0.0 if (m_ <= 0.0) else -a_ + 2.0*(sqrt(_t9) if (_t9 := m_) >= 0 else nan)*cos((1/3)*(acos(_t10) if -1.0 <= (_t10 := arg_) <= 1.0 else nan)))
     dP0_ = 6.0*a_*w0_ + 3.0*(w0_*w0_) - (zeta_*zeta_)
-    w1_ = w0_ - (_div((-4.0*(a_*a_*a_) + 3.0*a_*(w0_*w0_) + (w0_*w0_*w0_) - w0_*(zeta_*zeta_)), dP0_) if (dP0_ > 0.0) else 0.0)
+    w1_ = w0_ - (((-4.0*(a_*a_*a_) + 3.0*a_*(w0_*w0_) + (w0_*w0_*w0_) - w0_*(zeta_*zeta_))/_t11 if (_t11 := dP0_) else _div((-4.0*(a_*a_*a_) + 3.0*a_*(w0_*w0_) + (w0_*w0_*w0_) - w0_*(zeta_*zeta_)), _t11)) if (dP0_ > 0.0) else 0.0)
     dP1_ = 6.0*a_*w1_ + 3.0*(w1_*w1_) - (zeta_*zeta_)
-    w2_ = w1_ - (_div((-4.0*(a_*a_*a_) + 3.0*a_*(w1_*w1_) + (w1_*w1_*w1_) - w1_*(zeta_*zeta_)), dP1_) if (dP1_ > 0.0) else 0.0)
-    r_ = sqrt(_fmax(0.0, w2_))
+    w2_ = w1_ - (((-4.0*(a_*a_*a_) + 3.0*a_*(w1_*w1_) + (w1_*w1_*w1_) - w1_*(zeta_*zeta_))/_t12 if (_t12 := dP1_) else _div((-4.0*(a_*a_*a_) + 3.0*a_*(w1_*w1_) + (w1_*w1_*w1_) - w1_*(zeta_*zeta_)), _t12)) if (dP1_ > 0.0) else 0.0)
+    r_ = sqrt((_t13 if ((_t13 := 0.0) > (_t14 := w2_) or _t13 != _t13) else _t14))
     phiraw_ = atan2((1/4)*r_*(3.0*xb1*xb2 + 3.0*xb3)/alpha, xb1*((r_*r_) + 2.0*(xb1*xb1)))
     phi_ = (phiraw_ - 2.0*pi if (phiraw_ > 0.0) else phiraw_)
     cos_phi_ = cos(phi_)
@@ -2244,13 +2260,13 @@ def crosschain_digital_step_gpi(x, m, t, alpha, dt, tol, u_max, u_min, theta, th
     _c12 = _c10 + atan2(sin(_c11), -cos(_c11))
     _c13 = cos(_c12)
     _c14 = _c8*sin(_c12)
-    rstar_ = (_fmax(0.0, _c7 + _div((2/3)*(-1/3*(_c13*_c13*_c13)*_c14 - 1/6*_c13*_c14 - _c9*phib_ - pi*_c9 + xb4), (pi*alpha*m5)))**(1/3) if (m2 == 3.0) else 0.0)
-    xinf_ = _fmax(_fmax(_fmax(_fmax(abs(xp1), abs(xp2)), abs(xp3)), abs(xp4)), abs(xp5))
+    rstar_ = ((_t16 if ((_t16 := 0.0) > (_t17 := _c7 + ((2/3)*(-1/3*(_c13*_c13*_c13)*_c14 - 1/6*_c13*_c14 - _c9*phib_ - pi*_c9 + xb4)/_t15 if (_t15 := (pi*alpha*m5)) else _div((2/3)*(-1/3*(_c13*_c13*_c13)*_c14 - 1/6*_c13*_c14 - _c9*phib_ - pi*_c9 + xb4), _t15))) or _t16 != _t16) else _t17)**(1/3) if (m2 == 3.0) else 0.0)
+    xinf_ = (_t24 if ((_t24 := (_t22 if ((_t22 := (_t20 if ((_t20 := (_t18 if ((_t18 := abs(xp1)) > (_t19 := abs(xp2)) or _t18 != _t18) else _t19)) > (_t21 := abs(xp3)) or _t20 != _t20) else _t21)) > (_t23 := abs(xp4)) or _t22 != _t22) else _t23)) > (_t25 := abs(xp5)) or _t24 != _t24) else _t25)
     done_b_ = (1.0 if ((tol >= xinf_) or (m3 > 1/2)) else 0.0)
     _c15 = m8 - phi_
     psiu_ = (m8 + atan2(sin(_c15), -cos(_c15)) if (m2 == 5.0) else m8)
-    _c16 = _div(1.0, m7)
-    tauc_ = (m7*xb2 if (m2 == 1.0) else (m7*xb1 if (m2 == 2.0) else (_div(_c16*(-r_ + rstar_), cos_phi_) if (m2 == 3.0) else (_div((3/16)*_c16*z2_, ((alpha*alpha)*(r_*r_))) if (m2 == 4.0) else (_div(m7*(m5 - psiu_), m11) if (m2 == 5.0) else (m5 + xb1 if (m2 == 6.0) else (_div((m5 - r_), abs(cos_phi_)) if (m2 == 7.0) else 0.0)))))))
+    _c16 = (1.0/_t26 if (_t26 := m7) else _div(1.0, _t26))
+    tauc_ = (m7*xb2 if (m2 == 1.0) else (m7*xb1 if (m2 == 2.0) else ((_c16*(-r_ + rstar_)/_t30 if (_t30 := cos_phi_) else _div(_c16*(-r_ + rstar_), _t30)) if (m2 == 3.0) else (((3/16)*_c16*z2_/_t29 if (_t29 := ((alpha*alpha)*(r_*r_))) else _div((3/16)*_c16*z2_, _t29)) if (m2 == 4.0) else ((m7*(m5 - psiu_)/_t28 if (_t28 := m11) else _div(m7*(m5 - psiu_), _t28)) if (m2 == 5.0) else (m5 + xb1 if (m2 == 6.0) else (((m5 - r_)/_t27 if (_t27 := abs(cos_phi_)) else _div((m5 - r_), _t27)) if (m2 == 7.0) else 0.0)))))))
     _c17 = m20 - phi_
     psierr_ = (atan2(sin(_c17), -cos(_c17)) if ((m2 == 3.0) or (m2 == 4.0) or (m2 == 7.0)) else 0.0)
     _c18 = 16.0*m10
@@ -2260,21 +2276,21 @@ def crosschain_digital_step_gpi(x, m, t, alpha, dt, tol, u_max, u_min, theta, th
     _c21 = (m2 == 4.0)
     _c22 = (m2 == 7.0)
     _c23 = (m17 >= 3.0)
-    _c24 = (abs(psierr_) > _fmax(1/20, _div(12.0*sighat_, _fmax(r_, tol))))
+    _c24 = (abs(psierr_) > (_t34 if ((_t34 := 1/20) > (_t35 := (12.0*sighat_/_t33 if (_t33 := (_t31 if ((_t31 := r_) > (_t32 := tol) or _t31 != _t31) else _t32)) else _div(12.0*sighat_, _t33))) or _t34 != _t34) else _t35))
     _c25 = (abs(m16) - abs(tauc_) < (2/5)*m15 - m19 - 6.0*m55)
     stop_ = (1.0 if ((_c23 or _c24) and (_c24 or _c25) and (_c20 or _c21 or _c22 or _c23) and (_c20 or _c21 or _c22 or _c25)) else 0.0)
     over_ = (1.0 if ((m18 >= 4.0) or (outc_ > 1/2) or (stop_ > 1/2) or (started_b_ != 1.0) or (m19 >= abs(tauc_))) else 0.0)
-    cycend_ = (1.0 if ((started_b_ == 1.0) and (over_ > 1/2) and ((m2 == 1.0) or (outc_ > 1/2) or ((m60 >= 5.0) and (stop_ > 1/2)) or ((m2 == 2.0) and (abs(xb2) <= _fmax(_fmax(6.0*sighat_, (1/8)*tol), dt*u_min))))) else 0.0)
+    cycend_ = (1.0 if ((started_b_ == 1.0) and (over_ > 1/2) and ((m2 == 1.0) or (outc_ > 1/2) or ((m60 >= 5.0) and (stop_ > 1/2)) or ((m2 == 2.0) and (abs(xb2) <= (_t38 if ((_t38 := (_t36 if ((_t36 := 6.0*sighat_) > (_t37 := (1/8)*tol) or _t36 != _t36) else _t37)) > (_t39 := dt*u_min) or _t38 != _t38) else _t39))))) else 0.0)
     cyclen_ = (m4 + 1.0 if ((cycend_ > 1/2) or (started_b_ != 1.0)) else m4)
-    kk_ = (1.0 if (cyclen_ <= 1.0) else _fmin(4.0, _div((1/10), dt)))
-    rmaxn_ = (r_ if (cyclen_ != m4) else _fmax(m12, r_))
+    kk_ = (1.0 if (cyclen_ <= 1.0) else (_t41 if ((_t41 := 4.0) < (_t42 := ((1/10)/_t40 if (_t40 := dt) else _div((1/10), _t40))) or _t41 != _t41) else _t42))
+    rmaxn_ = (r_ if (cyclen_ != m4) else (_t43 if ((_t43 := m12) > (_t44 := r_) or _t43 != _t43) else _t44))
     if over_ > 0.5:
-        size_ = _fmax(_fmax(_fmax(_fmax(abs(xb1), abs(xb2)), sqrt(abs(xb3))), abs(xb4)**(1/3)), abs(xb5)**(1/3))
-        floor_ = _fmax(_fmax(6.0*sighat_, (1/8)*tol), dt*u_min)
-        loop_ = _fmax(rmaxn_, abs(z2_)**(1/3))
-        ephi_ = _fmin((1/8)*pi, _fmax(1/1000, _div(6.0*sighat_, _fmax(floor_, r_))))
-        er_ = _fmax(floor_, (1/1000)*loop_)
-        ez_ = _fmax(floor_, (loop_*loop_*loop_)*(8.0*(dt*dt)*(kk_*kk_)*((alpha*alpha) + alpha) + 1/1000000))
+        size_ = (_t51 if ((_t51 := (_t49 if ((_t49 := (_t47 if ((_t47 := (_t45 if ((_t45 := abs(xb1)) > (_t46 := abs(xb2)) or _t45 != _t45) else _t46)) > (_t48 := sqrt(abs(xb3))) or _t47 != _t47) else _t48)) > (_t50 := abs(xb4)**(1/3)) or _t49 != _t49) else _t50)) > (_t52 := abs(xb5)**(1/3)) or _t51 != _t51) else _t52)
+        floor_ = (_t55 if ((_t55 := (_t53 if ((_t53 := 6.0*sighat_) > (_t54 := (1/8)*tol) or _t53 != _t53) else _t54)) > (_t56 := dt*u_min) or _t55 != _t55) else _t56)
+        loop_ = (_t57 if ((_t57 := rmaxn_) > (_t58 := abs(z2_)**(1/3)) or _t57 != _t57) else _t58)
+        ephi_ = (_t64 if ((_t64 := (1/8)*pi) < (_t65 := (_t62 if ((_t62 := 1/1000) > (_t63 := (6.0*sighat_/_t61 if (_t61 := (_t59 if ((_t59 := floor_) > (_t60 := r_) or _t59 != _t59) else _t60)) else _div(6.0*sighat_, _t61))) or _t62 != _t62) else _t63)) or _t64 != _t64) else _t65)
+        er_ = (_t66 if ((_t66 := floor_) > (_t67 := (1/1000)*loop_) or _t66 != _t66) else _t67)
+        ez_ = (_t68 if ((_t68 := floor_) > (_t69 := (loop_*loop_*loop_)*(8.0*(dt*dt)*(kk_*kk_)*((alpha*alpha) + alpha) + 1/1000000)) or _t68 != _t68) else _t69)
         need1_ = (1.0 if ((cyclen_ == m4) and (m13 > 1/2)) else 0.0)
         need2_ = (1.0 if ((cyclen_ == m4) and (m14 > 1/2)) else 0.0)
         steer1_ = (1.0 if ((cyclen_ == m4) and (started_b_ == 1.0) and ((m2 == 3.0) or (m13 < -1/2))) else 0.0)
@@ -2285,26 +2301,26 @@ def crosschain_digital_step_gpi(x, m, t, alpha, dt, tol, u_max, u_min, theta, th
         rn_ = (1/3)*2.0**(1/3)*3.0**(2/3)*abs((3/2)*pi*alpha*(r_*r_*r_)*snear_ + z1_)**(1/3)/(pi**(1/3)*alpha**(1/3))
         rc_ = ((r_*r_*r_) + (2/3)*abs(z1_)/(pi*alpha))**(1/3)
         rg_ = (1/4)*2.0**(2/3)*3.0**(1/3)*abs(z2_)**(1/3)/alpha**(2/3)
-        rgc_ = (_t4**(1/3) if (_t4 := (rg_*rg_*rg_) + (2/3)*abs(z1_)/(pi*alpha)) > 0 else _pow(_t4, (1/3)))
+        rgc_ = (_t70**(1/3) if (_t70 := (rg_*rg_*rg_) + (2/3)*abs(z1_)/(pi*alpha)) > 0 else _pow(_t70, (1/3)))
         _c26 = (alpha*alpha)
-        costn_ = rn_ + (_div((3/16)*abs((16/5)*_c26*((r_*r_*r_) - (rn_*rn_*rn_)) - z2_), (_c26*(rn_*rn_))) if (rn_ > 0.0) else inf) + abs(psi_ - pi*snear_) + abs(r_ - rn_)
+        costn_ = rn_ + (((3/16)*abs((16/5)*_c26*((r_*r_*r_) - (rn_*rn_*rn_)) - z2_)/_t71 if (_t71 := (_c26*(rn_*rn_))) else _div((3/16)*abs((16/5)*_c26*((r_*r_*r_) - (rn_*rn_*rn_)) - z2_), _t71)) if (rn_ > 0.0) else inf) + abs(psi_ - pi*snear_) + abs(r_ - rn_)
         _c27 = (alpha*alpha)
-        costc_ = rc_ + (_div((3/16)*abs((16/5)*_c27*((r_*r_*r_) - (rc_*rc_*rc_)) - z2_), (_c27*(rc_*rc_))) if (rc_ > 0.0) else inf) + abs(psi_ - pi*scon_) + abs(r_ - rc_)
+        costc_ = rc_ + (((3/16)*abs((16/5)*_c27*((r_*r_*r_) - (rc_*rc_*rc_)) - z2_)/_t72 if (_t72 := (_c27*(rc_*rc_))) else _div((3/16)*abs((16/5)*_c27*((r_*r_*r_) - (rc_*rc_*rc_)) - z2_), _t72)) if (rc_ > 0.0) else inf) + abs(psi_ - pi*scon_) + abs(r_ - rc_)
         _c28 = (alpha*alpha)
-        costg_ = (-r_ + 2.0*rgc_ + (_div((3/16)*abs((16/5)*_c28*((rg_*rg_*rg_) - (rgc_*rgc_*rgc_)) - z2_), (_c28*(rgc_*rgc_))) if (rgc_ > 0.0) else inf) + abs(psi_) + pi if (rg_ > (1000000001/1000000000)*r_) else inf)
-        choice_ = (m13 + (-1.0) if ((cyclen_ == m4) and (m13 > 1/2) and ((costg_ < 1.0e+300) or (m13 < 5/2))) else (2.0 if (costg_ < _fmin(costc_, costn_)) else (0.0 if (costc_ >= costn_) else 1.0)))
+        costg_ = (-r_ + 2.0*rgc_ + (((3/16)*abs((16/5)*_c28*((rg_*rg_*rg_) - (rgc_*rgc_*rgc_)) - z2_)/_t73 if (_t73 := (_c28*(rgc_*rgc_))) else _div((3/16)*abs((16/5)*_c28*((rg_*rg_*rg_) - (rgc_*rgc_*rgc_)) - z2_), _t73)) if (rgc_ > 0.0) else inf) + abs(psi_) + pi if (rg_ > (1000000001/1000000000)*r_) else inf)
+        choice_ = (m13 + (-1.0) if ((cyclen_ == m4) and (m13 > 1/2) and ((costg_ < 1.0e+300) or (m13 < 5/2))) else (2.0 if (costg_ < (_t74 if ((_t74 := costc_) < (_t75 := costn_) or _t74 != _t74) else _t75)) else (0.0 if (costc_ >= costn_) else 1.0)))
         _c29 = (1/2)*pi
         _c30 = abs(psi_)
         _c31 = -_c29 + _c30
-        costd_ = r_ + (_div((3/16)*abs(z2_), ((alpha*alpha)*(r_*r_))) if (r_ > 0.0) else inf) + (abs(_c29*d2_point - psi_) if (d2_point != 0.0) else (_c31 if (_c29 < _c30) else -_c31))
-        costgd_ = (-r_ + 2.0*rg_ + (_div((3/16)*abs(z2_), ((alpha*alpha)*(rg_*rg_))) if (rg_ > 0.0) else inf) + abs(psi_) + (1/2)*pi if (rg_ > (1000000001/1000000000)*r_) else inf)
+        costd_ = r_ + (((3/16)*abs(z2_)/_t76 if (_t76 := ((alpha*alpha)*(r_*r_))) else _div((3/16)*abs(z2_), _t76)) if (r_ > 0.0) else inf) + (abs(_c29*d2_point - psi_) if (d2_point != 0.0) else (_c31 if (_c29 < _c30) else -_c31))
+        costgd_ = (-r_ + 2.0*rg_ + (((3/16)*abs(z2_)/_t77 if (_t77 := ((alpha*alpha)*(rg_*rg_))) else _div((3/16)*abs(z2_), _t77)) if (rg_ > 0.0) else inf) + abs(psi_) + (1/2)*pi if (rg_ > (1000000001/1000000000)*r_) else inf)
         grow2_ = (m14 + (-1.0) if ((cyclen_ == m4) and (m14 > 1/2) and ((costgd_ < 1.0e+300) or (m14 < 3/2))) else (1.0 if (costd_ > costgd_) else 0.0))
         _c32 = 2.2204460492503131e-16*abs(xp1) + 2.2204460492503131e-16*abs(xp2)
         _c33 = alpha*r_
         phinum_ = _c32*(cos_phi_*cos_phi_)*r_ + _c32*abs((10/3)*_c33*(sin_phi_*sin_phi_*sin_phi_) - 6.0*_c33*sin_phi_ + cos_phi_*d_) + 2.2204460492503131e-16*(abs(xb3) + abs(xb1*xb2))*abs(cos_phi_)
         _c34 = (cos_phi_*cos_phi_)
-        phiden_ = 4.0*alpha*(r_*r_)*(_c34 + (2/3)*((_t5 := _c34 + (-1.0))*_t5))
-        epsphi_ = (ephi_ if (phinum_ <= ephi_*phiden_) else (9.9999999999999995e-7 if (phinum_ >= 9.9999999999999995e-7*phiden_) else _div(phinum_, phiden_)))
+        phiden_ = 4.0*alpha*(r_*r_)*(_c34 + (2/3)*((_t78 := _c34 + (-1.0))*_t78))
+        epsphi_ = (ephi_ if (phinum_ <= ephi_*phiden_) else (9.9999999999999995e-7 if (phinum_ >= 9.9999999999999995e-7*phiden_) else (phinum_/_t79 if (_t79 := phiden_) else _div(phinum_, _t79))))
         branch_ = (1.0 if (xb4 >= 0.0) else (-1.0))
         phifar_ = pi*branch_ - pi
         _c35 = alpha*(r_*r_*r_)
@@ -2324,7 +2340,7 @@ def crosschain_digital_step_gpi(x, m, t, alpha, dt, tol, u_max, u_min, theta, th
         _c45 = ((ez_ >= _c44) or (steer1_ > 1/2))
         _c46 = abs(z2_)
         _c47 = ((ez_ >= _c46) or (steer2_ > 1/2))
-        _c48 = (abs(xb3) <= (sqrt(_t6) if (_t6 := er_) >= 0 else nan)*(sqrt(_t7) if (_t7 := ez_) >= 0 else nan))
+        _c48 = (abs(xb3) <= (sqrt(_t80) if (_t80 := er_) >= 0 else nan)*(sqrt(_t81) if (_t81 := ez_) >= 0 else nan))
         _c49 = abs(psi_)
         _c50 = (epsphi_ >= _c49)
         _c51 = ((need1_ > 1/2) or ((ez_ < _c44) and (steer1_ < 1/2)))
@@ -2361,8 +2377,8 @@ def crosschain_digital_step_gpi(x, m, t, alpha, dt, tol, u_max, u_min, theta, th
         _c70 = 1.0/pi
         _c71 = 2.0*_c70*(2.0*ephi_*nsign_ + psi0_)
         _c72 = (1/2)*pi
-        ntarget_ = (branch_ if (nmode_ == 3.0) else ((_c72*(_floor(_c71) + 1.0) if (nsign_ > 0.0) else _c72*(_ceil(_c71) + (-1.0))) if (nmode_ == 5.0) else (((_t8**(1/3) if (_t8 := (2/3)*_c70*abs(xb4)/alpha + (3/16)*abs(xb5)/(alpha*alpha)) > 0 else _pow(_t8, (1/3))) if (mode_ == 6.0) else rg_) if ((nmode_ == 6.0) or (nmode_ == 7.0)) else 0.0)))
-        _c73 = _div(1.0, nsign_)
+        ntarget_ = (branch_ if (nmode_ == 3.0) else ((_c72*(_floor(_c71) + 1.0) if (nsign_ > 0.0) else _c72*(_ceil(_c71) + (-1.0))) if (nmode_ == 5.0) else (((_t82**(1/3) if (_t82 := (2/3)*_c70*abs(xb4)/alpha + (3/16)*abs(xb5)/(alpha*alpha)) > 0 else _pow(_t82, (1/3))) if (mode_ == 6.0) else rg_) if ((nmode_ == 6.0) or (nmode_ == 7.0)) else 0.0)))
+        _c73 = (1.0/_t83 if (_t83 := nsign_) else _div(1.0, _t83))
         _c74 = (r_*r_*r_)
         _c75 = _c74*alpha
         _c76 = (3/2)*_c75
@@ -2371,11 +2387,11 @@ def crosschain_digital_step_gpi(x, m, t, alpha, dt, tol, u_max, u_min, theta, th
         _c79 = _c77 + atan2(sin(_c78), -cos(_c78))
         _c80 = cos(_c79)
         _c81 = _c75*sin(_c79)
-        tau0_ = (abs(xb2) if (nmode_ == 1.0) else (abs(xb1) if (nmode_ == 2.0) else (_div(_c73*(-r_ + _fmax(0.0, _c74 + _div((2/3)*(-_c76*(_c79 - pi) - pi*_c76 - 1/3*(_c80*_c80*_c80)*_c81 - 1/6*_c80*_c81 + xb4), (pi*alpha*ntarget_)))**(1/3)), cos_phi_) if (nmode_ == 3.0) else (_div((3/16)*_c73*z2_, ((alpha*alpha)*(r_*r_))) if (nmode_ == 4.0) else (_div(nsign_*(ntarget_ - psi0_), kk_) if (nmode_ == 5.0) else (ntarget_ + xb1 if (nmode_ == 6.0) else (_div((ntarget_ - r_), abs(cos_phi_)) if (nmode_ == 7.0) else 0.0)))))))
+        tau0_ = (abs(xb2) if (nmode_ == 1.0) else (abs(xb1) if (nmode_ == 2.0) else ((_c73*(-r_ + (_t88 if ((_t88 := 0.0) > (_t89 := _c74 + ((2/3)*(-_c76*(_c79 - pi) - pi*_c76 - 1/3*(_c80*_c80*_c80)*_c81 - 1/6*_c80*_c81 + xb4)/_t87 if (_t87 := (pi*alpha*ntarget_)) else _div((2/3)*(-_c76*(_c79 - pi) - pi*_c76 - 1/3*(_c80*_c80*_c80)*_c81 - 1/6*_c80*_c81 + xb4), _t87))) or _t88 != _t88) else _t89)**(1/3))/_t90 if (_t90 := cos_phi_) else _div(_c73*(-r_ + (_t88 if ((_t88 := 0.0) > (_t89 := _c74 + ((2/3)*(-_c76*(_c79 - pi) - pi*_c76 - 1/3*(_c80*_c80*_c80)*_c81 - 1/6*_c80*_c81 + xb4)/_t87 if (_t87 := (pi*alpha*ntarget_)) else _div((2/3)*(-_c76*(_c79 - pi) - pi*_c76 - 1/3*(_c80*_c80*_c80)*_c81 - 1/6*_c80*_c81 + xb4), _t87))) or _t88 != _t88) else _t89)**(1/3)), _t90)) if (nmode_ == 3.0) else (((3/16)*_c73*z2_/_t86 if (_t86 := ((alpha*alpha)*(r_*r_))) else _div((3/16)*_c73*z2_, _t86)) if (nmode_ == 4.0) else ((nsign_*(ntarget_ - psi0_)/_t85 if (_t85 := kk_) else _div(nsign_*(ntarget_ - psi0_), _t85)) if (nmode_ == 5.0) else (ntarget_ + xb1 if (nmode_ == 6.0) else (((ntarget_ - r_)/_t84 if (_t84 := abs(cos_phi_)) else _div((ntarget_ - r_), _t84)) if (nmode_ == 7.0) else 0.0)))))))
         _c82 = (r_*r_)
-        nnoise_ = sighat_*(2.0 if (nmode_ == 3.0) else (_div((3.0*_c82 + 1.0), _fmax(floor_, (16/3)*_c82*(alpha*alpha))) if (nmode_ == 4.0) else (_div(1.0, (kk_*_fmax(floor_, r_))) if (nmode_ == 5.0) else 1.0)))
+        nnoise_ = sighat_*(2.0 if (nmode_ == 3.0) else (((3.0*_c82 + 1.0)/_t96 if (_t96 := (_t94 if ((_t94 := floor_) > (_t95 := (16/3)*_c82*(alpha*alpha)) or _t94 != _t94) else _t95)) else _div((3.0*_c82 + 1.0), _t96)) if (nmode_ == 4.0) else ((1.0/_t93 if (_t93 := (kk_*(_t91 if ((_t91 := floor_) > (_t92 := r_) or _t91 != _t91) else _t92))) else _div(1.0, _t93)) if (nmode_ == 5.0) else 1.0)))
         _c83 = abs(tau0_)
-        _c84 = _div(ez_, _fmax(_c83, floor_))
+        _c84 = (ez_/_t99 if (_t99 := (_t97 if ((_t97 := _c83) > (_t98 := floor_) or _t97 != _t97) else _t98)) else _div(ez_, _t99))
         _c85 = (r_*r_*r_)
         _c86 = pi*alpha
         _c87 = (3/2)*_c85
@@ -2384,23 +2400,23 @@ def crosschain_digital_step_gpi(x, m, t, alpha, dt, tol, u_max, u_min, theta, th
         _c90 = _c88 + atan2(sin(_c89), -cos(_c89))
         _c91 = cos(_c90)
         _c92 = _c85*alpha*sin(_c90)
-        narrive_ = _fmax(2.0*nnoise_, (floor_ if ((nmode_ == 1.0) or (nmode_ == 2.0)) else (_div(ez_, (_c84 + 9.0*_c86*((_t9 := _fmax(r_, _fmax(0.0, _c85 + _div((2/3)*(-_c86*_c87 - _c87*alpha*(_c90 - pi) - 1/3*(_c91*_c91*_c91)*_c92 - 1/6*_c91*_c92 + xb4), (pi*alpha*ntarget_)))**(1/3)))*_t9))) if (nmode_ == 3.0) else (_div(ez_, (_c84 + (32/3)*(alpha*alpha)*(r_*r_))) if (nmode_ == 4.0) else (_div(_fmax(1/8000, (1/8)*ephi_), kk_) if (nmode_ == 5.0) else (1/1000)*_c83 + floor_)))))
+        narrive_ = (_t116 if ((_t116 := 2.0*nnoise_) > (_t117 := (floor_ if ((nmode_ == 1.0) or (nmode_ == 2.0)) else ((ez_/_t115 if (_t115 := (_c84 + 9.0*_c86*((_t109 := (_t113 if ((_t113 := r_) > (_t114 := (_t111 if ((_t111 := 0.0) > (_t112 := _c85 + ((2/3)*(-_c86*_c87 - _c87*alpha*(_c90 - pi) - 1/3*(_c91*_c91*_c91)*_c92 - 1/6*_c91*_c92 + xb4)/_t110 if (_t110 := (pi*alpha*ntarget_)) else _div((2/3)*(-_c86*_c87 - _c87*alpha*(_c90 - pi) - 1/3*(_c91*_c91*_c91)*_c92 - 1/6*_c91*_c92 + xb4), _t110))) or _t111 != _t111) else _t112)**(1/3)) or _t113 != _t113) else _t114))*_t109))) else _div(ez_, _t115)) if (nmode_ == 3.0) else ((ez_/_t103 if (_t103 := (_c84 + (32/3)*(alpha*alpha)*(r_*r_))) else _div(ez_, _t103)) if (nmode_ == 4.0) else (((_t100 if ((_t100 := 1/8000) > (_t101 := (1/8)*ephi_) or _t100 != _t100) else _t101)/_t102 if (_t102 := kk_) else _div((_t100 if ((_t100 := 1/8000) > (_t101 := (1/8)*ephi_) or _t100 != _t100) else _t101), _t102)) if (nmode_ == 5.0) else (1/1000)*_c83 + floor_))))) or _t116 != _t116) else _t117)
         _c93 = (1/2)*(dt*dt)
         det1_ = -(sa1n_*sa1n_) + (_c93 + s111n_)*(_c93 + saa1n_)
         _c94 = (1/2)*(dt*dt)
-        g1h_ = _fmax(1/2, _fmin(2.0, _div((-sa1n_*sx1n_ + (_c94 + s111n_)*(_c94 + sxa1n_)), det1_)))
+        g1h_ = (_t121 if ((_t121 := 1/2) > (_t122 := (_t119 if ((_t119 := 2.0) < (_t120 := ((-sa1n_*sx1n_ + (_c94 + s111n_)*(_c94 + sxa1n_))/_t118 if (_t118 := det1_) else _div((-sa1n_*sx1n_ + (_c94 + s111n_)*(_c94 + sxa1n_)), _t118))) or _t119 != _t119) else _t120)) or _t121 != _t121) else _t122)
         _c95 = (1/2)*(dt*dt)
-        braw1_ = _div((-sa1n_*(_c95 + sxa1n_) + sx1n_*(_c95 + saa1n_)), det1_)
-        se1_ = (sqrt(_t10) if (_t10 := _div(m43*((1/2)*(dt*dt) + saa1n_), det1_)) >= 0 else nan)/sqrt(_fmax(1.0, m45))
-        b1h_ = (_fmax(-1/10, _fmin(1/10, braw1_)) if (abs(braw1_) > 4.0*se1_) else 0.0)
+        braw1_ = ((-sa1n_*(_c95 + sxa1n_) + sx1n_*(_c95 + saa1n_))/_t123 if (_t123 := det1_) else _div((-sa1n_*(_c95 + sxa1n_) + sx1n_*(_c95 + saa1n_)), _t123))
+        se1_ = (sqrt(_t125) if (_t125 := (m43*((1/2)*(dt*dt) + saa1n_)/_t124 if (_t124 := det1_) else _div(m43*((1/2)*(dt*dt) + saa1n_), _t124))) >= 0 else nan)/sqrt((_t126 if ((_t126 := 1.0) > (_t127 := m45) or _t126 != _t126) else _t127))
+        b1h_ = ((_t130 if ((_t130 := -1/10) > (_t131 := (_t128 if ((_t128 := 1/10) < (_t129 := braw1_) or _t128 != _t128) else _t129)) or _t130 != _t130) else _t131) if (abs(braw1_) > 4.0*se1_) else 0.0)
         _c96 = (1/2)*(dt*dt)
         det2_ = -(sa2n_*sa2n_) + (_c96 + s112n_)*(_c96 + saa2n_)
         _c97 = (1/2)*(dt*dt)
-        g2h_ = _fmax(1/2, _fmin(2.0, _div((-sa2n_*sx2n_ + (_c97 + s112n_)*(_c97 + sxa2n_)), det2_)))
+        g2h_ = (_t135 if ((_t135 := 1/2) > (_t136 := (_t133 if ((_t133 := 2.0) < (_t134 := ((-sa2n_*sx2n_ + (_c97 + s112n_)*(_c97 + sxa2n_))/_t132 if (_t132 := det2_) else _div((-sa2n_*sx2n_ + (_c97 + s112n_)*(_c97 + sxa2n_)), _t132))) or _t133 != _t133) else _t134)) or _t135 != _t135) else _t136)
         _c98 = (1/2)*(dt*dt)
-        braw2_ = _div((-sa2n_*(_c98 + sxa2n_) + sx2n_*(_c98 + saa2n_)), det2_)
-        se2_ = (sqrt(_t11) if (_t11 := _div(m44*((1/2)*(dt*dt) + saa2n_), det2_)) >= 0 else nan)/sqrt(_fmax(1.0, m45))
-        b2h_ = (_fmax(-1/10, _fmin(1/10, braw2_)) if (abs(braw2_) > 4.0*se2_) else 0.0)
+        braw2_ = ((-sa2n_*(_c98 + sxa2n_) + sx2n_*(_c98 + saa2n_))/_t137 if (_t137 := det2_) else _div((-sa2n_*(_c98 + sxa2n_) + sx2n_*(_c98 + saa2n_)), _t137))
+        se2_ = (sqrt(_t139) if (_t139 := (m44*((1/2)*(dt*dt) + saa2n_)/_t138 if (_t138 := det2_) else _div(m44*((1/2)*(dt*dt) + saa2n_), _t138))) >= 0 else nan)/sqrt((_t140 if ((_t140 := 1.0) > (_t141 := m45) or _t140 != _t140) else _t141))
+        b2h_ = ((_t144 if ((_t144 := -1/10) > (_t145 := (_t142 if ((_t142 := 1/10) < (_t143 := braw2_) or _t142 != _t142) else _t143)) or _t144 != _t144) else _t145) if (abs(braw2_) > 4.0*se2_) else 0.0)
     else:
         size_ = ez_ = need1_ = need2_ = steer1_ = steer2_ = choice_ = grow2_ = z1eff_ = nstall_ = npend_ = nstatus_ = nmode_ = psi0_ = nsign_ = ntarget_ = tau0_ = nnoise_ = narrive_ = g1h_ = b1h_ = g2h_ = b2h_ = 0.0
     ga1_ = (g1h_ if (over_ > 1/2) else m48 + 1.0)
@@ -2413,7 +2429,7 @@ def crosschain_digital_step_gpi(x, m, t, alpha, dt, tol, u_max, u_min, theta, th
     taua_ = (tau0_ if (over_ > 1/2) else tauc_)
     ka_ = (kk_ if (over_ > 1/2) else m11)
     arrivea_ = (narrive_ if (over_ > 1/2) else m19)
-    speeda_ = (_fmin(1.0, _div((1/2)*abs(tau0_), dt)) if (over_ > 1/2) else m6)
+    speeda_ = ((_t147 if ((_t147 := 1.0) < (_t148 := ((1/2)*abs(tau0_)/_t146 if (_t146 := dt) else _div((1/2)*abs(tau0_), _t146))) or _t147 != _t147) else _t148) if (over_ > 1/2) else m6)
     pseta_ = ((1/2)*pi*_floor(2.0*psi0_/pi + 1/2) if (over_ > 1/2) else m20)
     statuso_ = (m3 if (m3 > 1/2) else (1.0 if (done_b_ > 1/2) else (nstatus_ if (over_ > 1/2) else 0.0)))
     term_ = (1.0 if (statuso_ > 1/2) else 0.0)
@@ -2422,21 +2438,21 @@ def crosschain_digital_step_gpi(x, m, t, alpha, dt, tol, u_max, u_min, theta, th
     _c100 = 6.0*signa_
     _c101 = (2/3)*alpha
     ub2u_ = (-signa_ if (modea_ == 1.0) else (0.0 if (modea_ == 2.0) else (-_c101*(_c100*_c99*(sin_phi_*sin_phi_) - 3.0*_c99*signa_) if (modea_ == 5.0) else (0.0 if (modea_ == 6.0) else -_c101*(-_c100*sin_phi_ + 4.0*signa_*(sin_phi_*sin_phi_*sin_phi_))))))
-    umag_ = _fmax(_div(abs(cos_th_*ub2u_ + sin_th_*ub1u_), ga2_), _div(abs(cos_th_*ub1u_ - sin_th_*ub2u_), ga1_))
-    sig0_ = (_fmin(speeda_, _div(u_max, umag_)) if ((u_max > 0.0) and (umag_ > 0.0)) else speeda_)
-    sraw_ = _div(taua_, dt)
+    umag_ = (_t151 if ((_t151 := (abs(cos_th_*ub2u_ + sin_th_*ub1u_)/_t149 if (_t149 := ga2_) else _div(abs(cos_th_*ub2u_ + sin_th_*ub1u_), _t149))) > (_t152 := (abs(cos_th_*ub1u_ - sin_th_*ub2u_)/_t150 if (_t150 := ga1_) else _div(abs(cos_th_*ub1u_ - sin_th_*ub2u_), _t150))) or _t151 != _t151) else _t152)
+    sig0_ = ((_t154 if ((_t154 := speeda_) < (_t155 := (u_max/_t153 if (_t153 := umag_) else _div(u_max, _t153))) or _t154 != _t154) else _t155) if ((u_max > 0.0) and (umag_ > 0.0)) else speeda_)
+    sraw_ = (taua_/_t156 if (_t156 := dt) else _div(taua_, _t156))
     land_ = (1.0 if (abs(sraw_) <= (1000000001/1000000000)*sig0_) else 0.0)
-    sig1_ = _fmax(-sig0_, _fmin(sig0_, sraw_))
-    smin_ = (_fmin(sig0_, _div(u_min, umag_)) if ((u_min > 0.0) and (umag_ > 0.0)) else 0.0)
+    sig1_ = (_t159 if ((_t159 := -sig0_) > (_t160 := (_t157 if ((_t157 := sig0_) < (_t158 := sraw_) or _t157 != _t157) else _t158)) or _t159 != _t159) else _t160)
+    smin_ = ((_t162 if ((_t162 := sig0_) < (_t163 := (u_min/_t161 if (_t161 := umag_) else _div(u_min, _t161))) or _t162 != _t162) else _t163) if ((u_min > 0.0) and (umag_ > 0.0)) else 0.0)
     sig_ = (smin_*(1.0 if (sig1_ >= 0.0) else (-1.0)) if (smin_ > abs(sig1_)) else sig1_)
     dpsi_ = (dt*ka_*sig_*signa_ if (modea_ == 5.0) else 0.0)
     _c102 = phi_ - pseta_
     perr_ = (atan2(-sin(_c102), -cos(_c102)) if ((modea_ == 3.0) or (modea_ == 4.0) or (modea_ == 7.0)) else 0.0)
-    dband_ = _fmax(1/2000, _div(6.0*sighat_, _fmax(r_, tol)))
-    mu2h_ = -_fmax((-1.0), _fmin(1.0, _div(((1/2)*perr_ - 1/2*_fmax(-dband_, _fmin(dband_, perr_))), dt)))
+    dband_ = (_t167 if ((_t167 := 1/2000) > (_t168 := (6.0*sighat_/_t166 if (_t166 := (_t164 if ((_t164 := r_) > (_t165 := tol) or _t164 != _t164) else _t165)) else _div(6.0*sighat_, _t166))) or _t167 != _t167) else _t168)
+    mu2h_ = -(_t176 if ((_t176 := (-1.0)) > (_t177 := (_t174 if ((_t174 := 1.0) < (_t175 := (((1/2)*perr_ - 1/2*(_t171 if ((_t171 := -dband_) > (_t172 := (_t169 if ((_t169 := dband_) < (_t170 := perr_) or _t169 != _t169) else _t170)) or _t171 != _t171) else _t172))/_t173 if (_t173 := dt) else _div(((1/2)*perr_ - 1/2*(_t171 if ((_t171 := -dband_) > (_t172 := (_t169 if ((_t169 := dband_) < (_t170 := perr_) or _t169 != _t169) else _t170)) or _t171 != _t171) else _t172)), _t173))) or _t174 != _t174) else _t175)) or _t176 != _t176) else _t177)
     phim_ = phi_ + (1/2)*(dpsi_ if (modea_ == 5.0) else dt*mu2h_)
     _c103 = r_*sin(phim_)
-    ubf1_ = (-_c103*ka_*sig_*signa_ if (modea_ == 5.0) else (-_c103*mu2h_ + sig_*signa_*((_t12 := cos(phim_))*_t12) if ((modea_ == 3.0) or (modea_ == 4.0) or (modea_ == 7.0)) else sig_*ub1u_))
+    ubf1_ = (-_c103*ka_*sig_*signa_ if (modea_ == 5.0) else (-_c103*mu2h_ + sig_*signa_*((_t178 := cos(phim_))*_t178) if ((modea_ == 3.0) or (modea_ == 4.0) or (modea_ == 7.0)) else sig_*ub1u_))
     _c104 = sig_*signa_
     _c105 = ka_*r_
     _c106 = sin(phim_)
@@ -2447,30 +2463,46 @@ def crosschain_digital_step_gpi(x, m, t, alpha, dt, tol, u_max, u_min, theta, th
     ubf2_ = (-_c109*(-3.0*_c104*_c105 + _c105*_c107*_c108) if (modea_ == 5.0) else (-_c109*(4.0*_c104*(_c106*_c106*_c106) - _c106*_c108 + 6.0*_c107*_c110 - 3.0*_c110) if ((modea_ == 3.0) or (modea_ == 4.0) or (modea_ == 7.0)) else sig_*ub2u_))
     u1r_ = cos_th_*ubf1_ - sin_th_*ubf2_
     u2r_ = cos_th_*ubf2_ + sin_th_*ubf1_
-    lagr_ = (_div(lag*(1.0 - (exp(_t13) if (_t13 := _div(-dt, lag)) <= 709.0 else inf)), dt) if (lag > 0.0) else 0.0)
-    lage_ = ((exp(_t14) if (_t14 := _div(-dt, lag)) <= 709.0 else inf) if (lag > 0.0) else 0.0)
-    cmd1_ = _div((-lagr_*m46 + u1r_), (1.0 - lagr_))
-    snt1_ = _div((-ba1_ + cmd1_), ga1_)
-    cmd2_ = _div((-lagr_*m47 + u2r_), (1.0 - lagr_))
-    snt2_ = _div((-ba2_ + cmd2_), ga2_)
-    _c111 = _fmax(abs(snt1_), abs(snt2_))
-    clamp_ = (_fmin(1.0, _div(u_max, _c111)) if ((_c111 > u_max) and (u_max > 0.0)) else 1.0)
-    u1o_ = (0.0 if (term_ > 1/2) else clamp_*snt1_)
-    u2o_ = (0.0 if (term_ > 1/2) else clamp_*snt2_)
+    lagr_ = ((lag*(1.0 - (exp(_t179) if (_t179 := (-dt/_t180 if (_t180 := lag) else _div(-dt, _t180))) <= 709.0 else inf))/_t181 if (_t181 := dt) else _div(lag*(1.0 - (exp(_t179) if (_t179 := (-dt/_t180 if (_t180 := lag) else _div(-dt, _t180))) <= 709.0 else inf)), _t181)) if (lag > 0.0) else 0.0)
+    lage_ = ((exp(_t182) if (_t182 := (-dt/_t183 if (_t183 := lag) else _div(-dt, _t183))) <= 709.0 else inf) if (lag > 0.0) else 0.0)
+    cmd1_ = ((-lagr_*m46 + u1r_)/_t184 if (_t184 := (1.0 - lagr_)) else _div((-lagr_*m46 + u1r_), _t184))
+    snt1_ = ((-ba1_ + cmd1_)/_t185 if (_t185 := ga1_) else _div((-ba1_ + cmd1_), _t185))
+    cmd2_ = ((-lagr_*m47 + u2r_)/_t186 if (_t186 := (1.0 - lagr_)) else _div((-lagr_*m47 + u2r_), _t186))
+    snt2_ = ((-ba2_ + cmd2_)/_t187 if (_t187 := ga2_) else _div((-ba2_ + cmd2_), _t187))
+    _c111 = (_t188 if ((_t188 := abs(snt1_)) > (_t189 := abs(snt2_)) or _t188 != _t188) else _t189)
+    clamp_ = ((_t191 if ((_t191 := 1.0) < (_t192 := (u_max/_t190 if (_t190 := _c111) else _div(u_max, _t190))) or _t191 != _t191) else _t192) if ((_c111 > u_max) and (u_max > 0.0)) else 1.0)
+    _c112 = lagr_*m47
+    _c113 = lagr_ + (-1.0)
+    _c114 = ba2_ + clamp_*ga2_*snt2_
+    _c115 = _c112 - _c113*_c114
+    _c116 = lagr_*m46
+    _c117 = ba1_ + clamp_*ga1_*snt1_
+    _c118 = -_c113*_c117 + _c116
+    _c119 = -_c113
+    _c120 = _c112 + _c114*_c119
+    _c121 = _c116 + _c117*_c119
+    _c122 = (m21*m21*m21)
+    _c123 = xp1*xp2
+    _c124 = dt*(_c115*(xp1*xp1) - _c118*(_c123 + xp3)) + xp4
+    _c125 = dt*(-_c115*(_c123 - xp3) + _c118*(xp2*xp2)) - xp5
+    leave_ = (1.0 if ((started_b_ == 1.0) and (term_ <= 1/2) and ((_c122 < (1/4096)*abs(_c124*sin_th_ + _c125*cos_th_)) or (_c122 < (1/4096)*abs(_c124*cos_th_ - _c125*sin_th_)) or ((m21*m21) < (1/256)*abs(dt*(_c120*xp1 - _c121*xp2) + xp3)) or (m21 < (1/16)*abs(cos_th_*(_c121*dt + xp1) + sin_th_*(_c120*dt + xp2))) or (m21 < (1/16)*abs(cos_th_*(_c115*dt + xp2) - sin_th_*(_c118*dt + xp1))))) else 0.0)
+    u1o_ = (0.0 if ((leave_ > 1/2) or (term_ > 1/2)) else clamp_*snt1_)
+    u2o_ = (0.0 if ((leave_ > 1/2) or (term_ > 1/2)) else clamp_*snt2_)
     cout1_ = ba1_ + ga1_*u1o_
     cout2_ = ba2_ + ga2_*u2o_
-    modeo_ = (0.0 if (term_ > 1/2) else modea_)
-    _c112 = (over_ > 1/2)
-    _c113 = (started_b_ == 0.0)
-    _c114 = (_c113 or (cycend_ > 1/2))
-    _c115 = (over_ <= 1/2)
-    _c116 = (steer1_ > 1/2)
-    _c117 = (nmode_ == 7.0)
-    _c118 = (cyclen_ != m4)
-    _c119 = ((need1_ < 1/2) and (_c116 or (ez_ >= abs(z1eff_))))
-    _c120 = (steer2_ > 1/2)
-    _c121 = 1.0 - lagr_
-    return (u1o_, u2o_, 1.0, th_, modeo_, statuso_, cyclen_, targeta_, speeda_, signa_, dpsi_ + (psi0_ if _c112 else psiu_), m9 + (1.0 if ((started_b_ == 1.0) and (m2 != modeo_)) else 0.0), (size_ if _c114 else m10), ka_, rmaxn_, (m13 if _c115 else ((-1.0) if _c116 else (0.0 if (_c117 or _c118 or _c119 or (nmode_ == 3.0)) else choice_ + 1.0))), (m14 if _c115 else ((-1.0) if _c120 else (0.0 if (_c117 or _c118 or (not _c119) or (nmode_ == 4.0) or ((need2_ < 1/2) and (_c120 or (ez_ >= abs(z2_))))) else grow2_ + 1.0))), dt*abs(sig_) + (0.0 if _c112 else m15), (tau0_ if _c112 else m16), (0.0 if _c112 else m17) + 1.0, land_ + (0.0 if _c112 else m18), arrivea_, pseta_, (size_ if _c113 else m21), (nstall_ if _c112 else m22), m23 + (1.0 if _c112 else 0.0), _div((_c121*cout1_ - ba1_ + lagr_*m46), ga1_), _div((_c121*cout2_ - ba2_ + lagr_*m47), ga2_), m24, m25, m26, m27, t, x1, x2, saa1n_, sa1n_, s111n_, sxa1n_, sx1n_, saa2n_, sa2n_, s112n_, sxa2n_, sx2n_, see1n_, see2n_, nsamp_, cout1_ + lage_*(-cout1_ + m46), cout2_ + lage_*(-cout2_ + m47), ga1_ + (-1.0), ba1_, ga2_ + (-1.0), ba2_, (0.0 if _c114 else (1.0 if (not ((modea_ == 1.0) or (modea_ == 2.0))) else m52)), (npend_ if _c112 else m53), m54 + (1.0 if (_c112 and (npend_ > 1/2)) else 0.0), (nnoise_ if _c112 else m55), e1n_, e2n_, nc0_, nc1_, (0.0 if (_c112 and (stop_ <= 1/2)) else (m60 + 1.0 if _c112 else m60)))
+    modeo_ = (0.0 if ((leave_ > 1/2) or (term_ > 1/2)) else modea_)
+    statusf_ = (3.0 if (leave_ > 1/2) else statuso_)
+    _c126 = (over_ > 1/2)
+    _c127 = (started_b_ == 0.0)
+    _c128 = (_c127 or (cycend_ > 1/2))
+    _c129 = (over_ <= 1/2)
+    _c130 = (steer1_ > 1/2)
+    _c131 = (nmode_ == 7.0)
+    _c132 = (cyclen_ != m4)
+    _c133 = ((need1_ < 1/2) and (_c130 or (ez_ >= abs(z1eff_))))
+    _c134 = (steer2_ > 1/2)
+    _c135 = 1.0 - lagr_
+    return (u1o_, u2o_, 1.0, th_, modeo_, statusf_, cyclen_, targeta_, speeda_, signa_, dpsi_ + (psi0_ if _c126 else psiu_), m9 + (1.0 if ((m2 != modeo_) and (started_b_ != 0.0)) else 0.0), (size_ if _c128 else m10), ka_, rmaxn_, (m13 if _c129 else ((-1.0) if _c130 else (0.0 if (_c131 or _c132 or _c133 or (nmode_ == 3.0)) else choice_ + 1.0))), (m14 if _c129 else ((-1.0) if _c134 else (0.0 if (_c131 or _c132 or (not _c133) or (nmode_ == 4.0) or ((need2_ < 1/2) and (_c134 or (ez_ >= abs(z2_))))) else grow2_ + 1.0))), dt*abs(sig_) + (0.0 if _c126 else m15), (tau0_ if _c126 else m16), (0.0 if _c126 else m17) + 1.0, land_ + (0.0 if _c126 else m18), arrivea_, pseta_, (size_ if _c127 else m21), (nstall_ if _c126 else m22), m23 + (1.0 if _c126 else 0.0), ((_c135*cout1_ - ba1_ + lagr_*m46)/_t193 if (_t193 := ga1_) else _div((_c135*cout1_ - ba1_ + lagr_*m46), _t193)), ((_c135*cout2_ - ba2_ + lagr_*m47)/_t194 if (_t194 := ga2_) else _div((_c135*cout2_ - ba2_ + lagr_*m47), _t194)), m24, m25, m26, m27, t, x1, x2, saa1n_, sa1n_, s111n_, sxa1n_, sx1n_, saa2n_, sa2n_, s112n_, sxa2n_, sx2n_, see1n_, see2n_, nsamp_, cout1_ + lage_*(-cout1_ + m46), cout2_ + lage_*(-cout2_ + m47), ga1_ + (-1.0), ba1_, ga2_ + (-1.0), ba2_, (0.0 if _c128 else (1.0 if (not ((modea_ == 1.0) or (modea_ == 2.0))) else m52)), (npend_ if _c126 else m53), m54 + (1.0 if (_c126 and (npend_ > 1/2)) else 0.0), (nnoise_ if _c126 else m55), e1n_, e2n_, nc0_, nc1_, (0.0 if (_c126 and (stop_ <= 1/2)) else (m60 + 1.0 if _c126 else m60)))
 
 
 def crosschain_travel_norm(phi, r, alpha):

@@ -101,7 +101,7 @@ def test_step_and_call_take_the_same_time_stamps():
 
 
 def test_machine_arguments_are_value_errors_naming_them():
-    with pytest.raises(ValueError, match="dt: must be <= 0.2"):
+    with pytest.raises(ValueError, match=r"dt: must be <= 0\.2"):
         DigitalController(DT_MAX * 1.5)
     with pytest.raises(ValueError, match="dt"):
         DigitalController(10.0)
@@ -181,7 +181,7 @@ def test_the_c_controller_is_safe_with_many_instances_and_threads():
                     us[i].append(u)
                     xs[i] = hold_flow(xs[i], u, 1e-2)
             results.update({i: np.array(us[i]) for i in ids})
-        except BaseException as exc:  # noqa: BLE001 - reported below, with the thread's failure
+        except BaseException as exc:
             errors.append(exc)
 
     threads = [threading.Thread(target=worker, args=(list(range(3 * k, 3 * k + 3)),)) for k in range(8)]

@@ -153,9 +153,20 @@ def test_emitter_refuses_undeclared_symbols_and_unknown_functions():
         scalar_source(Spec("f", [arg], [x + k], (), "f", "out"))
     with pytest.raises(ValueError, match="undeclared symbols y"):
         scalar_source(Spec("f", [arg], [x], (), "f", "out", steps=[(k, x * y)]))
-    for fn in (sp.gamma, sp.exp, sp.log):  # not translated with NumPy's semantics: refused
+    for fn in (sp.gamma, sp.log):  # not translated with NumPy's semantics: refused
         with pytest.raises(ValueError, match=f"no scalar translation for {fn.__name__}"):
             scalar_source(Spec("f", [arg], [x + fn(x)], (), "f", "out"))
+
+
+def test_exp_has_numpys_semantics_beyond_the_float_range():
+    """exp is printed inline (the digital step's actuator lag): inf where math.exp would raise."""
+    import math
+
+    x = sp.Symbol("x", real=True)
+    src, imports = scalar_source(Spec("f", [Arg("x", (x,), "the input", vector=False)], [sp.exp(x)], (), "f", "out"))
+    ns: dict = {}
+    exec(f"from math import {', '.join(imports)}\n" + src, ns)
+    assert ns["f"](800.0) == math.inf and ns["f"](1.0) == math.exp(1.0) and ns["f"](-800.0) == 0.0
 
 
 def test_every_generated_function_documents_its_arguments_in_order():

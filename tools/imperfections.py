@@ -33,6 +33,8 @@ from tools.imperfect import Imperfection, run, states  # noqa: E402
 
 DTS = (5e-2, 1e-2, 1e-3)
 MARK_BEGIN, MARK_END = "<!-- machine-table: begin -->", "<!-- machine-table: end -->"
+LAW_BEGIN, LAW_END = "<!-- reach-time-law: begin -->", "<!-- reach-time-law: end -->"
+LAW_DTS = (1e-3, 1e-2, 2e-2, 5e-2, 1e-1, 2e-1)
 BUDGET_FACTOR, BUDGET_SAMPLES = 5.0, 100  # t_max = 5 x nominal + 100 dt
 
 
@@ -89,13 +91,50 @@ def sweep(dts, n_box: int = 11, jobs: int = 2) -> list[dict]:
     sts = states(n_box)
     pool = multiprocessing.get_context("spawn").Pool(jobs) if jobs > 1 else None
     mapper = pool.map if pool else map
-    nominal = {(dt, i): t for dt, i, t in mapper(_nominal, [(dt, i, x0) for dt in dts for i, (_, x0) in enumerate(sts)])}
+    jobs_nominal = [(dt, i, x0) for dt in dts for i, (_, x0) in enumerate(sts)]
+    nominal = {(dt, i): t for dt, i, t in mapper(_nominal, jobs_nominal)}
     grid = [(dt, label, imp, kw, i, name, x0, nominal[dt, i])
             for dt in dts for label, imp, kw in rows(dt) for i, (name, x0) in enumerate(sts)]
     out = list(mapper(_job, grid))
     if pool:
         pool.close()
     return out
+
+
+def _law_job(job):
+    dt, i, x0 = job
+    return dt, i, run(x0, Imperfection(), dt=dt, t_max=4000.0).t_end
+
+
+def reach_law(n_box: int = 11, jobs: int = 2) -> dict:
+    """The perfect loop's reach time against dt on the 14 states, and the event-driven reach time T_hybrid."""
+    from tools.digital_study import hybrid_times
+
+    sts = states(n_box)
+    th = hybrid_times([x for _, x in sts], alpha=1.0, gamma=math.pi)
+    pool = multiprocessing.get_context("spawn").Pool(jobs) if jobs > 1 else None
+    res = list((pool.map if pool else map)(_law_job, [(dt, i, x0) for dt in LAW_DTS for i, (_, x0) in enumerate(sts)]))
+    if pool:
+        pool.close()
+    t = {(dt, i): v for dt, i, v in res}
+    return {"dts": list(LAW_DTS), "t_hybrid": [float(v) for v in th],
+            "t_done": {f"{dt:g}": [t[dt, i] for i in range(len(sts))] for dt in LAW_DTS}}
+
+
+def law_table(law: dict) -> str:
+    """Per dt: the largest (t_done - T_hybrid) / dt over the states, and t_done's range."""
+    th = law["t_hybrid"]
+    lines = ["| dt | reach time on the perfect loop (min / max over the 14 states) | max (t_done - T_hybrid) / dt |",
+             "|---|---|---|"]
+    worst = 0.0
+    for dt in law["dts"]:
+        td = law["t_done"][f"{dt:g}"]
+        c = max((a - b) / dt for a, b in zip(td, th, strict=True))
+        worst = max(worst, c) if dt >= 2e-2 else worst
+        lines.append(f"| {dt:g} | {min(td):.2f} / {max(td):.2f} s | {c:.0f} |")
+    lines.append("")
+    lines.append(f"For dt >= 0.02 s every state is done within T_hybrid + {math.ceil(worst / 10) * 10:.0f} dt.")
+    return "\n".join(lines)
 
 
 def summarize(runs: list[dict]) -> list[dict]:
@@ -125,7 +164,8 @@ STATUS_NAMES = {"0": "running", "1": "reached", "2": "stalled", "3": "diverging"
 
 def table(lines: list[dict]) -> str:
     head = ("| imperfection (controller told) | dt | done to 1e-6 | t / nominal (max) | cycles (max) "
-            "| ultimate max\\|x_i\\| / \\|x\\|hom (worst not done) | sup \\|x\\|hom / \\|x0\\|hom | how the runs ended |\n"
+            "| ultimate max\\|x_i\\| / \\|x\\|hom (worst not done) "
+            "| sup \\|x\\|hom / \\|x0\\|hom | how the runs ended |\n"
             "|---|---|---|---|---|---|---|---|")
     out = [head]
     for r in lines:
@@ -164,13 +204,13 @@ def figure(lines: list[dict], path: Path) -> None:
     fig.savefig(path, dpi=110)
 
 
-def write_doc(doc: Path, text: str) -> None:
+def write_doc(doc: Path, text: str, begin: str = MARK_BEGIN, end: str = MARK_END) -> None:
     src = doc.read_text()
-    if MARK_BEGIN not in src or MARK_END not in src:
-        raise SystemExit(f"{doc}: markers {MARK_BEGIN} / {MARK_END} not found")
-    pre, rest = src.split(MARK_BEGIN, 1)
-    _, post = rest.split(MARK_END, 1)
-    doc.write_text(f"{pre}{MARK_BEGIN}\n{text}\n{MARK_END}{post}")
+    if begin not in src or end not in src:
+        raise SystemExit(f"{doc}: markers {begin} / {end} not found")
+    pre, rest = src.split(begin, 1)
+    _, post = rest.split(end, 1)
+    doc.write_text(f"{pre}{begin}\n{text}\n{end}{post}")
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -192,19 +232,25 @@ def main(argv: list[str] | None = None) -> int:
         print("imperfections: --jobs must be >= 1 and every dt in (0, 0.2]", file=sys.stderr)
         return 2
     if a.from_json:
-        runs = json.loads(a.from_json.read_text())["runs"]
+        saved = json.loads(a.from_json.read_text())
+        runs, law = saved["runs"], saved.get("law")
     else:
         runs = sweep([1e-2] if a.quick else dts, n_box=3 if a.quick else 11, jobs=a.jobs)
+        law = None if a.quick else reach_law(jobs=a.jobs)
     lines = summarize(runs)
     text = table(lines)
     print(text)
+    if law:
+        print(law_table(law))
     if a.doc:
         write_doc(a.doc, text)
+        if law:
+            write_doc(a.doc, law_table(law), LAW_BEGIN, LAW_END)
     if a.fig:
         figure(lines, a.fig)
     if a.json and not a.from_json:
         a.json.parent.mkdir(parents=True, exist_ok=True)
-        a.json.write_text(json.dumps({"lines": lines, "runs": runs}, indent=1))
+        a.json.write_text(json.dumps({"lines": lines, "runs": runs, "law": law}, indent=1))
     return 0
 
 

@@ -127,7 +127,8 @@ class DigitalController:
 
     def __init__(self, dt: float, *, alpha: float = 1.0, gamma: float = math.pi, tol: float = 1e-6,
                  u_max: float | None = None, u_min: float | None = None, delay: int = 0,
-                 lag: float | None = None, theta: float | None = None, direction: int = 0, d2_point: int = 0, design=None) -> None:
+                 lag: float | None = None, theta: float | None = None, direction: int = 0, d2_point: int = 0,
+                 design=None) -> None:
         # one Design (crosschain.Design) carries alpha, gamma, theta and the plan, validated there
         self.design = design_from(design, alpha=alpha, gamma=gamma, theta=theta, direction=direction,
                                   d2_point=d2_point)

@@ -62,7 +62,8 @@ def emit(out: Path, specs: Sequence[Spec], *, memory: Sequence[str], status: Seq
     specs (crosschain_digital_step_g0, then _gpi); memory names the fields of the memory vector, status
     the rows (value, name, meaning) of the status table, dt_max the largest sample time served."""
     enum = "enum {\n" + "".join(f"    CROSSCHAIN_MEM_{name.upper()} = {i},\n" for i, name in enumerate(memory)) + "};\n"
-    senum = "enum {\n" + "".join(f"    CROSSCHAIN_STATUS_{name} = {v},  /* {text} */\n" for v, name, text in status) + "};\n"
+    senum = ("enum {\n" + "".join(f"    CROSSCHAIN_STATUS_{name} = {v},  /* {text} */\n" for v, name, text in status)
+             + "};\n")
     names = [a.name for a in specs[0].args if not a.vector]
     if set(names) != {"t", *INIT_PAR, *MACHINE_PAR}:
         raise ValueError(f"the digital step's scalar arguments {names} are not the struct's (t, {', '.join(INIT_PAR)}, "

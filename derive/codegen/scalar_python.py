@@ -44,6 +44,7 @@ from sympy.printing.pycode import PythonCodePrinter
 from derive.codegen.printing import (
     Folds,
     emitter_path,
+    fold,
     header,
     lazy_blocks,
     pieces,
@@ -126,10 +127,24 @@ class ScalarPrinter(Folds, PythonCodePrinter):
         return "False"
 
     # guarded arithmetic ------------------------------------------------------------------
+    # (inline where the operands allow: a call of a Python helper costs ~60 ns, which in the digital
+    # step's ~100 divisions and bounds of a sample is most of its time; the helpers keep the cases
+    # that differ from plain floats)
     def _div(self, num: str, den_expr: sp.Expr, den: str) -> str:
         if _nonzero(den_expr):
             return f"{num}/{den}"
-        return f"_div({num}, {den})"
+        t = self._tmp()  # a non-zero (or nan) denominator divides as NumPy does; 0 goes to _div
+        return f"({num}/{t} if ({t} := {den}) else _div({num}, {t}))"
+
+    def fold_call(self, expr) -> str:
+        # numpy.minimum / maximum inline: nan if either is nan, the second argument on ties (as _fmin, _fmax)
+        op = {"Min": "<", "Max": ">"}[type(expr).__name__]
+
+        def pair(a: str, b: str) -> str:
+            ta, tb = self._tmp(), self._tmp()
+            return f"({ta} if (({ta} := {a}) {op} ({tb} := {b}) or {ta} != {ta}) else {tb})"
+
+        return fold(pair, [self._print(a) for a in expr.args])
 
     def _print_Mul(self, expr):
         # sympy.printing.codeprinter.CodePrinter._print_Mul (what the NumPy printer uses), with

@@ -9,7 +9,8 @@
  * Each line of the closed loop is "k u1 u2 mode x1 ... x5" (x: the state measured at sample k)
  * with 17 significant digits: tests/test_digital.py feeds the same states to the Python
  * controller and compares the u sequences; the last line is
- * "done t max|x_i| mode_changes". Exit status 0 when max|x_i| <= 1e-6 was reached.
+ * "done t max|x_i| mode_changes". Exit status 0 when the controller reached max|x_i| <= 1e-6
+ * (crosschain_digital_reached) and the state is there; 1 when it ended otherwise (its status says why).
  */
 #include <math.h>
 #include <stdio.h>
@@ -78,7 +79,7 @@ int main(int argc, char **argv) {
         if (crosschain_digital_step(&c, x, u)) return 1;
         if (crosschain_digital_done(&c)) {
             printf("done %.17g %.17g %d\n", k * dt, max_abs(x), (int)c.m[CROSSCHAIN_MEM_N_CHANGES]);
-            return max_abs(x) <= 1e-6 ? 0 : 1;
+            return crosschain_digital_reached(&c) && max_abs(x) <= 1e-6 ? 0 : 1;
         }
         printf("%ld %.17g %.17g %d %.17g %.17g %.17g %.17g %.17g\n", k, u[0], u[1], crosschain_digital_mode(&c),
                x[0], x[1], x[2], x[3], x[4]);
