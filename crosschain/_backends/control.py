@@ -88,7 +88,9 @@ def as_nlsys(ctrl: Any, *, name: str = "ctrl") -> Any:
 
     def stepped(m, x):
         # python-control asks for the output (several times) and the update at the same
-        # (memory, x): evaluate the step once per distinct pair
+        # (memory, x): evaluate the step once per distinct pair. Its clock is the fixed dt of a
+        # discrete system, which is the controller's own without time stamps (and ctrl's delay, lag
+        # and u_min come with ctrl.step)
         m = np.asarray(m, dtype=float)
         x = np.asarray(x, dtype=float)
         key = (m.tobytes(), x.tobytes())
