@@ -22,9 +22,9 @@ PLAN_COST_NAMES = ('cost_near', 'cost_consistent', 'cost_grow', 'choice', 'r_nea
 # order of the outputs of crosschain_step_g0 / _gpi
 STEP_OUTPUTS = ('case', 'mode', 'mu1', 'mu2', 'u1', 'u2', 'psi', 'r', 'd', 'z1', 'z2', 'branch', 'r_target', 'tau', 'x1_end', 'x2_end', 'x3_end', 'x4_end', 'x5_end', 'u_peak')
 # order of the outputs of crosschain_digital_step_*
-DIGITAL_OUTPUTS = ('u1', 'u2', 'm_started', 'm_theta', 'm_mode', 'm_status', 'm_cycle', 'm_target', 'm_speed', 'm_sign', 'm_psi_prev', 'm_n_changes', 'm_size_cycle', 'm_k', 'm_r_max', 'm_plan_end', 'm_plan_d2', 'm_cmd', 'm_tau0', 'm_n_phase', 'm_n_land', 'm_arrive', 'm_psi_set', 'm_size0', 'm_stall', 'm_n_phases', 'm_q1_u1', 'm_q1_u2', 'm_q2_u1', 'm_q2_u2', 'm_q3_u1', 'm_q3_u2', 'm_t_prev', 'm_x1_prev', 'm_x2_prev', 'm_saa1', 'm_sa1', 'm_s111', 'm_sxa1', 'm_sx1', 'm_saa2', 'm_sa2', 'm_s112', 'm_sxa2', 'm_sx2', 'm_see1', 'm_see2', 'm_n_samp', 'm_ua1', 'm_ua2', 'm_dg1', 'm_b1', 'm_dg2', 'm_b2', 'm_looped', 'm_pending', 'm_n_finish', 'm_noise_tau', 'm_e1_prev', 'm_e2_prev', 'm_noise_c0', 'm_noise_c1', 'm_n_stop')
+DIGITAL_OUTPUTS = ('u1', 'u2', 'm_started', 'm_theta', 'm_mode', 'm_status', 'm_cycle', 'm_target', 'm_speed', 'm_sign', 'm_psi_prev', 'm_n_changes', 'm_size_cycle', 'm_k', 'm_r_max', 'm_plan_end', 'm_plan_d2', 'm_cmd', 'm_tau0', 'm_n_phase', 'm_n_land', 'm_arrive', 'm_psi_set', 'm_size0', 'm_stall', 'm_n_phases', 'm_q1_u1', 'm_q1_u2', 'm_q2_u1', 'm_q2_u2', 'm_q3_u1', 'm_q3_u2', 'm_t_prev', 'm_x1_prev', 'm_x2_prev', 'm_saa1', 'm_sa1', 'm_s111', 'm_sxa1', 'm_sx1', 'm_saa2', 'm_sa2', 'm_s112', 'm_sxa2', 'm_sx2', 'm_sxx1', 'm_sxx2', 'm_n_samp', 'm_ua1', 'm_ua2', 'm_dg1', 'm_b1', 'm_dg2', 'm_b2', 'm_looped', 'm_pending', 'm_n_finish', 'm_noise_tau', 'm_e1_prev', 'm_e2_prev', 'm_noise_c0', 'm_noise_c1', 'm_n_stop')
 # fields of the digital controller's memory vector
-DIGITAL_MEMORY = ('started', 'theta', 'mode', 'status', 'cycle', 'target', 'speed', 'sign', 'psi_prev', 'n_changes', 'size_cycle', 'k', 'r_max', 'plan_end', 'plan_d2', 'cmd', 'tau0', 'n_phase', 'n_land', 'arrive', 'psi_set', 'size0', 'stall', 'n_phases', 'q1_u1', 'q1_u2', 'q2_u1', 'q2_u2', 'q3_u1', 'q3_u2', 't_prev', 'x1_prev', 'x2_prev', 'saa1', 'sa1', 's111', 'sxa1', 'sx1', 'saa2', 'sa2', 's112', 'sxa2', 'sx2', 'see1', 'see2', 'n_samp', 'ua1', 'ua2', 'dg1', 'b1', 'dg2', 'b2', 'looped', 'pending', 'n_finish', 'noise_tau', 'e1_prev', 'e2_prev', 'noise_c0', 'noise_c1', 'n_stop')
+DIGITAL_MEMORY = ('started', 'theta', 'mode', 'status', 'cycle', 'target', 'speed', 'sign', 'psi_prev', 'n_changes', 'size_cycle', 'k', 'r_max', 'plan_end', 'plan_d2', 'cmd', 'tau0', 'n_phase', 'n_land', 'arrive', 'psi_set', 'size0', 'stall', 'n_phases', 'q1_u1', 'q1_u2', 'q2_u1', 'q2_u2', 'q3_u1', 'q3_u2', 't_prev', 'x1_prev', 'x2_prev', 'saa1', 'sa1', 's111', 'sxa1', 'sx1', 'saa2', 'sa2', 's112', 'sxa2', 'sx2', 'sxx1', 'sxx2', 'n_samp', 'ua1', 'ua2', 'dg1', 'b1', 'dg2', 'b2', 'looped', 'pending', 'n_finish', 'noise_tau', 'e1_prev', 'e2_prev', 'noise_c0', 'noise_c1', 'n_stop')
 # exponents (of phi, cos phi, sin phi) of the monomial of each column of crosschain_loop_coeffs_g0 / _gpi
 LOOP_MONOMIALS = ((0, 0, 0), (0, 0, 1), (0, 0, 2), (0, 0, 3), (0, 1, 0), (0, 1, 1), (0, 3, 0), (0, 3, 1), (0, 5, 0), (1, 0, 0))
 
@@ -2013,7 +2013,7 @@ def crosschain_digital_step_g0(x, m, t, alpha, dt, tol, u_max, u_min, theta, the
     x : array_like, shape (..., 5)
         measured state (x1, ..., x5) of (1)
     m : array_like, shape (..., 61)
-        controller memory (started, theta, mode, status, cycle, target, speed, sign, psi_prev, n_changes, size_cycle, k, r_max, plan_end, plan_d2, cmd, tau0, n_phase, n_land, arrive, psi_set, size0, stall, n_phases, q1_u1, q1_u2, q2_u1, q2_u2, q3_u1, q3_u2, t_prev, x1_prev, x2_prev, saa1, sa1, s111, sxa1, sx1, saa2, sa2, s112, sxa2, sx2, see1, see2, n_samp, ua1, ua2, dg1, b1, dg2, b2, looped, pending, n_finish, noise_tau, e1_prev, e2_prev, noise_c0, noise_c1, n_stop); all zeros = not started
+        controller memory (started, theta, mode, status, cycle, target, speed, sign, psi_prev, n_changes, size_cycle, k, r_max, plan_end, plan_d2, cmd, tau0, n_phase, n_land, arrive, psi_set, size0, stall, n_phases, q1_u1, q1_u2, q2_u1, q2_u2, q3_u1, q3_u2, t_prev, x1_prev, x2_prev, saa1, sa1, s111, sxa1, sx1, saa2, sa2, s112, sxa2, sx2, sxx1, sxx2, n_samp, ua1, ua2, dg1, b1, dg2, b2, looped, pending, n_finish, noise_tau, e1_prev, e2_prev, noise_c0, noise_c1, n_stop); all zeros = not started
     t : float or array_like, broadcast against the batch
         time stamp of the measurement (s); without one, t_prev + dt
     alpha : float or array_like, broadcast against the batch
@@ -2042,7 +2042,7 @@ def crosschain_digital_step_g0(x, m, t, alpha, dt, tol, u_max, u_min, theta, the
     Returns
     -------
     numpy.ndarray, shape (..., 63)
-        (u1, u2, m_started, m_theta, m_mode, m_status, m_cycle, m_target, m_speed, m_sign, m_psi_prev, m_n_changes, m_size_cycle, m_k, m_r_max, m_plan_end, m_plan_d2, m_cmd, m_tau0, m_n_phase, m_n_land, m_arrive, m_psi_set, m_size0, m_stall, m_n_phases, m_q1_u1, m_q1_u2, m_q2_u1, m_q2_u2, m_q3_u1, m_q3_u2, m_t_prev, m_x1_prev, m_x2_prev, m_saa1, m_sa1, m_s111, m_sxa1, m_sx1, m_saa2, m_sa2, m_s112, m_sxa2, m_sx2, m_see1, m_see2, m_n_samp, m_ua1, m_ua2, m_dg1, m_b1, m_dg2, m_b2, m_looped, m_pending, m_n_finish, m_noise_tau, m_e1_prev, m_e2_prev, m_noise_c0, m_noise_c1, m_n_stop)
+        (u1, u2, m_started, m_theta, m_mode, m_status, m_cycle, m_target, m_speed, m_sign, m_psi_prev, m_n_changes, m_size_cycle, m_k, m_r_max, m_plan_end, m_plan_d2, m_cmd, m_tau0, m_n_phase, m_n_land, m_arrive, m_psi_set, m_size0, m_stall, m_n_phases, m_q1_u1, m_q1_u2, m_q2_u1, m_q2_u2, m_q3_u1, m_q3_u2, m_t_prev, m_x1_prev, m_x2_prev, m_saa1, m_sa1, m_s111, m_sxa1, m_sx1, m_saa2, m_sa2, m_s112, m_sxa2, m_sx2, m_sxx1, m_sxx2, m_n_samp, m_ua1, m_ua2, m_dg1, m_b1, m_dg2, m_b2, m_looped, m_pending, m_n_finish, m_noise_tau, m_e1_prev, m_e2_prev, m_noise_c0, m_noise_c1, m_n_stop)
     """
     # singular branches are evaluated and discarded by numpy.select
     with numpy.errstate(divide="ignore", invalid="ignore"):
@@ -2137,16 +2137,16 @@ def crosschain_digital_step_g0(x, m, t, alpha, dt, tol, u_max, u_min, theta, the
         s111n_ = numpy.select([numpy.equal(started_b_, 1),True], [hprev_**2*wgt1_ + m35,0], default=numpy.nan)
         sxa1n_ = numpy.select([numpy.equal(started_b_, 1),True], [ap1*hprev_*wgt1_*(-m31 + x1) + m36,0], default=numpy.nan)
         sx1n_ = numpy.select([numpy.equal(started_b_, 1),True], [hprev_*wgt1_*(-m31 + x1) + m37,0], default=numpy.nan)
+        sxx1n_ = numpy.select([numpy.equal(started_b_, 1),True], [m43 + wgt1_*(-m31 + x1)**2,0], default=numpy.nan)
         wgt2_ = (ap2**2 + 1/100)**(-1.0)
         saa2n_ = numpy.select([numpy.equal(started_b_, 1),True], [ap2**2*hprev_**2*wgt2_ + m38,0], default=numpy.nan)
         sa2n_ = numpy.select([numpy.equal(started_b_, 1),True], [ap2*hprev_**2*wgt2_ + m39,0], default=numpy.nan)
         s112n_ = numpy.select([numpy.equal(started_b_, 1),True], [hprev_**2*wgt2_ + m40,0], default=numpy.nan)
         sxa2n_ = numpy.select([numpy.equal(started_b_, 1),True], [ap2*hprev_*wgt2_*(-m32 + x2) + m41,0], default=numpy.nan)
         sx2n_ = numpy.select([numpy.equal(started_b_, 1),True], [hprev_*wgt2_*(-m32 + x2) + m42,0], default=numpy.nan)
+        sxx2n_ = numpy.select([numpy.equal(started_b_, 1),True], [m44 + wgt2_*(-m32 + x2)**2,0], default=numpy.nan)
         e1n_ = numpy.select([numpy.equal(started_b_, 1),True], [-hprev_*(ap1*(m48 + 1) + m49) - m31 + x1,0], default=numpy.nan)
         e2n_ = numpy.select([numpy.equal(started_b_, 1),True], [-hprev_*(ap2*(m50 + 1) + m51) - m32 + x2,0], default=numpy.nan)
-        see1n_ = numpy.select([numpy.equal(started_b_, 1),True], [e1n_**2*wgt1_ + m43,0], default=numpy.nan)
-        see2n_ = numpy.select([numpy.equal(started_b_, 1),True], [e2n_**2*wgt2_ + m44,0], default=numpy.nan)
         nsamp_ = numpy.select([numpy.equal(started_b_, 1),True], [m45 + 1,0], default=numpy.nan)
         nc0_ = numpy.select([numpy.equal(started_b_, 1),True], [(1/400)*e1n_**2 + (1/400)*e2n_**2 + (199/200)*m58,0], default=numpy.nan)
         nc1_ = numpy.select([numpy.equal(started_b_, 1),True], [(1/400)*e1n_*m56 + (1/400)*e2n_*m57 + (199/200)*m59,0], default=numpy.nan)
@@ -2338,18 +2338,24 @@ def crosschain_digital_step_g0(x, m, t, alpha, dt, tol, u_max, u_min, theta, the
         _c83 = (1/2)*dt**2
         det1_ = -sa1n_**2 + (_c83 + s111n_)*(_c83 + saa1n_)
         _c84 = (1/2)*dt**2
-        g1h_ = numpy.maximum(1/2, numpy.minimum(2, (-sa1n_*sx1n_ + (_c84 + s111n_)*(_c84 + sxa1n_))/det1_))
+        graw1_ = (-sa1n_*sx1n_ + (_c84 + s111n_)*(_c84 + sxa1n_))/det1_
         _c85 = (1/2)*dt**2
         braw1_ = (-sa1n_*(_c85 + sxa1n_) + sx1n_*(_c85 + saa1n_))/det1_
-        se1_ = numpy.sqrt(m43*((1/2)*dt**2 + saa1n_)/det1_)/numpy.sqrt(numpy.maximum(1, m45))
+        s21_ = numpy.maximum(0, -braw1_*sx1n_ - graw1_*sxa1n_ + sxx1n_)/numpy.maximum(1, m45 - 2)
+        se1_ = numpy.sqrt(s21_*((1/2)*dt**2 + saa1n_)/det1_)
+        seg1_ = numpy.sqrt(s21_*((1/2)*dt**2 + s111n_)/det1_)
+        g1h_ = numpy.select([numpy.less(seg1_, (1/4)*abs(graw1_ - 1)),True], [numpy.maximum(1/2, numpy.minimum(2, graw1_)),1], default=numpy.nan)
         b1h_ = numpy.select([numpy.greater(abs(braw1_), 4*se1_),True], [numpy.maximum(-1/10, numpy.minimum(1/10, braw1_)),0], default=numpy.nan)
         _c86 = (1/2)*dt**2
         det2_ = -sa2n_**2 + (_c86 + s112n_)*(_c86 + saa2n_)
         _c87 = (1/2)*dt**2
-        g2h_ = numpy.maximum(1/2, numpy.minimum(2, (-sa2n_*sx2n_ + (_c87 + s112n_)*(_c87 + sxa2n_))/det2_))
+        graw2_ = (-sa2n_*sx2n_ + (_c87 + s112n_)*(_c87 + sxa2n_))/det2_
         _c88 = (1/2)*dt**2
         braw2_ = (-sa2n_*(_c88 + sxa2n_) + sx2n_*(_c88 + saa2n_))/det2_
-        se2_ = numpy.sqrt(m44*((1/2)*dt**2 + saa2n_)/det2_)/numpy.sqrt(numpy.maximum(1, m45))
+        s22_ = numpy.maximum(0, -braw2_*sx2n_ - graw2_*sxa2n_ + sxx2n_)/numpy.maximum(1, m45 - 2)
+        se2_ = numpy.sqrt(s22_*((1/2)*dt**2 + saa2n_)/det2_)
+        seg2_ = numpy.sqrt(s22_*((1/2)*dt**2 + s112n_)/det2_)
+        g2h_ = numpy.select([numpy.less(seg2_, (1/4)*abs(graw2_ - 1)),True], [numpy.maximum(1/2, numpy.minimum(2, graw2_)),1], default=numpy.nan)
         b2h_ = numpy.select([numpy.greater(abs(braw2_), 4*se2_),True], [numpy.maximum(-1/10, numpy.minimum(1/10, braw2_)),0], default=numpy.nan)
         ga1_ = numpy.select([numpy.greater(over_, 1/2),True], [g1h_,m48 + 1], default=numpy.nan)
         ga2_ = numpy.select([numpy.greater(over_, 1/2),True], [g2h_,m50 + 1], default=numpy.nan)
@@ -2381,7 +2387,7 @@ def crosschain_digital_step_g0(x, m, t, alpha, dt, tol, u_max, u_min, theta, the
         _c92 = phi_ - pseta_
         perr_ = numpy.select([numpy.logical_or(numpy.logical_or(numpy.equal(modea_, 3), numpy.equal(modea_, 4)), numpy.equal(modea_, 7)),True], [numpy.arctan2(numpy.sin(_c92), numpy.cos(_c92)),0], default=numpy.nan)
         dband_ = numpy.maximum(1/2000, 6*sighat_/numpy.maximum(r_, tol))
-        mu2h_ = -numpy.maximum(-1, numpy.minimum(1, ((1/2)*perr_ - 1/2*numpy.maximum(-dband_, numpy.minimum(dband_, perr_)))/dt))
+        mu2h_ = -numpy.maximum(-1, numpy.minimum(1, (1/4000)*(perr_ - numpy.maximum(-1/2000, numpy.minimum(1/2000, perr_)))/(dband_*dt)))
         phim_ = phi_ + (1/2)*numpy.select([numpy.equal(modea_, 5),True], [dpsi_,dt*mu2h_], default=numpy.nan)
         _c93 = r_*numpy.sin(phim_)
         ubf1_ = numpy.select([numpy.equal(modea_, 5),numpy.logical_or(numpy.logical_or(numpy.equal(modea_, 3), numpy.equal(modea_, 4)), numpy.equal(modea_, 7)),True], [-_c93*ka_*sig_*signa_,-_c93*mu2h_ + sig_*signa_*numpy.cos(phim_)**2,sig_*ub1u_], default=numpy.nan)
@@ -2434,7 +2440,7 @@ def crosschain_digital_step_g0(x, m, t, alpha, dt, tol, u_max, u_min, theta, the
         _c123 = numpy.logical_and(numpy.less(need1_, 1/2), numpy.logical_or(_c120, numpy.greater_equal(ez_, abs(z1eff_))))
         _c124 = numpy.greater(steer2_, 1/2)
         _c125 = 1 - lagr_
-        _out = numpy.broadcast_arrays(u1o_, u2o_, 1, th_, modeo_, statusf_, cyclen_, targeta_, speeda_, signa_, dpsi_ + numpy.select([_c116,True], [psi0_,psiu_], default=numpy.nan), m9 + numpy.select([numpy.logical_and(numpy.not_equal(m2, modeo_), numpy.not_equal(started_b_, 0)),True], [1,0], default=numpy.nan), numpy.select([_c118,True], [size_,m10], default=numpy.nan), ka_, rmaxn_, numpy.select([_c119,_c120,numpy.logical_or(numpy.logical_or(numpy.logical_or(_c121, _c122), _c123), numpy.equal(nmode_, 3)),True], [m13,-1,0,choice_ + 1], default=numpy.nan), numpy.select([_c119,_c124,numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.logical_or(_c121, _c122), numpy.logical_not(_c123)), numpy.equal(nmode_, 4)), numpy.logical_and(numpy.less(need2_, 1/2), numpy.logical_or(_c124, numpy.greater_equal(ez_, abs(z2_))))),True], [m14,-1,0,grow2_ + 1], default=numpy.nan), dt*abs(sig_) + numpy.select([_c116,True], [0,m15], default=numpy.nan), numpy.select([_c116,True], [tau0_,m16], default=numpy.nan), numpy.select([_c116,True], [0,m17], default=numpy.nan) + 1, land_ + numpy.select([_c116,True], [0,m18], default=numpy.nan), arrivea_, pseta_, numpy.select([_c117,True], [size_,m21], default=numpy.nan), numpy.select([_c116,True], [nstall_,m22], default=numpy.nan), m23 + numpy.select([_c116,True], [1,0], default=numpy.nan), (_c125*cout1_ - ba1_ + lagr_*m46)/ga1_, (_c125*cout2_ - ba2_ + lagr_*m47)/ga2_, m24, m25, m26, m27, t, x1, x2, saa1n_, sa1n_, s111n_, sxa1n_, sx1n_, saa2n_, sa2n_, s112n_, sxa2n_, sx2n_, see1n_, see2n_, nsamp_, cout1_ + lage_*(-cout1_ + m46), cout2_ + lage_*(-cout2_ + m47), ga1_ - 1, ba1_, ga2_ - 1, ba2_, numpy.select([_c118,numpy.logical_not(numpy.logical_or(numpy.equal(modea_, 1), numpy.equal(modea_, 2))),True], [0,1,m52], default=numpy.nan), numpy.select([_c116,True], [npend_,m53], default=numpy.nan), m54 + numpy.select([numpy.logical_and(_c116, numpy.greater(npend_, 1/2)),True], [1,0], default=numpy.nan), numpy.select([_c116,True], [nnoise_,m55], default=numpy.nan), e1n_, e2n_, nc0_, nc1_, numpy.select([numpy.logical_and(_c116, numpy.less_equal(stop_, 1/2)),_c116,True], [0,m60 + 1,m60], default=numpy.nan), 0.0 * x1 + 0.0 * m0 + 0.0 * t + 0.0 * alpha + 0.0 * dt + 0.0 * tol + 0.0 * u_max + 0.0 * u_min + 0.0 * theta_in + 0.0 * theta_fixed + 0.0 * direction + 0.0 * d2_point + 0.0 * delay + 0.0 * lag)[:-1]
+        _out = numpy.broadcast_arrays(u1o_, u2o_, 1, th_, modeo_, statusf_, cyclen_, targeta_, speeda_, signa_, dpsi_ + numpy.select([_c116,True], [psi0_,psiu_], default=numpy.nan), m9 + numpy.select([numpy.logical_and(numpy.not_equal(m2, modeo_), numpy.not_equal(started_b_, 0)),True], [1,0], default=numpy.nan), numpy.select([_c118,True], [size_,m10], default=numpy.nan), ka_, rmaxn_, numpy.select([_c119,_c120,numpy.logical_or(numpy.logical_or(numpy.logical_or(_c121, _c122), _c123), numpy.equal(nmode_, 3)),True], [m13,-1,0,choice_ + 1], default=numpy.nan), numpy.select([_c119,_c124,numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.logical_or(_c121, _c122), numpy.logical_not(_c123)), numpy.equal(nmode_, 4)), numpy.logical_and(numpy.less(need2_, 1/2), numpy.logical_or(_c124, numpy.greater_equal(ez_, abs(z2_))))),True], [m14,-1,0,grow2_ + 1], default=numpy.nan), dt*abs(sig_) + numpy.select([_c116,True], [0,m15], default=numpy.nan), numpy.select([_c116,True], [tau0_,m16], default=numpy.nan), numpy.select([_c116,True], [0,m17], default=numpy.nan) + 1, land_ + numpy.select([_c116,True], [0,m18], default=numpy.nan), arrivea_, pseta_, numpy.select([_c117,True], [size_,m21], default=numpy.nan), numpy.select([_c116,True], [nstall_,m22], default=numpy.nan), m23 + numpy.select([_c116,True], [1,0], default=numpy.nan), (_c125*cout1_ - ba1_ + lagr_*m46)/ga1_, (_c125*cout2_ - ba2_ + lagr_*m47)/ga2_, m24, m25, m26, m27, t, x1, x2, saa1n_, sa1n_, s111n_, sxa1n_, sx1n_, saa2n_, sa2n_, s112n_, sxa2n_, sx2n_, sxx1n_, sxx2n_, nsamp_, cout1_ + lage_*(-cout1_ + m46), cout2_ + lage_*(-cout2_ + m47), ga1_ - 1, ba1_, ga2_ - 1, ba2_, numpy.select([_c118,numpy.logical_not(numpy.logical_or(numpy.equal(modea_, 1), numpy.equal(modea_, 2))),True], [0,1,m52], default=numpy.nan), numpy.select([_c116,True], [npend_,m53], default=numpy.nan), m54 + numpy.select([numpy.logical_and(_c116, numpy.greater(npend_, 1/2)),True], [1,0], default=numpy.nan), numpy.select([_c116,True], [nnoise_,m55], default=numpy.nan), e1n_, e2n_, nc0_, nc1_, numpy.select([numpy.logical_and(_c116, numpy.less_equal(stop_, 1/2)),_c116,True], [0,m60 + 1,m60], default=numpy.nan), 0.0 * x1 + 0.0 * m0 + 0.0 * t + 0.0 * alpha + 0.0 * dt + 0.0 * tol + 0.0 * u_max + 0.0 * u_min + 0.0 * theta_in + 0.0 * theta_fixed + 0.0 * direction + 0.0 * d2_point + 0.0 * delay + 0.0 * lag)[:-1]
         return numpy.stack(_out, axis=-1).reshape(_out[0].shape + (63,))
 
 
@@ -2446,7 +2452,7 @@ def crosschain_digital_step_gpi(x, m, t, alpha, dt, tol, u_max, u_min, theta, th
     x : array_like, shape (..., 5)
         measured state (x1, ..., x5) of (1)
     m : array_like, shape (..., 61)
-        controller memory (started, theta, mode, status, cycle, target, speed, sign, psi_prev, n_changes, size_cycle, k, r_max, plan_end, plan_d2, cmd, tau0, n_phase, n_land, arrive, psi_set, size0, stall, n_phases, q1_u1, q1_u2, q2_u1, q2_u2, q3_u1, q3_u2, t_prev, x1_prev, x2_prev, saa1, sa1, s111, sxa1, sx1, saa2, sa2, s112, sxa2, sx2, see1, see2, n_samp, ua1, ua2, dg1, b1, dg2, b2, looped, pending, n_finish, noise_tau, e1_prev, e2_prev, noise_c0, noise_c1, n_stop); all zeros = not started
+        controller memory (started, theta, mode, status, cycle, target, speed, sign, psi_prev, n_changes, size_cycle, k, r_max, plan_end, plan_d2, cmd, tau0, n_phase, n_land, arrive, psi_set, size0, stall, n_phases, q1_u1, q1_u2, q2_u1, q2_u2, q3_u1, q3_u2, t_prev, x1_prev, x2_prev, saa1, sa1, s111, sxa1, sx1, saa2, sa2, s112, sxa2, sx2, sxx1, sxx2, n_samp, ua1, ua2, dg1, b1, dg2, b2, looped, pending, n_finish, noise_tau, e1_prev, e2_prev, noise_c0, noise_c1, n_stop); all zeros = not started
     t : float or array_like, broadcast against the batch
         time stamp of the measurement (s); without one, t_prev + dt
     alpha : float or array_like, broadcast against the batch
@@ -2475,7 +2481,7 @@ def crosschain_digital_step_gpi(x, m, t, alpha, dt, tol, u_max, u_min, theta, th
     Returns
     -------
     numpy.ndarray, shape (..., 63)
-        (u1, u2, m_started, m_theta, m_mode, m_status, m_cycle, m_target, m_speed, m_sign, m_psi_prev, m_n_changes, m_size_cycle, m_k, m_r_max, m_plan_end, m_plan_d2, m_cmd, m_tau0, m_n_phase, m_n_land, m_arrive, m_psi_set, m_size0, m_stall, m_n_phases, m_q1_u1, m_q1_u2, m_q2_u1, m_q2_u2, m_q3_u1, m_q3_u2, m_t_prev, m_x1_prev, m_x2_prev, m_saa1, m_sa1, m_s111, m_sxa1, m_sx1, m_saa2, m_sa2, m_s112, m_sxa2, m_sx2, m_see1, m_see2, m_n_samp, m_ua1, m_ua2, m_dg1, m_b1, m_dg2, m_b2, m_looped, m_pending, m_n_finish, m_noise_tau, m_e1_prev, m_e2_prev, m_noise_c0, m_noise_c1, m_n_stop)
+        (u1, u2, m_started, m_theta, m_mode, m_status, m_cycle, m_target, m_speed, m_sign, m_psi_prev, m_n_changes, m_size_cycle, m_k, m_r_max, m_plan_end, m_plan_d2, m_cmd, m_tau0, m_n_phase, m_n_land, m_arrive, m_psi_set, m_size0, m_stall, m_n_phases, m_q1_u1, m_q1_u2, m_q2_u1, m_q2_u2, m_q3_u1, m_q3_u2, m_t_prev, m_x1_prev, m_x2_prev, m_saa1, m_sa1, m_s111, m_sxa1, m_sx1, m_saa2, m_sa2, m_s112, m_sxa2, m_sx2, m_sxx1, m_sxx2, m_n_samp, m_ua1, m_ua2, m_dg1, m_b1, m_dg2, m_b2, m_looped, m_pending, m_n_finish, m_noise_tau, m_e1_prev, m_e2_prev, m_noise_c0, m_noise_c1, m_n_stop)
     """
     # singular branches are evaluated and discarded by numpy.select
     with numpy.errstate(divide="ignore", invalid="ignore"):
@@ -2570,16 +2576,16 @@ def crosschain_digital_step_gpi(x, m, t, alpha, dt, tol, u_max, u_min, theta, th
         s111n_ = numpy.select([numpy.equal(started_b_, 1),True], [hprev_**2*wgt1_ + m35,0], default=numpy.nan)
         sxa1n_ = numpy.select([numpy.equal(started_b_, 1),True], [ap1*hprev_*wgt1_*(-m31 + x1) + m36,0], default=numpy.nan)
         sx1n_ = numpy.select([numpy.equal(started_b_, 1),True], [hprev_*wgt1_*(-m31 + x1) + m37,0], default=numpy.nan)
+        sxx1n_ = numpy.select([numpy.equal(started_b_, 1),True], [m43 + wgt1_*(-m31 + x1)**2,0], default=numpy.nan)
         wgt2_ = (ap2**2 + 1/100)**(-1.0)
         saa2n_ = numpy.select([numpy.equal(started_b_, 1),True], [ap2**2*hprev_**2*wgt2_ + m38,0], default=numpy.nan)
         sa2n_ = numpy.select([numpy.equal(started_b_, 1),True], [ap2*hprev_**2*wgt2_ + m39,0], default=numpy.nan)
         s112n_ = numpy.select([numpy.equal(started_b_, 1),True], [hprev_**2*wgt2_ + m40,0], default=numpy.nan)
         sxa2n_ = numpy.select([numpy.equal(started_b_, 1),True], [ap2*hprev_*wgt2_*(-m32 + x2) + m41,0], default=numpy.nan)
         sx2n_ = numpy.select([numpy.equal(started_b_, 1),True], [hprev_*wgt2_*(-m32 + x2) + m42,0], default=numpy.nan)
+        sxx2n_ = numpy.select([numpy.equal(started_b_, 1),True], [m44 + wgt2_*(-m32 + x2)**2,0], default=numpy.nan)
         e1n_ = numpy.select([numpy.equal(started_b_, 1),True], [-hprev_*(ap1*(m48 + 1) + m49) - m31 + x1,0], default=numpy.nan)
         e2n_ = numpy.select([numpy.equal(started_b_, 1),True], [-hprev_*(ap2*(m50 + 1) + m51) - m32 + x2,0], default=numpy.nan)
-        see1n_ = numpy.select([numpy.equal(started_b_, 1),True], [e1n_**2*wgt1_ + m43,0], default=numpy.nan)
-        see2n_ = numpy.select([numpy.equal(started_b_, 1),True], [e2n_**2*wgt2_ + m44,0], default=numpy.nan)
         nsamp_ = numpy.select([numpy.equal(started_b_, 1),True], [m45 + 1,0], default=numpy.nan)
         nc0_ = numpy.select([numpy.equal(started_b_, 1),True], [(1/400)*e1n_**2 + (1/400)*e2n_**2 + (199/200)*m58,0], default=numpy.nan)
         nc1_ = numpy.select([numpy.equal(started_b_, 1),True], [(1/400)*e1n_*m56 + (1/400)*e2n_*m57 + (199/200)*m59,0], default=numpy.nan)
@@ -2781,18 +2787,24 @@ def crosschain_digital_step_gpi(x, m, t, alpha, dt, tol, u_max, u_min, theta, th
         _c93 = (1/2)*dt**2
         det1_ = -sa1n_**2 + (_c93 + s111n_)*(_c93 + saa1n_)
         _c94 = (1/2)*dt**2
-        g1h_ = numpy.maximum(1/2, numpy.minimum(2, (-sa1n_*sx1n_ + (_c94 + s111n_)*(_c94 + sxa1n_))/det1_))
+        graw1_ = (-sa1n_*sx1n_ + (_c94 + s111n_)*(_c94 + sxa1n_))/det1_
         _c95 = (1/2)*dt**2
         braw1_ = (-sa1n_*(_c95 + sxa1n_) + sx1n_*(_c95 + saa1n_))/det1_
-        se1_ = numpy.sqrt(m43*((1/2)*dt**2 + saa1n_)/det1_)/numpy.sqrt(numpy.maximum(1, m45))
+        s21_ = numpy.maximum(0, -braw1_*sx1n_ - graw1_*sxa1n_ + sxx1n_)/numpy.maximum(1, m45 - 2)
+        se1_ = numpy.sqrt(s21_*((1/2)*dt**2 + saa1n_)/det1_)
+        seg1_ = numpy.sqrt(s21_*((1/2)*dt**2 + s111n_)/det1_)
+        g1h_ = numpy.select([numpy.less(seg1_, (1/4)*abs(graw1_ - 1)),True], [numpy.maximum(1/2, numpy.minimum(2, graw1_)),1], default=numpy.nan)
         b1h_ = numpy.select([numpy.greater(abs(braw1_), 4*se1_),True], [numpy.maximum(-1/10, numpy.minimum(1/10, braw1_)),0], default=numpy.nan)
         _c96 = (1/2)*dt**2
         det2_ = -sa2n_**2 + (_c96 + s112n_)*(_c96 + saa2n_)
         _c97 = (1/2)*dt**2
-        g2h_ = numpy.maximum(1/2, numpy.minimum(2, (-sa2n_*sx2n_ + (_c97 + s112n_)*(_c97 + sxa2n_))/det2_))
+        graw2_ = (-sa2n_*sx2n_ + (_c97 + s112n_)*(_c97 + sxa2n_))/det2_
         _c98 = (1/2)*dt**2
         braw2_ = (-sa2n_*(_c98 + sxa2n_) + sx2n_*(_c98 + saa2n_))/det2_
-        se2_ = numpy.sqrt(m44*((1/2)*dt**2 + saa2n_)/det2_)/numpy.sqrt(numpy.maximum(1, m45))
+        s22_ = numpy.maximum(0, -braw2_*sx2n_ - graw2_*sxa2n_ + sxx2n_)/numpy.maximum(1, m45 - 2)
+        se2_ = numpy.sqrt(s22_*((1/2)*dt**2 + saa2n_)/det2_)
+        seg2_ = numpy.sqrt(s22_*((1/2)*dt**2 + s112n_)/det2_)
+        g2h_ = numpy.select([numpy.less(seg2_, (1/4)*abs(graw2_ - 1)),True], [numpy.maximum(1/2, numpy.minimum(2, graw2_)),1], default=numpy.nan)
         b2h_ = numpy.select([numpy.greater(abs(braw2_), 4*se2_),True], [numpy.maximum(-1/10, numpy.minimum(1/10, braw2_)),0], default=numpy.nan)
         ga1_ = numpy.select([numpy.greater(over_, 1/2),True], [g1h_,m48 + 1], default=numpy.nan)
         ga2_ = numpy.select([numpy.greater(over_, 1/2),True], [g2h_,m50 + 1], default=numpy.nan)
@@ -2824,7 +2836,7 @@ def crosschain_digital_step_gpi(x, m, t, alpha, dt, tol, u_max, u_min, theta, th
         _c102 = phi_ - pseta_
         perr_ = numpy.select([numpy.logical_or(numpy.logical_or(numpy.equal(modea_, 3), numpy.equal(modea_, 4)), numpy.equal(modea_, 7)),True], [numpy.arctan2(-numpy.sin(_c102), -numpy.cos(_c102)),0], default=numpy.nan)
         dband_ = numpy.maximum(1/2000, 6*sighat_/numpy.maximum(r_, tol))
-        mu2h_ = -numpy.maximum(-1, numpy.minimum(1, ((1/2)*perr_ - 1/2*numpy.maximum(-dband_, numpy.minimum(dband_, perr_)))/dt))
+        mu2h_ = -numpy.maximum(-1, numpy.minimum(1, (1/4000)*(perr_ - numpy.maximum(-1/2000, numpy.minimum(1/2000, perr_)))/(dband_*dt)))
         phim_ = phi_ + (1/2)*numpy.select([numpy.equal(modea_, 5),True], [dpsi_,dt*mu2h_], default=numpy.nan)
         _c103 = r_*numpy.sin(phim_)
         ubf1_ = numpy.select([numpy.equal(modea_, 5),numpy.logical_or(numpy.logical_or(numpy.equal(modea_, 3), numpy.equal(modea_, 4)), numpy.equal(modea_, 7)),True], [-_c103*ka_*sig_*signa_,-_c103*mu2h_ + sig_*signa_*numpy.cos(phim_)**2,sig_*ub1u_], default=numpy.nan)
@@ -2877,7 +2889,7 @@ def crosschain_digital_step_gpi(x, m, t, alpha, dt, tol, u_max, u_min, theta, th
         _c133 = numpy.logical_and(numpy.less(need1_, 1/2), numpy.logical_or(_c130, numpy.greater_equal(ez_, abs(z1eff_))))
         _c134 = numpy.greater(steer2_, 1/2)
         _c135 = 1 - lagr_
-        _out = numpy.broadcast_arrays(u1o_, u2o_, 1, th_, modeo_, statusf_, cyclen_, targeta_, speeda_, signa_, dpsi_ + numpy.select([_c126,True], [psi0_,psiu_], default=numpy.nan), m9 + numpy.select([numpy.logical_and(numpy.not_equal(m2, modeo_), numpy.not_equal(started_b_, 0)),True], [1,0], default=numpy.nan), numpy.select([_c128,True], [size_,m10], default=numpy.nan), ka_, rmaxn_, numpy.select([_c129,_c130,numpy.logical_or(numpy.logical_or(numpy.logical_or(_c131, _c132), _c133), numpy.equal(nmode_, 3)),True], [m13,-1,0,choice_ + 1], default=numpy.nan), numpy.select([_c129,_c134,numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.logical_or(_c131, _c132), numpy.logical_not(_c133)), numpy.equal(nmode_, 4)), numpy.logical_and(numpy.less(need2_, 1/2), numpy.logical_or(_c134, numpy.greater_equal(ez_, abs(z2_))))),True], [m14,-1,0,grow2_ + 1], default=numpy.nan), dt*abs(sig_) + numpy.select([_c126,True], [0,m15], default=numpy.nan), numpy.select([_c126,True], [tau0_,m16], default=numpy.nan), numpy.select([_c126,True], [0,m17], default=numpy.nan) + 1, land_ + numpy.select([_c126,True], [0,m18], default=numpy.nan), arrivea_, pseta_, numpy.select([_c127,True], [size_,m21], default=numpy.nan), numpy.select([_c126,True], [nstall_,m22], default=numpy.nan), m23 + numpy.select([_c126,True], [1,0], default=numpy.nan), (_c135*cout1_ - ba1_ + lagr_*m46)/ga1_, (_c135*cout2_ - ba2_ + lagr_*m47)/ga2_, m24, m25, m26, m27, t, x1, x2, saa1n_, sa1n_, s111n_, sxa1n_, sx1n_, saa2n_, sa2n_, s112n_, sxa2n_, sx2n_, see1n_, see2n_, nsamp_, cout1_ + lage_*(-cout1_ + m46), cout2_ + lage_*(-cout2_ + m47), ga1_ - 1, ba1_, ga2_ - 1, ba2_, numpy.select([_c128,numpy.logical_not(numpy.logical_or(numpy.equal(modea_, 1), numpy.equal(modea_, 2))),True], [0,1,m52], default=numpy.nan), numpy.select([_c126,True], [npend_,m53], default=numpy.nan), m54 + numpy.select([numpy.logical_and(_c126, numpy.greater(npend_, 1/2)),True], [1,0], default=numpy.nan), numpy.select([_c126,True], [nnoise_,m55], default=numpy.nan), e1n_, e2n_, nc0_, nc1_, numpy.select([numpy.logical_and(_c126, numpy.less_equal(stop_, 1/2)),_c126,True], [0,m60 + 1,m60], default=numpy.nan), 0.0 * x1 + 0.0 * m0 + 0.0 * t + 0.0 * alpha + 0.0 * dt + 0.0 * tol + 0.0 * u_max + 0.0 * u_min + 0.0 * theta_in + 0.0 * theta_fixed + 0.0 * direction + 0.0 * d2_point + 0.0 * delay + 0.0 * lag)[:-1]
+        _out = numpy.broadcast_arrays(u1o_, u2o_, 1, th_, modeo_, statusf_, cyclen_, targeta_, speeda_, signa_, dpsi_ + numpy.select([_c126,True], [psi0_,psiu_], default=numpy.nan), m9 + numpy.select([numpy.logical_and(numpy.not_equal(m2, modeo_), numpy.not_equal(started_b_, 0)),True], [1,0], default=numpy.nan), numpy.select([_c128,True], [size_,m10], default=numpy.nan), ka_, rmaxn_, numpy.select([_c129,_c130,numpy.logical_or(numpy.logical_or(numpy.logical_or(_c131, _c132), _c133), numpy.equal(nmode_, 3)),True], [m13,-1,0,choice_ + 1], default=numpy.nan), numpy.select([_c129,_c134,numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.logical_or(_c131, _c132), numpy.logical_not(_c133)), numpy.equal(nmode_, 4)), numpy.logical_and(numpy.less(need2_, 1/2), numpy.logical_or(_c134, numpy.greater_equal(ez_, abs(z2_))))),True], [m14,-1,0,grow2_ + 1], default=numpy.nan), dt*abs(sig_) + numpy.select([_c126,True], [0,m15], default=numpy.nan), numpy.select([_c126,True], [tau0_,m16], default=numpy.nan), numpy.select([_c126,True], [0,m17], default=numpy.nan) + 1, land_ + numpy.select([_c126,True], [0,m18], default=numpy.nan), arrivea_, pseta_, numpy.select([_c127,True], [size_,m21], default=numpy.nan), numpy.select([_c126,True], [nstall_,m22], default=numpy.nan), m23 + numpy.select([_c126,True], [1,0], default=numpy.nan), (_c135*cout1_ - ba1_ + lagr_*m46)/ga1_, (_c135*cout2_ - ba2_ + lagr_*m47)/ga2_, m24, m25, m26, m27, t, x1, x2, saa1n_, sa1n_, s111n_, sxa1n_, sx1n_, saa2n_, sa2n_, s112n_, sxa2n_, sx2n_, sxx1n_, sxx2n_, nsamp_, cout1_ + lage_*(-cout1_ + m46), cout2_ + lage_*(-cout2_ + m47), ga1_ - 1, ba1_, ga2_ - 1, ba2_, numpy.select([_c128,numpy.logical_not(numpy.logical_or(numpy.equal(modea_, 1), numpy.equal(modea_, 2))),True], [0,1,m52], default=numpy.nan), numpy.select([_c126,True], [npend_,m53], default=numpy.nan), m54 + numpy.select([numpy.logical_and(_c126, numpy.greater(npend_, 1/2)),True], [1,0], default=numpy.nan), numpy.select([_c126,True], [nnoise_,m55], default=numpy.nan), e1n_, e2n_, nc0_, nc1_, numpy.select([numpy.logical_and(_c126, numpy.less_equal(stop_, 1/2)),_c126,True], [0,m60 + 1,m60], default=numpy.nan), 0.0 * x1 + 0.0 * m0 + 0.0 * t + 0.0 * alpha + 0.0 * dt + 0.0 * tol + 0.0 * u_max + 0.0 * u_min + 0.0 * theta_in + 0.0 * theta_fixed + 0.0 * direction + 0.0 * d2_point + 0.0 * delay + 0.0 * lag)[:-1]
         return numpy.stack(_out, axis=-1).reshape(_out[0].shape + (63,))
 
 

@@ -24,9 +24,9 @@ PLAN_COST_NAMES = ('cost_near', 'cost_consistent', 'cost_grow', 'choice', 'r_nea
 # order of the outputs of crosschain_step_g0 / _gpi
 STEP_OUTPUTS = ('case', 'mode', 'mu1', 'mu2', 'u1', 'u2', 'psi', 'r', 'd', 'z1', 'z2', 'branch', 'r_target', 'tau', 'x1_end', 'x2_end', 'x3_end', 'x4_end', 'x5_end', 'u_peak')
 # order of the outputs of crosschain_digital_step_*
-DIGITAL_OUTPUTS = ('u1', 'u2', 'm_started', 'm_theta', 'm_mode', 'm_status', 'm_cycle', 'm_target', 'm_speed', 'm_sign', 'm_psi_prev', 'm_n_changes', 'm_size_cycle', 'm_k', 'm_r_max', 'm_plan_end', 'm_plan_d2', 'm_cmd', 'm_tau0', 'm_n_phase', 'm_n_land', 'm_arrive', 'm_psi_set', 'm_size0', 'm_stall', 'm_n_phases', 'm_q1_u1', 'm_q1_u2', 'm_q2_u1', 'm_q2_u2', 'm_q3_u1', 'm_q3_u2', 'm_t_prev', 'm_x1_prev', 'm_x2_prev', 'm_saa1', 'm_sa1', 'm_s111', 'm_sxa1', 'm_sx1', 'm_saa2', 'm_sa2', 'm_s112', 'm_sxa2', 'm_sx2', 'm_see1', 'm_see2', 'm_n_samp', 'm_ua1', 'm_ua2', 'm_dg1', 'm_b1', 'm_dg2', 'm_b2', 'm_looped', 'm_pending', 'm_n_finish', 'm_noise_tau', 'm_e1_prev', 'm_e2_prev', 'm_noise_c0', 'm_noise_c1', 'm_n_stop')
+DIGITAL_OUTPUTS = ('u1', 'u2', 'm_started', 'm_theta', 'm_mode', 'm_status', 'm_cycle', 'm_target', 'm_speed', 'm_sign', 'm_psi_prev', 'm_n_changes', 'm_size_cycle', 'm_k', 'm_r_max', 'm_plan_end', 'm_plan_d2', 'm_cmd', 'm_tau0', 'm_n_phase', 'm_n_land', 'm_arrive', 'm_psi_set', 'm_size0', 'm_stall', 'm_n_phases', 'm_q1_u1', 'm_q1_u2', 'm_q2_u1', 'm_q2_u2', 'm_q3_u1', 'm_q3_u2', 'm_t_prev', 'm_x1_prev', 'm_x2_prev', 'm_saa1', 'm_sa1', 'm_s111', 'm_sxa1', 'm_sx1', 'm_saa2', 'm_sa2', 'm_s112', 'm_sxa2', 'm_sx2', 'm_sxx1', 'm_sxx2', 'm_n_samp', 'm_ua1', 'm_ua2', 'm_dg1', 'm_b1', 'm_dg2', 'm_b2', 'm_looped', 'm_pending', 'm_n_finish', 'm_noise_tau', 'm_e1_prev', 'm_e2_prev', 'm_noise_c0', 'm_noise_c1', 'm_n_stop')
 # fields of the digital controller's memory vector
-DIGITAL_MEMORY = ('started', 'theta', 'mode', 'status', 'cycle', 'target', 'speed', 'sign', 'psi_prev', 'n_changes', 'size_cycle', 'k', 'r_max', 'plan_end', 'plan_d2', 'cmd', 'tau0', 'n_phase', 'n_land', 'arrive', 'psi_set', 'size0', 'stall', 'n_phases', 'q1_u1', 'q1_u2', 'q2_u1', 'q2_u2', 'q3_u1', 'q3_u2', 't_prev', 'x1_prev', 'x2_prev', 'saa1', 'sa1', 's111', 'sxa1', 'sx1', 'saa2', 'sa2', 's112', 'sxa2', 'sx2', 'see1', 'see2', 'n_samp', 'ua1', 'ua2', 'dg1', 'b1', 'dg2', 'b2', 'looped', 'pending', 'n_finish', 'noise_tau', 'e1_prev', 'e2_prev', 'noise_c0', 'noise_c1', 'n_stop')
+DIGITAL_MEMORY = ('started', 'theta', 'mode', 'status', 'cycle', 'target', 'speed', 'sign', 'psi_prev', 'n_changes', 'size_cycle', 'k', 'r_max', 'plan_end', 'plan_d2', 'cmd', 'tau0', 'n_phase', 'n_land', 'arrive', 'psi_set', 'size0', 'stall', 'n_phases', 'q1_u1', 'q1_u2', 'q2_u1', 'q2_u2', 'q3_u1', 'q3_u2', 't_prev', 'x1_prev', 'x2_prev', 'saa1', 'sa1', 's111', 'sxa1', 'sx1', 'saa2', 'sa2', 's112', 'sxa2', 'sx2', 'sxx1', 'sxx2', 'n_samp', 'ua1', 'ua2', 'dg1', 'b1', 'dg2', 'b2', 'looped', 'pending', 'n_finish', 'noise_tau', 'e1_prev', 'e2_prev', 'noise_c0', 'noise_c1', 'n_stop')
 # exponents (of phi, cos phi, sin phi) of the monomial of each column of crosschain_loop_coeffs_g0 / _gpi
 LOOP_MONOMIALS = ((0, 0, 0), (0, 0, 1), (0, 0, 2), (0, 0, 3), (0, 1, 0), (0, 1, 1), (0, 3, 0), (0, 3, 1), (0, 5, 0), (1, 0, 0))
 
@@ -1791,7 +1791,7 @@ def crosschain_digital_step_g0(x, m, t, alpha, dt, tol, u_max, u_min, theta, the
     x : sequence of 5 floats, shape (5,)
         measured state (x1, ..., x5) of (1)
     m : sequence of 61 floats, shape (61,)
-        controller memory (started, theta, mode, status, cycle, target, speed, sign, psi_prev, n_changes, size_cycle, k, r_max, plan_end, plan_d2, cmd, tau0, n_phase, n_land, arrive, psi_set, size0, stall, n_phases, q1_u1, q1_u2, q2_u1, q2_u2, q3_u1, q3_u2, t_prev, x1_prev, x2_prev, saa1, sa1, s111, sxa1, sx1, saa2, sa2, s112, sxa2, sx2, see1, see2, n_samp, ua1, ua2, dg1, b1, dg2, b2, looped, pending, n_finish, noise_tau, e1_prev, e2_prev, noise_c0, noise_c1, n_stop); all zeros = not started
+        controller memory (started, theta, mode, status, cycle, target, speed, sign, psi_prev, n_changes, size_cycle, k, r_max, plan_end, plan_d2, cmd, tau0, n_phase, n_land, arrive, psi_set, size0, stall, n_phases, q1_u1, q1_u2, q2_u1, q2_u2, q3_u1, q3_u2, t_prev, x1_prev, x2_prev, saa1, sa1, s111, sxa1, sx1, saa2, sa2, s112, sxa2, sx2, sxx1, sxx2, n_samp, ua1, ua2, dg1, b1, dg2, b2, looped, pending, n_finish, noise_tau, e1_prev, e2_prev, noise_c0, noise_c1, n_stop); all zeros = not started
     t : float
         time stamp of the measurement (s); without one, t_prev + dt
     alpha : float
@@ -1820,7 +1820,7 @@ def crosschain_digital_step_g0(x, m, t, alpha, dt, tol, u_max, u_min, theta, the
     Returns
     -------
     tuple of 63 floats, shape (63,)
-        (u1, u2, m_started, m_theta, m_mode, m_status, m_cycle, m_target, m_speed, m_sign, m_psi_prev, m_n_changes, m_size_cycle, m_k, m_r_max, m_plan_end, m_plan_d2, m_cmd, m_tau0, m_n_phase, m_n_land, m_arrive, m_psi_set, m_size0, m_stall, m_n_phases, m_q1_u1, m_q1_u2, m_q2_u1, m_q2_u2, m_q3_u1, m_q3_u2, m_t_prev, m_x1_prev, m_x2_prev, m_saa1, m_sa1, m_s111, m_sxa1, m_sx1, m_saa2, m_sa2, m_s112, m_sxa2, m_sx2, m_see1, m_see2, m_n_samp, m_ua1, m_ua2, m_dg1, m_b1, m_dg2, m_b2, m_looped, m_pending, m_n_finish, m_noise_tau, m_e1_prev, m_e2_prev, m_noise_c0, m_noise_c1, m_n_stop)
+        (u1, u2, m_started, m_theta, m_mode, m_status, m_cycle, m_target, m_speed, m_sign, m_psi_prev, m_n_changes, m_size_cycle, m_k, m_r_max, m_plan_end, m_plan_d2, m_cmd, m_tau0, m_n_phase, m_n_land, m_arrive, m_psi_set, m_size0, m_stall, m_n_phases, m_q1_u1, m_q1_u2, m_q2_u1, m_q2_u2, m_q3_u1, m_q3_u2, m_t_prev, m_x1_prev, m_x2_prev, m_saa1, m_sa1, m_s111, m_sxa1, m_sx1, m_saa2, m_sa2, m_s112, m_sxa2, m_sx2, m_sxx1, m_sxx2, m_n_samp, m_ua1, m_ua2, m_dg1, m_b1, m_dg2, m_b2, m_looped, m_pending, m_n_finish, m_noise_tau, m_e1_prev, m_e2_prev, m_noise_c0, m_noise_c1, m_n_stop)
     """
     x1, x2, x3, x4, x5 = x
     m0, m1, m2, m3, m4, m5, m6, m7, m8, m9, m10, m11, m12, m13, m14, m15, m16, m17, m18, m19, m20, m21, m22, m23, m24, m25, m26, m27, m28, m29, m30, m31, m32, m33, m34, m35, m36, m37, m38, m39, m40, m41, m42, m43, m44, m45, m46, m47, m48, m49, m50, m51, m52, m53, m54, m55, m56, m57, m58, m59, m60 = m
@@ -1835,20 +1835,20 @@ def crosschain_digital_step_g0(x, m, t, alpha, dt, tol, u_max, u_min, theta, the
     s111n_ = ((hprev_*hprev_)*wgt1_ + m35 if (started_b_ == 1.0) else 0.0)
     sxa1n_ = (ap1*hprev_*wgt1_*(-m31 + x1) + m36 if (started_b_ == 1.0) else 0.0)
     sx1n_ = (hprev_*wgt1_*(-m31 + x1) + m37 if (started_b_ == 1.0) else 0.0)
+    sxx1n_ = (m43 + wgt1_*((_t1 := -m31 + x1)*_t1) if (started_b_ == 1.0) else 0.0)
     wgt2_ = 1.0/((ap2*ap2) + 1/100)
     saa2n_ = ((ap2*ap2)*(hprev_*hprev_)*wgt2_ + m38 if (started_b_ == 1.0) else 0.0)
     sa2n_ = (ap2*(hprev_*hprev_)*wgt2_ + m39 if (started_b_ == 1.0) else 0.0)
     s112n_ = ((hprev_*hprev_)*wgt2_ + m40 if (started_b_ == 1.0) else 0.0)
     sxa2n_ = (ap2*hprev_*wgt2_*(-m32 + x2) + m41 if (started_b_ == 1.0) else 0.0)
     sx2n_ = (hprev_*wgt2_*(-m32 + x2) + m42 if (started_b_ == 1.0) else 0.0)
+    sxx2n_ = (m44 + wgt2_*((_t2 := -m32 + x2)*_t2) if (started_b_ == 1.0) else 0.0)
     e1n_ = (-hprev_*(ap1*(m48 + 1.0) + m49) - m31 + x1 if (started_b_ == 1.0) else 0.0)
     e2n_ = (-hprev_*(ap2*(m50 + 1.0) + m51) - m32 + x2 if (started_b_ == 1.0) else 0.0)
-    see1n_ = ((e1n_*e1n_)*wgt1_ + m43 if (started_b_ == 1.0) else 0.0)
-    see2n_ = ((e2n_*e2n_)*wgt2_ + m44 if (started_b_ == 1.0) else 0.0)
     nsamp_ = (m45 + 1.0 if (started_b_ == 1.0) else 0.0)
     nc0_ = ((1/400)*(e1n_*e1n_) + (1/400)*(e2n_*e2n_) + (199/200)*m58 if (started_b_ == 1.0) else 0.0)
     nc1_ = ((1/400)*e1n_*m56 + (1/400)*e2n_*m57 + (199/200)*m59 if (started_b_ == 1.0) else 0.0)
-    sighat_ = sqrt(2.0)*sqrt((_t1 if ((_t1 := 0.0) > (_t2 := -1/4*nc0_ - nc1_) or _t1 != _t1) else _t2))
+    sighat_ = sqrt(2.0)*sqrt((_t3 if ((_t3 := 0.0) > (_t4 := -1/4*nc0_ - nc1_) or _t3 != _t3) else _t4))
     ya1 = (dt*(m26*(m48 + 1.0) + m49) + x1 if (delay > 3/2) else x1)
     ya2 = (dt*(m27*(m50 + 1.0) + m51) + x2 if (delay > 3/2) else x2)
     ya3 = (dt*(x1*(m27*(m50 + 1.0) + m51) - x2*(m26*(m48 + 1.0) + m49)) + x3 if (delay > 3/2) else x3)
@@ -1871,13 +1871,13 @@ def crosschain_digital_step_g0(x, m, t, alpha, dt, tol, u_max, u_min, theta, the
     zeta_ = (1/4)*(3.0*xb1*xb2 + 3.0*xb3)/alpha
     m_ = (a_*a_) + (1/3)*(zeta_*zeta_)
     q_ = a_*(-2.0*(a_*a_) + (zeta_*zeta_))
-    arg_ = (_t7 if ((_t7 := (-1.0)) > (_t8 := (_t5 if ((_t5 := 1.0) < (_t6 := (-1/2*q_/_t4 if (_t4 := ((_t3 := m_)*_sqrt(_t3))) else _div(-1/2*q_, _t4))) or _t5 != _t5) else _t6)) or _t7 != _t7) else _t8)
-    w0_ = (0.0 if (m_ <= 0.0) else -a_ + 2.0*(sqrt(_t9) if (_t9 := m_) >= 0 else nan)*cos((1/3)*(acos(_t10) if -1.0 <= (_t10 := arg_) <= 1.0 else nan)))
+    arg_ = (_t9 if ((_t9 := (-1.0)) > (_t10 := (_t7 if ((_t7 := 1.0) < (_t8 := (-1/2*q_/_t6 if (_t6 := ((_t5 := m_)*_sqrt(_t5))) else _div(-1/2*q_, _t6))) or _t7 != _t7) else _t8)) or _t9 != _t9) else _t10)
+    w0_ = (0.0 if (m_ <= 0.0) else -a_ + 2.0*(sqrt(_t11) if (_t11 := m_) >= 0 else nan)*cos((1/3)*(acos(_t12) if -1.0 <= (_t12 := arg_) <= 1.0 else nan)))
     dP0_ = 6.0*a_*w0_ + 3.0*(w0_*w0_) - (zeta_*zeta_)
-    w1_ = w0_ - (((-4.0*(a_*a_*a_) + 3.0*a_*(w0_*w0_) + (w0_*w0_*w0_) - w0_*(zeta_*zeta_))/_t11 if (_t11 := dP0_) else _div((-4.0*(a_*a_*a_) + 3.0*a_*(w0_*w0_) + (w0_*w0_*w0_) - w0_*(zeta_*zeta_)), _t11)) if (dP0_ > 0.0) else 0.0)
+    w1_ = w0_ - (((-4.0*(a_*a_*a_) + 3.0*a_*(w0_*w0_) + (w0_*w0_*w0_) - w0_*(zeta_*zeta_))/_t13 if (_t13 := dP0_) else _div((-4.0*(a_*a_*a_) + 3.0*a_*(w0_*w0_) + (w0_*w0_*w0_) - w0_*(zeta_*zeta_)), _t13)) if (dP0_ > 0.0) else 0.0)
     dP1_ = 6.0*a_*w1_ + 3.0*(w1_*w1_) - (zeta_*zeta_)
-    w2_ = w1_ - (((-4.0*(a_*a_*a_) + 3.0*a_*(w1_*w1_) + (w1_*w1_*w1_) - w1_*(zeta_*zeta_))/_t12 if (_t12 := dP1_) else _div((-4.0*(a_*a_*a_) + 3.0*a_*(w1_*w1_) + (w1_*w1_*w1_) - w1_*(zeta_*zeta_)), _t12)) if (dP1_ > 0.0) else 0.0)
-    r_ = sqrt((_t13 if ((_t13 := 0.0) > (_t14 := w2_) or _t13 != _t13) else _t14))
+    w2_ = w1_ - (((-4.0*(a_*a_*a_) + 3.0*a_*(w1_*w1_) + (w1_*w1_*w1_) - w1_*(zeta_*zeta_))/_t14 if (_t14 := dP1_) else _div((-4.0*(a_*a_*a_) + 3.0*a_*(w1_*w1_) + (w1_*w1_*w1_) - w1_*(zeta_*zeta_)), _t14)) if (dP1_ > 0.0) else 0.0)
+    r_ = sqrt((_t15 if ((_t15 := 0.0) > (_t16 := w2_) or _t15 != _t15) else _t16))
     phiraw_ = atan2((1/4)*r_*(3.0*xb1*xb2 + 3.0*xb3)/alpha, xb1*((r_*r_) + 2.0*(xb1*xb1)))
     phi_ = phiraw_
     cos_phi_ = cos(phi_)
@@ -1897,13 +1897,13 @@ def crosschain_digital_step_g0(x, m, t, alpha, dt, tol, u_max, u_min, theta, the
     _c6 = (r_*r_*r_)
     _c7 = _c6*alpha
     _c8 = _c7*sphib_
-    rstar_ = ((_t16 if ((_t16 := 0.0) > (_t17 := _c6 + ((2/3)*(-3/2*_c7*phib_ - 1/3*_c8*(cphib_*cphib_*cphib_) - 1/6*_c8*cphib_ + xb4)/_t15 if (_t15 := (pi*alpha*m5)) else _div((2/3)*(-3/2*_c7*phib_ - 1/3*_c8*(cphib_*cphib_*cphib_) - 1/6*_c8*cphib_ + xb4), _t15))) or _t16 != _t16) else _t17)**(1/3) if (m2 == 3.0) else 0.0)
-    xinf_ = (_t24 if ((_t24 := (_t22 if ((_t22 := (_t20 if ((_t20 := (_t18 if ((_t18 := abs(xp1)) > (_t19 := abs(xp2)) or _t18 != _t18) else _t19)) > (_t21 := abs(xp3)) or _t20 != _t20) else _t21)) > (_t23 := abs(xp4)) or _t22 != _t22) else _t23)) > (_t25 := abs(xp5)) or _t24 != _t24) else _t25)
+    rstar_ = ((_t18 if ((_t18 := 0.0) > (_t19 := _c6 + ((2/3)*(-3/2*_c7*phib_ - 1/3*_c8*(cphib_*cphib_*cphib_) - 1/6*_c8*cphib_ + xb4)/_t17 if (_t17 := (pi*alpha*m5)) else _div((2/3)*(-3/2*_c7*phib_ - 1/3*_c8*(cphib_*cphib_*cphib_) - 1/6*_c8*cphib_ + xb4), _t17))) or _t18 != _t18) else _t19)**(1/3) if (m2 == 3.0) else 0.0)
+    xinf_ = (_t26 if ((_t26 := (_t24 if ((_t24 := (_t22 if ((_t22 := (_t20 if ((_t20 := abs(xp1)) > (_t21 := abs(xp2)) or _t20 != _t20) else _t21)) > (_t23 := abs(xp3)) or _t22 != _t22) else _t23)) > (_t25 := abs(xp4)) or _t24 != _t24) else _t25)) > (_t27 := abs(xp5)) or _t26 != _t26) else _t27)
     done_b_ = (1.0 if ((tol >= xinf_) or (m3 > 1/2)) else 0.0)
     _c9 = m8 - phi_
     psiu_ = (m8 + atan2(-sin(_c9), cos(_c9)) if (m2 == 5.0) else m8)
-    _c10 = (1.0/_t26 if (_t26 := m7) else _div(1.0, _t26))
-    tauc_ = (m7*xb2 if (m2 == 1.0) else (m7*xb1 if (m2 == 2.0) else ((_c10*(-r_ + rstar_)/_t30 if (_t30 := cos_phi_) else _div(_c10*(-r_ + rstar_), _t30)) if (m2 == 3.0) else (((3/16)*_c10*z2_/_t29 if (_t29 := ((alpha*alpha)*(r_*r_))) else _div((3/16)*_c10*z2_, _t29)) if (m2 == 4.0) else ((m7*(m5 - psiu_)/_t28 if (_t28 := m11) else _div(m7*(m5 - psiu_), _t28)) if (m2 == 5.0) else (m5 - xb1 if (m2 == 6.0) else (((m5 - r_)/_t27 if (_t27 := abs(cos_phi_)) else _div((m5 - r_), _t27)) if (m2 == 7.0) else 0.0)))))))
+    _c10 = (1.0/_t28 if (_t28 := m7) else _div(1.0, _t28))
+    tauc_ = (m7*xb2 if (m2 == 1.0) else (m7*xb1 if (m2 == 2.0) else ((_c10*(-r_ + rstar_)/_t32 if (_t32 := cos_phi_) else _div(_c10*(-r_ + rstar_), _t32)) if (m2 == 3.0) else (((3/16)*_c10*z2_/_t31 if (_t31 := ((alpha*alpha)*(r_*r_))) else _div((3/16)*_c10*z2_, _t31)) if (m2 == 4.0) else ((m7*(m5 - psiu_)/_t30 if (_t30 := m11) else _div(m7*(m5 - psiu_), _t30)) if (m2 == 5.0) else (m5 - xb1 if (m2 == 6.0) else (((m5 - r_)/_t29 if (_t29 := abs(cos_phi_)) else _div((m5 - r_), _t29)) if (m2 == 7.0) else 0.0)))))))
     _c11 = m20 - phi_
     psierr_ = (atan2(-sin(_c11), cos(_c11)) if ((m2 == 3.0) or (m2 == 4.0) or (m2 == 7.0)) else 0.0)
     _c12 = 16.0*m10
@@ -1913,21 +1913,21 @@ def crosschain_digital_step_g0(x, m, t, alpha, dt, tol, u_max, u_min, theta, the
     _c15 = (m2 == 4.0)
     _c16 = (m2 == 7.0)
     _c17 = (m17 >= 3.0)
-    _c18 = (abs(psierr_) > (_t34 if ((_t34 := 1/20) > (_t35 := (12.0*sighat_/_t33 if (_t33 := (_t31 if ((_t31 := r_) > (_t32 := tol) or _t31 != _t31) else _t32)) else _div(12.0*sighat_, _t33))) or _t34 != _t34) else _t35))
+    _c18 = (abs(psierr_) > (_t36 if ((_t36 := 1/20) > (_t37 := (12.0*sighat_/_t35 if (_t35 := (_t33 if ((_t33 := r_) > (_t34 := tol) or _t33 != _t33) else _t34)) else _div(12.0*sighat_, _t35))) or _t36 != _t36) else _t37))
     _c19 = (abs(m16) - abs(tauc_) < (2/5)*m15 - m19 - 6.0*m55)
     stop_ = (1.0 if ((_c17 or _c18) and (_c18 or _c19) and (_c14 or _c15 or _c16 or _c17) and (_c14 or _c15 or _c16 or _c19)) else 0.0)
     over_ = (1.0 if ((m18 >= 4.0) or (outc_ > 1/2) or (stop_ > 1/2) or (started_b_ != 1.0) or (m19 >= abs(tauc_))) else 0.0)
-    cycend_ = (1.0 if ((started_b_ == 1.0) and (over_ > 1/2) and ((m2 == 1.0) or (outc_ > 1/2) or ((m60 >= 5.0) and (stop_ > 1/2)) or ((m2 == 2.0) and (abs(xb2) <= (_t38 if ((_t38 := (_t36 if ((_t36 := 6.0*sighat_) > (_t37 := (1/8)*tol) or _t36 != _t36) else _t37)) > (_t39 := dt*u_min) or _t38 != _t38) else _t39))))) else 0.0)
+    cycend_ = (1.0 if ((started_b_ == 1.0) and (over_ > 1/2) and ((m2 == 1.0) or (outc_ > 1/2) or ((m60 >= 5.0) and (stop_ > 1/2)) or ((m2 == 2.0) and (abs(xb2) <= (_t40 if ((_t40 := (_t38 if ((_t38 := 6.0*sighat_) > (_t39 := (1/8)*tol) or _t38 != _t38) else _t39)) > (_t41 := dt*u_min) or _t40 != _t40) else _t41))))) else 0.0)
     cyclen_ = (m4 + 1.0 if ((cycend_ > 1/2) or (started_b_ != 1.0)) else m4)
-    kk_ = (1.0 if (cyclen_ <= 1.0) else (_t41 if ((_t41 := 4.0) < (_t42 := ((1/10)/_t40 if (_t40 := dt) else _div((1/10), _t40))) or _t41 != _t41) else _t42))
-    rmaxn_ = (r_ if (cyclen_ != m4) else (_t43 if ((_t43 := m12) > (_t44 := r_) or _t43 != _t43) else _t44))
+    kk_ = (1.0 if (cyclen_ <= 1.0) else (_t43 if ((_t43 := 4.0) < (_t44 := ((1/10)/_t42 if (_t42 := dt) else _div((1/10), _t42))) or _t43 != _t43) else _t44))
+    rmaxn_ = (r_ if (cyclen_ != m4) else (_t45 if ((_t45 := m12) > (_t46 := r_) or _t45 != _t45) else _t46))
     if over_ > 0.5:
-        size_ = (_t51 if ((_t51 := (_t49 if ((_t49 := (_t47 if ((_t47 := (_t45 if ((_t45 := abs(xb1)) > (_t46 := abs(xb2)) or _t45 != _t45) else _t46)) > (_t48 := sqrt(abs(xb3))) or _t47 != _t47) else _t48)) > (_t50 := abs(xb4)**(1/3)) or _t49 != _t49) else _t50)) > (_t52 := abs(xb5)**(1/3)) or _t51 != _t51) else _t52)
-        floor_ = (_t55 if ((_t55 := (_t53 if ((_t53 := 6.0*sighat_) > (_t54 := (1/8)*tol) or _t53 != _t53) else _t54)) > (_t56 := dt*u_min) or _t55 != _t55) else _t56)
-        loop_ = (_t57 if ((_t57 := rmaxn_) > (_t58 := abs(z2_)**(1/3)) or _t57 != _t57) else _t58)
-        ephi_ = (_t64 if ((_t64 := (1/8)*pi) < (_t65 := (_t62 if ((_t62 := 1/1000) > (_t63 := (6.0*sighat_/_t61 if (_t61 := (_t59 if ((_t59 := floor_) > (_t60 := r_) or _t59 != _t59) else _t60)) else _div(6.0*sighat_, _t61))) or _t62 != _t62) else _t63)) or _t64 != _t64) else _t65)
-        er_ = (_t66 if ((_t66 := floor_) > (_t67 := (1/1000)*loop_) or _t66 != _t66) else _t67)
-        ez_ = (_t68 if ((_t68 := floor_) > (_t69 := (loop_*loop_*loop_)*(8.0*(dt*dt)*(kk_*kk_)*((alpha*alpha) + alpha) + 1/1000000)) or _t68 != _t68) else _t69)
+        size_ = (_t53 if ((_t53 := (_t51 if ((_t51 := (_t49 if ((_t49 := (_t47 if ((_t47 := abs(xb1)) > (_t48 := abs(xb2)) or _t47 != _t47) else _t48)) > (_t50 := sqrt(abs(xb3))) or _t49 != _t49) else _t50)) > (_t52 := abs(xb4)**(1/3)) or _t51 != _t51) else _t52)) > (_t54 := abs(xb5)**(1/3)) or _t53 != _t53) else _t54)
+        floor_ = (_t57 if ((_t57 := (_t55 if ((_t55 := 6.0*sighat_) > (_t56 := (1/8)*tol) or _t55 != _t55) else _t56)) > (_t58 := dt*u_min) or _t57 != _t57) else _t58)
+        loop_ = (_t59 if ((_t59 := rmaxn_) > (_t60 := abs(z2_)**(1/3)) or _t59 != _t59) else _t60)
+        ephi_ = (_t66 if ((_t66 := (1/8)*pi) < (_t67 := (_t64 if ((_t64 := 1/1000) > (_t65 := (6.0*sighat_/_t63 if (_t63 := (_t61 if ((_t61 := floor_) > (_t62 := r_) or _t61 != _t61) else _t62)) else _div(6.0*sighat_, _t63))) or _t64 != _t64) else _t65)) or _t66 != _t66) else _t67)
+        er_ = (_t68 if ((_t68 := floor_) > (_t69 := (1/1000)*loop_) or _t68 != _t68) else _t69)
+        ez_ = (_t70 if ((_t70 := floor_) > (_t71 := (loop_*loop_*loop_)*(8.0*(dt*dt)*(kk_*kk_)*((alpha*alpha) + alpha) + 1/1000000)) or _t70 != _t70) else _t71)
         need1_ = (1.0 if ((cyclen_ == m4) and (m13 > 1/2)) else 0.0)
         need2_ = (1.0 if ((cyclen_ == m4) and (m14 > 1/2)) else 0.0)
         steer1_ = (1.0 if ((cyclen_ == m4) and (started_b_ == 1.0) and ((m2 == 3.0) or (m13 < -1/2))) else 0.0)
@@ -1938,26 +1938,26 @@ def crosschain_digital_step_g0(x, m, t, alpha, dt, tol, u_max, u_min, theta, the
         rn_ = (1/3)*2.0**(1/3)*3.0**(2/3)*abs((3/2)*pi*alpha*(r_*r_*r_)*snear_ + z1_)**(1/3)/(pi**(1/3)*alpha**(1/3))
         rc_ = ((r_*r_*r_) + (2/3)*abs(z1_)/(pi*alpha))**(1/3)
         rg_ = (1/4)*2.0**(2/3)*3.0**(1/3)*abs(z2_)**(1/3)/alpha**(2/3)
-        rgc_ = (_t70**(1/3) if (_t70 := (rg_*rg_*rg_) + (2/3)*abs(z1_)/(pi*alpha)) > 0 else _pow(_t70, (1/3)))
+        rgc_ = (_t72**(1/3) if (_t72 := (rg_*rg_*rg_) + (2/3)*abs(z1_)/(pi*alpha)) > 0 else _pow(_t72, (1/3)))
         _c20 = (alpha*alpha)
-        costn_ = rn_ + (((3/16)*abs(-16/5*_c20*(-(r_*r_*r_) + (rn_*rn_*rn_)) + z2_)/_t71 if (_t71 := (_c20*(rn_*rn_))) else _div((3/16)*abs(-16/5*_c20*(-(r_*r_*r_) + (rn_*rn_*rn_)) + z2_), _t71)) if (rn_ > 0.0) else inf) + abs(psi_ - pi*snear_) + abs(r_ - rn_)
+        costn_ = rn_ + (((3/16)*abs(-16/5*_c20*(-(r_*r_*r_) + (rn_*rn_*rn_)) + z2_)/_t73 if (_t73 := (_c20*(rn_*rn_))) else _div((3/16)*abs(-16/5*_c20*(-(r_*r_*r_) + (rn_*rn_*rn_)) + z2_), _t73)) if (rn_ > 0.0) else inf) + abs(psi_ - pi*snear_) + abs(r_ - rn_)
         _c21 = (alpha*alpha)
-        costc_ = rc_ + (((3/16)*abs(-16/5*_c21*(-(r_*r_*r_) + (rc_*rc_*rc_)) + z2_)/_t72 if (_t72 := (_c21*(rc_*rc_))) else _div((3/16)*abs(-16/5*_c21*(-(r_*r_*r_) + (rc_*rc_*rc_)) + z2_), _t72)) if (rc_ > 0.0) else inf) + abs(psi_ - pi*scon_) + abs(r_ - rc_)
+        costc_ = rc_ + (((3/16)*abs(-16/5*_c21*(-(r_*r_*r_) + (rc_*rc_*rc_)) + z2_)/_t74 if (_t74 := (_c21*(rc_*rc_))) else _div((3/16)*abs(-16/5*_c21*(-(r_*r_*r_) + (rc_*rc_*rc_)) + z2_), _t74)) if (rc_ > 0.0) else inf) + abs(psi_ - pi*scon_) + abs(r_ - rc_)
         _c22 = (alpha*alpha)
-        costg_ = (-r_ + 2.0*rgc_ + (((3/16)*abs(-16/5*_c22*(-(rg_*rg_*rg_) + (rgc_*rgc_*rgc_)) + z2_)/_t73 if (_t73 := (_c22*(rgc_*rgc_))) else _div((3/16)*abs(-16/5*_c22*(-(rg_*rg_*rg_) + (rgc_*rgc_*rgc_)) + z2_), _t73)) if (rgc_ > 0.0) else inf) + abs(psi_) + pi if (rg_ > (1000000001/1000000000)*r_) else inf)
-        choice_ = (m13 + (-1.0) if ((cyclen_ == m4) and (m13 > 1/2) and ((costg_ < 1.0e+300) or (m13 < 5/2))) else (2.0 if (costg_ < (_t74 if ((_t74 := costc_) < (_t75 := costn_) or _t74 != _t74) else _t75)) else (0.0 if (costc_ >= costn_) else 1.0)))
+        costg_ = (-r_ + 2.0*rgc_ + (((3/16)*abs(-16/5*_c22*(-(rg_*rg_*rg_) + (rgc_*rgc_*rgc_)) + z2_)/_t75 if (_t75 := (_c22*(rgc_*rgc_))) else _div((3/16)*abs(-16/5*_c22*(-(rg_*rg_*rg_) + (rgc_*rgc_*rgc_)) + z2_), _t75)) if (rgc_ > 0.0) else inf) + abs(psi_) + pi if (rg_ > (1000000001/1000000000)*r_) else inf)
+        choice_ = (m13 + (-1.0) if ((cyclen_ == m4) and (m13 > 1/2) and ((costg_ < 1.0e+300) or (m13 < 5/2))) else (2.0 if (costg_ < (_t76 if ((_t76 := costc_) < (_t77 := costn_) or _t76 != _t76) else _t77)) else (0.0 if (costc_ >= costn_) else 1.0)))
         _c23 = (1/2)*pi
         _c24 = abs(psi_)
         _c25 = -_c23 + _c24
-        costd_ = r_ + (((3/16)*abs(z2_)/_t76 if (_t76 := ((alpha*alpha)*(r_*r_))) else _div((3/16)*abs(z2_), _t76)) if (r_ > 0.0) else inf) + (abs(_c23*d2_point - psi_) if (d2_point != 0.0) else (_c25 if (_c23 < _c24) else -_c25))
-        costgd_ = (-r_ + 2.0*rg_ + (((3/16)*abs(z2_)/_t77 if (_t77 := ((alpha*alpha)*(rg_*rg_))) else _div((3/16)*abs(z2_), _t77)) if (rg_ > 0.0) else inf) + abs(psi_) + (1/2)*pi if (rg_ > (1000000001/1000000000)*r_) else inf)
+        costd_ = r_ + (((3/16)*abs(z2_)/_t78 if (_t78 := ((alpha*alpha)*(r_*r_))) else _div((3/16)*abs(z2_), _t78)) if (r_ > 0.0) else inf) + (abs(_c23*d2_point - psi_) if (d2_point != 0.0) else (_c25 if (_c23 < _c24) else -_c25))
+        costgd_ = (-r_ + 2.0*rg_ + (((3/16)*abs(z2_)/_t79 if (_t79 := ((alpha*alpha)*(rg_*rg_))) else _div((3/16)*abs(z2_), _t79)) if (rg_ > 0.0) else inf) + abs(psi_) + (1/2)*pi if (rg_ > (1000000001/1000000000)*r_) else inf)
         grow2_ = (m14 + (-1.0) if ((cyclen_ == m4) and (m14 > 1/2) and ((costgd_ < 1.0e+300) or (m14 < 3/2))) else (1.0 if (costd_ > costgd_) else 0.0))
         _c26 = 2.2204460492503131e-16*abs(xp1) + 2.2204460492503131e-16*abs(xp2)
         _c27 = alpha*r_
         phinum_ = _c26*(cos_phi_*cos_phi_)*r_ + _c26*abs((10/3)*_c27*(sin_phi_*sin_phi_*sin_phi_) - 6.0*_c27*sin_phi_ + cos_phi_*d_) + 2.2204460492503131e-16*(abs(xb3) + abs(xb1*xb2))*abs(cos_phi_)
         _c28 = (cos_phi_*cos_phi_)
-        phiden_ = 4.0*alpha*(r_*r_)*(_c28 + (2/3)*((_t78 := _c28 + (-1.0))*_t78))
-        epsphi_ = (ephi_ if (phinum_ <= ephi_*phiden_) else (9.9999999999999995e-7 if (phinum_ >= 9.9999999999999995e-7*phiden_) else (phinum_/_t79 if (_t79 := phiden_) else _div(phinum_, _t79))))
+        phiden_ = 4.0*alpha*(r_*r_)*(_c28 + (2/3)*((_t80 := _c28 + (-1.0))*_t80))
+        epsphi_ = (ephi_ if (phinum_ <= ephi_*phiden_) else (9.9999999999999995e-7 if (phinum_ >= 9.9999999999999995e-7*phiden_) else (phinum_/_t81 if (_t81 := phiden_) else _div(phinum_, _t81))))
         branch_ = (1.0 if (xb4 >= 0.0) else (-1.0))
         phifar_ = pi*branch_
         _c29 = alpha*(r_*r_*r_)
@@ -1975,7 +1975,7 @@ def crosschain_digital_step_g0(x, m, t, alpha, dt, tol, u_max, u_min, theta, the
         _c37 = ((ez_ >= _c36) or (steer1_ > 1/2))
         _c38 = abs(z2_)
         _c39 = ((ez_ >= _c38) or (steer2_ > 1/2))
-        _c40 = (abs(xb3) <= (sqrt(_t80) if (_t80 := er_) >= 0 else nan)*(sqrt(_t81) if (_t81 := ez_) >= 0 else nan))
+        _c40 = (abs(xb3) <= (sqrt(_t82) if (_t82 := er_) >= 0 else nan)*(sqrt(_t83) if (_t83 := ez_) >= 0 else nan))
         _c41 = abs(psi_)
         _c42 = (epsphi_ >= _c41)
         _c43 = ((need1_ > 1/2) or ((ez_ < _c36) and (steer1_ < 1/2)))
@@ -2012,8 +2012,8 @@ def crosschain_digital_step_g0(x, m, t, alpha, dt, tol, u_max, u_min, theta, the
         _c62 = 1.0/pi
         _c63 = 2.0*_c62*(2.0*ephi_*nsign_ + psi0_)
         _c64 = (1/2)*pi
-        ntarget_ = (branch_ if (nmode_ == 3.0) else ((_c64*(_floor(_c63) + 1.0) if (nsign_ > 0.0) else _c64*(_ceil(_c63) + (-1.0))) if (nmode_ == 5.0) else (((_t82**(1/3) if (_t82 := (2/3)*_c62*abs(xb4)/alpha + (3/16)*abs(xb5)/(alpha*alpha)) > 0 else _pow(_t82, (1/3))) if (mode_ == 6.0) else rg_) if ((nmode_ == 6.0) or (nmode_ == 7.0)) else 0.0)))
-        _c65 = (1.0/_t83 if (_t83 := nsign_) else _div(1.0, _t83))
+        ntarget_ = (branch_ if (nmode_ == 3.0) else ((_c64*(_floor(_c63) + 1.0) if (nsign_ > 0.0) else _c64*(_ceil(_c63) + (-1.0))) if (nmode_ == 5.0) else (((_t84**(1/3) if (_t84 := (2/3)*_c62*abs(xb4)/alpha + (3/16)*abs(xb5)/(alpha*alpha)) > 0 else _pow(_t84, (1/3))) if (mode_ == 6.0) else rg_) if ((nmode_ == 6.0) or (nmode_ == 7.0)) else 0.0)))
+        _c65 = (1.0/_t85 if (_t85 := nsign_) else _div(1.0, _t85))
         _c66 = (r_*r_*r_)
         _c67 = pi*ntarget_
         _c68 = _c67 - phi_
@@ -2021,11 +2021,11 @@ def crosschain_digital_step_g0(x, m, t, alpha, dt, tol, u_max, u_min, theta, the
         _c70 = _c66*alpha
         _c71 = cos(_c69)
         _c72 = _c70*sin(_c69)
-        tau0_ = (abs(xb2) if (nmode_ == 1.0) else (abs(xb1) if (nmode_ == 2.0) else ((_c65*(-r_ + (_t88 if ((_t88 := 0.0) > (_t89 := _c66 + ((2/3)*(-3/2*_c69*_c70 - 1/3*(_c71*_c71*_c71)*_c72 - 1/6*_c71*_c72 + xb4)/_t87 if (_t87 := (pi*alpha*ntarget_)) else _div((2/3)*(-3/2*_c69*_c70 - 1/3*(_c71*_c71*_c71)*_c72 - 1/6*_c71*_c72 + xb4), _t87))) or _t88 != _t88) else _t89)**(1/3))/_t90 if (_t90 := cos_phi_) else _div(_c65*(-r_ + (_t88 if ((_t88 := 0.0) > (_t89 := _c66 + ((2/3)*(-3/2*_c69*_c70 - 1/3*(_c71*_c71*_c71)*_c72 - 1/6*_c71*_c72 + xb4)/_t87 if (_t87 := (pi*alpha*ntarget_)) else _div((2/3)*(-3/2*_c69*_c70 - 1/3*(_c71*_c71*_c71)*_c72 - 1/6*_c71*_c72 + xb4), _t87))) or _t88 != _t88) else _t89)**(1/3)), _t90)) if (nmode_ == 3.0) else (((3/16)*_c65*z2_/_t86 if (_t86 := ((alpha*alpha)*(r_*r_))) else _div((3/16)*_c65*z2_, _t86)) if (nmode_ == 4.0) else ((nsign_*(ntarget_ - psi0_)/_t85 if (_t85 := kk_) else _div(nsign_*(ntarget_ - psi0_), _t85)) if (nmode_ == 5.0) else (ntarget_ - xb1 if (nmode_ == 6.0) else (((ntarget_ - r_)/_t84 if (_t84 := abs(cos_phi_)) else _div((ntarget_ - r_), _t84)) if (nmode_ == 7.0) else 0.0)))))))
+        tau0_ = (abs(xb2) if (nmode_ == 1.0) else (abs(xb1) if (nmode_ == 2.0) else ((_c65*(-r_ + (_t90 if ((_t90 := 0.0) > (_t91 := _c66 + ((2/3)*(-3/2*_c69*_c70 - 1/3*(_c71*_c71*_c71)*_c72 - 1/6*_c71*_c72 + xb4)/_t89 if (_t89 := (pi*alpha*ntarget_)) else _div((2/3)*(-3/2*_c69*_c70 - 1/3*(_c71*_c71*_c71)*_c72 - 1/6*_c71*_c72 + xb4), _t89))) or _t90 != _t90) else _t91)**(1/3))/_t92 if (_t92 := cos_phi_) else _div(_c65*(-r_ + (_t90 if ((_t90 := 0.0) > (_t91 := _c66 + ((2/3)*(-3/2*_c69*_c70 - 1/3*(_c71*_c71*_c71)*_c72 - 1/6*_c71*_c72 + xb4)/_t89 if (_t89 := (pi*alpha*ntarget_)) else _div((2/3)*(-3/2*_c69*_c70 - 1/3*(_c71*_c71*_c71)*_c72 - 1/6*_c71*_c72 + xb4), _t89))) or _t90 != _t90) else _t91)**(1/3)), _t92)) if (nmode_ == 3.0) else (((3/16)*_c65*z2_/_t88 if (_t88 := ((alpha*alpha)*(r_*r_))) else _div((3/16)*_c65*z2_, _t88)) if (nmode_ == 4.0) else ((nsign_*(ntarget_ - psi0_)/_t87 if (_t87 := kk_) else _div(nsign_*(ntarget_ - psi0_), _t87)) if (nmode_ == 5.0) else (ntarget_ - xb1 if (nmode_ == 6.0) else (((ntarget_ - r_)/_t86 if (_t86 := abs(cos_phi_)) else _div((ntarget_ - r_), _t86)) if (nmode_ == 7.0) else 0.0)))))))
         _c73 = (r_*r_)
-        nnoise_ = sighat_*(2.0 if (nmode_ == 3.0) else (((3.0*_c73 + 1.0)/_t96 if (_t96 := (_t94 if ((_t94 := floor_) > (_t95 := (16/3)*_c73*(alpha*alpha)) or _t94 != _t94) else _t95)) else _div((3.0*_c73 + 1.0), _t96)) if (nmode_ == 4.0) else ((1.0/_t93 if (_t93 := (kk_*(_t91 if ((_t91 := floor_) > (_t92 := r_) or _t91 != _t91) else _t92))) else _div(1.0, _t93)) if (nmode_ == 5.0) else 1.0)))
+        nnoise_ = sighat_*(2.0 if (nmode_ == 3.0) else (((3.0*_c73 + 1.0)/_t98 if (_t98 := (_t96 if ((_t96 := floor_) > (_t97 := (16/3)*_c73*(alpha*alpha)) or _t96 != _t96) else _t97)) else _div((3.0*_c73 + 1.0), _t98)) if (nmode_ == 4.0) else ((1.0/_t95 if (_t95 := (kk_*(_t93 if ((_t93 := floor_) > (_t94 := r_) or _t93 != _t93) else _t94))) else _div(1.0, _t95)) if (nmode_ == 5.0) else 1.0)))
         _c74 = abs(tau0_)
-        _c75 = (ez_/_t99 if (_t99 := (_t97 if ((_t97 := _c74) > (_t98 := floor_) or _t97 != _t97) else _t98)) else _div(ez_, _t99))
+        _c75 = (ez_/_t101 if (_t101 := (_t99 if ((_t99 := _c74) > (_t100 := floor_) or _t99 != _t99) else _t100)) else _div(ez_, _t101))
         _c76 = (r_*r_*r_)
         _c77 = pi*ntarget_
         _c78 = _c77 - phi_
@@ -2033,23 +2033,29 @@ def crosschain_digital_step_g0(x, m, t, alpha, dt, tol, u_max, u_min, theta, the
         _c80 = _c76*alpha
         _c81 = cos(_c79)
         _c82 = _c80*sin(_c79)
-        narrive_ = (_t116 if ((_t116 := 2.0*nnoise_) > (_t117 := (floor_ if ((nmode_ == 1.0) or (nmode_ == 2.0)) else ((ez_/_t115 if (_t115 := (_c75 + 9.0*pi*alpha*((_t109 := (_t113 if ((_t113 := r_) > (_t114 := (_t111 if ((_t111 := 0.0) > (_t112 := _c76 + ((2/3)*(-3/2*_c79*_c80 - 1/3*(_c81*_c81*_c81)*_c82 - 1/6*_c81*_c82 + xb4)/_t110 if (_t110 := (pi*alpha*ntarget_)) else _div((2/3)*(-3/2*_c79*_c80 - 1/3*(_c81*_c81*_c81)*_c82 - 1/6*_c81*_c82 + xb4), _t110))) or _t111 != _t111) else _t112)**(1/3)) or _t113 != _t113) else _t114))*_t109))) else _div(ez_, _t115)) if (nmode_ == 3.0) else ((ez_/_t103 if (_t103 := (_c75 + (32/3)*(alpha*alpha)*(r_*r_))) else _div(ez_, _t103)) if (nmode_ == 4.0) else (((_t100 if ((_t100 := 1/8000) > (_t101 := (1/8)*ephi_) or _t100 != _t100) else _t101)/_t102 if (_t102 := kk_) else _div((_t100 if ((_t100 := 1/8000) > (_t101 := (1/8)*ephi_) or _t100 != _t100) else _t101), _t102)) if (nmode_ == 5.0) else (1/1000)*_c74 + floor_))))) or _t116 != _t116) else _t117)
+        narrive_ = (_t118 if ((_t118 := 2.0*nnoise_) > (_t119 := (floor_ if ((nmode_ == 1.0) or (nmode_ == 2.0)) else ((ez_/_t117 if (_t117 := (_c75 + 9.0*pi*alpha*((_t111 := (_t115 if ((_t115 := r_) > (_t116 := (_t113 if ((_t113 := 0.0) > (_t114 := _c76 + ((2/3)*(-3/2*_c79*_c80 - 1/3*(_c81*_c81*_c81)*_c82 - 1/6*_c81*_c82 + xb4)/_t112 if (_t112 := (pi*alpha*ntarget_)) else _div((2/3)*(-3/2*_c79*_c80 - 1/3*(_c81*_c81*_c81)*_c82 - 1/6*_c81*_c82 + xb4), _t112))) or _t113 != _t113) else _t114)**(1/3)) or _t115 != _t115) else _t116))*_t111))) else _div(ez_, _t117)) if (nmode_ == 3.0) else ((ez_/_t105 if (_t105 := (_c75 + (32/3)*(alpha*alpha)*(r_*r_))) else _div(ez_, _t105)) if (nmode_ == 4.0) else (((_t102 if ((_t102 := 1/8000) > (_t103 := (1/8)*ephi_) or _t102 != _t102) else _t103)/_t104 if (_t104 := kk_) else _div((_t102 if ((_t102 := 1/8000) > (_t103 := (1/8)*ephi_) or _t102 != _t102) else _t103), _t104)) if (nmode_ == 5.0) else (1/1000)*_c74 + floor_))))) or _t118 != _t118) else _t119)
         _c83 = (1/2)*(dt*dt)
         det1_ = -(sa1n_*sa1n_) + (_c83 + s111n_)*(_c83 + saa1n_)
         _c84 = (1/2)*(dt*dt)
-        g1h_ = (_t121 if ((_t121 := 1/2) > (_t122 := (_t119 if ((_t119 := 2.0) < (_t120 := ((-sa1n_*sx1n_ + (_c84 + s111n_)*(_c84 + sxa1n_))/_t118 if (_t118 := det1_) else _div((-sa1n_*sx1n_ + (_c84 + s111n_)*(_c84 + sxa1n_)), _t118))) or _t119 != _t119) else _t120)) or _t121 != _t121) else _t122)
+        graw1_ = ((-sa1n_*sx1n_ + (_c84 + s111n_)*(_c84 + sxa1n_))/_t120 if (_t120 := det1_) else _div((-sa1n_*sx1n_ + (_c84 + s111n_)*(_c84 + sxa1n_)), _t120))
         _c85 = (1/2)*(dt*dt)
-        braw1_ = ((-sa1n_*(_c85 + sxa1n_) + sx1n_*(_c85 + saa1n_))/_t123 if (_t123 := det1_) else _div((-sa1n_*(_c85 + sxa1n_) + sx1n_*(_c85 + saa1n_)), _t123))
-        se1_ = (sqrt(_t125) if (_t125 := (m43*((1/2)*(dt*dt) + saa1n_)/_t124 if (_t124 := det1_) else _div(m43*((1/2)*(dt*dt) + saa1n_), _t124))) >= 0 else nan)/sqrt((_t126 if ((_t126 := 1.0) > (_t127 := m45) or _t126 != _t126) else _t127))
-        b1h_ = ((_t130 if ((_t130 := -1/10) > (_t131 := (_t128 if ((_t128 := 1/10) < (_t129 := braw1_) or _t128 != _t128) else _t129)) or _t130 != _t130) else _t131) if (abs(braw1_) > 4.0*se1_) else 0.0)
+        braw1_ = ((-sa1n_*(_c85 + sxa1n_) + sx1n_*(_c85 + saa1n_))/_t121 if (_t121 := det1_) else _div((-sa1n_*(_c85 + sxa1n_) + sx1n_*(_c85 + saa1n_)), _t121))
+        s21_ = (_t122 if ((_t122 := 0.0) > (_t123 := -braw1_*sx1n_ - graw1_*sxa1n_ + sxx1n_) or _t122 != _t122) else _t123)/(_t124 if ((_t124 := 1.0) > (_t125 := m45 + (-2.0)) or _t124 != _t124) else _t125)
+        se1_ = (sqrt(_t127) if (_t127 := (s21_*((1/2)*(dt*dt) + saa1n_)/_t126 if (_t126 := det1_) else _div(s21_*((1/2)*(dt*dt) + saa1n_), _t126))) >= 0 else nan)
+        seg1_ = (sqrt(_t129) if (_t129 := (s21_*((1/2)*(dt*dt) + s111n_)/_t128 if (_t128 := det1_) else _div(s21_*((1/2)*(dt*dt) + s111n_), _t128))) >= 0 else nan)
+        g1h_ = ((_t132 if ((_t132 := 1/2) > (_t133 := (_t130 if ((_t130 := 2.0) < (_t131 := graw1_) or _t130 != _t130) else _t131)) or _t132 != _t132) else _t133) if (seg1_ < (1/4)*abs(graw1_ + (-1.0))) else 1.0)
+        b1h_ = ((_t136 if ((_t136 := -1/10) > (_t137 := (_t134 if ((_t134 := 1/10) < (_t135 := braw1_) or _t134 != _t134) else _t135)) or _t136 != _t136) else _t137) if (abs(braw1_) > 4.0*se1_) else 0.0)
         _c86 = (1/2)*(dt*dt)
         det2_ = -(sa2n_*sa2n_) + (_c86 + s112n_)*(_c86 + saa2n_)
         _c87 = (1/2)*(dt*dt)
-        g2h_ = (_t135 if ((_t135 := 1/2) > (_t136 := (_t133 if ((_t133 := 2.0) < (_t134 := ((-sa2n_*sx2n_ + (_c87 + s112n_)*(_c87 + sxa2n_))/_t132 if (_t132 := det2_) else _div((-sa2n_*sx2n_ + (_c87 + s112n_)*(_c87 + sxa2n_)), _t132))) or _t133 != _t133) else _t134)) or _t135 != _t135) else _t136)
+        graw2_ = ((-sa2n_*sx2n_ + (_c87 + s112n_)*(_c87 + sxa2n_))/_t138 if (_t138 := det2_) else _div((-sa2n_*sx2n_ + (_c87 + s112n_)*(_c87 + sxa2n_)), _t138))
         _c88 = (1/2)*(dt*dt)
-        braw2_ = ((-sa2n_*(_c88 + sxa2n_) + sx2n_*(_c88 + saa2n_))/_t137 if (_t137 := det2_) else _div((-sa2n_*(_c88 + sxa2n_) + sx2n_*(_c88 + saa2n_)), _t137))
-        se2_ = (sqrt(_t139) if (_t139 := (m44*((1/2)*(dt*dt) + saa2n_)/_t138 if (_t138 := det2_) else _div(m44*((1/2)*(dt*dt) + saa2n_), _t138))) >= 0 else nan)/sqrt((_t140 if ((_t140 := 1.0) > (_t141 := m45) or _t140 != _t140) else _t141))
-        b2h_ = ((_t144 if ((_t144 := -1/10) > (_t145 := (_t142 if ((_t142 := 1/10) < (_t143 := braw2_) or _t142 != _t142) else _t143)) or _t144 != _t144) else _t145) if (abs(braw2_) > 4.0*se2_) else 0.0)
+        braw2_ = ((-sa2n_*(_c88 + sxa2n_) + sx2n_*(_c88 + saa2n_))/_t139 if (_t139 := det2_) else _div((-sa2n_*(_c88 + sxa2n_) + sx2n_*(_c88 + saa2n_)), _t139))
+        s22_ = (_t140 if ((_t140 := 0.0) > (_t141 := -braw2_*sx2n_ - graw2_*sxa2n_ + sxx2n_) or _t140 != _t140) else _t141)/(_t142 if ((_t142 := 1.0) > (_t143 := m45 + (-2.0)) or _t142 != _t142) else _t143)
+        se2_ = (sqrt(_t145) if (_t145 := (s22_*((1/2)*(dt*dt) + saa2n_)/_t144 if (_t144 := det2_) else _div(s22_*((1/2)*(dt*dt) + saa2n_), _t144))) >= 0 else nan)
+        seg2_ = (sqrt(_t147) if (_t147 := (s22_*((1/2)*(dt*dt) + s112n_)/_t146 if (_t146 := det2_) else _div(s22_*((1/2)*(dt*dt) + s112n_), _t146))) >= 0 else nan)
+        g2h_ = ((_t150 if ((_t150 := 1/2) > (_t151 := (_t148 if ((_t148 := 2.0) < (_t149 := graw2_) or _t148 != _t148) else _t149)) or _t150 != _t150) else _t151) if (seg2_ < (1/4)*abs(graw2_ + (-1.0))) else 1.0)
+        b2h_ = ((_t154 if ((_t154 := -1/10) > (_t155 := (_t152 if ((_t152 := 1/10) < (_t153 := braw2_) or _t152 != _t152) else _t153)) or _t154 != _t154) else _t155) if (abs(braw2_) > 4.0*se2_) else 0.0)
     else:
         size_ = ez_ = need1_ = need2_ = steer1_ = steer2_ = choice_ = grow2_ = z1eff_ = nstall_ = npend_ = nstatus_ = nmode_ = psi0_ = nsign_ = ntarget_ = tau0_ = nnoise_ = narrive_ = g1h_ = b1h_ = g2h_ = b2h_ = 0.0
     ga1_ = (g1h_ if (over_ > 1/2) else m48 + 1.0)
@@ -2062,7 +2068,7 @@ def crosschain_digital_step_g0(x, m, t, alpha, dt, tol, u_max, u_min, theta, the
     taua_ = (tau0_ if (over_ > 1/2) else tauc_)
     ka_ = (kk_ if (over_ > 1/2) else m11)
     arrivea_ = (narrive_ if (over_ > 1/2) else m19)
-    speeda_ = ((_t147 if ((_t147 := 1.0) < (_t148 := ((1/2)*abs(tau0_)/_t146 if (_t146 := dt) else _div((1/2)*abs(tau0_), _t146))) or _t147 != _t147) else _t148) if (over_ > 1/2) else m6)
+    speeda_ = ((_t157 if ((_t157 := 1.0) < (_t158 := ((1/2)*abs(tau0_)/_t156 if (_t156 := dt) else _div((1/2)*abs(tau0_), _t156))) or _t157 != _t157) else _t158) if (over_ > 1/2) else m6)
     pseta_ = ((1/2)*pi*_floor(2.0*psi0_/pi + 1/2) if (over_ > 1/2) else m20)
     statuso_ = (m3 if (m3 > 1/2) else (1.0 if (done_b_ > 1/2) else (nstatus_ if (over_ > 1/2) else 0.0)))
     term_ = (1.0 if (statuso_ > 1/2) else 0.0)
@@ -2071,21 +2077,21 @@ def crosschain_digital_step_g0(x, m, t, alpha, dt, tol, u_max, u_min, theta, the
     _c90 = 6.0*signa_
     _c91 = (2/3)*alpha
     ub2u_ = (-signa_ if (modea_ == 1.0) else (0.0 if (modea_ == 2.0) else (-_c91*(_c89*_c90*(sin_phi_*sin_phi_) - 3.0*_c89*signa_) if (modea_ == 5.0) else (0.0 if (modea_ == 6.0) else -_c91*(-_c90*sin_phi_ + 4.0*signa_*(sin_phi_*sin_phi_*sin_phi_))))))
-    umag_ = (_t151 if ((_t151 := (abs(cos_th_*ub2u_ + sin_th_*ub1u_)/_t149 if (_t149 := ga2_) else _div(abs(cos_th_*ub2u_ + sin_th_*ub1u_), _t149))) > (_t152 := (abs(cos_th_*ub1u_ - sin_th_*ub2u_)/_t150 if (_t150 := ga1_) else _div(abs(cos_th_*ub1u_ - sin_th_*ub2u_), _t150))) or _t151 != _t151) else _t152)
-    sig0_ = ((_t154 if ((_t154 := speeda_) < (_t155 := (u_max/_t153 if (_t153 := umag_) else _div(u_max, _t153))) or _t154 != _t154) else _t155) if ((u_max > 0.0) and (umag_ > 0.0)) else speeda_)
-    sraw_ = (taua_/_t156 if (_t156 := dt) else _div(taua_, _t156))
+    umag_ = (_t161 if ((_t161 := (abs(cos_th_*ub2u_ + sin_th_*ub1u_)/_t159 if (_t159 := ga2_) else _div(abs(cos_th_*ub2u_ + sin_th_*ub1u_), _t159))) > (_t162 := (abs(cos_th_*ub1u_ - sin_th_*ub2u_)/_t160 if (_t160 := ga1_) else _div(abs(cos_th_*ub1u_ - sin_th_*ub2u_), _t160))) or _t161 != _t161) else _t162)
+    sig0_ = ((_t164 if ((_t164 := speeda_) < (_t165 := (u_max/_t163 if (_t163 := umag_) else _div(u_max, _t163))) or _t164 != _t164) else _t165) if ((u_max > 0.0) and (umag_ > 0.0)) else speeda_)
+    sraw_ = (taua_/_t166 if (_t166 := dt) else _div(taua_, _t166))
     land_ = (1.0 if (abs(sraw_) <= (1000000001/1000000000)*sig0_) else 0.0)
-    sig1_ = (_t159 if ((_t159 := -sig0_) > (_t160 := (_t157 if ((_t157 := sig0_) < (_t158 := sraw_) or _t157 != _t157) else _t158)) or _t159 != _t159) else _t160)
-    smin_ = ((_t162 if ((_t162 := sig0_) < (_t163 := (u_min/_t161 if (_t161 := umag_) else _div(u_min, _t161))) or _t162 != _t162) else _t163) if ((u_min > 0.0) and (umag_ > 0.0)) else 0.0)
+    sig1_ = (_t169 if ((_t169 := -sig0_) > (_t170 := (_t167 if ((_t167 := sig0_) < (_t168 := sraw_) or _t167 != _t167) else _t168)) or _t169 != _t169) else _t170)
+    smin_ = ((_t172 if ((_t172 := sig0_) < (_t173 := (u_min/_t171 if (_t171 := umag_) else _div(u_min, _t171))) or _t172 != _t172) else _t173) if ((u_min > 0.0) and (umag_ > 0.0)) else 0.0)
     sig_ = (smin_*(1.0 if (sig1_ >= 0.0) else (-1.0)) if (smin_ > abs(sig1_)) else sig1_)
     dpsi_ = (dt*ka_*sig_*signa_ if (modea_ == 5.0) else 0.0)
     _c92 = phi_ - pseta_
     perr_ = (atan2(sin(_c92), cos(_c92)) if ((modea_ == 3.0) or (modea_ == 4.0) or (modea_ == 7.0)) else 0.0)
-    dband_ = (_t167 if ((_t167 := 1/2000) > (_t168 := (6.0*sighat_/_t166 if (_t166 := (_t164 if ((_t164 := r_) > (_t165 := tol) or _t164 != _t164) else _t165)) else _div(6.0*sighat_, _t166))) or _t167 != _t167) else _t168)
-    mu2h_ = -(_t176 if ((_t176 := (-1.0)) > (_t177 := (_t174 if ((_t174 := 1.0) < (_t175 := (((1/2)*perr_ - 1/2*(_t171 if ((_t171 := -dband_) > (_t172 := (_t169 if ((_t169 := dband_) < (_t170 := perr_) or _t169 != _t169) else _t170)) or _t171 != _t171) else _t172))/_t173 if (_t173 := dt) else _div(((1/2)*perr_ - 1/2*(_t171 if ((_t171 := -dband_) > (_t172 := (_t169 if ((_t169 := dband_) < (_t170 := perr_) or _t169 != _t169) else _t170)) or _t171 != _t171) else _t172)), _t173))) or _t174 != _t174) else _t175)) or _t176 != _t176) else _t177)
+    dband_ = (_t177 if ((_t177 := 1/2000) > (_t178 := (6.0*sighat_/_t176 if (_t176 := (_t174 if ((_t174 := r_) > (_t175 := tol) or _t174 != _t174) else _t175)) else _div(6.0*sighat_, _t176))) or _t177 != _t177) else _t178)
+    mu2h_ = -(_t186 if ((_t186 := (-1.0)) > (_t187 := (_t184 if ((_t184 := 1.0) < (_t185 := ((1/4000)*(perr_ - (_t181 if ((_t181 := -1/2000) > (_t182 := (_t179 if ((_t179 := 1/2000) < (_t180 := perr_) or _t179 != _t179) else _t180)) or _t181 != _t181) else _t182))/_t183 if (_t183 := (dband_*dt)) else _div((1/4000)*(perr_ - (_t181 if ((_t181 := -1/2000) > (_t182 := (_t179 if ((_t179 := 1/2000) < (_t180 := perr_) or _t179 != _t179) else _t180)) or _t181 != _t181) else _t182)), _t183))) or _t184 != _t184) else _t185)) or _t186 != _t186) else _t187)
     phim_ = phi_ + (1/2)*(dpsi_ if (modea_ == 5.0) else dt*mu2h_)
     _c93 = r_*sin(phim_)
-    ubf1_ = (-_c93*ka_*sig_*signa_ if (modea_ == 5.0) else (-_c93*mu2h_ + sig_*signa_*((_t178 := cos(phim_))*_t178) if ((modea_ == 3.0) or (modea_ == 4.0) or (modea_ == 7.0)) else sig_*ub1u_))
+    ubf1_ = (-_c93*ka_*sig_*signa_ if (modea_ == 5.0) else (-_c93*mu2h_ + sig_*signa_*((_t188 := cos(phim_))*_t188) if ((modea_ == 3.0) or (modea_ == 4.0) or (modea_ == 7.0)) else sig_*ub1u_))
     _c94 = sig_*signa_
     _c95 = ka_*r_
     _c96 = sin(phim_)
@@ -2096,14 +2102,14 @@ def crosschain_digital_step_g0(x, m, t, alpha, dt, tol, u_max, u_min, theta, the
     ubf2_ = (-_c99*(-3.0*_c94*_c95 + _c95*_c97*_c98) if (modea_ == 5.0) else (-_c99*(6.0*_c100*_c97 - 3.0*_c100 + 4.0*_c94*(_c96*_c96*_c96) - _c96*_c98) if ((modea_ == 3.0) or (modea_ == 4.0) or (modea_ == 7.0)) else sig_*ub2u_))
     u1r_ = cos_th_*ubf1_ - sin_th_*ubf2_
     u2r_ = cos_th_*ubf2_ + sin_th_*ubf1_
-    lagr_ = ((lag*(1.0 - (exp(_t179) if (_t179 := (-dt/_t180 if (_t180 := lag) else _div(-dt, _t180))) <= 709.0 else inf))/_t181 if (_t181 := dt) else _div(lag*(1.0 - (exp(_t179) if (_t179 := (-dt/_t180 if (_t180 := lag) else _div(-dt, _t180))) <= 709.0 else inf)), _t181)) if (lag > 0.0) else 0.0)
-    lage_ = ((exp(_t182) if (_t182 := (-dt/_t183 if (_t183 := lag) else _div(-dt, _t183))) <= 709.0 else inf) if (lag > 0.0) else 0.0)
-    cmd1_ = ((-lagr_*m46 + u1r_)/_t184 if (_t184 := (1.0 - lagr_)) else _div((-lagr_*m46 + u1r_), _t184))
-    snt1_ = ((-ba1_ + cmd1_)/_t185 if (_t185 := ga1_) else _div((-ba1_ + cmd1_), _t185))
-    cmd2_ = ((-lagr_*m47 + u2r_)/_t186 if (_t186 := (1.0 - lagr_)) else _div((-lagr_*m47 + u2r_), _t186))
-    snt2_ = ((-ba2_ + cmd2_)/_t187 if (_t187 := ga2_) else _div((-ba2_ + cmd2_), _t187))
-    _c101 = (_t188 if ((_t188 := abs(snt1_)) > (_t189 := abs(snt2_)) or _t188 != _t188) else _t189)
-    clamp_ = ((_t191 if ((_t191 := 1.0) < (_t192 := (u_max/_t190 if (_t190 := _c101) else _div(u_max, _t190))) or _t191 != _t191) else _t192) if ((_c101 > u_max) and (u_max > 0.0)) else 1.0)
+    lagr_ = ((lag*(1.0 - (exp(_t189) if (_t189 := (-dt/_t190 if (_t190 := lag) else _div(-dt, _t190))) <= 709.0 else inf))/_t191 if (_t191 := dt) else _div(lag*(1.0 - (exp(_t189) if (_t189 := (-dt/_t190 if (_t190 := lag) else _div(-dt, _t190))) <= 709.0 else inf)), _t191)) if (lag > 0.0) else 0.0)
+    lage_ = ((exp(_t192) if (_t192 := (-dt/_t193 if (_t193 := lag) else _div(-dt, _t193))) <= 709.0 else inf) if (lag > 0.0) else 0.0)
+    cmd1_ = ((-lagr_*m46 + u1r_)/_t194 if (_t194 := (1.0 - lagr_)) else _div((-lagr_*m46 + u1r_), _t194))
+    snt1_ = ((-ba1_ + cmd1_)/_t195 if (_t195 := ga1_) else _div((-ba1_ + cmd1_), _t195))
+    cmd2_ = ((-lagr_*m47 + u2r_)/_t196 if (_t196 := (1.0 - lagr_)) else _div((-lagr_*m47 + u2r_), _t196))
+    snt2_ = ((-ba2_ + cmd2_)/_t197 if (_t197 := ga2_) else _div((-ba2_ + cmd2_), _t197))
+    _c101 = (_t198 if ((_t198 := abs(snt1_)) > (_t199 := abs(snt2_)) or _t198 != _t198) else _t199)
+    clamp_ = ((_t201 if ((_t201 := 1.0) < (_t202 := (u_max/_t200 if (_t200 := _c101) else _div(u_max, _t200))) or _t201 != _t201) else _t202) if ((_c101 > u_max) and (u_max > 0.0)) else 1.0)
     _c102 = lagr_*m47
     _c103 = lagr_ + (-1.0)
     _c104 = ba2_ + clamp_*ga2_*snt2_
@@ -2135,7 +2141,7 @@ def crosschain_digital_step_g0(x, m, t, alpha, dt, tol, u_max, u_min, theta, the
     _c123 = ((need1_ < 1/2) and (_c120 or (ez_ >= abs(z1eff_))))
     _c124 = (steer2_ > 1/2)
     _c125 = 1.0 - lagr_
-    return (u1o_, u2o_, 1.0, th_, modeo_, statusf_, cyclen_, targeta_, speeda_, signa_, dpsi_ + (psi0_ if _c116 else psiu_), m9 + (1.0 if ((m2 != modeo_) and (started_b_ != 0.0)) else 0.0), (size_ if _c118 else m10), ka_, rmaxn_, (m13 if _c119 else ((-1.0) if _c120 else (0.0 if (_c121 or _c122 or _c123 or (nmode_ == 3.0)) else choice_ + 1.0))), (m14 if _c119 else ((-1.0) if _c124 else (0.0 if (_c121 or _c122 or (not _c123) or (nmode_ == 4.0) or ((need2_ < 1/2) and (_c124 or (ez_ >= abs(z2_))))) else grow2_ + 1.0))), dt*abs(sig_) + (0.0 if _c116 else m15), (tau0_ if _c116 else m16), (0.0 if _c116 else m17) + 1.0, land_ + (0.0 if _c116 else m18), arrivea_, pseta_, (size_ if _c117 else m21), (nstall_ if _c116 else m22), m23 + (1.0 if _c116 else 0.0), ((_c125*cout1_ - ba1_ + lagr_*m46)/_t193 if (_t193 := ga1_) else _div((_c125*cout1_ - ba1_ + lagr_*m46), _t193)), ((_c125*cout2_ - ba2_ + lagr_*m47)/_t194 if (_t194 := ga2_) else _div((_c125*cout2_ - ba2_ + lagr_*m47), _t194)), m24, m25, m26, m27, t, x1, x2, saa1n_, sa1n_, s111n_, sxa1n_, sx1n_, saa2n_, sa2n_, s112n_, sxa2n_, sx2n_, see1n_, see2n_, nsamp_, cout1_ + lage_*(-cout1_ + m46), cout2_ + lage_*(-cout2_ + m47), ga1_ + (-1.0), ba1_, ga2_ + (-1.0), ba2_, (0.0 if _c118 else (1.0 if (not ((modea_ == 1.0) or (modea_ == 2.0))) else m52)), (npend_ if _c116 else m53), m54 + (1.0 if (_c116 and (npend_ > 1/2)) else 0.0), (nnoise_ if _c116 else m55), e1n_, e2n_, nc0_, nc1_, (0.0 if (_c116 and (stop_ <= 1/2)) else (m60 + 1.0 if _c116 else m60)))
+    return (u1o_, u2o_, 1.0, th_, modeo_, statusf_, cyclen_, targeta_, speeda_, signa_, dpsi_ + (psi0_ if _c116 else psiu_), m9 + (1.0 if ((m2 != modeo_) and (started_b_ != 0.0)) else 0.0), (size_ if _c118 else m10), ka_, rmaxn_, (m13 if _c119 else ((-1.0) if _c120 else (0.0 if (_c121 or _c122 or _c123 or (nmode_ == 3.0)) else choice_ + 1.0))), (m14 if _c119 else ((-1.0) if _c124 else (0.0 if (_c121 or _c122 or (not _c123) or (nmode_ == 4.0) or ((need2_ < 1/2) and (_c124 or (ez_ >= abs(z2_))))) else grow2_ + 1.0))), dt*abs(sig_) + (0.0 if _c116 else m15), (tau0_ if _c116 else m16), (0.0 if _c116 else m17) + 1.0, land_ + (0.0 if _c116 else m18), arrivea_, pseta_, (size_ if _c117 else m21), (nstall_ if _c116 else m22), m23 + (1.0 if _c116 else 0.0), ((_c125*cout1_ - ba1_ + lagr_*m46)/_t203 if (_t203 := ga1_) else _div((_c125*cout1_ - ba1_ + lagr_*m46), _t203)), ((_c125*cout2_ - ba2_ + lagr_*m47)/_t204 if (_t204 := ga2_) else _div((_c125*cout2_ - ba2_ + lagr_*m47), _t204)), m24, m25, m26, m27, t, x1, x2, saa1n_, sa1n_, s111n_, sxa1n_, sx1n_, saa2n_, sa2n_, s112n_, sxa2n_, sx2n_, sxx1n_, sxx2n_, nsamp_, cout1_ + lage_*(-cout1_ + m46), cout2_ + lage_*(-cout2_ + m47), ga1_ + (-1.0), ba1_, ga2_ + (-1.0), ba2_, (0.0 if _c118 else (1.0 if (not ((modea_ == 1.0) or (modea_ == 2.0))) else m52)), (npend_ if _c116 else m53), m54 + (1.0 if (_c116 and (npend_ > 1/2)) else 0.0), (nnoise_ if _c116 else m55), e1n_, e2n_, nc0_, nc1_, (0.0 if (_c116 and (stop_ <= 1/2)) else (m60 + 1.0 if _c116 else m60)))
 
 
 def crosschain_digital_step_gpi(x, m, t, alpha, dt, tol, u_max, u_min, theta, theta_fixed, direction, d2_point, delay, lag):
@@ -2148,7 +2154,7 @@ def crosschain_digital_step_gpi(x, m, t, alpha, dt, tol, u_max, u_min, theta, th
     x : sequence of 5 floats, shape (5,)
         measured state (x1, ..., x5) of (1)
     m : sequence of 61 floats, shape (61,)
-        controller memory (started, theta, mode, status, cycle, target, speed, sign, psi_prev, n_changes, size_cycle, k, r_max, plan_end, plan_d2, cmd, tau0, n_phase, n_land, arrive, psi_set, size0, stall, n_phases, q1_u1, q1_u2, q2_u1, q2_u2, q3_u1, q3_u2, t_prev, x1_prev, x2_prev, saa1, sa1, s111, sxa1, sx1, saa2, sa2, s112, sxa2, sx2, see1, see2, n_samp, ua1, ua2, dg1, b1, dg2, b2, looped, pending, n_finish, noise_tau, e1_prev, e2_prev, noise_c0, noise_c1, n_stop); all zeros = not started
+        controller memory (started, theta, mode, status, cycle, target, speed, sign, psi_prev, n_changes, size_cycle, k, r_max, plan_end, plan_d2, cmd, tau0, n_phase, n_land, arrive, psi_set, size0, stall, n_phases, q1_u1, q1_u2, q2_u1, q2_u2, q3_u1, q3_u2, t_prev, x1_prev, x2_prev, saa1, sa1, s111, sxa1, sx1, saa2, sa2, s112, sxa2, sx2, sxx1, sxx2, n_samp, ua1, ua2, dg1, b1, dg2, b2, looped, pending, n_finish, noise_tau, e1_prev, e2_prev, noise_c0, noise_c1, n_stop); all zeros = not started
     t : float
         time stamp of the measurement (s); without one, t_prev + dt
     alpha : float
@@ -2177,7 +2183,7 @@ def crosschain_digital_step_gpi(x, m, t, alpha, dt, tol, u_max, u_min, theta, th
     Returns
     -------
     tuple of 63 floats, shape (63,)
-        (u1, u2, m_started, m_theta, m_mode, m_status, m_cycle, m_target, m_speed, m_sign, m_psi_prev, m_n_changes, m_size_cycle, m_k, m_r_max, m_plan_end, m_plan_d2, m_cmd, m_tau0, m_n_phase, m_n_land, m_arrive, m_psi_set, m_size0, m_stall, m_n_phases, m_q1_u1, m_q1_u2, m_q2_u1, m_q2_u2, m_q3_u1, m_q3_u2, m_t_prev, m_x1_prev, m_x2_prev, m_saa1, m_sa1, m_s111, m_sxa1, m_sx1, m_saa2, m_sa2, m_s112, m_sxa2, m_sx2, m_see1, m_see2, m_n_samp, m_ua1, m_ua2, m_dg1, m_b1, m_dg2, m_b2, m_looped, m_pending, m_n_finish, m_noise_tau, m_e1_prev, m_e2_prev, m_noise_c0, m_noise_c1, m_n_stop)
+        (u1, u2, m_started, m_theta, m_mode, m_status, m_cycle, m_target, m_speed, m_sign, m_psi_prev, m_n_changes, m_size_cycle, m_k, m_r_max, m_plan_end, m_plan_d2, m_cmd, m_tau0, m_n_phase, m_n_land, m_arrive, m_psi_set, m_size0, m_stall, m_n_phases, m_q1_u1, m_q1_u2, m_q2_u1, m_q2_u2, m_q3_u1, m_q3_u2, m_t_prev, m_x1_prev, m_x2_prev, m_saa1, m_sa1, m_s111, m_sxa1, m_sx1, m_saa2, m_sa2, m_s112, m_sxa2, m_sx2, m_sxx1, m_sxx2, m_n_samp, m_ua1, m_ua2, m_dg1, m_b1, m_dg2, m_b2, m_looped, m_pending, m_n_finish, m_noise_tau, m_e1_prev, m_e2_prev, m_noise_c0, m_noise_c1, m_n_stop)
     """
     x1, x2, x3, x4, x5 = x
     m0, m1, m2, m3, m4, m5, m6, m7, m8, m9, m10, m11, m12, m13, m14, m15, m16, m17, m18, m19, m20, m21, m22, m23, m24, m25, m26, m27, m28, m29, m30, m31, m32, m33, m34, m35, m36, m37, m38, m39, m40, m41, m42, m43, m44, m45, m46, m47, m48, m49, m50, m51, m52, m53, m54, m55, m56, m57, m58, m59, m60 = m
@@ -2192,20 +2198,20 @@ def crosschain_digital_step_gpi(x, m, t, alpha, dt, tol, u_max, u_min, theta, th
     s111n_ = ((hprev_*hprev_)*wgt1_ + m35 if (started_b_ == 1.0) else 0.0)
     sxa1n_ = (ap1*hprev_*wgt1_*(-m31 + x1) + m36 if (started_b_ == 1.0) else 0.0)
     sx1n_ = (hprev_*wgt1_*(-m31 + x1) + m37 if (started_b_ == 1.0) else 0.0)
+    sxx1n_ = (m43 + wgt1_*((_t1 := -m31 + x1)*_t1) if (started_b_ == 1.0) else 0.0)
     wgt2_ = 1.0/((ap2*ap2) + 1/100)
     saa2n_ = ((ap2*ap2)*(hprev_*hprev_)*wgt2_ + m38 if (started_b_ == 1.0) else 0.0)
     sa2n_ = (ap2*(hprev_*hprev_)*wgt2_ + m39 if (started_b_ == 1.0) else 0.0)
     s112n_ = ((hprev_*hprev_)*wgt2_ + m40 if (started_b_ == 1.0) else 0.0)
     sxa2n_ = (ap2*hprev_*wgt2_*(-m32 + x2) + m41 if (started_b_ == 1.0) else 0.0)
     sx2n_ = (hprev_*wgt2_*(-m32 + x2) + m42 if (started_b_ == 1.0) else 0.0)
+    sxx2n_ = (m44 + wgt2_*((_t2 := -m32 + x2)*_t2) if (started_b_ == 1.0) else 0.0)
     e1n_ = (-hprev_*(ap1*(m48 + 1.0) + m49) - m31 + x1 if (started_b_ == 1.0) else 0.0)
     e2n_ = (-hprev_*(ap2*(m50 + 1.0) + m51) - m32 + x2 if (started_b_ == 1.0) else 0.0)
-    see1n_ = ((e1n_*e1n_)*wgt1_ + m43 if (started_b_ == 1.0) else 0.0)
-    see2n_ = ((e2n_*e2n_)*wgt2_ + m44 if (started_b_ == 1.0) else 0.0)
     nsamp_ = (m45 + 1.0 if (started_b_ == 1.0) else 0.0)
     nc0_ = ((1/400)*(e1n_*e1n_) + (1/400)*(e2n_*e2n_) + (199/200)*m58 if (started_b_ == 1.0) else 0.0)
     nc1_ = ((1/400)*e1n_*m56 + (1/400)*e2n_*m57 + (199/200)*m59 if (started_b_ == 1.0) else 0.0)
-    sighat_ = sqrt(2.0)*sqrt((_t1 if ((_t1 := 0.0) > (_t2 := -1/4*nc0_ - nc1_) or _t1 != _t1) else _t2))
+    sighat_ = sqrt(2.0)*sqrt((_t3 if ((_t3 := 0.0) > (_t4 := -1/4*nc0_ - nc1_) or _t3 != _t3) else _t4))
     ya1 = (dt*(m26*(m48 + 1.0) + m49) + x1 if (delay > 3/2) else x1)
     ya2 = (dt*(m27*(m50 + 1.0) + m51) + x2 if (delay > 3/2) else x2)
     ya3 = (dt*(x1*(m27*(m50 + 1.0) + m51) - x2*(m26*(m48 + 1.0) + m49)) + x3 if (delay > 3/2) else x3)
@@ -2228,13 +2234,13 @@ def crosschain_digital_step_gpi(x, m, t, alpha, dt, tol, u_max, u_min, theta, th
     zeta_ = (1/4)*(3.0*xb1*xb2 + 3.0*xb3)/alpha
     m_ = (a_*a_) + (1/3)*(zeta_*zeta_)
     q_ = a_*(-2.0*(a_*a_) + (zeta_*zeta_))
-    arg_ = (_t7 if ((_t7 := (-1.0)) > (_t8 := (_t5 if ((_t5 := 1.0) < (_t6 := (-1/2*q_/_t4 if (_t4 := ((_t3 := m_)*_sqrt(_t3))) else _div(-1/2*q_, _t4))) or _t5 != _t5) else _t6)) or _t7 != _t7) else _t8)
-    w0_ = (0.0 if (m_ <= 0.0) else -a_ + 2.0*(sqrt(_t9) if (_t9 := m_) >= 0 else nan)*cos((1/3)*(acos(_t10) if -1.0 <= (_t10 := arg_) <= 1.0 else nan)))
+    arg_ = (_t9 if ((_t9 := (-1.0)) > (_t10 := (_t7 if ((_t7 := 1.0) < (_t8 := (-1/2*q_/_t6 if (_t6 := ((_t5 := m_)*_sqrt(_t5))) else _div(-1/2*q_, _t6))) or _t7 != _t7) else _t8)) or _t9 != _t9) else _t10)
+    w0_ = (0.0 if (m_ <= 0.0) else -a_ + 2.0*(sqrt(_t11) if (_t11 := m_) >= 0 else nan)*cos((1/3)*(acos(_t12) if -1.0 <= (_t12 := arg_) <= 1.0 else nan)))
     dP0_ = 6.0*a_*w0_ + 3.0*(w0_*w0_) - (zeta_*zeta_)
-    w1_ = w0_ - (((-4.0*(a_*a_*a_) + 3.0*a_*(w0_*w0_) + (w0_*w0_*w0_) - w0_*(zeta_*zeta_))/_t11 if (_t11 := dP0_) else _div((-4.0*(a_*a_*a_) + 3.0*a_*(w0_*w0_) + (w0_*w0_*w0_) - w0_*(zeta_*zeta_)), _t11)) if (dP0_ > 0.0) else 0.0)
+    w1_ = w0_ - (((-4.0*(a_*a_*a_) + 3.0*a_*(w0_*w0_) + (w0_*w0_*w0_) - w0_*(zeta_*zeta_))/_t13 if (_t13 := dP0_) else _div((-4.0*(a_*a_*a_) + 3.0*a_*(w0_*w0_) + (w0_*w0_*w0_) - w0_*(zeta_*zeta_)), _t13)) if (dP0_ > 0.0) else 0.0)
     dP1_ = 6.0*a_*w1_ + 3.0*(w1_*w1_) - (zeta_*zeta_)
-    w2_ = w1_ - (((-4.0*(a_*a_*a_) + 3.0*a_*(w1_*w1_) + (w1_*w1_*w1_) - w1_*(zeta_*zeta_))/_t12 if (_t12 := dP1_) else _div((-4.0*(a_*a_*a_) + 3.0*a_*(w1_*w1_) + (w1_*w1_*w1_) - w1_*(zeta_*zeta_)), _t12)) if (dP1_ > 0.0) else 0.0)
-    r_ = sqrt((_t13 if ((_t13 := 0.0) > (_t14 := w2_) or _t13 != _t13) else _t14))
+    w2_ = w1_ - (((-4.0*(a_*a_*a_) + 3.0*a_*(w1_*w1_) + (w1_*w1_*w1_) - w1_*(zeta_*zeta_))/_t14 if (_t14 := dP1_) else _div((-4.0*(a_*a_*a_) + 3.0*a_*(w1_*w1_) + (w1_*w1_*w1_) - w1_*(zeta_*zeta_)), _t14)) if (dP1_ > 0.0) else 0.0)
+    r_ = sqrt((_t15 if ((_t15 := 0.0) > (_t16 := w2_) or _t15 != _t15) else _t16))
     phiraw_ = atan2((1/4)*r_*(3.0*xb1*xb2 + 3.0*xb3)/alpha, xb1*((r_*r_) + 2.0*(xb1*xb1)))
     phi_ = (phiraw_ - 2.0*pi if (phiraw_ > 0.0) else phiraw_)
     cos_phi_ = cos(phi_)
@@ -2260,13 +2266,13 @@ def crosschain_digital_step_gpi(x, m, t, alpha, dt, tol, u_max, u_min, theta, th
     _c12 = _c10 + atan2(sin(_c11), -cos(_c11))
     _c13 = cos(_c12)
     _c14 = _c8*sin(_c12)
-    rstar_ = ((_t16 if ((_t16 := 0.0) > (_t17 := _c7 + ((2/3)*(-1/3*(_c13*_c13*_c13)*_c14 - 1/6*_c13*_c14 - _c9*phib_ - pi*_c9 + xb4)/_t15 if (_t15 := (pi*alpha*m5)) else _div((2/3)*(-1/3*(_c13*_c13*_c13)*_c14 - 1/6*_c13*_c14 - _c9*phib_ - pi*_c9 + xb4), _t15))) or _t16 != _t16) else _t17)**(1/3) if (m2 == 3.0) else 0.0)
-    xinf_ = (_t24 if ((_t24 := (_t22 if ((_t22 := (_t20 if ((_t20 := (_t18 if ((_t18 := abs(xp1)) > (_t19 := abs(xp2)) or _t18 != _t18) else _t19)) > (_t21 := abs(xp3)) or _t20 != _t20) else _t21)) > (_t23 := abs(xp4)) or _t22 != _t22) else _t23)) > (_t25 := abs(xp5)) or _t24 != _t24) else _t25)
+    rstar_ = ((_t18 if ((_t18 := 0.0) > (_t19 := _c7 + ((2/3)*(-1/3*(_c13*_c13*_c13)*_c14 - 1/6*_c13*_c14 - _c9*phib_ - pi*_c9 + xb4)/_t17 if (_t17 := (pi*alpha*m5)) else _div((2/3)*(-1/3*(_c13*_c13*_c13)*_c14 - 1/6*_c13*_c14 - _c9*phib_ - pi*_c9 + xb4), _t17))) or _t18 != _t18) else _t19)**(1/3) if (m2 == 3.0) else 0.0)
+    xinf_ = (_t26 if ((_t26 := (_t24 if ((_t24 := (_t22 if ((_t22 := (_t20 if ((_t20 := abs(xp1)) > (_t21 := abs(xp2)) or _t20 != _t20) else _t21)) > (_t23 := abs(xp3)) or _t22 != _t22) else _t23)) > (_t25 := abs(xp4)) or _t24 != _t24) else _t25)) > (_t27 := abs(xp5)) or _t26 != _t26) else _t27)
     done_b_ = (1.0 if ((tol >= xinf_) or (m3 > 1/2)) else 0.0)
     _c15 = m8 - phi_
     psiu_ = (m8 + atan2(sin(_c15), -cos(_c15)) if (m2 == 5.0) else m8)
-    _c16 = (1.0/_t26 if (_t26 := m7) else _div(1.0, _t26))
-    tauc_ = (m7*xb2 if (m2 == 1.0) else (m7*xb1 if (m2 == 2.0) else ((_c16*(-r_ + rstar_)/_t30 if (_t30 := cos_phi_) else _div(_c16*(-r_ + rstar_), _t30)) if (m2 == 3.0) else (((3/16)*_c16*z2_/_t29 if (_t29 := ((alpha*alpha)*(r_*r_))) else _div((3/16)*_c16*z2_, _t29)) if (m2 == 4.0) else ((m7*(m5 - psiu_)/_t28 if (_t28 := m11) else _div(m7*(m5 - psiu_), _t28)) if (m2 == 5.0) else (m5 + xb1 if (m2 == 6.0) else (((m5 - r_)/_t27 if (_t27 := abs(cos_phi_)) else _div((m5 - r_), _t27)) if (m2 == 7.0) else 0.0)))))))
+    _c16 = (1.0/_t28 if (_t28 := m7) else _div(1.0, _t28))
+    tauc_ = (m7*xb2 if (m2 == 1.0) else (m7*xb1 if (m2 == 2.0) else ((_c16*(-r_ + rstar_)/_t32 if (_t32 := cos_phi_) else _div(_c16*(-r_ + rstar_), _t32)) if (m2 == 3.0) else (((3/16)*_c16*z2_/_t31 if (_t31 := ((alpha*alpha)*(r_*r_))) else _div((3/16)*_c16*z2_, _t31)) if (m2 == 4.0) else ((m7*(m5 - psiu_)/_t30 if (_t30 := m11) else _div(m7*(m5 - psiu_), _t30)) if (m2 == 5.0) else (m5 + xb1 if (m2 == 6.0) else (((m5 - r_)/_t29 if (_t29 := abs(cos_phi_)) else _div((m5 - r_), _t29)) if (m2 == 7.0) else 0.0)))))))
     _c17 = m20 - phi_
     psierr_ = (atan2(sin(_c17), -cos(_c17)) if ((m2 == 3.0) or (m2 == 4.0) or (m2 == 7.0)) else 0.0)
     _c18 = 16.0*m10
@@ -2276,21 +2282,21 @@ def crosschain_digital_step_gpi(x, m, t, alpha, dt, tol, u_max, u_min, theta, th
     _c21 = (m2 == 4.0)
     _c22 = (m2 == 7.0)
     _c23 = (m17 >= 3.0)
-    _c24 = (abs(psierr_) > (_t34 if ((_t34 := 1/20) > (_t35 := (12.0*sighat_/_t33 if (_t33 := (_t31 if ((_t31 := r_) > (_t32 := tol) or _t31 != _t31) else _t32)) else _div(12.0*sighat_, _t33))) or _t34 != _t34) else _t35))
+    _c24 = (abs(psierr_) > (_t36 if ((_t36 := 1/20) > (_t37 := (12.0*sighat_/_t35 if (_t35 := (_t33 if ((_t33 := r_) > (_t34 := tol) or _t33 != _t33) else _t34)) else _div(12.0*sighat_, _t35))) or _t36 != _t36) else _t37))
     _c25 = (abs(m16) - abs(tauc_) < (2/5)*m15 - m19 - 6.0*m55)
     stop_ = (1.0 if ((_c23 or _c24) and (_c24 or _c25) and (_c20 or _c21 or _c22 or _c23) and (_c20 or _c21 or _c22 or _c25)) else 0.0)
     over_ = (1.0 if ((m18 >= 4.0) or (outc_ > 1/2) or (stop_ > 1/2) or (started_b_ != 1.0) or (m19 >= abs(tauc_))) else 0.0)
-    cycend_ = (1.0 if ((started_b_ == 1.0) and (over_ > 1/2) and ((m2 == 1.0) or (outc_ > 1/2) or ((m60 >= 5.0) and (stop_ > 1/2)) or ((m2 == 2.0) and (abs(xb2) <= (_t38 if ((_t38 := (_t36 if ((_t36 := 6.0*sighat_) > (_t37 := (1/8)*tol) or _t36 != _t36) else _t37)) > (_t39 := dt*u_min) or _t38 != _t38) else _t39))))) else 0.0)
+    cycend_ = (1.0 if ((started_b_ == 1.0) and (over_ > 1/2) and ((m2 == 1.0) or (outc_ > 1/2) or ((m60 >= 5.0) and (stop_ > 1/2)) or ((m2 == 2.0) and (abs(xb2) <= (_t40 if ((_t40 := (_t38 if ((_t38 := 6.0*sighat_) > (_t39 := (1/8)*tol) or _t38 != _t38) else _t39)) > (_t41 := dt*u_min) or _t40 != _t40) else _t41))))) else 0.0)
     cyclen_ = (m4 + 1.0 if ((cycend_ > 1/2) or (started_b_ != 1.0)) else m4)
-    kk_ = (1.0 if (cyclen_ <= 1.0) else (_t41 if ((_t41 := 4.0) < (_t42 := ((1/10)/_t40 if (_t40 := dt) else _div((1/10), _t40))) or _t41 != _t41) else _t42))
-    rmaxn_ = (r_ if (cyclen_ != m4) else (_t43 if ((_t43 := m12) > (_t44 := r_) or _t43 != _t43) else _t44))
+    kk_ = (1.0 if (cyclen_ <= 1.0) else (_t43 if ((_t43 := 4.0) < (_t44 := ((1/10)/_t42 if (_t42 := dt) else _div((1/10), _t42))) or _t43 != _t43) else _t44))
+    rmaxn_ = (r_ if (cyclen_ != m4) else (_t45 if ((_t45 := m12) > (_t46 := r_) or _t45 != _t45) else _t46))
     if over_ > 0.5:
-        size_ = (_t51 if ((_t51 := (_t49 if ((_t49 := (_t47 if ((_t47 := (_t45 if ((_t45 := abs(xb1)) > (_t46 := abs(xb2)) or _t45 != _t45) else _t46)) > (_t48 := sqrt(abs(xb3))) or _t47 != _t47) else _t48)) > (_t50 := abs(xb4)**(1/3)) or _t49 != _t49) else _t50)) > (_t52 := abs(xb5)**(1/3)) or _t51 != _t51) else _t52)
-        floor_ = (_t55 if ((_t55 := (_t53 if ((_t53 := 6.0*sighat_) > (_t54 := (1/8)*tol) or _t53 != _t53) else _t54)) > (_t56 := dt*u_min) or _t55 != _t55) else _t56)
-        loop_ = (_t57 if ((_t57 := rmaxn_) > (_t58 := abs(z2_)**(1/3)) or _t57 != _t57) else _t58)
-        ephi_ = (_t64 if ((_t64 := (1/8)*pi) < (_t65 := (_t62 if ((_t62 := 1/1000) > (_t63 := (6.0*sighat_/_t61 if (_t61 := (_t59 if ((_t59 := floor_) > (_t60 := r_) or _t59 != _t59) else _t60)) else _div(6.0*sighat_, _t61))) or _t62 != _t62) else _t63)) or _t64 != _t64) else _t65)
-        er_ = (_t66 if ((_t66 := floor_) > (_t67 := (1/1000)*loop_) or _t66 != _t66) else _t67)
-        ez_ = (_t68 if ((_t68 := floor_) > (_t69 := (loop_*loop_*loop_)*(8.0*(dt*dt)*(kk_*kk_)*((alpha*alpha) + alpha) + 1/1000000)) or _t68 != _t68) else _t69)
+        size_ = (_t53 if ((_t53 := (_t51 if ((_t51 := (_t49 if ((_t49 := (_t47 if ((_t47 := abs(xb1)) > (_t48 := abs(xb2)) or _t47 != _t47) else _t48)) > (_t50 := sqrt(abs(xb3))) or _t49 != _t49) else _t50)) > (_t52 := abs(xb4)**(1/3)) or _t51 != _t51) else _t52)) > (_t54 := abs(xb5)**(1/3)) or _t53 != _t53) else _t54)
+        floor_ = (_t57 if ((_t57 := (_t55 if ((_t55 := 6.0*sighat_) > (_t56 := (1/8)*tol) or _t55 != _t55) else _t56)) > (_t58 := dt*u_min) or _t57 != _t57) else _t58)
+        loop_ = (_t59 if ((_t59 := rmaxn_) > (_t60 := abs(z2_)**(1/3)) or _t59 != _t59) else _t60)
+        ephi_ = (_t66 if ((_t66 := (1/8)*pi) < (_t67 := (_t64 if ((_t64 := 1/1000) > (_t65 := (6.0*sighat_/_t63 if (_t63 := (_t61 if ((_t61 := floor_) > (_t62 := r_) or _t61 != _t61) else _t62)) else _div(6.0*sighat_, _t63))) or _t64 != _t64) else _t65)) or _t66 != _t66) else _t67)
+        er_ = (_t68 if ((_t68 := floor_) > (_t69 := (1/1000)*loop_) or _t68 != _t68) else _t69)
+        ez_ = (_t70 if ((_t70 := floor_) > (_t71 := (loop_*loop_*loop_)*(8.0*(dt*dt)*(kk_*kk_)*((alpha*alpha) + alpha) + 1/1000000)) or _t70 != _t70) else _t71)
         need1_ = (1.0 if ((cyclen_ == m4) and (m13 > 1/2)) else 0.0)
         need2_ = (1.0 if ((cyclen_ == m4) and (m14 > 1/2)) else 0.0)
         steer1_ = (1.0 if ((cyclen_ == m4) and (started_b_ == 1.0) and ((m2 == 3.0) or (m13 < -1/2))) else 0.0)
@@ -2301,26 +2307,26 @@ def crosschain_digital_step_gpi(x, m, t, alpha, dt, tol, u_max, u_min, theta, th
         rn_ = (1/3)*2.0**(1/3)*3.0**(2/3)*abs((3/2)*pi*alpha*(r_*r_*r_)*snear_ + z1_)**(1/3)/(pi**(1/3)*alpha**(1/3))
         rc_ = ((r_*r_*r_) + (2/3)*abs(z1_)/(pi*alpha))**(1/3)
         rg_ = (1/4)*2.0**(2/3)*3.0**(1/3)*abs(z2_)**(1/3)/alpha**(2/3)
-        rgc_ = (_t70**(1/3) if (_t70 := (rg_*rg_*rg_) + (2/3)*abs(z1_)/(pi*alpha)) > 0 else _pow(_t70, (1/3)))
+        rgc_ = (_t72**(1/3) if (_t72 := (rg_*rg_*rg_) + (2/3)*abs(z1_)/(pi*alpha)) > 0 else _pow(_t72, (1/3)))
         _c26 = (alpha*alpha)
-        costn_ = rn_ + (((3/16)*abs((16/5)*_c26*((r_*r_*r_) - (rn_*rn_*rn_)) - z2_)/_t71 if (_t71 := (_c26*(rn_*rn_))) else _div((3/16)*abs((16/5)*_c26*((r_*r_*r_) - (rn_*rn_*rn_)) - z2_), _t71)) if (rn_ > 0.0) else inf) + abs(psi_ - pi*snear_) + abs(r_ - rn_)
+        costn_ = rn_ + (((3/16)*abs((16/5)*_c26*((r_*r_*r_) - (rn_*rn_*rn_)) - z2_)/_t73 if (_t73 := (_c26*(rn_*rn_))) else _div((3/16)*abs((16/5)*_c26*((r_*r_*r_) - (rn_*rn_*rn_)) - z2_), _t73)) if (rn_ > 0.0) else inf) + abs(psi_ - pi*snear_) + abs(r_ - rn_)
         _c27 = (alpha*alpha)
-        costc_ = rc_ + (((3/16)*abs((16/5)*_c27*((r_*r_*r_) - (rc_*rc_*rc_)) - z2_)/_t72 if (_t72 := (_c27*(rc_*rc_))) else _div((3/16)*abs((16/5)*_c27*((r_*r_*r_) - (rc_*rc_*rc_)) - z2_), _t72)) if (rc_ > 0.0) else inf) + abs(psi_ - pi*scon_) + abs(r_ - rc_)
+        costc_ = rc_ + (((3/16)*abs((16/5)*_c27*((r_*r_*r_) - (rc_*rc_*rc_)) - z2_)/_t74 if (_t74 := (_c27*(rc_*rc_))) else _div((3/16)*abs((16/5)*_c27*((r_*r_*r_) - (rc_*rc_*rc_)) - z2_), _t74)) if (rc_ > 0.0) else inf) + abs(psi_ - pi*scon_) + abs(r_ - rc_)
         _c28 = (alpha*alpha)
-        costg_ = (-r_ + 2.0*rgc_ + (((3/16)*abs((16/5)*_c28*((rg_*rg_*rg_) - (rgc_*rgc_*rgc_)) - z2_)/_t73 if (_t73 := (_c28*(rgc_*rgc_))) else _div((3/16)*abs((16/5)*_c28*((rg_*rg_*rg_) - (rgc_*rgc_*rgc_)) - z2_), _t73)) if (rgc_ > 0.0) else inf) + abs(psi_) + pi if (rg_ > (1000000001/1000000000)*r_) else inf)
-        choice_ = (m13 + (-1.0) if ((cyclen_ == m4) and (m13 > 1/2) and ((costg_ < 1.0e+300) or (m13 < 5/2))) else (2.0 if (costg_ < (_t74 if ((_t74 := costc_) < (_t75 := costn_) or _t74 != _t74) else _t75)) else (0.0 if (costc_ >= costn_) else 1.0)))
+        costg_ = (-r_ + 2.0*rgc_ + (((3/16)*abs((16/5)*_c28*((rg_*rg_*rg_) - (rgc_*rgc_*rgc_)) - z2_)/_t75 if (_t75 := (_c28*(rgc_*rgc_))) else _div((3/16)*abs((16/5)*_c28*((rg_*rg_*rg_) - (rgc_*rgc_*rgc_)) - z2_), _t75)) if (rgc_ > 0.0) else inf) + abs(psi_) + pi if (rg_ > (1000000001/1000000000)*r_) else inf)
+        choice_ = (m13 + (-1.0) if ((cyclen_ == m4) and (m13 > 1/2) and ((costg_ < 1.0e+300) or (m13 < 5/2))) else (2.0 if (costg_ < (_t76 if ((_t76 := costc_) < (_t77 := costn_) or _t76 != _t76) else _t77)) else (0.0 if (costc_ >= costn_) else 1.0)))
         _c29 = (1/2)*pi
         _c30 = abs(psi_)
         _c31 = -_c29 + _c30
-        costd_ = r_ + (((3/16)*abs(z2_)/_t76 if (_t76 := ((alpha*alpha)*(r_*r_))) else _div((3/16)*abs(z2_), _t76)) if (r_ > 0.0) else inf) + (abs(_c29*d2_point - psi_) if (d2_point != 0.0) else (_c31 if (_c29 < _c30) else -_c31))
-        costgd_ = (-r_ + 2.0*rg_ + (((3/16)*abs(z2_)/_t77 if (_t77 := ((alpha*alpha)*(rg_*rg_))) else _div((3/16)*abs(z2_), _t77)) if (rg_ > 0.0) else inf) + abs(psi_) + (1/2)*pi if (rg_ > (1000000001/1000000000)*r_) else inf)
+        costd_ = r_ + (((3/16)*abs(z2_)/_t78 if (_t78 := ((alpha*alpha)*(r_*r_))) else _div((3/16)*abs(z2_), _t78)) if (r_ > 0.0) else inf) + (abs(_c29*d2_point - psi_) if (d2_point != 0.0) else (_c31 if (_c29 < _c30) else -_c31))
+        costgd_ = (-r_ + 2.0*rg_ + (((3/16)*abs(z2_)/_t79 if (_t79 := ((alpha*alpha)*(rg_*rg_))) else _div((3/16)*abs(z2_), _t79)) if (rg_ > 0.0) else inf) + abs(psi_) + (1/2)*pi if (rg_ > (1000000001/1000000000)*r_) else inf)
         grow2_ = (m14 + (-1.0) if ((cyclen_ == m4) and (m14 > 1/2) and ((costgd_ < 1.0e+300) or (m14 < 3/2))) else (1.0 if (costd_ > costgd_) else 0.0))
         _c32 = 2.2204460492503131e-16*abs(xp1) + 2.2204460492503131e-16*abs(xp2)
         _c33 = alpha*r_
         phinum_ = _c32*(cos_phi_*cos_phi_)*r_ + _c32*abs((10/3)*_c33*(sin_phi_*sin_phi_*sin_phi_) - 6.0*_c33*sin_phi_ + cos_phi_*d_) + 2.2204460492503131e-16*(abs(xb3) + abs(xb1*xb2))*abs(cos_phi_)
         _c34 = (cos_phi_*cos_phi_)
-        phiden_ = 4.0*alpha*(r_*r_)*(_c34 + (2/3)*((_t78 := _c34 + (-1.0))*_t78))
-        epsphi_ = (ephi_ if (phinum_ <= ephi_*phiden_) else (9.9999999999999995e-7 if (phinum_ >= 9.9999999999999995e-7*phiden_) else (phinum_/_t79 if (_t79 := phiden_) else _div(phinum_, _t79))))
+        phiden_ = 4.0*alpha*(r_*r_)*(_c34 + (2/3)*((_t80 := _c34 + (-1.0))*_t80))
+        epsphi_ = (ephi_ if (phinum_ <= ephi_*phiden_) else (9.9999999999999995e-7 if (phinum_ >= 9.9999999999999995e-7*phiden_) else (phinum_/_t81 if (_t81 := phiden_) else _div(phinum_, _t81))))
         branch_ = (1.0 if (xb4 >= 0.0) else (-1.0))
         phifar_ = pi*branch_ - pi
         _c35 = alpha*(r_*r_*r_)
@@ -2340,7 +2346,7 @@ def crosschain_digital_step_gpi(x, m, t, alpha, dt, tol, u_max, u_min, theta, th
         _c45 = ((ez_ >= _c44) or (steer1_ > 1/2))
         _c46 = abs(z2_)
         _c47 = ((ez_ >= _c46) or (steer2_ > 1/2))
-        _c48 = (abs(xb3) <= (sqrt(_t80) if (_t80 := er_) >= 0 else nan)*(sqrt(_t81) if (_t81 := ez_) >= 0 else nan))
+        _c48 = (abs(xb3) <= (sqrt(_t82) if (_t82 := er_) >= 0 else nan)*(sqrt(_t83) if (_t83 := ez_) >= 0 else nan))
         _c49 = abs(psi_)
         _c50 = (epsphi_ >= _c49)
         _c51 = ((need1_ > 1/2) or ((ez_ < _c44) and (steer1_ < 1/2)))
@@ -2377,8 +2383,8 @@ def crosschain_digital_step_gpi(x, m, t, alpha, dt, tol, u_max, u_min, theta, th
         _c70 = 1.0/pi
         _c71 = 2.0*_c70*(2.0*ephi_*nsign_ + psi0_)
         _c72 = (1/2)*pi
-        ntarget_ = (branch_ if (nmode_ == 3.0) else ((_c72*(_floor(_c71) + 1.0) if (nsign_ > 0.0) else _c72*(_ceil(_c71) + (-1.0))) if (nmode_ == 5.0) else (((_t82**(1/3) if (_t82 := (2/3)*_c70*abs(xb4)/alpha + (3/16)*abs(xb5)/(alpha*alpha)) > 0 else _pow(_t82, (1/3))) if (mode_ == 6.0) else rg_) if ((nmode_ == 6.0) or (nmode_ == 7.0)) else 0.0)))
-        _c73 = (1.0/_t83 if (_t83 := nsign_) else _div(1.0, _t83))
+        ntarget_ = (branch_ if (nmode_ == 3.0) else ((_c72*(_floor(_c71) + 1.0) if (nsign_ > 0.0) else _c72*(_ceil(_c71) + (-1.0))) if (nmode_ == 5.0) else (((_t84**(1/3) if (_t84 := (2/3)*_c70*abs(xb4)/alpha + (3/16)*abs(xb5)/(alpha*alpha)) > 0 else _pow(_t84, (1/3))) if (mode_ == 6.0) else rg_) if ((nmode_ == 6.0) or (nmode_ == 7.0)) else 0.0)))
+        _c73 = (1.0/_t85 if (_t85 := nsign_) else _div(1.0, _t85))
         _c74 = (r_*r_*r_)
         _c75 = _c74*alpha
         _c76 = (3/2)*_c75
@@ -2387,11 +2393,11 @@ def crosschain_digital_step_gpi(x, m, t, alpha, dt, tol, u_max, u_min, theta, th
         _c79 = _c77 + atan2(sin(_c78), -cos(_c78))
         _c80 = cos(_c79)
         _c81 = _c75*sin(_c79)
-        tau0_ = (abs(xb2) if (nmode_ == 1.0) else (abs(xb1) if (nmode_ == 2.0) else ((_c73*(-r_ + (_t88 if ((_t88 := 0.0) > (_t89 := _c74 + ((2/3)*(-_c76*(_c79 - pi) - pi*_c76 - 1/3*(_c80*_c80*_c80)*_c81 - 1/6*_c80*_c81 + xb4)/_t87 if (_t87 := (pi*alpha*ntarget_)) else _div((2/3)*(-_c76*(_c79 - pi) - pi*_c76 - 1/3*(_c80*_c80*_c80)*_c81 - 1/6*_c80*_c81 + xb4), _t87))) or _t88 != _t88) else _t89)**(1/3))/_t90 if (_t90 := cos_phi_) else _div(_c73*(-r_ + (_t88 if ((_t88 := 0.0) > (_t89 := _c74 + ((2/3)*(-_c76*(_c79 - pi) - pi*_c76 - 1/3*(_c80*_c80*_c80)*_c81 - 1/6*_c80*_c81 + xb4)/_t87 if (_t87 := (pi*alpha*ntarget_)) else _div((2/3)*(-_c76*(_c79 - pi) - pi*_c76 - 1/3*(_c80*_c80*_c80)*_c81 - 1/6*_c80*_c81 + xb4), _t87))) or _t88 != _t88) else _t89)**(1/3)), _t90)) if (nmode_ == 3.0) else (((3/16)*_c73*z2_/_t86 if (_t86 := ((alpha*alpha)*(r_*r_))) else _div((3/16)*_c73*z2_, _t86)) if (nmode_ == 4.0) else ((nsign_*(ntarget_ - psi0_)/_t85 if (_t85 := kk_) else _div(nsign_*(ntarget_ - psi0_), _t85)) if (nmode_ == 5.0) else (ntarget_ + xb1 if (nmode_ == 6.0) else (((ntarget_ - r_)/_t84 if (_t84 := abs(cos_phi_)) else _div((ntarget_ - r_), _t84)) if (nmode_ == 7.0) else 0.0)))))))
+        tau0_ = (abs(xb2) if (nmode_ == 1.0) else (abs(xb1) if (nmode_ == 2.0) else ((_c73*(-r_ + (_t90 if ((_t90 := 0.0) > (_t91 := _c74 + ((2/3)*(-_c76*(_c79 - pi) - pi*_c76 - 1/3*(_c80*_c80*_c80)*_c81 - 1/6*_c80*_c81 + xb4)/_t89 if (_t89 := (pi*alpha*ntarget_)) else _div((2/3)*(-_c76*(_c79 - pi) - pi*_c76 - 1/3*(_c80*_c80*_c80)*_c81 - 1/6*_c80*_c81 + xb4), _t89))) or _t90 != _t90) else _t91)**(1/3))/_t92 if (_t92 := cos_phi_) else _div(_c73*(-r_ + (_t90 if ((_t90 := 0.0) > (_t91 := _c74 + ((2/3)*(-_c76*(_c79 - pi) - pi*_c76 - 1/3*(_c80*_c80*_c80)*_c81 - 1/6*_c80*_c81 + xb4)/_t89 if (_t89 := (pi*alpha*ntarget_)) else _div((2/3)*(-_c76*(_c79 - pi) - pi*_c76 - 1/3*(_c80*_c80*_c80)*_c81 - 1/6*_c80*_c81 + xb4), _t89))) or _t90 != _t90) else _t91)**(1/3)), _t92)) if (nmode_ == 3.0) else (((3/16)*_c73*z2_/_t88 if (_t88 := ((alpha*alpha)*(r_*r_))) else _div((3/16)*_c73*z2_, _t88)) if (nmode_ == 4.0) else ((nsign_*(ntarget_ - psi0_)/_t87 if (_t87 := kk_) else _div(nsign_*(ntarget_ - psi0_), _t87)) if (nmode_ == 5.0) else (ntarget_ + xb1 if (nmode_ == 6.0) else (((ntarget_ - r_)/_t86 if (_t86 := abs(cos_phi_)) else _div((ntarget_ - r_), _t86)) if (nmode_ == 7.0) else 0.0)))))))
         _c82 = (r_*r_)
-        nnoise_ = sighat_*(2.0 if (nmode_ == 3.0) else (((3.0*_c82 + 1.0)/_t96 if (_t96 := (_t94 if ((_t94 := floor_) > (_t95 := (16/3)*_c82*(alpha*alpha)) or _t94 != _t94) else _t95)) else _div((3.0*_c82 + 1.0), _t96)) if (nmode_ == 4.0) else ((1.0/_t93 if (_t93 := (kk_*(_t91 if ((_t91 := floor_) > (_t92 := r_) or _t91 != _t91) else _t92))) else _div(1.0, _t93)) if (nmode_ == 5.0) else 1.0)))
+        nnoise_ = sighat_*(2.0 if (nmode_ == 3.0) else (((3.0*_c82 + 1.0)/_t98 if (_t98 := (_t96 if ((_t96 := floor_) > (_t97 := (16/3)*_c82*(alpha*alpha)) or _t96 != _t96) else _t97)) else _div((3.0*_c82 + 1.0), _t98)) if (nmode_ == 4.0) else ((1.0/_t95 if (_t95 := (kk_*(_t93 if ((_t93 := floor_) > (_t94 := r_) or _t93 != _t93) else _t94))) else _div(1.0, _t95)) if (nmode_ == 5.0) else 1.0)))
         _c83 = abs(tau0_)
-        _c84 = (ez_/_t99 if (_t99 := (_t97 if ((_t97 := _c83) > (_t98 := floor_) or _t97 != _t97) else _t98)) else _div(ez_, _t99))
+        _c84 = (ez_/_t101 if (_t101 := (_t99 if ((_t99 := _c83) > (_t100 := floor_) or _t99 != _t99) else _t100)) else _div(ez_, _t101))
         _c85 = (r_*r_*r_)
         _c86 = pi*alpha
         _c87 = (3/2)*_c85
@@ -2400,23 +2406,29 @@ def crosschain_digital_step_gpi(x, m, t, alpha, dt, tol, u_max, u_min, theta, th
         _c90 = _c88 + atan2(sin(_c89), -cos(_c89))
         _c91 = cos(_c90)
         _c92 = _c85*alpha*sin(_c90)
-        narrive_ = (_t116 if ((_t116 := 2.0*nnoise_) > (_t117 := (floor_ if ((nmode_ == 1.0) or (nmode_ == 2.0)) else ((ez_/_t115 if (_t115 := (_c84 + 9.0*_c86*((_t109 := (_t113 if ((_t113 := r_) > (_t114 := (_t111 if ((_t111 := 0.0) > (_t112 := _c85 + ((2/3)*(-_c86*_c87 - _c87*alpha*(_c90 - pi) - 1/3*(_c91*_c91*_c91)*_c92 - 1/6*_c91*_c92 + xb4)/_t110 if (_t110 := (pi*alpha*ntarget_)) else _div((2/3)*(-_c86*_c87 - _c87*alpha*(_c90 - pi) - 1/3*(_c91*_c91*_c91)*_c92 - 1/6*_c91*_c92 + xb4), _t110))) or _t111 != _t111) else _t112)**(1/3)) or _t113 != _t113) else _t114))*_t109))) else _div(ez_, _t115)) if (nmode_ == 3.0) else ((ez_/_t103 if (_t103 := (_c84 + (32/3)*(alpha*alpha)*(r_*r_))) else _div(ez_, _t103)) if (nmode_ == 4.0) else (((_t100 if ((_t100 := 1/8000) > (_t101 := (1/8)*ephi_) or _t100 != _t100) else _t101)/_t102 if (_t102 := kk_) else _div((_t100 if ((_t100 := 1/8000) > (_t101 := (1/8)*ephi_) or _t100 != _t100) else _t101), _t102)) if (nmode_ == 5.0) else (1/1000)*_c83 + floor_))))) or _t116 != _t116) else _t117)
+        narrive_ = (_t118 if ((_t118 := 2.0*nnoise_) > (_t119 := (floor_ if ((nmode_ == 1.0) or (nmode_ == 2.0)) else ((ez_/_t117 if (_t117 := (_c84 + 9.0*_c86*((_t111 := (_t115 if ((_t115 := r_) > (_t116 := (_t113 if ((_t113 := 0.0) > (_t114 := _c85 + ((2/3)*(-_c86*_c87 - _c87*alpha*(_c90 - pi) - 1/3*(_c91*_c91*_c91)*_c92 - 1/6*_c91*_c92 + xb4)/_t112 if (_t112 := (pi*alpha*ntarget_)) else _div((2/3)*(-_c86*_c87 - _c87*alpha*(_c90 - pi) - 1/3*(_c91*_c91*_c91)*_c92 - 1/6*_c91*_c92 + xb4), _t112))) or _t113 != _t113) else _t114)**(1/3)) or _t115 != _t115) else _t116))*_t111))) else _div(ez_, _t117)) if (nmode_ == 3.0) else ((ez_/_t105 if (_t105 := (_c84 + (32/3)*(alpha*alpha)*(r_*r_))) else _div(ez_, _t105)) if (nmode_ == 4.0) else (((_t102 if ((_t102 := 1/8000) > (_t103 := (1/8)*ephi_) or _t102 != _t102) else _t103)/_t104 if (_t104 := kk_) else _div((_t102 if ((_t102 := 1/8000) > (_t103 := (1/8)*ephi_) or _t102 != _t102) else _t103), _t104)) if (nmode_ == 5.0) else (1/1000)*_c83 + floor_))))) or _t118 != _t118) else _t119)
         _c93 = (1/2)*(dt*dt)
         det1_ = -(sa1n_*sa1n_) + (_c93 + s111n_)*(_c93 + saa1n_)
         _c94 = (1/2)*(dt*dt)
-        g1h_ = (_t121 if ((_t121 := 1/2) > (_t122 := (_t119 if ((_t119 := 2.0) < (_t120 := ((-sa1n_*sx1n_ + (_c94 + s111n_)*(_c94 + sxa1n_))/_t118 if (_t118 := det1_) else _div((-sa1n_*sx1n_ + (_c94 + s111n_)*(_c94 + sxa1n_)), _t118))) or _t119 != _t119) else _t120)) or _t121 != _t121) else _t122)
+        graw1_ = ((-sa1n_*sx1n_ + (_c94 + s111n_)*(_c94 + sxa1n_))/_t120 if (_t120 := det1_) else _div((-sa1n_*sx1n_ + (_c94 + s111n_)*(_c94 + sxa1n_)), _t120))
         _c95 = (1/2)*(dt*dt)
-        braw1_ = ((-sa1n_*(_c95 + sxa1n_) + sx1n_*(_c95 + saa1n_))/_t123 if (_t123 := det1_) else _div((-sa1n_*(_c95 + sxa1n_) + sx1n_*(_c95 + saa1n_)), _t123))
-        se1_ = (sqrt(_t125) if (_t125 := (m43*((1/2)*(dt*dt) + saa1n_)/_t124 if (_t124 := det1_) else _div(m43*((1/2)*(dt*dt) + saa1n_), _t124))) >= 0 else nan)/sqrt((_t126 if ((_t126 := 1.0) > (_t127 := m45) or _t126 != _t126) else _t127))
-        b1h_ = ((_t130 if ((_t130 := -1/10) > (_t131 := (_t128 if ((_t128 := 1/10) < (_t129 := braw1_) or _t128 != _t128) else _t129)) or _t130 != _t130) else _t131) if (abs(braw1_) > 4.0*se1_) else 0.0)
+        braw1_ = ((-sa1n_*(_c95 + sxa1n_) + sx1n_*(_c95 + saa1n_))/_t121 if (_t121 := det1_) else _div((-sa1n_*(_c95 + sxa1n_) + sx1n_*(_c95 + saa1n_)), _t121))
+        s21_ = (_t122 if ((_t122 := 0.0) > (_t123 := -braw1_*sx1n_ - graw1_*sxa1n_ + sxx1n_) or _t122 != _t122) else _t123)/(_t124 if ((_t124 := 1.0) > (_t125 := m45 + (-2.0)) or _t124 != _t124) else _t125)
+        se1_ = (sqrt(_t127) if (_t127 := (s21_*((1/2)*(dt*dt) + saa1n_)/_t126 if (_t126 := det1_) else _div(s21_*((1/2)*(dt*dt) + saa1n_), _t126))) >= 0 else nan)
+        seg1_ = (sqrt(_t129) if (_t129 := (s21_*((1/2)*(dt*dt) + s111n_)/_t128 if (_t128 := det1_) else _div(s21_*((1/2)*(dt*dt) + s111n_), _t128))) >= 0 else nan)
+        g1h_ = ((_t132 if ((_t132 := 1/2) > (_t133 := (_t130 if ((_t130 := 2.0) < (_t131 := graw1_) or _t130 != _t130) else _t131)) or _t132 != _t132) else _t133) if (seg1_ < (1/4)*abs(graw1_ + (-1.0))) else 1.0)
+        b1h_ = ((_t136 if ((_t136 := -1/10) > (_t137 := (_t134 if ((_t134 := 1/10) < (_t135 := braw1_) or _t134 != _t134) else _t135)) or _t136 != _t136) else _t137) if (abs(braw1_) > 4.0*se1_) else 0.0)
         _c96 = (1/2)*(dt*dt)
         det2_ = -(sa2n_*sa2n_) + (_c96 + s112n_)*(_c96 + saa2n_)
         _c97 = (1/2)*(dt*dt)
-        g2h_ = (_t135 if ((_t135 := 1/2) > (_t136 := (_t133 if ((_t133 := 2.0) < (_t134 := ((-sa2n_*sx2n_ + (_c97 + s112n_)*(_c97 + sxa2n_))/_t132 if (_t132 := det2_) else _div((-sa2n_*sx2n_ + (_c97 + s112n_)*(_c97 + sxa2n_)), _t132))) or _t133 != _t133) else _t134)) or _t135 != _t135) else _t136)
+        graw2_ = ((-sa2n_*sx2n_ + (_c97 + s112n_)*(_c97 + sxa2n_))/_t138 if (_t138 := det2_) else _div((-sa2n_*sx2n_ + (_c97 + s112n_)*(_c97 + sxa2n_)), _t138))
         _c98 = (1/2)*(dt*dt)
-        braw2_ = ((-sa2n_*(_c98 + sxa2n_) + sx2n_*(_c98 + saa2n_))/_t137 if (_t137 := det2_) else _div((-sa2n_*(_c98 + sxa2n_) + sx2n_*(_c98 + saa2n_)), _t137))
-        se2_ = (sqrt(_t139) if (_t139 := (m44*((1/2)*(dt*dt) + saa2n_)/_t138 if (_t138 := det2_) else _div(m44*((1/2)*(dt*dt) + saa2n_), _t138))) >= 0 else nan)/sqrt((_t140 if ((_t140 := 1.0) > (_t141 := m45) or _t140 != _t140) else _t141))
-        b2h_ = ((_t144 if ((_t144 := -1/10) > (_t145 := (_t142 if ((_t142 := 1/10) < (_t143 := braw2_) or _t142 != _t142) else _t143)) or _t144 != _t144) else _t145) if (abs(braw2_) > 4.0*se2_) else 0.0)
+        braw2_ = ((-sa2n_*(_c98 + sxa2n_) + sx2n_*(_c98 + saa2n_))/_t139 if (_t139 := det2_) else _div((-sa2n_*(_c98 + sxa2n_) + sx2n_*(_c98 + saa2n_)), _t139))
+        s22_ = (_t140 if ((_t140 := 0.0) > (_t141 := -braw2_*sx2n_ - graw2_*sxa2n_ + sxx2n_) or _t140 != _t140) else _t141)/(_t142 if ((_t142 := 1.0) > (_t143 := m45 + (-2.0)) or _t142 != _t142) else _t143)
+        se2_ = (sqrt(_t145) if (_t145 := (s22_*((1/2)*(dt*dt) + saa2n_)/_t144 if (_t144 := det2_) else _div(s22_*((1/2)*(dt*dt) + saa2n_), _t144))) >= 0 else nan)
+        seg2_ = (sqrt(_t147) if (_t147 := (s22_*((1/2)*(dt*dt) + s112n_)/_t146 if (_t146 := det2_) else _div(s22_*((1/2)*(dt*dt) + s112n_), _t146))) >= 0 else nan)
+        g2h_ = ((_t150 if ((_t150 := 1/2) > (_t151 := (_t148 if ((_t148 := 2.0) < (_t149 := graw2_) or _t148 != _t148) else _t149)) or _t150 != _t150) else _t151) if (seg2_ < (1/4)*abs(graw2_ + (-1.0))) else 1.0)
+        b2h_ = ((_t154 if ((_t154 := -1/10) > (_t155 := (_t152 if ((_t152 := 1/10) < (_t153 := braw2_) or _t152 != _t152) else _t153)) or _t154 != _t154) else _t155) if (abs(braw2_) > 4.0*se2_) else 0.0)
     else:
         size_ = ez_ = need1_ = need2_ = steer1_ = steer2_ = choice_ = grow2_ = z1eff_ = nstall_ = npend_ = nstatus_ = nmode_ = psi0_ = nsign_ = ntarget_ = tau0_ = nnoise_ = narrive_ = g1h_ = b1h_ = g2h_ = b2h_ = 0.0
     ga1_ = (g1h_ if (over_ > 1/2) else m48 + 1.0)
@@ -2429,7 +2441,7 @@ def crosschain_digital_step_gpi(x, m, t, alpha, dt, tol, u_max, u_min, theta, th
     taua_ = (tau0_ if (over_ > 1/2) else tauc_)
     ka_ = (kk_ if (over_ > 1/2) else m11)
     arrivea_ = (narrive_ if (over_ > 1/2) else m19)
-    speeda_ = ((_t147 if ((_t147 := 1.0) < (_t148 := ((1/2)*abs(tau0_)/_t146 if (_t146 := dt) else _div((1/2)*abs(tau0_), _t146))) or _t147 != _t147) else _t148) if (over_ > 1/2) else m6)
+    speeda_ = ((_t157 if ((_t157 := 1.0) < (_t158 := ((1/2)*abs(tau0_)/_t156 if (_t156 := dt) else _div((1/2)*abs(tau0_), _t156))) or _t157 != _t157) else _t158) if (over_ > 1/2) else m6)
     pseta_ = ((1/2)*pi*_floor(2.0*psi0_/pi + 1/2) if (over_ > 1/2) else m20)
     statuso_ = (m3 if (m3 > 1/2) else (1.0 if (done_b_ > 1/2) else (nstatus_ if (over_ > 1/2) else 0.0)))
     term_ = (1.0 if (statuso_ > 1/2) else 0.0)
@@ -2438,21 +2450,21 @@ def crosschain_digital_step_gpi(x, m, t, alpha, dt, tol, u_max, u_min, theta, th
     _c100 = 6.0*signa_
     _c101 = (2/3)*alpha
     ub2u_ = (-signa_ if (modea_ == 1.0) else (0.0 if (modea_ == 2.0) else (-_c101*(_c100*_c99*(sin_phi_*sin_phi_) - 3.0*_c99*signa_) if (modea_ == 5.0) else (0.0 if (modea_ == 6.0) else -_c101*(-_c100*sin_phi_ + 4.0*signa_*(sin_phi_*sin_phi_*sin_phi_))))))
-    umag_ = (_t151 if ((_t151 := (abs(cos_th_*ub2u_ + sin_th_*ub1u_)/_t149 if (_t149 := ga2_) else _div(abs(cos_th_*ub2u_ + sin_th_*ub1u_), _t149))) > (_t152 := (abs(cos_th_*ub1u_ - sin_th_*ub2u_)/_t150 if (_t150 := ga1_) else _div(abs(cos_th_*ub1u_ - sin_th_*ub2u_), _t150))) or _t151 != _t151) else _t152)
-    sig0_ = ((_t154 if ((_t154 := speeda_) < (_t155 := (u_max/_t153 if (_t153 := umag_) else _div(u_max, _t153))) or _t154 != _t154) else _t155) if ((u_max > 0.0) and (umag_ > 0.0)) else speeda_)
-    sraw_ = (taua_/_t156 if (_t156 := dt) else _div(taua_, _t156))
+    umag_ = (_t161 if ((_t161 := (abs(cos_th_*ub2u_ + sin_th_*ub1u_)/_t159 if (_t159 := ga2_) else _div(abs(cos_th_*ub2u_ + sin_th_*ub1u_), _t159))) > (_t162 := (abs(cos_th_*ub1u_ - sin_th_*ub2u_)/_t160 if (_t160 := ga1_) else _div(abs(cos_th_*ub1u_ - sin_th_*ub2u_), _t160))) or _t161 != _t161) else _t162)
+    sig0_ = ((_t164 if ((_t164 := speeda_) < (_t165 := (u_max/_t163 if (_t163 := umag_) else _div(u_max, _t163))) or _t164 != _t164) else _t165) if ((u_max > 0.0) and (umag_ > 0.0)) else speeda_)
+    sraw_ = (taua_/_t166 if (_t166 := dt) else _div(taua_, _t166))
     land_ = (1.0 if (abs(sraw_) <= (1000000001/1000000000)*sig0_) else 0.0)
-    sig1_ = (_t159 if ((_t159 := -sig0_) > (_t160 := (_t157 if ((_t157 := sig0_) < (_t158 := sraw_) or _t157 != _t157) else _t158)) or _t159 != _t159) else _t160)
-    smin_ = ((_t162 if ((_t162 := sig0_) < (_t163 := (u_min/_t161 if (_t161 := umag_) else _div(u_min, _t161))) or _t162 != _t162) else _t163) if ((u_min > 0.0) and (umag_ > 0.0)) else 0.0)
+    sig1_ = (_t169 if ((_t169 := -sig0_) > (_t170 := (_t167 if ((_t167 := sig0_) < (_t168 := sraw_) or _t167 != _t167) else _t168)) or _t169 != _t169) else _t170)
+    smin_ = ((_t172 if ((_t172 := sig0_) < (_t173 := (u_min/_t171 if (_t171 := umag_) else _div(u_min, _t171))) or _t172 != _t172) else _t173) if ((u_min > 0.0) and (umag_ > 0.0)) else 0.0)
     sig_ = (smin_*(1.0 if (sig1_ >= 0.0) else (-1.0)) if (smin_ > abs(sig1_)) else sig1_)
     dpsi_ = (dt*ka_*sig_*signa_ if (modea_ == 5.0) else 0.0)
     _c102 = phi_ - pseta_
     perr_ = (atan2(-sin(_c102), -cos(_c102)) if ((modea_ == 3.0) or (modea_ == 4.0) or (modea_ == 7.0)) else 0.0)
-    dband_ = (_t167 if ((_t167 := 1/2000) > (_t168 := (6.0*sighat_/_t166 if (_t166 := (_t164 if ((_t164 := r_) > (_t165 := tol) or _t164 != _t164) else _t165)) else _div(6.0*sighat_, _t166))) or _t167 != _t167) else _t168)
-    mu2h_ = -(_t176 if ((_t176 := (-1.0)) > (_t177 := (_t174 if ((_t174 := 1.0) < (_t175 := (((1/2)*perr_ - 1/2*(_t171 if ((_t171 := -dband_) > (_t172 := (_t169 if ((_t169 := dband_) < (_t170 := perr_) or _t169 != _t169) else _t170)) or _t171 != _t171) else _t172))/_t173 if (_t173 := dt) else _div(((1/2)*perr_ - 1/2*(_t171 if ((_t171 := -dband_) > (_t172 := (_t169 if ((_t169 := dband_) < (_t170 := perr_) or _t169 != _t169) else _t170)) or _t171 != _t171) else _t172)), _t173))) or _t174 != _t174) else _t175)) or _t176 != _t176) else _t177)
+    dband_ = (_t177 if ((_t177 := 1/2000) > (_t178 := (6.0*sighat_/_t176 if (_t176 := (_t174 if ((_t174 := r_) > (_t175 := tol) or _t174 != _t174) else _t175)) else _div(6.0*sighat_, _t176))) or _t177 != _t177) else _t178)
+    mu2h_ = -(_t186 if ((_t186 := (-1.0)) > (_t187 := (_t184 if ((_t184 := 1.0) < (_t185 := ((1/4000)*(perr_ - (_t181 if ((_t181 := -1/2000) > (_t182 := (_t179 if ((_t179 := 1/2000) < (_t180 := perr_) or _t179 != _t179) else _t180)) or _t181 != _t181) else _t182))/_t183 if (_t183 := (dband_*dt)) else _div((1/4000)*(perr_ - (_t181 if ((_t181 := -1/2000) > (_t182 := (_t179 if ((_t179 := 1/2000) < (_t180 := perr_) or _t179 != _t179) else _t180)) or _t181 != _t181) else _t182)), _t183))) or _t184 != _t184) else _t185)) or _t186 != _t186) else _t187)
     phim_ = phi_ + (1/2)*(dpsi_ if (modea_ == 5.0) else dt*mu2h_)
     _c103 = r_*sin(phim_)
-    ubf1_ = (-_c103*ka_*sig_*signa_ if (modea_ == 5.0) else (-_c103*mu2h_ + sig_*signa_*((_t178 := cos(phim_))*_t178) if ((modea_ == 3.0) or (modea_ == 4.0) or (modea_ == 7.0)) else sig_*ub1u_))
+    ubf1_ = (-_c103*ka_*sig_*signa_ if (modea_ == 5.0) else (-_c103*mu2h_ + sig_*signa_*((_t188 := cos(phim_))*_t188) if ((modea_ == 3.0) or (modea_ == 4.0) or (modea_ == 7.0)) else sig_*ub1u_))
     _c104 = sig_*signa_
     _c105 = ka_*r_
     _c106 = sin(phim_)
@@ -2463,14 +2475,14 @@ def crosschain_digital_step_gpi(x, m, t, alpha, dt, tol, u_max, u_min, theta, th
     ubf2_ = (-_c109*(-3.0*_c104*_c105 + _c105*_c107*_c108) if (modea_ == 5.0) else (-_c109*(4.0*_c104*(_c106*_c106*_c106) - _c106*_c108 + 6.0*_c107*_c110 - 3.0*_c110) if ((modea_ == 3.0) or (modea_ == 4.0) or (modea_ == 7.0)) else sig_*ub2u_))
     u1r_ = cos_th_*ubf1_ - sin_th_*ubf2_
     u2r_ = cos_th_*ubf2_ + sin_th_*ubf1_
-    lagr_ = ((lag*(1.0 - (exp(_t179) if (_t179 := (-dt/_t180 if (_t180 := lag) else _div(-dt, _t180))) <= 709.0 else inf))/_t181 if (_t181 := dt) else _div(lag*(1.0 - (exp(_t179) if (_t179 := (-dt/_t180 if (_t180 := lag) else _div(-dt, _t180))) <= 709.0 else inf)), _t181)) if (lag > 0.0) else 0.0)
-    lage_ = ((exp(_t182) if (_t182 := (-dt/_t183 if (_t183 := lag) else _div(-dt, _t183))) <= 709.0 else inf) if (lag > 0.0) else 0.0)
-    cmd1_ = ((-lagr_*m46 + u1r_)/_t184 if (_t184 := (1.0 - lagr_)) else _div((-lagr_*m46 + u1r_), _t184))
-    snt1_ = ((-ba1_ + cmd1_)/_t185 if (_t185 := ga1_) else _div((-ba1_ + cmd1_), _t185))
-    cmd2_ = ((-lagr_*m47 + u2r_)/_t186 if (_t186 := (1.0 - lagr_)) else _div((-lagr_*m47 + u2r_), _t186))
-    snt2_ = ((-ba2_ + cmd2_)/_t187 if (_t187 := ga2_) else _div((-ba2_ + cmd2_), _t187))
-    _c111 = (_t188 if ((_t188 := abs(snt1_)) > (_t189 := abs(snt2_)) or _t188 != _t188) else _t189)
-    clamp_ = ((_t191 if ((_t191 := 1.0) < (_t192 := (u_max/_t190 if (_t190 := _c111) else _div(u_max, _t190))) or _t191 != _t191) else _t192) if ((_c111 > u_max) and (u_max > 0.0)) else 1.0)
+    lagr_ = ((lag*(1.0 - (exp(_t189) if (_t189 := (-dt/_t190 if (_t190 := lag) else _div(-dt, _t190))) <= 709.0 else inf))/_t191 if (_t191 := dt) else _div(lag*(1.0 - (exp(_t189) if (_t189 := (-dt/_t190 if (_t190 := lag) else _div(-dt, _t190))) <= 709.0 else inf)), _t191)) if (lag > 0.0) else 0.0)
+    lage_ = ((exp(_t192) if (_t192 := (-dt/_t193 if (_t193 := lag) else _div(-dt, _t193))) <= 709.0 else inf) if (lag > 0.0) else 0.0)
+    cmd1_ = ((-lagr_*m46 + u1r_)/_t194 if (_t194 := (1.0 - lagr_)) else _div((-lagr_*m46 + u1r_), _t194))
+    snt1_ = ((-ba1_ + cmd1_)/_t195 if (_t195 := ga1_) else _div((-ba1_ + cmd1_), _t195))
+    cmd2_ = ((-lagr_*m47 + u2r_)/_t196 if (_t196 := (1.0 - lagr_)) else _div((-lagr_*m47 + u2r_), _t196))
+    snt2_ = ((-ba2_ + cmd2_)/_t197 if (_t197 := ga2_) else _div((-ba2_ + cmd2_), _t197))
+    _c111 = (_t198 if ((_t198 := abs(snt1_)) > (_t199 := abs(snt2_)) or _t198 != _t198) else _t199)
+    clamp_ = ((_t201 if ((_t201 := 1.0) < (_t202 := (u_max/_t200 if (_t200 := _c111) else _div(u_max, _t200))) or _t201 != _t201) else _t202) if ((_c111 > u_max) and (u_max > 0.0)) else 1.0)
     _c112 = lagr_*m47
     _c113 = lagr_ + (-1.0)
     _c114 = ba2_ + clamp_*ga2_*snt2_
@@ -2502,7 +2514,7 @@ def crosschain_digital_step_gpi(x, m, t, alpha, dt, tol, u_max, u_min, theta, th
     _c133 = ((need1_ < 1/2) and (_c130 or (ez_ >= abs(z1eff_))))
     _c134 = (steer2_ > 1/2)
     _c135 = 1.0 - lagr_
-    return (u1o_, u2o_, 1.0, th_, modeo_, statusf_, cyclen_, targeta_, speeda_, signa_, dpsi_ + (psi0_ if _c126 else psiu_), m9 + (1.0 if ((m2 != modeo_) and (started_b_ != 0.0)) else 0.0), (size_ if _c128 else m10), ka_, rmaxn_, (m13 if _c129 else ((-1.0) if _c130 else (0.0 if (_c131 or _c132 or _c133 or (nmode_ == 3.0)) else choice_ + 1.0))), (m14 if _c129 else ((-1.0) if _c134 else (0.0 if (_c131 or _c132 or (not _c133) or (nmode_ == 4.0) or ((need2_ < 1/2) and (_c134 or (ez_ >= abs(z2_))))) else grow2_ + 1.0))), dt*abs(sig_) + (0.0 if _c126 else m15), (tau0_ if _c126 else m16), (0.0 if _c126 else m17) + 1.0, land_ + (0.0 if _c126 else m18), arrivea_, pseta_, (size_ if _c127 else m21), (nstall_ if _c126 else m22), m23 + (1.0 if _c126 else 0.0), ((_c135*cout1_ - ba1_ + lagr_*m46)/_t193 if (_t193 := ga1_) else _div((_c135*cout1_ - ba1_ + lagr_*m46), _t193)), ((_c135*cout2_ - ba2_ + lagr_*m47)/_t194 if (_t194 := ga2_) else _div((_c135*cout2_ - ba2_ + lagr_*m47), _t194)), m24, m25, m26, m27, t, x1, x2, saa1n_, sa1n_, s111n_, sxa1n_, sx1n_, saa2n_, sa2n_, s112n_, sxa2n_, sx2n_, see1n_, see2n_, nsamp_, cout1_ + lage_*(-cout1_ + m46), cout2_ + lage_*(-cout2_ + m47), ga1_ + (-1.0), ba1_, ga2_ + (-1.0), ba2_, (0.0 if _c128 else (1.0 if (not ((modea_ == 1.0) or (modea_ == 2.0))) else m52)), (npend_ if _c126 else m53), m54 + (1.0 if (_c126 and (npend_ > 1/2)) else 0.0), (nnoise_ if _c126 else m55), e1n_, e2n_, nc0_, nc1_, (0.0 if (_c126 and (stop_ <= 1/2)) else (m60 + 1.0 if _c126 else m60)))
+    return (u1o_, u2o_, 1.0, th_, modeo_, statusf_, cyclen_, targeta_, speeda_, signa_, dpsi_ + (psi0_ if _c126 else psiu_), m9 + (1.0 if ((m2 != modeo_) and (started_b_ != 0.0)) else 0.0), (size_ if _c128 else m10), ka_, rmaxn_, (m13 if _c129 else ((-1.0) if _c130 else (0.0 if (_c131 or _c132 or _c133 or (nmode_ == 3.0)) else choice_ + 1.0))), (m14 if _c129 else ((-1.0) if _c134 else (0.0 if (_c131 or _c132 or (not _c133) or (nmode_ == 4.0) or ((need2_ < 1/2) and (_c134 or (ez_ >= abs(z2_))))) else grow2_ + 1.0))), dt*abs(sig_) + (0.0 if _c126 else m15), (tau0_ if _c126 else m16), (0.0 if _c126 else m17) + 1.0, land_ + (0.0 if _c126 else m18), arrivea_, pseta_, (size_ if _c127 else m21), (nstall_ if _c126 else m22), m23 + (1.0 if _c126 else 0.0), ((_c135*cout1_ - ba1_ + lagr_*m46)/_t203 if (_t203 := ga1_) else _div((_c135*cout1_ - ba1_ + lagr_*m46), _t203)), ((_c135*cout2_ - ba2_ + lagr_*m47)/_t204 if (_t204 := ga2_) else _div((_c135*cout2_ - ba2_ + lagr_*m47), _t204)), m24, m25, m26, m27, t, x1, x2, saa1n_, sa1n_, s111n_, sxa1n_, sx1n_, saa2n_, sa2n_, s112n_, sxa2n_, sx2n_, sxx1n_, sxx2n_, nsamp_, cout1_ + lage_*(-cout1_ + m46), cout2_ + lage_*(-cout2_ + m47), ga1_ + (-1.0), ba1_, ga2_ + (-1.0), ba2_, (0.0 if _c128 else (1.0 if (not ((modea_ == 1.0) or (modea_ == 2.0))) else m52)), (npend_ if _c126 else m53), m54 + (1.0 if (_c126 and (npend_ > 1/2)) else 0.0), (nnoise_ if _c126 else m55), e1n_, e2n_, nc0_, nc1_, (0.0 if (_c126 and (stop_ <= 1/2)) else (m60 + 1.0 if _c126 else m60)))
 
 
 def crosschain_travel_norm(phi, r, alpha):

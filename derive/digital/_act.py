@@ -124,8 +124,11 @@ def _phase_input(c: Coords, clk: Clock, fig: Figure8, dyn: MuDynamics, a: Active
         (dpsi, _pw((a.sign * a.k * sig * dt, travel), (0, True))),
         # mu1 phases hold psi on their set with mu2 (which moves neither r, d nor z), beyond the noise
         (perr, _pw((_wrap(ph - gc - a.psi_set), _in_modes(a.mode, *MU1_MODES)), (0, True))),
+        # the psi noise over r: the hold's gain falls with it, so that it averages the noise out instead
+        # of sending it on (K_HOLD per sample without noise)
         (dband, sp.Max(EPS_SNAP / 2, N_SIG * clk.sigma / sp.Max(r_x, tol))),
-        (mu2h, -_clip(K_HOLD * (perr - _clip(perr, -dband, dband)) / dt, -HOLD_MAX, HOLD_MAX)),
+        (mu2h, -_clip(K_HOLD * EPS_SNAP / (2 * dband) * (perr - _clip(perr, -EPS_SNAP / 2, EPS_SNAP / 2)) / dt,
+                      -HOLD_MAX, HOLD_MAX)),
         (phim, ph + _pw((dpsi, travel), (mu2h * dt, True)) / 2),  # (27) at the mid-sample phi
     ]
     u_trav_mid = u_mu.subs({**at, phi: phim, mu1: 0, mu2: a.sign * a.k * sig})

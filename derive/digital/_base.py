@@ -11,7 +11,7 @@ MEMORY = ("started", "theta", "mode", "status", "cycle", "target", "speed", "sig
           "size_cycle", "k", "r_max", "plan_end", "plan_d2", "cmd", "tau0",
           "n_phase", "n_land", "arrive", "psi_set", "size0", "stall", "n_phases", "q1_u1", "q1_u2", "q2_u1",
           "q2_u2", "q3_u1", "q3_u2", "t_prev", "x1_prev", "x2_prev", "saa1", "sa1", "s111", "sxa1", "sx1",
-          "saa2", "sa2", "s112", "sxa2", "sx2", "see1", "see2", "n_samp", "ua1", "ua2", "dg1", "b1", "dg2", "b2",
+          "saa2", "sa2", "s112", "sxa2", "sx2", "sxx1", "sxx2", "n_samp", "ua1", "ua2", "dg1", "b1", "dg2", "b2",
           "looped", "pending", "n_finish", "noise_tau",
           "e1_prev", "e2_prev", "noise_c0", "noise_c1", "n_stop")
 NM = len(MEMORY)
@@ -73,7 +73,7 @@ PHASES_MAX = 1500  # or this many phases
 W_PRIOR = sp.Rational(1, 10)  # the gain estimate's prior: gain 1, worth one sample at |u_i| = 0.1
 GAIN_MIN, GAIN_MAX = sp.Rational(1, 2), 2
 BIAS_MAX = sp.Rational(1, 10)  # |b| <= 0.1 (a larger bias is no actuator the law can steer with)
-BIAS_SIGNIFICANT = 4  # a measured bias is used once it exceeds 4 standard errors (6e-5 false alarms a sample)
+BIAS_SIGNIFICANT = 4  # a measured gain or bias is used once 4 standard errors from the prior (6e-5 false alarms)
 N_NOISE = 200  # samples: the measurement-noise estimate forgets with this time constant
 ARR_SIG = 2  # a phase arrives within 2 sigma of its remaining time's noise
 N_SIG = 6  # no decision finer than N_SIG x the measured noise (the max of 5 Gaussians over 1e4 samples ~ 4.7)

@@ -57,7 +57,7 @@ def _actuator_sums(started, h_prev, applied) -> tuple[Steps, tuple, dict]:
         a, dx = applied[i - 1], X[i - 1] - m[f"x{i}_prev"]
         steps.append((w, 1 / (a**2 + W_PRIOR**2)))
         for name, inc in (("saa", (a * h_prev) ** 2), ("sa", a * h_prev**2), ("s11", h_prev**2),
-                          ("sxa", dx * a * h_prev), ("sx", dx * h_prev)):
+                          ("sxa", dx * a * h_prev), ("sx", dx * h_prev), ("sxx", dx**2)):
             sym = sp.Symbol(f"{name}{i}n_", real=True)
             steps.append((sym, _pw((m[f"{name}{i}"] + w * inc, on), (0, True))))
             sums[f"{name}{i}"] = sym
@@ -73,8 +73,9 @@ def _actuator_estimate(sums: dict) -> tuple[Steps, dict]:
     small inputs of the last cycles carry too little information to replace what the first cycle
     measured), each sample weighted by 1 / (a^2 + W_PRIOR^2): an untold jitter of the hold time errs
     in proportion to a, so the small inputs say most about b. The prior (g, b) = (1, 0) weighs half a
-    sample. A bias is used once it is beyond BIAS_SIGNIFICANT of its standard errors (from the
-    weighted mean square innovation of the run): under noise or untold jitter it stays 0. Solved where a
+    sample. A gain differs from 1, a bias from 0, once it is beyond BIAS_SIGNIFICANT of its standard
+    errors (from the weighted mean square innovation of the run): under a noise that hides them
+    (or an untold jitter, for the bias) they stay at the prior. Solved where a
     phase ends (the lazy block); memory keeps g - 1 and b, so that a zero memory is the prior.
     """
     m = MEM
@@ -82,20 +83,24 @@ def _actuator_estimate(sums: dict) -> tuple[Steps, dict]:
     steps: Steps = []
     out = {}
     for i in (1, 2):
-        saa, sa, s11, sxa, sx = (sums[f"{n}{i}"] for n in ("saa", "sa", "s11", "sxa", "sx"))
-        det, g, b, se, bu = _syms(f"det{i}_ g{i}h_ braw{i}_ se{i}_ b{i}h_")
+        saa, sa, s11, sxa, sx = (sums[f"{n}{i}"] for n in ("saa", "sa", "s11", "sxa", "sx"))  # sxx below
+        det, g, b, s2, se, seg, gu, bu = _syms(f"det{i}_ graw{i}_ braw{i}_ s2{i}_ se{i}_ seg{i}_ g{i}h_ b{i}h_")
         steps += [
             (det, (saa + prior) * (s11 + prior) - sa**2),
-            (g, _clip(((sxa + prior) * (s11 + prior) - sa * sx) / det, GAIN_MIN, GAIN_MAX)),
+            (g, ((sxa + prior) * (s11 + prior) - sa * sx) / det),
             (b, ((saa + prior) * sx - sa * (sxa + prior)) / det),
-            (se, sp.sqrt(m[f"see{i}"] / sp.Max(m["n_samp"], 1) * (saa + prior) / det)),
+            # their standard errors, from the weighted residual of the fit (sum w (dx - (g a + b) h)^2)
+            (s2, sp.Max(sums[f"sxx{i}"] - g * sxa - b * sx, 0) / sp.Max(m["n_samp"] - 2, 1)),
+            (se, sp.sqrt(s2 * (saa + prior) / det)),
+            (seg, sp.sqrt(s2 * (s11 + prior) / det)),
+            (gu, _pw((_clip(g, GAIN_MIN, GAIN_MAX), sp.Abs(g - 1) > BIAS_SIGNIFICANT * seg), (1, True))),
             (bu, _pw((_clip(b, -BIAS_MAX, BIAS_MAX), sp.Abs(b) > BIAS_SIGNIFICANT * se), (0, True))),
         ]
-        out[f"dg{i}"], out[f"b{i}"] = g - 1, bu
+        out[f"dg{i}"], out[f"b{i}"] = gu - 1, bu
     return steps, out
 
 
-def _noise(started, h_prev, applied, gain, bias, weights) -> tuple[Steps, tuple, tuple, sp.Symbol, dict]:
+def _noise(started, h_prev, applied, gain, bias) -> tuple[Steps, tuple, tuple, sp.Symbol, dict]:
     """The measurement noise, measured: x1 and x2 follow x_k = x_{k-1} + (g a + b) h exactly, so the
     innovations e_k = n_k - n_{k-1} + w_k of white noise n and a white disturbance w (untold jitter)
     have c0 = E[e_k^2] = 2 sigma^2 + E[w^2] and c1 = E[e_k e_{k-1}] = -sigma^2, while gain, bias, lag
@@ -108,15 +113,14 @@ def _noise(started, h_prev, applied, gain, bias, weights) -> tuple[Steps, tuple,
     lam = 1 - sp.Rational(1, N_NOISE)
     steps: Steps = [(innov[i], _pw((X[i] - m[f"x{i + 1}_prev"] - (gain[i] * applied[i] + bias[i]) * h_prev, on),
                                    (0, True))) for i in range(2)]
-    # the weighted mean square innovation of the run, for the standard error of the bias
-    see, n_samp = _syms("see1n_ see2n_"), sp.Symbol("nsamp_", real=True)
-    steps += [(see[i], _pw((m[f"see{i + 1}"] + weights[i] * innov[i] ** 2, on), (0, True))) for i in range(2)]
+    # the samples behind the actuator's fit (its residual's degrees of freedom)
+    n_samp = sp.Symbol("nsamp_", real=True)
     steps.append((n_samp, _pw((m["n_samp"] + 1, on), (0, True))))
     steps += [(c0, _pw((lam * m["noise_c0"] + (1 - lam) * (innov[0] ** 2 + innov[1] ** 2) / 2, on), (0, True))),
               (c1, _pw((lam * m["noise_c1"] + (1 - lam) * (innov[0] * m["e1_prev"] + innov[1] * m["e2_prev"]) / 2,
                         on), (0, True))),
               (sig_hat, sp.sqrt(2 * sp.Max(0, -c1 - c0 / 4)))]
-    return steps, innov, (c0, c1), sig_hat, {"see1": see[0], "see2": see[1], "n_samp": n_samp}
+    return steps, innov, (c0, c1), sig_hat, {"n_samp": n_samp}
 
 
 def _clock() -> tuple[Steps, Clock]:
@@ -131,11 +135,11 @@ def _clock() -> tuple[Steps, Clock]:
     # the input held over the last sample: the one sent `delay` samples before it
     steps += [(applied[i], _pw((m[f"q3_u{i + 1}"], delay > sp.Rational(3, 2)), (m[f"q2_u{i + 1}"], delay > HALF),
                                (m[f"q1_u{i + 1}"], True))) for i in range(2)]
-    act_steps, weights, sums = _actuator_sums(started, h_prev, applied)
+    act_steps, _, sums = _actuator_sums(started, h_prev, applied)
     # the actuator as measured at the last phase end (memory holds g - 1 and b: zeros are the prior)
     gain = (1 + m["dg1"], 1 + m["dg2"])
     bias = (m["b1"], m["b2"])
-    noise_steps, innov, noise, sig_hat, noise_sums = _noise(started, h_prev, applied, gain, bias, weights)
+    noise_steps, innov, noise, sig_hat, noise_sums = _noise(started, h_prev, applied, gain, bias)
     sums = {**sums, **noise_sums}
     steps += act_steps + noise_steps
     # delay samples: the inputs sent at the last `delay` samples are applied before the new one,

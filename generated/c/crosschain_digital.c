@@ -12,7 +12,7 @@
 
 static /* One sample of the digital controller (Section III-D as a sampled-data hybrid controller with memory), gamma = 0.
  * x: measured state (x1, ..., x5) of (1); m: memory (61 floats); par: t, alpha, dt, tol, u_max, u_min, theta, theta_fixed, direction, d2_point, delay, lag;
- * out: (u1, u2, m_started, m_theta, m_mode, m_status, m_cycle, m_target, m_speed, m_sign, m_psi_prev, m_n_changes, m_size_cycle, m_k, m_r_max, m_plan_end, m_plan_d2, m_cmd, m_tau0, m_n_phase, m_n_land, m_arrive, m_psi_set, m_size0, m_stall, m_n_phases, m_q1_u1, m_q1_u2, m_q2_u1, m_q2_u2, m_q3_u1, m_q3_u2, m_t_prev, m_x1_prev, m_x2_prev, m_saa1, m_sa1, m_s111, m_sxa1, m_sx1, m_saa2, m_sa2, m_s112, m_sxa2, m_sx2, m_see1, m_see2, m_n_samp, m_ua1, m_ua2, m_dg1, m_b1, m_dg2, m_b2, m_looped, m_pending, m_n_finish, m_noise_tau, m_e1_prev, m_e2_prev, m_noise_c0, m_noise_c1, m_n_stop). */
+ * out: (u1, u2, m_started, m_theta, m_mode, m_status, m_cycle, m_target, m_speed, m_sign, m_psi_prev, m_n_changes, m_size_cycle, m_k, m_r_max, m_plan_end, m_plan_d2, m_cmd, m_tau0, m_n_phase, m_n_land, m_arrive, m_psi_set, m_size0, m_stall, m_n_phases, m_q1_u1, m_q1_u2, m_q2_u1, m_q2_u2, m_q3_u1, m_q3_u2, m_t_prev, m_x1_prev, m_x2_prev, m_saa1, m_sa1, m_s111, m_sxa1, m_sx1, m_saa2, m_sa2, m_s112, m_sxa2, m_sx2, m_sxx1, m_sxx2, m_n_samp, m_ua1, m_ua2, m_dg1, m_b1, m_dg2, m_b2, m_looped, m_pending, m_n_finish, m_noise_tau, m_e1_prev, m_e2_prev, m_noise_c0, m_noise_c1, m_n_stop). */
 int crosschain_digital_step_g0_c(const double *x, const double *m, const double *par, double *out) {
     const double x1 = x[0];
     const double x2 = x[1];
@@ -142,14 +142,20 @@ int crosschain_digital_step_g0_c(const double *x, const double *m, const double 
     double nnoise_ = 0.0;
     double narrive_ = 0.0;
     double det1_ = 0.0;
-    double g1h_ = 0.0;
+    double graw1_ = 0.0;
     double braw1_ = 0.0;
+    double s21_ = 0.0;
     double se1_ = 0.0;
+    double seg1_ = 0.0;
+    double g1h_ = 0.0;
     double b1h_ = 0.0;
     double det2_ = 0.0;
-    double g2h_ = 0.0;
+    double graw2_ = 0.0;
     double braw2_ = 0.0;
+    double s22_ = 0.0;
     double se2_ = 0.0;
+    double seg2_ = 0.0;
+    double g2h_ = 0.0;
     double b2h_ = 0.0;
     const double started_b_ = ((m0 > 1.0/2.0) ? (1) : (0));
     const double hprev_ = (((started_b_ == 1 && m30 < t)) ? (-m30 + t) : (dt));
@@ -161,16 +167,16 @@ int crosschain_digital_step_g0_c(const double *x, const double *m, const double 
     const double s111n_ = ((started_b_ == 1) ? ((hprev_*hprev_)*wgt1_ + m35) : (0));
     const double sxa1n_ = ((started_b_ == 1) ? (ap1*hprev_*wgt1_*(-m31 + x1) + m36) : (0));
     const double sx1n_ = ((started_b_ == 1) ? (hprev_*wgt1_*(-m31 + x1) + m37) : (0));
+    const double sxx1n_ = ((started_b_ == 1) ? (m43 + wgt1_*((-m31 + x1)*(-m31 + x1))) : (0));
     const double wgt2_ = 1.0/((ap2*ap2) + 1.0/100.0);
     const double saa2n_ = ((started_b_ == 1) ? ((ap2*ap2)*(hprev_*hprev_)*wgt2_ + m38) : (0));
     const double sa2n_ = ((started_b_ == 1) ? (ap2*(hprev_*hprev_)*wgt2_ + m39) : (0));
     const double s112n_ = ((started_b_ == 1) ? ((hprev_*hprev_)*wgt2_ + m40) : (0));
     const double sxa2n_ = ((started_b_ == 1) ? (ap2*hprev_*wgt2_*(-m32 + x2) + m41) : (0));
     const double sx2n_ = ((started_b_ == 1) ? (hprev_*wgt2_*(-m32 + x2) + m42) : (0));
+    const double sxx2n_ = ((started_b_ == 1) ? (m44 + wgt2_*((-m32 + x2)*(-m32 + x2))) : (0));
     const double e1n_ = ((started_b_ == 1) ? (-hprev_*(ap1*(m48 + 1) + m49) - m31 + x1) : (0));
     const double e2n_ = ((started_b_ == 1) ? (-hprev_*(ap2*(m50 + 1) + m51) - m32 + x2) : (0));
-    const double see1n_ = ((started_b_ == 1) ? ((e1n_*e1n_)*wgt1_ + m43) : (0));
-    const double see2n_ = ((started_b_ == 1) ? ((e2n_*e2n_)*wgt2_ + m44) : (0));
     const double nsamp_ = ((started_b_ == 1) ? (m45 + 1) : (0));
     const double nc0_ = ((started_b_ == 1) ? ((1.0/400.0)*(e1n_*e1n_) + (1.0/400.0)*(e2n_*e2n_) + (199.0/200.0)*m58) : (0));
     const double nc1_ = ((started_b_ == 1) ? ((1.0/400.0)*e1n_*m56 + (1.0/400.0)*e2n_*m57 + (199.0/200.0)*m59) : (0));
@@ -363,18 +369,24 @@ int crosschain_digital_step_g0_c(const double *x, const double *m, const double 
         const double _c83 = (1.0/2.0)*(dt*dt);
         det1_ = -(sa1n_*sa1n_) + (_c83 + s111n_)*(_c83 + saa1n_);
         const double _c84 = (1.0/2.0)*(dt*dt);
-        g1h_ = crosschain_fmax(1.0/2.0, crosschain_fmin(2, (-sa1n_*sx1n_ + (_c84 + s111n_)*(_c84 + sxa1n_))/det1_));
+        graw1_ = (-sa1n_*sx1n_ + (_c84 + s111n_)*(_c84 + sxa1n_))/det1_;
         const double _c85 = (1.0/2.0)*(dt*dt);
         braw1_ = (-sa1n_*(_c85 + sxa1n_) + sx1n_*(_c85 + saa1n_))/det1_;
-        se1_ = sqrt(m43*((1.0/2.0)*(dt*dt) + saa1n_)/det1_)/sqrt(crosschain_fmax(1, m45));
+        s21_ = crosschain_fmax(0, -braw1_*sx1n_ - graw1_*sxa1n_ + sxx1n_)/crosschain_fmax(1, m45 - 2);
+        se1_ = sqrt(s21_*((1.0/2.0)*(dt*dt) + saa1n_)/det1_);
+        seg1_ = sqrt(s21_*((1.0/2.0)*(dt*dt) + s111n_)/det1_);
+        g1h_ = ((seg1_ < (1.0/4.0)*fabs(graw1_ - 1)) ? (crosschain_fmax(1.0/2.0, crosschain_fmin(2, graw1_))) : (1));
         b1h_ = ((fabs(braw1_) > 4*se1_) ? (crosschain_fmax(-1.0/10.0, crosschain_fmin(1.0/10.0, braw1_))) : (0));
         const double _c86 = (1.0/2.0)*(dt*dt);
         det2_ = -(sa2n_*sa2n_) + (_c86 + s112n_)*(_c86 + saa2n_);
         const double _c87 = (1.0/2.0)*(dt*dt);
-        g2h_ = crosschain_fmax(1.0/2.0, crosschain_fmin(2, (-sa2n_*sx2n_ + (_c87 + s112n_)*(_c87 + sxa2n_))/det2_));
+        graw2_ = (-sa2n_*sx2n_ + (_c87 + s112n_)*(_c87 + sxa2n_))/det2_;
         const double _c88 = (1.0/2.0)*(dt*dt);
         braw2_ = (-sa2n_*(_c88 + sxa2n_) + sx2n_*(_c88 + saa2n_))/det2_;
-        se2_ = sqrt(m44*((1.0/2.0)*(dt*dt) + saa2n_)/det2_)/sqrt(crosschain_fmax(1, m45));
+        s22_ = crosschain_fmax(0, -braw2_*sx2n_ - graw2_*sxa2n_ + sxx2n_)/crosschain_fmax(1, m45 - 2);
+        se2_ = sqrt(s22_*((1.0/2.0)*(dt*dt) + saa2n_)/det2_);
+        seg2_ = sqrt(s22_*((1.0/2.0)*(dt*dt) + s112n_)/det2_);
+        g2h_ = ((seg2_ < (1.0/4.0)*fabs(graw2_ - 1)) ? (crosschain_fmax(1.0/2.0, crosschain_fmin(2, graw2_))) : (1));
         b2h_ = ((fabs(braw2_) > 4*se2_) ? (crosschain_fmax(-1.0/10.0, crosschain_fmin(1.0/10.0, braw2_))) : (0));
     }
     const double ga1_ = ((over_ > 1.0/2.0) ? (g1h_) : (m48 + 1));
@@ -407,7 +419,7 @@ int crosschain_digital_step_g0_c(const double *x, const double *m, const double 
     const double _c92 = phi_ - pseta_;
     const double perr_ = (((modea_ == 3 || modea_ == 4 || modea_ == 7)) ? (atan2(sin(_c92), cos(_c92))) : (0));
     const double dband_ = crosschain_fmax(1.0/2000.0, 6*sighat_/crosschain_fmax(r_, tol));
-    const double mu2h_ = -crosschain_fmax(-1, crosschain_fmin(1, ((1.0/2.0)*perr_ - 1.0/2.0*crosschain_fmax(-dband_, crosschain_fmin(dband_, perr_)))/dt));
+    const double mu2h_ = -crosschain_fmax(-1, crosschain_fmin(1, (1.0/4000.0)*(perr_ - crosschain_fmax(-1.0/2000.0, crosschain_fmin(1.0/2000.0, perr_)))/(dband_*dt)));
     const double phim_ = phi_ + (1.0/2.0)*((modea_ == 5) ? (dpsi_) : (dt*mu2h_));
     const double _c93 = r_*sin(phim_);
     const double ubf1_ = ((modea_ == 5) ? (-_c93*ka_*sig_*signa_) : ((((modea_ == 3 || modea_ == 4 || modea_ == 7)) ? (-_c93*mu2h_ + sig_*signa_*((cos(phim_))*(cos(phim_)))) : (sig_*ub1u_))));
@@ -505,8 +517,8 @@ int crosschain_digital_step_g0_c(const double *x, const double *m, const double 
     out[42] = s112n_;
     out[43] = sxa2n_;
     out[44] = sx2n_;
-    out[45] = see1n_;
-    out[46] = see2n_;
+    out[45] = sxx1n_;
+    out[46] = sxx2n_;
     out[47] = nsamp_;
     out[48] = cout1_ + lage_*(-cout1_ + m46);
     out[49] = cout2_ + lage_*(-cout2_ + m47);
@@ -528,7 +540,7 @@ int crosschain_digital_step_g0_c(const double *x, const double *m, const double 
 
 static /* One sample of the digital controller (Section III-D as a sampled-data hybrid controller with memory), gamma = pi.
  * x: measured state (x1, ..., x5) of (1); m: memory (61 floats); par: t, alpha, dt, tol, u_max, u_min, theta, theta_fixed, direction, d2_point, delay, lag;
- * out: (u1, u2, m_started, m_theta, m_mode, m_status, m_cycle, m_target, m_speed, m_sign, m_psi_prev, m_n_changes, m_size_cycle, m_k, m_r_max, m_plan_end, m_plan_d2, m_cmd, m_tau0, m_n_phase, m_n_land, m_arrive, m_psi_set, m_size0, m_stall, m_n_phases, m_q1_u1, m_q1_u2, m_q2_u1, m_q2_u2, m_q3_u1, m_q3_u2, m_t_prev, m_x1_prev, m_x2_prev, m_saa1, m_sa1, m_s111, m_sxa1, m_sx1, m_saa2, m_sa2, m_s112, m_sxa2, m_sx2, m_see1, m_see2, m_n_samp, m_ua1, m_ua2, m_dg1, m_b1, m_dg2, m_b2, m_looped, m_pending, m_n_finish, m_noise_tau, m_e1_prev, m_e2_prev, m_noise_c0, m_noise_c1, m_n_stop). */
+ * out: (u1, u2, m_started, m_theta, m_mode, m_status, m_cycle, m_target, m_speed, m_sign, m_psi_prev, m_n_changes, m_size_cycle, m_k, m_r_max, m_plan_end, m_plan_d2, m_cmd, m_tau0, m_n_phase, m_n_land, m_arrive, m_psi_set, m_size0, m_stall, m_n_phases, m_q1_u1, m_q1_u2, m_q2_u1, m_q2_u2, m_q3_u1, m_q3_u2, m_t_prev, m_x1_prev, m_x2_prev, m_saa1, m_sa1, m_s111, m_sxa1, m_sx1, m_saa2, m_sa2, m_s112, m_sxa2, m_sx2, m_sxx1, m_sxx2, m_n_samp, m_ua1, m_ua2, m_dg1, m_b1, m_dg2, m_b2, m_looped, m_pending, m_n_finish, m_noise_tau, m_e1_prev, m_e2_prev, m_noise_c0, m_noise_c1, m_n_stop). */
 int crosschain_digital_step_gpi_c(const double *x, const double *m, const double *par, double *out) {
     const double x1 = x[0];
     const double x2 = x[1];
@@ -658,14 +670,20 @@ int crosschain_digital_step_gpi_c(const double *x, const double *m, const double
     double nnoise_ = 0.0;
     double narrive_ = 0.0;
     double det1_ = 0.0;
-    double g1h_ = 0.0;
+    double graw1_ = 0.0;
     double braw1_ = 0.0;
+    double s21_ = 0.0;
     double se1_ = 0.0;
+    double seg1_ = 0.0;
+    double g1h_ = 0.0;
     double b1h_ = 0.0;
     double det2_ = 0.0;
-    double g2h_ = 0.0;
+    double graw2_ = 0.0;
     double braw2_ = 0.0;
+    double s22_ = 0.0;
     double se2_ = 0.0;
+    double seg2_ = 0.0;
+    double g2h_ = 0.0;
     double b2h_ = 0.0;
     const double started_b_ = ((m0 > 1.0/2.0) ? (1) : (0));
     const double hprev_ = (((started_b_ == 1 && m30 < t)) ? (-m30 + t) : (dt));
@@ -677,16 +695,16 @@ int crosschain_digital_step_gpi_c(const double *x, const double *m, const double
     const double s111n_ = ((started_b_ == 1) ? ((hprev_*hprev_)*wgt1_ + m35) : (0));
     const double sxa1n_ = ((started_b_ == 1) ? (ap1*hprev_*wgt1_*(-m31 + x1) + m36) : (0));
     const double sx1n_ = ((started_b_ == 1) ? (hprev_*wgt1_*(-m31 + x1) + m37) : (0));
+    const double sxx1n_ = ((started_b_ == 1) ? (m43 + wgt1_*((-m31 + x1)*(-m31 + x1))) : (0));
     const double wgt2_ = 1.0/((ap2*ap2) + 1.0/100.0);
     const double saa2n_ = ((started_b_ == 1) ? ((ap2*ap2)*(hprev_*hprev_)*wgt2_ + m38) : (0));
     const double sa2n_ = ((started_b_ == 1) ? (ap2*(hprev_*hprev_)*wgt2_ + m39) : (0));
     const double s112n_ = ((started_b_ == 1) ? ((hprev_*hprev_)*wgt2_ + m40) : (0));
     const double sxa2n_ = ((started_b_ == 1) ? (ap2*hprev_*wgt2_*(-m32 + x2) + m41) : (0));
     const double sx2n_ = ((started_b_ == 1) ? (hprev_*wgt2_*(-m32 + x2) + m42) : (0));
+    const double sxx2n_ = ((started_b_ == 1) ? (m44 + wgt2_*((-m32 + x2)*(-m32 + x2))) : (0));
     const double e1n_ = ((started_b_ == 1) ? (-hprev_*(ap1*(m48 + 1) + m49) - m31 + x1) : (0));
     const double e2n_ = ((started_b_ == 1) ? (-hprev_*(ap2*(m50 + 1) + m51) - m32 + x2) : (0));
-    const double see1n_ = ((started_b_ == 1) ? ((e1n_*e1n_)*wgt1_ + m43) : (0));
-    const double see2n_ = ((started_b_ == 1) ? ((e2n_*e2n_)*wgt2_ + m44) : (0));
     const double nsamp_ = ((started_b_ == 1) ? (m45 + 1) : (0));
     const double nc0_ = ((started_b_ == 1) ? ((1.0/400.0)*(e1n_*e1n_) + (1.0/400.0)*(e2n_*e2n_) + (199.0/200.0)*m58) : (0));
     const double nc1_ = ((started_b_ == 1) ? ((1.0/400.0)*e1n_*m56 + (1.0/400.0)*e2n_*m57 + (199.0/200.0)*m59) : (0));
@@ -889,18 +907,24 @@ int crosschain_digital_step_gpi_c(const double *x, const double *m, const double
         const double _c93 = (1.0/2.0)*(dt*dt);
         det1_ = -(sa1n_*sa1n_) + (_c93 + s111n_)*(_c93 + saa1n_);
         const double _c94 = (1.0/2.0)*(dt*dt);
-        g1h_ = crosschain_fmax(1.0/2.0, crosschain_fmin(2, (-sa1n_*sx1n_ + (_c94 + s111n_)*(_c94 + sxa1n_))/det1_));
+        graw1_ = (-sa1n_*sx1n_ + (_c94 + s111n_)*(_c94 + sxa1n_))/det1_;
         const double _c95 = (1.0/2.0)*(dt*dt);
         braw1_ = (-sa1n_*(_c95 + sxa1n_) + sx1n_*(_c95 + saa1n_))/det1_;
-        se1_ = sqrt(m43*((1.0/2.0)*(dt*dt) + saa1n_)/det1_)/sqrt(crosschain_fmax(1, m45));
+        s21_ = crosschain_fmax(0, -braw1_*sx1n_ - graw1_*sxa1n_ + sxx1n_)/crosschain_fmax(1, m45 - 2);
+        se1_ = sqrt(s21_*((1.0/2.0)*(dt*dt) + saa1n_)/det1_);
+        seg1_ = sqrt(s21_*((1.0/2.0)*(dt*dt) + s111n_)/det1_);
+        g1h_ = ((seg1_ < (1.0/4.0)*fabs(graw1_ - 1)) ? (crosschain_fmax(1.0/2.0, crosschain_fmin(2, graw1_))) : (1));
         b1h_ = ((fabs(braw1_) > 4*se1_) ? (crosschain_fmax(-1.0/10.0, crosschain_fmin(1.0/10.0, braw1_))) : (0));
         const double _c96 = (1.0/2.0)*(dt*dt);
         det2_ = -(sa2n_*sa2n_) + (_c96 + s112n_)*(_c96 + saa2n_);
         const double _c97 = (1.0/2.0)*(dt*dt);
-        g2h_ = crosschain_fmax(1.0/2.0, crosschain_fmin(2, (-sa2n_*sx2n_ + (_c97 + s112n_)*(_c97 + sxa2n_))/det2_));
+        graw2_ = (-sa2n_*sx2n_ + (_c97 + s112n_)*(_c97 + sxa2n_))/det2_;
         const double _c98 = (1.0/2.0)*(dt*dt);
         braw2_ = (-sa2n_*(_c98 + sxa2n_) + sx2n_*(_c98 + saa2n_))/det2_;
-        se2_ = sqrt(m44*((1.0/2.0)*(dt*dt) + saa2n_)/det2_)/sqrt(crosschain_fmax(1, m45));
+        s22_ = crosschain_fmax(0, -braw2_*sx2n_ - graw2_*sxa2n_ + sxx2n_)/crosschain_fmax(1, m45 - 2);
+        se2_ = sqrt(s22_*((1.0/2.0)*(dt*dt) + saa2n_)/det2_);
+        seg2_ = sqrt(s22_*((1.0/2.0)*(dt*dt) + s112n_)/det2_);
+        g2h_ = ((seg2_ < (1.0/4.0)*fabs(graw2_ - 1)) ? (crosschain_fmax(1.0/2.0, crosschain_fmin(2, graw2_))) : (1));
         b2h_ = ((fabs(braw2_) > 4*se2_) ? (crosschain_fmax(-1.0/10.0, crosschain_fmin(1.0/10.0, braw2_))) : (0));
     }
     const double ga1_ = ((over_ > 1.0/2.0) ? (g1h_) : (m48 + 1));
@@ -933,7 +957,7 @@ int crosschain_digital_step_gpi_c(const double *x, const double *m, const double
     const double _c102 = phi_ - pseta_;
     const double perr_ = (((modea_ == 3 || modea_ == 4 || modea_ == 7)) ? (atan2(-sin(_c102), -cos(_c102))) : (0));
     const double dband_ = crosschain_fmax(1.0/2000.0, 6*sighat_/crosschain_fmax(r_, tol));
-    const double mu2h_ = -crosschain_fmax(-1, crosschain_fmin(1, ((1.0/2.0)*perr_ - 1.0/2.0*crosschain_fmax(-dband_, crosschain_fmin(dband_, perr_)))/dt));
+    const double mu2h_ = -crosschain_fmax(-1, crosschain_fmin(1, (1.0/4000.0)*(perr_ - crosschain_fmax(-1.0/2000.0, crosschain_fmin(1.0/2000.0, perr_)))/(dband_*dt)));
     const double phim_ = phi_ + (1.0/2.0)*((modea_ == 5) ? (dpsi_) : (dt*mu2h_));
     const double _c103 = r_*sin(phim_);
     const double ubf1_ = ((modea_ == 5) ? (-_c103*ka_*sig_*signa_) : ((((modea_ == 3 || modea_ == 4 || modea_ == 7)) ? (-_c103*mu2h_ + sig_*signa_*((cos(phim_))*(cos(phim_)))) : (sig_*ub1u_))));
@@ -1031,8 +1055,8 @@ int crosschain_digital_step_gpi_c(const double *x, const double *m, const double
     out[42] = s112n_;
     out[43] = sxa2n_;
     out[44] = sx2n_;
-    out[45] = see1n_;
-    out[46] = see2n_;
+    out[45] = sxx1n_;
+    out[46] = sxx2n_;
     out[47] = nsamp_;
     out[48] = cout1_ + lage_*(-cout1_ + m46);
     out[49] = cout2_ + lage_*(-cout2_ + m47);
