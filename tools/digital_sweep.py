@@ -26,7 +26,7 @@ sys.path.insert(0, str(ROOT))
 
 from crosschain.montecarlo import draw_states, special_states  # noqa: E402
 from tools._pages import write_between  # noqa: E402
-from tools.digital_study import hybrid_times, judge, run_zoh_batch, run_zoh_scalar  # noqa: E402
+from tools.digital_study import hybrid_times, judge, run_zoh_scalar  # noqa: E402
 
 
 def _states(suite: str, n2: int, n10: int, alpha: float, gamma: float) -> np.ndarray:
@@ -43,8 +43,9 @@ def _one(job):
     t0 = time.perf_counter()
     th = hybrid_times(x0s, alpha=alpha, gamma=gamma)
     t_max = float(np.nanmax(3 * th + 50 * dt)) * 1.5 + 10.0 if np.isfinite(th).any() else 1000.0
-    run = run_zoh_scalar if suite == "special" else run_zoh_batch  # few states, some of 1e6 samples
-    res = run(x0s, dt=dt, alpha=alpha, gamma=gamma, t_max=t_max)
+    # one scalar controller per state: each run stops when it is done, and the scalar step runs only
+    # its own path, where the NumPy batch evaluates every branch for every state until the last is done
+    res = run_zoh_scalar(x0s, dt=dt, alpha=alpha, gamma=gamma, t_max=t_max)
     out = judge(res, th, dt)
     out.update(suite=suite, alpha=alpha, gamma="pi" if gamma else "0", dt=dt, seconds=time.perf_counter() - t0,
                t_max=t_max)

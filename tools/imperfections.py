@@ -178,30 +178,35 @@ def table(lines: list[dict]) -> str:
 
 
 def figure(lines: list[dict], path: Path) -> None:
+    """Done fraction and ultimate bound per imperfection, one marker per dt (crosschain's style)."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    from crosschain._plotting.style import save
+    from crosschain.plots import use_style
+
+    use_style()
     labels = list(dict.fromkeys(r["row"] for r in lines))
     y = {lab: i for i, lab in enumerate(labels)}
-    fig, ax = plt.subplots(1, 2, figsize=(12, 0.32 * len(labels) + 1.5), sharey=True)
+    fig, ax = plt.subplots(1, 2, figsize=(12, 0.3 * len(labels) + 1.6), sharey=True, layout="constrained")
     for dt, mk in zip(sorted({r["dt"] for r in lines}, reverse=True), "os^", strict=False):
         sel = [r for r in lines if r["dt"] == dt]
-        ax[0].plot([r["reached"] / r["n"] for r in sel], [y[r["row"]] for r in sel], mk, label=f"dt = {dt:g} s")
+        ax[0].plot([r["reached"] / r["n"] for r in sel], [y[r["row"]] for r in sel], mk, ms=5, label=f"dt = {dt:g} s")
         err = [r["bound_inf"] if not math.isnan(r["bound_inf"]) else 1e-6 for r in sel]
-        ax[1].semilogx(err, [y[r["row"]] for r in sel], mk, label=f"dt = {dt:g} s")
-    ax[0].set(xlabel="fraction of the 14 states done to 1e-6 [-]", yticks=range(len(labels)), yticklabels=labels,
-              xlim=(-0.05, 1.05))
-    ax[1].axvline(1e-6, color="k", lw=0.8, ls=":")
-    ax[1].set(xlabel="worst final max|x_i| of the runs not done (1e-6 where all are) [-]")
+        ax[1].semilogx(err, [y[r["row"]] for r in sel], mk, ms=5, label=f"dt = {dt:g} s")
+    ax[0].set(xlabel="states done to 1e-6, of 14 [-]", yticks=range(len(labels)), yticklabels=labels,
+              xlim=(-0.05, 1.05), title="done")
+    ax[1].axvline(1e-6, color="k", lw=0.8, ls=":", label="tol = 1e-6")
+    ax[1].set(xlabel=r"worst final $\max_i |x_i|$ of the runs not done (1e-6 where all are) [-]",
+              title="ultimate bound")
     for a in ax:
         a.grid(True, alpha=0.3)
         a.invert_yaxis()
         a.legend(fontsize=7, loc="lower right")
-    fig.tight_layout()
     path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110)
+    save(fig, path, dpi=110)
 
 
 def write_doc(doc: Path, text: str, begin: str = MARK_BEGIN, end: str = MARK_END) -> None:
