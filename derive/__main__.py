@@ -1,5 +1,7 @@
 """``python -m derive [--out DIR] [--check]``: rebuild generated/ stage by stage (derive/pipeline.py).
 
+``python -m derive system FILE --out DIR``: a user's own system (derive/systems/user.py).
+
 --out DIR   write into DIR instead of generated/ (used by --check)
 --check     regenerate into a temporary folder and fail, naming the files, when
             anything differs from generated/ (``make check-generated``)
@@ -28,6 +30,11 @@ def _compare_dirs(a: Path, b: Path) -> list[str]:
 
 
 def main(argv: list[str] | None = None) -> int:
+    argv = sys.argv[1:] if argv is None else argv
+    if argv[:1] == ["system"]:  # python -m derive system FILE --out DIR: a user's own system
+        from derive.systems.user import main as system_main
+
+        return system_main(argv[1:])
     p = argparse.ArgumentParser(prog="python -m derive", description=__doc__.splitlines()[0])
     p.add_argument("--out", type=Path, default=ROOT / "generated")
     p.add_argument("--check", action="store_true")

@@ -46,6 +46,7 @@ LAYERS: dict[str, list[set[str]]] = {
         {"args", "digital", "sphere"},  # the shared Args; the sampled-data controller; the rolling sphere
         {"phases"},  # the closed-form phases of the law
         {"specs"},  # the catalogue of every generated function
+        {"systems"},  # the machines of Fig. 1 from their constraints, their checks, the user's own systems
         {"pipeline"},  # make generate, stage by stage
         {"__main__"},
     ],
