@@ -2335,28 +2335,28 @@ def crosschain_digital_step_g0(x, m, t, alpha, dt, tol, u_max, u_min, theta, the
         _c81 = numpy.cos(_c79)
         _c82 = _c80*numpy.sin(_c79)
         narrive_ = numpy.maximum(2*nnoise_, numpy.select([numpy.logical_or(numpy.equal(nmode_, 1), numpy.equal(nmode_, 2)),numpy.equal(nmode_, 3),numpy.equal(nmode_, 4),numpy.equal(nmode_, 5),True], [floor_,ez_/(_c75 + 9*numpy.pi*alpha*numpy.maximum(r_, numpy.maximum(0, _c76 + (2/3)*(-3/2*_c79*_c80 - 1/3*(_c81*_c81*_c81)*_c82 - 1/6*_c81*_c82 + xb4)/(numpy.pi*alpha*ntarget_))**(1/3))**2),ez_/(_c75 + (32/3)*alpha**2*r_**2),numpy.maximum(1/8000, (1/8)*ephi_)/kk_,(1/1000)*_c74 + floor_], default=numpy.nan))
-        _c83 = (1/2)*dt**2
+        _c83 = (1/1000000)*dt**2
         det1_ = -sa1n_**2 + (_c83 + s111n_)*(_c83 + saa1n_)
-        _c84 = (1/2)*dt**2
+        _c84 = (1/1000000)*dt**2
         graw1_ = (-sa1n_*sx1n_ + (_c84 + s111n_)*(_c84 + sxa1n_))/det1_
-        _c85 = (1/2)*dt**2
+        _c85 = (1/1000000)*dt**2
         braw1_ = (-sa1n_*(_c85 + sxa1n_) + sx1n_*(_c85 + saa1n_))/det1_
         s21_ = numpy.maximum(0, -braw1_*sx1n_ - graw1_*sxa1n_ + sxx1n_)/numpy.maximum(1, m45 - 2)
-        se1_ = numpy.sqrt(s21_*((1/2)*dt**2 + saa1n_)/det1_)
-        seg1_ = numpy.sqrt(s21_*((1/2)*dt**2 + s111n_)/det1_)
-        g1h_ = numpy.select([numpy.less(seg1_, (1/4)*abs(graw1_ - 1)),True], [numpy.maximum(1/2, numpy.minimum(2, graw1_)),1], default=numpy.nan)
-        b1h_ = numpy.select([numpy.greater(abs(braw1_), 4*se1_),True], [numpy.maximum(-1/10, numpy.minimum(1/10, braw1_)),0], default=numpy.nan)
-        _c86 = (1/2)*dt**2
+        se1_ = numpy.sqrt(s21_*((1/1000000)*dt**2 + saa1n_)/det1_)
+        seg1_ = numpy.sqrt(s21_*((1/1000000)*dt**2 + s111n_)/det1_)
+        g1h_ = numpy.select([numpy.logical_and(numpy.greater_equal(m45, 6), numpy.less(seg1_, (1/4)*abs(graw1_ - 1))),True], [numpy.maximum(1/2, numpy.minimum(2, graw1_)),1], default=numpy.nan)
+        b1h_ = numpy.select([numpy.logical_and(numpy.greater_equal(m45, 6), numpy.greater(abs(braw1_), numpy.maximum(4*se1_, (1/2)*u_min))),True], [numpy.maximum(-1/10, numpy.minimum(1/10, braw1_)),0], default=numpy.nan)
+        _c86 = (1/1000000)*dt**2
         det2_ = -sa2n_**2 + (_c86 + s112n_)*(_c86 + saa2n_)
-        _c87 = (1/2)*dt**2
+        _c87 = (1/1000000)*dt**2
         graw2_ = (-sa2n_*sx2n_ + (_c87 + s112n_)*(_c87 + sxa2n_))/det2_
-        _c88 = (1/2)*dt**2
+        _c88 = (1/1000000)*dt**2
         braw2_ = (-sa2n_*(_c88 + sxa2n_) + sx2n_*(_c88 + saa2n_))/det2_
         s22_ = numpy.maximum(0, -braw2_*sx2n_ - graw2_*sxa2n_ + sxx2n_)/numpy.maximum(1, m45 - 2)
-        se2_ = numpy.sqrt(s22_*((1/2)*dt**2 + saa2n_)/det2_)
-        seg2_ = numpy.sqrt(s22_*((1/2)*dt**2 + s112n_)/det2_)
-        g2h_ = numpy.select([numpy.less(seg2_, (1/4)*abs(graw2_ - 1)),True], [numpy.maximum(1/2, numpy.minimum(2, graw2_)),1], default=numpy.nan)
-        b2h_ = numpy.select([numpy.greater(abs(braw2_), 4*se2_),True], [numpy.maximum(-1/10, numpy.minimum(1/10, braw2_)),0], default=numpy.nan)
+        se2_ = numpy.sqrt(s22_*((1/1000000)*dt**2 + saa2n_)/det2_)
+        seg2_ = numpy.sqrt(s22_*((1/1000000)*dt**2 + s112n_)/det2_)
+        g2h_ = numpy.select([numpy.logical_and(numpy.greater_equal(m45, 6), numpy.less(seg2_, (1/4)*abs(graw2_ - 1))),True], [numpy.maximum(1/2, numpy.minimum(2, graw2_)),1], default=numpy.nan)
+        b2h_ = numpy.select([numpy.logical_and(numpy.greater_equal(m45, 6), numpy.greater(abs(braw2_), numpy.maximum(4*se2_, (1/2)*u_min))),True], [numpy.maximum(-1/10, numpy.minimum(1/10, braw2_)),0], default=numpy.nan)
         ga1_ = numpy.select([numpy.greater(over_, 1/2),True], [g1h_,m48 + 1], default=numpy.nan)
         ga2_ = numpy.select([numpy.greater(over_, 1/2),True], [g2h_,m50 + 1], default=numpy.nan)
         ba1_ = numpy.select([numpy.greater(over_, 1/2),True], [b1h_,m49], default=numpy.nan)
@@ -2784,28 +2784,28 @@ def crosschain_digital_step_gpi(x, m, t, alpha, dt, tol, u_max, u_min, theta, th
         _c91 = numpy.cos(_c90)
         _c92 = _c85*alpha*numpy.sin(_c90)
         narrive_ = numpy.maximum(2*nnoise_, numpy.select([numpy.logical_or(numpy.equal(nmode_, 1), numpy.equal(nmode_, 2)),numpy.equal(nmode_, 3),numpy.equal(nmode_, 4),numpy.equal(nmode_, 5),True], [floor_,ez_/(_c84 + 9*_c86*numpy.maximum(r_, numpy.maximum(0, _c85 + (2/3)*(-_c86*_c87 - _c87*alpha*(_c90 - numpy.pi) - 1/3*(_c91*_c91*_c91)*_c92 - 1/6*_c91*_c92 + xb4)/(numpy.pi*alpha*ntarget_))**(1/3))**2),ez_/(_c84 + (32/3)*alpha**2*r_**2),numpy.maximum(1/8000, (1/8)*ephi_)/kk_,(1/1000)*_c83 + floor_], default=numpy.nan))
-        _c93 = (1/2)*dt**2
+        _c93 = (1/1000000)*dt**2
         det1_ = -sa1n_**2 + (_c93 + s111n_)*(_c93 + saa1n_)
-        _c94 = (1/2)*dt**2
+        _c94 = (1/1000000)*dt**2
         graw1_ = (-sa1n_*sx1n_ + (_c94 + s111n_)*(_c94 + sxa1n_))/det1_
-        _c95 = (1/2)*dt**2
+        _c95 = (1/1000000)*dt**2
         braw1_ = (-sa1n_*(_c95 + sxa1n_) + sx1n_*(_c95 + saa1n_))/det1_
         s21_ = numpy.maximum(0, -braw1_*sx1n_ - graw1_*sxa1n_ + sxx1n_)/numpy.maximum(1, m45 - 2)
-        se1_ = numpy.sqrt(s21_*((1/2)*dt**2 + saa1n_)/det1_)
-        seg1_ = numpy.sqrt(s21_*((1/2)*dt**2 + s111n_)/det1_)
-        g1h_ = numpy.select([numpy.less(seg1_, (1/4)*abs(graw1_ - 1)),True], [numpy.maximum(1/2, numpy.minimum(2, graw1_)),1], default=numpy.nan)
-        b1h_ = numpy.select([numpy.greater(abs(braw1_), 4*se1_),True], [numpy.maximum(-1/10, numpy.minimum(1/10, braw1_)),0], default=numpy.nan)
-        _c96 = (1/2)*dt**2
+        se1_ = numpy.sqrt(s21_*((1/1000000)*dt**2 + saa1n_)/det1_)
+        seg1_ = numpy.sqrt(s21_*((1/1000000)*dt**2 + s111n_)/det1_)
+        g1h_ = numpy.select([numpy.logical_and(numpy.greater_equal(m45, 6), numpy.less(seg1_, (1/4)*abs(graw1_ - 1))),True], [numpy.maximum(1/2, numpy.minimum(2, graw1_)),1], default=numpy.nan)
+        b1h_ = numpy.select([numpy.logical_and(numpy.greater_equal(m45, 6), numpy.greater(abs(braw1_), numpy.maximum(4*se1_, (1/2)*u_min))),True], [numpy.maximum(-1/10, numpy.minimum(1/10, braw1_)),0], default=numpy.nan)
+        _c96 = (1/1000000)*dt**2
         det2_ = -sa2n_**2 + (_c96 + s112n_)*(_c96 + saa2n_)
-        _c97 = (1/2)*dt**2
+        _c97 = (1/1000000)*dt**2
         graw2_ = (-sa2n_*sx2n_ + (_c97 + s112n_)*(_c97 + sxa2n_))/det2_
-        _c98 = (1/2)*dt**2
+        _c98 = (1/1000000)*dt**2
         braw2_ = (-sa2n_*(_c98 + sxa2n_) + sx2n_*(_c98 + saa2n_))/det2_
         s22_ = numpy.maximum(0, -braw2_*sx2n_ - graw2_*sxa2n_ + sxx2n_)/numpy.maximum(1, m45 - 2)
-        se2_ = numpy.sqrt(s22_*((1/2)*dt**2 + saa2n_)/det2_)
-        seg2_ = numpy.sqrt(s22_*((1/2)*dt**2 + s112n_)/det2_)
-        g2h_ = numpy.select([numpy.less(seg2_, (1/4)*abs(graw2_ - 1)),True], [numpy.maximum(1/2, numpy.minimum(2, graw2_)),1], default=numpy.nan)
-        b2h_ = numpy.select([numpy.greater(abs(braw2_), 4*se2_),True], [numpy.maximum(-1/10, numpy.minimum(1/10, braw2_)),0], default=numpy.nan)
+        se2_ = numpy.sqrt(s22_*((1/1000000)*dt**2 + saa2n_)/det2_)
+        seg2_ = numpy.sqrt(s22_*((1/1000000)*dt**2 + s112n_)/det2_)
+        g2h_ = numpy.select([numpy.logical_and(numpy.greater_equal(m45, 6), numpy.less(seg2_, (1/4)*abs(graw2_ - 1))),True], [numpy.maximum(1/2, numpy.minimum(2, graw2_)),1], default=numpy.nan)
+        b2h_ = numpy.select([numpy.logical_and(numpy.greater_equal(m45, 6), numpy.greater(abs(braw2_), numpy.maximum(4*se2_, (1/2)*u_min))),True], [numpy.maximum(-1/10, numpy.minimum(1/10, braw2_)),0], default=numpy.nan)
         ga1_ = numpy.select([numpy.greater(over_, 1/2),True], [g1h_,m48 + 1], default=numpy.nan)
         ga2_ = numpy.select([numpy.greater(over_, 1/2),True], [g2h_,m50 + 1], default=numpy.nan)
         ba1_ = numpy.select([numpy.greater(over_, 1/2),True], [b1h_,m49], default=numpy.nan)

@@ -71,6 +71,8 @@ N_STOP = 6  # a cycle whose phases are stopped by the watchdog 6 times in a row 
 CYCLES_MAX = 60  # EXHAUSTED after this many cycles
 PHASES_MAX = 1500  # or this many phases
 W_PRIOR = sp.Rational(1, 10)  # the gain estimate's prior: gain 1, worth one sample at |u_i| = 0.1
+PRIOR_WEIGHT = sp.Rational(1, 10**6)  # the prior (g, b) = (1, 0) is worth 1e-6 of a sample (solvable, no pull)
+N_FIT = 6  # samples before a gain or bias is judged: 4 residual degrees of freedom at least
 GAIN_MIN, GAIN_MAX = sp.Rational(1, 2), 2
 BIAS_MAX = sp.Rational(1, 10)  # |b| <= 0.1 (a larger bias is no actuator the law can steer with)
 BIAS_SIGNIFICANT = 4  # a measured gain or bias is used once 4 standard errors from the prior (6e-5 false alarms)

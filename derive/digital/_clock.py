@@ -14,7 +14,9 @@ from derive.digital._base import (
     GAIN_MIN,
     HALF,
     MEM,
+    N_FIT,
     N_NOISE,
+    PRIOR_WEIGHT,
     W_PRIOR,
     _clip,
     _is,
@@ -26,6 +28,7 @@ from derive.digital._base import (
     t_in,
     theta_fixed,
     theta_in,
+    u_min,
 )
 from derive.model import X
 from derive.transform import Steps
@@ -72,14 +75,19 @@ def _actuator_estimate(sums: dict) -> tuple[Steps, dict]:
     Weighted least squares over the whole run (an actuator's gain and bias are constants, and the
     small inputs of the last cycles carry too little information to replace what the first cycle
     measured), each sample weighted by 1 / (a^2 + W_PRIOR^2): an untold jitter of the hold time errs
-    in proportion to a, so the small inputs say most about b. The prior (g, b) = (1, 0) weighs half a
-    sample. A gain differs from 1, a bias from 0, once it is beyond BIAS_SIGNIFICANT of its standard
-    errors (from the weighted mean square innovation of the run): under a noise that hides them
+    in proportion to a, so the small inputs say most about b. The prior (g, b) = (1, 0) weighs
+    PRIOR_WEIGHT of a sample: it only makes the fit solvable while the inputs have not varied (it
+    picks the solution nearest to it along the direction the data do not determine), and its pull
+    on what the data do determine stays below their rounding (a prior of half a sample pulled a gain
+    of 0.8 to 0.8007 and made up a bias of 8e-6 that the residual, exact on an exact plant, called
+    significant). A gain differs from 1, a bias from 0, once it is beyond BIAS_SIGNIFICANT of its
+    standard errors (from the fit's weighted residual): under a noise that hides them
     (or an untold jitter, for the bias) they stay at the prior. Solved where a
     phase ends (the lazy block); memory keeps g - 1 and b, so that a zero memory is the prior.
     """
     m = MEM
-    prior = dt**2 / 2
+    prior = PRIOR_WEIGHT * dt**2
+    fitted = m["n_samp"] >= N_FIT
     steps: Steps = []
     out = {}
     for i in (1, 2):
@@ -93,8 +101,13 @@ def _actuator_estimate(sums: dict) -> tuple[Steps, dict]:
             (s2, sp.Max(sums[f"sxx{i}"] - g * sxa - b * sx, 0) / sp.Max(m["n_samp"] - 2, 1)),
             (se, sp.sqrt(s2 * (saa + prior) / det)),
             (seg, sp.sqrt(s2 * (s11 + prior) / det)),
-            (gu, _pw((_clip(g, GAIN_MIN, GAIN_MAX), sp.Abs(g - 1) > BIAS_SIGNIFICANT * seg), (1, True))),
-            (bu, _pw((_clip(b, -BIAS_MAX, BIAS_MAX), sp.Abs(b) > BIAS_SIGNIFICANT * se), (0, True))),
+            # a fit through N_FIT - 1 samples or fewer has too few residual degrees of freedom to say
+            # what is significant (through 2 it is exact whatever the noise): the prior until then
+            (gu, _pw((_clip(g, GAIN_MIN, GAIN_MAX), (sp.Abs(g - 1) > BIAS_SIGNIFICANT * seg) & fitted), (1, True))),
+            # a bias below half the input quantum is what the quantized actuator can neither express
+            # nor be told from its rounding (a deterministic error the standard errors do not see)
+            (bu, _pw((_clip(b, -BIAS_MAX, BIAS_MAX), (sp.Abs(b) > sp.Max(BIAS_SIGNIFICANT * se, u_min / 2)) & fitted),
+                     (0, True))),
         ]
         out[f"dg{i}"], out[f"b{i}"] = gu - 1, bu
     return steps, out
