@@ -22,9 +22,9 @@ PLAN_COST_NAMES = ('cost_near', 'cost_consistent', 'cost_grow', 'choice', 'r_nea
 # order of the outputs of crosschain_step_g0 / _gpi
 STEP_OUTPUTS = ('case', 'mode', 'mu1', 'mu2', 'u1', 'u2', 'psi', 'r', 'd', 'z1', 'z2', 'branch', 'r_target', 'tau', 'x1_end', 'x2_end', 'x3_end', 'x4_end', 'x5_end', 'u_peak')
 # order of the outputs of crosschain_digital_step_*
-DIGITAL_OUTPUTS = ('u1', 'u2', 'm_started', 'm_theta', 'm_mode', 'm_status', 'm_cycle', 'm_target', 'm_speed', 'm_sign', 'm_psi_prev', 'm_n_changes', 'm_size_cycle', 'm_k', 'm_r_max', 'm_plan_end', 'm_plan_d2', 'm_cmd', 'm_tau0', 'm_n_phase', 'm_n_land', 'm_arrive', 'm_psi_set', 'm_size0', 'm_stall', 'm_n_phases', 'm_q1_u1', 'm_q1_u2', 'm_q2_u1', 'm_q2_u2', 'm_q3_u1', 'm_q3_u2', 'm_t_prev', 'm_x1_prev', 'm_x2_prev', 'm_saa1', 'm_sa1', 'm_s111', 'm_sxa1', 'm_sx1', 'm_saa2', 'm_sa2', 'm_s112', 'm_sxa2', 'm_sx2', 'm_sxx1', 'm_sxx2', 'm_n_samp', 'm_ua1', 'm_ua2', 'm_dg1', 'm_b1', 'm_dg2', 'm_b2', 'm_looped', 'm_pending', 'm_n_finish', 'm_noise_tau', 'm_e1_prev', 'm_e2_prev', 'm_noise_c0', 'm_noise_c1', 'm_n_stop')
+DIGITAL_OUTPUTS = ('u1', 'u2', 'm_started', 'm_theta', 'm_mode', 'm_status', 'm_cycle', 'm_target', 'm_speed', 'm_sign', 'm_psi_prev', 'm_n_changes', 'm_size_cycle', 'm_k', 'm_r_max', 'm_plan_end', 'm_plan_d2', 'm_cmd', 'm_tau0', 'm_n_phase', 'm_n_land', 'm_arrive', 'm_psi_set', 'm_size0', 'm_stall', 'm_n_phases', 'm_q1_u1', 'm_q1_u2', 'm_q2_u1', 'm_q2_u2', 'm_q3_u1', 'm_q3_u2', 'm_t_prev', 'm_x1_prev', 'm_x2_prev', 'm_saa1', 'm_sa1', 'm_s111', 'm_sxa1', 'm_sx1', 'm_saa2', 'm_sa2', 'm_s112', 'm_sxa2', 'm_sx2', 'm_sxx1', 'm_sxx2', 'm_n_samp', 'm_ua1', 'm_ua2', 'm_dg1', 'm_b1', 'm_dg2', 'm_b2', 'm_looped', 'm_pending', 'm_n_finish', 'm_noise_tau', 'm_e1_prev', 'm_e2_prev', 'm_noise_c0', 'm_noise_c1', 'm_n_stop', 'm_carry1', 'm_carry2')
 # fields of the digital controller's memory vector
-DIGITAL_MEMORY = ('started', 'theta', 'mode', 'status', 'cycle', 'target', 'speed', 'sign', 'psi_prev', 'n_changes', 'size_cycle', 'k', 'r_max', 'plan_end', 'plan_d2', 'cmd', 'tau0', 'n_phase', 'n_land', 'arrive', 'psi_set', 'size0', 'stall', 'n_phases', 'q1_u1', 'q1_u2', 'q2_u1', 'q2_u2', 'q3_u1', 'q3_u2', 't_prev', 'x1_prev', 'x2_prev', 'saa1', 'sa1', 's111', 'sxa1', 'sx1', 'saa2', 'sa2', 's112', 'sxa2', 'sx2', 'sxx1', 'sxx2', 'n_samp', 'ua1', 'ua2', 'dg1', 'b1', 'dg2', 'b2', 'looped', 'pending', 'n_finish', 'noise_tau', 'e1_prev', 'e2_prev', 'noise_c0', 'noise_c1', 'n_stop')
+DIGITAL_MEMORY = ('started', 'theta', 'mode', 'status', 'cycle', 'target', 'speed', 'sign', 'psi_prev', 'n_changes', 'size_cycle', 'k', 'r_max', 'plan_end', 'plan_d2', 'cmd', 'tau0', 'n_phase', 'n_land', 'arrive', 'psi_set', 'size0', 'stall', 'n_phases', 'q1_u1', 'q1_u2', 'q2_u1', 'q2_u2', 'q3_u1', 'q3_u2', 't_prev', 'x1_prev', 'x2_prev', 'saa1', 'sa1', 's111', 'sxa1', 'sx1', 'saa2', 'sa2', 's112', 'sxa2', 'sx2', 'sxx1', 'sxx2', 'n_samp', 'ua1', 'ua2', 'dg1', 'b1', 'dg2', 'b2', 'looped', 'pending', 'n_finish', 'noise_tau', 'e1_prev', 'e2_prev', 'noise_c0', 'noise_c1', 'n_stop', 'carry1', 'carry2')
 # exponents (of phi, cos phi, sin phi) of the monomial of each column of crosschain_loop_coeffs_g0 / _gpi
 LOOP_MONOMIALS = ((0, 0, 0), (0, 0, 1), (0, 0, 2), (0, 0, 3), (0, 1, 0), (0, 1, 1), (0, 3, 0), (0, 3, 1), (0, 5, 0), (1, 0, 0))
 
@@ -2012,8 +2012,8 @@ def crosschain_digital_step_g0(x, m, t, alpha, dt, tol, u_max, u_min, theta, the
     ----------
     x : array_like, shape (..., 5)
         measured state (x1, ..., x5) of (1)
-    m : array_like, shape (..., 61)
-        controller memory (started, theta, mode, status, cycle, target, speed, sign, psi_prev, n_changes, size_cycle, k, r_max, plan_end, plan_d2, cmd, tau0, n_phase, n_land, arrive, psi_set, size0, stall, n_phases, q1_u1, q1_u2, q2_u1, q2_u2, q3_u1, q3_u2, t_prev, x1_prev, x2_prev, saa1, sa1, s111, sxa1, sx1, saa2, sa2, s112, sxa2, sx2, sxx1, sxx2, n_samp, ua1, ua2, dg1, b1, dg2, b2, looped, pending, n_finish, noise_tau, e1_prev, e2_prev, noise_c0, noise_c1, n_stop); all zeros = not started
+    m : array_like, shape (..., 63)
+        controller memory (started, theta, mode, status, cycle, target, speed, sign, psi_prev, n_changes, size_cycle, k, r_max, plan_end, plan_d2, cmd, tau0, n_phase, n_land, arrive, psi_set, size0, stall, n_phases, q1_u1, q1_u2, q2_u1, q2_u2, q3_u1, q3_u2, t_prev, x1_prev, x2_prev, saa1, sa1, s111, sxa1, sx1, saa2, sa2, s112, sxa2, sx2, sxx1, sxx2, n_samp, ua1, ua2, dg1, b1, dg2, b2, looped, pending, n_finish, noise_tau, e1_prev, e2_prev, noise_c0, noise_c1, n_stop, carry1, carry2); all zeros = not started
     t : float or array_like, broadcast against the batch
         time stamp of the measurement (s); without one, t_prev + dt
     alpha : float or array_like, broadcast against the batch
@@ -2041,8 +2041,8 @@ def crosschain_digital_step_g0(x, m, t, alpha, dt, tol, u_max, u_min, theta, the
 
     Returns
     -------
-    numpy.ndarray, shape (..., 63)
-        (u1, u2, m_started, m_theta, m_mode, m_status, m_cycle, m_target, m_speed, m_sign, m_psi_prev, m_n_changes, m_size_cycle, m_k, m_r_max, m_plan_end, m_plan_d2, m_cmd, m_tau0, m_n_phase, m_n_land, m_arrive, m_psi_set, m_size0, m_stall, m_n_phases, m_q1_u1, m_q1_u2, m_q2_u1, m_q2_u2, m_q3_u1, m_q3_u2, m_t_prev, m_x1_prev, m_x2_prev, m_saa1, m_sa1, m_s111, m_sxa1, m_sx1, m_saa2, m_sa2, m_s112, m_sxa2, m_sx2, m_sxx1, m_sxx2, m_n_samp, m_ua1, m_ua2, m_dg1, m_b1, m_dg2, m_b2, m_looped, m_pending, m_n_finish, m_noise_tau, m_e1_prev, m_e2_prev, m_noise_c0, m_noise_c1, m_n_stop)
+    numpy.ndarray, shape (..., 65)
+        (u1, u2, m_started, m_theta, m_mode, m_status, m_cycle, m_target, m_speed, m_sign, m_psi_prev, m_n_changes, m_size_cycle, m_k, m_r_max, m_plan_end, m_plan_d2, m_cmd, m_tau0, m_n_phase, m_n_land, m_arrive, m_psi_set, m_size0, m_stall, m_n_phases, m_q1_u1, m_q1_u2, m_q2_u1, m_q2_u2, m_q3_u1, m_q3_u2, m_t_prev, m_x1_prev, m_x2_prev, m_saa1, m_sa1, m_s111, m_sxa1, m_sx1, m_saa2, m_sa2, m_s112, m_sxa2, m_sx2, m_sxx1, m_sxx2, m_n_samp, m_ua1, m_ua2, m_dg1, m_b1, m_dg2, m_b2, m_looped, m_pending, m_n_finish, m_noise_tau, m_e1_prev, m_e2_prev, m_noise_c0, m_noise_c1, m_n_stop, m_carry1, m_carry2)
     """
     # singular branches are evaluated and discarded by numpy.select
     with numpy.errstate(divide="ignore", invalid="ignore"):
@@ -2114,6 +2114,8 @@ def crosschain_digital_step_g0(x, m, t, alpha, dt, tol, u_max, u_min, theta, the
         m58 = m[..., 58]
         m59 = m[..., 59]
         m60 = m[..., 60]
+        m61 = m[..., 61]
+        m62 = m[..., 62]
         t = numpy.asarray(t, dtype=float)
         alpha = numpy.asarray(alpha, dtype=float)
         dt = numpy.asarray(dt, dtype=float)
@@ -2341,7 +2343,7 @@ def crosschain_digital_step_g0(x, m, t, alpha, dt, tol, u_max, u_min, theta, the
         graw1_ = (-sa1n_*sx1n_ + (_c84 + s111n_)*(_c84 + sxa1n_))/det1_
         _c85 = (1/1000000)*dt**2
         braw1_ = (-sa1n_*(_c85 + sxa1n_) + sx1n_*(_c85 + saa1n_))/det1_
-        s21_ = numpy.maximum(0, -braw1_*sx1n_ - graw1_*sxa1n_ + sxx1n_)/numpy.maximum(1, m45 - 2)
+        s21_ = numpy.maximum((1/1000000000000)*sxx1n_, -braw1_*sx1n_ - graw1_*sxa1n_ + sxx1n_)/numpy.maximum(1, m45 - 2)
         se1_ = numpy.sqrt(s21_*((1/1000000)*dt**2 + saa1n_)/det1_)
         seg1_ = numpy.sqrt(s21_*((1/1000000)*dt**2 + s111n_)/det1_)
         g1h_ = numpy.select([numpy.logical_and(numpy.greater_equal(m45, 6), numpy.less(seg1_, (1/4)*abs(graw1_ - 1))),True], [numpy.maximum(1/2, numpy.minimum(2, graw1_)),1], default=numpy.nan)
@@ -2352,7 +2354,7 @@ def crosschain_digital_step_g0(x, m, t, alpha, dt, tol, u_max, u_min, theta, the
         graw2_ = (-sa2n_*sx2n_ + (_c87 + s112n_)*(_c87 + sxa2n_))/det2_
         _c88 = (1/1000000)*dt**2
         braw2_ = (-sa2n_*(_c88 + sxa2n_) + sx2n_*(_c88 + saa2n_))/det2_
-        s22_ = numpy.maximum(0, -braw2_*sx2n_ - graw2_*sxa2n_ + sxx2n_)/numpy.maximum(1, m45 - 2)
+        s22_ = numpy.maximum((1/1000000000000)*sxx2n_, -braw2_*sx2n_ - graw2_*sxa2n_ + sxx2n_)/numpy.maximum(1, m45 - 2)
         se2_ = numpy.sqrt(s22_*((1/1000000)*dt**2 + saa2n_)/det2_)
         seg2_ = numpy.sqrt(s22_*((1/1000000)*dt**2 + s112n_)/det2_)
         g2h_ = numpy.select([numpy.logical_and(numpy.greater_equal(m45, 6), numpy.less(seg2_, (1/4)*abs(graw2_ - 1))),True], [numpy.maximum(1/2, numpy.minimum(2, graw2_)),1], default=numpy.nan)
@@ -2424,24 +2426,30 @@ def crosschain_digital_step_g0(x, m, t, alpha, dt, tol, u_max, u_min, theta, the
         _c114 = dt*(_c105*xp1**2 - _c108*(_c113 + xp3)) + xp4
         _c115 = dt*(-_c105*(_c113 - xp3) + _c108*xp2**2) - xp5
         leave_ = numpy.select([numpy.logical_and(numpy.logical_and(numpy.equal(started_b_, 1), numpy.less_equal(term_, 1/2)), numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.less(_c112, (1/4096)*abs(_c114*sin_th_ + _c115*cos_th_)), numpy.less(_c112, (1/4096)*abs(_c114*cos_th_ - _c115*sin_th_))), numpy.less(m21**2, (1/256)*abs(dt*(_c110*xp1 - _c111*xp2) + xp3))), numpy.less(m21, (1/16)*abs(cos_th_*(_c111*dt + xp1) + sin_th_*(_c110*dt + xp2)))), numpy.less(m21, (1/16)*abs(cos_th_*(_c105*dt + xp2) - sin_th_*(_c108*dt + xp1))))),True], [1,0], default=numpy.nan)
-        u1o_ = numpy.select([numpy.logical_or(numpy.greater(leave_, 1/2), numpy.greater(term_, 1/2)),True], [0,clamp_*snt1_], default=numpy.nan)
-        u2o_ = numpy.select([numpy.logical_or(numpy.greater(leave_, 1/2), numpy.greater(term_, 1/2)),True], [0,clamp_*snt2_], default=numpy.nan)
+        _c116 = clamp_*snt1_
+        qnt1_ = numpy.select([numpy.greater(u_min, 0),True], [u_min*numpy.floor(1/2 + (_c116 + m61)/u_min),_c116], default=numpy.nan)
+        _c117 = clamp_*snt2_
+        qnt2_ = numpy.select([numpy.greater(u_min, 0),True], [u_min*numpy.floor(1/2 + (_c117 + m62)/u_min),_c117], default=numpy.nan)
+        u1o_ = numpy.select([numpy.logical_or(numpy.greater(leave_, 1/2), numpy.greater(term_, 1/2)),True], [0,qnt1_], default=numpy.nan)
+        u2o_ = numpy.select([numpy.logical_or(numpy.greater(leave_, 1/2), numpy.greater(term_, 1/2)),True], [0,qnt2_], default=numpy.nan)
+        car1_ = numpy.select([numpy.logical_and(numpy.logical_and(numpy.less_equal(leave_, 1/2), numpy.less_equal(term_, 1/2)), numpy.greater(u_min, 0)),True], [clamp_*snt1_ + m61 - qnt1_,0], default=numpy.nan)
+        car2_ = numpy.select([numpy.logical_and(numpy.logical_and(numpy.less_equal(leave_, 1/2), numpy.less_equal(term_, 1/2)), numpy.greater(u_min, 0)),True], [clamp_*snt2_ + m62 - qnt2_,0], default=numpy.nan)
         cout1_ = ba1_ + ga1_*u1o_
         cout2_ = ba2_ + ga2_*u2o_
         modeo_ = numpy.select([numpy.logical_or(numpy.greater(leave_, 1/2), numpy.greater(term_, 1/2)),True], [0,modea_], default=numpy.nan)
         statusf_ = numpy.select([numpy.greater(leave_, 1/2),True], [3,statuso_], default=numpy.nan)
-        _c116 = numpy.greater(over_, 1/2)
-        _c117 = numpy.equal(started_b_, 0)
-        _c118 = numpy.logical_or(_c117, numpy.greater(cycend_, 1/2))
-        _c119 = numpy.less_equal(over_, 1/2)
-        _c120 = numpy.greater(steer1_, 1/2)
-        _c121 = numpy.equal(nmode_, 7)
-        _c122 = numpy.not_equal(cyclen_, m4)
-        _c123 = numpy.logical_and(numpy.less(need1_, 1/2), numpy.logical_or(_c120, numpy.greater_equal(ez_, abs(z1eff_))))
-        _c124 = numpy.greater(steer2_, 1/2)
-        _c125 = 1 - lagr_
-        _out = numpy.broadcast_arrays(u1o_, u2o_, 1, th_, modeo_, statusf_, cyclen_, targeta_, speeda_, signa_, dpsi_ + numpy.select([_c116,True], [psi0_,psiu_], default=numpy.nan), m9 + numpy.select([numpy.logical_and(numpy.not_equal(m2, modeo_), numpy.not_equal(started_b_, 0)),True], [1,0], default=numpy.nan), numpy.select([_c118,True], [size_,m10], default=numpy.nan), ka_, rmaxn_, numpy.select([_c119,_c120,numpy.logical_or(numpy.logical_or(numpy.logical_or(_c121, _c122), _c123), numpy.equal(nmode_, 3)),True], [m13,-1,0,choice_ + 1], default=numpy.nan), numpy.select([_c119,_c124,numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.logical_or(_c121, _c122), numpy.logical_not(_c123)), numpy.equal(nmode_, 4)), numpy.logical_and(numpy.less(need2_, 1/2), numpy.logical_or(_c124, numpy.greater_equal(ez_, abs(z2_))))),True], [m14,-1,0,grow2_ + 1], default=numpy.nan), dt*abs(sig_) + numpy.select([_c116,True], [0,m15], default=numpy.nan), numpy.select([_c116,True], [tau0_,m16], default=numpy.nan), numpy.select([_c116,True], [0,m17], default=numpy.nan) + 1, land_ + numpy.select([_c116,True], [0,m18], default=numpy.nan), arrivea_, pseta_, numpy.select([_c117,True], [size_,m21], default=numpy.nan), numpy.select([_c116,True], [nstall_,m22], default=numpy.nan), m23 + numpy.select([_c116,True], [1,0], default=numpy.nan), (_c125*cout1_ - ba1_ + lagr_*m46)/ga1_, (_c125*cout2_ - ba2_ + lagr_*m47)/ga2_, m24, m25, m26, m27, t, x1, x2, saa1n_, sa1n_, s111n_, sxa1n_, sx1n_, saa2n_, sa2n_, s112n_, sxa2n_, sx2n_, sxx1n_, sxx2n_, nsamp_, cout1_ + lage_*(-cout1_ + m46), cout2_ + lage_*(-cout2_ + m47), ga1_ - 1, ba1_, ga2_ - 1, ba2_, numpy.select([_c118,numpy.logical_not(numpy.logical_or(numpy.equal(modea_, 1), numpy.equal(modea_, 2))),True], [0,1,m52], default=numpy.nan), numpy.select([_c116,True], [npend_,m53], default=numpy.nan), m54 + numpy.select([numpy.logical_and(_c116, numpy.greater(npend_, 1/2)),True], [1,0], default=numpy.nan), numpy.select([_c116,True], [nnoise_,m55], default=numpy.nan), e1n_, e2n_, nc0_, nc1_, numpy.select([numpy.logical_and(_c116, numpy.less_equal(stop_, 1/2)),_c116,True], [0,m60 + 1,m60], default=numpy.nan), 0.0 * x1 + 0.0 * m0 + 0.0 * t + 0.0 * alpha + 0.0 * dt + 0.0 * tol + 0.0 * u_max + 0.0 * u_min + 0.0 * theta_in + 0.0 * theta_fixed + 0.0 * direction + 0.0 * d2_point + 0.0 * delay + 0.0 * lag)[:-1]
-        return numpy.stack(_out, axis=-1).reshape(_out[0].shape + (63,))
+        _c118 = numpy.greater(over_, 1/2)
+        _c119 = numpy.equal(started_b_, 0)
+        _c120 = numpy.logical_or(_c119, numpy.greater(cycend_, 1/2))
+        _c121 = numpy.less_equal(over_, 1/2)
+        _c122 = numpy.greater(steer1_, 1/2)
+        _c123 = numpy.equal(nmode_, 7)
+        _c124 = numpy.not_equal(cyclen_, m4)
+        _c125 = numpy.logical_and(numpy.less(need1_, 1/2), numpy.logical_or(_c122, numpy.greater_equal(ez_, abs(z1eff_))))
+        _c126 = numpy.greater(steer2_, 1/2)
+        _c127 = 1 - lagr_
+        _out = numpy.broadcast_arrays(u1o_, u2o_, 1, th_, modeo_, statusf_, cyclen_, targeta_, speeda_, signa_, dpsi_ + numpy.select([_c118,True], [psi0_,psiu_], default=numpy.nan), m9 + numpy.select([numpy.logical_and(numpy.not_equal(m2, modeo_), numpy.not_equal(started_b_, 0)),True], [1,0], default=numpy.nan), numpy.select([_c120,True], [size_,m10], default=numpy.nan), ka_, rmaxn_, numpy.select([_c121,_c122,numpy.logical_or(numpy.logical_or(numpy.logical_or(_c123, _c124), _c125), numpy.equal(nmode_, 3)),True], [m13,-1,0,choice_ + 1], default=numpy.nan), numpy.select([_c121,_c126,numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.logical_or(_c123, _c124), numpy.logical_not(_c125)), numpy.equal(nmode_, 4)), numpy.logical_and(numpy.less(need2_, 1/2), numpy.logical_or(_c126, numpy.greater_equal(ez_, abs(z2_))))),True], [m14,-1,0,grow2_ + 1], default=numpy.nan), dt*abs(sig_) + numpy.select([_c118,True], [0,m15], default=numpy.nan), numpy.select([_c118,True], [tau0_,m16], default=numpy.nan), numpy.select([_c118,True], [0,m17], default=numpy.nan) + 1, land_ + numpy.select([_c118,True], [0,m18], default=numpy.nan), arrivea_, pseta_, numpy.select([_c119,True], [size_,m21], default=numpy.nan), numpy.select([_c118,True], [nstall_,m22], default=numpy.nan), m23 + numpy.select([_c118,True], [1,0], default=numpy.nan), (_c127*cout1_ - ba1_ + lagr_*m46)/ga1_, (_c127*cout2_ - ba2_ + lagr_*m47)/ga2_, m24, m25, m26, m27, t, x1, x2, saa1n_, sa1n_, s111n_, sxa1n_, sx1n_, saa2n_, sa2n_, s112n_, sxa2n_, sx2n_, sxx1n_, sxx2n_, nsamp_, cout1_ + lage_*(-cout1_ + m46), cout2_ + lage_*(-cout2_ + m47), ga1_ - 1, ba1_, ga2_ - 1, ba2_, numpy.select([_c120,numpy.logical_not(numpy.logical_or(numpy.equal(modea_, 1), numpy.equal(modea_, 2))),True], [0,1,m52], default=numpy.nan), numpy.select([_c118,True], [npend_,m53], default=numpy.nan), m54 + numpy.select([numpy.logical_and(_c118, numpy.greater(npend_, 1/2)),True], [1,0], default=numpy.nan), numpy.select([_c118,True], [nnoise_,m55], default=numpy.nan), e1n_, e2n_, nc0_, nc1_, numpy.select([numpy.logical_and(_c118, numpy.less_equal(stop_, 1/2)),_c118,True], [0,m60 + 1,m60], default=numpy.nan), car1_, car2_, 0.0 * x1 + 0.0 * m0 + 0.0 * t + 0.0 * alpha + 0.0 * dt + 0.0 * tol + 0.0 * u_max + 0.0 * u_min + 0.0 * theta_in + 0.0 * theta_fixed + 0.0 * direction + 0.0 * d2_point + 0.0 * delay + 0.0 * lag)[:-1]
+        return numpy.stack(_out, axis=-1).reshape(_out[0].shape + (65,))
 
 
 def crosschain_digital_step_gpi(x, m, t, alpha, dt, tol, u_max, u_min, theta, theta_fixed, direction, d2_point, delay, lag):
@@ -2451,8 +2459,8 @@ def crosschain_digital_step_gpi(x, m, t, alpha, dt, tol, u_max, u_min, theta, th
     ----------
     x : array_like, shape (..., 5)
         measured state (x1, ..., x5) of (1)
-    m : array_like, shape (..., 61)
-        controller memory (started, theta, mode, status, cycle, target, speed, sign, psi_prev, n_changes, size_cycle, k, r_max, plan_end, plan_d2, cmd, tau0, n_phase, n_land, arrive, psi_set, size0, stall, n_phases, q1_u1, q1_u2, q2_u1, q2_u2, q3_u1, q3_u2, t_prev, x1_prev, x2_prev, saa1, sa1, s111, sxa1, sx1, saa2, sa2, s112, sxa2, sx2, sxx1, sxx2, n_samp, ua1, ua2, dg1, b1, dg2, b2, looped, pending, n_finish, noise_tau, e1_prev, e2_prev, noise_c0, noise_c1, n_stop); all zeros = not started
+    m : array_like, shape (..., 63)
+        controller memory (started, theta, mode, status, cycle, target, speed, sign, psi_prev, n_changes, size_cycle, k, r_max, plan_end, plan_d2, cmd, tau0, n_phase, n_land, arrive, psi_set, size0, stall, n_phases, q1_u1, q1_u2, q2_u1, q2_u2, q3_u1, q3_u2, t_prev, x1_prev, x2_prev, saa1, sa1, s111, sxa1, sx1, saa2, sa2, s112, sxa2, sx2, sxx1, sxx2, n_samp, ua1, ua2, dg1, b1, dg2, b2, looped, pending, n_finish, noise_tau, e1_prev, e2_prev, noise_c0, noise_c1, n_stop, carry1, carry2); all zeros = not started
     t : float or array_like, broadcast against the batch
         time stamp of the measurement (s); without one, t_prev + dt
     alpha : float or array_like, broadcast against the batch
@@ -2480,8 +2488,8 @@ def crosschain_digital_step_gpi(x, m, t, alpha, dt, tol, u_max, u_min, theta, th
 
     Returns
     -------
-    numpy.ndarray, shape (..., 63)
-        (u1, u2, m_started, m_theta, m_mode, m_status, m_cycle, m_target, m_speed, m_sign, m_psi_prev, m_n_changes, m_size_cycle, m_k, m_r_max, m_plan_end, m_plan_d2, m_cmd, m_tau0, m_n_phase, m_n_land, m_arrive, m_psi_set, m_size0, m_stall, m_n_phases, m_q1_u1, m_q1_u2, m_q2_u1, m_q2_u2, m_q3_u1, m_q3_u2, m_t_prev, m_x1_prev, m_x2_prev, m_saa1, m_sa1, m_s111, m_sxa1, m_sx1, m_saa2, m_sa2, m_s112, m_sxa2, m_sx2, m_sxx1, m_sxx2, m_n_samp, m_ua1, m_ua2, m_dg1, m_b1, m_dg2, m_b2, m_looped, m_pending, m_n_finish, m_noise_tau, m_e1_prev, m_e2_prev, m_noise_c0, m_noise_c1, m_n_stop)
+    numpy.ndarray, shape (..., 65)
+        (u1, u2, m_started, m_theta, m_mode, m_status, m_cycle, m_target, m_speed, m_sign, m_psi_prev, m_n_changes, m_size_cycle, m_k, m_r_max, m_plan_end, m_plan_d2, m_cmd, m_tau0, m_n_phase, m_n_land, m_arrive, m_psi_set, m_size0, m_stall, m_n_phases, m_q1_u1, m_q1_u2, m_q2_u1, m_q2_u2, m_q3_u1, m_q3_u2, m_t_prev, m_x1_prev, m_x2_prev, m_saa1, m_sa1, m_s111, m_sxa1, m_sx1, m_saa2, m_sa2, m_s112, m_sxa2, m_sx2, m_sxx1, m_sxx2, m_n_samp, m_ua1, m_ua2, m_dg1, m_b1, m_dg2, m_b2, m_looped, m_pending, m_n_finish, m_noise_tau, m_e1_prev, m_e2_prev, m_noise_c0, m_noise_c1, m_n_stop, m_carry1, m_carry2)
     """
     # singular branches are evaluated and discarded by numpy.select
     with numpy.errstate(divide="ignore", invalid="ignore"):
@@ -2553,6 +2561,8 @@ def crosschain_digital_step_gpi(x, m, t, alpha, dt, tol, u_max, u_min, theta, th
         m58 = m[..., 58]
         m59 = m[..., 59]
         m60 = m[..., 60]
+        m61 = m[..., 61]
+        m62 = m[..., 62]
         t = numpy.asarray(t, dtype=float)
         alpha = numpy.asarray(alpha, dtype=float)
         dt = numpy.asarray(dt, dtype=float)
@@ -2790,7 +2800,7 @@ def crosschain_digital_step_gpi(x, m, t, alpha, dt, tol, u_max, u_min, theta, th
         graw1_ = (-sa1n_*sx1n_ + (_c94 + s111n_)*(_c94 + sxa1n_))/det1_
         _c95 = (1/1000000)*dt**2
         braw1_ = (-sa1n_*(_c95 + sxa1n_) + sx1n_*(_c95 + saa1n_))/det1_
-        s21_ = numpy.maximum(0, -braw1_*sx1n_ - graw1_*sxa1n_ + sxx1n_)/numpy.maximum(1, m45 - 2)
+        s21_ = numpy.maximum((1/1000000000000)*sxx1n_, -braw1_*sx1n_ - graw1_*sxa1n_ + sxx1n_)/numpy.maximum(1, m45 - 2)
         se1_ = numpy.sqrt(s21_*((1/1000000)*dt**2 + saa1n_)/det1_)
         seg1_ = numpy.sqrt(s21_*((1/1000000)*dt**2 + s111n_)/det1_)
         g1h_ = numpy.select([numpy.logical_and(numpy.greater_equal(m45, 6), numpy.less(seg1_, (1/4)*abs(graw1_ - 1))),True], [numpy.maximum(1/2, numpy.minimum(2, graw1_)),1], default=numpy.nan)
@@ -2801,7 +2811,7 @@ def crosschain_digital_step_gpi(x, m, t, alpha, dt, tol, u_max, u_min, theta, th
         graw2_ = (-sa2n_*sx2n_ + (_c97 + s112n_)*(_c97 + sxa2n_))/det2_
         _c98 = (1/1000000)*dt**2
         braw2_ = (-sa2n_*(_c98 + sxa2n_) + sx2n_*(_c98 + saa2n_))/det2_
-        s22_ = numpy.maximum(0, -braw2_*sx2n_ - graw2_*sxa2n_ + sxx2n_)/numpy.maximum(1, m45 - 2)
+        s22_ = numpy.maximum((1/1000000000000)*sxx2n_, -braw2_*sx2n_ - graw2_*sxa2n_ + sxx2n_)/numpy.maximum(1, m45 - 2)
         se2_ = numpy.sqrt(s22_*((1/1000000)*dt**2 + saa2n_)/det2_)
         seg2_ = numpy.sqrt(s22_*((1/1000000)*dt**2 + s112n_)/det2_)
         g2h_ = numpy.select([numpy.logical_and(numpy.greater_equal(m45, 6), numpy.less(seg2_, (1/4)*abs(graw2_ - 1))),True], [numpy.maximum(1/2, numpy.minimum(2, graw2_)),1], default=numpy.nan)
@@ -2873,24 +2883,30 @@ def crosschain_digital_step_gpi(x, m, t, alpha, dt, tol, u_max, u_min, theta, th
         _c124 = dt*(_c115*xp1**2 - _c118*(_c123 + xp3)) + xp4
         _c125 = dt*(-_c115*(_c123 - xp3) + _c118*xp2**2) - xp5
         leave_ = numpy.select([numpy.logical_and(numpy.logical_and(numpy.equal(started_b_, 1), numpy.less_equal(term_, 1/2)), numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.less(_c122, (1/4096)*abs(_c124*sin_th_ + _c125*cos_th_)), numpy.less(_c122, (1/4096)*abs(_c124*cos_th_ - _c125*sin_th_))), numpy.less(m21**2, (1/256)*abs(dt*(_c120*xp1 - _c121*xp2) + xp3))), numpy.less(m21, (1/16)*abs(cos_th_*(_c121*dt + xp1) + sin_th_*(_c120*dt + xp2)))), numpy.less(m21, (1/16)*abs(cos_th_*(_c115*dt + xp2) - sin_th_*(_c118*dt + xp1))))),True], [1,0], default=numpy.nan)
-        u1o_ = numpy.select([numpy.logical_or(numpy.greater(leave_, 1/2), numpy.greater(term_, 1/2)),True], [0,clamp_*snt1_], default=numpy.nan)
-        u2o_ = numpy.select([numpy.logical_or(numpy.greater(leave_, 1/2), numpy.greater(term_, 1/2)),True], [0,clamp_*snt2_], default=numpy.nan)
+        _c126 = clamp_*snt1_
+        qnt1_ = numpy.select([numpy.greater(u_min, 0),True], [u_min*numpy.floor(1/2 + (_c126 + m61)/u_min),_c126], default=numpy.nan)
+        _c127 = clamp_*snt2_
+        qnt2_ = numpy.select([numpy.greater(u_min, 0),True], [u_min*numpy.floor(1/2 + (_c127 + m62)/u_min),_c127], default=numpy.nan)
+        u1o_ = numpy.select([numpy.logical_or(numpy.greater(leave_, 1/2), numpy.greater(term_, 1/2)),True], [0,qnt1_], default=numpy.nan)
+        u2o_ = numpy.select([numpy.logical_or(numpy.greater(leave_, 1/2), numpy.greater(term_, 1/2)),True], [0,qnt2_], default=numpy.nan)
+        car1_ = numpy.select([numpy.logical_and(numpy.logical_and(numpy.less_equal(leave_, 1/2), numpy.less_equal(term_, 1/2)), numpy.greater(u_min, 0)),True], [clamp_*snt1_ + m61 - qnt1_,0], default=numpy.nan)
+        car2_ = numpy.select([numpy.logical_and(numpy.logical_and(numpy.less_equal(leave_, 1/2), numpy.less_equal(term_, 1/2)), numpy.greater(u_min, 0)),True], [clamp_*snt2_ + m62 - qnt2_,0], default=numpy.nan)
         cout1_ = ba1_ + ga1_*u1o_
         cout2_ = ba2_ + ga2_*u2o_
         modeo_ = numpy.select([numpy.logical_or(numpy.greater(leave_, 1/2), numpy.greater(term_, 1/2)),True], [0,modea_], default=numpy.nan)
         statusf_ = numpy.select([numpy.greater(leave_, 1/2),True], [3,statuso_], default=numpy.nan)
-        _c126 = numpy.greater(over_, 1/2)
-        _c127 = numpy.equal(started_b_, 0)
-        _c128 = numpy.logical_or(_c127, numpy.greater(cycend_, 1/2))
-        _c129 = numpy.less_equal(over_, 1/2)
-        _c130 = numpy.greater(steer1_, 1/2)
-        _c131 = numpy.equal(nmode_, 7)
-        _c132 = numpy.not_equal(cyclen_, m4)
-        _c133 = numpy.logical_and(numpy.less(need1_, 1/2), numpy.logical_or(_c130, numpy.greater_equal(ez_, abs(z1eff_))))
-        _c134 = numpy.greater(steer2_, 1/2)
-        _c135 = 1 - lagr_
-        _out = numpy.broadcast_arrays(u1o_, u2o_, 1, th_, modeo_, statusf_, cyclen_, targeta_, speeda_, signa_, dpsi_ + numpy.select([_c126,True], [psi0_,psiu_], default=numpy.nan), m9 + numpy.select([numpy.logical_and(numpy.not_equal(m2, modeo_), numpy.not_equal(started_b_, 0)),True], [1,0], default=numpy.nan), numpy.select([_c128,True], [size_,m10], default=numpy.nan), ka_, rmaxn_, numpy.select([_c129,_c130,numpy.logical_or(numpy.logical_or(numpy.logical_or(_c131, _c132), _c133), numpy.equal(nmode_, 3)),True], [m13,-1,0,choice_ + 1], default=numpy.nan), numpy.select([_c129,_c134,numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.logical_or(_c131, _c132), numpy.logical_not(_c133)), numpy.equal(nmode_, 4)), numpy.logical_and(numpy.less(need2_, 1/2), numpy.logical_or(_c134, numpy.greater_equal(ez_, abs(z2_))))),True], [m14,-1,0,grow2_ + 1], default=numpy.nan), dt*abs(sig_) + numpy.select([_c126,True], [0,m15], default=numpy.nan), numpy.select([_c126,True], [tau0_,m16], default=numpy.nan), numpy.select([_c126,True], [0,m17], default=numpy.nan) + 1, land_ + numpy.select([_c126,True], [0,m18], default=numpy.nan), arrivea_, pseta_, numpy.select([_c127,True], [size_,m21], default=numpy.nan), numpy.select([_c126,True], [nstall_,m22], default=numpy.nan), m23 + numpy.select([_c126,True], [1,0], default=numpy.nan), (_c135*cout1_ - ba1_ + lagr_*m46)/ga1_, (_c135*cout2_ - ba2_ + lagr_*m47)/ga2_, m24, m25, m26, m27, t, x1, x2, saa1n_, sa1n_, s111n_, sxa1n_, sx1n_, saa2n_, sa2n_, s112n_, sxa2n_, sx2n_, sxx1n_, sxx2n_, nsamp_, cout1_ + lage_*(-cout1_ + m46), cout2_ + lage_*(-cout2_ + m47), ga1_ - 1, ba1_, ga2_ - 1, ba2_, numpy.select([_c128,numpy.logical_not(numpy.logical_or(numpy.equal(modea_, 1), numpy.equal(modea_, 2))),True], [0,1,m52], default=numpy.nan), numpy.select([_c126,True], [npend_,m53], default=numpy.nan), m54 + numpy.select([numpy.logical_and(_c126, numpy.greater(npend_, 1/2)),True], [1,0], default=numpy.nan), numpy.select([_c126,True], [nnoise_,m55], default=numpy.nan), e1n_, e2n_, nc0_, nc1_, numpy.select([numpy.logical_and(_c126, numpy.less_equal(stop_, 1/2)),_c126,True], [0,m60 + 1,m60], default=numpy.nan), 0.0 * x1 + 0.0 * m0 + 0.0 * t + 0.0 * alpha + 0.0 * dt + 0.0 * tol + 0.0 * u_max + 0.0 * u_min + 0.0 * theta_in + 0.0 * theta_fixed + 0.0 * direction + 0.0 * d2_point + 0.0 * delay + 0.0 * lag)[:-1]
-        return numpy.stack(_out, axis=-1).reshape(_out[0].shape + (63,))
+        _c128 = numpy.greater(over_, 1/2)
+        _c129 = numpy.equal(started_b_, 0)
+        _c130 = numpy.logical_or(_c129, numpy.greater(cycend_, 1/2))
+        _c131 = numpy.less_equal(over_, 1/2)
+        _c132 = numpy.greater(steer1_, 1/2)
+        _c133 = numpy.equal(nmode_, 7)
+        _c134 = numpy.not_equal(cyclen_, m4)
+        _c135 = numpy.logical_and(numpy.less(need1_, 1/2), numpy.logical_or(_c132, numpy.greater_equal(ez_, abs(z1eff_))))
+        _c136 = numpy.greater(steer2_, 1/2)
+        _c137 = 1 - lagr_
+        _out = numpy.broadcast_arrays(u1o_, u2o_, 1, th_, modeo_, statusf_, cyclen_, targeta_, speeda_, signa_, dpsi_ + numpy.select([_c128,True], [psi0_,psiu_], default=numpy.nan), m9 + numpy.select([numpy.logical_and(numpy.not_equal(m2, modeo_), numpy.not_equal(started_b_, 0)),True], [1,0], default=numpy.nan), numpy.select([_c130,True], [size_,m10], default=numpy.nan), ka_, rmaxn_, numpy.select([_c131,_c132,numpy.logical_or(numpy.logical_or(numpy.logical_or(_c133, _c134), _c135), numpy.equal(nmode_, 3)),True], [m13,-1,0,choice_ + 1], default=numpy.nan), numpy.select([_c131,_c136,numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.logical_or(_c133, _c134), numpy.logical_not(_c135)), numpy.equal(nmode_, 4)), numpy.logical_and(numpy.less(need2_, 1/2), numpy.logical_or(_c136, numpy.greater_equal(ez_, abs(z2_))))),True], [m14,-1,0,grow2_ + 1], default=numpy.nan), dt*abs(sig_) + numpy.select([_c128,True], [0,m15], default=numpy.nan), numpy.select([_c128,True], [tau0_,m16], default=numpy.nan), numpy.select([_c128,True], [0,m17], default=numpy.nan) + 1, land_ + numpy.select([_c128,True], [0,m18], default=numpy.nan), arrivea_, pseta_, numpy.select([_c129,True], [size_,m21], default=numpy.nan), numpy.select([_c128,True], [nstall_,m22], default=numpy.nan), m23 + numpy.select([_c128,True], [1,0], default=numpy.nan), (_c137*cout1_ - ba1_ + lagr_*m46)/ga1_, (_c137*cout2_ - ba2_ + lagr_*m47)/ga2_, m24, m25, m26, m27, t, x1, x2, saa1n_, sa1n_, s111n_, sxa1n_, sx1n_, saa2n_, sa2n_, s112n_, sxa2n_, sx2n_, sxx1n_, sxx2n_, nsamp_, cout1_ + lage_*(-cout1_ + m46), cout2_ + lage_*(-cout2_ + m47), ga1_ - 1, ba1_, ga2_ - 1, ba2_, numpy.select([_c130,numpy.logical_not(numpy.logical_or(numpy.equal(modea_, 1), numpy.equal(modea_, 2))),True], [0,1,m52], default=numpy.nan), numpy.select([_c128,True], [npend_,m53], default=numpy.nan), m54 + numpy.select([numpy.logical_and(_c128, numpy.greater(npend_, 1/2)),True], [1,0], default=numpy.nan), numpy.select([_c128,True], [nnoise_,m55], default=numpy.nan), e1n_, e2n_, nc0_, nc1_, numpy.select([numpy.logical_and(_c128, numpy.less_equal(stop_, 1/2)),_c128,True], [0,m60 + 1,m60], default=numpy.nan), car1_, car2_, 0.0 * x1 + 0.0 * m0 + 0.0 * t + 0.0 * alpha + 0.0 * dt + 0.0 * tol + 0.0 * u_max + 0.0 * u_min + 0.0 * theta_in + 0.0 * theta_fixed + 0.0 * direction + 0.0 * d2_point + 0.0 * delay + 0.0 * lag)[:-1]
+        return numpy.stack(_out, axis=-1).reshape(_out[0].shape + (65,))
 
 
 def crosschain_travel_norm(phi, r, alpha):

@@ -24,9 +24,9 @@ PLAN_COST_NAMES = ('cost_near', 'cost_consistent', 'cost_grow', 'choice', 'r_nea
 # order of the outputs of crosschain_step_g0 / _gpi
 STEP_OUTPUTS = ('case', 'mode', 'mu1', 'mu2', 'u1', 'u2', 'psi', 'r', 'd', 'z1', 'z2', 'branch', 'r_target', 'tau', 'x1_end', 'x2_end', 'x3_end', 'x4_end', 'x5_end', 'u_peak')
 # order of the outputs of crosschain_digital_step_*
-DIGITAL_OUTPUTS = ('u1', 'u2', 'm_started', 'm_theta', 'm_mode', 'm_status', 'm_cycle', 'm_target', 'm_speed', 'm_sign', 'm_psi_prev', 'm_n_changes', 'm_size_cycle', 'm_k', 'm_r_max', 'm_plan_end', 'm_plan_d2', 'm_cmd', 'm_tau0', 'm_n_phase', 'm_n_land', 'm_arrive', 'm_psi_set', 'm_size0', 'm_stall', 'm_n_phases', 'm_q1_u1', 'm_q1_u2', 'm_q2_u1', 'm_q2_u2', 'm_q3_u1', 'm_q3_u2', 'm_t_prev', 'm_x1_prev', 'm_x2_prev', 'm_saa1', 'm_sa1', 'm_s111', 'm_sxa1', 'm_sx1', 'm_saa2', 'm_sa2', 'm_s112', 'm_sxa2', 'm_sx2', 'm_sxx1', 'm_sxx2', 'm_n_samp', 'm_ua1', 'm_ua2', 'm_dg1', 'm_b1', 'm_dg2', 'm_b2', 'm_looped', 'm_pending', 'm_n_finish', 'm_noise_tau', 'm_e1_prev', 'm_e2_prev', 'm_noise_c0', 'm_noise_c1', 'm_n_stop')
+DIGITAL_OUTPUTS = ('u1', 'u2', 'm_started', 'm_theta', 'm_mode', 'm_status', 'm_cycle', 'm_target', 'm_speed', 'm_sign', 'm_psi_prev', 'm_n_changes', 'm_size_cycle', 'm_k', 'm_r_max', 'm_plan_end', 'm_plan_d2', 'm_cmd', 'm_tau0', 'm_n_phase', 'm_n_land', 'm_arrive', 'm_psi_set', 'm_size0', 'm_stall', 'm_n_phases', 'm_q1_u1', 'm_q1_u2', 'm_q2_u1', 'm_q2_u2', 'm_q3_u1', 'm_q3_u2', 'm_t_prev', 'm_x1_prev', 'm_x2_prev', 'm_saa1', 'm_sa1', 'm_s111', 'm_sxa1', 'm_sx1', 'm_saa2', 'm_sa2', 'm_s112', 'm_sxa2', 'm_sx2', 'm_sxx1', 'm_sxx2', 'm_n_samp', 'm_ua1', 'm_ua2', 'm_dg1', 'm_b1', 'm_dg2', 'm_b2', 'm_looped', 'm_pending', 'm_n_finish', 'm_noise_tau', 'm_e1_prev', 'm_e2_prev', 'm_noise_c0', 'm_noise_c1', 'm_n_stop', 'm_carry1', 'm_carry2')
 # fields of the digital controller's memory vector
-DIGITAL_MEMORY = ('started', 'theta', 'mode', 'status', 'cycle', 'target', 'speed', 'sign', 'psi_prev', 'n_changes', 'size_cycle', 'k', 'r_max', 'plan_end', 'plan_d2', 'cmd', 'tau0', 'n_phase', 'n_land', 'arrive', 'psi_set', 'size0', 'stall', 'n_phases', 'q1_u1', 'q1_u2', 'q2_u1', 'q2_u2', 'q3_u1', 'q3_u2', 't_prev', 'x1_prev', 'x2_prev', 'saa1', 'sa1', 's111', 'sxa1', 'sx1', 'saa2', 'sa2', 's112', 'sxa2', 'sx2', 'sxx1', 'sxx2', 'n_samp', 'ua1', 'ua2', 'dg1', 'b1', 'dg2', 'b2', 'looped', 'pending', 'n_finish', 'noise_tau', 'e1_prev', 'e2_prev', 'noise_c0', 'noise_c1', 'n_stop')
+DIGITAL_MEMORY = ('started', 'theta', 'mode', 'status', 'cycle', 'target', 'speed', 'sign', 'psi_prev', 'n_changes', 'size_cycle', 'k', 'r_max', 'plan_end', 'plan_d2', 'cmd', 'tau0', 'n_phase', 'n_land', 'arrive', 'psi_set', 'size0', 'stall', 'n_phases', 'q1_u1', 'q1_u2', 'q2_u1', 'q2_u2', 'q3_u1', 'q3_u2', 't_prev', 'x1_prev', 'x2_prev', 'saa1', 'sa1', 's111', 'sxa1', 'sx1', 'saa2', 'sa2', 's112', 'sxa2', 'sx2', 'sxx1', 'sxx2', 'n_samp', 'ua1', 'ua2', 'dg1', 'b1', 'dg2', 'b2', 'looped', 'pending', 'n_finish', 'noise_tau', 'e1_prev', 'e2_prev', 'noise_c0', 'noise_c1', 'n_stop', 'carry1', 'carry2')
 # exponents (of phi, cos phi, sin phi) of the monomial of each column of crosschain_loop_coeffs_g0 / _gpi
 LOOP_MONOMIALS = ((0, 0, 0), (0, 0, 1), (0, 0, 2), (0, 0, 3), (0, 1, 0), (0, 1, 1), (0, 3, 0), (0, 3, 1), (0, 5, 0), (1, 0, 0))
 
@@ -1790,8 +1790,8 @@ def crosschain_digital_step_g0(x, m, t, alpha, dt, tol, u_max, u_min, theta, the
     ----------
     x : sequence of 5 floats, shape (5,)
         measured state (x1, ..., x5) of (1)
-    m : sequence of 61 floats, shape (61,)
-        controller memory (started, theta, mode, status, cycle, target, speed, sign, psi_prev, n_changes, size_cycle, k, r_max, plan_end, plan_d2, cmd, tau0, n_phase, n_land, arrive, psi_set, size0, stall, n_phases, q1_u1, q1_u2, q2_u1, q2_u2, q3_u1, q3_u2, t_prev, x1_prev, x2_prev, saa1, sa1, s111, sxa1, sx1, saa2, sa2, s112, sxa2, sx2, sxx1, sxx2, n_samp, ua1, ua2, dg1, b1, dg2, b2, looped, pending, n_finish, noise_tau, e1_prev, e2_prev, noise_c0, noise_c1, n_stop); all zeros = not started
+    m : sequence of 63 floats, shape (63,)
+        controller memory (started, theta, mode, status, cycle, target, speed, sign, psi_prev, n_changes, size_cycle, k, r_max, plan_end, plan_d2, cmd, tau0, n_phase, n_land, arrive, psi_set, size0, stall, n_phases, q1_u1, q1_u2, q2_u1, q2_u2, q3_u1, q3_u2, t_prev, x1_prev, x2_prev, saa1, sa1, s111, sxa1, sx1, saa2, sa2, s112, sxa2, sx2, sxx1, sxx2, n_samp, ua1, ua2, dg1, b1, dg2, b2, looped, pending, n_finish, noise_tau, e1_prev, e2_prev, noise_c0, noise_c1, n_stop, carry1, carry2); all zeros = not started
     t : float
         time stamp of the measurement (s); without one, t_prev + dt
     alpha : float
@@ -1819,11 +1819,11 @@ def crosschain_digital_step_g0(x, m, t, alpha, dt, tol, u_max, u_min, theta, the
 
     Returns
     -------
-    tuple of 63 floats, shape (63,)
-        (u1, u2, m_started, m_theta, m_mode, m_status, m_cycle, m_target, m_speed, m_sign, m_psi_prev, m_n_changes, m_size_cycle, m_k, m_r_max, m_plan_end, m_plan_d2, m_cmd, m_tau0, m_n_phase, m_n_land, m_arrive, m_psi_set, m_size0, m_stall, m_n_phases, m_q1_u1, m_q1_u2, m_q2_u1, m_q2_u2, m_q3_u1, m_q3_u2, m_t_prev, m_x1_prev, m_x2_prev, m_saa1, m_sa1, m_s111, m_sxa1, m_sx1, m_saa2, m_sa2, m_s112, m_sxa2, m_sx2, m_sxx1, m_sxx2, m_n_samp, m_ua1, m_ua2, m_dg1, m_b1, m_dg2, m_b2, m_looped, m_pending, m_n_finish, m_noise_tau, m_e1_prev, m_e2_prev, m_noise_c0, m_noise_c1, m_n_stop)
+    tuple of 65 floats, shape (65,)
+        (u1, u2, m_started, m_theta, m_mode, m_status, m_cycle, m_target, m_speed, m_sign, m_psi_prev, m_n_changes, m_size_cycle, m_k, m_r_max, m_plan_end, m_plan_d2, m_cmd, m_tau0, m_n_phase, m_n_land, m_arrive, m_psi_set, m_size0, m_stall, m_n_phases, m_q1_u1, m_q1_u2, m_q2_u1, m_q2_u2, m_q3_u1, m_q3_u2, m_t_prev, m_x1_prev, m_x2_prev, m_saa1, m_sa1, m_s111, m_sxa1, m_sx1, m_saa2, m_sa2, m_s112, m_sxa2, m_sx2, m_sxx1, m_sxx2, m_n_samp, m_ua1, m_ua2, m_dg1, m_b1, m_dg2, m_b2, m_looped, m_pending, m_n_finish, m_noise_tau, m_e1_prev, m_e2_prev, m_noise_c0, m_noise_c1, m_n_stop, m_carry1, m_carry2)
     """
     x1, x2, x3, x4, x5 = x
-    m0, m1, m2, m3, m4, m5, m6, m7, m8, m9, m10, m11, m12, m13, m14, m15, m16, m17, m18, m19, m20, m21, m22, m23, m24, m25, m26, m27, m28, m29, m30, m31, m32, m33, m34, m35, m36, m37, m38, m39, m40, m41, m42, m43, m44, m45, m46, m47, m48, m49, m50, m51, m52, m53, m54, m55, m56, m57, m58, m59, m60 = m
+    m0, m1, m2, m3, m4, m5, m6, m7, m8, m9, m10, m11, m12, m13, m14, m15, m16, m17, m18, m19, m20, m21, m22, m23, m24, m25, m26, m27, m28, m29, m30, m31, m32, m33, m34, m35, m36, m37, m38, m39, m40, m41, m42, m43, m44, m45, m46, m47, m48, m49, m50, m51, m52, m53, m54, m55, m56, m57, m58, m59, m60, m61, m62 = m
     theta_in = theta
     started_b_ = (1.0 if (m0 > 1/2) else 0.0)
     hprev_ = (-m30 + t if ((started_b_ == 1.0) and (m30 < t)) else dt)
@@ -2040,7 +2040,7 @@ def crosschain_digital_step_g0(x, m, t, alpha, dt, tol, u_max, u_min, theta, the
         graw1_ = ((-sa1n_*sx1n_ + (_c84 + s111n_)*(_c84 + sxa1n_))/_t120 if (_t120 := det1_) else _div((-sa1n_*sx1n_ + (_c84 + s111n_)*(_c84 + sxa1n_)), _t120))
         _c85 = (1/1000000)*(dt*dt)
         braw1_ = ((-sa1n_*(_c85 + sxa1n_) + sx1n_*(_c85 + saa1n_))/_t121 if (_t121 := det1_) else _div((-sa1n_*(_c85 + sxa1n_) + sx1n_*(_c85 + saa1n_)), _t121))
-        s21_ = (_t122 if ((_t122 := 0.0) > (_t123 := -braw1_*sx1n_ - graw1_*sxa1n_ + sxx1n_) or _t122 != _t122) else _t123)/(_t124 if ((_t124 := 1.0) > (_t125 := m45 + (-2.0)) or _t124 != _t124) else _t125)
+        s21_ = (_t122 if ((_t122 := (1/1000000000000)*sxx1n_) > (_t123 := -braw1_*sx1n_ - graw1_*sxa1n_ + sxx1n_) or _t122 != _t122) else _t123)/(_t124 if ((_t124 := 1.0) > (_t125 := m45 + (-2.0)) or _t124 != _t124) else _t125)
         se1_ = (sqrt(_t127) if (_t127 := (s21_*((1/1000000)*(dt*dt) + saa1n_)/_t126 if (_t126 := det1_) else _div(s21_*((1/1000000)*(dt*dt) + saa1n_), _t126))) >= 0 else nan)
         seg1_ = (sqrt(_t129) if (_t129 := (s21_*((1/1000000)*(dt*dt) + s111n_)/_t128 if (_t128 := det1_) else _div(s21_*((1/1000000)*(dt*dt) + s111n_), _t128))) >= 0 else nan)
         g1h_ = ((_t132 if ((_t132 := 1/2) > (_t133 := (_t130 if ((_t130 := 2.0) < (_t131 := graw1_) or _t130 != _t130) else _t131)) or _t132 != _t132) else _t133) if ((m45 >= 6.0) and (seg1_ < (1/4)*abs(graw1_ + (-1.0)))) else 1.0)
@@ -2051,7 +2051,7 @@ def crosschain_digital_step_g0(x, m, t, alpha, dt, tol, u_max, u_min, theta, the
         graw2_ = ((-sa2n_*sx2n_ + (_c87 + s112n_)*(_c87 + sxa2n_))/_t140 if (_t140 := det2_) else _div((-sa2n_*sx2n_ + (_c87 + s112n_)*(_c87 + sxa2n_)), _t140))
         _c88 = (1/1000000)*(dt*dt)
         braw2_ = ((-sa2n_*(_c88 + sxa2n_) + sx2n_*(_c88 + saa2n_))/_t141 if (_t141 := det2_) else _div((-sa2n_*(_c88 + sxa2n_) + sx2n_*(_c88 + saa2n_)), _t141))
-        s22_ = (_t142 if ((_t142 := 0.0) > (_t143 := -braw2_*sx2n_ - graw2_*sxa2n_ + sxx2n_) or _t142 != _t142) else _t143)/(_t144 if ((_t144 := 1.0) > (_t145 := m45 + (-2.0)) or _t144 != _t144) else _t145)
+        s22_ = (_t142 if ((_t142 := (1/1000000000000)*sxx2n_) > (_t143 := -braw2_*sx2n_ - graw2_*sxa2n_ + sxx2n_) or _t142 != _t142) else _t143)/(_t144 if ((_t144 := 1.0) > (_t145 := m45 + (-2.0)) or _t144 != _t144) else _t145)
         se2_ = (sqrt(_t147) if (_t147 := (s22_*((1/1000000)*(dt*dt) + saa2n_)/_t146 if (_t146 := det2_) else _div(s22_*((1/1000000)*(dt*dt) + saa2n_), _t146))) >= 0 else nan)
         seg2_ = (sqrt(_t149) if (_t149 := (s22_*((1/1000000)*(dt*dt) + s112n_)/_t148 if (_t148 := det2_) else _div(s22_*((1/1000000)*(dt*dt) + s112n_), _t148))) >= 0 else nan)
         g2h_ = ((_t152 if ((_t152 := 1/2) > (_t153 := (_t150 if ((_t150 := 2.0) < (_t151 := graw2_) or _t150 != _t150) else _t151)) or _t152 != _t152) else _t153) if ((m45 >= 6.0) and (seg2_ < (1/4)*abs(graw2_ + (-1.0)))) else 1.0)
@@ -2125,23 +2125,29 @@ def crosschain_digital_step_g0(x, m, t, alpha, dt, tol, u_max, u_min, theta, the
     _c114 = dt*(_c105*(xp1*xp1) - _c108*(_c113 + xp3)) + xp4
     _c115 = dt*(-_c105*(_c113 - xp3) + _c108*(xp2*xp2)) - xp5
     leave_ = (1.0 if ((started_b_ == 1.0) and (term_ <= 1/2) and ((_c112 < (1/4096)*abs(_c114*sin_th_ + _c115*cos_th_)) or (_c112 < (1/4096)*abs(_c114*cos_th_ - _c115*sin_th_)) or ((m21*m21) < (1/256)*abs(dt*(_c110*xp1 - _c111*xp2) + xp3)) or (m21 < (1/16)*abs(cos_th_*(_c111*dt + xp1) + sin_th_*(_c110*dt + xp2))) or (m21 < (1/16)*abs(cos_th_*(_c105*dt + xp2) - sin_th_*(_c108*dt + xp1))))) else 0.0)
-    u1o_ = (0.0 if ((leave_ > 1/2) or (term_ > 1/2)) else clamp_*snt1_)
-    u2o_ = (0.0 if ((leave_ > 1/2) or (term_ > 1/2)) else clamp_*snt2_)
+    _c116 = clamp_*snt1_
+    qnt1_ = (u_min*_floor(1/2 + ((_c116 + m61)/_t207 if (_t207 := u_min) else _div((_c116 + m61), _t207))) if (u_min > 0.0) else _c116)
+    _c117 = clamp_*snt2_
+    qnt2_ = (u_min*_floor(1/2 + ((_c117 + m62)/_t208 if (_t208 := u_min) else _div((_c117 + m62), _t208))) if (u_min > 0.0) else _c117)
+    u1o_ = (0.0 if ((leave_ > 1/2) or (term_ > 1/2)) else qnt1_)
+    u2o_ = (0.0 if ((leave_ > 1/2) or (term_ > 1/2)) else qnt2_)
+    car1_ = (clamp_*snt1_ + m61 - qnt1_ if ((leave_ <= 1/2) and (term_ <= 1/2) and (u_min > 0.0)) else 0.0)
+    car2_ = (clamp_*snt2_ + m62 - qnt2_ if ((leave_ <= 1/2) and (term_ <= 1/2) and (u_min > 0.0)) else 0.0)
     cout1_ = ba1_ + ga1_*u1o_
     cout2_ = ba2_ + ga2_*u2o_
     modeo_ = (0.0 if ((leave_ > 1/2) or (term_ > 1/2)) else modea_)
     statusf_ = (3.0 if (leave_ > 1/2) else statuso_)
-    _c116 = (over_ > 1/2)
-    _c117 = (started_b_ == 0.0)
-    _c118 = (_c117 or (cycend_ > 1/2))
-    _c119 = (over_ <= 1/2)
-    _c120 = (steer1_ > 1/2)
-    _c121 = (nmode_ == 7.0)
-    _c122 = (cyclen_ != m4)
-    _c123 = ((need1_ < 1/2) and (_c120 or (ez_ >= abs(z1eff_))))
-    _c124 = (steer2_ > 1/2)
-    _c125 = 1.0 - lagr_
-    return (u1o_, u2o_, 1.0, th_, modeo_, statusf_, cyclen_, targeta_, speeda_, signa_, dpsi_ + (psi0_ if _c116 else psiu_), m9 + (1.0 if ((m2 != modeo_) and (started_b_ != 0.0)) else 0.0), (size_ if _c118 else m10), ka_, rmaxn_, (m13 if _c119 else ((-1.0) if _c120 else (0.0 if (_c121 or _c122 or _c123 or (nmode_ == 3.0)) else choice_ + 1.0))), (m14 if _c119 else ((-1.0) if _c124 else (0.0 if (_c121 or _c122 or (not _c123) or (nmode_ == 4.0) or ((need2_ < 1/2) and (_c124 or (ez_ >= abs(z2_))))) else grow2_ + 1.0))), dt*abs(sig_) + (0.0 if _c116 else m15), (tau0_ if _c116 else m16), (0.0 if _c116 else m17) + 1.0, land_ + (0.0 if _c116 else m18), arrivea_, pseta_, (size_ if _c117 else m21), (nstall_ if _c116 else m22), m23 + (1.0 if _c116 else 0.0), ((_c125*cout1_ - ba1_ + lagr_*m46)/_t207 if (_t207 := ga1_) else _div((_c125*cout1_ - ba1_ + lagr_*m46), _t207)), ((_c125*cout2_ - ba2_ + lagr_*m47)/_t208 if (_t208 := ga2_) else _div((_c125*cout2_ - ba2_ + lagr_*m47), _t208)), m24, m25, m26, m27, t, x1, x2, saa1n_, sa1n_, s111n_, sxa1n_, sx1n_, saa2n_, sa2n_, s112n_, sxa2n_, sx2n_, sxx1n_, sxx2n_, nsamp_, cout1_ + lage_*(-cout1_ + m46), cout2_ + lage_*(-cout2_ + m47), ga1_ + (-1.0), ba1_, ga2_ + (-1.0), ba2_, (0.0 if _c118 else (1.0 if (not ((modea_ == 1.0) or (modea_ == 2.0))) else m52)), (npend_ if _c116 else m53), m54 + (1.0 if (_c116 and (npend_ > 1/2)) else 0.0), (nnoise_ if _c116 else m55), e1n_, e2n_, nc0_, nc1_, (0.0 if (_c116 and (stop_ <= 1/2)) else (m60 + 1.0 if _c116 else m60)))
+    _c118 = (over_ > 1/2)
+    _c119 = (started_b_ == 0.0)
+    _c120 = (_c119 or (cycend_ > 1/2))
+    _c121 = (over_ <= 1/2)
+    _c122 = (steer1_ > 1/2)
+    _c123 = (nmode_ == 7.0)
+    _c124 = (cyclen_ != m4)
+    _c125 = ((need1_ < 1/2) and (_c122 or (ez_ >= abs(z1eff_))))
+    _c126 = (steer2_ > 1/2)
+    _c127 = 1.0 - lagr_
+    return (u1o_, u2o_, 1.0, th_, modeo_, statusf_, cyclen_, targeta_, speeda_, signa_, dpsi_ + (psi0_ if _c118 else psiu_), m9 + (1.0 if ((m2 != modeo_) and (started_b_ != 0.0)) else 0.0), (size_ if _c120 else m10), ka_, rmaxn_, (m13 if _c121 else ((-1.0) if _c122 else (0.0 if (_c123 or _c124 or _c125 or (nmode_ == 3.0)) else choice_ + 1.0))), (m14 if _c121 else ((-1.0) if _c126 else (0.0 if (_c123 or _c124 or (not _c125) or (nmode_ == 4.0) or ((need2_ < 1/2) and (_c126 or (ez_ >= abs(z2_))))) else grow2_ + 1.0))), dt*abs(sig_) + (0.0 if _c118 else m15), (tau0_ if _c118 else m16), (0.0 if _c118 else m17) + 1.0, land_ + (0.0 if _c118 else m18), arrivea_, pseta_, (size_ if _c119 else m21), (nstall_ if _c118 else m22), m23 + (1.0 if _c118 else 0.0), ((_c127*cout1_ - ba1_ + lagr_*m46)/_t209 if (_t209 := ga1_) else _div((_c127*cout1_ - ba1_ + lagr_*m46), _t209)), ((_c127*cout2_ - ba2_ + lagr_*m47)/_t210 if (_t210 := ga2_) else _div((_c127*cout2_ - ba2_ + lagr_*m47), _t210)), m24, m25, m26, m27, t, x1, x2, saa1n_, sa1n_, s111n_, sxa1n_, sx1n_, saa2n_, sa2n_, s112n_, sxa2n_, sx2n_, sxx1n_, sxx2n_, nsamp_, cout1_ + lage_*(-cout1_ + m46), cout2_ + lage_*(-cout2_ + m47), ga1_ + (-1.0), ba1_, ga2_ + (-1.0), ba2_, (0.0 if _c120 else (1.0 if (not ((modea_ == 1.0) or (modea_ == 2.0))) else m52)), (npend_ if _c118 else m53), m54 + (1.0 if (_c118 and (npend_ > 1/2)) else 0.0), (nnoise_ if _c118 else m55), e1n_, e2n_, nc0_, nc1_, (0.0 if (_c118 and (stop_ <= 1/2)) else (m60 + 1.0 if _c118 else m60)), car1_, car2_)
 
 
 def crosschain_digital_step_gpi(x, m, t, alpha, dt, tol, u_max, u_min, theta, theta_fixed, direction, d2_point, delay, lag):
@@ -2153,8 +2159,8 @@ def crosschain_digital_step_gpi(x, m, t, alpha, dt, tol, u_max, u_min, theta, th
     ----------
     x : sequence of 5 floats, shape (5,)
         measured state (x1, ..., x5) of (1)
-    m : sequence of 61 floats, shape (61,)
-        controller memory (started, theta, mode, status, cycle, target, speed, sign, psi_prev, n_changes, size_cycle, k, r_max, plan_end, plan_d2, cmd, tau0, n_phase, n_land, arrive, psi_set, size0, stall, n_phases, q1_u1, q1_u2, q2_u1, q2_u2, q3_u1, q3_u2, t_prev, x1_prev, x2_prev, saa1, sa1, s111, sxa1, sx1, saa2, sa2, s112, sxa2, sx2, sxx1, sxx2, n_samp, ua1, ua2, dg1, b1, dg2, b2, looped, pending, n_finish, noise_tau, e1_prev, e2_prev, noise_c0, noise_c1, n_stop); all zeros = not started
+    m : sequence of 63 floats, shape (63,)
+        controller memory (started, theta, mode, status, cycle, target, speed, sign, psi_prev, n_changes, size_cycle, k, r_max, plan_end, plan_d2, cmd, tau0, n_phase, n_land, arrive, psi_set, size0, stall, n_phases, q1_u1, q1_u2, q2_u1, q2_u2, q3_u1, q3_u2, t_prev, x1_prev, x2_prev, saa1, sa1, s111, sxa1, sx1, saa2, sa2, s112, sxa2, sx2, sxx1, sxx2, n_samp, ua1, ua2, dg1, b1, dg2, b2, looped, pending, n_finish, noise_tau, e1_prev, e2_prev, noise_c0, noise_c1, n_stop, carry1, carry2); all zeros = not started
     t : float
         time stamp of the measurement (s); without one, t_prev + dt
     alpha : float
@@ -2182,11 +2188,11 @@ def crosschain_digital_step_gpi(x, m, t, alpha, dt, tol, u_max, u_min, theta, th
 
     Returns
     -------
-    tuple of 63 floats, shape (63,)
-        (u1, u2, m_started, m_theta, m_mode, m_status, m_cycle, m_target, m_speed, m_sign, m_psi_prev, m_n_changes, m_size_cycle, m_k, m_r_max, m_plan_end, m_plan_d2, m_cmd, m_tau0, m_n_phase, m_n_land, m_arrive, m_psi_set, m_size0, m_stall, m_n_phases, m_q1_u1, m_q1_u2, m_q2_u1, m_q2_u2, m_q3_u1, m_q3_u2, m_t_prev, m_x1_prev, m_x2_prev, m_saa1, m_sa1, m_s111, m_sxa1, m_sx1, m_saa2, m_sa2, m_s112, m_sxa2, m_sx2, m_sxx1, m_sxx2, m_n_samp, m_ua1, m_ua2, m_dg1, m_b1, m_dg2, m_b2, m_looped, m_pending, m_n_finish, m_noise_tau, m_e1_prev, m_e2_prev, m_noise_c0, m_noise_c1, m_n_stop)
+    tuple of 65 floats, shape (65,)
+        (u1, u2, m_started, m_theta, m_mode, m_status, m_cycle, m_target, m_speed, m_sign, m_psi_prev, m_n_changes, m_size_cycle, m_k, m_r_max, m_plan_end, m_plan_d2, m_cmd, m_tau0, m_n_phase, m_n_land, m_arrive, m_psi_set, m_size0, m_stall, m_n_phases, m_q1_u1, m_q1_u2, m_q2_u1, m_q2_u2, m_q3_u1, m_q3_u2, m_t_prev, m_x1_prev, m_x2_prev, m_saa1, m_sa1, m_s111, m_sxa1, m_sx1, m_saa2, m_sa2, m_s112, m_sxa2, m_sx2, m_sxx1, m_sxx2, m_n_samp, m_ua1, m_ua2, m_dg1, m_b1, m_dg2, m_b2, m_looped, m_pending, m_n_finish, m_noise_tau, m_e1_prev, m_e2_prev, m_noise_c0, m_noise_c1, m_n_stop, m_carry1, m_carry2)
     """
     x1, x2, x3, x4, x5 = x
-    m0, m1, m2, m3, m4, m5, m6, m7, m8, m9, m10, m11, m12, m13, m14, m15, m16, m17, m18, m19, m20, m21, m22, m23, m24, m25, m26, m27, m28, m29, m30, m31, m32, m33, m34, m35, m36, m37, m38, m39, m40, m41, m42, m43, m44, m45, m46, m47, m48, m49, m50, m51, m52, m53, m54, m55, m56, m57, m58, m59, m60 = m
+    m0, m1, m2, m3, m4, m5, m6, m7, m8, m9, m10, m11, m12, m13, m14, m15, m16, m17, m18, m19, m20, m21, m22, m23, m24, m25, m26, m27, m28, m29, m30, m31, m32, m33, m34, m35, m36, m37, m38, m39, m40, m41, m42, m43, m44, m45, m46, m47, m48, m49, m50, m51, m52, m53, m54, m55, m56, m57, m58, m59, m60, m61, m62 = m
     theta_in = theta
     started_b_ = (1.0 if (m0 > 1/2) else 0.0)
     hprev_ = (-m30 + t if ((started_b_ == 1.0) and (m30 < t)) else dt)
@@ -2413,7 +2419,7 @@ def crosschain_digital_step_gpi(x, m, t, alpha, dt, tol, u_max, u_min, theta, th
         graw1_ = ((-sa1n_*sx1n_ + (_c94 + s111n_)*(_c94 + sxa1n_))/_t120 if (_t120 := det1_) else _div((-sa1n_*sx1n_ + (_c94 + s111n_)*(_c94 + sxa1n_)), _t120))
         _c95 = (1/1000000)*(dt*dt)
         braw1_ = ((-sa1n_*(_c95 + sxa1n_) + sx1n_*(_c95 + saa1n_))/_t121 if (_t121 := det1_) else _div((-sa1n_*(_c95 + sxa1n_) + sx1n_*(_c95 + saa1n_)), _t121))
-        s21_ = (_t122 if ((_t122 := 0.0) > (_t123 := -braw1_*sx1n_ - graw1_*sxa1n_ + sxx1n_) or _t122 != _t122) else _t123)/(_t124 if ((_t124 := 1.0) > (_t125 := m45 + (-2.0)) or _t124 != _t124) else _t125)
+        s21_ = (_t122 if ((_t122 := (1/1000000000000)*sxx1n_) > (_t123 := -braw1_*sx1n_ - graw1_*sxa1n_ + sxx1n_) or _t122 != _t122) else _t123)/(_t124 if ((_t124 := 1.0) > (_t125 := m45 + (-2.0)) or _t124 != _t124) else _t125)
         se1_ = (sqrt(_t127) if (_t127 := (s21_*((1/1000000)*(dt*dt) + saa1n_)/_t126 if (_t126 := det1_) else _div(s21_*((1/1000000)*(dt*dt) + saa1n_), _t126))) >= 0 else nan)
         seg1_ = (sqrt(_t129) if (_t129 := (s21_*((1/1000000)*(dt*dt) + s111n_)/_t128 if (_t128 := det1_) else _div(s21_*((1/1000000)*(dt*dt) + s111n_), _t128))) >= 0 else nan)
         g1h_ = ((_t132 if ((_t132 := 1/2) > (_t133 := (_t130 if ((_t130 := 2.0) < (_t131 := graw1_) or _t130 != _t130) else _t131)) or _t132 != _t132) else _t133) if ((m45 >= 6.0) and (seg1_ < (1/4)*abs(graw1_ + (-1.0)))) else 1.0)
@@ -2424,7 +2430,7 @@ def crosschain_digital_step_gpi(x, m, t, alpha, dt, tol, u_max, u_min, theta, th
         graw2_ = ((-sa2n_*sx2n_ + (_c97 + s112n_)*(_c97 + sxa2n_))/_t140 if (_t140 := det2_) else _div((-sa2n_*sx2n_ + (_c97 + s112n_)*(_c97 + sxa2n_)), _t140))
         _c98 = (1/1000000)*(dt*dt)
         braw2_ = ((-sa2n_*(_c98 + sxa2n_) + sx2n_*(_c98 + saa2n_))/_t141 if (_t141 := det2_) else _div((-sa2n_*(_c98 + sxa2n_) + sx2n_*(_c98 + saa2n_)), _t141))
-        s22_ = (_t142 if ((_t142 := 0.0) > (_t143 := -braw2_*sx2n_ - graw2_*sxa2n_ + sxx2n_) or _t142 != _t142) else _t143)/(_t144 if ((_t144 := 1.0) > (_t145 := m45 + (-2.0)) or _t144 != _t144) else _t145)
+        s22_ = (_t142 if ((_t142 := (1/1000000000000)*sxx2n_) > (_t143 := -braw2_*sx2n_ - graw2_*sxa2n_ + sxx2n_) or _t142 != _t142) else _t143)/(_t144 if ((_t144 := 1.0) > (_t145 := m45 + (-2.0)) or _t144 != _t144) else _t145)
         se2_ = (sqrt(_t147) if (_t147 := (s22_*((1/1000000)*(dt*dt) + saa2n_)/_t146 if (_t146 := det2_) else _div(s22_*((1/1000000)*(dt*dt) + saa2n_), _t146))) >= 0 else nan)
         seg2_ = (sqrt(_t149) if (_t149 := (s22_*((1/1000000)*(dt*dt) + s112n_)/_t148 if (_t148 := det2_) else _div(s22_*((1/1000000)*(dt*dt) + s112n_), _t148))) >= 0 else nan)
         g2h_ = ((_t152 if ((_t152 := 1/2) > (_t153 := (_t150 if ((_t150 := 2.0) < (_t151 := graw2_) or _t150 != _t150) else _t151)) or _t152 != _t152) else _t153) if ((m45 >= 6.0) and (seg2_ < (1/4)*abs(graw2_ + (-1.0)))) else 1.0)
@@ -2498,23 +2504,29 @@ def crosschain_digital_step_gpi(x, m, t, alpha, dt, tol, u_max, u_min, theta, th
     _c124 = dt*(_c115*(xp1*xp1) - _c118*(_c123 + xp3)) + xp4
     _c125 = dt*(-_c115*(_c123 - xp3) + _c118*(xp2*xp2)) - xp5
     leave_ = (1.0 if ((started_b_ == 1.0) and (term_ <= 1/2) and ((_c122 < (1/4096)*abs(_c124*sin_th_ + _c125*cos_th_)) or (_c122 < (1/4096)*abs(_c124*cos_th_ - _c125*sin_th_)) or ((m21*m21) < (1/256)*abs(dt*(_c120*xp1 - _c121*xp2) + xp3)) or (m21 < (1/16)*abs(cos_th_*(_c121*dt + xp1) + sin_th_*(_c120*dt + xp2))) or (m21 < (1/16)*abs(cos_th_*(_c115*dt + xp2) - sin_th_*(_c118*dt + xp1))))) else 0.0)
-    u1o_ = (0.0 if ((leave_ > 1/2) or (term_ > 1/2)) else clamp_*snt1_)
-    u2o_ = (0.0 if ((leave_ > 1/2) or (term_ > 1/2)) else clamp_*snt2_)
+    _c126 = clamp_*snt1_
+    qnt1_ = (u_min*_floor(1/2 + ((_c126 + m61)/_t207 if (_t207 := u_min) else _div((_c126 + m61), _t207))) if (u_min > 0.0) else _c126)
+    _c127 = clamp_*snt2_
+    qnt2_ = (u_min*_floor(1/2 + ((_c127 + m62)/_t208 if (_t208 := u_min) else _div((_c127 + m62), _t208))) if (u_min > 0.0) else _c127)
+    u1o_ = (0.0 if ((leave_ > 1/2) or (term_ > 1/2)) else qnt1_)
+    u2o_ = (0.0 if ((leave_ > 1/2) or (term_ > 1/2)) else qnt2_)
+    car1_ = (clamp_*snt1_ + m61 - qnt1_ if ((leave_ <= 1/2) and (term_ <= 1/2) and (u_min > 0.0)) else 0.0)
+    car2_ = (clamp_*snt2_ + m62 - qnt2_ if ((leave_ <= 1/2) and (term_ <= 1/2) and (u_min > 0.0)) else 0.0)
     cout1_ = ba1_ + ga1_*u1o_
     cout2_ = ba2_ + ga2_*u2o_
     modeo_ = (0.0 if ((leave_ > 1/2) or (term_ > 1/2)) else modea_)
     statusf_ = (3.0 if (leave_ > 1/2) else statuso_)
-    _c126 = (over_ > 1/2)
-    _c127 = (started_b_ == 0.0)
-    _c128 = (_c127 or (cycend_ > 1/2))
-    _c129 = (over_ <= 1/2)
-    _c130 = (steer1_ > 1/2)
-    _c131 = (nmode_ == 7.0)
-    _c132 = (cyclen_ != m4)
-    _c133 = ((need1_ < 1/2) and (_c130 or (ez_ >= abs(z1eff_))))
-    _c134 = (steer2_ > 1/2)
-    _c135 = 1.0 - lagr_
-    return (u1o_, u2o_, 1.0, th_, modeo_, statusf_, cyclen_, targeta_, speeda_, signa_, dpsi_ + (psi0_ if _c126 else psiu_), m9 + (1.0 if ((m2 != modeo_) and (started_b_ != 0.0)) else 0.0), (size_ if _c128 else m10), ka_, rmaxn_, (m13 if _c129 else ((-1.0) if _c130 else (0.0 if (_c131 or _c132 or _c133 or (nmode_ == 3.0)) else choice_ + 1.0))), (m14 if _c129 else ((-1.0) if _c134 else (0.0 if (_c131 or _c132 or (not _c133) or (nmode_ == 4.0) or ((need2_ < 1/2) and (_c134 or (ez_ >= abs(z2_))))) else grow2_ + 1.0))), dt*abs(sig_) + (0.0 if _c126 else m15), (tau0_ if _c126 else m16), (0.0 if _c126 else m17) + 1.0, land_ + (0.0 if _c126 else m18), arrivea_, pseta_, (size_ if _c127 else m21), (nstall_ if _c126 else m22), m23 + (1.0 if _c126 else 0.0), ((_c135*cout1_ - ba1_ + lagr_*m46)/_t207 if (_t207 := ga1_) else _div((_c135*cout1_ - ba1_ + lagr_*m46), _t207)), ((_c135*cout2_ - ba2_ + lagr_*m47)/_t208 if (_t208 := ga2_) else _div((_c135*cout2_ - ba2_ + lagr_*m47), _t208)), m24, m25, m26, m27, t, x1, x2, saa1n_, sa1n_, s111n_, sxa1n_, sx1n_, saa2n_, sa2n_, s112n_, sxa2n_, sx2n_, sxx1n_, sxx2n_, nsamp_, cout1_ + lage_*(-cout1_ + m46), cout2_ + lage_*(-cout2_ + m47), ga1_ + (-1.0), ba1_, ga2_ + (-1.0), ba2_, (0.0 if _c128 else (1.0 if (not ((modea_ == 1.0) or (modea_ == 2.0))) else m52)), (npend_ if _c126 else m53), m54 + (1.0 if (_c126 and (npend_ > 1/2)) else 0.0), (nnoise_ if _c126 else m55), e1n_, e2n_, nc0_, nc1_, (0.0 if (_c126 and (stop_ <= 1/2)) else (m60 + 1.0 if _c126 else m60)))
+    _c128 = (over_ > 1/2)
+    _c129 = (started_b_ == 0.0)
+    _c130 = (_c129 or (cycend_ > 1/2))
+    _c131 = (over_ <= 1/2)
+    _c132 = (steer1_ > 1/2)
+    _c133 = (nmode_ == 7.0)
+    _c134 = (cyclen_ != m4)
+    _c135 = ((need1_ < 1/2) and (_c132 or (ez_ >= abs(z1eff_))))
+    _c136 = (steer2_ > 1/2)
+    _c137 = 1.0 - lagr_
+    return (u1o_, u2o_, 1.0, th_, modeo_, statusf_, cyclen_, targeta_, speeda_, signa_, dpsi_ + (psi0_ if _c128 else psiu_), m9 + (1.0 if ((m2 != modeo_) and (started_b_ != 0.0)) else 0.0), (size_ if _c130 else m10), ka_, rmaxn_, (m13 if _c131 else ((-1.0) if _c132 else (0.0 if (_c133 or _c134 or _c135 or (nmode_ == 3.0)) else choice_ + 1.0))), (m14 if _c131 else ((-1.0) if _c136 else (0.0 if (_c133 or _c134 or (not _c135) or (nmode_ == 4.0) or ((need2_ < 1/2) and (_c136 or (ez_ >= abs(z2_))))) else grow2_ + 1.0))), dt*abs(sig_) + (0.0 if _c128 else m15), (tau0_ if _c128 else m16), (0.0 if _c128 else m17) + 1.0, land_ + (0.0 if _c128 else m18), arrivea_, pseta_, (size_ if _c129 else m21), (nstall_ if _c128 else m22), m23 + (1.0 if _c128 else 0.0), ((_c137*cout1_ - ba1_ + lagr_*m46)/_t209 if (_t209 := ga1_) else _div((_c137*cout1_ - ba1_ + lagr_*m46), _t209)), ((_c137*cout2_ - ba2_ + lagr_*m47)/_t210 if (_t210 := ga2_) else _div((_c137*cout2_ - ba2_ + lagr_*m47), _t210)), m24, m25, m26, m27, t, x1, x2, saa1n_, sa1n_, s111n_, sxa1n_, sx1n_, saa2n_, sa2n_, s112n_, sxa2n_, sx2n_, sxx1n_, sxx2n_, nsamp_, cout1_ + lage_*(-cout1_ + m46), cout2_ + lage_*(-cout2_ + m47), ga1_ + (-1.0), ba1_, ga2_ + (-1.0), ba2_, (0.0 if _c130 else (1.0 if (not ((modea_ == 1.0) or (modea_ == 2.0))) else m52)), (npend_ if _c128 else m53), m54 + (1.0 if (_c128 and (npend_ > 1/2)) else 0.0), (nnoise_ if _c128 else m55), e1n_, e2n_, nc0_, nc1_, (0.0 if (_c128 and (stop_ <= 1/2)) else (m60 + 1.0 if _c128 else m60)), car1_, car2_)
 
 
 def crosschain_travel_norm(phi, r, alpha):

@@ -6,7 +6,8 @@ For each imperfection (tools/imperfect.py; told ones are passed to the controlle
 budget of 5 x the nominal reach time (the same state and dt on the perfect loop) + 100 dt. Per row:
 runs that reached max|x_i| <= 1e-6, the largest reach time over nominal, the most cycles, the final
 error where tol was not reached (the ultimate bound: max|x_i| and |x|_hom when the controller ended),
-the largest sup |x|_hom / |x0|_hom, and how the runs ended (the controller's status).
+the largest sup |x|_hom / |x0|_hom, and how the runs ended (the controller's status). Then the
+perfect loop's reach time against dt (the reach-time law) and C = Python along one whole run per row.
 
     python tools/imperfections.py [--quick] [--jobs 2] [--dts 5e-2,1e-2,1e-3] [--doc docs/robustness.md]
                                   [--fig docs/figures/robustness_machine.png] [--json out/robustness_machine.json]
@@ -29,11 +30,13 @@ ROOT = Path(__file__).resolve().parent.parent
 if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
+import crosschain  # noqa: E402
 from tools.imperfect import Imperfection, run, states  # noqa: E402
 
 DTS = (5e-2, 1e-2, 1e-3)
 MARK_BEGIN, MARK_END = "<!-- machine-table: begin -->", "<!-- machine-table: end -->"
 LAW_BEGIN, LAW_END = "<!-- reach-time-law: begin -->", "<!-- reach-time-law: end -->"
+C_BEGIN, C_END = "<!-- c-equals-python: begin -->", "<!-- c-equals-python: end -->"
 LAW_DTS = (1e-3, 1e-2, 2e-2, 5e-2, 1e-1, 2e-1)
 BUDGET_FACTOR, BUDGET_SAMPLES = 5.0, 100  # t_max = 5 x nominal + 100 dt
 
@@ -122,19 +125,74 @@ def reach_law(n_box: int = 11, jobs: int = 2) -> dict:
 
 
 def law_table(law: dict) -> str:
-    """Per dt: the largest (t_done - T_hybrid) / dt over the states, and t_done's range."""
+    """Per dt: the largest (t_done - T_hybrid) / dt over the states, t_done's range, and the law
+    t_done <= T_hybrid + a + c dt that holds for every state and dt (a: the excess at the smallest dt)."""
     th = law["t_hybrid"]
     lines = ["| dt | reach time on the perfect loop (min / max over the 14 states) | max (t_done - T_hybrid) / dt |",
              "|---|---|---|"]
-    worst = 0.0
+    excess = {dt: max(a - b for a, b in zip(law["t_done"][f"{dt:g}"], th, strict=True)) for dt in law["dts"]}
     for dt in law["dts"]:
         td = law["t_done"][f"{dt:g}"]
-        c = max((a - b) / dt for a, b in zip(td, th, strict=True))
-        worst = max(worst, c) if dt >= 2e-2 else worst
-        lines.append(f"| {dt:g} | {min(td):.2f} / {max(td):.2f} s | {c:.0f} |")
+        lines.append(f"| {dt:g} | {min(td):.2f} / {max(td):.2f} s | {excess[dt] / dt:.0f} |")
+    a = math.ceil(10 * max(excess[min(law["dts"])], 0.0)) / 10
+    c = math.ceil(max((e - a) / dt for dt, e in excess.items()) / 10) * 10
     lines.append("")
-    lines.append(f"For dt >= 0.02 s every state is done within T_hybrid + {math.ceil(worst / 10) * 10:.0f} dt.")
+    lines.append(f"Every state is done within T_hybrid + {a:.1f} s + {c:.0f} dt at every dt of the table "
+                 f"(a = {a:.1f} s: the residual cycles at the smallest dt).")
     return "\n".join(lines)
+
+
+class _Twin:
+    """The Python controller with the C one beside it on the same measurements (and stamps): the run
+    follows Python, and ``err`` is the largest |u_C - u_Python| over the run."""
+
+    def __init__(self, dt, **kw):
+        from crosschain._law.cdigital import CDigitalController
+
+        self.py, self.c, self.err = crosschain.DigitalController(dt, **kw), CDigitalController(dt, **kw), 0.0
+
+    def __call__(self, x, t=None):
+        u, uc = self.py(x, t=t), self.c(x, t=t)
+        self.err = max(self.err, float(abs(u[0] - uc[0])), float(abs(u[1] - uc[1])))
+        return u
+
+    def __getattr__(self, name):
+        return getattr(self.py, name)
+
+
+def _c_job(job):
+    dt, label, imp, kw, x0, t_max = job
+    twins = []
+
+    def make(dt, **k):
+        twins.append(_Twin(dt, **k))
+        return twins[-1]
+
+    r = run(x0, imp, dt=dt, t_max=t_max, seed=1001, make=make, **kw)
+    return {"row": label, "dt": dt, "err": twins[0].err, "samples": r.samples,
+            "same_end": twins[0].c.status == twins[0].py.status}
+
+
+def c_check(dts, jobs: int = 2) -> list[dict]:
+    """C = Python along one whole run per row and dt (the first seeded box state, its table budget)."""
+    x0 = states(1)[1][1]
+    pool = multiprocessing.get_context("spawn").Pool(jobs) if jobs > 1 else None
+    t_nom = {dt: run(x0, Imperfection(), dt=dt, t_max=2000.0).t_end for dt in dts}
+    grid = [(dt, label, imp, kw, x0, BUDGET_FACTOR * t_nom[dt] + BUDGET_SAMPLES * dt)
+            for dt in dts for label, imp, kw in rows(dt)]
+    out = list((pool.map if pool else map)(_c_job, grid))
+    if pool:
+        pool.close()
+    return out
+
+
+def c_table(checks: list[dict]) -> str:
+    worst = max(c["err"] for c in checks)
+    n = sum(c["samples"] for c in checks)
+    ends = all(c["same_end"] for c in checks)
+    return (f"C = Python along {len(checks)} whole runs (every row and dt above, from the first seeded box state; "
+            f"{n:,} samples): max |u_C - u_Python| = {worst:.1e}"
+            f"{', the same final status in every run' if ends else ', the final status differs in some run'}.")
 
 
 def summarize(runs: list[dict]) -> list[dict]:
@@ -151,6 +209,7 @@ def summarize(runs: list[dict]) -> list[dict]:
                 "row": label, "dt": dt, "n": len(sel), "reached": len(done),
                 "t_ratio": max((r["t_end"] / r["t_nominal"] for r in done), default=math.nan),
                 "cycles": max(r["cycles"] for r in sel),
+                "cycles_done": max((r["cycles"] for r in done), default=0),
                 "bound_inf": max((r["err"] for r in missed), default=math.nan),
                 "bound_hom": max((r["err_hom"] for r in missed), default=math.nan),
                 "sup_ratio": max(r["sup_ratio"] for r in sel),
@@ -163,7 +222,7 @@ STATUS_NAMES = {"0": "running", "1": "reached", "2": "stalled", "3": "diverging"
 
 
 def table(lines: list[dict]) -> str:
-    head = ("| imperfection (controller told) | dt | done to 1e-6 | t / nominal (max) | cycles (max) "
+    head = ("| imperfection (controller told) | dt | done to 1e-6 | t / nominal (max) | cycles (max: done / all) "
             "| ultimate max\\|x_i\\| / \\|x\\|hom (worst not done) "
             "| sup \\|x\\|hom / \\|x0\\|hom | how the runs ended |\n"
             "|---|---|---|---|---|---|---|---|")
@@ -172,8 +231,14 @@ def table(lines: list[dict]) -> str:
         ended = ", ".join(f"{STATUS_NAMES.get(k, k)} {v}" for k, v in sorted(r["ended"].items()))
         bound = "-" if math.isnan(r["bound_inf"]) else f"{r['bound_inf']:.1e} / {r['bound_hom']:.1e}"
         t_ratio = "-" if math.isnan(r["t_ratio"]) else f"{r['t_ratio']:.2f}"
-        out.append(f"| {r['row']} | {r['dt']:g} | {r['reached']}/{r['n']} | {t_ratio} | {r['cycles']} | {bound} "
+        cyc = f"{r.get('cycles_done', '-') if r['reached'] else '-'} / {r['cycles']}"
+        out.append(f"| {r['row']} | {r['dt']:g} | {r['reached']}/{r['n']} | {t_ratio} | {cyc} | {bound} "
                    f"| {r['sup_ratio']:.2f} | {ended} |")
+    told = [r for r in lines if "untold" not in r["row"]]
+    out += ["", f"Over every row: runs done to tol took at most {max(r.get('cycles_done', 0) for r in lines)} cycles, "
+            f"every run at most {max(r['cycles'] for r in lines)}; sup |x|_hom / |x0|_hom at most "
+            f"{max(r['sup_ratio'] for r in told):.2f} where the controller is told what the machine does "
+            f"(or the imperfection is measured), {max(r['sup_ratio'] for r in lines):.2f} over all rows."]
     return "\n".join(out)
 
 
@@ -227,6 +292,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--fig", type=Path, default=None)
     p.add_argument("--json", type=Path, default=None)
     p.add_argument("--from-json", type=Path, default=None, help="re-tabulate the runs of an earlier --json")
+    p.add_argument("--c-only", action="store_true", help="with --from-json: run the C = Python check and add it")
     a = p.parse_args(argv)
     try:
         dts = [float(v) for v in a.dts.split(",")]
@@ -238,24 +304,30 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     if a.from_json:
         saved = json.loads(a.from_json.read_text())
-        runs, law = saved["runs"], saved.get("law")
+        runs, law, checks = saved["runs"], saved.get("law"), saved.get("checks")
+        if a.c_only:
+            checks = c_check(dts, jobs=a.jobs)
+            a.from_json.write_text(json.dumps({**saved, "checks": checks}, indent=1))
     else:
         runs = sweep([1e-2] if a.quick else dts, n_box=3 if a.quick else 11, jobs=a.jobs)
         law = None if a.quick else reach_law(jobs=a.jobs)
+        checks = None if a.quick else c_check(dts, jobs=a.jobs)
     lines = summarize(runs)
     text = table(lines)
     print(text)
-    if law:
-        print(law_table(law))
+    parts = ((law and law_table(law), LAW_BEGIN, LAW_END), (checks and c_table(checks), C_BEGIN, C_END))
+    for part, begin, end in parts:
+        if part:
+            print(part)
+            if a.doc:
+                write_doc(a.doc, part, begin, end)
     if a.doc:
         write_doc(a.doc, text)
-        if law:
-            write_doc(a.doc, law_table(law), LAW_BEGIN, LAW_END)
     if a.fig:
         figure(lines, a.fig)
     if a.json and not a.from_json:
         a.json.parent.mkdir(parents=True, exist_ok=True)
-        a.json.write_text(json.dumps({"lines": lines, "runs": runs, "law": law}, indent=1))
+        a.json.write_text(json.dumps({"lines": lines, "runs": runs, "law": law, "checks": checks}, indent=1))
     return 0
 
 

@@ -165,12 +165,21 @@ def _through_actuator(clk: Clock, a: Active, u) -> tuple[Steps, dict]:
     c, sn = sp.cos(clk.theta), sp.sin(clk.theta)
     xbn = (c * xn[0] + sn * xn[1], -sn * xn[0] + c * xn[1], xn[2], c * xn[3] + sn * xn[4], -sn * xn[3] + c * xn[4])
     steps.append((leave, _pw((1, sp.Eq(clk.started, 1) & ~_is(a.term) & _ball(xbn, m["size0"], K_BALL)), (0, True))))
-    steps += [(out[i], _pw((0, _is(a.term) | _is(leave)), (clamp * sent[i], True))) for i in range(2)]
+    # a told quantum q (u_min): what is sent is a multiple of q, and the remainder is carried into the
+    # next sample (error feedback), so the input integrated over any run of samples errs by at most
+    # q/2 dt instead of q/2 dt a sample: a travel's rounding no longer drifts its loop
+    quant, carry = _syms("qnt1_ qnt2_"), _syms("car1_ car2_")
+    for i in range(2):
+        want = clamp * sent[i] + m[f"carry{i + 1}"]
+        steps.append((quant[i], _pw((u_min * sp.floor(want / u_min + HALF), u_min > 0), (clamp * sent[i], True))))
+    steps += [(out[i], _pw((0, _is(a.term) | _is(leave)), (quant[i], True))) for i in range(2)]
+    live = (u_min > 0) & ~_is(a.term) & ~_is(leave)
+    steps += [(carry[i], _pw((clamp * sent[i] + m[f"carry{i + 1}"] - quant[i], live), (0, True))) for i in range(2)]
     steps += [(c_out[i], a.gain[i] * out[i] + a.bias[i]) for i in range(2)]
     # the queue holds the constant input (in sent units) with the integral the actuator delivers
     queue = [((1 - lr) * c_out[i] + lr * m[f"ua{i + 1}"] - a.bias[i]) / a.gain[i] for i in range(2)]
     lagged = [c_out[i] + (m[f"ua{i + 1}"] - c_out[i]) * e_lag for i in range(2)]
-    return steps, {"u": out, "queue": queue, "lagged": lagged, "leave": leave}
+    return steps, {"u": out, "queue": queue, "lagged": lagged, "leave": leave, "carry": carry}
 
 
 def _plans(c: Coords, p: Progress, dc: Decision, a: Active) -> dict:
@@ -221,5 +230,6 @@ def _act(c: Coords, p: Progress, clk: Clock, dc: Decision, fig: Figure8, dyn: Mu
         "ua1": act["lagged"][0], "ua2": act["lagged"][1],
         "t_prev": t_in, "x1_prev": X[0], "x2_prev": X[1], **clk.sums,
         "e1_prev": clk.innov[0], "e2_prev": clk.innov[1], "noise_c0": clk.noise[0], "noise_c1": clk.noise[1],
+        "carry1": act["carry"][0], "carry2": act["carry"][1],
     }
     return steps, [*act["u"], *(new[n] for n in MEMORY)]

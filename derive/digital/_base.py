@@ -13,7 +13,7 @@ MEMORY = ("started", "theta", "mode", "status", "cycle", "target", "speed", "sig
           "q2_u2", "q3_u1", "q3_u2", "t_prev", "x1_prev", "x2_prev", "saa1", "sa1", "s111", "sxa1", "sx1",
           "saa2", "sa2", "s112", "sxa2", "sx2", "sxx1", "sxx2", "n_samp", "ua1", "ua2", "dg1", "b1", "dg2", "b2",
           "looped", "pending", "n_finish", "noise_tau",
-          "e1_prev", "e2_prev", "noise_c0", "noise_c1", "n_stop")
+          "e1_prev", "e2_prev", "noise_c0", "noise_c1", "n_stop", "carry1", "carry2")
 NM = len(MEMORY)
 M = sp.symbols(f"m0:{NM}", real=True)
 MEM = dict(zip(MEMORY, M, strict=True))
@@ -72,6 +72,7 @@ CYCLES_MAX = 60  # EXHAUSTED after this many cycles
 PHASES_MAX = 1500  # or this many phases
 W_PRIOR = sp.Rational(1, 10)  # the gain estimate's prior: gain 1, worth one sample at |u_i| = 0.1
 PRIOR_WEIGHT = sp.Rational(1, 10**6)  # the prior (g, b) = (1, 0) is worth 1e-6 of a sample (solvable, no pull)
+SUM_ROUNDING = sp.Rational(1, 10**12)  # relative rounding of a run's sums of squares (1e4 samples x 1e-16)
 N_FIT = 6  # samples before a gain or bias is judged: 4 residual degrees of freedom at least
 GAIN_MIN, GAIN_MAX = sp.Rational(1, 2), 2
 BIAS_MAX = sp.Rational(1, 10)  # |b| <= 0.1 (a larger bias is no actuator the law can steer with)

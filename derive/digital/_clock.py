@@ -17,6 +17,7 @@ from derive.digital._base import (
     N_FIT,
     N_NOISE,
     PRIOR_WEIGHT,
+    SUM_ROUNDING,
     W_PRIOR,
     _clip,
     _is,
@@ -98,7 +99,10 @@ def _actuator_estimate(sums: dict) -> tuple[Steps, dict]:
             (g, ((sxa + prior) * (s11 + prior) - sa * sx) / det),
             (b, ((saa + prior) * sx - sa * (sxa + prior)) / det),
             # their standard errors, from the weighted residual of the fit (sum w (dx - (g a + b) h)^2)
-            (s2, sp.Max(sums[f"sxx{i}"] - g * sxa - b * sx, 0) / sp.Max(m["n_samp"] - 2, 1)),
+            # (never below the rounding of the sums it is a difference of: on an exact plant it is zero
+            # but for that rounding, and a gain 1 + 1e-15 is no gain error)
+            (s2, sp.Max(sums[f"sxx{i}"] - g * sxa - b * sx, SUM_ROUNDING * sums[f"sxx{i}"])
+             / sp.Max(m["n_samp"] - 2, 1)),
             (se, sp.sqrt(s2 * (saa + prior) / det)),
             (seg, sp.sqrt(s2 * (s11 + prior) / det)),
             # a fit through N_FIT - 1 samples or fewer has too few residual degrees of freedom to say

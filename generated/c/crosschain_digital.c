@@ -11,8 +11,8 @@
 #include "crosschain_digital.h"
 
 static /* One sample of the digital controller (Section III-D as a sampled-data hybrid controller with memory), gamma = 0.
- * x: measured state (x1, ..., x5) of (1); m: memory (61 floats); par: t, alpha, dt, tol, u_max, u_min, theta, theta_fixed, direction, d2_point, delay, lag;
- * out: (u1, u2, m_started, m_theta, m_mode, m_status, m_cycle, m_target, m_speed, m_sign, m_psi_prev, m_n_changes, m_size_cycle, m_k, m_r_max, m_plan_end, m_plan_d2, m_cmd, m_tau0, m_n_phase, m_n_land, m_arrive, m_psi_set, m_size0, m_stall, m_n_phases, m_q1_u1, m_q1_u2, m_q2_u1, m_q2_u2, m_q3_u1, m_q3_u2, m_t_prev, m_x1_prev, m_x2_prev, m_saa1, m_sa1, m_s111, m_sxa1, m_sx1, m_saa2, m_sa2, m_s112, m_sxa2, m_sx2, m_sxx1, m_sxx2, m_n_samp, m_ua1, m_ua2, m_dg1, m_b1, m_dg2, m_b2, m_looped, m_pending, m_n_finish, m_noise_tau, m_e1_prev, m_e2_prev, m_noise_c0, m_noise_c1, m_n_stop). */
+ * x: measured state (x1, ..., x5) of (1); m: memory (63 floats); par: t, alpha, dt, tol, u_max, u_min, theta, theta_fixed, direction, d2_point, delay, lag;
+ * out: (u1, u2, m_started, m_theta, m_mode, m_status, m_cycle, m_target, m_speed, m_sign, m_psi_prev, m_n_changes, m_size_cycle, m_k, m_r_max, m_plan_end, m_plan_d2, m_cmd, m_tau0, m_n_phase, m_n_land, m_arrive, m_psi_set, m_size0, m_stall, m_n_phases, m_q1_u1, m_q1_u2, m_q2_u1, m_q2_u2, m_q3_u1, m_q3_u2, m_t_prev, m_x1_prev, m_x2_prev, m_saa1, m_sa1, m_s111, m_sxa1, m_sx1, m_saa2, m_sa2, m_s112, m_sxa2, m_sx2, m_sxx1, m_sxx2, m_n_samp, m_ua1, m_ua2, m_dg1, m_b1, m_dg2, m_b2, m_looped, m_pending, m_n_finish, m_noise_tau, m_e1_prev, m_e2_prev, m_noise_c0, m_noise_c1, m_n_stop, m_carry1, m_carry2). */
 int crosschain_digital_step_g0_c(const double *x, const double *m, const double *par, double *out) {
     const double x1 = x[0];
     const double x2 = x[1];
@@ -80,6 +80,8 @@ int crosschain_digital_step_g0_c(const double *x, const double *m, const double 
     const double m58 = m[58];
     const double m59 = m[59];
     const double m60 = m[60];
+    const double m61 = m[61];
+    const double m62 = m[62];
     const double t = par[0];
     const double alpha = par[1];
     const double dt = par[2];
@@ -372,7 +374,7 @@ int crosschain_digital_step_g0_c(const double *x, const double *m, const double 
         graw1_ = (-sa1n_*sx1n_ + (_c84 + s111n_)*(_c84 + sxa1n_))/det1_;
         const double _c85 = (1.0/1000000.0)*(dt*dt);
         braw1_ = (-sa1n_*(_c85 + sxa1n_) + sx1n_*(_c85 + saa1n_))/det1_;
-        s21_ = crosschain_fmax(0, -braw1_*sx1n_ - graw1_*sxa1n_ + sxx1n_)/crosschain_fmax(1, m45 - 2);
+        s21_ = crosschain_fmax((1.0/1000000000000.0)*sxx1n_, -braw1_*sx1n_ - graw1_*sxa1n_ + sxx1n_)/crosschain_fmax(1, m45 - 2);
         se1_ = sqrt(s21_*((1.0/1000000.0)*(dt*dt) + saa1n_)/det1_);
         seg1_ = sqrt(s21_*((1.0/1000000.0)*(dt*dt) + s111n_)/det1_);
         g1h_ = (((m45 >= 6 && seg1_ < (1.0/4.0)*fabs(graw1_ - 1))) ? (crosschain_fmax(1.0/2.0, crosschain_fmin(2, graw1_))) : (1));
@@ -383,7 +385,7 @@ int crosschain_digital_step_g0_c(const double *x, const double *m, const double 
         graw2_ = (-sa2n_*sx2n_ + (_c87 + s112n_)*(_c87 + sxa2n_))/det2_;
         const double _c88 = (1.0/1000000.0)*(dt*dt);
         braw2_ = (-sa2n_*(_c88 + sxa2n_) + sx2n_*(_c88 + saa2n_))/det2_;
-        s22_ = crosschain_fmax(0, -braw2_*sx2n_ - graw2_*sxa2n_ + sxx2n_)/crosschain_fmax(1, m45 - 2);
+        s22_ = crosschain_fmax((1.0/1000000000000.0)*sxx2n_, -braw2_*sx2n_ - graw2_*sxa2n_ + sxx2n_)/crosschain_fmax(1, m45 - 2);
         se2_ = sqrt(s22_*((1.0/1000000.0)*(dt*dt) + saa2n_)/det2_);
         seg2_ = sqrt(s22_*((1.0/1000000.0)*(dt*dt) + s112n_)/det2_);
         g2h_ = (((m45 >= 6 && seg2_ < (1.0/4.0)*fabs(graw2_ - 1))) ? (crosschain_fmax(1.0/2.0, crosschain_fmin(2, graw2_))) : (1));
@@ -456,22 +458,28 @@ int crosschain_digital_step_g0_c(const double *x, const double *m, const double 
     const double _c114 = dt*(_c105*(xp1*xp1) - _c108*(_c113 + xp3)) + xp4;
     const double _c115 = dt*(-_c105*(_c113 - xp3) + _c108*(xp2*xp2)) - xp5;
     const double leave_ = (((started_b_ == 1 && term_ <= 1.0/2.0 && ((_c112 < (1.0/4096.0)*fabs(_c114*cos_th_ - _c115*sin_th_) || _c112 < (1.0/4096.0)*fabs(_c114*sin_th_ + _c115*cos_th_) || m21 < (1.0/16.0)*fabs(cos_th_*(_c105*dt + xp2) - sin_th_*(_c108*dt + xp1)) || m21 < (1.0/16.0)*fabs(cos_th_*(_c111*dt + xp1) + sin_th_*(_c110*dt + xp2)) || (m21*m21) < (1.0/256.0)*fabs(dt*(_c110*xp1 - _c111*xp2) + xp3))))) ? (1) : (0));
-    const double u1o_ = (((leave_ > 1.0/2.0 || term_ > 1.0/2.0)) ? (0) : (clamp_*snt1_));
-    const double u2o_ = (((leave_ > 1.0/2.0 || term_ > 1.0/2.0)) ? (0) : (clamp_*snt2_));
+    const double _c116 = clamp_*snt1_;
+    const double qnt1_ = ((u_min > 0) ? (u_min*floor(1.0/2.0 + (_c116 + m61)/u_min)) : (_c116));
+    const double _c117 = clamp_*snt2_;
+    const double qnt2_ = ((u_min > 0) ? (u_min*floor(1.0/2.0 + (_c117 + m62)/u_min)) : (_c117));
+    const double u1o_ = (((leave_ > 1.0/2.0 || term_ > 1.0/2.0)) ? (0) : (qnt1_));
+    const double u2o_ = (((leave_ > 1.0/2.0 || term_ > 1.0/2.0)) ? (0) : (qnt2_));
+    const double car1_ = (((leave_ <= 1.0/2.0 && term_ <= 1.0/2.0 && u_min > 0)) ? (clamp_*snt1_ + m61 - qnt1_) : (0));
+    const double car2_ = (((leave_ <= 1.0/2.0 && term_ <= 1.0/2.0 && u_min > 0)) ? (clamp_*snt2_ + m62 - qnt2_) : (0));
     const double cout1_ = ba1_ + ga1_*u1o_;
     const double cout2_ = ba2_ + ga2_*u2o_;
     const double modeo_ = (((leave_ > 1.0/2.0 || term_ > 1.0/2.0)) ? (0) : (modea_));
     const double statusf_ = ((leave_ > 1.0/2.0) ? (3) : (statuso_));
-    const double _c116 = over_ > 1.0/2.0;
-    const double _c117 = started_b_ == 0;
-    const double _c118 = (_c117 || cycend_ > 1.0/2.0);
-    const double _c119 = over_ <= 1.0/2.0;
-    const double _c120 = steer1_ > 1.0/2.0;
-    const double _c121 = nmode_ == 7;
-    const double _c122 = cyclen_ != m4;
-    const double _c123 = (((_c120 || ez_ >= fabs(z1eff_))) && need1_ < 1.0/2.0);
-    const double _c124 = steer2_ > 1.0/2.0;
-    const double _c125 = 1 - lagr_;
+    const double _c118 = over_ > 1.0/2.0;
+    const double _c119 = started_b_ == 0;
+    const double _c120 = (_c119 || cycend_ > 1.0/2.0);
+    const double _c121 = over_ <= 1.0/2.0;
+    const double _c122 = steer1_ > 1.0/2.0;
+    const double _c123 = nmode_ == 7;
+    const double _c124 = cyclen_ != m4;
+    const double _c125 = (((_c122 || ez_ >= fabs(z1eff_))) && need1_ < 1.0/2.0);
+    const double _c126 = steer2_ > 1.0/2.0;
+    const double _c127 = 1 - lagr_;
     out[0] = u1o_;
     out[1] = u2o_;
     out[2] = 1;
@@ -482,24 +490,24 @@ int crosschain_digital_step_g0_c(const double *x, const double *m, const double 
     out[7] = targeta_;
     out[8] = speeda_;
     out[9] = signa_;
-    out[10] = dpsi_ + ((_c116) ? (psi0_) : (psiu_));
+    out[10] = dpsi_ + ((_c118) ? (psi0_) : (psiu_));
     out[11] = m9 + (((m2 != modeo_ && started_b_ != 0)) ? (1) : (0));
-    out[12] = ((_c118) ? (size_) : (m10));
+    out[12] = ((_c120) ? (size_) : (m10));
     out[13] = ka_;
     out[14] = rmaxn_;
-    out[15] = ((_c119) ? (m13) : (((_c120) ? (-1) : ((((_c121 || _c122 || _c123 || nmode_ == 3)) ? (0) : (choice_ + 1))))));
-    out[16] = ((_c119) ? (m14) : (((_c124) ? (-1) : ((((_c121 || _c122 || (((_c124 || ez_ >= fabs(z2_))) && need2_ < 1.0/2.0) || nmode_ == 4 || !_c123)) ? (0) : (grow2_ + 1))))));
-    out[17] = dt*fabs(sig_) + ((_c116) ? (0) : (m15));
-    out[18] = ((_c116) ? (tau0_) : (m16));
-    out[19] = ((_c116) ? (0) : (m17)) + 1;
-    out[20] = land_ + ((_c116) ? (0) : (m18));
+    out[15] = ((_c121) ? (m13) : (((_c122) ? (-1) : ((((_c123 || _c124 || _c125 || nmode_ == 3)) ? (0) : (choice_ + 1))))));
+    out[16] = ((_c121) ? (m14) : (((_c126) ? (-1) : ((((_c123 || _c124 || (((_c126 || ez_ >= fabs(z2_))) && need2_ < 1.0/2.0) || nmode_ == 4 || !_c125)) ? (0) : (grow2_ + 1))))));
+    out[17] = dt*fabs(sig_) + ((_c118) ? (0) : (m15));
+    out[18] = ((_c118) ? (tau0_) : (m16));
+    out[19] = ((_c118) ? (0) : (m17)) + 1;
+    out[20] = land_ + ((_c118) ? (0) : (m18));
     out[21] = arrivea_;
     out[22] = pseta_;
-    out[23] = ((_c117) ? (size_) : (m21));
-    out[24] = ((_c116) ? (nstall_) : (m22));
-    out[25] = m23 + ((_c116) ? (1) : (0));
-    out[26] = (_c125*cout1_ - ba1_ + lagr_*m46)/ga1_;
-    out[27] = (_c125*cout2_ - ba2_ + lagr_*m47)/ga2_;
+    out[23] = ((_c119) ? (size_) : (m21));
+    out[24] = ((_c118) ? (nstall_) : (m22));
+    out[25] = m23 + ((_c118) ? (1) : (0));
+    out[26] = (_c127*cout1_ - ba1_ + lagr_*m46)/ga1_;
+    out[27] = (_c127*cout2_ - ba2_ + lagr_*m47)/ga2_;
     out[28] = m24;
     out[29] = m25;
     out[30] = m26;
@@ -526,21 +534,23 @@ int crosschain_digital_step_g0_c(const double *x, const double *m, const double 
     out[51] = ba1_;
     out[52] = ga2_ - 1;
     out[53] = ba2_;
-    out[54] = ((_c118) ? (0) : (((!((modea_ == 1 || modea_ == 2))) ? (1) : (m52))));
-    out[55] = ((_c116) ? (npend_) : (m53));
-    out[56] = m54 + (((_c116 && npend_ > 1.0/2.0)) ? (1) : (0));
-    out[57] = ((_c116) ? (nnoise_) : (m55));
+    out[54] = ((_c120) ? (0) : (((!((modea_ == 1 || modea_ == 2))) ? (1) : (m52))));
+    out[55] = ((_c118) ? (npend_) : (m53));
+    out[56] = m54 + (((_c118 && npend_ > 1.0/2.0)) ? (1) : (0));
+    out[57] = ((_c118) ? (nnoise_) : (m55));
     out[58] = e1n_;
     out[59] = e2n_;
     out[60] = nc0_;
     out[61] = nc1_;
-    out[62] = (((_c116 && stop_ <= 1.0/2.0)) ? (0) : (((_c116) ? (m60 + 1) : (m60))));
+    out[62] = (((_c118 && stop_ <= 1.0/2.0)) ? (0) : (((_c118) ? (m60 + 1) : (m60))));
+    out[63] = car1_;
+    out[64] = car2_;
     return 0;
 }
 
 static /* One sample of the digital controller (Section III-D as a sampled-data hybrid controller with memory), gamma = pi.
- * x: measured state (x1, ..., x5) of (1); m: memory (61 floats); par: t, alpha, dt, tol, u_max, u_min, theta, theta_fixed, direction, d2_point, delay, lag;
- * out: (u1, u2, m_started, m_theta, m_mode, m_status, m_cycle, m_target, m_speed, m_sign, m_psi_prev, m_n_changes, m_size_cycle, m_k, m_r_max, m_plan_end, m_plan_d2, m_cmd, m_tau0, m_n_phase, m_n_land, m_arrive, m_psi_set, m_size0, m_stall, m_n_phases, m_q1_u1, m_q1_u2, m_q2_u1, m_q2_u2, m_q3_u1, m_q3_u2, m_t_prev, m_x1_prev, m_x2_prev, m_saa1, m_sa1, m_s111, m_sxa1, m_sx1, m_saa2, m_sa2, m_s112, m_sxa2, m_sx2, m_sxx1, m_sxx2, m_n_samp, m_ua1, m_ua2, m_dg1, m_b1, m_dg2, m_b2, m_looped, m_pending, m_n_finish, m_noise_tau, m_e1_prev, m_e2_prev, m_noise_c0, m_noise_c1, m_n_stop). */
+ * x: measured state (x1, ..., x5) of (1); m: memory (63 floats); par: t, alpha, dt, tol, u_max, u_min, theta, theta_fixed, direction, d2_point, delay, lag;
+ * out: (u1, u2, m_started, m_theta, m_mode, m_status, m_cycle, m_target, m_speed, m_sign, m_psi_prev, m_n_changes, m_size_cycle, m_k, m_r_max, m_plan_end, m_plan_d2, m_cmd, m_tau0, m_n_phase, m_n_land, m_arrive, m_psi_set, m_size0, m_stall, m_n_phases, m_q1_u1, m_q1_u2, m_q2_u1, m_q2_u2, m_q3_u1, m_q3_u2, m_t_prev, m_x1_prev, m_x2_prev, m_saa1, m_sa1, m_s111, m_sxa1, m_sx1, m_saa2, m_sa2, m_s112, m_sxa2, m_sx2, m_sxx1, m_sxx2, m_n_samp, m_ua1, m_ua2, m_dg1, m_b1, m_dg2, m_b2, m_looped, m_pending, m_n_finish, m_noise_tau, m_e1_prev, m_e2_prev, m_noise_c0, m_noise_c1, m_n_stop, m_carry1, m_carry2). */
 int crosschain_digital_step_gpi_c(const double *x, const double *m, const double *par, double *out) {
     const double x1 = x[0];
     const double x2 = x[1];
@@ -608,6 +618,8 @@ int crosschain_digital_step_gpi_c(const double *x, const double *m, const double
     const double m58 = m[58];
     const double m59 = m[59];
     const double m60 = m[60];
+    const double m61 = m[61];
+    const double m62 = m[62];
     const double t = par[0];
     const double alpha = par[1];
     const double dt = par[2];
@@ -910,7 +922,7 @@ int crosschain_digital_step_gpi_c(const double *x, const double *m, const double
         graw1_ = (-sa1n_*sx1n_ + (_c94 + s111n_)*(_c94 + sxa1n_))/det1_;
         const double _c95 = (1.0/1000000.0)*(dt*dt);
         braw1_ = (-sa1n_*(_c95 + sxa1n_) + sx1n_*(_c95 + saa1n_))/det1_;
-        s21_ = crosschain_fmax(0, -braw1_*sx1n_ - graw1_*sxa1n_ + sxx1n_)/crosschain_fmax(1, m45 - 2);
+        s21_ = crosschain_fmax((1.0/1000000000000.0)*sxx1n_, -braw1_*sx1n_ - graw1_*sxa1n_ + sxx1n_)/crosschain_fmax(1, m45 - 2);
         se1_ = sqrt(s21_*((1.0/1000000.0)*(dt*dt) + saa1n_)/det1_);
         seg1_ = sqrt(s21_*((1.0/1000000.0)*(dt*dt) + s111n_)/det1_);
         g1h_ = (((m45 >= 6 && seg1_ < (1.0/4.0)*fabs(graw1_ - 1))) ? (crosschain_fmax(1.0/2.0, crosschain_fmin(2, graw1_))) : (1));
@@ -921,7 +933,7 @@ int crosschain_digital_step_gpi_c(const double *x, const double *m, const double
         graw2_ = (-sa2n_*sx2n_ + (_c97 + s112n_)*(_c97 + sxa2n_))/det2_;
         const double _c98 = (1.0/1000000.0)*(dt*dt);
         braw2_ = (-sa2n_*(_c98 + sxa2n_) + sx2n_*(_c98 + saa2n_))/det2_;
-        s22_ = crosschain_fmax(0, -braw2_*sx2n_ - graw2_*sxa2n_ + sxx2n_)/crosschain_fmax(1, m45 - 2);
+        s22_ = crosschain_fmax((1.0/1000000000000.0)*sxx2n_, -braw2_*sx2n_ - graw2_*sxa2n_ + sxx2n_)/crosschain_fmax(1, m45 - 2);
         se2_ = sqrt(s22_*((1.0/1000000.0)*(dt*dt) + saa2n_)/det2_);
         seg2_ = sqrt(s22_*((1.0/1000000.0)*(dt*dt) + s112n_)/det2_);
         g2h_ = (((m45 >= 6 && seg2_ < (1.0/4.0)*fabs(graw2_ - 1))) ? (crosschain_fmax(1.0/2.0, crosschain_fmin(2, graw2_))) : (1));
@@ -994,22 +1006,28 @@ int crosschain_digital_step_gpi_c(const double *x, const double *m, const double
     const double _c124 = dt*(_c115*(xp1*xp1) - _c118*(_c123 + xp3)) + xp4;
     const double _c125 = dt*(-_c115*(_c123 - xp3) + _c118*(xp2*xp2)) - xp5;
     const double leave_ = (((started_b_ == 1 && term_ <= 1.0/2.0 && ((_c122 < (1.0/4096.0)*fabs(_c124*cos_th_ - _c125*sin_th_) || _c122 < (1.0/4096.0)*fabs(_c124*sin_th_ + _c125*cos_th_) || m21 < (1.0/16.0)*fabs(cos_th_*(_c115*dt + xp2) - sin_th_*(_c118*dt + xp1)) || m21 < (1.0/16.0)*fabs(cos_th_*(_c121*dt + xp1) + sin_th_*(_c120*dt + xp2)) || (m21*m21) < (1.0/256.0)*fabs(dt*(_c120*xp1 - _c121*xp2) + xp3))))) ? (1) : (0));
-    const double u1o_ = (((leave_ > 1.0/2.0 || term_ > 1.0/2.0)) ? (0) : (clamp_*snt1_));
-    const double u2o_ = (((leave_ > 1.0/2.0 || term_ > 1.0/2.0)) ? (0) : (clamp_*snt2_));
+    const double _c126 = clamp_*snt1_;
+    const double qnt1_ = ((u_min > 0) ? (u_min*floor(1.0/2.0 + (_c126 + m61)/u_min)) : (_c126));
+    const double _c127 = clamp_*snt2_;
+    const double qnt2_ = ((u_min > 0) ? (u_min*floor(1.0/2.0 + (_c127 + m62)/u_min)) : (_c127));
+    const double u1o_ = (((leave_ > 1.0/2.0 || term_ > 1.0/2.0)) ? (0) : (qnt1_));
+    const double u2o_ = (((leave_ > 1.0/2.0 || term_ > 1.0/2.0)) ? (0) : (qnt2_));
+    const double car1_ = (((leave_ <= 1.0/2.0 && term_ <= 1.0/2.0 && u_min > 0)) ? (clamp_*snt1_ + m61 - qnt1_) : (0));
+    const double car2_ = (((leave_ <= 1.0/2.0 && term_ <= 1.0/2.0 && u_min > 0)) ? (clamp_*snt2_ + m62 - qnt2_) : (0));
     const double cout1_ = ba1_ + ga1_*u1o_;
     const double cout2_ = ba2_ + ga2_*u2o_;
     const double modeo_ = (((leave_ > 1.0/2.0 || term_ > 1.0/2.0)) ? (0) : (modea_));
     const double statusf_ = ((leave_ > 1.0/2.0) ? (3) : (statuso_));
-    const double _c126 = over_ > 1.0/2.0;
-    const double _c127 = started_b_ == 0;
-    const double _c128 = (_c127 || cycend_ > 1.0/2.0);
-    const double _c129 = over_ <= 1.0/2.0;
-    const double _c130 = steer1_ > 1.0/2.0;
-    const double _c131 = nmode_ == 7;
-    const double _c132 = cyclen_ != m4;
-    const double _c133 = (((_c130 || ez_ >= fabs(z1eff_))) && need1_ < 1.0/2.0);
-    const double _c134 = steer2_ > 1.0/2.0;
-    const double _c135 = 1 - lagr_;
+    const double _c128 = over_ > 1.0/2.0;
+    const double _c129 = started_b_ == 0;
+    const double _c130 = (_c129 || cycend_ > 1.0/2.0);
+    const double _c131 = over_ <= 1.0/2.0;
+    const double _c132 = steer1_ > 1.0/2.0;
+    const double _c133 = nmode_ == 7;
+    const double _c134 = cyclen_ != m4;
+    const double _c135 = (((_c132 || ez_ >= fabs(z1eff_))) && need1_ < 1.0/2.0);
+    const double _c136 = steer2_ > 1.0/2.0;
+    const double _c137 = 1 - lagr_;
     out[0] = u1o_;
     out[1] = u2o_;
     out[2] = 1;
@@ -1020,24 +1038,24 @@ int crosschain_digital_step_gpi_c(const double *x, const double *m, const double
     out[7] = targeta_;
     out[8] = speeda_;
     out[9] = signa_;
-    out[10] = dpsi_ + ((_c126) ? (psi0_) : (psiu_));
+    out[10] = dpsi_ + ((_c128) ? (psi0_) : (psiu_));
     out[11] = m9 + (((m2 != modeo_ && started_b_ != 0)) ? (1) : (0));
-    out[12] = ((_c128) ? (size_) : (m10));
+    out[12] = ((_c130) ? (size_) : (m10));
     out[13] = ka_;
     out[14] = rmaxn_;
-    out[15] = ((_c129) ? (m13) : (((_c130) ? (-1) : ((((_c131 || _c132 || _c133 || nmode_ == 3)) ? (0) : (choice_ + 1))))));
-    out[16] = ((_c129) ? (m14) : (((_c134) ? (-1) : ((((_c131 || _c132 || (((_c134 || ez_ >= fabs(z2_))) && need2_ < 1.0/2.0) || nmode_ == 4 || !_c133)) ? (0) : (grow2_ + 1))))));
-    out[17] = dt*fabs(sig_) + ((_c126) ? (0) : (m15));
-    out[18] = ((_c126) ? (tau0_) : (m16));
-    out[19] = ((_c126) ? (0) : (m17)) + 1;
-    out[20] = land_ + ((_c126) ? (0) : (m18));
+    out[15] = ((_c131) ? (m13) : (((_c132) ? (-1) : ((((_c133 || _c134 || _c135 || nmode_ == 3)) ? (0) : (choice_ + 1))))));
+    out[16] = ((_c131) ? (m14) : (((_c136) ? (-1) : ((((_c133 || _c134 || (((_c136 || ez_ >= fabs(z2_))) && need2_ < 1.0/2.0) || nmode_ == 4 || !_c135)) ? (0) : (grow2_ + 1))))));
+    out[17] = dt*fabs(sig_) + ((_c128) ? (0) : (m15));
+    out[18] = ((_c128) ? (tau0_) : (m16));
+    out[19] = ((_c128) ? (0) : (m17)) + 1;
+    out[20] = land_ + ((_c128) ? (0) : (m18));
     out[21] = arrivea_;
     out[22] = pseta_;
-    out[23] = ((_c127) ? (size_) : (m21));
-    out[24] = ((_c126) ? (nstall_) : (m22));
-    out[25] = m23 + ((_c126) ? (1) : (0));
-    out[26] = (_c135*cout1_ - ba1_ + lagr_*m46)/ga1_;
-    out[27] = (_c135*cout2_ - ba2_ + lagr_*m47)/ga2_;
+    out[23] = ((_c129) ? (size_) : (m21));
+    out[24] = ((_c128) ? (nstall_) : (m22));
+    out[25] = m23 + ((_c128) ? (1) : (0));
+    out[26] = (_c137*cout1_ - ba1_ + lagr_*m46)/ga1_;
+    out[27] = (_c137*cout2_ - ba2_ + lagr_*m47)/ga2_;
     out[28] = m24;
     out[29] = m25;
     out[30] = m26;
@@ -1064,15 +1082,17 @@ int crosschain_digital_step_gpi_c(const double *x, const double *m, const double
     out[51] = ba1_;
     out[52] = ga2_ - 1;
     out[53] = ba2_;
-    out[54] = ((_c128) ? (0) : (((!((modea_ == 1 || modea_ == 2))) ? (1) : (m52))));
-    out[55] = ((_c126) ? (npend_) : (m53));
-    out[56] = m54 + (((_c126 && npend_ > 1.0/2.0)) ? (1) : (0));
-    out[57] = ((_c126) ? (nnoise_) : (m55));
+    out[54] = ((_c130) ? (0) : (((!((modea_ == 1 || modea_ == 2))) ? (1) : (m52))));
+    out[55] = ((_c128) ? (npend_) : (m53));
+    out[56] = m54 + (((_c128 && npend_ > 1.0/2.0)) ? (1) : (0));
+    out[57] = ((_c128) ? (nnoise_) : (m55));
     out[58] = e1n_;
     out[59] = e2n_;
     out[60] = nc0_;
     out[61] = nc1_;
-    out[62] = (((_c126 && stop_ <= 1.0/2.0)) ? (0) : (((_c126) ? (m60 + 1) : (m60))));
+    out[62] = (((_c128 && stop_ <= 1.0/2.0)) ? (0) : (((_c128) ? (m60 + 1) : (m60))));
+    out[63] = car1_;
+    out[64] = car2_;
     return 0;
 }
 
