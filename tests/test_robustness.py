@@ -62,37 +62,45 @@ def test_every_target_imperfection_is_done_to_1e6_in_budget(name, nominal):
         assert r.sup_hom <= K_BALL * hom_size(x0), (name, i)
 
 
-@pytest.mark.parametrize("name", ["gains (0.8, 1.25)", "jitter 20 % time stamps", "delay 2 told", "lag dt told"])
+QUANTUM = 1e-3
+C_CASES = {name: (TARGETS[name], {}) for name in ("gains (0.8, 1.25)", "jitter 20 % time stamps", "delay 2 told",
+                                                  "lag dt told")}
+C_CASES["quantum told"] = (Imperfection(quantum=QUANTUM), {"u_min": QUANTUM})
+
+
+@pytest.mark.parametrize("name", list(C_CASES))
 def test_the_c_controller_gives_the_same_inputs_along_each_imperfect_run(name):
     """The C struct and the scalar Python kernel are printed from one program: on the measured states
     (and stamps) of a Python run under the imperfection, the same u at every sample (to 1e-12: the
-    same formulas, rounded in another order)."""
+    same formulas, rounded in another order; a quantized input is a multiple of the quantum in both)."""
     from crosschain._law.cdigital import CDigitalController
 
-    imp = TARGETS[name]
+    imp, ctrl_kw = C_CASES[name]
     kw = {"delay": imp.delay} if imp.tell_delay else {}
     kw.update({"lag": imp.lag} if imp.tell_lag else {})
-    r = run(STATES[1], imp, dt=DT, t_max=60.0, seed=7, trace=True)
-    assert r.reached
+    kw.update(ctrl_kw)
+    r = run(STATES[1], imp, dt=DT, t_max=60.0, seed=7, trace=True, **ctrl_kw)
+    assert r.reached or (ctrl_kw and r.status == "5")  # the quantum ends BOUNDED (its own test below)
     c = CDigitalController(DT, **kw)
     err = 0.0
     for row in r.trace:
         u = c(row[1:6], t=row[0]) if imp.tell_time else c(row[1:6])
         err = max(err, abs(u[0] - row[6]), abs(u[1] - row[7]))
     assert err <= 1e-12
-    assert c.reached
+    assert c.done and str(c.status) == r.status
 
 
 def test_a_bias_leaves_nothing_and_a_quantum_the_stated_bound():
-    """A quantum q told as u_min leaves max|x_i| <= 2 q dt: no phase is slowed below the quantum, so
-    the controller's floor is q dt (the smallest step the actuator makes) and the last step of a
-    phase lands within one step of it; the controller ends BOUNDED there, or STALLED when its last
-    cycles no longer contract at that size (or REACHED by chance).
+    """A quantum q told as u_min leaves max|x_i| <= 2 q dt: what is sent is a multiple of q with the
+    remainder carried into the next sample, so the input integrated over any samples errs by at most
+    q/2 dt, and no phase is slowed below q: the controller's floor is q dt (the smallest step the
+    actuator makes) and the last step of a phase lands within one step of it; the controller ends
+    BOUNDED there (or REACHED by chance), never STALLED (make robustness: at most 1.0 q dt).
     (An untold bias is measured and compensated: test_every_target_imperfection_is_done_to_1e6.)"""
-    q = 1e-3
-    for i, x0 in enumerate(STATES[:3]):
+    q = QUANTUM
+    for i, x0 in enumerate(STATES):
         r = run(x0, Imperfection(quantum=q), dt=DT, t_max=200.0, seed=i, u_min=q)
-        assert math.isfinite(r.t_end) and r.status in ("1", "2", "5"), r.status
+        assert math.isfinite(r.t_end) and r.status in ("1", "5"), (i, r.status)
         assert r.err <= 2 * q * DT, (i, r.err)
 
 

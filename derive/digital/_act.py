@@ -190,6 +190,10 @@ def _plans(c: Coords, p: Progress, dc: Decision, a: Active) -> dict:
     return {
         "plan_end": _pw((m["plan_end"], ~a.over), (-1, _is(dc.steer1)),
                         (0, new_cycle | z1_ok | _in_modes(new_mode, "Z1_AT_FAR_END", "ENLARGE_R")),
+                        # the near and the consistent end are one end when their signs agree: their costs
+                        # are then equal but for rounding, which must not pick what is kept (the
+                        # consistent plan: its end does not move as psi travels)
+                        (2, sp.Ne(c.sym["choice_"], 2) & sp.Eq(c.sym["snear_"], c.sym["scon_"])),
                         (c.sym["choice_"] + 1, True)),
         "plan_d2": _pw((m["plan_d2"], ~a.over), (-1, _is(dc.steer2)),
                        (0, new_cycle | ~z1_ok | z2_ok | _in_modes(new_mode, "Z2_AT_D2", "ENLARGE_R")),

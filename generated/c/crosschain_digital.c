@@ -495,7 +495,7 @@ int crosschain_digital_step_g0_c(const double *x, const double *m, const double 
     out[12] = ((_c120) ? (size_) : (m10));
     out[13] = ka_;
     out[14] = rmaxn_;
-    out[15] = ((_c121) ? (m13) : (((_c122) ? (-1) : ((((_c123 || _c124 || _c125 || nmode_ == 3)) ? (0) : (choice_ + 1))))));
+    out[15] = ((_c121) ? (m13) : (((_c122) ? (-1) : ((((_c123 || _c124 || _c125 || nmode_ == 3)) ? (0) : ((((scon_ == snear_ && choice_ != 2)) ? (2) : (choice_ + 1))))))));
     out[16] = ((_c121) ? (m14) : (((_c126) ? (-1) : ((((_c123 || _c124 || (((_c126 || ez_ >= fabs(z2_))) && need2_ < 1.0/2.0) || nmode_ == 4 || !_c125)) ? (0) : (grow2_ + 1))))));
     out[17] = dt*fabs(sig_) + ((_c118) ? (0) : (m15));
     out[18] = ((_c118) ? (tau0_) : (m16));
@@ -1043,7 +1043,7 @@ int crosschain_digital_step_gpi_c(const double *x, const double *m, const double
     out[12] = ((_c130) ? (size_) : (m10));
     out[13] = ka_;
     out[14] = rmaxn_;
-    out[15] = ((_c131) ? (m13) : (((_c132) ? (-1) : ((((_c133 || _c134 || _c135 || nmode_ == 3)) ? (0) : (choice_ + 1))))));
+    out[15] = ((_c131) ? (m13) : (((_c132) ? (-1) : ((((_c133 || _c134 || _c135 || nmode_ == 3)) ? (0) : ((((scon_ == snear_ && choice_ != 2)) ? (2) : (choice_ + 1))))))));
     out[16] = ((_c131) ? (m14) : (((_c136) ? (-1) : ((((_c133 || _c134 || (((_c136 || ez_ >= fabs(z2_))) && need2_ < 1.0/2.0) || nmode_ == 4 || !_c135)) ? (0) : (grow2_ + 1))))));
     out[17] = dt*fabs(sig_) + ((_c128) ? (0) : (m15));
     out[18] = ((_c128) ? (tau0_) : (m16));
