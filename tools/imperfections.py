@@ -261,14 +261,15 @@ def figure(lines: list[dict], path: Path) -> None:
         ax[0].plot([r["reached"] / r["n"] for r in sel], [y[r["row"]] for r in sel], mk, ms=5, label=f"dt = {dt:g} s")
         err = [r["bound_inf"] if not math.isnan(r["bound_inf"]) else 1e-6 for r in sel]
         ax[1].semilogx(err, [y[r["row"]] for r in sel], mk, ms=5, label=f"dt = {dt:g} s")
-    ax[0].set(xlabel="states done to 1e-6, of 14 [-]", yticks=range(len(labels)), yticklabels=labels,
+    ax[0].set(xlabel="states done to 1e-6, of 14 [-]", ylabel="imperfection of the machine [-]",
+              yticks=range(len(labels)), yticklabels=labels,
               xlim=(-0.05, 1.05), title="done")
     ax[1].axvline(1e-6, color="k", lw=0.8, ls=":", label="tol = 1e-6")
     ax[1].set(xlabel=r"worst final $\max_i |x_i|$ of the runs not done (1e-6 where all are) [-]",
               title="ultimate bound")
+    ax[0].invert_yaxis()  # the table's first row on top (the axes share y: once)
     for a in ax:
         a.grid(True, alpha=0.3)
-        a.invert_yaxis()
         a.legend(fontsize=7, loc="lower right")
     path.parent.mkdir(parents=True, exist_ok=True)
     save(fig, path, dpi=110)
