@@ -22,8 +22,10 @@ X51 = np.array(crosschain.PAPER_X0)
 DT = 1e-2
 STATES = [X51, *np.random.default_rng(1).uniform(-2.0, 2.0, (2, 5)),
           dict(special_states())["sigma2, d > 0"]]
-# the bounds the controller states (docs/robustness.md): cycles of a run that reaches tol, and the
-# safety ball: the run ends before its next input would take |x|_hom beyond K_BALL |x0|_hom
+# the bounds the controller states (docs/robustness.md): cycles of a run that reaches tol (make
+# robustness measures at most 6 on the target rows; 15 leaves room on these states, yet fails any
+# residual livelock, which ran hundreds to thousands of cycles), and the safety ball: the run
+# ends before its next input would take |x|_hom beyond K_BALL |x0|_hom
 # (derive/digital K_BALL = 16; the law's own excursion reaches 8.6); an input it does not know is
 # still in flight (an untold delay) or the decay of an untold lag moves the plant one sample more
 CYCLE_BOUND = 15

@@ -31,12 +31,10 @@ if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
 import crosschain  # noqa: E402
+from tools._pages import write_between  # noqa: E402
 from tools.imperfect import Imperfection, run, states  # noqa: E402
 
 DTS = (5e-2, 1e-2, 1e-3)
-MARK_BEGIN, MARK_END = "<!-- machine-table: begin -->", "<!-- machine-table: end -->"
-LAW_BEGIN, LAW_END = "<!-- reach-time-law: begin -->", "<!-- reach-time-law: end -->"
-C_BEGIN, C_END = "<!-- c-equals-python: begin -->", "<!-- c-equals-python: end -->"
 LAW_DTS = (1e-3, 1e-2, 2e-2, 5e-2, 1e-1, 2e-1)
 BUDGET_FACTOR, BUDGET_SAMPLES = 5.0, 100  # t_max = 5 x nominal + 100 dt
 
@@ -275,15 +273,6 @@ def figure(lines: list[dict], path: Path) -> None:
     save(fig, path, dpi=110)
 
 
-def write_doc(doc: Path, text: str, begin: str = MARK_BEGIN, end: str = MARK_END) -> None:
-    src = doc.read_text()
-    if begin not in src or end not in src:
-        raise SystemExit(f"{doc}: markers {begin} / {end} not found")
-    pre, rest = src.split(begin, 1)
-    _, post = rest.split(end, 1)
-    doc.write_text(f"{pre}{begin}\n{text}\n{end}{post}")
-
-
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--quick", action="store_true", help="dt = 1e-2 on (51), three seeded states, no switching sets")
@@ -316,14 +305,13 @@ def main(argv: list[str] | None = None) -> int:
     lines = summarize(runs)
     text = table(lines)
     print(text)
-    parts = ((law and law_table(law), LAW_BEGIN, LAW_END), (checks and c_table(checks), C_BEGIN, C_END))
-    for part, begin, end in parts:
+    for part, marker in ((law and law_table(law), "reach-time-law"), (checks and c_table(checks), "c-equals-python")):
         if part:
             print(part)
             if a.doc:
-                write_doc(a.doc, part, begin, end)
+                write_between(a.doc, marker, part)
     if a.doc:
-        write_doc(a.doc, text)
+        write_between(a.doc, "machine-table", text)
     if a.fig:
         figure(lines, a.fig)
     if a.json and not a.from_json:
