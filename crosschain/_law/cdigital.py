@@ -61,6 +61,16 @@ class CDigitalController(DigitalController):
     Same parameters and protocol as DigitalController; needs gcc once (crosschain.compile_library).
     The reference of the C struct API (crosschain_digital_init / _set_machine / _step_at): on the same
     measured states it gives the same inputs as the Python controller, to rounding.
+
+    Parameters
+    ----------
+    dt : float
+        Sample time in seconds, at most 0.2 (as DigitalController).
+    library : path, optional
+        A compiled crosschain library to call; by default the one ``crosschain.compile_library()`` builds.
+    **kw
+        DigitalController's keyword parameters (alpha, gamma, tol, u_max, u_min, delay, lag, theta,
+        direction, d2_point, design).
     """
 
     def __init__(self, dt: float, *, library=None, **kw) -> None:
