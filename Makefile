@@ -118,8 +118,10 @@ demo-ballplate: venv          ## the ball-plate in MuJoCo steered by the feedbac
 	$(PY) -m crosschain sphere --plant mujoco --radius 0.05 --q0 0.15,-0.1,0.5,0.5,0.5,0.5 --tol 1e-6 \
 	  --gif out/ballplate.gif --plot out/ballplate.png
 
-robustness: venv               ## input limit + measurement noise sweep: docs/robustness.md table, docs/figures/robustness.png
+robustness: venv               ## the machine's imperfections, input limit and noise: docs/robustness.md tables and figures
 	mkdir -p out
+	nice -n 10 $(PY) tools/imperfections.py --jobs 2 --doc docs/robustness.md --fig docs/figures/robustness_machine.png \
+	  --json out/robustness_machine.json
 	nice -n 10 $(PY) tools/robustness.py --jobs 2 --doc docs/robustness.md --fig docs/figures/robustness.png \
 	  --json out/robustness.json
 

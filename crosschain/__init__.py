@@ -39,7 +39,7 @@ __version__ = "0.1.0"
 _BACKENDS = {"casadi_batch": "_backends.casadi", "feedback_function": "_backends.casadi",
              "load_function": "_backends.casadi", "CFeedback": "_backends.cfeedback",
              "compile_library": "_backends.build", "compiled_function": "_backends.build",
-             "CDigitalController": "_law.digital"}
+             "CDigitalController": "_law.cdigital"}
 
 
 def __getattr__(name: str):

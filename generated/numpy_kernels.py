@@ -22,9 +22,9 @@ PLAN_COST_NAMES = ('cost_near', 'cost_consistent', 'cost_grow', 'choice', 'r_nea
 # order of the outputs of crosschain_step_g0 / _gpi
 STEP_OUTPUTS = ('case', 'mode', 'mu1', 'mu2', 'u1', 'u2', 'psi', 'r', 'd', 'z1', 'z2', 'branch', 'r_target', 'tau', 'x1_end', 'x2_end', 'x3_end', 'x4_end', 'x5_end', 'u_peak')
 # order of the outputs of crosschain_digital_step_*
-DIGITAL_OUTPUTS = ('u1', 'u2', 'm_started', 'm_theta', 'm_mode', 'm_done', 'm_cycle', 'm_target', 'm_speed', 'm_final', 'm_psi_prev', 'm_sign', 'm_n_changes', 'm_size_cycle', 'm_k', 'm_r_max', 'm_plan_end', 'm_plan_d2')
+DIGITAL_OUTPUTS = ('u1', 'u2', 'm_started', 'm_theta', 'm_mode', 'm_status', 'm_cycle', 'm_target', 'm_speed', 'm_sign', 'm_psi_prev', 'm_n_changes', 'm_size_cycle', 'm_k', 'm_r_max', 'm_plan_end', 'm_plan_d2', 'm_cmd', 'm_tau0', 'm_n_phase', 'm_n_land', 'm_arrive', 'm_psi_set', 'm_size0', 'm_stall', 'm_n_phases', 'm_q1_u1', 'm_q1_u2', 'm_q2_u1', 'm_q2_u2', 'm_q3_u1', 'm_q3_u2', 'm_t_prev', 'm_x1_prev', 'm_x2_prev', 'm_saa1', 'm_sa1', 'm_s111', 'm_sxa1', 'm_sx1', 'm_saa2', 'm_sa2', 'm_s112', 'm_sxa2', 'm_sx2', 'm_sxx1', 'm_sxx2', 'm_n_samp', 'm_ua1', 'm_ua2', 'm_dg1', 'm_b1', 'm_dg2', 'm_b2', 'm_looped', 'm_pending', 'm_n_finish', 'm_noise_tau', 'm_e1_prev', 'm_e2_prev', 'm_noise_c0', 'm_noise_c1', 'm_n_stop', 'm_carry1', 'm_carry2')
 # fields of the digital controller's memory vector
-DIGITAL_MEMORY = ('started', 'theta', 'mode', 'done', 'cycle', 'target', 'speed', 'final', 'psi_prev', 'sign', 'n_changes', 'size_cycle', 'k', 'r_max', 'plan_end', 'plan_d2')
+DIGITAL_MEMORY = ('started', 'theta', 'mode', 'status', 'cycle', 'target', 'speed', 'sign', 'psi_prev', 'n_changes', 'size_cycle', 'k', 'r_max', 'plan_end', 'plan_d2', 'cmd', 'tau0', 'n_phase', 'n_land', 'arrive', 'psi_set', 'size0', 'stall', 'n_phases', 'q1_u1', 'q1_u2', 'q2_u1', 'q2_u2', 'q3_u1', 'q3_u2', 't_prev', 'x1_prev', 'x2_prev', 'saa1', 'sa1', 's111', 'sxa1', 'sx1', 'saa2', 'sa2', 's112', 'sxa2', 'sx2', 'sxx1', 'sxx2', 'n_samp', 'ua1', 'ua2', 'dg1', 'b1', 'dg2', 'b2', 'looped', 'pending', 'n_finish', 'noise_tau', 'e1_prev', 'e2_prev', 'noise_c0', 'noise_c1', 'n_stop', 'carry1', 'carry2')
 # exponents (of phi, cos phi, sin phi) of the monomial of each column of crosschain_loop_coeffs_g0 / _gpi
 LOOP_MONOMIALS = ((0, 0, 0), (0, 0, 1), (0, 0, 2), (0, 0, 3), (0, 1, 0), (0, 1, 1), (0, 3, 0), (0, 3, 1), (0, 5, 0), (1, 0, 0))
 
@@ -2005,15 +2005,17 @@ def crosschain_sphere_from_x(x):
     return numpy.stack(_out, axis=-1).reshape(_out[0].shape + (5,))
 
 
-def crosschain_digital_step_g0(x, m, alpha, dt, tol, u_max, theta, theta_fixed, direction, d2_point):
+def crosschain_digital_step_g0(x, m, t, alpha, dt, tol, u_max, u_min, theta, theta_fixed, direction, d2_point, delay, lag):
     """One sample of the digital controller (Section III-D as a sampled-data hybrid controller with memory), gamma = 0.
 
     Parameters
     ----------
     x : array_like, shape (..., 5)
         measured state (x1, ..., x5) of (1)
-    m : array_like, shape (..., 16)
-        controller memory (started, theta, mode, done, cycle, target, speed, final, psi_prev, sign, n_changes, size_cycle, k, r_max, plan_end, plan_d2); all zeros = not started
+    m : array_like, shape (..., 63)
+        controller memory (started, theta, mode, status, cycle, target, speed, sign, psi_prev, n_changes, size_cycle, k, r_max, plan_end, plan_d2, cmd, tau0, n_phase, n_land, arrive, psi_set, size0, stall, n_phases, q1_u1, q1_u2, q2_u1, q2_u2, q3_u1, q3_u2, t_prev, x1_prev, x2_prev, saa1, sa1, s111, sxa1, sx1, saa2, sa2, s112, sxa2, sx2, sxx1, sxx2, n_samp, ua1, ua2, dg1, b1, dg2, b2, looped, pending, n_finish, noise_tau, e1_prev, e2_prev, noise_c0, noise_c1, n_stop, carry1, carry2); all zeros = not started
+    t : float or array_like, broadcast against the batch
+        time stamp of the measurement (s); without one, t_prev + dt
     alpha : float or array_like, broadcast against the batch
         aspect ratio alpha > 0 of the loop (14)
     dt : float or array_like, broadcast against the batch
@@ -2022,6 +2024,8 @@ def crosschain_digital_step_g0(x, m, alpha, dt, tol, u_max, theta, theta_fixed, 
         done once max|x_i| <= tol; u = 0 from then on
     u_max : float or array_like, broadcast against the batch
         |u_i| <= u_max by slowing down; 0: no limit
+    u_min : float or array_like, broadcast against the batch
+        the smallest |u_i| the actuator expresses (a quantum); 0: none
     theta : float or array_like, broadcast against the batch
         pre-rotation angle, used when theta_fixed = 1
     theta_fixed : float or array_like, broadcast against the batch
@@ -2030,11 +2034,15 @@ def crosschain_digital_step_g0(x, m, alpha, dt, tol, u_max, theta, theta_fixed, 
         plan input of the law (see crosschain_law_*)
     d2_point : float or array_like, broadcast against the batch
         plan input of the law (see crosschain_law_*)
+    delay : float or array_like, broadcast against the batch
+        samples between the measurement and the start of its input (0, 1, 2)
+    lag : float or array_like, broadcast against the batch
+        time constant of a first-order actuator lag (s) to invert; 0: none
 
     Returns
     -------
-    numpy.ndarray, shape (..., 18)
-        (u1, u2, m_started, m_theta, m_mode, m_done, m_cycle, m_target, m_speed, m_final, m_psi_prev, m_sign, m_n_changes, m_size_cycle, m_k, m_r_max, m_plan_end, m_plan_d2)
+    numpy.ndarray, shape (..., 65)
+        (u1, u2, m_started, m_theta, m_mode, m_status, m_cycle, m_target, m_speed, m_sign, m_psi_prev, m_n_changes, m_size_cycle, m_k, m_r_max, m_plan_end, m_plan_d2, m_cmd, m_tau0, m_n_phase, m_n_land, m_arrive, m_psi_set, m_size0, m_stall, m_n_phases, m_q1_u1, m_q1_u2, m_q2_u1, m_q2_u2, m_q3_u1, m_q3_u2, m_t_prev, m_x1_prev, m_x2_prev, m_saa1, m_sa1, m_s111, m_sxa1, m_sx1, m_saa2, m_sa2, m_s112, m_sxa2, m_sx2, m_sxx1, m_sxx2, m_n_samp, m_ua1, m_ua2, m_dg1, m_b1, m_dg2, m_b2, m_looped, m_pending, m_n_finish, m_noise_tau, m_e1_prev, m_e2_prev, m_noise_c0, m_noise_c1, m_n_stop, m_carry1, m_carry2)
     """
     # singular branches are evaluated and discarded by numpy.select
     with numpy.errstate(divide="ignore", invalid="ignore"):
@@ -2061,22 +2069,108 @@ def crosschain_digital_step_g0(x, m, alpha, dt, tol, u_max, theta, theta_fixed, 
         m13 = m[..., 13]
         m14 = m[..., 14]
         m15 = m[..., 15]
+        m16 = m[..., 16]
+        m17 = m[..., 17]
+        m18 = m[..., 18]
+        m19 = m[..., 19]
+        m20 = m[..., 20]
+        m21 = m[..., 21]
+        m22 = m[..., 22]
+        m23 = m[..., 23]
+        m24 = m[..., 24]
+        m25 = m[..., 25]
+        m26 = m[..., 26]
+        m27 = m[..., 27]
+        m28 = m[..., 28]
+        m29 = m[..., 29]
+        m30 = m[..., 30]
+        m31 = m[..., 31]
+        m32 = m[..., 32]
+        m33 = m[..., 33]
+        m34 = m[..., 34]
+        m35 = m[..., 35]
+        m36 = m[..., 36]
+        m37 = m[..., 37]
+        m38 = m[..., 38]
+        m39 = m[..., 39]
+        m40 = m[..., 40]
+        m41 = m[..., 41]
+        m42 = m[..., 42]
+        m43 = m[..., 43]
+        m44 = m[..., 44]
+        m45 = m[..., 45]
+        m46 = m[..., 46]
+        m47 = m[..., 47]
+        m48 = m[..., 48]
+        m49 = m[..., 49]
+        m50 = m[..., 50]
+        m51 = m[..., 51]
+        m52 = m[..., 52]
+        m53 = m[..., 53]
+        m54 = m[..., 54]
+        m55 = m[..., 55]
+        m56 = m[..., 56]
+        m57 = m[..., 57]
+        m58 = m[..., 58]
+        m59 = m[..., 59]
+        m60 = m[..., 60]
+        m61 = m[..., 61]
+        m62 = m[..., 62]
+        t = numpy.asarray(t, dtype=float)
         alpha = numpy.asarray(alpha, dtype=float)
         dt = numpy.asarray(dt, dtype=float)
         tol = numpy.asarray(tol, dtype=float)
         u_max = numpy.asarray(u_max, dtype=float)
+        u_min = numpy.asarray(u_min, dtype=float)
         theta = numpy.asarray(theta, dtype=float)
         theta_in = theta
         theta_fixed = numpy.asarray(theta_fixed, dtype=float)
         direction = numpy.asarray(direction, dtype=float)
         d2_point = numpy.asarray(d2_point, dtype=float)
+        delay = numpy.asarray(delay, dtype=float)
+        lag = numpy.asarray(lag, dtype=float)
         started_b_ = numpy.select([numpy.greater(m0, 1/2),True], [1,0], default=numpy.nan)
-        th_ = numpy.select([numpy.equal(started_b_, 1),numpy.greater(theta_fixed, 1/2),numpy.greater(x1**2 + x2**2, 0),True], [m1,theta_in,numpy.arctan2(x2, x1),0], default=numpy.nan)
-        xb1 = x1*numpy.cos(th_) + x2*numpy.sin(th_)
-        xb2 = -x1*numpy.sin(th_) + x2*numpy.cos(th_)
-        xb3 = x3
-        xb4 = x4*numpy.cos(th_) + x5*numpy.sin(th_)
-        xb5 = -x4*numpy.sin(th_) + x5*numpy.cos(th_)
+        hprev_ = numpy.select([numpy.logical_and(numpy.equal(started_b_, 1), numpy.less(m30, t)),True], [-m30 + t,dt], default=numpy.nan)
+        ap1 = numpy.select([numpy.greater(delay, 3/2),numpy.greater(delay, 1/2),True], [m28,m26,m24], default=numpy.nan)
+        ap2 = numpy.select([numpy.greater(delay, 3/2),numpy.greater(delay, 1/2),True], [m29,m27,m25], default=numpy.nan)
+        wgt1_ = (ap1**2 + 1/100)**(-1.0)
+        saa1n_ = numpy.select([numpy.equal(started_b_, 1),True], [ap1**2*hprev_**2*wgt1_ + m33,0], default=numpy.nan)
+        sa1n_ = numpy.select([numpy.equal(started_b_, 1),True], [ap1*hprev_**2*wgt1_ + m34,0], default=numpy.nan)
+        s111n_ = numpy.select([numpy.equal(started_b_, 1),True], [hprev_**2*wgt1_ + m35,0], default=numpy.nan)
+        sxa1n_ = numpy.select([numpy.equal(started_b_, 1),True], [ap1*hprev_*wgt1_*(-m31 + x1) + m36,0], default=numpy.nan)
+        sx1n_ = numpy.select([numpy.equal(started_b_, 1),True], [hprev_*wgt1_*(-m31 + x1) + m37,0], default=numpy.nan)
+        sxx1n_ = numpy.select([numpy.equal(started_b_, 1),True], [m43 + wgt1_*(-m31 + x1)**2,0], default=numpy.nan)
+        wgt2_ = (ap2**2 + 1/100)**(-1.0)
+        saa2n_ = numpy.select([numpy.equal(started_b_, 1),True], [ap2**2*hprev_**2*wgt2_ + m38,0], default=numpy.nan)
+        sa2n_ = numpy.select([numpy.equal(started_b_, 1),True], [ap2*hprev_**2*wgt2_ + m39,0], default=numpy.nan)
+        s112n_ = numpy.select([numpy.equal(started_b_, 1),True], [hprev_**2*wgt2_ + m40,0], default=numpy.nan)
+        sxa2n_ = numpy.select([numpy.equal(started_b_, 1),True], [ap2*hprev_*wgt2_*(-m32 + x2) + m41,0], default=numpy.nan)
+        sx2n_ = numpy.select([numpy.equal(started_b_, 1),True], [hprev_*wgt2_*(-m32 + x2) + m42,0], default=numpy.nan)
+        sxx2n_ = numpy.select([numpy.equal(started_b_, 1),True], [m44 + wgt2_*(-m32 + x2)**2,0], default=numpy.nan)
+        e1n_ = numpy.select([numpy.equal(started_b_, 1),True], [-hprev_*(ap1*(m48 + 1) + m49) - m31 + x1,0], default=numpy.nan)
+        e2n_ = numpy.select([numpy.equal(started_b_, 1),True], [-hprev_*(ap2*(m50 + 1) + m51) - m32 + x2,0], default=numpy.nan)
+        nsamp_ = numpy.select([numpy.equal(started_b_, 1),True], [m45 + 1,0], default=numpy.nan)
+        nc0_ = numpy.select([numpy.equal(started_b_, 1),True], [(1/400)*e1n_**2 + (1/400)*e2n_**2 + (199/200)*m58,0], default=numpy.nan)
+        nc1_ = numpy.select([numpy.equal(started_b_, 1),True], [(1/400)*e1n_*m56 + (1/400)*e2n_*m57 + (199/200)*m59,0], default=numpy.nan)
+        sighat_ = numpy.sqrt(2)*numpy.sqrt(numpy.maximum(0, -1/4*nc0_ - nc1_))
+        ya1 = numpy.select([numpy.greater(delay, 3/2),True], [dt*(m26*(m48 + 1) + m49) + x1,x1], default=numpy.nan)
+        ya2 = numpy.select([numpy.greater(delay, 3/2),True], [dt*(m27*(m50 + 1) + m51) + x2,x2], default=numpy.nan)
+        ya3 = numpy.select([numpy.greater(delay, 3/2),True], [dt*(x1*(m27*(m50 + 1) + m51) - x2*(m26*(m48 + 1) + m49)) + x3,x3], default=numpy.nan)
+        ya4 = numpy.select([numpy.greater(delay, 3/2),True], [dt*(x1**2*(m27*(m50 + 1) + m51) + (m26*(m48 + 1) + m49)*(-x1*x2 - x3)) + x4,x4], default=numpy.nan)
+        ya5 = numpy.select([numpy.greater(delay, 3/2),True], [dt*(-x2**2*(m26*(m48 + 1) + m49) + (m27*(m50 + 1) + m51)*(x1*x2 - x3)) + x5,x5], default=numpy.nan)
+        xp1 = numpy.select([numpy.greater(delay, 1/2),True], [dt*(m24*(m48 + 1) + m49) + ya1,ya1], default=numpy.nan)
+        xp2 = numpy.select([numpy.greater(delay, 1/2),True], [dt*(m25*(m50 + 1) + m51) + ya2,ya2], default=numpy.nan)
+        xp3 = numpy.select([numpy.greater(delay, 1/2),True], [dt*(ya1*(m25*(m50 + 1) + m51) - ya2*(m24*(m48 + 1) + m49)) + ya3,ya3], default=numpy.nan)
+        xp4 = numpy.select([numpy.greater(delay, 1/2),True], [dt*(ya1**2*(m25*(m50 + 1) + m51) + (m24*(m48 + 1) + m49)*(-ya1*ya2 - ya3)) + ya4,ya4], default=numpy.nan)
+        xp5 = numpy.select([numpy.greater(delay, 1/2),True], [dt*(-ya2**2*(m24*(m48 + 1) + m49) + (m25*(m50 + 1) + m51)*(ya1*ya2 - ya3)) + ya5,ya5], default=numpy.nan)
+        th_ = numpy.select([numpy.equal(started_b_, 1),numpy.greater(theta_fixed, 1/2),numpy.greater(xp1**2 + xp2**2, 0),True], [m1,theta_in,numpy.arctan2(xp2, xp1),0], default=numpy.nan)
+        cos_th_ = numpy.cos(th_)
+        sin_th_ = numpy.sin(th_)
+        xb1 = cos_th_*xp1 + sin_th_*xp2
+        xb2 = cos_th_*xp2 - sin_th_*xp1
+        xb3 = xp3
+        xb4 = cos_th_*xp4 + sin_th_*xp5
+        xb5 = cos_th_*xp5 - sin_th_*xp4
         a_ = xb1**2
         zeta_ = (1/4)*(3*xb1*xb2 + 3*xb3)/alpha
         m_ = a_**2 + (1/3)*zeta_**2
@@ -2090,167 +2184,285 @@ def crosschain_digital_step_g0(x, m, alpha, dt, tol, u_max, theta, theta_fixed, 
         r_ = numpy.sqrt(numpy.maximum(0, w2_))
         phiraw_ = numpy.arctan2((1/4)*r_*(3*xb1*xb2 + 3*xb3)/alpha, xb1*(r_**2 + 2*xb1**2))
         phi_ = phiraw_
+        cos_phi_ = numpy.cos(phi_)
+        sin_phi_ = numpy.sin(phi_)
         d_ = -2*alpha*r_*numpy.sin(phi_)*numpy.cos(phi_) + xb2
         _c0 = alpha*(r_*r_*r_)
-        _c1 = numpy.cos(phi_)
-        _c2 = _c0*numpy.sin(phi_)
-        z1_ = -3/2*_c0*phi_ - 1/3*(_c1*_c1*_c1)*_c2 - 1/6*_c1*_c2 + xb4
-        _c3 = numpy.cos(phi_)
-        _c4 = alpha**2*(r_*r_*r_)
-        _c5 = numpy.sin(phi_)
-        _c6 = alpha*d_*r_**2
-        z2_ = (4/15)*(_c3*_c3*_c3*_c3*_c3)*_c4 - 4/3*(_c3*_c3*_c3)*_c4 + (8/3)*_c3*_c4 + _c3*d_**2*r_ - 8/5*_c4 + (4/3)*(_c5*_c5*_c5)*_c6 - 4*_c5*_c6 + xb5
-        xinf_ = numpy.maximum(numpy.maximum(numpy.maximum(numpy.maximum(abs(x1), abs(x2)), abs(x3)), abs(x4)), abs(x5))
+        _c1 = _c0*sin_phi_
+        z1_ = -3/2*_c0*phi_ - 1/3*_c1*(cos_phi_*cos_phi_*cos_phi_) - 1/6*_c1*cos_phi_ + xb4
+        _c2 = alpha**2*(r_*r_*r_)
+        _c3 = alpha*d_*r_**2
+        z2_ = (4/15)*_c2*(cos_phi_*cos_phi_*cos_phi_*cos_phi_*cos_phi_) - 4/3*_c2*(cos_phi_*cos_phi_*cos_phi_) + (8/3)*_c2*cos_phi_ - 8/5*_c2 + (4/3)*_c3*(sin_phi_*sin_phi_*sin_phi_) - 4*_c3*sin_phi_ + cos_phi_*d_**2*r_ + xb5
+        _c4 = numpy.pi*m5
+        _c5 = _c4 - phi_
+        phib_ = numpy.select([numpy.equal(m2, 3),True], [_c4 + numpy.arctan2(-numpy.sin(_c5), numpy.cos(_c5)),0], default=numpy.nan)
+        cphib_ = numpy.select([numpy.equal(m2, 3),True], [numpy.cos(phib_),0], default=numpy.nan)
+        sphib_ = numpy.select([numpy.equal(m2, 3),True], [numpy.sin(phib_),0], default=numpy.nan)
+        _c6 = (r_*r_*r_)
+        _c7 = _c6*alpha
+        _c8 = _c7*sphib_
+        rstar_ = numpy.select([numpy.equal(m2, 3),True], [numpy.maximum(0, _c6 + (2/3)*(-3/2*_c7*phib_ - 1/3*_c8*(cphib_*cphib_*cphib_) - 1/6*_c8*cphib_ + xb4)/(numpy.pi*alpha*m5))**(1/3),0], default=numpy.nan)
+        xinf_ = numpy.maximum(numpy.maximum(numpy.maximum(numpy.maximum(abs(xp1), abs(xp2)), abs(xp3)), abs(xp4)), abs(xp5))
         done_b_ = numpy.select([numpy.logical_or(numpy.greater_equal(tol, xinf_), numpy.greater(m3, 1/2)),True], [1,0], default=numpy.nan)
-        _c7 = m8 - phi_
-        psiu_ = m8 + numpy.arctan2(-numpy.sin(_c7), numpy.cos(_c7))
-        _c8 = m9**(-1.0)
-        _c9 = numpy.cos(phi_)
-        tauc_ = numpy.select([numpy.equal(m2, 1),numpy.equal(m2, 2),numpy.equal(m2, 3),numpy.equal(m2, 4),numpy.equal(m2, 5),numpy.equal(m2, 6),numpy.equal(m2, 7),True], [m9*xb2,m9*xb1,_c8*(-r_ + (1/3)*2**(1/3)*3**(2/3)*numpy.maximum(0, m5*xb4)**(1/3)/(numpy.pi**(1/3)*alpha**(1/3)))/_c9,(3/16)*_c8*z2_/(alpha**2*r_**2),m9*(m5 - psiu_)/m12,m5 - xb1,(m5 - r_)/abs(_c9),0], default=numpy.nan)
-        over_ = numpy.select([numpy.logical_or(numpy.logical_or(numpy.equal(started_b_, 0), numpy.less_equal(tauc_, 0)), numpy.greater(m7, 1/2)),True], [1,0], default=numpy.nan)
-        cyclen_ = numpy.select([numpy.logical_or(numpy.equal(started_b_, 0), numpy.logical_and(numpy.greater(over_, 1/2), numpy.logical_or(numpy.equal(m2, 1), numpy.equal(m2, 2)))),True], [m4 + 1,m4], default=numpy.nan)
-        kk_ = numpy.select([numpy.less_equal(cyclen_, 1),True], [1,numpy.minimum(4, (3/100)/dt)], default=numpy.nan)
-        rmaxn_ = numpy.select([numpy.not_equal(cyclen_, m4),True], [r_,numpy.maximum(m13, r_)], default=numpy.nan)
+        _c9 = m8 - phi_
+        psiu_ = numpy.select([numpy.equal(m2, 5),True], [m8 + numpy.arctan2(-numpy.sin(_c9), numpy.cos(_c9)),m8], default=numpy.nan)
+        _c10 = m7**(-1.0)
+        tauc_ = numpy.select([numpy.equal(m2, 1),numpy.equal(m2, 2),numpy.equal(m2, 3),numpy.equal(m2, 4),numpy.equal(m2, 5),numpy.equal(m2, 6),numpy.equal(m2, 7),True], [m7*xb2,m7*xb1,_c10*(-r_ + rstar_)/cos_phi_,(3/16)*_c10*z2_/(alpha**2*r_**2),m7*(m5 - psiu_)/m11,m5 - xb1,(m5 - r_)/abs(cos_phi_),0], default=numpy.nan)
+        _c11 = m20 - phi_
+        psierr_ = numpy.select([numpy.logical_or(numpy.logical_or(numpy.equal(m2, 3), numpy.equal(m2, 4)), numpy.equal(m2, 7)),True], [numpy.arctan2(-numpy.sin(_c11), numpy.cos(_c11)),0], default=numpy.nan)
+        _c12 = 16*m10
+        _c13 = 4096*(m10*m10*m10)
+        outc_ = numpy.select([numpy.logical_and(numpy.equal(started_b_, 1), numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.less(_c12, abs(xb1)), numpy.less(_c12, abs(xb2))), numpy.less(_c13, abs(xb4))), numpy.less(_c13, abs(xb5))), numpy.greater(abs(xb3), 256*m10**2))),True], [1,0], default=numpy.nan)
+        _c14 = numpy.equal(m2, 3)
+        _c15 = numpy.equal(m2, 4)
+        _c16 = numpy.equal(m2, 7)
+        _c17 = numpy.greater_equal(m17, 3)
+        _c18 = numpy.greater(abs(psierr_), numpy.maximum(1/20, 12*sighat_/numpy.maximum(r_, tol)))
+        _c19 = numpy.less(abs(m16) - abs(tauc_), (2/5)*m15 - m19 - 6*m55)
+        stop_ = numpy.select([numpy.logical_and(numpy.logical_and(numpy.logical_and(numpy.logical_or(_c17, _c18), numpy.logical_or(_c18, _c19)), numpy.logical_or(numpy.logical_or(numpy.logical_or(_c14, _c15), _c16), _c17)), numpy.logical_or(numpy.logical_or(numpy.logical_or(_c14, _c15), _c16), _c19)),True], [1,0], default=numpy.nan)
+        over_ = numpy.select([numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.greater_equal(m18, 4), numpy.greater(outc_, 1/2)), numpy.greater(stop_, 1/2)), numpy.not_equal(started_b_, 1)), numpy.greater_equal(m19, abs(tauc_))),True], [1,0], default=numpy.nan)
+        cycend_ = numpy.select([numpy.logical_and(numpy.logical_and(numpy.equal(started_b_, 1), numpy.greater(over_, 1/2)), numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.equal(m2, 1), numpy.greater(outc_, 1/2)), numpy.logical_and(numpy.greater_equal(m60, 5), numpy.greater(stop_, 1/2))), numpy.logical_and(numpy.equal(m2, 2), numpy.less_equal(abs(xb2), numpy.maximum(numpy.maximum(6*sighat_, (1/8)*tol), dt*u_min))))),True], [1,0], default=numpy.nan)
+        cyclen_ = numpy.select([numpy.logical_or(numpy.greater(cycend_, 1/2), numpy.not_equal(started_b_, 1)),True], [m4 + 1,m4], default=numpy.nan)
+        kk_ = numpy.select([numpy.less_equal(cyclen_, 1),True], [1,numpy.minimum(4, (1/10)/dt)], default=numpy.nan)
+        rmaxn_ = numpy.select([numpy.not_equal(cyclen_, m4),True], [r_,numpy.maximum(m12, r_)], default=numpy.nan)
         size_ = numpy.maximum(numpy.maximum(numpy.maximum(numpy.maximum(abs(xb1), abs(xb2)), numpy.sqrt(abs(xb3))), abs(xb4)**(1/3)), abs(xb5)**(1/3))
+        floor_ = numpy.maximum(numpy.maximum(6*sighat_, (1/8)*tol), dt*u_min)
         loop_ = numpy.maximum(rmaxn_, abs(z2_)**(1/3))
-        hang_ = dt*kk_
-        ephi_ = 1/1000
-        er_ = numpy.select([numpy.logical_and(numpy.equal(started_b_, 1), numpy.logical_or(numpy.equal(m2, 1), numpy.equal(m2, 2))),True], [1.0e+300,numpy.maximum((1/1000)*loop_, (1/8)*tol)], default=numpy.nan)
-        ez_ = numpy.maximum((1/8)*tol, (loop_*loop_*loop_)*(8*hang_**2*(alpha**2 + alpha) + 1/1000000))
-        need1_ = numpy.select([numpy.logical_and(numpy.equal(cyclen_, m4), numpy.greater(m14, 1/2)),True], [1,0], default=numpy.nan)
-        need2_ = numpy.select([numpy.logical_and(numpy.equal(cyclen_, m4), numpy.greater(m15, 1/2)),True], [1,0], default=numpy.nan)
-        steer1_ = numpy.select([numpy.logical_and(numpy.logical_and(numpy.equal(cyclen_, m4), numpy.equal(started_b_, 1)), numpy.logical_or(numpy.equal(m2, 3), numpy.less(m14, -1/2))),True], [1,0], default=numpy.nan)
-        steer2_ = numpy.select([numpy.logical_and(numpy.logical_and(numpy.equal(cyclen_, m4), numpy.equal(started_b_, 1)), numpy.logical_or(numpy.equal(m2, 4), numpy.logical_and(numpy.less(m15, -1/2), numpy.not_equal(m2, 3)))),True], [1,0], default=numpy.nan)
-        psi_ = numpy.select([numpy.equal(started_b_, 1),True], [numpy.select([numpy.equal(m2, 5),numpy.equal(m2, 6),numpy.logical_or(numpy.logical_or(numpy.equal(m2, 3), numpy.equal(m2, 4)), numpy.equal(m2, 7)),True], [numpy.arctan2(numpy.sin(m5), numpy.cos(m5)),0,numpy.arctan2(numpy.sin(m8), numpy.cos(m8)),phi_], default=numpy.nan),phi_], default=numpy.nan)
+        ephi_ = numpy.minimum((1/8)*numpy.pi, numpy.maximum(1/1000, 6*sighat_/numpy.maximum(floor_, r_)))
+        er_ = numpy.maximum(floor_, (1/1000)*loop_)
+        ez_ = numpy.maximum(floor_, (loop_*loop_*loop_)*(8*dt**2*kk_**2*(alpha**2 + alpha) + 1/1000000))
+        need1_ = numpy.select([numpy.logical_and(numpy.equal(cyclen_, m4), numpy.greater(m13, 1/2)),True], [1,0], default=numpy.nan)
+        need2_ = numpy.select([numpy.logical_and(numpy.equal(cyclen_, m4), numpy.greater(m14, 1/2)),True], [1,0], default=numpy.nan)
+        steer1_ = numpy.select([numpy.logical_and(numpy.logical_and(numpy.equal(cyclen_, m4), numpy.equal(started_b_, 1)), numpy.logical_or(numpy.equal(m2, 3), numpy.less(m13, -1/2))),True], [1,0], default=numpy.nan)
+        steer2_ = numpy.select([numpy.logical_and(numpy.logical_and(numpy.equal(cyclen_, m4), numpy.equal(started_b_, 1)), numpy.logical_or(numpy.equal(m2, 4), numpy.logical_and(numpy.less(m14, -1/2), numpy.not_equal(m2, 3)))),True], [1,0], default=numpy.nan)
+        psi_ = phi_
         snear_ = numpy.select([numpy.not_equal(direction, 0),True], [direction,numpy.select([numpy.greater_equal(psi_, 0),True], [1,-1], default=numpy.nan)], default=numpy.nan)
         scon_ = numpy.select([numpy.not_equal(direction, 0),True], [direction,numpy.select([numpy.greater_equal(z1_, 0),True], [1,-1], default=numpy.nan)], default=numpy.nan)
         rn_ = (1/3)*2**(1/3)*3**(2/3)*abs((3/2)*numpy.pi*alpha*(r_*r_*r_)*snear_ + z1_)**(1/3)/(numpy.pi**(1/3)*alpha**(1/3))
         rc_ = ((r_*r_*r_) + (2/3)*abs(z1_)/(numpy.pi*alpha))**(1/3)
         rg_ = (1/4)*2**(2/3)*3**(1/3)*abs(z2_)**(1/3)/alpha**(2/3)
         rgc_ = ((rg_*rg_*rg_) + (2/3)*abs(z1_)/(numpy.pi*alpha))**(1/3)
-        _c10 = alpha**2
-        costn_ = rn_ + numpy.select([numpy.greater(rn_, 0),True], [(3/16)*abs(-16/5*_c10*(-(r_*r_*r_) + (rn_*rn_*rn_)) + z2_)/(_c10*rn_**2),numpy.inf], default=numpy.nan) + abs(psi_ - numpy.pi*snear_) + abs(r_ - rn_)
-        _c11 = alpha**2
-        costc_ = rc_ + numpy.select([numpy.greater(rc_, 0),True], [(3/16)*abs(-16/5*_c11*(-(r_*r_*r_) + (rc_*rc_*rc_)) + z2_)/(_c11*rc_**2),numpy.inf], default=numpy.nan) + abs(psi_ - numpy.pi*scon_) + abs(r_ - rc_)
-        _c12 = alpha**2
-        costg_ = numpy.select([numpy.greater(rg_, (1000000001/1000000000)*r_),True], [-r_ + 2*rgc_ + numpy.select([numpy.greater(rgc_, 0),True], [(3/16)*abs(-16/5*_c12*(-(rg_*rg_*rg_) + (rgc_*rgc_*rgc_)) + z2_)/(_c12*rgc_**2),numpy.inf], default=numpy.nan) + abs(psi_) + numpy.pi,numpy.inf], default=numpy.nan)
-        choice_ = numpy.select([numpy.logical_and(numpy.logical_and(numpy.equal(cyclen_, m4), numpy.greater(m14, 1/2)), numpy.logical_or(numpy.less(costg_, 1.0e+300), numpy.less(m14, 5/2))),True], [m14 - 1,numpy.select([numpy.less(costg_, numpy.minimum(costc_, costn_)),numpy.greater_equal(costc_, costn_),True], [2,0,1], default=numpy.nan)], default=numpy.nan)
-        _c13 = (1/2)*numpy.pi
-        _c14 = abs(psi_)
-        _c15 = -_c13 + _c14
-        costd_ = r_ + numpy.select([numpy.greater(r_, 0),True], [(3/16)*abs(z2_)/(alpha**2*r_**2),numpy.inf], default=numpy.nan) + numpy.select([numpy.not_equal(d2_point, 0),numpy.less(_c13, _c14),True], [abs(_c13*d2_point - psi_),_c15,-_c15], default=numpy.nan)
+        _c20 = alpha**2
+        costn_ = rn_ + numpy.select([numpy.greater(rn_, 0),True], [(3/16)*abs(-16/5*_c20*(-(r_*r_*r_) + (rn_*rn_*rn_)) + z2_)/(_c20*rn_**2),numpy.inf], default=numpy.nan) + abs(psi_ - numpy.pi*snear_) + abs(r_ - rn_)
+        _c21 = alpha**2
+        costc_ = rc_ + numpy.select([numpy.greater(rc_, 0),True], [(3/16)*abs(-16/5*_c21*(-(r_*r_*r_) + (rc_*rc_*rc_)) + z2_)/(_c21*rc_**2),numpy.inf], default=numpy.nan) + abs(psi_ - numpy.pi*scon_) + abs(r_ - rc_)
+        _c22 = alpha**2
+        costg_ = numpy.select([numpy.greater(rg_, (1000000001/1000000000)*r_),True], [-r_ + 2*rgc_ + numpy.select([numpy.greater(rgc_, 0),True], [(3/16)*abs(-16/5*_c22*(-(rg_*rg_*rg_) + (rgc_*rgc_*rgc_)) + z2_)/(_c22*rgc_**2),numpy.inf], default=numpy.nan) + abs(psi_) + numpy.pi,numpy.inf], default=numpy.nan)
+        choice_ = numpy.select([numpy.logical_and(numpy.logical_and(numpy.equal(cyclen_, m4), numpy.greater(m13, 1/2)), numpy.logical_or(numpy.less(costg_, 1.0e+300), numpy.less(m13, 5/2))),True], [m13 - 1,numpy.select([numpy.less(costg_, numpy.minimum(costc_, costn_)),numpy.greater_equal(costc_, costn_),True], [2,0,1], default=numpy.nan)], default=numpy.nan)
+        _c23 = (1/2)*numpy.pi
+        _c24 = abs(psi_)
+        _c25 = -_c23 + _c24
+        costd_ = r_ + numpy.select([numpy.greater(r_, 0),True], [(3/16)*abs(z2_)/(alpha**2*r_**2),numpy.inf], default=numpy.nan) + numpy.select([numpy.not_equal(d2_point, 0),numpy.less(_c23, _c24),True], [abs(_c23*d2_point - psi_),_c25,-_c25], default=numpy.nan)
         costgd_ = numpy.select([numpy.greater(rg_, (1000000001/1000000000)*r_),True], [-r_ + 2*rg_ + numpy.select([numpy.greater(rg_, 0),True], [(3/16)*abs(z2_)/(alpha**2*rg_**2),numpy.inf], default=numpy.nan) + abs(psi_) + (1/2)*numpy.pi,numpy.inf], default=numpy.nan)
-        grow2_ = numpy.select([numpy.logical_and(numpy.logical_and(numpy.equal(cyclen_, m4), numpy.greater(m15, 1/2)), numpy.logical_or(numpy.less(costgd_, 1.0e+300), numpy.less(m15, 3/2))),True], [m15 - 1,numpy.select([numpy.greater(costd_, costgd_),True], [1,0], default=numpy.nan)], default=numpy.nan)
-        _c16 = numpy.cos(phi_)
-        _c17 = 2.2204460492503131e-16*abs(x1) + 2.2204460492503131e-16*abs(x2)
-        _c18 = numpy.sin(phi_)
-        _c19 = alpha*r_
-        phinum_ = _c16**2*_c17*r_ + _c17*abs(_c16*d_ + (10/3)*(_c18*_c18*_c18)*_c19 - 6*_c18*_c19) + 2.2204460492503131e-16*(abs(xb3) + abs(xb1*xb2))*abs(_c16)
-        _c20 = numpy.cos(phi_)**2
-        phiden_ = 4*alpha*r_**2*(_c20 + (2/3)*(_c20 - 1)**2)
+        grow2_ = numpy.select([numpy.logical_and(numpy.logical_and(numpy.equal(cyclen_, m4), numpy.greater(m14, 1/2)), numpy.logical_or(numpy.less(costgd_, 1.0e+300), numpy.less(m14, 3/2))),True], [m14 - 1,numpy.select([numpy.greater(costd_, costgd_),True], [1,0], default=numpy.nan)], default=numpy.nan)
+        _c26 = 2.2204460492503131e-16*abs(xp1) + 2.2204460492503131e-16*abs(xp2)
+        _c27 = alpha*r_
+        phinum_ = _c26*cos_phi_**2*r_ + _c26*abs((10/3)*_c27*(sin_phi_*sin_phi_*sin_phi_) - 6*_c27*sin_phi_ + cos_phi_*d_) + 2.2204460492503131e-16*(abs(xb3) + abs(xb1*xb2))*abs(cos_phi_)
+        _c28 = cos_phi_**2
+        phiden_ = 4*alpha*r_**2*(_c28 + (2/3)*(_c28 - 1)**2)
         epsphi_ = numpy.select([numpy.less_equal(phinum_, ephi_*phiden_),numpy.greater_equal(phinum_, 9.9999999999999995e-7*phiden_),True], [ephi_,9.9999999999999995e-7,phinum_/phiden_], default=numpy.nan)
         branch_ = numpy.select([numpy.greater_equal(xb4, 0),True], [1,-1], default=numpy.nan)
         phifar_ = numpy.pi*branch_
-        _c21 = alpha*(r_*r_*r_)
-        _c22 = numpy.cos(phifar_)
-        _c23 = _c21*numpy.sin(phifar_)
-        z1far_ = -3/2*_c21*phifar_ - 1/3*(_c22*_c22*_c22)*_c23 - 1/6*_c22*_c23 + xb4
+        _c29 = alpha*(r_*r_*r_)
+        _c30 = numpy.cos(phifar_)
+        _c31 = _c29*numpy.sin(phifar_)
+        z1far_ = -3/2*_c29*phifar_ - 1/3*(_c30*_c30*_c30)*_c31 - 1/6*_c30*_c31 + xb4
         z1eff_ = numpy.select([numpy.greater_equal(abs(psi_), numpy.pi - epsphi_),True], [z1far_,z1_], default=numpy.nan)
-        _c24 = numpy.sin(phifar_)
-        g1far_ = -1/2*alpha*r_**2*(2*(_c24*_c24*_c24*_c24*_c24) - 5*(_c24*_c24*_c24) + 3*_c24 + 9*phifar_*numpy.cos(phifar_))
-        _c25 = numpy.sin(phi_)
-        g2_ = -8/15*alpha**2*r_**2*(4*(_c25*_c25*_c25*_c25*_c25*_c25) - 12*(_c25*_c25*_c25*_c25) + 27*_c25**2 + 9*numpy.cos(phi_) - 9)
-        _c26 = numpy.less(need1_, 1/2)
-        _c27 = numpy.less(need2_, 1/2)
-        _c28 = numpy.greater_equal(er_, abs(xb1))
-        _c29 = abs(z1eff_)
-        _c30 = numpy.logical_or(numpy.greater_equal(ez_, _c29), numpy.greater(steer1_, 1/2))
-        _c31 = abs(z2_)
-        _c32 = numpy.logical_or(numpy.greater_equal(ez_, _c31), numpy.greater(steer2_, 1/2))
-        _c33 = numpy.less_equal(abs(xb3), numpy.sqrt(er_)*numpy.sqrt(ez_))
-        _c34 = abs(psi_)
-        _c35 = numpy.greater_equal(epsphi_, _c34)
-        _c36 = numpy.logical_or(numpy.greater(need1_, 1/2), numpy.logical_and(numpy.less(ez_, _c29), numpy.less(steer1_, 1/2)))
-        _c37 = numpy.logical_or(numpy.greater(need2_, 1/2), numpy.logical_and(numpy.less(ez_, _c31), numpy.less(steer2_, 1/2)))
-        _c38 = (1/2)*numpy.pi
-        mode_ = numpy.select([numpy.logical_and(numpy.logical_and(numpy.logical_and(numpy.logical_and(numpy.logical_and(_c26, _c27), _c28), _c30), _c32), _c33),numpy.logical_and(_c28, _c33),numpy.logical_and(numpy.logical_and(numpy.logical_and(numpy.logical_and(_c26, _c27), _c30), _c32), _c35),numpy.logical_and(_c35, numpy.logical_or(numpy.logical_and(_c36, numpy.equal(choice_, 2)), numpy.logical_and(numpy.logical_and(numpy.logical_and(_c26, _c30), _c37), numpy.equal(grow2_, 1)))),numpy.logical_and(numpy.logical_and(_c36, numpy.not_equal(choice_, 2)), numpy.greater_equal(_c34, numpy.pi - epsphi_)),numpy.logical_and(numpy.logical_and(numpy.logical_and(_c26, _c30), _c37), numpy.logical_or(numpy.logical_and(numpy.equal(d2_point, 0), numpy.greater_equal(epsphi_, abs(_c34 - _c38))), numpy.logical_and(numpy.not_equal(d2_point, 0), numpy.greater_equal(epsphi_, abs(_c38*d2_point - psi_))))),True], [numpy.select([numpy.greater_equal(er_, abs(xb2)),True], [0,1], default=numpy.nan),6,2,7,3,4,5], default=numpy.nan)
-        _c39 = numpy.select([numpy.greater_equal(numpy.cos(phi_), 0),True], [1,-1], default=numpy.nan)
-        mu1_ = numpy.select([numpy.equal(mode_, 2),numpy.equal(mode_, 3),numpy.equal(mode_, 4),numpy.equal(mode_, 7),True], [-_c39,-numpy.select([numpy.greater_equal(g1far_*z1far_, 0),True], [1,-1], default=numpy.nan),-numpy.select([numpy.greater_equal(g2_*z2_, 0),True], [1,-1], default=numpy.nan),_c39,0], default=numpy.nan)
-        _c40 = abs(psi_)
-        _c41 = numpy.select([numpy.greater_equal(psi_, 0),True], [1,-1], default=numpy.nan)
-        _c42 = -_c41
-        _c43 = (1/2)*numpy.pi
-        mu2_ = numpy.select([numpy.equal(mode_, 5),True], [numpy.select([numpy.greater_equal(_c40, numpy.pi - epsphi_),numpy.logical_or(numpy.greater(need1_, 1/2), numpy.logical_and(numpy.less(steer1_, 1/2), numpy.less(ez_, abs(z1eff_)))),numpy.logical_or(numpy.greater(need2_, 1/2), numpy.logical_and(numpy.less(steer2_, 1/2), numpy.less(ez_, abs(z2_)))),True], [-branch_,numpy.select([numpy.equal(choice_, 2),numpy.equal(choice_, 0),True], [_c42,snear_,scon_], default=numpy.nan),numpy.select([numpy.equal(grow2_, 1),numpy.not_equal(d2_point, 0),numpy.greater(_c40, _c43),True], [_c42,numpy.select([numpy.greater_equal(_c43*d2_point - psi_, 0),True], [1,-1], default=numpy.nan),_c42,_c41], default=numpy.nan),_c42], default=numpy.nan),0], default=numpy.nan)
-        ub1_ = numpy.select([numpy.equal(mode_, 1),numpy.equal(mode_, 6),numpy.equal(mode_, 0),True], [0,1,0,mu1_*numpy.cos(phi_)**2 - mu2_*r_*numpy.sin(phi_)], default=numpy.nan)
-        _c44 = mu2_*r_
-        _c45 = numpy.sin(phi_)
-        ub2_ = numpy.select([numpy.equal(mode_, 1),numpy.logical_or(numpy.equal(mode_, 0), numpy.equal(mode_, 6)),True], [-numpy.select([numpy.greater_equal(xb2, 0),True], [1,-1], default=numpy.nan),0,-2/3*alpha*(6*_c44*_c45**2 - 3*_c44 + 4*(_c45*_c45*_c45)*mu1_ - 6*_c45*mu1_)], default=numpy.nan)
-        _c46 = (1/8)*tol
-        _c47 = numpy.greater(abs(xb2), _c46)
-        _c48 = numpy.equal(mode_, 0)
-        nmode_ = numpy.select([numpy.logical_and(numpy.logical_and(_c47, numpy.equal(m2, 2)), numpy.equal(started_b_, 1)),numpy.logical_and(_c48, numpy.less(_c46, abs(xb1))),numpy.logical_and(_c47, _c48),_c48,True], [1,2,1,6,mode_], default=numpy.nan)
+        _c32 = numpy.sin(phifar_)
+        g1far_ = -1/2*alpha*r_**2*(2*(_c32*_c32*_c32*_c32*_c32) - 5*(_c32*_c32*_c32) + 3*_c32 + 9*phifar_*numpy.cos(phifar_))
+        g2_ = -8/15*alpha**2*r_**2*(9*cos_phi_ + 4*(sin_phi_*sin_phi_*sin_phi_*sin_phi_*sin_phi_*sin_phi_) - 12*(sin_phi_*sin_phi_*sin_phi_*sin_phi_) + 27*sin_phi_**2 - 9)
+        _c33 = numpy.less(need1_, 1/2)
+        _c34 = numpy.less(need2_, 1/2)
+        _c35 = numpy.greater_equal(er_, abs(xb1))
+        _c36 = abs(z1eff_)
+        _c37 = numpy.logical_or(numpy.greater_equal(ez_, _c36), numpy.greater(steer1_, 1/2))
+        _c38 = abs(z2_)
+        _c39 = numpy.logical_or(numpy.greater_equal(ez_, _c38), numpy.greater(steer2_, 1/2))
+        _c40 = numpy.less_equal(abs(xb3), numpy.sqrt(er_)*numpy.sqrt(ez_))
+        _c41 = abs(psi_)
+        _c42 = numpy.greater_equal(epsphi_, _c41)
+        _c43 = numpy.logical_or(numpy.greater(need1_, 1/2), numpy.logical_and(numpy.less(ez_, _c36), numpy.less(steer1_, 1/2)))
+        _c44 = numpy.logical_or(numpy.greater(need2_, 1/2), numpy.logical_and(numpy.less(ez_, _c38), numpy.less(steer2_, 1/2)))
+        _c45 = (1/2)*numpy.pi
+        mode_ = numpy.select([numpy.logical_and(numpy.logical_and(numpy.logical_and(numpy.logical_and(numpy.logical_and(_c33, _c34), _c35), _c37), _c39), _c40),numpy.logical_and(_c35, _c40),numpy.logical_and(numpy.logical_and(numpy.logical_and(numpy.logical_and(_c33, _c34), _c37), _c39), _c42),numpy.logical_and(_c42, numpy.logical_or(numpy.logical_and(_c43, numpy.equal(choice_, 2)), numpy.logical_and(numpy.logical_and(numpy.logical_and(_c33, _c37), _c44), numpy.equal(grow2_, 1)))),numpy.logical_and(numpy.logical_and(_c43, numpy.not_equal(choice_, 2)), numpy.greater_equal(_c41, numpy.pi - epsphi_)),numpy.logical_and(numpy.logical_and(numpy.logical_and(_c33, _c37), _c44), numpy.logical_or(numpy.logical_and(numpy.equal(d2_point, 0), numpy.greater_equal(epsphi_, abs(_c41 - _c45))), numpy.logical_and(numpy.not_equal(d2_point, 0), numpy.greater_equal(epsphi_, abs(_c45*d2_point - psi_))))),True], [numpy.select([numpy.greater_equal(er_, abs(xb2)),True], [0,1], default=numpy.nan),6,2,7,3,4,5], default=numpy.nan)
+        _c46 = numpy.select([numpy.greater_equal(cos_phi_, 0),True], [1,-1], default=numpy.nan)
+        mu1_ = numpy.select([numpy.equal(mode_, 2),numpy.equal(mode_, 3),numpy.equal(mode_, 4),numpy.equal(mode_, 7),True], [-_c46,-numpy.select([numpy.greater_equal(g1far_*z1far_, 0),True], [1,-1], default=numpy.nan),-numpy.select([numpy.greater_equal(g2_*z2_, 0),True], [1,-1], default=numpy.nan),_c46,0], default=numpy.nan)
+        _c47 = abs(psi_)
+        _c48 = numpy.select([numpy.greater_equal(psi_, 0),True], [1,-1], default=numpy.nan)
+        _c49 = -_c48
+        _c50 = (1/2)*numpy.pi
+        mu2_ = numpy.select([numpy.equal(mode_, 5),True], [numpy.select([numpy.greater_equal(_c47, numpy.pi - epsphi_),numpy.logical_or(numpy.greater(need1_, 1/2), numpy.logical_and(numpy.less(steer1_, 1/2), numpy.less(ez_, abs(z1eff_)))),numpy.logical_or(numpy.greater(need2_, 1/2), numpy.logical_and(numpy.less(steer2_, 1/2), numpy.less(ez_, abs(z2_)))),True], [-branch_,numpy.select([numpy.equal(choice_, 2),numpy.equal(choice_, 0),True], [_c49,snear_,scon_], default=numpy.nan),numpy.select([numpy.equal(grow2_, 1),numpy.not_equal(d2_point, 0),numpy.greater(_c47, _c50),True], [_c49,numpy.select([numpy.greater_equal(_c50*d2_point - psi_, 0),True], [1,-1], default=numpy.nan),_c49,_c48], default=numpy.nan),_c49], default=numpy.nan),0], default=numpy.nan)
+        ub1_ = numpy.select([numpy.equal(mode_, 1),numpy.equal(mode_, 6),numpy.equal(mode_, 0),True], [0,1,0,cos_phi_**2*mu1_ - mu2_*r_*sin_phi_], default=numpy.nan)
+        _c51 = mu2_*r_
+        ub2_ = numpy.select([numpy.equal(mode_, 1),numpy.logical_or(numpy.equal(mode_, 0), numpy.equal(mode_, 6)),True], [-numpy.select([numpy.greater_equal(xb2, 0),True], [1,-1], default=numpy.nan),0,-2/3*alpha*(6*_c51*sin_phi_**2 - 3*_c51 + 4*mu1_*(sin_phi_*sin_phi_*sin_phi_) - 6*mu1_*sin_phi_)], default=numpy.nan)
+        _c52 = numpy.equal(started_b_, 1)
+        _c53 = numpy.greater(cycend_, 1/2)
+        _c54 = numpy.greater(m52, 1/2)
+        nstall_ = numpy.select([numpy.logical_and(numpy.logical_and(numpy.logical_and(_c52, _c53), _c54), numpy.greater(size_, (9/10)*m10)),numpy.logical_and(numpy.logical_and(_c52, _c53), _c54),True], [m22 + 1,0,m22], default=numpy.nan)
+        npend_ = numpy.select([numpy.greater(m53, 1/2),numpy.greater_equal(nstall_, 3),numpy.logical_or(numpy.greater_equal(m23, 1500), numpy.greater(cyclen_, 60)),True], [m53,2,4,0], default=numpy.nan)
+        _c55 = numpy.less(m54, 4)
+        nfin_ = numpy.select([numpy.logical_and(_c55, numpy.less(floor_, abs(xb1))),numpy.logical_and(_c55, numpy.less(floor_, abs(xb2))),True], [2,1,0], default=numpy.nan)
+        _c56 = abs(xb1)
+        _c57 = 16*m21
+        _c58 = abs(xb2)
+        _c59 = 4096*(m21*m21*m21)
+        nstatus_ = numpy.select([numpy.logical_and(numpy.equal(started_b_, 1), numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.greater(_c56, _c57), numpy.less(_c57, _c58)), numpy.less(_c59, abs(xb4))), numpy.less(_c59, abs(xb5))), numpy.greater(abs(xb3), 256*m21**2))),numpy.logical_and(numpy.equal(nfin_, 0), numpy.greater(npend_, 1/2)),numpy.logical_and(numpy.logical_and(numpy.logical_and(numpy.logical_and(numpy.equal(mode_, 0), numpy.less_equal(_c56, floor_)), numpy.less_equal(_c58, floor_)), numpy.not_equal(cyclen_, m4)), numpy.greater(floor_, (1/8)*tol)),True], [3,npend_,5,0], default=numpy.nan)
+        _c60 = numpy.less(floor_, abs(xb2))
+        _c61 = numpy.equal(mode_, 0)
+        nmode_ = numpy.select([numpy.greater(npend_, 1/2),numpy.logical_and(numpy.logical_and(_c60, numpy.equal(m2, 2)), numpy.equal(started_b_, 1)),numpy.logical_and(_c61, numpy.less(floor_, abs(xb1))),numpy.logical_and(_c60, _c61),_c61,True], [nfin_,1,2,1,6,mode_], default=numpy.nan)
         psi0_ = numpy.select([numpy.greater_equal(abs(psi_), numpy.pi - epsphi_),True], [numpy.pi*branch_,psi_], default=numpy.nan)
         nsign_ = numpy.select([numpy.equal(nmode_, 1),numpy.equal(nmode_, 2),numpy.logical_or(numpy.equal(nmode_, 3), numpy.equal(nmode_, 4)),numpy.equal(nmode_, 5),numpy.equal(nmode_, 7),True], [numpy.select([numpy.greater_equal(xb2, 0),True], [1,-1], default=numpy.nan),numpy.select([numpy.greater_equal(xb1, 0),True], [1,-1], default=numpy.nan),mu1_,mu2_,mu1_,1], default=numpy.nan)
-        _c49 = numpy.pi**(-1.0)
-        _c50 = 2*_c49*((1/500)*nsign_ + psi0_)
-        _c51 = (1/2)*numpy.pi
-        _c52 = numpy.select([numpy.equal(mode_, 6),True], [((2/3)*_c49*abs(xb4)/alpha + (3/16)*abs(xb5)/alpha**2)**(1/3),rg_], default=numpy.nan)
-        ntarget_ = numpy.select([numpy.equal(nmode_, 3),numpy.equal(nmode_, 5),numpy.logical_or(numpy.equal(nmode_, 6), numpy.equal(nmode_, 7)),True], [branch_,numpy.select([numpy.greater(nsign_, 0),True], [_c51*(numpy.floor(_c50) + 1),_c51*(numpy.ceil(_c50) - 1)], default=numpy.nan),_c52,0], default=numpy.nan)
-        _c53 = nsign_**(-1.0)
-        _c54 = numpy.cos(phi_)
-        tau0_ = numpy.select([numpy.equal(nmode_, 1),numpy.equal(nmode_, 2),numpy.equal(nmode_, 3),numpy.equal(nmode_, 4),numpy.equal(nmode_, 5),numpy.equal(nmode_, 6),numpy.equal(nmode_, 7),True], [abs(xb2),abs(xb1),_c53*(-r_ + (1/3)*2**(1/3)*3**(2/3)*numpy.maximum(0, ntarget_*xb4)**(1/3)/(numpy.pi**(1/3)*alpha**(1/3)))/_c54,(3/16)*_c53*z2_/(alpha**2*r_**2),nsign_*(ntarget_ - psi0_)/kk_,ntarget_ - xb1,(ntarget_ - r_)/abs(_c54),0], default=numpy.nan)
+        _c62 = numpy.pi**(-1.0)
+        _c63 = 2*_c62*(2*ephi_*nsign_ + psi0_)
+        _c64 = (1/2)*numpy.pi
+        ntarget_ = numpy.select([numpy.equal(nmode_, 3),numpy.equal(nmode_, 5),numpy.logical_or(numpy.equal(nmode_, 6), numpy.equal(nmode_, 7)),True], [branch_,numpy.select([numpy.greater(nsign_, 0),True], [_c64*(numpy.floor(_c63) + 1),_c64*(numpy.ceil(_c63) - 1)], default=numpy.nan),numpy.select([numpy.equal(mode_, 6),True], [((2/3)*_c62*abs(xb4)/alpha + (3/16)*abs(xb5)/alpha**2)**(1/3),rg_], default=numpy.nan),0], default=numpy.nan)
+        _c65 = nsign_**(-1.0)
+        _c66 = (r_*r_*r_)
+        _c67 = numpy.pi*ntarget_
+        _c68 = _c67 - phi_
+        _c69 = _c67 + numpy.arctan2(-numpy.sin(_c68), numpy.cos(_c68))
+        _c70 = _c66*alpha
+        _c71 = numpy.cos(_c69)
+        _c72 = _c70*numpy.sin(_c69)
+        tau0_ = numpy.select([numpy.equal(nmode_, 1),numpy.equal(nmode_, 2),numpy.equal(nmode_, 3),numpy.equal(nmode_, 4),numpy.equal(nmode_, 5),numpy.equal(nmode_, 6),numpy.equal(nmode_, 7),True], [abs(xb2),abs(xb1),_c65*(-r_ + numpy.maximum(0, _c66 + (2/3)*(-3/2*_c69*_c70 - 1/3*(_c71*_c71*_c71)*_c72 - 1/6*_c71*_c72 + xb4)/(numpy.pi*alpha*ntarget_))**(1/3))/cos_phi_,(3/16)*_c65*z2_/(alpha**2*r_**2),nsign_*(ntarget_ - psi0_)/kk_,ntarget_ - xb1,(ntarget_ - r_)/abs(cos_phi_),0], default=numpy.nan)
+        _c73 = r_**2
+        nnoise_ = sighat_*numpy.select([numpy.equal(nmode_, 3),numpy.equal(nmode_, 4),numpy.equal(nmode_, 5),True], [2,(3*_c73 + 1)/numpy.maximum(floor_, (16/3)*_c73*alpha**2),1/(kk_*numpy.maximum(floor_, r_)),1], default=numpy.nan)
+        _c74 = abs(tau0_)
+        _c75 = ez_/numpy.maximum(_c74, floor_)
+        _c76 = (r_*r_*r_)
+        _c77 = numpy.pi*ntarget_
+        _c78 = _c77 - phi_
+        _c79 = _c77 + numpy.arctan2(-numpy.sin(_c78), numpy.cos(_c78))
+        _c80 = _c76*alpha
+        _c81 = numpy.cos(_c79)
+        _c82 = _c80*numpy.sin(_c79)
+        narrive_ = numpy.maximum(2*nnoise_, numpy.select([numpy.logical_or(numpy.equal(nmode_, 1), numpy.equal(nmode_, 2)),numpy.equal(nmode_, 3),numpy.equal(nmode_, 4),numpy.equal(nmode_, 5),True], [floor_,ez_/(_c75 + 9*numpy.pi*alpha*numpy.maximum(r_, numpy.maximum(0, _c76 + (2/3)*(-3/2*_c79*_c80 - 1/3*(_c81*_c81*_c81)*_c82 - 1/6*_c81*_c82 + xb4)/(numpy.pi*alpha*ntarget_))**(1/3))**2),ez_/(_c75 + (32/3)*alpha**2*r_**2),numpy.maximum(1/8000, (1/8)*ephi_)/kk_,(1/1000)*_c74 + floor_], default=numpy.nan))
+        _c83 = (1/1000000)*dt**2
+        det1_ = -sa1n_**2 + (_c83 + s111n_)*(_c83 + saa1n_)
+        _c84 = (1/1000000)*dt**2
+        graw1_ = (-sa1n_*sx1n_ + (_c84 + s111n_)*(_c84 + sxa1n_))/det1_
+        _c85 = (1/1000000)*dt**2
+        braw1_ = (-sa1n_*(_c85 + sxa1n_) + sx1n_*(_c85 + saa1n_))/det1_
+        s21_ = numpy.maximum((1/1000000000000)*sxx1n_, -braw1_*sx1n_ - graw1_*sxa1n_ + sxx1n_)/numpy.maximum(1, m45 - 2)
+        se1_ = numpy.sqrt(s21_*((1/1000000)*dt**2 + saa1n_)/det1_)
+        seg1_ = numpy.sqrt(s21_*((1/1000000)*dt**2 + s111n_)/det1_)
+        g1h_ = numpy.select([numpy.logical_and(numpy.greater_equal(m45, 6), numpy.less(seg1_, (1/4)*abs(graw1_ - 1))),True], [numpy.maximum(1/2, numpy.minimum(2, graw1_)),1], default=numpy.nan)
+        b1h_ = numpy.select([numpy.logical_and(numpy.greater_equal(m45, 6), numpy.greater(abs(braw1_), numpy.maximum(4*se1_, (1/2)*u_min))),True], [numpy.maximum(-1/10, numpy.minimum(1/10, braw1_)),0], default=numpy.nan)
+        _c86 = (1/1000000)*dt**2
+        det2_ = -sa2n_**2 + (_c86 + s112n_)*(_c86 + saa2n_)
+        _c87 = (1/1000000)*dt**2
+        graw2_ = (-sa2n_*sx2n_ + (_c87 + s112n_)*(_c87 + sxa2n_))/det2_
+        _c88 = (1/1000000)*dt**2
+        braw2_ = (-sa2n_*(_c88 + sxa2n_) + sx2n_*(_c88 + saa2n_))/det2_
+        s22_ = numpy.maximum((1/1000000000000)*sxx2n_, -braw2_*sx2n_ - graw2_*sxa2n_ + sxx2n_)/numpy.maximum(1, m45 - 2)
+        se2_ = numpy.sqrt(s22_*((1/1000000)*dt**2 + saa2n_)/det2_)
+        seg2_ = numpy.sqrt(s22_*((1/1000000)*dt**2 + s112n_)/det2_)
+        g2h_ = numpy.select([numpy.logical_and(numpy.greater_equal(m45, 6), numpy.less(seg2_, (1/4)*abs(graw2_ - 1))),True], [numpy.maximum(1/2, numpy.minimum(2, graw2_)),1], default=numpy.nan)
+        b2h_ = numpy.select([numpy.logical_and(numpy.greater_equal(m45, 6), numpy.greater(abs(braw2_), numpy.maximum(4*se2_, (1/2)*u_min))),True], [numpy.maximum(-1/10, numpy.minimum(1/10, braw2_)),0], default=numpy.nan)
+        ga1_ = numpy.select([numpy.greater(over_, 1/2),True], [g1h_,m48 + 1], default=numpy.nan)
+        ga2_ = numpy.select([numpy.greater(over_, 1/2),True], [g2h_,m50 + 1], default=numpy.nan)
+        ba1_ = numpy.select([numpy.greater(over_, 1/2),True], [b1h_,m49], default=numpy.nan)
+        ba2_ = numpy.select([numpy.greater(over_, 1/2),True], [b2h_,m51], default=numpy.nan)
         modea_ = numpy.select([numpy.greater(over_, 1/2),True], [nmode_,m2], default=numpy.nan)
-        signa_ = numpy.select([numpy.greater(over_, 1/2),True], [nsign_,m9], default=numpy.nan)
+        signa_ = numpy.select([numpy.greater(over_, 1/2),True], [nsign_,m7], default=numpy.nan)
         targeta_ = numpy.select([numpy.greater(over_, 1/2),True], [ntarget_,m5], default=numpy.nan)
         taua_ = numpy.select([numpy.greater(over_, 1/2),True], [tau0_,tauc_], default=numpy.nan)
-        ka_ = numpy.select([numpy.greater(over_, 1/2),True], [kk_,m12], default=numpy.nan)
-        speeda_ = numpy.select([numpy.greater(over_, 1/2),True], [numpy.minimum(1, (1/2)*numpy.maximum(0, tau0_)/dt),m6], default=numpy.nan)
-        psist_ = numpy.select([numpy.greater(over_, 1/2),numpy.equal(m2, 5),True], [psi0_,psiu_,m8], default=numpy.nan)
-        ub1u_ = numpy.select([numpy.equal(modea_, 1),numpy.equal(modea_, 2),numpy.equal(modea_, 5),numpy.equal(modea_, 6),True], [0,-signa_,-ka_*r_*signa_*numpy.sin(phi_),1,signa_*numpy.cos(phi_)**2], default=numpy.nan)
-        _c55 = ka_*r_
-        _c56 = numpy.sin(phi_)
-        _c57 = 6*signa_
-        _c58 = (2/3)*alpha
-        ub2u_ = numpy.select([numpy.equal(modea_, 1),numpy.equal(modea_, 2),numpy.equal(modea_, 5),numpy.equal(modea_, 6),True], [-signa_,0,-_c58*(_c55*_c56**2*_c57 - 3*_c55*signa_),0,-_c58*(4*(_c56*_c56*_c56)*signa_ - _c56*_c57)], default=numpy.nan)
-        _c59 = numpy.sin(th_)
-        _c60 = numpy.cos(th_)
-        umag_ = numpy.maximum(abs(_c59*ub1u_ + _c60*ub2u_), abs(_c59*ub2u_ - _c60*ub1u_))
+        ka_ = numpy.select([numpy.greater(over_, 1/2),True], [kk_,m11], default=numpy.nan)
+        arrivea_ = numpy.select([numpy.greater(over_, 1/2),True], [narrive_,m19], default=numpy.nan)
+        speeda_ = numpy.select([numpy.greater(over_, 1/2),True], [numpy.minimum(1, (1/2)*abs(tau0_)/dt),m6], default=numpy.nan)
+        pseta_ = numpy.select([numpy.greater(over_, 1/2),True], [(1/2)*numpy.pi*numpy.floor(2*psi0_/numpy.pi + 1/2),m20], default=numpy.nan)
+        statuso_ = numpy.select([numpy.greater(m3, 1/2),numpy.greater(done_b_, 1/2),numpy.greater(over_, 1/2),True], [m3,1,nstatus_,0], default=numpy.nan)
+        term_ = numpy.select([numpy.greater(statuso_, 1/2),True], [1,0], default=numpy.nan)
+        ub1u_ = numpy.select([numpy.equal(modea_, 1),numpy.equal(modea_, 2),numpy.equal(modea_, 5),numpy.equal(modea_, 6),True], [0,-signa_,-ka_*r_*signa_*sin_phi_,1,cos_phi_**2*signa_], default=numpy.nan)
+        _c89 = ka_*r_
+        _c90 = 6*signa_
+        _c91 = (2/3)*alpha
+        ub2u_ = numpy.select([numpy.equal(modea_, 1),numpy.equal(modea_, 2),numpy.equal(modea_, 5),numpy.equal(modea_, 6),True], [-signa_,0,-_c91*(_c89*_c90*sin_phi_**2 - 3*_c89*signa_),0,-_c91*(-_c90*sin_phi_ + 4*signa_*(sin_phi_*sin_phi_*sin_phi_))], default=numpy.nan)
+        umag_ = numpy.maximum(abs(cos_th_*ub2u_ + sin_th_*ub1u_)/ga2_, abs(cos_th_*ub1u_ - sin_th_*ub2u_)/ga1_)
         sig0_ = numpy.select([numpy.logical_and(numpy.greater(u_max, 0), numpy.greater(umag_, 0)),True], [numpy.minimum(speeda_, u_max/umag_),speeda_], default=numpy.nan)
-        fin_ = numpy.select([numpy.less_equal(taua_, (1000000001/1000000000)*dt*sig0_),True], [1,0], default=numpy.nan)
-        sig_ = numpy.select([numpy.equal(fin_, 1),True], [numpy.maximum(0, taua_)/dt,sig0_], default=numpy.nan)
+        sraw_ = taua_/dt
+        land_ = numpy.select([numpy.less_equal(abs(sraw_), (1000000001/1000000000)*sig0_),True], [1,0], default=numpy.nan)
+        sig1_ = numpy.maximum(-sig0_, numpy.minimum(sig0_, sraw_))
+        smin_ = numpy.select([numpy.logical_and(numpy.greater(u_min, 0), numpy.greater(umag_, 0)),True], [numpy.minimum(sig0_, u_min/umag_),0], default=numpy.nan)
+        sig_ = numpy.select([numpy.greater(smin_, abs(sig1_)),True], [smin_*numpy.select([numpy.greater_equal(sig1_, 0),True], [1,-1], default=numpy.nan),sig1_], default=numpy.nan)
         dpsi_ = numpy.select([numpy.equal(modea_, 5),True], [dt*ka_*sig_*signa_,0], default=numpy.nan)
-        phim_ = (1/2)*dpsi_ + phi_
-        ubf1_ = numpy.select([numpy.equal(modea_, 5),True], [-ka_*r_*sig_*signa_*numpy.sin(phim_),sig_*ub1u_], default=numpy.nan)
-        _c61 = ka_*r_*sig_*signa_
-        ubf2_ = numpy.select([numpy.equal(modea_, 5),True], [-2/3*alpha*(6*_c61*numpy.sin(phim_)**2 - 3*_c61),sig_*ub2u_], default=numpy.nan)
-        u1r_ = ubf1_*numpy.cos(th_) - ubf2_*numpy.sin(th_)
-        u2r_ = ubf1_*numpy.sin(th_) + ubf2_*numpy.cos(th_)
-        _c62 = numpy.maximum(abs(u1r_), abs(u2r_))
-        clamp_ = numpy.select([numpy.logical_and(numpy.greater(_c62, u_max), numpy.greater(u_max, 0)),True], [numpy.minimum(1, u_max/_c62),1], default=numpy.nan)
-        fin2_ = numpy.select([numpy.less(clamp_, 1),True], [0,fin_], default=numpy.nan)
-        u1o_ = numpy.select([numpy.equal(done_b_, 1),True], [0,clamp_*u1r_], default=numpy.nan)
-        u2o_ = numpy.select([numpy.equal(done_b_, 1),True], [0,clamp_*u2r_], default=numpy.nan)
-        modeo_ = numpy.select([numpy.equal(done_b_, 1),True], [0,modea_], default=numpy.nan)
-        _c63 = numpy.equal(done_b_, 1)
-        _c64 = numpy.not_equal(cyclen_, m4)
-        _c65 = numpy.logical_or(_c63, numpy.less(over_, 1/2))
-        _c66 = numpy.greater(steer1_, 1/2)
-        _c67 = numpy.equal(nmode_, 7)
-        _c68 = numpy.logical_and(numpy.less(need1_, 1/2), numpy.logical_or(_c66, numpy.less_equal(abs(z1eff_), ez_)))
-        _c69 = numpy.greater(steer2_, 1/2)
-        _out = numpy.broadcast_arrays(u1o_, u2o_, 1, th_, modeo_, done_b_, numpy.select([_c63,True], [m4,cyclen_], default=numpy.nan), numpy.select([_c63,True], [m5,targeta_], default=numpy.nan), numpy.select([_c63,True], [m6,speeda_], default=numpy.nan), numpy.select([_c63,True], [0,fin2_], default=numpy.nan), numpy.select([_c63,True], [m8,dpsi_ + psist_], default=numpy.nan), numpy.select([_c63,True], [m9,signa_], default=numpy.nan), m10 + numpy.select([numpy.logical_and(numpy.equal(started_b_, 1), numpy.not_equal(m2, modeo_)),True], [1,0], default=numpy.nan), numpy.select([numpy.logical_or(numpy.equal(started_b_, 0), numpy.logical_and(_c64, numpy.greater(over_, 1/2))),True], [size_,m11], default=numpy.nan), numpy.select([_c63,True], [m12,ka_], default=numpy.nan), numpy.select([_c63,True], [m13,rmaxn_], default=numpy.nan), numpy.select([_c65,_c66,numpy.logical_or(numpy.logical_or(numpy.logical_or(_c64, _c67), _c68), numpy.equal(nmode_, 3)),True], [m14,-1,0,choice_ + 1], default=numpy.nan), numpy.select([_c65,_c69,numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.logical_or(_c64, _c67), numpy.logical_not(_c68)), numpy.equal(nmode_, 4)), numpy.logical_and(numpy.less(need2_, 1/2), numpy.logical_or(_c69, numpy.greater_equal(ez_, abs(z2_))))),True], [m15,-1,0,grow2_ + 1], default=numpy.nan), 0.0 * x1 + 0.0 * m0 + 0.0 * alpha + 0.0 * dt + 0.0 * tol + 0.0 * u_max + 0.0 * theta_in + 0.0 * theta_fixed + 0.0 * direction + 0.0 * d2_point)[:-1]
-        return numpy.stack(_out, axis=-1).reshape(_out[0].shape + (18,))
+        _c92 = phi_ - pseta_
+        perr_ = numpy.select([numpy.logical_or(numpy.logical_or(numpy.equal(modea_, 3), numpy.equal(modea_, 4)), numpy.equal(modea_, 7)),True], [numpy.arctan2(numpy.sin(_c92), numpy.cos(_c92)),0], default=numpy.nan)
+        dband_ = numpy.maximum(1/2000, 6*sighat_/numpy.maximum(r_, tol))
+        mu2h_ = -numpy.maximum(-1, numpy.minimum(1, (1/4000)*(perr_ - numpy.maximum(-1/2000, numpy.minimum(1/2000, perr_)))/(dband_*dt)))
+        phim_ = phi_ + (1/2)*numpy.select([numpy.equal(modea_, 5),True], [dpsi_,dt*mu2h_], default=numpy.nan)
+        _c93 = r_*numpy.sin(phim_)
+        ubf1_ = numpy.select([numpy.equal(modea_, 5),numpy.logical_or(numpy.logical_or(numpy.equal(modea_, 3), numpy.equal(modea_, 4)), numpy.equal(modea_, 7)),True], [-_c93*ka_*sig_*signa_,-_c93*mu2h_ + sig_*signa_*numpy.cos(phim_)**2,sig_*ub1u_], default=numpy.nan)
+        _c94 = sig_*signa_
+        _c95 = ka_*r_
+        _c96 = numpy.sin(phim_)
+        _c97 = _c96**2
+        _c98 = 6*_c94
+        _c99 = (2/3)*alpha
+        _c100 = mu2h_*r_
+        ubf2_ = numpy.select([numpy.equal(modea_, 5),numpy.logical_or(numpy.logical_or(numpy.equal(modea_, 3), numpy.equal(modea_, 4)), numpy.equal(modea_, 7)),True], [-_c99*(-3*_c94*_c95 + _c95*_c97*_c98),-_c99*(6*_c100*_c97 - 3*_c100 + 4*_c94*(_c96*_c96*_c96) - _c96*_c98),sig_*ub2u_], default=numpy.nan)
+        u1r_ = cos_th_*ubf1_ - sin_th_*ubf2_
+        u2r_ = cos_th_*ubf2_ + sin_th_*ubf1_
+        lagr_ = numpy.select([numpy.greater(lag, 0),True], [lag*(1 - numpy.exp(-dt/lag))/dt,0], default=numpy.nan)
+        lage_ = numpy.select([numpy.greater(lag, 0),True], [numpy.exp(-dt/lag),0], default=numpy.nan)
+        cmd1_ = (-lagr_*m46 + u1r_)/(1 - lagr_)
+        snt1_ = (-ba1_ + cmd1_)/ga1_
+        cmd2_ = (-lagr_*m47 + u2r_)/(1 - lagr_)
+        snt2_ = (-ba2_ + cmd2_)/ga2_
+        _c101 = numpy.maximum(abs(snt1_), abs(snt2_))
+        clamp_ = numpy.select([numpy.logical_and(numpy.greater(_c101, u_max), numpy.greater(u_max, 0)),True], [numpy.minimum(1, u_max/_c101),1], default=numpy.nan)
+        _c102 = lagr_*m47
+        _c103 = lagr_ - 1
+        _c104 = ba2_ + clamp_*ga2_*snt2_
+        _c105 = _c102 - _c103*_c104
+        _c106 = lagr_*m46
+        _c107 = ba1_ + clamp_*ga1_*snt1_
+        _c108 = -_c103*_c107 + _c106
+        _c109 = -_c103
+        _c110 = _c102 + _c104*_c109
+        _c111 = _c106 + _c107*_c109
+        _c112 = (m21*m21*m21)
+        _c113 = xp1*xp2
+        _c114 = dt*(_c105*xp1**2 - _c108*(_c113 + xp3)) + xp4
+        _c115 = dt*(-_c105*(_c113 - xp3) + _c108*xp2**2) - xp5
+        leave_ = numpy.select([numpy.logical_and(numpy.logical_and(numpy.equal(started_b_, 1), numpy.less_equal(term_, 1/2)), numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.less(_c112, (1/4096)*abs(_c114*sin_th_ + _c115*cos_th_)), numpy.less(_c112, (1/4096)*abs(_c114*cos_th_ - _c115*sin_th_))), numpy.less(m21**2, (1/256)*abs(dt*(_c110*xp1 - _c111*xp2) + xp3))), numpy.less(m21, (1/16)*abs(cos_th_*(_c111*dt + xp1) + sin_th_*(_c110*dt + xp2)))), numpy.less(m21, (1/16)*abs(cos_th_*(_c105*dt + xp2) - sin_th_*(_c108*dt + xp1))))),True], [1,0], default=numpy.nan)
+        _c116 = clamp_*snt1_
+        qnt1_ = numpy.select([numpy.greater(u_min, 0),True], [u_min*numpy.floor(1/2 + (_c116 + m61)/u_min),_c116], default=numpy.nan)
+        _c117 = clamp_*snt2_
+        qnt2_ = numpy.select([numpy.greater(u_min, 0),True], [u_min*numpy.floor(1/2 + (_c117 + m62)/u_min),_c117], default=numpy.nan)
+        u1o_ = numpy.select([numpy.logical_or(numpy.greater(leave_, 1/2), numpy.greater(term_, 1/2)),True], [0,qnt1_], default=numpy.nan)
+        u2o_ = numpy.select([numpy.logical_or(numpy.greater(leave_, 1/2), numpy.greater(term_, 1/2)),True], [0,qnt2_], default=numpy.nan)
+        car1_ = numpy.select([numpy.logical_and(numpy.logical_and(numpy.less_equal(leave_, 1/2), numpy.less_equal(term_, 1/2)), numpy.greater(u_min, 0)),True], [clamp_*snt1_ + m61 - qnt1_,0], default=numpy.nan)
+        car2_ = numpy.select([numpy.logical_and(numpy.logical_and(numpy.less_equal(leave_, 1/2), numpy.less_equal(term_, 1/2)), numpy.greater(u_min, 0)),True], [clamp_*snt2_ + m62 - qnt2_,0], default=numpy.nan)
+        cout1_ = ba1_ + ga1_*u1o_
+        cout2_ = ba2_ + ga2_*u2o_
+        modeo_ = numpy.select([numpy.logical_or(numpy.greater(leave_, 1/2), numpy.greater(term_, 1/2)),True], [0,modea_], default=numpy.nan)
+        statusf_ = numpy.select([numpy.greater(leave_, 1/2),True], [3,statuso_], default=numpy.nan)
+        _c118 = numpy.greater(over_, 1/2)
+        _c119 = numpy.equal(started_b_, 0)
+        _c120 = numpy.logical_or(_c119, numpy.greater(cycend_, 1/2))
+        _c121 = numpy.less_equal(over_, 1/2)
+        _c122 = numpy.greater(steer1_, 1/2)
+        _c123 = numpy.equal(nmode_, 7)
+        _c124 = numpy.not_equal(cyclen_, m4)
+        _c125 = numpy.logical_and(numpy.less(need1_, 1/2), numpy.logical_or(_c122, numpy.greater_equal(ez_, abs(z1eff_))))
+        _c126 = numpy.greater(steer2_, 1/2)
+        _c127 = 1 - lagr_
+        _out = numpy.broadcast_arrays(u1o_, u2o_, 1, th_, modeo_, statusf_, cyclen_, targeta_, speeda_, signa_, dpsi_ + numpy.select([_c118,True], [psi0_,psiu_], default=numpy.nan), m9 + numpy.select([numpy.logical_and(numpy.not_equal(m2, modeo_), numpy.not_equal(started_b_, 0)),True], [1,0], default=numpy.nan), numpy.select([_c120,True], [size_,m10], default=numpy.nan), ka_, rmaxn_, numpy.select([_c121,_c122,numpy.logical_or(numpy.logical_or(numpy.logical_or(_c123, _c124), _c125), numpy.equal(nmode_, 3)),numpy.logical_and(numpy.equal(scon_, snear_), numpy.not_equal(choice_, 2)),True], [m13,-1,0,2,choice_ + 1], default=numpy.nan), numpy.select([_c121,_c126,numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.logical_or(_c123, _c124), numpy.logical_not(_c125)), numpy.equal(nmode_, 4)), numpy.logical_and(numpy.less(need2_, 1/2), numpy.logical_or(_c126, numpy.greater_equal(ez_, abs(z2_))))),True], [m14,-1,0,grow2_ + 1], default=numpy.nan), dt*abs(sig_) + numpy.select([_c118,True], [0,m15], default=numpy.nan), numpy.select([_c118,True], [tau0_,m16], default=numpy.nan), numpy.select([_c118,True], [0,m17], default=numpy.nan) + 1, land_ + numpy.select([_c118,True], [0,m18], default=numpy.nan), arrivea_, pseta_, numpy.select([_c119,True], [size_,m21], default=numpy.nan), numpy.select([_c118,True], [nstall_,m22], default=numpy.nan), m23 + numpy.select([_c118,True], [1,0], default=numpy.nan), (_c127*cout1_ - ba1_ + lagr_*m46)/ga1_, (_c127*cout2_ - ba2_ + lagr_*m47)/ga2_, m24, m25, m26, m27, t, x1, x2, saa1n_, sa1n_, s111n_, sxa1n_, sx1n_, saa2n_, sa2n_, s112n_, sxa2n_, sx2n_, sxx1n_, sxx2n_, nsamp_, cout1_ + lage_*(-cout1_ + m46), cout2_ + lage_*(-cout2_ + m47), ga1_ - 1, ba1_, ga2_ - 1, ba2_, numpy.select([_c120,numpy.logical_not(numpy.logical_or(numpy.equal(modea_, 1), numpy.equal(modea_, 2))),True], [0,1,m52], default=numpy.nan), numpy.select([_c118,True], [npend_,m53], default=numpy.nan), m54 + numpy.select([numpy.logical_and(_c118, numpy.greater(npend_, 1/2)),True], [1,0], default=numpy.nan), numpy.select([_c118,True], [nnoise_,m55], default=numpy.nan), e1n_, e2n_, nc0_, nc1_, numpy.select([numpy.logical_and(_c118, numpy.less_equal(stop_, 1/2)),_c118,True], [0,m60 + 1,m60], default=numpy.nan), car1_, car2_, 0.0 * x1 + 0.0 * m0 + 0.0 * t + 0.0 * alpha + 0.0 * dt + 0.0 * tol + 0.0 * u_max + 0.0 * u_min + 0.0 * theta_in + 0.0 * theta_fixed + 0.0 * direction + 0.0 * d2_point + 0.0 * delay + 0.0 * lag)[:-1]
+        return numpy.stack(_out, axis=-1).reshape(_out[0].shape + (65,))
 
 
-def crosschain_digital_step_gpi(x, m, alpha, dt, tol, u_max, theta, theta_fixed, direction, d2_point):
+def crosschain_digital_step_gpi(x, m, t, alpha, dt, tol, u_max, u_min, theta, theta_fixed, direction, d2_point, delay, lag):
     """One sample of the digital controller (Section III-D as a sampled-data hybrid controller with memory), gamma = pi.
 
     Parameters
     ----------
     x : array_like, shape (..., 5)
         measured state (x1, ..., x5) of (1)
-    m : array_like, shape (..., 16)
-        controller memory (started, theta, mode, done, cycle, target, speed, final, psi_prev, sign, n_changes, size_cycle, k, r_max, plan_end, plan_d2); all zeros = not started
+    m : array_like, shape (..., 63)
+        controller memory (started, theta, mode, status, cycle, target, speed, sign, psi_prev, n_changes, size_cycle, k, r_max, plan_end, plan_d2, cmd, tau0, n_phase, n_land, arrive, psi_set, size0, stall, n_phases, q1_u1, q1_u2, q2_u1, q2_u2, q3_u1, q3_u2, t_prev, x1_prev, x2_prev, saa1, sa1, s111, sxa1, sx1, saa2, sa2, s112, sxa2, sx2, sxx1, sxx2, n_samp, ua1, ua2, dg1, b1, dg2, b2, looped, pending, n_finish, noise_tau, e1_prev, e2_prev, noise_c0, noise_c1, n_stop, carry1, carry2); all zeros = not started
+    t : float or array_like, broadcast against the batch
+        time stamp of the measurement (s); without one, t_prev + dt
     alpha : float or array_like, broadcast against the batch
         aspect ratio alpha > 0 of the loop (14)
     dt : float or array_like, broadcast against the batch
@@ -2259,6 +2471,8 @@ def crosschain_digital_step_gpi(x, m, alpha, dt, tol, u_max, theta, theta_fixed,
         done once max|x_i| <= tol; u = 0 from then on
     u_max : float or array_like, broadcast against the batch
         |u_i| <= u_max by slowing down; 0: no limit
+    u_min : float or array_like, broadcast against the batch
+        the smallest |u_i| the actuator expresses (a quantum); 0: none
     theta : float or array_like, broadcast against the batch
         pre-rotation angle, used when theta_fixed = 1
     theta_fixed : float or array_like, broadcast against the batch
@@ -2267,11 +2481,15 @@ def crosschain_digital_step_gpi(x, m, alpha, dt, tol, u_max, theta, theta_fixed,
         plan input of the law (see crosschain_law_*)
     d2_point : float or array_like, broadcast against the batch
         plan input of the law (see crosschain_law_*)
+    delay : float or array_like, broadcast against the batch
+        samples between the measurement and the start of its input (0, 1, 2)
+    lag : float or array_like, broadcast against the batch
+        time constant of a first-order actuator lag (s) to invert; 0: none
 
     Returns
     -------
-    numpy.ndarray, shape (..., 18)
-        (u1, u2, m_started, m_theta, m_mode, m_done, m_cycle, m_target, m_speed, m_final, m_psi_prev, m_sign, m_n_changes, m_size_cycle, m_k, m_r_max, m_plan_end, m_plan_d2)
+    numpy.ndarray, shape (..., 65)
+        (u1, u2, m_started, m_theta, m_mode, m_status, m_cycle, m_target, m_speed, m_sign, m_psi_prev, m_n_changes, m_size_cycle, m_k, m_r_max, m_plan_end, m_plan_d2, m_cmd, m_tau0, m_n_phase, m_n_land, m_arrive, m_psi_set, m_size0, m_stall, m_n_phases, m_q1_u1, m_q1_u2, m_q2_u1, m_q2_u2, m_q3_u1, m_q3_u2, m_t_prev, m_x1_prev, m_x2_prev, m_saa1, m_sa1, m_s111, m_sxa1, m_sx1, m_saa2, m_sa2, m_s112, m_sxa2, m_sx2, m_sxx1, m_sxx2, m_n_samp, m_ua1, m_ua2, m_dg1, m_b1, m_dg2, m_b2, m_looped, m_pending, m_n_finish, m_noise_tau, m_e1_prev, m_e2_prev, m_noise_c0, m_noise_c1, m_n_stop, m_carry1, m_carry2)
     """
     # singular branches are evaluated and discarded by numpy.select
     with numpy.errstate(divide="ignore", invalid="ignore"):
@@ -2298,22 +2516,108 @@ def crosschain_digital_step_gpi(x, m, alpha, dt, tol, u_max, theta, theta_fixed,
         m13 = m[..., 13]
         m14 = m[..., 14]
         m15 = m[..., 15]
+        m16 = m[..., 16]
+        m17 = m[..., 17]
+        m18 = m[..., 18]
+        m19 = m[..., 19]
+        m20 = m[..., 20]
+        m21 = m[..., 21]
+        m22 = m[..., 22]
+        m23 = m[..., 23]
+        m24 = m[..., 24]
+        m25 = m[..., 25]
+        m26 = m[..., 26]
+        m27 = m[..., 27]
+        m28 = m[..., 28]
+        m29 = m[..., 29]
+        m30 = m[..., 30]
+        m31 = m[..., 31]
+        m32 = m[..., 32]
+        m33 = m[..., 33]
+        m34 = m[..., 34]
+        m35 = m[..., 35]
+        m36 = m[..., 36]
+        m37 = m[..., 37]
+        m38 = m[..., 38]
+        m39 = m[..., 39]
+        m40 = m[..., 40]
+        m41 = m[..., 41]
+        m42 = m[..., 42]
+        m43 = m[..., 43]
+        m44 = m[..., 44]
+        m45 = m[..., 45]
+        m46 = m[..., 46]
+        m47 = m[..., 47]
+        m48 = m[..., 48]
+        m49 = m[..., 49]
+        m50 = m[..., 50]
+        m51 = m[..., 51]
+        m52 = m[..., 52]
+        m53 = m[..., 53]
+        m54 = m[..., 54]
+        m55 = m[..., 55]
+        m56 = m[..., 56]
+        m57 = m[..., 57]
+        m58 = m[..., 58]
+        m59 = m[..., 59]
+        m60 = m[..., 60]
+        m61 = m[..., 61]
+        m62 = m[..., 62]
+        t = numpy.asarray(t, dtype=float)
         alpha = numpy.asarray(alpha, dtype=float)
         dt = numpy.asarray(dt, dtype=float)
         tol = numpy.asarray(tol, dtype=float)
         u_max = numpy.asarray(u_max, dtype=float)
+        u_min = numpy.asarray(u_min, dtype=float)
         theta = numpy.asarray(theta, dtype=float)
         theta_in = theta
         theta_fixed = numpy.asarray(theta_fixed, dtype=float)
         direction = numpy.asarray(direction, dtype=float)
         d2_point = numpy.asarray(d2_point, dtype=float)
+        delay = numpy.asarray(delay, dtype=float)
+        lag = numpy.asarray(lag, dtype=float)
         started_b_ = numpy.select([numpy.greater(m0, 1/2),True], [1,0], default=numpy.nan)
-        th_ = numpy.select([numpy.equal(started_b_, 1),numpy.greater(theta_fixed, 1/2),numpy.greater(x1**2 + x2**2, 0),True], [m1,theta_in,numpy.arctan2(x2, x1),0], default=numpy.nan)
-        xb1 = x1*numpy.cos(th_) + x2*numpy.sin(th_)
-        xb2 = -x1*numpy.sin(th_) + x2*numpy.cos(th_)
-        xb3 = x3
-        xb4 = x4*numpy.cos(th_) + x5*numpy.sin(th_)
-        xb5 = -x4*numpy.sin(th_) + x5*numpy.cos(th_)
+        hprev_ = numpy.select([numpy.logical_and(numpy.equal(started_b_, 1), numpy.less(m30, t)),True], [-m30 + t,dt], default=numpy.nan)
+        ap1 = numpy.select([numpy.greater(delay, 3/2),numpy.greater(delay, 1/2),True], [m28,m26,m24], default=numpy.nan)
+        ap2 = numpy.select([numpy.greater(delay, 3/2),numpy.greater(delay, 1/2),True], [m29,m27,m25], default=numpy.nan)
+        wgt1_ = (ap1**2 + 1/100)**(-1.0)
+        saa1n_ = numpy.select([numpy.equal(started_b_, 1),True], [ap1**2*hprev_**2*wgt1_ + m33,0], default=numpy.nan)
+        sa1n_ = numpy.select([numpy.equal(started_b_, 1),True], [ap1*hprev_**2*wgt1_ + m34,0], default=numpy.nan)
+        s111n_ = numpy.select([numpy.equal(started_b_, 1),True], [hprev_**2*wgt1_ + m35,0], default=numpy.nan)
+        sxa1n_ = numpy.select([numpy.equal(started_b_, 1),True], [ap1*hprev_*wgt1_*(-m31 + x1) + m36,0], default=numpy.nan)
+        sx1n_ = numpy.select([numpy.equal(started_b_, 1),True], [hprev_*wgt1_*(-m31 + x1) + m37,0], default=numpy.nan)
+        sxx1n_ = numpy.select([numpy.equal(started_b_, 1),True], [m43 + wgt1_*(-m31 + x1)**2,0], default=numpy.nan)
+        wgt2_ = (ap2**2 + 1/100)**(-1.0)
+        saa2n_ = numpy.select([numpy.equal(started_b_, 1),True], [ap2**2*hprev_**2*wgt2_ + m38,0], default=numpy.nan)
+        sa2n_ = numpy.select([numpy.equal(started_b_, 1),True], [ap2*hprev_**2*wgt2_ + m39,0], default=numpy.nan)
+        s112n_ = numpy.select([numpy.equal(started_b_, 1),True], [hprev_**2*wgt2_ + m40,0], default=numpy.nan)
+        sxa2n_ = numpy.select([numpy.equal(started_b_, 1),True], [ap2*hprev_*wgt2_*(-m32 + x2) + m41,0], default=numpy.nan)
+        sx2n_ = numpy.select([numpy.equal(started_b_, 1),True], [hprev_*wgt2_*(-m32 + x2) + m42,0], default=numpy.nan)
+        sxx2n_ = numpy.select([numpy.equal(started_b_, 1),True], [m44 + wgt2_*(-m32 + x2)**2,0], default=numpy.nan)
+        e1n_ = numpy.select([numpy.equal(started_b_, 1),True], [-hprev_*(ap1*(m48 + 1) + m49) - m31 + x1,0], default=numpy.nan)
+        e2n_ = numpy.select([numpy.equal(started_b_, 1),True], [-hprev_*(ap2*(m50 + 1) + m51) - m32 + x2,0], default=numpy.nan)
+        nsamp_ = numpy.select([numpy.equal(started_b_, 1),True], [m45 + 1,0], default=numpy.nan)
+        nc0_ = numpy.select([numpy.equal(started_b_, 1),True], [(1/400)*e1n_**2 + (1/400)*e2n_**2 + (199/200)*m58,0], default=numpy.nan)
+        nc1_ = numpy.select([numpy.equal(started_b_, 1),True], [(1/400)*e1n_*m56 + (1/400)*e2n_*m57 + (199/200)*m59,0], default=numpy.nan)
+        sighat_ = numpy.sqrt(2)*numpy.sqrt(numpy.maximum(0, -1/4*nc0_ - nc1_))
+        ya1 = numpy.select([numpy.greater(delay, 3/2),True], [dt*(m26*(m48 + 1) + m49) + x1,x1], default=numpy.nan)
+        ya2 = numpy.select([numpy.greater(delay, 3/2),True], [dt*(m27*(m50 + 1) + m51) + x2,x2], default=numpy.nan)
+        ya3 = numpy.select([numpy.greater(delay, 3/2),True], [dt*(x1*(m27*(m50 + 1) + m51) - x2*(m26*(m48 + 1) + m49)) + x3,x3], default=numpy.nan)
+        ya4 = numpy.select([numpy.greater(delay, 3/2),True], [dt*(x1**2*(m27*(m50 + 1) + m51) + (m26*(m48 + 1) + m49)*(-x1*x2 - x3)) + x4,x4], default=numpy.nan)
+        ya5 = numpy.select([numpy.greater(delay, 3/2),True], [dt*(-x2**2*(m26*(m48 + 1) + m49) + (m27*(m50 + 1) + m51)*(x1*x2 - x3)) + x5,x5], default=numpy.nan)
+        xp1 = numpy.select([numpy.greater(delay, 1/2),True], [dt*(m24*(m48 + 1) + m49) + ya1,ya1], default=numpy.nan)
+        xp2 = numpy.select([numpy.greater(delay, 1/2),True], [dt*(m25*(m50 + 1) + m51) + ya2,ya2], default=numpy.nan)
+        xp3 = numpy.select([numpy.greater(delay, 1/2),True], [dt*(ya1*(m25*(m50 + 1) + m51) - ya2*(m24*(m48 + 1) + m49)) + ya3,ya3], default=numpy.nan)
+        xp4 = numpy.select([numpy.greater(delay, 1/2),True], [dt*(ya1**2*(m25*(m50 + 1) + m51) + (m24*(m48 + 1) + m49)*(-ya1*ya2 - ya3)) + ya4,ya4], default=numpy.nan)
+        xp5 = numpy.select([numpy.greater(delay, 1/2),True], [dt*(-ya2**2*(m24*(m48 + 1) + m49) + (m25*(m50 + 1) + m51)*(ya1*ya2 - ya3)) + ya5,ya5], default=numpy.nan)
+        th_ = numpy.select([numpy.equal(started_b_, 1),numpy.greater(theta_fixed, 1/2),numpy.greater(xp1**2 + xp2**2, 0),True], [m1,theta_in,numpy.arctan2(xp2, xp1),0], default=numpy.nan)
+        cos_th_ = numpy.cos(th_)
+        sin_th_ = numpy.sin(th_)
+        xb1 = cos_th_*xp1 + sin_th_*xp2
+        xb2 = cos_th_*xp2 - sin_th_*xp1
+        xb3 = xp3
+        xb4 = cos_th_*xp4 + sin_th_*xp5
+        xb5 = cos_th_*xp5 - sin_th_*xp4
         a_ = xb1**2
         zeta_ = (1/4)*(3*xb1*xb2 + 3*xb3)/alpha
         m_ = a_**2 + (1/3)*zeta_**2
@@ -2327,160 +2631,282 @@ def crosschain_digital_step_gpi(x, m, alpha, dt, tol, u_max, theta, theta_fixed,
         r_ = numpy.sqrt(numpy.maximum(0, w2_))
         phiraw_ = numpy.arctan2((1/4)*r_*(3*xb1*xb2 + 3*xb3)/alpha, xb1*(r_**2 + 2*xb1**2))
         phi_ = numpy.select([numpy.greater(phiraw_, 0),True], [phiraw_ - 2*numpy.pi,phiraw_], default=numpy.nan)
+        cos_phi_ = numpy.cos(phi_)
+        sin_phi_ = numpy.sin(phi_)
         d_ = -2*alpha*r_*numpy.sin(phi_)*numpy.cos(phi_) + xb2
         _c0 = alpha*(r_*r_*r_)
         _c1 = (3/2)*_c0
-        _c2 = numpy.cos(phi_)
-        _c3 = _c0*numpy.sin(phi_)
-        z1_ = -_c1*phi_ - numpy.pi*_c1 - 1/3*(_c2*_c2*_c2)*_c3 - 1/6*_c2*_c3 + xb4
-        _c4 = numpy.cos(phi_)
-        _c5 = alpha**2*(r_*r_*r_)
-        _c6 = numpy.sin(phi_)
-        _c7 = alpha*d_*r_**2
-        z2_ = (4/15)*(_c4*_c4*_c4*_c4*_c4)*_c5 - 4/3*(_c4*_c4*_c4)*_c5 + (8/3)*_c4*_c5 + _c4*d_**2*r_ + (8/5)*_c5 + (4/3)*(_c6*_c6*_c6)*_c7 - 4*_c6*_c7 + xb5
-        xinf_ = numpy.maximum(numpy.maximum(numpy.maximum(numpy.maximum(abs(x1), abs(x2)), abs(x3)), abs(x4)), abs(x5))
+        _c2 = _c0*sin_phi_
+        z1_ = -_c1*phi_ - numpy.pi*_c1 - 1/3*_c2*(cos_phi_*cos_phi_*cos_phi_) - 1/6*_c2*cos_phi_ + xb4
+        _c3 = alpha**2*(r_*r_*r_)
+        _c4 = alpha*d_*r_**2
+        z2_ = (4/15)*_c3*(cos_phi_*cos_phi_*cos_phi_*cos_phi_*cos_phi_) - 4/3*_c3*(cos_phi_*cos_phi_*cos_phi_) + (8/3)*_c3*cos_phi_ + (8/5)*_c3 + (4/3)*_c4*(sin_phi_*sin_phi_*sin_phi_) - 4*_c4*sin_phi_ + cos_phi_*d_**2*r_ + xb5
+        _c5 = numpy.pi*m5
+        _c6 = _c5 - phi_
+        phib_ = numpy.select([numpy.equal(m2, 3),True], [_c5 + numpy.arctan2(numpy.sin(_c6), -numpy.cos(_c6)) - numpy.pi,0], default=numpy.nan)
+        cphib_ = numpy.select([numpy.equal(m2, 3),True], [numpy.cos(phib_),0], default=numpy.nan)
+        sphib_ = numpy.select([numpy.equal(m2, 3),True], [numpy.sin(phib_),0], default=numpy.nan)
+        _c7 = (r_*r_*r_)
+        _c8 = _c7*alpha
+        _c9 = (3/2)*_c8
+        _c10 = numpy.pi*m5
+        _c11 = _c10 - phi_
+        _c12 = _c10 + numpy.arctan2(numpy.sin(_c11), -numpy.cos(_c11))
+        _c13 = numpy.cos(_c12)
+        _c14 = _c8*numpy.sin(_c12)
+        rstar_ = numpy.select([numpy.equal(m2, 3),True], [numpy.maximum(0, _c7 + (2/3)*(-1/3*(_c13*_c13*_c13)*_c14 - 1/6*_c13*_c14 - _c9*phib_ - numpy.pi*_c9 + xb4)/(numpy.pi*alpha*m5))**(1/3),0], default=numpy.nan)
+        xinf_ = numpy.maximum(numpy.maximum(numpy.maximum(numpy.maximum(abs(xp1), abs(xp2)), abs(xp3)), abs(xp4)), abs(xp5))
         done_b_ = numpy.select([numpy.logical_or(numpy.greater_equal(tol, xinf_), numpy.greater(m3, 1/2)),True], [1,0], default=numpy.nan)
-        _c8 = m8 - phi_
-        psiu_ = m8 + numpy.arctan2(numpy.sin(_c8), -numpy.cos(_c8))
-        _c9 = m9**(-1.0)
-        _c10 = numpy.cos(phi_)
-        tauc_ = numpy.select([numpy.equal(m2, 1),numpy.equal(m2, 2),numpy.equal(m2, 3),numpy.equal(m2, 4),numpy.equal(m2, 5),numpy.equal(m2, 6),numpy.equal(m2, 7),True], [m9*xb2,m9*xb1,_c9*(-r_ + (1/3)*2**(1/3)*3**(2/3)*numpy.maximum(0, m5*xb4)**(1/3)/(numpy.pi**(1/3)*alpha**(1/3)))/_c10,(3/16)*_c9*z2_/(alpha**2*r_**2),m9*(m5 - psiu_)/m12,m5 + xb1,(m5 - r_)/abs(_c10),0], default=numpy.nan)
-        over_ = numpy.select([numpy.logical_or(numpy.logical_or(numpy.equal(started_b_, 0), numpy.less_equal(tauc_, 0)), numpy.greater(m7, 1/2)),True], [1,0], default=numpy.nan)
-        cyclen_ = numpy.select([numpy.logical_or(numpy.equal(started_b_, 0), numpy.logical_and(numpy.greater(over_, 1/2), numpy.logical_or(numpy.equal(m2, 1), numpy.equal(m2, 2)))),True], [m4 + 1,m4], default=numpy.nan)
-        kk_ = numpy.select([numpy.less_equal(cyclen_, 1),True], [1,numpy.minimum(4, (3/100)/dt)], default=numpy.nan)
-        rmaxn_ = numpy.select([numpy.not_equal(cyclen_, m4),True], [r_,numpy.maximum(m13, r_)], default=numpy.nan)
+        _c15 = m8 - phi_
+        psiu_ = numpy.select([numpy.equal(m2, 5),True], [m8 + numpy.arctan2(numpy.sin(_c15), -numpy.cos(_c15)),m8], default=numpy.nan)
+        _c16 = m7**(-1.0)
+        tauc_ = numpy.select([numpy.equal(m2, 1),numpy.equal(m2, 2),numpy.equal(m2, 3),numpy.equal(m2, 4),numpy.equal(m2, 5),numpy.equal(m2, 6),numpy.equal(m2, 7),True], [m7*xb2,m7*xb1,_c16*(-r_ + rstar_)/cos_phi_,(3/16)*_c16*z2_/(alpha**2*r_**2),m7*(m5 - psiu_)/m11,m5 + xb1,(m5 - r_)/abs(cos_phi_),0], default=numpy.nan)
+        _c17 = m20 - phi_
+        psierr_ = numpy.select([numpy.logical_or(numpy.logical_or(numpy.equal(m2, 3), numpy.equal(m2, 4)), numpy.equal(m2, 7)),True], [numpy.arctan2(numpy.sin(_c17), -numpy.cos(_c17)),0], default=numpy.nan)
+        _c18 = 16*m10
+        _c19 = 4096*(m10*m10*m10)
+        outc_ = numpy.select([numpy.logical_and(numpy.equal(started_b_, 1), numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.less(_c18, abs(xb1)), numpy.less(_c18, abs(xb2))), numpy.less(_c19, abs(xb4))), numpy.less(_c19, abs(xb5))), numpy.greater(abs(xb3), 256*m10**2))),True], [1,0], default=numpy.nan)
+        _c20 = numpy.equal(m2, 3)
+        _c21 = numpy.equal(m2, 4)
+        _c22 = numpy.equal(m2, 7)
+        _c23 = numpy.greater_equal(m17, 3)
+        _c24 = numpy.greater(abs(psierr_), numpy.maximum(1/20, 12*sighat_/numpy.maximum(r_, tol)))
+        _c25 = numpy.less(abs(m16) - abs(tauc_), (2/5)*m15 - m19 - 6*m55)
+        stop_ = numpy.select([numpy.logical_and(numpy.logical_and(numpy.logical_and(numpy.logical_or(_c23, _c24), numpy.logical_or(_c24, _c25)), numpy.logical_or(numpy.logical_or(numpy.logical_or(_c20, _c21), _c22), _c23)), numpy.logical_or(numpy.logical_or(numpy.logical_or(_c20, _c21), _c22), _c25)),True], [1,0], default=numpy.nan)
+        over_ = numpy.select([numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.greater_equal(m18, 4), numpy.greater(outc_, 1/2)), numpy.greater(stop_, 1/2)), numpy.not_equal(started_b_, 1)), numpy.greater_equal(m19, abs(tauc_))),True], [1,0], default=numpy.nan)
+        cycend_ = numpy.select([numpy.logical_and(numpy.logical_and(numpy.equal(started_b_, 1), numpy.greater(over_, 1/2)), numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.equal(m2, 1), numpy.greater(outc_, 1/2)), numpy.logical_and(numpy.greater_equal(m60, 5), numpy.greater(stop_, 1/2))), numpy.logical_and(numpy.equal(m2, 2), numpy.less_equal(abs(xb2), numpy.maximum(numpy.maximum(6*sighat_, (1/8)*tol), dt*u_min))))),True], [1,0], default=numpy.nan)
+        cyclen_ = numpy.select([numpy.logical_or(numpy.greater(cycend_, 1/2), numpy.not_equal(started_b_, 1)),True], [m4 + 1,m4], default=numpy.nan)
+        kk_ = numpy.select([numpy.less_equal(cyclen_, 1),True], [1,numpy.minimum(4, (1/10)/dt)], default=numpy.nan)
+        rmaxn_ = numpy.select([numpy.not_equal(cyclen_, m4),True], [r_,numpy.maximum(m12, r_)], default=numpy.nan)
         size_ = numpy.maximum(numpy.maximum(numpy.maximum(numpy.maximum(abs(xb1), abs(xb2)), numpy.sqrt(abs(xb3))), abs(xb4)**(1/3)), abs(xb5)**(1/3))
+        floor_ = numpy.maximum(numpy.maximum(6*sighat_, (1/8)*tol), dt*u_min)
         loop_ = numpy.maximum(rmaxn_, abs(z2_)**(1/3))
-        hang_ = dt*kk_
-        ephi_ = 1/1000
-        er_ = numpy.select([numpy.logical_and(numpy.equal(started_b_, 1), numpy.logical_or(numpy.equal(m2, 1), numpy.equal(m2, 2))),True], [1.0e+300,numpy.maximum((1/1000)*loop_, (1/8)*tol)], default=numpy.nan)
-        ez_ = numpy.maximum((1/8)*tol, (loop_*loop_*loop_)*(8*hang_**2*(alpha**2 + alpha) + 1/1000000))
-        need1_ = numpy.select([numpy.logical_and(numpy.equal(cyclen_, m4), numpy.greater(m14, 1/2)),True], [1,0], default=numpy.nan)
-        need2_ = numpy.select([numpy.logical_and(numpy.equal(cyclen_, m4), numpy.greater(m15, 1/2)),True], [1,0], default=numpy.nan)
-        steer1_ = numpy.select([numpy.logical_and(numpy.logical_and(numpy.equal(cyclen_, m4), numpy.equal(started_b_, 1)), numpy.logical_or(numpy.equal(m2, 3), numpy.less(m14, -1/2))),True], [1,0], default=numpy.nan)
-        steer2_ = numpy.select([numpy.logical_and(numpy.logical_and(numpy.equal(cyclen_, m4), numpy.equal(started_b_, 1)), numpy.logical_or(numpy.equal(m2, 4), numpy.logical_and(numpy.less(m15, -1/2), numpy.not_equal(m2, 3)))),True], [1,0], default=numpy.nan)
-        _c11 = phi_ + numpy.pi
-        psi_ = numpy.select([numpy.equal(started_b_, 1),True], [numpy.select([numpy.equal(m2, 5),numpy.equal(m2, 6),numpy.logical_or(numpy.logical_or(numpy.equal(m2, 3), numpy.equal(m2, 4)), numpy.equal(m2, 7)),True], [numpy.arctan2(numpy.sin(m5), numpy.cos(m5)),0,numpy.arctan2(numpy.sin(m8), numpy.cos(m8)),_c11], default=numpy.nan),_c11], default=numpy.nan)
+        ephi_ = numpy.minimum((1/8)*numpy.pi, numpy.maximum(1/1000, 6*sighat_/numpy.maximum(floor_, r_)))
+        er_ = numpy.maximum(floor_, (1/1000)*loop_)
+        ez_ = numpy.maximum(floor_, (loop_*loop_*loop_)*(8*dt**2*kk_**2*(alpha**2 + alpha) + 1/1000000))
+        need1_ = numpy.select([numpy.logical_and(numpy.equal(cyclen_, m4), numpy.greater(m13, 1/2)),True], [1,0], default=numpy.nan)
+        need2_ = numpy.select([numpy.logical_and(numpy.equal(cyclen_, m4), numpy.greater(m14, 1/2)),True], [1,0], default=numpy.nan)
+        steer1_ = numpy.select([numpy.logical_and(numpy.logical_and(numpy.equal(cyclen_, m4), numpy.equal(started_b_, 1)), numpy.logical_or(numpy.equal(m2, 3), numpy.less(m13, -1/2))),True], [1,0], default=numpy.nan)
+        steer2_ = numpy.select([numpy.logical_and(numpy.logical_and(numpy.equal(cyclen_, m4), numpy.equal(started_b_, 1)), numpy.logical_or(numpy.equal(m2, 4), numpy.logical_and(numpy.less(m14, -1/2), numpy.not_equal(m2, 3)))),True], [1,0], default=numpy.nan)
+        psi_ = phi_ + numpy.pi
         snear_ = numpy.select([numpy.not_equal(direction, 0),True], [direction,numpy.select([numpy.greater_equal(psi_, 0),True], [1,-1], default=numpy.nan)], default=numpy.nan)
         scon_ = numpy.select([numpy.not_equal(direction, 0),True], [direction,numpy.select([numpy.greater_equal(z1_, 0),True], [1,-1], default=numpy.nan)], default=numpy.nan)
         rn_ = (1/3)*2**(1/3)*3**(2/3)*abs((3/2)*numpy.pi*alpha*(r_*r_*r_)*snear_ + z1_)**(1/3)/(numpy.pi**(1/3)*alpha**(1/3))
         rc_ = ((r_*r_*r_) + (2/3)*abs(z1_)/(numpy.pi*alpha))**(1/3)
         rg_ = (1/4)*2**(2/3)*3**(1/3)*abs(z2_)**(1/3)/alpha**(2/3)
         rgc_ = ((rg_*rg_*rg_) + (2/3)*abs(z1_)/(numpy.pi*alpha))**(1/3)
-        _c12 = alpha**2
-        costn_ = rn_ + numpy.select([numpy.greater(rn_, 0),True], [(3/16)*abs((16/5)*_c12*((r_*r_*r_) - (rn_*rn_*rn_)) - z2_)/(_c12*rn_**2),numpy.inf], default=numpy.nan) + abs(psi_ - numpy.pi*snear_) + abs(r_ - rn_)
-        _c13 = alpha**2
-        costc_ = rc_ + numpy.select([numpy.greater(rc_, 0),True], [(3/16)*abs((16/5)*_c13*((r_*r_*r_) - (rc_*rc_*rc_)) - z2_)/(_c13*rc_**2),numpy.inf], default=numpy.nan) + abs(psi_ - numpy.pi*scon_) + abs(r_ - rc_)
-        _c14 = alpha**2
-        costg_ = numpy.select([numpy.greater(rg_, (1000000001/1000000000)*r_),True], [-r_ + 2*rgc_ + numpy.select([numpy.greater(rgc_, 0),True], [(3/16)*abs((16/5)*_c14*((rg_*rg_*rg_) - (rgc_*rgc_*rgc_)) - z2_)/(_c14*rgc_**2),numpy.inf], default=numpy.nan) + abs(psi_) + numpy.pi,numpy.inf], default=numpy.nan)
-        choice_ = numpy.select([numpy.logical_and(numpy.logical_and(numpy.equal(cyclen_, m4), numpy.greater(m14, 1/2)), numpy.logical_or(numpy.less(costg_, 1.0e+300), numpy.less(m14, 5/2))),True], [m14 - 1,numpy.select([numpy.less(costg_, numpy.minimum(costc_, costn_)),numpy.greater_equal(costc_, costn_),True], [2,0,1], default=numpy.nan)], default=numpy.nan)
-        _c15 = (1/2)*numpy.pi
-        _c16 = abs(psi_)
-        _c17 = -_c15 + _c16
-        costd_ = r_ + numpy.select([numpy.greater(r_, 0),True], [(3/16)*abs(z2_)/(alpha**2*r_**2),numpy.inf], default=numpy.nan) + numpy.select([numpy.not_equal(d2_point, 0),numpy.less(_c15, _c16),True], [abs(_c15*d2_point - psi_),_c17,-_c17], default=numpy.nan)
+        _c26 = alpha**2
+        costn_ = rn_ + numpy.select([numpy.greater(rn_, 0),True], [(3/16)*abs((16/5)*_c26*((r_*r_*r_) - (rn_*rn_*rn_)) - z2_)/(_c26*rn_**2),numpy.inf], default=numpy.nan) + abs(psi_ - numpy.pi*snear_) + abs(r_ - rn_)
+        _c27 = alpha**2
+        costc_ = rc_ + numpy.select([numpy.greater(rc_, 0),True], [(3/16)*abs((16/5)*_c27*((r_*r_*r_) - (rc_*rc_*rc_)) - z2_)/(_c27*rc_**2),numpy.inf], default=numpy.nan) + abs(psi_ - numpy.pi*scon_) + abs(r_ - rc_)
+        _c28 = alpha**2
+        costg_ = numpy.select([numpy.greater(rg_, (1000000001/1000000000)*r_),True], [-r_ + 2*rgc_ + numpy.select([numpy.greater(rgc_, 0),True], [(3/16)*abs((16/5)*_c28*((rg_*rg_*rg_) - (rgc_*rgc_*rgc_)) - z2_)/(_c28*rgc_**2),numpy.inf], default=numpy.nan) + abs(psi_) + numpy.pi,numpy.inf], default=numpy.nan)
+        choice_ = numpy.select([numpy.logical_and(numpy.logical_and(numpy.equal(cyclen_, m4), numpy.greater(m13, 1/2)), numpy.logical_or(numpy.less(costg_, 1.0e+300), numpy.less(m13, 5/2))),True], [m13 - 1,numpy.select([numpy.less(costg_, numpy.minimum(costc_, costn_)),numpy.greater_equal(costc_, costn_),True], [2,0,1], default=numpy.nan)], default=numpy.nan)
+        _c29 = (1/2)*numpy.pi
+        _c30 = abs(psi_)
+        _c31 = -_c29 + _c30
+        costd_ = r_ + numpy.select([numpy.greater(r_, 0),True], [(3/16)*abs(z2_)/(alpha**2*r_**2),numpy.inf], default=numpy.nan) + numpy.select([numpy.not_equal(d2_point, 0),numpy.less(_c29, _c30),True], [abs(_c29*d2_point - psi_),_c31,-_c31], default=numpy.nan)
         costgd_ = numpy.select([numpy.greater(rg_, (1000000001/1000000000)*r_),True], [-r_ + 2*rg_ + numpy.select([numpy.greater(rg_, 0),True], [(3/16)*abs(z2_)/(alpha**2*rg_**2),numpy.inf], default=numpy.nan) + abs(psi_) + (1/2)*numpy.pi,numpy.inf], default=numpy.nan)
-        grow2_ = numpy.select([numpy.logical_and(numpy.logical_and(numpy.equal(cyclen_, m4), numpy.greater(m15, 1/2)), numpy.logical_or(numpy.less(costgd_, 1.0e+300), numpy.less(m15, 3/2))),True], [m15 - 1,numpy.select([numpy.greater(costd_, costgd_),True], [1,0], default=numpy.nan)], default=numpy.nan)
-        _c18 = numpy.cos(phi_)
-        _c19 = 2.2204460492503131e-16*abs(x1) + 2.2204460492503131e-16*abs(x2)
-        _c20 = numpy.sin(phi_)
-        _c21 = alpha*r_
-        phinum_ = _c18**2*_c19*r_ + _c19*abs(_c18*d_ + (10/3)*(_c20*_c20*_c20)*_c21 - 6*_c20*_c21) + 2.2204460492503131e-16*(abs(xb3) + abs(xb1*xb2))*abs(_c18)
-        _c22 = numpy.cos(phi_)**2
-        phiden_ = 4*alpha*r_**2*(_c22 + (2/3)*(_c22 - 1)**2)
+        grow2_ = numpy.select([numpy.logical_and(numpy.logical_and(numpy.equal(cyclen_, m4), numpy.greater(m14, 1/2)), numpy.logical_or(numpy.less(costgd_, 1.0e+300), numpy.less(m14, 3/2))),True], [m14 - 1,numpy.select([numpy.greater(costd_, costgd_),True], [1,0], default=numpy.nan)], default=numpy.nan)
+        _c32 = 2.2204460492503131e-16*abs(xp1) + 2.2204460492503131e-16*abs(xp2)
+        _c33 = alpha*r_
+        phinum_ = _c32*cos_phi_**2*r_ + _c32*abs((10/3)*_c33*(sin_phi_*sin_phi_*sin_phi_) - 6*_c33*sin_phi_ + cos_phi_*d_) + 2.2204460492503131e-16*(abs(xb3) + abs(xb1*xb2))*abs(cos_phi_)
+        _c34 = cos_phi_**2
+        phiden_ = 4*alpha*r_**2*(_c34 + (2/3)*(_c34 - 1)**2)
         epsphi_ = numpy.select([numpy.less_equal(phinum_, ephi_*phiden_),numpy.greater_equal(phinum_, 9.9999999999999995e-7*phiden_),True], [ephi_,9.9999999999999995e-7,phinum_/phiden_], default=numpy.nan)
         branch_ = numpy.select([numpy.greater_equal(xb4, 0),True], [1,-1], default=numpy.nan)
         phifar_ = numpy.pi*branch_ - numpy.pi
-        _c23 = alpha*(r_*r_*r_)
-        _c24 = (3/2)*_c23
-        _c25 = numpy.cos(phifar_)
-        _c26 = _c23*numpy.sin(phifar_)
-        z1far_ = -_c24*phifar_ - numpy.pi*_c24 - 1/3*(_c25*_c25*_c25)*_c26 - 1/6*_c25*_c26 + xb4
+        _c35 = alpha*(r_*r_*r_)
+        _c36 = (3/2)*_c35
+        _c37 = numpy.cos(phifar_)
+        _c38 = _c35*numpy.sin(phifar_)
+        z1far_ = -_c36*phifar_ - numpy.pi*_c36 - 1/3*(_c37*_c37*_c37)*_c38 - 1/6*_c37*_c38 + xb4
         z1eff_ = numpy.select([numpy.greater_equal(abs(psi_), numpy.pi - epsphi_),True], [z1far_,z1_], default=numpy.nan)
-        _c27 = numpy.sin(phifar_)
-        _c28 = 9*numpy.cos(phifar_)
-        g1far_ = -1/2*alpha*r_**2*(2*(_c27*_c27*_c27*_c27*_c27) - 5*(_c27*_c27*_c27) + 3*_c27 + _c28*phifar_ + numpy.pi*_c28)
-        _c29 = numpy.sin(phi_)
-        g2_ = (8/15)*alpha**2*r_**2*(-4*(_c29*_c29*_c29*_c29*_c29*_c29) + 12*(_c29*_c29*_c29*_c29) - 27*_c29**2 + 9*numpy.cos(phi_) + 9)
-        _c30 = numpy.less(need1_, 1/2)
-        _c31 = numpy.less(need2_, 1/2)
-        _c32 = numpy.greater_equal(er_, abs(xb1))
-        _c33 = abs(z1eff_)
-        _c34 = numpy.logical_or(numpy.greater_equal(ez_, _c33), numpy.greater(steer1_, 1/2))
-        _c35 = abs(z2_)
-        _c36 = numpy.logical_or(numpy.greater_equal(ez_, _c35), numpy.greater(steer2_, 1/2))
-        _c37 = numpy.less_equal(abs(xb3), numpy.sqrt(er_)*numpy.sqrt(ez_))
-        _c38 = abs(psi_)
-        _c39 = numpy.greater_equal(epsphi_, _c38)
-        _c40 = numpy.logical_or(numpy.greater(need1_, 1/2), numpy.logical_and(numpy.less(ez_, _c33), numpy.less(steer1_, 1/2)))
-        _c41 = numpy.logical_or(numpy.greater(need2_, 1/2), numpy.logical_and(numpy.less(ez_, _c35), numpy.less(steer2_, 1/2)))
-        _c42 = (1/2)*numpy.pi
-        mode_ = numpy.select([numpy.logical_and(numpy.logical_and(numpy.logical_and(numpy.logical_and(numpy.logical_and(_c30, _c31), _c32), _c34), _c36), _c37),numpy.logical_and(_c32, _c37),numpy.logical_and(numpy.logical_and(numpy.logical_and(numpy.logical_and(_c30, _c31), _c34), _c36), _c39),numpy.logical_and(_c39, numpy.logical_or(numpy.logical_and(_c40, numpy.equal(choice_, 2)), numpy.logical_and(numpy.logical_and(numpy.logical_and(_c30, _c34), _c41), numpy.equal(grow2_, 1)))),numpy.logical_and(numpy.logical_and(_c40, numpy.not_equal(choice_, 2)), numpy.greater_equal(_c38, numpy.pi - epsphi_)),numpy.logical_and(numpy.logical_and(numpy.logical_and(_c30, _c34), _c41), numpy.logical_or(numpy.logical_and(numpy.equal(d2_point, 0), numpy.greater_equal(epsphi_, abs(_c38 - _c42))), numpy.logical_and(numpy.not_equal(d2_point, 0), numpy.greater_equal(epsphi_, abs(_c42*d2_point - psi_))))),True], [numpy.select([numpy.greater_equal(er_, abs(xb2)),True], [0,1], default=numpy.nan),6,2,7,3,4,5], default=numpy.nan)
-        _c43 = numpy.select([numpy.greater_equal(numpy.cos(phi_), 0),True], [1,-1], default=numpy.nan)
-        mu1_ = numpy.select([numpy.equal(mode_, 2),numpy.equal(mode_, 3),numpy.equal(mode_, 4),numpy.equal(mode_, 7),True], [-_c43,-numpy.select([numpy.greater_equal(g1far_*z1far_, 0),True], [1,-1], default=numpy.nan),-numpy.select([numpy.greater_equal(g2_*z2_, 0),True], [1,-1], default=numpy.nan),_c43,0], default=numpy.nan)
-        _c44 = abs(psi_)
-        _c45 = numpy.select([numpy.greater_equal(psi_, 0),True], [1,-1], default=numpy.nan)
-        _c46 = -_c45
-        _c47 = (1/2)*numpy.pi
-        mu2_ = numpy.select([numpy.equal(mode_, 5),True], [numpy.select([numpy.greater_equal(_c44, numpy.pi - epsphi_),numpy.logical_or(numpy.greater(need1_, 1/2), numpy.logical_and(numpy.less(steer1_, 1/2), numpy.less(ez_, abs(z1eff_)))),numpy.logical_or(numpy.greater(need2_, 1/2), numpy.logical_and(numpy.less(steer2_, 1/2), numpy.less(ez_, abs(z2_)))),True], [-branch_,numpy.select([numpy.equal(choice_, 2),numpy.equal(choice_, 0),True], [_c46,snear_,scon_], default=numpy.nan),numpy.select([numpy.equal(grow2_, 1),numpy.not_equal(d2_point, 0),numpy.greater(_c44, _c47),True], [_c46,numpy.select([numpy.greater_equal(_c47*d2_point - psi_, 0),True], [1,-1], default=numpy.nan),_c46,_c45], default=numpy.nan),_c46], default=numpy.nan),0], default=numpy.nan)
-        ub1_ = numpy.select([numpy.equal(mode_, 1),numpy.equal(mode_, 6),numpy.equal(mode_, 0),True], [0,-1,0,mu1_*numpy.cos(phi_)**2 - mu2_*r_*numpy.sin(phi_)], default=numpy.nan)
-        _c48 = mu2_*r_
-        _c49 = numpy.sin(phi_)
-        ub2_ = numpy.select([numpy.equal(mode_, 1),numpy.logical_or(numpy.equal(mode_, 0), numpy.equal(mode_, 6)),True], [-numpy.select([numpy.greater_equal(xb2, 0),True], [1,-1], default=numpy.nan),0,-2/3*alpha*(6*_c48*_c49**2 - 3*_c48 + 4*(_c49*_c49*_c49)*mu1_ - 6*_c49*mu1_)], default=numpy.nan)
-        _c50 = (1/8)*tol
-        _c51 = numpy.greater(abs(xb2), _c50)
-        _c52 = numpy.equal(mode_, 0)
-        nmode_ = numpy.select([numpy.logical_and(numpy.logical_and(_c51, numpy.equal(m2, 2)), numpy.equal(started_b_, 1)),numpy.logical_and(_c52, numpy.less(_c50, abs(xb1))),numpy.logical_and(_c51, _c52),_c52,True], [1,2,1,6,mode_], default=numpy.nan)
+        _c39 = numpy.sin(phifar_)
+        _c40 = 9*numpy.cos(phifar_)
+        g1far_ = -1/2*alpha*r_**2*(2*(_c39*_c39*_c39*_c39*_c39) - 5*(_c39*_c39*_c39) + 3*_c39 + _c40*phifar_ + numpy.pi*_c40)
+        g2_ = (8/15)*alpha**2*r_**2*(9*cos_phi_ - 4*(sin_phi_*sin_phi_*sin_phi_*sin_phi_*sin_phi_*sin_phi_) + 12*(sin_phi_*sin_phi_*sin_phi_*sin_phi_) - 27*sin_phi_**2 + 9)
+        _c41 = numpy.less(need1_, 1/2)
+        _c42 = numpy.less(need2_, 1/2)
+        _c43 = numpy.greater_equal(er_, abs(xb1))
+        _c44 = abs(z1eff_)
+        _c45 = numpy.logical_or(numpy.greater_equal(ez_, _c44), numpy.greater(steer1_, 1/2))
+        _c46 = abs(z2_)
+        _c47 = numpy.logical_or(numpy.greater_equal(ez_, _c46), numpy.greater(steer2_, 1/2))
+        _c48 = numpy.less_equal(abs(xb3), numpy.sqrt(er_)*numpy.sqrt(ez_))
+        _c49 = abs(psi_)
+        _c50 = numpy.greater_equal(epsphi_, _c49)
+        _c51 = numpy.logical_or(numpy.greater(need1_, 1/2), numpy.logical_and(numpy.less(ez_, _c44), numpy.less(steer1_, 1/2)))
+        _c52 = numpy.logical_or(numpy.greater(need2_, 1/2), numpy.logical_and(numpy.less(ez_, _c46), numpy.less(steer2_, 1/2)))
+        _c53 = (1/2)*numpy.pi
+        mode_ = numpy.select([numpy.logical_and(numpy.logical_and(numpy.logical_and(numpy.logical_and(numpy.logical_and(_c41, _c42), _c43), _c45), _c47), _c48),numpy.logical_and(_c43, _c48),numpy.logical_and(numpy.logical_and(numpy.logical_and(numpy.logical_and(_c41, _c42), _c45), _c47), _c50),numpy.logical_and(_c50, numpy.logical_or(numpy.logical_and(_c51, numpy.equal(choice_, 2)), numpy.logical_and(numpy.logical_and(numpy.logical_and(_c41, _c45), _c52), numpy.equal(grow2_, 1)))),numpy.logical_and(numpy.logical_and(_c51, numpy.not_equal(choice_, 2)), numpy.greater_equal(_c49, numpy.pi - epsphi_)),numpy.logical_and(numpy.logical_and(numpy.logical_and(_c41, _c45), _c52), numpy.logical_or(numpy.logical_and(numpy.equal(d2_point, 0), numpy.greater_equal(epsphi_, abs(_c49 - _c53))), numpy.logical_and(numpy.not_equal(d2_point, 0), numpy.greater_equal(epsphi_, abs(_c53*d2_point - psi_))))),True], [numpy.select([numpy.greater_equal(er_, abs(xb2)),True], [0,1], default=numpy.nan),6,2,7,3,4,5], default=numpy.nan)
+        _c54 = numpy.select([numpy.greater_equal(cos_phi_, 0),True], [1,-1], default=numpy.nan)
+        mu1_ = numpy.select([numpy.equal(mode_, 2),numpy.equal(mode_, 3),numpy.equal(mode_, 4),numpy.equal(mode_, 7),True], [-_c54,-numpy.select([numpy.greater_equal(g1far_*z1far_, 0),True], [1,-1], default=numpy.nan),-numpy.select([numpy.greater_equal(g2_*z2_, 0),True], [1,-1], default=numpy.nan),_c54,0], default=numpy.nan)
+        _c55 = abs(psi_)
+        _c56 = numpy.select([numpy.greater_equal(psi_, 0),True], [1,-1], default=numpy.nan)
+        _c57 = -_c56
+        _c58 = (1/2)*numpy.pi
+        mu2_ = numpy.select([numpy.equal(mode_, 5),True], [numpy.select([numpy.greater_equal(_c55, numpy.pi - epsphi_),numpy.logical_or(numpy.greater(need1_, 1/2), numpy.logical_and(numpy.less(steer1_, 1/2), numpy.less(ez_, abs(z1eff_)))),numpy.logical_or(numpy.greater(need2_, 1/2), numpy.logical_and(numpy.less(steer2_, 1/2), numpy.less(ez_, abs(z2_)))),True], [-branch_,numpy.select([numpy.equal(choice_, 2),numpy.equal(choice_, 0),True], [_c57,snear_,scon_], default=numpy.nan),numpy.select([numpy.equal(grow2_, 1),numpy.not_equal(d2_point, 0),numpy.greater(_c55, _c58),True], [_c57,numpy.select([numpy.greater_equal(_c58*d2_point - psi_, 0),True], [1,-1], default=numpy.nan),_c57,_c56], default=numpy.nan),_c57], default=numpy.nan),0], default=numpy.nan)
+        ub1_ = numpy.select([numpy.equal(mode_, 1),numpy.equal(mode_, 6),numpy.equal(mode_, 0),True], [0,-1,0,cos_phi_**2*mu1_ - mu2_*r_*sin_phi_], default=numpy.nan)
+        _c59 = mu2_*r_
+        ub2_ = numpy.select([numpy.equal(mode_, 1),numpy.logical_or(numpy.equal(mode_, 0), numpy.equal(mode_, 6)),True], [-numpy.select([numpy.greater_equal(xb2, 0),True], [1,-1], default=numpy.nan),0,-2/3*alpha*(6*_c59*sin_phi_**2 - 3*_c59 + 4*mu1_*(sin_phi_*sin_phi_*sin_phi_) - 6*mu1_*sin_phi_)], default=numpy.nan)
+        _c60 = numpy.equal(started_b_, 1)
+        _c61 = numpy.greater(cycend_, 1/2)
+        _c62 = numpy.greater(m52, 1/2)
+        nstall_ = numpy.select([numpy.logical_and(numpy.logical_and(numpy.logical_and(_c60, _c61), _c62), numpy.greater(size_, (9/10)*m10)),numpy.logical_and(numpy.logical_and(_c60, _c61), _c62),True], [m22 + 1,0,m22], default=numpy.nan)
+        npend_ = numpy.select([numpy.greater(m53, 1/2),numpy.greater_equal(nstall_, 3),numpy.logical_or(numpy.greater_equal(m23, 1500), numpy.greater(cyclen_, 60)),True], [m53,2,4,0], default=numpy.nan)
+        _c63 = numpy.less(m54, 4)
+        nfin_ = numpy.select([numpy.logical_and(_c63, numpy.less(floor_, abs(xb1))),numpy.logical_and(_c63, numpy.less(floor_, abs(xb2))),True], [2,1,0], default=numpy.nan)
+        _c64 = abs(xb1)
+        _c65 = 16*m21
+        _c66 = abs(xb2)
+        _c67 = 4096*(m21*m21*m21)
+        nstatus_ = numpy.select([numpy.logical_and(numpy.equal(started_b_, 1), numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.greater(_c64, _c65), numpy.less(_c65, _c66)), numpy.less(_c67, abs(xb4))), numpy.less(_c67, abs(xb5))), numpy.greater(abs(xb3), 256*m21**2))),numpy.logical_and(numpy.equal(nfin_, 0), numpy.greater(npend_, 1/2)),numpy.logical_and(numpy.logical_and(numpy.logical_and(numpy.logical_and(numpy.equal(mode_, 0), numpy.less_equal(_c64, floor_)), numpy.less_equal(_c66, floor_)), numpy.not_equal(cyclen_, m4)), numpy.greater(floor_, (1/8)*tol)),True], [3,npend_,5,0], default=numpy.nan)
+        _c68 = numpy.less(floor_, abs(xb2))
+        _c69 = numpy.equal(mode_, 0)
+        nmode_ = numpy.select([numpy.greater(npend_, 1/2),numpy.logical_and(numpy.logical_and(_c68, numpy.equal(m2, 2)), numpy.equal(started_b_, 1)),numpy.logical_and(_c69, numpy.less(floor_, abs(xb1))),numpy.logical_and(_c68, _c69),_c69,True], [nfin_,1,2,1,6,mode_], default=numpy.nan)
         psi0_ = numpy.select([numpy.greater_equal(abs(psi_), numpy.pi - epsphi_),True], [numpy.pi*branch_,psi_], default=numpy.nan)
         nsign_ = numpy.select([numpy.equal(nmode_, 1),numpy.equal(nmode_, 2),numpy.logical_or(numpy.equal(nmode_, 3), numpy.equal(nmode_, 4)),numpy.equal(nmode_, 5),numpy.equal(nmode_, 7),True], [numpy.select([numpy.greater_equal(xb2, 0),True], [1,-1], default=numpy.nan),numpy.select([numpy.greater_equal(xb1, 0),True], [1,-1], default=numpy.nan),mu1_,mu2_,mu1_,1], default=numpy.nan)
-        _c53 = numpy.pi**(-1.0)
-        _c54 = 2*_c53*((1/500)*nsign_ + psi0_)
-        _c55 = (1/2)*numpy.pi
-        _c56 = numpy.select([numpy.equal(mode_, 6),True], [((2/3)*_c53*abs(xb4)/alpha + (3/16)*abs(xb5)/alpha**2)**(1/3),rg_], default=numpy.nan)
-        ntarget_ = numpy.select([numpy.equal(nmode_, 3),numpy.equal(nmode_, 5),numpy.logical_or(numpy.equal(nmode_, 6), numpy.equal(nmode_, 7)),True], [branch_,numpy.select([numpy.greater(nsign_, 0),True], [_c55*(numpy.floor(_c54) + 1),_c55*(numpy.ceil(_c54) - 1)], default=numpy.nan),_c56,0], default=numpy.nan)
-        _c57 = nsign_**(-1.0)
-        _c58 = numpy.cos(phi_)
-        tau0_ = numpy.select([numpy.equal(nmode_, 1),numpy.equal(nmode_, 2),numpy.equal(nmode_, 3),numpy.equal(nmode_, 4),numpy.equal(nmode_, 5),numpy.equal(nmode_, 6),numpy.equal(nmode_, 7),True], [abs(xb2),abs(xb1),_c57*(-r_ + (1/3)*2**(1/3)*3**(2/3)*numpy.maximum(0, ntarget_*xb4)**(1/3)/(numpy.pi**(1/3)*alpha**(1/3)))/_c58,(3/16)*_c57*z2_/(alpha**2*r_**2),nsign_*(ntarget_ - psi0_)/kk_,ntarget_ + xb1,(ntarget_ - r_)/abs(_c58),0], default=numpy.nan)
+        _c70 = numpy.pi**(-1.0)
+        _c71 = 2*_c70*(2*ephi_*nsign_ + psi0_)
+        _c72 = (1/2)*numpy.pi
+        ntarget_ = numpy.select([numpy.equal(nmode_, 3),numpy.equal(nmode_, 5),numpy.logical_or(numpy.equal(nmode_, 6), numpy.equal(nmode_, 7)),True], [branch_,numpy.select([numpy.greater(nsign_, 0),True], [_c72*(numpy.floor(_c71) + 1),_c72*(numpy.ceil(_c71) - 1)], default=numpy.nan),numpy.select([numpy.equal(mode_, 6),True], [((2/3)*_c70*abs(xb4)/alpha + (3/16)*abs(xb5)/alpha**2)**(1/3),rg_], default=numpy.nan),0], default=numpy.nan)
+        _c73 = nsign_**(-1.0)
+        _c74 = (r_*r_*r_)
+        _c75 = _c74*alpha
+        _c76 = (3/2)*_c75
+        _c77 = numpy.pi*ntarget_
+        _c78 = _c77 - phi_
+        _c79 = _c77 + numpy.arctan2(numpy.sin(_c78), -numpy.cos(_c78))
+        _c80 = numpy.cos(_c79)
+        _c81 = _c75*numpy.sin(_c79)
+        tau0_ = numpy.select([numpy.equal(nmode_, 1),numpy.equal(nmode_, 2),numpy.equal(nmode_, 3),numpy.equal(nmode_, 4),numpy.equal(nmode_, 5),numpy.equal(nmode_, 6),numpy.equal(nmode_, 7),True], [abs(xb2),abs(xb1),_c73*(-r_ + numpy.maximum(0, _c74 + (2/3)*(-_c76*(_c79 - numpy.pi) - numpy.pi*_c76 - 1/3*(_c80*_c80*_c80)*_c81 - 1/6*_c80*_c81 + xb4)/(numpy.pi*alpha*ntarget_))**(1/3))/cos_phi_,(3/16)*_c73*z2_/(alpha**2*r_**2),nsign_*(ntarget_ - psi0_)/kk_,ntarget_ + xb1,(ntarget_ - r_)/abs(cos_phi_),0], default=numpy.nan)
+        _c82 = r_**2
+        nnoise_ = sighat_*numpy.select([numpy.equal(nmode_, 3),numpy.equal(nmode_, 4),numpy.equal(nmode_, 5),True], [2,(3*_c82 + 1)/numpy.maximum(floor_, (16/3)*_c82*alpha**2),1/(kk_*numpy.maximum(floor_, r_)),1], default=numpy.nan)
+        _c83 = abs(tau0_)
+        _c84 = ez_/numpy.maximum(_c83, floor_)
+        _c85 = (r_*r_*r_)
+        _c86 = numpy.pi*alpha
+        _c87 = (3/2)*_c85
+        _c88 = numpy.pi*ntarget_
+        _c89 = _c88 - phi_
+        _c90 = _c88 + numpy.arctan2(numpy.sin(_c89), -numpy.cos(_c89))
+        _c91 = numpy.cos(_c90)
+        _c92 = _c85*alpha*numpy.sin(_c90)
+        narrive_ = numpy.maximum(2*nnoise_, numpy.select([numpy.logical_or(numpy.equal(nmode_, 1), numpy.equal(nmode_, 2)),numpy.equal(nmode_, 3),numpy.equal(nmode_, 4),numpy.equal(nmode_, 5),True], [floor_,ez_/(_c84 + 9*_c86*numpy.maximum(r_, numpy.maximum(0, _c85 + (2/3)*(-_c86*_c87 - _c87*alpha*(_c90 - numpy.pi) - 1/3*(_c91*_c91*_c91)*_c92 - 1/6*_c91*_c92 + xb4)/(numpy.pi*alpha*ntarget_))**(1/3))**2),ez_/(_c84 + (32/3)*alpha**2*r_**2),numpy.maximum(1/8000, (1/8)*ephi_)/kk_,(1/1000)*_c83 + floor_], default=numpy.nan))
+        _c93 = (1/1000000)*dt**2
+        det1_ = -sa1n_**2 + (_c93 + s111n_)*(_c93 + saa1n_)
+        _c94 = (1/1000000)*dt**2
+        graw1_ = (-sa1n_*sx1n_ + (_c94 + s111n_)*(_c94 + sxa1n_))/det1_
+        _c95 = (1/1000000)*dt**2
+        braw1_ = (-sa1n_*(_c95 + sxa1n_) + sx1n_*(_c95 + saa1n_))/det1_
+        s21_ = numpy.maximum((1/1000000000000)*sxx1n_, -braw1_*sx1n_ - graw1_*sxa1n_ + sxx1n_)/numpy.maximum(1, m45 - 2)
+        se1_ = numpy.sqrt(s21_*((1/1000000)*dt**2 + saa1n_)/det1_)
+        seg1_ = numpy.sqrt(s21_*((1/1000000)*dt**2 + s111n_)/det1_)
+        g1h_ = numpy.select([numpy.logical_and(numpy.greater_equal(m45, 6), numpy.less(seg1_, (1/4)*abs(graw1_ - 1))),True], [numpy.maximum(1/2, numpy.minimum(2, graw1_)),1], default=numpy.nan)
+        b1h_ = numpy.select([numpy.logical_and(numpy.greater_equal(m45, 6), numpy.greater(abs(braw1_), numpy.maximum(4*se1_, (1/2)*u_min))),True], [numpy.maximum(-1/10, numpy.minimum(1/10, braw1_)),0], default=numpy.nan)
+        _c96 = (1/1000000)*dt**2
+        det2_ = -sa2n_**2 + (_c96 + s112n_)*(_c96 + saa2n_)
+        _c97 = (1/1000000)*dt**2
+        graw2_ = (-sa2n_*sx2n_ + (_c97 + s112n_)*(_c97 + sxa2n_))/det2_
+        _c98 = (1/1000000)*dt**2
+        braw2_ = (-sa2n_*(_c98 + sxa2n_) + sx2n_*(_c98 + saa2n_))/det2_
+        s22_ = numpy.maximum((1/1000000000000)*sxx2n_, -braw2_*sx2n_ - graw2_*sxa2n_ + sxx2n_)/numpy.maximum(1, m45 - 2)
+        se2_ = numpy.sqrt(s22_*((1/1000000)*dt**2 + saa2n_)/det2_)
+        seg2_ = numpy.sqrt(s22_*((1/1000000)*dt**2 + s112n_)/det2_)
+        g2h_ = numpy.select([numpy.logical_and(numpy.greater_equal(m45, 6), numpy.less(seg2_, (1/4)*abs(graw2_ - 1))),True], [numpy.maximum(1/2, numpy.minimum(2, graw2_)),1], default=numpy.nan)
+        b2h_ = numpy.select([numpy.logical_and(numpy.greater_equal(m45, 6), numpy.greater(abs(braw2_), numpy.maximum(4*se2_, (1/2)*u_min))),True], [numpy.maximum(-1/10, numpy.minimum(1/10, braw2_)),0], default=numpy.nan)
+        ga1_ = numpy.select([numpy.greater(over_, 1/2),True], [g1h_,m48 + 1], default=numpy.nan)
+        ga2_ = numpy.select([numpy.greater(over_, 1/2),True], [g2h_,m50 + 1], default=numpy.nan)
+        ba1_ = numpy.select([numpy.greater(over_, 1/2),True], [b1h_,m49], default=numpy.nan)
+        ba2_ = numpy.select([numpy.greater(over_, 1/2),True], [b2h_,m51], default=numpy.nan)
         modea_ = numpy.select([numpy.greater(over_, 1/2),True], [nmode_,m2], default=numpy.nan)
-        signa_ = numpy.select([numpy.greater(over_, 1/2),True], [nsign_,m9], default=numpy.nan)
+        signa_ = numpy.select([numpy.greater(over_, 1/2),True], [nsign_,m7], default=numpy.nan)
         targeta_ = numpy.select([numpy.greater(over_, 1/2),True], [ntarget_,m5], default=numpy.nan)
         taua_ = numpy.select([numpy.greater(over_, 1/2),True], [tau0_,tauc_], default=numpy.nan)
-        ka_ = numpy.select([numpy.greater(over_, 1/2),True], [kk_,m12], default=numpy.nan)
-        speeda_ = numpy.select([numpy.greater(over_, 1/2),True], [numpy.minimum(1, (1/2)*numpy.maximum(0, tau0_)/dt),m6], default=numpy.nan)
-        psist_ = numpy.select([numpy.greater(over_, 1/2),numpy.equal(m2, 5),True], [psi0_,psiu_,m8], default=numpy.nan)
-        ub1u_ = numpy.select([numpy.equal(modea_, 1),numpy.equal(modea_, 2),numpy.equal(modea_, 5),numpy.equal(modea_, 6),True], [0,-signa_,-ka_*r_*signa_*numpy.sin(phi_),-1,signa_*numpy.cos(phi_)**2], default=numpy.nan)
-        _c59 = ka_*r_
-        _c60 = numpy.sin(phi_)
-        _c61 = 6*signa_
-        _c62 = (2/3)*alpha
-        ub2u_ = numpy.select([numpy.equal(modea_, 1),numpy.equal(modea_, 2),numpy.equal(modea_, 5),numpy.equal(modea_, 6),True], [-signa_,0,-_c62*(_c59*_c60**2*_c61 - 3*_c59*signa_),0,-_c62*(4*(_c60*_c60*_c60)*signa_ - _c60*_c61)], default=numpy.nan)
-        _c63 = numpy.sin(th_)
-        _c64 = numpy.cos(th_)
-        umag_ = numpy.maximum(abs(_c63*ub1u_ + _c64*ub2u_), abs(_c63*ub2u_ - _c64*ub1u_))
+        ka_ = numpy.select([numpy.greater(over_, 1/2),True], [kk_,m11], default=numpy.nan)
+        arrivea_ = numpy.select([numpy.greater(over_, 1/2),True], [narrive_,m19], default=numpy.nan)
+        speeda_ = numpy.select([numpy.greater(over_, 1/2),True], [numpy.minimum(1, (1/2)*abs(tau0_)/dt),m6], default=numpy.nan)
+        pseta_ = numpy.select([numpy.greater(over_, 1/2),True], [(1/2)*numpy.pi*numpy.floor(2*psi0_/numpy.pi + 1/2),m20], default=numpy.nan)
+        statuso_ = numpy.select([numpy.greater(m3, 1/2),numpy.greater(done_b_, 1/2),numpy.greater(over_, 1/2),True], [m3,1,nstatus_,0], default=numpy.nan)
+        term_ = numpy.select([numpy.greater(statuso_, 1/2),True], [1,0], default=numpy.nan)
+        ub1u_ = numpy.select([numpy.equal(modea_, 1),numpy.equal(modea_, 2),numpy.equal(modea_, 5),numpy.equal(modea_, 6),True], [0,-signa_,-ka_*r_*signa_*sin_phi_,-1,cos_phi_**2*signa_], default=numpy.nan)
+        _c99 = ka_*r_
+        _c100 = 6*signa_
+        _c101 = (2/3)*alpha
+        ub2u_ = numpy.select([numpy.equal(modea_, 1),numpy.equal(modea_, 2),numpy.equal(modea_, 5),numpy.equal(modea_, 6),True], [-signa_,0,-_c101*(_c100*_c99*sin_phi_**2 - 3*_c99*signa_),0,-_c101*(-_c100*sin_phi_ + 4*signa_*(sin_phi_*sin_phi_*sin_phi_))], default=numpy.nan)
+        umag_ = numpy.maximum(abs(cos_th_*ub2u_ + sin_th_*ub1u_)/ga2_, abs(cos_th_*ub1u_ - sin_th_*ub2u_)/ga1_)
         sig0_ = numpy.select([numpy.logical_and(numpy.greater(u_max, 0), numpy.greater(umag_, 0)),True], [numpy.minimum(speeda_, u_max/umag_),speeda_], default=numpy.nan)
-        fin_ = numpy.select([numpy.less_equal(taua_, (1000000001/1000000000)*dt*sig0_),True], [1,0], default=numpy.nan)
-        sig_ = numpy.select([numpy.equal(fin_, 1),True], [numpy.maximum(0, taua_)/dt,sig0_], default=numpy.nan)
+        sraw_ = taua_/dt
+        land_ = numpy.select([numpy.less_equal(abs(sraw_), (1000000001/1000000000)*sig0_),True], [1,0], default=numpy.nan)
+        sig1_ = numpy.maximum(-sig0_, numpy.minimum(sig0_, sraw_))
+        smin_ = numpy.select([numpy.logical_and(numpy.greater(u_min, 0), numpy.greater(umag_, 0)),True], [numpy.minimum(sig0_, u_min/umag_),0], default=numpy.nan)
+        sig_ = numpy.select([numpy.greater(smin_, abs(sig1_)),True], [smin_*numpy.select([numpy.greater_equal(sig1_, 0),True], [1,-1], default=numpy.nan),sig1_], default=numpy.nan)
         dpsi_ = numpy.select([numpy.equal(modea_, 5),True], [dt*ka_*sig_*signa_,0], default=numpy.nan)
-        phim_ = (1/2)*dpsi_ + phi_
-        ubf1_ = numpy.select([numpy.equal(modea_, 5),True], [-ka_*r_*sig_*signa_*numpy.sin(phim_),sig_*ub1u_], default=numpy.nan)
-        _c65 = ka_*r_*sig_*signa_
-        ubf2_ = numpy.select([numpy.equal(modea_, 5),True], [-2/3*alpha*(6*_c65*numpy.sin(phim_)**2 - 3*_c65),sig_*ub2u_], default=numpy.nan)
-        u1r_ = ubf1_*numpy.cos(th_) - ubf2_*numpy.sin(th_)
-        u2r_ = ubf1_*numpy.sin(th_) + ubf2_*numpy.cos(th_)
-        _c66 = numpy.maximum(abs(u1r_), abs(u2r_))
-        clamp_ = numpy.select([numpy.logical_and(numpy.greater(_c66, u_max), numpy.greater(u_max, 0)),True], [numpy.minimum(1, u_max/_c66),1], default=numpy.nan)
-        fin2_ = numpy.select([numpy.less(clamp_, 1),True], [0,fin_], default=numpy.nan)
-        u1o_ = numpy.select([numpy.equal(done_b_, 1),True], [0,clamp_*u1r_], default=numpy.nan)
-        u2o_ = numpy.select([numpy.equal(done_b_, 1),True], [0,clamp_*u2r_], default=numpy.nan)
-        modeo_ = numpy.select([numpy.equal(done_b_, 1),True], [0,modea_], default=numpy.nan)
-        _c67 = numpy.equal(done_b_, 1)
-        _c68 = numpy.not_equal(cyclen_, m4)
-        _c69 = numpy.logical_or(_c67, numpy.less(over_, 1/2))
-        _c70 = numpy.greater(steer1_, 1/2)
-        _c71 = numpy.equal(nmode_, 7)
-        _c72 = numpy.logical_and(numpy.less(need1_, 1/2), numpy.logical_or(_c70, numpy.less_equal(abs(z1eff_), ez_)))
-        _c73 = numpy.greater(steer2_, 1/2)
-        _out = numpy.broadcast_arrays(u1o_, u2o_, 1, th_, modeo_, done_b_, numpy.select([_c67,True], [m4,cyclen_], default=numpy.nan), numpy.select([_c67,True], [m5,targeta_], default=numpy.nan), numpy.select([_c67,True], [m6,speeda_], default=numpy.nan), numpy.select([_c67,True], [0,fin2_], default=numpy.nan), numpy.select([_c67,True], [m8,dpsi_ + psist_], default=numpy.nan), numpy.select([_c67,True], [m9,signa_], default=numpy.nan), m10 + numpy.select([numpy.logical_and(numpy.equal(started_b_, 1), numpy.not_equal(m2, modeo_)),True], [1,0], default=numpy.nan), numpy.select([numpy.logical_or(numpy.equal(started_b_, 0), numpy.logical_and(_c68, numpy.greater(over_, 1/2))),True], [size_,m11], default=numpy.nan), numpy.select([_c67,True], [m12,ka_], default=numpy.nan), numpy.select([_c67,True], [m13,rmaxn_], default=numpy.nan), numpy.select([_c69,_c70,numpy.logical_or(numpy.logical_or(numpy.logical_or(_c68, _c71), _c72), numpy.equal(nmode_, 3)),True], [m14,-1,0,choice_ + 1], default=numpy.nan), numpy.select([_c69,_c73,numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.logical_or(_c68, _c71), numpy.logical_not(_c72)), numpy.equal(nmode_, 4)), numpy.logical_and(numpy.less(need2_, 1/2), numpy.logical_or(_c73, numpy.greater_equal(ez_, abs(z2_))))),True], [m15,-1,0,grow2_ + 1], default=numpy.nan), 0.0 * x1 + 0.0 * m0 + 0.0 * alpha + 0.0 * dt + 0.0 * tol + 0.0 * u_max + 0.0 * theta_in + 0.0 * theta_fixed + 0.0 * direction + 0.0 * d2_point)[:-1]
-        return numpy.stack(_out, axis=-1).reshape(_out[0].shape + (18,))
+        _c102 = phi_ - pseta_
+        perr_ = numpy.select([numpy.logical_or(numpy.logical_or(numpy.equal(modea_, 3), numpy.equal(modea_, 4)), numpy.equal(modea_, 7)),True], [numpy.arctan2(-numpy.sin(_c102), -numpy.cos(_c102)),0], default=numpy.nan)
+        dband_ = numpy.maximum(1/2000, 6*sighat_/numpy.maximum(r_, tol))
+        mu2h_ = -numpy.maximum(-1, numpy.minimum(1, (1/4000)*(perr_ - numpy.maximum(-1/2000, numpy.minimum(1/2000, perr_)))/(dband_*dt)))
+        phim_ = phi_ + (1/2)*numpy.select([numpy.equal(modea_, 5),True], [dpsi_,dt*mu2h_], default=numpy.nan)
+        _c103 = r_*numpy.sin(phim_)
+        ubf1_ = numpy.select([numpy.equal(modea_, 5),numpy.logical_or(numpy.logical_or(numpy.equal(modea_, 3), numpy.equal(modea_, 4)), numpy.equal(modea_, 7)),True], [-_c103*ka_*sig_*signa_,-_c103*mu2h_ + sig_*signa_*numpy.cos(phim_)**2,sig_*ub1u_], default=numpy.nan)
+        _c104 = sig_*signa_
+        _c105 = ka_*r_
+        _c106 = numpy.sin(phim_)
+        _c107 = _c106**2
+        _c108 = 6*_c104
+        _c109 = (2/3)*alpha
+        _c110 = mu2h_*r_
+        ubf2_ = numpy.select([numpy.equal(modea_, 5),numpy.logical_or(numpy.logical_or(numpy.equal(modea_, 3), numpy.equal(modea_, 4)), numpy.equal(modea_, 7)),True], [-_c109*(-3*_c104*_c105 + _c105*_c107*_c108),-_c109*(4*_c104*(_c106*_c106*_c106) - _c106*_c108 + 6*_c107*_c110 - 3*_c110),sig_*ub2u_], default=numpy.nan)
+        u1r_ = cos_th_*ubf1_ - sin_th_*ubf2_
+        u2r_ = cos_th_*ubf2_ + sin_th_*ubf1_
+        lagr_ = numpy.select([numpy.greater(lag, 0),True], [lag*(1 - numpy.exp(-dt/lag))/dt,0], default=numpy.nan)
+        lage_ = numpy.select([numpy.greater(lag, 0),True], [numpy.exp(-dt/lag),0], default=numpy.nan)
+        cmd1_ = (-lagr_*m46 + u1r_)/(1 - lagr_)
+        snt1_ = (-ba1_ + cmd1_)/ga1_
+        cmd2_ = (-lagr_*m47 + u2r_)/(1 - lagr_)
+        snt2_ = (-ba2_ + cmd2_)/ga2_
+        _c111 = numpy.maximum(abs(snt1_), abs(snt2_))
+        clamp_ = numpy.select([numpy.logical_and(numpy.greater(_c111, u_max), numpy.greater(u_max, 0)),True], [numpy.minimum(1, u_max/_c111),1], default=numpy.nan)
+        _c112 = lagr_*m47
+        _c113 = lagr_ - 1
+        _c114 = ba2_ + clamp_*ga2_*snt2_
+        _c115 = _c112 - _c113*_c114
+        _c116 = lagr_*m46
+        _c117 = ba1_ + clamp_*ga1_*snt1_
+        _c118 = -_c113*_c117 + _c116
+        _c119 = -_c113
+        _c120 = _c112 + _c114*_c119
+        _c121 = _c116 + _c117*_c119
+        _c122 = (m21*m21*m21)
+        _c123 = xp1*xp2
+        _c124 = dt*(_c115*xp1**2 - _c118*(_c123 + xp3)) + xp4
+        _c125 = dt*(-_c115*(_c123 - xp3) + _c118*xp2**2) - xp5
+        leave_ = numpy.select([numpy.logical_and(numpy.logical_and(numpy.equal(started_b_, 1), numpy.less_equal(term_, 1/2)), numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.less(_c122, (1/4096)*abs(_c124*sin_th_ + _c125*cos_th_)), numpy.less(_c122, (1/4096)*abs(_c124*cos_th_ - _c125*sin_th_))), numpy.less(m21**2, (1/256)*abs(dt*(_c120*xp1 - _c121*xp2) + xp3))), numpy.less(m21, (1/16)*abs(cos_th_*(_c121*dt + xp1) + sin_th_*(_c120*dt + xp2)))), numpy.less(m21, (1/16)*abs(cos_th_*(_c115*dt + xp2) - sin_th_*(_c118*dt + xp1))))),True], [1,0], default=numpy.nan)
+        _c126 = clamp_*snt1_
+        qnt1_ = numpy.select([numpy.greater(u_min, 0),True], [u_min*numpy.floor(1/2 + (_c126 + m61)/u_min),_c126], default=numpy.nan)
+        _c127 = clamp_*snt2_
+        qnt2_ = numpy.select([numpy.greater(u_min, 0),True], [u_min*numpy.floor(1/2 + (_c127 + m62)/u_min),_c127], default=numpy.nan)
+        u1o_ = numpy.select([numpy.logical_or(numpy.greater(leave_, 1/2), numpy.greater(term_, 1/2)),True], [0,qnt1_], default=numpy.nan)
+        u2o_ = numpy.select([numpy.logical_or(numpy.greater(leave_, 1/2), numpy.greater(term_, 1/2)),True], [0,qnt2_], default=numpy.nan)
+        car1_ = numpy.select([numpy.logical_and(numpy.logical_and(numpy.less_equal(leave_, 1/2), numpy.less_equal(term_, 1/2)), numpy.greater(u_min, 0)),True], [clamp_*snt1_ + m61 - qnt1_,0], default=numpy.nan)
+        car2_ = numpy.select([numpy.logical_and(numpy.logical_and(numpy.less_equal(leave_, 1/2), numpy.less_equal(term_, 1/2)), numpy.greater(u_min, 0)),True], [clamp_*snt2_ + m62 - qnt2_,0], default=numpy.nan)
+        cout1_ = ba1_ + ga1_*u1o_
+        cout2_ = ba2_ + ga2_*u2o_
+        modeo_ = numpy.select([numpy.logical_or(numpy.greater(leave_, 1/2), numpy.greater(term_, 1/2)),True], [0,modea_], default=numpy.nan)
+        statusf_ = numpy.select([numpy.greater(leave_, 1/2),True], [3,statuso_], default=numpy.nan)
+        _c128 = numpy.greater(over_, 1/2)
+        _c129 = numpy.equal(started_b_, 0)
+        _c130 = numpy.logical_or(_c129, numpy.greater(cycend_, 1/2))
+        _c131 = numpy.less_equal(over_, 1/2)
+        _c132 = numpy.greater(steer1_, 1/2)
+        _c133 = numpy.equal(nmode_, 7)
+        _c134 = numpy.not_equal(cyclen_, m4)
+        _c135 = numpy.logical_and(numpy.less(need1_, 1/2), numpy.logical_or(_c132, numpy.greater_equal(ez_, abs(z1eff_))))
+        _c136 = numpy.greater(steer2_, 1/2)
+        _c137 = 1 - lagr_
+        _out = numpy.broadcast_arrays(u1o_, u2o_, 1, th_, modeo_, statusf_, cyclen_, targeta_, speeda_, signa_, dpsi_ + numpy.select([_c128,True], [psi0_,psiu_], default=numpy.nan), m9 + numpy.select([numpy.logical_and(numpy.not_equal(m2, modeo_), numpy.not_equal(started_b_, 0)),True], [1,0], default=numpy.nan), numpy.select([_c130,True], [size_,m10], default=numpy.nan), ka_, rmaxn_, numpy.select([_c131,_c132,numpy.logical_or(numpy.logical_or(numpy.logical_or(_c133, _c134), _c135), numpy.equal(nmode_, 3)),numpy.logical_and(numpy.equal(scon_, snear_), numpy.not_equal(choice_, 2)),True], [m13,-1,0,2,choice_ + 1], default=numpy.nan), numpy.select([_c131,_c136,numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.logical_or(_c133, _c134), numpy.logical_not(_c135)), numpy.equal(nmode_, 4)), numpy.logical_and(numpy.less(need2_, 1/2), numpy.logical_or(_c136, numpy.greater_equal(ez_, abs(z2_))))),True], [m14,-1,0,grow2_ + 1], default=numpy.nan), dt*abs(sig_) + numpy.select([_c128,True], [0,m15], default=numpy.nan), numpy.select([_c128,True], [tau0_,m16], default=numpy.nan), numpy.select([_c128,True], [0,m17], default=numpy.nan) + 1, land_ + numpy.select([_c128,True], [0,m18], default=numpy.nan), arrivea_, pseta_, numpy.select([_c129,True], [size_,m21], default=numpy.nan), numpy.select([_c128,True], [nstall_,m22], default=numpy.nan), m23 + numpy.select([_c128,True], [1,0], default=numpy.nan), (_c137*cout1_ - ba1_ + lagr_*m46)/ga1_, (_c137*cout2_ - ba2_ + lagr_*m47)/ga2_, m24, m25, m26, m27, t, x1, x2, saa1n_, sa1n_, s111n_, sxa1n_, sx1n_, saa2n_, sa2n_, s112n_, sxa2n_, sx2n_, sxx1n_, sxx2n_, nsamp_, cout1_ + lage_*(-cout1_ + m46), cout2_ + lage_*(-cout2_ + m47), ga1_ - 1, ba1_, ga2_ - 1, ba2_, numpy.select([_c130,numpy.logical_not(numpy.logical_or(numpy.equal(modea_, 1), numpy.equal(modea_, 2))),True], [0,1,m52], default=numpy.nan), numpy.select([_c128,True], [npend_,m53], default=numpy.nan), m54 + numpy.select([numpy.logical_and(_c128, numpy.greater(npend_, 1/2)),True], [1,0], default=numpy.nan), numpy.select([_c128,True], [nnoise_,m55], default=numpy.nan), e1n_, e2n_, nc0_, nc1_, numpy.select([numpy.logical_and(_c128, numpy.less_equal(stop_, 1/2)),_c128,True], [0,m60 + 1,m60], default=numpy.nan), car1_, car2_, 0.0 * x1 + 0.0 * m0 + 0.0 * t + 0.0 * alpha + 0.0 * dt + 0.0 * tol + 0.0 * u_max + 0.0 * u_min + 0.0 * theta_in + 0.0 * theta_fixed + 0.0 * direction + 0.0 * d2_point + 0.0 * delay + 0.0 * lag)[:-1]
+        return numpy.stack(_out, axis=-1).reshape(_out[0].shape + (65,))
 
 
 def crosschain_travel_norm(phi, r, alpha):

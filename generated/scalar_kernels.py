@@ -6,8 +6,8 @@
 """Generated one-state kernels of the cross-chained system: plain floats on the math module
 (derive/codegen/scalar_python.py says how they match the NumPy kernels)."""
 
-from math import acos, atan2, cos, inf, nan, pi, sin, sqrt
-from .scalar_helpers import _ceil, _div, _floor, _fmax, _fmin, _pow, _sqrt
+from math import acos, atan2, cos, exp, inf, nan, pi, sin, sqrt
+from .scalar_helpers import _ceil, _div, _floor, _pow, _sqrt
 
 __all__ = ["crosschain_f", "crosschain_vector_fields", "crosschain_brackets", "crosschain_mu_to_u", "crosschain_jacobian_det", "crosschain_rotate", "crosschain_inverse_r", "crosschain_xi_to_x_g0", "crosschain_jacobian_g0", "crosschain_x_to_xi_g0", "crosschain_xi_dot_g0", "crosschain_law_g0", "crosschain_feedback_g0", "crosschain_xi_to_x_gpi", "crosschain_jacobian_gpi", "crosschain_x_to_xi_gpi", "crosschain_xi_dot_gpi", "crosschain_law_gpi", "crosschain_feedback_gpi", "crosschain_rates_g0", "crosschain_plan_cost_g0", "crosschain_rates_gpi", "crosschain_plan_cost_gpi", "crosschain_step_g0", "crosschain_loop_g0", "crosschain_step_gpi", "crosschain_loop_gpi", "crosschain_loop_coeffs_g0", "crosschain_loop_coeffs_gpi", "crosschain_sphere_f", "crosschain_sphere_error_chart", "crosschain_sphere_fields", "crosschain_sphere_brackets", "crosschain_sphere_privileged", "crosschain_sphere_approx_fields", "crosschain_sphere_to_x", "crosschain_sphere_from_x", "crosschain_digital_step_g0", "crosschain_digital_step_gpi", "crosschain_travel_norm"]
 
@@ -24,9 +24,9 @@ PLAN_COST_NAMES = ('cost_near', 'cost_consistent', 'cost_grow', 'choice', 'r_nea
 # order of the outputs of crosschain_step_g0 / _gpi
 STEP_OUTPUTS = ('case', 'mode', 'mu1', 'mu2', 'u1', 'u2', 'psi', 'r', 'd', 'z1', 'z2', 'branch', 'r_target', 'tau', 'x1_end', 'x2_end', 'x3_end', 'x4_end', 'x5_end', 'u_peak')
 # order of the outputs of crosschain_digital_step_*
-DIGITAL_OUTPUTS = ('u1', 'u2', 'm_started', 'm_theta', 'm_mode', 'm_done', 'm_cycle', 'm_target', 'm_speed', 'm_final', 'm_psi_prev', 'm_sign', 'm_n_changes', 'm_size_cycle', 'm_k', 'm_r_max', 'm_plan_end', 'm_plan_d2')
+DIGITAL_OUTPUTS = ('u1', 'u2', 'm_started', 'm_theta', 'm_mode', 'm_status', 'm_cycle', 'm_target', 'm_speed', 'm_sign', 'm_psi_prev', 'm_n_changes', 'm_size_cycle', 'm_k', 'm_r_max', 'm_plan_end', 'm_plan_d2', 'm_cmd', 'm_tau0', 'm_n_phase', 'm_n_land', 'm_arrive', 'm_psi_set', 'm_size0', 'm_stall', 'm_n_phases', 'm_q1_u1', 'm_q1_u2', 'm_q2_u1', 'm_q2_u2', 'm_q3_u1', 'm_q3_u2', 'm_t_prev', 'm_x1_prev', 'm_x2_prev', 'm_saa1', 'm_sa1', 'm_s111', 'm_sxa1', 'm_sx1', 'm_saa2', 'm_sa2', 'm_s112', 'm_sxa2', 'm_sx2', 'm_sxx1', 'm_sxx2', 'm_n_samp', 'm_ua1', 'm_ua2', 'm_dg1', 'm_b1', 'm_dg2', 'm_b2', 'm_looped', 'm_pending', 'm_n_finish', 'm_noise_tau', 'm_e1_prev', 'm_e2_prev', 'm_noise_c0', 'm_noise_c1', 'm_n_stop', 'm_carry1', 'm_carry2')
 # fields of the digital controller's memory vector
-DIGITAL_MEMORY = ('started', 'theta', 'mode', 'done', 'cycle', 'target', 'speed', 'final', 'psi_prev', 'sign', 'n_changes', 'size_cycle', 'k', 'r_max', 'plan_end', 'plan_d2')
+DIGITAL_MEMORY = ('started', 'theta', 'mode', 'status', 'cycle', 'target', 'speed', 'sign', 'psi_prev', 'n_changes', 'size_cycle', 'k', 'r_max', 'plan_end', 'plan_d2', 'cmd', 'tau0', 'n_phase', 'n_land', 'arrive', 'psi_set', 'size0', 'stall', 'n_phases', 'q1_u1', 'q1_u2', 'q2_u1', 'q2_u2', 'q3_u1', 'q3_u2', 't_prev', 'x1_prev', 'x2_prev', 'saa1', 'sa1', 's111', 'sxa1', 'sx1', 'saa2', 'sa2', 's112', 'sxa2', 'sx2', 'sxx1', 'sxx2', 'n_samp', 'ua1', 'ua2', 'dg1', 'b1', 'dg2', 'b2', 'looped', 'pending', 'n_finish', 'noise_tau', 'e1_prev', 'e2_prev', 'noise_c0', 'noise_c1', 'n_stop', 'carry1', 'carry2')
 # exponents (of phi, cos phi, sin phi) of the monomial of each column of crosschain_loop_coeffs_g0 / _gpi
 LOOP_MONOMIALS = ((0, 0, 0), (0, 0, 1), (0, 0, 2), (0, 0, 3), (0, 1, 0), (0, 1, 1), (0, 3, 0), (0, 3, 1), (0, 5, 0), (1, 0, 0))
 
@@ -186,13 +186,13 @@ def crosschain_inverse_r(x, alpha):
     zeta_ = (1/4)*(3.0*x1*x2 + 3.0*x3)/alpha
     m_ = (a_*a_) + (1/3)*(zeta_*zeta_)
     q_ = a_*(-2.0*(a_*a_) + (zeta_*zeta_))
-    arg_ = _fmax((-1.0), _fmin(1.0, _div(-1/2*q_, ((_t1 := m_)*_sqrt(_t1)))))
-    w0_ = (0.0 if (m_ <= 0.0) else -a_ + 2.0*(sqrt(_t2) if (_t2 := m_) >= 0 else nan)*cos((1/3)*(acos(_t3) if -1.0 <= (_t3 := arg_) <= 1.0 else nan)))
+    arg_ = (_t5 if ((_t5 := (-1.0)) > (_t6 := (_t3 if ((_t3 := 1.0) < (_t4 := (-1/2*q_/_t2 if (_t2 := ((_t1 := m_)*_sqrt(_t1))) else _div(-1/2*q_, _t2))) or _t3 != _t3) else _t4)) or _t5 != _t5) else _t6)
+    w0_ = (0.0 if (m_ <= 0.0) else -a_ + 2.0*(sqrt(_t7) if (_t7 := m_) >= 0 else nan)*cos((1/3)*(acos(_t8) if -1.0 <= (_t8 := arg_) <= 1.0 else nan)))
     dP0_ = 6.0*a_*w0_ + 3.0*(w0_*w0_) - (zeta_*zeta_)
-    w1_ = w0_ - (_div((-4.0*(a_*a_*a_) + 3.0*a_*(w0_*w0_) + (w0_*w0_*w0_) - w0_*(zeta_*zeta_)), dP0_) if (dP0_ > 0.0) else 0.0)
+    w1_ = w0_ - (((-4.0*(a_*a_*a_) + 3.0*a_*(w0_*w0_) + (w0_*w0_*w0_) - w0_*(zeta_*zeta_))/_t9 if (_t9 := dP0_) else _div((-4.0*(a_*a_*a_) + 3.0*a_*(w0_*w0_) + (w0_*w0_*w0_) - w0_*(zeta_*zeta_)), _t9)) if (dP0_ > 0.0) else 0.0)
     dP1_ = 6.0*a_*w1_ + 3.0*(w1_*w1_) - (zeta_*zeta_)
-    w2_ = w1_ - (_div((-4.0*(a_*a_*a_) + 3.0*a_*(w1_*w1_) + (w1_*w1_*w1_) - w1_*(zeta_*zeta_)), dP1_) if (dP1_ > 0.0) else 0.0)
-    r_ = sqrt(_fmax(0.0, w2_))
+    w2_ = w1_ - (((-4.0*(a_*a_*a_) + 3.0*a_*(w1_*w1_) + (w1_*w1_*w1_) - w1_*(zeta_*zeta_))/_t10 if (_t10 := dP1_) else _div((-4.0*(a_*a_*a_) + 3.0*a_*(w1_*w1_) + (w1_*w1_*w1_) - w1_*(zeta_*zeta_)), _t10)) if (dP1_ > 0.0) else 0.0)
+    r_ = sqrt((_t11 if ((_t11 := 0.0) > (_t12 := w2_) or _t11 != _t11) else _t12))
     return r_
 
 
@@ -295,13 +295,13 @@ def crosschain_x_to_xi_g0(x, alpha):
     zeta_ = (1/4)*(3.0*x1*x2 + 3.0*x3)/alpha
     m_ = (a_*a_) + (1/3)*(zeta_*zeta_)
     q_ = a_*(-2.0*(a_*a_) + (zeta_*zeta_))
-    arg_ = _fmax((-1.0), _fmin(1.0, _div(-1/2*q_, ((_t1 := m_)*_sqrt(_t1)))))
-    w0_ = (0.0 if (m_ <= 0.0) else -a_ + 2.0*(sqrt(_t2) if (_t2 := m_) >= 0 else nan)*cos((1/3)*(acos(_t3) if -1.0 <= (_t3 := arg_) <= 1.0 else nan)))
+    arg_ = (_t5 if ((_t5 := (-1.0)) > (_t6 := (_t3 if ((_t3 := 1.0) < (_t4 := (-1/2*q_/_t2 if (_t2 := ((_t1 := m_)*_sqrt(_t1))) else _div(-1/2*q_, _t2))) or _t3 != _t3) else _t4)) or _t5 != _t5) else _t6)
+    w0_ = (0.0 if (m_ <= 0.0) else -a_ + 2.0*(sqrt(_t7) if (_t7 := m_) >= 0 else nan)*cos((1/3)*(acos(_t8) if -1.0 <= (_t8 := arg_) <= 1.0 else nan)))
     dP0_ = 6.0*a_*w0_ + 3.0*(w0_*w0_) - (zeta_*zeta_)
-    w1_ = w0_ - (_div((-4.0*(a_*a_*a_) + 3.0*a_*(w0_*w0_) + (w0_*w0_*w0_) - w0_*(zeta_*zeta_)), dP0_) if (dP0_ > 0.0) else 0.0)
+    w1_ = w0_ - (((-4.0*(a_*a_*a_) + 3.0*a_*(w0_*w0_) + (w0_*w0_*w0_) - w0_*(zeta_*zeta_))/_t9 if (_t9 := dP0_) else _div((-4.0*(a_*a_*a_) + 3.0*a_*(w0_*w0_) + (w0_*w0_*w0_) - w0_*(zeta_*zeta_)), _t9)) if (dP0_ > 0.0) else 0.0)
     dP1_ = 6.0*a_*w1_ + 3.0*(w1_*w1_) - (zeta_*zeta_)
-    w2_ = w1_ - (_div((-4.0*(a_*a_*a_) + 3.0*a_*(w1_*w1_) + (w1_*w1_*w1_) - w1_*(zeta_*zeta_)), dP1_) if (dP1_ > 0.0) else 0.0)
-    r_ = sqrt(_fmax(0.0, w2_))
+    w2_ = w1_ - (((-4.0*(a_*a_*a_) + 3.0*a_*(w1_*w1_) + (w1_*w1_*w1_) - w1_*(zeta_*zeta_))/_t10 if (_t10 := dP1_) else _div((-4.0*(a_*a_*a_) + 3.0*a_*(w1_*w1_) + (w1_*w1_*w1_) - w1_*(zeta_*zeta_)), _t10)) if (dP1_ > 0.0) else 0.0)
+    r_ = sqrt((_t11 if ((_t11 := 0.0) > (_t12 := w2_) or _t11 != _t11) else _t12))
     phiraw_ = atan2((1/4)*r_*(3.0*x1*x2 + 3.0*x3)/alpha, x1*((r_*r_) + 2.0*(x1*x1)))
     phi_ = phiraw_
     d_ = -2.0*alpha*r_*sin(phi_)*cos(phi_) + x2
@@ -386,13 +386,13 @@ def crosschain_law_g0(x, alpha, theta, eps_phi, eps_r, eps_z, direction, d2_poin
     zeta_ = (1/4)*(3.0*xb1*xb2 + 3.0*xb3)/alpha
     m_ = (a_*a_) + (1/3)*(zeta_*zeta_)
     q_ = a_*(-2.0*(a_*a_) + (zeta_*zeta_))
-    arg_ = _fmax((-1.0), _fmin(1.0, _div(-1/2*q_, ((_t1 := m_)*_sqrt(_t1)))))
-    w0_ = (0.0 if (m_ <= 0.0) else -a_ + 2.0*(sqrt(_t2) if (_t2 := m_) >= 0 else nan)*cos((1/3)*(acos(_t3) if -1.0 <= (_t3 := arg_) <= 1.0 else nan)))
+    arg_ = (_t5 if ((_t5 := (-1.0)) > (_t6 := (_t3 if ((_t3 := 1.0) < (_t4 := (-1/2*q_/_t2 if (_t2 := ((_t1 := m_)*_sqrt(_t1))) else _div(-1/2*q_, _t2))) or _t3 != _t3) else _t4)) or _t5 != _t5) else _t6)
+    w0_ = (0.0 if (m_ <= 0.0) else -a_ + 2.0*(sqrt(_t7) if (_t7 := m_) >= 0 else nan)*cos((1/3)*(acos(_t8) if -1.0 <= (_t8 := arg_) <= 1.0 else nan)))
     dP0_ = 6.0*a_*w0_ + 3.0*(w0_*w0_) - (zeta_*zeta_)
-    w1_ = w0_ - (_div((-4.0*(a_*a_*a_) + 3.0*a_*(w0_*w0_) + (w0_*w0_*w0_) - w0_*(zeta_*zeta_)), dP0_) if (dP0_ > 0.0) else 0.0)
+    w1_ = w0_ - (((-4.0*(a_*a_*a_) + 3.0*a_*(w0_*w0_) + (w0_*w0_*w0_) - w0_*(zeta_*zeta_))/_t9 if (_t9 := dP0_) else _div((-4.0*(a_*a_*a_) + 3.0*a_*(w0_*w0_) + (w0_*w0_*w0_) - w0_*(zeta_*zeta_)), _t9)) if (dP0_ > 0.0) else 0.0)
     dP1_ = 6.0*a_*w1_ + 3.0*(w1_*w1_) - (zeta_*zeta_)
-    w2_ = w1_ - (_div((-4.0*(a_*a_*a_) + 3.0*a_*(w1_*w1_) + (w1_*w1_*w1_) - w1_*(zeta_*zeta_)), dP1_) if (dP1_ > 0.0) else 0.0)
-    r_ = sqrt(_fmax(0.0, w2_))
+    w2_ = w1_ - (((-4.0*(a_*a_*a_) + 3.0*a_*(w1_*w1_) + (w1_*w1_*w1_) - w1_*(zeta_*zeta_))/_t10 if (_t10 := dP1_) else _div((-4.0*(a_*a_*a_) + 3.0*a_*(w1_*w1_) + (w1_*w1_*w1_) - w1_*(zeta_*zeta_)), _t10)) if (dP1_ > 0.0) else 0.0)
+    r_ = sqrt((_t11 if ((_t11 := 0.0) > (_t12 := w2_) or _t11 != _t11) else _t12))
     phiraw_ = atan2((1/4)*r_*(3.0*xb1*xb2 + 3.0*xb3)/alpha, xb1*((r_*r_) + 2.0*(xb1*xb1)))
     phi_ = phiraw_
     d_ = -2.0*alpha*r_*sin(phi_)*cos(phi_) + xb2
@@ -411,31 +411,31 @@ def crosschain_law_g0(x, alpha, theta, eps_phi, eps_r, eps_z, direction, d2_poin
     rn_ = (1/3)*2.0**(1/3)*3.0**(2/3)*abs((3/2)*pi*alpha*(r_*r_*r_)*snear_ + z1_)**(1/3)/(pi**(1/3)*alpha**(1/3))
     rc_ = ((r_*r_*r_) + (2/3)*abs(z1_)/(pi*alpha))**(1/3)
     rg_ = (1/4)*2.0**(2/3)*3.0**(1/3)*abs(z2_)**(1/3)/alpha**(2/3)
-    rgc_ = (_t4**(1/3) if (_t4 := (rg_*rg_*rg_) + (2/3)*abs(z1_)/(pi*alpha)) > 0 else _pow(_t4, (1/3)))
+    rgc_ = (_t13**(1/3) if (_t13 := (rg_*rg_*rg_) + (2/3)*abs(z1_)/(pi*alpha)) > 0 else _pow(_t13, (1/3)))
     _c7 = (alpha*alpha)
     _c8 = -16/5*_c7
-    costn_ = rn_ + (_div((3/16)*abs(_c8*((r_*r_*r_) - (rn_*rn_*rn_)) - z2_), (_c7*(rn_*rn_))) if (rn_ > 0.0) else inf) + abs(psi_ - pi*snear_) + abs(r_ - rn_)
+    costn_ = rn_ + (((3/16)*abs(_c8*((r_*r_*r_) - (rn_*rn_*rn_)) - z2_)/_t14 if (_t14 := (_c7*(rn_*rn_))) else _div((3/16)*abs(_c8*((r_*r_*r_) - (rn_*rn_*rn_)) - z2_), _t14)) if (rn_ > 0.0) else inf) + abs(psi_ - pi*snear_) + abs(r_ - rn_)
     _c9 = (alpha*alpha)
     _c10 = -16/5*_c9
-    costc_ = rc_ + (_div((3/16)*abs(_c10*((r_*r_*r_) - (rc_*rc_*rc_)) - z2_), (_c9*(rc_*rc_))) if (rc_ > 0.0) else inf) + abs(psi_ - pi*scon_) + abs(r_ - rc_)
+    costc_ = rc_ + (((3/16)*abs(_c10*((r_*r_*r_) - (rc_*rc_*rc_)) - z2_)/_t15 if (_t15 := (_c9*(rc_*rc_))) else _div((3/16)*abs(_c10*((r_*r_*r_) - (rc_*rc_*rc_)) - z2_), _t15)) if (rc_ > 0.0) else inf) + abs(psi_ - pi*scon_) + abs(r_ - rc_)
     _c11 = (alpha*alpha)
     _c12 = -16/5*_c11
-    costg_ = (-r_ + 2.0*rgc_ + (_div((3/16)*abs(_c12*((rg_*rg_*rg_) - (rgc_*rgc_*rgc_)) - z2_), (_c11*(rgc_*rgc_))) if (rgc_ > 0.0) else inf) + abs(psi_) + pi if (rg_ > (1000000001/1000000000)*r_) else inf)
-    choice_ = (2.0 if (costg_ < _fmin(costc_, costn_)) else (0.0 if (costc_ >= costn_) else 1.0))
+    costg_ = (-r_ + 2.0*rgc_ + (((3/16)*abs(_c12*((rg_*rg_*rg_) - (rgc_*rgc_*rgc_)) - z2_)/_t16 if (_t16 := (_c11*(rgc_*rgc_))) else _div((3/16)*abs(_c12*((rg_*rg_*rg_) - (rgc_*rgc_*rgc_)) - z2_), _t16)) if (rgc_ > 0.0) else inf) + abs(psi_) + pi if (rg_ > (1000000001/1000000000)*r_) else inf)
+    choice_ = (2.0 if (costg_ < (_t17 if ((_t17 := costc_) < (_t18 := costn_) or _t17 != _t17) else _t18)) else (0.0 if (costc_ >= costn_) else 1.0))
     _c13 = (1/2)*pi
     _c14 = abs(psi_)
     _c15 = -_c13 + _c14
-    costd_ = r_ + (_div((3/16)*abs(z2_), ((alpha*alpha)*(r_*r_))) if (r_ > 0.0) else inf) + (abs(_c13*d2_point - psi_) if (d2_point != 0.0) else (_c15 if (_c13 < _c14) else -_c15))
-    costgd_ = (-r_ + 2.0*rg_ + (_div((3/16)*abs(z2_), ((alpha*alpha)*(rg_*rg_))) if (rg_ > 0.0) else inf) + abs(psi_) + (1/2)*pi if (rg_ > (1000000001/1000000000)*r_) else inf)
+    costd_ = r_ + (((3/16)*abs(z2_)/_t19 if (_t19 := ((alpha*alpha)*(r_*r_))) else _div((3/16)*abs(z2_), _t19)) if (r_ > 0.0) else inf) + (abs(_c13*d2_point - psi_) if (d2_point != 0.0) else (_c15 if (_c13 < _c14) else -_c15))
+    costgd_ = (-r_ + 2.0*rg_ + (((3/16)*abs(z2_)/_t20 if (_t20 := ((alpha*alpha)*(rg_*rg_))) else _div((3/16)*abs(z2_), _t20)) if (rg_ > 0.0) else inf) + abs(psi_) + (1/2)*pi if (rg_ > (1000000001/1000000000)*r_) else inf)
     grow2_ = (1.0 if (costd_ > costgd_) else 0.0)
     _c16 = cos(phi_)
     _c17 = 2.2204460492503131e-16*abs(x1) + 2.2204460492503131e-16*abs(x2)
     _c18 = sin(phi_)
     _c19 = alpha*r_
     phinum_ = (_c16*_c16)*_c17*r_ + _c17*abs(_c16*d_ + (10/3)*(_c18*_c18*_c18)*_c19 - 6.0*_c18*_c19) + 2.2204460492503131e-16*(abs(xb3) + abs(xb1*xb2))*abs(_c16)
-    _c20 = ((_t5 := cos(phi_))*_t5)
-    phiden_ = 4.0*alpha*(r_*r_)*(_c20 + (2/3)*((_t6 := _c20 + (-1.0))*_t6))
-    epsphi_ = (eps_phi if (phinum_ <= eps_phi*phiden_) else (9.9999999999999995e-7 if (phinum_ >= 9.9999999999999995e-7*phiden_) else _div(phinum_, phiden_)))
+    _c20 = ((_t21 := cos(phi_))*_t21)
+    phiden_ = 4.0*alpha*(r_*r_)*(_c20 + (2/3)*((_t22 := _c20 + (-1.0))*_t22))
+    epsphi_ = (eps_phi if (phinum_ <= eps_phi*phiden_) else (9.9999999999999995e-7 if (phinum_ >= 9.9999999999999995e-7*phiden_) else (phinum_/_t23 if (_t23 := phiden_) else _div(phinum_, _t23))))
     branch_ = (1.0 if (xb4 >= 0.0) else (-1.0))
     phifar_ = pi*branch_
     _c21 = alpha*(r_*r_*r_)
@@ -466,7 +466,7 @@ def crosschain_law_g0(x, alpha, theta, eps_phi, eps_r, eps_z, direction, d2_poin
     _c40 = -_c39
     _c41 = (1/2)*pi
     mu2_ = ((-branch_ if (_c38 >= pi - epsphi_) else ((_c40 if (choice_ == 2.0) else (snear_ if (choice_ == 0.0) else scon_)) if (eps_z < abs(z1eff_)) else ((_c40 if (grow2_ == 1.0) else ((1.0 if (_c41*d2_point - psi_ >= 0.0) else (-1.0)) if (d2_point != 0.0) else (_c40 if (_c38 > _c41) else _c39))) if (eps_z < abs(z2_)) else _c40))) if (mode_ == 5.0) else 0.0)
-    ub1_ = (0.0 if (mode_ == 1.0) else (1.0 if (mode_ == 6.0) else (0.0 if (mode_ == 0.0) else mu1_*((_t7 := cos(phi_))*_t7) - mu2_*r_*sin(phi_))))
+    ub1_ = (0.0 if (mode_ == 1.0) else (1.0 if (mode_ == 6.0) else (0.0 if (mode_ == 0.0) else mu1_*((_t24 := cos(phi_))*_t24) - mu2_*r_*sin(phi_))))
     _c42 = mu2_*r_
     _c43 = sin(phi_)
     ub2_ = (-(1.0 if (xb2 >= 0.0) else (-1.0)) if (mode_ == 1.0) else (0.0 if ((mode_ == 0.0) or (mode_ == 6.0)) else -2/3*alpha*(6.0*_c42*(_c43*_c43) - 3.0*_c42 + 4.0*(_c43*_c43*_c43)*mu1_ - 6.0*_c43*mu1_)))
@@ -609,13 +609,13 @@ def crosschain_x_to_xi_gpi(x, alpha):
     zeta_ = (1/4)*(3.0*x1*x2 + 3.0*x3)/alpha
     m_ = (a_*a_) + (1/3)*(zeta_*zeta_)
     q_ = a_*(-2.0*(a_*a_) + (zeta_*zeta_))
-    arg_ = _fmax((-1.0), _fmin(1.0, _div(-1/2*q_, ((_t1 := m_)*_sqrt(_t1)))))
-    w0_ = (0.0 if (m_ <= 0.0) else -a_ + 2.0*(sqrt(_t2) if (_t2 := m_) >= 0 else nan)*cos((1/3)*(acos(_t3) if -1.0 <= (_t3 := arg_) <= 1.0 else nan)))
+    arg_ = (_t5 if ((_t5 := (-1.0)) > (_t6 := (_t3 if ((_t3 := 1.0) < (_t4 := (-1/2*q_/_t2 if (_t2 := ((_t1 := m_)*_sqrt(_t1))) else _div(-1/2*q_, _t2))) or _t3 != _t3) else _t4)) or _t5 != _t5) else _t6)
+    w0_ = (0.0 if (m_ <= 0.0) else -a_ + 2.0*(sqrt(_t7) if (_t7 := m_) >= 0 else nan)*cos((1/3)*(acos(_t8) if -1.0 <= (_t8 := arg_) <= 1.0 else nan)))
     dP0_ = 6.0*a_*w0_ + 3.0*(w0_*w0_) - (zeta_*zeta_)
-    w1_ = w0_ - (_div((-4.0*(a_*a_*a_) + 3.0*a_*(w0_*w0_) + (w0_*w0_*w0_) - w0_*(zeta_*zeta_)), dP0_) if (dP0_ > 0.0) else 0.0)
+    w1_ = w0_ - (((-4.0*(a_*a_*a_) + 3.0*a_*(w0_*w0_) + (w0_*w0_*w0_) - w0_*(zeta_*zeta_))/_t9 if (_t9 := dP0_) else _div((-4.0*(a_*a_*a_) + 3.0*a_*(w0_*w0_) + (w0_*w0_*w0_) - w0_*(zeta_*zeta_)), _t9)) if (dP0_ > 0.0) else 0.0)
     dP1_ = 6.0*a_*w1_ + 3.0*(w1_*w1_) - (zeta_*zeta_)
-    w2_ = w1_ - (_div((-4.0*(a_*a_*a_) + 3.0*a_*(w1_*w1_) + (w1_*w1_*w1_) - w1_*(zeta_*zeta_)), dP1_) if (dP1_ > 0.0) else 0.0)
-    r_ = sqrt(_fmax(0.0, w2_))
+    w2_ = w1_ - (((-4.0*(a_*a_*a_) + 3.0*a_*(w1_*w1_) + (w1_*w1_*w1_) - w1_*(zeta_*zeta_))/_t10 if (_t10 := dP1_) else _div((-4.0*(a_*a_*a_) + 3.0*a_*(w1_*w1_) + (w1_*w1_*w1_) - w1_*(zeta_*zeta_)), _t10)) if (dP1_ > 0.0) else 0.0)
+    r_ = sqrt((_t11 if ((_t11 := 0.0) > (_t12 := w2_) or _t11 != _t11) else _t12))
     phiraw_ = atan2((1/4)*r_*(3.0*x1*x2 + 3.0*x3)/alpha, x1*((r_*r_) + 2.0*(x1*x1)))
     phi_ = (phiraw_ - 2.0*pi if (phiraw_ > 0.0) else phiraw_)
     d_ = -2.0*alpha*r_*sin(phi_)*cos(phi_) + x2
@@ -701,13 +701,13 @@ def crosschain_law_gpi(x, alpha, theta, eps_phi, eps_r, eps_z, direction, d2_poi
     zeta_ = (1/4)*(3.0*xb1*xb2 + 3.0*xb3)/alpha
     m_ = (a_*a_) + (1/3)*(zeta_*zeta_)
     q_ = a_*(-2.0*(a_*a_) + (zeta_*zeta_))
-    arg_ = _fmax((-1.0), _fmin(1.0, _div(-1/2*q_, ((_t1 := m_)*_sqrt(_t1)))))
-    w0_ = (0.0 if (m_ <= 0.0) else -a_ + 2.0*(sqrt(_t2) if (_t2 := m_) >= 0 else nan)*cos((1/3)*(acos(_t3) if -1.0 <= (_t3 := arg_) <= 1.0 else nan)))
+    arg_ = (_t5 if ((_t5 := (-1.0)) > (_t6 := (_t3 if ((_t3 := 1.0) < (_t4 := (-1/2*q_/_t2 if (_t2 := ((_t1 := m_)*_sqrt(_t1))) else _div(-1/2*q_, _t2))) or _t3 != _t3) else _t4)) or _t5 != _t5) else _t6)
+    w0_ = (0.0 if (m_ <= 0.0) else -a_ + 2.0*(sqrt(_t7) if (_t7 := m_) >= 0 else nan)*cos((1/3)*(acos(_t8) if -1.0 <= (_t8 := arg_) <= 1.0 else nan)))
     dP0_ = 6.0*a_*w0_ + 3.0*(w0_*w0_) - (zeta_*zeta_)
-    w1_ = w0_ - (_div((-4.0*(a_*a_*a_) + 3.0*a_*(w0_*w0_) + (w0_*w0_*w0_) - w0_*(zeta_*zeta_)), dP0_) if (dP0_ > 0.0) else 0.0)
+    w1_ = w0_ - (((-4.0*(a_*a_*a_) + 3.0*a_*(w0_*w0_) + (w0_*w0_*w0_) - w0_*(zeta_*zeta_))/_t9 if (_t9 := dP0_) else _div((-4.0*(a_*a_*a_) + 3.0*a_*(w0_*w0_) + (w0_*w0_*w0_) - w0_*(zeta_*zeta_)), _t9)) if (dP0_ > 0.0) else 0.0)
     dP1_ = 6.0*a_*w1_ + 3.0*(w1_*w1_) - (zeta_*zeta_)
-    w2_ = w1_ - (_div((-4.0*(a_*a_*a_) + 3.0*a_*(w1_*w1_) + (w1_*w1_*w1_) - w1_*(zeta_*zeta_)), dP1_) if (dP1_ > 0.0) else 0.0)
-    r_ = sqrt(_fmax(0.0, w2_))
+    w2_ = w1_ - (((-4.0*(a_*a_*a_) + 3.0*a_*(w1_*w1_) + (w1_*w1_*w1_) - w1_*(zeta_*zeta_))/_t10 if (_t10 := dP1_) else _div((-4.0*(a_*a_*a_) + 3.0*a_*(w1_*w1_) + (w1_*w1_*w1_) - w1_*(zeta_*zeta_)), _t10)) if (dP1_ > 0.0) else 0.0)
+    r_ = sqrt((_t11 if ((_t11 := 0.0) > (_t12 := w2_) or _t11 != _t11) else _t12))
     phiraw_ = atan2((1/4)*r_*(3.0*xb1*xb2 + 3.0*xb3)/alpha, xb1*((r_*r_) + 2.0*(xb1*xb1)))
     phi_ = (phiraw_ - 2.0*pi if (phiraw_ > 0.0) else phiraw_)
     d_ = -2.0*alpha*r_*sin(phi_)*cos(phi_) + xb2
@@ -727,31 +727,31 @@ def crosschain_law_gpi(x, alpha, theta, eps_phi, eps_r, eps_z, direction, d2_poi
     rn_ = (1/3)*2.0**(1/3)*3.0**(2/3)*abs((3/2)*pi*alpha*(r_*r_*r_)*snear_ + z1_)**(1/3)/(pi**(1/3)*alpha**(1/3))
     rc_ = ((r_*r_*r_) + (2/3)*abs(z1_)/(pi*alpha))**(1/3)
     rg_ = (1/4)*2.0**(2/3)*3.0**(1/3)*abs(z2_)**(1/3)/alpha**(2/3)
-    rgc_ = (_t4**(1/3) if (_t4 := (rg_*rg_*rg_) + (2/3)*abs(z1_)/(pi*alpha)) > 0 else _pow(_t4, (1/3)))
+    rgc_ = (_t13**(1/3) if (_t13 := (rg_*rg_*rg_) + (2/3)*abs(z1_)/(pi*alpha)) > 0 else _pow(_t13, (1/3)))
     _c8 = (alpha*alpha)
     _c9 = (16/5)*_c8
-    costn_ = rn_ + (_div((3/16)*abs(_c9*((r_*r_*r_) - (rn_*rn_*rn_)) - z2_), (_c8*(rn_*rn_))) if (rn_ > 0.0) else inf) + abs(psi_ - pi*snear_) + abs(r_ - rn_)
+    costn_ = rn_ + (((3/16)*abs(_c9*((r_*r_*r_) - (rn_*rn_*rn_)) - z2_)/_t14 if (_t14 := (_c8*(rn_*rn_))) else _div((3/16)*abs(_c9*((r_*r_*r_) - (rn_*rn_*rn_)) - z2_), _t14)) if (rn_ > 0.0) else inf) + abs(psi_ - pi*snear_) + abs(r_ - rn_)
     _c10 = (alpha*alpha)
     _c11 = (16/5)*_c10
-    costc_ = rc_ + (_div((3/16)*abs(_c11*((r_*r_*r_) - (rc_*rc_*rc_)) - z2_), (_c10*(rc_*rc_))) if (rc_ > 0.0) else inf) + abs(psi_ - pi*scon_) + abs(r_ - rc_)
+    costc_ = rc_ + (((3/16)*abs(_c11*((r_*r_*r_) - (rc_*rc_*rc_)) - z2_)/_t15 if (_t15 := (_c10*(rc_*rc_))) else _div((3/16)*abs(_c11*((r_*r_*r_) - (rc_*rc_*rc_)) - z2_), _t15)) if (rc_ > 0.0) else inf) + abs(psi_ - pi*scon_) + abs(r_ - rc_)
     _c12 = (alpha*alpha)
     _c13 = (16/5)*_c12
-    costg_ = (-r_ + 2.0*rgc_ + (_div((3/16)*abs(_c13*((rg_*rg_*rg_) - (rgc_*rgc_*rgc_)) - z2_), (_c12*(rgc_*rgc_))) if (rgc_ > 0.0) else inf) + abs(psi_) + pi if (rg_ > (1000000001/1000000000)*r_) else inf)
-    choice_ = (2.0 if (costg_ < _fmin(costc_, costn_)) else (0.0 if (costc_ >= costn_) else 1.0))
+    costg_ = (-r_ + 2.0*rgc_ + (((3/16)*abs(_c13*((rg_*rg_*rg_) - (rgc_*rgc_*rgc_)) - z2_)/_t16 if (_t16 := (_c12*(rgc_*rgc_))) else _div((3/16)*abs(_c13*((rg_*rg_*rg_) - (rgc_*rgc_*rgc_)) - z2_), _t16)) if (rgc_ > 0.0) else inf) + abs(psi_) + pi if (rg_ > (1000000001/1000000000)*r_) else inf)
+    choice_ = (2.0 if (costg_ < (_t17 if ((_t17 := costc_) < (_t18 := costn_) or _t17 != _t17) else _t18)) else (0.0 if (costc_ >= costn_) else 1.0))
     _c14 = (1/2)*pi
     _c15 = abs(psi_)
     _c16 = -_c14 + _c15
-    costd_ = r_ + (_div((3/16)*abs(z2_), ((alpha*alpha)*(r_*r_))) if (r_ > 0.0) else inf) + (abs(_c14*d2_point - psi_) if (d2_point != 0.0) else (_c16 if (_c14 < _c15) else -_c16))
-    costgd_ = (-r_ + 2.0*rg_ + (_div((3/16)*abs(z2_), ((alpha*alpha)*(rg_*rg_))) if (rg_ > 0.0) else inf) + abs(psi_) + (1/2)*pi if (rg_ > (1000000001/1000000000)*r_) else inf)
+    costd_ = r_ + (((3/16)*abs(z2_)/_t19 if (_t19 := ((alpha*alpha)*(r_*r_))) else _div((3/16)*abs(z2_), _t19)) if (r_ > 0.0) else inf) + (abs(_c14*d2_point - psi_) if (d2_point != 0.0) else (_c16 if (_c14 < _c15) else -_c16))
+    costgd_ = (-r_ + 2.0*rg_ + (((3/16)*abs(z2_)/_t20 if (_t20 := ((alpha*alpha)*(rg_*rg_))) else _div((3/16)*abs(z2_), _t20)) if (rg_ > 0.0) else inf) + abs(psi_) + (1/2)*pi if (rg_ > (1000000001/1000000000)*r_) else inf)
     grow2_ = (1.0 if (costd_ > costgd_) else 0.0)
     _c17 = cos(phi_)
     _c18 = 2.2204460492503131e-16*abs(x1) + 2.2204460492503131e-16*abs(x2)
     _c19 = sin(phi_)
     _c20 = alpha*r_
     phinum_ = (_c17*_c17)*_c18*r_ + _c18*abs(_c17*d_ + (10/3)*(_c19*_c19*_c19)*_c20 - 6.0*_c19*_c20) + 2.2204460492503131e-16*(abs(xb3) + abs(xb1*xb2))*abs(_c17)
-    _c21 = ((_t5 := cos(phi_))*_t5)
-    phiden_ = 4.0*alpha*(r_*r_)*(_c21 + (2/3)*((_t6 := _c21 + (-1.0))*_t6))
-    epsphi_ = (eps_phi if (phinum_ <= eps_phi*phiden_) else (9.9999999999999995e-7 if (phinum_ >= 9.9999999999999995e-7*phiden_) else _div(phinum_, phiden_)))
+    _c21 = ((_t21 := cos(phi_))*_t21)
+    phiden_ = 4.0*alpha*(r_*r_)*(_c21 + (2/3)*((_t22 := _c21 + (-1.0))*_t22))
+    epsphi_ = (eps_phi if (phinum_ <= eps_phi*phiden_) else (9.9999999999999995e-7 if (phinum_ >= 9.9999999999999995e-7*phiden_) else (phinum_/_t23 if (_t23 := phiden_) else _div(phinum_, _t23))))
     branch_ = (1.0 if (xb4 >= 0.0) else (-1.0))
     phifar_ = pi*branch_ - pi
     _c22 = alpha*(r_*r_*r_)
@@ -784,7 +784,7 @@ def crosschain_law_gpi(x, alpha, theta, eps_phi, eps_r, eps_z, direction, d2_poi
     _c43 = -_c42
     _c44 = (1/2)*pi
     mu2_ = ((-branch_ if (_c41 >= pi - epsphi_) else ((_c43 if (choice_ == 2.0) else (snear_ if (choice_ == 0.0) else scon_)) if (eps_z < abs(z1eff_)) else ((_c43 if (grow2_ == 1.0) else ((1.0 if (_c44*d2_point - psi_ >= 0.0) else (-1.0)) if (d2_point != 0.0) else (_c43 if (_c41 > _c44) else _c42))) if (eps_z < abs(z2_)) else _c43))) if (mode_ == 5.0) else 0.0)
-    ub1_ = (0.0 if (mode_ == 1.0) else ((-1.0) if (mode_ == 6.0) else (0.0 if (mode_ == 0.0) else mu1_*((_t7 := cos(phi_))*_t7) - mu2_*r_*sin(phi_))))
+    ub1_ = (0.0 if (mode_ == 1.0) else ((-1.0) if (mode_ == 6.0) else (0.0 if (mode_ == 0.0) else mu1_*((_t24 := cos(phi_))*_t24) - mu2_*r_*sin(phi_))))
     _c45 = mu2_*r_
     _c46 = sin(phi_)
     ub2_ = (-(1.0 if (xb2 >= 0.0) else (-1.0)) if (mode_ == 1.0) else (0.0 if ((mode_ == 0.0) or (mode_ == 6.0)) else -2/3*alpha*(6.0*_c45*(_c46*_c46) - 3.0*_c45 + 4.0*(_c46*_c46*_c46)*mu1_ - 6.0*_c46*mu1_)))
@@ -880,13 +880,13 @@ def crosschain_plan_cost_g0(x, alpha, theta, direction, d2_point):
     zeta_ = (1/4)*(3.0*xb1*xb2 + 3.0*xb3)/alpha
     m_ = (a_*a_) + (1/3)*(zeta_*zeta_)
     q_ = a_*(-2.0*(a_*a_) + (zeta_*zeta_))
-    arg_ = _fmax((-1.0), _fmin(1.0, _div(-1/2*q_, ((_t1 := m_)*_sqrt(_t1)))))
-    w0_ = (0.0 if (m_ <= 0.0) else -a_ + 2.0*(sqrt(_t2) if (_t2 := m_) >= 0 else nan)*cos((1/3)*(acos(_t3) if -1.0 <= (_t3 := arg_) <= 1.0 else nan)))
+    arg_ = (_t5 if ((_t5 := (-1.0)) > (_t6 := (_t3 if ((_t3 := 1.0) < (_t4 := (-1/2*q_/_t2 if (_t2 := ((_t1 := m_)*_sqrt(_t1))) else _div(-1/2*q_, _t2))) or _t3 != _t3) else _t4)) or _t5 != _t5) else _t6)
+    w0_ = (0.0 if (m_ <= 0.0) else -a_ + 2.0*(sqrt(_t7) if (_t7 := m_) >= 0 else nan)*cos((1/3)*(acos(_t8) if -1.0 <= (_t8 := arg_) <= 1.0 else nan)))
     dP0_ = 6.0*a_*w0_ + 3.0*(w0_*w0_) - (zeta_*zeta_)
-    w1_ = w0_ - (_div((-4.0*(a_*a_*a_) + 3.0*a_*(w0_*w0_) + (w0_*w0_*w0_) - w0_*(zeta_*zeta_)), dP0_) if (dP0_ > 0.0) else 0.0)
+    w1_ = w0_ - (((-4.0*(a_*a_*a_) + 3.0*a_*(w0_*w0_) + (w0_*w0_*w0_) - w0_*(zeta_*zeta_))/_t9 if (_t9 := dP0_) else _div((-4.0*(a_*a_*a_) + 3.0*a_*(w0_*w0_) + (w0_*w0_*w0_) - w0_*(zeta_*zeta_)), _t9)) if (dP0_ > 0.0) else 0.0)
     dP1_ = 6.0*a_*w1_ + 3.0*(w1_*w1_) - (zeta_*zeta_)
-    w2_ = w1_ - (_div((-4.0*(a_*a_*a_) + 3.0*a_*(w1_*w1_) + (w1_*w1_*w1_) - w1_*(zeta_*zeta_)), dP1_) if (dP1_ > 0.0) else 0.0)
-    r_ = sqrt(_fmax(0.0, w2_))
+    w2_ = w1_ - (((-4.0*(a_*a_*a_) + 3.0*a_*(w1_*w1_) + (w1_*w1_*w1_) - w1_*(zeta_*zeta_))/_t10 if (_t10 := dP1_) else _div((-4.0*(a_*a_*a_) + 3.0*a_*(w1_*w1_) + (w1_*w1_*w1_) - w1_*(zeta_*zeta_)), _t10)) if (dP1_ > 0.0) else 0.0)
+    r_ = sqrt((_t11 if ((_t11 := 0.0) > (_t12 := w2_) or _t11 != _t11) else _t12))
     phiraw_ = atan2((1/4)*r_*(3.0*xb1*xb2 + 3.0*xb3)/alpha, xb1*((r_*r_) + 2.0*(xb1*xb1)))
     phi_ = phiraw_
     d_ = -2.0*alpha*r_*sin(phi_)*cos(phi_) + xb2
@@ -905,22 +905,22 @@ def crosschain_plan_cost_g0(x, alpha, theta, direction, d2_point):
     rn_ = (1/3)*2.0**(1/3)*3.0**(2/3)*abs((3/2)*pi*alpha*(r_*r_*r_)*snear_ + z1_)**(1/3)/(pi**(1/3)*alpha**(1/3))
     rc_ = ((r_*r_*r_) + (2/3)*abs(z1_)/(pi*alpha))**(1/3)
     rg_ = (1/4)*2.0**(2/3)*3.0**(1/3)*abs(z2_)**(1/3)/alpha**(2/3)
-    rgc_ = (_t4**(1/3) if (_t4 := (rg_*rg_*rg_) + (2/3)*abs(z1_)/(pi*alpha)) > 0 else _pow(_t4, (1/3)))
+    rgc_ = (_t13**(1/3) if (_t13 := (rg_*rg_*rg_) + (2/3)*abs(z1_)/(pi*alpha)) > 0 else _pow(_t13, (1/3)))
     _c7 = (alpha*alpha)
     _c8 = -16/5*_c7
-    costn_ = rn_ + (_div((3/16)*abs(_c8*((r_*r_*r_) - (rn_*rn_*rn_)) - z2_), (_c7*(rn_*rn_))) if (rn_ > 0.0) else inf) + abs(psi_ - pi*snear_) + abs(r_ - rn_)
+    costn_ = rn_ + (((3/16)*abs(_c8*((r_*r_*r_) - (rn_*rn_*rn_)) - z2_)/_t14 if (_t14 := (_c7*(rn_*rn_))) else _div((3/16)*abs(_c8*((r_*r_*r_) - (rn_*rn_*rn_)) - z2_), _t14)) if (rn_ > 0.0) else inf) + abs(psi_ - pi*snear_) + abs(r_ - rn_)
     _c9 = (alpha*alpha)
     _c10 = -16/5*_c9
-    costc_ = rc_ + (_div((3/16)*abs(_c10*((r_*r_*r_) - (rc_*rc_*rc_)) - z2_), (_c9*(rc_*rc_))) if (rc_ > 0.0) else inf) + abs(psi_ - pi*scon_) + abs(r_ - rc_)
+    costc_ = rc_ + (((3/16)*abs(_c10*((r_*r_*r_) - (rc_*rc_*rc_)) - z2_)/_t15 if (_t15 := (_c9*(rc_*rc_))) else _div((3/16)*abs(_c10*((r_*r_*r_) - (rc_*rc_*rc_)) - z2_), _t15)) if (rc_ > 0.0) else inf) + abs(psi_ - pi*scon_) + abs(r_ - rc_)
     _c11 = (alpha*alpha)
     _c12 = -16/5*_c11
-    costg_ = (-r_ + 2.0*rgc_ + (_div((3/16)*abs(_c12*((rg_*rg_*rg_) - (rgc_*rgc_*rgc_)) - z2_), (_c11*(rgc_*rgc_))) if (rgc_ > 0.0) else inf) + abs(psi_) + pi if (rg_ > (1000000001/1000000000)*r_) else inf)
-    choice_ = (2.0 if (costg_ < _fmin(costc_, costn_)) else (0.0 if (costc_ >= costn_) else 1.0))
+    costg_ = (-r_ + 2.0*rgc_ + (((3/16)*abs(_c12*((rg_*rg_*rg_) - (rgc_*rgc_*rgc_)) - z2_)/_t16 if (_t16 := (_c11*(rgc_*rgc_))) else _div((3/16)*abs(_c12*((rg_*rg_*rg_) - (rgc_*rgc_*rgc_)) - z2_), _t16)) if (rgc_ > 0.0) else inf) + abs(psi_) + pi if (rg_ > (1000000001/1000000000)*r_) else inf)
+    choice_ = (2.0 if (costg_ < (_t17 if ((_t17 := costc_) < (_t18 := costn_) or _t17 != _t17) else _t18)) else (0.0 if (costc_ >= costn_) else 1.0))
     _c13 = (1/2)*pi
     _c14 = abs(psi_)
     _c15 = -_c13 + _c14
-    costd_ = r_ + (_div((3/16)*abs(z2_), ((alpha*alpha)*(r_*r_))) if (r_ > 0.0) else inf) + (abs(_c13*d2_point - psi_) if (d2_point != 0.0) else (_c15 if (_c13 < _c14) else -_c15))
-    costgd_ = (-r_ + 2.0*rg_ + (_div((3/16)*abs(z2_), ((alpha*alpha)*(rg_*rg_))) if (rg_ > 0.0) else inf) + abs(psi_) + (1/2)*pi if (rg_ > (1000000001/1000000000)*r_) else inf)
+    costd_ = r_ + (((3/16)*abs(z2_)/_t19 if (_t19 := ((alpha*alpha)*(r_*r_))) else _div((3/16)*abs(z2_), _t19)) if (r_ > 0.0) else inf) + (abs(_c13*d2_point - psi_) if (d2_point != 0.0) else (_c15 if (_c13 < _c14) else -_c15))
+    costgd_ = (-r_ + 2.0*rg_ + (((3/16)*abs(z2_)/_t20 if (_t20 := ((alpha*alpha)*(rg_*rg_))) else _div((3/16)*abs(z2_), _t20)) if (rg_ > 0.0) else inf) + abs(psi_) + (1/2)*pi if (rg_ > (1000000001/1000000000)*r_) else inf)
     grow2_ = (1.0 if (costd_ > costgd_) else 0.0)
     return (costn_, costc_, costg_, choice_, rn_, rc_, rg_, costd_, costgd_, grow2_)
 
@@ -979,13 +979,13 @@ def crosschain_plan_cost_gpi(x, alpha, theta, direction, d2_point):
     zeta_ = (1/4)*(3.0*xb1*xb2 + 3.0*xb3)/alpha
     m_ = (a_*a_) + (1/3)*(zeta_*zeta_)
     q_ = a_*(-2.0*(a_*a_) + (zeta_*zeta_))
-    arg_ = _fmax((-1.0), _fmin(1.0, _div(-1/2*q_, ((_t1 := m_)*_sqrt(_t1)))))
-    w0_ = (0.0 if (m_ <= 0.0) else -a_ + 2.0*(sqrt(_t2) if (_t2 := m_) >= 0 else nan)*cos((1/3)*(acos(_t3) if -1.0 <= (_t3 := arg_) <= 1.0 else nan)))
+    arg_ = (_t5 if ((_t5 := (-1.0)) > (_t6 := (_t3 if ((_t3 := 1.0) < (_t4 := (-1/2*q_/_t2 if (_t2 := ((_t1 := m_)*_sqrt(_t1))) else _div(-1/2*q_, _t2))) or _t3 != _t3) else _t4)) or _t5 != _t5) else _t6)
+    w0_ = (0.0 if (m_ <= 0.0) else -a_ + 2.0*(sqrt(_t7) if (_t7 := m_) >= 0 else nan)*cos((1/3)*(acos(_t8) if -1.0 <= (_t8 := arg_) <= 1.0 else nan)))
     dP0_ = 6.0*a_*w0_ + 3.0*(w0_*w0_) - (zeta_*zeta_)
-    w1_ = w0_ - (_div((-4.0*(a_*a_*a_) + 3.0*a_*(w0_*w0_) + (w0_*w0_*w0_) - w0_*(zeta_*zeta_)), dP0_) if (dP0_ > 0.0) else 0.0)
+    w1_ = w0_ - (((-4.0*(a_*a_*a_) + 3.0*a_*(w0_*w0_) + (w0_*w0_*w0_) - w0_*(zeta_*zeta_))/_t9 if (_t9 := dP0_) else _div((-4.0*(a_*a_*a_) + 3.0*a_*(w0_*w0_) + (w0_*w0_*w0_) - w0_*(zeta_*zeta_)), _t9)) if (dP0_ > 0.0) else 0.0)
     dP1_ = 6.0*a_*w1_ + 3.0*(w1_*w1_) - (zeta_*zeta_)
-    w2_ = w1_ - (_div((-4.0*(a_*a_*a_) + 3.0*a_*(w1_*w1_) + (w1_*w1_*w1_) - w1_*(zeta_*zeta_)), dP1_) if (dP1_ > 0.0) else 0.0)
-    r_ = sqrt(_fmax(0.0, w2_))
+    w2_ = w1_ - (((-4.0*(a_*a_*a_) + 3.0*a_*(w1_*w1_) + (w1_*w1_*w1_) - w1_*(zeta_*zeta_))/_t10 if (_t10 := dP1_) else _div((-4.0*(a_*a_*a_) + 3.0*a_*(w1_*w1_) + (w1_*w1_*w1_) - w1_*(zeta_*zeta_)), _t10)) if (dP1_ > 0.0) else 0.0)
+    r_ = sqrt((_t11 if ((_t11 := 0.0) > (_t12 := w2_) or _t11 != _t11) else _t12))
     phiraw_ = atan2((1/4)*r_*(3.0*xb1*xb2 + 3.0*xb3)/alpha, xb1*((r_*r_) + 2.0*(xb1*xb1)))
     phi_ = (phiraw_ - 2.0*pi if (phiraw_ > 0.0) else phiraw_)
     d_ = -2.0*alpha*r_*sin(phi_)*cos(phi_) + xb2
@@ -1005,22 +1005,22 @@ def crosschain_plan_cost_gpi(x, alpha, theta, direction, d2_point):
     rn_ = (1/3)*2.0**(1/3)*3.0**(2/3)*abs((3/2)*pi*alpha*(r_*r_*r_)*snear_ + z1_)**(1/3)/(pi**(1/3)*alpha**(1/3))
     rc_ = ((r_*r_*r_) + (2/3)*abs(z1_)/(pi*alpha))**(1/3)
     rg_ = (1/4)*2.0**(2/3)*3.0**(1/3)*abs(z2_)**(1/3)/alpha**(2/3)
-    rgc_ = (_t4**(1/3) if (_t4 := (rg_*rg_*rg_) + (2/3)*abs(z1_)/(pi*alpha)) > 0 else _pow(_t4, (1/3)))
+    rgc_ = (_t13**(1/3) if (_t13 := (rg_*rg_*rg_) + (2/3)*abs(z1_)/(pi*alpha)) > 0 else _pow(_t13, (1/3)))
     _c8 = (alpha*alpha)
     _c9 = (16/5)*_c8
-    costn_ = rn_ + (_div((3/16)*abs(_c9*((r_*r_*r_) - (rn_*rn_*rn_)) - z2_), (_c8*(rn_*rn_))) if (rn_ > 0.0) else inf) + abs(psi_ - pi*snear_) + abs(r_ - rn_)
+    costn_ = rn_ + (((3/16)*abs(_c9*((r_*r_*r_) - (rn_*rn_*rn_)) - z2_)/_t14 if (_t14 := (_c8*(rn_*rn_))) else _div((3/16)*abs(_c9*((r_*r_*r_) - (rn_*rn_*rn_)) - z2_), _t14)) if (rn_ > 0.0) else inf) + abs(psi_ - pi*snear_) + abs(r_ - rn_)
     _c10 = (alpha*alpha)
     _c11 = (16/5)*_c10
-    costc_ = rc_ + (_div((3/16)*abs(_c11*((r_*r_*r_) - (rc_*rc_*rc_)) - z2_), (_c10*(rc_*rc_))) if (rc_ > 0.0) else inf) + abs(psi_ - pi*scon_) + abs(r_ - rc_)
+    costc_ = rc_ + (((3/16)*abs(_c11*((r_*r_*r_) - (rc_*rc_*rc_)) - z2_)/_t15 if (_t15 := (_c10*(rc_*rc_))) else _div((3/16)*abs(_c11*((r_*r_*r_) - (rc_*rc_*rc_)) - z2_), _t15)) if (rc_ > 0.0) else inf) + abs(psi_ - pi*scon_) + abs(r_ - rc_)
     _c12 = (alpha*alpha)
     _c13 = (16/5)*_c12
-    costg_ = (-r_ + 2.0*rgc_ + (_div((3/16)*abs(_c13*((rg_*rg_*rg_) - (rgc_*rgc_*rgc_)) - z2_), (_c12*(rgc_*rgc_))) if (rgc_ > 0.0) else inf) + abs(psi_) + pi if (rg_ > (1000000001/1000000000)*r_) else inf)
-    choice_ = (2.0 if (costg_ < _fmin(costc_, costn_)) else (0.0 if (costc_ >= costn_) else 1.0))
+    costg_ = (-r_ + 2.0*rgc_ + (((3/16)*abs(_c13*((rg_*rg_*rg_) - (rgc_*rgc_*rgc_)) - z2_)/_t16 if (_t16 := (_c12*(rgc_*rgc_))) else _div((3/16)*abs(_c13*((rg_*rg_*rg_) - (rgc_*rgc_*rgc_)) - z2_), _t16)) if (rgc_ > 0.0) else inf) + abs(psi_) + pi if (rg_ > (1000000001/1000000000)*r_) else inf)
+    choice_ = (2.0 if (costg_ < (_t17 if ((_t17 := costc_) < (_t18 := costn_) or _t17 != _t17) else _t18)) else (0.0 if (costc_ >= costn_) else 1.0))
     _c14 = (1/2)*pi
     _c15 = abs(psi_)
     _c16 = -_c14 + _c15
-    costd_ = r_ + (_div((3/16)*abs(z2_), ((alpha*alpha)*(r_*r_))) if (r_ > 0.0) else inf) + (abs(_c14*d2_point - psi_) if (d2_point != 0.0) else (_c16 if (_c14 < _c15) else -_c16))
-    costgd_ = (-r_ + 2.0*rg_ + (_div((3/16)*abs(z2_), ((alpha*alpha)*(rg_*rg_))) if (rg_ > 0.0) else inf) + abs(psi_) + (1/2)*pi if (rg_ > (1000000001/1000000000)*r_) else inf)
+    costd_ = r_ + (((3/16)*abs(z2_)/_t19 if (_t19 := ((alpha*alpha)*(r_*r_))) else _div((3/16)*abs(z2_), _t19)) if (r_ > 0.0) else inf) + (abs(_c14*d2_point - psi_) if (d2_point != 0.0) else (_c16 if (_c14 < _c15) else -_c16))
+    costgd_ = (-r_ + 2.0*rg_ + (((3/16)*abs(z2_)/_t20 if (_t20 := ((alpha*alpha)*(rg_*rg_))) else _div((3/16)*abs(z2_), _t20)) if (rg_ > 0.0) else inf) + abs(psi_) + (1/2)*pi if (rg_ > (1000000001/1000000000)*r_) else inf)
     grow2_ = (1.0 if (costd_ > costgd_) else 0.0)
     return (costn_, costc_, costg_, choice_, rn_, rc_, rg_, costd_, costgd_, grow2_)
 
@@ -1064,13 +1064,13 @@ def crosschain_step_g0(x, alpha, theta, eps_phi, eps_r, eps_z, direction, d2_poi
     zeta_ = (1/4)*(3.0*xb1*xb2 + 3.0*xb3)/alpha
     m_ = (a_*a_) + (1/3)*(zeta_*zeta_)
     q_ = a_*(-2.0*(a_*a_) + (zeta_*zeta_))
-    arg_ = _fmax((-1.0), _fmin(1.0, _div(-1/2*q_, ((_t1 := m_)*_sqrt(_t1)))))
-    w0_ = (0.0 if (m_ <= 0.0) else -a_ + 2.0*(sqrt(_t2) if (_t2 := m_) >= 0 else nan)*cos((1/3)*(acos(_t3) if -1.0 <= (_t3 := arg_) <= 1.0 else nan)))
+    arg_ = (_t5 if ((_t5 := (-1.0)) > (_t6 := (_t3 if ((_t3 := 1.0) < (_t4 := (-1/2*q_/_t2 if (_t2 := ((_t1 := m_)*_sqrt(_t1))) else _div(-1/2*q_, _t2))) or _t3 != _t3) else _t4)) or _t5 != _t5) else _t6)
+    w0_ = (0.0 if (m_ <= 0.0) else -a_ + 2.0*(sqrt(_t7) if (_t7 := m_) >= 0 else nan)*cos((1/3)*(acos(_t8) if -1.0 <= (_t8 := arg_) <= 1.0 else nan)))
     dP0_ = 6.0*a_*w0_ + 3.0*(w0_*w0_) - (zeta_*zeta_)
-    w1_ = w0_ - (_div((-4.0*(a_*a_*a_) + 3.0*a_*(w0_*w0_) + (w0_*w0_*w0_) - w0_*(zeta_*zeta_)), dP0_) if (dP0_ > 0.0) else 0.0)
+    w1_ = w0_ - (((-4.0*(a_*a_*a_) + 3.0*a_*(w0_*w0_) + (w0_*w0_*w0_) - w0_*(zeta_*zeta_))/_t9 if (_t9 := dP0_) else _div((-4.0*(a_*a_*a_) + 3.0*a_*(w0_*w0_) + (w0_*w0_*w0_) - w0_*(zeta_*zeta_)), _t9)) if (dP0_ > 0.0) else 0.0)
     dP1_ = 6.0*a_*w1_ + 3.0*(w1_*w1_) - (zeta_*zeta_)
-    w2_ = w1_ - (_div((-4.0*(a_*a_*a_) + 3.0*a_*(w1_*w1_) + (w1_*w1_*w1_) - w1_*(zeta_*zeta_)), dP1_) if (dP1_ > 0.0) else 0.0)
-    r_ = sqrt(_fmax(0.0, w2_))
+    w2_ = w1_ - (((-4.0*(a_*a_*a_) + 3.0*a_*(w1_*w1_) + (w1_*w1_*w1_) - w1_*(zeta_*zeta_))/_t10 if (_t10 := dP1_) else _div((-4.0*(a_*a_*a_) + 3.0*a_*(w1_*w1_) + (w1_*w1_*w1_) - w1_*(zeta_*zeta_)), _t10)) if (dP1_ > 0.0) else 0.0)
+    r_ = sqrt((_t11 if ((_t11 := 0.0) > (_t12 := w2_) or _t11 != _t11) else _t12))
     phiraw_ = atan2((1/4)*r_*(3.0*xb1*xb2 + 3.0*xb3)/alpha, xb1*((r_*r_) + 2.0*(xb1*xb1)))
     phi_ = phiraw_
     d_ = -2.0*alpha*r_*sin(phi_)*cos(phi_) + xb2
@@ -1089,31 +1089,31 @@ def crosschain_step_g0(x, alpha, theta, eps_phi, eps_r, eps_z, direction, d2_poi
     rn_ = (1/3)*2.0**(1/3)*3.0**(2/3)*abs((3/2)*pi*alpha*(r_*r_*r_)*snear_ + z1_)**(1/3)/(pi**(1/3)*alpha**(1/3))
     rc_ = ((r_*r_*r_) + (2/3)*abs(z1_)/(pi*alpha))**(1/3)
     rg_ = (1/4)*2.0**(2/3)*3.0**(1/3)*abs(z2_)**(1/3)/alpha**(2/3)
-    rgc_ = (_t4**(1/3) if (_t4 := (rg_*rg_*rg_) + (2/3)*abs(z1_)/(pi*alpha)) > 0 else _pow(_t4, (1/3)))
+    rgc_ = (_t13**(1/3) if (_t13 := (rg_*rg_*rg_) + (2/3)*abs(z1_)/(pi*alpha)) > 0 else _pow(_t13, (1/3)))
     _c7 = (alpha*alpha)
     _c8 = -16/5*_c7
-    costn_ = rn_ + (_div((3/16)*abs(_c8*((r_*r_*r_) - (rn_*rn_*rn_)) - z2_), (_c7*(rn_*rn_))) if (rn_ > 0.0) else inf) + abs(psi_ - pi*snear_) + abs(r_ - rn_)
+    costn_ = rn_ + (((3/16)*abs(_c8*((r_*r_*r_) - (rn_*rn_*rn_)) - z2_)/_t14 if (_t14 := (_c7*(rn_*rn_))) else _div((3/16)*abs(_c8*((r_*r_*r_) - (rn_*rn_*rn_)) - z2_), _t14)) if (rn_ > 0.0) else inf) + abs(psi_ - pi*snear_) + abs(r_ - rn_)
     _c9 = (alpha*alpha)
     _c10 = -16/5*_c9
-    costc_ = rc_ + (_div((3/16)*abs(_c10*((r_*r_*r_) - (rc_*rc_*rc_)) - z2_), (_c9*(rc_*rc_))) if (rc_ > 0.0) else inf) + abs(psi_ - pi*scon_) + abs(r_ - rc_)
+    costc_ = rc_ + (((3/16)*abs(_c10*((r_*r_*r_) - (rc_*rc_*rc_)) - z2_)/_t15 if (_t15 := (_c9*(rc_*rc_))) else _div((3/16)*abs(_c10*((r_*r_*r_) - (rc_*rc_*rc_)) - z2_), _t15)) if (rc_ > 0.0) else inf) + abs(psi_ - pi*scon_) + abs(r_ - rc_)
     _c11 = (alpha*alpha)
     _c12 = -16/5*_c11
-    costg_ = (-r_ + 2.0*rgc_ + (_div((3/16)*abs(_c12*((rg_*rg_*rg_) - (rgc_*rgc_*rgc_)) - z2_), (_c11*(rgc_*rgc_))) if (rgc_ > 0.0) else inf) + abs(psi_) + pi if (rg_ > (1000000001/1000000000)*r_) else inf)
-    choice_ = (2.0 if (costg_ < _fmin(costc_, costn_)) else (0.0 if (costc_ >= costn_) else 1.0))
+    costg_ = (-r_ + 2.0*rgc_ + (((3/16)*abs(_c12*((rg_*rg_*rg_) - (rgc_*rgc_*rgc_)) - z2_)/_t16 if (_t16 := (_c11*(rgc_*rgc_))) else _div((3/16)*abs(_c12*((rg_*rg_*rg_) - (rgc_*rgc_*rgc_)) - z2_), _t16)) if (rgc_ > 0.0) else inf) + abs(psi_) + pi if (rg_ > (1000000001/1000000000)*r_) else inf)
+    choice_ = (2.0 if (costg_ < (_t17 if ((_t17 := costc_) < (_t18 := costn_) or _t17 != _t17) else _t18)) else (0.0 if (costc_ >= costn_) else 1.0))
     _c13 = (1/2)*pi
     _c14 = abs(psi_)
     _c15 = -_c13 + _c14
-    costd_ = r_ + (_div((3/16)*abs(z2_), ((alpha*alpha)*(r_*r_))) if (r_ > 0.0) else inf) + (abs(_c13*d2_point - psi_) if (d2_point != 0.0) else (_c15 if (_c13 < _c14) else -_c15))
-    costgd_ = (-r_ + 2.0*rg_ + (_div((3/16)*abs(z2_), ((alpha*alpha)*(rg_*rg_))) if (rg_ > 0.0) else inf) + abs(psi_) + (1/2)*pi if (rg_ > (1000000001/1000000000)*r_) else inf)
+    costd_ = r_ + (((3/16)*abs(z2_)/_t19 if (_t19 := ((alpha*alpha)*(r_*r_))) else _div((3/16)*abs(z2_), _t19)) if (r_ > 0.0) else inf) + (abs(_c13*d2_point - psi_) if (d2_point != 0.0) else (_c15 if (_c13 < _c14) else -_c15))
+    costgd_ = (-r_ + 2.0*rg_ + (((3/16)*abs(z2_)/_t20 if (_t20 := ((alpha*alpha)*(rg_*rg_))) else _div((3/16)*abs(z2_), _t20)) if (rg_ > 0.0) else inf) + abs(psi_) + (1/2)*pi if (rg_ > (1000000001/1000000000)*r_) else inf)
     grow2_ = (1.0 if (costd_ > costgd_) else 0.0)
     _c16 = cos(phi_)
     _c17 = 2.2204460492503131e-16*abs(x1) + 2.2204460492503131e-16*abs(x2)
     _c18 = sin(phi_)
     _c19 = alpha*r_
     phinum_ = (_c16*_c16)*_c17*r_ + _c17*abs(_c16*d_ + (10/3)*(_c18*_c18*_c18)*_c19 - 6.0*_c18*_c19) + 2.2204460492503131e-16*(abs(xb3) + abs(xb1*xb2))*abs(_c16)
-    _c20 = ((_t5 := cos(phi_))*_t5)
-    phiden_ = 4.0*alpha*(r_*r_)*(_c20 + (2/3)*((_t6 := _c20 + (-1.0))*_t6))
-    epsphi_ = (eps_phi if (phinum_ <= eps_phi*phiden_) else (9.9999999999999995e-7 if (phinum_ >= 9.9999999999999995e-7*phiden_) else _div(phinum_, phiden_)))
+    _c20 = ((_t21 := cos(phi_))*_t21)
+    phiden_ = 4.0*alpha*(r_*r_)*(_c20 + (2/3)*((_t22 := _c20 + (-1.0))*_t22))
+    epsphi_ = (eps_phi if (phinum_ <= eps_phi*phiden_) else (9.9999999999999995e-7 if (phinum_ >= 9.9999999999999995e-7*phiden_) else (phinum_/_t23 if (_t23 := phiden_) else _div(phinum_, _t23))))
     branch_ = (1.0 if (xb4 >= 0.0) else (-1.0))
     phifar_ = pi*branch_
     _c21 = alpha*(r_*r_*r_)
@@ -1144,7 +1144,7 @@ def crosschain_step_g0(x, alpha, theta, eps_phi, eps_r, eps_z, direction, d2_poi
     _c40 = -_c39
     _c41 = (1/2)*pi
     mu2_ = ((-branch_ if (_c38 >= pi - epsphi_) else ((_c40 if (choice_ == 2.0) else (snear_ if (choice_ == 0.0) else scon_)) if (eps_z < abs(z1eff_)) else ((_c40 if (grow2_ == 1.0) else ((1.0 if (_c41*d2_point - psi_ >= 0.0) else (-1.0)) if (d2_point != 0.0) else (_c40 if (_c38 > _c41) else _c39))) if (eps_z < abs(z2_)) else _c40))) if (mode_ == 5.0) else 0.0)
-    ub1_ = (0.0 if (mode_ == 1.0) else (1.0 if (mode_ == 6.0) else (0.0 if (mode_ == 0.0) else mu1_*((_t7 := cos(phi_))*_t7) - mu2_*r_*sin(phi_))))
+    ub1_ = (0.0 if (mode_ == 1.0) else (1.0 if (mode_ == 6.0) else (0.0 if (mode_ == 0.0) else mu1_*((_t24 := cos(phi_))*_t24) - mu2_*r_*sin(phi_))))
     _c42 = mu2_*r_
     _c43 = sin(phi_)
     ub2_ = (-(1.0 if (xb2 >= 0.0) else (-1.0)) if (mode_ == 1.0) else (0.0 if ((mode_ == 0.0) or (mode_ == 6.0)) else -2/3*alpha*(6.0*_c42*(_c43*_c43) - 3.0*_c42 + 4.0*(_c43*_c43*_c43)*mu1_ - 6.0*_c43*mu1_)))
@@ -1167,15 +1167,15 @@ def crosschain_step_g0(x, alpha, theta, eps_phi, eps_r, eps_z, direction, d2_poi
     g2_o_ = -8/15*(alpha*alpha)*(o_r_*o_r_)*(4.0*(_c44*_c44*_c44*_c44*_c44*_c44) - 12.0*(_c44*_c44*_c44*_c44) + 27.0*(_c44*_c44) + 9.0*cos(ph_o_) + (-9.0))
     _c45 = (3/2)*pi*alpha
     kfar_ = (_c45 if (o_psi_ > 0.0) else -_c45)
-    r_star_ = (_t8**(1/3) if (_t8 := abs((o_r_*o_r_*o_r_) + _div(o_z1_, kfar_))) > 0 else _pow(_t8, (1/3)))
+    r_star_ = (_t26**(1/3) if (_t26 := abs((o_r_*o_r_*o_r_) + (o_z1_/_t27 if (_t27 := kfar_) else _div(o_z1_, _t27)))) > 0 else _pow(_t26, (1/3)))
     kq_ = 2.0*o_psi_/pi
     _c46 = 4.0*eps_phi/pi
     _c47 = (1/2)*pi
     target_ = (_c47*(_floor(_c46 + kq_) + 1.0) if (o_mu2_ > 0.0) else _c47*(_ceil(-_c46 + kq_) + (-1.0)))
-    _c48 = _div(1.0, rate_r_)
-    tau_ = (0.0 if (o_mode_ == 0.0) else (abs(x1*sin(theta) - x2*cos(theta)) if (o_mode_ == 1.0) else (_c48*o_r_ if (o_mode_ == 2.0) else (_c48*abs(o_r_ - r_star_) if (o_mode_ == 3.0) else (abs(_div(o_z2_, g2_o_)) if (o_mode_ == 4.0) else (abs(o_psi_ - target_) if (o_mode_ == 5.0) else (o_r_target_ if (o_mode_ == 6.0) else _c48*abs(o_r_ - o_r_target_))))))))
-    _c49 = ((_t9 := cos(target_))*_t9)
-    n2_end_ = (o_r_*o_r_)*(-_c49 + 4.0*(alpha*alpha)*((_t10 := 2.0*_c49 + (-1.0))*_t10) + 1.0)
+    _c48 = (1.0/_t28 if (_t28 := rate_r_) else _div(1.0, _t28))
+    tau_ = (0.0 if (o_mode_ == 0.0) else (abs(x1*sin(theta) - x2*cos(theta)) if (o_mode_ == 1.0) else (_c48*o_r_ if (o_mode_ == 2.0) else (_c48*abs(o_r_ - r_star_) if (o_mode_ == 3.0) else (abs((o_z2_/_t29 if (_t29 := g2_o_) else _div(o_z2_, _t29))) if (o_mode_ == 4.0) else (abs(o_psi_ - target_) if (o_mode_ == 5.0) else (o_r_target_ if (o_mode_ == 6.0) else _c48*abs(o_r_ - o_r_target_))))))))
+    _c49 = ((_t30 := cos(target_))*_t30)
+    n2_end_ = (o_r_*o_r_)*(-_c49 + 4.0*(alpha*alpha)*((_t31 := 2.0*_c49 + (-1.0))*_t31) + 1.0)
     _c50 = cos(theta)
     _c51 = cos(target_)
     _c52 = _c51*o_r_
@@ -1194,8 +1194,8 @@ def crosschain_step_g0(x, alpha, theta, eps_phi, eps_r, eps_z, direction, d2_poi
     _c65 = _c59*_c64
     _c66 = -4/15*(_c51*_c51*_c51*_c51*_c51)*_c65 - 8/3*_c51*_c65 - _c52*(o_d_*o_d_) + 4.0*_c54*_c57*alpha*o_d_ - 4/3*_c58*o_d_ + (4/3)*_c59*_c62*_c64 + (8/5)*_c59*_c64 + o_z2_
     _c67 = x1*x2
-    _c68 = ((_t11 := cos(ph_o_))*_t11)
-    return (o_case_, o_mode_, o_mu1_, o_mu2_, o_u1_, o_u2_, o_psi_, o_r_, o_d_, o_z1_, o_z2_, o_branch_, o_r_target_, tau_, (_c50*_c52 - _c53*_c55 if _c56 else o_u1_*tau_ + x1), (_c50*_c55 + _c52*_c53 if _c56 else o_u2_*tau_ + x2), (-_c52*o_d_ + 2.0*_c54*_c57*alpha - 2/3*_c58 if _c56 else tau_*(-o_u1_*x2 + o_u2_*x1) + x3), (_c50*_c63 - _c53*_c66 if _c56 else tau_*(o_u1_*(-_c67 - x3) + o_u2_*(x1*x1)) + x4), (_c50*_c66 + _c53*_c63 if _c56 else tau_*(-o_u1_*(x2*x2) + o_u2_*(_c67 - x3)) + x5), ((sqrt(_t13) if (_t13 := _fmax(n2_end_, _c57*(4.0*_c64*((_t12 := 2.0*_c68 + (-1.0))*_t12) - _c68 + 1.0))) >= 0 else nan) if _c56 else sqrt((o_u1_*o_u1_) + (o_u2_*o_u2_))))
+    _c68 = ((_t32 := cos(ph_o_))*_t32)
+    return (o_case_, o_mode_, o_mu1_, o_mu2_, o_u1_, o_u2_, o_psi_, o_r_, o_d_, o_z1_, o_z2_, o_branch_, o_r_target_, tau_, (_c50*_c52 - _c53*_c55 if _c56 else o_u1_*tau_ + x1), (_c50*_c55 + _c52*_c53 if _c56 else o_u2_*tau_ + x2), (-_c52*o_d_ + 2.0*_c54*_c57*alpha - 2/3*_c58 if _c56 else tau_*(-o_u1_*x2 + o_u2_*x1) + x3), (_c50*_c63 - _c53*_c66 if _c56 else tau_*(o_u1_*(-_c67 - x3) + o_u2_*(x1*x1)) + x4), (_c50*_c66 + _c53*_c63 if _c56 else tau_*(-o_u1_*(x2*x2) + o_u2_*(_c67 - x3)) + x5), ((sqrt(_t36) if (_t36 := (_t34 if ((_t34 := n2_end_) > (_t35 := _c57*(4.0*_c64*((_t33 := 2.0*_c68 + (-1.0))*_t33) - _c68 + 1.0)) or _t34 != _t34) else _t35)) >= 0 else nan) if _c56 else sqrt((o_u1_*o_u1_) + (o_u2_*o_u2_))))
 
 
 def crosschain_loop_g0(phi, r, d, z1, z2, mu2, alpha, theta):
@@ -1293,13 +1293,13 @@ def crosschain_step_gpi(x, alpha, theta, eps_phi, eps_r, eps_z, direction, d2_po
     zeta_ = (1/4)*(3.0*xb1*xb2 + 3.0*xb3)/alpha
     m_ = (a_*a_) + (1/3)*(zeta_*zeta_)
     q_ = a_*(-2.0*(a_*a_) + (zeta_*zeta_))
-    arg_ = _fmax((-1.0), _fmin(1.0, _div(-1/2*q_, ((_t1 := m_)*_sqrt(_t1)))))
-    w0_ = (0.0 if (m_ <= 0.0) else -a_ + 2.0*(sqrt(_t2) if (_t2 := m_) >= 0 else nan)*cos((1/3)*(acos(_t3) if -1.0 <= (_t3 := arg_) <= 1.0 else nan)))
+    arg_ = (_t5 if ((_t5 := (-1.0)) > (_t6 := (_t3 if ((_t3 := 1.0) < (_t4 := (-1/2*q_/_t2 if (_t2 := ((_t1 := m_)*_sqrt(_t1))) else _div(-1/2*q_, _t2))) or _t3 != _t3) else _t4)) or _t5 != _t5) else _t6)
+    w0_ = (0.0 if (m_ <= 0.0) else -a_ + 2.0*(sqrt(_t7) if (_t7 := m_) >= 0 else nan)*cos((1/3)*(acos(_t8) if -1.0 <= (_t8 := arg_) <= 1.0 else nan)))
     dP0_ = 6.0*a_*w0_ + 3.0*(w0_*w0_) - (zeta_*zeta_)
-    w1_ = w0_ - (_div((-4.0*(a_*a_*a_) + 3.0*a_*(w0_*w0_) + (w0_*w0_*w0_) - w0_*(zeta_*zeta_)), dP0_) if (dP0_ > 0.0) else 0.0)
+    w1_ = w0_ - (((-4.0*(a_*a_*a_) + 3.0*a_*(w0_*w0_) + (w0_*w0_*w0_) - w0_*(zeta_*zeta_))/_t9 if (_t9 := dP0_) else _div((-4.0*(a_*a_*a_) + 3.0*a_*(w0_*w0_) + (w0_*w0_*w0_) - w0_*(zeta_*zeta_)), _t9)) if (dP0_ > 0.0) else 0.0)
     dP1_ = 6.0*a_*w1_ + 3.0*(w1_*w1_) - (zeta_*zeta_)
-    w2_ = w1_ - (_div((-4.0*(a_*a_*a_) + 3.0*a_*(w1_*w1_) + (w1_*w1_*w1_) - w1_*(zeta_*zeta_)), dP1_) if (dP1_ > 0.0) else 0.0)
-    r_ = sqrt(_fmax(0.0, w2_))
+    w2_ = w1_ - (((-4.0*(a_*a_*a_) + 3.0*a_*(w1_*w1_) + (w1_*w1_*w1_) - w1_*(zeta_*zeta_))/_t10 if (_t10 := dP1_) else _div((-4.0*(a_*a_*a_) + 3.0*a_*(w1_*w1_) + (w1_*w1_*w1_) - w1_*(zeta_*zeta_)), _t10)) if (dP1_ > 0.0) else 0.0)
+    r_ = sqrt((_t11 if ((_t11 := 0.0) > (_t12 := w2_) or _t11 != _t11) else _t12))
     phiraw_ = atan2((1/4)*r_*(3.0*xb1*xb2 + 3.0*xb3)/alpha, xb1*((r_*r_) + 2.0*(xb1*xb1)))
     phi_ = (phiraw_ - 2.0*pi if (phiraw_ > 0.0) else phiraw_)
     d_ = -2.0*alpha*r_*sin(phi_)*cos(phi_) + xb2
@@ -1319,31 +1319,31 @@ def crosschain_step_gpi(x, alpha, theta, eps_phi, eps_r, eps_z, direction, d2_po
     rn_ = (1/3)*2.0**(1/3)*3.0**(2/3)*abs((3/2)*pi*alpha*(r_*r_*r_)*snear_ + z1_)**(1/3)/(pi**(1/3)*alpha**(1/3))
     rc_ = ((r_*r_*r_) + (2/3)*abs(z1_)/(pi*alpha))**(1/3)
     rg_ = (1/4)*2.0**(2/3)*3.0**(1/3)*abs(z2_)**(1/3)/alpha**(2/3)
-    rgc_ = (_t4**(1/3) if (_t4 := (rg_*rg_*rg_) + (2/3)*abs(z1_)/(pi*alpha)) > 0 else _pow(_t4, (1/3)))
+    rgc_ = (_t13**(1/3) if (_t13 := (rg_*rg_*rg_) + (2/3)*abs(z1_)/(pi*alpha)) > 0 else _pow(_t13, (1/3)))
     _c8 = (alpha*alpha)
     _c9 = (16/5)*_c8
-    costn_ = rn_ + (_div((3/16)*abs(_c9*((r_*r_*r_) - (rn_*rn_*rn_)) - z2_), (_c8*(rn_*rn_))) if (rn_ > 0.0) else inf) + abs(psi_ - pi*snear_) + abs(r_ - rn_)
+    costn_ = rn_ + (((3/16)*abs(_c9*((r_*r_*r_) - (rn_*rn_*rn_)) - z2_)/_t14 if (_t14 := (_c8*(rn_*rn_))) else _div((3/16)*abs(_c9*((r_*r_*r_) - (rn_*rn_*rn_)) - z2_), _t14)) if (rn_ > 0.0) else inf) + abs(psi_ - pi*snear_) + abs(r_ - rn_)
     _c10 = (alpha*alpha)
     _c11 = (16/5)*_c10
-    costc_ = rc_ + (_div((3/16)*abs(_c11*((r_*r_*r_) - (rc_*rc_*rc_)) - z2_), (_c10*(rc_*rc_))) if (rc_ > 0.0) else inf) + abs(psi_ - pi*scon_) + abs(r_ - rc_)
+    costc_ = rc_ + (((3/16)*abs(_c11*((r_*r_*r_) - (rc_*rc_*rc_)) - z2_)/_t15 if (_t15 := (_c10*(rc_*rc_))) else _div((3/16)*abs(_c11*((r_*r_*r_) - (rc_*rc_*rc_)) - z2_), _t15)) if (rc_ > 0.0) else inf) + abs(psi_ - pi*scon_) + abs(r_ - rc_)
     _c12 = (alpha*alpha)
     _c13 = (16/5)*_c12
-    costg_ = (-r_ + 2.0*rgc_ + (_div((3/16)*abs(_c13*((rg_*rg_*rg_) - (rgc_*rgc_*rgc_)) - z2_), (_c12*(rgc_*rgc_))) if (rgc_ > 0.0) else inf) + abs(psi_) + pi if (rg_ > (1000000001/1000000000)*r_) else inf)
-    choice_ = (2.0 if (costg_ < _fmin(costc_, costn_)) else (0.0 if (costc_ >= costn_) else 1.0))
+    costg_ = (-r_ + 2.0*rgc_ + (((3/16)*abs(_c13*((rg_*rg_*rg_) - (rgc_*rgc_*rgc_)) - z2_)/_t16 if (_t16 := (_c12*(rgc_*rgc_))) else _div((3/16)*abs(_c13*((rg_*rg_*rg_) - (rgc_*rgc_*rgc_)) - z2_), _t16)) if (rgc_ > 0.0) else inf) + abs(psi_) + pi if (rg_ > (1000000001/1000000000)*r_) else inf)
+    choice_ = (2.0 if (costg_ < (_t17 if ((_t17 := costc_) < (_t18 := costn_) or _t17 != _t17) else _t18)) else (0.0 if (costc_ >= costn_) else 1.0))
     _c14 = (1/2)*pi
     _c15 = abs(psi_)
     _c16 = -_c14 + _c15
-    costd_ = r_ + (_div((3/16)*abs(z2_), ((alpha*alpha)*(r_*r_))) if (r_ > 0.0) else inf) + (abs(_c14*d2_point - psi_) if (d2_point != 0.0) else (_c16 if (_c14 < _c15) else -_c16))
-    costgd_ = (-r_ + 2.0*rg_ + (_div((3/16)*abs(z2_), ((alpha*alpha)*(rg_*rg_))) if (rg_ > 0.0) else inf) + abs(psi_) + (1/2)*pi if (rg_ > (1000000001/1000000000)*r_) else inf)
+    costd_ = r_ + (((3/16)*abs(z2_)/_t19 if (_t19 := ((alpha*alpha)*(r_*r_))) else _div((3/16)*abs(z2_), _t19)) if (r_ > 0.0) else inf) + (abs(_c14*d2_point - psi_) if (d2_point != 0.0) else (_c16 if (_c14 < _c15) else -_c16))
+    costgd_ = (-r_ + 2.0*rg_ + (((3/16)*abs(z2_)/_t20 if (_t20 := ((alpha*alpha)*(rg_*rg_))) else _div((3/16)*abs(z2_), _t20)) if (rg_ > 0.0) else inf) + abs(psi_) + (1/2)*pi if (rg_ > (1000000001/1000000000)*r_) else inf)
     grow2_ = (1.0 if (costd_ > costgd_) else 0.0)
     _c17 = cos(phi_)
     _c18 = 2.2204460492503131e-16*abs(x1) + 2.2204460492503131e-16*abs(x2)
     _c19 = sin(phi_)
     _c20 = alpha*r_
     phinum_ = (_c17*_c17)*_c18*r_ + _c18*abs(_c17*d_ + (10/3)*(_c19*_c19*_c19)*_c20 - 6.0*_c19*_c20) + 2.2204460492503131e-16*(abs(xb3) + abs(xb1*xb2))*abs(_c17)
-    _c21 = ((_t5 := cos(phi_))*_t5)
-    phiden_ = 4.0*alpha*(r_*r_)*(_c21 + (2/3)*((_t6 := _c21 + (-1.0))*_t6))
-    epsphi_ = (eps_phi if (phinum_ <= eps_phi*phiden_) else (9.9999999999999995e-7 if (phinum_ >= 9.9999999999999995e-7*phiden_) else _div(phinum_, phiden_)))
+    _c21 = ((_t21 := cos(phi_))*_t21)
+    phiden_ = 4.0*alpha*(r_*r_)*(_c21 + (2/3)*((_t22 := _c21 + (-1.0))*_t22))
+    epsphi_ = (eps_phi if (phinum_ <= eps_phi*phiden_) else (9.9999999999999995e-7 if (phinum_ >= 9.9999999999999995e-7*phiden_) else (phinum_/_t23 if (_t23 := phiden_) else _div(phinum_, _t23))))
     branch_ = (1.0 if (xb4 >= 0.0) else (-1.0))
     phifar_ = pi*branch_ - pi
     _c22 = alpha*(r_*r_*r_)
@@ -1376,7 +1376,7 @@ def crosschain_step_gpi(x, alpha, theta, eps_phi, eps_r, eps_z, direction, d2_po
     _c43 = -_c42
     _c44 = (1/2)*pi
     mu2_ = ((-branch_ if (_c41 >= pi - epsphi_) else ((_c43 if (choice_ == 2.0) else (snear_ if (choice_ == 0.0) else scon_)) if (eps_z < abs(z1eff_)) else ((_c43 if (grow2_ == 1.0) else ((1.0 if (_c44*d2_point - psi_ >= 0.0) else (-1.0)) if (d2_point != 0.0) else (_c43 if (_c41 > _c44) else _c42))) if (eps_z < abs(z2_)) else _c43))) if (mode_ == 5.0) else 0.0)
-    ub1_ = (0.0 if (mode_ == 1.0) else ((-1.0) if (mode_ == 6.0) else (0.0 if (mode_ == 0.0) else mu1_*((_t7 := cos(phi_))*_t7) - mu2_*r_*sin(phi_))))
+    ub1_ = (0.0 if (mode_ == 1.0) else ((-1.0) if (mode_ == 6.0) else (0.0 if (mode_ == 0.0) else mu1_*((_t24 := cos(phi_))*_t24) - mu2_*r_*sin(phi_))))
     _c45 = mu2_*r_
     _c46 = sin(phi_)
     ub2_ = (-(1.0 if (xb2 >= 0.0) else (-1.0)) if (mode_ == 1.0) else (0.0 if ((mode_ == 0.0) or (mode_ == 6.0)) else -2/3*alpha*(6.0*_c45*(_c46*_c46) - 3.0*_c45 + 4.0*(_c46*_c46*_c46)*mu1_ - 6.0*_c46*mu1_)))
@@ -1399,15 +1399,15 @@ def crosschain_step_gpi(x, alpha, theta, eps_phi, eps_r, eps_z, direction, d2_po
     g2_o_ = (8/15)*(alpha*alpha)*(o_r_*o_r_)*(-4.0*(_c47*_c47*_c47*_c47*_c47*_c47) + 12.0*(_c47*_c47*_c47*_c47) - 27.0*(_c47*_c47) + 9.0*cos(ph_o_) + 9.0)
     _c48 = (3/2)*pi*alpha
     kfar_ = (_c48 if (o_psi_ > 0.0) else -_c48)
-    r_star_ = (_t8**(1/3) if (_t8 := abs((o_r_*o_r_*o_r_) + _div(o_z1_, kfar_))) > 0 else _pow(_t8, (1/3)))
+    r_star_ = (_t26**(1/3) if (_t26 := abs((o_r_*o_r_*o_r_) + (o_z1_/_t27 if (_t27 := kfar_) else _div(o_z1_, _t27)))) > 0 else _pow(_t26, (1/3)))
     kq_ = 2.0*o_psi_/pi
     _c49 = 4.0*eps_phi/pi
     _c50 = (1/2)*pi
     target_ = (_c50*(_floor(_c49 + kq_) + 1.0) if (o_mu2_ > 0.0) else _c50*(_ceil(-_c49 + kq_) + (-1.0)))
-    _c51 = _div(1.0, rate_r_)
-    tau_ = (0.0 if (o_mode_ == 0.0) else (abs(x1*sin(theta) - x2*cos(theta)) if (o_mode_ == 1.0) else (_c51*o_r_ if (o_mode_ == 2.0) else (_c51*abs(o_r_ - r_star_) if (o_mode_ == 3.0) else (abs(_div(o_z2_, g2_o_)) if (o_mode_ == 4.0) else (abs(o_psi_ - target_) if (o_mode_ == 5.0) else (o_r_target_ if (o_mode_ == 6.0) else _c51*abs(o_r_ - o_r_target_))))))))
-    _c52 = ((_t9 := cos(target_))*_t9)
-    n2_end_ = (o_r_*o_r_)*(-_c52 + 4.0*(alpha*alpha)*((_t10 := 2.0*_c52 + (-1.0))*_t10) + 1.0)
+    _c51 = (1.0/_t28 if (_t28 := rate_r_) else _div(1.0, _t28))
+    tau_ = (0.0 if (o_mode_ == 0.0) else (abs(x1*sin(theta) - x2*cos(theta)) if (o_mode_ == 1.0) else (_c51*o_r_ if (o_mode_ == 2.0) else (_c51*abs(o_r_ - r_star_) if (o_mode_ == 3.0) else (abs((o_z2_/_t29 if (_t29 := g2_o_) else _div(o_z2_, _t29))) if (o_mode_ == 4.0) else (abs(o_psi_ - target_) if (o_mode_ == 5.0) else (o_r_target_ if (o_mode_ == 6.0) else _c51*abs(o_r_ - o_r_target_))))))))
+    _c52 = ((_t30 := cos(target_))*_t30)
+    n2_end_ = (o_r_*o_r_)*(-_c52 + 4.0*(alpha*alpha)*((_t31 := 2.0*_c52 + (-1.0))*_t31) + 1.0)
     _c53 = cos(theta)
     _c54 = cos(target_)
     _c55 = _c54*o_r_
@@ -1429,8 +1429,8 @@ def crosschain_step_gpi(x, alpha, theta, eps_phi, eps_r, eps_z, direction, d2_po
     _c71 = _c64*_c70
     _c72 = (4/15)*(_c54*_c54*_c54*_c54*_c54)*_c71 + (8/3)*_c54*_c71 + _c55*(o_d_*o_d_) - 4.0*_c57*_c62*o_d_ + (4/3)*_c63*o_d_ - 4/3*_c68*_c71 - 8/5*_c71 + o_z2_
     _c73 = x1*x2
-    _c74 = ((_t11 := cos(ph_o_))*_t11)
-    return (o_case_, o_mode_, o_mu1_, o_mu2_, o_u1_, o_u2_, o_psi_, o_r_, o_d_, o_z1_, o_z2_, o_branch_, o_r_target_, tau_, (-_c53*_c55 - _c56*_c59 if _c60 else o_u1_*tau_ + x1), (_c53*_c59 - _c55*_c56 if _c60 else o_u2_*tau_ + x2), (_c55*o_d_ - _c58*_c62 + (2/3)*_c63 if _c60 else tau_*(-o_u1_*x2 + o_u2_*x1) + x3), (_c53*_c69 - _c56*_c72 if _c60 else tau_*(o_u1_*(-_c73 - x3) + o_u2_*(x1*x1)) + x4), (_c53*_c72 + _c56*_c69 if _c60 else tau_*(-o_u1_*(x2*x2) + o_u2_*(_c73 - x3)) + x5), ((sqrt(_t13) if (_t13 := _fmax(n2_end_, _c61*(4.0*_c70*((_t12 := 2.0*_c74 + (-1.0))*_t12) - _c74 + 1.0))) >= 0 else nan) if _c60 else sqrt((o_u1_*o_u1_) + (o_u2_*o_u2_))))
+    _c74 = ((_t32 := cos(ph_o_))*_t32)
+    return (o_case_, o_mode_, o_mu1_, o_mu2_, o_u1_, o_u2_, o_psi_, o_r_, o_d_, o_z1_, o_z2_, o_branch_, o_r_target_, tau_, (-_c53*_c55 - _c56*_c59 if _c60 else o_u1_*tau_ + x1), (_c53*_c59 - _c55*_c56 if _c60 else o_u2_*tau_ + x2), (_c55*o_d_ - _c58*_c62 + (2/3)*_c63 if _c60 else tau_*(-o_u1_*x2 + o_u2_*x1) + x3), (_c53*_c69 - _c56*_c72 if _c60 else tau_*(o_u1_*(-_c73 - x3) + o_u2_*(x1*x1)) + x4), (_c53*_c72 + _c56*_c69 if _c60 else tau_*(-o_u1_*(x2*x2) + o_u2_*(_c73 - x3)) + x5), ((sqrt(_t36) if (_t36 := (_t34 if ((_t34 := n2_end_) > (_t35 := _c61*(4.0*_c70*((_t33 := 2.0*_c74 + (-1.0))*_t33) - _c74 + 1.0)) or _t34 != _t34) else _t35)) >= 0 else nan) if _c60 else sqrt((o_u1_*o_u1_) + (o_u2_*o_u2_))))
 
 
 def crosschain_loop_gpi(phi, r, d, z1, z2, mu2, alpha, theta):
@@ -1650,7 +1650,7 @@ def crosschain_sphere_error_chart(q, q_target, rho):
     px, py, qw, qx, qy, qz = q
     tx, ty, tw, tqx, tqy, tqz = q_target
     _c0 = 1.0/rho
-    _c1 = _div(1.0, (qw*tw + qx*tqx + qy*tqy + qz*tqz))
+    _c1 = (1.0/_t1 if (_t1 := (qw*tw + qx*tqx + qy*tqy + qz*tqz)) else _div(1.0, _t1))
     return (_c0*(px - tx), _c0*(py - ty), _c1*(-qw*tqx + qx*tw - qy*tqz + qz*tqy), _c1*(-qw*tqy + qx*tqz + qy*tw - qz*tqx), _c1*(-qw*tqz - qx*tqy + qy*tqx + qz*tw))
 
 
@@ -1781,7 +1781,7 @@ def crosschain_sphere_from_x(x):
     return (x1, x2, -_c0*x1 - 1/24*(x1*x1)*x2 - 1/24*(x2*x2*x2) - 1/2*x2 + (1/12)*x4, -_c0*x2 + (1/24)*(x1*x1*x1) + (1/24)*x1*(x2*x2) + (1/2)*x1 + (1/12)*x5, -1/4*x3)
 
 
-def crosschain_digital_step_g0(x, m, alpha, dt, tol, u_max, theta, theta_fixed, direction, d2_point):
+def crosschain_digital_step_g0(x, m, t, alpha, dt, tol, u_max, u_min, theta, theta_fixed, direction, d2_point, delay, lag):
     """One sample of the digital controller (Section III-D as a sampled-data hybrid controller with memory), gamma = 0.
 
     One state, plain floats (the NumPy kernel of the same name on a batch).
@@ -1790,8 +1790,10 @@ def crosschain_digital_step_g0(x, m, alpha, dt, tol, u_max, theta, theta_fixed, 
     ----------
     x : sequence of 5 floats, shape (5,)
         measured state (x1, ..., x5) of (1)
-    m : sequence of 16 floats, shape (16,)
-        controller memory (started, theta, mode, done, cycle, target, speed, final, psi_prev, sign, n_changes, size_cycle, k, r_max, plan_end, plan_d2); all zeros = not started
+    m : sequence of 63 floats, shape (63,)
+        controller memory (started, theta, mode, status, cycle, target, speed, sign, psi_prev, n_changes, size_cycle, k, r_max, plan_end, plan_d2, cmd, tau0, n_phase, n_land, arrive, psi_set, size0, stall, n_phases, q1_u1, q1_u2, q2_u1, q2_u2, q3_u1, q3_u2, t_prev, x1_prev, x2_prev, saa1, sa1, s111, sxa1, sx1, saa2, sa2, s112, sxa2, sx2, sxx1, sxx2, n_samp, ua1, ua2, dg1, b1, dg2, b2, looped, pending, n_finish, noise_tau, e1_prev, e2_prev, noise_c0, noise_c1, n_stop, carry1, carry2); all zeros = not started
+    t : float
+        time stamp of the measurement (s); without one, t_prev + dt
     alpha : float
         aspect ratio alpha > 0 of the loop (14)
     dt : float
@@ -1800,6 +1802,8 @@ def crosschain_digital_step_g0(x, m, alpha, dt, tol, u_max, theta, theta_fixed, 
         done once max|x_i| <= tol; u = 0 from then on
     u_max : float
         |u_i| <= u_max by slowing down; 0: no limit
+    u_min : float
+        the smallest |u_i| the actuator expresses (a quantum); 0: none
     theta : float
         pre-rotation angle, used when theta_fixed = 1
     theta_fixed : float
@@ -1808,190 +1812,345 @@ def crosschain_digital_step_g0(x, m, alpha, dt, tol, u_max, theta, theta_fixed, 
         plan input of the law (see crosschain_law_*)
     d2_point : float
         plan input of the law (see crosschain_law_*)
+    delay : float
+        samples between the measurement and the start of its input (0, 1, 2)
+    lag : float
+        time constant of a first-order actuator lag (s) to invert; 0: none
 
     Returns
     -------
-    tuple of 18 floats, shape (18,)
-        (u1, u2, m_started, m_theta, m_mode, m_done, m_cycle, m_target, m_speed, m_final, m_psi_prev, m_sign, m_n_changes, m_size_cycle, m_k, m_r_max, m_plan_end, m_plan_d2)
+    tuple of 65 floats, shape (65,)
+        (u1, u2, m_started, m_theta, m_mode, m_status, m_cycle, m_target, m_speed, m_sign, m_psi_prev, m_n_changes, m_size_cycle, m_k, m_r_max, m_plan_end, m_plan_d2, m_cmd, m_tau0, m_n_phase, m_n_land, m_arrive, m_psi_set, m_size0, m_stall, m_n_phases, m_q1_u1, m_q1_u2, m_q2_u1, m_q2_u2, m_q3_u1, m_q3_u2, m_t_prev, m_x1_prev, m_x2_prev, m_saa1, m_sa1, m_s111, m_sxa1, m_sx1, m_saa2, m_sa2, m_s112, m_sxa2, m_sx2, m_sxx1, m_sxx2, m_n_samp, m_ua1, m_ua2, m_dg1, m_b1, m_dg2, m_b2, m_looped, m_pending, m_n_finish, m_noise_tau, m_e1_prev, m_e2_prev, m_noise_c0, m_noise_c1, m_n_stop, m_carry1, m_carry2)
     """
     x1, x2, x3, x4, x5 = x
-    m0, m1, m2, m3, m4, m5, m6, m7, m8, m9, m10, m11, m12, m13, m14, m15 = m
+    m0, m1, m2, m3, m4, m5, m6, m7, m8, m9, m10, m11, m12, m13, m14, m15, m16, m17, m18, m19, m20, m21, m22, m23, m24, m25, m26, m27, m28, m29, m30, m31, m32, m33, m34, m35, m36, m37, m38, m39, m40, m41, m42, m43, m44, m45, m46, m47, m48, m49, m50, m51, m52, m53, m54, m55, m56, m57, m58, m59, m60, m61, m62 = m
     theta_in = theta
     started_b_ = (1.0 if (m0 > 1/2) else 0.0)
-    th_ = (m1 if (started_b_ == 1.0) else (theta_in if (theta_fixed > 1/2) else (atan2(x2, x1) if ((x1*x1) + (x2*x2) > 0.0) else 0.0)))
-    xb1 = x1*cos(th_) + x2*sin(th_)
-    xb2 = -x1*sin(th_) + x2*cos(th_)
-    xb3 = x3
-    xb4 = x4*cos(th_) + x5*sin(th_)
-    xb5 = -x4*sin(th_) + x5*cos(th_)
+    hprev_ = (-m30 + t if ((started_b_ == 1.0) and (m30 < t)) else dt)
+    ap1 = (m28 if (delay > 3/2) else (m26 if (delay > 1/2) else m24))
+    ap2 = (m29 if (delay > 3/2) else (m27 if (delay > 1/2) else m25))
+    wgt1_ = 1.0/((ap1*ap1) + 1/100)
+    saa1n_ = ((ap1*ap1)*(hprev_*hprev_)*wgt1_ + m33 if (started_b_ == 1.0) else 0.0)
+    sa1n_ = (ap1*(hprev_*hprev_)*wgt1_ + m34 if (started_b_ == 1.0) else 0.0)
+    s111n_ = ((hprev_*hprev_)*wgt1_ + m35 if (started_b_ == 1.0) else 0.0)
+    sxa1n_ = (ap1*hprev_*wgt1_*(-m31 + x1) + m36 if (started_b_ == 1.0) else 0.0)
+    sx1n_ = (hprev_*wgt1_*(-m31 + x1) + m37 if (started_b_ == 1.0) else 0.0)
+    sxx1n_ = (m43 + wgt1_*((_t1 := -m31 + x1)*_t1) if (started_b_ == 1.0) else 0.0)
+    wgt2_ = 1.0/((ap2*ap2) + 1/100)
+    saa2n_ = ((ap2*ap2)*(hprev_*hprev_)*wgt2_ + m38 if (started_b_ == 1.0) else 0.0)
+    sa2n_ = (ap2*(hprev_*hprev_)*wgt2_ + m39 if (started_b_ == 1.0) else 0.0)
+    s112n_ = ((hprev_*hprev_)*wgt2_ + m40 if (started_b_ == 1.0) else 0.0)
+    sxa2n_ = (ap2*hprev_*wgt2_*(-m32 + x2) + m41 if (started_b_ == 1.0) else 0.0)
+    sx2n_ = (hprev_*wgt2_*(-m32 + x2) + m42 if (started_b_ == 1.0) else 0.0)
+    sxx2n_ = (m44 + wgt2_*((_t2 := -m32 + x2)*_t2) if (started_b_ == 1.0) else 0.0)
+    e1n_ = (-hprev_*(ap1*(m48 + 1.0) + m49) - m31 + x1 if (started_b_ == 1.0) else 0.0)
+    e2n_ = (-hprev_*(ap2*(m50 + 1.0) + m51) - m32 + x2 if (started_b_ == 1.0) else 0.0)
+    nsamp_ = (m45 + 1.0 if (started_b_ == 1.0) else 0.0)
+    nc0_ = ((1/400)*(e1n_*e1n_) + (1/400)*(e2n_*e2n_) + (199/200)*m58 if (started_b_ == 1.0) else 0.0)
+    nc1_ = ((1/400)*e1n_*m56 + (1/400)*e2n_*m57 + (199/200)*m59 if (started_b_ == 1.0) else 0.0)
+    sighat_ = sqrt(2.0)*sqrt((_t3 if ((_t3 := 0.0) > (_t4 := -1/4*nc0_ - nc1_) or _t3 != _t3) else _t4))
+    ya1 = (dt*(m26*(m48 + 1.0) + m49) + x1 if (delay > 3/2) else x1)
+    ya2 = (dt*(m27*(m50 + 1.0) + m51) + x2 if (delay > 3/2) else x2)
+    ya3 = (dt*(x1*(m27*(m50 + 1.0) + m51) - x2*(m26*(m48 + 1.0) + m49)) + x3 if (delay > 3/2) else x3)
+    ya4 = (dt*((x1*x1)*(m27*(m50 + 1.0) + m51) + (m26*(m48 + 1.0) + m49)*(-x1*x2 - x3)) + x4 if (delay > 3/2) else x4)
+    ya5 = (dt*(-(x2*x2)*(m26*(m48 + 1.0) + m49) + (m27*(m50 + 1.0) + m51)*(x1*x2 - x3)) + x5 if (delay > 3/2) else x5)
+    xp1 = (dt*(m24*(m48 + 1.0) + m49) + ya1 if (delay > 1/2) else ya1)
+    xp2 = (dt*(m25*(m50 + 1.0) + m51) + ya2 if (delay > 1/2) else ya2)
+    xp3 = (dt*(ya1*(m25*(m50 + 1.0) + m51) - ya2*(m24*(m48 + 1.0) + m49)) + ya3 if (delay > 1/2) else ya3)
+    xp4 = (dt*((ya1*ya1)*(m25*(m50 + 1.0) + m51) + (m24*(m48 + 1.0) + m49)*(-ya1*ya2 - ya3)) + ya4 if (delay > 1/2) else ya4)
+    xp5 = (dt*(-(ya2*ya2)*(m24*(m48 + 1.0) + m49) + (m25*(m50 + 1.0) + m51)*(ya1*ya2 - ya3)) + ya5 if (delay > 1/2) else ya5)
+    th_ = (m1 if (started_b_ == 1.0) else (theta_in if (theta_fixed > 1/2) else (atan2(xp2, xp1) if ((xp1*xp1) + (xp2*xp2) > 0.0) else 0.0)))
+    cos_th_ = cos(th_)
+    sin_th_ = sin(th_)
+    xb1 = cos_th_*xp1 + sin_th_*xp2
+    xb2 = cos_th_*xp2 - sin_th_*xp1
+    xb3 = xp3
+    xb4 = cos_th_*xp4 + sin_th_*xp5
+    xb5 = cos_th_*xp5 - sin_th_*xp4
     a_ = (xb1*xb1)
     zeta_ = (1/4)*(3.0*xb1*xb2 + 3.0*xb3)/alpha
     m_ = (a_*a_) + (1/3)*(zeta_*zeta_)
     q_ = a_*(-2.0*(a_*a_) + (zeta_*zeta_))
-    arg_ = _fmax((-1.0), _fmin(1.0, _div(-1/2*q_, ((_t1 := m_)*_sqrt(_t1)))))
-    w0_ = (0.0 if (m_ <= 0.0) else -a_ + 2.0*(sqrt(_t2) if (_t2 := m_) >= 0 else nan)*cos((1/3)*(acos(_t3) if -1.0 <= (_t3 := arg_) <= 1.0 else nan)))
+    arg_ = (_t9 if ((_t9 := (-1.0)) > (_t10 := (_t7 if ((_t7 := 1.0) < (_t8 := (-1/2*q_/_t6 if (_t6 := ((_t5 := m_)*_sqrt(_t5))) else _div(-1/2*q_, _t6))) or _t7 != _t7) else _t8)) or _t9 != _t9) else _t10)
+    w0_ = (0.0 if (m_ <= 0.0) else -a_ + 2.0*(sqrt(_t11) if (_t11 := m_) >= 0 else nan)*cos((1/3)*(acos(_t12) if -1.0 <= (_t12 := arg_) <= 1.0 else nan)))
     dP0_ = 6.0*a_*w0_ + 3.0*(w0_*w0_) - (zeta_*zeta_)
-    w1_ = w0_ - (_div((-4.0*(a_*a_*a_) + 3.0*a_*(w0_*w0_) + (w0_*w0_*w0_) - w0_*(zeta_*zeta_)), dP0_) if (dP0_ > 0.0) else 0.0)
+    w1_ = w0_ - (((-4.0*(a_*a_*a_) + 3.0*a_*(w0_*w0_) + (w0_*w0_*w0_) - w0_*(zeta_*zeta_))/_t13 if (_t13 := dP0_) else _div((-4.0*(a_*a_*a_) + 3.0*a_*(w0_*w0_) + (w0_*w0_*w0_) - w0_*(zeta_*zeta_)), _t13)) if (dP0_ > 0.0) else 0.0)
     dP1_ = 6.0*a_*w1_ + 3.0*(w1_*w1_) - (zeta_*zeta_)
-    w2_ = w1_ - (_div((-4.0*(a_*a_*a_) + 3.0*a_*(w1_*w1_) + (w1_*w1_*w1_) - w1_*(zeta_*zeta_)), dP1_) if (dP1_ > 0.0) else 0.0)
-    r_ = sqrt(_fmax(0.0, w2_))
+    w2_ = w1_ - (((-4.0*(a_*a_*a_) + 3.0*a_*(w1_*w1_) + (w1_*w1_*w1_) - w1_*(zeta_*zeta_))/_t14 if (_t14 := dP1_) else _div((-4.0*(a_*a_*a_) + 3.0*a_*(w1_*w1_) + (w1_*w1_*w1_) - w1_*(zeta_*zeta_)), _t14)) if (dP1_ > 0.0) else 0.0)
+    r_ = sqrt((_t15 if ((_t15 := 0.0) > (_t16 := w2_) or _t15 != _t15) else _t16))
     phiraw_ = atan2((1/4)*r_*(3.0*xb1*xb2 + 3.0*xb3)/alpha, xb1*((r_*r_) + 2.0*(xb1*xb1)))
     phi_ = phiraw_
+    cos_phi_ = cos(phi_)
+    sin_phi_ = sin(phi_)
     d_ = -2.0*alpha*r_*sin(phi_)*cos(phi_) + xb2
     _c0 = alpha*(r_*r_*r_)
-    _c1 = cos(phi_)
-    _c2 = _c0*sin(phi_)
-    z1_ = -3/2*_c0*phi_ - 1/3*(_c1*_c1*_c1)*_c2 - 1/6*_c1*_c2 + xb4
-    _c3 = cos(phi_)
-    _c4 = (alpha*alpha)*(r_*r_*r_)
-    _c5 = sin(phi_)
-    _c6 = alpha*d_*(r_*r_)
-    z2_ = (4/15)*(_c3*_c3*_c3*_c3*_c3)*_c4 - 4/3*(_c3*_c3*_c3)*_c4 + (8/3)*_c3*_c4 + _c3*(d_*d_)*r_ - 8/5*_c4 + (4/3)*(_c5*_c5*_c5)*_c6 - 4.0*_c5*_c6 + xb5
-    xinf_ = _fmax(_fmax(_fmax(_fmax(abs(x1), abs(x2)), abs(x3)), abs(x4)), abs(x5))
+    _c1 = _c0*sin_phi_
+    z1_ = -3/2*_c0*phi_ - 1/3*_c1*(cos_phi_*cos_phi_*cos_phi_) - 1/6*_c1*cos_phi_ + xb4
+    _c2 = (alpha*alpha)*(r_*r_*r_)
+    _c3 = alpha*d_*(r_*r_)
+    z2_ = (4/15)*_c2*(cos_phi_*cos_phi_*cos_phi_*cos_phi_*cos_phi_) - 4/3*_c2*(cos_phi_*cos_phi_*cos_phi_) + (8/3)*_c2*cos_phi_ - 8/5*_c2 + (4/3)*_c3*(sin_phi_*sin_phi_*sin_phi_) - 4.0*_c3*sin_phi_ + cos_phi_*(d_*d_)*r_ + xb5
+    _c4 = pi*m5
+    _c5 = _c4 - phi_
+    phib_ = (_c4 + atan2(-sin(_c5), cos(_c5)) if (m2 == 3.0) else 0.0)
+    cphib_ = (cos(phib_) if (m2 == 3.0) else 0.0)
+    sphib_ = (sin(phib_) if (m2 == 3.0) else 0.0)
+    _c6 = (r_*r_*r_)
+    _c7 = _c6*alpha
+    _c8 = _c7*sphib_
+    rstar_ = ((_t18 if ((_t18 := 0.0) > (_t19 := _c6 + ((2/3)*(-3/2*_c7*phib_ - 1/3*_c8*(cphib_*cphib_*cphib_) - 1/6*_c8*cphib_ + xb4)/_t17 if (_t17 := (pi*alpha*m5)) else _div((2/3)*(-3/2*_c7*phib_ - 1/3*_c8*(cphib_*cphib_*cphib_) - 1/6*_c8*cphib_ + xb4), _t17))) or _t18 != _t18) else _t19)**(1/3) if (m2 == 3.0) else 0.0)
+    xinf_ = (_t26 if ((_t26 := (_t24 if ((_t24 := (_t22 if ((_t22 := (_t20 if ((_t20 := abs(xp1)) > (_t21 := abs(xp2)) or _t20 != _t20) else _t21)) > (_t23 := abs(xp3)) or _t22 != _t22) else _t23)) > (_t25 := abs(xp4)) or _t24 != _t24) else _t25)) > (_t27 := abs(xp5)) or _t26 != _t26) else _t27)
     done_b_ = (1.0 if ((tol >= xinf_) or (m3 > 1/2)) else 0.0)
-    _c7 = m8 - phi_
-    psiu_ = m8 + atan2(-sin(_c7), cos(_c7))
-    _c8 = _div(1.0, m9)
-    _c9 = cos(phi_)
-    tauc_ = (m9*xb2 if (m2 == 1.0) else (m9*xb1 if (m2 == 2.0) else (_div(_c8*(-r_ + (1/3)*2.0**(1/3)*3.0**(2/3)*_fmax(0.0, m5*xb4)**(1/3)/(pi**(1/3)*alpha**(1/3))), _c9) if (m2 == 3.0) else (_div((3/16)*_c8*z2_, ((alpha*alpha)*(r_*r_))) if (m2 == 4.0) else (_div(m9*(m5 - psiu_), m12) if (m2 == 5.0) else (m5 - xb1 if (m2 == 6.0) else (_div((m5 - r_), abs(_c9)) if (m2 == 7.0) else 0.0)))))))
-    over_ = (1.0 if ((started_b_ == 0.0) or (tauc_ <= 0.0) or (m7 > 1/2)) else 0.0)
-    cyclen_ = (m4 + 1.0 if ((started_b_ == 0.0) or ((over_ > 1/2) and ((m2 == 1.0) or (m2 == 2.0)))) else m4)
-    kk_ = (1.0 if (cyclen_ <= 1.0) else _fmin(4.0, _div((3/100), dt)))
-    rmaxn_ = (r_ if (cyclen_ != m4) else _fmax(m13, r_))
+    _c9 = m8 - phi_
+    psiu_ = (m8 + atan2(-sin(_c9), cos(_c9)) if (m2 == 5.0) else m8)
+    _c10 = (1.0/_t28 if (_t28 := m7) else _div(1.0, _t28))
+    tauc_ = (m7*xb2 if (m2 == 1.0) else (m7*xb1 if (m2 == 2.0) else ((_c10*(-r_ + rstar_)/_t32 if (_t32 := cos_phi_) else _div(_c10*(-r_ + rstar_), _t32)) if (m2 == 3.0) else (((3/16)*_c10*z2_/_t31 if (_t31 := ((alpha*alpha)*(r_*r_))) else _div((3/16)*_c10*z2_, _t31)) if (m2 == 4.0) else ((m7*(m5 - psiu_)/_t30 if (_t30 := m11) else _div(m7*(m5 - psiu_), _t30)) if (m2 == 5.0) else (m5 - xb1 if (m2 == 6.0) else (((m5 - r_)/_t29 if (_t29 := abs(cos_phi_)) else _div((m5 - r_), _t29)) if (m2 == 7.0) else 0.0)))))))
+    _c11 = m20 - phi_
+    psierr_ = (atan2(-sin(_c11), cos(_c11)) if ((m2 == 3.0) or (m2 == 4.0) or (m2 == 7.0)) else 0.0)
+    _c12 = 16.0*m10
+    _c13 = 4096.0*(m10*m10*m10)
+    outc_ = (1.0 if ((started_b_ == 1.0) and ((_c12 < abs(xb1)) or (_c12 < abs(xb2)) or (_c13 < abs(xb4)) or (_c13 < abs(xb5)) or (abs(xb3) > 256.0*(m10*m10)))) else 0.0)
+    _c14 = (m2 == 3.0)
+    _c15 = (m2 == 4.0)
+    _c16 = (m2 == 7.0)
+    _c17 = (m17 >= 3.0)
+    _c18 = (abs(psierr_) > (_t36 if ((_t36 := 1/20) > (_t37 := (12.0*sighat_/_t35 if (_t35 := (_t33 if ((_t33 := r_) > (_t34 := tol) or _t33 != _t33) else _t34)) else _div(12.0*sighat_, _t35))) or _t36 != _t36) else _t37))
+    _c19 = (abs(m16) - abs(tauc_) < (2/5)*m15 - m19 - 6.0*m55)
+    stop_ = (1.0 if ((_c17 or _c18) and (_c18 or _c19) and (_c14 or _c15 or _c16 or _c17) and (_c14 or _c15 or _c16 or _c19)) else 0.0)
+    over_ = (1.0 if ((m18 >= 4.0) or (outc_ > 1/2) or (stop_ > 1/2) or (started_b_ != 1.0) or (m19 >= abs(tauc_))) else 0.0)
+    cycend_ = (1.0 if ((started_b_ == 1.0) and (over_ > 1/2) and ((m2 == 1.0) or (outc_ > 1/2) or ((m60 >= 5.0) and (stop_ > 1/2)) or ((m2 == 2.0) and (abs(xb2) <= (_t40 if ((_t40 := (_t38 if ((_t38 := 6.0*sighat_) > (_t39 := (1/8)*tol) or _t38 != _t38) else _t39)) > (_t41 := dt*u_min) or _t40 != _t40) else _t41))))) else 0.0)
+    cyclen_ = (m4 + 1.0 if ((cycend_ > 1/2) or (started_b_ != 1.0)) else m4)
+    kk_ = (1.0 if (cyclen_ <= 1.0) else (_t43 if ((_t43 := 4.0) < (_t44 := ((1/10)/_t42 if (_t42 := dt) else _div((1/10), _t42))) or _t43 != _t43) else _t44))
+    rmaxn_ = (r_ if (cyclen_ != m4) else (_t45 if ((_t45 := m12) > (_t46 := r_) or _t45 != _t45) else _t46))
     if over_ > 0.5:
-        size_ = _fmax(_fmax(_fmax(_fmax(abs(xb1), abs(xb2)), sqrt(abs(xb3))), abs(xb4)**(1/3)), abs(xb5)**(1/3))
-        loop_ = _fmax(rmaxn_, abs(z2_)**(1/3))
-        hang_ = dt*kk_
-        ephi_ = 1/1000
-        er_ = (1.0e+300 if ((started_b_ == 1.0) and ((m2 == 1.0) or (m2 == 2.0))) else _fmax((1/1000)*loop_, (1/8)*tol))
-        ez_ = _fmax((1/8)*tol, (loop_*loop_*loop_)*(8.0*(hang_*hang_)*((alpha*alpha) + alpha) + 1/1000000))
-        need1_ = (1.0 if ((cyclen_ == m4) and (m14 > 1/2)) else 0.0)
-        need2_ = (1.0 if ((cyclen_ == m4) and (m15 > 1/2)) else 0.0)
-        steer1_ = (1.0 if ((cyclen_ == m4) and (started_b_ == 1.0) and ((m2 == 3.0) or (m14 < -1/2))) else 0.0)
-        steer2_ = (1.0 if ((cyclen_ == m4) and (started_b_ == 1.0) and ((m2 == 4.0) or ((m15 < -1/2) and (m2 != 3.0)))) else 0.0)
-        psi_ = ((atan2(sin(m5), cos(m5)) if (m2 == 5.0) else (0.0 if (m2 == 6.0) else (atan2(sin(m8), cos(m8)) if ((m2 == 3.0) or (m2 == 4.0) or (m2 == 7.0)) else phi_))) if (started_b_ == 1.0) else phi_)
+        size_ = (_t53 if ((_t53 := (_t51 if ((_t51 := (_t49 if ((_t49 := (_t47 if ((_t47 := abs(xb1)) > (_t48 := abs(xb2)) or _t47 != _t47) else _t48)) > (_t50 := sqrt(abs(xb3))) or _t49 != _t49) else _t50)) > (_t52 := abs(xb4)**(1/3)) or _t51 != _t51) else _t52)) > (_t54 := abs(xb5)**(1/3)) or _t53 != _t53) else _t54)
+        floor_ = (_t57 if ((_t57 := (_t55 if ((_t55 := 6.0*sighat_) > (_t56 := (1/8)*tol) or _t55 != _t55) else _t56)) > (_t58 := dt*u_min) or _t57 != _t57) else _t58)
+        loop_ = (_t59 if ((_t59 := rmaxn_) > (_t60 := abs(z2_)**(1/3)) or _t59 != _t59) else _t60)
+        ephi_ = (_t66 if ((_t66 := (1/8)*pi) < (_t67 := (_t64 if ((_t64 := 1/1000) > (_t65 := (6.0*sighat_/_t63 if (_t63 := (_t61 if ((_t61 := floor_) > (_t62 := r_) or _t61 != _t61) else _t62)) else _div(6.0*sighat_, _t63))) or _t64 != _t64) else _t65)) or _t66 != _t66) else _t67)
+        er_ = (_t68 if ((_t68 := floor_) > (_t69 := (1/1000)*loop_) or _t68 != _t68) else _t69)
+        ez_ = (_t70 if ((_t70 := floor_) > (_t71 := (loop_*loop_*loop_)*(8.0*(dt*dt)*(kk_*kk_)*((alpha*alpha) + alpha) + 1/1000000)) or _t70 != _t70) else _t71)
+        need1_ = (1.0 if ((cyclen_ == m4) and (m13 > 1/2)) else 0.0)
+        need2_ = (1.0 if ((cyclen_ == m4) and (m14 > 1/2)) else 0.0)
+        steer1_ = (1.0 if ((cyclen_ == m4) and (started_b_ == 1.0) and ((m2 == 3.0) or (m13 < -1/2))) else 0.0)
+        steer2_ = (1.0 if ((cyclen_ == m4) and (started_b_ == 1.0) and ((m2 == 4.0) or ((m14 < -1/2) and (m2 != 3.0)))) else 0.0)
+        psi_ = phi_
         snear_ = (direction if (direction != 0.0) else (1.0 if (psi_ >= 0.0) else (-1.0)))
         scon_ = (direction if (direction != 0.0) else (1.0 if (z1_ >= 0.0) else (-1.0)))
         rn_ = (1/3)*2.0**(1/3)*3.0**(2/3)*abs((3/2)*pi*alpha*(r_*r_*r_)*snear_ + z1_)**(1/3)/(pi**(1/3)*alpha**(1/3))
         rc_ = ((r_*r_*r_) + (2/3)*abs(z1_)/(pi*alpha))**(1/3)
         rg_ = (1/4)*2.0**(2/3)*3.0**(1/3)*abs(z2_)**(1/3)/alpha**(2/3)
-        rgc_ = (_t4**(1/3) if (_t4 := (rg_*rg_*rg_) + (2/3)*abs(z1_)/(pi*alpha)) > 0 else _pow(_t4, (1/3)))
-        _c10 = (alpha*alpha)
-        costn_ = rn_ + (_div((3/16)*abs(-16/5*_c10*(-(r_*r_*r_) + (rn_*rn_*rn_)) + z2_), (_c10*(rn_*rn_))) if (rn_ > 0.0) else inf) + abs(psi_ - pi*snear_) + abs(r_ - rn_)
-        _c11 = (alpha*alpha)
-        costc_ = rc_ + (_div((3/16)*abs(-16/5*_c11*(-(r_*r_*r_) + (rc_*rc_*rc_)) + z2_), (_c11*(rc_*rc_))) if (rc_ > 0.0) else inf) + abs(psi_ - pi*scon_) + abs(r_ - rc_)
-        _c12 = (alpha*alpha)
-        costg_ = (-r_ + 2.0*rgc_ + (_div((3/16)*abs(-16/5*_c12*(-(rg_*rg_*rg_) + (rgc_*rgc_*rgc_)) + z2_), (_c12*(rgc_*rgc_))) if (rgc_ > 0.0) else inf) + abs(psi_) + pi if (rg_ > (1000000001/1000000000)*r_) else inf)
-        choice_ = (m14 + (-1.0) if ((cyclen_ == m4) and (m14 > 1/2) and ((costg_ < 1.0e+300) or (m14 < 5/2))) else (2.0 if (costg_ < _fmin(costc_, costn_)) else (0.0 if (costc_ >= costn_) else 1.0)))
-        _c13 = (1/2)*pi
-        _c14 = abs(psi_)
-        _c15 = -_c13 + _c14
-        costd_ = r_ + (_div((3/16)*abs(z2_), ((alpha*alpha)*(r_*r_))) if (r_ > 0.0) else inf) + (abs(_c13*d2_point - psi_) if (d2_point != 0.0) else (_c15 if (_c13 < _c14) else -_c15))
-        costgd_ = (-r_ + 2.0*rg_ + (_div((3/16)*abs(z2_), ((alpha*alpha)*(rg_*rg_))) if (rg_ > 0.0) else inf) + abs(psi_) + (1/2)*pi if (rg_ > (1000000001/1000000000)*r_) else inf)
-        grow2_ = (m15 + (-1.0) if ((cyclen_ == m4) and (m15 > 1/2) and ((costgd_ < 1.0e+300) or (m15 < 3/2))) else (1.0 if (costd_ > costgd_) else 0.0))
-        _c16 = cos(phi_)
-        _c17 = 2.2204460492503131e-16*abs(x1) + 2.2204460492503131e-16*abs(x2)
-        _c18 = sin(phi_)
-        _c19 = alpha*r_
-        phinum_ = (_c16*_c16)*_c17*r_ + _c17*abs(_c16*d_ + (10/3)*(_c18*_c18*_c18)*_c19 - 6.0*_c18*_c19) + 2.2204460492503131e-16*(abs(xb3) + abs(xb1*xb2))*abs(_c16)
-        _c20 = ((_t5 := cos(phi_))*_t5)
-        phiden_ = 4.0*alpha*(r_*r_)*(_c20 + (2/3)*((_t6 := _c20 + (-1.0))*_t6))
-        epsphi_ = (ephi_ if (phinum_ <= ephi_*phiden_) else (9.9999999999999995e-7 if (phinum_ >= 9.9999999999999995e-7*phiden_) else _div(phinum_, phiden_)))
+        rgc_ = (_t72**(1/3) if (_t72 := (rg_*rg_*rg_) + (2/3)*abs(z1_)/(pi*alpha)) > 0 else _pow(_t72, (1/3)))
+        _c20 = (alpha*alpha)
+        costn_ = rn_ + (((3/16)*abs(-16/5*_c20*(-(r_*r_*r_) + (rn_*rn_*rn_)) + z2_)/_t73 if (_t73 := (_c20*(rn_*rn_))) else _div((3/16)*abs(-16/5*_c20*(-(r_*r_*r_) + (rn_*rn_*rn_)) + z2_), _t73)) if (rn_ > 0.0) else inf) + abs(psi_ - pi*snear_) + abs(r_ - rn_)
+        _c21 = (alpha*alpha)
+        costc_ = rc_ + (((3/16)*abs(-16/5*_c21*(-(r_*r_*r_) + (rc_*rc_*rc_)) + z2_)/_t74 if (_t74 := (_c21*(rc_*rc_))) else _div((3/16)*abs(-16/5*_c21*(-(r_*r_*r_) + (rc_*rc_*rc_)) + z2_), _t74)) if (rc_ > 0.0) else inf) + abs(psi_ - pi*scon_) + abs(r_ - rc_)
+        _c22 = (alpha*alpha)
+        costg_ = (-r_ + 2.0*rgc_ + (((3/16)*abs(-16/5*_c22*(-(rg_*rg_*rg_) + (rgc_*rgc_*rgc_)) + z2_)/_t75 if (_t75 := (_c22*(rgc_*rgc_))) else _div((3/16)*abs(-16/5*_c22*(-(rg_*rg_*rg_) + (rgc_*rgc_*rgc_)) + z2_), _t75)) if (rgc_ > 0.0) else inf) + abs(psi_) + pi if (rg_ > (1000000001/1000000000)*r_) else inf)
+        choice_ = (m13 + (-1.0) if ((cyclen_ == m4) and (m13 > 1/2) and ((costg_ < 1.0e+300) or (m13 < 5/2))) else (2.0 if (costg_ < (_t76 if ((_t76 := costc_) < (_t77 := costn_) or _t76 != _t76) else _t77)) else (0.0 if (costc_ >= costn_) else 1.0)))
+        _c23 = (1/2)*pi
+        _c24 = abs(psi_)
+        _c25 = -_c23 + _c24
+        costd_ = r_ + (((3/16)*abs(z2_)/_t78 if (_t78 := ((alpha*alpha)*(r_*r_))) else _div((3/16)*abs(z2_), _t78)) if (r_ > 0.0) else inf) + (abs(_c23*d2_point - psi_) if (d2_point != 0.0) else (_c25 if (_c23 < _c24) else -_c25))
+        costgd_ = (-r_ + 2.0*rg_ + (((3/16)*abs(z2_)/_t79 if (_t79 := ((alpha*alpha)*(rg_*rg_))) else _div((3/16)*abs(z2_), _t79)) if (rg_ > 0.0) else inf) + abs(psi_) + (1/2)*pi if (rg_ > (1000000001/1000000000)*r_) else inf)
+        grow2_ = (m14 + (-1.0) if ((cyclen_ == m4) and (m14 > 1/2) and ((costgd_ < 1.0e+300) or (m14 < 3/2))) else (1.0 if (costd_ > costgd_) else 0.0))
+        _c26 = 2.2204460492503131e-16*abs(xp1) + 2.2204460492503131e-16*abs(xp2)
+        _c27 = alpha*r_
+        phinum_ = _c26*(cos_phi_*cos_phi_)*r_ + _c26*abs((10/3)*_c27*(sin_phi_*sin_phi_*sin_phi_) - 6.0*_c27*sin_phi_ + cos_phi_*d_) + 2.2204460492503131e-16*(abs(xb3) + abs(xb1*xb2))*abs(cos_phi_)
+        _c28 = (cos_phi_*cos_phi_)
+        phiden_ = 4.0*alpha*(r_*r_)*(_c28 + (2/3)*((_t80 := _c28 + (-1.0))*_t80))
+        epsphi_ = (ephi_ if (phinum_ <= ephi_*phiden_) else (9.9999999999999995e-7 if (phinum_ >= 9.9999999999999995e-7*phiden_) else (phinum_/_t81 if (_t81 := phiden_) else _div(phinum_, _t81))))
         branch_ = (1.0 if (xb4 >= 0.0) else (-1.0))
         phifar_ = pi*branch_
-        _c21 = alpha*(r_*r_*r_)
-        _c22 = cos(phifar_)
-        _c23 = _c21*sin(phifar_)
-        z1far_ = -3/2*_c21*phifar_ - 1/3*(_c22*_c22*_c22)*_c23 - 1/6*_c22*_c23 + xb4
+        _c29 = alpha*(r_*r_*r_)
+        _c30 = cos(phifar_)
+        _c31 = _c29*sin(phifar_)
+        z1far_ = -3/2*_c29*phifar_ - 1/3*(_c30*_c30*_c30)*_c31 - 1/6*_c30*_c31 + xb4
         z1eff_ = (z1far_ if (abs(psi_) >= pi - epsphi_) else z1_)
-        _c24 = sin(phifar_)
-        g1far_ = -1/2*alpha*(r_*r_)*(2.0*(_c24*_c24*_c24*_c24*_c24) - 5.0*(_c24*_c24*_c24) + 3.0*_c24 + 9.0*phifar_*cos(phifar_))
-        _c25 = sin(phi_)
-        g2_ = -8/15*(alpha*alpha)*(r_*r_)*(4.0*(_c25*_c25*_c25*_c25*_c25*_c25) - 12.0*(_c25*_c25*_c25*_c25) + 27.0*(_c25*_c25) + 9.0*cos(phi_) + (-9.0))
-        _c26 = (need1_ < 1/2)
-        _c27 = (need2_ < 1/2)
-        _c28 = (er_ >= abs(xb1))
-        _c29 = abs(z1eff_)
-        _c30 = ((ez_ >= _c29) or (steer1_ > 1/2))
-        _c31 = abs(z2_)
-        _c32 = ((ez_ >= _c31) or (steer2_ > 1/2))
-        _c33 = (abs(xb3) <= (sqrt(_t7) if (_t7 := er_) >= 0 else nan)*(sqrt(_t8) if (_t8 := ez_) >= 0 else nan))
-        _c34 = abs(psi_)
-        _c35 = (epsphi_ >= _c34)
-        _c36 = ((need1_ > 1/2) or ((ez_ < _c29) and (steer1_ < 1/2)))
-        _c37 = ((need2_ > 1/2) or ((ez_ < _c31) and (steer2_ < 1/2)))
-        _c38 = (1/2)*pi
-        mode_ = ((0.0 if (er_ >= abs(xb2)) else 1.0) if (_c26 and _c27 and _c28 and _c30 and _c32 and _c33) else (6.0 if (_c28 and _c33) else (2.0 if (_c26 and _c27 and _c30 and _c32 and _c35) else (7.0 if (_c35 and ((_c36 and (choice_ == 2.0)) or (_c26 and _c30 and _c37 and (grow2_ == 1.0)))) else (3.0 if (_c36 and (choice_ != 2.0) and (_c34 >= pi - epsphi_)) else (4.0 if (_c26 and _c30 and _c37 and (((d2_point == 0.0) and (epsphi_ >= abs(_c34 - _c38))) or ((d2_point != 0.0) and (epsphi_ >= abs(_c38*d2_point - psi_))))) else 5.0))))))
-        _c39 = (1.0 if (cos(phi_) >= 0.0) else (-1.0))
-        mu1_ = (-_c39 if (mode_ == 2.0) else (-(1.0 if (g1far_*z1far_ >= 0.0) else (-1.0)) if (mode_ == 3.0) else (-(1.0 if (g2_*z2_ >= 0.0) else (-1.0)) if (mode_ == 4.0) else (_c39 if (mode_ == 7.0) else 0.0))))
-        _c40 = abs(psi_)
-        _c41 = (1.0 if (psi_ >= 0.0) else (-1.0))
-        _c42 = -_c41
-        _c43 = (1/2)*pi
-        mu2_ = ((-branch_ if (_c40 >= pi - epsphi_) else ((_c42 if (choice_ == 2.0) else (snear_ if (choice_ == 0.0) else scon_)) if ((need1_ > 1/2) or ((steer1_ < 1/2) and (ez_ < abs(z1eff_)))) else ((_c42 if (grow2_ == 1.0) else ((1.0 if (_c43*d2_point - psi_ >= 0.0) else (-1.0)) if (d2_point != 0.0) else (_c42 if (_c40 > _c43) else _c41))) if ((need2_ > 1/2) or ((steer2_ < 1/2) and (ez_ < abs(z2_)))) else _c42))) if (mode_ == 5.0) else 0.0)
-        ub1_ = (0.0 if (mode_ == 1.0) else (1.0 if (mode_ == 6.0) else (0.0 if (mode_ == 0.0) else mu1_*((_t9 := cos(phi_))*_t9) - mu2_*r_*sin(phi_))))
-        _c44 = mu2_*r_
-        _c45 = sin(phi_)
-        ub2_ = (-(1.0 if (xb2 >= 0.0) else (-1.0)) if (mode_ == 1.0) else (0.0 if ((mode_ == 0.0) or (mode_ == 6.0)) else -2/3*alpha*(6.0*_c44*(_c45*_c45) - 3.0*_c44 + 4.0*(_c45*_c45*_c45)*mu1_ - 6.0*_c45*mu1_)))
-        _c46 = (1/8)*tol
-        _c47 = (abs(xb2) > _c46)
-        _c48 = (mode_ == 0.0)
-        nmode_ = (1.0 if (_c47 and (m2 == 2.0) and (started_b_ == 1.0)) else (2.0 if (_c48 and (_c46 < abs(xb1))) else (1.0 if (_c47 and _c48) else (6.0 if _c48 else mode_))))
+        _c32 = sin(phifar_)
+        g1far_ = -1/2*alpha*(r_*r_)*(2.0*(_c32*_c32*_c32*_c32*_c32) - 5.0*(_c32*_c32*_c32) + 3.0*_c32 + 9.0*phifar_*cos(phifar_))
+        g2_ = -8/15*(alpha*alpha)*(r_*r_)*(9.0*cos_phi_ + 4.0*(sin_phi_*sin_phi_*sin_phi_*sin_phi_*sin_phi_*sin_phi_) - 12.0*(sin_phi_*sin_phi_*sin_phi_*sin_phi_) + 27.0*(sin_phi_*sin_phi_) + (-9.0))
+        _c33 = (need1_ < 1/2)
+        _c34 = (need2_ < 1/2)
+        _c35 = (er_ >= abs(xb1))
+        _c36 = abs(z1eff_)
+        _c37 = ((ez_ >= _c36) or (steer1_ > 1/2))
+        _c38 = abs(z2_)
+        _c39 = ((ez_ >= _c38) or (steer2_ > 1/2))
+        _c40 = (abs(xb3) <= (sqrt(_t82) if (_t82 := er_) >= 0 else nan)*(sqrt(_t83) if (_t83 := ez_) >= 0 else nan))
+        _c41 = abs(psi_)
+        _c42 = (epsphi_ >= _c41)
+        _c43 = ((need1_ > 1/2) or ((ez_ < _c36) and (steer1_ < 1/2)))
+        _c44 = ((need2_ > 1/2) or ((ez_ < _c38) and (steer2_ < 1/2)))
+        _c45 = (1/2)*pi
+        mode_ = ((0.0 if (er_ >= abs(xb2)) else 1.0) if (_c33 and _c34 and _c35 and _c37 and _c39 and _c40) else (6.0 if (_c35 and _c40) else (2.0 if (_c33 and _c34 and _c37 and _c39 and _c42) else (7.0 if (_c42 and ((_c43 and (choice_ == 2.0)) or (_c33 and _c37 and _c44 and (grow2_ == 1.0)))) else (3.0 if (_c43 and (choice_ != 2.0) and (_c41 >= pi - epsphi_)) else (4.0 if (_c33 and _c37 and _c44 and (((d2_point == 0.0) and (epsphi_ >= abs(_c41 - _c45))) or ((d2_point != 0.0) and (epsphi_ >= abs(_c45*d2_point - psi_))))) else 5.0))))))
+        _c46 = (1.0 if (cos_phi_ >= 0.0) else (-1.0))
+        mu1_ = (-_c46 if (mode_ == 2.0) else (-(1.0 if (g1far_*z1far_ >= 0.0) else (-1.0)) if (mode_ == 3.0) else (-(1.0 if (g2_*z2_ >= 0.0) else (-1.0)) if (mode_ == 4.0) else (_c46 if (mode_ == 7.0) else 0.0))))
+        _c47 = abs(psi_)
+        _c48 = (1.0 if (psi_ >= 0.0) else (-1.0))
+        _c49 = -_c48
+        _c50 = (1/2)*pi
+        mu2_ = ((-branch_ if (_c47 >= pi - epsphi_) else ((_c49 if (choice_ == 2.0) else (snear_ if (choice_ == 0.0) else scon_)) if ((need1_ > 1/2) or ((steer1_ < 1/2) and (ez_ < abs(z1eff_)))) else ((_c49 if (grow2_ == 1.0) else ((1.0 if (_c50*d2_point - psi_ >= 0.0) else (-1.0)) if (d2_point != 0.0) else (_c49 if (_c47 > _c50) else _c48))) if ((need2_ > 1/2) or ((steer2_ < 1/2) and (ez_ < abs(z2_)))) else _c49))) if (mode_ == 5.0) else 0.0)
+        ub1_ = (0.0 if (mode_ == 1.0) else (1.0 if (mode_ == 6.0) else (0.0 if (mode_ == 0.0) else (cos_phi_*cos_phi_)*mu1_ - mu2_*r_*sin_phi_)))
+        _c51 = mu2_*r_
+        ub2_ = (-(1.0 if (xb2 >= 0.0) else (-1.0)) if (mode_ == 1.0) else (0.0 if ((mode_ == 0.0) or (mode_ == 6.0)) else -2/3*alpha*(6.0*_c51*(sin_phi_*sin_phi_) - 3.0*_c51 + 4.0*mu1_*(sin_phi_*sin_phi_*sin_phi_) - 6.0*mu1_*sin_phi_)))
+        _c52 = (started_b_ == 1.0)
+        _c53 = (cycend_ > 1/2)
+        _c54 = (m52 > 1/2)
+        nstall_ = (m22 + 1.0 if (_c52 and _c53 and _c54 and (size_ > (9/10)*m10)) else (0.0 if (_c52 and _c53 and _c54) else m22))
+        npend_ = (m53 if (m53 > 1/2) else (2.0 if (nstall_ >= 3.0) else (4.0 if ((m23 >= 1500.0) or (cyclen_ > 60.0)) else 0.0)))
+        _c55 = (m54 < 4.0)
+        nfin_ = (2.0 if (_c55 and (floor_ < abs(xb1))) else (1.0 if (_c55 and (floor_ < abs(xb2))) else 0.0))
+        _c56 = abs(xb1)
+        _c57 = 16.0*m21
+        _c58 = abs(xb2)
+        _c59 = 4096.0*(m21*m21*m21)
+        nstatus_ = (3.0 if ((started_b_ == 1.0) and ((_c56 > _c57) or (_c57 < _c58) or (_c59 < abs(xb4)) or (_c59 < abs(xb5)) or (abs(xb3) > 256.0*(m21*m21)))) else (npend_ if ((nfin_ == 0.0) and (npend_ > 1/2)) else (5.0 if ((mode_ == 0.0) and (_c56 <= floor_) and (_c58 <= floor_) and (cyclen_ != m4) and (floor_ > (1/8)*tol)) else 0.0)))
+        _c60 = (floor_ < abs(xb2))
+        _c61 = (mode_ == 0.0)
+        nmode_ = (nfin_ if (npend_ > 1/2) else (1.0 if (_c60 and (m2 == 2.0) and (started_b_ == 1.0)) else (2.0 if (_c61 and (floor_ < abs(xb1))) else (1.0 if (_c60 and _c61) else (6.0 if _c61 else mode_)))))
         psi0_ = (pi*branch_ if (abs(psi_) >= pi - epsphi_) else psi_)
         nsign_ = ((1.0 if (xb2 >= 0.0) else (-1.0)) if (nmode_ == 1.0) else ((1.0 if (xb1 >= 0.0) else (-1.0)) if (nmode_ == 2.0) else (mu1_ if ((nmode_ == 3.0) or (nmode_ == 4.0)) else (mu2_ if (nmode_ == 5.0) else (mu1_ if (nmode_ == 7.0) else 1.0)))))
-        _c49 = 1.0/pi
-        _c50 = 2.0*_c49*((1/500)*nsign_ + psi0_)
-        _c51 = (1/2)*pi
-        _c52 = ((_t10**(1/3) if (_t10 := (2/3)*_c49*abs(xb4)/alpha + (3/16)*abs(xb5)/(alpha*alpha)) > 0 else _pow(_t10, (1/3))) if (mode_ == 6.0) else rg_)
-        ntarget_ = (branch_ if (nmode_ == 3.0) else ((_c51*(_floor(_c50) + 1.0) if (nsign_ > 0.0) else _c51*(_ceil(_c50) + (-1.0))) if (nmode_ == 5.0) else (_c52 if ((nmode_ == 6.0) or (nmode_ == 7.0)) else 0.0)))
-        _c53 = _div(1.0, nsign_)
-        _c54 = cos(phi_)
-        tau0_ = (abs(xb2) if (nmode_ == 1.0) else (abs(xb1) if (nmode_ == 2.0) else (_div(_c53*(-r_ + (1/3)*2.0**(1/3)*3.0**(2/3)*_fmax(0.0, ntarget_*xb4)**(1/3)/(pi**(1/3)*alpha**(1/3))), _c54) if (nmode_ == 3.0) else (_div((3/16)*_c53*z2_, ((alpha*alpha)*(r_*r_))) if (nmode_ == 4.0) else (_div(nsign_*(ntarget_ - psi0_), kk_) if (nmode_ == 5.0) else (ntarget_ - xb1 if (nmode_ == 6.0) else (_div((ntarget_ - r_), abs(_c54)) if (nmode_ == 7.0) else 0.0)))))))
+        _c62 = 1.0/pi
+        _c63 = 2.0*_c62*(2.0*ephi_*nsign_ + psi0_)
+        _c64 = (1/2)*pi
+        ntarget_ = (branch_ if (nmode_ == 3.0) else ((_c64*(_floor(_c63) + 1.0) if (nsign_ > 0.0) else _c64*(_ceil(_c63) + (-1.0))) if (nmode_ == 5.0) else (((_t84**(1/3) if (_t84 := (2/3)*_c62*abs(xb4)/alpha + (3/16)*abs(xb5)/(alpha*alpha)) > 0 else _pow(_t84, (1/3))) if (mode_ == 6.0) else rg_) if ((nmode_ == 6.0) or (nmode_ == 7.0)) else 0.0)))
+        _c65 = (1.0/_t85 if (_t85 := nsign_) else _div(1.0, _t85))
+        _c66 = (r_*r_*r_)
+        _c67 = pi*ntarget_
+        _c68 = _c67 - phi_
+        _c69 = _c67 + atan2(-sin(_c68), cos(_c68))
+        _c70 = _c66*alpha
+        _c71 = cos(_c69)
+        _c72 = _c70*sin(_c69)
+        tau0_ = (abs(xb2) if (nmode_ == 1.0) else (abs(xb1) if (nmode_ == 2.0) else ((_c65*(-r_ + (_t90 if ((_t90 := 0.0) > (_t91 := _c66 + ((2/3)*(-3/2*_c69*_c70 - 1/3*(_c71*_c71*_c71)*_c72 - 1/6*_c71*_c72 + xb4)/_t89 if (_t89 := (pi*alpha*ntarget_)) else _div((2/3)*(-3/2*_c69*_c70 - 1/3*(_c71*_c71*_c71)*_c72 - 1/6*_c71*_c72 + xb4), _t89))) or _t90 != _t90) else _t91)**(1/3))/_t92 if (_t92 := cos_phi_) else _div(_c65*(-r_ + (_t90 if ((_t90 := 0.0) > (_t91 := _c66 + ((2/3)*(-3/2*_c69*_c70 - 1/3*(_c71*_c71*_c71)*_c72 - 1/6*_c71*_c72 + xb4)/_t89 if (_t89 := (pi*alpha*ntarget_)) else _div((2/3)*(-3/2*_c69*_c70 - 1/3*(_c71*_c71*_c71)*_c72 - 1/6*_c71*_c72 + xb4), _t89))) or _t90 != _t90) else _t91)**(1/3)), _t92)) if (nmode_ == 3.0) else (((3/16)*_c65*z2_/_t88 if (_t88 := ((alpha*alpha)*(r_*r_))) else _div((3/16)*_c65*z2_, _t88)) if (nmode_ == 4.0) else ((nsign_*(ntarget_ - psi0_)/_t87 if (_t87 := kk_) else _div(nsign_*(ntarget_ - psi0_), _t87)) if (nmode_ == 5.0) else (ntarget_ - xb1 if (nmode_ == 6.0) else (((ntarget_ - r_)/_t86 if (_t86 := abs(cos_phi_)) else _div((ntarget_ - r_), _t86)) if (nmode_ == 7.0) else 0.0)))))))
+        _c73 = (r_*r_)
+        nnoise_ = sighat_*(2.0 if (nmode_ == 3.0) else (((3.0*_c73 + 1.0)/_t98 if (_t98 := (_t96 if ((_t96 := floor_) > (_t97 := (16/3)*_c73*(alpha*alpha)) or _t96 != _t96) else _t97)) else _div((3.0*_c73 + 1.0), _t98)) if (nmode_ == 4.0) else ((1.0/_t95 if (_t95 := (kk_*(_t93 if ((_t93 := floor_) > (_t94 := r_) or _t93 != _t93) else _t94))) else _div(1.0, _t95)) if (nmode_ == 5.0) else 1.0)))
+        _c74 = abs(tau0_)
+        _c75 = (ez_/_t101 if (_t101 := (_t99 if ((_t99 := _c74) > (_t100 := floor_) or _t99 != _t99) else _t100)) else _div(ez_, _t101))
+        _c76 = (r_*r_*r_)
+        _c77 = pi*ntarget_
+        _c78 = _c77 - phi_
+        _c79 = _c77 + atan2(-sin(_c78), cos(_c78))
+        _c80 = _c76*alpha
+        _c81 = cos(_c79)
+        _c82 = _c80*sin(_c79)
+        narrive_ = (_t118 if ((_t118 := 2.0*nnoise_) > (_t119 := (floor_ if ((nmode_ == 1.0) or (nmode_ == 2.0)) else ((ez_/_t117 if (_t117 := (_c75 + 9.0*pi*alpha*((_t111 := (_t115 if ((_t115 := r_) > (_t116 := (_t113 if ((_t113 := 0.0) > (_t114 := _c76 + ((2/3)*(-3/2*_c79*_c80 - 1/3*(_c81*_c81*_c81)*_c82 - 1/6*_c81*_c82 + xb4)/_t112 if (_t112 := (pi*alpha*ntarget_)) else _div((2/3)*(-3/2*_c79*_c80 - 1/3*(_c81*_c81*_c81)*_c82 - 1/6*_c81*_c82 + xb4), _t112))) or _t113 != _t113) else _t114)**(1/3)) or _t115 != _t115) else _t116))*_t111))) else _div(ez_, _t117)) if (nmode_ == 3.0) else ((ez_/_t105 if (_t105 := (_c75 + (32/3)*(alpha*alpha)*(r_*r_))) else _div(ez_, _t105)) if (nmode_ == 4.0) else (((_t102 if ((_t102 := 1/8000) > (_t103 := (1/8)*ephi_) or _t102 != _t102) else _t103)/_t104 if (_t104 := kk_) else _div((_t102 if ((_t102 := 1/8000) > (_t103 := (1/8)*ephi_) or _t102 != _t102) else _t103), _t104)) if (nmode_ == 5.0) else (1/1000)*_c74 + floor_))))) or _t118 != _t118) else _t119)
+        _c83 = (1/1000000)*(dt*dt)
+        det1_ = -(sa1n_*sa1n_) + (_c83 + s111n_)*(_c83 + saa1n_)
+        _c84 = (1/1000000)*(dt*dt)
+        graw1_ = ((-sa1n_*sx1n_ + (_c84 + s111n_)*(_c84 + sxa1n_))/_t120 if (_t120 := det1_) else _div((-sa1n_*sx1n_ + (_c84 + s111n_)*(_c84 + sxa1n_)), _t120))
+        _c85 = (1/1000000)*(dt*dt)
+        braw1_ = ((-sa1n_*(_c85 + sxa1n_) + sx1n_*(_c85 + saa1n_))/_t121 if (_t121 := det1_) else _div((-sa1n_*(_c85 + sxa1n_) + sx1n_*(_c85 + saa1n_)), _t121))
+        s21_ = (_t122 if ((_t122 := (1/1000000000000)*sxx1n_) > (_t123 := -braw1_*sx1n_ - graw1_*sxa1n_ + sxx1n_) or _t122 != _t122) else _t123)/(_t124 if ((_t124 := 1.0) > (_t125 := m45 + (-2.0)) or _t124 != _t124) else _t125)
+        se1_ = (sqrt(_t127) if (_t127 := (s21_*((1/1000000)*(dt*dt) + saa1n_)/_t126 if (_t126 := det1_) else _div(s21_*((1/1000000)*(dt*dt) + saa1n_), _t126))) >= 0 else nan)
+        seg1_ = (sqrt(_t129) if (_t129 := (s21_*((1/1000000)*(dt*dt) + s111n_)/_t128 if (_t128 := det1_) else _div(s21_*((1/1000000)*(dt*dt) + s111n_), _t128))) >= 0 else nan)
+        g1h_ = ((_t132 if ((_t132 := 1/2) > (_t133 := (_t130 if ((_t130 := 2.0) < (_t131 := graw1_) or _t130 != _t130) else _t131)) or _t132 != _t132) else _t133) if ((m45 >= 6.0) and (seg1_ < (1/4)*abs(graw1_ + (-1.0)))) else 1.0)
+        b1h_ = ((_t136 if ((_t136 := -1/10) > (_t137 := (_t134 if ((_t134 := 1/10) < (_t135 := braw1_) or _t134 != _t134) else _t135)) or _t136 != _t136) else _t137) if ((m45 >= 6.0) and (abs(braw1_) > (_t138 if ((_t138 := 4.0*se1_) > (_t139 := (1/2)*u_min) or _t138 != _t138) else _t139))) else 0.0)
+        _c86 = (1/1000000)*(dt*dt)
+        det2_ = -(sa2n_*sa2n_) + (_c86 + s112n_)*(_c86 + saa2n_)
+        _c87 = (1/1000000)*(dt*dt)
+        graw2_ = ((-sa2n_*sx2n_ + (_c87 + s112n_)*(_c87 + sxa2n_))/_t140 if (_t140 := det2_) else _div((-sa2n_*sx2n_ + (_c87 + s112n_)*(_c87 + sxa2n_)), _t140))
+        _c88 = (1/1000000)*(dt*dt)
+        braw2_ = ((-sa2n_*(_c88 + sxa2n_) + sx2n_*(_c88 + saa2n_))/_t141 if (_t141 := det2_) else _div((-sa2n_*(_c88 + sxa2n_) + sx2n_*(_c88 + saa2n_)), _t141))
+        s22_ = (_t142 if ((_t142 := (1/1000000000000)*sxx2n_) > (_t143 := -braw2_*sx2n_ - graw2_*sxa2n_ + sxx2n_) or _t142 != _t142) else _t143)/(_t144 if ((_t144 := 1.0) > (_t145 := m45 + (-2.0)) or _t144 != _t144) else _t145)
+        se2_ = (sqrt(_t147) if (_t147 := (s22_*((1/1000000)*(dt*dt) + saa2n_)/_t146 if (_t146 := det2_) else _div(s22_*((1/1000000)*(dt*dt) + saa2n_), _t146))) >= 0 else nan)
+        seg2_ = (sqrt(_t149) if (_t149 := (s22_*((1/1000000)*(dt*dt) + s112n_)/_t148 if (_t148 := det2_) else _div(s22_*((1/1000000)*(dt*dt) + s112n_), _t148))) >= 0 else nan)
+        g2h_ = ((_t152 if ((_t152 := 1/2) > (_t153 := (_t150 if ((_t150 := 2.0) < (_t151 := graw2_) or _t150 != _t150) else _t151)) or _t152 != _t152) else _t153) if ((m45 >= 6.0) and (seg2_ < (1/4)*abs(graw2_ + (-1.0)))) else 1.0)
+        b2h_ = ((_t156 if ((_t156 := -1/10) > (_t157 := (_t154 if ((_t154 := 1/10) < (_t155 := braw2_) or _t154 != _t154) else _t155)) or _t156 != _t156) else _t157) if ((m45 >= 6.0) and (abs(braw2_) > (_t158 if ((_t158 := 4.0*se2_) > (_t159 := (1/2)*u_min) or _t158 != _t158) else _t159))) else 0.0)
     else:
-        size_ = loop_ = hang_ = ephi_ = er_ = ez_ = need1_ = need2_ = steer1_ = steer2_ = psi_ = snear_ = scon_ = rn_ = rc_ = rg_ = rgc_ = costn_ = costc_ = costg_ = choice_ = costd_ = costgd_ = grow2_ = phinum_ = phiden_ = epsphi_ = branch_ = phifar_ = z1far_ = z1eff_ = g1far_ = g2_ = mode_ = mu1_ = mu2_ = ub1_ = ub2_ = nmode_ = psi0_ = nsign_ = ntarget_ = tau0_ = 0.0
+        size_ = ez_ = need1_ = need2_ = steer1_ = steer2_ = snear_ = scon_ = choice_ = grow2_ = z1eff_ = nstall_ = npend_ = nstatus_ = nmode_ = psi0_ = nsign_ = ntarget_ = tau0_ = nnoise_ = narrive_ = g1h_ = b1h_ = g2h_ = b2h_ = 0.0
+    ga1_ = (g1h_ if (over_ > 1/2) else m48 + 1.0)
+    ga2_ = (g2h_ if (over_ > 1/2) else m50 + 1.0)
+    ba1_ = (b1h_ if (over_ > 1/2) else m49)
+    ba2_ = (b2h_ if (over_ > 1/2) else m51)
     modea_ = (nmode_ if (over_ > 1/2) else m2)
-    signa_ = (nsign_ if (over_ > 1/2) else m9)
+    signa_ = (nsign_ if (over_ > 1/2) else m7)
     targeta_ = (ntarget_ if (over_ > 1/2) else m5)
     taua_ = (tau0_ if (over_ > 1/2) else tauc_)
-    ka_ = (kk_ if (over_ > 1/2) else m12)
-    speeda_ = (_fmin(1.0, _div((1/2)*_fmax(0.0, tau0_), dt)) if (over_ > 1/2) else m6)
-    psist_ = (psi0_ if (over_ > 1/2) else (psiu_ if (m2 == 5.0) else m8))
-    ub1u_ = (0.0 if (modea_ == 1.0) else (-signa_ if (modea_ == 2.0) else (-ka_*r_*signa_*sin(phi_) if (modea_ == 5.0) else (1.0 if (modea_ == 6.0) else signa_*((_t11 := cos(phi_))*_t11)))))
-    _c55 = ka_*r_
-    _c56 = sin(phi_)
-    _c57 = 6.0*signa_
-    _c58 = (2/3)*alpha
-    ub2u_ = (-signa_ if (modea_ == 1.0) else (0.0 if (modea_ == 2.0) else (-_c58*(_c55*(_c56*_c56)*_c57 - 3.0*_c55*signa_) if (modea_ == 5.0) else (0.0 if (modea_ == 6.0) else -_c58*(4.0*(_c56*_c56*_c56)*signa_ - _c56*_c57)))))
-    _c59 = sin(th_)
-    _c60 = cos(th_)
-    umag_ = _fmax(abs(_c59*ub1u_ + _c60*ub2u_), abs(_c59*ub2u_ - _c60*ub1u_))
-    sig0_ = (_fmin(speeda_, _div(u_max, umag_)) if ((u_max > 0.0) and (umag_ > 0.0)) else speeda_)
-    fin_ = (1.0 if (taua_ <= (1000000001/1000000000)*dt*sig0_) else 0.0)
-    sig_ = (_div(_fmax(0.0, taua_), dt) if (fin_ == 1.0) else sig0_)
+    ka_ = (kk_ if (over_ > 1/2) else m11)
+    arrivea_ = (narrive_ if (over_ > 1/2) else m19)
+    speeda_ = ((_t161 if ((_t161 := 1.0) < (_t162 := ((1/2)*abs(tau0_)/_t160 if (_t160 := dt) else _div((1/2)*abs(tau0_), _t160))) or _t161 != _t161) else _t162) if (over_ > 1/2) else m6)
+    pseta_ = ((1/2)*pi*_floor(2.0*psi0_/pi + 1/2) if (over_ > 1/2) else m20)
+    statuso_ = (m3 if (m3 > 1/2) else (1.0 if (done_b_ > 1/2) else (nstatus_ if (over_ > 1/2) else 0.0)))
+    term_ = (1.0 if (statuso_ > 1/2) else 0.0)
+    ub1u_ = (0.0 if (modea_ == 1.0) else (-signa_ if (modea_ == 2.0) else (-ka_*r_*signa_*sin_phi_ if (modea_ == 5.0) else (1.0 if (modea_ == 6.0) else (cos_phi_*cos_phi_)*signa_))))
+    _c89 = ka_*r_
+    _c90 = 6.0*signa_
+    _c91 = (2/3)*alpha
+    ub2u_ = (-signa_ if (modea_ == 1.0) else (0.0 if (modea_ == 2.0) else (-_c91*(_c89*_c90*(sin_phi_*sin_phi_) - 3.0*_c89*signa_) if (modea_ == 5.0) else (0.0 if (modea_ == 6.0) else -_c91*(-_c90*sin_phi_ + 4.0*signa_*(sin_phi_*sin_phi_*sin_phi_))))))
+    umag_ = (_t165 if ((_t165 := (abs(cos_th_*ub2u_ + sin_th_*ub1u_)/_t163 if (_t163 := ga2_) else _div(abs(cos_th_*ub2u_ + sin_th_*ub1u_), _t163))) > (_t166 := (abs(cos_th_*ub1u_ - sin_th_*ub2u_)/_t164 if (_t164 := ga1_) else _div(abs(cos_th_*ub1u_ - sin_th_*ub2u_), _t164))) or _t165 != _t165) else _t166)
+    sig0_ = ((_t168 if ((_t168 := speeda_) < (_t169 := (u_max/_t167 if (_t167 := umag_) else _div(u_max, _t167))) or _t168 != _t168) else _t169) if ((u_max > 0.0) and (umag_ > 0.0)) else speeda_)
+    sraw_ = (taua_/_t170 if (_t170 := dt) else _div(taua_, _t170))
+    land_ = (1.0 if (abs(sraw_) <= (1000000001/1000000000)*sig0_) else 0.0)
+    sig1_ = (_t173 if ((_t173 := -sig0_) > (_t174 := (_t171 if ((_t171 := sig0_) < (_t172 := sraw_) or _t171 != _t171) else _t172)) or _t173 != _t173) else _t174)
+    smin_ = ((_t176 if ((_t176 := sig0_) < (_t177 := (u_min/_t175 if (_t175 := umag_) else _div(u_min, _t175))) or _t176 != _t176) else _t177) if ((u_min > 0.0) and (umag_ > 0.0)) else 0.0)
+    sig_ = (smin_*(1.0 if (sig1_ >= 0.0) else (-1.0)) if (smin_ > abs(sig1_)) else sig1_)
     dpsi_ = (dt*ka_*sig_*signa_ if (modea_ == 5.0) else 0.0)
-    phim_ = (1/2)*dpsi_ + phi_
-    ubf1_ = (-ka_*r_*sig_*signa_*sin(phim_) if (modea_ == 5.0) else sig_*ub1u_)
-    _c61 = ka_*r_*sig_*signa_
-    ubf2_ = (-2/3*alpha*(6.0*_c61*((_t12 := sin(phim_))*_t12) - 3.0*_c61) if (modea_ == 5.0) else sig_*ub2u_)
-    u1r_ = ubf1_*cos(th_) - ubf2_*sin(th_)
-    u2r_ = ubf1_*sin(th_) + ubf2_*cos(th_)
-    _c62 = _fmax(abs(u1r_), abs(u2r_))
-    clamp_ = (_fmin(1.0, _div(u_max, _c62)) if ((_c62 > u_max) and (u_max > 0.0)) else 1.0)
-    fin2_ = (0.0 if (clamp_ < 1.0) else fin_)
-    u1o_ = (0.0 if (done_b_ == 1.0) else clamp_*u1r_)
-    u2o_ = (0.0 if (done_b_ == 1.0) else clamp_*u2r_)
-    modeo_ = (0.0 if (done_b_ == 1.0) else modea_)
-    _c63 = (done_b_ == 1.0)
-    _c64 = (cyclen_ != m4)
-    _c65 = (_c63 or (over_ < 1/2))
-    _c66 = (steer1_ > 1/2)
-    _c67 = (nmode_ == 7.0)
-    _c68 = ((need1_ < 1/2) and (_c66 or (abs(z1eff_) <= ez_)))
-    _c69 = (steer2_ > 1/2)
-    return (u1o_, u2o_, 1.0, th_, modeo_, done_b_, (m4 if _c63 else cyclen_), (m5 if _c63 else targeta_), (m6 if _c63 else speeda_), (0.0 if _c63 else fin2_), (m8 if _c63 else dpsi_ + psist_), (m9 if _c63 else signa_), m10 + (1.0 if ((started_b_ == 1.0) and (m2 != modeo_)) else 0.0), (size_ if ((started_b_ == 0.0) or (_c64 and (over_ > 1/2))) else m11), (m12 if _c63 else ka_), (m13 if _c63 else rmaxn_), (m14 if _c65 else ((-1.0) if _c66 else (0.0 if (_c64 or _c67 or _c68 or (nmode_ == 3.0)) else choice_ + 1.0))), (m15 if _c65 else ((-1.0) if _c69 else (0.0 if (_c64 or _c67 or (not _c68) or (nmode_ == 4.0) or ((need2_ < 1/2) and (_c69 or (ez_ >= abs(z2_))))) else grow2_ + 1.0))))
+    _c92 = phi_ - pseta_
+    perr_ = (atan2(sin(_c92), cos(_c92)) if ((modea_ == 3.0) or (modea_ == 4.0) or (modea_ == 7.0)) else 0.0)
+    dband_ = (_t181 if ((_t181 := 1/2000) > (_t182 := (6.0*sighat_/_t180 if (_t180 := (_t178 if ((_t178 := r_) > (_t179 := tol) or _t178 != _t178) else _t179)) else _div(6.0*sighat_, _t180))) or _t181 != _t181) else _t182)
+    mu2h_ = -(_t190 if ((_t190 := (-1.0)) > (_t191 := (_t188 if ((_t188 := 1.0) < (_t189 := ((1/4000)*(perr_ - (_t185 if ((_t185 := -1/2000) > (_t186 := (_t183 if ((_t183 := 1/2000) < (_t184 := perr_) or _t183 != _t183) else _t184)) or _t185 != _t185) else _t186))/_t187 if (_t187 := (dband_*dt)) else _div((1/4000)*(perr_ - (_t185 if ((_t185 := -1/2000) > (_t186 := (_t183 if ((_t183 := 1/2000) < (_t184 := perr_) or _t183 != _t183) else _t184)) or _t185 != _t185) else _t186)), _t187))) or _t188 != _t188) else _t189)) or _t190 != _t190) else _t191)
+    phim_ = phi_ + (1/2)*(dpsi_ if (modea_ == 5.0) else dt*mu2h_)
+    _c93 = r_*sin(phim_)
+    ubf1_ = (-_c93*ka_*sig_*signa_ if (modea_ == 5.0) else (-_c93*mu2h_ + sig_*signa_*((_t192 := cos(phim_))*_t192) if ((modea_ == 3.0) or (modea_ == 4.0) or (modea_ == 7.0)) else sig_*ub1u_))
+    _c94 = sig_*signa_
+    _c95 = ka_*r_
+    _c96 = sin(phim_)
+    _c97 = (_c96*_c96)
+    _c98 = 6.0*_c94
+    _c99 = (2/3)*alpha
+    _c100 = mu2h_*r_
+    ubf2_ = (-_c99*(-3.0*_c94*_c95 + _c95*_c97*_c98) if (modea_ == 5.0) else (-_c99*(6.0*_c100*_c97 - 3.0*_c100 + 4.0*_c94*(_c96*_c96*_c96) - _c96*_c98) if ((modea_ == 3.0) or (modea_ == 4.0) or (modea_ == 7.0)) else sig_*ub2u_))
+    u1r_ = cos_th_*ubf1_ - sin_th_*ubf2_
+    u2r_ = cos_th_*ubf2_ + sin_th_*ubf1_
+    lagr_ = ((lag*(1.0 - (exp(_t193) if (_t193 := (-dt/_t194 if (_t194 := lag) else _div(-dt, _t194))) <= 709.0 else inf))/_t195 if (_t195 := dt) else _div(lag*(1.0 - (exp(_t193) if (_t193 := (-dt/_t194 if (_t194 := lag) else _div(-dt, _t194))) <= 709.0 else inf)), _t195)) if (lag > 0.0) else 0.0)
+    lage_ = ((exp(_t196) if (_t196 := (-dt/_t197 if (_t197 := lag) else _div(-dt, _t197))) <= 709.0 else inf) if (lag > 0.0) else 0.0)
+    cmd1_ = ((-lagr_*m46 + u1r_)/_t198 if (_t198 := (1.0 - lagr_)) else _div((-lagr_*m46 + u1r_), _t198))
+    snt1_ = ((-ba1_ + cmd1_)/_t199 if (_t199 := ga1_) else _div((-ba1_ + cmd1_), _t199))
+    cmd2_ = ((-lagr_*m47 + u2r_)/_t200 if (_t200 := (1.0 - lagr_)) else _div((-lagr_*m47 + u2r_), _t200))
+    snt2_ = ((-ba2_ + cmd2_)/_t201 if (_t201 := ga2_) else _div((-ba2_ + cmd2_), _t201))
+    _c101 = (_t202 if ((_t202 := abs(snt1_)) > (_t203 := abs(snt2_)) or _t202 != _t202) else _t203)
+    clamp_ = ((_t205 if ((_t205 := 1.0) < (_t206 := (u_max/_t204 if (_t204 := _c101) else _div(u_max, _t204))) or _t205 != _t205) else _t206) if ((_c101 > u_max) and (u_max > 0.0)) else 1.0)
+    _c102 = lagr_*m47
+    _c103 = lagr_ + (-1.0)
+    _c104 = ba2_ + clamp_*ga2_*snt2_
+    _c105 = _c102 - _c103*_c104
+    _c106 = lagr_*m46
+    _c107 = ba1_ + clamp_*ga1_*snt1_
+    _c108 = -_c103*_c107 + _c106
+    _c109 = -_c103
+    _c110 = _c102 + _c104*_c109
+    _c111 = _c106 + _c107*_c109
+    _c112 = (m21*m21*m21)
+    _c113 = xp1*xp2
+    _c114 = dt*(_c105*(xp1*xp1) - _c108*(_c113 + xp3)) + xp4
+    _c115 = dt*(-_c105*(_c113 - xp3) + _c108*(xp2*xp2)) - xp5
+    leave_ = (1.0 if ((started_b_ == 1.0) and (term_ <= 1/2) and ((_c112 < (1/4096)*abs(_c114*sin_th_ + _c115*cos_th_)) or (_c112 < (1/4096)*abs(_c114*cos_th_ - _c115*sin_th_)) or ((m21*m21) < (1/256)*abs(dt*(_c110*xp1 - _c111*xp2) + xp3)) or (m21 < (1/16)*abs(cos_th_*(_c111*dt + xp1) + sin_th_*(_c110*dt + xp2))) or (m21 < (1/16)*abs(cos_th_*(_c105*dt + xp2) - sin_th_*(_c108*dt + xp1))))) else 0.0)
+    _c116 = clamp_*snt1_
+    qnt1_ = (u_min*_floor(1/2 + ((_c116 + m61)/_t207 if (_t207 := u_min) else _div((_c116 + m61), _t207))) if (u_min > 0.0) else _c116)
+    _c117 = clamp_*snt2_
+    qnt2_ = (u_min*_floor(1/2 + ((_c117 + m62)/_t208 if (_t208 := u_min) else _div((_c117 + m62), _t208))) if (u_min > 0.0) else _c117)
+    u1o_ = (0.0 if ((leave_ > 1/2) or (term_ > 1/2)) else qnt1_)
+    u2o_ = (0.0 if ((leave_ > 1/2) or (term_ > 1/2)) else qnt2_)
+    car1_ = (clamp_*snt1_ + m61 - qnt1_ if ((leave_ <= 1/2) and (term_ <= 1/2) and (u_min > 0.0)) else 0.0)
+    car2_ = (clamp_*snt2_ + m62 - qnt2_ if ((leave_ <= 1/2) and (term_ <= 1/2) and (u_min > 0.0)) else 0.0)
+    cout1_ = ba1_ + ga1_*u1o_
+    cout2_ = ba2_ + ga2_*u2o_
+    modeo_ = (0.0 if ((leave_ > 1/2) or (term_ > 1/2)) else modea_)
+    statusf_ = (3.0 if (leave_ > 1/2) else statuso_)
+    _c118 = (over_ > 1/2)
+    _c119 = (started_b_ == 0.0)
+    _c120 = (_c119 or (cycend_ > 1/2))
+    _c121 = (over_ <= 1/2)
+    _c122 = (steer1_ > 1/2)
+    _c123 = (nmode_ == 7.0)
+    _c124 = (cyclen_ != m4)
+    _c125 = ((need1_ < 1/2) and (_c122 or (ez_ >= abs(z1eff_))))
+    _c126 = (steer2_ > 1/2)
+    _c127 = 1.0 - lagr_
+    return (u1o_, u2o_, 1.0, th_, modeo_, statusf_, cyclen_, targeta_, speeda_, signa_, dpsi_ + (psi0_ if _c118 else psiu_), m9 + (1.0 if ((m2 != modeo_) and (started_b_ != 0.0)) else 0.0), (size_ if _c120 else m10), ka_, rmaxn_, (m13 if _c121 else ((-1.0) if _c122 else (0.0 if (_c123 or _c124 or _c125 or (nmode_ == 3.0)) else (2.0 if ((scon_ == snear_) and (choice_ != 2.0)) else choice_ + 1.0)))), (m14 if _c121 else ((-1.0) if _c126 else (0.0 if (_c123 or _c124 or (not _c125) or (nmode_ == 4.0) or ((need2_ < 1/2) and (_c126 or (ez_ >= abs(z2_))))) else grow2_ + 1.0))), dt*abs(sig_) + (0.0 if _c118 else m15), (tau0_ if _c118 else m16), (0.0 if _c118 else m17) + 1.0, land_ + (0.0 if _c118 else m18), arrivea_, pseta_, (size_ if _c119 else m21), (nstall_ if _c118 else m22), m23 + (1.0 if _c118 else 0.0), ((_c127*cout1_ - ba1_ + lagr_*m46)/_t209 if (_t209 := ga1_) else _div((_c127*cout1_ - ba1_ + lagr_*m46), _t209)), ((_c127*cout2_ - ba2_ + lagr_*m47)/_t210 if (_t210 := ga2_) else _div((_c127*cout2_ - ba2_ + lagr_*m47), _t210)), m24, m25, m26, m27, t, x1, x2, saa1n_, sa1n_, s111n_, sxa1n_, sx1n_, saa2n_, sa2n_, s112n_, sxa2n_, sx2n_, sxx1n_, sxx2n_, nsamp_, cout1_ + lage_*(-cout1_ + m46), cout2_ + lage_*(-cout2_ + m47), ga1_ + (-1.0), ba1_, ga2_ + (-1.0), ba2_, (0.0 if _c120 else (1.0 if (not ((modea_ == 1.0) or (modea_ == 2.0))) else m52)), (npend_ if _c118 else m53), m54 + (1.0 if (_c118 and (npend_ > 1/2)) else 0.0), (nnoise_ if _c118 else m55), e1n_, e2n_, nc0_, nc1_, (0.0 if (_c118 and (stop_ <= 1/2)) else (m60 + 1.0 if _c118 else m60)), car1_, car2_)
 
 
-def crosschain_digital_step_gpi(x, m, alpha, dt, tol, u_max, theta, theta_fixed, direction, d2_point):
+def crosschain_digital_step_gpi(x, m, t, alpha, dt, tol, u_max, u_min, theta, theta_fixed, direction, d2_point, delay, lag):
     """One sample of the digital controller (Section III-D as a sampled-data hybrid controller with memory), gamma = pi.
 
     One state, plain floats (the NumPy kernel of the same name on a batch).
@@ -2000,8 +2159,10 @@ def crosschain_digital_step_gpi(x, m, alpha, dt, tol, u_max, theta, theta_fixed,
     ----------
     x : sequence of 5 floats, shape (5,)
         measured state (x1, ..., x5) of (1)
-    m : sequence of 16 floats, shape (16,)
-        controller memory (started, theta, mode, done, cycle, target, speed, final, psi_prev, sign, n_changes, size_cycle, k, r_max, plan_end, plan_d2); all zeros = not started
+    m : sequence of 63 floats, shape (63,)
+        controller memory (started, theta, mode, status, cycle, target, speed, sign, psi_prev, n_changes, size_cycle, k, r_max, plan_end, plan_d2, cmd, tau0, n_phase, n_land, arrive, psi_set, size0, stall, n_phases, q1_u1, q1_u2, q2_u1, q2_u2, q3_u1, q3_u2, t_prev, x1_prev, x2_prev, saa1, sa1, s111, sxa1, sx1, saa2, sa2, s112, sxa2, sx2, sxx1, sxx2, n_samp, ua1, ua2, dg1, b1, dg2, b2, looped, pending, n_finish, noise_tau, e1_prev, e2_prev, noise_c0, noise_c1, n_stop, carry1, carry2); all zeros = not started
+    t : float
+        time stamp of the measurement (s); without one, t_prev + dt
     alpha : float
         aspect ratio alpha > 0 of the loop (14)
     dt : float
@@ -2010,6 +2171,8 @@ def crosschain_digital_step_gpi(x, m, alpha, dt, tol, u_max, theta, theta_fixed,
         done once max|x_i| <= tol; u = 0 from then on
     u_max : float
         |u_i| <= u_max by slowing down; 0: no limit
+    u_min : float
+        the smallest |u_i| the actuator expresses (a quantum); 0: none
     theta : float
         pre-rotation angle, used when theta_fixed = 1
     theta_fixed : float
@@ -2018,191 +2181,352 @@ def crosschain_digital_step_gpi(x, m, alpha, dt, tol, u_max, theta, theta_fixed,
         plan input of the law (see crosschain_law_*)
     d2_point : float
         plan input of the law (see crosschain_law_*)
+    delay : float
+        samples between the measurement and the start of its input (0, 1, 2)
+    lag : float
+        time constant of a first-order actuator lag (s) to invert; 0: none
 
     Returns
     -------
-    tuple of 18 floats, shape (18,)
-        (u1, u2, m_started, m_theta, m_mode, m_done, m_cycle, m_target, m_speed, m_final, m_psi_prev, m_sign, m_n_changes, m_size_cycle, m_k, m_r_max, m_plan_end, m_plan_d2)
+    tuple of 65 floats, shape (65,)
+        (u1, u2, m_started, m_theta, m_mode, m_status, m_cycle, m_target, m_speed, m_sign, m_psi_prev, m_n_changes, m_size_cycle, m_k, m_r_max, m_plan_end, m_plan_d2, m_cmd, m_tau0, m_n_phase, m_n_land, m_arrive, m_psi_set, m_size0, m_stall, m_n_phases, m_q1_u1, m_q1_u2, m_q2_u1, m_q2_u2, m_q3_u1, m_q3_u2, m_t_prev, m_x1_prev, m_x2_prev, m_saa1, m_sa1, m_s111, m_sxa1, m_sx1, m_saa2, m_sa2, m_s112, m_sxa2, m_sx2, m_sxx1, m_sxx2, m_n_samp, m_ua1, m_ua2, m_dg1, m_b1, m_dg2, m_b2, m_looped, m_pending, m_n_finish, m_noise_tau, m_e1_prev, m_e2_prev, m_noise_c0, m_noise_c1, m_n_stop, m_carry1, m_carry2)
     """
     x1, x2, x3, x4, x5 = x
-    m0, m1, m2, m3, m4, m5, m6, m7, m8, m9, m10, m11, m12, m13, m14, m15 = m
+    m0, m1, m2, m3, m4, m5, m6, m7, m8, m9, m10, m11, m12, m13, m14, m15, m16, m17, m18, m19, m20, m21, m22, m23, m24, m25, m26, m27, m28, m29, m30, m31, m32, m33, m34, m35, m36, m37, m38, m39, m40, m41, m42, m43, m44, m45, m46, m47, m48, m49, m50, m51, m52, m53, m54, m55, m56, m57, m58, m59, m60, m61, m62 = m
     theta_in = theta
     started_b_ = (1.0 if (m0 > 1/2) else 0.0)
-    th_ = (m1 if (started_b_ == 1.0) else (theta_in if (theta_fixed > 1/2) else (atan2(x2, x1) if ((x1*x1) + (x2*x2) > 0.0) else 0.0)))
-    xb1 = x1*cos(th_) + x2*sin(th_)
-    xb2 = -x1*sin(th_) + x2*cos(th_)
-    xb3 = x3
-    xb4 = x4*cos(th_) + x5*sin(th_)
-    xb5 = -x4*sin(th_) + x5*cos(th_)
+    hprev_ = (-m30 + t if ((started_b_ == 1.0) and (m30 < t)) else dt)
+    ap1 = (m28 if (delay > 3/2) else (m26 if (delay > 1/2) else m24))
+    ap2 = (m29 if (delay > 3/2) else (m27 if (delay > 1/2) else m25))
+    wgt1_ = 1.0/((ap1*ap1) + 1/100)
+    saa1n_ = ((ap1*ap1)*(hprev_*hprev_)*wgt1_ + m33 if (started_b_ == 1.0) else 0.0)
+    sa1n_ = (ap1*(hprev_*hprev_)*wgt1_ + m34 if (started_b_ == 1.0) else 0.0)
+    s111n_ = ((hprev_*hprev_)*wgt1_ + m35 if (started_b_ == 1.0) else 0.0)
+    sxa1n_ = (ap1*hprev_*wgt1_*(-m31 + x1) + m36 if (started_b_ == 1.0) else 0.0)
+    sx1n_ = (hprev_*wgt1_*(-m31 + x1) + m37 if (started_b_ == 1.0) else 0.0)
+    sxx1n_ = (m43 + wgt1_*((_t1 := -m31 + x1)*_t1) if (started_b_ == 1.0) else 0.0)
+    wgt2_ = 1.0/((ap2*ap2) + 1/100)
+    saa2n_ = ((ap2*ap2)*(hprev_*hprev_)*wgt2_ + m38 if (started_b_ == 1.0) else 0.0)
+    sa2n_ = (ap2*(hprev_*hprev_)*wgt2_ + m39 if (started_b_ == 1.0) else 0.0)
+    s112n_ = ((hprev_*hprev_)*wgt2_ + m40 if (started_b_ == 1.0) else 0.0)
+    sxa2n_ = (ap2*hprev_*wgt2_*(-m32 + x2) + m41 if (started_b_ == 1.0) else 0.0)
+    sx2n_ = (hprev_*wgt2_*(-m32 + x2) + m42 if (started_b_ == 1.0) else 0.0)
+    sxx2n_ = (m44 + wgt2_*((_t2 := -m32 + x2)*_t2) if (started_b_ == 1.0) else 0.0)
+    e1n_ = (-hprev_*(ap1*(m48 + 1.0) + m49) - m31 + x1 if (started_b_ == 1.0) else 0.0)
+    e2n_ = (-hprev_*(ap2*(m50 + 1.0) + m51) - m32 + x2 if (started_b_ == 1.0) else 0.0)
+    nsamp_ = (m45 + 1.0 if (started_b_ == 1.0) else 0.0)
+    nc0_ = ((1/400)*(e1n_*e1n_) + (1/400)*(e2n_*e2n_) + (199/200)*m58 if (started_b_ == 1.0) else 0.0)
+    nc1_ = ((1/400)*e1n_*m56 + (1/400)*e2n_*m57 + (199/200)*m59 if (started_b_ == 1.0) else 0.0)
+    sighat_ = sqrt(2.0)*sqrt((_t3 if ((_t3 := 0.0) > (_t4 := -1/4*nc0_ - nc1_) or _t3 != _t3) else _t4))
+    ya1 = (dt*(m26*(m48 + 1.0) + m49) + x1 if (delay > 3/2) else x1)
+    ya2 = (dt*(m27*(m50 + 1.0) + m51) + x2 if (delay > 3/2) else x2)
+    ya3 = (dt*(x1*(m27*(m50 + 1.0) + m51) - x2*(m26*(m48 + 1.0) + m49)) + x3 if (delay > 3/2) else x3)
+    ya4 = (dt*((x1*x1)*(m27*(m50 + 1.0) + m51) + (m26*(m48 + 1.0) + m49)*(-x1*x2 - x3)) + x4 if (delay > 3/2) else x4)
+    ya5 = (dt*(-(x2*x2)*(m26*(m48 + 1.0) + m49) + (m27*(m50 + 1.0) + m51)*(x1*x2 - x3)) + x5 if (delay > 3/2) else x5)
+    xp1 = (dt*(m24*(m48 + 1.0) + m49) + ya1 if (delay > 1/2) else ya1)
+    xp2 = (dt*(m25*(m50 + 1.0) + m51) + ya2 if (delay > 1/2) else ya2)
+    xp3 = (dt*(ya1*(m25*(m50 + 1.0) + m51) - ya2*(m24*(m48 + 1.0) + m49)) + ya3 if (delay > 1/2) else ya3)
+    xp4 = (dt*((ya1*ya1)*(m25*(m50 + 1.0) + m51) + (m24*(m48 + 1.0) + m49)*(-ya1*ya2 - ya3)) + ya4 if (delay > 1/2) else ya4)
+    xp5 = (dt*(-(ya2*ya2)*(m24*(m48 + 1.0) + m49) + (m25*(m50 + 1.0) + m51)*(ya1*ya2 - ya3)) + ya5 if (delay > 1/2) else ya5)
+    th_ = (m1 if (started_b_ == 1.0) else (theta_in if (theta_fixed > 1/2) else (atan2(xp2, xp1) if ((xp1*xp1) + (xp2*xp2) > 0.0) else 0.0)))
+    cos_th_ = cos(th_)
+    sin_th_ = sin(th_)
+    xb1 = cos_th_*xp1 + sin_th_*xp2
+    xb2 = cos_th_*xp2 - sin_th_*xp1
+    xb3 = xp3
+    xb4 = cos_th_*xp4 + sin_th_*xp5
+    xb5 = cos_th_*xp5 - sin_th_*xp4
     a_ = (xb1*xb1)
     zeta_ = (1/4)*(3.0*xb1*xb2 + 3.0*xb3)/alpha
     m_ = (a_*a_) + (1/3)*(zeta_*zeta_)
     q_ = a_*(-2.0*(a_*a_) + (zeta_*zeta_))
-    arg_ = _fmax((-1.0), _fmin(1.0, _div(-1/2*q_, ((_t1 := m_)*_sqrt(_t1)))))
-    w0_ = (0.0 if (m_ <= 0.0) else -a_ + 2.0*(sqrt(_t2) if (_t2 := m_) >= 0 else nan)*cos((1/3)*(acos(_t3) if -1.0 <= (_t3 := arg_) <= 1.0 else nan)))
+    arg_ = (_t9 if ((_t9 := (-1.0)) > (_t10 := (_t7 if ((_t7 := 1.0) < (_t8 := (-1/2*q_/_t6 if (_t6 := ((_t5 := m_)*_sqrt(_t5))) else _div(-1/2*q_, _t6))) or _t7 != _t7) else _t8)) or _t9 != _t9) else _t10)
+    w0_ = (0.0 if (m_ <= 0.0) else -a_ + 2.0*(sqrt(_t11) if (_t11 := m_) >= 0 else nan)*cos((1/3)*(acos(_t12) if -1.0 <= (_t12 := arg_) <= 1.0 else nan)))
     dP0_ = 6.0*a_*w0_ + 3.0*(w0_*w0_) - (zeta_*zeta_)
-    w1_ = w0_ - (_div((-4.0*(a_*a_*a_) + 3.0*a_*(w0_*w0_) + (w0_*w0_*w0_) - w0_*(zeta_*zeta_)), dP0_) if (dP0_ > 0.0) else 0.0)
+    w1_ = w0_ - (((-4.0*(a_*a_*a_) + 3.0*a_*(w0_*w0_) + (w0_*w0_*w0_) - w0_*(zeta_*zeta_))/_t13 if (_t13 := dP0_) else _div((-4.0*(a_*a_*a_) + 3.0*a_*(w0_*w0_) + (w0_*w0_*w0_) - w0_*(zeta_*zeta_)), _t13)) if (dP0_ > 0.0) else 0.0)
     dP1_ = 6.0*a_*w1_ + 3.0*(w1_*w1_) - (zeta_*zeta_)
-    w2_ = w1_ - (_div((-4.0*(a_*a_*a_) + 3.0*a_*(w1_*w1_) + (w1_*w1_*w1_) - w1_*(zeta_*zeta_)), dP1_) if (dP1_ > 0.0) else 0.0)
-    r_ = sqrt(_fmax(0.0, w2_))
+    w2_ = w1_ - (((-4.0*(a_*a_*a_) + 3.0*a_*(w1_*w1_) + (w1_*w1_*w1_) - w1_*(zeta_*zeta_))/_t14 if (_t14 := dP1_) else _div((-4.0*(a_*a_*a_) + 3.0*a_*(w1_*w1_) + (w1_*w1_*w1_) - w1_*(zeta_*zeta_)), _t14)) if (dP1_ > 0.0) else 0.0)
+    r_ = sqrt((_t15 if ((_t15 := 0.0) > (_t16 := w2_) or _t15 != _t15) else _t16))
     phiraw_ = atan2((1/4)*r_*(3.0*xb1*xb2 + 3.0*xb3)/alpha, xb1*((r_*r_) + 2.0*(xb1*xb1)))
     phi_ = (phiraw_ - 2.0*pi if (phiraw_ > 0.0) else phiraw_)
+    cos_phi_ = cos(phi_)
+    sin_phi_ = sin(phi_)
     d_ = -2.0*alpha*r_*sin(phi_)*cos(phi_) + xb2
     _c0 = alpha*(r_*r_*r_)
     _c1 = (3/2)*_c0
-    _c2 = cos(phi_)
-    _c3 = _c0*sin(phi_)
-    z1_ = -_c1*phi_ - pi*_c1 - 1/3*(_c2*_c2*_c2)*_c3 - 1/6*_c2*_c3 + xb4
-    _c4 = cos(phi_)
-    _c5 = (alpha*alpha)*(r_*r_*r_)
-    _c6 = sin(phi_)
-    _c7 = alpha*d_*(r_*r_)
-    z2_ = (4/15)*(_c4*_c4*_c4*_c4*_c4)*_c5 - 4/3*(_c4*_c4*_c4)*_c5 + (8/3)*_c4*_c5 + _c4*(d_*d_)*r_ + (8/5)*_c5 + (4/3)*(_c6*_c6*_c6)*_c7 - 4.0*_c6*_c7 + xb5
-    xinf_ = _fmax(_fmax(_fmax(_fmax(abs(x1), abs(x2)), abs(x3)), abs(x4)), abs(x5))
+    _c2 = _c0*sin_phi_
+    z1_ = -_c1*phi_ - pi*_c1 - 1/3*_c2*(cos_phi_*cos_phi_*cos_phi_) - 1/6*_c2*cos_phi_ + xb4
+    _c3 = (alpha*alpha)*(r_*r_*r_)
+    _c4 = alpha*d_*(r_*r_)
+    z2_ = (4/15)*_c3*(cos_phi_*cos_phi_*cos_phi_*cos_phi_*cos_phi_) - 4/3*_c3*(cos_phi_*cos_phi_*cos_phi_) + (8/3)*_c3*cos_phi_ + (8/5)*_c3 + (4/3)*_c4*(sin_phi_*sin_phi_*sin_phi_) - 4.0*_c4*sin_phi_ + cos_phi_*(d_*d_)*r_ + xb5
+    _c5 = pi*m5
+    _c6 = _c5 - phi_
+    phib_ = (_c5 + atan2(sin(_c6), -cos(_c6)) - pi if (m2 == 3.0) else 0.0)
+    cphib_ = (cos(phib_) if (m2 == 3.0) else 0.0)
+    sphib_ = (sin(phib_) if (m2 == 3.0) else 0.0)
+    _c7 = (r_*r_*r_)
+    _c8 = _c7*alpha
+    _c9 = (3/2)*_c8
+    _c10 = pi*m5
+    _c11 = _c10 - phi_
+    _c12 = _c10 + atan2(sin(_c11), -cos(_c11))
+    _c13 = cos(_c12)
+    _c14 = _c8*sin(_c12)
+    rstar_ = ((_t18 if ((_t18 := 0.0) > (_t19 := _c7 + ((2/3)*(-1/3*(_c13*_c13*_c13)*_c14 - 1/6*_c13*_c14 - _c9*phib_ - pi*_c9 + xb4)/_t17 if (_t17 := (pi*alpha*m5)) else _div((2/3)*(-1/3*(_c13*_c13*_c13)*_c14 - 1/6*_c13*_c14 - _c9*phib_ - pi*_c9 + xb4), _t17))) or _t18 != _t18) else _t19)**(1/3) if (m2 == 3.0) else 0.0)
+    xinf_ = (_t26 if ((_t26 := (_t24 if ((_t24 := (_t22 if ((_t22 := (_t20 if ((_t20 := abs(xp1)) > (_t21 := abs(xp2)) or _t20 != _t20) else _t21)) > (_t23 := abs(xp3)) or _t22 != _t22) else _t23)) > (_t25 := abs(xp4)) or _t24 != _t24) else _t25)) > (_t27 := abs(xp5)) or _t26 != _t26) else _t27)
     done_b_ = (1.0 if ((tol >= xinf_) or (m3 > 1/2)) else 0.0)
-    _c8 = m8 - phi_
-    psiu_ = m8 + atan2(sin(_c8), -cos(_c8))
-    _c9 = _div(1.0, m9)
-    _c10 = cos(phi_)
-    tauc_ = (m9*xb2 if (m2 == 1.0) else (m9*xb1 if (m2 == 2.0) else (_div(_c9*(-r_ + (1/3)*2.0**(1/3)*3.0**(2/3)*_fmax(0.0, m5*xb4)**(1/3)/(pi**(1/3)*alpha**(1/3))), _c10) if (m2 == 3.0) else (_div((3/16)*_c9*z2_, ((alpha*alpha)*(r_*r_))) if (m2 == 4.0) else (_div(m9*(m5 - psiu_), m12) if (m2 == 5.0) else (m5 + xb1 if (m2 == 6.0) else (_div((m5 - r_), abs(_c10)) if (m2 == 7.0) else 0.0)))))))
-    over_ = (1.0 if ((started_b_ == 0.0) or (tauc_ <= 0.0) or (m7 > 1/2)) else 0.0)
-    cyclen_ = (m4 + 1.0 if ((started_b_ == 0.0) or ((over_ > 1/2) and ((m2 == 1.0) or (m2 == 2.0)))) else m4)
-    kk_ = (1.0 if (cyclen_ <= 1.0) else _fmin(4.0, _div((3/100), dt)))
-    rmaxn_ = (r_ if (cyclen_ != m4) else _fmax(m13, r_))
+    _c15 = m8 - phi_
+    psiu_ = (m8 + atan2(sin(_c15), -cos(_c15)) if (m2 == 5.0) else m8)
+    _c16 = (1.0/_t28 if (_t28 := m7) else _div(1.0, _t28))
+    tauc_ = (m7*xb2 if (m2 == 1.0) else (m7*xb1 if (m2 == 2.0) else ((_c16*(-r_ + rstar_)/_t32 if (_t32 := cos_phi_) else _div(_c16*(-r_ + rstar_), _t32)) if (m2 == 3.0) else (((3/16)*_c16*z2_/_t31 if (_t31 := ((alpha*alpha)*(r_*r_))) else _div((3/16)*_c16*z2_, _t31)) if (m2 == 4.0) else ((m7*(m5 - psiu_)/_t30 if (_t30 := m11) else _div(m7*(m5 - psiu_), _t30)) if (m2 == 5.0) else (m5 + xb1 if (m2 == 6.0) else (((m5 - r_)/_t29 if (_t29 := abs(cos_phi_)) else _div((m5 - r_), _t29)) if (m2 == 7.0) else 0.0)))))))
+    _c17 = m20 - phi_
+    psierr_ = (atan2(sin(_c17), -cos(_c17)) if ((m2 == 3.0) or (m2 == 4.0) or (m2 == 7.0)) else 0.0)
+    _c18 = 16.0*m10
+    _c19 = 4096.0*(m10*m10*m10)
+    outc_ = (1.0 if ((started_b_ == 1.0) and ((_c18 < abs(xb1)) or (_c18 < abs(xb2)) or (_c19 < abs(xb4)) or (_c19 < abs(xb5)) or (abs(xb3) > 256.0*(m10*m10)))) else 0.0)
+    _c20 = (m2 == 3.0)
+    _c21 = (m2 == 4.0)
+    _c22 = (m2 == 7.0)
+    _c23 = (m17 >= 3.0)
+    _c24 = (abs(psierr_) > (_t36 if ((_t36 := 1/20) > (_t37 := (12.0*sighat_/_t35 if (_t35 := (_t33 if ((_t33 := r_) > (_t34 := tol) or _t33 != _t33) else _t34)) else _div(12.0*sighat_, _t35))) or _t36 != _t36) else _t37))
+    _c25 = (abs(m16) - abs(tauc_) < (2/5)*m15 - m19 - 6.0*m55)
+    stop_ = (1.0 if ((_c23 or _c24) and (_c24 or _c25) and (_c20 or _c21 or _c22 or _c23) and (_c20 or _c21 or _c22 or _c25)) else 0.0)
+    over_ = (1.0 if ((m18 >= 4.0) or (outc_ > 1/2) or (stop_ > 1/2) or (started_b_ != 1.0) or (m19 >= abs(tauc_))) else 0.0)
+    cycend_ = (1.0 if ((started_b_ == 1.0) and (over_ > 1/2) and ((m2 == 1.0) or (outc_ > 1/2) or ((m60 >= 5.0) and (stop_ > 1/2)) or ((m2 == 2.0) and (abs(xb2) <= (_t40 if ((_t40 := (_t38 if ((_t38 := 6.0*sighat_) > (_t39 := (1/8)*tol) or _t38 != _t38) else _t39)) > (_t41 := dt*u_min) or _t40 != _t40) else _t41))))) else 0.0)
+    cyclen_ = (m4 + 1.0 if ((cycend_ > 1/2) or (started_b_ != 1.0)) else m4)
+    kk_ = (1.0 if (cyclen_ <= 1.0) else (_t43 if ((_t43 := 4.0) < (_t44 := ((1/10)/_t42 if (_t42 := dt) else _div((1/10), _t42))) or _t43 != _t43) else _t44))
+    rmaxn_ = (r_ if (cyclen_ != m4) else (_t45 if ((_t45 := m12) > (_t46 := r_) or _t45 != _t45) else _t46))
     if over_ > 0.5:
-        size_ = _fmax(_fmax(_fmax(_fmax(abs(xb1), abs(xb2)), sqrt(abs(xb3))), abs(xb4)**(1/3)), abs(xb5)**(1/3))
-        loop_ = _fmax(rmaxn_, abs(z2_)**(1/3))
-        hang_ = dt*kk_
-        ephi_ = 1/1000
-        er_ = (1.0e+300 if ((started_b_ == 1.0) and ((m2 == 1.0) or (m2 == 2.0))) else _fmax((1/1000)*loop_, (1/8)*tol))
-        ez_ = _fmax((1/8)*tol, (loop_*loop_*loop_)*(8.0*(hang_*hang_)*((alpha*alpha) + alpha) + 1/1000000))
-        need1_ = (1.0 if ((cyclen_ == m4) and (m14 > 1/2)) else 0.0)
-        need2_ = (1.0 if ((cyclen_ == m4) and (m15 > 1/2)) else 0.0)
-        steer1_ = (1.0 if ((cyclen_ == m4) and (started_b_ == 1.0) and ((m2 == 3.0) or (m14 < -1/2))) else 0.0)
-        steer2_ = (1.0 if ((cyclen_ == m4) and (started_b_ == 1.0) and ((m2 == 4.0) or ((m15 < -1/2) and (m2 != 3.0)))) else 0.0)
-        _c11 = phi_ + pi
-        psi_ = ((atan2(sin(m5), cos(m5)) if (m2 == 5.0) else (0.0 if (m2 == 6.0) else (atan2(sin(m8), cos(m8)) if ((m2 == 3.0) or (m2 == 4.0) or (m2 == 7.0)) else _c11))) if (started_b_ == 1.0) else _c11)
+        size_ = (_t53 if ((_t53 := (_t51 if ((_t51 := (_t49 if ((_t49 := (_t47 if ((_t47 := abs(xb1)) > (_t48 := abs(xb2)) or _t47 != _t47) else _t48)) > (_t50 := sqrt(abs(xb3))) or _t49 != _t49) else _t50)) > (_t52 := abs(xb4)**(1/3)) or _t51 != _t51) else _t52)) > (_t54 := abs(xb5)**(1/3)) or _t53 != _t53) else _t54)
+        floor_ = (_t57 if ((_t57 := (_t55 if ((_t55 := 6.0*sighat_) > (_t56 := (1/8)*tol) or _t55 != _t55) else _t56)) > (_t58 := dt*u_min) or _t57 != _t57) else _t58)
+        loop_ = (_t59 if ((_t59 := rmaxn_) > (_t60 := abs(z2_)**(1/3)) or _t59 != _t59) else _t60)
+        ephi_ = (_t66 if ((_t66 := (1/8)*pi) < (_t67 := (_t64 if ((_t64 := 1/1000) > (_t65 := (6.0*sighat_/_t63 if (_t63 := (_t61 if ((_t61 := floor_) > (_t62 := r_) or _t61 != _t61) else _t62)) else _div(6.0*sighat_, _t63))) or _t64 != _t64) else _t65)) or _t66 != _t66) else _t67)
+        er_ = (_t68 if ((_t68 := floor_) > (_t69 := (1/1000)*loop_) or _t68 != _t68) else _t69)
+        ez_ = (_t70 if ((_t70 := floor_) > (_t71 := (loop_*loop_*loop_)*(8.0*(dt*dt)*(kk_*kk_)*((alpha*alpha) + alpha) + 1/1000000)) or _t70 != _t70) else _t71)
+        need1_ = (1.0 if ((cyclen_ == m4) and (m13 > 1/2)) else 0.0)
+        need2_ = (1.0 if ((cyclen_ == m4) and (m14 > 1/2)) else 0.0)
+        steer1_ = (1.0 if ((cyclen_ == m4) and (started_b_ == 1.0) and ((m2 == 3.0) or (m13 < -1/2))) else 0.0)
+        steer2_ = (1.0 if ((cyclen_ == m4) and (started_b_ == 1.0) and ((m2 == 4.0) or ((m14 < -1/2) and (m2 != 3.0)))) else 0.0)
+        psi_ = phi_ + pi
         snear_ = (direction if (direction != 0.0) else (1.0 if (psi_ >= 0.0) else (-1.0)))
         scon_ = (direction if (direction != 0.0) else (1.0 if (z1_ >= 0.0) else (-1.0)))
         rn_ = (1/3)*2.0**(1/3)*3.0**(2/3)*abs((3/2)*pi*alpha*(r_*r_*r_)*snear_ + z1_)**(1/3)/(pi**(1/3)*alpha**(1/3))
         rc_ = ((r_*r_*r_) + (2/3)*abs(z1_)/(pi*alpha))**(1/3)
         rg_ = (1/4)*2.0**(2/3)*3.0**(1/3)*abs(z2_)**(1/3)/alpha**(2/3)
-        rgc_ = (_t4**(1/3) if (_t4 := (rg_*rg_*rg_) + (2/3)*abs(z1_)/(pi*alpha)) > 0 else _pow(_t4, (1/3)))
-        _c12 = (alpha*alpha)
-        costn_ = rn_ + (_div((3/16)*abs((16/5)*_c12*((r_*r_*r_) - (rn_*rn_*rn_)) - z2_), (_c12*(rn_*rn_))) if (rn_ > 0.0) else inf) + abs(psi_ - pi*snear_) + abs(r_ - rn_)
-        _c13 = (alpha*alpha)
-        costc_ = rc_ + (_div((3/16)*abs((16/5)*_c13*((r_*r_*r_) - (rc_*rc_*rc_)) - z2_), (_c13*(rc_*rc_))) if (rc_ > 0.0) else inf) + abs(psi_ - pi*scon_) + abs(r_ - rc_)
-        _c14 = (alpha*alpha)
-        costg_ = (-r_ + 2.0*rgc_ + (_div((3/16)*abs((16/5)*_c14*((rg_*rg_*rg_) - (rgc_*rgc_*rgc_)) - z2_), (_c14*(rgc_*rgc_))) if (rgc_ > 0.0) else inf) + abs(psi_) + pi if (rg_ > (1000000001/1000000000)*r_) else inf)
-        choice_ = (m14 + (-1.0) if ((cyclen_ == m4) and (m14 > 1/2) and ((costg_ < 1.0e+300) or (m14 < 5/2))) else (2.0 if (costg_ < _fmin(costc_, costn_)) else (0.0 if (costc_ >= costn_) else 1.0)))
-        _c15 = (1/2)*pi
-        _c16 = abs(psi_)
-        _c17 = -_c15 + _c16
-        costd_ = r_ + (_div((3/16)*abs(z2_), ((alpha*alpha)*(r_*r_))) if (r_ > 0.0) else inf) + (abs(_c15*d2_point - psi_) if (d2_point != 0.0) else (_c17 if (_c15 < _c16) else -_c17))
-        costgd_ = (-r_ + 2.0*rg_ + (_div((3/16)*abs(z2_), ((alpha*alpha)*(rg_*rg_))) if (rg_ > 0.0) else inf) + abs(psi_) + (1/2)*pi if (rg_ > (1000000001/1000000000)*r_) else inf)
-        grow2_ = (m15 + (-1.0) if ((cyclen_ == m4) and (m15 > 1/2) and ((costgd_ < 1.0e+300) or (m15 < 3/2))) else (1.0 if (costd_ > costgd_) else 0.0))
-        _c18 = cos(phi_)
-        _c19 = 2.2204460492503131e-16*abs(x1) + 2.2204460492503131e-16*abs(x2)
-        _c20 = sin(phi_)
-        _c21 = alpha*r_
-        phinum_ = (_c18*_c18)*_c19*r_ + _c19*abs(_c18*d_ + (10/3)*(_c20*_c20*_c20)*_c21 - 6.0*_c20*_c21) + 2.2204460492503131e-16*(abs(xb3) + abs(xb1*xb2))*abs(_c18)
-        _c22 = ((_t5 := cos(phi_))*_t5)
-        phiden_ = 4.0*alpha*(r_*r_)*(_c22 + (2/3)*((_t6 := _c22 + (-1.0))*_t6))
-        epsphi_ = (ephi_ if (phinum_ <= ephi_*phiden_) else (9.9999999999999995e-7 if (phinum_ >= 9.9999999999999995e-7*phiden_) else _div(phinum_, phiden_)))
+        rgc_ = (_t72**(1/3) if (_t72 := (rg_*rg_*rg_) + (2/3)*abs(z1_)/(pi*alpha)) > 0 else _pow(_t72, (1/3)))
+        _c26 = (alpha*alpha)
+        costn_ = rn_ + (((3/16)*abs((16/5)*_c26*((r_*r_*r_) - (rn_*rn_*rn_)) - z2_)/_t73 if (_t73 := (_c26*(rn_*rn_))) else _div((3/16)*abs((16/5)*_c26*((r_*r_*r_) - (rn_*rn_*rn_)) - z2_), _t73)) if (rn_ > 0.0) else inf) + abs(psi_ - pi*snear_) + abs(r_ - rn_)
+        _c27 = (alpha*alpha)
+        costc_ = rc_ + (((3/16)*abs((16/5)*_c27*((r_*r_*r_) - (rc_*rc_*rc_)) - z2_)/_t74 if (_t74 := (_c27*(rc_*rc_))) else _div((3/16)*abs((16/5)*_c27*((r_*r_*r_) - (rc_*rc_*rc_)) - z2_), _t74)) if (rc_ > 0.0) else inf) + abs(psi_ - pi*scon_) + abs(r_ - rc_)
+        _c28 = (alpha*alpha)
+        costg_ = (-r_ + 2.0*rgc_ + (((3/16)*abs((16/5)*_c28*((rg_*rg_*rg_) - (rgc_*rgc_*rgc_)) - z2_)/_t75 if (_t75 := (_c28*(rgc_*rgc_))) else _div((3/16)*abs((16/5)*_c28*((rg_*rg_*rg_) - (rgc_*rgc_*rgc_)) - z2_), _t75)) if (rgc_ > 0.0) else inf) + abs(psi_) + pi if (rg_ > (1000000001/1000000000)*r_) else inf)
+        choice_ = (m13 + (-1.0) if ((cyclen_ == m4) and (m13 > 1/2) and ((costg_ < 1.0e+300) or (m13 < 5/2))) else (2.0 if (costg_ < (_t76 if ((_t76 := costc_) < (_t77 := costn_) or _t76 != _t76) else _t77)) else (0.0 if (costc_ >= costn_) else 1.0)))
+        _c29 = (1/2)*pi
+        _c30 = abs(psi_)
+        _c31 = -_c29 + _c30
+        costd_ = r_ + (((3/16)*abs(z2_)/_t78 if (_t78 := ((alpha*alpha)*(r_*r_))) else _div((3/16)*abs(z2_), _t78)) if (r_ > 0.0) else inf) + (abs(_c29*d2_point - psi_) if (d2_point != 0.0) else (_c31 if (_c29 < _c30) else -_c31))
+        costgd_ = (-r_ + 2.0*rg_ + (((3/16)*abs(z2_)/_t79 if (_t79 := ((alpha*alpha)*(rg_*rg_))) else _div((3/16)*abs(z2_), _t79)) if (rg_ > 0.0) else inf) + abs(psi_) + (1/2)*pi if (rg_ > (1000000001/1000000000)*r_) else inf)
+        grow2_ = (m14 + (-1.0) if ((cyclen_ == m4) and (m14 > 1/2) and ((costgd_ < 1.0e+300) or (m14 < 3/2))) else (1.0 if (costd_ > costgd_) else 0.0))
+        _c32 = 2.2204460492503131e-16*abs(xp1) + 2.2204460492503131e-16*abs(xp2)
+        _c33 = alpha*r_
+        phinum_ = _c32*(cos_phi_*cos_phi_)*r_ + _c32*abs((10/3)*_c33*(sin_phi_*sin_phi_*sin_phi_) - 6.0*_c33*sin_phi_ + cos_phi_*d_) + 2.2204460492503131e-16*(abs(xb3) + abs(xb1*xb2))*abs(cos_phi_)
+        _c34 = (cos_phi_*cos_phi_)
+        phiden_ = 4.0*alpha*(r_*r_)*(_c34 + (2/3)*((_t80 := _c34 + (-1.0))*_t80))
+        epsphi_ = (ephi_ if (phinum_ <= ephi_*phiden_) else (9.9999999999999995e-7 if (phinum_ >= 9.9999999999999995e-7*phiden_) else (phinum_/_t81 if (_t81 := phiden_) else _div(phinum_, _t81))))
         branch_ = (1.0 if (xb4 >= 0.0) else (-1.0))
         phifar_ = pi*branch_ - pi
-        _c23 = alpha*(r_*r_*r_)
-        _c24 = (3/2)*_c23
-        _c25 = cos(phifar_)
-        _c26 = _c23*sin(phifar_)
-        z1far_ = -_c24*phifar_ - pi*_c24 - 1/3*(_c25*_c25*_c25)*_c26 - 1/6*_c25*_c26 + xb4
+        _c35 = alpha*(r_*r_*r_)
+        _c36 = (3/2)*_c35
+        _c37 = cos(phifar_)
+        _c38 = _c35*sin(phifar_)
+        z1far_ = -_c36*phifar_ - pi*_c36 - 1/3*(_c37*_c37*_c37)*_c38 - 1/6*_c37*_c38 + xb4
         z1eff_ = (z1far_ if (abs(psi_) >= pi - epsphi_) else z1_)
-        _c27 = sin(phifar_)
-        _c28 = 9.0*cos(phifar_)
-        g1far_ = -1/2*alpha*(r_*r_)*(2.0*(_c27*_c27*_c27*_c27*_c27) - 5.0*(_c27*_c27*_c27) + 3.0*_c27 + _c28*phifar_ + pi*_c28)
-        _c29 = sin(phi_)
-        g2_ = (8/15)*(alpha*alpha)*(r_*r_)*(-4.0*(_c29*_c29*_c29*_c29*_c29*_c29) + 12.0*(_c29*_c29*_c29*_c29) - 27.0*(_c29*_c29) + 9.0*cos(phi_) + 9.0)
-        _c30 = (need1_ < 1/2)
-        _c31 = (need2_ < 1/2)
-        _c32 = (er_ >= abs(xb1))
-        _c33 = abs(z1eff_)
-        _c34 = ((ez_ >= _c33) or (steer1_ > 1/2))
-        _c35 = abs(z2_)
-        _c36 = ((ez_ >= _c35) or (steer2_ > 1/2))
-        _c37 = (abs(xb3) <= (sqrt(_t7) if (_t7 := er_) >= 0 else nan)*(sqrt(_t8) if (_t8 := ez_) >= 0 else nan))
-        _c38 = abs(psi_)
-        _c39 = (epsphi_ >= _c38)
-        _c40 = ((need1_ > 1/2) or ((ez_ < _c33) and (steer1_ < 1/2)))
-        _c41 = ((need2_ > 1/2) or ((ez_ < _c35) and (steer2_ < 1/2)))
-        _c42 = (1/2)*pi
-        mode_ = ((0.0 if (er_ >= abs(xb2)) else 1.0) if (_c30 and _c31 and _c32 and _c34 and _c36 and _c37) else (6.0 if (_c32 and _c37) else (2.0 if (_c30 and _c31 and _c34 and _c36 and _c39) else (7.0 if (_c39 and ((_c40 and (choice_ == 2.0)) or (_c30 and _c34 and _c41 and (grow2_ == 1.0)))) else (3.0 if (_c40 and (choice_ != 2.0) and (_c38 >= pi - epsphi_)) else (4.0 if (_c30 and _c34 and _c41 and (((d2_point == 0.0) and (epsphi_ >= abs(_c38 - _c42))) or ((d2_point != 0.0) and (epsphi_ >= abs(_c42*d2_point - psi_))))) else 5.0))))))
-        _c43 = (1.0 if (cos(phi_) >= 0.0) else (-1.0))
-        mu1_ = (-_c43 if (mode_ == 2.0) else (-(1.0 if (g1far_*z1far_ >= 0.0) else (-1.0)) if (mode_ == 3.0) else (-(1.0 if (g2_*z2_ >= 0.0) else (-1.0)) if (mode_ == 4.0) else (_c43 if (mode_ == 7.0) else 0.0))))
-        _c44 = abs(psi_)
-        _c45 = (1.0 if (psi_ >= 0.0) else (-1.0))
-        _c46 = -_c45
-        _c47 = (1/2)*pi
-        mu2_ = ((-branch_ if (_c44 >= pi - epsphi_) else ((_c46 if (choice_ == 2.0) else (snear_ if (choice_ == 0.0) else scon_)) if ((need1_ > 1/2) or ((steer1_ < 1/2) and (ez_ < abs(z1eff_)))) else ((_c46 if (grow2_ == 1.0) else ((1.0 if (_c47*d2_point - psi_ >= 0.0) else (-1.0)) if (d2_point != 0.0) else (_c46 if (_c44 > _c47) else _c45))) if ((need2_ > 1/2) or ((steer2_ < 1/2) and (ez_ < abs(z2_)))) else _c46))) if (mode_ == 5.0) else 0.0)
-        ub1_ = (0.0 if (mode_ == 1.0) else ((-1.0) if (mode_ == 6.0) else (0.0 if (mode_ == 0.0) else mu1_*((_t9 := cos(phi_))*_t9) - mu2_*r_*sin(phi_))))
-        _c48 = mu2_*r_
-        _c49 = sin(phi_)
-        ub2_ = (-(1.0 if (xb2 >= 0.0) else (-1.0)) if (mode_ == 1.0) else (0.0 if ((mode_ == 0.0) or (mode_ == 6.0)) else -2/3*alpha*(6.0*_c48*(_c49*_c49) - 3.0*_c48 + 4.0*(_c49*_c49*_c49)*mu1_ - 6.0*_c49*mu1_)))
-        _c50 = (1/8)*tol
-        _c51 = (abs(xb2) > _c50)
-        _c52 = (mode_ == 0.0)
-        nmode_ = (1.0 if (_c51 and (m2 == 2.0) and (started_b_ == 1.0)) else (2.0 if (_c52 and (_c50 < abs(xb1))) else (1.0 if (_c51 and _c52) else (6.0 if _c52 else mode_))))
+        _c39 = sin(phifar_)
+        _c40 = 9.0*cos(phifar_)
+        g1far_ = -1/2*alpha*(r_*r_)*(2.0*(_c39*_c39*_c39*_c39*_c39) - 5.0*(_c39*_c39*_c39) + 3.0*_c39 + _c40*phifar_ + pi*_c40)
+        g2_ = (8/15)*(alpha*alpha)*(r_*r_)*(9.0*cos_phi_ - 4.0*(sin_phi_*sin_phi_*sin_phi_*sin_phi_*sin_phi_*sin_phi_) + 12.0*(sin_phi_*sin_phi_*sin_phi_*sin_phi_) - 27.0*(sin_phi_*sin_phi_) + 9.0)
+        _c41 = (need1_ < 1/2)
+        _c42 = (need2_ < 1/2)
+        _c43 = (er_ >= abs(xb1))
+        _c44 = abs(z1eff_)
+        _c45 = ((ez_ >= _c44) or (steer1_ > 1/2))
+        _c46 = abs(z2_)
+        _c47 = ((ez_ >= _c46) or (steer2_ > 1/2))
+        _c48 = (abs(xb3) <= (sqrt(_t82) if (_t82 := er_) >= 0 else nan)*(sqrt(_t83) if (_t83 := ez_) >= 0 else nan))
+        _c49 = abs(psi_)
+        _c50 = (epsphi_ >= _c49)
+        _c51 = ((need1_ > 1/2) or ((ez_ < _c44) and (steer1_ < 1/2)))
+        _c52 = ((need2_ > 1/2) or ((ez_ < _c46) and (steer2_ < 1/2)))
+        _c53 = (1/2)*pi
+        mode_ = ((0.0 if (er_ >= abs(xb2)) else 1.0) if (_c41 and _c42 and _c43 and _c45 and _c47 and _c48) else (6.0 if (_c43 and _c48) else (2.0 if (_c41 and _c42 and _c45 and _c47 and _c50) else (7.0 if (_c50 and ((_c51 and (choice_ == 2.0)) or (_c41 and _c45 and _c52 and (grow2_ == 1.0)))) else (3.0 if (_c51 and (choice_ != 2.0) and (_c49 >= pi - epsphi_)) else (4.0 if (_c41 and _c45 and _c52 and (((d2_point == 0.0) and (epsphi_ >= abs(_c49 - _c53))) or ((d2_point != 0.0) and (epsphi_ >= abs(_c53*d2_point - psi_))))) else 5.0))))))
+        _c54 = (1.0 if (cos_phi_ >= 0.0) else (-1.0))
+        mu1_ = (-_c54 if (mode_ == 2.0) else (-(1.0 if (g1far_*z1far_ >= 0.0) else (-1.0)) if (mode_ == 3.0) else (-(1.0 if (g2_*z2_ >= 0.0) else (-1.0)) if (mode_ == 4.0) else (_c54 if (mode_ == 7.0) else 0.0))))
+        _c55 = abs(psi_)
+        _c56 = (1.0 if (psi_ >= 0.0) else (-1.0))
+        _c57 = -_c56
+        _c58 = (1/2)*pi
+        mu2_ = ((-branch_ if (_c55 >= pi - epsphi_) else ((_c57 if (choice_ == 2.0) else (snear_ if (choice_ == 0.0) else scon_)) if ((need1_ > 1/2) or ((steer1_ < 1/2) and (ez_ < abs(z1eff_)))) else ((_c57 if (grow2_ == 1.0) else ((1.0 if (_c58*d2_point - psi_ >= 0.0) else (-1.0)) if (d2_point != 0.0) else (_c57 if (_c55 > _c58) else _c56))) if ((need2_ > 1/2) or ((steer2_ < 1/2) and (ez_ < abs(z2_)))) else _c57))) if (mode_ == 5.0) else 0.0)
+        ub1_ = (0.0 if (mode_ == 1.0) else ((-1.0) if (mode_ == 6.0) else (0.0 if (mode_ == 0.0) else (cos_phi_*cos_phi_)*mu1_ - mu2_*r_*sin_phi_)))
+        _c59 = mu2_*r_
+        ub2_ = (-(1.0 if (xb2 >= 0.0) else (-1.0)) if (mode_ == 1.0) else (0.0 if ((mode_ == 0.0) or (mode_ == 6.0)) else -2/3*alpha*(6.0*_c59*(sin_phi_*sin_phi_) - 3.0*_c59 + 4.0*mu1_*(sin_phi_*sin_phi_*sin_phi_) - 6.0*mu1_*sin_phi_)))
+        _c60 = (started_b_ == 1.0)
+        _c61 = (cycend_ > 1/2)
+        _c62 = (m52 > 1/2)
+        nstall_ = (m22 + 1.0 if (_c60 and _c61 and _c62 and (size_ > (9/10)*m10)) else (0.0 if (_c60 and _c61 and _c62) else m22))
+        npend_ = (m53 if (m53 > 1/2) else (2.0 if (nstall_ >= 3.0) else (4.0 if ((m23 >= 1500.0) or (cyclen_ > 60.0)) else 0.0)))
+        _c63 = (m54 < 4.0)
+        nfin_ = (2.0 if (_c63 and (floor_ < abs(xb1))) else (1.0 if (_c63 and (floor_ < abs(xb2))) else 0.0))
+        _c64 = abs(xb1)
+        _c65 = 16.0*m21
+        _c66 = abs(xb2)
+        _c67 = 4096.0*(m21*m21*m21)
+        nstatus_ = (3.0 if ((started_b_ == 1.0) and ((_c64 > _c65) or (_c65 < _c66) or (_c67 < abs(xb4)) or (_c67 < abs(xb5)) or (abs(xb3) > 256.0*(m21*m21)))) else (npend_ if ((nfin_ == 0.0) and (npend_ > 1/2)) else (5.0 if ((mode_ == 0.0) and (_c64 <= floor_) and (_c66 <= floor_) and (cyclen_ != m4) and (floor_ > (1/8)*tol)) else 0.0)))
+        _c68 = (floor_ < abs(xb2))
+        _c69 = (mode_ == 0.0)
+        nmode_ = (nfin_ if (npend_ > 1/2) else (1.0 if (_c68 and (m2 == 2.0) and (started_b_ == 1.0)) else (2.0 if (_c69 and (floor_ < abs(xb1))) else (1.0 if (_c68 and _c69) else (6.0 if _c69 else mode_)))))
         psi0_ = (pi*branch_ if (abs(psi_) >= pi - epsphi_) else psi_)
         nsign_ = ((1.0 if (xb2 >= 0.0) else (-1.0)) if (nmode_ == 1.0) else ((1.0 if (xb1 >= 0.0) else (-1.0)) if (nmode_ == 2.0) else (mu1_ if ((nmode_ == 3.0) or (nmode_ == 4.0)) else (mu2_ if (nmode_ == 5.0) else (mu1_ if (nmode_ == 7.0) else 1.0)))))
-        _c53 = 1.0/pi
-        _c54 = 2.0*_c53*((1/500)*nsign_ + psi0_)
-        _c55 = (1/2)*pi
-        _c56 = ((_t10**(1/3) if (_t10 := (2/3)*_c53*abs(xb4)/alpha + (3/16)*abs(xb5)/(alpha*alpha)) > 0 else _pow(_t10, (1/3))) if (mode_ == 6.0) else rg_)
-        ntarget_ = (branch_ if (nmode_ == 3.0) else ((_c55*(_floor(_c54) + 1.0) if (nsign_ > 0.0) else _c55*(_ceil(_c54) + (-1.0))) if (nmode_ == 5.0) else (_c56 if ((nmode_ == 6.0) or (nmode_ == 7.0)) else 0.0)))
-        _c57 = _div(1.0, nsign_)
-        _c58 = cos(phi_)
-        tau0_ = (abs(xb2) if (nmode_ == 1.0) else (abs(xb1) if (nmode_ == 2.0) else (_div(_c57*(-r_ + (1/3)*2.0**(1/3)*3.0**(2/3)*_fmax(0.0, ntarget_*xb4)**(1/3)/(pi**(1/3)*alpha**(1/3))), _c58) if (nmode_ == 3.0) else (_div((3/16)*_c57*z2_, ((alpha*alpha)*(r_*r_))) if (nmode_ == 4.0) else (_div(nsign_*(ntarget_ - psi0_), kk_) if (nmode_ == 5.0) else (ntarget_ + xb1 if (nmode_ == 6.0) else (_div((ntarget_ - r_), abs(_c58)) if (nmode_ == 7.0) else 0.0)))))))
+        _c70 = 1.0/pi
+        _c71 = 2.0*_c70*(2.0*ephi_*nsign_ + psi0_)
+        _c72 = (1/2)*pi
+        ntarget_ = (branch_ if (nmode_ == 3.0) else ((_c72*(_floor(_c71) + 1.0) if (nsign_ > 0.0) else _c72*(_ceil(_c71) + (-1.0))) if (nmode_ == 5.0) else (((_t84**(1/3) if (_t84 := (2/3)*_c70*abs(xb4)/alpha + (3/16)*abs(xb5)/(alpha*alpha)) > 0 else _pow(_t84, (1/3))) if (mode_ == 6.0) else rg_) if ((nmode_ == 6.0) or (nmode_ == 7.0)) else 0.0)))
+        _c73 = (1.0/_t85 if (_t85 := nsign_) else _div(1.0, _t85))
+        _c74 = (r_*r_*r_)
+        _c75 = _c74*alpha
+        _c76 = (3/2)*_c75
+        _c77 = pi*ntarget_
+        _c78 = _c77 - phi_
+        _c79 = _c77 + atan2(sin(_c78), -cos(_c78))
+        _c80 = cos(_c79)
+        _c81 = _c75*sin(_c79)
+        tau0_ = (abs(xb2) if (nmode_ == 1.0) else (abs(xb1) if (nmode_ == 2.0) else ((_c73*(-r_ + (_t90 if ((_t90 := 0.0) > (_t91 := _c74 + ((2/3)*(-_c76*(_c79 - pi) - pi*_c76 - 1/3*(_c80*_c80*_c80)*_c81 - 1/6*_c80*_c81 + xb4)/_t89 if (_t89 := (pi*alpha*ntarget_)) else _div((2/3)*(-_c76*(_c79 - pi) - pi*_c76 - 1/3*(_c80*_c80*_c80)*_c81 - 1/6*_c80*_c81 + xb4), _t89))) or _t90 != _t90) else _t91)**(1/3))/_t92 if (_t92 := cos_phi_) else _div(_c73*(-r_ + (_t90 if ((_t90 := 0.0) > (_t91 := _c74 + ((2/3)*(-_c76*(_c79 - pi) - pi*_c76 - 1/3*(_c80*_c80*_c80)*_c81 - 1/6*_c80*_c81 + xb4)/_t89 if (_t89 := (pi*alpha*ntarget_)) else _div((2/3)*(-_c76*(_c79 - pi) - pi*_c76 - 1/3*(_c80*_c80*_c80)*_c81 - 1/6*_c80*_c81 + xb4), _t89))) or _t90 != _t90) else _t91)**(1/3)), _t92)) if (nmode_ == 3.0) else (((3/16)*_c73*z2_/_t88 if (_t88 := ((alpha*alpha)*(r_*r_))) else _div((3/16)*_c73*z2_, _t88)) if (nmode_ == 4.0) else ((nsign_*(ntarget_ - psi0_)/_t87 if (_t87 := kk_) else _div(nsign_*(ntarget_ - psi0_), _t87)) if (nmode_ == 5.0) else (ntarget_ + xb1 if (nmode_ == 6.0) else (((ntarget_ - r_)/_t86 if (_t86 := abs(cos_phi_)) else _div((ntarget_ - r_), _t86)) if (nmode_ == 7.0) else 0.0)))))))
+        _c82 = (r_*r_)
+        nnoise_ = sighat_*(2.0 if (nmode_ == 3.0) else (((3.0*_c82 + 1.0)/_t98 if (_t98 := (_t96 if ((_t96 := floor_) > (_t97 := (16/3)*_c82*(alpha*alpha)) or _t96 != _t96) else _t97)) else _div((3.0*_c82 + 1.0), _t98)) if (nmode_ == 4.0) else ((1.0/_t95 if (_t95 := (kk_*(_t93 if ((_t93 := floor_) > (_t94 := r_) or _t93 != _t93) else _t94))) else _div(1.0, _t95)) if (nmode_ == 5.0) else 1.0)))
+        _c83 = abs(tau0_)
+        _c84 = (ez_/_t101 if (_t101 := (_t99 if ((_t99 := _c83) > (_t100 := floor_) or _t99 != _t99) else _t100)) else _div(ez_, _t101))
+        _c85 = (r_*r_*r_)
+        _c86 = pi*alpha
+        _c87 = (3/2)*_c85
+        _c88 = pi*ntarget_
+        _c89 = _c88 - phi_
+        _c90 = _c88 + atan2(sin(_c89), -cos(_c89))
+        _c91 = cos(_c90)
+        _c92 = _c85*alpha*sin(_c90)
+        narrive_ = (_t118 if ((_t118 := 2.0*nnoise_) > (_t119 := (floor_ if ((nmode_ == 1.0) or (nmode_ == 2.0)) else ((ez_/_t117 if (_t117 := (_c84 + 9.0*_c86*((_t111 := (_t115 if ((_t115 := r_) > (_t116 := (_t113 if ((_t113 := 0.0) > (_t114 := _c85 + ((2/3)*(-_c86*_c87 - _c87*alpha*(_c90 - pi) - 1/3*(_c91*_c91*_c91)*_c92 - 1/6*_c91*_c92 + xb4)/_t112 if (_t112 := (pi*alpha*ntarget_)) else _div((2/3)*(-_c86*_c87 - _c87*alpha*(_c90 - pi) - 1/3*(_c91*_c91*_c91)*_c92 - 1/6*_c91*_c92 + xb4), _t112))) or _t113 != _t113) else _t114)**(1/3)) or _t115 != _t115) else _t116))*_t111))) else _div(ez_, _t117)) if (nmode_ == 3.0) else ((ez_/_t105 if (_t105 := (_c84 + (32/3)*(alpha*alpha)*(r_*r_))) else _div(ez_, _t105)) if (nmode_ == 4.0) else (((_t102 if ((_t102 := 1/8000) > (_t103 := (1/8)*ephi_) or _t102 != _t102) else _t103)/_t104 if (_t104 := kk_) else _div((_t102 if ((_t102 := 1/8000) > (_t103 := (1/8)*ephi_) or _t102 != _t102) else _t103), _t104)) if (nmode_ == 5.0) else (1/1000)*_c83 + floor_))))) or _t118 != _t118) else _t119)
+        _c93 = (1/1000000)*(dt*dt)
+        det1_ = -(sa1n_*sa1n_) + (_c93 + s111n_)*(_c93 + saa1n_)
+        _c94 = (1/1000000)*(dt*dt)
+        graw1_ = ((-sa1n_*sx1n_ + (_c94 + s111n_)*(_c94 + sxa1n_))/_t120 if (_t120 := det1_) else _div((-sa1n_*sx1n_ + (_c94 + s111n_)*(_c94 + sxa1n_)), _t120))
+        _c95 = (1/1000000)*(dt*dt)
+        braw1_ = ((-sa1n_*(_c95 + sxa1n_) + sx1n_*(_c95 + saa1n_))/_t121 if (_t121 := det1_) else _div((-sa1n_*(_c95 + sxa1n_) + sx1n_*(_c95 + saa1n_)), _t121))
+        s21_ = (_t122 if ((_t122 := (1/1000000000000)*sxx1n_) > (_t123 := -braw1_*sx1n_ - graw1_*sxa1n_ + sxx1n_) or _t122 != _t122) else _t123)/(_t124 if ((_t124 := 1.0) > (_t125 := m45 + (-2.0)) or _t124 != _t124) else _t125)
+        se1_ = (sqrt(_t127) if (_t127 := (s21_*((1/1000000)*(dt*dt) + saa1n_)/_t126 if (_t126 := det1_) else _div(s21_*((1/1000000)*(dt*dt) + saa1n_), _t126))) >= 0 else nan)
+        seg1_ = (sqrt(_t129) if (_t129 := (s21_*((1/1000000)*(dt*dt) + s111n_)/_t128 if (_t128 := det1_) else _div(s21_*((1/1000000)*(dt*dt) + s111n_), _t128))) >= 0 else nan)
+        g1h_ = ((_t132 if ((_t132 := 1/2) > (_t133 := (_t130 if ((_t130 := 2.0) < (_t131 := graw1_) or _t130 != _t130) else _t131)) or _t132 != _t132) else _t133) if ((m45 >= 6.0) and (seg1_ < (1/4)*abs(graw1_ + (-1.0)))) else 1.0)
+        b1h_ = ((_t136 if ((_t136 := -1/10) > (_t137 := (_t134 if ((_t134 := 1/10) < (_t135 := braw1_) or _t134 != _t134) else _t135)) or _t136 != _t136) else _t137) if ((m45 >= 6.0) and (abs(braw1_) > (_t138 if ((_t138 := 4.0*se1_) > (_t139 := (1/2)*u_min) or _t138 != _t138) else _t139))) else 0.0)
+        _c96 = (1/1000000)*(dt*dt)
+        det2_ = -(sa2n_*sa2n_) + (_c96 + s112n_)*(_c96 + saa2n_)
+        _c97 = (1/1000000)*(dt*dt)
+        graw2_ = ((-sa2n_*sx2n_ + (_c97 + s112n_)*(_c97 + sxa2n_))/_t140 if (_t140 := det2_) else _div((-sa2n_*sx2n_ + (_c97 + s112n_)*(_c97 + sxa2n_)), _t140))
+        _c98 = (1/1000000)*(dt*dt)
+        braw2_ = ((-sa2n_*(_c98 + sxa2n_) + sx2n_*(_c98 + saa2n_))/_t141 if (_t141 := det2_) else _div((-sa2n_*(_c98 + sxa2n_) + sx2n_*(_c98 + saa2n_)), _t141))
+        s22_ = (_t142 if ((_t142 := (1/1000000000000)*sxx2n_) > (_t143 := -braw2_*sx2n_ - graw2_*sxa2n_ + sxx2n_) or _t142 != _t142) else _t143)/(_t144 if ((_t144 := 1.0) > (_t145 := m45 + (-2.0)) or _t144 != _t144) else _t145)
+        se2_ = (sqrt(_t147) if (_t147 := (s22_*((1/1000000)*(dt*dt) + saa2n_)/_t146 if (_t146 := det2_) else _div(s22_*((1/1000000)*(dt*dt) + saa2n_), _t146))) >= 0 else nan)
+        seg2_ = (sqrt(_t149) if (_t149 := (s22_*((1/1000000)*(dt*dt) + s112n_)/_t148 if (_t148 := det2_) else _div(s22_*((1/1000000)*(dt*dt) + s112n_), _t148))) >= 0 else nan)
+        g2h_ = ((_t152 if ((_t152 := 1/2) > (_t153 := (_t150 if ((_t150 := 2.0) < (_t151 := graw2_) or _t150 != _t150) else _t151)) or _t152 != _t152) else _t153) if ((m45 >= 6.0) and (seg2_ < (1/4)*abs(graw2_ + (-1.0)))) else 1.0)
+        b2h_ = ((_t156 if ((_t156 := -1/10) > (_t157 := (_t154 if ((_t154 := 1/10) < (_t155 := braw2_) or _t154 != _t154) else _t155)) or _t156 != _t156) else _t157) if ((m45 >= 6.0) and (abs(braw2_) > (_t158 if ((_t158 := 4.0*se2_) > (_t159 := (1/2)*u_min) or _t158 != _t158) else _t159))) else 0.0)
     else:
-        size_ = loop_ = hang_ = ephi_ = er_ = ez_ = need1_ = need2_ = steer1_ = steer2_ = psi_ = snear_ = scon_ = rn_ = rc_ = rg_ = rgc_ = costn_ = costc_ = costg_ = choice_ = costd_ = costgd_ = grow2_ = phinum_ = phiden_ = epsphi_ = branch_ = phifar_ = z1far_ = z1eff_ = g1far_ = g2_ = mode_ = mu1_ = mu2_ = ub1_ = ub2_ = nmode_ = psi0_ = nsign_ = ntarget_ = tau0_ = 0.0
+        size_ = ez_ = need1_ = need2_ = steer1_ = steer2_ = snear_ = scon_ = choice_ = grow2_ = z1eff_ = nstall_ = npend_ = nstatus_ = nmode_ = psi0_ = nsign_ = ntarget_ = tau0_ = nnoise_ = narrive_ = g1h_ = b1h_ = g2h_ = b2h_ = 0.0
+    ga1_ = (g1h_ if (over_ > 1/2) else m48 + 1.0)
+    ga2_ = (g2h_ if (over_ > 1/2) else m50 + 1.0)
+    ba1_ = (b1h_ if (over_ > 1/2) else m49)
+    ba2_ = (b2h_ if (over_ > 1/2) else m51)
     modea_ = (nmode_ if (over_ > 1/2) else m2)
-    signa_ = (nsign_ if (over_ > 1/2) else m9)
+    signa_ = (nsign_ if (over_ > 1/2) else m7)
     targeta_ = (ntarget_ if (over_ > 1/2) else m5)
     taua_ = (tau0_ if (over_ > 1/2) else tauc_)
-    ka_ = (kk_ if (over_ > 1/2) else m12)
-    speeda_ = (_fmin(1.0, _div((1/2)*_fmax(0.0, tau0_), dt)) if (over_ > 1/2) else m6)
-    psist_ = (psi0_ if (over_ > 1/2) else (psiu_ if (m2 == 5.0) else m8))
-    ub1u_ = (0.0 if (modea_ == 1.0) else (-signa_ if (modea_ == 2.0) else (-ka_*r_*signa_*sin(phi_) if (modea_ == 5.0) else ((-1.0) if (modea_ == 6.0) else signa_*((_t11 := cos(phi_))*_t11)))))
-    _c59 = ka_*r_
-    _c60 = sin(phi_)
-    _c61 = 6.0*signa_
-    _c62 = (2/3)*alpha
-    ub2u_ = (-signa_ if (modea_ == 1.0) else (0.0 if (modea_ == 2.0) else (-_c62*(_c59*(_c60*_c60)*_c61 - 3.0*_c59*signa_) if (modea_ == 5.0) else (0.0 if (modea_ == 6.0) else -_c62*(4.0*(_c60*_c60*_c60)*signa_ - _c60*_c61)))))
-    _c63 = sin(th_)
-    _c64 = cos(th_)
-    umag_ = _fmax(abs(_c63*ub1u_ + _c64*ub2u_), abs(_c63*ub2u_ - _c64*ub1u_))
-    sig0_ = (_fmin(speeda_, _div(u_max, umag_)) if ((u_max > 0.0) and (umag_ > 0.0)) else speeda_)
-    fin_ = (1.0 if (taua_ <= (1000000001/1000000000)*dt*sig0_) else 0.0)
-    sig_ = (_div(_fmax(0.0, taua_), dt) if (fin_ == 1.0) else sig0_)
+    ka_ = (kk_ if (over_ > 1/2) else m11)
+    arrivea_ = (narrive_ if (over_ > 1/2) else m19)
+    speeda_ = ((_t161 if ((_t161 := 1.0) < (_t162 := ((1/2)*abs(tau0_)/_t160 if (_t160 := dt) else _div((1/2)*abs(tau0_), _t160))) or _t161 != _t161) else _t162) if (over_ > 1/2) else m6)
+    pseta_ = ((1/2)*pi*_floor(2.0*psi0_/pi + 1/2) if (over_ > 1/2) else m20)
+    statuso_ = (m3 if (m3 > 1/2) else (1.0 if (done_b_ > 1/2) else (nstatus_ if (over_ > 1/2) else 0.0)))
+    term_ = (1.0 if (statuso_ > 1/2) else 0.0)
+    ub1u_ = (0.0 if (modea_ == 1.0) else (-signa_ if (modea_ == 2.0) else (-ka_*r_*signa_*sin_phi_ if (modea_ == 5.0) else ((-1.0) if (modea_ == 6.0) else (cos_phi_*cos_phi_)*signa_))))
+    _c99 = ka_*r_
+    _c100 = 6.0*signa_
+    _c101 = (2/3)*alpha
+    ub2u_ = (-signa_ if (modea_ == 1.0) else (0.0 if (modea_ == 2.0) else (-_c101*(_c100*_c99*(sin_phi_*sin_phi_) - 3.0*_c99*signa_) if (modea_ == 5.0) else (0.0 if (modea_ == 6.0) else -_c101*(-_c100*sin_phi_ + 4.0*signa_*(sin_phi_*sin_phi_*sin_phi_))))))
+    umag_ = (_t165 if ((_t165 := (abs(cos_th_*ub2u_ + sin_th_*ub1u_)/_t163 if (_t163 := ga2_) else _div(abs(cos_th_*ub2u_ + sin_th_*ub1u_), _t163))) > (_t166 := (abs(cos_th_*ub1u_ - sin_th_*ub2u_)/_t164 if (_t164 := ga1_) else _div(abs(cos_th_*ub1u_ - sin_th_*ub2u_), _t164))) or _t165 != _t165) else _t166)
+    sig0_ = ((_t168 if ((_t168 := speeda_) < (_t169 := (u_max/_t167 if (_t167 := umag_) else _div(u_max, _t167))) or _t168 != _t168) else _t169) if ((u_max > 0.0) and (umag_ > 0.0)) else speeda_)
+    sraw_ = (taua_/_t170 if (_t170 := dt) else _div(taua_, _t170))
+    land_ = (1.0 if (abs(sraw_) <= (1000000001/1000000000)*sig0_) else 0.0)
+    sig1_ = (_t173 if ((_t173 := -sig0_) > (_t174 := (_t171 if ((_t171 := sig0_) < (_t172 := sraw_) or _t171 != _t171) else _t172)) or _t173 != _t173) else _t174)
+    smin_ = ((_t176 if ((_t176 := sig0_) < (_t177 := (u_min/_t175 if (_t175 := umag_) else _div(u_min, _t175))) or _t176 != _t176) else _t177) if ((u_min > 0.0) and (umag_ > 0.0)) else 0.0)
+    sig_ = (smin_*(1.0 if (sig1_ >= 0.0) else (-1.0)) if (smin_ > abs(sig1_)) else sig1_)
     dpsi_ = (dt*ka_*sig_*signa_ if (modea_ == 5.0) else 0.0)
-    phim_ = (1/2)*dpsi_ + phi_
-    ubf1_ = (-ka_*r_*sig_*signa_*sin(phim_) if (modea_ == 5.0) else sig_*ub1u_)
-    _c65 = ka_*r_*sig_*signa_
-    ubf2_ = (-2/3*alpha*(6.0*_c65*((_t12 := sin(phim_))*_t12) - 3.0*_c65) if (modea_ == 5.0) else sig_*ub2u_)
-    u1r_ = ubf1_*cos(th_) - ubf2_*sin(th_)
-    u2r_ = ubf1_*sin(th_) + ubf2_*cos(th_)
-    _c66 = _fmax(abs(u1r_), abs(u2r_))
-    clamp_ = (_fmin(1.0, _div(u_max, _c66)) if ((_c66 > u_max) and (u_max > 0.0)) else 1.0)
-    fin2_ = (0.0 if (clamp_ < 1.0) else fin_)
-    u1o_ = (0.0 if (done_b_ == 1.0) else clamp_*u1r_)
-    u2o_ = (0.0 if (done_b_ == 1.0) else clamp_*u2r_)
-    modeo_ = (0.0 if (done_b_ == 1.0) else modea_)
-    _c67 = (done_b_ == 1.0)
-    _c68 = (cyclen_ != m4)
-    _c69 = (_c67 or (over_ < 1/2))
-    _c70 = (steer1_ > 1/2)
-    _c71 = (nmode_ == 7.0)
-    _c72 = ((need1_ < 1/2) and (_c70 or (abs(z1eff_) <= ez_)))
-    _c73 = (steer2_ > 1/2)
-    return (u1o_, u2o_, 1.0, th_, modeo_, done_b_, (m4 if _c67 else cyclen_), (m5 if _c67 else targeta_), (m6 if _c67 else speeda_), (0.0 if _c67 else fin2_), (m8 if _c67 else dpsi_ + psist_), (m9 if _c67 else signa_), m10 + (1.0 if ((started_b_ == 1.0) and (m2 != modeo_)) else 0.0), (size_ if ((started_b_ == 0.0) or (_c68 and (over_ > 1/2))) else m11), (m12 if _c67 else ka_), (m13 if _c67 else rmaxn_), (m14 if _c69 else ((-1.0) if _c70 else (0.0 if (_c68 or _c71 or _c72 or (nmode_ == 3.0)) else choice_ + 1.0))), (m15 if _c69 else ((-1.0) if _c73 else (0.0 if (_c68 or _c71 or (not _c72) or (nmode_ == 4.0) or ((need2_ < 1/2) and (_c73 or (ez_ >= abs(z2_))))) else grow2_ + 1.0))))
+    _c102 = phi_ - pseta_
+    perr_ = (atan2(-sin(_c102), -cos(_c102)) if ((modea_ == 3.0) or (modea_ == 4.0) or (modea_ == 7.0)) else 0.0)
+    dband_ = (_t181 if ((_t181 := 1/2000) > (_t182 := (6.0*sighat_/_t180 if (_t180 := (_t178 if ((_t178 := r_) > (_t179 := tol) or _t178 != _t178) else _t179)) else _div(6.0*sighat_, _t180))) or _t181 != _t181) else _t182)
+    mu2h_ = -(_t190 if ((_t190 := (-1.0)) > (_t191 := (_t188 if ((_t188 := 1.0) < (_t189 := ((1/4000)*(perr_ - (_t185 if ((_t185 := -1/2000) > (_t186 := (_t183 if ((_t183 := 1/2000) < (_t184 := perr_) or _t183 != _t183) else _t184)) or _t185 != _t185) else _t186))/_t187 if (_t187 := (dband_*dt)) else _div((1/4000)*(perr_ - (_t185 if ((_t185 := -1/2000) > (_t186 := (_t183 if ((_t183 := 1/2000) < (_t184 := perr_) or _t183 != _t183) else _t184)) or _t185 != _t185) else _t186)), _t187))) or _t188 != _t188) else _t189)) or _t190 != _t190) else _t191)
+    phim_ = phi_ + (1/2)*(dpsi_ if (modea_ == 5.0) else dt*mu2h_)
+    _c103 = r_*sin(phim_)
+    ubf1_ = (-_c103*ka_*sig_*signa_ if (modea_ == 5.0) else (-_c103*mu2h_ + sig_*signa_*((_t192 := cos(phim_))*_t192) if ((modea_ == 3.0) or (modea_ == 4.0) or (modea_ == 7.0)) else sig_*ub1u_))
+    _c104 = sig_*signa_
+    _c105 = ka_*r_
+    _c106 = sin(phim_)
+    _c107 = (_c106*_c106)
+    _c108 = 6.0*_c104
+    _c109 = (2/3)*alpha
+    _c110 = mu2h_*r_
+    ubf2_ = (-_c109*(-3.0*_c104*_c105 + _c105*_c107*_c108) if (modea_ == 5.0) else (-_c109*(4.0*_c104*(_c106*_c106*_c106) - _c106*_c108 + 6.0*_c107*_c110 - 3.0*_c110) if ((modea_ == 3.0) or (modea_ == 4.0) or (modea_ == 7.0)) else sig_*ub2u_))
+    u1r_ = cos_th_*ubf1_ - sin_th_*ubf2_
+    u2r_ = cos_th_*ubf2_ + sin_th_*ubf1_
+    lagr_ = ((lag*(1.0 - (exp(_t193) if (_t193 := (-dt/_t194 if (_t194 := lag) else _div(-dt, _t194))) <= 709.0 else inf))/_t195 if (_t195 := dt) else _div(lag*(1.0 - (exp(_t193) if (_t193 := (-dt/_t194 if (_t194 := lag) else _div(-dt, _t194))) <= 709.0 else inf)), _t195)) if (lag > 0.0) else 0.0)
+    lage_ = ((exp(_t196) if (_t196 := (-dt/_t197 if (_t197 := lag) else _div(-dt, _t197))) <= 709.0 else inf) if (lag > 0.0) else 0.0)
+    cmd1_ = ((-lagr_*m46 + u1r_)/_t198 if (_t198 := (1.0 - lagr_)) else _div((-lagr_*m46 + u1r_), _t198))
+    snt1_ = ((-ba1_ + cmd1_)/_t199 if (_t199 := ga1_) else _div((-ba1_ + cmd1_), _t199))
+    cmd2_ = ((-lagr_*m47 + u2r_)/_t200 if (_t200 := (1.0 - lagr_)) else _div((-lagr_*m47 + u2r_), _t200))
+    snt2_ = ((-ba2_ + cmd2_)/_t201 if (_t201 := ga2_) else _div((-ba2_ + cmd2_), _t201))
+    _c111 = (_t202 if ((_t202 := abs(snt1_)) > (_t203 := abs(snt2_)) or _t202 != _t202) else _t203)
+    clamp_ = ((_t205 if ((_t205 := 1.0) < (_t206 := (u_max/_t204 if (_t204 := _c111) else _div(u_max, _t204))) or _t205 != _t205) else _t206) if ((_c111 > u_max) and (u_max > 0.0)) else 1.0)
+    _c112 = lagr_*m47
+    _c113 = lagr_ + (-1.0)
+    _c114 = ba2_ + clamp_*ga2_*snt2_
+    _c115 = _c112 - _c113*_c114
+    _c116 = lagr_*m46
+    _c117 = ba1_ + clamp_*ga1_*snt1_
+    _c118 = -_c113*_c117 + _c116
+    _c119 = -_c113
+    _c120 = _c112 + _c114*_c119
+    _c121 = _c116 + _c117*_c119
+    _c122 = (m21*m21*m21)
+    _c123 = xp1*xp2
+    _c124 = dt*(_c115*(xp1*xp1) - _c118*(_c123 + xp3)) + xp4
+    _c125 = dt*(-_c115*(_c123 - xp3) + _c118*(xp2*xp2)) - xp5
+    leave_ = (1.0 if ((started_b_ == 1.0) and (term_ <= 1/2) and ((_c122 < (1/4096)*abs(_c124*sin_th_ + _c125*cos_th_)) or (_c122 < (1/4096)*abs(_c124*cos_th_ - _c125*sin_th_)) or ((m21*m21) < (1/256)*abs(dt*(_c120*xp1 - _c121*xp2) + xp3)) or (m21 < (1/16)*abs(cos_th_*(_c121*dt + xp1) + sin_th_*(_c120*dt + xp2))) or (m21 < (1/16)*abs(cos_th_*(_c115*dt + xp2) - sin_th_*(_c118*dt + xp1))))) else 0.0)
+    _c126 = clamp_*snt1_
+    qnt1_ = (u_min*_floor(1/2 + ((_c126 + m61)/_t207 if (_t207 := u_min) else _div((_c126 + m61), _t207))) if (u_min > 0.0) else _c126)
+    _c127 = clamp_*snt2_
+    qnt2_ = (u_min*_floor(1/2 + ((_c127 + m62)/_t208 if (_t208 := u_min) else _div((_c127 + m62), _t208))) if (u_min > 0.0) else _c127)
+    u1o_ = (0.0 if ((leave_ > 1/2) or (term_ > 1/2)) else qnt1_)
+    u2o_ = (0.0 if ((leave_ > 1/2) or (term_ > 1/2)) else qnt2_)
+    car1_ = (clamp_*snt1_ + m61 - qnt1_ if ((leave_ <= 1/2) and (term_ <= 1/2) and (u_min > 0.0)) else 0.0)
+    car2_ = (clamp_*snt2_ + m62 - qnt2_ if ((leave_ <= 1/2) and (term_ <= 1/2) and (u_min > 0.0)) else 0.0)
+    cout1_ = ba1_ + ga1_*u1o_
+    cout2_ = ba2_ + ga2_*u2o_
+    modeo_ = (0.0 if ((leave_ > 1/2) or (term_ > 1/2)) else modea_)
+    statusf_ = (3.0 if (leave_ > 1/2) else statuso_)
+    _c128 = (over_ > 1/2)
+    _c129 = (started_b_ == 0.0)
+    _c130 = (_c129 or (cycend_ > 1/2))
+    _c131 = (over_ <= 1/2)
+    _c132 = (steer1_ > 1/2)
+    _c133 = (nmode_ == 7.0)
+    _c134 = (cyclen_ != m4)
+    _c135 = ((need1_ < 1/2) and (_c132 or (ez_ >= abs(z1eff_))))
+    _c136 = (steer2_ > 1/2)
+    _c137 = 1.0 - lagr_
+    return (u1o_, u2o_, 1.0, th_, modeo_, statusf_, cyclen_, targeta_, speeda_, signa_, dpsi_ + (psi0_ if _c128 else psiu_), m9 + (1.0 if ((m2 != modeo_) and (started_b_ != 0.0)) else 0.0), (size_ if _c130 else m10), ka_, rmaxn_, (m13 if _c131 else ((-1.0) if _c132 else (0.0 if (_c133 or _c134 or _c135 or (nmode_ == 3.0)) else (2.0 if ((scon_ == snear_) and (choice_ != 2.0)) else choice_ + 1.0)))), (m14 if _c131 else ((-1.0) if _c136 else (0.0 if (_c133 or _c134 or (not _c135) or (nmode_ == 4.0) or ((need2_ < 1/2) and (_c136 or (ez_ >= abs(z2_))))) else grow2_ + 1.0))), dt*abs(sig_) + (0.0 if _c128 else m15), (tau0_ if _c128 else m16), (0.0 if _c128 else m17) + 1.0, land_ + (0.0 if _c128 else m18), arrivea_, pseta_, (size_ if _c129 else m21), (nstall_ if _c128 else m22), m23 + (1.0 if _c128 else 0.0), ((_c137*cout1_ - ba1_ + lagr_*m46)/_t209 if (_t209 := ga1_) else _div((_c137*cout1_ - ba1_ + lagr_*m46), _t209)), ((_c137*cout2_ - ba2_ + lagr_*m47)/_t210 if (_t210 := ga2_) else _div((_c137*cout2_ - ba2_ + lagr_*m47), _t210)), m24, m25, m26, m27, t, x1, x2, saa1n_, sa1n_, s111n_, sxa1n_, sx1n_, saa2n_, sa2n_, s112n_, sxa2n_, sx2n_, sxx1n_, sxx2n_, nsamp_, cout1_ + lage_*(-cout1_ + m46), cout2_ + lage_*(-cout2_ + m47), ga1_ + (-1.0), ba1_, ga2_ + (-1.0), ba2_, (0.0 if _c130 else (1.0 if (not ((modea_ == 1.0) or (modea_ == 2.0))) else m52)), (npend_ if _c128 else m53), m54 + (1.0 if (_c128 and (npend_ > 1/2)) else 0.0), (nnoise_ if _c128 else m55), e1n_, e2n_, nc0_, nc1_, (0.0 if (_c128 and (stop_ <= 1/2)) else (m60 + 1.0 if _c128 else m60)), car1_, car2_)
 
 
 def crosschain_travel_norm(phi, r, alpha):

@@ -1,13 +1,15 @@
 """The switched law of Section III-D as a sampled-data hybrid controller with memory.
 
-``u = ctrl(x)`` exactly once per sample; the plant holds u for ``dt``. The step is the
-generated ``crosschain_digital_step_<g0|gpi>`` (derive/digital.py, one SymPy program
-emitted as a scalar Python kernel, NumPy, CasADi and C); this module validates the
-arguments, keeps the memory vector and names its fields.
+``u = ctrl(x)`` (or ``ctrl(x, t=stamp)``) exactly once per sample; the plant holds u for one
+sample, ``delay`` samples after the measurement. The step is the generated
+``crosschain_digital_step_<g0|gpi>`` (derive/digital.py, one SymPy program emitted as a scalar
+Python kernel, NumPy, CasADi and C); this module validates the arguments, keeps the memory
+vector and names its fields and the status.
 """
 
 from __future__ import annotations
 
+import enum
 import math
 
 import numpy as np
@@ -32,30 +34,71 @@ N_MEMORY = len(MEMORY_FIELDS)
 _I = {name: i for i, name in enumerate(MEMORY_FIELDS)}
 _STEP = (_scalar.crosschain_digital_step_g0, _scalar.crosschain_digital_step_gpi)
 _NUMPY_STEP = ("crosschain_digital_step_g0", "crosschain_digital_step_gpi")
+_IT, _ISTATUS = _I["t_prev"], _I["status"]
+# the largest sample time served (the law travels its loop at 1 rad/s, a held travel follows it at up to
+# 0.2 rad a sample) and the largest delay predicted, from derive/digital.py
+_LIMITS = dict(_scalar.LIMITS)
+DT_MAX: float = _LIMITS["dt_max"]
+MAX_DELAY: int = _LIMITS["max_delay"]
+
+DigitalStatus = enum.IntEnum("DigitalStatus", [(row[1], row[0]) for row in _scalar.STATUS_TABLE])
+DigitalStatus.__doc__ = ("Status of a DigitalController (the generated status table): RUNNING, or why it has ended: "
+                         + "; ".join(f"{row[1]}: {row[2]}" for row in _scalar.STATUS_TABLE[1:]) + ".")
+_MEANING = {row[0]: row[2] for row in _scalar.STATUS_TABLE}
+
+
+def _delay(value) -> int:
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or not 0 <= value <= MAX_DELAY:
+        raise ValueError(f"delay: must be a whole number of samples in 0..{MAX_DELAY}, got {value!r}")
+    return int(value)
+
+
+def _stamp(t, t_prev: float, started: bool) -> float:
+    """A time stamp: finite and after the previous one."""
+    try:
+        value = float(t)
+    except (TypeError, ValueError):
+        raise ValueError(f"t: expected a time stamp (a finite float, seconds), got {t!r}") from None
+    if not math.isfinite(value):
+        raise ValueError(f"t: must be finite, got {value!r}")
+    if started and value <= t_prev:
+        raise ValueError(f"t: time stamps must increase from sample to sample, got {value!r} after {t_prev!r}")
+    return value
 
 
 class DigitalController:
     """The switched feedback of Section III-D (corrected) as a digital controller with memory.
 
-    Call it once per sample with the measured state; hold the returned input for ``dt``.
-    A phase (travel along the loop, z1 at the far end of D1, z2 at D2, r -> 0, d -> 0,
-    exit from D, enlarge) ends when its closed-form remaining time runs out; the last
-    sample of a phase is scaled so that its set is reached at the sample instant. After a
-    cycle the residual is steered again with tolerances scaled to its size, down to
-    ``tol``. See docs/digital.md.
+    Call it once per sample with the measured state (and, when known, its time stamp); hold the
+    returned input for one sample. Every sample re-decides the current phase from the measured
+    state: a phase ends when it has arrived on its set (its closed-form remaining time), and the
+    last samples are scaled by the rate at which the state was measured to approach it; a phase
+    that stops progressing ends (watchdog) and the law decides again. After a cycle the residual
+    is steered again with tolerances scaled to its size, down to ``tol``; a cycle that does not
+    contract is counted, and the controller ends with a status that says why instead of looping.
+    The actuator's gains and the measurement noise are measured along the run. See docs/digital.md.
 
     Parameters
     ----------
     dt : float
-        Sampling period, > 0.
+        Sampling period, in (0, DT_MAX] s.
     alpha : float
         Aspect ratio of the loop (14), > 0.
     gamma : {0, pi}
         Final reference of phi (43).
     tol : float
-        ``done`` once max|x_i| <= tol; u = 0 from then on.
+        ``reached`` once max|x_i| <= tol was measured; u = 0 from then on.
     u_max : float, optional
         |u_i| <= u_max at every sample, by slowing the phase down ((1) is driftless).
+    u_min : float, optional
+        The smallest |u_i| the actuator expresses (a quantum): no phase is slowed below it.
+    delay : {0, 1, 2}
+        Samples between a measurement and the start of its input (computation, transport): the
+        controller predicts the state at that instant with the exact hold flow of the inputs it
+        has already sent.
+    lag : float, optional
+        Time constant (s) of a first-order actuator lag, u' = (command - u) / lag: each command is
+        chosen so that the lagged input integrates over the sample to the one the law wants.
     theta : float, optional
         Pre-rotation angle (34)-(39); None fixes it from the first sample by (34).
     direction, d2_point : {0, 1, -1}
@@ -76,15 +119,16 @@ class DigitalController:
     >>> import numpy as np, crosschain
     >>> ctrl = crosschain.DigitalController(1e-2)
     >>> x = np.array(crosschain.PAPER_X0)
-    >>> for _ in range(3000):
+    >>> while not ctrl.done:
     ...     x = crosschain.flow_constant_input(x, ctrl(x), 1e-2)
-    >>> ctrl.done, bool(np.abs(x).max() <= 1e-6)
+    >>> ctrl.reached, bool(np.abs(x).max() <= 1e-6)
     (True, True)
     """
 
     def __init__(self, dt: float, *, alpha: float = 1.0, gamma: float = math.pi, tol: float = 1e-6,
-                 u_max: float | None = None, theta: float | None = None, direction: int = 0,
-                 d2_point: int = 0, design=None) -> None:
+                 u_max: float | None = None, u_min: float | None = None, delay: int = 0,
+                 lag: float | None = None, theta: float | None = None, direction: int = 0, d2_point: int = 0,
+                 design=None) -> None:
         # one Design (crosschain.Design) carries alpha, gamma, theta and the plan, validated there
         self.design = design_from(design, alpha=alpha, gamma=gamma, theta=theta, direction=direction,
                                   d2_point=d2_point)
@@ -96,6 +140,9 @@ class DigitalController:
         self.dt = positive(dt, "dt")
         if self.dt < MIN_DT:
             raise ValueError(f"dt: must be >= {MIN_DT:g}, got {self.dt:g}")
+        if self.dt > DT_MAX:
+            raise ValueError(f"dt: must be <= {DT_MAX:g} s, got {self.dt:g}: the law travels its loop at 1 rad/s "
+                             f"and a held travel needs at most {DT_MAX:g} rad per sample to follow it")
         self.alpha = self.design.alpha
         self.gamma_index = self.design.gamma.index
         self.gamma = self.design.gamma.value
@@ -104,19 +151,25 @@ class DigitalController:
             raise ValueError(f"tol: the done tolerance must be <= {MAX_REACH_TOL:g} (a larger one is no target), "
                              f"got {self.tol:g}")
         self.u_max = None if u_max is None else positive(u_max, "u_max")
+        self.u_min = None if u_min is None else positive(u_min, "u_min")
+        if self.u_min is not None and self.u_max is not None and self.u_min >= self.u_max:
+            raise ValueError(f"u_min: must be below u_max = {self.u_max:g}, got {self.u_min:g}")
+        self.delay = _delay(delay)
+        self.lag = None if lag is None else positive(lag, "lag")
         self.theta = self.design.theta
         self.direction = self.design.direction
         self.d2_point = self.design.d2_point
         self._step = _STEP[self.gamma_index]
         self._par = (self.alpha, self.dt, self.tol, 0.0 if self.u_max is None else self.u_max,
-                     0.0 if self.theta is None else self.theta, 0.0 if self.theta is None else 1.0,
-                     float(self.direction), float(self.d2_point))
+                     0.0 if self.u_min is None else self.u_min, 0.0 if self.theta is None else self.theta,
+                     0.0 if self.theta is None else 1.0, float(self.direction), float(self.d2_point),
+                     float(self.delay), 0.0 if self.lag is None else self.lag)
         self._m: tuple[float, ...] = (0.0,) * N_MEMORY
 
     # --- the pure step (python-control, batch and replay use it) ---------------------------
 
-    def step(self, memory, x) -> tuple[np.ndarray, np.ndarray]:
-        """(u, memory') for the measured state x and memory, without changing ``self``.
+    def step(self, memory, x, t: float | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """(u, memory') for the measured state x, its time stamp t and memory, without changing ``self``.
 
         Parameters
         ----------
@@ -124,6 +177,8 @@ class DigitalController:
             Controller memory (all zeros: not started).
         x : array_like, shape (5,)
             Measured state.
+        t : float, optional
+            Time stamp of the measurement (s), after the previous one; None: the previous plus dt.
 
         Returns
         -------
@@ -136,20 +191,27 @@ class DigitalController:
         xs, single = as_array(x, "x", 5)
         if not single:
             raise ValueError("x: expected one state of shape (5,)")
-        out = self._step(xs.tolist(), m.tolist(), *self._par)
+        ml = m.tolist()
+        ts = ml[_IT] + self.dt if t is None else _stamp(t, ml[_IT], ml[0] > 0.5)
+        out = self._step(xs.tolist(), ml, ts, *self._par)
         return np.array(out[:2]), np.array(out[2:])
 
-    def __call__(self, x) -> np.ndarray:
-        """u for the measured state x (call exactly once per sample), shape (2,)."""
-        try:
-            xs = [float(v) for v in x]
+    def __call__(self, x, t: float | None = None) -> np.ndarray:
+        """u for the measured state x with time stamp t (None: the last one plus dt), shape (2,).
+
+        Call exactly once per sample; the input is applied ``delay`` samples later and held for one.
+        """
+        try:  # a float ndarray converts in one call; anything else element by element
+            xs = x.tolist() if type(x) is np.ndarray and x.dtype == np.float64 else [float(v) for v in x]
         except (TypeError, ValueError):
             xs = []
-        if len(xs) != 5 or not all(math.isfinite(v) for v in xs):
+        if len(xs) != 5 or not all(map(math.isfinite, xs)) or type(xs[0]) is not float:
             xs = as_array(x, "x", 5)[0].tolist()  # raises the ValueError naming x
             if len(xs) != 5:
                 raise ValueError("x: expected one state of shape (5,)")
-        out = self._step(xs, self._m, *self._par)
+        m = self._m
+        ts = m[_IT] + self.dt if t is None else _stamp(t, m[_IT], m[0] > 0.5)
+        out = self._step(xs, m, ts, *self._par)
         self._m = out[2:]
         return np.array(out[:2])
 
@@ -177,9 +239,14 @@ class DigitalController:
         return round(float(memory[_I["mode"]]))
 
     @staticmethod
+    def status_of(memory) -> DigitalStatus:
+        """The status held in a memory vector."""
+        return DigitalStatus(round(float(memory[_ISTATUS])))
+
+    @staticmethod
     def done_of(memory) -> bool:
-        """True when the memory says the state was within tol."""
-        return float(memory[_I["done"]]) > 0.5
+        """True when the memory says the controller has ended (reached tol, or why not: status_of)."""
+        return float(memory[_ISTATUS]) > 0.5
 
     @property
     def mode(self) -> Mode:
@@ -187,9 +254,30 @@ class DigitalController:
         return Mode(self.mode_of(self._m))
 
     @property
+    def status(self) -> DigitalStatus:
+        """RUNNING, REACHED, or why the controller ended without reaching tol (STALLED, DIVERGING, EXHAUSTED)."""
+        return self.status_of(self._m)
+
+    @property
     def done(self) -> bool:
-        """True once max|x_i| <= tol was measured; u = 0 from then on."""
-        return self.done_of(self._m)
+        """True once the controller has ended: reached tol (``reached``) or not converging (``status``,
+        ``reason``); u = 0 from then on. A loop ``while not ctrl.done`` always ends."""
+        return self._m[_ISTATUS] > 0.5
+
+    @property
+    def reached(self) -> bool:
+        """True once max|x_i| <= tol was measured (at the instant the last input ends, with a delay)."""
+        return self.status is DigitalStatus.REACHED
+
+    @property
+    def reason(self) -> str:
+        """Why the controller is where it is, in one line (the status and the sizes it was judged on)."""
+        m = dict(zip(MEMORY_FIELDS, self._m, strict=True))
+        text = f"{self.status.name}: {_MEANING[self.status.value]}"
+        if self.status.value > 1:
+            text += (f" (after {int(m['cycle'])} cycles and {int(m['n_phases'])} phases; homogeneous size at the last "
+                     f"cycle start {m['size_cycle']:.3g}, at the first sample {m['size0']:.3g})")
+        return text
 
     @property
     def started(self) -> bool:
@@ -197,7 +285,7 @@ class DigitalController:
 
     @property
     def cycle(self) -> int:
-        """Cycles started so far (a cycle ends with Case 2 or Case 1; the next steers the residual)."""
+        """Cycles started so far (a cycle ends with Case 1, or Case 2 when no Case 1 follows)."""
         return int(self._m[_I["cycle"]])
 
     @property
@@ -218,14 +306,16 @@ class DigitalController:
 
     def __repr__(self) -> str:
         return (f"DigitalController(dt={self.dt}, alpha={self.alpha}, gamma={self.design.gamma!r}, tol={self.tol}, "
-                f"u_max={self.u_max}, theta={self.theta}, direction={self.direction}, d2_point={self.d2_point})")
+                f"u_max={self.u_max}, u_min={self.u_min}, delay={self.delay}, lag={self.lag}, theta={self.theta}, "
+                f"direction={self.direction}, d2_point={self.d2_point})")
 
 
 def step_batch(X, M, *, dt: float, alpha=1.0, gamma: float = math.pi, tol: float = 1e-6, u_max: float = 0.0,
-               theta=None, direction=0, d2_point=0) -> tuple[np.ndarray, np.ndarray]:
+               u_min: float = 0.0, delay: int = 0, lag: float = 0.0, theta=None, direction=0, d2_point=0,
+               t=None) -> tuple[np.ndarray, np.ndarray]:
     """One sample for a batch of independent controllers (vectorised generated NumPy step).
 
-    Public as ``crosschain.digital_step_batch``: row i is ``DigitalController.step(M[i], X[i])``
+    Public as ``crosschain.digital_step_batch``: row i is ``DigitalController.step(M[i], X[i], t[i])``
     of a controller with the same parameters.
 
     Parameters
@@ -235,42 +325,40 @@ def step_batch(X, M, *, dt: float, alpha=1.0, gamma: float = math.pi, tol: float
     M : array_like, shape (n, N_MEMORY)
         Their memories (all zeros: not started).
     dt : float
-        Sampling period, > 0.
+        Sampling period, in (0, DT_MAX] s.
     alpha, theta : float or array_like of shape (n,)
         Per-controller design (theta None: (34) at each controller's first sample).
     gamma : {0, pi}
         Final reference of phi (43), one for the batch.
     tol : float
         Done tolerance on max|x_i|.
-    u_max : float
-        Bound on |u_i|; 0 for no limit.
+    u_max, u_min : float
+        Bound on |u_i| and the smallest |u_i| the actuator expresses; 0 for none.
+    delay : {0, 1, 2}
+        Samples between the measurement and the start of its input.
+    lag : float
+        Time constant of a first-order actuator lag (s) to invert; 0: none.
     direction, d2_point : {0, 1, -1} or array_like of shape (n,)
         Plan inputs of the law.
+    t : float or array_like of shape (n,), optional
+        Time stamps of the measurements; None: each controller's previous stamp plus dt.
 
     Returns
     -------
     U : numpy.ndarray, shape (n, 2)
     M : numpy.ndarray, shape (n, N_MEMORY)
-
-    Examples
-    --------
-    >>> import numpy as np, crosschain
-    >>> X = np.array([crosschain.PAPER_X0, [0.3, -0.2, 0.1, 0.05, -0.4]])
-    >>> M0 = np.zeros((2, len(crosschain.DigitalController(1e-2).memory)))  # not started
-    >>> U, M = crosschain.digital_step_batch(X, M0, dt=1e-2)
-    >>> U.shape, M.shape[0]
-    ((2, 2), 2)
     """
     from crosschain._generated import numpy_kernels as K
 
-    X, M, par = _batch_arguments(X, M, dt=dt, alpha=alpha, tol=tol, u_max=u_max, theta=theta, direction=direction,
-                                 d2_point=d2_point)
+    X, M, par = _batch_arguments(X, M, dt=dt, alpha=alpha, tol=tol, u_max=u_max, u_min=u_min, delay=delay,
+                                 lag=lag, theta=theta, direction=direction, d2_point=d2_point)
     fn = getattr(K, _NUMPY_STEP[gamma_index(gamma)])
-    out = fn(X, M, *par)
+    stamps = M[:, _IT] + par[1] if t is None else np.broadcast_to(real_array(t, "t"), (M.shape[0],))
+    out = fn(X, M, stamps, *par)
     return out[:, :2], out[:, 2:]
 
 
-def _batch_arguments(X, M, *, dt, alpha, tol, u_max, theta, direction, d2_point) -> tuple:
+def _batch_arguments(X, M, *, dt, alpha, tol, u_max, u_min, delay, lag, theta, direction, d2_point) -> tuple:
     """The arguments of step_batch, validated (ValueError naming the argument), in the kernel's order."""
     X, single = as_array(X, "X", 5)
     if single:
@@ -291,73 +379,20 @@ def _batch_arguments(X, M, *, dt, alpha, tol, u_max, theta, direction, d2_point)
         return arr
 
     dt = positive(dt, "dt")
-    if dt < MIN_DT:
-        raise ValueError(f"dt: must be >= {MIN_DT:g}, got {dt:g}")
+    if not MIN_DT <= dt <= DT_MAX:
+        raise ValueError(f"dt: must be in [{MIN_DT:g}, {DT_MAX:g}] s, got {dt:g}")
     tol = positive(tol, "tol")
     if tol > MAX_REACH_TOL:
         raise ValueError(f"tol: the done tolerance must be <= {MAX_REACH_TOL:g}, got {tol:g}")
     u_max = 0.0 if u_max == 0 else positive(u_max, "u_max")  # 0: no limit
+    u_min = 0.0 if u_min == 0 else positive(u_min, "u_min")  # 0: no minimum
+    lag = 0.0 if lag == 0 else positive(lag, "lag")  # 0: no lag
     alpha = per_state(alpha, "alpha", check_alpha)
     th = 0.0 if theta is None else per_state(theta, "theta", real)
     direction = per_state(direction, "direction", plan_sign)
     d2_point = per_state(d2_point, "d2_point", plan_sign)
-    return X, M, (alpha, dt, tol, u_max, th, 0.0 if theta is None else 1.0, direction, d2_point)
+    return X, M, (alpha, dt, tol, u_max, u_min, th, 0.0 if theta is None else 1.0, direction, d2_point,
+                  float(_delay(delay)), lag)
 
 
-class CDigitalController(DigitalController):
-    """The same controller, its step in compiled C (generated/c/crosschain_digital.c via ctypes).
-
-    Same protocol as DigitalController; needs gcc once (crosschain.compile_library). It gives the
-    same inputs as the Python step (tests/test_digital.py) and is the reference of the C struct
-    API (crosschain_digital_init / _step / _done).
-
-    Parameters
-    ----------
-    dt : float
-        Sampling period, > 0.
-    library : str or path, optional
-        A compiled crosschain library; default: the cached one of crosschain.compile_library().
-    **kw
-        The keyword parameters of DigitalController (alpha, gamma, tol, u_max, theta, direction,
-        d2_point, design).
-    """
-
-    def __init__(self, dt: float, *, library=None, **kw) -> None:
-        import ctypes
-
-        from crosschain._backends.build import cdll, compile_library
-
-        super().__init__(dt, **kw)
-        lib = cdll(compile_library() if library is None else library)
-
-        class _State(ctypes.Structure):
-            _fields_ = [("gamma_pi", ctypes.c_int), ("par", ctypes.c_double * 8),
-                        ("m", ctypes.c_double * N_MEMORY)]
-
-        self._state = _State()
-        self._x = (ctypes.c_double * 5)()
-        self._u = (ctypes.c_double * 2)()
-        init = lib.crosschain_digital_init
-        init.argtypes = [ctypes.POINTER(_State), ctypes.c_double, ctypes.c_double, ctypes.c_int, ctypes.c_double,
-                         ctypes.c_double, ctypes.c_double, ctypes.c_int, ctypes.c_int, ctypes.c_int]
-        init.restype = ctypes.c_int
-        p = self._par
-        if init(ctypes.byref(self._state), self.dt, self.alpha, self.gamma_index, self.tol, p[3], p[4], int(p[5]),
-                self.direction, self.d2_point):
-            raise ValueError("crosschain_digital_init rejected the parameters")
-        self._cstep = lib.crosschain_digital_step
-        self._cstep.argtypes = [ctypes.POINTER(_State), ctypes.c_void_p, ctypes.c_void_p]
-        self._cstep.restype = ctypes.c_int
-        self._ref = ctypes.byref(self._state)
-
-    def __call__(self, x) -> np.ndarray:
-        xs = as_array(x, "x", 5)[0]
-        if xs.ndim != 1:
-            raise ValueError("x: expected one state of shape (5,)")
-        self._x[:] = xs.tolist()
-        self._state.m[:] = self._m
-        if self._cstep(self._ref, self._x, self._u):
-            raise RuntimeError("crosschain_digital_step failed")
-        self._m = tuple(self._state.m)
-        return np.array(self._u[:])
-__all__ = ["MEMORY_FIELDS", "N_MEMORY", "CDigitalController", "DigitalController", "step_batch"]
+__all__ = ["DT_MAX", "MEMORY_FIELDS", "N_MEMORY", "DigitalController", "DigitalStatus", "step_batch"]

@@ -44,6 +44,7 @@ from sympy.printing.pycode import PythonCodePrinter
 from derive.codegen.printing import (
     Folds,
     emitter_path,
+    fold,
     header,
     lazy_blocks,
     pieces,
@@ -67,7 +68,7 @@ _HELPER_NAMES = ("_cbrt", "_ceil", "_div", "_floor", "_fmax", "_fmin", "_pow", "
 
 # functions with a translation whose semantics match NumPy's (acos, asin, sqrt guarded below);
 # anything else is refused rather than printed with Python semantics of its own
-ALLOWED = (sp.sin, sp.cos, sp.tan, sp.atan, sp.atan2, sp.acos, sp.asin, sp.Abs, sp.sign, sp.Min, sp.Max,
+ALLOWED = (sp.sin, sp.cos, sp.tan, sp.atan, sp.atan2, sp.acos, sp.asin, sp.exp, sp.Abs, sp.sign, sp.Min, sp.Max,
            sp.Piecewise, sp.floor, sp.ceiling)
 
 
@@ -126,10 +127,24 @@ class ScalarPrinter(Folds, PythonCodePrinter):
         return "False"
 
     # guarded arithmetic ------------------------------------------------------------------
+    # (inline where the operands allow: a call of a Python helper costs ~60 ns, which in the digital
+    # step's ~100 divisions and bounds of a sample is most of its time; the helpers keep the cases
+    # that differ from plain floats)
     def _div(self, num: str, den_expr: sp.Expr, den: str) -> str:
         if _nonzero(den_expr):
             return f"{num}/{den}"
-        return f"_div({num}, {den})"
+        t = self._tmp()  # a non-zero (or nan) denominator divides as NumPy does; 0 goes to _div
+        return f"({num}/{t} if ({t} := {den}) else _div({num}, {t}))"
+
+    def fold_call(self, expr) -> str:
+        # numpy.minimum / maximum inline: nan if either is nan, the second argument on ties (as _fmin, _fmax)
+        op = {"Min": "<", "Max": ">"}[type(expr).__name__]
+
+        def pair(a: str, b: str) -> str:
+            ta, tb = self._tmp(), self._tmp()
+            return f"({ta} if (({ta} := {a}) {op} ({tb} := {b}) or {ta} != {ta}) else {tb})"
+
+        return fold(pair, [self._print(a) for a in expr.args])
 
     def _print_Mul(self, expr):
         # sympy.printing.codeprinter.CodePrinter._print_Mul (what the NumPy printer uses), with
@@ -222,6 +237,12 @@ class ScalarPrinter(Folds, PythonCodePrinter):
         return (f"({self._module_format('math.asin')}({t}) if -1.0 <= ({t} := {self._print(expr.args[0])}) <= 1.0 "
                 f"else {self._module_format('math.nan')})")
 
+    def _print_exp(self, expr):
+        # numpy.exp: inf beyond the float range, where math.exp raises OverflowError
+        t = self._tmp()
+        return (f"({self._module_format('math.exp')}({t}) if ({t} := {self._print(expr.args[0])}) <= 709.0 "
+                f"else {self._module_format('math.inf')})")
+
     def _print_ceiling(self, expr):
         return f"_ceil({self._print(expr.args[0])})"
 
@@ -266,6 +287,19 @@ def _docstring(spec: Spec) -> list[str]:
     return [*doc, "", "    Returns", "    -------", ret, f"        {spec.out_doc}", '    """']
 
 
+def _read_after(prog, blocks) -> list[set]:
+    """For each block, the symbols that the blocks after it, the output temporaries and the outputs read."""
+    tail = set().union(*(sp.sympify(e).free_symbols for _, e in prog.temps),
+                       *(sp.sympify(e).free_symbols for e in prog.outputs))
+    out = []
+    for block in reversed(blocks):
+        out.append(set(tail))
+        for step in block.steps:
+            tail |= sp.sympify(step.value).free_symbols
+            tail |= set().union(*(sp.sympify(e).free_symbols for _, e in step.temps))
+    return out[::-1]
+
+
 def _body(spec: Spec, printer: ScalarPrinter) -> list[str]:
     body = []
     for a in spec.args:
@@ -274,7 +308,9 @@ def _body(spec: Spec, printer: ScalarPrinter) -> list[str]:
         elif a.symbols[0].name != a.name:
             body.append(f"{a.symbols[0]} = {a.name}")
     prog = straight_line(spec)
-    for block in lazy_blocks(prog, spec.lazy):
+    blocks = lazy_blocks(prog, spec.lazy)
+    later = _read_after(prog, blocks)
+    for k, block in enumerate(blocks):
         lines = []
         for step in block.steps:
             lines += [f"{sym} = {printer.doprint(expr)}" for sym, expr in step.temps]
@@ -284,7 +320,10 @@ def _body(spec: Spec, printer: ScalarPrinter) -> list[str]:
             continue
         body.append(f"if {spec.lazy.flag} > 0.5:")
         body += ["    " + line for line in lines]
-        body += ["else:", "    " + " = ".join(str(step.symbol) for step in block.steps) + " = 0.0"]
+        # only what the rest of the function reads needs a value where the block does not run
+        unset = [str(step.symbol) for step in block.steps if step.symbol in later[k]]
+        if unset:
+            body += ["else:", "    " + " = ".join(unset) + " = 0.0"]
     body += [f"{sym} = {printer.doprint(expr)}" for sym, expr in prog.temps]
     outs_src = [printer.doprint(e) for e in prog.outputs]
     if spec.out_shape:
