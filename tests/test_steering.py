@@ -301,3 +301,17 @@ def test_beyond_the_local_radius_one_landed_iteration_reaches_the_goal():
     assert res.sizes[0] > map_at(system, qt).local_radius  # a start the waypoints would have taken
     assert res.phases == ["local"] and res.reached
     assert _replayed("snake", system.params, q0, qt, res) <= 1e-8  # DOP853 on independently written fields
+
+
+def test_a_landing_whose_model_blows_up_falls_back_instead_of_raising():
+    # pair 142 of the body's sweep set (seed 18): the landed attempt beyond the local radius meets a model
+    # Jacobian that overflows (J J^T = inf); it must be refused, and waypoints reach the goal
+    system = MomentumWheelBody()
+    q0 = np.array([0.024610364839972542, 0.9686071813645425, 0.10616378405635549, 0.22343614100300616,
+                   -0.31397774346644036, -2.4827470913175085])
+    qt = np.array([-0.48487077598547085, -0.07623957582345058, -0.16535548772887332, -0.8554211947055403,
+                   1.2601768470171386, 1.456357787337427])
+    with np.errstate(all="raise"):  # no overflow warning leaks out of the landing
+        res = crosschain.steer(system, q0, qt, tol=1e-8)
+    assert res.reached and "waypoint" in res.phases
+    assert _replayed("body", system.params, q0, qt, res) <= 1e-8

@@ -216,9 +216,25 @@ def land_chart(system, q0, aim, d0, tol: float) -> Landing | None:
             return Landing(h, u, states, k, False) if dist <= tol else None
         best = dist
         F = np.asarray(system.to_chart(states[-1], aim), dtype=float)
-        J = np.array(jac(s0, aim, d)[1])
-        d = d - J.T @ np.linalg.lstsq(J @ J.T, F, rcond=None)[0]
+        d = _gauss_newton(d, np.array(jac(s0, aim, d)[1]), F)
+        if d is None:
+            return None
     return None  # pragma: no cover (the loop returns)
+
+
+def _gauss_newton(d, J, F) -> np.ndarray | None:
+    """The least-change step d - J^T (J J^T)^-1 F, None where the model's Jacobian or the step is not finite."""
+    if not (np.all(np.isfinite(J)) and np.all(np.isfinite(F))):
+        return None
+    with np.errstate(all="ignore"):
+        JJ = J @ J.T  # overflows where the model blows up (a plan through the singular set)
+        if not np.all(np.isfinite(JJ)):
+            return None
+        try:
+            step = J.T @ np.linalg.lstsq(JJ, F, rcond=None)[0]
+        except np.linalg.LinAlgError:  # an ill-conditioned model far from the aim
+            return None
+    return d - step if np.all(np.isfinite(step)) else None
 
 
 def _land_model(jac, s0, aim, d) -> np.ndarray | None:
@@ -232,7 +248,9 @@ def _land_model(jac, s0, aim, d) -> np.ndarray | None:
         if r <= MODEL_TOL:
             return d
         best = r
-        d = d - J.T @ np.linalg.lstsq(J @ J.T, s_end.ravel(), rcond=None)[0]
+        d = _gauss_newton(d, J, s_end.ravel())
+        if d is None:
+            return None
     return d
 
 
