@@ -46,9 +46,11 @@ test-slow: venv                ## the tests marked @pytest.mark.slow (make test 
 
 # the suite on every core (pytest-xdist; CI has 2): the tests share no state but the compiled-library cache,
 # which is written atomically
-test: venv check-generated lint check-install   ## everything CI runs (incl. the docs build)
+# the checks before and after pytest run two at a time (each is mostly one core)
+test: venv                     ## everything CI runs (incl. the docs build)
+	$(MAKE) --no-print-directory -j2 --output-sync=target check-generated lint check-install
 	$(PY) -m pytest -q -m "not slow" -n $(PYTEST_WORKERS)
-	$(MAKE) --no-print-directory docs montecarlo-ci bench-ci
+	$(MAKE) --no-print-directory -j2 --output-sync=target docs montecarlo-ci bench-ci
 
 demo: venv                     ## reproduce Section IV: timeline, Figs. 6-9, the other figures and a GIF in out/
 	$(PY) -m crosschain paper --out out
@@ -83,8 +85,8 @@ bench-digital: venv            ## the digital controller's step cost (Python and
 bench: venv                    ## benchmarks: bench/results.json and the README table
 	$(PY) bench/run.py
 
-bench-ci: venv                 ## the benchmark suite at small sizes
-	$(PY) bench/run.py --quick --out bench/tmp/results.json
+bench-ci: venv                 ## the benchmark suite at small sizes (the derivation's stages: make check-generated times them)
+	$(PY) bench/run.py --quick --skip derive --out bench/tmp/results.json
 
 shortest-table: venv         ## rewrite crosschain/systems/_data/shortest16.npy: shortest plans of (1) that seed steering (~10 min)
 	nice $(PY) tools/shortest_table.py --n 2000 --seed 21 --jobs 2

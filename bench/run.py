@@ -57,10 +57,12 @@ def main(argv: list[str] | None = None) -> int:
                    help="results file; default bench/results.json, with --quick bench/tmp/results.json")
     p.add_argument("--sections", default=",".join(SECTIONS),
                    help=f"comma-separated subset of {','.join(SECTIONS)}; a subset is merged into --out")
+    p.add_argument("--skip", default="", help="comma-separated sections left out of --sections")
     p.add_argument("--no-readme", action="store_true", help="do not update README.md")
     args = p.parse_args(argv)
-    sections = [s.strip() for s in args.sections.split(",") if s.strip()]
-    bad = [s for s in sections if s not in SECTIONS]
+    skip = [s.strip() for s in args.skip.split(",") if s.strip()]
+    sections = [s.strip() for s in args.sections.split(",") if s.strip() and s.strip() not in skip]
+    bad = [s for s in sections + skip if s not in SECTIONS]
     if bad:
         p.error(f"--sections: unknown {', '.join(bad)}; choose from {', '.join(SECTIONS)}")
     if args.out is None:
