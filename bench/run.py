@@ -62,9 +62,10 @@ def main(argv: list[str] | None = None) -> int:
     args = p.parse_args(argv)
     skip = [s.strip() for s in args.skip.split(",") if s.strip()]
     sections = [s.strip() for s in args.sections.split(",") if s.strip() and s.strip() not in skip]
-    bad = [s for s in sections + skip if s not in SECTIONS]
-    if bad:
-        p.error(f"--sections: unknown {', '.join(bad)}; choose from {', '.join(SECTIONS)}")
+    for name, given in (("--sections", sections), ("--skip", skip)):
+        bad = [s for s in given if s not in SECTIONS]
+        if bad:
+            p.error(f"{name}: unknown {', '.join(bad)}; choose from {', '.join(SECTIONS)}")
     if args.out is None:
         args.out = ROOT / "bench" / ("tmp/results.json" if args.quick else "results.json")
     out = args.out.resolve()
