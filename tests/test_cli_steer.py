@@ -20,7 +20,12 @@ def _run(argv):
     return status, out.getvalue(), err.getvalue()
 
 
-def test_sphere_through_steer_json_holds_the_plan(tmp_path):
+def test_sphere_through_steer_json_holds_the_plan(tmp_path, monkeypatch):
+    import crosschain.plots
+
+    drawn = []  # the GIF itself (60 frames, ~20 s) is drawn in test_the_animation_of_a_plan_is_a_gif
+    monkeypatch.setattr(crosschain.plots, "animate_system", lambda system, result, path: drawn.append(
+        (system.name, result.reached, path)) or open(path, "wb").write(b"GIF89a"))
     status, out, err = _run(["steer", "--system", "sphere", "--q0", "0.3,-0.2,0.8,0,0.6,0", "--target",
                              "0,0,1,0,0,0", "--json", "--out", str(tmp_path / "plan.json"),
                              "--plot", str(tmp_path / "it.png"), "--gif", str(tmp_path / "a.gif")])
@@ -34,7 +39,17 @@ def test_sphere_through_steer_json_holds_the_plan(tmp_path):
     assert RollingSphere().distance(q, [0, 0, 1, 0, 0, 0]) <= 1e-8
     saved = json.loads((tmp_path / "plan.json").read_text())
     assert len(saved["columns"]["t"] if "columns" in saved else saved["t"]) == len(t)
-    assert (tmp_path / "a.gif").read_bytes()[:6] in (b"GIF89a", b"GIF87a") and (tmp_path / "it.png").stat().st_size
+    assert drawn == [("sphere", True, str(tmp_path / "a.gif"))] and (tmp_path / "it.png").stat().st_size
+
+
+def test_the_animation_of_a_plan_is_a_gif(tmp_path):
+    import crosschain
+    from crosschain.plots import animate_system
+
+    system = MACHINES["monge"]()
+    res = crosschain.steer(system, [0, 0, 0, 0.5, 0], [0.05, 0.02, 0.01, 0.45, 0.01])
+    animate_system(system, res, tmp_path / "m.gif", frames=6)
+    assert (tmp_path / "m.gif").read_bytes()[:6] in (b"GIF89a", b"GIF87a")
 
 
 @pytest.mark.parametrize(("argv", "match"), [

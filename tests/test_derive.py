@@ -737,10 +737,15 @@ def test_catalogue_appends_a_source_and_rejects_duplicate_names(monkeypatch):
 
     assert base == list(numpy_kernels.__all__)  # the catalogue's order is the emitted order
     extra = [_spec([x1 + x2]), Spec("crosschain_probe2", [Arg("x", (x1,), "state")], [2 * x1], (1,), "p", "o")]
-    monkeypatch.setattr(specs, "CATALOGUE", [*specs.CATALOGUE, lambda figs, invs, dyns: extra])
+    # the catalogue's first source stands in for the whole one (building it is ~15 s of SymPy a time)
+    first = specs.CATALOGUE[:1]
+    head = [s.name for s in first[0](derivation()["fig"], derivation()["inv"], derivation()["dyn"])]
+    assert head == base[:len(head)]
+    monkeypatch.setattr(specs, "CATALOGUE", [*first, lambda figs, invs, dyns: extra])
     got = [s.name for s in specs.build_specs(derivation()["fig"], derivation()["inv"], derivation()["dyn"])]
-    assert got == [*base, "crosschain_probe", "crosschain_probe2"]
-    monkeypatch.setattr(specs, "CATALOGUE", [*specs.CATALOGUE, lambda figs, invs, dyns: extra[:1]])
+    assert got == [*head, "crosschain_probe", "crosschain_probe2"]
+    monkeypatch.setattr(specs, "CATALOGUE", [*first, lambda figs, invs, dyns: extra,
+                                             lambda figs, invs, dyns: extra[:1]])
     with pytest.raises(ValueError, match="two generated functions are named crosschain_probe"):
         specs.build_specs(derivation()["fig"], derivation()["inv"], derivation()["dyn"])
 
