@@ -27,8 +27,6 @@ that error); the plan is accepted by ``distance`` on the rollout, never by the m
 from __future__ import annotations
 
 import math
-import threading
-import weakref
 from dataclasses import dataclass
 from functools import lru_cache
 
@@ -39,6 +37,7 @@ from crosschain._model.rotation import quat_conj, quat_mul
 from crosschain.systems._normal_form import PIECES, plan_of
 from crosschain.systems._sphere import RollingSphere
 from crosschain.systems._sqp import EndMap, min_energy
+from crosschain.systems._system import model_of
 
 SMALL_TURN = 1e-12  # |d|^2 below this: the rotation's half-angle terms by their Taylor series (no 0/0)
 LAND_TOL = 1e-3  # the SQP's tolerance on the end error (radii, radians) relative to tol: the rollout well inside it
@@ -254,34 +253,6 @@ def _land_model(jac, s0, aim, d) -> np.ndarray | None:
     return d
 
 
-_LOCK = threading.Lock()
-_MODELS: dict[tuple[int, int, str], tuple[weakref.ref, ca.Function]] = {}
-_SHARED: dict[tuple, ca.Function] = {}  # by the fields' key: a handful of systems a process
-
-
-def _cached(system, pieces: int, kind: str, build) -> ca.Function:
-    """One model per fields (``System._fields_key``: equal systems share it), else per object."""
-    fields_key = system._fields_key() if hasattr(system, "_fields_key") else None
-    if fields_key is not None:
-        key = (fields_key, pieces, kind)
-        with _LOCK:
-            fn = _SHARED.get(key)
-        if fn is None:
-            fn = build()
-            with _LOCK:
-                _SHARED[key] = fn
-        return fn
-    key = (id(system), pieces, kind)
-    with _LOCK:
-        entry = _MODELS.get(key)
-        if entry is not None and entry[0]() is system:
-            return entry[1]
-    fn = build()
-    with _LOCK:
-        _MODELS[key] = (weakref.ref(system, lambda _r, key=key: _MODELS.pop(key, None)), fn)
-    return fn
-
-
 def chart_model(system, pieces: int) -> ca.Function:
     """(s0, aim, d) -> s_end: RK4 (SUBSTEPS a piece) on the fields in the chart at the aim, built once per system."""
 
@@ -309,7 +280,7 @@ def chart_model(system, pieces: int) -> ca.Function:
                 s = s + (h / 6.0) * (k1 + 2 * k2 + 2 * k3 + k4)
         return ca.Function("chart_model", [s0, aim, d], [s], {"cse": True})
 
-    return _cached(system, pieces, "model", build)
+    return model_of(system, (pieces, "model"), build)
 
 
 def chart_jacobian(system, pieces: int) -> ca.Function:
@@ -321,7 +292,7 @@ def chart_jacobian(system, pieces: int) -> ca.Function:
         s = model(s0, aim, d)
         return ca.Function("chart_jacobian", [s0, aim, d], [s, ca.jacobian(s, d)], {"cse": True})
 
-    return _cached(system, pieces, "jacobian", build)
+    return model_of(system, (pieces, "jacobian"), build)
 
 
 __all__ = ["LONGER_MAX", "LONGER_MAX_ROLLS", "Landing", "chart_jacobian", "chart_model", "error_state", "land_chart",

@@ -23,23 +23,19 @@ Lafferriere-Sussmann iteration (crosschain.systems._iteration) contracts.
 from __future__ import annotations
 
 import math
-import threading
-import weakref
 from dataclasses import dataclass
 
 import numpy as np
 
 from crosschain._generated.numpy_kernels import crosschain_vector_fields
 from crosschain.systems import _wpoly as wp
+from crosschain.systems._system import model_of
 
 LEVELS = ((0, 1), (2,), (3, 4))  # the coordinates of weight 1, 2, 3
 JET_ROUNDING = 1e-9  # jet coefficients below this fraction of the largest are rounding of exact zeros
 FALLBACK_RADIUS = 1.5  # homogeneous size of the local domain where the 2-jet has no term beyond the approximation
 SOLVE_RTOL = 1e-9  # residual of a level's linear system, relative to its rounding scale, above which no map exists
 
-_LOCK = threading.Lock()
-_JETS: dict[int, tuple[weakref.ref, object]] = {}
-_SHARED: dict[tuple, object] = {}  # by the fields' key: a handful of systems a process
 
 
 def _build_jets(system):
@@ -60,24 +56,7 @@ def _build_jets(system):
 def jets_function(system):
     """(s, q_ref) -> (F (5, 2), D X1 (5, 5), D^2 X1 (25, 5), D X2, D^2 X2), built once per fields
     (``System._fields_key``: equal systems share it), else once per system object."""
-    fields_key = system._fields_key() if hasattr(system, "_fields_key") else None
-    if fields_key is not None:
-        with _LOCK:
-            fn = _SHARED.get(fields_key)
-        if fn is None:
-            fn = _build_jets(system)
-            with _LOCK:
-                _SHARED[fields_key] = fn
-        return fn
-    with _LOCK:
-        entry = _JETS.get(id(system))
-        if entry is not None and entry[0]() is system:
-            return entry[1]
-    fn = _build_jets(system)
-    key = id(system)
-    with _LOCK:
-        _JETS[key] = (weakref.ref(system, lambda _r: _JETS.pop(key, None)), fn)
-    return fn
+    return model_of(system, ("jets",), lambda: _build_jets(system))
 
 
 def field_jets(system, q_ref) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

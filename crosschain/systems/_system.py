@@ -16,6 +16,8 @@ rotation).
 from __future__ import annotations
 
 import math
+import threading
+import weakref
 from functools import cached_property
 
 import casadi
@@ -264,4 +266,33 @@ def _input(u) -> np.ndarray:
     return arr
 
 
-__all__ = ["HALL_WORDS", "System", "wrap"]
+_MODEL_LOCK = threading.Lock()
+_MODELS_SHARED: dict[tuple, object] = {}  # by the fields' key: a handful of systems a process
+_MODELS_OWN: dict[tuple, tuple[weakref.ref, object]] = {}  # by id, for systems without a fields key
+
+
+def model_of(system, what: tuple, build):
+    """``build()``, once per fields (``System._fields_key``: equal systems share it), else once per
+    system object (dropped with it): the CasADi models derived from a system's fields."""
+    fields_key = system._fields_key() if hasattr(system, "_fields_key") else None
+    if fields_key is not None:
+        key = (fields_key, *what)
+        with _MODEL_LOCK:
+            fn = _MODELS_SHARED.get(key)
+        if fn is None:
+            fn = build()
+            with _MODEL_LOCK:
+                _MODELS_SHARED[key] = fn
+        return fn
+    key = (id(system), *what)
+    with _MODEL_LOCK:
+        entry = _MODELS_OWN.get(key)
+        if entry is not None and entry[0]() is system:
+            return entry[1]
+    fn = build()
+    with _MODEL_LOCK:
+        _MODELS_OWN[key] = (weakref.ref(system, lambda _r, key=key: _MODELS_OWN.pop(key, None)), fn)
+    return fn
+
+
+__all__ = ["HALL_WORDS", "System", "model_of", "wrap"]
