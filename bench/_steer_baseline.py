@@ -19,6 +19,7 @@ from crosschain._law.feedback import homogeneous_size
 from crosschain._model.rotation import quat_conj, quat_mul, quat_to_matrix
 from crosschain.systems import RollingSphere
 from crosschain.systems._normal_form import law_inputs
+from crosschain.systems._system import System
 
 WEIGHTS = np.array([1.0, 1.0, 2.0, 3.0, 3.0])
 LOCAL_SIZE = 1.5
@@ -46,14 +47,8 @@ class OldSphere(RollingSphere):
 
     _flow = flow  # the System base's rollout calls _flow (crosschain.systems.System)
 
-    def _rollout(self, q, h, u) -> np.ndarray:
-        """One flow a hold, as at that commit (RollingSphere's own rollout is a prefix product of rotations)."""
-        out = np.empty((len(h) + 1, 6))
-        out[0] = q
-        for k, (hk, uk) in enumerate(zip(h, u, strict=True)):
-            q = self.flow(q, uk, float(hk))
-            out[k + 1] = q
-        return out
+    # one flow a hold, as at that commit (RollingSphere's own rollout is a prefix product of rotations)
+    _rollout = System._rollout
 
 
 def normal_form_inputs(xi, dt: float) -> tuple[np.ndarray, np.ndarray]:
