@@ -418,9 +418,12 @@ def crosschain_law_g0(x, alpha, theta, eps_phi, eps_r, eps_z, direction, d2_poin
     _c9 = (alpha*alpha)
     _c10 = -16/5*_c9
     costc_ = rc_ + (((3/16)*abs(_c10*((r_*r_*r_) - (rc_*rc_*rc_)) - z2_)/_t15 if (_t15 := (_c9*(rc_*rc_))) else _div((3/16)*abs(_c10*((r_*r_*r_) - (rc_*rc_*rc_)) - z2_), _t15)) if (rc_ > 0.0) else inf) + abs(psi_ - pi*scon_) + abs(r_ - rc_)
-    _c11 = (alpha*alpha)
-    _c12 = -16/5*_c11
-    costg_ = (-r_ + 2.0*rgc_ + (((3/16)*abs(_c12*((rg_*rg_*rg_) - (rgc_*rgc_*rgc_)) - z2_)/_t16 if (_t16 := (_c11*(rgc_*rgc_))) else _div((3/16)*abs(_c12*((rg_*rg_*rg_) - (rgc_*rgc_*rgc_)) - z2_), _t16)) if (rgc_ > 0.0) else inf) + abs(psi_) + pi if (rg_ > (1000000001/1000000000)*r_) else inf)
+    if (rg_ > (1000000001/1000000000)*r_):
+        _c11 = (alpha*alpha)
+        _c12 = -16/5*_c11
+        costg_ = -r_ + 2.0*rgc_ + (((3/16)*abs(_c12*((rg_*rg_*rg_) - (rgc_*rgc_*rgc_)) - z2_)/_t16 if (_t16 := (_c11*(rgc_*rgc_))) else _div((3/16)*abs(_c12*((rg_*rg_*rg_) - (rgc_*rgc_*rgc_)) - z2_), _t16)) if (rgc_ > 0.0) else inf) + abs(psi_) + pi
+    else:
+        costg_ = inf
     choice_ = (2.0 if (costg_ < (_t17 if ((_t17 := costc_) < (_t18 := costn_) or _t17 != _t17) else _t18)) else (0.0 if (costc_ >= costn_) else 1.0))
     _c13 = (1/2)*pi
     _c14 = abs(psi_)
@@ -461,15 +464,23 @@ def crosschain_law_g0(x, alpha, theta, eps_phi, eps_r, eps_z, direction, d2_poin
     mode_ = ((0.0 if (eps_r >= abs(xb2)) else 1.0) if (_c26 and _c28 and _c30 and _c31) else (6.0 if (_c26 and _c31) else (2.0 if (_c28 and _c30 and _c33) else (7.0 if (_c33 and ((_c34 and (choice_ == 2.0)) or (_c28 and _c35 and (grow2_ == 1.0)))) else (3.0 if (_c34 and (choice_ != 2.0) and (_c32 >= pi - epsphi_)) else (4.0 if (_c28 and _c35 and (((d2_point == 0.0) and (epsphi_ >= abs(_c32 - _c36))) or ((d2_point != 0.0) and (epsphi_ >= abs(_c36*d2_point - psi_))))) else 5.0))))))
     _c37 = (1.0 if (cos(phi_) >= 0.0) else (-1.0))
     mu1_ = (-_c37 if (mode_ == 2.0) else (-(1.0 if (g1far_*z1far_ >= 0.0) else (-1.0)) if (mode_ == 3.0) else (-(1.0 if (g2_*z2_ >= 0.0) else (-1.0)) if (mode_ == 4.0) else (_c37 if (mode_ == 7.0) else 0.0))))
-    _c38 = abs(psi_)
-    _c39 = (1.0 if (psi_ >= 0.0) else (-1.0))
-    _c40 = -_c39
-    _c41 = (1/2)*pi
-    mu2_ = ((-branch_ if (_c38 >= pi - epsphi_) else ((_c40 if (choice_ == 2.0) else (snear_ if (choice_ == 0.0) else scon_)) if (eps_z < abs(z1eff_)) else ((_c40 if (grow2_ == 1.0) else ((1.0 if (_c41*d2_point - psi_ >= 0.0) else (-1.0)) if (d2_point != 0.0) else (_c40 if (_c38 > _c41) else _c39))) if (eps_z < abs(z2_)) else _c40))) if (mode_ == 5.0) else 0.0)
+    if (mode_ == 5.0):
+        _c38 = abs(psi_)
+        _c39 = (1.0 if (psi_ >= 0.0) else (-1.0))
+        _c40 = -_c39
+        _c41 = (1/2)*pi
+        mu2_ = (-branch_ if (_c38 >= pi - epsphi_) else ((_c40 if (choice_ == 2.0) else (snear_ if (choice_ == 0.0) else scon_)) if (eps_z < abs(z1eff_)) else ((_c40 if (grow2_ == 1.0) else ((1.0 if (_c41*d2_point - psi_ >= 0.0) else (-1.0)) if (d2_point != 0.0) else (_c40 if (_c38 > _c41) else _c39))) if (eps_z < abs(z2_)) else _c40)))
+    else:
+        mu2_ = 0.0
     ub1_ = (0.0 if (mode_ == 1.0) else (1.0 if (mode_ == 6.0) else (0.0 if (mode_ == 0.0) else mu1_*((_t24 := cos(phi_))*_t24) - mu2_*r_*sin(phi_))))
-    _c42 = mu2_*r_
-    _c43 = sin(phi_)
-    ub2_ = (-(1.0 if (xb2 >= 0.0) else (-1.0)) if (mode_ == 1.0) else (0.0 if ((mode_ == 0.0) or (mode_ == 6.0)) else -2/3*alpha*(6.0*_c42*(_c43*_c43) - 3.0*_c42 + 4.0*(_c43*_c43*_c43)*mu1_ - 6.0*_c43*mu1_)))
+    if (mode_ == 1.0):
+        ub2_ = -(1.0 if (xb2 >= 0.0) else (-1.0))
+    elif ((mode_ == 0.0) or (mode_ == 6.0)):
+        ub2_ = 0.0
+    else:
+        _c42 = mu2_*r_
+        _c43 = sin(phi_)
+        ub2_ = -2/3*alpha*(6.0*_c42*(_c43*_c43) - 3.0*_c42 + 4.0*(_c43*_c43*_c43)*mu1_ - 6.0*_c43*mu1_)
     _c44 = (mode_ == 6.0)
     _c45 = cos(theta)
     _c46 = sin(theta)
@@ -734,9 +745,12 @@ def crosschain_law_gpi(x, alpha, theta, eps_phi, eps_r, eps_z, direction, d2_poi
     _c10 = (alpha*alpha)
     _c11 = (16/5)*_c10
     costc_ = rc_ + (((3/16)*abs(_c11*((r_*r_*r_) - (rc_*rc_*rc_)) - z2_)/_t15 if (_t15 := (_c10*(rc_*rc_))) else _div((3/16)*abs(_c11*((r_*r_*r_) - (rc_*rc_*rc_)) - z2_), _t15)) if (rc_ > 0.0) else inf) + abs(psi_ - pi*scon_) + abs(r_ - rc_)
-    _c12 = (alpha*alpha)
-    _c13 = (16/5)*_c12
-    costg_ = (-r_ + 2.0*rgc_ + (((3/16)*abs(_c13*((rg_*rg_*rg_) - (rgc_*rgc_*rgc_)) - z2_)/_t16 if (_t16 := (_c12*(rgc_*rgc_))) else _div((3/16)*abs(_c13*((rg_*rg_*rg_) - (rgc_*rgc_*rgc_)) - z2_), _t16)) if (rgc_ > 0.0) else inf) + abs(psi_) + pi if (rg_ > (1000000001/1000000000)*r_) else inf)
+    if (rg_ > (1000000001/1000000000)*r_):
+        _c12 = (alpha*alpha)
+        _c13 = (16/5)*_c12
+        costg_ = -r_ + 2.0*rgc_ + (((3/16)*abs(_c13*((rg_*rg_*rg_) - (rgc_*rgc_*rgc_)) - z2_)/_t16 if (_t16 := (_c12*(rgc_*rgc_))) else _div((3/16)*abs(_c13*((rg_*rg_*rg_) - (rgc_*rgc_*rgc_)) - z2_), _t16)) if (rgc_ > 0.0) else inf) + abs(psi_) + pi
+    else:
+        costg_ = inf
     choice_ = (2.0 if (costg_ < (_t17 if ((_t17 := costc_) < (_t18 := costn_) or _t17 != _t17) else _t18)) else (0.0 if (costc_ >= costn_) else 1.0))
     _c14 = (1/2)*pi
     _c15 = abs(psi_)
@@ -779,15 +793,23 @@ def crosschain_law_gpi(x, alpha, theta, eps_phi, eps_r, eps_z, direction, d2_poi
     mode_ = ((0.0 if (eps_r >= abs(xb2)) else 1.0) if (_c29 and _c31 and _c33 and _c34) else (6.0 if (_c29 and _c34) else (2.0 if (_c31 and _c33 and _c36) else (7.0 if (_c36 and ((_c37 and (choice_ == 2.0)) or (_c31 and _c38 and (grow2_ == 1.0)))) else (3.0 if (_c37 and (choice_ != 2.0) and (_c35 >= pi - epsphi_)) else (4.0 if (_c31 and _c38 and (((d2_point == 0.0) and (epsphi_ >= abs(_c35 - _c39))) or ((d2_point != 0.0) and (epsphi_ >= abs(_c39*d2_point - psi_))))) else 5.0))))))
     _c40 = (1.0 if (cos(phi_) >= 0.0) else (-1.0))
     mu1_ = (-_c40 if (mode_ == 2.0) else (-(1.0 if (g1far_*z1far_ >= 0.0) else (-1.0)) if (mode_ == 3.0) else (-(1.0 if (g2_*z2_ >= 0.0) else (-1.0)) if (mode_ == 4.0) else (_c40 if (mode_ == 7.0) else 0.0))))
-    _c41 = abs(psi_)
-    _c42 = (1.0 if (psi_ >= 0.0) else (-1.0))
-    _c43 = -_c42
-    _c44 = (1/2)*pi
-    mu2_ = ((-branch_ if (_c41 >= pi - epsphi_) else ((_c43 if (choice_ == 2.0) else (snear_ if (choice_ == 0.0) else scon_)) if (eps_z < abs(z1eff_)) else ((_c43 if (grow2_ == 1.0) else ((1.0 if (_c44*d2_point - psi_ >= 0.0) else (-1.0)) if (d2_point != 0.0) else (_c43 if (_c41 > _c44) else _c42))) if (eps_z < abs(z2_)) else _c43))) if (mode_ == 5.0) else 0.0)
+    if (mode_ == 5.0):
+        _c41 = abs(psi_)
+        _c42 = (1.0 if (psi_ >= 0.0) else (-1.0))
+        _c43 = -_c42
+        _c44 = (1/2)*pi
+        mu2_ = (-branch_ if (_c41 >= pi - epsphi_) else ((_c43 if (choice_ == 2.0) else (snear_ if (choice_ == 0.0) else scon_)) if (eps_z < abs(z1eff_)) else ((_c43 if (grow2_ == 1.0) else ((1.0 if (_c44*d2_point - psi_ >= 0.0) else (-1.0)) if (d2_point != 0.0) else (_c43 if (_c41 > _c44) else _c42))) if (eps_z < abs(z2_)) else _c43)))
+    else:
+        mu2_ = 0.0
     ub1_ = (0.0 if (mode_ == 1.0) else ((-1.0) if (mode_ == 6.0) else (0.0 if (mode_ == 0.0) else mu1_*((_t24 := cos(phi_))*_t24) - mu2_*r_*sin(phi_))))
-    _c45 = mu2_*r_
-    _c46 = sin(phi_)
-    ub2_ = (-(1.0 if (xb2 >= 0.0) else (-1.0)) if (mode_ == 1.0) else (0.0 if ((mode_ == 0.0) or (mode_ == 6.0)) else -2/3*alpha*(6.0*_c45*(_c46*_c46) - 3.0*_c45 + 4.0*(_c46*_c46*_c46)*mu1_ - 6.0*_c46*mu1_)))
+    if (mode_ == 1.0):
+        ub2_ = -(1.0 if (xb2 >= 0.0) else (-1.0))
+    elif ((mode_ == 0.0) or (mode_ == 6.0)):
+        ub2_ = 0.0
+    else:
+        _c45 = mu2_*r_
+        _c46 = sin(phi_)
+        ub2_ = -2/3*alpha*(6.0*_c45*(_c46*_c46) - 3.0*_c45 + 4.0*(_c46*_c46*_c46)*mu1_ - 6.0*_c46*mu1_)
     _c47 = (mode_ == 6.0)
     _c48 = cos(theta)
     _c49 = sin(theta)
@@ -912,9 +934,12 @@ def crosschain_plan_cost_g0(x, alpha, theta, direction, d2_point):
     _c9 = (alpha*alpha)
     _c10 = -16/5*_c9
     costc_ = rc_ + (((3/16)*abs(_c10*((r_*r_*r_) - (rc_*rc_*rc_)) - z2_)/_t15 if (_t15 := (_c9*(rc_*rc_))) else _div((3/16)*abs(_c10*((r_*r_*r_) - (rc_*rc_*rc_)) - z2_), _t15)) if (rc_ > 0.0) else inf) + abs(psi_ - pi*scon_) + abs(r_ - rc_)
-    _c11 = (alpha*alpha)
-    _c12 = -16/5*_c11
-    costg_ = (-r_ + 2.0*rgc_ + (((3/16)*abs(_c12*((rg_*rg_*rg_) - (rgc_*rgc_*rgc_)) - z2_)/_t16 if (_t16 := (_c11*(rgc_*rgc_))) else _div((3/16)*abs(_c12*((rg_*rg_*rg_) - (rgc_*rgc_*rgc_)) - z2_), _t16)) if (rgc_ > 0.0) else inf) + abs(psi_) + pi if (rg_ > (1000000001/1000000000)*r_) else inf)
+    if (rg_ > (1000000001/1000000000)*r_):
+        _c11 = (alpha*alpha)
+        _c12 = -16/5*_c11
+        costg_ = -r_ + 2.0*rgc_ + (((3/16)*abs(_c12*((rg_*rg_*rg_) - (rgc_*rgc_*rgc_)) - z2_)/_t16 if (_t16 := (_c11*(rgc_*rgc_))) else _div((3/16)*abs(_c12*((rg_*rg_*rg_) - (rgc_*rgc_*rgc_)) - z2_), _t16)) if (rgc_ > 0.0) else inf) + abs(psi_) + pi
+    else:
+        costg_ = inf
     choice_ = (2.0 if (costg_ < (_t17 if ((_t17 := costc_) < (_t18 := costn_) or _t17 != _t17) else _t18)) else (0.0 if (costc_ >= costn_) else 1.0))
     _c13 = (1/2)*pi
     _c14 = abs(psi_)
@@ -1012,9 +1037,12 @@ def crosschain_plan_cost_gpi(x, alpha, theta, direction, d2_point):
     _c10 = (alpha*alpha)
     _c11 = (16/5)*_c10
     costc_ = rc_ + (((3/16)*abs(_c11*((r_*r_*r_) - (rc_*rc_*rc_)) - z2_)/_t15 if (_t15 := (_c10*(rc_*rc_))) else _div((3/16)*abs(_c11*((r_*r_*r_) - (rc_*rc_*rc_)) - z2_), _t15)) if (rc_ > 0.0) else inf) + abs(psi_ - pi*scon_) + abs(r_ - rc_)
-    _c12 = (alpha*alpha)
-    _c13 = (16/5)*_c12
-    costg_ = (-r_ + 2.0*rgc_ + (((3/16)*abs(_c13*((rg_*rg_*rg_) - (rgc_*rgc_*rgc_)) - z2_)/_t16 if (_t16 := (_c12*(rgc_*rgc_))) else _div((3/16)*abs(_c13*((rg_*rg_*rg_) - (rgc_*rgc_*rgc_)) - z2_), _t16)) if (rgc_ > 0.0) else inf) + abs(psi_) + pi if (rg_ > (1000000001/1000000000)*r_) else inf)
+    if (rg_ > (1000000001/1000000000)*r_):
+        _c12 = (alpha*alpha)
+        _c13 = (16/5)*_c12
+        costg_ = -r_ + 2.0*rgc_ + (((3/16)*abs(_c13*((rg_*rg_*rg_) - (rgc_*rgc_*rgc_)) - z2_)/_t16 if (_t16 := (_c12*(rgc_*rgc_))) else _div((3/16)*abs(_c13*((rg_*rg_*rg_) - (rgc_*rgc_*rgc_)) - z2_), _t16)) if (rgc_ > 0.0) else inf) + abs(psi_) + pi
+    else:
+        costg_ = inf
     choice_ = (2.0 if (costg_ < (_t17 if ((_t17 := costc_) < (_t18 := costn_) or _t17 != _t17) else _t18)) else (0.0 if (costc_ >= costn_) else 1.0))
     _c14 = (1/2)*pi
     _c15 = abs(psi_)
@@ -1096,9 +1124,12 @@ def crosschain_step_g0(x, alpha, theta, eps_phi, eps_r, eps_z, direction, d2_poi
     _c9 = (alpha*alpha)
     _c10 = -16/5*_c9
     costc_ = rc_ + (((3/16)*abs(_c10*((r_*r_*r_) - (rc_*rc_*rc_)) - z2_)/_t15 if (_t15 := (_c9*(rc_*rc_))) else _div((3/16)*abs(_c10*((r_*r_*r_) - (rc_*rc_*rc_)) - z2_), _t15)) if (rc_ > 0.0) else inf) + abs(psi_ - pi*scon_) + abs(r_ - rc_)
-    _c11 = (alpha*alpha)
-    _c12 = -16/5*_c11
-    costg_ = (-r_ + 2.0*rgc_ + (((3/16)*abs(_c12*((rg_*rg_*rg_) - (rgc_*rgc_*rgc_)) - z2_)/_t16 if (_t16 := (_c11*(rgc_*rgc_))) else _div((3/16)*abs(_c12*((rg_*rg_*rg_) - (rgc_*rgc_*rgc_)) - z2_), _t16)) if (rgc_ > 0.0) else inf) + abs(psi_) + pi if (rg_ > (1000000001/1000000000)*r_) else inf)
+    if (rg_ > (1000000001/1000000000)*r_):
+        _c11 = (alpha*alpha)
+        _c12 = -16/5*_c11
+        costg_ = -r_ + 2.0*rgc_ + (((3/16)*abs(_c12*((rg_*rg_*rg_) - (rgc_*rgc_*rgc_)) - z2_)/_t16 if (_t16 := (_c11*(rgc_*rgc_))) else _div((3/16)*abs(_c12*((rg_*rg_*rg_) - (rgc_*rgc_*rgc_)) - z2_), _t16)) if (rgc_ > 0.0) else inf) + abs(psi_) + pi
+    else:
+        costg_ = inf
     choice_ = (2.0 if (costg_ < (_t17 if ((_t17 := costc_) < (_t18 := costn_) or _t17 != _t17) else _t18)) else (0.0 if (costc_ >= costn_) else 1.0))
     _c13 = (1/2)*pi
     _c14 = abs(psi_)
@@ -1139,15 +1170,23 @@ def crosschain_step_g0(x, alpha, theta, eps_phi, eps_r, eps_z, direction, d2_poi
     mode_ = ((0.0 if (eps_r >= abs(xb2)) else 1.0) if (_c26 and _c28 and _c30 and _c31) else (6.0 if (_c26 and _c31) else (2.0 if (_c28 and _c30 and _c33) else (7.0 if (_c33 and ((_c34 and (choice_ == 2.0)) or (_c28 and _c35 and (grow2_ == 1.0)))) else (3.0 if (_c34 and (choice_ != 2.0) and (_c32 >= pi - epsphi_)) else (4.0 if (_c28 and _c35 and (((d2_point == 0.0) and (epsphi_ >= abs(_c32 - _c36))) or ((d2_point != 0.0) and (epsphi_ >= abs(_c36*d2_point - psi_))))) else 5.0))))))
     _c37 = (1.0 if (cos(phi_) >= 0.0) else (-1.0))
     mu1_ = (-_c37 if (mode_ == 2.0) else (-(1.0 if (g1far_*z1far_ >= 0.0) else (-1.0)) if (mode_ == 3.0) else (-(1.0 if (g2_*z2_ >= 0.0) else (-1.0)) if (mode_ == 4.0) else (_c37 if (mode_ == 7.0) else 0.0))))
-    _c38 = abs(psi_)
-    _c39 = (1.0 if (psi_ >= 0.0) else (-1.0))
-    _c40 = -_c39
-    _c41 = (1/2)*pi
-    mu2_ = ((-branch_ if (_c38 >= pi - epsphi_) else ((_c40 if (choice_ == 2.0) else (snear_ if (choice_ == 0.0) else scon_)) if (eps_z < abs(z1eff_)) else ((_c40 if (grow2_ == 1.0) else ((1.0 if (_c41*d2_point - psi_ >= 0.0) else (-1.0)) if (d2_point != 0.0) else (_c40 if (_c38 > _c41) else _c39))) if (eps_z < abs(z2_)) else _c40))) if (mode_ == 5.0) else 0.0)
+    if (mode_ == 5.0):
+        _c38 = abs(psi_)
+        _c39 = (1.0 if (psi_ >= 0.0) else (-1.0))
+        _c40 = -_c39
+        _c41 = (1/2)*pi
+        mu2_ = (-branch_ if (_c38 >= pi - epsphi_) else ((_c40 if (choice_ == 2.0) else (snear_ if (choice_ == 0.0) else scon_)) if (eps_z < abs(z1eff_)) else ((_c40 if (grow2_ == 1.0) else ((1.0 if (_c41*d2_point - psi_ >= 0.0) else (-1.0)) if (d2_point != 0.0) else (_c40 if (_c38 > _c41) else _c39))) if (eps_z < abs(z2_)) else _c40)))
+    else:
+        mu2_ = 0.0
     ub1_ = (0.0 if (mode_ == 1.0) else (1.0 if (mode_ == 6.0) else (0.0 if (mode_ == 0.0) else mu1_*((_t24 := cos(phi_))*_t24) - mu2_*r_*sin(phi_))))
-    _c42 = mu2_*r_
-    _c43 = sin(phi_)
-    ub2_ = (-(1.0 if (xb2 >= 0.0) else (-1.0)) if (mode_ == 1.0) else (0.0 if ((mode_ == 0.0) or (mode_ == 6.0)) else -2/3*alpha*(6.0*_c42*(_c43*_c43) - 3.0*_c42 + 4.0*(_c43*_c43*_c43)*mu1_ - 6.0*_c43*mu1_)))
+    if (mode_ == 1.0):
+        ub2_ = -(1.0 if (xb2 >= 0.0) else (-1.0))
+    elif ((mode_ == 0.0) or (mode_ == 6.0)):
+        ub2_ = 0.0
+    else:
+        _c42 = mu2_*r_
+        _c43 = sin(phi_)
+        ub2_ = -2/3*alpha*(6.0*_c42*(_c43*_c43) - 3.0*_c42 + 4.0*(_c43*_c43*_c43)*mu1_ - 6.0*_c43*mu1_)
     o_case_ = (0.0 if (mode_ == 0.0) else (1.0 if (mode_ == 1.0) else (2.0 if (mode_ == 2.0) else (3.0 if ((mode_ == 3.0) or (mode_ == 4.0) or (mode_ == 5.0)) else (4.0 if (mode_ == 6.0) else (3.0 if (mode_ == 7.0) else nan))))))
     o_mode_ = mode_
     o_mu1_ = mu1_
@@ -1326,9 +1365,12 @@ def crosschain_step_gpi(x, alpha, theta, eps_phi, eps_r, eps_z, direction, d2_po
     _c10 = (alpha*alpha)
     _c11 = (16/5)*_c10
     costc_ = rc_ + (((3/16)*abs(_c11*((r_*r_*r_) - (rc_*rc_*rc_)) - z2_)/_t15 if (_t15 := (_c10*(rc_*rc_))) else _div((3/16)*abs(_c11*((r_*r_*r_) - (rc_*rc_*rc_)) - z2_), _t15)) if (rc_ > 0.0) else inf) + abs(psi_ - pi*scon_) + abs(r_ - rc_)
-    _c12 = (alpha*alpha)
-    _c13 = (16/5)*_c12
-    costg_ = (-r_ + 2.0*rgc_ + (((3/16)*abs(_c13*((rg_*rg_*rg_) - (rgc_*rgc_*rgc_)) - z2_)/_t16 if (_t16 := (_c12*(rgc_*rgc_))) else _div((3/16)*abs(_c13*((rg_*rg_*rg_) - (rgc_*rgc_*rgc_)) - z2_), _t16)) if (rgc_ > 0.0) else inf) + abs(psi_) + pi if (rg_ > (1000000001/1000000000)*r_) else inf)
+    if (rg_ > (1000000001/1000000000)*r_):
+        _c12 = (alpha*alpha)
+        _c13 = (16/5)*_c12
+        costg_ = -r_ + 2.0*rgc_ + (((3/16)*abs(_c13*((rg_*rg_*rg_) - (rgc_*rgc_*rgc_)) - z2_)/_t16 if (_t16 := (_c12*(rgc_*rgc_))) else _div((3/16)*abs(_c13*((rg_*rg_*rg_) - (rgc_*rgc_*rgc_)) - z2_), _t16)) if (rgc_ > 0.0) else inf) + abs(psi_) + pi
+    else:
+        costg_ = inf
     choice_ = (2.0 if (costg_ < (_t17 if ((_t17 := costc_) < (_t18 := costn_) or _t17 != _t17) else _t18)) else (0.0 if (costc_ >= costn_) else 1.0))
     _c14 = (1/2)*pi
     _c15 = abs(psi_)
@@ -1371,15 +1413,23 @@ def crosschain_step_gpi(x, alpha, theta, eps_phi, eps_r, eps_z, direction, d2_po
     mode_ = ((0.0 if (eps_r >= abs(xb2)) else 1.0) if (_c29 and _c31 and _c33 and _c34) else (6.0 if (_c29 and _c34) else (2.0 if (_c31 and _c33 and _c36) else (7.0 if (_c36 and ((_c37 and (choice_ == 2.0)) or (_c31 and _c38 and (grow2_ == 1.0)))) else (3.0 if (_c37 and (choice_ != 2.0) and (_c35 >= pi - epsphi_)) else (4.0 if (_c31 and _c38 and (((d2_point == 0.0) and (epsphi_ >= abs(_c35 - _c39))) or ((d2_point != 0.0) and (epsphi_ >= abs(_c39*d2_point - psi_))))) else 5.0))))))
     _c40 = (1.0 if (cos(phi_) >= 0.0) else (-1.0))
     mu1_ = (-_c40 if (mode_ == 2.0) else (-(1.0 if (g1far_*z1far_ >= 0.0) else (-1.0)) if (mode_ == 3.0) else (-(1.0 if (g2_*z2_ >= 0.0) else (-1.0)) if (mode_ == 4.0) else (_c40 if (mode_ == 7.0) else 0.0))))
-    _c41 = abs(psi_)
-    _c42 = (1.0 if (psi_ >= 0.0) else (-1.0))
-    _c43 = -_c42
-    _c44 = (1/2)*pi
-    mu2_ = ((-branch_ if (_c41 >= pi - epsphi_) else ((_c43 if (choice_ == 2.0) else (snear_ if (choice_ == 0.0) else scon_)) if (eps_z < abs(z1eff_)) else ((_c43 if (grow2_ == 1.0) else ((1.0 if (_c44*d2_point - psi_ >= 0.0) else (-1.0)) if (d2_point != 0.0) else (_c43 if (_c41 > _c44) else _c42))) if (eps_z < abs(z2_)) else _c43))) if (mode_ == 5.0) else 0.0)
+    if (mode_ == 5.0):
+        _c41 = abs(psi_)
+        _c42 = (1.0 if (psi_ >= 0.0) else (-1.0))
+        _c43 = -_c42
+        _c44 = (1/2)*pi
+        mu2_ = (-branch_ if (_c41 >= pi - epsphi_) else ((_c43 if (choice_ == 2.0) else (snear_ if (choice_ == 0.0) else scon_)) if (eps_z < abs(z1eff_)) else ((_c43 if (grow2_ == 1.0) else ((1.0 if (_c44*d2_point - psi_ >= 0.0) else (-1.0)) if (d2_point != 0.0) else (_c43 if (_c41 > _c44) else _c42))) if (eps_z < abs(z2_)) else _c43)))
+    else:
+        mu2_ = 0.0
     ub1_ = (0.0 if (mode_ == 1.0) else ((-1.0) if (mode_ == 6.0) else (0.0 if (mode_ == 0.0) else mu1_*((_t24 := cos(phi_))*_t24) - mu2_*r_*sin(phi_))))
-    _c45 = mu2_*r_
-    _c46 = sin(phi_)
-    ub2_ = (-(1.0 if (xb2 >= 0.0) else (-1.0)) if (mode_ == 1.0) else (0.0 if ((mode_ == 0.0) or (mode_ == 6.0)) else -2/3*alpha*(6.0*_c45*(_c46*_c46) - 3.0*_c45 + 4.0*(_c46*_c46*_c46)*mu1_ - 6.0*_c46*mu1_)))
+    if (mode_ == 1.0):
+        ub2_ = -(1.0 if (xb2 >= 0.0) else (-1.0))
+    elif ((mode_ == 0.0) or (mode_ == 6.0)):
+        ub2_ = 0.0
+    else:
+        _c45 = mu2_*r_
+        _c46 = sin(phi_)
+        ub2_ = -2/3*alpha*(6.0*_c45*(_c46*_c46) - 3.0*_c45 + 4.0*(_c46*_c46*_c46)*mu1_ - 6.0*_c46*mu1_)
     o_case_ = (0.0 if (mode_ == 0.0) else (1.0 if (mode_ == 1.0) else (2.0 if (mode_ == 2.0) else (3.0 if ((mode_ == 3.0) or (mode_ == 4.0) or (mode_ == 5.0)) else (4.0 if (mode_ == 6.0) else (3.0 if (mode_ == 7.0) else nan))))))
     o_mode_ = mode_
     o_mu1_ = mu1_
@@ -1889,23 +1939,35 @@ def crosschain_digital_step_g0(x, m, t, alpha, dt, tol, u_max, u_min, theta, the
     _c2 = (alpha*alpha)*(r_*r_*r_)
     _c3 = alpha*d_*(r_*r_)
     z2_ = (4/15)*_c2*(cos_phi_*cos_phi_*cos_phi_*cos_phi_*cos_phi_) - 4/3*_c2*(cos_phi_*cos_phi_*cos_phi_) + (8/3)*_c2*cos_phi_ - 8/5*_c2 + (4/3)*_c3*(sin_phi_*sin_phi_*sin_phi_) - 4.0*_c3*sin_phi_ + cos_phi_*(d_*d_)*r_ + xb5
-    _c4 = pi*m5
-    _c5 = _c4 - phi_
-    phib_ = (_c4 + atan2(-sin(_c5), cos(_c5)) if (m2 == 3.0) else 0.0)
+    if (m2 == 3.0):
+        _c4 = pi*m5
+        _c5 = _c4 - phi_
+        phib_ = _c4 + atan2(-sin(_c5), cos(_c5))
+    else:
+        phib_ = 0.0
     cphib_ = (cos(phib_) if (m2 == 3.0) else 0.0)
     sphib_ = (sin(phib_) if (m2 == 3.0) else 0.0)
-    _c6 = (r_*r_*r_)
-    _c7 = _c6*alpha
-    _c8 = _c7*sphib_
-    rstar_ = ((_t18 if ((_t18 := 0.0) > (_t19 := _c6 + ((2/3)*(-3/2*_c7*phib_ - 1/3*_c8*(cphib_*cphib_*cphib_) - 1/6*_c8*cphib_ + xb4)/_t17 if (_t17 := (pi*alpha*m5)) else _div((2/3)*(-3/2*_c7*phib_ - 1/3*_c8*(cphib_*cphib_*cphib_) - 1/6*_c8*cphib_ + xb4), _t17))) or _t18 != _t18) else _t19)**(1/3) if (m2 == 3.0) else 0.0)
+    if (m2 == 3.0):
+        _c6 = (r_*r_*r_)
+        _c7 = _c6*alpha
+        _c8 = _c7*sphib_
+        rstar_ = (_t18 if ((_t18 := 0.0) > (_t19 := _c6 + ((2/3)*(-3/2*_c7*phib_ - 1/3*_c8*(cphib_*cphib_*cphib_) - 1/6*_c8*cphib_ + xb4)/_t17 if (_t17 := (pi*alpha*m5)) else _div((2/3)*(-3/2*_c7*phib_ - 1/3*_c8*(cphib_*cphib_*cphib_) - 1/6*_c8*cphib_ + xb4), _t17))) or _t18 != _t18) else _t19)**(1/3)
+    else:
+        rstar_ = 0.0
     xinf_ = (_t26 if ((_t26 := (_t24 if ((_t24 := (_t22 if ((_t22 := (_t20 if ((_t20 := abs(xp1)) > (_t21 := abs(xp2)) or _t20 != _t20) else _t21)) > (_t23 := abs(xp3)) or _t22 != _t22) else _t23)) > (_t25 := abs(xp4)) or _t24 != _t24) else _t25)) > (_t27 := abs(xp5)) or _t26 != _t26) else _t27)
     done_b_ = (1.0 if ((tol >= xinf_) or (m3 > 1/2)) else 0.0)
-    _c9 = m8 - phi_
-    psiu_ = (m8 + atan2(-sin(_c9), cos(_c9)) if (m2 == 5.0) else m8)
+    if (m2 == 5.0):
+        _c9 = m8 - phi_
+        psiu_ = m8 + atan2(-sin(_c9), cos(_c9))
+    else:
+        psiu_ = m8
     _c10 = (1.0/_t28 if (_t28 := m7) else _div(1.0, _t28))
     tauc_ = (m7*xb2 if (m2 == 1.0) else (m7*xb1 if (m2 == 2.0) else ((_c10*(-r_ + rstar_)/_t32 if (_t32 := cos_phi_) else _div(_c10*(-r_ + rstar_), _t32)) if (m2 == 3.0) else (((3/16)*_c10*z2_/_t31 if (_t31 := ((alpha*alpha)*(r_*r_))) else _div((3/16)*_c10*z2_, _t31)) if (m2 == 4.0) else ((m7*(m5 - psiu_)/_t30 if (_t30 := m11) else _div(m7*(m5 - psiu_), _t30)) if (m2 == 5.0) else (m5 - xb1 if (m2 == 6.0) else (((m5 - r_)/_t29 if (_t29 := abs(cos_phi_)) else _div((m5 - r_), _t29)) if (m2 == 7.0) else 0.0)))))))
-    _c11 = m20 - phi_
-    psierr_ = (atan2(-sin(_c11), cos(_c11)) if ((m2 == 3.0) or (m2 == 4.0) or (m2 == 7.0)) else 0.0)
+    if ((m2 == 3.0) or (m2 == 4.0) or (m2 == 7.0)):
+        _c11 = m20 - phi_
+        psierr_ = atan2(-sin(_c11), cos(_c11))
+    else:
+        psierr_ = 0.0
     _c12 = 16.0*m10
     _c13 = 4096.0*(m10*m10*m10)
     outc_ = (1.0 if ((started_b_ == 1.0) and ((_c12 < abs(xb1)) or (_c12 < abs(xb2)) or (_c13 < abs(xb4)) or (_c13 < abs(xb5)) or (abs(xb3) > 256.0*(m10*m10)))) else 0.0)
@@ -1943,8 +2005,11 @@ def crosschain_digital_step_g0(x, m, t, alpha, dt, tol, u_max, u_min, theta, the
         costn_ = rn_ + (((3/16)*abs(-16/5*_c20*(-(r_*r_*r_) + (rn_*rn_*rn_)) + z2_)/_t73 if (_t73 := (_c20*(rn_*rn_))) else _div((3/16)*abs(-16/5*_c20*(-(r_*r_*r_) + (rn_*rn_*rn_)) + z2_), _t73)) if (rn_ > 0.0) else inf) + abs(psi_ - pi*snear_) + abs(r_ - rn_)
         _c21 = (alpha*alpha)
         costc_ = rc_ + (((3/16)*abs(-16/5*_c21*(-(r_*r_*r_) + (rc_*rc_*rc_)) + z2_)/_t74 if (_t74 := (_c21*(rc_*rc_))) else _div((3/16)*abs(-16/5*_c21*(-(r_*r_*r_) + (rc_*rc_*rc_)) + z2_), _t74)) if (rc_ > 0.0) else inf) + abs(psi_ - pi*scon_) + abs(r_ - rc_)
-        _c22 = (alpha*alpha)
-        costg_ = (-r_ + 2.0*rgc_ + (((3/16)*abs(-16/5*_c22*(-(rg_*rg_*rg_) + (rgc_*rgc_*rgc_)) + z2_)/_t75 if (_t75 := (_c22*(rgc_*rgc_))) else _div((3/16)*abs(-16/5*_c22*(-(rg_*rg_*rg_) + (rgc_*rgc_*rgc_)) + z2_), _t75)) if (rgc_ > 0.0) else inf) + abs(psi_) + pi if (rg_ > (1000000001/1000000000)*r_) else inf)
+        if (rg_ > (1000000001/1000000000)*r_):
+            _c22 = (alpha*alpha)
+            costg_ = -r_ + 2.0*rgc_ + (((3/16)*abs(-16/5*_c22*(-(rg_*rg_*rg_) + (rgc_*rgc_*rgc_)) + z2_)/_t75 if (_t75 := (_c22*(rgc_*rgc_))) else _div((3/16)*abs(-16/5*_c22*(-(rg_*rg_*rg_) + (rgc_*rgc_*rgc_)) + z2_), _t75)) if (rgc_ > 0.0) else inf) + abs(psi_) + pi
+        else:
+            costg_ = inf
         choice_ = (m13 + (-1.0) if ((cyclen_ == m4) and (m13 > 1/2) and ((costg_ < 1.0e+300) or (m13 < 5/2))) else (2.0 if (costg_ < (_t76 if ((_t76 := costc_) < (_t77 := costn_) or _t76 != _t76) else _t77)) else (0.0 if (costc_ >= costn_) else 1.0)))
         _c23 = (1/2)*pi
         _c24 = abs(psi_)
@@ -1984,14 +2049,22 @@ def crosschain_digital_step_g0(x, m, t, alpha, dt, tol, u_max, u_min, theta, the
         mode_ = ((0.0 if (er_ >= abs(xb2)) else 1.0) if (_c33 and _c34 and _c35 and _c37 and _c39 and _c40) else (6.0 if (_c35 and _c40) else (2.0 if (_c33 and _c34 and _c37 and _c39 and _c42) else (7.0 if (_c42 and ((_c43 and (choice_ == 2.0)) or (_c33 and _c37 and _c44 and (grow2_ == 1.0)))) else (3.0 if (_c43 and (choice_ != 2.0) and (_c41 >= pi - epsphi_)) else (4.0 if (_c33 and _c37 and _c44 and (((d2_point == 0.0) and (epsphi_ >= abs(_c41 - _c45))) or ((d2_point != 0.0) and (epsphi_ >= abs(_c45*d2_point - psi_))))) else 5.0))))))
         _c46 = (1.0 if (cos_phi_ >= 0.0) else (-1.0))
         mu1_ = (-_c46 if (mode_ == 2.0) else (-(1.0 if (g1far_*z1far_ >= 0.0) else (-1.0)) if (mode_ == 3.0) else (-(1.0 if (g2_*z2_ >= 0.0) else (-1.0)) if (mode_ == 4.0) else (_c46 if (mode_ == 7.0) else 0.0))))
-        _c47 = abs(psi_)
-        _c48 = (1.0 if (psi_ >= 0.0) else (-1.0))
-        _c49 = -_c48
-        _c50 = (1/2)*pi
-        mu2_ = ((-branch_ if (_c47 >= pi - epsphi_) else ((_c49 if (choice_ == 2.0) else (snear_ if (choice_ == 0.0) else scon_)) if ((need1_ > 1/2) or ((steer1_ < 1/2) and (ez_ < abs(z1eff_)))) else ((_c49 if (grow2_ == 1.0) else ((1.0 if (_c50*d2_point - psi_ >= 0.0) else (-1.0)) if (d2_point != 0.0) else (_c49 if (_c47 > _c50) else _c48))) if ((need2_ > 1/2) or ((steer2_ < 1/2) and (ez_ < abs(z2_)))) else _c49))) if (mode_ == 5.0) else 0.0)
+        if (mode_ == 5.0):
+            _c47 = abs(psi_)
+            _c48 = (1.0 if (psi_ >= 0.0) else (-1.0))
+            _c49 = -_c48
+            _c50 = (1/2)*pi
+            mu2_ = (-branch_ if (_c47 >= pi - epsphi_) else ((_c49 if (choice_ == 2.0) else (snear_ if (choice_ == 0.0) else scon_)) if ((need1_ > 1/2) or ((steer1_ < 1/2) and (ez_ < abs(z1eff_)))) else ((_c49 if (grow2_ == 1.0) else ((1.0 if (_c50*d2_point - psi_ >= 0.0) else (-1.0)) if (d2_point != 0.0) else (_c49 if (_c47 > _c50) else _c48))) if ((need2_ > 1/2) or ((steer2_ < 1/2) and (ez_ < abs(z2_)))) else _c49)))
+        else:
+            mu2_ = 0.0
         ub1_ = (0.0 if (mode_ == 1.0) else (1.0 if (mode_ == 6.0) else (0.0 if (mode_ == 0.0) else (cos_phi_*cos_phi_)*mu1_ - mu2_*r_*sin_phi_)))
-        _c51 = mu2_*r_
-        ub2_ = (-(1.0 if (xb2 >= 0.0) else (-1.0)) if (mode_ == 1.0) else (0.0 if ((mode_ == 0.0) or (mode_ == 6.0)) else -2/3*alpha*(6.0*_c51*(sin_phi_*sin_phi_) - 3.0*_c51 + 4.0*mu1_*(sin_phi_*sin_phi_*sin_phi_) - 6.0*mu1_*sin_phi_)))
+        if (mode_ == 1.0):
+            ub2_ = -(1.0 if (xb2 >= 0.0) else (-1.0))
+        elif ((mode_ == 0.0) or (mode_ == 6.0)):
+            ub2_ = 0.0
+        else:
+            _c51 = mu2_*r_
+            ub2_ = -2/3*alpha*(6.0*_c51*(sin_phi_*sin_phi_) - 3.0*_c51 + 4.0*mu1_*(sin_phi_*sin_phi_*sin_phi_) - 6.0*mu1_*sin_phi_)
         _c52 = (started_b_ == 1.0)
         _c53 = (cycend_ > 1/2)
         _c54 = (m52 > 1/2)
@@ -2010,18 +2083,40 @@ def crosschain_digital_step_g0(x, m, t, alpha, dt, tol, u_max, u_min, theta, the
         psi0_ = (pi*branch_ if (abs(psi_) >= pi - epsphi_) else psi_)
         nsign_ = ((1.0 if (xb2 >= 0.0) else (-1.0)) if (nmode_ == 1.0) else ((1.0 if (xb1 >= 0.0) else (-1.0)) if (nmode_ == 2.0) else (mu1_ if ((nmode_ == 3.0) or (nmode_ == 4.0)) else (mu2_ if (nmode_ == 5.0) else (mu1_ if (nmode_ == 7.0) else 1.0)))))
         _c62 = 1.0/pi
-        _c63 = 2.0*_c62*(2.0*ephi_*nsign_ + psi0_)
-        _c64 = (1/2)*pi
-        ntarget_ = (branch_ if (nmode_ == 3.0) else ((_c64*(_floor(_c63) + 1.0) if (nsign_ > 0.0) else _c64*(_ceil(_c63) + (-1.0))) if (nmode_ == 5.0) else (((_t84**(1/3) if (_t84 := (2/3)*_c62*abs(xb4)/alpha + (3/16)*abs(xb5)/(alpha*alpha)) > 0 else _pow(_t84, (1/3))) if (mode_ == 6.0) else rg_) if ((nmode_ == 6.0) or (nmode_ == 7.0)) else 0.0)))
+        if (nmode_ == 3.0):
+            ntarget_ = branch_
+        elif (nmode_ == 5.0):
+            _c63 = 2.0*_c62*(2.0*ephi_*nsign_ + psi0_)
+            _c64 = (1/2)*pi
+            ntarget_ = (_c64*(_floor(_c63) + 1.0) if (nsign_ > 0.0) else _c64*(_ceil(_c63) + (-1.0)))
+        elif ((nmode_ == 6.0) or (nmode_ == 7.0)):
+            ntarget_ = ((_t84**(1/3) if (_t84 := (2/3)*_c62*abs(xb4)/alpha + (3/16)*abs(xb5)/(alpha*alpha)) > 0 else _pow(_t84, (1/3))) if (mode_ == 6.0) else rg_)
+        else:
+            ntarget_ = 0.0
         _c65 = (1.0/_t85 if (_t85 := nsign_) else _div(1.0, _t85))
-        _c66 = (r_*r_*r_)
-        _c67 = pi*ntarget_
-        _c68 = _c67 - phi_
-        _c69 = _c67 + atan2(-sin(_c68), cos(_c68))
-        _c70 = _c66*alpha
-        _c71 = cos(_c69)
-        _c72 = _c70*sin(_c69)
-        tau0_ = (abs(xb2) if (nmode_ == 1.0) else (abs(xb1) if (nmode_ == 2.0) else ((_c65*(-r_ + (_t90 if ((_t90 := 0.0) > (_t91 := _c66 + ((2/3)*(-3/2*_c69*_c70 - 1/3*(_c71*_c71*_c71)*_c72 - 1/6*_c71*_c72 + xb4)/_t89 if (_t89 := (pi*alpha*ntarget_)) else _div((2/3)*(-3/2*_c69*_c70 - 1/3*(_c71*_c71*_c71)*_c72 - 1/6*_c71*_c72 + xb4), _t89))) or _t90 != _t90) else _t91)**(1/3))/_t92 if (_t92 := cos_phi_) else _div(_c65*(-r_ + (_t90 if ((_t90 := 0.0) > (_t91 := _c66 + ((2/3)*(-3/2*_c69*_c70 - 1/3*(_c71*_c71*_c71)*_c72 - 1/6*_c71*_c72 + xb4)/_t89 if (_t89 := (pi*alpha*ntarget_)) else _div((2/3)*(-3/2*_c69*_c70 - 1/3*(_c71*_c71*_c71)*_c72 - 1/6*_c71*_c72 + xb4), _t89))) or _t90 != _t90) else _t91)**(1/3)), _t92)) if (nmode_ == 3.0) else (((3/16)*_c65*z2_/_t88 if (_t88 := ((alpha*alpha)*(r_*r_))) else _div((3/16)*_c65*z2_, _t88)) if (nmode_ == 4.0) else ((nsign_*(ntarget_ - psi0_)/_t87 if (_t87 := kk_) else _div(nsign_*(ntarget_ - psi0_), _t87)) if (nmode_ == 5.0) else (ntarget_ - xb1 if (nmode_ == 6.0) else (((ntarget_ - r_)/_t86 if (_t86 := abs(cos_phi_)) else _div((ntarget_ - r_), _t86)) if (nmode_ == 7.0) else 0.0)))))))
+        if (nmode_ == 1.0):
+            tau0_ = abs(xb2)
+        elif (nmode_ == 2.0):
+            tau0_ = abs(xb1)
+        elif (nmode_ == 3.0):
+            _c66 = (r_*r_*r_)
+            _c67 = pi*ntarget_
+            _c68 = _c67 - phi_
+            _c69 = _c67 + atan2(-sin(_c68), cos(_c68))
+            _c70 = _c66*alpha
+            _c71 = cos(_c69)
+            _c72 = _c70*sin(_c69)
+            tau0_ = (_c65*(-r_ + (_t87 if ((_t87 := 0.0) > (_t88 := _c66 + ((2/3)*(-3/2*_c69*_c70 - 1/3*(_c71*_c71*_c71)*_c72 - 1/6*_c71*_c72 + xb4)/_t86 if (_t86 := (pi*alpha*ntarget_)) else _div((2/3)*(-3/2*_c69*_c70 - 1/3*(_c71*_c71*_c71)*_c72 - 1/6*_c71*_c72 + xb4), _t86))) or _t87 != _t87) else _t88)**(1/3))/_t89 if (_t89 := cos_phi_) else _div(_c65*(-r_ + (_t87 if ((_t87 := 0.0) > (_t88 := _c66 + ((2/3)*(-3/2*_c69*_c70 - 1/3*(_c71*_c71*_c71)*_c72 - 1/6*_c71*_c72 + xb4)/_t86 if (_t86 := (pi*alpha*ntarget_)) else _div((2/3)*(-3/2*_c69*_c70 - 1/3*(_c71*_c71*_c71)*_c72 - 1/6*_c71*_c72 + xb4), _t86))) or _t87 != _t87) else _t88)**(1/3)), _t89))
+        elif (nmode_ == 4.0):
+            tau0_ = ((3/16)*_c65*z2_/_t90 if (_t90 := ((alpha*alpha)*(r_*r_))) else _div((3/16)*_c65*z2_, _t90))
+        elif (nmode_ == 5.0):
+            tau0_ = (nsign_*(ntarget_ - psi0_)/_t91 if (_t91 := kk_) else _div(nsign_*(ntarget_ - psi0_), _t91))
+        elif (nmode_ == 6.0):
+            tau0_ = ntarget_ - xb1
+        elif (nmode_ == 7.0):
+            tau0_ = ((ntarget_ - r_)/_t92 if (_t92 := abs(cos_phi_)) else _div((ntarget_ - r_), _t92))
+        else:
+            tau0_ = 0.0
         _c73 = (r_*r_)
         nnoise_ = sighat_*(2.0 if (nmode_ == 3.0) else (((3.0*_c73 + 1.0)/_t98 if (_t98 := (_t96 if ((_t96 := floor_) > (_t97 := (16/3)*_c73*(alpha*alpha)) or _t96 != _t96) else _t97)) else _div((3.0*_c73 + 1.0), _t98)) if (nmode_ == 4.0) else ((1.0/_t95 if (_t95 := (kk_*(_t93 if ((_t93 := floor_) > (_t94 := r_) or _t93 != _t93) else _t94))) else _div(1.0, _t95)) if (nmode_ == 5.0) else 1.0)))
         _c74 = abs(tau0_)
@@ -2073,10 +2168,19 @@ def crosschain_digital_step_g0(x, m, t, alpha, dt, tol, u_max, u_min, theta, the
     statuso_ = (m3 if (m3 > 1/2) else (1.0 if (done_b_ > 1/2) else (nstatus_ if (over_ > 1/2) else 0.0)))
     term_ = (1.0 if (statuso_ > 1/2) else 0.0)
     ub1u_ = (0.0 if (modea_ == 1.0) else (-signa_ if (modea_ == 2.0) else (-ka_*r_*signa_*sin_phi_ if (modea_ == 5.0) else (1.0 if (modea_ == 6.0) else (cos_phi_*cos_phi_)*signa_))))
-    _c89 = ka_*r_
     _c90 = 6.0*signa_
     _c91 = (2/3)*alpha
-    ub2u_ = (-signa_ if (modea_ == 1.0) else (0.0 if (modea_ == 2.0) else (-_c91*(_c89*_c90*(sin_phi_*sin_phi_) - 3.0*_c89*signa_) if (modea_ == 5.0) else (0.0 if (modea_ == 6.0) else -_c91*(-_c90*sin_phi_ + 4.0*signa_*(sin_phi_*sin_phi_*sin_phi_))))))
+    if (modea_ == 1.0):
+        ub2u_ = -signa_
+    elif (modea_ == 2.0):
+        ub2u_ = 0.0
+    elif (modea_ == 5.0):
+        _c89 = ka_*r_
+        ub2u_ = -_c91*(_c89*_c90*(sin_phi_*sin_phi_) - 3.0*_c89*signa_)
+    elif (modea_ == 6.0):
+        ub2u_ = 0.0
+    else:
+        ub2u_ = -_c91*(-_c90*sin_phi_ + 4.0*signa_*(sin_phi_*sin_phi_*sin_phi_))
     umag_ = (_t165 if ((_t165 := (abs(cos_th_*ub2u_ + sin_th_*ub1u_)/_t163 if (_t163 := ga2_) else _div(abs(cos_th_*ub2u_ + sin_th_*ub1u_), _t163))) > (_t166 := (abs(cos_th_*ub1u_ - sin_th_*ub2u_)/_t164 if (_t164 := ga1_) else _div(abs(cos_th_*ub1u_ - sin_th_*ub2u_), _t164))) or _t165 != _t165) else _t166)
     sig0_ = ((_t168 if ((_t168 := speeda_) < (_t169 := (u_max/_t167 if (_t167 := umag_) else _div(u_max, _t167))) or _t168 != _t168) else _t169) if ((u_max > 0.0) and (umag_ > 0.0)) else speeda_)
     sraw_ = (taua_/_t170 if (_t170 := dt) else _div(taua_, _t170))
@@ -2085,21 +2189,29 @@ def crosschain_digital_step_g0(x, m, t, alpha, dt, tol, u_max, u_min, theta, the
     smin_ = ((_t176 if ((_t176 := sig0_) < (_t177 := (u_min/_t175 if (_t175 := umag_) else _div(u_min, _t175))) or _t176 != _t176) else _t177) if ((u_min > 0.0) and (umag_ > 0.0)) else 0.0)
     sig_ = (smin_*(1.0 if (sig1_ >= 0.0) else (-1.0)) if (smin_ > abs(sig1_)) else sig1_)
     dpsi_ = (dt*ka_*sig_*signa_ if (modea_ == 5.0) else 0.0)
-    _c92 = phi_ - pseta_
-    perr_ = (atan2(sin(_c92), cos(_c92)) if ((modea_ == 3.0) or (modea_ == 4.0) or (modea_ == 7.0)) else 0.0)
+    if ((modea_ == 3.0) or (modea_ == 4.0) or (modea_ == 7.0)):
+        _c92 = phi_ - pseta_
+        perr_ = atan2(sin(_c92), cos(_c92))
+    else:
+        perr_ = 0.0
     dband_ = (_t181 if ((_t181 := 1/2000) > (_t182 := (6.0*sighat_/_t180 if (_t180 := (_t178 if ((_t178 := r_) > (_t179 := tol) or _t178 != _t178) else _t179)) else _div(6.0*sighat_, _t180))) or _t181 != _t181) else _t182)
     mu2h_ = -(_t190 if ((_t190 := (-1.0)) > (_t191 := (_t188 if ((_t188 := 1.0) < (_t189 := ((1/4000)*(perr_ - (_t185 if ((_t185 := -1/2000) > (_t186 := (_t183 if ((_t183 := 1/2000) < (_t184 := perr_) or _t183 != _t183) else _t184)) or _t185 != _t185) else _t186))/_t187 if (_t187 := (dband_*dt)) else _div((1/4000)*(perr_ - (_t185 if ((_t185 := -1/2000) > (_t186 := (_t183 if ((_t183 := 1/2000) < (_t184 := perr_) or _t183 != _t183) else _t184)) or _t185 != _t185) else _t186)), _t187))) or _t188 != _t188) else _t189)) or _t190 != _t190) else _t191)
     phim_ = phi_ + (1/2)*(dpsi_ if (modea_ == 5.0) else dt*mu2h_)
     _c93 = r_*sin(phim_)
     ubf1_ = (-_c93*ka_*sig_*signa_ if (modea_ == 5.0) else (-_c93*mu2h_ + sig_*signa_*((_t192 := cos(phim_))*_t192) if ((modea_ == 3.0) or (modea_ == 4.0) or (modea_ == 7.0)) else sig_*ub1u_))
     _c94 = sig_*signa_
-    _c95 = ka_*r_
     _c96 = sin(phim_)
     _c97 = (_c96*_c96)
     _c98 = 6.0*_c94
     _c99 = (2/3)*alpha
-    _c100 = mu2h_*r_
-    ubf2_ = (-_c99*(-3.0*_c94*_c95 + _c95*_c97*_c98) if (modea_ == 5.0) else (-_c99*(6.0*_c100*_c97 - 3.0*_c100 + 4.0*_c94*(_c96*_c96*_c96) - _c96*_c98) if ((modea_ == 3.0) or (modea_ == 4.0) or (modea_ == 7.0)) else sig_*ub2u_))
+    if (modea_ == 5.0):
+        _c95 = ka_*r_
+        ubf2_ = -_c99*(-3.0*_c94*_c95 + _c95*_c97*_c98)
+    elif ((modea_ == 3.0) or (modea_ == 4.0) or (modea_ == 7.0)):
+        _c100 = mu2h_*r_
+        ubf2_ = -_c99*(6.0*_c100*_c97 - 3.0*_c100 + 4.0*_c94*(_c96*_c96*_c96) - _c96*_c98)
+    else:
+        ubf2_ = sig_*ub2u_
     u1r_ = cos_th_*ubf1_ - sin_th_*ubf2_
     u2r_ = cos_th_*ubf2_ + sin_th_*ubf1_
     lagr_ = ((lag*(1.0 - (exp(_t193) if (_t193 := (-dt/_t194 if (_t194 := lag) else _div(-dt, _t194))) <= 709.0 else inf))/_t195 if (_t195 := dt) else _div(lag*(1.0 - (exp(_t193) if (_t193 := (-dt/_t194 if (_t194 := lag) else _div(-dt, _t194))) <= 709.0 else inf)), _t195)) if (lag > 0.0) else 0.0)
@@ -2259,28 +2371,40 @@ def crosschain_digital_step_gpi(x, m, t, alpha, dt, tol, u_max, u_min, theta, th
     _c3 = (alpha*alpha)*(r_*r_*r_)
     _c4 = alpha*d_*(r_*r_)
     z2_ = (4/15)*_c3*(cos_phi_*cos_phi_*cos_phi_*cos_phi_*cos_phi_) - 4/3*_c3*(cos_phi_*cos_phi_*cos_phi_) + (8/3)*_c3*cos_phi_ + (8/5)*_c3 + (4/3)*_c4*(sin_phi_*sin_phi_*sin_phi_) - 4.0*_c4*sin_phi_ + cos_phi_*(d_*d_)*r_ + xb5
-    _c5 = pi*m5
-    _c6 = _c5 - phi_
-    phib_ = (_c5 + atan2(sin(_c6), -cos(_c6)) - pi if (m2 == 3.0) else 0.0)
+    if (m2 == 3.0):
+        _c5 = pi*m5
+        _c6 = _c5 - phi_
+        phib_ = _c5 + atan2(sin(_c6), -cos(_c6)) - pi
+    else:
+        phib_ = 0.0
     cphib_ = (cos(phib_) if (m2 == 3.0) else 0.0)
     sphib_ = (sin(phib_) if (m2 == 3.0) else 0.0)
-    _c7 = (r_*r_*r_)
-    _c8 = _c7*alpha
-    _c9 = (3/2)*_c8
-    _c10 = pi*m5
-    _c11 = _c10 - phi_
-    _c12 = _c10 + atan2(sin(_c11), -cos(_c11))
-    _c13 = cos(_c12)
-    _c14 = _c8*sin(_c12)
-    rstar_ = ((_t18 if ((_t18 := 0.0) > (_t19 := _c7 + ((2/3)*(-1/3*(_c13*_c13*_c13)*_c14 - 1/6*_c13*_c14 - _c9*phib_ - pi*_c9 + xb4)/_t17 if (_t17 := (pi*alpha*m5)) else _div((2/3)*(-1/3*(_c13*_c13*_c13)*_c14 - 1/6*_c13*_c14 - _c9*phib_ - pi*_c9 + xb4), _t17))) or _t18 != _t18) else _t19)**(1/3) if (m2 == 3.0) else 0.0)
+    if (m2 == 3.0):
+        _c7 = (r_*r_*r_)
+        _c8 = _c7*alpha
+        _c9 = (3/2)*_c8
+        _c10 = pi*m5
+        _c11 = _c10 - phi_
+        _c12 = _c10 + atan2(sin(_c11), -cos(_c11))
+        _c13 = cos(_c12)
+        _c14 = _c8*sin(_c12)
+        rstar_ = (_t18 if ((_t18 := 0.0) > (_t19 := _c7 + ((2/3)*(-1/3*(_c13*_c13*_c13)*_c14 - 1/6*_c13*_c14 - _c9*phib_ - pi*_c9 + xb4)/_t17 if (_t17 := (pi*alpha*m5)) else _div((2/3)*(-1/3*(_c13*_c13*_c13)*_c14 - 1/6*_c13*_c14 - _c9*phib_ - pi*_c9 + xb4), _t17))) or _t18 != _t18) else _t19)**(1/3)
+    else:
+        rstar_ = 0.0
     xinf_ = (_t26 if ((_t26 := (_t24 if ((_t24 := (_t22 if ((_t22 := (_t20 if ((_t20 := abs(xp1)) > (_t21 := abs(xp2)) or _t20 != _t20) else _t21)) > (_t23 := abs(xp3)) or _t22 != _t22) else _t23)) > (_t25 := abs(xp4)) or _t24 != _t24) else _t25)) > (_t27 := abs(xp5)) or _t26 != _t26) else _t27)
     done_b_ = (1.0 if ((tol >= xinf_) or (m3 > 1/2)) else 0.0)
-    _c15 = m8 - phi_
-    psiu_ = (m8 + atan2(sin(_c15), -cos(_c15)) if (m2 == 5.0) else m8)
+    if (m2 == 5.0):
+        _c15 = m8 - phi_
+        psiu_ = m8 + atan2(sin(_c15), -cos(_c15))
+    else:
+        psiu_ = m8
     _c16 = (1.0/_t28 if (_t28 := m7) else _div(1.0, _t28))
     tauc_ = (m7*xb2 if (m2 == 1.0) else (m7*xb1 if (m2 == 2.0) else ((_c16*(-r_ + rstar_)/_t32 if (_t32 := cos_phi_) else _div(_c16*(-r_ + rstar_), _t32)) if (m2 == 3.0) else (((3/16)*_c16*z2_/_t31 if (_t31 := ((alpha*alpha)*(r_*r_))) else _div((3/16)*_c16*z2_, _t31)) if (m2 == 4.0) else ((m7*(m5 - psiu_)/_t30 if (_t30 := m11) else _div(m7*(m5 - psiu_), _t30)) if (m2 == 5.0) else (m5 + xb1 if (m2 == 6.0) else (((m5 - r_)/_t29 if (_t29 := abs(cos_phi_)) else _div((m5 - r_), _t29)) if (m2 == 7.0) else 0.0)))))))
-    _c17 = m20 - phi_
-    psierr_ = (atan2(sin(_c17), -cos(_c17)) if ((m2 == 3.0) or (m2 == 4.0) or (m2 == 7.0)) else 0.0)
+    if ((m2 == 3.0) or (m2 == 4.0) or (m2 == 7.0)):
+        _c17 = m20 - phi_
+        psierr_ = atan2(sin(_c17), -cos(_c17))
+    else:
+        psierr_ = 0.0
     _c18 = 16.0*m10
     _c19 = 4096.0*(m10*m10*m10)
     outc_ = (1.0 if ((started_b_ == 1.0) and ((_c18 < abs(xb1)) or (_c18 < abs(xb2)) or (_c19 < abs(xb4)) or (_c19 < abs(xb5)) or (abs(xb3) > 256.0*(m10*m10)))) else 0.0)
@@ -2318,8 +2442,11 @@ def crosschain_digital_step_gpi(x, m, t, alpha, dt, tol, u_max, u_min, theta, th
         costn_ = rn_ + (((3/16)*abs((16/5)*_c26*((r_*r_*r_) - (rn_*rn_*rn_)) - z2_)/_t73 if (_t73 := (_c26*(rn_*rn_))) else _div((3/16)*abs((16/5)*_c26*((r_*r_*r_) - (rn_*rn_*rn_)) - z2_), _t73)) if (rn_ > 0.0) else inf) + abs(psi_ - pi*snear_) + abs(r_ - rn_)
         _c27 = (alpha*alpha)
         costc_ = rc_ + (((3/16)*abs((16/5)*_c27*((r_*r_*r_) - (rc_*rc_*rc_)) - z2_)/_t74 if (_t74 := (_c27*(rc_*rc_))) else _div((3/16)*abs((16/5)*_c27*((r_*r_*r_) - (rc_*rc_*rc_)) - z2_), _t74)) if (rc_ > 0.0) else inf) + abs(psi_ - pi*scon_) + abs(r_ - rc_)
-        _c28 = (alpha*alpha)
-        costg_ = (-r_ + 2.0*rgc_ + (((3/16)*abs((16/5)*_c28*((rg_*rg_*rg_) - (rgc_*rgc_*rgc_)) - z2_)/_t75 if (_t75 := (_c28*(rgc_*rgc_))) else _div((3/16)*abs((16/5)*_c28*((rg_*rg_*rg_) - (rgc_*rgc_*rgc_)) - z2_), _t75)) if (rgc_ > 0.0) else inf) + abs(psi_) + pi if (rg_ > (1000000001/1000000000)*r_) else inf)
+        if (rg_ > (1000000001/1000000000)*r_):
+            _c28 = (alpha*alpha)
+            costg_ = -r_ + 2.0*rgc_ + (((3/16)*abs((16/5)*_c28*((rg_*rg_*rg_) - (rgc_*rgc_*rgc_)) - z2_)/_t75 if (_t75 := (_c28*(rgc_*rgc_))) else _div((3/16)*abs((16/5)*_c28*((rg_*rg_*rg_) - (rgc_*rgc_*rgc_)) - z2_), _t75)) if (rgc_ > 0.0) else inf) + abs(psi_) + pi
+        else:
+            costg_ = inf
         choice_ = (m13 + (-1.0) if ((cyclen_ == m4) and (m13 > 1/2) and ((costg_ < 1.0e+300) or (m13 < 5/2))) else (2.0 if (costg_ < (_t76 if ((_t76 := costc_) < (_t77 := costn_) or _t76 != _t76) else _t77)) else (0.0 if (costc_ >= costn_) else 1.0)))
         _c29 = (1/2)*pi
         _c30 = abs(psi_)
@@ -2361,14 +2488,22 @@ def crosschain_digital_step_gpi(x, m, t, alpha, dt, tol, u_max, u_min, theta, th
         mode_ = ((0.0 if (er_ >= abs(xb2)) else 1.0) if (_c41 and _c42 and _c43 and _c45 and _c47 and _c48) else (6.0 if (_c43 and _c48) else (2.0 if (_c41 and _c42 and _c45 and _c47 and _c50) else (7.0 if (_c50 and ((_c51 and (choice_ == 2.0)) or (_c41 and _c45 and _c52 and (grow2_ == 1.0)))) else (3.0 if (_c51 and (choice_ != 2.0) and (_c49 >= pi - epsphi_)) else (4.0 if (_c41 and _c45 and _c52 and (((d2_point == 0.0) and (epsphi_ >= abs(_c49 - _c53))) or ((d2_point != 0.0) and (epsphi_ >= abs(_c53*d2_point - psi_))))) else 5.0))))))
         _c54 = (1.0 if (cos_phi_ >= 0.0) else (-1.0))
         mu1_ = (-_c54 if (mode_ == 2.0) else (-(1.0 if (g1far_*z1far_ >= 0.0) else (-1.0)) if (mode_ == 3.0) else (-(1.0 if (g2_*z2_ >= 0.0) else (-1.0)) if (mode_ == 4.0) else (_c54 if (mode_ == 7.0) else 0.0))))
-        _c55 = abs(psi_)
-        _c56 = (1.0 if (psi_ >= 0.0) else (-1.0))
-        _c57 = -_c56
-        _c58 = (1/2)*pi
-        mu2_ = ((-branch_ if (_c55 >= pi - epsphi_) else ((_c57 if (choice_ == 2.0) else (snear_ if (choice_ == 0.0) else scon_)) if ((need1_ > 1/2) or ((steer1_ < 1/2) and (ez_ < abs(z1eff_)))) else ((_c57 if (grow2_ == 1.0) else ((1.0 if (_c58*d2_point - psi_ >= 0.0) else (-1.0)) if (d2_point != 0.0) else (_c57 if (_c55 > _c58) else _c56))) if ((need2_ > 1/2) or ((steer2_ < 1/2) and (ez_ < abs(z2_)))) else _c57))) if (mode_ == 5.0) else 0.0)
+        if (mode_ == 5.0):
+            _c55 = abs(psi_)
+            _c56 = (1.0 if (psi_ >= 0.0) else (-1.0))
+            _c57 = -_c56
+            _c58 = (1/2)*pi
+            mu2_ = (-branch_ if (_c55 >= pi - epsphi_) else ((_c57 if (choice_ == 2.0) else (snear_ if (choice_ == 0.0) else scon_)) if ((need1_ > 1/2) or ((steer1_ < 1/2) and (ez_ < abs(z1eff_)))) else ((_c57 if (grow2_ == 1.0) else ((1.0 if (_c58*d2_point - psi_ >= 0.0) else (-1.0)) if (d2_point != 0.0) else (_c57 if (_c55 > _c58) else _c56))) if ((need2_ > 1/2) or ((steer2_ < 1/2) and (ez_ < abs(z2_)))) else _c57)))
+        else:
+            mu2_ = 0.0
         ub1_ = (0.0 if (mode_ == 1.0) else ((-1.0) if (mode_ == 6.0) else (0.0 if (mode_ == 0.0) else (cos_phi_*cos_phi_)*mu1_ - mu2_*r_*sin_phi_)))
-        _c59 = mu2_*r_
-        ub2_ = (-(1.0 if (xb2 >= 0.0) else (-1.0)) if (mode_ == 1.0) else (0.0 if ((mode_ == 0.0) or (mode_ == 6.0)) else -2/3*alpha*(6.0*_c59*(sin_phi_*sin_phi_) - 3.0*_c59 + 4.0*mu1_*(sin_phi_*sin_phi_*sin_phi_) - 6.0*mu1_*sin_phi_)))
+        if (mode_ == 1.0):
+            ub2_ = -(1.0 if (xb2 >= 0.0) else (-1.0))
+        elif ((mode_ == 0.0) or (mode_ == 6.0)):
+            ub2_ = 0.0
+        else:
+            _c59 = mu2_*r_
+            ub2_ = -2/3*alpha*(6.0*_c59*(sin_phi_*sin_phi_) - 3.0*_c59 + 4.0*mu1_*(sin_phi_*sin_phi_*sin_phi_) - 6.0*mu1_*sin_phi_)
         _c60 = (started_b_ == 1.0)
         _c61 = (cycend_ > 1/2)
         _c62 = (m52 > 1/2)
@@ -2387,19 +2522,41 @@ def crosschain_digital_step_gpi(x, m, t, alpha, dt, tol, u_max, u_min, theta, th
         psi0_ = (pi*branch_ if (abs(psi_) >= pi - epsphi_) else psi_)
         nsign_ = ((1.0 if (xb2 >= 0.0) else (-1.0)) if (nmode_ == 1.0) else ((1.0 if (xb1 >= 0.0) else (-1.0)) if (nmode_ == 2.0) else (mu1_ if ((nmode_ == 3.0) or (nmode_ == 4.0)) else (mu2_ if (nmode_ == 5.0) else (mu1_ if (nmode_ == 7.0) else 1.0)))))
         _c70 = 1.0/pi
-        _c71 = 2.0*_c70*(2.0*ephi_*nsign_ + psi0_)
-        _c72 = (1/2)*pi
-        ntarget_ = (branch_ if (nmode_ == 3.0) else ((_c72*(_floor(_c71) + 1.0) if (nsign_ > 0.0) else _c72*(_ceil(_c71) + (-1.0))) if (nmode_ == 5.0) else (((_t84**(1/3) if (_t84 := (2/3)*_c70*abs(xb4)/alpha + (3/16)*abs(xb5)/(alpha*alpha)) > 0 else _pow(_t84, (1/3))) if (mode_ == 6.0) else rg_) if ((nmode_ == 6.0) or (nmode_ == 7.0)) else 0.0)))
+        if (nmode_ == 3.0):
+            ntarget_ = branch_
+        elif (nmode_ == 5.0):
+            _c71 = 2.0*_c70*(2.0*ephi_*nsign_ + psi0_)
+            _c72 = (1/2)*pi
+            ntarget_ = (_c72*(_floor(_c71) + 1.0) if (nsign_ > 0.0) else _c72*(_ceil(_c71) + (-1.0)))
+        elif ((nmode_ == 6.0) or (nmode_ == 7.0)):
+            ntarget_ = ((_t84**(1/3) if (_t84 := (2/3)*_c70*abs(xb4)/alpha + (3/16)*abs(xb5)/(alpha*alpha)) > 0 else _pow(_t84, (1/3))) if (mode_ == 6.0) else rg_)
+        else:
+            ntarget_ = 0.0
         _c73 = (1.0/_t85 if (_t85 := nsign_) else _div(1.0, _t85))
-        _c74 = (r_*r_*r_)
-        _c75 = _c74*alpha
-        _c76 = (3/2)*_c75
-        _c77 = pi*ntarget_
-        _c78 = _c77 - phi_
-        _c79 = _c77 + atan2(sin(_c78), -cos(_c78))
-        _c80 = cos(_c79)
-        _c81 = _c75*sin(_c79)
-        tau0_ = (abs(xb2) if (nmode_ == 1.0) else (abs(xb1) if (nmode_ == 2.0) else ((_c73*(-r_ + (_t90 if ((_t90 := 0.0) > (_t91 := _c74 + ((2/3)*(-_c76*(_c79 - pi) - pi*_c76 - 1/3*(_c80*_c80*_c80)*_c81 - 1/6*_c80*_c81 + xb4)/_t89 if (_t89 := (pi*alpha*ntarget_)) else _div((2/3)*(-_c76*(_c79 - pi) - pi*_c76 - 1/3*(_c80*_c80*_c80)*_c81 - 1/6*_c80*_c81 + xb4), _t89))) or _t90 != _t90) else _t91)**(1/3))/_t92 if (_t92 := cos_phi_) else _div(_c73*(-r_ + (_t90 if ((_t90 := 0.0) > (_t91 := _c74 + ((2/3)*(-_c76*(_c79 - pi) - pi*_c76 - 1/3*(_c80*_c80*_c80)*_c81 - 1/6*_c80*_c81 + xb4)/_t89 if (_t89 := (pi*alpha*ntarget_)) else _div((2/3)*(-_c76*(_c79 - pi) - pi*_c76 - 1/3*(_c80*_c80*_c80)*_c81 - 1/6*_c80*_c81 + xb4), _t89))) or _t90 != _t90) else _t91)**(1/3)), _t92)) if (nmode_ == 3.0) else (((3/16)*_c73*z2_/_t88 if (_t88 := ((alpha*alpha)*(r_*r_))) else _div((3/16)*_c73*z2_, _t88)) if (nmode_ == 4.0) else ((nsign_*(ntarget_ - psi0_)/_t87 if (_t87 := kk_) else _div(nsign_*(ntarget_ - psi0_), _t87)) if (nmode_ == 5.0) else (ntarget_ + xb1 if (nmode_ == 6.0) else (((ntarget_ - r_)/_t86 if (_t86 := abs(cos_phi_)) else _div((ntarget_ - r_), _t86)) if (nmode_ == 7.0) else 0.0)))))))
+        if (nmode_ == 1.0):
+            tau0_ = abs(xb2)
+        elif (nmode_ == 2.0):
+            tau0_ = abs(xb1)
+        elif (nmode_ == 3.0):
+            _c74 = (r_*r_*r_)
+            _c75 = _c74*alpha
+            _c76 = (3/2)*_c75
+            _c77 = pi*ntarget_
+            _c78 = _c77 - phi_
+            _c79 = _c77 + atan2(sin(_c78), -cos(_c78))
+            _c80 = cos(_c79)
+            _c81 = _c75*sin(_c79)
+            tau0_ = (_c73*(-r_ + (_t87 if ((_t87 := 0.0) > (_t88 := _c74 + ((2/3)*(-_c76*(_c79 - pi) - pi*_c76 - 1/3*(_c80*_c80*_c80)*_c81 - 1/6*_c80*_c81 + xb4)/_t86 if (_t86 := (pi*alpha*ntarget_)) else _div((2/3)*(-_c76*(_c79 - pi) - pi*_c76 - 1/3*(_c80*_c80*_c80)*_c81 - 1/6*_c80*_c81 + xb4), _t86))) or _t87 != _t87) else _t88)**(1/3))/_t89 if (_t89 := cos_phi_) else _div(_c73*(-r_ + (_t87 if ((_t87 := 0.0) > (_t88 := _c74 + ((2/3)*(-_c76*(_c79 - pi) - pi*_c76 - 1/3*(_c80*_c80*_c80)*_c81 - 1/6*_c80*_c81 + xb4)/_t86 if (_t86 := (pi*alpha*ntarget_)) else _div((2/3)*(-_c76*(_c79 - pi) - pi*_c76 - 1/3*(_c80*_c80*_c80)*_c81 - 1/6*_c80*_c81 + xb4), _t86))) or _t87 != _t87) else _t88)**(1/3)), _t89))
+        elif (nmode_ == 4.0):
+            tau0_ = ((3/16)*_c73*z2_/_t90 if (_t90 := ((alpha*alpha)*(r_*r_))) else _div((3/16)*_c73*z2_, _t90))
+        elif (nmode_ == 5.0):
+            tau0_ = (nsign_*(ntarget_ - psi0_)/_t91 if (_t91 := kk_) else _div(nsign_*(ntarget_ - psi0_), _t91))
+        elif (nmode_ == 6.0):
+            tau0_ = ntarget_ + xb1
+        elif (nmode_ == 7.0):
+            tau0_ = ((ntarget_ - r_)/_t92 if (_t92 := abs(cos_phi_)) else _div((ntarget_ - r_), _t92))
+        else:
+            tau0_ = 0.0
         _c82 = (r_*r_)
         nnoise_ = sighat_*(2.0 if (nmode_ == 3.0) else (((3.0*_c82 + 1.0)/_t98 if (_t98 := (_t96 if ((_t96 := floor_) > (_t97 := (16/3)*_c82*(alpha*alpha)) or _t96 != _t96) else _t97)) else _div((3.0*_c82 + 1.0), _t98)) if (nmode_ == 4.0) else ((1.0/_t95 if (_t95 := (kk_*(_t93 if ((_t93 := floor_) > (_t94 := r_) or _t93 != _t93) else _t94))) else _div(1.0, _t95)) if (nmode_ == 5.0) else 1.0)))
         _c83 = abs(tau0_)
@@ -2452,10 +2609,19 @@ def crosschain_digital_step_gpi(x, m, t, alpha, dt, tol, u_max, u_min, theta, th
     statuso_ = (m3 if (m3 > 1/2) else (1.0 if (done_b_ > 1/2) else (nstatus_ if (over_ > 1/2) else 0.0)))
     term_ = (1.0 if (statuso_ > 1/2) else 0.0)
     ub1u_ = (0.0 if (modea_ == 1.0) else (-signa_ if (modea_ == 2.0) else (-ka_*r_*signa_*sin_phi_ if (modea_ == 5.0) else ((-1.0) if (modea_ == 6.0) else (cos_phi_*cos_phi_)*signa_))))
-    _c99 = ka_*r_
     _c100 = 6.0*signa_
     _c101 = (2/3)*alpha
-    ub2u_ = (-signa_ if (modea_ == 1.0) else (0.0 if (modea_ == 2.0) else (-_c101*(_c100*_c99*(sin_phi_*sin_phi_) - 3.0*_c99*signa_) if (modea_ == 5.0) else (0.0 if (modea_ == 6.0) else -_c101*(-_c100*sin_phi_ + 4.0*signa_*(sin_phi_*sin_phi_*sin_phi_))))))
+    if (modea_ == 1.0):
+        ub2u_ = -signa_
+    elif (modea_ == 2.0):
+        ub2u_ = 0.0
+    elif (modea_ == 5.0):
+        _c99 = ka_*r_
+        ub2u_ = -_c101*(_c100*_c99*(sin_phi_*sin_phi_) - 3.0*_c99*signa_)
+    elif (modea_ == 6.0):
+        ub2u_ = 0.0
+    else:
+        ub2u_ = -_c101*(-_c100*sin_phi_ + 4.0*signa_*(sin_phi_*sin_phi_*sin_phi_))
     umag_ = (_t165 if ((_t165 := (abs(cos_th_*ub2u_ + sin_th_*ub1u_)/_t163 if (_t163 := ga2_) else _div(abs(cos_th_*ub2u_ + sin_th_*ub1u_), _t163))) > (_t166 := (abs(cos_th_*ub1u_ - sin_th_*ub2u_)/_t164 if (_t164 := ga1_) else _div(abs(cos_th_*ub1u_ - sin_th_*ub2u_), _t164))) or _t165 != _t165) else _t166)
     sig0_ = ((_t168 if ((_t168 := speeda_) < (_t169 := (u_max/_t167 if (_t167 := umag_) else _div(u_max, _t167))) or _t168 != _t168) else _t169) if ((u_max > 0.0) and (umag_ > 0.0)) else speeda_)
     sraw_ = (taua_/_t170 if (_t170 := dt) else _div(taua_, _t170))
@@ -2464,21 +2630,29 @@ def crosschain_digital_step_gpi(x, m, t, alpha, dt, tol, u_max, u_min, theta, th
     smin_ = ((_t176 if ((_t176 := sig0_) < (_t177 := (u_min/_t175 if (_t175 := umag_) else _div(u_min, _t175))) or _t176 != _t176) else _t177) if ((u_min > 0.0) and (umag_ > 0.0)) else 0.0)
     sig_ = (smin_*(1.0 if (sig1_ >= 0.0) else (-1.0)) if (smin_ > abs(sig1_)) else sig1_)
     dpsi_ = (dt*ka_*sig_*signa_ if (modea_ == 5.0) else 0.0)
-    _c102 = phi_ - pseta_
-    perr_ = (atan2(-sin(_c102), -cos(_c102)) if ((modea_ == 3.0) or (modea_ == 4.0) or (modea_ == 7.0)) else 0.0)
+    if ((modea_ == 3.0) or (modea_ == 4.0) or (modea_ == 7.0)):
+        _c102 = phi_ - pseta_
+        perr_ = atan2(-sin(_c102), -cos(_c102))
+    else:
+        perr_ = 0.0
     dband_ = (_t181 if ((_t181 := 1/2000) > (_t182 := (6.0*sighat_/_t180 if (_t180 := (_t178 if ((_t178 := r_) > (_t179 := tol) or _t178 != _t178) else _t179)) else _div(6.0*sighat_, _t180))) or _t181 != _t181) else _t182)
     mu2h_ = -(_t190 if ((_t190 := (-1.0)) > (_t191 := (_t188 if ((_t188 := 1.0) < (_t189 := ((1/4000)*(perr_ - (_t185 if ((_t185 := -1/2000) > (_t186 := (_t183 if ((_t183 := 1/2000) < (_t184 := perr_) or _t183 != _t183) else _t184)) or _t185 != _t185) else _t186))/_t187 if (_t187 := (dband_*dt)) else _div((1/4000)*(perr_ - (_t185 if ((_t185 := -1/2000) > (_t186 := (_t183 if ((_t183 := 1/2000) < (_t184 := perr_) or _t183 != _t183) else _t184)) or _t185 != _t185) else _t186)), _t187))) or _t188 != _t188) else _t189)) or _t190 != _t190) else _t191)
     phim_ = phi_ + (1/2)*(dpsi_ if (modea_ == 5.0) else dt*mu2h_)
     _c103 = r_*sin(phim_)
     ubf1_ = (-_c103*ka_*sig_*signa_ if (modea_ == 5.0) else (-_c103*mu2h_ + sig_*signa_*((_t192 := cos(phim_))*_t192) if ((modea_ == 3.0) or (modea_ == 4.0) or (modea_ == 7.0)) else sig_*ub1u_))
     _c104 = sig_*signa_
-    _c105 = ka_*r_
     _c106 = sin(phim_)
     _c107 = (_c106*_c106)
     _c108 = 6.0*_c104
     _c109 = (2/3)*alpha
-    _c110 = mu2h_*r_
-    ubf2_ = (-_c109*(-3.0*_c104*_c105 + _c105*_c107*_c108) if (modea_ == 5.0) else (-_c109*(4.0*_c104*(_c106*_c106*_c106) - _c106*_c108 + 6.0*_c107*_c110 - 3.0*_c110) if ((modea_ == 3.0) or (modea_ == 4.0) or (modea_ == 7.0)) else sig_*ub2u_))
+    if (modea_ == 5.0):
+        _c105 = ka_*r_
+        ubf2_ = -_c109*(-3.0*_c104*_c105 + _c105*_c107*_c108)
+    elif ((modea_ == 3.0) or (modea_ == 4.0) or (modea_ == 7.0)):
+        _c110 = mu2h_*r_
+        ubf2_ = -_c109*(4.0*_c104*(_c106*_c106*_c106) - _c106*_c108 + 6.0*_c107*_c110 - 3.0*_c110)
+    else:
+        ubf2_ = sig_*ub2u_
     u1r_ = cos_th_*ubf1_ - sin_th_*ubf2_
     u2r_ = cos_th_*ubf2_ + sin_th_*ubf1_
     lagr_ = ((lag*(1.0 - (exp(_t193) if (_t193 := (-dt/_t194 if (_t194 := lag) else _div(-dt, _t194))) <= 709.0 else inf))/_t195 if (_t195 := dt) else _div(lag*(1.0 - (exp(_t193) if (_t193 := (-dt/_t194 if (_t194 := lag) else _div(-dt, _t194))) <= 709.0 else inf)), _t195)) if (lag > 0.0) else 0.0)

@@ -169,6 +169,21 @@ def test_exp_has_numpys_semantics_beyond_the_float_range():
     assert ns["f"](800.0) == math.inf and ns["f"](1.0) == math.exp(1.0) and ns["f"](-800.0) == 0.0
 
 
+def test_a_branch_computes_only_its_own_temporaries():
+    """A Piecewise step whose branch reads temporaries of its own is an if/elif chain with them inside
+    (a sample pays only for the branch it takes), with the values of the conditional expression."""
+    x, y, s = sp.symbols("x y s", real=True)
+    heavy = sp.sin(x * y) ** 2 / y + sp.sin(x * y)  # CSE makes sin(x*y) a temporary of the first branch
+    step = (s, sp.Piecewise((heavy, y > 0), (x + 1, True)))
+    spec = Spec("f", [Arg("v", (x, y), "the input")], [s], (), "f", "out", steps=[step])
+    src, imports = scalar_source(spec)
+    assert "\n    if (y > 0.0):\n        _c0 = sin(x*y)\n" in src and "\n    else:\n        s = x + 1.0" in src, src
+    ns: dict = {}
+    exec(f"from math import {', '.join(imports)}\n" + src, ns)
+    assert ns["f"]((0.5, 0.0)) == 1.5
+    assert ns["f"]((0.5, 2.0)) == math.sin(1.0) ** 2 / 2.0 + math.sin(1.0)
+
+
 def test_every_generated_function_documents_its_arguments_in_order():
     assert S.__all__ == N.__all__  # one scalar function for every batch kernel
     for name in S.__all__:

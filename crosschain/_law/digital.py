@@ -35,6 +35,8 @@ _I = {name: i for i, name in enumerate(MEMORY_FIELDS)}
 _STEP = (_scalar.crosschain_digital_step_g0, _scalar.crosschain_digital_step_gpi)
 _NUMPY_STEP = ("crosschain_digital_step_g0", "crosschain_digital_step_gpi")
 _IT, _ISTATUS = _I["t_prev"], _I["status"]
+_F64 = np.dtype(np.float64)  # the float arrays whose tolist() gives the kernel's floats directly
+_array, _isfinite = np.array, math.isfinite  # bound once: the step's hot path
 # the largest sample time served (the law travels its loop at 1 rad/s, a held travel follows it at up to
 # 0.2 rad a sample) and the largest delay predicted, from derive/digital.py
 _LIMITS = dict(_scalar.LIMITS)
@@ -51,6 +53,25 @@ def _delay(value) -> int:
     if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or not 0 <= value <= MAX_DELAY:
         raise ValueError(f"delay: must be a whole number of samples in 0..{MAX_DELAY}, got {value!r}")
     return int(value)
+
+
+def _floats(value, n: int) -> list[float] | None:
+    """value as n finite Python floats when that is cheap to see (a float64 vector, a sequence of floats),
+    else None: the caller's full check then converts it or raises the ValueError naming it."""
+    try:  # a float ndarray converts in one call; a list or tuple element by element
+        if type(value) is np.ndarray and value.dtype is _F64:
+            xs = value.tolist()
+        elif type(value) in (list, tuple):
+            xs = [float(v) for v in value]
+        else:
+            return None
+    except (TypeError, ValueError):
+        return None
+    # a sum of floats is finite only when each is (nan and inf propagate; a sum that overflows only
+    # sends a finite vector through the full check)
+    if len(xs) != n or type(xs[0]) is not float or not _isfinite(sum(xs)):
+        return None
+    return xs
 
 
 def _stamp(t, t_prev: float, started: bool) -> float:
@@ -185,27 +206,29 @@ class DigitalController:
         u : numpy.ndarray, shape (2,)
         memory : numpy.ndarray, shape (N_MEMORY,)
         """
-        m = np.asarray(memory, dtype=float)
-        if m.shape != (N_MEMORY,) or not np.all(np.isfinite(m)):
-            raise ValueError(f"memory: expected {N_MEMORY} finite floats, got shape {m.shape}")
-        xs, single = as_array(x, "x", 5)
-        if not single:
-            raise ValueError("x: expected one state of shape (5,)")
-        ml = m.tolist()
+        ml = _floats(memory, N_MEMORY)
+        if ml is None:
+            m = np.asarray(memory, dtype=float)
+            if m.shape != (N_MEMORY,) or not np.all(np.isfinite(m)):
+                raise ValueError(f"memory: expected {N_MEMORY} finite floats, got shape {m.shape}")
+            ml = m.tolist()
+        xs = _floats(x, 5)
+        if xs is None:
+            xa, single = as_array(x, "x", 5)  # raises the ValueError naming x
+            if not single:
+                raise ValueError("x: expected one state of shape (5,)")
+            xs = xa.tolist()
         ts = ml[_IT] + self.dt if t is None else _stamp(t, ml[_IT], ml[0] > 0.5)
-        out = self._step(xs.tolist(), ml, ts, *self._par)
-        return np.array(out[:2]), np.array(out[2:])
+        out = self._step(xs, ml, ts, *self._par)
+        return _array((out[0], out[1])), _array(out[2:])
 
     def __call__(self, x, t: float | None = None) -> np.ndarray:
         """u for the measured state x with time stamp t (None: the last one plus dt), shape (2,).
 
         Call exactly once per sample; the input is applied ``delay`` samples later and held for one.
         """
-        try:  # a float ndarray converts in one call; anything else element by element
-            xs = x.tolist() if type(x) is np.ndarray and x.dtype == np.float64 else [float(v) for v in x]
-        except (TypeError, ValueError):
-            xs = []
-        if len(xs) != 5 or not all(map(math.isfinite, xs)) or type(xs[0]) is not float:
+        xs = _floats(x, 5)
+        if xs is None:
             xs = as_array(x, "x", 5)[0].tolist()  # raises the ValueError naming x
             if len(xs) != 5:
                 raise ValueError("x: expected one state of shape (5,)")
@@ -213,7 +236,7 @@ class DigitalController:
         ts = m[_IT] + self.dt if t is None else _stamp(t, m[_IT], m[0] > 0.5)
         out = self._step(xs, m, ts, *self._par)
         self._m = out[2:]
-        return np.array(out[:2])
+        return _array((out[0], out[1]))
 
     def reset(self) -> None:
         """Forget everything: the next call starts again (theta by (34) when not given)."""

@@ -300,6 +300,50 @@ def _read_after(prog, blocks) -> list[set]:
     return out[::-1]
 
 
+def _branch_temps(step) -> dict:
+    """The temporaries of a Piecewise step that one branch alone reads (directly or through other
+    temporaries) and no condition does: temp -> index of that branch in pieces(step.value)."""
+    temps = [sym for sym, _ in step.temps]
+    closure: dict = {}
+    for sym, expr in step.temps:  # CSE order: a temporary reads only earlier ones
+        direct = sp.sympify(expr).free_symbols & closure.keys()
+        closure[sym] = direct.union(*(closure[d] for d in direct))
+
+    def reads(expr) -> set:
+        direct = sp.sympify(expr).free_symbols & closure.keys()
+        return direct.union(*(closure[d] for d in direct))
+
+    pairs = pieces(step.value)
+    in_conditions = set().union(*(reads(cond) for _, cond in pairs))
+    branch_reads = [reads(val) for val, _ in pairs]
+    local = {}
+    for sym in temps:
+        users = [i for i, r in enumerate(branch_reads) if sym in r]
+        if len(users) == 1 and sym not in in_conditions:
+            local[sym] = users[0]
+    return local
+
+
+def _step_lines(step, printer: ScalarPrinter) -> list[str]:
+    """One step as statements: its temporaries, then its value. A Piecewise whose branches read
+    temporaries of their own is an if/elif chain with each branch's temporaries inside it, so a
+    sample computes only the branch it takes (the same printed arithmetic, so the same values;
+    the conditions in the same order as the conditional expression's)."""
+    local = _branch_temps(step) if isinstance(step.value, sp.Piecewise) and step.temps else {}
+    lines = [f"{sym} = {printer.doprint(expr)}" for sym, expr in step.temps if sym not in local]
+    if not local:
+        return [*lines, f"{step.symbol} = {printer.doprint(step.value)}"]
+    pairs = pieces(step.value)
+    for i, (val, cond) in enumerate(pairs):
+        if i == len(pairs) - 1:  # pieces() ends with the default (True)
+            lines.append("else:")
+        else:
+            lines.append(f"{'if' if i == 0 else 'elif'} {printer.doprint(cond)}:")
+        lines += [f"    {sym} = {printer.doprint(expr)}" for sym, expr in step.temps if local.get(sym) == i]
+        lines.append(f"    {step.symbol} = {printer.doprint(val)}")
+    return lines
+
+
 def _body(spec: Spec, printer: ScalarPrinter) -> list[str]:
     body = []
     for a in spec.args:
@@ -313,8 +357,7 @@ def _body(spec: Spec, printer: ScalarPrinter) -> list[str]:
     for k, block in enumerate(blocks):
         lines = []
         for step in block.steps:
-            lines += [f"{sym} = {printer.doprint(expr)}" for sym, expr in step.temps]
-            lines.append(f"{step.symbol} = {printer.doprint(step.value)}")
+            lines += _step_lines(step, printer)
         if not block.lazy:
             body += lines
             continue
