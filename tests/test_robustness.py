@@ -64,6 +64,27 @@ def test_every_target_imperfection_is_done_to_1e6_in_budget(name, nominal):
         assert r.sup_hom <= K_BALL * hom_size(x0), (name, i)
 
 
+@pytest.mark.parametrize("which", [2, 7], ids=["box 1#1", "box 1#6"])
+def test_a_told_short_lag_at_a_large_sample_time_still_contracts(which):
+    """Lag dt/5 told at dt = 5e-2 (the two states of make robustness whose residual cycles stopped
+    contracting at 3.2e-6 when a phase could be as short as 2 samples = 10 lag time constants: the
+    lag's transient bends each phase's path by ~ lag / phase length): done to 1e-6 in budget, in
+    Python, and the C controller gives the same inputs along the run."""
+    from crosschain._law.cdigital import CDigitalController
+    from tools.imperfect import states
+
+    dt = 5e-2
+    _, x0 = states(11)[which]
+    imp = Imperfection(lag=dt / 5, tell_lag=True)
+    budget = 5.0 * run(x0, Imperfection(), dt=dt, t_max=200.0).t_end + 100 * dt
+    r = run(x0, imp, dt=dt, t_max=budget, seed=1000 + which, trace=True)
+    assert r.reached and r.err <= 1e-6, (r.status, r.err)
+    assert r.t_end <= budget and r.cycles <= CYCLE_BOUND, (r.t_end, budget, r.cycles)
+    c = CDigitalController(dt, lag=dt / 5)
+    err = max(max(abs(u - v) for u, v in zip(c(row[1:6]), row[6:8], strict=True)) for row in r.trace)
+    assert err <= 1e-12 and c.reached  # the same formulas rounded in another order (as above)
+
+
 QUANTUM = 1e-3
 C_CASES = {name: (TARGETS[name], {}) for name in ("gains (0.8, 1.25)", "jitter 20 % time stamps", "delay 2 told",
                                                   "lag dt told")}

@@ -15,6 +15,7 @@ from derive.digital._base import (
     MEM,
     MEMORY,
     MODE,
+    N_LAG,
     N_SIG,
     STATUS,
     _by_mode,
@@ -79,8 +80,9 @@ def _active(p: Progress, dc: Decision, est: dict) -> tuple[Steps, Active]:
         (tau_a, a.pick(dc.tau0, p.tau)),
         (k_a, a.pick(p.kk, m["k"])),
         (arrive_a, a.pick(dc.arrive, m["arrive"])),
-        # at least two samples per phase: no mode change in two successive samples
-        (speed_a, a.pick(sp.Min(1, sp.Abs(dc.tau0) / (2 * dt)), m["speed"])),
+        # at least two samples per phase (no mode change in two successive samples) and N_LAG time
+        # constants of a told lag
+        (speed_a, a.pick(sp.Min(1, sp.Abs(dc.tau0) / sp.Max(2 * dt, N_LAG * lag)), m["speed"])),
         # mu1 phases hold psi on their set (a multiple of pi/2)
         (pset_a, a.pick(sp.pi / 2 * sp.floor(dc.psi0 / (sp.pi / 2) + HALF), m["psi_set"])),
         (status_o, _pw((m["status"], _is(m["status"])), (STATUS["REACHED"], _is(p.done)),

@@ -81,6 +81,11 @@ N_NOISE = 200  # samples: the measurement-noise estimate forgets with this time 
 ARR_SIG = 2  # a phase arrives within 2 sigma of its remaining time's noise
 N_SIG = 6  # no decision finer than N_SIG x the measured noise (the max of 5 Gaussians over 1e4 samples ~ 4.7)
 PHI_TOL_MAX = sp.pi / 8  # the law's psi tolerance, widened by the noise on small loops, at most pi/8
+# a phase lasts at least N_LAG time constants of a told actuator lag: the inversion makes each sample's
+# mean input the law's, but the path within a sample still bends with the lag's transient from the
+# previous input, an error of order lag / (phase length) relative to the phase; at 2 samples a phase and
+# lag = dt/5 (dt = 5e-2) it exceeds what a residual cycle removes, and the cycles stop contracting at 3e-6
+N_LAG = 20
 HALF = sp.Rational(1, 2)
 
 # gamma -> (flag, symbols): steps that only a phase end needs (the scalar kernel guards them)

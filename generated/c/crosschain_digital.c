@@ -401,7 +401,7 @@ int crosschain_digital_step_g0_c(const double *x, const double *m, const double 
     const double taua_ = ((over_ > 1.0/2.0) ? (tau0_) : (tauc_));
     const double ka_ = ((over_ > 1.0/2.0) ? (kk_) : (m11));
     const double arrivea_ = ((over_ > 1.0/2.0) ? (narrive_) : (m19));
-    const double speeda_ = ((over_ > 1.0/2.0) ? (crosschain_fmin(1, (1.0/2.0)*fabs(tau0_)/dt)) : (m6));
+    const double speeda_ = ((over_ > 1.0/2.0) ? (crosschain_fmin(1, fabs(tau0_)/crosschain_fmax(2*dt, 20*lag))) : (m6));
     const double pseta_ = ((over_ > 1.0/2.0) ? ((1.0/2.0)*M_PI*floor(2*psi0_/M_PI + 1.0/2.0)) : (m20));
     const double statuso_ = ((m3 > 1.0/2.0) ? (m3) : (((done_b_ > 1.0/2.0) ? (1) : (((over_ > 1.0/2.0) ? (nstatus_) : (0))))));
     const double term_ = ((statuso_ > 1.0/2.0) ? (1) : (0));
@@ -949,7 +949,7 @@ int crosschain_digital_step_gpi_c(const double *x, const double *m, const double
     const double taua_ = ((over_ > 1.0/2.0) ? (tau0_) : (tauc_));
     const double ka_ = ((over_ > 1.0/2.0) ? (kk_) : (m11));
     const double arrivea_ = ((over_ > 1.0/2.0) ? (narrive_) : (m19));
-    const double speeda_ = ((over_ > 1.0/2.0) ? (crosschain_fmin(1, (1.0/2.0)*fabs(tau0_)/dt)) : (m6));
+    const double speeda_ = ((over_ > 1.0/2.0) ? (crosschain_fmin(1, fabs(tau0_)/crosschain_fmax(2*dt, 20*lag))) : (m6));
     const double pseta_ = ((over_ > 1.0/2.0) ? ((1.0/2.0)*M_PI*floor(2*psi0_/M_PI + 1.0/2.0)) : (m20));
     const double statuso_ = ((m3 > 1.0/2.0) ? (m3) : (((done_b_ > 1.0/2.0) ? (1) : (((over_ > 1.0/2.0) ? (nstatus_) : (0))))));
     const double term_ = ((statuso_ > 1.0/2.0) ? (1) : (0));
