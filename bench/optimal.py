@@ -25,6 +25,39 @@ NAME = "optimal"
 TARGETS = {"t_ratio_opt_norm_tuned_median": ("<=", 2.0, "", "unit-input law (u = K/||K||), fine-tuned: T / T_opt at "
                                                             "||u|| <= 1, median")}
 LAWS = ("paper_default", "paper_fine", "unit_default", "unit_fine")  # the equal-authority comparison
+# the digital controller in a plain zero-order-hold loop: DigitalController(dt, unit_input=True) on the
+# fine-tuned unit-input design, against the paper's law fine-tuned at T max||u|| (the baseline), each at
+# ||u|| <= 1 (the paper's law's reach time scaled by its peak norm), on the same T_opt
+DIGITAL_DTS = (1e-2, 1e-3)
+DIGITAL_TARGET = 1.5
+for _dt in DIGITAL_DTS:
+    TARGETS[f"digital_unit_ratio_median_{_dt:g}"] = (
+        "<=", DIGITAL_TARGET, "", f"DigitalController(dt={_dt:g}, unit_input=True), fine-tuned design: T / T_opt "
+        "at ||u|| <= 1 in a ZOH loop, median")
+
+
+def _digital(x0, design, dt: float) -> tuple[float, float, bool]:
+    """(reach time, peak ||u||, done to 1e-6 on the plant) of DigitalController(dt, design=design) in a ZOH loop."""
+    ctrl = crosschain.DigitalController(dt, design=design)
+    x, n, peak = np.array(x0, dtype=float), 0, 0.0
+    while not ctrl.done and n < 200_000:
+        u = ctrl(x)
+        peak = max(peak, math.hypot(float(u[0]), float(u[1])))
+        x = crosschain.flow_constant_input(x, u, dt)
+        n += 1
+    return n * dt, peak, bool(ctrl.reached and np.abs(x).max() <= 1e-6)
+
+
+def _digital_rows(x0, unit_design, paper_design, t_opt: float, ok: bool) -> dict:
+    out = {}
+    for dt in DIGITAL_DTS:
+        for law, design in (("unit", unit_design), ("paper", paper_design)):
+            t, peak, done = _digital(x0, design, dt)
+            # at equal authority: the same samples' path run at peak ||u|| = 1 takes t * peak ((1) is driftless;
+            # the continuous rows' T max||u||); the unit-input law's peak is 1 to rounding
+            out[f"digital_{law}_{dt:g}"] = dict(t=t, peak=peak, done=done,
+                                                 ratio=t * peak / t_opt if ok and done else math.nan)
+    return out
 
 def _quality_one(x0) -> dict:
     """Switched, tuned, and the minimum time under each one's own input bounds, for one state."""
@@ -80,6 +113,7 @@ def _quality_one(x0) -> dict:
                                d2_point=cu.d2_point),
                ratio_norm_unit=tru.t_final / optn.T if ok and tru.reached else math.nan,
                ratio_norm_unit_tuned=cu.t_final / optn.T if ok else math.nan)
+    out.update(_digital_rows(x0, cu.design, cn.design, optn.T, ok))
     out["elapsed_s"] = time.perf_counter() - t_start
     return out
 
@@ -175,7 +209,26 @@ def run(quick: bool) -> dict:
         "quality_wall_s": wall,
         "quality_N": 60,
         "quality_rows": rows,
+        **_digital_summary(mc_rows),
     }
+
+
+def _digital_summary(mc_rows: list) -> dict:
+    """Per dt and law: the median (and p90) T / T_opt at ||u|| <= 1, and how many runs were done to 1e-6."""
+    out = {}
+    for dt in DIGITAL_DTS:
+        for law in ("unit", "paper"):
+            cells = [r[f"digital_{law}_{dt:g}"] for r in mc_rows if f"digital_{law}_{dt:g}" in r]
+            st = stats([c["ratio"] for c in cells])
+            out[f"digital_{law}_ratio_{dt:g}"] = st
+            out[f"digital_{law}_ratio_median_{dt:g}"] = st.get("median", math.nan)
+            out[f"digital_{law}_done_{dt:g}"] = [sum(c["done"] for c in cells), len(cells)]
+            out[f"digital_{law}_peak_max_{dt:g}"] = max((c["peak"] for c in cells), default=math.nan)
+    log("  digital, equal authority, median T/T_opt: " + "; ".join(
+        f"dt {dt:g}: unit {out[f'digital_unit_ratio_median_{dt:g}']:.3f} "
+        f"({out[f'digital_unit_done_{dt:g}'][0]}/{out[f'digital_unit_done_{dt:g}'][1]} done), paper fine-tuned "
+        f"{out[f'digital_paper_ratio_median_{dt:g}']:.3f}" for dt in DIGITAL_DTS))
+    return out
 
 
 
@@ -208,4 +261,17 @@ def rows(res: dict) -> list[tuple[str, str, str, str]]:
                     f"<= 2 {'(met)' if met else '(**missed**)'}",
                     f"default design {fmt(ud.get('median', math.nan))} (p90 {fmt(ud.get('p90', math.nan))}); the "
                     "same paths as the paper's law at ‖u‖ = 1 throughout"))
+    for dt in DIGITAL_DTS:
+        key = f"digital_unit_ratio_median_{dt:g}"
+        if key not in res:
+            continue
+        st, base = res[f"digital_unit_ratio_{dt:g}"], res[f"digital_paper_ratio_{dt:g}"]
+        done, n = res[f"digital_unit_done_{dt:g}"]
+        met = math.isfinite(res[key]) and res[key] <= DIGITAL_TARGET and done == n
+        out.append((f"**DigitalController(dt={dt:g}, unit_input=True)**, fine-tuned design, ZOH loop: T / T_opt at "
+                    f"‖u‖ <= 1, median (p90); done to 1e-6",
+                    f"{fmt(res[key])} ({fmt(st.get('p90', math.nan))}); {done}/{n}",
+                    f"<= {DIGITAL_TARGET:g}, all done {'(met)' if met else '(**missed**)'}",
+                    f"paper's law fine-tuned in the same loop {fmt(base.get('median', math.nan))} "
+                    f"(p90 {fmt(base.get('p90', math.nan))}), peak ‖u‖ {fmt(res[f'digital_unit_peak_max_{dt:g}'])}"))
     return out

@@ -327,8 +327,8 @@ def tune(x0, alphas=DEFAULT_ALPHAS, gammas=DEFAULT_GAMMAS, thetas=None, method: 
     objective = choice(objective, "objective", OBJECTIVES)
     unit_input = flag(unit_input, "unit_input")
     if unit_input and method != "hybrid":
-        raise ValueError("unit_input: the unit-input law runs on the hybrid engine only (the DigitalController "
-                         "plans its samples in the paper law's time); use method='hybrid'")
+        raise ValueError("unit_input: the unit-input law is tuned on the hybrid engine only; use method='hybrid' "
+                         "(DigitalController(dt, design=result.design) then runs it sampled)")
     if search == "fine":
         if method != "hybrid":
             raise ValueError("search: 'fine' runs on the hybrid batch engine; use method='hybrid'")

@@ -2005,7 +2005,7 @@ def crosschain_sphere_from_x(x):
     return numpy.stack(_out, axis=-1).reshape(_out[0].shape + (5,))
 
 
-def crosschain_digital_step_g0(x, m, t, alpha, dt, tol, u_max, u_min, theta, theta_fixed, direction, d2_point, delay, lag):
+def crosschain_digital_step_g0(x, m, t, alpha, dt, tol, u_max, u_min, theta, theta_fixed, direction, d2_point, delay, lag, unit_input):
     """One sample of the digital controller (Section III-D as a sampled-data hybrid controller with memory), gamma = 0.
 
     Parameters
@@ -2038,6 +2038,8 @@ def crosschain_digital_step_g0(x, m, t, alpha, dt, tol, u_max, u_min, theta, the
         samples between the measurement and the start of its input (0, 1, 2)
     lag : float or array_like, broadcast against the batch
         time constant of a first-order actuator lag (s) to invert; 0: none
+    unit_input : float or array_like, broadcast against the batch
+        1: the unit-input law u = K/||K|| (samples on the unit clock); 0: the paper's
 
     Returns
     -------
@@ -2129,6 +2131,7 @@ def crosschain_digital_step_g0(x, m, t, alpha, dt, tol, u_max, u_min, theta, the
         d2_point = numpy.asarray(d2_point, dtype=float)
         delay = numpy.asarray(delay, dtype=float)
         lag = numpy.asarray(lag, dtype=float)
+        unit_input = numpy.asarray(unit_input, dtype=float)
         started_b_ = numpy.select([numpy.greater(m0, 1/2),True], [1,0], default=numpy.nan)
         hprev_ = numpy.select([numpy.logical_and(numpy.equal(started_b_, 1), numpy.less(m30, t)),True], [-m30 + t,dt], default=numpy.nan)
         ap1 = numpy.select([numpy.greater(delay, 3/2),numpy.greater(delay, 1/2),True], [m28,m26,m24], default=numpy.nan)
@@ -2369,7 +2372,8 @@ def crosschain_digital_step_g0(x, m, t, alpha, dt, tol, u_max, u_min, theta, the
         taua_ = numpy.select([numpy.greater(over_, 1/2),True], [tau0_,tauc_], default=numpy.nan)
         ka_ = numpy.select([numpy.greater(over_, 1/2),True], [kk_,m11], default=numpy.nan)
         arrivea_ = numpy.select([numpy.greater(over_, 1/2),True], [narrive_,m19], default=numpy.nan)
-        speeda_ = numpy.select([numpy.greater(over_, 1/2),True], [numpy.minimum(1, abs(tau0_)/numpy.maximum(2*dt, 20*lag)),m6], default=numpy.nan)
+        speedr_ = numpy.select([numpy.greater(over_, 1/2),True], [abs(tau0_)/numpy.maximum(2*dt, 20*lag),m6], default=numpy.nan)
+        speeda_ = numpy.select([numpy.greater(unit_input, 1/2),True], [speedr_,numpy.minimum(1, speedr_)], default=numpy.nan)
         pseta_ = numpy.select([numpy.greater(over_, 1/2),True], [(1/2)*numpy.pi*numpy.floor(2*psi0_/numpy.pi + 1/2),m20], default=numpy.nan)
         statuso_ = numpy.select([numpy.greater(m3, 1/2),numpy.greater(done_b_, 1/2),numpy.greater(over_, 1/2),True], [m3,1,nstatus_,0], default=numpy.nan)
         term_ = numpy.select([numpy.greater(statuso_, 1/2),True], [1,0], default=numpy.nan)
@@ -2379,7 +2383,11 @@ def crosschain_digital_step_g0(x, m, t, alpha, dt, tol, u_max, u_min, theta, the
         _c91 = (2/3)*alpha
         ub2u_ = numpy.select([numpy.equal(modea_, 1),numpy.equal(modea_, 2),numpy.equal(modea_, 5),numpy.equal(modea_, 6),True], [-signa_,0,-_c91*(_c89*_c90*sin_phi_**2 - 3*_c89*signa_),0,-_c91*(-_c90*sin_phi_ + 4*signa_*(sin_phi_*sin_phi_*sin_phi_))], default=numpy.nan)
         umag_ = numpy.maximum(abs(cos_th_*ub2u_ + sin_th_*ub1u_)/ga2_, abs(cos_th_*ub1u_ - sin_th_*ub2u_)/ga1_)
-        sig0_ = numpy.select([numpy.logical_and(numpy.greater(u_max, 0), numpy.greater(umag_, 0)),True], [numpy.minimum(speeda_, u_max/umag_),speeda_], default=numpy.nan)
+        unorm_ = numpy.sqrt(ub1u_**2 + ub2u_**2)
+        uinv_ = unorm_**(-1.0)
+        tcap_ = numpy.select([numpy.equal(modea_, 5),True], [numpy.minimum(uinv_, (1/10)/(dt*abs(ka_))),uinv_], default=numpy.nan)
+        sunit_ = numpy.select([numpy.logical_and(numpy.greater(unit_input, 1/2), numpy.greater(unorm_, 0)),True], [numpy.minimum(speeda_, tcap_),numpy.minimum(1, speeda_)], default=numpy.nan)
+        sig0_ = numpy.select([numpy.logical_and(numpy.greater(u_max, 0), numpy.greater(umag_, 0)),True], [numpy.minimum(sunit_, u_max/umag_),sunit_], default=numpy.nan)
         sraw_ = taua_/dt
         land_ = numpy.select([numpy.less_equal(abs(sraw_), (1000000001/1000000000)*sig0_),True], [1,0], default=numpy.nan)
         sig1_ = numpy.maximum(-sig0_, numpy.minimum(sig0_, sraw_))
@@ -2403,11 +2411,14 @@ def crosschain_digital_step_g0(x, m, t, alpha, dt, tol, u_max, u_min, theta, the
         ubf2_ = numpy.select([numpy.equal(modea_, 5),numpy.logical_or(numpy.logical_or(numpy.equal(modea_, 3), numpy.equal(modea_, 4)), numpy.equal(modea_, 7)),True], [-_c99*(-3*_c94*_c95 + _c95*_c97*_c98),-_c99*(6*_c100*_c97 - 3*_c100 + 4*_c94*(_c96*_c96*_c96) - _c96*_c98),sig_*ub2u_], default=numpy.nan)
         u1r_ = cos_th_*ubf1_ - sin_th_*ubf2_
         u2r_ = cos_th_*ubf2_ + sin_th_*ubf1_
+        nsent_ = numpy.sqrt(u1r_**2 + u2r_**2)
+        u1s_ = numpy.select([numpy.logical_and(numpy.greater(nsent_, 1), numpy.greater(unit_input, 1/2)),True], [u1r_/nsent_,u1r_], default=numpy.nan)
+        u2s_ = numpy.select([numpy.logical_and(numpy.greater(nsent_, 1), numpy.greater(unit_input, 1/2)),True], [u2r_/nsent_,u2r_], default=numpy.nan)
         lagr_ = numpy.select([numpy.greater(lag, 0),True], [lag*(1 - numpy.exp(-dt/lag))/dt,0], default=numpy.nan)
         lage_ = numpy.select([numpy.greater(lag, 0),True], [numpy.exp(-dt/lag),0], default=numpy.nan)
-        cmd1_ = (-lagr_*m46 + u1r_)/(1 - lagr_)
+        cmd1_ = (-lagr_*m46 + u1s_)/(1 - lagr_)
         snt1_ = (-ba1_ + cmd1_)/ga1_
-        cmd2_ = (-lagr_*m47 + u2r_)/(1 - lagr_)
+        cmd2_ = (-lagr_*m47 + u2s_)/(1 - lagr_)
         snt2_ = (-ba2_ + cmd2_)/ga2_
         _c101 = numpy.maximum(abs(snt1_), abs(snt2_))
         clamp_ = numpy.select([numpy.logical_and(numpy.greater(_c101, u_max), numpy.greater(u_max, 0)),True], [numpy.minimum(1, u_max/_c101),1], default=numpy.nan)
@@ -2448,11 +2459,11 @@ def crosschain_digital_step_g0(x, m, t, alpha, dt, tol, u_max, u_min, theta, the
         _c125 = numpy.logical_and(numpy.less(need1_, 1/2), numpy.logical_or(_c122, numpy.greater_equal(ez_, abs(z1eff_))))
         _c126 = numpy.greater(steer2_, 1/2)
         _c127 = 1 - lagr_
-        _out = numpy.broadcast_arrays(u1o_, u2o_, 1, th_, modeo_, statusf_, cyclen_, targeta_, speeda_, signa_, dpsi_ + numpy.select([_c118,True], [psi0_,psiu_], default=numpy.nan), m9 + numpy.select([numpy.logical_and(numpy.not_equal(m2, modeo_), numpy.not_equal(started_b_, 0)),True], [1,0], default=numpy.nan), numpy.select([_c120,True], [size_,m10], default=numpy.nan), ka_, rmaxn_, numpy.select([_c121,_c122,numpy.logical_or(numpy.logical_or(numpy.logical_or(_c123, _c124), _c125), numpy.equal(nmode_, 3)),numpy.logical_and(numpy.equal(scon_, snear_), numpy.not_equal(choice_, 2)),True], [m13,-1,0,2,choice_ + 1], default=numpy.nan), numpy.select([_c121,_c126,numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.logical_or(_c123, _c124), numpy.logical_not(_c125)), numpy.equal(nmode_, 4)), numpy.logical_and(numpy.less(need2_, 1/2), numpy.logical_or(_c126, numpy.greater_equal(ez_, abs(z2_))))),True], [m14,-1,0,grow2_ + 1], default=numpy.nan), dt*abs(sig_) + numpy.select([_c118,True], [0,m15], default=numpy.nan), numpy.select([_c118,True], [tau0_,m16], default=numpy.nan), numpy.select([_c118,True], [0,m17], default=numpy.nan) + 1, land_ + numpy.select([_c118,True], [0,m18], default=numpy.nan), arrivea_, pseta_, numpy.select([_c119,True], [size_,m21], default=numpy.nan), numpy.select([_c118,True], [nstall_,m22], default=numpy.nan), m23 + numpy.select([_c118,True], [1,0], default=numpy.nan), (_c127*cout1_ - ba1_ + lagr_*m46)/ga1_, (_c127*cout2_ - ba2_ + lagr_*m47)/ga2_, m24, m25, m26, m27, t, x1, x2, saa1n_, sa1n_, s111n_, sxa1n_, sx1n_, saa2n_, sa2n_, s112n_, sxa2n_, sx2n_, sxx1n_, sxx2n_, nsamp_, cout1_ + lage_*(-cout1_ + m46), cout2_ + lage_*(-cout2_ + m47), ga1_ - 1, ba1_, ga2_ - 1, ba2_, numpy.select([_c120,numpy.logical_not(numpy.logical_or(numpy.equal(modea_, 1), numpy.equal(modea_, 2))),True], [0,1,m52], default=numpy.nan), numpy.select([_c118,True], [npend_,m53], default=numpy.nan), m54 + numpy.select([numpy.logical_and(_c118, numpy.greater(npend_, 1/2)),True], [1,0], default=numpy.nan), numpy.select([_c118,True], [nnoise_,m55], default=numpy.nan), e1n_, e2n_, nc0_, nc1_, numpy.select([numpy.logical_and(_c118, numpy.less_equal(stop_, 1/2)),_c118,True], [0,m60 + 1,m60], default=numpy.nan), car1_, car2_, 0.0 * x1 + 0.0 * m0 + 0.0 * t + 0.0 * alpha + 0.0 * dt + 0.0 * tol + 0.0 * u_max + 0.0 * u_min + 0.0 * theta_in + 0.0 * theta_fixed + 0.0 * direction + 0.0 * d2_point + 0.0 * delay + 0.0 * lag)[:-1]
+        _out = numpy.broadcast_arrays(u1o_, u2o_, 1, th_, modeo_, statusf_, cyclen_, targeta_, speeda_, signa_, dpsi_ + numpy.select([_c118,True], [psi0_,psiu_], default=numpy.nan), m9 + numpy.select([numpy.logical_and(numpy.not_equal(m2, modeo_), numpy.not_equal(started_b_, 0)),True], [1,0], default=numpy.nan), numpy.select([_c120,True], [size_,m10], default=numpy.nan), ka_, rmaxn_, numpy.select([_c121,_c122,numpy.logical_or(numpy.logical_or(numpy.logical_or(_c123, _c124), _c125), numpy.equal(nmode_, 3)),numpy.logical_and(numpy.equal(scon_, snear_), numpy.not_equal(choice_, 2)),True], [m13,-1,0,2,choice_ + 1], default=numpy.nan), numpy.select([_c121,_c126,numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.logical_or(_c123, _c124), numpy.logical_not(_c125)), numpy.equal(nmode_, 4)), numpy.logical_and(numpy.less(need2_, 1/2), numpy.logical_or(_c126, numpy.greater_equal(ez_, abs(z2_))))),True], [m14,-1,0,grow2_ + 1], default=numpy.nan), dt*abs(sig_) + numpy.select([_c118,True], [0,m15], default=numpy.nan), numpy.select([_c118,True], [tau0_,m16], default=numpy.nan), numpy.select([_c118,True], [0,m17], default=numpy.nan) + 1, land_ + numpy.select([_c118,True], [0,m18], default=numpy.nan), arrivea_, pseta_, numpy.select([_c119,True], [size_,m21], default=numpy.nan), numpy.select([_c118,True], [nstall_,m22], default=numpy.nan), m23 + numpy.select([_c118,True], [1,0], default=numpy.nan), (_c127*cout1_ - ba1_ + lagr_*m46)/ga1_, (_c127*cout2_ - ba2_ + lagr_*m47)/ga2_, m24, m25, m26, m27, t, x1, x2, saa1n_, sa1n_, s111n_, sxa1n_, sx1n_, saa2n_, sa2n_, s112n_, sxa2n_, sx2n_, sxx1n_, sxx2n_, nsamp_, cout1_ + lage_*(-cout1_ + m46), cout2_ + lage_*(-cout2_ + m47), ga1_ - 1, ba1_, ga2_ - 1, ba2_, numpy.select([_c120,numpy.logical_not(numpy.logical_or(numpy.equal(modea_, 1), numpy.equal(modea_, 2))),True], [0,1,m52], default=numpy.nan), numpy.select([_c118,True], [npend_,m53], default=numpy.nan), m54 + numpy.select([numpy.logical_and(_c118, numpy.greater(npend_, 1/2)),True], [1,0], default=numpy.nan), numpy.select([_c118,True], [nnoise_,m55], default=numpy.nan), e1n_, e2n_, nc0_, nc1_, numpy.select([numpy.logical_and(_c118, numpy.less_equal(stop_, 1/2)),_c118,True], [0,m60 + 1,m60], default=numpy.nan), car1_, car2_, 0.0 * x1 + 0.0 * m0 + 0.0 * t + 0.0 * alpha + 0.0 * dt + 0.0 * tol + 0.0 * u_max + 0.0 * u_min + 0.0 * theta_in + 0.0 * theta_fixed + 0.0 * direction + 0.0 * d2_point + 0.0 * delay + 0.0 * lag + 0.0 * unit_input)[:-1]
         return numpy.stack(_out, axis=-1).reshape(_out[0].shape + (65,))
 
 
-def crosschain_digital_step_gpi(x, m, t, alpha, dt, tol, u_max, u_min, theta, theta_fixed, direction, d2_point, delay, lag):
+def crosschain_digital_step_gpi(x, m, t, alpha, dt, tol, u_max, u_min, theta, theta_fixed, direction, d2_point, delay, lag, unit_input):
     """One sample of the digital controller (Section III-D as a sampled-data hybrid controller with memory), gamma = pi.
 
     Parameters
@@ -2485,6 +2496,8 @@ def crosschain_digital_step_gpi(x, m, t, alpha, dt, tol, u_max, u_min, theta, th
         samples between the measurement and the start of its input (0, 1, 2)
     lag : float or array_like, broadcast against the batch
         time constant of a first-order actuator lag (s) to invert; 0: none
+    unit_input : float or array_like, broadcast against the batch
+        1: the unit-input law u = K/||K|| (samples on the unit clock); 0: the paper's
 
     Returns
     -------
@@ -2576,6 +2589,7 @@ def crosschain_digital_step_gpi(x, m, t, alpha, dt, tol, u_max, u_min, theta, th
         d2_point = numpy.asarray(d2_point, dtype=float)
         delay = numpy.asarray(delay, dtype=float)
         lag = numpy.asarray(lag, dtype=float)
+        unit_input = numpy.asarray(unit_input, dtype=float)
         started_b_ = numpy.select([numpy.greater(m0, 1/2),True], [1,0], default=numpy.nan)
         hprev_ = numpy.select([numpy.logical_and(numpy.equal(started_b_, 1), numpy.less(m30, t)),True], [-m30 + t,dt], default=numpy.nan)
         ap1 = numpy.select([numpy.greater(delay, 3/2),numpy.greater(delay, 1/2),True], [m28,m26,m24], default=numpy.nan)
@@ -2826,7 +2840,8 @@ def crosschain_digital_step_gpi(x, m, t, alpha, dt, tol, u_max, u_min, theta, th
         taua_ = numpy.select([numpy.greater(over_, 1/2),True], [tau0_,tauc_], default=numpy.nan)
         ka_ = numpy.select([numpy.greater(over_, 1/2),True], [kk_,m11], default=numpy.nan)
         arrivea_ = numpy.select([numpy.greater(over_, 1/2),True], [narrive_,m19], default=numpy.nan)
-        speeda_ = numpy.select([numpy.greater(over_, 1/2),True], [numpy.minimum(1, abs(tau0_)/numpy.maximum(2*dt, 20*lag)),m6], default=numpy.nan)
+        speedr_ = numpy.select([numpy.greater(over_, 1/2),True], [abs(tau0_)/numpy.maximum(2*dt, 20*lag),m6], default=numpy.nan)
+        speeda_ = numpy.select([numpy.greater(unit_input, 1/2),True], [speedr_,numpy.minimum(1, speedr_)], default=numpy.nan)
         pseta_ = numpy.select([numpy.greater(over_, 1/2),True], [(1/2)*numpy.pi*numpy.floor(2*psi0_/numpy.pi + 1/2),m20], default=numpy.nan)
         statuso_ = numpy.select([numpy.greater(m3, 1/2),numpy.greater(done_b_, 1/2),numpy.greater(over_, 1/2),True], [m3,1,nstatus_,0], default=numpy.nan)
         term_ = numpy.select([numpy.greater(statuso_, 1/2),True], [1,0], default=numpy.nan)
@@ -2836,7 +2851,11 @@ def crosschain_digital_step_gpi(x, m, t, alpha, dt, tol, u_max, u_min, theta, th
         _c101 = (2/3)*alpha
         ub2u_ = numpy.select([numpy.equal(modea_, 1),numpy.equal(modea_, 2),numpy.equal(modea_, 5),numpy.equal(modea_, 6),True], [-signa_,0,-_c101*(_c100*_c99*sin_phi_**2 - 3*_c99*signa_),0,-_c101*(-_c100*sin_phi_ + 4*signa_*(sin_phi_*sin_phi_*sin_phi_))], default=numpy.nan)
         umag_ = numpy.maximum(abs(cos_th_*ub2u_ + sin_th_*ub1u_)/ga2_, abs(cos_th_*ub1u_ - sin_th_*ub2u_)/ga1_)
-        sig0_ = numpy.select([numpy.logical_and(numpy.greater(u_max, 0), numpy.greater(umag_, 0)),True], [numpy.minimum(speeda_, u_max/umag_),speeda_], default=numpy.nan)
+        unorm_ = numpy.sqrt(ub1u_**2 + ub2u_**2)
+        uinv_ = unorm_**(-1.0)
+        tcap_ = numpy.select([numpy.equal(modea_, 5),True], [numpy.minimum(uinv_, (1/10)/(dt*abs(ka_))),uinv_], default=numpy.nan)
+        sunit_ = numpy.select([numpy.logical_and(numpy.greater(unit_input, 1/2), numpy.greater(unorm_, 0)),True], [numpy.minimum(speeda_, tcap_),numpy.minimum(1, speeda_)], default=numpy.nan)
+        sig0_ = numpy.select([numpy.logical_and(numpy.greater(u_max, 0), numpy.greater(umag_, 0)),True], [numpy.minimum(sunit_, u_max/umag_),sunit_], default=numpy.nan)
         sraw_ = taua_/dt
         land_ = numpy.select([numpy.less_equal(abs(sraw_), (1000000001/1000000000)*sig0_),True], [1,0], default=numpy.nan)
         sig1_ = numpy.maximum(-sig0_, numpy.minimum(sig0_, sraw_))
@@ -2860,11 +2879,14 @@ def crosschain_digital_step_gpi(x, m, t, alpha, dt, tol, u_max, u_min, theta, th
         ubf2_ = numpy.select([numpy.equal(modea_, 5),numpy.logical_or(numpy.logical_or(numpy.equal(modea_, 3), numpy.equal(modea_, 4)), numpy.equal(modea_, 7)),True], [-_c109*(-3*_c104*_c105 + _c105*_c107*_c108),-_c109*(4*_c104*(_c106*_c106*_c106) - _c106*_c108 + 6*_c107*_c110 - 3*_c110),sig_*ub2u_], default=numpy.nan)
         u1r_ = cos_th_*ubf1_ - sin_th_*ubf2_
         u2r_ = cos_th_*ubf2_ + sin_th_*ubf1_
+        nsent_ = numpy.sqrt(u1r_**2 + u2r_**2)
+        u1s_ = numpy.select([numpy.logical_and(numpy.greater(nsent_, 1), numpy.greater(unit_input, 1/2)),True], [u1r_/nsent_,u1r_], default=numpy.nan)
+        u2s_ = numpy.select([numpy.logical_and(numpy.greater(nsent_, 1), numpy.greater(unit_input, 1/2)),True], [u2r_/nsent_,u2r_], default=numpy.nan)
         lagr_ = numpy.select([numpy.greater(lag, 0),True], [lag*(1 - numpy.exp(-dt/lag))/dt,0], default=numpy.nan)
         lage_ = numpy.select([numpy.greater(lag, 0),True], [numpy.exp(-dt/lag),0], default=numpy.nan)
-        cmd1_ = (-lagr_*m46 + u1r_)/(1 - lagr_)
+        cmd1_ = (-lagr_*m46 + u1s_)/(1 - lagr_)
         snt1_ = (-ba1_ + cmd1_)/ga1_
-        cmd2_ = (-lagr_*m47 + u2r_)/(1 - lagr_)
+        cmd2_ = (-lagr_*m47 + u2s_)/(1 - lagr_)
         snt2_ = (-ba2_ + cmd2_)/ga2_
         _c111 = numpy.maximum(abs(snt1_), abs(snt2_))
         clamp_ = numpy.select([numpy.logical_and(numpy.greater(_c111, u_max), numpy.greater(u_max, 0)),True], [numpy.minimum(1, u_max/_c111),1], default=numpy.nan)
@@ -2905,7 +2927,7 @@ def crosschain_digital_step_gpi(x, m, t, alpha, dt, tol, u_max, u_min, theta, th
         _c135 = numpy.logical_and(numpy.less(need1_, 1/2), numpy.logical_or(_c132, numpy.greater_equal(ez_, abs(z1eff_))))
         _c136 = numpy.greater(steer2_, 1/2)
         _c137 = 1 - lagr_
-        _out = numpy.broadcast_arrays(u1o_, u2o_, 1, th_, modeo_, statusf_, cyclen_, targeta_, speeda_, signa_, dpsi_ + numpy.select([_c128,True], [psi0_,psiu_], default=numpy.nan), m9 + numpy.select([numpy.logical_and(numpy.not_equal(m2, modeo_), numpy.not_equal(started_b_, 0)),True], [1,0], default=numpy.nan), numpy.select([_c130,True], [size_,m10], default=numpy.nan), ka_, rmaxn_, numpy.select([_c131,_c132,numpy.logical_or(numpy.logical_or(numpy.logical_or(_c133, _c134), _c135), numpy.equal(nmode_, 3)),numpy.logical_and(numpy.equal(scon_, snear_), numpy.not_equal(choice_, 2)),True], [m13,-1,0,2,choice_ + 1], default=numpy.nan), numpy.select([_c131,_c136,numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.logical_or(_c133, _c134), numpy.logical_not(_c135)), numpy.equal(nmode_, 4)), numpy.logical_and(numpy.less(need2_, 1/2), numpy.logical_or(_c136, numpy.greater_equal(ez_, abs(z2_))))),True], [m14,-1,0,grow2_ + 1], default=numpy.nan), dt*abs(sig_) + numpy.select([_c128,True], [0,m15], default=numpy.nan), numpy.select([_c128,True], [tau0_,m16], default=numpy.nan), numpy.select([_c128,True], [0,m17], default=numpy.nan) + 1, land_ + numpy.select([_c128,True], [0,m18], default=numpy.nan), arrivea_, pseta_, numpy.select([_c129,True], [size_,m21], default=numpy.nan), numpy.select([_c128,True], [nstall_,m22], default=numpy.nan), m23 + numpy.select([_c128,True], [1,0], default=numpy.nan), (_c137*cout1_ - ba1_ + lagr_*m46)/ga1_, (_c137*cout2_ - ba2_ + lagr_*m47)/ga2_, m24, m25, m26, m27, t, x1, x2, saa1n_, sa1n_, s111n_, sxa1n_, sx1n_, saa2n_, sa2n_, s112n_, sxa2n_, sx2n_, sxx1n_, sxx2n_, nsamp_, cout1_ + lage_*(-cout1_ + m46), cout2_ + lage_*(-cout2_ + m47), ga1_ - 1, ba1_, ga2_ - 1, ba2_, numpy.select([_c130,numpy.logical_not(numpy.logical_or(numpy.equal(modea_, 1), numpy.equal(modea_, 2))),True], [0,1,m52], default=numpy.nan), numpy.select([_c128,True], [npend_,m53], default=numpy.nan), m54 + numpy.select([numpy.logical_and(_c128, numpy.greater(npend_, 1/2)),True], [1,0], default=numpy.nan), numpy.select([_c128,True], [nnoise_,m55], default=numpy.nan), e1n_, e2n_, nc0_, nc1_, numpy.select([numpy.logical_and(_c128, numpy.less_equal(stop_, 1/2)),_c128,True], [0,m60 + 1,m60], default=numpy.nan), car1_, car2_, 0.0 * x1 + 0.0 * m0 + 0.0 * t + 0.0 * alpha + 0.0 * dt + 0.0 * tol + 0.0 * u_max + 0.0 * u_min + 0.0 * theta_in + 0.0 * theta_fixed + 0.0 * direction + 0.0 * d2_point + 0.0 * delay + 0.0 * lag)[:-1]
+        _out = numpy.broadcast_arrays(u1o_, u2o_, 1, th_, modeo_, statusf_, cyclen_, targeta_, speeda_, signa_, dpsi_ + numpy.select([_c128,True], [psi0_,psiu_], default=numpy.nan), m9 + numpy.select([numpy.logical_and(numpy.not_equal(m2, modeo_), numpy.not_equal(started_b_, 0)),True], [1,0], default=numpy.nan), numpy.select([_c130,True], [size_,m10], default=numpy.nan), ka_, rmaxn_, numpy.select([_c131,_c132,numpy.logical_or(numpy.logical_or(numpy.logical_or(_c133, _c134), _c135), numpy.equal(nmode_, 3)),numpy.logical_and(numpy.equal(scon_, snear_), numpy.not_equal(choice_, 2)),True], [m13,-1,0,2,choice_ + 1], default=numpy.nan), numpy.select([_c131,_c136,numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.logical_or(_c133, _c134), numpy.logical_not(_c135)), numpy.equal(nmode_, 4)), numpy.logical_and(numpy.less(need2_, 1/2), numpy.logical_or(_c136, numpy.greater_equal(ez_, abs(z2_))))),True], [m14,-1,0,grow2_ + 1], default=numpy.nan), dt*abs(sig_) + numpy.select([_c128,True], [0,m15], default=numpy.nan), numpy.select([_c128,True], [tau0_,m16], default=numpy.nan), numpy.select([_c128,True], [0,m17], default=numpy.nan) + 1, land_ + numpy.select([_c128,True], [0,m18], default=numpy.nan), arrivea_, pseta_, numpy.select([_c129,True], [size_,m21], default=numpy.nan), numpy.select([_c128,True], [nstall_,m22], default=numpy.nan), m23 + numpy.select([_c128,True], [1,0], default=numpy.nan), (_c137*cout1_ - ba1_ + lagr_*m46)/ga1_, (_c137*cout2_ - ba2_ + lagr_*m47)/ga2_, m24, m25, m26, m27, t, x1, x2, saa1n_, sa1n_, s111n_, sxa1n_, sx1n_, saa2n_, sa2n_, s112n_, sxa2n_, sx2n_, sxx1n_, sxx2n_, nsamp_, cout1_ + lage_*(-cout1_ + m46), cout2_ + lage_*(-cout2_ + m47), ga1_ - 1, ba1_, ga2_ - 1, ba2_, numpy.select([_c130,numpy.logical_not(numpy.logical_or(numpy.equal(modea_, 1), numpy.equal(modea_, 2))),True], [0,1,m52], default=numpy.nan), numpy.select([_c128,True], [npend_,m53], default=numpy.nan), m54 + numpy.select([numpy.logical_and(_c128, numpy.greater(npend_, 1/2)),True], [1,0], default=numpy.nan), numpy.select([_c128,True], [nnoise_,m55], default=numpy.nan), e1n_, e2n_, nc0_, nc1_, numpy.select([numpy.logical_and(_c128, numpy.less_equal(stop_, 1/2)),_c128,True], [0,m60 + 1,m60], default=numpy.nan), car1_, car2_, 0.0 * x1 + 0.0 * m0 + 0.0 * t + 0.0 * alpha + 0.0 * dt + 0.0 * tol + 0.0 * u_max + 0.0 * u_min + 0.0 * theta_in + 0.0 * theta_fixed + 0.0 * direction + 0.0 * d2_point + 0.0 * delay + 0.0 * lag + 0.0 * unit_input)[:-1]
         return numpy.stack(_out, axis=-1).reshape(_out[0].shape + (65,))
 
 

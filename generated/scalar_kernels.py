@@ -1831,7 +1831,7 @@ def crosschain_sphere_from_x(x):
     return (x1, x2, -_c0*x1 - 1/24*(x1*x1)*x2 - 1/24*(x2*x2*x2) - 1/2*x2 + (1/12)*x4, -_c0*x2 + (1/24)*(x1*x1*x1) + (1/24)*x1*(x2*x2) + (1/2)*x1 + (1/12)*x5, -1/4*x3)
 
 
-def crosschain_digital_step_g0(x, m, t, alpha, dt, tol, u_max, u_min, theta, theta_fixed, direction, d2_point, delay, lag):
+def crosschain_digital_step_g0(x, m, t, alpha, dt, tol, u_max, u_min, theta, theta_fixed, direction, d2_point, delay, lag, unit_input):
     """One sample of the digital controller (Section III-D as a sampled-data hybrid controller with memory), gamma = 0.
 
     One state, plain floats (the NumPy kernel of the same name on a batch).
@@ -1866,6 +1866,8 @@ def crosschain_digital_step_g0(x, m, t, alpha, dt, tol, u_max, u_min, theta, the
         samples between the measurement and the start of its input (0, 1, 2)
     lag : float
         time constant of a first-order actuator lag (s) to invert; 0: none
+    unit_input : float
+        1: the unit-input law u = K/||K|| (samples on the unit clock); 0: the paper's
 
     Returns
     -------
@@ -2163,7 +2165,8 @@ def crosschain_digital_step_g0(x, m, t, alpha, dt, tol, u_max, u_min, theta, the
     taua_ = (tau0_ if (over_ > 1/2) else tauc_)
     ka_ = (kk_ if (over_ > 1/2) else m11)
     arrivea_ = (narrive_ if (over_ > 1/2) else m19)
-    speeda_ = ((_t163 if ((_t163 := 1.0) < (_t164 := (abs(tau0_)/_t162 if (_t162 := (_t160 if ((_t160 := 2.0*dt) > (_t161 := 20.0*lag) or _t160 != _t160) else _t161)) else _div(abs(tau0_), _t162))) or _t163 != _t163) else _t164) if (over_ > 1/2) else m6)
+    speedr_ = ((abs(tau0_)/_t162 if (_t162 := (_t160 if ((_t160 := 2.0*dt) > (_t161 := 20.0*lag) or _t160 != _t160) else _t161)) else _div(abs(tau0_), _t162)) if (over_ > 1/2) else m6)
+    speeda_ = (speedr_ if (unit_input > 1/2) else (_t163 if ((_t163 := 1.0) < (_t164 := speedr_) or _t163 != _t163) else _t164))
     pseta_ = ((1/2)*pi*_floor(2.0*psi0_/pi + 1/2) if (over_ > 1/2) else m20)
     statuso_ = (m3 if (m3 > 1/2) else (1.0 if (done_b_ > 1/2) else (nstatus_ if (over_ > 1/2) else 0.0)))
     term_ = (1.0 if (statuso_ > 1/2) else 0.0)
@@ -2182,11 +2185,15 @@ def crosschain_digital_step_g0(x, m, t, alpha, dt, tol, u_max, u_min, theta, the
     else:
         ub2u_ = -_c91*(-_c90*sin_phi_ + 4.0*signa_*(sin_phi_*sin_phi_*sin_phi_))
     umag_ = (_t167 if ((_t167 := (abs(cos_th_*ub2u_ + sin_th_*ub1u_)/_t165 if (_t165 := ga2_) else _div(abs(cos_th_*ub2u_ + sin_th_*ub1u_), _t165))) > (_t168 := (abs(cos_th_*ub1u_ - sin_th_*ub2u_)/_t166 if (_t166 := ga1_) else _div(abs(cos_th_*ub1u_ - sin_th_*ub2u_), _t166))) or _t167 != _t167) else _t168)
-    sig0_ = ((_t170 if ((_t170 := speeda_) < (_t171 := (u_max/_t169 if (_t169 := umag_) else _div(u_max, _t169))) or _t170 != _t170) else _t171) if ((u_max > 0.0) and (umag_ > 0.0)) else speeda_)
-    sraw_ = (taua_/_t172 if (_t172 := dt) else _div(taua_, _t172))
+    unorm_ = sqrt((ub1u_*ub1u_) + (ub2u_*ub2u_))
+    uinv_ = (1.0/_t169 if (_t169 := unorm_) else _div(1.0, _t169))
+    tcap_ = ((_t171 if ((_t171 := uinv_) < (_t172 := ((1/10)/_t170 if (_t170 := (dt*abs(ka_))) else _div((1/10), _t170))) or _t171 != _t171) else _t172) if (modea_ == 5.0) else uinv_)
+    sunit_ = ((_t175 if ((_t175 := speeda_) < (_t176 := tcap_) or _t175 != _t175) else _t176) if ((unit_input > 1/2) and (unorm_ > 0.0)) else (_t173 if ((_t173 := 1.0) < (_t174 := speeda_) or _t173 != _t173) else _t174))
+    sig0_ = ((_t178 if ((_t178 := sunit_) < (_t179 := (u_max/_t177 if (_t177 := umag_) else _div(u_max, _t177))) or _t178 != _t178) else _t179) if ((u_max > 0.0) and (umag_ > 0.0)) else sunit_)
+    sraw_ = (taua_/_t180 if (_t180 := dt) else _div(taua_, _t180))
     land_ = (1.0 if (abs(sraw_) <= (1000000001/1000000000)*sig0_) else 0.0)
-    sig1_ = (_t175 if ((_t175 := -sig0_) > (_t176 := (_t173 if ((_t173 := sig0_) < (_t174 := sraw_) or _t173 != _t173) else _t174)) or _t175 != _t175) else _t176)
-    smin_ = ((_t178 if ((_t178 := sig0_) < (_t179 := (u_min/_t177 if (_t177 := umag_) else _div(u_min, _t177))) or _t178 != _t178) else _t179) if ((u_min > 0.0) and (umag_ > 0.0)) else 0.0)
+    sig1_ = (_t183 if ((_t183 := -sig0_) > (_t184 := (_t181 if ((_t181 := sig0_) < (_t182 := sraw_) or _t181 != _t181) else _t182)) or _t183 != _t183) else _t184)
+    smin_ = ((_t186 if ((_t186 := sig0_) < (_t187 := (u_min/_t185 if (_t185 := umag_) else _div(u_min, _t185))) or _t186 != _t186) else _t187) if ((u_min > 0.0) and (umag_ > 0.0)) else 0.0)
     sig_ = (smin_*(1.0 if (sig1_ >= 0.0) else (-1.0)) if (smin_ > abs(sig1_)) else sig1_)
     dpsi_ = (dt*ka_*sig_*signa_ if (modea_ == 5.0) else 0.0)
     if ((modea_ == 3.0) or (modea_ == 4.0) or (modea_ == 7.0)):
@@ -2194,11 +2201,11 @@ def crosschain_digital_step_g0(x, m, t, alpha, dt, tol, u_max, u_min, theta, the
         perr_ = atan2(sin(_c92), cos(_c92))
     else:
         perr_ = 0.0
-    dband_ = (_t183 if ((_t183 := 1/2000) > (_t184 := (6.0*sighat_/_t182 if (_t182 := (_t180 if ((_t180 := r_) > (_t181 := tol) or _t180 != _t180) else _t181)) else _div(6.0*sighat_, _t182))) or _t183 != _t183) else _t184)
-    mu2h_ = -(_t192 if ((_t192 := (-1.0)) > (_t193 := (_t190 if ((_t190 := 1.0) < (_t191 := ((1/4000)*(perr_ - (_t187 if ((_t187 := -1/2000) > (_t188 := (_t185 if ((_t185 := 1/2000) < (_t186 := perr_) or _t185 != _t185) else _t186)) or _t187 != _t187) else _t188))/_t189 if (_t189 := (dband_*dt)) else _div((1/4000)*(perr_ - (_t187 if ((_t187 := -1/2000) > (_t188 := (_t185 if ((_t185 := 1/2000) < (_t186 := perr_) or _t185 != _t185) else _t186)) or _t187 != _t187) else _t188)), _t189))) or _t190 != _t190) else _t191)) or _t192 != _t192) else _t193)
+    dband_ = (_t191 if ((_t191 := 1/2000) > (_t192 := (6.0*sighat_/_t190 if (_t190 := (_t188 if ((_t188 := r_) > (_t189 := tol) or _t188 != _t188) else _t189)) else _div(6.0*sighat_, _t190))) or _t191 != _t191) else _t192)
+    mu2h_ = -(_t200 if ((_t200 := (-1.0)) > (_t201 := (_t198 if ((_t198 := 1.0) < (_t199 := ((1/4000)*(perr_ - (_t195 if ((_t195 := -1/2000) > (_t196 := (_t193 if ((_t193 := 1/2000) < (_t194 := perr_) or _t193 != _t193) else _t194)) or _t195 != _t195) else _t196))/_t197 if (_t197 := (dband_*dt)) else _div((1/4000)*(perr_ - (_t195 if ((_t195 := -1/2000) > (_t196 := (_t193 if ((_t193 := 1/2000) < (_t194 := perr_) or _t193 != _t193) else _t194)) or _t195 != _t195) else _t196)), _t197))) or _t198 != _t198) else _t199)) or _t200 != _t200) else _t201)
     phim_ = phi_ + (1/2)*(dpsi_ if (modea_ == 5.0) else dt*mu2h_)
     _c93 = r_*sin(phim_)
-    ubf1_ = (-_c93*ka_*sig_*signa_ if (modea_ == 5.0) else (-_c93*mu2h_ + sig_*signa_*((_t194 := cos(phim_))*_t194) if ((modea_ == 3.0) or (modea_ == 4.0) or (modea_ == 7.0)) else sig_*ub1u_))
+    ubf1_ = (-_c93*ka_*sig_*signa_ if (modea_ == 5.0) else (-_c93*mu2h_ + sig_*signa_*((_t202 := cos(phim_))*_t202) if ((modea_ == 3.0) or (modea_ == 4.0) or (modea_ == 7.0)) else sig_*ub1u_))
     _c94 = sig_*signa_
     _c96 = sin(phim_)
     _c97 = (_c96*_c96)
@@ -2214,14 +2221,17 @@ def crosschain_digital_step_g0(x, m, t, alpha, dt, tol, u_max, u_min, theta, the
         ubf2_ = sig_*ub2u_
     u1r_ = cos_th_*ubf1_ - sin_th_*ubf2_
     u2r_ = cos_th_*ubf2_ + sin_th_*ubf1_
-    lagr_ = ((lag*(1.0 - (exp(_t195) if (_t195 := (-dt/_t196 if (_t196 := lag) else _div(-dt, _t196))) <= 709.0 else inf))/_t197 if (_t197 := dt) else _div(lag*(1.0 - (exp(_t195) if (_t195 := (-dt/_t196 if (_t196 := lag) else _div(-dt, _t196))) <= 709.0 else inf)), _t197)) if (lag > 0.0) else 0.0)
-    lage_ = ((exp(_t198) if (_t198 := (-dt/_t199 if (_t199 := lag) else _div(-dt, _t199))) <= 709.0 else inf) if (lag > 0.0) else 0.0)
-    cmd1_ = ((-lagr_*m46 + u1r_)/_t200 if (_t200 := (1.0 - lagr_)) else _div((-lagr_*m46 + u1r_), _t200))
-    snt1_ = ((-ba1_ + cmd1_)/_t201 if (_t201 := ga1_) else _div((-ba1_ + cmd1_), _t201))
-    cmd2_ = ((-lagr_*m47 + u2r_)/_t202 if (_t202 := (1.0 - lagr_)) else _div((-lagr_*m47 + u2r_), _t202))
-    snt2_ = ((-ba2_ + cmd2_)/_t203 if (_t203 := ga2_) else _div((-ba2_ + cmd2_), _t203))
-    _c101 = (_t204 if ((_t204 := abs(snt1_)) > (_t205 := abs(snt2_)) or _t204 != _t204) else _t205)
-    clamp_ = ((_t207 if ((_t207 := 1.0) < (_t208 := (u_max/_t206 if (_t206 := _c101) else _div(u_max, _t206))) or _t207 != _t207) else _t208) if ((_c101 > u_max) and (u_max > 0.0)) else 1.0)
+    nsent_ = sqrt((u1r_*u1r_) + (u2r_*u2r_))
+    u1s_ = ((u1r_/_t203 if (_t203 := nsent_) else _div(u1r_, _t203)) if ((nsent_ > 1.0) and (unit_input > 1/2)) else u1r_)
+    u2s_ = ((u2r_/_t204 if (_t204 := nsent_) else _div(u2r_, _t204)) if ((nsent_ > 1.0) and (unit_input > 1/2)) else u2r_)
+    lagr_ = ((lag*(1.0 - (exp(_t205) if (_t205 := (-dt/_t206 if (_t206 := lag) else _div(-dt, _t206))) <= 709.0 else inf))/_t207 if (_t207 := dt) else _div(lag*(1.0 - (exp(_t205) if (_t205 := (-dt/_t206 if (_t206 := lag) else _div(-dt, _t206))) <= 709.0 else inf)), _t207)) if (lag > 0.0) else 0.0)
+    lage_ = ((exp(_t208) if (_t208 := (-dt/_t209 if (_t209 := lag) else _div(-dt, _t209))) <= 709.0 else inf) if (lag > 0.0) else 0.0)
+    cmd1_ = ((-lagr_*m46 + u1s_)/_t210 if (_t210 := (1.0 - lagr_)) else _div((-lagr_*m46 + u1s_), _t210))
+    snt1_ = ((-ba1_ + cmd1_)/_t211 if (_t211 := ga1_) else _div((-ba1_ + cmd1_), _t211))
+    cmd2_ = ((-lagr_*m47 + u2s_)/_t212 if (_t212 := (1.0 - lagr_)) else _div((-lagr_*m47 + u2s_), _t212))
+    snt2_ = ((-ba2_ + cmd2_)/_t213 if (_t213 := ga2_) else _div((-ba2_ + cmd2_), _t213))
+    _c101 = (_t214 if ((_t214 := abs(snt1_)) > (_t215 := abs(snt2_)) or _t214 != _t214) else _t215)
+    clamp_ = ((_t217 if ((_t217 := 1.0) < (_t218 := (u_max/_t216 if (_t216 := _c101) else _div(u_max, _t216))) or _t217 != _t217) else _t218) if ((_c101 > u_max) and (u_max > 0.0)) else 1.0)
     _c102 = lagr_*m47
     _c103 = lagr_ + (-1.0)
     _c104 = ba2_ + clamp_*ga2_*snt2_
@@ -2238,9 +2248,9 @@ def crosschain_digital_step_g0(x, m, t, alpha, dt, tol, u_max, u_min, theta, the
     _c115 = dt*(-_c105*(_c113 - xp3) + _c108*(xp2*xp2)) - xp5
     leave_ = (1.0 if ((started_b_ == 1.0) and (term_ <= 1/2) and ((_c112 < (1/4096)*abs(_c114*sin_th_ + _c115*cos_th_)) or (_c112 < (1/4096)*abs(_c114*cos_th_ - _c115*sin_th_)) or ((m21*m21) < (1/256)*abs(dt*(_c110*xp1 - _c111*xp2) + xp3)) or (m21 < (1/16)*abs(cos_th_*(_c111*dt + xp1) + sin_th_*(_c110*dt + xp2))) or (m21 < (1/16)*abs(cos_th_*(_c105*dt + xp2) - sin_th_*(_c108*dt + xp1))))) else 0.0)
     _c116 = clamp_*snt1_
-    qnt1_ = (u_min*_floor(1/2 + ((_c116 + m61)/_t209 if (_t209 := u_min) else _div((_c116 + m61), _t209))) if (u_min > 0.0) else _c116)
+    qnt1_ = (u_min*_floor(1/2 + ((_c116 + m61)/_t219 if (_t219 := u_min) else _div((_c116 + m61), _t219))) if (u_min > 0.0) else _c116)
     _c117 = clamp_*snt2_
-    qnt2_ = (u_min*_floor(1/2 + ((_c117 + m62)/_t210 if (_t210 := u_min) else _div((_c117 + m62), _t210))) if (u_min > 0.0) else _c117)
+    qnt2_ = (u_min*_floor(1/2 + ((_c117 + m62)/_t220 if (_t220 := u_min) else _div((_c117 + m62), _t220))) if (u_min > 0.0) else _c117)
     u1o_ = (0.0 if ((leave_ > 1/2) or (term_ > 1/2)) else qnt1_)
     u2o_ = (0.0 if ((leave_ > 1/2) or (term_ > 1/2)) else qnt2_)
     car1_ = (clamp_*snt1_ + m61 - qnt1_ if ((leave_ <= 1/2) and (term_ <= 1/2) and (u_min > 0.0)) else 0.0)
@@ -2259,10 +2269,10 @@ def crosschain_digital_step_g0(x, m, t, alpha, dt, tol, u_max, u_min, theta, the
     _c125 = ((need1_ < 1/2) and (_c122 or (ez_ >= abs(z1eff_))))
     _c126 = (steer2_ > 1/2)
     _c127 = 1.0 - lagr_
-    return (u1o_, u2o_, 1.0, th_, modeo_, statusf_, cyclen_, targeta_, speeda_, signa_, dpsi_ + (psi0_ if _c118 else psiu_), m9 + (1.0 if ((m2 != modeo_) and (started_b_ != 0.0)) else 0.0), (size_ if _c120 else m10), ka_, rmaxn_, (m13 if _c121 else ((-1.0) if _c122 else (0.0 if (_c123 or _c124 or _c125 or (nmode_ == 3.0)) else (2.0 if ((scon_ == snear_) and (choice_ != 2.0)) else choice_ + 1.0)))), (m14 if _c121 else ((-1.0) if _c126 else (0.0 if (_c123 or _c124 or (not _c125) or (nmode_ == 4.0) or ((need2_ < 1/2) and (_c126 or (ez_ >= abs(z2_))))) else grow2_ + 1.0))), dt*abs(sig_) + (0.0 if _c118 else m15), (tau0_ if _c118 else m16), (0.0 if _c118 else m17) + 1.0, land_ + (0.0 if _c118 else m18), arrivea_, pseta_, (size_ if _c119 else m21), (nstall_ if _c118 else m22), m23 + (1.0 if _c118 else 0.0), ((_c127*cout1_ - ba1_ + lagr_*m46)/_t211 if (_t211 := ga1_) else _div((_c127*cout1_ - ba1_ + lagr_*m46), _t211)), ((_c127*cout2_ - ba2_ + lagr_*m47)/_t212 if (_t212 := ga2_) else _div((_c127*cout2_ - ba2_ + lagr_*m47), _t212)), m24, m25, m26, m27, t, x1, x2, saa1n_, sa1n_, s111n_, sxa1n_, sx1n_, saa2n_, sa2n_, s112n_, sxa2n_, sx2n_, sxx1n_, sxx2n_, nsamp_, cout1_ + lage_*(-cout1_ + m46), cout2_ + lage_*(-cout2_ + m47), ga1_ + (-1.0), ba1_, ga2_ + (-1.0), ba2_, (0.0 if _c120 else (1.0 if (not ((modea_ == 1.0) or (modea_ == 2.0))) else m52)), (npend_ if _c118 else m53), m54 + (1.0 if (_c118 and (npend_ > 1/2)) else 0.0), (nnoise_ if _c118 else m55), e1n_, e2n_, nc0_, nc1_, (0.0 if (_c118 and (stop_ <= 1/2)) else (m60 + 1.0 if _c118 else m60)), car1_, car2_)
+    return (u1o_, u2o_, 1.0, th_, modeo_, statusf_, cyclen_, targeta_, speeda_, signa_, dpsi_ + (psi0_ if _c118 else psiu_), m9 + (1.0 if ((m2 != modeo_) and (started_b_ != 0.0)) else 0.0), (size_ if _c120 else m10), ka_, rmaxn_, (m13 if _c121 else ((-1.0) if _c122 else (0.0 if (_c123 or _c124 or _c125 or (nmode_ == 3.0)) else (2.0 if ((scon_ == snear_) and (choice_ != 2.0)) else choice_ + 1.0)))), (m14 if _c121 else ((-1.0) if _c126 else (0.0 if (_c123 or _c124 or (not _c125) or (nmode_ == 4.0) or ((need2_ < 1/2) and (_c126 or (ez_ >= abs(z2_))))) else grow2_ + 1.0))), dt*abs(sig_) + (0.0 if _c118 else m15), (tau0_ if _c118 else m16), (0.0 if _c118 else m17) + 1.0, land_ + (0.0 if _c118 else m18), arrivea_, pseta_, (size_ if _c119 else m21), (nstall_ if _c118 else m22), m23 + (1.0 if _c118 else 0.0), ((_c127*cout1_ - ba1_ + lagr_*m46)/_t221 if (_t221 := ga1_) else _div((_c127*cout1_ - ba1_ + lagr_*m46), _t221)), ((_c127*cout2_ - ba2_ + lagr_*m47)/_t222 if (_t222 := ga2_) else _div((_c127*cout2_ - ba2_ + lagr_*m47), _t222)), m24, m25, m26, m27, t, x1, x2, saa1n_, sa1n_, s111n_, sxa1n_, sx1n_, saa2n_, sa2n_, s112n_, sxa2n_, sx2n_, sxx1n_, sxx2n_, nsamp_, cout1_ + lage_*(-cout1_ + m46), cout2_ + lage_*(-cout2_ + m47), ga1_ + (-1.0), ba1_, ga2_ + (-1.0), ba2_, (0.0 if _c120 else (1.0 if (not ((modea_ == 1.0) or (modea_ == 2.0))) else m52)), (npend_ if _c118 else m53), m54 + (1.0 if (_c118 and (npend_ > 1/2)) else 0.0), (nnoise_ if _c118 else m55), e1n_, e2n_, nc0_, nc1_, (0.0 if (_c118 and (stop_ <= 1/2)) else (m60 + 1.0 if _c118 else m60)), car1_, car2_)
 
 
-def crosschain_digital_step_gpi(x, m, t, alpha, dt, tol, u_max, u_min, theta, theta_fixed, direction, d2_point, delay, lag):
+def crosschain_digital_step_gpi(x, m, t, alpha, dt, tol, u_max, u_min, theta, theta_fixed, direction, d2_point, delay, lag, unit_input):
     """One sample of the digital controller (Section III-D as a sampled-data hybrid controller with memory), gamma = pi.
 
     One state, plain floats (the NumPy kernel of the same name on a batch).
@@ -2297,6 +2307,8 @@ def crosschain_digital_step_gpi(x, m, t, alpha, dt, tol, u_max, u_min, theta, th
         samples between the measurement and the start of its input (0, 1, 2)
     lag : float
         time constant of a first-order actuator lag (s) to invert; 0: none
+    unit_input : float
+        1: the unit-input law u = K/||K|| (samples on the unit clock); 0: the paper's
 
     Returns
     -------
@@ -2604,7 +2616,8 @@ def crosschain_digital_step_gpi(x, m, t, alpha, dt, tol, u_max, u_min, theta, th
     taua_ = (tau0_ if (over_ > 1/2) else tauc_)
     ka_ = (kk_ if (over_ > 1/2) else m11)
     arrivea_ = (narrive_ if (over_ > 1/2) else m19)
-    speeda_ = ((_t163 if ((_t163 := 1.0) < (_t164 := (abs(tau0_)/_t162 if (_t162 := (_t160 if ((_t160 := 2.0*dt) > (_t161 := 20.0*lag) or _t160 != _t160) else _t161)) else _div(abs(tau0_), _t162))) or _t163 != _t163) else _t164) if (over_ > 1/2) else m6)
+    speedr_ = ((abs(tau0_)/_t162 if (_t162 := (_t160 if ((_t160 := 2.0*dt) > (_t161 := 20.0*lag) or _t160 != _t160) else _t161)) else _div(abs(tau0_), _t162)) if (over_ > 1/2) else m6)
+    speeda_ = (speedr_ if (unit_input > 1/2) else (_t163 if ((_t163 := 1.0) < (_t164 := speedr_) or _t163 != _t163) else _t164))
     pseta_ = ((1/2)*pi*_floor(2.0*psi0_/pi + 1/2) if (over_ > 1/2) else m20)
     statuso_ = (m3 if (m3 > 1/2) else (1.0 if (done_b_ > 1/2) else (nstatus_ if (over_ > 1/2) else 0.0)))
     term_ = (1.0 if (statuso_ > 1/2) else 0.0)
@@ -2623,11 +2636,15 @@ def crosschain_digital_step_gpi(x, m, t, alpha, dt, tol, u_max, u_min, theta, th
     else:
         ub2u_ = -_c101*(-_c100*sin_phi_ + 4.0*signa_*(sin_phi_*sin_phi_*sin_phi_))
     umag_ = (_t167 if ((_t167 := (abs(cos_th_*ub2u_ + sin_th_*ub1u_)/_t165 if (_t165 := ga2_) else _div(abs(cos_th_*ub2u_ + sin_th_*ub1u_), _t165))) > (_t168 := (abs(cos_th_*ub1u_ - sin_th_*ub2u_)/_t166 if (_t166 := ga1_) else _div(abs(cos_th_*ub1u_ - sin_th_*ub2u_), _t166))) or _t167 != _t167) else _t168)
-    sig0_ = ((_t170 if ((_t170 := speeda_) < (_t171 := (u_max/_t169 if (_t169 := umag_) else _div(u_max, _t169))) or _t170 != _t170) else _t171) if ((u_max > 0.0) and (umag_ > 0.0)) else speeda_)
-    sraw_ = (taua_/_t172 if (_t172 := dt) else _div(taua_, _t172))
+    unorm_ = sqrt((ub1u_*ub1u_) + (ub2u_*ub2u_))
+    uinv_ = (1.0/_t169 if (_t169 := unorm_) else _div(1.0, _t169))
+    tcap_ = ((_t171 if ((_t171 := uinv_) < (_t172 := ((1/10)/_t170 if (_t170 := (dt*abs(ka_))) else _div((1/10), _t170))) or _t171 != _t171) else _t172) if (modea_ == 5.0) else uinv_)
+    sunit_ = ((_t175 if ((_t175 := speeda_) < (_t176 := tcap_) or _t175 != _t175) else _t176) if ((unit_input > 1/2) and (unorm_ > 0.0)) else (_t173 if ((_t173 := 1.0) < (_t174 := speeda_) or _t173 != _t173) else _t174))
+    sig0_ = ((_t178 if ((_t178 := sunit_) < (_t179 := (u_max/_t177 if (_t177 := umag_) else _div(u_max, _t177))) or _t178 != _t178) else _t179) if ((u_max > 0.0) and (umag_ > 0.0)) else sunit_)
+    sraw_ = (taua_/_t180 if (_t180 := dt) else _div(taua_, _t180))
     land_ = (1.0 if (abs(sraw_) <= (1000000001/1000000000)*sig0_) else 0.0)
-    sig1_ = (_t175 if ((_t175 := -sig0_) > (_t176 := (_t173 if ((_t173 := sig0_) < (_t174 := sraw_) or _t173 != _t173) else _t174)) or _t175 != _t175) else _t176)
-    smin_ = ((_t178 if ((_t178 := sig0_) < (_t179 := (u_min/_t177 if (_t177 := umag_) else _div(u_min, _t177))) or _t178 != _t178) else _t179) if ((u_min > 0.0) and (umag_ > 0.0)) else 0.0)
+    sig1_ = (_t183 if ((_t183 := -sig0_) > (_t184 := (_t181 if ((_t181 := sig0_) < (_t182 := sraw_) or _t181 != _t181) else _t182)) or _t183 != _t183) else _t184)
+    smin_ = ((_t186 if ((_t186 := sig0_) < (_t187 := (u_min/_t185 if (_t185 := umag_) else _div(u_min, _t185))) or _t186 != _t186) else _t187) if ((u_min > 0.0) and (umag_ > 0.0)) else 0.0)
     sig_ = (smin_*(1.0 if (sig1_ >= 0.0) else (-1.0)) if (smin_ > abs(sig1_)) else sig1_)
     dpsi_ = (dt*ka_*sig_*signa_ if (modea_ == 5.0) else 0.0)
     if ((modea_ == 3.0) or (modea_ == 4.0) or (modea_ == 7.0)):
@@ -2635,11 +2652,11 @@ def crosschain_digital_step_gpi(x, m, t, alpha, dt, tol, u_max, u_min, theta, th
         perr_ = atan2(-sin(_c102), -cos(_c102))
     else:
         perr_ = 0.0
-    dband_ = (_t183 if ((_t183 := 1/2000) > (_t184 := (6.0*sighat_/_t182 if (_t182 := (_t180 if ((_t180 := r_) > (_t181 := tol) or _t180 != _t180) else _t181)) else _div(6.0*sighat_, _t182))) or _t183 != _t183) else _t184)
-    mu2h_ = -(_t192 if ((_t192 := (-1.0)) > (_t193 := (_t190 if ((_t190 := 1.0) < (_t191 := ((1/4000)*(perr_ - (_t187 if ((_t187 := -1/2000) > (_t188 := (_t185 if ((_t185 := 1/2000) < (_t186 := perr_) or _t185 != _t185) else _t186)) or _t187 != _t187) else _t188))/_t189 if (_t189 := (dband_*dt)) else _div((1/4000)*(perr_ - (_t187 if ((_t187 := -1/2000) > (_t188 := (_t185 if ((_t185 := 1/2000) < (_t186 := perr_) or _t185 != _t185) else _t186)) or _t187 != _t187) else _t188)), _t189))) or _t190 != _t190) else _t191)) or _t192 != _t192) else _t193)
+    dband_ = (_t191 if ((_t191 := 1/2000) > (_t192 := (6.0*sighat_/_t190 if (_t190 := (_t188 if ((_t188 := r_) > (_t189 := tol) or _t188 != _t188) else _t189)) else _div(6.0*sighat_, _t190))) or _t191 != _t191) else _t192)
+    mu2h_ = -(_t200 if ((_t200 := (-1.0)) > (_t201 := (_t198 if ((_t198 := 1.0) < (_t199 := ((1/4000)*(perr_ - (_t195 if ((_t195 := -1/2000) > (_t196 := (_t193 if ((_t193 := 1/2000) < (_t194 := perr_) or _t193 != _t193) else _t194)) or _t195 != _t195) else _t196))/_t197 if (_t197 := (dband_*dt)) else _div((1/4000)*(perr_ - (_t195 if ((_t195 := -1/2000) > (_t196 := (_t193 if ((_t193 := 1/2000) < (_t194 := perr_) or _t193 != _t193) else _t194)) or _t195 != _t195) else _t196)), _t197))) or _t198 != _t198) else _t199)) or _t200 != _t200) else _t201)
     phim_ = phi_ + (1/2)*(dpsi_ if (modea_ == 5.0) else dt*mu2h_)
     _c103 = r_*sin(phim_)
-    ubf1_ = (-_c103*ka_*sig_*signa_ if (modea_ == 5.0) else (-_c103*mu2h_ + sig_*signa_*((_t194 := cos(phim_))*_t194) if ((modea_ == 3.0) or (modea_ == 4.0) or (modea_ == 7.0)) else sig_*ub1u_))
+    ubf1_ = (-_c103*ka_*sig_*signa_ if (modea_ == 5.0) else (-_c103*mu2h_ + sig_*signa_*((_t202 := cos(phim_))*_t202) if ((modea_ == 3.0) or (modea_ == 4.0) or (modea_ == 7.0)) else sig_*ub1u_))
     _c104 = sig_*signa_
     _c106 = sin(phim_)
     _c107 = (_c106*_c106)
@@ -2655,14 +2672,17 @@ def crosschain_digital_step_gpi(x, m, t, alpha, dt, tol, u_max, u_min, theta, th
         ubf2_ = sig_*ub2u_
     u1r_ = cos_th_*ubf1_ - sin_th_*ubf2_
     u2r_ = cos_th_*ubf2_ + sin_th_*ubf1_
-    lagr_ = ((lag*(1.0 - (exp(_t195) if (_t195 := (-dt/_t196 if (_t196 := lag) else _div(-dt, _t196))) <= 709.0 else inf))/_t197 if (_t197 := dt) else _div(lag*(1.0 - (exp(_t195) if (_t195 := (-dt/_t196 if (_t196 := lag) else _div(-dt, _t196))) <= 709.0 else inf)), _t197)) if (lag > 0.0) else 0.0)
-    lage_ = ((exp(_t198) if (_t198 := (-dt/_t199 if (_t199 := lag) else _div(-dt, _t199))) <= 709.0 else inf) if (lag > 0.0) else 0.0)
-    cmd1_ = ((-lagr_*m46 + u1r_)/_t200 if (_t200 := (1.0 - lagr_)) else _div((-lagr_*m46 + u1r_), _t200))
-    snt1_ = ((-ba1_ + cmd1_)/_t201 if (_t201 := ga1_) else _div((-ba1_ + cmd1_), _t201))
-    cmd2_ = ((-lagr_*m47 + u2r_)/_t202 if (_t202 := (1.0 - lagr_)) else _div((-lagr_*m47 + u2r_), _t202))
-    snt2_ = ((-ba2_ + cmd2_)/_t203 if (_t203 := ga2_) else _div((-ba2_ + cmd2_), _t203))
-    _c111 = (_t204 if ((_t204 := abs(snt1_)) > (_t205 := abs(snt2_)) or _t204 != _t204) else _t205)
-    clamp_ = ((_t207 if ((_t207 := 1.0) < (_t208 := (u_max/_t206 if (_t206 := _c111) else _div(u_max, _t206))) or _t207 != _t207) else _t208) if ((_c111 > u_max) and (u_max > 0.0)) else 1.0)
+    nsent_ = sqrt((u1r_*u1r_) + (u2r_*u2r_))
+    u1s_ = ((u1r_/_t203 if (_t203 := nsent_) else _div(u1r_, _t203)) if ((nsent_ > 1.0) and (unit_input > 1/2)) else u1r_)
+    u2s_ = ((u2r_/_t204 if (_t204 := nsent_) else _div(u2r_, _t204)) if ((nsent_ > 1.0) and (unit_input > 1/2)) else u2r_)
+    lagr_ = ((lag*(1.0 - (exp(_t205) if (_t205 := (-dt/_t206 if (_t206 := lag) else _div(-dt, _t206))) <= 709.0 else inf))/_t207 if (_t207 := dt) else _div(lag*(1.0 - (exp(_t205) if (_t205 := (-dt/_t206 if (_t206 := lag) else _div(-dt, _t206))) <= 709.0 else inf)), _t207)) if (lag > 0.0) else 0.0)
+    lage_ = ((exp(_t208) if (_t208 := (-dt/_t209 if (_t209 := lag) else _div(-dt, _t209))) <= 709.0 else inf) if (lag > 0.0) else 0.0)
+    cmd1_ = ((-lagr_*m46 + u1s_)/_t210 if (_t210 := (1.0 - lagr_)) else _div((-lagr_*m46 + u1s_), _t210))
+    snt1_ = ((-ba1_ + cmd1_)/_t211 if (_t211 := ga1_) else _div((-ba1_ + cmd1_), _t211))
+    cmd2_ = ((-lagr_*m47 + u2s_)/_t212 if (_t212 := (1.0 - lagr_)) else _div((-lagr_*m47 + u2s_), _t212))
+    snt2_ = ((-ba2_ + cmd2_)/_t213 if (_t213 := ga2_) else _div((-ba2_ + cmd2_), _t213))
+    _c111 = (_t214 if ((_t214 := abs(snt1_)) > (_t215 := abs(snt2_)) or _t214 != _t214) else _t215)
+    clamp_ = ((_t217 if ((_t217 := 1.0) < (_t218 := (u_max/_t216 if (_t216 := _c111) else _div(u_max, _t216))) or _t217 != _t217) else _t218) if ((_c111 > u_max) and (u_max > 0.0)) else 1.0)
     _c112 = lagr_*m47
     _c113 = lagr_ + (-1.0)
     _c114 = ba2_ + clamp_*ga2_*snt2_
@@ -2679,9 +2699,9 @@ def crosschain_digital_step_gpi(x, m, t, alpha, dt, tol, u_max, u_min, theta, th
     _c125 = dt*(-_c115*(_c123 - xp3) + _c118*(xp2*xp2)) - xp5
     leave_ = (1.0 if ((started_b_ == 1.0) and (term_ <= 1/2) and ((_c122 < (1/4096)*abs(_c124*sin_th_ + _c125*cos_th_)) or (_c122 < (1/4096)*abs(_c124*cos_th_ - _c125*sin_th_)) or ((m21*m21) < (1/256)*abs(dt*(_c120*xp1 - _c121*xp2) + xp3)) or (m21 < (1/16)*abs(cos_th_*(_c121*dt + xp1) + sin_th_*(_c120*dt + xp2))) or (m21 < (1/16)*abs(cos_th_*(_c115*dt + xp2) - sin_th_*(_c118*dt + xp1))))) else 0.0)
     _c126 = clamp_*snt1_
-    qnt1_ = (u_min*_floor(1/2 + ((_c126 + m61)/_t209 if (_t209 := u_min) else _div((_c126 + m61), _t209))) if (u_min > 0.0) else _c126)
+    qnt1_ = (u_min*_floor(1/2 + ((_c126 + m61)/_t219 if (_t219 := u_min) else _div((_c126 + m61), _t219))) if (u_min > 0.0) else _c126)
     _c127 = clamp_*snt2_
-    qnt2_ = (u_min*_floor(1/2 + ((_c127 + m62)/_t210 if (_t210 := u_min) else _div((_c127 + m62), _t210))) if (u_min > 0.0) else _c127)
+    qnt2_ = (u_min*_floor(1/2 + ((_c127 + m62)/_t220 if (_t220 := u_min) else _div((_c127 + m62), _t220))) if (u_min > 0.0) else _c127)
     u1o_ = (0.0 if ((leave_ > 1/2) or (term_ > 1/2)) else qnt1_)
     u2o_ = (0.0 if ((leave_ > 1/2) or (term_ > 1/2)) else qnt2_)
     car1_ = (clamp_*snt1_ + m61 - qnt1_ if ((leave_ <= 1/2) and (term_ <= 1/2) and (u_min > 0.0)) else 0.0)
@@ -2700,7 +2720,7 @@ def crosschain_digital_step_gpi(x, m, t, alpha, dt, tol, u_max, u_min, theta, th
     _c135 = ((need1_ < 1/2) and (_c132 or (ez_ >= abs(z1eff_))))
     _c136 = (steer2_ > 1/2)
     _c137 = 1.0 - lagr_
-    return (u1o_, u2o_, 1.0, th_, modeo_, statusf_, cyclen_, targeta_, speeda_, signa_, dpsi_ + (psi0_ if _c128 else psiu_), m9 + (1.0 if ((m2 != modeo_) and (started_b_ != 0.0)) else 0.0), (size_ if _c130 else m10), ka_, rmaxn_, (m13 if _c131 else ((-1.0) if _c132 else (0.0 if (_c133 or _c134 or _c135 or (nmode_ == 3.0)) else (2.0 if ((scon_ == snear_) and (choice_ != 2.0)) else choice_ + 1.0)))), (m14 if _c131 else ((-1.0) if _c136 else (0.0 if (_c133 or _c134 or (not _c135) or (nmode_ == 4.0) or ((need2_ < 1/2) and (_c136 or (ez_ >= abs(z2_))))) else grow2_ + 1.0))), dt*abs(sig_) + (0.0 if _c128 else m15), (tau0_ if _c128 else m16), (0.0 if _c128 else m17) + 1.0, land_ + (0.0 if _c128 else m18), arrivea_, pseta_, (size_ if _c129 else m21), (nstall_ if _c128 else m22), m23 + (1.0 if _c128 else 0.0), ((_c137*cout1_ - ba1_ + lagr_*m46)/_t211 if (_t211 := ga1_) else _div((_c137*cout1_ - ba1_ + lagr_*m46), _t211)), ((_c137*cout2_ - ba2_ + lagr_*m47)/_t212 if (_t212 := ga2_) else _div((_c137*cout2_ - ba2_ + lagr_*m47), _t212)), m24, m25, m26, m27, t, x1, x2, saa1n_, sa1n_, s111n_, sxa1n_, sx1n_, saa2n_, sa2n_, s112n_, sxa2n_, sx2n_, sxx1n_, sxx2n_, nsamp_, cout1_ + lage_*(-cout1_ + m46), cout2_ + lage_*(-cout2_ + m47), ga1_ + (-1.0), ba1_, ga2_ + (-1.0), ba2_, (0.0 if _c130 else (1.0 if (not ((modea_ == 1.0) or (modea_ == 2.0))) else m52)), (npend_ if _c128 else m53), m54 + (1.0 if (_c128 and (npend_ > 1/2)) else 0.0), (nnoise_ if _c128 else m55), e1n_, e2n_, nc0_, nc1_, (0.0 if (_c128 and (stop_ <= 1/2)) else (m60 + 1.0 if _c128 else m60)), car1_, car2_)
+    return (u1o_, u2o_, 1.0, th_, modeo_, statusf_, cyclen_, targeta_, speeda_, signa_, dpsi_ + (psi0_ if _c128 else psiu_), m9 + (1.0 if ((m2 != modeo_) and (started_b_ != 0.0)) else 0.0), (size_ if _c130 else m10), ka_, rmaxn_, (m13 if _c131 else ((-1.0) if _c132 else (0.0 if (_c133 or _c134 or _c135 or (nmode_ == 3.0)) else (2.0 if ((scon_ == snear_) and (choice_ != 2.0)) else choice_ + 1.0)))), (m14 if _c131 else ((-1.0) if _c136 else (0.0 if (_c133 or _c134 or (not _c135) or (nmode_ == 4.0) or ((need2_ < 1/2) and (_c136 or (ez_ >= abs(z2_))))) else grow2_ + 1.0))), dt*abs(sig_) + (0.0 if _c128 else m15), (tau0_ if _c128 else m16), (0.0 if _c128 else m17) + 1.0, land_ + (0.0 if _c128 else m18), arrivea_, pseta_, (size_ if _c129 else m21), (nstall_ if _c128 else m22), m23 + (1.0 if _c128 else 0.0), ((_c137*cout1_ - ba1_ + lagr_*m46)/_t221 if (_t221 := ga1_) else _div((_c137*cout1_ - ba1_ + lagr_*m46), _t221)), ((_c137*cout2_ - ba2_ + lagr_*m47)/_t222 if (_t222 := ga2_) else _div((_c137*cout2_ - ba2_ + lagr_*m47), _t222)), m24, m25, m26, m27, t, x1, x2, saa1n_, sa1n_, s111n_, sxa1n_, sx1n_, saa2n_, sa2n_, s112n_, sxa2n_, sx2n_, sxx1n_, sxx2n_, nsamp_, cout1_ + lage_*(-cout1_ + m46), cout2_ + lage_*(-cout2_ + m47), ga1_ + (-1.0), ba1_, ga2_ + (-1.0), ba2_, (0.0 if _c130 else (1.0 if (not ((modea_ == 1.0) or (modea_ == 2.0))) else m52)), (npend_ if _c128 else m53), m54 + (1.0 if (_c128 and (npend_ > 1/2)) else 0.0), (nnoise_ if _c128 else m55), e1n_, e2n_, nc0_, nc1_, (0.0 if (_c128 and (stop_ <= 1/2)) else (m60 + 1.0 if _c128 else m60)), car1_, car2_)
 
 
 def crosschain_travel_norm(phi, r, alpha):

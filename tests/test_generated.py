@@ -108,9 +108,10 @@ def _arguments(name: str, rng: np.random.Generator, batch: int):
             values[pname] = rng.uniform(0.05, 2.0, batch)
         elif pname in ("phi", "d", "z1", "z2"):  # a loop's other coordinates: batch-shaped
             values[pname] = rng.uniform(-2, 2, batch)
-        elif pname in ("t", "dt", "tol", "u_max", "u_min", "theta_fixed", "delay", "lag"):  # the digital step's
+        elif pname in ("t", "dt", "tol", "u_max", "u_min", "theta_fixed", "delay", "lag", "unit_input"):
+            # the digital step's: delay, lag and the unit-input law's branches run
             values[pname] = {"t": 0.0, "dt": 1e-2, "tol": 1e-6, "u_max": 0.0, "u_min": 0.0, "theta_fixed": 1.0,
-                             "delay": 1.0, "lag": 2e-3}[pname]  # delay and lag: their branches run
+                             "delay": 1.0, "lag": 2e-3, "unit_input": 1.0}[pname]
         elif pname == "mu2":
             values[pname] = -1.0  # a travel's direction (+-1)
         elif pname.startswith("eps_"):

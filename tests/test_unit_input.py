@@ -87,11 +87,12 @@ def test_feedback_is_zero_at_the_origin():
     assert np.array_equal(K.law(np.zeros((2, 5))).u, np.zeros((2, 2)))
 
 
-def test_digital_controller_refuses_the_unit_input_law():
-    with pytest.raises(ValueError, match="unit_input"):
-        crosschain.DigitalController(1e-2, design=Design(unit_input=True))
-    with pytest.raises(ValueError, match="unit_input"):
-        simulate(crosschain.PAPER_X0, design=Design(unit_input=True), method="sampled")
+def test_the_sampled_engine_runs_the_unit_input_law_and_tune_refuses_to_tune_it_there():
+    """simulate(method="sampled") runs DigitalController(design=...), which has the unit-input law
+    (tests/test_digital_unit.py); tune's sampled search tunes the paper's law only."""
+    tr = simulate(crosschain.PAPER_X0, design=Design(unit_input=True), method="sampled", dt=1e-2)
+    assert tr.reached and np.abs(tr.x[-1]).max() <= 1e-6
+    assert np.hypot(tr.u[:, 0], tr.u[:, 1]).max() <= 1.0 + 1e-12
     with pytest.raises(ValueError, match="unit_input"):
         tune(crosschain.PAPER_X0, method="sampled", unit_input=True)
 

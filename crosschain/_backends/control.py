@@ -40,9 +40,8 @@ def as_nlsys(ctrl: Any, *, name: str = "ctrl") -> Any:
     ----------
     ctrl : DigitalController
         Any controller with ``dt``, ``memory`` (1-D float vector, zeros = not started) and a
-        pure ``step(memory, x) -> (u, memory_next)``. The unit-input law
-        (``Design(unit_input=True)``) has no DigitalController (it refuses that design: its
-        samples are planned in the paper law's time), so it has no ``as_nlsys`` either.
+        pure ``step(memory, x) -> (u, memory_next)`` (either law: the paper's or the unit-input
+        one, ``DigitalController(dt, unit_input=True)``).
     name : str
         System name in python-control (signals are ``x[0]..x[4]`` in, ``u[0], u[1]`` out,
         states ``memory[i]``).

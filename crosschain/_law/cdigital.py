@@ -1,7 +1,8 @@
 """The digital controller with its step in compiled C: the struct API of generated/c/crosschain_digital.h.
 
 ``CDigitalController`` has the parameters and protocol of ``DigitalController`` and calls
-``crosschain_digital_init`` / ``_set_machine`` / ``_step_at`` on a struct of its own through ctypes.
+``crosschain_digital_init`` / ``_set_machine`` / ``_set_unit_input`` / ``_step_at`` on a struct of its
+own through ctypes.
 Safe with any number of instances in any number of threads: the struct type and the function
 prototypes are built once per library (never re-declared per instance on the library's shared
 function objects), each instance owns its struct and buffers, and the C step keeps no state
@@ -36,6 +37,7 @@ _PROTOTYPES = {  # name -> (restype, argtypes)
                                                ctypes.c_double, ctypes.c_double, ctypes.c_int, ctypes.c_int,
                                                ctypes.c_int)),
     "crosschain_digital_set_machine": (ctypes.c_int, (_PTR, ctypes.c_double, ctypes.c_int, ctypes.c_double)),
+    "crosschain_digital_set_unit_input": (ctypes.c_int, (_PTR, ctypes.c_int)),
     "crosschain_digital_step_at": (ctypes.c_int, (_PTR, _DOUBLES, ctypes.c_double, _DOUBLES)),
 }
 _LOCK = threading.Lock()
@@ -70,7 +72,7 @@ class CDigitalController(DigitalController):
         A compiled crosschain library to call; by default the one ``crosschain.compile_library()`` builds.
     **kw
         DigitalController's keyword parameters (alpha, gamma, tol, u_max, u_min, delay, lag, theta,
-        direction, d2_point, design).
+        direction, d2_point, unit_input, design).
     """
 
     def __init__(self, dt: float, *, library=None, **kw) -> None:
@@ -88,6 +90,8 @@ class CDigitalController(DigitalController):
             raise ValueError("crosschain_digital_init rejected the parameters")
         if self._fn["crosschain_digital_set_machine"](ref, p[4], self.delay, p[10]):
             raise ValueError("crosschain_digital_set_machine rejected the parameters")
+        if self._fn["crosschain_digital_set_unit_input"](ref, int(self.unit_input)):
+            raise ValueError("crosschain_digital_set_unit_input rejected the parameters")
 
     def __call__(self, x, t: float | None = None) -> np.ndarray:
         xs = as_array(x, "x", 5)[0]

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import enum
 import math
+from dataclasses import replace
 
 import numpy as np
 
@@ -21,6 +22,7 @@ from crosschain._core.validate import (
     MIN_DT,
     as_array,
     check_alpha,
+    flag,
     gamma_index,
     plan_sign,
     positive,
@@ -124,11 +126,12 @@ class DigitalController:
         Pre-rotation angle (34)-(39); None fixes it from the first sample by (34).
     direction, d2_point : {0, 1, -1}
         Plan inputs of the law (see SwitchedFeedback).
-    design : object, optional
-        Anything with ``alpha``, ``gamma``, ``theta``, ``direction``, ``d2_point``
-        attributes (crosschain's Design); overrides those keywords. A Design with
-        ``unit_input=True`` is refused (ValueError): the controller's sample timing is
-        planned in the paper law's time (docs/control_law.md).
+    unit_input : bool
+        False: the paper's law (each phase at |mu| = 1). True: the unit-input law u = K/||K||
+        (``Design(unit_input=True)``): the same phases, protocol and memory, each sample planned on
+        the unit clock, ||u|| <= 1 at every sample (a travel at most 0.1 rad a sample).
+    design : crosschain.Design, optional
+        alpha, gamma, theta, the plan and unit_input in one; exclusive with those keywords.
 
     Attributes
     ----------
@@ -149,15 +152,15 @@ class DigitalController:
     def __init__(self, dt: float, *, alpha: float = 1.0, gamma: float = math.pi, tol: float = 1e-6,
                  u_max: float | None = None, u_min: float | None = None, delay: int = 0,
                  lag: float | None = None, theta: float | None = None, direction: int = 0, d2_point: int = 0,
-                 design=None) -> None:
-        # one Design (crosschain.Design) carries alpha, gamma, theta and the plan, validated there
+                 unit_input: bool = False, design=None) -> None:
+        # one Design (crosschain.Design) carries alpha, gamma, theta, the plan and the law, validated there
         self.design = design_from(design, alpha=alpha, gamma=gamma, theta=theta, direction=direction,
                                   d2_point=d2_point)
-        if getattr(self.design, "unit_input", False):
-            raise ValueError("design: unit_input=True is not supported by the DigitalController: its generated step "
-                             "plans each phase's samples in the paper law's time (|mu| = 1; the last sample of a "
-                             "phase is scaled to land on its set), so u / ||u|| would end phases at the wrong "
-                             "samples; use simulate(method='hybrid') or solve_switched for the unit-input law")
+        if flag(unit_input, "unit_input") and not self.design.unit_input:
+            if design is not None:
+                raise ValueError("unit_input: give it in design= (Design(unit_input=True)) or as a keyword, not both")
+            self.design = replace(self.design, unit_input=True)
+        self.unit_input = self.design.unit_input
         self.dt = positive(dt, "dt")
         if self.dt < MIN_DT:
             raise ValueError(f"dt: must be >= {MIN_DT:g}, got {self.dt:g}")
@@ -184,7 +187,7 @@ class DigitalController:
         self._par = (self.alpha, self.dt, self.tol, 0.0 if self.u_max is None else self.u_max,
                      0.0 if self.u_min is None else self.u_min, 0.0 if self.theta is None else self.theta,
                      0.0 if self.theta is None else 1.0, float(self.direction), float(self.d2_point),
-                     float(self.delay), 0.0 if self.lag is None else self.lag)
+                     float(self.delay), 0.0 if self.lag is None else self.lag, 1.0 if self.unit_input else 0.0)
         self._m: tuple[float, ...] = (0.0,) * N_MEMORY
 
     # --- the pure step (python-control, batch and replay use it) ---------------------------
@@ -330,12 +333,12 @@ class DigitalController:
     def __repr__(self) -> str:
         return (f"DigitalController(dt={self.dt}, alpha={self.alpha}, gamma={self.design.gamma!r}, tol={self.tol}, "
                 f"u_max={self.u_max}, u_min={self.u_min}, delay={self.delay}, lag={self.lag}, theta={self.theta}, "
-                f"direction={self.direction}, d2_point={self.d2_point})")
+                f"direction={self.direction}, d2_point={self.d2_point}, unit_input={self.unit_input})")
 
 
 def step_batch(X, M, *, dt: float, alpha=1.0, gamma: float = math.pi, tol: float = 1e-6, u_max: float = 0.0,
                u_min: float = 0.0, delay: int = 0, lag: float = 0.0, theta=None, direction=0, d2_point=0,
-               t=None) -> tuple[np.ndarray, np.ndarray]:
+               unit_input: bool = False, t=None) -> tuple[np.ndarray, np.ndarray]:
     """One sample for a batch of independent controllers (vectorised generated NumPy step).
 
     Public as ``crosschain.digital_step_batch``: row i is ``DigitalController.step(M[i], X[i], t[i])``
@@ -363,6 +366,8 @@ def step_batch(X, M, *, dt: float, alpha=1.0, gamma: float = math.pi, tol: float
         Time constant of a first-order actuator lag (s) to invert; 0: none.
     direction, d2_point : {0, 1, -1} or array_like of shape (n,)
         Plan inputs of the law.
+    unit_input : bool
+        The unit-input law u = K/||K|| (DigitalController's ``unit_input``), one for the batch.
     t : float or array_like of shape (n,), optional
         Time stamps of the measurements; None: each controller's previous stamp plus dt.
 
@@ -375,6 +380,7 @@ def step_batch(X, M, *, dt: float, alpha=1.0, gamma: float = math.pi, tol: float
 
     X, M, par = _batch_arguments(X, M, dt=dt, alpha=alpha, tol=tol, u_max=u_max, u_min=u_min, delay=delay,
                                  lag=lag, theta=theta, direction=direction, d2_point=d2_point)
+    par = (*par, 1.0 if flag(unit_input, "unit_input") else 0.0)
     fn = getattr(K, _NUMPY_STEP[gamma_index(gamma)])
     stamps = M[:, _IT] + par[1] if t is None else np.broadcast_to(real_array(t, "t"), (M.shape[0],))
     out = fn(X, M, stamps, *par)

@@ -54,7 +54,7 @@ def check_run(seed, box, *, design: Design | None, alpha, gamma, direction, d2_p
     if design.theta is not None:
         raise ValueError("design: theta must be None in a Monte-Carlo (each state gets its angle (34))")
     method = choice(method, "method", METHODS)
-    if design.unit_input and method != "hybrid":  # the DigitalController plans its samples in the law's time
+    if design.unit_input and method != "hybrid":  # the sampled batch runs the paper's law
         raise ValueError("design: unit_input=True runs on the hybrid engine only; use method='hybrid'")
     jobs = integer_at_least(jobs, "jobs", 1)
     progress = boolean(progress, "progress")

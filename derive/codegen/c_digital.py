@@ -54,6 +54,7 @@ def c_step_source(spec: Spec) -> str:
 INIT_PAR = {"alpha": "alpha", "dt": "dt", "tol": "tol", "u_max": "u_max", "theta": "theta_fixed ? theta : 0.0",
             "theta_fixed": "theta_fixed ? 1.0 : 0.0", "direction": "direction", "d2_point": "d2_point"}
 MACHINE_PAR = {"u_min": "u_min", "delay": "delay", "lag": "lag"}
+LAW_PAR = {"unit_input": "unit_input ? 1.0 : 0.0"}  # crosschain_digital_set_unit_input
 
 
 def emit(out: Path, specs: Sequence[Spec], *, memory: Sequence[str], status: Sequence[tuple],
@@ -65,9 +66,9 @@ def emit(out: Path, specs: Sequence[Spec], *, memory: Sequence[str], status: Seq
     senum = ("enum {\n" + "".join(f"    CROSSCHAIN_STATUS_{name} = {v},  /* {text} */\n" for v, name, text in status)
              + "};\n")
     names = [a.name for a in specs[0].args if not a.vector]
-    if set(names) != {"t", *INIT_PAR, *MACHINE_PAR}:
+    if set(names) != {"t", *INIT_PAR, *MACHINE_PAR, *LAW_PAR}:
         raise ValueError(f"the digital step's scalar arguments {names} are not the struct's (t, {', '.join(INIT_PAR)}, "
-                         f"{', '.join(MACHINE_PAR)})")
+                         f"{', '.join(MACHINE_PAR)}, {', '.join(LAW_PAR)})")
     slot = {n: f"par[{k}]" for k, n in enumerate(names)}
     steps = "\n".join("static " + c_step_source(s) for s in specs)
     h = template("crosschain_digital.h", NM=str(len(memory)), NPAR=str(len(names)), ENUM=enum, STATUS=senum,
@@ -75,6 +76,7 @@ def emit(out: Path, specs: Sequence[Spec], *, memory: Sequence[str], status: Seq
     c = template("crosschain_digital.c", HELPERS=HELPERS, STEPS=steps, DT_MAX=repr(float(dt_max)),
                  INIT=" ".join(f"c->{slot[n]} = {v};" for n, v in INIT_PAR.items()),
                  MACHINE=" ".join(f"c->{slot[n]} = {v};" for n, v in MACHINE_PAR.items()),
+                 LAW=" ".join(f"c->{slot[n]} = {v};" for n, v in LAW_PAR.items()),
                  U_MAX=slot["u_max"], T=slot["t"], DT=slot["dt"])
     return [write_text(out / "c" / "crosschain_digital.h", header(EMITTER, "/*") + h),
             write_text(out / "c" / "crosschain_digital.c", header(EMITTER, "/*") + c)]

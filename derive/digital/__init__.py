@@ -66,6 +66,7 @@ from derive.digital._base import (
     tol,
     u_max,
     u_min,
+    unit_input,
 )
 from derive.digital._clock import _actuator_estimate, _clock
 from derive.digital._decide import _decide, _law_with_hysteresis, _tolerances
@@ -139,7 +140,9 @@ def digital_specs(figs, invs, dyns) -> list:
             Arg("d2_point", (d2_point,), "plan input of the law (see crosschain_law_*)", vector=False),
             Arg("delay", (delay,), "samples between the measurement and the start of its input (0, 1, 2)",
                 vector=False),
-            Arg("lag", (lag,), "time constant of a first-order actuator lag (s) to invert; 0: none", vector=False)]
+            Arg("lag", (lag,), "time constant of a first-order actuator lag (s) to invert; 0: none", vector=False),
+            Arg("unit_input", (unit_input,), "1: the unit-input law u = K/||K|| (samples on the unit clock); "
+                "0: the paper's", vector=False)]
     out = []
     for g, k in (("0", "g0"), ("pi", "gpi")):
         steps, outputs = digital_program(figs[g], invs[g], dyns[g])

@@ -8,6 +8,7 @@ import sympy as sp
 
 from derive.digital._base import (
     EPS_SNAP,
+    H_UNIT,
     HALF,
     HOLD_MAX,
     K_BALL,
@@ -33,6 +34,7 @@ from derive.digital._base import (
     tol,
     u_max,
     u_min,
+    unit_input,
 )
 from derive.digital._clock import Clock
 from derive.digital._decide import Decision
@@ -71,6 +73,7 @@ def _active(p: Progress, dc: Decision, est: dict) -> tuple[Steps, Active]:
     mode_a, sign_a, target_a, tau_a, k_a, arrive_a, speed_a, pset_a, status_o, term = _syms(
         "modea_ signa_ targeta_ taua_ ka_ arrivea_ speeda_ pseta_ statuso_ term_")
     a = Active(over, ga, ba, mode_a, sign_a, target_a, tau_a, k_a, arrive_a, speed_a, pset_a, status_o, term)
+    speed_r = sp.Symbol("speedr_", real=True)
     steps: Steps = [
         *[(ga[i], a.pick(1 + est[f"dg{i + 1}"], 1 + m[f"dg{i + 1}"])) for i in range(2)],
         *[(ba[i], a.pick(est[f"b{i + 1}"], m[f"b{i + 1}"])) for i in range(2)],
@@ -81,8 +84,9 @@ def _active(p: Progress, dc: Decision, est: dict) -> tuple[Steps, Active]:
         (k_a, a.pick(p.kk, m["k"])),
         (arrive_a, a.pick(dc.arrive, m["arrive"])),
         # at least two samples per phase (no mode change in two successive samples) and N_LAG time
-        # constants of a told lag
-        (speed_a, a.pick(sp.Min(1, sp.Abs(dc.tau0) / sp.Max(2 * dt, N_LAG * lag)), m["speed"])),
+        # constants of a told lag; the unit-input law is not held to the paper's speed 1 (its sig0 below)
+        (speed_r, a.pick(sp.Abs(dc.tau0) / sp.Max(2 * dt, N_LAG * lag), m["speed"])),
+        (speed_a, _pw((speed_r, _is(unit_input)), (sp.Min(1, speed_r), True))),
         # mu1 phases hold psi on their set (a multiple of pi/2)
         (pset_a, a.pick(sp.pi / 2 * sp.floor(dc.psi0 / (sp.pi / 2) + HALF), m["psi_set"])),
         (status_o, _pw((m["status"], _is(m["status"])), (STATUS["REACHED"], _is(p.done)),
@@ -102,6 +106,7 @@ def _phase_input(c: Coords, clk: Clock, fig: Figure8, dyn: MuDynamics, a: Active
     cg = sp.cos(gc)
     ub1u, ub2u, umag, sig0, sraw, land, sig1, smin, sig, perr, mu2h, dpsi, phim, ub1, ub2, u1r, u2r, dband = _syms(
         "ub1u_ ub2u_ umag_ sig0_ sraw_ land_ sig1_ smin_ sig_ perr_ mu2h_ dpsi_ phim_ ubf1_ ubf2_ u1r_ u2r_ dband_")
+    unorm, uinv, tcap, sunit, nsent, u1s, u2s = _syms("unorm_ uinv_ tcap_ sunit_ nsent_ u1s_ u2s_")
     u_mu = dyn.u_of_mu
     at = {r: r_x, d: c.d}
     u_const = u_mu.subs({**at, phi: ph, mu1: a.sign, mu2: 0})
@@ -113,8 +118,15 @@ def _phase_input(c: Coords, clk: Clock, fig: Figure8, dyn: MuDynamics, a: Active
         # |u_i| of (1), i.e. after the rotation (39) and divided by the measured gains: what is sent
         (umag, sp.Max(sp.Abs(sp.cos(th) * ub1u - sp.sin(th) * ub2u) / a.gain[0],
                       sp.Abs(sp.sin(th) * ub1u + sp.cos(th) * ub2u) / a.gain[1])),
+        # the unit-input law: ||u|| = 1 (the law's input at unit speed has norm unorm; (1) is driftless, so
+        # its samples run on the unit clock), a travel at most H_UNIT rad a sample
+        # (one subexpression a step: the steps after keep their CSE temporaries, and so their rounding)
+        (unorm, sp.sqrt(ub1u**2 + ub2u**2)),
+        (uinv, 1 / unorm),
+        (tcap, _pw((sp.Min(uinv, H_UNIT / (sp.Abs(a.k) * dt)), travel), (uinv, True))),
+        (sunit, _pw((sp.Min(a.speed, tcap), _is(unit_input) & (unorm > 0)), (sp.Min(1, a.speed), True))),
         # |u_i| <= u_max (0: no limit) by slowing the phase down ((1) is driftless), per sample
-        (sig0, _pw((sp.Min(a.speed, u_max / umag), (u_max > 0) & (umag > 0)), (a.speed, True))),
+        (sig0, _pw((sp.Min(sunit, u_max / umag), (u_max > 0) & (umag > 0)), (sunit, True))),
         # land on the set: the measured remaining time over dt (signed: past the set, reverse); the
         # measured actuator gains make a unit of sig one unit of remaining time
         (sraw, a.tau / dt),
@@ -140,8 +152,13 @@ def _phase_input(c: Coords, clk: Clock, fig: Figure8, dyn: MuDynamics, a: Active
         (ub2, _by_mode(a.mode, {"TRAVEL": u_trav_mid[1], **{n: u_mu1_mid[1] for n in MU1_MODES}}, sig * ub2u)),
         (u1r, sp.cos(th) * ub1 - sp.sin(th) * ub2),  # (39): what the plant should receive over the sample
         (u2r, sp.sin(th) * ub1 + sp.cos(th) * ub2),
+        # the unit-input law never above ||u|| = 1: the mid-sample travel and the hold of psi add to the norm
+        # set at the sample's start (by a few %: the phase lands a sample later, as measured)
+        (nsent, sp.sqrt(u1r**2 + u2r**2)),
+        (u1s, _pw((u1r / nsent, _is(unit_input) & (nsent > 1)), (u1r, True))),
+        (u2s, _pw((u2r / nsent, _is(unit_input) & (nsent > 1)), (u2r, True))),
     ]
-    return steps, {"sig": sig, "land": land, "dpsi": dpsi, "u": (u1r, u2r)}
+    return steps, {"sig": sig, "land": land, "dpsi": dpsi, "u": (u1s, u2s)}
 
 
 def _through_actuator(clk: Clock, a: Active, u) -> tuple[Steps, dict]:

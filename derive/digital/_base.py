@@ -42,9 +42,9 @@ DIGITAL_CONSTANTS = {
                "the largest sample time (s) and delay (samples) served"),
 }
 
-t_in, dt, tol, u_max, u_min, theta_in, theta_fixed, delay, lag = sp.symbols(
-    "t dt tol u_max u_min theta_in theta_fixed delay lag", real=True)
-PARAMS = (alpha, dt, tol, u_max, u_min, theta_in, theta_fixed, direction, d2_point, delay, lag)
+t_in, dt, tol, u_max, u_min, theta_in, theta_fixed, delay, lag, unit_input = sp.symbols(
+    "t dt tol u_max u_min theta_in theta_fixed delay lag unit_input", real=True)
+PARAMS = (alpha, dt, tol, u_max, u_min, theta_in, theta_fixed, direction, d2_point, delay, lag, unit_input)
 
 # design constants of the sampled realisation (each justified in docs/digital.md)
 EPS_SNAP = sp.Rational(1, 1000)  # |psi - set| that the law counts as on the set
@@ -86,6 +86,10 @@ PHI_TOL_MAX = sp.pi / 8  # the law's psi tolerance, widened by the noise on smal
 # previous input, an error of order lag / (phase length) relative to the phase; at 2 samples a phase and
 # lag = dt/5 (dt = 5e-2) it exceeds what a residual cycle removes, and the cycles stop contracting at 3e-6
 N_LAG = 20
+# the unit-input law (u = K/||K||, samples on the unit clock): a held travel advances at most H_UNIT rad a
+# sample (its angle rate ||u|| / (r ||u_trav||) grows without bound as r -> 0; at 0.1 rad the held
+# sample's drift stays within what the residual cycles remove: 0.05 and 0.2 reach tol later)
+H_UNIT = sp.Rational(1, 10)
 HALF = sp.Rational(1, 2)
 
 # gamma -> (flag, symbols): steps that only a phase end needs (the scalar kernel guards them)

@@ -703,7 +703,7 @@ const casadi_int* crosschain_digital_step_g0_sparsity_in(casadi_int i);
 const casadi_int* crosschain_digital_step_g0_sparsity_out(casadi_int i);
 int crosschain_digital_step_g0_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
 int crosschain_digital_step_g0_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
-#define crosschain_digital_step_g0_SZ_ARG 14
+#define crosschain_digital_step_g0_SZ_ARG 15
 #define crosschain_digital_step_g0_SZ_RES 1
 #define crosschain_digital_step_g0_SZ_IW 0
 #define crosschain_digital_step_g0_SZ_W 0
@@ -721,7 +721,7 @@ const casadi_int* crosschain_digital_step_gpi_sparsity_in(casadi_int i);
 const casadi_int* crosschain_digital_step_gpi_sparsity_out(casadi_int i);
 int crosschain_digital_step_gpi_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
 int crosschain_digital_step_gpi_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
-#define crosschain_digital_step_gpi_SZ_ARG 14
+#define crosschain_digital_step_gpi_SZ_ARG 15
 #define crosschain_digital_step_gpi_SZ_RES 1
 #define crosschain_digital_step_gpi_SZ_IW 0
 #define crosschain_digital_step_gpi_SZ_W 0

@@ -11,7 +11,7 @@
 #include "crosschain_digital.h"
 
 static /* One sample of the digital controller (Section III-D as a sampled-data hybrid controller with memory), gamma = 0.
- * x: measured state (x1, ..., x5) of (1); m: memory (63 floats); par: t, alpha, dt, tol, u_max, u_min, theta, theta_fixed, direction, d2_point, delay, lag;
+ * x: measured state (x1, ..., x5) of (1); m: memory (63 floats); par: t, alpha, dt, tol, u_max, u_min, theta, theta_fixed, direction, d2_point, delay, lag, unit_input;
  * out: (u1, u2, m_started, m_theta, m_mode, m_status, m_cycle, m_target, m_speed, m_sign, m_psi_prev, m_n_changes, m_size_cycle, m_k, m_r_max, m_plan_end, m_plan_d2, m_cmd, m_tau0, m_n_phase, m_n_land, m_arrive, m_psi_set, m_size0, m_stall, m_n_phases, m_q1_u1, m_q1_u2, m_q2_u1, m_q2_u2, m_q3_u1, m_q3_u2, m_t_prev, m_x1_prev, m_x2_prev, m_saa1, m_sa1, m_s111, m_sxa1, m_sx1, m_saa2, m_sa2, m_s112, m_sxa2, m_sx2, m_sxx1, m_sxx2, m_n_samp, m_ua1, m_ua2, m_dg1, m_b1, m_dg2, m_b2, m_looped, m_pending, m_n_finish, m_noise_tau, m_e1_prev, m_e2_prev, m_noise_c0, m_noise_c1, m_n_stop, m_carry1, m_carry2). */
 int crosschain_digital_step_g0_c(const double *x, const double *m, const double *par, double *out) {
     const double x1 = x[0];
@@ -94,6 +94,7 @@ int crosschain_digital_step_g0_c(const double *x, const double *m, const double 
     const double d2_point = par[9];
     const double delay = par[10];
     const double lag = par[11];
+    const double unit_input = par[12];
     double size_ = 0.0;
     double floor_ = 0.0;
     double loop_ = 0.0;
@@ -401,7 +402,8 @@ int crosschain_digital_step_g0_c(const double *x, const double *m, const double 
     const double taua_ = ((over_ > 1.0/2.0) ? (tau0_) : (tauc_));
     const double ka_ = ((over_ > 1.0/2.0) ? (kk_) : (m11));
     const double arrivea_ = ((over_ > 1.0/2.0) ? (narrive_) : (m19));
-    const double speeda_ = ((over_ > 1.0/2.0) ? (crosschain_fmin(1, fabs(tau0_)/crosschain_fmax(2*dt, 20*lag))) : (m6));
+    const double speedr_ = ((over_ > 1.0/2.0) ? (fabs(tau0_)/crosschain_fmax(2*dt, 20*lag)) : (m6));
+    const double speeda_ = ((unit_input > 1.0/2.0) ? (speedr_) : (crosschain_fmin(1, speedr_)));
     const double pseta_ = ((over_ > 1.0/2.0) ? ((1.0/2.0)*M_PI*floor(2*psi0_/M_PI + 1.0/2.0)) : (m20));
     const double statuso_ = ((m3 > 1.0/2.0) ? (m3) : (((done_b_ > 1.0/2.0) ? (1) : (((over_ > 1.0/2.0) ? (nstatus_) : (0))))));
     const double term_ = ((statuso_ > 1.0/2.0) ? (1) : (0));
@@ -411,7 +413,11 @@ int crosschain_digital_step_g0_c(const double *x, const double *m, const double 
     const double _c91 = (2.0/3.0)*alpha;
     const double ub2u_ = ((modea_ == 1) ? (-signa_) : (((modea_ == 2) ? (0) : (((modea_ == 5) ? (-_c91*(_c89*_c90*(sin_phi_*sin_phi_) - 3*_c89*signa_)) : (((modea_ == 6) ? (0) : (-_c91*(-_c90*sin_phi_ + 4*signa_*(sin_phi_*sin_phi_*sin_phi_))))))))));
     const double umag_ = crosschain_fmax(fabs(cos_th_*ub2u_ + sin_th_*ub1u_)/ga2_, fabs(cos_th_*ub1u_ - sin_th_*ub2u_)/ga1_);
-    const double sig0_ = (((u_max > 0 && umag_ > 0)) ? (crosschain_fmin(speeda_, u_max/umag_)) : (speeda_));
+    const double unorm_ = sqrt((ub1u_*ub1u_) + (ub2u_*ub2u_));
+    const double uinv_ = 1.0/unorm_;
+    const double tcap_ = ((modea_ == 5) ? (crosschain_fmin(uinv_, (1.0/10.0)/(dt*fabs(ka_)))) : (uinv_));
+    const double sunit_ = (((unit_input > 1.0/2.0 && unorm_ > 0)) ? (crosschain_fmin(speeda_, tcap_)) : (crosschain_fmin(1, speeda_)));
+    const double sig0_ = (((u_max > 0 && umag_ > 0)) ? (crosschain_fmin(sunit_, u_max/umag_)) : (sunit_));
     const double sraw_ = taua_/dt;
     const double land_ = ((fabs(sraw_) <= (1000000001.0/1000000000.0)*sig0_) ? (1) : (0));
     const double sig1_ = crosschain_fmax(-sig0_, crosschain_fmin(sig0_, sraw_));
@@ -435,11 +441,14 @@ int crosschain_digital_step_g0_c(const double *x, const double *m, const double 
     const double ubf2_ = ((modea_ == 5) ? (-_c99*(-3*_c94*_c95 + _c95*_c97*_c98)) : ((((modea_ == 3 || modea_ == 4 || modea_ == 7)) ? (-_c99*(6*_c100*_c97 - 3*_c100 + 4*_c94*(_c96*_c96*_c96) - _c96*_c98)) : (sig_*ub2u_))));
     const double u1r_ = cos_th_*ubf1_ - sin_th_*ubf2_;
     const double u2r_ = cos_th_*ubf2_ + sin_th_*ubf1_;
+    const double nsent_ = sqrt((u1r_*u1r_) + (u2r_*u2r_));
+    const double u1s_ = (((nsent_ > 1 && unit_input > 1.0/2.0)) ? (u1r_/nsent_) : (u1r_));
+    const double u2s_ = (((nsent_ > 1 && unit_input > 1.0/2.0)) ? (u2r_/nsent_) : (u2r_));
     const double lagr_ = ((lag > 0) ? (lag*(1 - exp(-dt/lag))/dt) : (0));
     const double lage_ = ((lag > 0) ? (exp(-dt/lag)) : (0));
-    const double cmd1_ = (-lagr_*m46 + u1r_)/(1 - lagr_);
+    const double cmd1_ = (-lagr_*m46 + u1s_)/(1 - lagr_);
     const double snt1_ = (-ba1_ + cmd1_)/ga1_;
-    const double cmd2_ = (-lagr_*m47 + u2r_)/(1 - lagr_);
+    const double cmd2_ = (-lagr_*m47 + u2s_)/(1 - lagr_);
     const double snt2_ = (-ba2_ + cmd2_)/ga2_;
     const double _c101 = crosschain_fmax(fabs(snt1_), fabs(snt2_));
     const double clamp_ = (((_c101 > u_max && u_max > 0)) ? (crosschain_fmin(1, u_max/_c101)) : (1));
@@ -549,7 +558,7 @@ int crosschain_digital_step_g0_c(const double *x, const double *m, const double 
 }
 
 static /* One sample of the digital controller (Section III-D as a sampled-data hybrid controller with memory), gamma = pi.
- * x: measured state (x1, ..., x5) of (1); m: memory (63 floats); par: t, alpha, dt, tol, u_max, u_min, theta, theta_fixed, direction, d2_point, delay, lag;
+ * x: measured state (x1, ..., x5) of (1); m: memory (63 floats); par: t, alpha, dt, tol, u_max, u_min, theta, theta_fixed, direction, d2_point, delay, lag, unit_input;
  * out: (u1, u2, m_started, m_theta, m_mode, m_status, m_cycle, m_target, m_speed, m_sign, m_psi_prev, m_n_changes, m_size_cycle, m_k, m_r_max, m_plan_end, m_plan_d2, m_cmd, m_tau0, m_n_phase, m_n_land, m_arrive, m_psi_set, m_size0, m_stall, m_n_phases, m_q1_u1, m_q1_u2, m_q2_u1, m_q2_u2, m_q3_u1, m_q3_u2, m_t_prev, m_x1_prev, m_x2_prev, m_saa1, m_sa1, m_s111, m_sxa1, m_sx1, m_saa2, m_sa2, m_s112, m_sxa2, m_sx2, m_sxx1, m_sxx2, m_n_samp, m_ua1, m_ua2, m_dg1, m_b1, m_dg2, m_b2, m_looped, m_pending, m_n_finish, m_noise_tau, m_e1_prev, m_e2_prev, m_noise_c0, m_noise_c1, m_n_stop, m_carry1, m_carry2). */
 int crosschain_digital_step_gpi_c(const double *x, const double *m, const double *par, double *out) {
     const double x1 = x[0];
@@ -632,6 +641,7 @@ int crosschain_digital_step_gpi_c(const double *x, const double *m, const double
     const double d2_point = par[9];
     const double delay = par[10];
     const double lag = par[11];
+    const double unit_input = par[12];
     double size_ = 0.0;
     double floor_ = 0.0;
     double loop_ = 0.0;
@@ -949,7 +959,8 @@ int crosschain_digital_step_gpi_c(const double *x, const double *m, const double
     const double taua_ = ((over_ > 1.0/2.0) ? (tau0_) : (tauc_));
     const double ka_ = ((over_ > 1.0/2.0) ? (kk_) : (m11));
     const double arrivea_ = ((over_ > 1.0/2.0) ? (narrive_) : (m19));
-    const double speeda_ = ((over_ > 1.0/2.0) ? (crosschain_fmin(1, fabs(tau0_)/crosschain_fmax(2*dt, 20*lag))) : (m6));
+    const double speedr_ = ((over_ > 1.0/2.0) ? (fabs(tau0_)/crosschain_fmax(2*dt, 20*lag)) : (m6));
+    const double speeda_ = ((unit_input > 1.0/2.0) ? (speedr_) : (crosschain_fmin(1, speedr_)));
     const double pseta_ = ((over_ > 1.0/2.0) ? ((1.0/2.0)*M_PI*floor(2*psi0_/M_PI + 1.0/2.0)) : (m20));
     const double statuso_ = ((m3 > 1.0/2.0) ? (m3) : (((done_b_ > 1.0/2.0) ? (1) : (((over_ > 1.0/2.0) ? (nstatus_) : (0))))));
     const double term_ = ((statuso_ > 1.0/2.0) ? (1) : (0));
@@ -959,7 +970,11 @@ int crosschain_digital_step_gpi_c(const double *x, const double *m, const double
     const double _c101 = (2.0/3.0)*alpha;
     const double ub2u_ = ((modea_ == 1) ? (-signa_) : (((modea_ == 2) ? (0) : (((modea_ == 5) ? (-_c101*(_c100*_c99*(sin_phi_*sin_phi_) - 3*_c99*signa_)) : (((modea_ == 6) ? (0) : (-_c101*(-_c100*sin_phi_ + 4*signa_*(sin_phi_*sin_phi_*sin_phi_))))))))));
     const double umag_ = crosschain_fmax(fabs(cos_th_*ub2u_ + sin_th_*ub1u_)/ga2_, fabs(cos_th_*ub1u_ - sin_th_*ub2u_)/ga1_);
-    const double sig0_ = (((u_max > 0 && umag_ > 0)) ? (crosschain_fmin(speeda_, u_max/umag_)) : (speeda_));
+    const double unorm_ = sqrt((ub1u_*ub1u_) + (ub2u_*ub2u_));
+    const double uinv_ = 1.0/unorm_;
+    const double tcap_ = ((modea_ == 5) ? (crosschain_fmin(uinv_, (1.0/10.0)/(dt*fabs(ka_)))) : (uinv_));
+    const double sunit_ = (((unit_input > 1.0/2.0 && unorm_ > 0)) ? (crosschain_fmin(speeda_, tcap_)) : (crosschain_fmin(1, speeda_)));
+    const double sig0_ = (((u_max > 0 && umag_ > 0)) ? (crosschain_fmin(sunit_, u_max/umag_)) : (sunit_));
     const double sraw_ = taua_/dt;
     const double land_ = ((fabs(sraw_) <= (1000000001.0/1000000000.0)*sig0_) ? (1) : (0));
     const double sig1_ = crosschain_fmax(-sig0_, crosschain_fmin(sig0_, sraw_));
@@ -983,11 +998,14 @@ int crosschain_digital_step_gpi_c(const double *x, const double *m, const double
     const double ubf2_ = ((modea_ == 5) ? (-_c109*(-3*_c104*_c105 + _c105*_c107*_c108)) : ((((modea_ == 3 || modea_ == 4 || modea_ == 7)) ? (-_c109*(4*_c104*(_c106*_c106*_c106) - _c106*_c108 + 6*_c107*_c110 - 3*_c110)) : (sig_*ub2u_))));
     const double u1r_ = cos_th_*ubf1_ - sin_th_*ubf2_;
     const double u2r_ = cos_th_*ubf2_ + sin_th_*ubf1_;
+    const double nsent_ = sqrt((u1r_*u1r_) + (u2r_*u2r_));
+    const double u1s_ = (((nsent_ > 1 && unit_input > 1.0/2.0)) ? (u1r_/nsent_) : (u1r_));
+    const double u2s_ = (((nsent_ > 1 && unit_input > 1.0/2.0)) ? (u2r_/nsent_) : (u2r_));
     const double lagr_ = ((lag > 0) ? (lag*(1 - exp(-dt/lag))/dt) : (0));
     const double lage_ = ((lag > 0) ? (exp(-dt/lag)) : (0));
-    const double cmd1_ = (-lagr_*m46 + u1r_)/(1 - lagr_);
+    const double cmd1_ = (-lagr_*m46 + u1s_)/(1 - lagr_);
     const double snt1_ = (-ba1_ + cmd1_)/ga1_;
-    const double cmd2_ = (-lagr_*m47 + u2r_)/(1 - lagr_);
+    const double cmd2_ = (-lagr_*m47 + u2s_)/(1 - lagr_);
     const double snt2_ = (-ba2_ + cmd2_)/ga2_;
     const double _c111 = crosschain_fmax(fabs(snt1_), fabs(snt2_));
     const double clamp_ = (((_c111 > u_max && u_max > 0)) ? (crosschain_fmin(1, u_max/_c111)) : (1));
@@ -1112,6 +1130,12 @@ int crosschain_digital_init(crosschain_digital *c, double dt, double alpha, int 
 int crosschain_digital_set_machine(crosschain_digital *c, double u_min, int delay, double lag) {
     if (!(u_min >= 0) || (c->par[4] > 0 && u_min >= c->par[4]) || delay < 0 || delay > 2 || !(lag >= 0)) return 1;
     c->par[5] = u_min; c->par[10] = delay; c->par[11] = lag;
+    return 0;
+}
+
+int crosschain_digital_set_unit_input(crosschain_digital *c, int unit_input) {
+    if (unit_input != 0 && unit_input != 1) return 1;
+    c->par[12] = unit_input ? 1.0 : 0.0;
     return 0;
 }
 

@@ -20,7 +20,7 @@
 #define CROSSCHAIN_DIGITAL_H
 
 #define CROSSCHAIN_DIGITAL_NM 63
-#define CROSSCHAIN_DIGITAL_NPAR 12
+#define CROSSCHAIN_DIGITAL_NPAR 13
 enum {
     CROSSCHAIN_MEM_STARTED = 0,
     CROSSCHAIN_MEM_THETA = 1,
@@ -98,7 +98,7 @@ enum {
 
 typedef struct {
     int gamma_pi;                       /* 0: gamma = 0, 1: gamma = pi (43) */
-    double par[CROSSCHAIN_DIGITAL_NPAR];  /* t, alpha, dt, tol, u_max, u_min, theta, theta_fixed, direction, d2_point, delay, lag (t: the time stamp of the sample being stepped) */
+    double par[CROSSCHAIN_DIGITAL_NPAR];  /* t, alpha, dt, tol, u_max, u_min, theta, theta_fixed, direction, d2_point, delay, lag, unit_input (t: the time stamp of the sample being stepped) */
     double m[CROSSCHAIN_DIGITAL_NM];    /* memory, fields CROSSCHAIN_MEM_* */
 } crosschain_digital;
 
@@ -112,6 +112,10 @@ int crosschain_digital_init(crosschain_digital *c, double dt, double alpha, int 
  * first-order actuator lag in s (0: none). Returns 0, or 1 for an invalid argument (u_min < 0,
  * u_min >= u_max > 0, delay not in 0..2, lag < 0). Call it after init, before the first step. */
 int crosschain_digital_set_machine(crosschain_digital *c, double u_min, int delay, double lag);
+/* The law: 0 (init's), the paper's switched feedback; 1, the unit-input law u = K/||K|| (the same phases,
+ * samples planned on the unit clock, ||u|| <= 1). Returns 0, or 1 if unit_input is not 0/1. Call it
+ * after init, before the first step. */
+int crosschain_digital_set_unit_input(crosschain_digital *c, int unit_input);
 void crosschain_digital_reset(crosschain_digital *c);
 /* u for the measured state x, time stamp the previous one + dt; returns 0, or 1 for a non-finite x. */
 int crosschain_digital_step(crosschain_digital *c, const double x[5], double u[2]);

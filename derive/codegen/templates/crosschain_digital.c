@@ -24,6 +24,12 @@ int crosschain_digital_set_machine(crosschain_digital *c, double u_min, int dela
     return 0;
 }
 
+int crosschain_digital_set_unit_input(crosschain_digital *c, int unit_input) {
+    if (unit_input != 0 && unit_input != 1) return 1;
+    @LAW@
+    return 0;
+}
+
 void crosschain_digital_reset(crosschain_digital *c) { memset(c->m, 0, sizeof c->m); }
 
 int crosschain_digital_step_at(crosschain_digital *c, const double x[5], double t, double u[2]) {

@@ -33,6 +33,10 @@ int crosschain_digital_init(crosschain_digital *c, double dt, double alpha, int 
  * first-order actuator lag in s (0: none). Returns 0, or 1 for an invalid argument (u_min < 0,
  * u_min >= u_max > 0, delay not in 0..2, lag < 0). Call it after init, before the first step. */
 int crosschain_digital_set_machine(crosschain_digital *c, double u_min, int delay, double lag);
+/* The law: 0 (init's), the paper's switched feedback; 1, the unit-input law u = K/||K|| (the same phases,
+ * samples planned on the unit clock, ||u|| <= 1). Returns 0, or 1 if unit_input is not 0/1. Call it
+ * after init, before the first step. */
+int crosschain_digital_set_unit_input(crosschain_digital *c, int unit_input);
 void crosschain_digital_reset(crosschain_digital *c);
 /* u for the measured state x, time stamp the previous one + dt; returns 0, or 1 for a non-finite x. */
 int crosschain_digital_step(crosschain_digital *c, const double x[5], double u[2]);
