@@ -2385,7 +2385,7 @@ def crosschain_digital_step_g0(x, m, t, alpha, dt, tol, u_max, u_min, theta, the
         umag_ = numpy.maximum(abs(cos_th_*ub2u_ + sin_th_*ub1u_)/ga2_, abs(cos_th_*ub1u_ - sin_th_*ub2u_)/ga1_)
         unorm_ = numpy.sqrt(ub1u_**2 + ub2u_**2)
         uinv_ = unorm_**(-1.0)
-        tcap_ = numpy.select([numpy.equal(modea_, 5),True], [numpy.minimum(uinv_, (1/10)/(dt*abs(ka_))),uinv_], default=numpy.nan)
+        tcap_ = numpy.select([numpy.equal(modea_, 5),True], [numpy.minimum(uinv_, (1/5)/(dt*abs(ka_))),uinv_], default=numpy.nan)
         sunit_ = numpy.select([numpy.logical_and(numpy.greater(unit_input, 1/2), numpy.greater(unorm_, 0)),True], [numpy.minimum(speeda_, tcap_),numpy.minimum(1, speeda_)], default=numpy.nan)
         sig0_ = numpy.select([numpy.logical_and(numpy.greater(u_max, 0), numpy.greater(umag_, 0)),True], [numpy.minimum(sunit_, u_max/umag_),sunit_], default=numpy.nan)
         sraw_ = taua_/dt
@@ -2853,7 +2853,7 @@ def crosschain_digital_step_gpi(x, m, t, alpha, dt, tol, u_max, u_min, theta, th
         umag_ = numpy.maximum(abs(cos_th_*ub2u_ + sin_th_*ub1u_)/ga2_, abs(cos_th_*ub1u_ - sin_th_*ub2u_)/ga1_)
         unorm_ = numpy.sqrt(ub1u_**2 + ub2u_**2)
         uinv_ = unorm_**(-1.0)
-        tcap_ = numpy.select([numpy.equal(modea_, 5),True], [numpy.minimum(uinv_, (1/10)/(dt*abs(ka_))),uinv_], default=numpy.nan)
+        tcap_ = numpy.select([numpy.equal(modea_, 5),True], [numpy.minimum(uinv_, (1/5)/(dt*abs(ka_))),uinv_], default=numpy.nan)
         sunit_ = numpy.select([numpy.logical_and(numpy.greater(unit_input, 1/2), numpy.greater(unorm_, 0)),True], [numpy.minimum(speeda_, tcap_),numpy.minimum(1, speeda_)], default=numpy.nan)
         sig0_ = numpy.select([numpy.logical_and(numpy.greater(u_max, 0), numpy.greater(umag_, 0)),True], [numpy.minimum(sunit_, u_max/umag_),sunit_], default=numpy.nan)
         sraw_ = taua_/dt

@@ -129,7 +129,7 @@ class DigitalController:
     unit_input : bool
         False: the paper's law (each phase at |mu| = 1). True: the unit-input law u = K/||K||
         (``Design(unit_input=True)``): the same phases, protocol and memory, each sample planned on
-        the unit clock, ||u|| <= 1 at every sample (a travel at most 0.1 rad a sample).
+        the unit clock, ||u|| <= 1 at every sample (a travel at most 0.2 rad a sample).
     design : crosschain.Design, optional
         alpha, gamma, theta, the plan and unit_input in one; exclusive with those keywords.
 

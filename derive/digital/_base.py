@@ -87,9 +87,10 @@ PHI_TOL_MAX = sp.pi / 8  # the law's psi tolerance, widened by the noise on smal
 # lag = dt/5 (dt = 5e-2) it exceeds what a residual cycle removes, and the cycles stop contracting at 3e-6
 N_LAG = 20
 # the unit-input law (u = K/||K||, samples on the unit clock): a held travel advances at most H_UNIT rad a
-# sample (its angle rate ||u|| / (r ||u_trav||) grows without bound as r -> 0; at 0.1 rad the held
-# sample's drift stays within what the residual cycles remove: 0.05 and 0.2 reach tol later)
-H_UNIT = sp.Rational(1, 10)
+# sample, the angle a held travel follows at DT_MAX (its rate at ||u|| = 1 grows as 1/r); measured on 20
+# bench states at dt = 1e-2, median T / T_opt 1.87, 1.79, 1.81 at 0.1, 0.2, 0.3 rad (a larger angle leaves
+# a larger residual, a smaller one travels slower)
+H_UNIT = sp.Rational(1, 5)
 HALF = sp.Rational(1, 2)
 
 # gamma -> (flag, symbols): steps that only a phase end needs (the scalar kernel guards them)

@@ -415,7 +415,7 @@ int crosschain_digital_step_g0_c(const double *x, const double *m, const double 
     const double umag_ = crosschain_fmax(fabs(cos_th_*ub2u_ + sin_th_*ub1u_)/ga2_, fabs(cos_th_*ub1u_ - sin_th_*ub2u_)/ga1_);
     const double unorm_ = sqrt((ub1u_*ub1u_) + (ub2u_*ub2u_));
     const double uinv_ = 1.0/unorm_;
-    const double tcap_ = ((modea_ == 5) ? (crosschain_fmin(uinv_, (1.0/10.0)/(dt*fabs(ka_)))) : (uinv_));
+    const double tcap_ = ((modea_ == 5) ? (crosschain_fmin(uinv_, (1.0/5.0)/(dt*fabs(ka_)))) : (uinv_));
     const double sunit_ = (((unit_input > 1.0/2.0 && unorm_ > 0)) ? (crosschain_fmin(speeda_, tcap_)) : (crosschain_fmin(1, speeda_)));
     const double sig0_ = (((u_max > 0 && umag_ > 0)) ? (crosschain_fmin(sunit_, u_max/umag_)) : (sunit_));
     const double sraw_ = taua_/dt;
@@ -972,7 +972,7 @@ int crosschain_digital_step_gpi_c(const double *x, const double *m, const double
     const double umag_ = crosschain_fmax(fabs(cos_th_*ub2u_ + sin_th_*ub1u_)/ga2_, fabs(cos_th_*ub1u_ - sin_th_*ub2u_)/ga1_);
     const double unorm_ = sqrt((ub1u_*ub1u_) + (ub2u_*ub2u_));
     const double uinv_ = 1.0/unorm_;
-    const double tcap_ = ((modea_ == 5) ? (crosschain_fmin(uinv_, (1.0/10.0)/(dt*fabs(ka_)))) : (uinv_));
+    const double tcap_ = ((modea_ == 5) ? (crosschain_fmin(uinv_, (1.0/5.0)/(dt*fabs(ka_)))) : (uinv_));
     const double sunit_ = (((unit_input > 1.0/2.0 && unorm_ > 0)) ? (crosschain_fmin(speeda_, tcap_)) : (crosschain_fmin(1, speeda_)));
     const double sig0_ = (((u_max > 0 && umag_ > 0)) ? (crosschain_fmin(sunit_, u_max/umag_)) : (sunit_));
     const double sraw_ = taua_/dt;
