@@ -2383,9 +2383,9 @@ def crosschain_digital_step_g0(x, m, t, alpha, dt, tol, u_max, u_min, theta, the
         _c91 = (2/3)*alpha
         ub2u_ = numpy.select([numpy.equal(modea_, 1),numpy.equal(modea_, 2),numpy.equal(modea_, 5),numpy.equal(modea_, 6),True], [-signa_,0,-_c91*(_c89*_c90*sin_phi_**2 - 3*_c89*signa_),0,-_c91*(-_c90*sin_phi_ + 4*signa_*(sin_phi_*sin_phi_*sin_phi_))], default=numpy.nan)
         umag_ = numpy.maximum(abs(cos_th_*ub2u_ + sin_th_*ub1u_)/ga2_, abs(cos_th_*ub1u_ - sin_th_*ub2u_)/ga1_)
-        unorm_ = numpy.sqrt(ub1u_**2 + ub2u_**2)
-        uinv_ = unorm_**(-1.0)
-        tcap_ = numpy.select([numpy.equal(modea_, 5),True], [numpy.minimum(uinv_, (1/5)/(dt*abs(ka_))),uinv_], default=numpy.nan)
+        unorm_ = numpy.select([numpy.greater(unit_input, 1/2),True], [numpy.sqrt(ub1u_**2 + ub2u_**2),0], default=numpy.nan)
+        uinv_ = numpy.select([numpy.greater(unorm_, 0),True], [unorm_**(-1.0),0], default=numpy.nan)
+        tcap_ = numpy.select([numpy.logical_and(numpy.equal(modea_, 5), numpy.greater(unorm_, 0)),True], [numpy.minimum(uinv_, (1/5)/(dt*abs(ka_))),uinv_], default=numpy.nan)
         sunit_ = numpy.select([numpy.logical_and(numpy.greater(unit_input, 1/2), numpy.greater(unorm_, 0)),True], [numpy.minimum(speeda_, tcap_),numpy.minimum(1, speeda_)], default=numpy.nan)
         sig0_ = numpy.select([numpy.logical_and(numpy.greater(u_max, 0), numpy.greater(umag_, 0)),True], [numpy.minimum(sunit_, u_max/umag_),sunit_], default=numpy.nan)
         sraw_ = taua_/dt
@@ -2411,7 +2411,7 @@ def crosschain_digital_step_g0(x, m, t, alpha, dt, tol, u_max, u_min, theta, the
         ubf2_ = numpy.select([numpy.equal(modea_, 5),numpy.logical_or(numpy.logical_or(numpy.equal(modea_, 3), numpy.equal(modea_, 4)), numpy.equal(modea_, 7)),True], [-_c99*(-3*_c94*_c95 + _c95*_c97*_c98),-_c99*(6*_c100*_c97 - 3*_c100 + 4*_c94*(_c96*_c96*_c96) - _c96*_c98),sig_*ub2u_], default=numpy.nan)
         u1r_ = cos_th_*ubf1_ - sin_th_*ubf2_
         u2r_ = cos_th_*ubf2_ + sin_th_*ubf1_
-        nsent_ = numpy.sqrt(u1r_**2 + u2r_**2)
+        nsent_ = numpy.select([numpy.greater(unit_input, 1/2),True], [numpy.sqrt(u1r_**2 + u2r_**2),0], default=numpy.nan)
         u1s_ = numpy.select([numpy.logical_and(numpy.greater(nsent_, 1), numpy.greater(unit_input, 1/2)),True], [u1r_/nsent_,u1r_], default=numpy.nan)
         u2s_ = numpy.select([numpy.logical_and(numpy.greater(nsent_, 1), numpy.greater(unit_input, 1/2)),True], [u2r_/nsent_,u2r_], default=numpy.nan)
         lagr_ = numpy.select([numpy.greater(lag, 0),True], [lag*(1 - numpy.exp(-dt/lag))/dt,0], default=numpy.nan)
@@ -2851,9 +2851,9 @@ def crosschain_digital_step_gpi(x, m, t, alpha, dt, tol, u_max, u_min, theta, th
         _c101 = (2/3)*alpha
         ub2u_ = numpy.select([numpy.equal(modea_, 1),numpy.equal(modea_, 2),numpy.equal(modea_, 5),numpy.equal(modea_, 6),True], [-signa_,0,-_c101*(_c100*_c99*sin_phi_**2 - 3*_c99*signa_),0,-_c101*(-_c100*sin_phi_ + 4*signa_*(sin_phi_*sin_phi_*sin_phi_))], default=numpy.nan)
         umag_ = numpy.maximum(abs(cos_th_*ub2u_ + sin_th_*ub1u_)/ga2_, abs(cos_th_*ub1u_ - sin_th_*ub2u_)/ga1_)
-        unorm_ = numpy.sqrt(ub1u_**2 + ub2u_**2)
-        uinv_ = unorm_**(-1.0)
-        tcap_ = numpy.select([numpy.equal(modea_, 5),True], [numpy.minimum(uinv_, (1/5)/(dt*abs(ka_))),uinv_], default=numpy.nan)
+        unorm_ = numpy.select([numpy.greater(unit_input, 1/2),True], [numpy.sqrt(ub1u_**2 + ub2u_**2),0], default=numpy.nan)
+        uinv_ = numpy.select([numpy.greater(unorm_, 0),True], [unorm_**(-1.0),0], default=numpy.nan)
+        tcap_ = numpy.select([numpy.logical_and(numpy.equal(modea_, 5), numpy.greater(unorm_, 0)),True], [numpy.minimum(uinv_, (1/5)/(dt*abs(ka_))),uinv_], default=numpy.nan)
         sunit_ = numpy.select([numpy.logical_and(numpy.greater(unit_input, 1/2), numpy.greater(unorm_, 0)),True], [numpy.minimum(speeda_, tcap_),numpy.minimum(1, speeda_)], default=numpy.nan)
         sig0_ = numpy.select([numpy.logical_and(numpy.greater(u_max, 0), numpy.greater(umag_, 0)),True], [numpy.minimum(sunit_, u_max/umag_),sunit_], default=numpy.nan)
         sraw_ = taua_/dt
@@ -2879,7 +2879,7 @@ def crosschain_digital_step_gpi(x, m, t, alpha, dt, tol, u_max, u_min, theta, th
         ubf2_ = numpy.select([numpy.equal(modea_, 5),numpy.logical_or(numpy.logical_or(numpy.equal(modea_, 3), numpy.equal(modea_, 4)), numpy.equal(modea_, 7)),True], [-_c109*(-3*_c104*_c105 + _c105*_c107*_c108),-_c109*(4*_c104*(_c106*_c106*_c106) - _c106*_c108 + 6*_c107*_c110 - 3*_c110),sig_*ub2u_], default=numpy.nan)
         u1r_ = cos_th_*ubf1_ - sin_th_*ubf2_
         u2r_ = cos_th_*ubf2_ + sin_th_*ubf1_
-        nsent_ = numpy.sqrt(u1r_**2 + u2r_**2)
+        nsent_ = numpy.select([numpy.greater(unit_input, 1/2),True], [numpy.sqrt(u1r_**2 + u2r_**2),0], default=numpy.nan)
         u1s_ = numpy.select([numpy.logical_and(numpy.greater(nsent_, 1), numpy.greater(unit_input, 1/2)),True], [u1r_/nsent_,u1r_], default=numpy.nan)
         u2s_ = numpy.select([numpy.logical_and(numpy.greater(nsent_, 1), numpy.greater(unit_input, 1/2)),True], [u2r_/nsent_,u2r_], default=numpy.nan)
         lagr_ = numpy.select([numpy.greater(lag, 0),True], [lag*(1 - numpy.exp(-dt/lag))/dt,0], default=numpy.nan)

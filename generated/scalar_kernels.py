@@ -2185,9 +2185,9 @@ def crosschain_digital_step_g0(x, m, t, alpha, dt, tol, u_max, u_min, theta, the
     else:
         ub2u_ = -_c91*(-_c90*sin_phi_ + 4.0*signa_*(sin_phi_*sin_phi_*sin_phi_))
     umag_ = (_t167 if ((_t167 := (abs(cos_th_*ub2u_ + sin_th_*ub1u_)/_t165 if (_t165 := ga2_) else _div(abs(cos_th_*ub2u_ + sin_th_*ub1u_), _t165))) > (_t168 := (abs(cos_th_*ub1u_ - sin_th_*ub2u_)/_t166 if (_t166 := ga1_) else _div(abs(cos_th_*ub1u_ - sin_th_*ub2u_), _t166))) or _t167 != _t167) else _t168)
-    unorm_ = sqrt((ub1u_*ub1u_) + (ub2u_*ub2u_))
-    uinv_ = (1.0/_t169 if (_t169 := unorm_) else _div(1.0, _t169))
-    tcap_ = ((_t171 if ((_t171 := uinv_) < (_t172 := ((1/5)/_t170 if (_t170 := (dt*abs(ka_))) else _div((1/5), _t170))) or _t171 != _t171) else _t172) if (modea_ == 5.0) else uinv_)
+    unorm_ = (sqrt((ub1u_*ub1u_) + (ub2u_*ub2u_)) if (unit_input > 1/2) else 0.0)
+    uinv_ = ((1.0/_t169 if (_t169 := unorm_) else _div(1.0, _t169)) if (unorm_ > 0.0) else 0.0)
+    tcap_ = ((_t171 if ((_t171 := uinv_) < (_t172 := ((1/5)/_t170 if (_t170 := (dt*abs(ka_))) else _div((1/5), _t170))) or _t171 != _t171) else _t172) if ((modea_ == 5.0) and (unorm_ > 0.0)) else uinv_)
     sunit_ = ((_t175 if ((_t175 := speeda_) < (_t176 := tcap_) or _t175 != _t175) else _t176) if ((unit_input > 1/2) and (unorm_ > 0.0)) else (_t173 if ((_t173 := 1.0) < (_t174 := speeda_) or _t173 != _t173) else _t174))
     sig0_ = ((_t178 if ((_t178 := sunit_) < (_t179 := (u_max/_t177 if (_t177 := umag_) else _div(u_max, _t177))) or _t178 != _t178) else _t179) if ((u_max > 0.0) and (umag_ > 0.0)) else sunit_)
     sraw_ = (taua_/_t180 if (_t180 := dt) else _div(taua_, _t180))
@@ -2221,7 +2221,7 @@ def crosschain_digital_step_g0(x, m, t, alpha, dt, tol, u_max, u_min, theta, the
         ubf2_ = sig_*ub2u_
     u1r_ = cos_th_*ubf1_ - sin_th_*ubf2_
     u2r_ = cos_th_*ubf2_ + sin_th_*ubf1_
-    nsent_ = sqrt((u1r_*u1r_) + (u2r_*u2r_))
+    nsent_ = (sqrt((u1r_*u1r_) + (u2r_*u2r_)) if (unit_input > 1/2) else 0.0)
     u1s_ = ((u1r_/_t203 if (_t203 := nsent_) else _div(u1r_, _t203)) if ((nsent_ > 1.0) and (unit_input > 1/2)) else u1r_)
     u2s_ = ((u2r_/_t204 if (_t204 := nsent_) else _div(u2r_, _t204)) if ((nsent_ > 1.0) and (unit_input > 1/2)) else u2r_)
     lagr_ = ((lag*(1.0 - (exp(_t205) if (_t205 := (-dt/_t206 if (_t206 := lag) else _div(-dt, _t206))) <= 709.0 else inf))/_t207 if (_t207 := dt) else _div(lag*(1.0 - (exp(_t205) if (_t205 := (-dt/_t206 if (_t206 := lag) else _div(-dt, _t206))) <= 709.0 else inf)), _t207)) if (lag > 0.0) else 0.0)
@@ -2636,9 +2636,9 @@ def crosschain_digital_step_gpi(x, m, t, alpha, dt, tol, u_max, u_min, theta, th
     else:
         ub2u_ = -_c101*(-_c100*sin_phi_ + 4.0*signa_*(sin_phi_*sin_phi_*sin_phi_))
     umag_ = (_t167 if ((_t167 := (abs(cos_th_*ub2u_ + sin_th_*ub1u_)/_t165 if (_t165 := ga2_) else _div(abs(cos_th_*ub2u_ + sin_th_*ub1u_), _t165))) > (_t168 := (abs(cos_th_*ub1u_ - sin_th_*ub2u_)/_t166 if (_t166 := ga1_) else _div(abs(cos_th_*ub1u_ - sin_th_*ub2u_), _t166))) or _t167 != _t167) else _t168)
-    unorm_ = sqrt((ub1u_*ub1u_) + (ub2u_*ub2u_))
-    uinv_ = (1.0/_t169 if (_t169 := unorm_) else _div(1.0, _t169))
-    tcap_ = ((_t171 if ((_t171 := uinv_) < (_t172 := ((1/5)/_t170 if (_t170 := (dt*abs(ka_))) else _div((1/5), _t170))) or _t171 != _t171) else _t172) if (modea_ == 5.0) else uinv_)
+    unorm_ = (sqrt((ub1u_*ub1u_) + (ub2u_*ub2u_)) if (unit_input > 1/2) else 0.0)
+    uinv_ = ((1.0/_t169 if (_t169 := unorm_) else _div(1.0, _t169)) if (unorm_ > 0.0) else 0.0)
+    tcap_ = ((_t171 if ((_t171 := uinv_) < (_t172 := ((1/5)/_t170 if (_t170 := (dt*abs(ka_))) else _div((1/5), _t170))) or _t171 != _t171) else _t172) if ((modea_ == 5.0) and (unorm_ > 0.0)) else uinv_)
     sunit_ = ((_t175 if ((_t175 := speeda_) < (_t176 := tcap_) or _t175 != _t175) else _t176) if ((unit_input > 1/2) and (unorm_ > 0.0)) else (_t173 if ((_t173 := 1.0) < (_t174 := speeda_) or _t173 != _t173) else _t174))
     sig0_ = ((_t178 if ((_t178 := sunit_) < (_t179 := (u_max/_t177 if (_t177 := umag_) else _div(u_max, _t177))) or _t178 != _t178) else _t179) if ((u_max > 0.0) and (umag_ > 0.0)) else sunit_)
     sraw_ = (taua_/_t180 if (_t180 := dt) else _div(taua_, _t180))
@@ -2672,7 +2672,7 @@ def crosschain_digital_step_gpi(x, m, t, alpha, dt, tol, u_max, u_min, theta, th
         ubf2_ = sig_*ub2u_
     u1r_ = cos_th_*ubf1_ - sin_th_*ubf2_
     u2r_ = cos_th_*ubf2_ + sin_th_*ubf1_
-    nsent_ = sqrt((u1r_*u1r_) + (u2r_*u2r_))
+    nsent_ = (sqrt((u1r_*u1r_) + (u2r_*u2r_)) if (unit_input > 1/2) else 0.0)
     u1s_ = ((u1r_/_t203 if (_t203 := nsent_) else _div(u1r_, _t203)) if ((nsent_ > 1.0) and (unit_input > 1/2)) else u1r_)
     u2s_ = ((u2r_/_t204 if (_t204 := nsent_) else _div(u2r_, _t204)) if ((nsent_ > 1.0) and (unit_input > 1/2)) else u2r_)
     lagr_ = ((lag*(1.0 - (exp(_t205) if (_t205 := (-dt/_t206 if (_t206 := lag) else _div(-dt, _t206))) <= 709.0 else inf))/_t207 if (_t207 := dt) else _div(lag*(1.0 - (exp(_t205) if (_t205 := (-dt/_t206 if (_t206 := lag) else _div(-dt, _t206))) <= 709.0 else inf)), _t207)) if (lag > 0.0) else 0.0)

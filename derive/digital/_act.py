@@ -121,9 +121,10 @@ def _phase_input(c: Coords, clk: Clock, fig: Figure8, dyn: MuDynamics, a: Active
         # the unit-input law: ||u|| = 1 (the law's input at unit speed has norm unorm; (1) is driftless, so
         # its samples run on the unit clock), a travel at most H_UNIT rad a sample
         # (one subexpression a step: the steps after keep their CSE temporaries, and so their rounding)
-        (unorm, sp.sqrt(ub1u**2 + ub2u**2)),
-        (uinv, 1 / unorm),
-        (tcap, _pw((sp.Min(uinv, H_UNIT / (sp.Abs(a.k) * dt)), travel), (uinv, True))),
+        # (the paper's law pays one comparison a step for them)
+        (unorm, _pw((sp.sqrt(ub1u**2 + ub2u**2), _is(unit_input)), (0, True))),
+        (uinv, _pw((1 / unorm, unorm > 0), (0, True))),
+        (tcap, _pw((sp.Min(uinv, H_UNIT / (sp.Abs(a.k) * dt)), travel & (unorm > 0)), (uinv, True))),
         (sunit, _pw((sp.Min(a.speed, tcap), _is(unit_input) & (unorm > 0)), (sp.Min(1, a.speed), True))),
         # |u_i| <= u_max (0: no limit) by slowing the phase down ((1) is driftless), per sample
         (sig0, _pw((sp.Min(sunit, u_max / umag), (u_max > 0) & (umag > 0)), (sunit, True))),
@@ -154,7 +155,7 @@ def _phase_input(c: Coords, clk: Clock, fig: Figure8, dyn: MuDynamics, a: Active
         (u2r, sp.sin(th) * ub1 + sp.cos(th) * ub2),
         # the unit-input law never above ||u|| = 1: the mid-sample travel and the hold of psi add to the norm
         # set at the sample's start (by a few %: the phase lands a sample later, as measured)
-        (nsent, sp.sqrt(u1r**2 + u2r**2)),
+        (nsent, _pw((sp.sqrt(u1r**2 + u2r**2), _is(unit_input)), (0, True))),
         (u1s, _pw((u1r / nsent, _is(unit_input) & (nsent > 1)), (u1r, True))),
         (u2s, _pw((u2r / nsent, _is(unit_input) & (nsent > 1)), (u2r, True))),
     ]

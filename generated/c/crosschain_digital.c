@@ -413,9 +413,9 @@ int crosschain_digital_step_g0_c(const double *x, const double *m, const double 
     const double _c91 = (2.0/3.0)*alpha;
     const double ub2u_ = ((modea_ == 1) ? (-signa_) : (((modea_ == 2) ? (0) : (((modea_ == 5) ? (-_c91*(_c89*_c90*(sin_phi_*sin_phi_) - 3*_c89*signa_)) : (((modea_ == 6) ? (0) : (-_c91*(-_c90*sin_phi_ + 4*signa_*(sin_phi_*sin_phi_*sin_phi_))))))))));
     const double umag_ = crosschain_fmax(fabs(cos_th_*ub2u_ + sin_th_*ub1u_)/ga2_, fabs(cos_th_*ub1u_ - sin_th_*ub2u_)/ga1_);
-    const double unorm_ = sqrt((ub1u_*ub1u_) + (ub2u_*ub2u_));
-    const double uinv_ = 1.0/unorm_;
-    const double tcap_ = ((modea_ == 5) ? (crosschain_fmin(uinv_, (1.0/5.0)/(dt*fabs(ka_)))) : (uinv_));
+    const double unorm_ = ((unit_input > 1.0/2.0) ? (sqrt((ub1u_*ub1u_) + (ub2u_*ub2u_))) : (0));
+    const double uinv_ = ((unorm_ > 0) ? (1.0/unorm_) : (0));
+    const double tcap_ = (((modea_ == 5 && unorm_ > 0)) ? (crosschain_fmin(uinv_, (1.0/5.0)/(dt*fabs(ka_)))) : (uinv_));
     const double sunit_ = (((unit_input > 1.0/2.0 && unorm_ > 0)) ? (crosschain_fmin(speeda_, tcap_)) : (crosschain_fmin(1, speeda_)));
     const double sig0_ = (((u_max > 0 && umag_ > 0)) ? (crosschain_fmin(sunit_, u_max/umag_)) : (sunit_));
     const double sraw_ = taua_/dt;
@@ -441,7 +441,7 @@ int crosschain_digital_step_g0_c(const double *x, const double *m, const double 
     const double ubf2_ = ((modea_ == 5) ? (-_c99*(-3*_c94*_c95 + _c95*_c97*_c98)) : ((((modea_ == 3 || modea_ == 4 || modea_ == 7)) ? (-_c99*(6*_c100*_c97 - 3*_c100 + 4*_c94*(_c96*_c96*_c96) - _c96*_c98)) : (sig_*ub2u_))));
     const double u1r_ = cos_th_*ubf1_ - sin_th_*ubf2_;
     const double u2r_ = cos_th_*ubf2_ + sin_th_*ubf1_;
-    const double nsent_ = sqrt((u1r_*u1r_) + (u2r_*u2r_));
+    const double nsent_ = ((unit_input > 1.0/2.0) ? (sqrt((u1r_*u1r_) + (u2r_*u2r_))) : (0));
     const double u1s_ = (((nsent_ > 1 && unit_input > 1.0/2.0)) ? (u1r_/nsent_) : (u1r_));
     const double u2s_ = (((nsent_ > 1 && unit_input > 1.0/2.0)) ? (u2r_/nsent_) : (u2r_));
     const double lagr_ = ((lag > 0) ? (lag*(1 - exp(-dt/lag))/dt) : (0));
@@ -970,9 +970,9 @@ int crosschain_digital_step_gpi_c(const double *x, const double *m, const double
     const double _c101 = (2.0/3.0)*alpha;
     const double ub2u_ = ((modea_ == 1) ? (-signa_) : (((modea_ == 2) ? (0) : (((modea_ == 5) ? (-_c101*(_c100*_c99*(sin_phi_*sin_phi_) - 3*_c99*signa_)) : (((modea_ == 6) ? (0) : (-_c101*(-_c100*sin_phi_ + 4*signa_*(sin_phi_*sin_phi_*sin_phi_))))))))));
     const double umag_ = crosschain_fmax(fabs(cos_th_*ub2u_ + sin_th_*ub1u_)/ga2_, fabs(cos_th_*ub1u_ - sin_th_*ub2u_)/ga1_);
-    const double unorm_ = sqrt((ub1u_*ub1u_) + (ub2u_*ub2u_));
-    const double uinv_ = 1.0/unorm_;
-    const double tcap_ = ((modea_ == 5) ? (crosschain_fmin(uinv_, (1.0/5.0)/(dt*fabs(ka_)))) : (uinv_));
+    const double unorm_ = ((unit_input > 1.0/2.0) ? (sqrt((ub1u_*ub1u_) + (ub2u_*ub2u_))) : (0));
+    const double uinv_ = ((unorm_ > 0) ? (1.0/unorm_) : (0));
+    const double tcap_ = (((modea_ == 5 && unorm_ > 0)) ? (crosschain_fmin(uinv_, (1.0/5.0)/(dt*fabs(ka_)))) : (uinv_));
     const double sunit_ = (((unit_input > 1.0/2.0 && unorm_ > 0)) ? (crosschain_fmin(speeda_, tcap_)) : (crosschain_fmin(1, speeda_)));
     const double sig0_ = (((u_max > 0 && umag_ > 0)) ? (crosschain_fmin(sunit_, u_max/umag_)) : (sunit_));
     const double sraw_ = taua_/dt;
@@ -998,7 +998,7 @@ int crosschain_digital_step_gpi_c(const double *x, const double *m, const double
     const double ubf2_ = ((modea_ == 5) ? (-_c109*(-3*_c104*_c105 + _c105*_c107*_c108)) : ((((modea_ == 3 || modea_ == 4 || modea_ == 7)) ? (-_c109*(4*_c104*(_c106*_c106*_c106) - _c106*_c108 + 6*_c107*_c110 - 3*_c110)) : (sig_*ub2u_))));
     const double u1r_ = cos_th_*ubf1_ - sin_th_*ubf2_;
     const double u2r_ = cos_th_*ubf2_ + sin_th_*ubf1_;
-    const double nsent_ = sqrt((u1r_*u1r_) + (u2r_*u2r_));
+    const double nsent_ = ((unit_input > 1.0/2.0) ? (sqrt((u1r_*u1r_) + (u2r_*u2r_))) : (0));
     const double u1s_ = (((nsent_ > 1 && unit_input > 1.0/2.0)) ? (u1r_/nsent_) : (u1r_));
     const double u2s_ = (((nsent_ > 1 && unit_input > 1.0/2.0)) ? (u2r_/nsent_) : (u2r_));
     const double lagr_ = ((lag > 0) ? (lag*(1 - exp(-dt/lag))/dt) : (0));
