@@ -504,7 +504,6 @@ BAD = [
     ["montecarlo", "--suite", "small", "--direction", "1"],
     ["montecarlo", "--suite", "small", "--unit-input"],
     ["montecarlo", "--n", "2", "--unit-input", "--method", "sampled"],
-    ["simulate", "--x0", "1,1,1,1,1", "--unit-input", "--method", "sampled"],
     ["montecarlo", "--direction", "3"],
     ["sphere", "--q0", "0,0,1,0,0"],
     ["sphere", "--q0", "0,0,1,0,0,x"],
@@ -517,6 +516,15 @@ BAD = [
     [],
     ["frobnicate"],
 ]
+
+
+def test_unit_input_flag_runs_the_sampled_unit_input_law(capsys):
+    """--unit-input --method sampled: the DigitalController's unit-input law, done at ||u|| <= 1."""
+    status, out, err = _run(capsys, "simulate", "--x0", "1,1,1,1,1", "--unit-input", "--method", "sampled", "--json")
+    assert status == 0, err
+    res = json.loads(out)
+    assert res["unit_input"] is True and res["reached"] is True
+    assert res["u_peak"] <= 1.0 + 1e-12
 
 
 def test_unit_input_flag_runs_the_unit_input_law(capsys):

@@ -209,7 +209,7 @@ def _add_plan(p: argparse.ArgumentParser, default: int | None = 0) -> None:
 def _add_unit_input(p: argparse.ArgumentParser) -> None:
     p.add_argument("--unit-input", action="store_true",
                    help="the unit-input law u = K(x) / ||K(x)|| (Design.unit_input): the paper's path at "
-                   "||u|| = 1 throughout; hybrid only")
+                   "||u|| = 1 throughout (simulate: hybrid or sampled; montecarlo: hybrid)")
 
 
 IDENTITY = "0,0,1,0,0,0"
