@@ -23,6 +23,10 @@ ATOL = 1e-13  # per-step bound on the error estimate, absolute part (state units
 RTOL = 1e-13  # and relative part
 STATED_ERROR = 1e-11  # a held segment's error, max-norm relative to 1 + |q|: tests/test_systems.py measures it
 MAX_STEPS = 20_000  # per held segment: beyond it the flow is taken to run into a singularity
+# a step below this fraction of the hold: the fields' time scale has shrunk 1e6-fold, i.e. the flow runs
+# into a blow-up (the snake's D = 0, regularity ~D^6 ~ 1e-36 there); it would otherwise creep on
+# geometrically, ~20,000 steps (2 s) before MAX_STEPS. Plans' flows take 1-11 steps, none below 0.07 |h|.
+MIN_STEP = 1e-6
 SAFETY, SHRINK, GROW = 0.9, 0.2, 4.0  # the step size controller's factor and its limits
 EXPONENT = 1.0 / (2 * COLUMNS - 1)  # the estimate is of order 2 K - 2: local error ~ step^(2 K - 1)
 
@@ -86,11 +90,11 @@ class HeldFlow:
                 step *= min(GROW, SAFETY * ratio ** -EXPONENT) if ratio > 0 else GROW
             else:
                 step *= max(SHRINK, SAFETY * ratio ** -EXPONENT) if math.isfinite(ratio) else SHRINK
-            if step <= 1e-14 * abs(h):
+            if step <= MIN_STEP * abs(h):
                 break
         raise ValueError(f"h: the flow under u = {np.asarray(u).tolist()} does not reach h = {h:g} "
                          f"(the step size fell to {step:.3g} at {abs(h) - remaining:.6g}): the state runs into "
                          "the singular set, where the fields blow up")
 
 
-__all__ = ["ATOL", "COLUMNS", "RTOL", "STATED_ERROR", "HeldFlow", "extrapolation_step"]
+__all__ = ["ATOL", "COLUMNS", "MIN_STEP", "RTOL", "STATED_ERROR", "HeldFlow", "extrapolation_step"]
