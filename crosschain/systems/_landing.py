@@ -46,7 +46,7 @@ STATIONARITY = 1e-5  # the length is then within ~1e-10 / kappa (relative) of th
 MAX_ITER = 60
 SUBSTEPS = 4  # RK4 steps a piece in the generic model (its Jacobian only: accuracy sets the rate, not the result)
 GN_STEPS = 10  # Gauss-Newton steps of the generic landing (each one rollout and one model Jacobian)
-LAND_MARGIN = 1e-3  # the generic landing stops at distance <= LAND_MARGIN tol
+LAND_MARGIN = 1e-3  # the generic landing stops at distance <= LAND_MARGIN tol (else at its best within tol)
 MODEL_TOL = 1e-13  # the model's own landing (chart units) before the first rollout
 MODEL_TOL_STOP = 1e-6  # ... or where it stops improving, when below this (rounding of the model)
 LONGER_MAX = 1.25  # a landed plan longer than this times its seed is refused (a stalled SQP far from the seed)
@@ -201,24 +201,26 @@ def land_chart(system, q0, aim, d0, tol: float) -> Landing | None:
     d = _land_model(jac, s0, aim, np.array(d0, dtype=float))
     if d is None:
         return None
-    best = math.inf
+    best, kept = math.inf, None
     for k in range(GN_STEPS + 1):
         h, u = plan_of(d)
         try:
             states = system.rollout(q0, np.concatenate([[0.0], np.cumsum(h)]), u)
         except ValueError:  # the plan runs into the singular set
-            return None
+            break
         dist = float(system.distance(states[-1], aim))
-        if not math.isfinite(dist) or dist >= best:  # no progress: the model is too far off here
-            return None
-        if dist <= LAND_MARGIN * tol or k == GN_STEPS:
-            return Landing(h, u, states, k, False) if dist <= tol else None
-        best = dist
+        if not math.isfinite(dist) or dist >= best:  # no progress: the model is too far off, or at its rounding
+            break
+        best, kept = dist, Landing(h, u, states, k, False)
+        if dist <= LAND_MARGIN * tol:
+            break
         F = np.asarray(system.to_chart(states[-1], aim), dtype=float)
         d = _gauss_newton(d, np.array(jac(s0, aim, d)[1]), F)
         if d is None:
-            return None
-    return None  # pragma: no cover (the loop returns)
+            break
+    # the nearest rollout, when within tol: near a weak direction (an ill-conditioned Hall frame) the
+    # steps stall at the model's rounding (~2e-11 at the trailer's regularity 5e-3) above LAND_MARGIN tol
+    return kept if best <= tol else None
 
 
 def _gauss_newton(d, J, F) -> np.ndarray | None:

@@ -3,8 +3,8 @@
 In order: within ``tol`` of the goal, nothing ("done"); a local Lafferriere-Sussmann iteration to
 the goal when its error is within the goal's local radius in (1) (LOCAL_FACTOR times LocalMap.radius,
 the scale of the 2-jet's terms beyond the approximation) and the iteration contracts on the model
-("local"), or, beyond that radius and without a global phase of the system's own, when the
-iteration lands on the goal (its plan re-aimed on the system's motion ends within tol); else the
+or its plan lands within tol ("local"), or, beyond that radius and without a global phase of the
+system's own, when the iteration lands on the goal (its plan re-aimed on the system's motion ends within tol); else the
 global strategy: the system's own global phase (``strategy="system"``, or
 "auto" for a system that has one: the sphere's Euler rolls), or a waypoint through the regular set
 (``strategy="waypoints"``, or "auto" for every other system). Between a non-contracting local
@@ -104,7 +104,10 @@ def next_segment(system, q, goal, *, dt: float, tol: float, strategy: str, min_r
     phase = _system_phase(system, tol) if strategy in ("auto", "system") else None
     if math.isfinite(size) and size <= (local_max if reach is None else min(local_max, 2 * reach)):
         candidate = local_iteration(system, q, goal, lmap, dt, tol=tol, min_regularity=floor)
-        if candidate is not None and candidate.size_after < candidate.size_before:
+        # a landed plan ends within tol even where its size in (1) does not shrink: near a weak direction
+        # (an ill-conditioned Hall frame) a chart error of 2e-11 reads as a size of 4e-3 through the map
+        if candidate is not None and (candidate.size_after < candidate.size_before
+                                      or system.distance(candidate.predicted, goal) <= tol):
             candidate.reach = reach
             return candidate
     elif math.isfinite(size) and phase is None and lmap is not None:

@@ -1,0 +1,61 @@
+"""Seeded pairs of ``make steer-sweep`` (seed 18) that missed, one test per mechanism, each replayed.
+
+Every pair is drawn by tools/steer_sweep.py itself (``run_pair``: pair k of a set from
+``default_rng([seed, set, k])``), steered, and replayed by DOP853 on the fields written in
+tools/steer_regions.py; a row counts as reached only when the replay ends within tol.
+"""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from crosschain.systems import TwoTrailer
+from crosschain.systems._landing import LAND_MARGIN, land_plan
+from crosschain.systems._normal_form import normal_form_inputs
+
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tools"))  # tools/ is not a package
+import steer_regions
+import steer_sweep
+
+SWEEP_SEED, TOL = 18, 1e-8
+
+
+def _row(set_name: str, k: int) -> dict:
+    return steer_sweep.run_pair(steer_sweep.SweepConfig(set_name, k + 1, SWEEP_SEED, TOL, 1e-2, 10), k)
+
+
+def _pair(set_name: str, k: int):
+    spec = steer_regions.SETS[set_name]
+    system = spec.system()
+    return system, *spec.draw(np.random.default_rng([SWEEP_SEED, steer_regions.SET_INDEX[set_name], k]), system)
+
+
+# Near a weak direction of the Hall frame (the trailers' regularity 2e-3-5e-3: a condition number ~1e3
+# of the map onto (1)) the landed plan ends ~2e-11 from the goal in the chart, yet its error reads as a
+# homogeneous size of ~4e-3 through the map, above the size before: the iteration was refused as not
+# contracting and 200 waypoints crept by ~1e-8 each. The landing itself stalled at that rounding, above
+# LAND_MARGIN tol = 1e-11, and was dropped although within tol.
+@pytest.mark.parametrize(("set_name", "k"), [("trailer", 244), ("trailer", 996), ("trailer-small", 17),
+                                             ("trailer-small", 167)])
+def test_a_plan_that_lands_within_tol_is_taken_where_its_size_in_the_map_does_not_shrink(set_name, k):
+    row = _row(set_name, k)
+    assert row["reached"] and row["replay"] <= TOL  # DOP853 on independent fields
+    assert row["moved"] > 1e-4  # the pair's start is not already at its goal
+    assert row["kinds"] == {"local": 1}  # one landed iteration, not waypoints
+
+
+def test_the_landing_keeps_its_nearest_rollout_within_tol_when_it_stalls_above_the_margin():
+    system, q0, qt = _pair("trailer", 996)
+    assert isinstance(system, TwoTrailer)
+    from crosschain.systems._iteration import error_state, map_at
+
+    h, v = normal_form_inputs(error_state(system, map_at(system, qt), q0, qt, TOL), 1e-2)
+    landing = land_plan(system, q0, qt, h, v, tol=TOL)
+    assert landing is not None
+    dist = system.distance(landing.states[-1], qt)
+    # the stall: Gauss-Newton on the model's Jacobian stops improving at its rounding, between the margin and tol
+    assert LAND_MARGIN * TOL < dist <= TOL
