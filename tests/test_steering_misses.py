@@ -59,3 +59,21 @@ def test_the_landing_keeps_its_nearest_rollout_within_tol_when_it_stalls_above_t
     dist = system.distance(landing.states[-1], qt)
     # the stall: Gauss-Newton on the model's Jacobian stops improving at its rounding, between the margin and tol
     assert LAND_MARGIN * TOL < dist <= TOL
+
+
+# The landed plan of a non-contracting iteration was refused for its length (1.26 x the seed, above
+# LONGER_MAX): near Sigma the least-change steps lengthen the plan; it ends within tol and keeps the
+# path's regularity floor, and a longer plan that lands beats waypoints that barely move.
+def test_a_non_contracting_plan_may_land_longer_than_its_seed():
+    row = _row("trailer-small", 977)
+    assert row["reached"] and row["replay"] <= TOL and row["moved"] > 1e-4
+    assert row["kinds"] == {"local": 1}
+
+
+# Gauss-Newton steps of the landing overshot where the model's Jacobian has a singular value ~1e-9
+# (the end error rose 6e-7 -> 2e-5) and the landing gave up; halving the step lands the seed's plan.
+@pytest.mark.parametrize("k", [12, 67, 558])
+def test_a_landing_step_that_overshoots_is_halved(k):
+    row = _row("trailer-small", k)
+    assert row["reached"] and row["replay"] <= TOL and row["moved"] > 1e-4
+    assert row["kinds"] == {"local": 1}

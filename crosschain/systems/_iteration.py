@@ -243,13 +243,23 @@ def _law_plan(system, q, aim, lmap, xi, dt, tol, scale: float, min_regularity: f
     return t, v, states, error_size(system, lmap, states[-1], aim, tol)
 
 
-def _landed(system, q, aim, lmap: LocalMap, tol: float, plan):
+def _landed(system, q, aim, lmap: LocalMap, tol: float, plan, size: float, min_regularity: float):
     """(t, u, states, size after, landed): the plan re-aimed on the system's own motion to end within tol
-    of the aim (crosschain.systems._landing), or as it is when it does not land."""
+    of the aim (crosschain.systems._landing), or as it is when it does not land.
+
+    A plan that does not contract (size after >= ``size``, the size before) may land at any length
+    (not only up to LONGER_MAX times its own) when the landed plan's states keep ``min_regularity``:
+    near a weak direction (the small trailer by Sigma) the least-change steps lengthen the plan 1.3-6
+    fold, and a longer plan that ends within tol beats waypoints that barely move.
+    """
     if plan is None:
         return None
     t, v, states, size_after = plan
     landing = land_plan(system, q, aim, np.diff(t), v, tol=tol) if tol > 0 else None
+    if landing is None and tol > 0 and not size_after < size:
+        landing = land_plan(system, q, aim, np.diff(t), v, tol=tol, longer_max=math.inf)
+        if landing is not None and not np.all(regularities(system, landing.states) >= min_regularity):
+            landing = None
     if landing is None:
         return t, v, states, size_after, False
     states = landing.states
@@ -273,12 +283,13 @@ def local_iteration(system, q, aim, lmap: LocalMap, dt: float, kind: str = "loca
     size = homogeneous_size(xi)
     if size == 0.0:
         return None
-    best = _landed(system, q, aim, lmap, tol, _law_plan(system, q, aim, lmap, xi, dt, tol, 1.0, min_regularity))
+    best = _landed(system, q, aim, lmap, tol, _law_plan(system, q, aim, lmap, xi, dt, tol, 1.0, min_regularity),
+                   size, min_regularity)
     balance = float(np.clip(math.sqrt(abs(xi[3]) / abs(xi[4])), 1 / MAX_SCALE, MAX_SCALE)) if xi[4] else 1.0
     landed = best is not None and best[4]
     if not landed and (best is None or best[3] > RETRY_CONTRACTION * size) and abs(math.log(balance)) > 0.1:
         other = _landed(system, q, aim, lmap, tol, _law_plan(system, q, aim, lmap, xi, dt, tol, balance,
-                                                             min_regularity))
+                                                             min_regularity), size, min_regularity)
         if other is not None and (best is None or other[3] < best[3]):
             best = other
     if best is None:

@@ -46,6 +46,7 @@ STATIONARITY = 1e-5  # the length is then within ~1e-10 / kappa (relative) of th
 MAX_ITER = 60
 SUBSTEPS = 4  # RK4 steps a piece in the generic model (its Jacobian only: accuracy sets the rate, not the result)
 GN_STEPS = 10  # Gauss-Newton steps of the generic landing (each one rollout and one model Jacobian)
+HALVINGS = 4  # a landing step (model or rollout) that does not reduce the end error is halved at most this often
 LAND_MARGIN = 1e-3  # the generic landing stops at distance <= LAND_MARGIN tol (else at its best within tol)
 MODEL_TOL = 1e-13  # the model's own landing (chart units) before the first rollout
 MODEL_TOL_STOP = 1e-6  # ... or where it stops improving, when below this (rounding of the model)
@@ -194,30 +195,35 @@ def land_chart(system, q0, aim, d0, tol: float) -> Landing | None:
 
     The model lands the plan first (CasADi only: a rollout may cost far more than the model), then
     each step is one rollout: its chart residual corrected with the model's Jacobian (the model's
-    error sets the rate).
+    error sets the rate); a step that does not bring the rollout nearer is halved (HALVINGS times).
     """
     jac = chart_jacobian(system, len(d0) // 2)
     s0 = np.asarray(system.to_chart(q0, aim), dtype=float)
     d = _land_model(jac, s0, aim, np.array(d0, dtype=float))
     if d is None:
         return None
-    best, kept = math.inf, None
-    for k in range(GN_STEPS + 1):
+    best, kept, d_kept, step, halved = math.inf, None, d, None, 0
+    for k in range(GN_STEPS + 1 + HALVINGS):
         h, u = plan_of(d)
         try:
             states = system.rollout(q0, np.concatenate([[0.0], np.cumsum(h)]), u)
+            dist = float(system.distance(states[-1], aim))
         except ValueError:  # the plan runs into the singular set
-            break
-        dist = float(system.distance(states[-1], aim))
-        if not math.isfinite(dist) or dist >= best:  # no progress: the model is too far off, or at its rounding
-            break
-        best, kept = dist, Landing(h, u, states, k, False)
+            dist = math.inf
+        if not math.isfinite(dist) or dist >= best:  # no progress: the step overshoots, or at the model's rounding
+            if step is None or halved >= HALVINGS:
+                break
+            step, halved = 0.5 * step, halved + 1
+            d = d_kept + step
+            continue
+        best, kept, d_kept, halved = dist, Landing(h, u, states, k, False), d, 0
         if dist <= LAND_MARGIN * tol:
             break
         F = np.asarray(system.to_chart(states[-1], aim), dtype=float)
         d = _gauss_newton(d, np.array(jac(s0, aim, d)[1]), F)
         if d is None:
             break
+        step = d - d_kept
     # the nearest rollout, when within tol: near a weak direction (an ill-conditioned Hall frame) the
     # steps stall at the model's rounding (~2e-11 at the trailer's regularity 5e-3) above LAND_MARGIN tol
     return kept if best <= tol else None
@@ -239,20 +245,29 @@ def _gauss_newton(d, J, F) -> np.ndarray | None:
 
 
 def _land_model(jac, s0, aim, d) -> np.ndarray | None:
-    """Gauss-Newton steps on the model alone until its end is on the aim to MODEL_TOL (None: it diverges)."""
-    best = math.inf
-    for _ in range(GN_STEPS):
+    """Gauss-Newton steps on the model alone until its end is on the aim to MODEL_TOL (None: it diverges).
+
+    A step that does not reduce the end error is halved (up to HALVINGS times) before the steps stop:
+    near a weak direction (J's smallest singular value ~1e-9) a full step overshoots.
+    """
+    best, kept, step, halved = math.inf, d, None, 0
+    for _ in range(GN_STEPS + HALVINGS):
         s_end, J = (np.array(v) for v in jac(s0, aim, d))
         r = float(np.abs(s_end).max())
         if not math.isfinite(r) or r >= best:
-            return d if r < MODEL_TOL_STOP else None
+            if step is None or halved >= HALVINGS:
+                return kept if best < MODEL_TOL_STOP else None
+            step, halved = 0.5 * step, halved + 1
+            d = kept + step
+            continue
         if r <= MODEL_TOL:
             return d
-        best = r
+        best, kept, halved = r, d, 0
         d = _gauss_newton(d, J, s_end.ravel())
         if d is None:
-            return None
-    return d
+            return kept if best < MODEL_TOL_STOP else None
+        step = d - kept
+    return kept
 
 
 def chart_model(system, pieces: int) -> ca.Function:
