@@ -77,3 +77,13 @@ def test_a_landing_step_that_overshoots_is_halved(k):
     row = _row("trailer-small", k)
     assert row["reached"] and row["replay"] <= TOL and row["moved"] > 1e-4
     assert row["kinds"] == {"local": 1}
+
+
+# Far Monge pairs: waypoints along the straight chart path, whose error is mostly of weight 3, cover a
+# chart distance ~(reach / 2)^3 each; from q ~ -0.4 a plan of size > 0.55 loops into Monge's singular set
+# q = -1 and was refused, so the reach stayed ~0.4 and 200 waypoints did not arrive. Under the input
+# scaling (1/2, 2) the loop along q shrinks: 3 waypoints.
+def test_a_plan_refused_for_leaving_the_regular_set_is_tried_under_an_input_scaling():
+    row = _row("monge", 932)
+    assert row["reached"] and row["replay"] <= TOL and row["moved"] > 0.5
+    assert row["kinds"]["waypoint"] <= 10

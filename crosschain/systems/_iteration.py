@@ -29,6 +29,9 @@ from crosschain.systems._normal_form import normal_form_inputs
 DEADBAND = 0.1  # components of the error in (1) moving the chart by less than DEADBAND * tol are left
 RETRY_CONTRACTION = 0.25  # an iteration contracting less than this tries the balanced input scaling too
 MAX_SCALE = 8.0  # bound of that scaling a (and 1 / a)
+# a plan refused (its predicted path leaves the regular set) is tried again under these scalings: the loop
+# along one input shrinks, e.g. Monge's q -> -1 (at q = -0.37 a waypoint of size 0.57 needs a = 1/2)
+REFUSED_SCALES = (0.5, 2.0, 0.25, 4.0)
 PREDICTED_SAMPLES = 17  # points of a plan's predicted path whose regularity is checked before the rollout
 LOCAL_FACTOR = 1.0  # a local iteration to the goal is tried first up to this times the goal's LocalMap.radius
 PATH_FRACTION = 0.05  # a path or plan may not fall below this fraction of its ends' regularity
@@ -276,6 +279,8 @@ def local_iteration(system, q, aim, lmap: LocalMap, dt: float, kind: str = "loca
     than RETRY_CONTRACTION, the plan of the error scaled so that its two weight-3 components balance
     (|x4| / a^2 b = |x5| / a b^2, a b = 1): near a weak direction (a near-singular Hall frame) that
     halves the contraction ratio typically. The plan ending nearer the aim on the model is kept.
+    When both are refused (their paths leave the regular set), the first of REFUSED_SCALES whose
+    plan is not.
     """
     xi = error_state(system, lmap, q, aim, tol)
     if not np.all(np.isfinite(xi)):
@@ -292,6 +297,11 @@ def local_iteration(system, q, aim, lmap: LocalMap, dt: float, kind: str = "loca
                                                              min_regularity), size, min_regularity)
         if other is not None and (best is None or other[3] < best[3]):
             best = other
+    for scale in REFUSED_SCALES if best is None else ():  # refused: the plan's loops leave the regular set
+        best = _landed(system, q, aim, lmap, tol, _law_plan(system, q, aim, lmap, xi, dt, tol, scale,
+                                                            min_regularity), size, min_regularity)
+        if best is not None:
+            break
     if best is None:
         return None
     t, v, states, size_after, _ = best
