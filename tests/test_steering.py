@@ -147,7 +147,9 @@ def test_every_machine_is_steered_to_tol_and_the_replay_agrees(system, model, qt
 
 def test_far_pairs_go_through_waypoints_and_contract_near_the_goal():
     system = MongeSystem()
-    q0, qt = np.array([0.5, -0.4, 0.3, 0.5, -0.4]), np.array([-0.2, 0.3, -0.2, 0.1, 0.3])
+    # near q = -0.4 (the singular set is q = -1), mostly a weight-3 error: one plan to the goal loops into
+    # the singular set (a nearer pair, (0.5, -0.4, 0.3, 0.5, -0.4) -> (-0.2, 0.3, -0.2, 0.1, 0.3), lands in one)
+    q0, qt = np.array([-0.4, 0.07, 0.0, -0.37, 0.7]), np.array([-0.77, 0.95, 0.53, -0.46, -0.3])
     res = crosschain.steer(system, q0, qt)
     assert res.reached and "waypoint" in res.phases and res.phases[-1] == "local"
     local = [s for s in res.segments if s.kind == "local"]

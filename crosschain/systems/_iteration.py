@@ -221,8 +221,8 @@ def _predicted_regular(system, aim, lmap: LocalMap, xi, h, v, min_regularity: fl
     return bool(np.all(regularities(system, states) >= min_regularity))
 
 
-def _law_plan(system, q, aim, lmap, xi, dt, tol, scale: float, min_regularity: float = 0.0):
-    """(t, u, states, size after) of the law's plan for xi under the input scaling (scale, 1 / scale), or None.
+def _law_plan(system, aim, lmap, xi, dt, scale: float, min_regularity: float = 0.0):
+    """(t, u) of the law's plan for xi under the input scaling (scale, 1 / scale), or None.
 
     (1) is invariant under x -> (a x1, b x2, a b x3, a^2 b x4, a b^2 x5), u -> (a u1, b u2): the law
     steers the scaled error and its inputs are scaled back; a = b = 1 is the law's own plan.
@@ -235,36 +235,44 @@ def _law_plan(system, q, aim, lmap, xi, dt, tol, scale: float, min_regularity: f
         return None
     if min_regularity > 0 and not _predicted_regular(system, aim, lmap, xi / weights, h, v, min_regularity):
         return None
-    v = v * np.array([a, b])
-    t = np.concatenate([[0.0], np.cumsum(h)])
+    return np.concatenate([[0.0], np.cumsum(h)]), v * np.array([a, b])
+
+
+def _rolled(system, q, t, v) -> np.ndarray | None:
+    """The plan's states on the model, None where it runs into the singular set."""
     try:
         states = system.rollout(q, t, v)
     except ValueError:  # the plan runs into the singular set, where the fields blow up
         return None
-    if not np.all(np.isfinite(states)):
-        return None
-    return t, v, states, error_size(system, lmap, states[-1], aim, tol)
+    return states if np.all(np.isfinite(states)) else None
 
 
 def _landed(system, q, aim, lmap: LocalMap, tol: float, plan, size: float, min_regularity: float):
     """(t, u, states, size after, landed): the plan re-aimed on the system's own motion to end within tol
-    of the aim (crosschain.systems._landing), or as it is when it does not land.
+    of the aim (crosschain.systems._landing), or as it is (rolled out) when it does not land; None
+    when it does not land and its own rollout fails.
 
-    A plan that does not contract (size after >= ``size``, the size before) may land at any length
-    (not only up to LONGER_MAX times its own) when the landed plan's states keep ``min_regularity``:
-    near a weak direction (the small trailer by Sigma) the least-change steps lengthen the plan 1.3-6
-    fold, and a longer plan that ends within tol beats waypoints that barely move.
+    The landing is tried first: its own rollout verifies it, so the plan's rollout is needed only when
+    it does not land. A plan that does not contract (size after >= ``size``, the size before) may then
+    land at any length (not only up to LONGER_MAX times its own) when the landed plan's states keep
+    ``min_regularity``: near a weak direction (the small trailer by Sigma) the least-change steps
+    lengthen the plan 1.3-6 fold, and a longer plan that ends within tol beats waypoints that barely move.
     """
     if plan is None:
         return None
-    t, v, states, size_after = plan
+    t, v = plan
     landing = land_plan(system, q, aim, np.diff(t), v, tol=tol) if tol > 0 else None
-    if landing is None and tol > 0 and not size_after < size:
-        landing = land_plan(system, q, aim, np.diff(t), v, tol=tol, longer_max=math.inf)
-        if landing is not None and not np.all(regularities(system, landing.states) >= min_regularity):
-            landing = None
     if landing is None:
-        return t, v, states, size_after, False
+        states = _rolled(system, q, t, v)
+        if states is None:
+            return None
+        size_after = error_size(system, lmap, states[-1], aim, tol)
+        if tol > 0 and not size_after < size:
+            landing = land_plan(system, q, aim, np.diff(t), v, tol=tol, longer_max=math.inf)
+            if landing is not None and not np.all(regularities(system, landing.states) >= min_regularity):
+                landing = None
+        if landing is None:
+            return t, v, states, size_after, False
     states = landing.states
     return (np.concatenate([[0.0], np.cumsum(landing.holds)]), landing.inputs, states,
             error_size(system, lmap, states[-1], aim, tol), True)
@@ -288,18 +296,18 @@ def local_iteration(system, q, aim, lmap: LocalMap, dt: float, kind: str = "loca
     size = homogeneous_size(xi)
     if size == 0.0:
         return None
-    best = _landed(system, q, aim, lmap, tol, _law_plan(system, q, aim, lmap, xi, dt, tol, 1.0, min_regularity),
+    best = _landed(system, q, aim, lmap, tol, _law_plan(system, aim, lmap, xi, dt, 1.0, min_regularity),
                    size, min_regularity)
     balance = float(np.clip(math.sqrt(abs(xi[3]) / abs(xi[4])), 1 / MAX_SCALE, MAX_SCALE)) if xi[4] else 1.0
     landed = best is not None and best[4]
     if not landed and (best is None or best[3] > RETRY_CONTRACTION * size) and abs(math.log(balance)) > 0.1:
-        other = _landed(system, q, aim, lmap, tol, _law_plan(system, q, aim, lmap, xi, dt, tol, balance,
-                                                             min_regularity), size, min_regularity)
+        other = _landed(system, q, aim, lmap, tol, _law_plan(system, aim, lmap, xi, dt, balance, min_regularity),
+                        size, min_regularity)
         if other is not None and (best is None or other[3] < best[3]):
             best = other
     for scale in REFUSED_SCALES if best is None else ():  # refused: the plan's loops leave the regular set
-        best = _landed(system, q, aim, lmap, tol, _law_plan(system, q, aim, lmap, xi, dt, tol, scale,
-                                                            min_regularity), size, min_regularity)
+        best = _landed(system, q, aim, lmap, tol, _law_plan(system, aim, lmap, xi, dt, scale, min_regularity),
+                       size, min_regularity)
         if best is not None:
             break
     if best is None:

@@ -145,7 +145,22 @@ class GeneratedSystem(System):
             return self._kernels.np("fields")(q, *self._p)
 
     def _hall_batch(self, q):
+        if len(q) == 1 and self._kernels.has("hall_frame"):  # one state, the planner's common call: ~5x faster
+            return self._hall_one(q[0])[None]
         return self._kernels.np("hall_frame")(q, *self._p)
+
+    def _hall_one(self, q: np.ndarray) -> np.ndarray:
+        """The Hall frame (5, 5) at one state: the CasADi Function evaluated into buffers (no conversion)."""
+        from crosschain.systems._sqp import Bound
+        from crosschain.systems._system import model_of
+
+        def build():
+            fn = self._kernels.casadi("hall_frame")
+            return Bound(fn, [np.zeros(self.n), *[np.array(p) for p in self._p]]), threading.Lock()
+
+        bound, lock = model_of(self, ("hall_frame_one",), build)
+        with lock:  # the buffers are shared
+            return bound(q, *self._p)[0].reshape(5, 5).copy()  # (25, 1) column-major: the rows of H in order
 
     def singular_value(self, q) -> float:
         """The function whose zero set is the singular set (``singular_set``), at one state."""

@@ -68,7 +68,7 @@ class Shot:
         return float(np.sum(np.hypot(self.d[0::2], self.d[1::2])))
 
 
-class _Bound:
+class Bound:
     """A CasADi Function evaluated into NumPy buffers (no conversion a call)."""
 
     def __init__(self, fn: ca.Function, args: list[np.ndarray]) -> None:
@@ -109,9 +109,9 @@ class EndMap:
         jac = ca.Function("jacobian", [p, d], [ca.densify(F), J], {"cse": True})
         outs = [ca.densify(F)] + ([ca.densify(extra)] if extra is not None else [])
         res = ca.Function("residual", [p, d], outs, {"cse": True})
-        self._kkt = _Bound(kkt, [np.zeros(p.numel()), np.zeros(self.n), np.zeros(self.m)])
-        self._jac = _Bound(jac, [np.zeros(p.numel()), np.zeros(self.n)])
-        self._res = _Bound(res, [np.zeros(p.numel()), np.zeros(self.n)])
+        self._kkt = Bound(kkt, [np.zeros(p.numel()), np.zeros(self.n), np.zeros(self.m)])
+        self._jac = Bound(jac, [np.zeros(p.numel()), np.zeros(self.n)])
+        self._res = Bound(res, [np.zeros(p.numel()), np.zeros(self.n)])
 
     def kkt(self, p, d, lam) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(F (m,), J (m, n), H (n, n)) at (p, d, lam): views of the buffers, valid until the next ``kkt``."""
@@ -307,4 +307,4 @@ def _line_search(problem, p, d, F, J, lin, step, filt, theta_max) -> tuple[np.nd
     return (trial, 1.0) if _acceptable(0.5 * float(trial @ trial), 1.0, filt[:1]) else (d, 0.0)
 
 
-__all__ = ["EndMap", "Shot", "min_energy"]
+__all__ = ["Bound", "EndMap", "Shot", "min_energy"]
