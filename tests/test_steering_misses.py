@@ -7,6 +7,7 @@ tools/steer_regions.py; a row counts as reached only when the replay ends within
 
 from __future__ import annotations
 
+import json
 import sys
 from pathlib import Path
 
@@ -87,3 +88,25 @@ def test_a_plan_refused_for_leaving_the_regular_set_is_tried_under_an_input_scal
     row = _row("monge", 932)
     assert row["reached"] and row["replay"] <= TOL and row["moved"] > 0.5
     assert row["kinds"]["waypoint"] <= 10
+
+
+# A waypoint iteration whose plan lands within tol of the waypoint reads, through the waypoint's
+# ill-conditioned map, as contracting by less than 0.8 and was refused: near Sigma every waypoint was,
+# and the plan stopped ("no waypoint ... does") or crept; a landed waypoint has arrived.
+@pytest.mark.parametrize("k", [435, 973])
+def test_a_waypoint_reached_within_tol_is_taken_whatever_its_size_reads(k):
+    row = _row("trailer-small", k)
+    assert row["reached"] and row["replay"] <= TOL and row["moved"] > 1e-4
+    assert 1 <= row["kinds"].get("waypoint", 0) <= 10 and row["kinds"]["local"] == 1
+
+
+def test_the_sweep_tool_reproduces_single_pairs(tmp_path, capsys):
+    out = tmp_path / "pairs.json"
+    assert steer_sweep.main(["--sets", "trailer-small", "--pairs", "17", "973", "--out", str(out)]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert lines[0].startswith("trailer-small 17: reached") and lines[1].startswith("trailer-small 973: reached")
+    rows = json.loads(out.read_text())["sets"]["trailer-small"]["rows"]
+    # the pairs are the sweep's own: pair k from default_rng([seed, set, k])
+    assert [r["k"] for r in rows] == [17, 973] and rows[1]["q0"] == _pair("trailer-small", 973)[1].tolist()
+    with pytest.raises(SystemExit):  # a subset writes no table
+        steer_sweep.main(["--sets", "monge", "--pairs", "1", "--doc", str(tmp_path / "page.md")])

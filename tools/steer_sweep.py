@@ -179,7 +179,13 @@ def main(argv=None) -> int:
     ap.add_argument("--out", type=Path, default=None, help="JSON report (summaries and rows)")
     ap.add_argument("--doc", type=Path, default=None, help="write the table into this page (its steer-sweep markers)")
     ap.add_argument("--from-json", type=Path, default=None, help="only write --doc from a saved report")
+    ap.add_argument("--pairs", type=int, nargs="+", default=None,
+                    help="only these pair indices of each set (a miss reproduced; one line a pair, no --doc)")
     args = ap.parse_args(argv)
+    if args.pairs is not None:
+        if args.doc or args.from_json:
+            ap.error("--pairs: a subset of pairs writes no table (drop --doc, --from-json)")
+        return _run_pairs(args)
     if args.from_json:
         from _pages import write_between
 
@@ -206,6 +212,25 @@ def main(argv=None) -> int:
         from _pages import write_between
 
         write_between(args.doc, "steer-sweep", sweep_table(report))
+    return 0 if ok else 1
+
+
+def _run_pairs(args) -> int:
+    """--pairs: the given pairs of each set, one line each; 0 when every one is reached on replay."""
+    ok, report = True, {"seed": args.seed, "tol": args.tol, "dt": args.dt, "commit": _commit(), "sets": {}}
+    for name in args.sets:
+        cfg = SweepConfig(name, max(args.pairs) + 1, args.seed, args.tol, args.dt, args.chunk)
+        rows = [run_pair(cfg, k) for k in args.pairs]
+        report["sets"][name] = {"rows": rows}
+        for r in rows:
+            ok &= r["reached"]
+            why = " ".join(filter(None, [r.get("note"), r.get("error")]))
+            state = "reached" if r["reached"] else "MISSED"
+            print(f"{name} {r['k']}: {state} (replay {r.get('replay', math.nan):.2g}, {r.get('kinds', {})}, "
+                  f"{r['wall']:.1f} s) {why}".rstrip(), flush=True)
+    if args.out:
+        args.out.parent.mkdir(parents=True, exist_ok=True)
+        args.out.write_text(json.dumps(report, indent=1) + "\n", encoding="utf-8")
     return 0 if ok else 1
 
 

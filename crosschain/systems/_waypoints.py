@@ -5,8 +5,8 @@ the straight line from q to the goal in the chart at the goal (or at q, where th
 does not hold q); it must stay in the regular set (every sample at least ``min_regularity``). The
 waypoint is the farthest point w of the path whose error q - w has homogeneous size in (1), in
 w's own LocalMap, at most ``reach``: within the local radius of w. One Lafferriere-Sussmann
-iteration to w must contract there by WAYPOINT_CONTRACT on the true model; when it does not,
-``reach`` is halved. The next call starts from the new state, so the plan advances along the path
+iteration to w must contract there by WAYPOINT_CONTRACT on the true model, or land within tol of
+w; when it does not, ``reach`` is halved. The next call starts from the new state, so the plan advances along the path
 by about ``reach`` a segment; ``steer`` grows ``reach`` again after each success.
 
 Also here: the goal when the target lies on the singular set (``near_singular``), the nearest
@@ -108,7 +108,9 @@ def waypoint_segment(system, q, goal, dt: float, *, reach: float | None, min_reg
         lmap = None if w is None else map_at(system, w)
         if lmap is not None:
             seg = local_iteration(system, q, w, lmap, dt, kind="waypoint", tol=tol, min_regularity=floor)
-            if seg is not None and seg.size_after <= WAYPOINT_CONTRACT * seg.size_before:
+            # landed within tol of w: arrived, whatever the size in w's map reads (a weak direction)
+            if seg is not None and (seg.size_after <= WAYPOINT_CONTRACT * seg.size_before
+                                    or (tol > 0 and system.distance(seg.predicted, w) <= tol)):
                 seg.reach = r
                 return seg
         r *= 0.5
