@@ -211,7 +211,7 @@ def land_chart(system, q0, aim, d0, tol: float) -> Landing | None:
         except ValueError:  # the plan runs into the singular set
             dist = math.inf
         if not math.isfinite(dist) or dist >= best:  # no progress: the step overshoots, or at the model's rounding
-            if step is None or halved >= HALVINGS:
+            if step is None or halved >= HALVINGS or best <= tol:  # within tol already: no rollouts to spare
                 break
             step, halved = 0.5 * step, halved + 1
             d = d_kept + step
