@@ -22,9 +22,9 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from crosschain._core.validate import homogeneous_size
-from crosschain.systems._landing import land_plan
+from crosschain.systems._landing import LONGER_MAX, land_plan, sides, sides_length
 from crosschain.systems._local_map import LocalMap, local_map
-from crosschain.systems._normal_form import normal_form_inputs
+from crosschain.systems._normal_form import PIECES, normal_form_inputs
 
 DEADBAND = 0.1  # components of the error in (1) moving the chart by less than DEADBAND * tol are left
 RETRY_CONTRACTION = 0.25  # an iteration contracting less than this tries the balanced input scaling too
@@ -261,16 +261,18 @@ def _landed(system, q, aim, lmap: LocalMap, tol: float, plan, size: float, min_r
     if plan is None:
         return None
     t, v = plan
-    landing = land_plan(system, q, aim, np.diff(t), v, tol=tol) if tol > 0 else None
+    landing = land_plan(system, q, aim, np.diff(t), v, tol=tol, longer_max=math.inf) if tol > 0 else None
+    longer = None  # a landing longer than LONGER_MAX times the seed: only for a plan that does not contract
+    if landing is not None and not landing.length <= LONGER_MAX * sides_length(sides(np.diff(t), v, PIECES)):
+        longer, landing = landing, None
     if landing is None:
         states = _rolled(system, q, t, v)
         if states is None:
             return None
         size_after = error_size(system, lmap, states[-1], aim, tol)
-        if tol > 0 and not size_after < size:
-            landing = land_plan(system, q, aim, np.diff(t), v, tol=tol, longer_max=math.inf)
-            if landing is not None and not np.all(regularities(system, landing.states) >= min_regularity):
-                landing = None
+        if (longer is not None and not size_after < size
+                and np.all(regularities(system, longer.states) >= min_regularity)):
+            landing = longer
         if landing is None:
             return t, v, states, size_after, False
     states = landing.states

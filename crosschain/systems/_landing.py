@@ -112,6 +112,11 @@ def sides(holds, inputs, pieces: int) -> np.ndarray:
     return np.repeat(disp / parts[:, None], parts, axis=0).ravel()
 
 
+def sides_length(d: np.ndarray) -> float:
+    """The length sum_k |d_k| of sides d (2 pieces,): what a landed plan's length is compared with."""
+    return float(np.sum(np.hypot(d[0::2], d[1::2])))
+
+
 @dataclass
 class Landing:
     """A landed plan: unit-speed inputs held for ``holds``, its rollout, and how it was found.
@@ -168,7 +173,7 @@ def land_plan(system, q0, aim, holds, inputs, *, tol: float, pieces: int = PIECE
     d0 = sides(holds, inputs, pieces)
     if not np.all(np.isfinite(d0)) or not d0.any():
         return None
-    seed_length = float(np.sum(np.hypot(d0[0::2], d0[1::2])))
+    seed_length = sides_length(d0)
     landing = (_land_sphere if isinstance(system, RollingSphere) else land_chart)(system, q0, aim, d0, tol)
     if landing is None or not landing.length <= longer_max * seed_length:
         return None
@@ -313,4 +318,4 @@ def chart_jacobian(system, pieces: int) -> ca.Function:
 
 
 __all__ = ["LONGER_MAX", "LONGER_MAX_ROLLS", "Landing", "chart_jacobian", "chart_model", "error_state", "land_chart",
-           "land_plan", "roll", "sides", "sphere_end_map"]
+           "land_plan", "roll", "sides", "sides_length", "sphere_end_map"]
