@@ -138,7 +138,7 @@ def run(quick: bool) -> dict:
 
 def _machines(quick: bool) -> dict:
     """CPU time a plan (one call) on each other machine's sweep pairs; how many reached on the model."""
-    n = 2 if quick else 10
+    n = 3 if quick else 10  # odd: the median is a plan's, not the mean of a one-iteration and a waypoint plan
     out: dict = {}
     for name in MACHINE_SETS:
         spec = steer_regions.SETS[name]
