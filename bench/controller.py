@@ -50,7 +50,7 @@ def run(quick: bool) -> dict:
         call[k] = timed(fn, min_time_s=0.05 if quick else 0.2, repeat=3 if quick else 7)
         log(f"  one call, {k:<8s}: {call[k]['best'] * 1e6:10.2f} us")
     n = 10_000 if quick else 100_000
-    n_base = 1_000 if quick else 10_000
+    n_base = 200 if quick else 10_000
     X = np.random.default_rng(SEED).uniform(-BOX, BOX, size=(n, 5))
     U = K(X)
     batch_fns = {

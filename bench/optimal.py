@@ -84,14 +84,22 @@ def _quality_one(x0) -> dict:
     return out
 
 
+def _paper_fine_T() -> float:
+    """Discretisation: T_opt of the paper's case again on a twice finer grid (N = 120)."""
+    tr = crosschain.simulate(crosschain.PAPER_X0, dt=1e-3)
+    return min_time(crosschain.PAPER_X0, *switched_bounds(tr), theta=tr.theta, N=120, guesses=[tr]).T
+
+
 def run(quick: bool) -> dict:
     from crosschain.montecarlo import draw_states
 
-    n = 3 if quick else 100
+    n = 1 if quick else 100
     states = [np.array(crosschain.PAPER_X0), *draw_states(n, SEED, BOX)]
     t0 = time.perf_counter()
     with ProcessPoolExecutor(2) as pool:
+        fine_T = pool.submit(_paper_fine_T)  # alongside the states: it is as long as two of them
         rows = list(pool.map(_quality_one, states))
+        fine_T = fine_T.result()
     wall = time.perf_counter() - t0
     paper, mc_rows = rows[0], rows[1:]
     ratios = [r.get("ratio", math.nan) for r in mc_rows]
@@ -101,9 +109,6 @@ def run(quick: bool) -> dict:
     plan_gains = [r["t_tuned_own_plan"] / r["t_tuned"] for r in mc_rows if "t_tuned" in r]
     forced = sum(1 for r in mc_rows if "tuned" in r and (r["tuned"]["direction"] or r["tuned"]["d2_point"]))
     s, st = stats(ratios), stats(ratios_t)
-    # discretisation: the paper's case again on a twice finer grid
-    tr = crosschain.simulate(crosschain.PAPER_X0, dt=1e-3)
-    fine = min_time(crosschain.PAPER_X0, *switched_bounds(tr), theta=tr.theta, N=120, guesses=[tr])
     below = [r for r in mc_rows if math.isfinite(r.get("ratio", math.nan)) and r["ratio"] < 1.0]
     sn, snt, sntt, snu, snut = (stats([r.get(k, math.nan) for r in mc_rows])
                                 for k in ("ratio_norm", "ratio_norm_tuned", "ratio_norm_time_tuned", "ratio_norm_unit",
@@ -115,7 +120,7 @@ def run(quick: bool) -> dict:
                for k in ("ratio_norm", "ratio_norm_tuned", "ratio_norm_unit", "ratio_norm_unit_tuned")
                if math.isfinite(r.get(k, math.nan)) and r[k] < 1.0]
     log(f"  T_switched / T_opt: paper {paper['ratio']:.3f} (N=60: T_opt {paper['t_opt']:.4f}, N=120: "
-        f"{fine.T:.4f}); {n} states median {s.get('median', math.nan):.3f} max {s.get('max', math.nan):.3f} "
+        f"{fine_T:.4f}); {n} states median {s.get('median', math.nan):.3f} max {s.get('max', math.nan):.3f} "
         f"min {s.get('min', math.nan):.3f}; tuned median {st.get('median', math.nan):.3f}; "
         f"failures {n - s['n']} / {n - st['n']}; {wall:.1f} s")
     log(f"  at ||u|| <= 1: paper {paper.get('ratio_norm', math.nan):.3f} -> tuned "
@@ -127,7 +132,7 @@ def run(quick: bool) -> dict:
     return {
         "t_ratio_opt_paper": paper["ratio"],
         "t_opt_paper": paper["t_opt"],
-        "t_opt_paper_N120": fine.T,
+        "t_opt_paper_N120": fine_T,
         "t_switched_paper": paper["t_switched"],
         "t_ratio_opt_median": s.get("median", math.nan),
         "t_ratio_opt_max": s.get("max", math.nan),

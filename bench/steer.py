@@ -59,7 +59,7 @@ TARGETS.update({f"steer_{name.replace('-', '_')}_cpu_ms_median": ("<=", 20.0 if 
 
 def _sets(quick: bool) -> dict:
     rng = np.random.default_rng(SEED)
-    n_near, n_far = (4, 4) if quick else (40, 40)
+    n_near, n_far = (2, 2) if quick else (40, 40)
     near = []
     for _ in range(n_near):
         qt = random_state(rng, 5.0)

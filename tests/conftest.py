@@ -7,6 +7,7 @@ sys.path for its rootless conftest, so this is the module pytest itself loaded).
 from __future__ import annotations
 
 import math
+from functools import cache
 from pathlib import Path
 
 import numpy as np
@@ -25,6 +26,23 @@ GAMMA_C = {"0": 0.0, "pi": -math.pi}
 PAPER_ORDER = ["far end of D1 reached", "z1 = 0", "D2 reached", "z2 = 0", "phi = gamma (sigma2)",
                "r = 0 (sigma1)", "origin reached"]
 
+
+
+@cache
+def derived() -> dict[str, tuple]:
+    """derive/'s figure-8 map (13)-(17), its inverse and the mu-dynamics (26), per gamma key.
+
+    Recomputed from derive/ (never read from generated/) once a test process, about 18 s of SymPy:
+    the modules that compare against the derivation share it rather than each paying for it.
+    """
+    from derive.dynamics import mu_dynamics
+    from derive.transform import figure8, inverse
+
+    out = {}
+    for g in GAMMA:
+        fig = figure8(g)
+        out[g] = (fig, inverse(fig), mu_dynamics(fig))
+    return out
 
 
 def switching_set_xi(rng: np.random.Generator, gamma_c: float, *, per_psi: int, per_r0: int) -> np.ndarray:

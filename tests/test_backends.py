@@ -38,11 +38,10 @@ from crosschain._backends import casadi as _casadi  # and the chunk size
 from crosschain._core.kernels import LAW_FIELDS
 from crosschain._generated import numpy_kernels as K
 from crosschain._generated import scalar_kernels as S
-from derive.dynamics import mu_dynamics
 from derive.model import MU, XI, U, X, alpha, f
-from derive.transform import figure8, inverse, w, zeta_sym
+from derive.transform import w, zeta_sym
 
-from conftest import GAMMA, GAMMA_C, GKEYS, switching_set_xi
+from conftest import GAMMA, GAMMA_C, GKEYS, derived, switching_set_xi
 
 SEED = 20240917
 N_REF = 120  # points per function and gamma for the 40-digit reference
@@ -55,12 +54,8 @@ RTOL = 1e-12
 
 @pytest.fixture(scope="module")
 def derivation():
-    """derive/'s transform, inverse and mu-dynamics for both gamma (about 5 s of SymPy)."""
-    out = {}
-    for g in GKEYS:
-        fig = figure8(g)
-        out[g] = (fig, inverse(fig), mu_dynamics(fig))
-    return out
+    """derive/'s transform, inverse and mu-dynamics for both gamma (conftest.derived, shared)."""
+    return derived()
 
 
 @pytest.fixture(scope="module")

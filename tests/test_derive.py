@@ -42,12 +42,12 @@ from derive.__main__ import _compare_dirs
 from derive.codegen.casadi_functions import casadi_function
 from derive.codegen.numpy_batch import numpy_source
 from derive.codegen.spec import Arg, Spec
-from derive.dynamics import ddot, mu_dynamics, rdot
+from derive.dynamics import ddot, rdot
 from derive.model import U, X, alpha, d, f, h1, h2, mu1, mu2, phi, r, theta, x1, x2, x3, x4, x5, z1, z2
 from derive.paper.printed import PRINTED, qdot2, s, zeta
-from derive.transform import figure8, inverse, literal_loop_integrals, rotation_block, w, zeta_sym
+from derive.transform import literal_loop_integrals, rotation_block, w, zeta_sym
 
-from conftest import GAMMA_C, GENERATED, ROOT
+from conftest import GAMMA_C, GENERATED, ROOT, derived
 
 SEED = 20240612
 N_POINTS = 50
@@ -131,9 +131,8 @@ def test_lemmas_are_covered():
 @cache
 def derivation() -> dict:
     """The derived objects, recomputed from derive/ (not read from generated/)."""
-    figs = {g: figure8(g) for g in ("0", "pi")}
-    invs = {g: inverse(figs[g]) for g in ("0", "pi")}
-    dyns = {g: mu_dynamics(figs[g]) for g in ("0", "pi")}
+    shared = derived()  # the figure-8 map, inverse and mu-dynamics: conftest's, once a test process
+    figs, invs, dyns = ({g: v[k] for g, v in shared.items()} for k in range(3))
     return {"fig": figs, "inv": invs, "dyn": dyns, "lit": literal_loop_integrals(PRINTED["(15)"])}
 
 

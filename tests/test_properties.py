@@ -24,12 +24,10 @@ from numpy.testing import assert_allclose
 
 import crosschain
 import crosschain._generated as gen
-from derive.dynamics import mu_dynamics
 from derive.model import MU, XI, U, X, alpha
 from derive.model import f as f_sym
-from derive.transform import figure8
 
-from conftest import GAMMA, GAMMA_C  # gamma's value and the centre of its branch of phi (44), by key
+from conftest import GAMMA, GAMMA_C, derived  # gamma's value and the centre of its branch of phi (44), by key
 
 W = np.array([1, 1, 2, 3, 3])  # dilation weights of x1..x5 in (1)
 RTOL = 1e-12  # relative to the homogeneous size of the values (module docstring)
@@ -131,7 +129,7 @@ def sympy_funcs():
     """f of (1) and xi_dot of the derivation, lambdified (about 10 s of SymPy)."""
     out = {"f": sp.lambdify([X, U], list(f_sym), "numpy")}
     for g in GAMMA:
-        dyn = mu_dynamics(figure8(g))
+        dyn = derived()[g][2]
         out[f"xi_dot_{g}"] = sp.lambdify([XI, MU, alpha], list(dyn.xi_dot), "numpy")
     return out
 
