@@ -3,11 +3,12 @@ PYTHON ?= python3
 VENV   := .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
+DERIVE_STAMP := $(VENV)/.derive-installed
 export PYTHONHASHSEED := 0
 export MPLBACKEND := Agg
 PYTEST_WORKERS ?= 2
 
-.PHONY: venv generate check-generated check-install lint test test-fast test-slow demo montecarlo montecarlo-memory \
+.PHONY: venv venv-derive generate check-generated check-install lint test test-fast test-slow demo montecarlo montecarlo-memory \
         montecarlo-ci reach-time-1e6 bench bench-ci docs clean sphere-sweep demo-sphere steer-sweep systems-sweep steer-compare \
         digital-sweep bench-digital robustness physics-sweep demo-ballplate shortest-table
 
@@ -17,19 +18,26 @@ FAST_SKIP := --ignore=tests/test_derive.py --ignore=tests/test_properties.py --i
              --ignore=tests/test_lie.py
 
 venv: $(STAMP)
+venv-derive: $(DERIVE_STAMP)
+
+# What derive/ imports (numpy, casadi, sympy) goes in first, at the pinned versions the full install
+# keeps: make test checks generated/ with it while the rest of the environment installs.
+$(DERIVE_STAMP): pyproject.toml constraints.txt
+	$(PYTHON) -m venv $(VENV)
+	$(PY) -m pip install --quiet --upgrade pip
+	$(PY) -m pip install --quiet -c constraints.txt numpy casadi sympy
+	touch $(DERIVE_STAMP)
 
 # The generated/ -> crosschain._generated mapping needs setuptools' editable finder, whose install
 # prints an informational note ("Editable installation. Please be careful ..."); silence only that.
-$(STAMP): pyproject.toml constraints.txt
-	$(PYTHON) -m venv $(VENV)
-	$(PY) -m pip install --quiet --upgrade pip
+$(STAMP): $(DERIVE_STAMP)
 	PYTHONWARNINGS="ignore:Editable installation" $(PY) -m pip install --quiet -c constraints.txt -e ".[dev]"
 	touch $(STAMP)
 
-generate: venv                 ## rewrite generated/ from the SymPy derivation
+generate: venv-derive          ## rewrite generated/ from the SymPy derivation
 	$(PY) -m derive
 
-check-generated: venv          ## fail, naming the files, if generated/ is stale
+check-generated: venv-derive   ## fail, naming the files, if generated/ is stale
 	PYTHONHASHSEED=12345 $(PY) -m derive --check  # another hash seed than make generate's: no set-order dependence
 
 check-install: venv            ## non-editable install into a fresh venv, import from elsewhere
@@ -46,11 +54,12 @@ test-slow: venv                ## the tests marked @pytest.mark.slow (make test 
 
 # the suite on every core (pytest-xdist; CI has 2): the tests share no state but the compiled-library cache,
 # which is written atomically
-# the checks before and after pytest run two at a time (each is mostly one core)
-test: venv                     ## everything CI runs (incl. the docs build)
-	$(MAKE) --no-print-directory -j2 --output-sync=target check-generated lint check-install
+# the checks before and after pytest run two at a time (each is mostly one core); check-generated
+# needs only SymPy, so it runs while the rest of the environment installs
+test: venv-derive              ## everything CI runs (incl. the docs build)
+	$(MAKE) --no-print-directory -j2 --output-sync=target check-generated lint
 	$(PY) -m pytest -q -m "not slow" -n $(PYTEST_WORKERS)
-	$(MAKE) --no-print-directory -j2 --output-sync=target docs montecarlo-ci bench-ci
+	$(MAKE) --no-print-directory -j2 --output-sync=target docs montecarlo-ci bench-ci check-install
 
 demo: venv                     ## reproduce Section IV: timeline, Figs. 6-9, the other figures and a GIF in out/
 	$(PY) -m crosschain paper --out out
