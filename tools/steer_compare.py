@@ -45,11 +45,18 @@ def compare_pair(system, q0, qt, *, grid: int, rng) -> dict:
     if not res.reached:
         return row
     t0 = time.perf_counter()
+    ref = crosschain.steer(system, q0, qt, refine=True)  # the law's plan polished by IPOPT, replayed again
+    refined = ref.path_length if ref.reached else None
+    row.update(length_refined=refined, refine_wall_s=time.perf_counter() - t0)
+    t0 = time.perf_counter()
     best = shortest_path(system, q0, qt, n=grid, guesses={"plan": plan_guess(res, grid),
                                                             "random": random_guess(rng, grid, res.path_length)})
-    row.update(shortest=best.length, from_plan=best.lengths.get("plan"), from_random=best.lengths.get("random"),
-               ipopt_wall_s=time.perf_counter() - t0,
-               ratio=res.path_length / best.length if best.success else None)
+    # the yardstick: the shortest of IPOPT's solutions and the refined plan (a reached plan is a path too)
+    shortest = min(best.length if best.success else math.inf, refined or math.inf)
+    row.update(shortest=shortest, ipopt=best.length, from_plan=best.lengths.get("plan"),
+               from_random=best.lengths.get("random"), ipopt_wall_s=time.perf_counter() - t0,
+               ratio=res.path_length / shortest if math.isfinite(shortest) else None,
+               ratio_refined=refined / shortest if refined and math.isfinite(shortest) else None)
     return row
 
 
@@ -84,13 +91,16 @@ def trailer_zg(budget: float = 0.05) -> dict:
 
 def compare_table(report: dict) -> str:
     """The page's table (docs/steering.md, between its steer-compare markers)."""
-    lines = ["| set | pairs (IPOPT solved) | steer length median | shortest found median | steer / shortest median "
-             "(range) | iterations median |", "|---|---|---|---|---|---|"]
+    lines = ["| set | pairs (solved) | steer length median | shortest found median | steer / shortest median "
+             "(range) | `refine=True` / shortest median (range) | iterations median |", "|---|---|---|---|---|---|---|"]
+
+    def ratio(median, rng) -> str:
+        return f"{median:.2f} ({rng[0]:.2f}-{rng[1]:.2f})" if median else "-"
+
     for name, s in report["sets"].items():
-        rng = s["ratio_range"]
-        ratio = f"{s['ratio_median']:.2f} ({rng[0]:.2f}-{rng[1]:.2f})" if s["ratio_median"] else "-"
         lines.append(f"| {name} | {s['n']} ({s['solved']}) | {s['length_median']:.3g} | {s['shortest_median']:.3g} | "
-                     f"{ratio} | {s['iterations_median']:.0f} |")
+                     f"{ratio(s['ratio_median'], s['ratio_range'])} | "
+                     f"{ratio(s['refined_median'], s['refined_range'])} | {s['iterations_median']:.0f} |")
     text = "\n".join(lines)
     snake = report.get("snake_sideways_5m")
     if snake:
@@ -129,15 +139,19 @@ def main(argv=None) -> int:
             q0, qt = spec.draw(np.random.default_rng([args.seed, regions.SET_INDEX[name], k]), system)
             rows.append(compare_pair(system, q0, qt, grid=args.grid, rng=np.random.default_rng([args.seed, 99, k])))
         ratios = [r["ratio"] for r in rows if r.get("ratio")]
+        refined = [r["ratio_refined"] for r in rows if r.get("ratio_refined")]
         summary = {"n": len(rows), "solved": len(ratios), "ratio_median": float(np.median(ratios)) if ratios else None,
                    "ratio_range": [float(min(ratios)), float(max(ratios))] if ratios else None,
+                   "refined_median": float(np.median(refined)) if refined else None,
+                   "refined_range": [float(min(refined)), float(max(refined))] if refined else None,
                    "length_median": float(np.median([r["length"] for r in rows])),
                    "shortest_median": float(np.nanmedian([r.get("shortest", math.nan) for r in rows])),
                    "iterations_median": float(np.median([r["iterations"] for r in rows])), "rows": rows}
         report["sets"][name] = summary
         print(f"{name:14s} steer length median {summary['length_median']:.3g}, shortest found median "
               f"{summary['shortest_median']:.3g}, ratio median {summary['ratio_median']} range "
-              f"{summary['ratio_range']} ({summary['solved']}/{summary['n']} solved)", flush=True)
+              f"{summary['ratio_range']}, refined {summary['refined_median']} ({summary['solved']}/{summary['n']} "
+              "solved)", flush=True)
     if args.published:
         report["snake_sideways_5m"] = snake_sideways()
         print("snake 5 m sideways:", report["snake_sideways_5m"], flush=True)
