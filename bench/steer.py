@@ -59,7 +59,7 @@ TARGETS.update({f"steer_{name.replace('-', '_')}_cpu_ms_median": ("<=", 20.0 if 
 
 def _sets(quick: bool) -> dict:
     rng = np.random.default_rng(SEED)
-    n_near, n_far = (4, 4) if quick else (40, 40)
+    n_near, n_far = (2, 2) if quick else (40, 40)
     near = []
     for _ in range(n_near):
         qt = random_state(rng, 5.0)
@@ -138,7 +138,7 @@ def run(quick: bool) -> dict:
 
 def _machines(quick: bool) -> dict:
     """CPU time a plan (one call) on each other machine's sweep pairs; how many reached on the model."""
-    n = 2 if quick else 10
+    n = 3 if quick else 10  # odd: the median is a plan's, not the mean of a one-iteration and a waypoint plan
     out: dict = {}
     for name in MACHINE_SETS:
         spec = steer_regions.SETS[name]
