@@ -6,7 +6,7 @@ Suites (as crosschain.montecarlo): 10,000 states of [-2, 2]^5 (seed 0), 1,000 of
 --doc, the table of docs/digital_sweep.md (between its markers; --from-json redraws it).
 
     python tools/digital_sweep.py [--n2 10000] [--n10 1000] [--dts 1e-2,1e-3] [--jobs 2] [--out FILE]
-                                  [--doc docs/digital_sweep.md] [--from-json FILE]
+                                  [--doc docs/digital_sweep.md] [--from-json FILE ...]
 """
 
 from __future__ import annotations
@@ -56,8 +56,8 @@ def _one(job):
     return out
 
 
-SUITE_NAMES = {"special": "special (29 states)", "box10": "[-10, 10]^5 (1,000, seed 1)",
-               "box2": "[-2, 2]^5 (10,000, seed 0)"}
+# the states a row ran are its "done" column's count: the first n of each seeded draw
+SUITE_NAMES = {"special": "special", "box10": "[-10, 10]^5 (seed 1)", "box2": "[-2, 2]^5 (seed 0)"}
 
 
 def table(results: list[dict]) -> str:
@@ -81,10 +81,11 @@ def main(argv=None) -> int:
     p.add_argument("--jobs", type=int, default=2)
     p.add_argument("--out", type=Path, default=ROOT / "out" / "digital_sweep.json")
     p.add_argument("--doc", type=Path, default=None, help="Markdown page whose table is rewritten")
-    p.add_argument("--from-json", type=Path, default=None, help="render the table of an earlier run, run nothing")
+    p.add_argument("--from-json", type=Path, nargs="+", default=None,
+                   help="render the table of earlier runs (their rows in the order given), run nothing")
     a = p.parse_args(argv)
     if a.from_json is not None:
-        results = json.loads(a.from_json.read_text())["runs"]
+        results = [r for f in a.from_json for r in json.loads(f.read_text())["runs"]]
         print(table(results))
         if a.doc:
             write_between(a.doc, "digital-sweep", table(results))
