@@ -59,6 +59,7 @@ def _digital_rows(x0, unit_design, paper_design, t_opt: float, ok: bool) -> dict
                                                  ratio=t * peak / t_opt if ok and done else math.nan)
     return out
 
+
 def _quality_one(x0) -> dict:
     """Switched, tuned, and the minimum time under each one's own input bounds, for one state."""
     x0 = np.asarray(x0, dtype=float)
@@ -234,8 +235,6 @@ def _digital_summary(mc_rows: list) -> dict:
         f"({out[f'digital_unit_done_{dt:g}'][0]}/{out[f'digital_unit_done_{dt:g}'][1]} done), paper fine-tuned "
         f"{out[f'digital_paper_ratio_median_{dt:g}']:.3f}" for dt in DIGITAL_DTS))
     return out
-
-
 
 
 def rows(res: dict) -> list[tuple[str, str, str, str]]:
