@@ -2211,6 +2211,7 @@ def crosschain_digital_step_g0(x, m, t, alpha, dt, tol, u_max, u_min, theta, the
         psiu_ = numpy.select([numpy.equal(m2, 5),True], [m8 + numpy.arctan2(-numpy.sin(_c9), numpy.cos(_c9)),m8], default=numpy.nan)
         _c10 = m7**(-1.0)
         tauc_ = numpy.select([numpy.equal(m2, 1),numpy.equal(m2, 2),numpy.equal(m2, 3),numpy.equal(m2, 4),numpy.equal(m2, 5),numpy.equal(m2, 6),numpy.equal(m2, 7),True], [m7*xb2,m7*xb1,_c10*(-r_ + rstar_)/cos_phi_,(3/16)*_c10*z2_/(alpha**2*r_**2),m7*(m5 - psiu_)/m11,m5 - xb1,(m5 - r_)/abs(cos_phi_),0], default=numpy.nan)
+        rndtau_ = numpy.select([numpy.equal(m2, 3),True], [(1/16384)*numpy.maximum(r_, rstar_)/abs(cos_phi_),0], default=numpy.nan)
         _c11 = m20 - phi_
         psierr_ = numpy.select([numpy.logical_or(numpy.logical_or(numpy.equal(m2, 3), numpy.equal(m2, 4)), numpy.equal(m2, 7)),True], [numpy.arctan2(-numpy.sin(_c11), numpy.cos(_c11)),0], default=numpy.nan)
         _c12 = 16*m10
@@ -2221,7 +2222,7 @@ def crosschain_digital_step_g0(x, m, t, alpha, dt, tol, u_max, u_min, theta, the
         _c16 = numpy.equal(m2, 7)
         _c17 = numpy.greater_equal(m17, 3)
         _c18 = numpy.greater(abs(psierr_), numpy.maximum(1/20, 12*sighat_/numpy.maximum(r_, tol)))
-        _c19 = numpy.less(abs(m16) - abs(tauc_), (2/5)*m15 - m19 - 6*m55)
+        _c19 = numpy.less(abs(m16) - abs(tauc_), (2/5)*m15 - m19 - 6*m55 - rndtau_)
         stop_ = numpy.select([numpy.logical_and(numpy.logical_and(numpy.logical_and(numpy.logical_or(_c17, _c18), numpy.logical_or(_c18, _c19)), numpy.logical_or(numpy.logical_or(numpy.logical_or(_c14, _c15), _c16), _c17)), numpy.logical_or(numpy.logical_or(numpy.logical_or(_c14, _c15), _c16), _c19)),True], [1,0], default=numpy.nan)
         over_ = numpy.select([numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.greater_equal(m18, 4), numpy.greater(outc_, 1/2)), numpy.greater(stop_, 1/2)), numpy.not_equal(started_b_, 1)), numpy.greater_equal(m19, abs(tauc_))),True], [1,0], default=numpy.nan)
         cycend_ = numpy.select([numpy.logical_and(numpy.logical_and(numpy.equal(started_b_, 1), numpy.greater(over_, 1/2)), numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.equal(m2, 1), numpy.greater(outc_, 1/2)), numpy.logical_and(numpy.greater_equal(m60, 5), numpy.greater(stop_, 1/2))), numpy.logical_and(numpy.equal(m2, 2), numpy.less_equal(abs(xb2), numpy.maximum(numpy.maximum(6*sighat_, (1/8)*tol), dt*u_min))))),True], [1,0], default=numpy.nan)
@@ -2675,6 +2676,7 @@ def crosschain_digital_step_gpi(x, m, t, alpha, dt, tol, u_max, u_min, theta, th
         psiu_ = numpy.select([numpy.equal(m2, 5),True], [m8 + numpy.arctan2(numpy.sin(_c15), -numpy.cos(_c15)),m8], default=numpy.nan)
         _c16 = m7**(-1.0)
         tauc_ = numpy.select([numpy.equal(m2, 1),numpy.equal(m2, 2),numpy.equal(m2, 3),numpy.equal(m2, 4),numpy.equal(m2, 5),numpy.equal(m2, 6),numpy.equal(m2, 7),True], [m7*xb2,m7*xb1,_c16*(-r_ + rstar_)/cos_phi_,(3/16)*_c16*z2_/(alpha**2*r_**2),m7*(m5 - psiu_)/m11,m5 + xb1,(m5 - r_)/abs(cos_phi_),0], default=numpy.nan)
+        rndtau_ = numpy.select([numpy.equal(m2, 3),True], [(1/16384)*numpy.maximum(r_, rstar_)/abs(cos_phi_),0], default=numpy.nan)
         _c17 = m20 - phi_
         psierr_ = numpy.select([numpy.logical_or(numpy.logical_or(numpy.equal(m2, 3), numpy.equal(m2, 4)), numpy.equal(m2, 7)),True], [numpy.arctan2(numpy.sin(_c17), -numpy.cos(_c17)),0], default=numpy.nan)
         _c18 = 16*m10
@@ -2685,7 +2687,7 @@ def crosschain_digital_step_gpi(x, m, t, alpha, dt, tol, u_max, u_min, theta, th
         _c22 = numpy.equal(m2, 7)
         _c23 = numpy.greater_equal(m17, 3)
         _c24 = numpy.greater(abs(psierr_), numpy.maximum(1/20, 12*sighat_/numpy.maximum(r_, tol)))
-        _c25 = numpy.less(abs(m16) - abs(tauc_), (2/5)*m15 - m19 - 6*m55)
+        _c25 = numpy.less(abs(m16) - abs(tauc_), (2/5)*m15 - m19 - 6*m55 - rndtau_)
         stop_ = numpy.select([numpy.logical_and(numpy.logical_and(numpy.logical_and(numpy.logical_or(_c23, _c24), numpy.logical_or(_c24, _c25)), numpy.logical_or(numpy.logical_or(numpy.logical_or(_c20, _c21), _c22), _c23)), numpy.logical_or(numpy.logical_or(numpy.logical_or(_c20, _c21), _c22), _c25)),True], [1,0], default=numpy.nan)
         over_ = numpy.select([numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.greater_equal(m18, 4), numpy.greater(outc_, 1/2)), numpy.greater(stop_, 1/2)), numpy.not_equal(started_b_, 1)), numpy.greater_equal(m19, abs(tauc_))),True], [1,0], default=numpy.nan)
         cycend_ = numpy.select([numpy.logical_and(numpy.logical_and(numpy.equal(started_b_, 1), numpy.greater(over_, 1/2)), numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.equal(m2, 1), numpy.greater(outc_, 1/2)), numpy.logical_and(numpy.greater_equal(m60, 5), numpy.greater(stop_, 1/2))), numpy.logical_and(numpy.equal(m2, 2), numpy.less_equal(abs(xb2), numpy.maximum(numpy.maximum(6*sighat_, (1/8)*tol), dt*u_min))))),True], [1,0], default=numpy.nan)

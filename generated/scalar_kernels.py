@@ -1965,6 +1965,7 @@ def crosschain_digital_step_g0(x, m, t, alpha, dt, tol, u_max, u_min, theta, the
         psiu_ = m8
     _c10 = (1.0/_t28 if (_t28 := m7) else _div(1.0, _t28))
     tauc_ = (m7*xb2 if (m2 == 1.0) else (m7*xb1 if (m2 == 2.0) else ((_c10*(-r_ + rstar_)/_t32 if (_t32 := cos_phi_) else _div(_c10*(-r_ + rstar_), _t32)) if (m2 == 3.0) else (((3/16)*_c10*z2_/_t31 if (_t31 := ((alpha*alpha)*(r_*r_))) else _div((3/16)*_c10*z2_, _t31)) if (m2 == 4.0) else ((m7*(m5 - psiu_)/_t30 if (_t30 := m11) else _div(m7*(m5 - psiu_), _t30)) if (m2 == 5.0) else (m5 - xb1 if (m2 == 6.0) else (((m5 - r_)/_t29 if (_t29 := abs(cos_phi_)) else _div((m5 - r_), _t29)) if (m2 == 7.0) else 0.0)))))))
+    rndtau_ = (((1/16384)*(_t33 if ((_t33 := r_) > (_t34 := rstar_) or _t33 != _t33) else _t34)/_t35 if (_t35 := abs(cos_phi_)) else _div((1/16384)*(_t33 if ((_t33 := r_) > (_t34 := rstar_) or _t33 != _t33) else _t34), _t35)) if (m2 == 3.0) else 0.0)
     if ((m2 == 3.0) or (m2 == 4.0) or (m2 == 7.0)):
         _c11 = m20 - phi_
         psierr_ = atan2(-sin(_c11), cos(_c11))
@@ -1977,21 +1978,21 @@ def crosschain_digital_step_g0(x, m, t, alpha, dt, tol, u_max, u_min, theta, the
     _c15 = (m2 == 4.0)
     _c16 = (m2 == 7.0)
     _c17 = (m17 >= 3.0)
-    _c18 = (abs(psierr_) > (_t36 if ((_t36 := 1/20) > (_t37 := (12.0*sighat_/_t35 if (_t35 := (_t33 if ((_t33 := r_) > (_t34 := tol) or _t33 != _t33) else _t34)) else _div(12.0*sighat_, _t35))) or _t36 != _t36) else _t37))
-    _c19 = (abs(m16) - abs(tauc_) < (2/5)*m15 - m19 - 6.0*m55)
+    _c18 = (abs(psierr_) > (_t39 if ((_t39 := 1/20) > (_t40 := (12.0*sighat_/_t38 if (_t38 := (_t36 if ((_t36 := r_) > (_t37 := tol) or _t36 != _t36) else _t37)) else _div(12.0*sighat_, _t38))) or _t39 != _t39) else _t40))
+    _c19 = (abs(m16) - abs(tauc_) < (2/5)*m15 - m19 - 6.0*m55 - rndtau_)
     stop_ = (1.0 if ((_c17 or _c18) and (_c18 or _c19) and (_c14 or _c15 or _c16 or _c17) and (_c14 or _c15 or _c16 or _c19)) else 0.0)
     over_ = (1.0 if ((m18 >= 4.0) or (outc_ > 1/2) or (stop_ > 1/2) or (started_b_ != 1.0) or (m19 >= abs(tauc_))) else 0.0)
-    cycend_ = (1.0 if ((started_b_ == 1.0) and (over_ > 1/2) and ((m2 == 1.0) or (outc_ > 1/2) or ((m60 >= 5.0) and (stop_ > 1/2)) or ((m2 == 2.0) and (abs(xb2) <= (_t40 if ((_t40 := (_t38 if ((_t38 := 6.0*sighat_) > (_t39 := (1/8)*tol) or _t38 != _t38) else _t39)) > (_t41 := dt*u_min) or _t40 != _t40) else _t41))))) else 0.0)
+    cycend_ = (1.0 if ((started_b_ == 1.0) and (over_ > 1/2) and ((m2 == 1.0) or (outc_ > 1/2) or ((m60 >= 5.0) and (stop_ > 1/2)) or ((m2 == 2.0) and (abs(xb2) <= (_t43 if ((_t43 := (_t41 if ((_t41 := 6.0*sighat_) > (_t42 := (1/8)*tol) or _t41 != _t41) else _t42)) > (_t44 := dt*u_min) or _t43 != _t43) else _t44))))) else 0.0)
     cyclen_ = (m4 + 1.0 if ((cycend_ > 1/2) or (started_b_ != 1.0)) else m4)
-    kk_ = (1.0 if (cyclen_ <= 1.0) else (_t43 if ((_t43 := 4.0) < (_t44 := ((1/10)/_t42 if (_t42 := dt) else _div((1/10), _t42))) or _t43 != _t43) else _t44))
-    rmaxn_ = (r_ if (cyclen_ != m4) else (_t45 if ((_t45 := m12) > (_t46 := r_) or _t45 != _t45) else _t46))
+    kk_ = (1.0 if (cyclen_ <= 1.0) else (_t46 if ((_t46 := 4.0) < (_t47 := ((1/10)/_t45 if (_t45 := dt) else _div((1/10), _t45))) or _t46 != _t46) else _t47))
+    rmaxn_ = (r_ if (cyclen_ != m4) else (_t48 if ((_t48 := m12) > (_t49 := r_) or _t48 != _t48) else _t49))
     if over_ > 0.5:
-        size_ = (_t53 if ((_t53 := (_t51 if ((_t51 := (_t49 if ((_t49 := (_t47 if ((_t47 := abs(xb1)) > (_t48 := abs(xb2)) or _t47 != _t47) else _t48)) > (_t50 := sqrt(abs(xb3))) or _t49 != _t49) else _t50)) > (_t52 := abs(xb4)**(1/3)) or _t51 != _t51) else _t52)) > (_t54 := abs(xb5)**(1/3)) or _t53 != _t53) else _t54)
-        floor_ = (_t57 if ((_t57 := (_t55 if ((_t55 := 6.0*sighat_) > (_t56 := (1/8)*tol) or _t55 != _t55) else _t56)) > (_t58 := dt*u_min) or _t57 != _t57) else _t58)
-        loop_ = (_t59 if ((_t59 := rmaxn_) > (_t60 := abs(z2_)**(1/3)) or _t59 != _t59) else _t60)
-        ephi_ = (_t66 if ((_t66 := (1/8)*pi) < (_t67 := (_t64 if ((_t64 := 1/1000) > (_t65 := (6.0*sighat_/_t63 if (_t63 := (_t61 if ((_t61 := floor_) > (_t62 := r_) or _t61 != _t61) else _t62)) else _div(6.0*sighat_, _t63))) or _t64 != _t64) else _t65)) or _t66 != _t66) else _t67)
-        er_ = (_t68 if ((_t68 := floor_) > (_t69 := (1/1000)*loop_) or _t68 != _t68) else _t69)
-        ez_ = (_t70 if ((_t70 := floor_) > (_t71 := (loop_*loop_*loop_)*(8.0*(dt*dt)*(kk_*kk_)*((alpha*alpha) + alpha) + 1/1000000)) or _t70 != _t70) else _t71)
+        size_ = (_t56 if ((_t56 := (_t54 if ((_t54 := (_t52 if ((_t52 := (_t50 if ((_t50 := abs(xb1)) > (_t51 := abs(xb2)) or _t50 != _t50) else _t51)) > (_t53 := sqrt(abs(xb3))) or _t52 != _t52) else _t53)) > (_t55 := abs(xb4)**(1/3)) or _t54 != _t54) else _t55)) > (_t57 := abs(xb5)**(1/3)) or _t56 != _t56) else _t57)
+        floor_ = (_t60 if ((_t60 := (_t58 if ((_t58 := 6.0*sighat_) > (_t59 := (1/8)*tol) or _t58 != _t58) else _t59)) > (_t61 := dt*u_min) or _t60 != _t60) else _t61)
+        loop_ = (_t62 if ((_t62 := rmaxn_) > (_t63 := abs(z2_)**(1/3)) or _t62 != _t62) else _t63)
+        ephi_ = (_t69 if ((_t69 := (1/8)*pi) < (_t70 := (_t67 if ((_t67 := 1/1000) > (_t68 := (6.0*sighat_/_t66 if (_t66 := (_t64 if ((_t64 := floor_) > (_t65 := r_) or _t64 != _t64) else _t65)) else _div(6.0*sighat_, _t66))) or _t67 != _t67) else _t68)) or _t69 != _t69) else _t70)
+        er_ = (_t71 if ((_t71 := floor_) > (_t72 := (1/1000)*loop_) or _t71 != _t71) else _t72)
+        ez_ = (_t73 if ((_t73 := floor_) > (_t74 := (loop_*loop_*loop_)*(8.0*(dt*dt)*(kk_*kk_)*((alpha*alpha) + alpha) + 1/1000000)) or _t73 != _t73) else _t74)
         need1_ = (1.0 if ((cyclen_ == m4) and (m13 > 1/2)) else 0.0)
         need2_ = (1.0 if ((cyclen_ == m4) and (m14 > 1/2)) else 0.0)
         steer1_ = (1.0 if ((cyclen_ == m4) and (started_b_ == 1.0) and ((m2 == 3.0) or (m13 < -1/2))) else 0.0)
@@ -2002,29 +2003,29 @@ def crosschain_digital_step_g0(x, m, t, alpha, dt, tol, u_max, u_min, theta, the
         rn_ = (1/3)*2.0**(1/3)*3.0**(2/3)*abs((3/2)*pi*alpha*(r_*r_*r_)*snear_ + z1_)**(1/3)/(pi**(1/3)*alpha**(1/3))
         rc_ = ((r_*r_*r_) + (2/3)*abs(z1_)/(pi*alpha))**(1/3)
         rg_ = (1/4)*2.0**(2/3)*3.0**(1/3)*abs(z2_)**(1/3)/alpha**(2/3)
-        rgc_ = (_t72**(1/3) if (_t72 := (rg_*rg_*rg_) + (2/3)*abs(z1_)/(pi*alpha)) > 0 else _pow(_t72, (1/3)))
+        rgc_ = (_t75**(1/3) if (_t75 := (rg_*rg_*rg_) + (2/3)*abs(z1_)/(pi*alpha)) > 0 else _pow(_t75, (1/3)))
         _c20 = (alpha*alpha)
-        costn_ = rn_ + (((3/16)*abs(-16/5*_c20*(-(r_*r_*r_) + (rn_*rn_*rn_)) + z2_)/_t73 if (_t73 := (_c20*(rn_*rn_))) else _div((3/16)*abs(-16/5*_c20*(-(r_*r_*r_) + (rn_*rn_*rn_)) + z2_), _t73)) if (rn_ > 0.0) else inf) + abs(psi_ - pi*snear_) + abs(r_ - rn_)
+        costn_ = rn_ + (((3/16)*abs(-16/5*_c20*(-(r_*r_*r_) + (rn_*rn_*rn_)) + z2_)/_t76 if (_t76 := (_c20*(rn_*rn_))) else _div((3/16)*abs(-16/5*_c20*(-(r_*r_*r_) + (rn_*rn_*rn_)) + z2_), _t76)) if (rn_ > 0.0) else inf) + abs(psi_ - pi*snear_) + abs(r_ - rn_)
         _c21 = (alpha*alpha)
-        costc_ = rc_ + (((3/16)*abs(-16/5*_c21*(-(r_*r_*r_) + (rc_*rc_*rc_)) + z2_)/_t74 if (_t74 := (_c21*(rc_*rc_))) else _div((3/16)*abs(-16/5*_c21*(-(r_*r_*r_) + (rc_*rc_*rc_)) + z2_), _t74)) if (rc_ > 0.0) else inf) + abs(psi_ - pi*scon_) + abs(r_ - rc_)
+        costc_ = rc_ + (((3/16)*abs(-16/5*_c21*(-(r_*r_*r_) + (rc_*rc_*rc_)) + z2_)/_t77 if (_t77 := (_c21*(rc_*rc_))) else _div((3/16)*abs(-16/5*_c21*(-(r_*r_*r_) + (rc_*rc_*rc_)) + z2_), _t77)) if (rc_ > 0.0) else inf) + abs(psi_ - pi*scon_) + abs(r_ - rc_)
         if (rg_ > (1000000001/1000000000)*r_):
             _c22 = (alpha*alpha)
-            costg_ = -r_ + 2.0*rgc_ + (((3/16)*abs(-16/5*_c22*(-(rg_*rg_*rg_) + (rgc_*rgc_*rgc_)) + z2_)/_t75 if (_t75 := (_c22*(rgc_*rgc_))) else _div((3/16)*abs(-16/5*_c22*(-(rg_*rg_*rg_) + (rgc_*rgc_*rgc_)) + z2_), _t75)) if (rgc_ > 0.0) else inf) + abs(psi_) + pi
+            costg_ = -r_ + 2.0*rgc_ + (((3/16)*abs(-16/5*_c22*(-(rg_*rg_*rg_) + (rgc_*rgc_*rgc_)) + z2_)/_t78 if (_t78 := (_c22*(rgc_*rgc_))) else _div((3/16)*abs(-16/5*_c22*(-(rg_*rg_*rg_) + (rgc_*rgc_*rgc_)) + z2_), _t78)) if (rgc_ > 0.0) else inf) + abs(psi_) + pi
         else:
             costg_ = inf
-        choice_ = (m13 + (-1.0) if ((cyclen_ == m4) and (m13 > 1/2) and ((costg_ < 1.0e+300) or (m13 < 5/2))) else (2.0 if (costg_ < (_t76 if ((_t76 := costc_) < (_t77 := costn_) or _t76 != _t76) else _t77)) else (0.0 if (costc_ >= costn_) else 1.0)))
+        choice_ = (m13 + (-1.0) if ((cyclen_ == m4) and (m13 > 1/2) and ((costg_ < 1.0e+300) or (m13 < 5/2))) else (2.0 if (costg_ < (_t79 if ((_t79 := costc_) < (_t80 := costn_) or _t79 != _t79) else _t80)) else (0.0 if (costc_ >= costn_) else 1.0)))
         _c23 = (1/2)*pi
         _c24 = abs(psi_)
         _c25 = -_c23 + _c24
-        costd_ = r_ + (((3/16)*abs(z2_)/_t78 if (_t78 := ((alpha*alpha)*(r_*r_))) else _div((3/16)*abs(z2_), _t78)) if (r_ > 0.0) else inf) + (abs(_c23*d2_point - psi_) if (d2_point != 0.0) else (_c25 if (_c23 < _c24) else -_c25))
-        costgd_ = (-r_ + 2.0*rg_ + (((3/16)*abs(z2_)/_t79 if (_t79 := ((alpha*alpha)*(rg_*rg_))) else _div((3/16)*abs(z2_), _t79)) if (rg_ > 0.0) else inf) + abs(psi_) + (1/2)*pi if (rg_ > (1000000001/1000000000)*r_) else inf)
+        costd_ = r_ + (((3/16)*abs(z2_)/_t81 if (_t81 := ((alpha*alpha)*(r_*r_))) else _div((3/16)*abs(z2_), _t81)) if (r_ > 0.0) else inf) + (abs(_c23*d2_point - psi_) if (d2_point != 0.0) else (_c25 if (_c23 < _c24) else -_c25))
+        costgd_ = (-r_ + 2.0*rg_ + (((3/16)*abs(z2_)/_t82 if (_t82 := ((alpha*alpha)*(rg_*rg_))) else _div((3/16)*abs(z2_), _t82)) if (rg_ > 0.0) else inf) + abs(psi_) + (1/2)*pi if (rg_ > (1000000001/1000000000)*r_) else inf)
         grow2_ = (m14 + (-1.0) if ((cyclen_ == m4) and (m14 > 1/2) and ((costgd_ < 1.0e+300) or (m14 < 3/2))) else (1.0 if (costd_ > costgd_) else 0.0))
         _c26 = 2.2204460492503131e-16*abs(xp1) + 2.2204460492503131e-16*abs(xp2)
         _c27 = alpha*r_
         phinum_ = _c26*(cos_phi_*cos_phi_)*r_ + _c26*abs((10/3)*_c27*(sin_phi_*sin_phi_*sin_phi_) - 6.0*_c27*sin_phi_ + cos_phi_*d_) + 2.2204460492503131e-16*(abs(xb3) + abs(xb1*xb2))*abs(cos_phi_)
         _c28 = (cos_phi_*cos_phi_)
-        phiden_ = 4.0*alpha*(r_*r_)*(_c28 + (2/3)*((_t80 := _c28 + (-1.0))*_t80))
-        epsphi_ = (ephi_ if (phinum_ <= ephi_*phiden_) else (9.9999999999999995e-7 if (phinum_ >= 9.9999999999999995e-7*phiden_) else (phinum_/_t81 if (_t81 := phiden_) else _div(phinum_, _t81))))
+        phiden_ = 4.0*alpha*(r_*r_)*(_c28 + (2/3)*((_t83 := _c28 + (-1.0))*_t83))
+        epsphi_ = (ephi_ if (phinum_ <= ephi_*phiden_) else (9.9999999999999995e-7 if (phinum_ >= 9.9999999999999995e-7*phiden_) else (phinum_/_t84 if (_t84 := phiden_) else _div(phinum_, _t84))))
         branch_ = (1.0 if (xb4 >= 0.0) else (-1.0))
         phifar_ = pi*branch_
         _c29 = alpha*(r_*r_*r_)
@@ -2042,7 +2043,7 @@ def crosschain_digital_step_g0(x, m, t, alpha, dt, tol, u_max, u_min, theta, the
         _c37 = ((ez_ >= _c36) or (steer1_ > 1/2))
         _c38 = abs(z2_)
         _c39 = ((ez_ >= _c38) or (steer2_ > 1/2))
-        _c40 = (abs(xb3) <= (sqrt(_t82) if (_t82 := er_) >= 0 else nan)*(sqrt(_t83) if (_t83 := ez_) >= 0 else nan))
+        _c40 = (abs(xb3) <= (sqrt(_t85) if (_t85 := er_) >= 0 else nan)*(sqrt(_t86) if (_t86 := ez_) >= 0 else nan))
         _c41 = abs(psi_)
         _c42 = (epsphi_ >= _c41)
         _c43 = ((need1_ > 1/2) or ((ez_ < _c36) and (steer1_ < 1/2)))
@@ -2092,10 +2093,10 @@ def crosschain_digital_step_g0(x, m, t, alpha, dt, tol, u_max, u_min, theta, the
             _c64 = (1/2)*pi
             ntarget_ = (_c64*(_floor(_c63) + 1.0) if (nsign_ > 0.0) else _c64*(_ceil(_c63) + (-1.0)))
         elif ((nmode_ == 6.0) or (nmode_ == 7.0)):
-            ntarget_ = ((_t84**(1/3) if (_t84 := (2/3)*_c62*abs(xb4)/alpha + (3/16)*abs(xb5)/(alpha*alpha)) > 0 else _pow(_t84, (1/3))) if (mode_ == 6.0) else rg_)
+            ntarget_ = ((_t87**(1/3) if (_t87 := (2/3)*_c62*abs(xb4)/alpha + (3/16)*abs(xb5)/(alpha*alpha)) > 0 else _pow(_t87, (1/3))) if (mode_ == 6.0) else rg_)
         else:
             ntarget_ = 0.0
-        _c65 = (1.0/_t85 if (_t85 := nsign_) else _div(1.0, _t85))
+        _c65 = (1.0/_t88 if (_t88 := nsign_) else _div(1.0, _t88))
         if (nmode_ == 1.0):
             tau0_ = abs(xb2)
         elif (nmode_ == 2.0):
@@ -2108,21 +2109,21 @@ def crosschain_digital_step_g0(x, m, t, alpha, dt, tol, u_max, u_min, theta, the
             _c70 = _c66*alpha
             _c71 = cos(_c69)
             _c72 = _c70*sin(_c69)
-            tau0_ = (_c65*(-r_ + (_t87 if ((_t87 := 0.0) > (_t88 := _c66 + ((2/3)*(-3/2*_c69*_c70 - 1/3*(_c71*_c71*_c71)*_c72 - 1/6*_c71*_c72 + xb4)/_t86 if (_t86 := (pi*alpha*ntarget_)) else _div((2/3)*(-3/2*_c69*_c70 - 1/3*(_c71*_c71*_c71)*_c72 - 1/6*_c71*_c72 + xb4), _t86))) or _t87 != _t87) else _t88)**(1/3))/_t89 if (_t89 := cos_phi_) else _div(_c65*(-r_ + (_t87 if ((_t87 := 0.0) > (_t88 := _c66 + ((2/3)*(-3/2*_c69*_c70 - 1/3*(_c71*_c71*_c71)*_c72 - 1/6*_c71*_c72 + xb4)/_t86 if (_t86 := (pi*alpha*ntarget_)) else _div((2/3)*(-3/2*_c69*_c70 - 1/3*(_c71*_c71*_c71)*_c72 - 1/6*_c71*_c72 + xb4), _t86))) or _t87 != _t87) else _t88)**(1/3)), _t89))
+            tau0_ = (_c65*(-r_ + (_t90 if ((_t90 := 0.0) > (_t91 := _c66 + ((2/3)*(-3/2*_c69*_c70 - 1/3*(_c71*_c71*_c71)*_c72 - 1/6*_c71*_c72 + xb4)/_t89 if (_t89 := (pi*alpha*ntarget_)) else _div((2/3)*(-3/2*_c69*_c70 - 1/3*(_c71*_c71*_c71)*_c72 - 1/6*_c71*_c72 + xb4), _t89))) or _t90 != _t90) else _t91)**(1/3))/_t92 if (_t92 := cos_phi_) else _div(_c65*(-r_ + (_t90 if ((_t90 := 0.0) > (_t91 := _c66 + ((2/3)*(-3/2*_c69*_c70 - 1/3*(_c71*_c71*_c71)*_c72 - 1/6*_c71*_c72 + xb4)/_t89 if (_t89 := (pi*alpha*ntarget_)) else _div((2/3)*(-3/2*_c69*_c70 - 1/3*(_c71*_c71*_c71)*_c72 - 1/6*_c71*_c72 + xb4), _t89))) or _t90 != _t90) else _t91)**(1/3)), _t92))
         elif (nmode_ == 4.0):
-            tau0_ = ((3/16)*_c65*z2_/_t90 if (_t90 := ((alpha*alpha)*(r_*r_))) else _div((3/16)*_c65*z2_, _t90))
+            tau0_ = ((3/16)*_c65*z2_/_t93 if (_t93 := ((alpha*alpha)*(r_*r_))) else _div((3/16)*_c65*z2_, _t93))
         elif (nmode_ == 5.0):
-            tau0_ = (nsign_*(ntarget_ - psi0_)/_t91 if (_t91 := kk_) else _div(nsign_*(ntarget_ - psi0_), _t91))
+            tau0_ = (nsign_*(ntarget_ - psi0_)/_t94 if (_t94 := kk_) else _div(nsign_*(ntarget_ - psi0_), _t94))
         elif (nmode_ == 6.0):
             tau0_ = ntarget_ - xb1
         elif (nmode_ == 7.0):
-            tau0_ = ((ntarget_ - r_)/_t92 if (_t92 := abs(cos_phi_)) else _div((ntarget_ - r_), _t92))
+            tau0_ = ((ntarget_ - r_)/_t95 if (_t95 := abs(cos_phi_)) else _div((ntarget_ - r_), _t95))
         else:
             tau0_ = 0.0
         _c73 = (r_*r_)
-        nnoise_ = sighat_*(2.0 if (nmode_ == 3.0) else (((3.0*_c73 + 1.0)/_t98 if (_t98 := (_t96 if ((_t96 := floor_) > (_t97 := (16/3)*_c73*(alpha*alpha)) or _t96 != _t96) else _t97)) else _div((3.0*_c73 + 1.0), _t98)) if (nmode_ == 4.0) else ((1.0/_t95 if (_t95 := (kk_*(_t93 if ((_t93 := floor_) > (_t94 := r_) or _t93 != _t93) else _t94))) else _div(1.0, _t95)) if (nmode_ == 5.0) else 1.0)))
+        nnoise_ = sighat_*(2.0 if (nmode_ == 3.0) else (((3.0*_c73 + 1.0)/_t101 if (_t101 := (_t99 if ((_t99 := floor_) > (_t100 := (16/3)*_c73*(alpha*alpha)) or _t99 != _t99) else _t100)) else _div((3.0*_c73 + 1.0), _t101)) if (nmode_ == 4.0) else ((1.0/_t98 if (_t98 := (kk_*(_t96 if ((_t96 := floor_) > (_t97 := r_) or _t96 != _t96) else _t97))) else _div(1.0, _t98)) if (nmode_ == 5.0) else 1.0)))
         _c74 = abs(tau0_)
-        _c75 = (ez_/_t101 if (_t101 := (_t99 if ((_t99 := _c74) > (_t100 := floor_) or _t99 != _t99) else _t100)) else _div(ez_, _t101))
+        _c75 = (ez_/_t104 if (_t104 := (_t102 if ((_t102 := _c74) > (_t103 := floor_) or _t102 != _t102) else _t103)) else _div(ez_, _t104))
         _c76 = (r_*r_*r_)
         _c77 = pi*ntarget_
         _c78 = _c77 - phi_
@@ -2130,29 +2131,29 @@ def crosschain_digital_step_g0(x, m, t, alpha, dt, tol, u_max, u_min, theta, the
         _c80 = _c76*alpha
         _c81 = cos(_c79)
         _c82 = _c80*sin(_c79)
-        narrive_ = (_t118 if ((_t118 := 2.0*nnoise_) > (_t119 := (floor_ if ((nmode_ == 1.0) or (nmode_ == 2.0)) else ((ez_/_t117 if (_t117 := (_c75 + 9.0*pi*alpha*((_t111 := (_t115 if ((_t115 := r_) > (_t116 := (_t113 if ((_t113 := 0.0) > (_t114 := _c76 + ((2/3)*(-3/2*_c79*_c80 - 1/3*(_c81*_c81*_c81)*_c82 - 1/6*_c81*_c82 + xb4)/_t112 if (_t112 := (pi*alpha*ntarget_)) else _div((2/3)*(-3/2*_c79*_c80 - 1/3*(_c81*_c81*_c81)*_c82 - 1/6*_c81*_c82 + xb4), _t112))) or _t113 != _t113) else _t114)**(1/3)) or _t115 != _t115) else _t116))*_t111))) else _div(ez_, _t117)) if (nmode_ == 3.0) else ((ez_/_t105 if (_t105 := (_c75 + (32/3)*(alpha*alpha)*(r_*r_))) else _div(ez_, _t105)) if (nmode_ == 4.0) else (((_t102 if ((_t102 := 1/8000) > (_t103 := (1/8)*ephi_) or _t102 != _t102) else _t103)/_t104 if (_t104 := kk_) else _div((_t102 if ((_t102 := 1/8000) > (_t103 := (1/8)*ephi_) or _t102 != _t102) else _t103), _t104)) if (nmode_ == 5.0) else (1/1000)*_c74 + floor_))))) or _t118 != _t118) else _t119)
+        narrive_ = (_t121 if ((_t121 := 2.0*nnoise_) > (_t122 := (floor_ if ((nmode_ == 1.0) or (nmode_ == 2.0)) else ((ez_/_t120 if (_t120 := (_c75 + 9.0*pi*alpha*((_t114 := (_t118 if ((_t118 := r_) > (_t119 := (_t116 if ((_t116 := 0.0) > (_t117 := _c76 + ((2/3)*(-3/2*_c79*_c80 - 1/3*(_c81*_c81*_c81)*_c82 - 1/6*_c81*_c82 + xb4)/_t115 if (_t115 := (pi*alpha*ntarget_)) else _div((2/3)*(-3/2*_c79*_c80 - 1/3*(_c81*_c81*_c81)*_c82 - 1/6*_c81*_c82 + xb4), _t115))) or _t116 != _t116) else _t117)**(1/3)) or _t118 != _t118) else _t119))*_t114))) else _div(ez_, _t120)) if (nmode_ == 3.0) else ((ez_/_t108 if (_t108 := (_c75 + (32/3)*(alpha*alpha)*(r_*r_))) else _div(ez_, _t108)) if (nmode_ == 4.0) else (((_t105 if ((_t105 := 1/8000) > (_t106 := (1/8)*ephi_) or _t105 != _t105) else _t106)/_t107 if (_t107 := kk_) else _div((_t105 if ((_t105 := 1/8000) > (_t106 := (1/8)*ephi_) or _t105 != _t105) else _t106), _t107)) if (nmode_ == 5.0) else (1/1000)*_c74 + floor_))))) or _t121 != _t121) else _t122)
         _c83 = (1/1000000)*(dt*dt)
         det1_ = -(sa1n_*sa1n_) + (_c83 + s111n_)*(_c83 + saa1n_)
         _c84 = (1/1000000)*(dt*dt)
-        graw1_ = ((-sa1n_*sx1n_ + (_c84 + s111n_)*(_c84 + sxa1n_))/_t120 if (_t120 := det1_) else _div((-sa1n_*sx1n_ + (_c84 + s111n_)*(_c84 + sxa1n_)), _t120))
+        graw1_ = ((-sa1n_*sx1n_ + (_c84 + s111n_)*(_c84 + sxa1n_))/_t123 if (_t123 := det1_) else _div((-sa1n_*sx1n_ + (_c84 + s111n_)*(_c84 + sxa1n_)), _t123))
         _c85 = (1/1000000)*(dt*dt)
-        braw1_ = ((-sa1n_*(_c85 + sxa1n_) + sx1n_*(_c85 + saa1n_))/_t121 if (_t121 := det1_) else _div((-sa1n_*(_c85 + sxa1n_) + sx1n_*(_c85 + saa1n_)), _t121))
-        s21_ = (_t122 if ((_t122 := (1/1000000000000)*sxx1n_) > (_t123 := -braw1_*sx1n_ - graw1_*sxa1n_ + sxx1n_) or _t122 != _t122) else _t123)/(_t124 if ((_t124 := 1.0) > (_t125 := m45 + (-2.0)) or _t124 != _t124) else _t125)
-        se1_ = (sqrt(_t127) if (_t127 := (s21_*((1/1000000)*(dt*dt) + saa1n_)/_t126 if (_t126 := det1_) else _div(s21_*((1/1000000)*(dt*dt) + saa1n_), _t126))) >= 0 else nan)
-        seg1_ = (sqrt(_t129) if (_t129 := (s21_*((1/1000000)*(dt*dt) + s111n_)/_t128 if (_t128 := det1_) else _div(s21_*((1/1000000)*(dt*dt) + s111n_), _t128))) >= 0 else nan)
-        g1h_ = ((_t132 if ((_t132 := 1/2) > (_t133 := (_t130 if ((_t130 := 2.0) < (_t131 := graw1_) or _t130 != _t130) else _t131)) or _t132 != _t132) else _t133) if ((m45 >= 6.0) and (seg1_ < (1/4)*abs(graw1_ + (-1.0)))) else 1.0)
-        b1h_ = ((_t136 if ((_t136 := -1/10) > (_t137 := (_t134 if ((_t134 := 1/10) < (_t135 := braw1_) or _t134 != _t134) else _t135)) or _t136 != _t136) else _t137) if ((m45 >= 6.0) and (abs(braw1_) > (_t138 if ((_t138 := 4.0*se1_) > (_t139 := (1/2)*u_min) or _t138 != _t138) else _t139))) else 0.0)
+        braw1_ = ((-sa1n_*(_c85 + sxa1n_) + sx1n_*(_c85 + saa1n_))/_t124 if (_t124 := det1_) else _div((-sa1n_*(_c85 + sxa1n_) + sx1n_*(_c85 + saa1n_)), _t124))
+        s21_ = (_t125 if ((_t125 := (1/1000000000000)*sxx1n_) > (_t126 := -braw1_*sx1n_ - graw1_*sxa1n_ + sxx1n_) or _t125 != _t125) else _t126)/(_t127 if ((_t127 := 1.0) > (_t128 := m45 + (-2.0)) or _t127 != _t127) else _t128)
+        se1_ = (sqrt(_t130) if (_t130 := (s21_*((1/1000000)*(dt*dt) + saa1n_)/_t129 if (_t129 := det1_) else _div(s21_*((1/1000000)*(dt*dt) + saa1n_), _t129))) >= 0 else nan)
+        seg1_ = (sqrt(_t132) if (_t132 := (s21_*((1/1000000)*(dt*dt) + s111n_)/_t131 if (_t131 := det1_) else _div(s21_*((1/1000000)*(dt*dt) + s111n_), _t131))) >= 0 else nan)
+        g1h_ = ((_t135 if ((_t135 := 1/2) > (_t136 := (_t133 if ((_t133 := 2.0) < (_t134 := graw1_) or _t133 != _t133) else _t134)) or _t135 != _t135) else _t136) if ((m45 >= 6.0) and (seg1_ < (1/4)*abs(graw1_ + (-1.0)))) else 1.0)
+        b1h_ = ((_t139 if ((_t139 := -1/10) > (_t140 := (_t137 if ((_t137 := 1/10) < (_t138 := braw1_) or _t137 != _t137) else _t138)) or _t139 != _t139) else _t140) if ((m45 >= 6.0) and (abs(braw1_) > (_t141 if ((_t141 := 4.0*se1_) > (_t142 := (1/2)*u_min) or _t141 != _t141) else _t142))) else 0.0)
         _c86 = (1/1000000)*(dt*dt)
         det2_ = -(sa2n_*sa2n_) + (_c86 + s112n_)*(_c86 + saa2n_)
         _c87 = (1/1000000)*(dt*dt)
-        graw2_ = ((-sa2n_*sx2n_ + (_c87 + s112n_)*(_c87 + sxa2n_))/_t140 if (_t140 := det2_) else _div((-sa2n_*sx2n_ + (_c87 + s112n_)*(_c87 + sxa2n_)), _t140))
+        graw2_ = ((-sa2n_*sx2n_ + (_c87 + s112n_)*(_c87 + sxa2n_))/_t143 if (_t143 := det2_) else _div((-sa2n_*sx2n_ + (_c87 + s112n_)*(_c87 + sxa2n_)), _t143))
         _c88 = (1/1000000)*(dt*dt)
-        braw2_ = ((-sa2n_*(_c88 + sxa2n_) + sx2n_*(_c88 + saa2n_))/_t141 if (_t141 := det2_) else _div((-sa2n_*(_c88 + sxa2n_) + sx2n_*(_c88 + saa2n_)), _t141))
-        s22_ = (_t142 if ((_t142 := (1/1000000000000)*sxx2n_) > (_t143 := -braw2_*sx2n_ - graw2_*sxa2n_ + sxx2n_) or _t142 != _t142) else _t143)/(_t144 if ((_t144 := 1.0) > (_t145 := m45 + (-2.0)) or _t144 != _t144) else _t145)
-        se2_ = (sqrt(_t147) if (_t147 := (s22_*((1/1000000)*(dt*dt) + saa2n_)/_t146 if (_t146 := det2_) else _div(s22_*((1/1000000)*(dt*dt) + saa2n_), _t146))) >= 0 else nan)
-        seg2_ = (sqrt(_t149) if (_t149 := (s22_*((1/1000000)*(dt*dt) + s112n_)/_t148 if (_t148 := det2_) else _div(s22_*((1/1000000)*(dt*dt) + s112n_), _t148))) >= 0 else nan)
-        g2h_ = ((_t152 if ((_t152 := 1/2) > (_t153 := (_t150 if ((_t150 := 2.0) < (_t151 := graw2_) or _t150 != _t150) else _t151)) or _t152 != _t152) else _t153) if ((m45 >= 6.0) and (seg2_ < (1/4)*abs(graw2_ + (-1.0)))) else 1.0)
-        b2h_ = ((_t156 if ((_t156 := -1/10) > (_t157 := (_t154 if ((_t154 := 1/10) < (_t155 := braw2_) or _t154 != _t154) else _t155)) or _t156 != _t156) else _t157) if ((m45 >= 6.0) and (abs(braw2_) > (_t158 if ((_t158 := 4.0*se2_) > (_t159 := (1/2)*u_min) or _t158 != _t158) else _t159))) else 0.0)
+        braw2_ = ((-sa2n_*(_c88 + sxa2n_) + sx2n_*(_c88 + saa2n_))/_t144 if (_t144 := det2_) else _div((-sa2n_*(_c88 + sxa2n_) + sx2n_*(_c88 + saa2n_)), _t144))
+        s22_ = (_t145 if ((_t145 := (1/1000000000000)*sxx2n_) > (_t146 := -braw2_*sx2n_ - graw2_*sxa2n_ + sxx2n_) or _t145 != _t145) else _t146)/(_t147 if ((_t147 := 1.0) > (_t148 := m45 + (-2.0)) or _t147 != _t147) else _t148)
+        se2_ = (sqrt(_t150) if (_t150 := (s22_*((1/1000000)*(dt*dt) + saa2n_)/_t149 if (_t149 := det2_) else _div(s22_*((1/1000000)*(dt*dt) + saa2n_), _t149))) >= 0 else nan)
+        seg2_ = (sqrt(_t152) if (_t152 := (s22_*((1/1000000)*(dt*dt) + s112n_)/_t151 if (_t151 := det2_) else _div(s22_*((1/1000000)*(dt*dt) + s112n_), _t151))) >= 0 else nan)
+        g2h_ = ((_t155 if ((_t155 := 1/2) > (_t156 := (_t153 if ((_t153 := 2.0) < (_t154 := graw2_) or _t153 != _t153) else _t154)) or _t155 != _t155) else _t156) if ((m45 >= 6.0) and (seg2_ < (1/4)*abs(graw2_ + (-1.0)))) else 1.0)
+        b2h_ = ((_t159 if ((_t159 := -1/10) > (_t160 := (_t157 if ((_t157 := 1/10) < (_t158 := braw2_) or _t157 != _t157) else _t158)) or _t159 != _t159) else _t160) if ((m45 >= 6.0) and (abs(braw2_) > (_t161 if ((_t161 := 4.0*se2_) > (_t162 := (1/2)*u_min) or _t161 != _t161) else _t162))) else 0.0)
     else:
         size_ = ez_ = need1_ = need2_ = steer1_ = steer2_ = snear_ = scon_ = choice_ = grow2_ = z1eff_ = nstall_ = npend_ = nstatus_ = nmode_ = psi0_ = nsign_ = ntarget_ = tau0_ = nnoise_ = narrive_ = g1h_ = b1h_ = g2h_ = b2h_ = 0.0
     ga1_ = (g1h_ if (over_ > 1/2) else m48 + 1.0)
@@ -2165,8 +2166,8 @@ def crosschain_digital_step_g0(x, m, t, alpha, dt, tol, u_max, u_min, theta, the
     taua_ = (tau0_ if (over_ > 1/2) else tauc_)
     ka_ = (kk_ if (over_ > 1/2) else m11)
     arrivea_ = (narrive_ if (over_ > 1/2) else m19)
-    speedr_ = ((abs(tau0_)/_t162 if (_t162 := (_t160 if ((_t160 := 2.0*dt) > (_t161 := 20.0*lag) or _t160 != _t160) else _t161)) else _div(abs(tau0_), _t162)) if (over_ > 1/2) else m6)
-    speeda_ = (speedr_ if (unit_input > 1/2) else (_t163 if ((_t163 := 1.0) < (_t164 := speedr_) or _t163 != _t163) else _t164))
+    speedr_ = ((abs(tau0_)/_t165 if (_t165 := (_t163 if ((_t163 := 2.0*dt) > (_t164 := 20.0*lag) or _t163 != _t163) else _t164)) else _div(abs(tau0_), _t165)) if (over_ > 1/2) else m6)
+    speeda_ = (speedr_ if (unit_input > 1/2) else (_t166 if ((_t166 := 1.0) < (_t167 := speedr_) or _t166 != _t166) else _t167))
     pseta_ = ((1/2)*pi*_floor(2.0*psi0_/pi + 1/2) if (over_ > 1/2) else m20)
     statuso_ = (m3 if (m3 > 1/2) else (1.0 if (done_b_ > 1/2) else (nstatus_ if (over_ > 1/2) else 0.0)))
     term_ = (1.0 if (statuso_ > 1/2) else 0.0)
@@ -2184,16 +2185,16 @@ def crosschain_digital_step_g0(x, m, t, alpha, dt, tol, u_max, u_min, theta, the
         ub2u_ = 0.0
     else:
         ub2u_ = -_c91*(-_c90*sin_phi_ + 4.0*signa_*(sin_phi_*sin_phi_*sin_phi_))
-    umag_ = (_t167 if ((_t167 := (abs(cos_th_*ub2u_ + sin_th_*ub1u_)/_t165 if (_t165 := ga2_) else _div(abs(cos_th_*ub2u_ + sin_th_*ub1u_), _t165))) > (_t168 := (abs(cos_th_*ub1u_ - sin_th_*ub2u_)/_t166 if (_t166 := ga1_) else _div(abs(cos_th_*ub1u_ - sin_th_*ub2u_), _t166))) or _t167 != _t167) else _t168)
+    umag_ = (_t170 if ((_t170 := (abs(cos_th_*ub2u_ + sin_th_*ub1u_)/_t168 if (_t168 := ga2_) else _div(abs(cos_th_*ub2u_ + sin_th_*ub1u_), _t168))) > (_t171 := (abs(cos_th_*ub1u_ - sin_th_*ub2u_)/_t169 if (_t169 := ga1_) else _div(abs(cos_th_*ub1u_ - sin_th_*ub2u_), _t169))) or _t170 != _t170) else _t171)
     unorm_ = (sqrt((ub1u_*ub1u_) + (ub2u_*ub2u_)) if (unit_input > 1/2) else 0.0)
-    uinv_ = ((1.0/_t169 if (_t169 := unorm_) else _div(1.0, _t169)) if (unorm_ > 0.0) else 0.0)
-    tcap_ = ((_t171 if ((_t171 := uinv_) < (_t172 := ((1/5)/_t170 if (_t170 := (dt*abs(ka_))) else _div((1/5), _t170))) or _t171 != _t171) else _t172) if ((modea_ == 5.0) and (unorm_ > 0.0)) else uinv_)
-    sunit_ = ((_t175 if ((_t175 := speeda_) < (_t176 := tcap_) or _t175 != _t175) else _t176) if ((unit_input > 1/2) and (unorm_ > 0.0)) else (_t173 if ((_t173 := 1.0) < (_t174 := speeda_) or _t173 != _t173) else _t174))
-    sig0_ = ((_t178 if ((_t178 := sunit_) < (_t179 := (u_max/_t177 if (_t177 := umag_) else _div(u_max, _t177))) or _t178 != _t178) else _t179) if ((u_max > 0.0) and (umag_ > 0.0)) else sunit_)
-    sraw_ = (taua_/_t180 if (_t180 := dt) else _div(taua_, _t180))
+    uinv_ = ((1.0/_t172 if (_t172 := unorm_) else _div(1.0, _t172)) if (unorm_ > 0.0) else 0.0)
+    tcap_ = ((_t174 if ((_t174 := uinv_) < (_t175 := ((1/5)/_t173 if (_t173 := (dt*abs(ka_))) else _div((1/5), _t173))) or _t174 != _t174) else _t175) if ((modea_ == 5.0) and (unorm_ > 0.0)) else uinv_)
+    sunit_ = ((_t178 if ((_t178 := speeda_) < (_t179 := tcap_) or _t178 != _t178) else _t179) if ((unit_input > 1/2) and (unorm_ > 0.0)) else (_t176 if ((_t176 := 1.0) < (_t177 := speeda_) or _t176 != _t176) else _t177))
+    sig0_ = ((_t181 if ((_t181 := sunit_) < (_t182 := (u_max/_t180 if (_t180 := umag_) else _div(u_max, _t180))) or _t181 != _t181) else _t182) if ((u_max > 0.0) and (umag_ > 0.0)) else sunit_)
+    sraw_ = (taua_/_t183 if (_t183 := dt) else _div(taua_, _t183))
     land_ = (1.0 if (abs(sraw_) <= (1000000001/1000000000)*sig0_) else 0.0)
-    sig1_ = (_t183 if ((_t183 := -sig0_) > (_t184 := (_t181 if ((_t181 := sig0_) < (_t182 := sraw_) or _t181 != _t181) else _t182)) or _t183 != _t183) else _t184)
-    smin_ = ((_t186 if ((_t186 := sig0_) < (_t187 := (u_min/_t185 if (_t185 := umag_) else _div(u_min, _t185))) or _t186 != _t186) else _t187) if ((u_min > 0.0) and (umag_ > 0.0)) else 0.0)
+    sig1_ = (_t186 if ((_t186 := -sig0_) > (_t187 := (_t184 if ((_t184 := sig0_) < (_t185 := sraw_) or _t184 != _t184) else _t185)) or _t186 != _t186) else _t187)
+    smin_ = ((_t189 if ((_t189 := sig0_) < (_t190 := (u_min/_t188 if (_t188 := umag_) else _div(u_min, _t188))) or _t189 != _t189) else _t190) if ((u_min > 0.0) and (umag_ > 0.0)) else 0.0)
     sig_ = (smin_*(1.0 if (sig1_ >= 0.0) else (-1.0)) if (smin_ > abs(sig1_)) else sig1_)
     dpsi_ = (dt*ka_*sig_*signa_ if (modea_ == 5.0) else 0.0)
     if ((modea_ == 3.0) or (modea_ == 4.0) or (modea_ == 7.0)):
@@ -2201,11 +2202,11 @@ def crosschain_digital_step_g0(x, m, t, alpha, dt, tol, u_max, u_min, theta, the
         perr_ = atan2(sin(_c92), cos(_c92))
     else:
         perr_ = 0.0
-    dband_ = (_t191 if ((_t191 := 1/2000) > (_t192 := (6.0*sighat_/_t190 if (_t190 := (_t188 if ((_t188 := r_) > (_t189 := tol) or _t188 != _t188) else _t189)) else _div(6.0*sighat_, _t190))) or _t191 != _t191) else _t192)
-    mu2h_ = -(_t200 if ((_t200 := (-1.0)) > (_t201 := (_t198 if ((_t198 := 1.0) < (_t199 := ((1/4000)*(perr_ - (_t195 if ((_t195 := -1/2000) > (_t196 := (_t193 if ((_t193 := 1/2000) < (_t194 := perr_) or _t193 != _t193) else _t194)) or _t195 != _t195) else _t196))/_t197 if (_t197 := (dband_*dt)) else _div((1/4000)*(perr_ - (_t195 if ((_t195 := -1/2000) > (_t196 := (_t193 if ((_t193 := 1/2000) < (_t194 := perr_) or _t193 != _t193) else _t194)) or _t195 != _t195) else _t196)), _t197))) or _t198 != _t198) else _t199)) or _t200 != _t200) else _t201)
+    dband_ = (_t194 if ((_t194 := 1/2000) > (_t195 := (6.0*sighat_/_t193 if (_t193 := (_t191 if ((_t191 := r_) > (_t192 := tol) or _t191 != _t191) else _t192)) else _div(6.0*sighat_, _t193))) or _t194 != _t194) else _t195)
+    mu2h_ = -(_t203 if ((_t203 := (-1.0)) > (_t204 := (_t201 if ((_t201 := 1.0) < (_t202 := ((1/4000)*(perr_ - (_t198 if ((_t198 := -1/2000) > (_t199 := (_t196 if ((_t196 := 1/2000) < (_t197 := perr_) or _t196 != _t196) else _t197)) or _t198 != _t198) else _t199))/_t200 if (_t200 := (dband_*dt)) else _div((1/4000)*(perr_ - (_t198 if ((_t198 := -1/2000) > (_t199 := (_t196 if ((_t196 := 1/2000) < (_t197 := perr_) or _t196 != _t196) else _t197)) or _t198 != _t198) else _t199)), _t200))) or _t201 != _t201) else _t202)) or _t203 != _t203) else _t204)
     phim_ = phi_ + (1/2)*(dpsi_ if (modea_ == 5.0) else dt*mu2h_)
     _c93 = r_*sin(phim_)
-    ubf1_ = (-_c93*ka_*sig_*signa_ if (modea_ == 5.0) else (-_c93*mu2h_ + sig_*signa_*((_t202 := cos(phim_))*_t202) if ((modea_ == 3.0) or (modea_ == 4.0) or (modea_ == 7.0)) else sig_*ub1u_))
+    ubf1_ = (-_c93*ka_*sig_*signa_ if (modea_ == 5.0) else (-_c93*mu2h_ + sig_*signa_*((_t205 := cos(phim_))*_t205) if ((modea_ == 3.0) or (modea_ == 4.0) or (modea_ == 7.0)) else sig_*ub1u_))
     _c94 = sig_*signa_
     _c96 = sin(phim_)
     _c97 = (_c96*_c96)
@@ -2222,16 +2223,16 @@ def crosschain_digital_step_g0(x, m, t, alpha, dt, tol, u_max, u_min, theta, the
     u1r_ = cos_th_*ubf1_ - sin_th_*ubf2_
     u2r_ = cos_th_*ubf2_ + sin_th_*ubf1_
     nsent_ = (sqrt((u1r_*u1r_) + (u2r_*u2r_)) if (unit_input > 1/2) else 0.0)
-    u1s_ = ((u1r_/_t203 if (_t203 := nsent_) else _div(u1r_, _t203)) if ((nsent_ > 1.0) and (unit_input > 1/2)) else u1r_)
-    u2s_ = ((u2r_/_t204 if (_t204 := nsent_) else _div(u2r_, _t204)) if ((nsent_ > 1.0) and (unit_input > 1/2)) else u2r_)
-    lagr_ = ((lag*(1.0 - (exp(_t205) if (_t205 := (-dt/_t206 if (_t206 := lag) else _div(-dt, _t206))) <= 709.0 else inf))/_t207 if (_t207 := dt) else _div(lag*(1.0 - (exp(_t205) if (_t205 := (-dt/_t206 if (_t206 := lag) else _div(-dt, _t206))) <= 709.0 else inf)), _t207)) if (lag > 0.0) else 0.0)
-    lage_ = ((exp(_t208) if (_t208 := (-dt/_t209 if (_t209 := lag) else _div(-dt, _t209))) <= 709.0 else inf) if (lag > 0.0) else 0.0)
-    cmd1_ = ((-lagr_*m46 + u1s_)/_t210 if (_t210 := (1.0 - lagr_)) else _div((-lagr_*m46 + u1s_), _t210))
-    snt1_ = ((-ba1_ + cmd1_)/_t211 if (_t211 := ga1_) else _div((-ba1_ + cmd1_), _t211))
-    cmd2_ = ((-lagr_*m47 + u2s_)/_t212 if (_t212 := (1.0 - lagr_)) else _div((-lagr_*m47 + u2s_), _t212))
-    snt2_ = ((-ba2_ + cmd2_)/_t213 if (_t213 := ga2_) else _div((-ba2_ + cmd2_), _t213))
-    _c101 = (_t214 if ((_t214 := abs(snt1_)) > (_t215 := abs(snt2_)) or _t214 != _t214) else _t215)
-    clamp_ = ((_t217 if ((_t217 := 1.0) < (_t218 := (u_max/_t216 if (_t216 := _c101) else _div(u_max, _t216))) or _t217 != _t217) else _t218) if ((_c101 > u_max) and (u_max > 0.0)) else 1.0)
+    u1s_ = ((u1r_/_t206 if (_t206 := nsent_) else _div(u1r_, _t206)) if ((nsent_ > 1.0) and (unit_input > 1/2)) else u1r_)
+    u2s_ = ((u2r_/_t207 if (_t207 := nsent_) else _div(u2r_, _t207)) if ((nsent_ > 1.0) and (unit_input > 1/2)) else u2r_)
+    lagr_ = ((lag*(1.0 - (exp(_t208) if (_t208 := (-dt/_t209 if (_t209 := lag) else _div(-dt, _t209))) <= 709.0 else inf))/_t210 if (_t210 := dt) else _div(lag*(1.0 - (exp(_t208) if (_t208 := (-dt/_t209 if (_t209 := lag) else _div(-dt, _t209))) <= 709.0 else inf)), _t210)) if (lag > 0.0) else 0.0)
+    lage_ = ((exp(_t211) if (_t211 := (-dt/_t212 if (_t212 := lag) else _div(-dt, _t212))) <= 709.0 else inf) if (lag > 0.0) else 0.0)
+    cmd1_ = ((-lagr_*m46 + u1s_)/_t213 if (_t213 := (1.0 - lagr_)) else _div((-lagr_*m46 + u1s_), _t213))
+    snt1_ = ((-ba1_ + cmd1_)/_t214 if (_t214 := ga1_) else _div((-ba1_ + cmd1_), _t214))
+    cmd2_ = ((-lagr_*m47 + u2s_)/_t215 if (_t215 := (1.0 - lagr_)) else _div((-lagr_*m47 + u2s_), _t215))
+    snt2_ = ((-ba2_ + cmd2_)/_t216 if (_t216 := ga2_) else _div((-ba2_ + cmd2_), _t216))
+    _c101 = (_t217 if ((_t217 := abs(snt1_)) > (_t218 := abs(snt2_)) or _t217 != _t217) else _t218)
+    clamp_ = ((_t220 if ((_t220 := 1.0) < (_t221 := (u_max/_t219 if (_t219 := _c101) else _div(u_max, _t219))) or _t220 != _t220) else _t221) if ((_c101 > u_max) and (u_max > 0.0)) else 1.0)
     _c102 = lagr_*m47
     _c103 = lagr_ + (-1.0)
     _c104 = ba2_ + clamp_*ga2_*snt2_
@@ -2248,9 +2249,9 @@ def crosschain_digital_step_g0(x, m, t, alpha, dt, tol, u_max, u_min, theta, the
     _c115 = dt*(-_c105*(_c113 - xp3) + _c108*(xp2*xp2)) - xp5
     leave_ = (1.0 if ((started_b_ == 1.0) and (term_ <= 1/2) and ((_c112 < (1/4096)*abs(_c114*sin_th_ + _c115*cos_th_)) or (_c112 < (1/4096)*abs(_c114*cos_th_ - _c115*sin_th_)) or ((m21*m21) < (1/256)*abs(dt*(_c110*xp1 - _c111*xp2) + xp3)) or (m21 < (1/16)*abs(cos_th_*(_c111*dt + xp1) + sin_th_*(_c110*dt + xp2))) or (m21 < (1/16)*abs(cos_th_*(_c105*dt + xp2) - sin_th_*(_c108*dt + xp1))))) else 0.0)
     _c116 = clamp_*snt1_
-    qnt1_ = (u_min*_floor(1/2 + ((_c116 + m61)/_t219 if (_t219 := u_min) else _div((_c116 + m61), _t219))) if (u_min > 0.0) else _c116)
+    qnt1_ = (u_min*_floor(1/2 + ((_c116 + m61)/_t222 if (_t222 := u_min) else _div((_c116 + m61), _t222))) if (u_min > 0.0) else _c116)
     _c117 = clamp_*snt2_
-    qnt2_ = (u_min*_floor(1/2 + ((_c117 + m62)/_t220 if (_t220 := u_min) else _div((_c117 + m62), _t220))) if (u_min > 0.0) else _c117)
+    qnt2_ = (u_min*_floor(1/2 + ((_c117 + m62)/_t223 if (_t223 := u_min) else _div((_c117 + m62), _t223))) if (u_min > 0.0) else _c117)
     u1o_ = (0.0 if ((leave_ > 1/2) or (term_ > 1/2)) else qnt1_)
     u2o_ = (0.0 if ((leave_ > 1/2) or (term_ > 1/2)) else qnt2_)
     car1_ = (clamp_*snt1_ + m61 - qnt1_ if ((leave_ <= 1/2) and (term_ <= 1/2) and (u_min > 0.0)) else 0.0)
@@ -2269,7 +2270,7 @@ def crosschain_digital_step_g0(x, m, t, alpha, dt, tol, u_max, u_min, theta, the
     _c125 = ((need1_ < 1/2) and (_c122 or (ez_ >= abs(z1eff_))))
     _c126 = (steer2_ > 1/2)
     _c127 = 1.0 - lagr_
-    return (u1o_, u2o_, 1.0, th_, modeo_, statusf_, cyclen_, targeta_, speeda_, signa_, dpsi_ + (psi0_ if _c118 else psiu_), m9 + (1.0 if ((m2 != modeo_) and (started_b_ != 0.0)) else 0.0), (size_ if _c120 else m10), ka_, rmaxn_, (m13 if _c121 else ((-1.0) if _c122 else (0.0 if (_c123 or _c124 or _c125 or (nmode_ == 3.0)) else (2.0 if ((scon_ == snear_) and (choice_ != 2.0)) else choice_ + 1.0)))), (m14 if _c121 else ((-1.0) if _c126 else (0.0 if (_c123 or _c124 or (not _c125) or (nmode_ == 4.0) or ((need2_ < 1/2) and (_c126 or (ez_ >= abs(z2_))))) else grow2_ + 1.0))), dt*abs(sig_) + (0.0 if _c118 else m15), (tau0_ if _c118 else m16), (0.0 if _c118 else m17) + 1.0, land_ + (0.0 if _c118 else m18), arrivea_, pseta_, (size_ if _c119 else m21), (nstall_ if _c118 else m22), m23 + (1.0 if _c118 else 0.0), ((_c127*cout1_ - ba1_ + lagr_*m46)/_t221 if (_t221 := ga1_) else _div((_c127*cout1_ - ba1_ + lagr_*m46), _t221)), ((_c127*cout2_ - ba2_ + lagr_*m47)/_t222 if (_t222 := ga2_) else _div((_c127*cout2_ - ba2_ + lagr_*m47), _t222)), m24, m25, m26, m27, t, x1, x2, saa1n_, sa1n_, s111n_, sxa1n_, sx1n_, saa2n_, sa2n_, s112n_, sxa2n_, sx2n_, sxx1n_, sxx2n_, nsamp_, cout1_ + lage_*(-cout1_ + m46), cout2_ + lage_*(-cout2_ + m47), ga1_ + (-1.0), ba1_, ga2_ + (-1.0), ba2_, (0.0 if _c120 else (1.0 if (not ((modea_ == 1.0) or (modea_ == 2.0))) else m52)), (npend_ if _c118 else m53), m54 + (1.0 if (_c118 and (npend_ > 1/2)) else 0.0), (nnoise_ if _c118 else m55), e1n_, e2n_, nc0_, nc1_, (0.0 if (_c118 and (stop_ <= 1/2)) else (m60 + 1.0 if _c118 else m60)), car1_, car2_)
+    return (u1o_, u2o_, 1.0, th_, modeo_, statusf_, cyclen_, targeta_, speeda_, signa_, dpsi_ + (psi0_ if _c118 else psiu_), m9 + (1.0 if ((m2 != modeo_) and (started_b_ != 0.0)) else 0.0), (size_ if _c120 else m10), ka_, rmaxn_, (m13 if _c121 else ((-1.0) if _c122 else (0.0 if (_c123 or _c124 or _c125 or (nmode_ == 3.0)) else (2.0 if ((scon_ == snear_) and (choice_ != 2.0)) else choice_ + 1.0)))), (m14 if _c121 else ((-1.0) if _c126 else (0.0 if (_c123 or _c124 or (not _c125) or (nmode_ == 4.0) or ((need2_ < 1/2) and (_c126 or (ez_ >= abs(z2_))))) else grow2_ + 1.0))), dt*abs(sig_) + (0.0 if _c118 else m15), (tau0_ if _c118 else m16), (0.0 if _c118 else m17) + 1.0, land_ + (0.0 if _c118 else m18), arrivea_, pseta_, (size_ if _c119 else m21), (nstall_ if _c118 else m22), m23 + (1.0 if _c118 else 0.0), ((_c127*cout1_ - ba1_ + lagr_*m46)/_t224 if (_t224 := ga1_) else _div((_c127*cout1_ - ba1_ + lagr_*m46), _t224)), ((_c127*cout2_ - ba2_ + lagr_*m47)/_t225 if (_t225 := ga2_) else _div((_c127*cout2_ - ba2_ + lagr_*m47), _t225)), m24, m25, m26, m27, t, x1, x2, saa1n_, sa1n_, s111n_, sxa1n_, sx1n_, saa2n_, sa2n_, s112n_, sxa2n_, sx2n_, sxx1n_, sxx2n_, nsamp_, cout1_ + lage_*(-cout1_ + m46), cout2_ + lage_*(-cout2_ + m47), ga1_ + (-1.0), ba1_, ga2_ + (-1.0), ba2_, (0.0 if _c120 else (1.0 if (not ((modea_ == 1.0) or (modea_ == 2.0))) else m52)), (npend_ if _c118 else m53), m54 + (1.0 if (_c118 and (npend_ > 1/2)) else 0.0), (nnoise_ if _c118 else m55), e1n_, e2n_, nc0_, nc1_, (0.0 if (_c118 and (stop_ <= 1/2)) else (m60 + 1.0 if _c118 else m60)), car1_, car2_)
 
 
 def crosschain_digital_step_gpi(x, m, t, alpha, dt, tol, u_max, u_min, theta, theta_fixed, direction, d2_point, delay, lag, unit_input):
@@ -2412,6 +2413,7 @@ def crosschain_digital_step_gpi(x, m, t, alpha, dt, tol, u_max, u_min, theta, th
         psiu_ = m8
     _c16 = (1.0/_t28 if (_t28 := m7) else _div(1.0, _t28))
     tauc_ = (m7*xb2 if (m2 == 1.0) else (m7*xb1 if (m2 == 2.0) else ((_c16*(-r_ + rstar_)/_t32 if (_t32 := cos_phi_) else _div(_c16*(-r_ + rstar_), _t32)) if (m2 == 3.0) else (((3/16)*_c16*z2_/_t31 if (_t31 := ((alpha*alpha)*(r_*r_))) else _div((3/16)*_c16*z2_, _t31)) if (m2 == 4.0) else ((m7*(m5 - psiu_)/_t30 if (_t30 := m11) else _div(m7*(m5 - psiu_), _t30)) if (m2 == 5.0) else (m5 + xb1 if (m2 == 6.0) else (((m5 - r_)/_t29 if (_t29 := abs(cos_phi_)) else _div((m5 - r_), _t29)) if (m2 == 7.0) else 0.0)))))))
+    rndtau_ = (((1/16384)*(_t33 if ((_t33 := r_) > (_t34 := rstar_) or _t33 != _t33) else _t34)/_t35 if (_t35 := abs(cos_phi_)) else _div((1/16384)*(_t33 if ((_t33 := r_) > (_t34 := rstar_) or _t33 != _t33) else _t34), _t35)) if (m2 == 3.0) else 0.0)
     if ((m2 == 3.0) or (m2 == 4.0) or (m2 == 7.0)):
         _c17 = m20 - phi_
         psierr_ = atan2(sin(_c17), -cos(_c17))
@@ -2424,21 +2426,21 @@ def crosschain_digital_step_gpi(x, m, t, alpha, dt, tol, u_max, u_min, theta, th
     _c21 = (m2 == 4.0)
     _c22 = (m2 == 7.0)
     _c23 = (m17 >= 3.0)
-    _c24 = (abs(psierr_) > (_t36 if ((_t36 := 1/20) > (_t37 := (12.0*sighat_/_t35 if (_t35 := (_t33 if ((_t33 := r_) > (_t34 := tol) or _t33 != _t33) else _t34)) else _div(12.0*sighat_, _t35))) or _t36 != _t36) else _t37))
-    _c25 = (abs(m16) - abs(tauc_) < (2/5)*m15 - m19 - 6.0*m55)
+    _c24 = (abs(psierr_) > (_t39 if ((_t39 := 1/20) > (_t40 := (12.0*sighat_/_t38 if (_t38 := (_t36 if ((_t36 := r_) > (_t37 := tol) or _t36 != _t36) else _t37)) else _div(12.0*sighat_, _t38))) or _t39 != _t39) else _t40))
+    _c25 = (abs(m16) - abs(tauc_) < (2/5)*m15 - m19 - 6.0*m55 - rndtau_)
     stop_ = (1.0 if ((_c23 or _c24) and (_c24 or _c25) and (_c20 or _c21 or _c22 or _c23) and (_c20 or _c21 or _c22 or _c25)) else 0.0)
     over_ = (1.0 if ((m18 >= 4.0) or (outc_ > 1/2) or (stop_ > 1/2) or (started_b_ != 1.0) or (m19 >= abs(tauc_))) else 0.0)
-    cycend_ = (1.0 if ((started_b_ == 1.0) and (over_ > 1/2) and ((m2 == 1.0) or (outc_ > 1/2) or ((m60 >= 5.0) and (stop_ > 1/2)) or ((m2 == 2.0) and (abs(xb2) <= (_t40 if ((_t40 := (_t38 if ((_t38 := 6.0*sighat_) > (_t39 := (1/8)*tol) or _t38 != _t38) else _t39)) > (_t41 := dt*u_min) or _t40 != _t40) else _t41))))) else 0.0)
+    cycend_ = (1.0 if ((started_b_ == 1.0) and (over_ > 1/2) and ((m2 == 1.0) or (outc_ > 1/2) or ((m60 >= 5.0) and (stop_ > 1/2)) or ((m2 == 2.0) and (abs(xb2) <= (_t43 if ((_t43 := (_t41 if ((_t41 := 6.0*sighat_) > (_t42 := (1/8)*tol) or _t41 != _t41) else _t42)) > (_t44 := dt*u_min) or _t43 != _t43) else _t44))))) else 0.0)
     cyclen_ = (m4 + 1.0 if ((cycend_ > 1/2) or (started_b_ != 1.0)) else m4)
-    kk_ = (1.0 if (cyclen_ <= 1.0) else (_t43 if ((_t43 := 4.0) < (_t44 := ((1/10)/_t42 if (_t42 := dt) else _div((1/10), _t42))) or _t43 != _t43) else _t44))
-    rmaxn_ = (r_ if (cyclen_ != m4) else (_t45 if ((_t45 := m12) > (_t46 := r_) or _t45 != _t45) else _t46))
+    kk_ = (1.0 if (cyclen_ <= 1.0) else (_t46 if ((_t46 := 4.0) < (_t47 := ((1/10)/_t45 if (_t45 := dt) else _div((1/10), _t45))) or _t46 != _t46) else _t47))
+    rmaxn_ = (r_ if (cyclen_ != m4) else (_t48 if ((_t48 := m12) > (_t49 := r_) or _t48 != _t48) else _t49))
     if over_ > 0.5:
-        size_ = (_t53 if ((_t53 := (_t51 if ((_t51 := (_t49 if ((_t49 := (_t47 if ((_t47 := abs(xb1)) > (_t48 := abs(xb2)) or _t47 != _t47) else _t48)) > (_t50 := sqrt(abs(xb3))) or _t49 != _t49) else _t50)) > (_t52 := abs(xb4)**(1/3)) or _t51 != _t51) else _t52)) > (_t54 := abs(xb5)**(1/3)) or _t53 != _t53) else _t54)
-        floor_ = (_t57 if ((_t57 := (_t55 if ((_t55 := 6.0*sighat_) > (_t56 := (1/8)*tol) or _t55 != _t55) else _t56)) > (_t58 := dt*u_min) or _t57 != _t57) else _t58)
-        loop_ = (_t59 if ((_t59 := rmaxn_) > (_t60 := abs(z2_)**(1/3)) or _t59 != _t59) else _t60)
-        ephi_ = (_t66 if ((_t66 := (1/8)*pi) < (_t67 := (_t64 if ((_t64 := 1/1000) > (_t65 := (6.0*sighat_/_t63 if (_t63 := (_t61 if ((_t61 := floor_) > (_t62 := r_) or _t61 != _t61) else _t62)) else _div(6.0*sighat_, _t63))) or _t64 != _t64) else _t65)) or _t66 != _t66) else _t67)
-        er_ = (_t68 if ((_t68 := floor_) > (_t69 := (1/1000)*loop_) or _t68 != _t68) else _t69)
-        ez_ = (_t70 if ((_t70 := floor_) > (_t71 := (loop_*loop_*loop_)*(8.0*(dt*dt)*(kk_*kk_)*((alpha*alpha) + alpha) + 1/1000000)) or _t70 != _t70) else _t71)
+        size_ = (_t56 if ((_t56 := (_t54 if ((_t54 := (_t52 if ((_t52 := (_t50 if ((_t50 := abs(xb1)) > (_t51 := abs(xb2)) or _t50 != _t50) else _t51)) > (_t53 := sqrt(abs(xb3))) or _t52 != _t52) else _t53)) > (_t55 := abs(xb4)**(1/3)) or _t54 != _t54) else _t55)) > (_t57 := abs(xb5)**(1/3)) or _t56 != _t56) else _t57)
+        floor_ = (_t60 if ((_t60 := (_t58 if ((_t58 := 6.0*sighat_) > (_t59 := (1/8)*tol) or _t58 != _t58) else _t59)) > (_t61 := dt*u_min) or _t60 != _t60) else _t61)
+        loop_ = (_t62 if ((_t62 := rmaxn_) > (_t63 := abs(z2_)**(1/3)) or _t62 != _t62) else _t63)
+        ephi_ = (_t69 if ((_t69 := (1/8)*pi) < (_t70 := (_t67 if ((_t67 := 1/1000) > (_t68 := (6.0*sighat_/_t66 if (_t66 := (_t64 if ((_t64 := floor_) > (_t65 := r_) or _t64 != _t64) else _t65)) else _div(6.0*sighat_, _t66))) or _t67 != _t67) else _t68)) or _t69 != _t69) else _t70)
+        er_ = (_t71 if ((_t71 := floor_) > (_t72 := (1/1000)*loop_) or _t71 != _t71) else _t72)
+        ez_ = (_t73 if ((_t73 := floor_) > (_t74 := (loop_*loop_*loop_)*(8.0*(dt*dt)*(kk_*kk_)*((alpha*alpha) + alpha) + 1/1000000)) or _t73 != _t73) else _t74)
         need1_ = (1.0 if ((cyclen_ == m4) and (m13 > 1/2)) else 0.0)
         need2_ = (1.0 if ((cyclen_ == m4) and (m14 > 1/2)) else 0.0)
         steer1_ = (1.0 if ((cyclen_ == m4) and (started_b_ == 1.0) and ((m2 == 3.0) or (m13 < -1/2))) else 0.0)
@@ -2449,29 +2451,29 @@ def crosschain_digital_step_gpi(x, m, t, alpha, dt, tol, u_max, u_min, theta, th
         rn_ = (1/3)*2.0**(1/3)*3.0**(2/3)*abs((3/2)*pi*alpha*(r_*r_*r_)*snear_ + z1_)**(1/3)/(pi**(1/3)*alpha**(1/3))
         rc_ = ((r_*r_*r_) + (2/3)*abs(z1_)/(pi*alpha))**(1/3)
         rg_ = (1/4)*2.0**(2/3)*3.0**(1/3)*abs(z2_)**(1/3)/alpha**(2/3)
-        rgc_ = (_t72**(1/3) if (_t72 := (rg_*rg_*rg_) + (2/3)*abs(z1_)/(pi*alpha)) > 0 else _pow(_t72, (1/3)))
+        rgc_ = (_t75**(1/3) if (_t75 := (rg_*rg_*rg_) + (2/3)*abs(z1_)/(pi*alpha)) > 0 else _pow(_t75, (1/3)))
         _c26 = (alpha*alpha)
-        costn_ = rn_ + (((3/16)*abs((16/5)*_c26*((r_*r_*r_) - (rn_*rn_*rn_)) - z2_)/_t73 if (_t73 := (_c26*(rn_*rn_))) else _div((3/16)*abs((16/5)*_c26*((r_*r_*r_) - (rn_*rn_*rn_)) - z2_), _t73)) if (rn_ > 0.0) else inf) + abs(psi_ - pi*snear_) + abs(r_ - rn_)
+        costn_ = rn_ + (((3/16)*abs((16/5)*_c26*((r_*r_*r_) - (rn_*rn_*rn_)) - z2_)/_t76 if (_t76 := (_c26*(rn_*rn_))) else _div((3/16)*abs((16/5)*_c26*((r_*r_*r_) - (rn_*rn_*rn_)) - z2_), _t76)) if (rn_ > 0.0) else inf) + abs(psi_ - pi*snear_) + abs(r_ - rn_)
         _c27 = (alpha*alpha)
-        costc_ = rc_ + (((3/16)*abs((16/5)*_c27*((r_*r_*r_) - (rc_*rc_*rc_)) - z2_)/_t74 if (_t74 := (_c27*(rc_*rc_))) else _div((3/16)*abs((16/5)*_c27*((r_*r_*r_) - (rc_*rc_*rc_)) - z2_), _t74)) if (rc_ > 0.0) else inf) + abs(psi_ - pi*scon_) + abs(r_ - rc_)
+        costc_ = rc_ + (((3/16)*abs((16/5)*_c27*((r_*r_*r_) - (rc_*rc_*rc_)) - z2_)/_t77 if (_t77 := (_c27*(rc_*rc_))) else _div((3/16)*abs((16/5)*_c27*((r_*r_*r_) - (rc_*rc_*rc_)) - z2_), _t77)) if (rc_ > 0.0) else inf) + abs(psi_ - pi*scon_) + abs(r_ - rc_)
         if (rg_ > (1000000001/1000000000)*r_):
             _c28 = (alpha*alpha)
-            costg_ = -r_ + 2.0*rgc_ + (((3/16)*abs((16/5)*_c28*((rg_*rg_*rg_) - (rgc_*rgc_*rgc_)) - z2_)/_t75 if (_t75 := (_c28*(rgc_*rgc_))) else _div((3/16)*abs((16/5)*_c28*((rg_*rg_*rg_) - (rgc_*rgc_*rgc_)) - z2_), _t75)) if (rgc_ > 0.0) else inf) + abs(psi_) + pi
+            costg_ = -r_ + 2.0*rgc_ + (((3/16)*abs((16/5)*_c28*((rg_*rg_*rg_) - (rgc_*rgc_*rgc_)) - z2_)/_t78 if (_t78 := (_c28*(rgc_*rgc_))) else _div((3/16)*abs((16/5)*_c28*((rg_*rg_*rg_) - (rgc_*rgc_*rgc_)) - z2_), _t78)) if (rgc_ > 0.0) else inf) + abs(psi_) + pi
         else:
             costg_ = inf
-        choice_ = (m13 + (-1.0) if ((cyclen_ == m4) and (m13 > 1/2) and ((costg_ < 1.0e+300) or (m13 < 5/2))) else (2.0 if (costg_ < (_t76 if ((_t76 := costc_) < (_t77 := costn_) or _t76 != _t76) else _t77)) else (0.0 if (costc_ >= costn_) else 1.0)))
+        choice_ = (m13 + (-1.0) if ((cyclen_ == m4) and (m13 > 1/2) and ((costg_ < 1.0e+300) or (m13 < 5/2))) else (2.0 if (costg_ < (_t79 if ((_t79 := costc_) < (_t80 := costn_) or _t79 != _t79) else _t80)) else (0.0 if (costc_ >= costn_) else 1.0)))
         _c29 = (1/2)*pi
         _c30 = abs(psi_)
         _c31 = -_c29 + _c30
-        costd_ = r_ + (((3/16)*abs(z2_)/_t78 if (_t78 := ((alpha*alpha)*(r_*r_))) else _div((3/16)*abs(z2_), _t78)) if (r_ > 0.0) else inf) + (abs(_c29*d2_point - psi_) if (d2_point != 0.0) else (_c31 if (_c29 < _c30) else -_c31))
-        costgd_ = (-r_ + 2.0*rg_ + (((3/16)*abs(z2_)/_t79 if (_t79 := ((alpha*alpha)*(rg_*rg_))) else _div((3/16)*abs(z2_), _t79)) if (rg_ > 0.0) else inf) + abs(psi_) + (1/2)*pi if (rg_ > (1000000001/1000000000)*r_) else inf)
+        costd_ = r_ + (((3/16)*abs(z2_)/_t81 if (_t81 := ((alpha*alpha)*(r_*r_))) else _div((3/16)*abs(z2_), _t81)) if (r_ > 0.0) else inf) + (abs(_c29*d2_point - psi_) if (d2_point != 0.0) else (_c31 if (_c29 < _c30) else -_c31))
+        costgd_ = (-r_ + 2.0*rg_ + (((3/16)*abs(z2_)/_t82 if (_t82 := ((alpha*alpha)*(rg_*rg_))) else _div((3/16)*abs(z2_), _t82)) if (rg_ > 0.0) else inf) + abs(psi_) + (1/2)*pi if (rg_ > (1000000001/1000000000)*r_) else inf)
         grow2_ = (m14 + (-1.0) if ((cyclen_ == m4) and (m14 > 1/2) and ((costgd_ < 1.0e+300) or (m14 < 3/2))) else (1.0 if (costd_ > costgd_) else 0.0))
         _c32 = 2.2204460492503131e-16*abs(xp1) + 2.2204460492503131e-16*abs(xp2)
         _c33 = alpha*r_
         phinum_ = _c32*(cos_phi_*cos_phi_)*r_ + _c32*abs((10/3)*_c33*(sin_phi_*sin_phi_*sin_phi_) - 6.0*_c33*sin_phi_ + cos_phi_*d_) + 2.2204460492503131e-16*(abs(xb3) + abs(xb1*xb2))*abs(cos_phi_)
         _c34 = (cos_phi_*cos_phi_)
-        phiden_ = 4.0*alpha*(r_*r_)*(_c34 + (2/3)*((_t80 := _c34 + (-1.0))*_t80))
-        epsphi_ = (ephi_ if (phinum_ <= ephi_*phiden_) else (9.9999999999999995e-7 if (phinum_ >= 9.9999999999999995e-7*phiden_) else (phinum_/_t81 if (_t81 := phiden_) else _div(phinum_, _t81))))
+        phiden_ = 4.0*alpha*(r_*r_)*(_c34 + (2/3)*((_t83 := _c34 + (-1.0))*_t83))
+        epsphi_ = (ephi_ if (phinum_ <= ephi_*phiden_) else (9.9999999999999995e-7 if (phinum_ >= 9.9999999999999995e-7*phiden_) else (phinum_/_t84 if (_t84 := phiden_) else _div(phinum_, _t84))))
         branch_ = (1.0 if (xb4 >= 0.0) else (-1.0))
         phifar_ = pi*branch_ - pi
         _c35 = alpha*(r_*r_*r_)
@@ -2491,7 +2493,7 @@ def crosschain_digital_step_gpi(x, m, t, alpha, dt, tol, u_max, u_min, theta, th
         _c45 = ((ez_ >= _c44) or (steer1_ > 1/2))
         _c46 = abs(z2_)
         _c47 = ((ez_ >= _c46) or (steer2_ > 1/2))
-        _c48 = (abs(xb3) <= (sqrt(_t82) if (_t82 := er_) >= 0 else nan)*(sqrt(_t83) if (_t83 := ez_) >= 0 else nan))
+        _c48 = (abs(xb3) <= (sqrt(_t85) if (_t85 := er_) >= 0 else nan)*(sqrt(_t86) if (_t86 := ez_) >= 0 else nan))
         _c49 = abs(psi_)
         _c50 = (epsphi_ >= _c49)
         _c51 = ((need1_ > 1/2) or ((ez_ < _c44) and (steer1_ < 1/2)))
@@ -2541,10 +2543,10 @@ def crosschain_digital_step_gpi(x, m, t, alpha, dt, tol, u_max, u_min, theta, th
             _c72 = (1/2)*pi
             ntarget_ = (_c72*(_floor(_c71) + 1.0) if (nsign_ > 0.0) else _c72*(_ceil(_c71) + (-1.0)))
         elif ((nmode_ == 6.0) or (nmode_ == 7.0)):
-            ntarget_ = ((_t84**(1/3) if (_t84 := (2/3)*_c70*abs(xb4)/alpha + (3/16)*abs(xb5)/(alpha*alpha)) > 0 else _pow(_t84, (1/3))) if (mode_ == 6.0) else rg_)
+            ntarget_ = ((_t87**(1/3) if (_t87 := (2/3)*_c70*abs(xb4)/alpha + (3/16)*abs(xb5)/(alpha*alpha)) > 0 else _pow(_t87, (1/3))) if (mode_ == 6.0) else rg_)
         else:
             ntarget_ = 0.0
-        _c73 = (1.0/_t85 if (_t85 := nsign_) else _div(1.0, _t85))
+        _c73 = (1.0/_t88 if (_t88 := nsign_) else _div(1.0, _t88))
         if (nmode_ == 1.0):
             tau0_ = abs(xb2)
         elif (nmode_ == 2.0):
@@ -2558,21 +2560,21 @@ def crosschain_digital_step_gpi(x, m, t, alpha, dt, tol, u_max, u_min, theta, th
             _c79 = _c77 + atan2(sin(_c78), -cos(_c78))
             _c80 = cos(_c79)
             _c81 = _c75*sin(_c79)
-            tau0_ = (_c73*(-r_ + (_t87 if ((_t87 := 0.0) > (_t88 := _c74 + ((2/3)*(-_c76*(_c79 - pi) - pi*_c76 - 1/3*(_c80*_c80*_c80)*_c81 - 1/6*_c80*_c81 + xb4)/_t86 if (_t86 := (pi*alpha*ntarget_)) else _div((2/3)*(-_c76*(_c79 - pi) - pi*_c76 - 1/3*(_c80*_c80*_c80)*_c81 - 1/6*_c80*_c81 + xb4), _t86))) or _t87 != _t87) else _t88)**(1/3))/_t89 if (_t89 := cos_phi_) else _div(_c73*(-r_ + (_t87 if ((_t87 := 0.0) > (_t88 := _c74 + ((2/3)*(-_c76*(_c79 - pi) - pi*_c76 - 1/3*(_c80*_c80*_c80)*_c81 - 1/6*_c80*_c81 + xb4)/_t86 if (_t86 := (pi*alpha*ntarget_)) else _div((2/3)*(-_c76*(_c79 - pi) - pi*_c76 - 1/3*(_c80*_c80*_c80)*_c81 - 1/6*_c80*_c81 + xb4), _t86))) or _t87 != _t87) else _t88)**(1/3)), _t89))
+            tau0_ = (_c73*(-r_ + (_t90 if ((_t90 := 0.0) > (_t91 := _c74 + ((2/3)*(-_c76*(_c79 - pi) - pi*_c76 - 1/3*(_c80*_c80*_c80)*_c81 - 1/6*_c80*_c81 + xb4)/_t89 if (_t89 := (pi*alpha*ntarget_)) else _div((2/3)*(-_c76*(_c79 - pi) - pi*_c76 - 1/3*(_c80*_c80*_c80)*_c81 - 1/6*_c80*_c81 + xb4), _t89))) or _t90 != _t90) else _t91)**(1/3))/_t92 if (_t92 := cos_phi_) else _div(_c73*(-r_ + (_t90 if ((_t90 := 0.0) > (_t91 := _c74 + ((2/3)*(-_c76*(_c79 - pi) - pi*_c76 - 1/3*(_c80*_c80*_c80)*_c81 - 1/6*_c80*_c81 + xb4)/_t89 if (_t89 := (pi*alpha*ntarget_)) else _div((2/3)*(-_c76*(_c79 - pi) - pi*_c76 - 1/3*(_c80*_c80*_c80)*_c81 - 1/6*_c80*_c81 + xb4), _t89))) or _t90 != _t90) else _t91)**(1/3)), _t92))
         elif (nmode_ == 4.0):
-            tau0_ = ((3/16)*_c73*z2_/_t90 if (_t90 := ((alpha*alpha)*(r_*r_))) else _div((3/16)*_c73*z2_, _t90))
+            tau0_ = ((3/16)*_c73*z2_/_t93 if (_t93 := ((alpha*alpha)*(r_*r_))) else _div((3/16)*_c73*z2_, _t93))
         elif (nmode_ == 5.0):
-            tau0_ = (nsign_*(ntarget_ - psi0_)/_t91 if (_t91 := kk_) else _div(nsign_*(ntarget_ - psi0_), _t91))
+            tau0_ = (nsign_*(ntarget_ - psi0_)/_t94 if (_t94 := kk_) else _div(nsign_*(ntarget_ - psi0_), _t94))
         elif (nmode_ == 6.0):
             tau0_ = ntarget_ + xb1
         elif (nmode_ == 7.0):
-            tau0_ = ((ntarget_ - r_)/_t92 if (_t92 := abs(cos_phi_)) else _div((ntarget_ - r_), _t92))
+            tau0_ = ((ntarget_ - r_)/_t95 if (_t95 := abs(cos_phi_)) else _div((ntarget_ - r_), _t95))
         else:
             tau0_ = 0.0
         _c82 = (r_*r_)
-        nnoise_ = sighat_*(2.0 if (nmode_ == 3.0) else (((3.0*_c82 + 1.0)/_t98 if (_t98 := (_t96 if ((_t96 := floor_) > (_t97 := (16/3)*_c82*(alpha*alpha)) or _t96 != _t96) else _t97)) else _div((3.0*_c82 + 1.0), _t98)) if (nmode_ == 4.0) else ((1.0/_t95 if (_t95 := (kk_*(_t93 if ((_t93 := floor_) > (_t94 := r_) or _t93 != _t93) else _t94))) else _div(1.0, _t95)) if (nmode_ == 5.0) else 1.0)))
+        nnoise_ = sighat_*(2.0 if (nmode_ == 3.0) else (((3.0*_c82 + 1.0)/_t101 if (_t101 := (_t99 if ((_t99 := floor_) > (_t100 := (16/3)*_c82*(alpha*alpha)) or _t99 != _t99) else _t100)) else _div((3.0*_c82 + 1.0), _t101)) if (nmode_ == 4.0) else ((1.0/_t98 if (_t98 := (kk_*(_t96 if ((_t96 := floor_) > (_t97 := r_) or _t96 != _t96) else _t97))) else _div(1.0, _t98)) if (nmode_ == 5.0) else 1.0)))
         _c83 = abs(tau0_)
-        _c84 = (ez_/_t101 if (_t101 := (_t99 if ((_t99 := _c83) > (_t100 := floor_) or _t99 != _t99) else _t100)) else _div(ez_, _t101))
+        _c84 = (ez_/_t104 if (_t104 := (_t102 if ((_t102 := _c83) > (_t103 := floor_) or _t102 != _t102) else _t103)) else _div(ez_, _t104))
         _c85 = (r_*r_*r_)
         _c86 = pi*alpha
         _c87 = (3/2)*_c85
@@ -2581,29 +2583,29 @@ def crosschain_digital_step_gpi(x, m, t, alpha, dt, tol, u_max, u_min, theta, th
         _c90 = _c88 + atan2(sin(_c89), -cos(_c89))
         _c91 = cos(_c90)
         _c92 = _c85*alpha*sin(_c90)
-        narrive_ = (_t118 if ((_t118 := 2.0*nnoise_) > (_t119 := (floor_ if ((nmode_ == 1.0) or (nmode_ == 2.0)) else ((ez_/_t117 if (_t117 := (_c84 + 9.0*_c86*((_t111 := (_t115 if ((_t115 := r_) > (_t116 := (_t113 if ((_t113 := 0.0) > (_t114 := _c85 + ((2/3)*(-_c86*_c87 - _c87*alpha*(_c90 - pi) - 1/3*(_c91*_c91*_c91)*_c92 - 1/6*_c91*_c92 + xb4)/_t112 if (_t112 := (pi*alpha*ntarget_)) else _div((2/3)*(-_c86*_c87 - _c87*alpha*(_c90 - pi) - 1/3*(_c91*_c91*_c91)*_c92 - 1/6*_c91*_c92 + xb4), _t112))) or _t113 != _t113) else _t114)**(1/3)) or _t115 != _t115) else _t116))*_t111))) else _div(ez_, _t117)) if (nmode_ == 3.0) else ((ez_/_t105 if (_t105 := (_c84 + (32/3)*(alpha*alpha)*(r_*r_))) else _div(ez_, _t105)) if (nmode_ == 4.0) else (((_t102 if ((_t102 := 1/8000) > (_t103 := (1/8)*ephi_) or _t102 != _t102) else _t103)/_t104 if (_t104 := kk_) else _div((_t102 if ((_t102 := 1/8000) > (_t103 := (1/8)*ephi_) or _t102 != _t102) else _t103), _t104)) if (nmode_ == 5.0) else (1/1000)*_c83 + floor_))))) or _t118 != _t118) else _t119)
+        narrive_ = (_t121 if ((_t121 := 2.0*nnoise_) > (_t122 := (floor_ if ((nmode_ == 1.0) or (nmode_ == 2.0)) else ((ez_/_t120 if (_t120 := (_c84 + 9.0*_c86*((_t114 := (_t118 if ((_t118 := r_) > (_t119 := (_t116 if ((_t116 := 0.0) > (_t117 := _c85 + ((2/3)*(-_c86*_c87 - _c87*alpha*(_c90 - pi) - 1/3*(_c91*_c91*_c91)*_c92 - 1/6*_c91*_c92 + xb4)/_t115 if (_t115 := (pi*alpha*ntarget_)) else _div((2/3)*(-_c86*_c87 - _c87*alpha*(_c90 - pi) - 1/3*(_c91*_c91*_c91)*_c92 - 1/6*_c91*_c92 + xb4), _t115))) or _t116 != _t116) else _t117)**(1/3)) or _t118 != _t118) else _t119))*_t114))) else _div(ez_, _t120)) if (nmode_ == 3.0) else ((ez_/_t108 if (_t108 := (_c84 + (32/3)*(alpha*alpha)*(r_*r_))) else _div(ez_, _t108)) if (nmode_ == 4.0) else (((_t105 if ((_t105 := 1/8000) > (_t106 := (1/8)*ephi_) or _t105 != _t105) else _t106)/_t107 if (_t107 := kk_) else _div((_t105 if ((_t105 := 1/8000) > (_t106 := (1/8)*ephi_) or _t105 != _t105) else _t106), _t107)) if (nmode_ == 5.0) else (1/1000)*_c83 + floor_))))) or _t121 != _t121) else _t122)
         _c93 = (1/1000000)*(dt*dt)
         det1_ = -(sa1n_*sa1n_) + (_c93 + s111n_)*(_c93 + saa1n_)
         _c94 = (1/1000000)*(dt*dt)
-        graw1_ = ((-sa1n_*sx1n_ + (_c94 + s111n_)*(_c94 + sxa1n_))/_t120 if (_t120 := det1_) else _div((-sa1n_*sx1n_ + (_c94 + s111n_)*(_c94 + sxa1n_)), _t120))
+        graw1_ = ((-sa1n_*sx1n_ + (_c94 + s111n_)*(_c94 + sxa1n_))/_t123 if (_t123 := det1_) else _div((-sa1n_*sx1n_ + (_c94 + s111n_)*(_c94 + sxa1n_)), _t123))
         _c95 = (1/1000000)*(dt*dt)
-        braw1_ = ((-sa1n_*(_c95 + sxa1n_) + sx1n_*(_c95 + saa1n_))/_t121 if (_t121 := det1_) else _div((-sa1n_*(_c95 + sxa1n_) + sx1n_*(_c95 + saa1n_)), _t121))
-        s21_ = (_t122 if ((_t122 := (1/1000000000000)*sxx1n_) > (_t123 := -braw1_*sx1n_ - graw1_*sxa1n_ + sxx1n_) or _t122 != _t122) else _t123)/(_t124 if ((_t124 := 1.0) > (_t125 := m45 + (-2.0)) or _t124 != _t124) else _t125)
-        se1_ = (sqrt(_t127) if (_t127 := (s21_*((1/1000000)*(dt*dt) + saa1n_)/_t126 if (_t126 := det1_) else _div(s21_*((1/1000000)*(dt*dt) + saa1n_), _t126))) >= 0 else nan)
-        seg1_ = (sqrt(_t129) if (_t129 := (s21_*((1/1000000)*(dt*dt) + s111n_)/_t128 if (_t128 := det1_) else _div(s21_*((1/1000000)*(dt*dt) + s111n_), _t128))) >= 0 else nan)
-        g1h_ = ((_t132 if ((_t132 := 1/2) > (_t133 := (_t130 if ((_t130 := 2.0) < (_t131 := graw1_) or _t130 != _t130) else _t131)) or _t132 != _t132) else _t133) if ((m45 >= 6.0) and (seg1_ < (1/4)*abs(graw1_ + (-1.0)))) else 1.0)
-        b1h_ = ((_t136 if ((_t136 := -1/10) > (_t137 := (_t134 if ((_t134 := 1/10) < (_t135 := braw1_) or _t134 != _t134) else _t135)) or _t136 != _t136) else _t137) if ((m45 >= 6.0) and (abs(braw1_) > (_t138 if ((_t138 := 4.0*se1_) > (_t139 := (1/2)*u_min) or _t138 != _t138) else _t139))) else 0.0)
+        braw1_ = ((-sa1n_*(_c95 + sxa1n_) + sx1n_*(_c95 + saa1n_))/_t124 if (_t124 := det1_) else _div((-sa1n_*(_c95 + sxa1n_) + sx1n_*(_c95 + saa1n_)), _t124))
+        s21_ = (_t125 if ((_t125 := (1/1000000000000)*sxx1n_) > (_t126 := -braw1_*sx1n_ - graw1_*sxa1n_ + sxx1n_) or _t125 != _t125) else _t126)/(_t127 if ((_t127 := 1.0) > (_t128 := m45 + (-2.0)) or _t127 != _t127) else _t128)
+        se1_ = (sqrt(_t130) if (_t130 := (s21_*((1/1000000)*(dt*dt) + saa1n_)/_t129 if (_t129 := det1_) else _div(s21_*((1/1000000)*(dt*dt) + saa1n_), _t129))) >= 0 else nan)
+        seg1_ = (sqrt(_t132) if (_t132 := (s21_*((1/1000000)*(dt*dt) + s111n_)/_t131 if (_t131 := det1_) else _div(s21_*((1/1000000)*(dt*dt) + s111n_), _t131))) >= 0 else nan)
+        g1h_ = ((_t135 if ((_t135 := 1/2) > (_t136 := (_t133 if ((_t133 := 2.0) < (_t134 := graw1_) or _t133 != _t133) else _t134)) or _t135 != _t135) else _t136) if ((m45 >= 6.0) and (seg1_ < (1/4)*abs(graw1_ + (-1.0)))) else 1.0)
+        b1h_ = ((_t139 if ((_t139 := -1/10) > (_t140 := (_t137 if ((_t137 := 1/10) < (_t138 := braw1_) or _t137 != _t137) else _t138)) or _t139 != _t139) else _t140) if ((m45 >= 6.0) and (abs(braw1_) > (_t141 if ((_t141 := 4.0*se1_) > (_t142 := (1/2)*u_min) or _t141 != _t141) else _t142))) else 0.0)
         _c96 = (1/1000000)*(dt*dt)
         det2_ = -(sa2n_*sa2n_) + (_c96 + s112n_)*(_c96 + saa2n_)
         _c97 = (1/1000000)*(dt*dt)
-        graw2_ = ((-sa2n_*sx2n_ + (_c97 + s112n_)*(_c97 + sxa2n_))/_t140 if (_t140 := det2_) else _div((-sa2n_*sx2n_ + (_c97 + s112n_)*(_c97 + sxa2n_)), _t140))
+        graw2_ = ((-sa2n_*sx2n_ + (_c97 + s112n_)*(_c97 + sxa2n_))/_t143 if (_t143 := det2_) else _div((-sa2n_*sx2n_ + (_c97 + s112n_)*(_c97 + sxa2n_)), _t143))
         _c98 = (1/1000000)*(dt*dt)
-        braw2_ = ((-sa2n_*(_c98 + sxa2n_) + sx2n_*(_c98 + saa2n_))/_t141 if (_t141 := det2_) else _div((-sa2n_*(_c98 + sxa2n_) + sx2n_*(_c98 + saa2n_)), _t141))
-        s22_ = (_t142 if ((_t142 := (1/1000000000000)*sxx2n_) > (_t143 := -braw2_*sx2n_ - graw2_*sxa2n_ + sxx2n_) or _t142 != _t142) else _t143)/(_t144 if ((_t144 := 1.0) > (_t145 := m45 + (-2.0)) or _t144 != _t144) else _t145)
-        se2_ = (sqrt(_t147) if (_t147 := (s22_*((1/1000000)*(dt*dt) + saa2n_)/_t146 if (_t146 := det2_) else _div(s22_*((1/1000000)*(dt*dt) + saa2n_), _t146))) >= 0 else nan)
-        seg2_ = (sqrt(_t149) if (_t149 := (s22_*((1/1000000)*(dt*dt) + s112n_)/_t148 if (_t148 := det2_) else _div(s22_*((1/1000000)*(dt*dt) + s112n_), _t148))) >= 0 else nan)
-        g2h_ = ((_t152 if ((_t152 := 1/2) > (_t153 := (_t150 if ((_t150 := 2.0) < (_t151 := graw2_) or _t150 != _t150) else _t151)) or _t152 != _t152) else _t153) if ((m45 >= 6.0) and (seg2_ < (1/4)*abs(graw2_ + (-1.0)))) else 1.0)
-        b2h_ = ((_t156 if ((_t156 := -1/10) > (_t157 := (_t154 if ((_t154 := 1/10) < (_t155 := braw2_) or _t154 != _t154) else _t155)) or _t156 != _t156) else _t157) if ((m45 >= 6.0) and (abs(braw2_) > (_t158 if ((_t158 := 4.0*se2_) > (_t159 := (1/2)*u_min) or _t158 != _t158) else _t159))) else 0.0)
+        braw2_ = ((-sa2n_*(_c98 + sxa2n_) + sx2n_*(_c98 + saa2n_))/_t144 if (_t144 := det2_) else _div((-sa2n_*(_c98 + sxa2n_) + sx2n_*(_c98 + saa2n_)), _t144))
+        s22_ = (_t145 if ((_t145 := (1/1000000000000)*sxx2n_) > (_t146 := -braw2_*sx2n_ - graw2_*sxa2n_ + sxx2n_) or _t145 != _t145) else _t146)/(_t147 if ((_t147 := 1.0) > (_t148 := m45 + (-2.0)) or _t147 != _t147) else _t148)
+        se2_ = (sqrt(_t150) if (_t150 := (s22_*((1/1000000)*(dt*dt) + saa2n_)/_t149 if (_t149 := det2_) else _div(s22_*((1/1000000)*(dt*dt) + saa2n_), _t149))) >= 0 else nan)
+        seg2_ = (sqrt(_t152) if (_t152 := (s22_*((1/1000000)*(dt*dt) + s112n_)/_t151 if (_t151 := det2_) else _div(s22_*((1/1000000)*(dt*dt) + s112n_), _t151))) >= 0 else nan)
+        g2h_ = ((_t155 if ((_t155 := 1/2) > (_t156 := (_t153 if ((_t153 := 2.0) < (_t154 := graw2_) or _t153 != _t153) else _t154)) or _t155 != _t155) else _t156) if ((m45 >= 6.0) and (seg2_ < (1/4)*abs(graw2_ + (-1.0)))) else 1.0)
+        b2h_ = ((_t159 if ((_t159 := -1/10) > (_t160 := (_t157 if ((_t157 := 1/10) < (_t158 := braw2_) or _t157 != _t157) else _t158)) or _t159 != _t159) else _t160) if ((m45 >= 6.0) and (abs(braw2_) > (_t161 if ((_t161 := 4.0*se2_) > (_t162 := (1/2)*u_min) or _t161 != _t161) else _t162))) else 0.0)
     else:
         size_ = ez_ = need1_ = need2_ = steer1_ = steer2_ = snear_ = scon_ = choice_ = grow2_ = z1eff_ = nstall_ = npend_ = nstatus_ = nmode_ = psi0_ = nsign_ = ntarget_ = tau0_ = nnoise_ = narrive_ = g1h_ = b1h_ = g2h_ = b2h_ = 0.0
     ga1_ = (g1h_ if (over_ > 1/2) else m48 + 1.0)
@@ -2616,8 +2618,8 @@ def crosschain_digital_step_gpi(x, m, t, alpha, dt, tol, u_max, u_min, theta, th
     taua_ = (tau0_ if (over_ > 1/2) else tauc_)
     ka_ = (kk_ if (over_ > 1/2) else m11)
     arrivea_ = (narrive_ if (over_ > 1/2) else m19)
-    speedr_ = ((abs(tau0_)/_t162 if (_t162 := (_t160 if ((_t160 := 2.0*dt) > (_t161 := 20.0*lag) or _t160 != _t160) else _t161)) else _div(abs(tau0_), _t162)) if (over_ > 1/2) else m6)
-    speeda_ = (speedr_ if (unit_input > 1/2) else (_t163 if ((_t163 := 1.0) < (_t164 := speedr_) or _t163 != _t163) else _t164))
+    speedr_ = ((abs(tau0_)/_t165 if (_t165 := (_t163 if ((_t163 := 2.0*dt) > (_t164 := 20.0*lag) or _t163 != _t163) else _t164)) else _div(abs(tau0_), _t165)) if (over_ > 1/2) else m6)
+    speeda_ = (speedr_ if (unit_input > 1/2) else (_t166 if ((_t166 := 1.0) < (_t167 := speedr_) or _t166 != _t166) else _t167))
     pseta_ = ((1/2)*pi*_floor(2.0*psi0_/pi + 1/2) if (over_ > 1/2) else m20)
     statuso_ = (m3 if (m3 > 1/2) else (1.0 if (done_b_ > 1/2) else (nstatus_ if (over_ > 1/2) else 0.0)))
     term_ = (1.0 if (statuso_ > 1/2) else 0.0)
@@ -2635,16 +2637,16 @@ def crosschain_digital_step_gpi(x, m, t, alpha, dt, tol, u_max, u_min, theta, th
         ub2u_ = 0.0
     else:
         ub2u_ = -_c101*(-_c100*sin_phi_ + 4.0*signa_*(sin_phi_*sin_phi_*sin_phi_))
-    umag_ = (_t167 if ((_t167 := (abs(cos_th_*ub2u_ + sin_th_*ub1u_)/_t165 if (_t165 := ga2_) else _div(abs(cos_th_*ub2u_ + sin_th_*ub1u_), _t165))) > (_t168 := (abs(cos_th_*ub1u_ - sin_th_*ub2u_)/_t166 if (_t166 := ga1_) else _div(abs(cos_th_*ub1u_ - sin_th_*ub2u_), _t166))) or _t167 != _t167) else _t168)
+    umag_ = (_t170 if ((_t170 := (abs(cos_th_*ub2u_ + sin_th_*ub1u_)/_t168 if (_t168 := ga2_) else _div(abs(cos_th_*ub2u_ + sin_th_*ub1u_), _t168))) > (_t171 := (abs(cos_th_*ub1u_ - sin_th_*ub2u_)/_t169 if (_t169 := ga1_) else _div(abs(cos_th_*ub1u_ - sin_th_*ub2u_), _t169))) or _t170 != _t170) else _t171)
     unorm_ = (sqrt((ub1u_*ub1u_) + (ub2u_*ub2u_)) if (unit_input > 1/2) else 0.0)
-    uinv_ = ((1.0/_t169 if (_t169 := unorm_) else _div(1.0, _t169)) if (unorm_ > 0.0) else 0.0)
-    tcap_ = ((_t171 if ((_t171 := uinv_) < (_t172 := ((1/5)/_t170 if (_t170 := (dt*abs(ka_))) else _div((1/5), _t170))) or _t171 != _t171) else _t172) if ((modea_ == 5.0) and (unorm_ > 0.0)) else uinv_)
-    sunit_ = ((_t175 if ((_t175 := speeda_) < (_t176 := tcap_) or _t175 != _t175) else _t176) if ((unit_input > 1/2) and (unorm_ > 0.0)) else (_t173 if ((_t173 := 1.0) < (_t174 := speeda_) or _t173 != _t173) else _t174))
-    sig0_ = ((_t178 if ((_t178 := sunit_) < (_t179 := (u_max/_t177 if (_t177 := umag_) else _div(u_max, _t177))) or _t178 != _t178) else _t179) if ((u_max > 0.0) and (umag_ > 0.0)) else sunit_)
-    sraw_ = (taua_/_t180 if (_t180 := dt) else _div(taua_, _t180))
+    uinv_ = ((1.0/_t172 if (_t172 := unorm_) else _div(1.0, _t172)) if (unorm_ > 0.0) else 0.0)
+    tcap_ = ((_t174 if ((_t174 := uinv_) < (_t175 := ((1/5)/_t173 if (_t173 := (dt*abs(ka_))) else _div((1/5), _t173))) or _t174 != _t174) else _t175) if ((modea_ == 5.0) and (unorm_ > 0.0)) else uinv_)
+    sunit_ = ((_t178 if ((_t178 := speeda_) < (_t179 := tcap_) or _t178 != _t178) else _t179) if ((unit_input > 1/2) and (unorm_ > 0.0)) else (_t176 if ((_t176 := 1.0) < (_t177 := speeda_) or _t176 != _t176) else _t177))
+    sig0_ = ((_t181 if ((_t181 := sunit_) < (_t182 := (u_max/_t180 if (_t180 := umag_) else _div(u_max, _t180))) or _t181 != _t181) else _t182) if ((u_max > 0.0) and (umag_ > 0.0)) else sunit_)
+    sraw_ = (taua_/_t183 if (_t183 := dt) else _div(taua_, _t183))
     land_ = (1.0 if (abs(sraw_) <= (1000000001/1000000000)*sig0_) else 0.0)
-    sig1_ = (_t183 if ((_t183 := -sig0_) > (_t184 := (_t181 if ((_t181 := sig0_) < (_t182 := sraw_) or _t181 != _t181) else _t182)) or _t183 != _t183) else _t184)
-    smin_ = ((_t186 if ((_t186 := sig0_) < (_t187 := (u_min/_t185 if (_t185 := umag_) else _div(u_min, _t185))) or _t186 != _t186) else _t187) if ((u_min > 0.0) and (umag_ > 0.0)) else 0.0)
+    sig1_ = (_t186 if ((_t186 := -sig0_) > (_t187 := (_t184 if ((_t184 := sig0_) < (_t185 := sraw_) or _t184 != _t184) else _t185)) or _t186 != _t186) else _t187)
+    smin_ = ((_t189 if ((_t189 := sig0_) < (_t190 := (u_min/_t188 if (_t188 := umag_) else _div(u_min, _t188))) or _t189 != _t189) else _t190) if ((u_min > 0.0) and (umag_ > 0.0)) else 0.0)
     sig_ = (smin_*(1.0 if (sig1_ >= 0.0) else (-1.0)) if (smin_ > abs(sig1_)) else sig1_)
     dpsi_ = (dt*ka_*sig_*signa_ if (modea_ == 5.0) else 0.0)
     if ((modea_ == 3.0) or (modea_ == 4.0) or (modea_ == 7.0)):
@@ -2652,11 +2654,11 @@ def crosschain_digital_step_gpi(x, m, t, alpha, dt, tol, u_max, u_min, theta, th
         perr_ = atan2(-sin(_c102), -cos(_c102))
     else:
         perr_ = 0.0
-    dband_ = (_t191 if ((_t191 := 1/2000) > (_t192 := (6.0*sighat_/_t190 if (_t190 := (_t188 if ((_t188 := r_) > (_t189 := tol) or _t188 != _t188) else _t189)) else _div(6.0*sighat_, _t190))) or _t191 != _t191) else _t192)
-    mu2h_ = -(_t200 if ((_t200 := (-1.0)) > (_t201 := (_t198 if ((_t198 := 1.0) < (_t199 := ((1/4000)*(perr_ - (_t195 if ((_t195 := -1/2000) > (_t196 := (_t193 if ((_t193 := 1/2000) < (_t194 := perr_) or _t193 != _t193) else _t194)) or _t195 != _t195) else _t196))/_t197 if (_t197 := (dband_*dt)) else _div((1/4000)*(perr_ - (_t195 if ((_t195 := -1/2000) > (_t196 := (_t193 if ((_t193 := 1/2000) < (_t194 := perr_) or _t193 != _t193) else _t194)) or _t195 != _t195) else _t196)), _t197))) or _t198 != _t198) else _t199)) or _t200 != _t200) else _t201)
+    dband_ = (_t194 if ((_t194 := 1/2000) > (_t195 := (6.0*sighat_/_t193 if (_t193 := (_t191 if ((_t191 := r_) > (_t192 := tol) or _t191 != _t191) else _t192)) else _div(6.0*sighat_, _t193))) or _t194 != _t194) else _t195)
+    mu2h_ = -(_t203 if ((_t203 := (-1.0)) > (_t204 := (_t201 if ((_t201 := 1.0) < (_t202 := ((1/4000)*(perr_ - (_t198 if ((_t198 := -1/2000) > (_t199 := (_t196 if ((_t196 := 1/2000) < (_t197 := perr_) or _t196 != _t196) else _t197)) or _t198 != _t198) else _t199))/_t200 if (_t200 := (dband_*dt)) else _div((1/4000)*(perr_ - (_t198 if ((_t198 := -1/2000) > (_t199 := (_t196 if ((_t196 := 1/2000) < (_t197 := perr_) or _t196 != _t196) else _t197)) or _t198 != _t198) else _t199)), _t200))) or _t201 != _t201) else _t202)) or _t203 != _t203) else _t204)
     phim_ = phi_ + (1/2)*(dpsi_ if (modea_ == 5.0) else dt*mu2h_)
     _c103 = r_*sin(phim_)
-    ubf1_ = (-_c103*ka_*sig_*signa_ if (modea_ == 5.0) else (-_c103*mu2h_ + sig_*signa_*((_t202 := cos(phim_))*_t202) if ((modea_ == 3.0) or (modea_ == 4.0) or (modea_ == 7.0)) else sig_*ub1u_))
+    ubf1_ = (-_c103*ka_*sig_*signa_ if (modea_ == 5.0) else (-_c103*mu2h_ + sig_*signa_*((_t205 := cos(phim_))*_t205) if ((modea_ == 3.0) or (modea_ == 4.0) or (modea_ == 7.0)) else sig_*ub1u_))
     _c104 = sig_*signa_
     _c106 = sin(phim_)
     _c107 = (_c106*_c106)
@@ -2673,16 +2675,16 @@ def crosschain_digital_step_gpi(x, m, t, alpha, dt, tol, u_max, u_min, theta, th
     u1r_ = cos_th_*ubf1_ - sin_th_*ubf2_
     u2r_ = cos_th_*ubf2_ + sin_th_*ubf1_
     nsent_ = (sqrt((u1r_*u1r_) + (u2r_*u2r_)) if (unit_input > 1/2) else 0.0)
-    u1s_ = ((u1r_/_t203 if (_t203 := nsent_) else _div(u1r_, _t203)) if ((nsent_ > 1.0) and (unit_input > 1/2)) else u1r_)
-    u2s_ = ((u2r_/_t204 if (_t204 := nsent_) else _div(u2r_, _t204)) if ((nsent_ > 1.0) and (unit_input > 1/2)) else u2r_)
-    lagr_ = ((lag*(1.0 - (exp(_t205) if (_t205 := (-dt/_t206 if (_t206 := lag) else _div(-dt, _t206))) <= 709.0 else inf))/_t207 if (_t207 := dt) else _div(lag*(1.0 - (exp(_t205) if (_t205 := (-dt/_t206 if (_t206 := lag) else _div(-dt, _t206))) <= 709.0 else inf)), _t207)) if (lag > 0.0) else 0.0)
-    lage_ = ((exp(_t208) if (_t208 := (-dt/_t209 if (_t209 := lag) else _div(-dt, _t209))) <= 709.0 else inf) if (lag > 0.0) else 0.0)
-    cmd1_ = ((-lagr_*m46 + u1s_)/_t210 if (_t210 := (1.0 - lagr_)) else _div((-lagr_*m46 + u1s_), _t210))
-    snt1_ = ((-ba1_ + cmd1_)/_t211 if (_t211 := ga1_) else _div((-ba1_ + cmd1_), _t211))
-    cmd2_ = ((-lagr_*m47 + u2s_)/_t212 if (_t212 := (1.0 - lagr_)) else _div((-lagr_*m47 + u2s_), _t212))
-    snt2_ = ((-ba2_ + cmd2_)/_t213 if (_t213 := ga2_) else _div((-ba2_ + cmd2_), _t213))
-    _c111 = (_t214 if ((_t214 := abs(snt1_)) > (_t215 := abs(snt2_)) or _t214 != _t214) else _t215)
-    clamp_ = ((_t217 if ((_t217 := 1.0) < (_t218 := (u_max/_t216 if (_t216 := _c111) else _div(u_max, _t216))) or _t217 != _t217) else _t218) if ((_c111 > u_max) and (u_max > 0.0)) else 1.0)
+    u1s_ = ((u1r_/_t206 if (_t206 := nsent_) else _div(u1r_, _t206)) if ((nsent_ > 1.0) and (unit_input > 1/2)) else u1r_)
+    u2s_ = ((u2r_/_t207 if (_t207 := nsent_) else _div(u2r_, _t207)) if ((nsent_ > 1.0) and (unit_input > 1/2)) else u2r_)
+    lagr_ = ((lag*(1.0 - (exp(_t208) if (_t208 := (-dt/_t209 if (_t209 := lag) else _div(-dt, _t209))) <= 709.0 else inf))/_t210 if (_t210 := dt) else _div(lag*(1.0 - (exp(_t208) if (_t208 := (-dt/_t209 if (_t209 := lag) else _div(-dt, _t209))) <= 709.0 else inf)), _t210)) if (lag > 0.0) else 0.0)
+    lage_ = ((exp(_t211) if (_t211 := (-dt/_t212 if (_t212 := lag) else _div(-dt, _t212))) <= 709.0 else inf) if (lag > 0.0) else 0.0)
+    cmd1_ = ((-lagr_*m46 + u1s_)/_t213 if (_t213 := (1.0 - lagr_)) else _div((-lagr_*m46 + u1s_), _t213))
+    snt1_ = ((-ba1_ + cmd1_)/_t214 if (_t214 := ga1_) else _div((-ba1_ + cmd1_), _t214))
+    cmd2_ = ((-lagr_*m47 + u2s_)/_t215 if (_t215 := (1.0 - lagr_)) else _div((-lagr_*m47 + u2s_), _t215))
+    snt2_ = ((-ba2_ + cmd2_)/_t216 if (_t216 := ga2_) else _div((-ba2_ + cmd2_), _t216))
+    _c111 = (_t217 if ((_t217 := abs(snt1_)) > (_t218 := abs(snt2_)) or _t217 != _t217) else _t218)
+    clamp_ = ((_t220 if ((_t220 := 1.0) < (_t221 := (u_max/_t219 if (_t219 := _c111) else _div(u_max, _t219))) or _t220 != _t220) else _t221) if ((_c111 > u_max) and (u_max > 0.0)) else 1.0)
     _c112 = lagr_*m47
     _c113 = lagr_ + (-1.0)
     _c114 = ba2_ + clamp_*ga2_*snt2_
@@ -2699,9 +2701,9 @@ def crosschain_digital_step_gpi(x, m, t, alpha, dt, tol, u_max, u_min, theta, th
     _c125 = dt*(-_c115*(_c123 - xp3) + _c118*(xp2*xp2)) - xp5
     leave_ = (1.0 if ((started_b_ == 1.0) and (term_ <= 1/2) and ((_c122 < (1/4096)*abs(_c124*sin_th_ + _c125*cos_th_)) or (_c122 < (1/4096)*abs(_c124*cos_th_ - _c125*sin_th_)) or ((m21*m21) < (1/256)*abs(dt*(_c120*xp1 - _c121*xp2) + xp3)) or (m21 < (1/16)*abs(cos_th_*(_c121*dt + xp1) + sin_th_*(_c120*dt + xp2))) or (m21 < (1/16)*abs(cos_th_*(_c115*dt + xp2) - sin_th_*(_c118*dt + xp1))))) else 0.0)
     _c126 = clamp_*snt1_
-    qnt1_ = (u_min*_floor(1/2 + ((_c126 + m61)/_t219 if (_t219 := u_min) else _div((_c126 + m61), _t219))) if (u_min > 0.0) else _c126)
+    qnt1_ = (u_min*_floor(1/2 + ((_c126 + m61)/_t222 if (_t222 := u_min) else _div((_c126 + m61), _t222))) if (u_min > 0.0) else _c126)
     _c127 = clamp_*snt2_
-    qnt2_ = (u_min*_floor(1/2 + ((_c127 + m62)/_t220 if (_t220 := u_min) else _div((_c127 + m62), _t220))) if (u_min > 0.0) else _c127)
+    qnt2_ = (u_min*_floor(1/2 + ((_c127 + m62)/_t223 if (_t223 := u_min) else _div((_c127 + m62), _t223))) if (u_min > 0.0) else _c127)
     u1o_ = (0.0 if ((leave_ > 1/2) or (term_ > 1/2)) else qnt1_)
     u2o_ = (0.0 if ((leave_ > 1/2) or (term_ > 1/2)) else qnt2_)
     car1_ = (clamp_*snt1_ + m61 - qnt1_ if ((leave_ <= 1/2) and (term_ <= 1/2) and (u_min > 0.0)) else 0.0)
@@ -2720,7 +2722,7 @@ def crosschain_digital_step_gpi(x, m, t, alpha, dt, tol, u_max, u_min, theta, th
     _c135 = ((need1_ < 1/2) and (_c132 or (ez_ >= abs(z1eff_))))
     _c136 = (steer2_ > 1/2)
     _c137 = 1.0 - lagr_
-    return (u1o_, u2o_, 1.0, th_, modeo_, statusf_, cyclen_, targeta_, speeda_, signa_, dpsi_ + (psi0_ if _c128 else psiu_), m9 + (1.0 if ((m2 != modeo_) and (started_b_ != 0.0)) else 0.0), (size_ if _c130 else m10), ka_, rmaxn_, (m13 if _c131 else ((-1.0) if _c132 else (0.0 if (_c133 or _c134 or _c135 or (nmode_ == 3.0)) else (2.0 if ((scon_ == snear_) and (choice_ != 2.0)) else choice_ + 1.0)))), (m14 if _c131 else ((-1.0) if _c136 else (0.0 if (_c133 or _c134 or (not _c135) or (nmode_ == 4.0) or ((need2_ < 1/2) and (_c136 or (ez_ >= abs(z2_))))) else grow2_ + 1.0))), dt*abs(sig_) + (0.0 if _c128 else m15), (tau0_ if _c128 else m16), (0.0 if _c128 else m17) + 1.0, land_ + (0.0 if _c128 else m18), arrivea_, pseta_, (size_ if _c129 else m21), (nstall_ if _c128 else m22), m23 + (1.0 if _c128 else 0.0), ((_c137*cout1_ - ba1_ + lagr_*m46)/_t221 if (_t221 := ga1_) else _div((_c137*cout1_ - ba1_ + lagr_*m46), _t221)), ((_c137*cout2_ - ba2_ + lagr_*m47)/_t222 if (_t222 := ga2_) else _div((_c137*cout2_ - ba2_ + lagr_*m47), _t222)), m24, m25, m26, m27, t, x1, x2, saa1n_, sa1n_, s111n_, sxa1n_, sx1n_, saa2n_, sa2n_, s112n_, sxa2n_, sx2n_, sxx1n_, sxx2n_, nsamp_, cout1_ + lage_*(-cout1_ + m46), cout2_ + lage_*(-cout2_ + m47), ga1_ + (-1.0), ba1_, ga2_ + (-1.0), ba2_, (0.0 if _c130 else (1.0 if (not ((modea_ == 1.0) or (modea_ == 2.0))) else m52)), (npend_ if _c128 else m53), m54 + (1.0 if (_c128 and (npend_ > 1/2)) else 0.0), (nnoise_ if _c128 else m55), e1n_, e2n_, nc0_, nc1_, (0.0 if (_c128 and (stop_ <= 1/2)) else (m60 + 1.0 if _c128 else m60)), car1_, car2_)
+    return (u1o_, u2o_, 1.0, th_, modeo_, statusf_, cyclen_, targeta_, speeda_, signa_, dpsi_ + (psi0_ if _c128 else psiu_), m9 + (1.0 if ((m2 != modeo_) and (started_b_ != 0.0)) else 0.0), (size_ if _c130 else m10), ka_, rmaxn_, (m13 if _c131 else ((-1.0) if _c132 else (0.0 if (_c133 or _c134 or _c135 or (nmode_ == 3.0)) else (2.0 if ((scon_ == snear_) and (choice_ != 2.0)) else choice_ + 1.0)))), (m14 if _c131 else ((-1.0) if _c136 else (0.0 if (_c133 or _c134 or (not _c135) or (nmode_ == 4.0) or ((need2_ < 1/2) and (_c136 or (ez_ >= abs(z2_))))) else grow2_ + 1.0))), dt*abs(sig_) + (0.0 if _c128 else m15), (tau0_ if _c128 else m16), (0.0 if _c128 else m17) + 1.0, land_ + (0.0 if _c128 else m18), arrivea_, pseta_, (size_ if _c129 else m21), (nstall_ if _c128 else m22), m23 + (1.0 if _c128 else 0.0), ((_c137*cout1_ - ba1_ + lagr_*m46)/_t224 if (_t224 := ga1_) else _div((_c137*cout1_ - ba1_ + lagr_*m46), _t224)), ((_c137*cout2_ - ba2_ + lagr_*m47)/_t225 if (_t225 := ga2_) else _div((_c137*cout2_ - ba2_ + lagr_*m47), _t225)), m24, m25, m26, m27, t, x1, x2, saa1n_, sa1n_, s111n_, sxa1n_, sx1n_, saa2n_, sa2n_, s112n_, sxa2n_, sx2n_, sxx1n_, sxx2n_, nsamp_, cout1_ + lage_*(-cout1_ + m46), cout2_ + lage_*(-cout2_ + m47), ga1_ + (-1.0), ba1_, ga2_ + (-1.0), ba2_, (0.0 if _c130 else (1.0 if (not ((modea_ == 1.0) or (modea_ == 2.0))) else m52)), (npend_ if _c128 else m53), m54 + (1.0 if (_c128 and (npend_ > 1/2)) else 0.0), (nnoise_ if _c128 else m55), e1n_, e2n_, nc0_, nc1_, (0.0 if (_c128 and (stop_ <= 1/2)) else (m60 + 1.0 if _c128 else m60)), car1_, car2_)
 
 
 def crosschain_travel_norm(phi, r, alpha):

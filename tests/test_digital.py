@@ -197,3 +197,45 @@ def test_targets_on_seeded_suites_at_dt_1e2(alpha, gamma, n2, n10):
     assert out["in_time"] == out["n"], out["failures"]
     assert out["single_sample_mode"] == 0
     assert out["max_mode_changes"] <= 40
+
+
+# --------------------------------------------------------------------------- a large state on a fine clock
+
+BIG = np.array([1000.0, 0.0, 0.0, 0.0, 0.0])  # a special state of the digital sweep: z1's far end at r = 1000
+
+
+@pytest.mark.parametrize("alpha", [0.5, 1.0])
+def test_the_far_end_z1_phase_of_a_large_state_is_not_stopped_by_rounding(alpha):
+    """From (1000, 0, 0, 0, 0) with gamma = pi the law starts z1's phase at the far end, r -> r* ~ 0
+    (1,000 s). r*^3 = r^3 + z1_b/(b k4) cancels two 1e9 terms there, so r* carries ~5e-3 of rounding,
+    more than 3 samples of progress at dt = 1e-3: the watchdog must allow it (it stopped the phase at
+    the 4th sample, and the run was not done by 1.5 x its budget). On the first 2,000 samples: the
+    phase runs, x1 falls by dt a sample (u = (-1, 0), exact), and C gives the same inputs to 1e-12."""
+    from crosschain._law.cdigital import CDigitalController
+
+    dt = 1e-3
+    ctrl = DigitalController(dt, alpha=alpha, gamma=math.pi)
+    x, xs, us = BIG.copy(), [], []
+    for _ in range(2000):
+        xs.append(x)
+        us.append(ctrl(x))
+        assert ctrl.mode == crosschain.Mode.Z1_AT_FAR_END and ctrl.cycle == 1
+        x = flow_constant_input(x, us[-1], dt)
+    assert np.allclose(np.array(us), [-1.0, 0.0], atol=0.0)
+    assert math.isclose(x[0], 1000.0 - 2000 * dt, rel_tol=1e-12)
+    assert np.abs(_replay(CDigitalController(dt, alpha=alpha, gamma=math.pi), xs) - np.array(us)).max() <= 1e-12
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("gamma", [0.0, math.pi])
+def test_a_large_state_is_done_on_a_fine_clock_within_the_hybrid_time(gamma):
+    """The whole run from (1000, 0, 0, 0, 0) at dt = 1e-3 (1e6 samples, the C controller): done to 1e-6
+    no later than the event-driven law (1,003.1 s with gamma = pi: z1's phase, then a half-loop travel)
+    plus 100 samples, in at most 2 cycles."""
+    from crosschain._law.cdigital import CDigitalController
+
+    t_hybrid = crosschain.simulate(BIG, gamma=gamma, dense=False, t_max=5000.0, tol=1.0).t_final
+    ctrl = CDigitalController(1e-3, gamma=gamma)
+    x, _, _ = zoh_loop(ctrl, BIG, t_hybrid + 0.1)
+    assert ctrl.reached and np.abs(x).max() <= 1e-6
+    assert ctrl.cycle <= 2

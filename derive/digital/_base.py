@@ -58,6 +58,10 @@ TOL_FLOOR = sp.Rational(1, 8)  # tolerances never below tol/8: a z or r that sma
 H_RES = sp.Rational(1, 10)  # angle per sample of the travels after the first cycle
 K_MAX = 4  # their speed at most 4 rad/s (the first cycle travels at mu2 = +-1, as the paper)
 WATCHDOG = sp.Rational(2, 5)  # a phase whose measured progress is < 0.4 x the commanded one ends
+# r*^3 = r^3 + z1_b / (b k4) cancels two size^3 terms at the far end: r* carries up to cbrt(2^-45) r = 2^-15 r
+# of rounding (128 ulp of r^3; 1,000 s of a z1 phase from (1000, 0, 0, 0, 0) measure ~1 ulp), which the
+# watchdog allows in tau0 and tau
+R_STAR_ROUND = sp.Rational(1, 2**15)
 DRIFT_MAX = sp.Rational(1, 20)  # a mu1 phase whose psi left its set by 0.05 rad ends
 K_HOLD = sp.Rational(1, 2)  # mu1 phases hold psi on their set: mu2 = -K_HOLD (psi - set)/dt
 HOLD_MAX = 1  # at most 1 rad/s

@@ -17,6 +17,7 @@ from derive.digital._base import (
     N_LAND,
     N_SIG,
     N_STOP,
+    R_STAR_ROUND,
     TOL_FLOOR,
     WATCHDOG,
     _by_mode,
@@ -102,8 +103,8 @@ def _progress(clk: Clock, c: Coords, fig: Figure8, k4, g2_d2) -> tuple[Steps, Pr
     gc = fig.gamma_c
     cg = sp.cos(gc)
     C = sp.cos(ph)
-    tau, psi_u, psi_err, over, out_c, cyc_end, cyc, kk, rmax, done, xinf, stop = _syms(
-        "tauc_ psiu_ psierr_ over_ outc_ cycend_ cyclen_ kk_ rmaxn_ done_b_ xinf_ stop_")
+    tau, psi_u, psi_err, over, out_c, cyc_end, cyc, kk, rmax, done, xinf, stop, round_tau = _syms(
+        "tauc_ psiu_ psierr_ over_ outc_ cycend_ cyclen_ kk_ rmaxn_ done_b_ xinf_ stop_ rndtau_")
     mode_m, sign_m, target_m, k_m = m["mode"], m["sign"], m["target"], m["k"]
     # the far end's r* (target holds the branch b) and psi continued across the cut, each computed only
     # in the mode that needs it (a step of its own, so that no CSE hoists its trig out of the branch)
@@ -126,12 +127,15 @@ def _progress(clk: Clock, c: Coords, fig: Figure8, k4, g2_d2) -> tuple[Steps, Pr
             "EXIT_D": target_m - cg * xb[0],
             "ENLARGE_R": (target_m - r_x) / sp.Abs(C),
         }, 0)),
+        # the rounding of r* in tau0 and tau (z1 phase only: the other remaining times carry no cube root)
+        (round_tau, _pw((2 * R_STAR_ROUND * sp.Max(r_x, rstar) / sp.Abs(C), sp.Eq(mode_m, MODE["Z1_AT_FAR_END"])),
+                        (0, True))),
         (psi_err, _pw((_wrap(ph - gc - m["psi_set"]), _in_modes(mode_m, "Z1_AT_FAR_END", "Z2_AT_D2", "ENLARGE_R")),
                       (0, True))),
         (out_c, _pw((1, started & _ball(xb, m["size_cycle"], K_BALL)), (0, True))),
         # a watchdog: after 3 samples the measured progress must be >= WATCHDOG x the commanded one
         (stop, _pw((1, (m["n_phase"] >= 3) & (sp.Abs(m["tau0"]) - sp.Abs(tau) < WATCHDOG * m["cmd"] - m["arrive"]
-                                                 - N_SIG * m["noise_tau"])),
+                                                 - N_SIG * m["noise_tau"] - round_tau)),
                    (1, _in_modes(mode_m, "Z1_AT_FAR_END", "Z2_AT_D2", "ENLARGE_R")
                     & (sp.Abs(psi_err) > sp.Max(DRIFT_MAX, 2 * N_SIG * clk.sigma / sp.Max(r_x, tol)))),
                    (0, True))),

@@ -239,6 +239,7 @@ int crosschain_digital_step_g0_c(const double *x, const double *m, const double 
     const double psiu_ = ((m2 == 5) ? (m8 + atan2(-sin(_c9), cos(_c9))) : (m8));
     const double _c10 = 1.0/m7;
     const double tauc_ = ((m2 == 1) ? (m7*xb2) : (((m2 == 2) ? (m7*xb1) : (((m2 == 3) ? (_c10*(-r_ + rstar_)/cos_phi_) : (((m2 == 4) ? ((3.0/16.0)*_c10*z2_/((alpha*alpha)*(r_*r_))) : (((m2 == 5) ? (m7*(m5 - psiu_)/m11) : (((m2 == 6) ? (m5 - xb1) : (((m2 == 7) ? ((m5 - r_)/fabs(cos_phi_)) : (0))))))))))))));
+    const double rndtau_ = ((m2 == 3) ? ((1.0/16384.0)*crosschain_fmax(r_, rstar_)/fabs(cos_phi_)) : (0));
     const double _c11 = m20 - phi_;
     const double psierr_ = (((m2 == 3 || m2 == 4 || m2 == 7)) ? (atan2(-sin(_c11), cos(_c11))) : (0));
     const double _c12 = 16*m10;
@@ -249,7 +250,7 @@ int crosschain_digital_step_g0_c(const double *x, const double *m, const double 
     const double _c16 = m2 == 7;
     const double _c17 = m17 >= 3;
     const double _c18 = fabs(psierr_) > crosschain_fmax(1.0/20.0, 12*sighat_/crosschain_fmax(r_, tol));
-    const double _c19 = fabs(m16) - fabs(tauc_) < (2.0/5.0)*m15 - m19 - 6*m55;
+    const double _c19 = fabs(m16) - fabs(tauc_) < (2.0/5.0)*m15 - m19 - 6*m55 - rndtau_;
     const double stop_ = (((((_c17 || _c18)) && ((_c18 || _c19)) && ((_c14 || _c15 || _c16 || _c17)) && ((_c14 || _c15 || _c16 || _c19)))) ? (1) : (0));
     const double over_ = (((m18 >= 4 || m19 >= fabs(tauc_) || outc_ > 1.0/2.0 || stop_ > 1.0/2.0 || started_b_ != 1)) ? (1) : (0));
     const double cycend_ = (((started_b_ == 1 && (((m2 == 2 && fabs(xb2) <= crosschain_fmax(crosschain_fmax(6*sighat_, (1.0/8.0)*tol), dt*u_min)) || (m60 >= 5 && stop_ > 1.0/2.0) || m2 == 1 || outc_ > 1.0/2.0)) && over_ > 1.0/2.0)) ? (1) : (0));
@@ -792,6 +793,7 @@ int crosschain_digital_step_gpi_c(const double *x, const double *m, const double
     const double psiu_ = ((m2 == 5) ? (m8 + atan2(sin(_c15), -cos(_c15))) : (m8));
     const double _c16 = 1.0/m7;
     const double tauc_ = ((m2 == 1) ? (m7*xb2) : (((m2 == 2) ? (m7*xb1) : (((m2 == 3) ? (_c16*(-r_ + rstar_)/cos_phi_) : (((m2 == 4) ? ((3.0/16.0)*_c16*z2_/((alpha*alpha)*(r_*r_))) : (((m2 == 5) ? (m7*(m5 - psiu_)/m11) : (((m2 == 6) ? (m5 + xb1) : (((m2 == 7) ? ((m5 - r_)/fabs(cos_phi_)) : (0))))))))))))));
+    const double rndtau_ = ((m2 == 3) ? ((1.0/16384.0)*crosschain_fmax(r_, rstar_)/fabs(cos_phi_)) : (0));
     const double _c17 = m20 - phi_;
     const double psierr_ = (((m2 == 3 || m2 == 4 || m2 == 7)) ? (atan2(sin(_c17), -cos(_c17))) : (0));
     const double _c18 = 16*m10;
@@ -802,7 +804,7 @@ int crosschain_digital_step_gpi_c(const double *x, const double *m, const double
     const double _c22 = m2 == 7;
     const double _c23 = m17 >= 3;
     const double _c24 = fabs(psierr_) > crosschain_fmax(1.0/20.0, 12*sighat_/crosschain_fmax(r_, tol));
-    const double _c25 = fabs(m16) - fabs(tauc_) < (2.0/5.0)*m15 - m19 - 6*m55;
+    const double _c25 = fabs(m16) - fabs(tauc_) < (2.0/5.0)*m15 - m19 - 6*m55 - rndtau_;
     const double stop_ = (((((_c23 || _c24)) && ((_c24 || _c25)) && ((_c20 || _c21 || _c22 || _c23)) && ((_c20 || _c21 || _c22 || _c25)))) ? (1) : (0));
     const double over_ = (((m18 >= 4 || m19 >= fabs(tauc_) || outc_ > 1.0/2.0 || stop_ > 1.0/2.0 || started_b_ != 1)) ? (1) : (0));
     const double cycend_ = (((started_b_ == 1 && (((m2 == 2 && fabs(xb2) <= crosschain_fmax(crosschain_fmax(6*sighat_, (1.0/8.0)*tol), dt*u_min)) || (m60 >= 5 && stop_ > 1.0/2.0) || m2 == 1 || outc_ > 1.0/2.0)) && over_ > 1.0/2.0)) ? (1) : (0));
