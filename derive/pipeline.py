@@ -23,7 +23,7 @@ from derive.codegen import (
     scalar_python,
 )
 from derive.codegen.spec import Spec
-from derive.digital import DIGITAL_CONSTANTS, DT_MAX, MEMORY, STATUS_TABLE
+from derive.digital import DIGITAL_CONSTANTS, DT_MAX, MEMORY, STATUS_TABLE, plain_spec
 from derive.dynamics import mu_dynamics
 from derive.paper import verify
 from derive.specs import GKEY, build_constants, build_specs
@@ -35,7 +35,8 @@ DIGITAL = tuple(f"crosschain_digital_step_{k}" for k in GKEY.values())
 SCALAR_DOC = ("Generated one-state kernels of the cross-chained system: plain floats on the math module\n"
               "(derive/codegen/scalar_python.py says how they match the NumPy kernels).")
 DIGITAL_DOC = ("Generated scalar kernels of the digital controller (plain Python, math module): the step\n"
-               "functions of scalar_kernels.py, with the names of its memory and outputs.")
+               "functions of scalar_kernels.py, with the names of its memory and outputs, and their plain\n"
+               "variants (delay = lag = u_min = 0, the path of a default controller).")
 
 
 class Stages:
@@ -78,7 +79,7 @@ def emit_all(st: Stages, out: Path, specs: list[Spec], constants: dict, rows: li
         ("emit C helpers", c_printer, [], {}),
         ("emit digital (scalar)", scalar_python, digital,
          {"module": "digital_scalar", "doc": DIGITAL_DOC, "constants": DIGITAL_CONSTANTS,
-          "printed_in": "scalar_kernels"}),
+          "printed_in": "scalar_kernels", "own": [plain_spec(s) for s in digital]}),
         ("emit digital (C struct)", c_digital, digital, {"memory": MEMORY, "status": STATUS_TABLE, "dt_max": DT_MAX}),
         ("emit branching C feedback", c_branching, branching, {}),
         ("reports", reports, [], {"rows": [r.as_dict() for r in rows]}),

@@ -209,3 +209,27 @@ def test_the_safety_ball_holds_on_the_switching_sets_under_a_gain_error():
         r = run(special[name], Imperfection(gains=(1.0, 0.95)), dt=1e-2, t_max=120.0)
         assert r.reached, (name, r.status)
         assert r.sup_hom <= 16.0 * hom_size(special[name]), name
+
+
+@pytest.mark.parametrize("kw", [{}, {"gamma": 0.0, "alpha": 0.5}, {"unit_input": True}, {"u_max": 0.7, "theta": 0.3},
+                                {"gamma": 0.0, "unit_input": True, "alpha": 2.0}])
+def test_the_plain_step_is_the_general_step_without_delay_lag_and_quantum(kw):
+    """A controller without delay, lag or u_min runs the step printed with delay = lag = u_min = 0
+    substituted (generated/digital_scalar.py, fewer statements a sample): on the same measurements,
+    memory and stamps it returns exactly (==) the general step's outputs, along a whole run with
+    untold gains, jittered stamps and measurement noise (seeded), so that each branch of the law runs."""
+    from crosschain._law import digital as impl
+
+    rng = np.random.default_rng(11)
+    ctrl = DigitalController(1e-2, **kw)
+    assert ctrl._step is impl._STEP_PLAIN[ctrl.gamma_index]
+    general = impl._STEP[ctrl.gamma_index]
+    x, m, t, gains, n = rng.uniform(-2.0, 2.0, 5), (0.0,) * N_MEMORY, 0.0, rng.uniform(0.85, 1.15, 2), 0
+    while m[3] < 0.5 and n < 6000:
+        t += 1e-2 * (1.0 + 0.05 * rng.uniform(-1.0, 1.0))
+        y = (x + 1e-8 * rng.standard_normal(5)).tolist()
+        out = ctrl._step(y, m, t, *ctrl._par)
+        assert out == general(y, m, t, *ctrl.params)
+        m, n = out[2:], n + 1
+        x = hold_flow(x, gains * np.array(out[:2]), 1e-2)
+    assert DigitalStatus(round(m[3])) is DigitalStatus.REACHED and n > 100

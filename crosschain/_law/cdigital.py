@@ -83,7 +83,7 @@ class CDigitalController(DigitalController):
         self._state = _State()
         self._x = (ctypes.c_double * 5)()
         self._u = (ctypes.c_double * 2)()
-        p = self._par
+        p = self.params
         ref = ctypes.byref(self._state)
         if self._fn["crosschain_digital_init"](ref, self.dt, self.alpha, self.gamma_index, self.tol, p[3], p[5],
                                                 int(p[6]), self.direction, self.d2_point):

@@ -35,6 +35,8 @@ MEMORY_FIELDS: tuple[str, ...] = tuple(_scalar.MEMORY)
 N_MEMORY = len(MEMORY_FIELDS)
 _I = {name: i for i, name in enumerate(MEMORY_FIELDS)}
 _STEP = (_scalar.crosschain_digital_step_g0, _scalar.crosschain_digital_step_gpi)
+# the same step with delay = lag = u_min = 0 substituted: what a default controller runs (~10 % fewer statements)
+_STEP_PLAIN = (_scalar.crosschain_digital_step_g0_plain, _scalar.crosschain_digital_step_gpi_plain)
 _NUMPY_STEP = ("crosschain_digital_step_g0", "crosschain_digital_step_gpi")
 _IT, _ISTATUS = _I["t_prev"], _I["status"]
 _F64 = np.dtype(np.float64)  # the float arrays whose tolist() gives the kernel's floats directly
@@ -183,11 +185,16 @@ class DigitalController:
         self.theta = self.design.theta
         self.direction = self.design.direction
         self.d2_point = self.design.d2_point
-        self._step = _STEP[self.gamma_index]
-        self._par = (self.alpha, self.dt, self.tol, 0.0 if self.u_max is None else self.u_max,
+        # the generated step's parameters, in its argument order (the NumPy, CasADi and C steps take them all)
+        self.params = (self.alpha, self.dt, self.tol, 0.0 if self.u_max is None else self.u_max,
                      0.0 if self.u_min is None else self.u_min, 0.0 if self.theta is None else self.theta,
                      0.0 if self.theta is None else 1.0, float(self.direction), float(self.d2_point),
                      float(self.delay), 0.0 if self.lag is None else self.lag, 1.0 if self.unit_input else 0.0)
+        if self.delay == 0 and self.lag is None and self.u_min is None:
+            self._step = _STEP_PLAIN[self.gamma_index]
+            self._par = self.params[:4] + self.params[5:9] + self.params[11:]  # without u_min, delay, lag
+        else:
+            self._step, self._par = _STEP[self.gamma_index], self.params
         self._m: tuple[float, ...] = (0.0,) * N_MEMORY
 
     # --- the pure step (python-control, batch and replay use it) ---------------------------

@@ -395,28 +395,38 @@ def scalar_source(spec: Spec) -> tuple[str, list[str]]:
     return "\n".join(lines) + "\n", imports
 
 
-def emit(out: Path, specs: Sequence[Spec], *, module: str = "scalar_kernels", doc: str = "",
-         constants: dict | None = None, printed_in: str | None = None) -> list[Path]:
-    """generated/<module>.py: every function of specs as plain-float Python, and generated/scalar_helpers.py.
-
-    doc: the module's docstring; constants: name -> (value, comment), module-level tuples;
-    printed_in: another module this emitter wrote with these functions in it, which this module
-    imports them from (one printed copy of each function).
-    """
-    if printed_in is not None:
-        names = ", ".join(s.name for s in specs)
-        parts = [header(EMITTER), f'"""{doc}"""', "", f"from .{printed_in} import {names}", "",
-                 python_all(specs), "", *python_constants(constants or {})]
-        return [write_text(out / f"{module}.py", "\n".join(parts))]
+def _sources(specs: Sequence[Spec]) -> tuple[list[str], list[str]]:
+    """(import lines, function sources) of specs printed as plain-float Python."""
     sources, imports = [], set()
     for s in specs:
         src, imp = scalar_source(s)
         sources.append(src)
         imports.update(imp)
     used = sorted({name for src in sources for name in _HELPER_CALL.findall(src)} & set(_HELPER_NAMES))
-    parts = [header(EMITTER), f'"""{doc}"""', "",
-             *([f"from math import {', '.join(sorted(imports))}"] if imports else []),
-             *([f"from .{HELPERS} import {', '.join(used)}"] if used else []), "", python_all(specs), "",
+    lines = [*([f"from math import {', '.join(sorted(imports))}"] if imports else []),
+             *([f"from .{HELPERS} import {', '.join(used)}"] if used else [])]
+    return lines, sources
+
+
+def emit(out: Path, specs: Sequence[Spec], *, module: str = "scalar_kernels", doc: str = "",
+         constants: dict | None = None, printed_in: str | None = None, own: Sequence[Spec] = ()) -> list[Path]:
+    """generated/<module>.py: every function of specs as plain-float Python, and generated/scalar_helpers.py.
+
+    doc: the module's docstring; constants: name -> (value, comment), module-level tuples;
+    printed_in: another module this emitter wrote with these functions in it, which this module
+    imports them from (one printed copy of each function); own: functions printed in this module
+    besides them.
+    """
+    if printed_in is not None:
+        names = ", ".join(s.name for s in specs)
+        imports, sources = _sources(own)
+        parts = [header(EMITTER), f'"""{doc}"""', "", *imports, f"from .{printed_in} import {names}", "",
+                 python_all([*specs, *own]), "", *python_constants(constants or {})]
+        for src in sources:
+            parts += ["", src]
+        return [write_text(out / f"{module}.py", "\n".join(parts))]
+    imports, sources = _sources(specs)
+    parts = [header(EMITTER), f'"""{doc}"""', "", *imports, "", python_all(specs), "",
              *python_constants(constants or {})]
     for src in sources:
         parts += ["", src]

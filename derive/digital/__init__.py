@@ -153,5 +153,32 @@ def digital_specs(figs, invs, dyns) -> list:
     return out
 
 
+# --- the step a plain loop runs: no delay, no lag, no quantum -----------------------------------
+
+PLAIN = {delay: sp.Integer(0), lag: sp.Integer(0), u_min: sp.Integer(0)}  # the defaults of DigitalController
+
+
+def plain_spec(spec: Spec) -> Spec:
+    """spec with delay = lag = u_min = 0 substituted (and without those arguments): the same program
+    on the path every default controller runs, without its prediction, lag inversion and quantizer
+    (~20 of the ~190 statements a sample). A step that becomes a constant or another symbol is
+    substituted into the later ones and dropped. Printed as scalar Python only (the C step costs
+    0.5 us with them)."""
+    sub: dict = dict(PLAIN)
+    steps = []
+    for s, e in spec.steps:
+        e = sp.sympify(e).xreplace(sub)
+        if isinstance(e, (sp.Symbol, sp.Number)):
+            sub[s] = e
+        else:
+            steps.append((s, e))
+    outputs = [sp.sympify(e).xreplace(sub) for e in spec.outputs]
+    args = [a for a in spec.args if a.symbols[0] not in PLAIN]
+    lazy = None if spec.lazy is None else LazySteps(spec.lazy.flag, spec.lazy.symbols - set(sub))
+    return Spec(f"{spec.name}_plain", args, outputs, spec.out_shape,
+                spec.summary + " No delay, lag or input quantum (delay = lag = u_min = 0).", spec.out_doc,
+                singular=spec.singular, steps=steps, lazy=lazy)
+
+
 __all__ = ["DIGITAL_CONSTANTS", "DIGITAL_OUTPUTS", "DT_MAX", "LAZY", "MAX_DELAY", "MEMORY", "NM", "STATUS",
-           "STATUS_TABLE", "M", "digital_program", "digital_specs", "far_end_radius", "hold_flow"]
+           "STATUS_TABLE", "M", "digital_program", "digital_specs", "far_end_radius", "hold_flow", "plain_spec"]
