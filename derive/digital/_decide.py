@@ -156,6 +156,7 @@ def _decide(c: Coords, p: Progress, clk: Clock, lo: dict, tols, hyst, fig: Figur
     new_mode, new_sign, psi0, new_target, tau0, arrive, stall, status, noise_tau = _syms(
         "nmode_ nsign_ psi0_ ntarget_ tau0_ narrive_ nstall_ nstatus_ nnoise_")
     started = sp.Eq(clk.started, 1)
+    x_arrive = sp.Max(sp.Min(TOL_FLOOR * tol, sp.Abs(tau0) / 4), N_SIG * clk.sigma, u_min * dt)
     rz = far_end_radius(fig, c, new_target, k4)
     g2 = g2_d2.subs(r, r_x)
     pending, finish = _syms("npend_ nfin_")
@@ -211,7 +212,10 @@ def _decide(c: Coords, p: Progress, clk: Clock, lo: dict, tols, hyst, fig: Figur
             "Z1_AT_FAR_END": 2, "Z2_AT_D2": (1 + 3 * r_x**2) / sp.Max(sp.Abs(g2), floor),
             "TRAVEL": 1 / (sp.Max(r_x, floor) * p.kk)}, 1)),
         (arrive, sp.Max(_by_mode(new_mode, {
-            "D_TO_ZERO": floor, "R_TO_ZERO": floor,
+            # (tol / 8 no coarser than a quarter of the phase: planned over 2 samples, an x1 or x2 just
+            # above it would otherwise arrive after the first, a phase of one sample; the noise and the
+            # quantum parts of the floor stay, as no input resolves finer)
+            "D_TO_ZERO": x_arrive, "R_TO_ZERO": x_arrive,
             "Z1_AT_FAR_END": e_z / (6 * k4 * sp.Max(rz, r_x) ** 2 + e_z / sp.Max(sp.Abs(tau0), floor)),
             "Z2_AT_D2": e_z / (2 * sp.Abs(g2) + e_z / sp.Max(sp.Abs(tau0), floor)),
             "TRAVEL": sp.Max(EPS_ARRIVE, tols.phi / 8) / p.kk}, ARR_REL * sp.Abs(tau0) + floor),
