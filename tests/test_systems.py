@@ -225,12 +225,13 @@ def test_a_flow_into_the_singular_set_gives_up_within_a_few_dozen_steps():
     # 20,000 steps (2 s) before giving up
     snake = ThreeLinkSnake(h0=0.5, h1=1.0, h2=0.8)
     flow = HeldFlow(snake._casadi_rhs(), snake.n)
-    inner, calls = flow._step, []
-    flow._step = lambda *a: calls.append(1) or inner(*a)
+    bound, calls = flow._bound(), []  # this thread's buffers of the step: every step triggers them once
+    inner = bound.trigger
+    bound.trigger = lambda: calls.append(1) or inner()
     q = np.array([-0.7612233882634756, -1.0694752668477572, 1.2485060507574692, 2.59476635977135, -1.6289630763155758])
     with pytest.raises(ValueError, match=r"h: the flow under u = .* does not reach h = 0\.227593"):
         flow(q, np.array([0.6673808203988605, -0.5767077925922781]), 0.22759298692611107)
-    assert len(calls) <= 200  # 82 here: the fields' time scale falls 1e6-fold within ~80 steps
+    assert 0 < len(calls) <= 200  # 82 here: the fields' time scale falls 1e6-fold within ~80 steps
     # and it is the singular set it runs into: D falls from -0.032 to below 2e-3 in magnitude by t = 0.03
     assert abs(snake.singular_value(flow(q, np.array([0.6673808203988605, -0.5767077925922781]), 0.03))) < 2e-3
 

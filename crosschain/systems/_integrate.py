@@ -14,9 +14,12 @@ fixed order).
 from __future__ import annotations
 
 import math
+import threading
 
 import casadi
 import numpy as np
+
+from crosschain.systems._sqp import Bound
 
 COLUMNS = 8  # K: order 2 K = 16; 65 field evaluations per step
 ATOL = 1e-13  # per-step bound on the error estimate, absolute part (state units)
@@ -70,6 +73,14 @@ class HeldFlow:
     def __init__(self, rhs: casadi.Function, n: int) -> None:
         self._step = extrapolation_step(rhs, n)
         self._n = n
+        self._local = threading.local()  # each thread its own buffers: a system may be shared between threads
+
+    def _bound(self) -> Bound:
+        """The step called into NumPy buffers (a third of a step's cost is the conversions of a plain call)."""
+        bound = getattr(self._local, "bound", None)
+        if bound is None:
+            bound = self._local.bound = Bound(self._step, [np.zeros(self._n), np.zeros(2), np.zeros(1)])
+        return bound
 
     def __call__(self, q: np.ndarray, u: np.ndarray, h: float) -> np.ndarray:
         """The state after holding u for h (h of either sign); ValueError naming h when it cannot finish."""
@@ -78,10 +89,11 @@ class HeldFlow:
             return q
         sign, remaining = math.copysign(1.0, h), abs(h)
         step = remaining  # every call starts afresh: the same inputs give the same bits
+        bound = self._bound()
         for _ in range(MAX_STEPS):
             step = min(step, remaining)
-            out = self._step(q, u, sign * step).full().ravel()
-            new, err = out[:self._n], out[self._n:]
+            out = bound(q, u, sign * step)[0].ravel()  # the buffer: overwritten by the next step
+            new, err = out[:self._n].copy(), out[self._n:]
             ratio = float(np.max(np.abs(err) / (ATOL + RTOL * np.maximum(np.abs(q), np.abs(new)))))
             if math.isfinite(ratio) and ratio <= 1.0:
                 q, remaining = new, remaining - step

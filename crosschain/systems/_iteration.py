@@ -319,10 +319,13 @@ def local_iteration(system, q, aim, lmap: LocalMap, dt: float, kind: str = "loca
                    aim=np.asarray(aim, dtype=float), q=states)
 
 
-def rollout_segment(system, q, holds, inputs, kind: str, goal, lmap, tol: float = 0.0) -> Segment:
-    """A Segment of given holds and inputs (a global phase), rolled out on the model."""
+def rollout_segment(system, q, holds, inputs, kind: str, goal, lmap, tol: float = 0.0,
+                    states: np.ndarray | None = None) -> Segment:
+    """A Segment of given holds and inputs (a global phase), rolled out on the model (unless its
+    ``states``, the model's rollout from q, are given)."""
     t = np.concatenate([[0.0], np.cumsum(holds)])
-    states = system.rollout(q, t, inputs)
+    if states is None:
+        states = system.rollout(q, t, inputs)
     return Segment(t=t, u=np.asarray(inputs, dtype=float).reshape(-1, 2), kind=kind,
                    size_before=error_size(system, lmap, q, goal, tol), predicted=states[-1],
                    size_after=error_size(system, lmap, states[-1], goal, tol), aim=np.asarray(goal, dtype=float),

@@ -36,7 +36,7 @@ import numpy as np
 from crosschain._model.rotation import quat_conj, quat_mul
 from crosschain.systems._normal_form import PIECES, plan_of
 from crosschain.systems._sphere import RollingSphere
-from crosschain.systems._sqp import EndMap, min_energy
+from crosschain.systems._sqp import Bound, EndMap, min_energy
 from crosschain.systems._system import model_of
 
 SMALL_TURN = 1e-12  # |d|^2 below this: the rotation's half-angle terms by their Taylor series (no 0/0)
@@ -202,11 +202,12 @@ def land_chart(system, q0, aim, d0, tol: float) -> Landing | None:
     each step is one rollout: its chart residual corrected with the model's Jacobian (the model's
     error sets the rate); a step that does not bring the rollout nearer is halved (HALVINGS times).
     """
-    jac = chart_jacobian(system, len(d0) // 2)
+    jac = _bound_jacobian(system, len(d0) // 2)
     s0 = np.asarray(system.to_chart(q0, aim), dtype=float)
-    d = _land_model(jac, s0, aim, np.array(d0, dtype=float))
-    if d is None:
+    landed = _land_model(jac, s0, aim, np.array(d0, dtype=float))
+    if landed is None:
         return None
+    d, J = landed  # the model's Jacobian at d: the first Gauss-Newton step's
     best, kept, d_kept, step, halved = math.inf, None, d, None, 0
     for k in range(GN_STEPS + 1 + HALVINGS):
         h, u = plan_of(d)
@@ -225,7 +226,8 @@ def land_chart(system, q0, aim, d0, tol: float) -> Landing | None:
         if dist <= LAND_MARGIN * tol:
             break
         F = np.asarray(system.to_chart(states[-1], aim), dtype=float)
-        d = _gauss_newton(d, np.array(jac(s0, aim, d)[1]), F)
+        d = _gauss_newton(d, jac(s0, aim, d)[1] if J is None else J, F)
+        J = None
         if d is None:
             break
         step = d - d_kept
@@ -249,30 +251,43 @@ def _gauss_newton(d, J, F) -> np.ndarray | None:
     return d - step if np.all(np.isfinite(step)) else None
 
 
-def _land_model(jac, s0, aim, d) -> np.ndarray | None:
+def _bound_jacobian(system, pieces: int):
+    """``chart_jacobian`` called into NumPy buffers (half the cost of a call on small models): (s_end, J), fresh."""
+    fn = chart_jacobian(system, pieces)
+    bound = Bound(fn, [np.zeros(fn.numel_in(i)) for i in range(3)])
+
+    def jac(s0, aim, d) -> tuple[np.ndarray, np.ndarray]:
+        s_end, Jt = bound(s0, np.ravel(aim), d)
+        return s_end.ravel().copy(), Jt.T.copy()  # column-major buffers: Jt is J^T
+
+    return jac
+
+
+def _land_model(jac, s0, aim, d) -> tuple[np.ndarray, np.ndarray | None] | None:
     """Gauss-Newton steps on the model alone until its end is on the aim to MODEL_TOL (None: it diverges).
 
     A step that does not reduce the end error is halved (up to HALVINGS times) before the steps stop:
-    near a weak direction (J's smallest singular value ~1e-9) a full step overshoots.
+    near a weak direction (J's smallest singular value ~1e-9) a full step overshoots. Returns d and
+    the model's Jacobian there (None when it was not kept).
     """
-    best, kept, step, halved = math.inf, d, None, 0
+    best, kept, J_kept, step, halved = math.inf, d, None, None, 0
     for _ in range(GN_STEPS + HALVINGS):
-        s_end, J = (np.array(v) for v in jac(s0, aim, d))
+        s_end, J = jac(s0, aim, d)
         r = float(np.abs(s_end).max())
         if not math.isfinite(r) or r >= best:
             if step is None or halved >= HALVINGS:
-                return kept if best < MODEL_TOL_STOP else None
+                return (kept, J_kept) if best < MODEL_TOL_STOP else None
             step, halved = 0.5 * step, halved + 1
             d = kept + step
             continue
         if r <= MODEL_TOL:
-            return d
-        best, kept, halved = r, d, 0
+            return d, J
+        best, kept, J_kept, halved = r, d, J, 0
         d = _gauss_newton(d, J, s_end.ravel())
         if d is None:
-            return kept if best < MODEL_TOL_STOP else None
+            return (kept, J_kept) if best < MODEL_TOL_STOP else None
         step = d - kept
-    return kept
+    return kept, J_kept
 
 
 def chart_model(system, pieces: int) -> ca.Function:
@@ -312,7 +327,7 @@ def chart_jacobian(system, pieces: int) -> ca.Function:
         model = chart_model(system, pieces)
         s0, aim, d = (ca.SX.sym(n, *model.size_in(i)) for i, n in enumerate(("s0", "aim", "d")))
         s = model(s0, aim, d)
-        return ca.Function("chart_jacobian", [s0, aim, d], [s, ca.jacobian(s, d)], {"cse": True})
+        return ca.Function("chart_jacobian", [s0, aim, d], [s, ca.densify(ca.jacobian(s, d))], {"cse": True})
 
     return model_of(system, (pieces, "jacobian"), build)
 

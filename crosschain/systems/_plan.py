@@ -118,8 +118,8 @@ def next_segment(system, q, goal, *, dt: float, tol: float, strategy: str, min_r
             landed.reach = reach
             return landed
     if phase is not None:
-        holds, inputs = phase(q, goal)
-        seg = rollout_segment(system, q, holds, inputs, "global", goal, lmap, tol)
+        holds, inputs, *rolled = phase(q, goal)  # the sphere's landed rolls come with their rollout
+        seg = rollout_segment(system, q, holds, inputs, "global", goal, lmap, tol, states=rolled[0] if rolled else None)
         seg.reach = reach
         if candidate is None or system.distance(seg.predicted, goal) <= system.distance(candidate.predicted, goal):
             return seg

@@ -150,8 +150,9 @@ def _split_rolls(ball: RollingSphere, q, q_target, first: str) -> tuple[np.ndarr
     return holds[keep], np.array([u for _, u in rolls])[keep]
 
 
-def land_far(ball: RollingSphere, q, q_target, tol: float) -> tuple[np.ndarray, np.ndarray] | None:
-    """Straight rolls re-aimed and shortened on the sphere (crosschain.systems._landing); None when none lands.
+def land_far(ball: RollingSphere, q, q_target, tol: float) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+    """Straight rolls re-aimed and shortened on the sphere (crosschain.systems._landing), with their rollout
+    (holds, inputs, states); None when none lands.
 
     The seed: half the straight roll to the target point, the three rolls that cancel the orientation
     error (Euler X-Y-X or Y-X-Y, the shorter seed first), the other half. It ignores the turn of its
@@ -165,12 +166,13 @@ def land_far(ball: RollingSphere, q, q_target, tol: float) -> tuple[np.ndarray, 
         landed = (land_plan(ball, q, q_target, holds, inputs, tol=tol, longer_max=LONGER_MAX_ROLLS)
                   if len(holds) else None)
         if landed is not None:
-            return landed.holds, landed.inputs
+            return landed.holds, landed.inputs, landed.states
     return None
 
 
-def sphere_phase(ball: RollingSphere, q, q_target, tol: float) -> tuple[np.ndarray, np.ndarray]:
-    """The sphere's global phase: the straight rolls landed on the target, else ``global_phase``'s rolls."""
+def sphere_phase(ball: RollingSphere, q, q_target, tol: float) -> tuple[np.ndarray, ...]:
+    """The sphere's global phase: the straight rolls landed on the target with their rollout (holds, inputs,
+    states), else ``global_phase``'s rolls (holds, inputs)."""
     landed = land_far(ball, q, q_target, tol) if tol > 0 else None
     return landed if landed is not None else global_phase(ball, q, q_target)
 
