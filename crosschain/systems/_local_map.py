@@ -34,6 +34,7 @@ from crosschain.systems._system import model_of
 LEVELS = ((0, 1), (2,), (3, 4))  # the coordinates of weight 1, 2, 3
 JET_ROUNDING = 1e-9  # jet coefficients below this fraction of the largest are rounding of exact zeros
 FALLBACK_RADIUS = 1.5  # homogeneous size of the local domain where the 2-jet has no term beyond the approximation
+H_DEGREE = 2  # the weighted degree of the fields h_i of (1): h_i,j has degree w_j - 1 <= 2
 SOLVE_RTOL = 1e-9  # residual of a level's linear system, relative to its rounding scale, above which no map exists
 
 
@@ -92,24 +93,37 @@ def frame_regularity(A: np.ndarray) -> float:
 
 def _normal_form_polynomials() -> list[list[np.ndarray]]:
     """h_i,j of (1) in the ring, fitted exactly to the generated fields (weighted degree <= 2)."""
-    coef = wp.fit(lambda x: crosschain_vector_fields(x).reshape(len(x), 10), degree_max=2)  # rows (j, i)
+    coef = wp.fit(lambda x: crosschain_vector_fields(x).reshape(len(x), 10), degree_max=H_DEGREE)  # rows (j, i)
     return [[coef[2 * j + i] for j in range(5)] for i in range(2)]
 
 
 _H = _normal_form_polynomials()
 
 
-def _compose(p: np.ndarray, subs: list[np.ndarray]) -> np.ndarray:
-    """p(subs[0], ..., subs[4]) in the ring (the substitutions without constant terms)."""
-    out = np.zeros(wp.N_MONOMIALS)
-    for k, e in enumerate(wp.EXPONENTS):
-        if p[k] == 0.0:
-            continue
-        term = wp.constant(p[k])
-        for v, a in enumerate(e):
-            for _ in range(a):
-                term = wp.mul(term, subs[v])
-        out += term
+def _lower_monomials() -> list[tuple[int, int]]:
+    """(j, v) for each monomial k > 0: monomial k = monomial j times z_v (j earlier: of lower degree)."""
+    index = {tuple(e): k for k, e in enumerate(wp.EXPONENTS)}
+    out = []
+    for e in wp.EXPONENTS[1:]:
+        v = int(np.flatnonzero(e)[0])
+        out.append((index[tuple(e - np.eye(5, dtype=int)[v])], v))
+    return out
+
+
+_LOWER = _lower_monomials()
+_LINEAR = [int(np.flatnonzero((wp.EXPONENTS == np.eye(5, dtype=int)[v]).all(axis=1))[0]) for v in range(5)]  # z_v's
+
+
+def _substituted_monomials(subs, degree_max: int = 2) -> np.ndarray:
+    """(15, 15): row k the monomial k of (subs[0], ..., subs[4]) in the ring, each one product of a lower
+    one, up to weighted degree ``degree_max`` (the rows above it zero: the h_i,j of (1) have degree <= 2):
+    p(subs) = p @ this for every such p (the substitutions without constant terms)."""
+    out = np.zeros((wp.N_MONOMIALS, wp.N_MONOMIALS))
+    out[0] = wp.constant(1.0)
+    for k, (j, v) in enumerate(_LOWER, start=1):
+        if wp.DEGREES[k] > degree_max:
+            break  # the monomials are ordered by degree
+        out[k] = wp.mul(out[j], subs[v])
     return out
 
 
@@ -133,8 +147,9 @@ def approximation_radius(DY: np.ndarray, HY: np.ndarray) -> float:
 
 def _approximation(D, H, A, A_inv):
     """(corrections c (2, 3), Zhat[i][j] in the ring, approximation radius) from the jets in the chart."""
-    DY = np.einsum("ab,ibc,cd->iad", A_inv, D, A)
-    HY = np.einsum("ab,ibcd,ce,df->iaef", A_inv, H, A, A)
+    DY = A_inv @ D @ A
+    # A_inv H(A., A.): one factor at a time (a single four-operand einsum runs its 5^7 products, ~0.4 ms)
+    HY = np.einsum("iaed,df->iaef", np.einsum("iacd,ce->iaed", np.einsum("ab,ibcd->iacd", A_inv, H), A), A)
     # privileged corrections of z4, z5 (coefficients of y1^2, y1 y2, y2^2): Y_a Y_b z_j = 0 at 0
     c = np.array([[-DY[0, j, 0] / 2, -DY[1, j, 0], -DY[1, j, 1] / 2] for j in (3, 4)])
     z = np.stack([wp.variable(v) for v in range(5)])
@@ -166,12 +181,12 @@ def _map_onto_normal_form(Zhat) -> np.ndarray:
         n_u, n_e = len(monos), len(rows)
         M = np.zeros((2 * len(level) * n_e, len(level) * n_u))
         b = np.zeros(2 * len(level) * n_e)
-        subs = list(psi)  # the heavier components are still zero: h_i,j does not involve them
+        mono = _substituted_monomials(psi, H_DEGREE)  # the heavier components still 0: h_i,j does not involve them
         for i in range(2):
             for a, j in enumerate(level):
                 r0 = (i * len(level) + a) * n_e
                 M[r0:r0 + n_e, a * n_u:(a + 1) * n_u] = block[i].T
-                b[r0:r0 + n_e] = _compose(_H[i][j], subs)[rows]
+                b[r0:r0 + n_e] = (_H[i][j] @ mono)[rows]
         sol, *_ = np.linalg.lstsq(M, b, rcond=None)
         scale = np.linalg.norm(M) * np.linalg.norm(sol) + np.linalg.norm(b)  # rounding of M sol: eps |M| |sol|
         if np.linalg.matrix_rank(M) < M.shape[1] or np.linalg.norm(M @ sol - b) > SOLVE_RTOL * scale:
@@ -235,8 +250,7 @@ class LocalMap:
         xi = np.asarray(xi, dtype=float)
         z = np.zeros_like(xi)
         for level in LEVELS:
-            lin = [int(np.flatnonzero((wp.EXPONENTS == np.eye(5, dtype=int)[v]).all(axis=1))[0]) for v in level]
-            M = self.psi[np.ix_(level, lin)]
+            M = self.psi[np.ix_(level, [_LINEAR[v] for v in level])]
             rest = wp.monomials(z) @ self.psi[list(level)].T  # the level's own variables are still 0
             z[..., list(level)] = np.linalg.solve(M, (xi[..., list(level)] - rest)[..., None])[..., 0]
         y = z.copy()
@@ -249,15 +263,15 @@ def map_from_jets(F, D, H) -> LocalMap:
     """The LocalMap of fields with the 2-jets (F, D, H) at the target (see :func:`field_jets`)."""
     A = hall_frame_from_jets(F, D, H)
     reg = frame_regularity(A)
-    if reg == 0.0 or not np.isfinite(np.linalg.cond(A)) or np.linalg.cond(A) > 1e14:
+    cond = np.linalg.cond(A)
+    if reg == 0.0 or not np.isfinite(cond) or cond > 1e14:
         raise ValueError("the Hall frame is singular at the target: not a (2, 3, 5) point")
     A_inv = np.linalg.inv(A)
     c, Zhat, radius = _approximation(D, H, A, A_inv)
     psi = _map_onto_normal_form(Zhat)
     lin = np.zeros((5, 5))  # d xi / d z at 0: block diagonal over the weight levels
     for level in LEVELS:
-        cols = [int(np.flatnonzero((wp.EXPONENTS == np.eye(5, dtype=int)[v]).all(axis=1))[0]) for v in level]
-        lin[np.ix_(level, level)] = psi[np.ix_(level, cols)]
+        lin[np.ix_(level, level)] = psi[np.ix_(level, [_LINEAR[v] for v in level])]
     gain = np.abs(A @ np.linalg.inv(lin)).max(axis=0)
     return LocalMap(A=A, A_inv=A_inv, corrections=c, psi=psi, regularity=reg, gain=gain, radius=radius)
 
