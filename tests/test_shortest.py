@@ -242,6 +242,30 @@ def test_sphere_end_map_is_the_sphere_flow():
     np.testing.assert_allclose(F, np.concatenate([e[:2], e[3:]]), atol=1e-13)
 
 
+def test_sphere_end_map_hessian_is_the_automatic_one():
+    import casadi as ca
+
+    from crosschain.systems._landing import roll
+
+    # the structured Hessian of lam . F (products of the rolls) against casadi.hessian through the chain
+    pieces = 6
+    e0, d, lam = ca.SX.sym("e0", 6), ca.SX.sym("d", 2 * pieces), ca.SX.sym("lam", 5)
+    q = e0
+    for k in range(pieces):
+        q = roll(q, d[2 * k], d[2 * k + 1])
+    F = ca.vertcat(q[0], q[1], q[3], q[4], q[5])
+    auto = ca.Function("auto", [e0, d, lam], [ca.hessian(ca.dot(lam, F), d)[0]])
+    fast = sphere_end_map(pieces)
+    rng = np.random.default_rng(SEED + 12)
+    for scale in (3.0, 0.3, 1e-7):  # long rolls, short ones, and turns in the Taylor branch (|d|^2 < 1e-12)
+        e = error_state(RollingSphere(), random_state(rng, 2.0), random_state(rng, 2.0))
+        dd, ll = rng.normal(scale=scale, size=2 * pieces), rng.normal(size=5)
+        H = fast.kkt(e, dd, ll)[2]
+        # the same values to the rounding of ~40 products of unit quaternions (entries O(1))
+        np.testing.assert_allclose(H, np.array(auto(e, dd, ll)), atol=1e-14)
+        assert np.abs(H).max() > 1e-3  # not a vacuous comparison of zeros
+
+
 def test_sides_split_a_short_plan_exactly():
     rng = np.random.default_rng(SEED + 9)
     ball = RollingSphere()

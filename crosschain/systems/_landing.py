@@ -36,10 +36,10 @@ import numpy as np
 from crosschain._model.rotation import quat_conj, quat_mul
 from crosschain.systems._normal_form import PIECES, plan_of
 from crosschain.systems._sphere import RollingSphere
+from crosschain.systems._sphere_hessian import end_hessian, turn
 from crosschain.systems._sqp import Bound, EndMap, min_energy
 from crosschain.systems._system import model_of
 
-SMALL_TURN = 1e-12  # |d|^2 below this: the rotation's half-angle terms by their Taylor series (no 0/0)
 LAND_TOL = 1e-3  # the SQP's tolerance on the end error (radii, radians) relative to tol: the rollout well inside it
 LAND_TOL_MIN = 1e-15  # ... and no finer than the rounding of 16 rotations
 STATIONARITY = 1e-5  # the length is then within ~1e-10 / kappa (relative) of the local minimum's
@@ -60,12 +60,8 @@ def roll(q, a, b):
     A translation by (a, b) and the rotation by |(a, b)| about the horizontal axis (-b, a, 0) / |(a, b)|,
     left-multiplied: (cos(|d|/2), sin(|d|/2) (-b, a, 0) / |d|) * q (RollingSphere.flow at u h = (a, b)).
     """
-    s = a * a + b * b
-    big = s > SMALL_TURN
-    r = ca.sqrt(ca.if_else(big, s, 1.0))
-    c = ca.if_else(big, ca.cos(r / 2), 1 - s / 8)
-    k = ca.if_else(big, ca.sin(r / 2) / r, 0.5 - s / 48)  # sin(|d|/2) / |d|
-    rw, rx, ry = c, -b * k, a * k
+    r = turn(a, b)
+    rw, rx, ry = r[0], r[1], r[2]
     w, x, y, z = q[2], q[3], q[4], q[5]
     return ca.vertcat(q[0] + a, q[1] + b, rw * w - rx * x - ry * y, rw * x + rx * w + ry * z,
                       rw * y - rx * z + ry * w, rw * z + rx * y - ry * x)
@@ -79,7 +75,7 @@ def sphere_end_map(pieces: int) -> EndMap:
     q = e0
     for k in range(pieces):
         q = roll(q, d[2 * k], d[2 * k + 1])
-    return EndMap(e0, d, ca.vertcat(q[0], q[1], q[3], q[4], q[5]))
+    return EndMap(e0, d, ca.vertcat(q[0], q[1], q[3], q[4], q[5]), hessian=lambda lam: end_hessian(e0, d, lam))
 
 
 def error_state(system: RollingSphere, q, q_target) -> np.ndarray:

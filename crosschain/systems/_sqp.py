@@ -98,12 +98,15 @@ class EndMap:
         The end error, shape (m,).
     extra : casadi.SX, optional
         Further outputs of ``residual`` (e.g. the end state itself).
+    hessian : callable, optional
+        lam (SX) -> the Hessian of lam . F in d, written from the structure of F (default:
+        ``casadi.hessian``).
     """
 
-    def __init__(self, p: ca.SX, d: ca.SX, F: ca.SX, extra: ca.SX | None = None) -> None:
+    def __init__(self, p: ca.SX, d: ca.SX, F: ca.SX, extra: ca.SX | None = None, hessian=None) -> None:
         lam = ca.SX.sym("lam", F.numel())
         J = ca.densify(ca.jacobian(F, d))
-        H = ca.densify(ca.hessian(ca.dot(lam, F), d)[0])
+        H = ca.densify(ca.hessian(ca.dot(lam, F), d)[0] if hessian is None else hessian(lam))
         self.n, self.m = d.numel(), F.numel()
         kkt = ca.Function("kkt", [p, d, lam], [ca.densify(F), J, H], {"cse": True})
         jac = ca.Function("jacobian", [p, d], [ca.densify(F), J], {"cse": True})
