@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import cached_property
 
 import casadi
 import numpy as np
@@ -93,13 +94,17 @@ class RollingSphere(System):
     def _fields_batch(self, q: np.ndarray) -> np.ndarray:
         return np.stack([K.crosschain_sphere_f(q, e, self.radius) for e in np.eye(2)], axis=-1)
 
-    def _hall_batch(self, q: np.ndarray) -> np.ndarray:
-        s0 = np.zeros(5)  # the fields are invariant: the frame in the chart at q is the one at s = 0
+    @cached_property
+    def _hall_at_origin(self) -> np.ndarray:
+        s0 = np.zeros(5)
         X = K.crosschain_sphere_fields(s0)
         B = K.crosschain_sphere_brackets(s0)
         rho = self.radius
-        H = np.column_stack([X / rho, B[:, :1] / rho**2, B[:, 1:] / rho**3])
-        return np.broadcast_to(H, (len(q), 5, 5)).copy()
+        return np.column_stack([X / rho, B[:, :1] / rho**2, B[:, 1:] / rho**3])
+
+    def _hall_batch(self, q: np.ndarray) -> np.ndarray:
+        # the fields are invariant: the frame in the chart at q is the one at s = 0, computed once
+        return np.broadcast_to(self._hall_at_origin, (len(q), 5, 5)).copy()
 
     def _casadi_chart_fields(self) -> casadi.Function:
         from crosschain._backends.casadi import load_function
