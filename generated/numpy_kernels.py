@@ -2410,8 +2410,25 @@ def crosschain_digital_step_g0(x, m, t, alpha, dt, tol, u_max, u_min, theta, the
         _c99 = (2/3)*alpha
         _c100 = mu2h_*r_
         ubf2_ = numpy.select([numpy.equal(modea_, 5),numpy.logical_or(numpy.logical_or(numpy.equal(modea_, 3), numpy.equal(modea_, 4)), numpy.equal(modea_, 7)),True], [-_c99*(-3*_c94*_c95 + _c95*_c97*_c98),-_c99*(6*_c100*_c97 - 3*_c100 + 4*_c94*(_c96*_c96*_c96) - _c96*_c98),sig_*ub2u_], default=numpy.nan)
-        u1r_ = cos_th_*ubf1_ - sin_th_*ubf2_
-        u2r_ = cos_th_*ubf2_ + sin_th_*ubf1_
+        _c101 = numpy.greater(steer1_, 1/2)
+        plane_ = numpy.select([numpy.less_equal(over_, 1/2),_c101,numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.equal(nmode_, 3), numpy.equal(nmode_, 7)), numpy.not_equal(cyclen_, m4)), numpy.logical_and(numpy.less(need1_, 1/2), numpy.logical_or(_c101, numpy.greater_equal(ez_, abs(z1eff_))))),numpy.logical_and(numpy.equal(scon_, snear_), numpy.not_equal(choice_, 2)),True], [m13,-1,0,2,choice_ + 1], default=numpy.nan)
+        _c102 = numpy.greater(steer2_, 1/2)
+        pland_ = numpy.select([numpy.less_equal(over_, 1/2),_c102,numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.equal(nmode_, 4), numpy.equal(nmode_, 7)), numpy.not_equal(cyclen_, m4)), numpy.logical_and(numpy.less(need2_, 1/2), numpy.logical_or(_c102, numpy.greater_equal(ez_, abs(z2_))))), numpy.logical_not(numpy.logical_and(numpy.less(need1_, 1/2), numpy.logical_or(numpy.greater(steer1_, 1/2), numpy.greater_equal(ez_, abs(z1eff_)))))),True], [m14,-1,0,grow2_ + 1], default=numpy.nan)
+        zfix_ = numpy.select([numpy.logical_and(numpy.logical_and(numpy.logical_and(numpy.logical_and(numpy.equal(modea_, 5), numpy.greater(pland_, -1/2)), numpy.greater(r_, 0)), numpy.greater(unit_input, 1/2)), numpy.less(plane_, -1/2)),True], [1,0], default=numpy.nan)
+        g1z_ = numpy.select([numpy.greater(zfix_, 1/2),True], [-1/2*alpha*r_**2*(9*cos_phi_*phi_ + 2*(sin_phi_*sin_phi_*sin_phi_*sin_phi_*sin_phi_) - 5*(sin_phi_*sin_phi_*sin_phi_) + 3*sin_phi_),0], default=numpy.nan)
+        zjump_ = numpy.select([numpy.greater(zfix_, 1/2),True], [3*numpy.pi*alpha*(r_*r_*r_),1], default=numpy.nan)
+        z1c_ = numpy.select([numpy.greater(zfix_, 1/2),True], [z1_ - zjump_*numpy.floor(z1_/zjump_ + 1/2),0], default=numpy.nan)
+        _c103 = 6*sighat_*(r_**2 + 1)
+        zerr_ = z1c_ - numpy.maximum(-_c103, numpy.minimum(_c103, z1c_))
+        _c104 = (1/4)*r_*abs(ka_*sig_)
+        muz_ = numpy.select([numpy.logical_and(numpy.greater(zfix_, 1/2), numpy.not_equal(g1z_, 0)),True], [-numpy.maximum(-_c104, numpy.minimum(_c104, (1/2)*zerr_/(dt*g1z_))),0], default=numpy.nan)
+        uz1_ = numpy.select([numpy.greater(zfix_, 1/2),True], [muz_*numpy.cos(phim_)**2,0], default=numpy.nan)
+        _c105 = numpy.sin(phim_)
+        uz2_ = numpy.select([numpy.greater(zfix_, 1/2),True], [-2/3*alpha*muz_*(4*(_c105*_c105*_c105) - 6*_c105),0], default=numpy.nan)
+        ubz1_ = ubf1_ + uz1_
+        ubz2_ = ubf2_ + uz2_
+        u1r_ = cos_th_*ubz1_ - sin_th_*ubz2_
+        u2r_ = cos_th_*ubz2_ + sin_th_*ubz1_
         nsent_ = numpy.select([numpy.greater(unit_input, 1/2),True], [numpy.sqrt(u1r_**2 + u2r_**2),0], default=numpy.nan)
         u1s_ = numpy.select([numpy.logical_and(numpy.greater(nsent_, 1), numpy.greater(unit_input, 1/2)),True], [u1r_/nsent_,u1r_], default=numpy.nan)
         u2s_ = numpy.select([numpy.logical_and(numpy.greater(nsent_, 1), numpy.greater(unit_input, 1/2)),True], [u2r_/nsent_,u2r_], default=numpy.nan)
@@ -2421,27 +2438,27 @@ def crosschain_digital_step_g0(x, m, t, alpha, dt, tol, u_max, u_min, theta, the
         snt1_ = (-ba1_ + cmd1_)/ga1_
         cmd2_ = (-lagr_*m47 + u2s_)/(1 - lagr_)
         snt2_ = (-ba2_ + cmd2_)/ga2_
-        _c101 = numpy.maximum(abs(snt1_), abs(snt2_))
-        clamp_ = numpy.select([numpy.logical_and(numpy.greater(_c101, u_max), numpy.greater(u_max, 0)),True], [numpy.minimum(1, u_max/_c101),1], default=numpy.nan)
-        _c102 = lagr_*m47
-        _c103 = lagr_ - 1
-        _c104 = ba2_ + clamp_*ga2_*snt2_
-        _c105 = _c102 - _c103*_c104
-        _c106 = lagr_*m46
-        _c107 = ba1_ + clamp_*ga1_*snt1_
-        _c108 = -_c103*_c107 + _c106
-        _c109 = -_c103
-        _c110 = _c102 + _c104*_c109
-        _c111 = _c106 + _c107*_c109
-        _c112 = (m21*m21*m21)
-        _c113 = xp1*xp2
-        _c114 = dt*(_c105*xp1**2 - _c108*(_c113 + xp3)) + xp4
-        _c115 = dt*(-_c105*(_c113 - xp3) + _c108*xp2**2) - xp5
-        leave_ = numpy.select([numpy.logical_and(numpy.logical_and(numpy.equal(started_b_, 1), numpy.less_equal(term_, 1/2)), numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.less(_c112, (1/4096)*abs(_c114*sin_th_ + _c115*cos_th_)), numpy.less(_c112, (1/4096)*abs(_c114*cos_th_ - _c115*sin_th_))), numpy.less(m21**2, (1/256)*abs(dt*(_c110*xp1 - _c111*xp2) + xp3))), numpy.less(m21, (1/16)*abs(cos_th_*(_c111*dt + xp1) + sin_th_*(_c110*dt + xp2)))), numpy.less(m21, (1/16)*abs(cos_th_*(_c105*dt + xp2) - sin_th_*(_c108*dt + xp1))))),True], [1,0], default=numpy.nan)
-        _c116 = clamp_*snt1_
-        qnt1_ = numpy.select([numpy.greater(u_min, 0),True], [u_min*numpy.floor(1/2 + (_c116 + m61)/u_min),_c116], default=numpy.nan)
-        _c117 = clamp_*snt2_
-        qnt2_ = numpy.select([numpy.greater(u_min, 0),True], [u_min*numpy.floor(1/2 + (_c117 + m62)/u_min),_c117], default=numpy.nan)
+        _c106 = numpy.maximum(abs(snt1_), abs(snt2_))
+        clamp_ = numpy.select([numpy.logical_and(numpy.greater(_c106, u_max), numpy.greater(u_max, 0)),True], [numpy.minimum(1, u_max/_c106),1], default=numpy.nan)
+        _c107 = lagr_*m47
+        _c108 = lagr_ - 1
+        _c109 = ba2_ + clamp_*ga2_*snt2_
+        _c110 = _c107 - _c108*_c109
+        _c111 = lagr_*m46
+        _c112 = ba1_ + clamp_*ga1_*snt1_
+        _c113 = -_c108*_c112 + _c111
+        _c114 = -_c108
+        _c115 = _c107 + _c109*_c114
+        _c116 = _c111 + _c112*_c114
+        _c117 = (m21*m21*m21)
+        _c118 = xp1*xp2
+        _c119 = dt*(_c110*xp1**2 - _c113*(_c118 + xp3)) + xp4
+        _c120 = dt*(-_c110*(_c118 - xp3) + _c113*xp2**2) - xp5
+        leave_ = numpy.select([numpy.logical_and(numpy.logical_and(numpy.equal(started_b_, 1), numpy.less_equal(term_, 1/2)), numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.less(_c117, (1/4096)*abs(_c119*sin_th_ + _c120*cos_th_)), numpy.less(_c117, (1/4096)*abs(_c119*cos_th_ - _c120*sin_th_))), numpy.less(m21**2, (1/256)*abs(dt*(_c115*xp1 - _c116*xp2) + xp3))), numpy.less(m21, (1/16)*abs(cos_th_*(_c116*dt + xp1) + sin_th_*(_c115*dt + xp2)))), numpy.less(m21, (1/16)*abs(cos_th_*(_c110*dt + xp2) - sin_th_*(_c113*dt + xp1))))),True], [1,0], default=numpy.nan)
+        _c121 = clamp_*snt1_
+        qnt1_ = numpy.select([numpy.greater(u_min, 0),True], [u_min*numpy.floor(1/2 + (_c121 + m61)/u_min),_c121], default=numpy.nan)
+        _c122 = clamp_*snt2_
+        qnt2_ = numpy.select([numpy.greater(u_min, 0),True], [u_min*numpy.floor(1/2 + (_c122 + m62)/u_min),_c122], default=numpy.nan)
         u1o_ = numpy.select([numpy.logical_or(numpy.greater(leave_, 1/2), numpy.greater(term_, 1/2)),True], [0,qnt1_], default=numpy.nan)
         u2o_ = numpy.select([numpy.logical_or(numpy.greater(leave_, 1/2), numpy.greater(term_, 1/2)),True], [0,qnt2_], default=numpy.nan)
         car1_ = numpy.select([numpy.logical_and(numpy.logical_and(numpy.less_equal(leave_, 1/2), numpy.less_equal(term_, 1/2)), numpy.greater(u_min, 0)),True], [clamp_*snt1_ + m61 - qnt1_,0], default=numpy.nan)
@@ -2450,17 +2467,17 @@ def crosschain_digital_step_g0(x, m, t, alpha, dt, tol, u_max, u_min, theta, the
         cout2_ = ba2_ + ga2_*u2o_
         modeo_ = numpy.select([numpy.logical_or(numpy.greater(leave_, 1/2), numpy.greater(term_, 1/2)),True], [0,modea_], default=numpy.nan)
         statusf_ = numpy.select([numpy.greater(leave_, 1/2),True], [3,statuso_], default=numpy.nan)
-        _c118 = numpy.greater(over_, 1/2)
-        _c119 = numpy.equal(started_b_, 0)
-        _c120 = numpy.logical_or(_c119, numpy.greater(cycend_, 1/2))
-        _c121 = numpy.less_equal(over_, 1/2)
-        _c122 = numpy.greater(steer1_, 1/2)
-        _c123 = numpy.equal(nmode_, 7)
-        _c124 = numpy.not_equal(cyclen_, m4)
-        _c125 = numpy.logical_and(numpy.less(need1_, 1/2), numpy.logical_or(_c122, numpy.greater_equal(ez_, abs(z1eff_))))
-        _c126 = numpy.greater(steer2_, 1/2)
-        _c127 = 1 - lagr_
-        _out = numpy.broadcast_arrays(u1o_, u2o_, 1, th_, modeo_, statusf_, cyclen_, targeta_, speeda_, signa_, dpsi_ + numpy.select([_c118,True], [psi0_,psiu_], default=numpy.nan), m9 + numpy.select([numpy.logical_and(numpy.not_equal(m2, modeo_), numpy.not_equal(started_b_, 0)),True], [1,0], default=numpy.nan), numpy.select([_c120,True], [size_,m10], default=numpy.nan), ka_, rmaxn_, numpy.select([_c121,_c122,numpy.logical_or(numpy.logical_or(numpy.logical_or(_c123, _c124), _c125), numpy.equal(nmode_, 3)),numpy.logical_and(numpy.equal(scon_, snear_), numpy.not_equal(choice_, 2)),True], [m13,-1,0,2,choice_ + 1], default=numpy.nan), numpy.select([_c121,_c126,numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.logical_or(_c123, _c124), numpy.logical_not(_c125)), numpy.equal(nmode_, 4)), numpy.logical_and(numpy.less(need2_, 1/2), numpy.logical_or(_c126, numpy.greater_equal(ez_, abs(z2_))))),True], [m14,-1,0,grow2_ + 1], default=numpy.nan), dt*abs(sig_) + numpy.select([_c118,True], [0,m15], default=numpy.nan), numpy.select([_c118,True], [tau0_,m16], default=numpy.nan), numpy.select([_c118,True], [0,m17], default=numpy.nan) + 1, land_ + numpy.select([_c118,True], [0,m18], default=numpy.nan), arrivea_, pseta_, numpy.select([_c119,True], [size_,m21], default=numpy.nan), numpy.select([_c118,True], [nstall_,m22], default=numpy.nan), m23 + numpy.select([_c118,True], [1,0], default=numpy.nan), (_c127*cout1_ - ba1_ + lagr_*m46)/ga1_, (_c127*cout2_ - ba2_ + lagr_*m47)/ga2_, m24, m25, m26, m27, t, x1, x2, saa1n_, sa1n_, s111n_, sxa1n_, sx1n_, saa2n_, sa2n_, s112n_, sxa2n_, sx2n_, sxx1n_, sxx2n_, nsamp_, cout1_ + lage_*(-cout1_ + m46), cout2_ + lage_*(-cout2_ + m47), ga1_ - 1, ba1_, ga2_ - 1, ba2_, numpy.select([_c120,numpy.logical_not(numpy.logical_or(numpy.equal(modea_, 1), numpy.equal(modea_, 2))),True], [0,1,m52], default=numpy.nan), numpy.select([_c118,True], [npend_,m53], default=numpy.nan), m54 + numpy.select([numpy.logical_and(_c118, numpy.greater(npend_, 1/2)),True], [1,0], default=numpy.nan), numpy.select([_c118,True], [nnoise_,m55], default=numpy.nan), e1n_, e2n_, nc0_, nc1_, numpy.select([numpy.logical_and(_c118, numpy.less_equal(stop_, 1/2)),_c118,True], [0,m60 + 1,m60], default=numpy.nan), car1_, car2_, 0.0 * x1 + 0.0 * m0 + 0.0 * t + 0.0 * alpha + 0.0 * dt + 0.0 * tol + 0.0 * u_max + 0.0 * u_min + 0.0 * theta_in + 0.0 * theta_fixed + 0.0 * direction + 0.0 * d2_point + 0.0 * delay + 0.0 * lag + 0.0 * unit_input)[:-1]
+        _c123 = numpy.greater(over_, 1/2)
+        _c124 = numpy.equal(started_b_, 0)
+        _c125 = numpy.logical_or(_c124, numpy.greater(cycend_, 1/2))
+        _c126 = numpy.less_equal(over_, 1/2)
+        _c127 = numpy.greater(steer1_, 1/2)
+        _c128 = numpy.equal(nmode_, 7)
+        _c129 = numpy.not_equal(cyclen_, m4)
+        _c130 = numpy.logical_and(numpy.less(need1_, 1/2), numpy.logical_or(_c127, numpy.greater_equal(ez_, abs(z1eff_))))
+        _c131 = numpy.greater(steer2_, 1/2)
+        _c132 = 1 - lagr_
+        _out = numpy.broadcast_arrays(u1o_, u2o_, 1, th_, modeo_, statusf_, cyclen_, targeta_, speeda_, signa_, dpsi_ + numpy.select([_c123,True], [psi0_,psiu_], default=numpy.nan), m9 + numpy.select([numpy.logical_and(numpy.not_equal(m2, modeo_), numpy.not_equal(started_b_, 0)),True], [1,0], default=numpy.nan), numpy.select([_c125,True], [size_,m10], default=numpy.nan), ka_, rmaxn_, numpy.select([_c126,_c127,numpy.logical_or(numpy.logical_or(numpy.logical_or(_c128, _c129), _c130), numpy.equal(nmode_, 3)),numpy.logical_and(numpy.equal(scon_, snear_), numpy.not_equal(choice_, 2)),True], [m13,-1,0,2,choice_ + 1], default=numpy.nan), numpy.select([_c126,_c131,numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.logical_or(_c128, _c129), numpy.logical_not(_c130)), numpy.equal(nmode_, 4)), numpy.logical_and(numpy.less(need2_, 1/2), numpy.logical_or(_c131, numpy.greater_equal(ez_, abs(z2_))))),True], [m14,-1,0,grow2_ + 1], default=numpy.nan), dt*abs(sig_) + numpy.select([_c123,True], [0,m15], default=numpy.nan), numpy.select([_c123,True], [tau0_,m16], default=numpy.nan), numpy.select([_c123,True], [0,m17], default=numpy.nan) + 1, land_ + numpy.select([_c123,True], [0,m18], default=numpy.nan), arrivea_, pseta_, numpy.select([_c124,True], [size_,m21], default=numpy.nan), numpy.select([_c123,True], [nstall_,m22], default=numpy.nan), m23 + numpy.select([_c123,True], [1,0], default=numpy.nan), (_c132*cout1_ - ba1_ + lagr_*m46)/ga1_, (_c132*cout2_ - ba2_ + lagr_*m47)/ga2_, m24, m25, m26, m27, t, x1, x2, saa1n_, sa1n_, s111n_, sxa1n_, sx1n_, saa2n_, sa2n_, s112n_, sxa2n_, sx2n_, sxx1n_, sxx2n_, nsamp_, cout1_ + lage_*(-cout1_ + m46), cout2_ + lage_*(-cout2_ + m47), ga1_ - 1, ba1_, ga2_ - 1, ba2_, numpy.select([_c125,numpy.logical_not(numpy.logical_or(numpy.equal(modea_, 1), numpy.equal(modea_, 2))),True], [0,1,m52], default=numpy.nan), numpy.select([_c123,True], [npend_,m53], default=numpy.nan), m54 + numpy.select([numpy.logical_and(_c123, numpy.greater(npend_, 1/2)),True], [1,0], default=numpy.nan), numpy.select([_c123,True], [nnoise_,m55], default=numpy.nan), e1n_, e2n_, nc0_, nc1_, numpy.select([numpy.logical_and(_c123, numpy.less_equal(stop_, 1/2)),_c123,True], [0,m60 + 1,m60], default=numpy.nan), car1_, car2_, 0.0 * x1 + 0.0 * m0 + 0.0 * t + 0.0 * alpha + 0.0 * dt + 0.0 * tol + 0.0 * u_max + 0.0 * u_min + 0.0 * theta_in + 0.0 * theta_fixed + 0.0 * direction + 0.0 * d2_point + 0.0 * delay + 0.0 * lag + 0.0 * unit_input)[:-1]
         return numpy.stack(_out, axis=-1).reshape(_out[0].shape + (65,))
 
 
@@ -2879,8 +2896,26 @@ def crosschain_digital_step_gpi(x, m, t, alpha, dt, tol, u_max, u_min, theta, th
         _c109 = (2/3)*alpha
         _c110 = mu2h_*r_
         ubf2_ = numpy.select([numpy.equal(modea_, 5),numpy.logical_or(numpy.logical_or(numpy.equal(modea_, 3), numpy.equal(modea_, 4)), numpy.equal(modea_, 7)),True], [-_c109*(-3*_c104*_c105 + _c105*_c107*_c108),-_c109*(4*_c104*(_c106*_c106*_c106) - _c106*_c108 + 6*_c107*_c110 - 3*_c110),sig_*ub2u_], default=numpy.nan)
-        u1r_ = cos_th_*ubf1_ - sin_th_*ubf2_
-        u2r_ = cos_th_*ubf2_ + sin_th_*ubf1_
+        _c111 = numpy.greater(steer1_, 1/2)
+        plane_ = numpy.select([numpy.less_equal(over_, 1/2),_c111,numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.equal(nmode_, 3), numpy.equal(nmode_, 7)), numpy.not_equal(cyclen_, m4)), numpy.logical_and(numpy.less(need1_, 1/2), numpy.logical_or(_c111, numpy.greater_equal(ez_, abs(z1eff_))))),numpy.logical_and(numpy.equal(scon_, snear_), numpy.not_equal(choice_, 2)),True], [m13,-1,0,2,choice_ + 1], default=numpy.nan)
+        _c112 = numpy.greater(steer2_, 1/2)
+        pland_ = numpy.select([numpy.less_equal(over_, 1/2),_c112,numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.equal(nmode_, 4), numpy.equal(nmode_, 7)), numpy.not_equal(cyclen_, m4)), numpy.logical_and(numpy.less(need2_, 1/2), numpy.logical_or(_c112, numpy.greater_equal(ez_, abs(z2_))))), numpy.logical_not(numpy.logical_and(numpy.less(need1_, 1/2), numpy.logical_or(numpy.greater(steer1_, 1/2), numpy.greater_equal(ez_, abs(z1eff_)))))),True], [m14,-1,0,grow2_ + 1], default=numpy.nan)
+        zfix_ = numpy.select([numpy.logical_and(numpy.logical_and(numpy.logical_and(numpy.logical_and(numpy.equal(modea_, 5), numpy.greater(pland_, -1/2)), numpy.greater(r_, 0)), numpy.greater(unit_input, 1/2)), numpy.less(plane_, -1/2)),True], [1,0], default=numpy.nan)
+        _c113 = 9*cos_phi_
+        g1z_ = numpy.select([numpy.greater(zfix_, 1/2),True], [-1/2*alpha*r_**2*(_c113*phi_ + numpy.pi*_c113 + 2*(sin_phi_*sin_phi_*sin_phi_*sin_phi_*sin_phi_) - 5*(sin_phi_*sin_phi_*sin_phi_) + 3*sin_phi_),0], default=numpy.nan)
+        zjump_ = numpy.select([numpy.greater(zfix_, 1/2),True], [3*numpy.pi*alpha*(r_*r_*r_),1], default=numpy.nan)
+        z1c_ = numpy.select([numpy.greater(zfix_, 1/2),True], [z1_ - zjump_*numpy.floor(z1_/zjump_ + 1/2),0], default=numpy.nan)
+        _c114 = 6*sighat_*(r_**2 + 1)
+        zerr_ = z1c_ - numpy.maximum(-_c114, numpy.minimum(_c114, z1c_))
+        _c115 = (1/4)*r_*abs(ka_*sig_)
+        muz_ = numpy.select([numpy.logical_and(numpy.greater(zfix_, 1/2), numpy.not_equal(g1z_, 0)),True], [-numpy.maximum(-_c115, numpy.minimum(_c115, (1/2)*zerr_/(dt*g1z_))),0], default=numpy.nan)
+        uz1_ = numpy.select([numpy.greater(zfix_, 1/2),True], [muz_*numpy.cos(phim_)**2,0], default=numpy.nan)
+        _c116 = numpy.sin(phim_)
+        uz2_ = numpy.select([numpy.greater(zfix_, 1/2),True], [-2/3*alpha*muz_*(4*(_c116*_c116*_c116) - 6*_c116),0], default=numpy.nan)
+        ubz1_ = ubf1_ + uz1_
+        ubz2_ = ubf2_ + uz2_
+        u1r_ = cos_th_*ubz1_ - sin_th_*ubz2_
+        u2r_ = cos_th_*ubz2_ + sin_th_*ubz1_
         nsent_ = numpy.select([numpy.greater(unit_input, 1/2),True], [numpy.sqrt(u1r_**2 + u2r_**2),0], default=numpy.nan)
         u1s_ = numpy.select([numpy.logical_and(numpy.greater(nsent_, 1), numpy.greater(unit_input, 1/2)),True], [u1r_/nsent_,u1r_], default=numpy.nan)
         u2s_ = numpy.select([numpy.logical_and(numpy.greater(nsent_, 1), numpy.greater(unit_input, 1/2)),True], [u2r_/nsent_,u2r_], default=numpy.nan)
@@ -2890,27 +2925,27 @@ def crosschain_digital_step_gpi(x, m, t, alpha, dt, tol, u_max, u_min, theta, th
         snt1_ = (-ba1_ + cmd1_)/ga1_
         cmd2_ = (-lagr_*m47 + u2s_)/(1 - lagr_)
         snt2_ = (-ba2_ + cmd2_)/ga2_
-        _c111 = numpy.maximum(abs(snt1_), abs(snt2_))
-        clamp_ = numpy.select([numpy.logical_and(numpy.greater(_c111, u_max), numpy.greater(u_max, 0)),True], [numpy.minimum(1, u_max/_c111),1], default=numpy.nan)
-        _c112 = lagr_*m47
-        _c113 = lagr_ - 1
-        _c114 = ba2_ + clamp_*ga2_*snt2_
-        _c115 = _c112 - _c113*_c114
-        _c116 = lagr_*m46
-        _c117 = ba1_ + clamp_*ga1_*snt1_
-        _c118 = -_c113*_c117 + _c116
-        _c119 = -_c113
-        _c120 = _c112 + _c114*_c119
-        _c121 = _c116 + _c117*_c119
-        _c122 = (m21*m21*m21)
-        _c123 = xp1*xp2
-        _c124 = dt*(_c115*xp1**2 - _c118*(_c123 + xp3)) + xp4
-        _c125 = dt*(-_c115*(_c123 - xp3) + _c118*xp2**2) - xp5
-        leave_ = numpy.select([numpy.logical_and(numpy.logical_and(numpy.equal(started_b_, 1), numpy.less_equal(term_, 1/2)), numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.less(_c122, (1/4096)*abs(_c124*sin_th_ + _c125*cos_th_)), numpy.less(_c122, (1/4096)*abs(_c124*cos_th_ - _c125*sin_th_))), numpy.less(m21**2, (1/256)*abs(dt*(_c120*xp1 - _c121*xp2) + xp3))), numpy.less(m21, (1/16)*abs(cos_th_*(_c121*dt + xp1) + sin_th_*(_c120*dt + xp2)))), numpy.less(m21, (1/16)*abs(cos_th_*(_c115*dt + xp2) - sin_th_*(_c118*dt + xp1))))),True], [1,0], default=numpy.nan)
-        _c126 = clamp_*snt1_
-        qnt1_ = numpy.select([numpy.greater(u_min, 0),True], [u_min*numpy.floor(1/2 + (_c126 + m61)/u_min),_c126], default=numpy.nan)
-        _c127 = clamp_*snt2_
-        qnt2_ = numpy.select([numpy.greater(u_min, 0),True], [u_min*numpy.floor(1/2 + (_c127 + m62)/u_min),_c127], default=numpy.nan)
+        _c117 = numpy.maximum(abs(snt1_), abs(snt2_))
+        clamp_ = numpy.select([numpy.logical_and(numpy.greater(_c117, u_max), numpy.greater(u_max, 0)),True], [numpy.minimum(1, u_max/_c117),1], default=numpy.nan)
+        _c118 = lagr_*m47
+        _c119 = lagr_ - 1
+        _c120 = ba2_ + clamp_*ga2_*snt2_
+        _c121 = _c118 - _c119*_c120
+        _c122 = lagr_*m46
+        _c123 = ba1_ + clamp_*ga1_*snt1_
+        _c124 = -_c119*_c123 + _c122
+        _c125 = -_c119
+        _c126 = _c118 + _c120*_c125
+        _c127 = _c122 + _c123*_c125
+        _c128 = (m21*m21*m21)
+        _c129 = xp1*xp2
+        _c130 = dt*(_c121*xp1**2 - _c124*(_c129 + xp3)) + xp4
+        _c131 = dt*(-_c121*(_c129 - xp3) + _c124*xp2**2) - xp5
+        leave_ = numpy.select([numpy.logical_and(numpy.logical_and(numpy.equal(started_b_, 1), numpy.less_equal(term_, 1/2)), numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.less(_c128, (1/4096)*abs(_c130*sin_th_ + _c131*cos_th_)), numpy.less(_c128, (1/4096)*abs(_c130*cos_th_ - _c131*sin_th_))), numpy.less(m21**2, (1/256)*abs(dt*(_c126*xp1 - _c127*xp2) + xp3))), numpy.less(m21, (1/16)*abs(cos_th_*(_c127*dt + xp1) + sin_th_*(_c126*dt + xp2)))), numpy.less(m21, (1/16)*abs(cos_th_*(_c121*dt + xp2) - sin_th_*(_c124*dt + xp1))))),True], [1,0], default=numpy.nan)
+        _c132 = clamp_*snt1_
+        qnt1_ = numpy.select([numpy.greater(u_min, 0),True], [u_min*numpy.floor(1/2 + (_c132 + m61)/u_min),_c132], default=numpy.nan)
+        _c133 = clamp_*snt2_
+        qnt2_ = numpy.select([numpy.greater(u_min, 0),True], [u_min*numpy.floor(1/2 + (_c133 + m62)/u_min),_c133], default=numpy.nan)
         u1o_ = numpy.select([numpy.logical_or(numpy.greater(leave_, 1/2), numpy.greater(term_, 1/2)),True], [0,qnt1_], default=numpy.nan)
         u2o_ = numpy.select([numpy.logical_or(numpy.greater(leave_, 1/2), numpy.greater(term_, 1/2)),True], [0,qnt2_], default=numpy.nan)
         car1_ = numpy.select([numpy.logical_and(numpy.logical_and(numpy.less_equal(leave_, 1/2), numpy.less_equal(term_, 1/2)), numpy.greater(u_min, 0)),True], [clamp_*snt1_ + m61 - qnt1_,0], default=numpy.nan)
@@ -2919,17 +2954,17 @@ def crosschain_digital_step_gpi(x, m, t, alpha, dt, tol, u_max, u_min, theta, th
         cout2_ = ba2_ + ga2_*u2o_
         modeo_ = numpy.select([numpy.logical_or(numpy.greater(leave_, 1/2), numpy.greater(term_, 1/2)),True], [0,modea_], default=numpy.nan)
         statusf_ = numpy.select([numpy.greater(leave_, 1/2),True], [3,statuso_], default=numpy.nan)
-        _c128 = numpy.greater(over_, 1/2)
-        _c129 = numpy.equal(started_b_, 0)
-        _c130 = numpy.logical_or(_c129, numpy.greater(cycend_, 1/2))
-        _c131 = numpy.less_equal(over_, 1/2)
-        _c132 = numpy.greater(steer1_, 1/2)
-        _c133 = numpy.equal(nmode_, 7)
-        _c134 = numpy.not_equal(cyclen_, m4)
-        _c135 = numpy.logical_and(numpy.less(need1_, 1/2), numpy.logical_or(_c132, numpy.greater_equal(ez_, abs(z1eff_))))
-        _c136 = numpy.greater(steer2_, 1/2)
-        _c137 = 1 - lagr_
-        _out = numpy.broadcast_arrays(u1o_, u2o_, 1, th_, modeo_, statusf_, cyclen_, targeta_, speeda_, signa_, dpsi_ + numpy.select([_c128,True], [psi0_,psiu_], default=numpy.nan), m9 + numpy.select([numpy.logical_and(numpy.not_equal(m2, modeo_), numpy.not_equal(started_b_, 0)),True], [1,0], default=numpy.nan), numpy.select([_c130,True], [size_,m10], default=numpy.nan), ka_, rmaxn_, numpy.select([_c131,_c132,numpy.logical_or(numpy.logical_or(numpy.logical_or(_c133, _c134), _c135), numpy.equal(nmode_, 3)),numpy.logical_and(numpy.equal(scon_, snear_), numpy.not_equal(choice_, 2)),True], [m13,-1,0,2,choice_ + 1], default=numpy.nan), numpy.select([_c131,_c136,numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.logical_or(_c133, _c134), numpy.logical_not(_c135)), numpy.equal(nmode_, 4)), numpy.logical_and(numpy.less(need2_, 1/2), numpy.logical_or(_c136, numpy.greater_equal(ez_, abs(z2_))))),True], [m14,-1,0,grow2_ + 1], default=numpy.nan), dt*abs(sig_) + numpy.select([_c128,True], [0,m15], default=numpy.nan), numpy.select([_c128,True], [tau0_,m16], default=numpy.nan), numpy.select([_c128,True], [0,m17], default=numpy.nan) + 1, land_ + numpy.select([_c128,True], [0,m18], default=numpy.nan), arrivea_, pseta_, numpy.select([_c129,True], [size_,m21], default=numpy.nan), numpy.select([_c128,True], [nstall_,m22], default=numpy.nan), m23 + numpy.select([_c128,True], [1,0], default=numpy.nan), (_c137*cout1_ - ba1_ + lagr_*m46)/ga1_, (_c137*cout2_ - ba2_ + lagr_*m47)/ga2_, m24, m25, m26, m27, t, x1, x2, saa1n_, sa1n_, s111n_, sxa1n_, sx1n_, saa2n_, sa2n_, s112n_, sxa2n_, sx2n_, sxx1n_, sxx2n_, nsamp_, cout1_ + lage_*(-cout1_ + m46), cout2_ + lage_*(-cout2_ + m47), ga1_ - 1, ba1_, ga2_ - 1, ba2_, numpy.select([_c130,numpy.logical_not(numpy.logical_or(numpy.equal(modea_, 1), numpy.equal(modea_, 2))),True], [0,1,m52], default=numpy.nan), numpy.select([_c128,True], [npend_,m53], default=numpy.nan), m54 + numpy.select([numpy.logical_and(_c128, numpy.greater(npend_, 1/2)),True], [1,0], default=numpy.nan), numpy.select([_c128,True], [nnoise_,m55], default=numpy.nan), e1n_, e2n_, nc0_, nc1_, numpy.select([numpy.logical_and(_c128, numpy.less_equal(stop_, 1/2)),_c128,True], [0,m60 + 1,m60], default=numpy.nan), car1_, car2_, 0.0 * x1 + 0.0 * m0 + 0.0 * t + 0.0 * alpha + 0.0 * dt + 0.0 * tol + 0.0 * u_max + 0.0 * u_min + 0.0 * theta_in + 0.0 * theta_fixed + 0.0 * direction + 0.0 * d2_point + 0.0 * delay + 0.0 * lag + 0.0 * unit_input)[:-1]
+        _c134 = numpy.greater(over_, 1/2)
+        _c135 = numpy.equal(started_b_, 0)
+        _c136 = numpy.logical_or(_c135, numpy.greater(cycend_, 1/2))
+        _c137 = numpy.less_equal(over_, 1/2)
+        _c138 = numpy.greater(steer1_, 1/2)
+        _c139 = numpy.equal(nmode_, 7)
+        _c140 = numpy.not_equal(cyclen_, m4)
+        _c141 = numpy.logical_and(numpy.less(need1_, 1/2), numpy.logical_or(_c138, numpy.greater_equal(ez_, abs(z1eff_))))
+        _c142 = numpy.greater(steer2_, 1/2)
+        _c143 = 1 - lagr_
+        _out = numpy.broadcast_arrays(u1o_, u2o_, 1, th_, modeo_, statusf_, cyclen_, targeta_, speeda_, signa_, dpsi_ + numpy.select([_c134,True], [psi0_,psiu_], default=numpy.nan), m9 + numpy.select([numpy.logical_and(numpy.not_equal(m2, modeo_), numpy.not_equal(started_b_, 0)),True], [1,0], default=numpy.nan), numpy.select([_c136,True], [size_,m10], default=numpy.nan), ka_, rmaxn_, numpy.select([_c137,_c138,numpy.logical_or(numpy.logical_or(numpy.logical_or(_c139, _c140), _c141), numpy.equal(nmode_, 3)),numpy.logical_and(numpy.equal(scon_, snear_), numpy.not_equal(choice_, 2)),True], [m13,-1,0,2,choice_ + 1], default=numpy.nan), numpy.select([_c137,_c142,numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.logical_or(_c139, _c140), numpy.logical_not(_c141)), numpy.equal(nmode_, 4)), numpy.logical_and(numpy.less(need2_, 1/2), numpy.logical_or(_c142, numpy.greater_equal(ez_, abs(z2_))))),True], [m14,-1,0,grow2_ + 1], default=numpy.nan), dt*abs(sig_) + numpy.select([_c134,True], [0,m15], default=numpy.nan), numpy.select([_c134,True], [tau0_,m16], default=numpy.nan), numpy.select([_c134,True], [0,m17], default=numpy.nan) + 1, land_ + numpy.select([_c134,True], [0,m18], default=numpy.nan), arrivea_, pseta_, numpy.select([_c135,True], [size_,m21], default=numpy.nan), numpy.select([_c134,True], [nstall_,m22], default=numpy.nan), m23 + numpy.select([_c134,True], [1,0], default=numpy.nan), (_c143*cout1_ - ba1_ + lagr_*m46)/ga1_, (_c143*cout2_ - ba2_ + lagr_*m47)/ga2_, m24, m25, m26, m27, t, x1, x2, saa1n_, sa1n_, s111n_, sxa1n_, sx1n_, saa2n_, sa2n_, s112n_, sxa2n_, sx2n_, sxx1n_, sxx2n_, nsamp_, cout1_ + lage_*(-cout1_ + m46), cout2_ + lage_*(-cout2_ + m47), ga1_ - 1, ba1_, ga2_ - 1, ba2_, numpy.select([_c136,numpy.logical_not(numpy.logical_or(numpy.equal(modea_, 1), numpy.equal(modea_, 2))),True], [0,1,m52], default=numpy.nan), numpy.select([_c134,True], [npend_,m53], default=numpy.nan), m54 + numpy.select([numpy.logical_and(_c134, numpy.greater(npend_, 1/2)),True], [1,0], default=numpy.nan), numpy.select([_c134,True], [nnoise_,m55], default=numpy.nan), e1n_, e2n_, nc0_, nc1_, numpy.select([numpy.logical_and(_c134, numpy.less_equal(stop_, 1/2)),_c134,True], [0,m60 + 1,m60], default=numpy.nan), car1_, car2_, 0.0 * x1 + 0.0 * m0 + 0.0 * t + 0.0 * alpha + 0.0 * dt + 0.0 * tol + 0.0 * u_max + 0.0 * u_min + 0.0 * theta_in + 0.0 * theta_fixed + 0.0 * direction + 0.0 * d2_point + 0.0 * delay + 0.0 * lag + 0.0 * unit_input)[:-1]
         return numpy.stack(_out, axis=-1).reshape(_out[0].shape + (65,))
 
 

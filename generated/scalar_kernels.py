@@ -2220,38 +2220,61 @@ def crosschain_digital_step_g0(x, m, t, alpha, dt, tol, u_max, u_min, theta, the
         ubf2_ = -_c99*(6.0*_c100*_c97 - 3.0*_c100 + 4.0*_c94*(_c96*_c96*_c96) - _c96*_c98)
     else:
         ubf2_ = sig_*ub2u_
-    u1r_ = cos_th_*ubf1_ - sin_th_*ubf2_
-    u2r_ = cos_th_*ubf2_ + sin_th_*ubf1_
+    _c101 = (steer1_ > 1/2)
+    plane_ = (m13 if (over_ <= 1/2) else ((-1.0) if _c101 else (0.0 if ((nmode_ == 3.0) or (nmode_ == 7.0) or (cyclen_ != m4) or ((need1_ < 1/2) and (_c101 or (ez_ >= abs(z1eff_))))) else (2.0 if ((scon_ == snear_) and (choice_ != 2.0)) else choice_ + 1.0))))
+    _c102 = (steer2_ > 1/2)
+    pland_ = (m14 if (over_ <= 1/2) else ((-1.0) if _c102 else (0.0 if ((nmode_ == 4.0) or (nmode_ == 7.0) or (cyclen_ != m4) or ((need2_ < 1/2) and (_c102 or (ez_ >= abs(z2_)))) or (not ((need1_ < 1/2) and ((steer1_ > 1/2) or (ez_ >= abs(z1eff_)))))) else grow2_ + 1.0)))
+    zfix_ = (1.0 if ((modea_ == 5.0) and (pland_ > -1/2) and (r_ > 0.0) and (unit_input > 1/2) and (plane_ < -1/2)) else 0.0)
+    g1z_ = (-1/2*alpha*(r_*r_)*(9.0*cos_phi_*phi_ + 2.0*(sin_phi_*sin_phi_*sin_phi_*sin_phi_*sin_phi_) - 5.0*(sin_phi_*sin_phi_*sin_phi_) + 3.0*sin_phi_) if (zfix_ > 1/2) else 0.0)
+    zjump_ = (3.0*pi*alpha*(r_*r_*r_) if (zfix_ > 1/2) else 1.0)
+    z1c_ = (z1_ - zjump_*_floor((z1_/_t206 if (_t206 := zjump_) else _div(z1_, _t206)) + 1/2) if (zfix_ > 1/2) else 0.0)
+    _c103 = 6.0*sighat_*((r_*r_) + 1.0)
+    zerr_ = z1c_ - (_t209 if ((_t209 := -_c103) > (_t210 := (_t207 if ((_t207 := _c103) < (_t208 := z1c_) or _t207 != _t207) else _t208)) or _t209 != _t209) else _t210)
+    if ((zfix_ > 1/2) and (g1z_ != 0.0)):
+        _c104 = (1/4)*r_*abs(ka_*sig_)
+        muz_ = -(_t214 if ((_t214 := -_c104) > (_t215 := (_t212 if ((_t212 := _c104) < (_t213 := ((1/2)*zerr_/_t211 if (_t211 := (dt*g1z_)) else _div((1/2)*zerr_, _t211))) or _t212 != _t212) else _t213)) or _t214 != _t214) else _t215)
+    else:
+        muz_ = 0.0
+    uz1_ = (muz_*((_t216 := cos(phim_))*_t216) if (zfix_ > 1/2) else 0.0)
+    if (zfix_ > 1/2):
+        _c105 = sin(phim_)
+        uz2_ = -2/3*alpha*muz_*(4.0*(_c105*_c105*_c105) - 6.0*_c105)
+    else:
+        uz2_ = 0.0
+    ubz1_ = ubf1_ + uz1_
+    ubz2_ = ubf2_ + uz2_
+    u1r_ = cos_th_*ubz1_ - sin_th_*ubz2_
+    u2r_ = cos_th_*ubz2_ + sin_th_*ubz1_
     nsent_ = (sqrt((u1r_*u1r_) + (u2r_*u2r_)) if (unit_input > 1/2) else 0.0)
-    u1s_ = ((u1r_/_t206 if (_t206 := nsent_) else _div(u1r_, _t206)) if ((nsent_ > 1.0) and (unit_input > 1/2)) else u1r_)
-    u2s_ = ((u2r_/_t207 if (_t207 := nsent_) else _div(u2r_, _t207)) if ((nsent_ > 1.0) and (unit_input > 1/2)) else u2r_)
-    lagr_ = ((lag*(1.0 - (exp(_t208) if (_t208 := (-dt/_t209 if (_t209 := lag) else _div(-dt, _t209))) <= 709.0 else inf))/_t210 if (_t210 := dt) else _div(lag*(1.0 - (exp(_t208) if (_t208 := (-dt/_t209 if (_t209 := lag) else _div(-dt, _t209))) <= 709.0 else inf)), _t210)) if (lag > 0.0) else 0.0)
-    lage_ = ((exp(_t211) if (_t211 := (-dt/_t212 if (_t212 := lag) else _div(-dt, _t212))) <= 709.0 else inf) if (lag > 0.0) else 0.0)
-    cmd1_ = ((-lagr_*m46 + u1s_)/_t213 if (_t213 := (1.0 - lagr_)) else _div((-lagr_*m46 + u1s_), _t213))
-    snt1_ = ((-ba1_ + cmd1_)/_t214 if (_t214 := ga1_) else _div((-ba1_ + cmd1_), _t214))
-    cmd2_ = ((-lagr_*m47 + u2s_)/_t215 if (_t215 := (1.0 - lagr_)) else _div((-lagr_*m47 + u2s_), _t215))
-    snt2_ = ((-ba2_ + cmd2_)/_t216 if (_t216 := ga2_) else _div((-ba2_ + cmd2_), _t216))
-    _c101 = (_t217 if ((_t217 := abs(snt1_)) > (_t218 := abs(snt2_)) or _t217 != _t217) else _t218)
-    clamp_ = ((_t220 if ((_t220 := 1.0) < (_t221 := (u_max/_t219 if (_t219 := _c101) else _div(u_max, _t219))) or _t220 != _t220) else _t221) if ((_c101 > u_max) and (u_max > 0.0)) else 1.0)
-    _c102 = lagr_*m47
-    _c103 = lagr_ + (-1.0)
-    _c104 = ba2_ + clamp_*ga2_*snt2_
-    _c105 = _c102 - _c103*_c104
-    _c106 = lagr_*m46
-    _c107 = ba1_ + clamp_*ga1_*snt1_
-    _c108 = -_c103*_c107 + _c106
-    _c109 = -_c103
-    _c110 = _c102 + _c104*_c109
-    _c111 = _c106 + _c107*_c109
-    _c112 = (m21*m21*m21)
-    _c113 = xp1*xp2
-    _c114 = dt*(_c105*(xp1*xp1) - _c108*(_c113 + xp3)) + xp4
-    _c115 = dt*(-_c105*(_c113 - xp3) + _c108*(xp2*xp2)) - xp5
-    leave_ = (1.0 if ((started_b_ == 1.0) and (term_ <= 1/2) and ((_c112 < (1/4096)*abs(_c114*sin_th_ + _c115*cos_th_)) or (_c112 < (1/4096)*abs(_c114*cos_th_ - _c115*sin_th_)) or ((m21*m21) < (1/256)*abs(dt*(_c110*xp1 - _c111*xp2) + xp3)) or (m21 < (1/16)*abs(cos_th_*(_c111*dt + xp1) + sin_th_*(_c110*dt + xp2))) or (m21 < (1/16)*abs(cos_th_*(_c105*dt + xp2) - sin_th_*(_c108*dt + xp1))))) else 0.0)
-    _c116 = clamp_*snt1_
-    qnt1_ = (u_min*_floor(1/2 + ((_c116 + m61)/_t222 if (_t222 := u_min) else _div((_c116 + m61), _t222))) if (u_min > 0.0) else _c116)
-    _c117 = clamp_*snt2_
-    qnt2_ = (u_min*_floor(1/2 + ((_c117 + m62)/_t223 if (_t223 := u_min) else _div((_c117 + m62), _t223))) if (u_min > 0.0) else _c117)
+    u1s_ = ((u1r_/_t217 if (_t217 := nsent_) else _div(u1r_, _t217)) if ((nsent_ > 1.0) and (unit_input > 1/2)) else u1r_)
+    u2s_ = ((u2r_/_t218 if (_t218 := nsent_) else _div(u2r_, _t218)) if ((nsent_ > 1.0) and (unit_input > 1/2)) else u2r_)
+    lagr_ = ((lag*(1.0 - (exp(_t219) if (_t219 := (-dt/_t220 if (_t220 := lag) else _div(-dt, _t220))) <= 709.0 else inf))/_t221 if (_t221 := dt) else _div(lag*(1.0 - (exp(_t219) if (_t219 := (-dt/_t220 if (_t220 := lag) else _div(-dt, _t220))) <= 709.0 else inf)), _t221)) if (lag > 0.0) else 0.0)
+    lage_ = ((exp(_t222) if (_t222 := (-dt/_t223 if (_t223 := lag) else _div(-dt, _t223))) <= 709.0 else inf) if (lag > 0.0) else 0.0)
+    cmd1_ = ((-lagr_*m46 + u1s_)/_t224 if (_t224 := (1.0 - lagr_)) else _div((-lagr_*m46 + u1s_), _t224))
+    snt1_ = ((-ba1_ + cmd1_)/_t225 if (_t225 := ga1_) else _div((-ba1_ + cmd1_), _t225))
+    cmd2_ = ((-lagr_*m47 + u2s_)/_t226 if (_t226 := (1.0 - lagr_)) else _div((-lagr_*m47 + u2s_), _t226))
+    snt2_ = ((-ba2_ + cmd2_)/_t227 if (_t227 := ga2_) else _div((-ba2_ + cmd2_), _t227))
+    _c106 = (_t228 if ((_t228 := abs(snt1_)) > (_t229 := abs(snt2_)) or _t228 != _t228) else _t229)
+    clamp_ = ((_t231 if ((_t231 := 1.0) < (_t232 := (u_max/_t230 if (_t230 := _c106) else _div(u_max, _t230))) or _t231 != _t231) else _t232) if ((_c106 > u_max) and (u_max > 0.0)) else 1.0)
+    _c107 = lagr_*m47
+    _c108 = lagr_ + (-1.0)
+    _c109 = ba2_ + clamp_*ga2_*snt2_
+    _c110 = _c107 - _c108*_c109
+    _c111 = lagr_*m46
+    _c112 = ba1_ + clamp_*ga1_*snt1_
+    _c113 = -_c108*_c112 + _c111
+    _c114 = -_c108
+    _c115 = _c107 + _c109*_c114
+    _c116 = _c111 + _c112*_c114
+    _c117 = (m21*m21*m21)
+    _c118 = xp1*xp2
+    _c119 = dt*(_c110*(xp1*xp1) - _c113*(_c118 + xp3)) + xp4
+    _c120 = dt*(-_c110*(_c118 - xp3) + _c113*(xp2*xp2)) - xp5
+    leave_ = (1.0 if ((started_b_ == 1.0) and (term_ <= 1/2) and ((_c117 < (1/4096)*abs(_c119*sin_th_ + _c120*cos_th_)) or (_c117 < (1/4096)*abs(_c119*cos_th_ - _c120*sin_th_)) or ((m21*m21) < (1/256)*abs(dt*(_c115*xp1 - _c116*xp2) + xp3)) or (m21 < (1/16)*abs(cos_th_*(_c116*dt + xp1) + sin_th_*(_c115*dt + xp2))) or (m21 < (1/16)*abs(cos_th_*(_c110*dt + xp2) - sin_th_*(_c113*dt + xp1))))) else 0.0)
+    _c121 = clamp_*snt1_
+    qnt1_ = (u_min*_floor(1/2 + ((_c121 + m61)/_t233 if (_t233 := u_min) else _div((_c121 + m61), _t233))) if (u_min > 0.0) else _c121)
+    _c122 = clamp_*snt2_
+    qnt2_ = (u_min*_floor(1/2 + ((_c122 + m62)/_t234 if (_t234 := u_min) else _div((_c122 + m62), _t234))) if (u_min > 0.0) else _c122)
     u1o_ = (0.0 if ((leave_ > 1/2) or (term_ > 1/2)) else qnt1_)
     u2o_ = (0.0 if ((leave_ > 1/2) or (term_ > 1/2)) else qnt2_)
     car1_ = (clamp_*snt1_ + m61 - qnt1_ if ((leave_ <= 1/2) and (term_ <= 1/2) and (u_min > 0.0)) else 0.0)
@@ -2260,17 +2283,17 @@ def crosschain_digital_step_g0(x, m, t, alpha, dt, tol, u_max, u_min, theta, the
     cout2_ = ba2_ + ga2_*u2o_
     modeo_ = (0.0 if ((leave_ > 1/2) or (term_ > 1/2)) else modea_)
     statusf_ = (3.0 if (leave_ > 1/2) else statuso_)
-    _c118 = (over_ > 1/2)
-    _c119 = (started_b_ == 0.0)
-    _c120 = (_c119 or (cycend_ > 1/2))
-    _c121 = (over_ <= 1/2)
-    _c122 = (steer1_ > 1/2)
-    _c123 = (nmode_ == 7.0)
-    _c124 = (cyclen_ != m4)
-    _c125 = ((need1_ < 1/2) and (_c122 or (ez_ >= abs(z1eff_))))
-    _c126 = (steer2_ > 1/2)
-    _c127 = 1.0 - lagr_
-    return (u1o_, u2o_, 1.0, th_, modeo_, statusf_, cyclen_, targeta_, speeda_, signa_, dpsi_ + (psi0_ if _c118 else psiu_), m9 + (1.0 if ((m2 != modeo_) and (started_b_ != 0.0)) else 0.0), (size_ if _c120 else m10), ka_, rmaxn_, (m13 if _c121 else ((-1.0) if _c122 else (0.0 if (_c123 or _c124 or _c125 or (nmode_ == 3.0)) else (2.0 if ((scon_ == snear_) and (choice_ != 2.0)) else choice_ + 1.0)))), (m14 if _c121 else ((-1.0) if _c126 else (0.0 if (_c123 or _c124 or (not _c125) or (nmode_ == 4.0) or ((need2_ < 1/2) and (_c126 or (ez_ >= abs(z2_))))) else grow2_ + 1.0))), dt*abs(sig_) + (0.0 if _c118 else m15), (tau0_ if _c118 else m16), (0.0 if _c118 else m17) + 1.0, land_ + (0.0 if _c118 else m18), arrivea_, pseta_, (size_ if _c119 else m21), (nstall_ if _c118 else m22), m23 + (1.0 if _c118 else 0.0), ((_c127*cout1_ - ba1_ + lagr_*m46)/_t224 if (_t224 := ga1_) else _div((_c127*cout1_ - ba1_ + lagr_*m46), _t224)), ((_c127*cout2_ - ba2_ + lagr_*m47)/_t225 if (_t225 := ga2_) else _div((_c127*cout2_ - ba2_ + lagr_*m47), _t225)), m24, m25, m26, m27, t, x1, x2, saa1n_, sa1n_, s111n_, sxa1n_, sx1n_, saa2n_, sa2n_, s112n_, sxa2n_, sx2n_, sxx1n_, sxx2n_, nsamp_, cout1_ + lage_*(-cout1_ + m46), cout2_ + lage_*(-cout2_ + m47), ga1_ + (-1.0), ba1_, ga2_ + (-1.0), ba2_, (0.0 if _c120 else (1.0 if (not ((modea_ == 1.0) or (modea_ == 2.0))) else m52)), (npend_ if _c118 else m53), m54 + (1.0 if (_c118 and (npend_ > 1/2)) else 0.0), (nnoise_ if _c118 else m55), e1n_, e2n_, nc0_, nc1_, (0.0 if (_c118 and (stop_ <= 1/2)) else (m60 + 1.0 if _c118 else m60)), car1_, car2_)
+    _c123 = (over_ > 1/2)
+    _c124 = (started_b_ == 0.0)
+    _c125 = (_c124 or (cycend_ > 1/2))
+    _c126 = (over_ <= 1/2)
+    _c127 = (steer1_ > 1/2)
+    _c128 = (nmode_ == 7.0)
+    _c129 = (cyclen_ != m4)
+    _c130 = ((need1_ < 1/2) and (_c127 or (ez_ >= abs(z1eff_))))
+    _c131 = (steer2_ > 1/2)
+    _c132 = 1.0 - lagr_
+    return (u1o_, u2o_, 1.0, th_, modeo_, statusf_, cyclen_, targeta_, speeda_, signa_, dpsi_ + (psi0_ if _c123 else psiu_), m9 + (1.0 if ((m2 != modeo_) and (started_b_ != 0.0)) else 0.0), (size_ if _c125 else m10), ka_, rmaxn_, (m13 if _c126 else ((-1.0) if _c127 else (0.0 if (_c128 or _c129 or _c130 or (nmode_ == 3.0)) else (2.0 if ((scon_ == snear_) and (choice_ != 2.0)) else choice_ + 1.0)))), (m14 if _c126 else ((-1.0) if _c131 else (0.0 if (_c128 or _c129 or (not _c130) or (nmode_ == 4.0) or ((need2_ < 1/2) and (_c131 or (ez_ >= abs(z2_))))) else grow2_ + 1.0))), dt*abs(sig_) + (0.0 if _c123 else m15), (tau0_ if _c123 else m16), (0.0 if _c123 else m17) + 1.0, land_ + (0.0 if _c123 else m18), arrivea_, pseta_, (size_ if _c124 else m21), (nstall_ if _c123 else m22), m23 + (1.0 if _c123 else 0.0), ((_c132*cout1_ - ba1_ + lagr_*m46)/_t235 if (_t235 := ga1_) else _div((_c132*cout1_ - ba1_ + lagr_*m46), _t235)), ((_c132*cout2_ - ba2_ + lagr_*m47)/_t236 if (_t236 := ga2_) else _div((_c132*cout2_ - ba2_ + lagr_*m47), _t236)), m24, m25, m26, m27, t, x1, x2, saa1n_, sa1n_, s111n_, sxa1n_, sx1n_, saa2n_, sa2n_, s112n_, sxa2n_, sx2n_, sxx1n_, sxx2n_, nsamp_, cout1_ + lage_*(-cout1_ + m46), cout2_ + lage_*(-cout2_ + m47), ga1_ + (-1.0), ba1_, ga2_ + (-1.0), ba2_, (0.0 if _c125 else (1.0 if (not ((modea_ == 1.0) or (modea_ == 2.0))) else m52)), (npend_ if _c123 else m53), m54 + (1.0 if (_c123 and (npend_ > 1/2)) else 0.0), (nnoise_ if _c123 else m55), e1n_, e2n_, nc0_, nc1_, (0.0 if (_c123 and (stop_ <= 1/2)) else (m60 + 1.0 if _c123 else m60)), car1_, car2_)
 
 
 def crosschain_digital_step_gpi(x, m, t, alpha, dt, tol, u_max, u_min, theta, theta_fixed, direction, d2_point, delay, lag, unit_input):
@@ -2672,38 +2695,65 @@ def crosschain_digital_step_gpi(x, m, t, alpha, dt, tol, u_max, u_min, theta, th
         ubf2_ = -_c109*(4.0*_c104*(_c106*_c106*_c106) - _c106*_c108 + 6.0*_c107*_c110 - 3.0*_c110)
     else:
         ubf2_ = sig_*ub2u_
-    u1r_ = cos_th_*ubf1_ - sin_th_*ubf2_
-    u2r_ = cos_th_*ubf2_ + sin_th_*ubf1_
+    _c111 = (steer1_ > 1/2)
+    plane_ = (m13 if (over_ <= 1/2) else ((-1.0) if _c111 else (0.0 if ((nmode_ == 3.0) or (nmode_ == 7.0) or (cyclen_ != m4) or ((need1_ < 1/2) and (_c111 or (ez_ >= abs(z1eff_))))) else (2.0 if ((scon_ == snear_) and (choice_ != 2.0)) else choice_ + 1.0))))
+    _c112 = (steer2_ > 1/2)
+    pland_ = (m14 if (over_ <= 1/2) else ((-1.0) if _c112 else (0.0 if ((nmode_ == 4.0) or (nmode_ == 7.0) or (cyclen_ != m4) or ((need2_ < 1/2) and (_c112 or (ez_ >= abs(z2_)))) or (not ((need1_ < 1/2) and ((steer1_ > 1/2) or (ez_ >= abs(z1eff_)))))) else grow2_ + 1.0)))
+    zfix_ = (1.0 if ((modea_ == 5.0) and (pland_ > -1/2) and (r_ > 0.0) and (unit_input > 1/2) and (plane_ < -1/2)) else 0.0)
+    if (zfix_ > 1/2):
+        _c113 = 9.0*cos_phi_
+        g1z_ = -1/2*alpha*(r_*r_)*(_c113*phi_ + pi*_c113 + 2.0*(sin_phi_*sin_phi_*sin_phi_*sin_phi_*sin_phi_) - 5.0*(sin_phi_*sin_phi_*sin_phi_) + 3.0*sin_phi_)
+    else:
+        g1z_ = 0.0
+    zjump_ = (3.0*pi*alpha*(r_*r_*r_) if (zfix_ > 1/2) else 1.0)
+    z1c_ = (z1_ - zjump_*_floor((z1_/_t206 if (_t206 := zjump_) else _div(z1_, _t206)) + 1/2) if (zfix_ > 1/2) else 0.0)
+    _c114 = 6.0*sighat_*((r_*r_) + 1.0)
+    zerr_ = z1c_ - (_t209 if ((_t209 := -_c114) > (_t210 := (_t207 if ((_t207 := _c114) < (_t208 := z1c_) or _t207 != _t207) else _t208)) or _t209 != _t209) else _t210)
+    if ((zfix_ > 1/2) and (g1z_ != 0.0)):
+        _c115 = (1/4)*r_*abs(ka_*sig_)
+        muz_ = -(_t214 if ((_t214 := -_c115) > (_t215 := (_t212 if ((_t212 := _c115) < (_t213 := ((1/2)*zerr_/_t211 if (_t211 := (dt*g1z_)) else _div((1/2)*zerr_, _t211))) or _t212 != _t212) else _t213)) or _t214 != _t214) else _t215)
+    else:
+        muz_ = 0.0
+    uz1_ = (muz_*((_t216 := cos(phim_))*_t216) if (zfix_ > 1/2) else 0.0)
+    if (zfix_ > 1/2):
+        _c116 = sin(phim_)
+        uz2_ = -2/3*alpha*muz_*(4.0*(_c116*_c116*_c116) - 6.0*_c116)
+    else:
+        uz2_ = 0.0
+    ubz1_ = ubf1_ + uz1_
+    ubz2_ = ubf2_ + uz2_
+    u1r_ = cos_th_*ubz1_ - sin_th_*ubz2_
+    u2r_ = cos_th_*ubz2_ + sin_th_*ubz1_
     nsent_ = (sqrt((u1r_*u1r_) + (u2r_*u2r_)) if (unit_input > 1/2) else 0.0)
-    u1s_ = ((u1r_/_t206 if (_t206 := nsent_) else _div(u1r_, _t206)) if ((nsent_ > 1.0) and (unit_input > 1/2)) else u1r_)
-    u2s_ = ((u2r_/_t207 if (_t207 := nsent_) else _div(u2r_, _t207)) if ((nsent_ > 1.0) and (unit_input > 1/2)) else u2r_)
-    lagr_ = ((lag*(1.0 - (exp(_t208) if (_t208 := (-dt/_t209 if (_t209 := lag) else _div(-dt, _t209))) <= 709.0 else inf))/_t210 if (_t210 := dt) else _div(lag*(1.0 - (exp(_t208) if (_t208 := (-dt/_t209 if (_t209 := lag) else _div(-dt, _t209))) <= 709.0 else inf)), _t210)) if (lag > 0.0) else 0.0)
-    lage_ = ((exp(_t211) if (_t211 := (-dt/_t212 if (_t212 := lag) else _div(-dt, _t212))) <= 709.0 else inf) if (lag > 0.0) else 0.0)
-    cmd1_ = ((-lagr_*m46 + u1s_)/_t213 if (_t213 := (1.0 - lagr_)) else _div((-lagr_*m46 + u1s_), _t213))
-    snt1_ = ((-ba1_ + cmd1_)/_t214 if (_t214 := ga1_) else _div((-ba1_ + cmd1_), _t214))
-    cmd2_ = ((-lagr_*m47 + u2s_)/_t215 if (_t215 := (1.0 - lagr_)) else _div((-lagr_*m47 + u2s_), _t215))
-    snt2_ = ((-ba2_ + cmd2_)/_t216 if (_t216 := ga2_) else _div((-ba2_ + cmd2_), _t216))
-    _c111 = (_t217 if ((_t217 := abs(snt1_)) > (_t218 := abs(snt2_)) or _t217 != _t217) else _t218)
-    clamp_ = ((_t220 if ((_t220 := 1.0) < (_t221 := (u_max/_t219 if (_t219 := _c111) else _div(u_max, _t219))) or _t220 != _t220) else _t221) if ((_c111 > u_max) and (u_max > 0.0)) else 1.0)
-    _c112 = lagr_*m47
-    _c113 = lagr_ + (-1.0)
-    _c114 = ba2_ + clamp_*ga2_*snt2_
-    _c115 = _c112 - _c113*_c114
-    _c116 = lagr_*m46
-    _c117 = ba1_ + clamp_*ga1_*snt1_
-    _c118 = -_c113*_c117 + _c116
-    _c119 = -_c113
-    _c120 = _c112 + _c114*_c119
-    _c121 = _c116 + _c117*_c119
-    _c122 = (m21*m21*m21)
-    _c123 = xp1*xp2
-    _c124 = dt*(_c115*(xp1*xp1) - _c118*(_c123 + xp3)) + xp4
-    _c125 = dt*(-_c115*(_c123 - xp3) + _c118*(xp2*xp2)) - xp5
-    leave_ = (1.0 if ((started_b_ == 1.0) and (term_ <= 1/2) and ((_c122 < (1/4096)*abs(_c124*sin_th_ + _c125*cos_th_)) or (_c122 < (1/4096)*abs(_c124*cos_th_ - _c125*sin_th_)) or ((m21*m21) < (1/256)*abs(dt*(_c120*xp1 - _c121*xp2) + xp3)) or (m21 < (1/16)*abs(cos_th_*(_c121*dt + xp1) + sin_th_*(_c120*dt + xp2))) or (m21 < (1/16)*abs(cos_th_*(_c115*dt + xp2) - sin_th_*(_c118*dt + xp1))))) else 0.0)
-    _c126 = clamp_*snt1_
-    qnt1_ = (u_min*_floor(1/2 + ((_c126 + m61)/_t222 if (_t222 := u_min) else _div((_c126 + m61), _t222))) if (u_min > 0.0) else _c126)
-    _c127 = clamp_*snt2_
-    qnt2_ = (u_min*_floor(1/2 + ((_c127 + m62)/_t223 if (_t223 := u_min) else _div((_c127 + m62), _t223))) if (u_min > 0.0) else _c127)
+    u1s_ = ((u1r_/_t217 if (_t217 := nsent_) else _div(u1r_, _t217)) if ((nsent_ > 1.0) and (unit_input > 1/2)) else u1r_)
+    u2s_ = ((u2r_/_t218 if (_t218 := nsent_) else _div(u2r_, _t218)) if ((nsent_ > 1.0) and (unit_input > 1/2)) else u2r_)
+    lagr_ = ((lag*(1.0 - (exp(_t219) if (_t219 := (-dt/_t220 if (_t220 := lag) else _div(-dt, _t220))) <= 709.0 else inf))/_t221 if (_t221 := dt) else _div(lag*(1.0 - (exp(_t219) if (_t219 := (-dt/_t220 if (_t220 := lag) else _div(-dt, _t220))) <= 709.0 else inf)), _t221)) if (lag > 0.0) else 0.0)
+    lage_ = ((exp(_t222) if (_t222 := (-dt/_t223 if (_t223 := lag) else _div(-dt, _t223))) <= 709.0 else inf) if (lag > 0.0) else 0.0)
+    cmd1_ = ((-lagr_*m46 + u1s_)/_t224 if (_t224 := (1.0 - lagr_)) else _div((-lagr_*m46 + u1s_), _t224))
+    snt1_ = ((-ba1_ + cmd1_)/_t225 if (_t225 := ga1_) else _div((-ba1_ + cmd1_), _t225))
+    cmd2_ = ((-lagr_*m47 + u2s_)/_t226 if (_t226 := (1.0 - lagr_)) else _div((-lagr_*m47 + u2s_), _t226))
+    snt2_ = ((-ba2_ + cmd2_)/_t227 if (_t227 := ga2_) else _div((-ba2_ + cmd2_), _t227))
+    _c117 = (_t228 if ((_t228 := abs(snt1_)) > (_t229 := abs(snt2_)) or _t228 != _t228) else _t229)
+    clamp_ = ((_t231 if ((_t231 := 1.0) < (_t232 := (u_max/_t230 if (_t230 := _c117) else _div(u_max, _t230))) or _t231 != _t231) else _t232) if ((_c117 > u_max) and (u_max > 0.0)) else 1.0)
+    _c118 = lagr_*m47
+    _c119 = lagr_ + (-1.0)
+    _c120 = ba2_ + clamp_*ga2_*snt2_
+    _c121 = _c118 - _c119*_c120
+    _c122 = lagr_*m46
+    _c123 = ba1_ + clamp_*ga1_*snt1_
+    _c124 = -_c119*_c123 + _c122
+    _c125 = -_c119
+    _c126 = _c118 + _c120*_c125
+    _c127 = _c122 + _c123*_c125
+    _c128 = (m21*m21*m21)
+    _c129 = xp1*xp2
+    _c130 = dt*(_c121*(xp1*xp1) - _c124*(_c129 + xp3)) + xp4
+    _c131 = dt*(-_c121*(_c129 - xp3) + _c124*(xp2*xp2)) - xp5
+    leave_ = (1.0 if ((started_b_ == 1.0) and (term_ <= 1/2) and ((_c128 < (1/4096)*abs(_c130*sin_th_ + _c131*cos_th_)) or (_c128 < (1/4096)*abs(_c130*cos_th_ - _c131*sin_th_)) or ((m21*m21) < (1/256)*abs(dt*(_c126*xp1 - _c127*xp2) + xp3)) or (m21 < (1/16)*abs(cos_th_*(_c127*dt + xp1) + sin_th_*(_c126*dt + xp2))) or (m21 < (1/16)*abs(cos_th_*(_c121*dt + xp2) - sin_th_*(_c124*dt + xp1))))) else 0.0)
+    _c132 = clamp_*snt1_
+    qnt1_ = (u_min*_floor(1/2 + ((_c132 + m61)/_t233 if (_t233 := u_min) else _div((_c132 + m61), _t233))) if (u_min > 0.0) else _c132)
+    _c133 = clamp_*snt2_
+    qnt2_ = (u_min*_floor(1/2 + ((_c133 + m62)/_t234 if (_t234 := u_min) else _div((_c133 + m62), _t234))) if (u_min > 0.0) else _c133)
     u1o_ = (0.0 if ((leave_ > 1/2) or (term_ > 1/2)) else qnt1_)
     u2o_ = (0.0 if ((leave_ > 1/2) or (term_ > 1/2)) else qnt2_)
     car1_ = (clamp_*snt1_ + m61 - qnt1_ if ((leave_ <= 1/2) and (term_ <= 1/2) and (u_min > 0.0)) else 0.0)
@@ -2712,17 +2762,17 @@ def crosschain_digital_step_gpi(x, m, t, alpha, dt, tol, u_max, u_min, theta, th
     cout2_ = ba2_ + ga2_*u2o_
     modeo_ = (0.0 if ((leave_ > 1/2) or (term_ > 1/2)) else modea_)
     statusf_ = (3.0 if (leave_ > 1/2) else statuso_)
-    _c128 = (over_ > 1/2)
-    _c129 = (started_b_ == 0.0)
-    _c130 = (_c129 or (cycend_ > 1/2))
-    _c131 = (over_ <= 1/2)
-    _c132 = (steer1_ > 1/2)
-    _c133 = (nmode_ == 7.0)
-    _c134 = (cyclen_ != m4)
-    _c135 = ((need1_ < 1/2) and (_c132 or (ez_ >= abs(z1eff_))))
-    _c136 = (steer2_ > 1/2)
-    _c137 = 1.0 - lagr_
-    return (u1o_, u2o_, 1.0, th_, modeo_, statusf_, cyclen_, targeta_, speeda_, signa_, dpsi_ + (psi0_ if _c128 else psiu_), m9 + (1.0 if ((m2 != modeo_) and (started_b_ != 0.0)) else 0.0), (size_ if _c130 else m10), ka_, rmaxn_, (m13 if _c131 else ((-1.0) if _c132 else (0.0 if (_c133 or _c134 or _c135 or (nmode_ == 3.0)) else (2.0 if ((scon_ == snear_) and (choice_ != 2.0)) else choice_ + 1.0)))), (m14 if _c131 else ((-1.0) if _c136 else (0.0 if (_c133 or _c134 or (not _c135) or (nmode_ == 4.0) or ((need2_ < 1/2) and (_c136 or (ez_ >= abs(z2_))))) else grow2_ + 1.0))), dt*abs(sig_) + (0.0 if _c128 else m15), (tau0_ if _c128 else m16), (0.0 if _c128 else m17) + 1.0, land_ + (0.0 if _c128 else m18), arrivea_, pseta_, (size_ if _c129 else m21), (nstall_ if _c128 else m22), m23 + (1.0 if _c128 else 0.0), ((_c137*cout1_ - ba1_ + lagr_*m46)/_t224 if (_t224 := ga1_) else _div((_c137*cout1_ - ba1_ + lagr_*m46), _t224)), ((_c137*cout2_ - ba2_ + lagr_*m47)/_t225 if (_t225 := ga2_) else _div((_c137*cout2_ - ba2_ + lagr_*m47), _t225)), m24, m25, m26, m27, t, x1, x2, saa1n_, sa1n_, s111n_, sxa1n_, sx1n_, saa2n_, sa2n_, s112n_, sxa2n_, sx2n_, sxx1n_, sxx2n_, nsamp_, cout1_ + lage_*(-cout1_ + m46), cout2_ + lage_*(-cout2_ + m47), ga1_ + (-1.0), ba1_, ga2_ + (-1.0), ba2_, (0.0 if _c130 else (1.0 if (not ((modea_ == 1.0) or (modea_ == 2.0))) else m52)), (npend_ if _c128 else m53), m54 + (1.0 if (_c128 and (npend_ > 1/2)) else 0.0), (nnoise_ if _c128 else m55), e1n_, e2n_, nc0_, nc1_, (0.0 if (_c128 and (stop_ <= 1/2)) else (m60 + 1.0 if _c128 else m60)), car1_, car2_)
+    _c134 = (over_ > 1/2)
+    _c135 = (started_b_ == 0.0)
+    _c136 = (_c135 or (cycend_ > 1/2))
+    _c137 = (over_ <= 1/2)
+    _c138 = (steer1_ > 1/2)
+    _c139 = (nmode_ == 7.0)
+    _c140 = (cyclen_ != m4)
+    _c141 = ((need1_ < 1/2) and (_c138 or (ez_ >= abs(z1eff_))))
+    _c142 = (steer2_ > 1/2)
+    _c143 = 1.0 - lagr_
+    return (u1o_, u2o_, 1.0, th_, modeo_, statusf_, cyclen_, targeta_, speeda_, signa_, dpsi_ + (psi0_ if _c134 else psiu_), m9 + (1.0 if ((m2 != modeo_) and (started_b_ != 0.0)) else 0.0), (size_ if _c136 else m10), ka_, rmaxn_, (m13 if _c137 else ((-1.0) if _c138 else (0.0 if (_c139 or _c140 or _c141 or (nmode_ == 3.0)) else (2.0 if ((scon_ == snear_) and (choice_ != 2.0)) else choice_ + 1.0)))), (m14 if _c137 else ((-1.0) if _c142 else (0.0 if (_c139 or _c140 or (not _c141) or (nmode_ == 4.0) or ((need2_ < 1/2) and (_c142 or (ez_ >= abs(z2_))))) else grow2_ + 1.0))), dt*abs(sig_) + (0.0 if _c134 else m15), (tau0_ if _c134 else m16), (0.0 if _c134 else m17) + 1.0, land_ + (0.0 if _c134 else m18), arrivea_, pseta_, (size_ if _c135 else m21), (nstall_ if _c134 else m22), m23 + (1.0 if _c134 else 0.0), ((_c143*cout1_ - ba1_ + lagr_*m46)/_t235 if (_t235 := ga1_) else _div((_c143*cout1_ - ba1_ + lagr_*m46), _t235)), ((_c143*cout2_ - ba2_ + lagr_*m47)/_t236 if (_t236 := ga2_) else _div((_c143*cout2_ - ba2_ + lagr_*m47), _t236)), m24, m25, m26, m27, t, x1, x2, saa1n_, sa1n_, s111n_, sxa1n_, sx1n_, saa2n_, sa2n_, s112n_, sxa2n_, sx2n_, sxx1n_, sxx2n_, nsamp_, cout1_ + lage_*(-cout1_ + m46), cout2_ + lage_*(-cout2_ + m47), ga1_ + (-1.0), ba1_, ga2_ + (-1.0), ba2_, (0.0 if _c136 else (1.0 if (not ((modea_ == 1.0) or (modea_ == 2.0))) else m52)), (npend_ if _c134 else m53), m54 + (1.0 if (_c134 and (npend_ > 1/2)) else 0.0), (nnoise_ if _c134 else m55), e1n_, e2n_, nc0_, nc1_, (0.0 if (_c134 and (stop_ <= 1/2)) else (m60 + 1.0 if _c134 else m60)), car1_, car2_)
 
 
 def crosschain_travel_norm(phi, r, alpha):

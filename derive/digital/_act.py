@@ -13,9 +13,11 @@ from derive.digital._base import (
     HOLD_MAX,
     K_BALL,
     K_HOLD,
+    K_Z,
     MEM,
     MEMORY,
     MODE,
+    MUZ_MAX,
     N_LAG,
     N_SIG,
     STATUS,
@@ -40,7 +42,7 @@ from derive.digital._clock import Clock
 from derive.digital._decide import Decision
 from derive.digital._progress import Coords, Progress, _ball
 from derive.dynamics import MuDynamics
-from derive.model import X, d, mu1, mu2, phi, r
+from derive.model import X, alpha, d, mu1, mu2, phi, r
 from derive.transform import Figure8, Steps
 
 
@@ -99,7 +101,8 @@ def _active(p: Progress, dc: Decision, est: dict) -> tuple[Steps, Active]:
 MU1_MODES = ("Z1_AT_FAR_END", "Z2_AT_D2", "ENLARGE_R")
 
 
-def _phase_input(c: Coords, clk: Clock, fig: Figure8, dyn: MuDynamics, a: Active) -> tuple[Steps, dict]:
+def _phase_input(c: Coords, clk: Clock, fig: Figure8, dyn: MuDynamics, a: Active,
+                 plans: dict) -> tuple[Steps, dict]:
     """The active phase's input for the plant (u of (1) over the sample), scaled to land on its set."""
     r_x, ph, th = c.r, c.phi, clk.theta
     gc = fig.gamma_c
@@ -151,8 +154,16 @@ def _phase_input(c: Coords, clk: Clock, fig: Figure8, dyn: MuDynamics, a: Active
     steps += [
         (ub1, _by_mode(a.mode, {"TRAVEL": u_trav_mid[0], **{n: u_mu1_mid[0] for n in MU1_MODES}}, sig * ub1u)),
         (ub2, _by_mode(a.mode, {"TRAVEL": u_trav_mid[1], **{n: u_mu1_mid[1] for n in MU1_MODES}}, sig * ub2u)),
-        (u1r, sp.cos(th) * ub1 - sp.sin(th) * ub2),  # (39): what the plant should receive over the sample
-        (u2r, sp.sin(th) * ub1 + sp.cos(th) * ub2),
+    ]
+    hold_steps, uz = _z1_hold(c, clk, dyn, a, sig, phim, plans)
+    ubz = _syms("ubz1_ ubz2_")
+    # (after the steps above: their CSE temporaries keep their names, and so their terms' order and the
+    # paper's law its rounding)
+    steps += [
+        *hold_steps,
+        (ubz[0], ub1 + uz[0]), (ubz[1], ub2 + uz[1]),
+        (u1r, sp.cos(th) * ubz[0] - sp.sin(th) * ubz[1]),  # (39): what the plant should receive over the sample
+        (u2r, sp.sin(th) * ubz[0] + sp.cos(th) * ubz[1]),
         # the unit-input law never above ||u|| = 1: the mid-sample travel and the hold of psi add to the norm
         # set at the sample's start (by a few %: the phase lands a sample later, as measured)
         (nsent, _pw((sp.sqrt(u1r**2 + u2r**2), _is(unit_input)), (0, True))),
@@ -160,6 +171,40 @@ def _phase_input(c: Coords, clk: Clock, fig: Figure8, dyn: MuDynamics, a: Active
         (u2s, _pw((u2r / nsent, _is(unit_input) & (nsent > 1)), (u2r, True))),
     ]
     return steps, {"sig": sig, "land": land, "dpsi": dpsi, "u": (u1s, u2s)}
+
+
+def _z1_hold(c: Coords, clk: Clock, dyn: MuDynamics, a: Active, sig, phim, plans: dict) -> tuple[Steps, tuple]:
+    """The unit-input law's travels between the cycle's z1 and z2 phases hold z1 on 0 with mu1 (as mu1
+    phases hold psi with mu2): the part (uz1, uz2) of u it adds, exactly 0 for the paper's law.
+
+    By the plans of this sample (plan_end = -1 once the z1 phase has run, plan_d2 = -1 once the z2 phase
+    has: after it mu1 would move z2, which no later phase of the cycle steers). z1 is read on the branch
+    nearest 0 (it jumps by 3 pi alpha r^3 across the cut at the far end).
+    """
+    r_x = c.r
+    zfix, g1z, jump, z1c, zerr, muz = _syms("zfix_ g1z_ zjump_ z1c_ zerr_ muz_")
+    uz = _syms("uz1_ uz2_")
+    z1m = c.sym["z1_"]
+    at = {r: r_x, d: c.d}
+    g1 = sp.diff(dyn.xi_dot[3], mu1).subs({**at, phi: c.phi}, simultaneous=True)  # z1_dot / mu1 (27)
+    zband = N_SIG * clk.sigma * (1 + r_x**2)  # z1's noise: x4's and F1's through x1, x2
+    lim = MUZ_MAX * r_x * sp.Abs(a.k * sig)
+    travel = sp.Eq(a.mode, MODE["TRAVEL"])
+    # u of (27) is linear in mu: the hold's part, at the travel's mid-sample phi
+    u_hold = sp.diff(dyn.u_of_mu, mu1).subs({**at, phi: phim}, simultaneous=True)
+    steps: Steps = [
+        *plans["steps"],
+        (zfix, _pw((1, _is(unit_input) & travel & (plans["plan_end"] < -HALF) & (plans["plan_d2"] > -HALF)
+                    & (r_x > 0)), (0, True))),
+        (g1z, _pw((g1, _is(zfix)), (0, True))),
+        (jump, _pw((3 * sp.pi * alpha * r_x**3, _is(zfix)), (1, True))),
+        (z1c, _pw((z1m - jump * sp.floor(z1m / jump + HALF), _is(zfix)), (0, True))),
+        (zerr, z1c - _clip(z1c, -zband, zband)),
+        # K_Z of z1 a sample, within MUZ_MAX of the travel (z1_dot / mu1 vanishes at D2)
+        (muz, _pw((-_clip(K_Z * zerr / (g1z * dt), -lim, lim), _is(zfix) & sp.Ne(g1z, 0)), (0, True))),
+        *[(uz[i], _pw((muz * u_hold[i], _is(zfix)), (0, True))) for i in range(2)],
+    ]
+    return steps, uz
 
 
 def _through_actuator(clk: Clock, a: Active, u) -> tuple[Steps, dict]:
@@ -226,7 +271,10 @@ def _act(c: Coords, p: Progress, clk: Clock, dc: Decision, fig: Figure8, dyn: Mu
     """The steps of stage 5 and the step's outputs: u, then the next memory (MEMORY's order)."""
     m = MEM
     steps, a = _active(p, dc, est)
-    in_steps, inp = _phase_input(c, clk, fig, dyn, a)
+    pe, pd = _syms("plane_ pland_")
+    plans = _plans(c, p, dc, a)
+    in_steps, inp = _phase_input(c, clk, fig, dyn, a, {"plan_end": pe, "plan_d2": pd, "steps": [
+        (pe, plans["plan_end"]), (pd, plans["plan_d2"])]})
     act_steps, act = _through_actuator(clk, a, inp["u"])
     mode_o, status_o = _syms("modeo_ statusf_")
     steps += [*in_steps, *act_steps, (mode_o, _pw((0, _is(a.term) | _is(act["leave"])), (a.mode, True))),
@@ -237,7 +285,7 @@ def _act(c: Coords, p: Progress, clk: Clock, dc: Decision, fig: Figure8, dyn: Mu
         "target": a.target, "speed": a.speed, "sign": a.sign, "psi_prev": a.pick(dc.psi0, p.psi_u) + inp["dpsi"],
         "n_changes": m["n_changes"] + _pw((1, sp.Ne(mode_o, m["mode"]) & ~first), (0, True)),
         "size_cycle": _pw((tols.size, first | _is(p.cycle_end)), (m["size_cycle"], True)),
-        "k": a.k, "r_max": p.rmax, **_plans(c, p, dc, a),
+        "k": a.k, "r_max": p.rmax, **plans,
         "cmd": a.pick(0, m["cmd"]) + sp.Abs(inp["sig"]) * dt, "tau0": a.pick(dc.tau0, m["tau0"]),
         "n_phase": a.pick(0, m["n_phase"]) + 1, "n_land": a.pick(0, m["n_land"]) + inp["land"],
         "arrive": a.arrive, "psi_set": a.psi_set, "size0": _pw((tols.size, first), (m["size0"], True)),
