@@ -393,21 +393,24 @@ def crosschain_digital_step_g0_plain(x, m, t, alpha, dt, tol, u_max, theta, thet
     plane_ = (m13 if (over_ <= 1/2) else ((-1.0) if _c101 else (0.0 if ((nmode_ == 3.0) or (nmode_ == 7.0) or (cyclen_ != m4) or ((need1_ < 1/2) and (_c101 or (ez_ >= abs(z1eff_))))) else (2.0 if ((scon_ == snear_) and (choice_ != 2.0)) else choice_ + 1.0))))
     _c102 = (steer2_ > 1/2)
     pland_ = (m14 if (over_ <= 1/2) else ((-1.0) if _c102 else (0.0 if ((nmode_ == 4.0) or (nmode_ == 7.0) or (cyclen_ != m4) or ((need2_ < 1/2) and (_c102 or (ez_ >= abs(z2_)))) or (not ((need1_ < 1/2) and ((steer1_ > 1/2) or (ez_ >= abs(z1eff_)))))) else grow2_ + 1.0)))
-    zfix_ = (1.0 if ((modea_ == 5.0) and (pland_ > -1/2) and (r_ > 0.0) and (unit_input > 1/2) and (plane_ < -1/2)) else 0.0)
-    g1z_ = (-1/2*alpha*(r_*r_)*(9.0*cos_phi_*phiraw_ + 2.0*(sin_phi_*sin_phi_*sin_phi_*sin_phi_*sin_phi_) - 5.0*(sin_phi_*sin_phi_*sin_phi_) + 3.0*sin_phi_) if (zfix_ > 1/2) else 0.0)
+    zfix_ = (1.0 if ((modea_ == 5.0) and (r_ > 0.0) and (unit_input > 1/2) and (plane_ < -1/2)) else 0.0)
+    zsel_ = (2.0 if ((zfix_ > 1/2) and (pland_ < -1/2)) else 1.0)
+    _c103 = (r_*r_)
+    _c104 = 9.0*cos_phi_
+    g1z_ = (0.0 if (zfix_ <= 1/2) else (-8/15*_c103*(alpha*alpha)*(_c104 + 4.0*(sin_phi_*sin_phi_*sin_phi_*sin_phi_*sin_phi_*sin_phi_) - 12.0*(sin_phi_*sin_phi_*sin_phi_*sin_phi_) + 27.0*(sin_phi_*sin_phi_) + (-9.0)) if (zsel_ > 3/2) else -1/2*_c103*alpha*(_c104*phiraw_ + 2.0*(sin_phi_*sin_phi_*sin_phi_*sin_phi_*sin_phi_) - 5.0*(sin_phi_*sin_phi_*sin_phi_) + 3.0*sin_phi_)))
     zjump_ = (3.0*pi*alpha*(r_*r_*r_) if (zfix_ > 1/2) else 1.0)
-    z1c_ = (z1_ - zjump_*_floor((z1_/_t203 if (_t203 := zjump_) else _div(z1_, _t203)) + 1/2) if (zfix_ > 1/2) else 0.0)
-    _c103 = 6.0*sighat_*((r_*r_) + 1.0)
-    zerr_ = z1c_ - (_t206 if ((_t206 := -_c103) > (_t207 := (_t204 if ((_t204 := _c103) < (_t205 := z1c_) or _t204 != _t204) else _t205)) or _t206 != _t206) else _t207)
+    z1c_ = (0.0 if (zfix_ <= 1/2) else (z2_ if (zsel_ > 3/2) else z1_ - zjump_*_floor((z1_/_t203 if (_t203 := zjump_) else _div(z1_, _t203)) + 1/2)))
+    _c105 = 6.0*sighat_*((r_*r_) + 1.0)
+    zerr_ = z1c_ - (_t206 if ((_t206 := -_c105) > (_t207 := (_t204 if ((_t204 := _c105) < (_t205 := z1c_) or _t204 != _t204) else _t205)) or _t206 != _t206) else _t207)
     if ((zfix_ > 1/2) and (g1z_ != 0.0)):
-        _c104 = (1/4)*r_*abs(ka_*sig1_)
-        muz_ = -(_t211 if ((_t211 := -_c104) > (_t212 := (_t209 if ((_t209 := _c104) < (_t210 := ((1/2)*zerr_/_t208 if (_t208 := (dt*g1z_)) else _div((1/2)*zerr_, _t208))) or _t209 != _t209) else _t210)) or _t211 != _t211) else _t212)
+        _c106 = (1/4)*r_*abs(ka_*sig1_)
+        muz_ = -(_t211 if ((_t211 := -_c106) > (_t212 := (_t209 if ((_t209 := _c106) < (_t210 := ((1/2)*zerr_/_t208 if (_t208 := (dt*g1z_)) else _div((1/2)*zerr_, _t208))) or _t209 != _t209) else _t210)) or _t211 != _t211) else _t212)
     else:
         muz_ = 0.0
     uz1_ = (muz_*((_t213 := cos(phim_))*_t213) if (zfix_ > 1/2) else 0.0)
     if (zfix_ > 1/2):
-        _c105 = sin(phim_)
-        uz2_ = -2/3*alpha*muz_*(4.0*(_c105*_c105*_c105) - 6.0*_c105)
+        _c107 = sin(phim_)
+        uz2_ = -2/3*alpha*muz_*(4.0*(_c107*_c107*_c107) - 6.0*_c107)
     else:
         uz2_ = 0.0
     ubz1_ = ubf1_ + uz1_
@@ -419,17 +422,17 @@ def crosschain_digital_step_g0_plain(x, m, t, alpha, dt, tol, u_max, theta, thet
     u2s_ = ((u2r_/_t215 if (_t215 := nsent_) else _div(u2r_, _t215)) if ((nsent_ > 1.0) and (unit_input > 1/2)) else u2r_)
     snt1_ = ((-ba1_ + u1s_)/_t216 if (_t216 := ga1_) else _div((-ba1_ + u1s_), _t216))
     snt2_ = ((-ba2_ + u2s_)/_t217 if (_t217 := ga2_) else _div((-ba2_ + u2s_), _t217))
-    _c106 = (_t218 if ((_t218 := abs(snt1_)) > (_t219 := abs(snt2_)) or _t218 != _t218) else _t219)
-    clamp_ = ((_t221 if ((_t221 := 1.0) < (_t222 := (u_max/_t220 if (_t220 := _c106) else _div(u_max, _t220))) or _t221 != _t221) else _t222) if ((_c106 > u_max) and (u_max > 0.0)) else 1.0)
-    _c107 = ba2_ + clamp_*ga2_*snt2_
-    _c108 = ba1_ + clamp_*ga1_*snt1_
-    _c109 = _c108*dt + x1
-    _c110 = _c107*dt + x2
-    _c111 = (m21*m21*m21)
-    _c112 = x1*x2
-    _c113 = dt*(_c107*(x1*x1) - _c108*(_c112 + x3)) + x4
-    _c114 = dt*(-_c107*(_c112 - x3) + _c108*(x2*x2)) - x5
-    leave_ = (1.0 if ((started_b_ == 1.0) and (term_ <= 1/2) and ((_c111 < (1/4096)*abs(_c113*sin_th_ + _c114*cos_th_)) or (m21 < (1/16)*abs(_c109*cos_th_ + _c110*sin_th_)) or (_c111 < (1/4096)*abs(_c113*cos_th_ - _c114*sin_th_)) or (m21 < (1/16)*abs(_c109*sin_th_ - _c110*cos_th_)) or ((m21*m21) < (1/256)*abs(dt*(_c107*x1 - _c108*x2) + x3)))) else 0.0)
+    _c108 = (_t218 if ((_t218 := abs(snt1_)) > (_t219 := abs(snt2_)) or _t218 != _t218) else _t219)
+    clamp_ = ((_t221 if ((_t221 := 1.0) < (_t222 := (u_max/_t220 if (_t220 := _c108) else _div(u_max, _t220))) or _t221 != _t221) else _t222) if ((_c108 > u_max) and (u_max > 0.0)) else 1.0)
+    _c109 = ba2_ + clamp_*ga2_*snt2_
+    _c110 = ba1_ + clamp_*ga1_*snt1_
+    _c111 = _c110*dt + x1
+    _c112 = _c109*dt + x2
+    _c113 = (m21*m21*m21)
+    _c114 = x1*x2
+    _c115 = dt*(_c109*(x1*x1) - _c110*(_c114 + x3)) + x4
+    _c116 = dt*(-_c109*(_c114 - x3) + _c110*(x2*x2)) - x5
+    leave_ = (1.0 if ((started_b_ == 1.0) and (term_ <= 1/2) and ((_c113 < (1/4096)*abs(_c115*sin_th_ + _c116*cos_th_)) or (m21 < (1/16)*abs(_c111*cos_th_ + _c112*sin_th_)) or (_c113 < (1/4096)*abs(_c115*cos_th_ - _c116*sin_th_)) or (m21 < (1/16)*abs(_c111*sin_th_ - _c112*cos_th_)) or ((m21*m21) < (1/256)*abs(dt*(_c109*x1 - _c110*x2) + x3)))) else 0.0)
     qnt1_ = clamp_*snt1_
     qnt2_ = clamp_*snt2_
     u1o_ = (0.0 if ((leave_ > 1/2) or (term_ > 1/2)) else qnt1_)
@@ -438,16 +441,16 @@ def crosschain_digital_step_g0_plain(x, m, t, alpha, dt, tol, u_max, theta, thet
     cout2_ = ba2_ + ga2_*u2o_
     modeo_ = (0.0 if ((leave_ > 1/2) or (term_ > 1/2)) else modea_)
     statusf_ = (3.0 if (leave_ > 1/2) else statuso_)
-    _c115 = (over_ > 1/2)
-    _c116 = (started_b_ == 0.0)
-    _c117 = (_c116 or (cycend_ > 1/2))
-    _c118 = (over_ <= 1/2)
-    _c119 = (steer1_ > 1/2)
-    _c120 = (nmode_ == 7.0)
-    _c121 = (cyclen_ != m4)
-    _c122 = ((need1_ < 1/2) and (_c119 or (ez_ >= abs(z1eff_))))
-    _c123 = (steer2_ > 1/2)
-    return (u1o_, u2o_, 1.0, th_, modeo_, statusf_, cyclen_, targeta_, speeda_, signa_, dpsi_ + (psi0_ if _c115 else psiu_), m9 + (1.0 if ((m2 != modeo_) and (started_b_ != 0.0)) else 0.0), (size_ if _c117 else m10), ka_, rmaxn_, (m13 if _c118 else ((-1.0) if _c119 else (0.0 if (_c120 or _c121 or _c122 or (nmode_ == 3.0)) else (2.0 if ((scon_ == snear_) and (choice_ != 2.0)) else choice_ + 1.0)))), (m14 if _c118 else ((-1.0) if _c123 else (0.0 if (_c120 or _c121 or (not _c122) or (nmode_ == 4.0) or ((need2_ < 1/2) and (_c123 or (ez_ >= abs(z2_))))) else grow2_ + 1.0))), dt*abs(sig1_) + (0.0 if _c115 else m15), (tau0_ if _c115 else m16), (0.0 if _c115 else m17) + 1.0, land_ + (0.0 if _c115 else m18), arrivea_, pseta_, (size_ if _c116 else m21), (nstall_ if _c115 else m22), m23 + (1.0 if _c115 else 0.0), ((-ba1_ + cout1_)/_t223 if (_t223 := ga1_) else _div((-ba1_ + cout1_), _t223)), ((-ba2_ + cout2_)/_t224 if (_t224 := ga2_) else _div((-ba2_ + cout2_), _t224)), m24, m25, m26, m27, t, x1, x2, saa1n_, sa1n_, s111n_, sxa1n_, sx1n_, saa2n_, sa2n_, s112n_, sxa2n_, sx2n_, sxx1n_, sxx2n_, nsamp_, cout1_, cout2_, ga1_ + (-1.0), ba1_, ga2_ + (-1.0), ba2_, (0.0 if _c117 else (1.0 if (not ((modea_ == 1.0) or (modea_ == 2.0))) else m52)), (npend_ if _c115 else m53), m54 + (1.0 if (_c115 and (npend_ > 1/2)) else 0.0), (nnoise_ if _c115 else m55), e1n_, e2n_, nc0_, nc1_, (0.0 if (_c115 and (stop_ <= 1/2)) else (m60 + 1.0 if _c115 else m60)), 0.0, 0.0)
+    _c117 = (over_ > 1/2)
+    _c118 = (started_b_ == 0.0)
+    _c119 = (_c118 or (cycend_ > 1/2))
+    _c120 = (over_ <= 1/2)
+    _c121 = (steer1_ > 1/2)
+    _c122 = (nmode_ == 7.0)
+    _c123 = (cyclen_ != m4)
+    _c124 = ((need1_ < 1/2) and (_c121 or (ez_ >= abs(z1eff_))))
+    _c125 = (steer2_ > 1/2)
+    return (u1o_, u2o_, 1.0, th_, modeo_, statusf_, cyclen_, targeta_, speeda_, signa_, dpsi_ + (psi0_ if _c117 else psiu_), m9 + (1.0 if ((m2 != modeo_) and (started_b_ != 0.0)) else 0.0), (size_ if _c119 else m10), ka_, rmaxn_, (m13 if _c120 else ((-1.0) if _c121 else (0.0 if (_c122 or _c123 or _c124 or (nmode_ == 3.0)) else (2.0 if ((scon_ == snear_) and (choice_ != 2.0)) else choice_ + 1.0)))), (m14 if _c120 else ((-1.0) if _c125 else (0.0 if (_c122 or _c123 or (not _c124) or (nmode_ == 4.0) or ((need2_ < 1/2) and (_c125 or (ez_ >= abs(z2_))))) else grow2_ + 1.0))), dt*abs(sig1_) + (0.0 if _c117 else m15), (tau0_ if _c117 else m16), (0.0 if _c117 else m17) + 1.0, land_ + (0.0 if _c117 else m18), arrivea_, pseta_, (size_ if _c118 else m21), (nstall_ if _c117 else m22), m23 + (1.0 if _c117 else 0.0), ((-ba1_ + cout1_)/_t223 if (_t223 := ga1_) else _div((-ba1_ + cout1_), _t223)), ((-ba2_ + cout2_)/_t224 if (_t224 := ga2_) else _div((-ba2_ + cout2_), _t224)), m24, m25, m26, m27, t, x1, x2, saa1n_, sa1n_, s111n_, sxa1n_, sx1n_, saa2n_, sa2n_, s112n_, sxa2n_, sx2n_, sxx1n_, sxx2n_, nsamp_, cout1_, cout2_, ga1_ + (-1.0), ba1_, ga2_ + (-1.0), ba2_, (0.0 if _c119 else (1.0 if (not ((modea_ == 1.0) or (modea_ == 2.0))) else m52)), (npend_ if _c117 else m53), m54 + (1.0 if (_c117 and (npend_ > 1/2)) else 0.0), (nnoise_ if _c117 else m55), e1n_, e2n_, nc0_, nc1_, (0.0 if (_c117 and (stop_ <= 1/2)) else (m60 + 1.0 if _c117 else m60)), 0.0, 0.0)
 
 
 def crosschain_digital_step_gpi_plain(x, m, t, alpha, dt, tol, u_max, theta, theta_fixed, direction, d2_point, unit_input):
@@ -832,25 +835,24 @@ def crosschain_digital_step_gpi_plain(x, m, t, alpha, dt, tol, u_max, theta, the
     plane_ = (m13 if (over_ <= 1/2) else ((-1.0) if _c111 else (0.0 if ((nmode_ == 3.0) or (nmode_ == 7.0) or (cyclen_ != m4) or ((need1_ < 1/2) and (_c111 or (ez_ >= abs(z1eff_))))) else (2.0 if ((scon_ == snear_) and (choice_ != 2.0)) else choice_ + 1.0))))
     _c112 = (steer2_ > 1/2)
     pland_ = (m14 if (over_ <= 1/2) else ((-1.0) if _c112 else (0.0 if ((nmode_ == 4.0) or (nmode_ == 7.0) or (cyclen_ != m4) or ((need2_ < 1/2) and (_c112 or (ez_ >= abs(z2_)))) or (not ((need1_ < 1/2) and ((steer1_ > 1/2) or (ez_ >= abs(z1eff_)))))) else grow2_ + 1.0)))
-    zfix_ = (1.0 if ((modea_ == 5.0) and (pland_ > -1/2) and (r_ > 0.0) and (unit_input > 1/2) and (plane_ < -1/2)) else 0.0)
-    if (zfix_ > 1/2):
-        _c113 = 9.0*cos_phi_
-        g1z_ = -1/2*alpha*(r_*r_)*(_c113*phi_ + pi*_c113 + 2.0*(sin_phi_*sin_phi_*sin_phi_*sin_phi_*sin_phi_) - 5.0*(sin_phi_*sin_phi_*sin_phi_) + 3.0*sin_phi_)
-    else:
-        g1z_ = 0.0
+    zfix_ = (1.0 if ((modea_ == 5.0) and (r_ > 0.0) and (unit_input > 1/2) and (plane_ < -1/2)) else 0.0)
+    zsel_ = (2.0 if ((zfix_ > 1/2) and (pland_ < -1/2)) else 1.0)
+    _c113 = (r_*r_)
+    _c114 = 9.0*cos_phi_
+    g1z_ = (0.0 if (zfix_ <= 1/2) else ((8/15)*_c113*(alpha*alpha)*(_c114 - 4.0*(sin_phi_*sin_phi_*sin_phi_*sin_phi_*sin_phi_*sin_phi_) + 12.0*(sin_phi_*sin_phi_*sin_phi_*sin_phi_) - 27.0*(sin_phi_*sin_phi_) + 9.0) if (zsel_ > 3/2) else -1/2*_c113*alpha*(_c114*phi_ + pi*_c114 + 2.0*(sin_phi_*sin_phi_*sin_phi_*sin_phi_*sin_phi_) - 5.0*(sin_phi_*sin_phi_*sin_phi_) + 3.0*sin_phi_)))
     zjump_ = (3.0*pi*alpha*(r_*r_*r_) if (zfix_ > 1/2) else 1.0)
-    z1c_ = (z1_ - zjump_*_floor((z1_/_t203 if (_t203 := zjump_) else _div(z1_, _t203)) + 1/2) if (zfix_ > 1/2) else 0.0)
-    _c114 = 6.0*sighat_*((r_*r_) + 1.0)
-    zerr_ = z1c_ - (_t206 if ((_t206 := -_c114) > (_t207 := (_t204 if ((_t204 := _c114) < (_t205 := z1c_) or _t204 != _t204) else _t205)) or _t206 != _t206) else _t207)
+    z1c_ = (0.0 if (zfix_ <= 1/2) else (z2_ if (zsel_ > 3/2) else z1_ - zjump_*_floor((z1_/_t203 if (_t203 := zjump_) else _div(z1_, _t203)) + 1/2)))
+    _c115 = 6.0*sighat_*((r_*r_) + 1.0)
+    zerr_ = z1c_ - (_t206 if ((_t206 := -_c115) > (_t207 := (_t204 if ((_t204 := _c115) < (_t205 := z1c_) or _t204 != _t204) else _t205)) or _t206 != _t206) else _t207)
     if ((zfix_ > 1/2) and (g1z_ != 0.0)):
-        _c115 = (1/4)*r_*abs(ka_*sig1_)
-        muz_ = -(_t211 if ((_t211 := -_c115) > (_t212 := (_t209 if ((_t209 := _c115) < (_t210 := ((1/2)*zerr_/_t208 if (_t208 := (dt*g1z_)) else _div((1/2)*zerr_, _t208))) or _t209 != _t209) else _t210)) or _t211 != _t211) else _t212)
+        _c116 = (1/4)*r_*abs(ka_*sig1_)
+        muz_ = -(_t211 if ((_t211 := -_c116) > (_t212 := (_t209 if ((_t209 := _c116) < (_t210 := ((1/2)*zerr_/_t208 if (_t208 := (dt*g1z_)) else _div((1/2)*zerr_, _t208))) or _t209 != _t209) else _t210)) or _t211 != _t211) else _t212)
     else:
         muz_ = 0.0
     uz1_ = (muz_*((_t213 := cos(phim_))*_t213) if (zfix_ > 1/2) else 0.0)
     if (zfix_ > 1/2):
-        _c116 = sin(phim_)
-        uz2_ = -2/3*alpha*muz_*(4.0*(_c116*_c116*_c116) - 6.0*_c116)
+        _c117 = sin(phim_)
+        uz2_ = -2/3*alpha*muz_*(4.0*(_c117*_c117*_c117) - 6.0*_c117)
     else:
         uz2_ = 0.0
     ubz1_ = ubf1_ + uz1_
@@ -862,17 +864,17 @@ def crosschain_digital_step_gpi_plain(x, m, t, alpha, dt, tol, u_max, theta, the
     u2s_ = ((u2r_/_t215 if (_t215 := nsent_) else _div(u2r_, _t215)) if ((nsent_ > 1.0) and (unit_input > 1/2)) else u2r_)
     snt1_ = ((-ba1_ + u1s_)/_t216 if (_t216 := ga1_) else _div((-ba1_ + u1s_), _t216))
     snt2_ = ((-ba2_ + u2s_)/_t217 if (_t217 := ga2_) else _div((-ba2_ + u2s_), _t217))
-    _c117 = (_t218 if ((_t218 := abs(snt1_)) > (_t219 := abs(snt2_)) or _t218 != _t218) else _t219)
-    clamp_ = ((_t221 if ((_t221 := 1.0) < (_t222 := (u_max/_t220 if (_t220 := _c117) else _div(u_max, _t220))) or _t221 != _t221) else _t222) if ((_c117 > u_max) and (u_max > 0.0)) else 1.0)
-    _c118 = ba2_ + clamp_*ga2_*snt2_
-    _c119 = ba1_ + clamp_*ga1_*snt1_
-    _c120 = _c119*dt + x1
-    _c121 = _c118*dt + x2
-    _c122 = (m21*m21*m21)
-    _c123 = x1*x2
-    _c124 = dt*(_c118*(x1*x1) - _c119*(_c123 + x3)) + x4
-    _c125 = dt*(-_c118*(_c123 - x3) + _c119*(x2*x2)) - x5
-    leave_ = (1.0 if ((started_b_ == 1.0) and (term_ <= 1/2) and ((_c122 < (1/4096)*abs(_c124*sin_th_ + _c125*cos_th_)) or (m21 < (1/16)*abs(_c120*cos_th_ + _c121*sin_th_)) or (_c122 < (1/4096)*abs(_c124*cos_th_ - _c125*sin_th_)) or (m21 < (1/16)*abs(_c120*sin_th_ - _c121*cos_th_)) or ((m21*m21) < (1/256)*abs(dt*(_c118*x1 - _c119*x2) + x3)))) else 0.0)
+    _c118 = (_t218 if ((_t218 := abs(snt1_)) > (_t219 := abs(snt2_)) or _t218 != _t218) else _t219)
+    clamp_ = ((_t221 if ((_t221 := 1.0) < (_t222 := (u_max/_t220 if (_t220 := _c118) else _div(u_max, _t220))) or _t221 != _t221) else _t222) if ((_c118 > u_max) and (u_max > 0.0)) else 1.0)
+    _c119 = ba2_ + clamp_*ga2_*snt2_
+    _c120 = ba1_ + clamp_*ga1_*snt1_
+    _c121 = _c120*dt + x1
+    _c122 = _c119*dt + x2
+    _c123 = (m21*m21*m21)
+    _c124 = x1*x2
+    _c125 = dt*(_c119*(x1*x1) - _c120*(_c124 + x3)) + x4
+    _c126 = dt*(-_c119*(_c124 - x3) + _c120*(x2*x2)) - x5
+    leave_ = (1.0 if ((started_b_ == 1.0) and (term_ <= 1/2) and ((_c123 < (1/4096)*abs(_c125*sin_th_ + _c126*cos_th_)) or (m21 < (1/16)*abs(_c121*cos_th_ + _c122*sin_th_)) or (_c123 < (1/4096)*abs(_c125*cos_th_ - _c126*sin_th_)) or (m21 < (1/16)*abs(_c121*sin_th_ - _c122*cos_th_)) or ((m21*m21) < (1/256)*abs(dt*(_c119*x1 - _c120*x2) + x3)))) else 0.0)
     qnt1_ = clamp_*snt1_
     qnt2_ = clamp_*snt2_
     u1o_ = (0.0 if ((leave_ > 1/2) or (term_ > 1/2)) else qnt1_)
@@ -881,13 +883,13 @@ def crosschain_digital_step_gpi_plain(x, m, t, alpha, dt, tol, u_max, theta, the
     cout2_ = ba2_ + ga2_*u2o_
     modeo_ = (0.0 if ((leave_ > 1/2) or (term_ > 1/2)) else modea_)
     statusf_ = (3.0 if (leave_ > 1/2) else statuso_)
-    _c126 = (over_ > 1/2)
-    _c127 = (started_b_ == 0.0)
-    _c128 = (_c127 or (cycend_ > 1/2))
-    _c129 = (over_ <= 1/2)
-    _c130 = (steer1_ > 1/2)
-    _c131 = (nmode_ == 7.0)
-    _c132 = (cyclen_ != m4)
-    _c133 = ((need1_ < 1/2) and (_c130 or (ez_ >= abs(z1eff_))))
-    _c134 = (steer2_ > 1/2)
-    return (u1o_, u2o_, 1.0, th_, modeo_, statusf_, cyclen_, targeta_, speeda_, signa_, dpsi_ + (psi0_ if _c126 else psiu_), m9 + (1.0 if ((m2 != modeo_) and (started_b_ != 0.0)) else 0.0), (size_ if _c128 else m10), ka_, rmaxn_, (m13 if _c129 else ((-1.0) if _c130 else (0.0 if (_c131 or _c132 or _c133 or (nmode_ == 3.0)) else (2.0 if ((scon_ == snear_) and (choice_ != 2.0)) else choice_ + 1.0)))), (m14 if _c129 else ((-1.0) if _c134 else (0.0 if (_c131 or _c132 or (not _c133) or (nmode_ == 4.0) or ((need2_ < 1/2) and (_c134 or (ez_ >= abs(z2_))))) else grow2_ + 1.0))), dt*abs(sig1_) + (0.0 if _c126 else m15), (tau0_ if _c126 else m16), (0.0 if _c126 else m17) + 1.0, land_ + (0.0 if _c126 else m18), arrivea_, pseta_, (size_ if _c127 else m21), (nstall_ if _c126 else m22), m23 + (1.0 if _c126 else 0.0), ((-ba1_ + cout1_)/_t223 if (_t223 := ga1_) else _div((-ba1_ + cout1_), _t223)), ((-ba2_ + cout2_)/_t224 if (_t224 := ga2_) else _div((-ba2_ + cout2_), _t224)), m24, m25, m26, m27, t, x1, x2, saa1n_, sa1n_, s111n_, sxa1n_, sx1n_, saa2n_, sa2n_, s112n_, sxa2n_, sx2n_, sxx1n_, sxx2n_, nsamp_, cout1_, cout2_, ga1_ + (-1.0), ba1_, ga2_ + (-1.0), ba2_, (0.0 if _c128 else (1.0 if (not ((modea_ == 1.0) or (modea_ == 2.0))) else m52)), (npend_ if _c126 else m53), m54 + (1.0 if (_c126 and (npend_ > 1/2)) else 0.0), (nnoise_ if _c126 else m55), e1n_, e2n_, nc0_, nc1_, (0.0 if (_c126 and (stop_ <= 1/2)) else (m60 + 1.0 if _c126 else m60)), 0.0, 0.0)
+    _c127 = (over_ > 1/2)
+    _c128 = (started_b_ == 0.0)
+    _c129 = (_c128 or (cycend_ > 1/2))
+    _c130 = (over_ <= 1/2)
+    _c131 = (steer1_ > 1/2)
+    _c132 = (nmode_ == 7.0)
+    _c133 = (cyclen_ != m4)
+    _c134 = ((need1_ < 1/2) and (_c131 or (ez_ >= abs(z1eff_))))
+    _c135 = (steer2_ > 1/2)
+    return (u1o_, u2o_, 1.0, th_, modeo_, statusf_, cyclen_, targeta_, speeda_, signa_, dpsi_ + (psi0_ if _c127 else psiu_), m9 + (1.0 if ((m2 != modeo_) and (started_b_ != 0.0)) else 0.0), (size_ if _c129 else m10), ka_, rmaxn_, (m13 if _c130 else ((-1.0) if _c131 else (0.0 if (_c132 or _c133 or _c134 or (nmode_ == 3.0)) else (2.0 if ((scon_ == snear_) and (choice_ != 2.0)) else choice_ + 1.0)))), (m14 if _c130 else ((-1.0) if _c135 else (0.0 if (_c132 or _c133 or (not _c134) or (nmode_ == 4.0) or ((need2_ < 1/2) and (_c135 or (ez_ >= abs(z2_))))) else grow2_ + 1.0))), dt*abs(sig1_) + (0.0 if _c127 else m15), (tau0_ if _c127 else m16), (0.0 if _c127 else m17) + 1.0, land_ + (0.0 if _c127 else m18), arrivea_, pseta_, (size_ if _c128 else m21), (nstall_ if _c127 else m22), m23 + (1.0 if _c127 else 0.0), ((-ba1_ + cout1_)/_t223 if (_t223 := ga1_) else _div((-ba1_ + cout1_), _t223)), ((-ba2_ + cout2_)/_t224 if (_t224 := ga2_) else _div((-ba2_ + cout2_), _t224)), m24, m25, m26, m27, t, x1, x2, saa1n_, sa1n_, s111n_, sxa1n_, sx1n_, saa2n_, sa2n_, s112n_, sxa2n_, sx2n_, sxx1n_, sxx2n_, nsamp_, cout1_, cout2_, ga1_ + (-1.0), ba1_, ga2_ + (-1.0), ba2_, (0.0 if _c129 else (1.0 if (not ((modea_ == 1.0) or (modea_ == 2.0))) else m52)), (npend_ if _c127 else m53), m54 + (1.0 if (_c127 and (npend_ > 1/2)) else 0.0), (nnoise_ if _c127 else m55), e1n_, e2n_, nc0_, nc1_, (0.0 if (_c127 and (stop_ <= 1/2)) else (m60 + 1.0 if _c127 else m60)), 0.0, 0.0)

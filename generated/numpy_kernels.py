@@ -2414,17 +2414,20 @@ def crosschain_digital_step_g0(x, m, t, alpha, dt, tol, u_max, u_min, theta, the
         plane_ = numpy.select([numpy.less_equal(over_, 1/2),_c101,numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.equal(nmode_, 3), numpy.equal(nmode_, 7)), numpy.not_equal(cyclen_, m4)), numpy.logical_and(numpy.less(need1_, 1/2), numpy.logical_or(_c101, numpy.greater_equal(ez_, abs(z1eff_))))),numpy.logical_and(numpy.equal(scon_, snear_), numpy.not_equal(choice_, 2)),True], [m13,-1,0,2,choice_ + 1], default=numpy.nan)
         _c102 = numpy.greater(steer2_, 1/2)
         pland_ = numpy.select([numpy.less_equal(over_, 1/2),_c102,numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.equal(nmode_, 4), numpy.equal(nmode_, 7)), numpy.not_equal(cyclen_, m4)), numpy.logical_and(numpy.less(need2_, 1/2), numpy.logical_or(_c102, numpy.greater_equal(ez_, abs(z2_))))), numpy.logical_not(numpy.logical_and(numpy.less(need1_, 1/2), numpy.logical_or(numpy.greater(steer1_, 1/2), numpy.greater_equal(ez_, abs(z1eff_)))))),True], [m14,-1,0,grow2_ + 1], default=numpy.nan)
-        zfix_ = numpy.select([numpy.logical_and(numpy.logical_and(numpy.logical_and(numpy.logical_and(numpy.equal(modea_, 5), numpy.greater(pland_, -1/2)), numpy.greater(r_, 0)), numpy.greater(unit_input, 1/2)), numpy.less(plane_, -1/2)),True], [1,0], default=numpy.nan)
-        g1z_ = numpy.select([numpy.greater(zfix_, 1/2),True], [-1/2*alpha*r_**2*(9*cos_phi_*phi_ + 2*(sin_phi_*sin_phi_*sin_phi_*sin_phi_*sin_phi_) - 5*(sin_phi_*sin_phi_*sin_phi_) + 3*sin_phi_),0], default=numpy.nan)
+        zfix_ = numpy.select([numpy.logical_and(numpy.logical_and(numpy.logical_and(numpy.equal(modea_, 5), numpy.greater(r_, 0)), numpy.greater(unit_input, 1/2)), numpy.less(plane_, -1/2)),True], [1,0], default=numpy.nan)
+        zsel_ = numpy.select([numpy.logical_and(numpy.greater(zfix_, 1/2), numpy.less(pland_, -1/2)),True], [2,1], default=numpy.nan)
+        _c103 = r_**2
+        _c104 = 9*cos_phi_
+        g1z_ = numpy.select([numpy.less_equal(zfix_, 1/2),numpy.greater(zsel_, 3/2),True], [0,-8/15*_c103*alpha**2*(_c104 + 4*(sin_phi_*sin_phi_*sin_phi_*sin_phi_*sin_phi_*sin_phi_) - 12*(sin_phi_*sin_phi_*sin_phi_*sin_phi_) + 27*sin_phi_**2 - 9),-1/2*_c103*alpha*(_c104*phi_ + 2*(sin_phi_*sin_phi_*sin_phi_*sin_phi_*sin_phi_) - 5*(sin_phi_*sin_phi_*sin_phi_) + 3*sin_phi_)], default=numpy.nan)
         zjump_ = numpy.select([numpy.greater(zfix_, 1/2),True], [3*numpy.pi*alpha*(r_*r_*r_),1], default=numpy.nan)
-        z1c_ = numpy.select([numpy.greater(zfix_, 1/2),True], [z1_ - zjump_*numpy.floor(z1_/zjump_ + 1/2),0], default=numpy.nan)
-        _c103 = 6*sighat_*(r_**2 + 1)
-        zerr_ = z1c_ - numpy.maximum(-_c103, numpy.minimum(_c103, z1c_))
-        _c104 = (1/4)*r_*abs(ka_*sig_)
-        muz_ = numpy.select([numpy.logical_and(numpy.greater(zfix_, 1/2), numpy.not_equal(g1z_, 0)),True], [-numpy.maximum(-_c104, numpy.minimum(_c104, (1/2)*zerr_/(dt*g1z_))),0], default=numpy.nan)
+        z1c_ = numpy.select([numpy.less_equal(zfix_, 1/2),numpy.greater(zsel_, 3/2),True], [0,z2_,z1_ - zjump_*numpy.floor(z1_/zjump_ + 1/2)], default=numpy.nan)
+        _c105 = 6*sighat_*(r_**2 + 1)
+        zerr_ = z1c_ - numpy.maximum(-_c105, numpy.minimum(_c105, z1c_))
+        _c106 = (1/4)*r_*abs(ka_*sig_)
+        muz_ = numpy.select([numpy.logical_and(numpy.greater(zfix_, 1/2), numpy.not_equal(g1z_, 0)),True], [-numpy.maximum(-_c106, numpy.minimum(_c106, (1/2)*zerr_/(dt*g1z_))),0], default=numpy.nan)
         uz1_ = numpy.select([numpy.greater(zfix_, 1/2),True], [muz_*numpy.cos(phim_)**2,0], default=numpy.nan)
-        _c105 = numpy.sin(phim_)
-        uz2_ = numpy.select([numpy.greater(zfix_, 1/2),True], [-2/3*alpha*muz_*(4*(_c105*_c105*_c105) - 6*_c105),0], default=numpy.nan)
+        _c107 = numpy.sin(phim_)
+        uz2_ = numpy.select([numpy.greater(zfix_, 1/2),True], [-2/3*alpha*muz_*(4*(_c107*_c107*_c107) - 6*_c107),0], default=numpy.nan)
         ubz1_ = ubf1_ + uz1_
         ubz2_ = ubf2_ + uz2_
         u1r_ = cos_th_*ubz1_ - sin_th_*ubz2_
@@ -2438,27 +2441,27 @@ def crosschain_digital_step_g0(x, m, t, alpha, dt, tol, u_max, u_min, theta, the
         snt1_ = (-ba1_ + cmd1_)/ga1_
         cmd2_ = (-lagr_*m47 + u2s_)/(1 - lagr_)
         snt2_ = (-ba2_ + cmd2_)/ga2_
-        _c106 = numpy.maximum(abs(snt1_), abs(snt2_))
-        clamp_ = numpy.select([numpy.logical_and(numpy.greater(_c106, u_max), numpy.greater(u_max, 0)),True], [numpy.minimum(1, u_max/_c106),1], default=numpy.nan)
-        _c107 = lagr_*m47
-        _c108 = lagr_ - 1
-        _c109 = ba2_ + clamp_*ga2_*snt2_
-        _c110 = _c107 - _c108*_c109
-        _c111 = lagr_*m46
-        _c112 = ba1_ + clamp_*ga1_*snt1_
-        _c113 = -_c108*_c112 + _c111
-        _c114 = -_c108
-        _c115 = _c107 + _c109*_c114
-        _c116 = _c111 + _c112*_c114
-        _c117 = (m21*m21*m21)
-        _c118 = xp1*xp2
-        _c119 = dt*(_c110*xp1**2 - _c113*(_c118 + xp3)) + xp4
-        _c120 = dt*(-_c110*(_c118 - xp3) + _c113*xp2**2) - xp5
-        leave_ = numpy.select([numpy.logical_and(numpy.logical_and(numpy.equal(started_b_, 1), numpy.less_equal(term_, 1/2)), numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.less(_c117, (1/4096)*abs(_c119*sin_th_ + _c120*cos_th_)), numpy.less(_c117, (1/4096)*abs(_c119*cos_th_ - _c120*sin_th_))), numpy.less(m21**2, (1/256)*abs(dt*(_c115*xp1 - _c116*xp2) + xp3))), numpy.less(m21, (1/16)*abs(cos_th_*(_c116*dt + xp1) + sin_th_*(_c115*dt + xp2)))), numpy.less(m21, (1/16)*abs(cos_th_*(_c110*dt + xp2) - sin_th_*(_c113*dt + xp1))))),True], [1,0], default=numpy.nan)
-        _c121 = clamp_*snt1_
-        qnt1_ = numpy.select([numpy.greater(u_min, 0),True], [u_min*numpy.floor(1/2 + (_c121 + m61)/u_min),_c121], default=numpy.nan)
-        _c122 = clamp_*snt2_
-        qnt2_ = numpy.select([numpy.greater(u_min, 0),True], [u_min*numpy.floor(1/2 + (_c122 + m62)/u_min),_c122], default=numpy.nan)
+        _c108 = numpy.maximum(abs(snt1_), abs(snt2_))
+        clamp_ = numpy.select([numpy.logical_and(numpy.greater(_c108, u_max), numpy.greater(u_max, 0)),True], [numpy.minimum(1, u_max/_c108),1], default=numpy.nan)
+        _c109 = lagr_*m47
+        _c110 = lagr_ - 1
+        _c111 = ba2_ + clamp_*ga2_*snt2_
+        _c112 = _c109 - _c110*_c111
+        _c113 = lagr_*m46
+        _c114 = ba1_ + clamp_*ga1_*snt1_
+        _c115 = -_c110*_c114 + _c113
+        _c116 = -_c110
+        _c117 = _c109 + _c111*_c116
+        _c118 = _c113 + _c114*_c116
+        _c119 = (m21*m21*m21)
+        _c120 = xp1*xp2
+        _c121 = dt*(_c112*xp1**2 - _c115*(_c120 + xp3)) + xp4
+        _c122 = dt*(-_c112*(_c120 - xp3) + _c115*xp2**2) - xp5
+        leave_ = numpy.select([numpy.logical_and(numpy.logical_and(numpy.equal(started_b_, 1), numpy.less_equal(term_, 1/2)), numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.less(_c119, (1/4096)*abs(_c121*sin_th_ + _c122*cos_th_)), numpy.less(_c119, (1/4096)*abs(_c121*cos_th_ - _c122*sin_th_))), numpy.less(m21**2, (1/256)*abs(dt*(_c117*xp1 - _c118*xp2) + xp3))), numpy.less(m21, (1/16)*abs(cos_th_*(_c118*dt + xp1) + sin_th_*(_c117*dt + xp2)))), numpy.less(m21, (1/16)*abs(cos_th_*(_c112*dt + xp2) - sin_th_*(_c115*dt + xp1))))),True], [1,0], default=numpy.nan)
+        _c123 = clamp_*snt1_
+        qnt1_ = numpy.select([numpy.greater(u_min, 0),True], [u_min*numpy.floor(1/2 + (_c123 + m61)/u_min),_c123], default=numpy.nan)
+        _c124 = clamp_*snt2_
+        qnt2_ = numpy.select([numpy.greater(u_min, 0),True], [u_min*numpy.floor(1/2 + (_c124 + m62)/u_min),_c124], default=numpy.nan)
         u1o_ = numpy.select([numpy.logical_or(numpy.greater(leave_, 1/2), numpy.greater(term_, 1/2)),True], [0,qnt1_], default=numpy.nan)
         u2o_ = numpy.select([numpy.logical_or(numpy.greater(leave_, 1/2), numpy.greater(term_, 1/2)),True], [0,qnt2_], default=numpy.nan)
         car1_ = numpy.select([numpy.logical_and(numpy.logical_and(numpy.less_equal(leave_, 1/2), numpy.less_equal(term_, 1/2)), numpy.greater(u_min, 0)),True], [clamp_*snt1_ + m61 - qnt1_,0], default=numpy.nan)
@@ -2467,17 +2470,17 @@ def crosschain_digital_step_g0(x, m, t, alpha, dt, tol, u_max, u_min, theta, the
         cout2_ = ba2_ + ga2_*u2o_
         modeo_ = numpy.select([numpy.logical_or(numpy.greater(leave_, 1/2), numpy.greater(term_, 1/2)),True], [0,modea_], default=numpy.nan)
         statusf_ = numpy.select([numpy.greater(leave_, 1/2),True], [3,statuso_], default=numpy.nan)
-        _c123 = numpy.greater(over_, 1/2)
-        _c124 = numpy.equal(started_b_, 0)
-        _c125 = numpy.logical_or(_c124, numpy.greater(cycend_, 1/2))
-        _c126 = numpy.less_equal(over_, 1/2)
-        _c127 = numpy.greater(steer1_, 1/2)
-        _c128 = numpy.equal(nmode_, 7)
-        _c129 = numpy.not_equal(cyclen_, m4)
-        _c130 = numpy.logical_and(numpy.less(need1_, 1/2), numpy.logical_or(_c127, numpy.greater_equal(ez_, abs(z1eff_))))
-        _c131 = numpy.greater(steer2_, 1/2)
-        _c132 = 1 - lagr_
-        _out = numpy.broadcast_arrays(u1o_, u2o_, 1, th_, modeo_, statusf_, cyclen_, targeta_, speeda_, signa_, dpsi_ + numpy.select([_c123,True], [psi0_,psiu_], default=numpy.nan), m9 + numpy.select([numpy.logical_and(numpy.not_equal(m2, modeo_), numpy.not_equal(started_b_, 0)),True], [1,0], default=numpy.nan), numpy.select([_c125,True], [size_,m10], default=numpy.nan), ka_, rmaxn_, numpy.select([_c126,_c127,numpy.logical_or(numpy.logical_or(numpy.logical_or(_c128, _c129), _c130), numpy.equal(nmode_, 3)),numpy.logical_and(numpy.equal(scon_, snear_), numpy.not_equal(choice_, 2)),True], [m13,-1,0,2,choice_ + 1], default=numpy.nan), numpy.select([_c126,_c131,numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.logical_or(_c128, _c129), numpy.logical_not(_c130)), numpy.equal(nmode_, 4)), numpy.logical_and(numpy.less(need2_, 1/2), numpy.logical_or(_c131, numpy.greater_equal(ez_, abs(z2_))))),True], [m14,-1,0,grow2_ + 1], default=numpy.nan), dt*abs(sig_) + numpy.select([_c123,True], [0,m15], default=numpy.nan), numpy.select([_c123,True], [tau0_,m16], default=numpy.nan), numpy.select([_c123,True], [0,m17], default=numpy.nan) + 1, land_ + numpy.select([_c123,True], [0,m18], default=numpy.nan), arrivea_, pseta_, numpy.select([_c124,True], [size_,m21], default=numpy.nan), numpy.select([_c123,True], [nstall_,m22], default=numpy.nan), m23 + numpy.select([_c123,True], [1,0], default=numpy.nan), (_c132*cout1_ - ba1_ + lagr_*m46)/ga1_, (_c132*cout2_ - ba2_ + lagr_*m47)/ga2_, m24, m25, m26, m27, t, x1, x2, saa1n_, sa1n_, s111n_, sxa1n_, sx1n_, saa2n_, sa2n_, s112n_, sxa2n_, sx2n_, sxx1n_, sxx2n_, nsamp_, cout1_ + lage_*(-cout1_ + m46), cout2_ + lage_*(-cout2_ + m47), ga1_ - 1, ba1_, ga2_ - 1, ba2_, numpy.select([_c125,numpy.logical_not(numpy.logical_or(numpy.equal(modea_, 1), numpy.equal(modea_, 2))),True], [0,1,m52], default=numpy.nan), numpy.select([_c123,True], [npend_,m53], default=numpy.nan), m54 + numpy.select([numpy.logical_and(_c123, numpy.greater(npend_, 1/2)),True], [1,0], default=numpy.nan), numpy.select([_c123,True], [nnoise_,m55], default=numpy.nan), e1n_, e2n_, nc0_, nc1_, numpy.select([numpy.logical_and(_c123, numpy.less_equal(stop_, 1/2)),_c123,True], [0,m60 + 1,m60], default=numpy.nan), car1_, car2_, 0.0 * x1 + 0.0 * m0 + 0.0 * t + 0.0 * alpha + 0.0 * dt + 0.0 * tol + 0.0 * u_max + 0.0 * u_min + 0.0 * theta_in + 0.0 * theta_fixed + 0.0 * direction + 0.0 * d2_point + 0.0 * delay + 0.0 * lag + 0.0 * unit_input)[:-1]
+        _c125 = numpy.greater(over_, 1/2)
+        _c126 = numpy.equal(started_b_, 0)
+        _c127 = numpy.logical_or(_c126, numpy.greater(cycend_, 1/2))
+        _c128 = numpy.less_equal(over_, 1/2)
+        _c129 = numpy.greater(steer1_, 1/2)
+        _c130 = numpy.equal(nmode_, 7)
+        _c131 = numpy.not_equal(cyclen_, m4)
+        _c132 = numpy.logical_and(numpy.less(need1_, 1/2), numpy.logical_or(_c129, numpy.greater_equal(ez_, abs(z1eff_))))
+        _c133 = numpy.greater(steer2_, 1/2)
+        _c134 = 1 - lagr_
+        _out = numpy.broadcast_arrays(u1o_, u2o_, 1, th_, modeo_, statusf_, cyclen_, targeta_, speeda_, signa_, dpsi_ + numpy.select([_c125,True], [psi0_,psiu_], default=numpy.nan), m9 + numpy.select([numpy.logical_and(numpy.not_equal(m2, modeo_), numpy.not_equal(started_b_, 0)),True], [1,0], default=numpy.nan), numpy.select([_c127,True], [size_,m10], default=numpy.nan), ka_, rmaxn_, numpy.select([_c128,_c129,numpy.logical_or(numpy.logical_or(numpy.logical_or(_c130, _c131), _c132), numpy.equal(nmode_, 3)),numpy.logical_and(numpy.equal(scon_, snear_), numpy.not_equal(choice_, 2)),True], [m13,-1,0,2,choice_ + 1], default=numpy.nan), numpy.select([_c128,_c133,numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.logical_or(_c130, _c131), numpy.logical_not(_c132)), numpy.equal(nmode_, 4)), numpy.logical_and(numpy.less(need2_, 1/2), numpy.logical_or(_c133, numpy.greater_equal(ez_, abs(z2_))))),True], [m14,-1,0,grow2_ + 1], default=numpy.nan), dt*abs(sig_) + numpy.select([_c125,True], [0,m15], default=numpy.nan), numpy.select([_c125,True], [tau0_,m16], default=numpy.nan), numpy.select([_c125,True], [0,m17], default=numpy.nan) + 1, land_ + numpy.select([_c125,True], [0,m18], default=numpy.nan), arrivea_, pseta_, numpy.select([_c126,True], [size_,m21], default=numpy.nan), numpy.select([_c125,True], [nstall_,m22], default=numpy.nan), m23 + numpy.select([_c125,True], [1,0], default=numpy.nan), (_c134*cout1_ - ba1_ + lagr_*m46)/ga1_, (_c134*cout2_ - ba2_ + lagr_*m47)/ga2_, m24, m25, m26, m27, t, x1, x2, saa1n_, sa1n_, s111n_, sxa1n_, sx1n_, saa2n_, sa2n_, s112n_, sxa2n_, sx2n_, sxx1n_, sxx2n_, nsamp_, cout1_ + lage_*(-cout1_ + m46), cout2_ + lage_*(-cout2_ + m47), ga1_ - 1, ba1_, ga2_ - 1, ba2_, numpy.select([_c127,numpy.logical_not(numpy.logical_or(numpy.equal(modea_, 1), numpy.equal(modea_, 2))),True], [0,1,m52], default=numpy.nan), numpy.select([_c125,True], [npend_,m53], default=numpy.nan), m54 + numpy.select([numpy.logical_and(_c125, numpy.greater(npend_, 1/2)),True], [1,0], default=numpy.nan), numpy.select([_c125,True], [nnoise_,m55], default=numpy.nan), e1n_, e2n_, nc0_, nc1_, numpy.select([numpy.logical_and(_c125, numpy.less_equal(stop_, 1/2)),_c125,True], [0,m60 + 1,m60], default=numpy.nan), car1_, car2_, 0.0 * x1 + 0.0 * m0 + 0.0 * t + 0.0 * alpha + 0.0 * dt + 0.0 * tol + 0.0 * u_max + 0.0 * u_min + 0.0 * theta_in + 0.0 * theta_fixed + 0.0 * direction + 0.0 * d2_point + 0.0 * delay + 0.0 * lag + 0.0 * unit_input)[:-1]
         return numpy.stack(_out, axis=-1).reshape(_out[0].shape + (65,))
 
 
@@ -2900,18 +2903,20 @@ def crosschain_digital_step_gpi(x, m, t, alpha, dt, tol, u_max, u_min, theta, th
         plane_ = numpy.select([numpy.less_equal(over_, 1/2),_c111,numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.equal(nmode_, 3), numpy.equal(nmode_, 7)), numpy.not_equal(cyclen_, m4)), numpy.logical_and(numpy.less(need1_, 1/2), numpy.logical_or(_c111, numpy.greater_equal(ez_, abs(z1eff_))))),numpy.logical_and(numpy.equal(scon_, snear_), numpy.not_equal(choice_, 2)),True], [m13,-1,0,2,choice_ + 1], default=numpy.nan)
         _c112 = numpy.greater(steer2_, 1/2)
         pland_ = numpy.select([numpy.less_equal(over_, 1/2),_c112,numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.equal(nmode_, 4), numpy.equal(nmode_, 7)), numpy.not_equal(cyclen_, m4)), numpy.logical_and(numpy.less(need2_, 1/2), numpy.logical_or(_c112, numpy.greater_equal(ez_, abs(z2_))))), numpy.logical_not(numpy.logical_and(numpy.less(need1_, 1/2), numpy.logical_or(numpy.greater(steer1_, 1/2), numpy.greater_equal(ez_, abs(z1eff_)))))),True], [m14,-1,0,grow2_ + 1], default=numpy.nan)
-        zfix_ = numpy.select([numpy.logical_and(numpy.logical_and(numpy.logical_and(numpy.logical_and(numpy.equal(modea_, 5), numpy.greater(pland_, -1/2)), numpy.greater(r_, 0)), numpy.greater(unit_input, 1/2)), numpy.less(plane_, -1/2)),True], [1,0], default=numpy.nan)
-        _c113 = 9*cos_phi_
-        g1z_ = numpy.select([numpy.greater(zfix_, 1/2),True], [-1/2*alpha*r_**2*(_c113*phi_ + numpy.pi*_c113 + 2*(sin_phi_*sin_phi_*sin_phi_*sin_phi_*sin_phi_) - 5*(sin_phi_*sin_phi_*sin_phi_) + 3*sin_phi_),0], default=numpy.nan)
+        zfix_ = numpy.select([numpy.logical_and(numpy.logical_and(numpy.logical_and(numpy.equal(modea_, 5), numpy.greater(r_, 0)), numpy.greater(unit_input, 1/2)), numpy.less(plane_, -1/2)),True], [1,0], default=numpy.nan)
+        zsel_ = numpy.select([numpy.logical_and(numpy.greater(zfix_, 1/2), numpy.less(pland_, -1/2)),True], [2,1], default=numpy.nan)
+        _c113 = r_**2
+        _c114 = 9*cos_phi_
+        g1z_ = numpy.select([numpy.less_equal(zfix_, 1/2),numpy.greater(zsel_, 3/2),True], [0,(8/15)*_c113*alpha**2*(_c114 - 4*(sin_phi_*sin_phi_*sin_phi_*sin_phi_*sin_phi_*sin_phi_) + 12*(sin_phi_*sin_phi_*sin_phi_*sin_phi_) - 27*sin_phi_**2 + 9),-1/2*_c113*alpha*(_c114*phi_ + numpy.pi*_c114 + 2*(sin_phi_*sin_phi_*sin_phi_*sin_phi_*sin_phi_) - 5*(sin_phi_*sin_phi_*sin_phi_) + 3*sin_phi_)], default=numpy.nan)
         zjump_ = numpy.select([numpy.greater(zfix_, 1/2),True], [3*numpy.pi*alpha*(r_*r_*r_),1], default=numpy.nan)
-        z1c_ = numpy.select([numpy.greater(zfix_, 1/2),True], [z1_ - zjump_*numpy.floor(z1_/zjump_ + 1/2),0], default=numpy.nan)
-        _c114 = 6*sighat_*(r_**2 + 1)
-        zerr_ = z1c_ - numpy.maximum(-_c114, numpy.minimum(_c114, z1c_))
-        _c115 = (1/4)*r_*abs(ka_*sig_)
-        muz_ = numpy.select([numpy.logical_and(numpy.greater(zfix_, 1/2), numpy.not_equal(g1z_, 0)),True], [-numpy.maximum(-_c115, numpy.minimum(_c115, (1/2)*zerr_/(dt*g1z_))),0], default=numpy.nan)
+        z1c_ = numpy.select([numpy.less_equal(zfix_, 1/2),numpy.greater(zsel_, 3/2),True], [0,z2_,z1_ - zjump_*numpy.floor(z1_/zjump_ + 1/2)], default=numpy.nan)
+        _c115 = 6*sighat_*(r_**2 + 1)
+        zerr_ = z1c_ - numpy.maximum(-_c115, numpy.minimum(_c115, z1c_))
+        _c116 = (1/4)*r_*abs(ka_*sig_)
+        muz_ = numpy.select([numpy.logical_and(numpy.greater(zfix_, 1/2), numpy.not_equal(g1z_, 0)),True], [-numpy.maximum(-_c116, numpy.minimum(_c116, (1/2)*zerr_/(dt*g1z_))),0], default=numpy.nan)
         uz1_ = numpy.select([numpy.greater(zfix_, 1/2),True], [muz_*numpy.cos(phim_)**2,0], default=numpy.nan)
-        _c116 = numpy.sin(phim_)
-        uz2_ = numpy.select([numpy.greater(zfix_, 1/2),True], [-2/3*alpha*muz_*(4*(_c116*_c116*_c116) - 6*_c116),0], default=numpy.nan)
+        _c117 = numpy.sin(phim_)
+        uz2_ = numpy.select([numpy.greater(zfix_, 1/2),True], [-2/3*alpha*muz_*(4*(_c117*_c117*_c117) - 6*_c117),0], default=numpy.nan)
         ubz1_ = ubf1_ + uz1_
         ubz2_ = ubf2_ + uz2_
         u1r_ = cos_th_*ubz1_ - sin_th_*ubz2_
@@ -2925,27 +2930,27 @@ def crosschain_digital_step_gpi(x, m, t, alpha, dt, tol, u_max, u_min, theta, th
         snt1_ = (-ba1_ + cmd1_)/ga1_
         cmd2_ = (-lagr_*m47 + u2s_)/(1 - lagr_)
         snt2_ = (-ba2_ + cmd2_)/ga2_
-        _c117 = numpy.maximum(abs(snt1_), abs(snt2_))
-        clamp_ = numpy.select([numpy.logical_and(numpy.greater(_c117, u_max), numpy.greater(u_max, 0)),True], [numpy.minimum(1, u_max/_c117),1], default=numpy.nan)
-        _c118 = lagr_*m47
-        _c119 = lagr_ - 1
-        _c120 = ba2_ + clamp_*ga2_*snt2_
-        _c121 = _c118 - _c119*_c120
-        _c122 = lagr_*m46
-        _c123 = ba1_ + clamp_*ga1_*snt1_
-        _c124 = -_c119*_c123 + _c122
-        _c125 = -_c119
-        _c126 = _c118 + _c120*_c125
-        _c127 = _c122 + _c123*_c125
-        _c128 = (m21*m21*m21)
-        _c129 = xp1*xp2
-        _c130 = dt*(_c121*xp1**2 - _c124*(_c129 + xp3)) + xp4
-        _c131 = dt*(-_c121*(_c129 - xp3) + _c124*xp2**2) - xp5
-        leave_ = numpy.select([numpy.logical_and(numpy.logical_and(numpy.equal(started_b_, 1), numpy.less_equal(term_, 1/2)), numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.less(_c128, (1/4096)*abs(_c130*sin_th_ + _c131*cos_th_)), numpy.less(_c128, (1/4096)*abs(_c130*cos_th_ - _c131*sin_th_))), numpy.less(m21**2, (1/256)*abs(dt*(_c126*xp1 - _c127*xp2) + xp3))), numpy.less(m21, (1/16)*abs(cos_th_*(_c127*dt + xp1) + sin_th_*(_c126*dt + xp2)))), numpy.less(m21, (1/16)*abs(cos_th_*(_c121*dt + xp2) - sin_th_*(_c124*dt + xp1))))),True], [1,0], default=numpy.nan)
-        _c132 = clamp_*snt1_
-        qnt1_ = numpy.select([numpy.greater(u_min, 0),True], [u_min*numpy.floor(1/2 + (_c132 + m61)/u_min),_c132], default=numpy.nan)
-        _c133 = clamp_*snt2_
-        qnt2_ = numpy.select([numpy.greater(u_min, 0),True], [u_min*numpy.floor(1/2 + (_c133 + m62)/u_min),_c133], default=numpy.nan)
+        _c118 = numpy.maximum(abs(snt1_), abs(snt2_))
+        clamp_ = numpy.select([numpy.logical_and(numpy.greater(_c118, u_max), numpy.greater(u_max, 0)),True], [numpy.minimum(1, u_max/_c118),1], default=numpy.nan)
+        _c119 = lagr_*m47
+        _c120 = lagr_ - 1
+        _c121 = ba2_ + clamp_*ga2_*snt2_
+        _c122 = _c119 - _c120*_c121
+        _c123 = lagr_*m46
+        _c124 = ba1_ + clamp_*ga1_*snt1_
+        _c125 = -_c120*_c124 + _c123
+        _c126 = -_c120
+        _c127 = _c119 + _c121*_c126
+        _c128 = _c123 + _c124*_c126
+        _c129 = (m21*m21*m21)
+        _c130 = xp1*xp2
+        _c131 = dt*(_c122*xp1**2 - _c125*(_c130 + xp3)) + xp4
+        _c132 = dt*(-_c122*(_c130 - xp3) + _c125*xp2**2) - xp5
+        leave_ = numpy.select([numpy.logical_and(numpy.logical_and(numpy.equal(started_b_, 1), numpy.less_equal(term_, 1/2)), numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.less(_c129, (1/4096)*abs(_c131*sin_th_ + _c132*cos_th_)), numpy.less(_c129, (1/4096)*abs(_c131*cos_th_ - _c132*sin_th_))), numpy.less(m21**2, (1/256)*abs(dt*(_c127*xp1 - _c128*xp2) + xp3))), numpy.less(m21, (1/16)*abs(cos_th_*(_c128*dt + xp1) + sin_th_*(_c127*dt + xp2)))), numpy.less(m21, (1/16)*abs(cos_th_*(_c122*dt + xp2) - sin_th_*(_c125*dt + xp1))))),True], [1,0], default=numpy.nan)
+        _c133 = clamp_*snt1_
+        qnt1_ = numpy.select([numpy.greater(u_min, 0),True], [u_min*numpy.floor(1/2 + (_c133 + m61)/u_min),_c133], default=numpy.nan)
+        _c134 = clamp_*snt2_
+        qnt2_ = numpy.select([numpy.greater(u_min, 0),True], [u_min*numpy.floor(1/2 + (_c134 + m62)/u_min),_c134], default=numpy.nan)
         u1o_ = numpy.select([numpy.logical_or(numpy.greater(leave_, 1/2), numpy.greater(term_, 1/2)),True], [0,qnt1_], default=numpy.nan)
         u2o_ = numpy.select([numpy.logical_or(numpy.greater(leave_, 1/2), numpy.greater(term_, 1/2)),True], [0,qnt2_], default=numpy.nan)
         car1_ = numpy.select([numpy.logical_and(numpy.logical_and(numpy.less_equal(leave_, 1/2), numpy.less_equal(term_, 1/2)), numpy.greater(u_min, 0)),True], [clamp_*snt1_ + m61 - qnt1_,0], default=numpy.nan)
@@ -2954,17 +2959,17 @@ def crosschain_digital_step_gpi(x, m, t, alpha, dt, tol, u_max, u_min, theta, th
         cout2_ = ba2_ + ga2_*u2o_
         modeo_ = numpy.select([numpy.logical_or(numpy.greater(leave_, 1/2), numpy.greater(term_, 1/2)),True], [0,modea_], default=numpy.nan)
         statusf_ = numpy.select([numpy.greater(leave_, 1/2),True], [3,statuso_], default=numpy.nan)
-        _c134 = numpy.greater(over_, 1/2)
-        _c135 = numpy.equal(started_b_, 0)
-        _c136 = numpy.logical_or(_c135, numpy.greater(cycend_, 1/2))
-        _c137 = numpy.less_equal(over_, 1/2)
-        _c138 = numpy.greater(steer1_, 1/2)
-        _c139 = numpy.equal(nmode_, 7)
-        _c140 = numpy.not_equal(cyclen_, m4)
-        _c141 = numpy.logical_and(numpy.less(need1_, 1/2), numpy.logical_or(_c138, numpy.greater_equal(ez_, abs(z1eff_))))
-        _c142 = numpy.greater(steer2_, 1/2)
-        _c143 = 1 - lagr_
-        _out = numpy.broadcast_arrays(u1o_, u2o_, 1, th_, modeo_, statusf_, cyclen_, targeta_, speeda_, signa_, dpsi_ + numpy.select([_c134,True], [psi0_,psiu_], default=numpy.nan), m9 + numpy.select([numpy.logical_and(numpy.not_equal(m2, modeo_), numpy.not_equal(started_b_, 0)),True], [1,0], default=numpy.nan), numpy.select([_c136,True], [size_,m10], default=numpy.nan), ka_, rmaxn_, numpy.select([_c137,_c138,numpy.logical_or(numpy.logical_or(numpy.logical_or(_c139, _c140), _c141), numpy.equal(nmode_, 3)),numpy.logical_and(numpy.equal(scon_, snear_), numpy.not_equal(choice_, 2)),True], [m13,-1,0,2,choice_ + 1], default=numpy.nan), numpy.select([_c137,_c142,numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.logical_or(_c139, _c140), numpy.logical_not(_c141)), numpy.equal(nmode_, 4)), numpy.logical_and(numpy.less(need2_, 1/2), numpy.logical_or(_c142, numpy.greater_equal(ez_, abs(z2_))))),True], [m14,-1,0,grow2_ + 1], default=numpy.nan), dt*abs(sig_) + numpy.select([_c134,True], [0,m15], default=numpy.nan), numpy.select([_c134,True], [tau0_,m16], default=numpy.nan), numpy.select([_c134,True], [0,m17], default=numpy.nan) + 1, land_ + numpy.select([_c134,True], [0,m18], default=numpy.nan), arrivea_, pseta_, numpy.select([_c135,True], [size_,m21], default=numpy.nan), numpy.select([_c134,True], [nstall_,m22], default=numpy.nan), m23 + numpy.select([_c134,True], [1,0], default=numpy.nan), (_c143*cout1_ - ba1_ + lagr_*m46)/ga1_, (_c143*cout2_ - ba2_ + lagr_*m47)/ga2_, m24, m25, m26, m27, t, x1, x2, saa1n_, sa1n_, s111n_, sxa1n_, sx1n_, saa2n_, sa2n_, s112n_, sxa2n_, sx2n_, sxx1n_, sxx2n_, nsamp_, cout1_ + lage_*(-cout1_ + m46), cout2_ + lage_*(-cout2_ + m47), ga1_ - 1, ba1_, ga2_ - 1, ba2_, numpy.select([_c136,numpy.logical_not(numpy.logical_or(numpy.equal(modea_, 1), numpy.equal(modea_, 2))),True], [0,1,m52], default=numpy.nan), numpy.select([_c134,True], [npend_,m53], default=numpy.nan), m54 + numpy.select([numpy.logical_and(_c134, numpy.greater(npend_, 1/2)),True], [1,0], default=numpy.nan), numpy.select([_c134,True], [nnoise_,m55], default=numpy.nan), e1n_, e2n_, nc0_, nc1_, numpy.select([numpy.logical_and(_c134, numpy.less_equal(stop_, 1/2)),_c134,True], [0,m60 + 1,m60], default=numpy.nan), car1_, car2_, 0.0 * x1 + 0.0 * m0 + 0.0 * t + 0.0 * alpha + 0.0 * dt + 0.0 * tol + 0.0 * u_max + 0.0 * u_min + 0.0 * theta_in + 0.0 * theta_fixed + 0.0 * direction + 0.0 * d2_point + 0.0 * delay + 0.0 * lag + 0.0 * unit_input)[:-1]
+        _c135 = numpy.greater(over_, 1/2)
+        _c136 = numpy.equal(started_b_, 0)
+        _c137 = numpy.logical_or(_c136, numpy.greater(cycend_, 1/2))
+        _c138 = numpy.less_equal(over_, 1/2)
+        _c139 = numpy.greater(steer1_, 1/2)
+        _c140 = numpy.equal(nmode_, 7)
+        _c141 = numpy.not_equal(cyclen_, m4)
+        _c142 = numpy.logical_and(numpy.less(need1_, 1/2), numpy.logical_or(_c139, numpy.greater_equal(ez_, abs(z1eff_))))
+        _c143 = numpy.greater(steer2_, 1/2)
+        _c144 = 1 - lagr_
+        _out = numpy.broadcast_arrays(u1o_, u2o_, 1, th_, modeo_, statusf_, cyclen_, targeta_, speeda_, signa_, dpsi_ + numpy.select([_c135,True], [psi0_,psiu_], default=numpy.nan), m9 + numpy.select([numpy.logical_and(numpy.not_equal(m2, modeo_), numpy.not_equal(started_b_, 0)),True], [1,0], default=numpy.nan), numpy.select([_c137,True], [size_,m10], default=numpy.nan), ka_, rmaxn_, numpy.select([_c138,_c139,numpy.logical_or(numpy.logical_or(numpy.logical_or(_c140, _c141), _c142), numpy.equal(nmode_, 3)),numpy.logical_and(numpy.equal(scon_, snear_), numpy.not_equal(choice_, 2)),True], [m13,-1,0,2,choice_ + 1], default=numpy.nan), numpy.select([_c138,_c143,numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.logical_or(_c140, _c141), numpy.logical_not(_c142)), numpy.equal(nmode_, 4)), numpy.logical_and(numpy.less(need2_, 1/2), numpy.logical_or(_c143, numpy.greater_equal(ez_, abs(z2_))))),True], [m14,-1,0,grow2_ + 1], default=numpy.nan), dt*abs(sig_) + numpy.select([_c135,True], [0,m15], default=numpy.nan), numpy.select([_c135,True], [tau0_,m16], default=numpy.nan), numpy.select([_c135,True], [0,m17], default=numpy.nan) + 1, land_ + numpy.select([_c135,True], [0,m18], default=numpy.nan), arrivea_, pseta_, numpy.select([_c136,True], [size_,m21], default=numpy.nan), numpy.select([_c135,True], [nstall_,m22], default=numpy.nan), m23 + numpy.select([_c135,True], [1,0], default=numpy.nan), (_c144*cout1_ - ba1_ + lagr_*m46)/ga1_, (_c144*cout2_ - ba2_ + lagr_*m47)/ga2_, m24, m25, m26, m27, t, x1, x2, saa1n_, sa1n_, s111n_, sxa1n_, sx1n_, saa2n_, sa2n_, s112n_, sxa2n_, sx2n_, sxx1n_, sxx2n_, nsamp_, cout1_ + lage_*(-cout1_ + m46), cout2_ + lage_*(-cout2_ + m47), ga1_ - 1, ba1_, ga2_ - 1, ba2_, numpy.select([_c137,numpy.logical_not(numpy.logical_or(numpy.equal(modea_, 1), numpy.equal(modea_, 2))),True], [0,1,m52], default=numpy.nan), numpy.select([_c135,True], [npend_,m53], default=numpy.nan), m54 + numpy.select([numpy.logical_and(_c135, numpy.greater(npend_, 1/2)),True], [1,0], default=numpy.nan), numpy.select([_c135,True], [nnoise_,m55], default=numpy.nan), e1n_, e2n_, nc0_, nc1_, numpy.select([numpy.logical_and(_c135, numpy.less_equal(stop_, 1/2)),_c135,True], [0,m60 + 1,m60], default=numpy.nan), car1_, car2_, 0.0 * x1 + 0.0 * m0 + 0.0 * t + 0.0 * alpha + 0.0 * dt + 0.0 * tol + 0.0 * u_max + 0.0 * u_min + 0.0 * theta_in + 0.0 * theta_fixed + 0.0 * direction + 0.0 * d2_point + 0.0 * delay + 0.0 * lag + 0.0 * unit_input)[:-1]
         return numpy.stack(_out, axis=-1).reshape(_out[0].shape + (65,))
 
 

@@ -2224,21 +2224,24 @@ def crosschain_digital_step_g0(x, m, t, alpha, dt, tol, u_max, u_min, theta, the
     plane_ = (m13 if (over_ <= 1/2) else ((-1.0) if _c101 else (0.0 if ((nmode_ == 3.0) or (nmode_ == 7.0) or (cyclen_ != m4) or ((need1_ < 1/2) and (_c101 or (ez_ >= abs(z1eff_))))) else (2.0 if ((scon_ == snear_) and (choice_ != 2.0)) else choice_ + 1.0))))
     _c102 = (steer2_ > 1/2)
     pland_ = (m14 if (over_ <= 1/2) else ((-1.0) if _c102 else (0.0 if ((nmode_ == 4.0) or (nmode_ == 7.0) or (cyclen_ != m4) or ((need2_ < 1/2) and (_c102 or (ez_ >= abs(z2_)))) or (not ((need1_ < 1/2) and ((steer1_ > 1/2) or (ez_ >= abs(z1eff_)))))) else grow2_ + 1.0)))
-    zfix_ = (1.0 if ((modea_ == 5.0) and (pland_ > -1/2) and (r_ > 0.0) and (unit_input > 1/2) and (plane_ < -1/2)) else 0.0)
-    g1z_ = (-1/2*alpha*(r_*r_)*(9.0*cos_phi_*phi_ + 2.0*(sin_phi_*sin_phi_*sin_phi_*sin_phi_*sin_phi_) - 5.0*(sin_phi_*sin_phi_*sin_phi_) + 3.0*sin_phi_) if (zfix_ > 1/2) else 0.0)
+    zfix_ = (1.0 if ((modea_ == 5.0) and (r_ > 0.0) and (unit_input > 1/2) and (plane_ < -1/2)) else 0.0)
+    zsel_ = (2.0 if ((zfix_ > 1/2) and (pland_ < -1/2)) else 1.0)
+    _c103 = (r_*r_)
+    _c104 = 9.0*cos_phi_
+    g1z_ = (0.0 if (zfix_ <= 1/2) else (-8/15*_c103*(alpha*alpha)*(_c104 + 4.0*(sin_phi_*sin_phi_*sin_phi_*sin_phi_*sin_phi_*sin_phi_) - 12.0*(sin_phi_*sin_phi_*sin_phi_*sin_phi_) + 27.0*(sin_phi_*sin_phi_) + (-9.0)) if (zsel_ > 3/2) else -1/2*_c103*alpha*(_c104*phi_ + 2.0*(sin_phi_*sin_phi_*sin_phi_*sin_phi_*sin_phi_) - 5.0*(sin_phi_*sin_phi_*sin_phi_) + 3.0*sin_phi_)))
     zjump_ = (3.0*pi*alpha*(r_*r_*r_) if (zfix_ > 1/2) else 1.0)
-    z1c_ = (z1_ - zjump_*_floor((z1_/_t206 if (_t206 := zjump_) else _div(z1_, _t206)) + 1/2) if (zfix_ > 1/2) else 0.0)
-    _c103 = 6.0*sighat_*((r_*r_) + 1.0)
-    zerr_ = z1c_ - (_t209 if ((_t209 := -_c103) > (_t210 := (_t207 if ((_t207 := _c103) < (_t208 := z1c_) or _t207 != _t207) else _t208)) or _t209 != _t209) else _t210)
+    z1c_ = (0.0 if (zfix_ <= 1/2) else (z2_ if (zsel_ > 3/2) else z1_ - zjump_*_floor((z1_/_t206 if (_t206 := zjump_) else _div(z1_, _t206)) + 1/2)))
+    _c105 = 6.0*sighat_*((r_*r_) + 1.0)
+    zerr_ = z1c_ - (_t209 if ((_t209 := -_c105) > (_t210 := (_t207 if ((_t207 := _c105) < (_t208 := z1c_) or _t207 != _t207) else _t208)) or _t209 != _t209) else _t210)
     if ((zfix_ > 1/2) and (g1z_ != 0.0)):
-        _c104 = (1/4)*r_*abs(ka_*sig_)
-        muz_ = -(_t214 if ((_t214 := -_c104) > (_t215 := (_t212 if ((_t212 := _c104) < (_t213 := ((1/2)*zerr_/_t211 if (_t211 := (dt*g1z_)) else _div((1/2)*zerr_, _t211))) or _t212 != _t212) else _t213)) or _t214 != _t214) else _t215)
+        _c106 = (1/4)*r_*abs(ka_*sig_)
+        muz_ = -(_t214 if ((_t214 := -_c106) > (_t215 := (_t212 if ((_t212 := _c106) < (_t213 := ((1/2)*zerr_/_t211 if (_t211 := (dt*g1z_)) else _div((1/2)*zerr_, _t211))) or _t212 != _t212) else _t213)) or _t214 != _t214) else _t215)
     else:
         muz_ = 0.0
     uz1_ = (muz_*((_t216 := cos(phim_))*_t216) if (zfix_ > 1/2) else 0.0)
     if (zfix_ > 1/2):
-        _c105 = sin(phim_)
-        uz2_ = -2/3*alpha*muz_*(4.0*(_c105*_c105*_c105) - 6.0*_c105)
+        _c107 = sin(phim_)
+        uz2_ = -2/3*alpha*muz_*(4.0*(_c107*_c107*_c107) - 6.0*_c107)
     else:
         uz2_ = 0.0
     ubz1_ = ubf1_ + uz1_
@@ -2254,27 +2257,27 @@ def crosschain_digital_step_g0(x, m, t, alpha, dt, tol, u_max, u_min, theta, the
     snt1_ = ((-ba1_ + cmd1_)/_t225 if (_t225 := ga1_) else _div((-ba1_ + cmd1_), _t225))
     cmd2_ = ((-lagr_*m47 + u2s_)/_t226 if (_t226 := (1.0 - lagr_)) else _div((-lagr_*m47 + u2s_), _t226))
     snt2_ = ((-ba2_ + cmd2_)/_t227 if (_t227 := ga2_) else _div((-ba2_ + cmd2_), _t227))
-    _c106 = (_t228 if ((_t228 := abs(snt1_)) > (_t229 := abs(snt2_)) or _t228 != _t228) else _t229)
-    clamp_ = ((_t231 if ((_t231 := 1.0) < (_t232 := (u_max/_t230 if (_t230 := _c106) else _div(u_max, _t230))) or _t231 != _t231) else _t232) if ((_c106 > u_max) and (u_max > 0.0)) else 1.0)
-    _c107 = lagr_*m47
-    _c108 = lagr_ + (-1.0)
-    _c109 = ba2_ + clamp_*ga2_*snt2_
-    _c110 = _c107 - _c108*_c109
-    _c111 = lagr_*m46
-    _c112 = ba1_ + clamp_*ga1_*snt1_
-    _c113 = -_c108*_c112 + _c111
-    _c114 = -_c108
-    _c115 = _c107 + _c109*_c114
-    _c116 = _c111 + _c112*_c114
-    _c117 = (m21*m21*m21)
-    _c118 = xp1*xp2
-    _c119 = dt*(_c110*(xp1*xp1) - _c113*(_c118 + xp3)) + xp4
-    _c120 = dt*(-_c110*(_c118 - xp3) + _c113*(xp2*xp2)) - xp5
-    leave_ = (1.0 if ((started_b_ == 1.0) and (term_ <= 1/2) and ((_c117 < (1/4096)*abs(_c119*sin_th_ + _c120*cos_th_)) or (_c117 < (1/4096)*abs(_c119*cos_th_ - _c120*sin_th_)) or ((m21*m21) < (1/256)*abs(dt*(_c115*xp1 - _c116*xp2) + xp3)) or (m21 < (1/16)*abs(cos_th_*(_c116*dt + xp1) + sin_th_*(_c115*dt + xp2))) or (m21 < (1/16)*abs(cos_th_*(_c110*dt + xp2) - sin_th_*(_c113*dt + xp1))))) else 0.0)
-    _c121 = clamp_*snt1_
-    qnt1_ = (u_min*_floor(1/2 + ((_c121 + m61)/_t233 if (_t233 := u_min) else _div((_c121 + m61), _t233))) if (u_min > 0.0) else _c121)
-    _c122 = clamp_*snt2_
-    qnt2_ = (u_min*_floor(1/2 + ((_c122 + m62)/_t234 if (_t234 := u_min) else _div((_c122 + m62), _t234))) if (u_min > 0.0) else _c122)
+    _c108 = (_t228 if ((_t228 := abs(snt1_)) > (_t229 := abs(snt2_)) or _t228 != _t228) else _t229)
+    clamp_ = ((_t231 if ((_t231 := 1.0) < (_t232 := (u_max/_t230 if (_t230 := _c108) else _div(u_max, _t230))) or _t231 != _t231) else _t232) if ((_c108 > u_max) and (u_max > 0.0)) else 1.0)
+    _c109 = lagr_*m47
+    _c110 = lagr_ + (-1.0)
+    _c111 = ba2_ + clamp_*ga2_*snt2_
+    _c112 = _c109 - _c110*_c111
+    _c113 = lagr_*m46
+    _c114 = ba1_ + clamp_*ga1_*snt1_
+    _c115 = -_c110*_c114 + _c113
+    _c116 = -_c110
+    _c117 = _c109 + _c111*_c116
+    _c118 = _c113 + _c114*_c116
+    _c119 = (m21*m21*m21)
+    _c120 = xp1*xp2
+    _c121 = dt*(_c112*(xp1*xp1) - _c115*(_c120 + xp3)) + xp4
+    _c122 = dt*(-_c112*(_c120 - xp3) + _c115*(xp2*xp2)) - xp5
+    leave_ = (1.0 if ((started_b_ == 1.0) and (term_ <= 1/2) and ((_c119 < (1/4096)*abs(_c121*sin_th_ + _c122*cos_th_)) or (_c119 < (1/4096)*abs(_c121*cos_th_ - _c122*sin_th_)) or ((m21*m21) < (1/256)*abs(dt*(_c117*xp1 - _c118*xp2) + xp3)) or (m21 < (1/16)*abs(cos_th_*(_c118*dt + xp1) + sin_th_*(_c117*dt + xp2))) or (m21 < (1/16)*abs(cos_th_*(_c112*dt + xp2) - sin_th_*(_c115*dt + xp1))))) else 0.0)
+    _c123 = clamp_*snt1_
+    qnt1_ = (u_min*_floor(1/2 + ((_c123 + m61)/_t233 if (_t233 := u_min) else _div((_c123 + m61), _t233))) if (u_min > 0.0) else _c123)
+    _c124 = clamp_*snt2_
+    qnt2_ = (u_min*_floor(1/2 + ((_c124 + m62)/_t234 if (_t234 := u_min) else _div((_c124 + m62), _t234))) if (u_min > 0.0) else _c124)
     u1o_ = (0.0 if ((leave_ > 1/2) or (term_ > 1/2)) else qnt1_)
     u2o_ = (0.0 if ((leave_ > 1/2) or (term_ > 1/2)) else qnt2_)
     car1_ = (clamp_*snt1_ + m61 - qnt1_ if ((leave_ <= 1/2) and (term_ <= 1/2) and (u_min > 0.0)) else 0.0)
@@ -2283,17 +2286,17 @@ def crosschain_digital_step_g0(x, m, t, alpha, dt, tol, u_max, u_min, theta, the
     cout2_ = ba2_ + ga2_*u2o_
     modeo_ = (0.0 if ((leave_ > 1/2) or (term_ > 1/2)) else modea_)
     statusf_ = (3.0 if (leave_ > 1/2) else statuso_)
-    _c123 = (over_ > 1/2)
-    _c124 = (started_b_ == 0.0)
-    _c125 = (_c124 or (cycend_ > 1/2))
-    _c126 = (over_ <= 1/2)
-    _c127 = (steer1_ > 1/2)
-    _c128 = (nmode_ == 7.0)
-    _c129 = (cyclen_ != m4)
-    _c130 = ((need1_ < 1/2) and (_c127 or (ez_ >= abs(z1eff_))))
-    _c131 = (steer2_ > 1/2)
-    _c132 = 1.0 - lagr_
-    return (u1o_, u2o_, 1.0, th_, modeo_, statusf_, cyclen_, targeta_, speeda_, signa_, dpsi_ + (psi0_ if _c123 else psiu_), m9 + (1.0 if ((m2 != modeo_) and (started_b_ != 0.0)) else 0.0), (size_ if _c125 else m10), ka_, rmaxn_, (m13 if _c126 else ((-1.0) if _c127 else (0.0 if (_c128 or _c129 or _c130 or (nmode_ == 3.0)) else (2.0 if ((scon_ == snear_) and (choice_ != 2.0)) else choice_ + 1.0)))), (m14 if _c126 else ((-1.0) if _c131 else (0.0 if (_c128 or _c129 or (not _c130) or (nmode_ == 4.0) or ((need2_ < 1/2) and (_c131 or (ez_ >= abs(z2_))))) else grow2_ + 1.0))), dt*abs(sig_) + (0.0 if _c123 else m15), (tau0_ if _c123 else m16), (0.0 if _c123 else m17) + 1.0, land_ + (0.0 if _c123 else m18), arrivea_, pseta_, (size_ if _c124 else m21), (nstall_ if _c123 else m22), m23 + (1.0 if _c123 else 0.0), ((_c132*cout1_ - ba1_ + lagr_*m46)/_t235 if (_t235 := ga1_) else _div((_c132*cout1_ - ba1_ + lagr_*m46), _t235)), ((_c132*cout2_ - ba2_ + lagr_*m47)/_t236 if (_t236 := ga2_) else _div((_c132*cout2_ - ba2_ + lagr_*m47), _t236)), m24, m25, m26, m27, t, x1, x2, saa1n_, sa1n_, s111n_, sxa1n_, sx1n_, saa2n_, sa2n_, s112n_, sxa2n_, sx2n_, sxx1n_, sxx2n_, nsamp_, cout1_ + lage_*(-cout1_ + m46), cout2_ + lage_*(-cout2_ + m47), ga1_ + (-1.0), ba1_, ga2_ + (-1.0), ba2_, (0.0 if _c125 else (1.0 if (not ((modea_ == 1.0) or (modea_ == 2.0))) else m52)), (npend_ if _c123 else m53), m54 + (1.0 if (_c123 and (npend_ > 1/2)) else 0.0), (nnoise_ if _c123 else m55), e1n_, e2n_, nc0_, nc1_, (0.0 if (_c123 and (stop_ <= 1/2)) else (m60 + 1.0 if _c123 else m60)), car1_, car2_)
+    _c125 = (over_ > 1/2)
+    _c126 = (started_b_ == 0.0)
+    _c127 = (_c126 or (cycend_ > 1/2))
+    _c128 = (over_ <= 1/2)
+    _c129 = (steer1_ > 1/2)
+    _c130 = (nmode_ == 7.0)
+    _c131 = (cyclen_ != m4)
+    _c132 = ((need1_ < 1/2) and (_c129 or (ez_ >= abs(z1eff_))))
+    _c133 = (steer2_ > 1/2)
+    _c134 = 1.0 - lagr_
+    return (u1o_, u2o_, 1.0, th_, modeo_, statusf_, cyclen_, targeta_, speeda_, signa_, dpsi_ + (psi0_ if _c125 else psiu_), m9 + (1.0 if ((m2 != modeo_) and (started_b_ != 0.0)) else 0.0), (size_ if _c127 else m10), ka_, rmaxn_, (m13 if _c128 else ((-1.0) if _c129 else (0.0 if (_c130 or _c131 or _c132 or (nmode_ == 3.0)) else (2.0 if ((scon_ == snear_) and (choice_ != 2.0)) else choice_ + 1.0)))), (m14 if _c128 else ((-1.0) if _c133 else (0.0 if (_c130 or _c131 or (not _c132) or (nmode_ == 4.0) or ((need2_ < 1/2) and (_c133 or (ez_ >= abs(z2_))))) else grow2_ + 1.0))), dt*abs(sig_) + (0.0 if _c125 else m15), (tau0_ if _c125 else m16), (0.0 if _c125 else m17) + 1.0, land_ + (0.0 if _c125 else m18), arrivea_, pseta_, (size_ if _c126 else m21), (nstall_ if _c125 else m22), m23 + (1.0 if _c125 else 0.0), ((_c134*cout1_ - ba1_ + lagr_*m46)/_t235 if (_t235 := ga1_) else _div((_c134*cout1_ - ba1_ + lagr_*m46), _t235)), ((_c134*cout2_ - ba2_ + lagr_*m47)/_t236 if (_t236 := ga2_) else _div((_c134*cout2_ - ba2_ + lagr_*m47), _t236)), m24, m25, m26, m27, t, x1, x2, saa1n_, sa1n_, s111n_, sxa1n_, sx1n_, saa2n_, sa2n_, s112n_, sxa2n_, sx2n_, sxx1n_, sxx2n_, nsamp_, cout1_ + lage_*(-cout1_ + m46), cout2_ + lage_*(-cout2_ + m47), ga1_ + (-1.0), ba1_, ga2_ + (-1.0), ba2_, (0.0 if _c127 else (1.0 if (not ((modea_ == 1.0) or (modea_ == 2.0))) else m52)), (npend_ if _c125 else m53), m54 + (1.0 if (_c125 and (npend_ > 1/2)) else 0.0), (nnoise_ if _c125 else m55), e1n_, e2n_, nc0_, nc1_, (0.0 if (_c125 and (stop_ <= 1/2)) else (m60 + 1.0 if _c125 else m60)), car1_, car2_)
 
 
 def crosschain_digital_step_gpi(x, m, t, alpha, dt, tol, u_max, u_min, theta, theta_fixed, direction, d2_point, delay, lag, unit_input):
@@ -2699,25 +2702,24 @@ def crosschain_digital_step_gpi(x, m, t, alpha, dt, tol, u_max, u_min, theta, th
     plane_ = (m13 if (over_ <= 1/2) else ((-1.0) if _c111 else (0.0 if ((nmode_ == 3.0) or (nmode_ == 7.0) or (cyclen_ != m4) or ((need1_ < 1/2) and (_c111 or (ez_ >= abs(z1eff_))))) else (2.0 if ((scon_ == snear_) and (choice_ != 2.0)) else choice_ + 1.0))))
     _c112 = (steer2_ > 1/2)
     pland_ = (m14 if (over_ <= 1/2) else ((-1.0) if _c112 else (0.0 if ((nmode_ == 4.0) or (nmode_ == 7.0) or (cyclen_ != m4) or ((need2_ < 1/2) and (_c112 or (ez_ >= abs(z2_)))) or (not ((need1_ < 1/2) and ((steer1_ > 1/2) or (ez_ >= abs(z1eff_)))))) else grow2_ + 1.0)))
-    zfix_ = (1.0 if ((modea_ == 5.0) and (pland_ > -1/2) and (r_ > 0.0) and (unit_input > 1/2) and (plane_ < -1/2)) else 0.0)
-    if (zfix_ > 1/2):
-        _c113 = 9.0*cos_phi_
-        g1z_ = -1/2*alpha*(r_*r_)*(_c113*phi_ + pi*_c113 + 2.0*(sin_phi_*sin_phi_*sin_phi_*sin_phi_*sin_phi_) - 5.0*(sin_phi_*sin_phi_*sin_phi_) + 3.0*sin_phi_)
-    else:
-        g1z_ = 0.0
+    zfix_ = (1.0 if ((modea_ == 5.0) and (r_ > 0.0) and (unit_input > 1/2) and (plane_ < -1/2)) else 0.0)
+    zsel_ = (2.0 if ((zfix_ > 1/2) and (pland_ < -1/2)) else 1.0)
+    _c113 = (r_*r_)
+    _c114 = 9.0*cos_phi_
+    g1z_ = (0.0 if (zfix_ <= 1/2) else ((8/15)*_c113*(alpha*alpha)*(_c114 - 4.0*(sin_phi_*sin_phi_*sin_phi_*sin_phi_*sin_phi_*sin_phi_) + 12.0*(sin_phi_*sin_phi_*sin_phi_*sin_phi_) - 27.0*(sin_phi_*sin_phi_) + 9.0) if (zsel_ > 3/2) else -1/2*_c113*alpha*(_c114*phi_ + pi*_c114 + 2.0*(sin_phi_*sin_phi_*sin_phi_*sin_phi_*sin_phi_) - 5.0*(sin_phi_*sin_phi_*sin_phi_) + 3.0*sin_phi_)))
     zjump_ = (3.0*pi*alpha*(r_*r_*r_) if (zfix_ > 1/2) else 1.0)
-    z1c_ = (z1_ - zjump_*_floor((z1_/_t206 if (_t206 := zjump_) else _div(z1_, _t206)) + 1/2) if (zfix_ > 1/2) else 0.0)
-    _c114 = 6.0*sighat_*((r_*r_) + 1.0)
-    zerr_ = z1c_ - (_t209 if ((_t209 := -_c114) > (_t210 := (_t207 if ((_t207 := _c114) < (_t208 := z1c_) or _t207 != _t207) else _t208)) or _t209 != _t209) else _t210)
+    z1c_ = (0.0 if (zfix_ <= 1/2) else (z2_ if (zsel_ > 3/2) else z1_ - zjump_*_floor((z1_/_t206 if (_t206 := zjump_) else _div(z1_, _t206)) + 1/2)))
+    _c115 = 6.0*sighat_*((r_*r_) + 1.0)
+    zerr_ = z1c_ - (_t209 if ((_t209 := -_c115) > (_t210 := (_t207 if ((_t207 := _c115) < (_t208 := z1c_) or _t207 != _t207) else _t208)) or _t209 != _t209) else _t210)
     if ((zfix_ > 1/2) and (g1z_ != 0.0)):
-        _c115 = (1/4)*r_*abs(ka_*sig_)
-        muz_ = -(_t214 if ((_t214 := -_c115) > (_t215 := (_t212 if ((_t212 := _c115) < (_t213 := ((1/2)*zerr_/_t211 if (_t211 := (dt*g1z_)) else _div((1/2)*zerr_, _t211))) or _t212 != _t212) else _t213)) or _t214 != _t214) else _t215)
+        _c116 = (1/4)*r_*abs(ka_*sig_)
+        muz_ = -(_t214 if ((_t214 := -_c116) > (_t215 := (_t212 if ((_t212 := _c116) < (_t213 := ((1/2)*zerr_/_t211 if (_t211 := (dt*g1z_)) else _div((1/2)*zerr_, _t211))) or _t212 != _t212) else _t213)) or _t214 != _t214) else _t215)
     else:
         muz_ = 0.0
     uz1_ = (muz_*((_t216 := cos(phim_))*_t216) if (zfix_ > 1/2) else 0.0)
     if (zfix_ > 1/2):
-        _c116 = sin(phim_)
-        uz2_ = -2/3*alpha*muz_*(4.0*(_c116*_c116*_c116) - 6.0*_c116)
+        _c117 = sin(phim_)
+        uz2_ = -2/3*alpha*muz_*(4.0*(_c117*_c117*_c117) - 6.0*_c117)
     else:
         uz2_ = 0.0
     ubz1_ = ubf1_ + uz1_
@@ -2733,27 +2735,27 @@ def crosschain_digital_step_gpi(x, m, t, alpha, dt, tol, u_max, u_min, theta, th
     snt1_ = ((-ba1_ + cmd1_)/_t225 if (_t225 := ga1_) else _div((-ba1_ + cmd1_), _t225))
     cmd2_ = ((-lagr_*m47 + u2s_)/_t226 if (_t226 := (1.0 - lagr_)) else _div((-lagr_*m47 + u2s_), _t226))
     snt2_ = ((-ba2_ + cmd2_)/_t227 if (_t227 := ga2_) else _div((-ba2_ + cmd2_), _t227))
-    _c117 = (_t228 if ((_t228 := abs(snt1_)) > (_t229 := abs(snt2_)) or _t228 != _t228) else _t229)
-    clamp_ = ((_t231 if ((_t231 := 1.0) < (_t232 := (u_max/_t230 if (_t230 := _c117) else _div(u_max, _t230))) or _t231 != _t231) else _t232) if ((_c117 > u_max) and (u_max > 0.0)) else 1.0)
-    _c118 = lagr_*m47
-    _c119 = lagr_ + (-1.0)
-    _c120 = ba2_ + clamp_*ga2_*snt2_
-    _c121 = _c118 - _c119*_c120
-    _c122 = lagr_*m46
-    _c123 = ba1_ + clamp_*ga1_*snt1_
-    _c124 = -_c119*_c123 + _c122
-    _c125 = -_c119
-    _c126 = _c118 + _c120*_c125
-    _c127 = _c122 + _c123*_c125
-    _c128 = (m21*m21*m21)
-    _c129 = xp1*xp2
-    _c130 = dt*(_c121*(xp1*xp1) - _c124*(_c129 + xp3)) + xp4
-    _c131 = dt*(-_c121*(_c129 - xp3) + _c124*(xp2*xp2)) - xp5
-    leave_ = (1.0 if ((started_b_ == 1.0) and (term_ <= 1/2) and ((_c128 < (1/4096)*abs(_c130*sin_th_ + _c131*cos_th_)) or (_c128 < (1/4096)*abs(_c130*cos_th_ - _c131*sin_th_)) or ((m21*m21) < (1/256)*abs(dt*(_c126*xp1 - _c127*xp2) + xp3)) or (m21 < (1/16)*abs(cos_th_*(_c127*dt + xp1) + sin_th_*(_c126*dt + xp2))) or (m21 < (1/16)*abs(cos_th_*(_c121*dt + xp2) - sin_th_*(_c124*dt + xp1))))) else 0.0)
-    _c132 = clamp_*snt1_
-    qnt1_ = (u_min*_floor(1/2 + ((_c132 + m61)/_t233 if (_t233 := u_min) else _div((_c132 + m61), _t233))) if (u_min > 0.0) else _c132)
-    _c133 = clamp_*snt2_
-    qnt2_ = (u_min*_floor(1/2 + ((_c133 + m62)/_t234 if (_t234 := u_min) else _div((_c133 + m62), _t234))) if (u_min > 0.0) else _c133)
+    _c118 = (_t228 if ((_t228 := abs(snt1_)) > (_t229 := abs(snt2_)) or _t228 != _t228) else _t229)
+    clamp_ = ((_t231 if ((_t231 := 1.0) < (_t232 := (u_max/_t230 if (_t230 := _c118) else _div(u_max, _t230))) or _t231 != _t231) else _t232) if ((_c118 > u_max) and (u_max > 0.0)) else 1.0)
+    _c119 = lagr_*m47
+    _c120 = lagr_ + (-1.0)
+    _c121 = ba2_ + clamp_*ga2_*snt2_
+    _c122 = _c119 - _c120*_c121
+    _c123 = lagr_*m46
+    _c124 = ba1_ + clamp_*ga1_*snt1_
+    _c125 = -_c120*_c124 + _c123
+    _c126 = -_c120
+    _c127 = _c119 + _c121*_c126
+    _c128 = _c123 + _c124*_c126
+    _c129 = (m21*m21*m21)
+    _c130 = xp1*xp2
+    _c131 = dt*(_c122*(xp1*xp1) - _c125*(_c130 + xp3)) + xp4
+    _c132 = dt*(-_c122*(_c130 - xp3) + _c125*(xp2*xp2)) - xp5
+    leave_ = (1.0 if ((started_b_ == 1.0) and (term_ <= 1/2) and ((_c129 < (1/4096)*abs(_c131*sin_th_ + _c132*cos_th_)) or (_c129 < (1/4096)*abs(_c131*cos_th_ - _c132*sin_th_)) or ((m21*m21) < (1/256)*abs(dt*(_c127*xp1 - _c128*xp2) + xp3)) or (m21 < (1/16)*abs(cos_th_*(_c128*dt + xp1) + sin_th_*(_c127*dt + xp2))) or (m21 < (1/16)*abs(cos_th_*(_c122*dt + xp2) - sin_th_*(_c125*dt + xp1))))) else 0.0)
+    _c133 = clamp_*snt1_
+    qnt1_ = (u_min*_floor(1/2 + ((_c133 + m61)/_t233 if (_t233 := u_min) else _div((_c133 + m61), _t233))) if (u_min > 0.0) else _c133)
+    _c134 = clamp_*snt2_
+    qnt2_ = (u_min*_floor(1/2 + ((_c134 + m62)/_t234 if (_t234 := u_min) else _div((_c134 + m62), _t234))) if (u_min > 0.0) else _c134)
     u1o_ = (0.0 if ((leave_ > 1/2) or (term_ > 1/2)) else qnt1_)
     u2o_ = (0.0 if ((leave_ > 1/2) or (term_ > 1/2)) else qnt2_)
     car1_ = (clamp_*snt1_ + m61 - qnt1_ if ((leave_ <= 1/2) and (term_ <= 1/2) and (u_min > 0.0)) else 0.0)
@@ -2762,17 +2764,17 @@ def crosschain_digital_step_gpi(x, m, t, alpha, dt, tol, u_max, u_min, theta, th
     cout2_ = ba2_ + ga2_*u2o_
     modeo_ = (0.0 if ((leave_ > 1/2) or (term_ > 1/2)) else modea_)
     statusf_ = (3.0 if (leave_ > 1/2) else statuso_)
-    _c134 = (over_ > 1/2)
-    _c135 = (started_b_ == 0.0)
-    _c136 = (_c135 or (cycend_ > 1/2))
-    _c137 = (over_ <= 1/2)
-    _c138 = (steer1_ > 1/2)
-    _c139 = (nmode_ == 7.0)
-    _c140 = (cyclen_ != m4)
-    _c141 = ((need1_ < 1/2) and (_c138 or (ez_ >= abs(z1eff_))))
-    _c142 = (steer2_ > 1/2)
-    _c143 = 1.0 - lagr_
-    return (u1o_, u2o_, 1.0, th_, modeo_, statusf_, cyclen_, targeta_, speeda_, signa_, dpsi_ + (psi0_ if _c134 else psiu_), m9 + (1.0 if ((m2 != modeo_) and (started_b_ != 0.0)) else 0.0), (size_ if _c136 else m10), ka_, rmaxn_, (m13 if _c137 else ((-1.0) if _c138 else (0.0 if (_c139 or _c140 or _c141 or (nmode_ == 3.0)) else (2.0 if ((scon_ == snear_) and (choice_ != 2.0)) else choice_ + 1.0)))), (m14 if _c137 else ((-1.0) if _c142 else (0.0 if (_c139 or _c140 or (not _c141) or (nmode_ == 4.0) or ((need2_ < 1/2) and (_c142 or (ez_ >= abs(z2_))))) else grow2_ + 1.0))), dt*abs(sig_) + (0.0 if _c134 else m15), (tau0_ if _c134 else m16), (0.0 if _c134 else m17) + 1.0, land_ + (0.0 if _c134 else m18), arrivea_, pseta_, (size_ if _c135 else m21), (nstall_ if _c134 else m22), m23 + (1.0 if _c134 else 0.0), ((_c143*cout1_ - ba1_ + lagr_*m46)/_t235 if (_t235 := ga1_) else _div((_c143*cout1_ - ba1_ + lagr_*m46), _t235)), ((_c143*cout2_ - ba2_ + lagr_*m47)/_t236 if (_t236 := ga2_) else _div((_c143*cout2_ - ba2_ + lagr_*m47), _t236)), m24, m25, m26, m27, t, x1, x2, saa1n_, sa1n_, s111n_, sxa1n_, sx1n_, saa2n_, sa2n_, s112n_, sxa2n_, sx2n_, sxx1n_, sxx2n_, nsamp_, cout1_ + lage_*(-cout1_ + m46), cout2_ + lage_*(-cout2_ + m47), ga1_ + (-1.0), ba1_, ga2_ + (-1.0), ba2_, (0.0 if _c136 else (1.0 if (not ((modea_ == 1.0) or (modea_ == 2.0))) else m52)), (npend_ if _c134 else m53), m54 + (1.0 if (_c134 and (npend_ > 1/2)) else 0.0), (nnoise_ if _c134 else m55), e1n_, e2n_, nc0_, nc1_, (0.0 if (_c134 and (stop_ <= 1/2)) else (m60 + 1.0 if _c134 else m60)), car1_, car2_)
+    _c135 = (over_ > 1/2)
+    _c136 = (started_b_ == 0.0)
+    _c137 = (_c136 or (cycend_ > 1/2))
+    _c138 = (over_ <= 1/2)
+    _c139 = (steer1_ > 1/2)
+    _c140 = (nmode_ == 7.0)
+    _c141 = (cyclen_ != m4)
+    _c142 = ((need1_ < 1/2) and (_c139 or (ez_ >= abs(z1eff_))))
+    _c143 = (steer2_ > 1/2)
+    _c144 = 1.0 - lagr_
+    return (u1o_, u2o_, 1.0, th_, modeo_, statusf_, cyclen_, targeta_, speeda_, signa_, dpsi_ + (psi0_ if _c135 else psiu_), m9 + (1.0 if ((m2 != modeo_) and (started_b_ != 0.0)) else 0.0), (size_ if _c137 else m10), ka_, rmaxn_, (m13 if _c138 else ((-1.0) if _c139 else (0.0 if (_c140 or _c141 or _c142 or (nmode_ == 3.0)) else (2.0 if ((scon_ == snear_) and (choice_ != 2.0)) else choice_ + 1.0)))), (m14 if _c138 else ((-1.0) if _c143 else (0.0 if (_c140 or _c141 or (not _c142) or (nmode_ == 4.0) or ((need2_ < 1/2) and (_c143 or (ez_ >= abs(z2_))))) else grow2_ + 1.0))), dt*abs(sig_) + (0.0 if _c135 else m15), (tau0_ if _c135 else m16), (0.0 if _c135 else m17) + 1.0, land_ + (0.0 if _c135 else m18), arrivea_, pseta_, (size_ if _c136 else m21), (nstall_ if _c135 else m22), m23 + (1.0 if _c135 else 0.0), ((_c144*cout1_ - ba1_ + lagr_*m46)/_t235 if (_t235 := ga1_) else _div((_c144*cout1_ - ba1_ + lagr_*m46), _t235)), ((_c144*cout2_ - ba2_ + lagr_*m47)/_t236 if (_t236 := ga2_) else _div((_c144*cout2_ - ba2_ + lagr_*m47), _t236)), m24, m25, m26, m27, t, x1, x2, saa1n_, sa1n_, s111n_, sxa1n_, sx1n_, saa2n_, sa2n_, s112n_, sxa2n_, sx2n_, sxx1n_, sxx2n_, nsamp_, cout1_ + lage_*(-cout1_ + m46), cout2_ + lage_*(-cout2_ + m47), ga1_ + (-1.0), ba1_, ga2_ + (-1.0), ba2_, (0.0 if _c137 else (1.0 if (not ((modea_ == 1.0) or (modea_ == 2.0))) else m52)), (npend_ if _c135 else m53), m54 + (1.0 if (_c135 and (npend_ > 1/2)) else 0.0), (nnoise_ if _c135 else m55), e1n_, e2n_, nc0_, nc1_, (0.0 if (_c135 and (stop_ <= 1/2)) else (m60 + 1.0 if _c135 else m60)), car1_, car2_)
 
 
 def crosschain_travel_norm(phi, r, alpha):

@@ -155,7 +155,7 @@ def _phase_input(c: Coords, clk: Clock, fig: Figure8, dyn: MuDynamics, a: Active
         (ub1, _by_mode(a.mode, {"TRAVEL": u_trav_mid[0], **{n: u_mu1_mid[0] for n in MU1_MODES}}, sig * ub1u)),
         (ub2, _by_mode(a.mode, {"TRAVEL": u_trav_mid[1], **{n: u_mu1_mid[1] for n in MU1_MODES}}, sig * ub2u)),
     ]
-    hold_steps, uz = _z1_hold(c, clk, dyn, a, sig, phim, plans)
+    hold_steps, uz = _z_hold(c, clk, dyn, a, sig, phim, plans)
     ubz = _syms("ubz1_ ubz2_")
     # (after the steps above: their CSE temporaries keep their names, and so their terms' order and the
     # paper's law its rounding)
@@ -173,34 +173,37 @@ def _phase_input(c: Coords, clk: Clock, fig: Figure8, dyn: MuDynamics, a: Active
     return steps, {"sig": sig, "land": land, "dpsi": dpsi, "u": (u1s, u2s)}
 
 
-def _z1_hold(c: Coords, clk: Clock, dyn: MuDynamics, a: Active, sig, phim, plans: dict) -> tuple[Steps, tuple]:
-    """The unit-input law's travels between the cycle's z1 and z2 phases hold z1 on 0 with mu1 (as mu1
-    phases hold psi with mu2): the part (uz1, uz2) of u it adds, exactly 0 for the paper's law.
+def _z_hold(c: Coords, clk: Clock, dyn: MuDynamics, a: Active, sig, phim, plans: dict) -> tuple[Steps, tuple]:
+    """The unit-input law's travels after the cycle's z1 phase hold a z on 0 with mu1 (as mu1 phases hold
+    psi with mu2): the part (uz1, uz2) of u it adds, exactly 0 for the paper's law.
 
-    By the plans of this sample (plan_end = -1 once the z1 phase has run, plan_d2 = -1 once the z2 phase
-    has: after it mu1 would move z2, which no later phase of the cycle steers). z1 is read on the branch
-    nearest 0 (it jumps by 3 pi alpha r^3 across the cut at the far end).
+    A held travel drifts z by O(h^2 r^3) a quarter loop; what drifts after the phase that steered it stays
+    for the next cycle. By the plans of this sample: z1 until the z2 phase has run (plan_end = -1 once
+    the z1 phase has, plan_d2 = -1 once the z2 phase has; the z2 phase steers what the hold moves in z2),
+    z2 after it (one mu1 holds one z: z1's drift in that last travel is left to the next cycle). z1 is
+    read on the branch nearest 0 (it jumps by 3 pi alpha r^3 across the cut at the far end).
     """
     r_x = c.r
-    zfix, g1z, jump, z1c, zerr, muz = _syms("zfix_ g1z_ zjump_ z1c_ zerr_ muz_")
+    zfix, zsel, g1z, jump, z1c, zerr, muz = _syms("zfix_ zsel_ g1z_ zjump_ z1c_ zerr_ muz_")
     uz = _syms("uz1_ uz2_")
     z1m = c.sym["z1_"]
     at = {r: r_x, d: c.d}
     g1 = sp.diff(dyn.xi_dot[3], mu1).subs({**at, phi: c.phi}, simultaneous=True)  # z1_dot / mu1 (27)
-    zband = N_SIG * clk.sigma * (1 + r_x**2)  # z1's noise: x4's and F1's through x1, x2
+    g2 = sp.diff(dyn.xi_dot[4], mu1).subs({**at, phi: c.phi}, simultaneous=True)  # z2_dot / mu1
+    zband = N_SIG * clk.sigma * (1 + r_x**2)  # z's noise: x4's or x5's and F's through x1, x2
     lim = MUZ_MAX * r_x * sp.Abs(a.k * sig)
     travel = sp.Eq(a.mode, MODE["TRAVEL"])
     # u of (27) is linear in mu: the hold's part, at the travel's mid-sample phi
     u_hold = sp.diff(dyn.u_of_mu, mu1).subs({**at, phi: phim}, simultaneous=True)
     steps: Steps = [
         *plans["steps"],
-        (zfix, _pw((1, _is(unit_input) & travel & (plans["plan_end"] < -HALF) & (plans["plan_d2"] > -HALF)
-                    & (r_x > 0)), (0, True))),
-        (g1z, _pw((g1, _is(zfix)), (0, True))),
+        (zfix, _pw((1, _is(unit_input) & travel & (plans["plan_end"] < -HALF) & (r_x > 0)), (0, True))),
+        (zsel, _pw((2, _is(zfix) & (plans["plan_d2"] < -HALF)), (1, True))),
+        (g1z, _pw((0, ~_is(zfix)), (g2, zsel > 1 + HALF), (g1, True))),
         (jump, _pw((3 * sp.pi * alpha * r_x**3, _is(zfix)), (1, True))),
-        (z1c, _pw((z1m - jump * sp.floor(z1m / jump + HALF), _is(zfix)), (0, True))),
+        (z1c, _pw((0, ~_is(zfix)), (c.z2, zsel > 1 + HALF), (z1m - jump * sp.floor(z1m / jump + HALF), True))),
         (zerr, z1c - _clip(z1c, -zband, zband)),
-        # K_Z of z1 a sample, within MUZ_MAX of the travel (z1_dot / mu1 vanishes at D2)
+        # K_Z of z a sample, within MUZ_MAX of the travel (z1_dot / mu1 vanishes at D2, z2_dot / mu1 at D)
         (muz, _pw((-_clip(K_Z * zerr / (g1z * dt), -lim, lim), _is(zfix) & sp.Ne(g1z, 0)), (0, True))),
         *[(uz[i], _pw((muz * u_hold[i], _is(zfix)), (0, True))) for i in range(2)],
     ]

@@ -95,10 +95,11 @@ N_LAG = 20
 # bench states at dt = 1e-2, median T / T_opt 1.87, 1.79, 1.81 at 0.1, 0.2, 0.3 rad (a larger angle leaves
 # a larger residual, a smaller one travels slower)
 H_UNIT = sp.Rational(1, 5)
-# the unit-input law's travels between the cycle's z1 and z2 phases hold z1 on 0 with mu1 (as mu1 phases hold psi
-# with mu2): a held travel drifts z1 by O(h^2 r^3) a quarter loop, which nothing later in the cycle
-# removes (measured at dt = 1e-2: ~2e-4 after the first cycle, so two more cycles); K_Z of the measured
-# z1 a sample, |mu1| at most MUZ_MAX x the travel's r |mu2| (z1_dot/mu1 vanishes at D2)
+# the unit-input law's travels after the cycle's z1 phase hold z1 (until the z2 phase), then z2, on 0 with
+# mu1 (as mu1 phases hold psi with mu2): a held travel drifts z by O(h^2 r^3) a quarter loop, which nothing
+# later in the cycle removes (at dt = 1e-2 ~2e-4 r^3 after the first cycle, which then took two more);
+# K_Z of the measured z a sample, |mu1| at most MUZ_MAX x the travel's r |mu2| (z1_dot/mu1 vanishes at
+# D2, z2_dot/mu1 at D)
 K_Z = sp.Rational(1, 2)
 MUZ_MAX = sp.Rational(1, 4)
 HALF = sp.Rational(1, 2)
