@@ -403,7 +403,7 @@ def crosschain_digital_step_g0_plain(x, m, t, alpha, dt, tol, u_max, theta, thet
     _c105 = 6.0*sighat_*((r_*r_) + 1.0)
     zerr_ = z1c_ - (_t206 if ((_t206 := -_c105) > (_t207 := (_t204 if ((_t204 := _c105) < (_t205 := z1c_) or _t204 != _t204) else _t205)) or _t206 != _t206) else _t207)
     if ((zfix_ > 1/2) and (g1z_ != 0.0)):
-        _c106 = (1/4)*r_*abs(ka_*sig1_)
+        _c106 = (1/2)*r_*abs(ka_*sig1_)
         muz_ = -(_t211 if ((_t211 := -_c106) > (_t212 := (_t209 if ((_t209 := _c106) < (_t210 := ((1/2)*zerr_/_t208 if (_t208 := (dt*g1z_)) else _div((1/2)*zerr_, _t208))) or _t209 != _t209) else _t210)) or _t211 != _t211) else _t212)
     else:
         muz_ = 0.0
@@ -845,7 +845,7 @@ def crosschain_digital_step_gpi_plain(x, m, t, alpha, dt, tol, u_max, theta, the
     _c115 = 6.0*sighat_*((r_*r_) + 1.0)
     zerr_ = z1c_ - (_t206 if ((_t206 := -_c115) > (_t207 := (_t204 if ((_t204 := _c115) < (_t205 := z1c_) or _t204 != _t204) else _t205)) or _t206 != _t206) else _t207)
     if ((zfix_ > 1/2) and (g1z_ != 0.0)):
-        _c116 = (1/4)*r_*abs(ka_*sig1_)
+        _c116 = (1/2)*r_*abs(ka_*sig1_)
         muz_ = -(_t211 if ((_t211 := -_c116) > (_t212 := (_t209 if ((_t209 := _c116) < (_t210 := ((1/2)*zerr_/_t208 if (_t208 := (dt*g1z_)) else _div((1/2)*zerr_, _t208))) or _t209 != _t209) else _t210)) or _t211 != _t211) else _t212)
     else:
         muz_ = 0.0

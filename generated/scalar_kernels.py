@@ -2234,7 +2234,7 @@ def crosschain_digital_step_g0(x, m, t, alpha, dt, tol, u_max, u_min, theta, the
     _c105 = 6.0*sighat_*((r_*r_) + 1.0)
     zerr_ = z1c_ - (_t209 if ((_t209 := -_c105) > (_t210 := (_t207 if ((_t207 := _c105) < (_t208 := z1c_) or _t207 != _t207) else _t208)) or _t209 != _t209) else _t210)
     if ((zfix_ > 1/2) and (g1z_ != 0.0)):
-        _c106 = (1/4)*r_*abs(ka_*sig_)
+        _c106 = (1/2)*r_*abs(ka_*sig_)
         muz_ = -(_t214 if ((_t214 := -_c106) > (_t215 := (_t212 if ((_t212 := _c106) < (_t213 := ((1/2)*zerr_/_t211 if (_t211 := (dt*g1z_)) else _div((1/2)*zerr_, _t211))) or _t212 != _t212) else _t213)) or _t214 != _t214) else _t215)
     else:
         muz_ = 0.0
@@ -2712,7 +2712,7 @@ def crosschain_digital_step_gpi(x, m, t, alpha, dt, tol, u_max, u_min, theta, th
     _c115 = 6.0*sighat_*((r_*r_) + 1.0)
     zerr_ = z1c_ - (_t209 if ((_t209 := -_c115) > (_t210 := (_t207 if ((_t207 := _c115) < (_t208 := z1c_) or _t207 != _t207) else _t208)) or _t209 != _t209) else _t210)
     if ((zfix_ > 1/2) and (g1z_ != 0.0)):
-        _c116 = (1/4)*r_*abs(ka_*sig_)
+        _c116 = (1/2)*r_*abs(ka_*sig_)
         muz_ = -(_t214 if ((_t214 := -_c116) > (_t215 := (_t212 if ((_t212 := _c116) < (_t213 := ((1/2)*zerr_/_t211 if (_t211 := (dt*g1z_)) else _div((1/2)*zerr_, _t211))) or _t212 != _t212) else _t213)) or _t214 != _t214) else _t215)
     else:
         muz_ = 0.0

@@ -101,7 +101,7 @@ H_UNIT = sp.Rational(1, 5)
 # K_Z of the measured z a sample, |mu1| at most MUZ_MAX x the travel's r |mu2| (z1_dot/mu1 vanishes at
 # D2, z2_dot/mu1 at D)
 K_Z = sp.Rational(1, 2)
-MUZ_MAX = sp.Rational(1, 4)
+MUZ_MAX = sp.Rational(1, 2)
 HALF = sp.Rational(1, 2)
 
 # gamma -> (flag, symbols): steps that only a phase end needs (the scalar kernel guards them)

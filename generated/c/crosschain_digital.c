@@ -453,7 +453,7 @@ int crosschain_digital_step_g0_c(const double *x, const double *m, const double 
     const double z1c_ = ((zfix_ <= 1.0/2.0) ? (0) : (((zsel_ > 3.0/2.0) ? (z2_) : (z1_ - zjump_*floor(z1_/zjump_ + 1.0/2.0)))));
     const double _c105 = 6*sighat_*((r_*r_) + 1);
     const double zerr_ = z1c_ - crosschain_fmax(-_c105, crosschain_fmin(_c105, z1c_));
-    const double _c106 = (1.0/4.0)*r_*fabs(ka_*sig_);
+    const double _c106 = (1.0/2.0)*r_*fabs(ka_*sig_);
     const double muz_ = (((zfix_ > 1.0/2.0 && g1z_ != 0)) ? (-crosschain_fmax(-_c106, crosschain_fmin(_c106, (1.0/2.0)*zerr_/(dt*g1z_)))) : (0));
     const double uz1_ = ((zfix_ > 1.0/2.0) ? (muz_*((cos(phim_))*(cos(phim_)))) : (0));
     const double _c107 = sin(phim_);
@@ -1031,7 +1031,7 @@ int crosschain_digital_step_gpi_c(const double *x, const double *m, const double
     const double z1c_ = ((zfix_ <= 1.0/2.0) ? (0) : (((zsel_ > 3.0/2.0) ? (z2_) : (z1_ - zjump_*floor(z1_/zjump_ + 1.0/2.0)))));
     const double _c115 = 6*sighat_*((r_*r_) + 1);
     const double zerr_ = z1c_ - crosschain_fmax(-_c115, crosschain_fmin(_c115, z1c_));
-    const double _c116 = (1.0/4.0)*r_*fabs(ka_*sig_);
+    const double _c116 = (1.0/2.0)*r_*fabs(ka_*sig_);
     const double muz_ = (((zfix_ > 1.0/2.0 && g1z_ != 0)) ? (-crosschain_fmax(-_c116, crosschain_fmin(_c116, (1.0/2.0)*zerr_/(dt*g1z_)))) : (0));
     const double uz1_ = ((zfix_ > 1.0/2.0) ? (muz_*((cos(phim_))*(cos(phim_)))) : (0));
     const double _c117 = sin(phim_);
