@@ -389,24 +389,50 @@ def crosschain_digital_step_g0_plain(x, m, t, alpha, dt, tol, u_max, theta, thet
         ubf2_ = -_c99*(6.0*_c100*_c97 - 3.0*_c100 + 4.0*_c94*(_c96*_c96*_c96) - _c96*_c98)
     else:
         ubf2_ = sig1_*ub2u_
-    u1r_ = cos_th_*ubf1_ - sin_th_*ubf2_
-    u2r_ = cos_th_*ubf2_ + sin_th_*ubf1_
+    _c101 = (steer1_ > 1/2)
+    plane_ = (m13 if (over_ <= 1/2) else ((-1.0) if _c101 else (0.0 if ((nmode_ == 3.0) or (nmode_ == 7.0) or (cyclen_ != m4) or ((need1_ < 1/2) and (_c101 or (ez_ >= abs(z1eff_))))) else (2.0 if ((scon_ == snear_) and (choice_ != 2.0)) else choice_ + 1.0))))
+    _c102 = (steer2_ > 1/2)
+    pland_ = (m14 if (over_ <= 1/2) else ((-1.0) if _c102 else (0.0 if ((nmode_ == 4.0) or (nmode_ == 7.0) or (cyclen_ != m4) or ((need2_ < 1/2) and (_c102 or (ez_ >= abs(z2_)))) or (not ((need1_ < 1/2) and ((steer1_ > 1/2) or (ez_ >= abs(z1eff_)))))) else grow2_ + 1.0)))
+    zfix_ = (1.0 if ((modea_ == 5.0) and (r_ > 0.0) and (unit_input > 1/2) and (plane_ < -1/2)) else 0.0)
+    zsel_ = (2.0 if ((zfix_ > 1/2) and (pland_ < -1/2)) else 1.0)
+    _c103 = (r_*r_)
+    _c104 = 9.0*cos_phi_
+    g1z_ = (0.0 if (zfix_ <= 1/2) else (-8/15*_c103*(alpha*alpha)*(_c104 + 4.0*(sin_phi_*sin_phi_*sin_phi_*sin_phi_*sin_phi_*sin_phi_) - 12.0*(sin_phi_*sin_phi_*sin_phi_*sin_phi_) + 27.0*(sin_phi_*sin_phi_) + (-9.0)) if (zsel_ > 3/2) else -1/2*_c103*alpha*(_c104*phiraw_ + 2.0*(sin_phi_*sin_phi_*sin_phi_*sin_phi_*sin_phi_) - 5.0*(sin_phi_*sin_phi_*sin_phi_) + 3.0*sin_phi_)))
+    zjump_ = (3.0*pi*alpha*(r_*r_*r_) if (zfix_ > 1/2) else 1.0)
+    z1c_ = (0.0 if (zfix_ <= 1/2) else (z2_ if (zsel_ > 3/2) else z1_ - zjump_*_floor((z1_/_t209 if (_t209 := zjump_) else _div(z1_, _t209)) + 1/2)))
+    _c105 = 6.0*sighat_*((r_*r_) + 1.0)
+    zerr_ = z1c_ - (_t212 if ((_t212 := -_c105) > (_t213 := (_t210 if ((_t210 := _c105) < (_t211 := z1c_) or _t210 != _t210) else _t211)) or _t212 != _t212) else _t213)
+    if ((zfix_ > 1/2) and (g1z_ != 0.0)):
+        _c106 = (1/2)*r_*abs(ka_*sig1_)
+        muz_ = -(_t217 if ((_t217 := -_c106) > (_t218 := (_t215 if ((_t215 := _c106) < (_t216 := ((1/2)*zerr_/_t214 if (_t214 := (dt*g1z_)) else _div((1/2)*zerr_, _t214))) or _t215 != _t215) else _t216)) or _t217 != _t217) else _t218)
+    else:
+        muz_ = 0.0
+    uz1_ = (muz_*((_t219 := cos(phim_))*_t219) if (zfix_ > 1/2) else 0.0)
+    if (zfix_ > 1/2):
+        _c107 = sin(phim_)
+        uz2_ = -2/3*alpha*muz_*(4.0*(_c107*_c107*_c107) - 6.0*_c107)
+    else:
+        uz2_ = 0.0
+    ubz1_ = ubf1_ + uz1_
+    ubz2_ = ubf2_ + uz2_
+    u1r_ = cos_th_*ubz1_ - sin_th_*ubz2_
+    u2r_ = cos_th_*ubz2_ + sin_th_*ubz1_
     nsent_ = (sqrt((u1r_*u1r_) + (u2r_*u2r_)) if (unit_input > 1/2) else 0.0)
-    u1s_ = ((u1r_/_t209 if (_t209 := nsent_) else _div(u1r_, _t209)) if ((nsent_ > 1.0) and (unit_input > 1/2)) else u1r_)
-    u2s_ = ((u2r_/_t210 if (_t210 := nsent_) else _div(u2r_, _t210)) if ((nsent_ > 1.0) and (unit_input > 1/2)) else u2r_)
-    snt1_ = ((-ba1_ + u1s_)/_t211 if (_t211 := ga1_) else _div((-ba1_ + u1s_), _t211))
-    snt2_ = ((-ba2_ + u2s_)/_t212 if (_t212 := ga2_) else _div((-ba2_ + u2s_), _t212))
-    _c101 = (_t213 if ((_t213 := abs(snt1_)) > (_t214 := abs(snt2_)) or _t213 != _t213) else _t214)
-    clamp_ = ((_t216 if ((_t216 := 1.0) < (_t217 := (u_max/_t215 if (_t215 := _c101) else _div(u_max, _t215))) or _t216 != _t216) else _t217) if ((_c101 > u_max) and (u_max > 0.0)) else 1.0)
-    _c102 = ba2_ + clamp_*ga2_*snt2_
-    _c103 = ba1_ + clamp_*ga1_*snt1_
-    _c104 = _c103*dt + x1
-    _c105 = _c102*dt + x2
-    _c106 = (m21*m21*m21)
-    _c107 = x1*x2
-    _c108 = dt*(_c102*(x1*x1) - _c103*(_c107 + x3)) + x4
-    _c109 = dt*(-_c102*(_c107 - x3) + _c103*(x2*x2)) - x5
-    leave_ = (1.0 if ((started_b_ == 1.0) and (term_ <= 1/2) and ((_c106 < (1/4096)*abs(_c108*sin_th_ + _c109*cos_th_)) or (m21 < (1/16)*abs(_c104*cos_th_ + _c105*sin_th_)) or (_c106 < (1/4096)*abs(_c108*cos_th_ - _c109*sin_th_)) or (m21 < (1/16)*abs(_c104*sin_th_ - _c105*cos_th_)) or ((m21*m21) < (1/256)*abs(dt*(_c102*x1 - _c103*x2) + x3)))) else 0.0)
+    u1s_ = ((u1r_/_t220 if (_t220 := nsent_) else _div(u1r_, _t220)) if ((nsent_ > 1.0) and (unit_input > 1/2)) else u1r_)
+    u2s_ = ((u2r_/_t221 if (_t221 := nsent_) else _div(u2r_, _t221)) if ((nsent_ > 1.0) and (unit_input > 1/2)) else u2r_)
+    snt1_ = ((-ba1_ + u1s_)/_t222 if (_t222 := ga1_) else _div((-ba1_ + u1s_), _t222))
+    snt2_ = ((-ba2_ + u2s_)/_t223 if (_t223 := ga2_) else _div((-ba2_ + u2s_), _t223))
+    _c108 = (_t224 if ((_t224 := abs(snt1_)) > (_t225 := abs(snt2_)) or _t224 != _t224) else _t225)
+    clamp_ = ((_t227 if ((_t227 := 1.0) < (_t228 := (u_max/_t226 if (_t226 := _c108) else _div(u_max, _t226))) or _t227 != _t227) else _t228) if ((_c108 > u_max) and (u_max > 0.0)) else 1.0)
+    _c109 = ba2_ + clamp_*ga2_*snt2_
+    _c110 = ba1_ + clamp_*ga1_*snt1_
+    _c111 = _c110*dt + x1
+    _c112 = _c109*dt + x2
+    _c113 = (m21*m21*m21)
+    _c114 = x1*x2
+    _c115 = dt*(_c109*(x1*x1) - _c110*(_c114 + x3)) + x4
+    _c116 = dt*(-_c109*(_c114 - x3) + _c110*(x2*x2)) - x5
+    leave_ = (1.0 if ((started_b_ == 1.0) and (term_ <= 1/2) and ((_c113 < (1/4096)*abs(_c115*sin_th_ + _c116*cos_th_)) or (m21 < (1/16)*abs(_c111*cos_th_ + _c112*sin_th_)) or (_c113 < (1/4096)*abs(_c115*cos_th_ - _c116*sin_th_)) or (m21 < (1/16)*abs(_c111*sin_th_ - _c112*cos_th_)) or ((m21*m21) < (1/256)*abs(dt*(_c109*x1 - _c110*x2) + x3)))) else 0.0)
     qnt1_ = clamp_*snt1_
     qnt2_ = clamp_*snt2_
     u1o_ = (0.0 if ((leave_ > 1/2) or (term_ > 1/2)) else qnt1_)
@@ -415,16 +441,16 @@ def crosschain_digital_step_g0_plain(x, m, t, alpha, dt, tol, u_max, theta, thet
     cout2_ = ba2_ + ga2_*u2o_
     modeo_ = (0.0 if ((leave_ > 1/2) or (term_ > 1/2)) else modea_)
     statusf_ = (3.0 if (leave_ > 1/2) else statuso_)
-    _c110 = (over_ > 1/2)
-    _c111 = (started_b_ == 0.0)
-    _c112 = (_c111 or (cycend_ > 1/2))
-    _c113 = (over_ <= 1/2)
-    _c114 = (steer1_ > 1/2)
-    _c115 = (nmode_ == 7.0)
-    _c116 = (cyclen_ != m4)
-    _c117 = ((need1_ < 1/2) and (_c114 or (ez_ >= abs(z1eff_))))
-    _c118 = (steer2_ > 1/2)
-    return (u1o_, u2o_, 1.0, th_, modeo_, statusf_, cyclen_, targeta_, speeda_, signa_, dpsi_ + (psi0_ if _c110 else psiu_), m9 + (1.0 if ((m2 != modeo_) and (started_b_ != 0.0)) else 0.0), (size_ if _c112 else m10), ka_, rmaxn_, (m13 if _c113 else ((-1.0) if _c114 else (0.0 if (_c115 or _c116 or _c117 or (nmode_ == 3.0)) else (2.0 if ((scon_ == snear_) and (choice_ != 2.0)) else choice_ + 1.0)))), (m14 if _c113 else ((-1.0) if _c118 else (0.0 if (_c115 or _c116 or (not _c117) or (nmode_ == 4.0) or ((need2_ < 1/2) and (_c118 or (ez_ >= abs(z2_))))) else grow2_ + 1.0))), dt*abs(sig1_) + (0.0 if _c110 else m15), (tau0_ if _c110 else m16), (0.0 if _c110 else m17) + 1.0, land_ + (0.0 if _c110 else m18), arrivea_, pseta_, (size_ if _c111 else m21), (nstall_ if _c110 else m22), m23 + (1.0 if _c110 else 0.0), ((-ba1_ + cout1_)/_t218 if (_t218 := ga1_) else _div((-ba1_ + cout1_), _t218)), ((-ba2_ + cout2_)/_t219 if (_t219 := ga2_) else _div((-ba2_ + cout2_), _t219)), m24, m25, m26, m27, t, x1, x2, saa1n_, sa1n_, s111n_, sxa1n_, sx1n_, saa2n_, sa2n_, s112n_, sxa2n_, sx2n_, sxx1n_, sxx2n_, nsamp_, cout1_, cout2_, ga1_ + (-1.0), ba1_, ga2_ + (-1.0), ba2_, (0.0 if _c112 else (1.0 if (not ((modea_ == 1.0) or (modea_ == 2.0))) else m52)), (npend_ if _c110 else m53), m54 + (1.0 if (_c110 and (npend_ > 1/2)) else 0.0), (nnoise_ if _c110 else m55), e1n_, e2n_, nc0_, nc1_, (0.0 if (_c110 and (stop_ <= 1/2)) else (m60 + 1.0 if _c110 else m60)), 0.0, 0.0)
+    _c117 = (over_ > 1/2)
+    _c118 = (started_b_ == 0.0)
+    _c119 = (_c118 or (cycend_ > 1/2))
+    _c120 = (over_ <= 1/2)
+    _c121 = (steer1_ > 1/2)
+    _c122 = (nmode_ == 7.0)
+    _c123 = (cyclen_ != m4)
+    _c124 = ((need1_ < 1/2) and (_c121 or (ez_ >= abs(z1eff_))))
+    _c125 = (steer2_ > 1/2)
+    return (u1o_, u2o_, 1.0, th_, modeo_, statusf_, cyclen_, targeta_, speeda_, signa_, dpsi_ + (psi0_ if _c117 else psiu_), m9 + (1.0 if ((m2 != modeo_) and (started_b_ != 0.0)) else 0.0), (size_ if _c119 else m10), ka_, rmaxn_, (m13 if _c120 else ((-1.0) if _c121 else (0.0 if (_c122 or _c123 or _c124 or (nmode_ == 3.0)) else (2.0 if ((scon_ == snear_) and (choice_ != 2.0)) else choice_ + 1.0)))), (m14 if _c120 else ((-1.0) if _c125 else (0.0 if (_c122 or _c123 or (not _c124) or (nmode_ == 4.0) or ((need2_ < 1/2) and (_c125 or (ez_ >= abs(z2_))))) else grow2_ + 1.0))), dt*abs(sig1_) + (0.0 if _c117 else m15), (tau0_ if _c117 else m16), (0.0 if _c117 else m17) + 1.0, land_ + (0.0 if _c117 else m18), arrivea_, pseta_, (size_ if _c118 else m21), (nstall_ if _c117 else m22), m23 + (1.0 if _c117 else 0.0), ((-ba1_ + cout1_)/_t229 if (_t229 := ga1_) else _div((-ba1_ + cout1_), _t229)), ((-ba2_ + cout2_)/_t230 if (_t230 := ga2_) else _div((-ba2_ + cout2_), _t230)), m24, m25, m26, m27, t, x1, x2, saa1n_, sa1n_, s111n_, sxa1n_, sx1n_, saa2n_, sa2n_, s112n_, sxa2n_, sx2n_, sxx1n_, sxx2n_, nsamp_, cout1_, cout2_, ga1_ + (-1.0), ba1_, ga2_ + (-1.0), ba2_, (0.0 if _c119 else (1.0 if (not ((modea_ == 1.0) or (modea_ == 2.0))) else m52)), (npend_ if _c117 else m53), m54 + (1.0 if (_c117 and (npend_ > 1/2)) else 0.0), (nnoise_ if _c117 else m55), e1n_, e2n_, nc0_, nc1_, (0.0 if (_c117 and (stop_ <= 1/2)) else (m60 + 1.0 if _c117 else m60)), 0.0, 0.0)
 
 
 def crosschain_digital_step_gpi_plain(x, m, t, alpha, dt, tol, u_max, theta, theta_fixed, direction, d2_point, unit_input):
@@ -805,24 +831,50 @@ def crosschain_digital_step_gpi_plain(x, m, t, alpha, dt, tol, u_max, theta, the
         ubf2_ = -_c109*(4.0*_c104*(_c106*_c106*_c106) - _c106*_c108 + 6.0*_c107*_c110 - 3.0*_c110)
     else:
         ubf2_ = sig1_*ub2u_
-    u1r_ = cos_th_*ubf1_ - sin_th_*ubf2_
-    u2r_ = cos_th_*ubf2_ + sin_th_*ubf1_
+    _c111 = (steer1_ > 1/2)
+    plane_ = (m13 if (over_ <= 1/2) else ((-1.0) if _c111 else (0.0 if ((nmode_ == 3.0) or (nmode_ == 7.0) or (cyclen_ != m4) or ((need1_ < 1/2) and (_c111 or (ez_ >= abs(z1eff_))))) else (2.0 if ((scon_ == snear_) and (choice_ != 2.0)) else choice_ + 1.0))))
+    _c112 = (steer2_ > 1/2)
+    pland_ = (m14 if (over_ <= 1/2) else ((-1.0) if _c112 else (0.0 if ((nmode_ == 4.0) or (nmode_ == 7.0) or (cyclen_ != m4) or ((need2_ < 1/2) and (_c112 or (ez_ >= abs(z2_)))) or (not ((need1_ < 1/2) and ((steer1_ > 1/2) or (ez_ >= abs(z1eff_)))))) else grow2_ + 1.0)))
+    zfix_ = (1.0 if ((modea_ == 5.0) and (r_ > 0.0) and (unit_input > 1/2) and (plane_ < -1/2)) else 0.0)
+    zsel_ = (2.0 if ((zfix_ > 1/2) and (pland_ < -1/2)) else 1.0)
+    _c113 = (r_*r_)
+    _c114 = 9.0*cos_phi_
+    g1z_ = (0.0 if (zfix_ <= 1/2) else ((8/15)*_c113*(alpha*alpha)*(_c114 - 4.0*(sin_phi_*sin_phi_*sin_phi_*sin_phi_*sin_phi_*sin_phi_) + 12.0*(sin_phi_*sin_phi_*sin_phi_*sin_phi_) - 27.0*(sin_phi_*sin_phi_) + 9.0) if (zsel_ > 3/2) else -1/2*_c113*alpha*(_c114*phi_ + pi*_c114 + 2.0*(sin_phi_*sin_phi_*sin_phi_*sin_phi_*sin_phi_) - 5.0*(sin_phi_*sin_phi_*sin_phi_) + 3.0*sin_phi_)))
+    zjump_ = (3.0*pi*alpha*(r_*r_*r_) if (zfix_ > 1/2) else 1.0)
+    z1c_ = (0.0 if (zfix_ <= 1/2) else (z2_ if (zsel_ > 3/2) else z1_ - zjump_*_floor((z1_/_t209 if (_t209 := zjump_) else _div(z1_, _t209)) + 1/2)))
+    _c115 = 6.0*sighat_*((r_*r_) + 1.0)
+    zerr_ = z1c_ - (_t212 if ((_t212 := -_c115) > (_t213 := (_t210 if ((_t210 := _c115) < (_t211 := z1c_) or _t210 != _t210) else _t211)) or _t212 != _t212) else _t213)
+    if ((zfix_ > 1/2) and (g1z_ != 0.0)):
+        _c116 = (1/2)*r_*abs(ka_*sig1_)
+        muz_ = -(_t217 if ((_t217 := -_c116) > (_t218 := (_t215 if ((_t215 := _c116) < (_t216 := ((1/2)*zerr_/_t214 if (_t214 := (dt*g1z_)) else _div((1/2)*zerr_, _t214))) or _t215 != _t215) else _t216)) or _t217 != _t217) else _t218)
+    else:
+        muz_ = 0.0
+    uz1_ = (muz_*((_t219 := cos(phim_))*_t219) if (zfix_ > 1/2) else 0.0)
+    if (zfix_ > 1/2):
+        _c117 = sin(phim_)
+        uz2_ = -2/3*alpha*muz_*(4.0*(_c117*_c117*_c117) - 6.0*_c117)
+    else:
+        uz2_ = 0.0
+    ubz1_ = ubf1_ + uz1_
+    ubz2_ = ubf2_ + uz2_
+    u1r_ = cos_th_*ubz1_ - sin_th_*ubz2_
+    u2r_ = cos_th_*ubz2_ + sin_th_*ubz1_
     nsent_ = (sqrt((u1r_*u1r_) + (u2r_*u2r_)) if (unit_input > 1/2) else 0.0)
-    u1s_ = ((u1r_/_t209 if (_t209 := nsent_) else _div(u1r_, _t209)) if ((nsent_ > 1.0) and (unit_input > 1/2)) else u1r_)
-    u2s_ = ((u2r_/_t210 if (_t210 := nsent_) else _div(u2r_, _t210)) if ((nsent_ > 1.0) and (unit_input > 1/2)) else u2r_)
-    snt1_ = ((-ba1_ + u1s_)/_t211 if (_t211 := ga1_) else _div((-ba1_ + u1s_), _t211))
-    snt2_ = ((-ba2_ + u2s_)/_t212 if (_t212 := ga2_) else _div((-ba2_ + u2s_), _t212))
-    _c111 = (_t213 if ((_t213 := abs(snt1_)) > (_t214 := abs(snt2_)) or _t213 != _t213) else _t214)
-    clamp_ = ((_t216 if ((_t216 := 1.0) < (_t217 := (u_max/_t215 if (_t215 := _c111) else _div(u_max, _t215))) or _t216 != _t216) else _t217) if ((_c111 > u_max) and (u_max > 0.0)) else 1.0)
-    _c112 = ba2_ + clamp_*ga2_*snt2_
-    _c113 = ba1_ + clamp_*ga1_*snt1_
-    _c114 = _c113*dt + x1
-    _c115 = _c112*dt + x2
-    _c116 = (m21*m21*m21)
-    _c117 = x1*x2
-    _c118 = dt*(_c112*(x1*x1) - _c113*(_c117 + x3)) + x4
-    _c119 = dt*(-_c112*(_c117 - x3) + _c113*(x2*x2)) - x5
-    leave_ = (1.0 if ((started_b_ == 1.0) and (term_ <= 1/2) and ((_c116 < (1/4096)*abs(_c118*sin_th_ + _c119*cos_th_)) or (m21 < (1/16)*abs(_c114*cos_th_ + _c115*sin_th_)) or (_c116 < (1/4096)*abs(_c118*cos_th_ - _c119*sin_th_)) or (m21 < (1/16)*abs(_c114*sin_th_ - _c115*cos_th_)) or ((m21*m21) < (1/256)*abs(dt*(_c112*x1 - _c113*x2) + x3)))) else 0.0)
+    u1s_ = ((u1r_/_t220 if (_t220 := nsent_) else _div(u1r_, _t220)) if ((nsent_ > 1.0) and (unit_input > 1/2)) else u1r_)
+    u2s_ = ((u2r_/_t221 if (_t221 := nsent_) else _div(u2r_, _t221)) if ((nsent_ > 1.0) and (unit_input > 1/2)) else u2r_)
+    snt1_ = ((-ba1_ + u1s_)/_t222 if (_t222 := ga1_) else _div((-ba1_ + u1s_), _t222))
+    snt2_ = ((-ba2_ + u2s_)/_t223 if (_t223 := ga2_) else _div((-ba2_ + u2s_), _t223))
+    _c118 = (_t224 if ((_t224 := abs(snt1_)) > (_t225 := abs(snt2_)) or _t224 != _t224) else _t225)
+    clamp_ = ((_t227 if ((_t227 := 1.0) < (_t228 := (u_max/_t226 if (_t226 := _c118) else _div(u_max, _t226))) or _t227 != _t227) else _t228) if ((_c118 > u_max) and (u_max > 0.0)) else 1.0)
+    _c119 = ba2_ + clamp_*ga2_*snt2_
+    _c120 = ba1_ + clamp_*ga1_*snt1_
+    _c121 = _c120*dt + x1
+    _c122 = _c119*dt + x2
+    _c123 = (m21*m21*m21)
+    _c124 = x1*x2
+    _c125 = dt*(_c119*(x1*x1) - _c120*(_c124 + x3)) + x4
+    _c126 = dt*(-_c119*(_c124 - x3) + _c120*(x2*x2)) - x5
+    leave_ = (1.0 if ((started_b_ == 1.0) and (term_ <= 1/2) and ((_c123 < (1/4096)*abs(_c125*sin_th_ + _c126*cos_th_)) or (m21 < (1/16)*abs(_c121*cos_th_ + _c122*sin_th_)) or (_c123 < (1/4096)*abs(_c125*cos_th_ - _c126*sin_th_)) or (m21 < (1/16)*abs(_c121*sin_th_ - _c122*cos_th_)) or ((m21*m21) < (1/256)*abs(dt*(_c119*x1 - _c120*x2) + x3)))) else 0.0)
     qnt1_ = clamp_*snt1_
     qnt2_ = clamp_*snt2_
     u1o_ = (0.0 if ((leave_ > 1/2) or (term_ > 1/2)) else qnt1_)
@@ -831,13 +883,13 @@ def crosschain_digital_step_gpi_plain(x, m, t, alpha, dt, tol, u_max, theta, the
     cout2_ = ba2_ + ga2_*u2o_
     modeo_ = (0.0 if ((leave_ > 1/2) or (term_ > 1/2)) else modea_)
     statusf_ = (3.0 if (leave_ > 1/2) else statuso_)
-    _c120 = (over_ > 1/2)
-    _c121 = (started_b_ == 0.0)
-    _c122 = (_c121 or (cycend_ > 1/2))
-    _c123 = (over_ <= 1/2)
-    _c124 = (steer1_ > 1/2)
-    _c125 = (nmode_ == 7.0)
-    _c126 = (cyclen_ != m4)
-    _c127 = ((need1_ < 1/2) and (_c124 or (ez_ >= abs(z1eff_))))
-    _c128 = (steer2_ > 1/2)
-    return (u1o_, u2o_, 1.0, th_, modeo_, statusf_, cyclen_, targeta_, speeda_, signa_, dpsi_ + (psi0_ if _c120 else psiu_), m9 + (1.0 if ((m2 != modeo_) and (started_b_ != 0.0)) else 0.0), (size_ if _c122 else m10), ka_, rmaxn_, (m13 if _c123 else ((-1.0) if _c124 else (0.0 if (_c125 or _c126 or _c127 or (nmode_ == 3.0)) else (2.0 if ((scon_ == snear_) and (choice_ != 2.0)) else choice_ + 1.0)))), (m14 if _c123 else ((-1.0) if _c128 else (0.0 if (_c125 or _c126 or (not _c127) or (nmode_ == 4.0) or ((need2_ < 1/2) and (_c128 or (ez_ >= abs(z2_))))) else grow2_ + 1.0))), dt*abs(sig1_) + (0.0 if _c120 else m15), (tau0_ if _c120 else m16), (0.0 if _c120 else m17) + 1.0, land_ + (0.0 if _c120 else m18), arrivea_, pseta_, (size_ if _c121 else m21), (nstall_ if _c120 else m22), m23 + (1.0 if _c120 else 0.0), ((-ba1_ + cout1_)/_t218 if (_t218 := ga1_) else _div((-ba1_ + cout1_), _t218)), ((-ba2_ + cout2_)/_t219 if (_t219 := ga2_) else _div((-ba2_ + cout2_), _t219)), m24, m25, m26, m27, t, x1, x2, saa1n_, sa1n_, s111n_, sxa1n_, sx1n_, saa2n_, sa2n_, s112n_, sxa2n_, sx2n_, sxx1n_, sxx2n_, nsamp_, cout1_, cout2_, ga1_ + (-1.0), ba1_, ga2_ + (-1.0), ba2_, (0.0 if _c122 else (1.0 if (not ((modea_ == 1.0) or (modea_ == 2.0))) else m52)), (npend_ if _c120 else m53), m54 + (1.0 if (_c120 and (npend_ > 1/2)) else 0.0), (nnoise_ if _c120 else m55), e1n_, e2n_, nc0_, nc1_, (0.0 if (_c120 and (stop_ <= 1/2)) else (m60 + 1.0 if _c120 else m60)), 0.0, 0.0)
+    _c127 = (over_ > 1/2)
+    _c128 = (started_b_ == 0.0)
+    _c129 = (_c128 or (cycend_ > 1/2))
+    _c130 = (over_ <= 1/2)
+    _c131 = (steer1_ > 1/2)
+    _c132 = (nmode_ == 7.0)
+    _c133 = (cyclen_ != m4)
+    _c134 = ((need1_ < 1/2) and (_c131 or (ez_ >= abs(z1eff_))))
+    _c135 = (steer2_ > 1/2)
+    return (u1o_, u2o_, 1.0, th_, modeo_, statusf_, cyclen_, targeta_, speeda_, signa_, dpsi_ + (psi0_ if _c127 else psiu_), m9 + (1.0 if ((m2 != modeo_) and (started_b_ != 0.0)) else 0.0), (size_ if _c129 else m10), ka_, rmaxn_, (m13 if _c130 else ((-1.0) if _c131 else (0.0 if (_c132 or _c133 or _c134 or (nmode_ == 3.0)) else (2.0 if ((scon_ == snear_) and (choice_ != 2.0)) else choice_ + 1.0)))), (m14 if _c130 else ((-1.0) if _c135 else (0.0 if (_c132 or _c133 or (not _c134) or (nmode_ == 4.0) or ((need2_ < 1/2) and (_c135 or (ez_ >= abs(z2_))))) else grow2_ + 1.0))), dt*abs(sig1_) + (0.0 if _c127 else m15), (tau0_ if _c127 else m16), (0.0 if _c127 else m17) + 1.0, land_ + (0.0 if _c127 else m18), arrivea_, pseta_, (size_ if _c128 else m21), (nstall_ if _c127 else m22), m23 + (1.0 if _c127 else 0.0), ((-ba1_ + cout1_)/_t229 if (_t229 := ga1_) else _div((-ba1_ + cout1_), _t229)), ((-ba2_ + cout2_)/_t230 if (_t230 := ga2_) else _div((-ba2_ + cout2_), _t230)), m24, m25, m26, m27, t, x1, x2, saa1n_, sa1n_, s111n_, sxa1n_, sx1n_, saa2n_, sa2n_, s112n_, sxa2n_, sx2n_, sxx1n_, sxx2n_, nsamp_, cout1_, cout2_, ga1_ + (-1.0), ba1_, ga2_ + (-1.0), ba2_, (0.0 if _c129 else (1.0 if (not ((modea_ == 1.0) or (modea_ == 2.0))) else m52)), (npend_ if _c127 else m53), m54 + (1.0 if (_c127 and (npend_ > 1/2)) else 0.0), (nnoise_ if _c127 else m55), e1n_, e2n_, nc0_, nc1_, (0.0 if (_c127 and (stop_ <= 1/2)) else (m60 + 1.0 if _c127 else m60)), 0.0, 0.0)

@@ -2220,38 +2220,64 @@ def crosschain_digital_step_g0(x, m, t, alpha, dt, tol, u_max, u_min, theta, the
         ubf2_ = -_c99*(6.0*_c100*_c97 - 3.0*_c100 + 4.0*_c94*(_c96*_c96*_c96) - _c96*_c98)
     else:
         ubf2_ = sig_*ub2u_
-    u1r_ = cos_th_*ubf1_ - sin_th_*ubf2_
-    u2r_ = cos_th_*ubf2_ + sin_th_*ubf1_
+    _c101 = (steer1_ > 1/2)
+    plane_ = (m13 if (over_ <= 1/2) else ((-1.0) if _c101 else (0.0 if ((nmode_ == 3.0) or (nmode_ == 7.0) or (cyclen_ != m4) or ((need1_ < 1/2) and (_c101 or (ez_ >= abs(z1eff_))))) else (2.0 if ((scon_ == snear_) and (choice_ != 2.0)) else choice_ + 1.0))))
+    _c102 = (steer2_ > 1/2)
+    pland_ = (m14 if (over_ <= 1/2) else ((-1.0) if _c102 else (0.0 if ((nmode_ == 4.0) or (nmode_ == 7.0) or (cyclen_ != m4) or ((need2_ < 1/2) and (_c102 or (ez_ >= abs(z2_)))) or (not ((need1_ < 1/2) and ((steer1_ > 1/2) or (ez_ >= abs(z1eff_)))))) else grow2_ + 1.0)))
+    zfix_ = (1.0 if ((modea_ == 5.0) and (r_ > 0.0) and (unit_input > 1/2) and (plane_ < -1/2)) else 0.0)
+    zsel_ = (2.0 if ((zfix_ > 1/2) and (pland_ < -1/2)) else 1.0)
+    _c103 = (r_*r_)
+    _c104 = 9.0*cos_phi_
+    g1z_ = (0.0 if (zfix_ <= 1/2) else (-8/15*_c103*(alpha*alpha)*(_c104 + 4.0*(sin_phi_*sin_phi_*sin_phi_*sin_phi_*sin_phi_*sin_phi_) - 12.0*(sin_phi_*sin_phi_*sin_phi_*sin_phi_) + 27.0*(sin_phi_*sin_phi_) + (-9.0)) if (zsel_ > 3/2) else -1/2*_c103*alpha*(_c104*phi_ + 2.0*(sin_phi_*sin_phi_*sin_phi_*sin_phi_*sin_phi_) - 5.0*(sin_phi_*sin_phi_*sin_phi_) + 3.0*sin_phi_)))
+    zjump_ = (3.0*pi*alpha*(r_*r_*r_) if (zfix_ > 1/2) else 1.0)
+    z1c_ = (0.0 if (zfix_ <= 1/2) else (z2_ if (zsel_ > 3/2) else z1_ - zjump_*_floor((z1_/_t212 if (_t212 := zjump_) else _div(z1_, _t212)) + 1/2)))
+    _c105 = 6.0*sighat_*((r_*r_) + 1.0)
+    zerr_ = z1c_ - (_t215 if ((_t215 := -_c105) > (_t216 := (_t213 if ((_t213 := _c105) < (_t214 := z1c_) or _t213 != _t213) else _t214)) or _t215 != _t215) else _t216)
+    if ((zfix_ > 1/2) and (g1z_ != 0.0)):
+        _c106 = (1/2)*r_*abs(ka_*sig_)
+        muz_ = -(_t220 if ((_t220 := -_c106) > (_t221 := (_t218 if ((_t218 := _c106) < (_t219 := ((1/2)*zerr_/_t217 if (_t217 := (dt*g1z_)) else _div((1/2)*zerr_, _t217))) or _t218 != _t218) else _t219)) or _t220 != _t220) else _t221)
+    else:
+        muz_ = 0.0
+    uz1_ = (muz_*((_t222 := cos(phim_))*_t222) if (zfix_ > 1/2) else 0.0)
+    if (zfix_ > 1/2):
+        _c107 = sin(phim_)
+        uz2_ = -2/3*alpha*muz_*(4.0*(_c107*_c107*_c107) - 6.0*_c107)
+    else:
+        uz2_ = 0.0
+    ubz1_ = ubf1_ + uz1_
+    ubz2_ = ubf2_ + uz2_
+    u1r_ = cos_th_*ubz1_ - sin_th_*ubz2_
+    u2r_ = cos_th_*ubz2_ + sin_th_*ubz1_
     nsent_ = (sqrt((u1r_*u1r_) + (u2r_*u2r_)) if (unit_input > 1/2) else 0.0)
-    u1s_ = ((u1r_/_t212 if (_t212 := nsent_) else _div(u1r_, _t212)) if ((nsent_ > 1.0) and (unit_input > 1/2)) else u1r_)
-    u2s_ = ((u2r_/_t213 if (_t213 := nsent_) else _div(u2r_, _t213)) if ((nsent_ > 1.0) and (unit_input > 1/2)) else u2r_)
-    lagr_ = ((lag*(1.0 - (exp(_t214) if (_t214 := (-dt/_t215 if (_t215 := lag) else _div(-dt, _t215))) <= 709.0 else inf))/_t216 if (_t216 := dt) else _div(lag*(1.0 - (exp(_t214) if (_t214 := (-dt/_t215 if (_t215 := lag) else _div(-dt, _t215))) <= 709.0 else inf)), _t216)) if (lag > 0.0) else 0.0)
-    lage_ = ((exp(_t217) if (_t217 := (-dt/_t218 if (_t218 := lag) else _div(-dt, _t218))) <= 709.0 else inf) if (lag > 0.0) else 0.0)
-    cmd1_ = ((-lagr_*m46 + u1s_)/_t219 if (_t219 := (1.0 - lagr_)) else _div((-lagr_*m46 + u1s_), _t219))
-    snt1_ = ((-ba1_ + cmd1_)/_t220 if (_t220 := ga1_) else _div((-ba1_ + cmd1_), _t220))
-    cmd2_ = ((-lagr_*m47 + u2s_)/_t221 if (_t221 := (1.0 - lagr_)) else _div((-lagr_*m47 + u2s_), _t221))
-    snt2_ = ((-ba2_ + cmd2_)/_t222 if (_t222 := ga2_) else _div((-ba2_ + cmd2_), _t222))
-    _c101 = (_t223 if ((_t223 := abs(snt1_)) > (_t224 := abs(snt2_)) or _t223 != _t223) else _t224)
-    clamp_ = ((_t226 if ((_t226 := 1.0) < (_t227 := (u_max/_t225 if (_t225 := _c101) else _div(u_max, _t225))) or _t226 != _t226) else _t227) if ((_c101 > u_max) and (u_max > 0.0)) else 1.0)
-    _c102 = lagr_*m47
-    _c103 = lagr_ + (-1.0)
-    _c104 = ba2_ + clamp_*ga2_*snt2_
-    _c105 = _c102 - _c103*_c104
-    _c106 = lagr_*m46
-    _c107 = ba1_ + clamp_*ga1_*snt1_
-    _c108 = -_c103*_c107 + _c106
-    _c109 = -_c103
-    _c110 = _c102 + _c104*_c109
-    _c111 = _c106 + _c107*_c109
-    _c112 = (m21*m21*m21)
-    _c113 = xp1*xp2
-    _c114 = dt*(_c105*(xp1*xp1) - _c108*(_c113 + xp3)) + xp4
-    _c115 = dt*(-_c105*(_c113 - xp3) + _c108*(xp2*xp2)) - xp5
-    leave_ = (1.0 if ((started_b_ == 1.0) and (term_ <= 1/2) and ((_c112 < (1/4096)*abs(_c114*sin_th_ + _c115*cos_th_)) or (_c112 < (1/4096)*abs(_c114*cos_th_ - _c115*sin_th_)) or ((m21*m21) < (1/256)*abs(dt*(_c110*xp1 - _c111*xp2) + xp3)) or (m21 < (1/16)*abs(cos_th_*(_c111*dt + xp1) + sin_th_*(_c110*dt + xp2))) or (m21 < (1/16)*abs(cos_th_*(_c105*dt + xp2) - sin_th_*(_c108*dt + xp1))))) else 0.0)
-    _c116 = clamp_*snt1_
-    qnt1_ = (u_min*_floor(1/2 + ((_c116 + m61)/_t228 if (_t228 := u_min) else _div((_c116 + m61), _t228))) if (u_min > 0.0) else _c116)
-    _c117 = clamp_*snt2_
-    qnt2_ = (u_min*_floor(1/2 + ((_c117 + m62)/_t229 if (_t229 := u_min) else _div((_c117 + m62), _t229))) if (u_min > 0.0) else _c117)
+    u1s_ = ((u1r_/_t223 if (_t223 := nsent_) else _div(u1r_, _t223)) if ((nsent_ > 1.0) and (unit_input > 1/2)) else u1r_)
+    u2s_ = ((u2r_/_t224 if (_t224 := nsent_) else _div(u2r_, _t224)) if ((nsent_ > 1.0) and (unit_input > 1/2)) else u2r_)
+    lagr_ = ((lag*(1.0 - (exp(_t225) if (_t225 := (-dt/_t226 if (_t226 := lag) else _div(-dt, _t226))) <= 709.0 else inf))/_t227 if (_t227 := dt) else _div(lag*(1.0 - (exp(_t225) if (_t225 := (-dt/_t226 if (_t226 := lag) else _div(-dt, _t226))) <= 709.0 else inf)), _t227)) if (lag > 0.0) else 0.0)
+    lage_ = ((exp(_t228) if (_t228 := (-dt/_t229 if (_t229 := lag) else _div(-dt, _t229))) <= 709.0 else inf) if (lag > 0.0) else 0.0)
+    cmd1_ = ((-lagr_*m46 + u1s_)/_t230 if (_t230 := (1.0 - lagr_)) else _div((-lagr_*m46 + u1s_), _t230))
+    snt1_ = ((-ba1_ + cmd1_)/_t231 if (_t231 := ga1_) else _div((-ba1_ + cmd1_), _t231))
+    cmd2_ = ((-lagr_*m47 + u2s_)/_t232 if (_t232 := (1.0 - lagr_)) else _div((-lagr_*m47 + u2s_), _t232))
+    snt2_ = ((-ba2_ + cmd2_)/_t233 if (_t233 := ga2_) else _div((-ba2_ + cmd2_), _t233))
+    _c108 = (_t234 if ((_t234 := abs(snt1_)) > (_t235 := abs(snt2_)) or _t234 != _t234) else _t235)
+    clamp_ = ((_t237 if ((_t237 := 1.0) < (_t238 := (u_max/_t236 if (_t236 := _c108) else _div(u_max, _t236))) or _t237 != _t237) else _t238) if ((_c108 > u_max) and (u_max > 0.0)) else 1.0)
+    _c109 = lagr_*m47
+    _c110 = lagr_ + (-1.0)
+    _c111 = ba2_ + clamp_*ga2_*snt2_
+    _c112 = _c109 - _c110*_c111
+    _c113 = lagr_*m46
+    _c114 = ba1_ + clamp_*ga1_*snt1_
+    _c115 = -_c110*_c114 + _c113
+    _c116 = -_c110
+    _c117 = _c109 + _c111*_c116
+    _c118 = _c113 + _c114*_c116
+    _c119 = (m21*m21*m21)
+    _c120 = xp1*xp2
+    _c121 = dt*(_c112*(xp1*xp1) - _c115*(_c120 + xp3)) + xp4
+    _c122 = dt*(-_c112*(_c120 - xp3) + _c115*(xp2*xp2)) - xp5
+    leave_ = (1.0 if ((started_b_ == 1.0) and (term_ <= 1/2) and ((_c119 < (1/4096)*abs(_c121*sin_th_ + _c122*cos_th_)) or (_c119 < (1/4096)*abs(_c121*cos_th_ - _c122*sin_th_)) or ((m21*m21) < (1/256)*abs(dt*(_c117*xp1 - _c118*xp2) + xp3)) or (m21 < (1/16)*abs(cos_th_*(_c118*dt + xp1) + sin_th_*(_c117*dt + xp2))) or (m21 < (1/16)*abs(cos_th_*(_c112*dt + xp2) - sin_th_*(_c115*dt + xp1))))) else 0.0)
+    _c123 = clamp_*snt1_
+    qnt1_ = (u_min*_floor(1/2 + ((_c123 + m61)/_t239 if (_t239 := u_min) else _div((_c123 + m61), _t239))) if (u_min > 0.0) else _c123)
+    _c124 = clamp_*snt2_
+    qnt2_ = (u_min*_floor(1/2 + ((_c124 + m62)/_t240 if (_t240 := u_min) else _div((_c124 + m62), _t240))) if (u_min > 0.0) else _c124)
     u1o_ = (0.0 if ((leave_ > 1/2) or (term_ > 1/2)) else qnt1_)
     u2o_ = (0.0 if ((leave_ > 1/2) or (term_ > 1/2)) else qnt2_)
     car1_ = (clamp_*snt1_ + m61 - qnt1_ if ((leave_ <= 1/2) and (term_ <= 1/2) and (u_min > 0.0)) else 0.0)
@@ -2260,17 +2286,17 @@ def crosschain_digital_step_g0(x, m, t, alpha, dt, tol, u_max, u_min, theta, the
     cout2_ = ba2_ + ga2_*u2o_
     modeo_ = (0.0 if ((leave_ > 1/2) or (term_ > 1/2)) else modea_)
     statusf_ = (3.0 if (leave_ > 1/2) else statuso_)
-    _c118 = (over_ > 1/2)
-    _c119 = (started_b_ == 0.0)
-    _c120 = (_c119 or (cycend_ > 1/2))
-    _c121 = (over_ <= 1/2)
-    _c122 = (steer1_ > 1/2)
-    _c123 = (nmode_ == 7.0)
-    _c124 = (cyclen_ != m4)
-    _c125 = ((need1_ < 1/2) and (_c122 or (ez_ >= abs(z1eff_))))
-    _c126 = (steer2_ > 1/2)
-    _c127 = 1.0 - lagr_
-    return (u1o_, u2o_, 1.0, th_, modeo_, statusf_, cyclen_, targeta_, speeda_, signa_, dpsi_ + (psi0_ if _c118 else psiu_), m9 + (1.0 if ((m2 != modeo_) and (started_b_ != 0.0)) else 0.0), (size_ if _c120 else m10), ka_, rmaxn_, (m13 if _c121 else ((-1.0) if _c122 else (0.0 if (_c123 or _c124 or _c125 or (nmode_ == 3.0)) else (2.0 if ((scon_ == snear_) and (choice_ != 2.0)) else choice_ + 1.0)))), (m14 if _c121 else ((-1.0) if _c126 else (0.0 if (_c123 or _c124 or (not _c125) or (nmode_ == 4.0) or ((need2_ < 1/2) and (_c126 or (ez_ >= abs(z2_))))) else grow2_ + 1.0))), dt*abs(sig_) + (0.0 if _c118 else m15), (tau0_ if _c118 else m16), (0.0 if _c118 else m17) + 1.0, land_ + (0.0 if _c118 else m18), arrivea_, pseta_, (size_ if _c119 else m21), (nstall_ if _c118 else m22), m23 + (1.0 if _c118 else 0.0), ((_c127*cout1_ - ba1_ + lagr_*m46)/_t230 if (_t230 := ga1_) else _div((_c127*cout1_ - ba1_ + lagr_*m46), _t230)), ((_c127*cout2_ - ba2_ + lagr_*m47)/_t231 if (_t231 := ga2_) else _div((_c127*cout2_ - ba2_ + lagr_*m47), _t231)), m24, m25, m26, m27, t, x1, x2, saa1n_, sa1n_, s111n_, sxa1n_, sx1n_, saa2n_, sa2n_, s112n_, sxa2n_, sx2n_, sxx1n_, sxx2n_, nsamp_, cout1_ + lage_*(-cout1_ + m46), cout2_ + lage_*(-cout2_ + m47), ga1_ + (-1.0), ba1_, ga2_ + (-1.0), ba2_, (0.0 if _c120 else (1.0 if (not ((modea_ == 1.0) or (modea_ == 2.0))) else m52)), (npend_ if _c118 else m53), m54 + (1.0 if (_c118 and (npend_ > 1/2)) else 0.0), (nnoise_ if _c118 else m55), e1n_, e2n_, nc0_, nc1_, (0.0 if (_c118 and (stop_ <= 1/2)) else (m60 + 1.0 if _c118 else m60)), car1_, car2_)
+    _c125 = (over_ > 1/2)
+    _c126 = (started_b_ == 0.0)
+    _c127 = (_c126 or (cycend_ > 1/2))
+    _c128 = (over_ <= 1/2)
+    _c129 = (steer1_ > 1/2)
+    _c130 = (nmode_ == 7.0)
+    _c131 = (cyclen_ != m4)
+    _c132 = ((need1_ < 1/2) and (_c129 or (ez_ >= abs(z1eff_))))
+    _c133 = (steer2_ > 1/2)
+    _c134 = 1.0 - lagr_
+    return (u1o_, u2o_, 1.0, th_, modeo_, statusf_, cyclen_, targeta_, speeda_, signa_, dpsi_ + (psi0_ if _c125 else psiu_), m9 + (1.0 if ((m2 != modeo_) and (started_b_ != 0.0)) else 0.0), (size_ if _c127 else m10), ka_, rmaxn_, (m13 if _c128 else ((-1.0) if _c129 else (0.0 if (_c130 or _c131 or _c132 or (nmode_ == 3.0)) else (2.0 if ((scon_ == snear_) and (choice_ != 2.0)) else choice_ + 1.0)))), (m14 if _c128 else ((-1.0) if _c133 else (0.0 if (_c130 or _c131 or (not _c132) or (nmode_ == 4.0) or ((need2_ < 1/2) and (_c133 or (ez_ >= abs(z2_))))) else grow2_ + 1.0))), dt*abs(sig_) + (0.0 if _c125 else m15), (tau0_ if _c125 else m16), (0.0 if _c125 else m17) + 1.0, land_ + (0.0 if _c125 else m18), arrivea_, pseta_, (size_ if _c126 else m21), (nstall_ if _c125 else m22), m23 + (1.0 if _c125 else 0.0), ((_c134*cout1_ - ba1_ + lagr_*m46)/_t241 if (_t241 := ga1_) else _div((_c134*cout1_ - ba1_ + lagr_*m46), _t241)), ((_c134*cout2_ - ba2_ + lagr_*m47)/_t242 if (_t242 := ga2_) else _div((_c134*cout2_ - ba2_ + lagr_*m47), _t242)), m24, m25, m26, m27, t, x1, x2, saa1n_, sa1n_, s111n_, sxa1n_, sx1n_, saa2n_, sa2n_, s112n_, sxa2n_, sx2n_, sxx1n_, sxx2n_, nsamp_, cout1_ + lage_*(-cout1_ + m46), cout2_ + lage_*(-cout2_ + m47), ga1_ + (-1.0), ba1_, ga2_ + (-1.0), ba2_, (0.0 if _c127 else (1.0 if (not ((modea_ == 1.0) or (modea_ == 2.0))) else m52)), (npend_ if _c125 else m53), m54 + (1.0 if (_c125 and (npend_ > 1/2)) else 0.0), (nnoise_ if _c125 else m55), e1n_, e2n_, nc0_, nc1_, (0.0 if (_c125 and (stop_ <= 1/2)) else (m60 + 1.0 if _c125 else m60)), car1_, car2_)
 
 
 def crosschain_digital_step_gpi(x, m, t, alpha, dt, tol, u_max, u_min, theta, theta_fixed, direction, d2_point, delay, lag, unit_input):
@@ -2672,38 +2698,64 @@ def crosschain_digital_step_gpi(x, m, t, alpha, dt, tol, u_max, u_min, theta, th
         ubf2_ = -_c109*(4.0*_c104*(_c106*_c106*_c106) - _c106*_c108 + 6.0*_c107*_c110 - 3.0*_c110)
     else:
         ubf2_ = sig_*ub2u_
-    u1r_ = cos_th_*ubf1_ - sin_th_*ubf2_
-    u2r_ = cos_th_*ubf2_ + sin_th_*ubf1_
+    _c111 = (steer1_ > 1/2)
+    plane_ = (m13 if (over_ <= 1/2) else ((-1.0) if _c111 else (0.0 if ((nmode_ == 3.0) or (nmode_ == 7.0) or (cyclen_ != m4) or ((need1_ < 1/2) and (_c111 or (ez_ >= abs(z1eff_))))) else (2.0 if ((scon_ == snear_) and (choice_ != 2.0)) else choice_ + 1.0))))
+    _c112 = (steer2_ > 1/2)
+    pland_ = (m14 if (over_ <= 1/2) else ((-1.0) if _c112 else (0.0 if ((nmode_ == 4.0) or (nmode_ == 7.0) or (cyclen_ != m4) or ((need2_ < 1/2) and (_c112 or (ez_ >= abs(z2_)))) or (not ((need1_ < 1/2) and ((steer1_ > 1/2) or (ez_ >= abs(z1eff_)))))) else grow2_ + 1.0)))
+    zfix_ = (1.0 if ((modea_ == 5.0) and (r_ > 0.0) and (unit_input > 1/2) and (plane_ < -1/2)) else 0.0)
+    zsel_ = (2.0 if ((zfix_ > 1/2) and (pland_ < -1/2)) else 1.0)
+    _c113 = (r_*r_)
+    _c114 = 9.0*cos_phi_
+    g1z_ = (0.0 if (zfix_ <= 1/2) else ((8/15)*_c113*(alpha*alpha)*(_c114 - 4.0*(sin_phi_*sin_phi_*sin_phi_*sin_phi_*sin_phi_*sin_phi_) + 12.0*(sin_phi_*sin_phi_*sin_phi_*sin_phi_) - 27.0*(sin_phi_*sin_phi_) + 9.0) if (zsel_ > 3/2) else -1/2*_c113*alpha*(_c114*phi_ + pi*_c114 + 2.0*(sin_phi_*sin_phi_*sin_phi_*sin_phi_*sin_phi_) - 5.0*(sin_phi_*sin_phi_*sin_phi_) + 3.0*sin_phi_)))
+    zjump_ = (3.0*pi*alpha*(r_*r_*r_) if (zfix_ > 1/2) else 1.0)
+    z1c_ = (0.0 if (zfix_ <= 1/2) else (z2_ if (zsel_ > 3/2) else z1_ - zjump_*_floor((z1_/_t212 if (_t212 := zjump_) else _div(z1_, _t212)) + 1/2)))
+    _c115 = 6.0*sighat_*((r_*r_) + 1.0)
+    zerr_ = z1c_ - (_t215 if ((_t215 := -_c115) > (_t216 := (_t213 if ((_t213 := _c115) < (_t214 := z1c_) or _t213 != _t213) else _t214)) or _t215 != _t215) else _t216)
+    if ((zfix_ > 1/2) and (g1z_ != 0.0)):
+        _c116 = (1/2)*r_*abs(ka_*sig_)
+        muz_ = -(_t220 if ((_t220 := -_c116) > (_t221 := (_t218 if ((_t218 := _c116) < (_t219 := ((1/2)*zerr_/_t217 if (_t217 := (dt*g1z_)) else _div((1/2)*zerr_, _t217))) or _t218 != _t218) else _t219)) or _t220 != _t220) else _t221)
+    else:
+        muz_ = 0.0
+    uz1_ = (muz_*((_t222 := cos(phim_))*_t222) if (zfix_ > 1/2) else 0.0)
+    if (zfix_ > 1/2):
+        _c117 = sin(phim_)
+        uz2_ = -2/3*alpha*muz_*(4.0*(_c117*_c117*_c117) - 6.0*_c117)
+    else:
+        uz2_ = 0.0
+    ubz1_ = ubf1_ + uz1_
+    ubz2_ = ubf2_ + uz2_
+    u1r_ = cos_th_*ubz1_ - sin_th_*ubz2_
+    u2r_ = cos_th_*ubz2_ + sin_th_*ubz1_
     nsent_ = (sqrt((u1r_*u1r_) + (u2r_*u2r_)) if (unit_input > 1/2) else 0.0)
-    u1s_ = ((u1r_/_t212 if (_t212 := nsent_) else _div(u1r_, _t212)) if ((nsent_ > 1.0) and (unit_input > 1/2)) else u1r_)
-    u2s_ = ((u2r_/_t213 if (_t213 := nsent_) else _div(u2r_, _t213)) if ((nsent_ > 1.0) and (unit_input > 1/2)) else u2r_)
-    lagr_ = ((lag*(1.0 - (exp(_t214) if (_t214 := (-dt/_t215 if (_t215 := lag) else _div(-dt, _t215))) <= 709.0 else inf))/_t216 if (_t216 := dt) else _div(lag*(1.0 - (exp(_t214) if (_t214 := (-dt/_t215 if (_t215 := lag) else _div(-dt, _t215))) <= 709.0 else inf)), _t216)) if (lag > 0.0) else 0.0)
-    lage_ = ((exp(_t217) if (_t217 := (-dt/_t218 if (_t218 := lag) else _div(-dt, _t218))) <= 709.0 else inf) if (lag > 0.0) else 0.0)
-    cmd1_ = ((-lagr_*m46 + u1s_)/_t219 if (_t219 := (1.0 - lagr_)) else _div((-lagr_*m46 + u1s_), _t219))
-    snt1_ = ((-ba1_ + cmd1_)/_t220 if (_t220 := ga1_) else _div((-ba1_ + cmd1_), _t220))
-    cmd2_ = ((-lagr_*m47 + u2s_)/_t221 if (_t221 := (1.0 - lagr_)) else _div((-lagr_*m47 + u2s_), _t221))
-    snt2_ = ((-ba2_ + cmd2_)/_t222 if (_t222 := ga2_) else _div((-ba2_ + cmd2_), _t222))
-    _c111 = (_t223 if ((_t223 := abs(snt1_)) > (_t224 := abs(snt2_)) or _t223 != _t223) else _t224)
-    clamp_ = ((_t226 if ((_t226 := 1.0) < (_t227 := (u_max/_t225 if (_t225 := _c111) else _div(u_max, _t225))) or _t226 != _t226) else _t227) if ((_c111 > u_max) and (u_max > 0.0)) else 1.0)
-    _c112 = lagr_*m47
-    _c113 = lagr_ + (-1.0)
-    _c114 = ba2_ + clamp_*ga2_*snt2_
-    _c115 = _c112 - _c113*_c114
-    _c116 = lagr_*m46
-    _c117 = ba1_ + clamp_*ga1_*snt1_
-    _c118 = -_c113*_c117 + _c116
-    _c119 = -_c113
-    _c120 = _c112 + _c114*_c119
-    _c121 = _c116 + _c117*_c119
-    _c122 = (m21*m21*m21)
-    _c123 = xp1*xp2
-    _c124 = dt*(_c115*(xp1*xp1) - _c118*(_c123 + xp3)) + xp4
-    _c125 = dt*(-_c115*(_c123 - xp3) + _c118*(xp2*xp2)) - xp5
-    leave_ = (1.0 if ((started_b_ == 1.0) and (term_ <= 1/2) and ((_c122 < (1/4096)*abs(_c124*sin_th_ + _c125*cos_th_)) or (_c122 < (1/4096)*abs(_c124*cos_th_ - _c125*sin_th_)) or ((m21*m21) < (1/256)*abs(dt*(_c120*xp1 - _c121*xp2) + xp3)) or (m21 < (1/16)*abs(cos_th_*(_c121*dt + xp1) + sin_th_*(_c120*dt + xp2))) or (m21 < (1/16)*abs(cos_th_*(_c115*dt + xp2) - sin_th_*(_c118*dt + xp1))))) else 0.0)
-    _c126 = clamp_*snt1_
-    qnt1_ = (u_min*_floor(1/2 + ((_c126 + m61)/_t228 if (_t228 := u_min) else _div((_c126 + m61), _t228))) if (u_min > 0.0) else _c126)
-    _c127 = clamp_*snt2_
-    qnt2_ = (u_min*_floor(1/2 + ((_c127 + m62)/_t229 if (_t229 := u_min) else _div((_c127 + m62), _t229))) if (u_min > 0.0) else _c127)
+    u1s_ = ((u1r_/_t223 if (_t223 := nsent_) else _div(u1r_, _t223)) if ((nsent_ > 1.0) and (unit_input > 1/2)) else u1r_)
+    u2s_ = ((u2r_/_t224 if (_t224 := nsent_) else _div(u2r_, _t224)) if ((nsent_ > 1.0) and (unit_input > 1/2)) else u2r_)
+    lagr_ = ((lag*(1.0 - (exp(_t225) if (_t225 := (-dt/_t226 if (_t226 := lag) else _div(-dt, _t226))) <= 709.0 else inf))/_t227 if (_t227 := dt) else _div(lag*(1.0 - (exp(_t225) if (_t225 := (-dt/_t226 if (_t226 := lag) else _div(-dt, _t226))) <= 709.0 else inf)), _t227)) if (lag > 0.0) else 0.0)
+    lage_ = ((exp(_t228) if (_t228 := (-dt/_t229 if (_t229 := lag) else _div(-dt, _t229))) <= 709.0 else inf) if (lag > 0.0) else 0.0)
+    cmd1_ = ((-lagr_*m46 + u1s_)/_t230 if (_t230 := (1.0 - lagr_)) else _div((-lagr_*m46 + u1s_), _t230))
+    snt1_ = ((-ba1_ + cmd1_)/_t231 if (_t231 := ga1_) else _div((-ba1_ + cmd1_), _t231))
+    cmd2_ = ((-lagr_*m47 + u2s_)/_t232 if (_t232 := (1.0 - lagr_)) else _div((-lagr_*m47 + u2s_), _t232))
+    snt2_ = ((-ba2_ + cmd2_)/_t233 if (_t233 := ga2_) else _div((-ba2_ + cmd2_), _t233))
+    _c118 = (_t234 if ((_t234 := abs(snt1_)) > (_t235 := abs(snt2_)) or _t234 != _t234) else _t235)
+    clamp_ = ((_t237 if ((_t237 := 1.0) < (_t238 := (u_max/_t236 if (_t236 := _c118) else _div(u_max, _t236))) or _t237 != _t237) else _t238) if ((_c118 > u_max) and (u_max > 0.0)) else 1.0)
+    _c119 = lagr_*m47
+    _c120 = lagr_ + (-1.0)
+    _c121 = ba2_ + clamp_*ga2_*snt2_
+    _c122 = _c119 - _c120*_c121
+    _c123 = lagr_*m46
+    _c124 = ba1_ + clamp_*ga1_*snt1_
+    _c125 = -_c120*_c124 + _c123
+    _c126 = -_c120
+    _c127 = _c119 + _c121*_c126
+    _c128 = _c123 + _c124*_c126
+    _c129 = (m21*m21*m21)
+    _c130 = xp1*xp2
+    _c131 = dt*(_c122*(xp1*xp1) - _c125*(_c130 + xp3)) + xp4
+    _c132 = dt*(-_c122*(_c130 - xp3) + _c125*(xp2*xp2)) - xp5
+    leave_ = (1.0 if ((started_b_ == 1.0) and (term_ <= 1/2) and ((_c129 < (1/4096)*abs(_c131*sin_th_ + _c132*cos_th_)) or (_c129 < (1/4096)*abs(_c131*cos_th_ - _c132*sin_th_)) or ((m21*m21) < (1/256)*abs(dt*(_c127*xp1 - _c128*xp2) + xp3)) or (m21 < (1/16)*abs(cos_th_*(_c128*dt + xp1) + sin_th_*(_c127*dt + xp2))) or (m21 < (1/16)*abs(cos_th_*(_c122*dt + xp2) - sin_th_*(_c125*dt + xp1))))) else 0.0)
+    _c133 = clamp_*snt1_
+    qnt1_ = (u_min*_floor(1/2 + ((_c133 + m61)/_t239 if (_t239 := u_min) else _div((_c133 + m61), _t239))) if (u_min > 0.0) else _c133)
+    _c134 = clamp_*snt2_
+    qnt2_ = (u_min*_floor(1/2 + ((_c134 + m62)/_t240 if (_t240 := u_min) else _div((_c134 + m62), _t240))) if (u_min > 0.0) else _c134)
     u1o_ = (0.0 if ((leave_ > 1/2) or (term_ > 1/2)) else qnt1_)
     u2o_ = (0.0 if ((leave_ > 1/2) or (term_ > 1/2)) else qnt2_)
     car1_ = (clamp_*snt1_ + m61 - qnt1_ if ((leave_ <= 1/2) and (term_ <= 1/2) and (u_min > 0.0)) else 0.0)
@@ -2712,17 +2764,17 @@ def crosschain_digital_step_gpi(x, m, t, alpha, dt, tol, u_max, u_min, theta, th
     cout2_ = ba2_ + ga2_*u2o_
     modeo_ = (0.0 if ((leave_ > 1/2) or (term_ > 1/2)) else modea_)
     statusf_ = (3.0 if (leave_ > 1/2) else statuso_)
-    _c128 = (over_ > 1/2)
-    _c129 = (started_b_ == 0.0)
-    _c130 = (_c129 or (cycend_ > 1/2))
-    _c131 = (over_ <= 1/2)
-    _c132 = (steer1_ > 1/2)
-    _c133 = (nmode_ == 7.0)
-    _c134 = (cyclen_ != m4)
-    _c135 = ((need1_ < 1/2) and (_c132 or (ez_ >= abs(z1eff_))))
-    _c136 = (steer2_ > 1/2)
-    _c137 = 1.0 - lagr_
-    return (u1o_, u2o_, 1.0, th_, modeo_, statusf_, cyclen_, targeta_, speeda_, signa_, dpsi_ + (psi0_ if _c128 else psiu_), m9 + (1.0 if ((m2 != modeo_) and (started_b_ != 0.0)) else 0.0), (size_ if _c130 else m10), ka_, rmaxn_, (m13 if _c131 else ((-1.0) if _c132 else (0.0 if (_c133 or _c134 or _c135 or (nmode_ == 3.0)) else (2.0 if ((scon_ == snear_) and (choice_ != 2.0)) else choice_ + 1.0)))), (m14 if _c131 else ((-1.0) if _c136 else (0.0 if (_c133 or _c134 or (not _c135) or (nmode_ == 4.0) or ((need2_ < 1/2) and (_c136 or (ez_ >= abs(z2_))))) else grow2_ + 1.0))), dt*abs(sig_) + (0.0 if _c128 else m15), (tau0_ if _c128 else m16), (0.0 if _c128 else m17) + 1.0, land_ + (0.0 if _c128 else m18), arrivea_, pseta_, (size_ if _c129 else m21), (nstall_ if _c128 else m22), m23 + (1.0 if _c128 else 0.0), ((_c137*cout1_ - ba1_ + lagr_*m46)/_t230 if (_t230 := ga1_) else _div((_c137*cout1_ - ba1_ + lagr_*m46), _t230)), ((_c137*cout2_ - ba2_ + lagr_*m47)/_t231 if (_t231 := ga2_) else _div((_c137*cout2_ - ba2_ + lagr_*m47), _t231)), m24, m25, m26, m27, t, x1, x2, saa1n_, sa1n_, s111n_, sxa1n_, sx1n_, saa2n_, sa2n_, s112n_, sxa2n_, sx2n_, sxx1n_, sxx2n_, nsamp_, cout1_ + lage_*(-cout1_ + m46), cout2_ + lage_*(-cout2_ + m47), ga1_ + (-1.0), ba1_, ga2_ + (-1.0), ba2_, (0.0 if _c130 else (1.0 if (not ((modea_ == 1.0) or (modea_ == 2.0))) else m52)), (npend_ if _c128 else m53), m54 + (1.0 if (_c128 and (npend_ > 1/2)) else 0.0), (nnoise_ if _c128 else m55), e1n_, e2n_, nc0_, nc1_, (0.0 if (_c128 and (stop_ <= 1/2)) else (m60 + 1.0 if _c128 else m60)), car1_, car2_)
+    _c135 = (over_ > 1/2)
+    _c136 = (started_b_ == 0.0)
+    _c137 = (_c136 or (cycend_ > 1/2))
+    _c138 = (over_ <= 1/2)
+    _c139 = (steer1_ > 1/2)
+    _c140 = (nmode_ == 7.0)
+    _c141 = (cyclen_ != m4)
+    _c142 = ((need1_ < 1/2) and (_c139 or (ez_ >= abs(z1eff_))))
+    _c143 = (steer2_ > 1/2)
+    _c144 = 1.0 - lagr_
+    return (u1o_, u2o_, 1.0, th_, modeo_, statusf_, cyclen_, targeta_, speeda_, signa_, dpsi_ + (psi0_ if _c135 else psiu_), m9 + (1.0 if ((m2 != modeo_) and (started_b_ != 0.0)) else 0.0), (size_ if _c137 else m10), ka_, rmaxn_, (m13 if _c138 else ((-1.0) if _c139 else (0.0 if (_c140 or _c141 or _c142 or (nmode_ == 3.0)) else (2.0 if ((scon_ == snear_) and (choice_ != 2.0)) else choice_ + 1.0)))), (m14 if _c138 else ((-1.0) if _c143 else (0.0 if (_c140 or _c141 or (not _c142) or (nmode_ == 4.0) or ((need2_ < 1/2) and (_c143 or (ez_ >= abs(z2_))))) else grow2_ + 1.0))), dt*abs(sig_) + (0.0 if _c135 else m15), (tau0_ if _c135 else m16), (0.0 if _c135 else m17) + 1.0, land_ + (0.0 if _c135 else m18), arrivea_, pseta_, (size_ if _c136 else m21), (nstall_ if _c135 else m22), m23 + (1.0 if _c135 else 0.0), ((_c144*cout1_ - ba1_ + lagr_*m46)/_t241 if (_t241 := ga1_) else _div((_c144*cout1_ - ba1_ + lagr_*m46), _t241)), ((_c144*cout2_ - ba2_ + lagr_*m47)/_t242 if (_t242 := ga2_) else _div((_c144*cout2_ - ba2_ + lagr_*m47), _t242)), m24, m25, m26, m27, t, x1, x2, saa1n_, sa1n_, s111n_, sxa1n_, sx1n_, saa2n_, sa2n_, s112n_, sxa2n_, sx2n_, sxx1n_, sxx2n_, nsamp_, cout1_ + lage_*(-cout1_ + m46), cout2_ + lage_*(-cout2_ + m47), ga1_ + (-1.0), ba1_, ga2_ + (-1.0), ba2_, (0.0 if _c137 else (1.0 if (not ((modea_ == 1.0) or (modea_ == 2.0))) else m52)), (npend_ if _c135 else m53), m54 + (1.0 if (_c135 and (npend_ > 1/2)) else 0.0), (nnoise_ if _c135 else m55), e1n_, e2n_, nc0_, nc1_, (0.0 if (_c135 and (stop_ <= 1/2)) else (m60 + 1.0 if _c135 else m60)), car1_, car2_)
 
 
 def crosschain_travel_norm(phi, r, alpha):
