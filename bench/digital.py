@@ -104,8 +104,10 @@ def rows(results: dict) -> list[tuple[str, str, str, str]]:
     return [
         ("DigitalController step from Python (median, loop from (51))", f"{r['python_step_median_us']:.1f} us",
          met(r["python_step_median_us"], 20, "us"), f"{r['python_step_over_f']:.2f}x crosschain.f(x, u)"),
-        ("DigitalController step from Python, told a delay, lag or quantum (the general step)",
-         f"{r['python_general_step_median_us']:.1f} us", "", f"the default step is {r['plain_over_general']:.2f}x it"),
+        *([("DigitalController step from Python, told a delay, lag or quantum (the general step)",
+            f"{r['python_general_step_median_us']:.1f} us", "",
+            f"the default step is {r['plain_over_general']:.2f}x it")]
+          if "python_general_step_median_us" in r else []),  # (a results file from before the general row)
         ("DigitalController step in C (struct API, -O2, incl. plant)", c,
          met(None if r["c_step_ns"] is None else r["c_step_ns"] / 1e3, 1, "us"),
          f"{r['c_over_python']:.3f}x the Python step"),
