@@ -36,7 +36,7 @@ SCALAR_DOC = ("Generated one-state kernels of the cross-chained system: plain fl
               "(derive/codegen/scalar_python.py says how they match the NumPy kernels).")
 DIGITAL_DOC = ("Generated scalar kernels of the digital controller (plain Python, math module): the step\n"
                "functions of scalar_kernels.py, with the names of its memory and outputs, and their plain\n"
-               "variants (delay = lag = u_min = 0, the path of a default controller).")
+               "variants (delay = lag = u_min = 0, one law: what a controller told none of them runs).")
 
 
 class Stages:
@@ -79,7 +79,7 @@ def emit_all(st: Stages, out: Path, specs: list[Spec], constants: dict, rows: li
         ("emit C helpers", c_printer, [], {}),
         ("emit digital (scalar)", scalar_python, digital,
          {"module": "digital_scalar", "doc": DIGITAL_DOC, "constants": DIGITAL_CONSTANTS,
-          "printed_in": "scalar_kernels", "own": [plain_spec(s) for s in digital]}),
+          "printed_in": "scalar_kernels", "own": [plain_spec(s, unit) for unit in (0, 1) for s in digital]}),
         ("emit digital (C struct)", c_digital, digital, {"memory": MEMORY, "status": STATUS_TABLE, "dt_max": DT_MAX}),
         ("emit branching C feedback", c_branching, branching, {}),
         ("reports", reports, [], {"rows": [r.as_dict() for r in rows]}),

@@ -222,7 +222,7 @@ def test_the_plain_step_is_the_general_step_without_delay_lag_and_quantum(kw):
 
     rng = np.random.default_rng(11)
     ctrl = DigitalController(1e-2, **kw)
-    assert ctrl._step is impl._STEP_PLAIN[ctrl.gamma_index]
+    assert ctrl._step is impl._STEP_PLAIN[ctrl.unit_input][ctrl.gamma_index]
     general = impl._STEP[ctrl.gamma_index]
     x, m, t, gains, n = rng.uniform(-2.0, 2.0, 5), (0.0,) * N_MEMORY, 0.0, rng.uniform(0.85, 1.15, 2), 0
     while m[3] < 0.5 and n < 6000:

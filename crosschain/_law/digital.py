@@ -35,8 +35,10 @@ MEMORY_FIELDS: tuple[str, ...] = tuple(_scalar.MEMORY)
 N_MEMORY = len(MEMORY_FIELDS)
 _I = {name: i for i, name in enumerate(MEMORY_FIELDS)}
 _STEP = (_scalar.crosschain_digital_step_g0, _scalar.crosschain_digital_step_gpi)
-# the same step with delay = lag = u_min = 0 substituted: what a default controller runs (~10 % fewer statements)
-_STEP_PLAIN = (_scalar.crosschain_digital_step_g0_plain, _scalar.crosschain_digital_step_gpi_plain)
+# the same step with delay = lag = u_min = 0 and unit_input substituted (by unit_input, then gamma): what a
+# controller told no delay, lag or quantum runs (~15 % fewer statements a sample, the same outputs)
+_STEP_PLAIN = ((_scalar.crosschain_digital_step_g0_plain, _scalar.crosschain_digital_step_gpi_plain),
+               (_scalar.crosschain_digital_step_g0_plain_unit, _scalar.crosschain_digital_step_gpi_plain_unit))
 _NUMPY_STEP = ("crosschain_digital_step_g0", "crosschain_digital_step_gpi")
 _IT, _ISTATUS = _I["t_prev"], _I["status"]
 _F64 = np.dtype(np.float64)  # the float arrays whose tolist() gives the kernel's floats directly
@@ -191,8 +193,8 @@ class DigitalController:
                      0.0 if self.theta is None else 1.0, float(self.direction), float(self.d2_point),
                      float(self.delay), 0.0 if self.lag is None else self.lag, 1.0 if self.unit_input else 0.0)
         if self.delay == 0 and self.lag is None and self.u_min is None:
-            self._step = _STEP_PLAIN[self.gamma_index]
-            self._par = self.params[:4] + self.params[5:9] + self.params[11:]  # without u_min, delay, lag
+            self._step = _STEP_PLAIN[self.unit_input][self.gamma_index]
+            self._par = self.params[:4] + self.params[5:9]  # without u_min, delay, lag, unit_input
         else:
             self._step, self._par = _STEP[self.gamma_index], self.params
         self._m: tuple[float, ...] = (0.0,) * N_MEMORY

@@ -153,18 +153,20 @@ def digital_specs(figs, invs, dyns) -> list:
     return out
 
 
-# --- the step a plain loop runs: no delay, no lag, no quantum -----------------------------------
+# --- the steps a plain loop runs: no delay, no lag, no quantum, one law -------------------------
 
 PLAIN = {delay: sp.Integer(0), lag: sp.Integer(0), u_min: sp.Integer(0)}  # the defaults of DigitalController
+PLAIN_NAMES = {0: "plain", 1: "plain_unit"}  # unit_input -> the variant's suffix
 
 
-def plain_spec(spec: Spec) -> Spec:
-    """spec with delay = lag = u_min = 0 substituted (and without those arguments): the same program
-    on the path every default controller runs, without its prediction, lag inversion and quantizer
-    (~20 of the ~190 statements a sample). A step that becomes a constant or another symbol is
-    substituted into the later ones and dropped. Printed as scalar Python only (the C step costs
-    0.5 us with them)."""
-    sub: dict = dict(PLAIN)
+def plain_spec(spec: Spec, unit: int) -> Spec:
+    """spec with delay = lag = u_min = 0 and unit_input = unit substituted (and without those
+    arguments): the same program on the path a controller runs when it is told no delay, lag or
+    quantum, without the prediction of the inputs in flight, the lag's inversion, the quantizer and
+    the other law's steps (~35 of the ~200 statements a sample). A step that becomes a constant or
+    another symbol is substituted into the later ones and dropped. Printed as scalar Python only
+    (the C step costs 0.5 us with them all)."""
+    sub: dict = {**PLAIN, unit_input: sp.Integer(unit)}
     steps = []
     for s, e in spec.steps:
         e = sp.sympify(e).xreplace(sub)
@@ -173,12 +175,29 @@ def plain_spec(spec: Spec) -> Spec:
         else:
             steps.append((s, e))
     outputs = [sp.sympify(e).xreplace(sub) for e in spec.outputs]
-    args = [a for a in spec.args if a.symbols[0] not in PLAIN]
+    args = [a for a in spec.args if a.symbols[0] not in PLAIN and a.symbols[0] != unit_input]
     lazy = None if spec.lazy is None else LazySteps(spec.lazy.flag, spec.lazy.symbols - set(sub))
-    return Spec(f"{spec.name}_plain", args, outputs, spec.out_shape,
-                spec.summary + " No delay, lag or input quantum (delay = lag = u_min = 0).", spec.out_doc,
+    law = "the unit-input law" if unit else "the paper's law"
+    return Spec(f"{spec.name}_{PLAIN_NAMES[unit]}", args, outputs, spec.out_shape,
+                f"{spec.summary} No delay, lag or input quantum (delay = lag = u_min = 0), {law}.", spec.out_doc,
                 singular=spec.singular, steps=steps, lazy=lazy)
 
 
-__all__ = ["DIGITAL_CONSTANTS", "DIGITAL_OUTPUTS", "DT_MAX", "LAZY", "MAX_DELAY", "MEMORY", "NM", "STATUS",
-           "STATUS_TABLE", "M", "digital_program", "digital_specs", "far_end_radius", "hold_flow", "plain_spec"]
+__all__ = [
+    "DIGITAL_CONSTANTS",
+    "DIGITAL_OUTPUTS",
+    "DT_MAX",
+    "LAZY",
+    "MAX_DELAY",
+    "MEMORY",
+    "NM",
+    "PLAIN_NAMES",
+    "STATUS",
+    "STATUS_TABLE",
+    "M",
+    "digital_program",
+    "digital_specs",
+    "far_end_radius",
+    "hold_flow",
+    "plain_spec",
+]
