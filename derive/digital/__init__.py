@@ -156,14 +156,13 @@ def digital_specs(figs, invs, dyns) -> list:
 # --- the steps a plain loop runs: no delay, no lag, no quantum, one law -------------------------
 
 PLAIN = {delay: sp.Integer(0), lag: sp.Integer(0), u_min: sp.Integer(0)}  # the defaults of DigitalController
-PLAIN_NAMES = {0: "plain", 1: "plain_unit"}  # unit_input -> the variant's suffix
 
 
 def plain_spec(spec: Spec, unit: int) -> Spec:
     """spec with delay = lag = u_min = 0 and unit_input = unit substituted (and without those
     arguments): the same program on the path a controller runs when it is told no delay, lag or
     quantum, without the prediction of the inputs in flight, the lag's inversion, the quantizer and
-    the other law's steps (~35 of the ~200 statements a sample). A step that becomes a constant or
+    the other law's steps (46 of the 194 statements a sample for the paper's law). A step that becomes a constant or
     another symbol is substituted into the later ones and dropped. Printed as scalar Python only
     (the C step costs 0.5 us with them all)."""
     sub: dict = {**PLAIN, unit_input: sp.Integer(unit)}
@@ -178,7 +177,7 @@ def plain_spec(spec: Spec, unit: int) -> Spec:
     args = [a for a in spec.args if a.symbols[0] not in PLAIN and a.symbols[0] != unit_input]
     lazy = None if spec.lazy is None else LazySteps(spec.lazy.flag, spec.lazy.symbols - set(sub))
     law = "the unit-input law" if unit else "the paper's law"
-    return Spec(f"{spec.name}_{PLAIN_NAMES[unit]}", args, outputs, spec.out_shape,
+    return Spec(f"{spec.name}_{'plain_unit' if unit else 'plain'}", args, outputs, spec.out_shape,
                 f"{spec.summary} No delay, lag or input quantum (delay = lag = u_min = 0), {law}.", spec.out_doc,
                 singular=spec.singular, steps=steps, lazy=lazy)
 
@@ -191,7 +190,6 @@ __all__ = [
     "MAX_DELAY",
     "MEMORY",
     "NM",
-    "PLAIN_NAMES",
     "STATUS",
     "STATUS_TABLE",
     "M",

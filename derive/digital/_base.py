@@ -138,6 +138,12 @@ def _wrap(a):
     return sp.atan2(sp.sin(a), sp.cos(a))
 
 
+def x_floor(sigma, fine=None) -> sp.Expr:
+    """No x_i (or remaining time of Case 1 / Case 2) finer than this: `fine` (tol / 8 by default),
+    N_SIG x the measured noise sigma, or one sample of the smallest input the actuator expresses."""
+    return sp.Max(TOL_FLOOR * tol if fine is None else fine, N_SIG * sigma, u_min * dt)
+
+
 def _syms(names: str) -> tuple[sp.Symbol, ...]:
     return sp.symbols(names, real=True)
 

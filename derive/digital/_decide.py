@@ -35,7 +35,7 @@ from derive.digital._base import (
     _syms,
     dt,
     tol,
-    u_min,
+    x_floor,
 )
 from derive.digital._clock import Clock
 from derive.digital._progress import Coords, Progress, _ball, far_end_radius
@@ -83,8 +83,7 @@ def _tolerances(c: Coords, p: Progress, clk: Clock) -> tuple[Steps, Tolerances]:
     steps: Steps = [
         (size, sp.Max(sp.Abs(xb[0]), sp.Abs(xb[1]), sp.sqrt(sp.Abs(xb[2])), sp.cbrt(sp.Abs(xb[3])),
                       sp.cbrt(sp.Abs(xb[4])))),
-        # (and no finer than one sample of the smallest input the actuator expresses)
-        (floor, sp.Max(TOL_FLOOR * tol, noise, u_min * dt)),
+        (floor, x_floor(clk.sigma)),
         # the size the tolerances follow: the loop (and z2), not the offset d, which no travel
         # drifts, nor z1, which jumps by 3 pi alpha r^3 across the branch cut at the far end
         (loop, sp.Max(p.rmax, sp.cbrt(sp.Abs(c.z2)))),
@@ -156,7 +155,7 @@ def _decide(c: Coords, p: Progress, clk: Clock, lo: dict, tols, hyst, fig: Figur
     new_mode, new_sign, psi0, new_target, tau0, arrive, stall, status, noise_tau = _syms(
         "nmode_ nsign_ psi0_ ntarget_ tau0_ narrive_ nstall_ nstatus_ nnoise_")
     started = sp.Eq(clk.started, 1)
-    x_arrive = sp.Max(sp.Min(TOL_FLOOR * tol, sp.Abs(tau0) / 4), N_SIG * clk.sigma, u_min * dt)
+    x_arrive = x_floor(clk.sigma, sp.Min(TOL_FLOOR * tol, sp.Abs(tau0) / 4))
     rz = far_end_radius(fig, c, new_target, k4)
     g2 = g2_d2.subs(r, r_x)
     pending, finish = _syms("npend_ nfin_")

@@ -18,7 +18,6 @@ from derive.digital._base import (
     N_SIG,
     N_STOP,
     R_STAR_ROUND,
-    TOL_FLOOR,
     WATCHDOG,
     _by_mode,
     _in_modes,
@@ -28,7 +27,7 @@ from derive.digital._base import (
     _wrap,
     dt,
     tol,
-    u_min,
+    x_floor,
 )
 from derive.digital._clock import Clock
 from derive.model import d, phi, r
@@ -111,7 +110,7 @@ def _progress(clk: Clock, c: Coords, fig: Figure8, k4, g2_d2) -> tuple[Steps, Pr
     far_steps, rstar = _far_end_steps(fig, c, target_m, k4, sp.Eq(mode_m, MODE["Z1_AT_FAR_END"]))
     started = sp.Eq(clk.started, 1)
     # the floor of x1, x2 (see _tolerances): Case 1 follows Case 2 only beyond it
-    p_floor = sp.Max(TOL_FLOOR * tol, N_SIG * clk.sigma, u_min * dt)
+    p_floor = x_floor(clk.sigma)
     steps: Steps = [
         *far_steps,
         (xinf, sp.Max(*[sp.Abs(v) for v in clk.xp])),
