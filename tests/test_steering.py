@@ -20,7 +20,10 @@ import crosschain
 from crosschain._core.validate import homogeneous_size
 from crosschain._generated.numpy_kernels import crosschain_sphere_to_x, crosschain_vector_fields
 from crosschain.systems import MomentumWheelBody, MongeSystem, RollingSphere, ThreeLinkSnake, TwoTrailer
+from crosschain.systems._iteration import _law_plan, error_state, map_at
+from crosschain.systems._landing import land_chart, sides
 from crosschain.systems._local_map import field_jets, hall_frame_from_jets, local_map
+from crosschain.systems._normal_form import PIECES
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tools"))  # tools/ is not a package
 import steer_regions
@@ -294,7 +297,6 @@ def test_equal_systems_share_their_casadi_models_and_other_parameters_do_not():
 
 
 def test_beyond_the_local_radius_one_landed_iteration_reaches_the_goal():
-    from crosschain.systems._iteration import map_at
 
     system = ThreeLinkSnake(h0=0.5, h1=0.5, h2=0.5)
     qt = np.array([0.3, -0.2, 0.4, 1.0, -1.0])  # the zig-zag shape of the sweep's region (|D| >= 0.63)
@@ -305,15 +307,19 @@ def test_beyond_the_local_radius_one_landed_iteration_reaches_the_goal():
     assert _replayed("snake", system.params, q0, qt, res) <= 1e-8  # DOP853 on independently written fields
 
 
-def test_a_landing_whose_model_blows_up_falls_back_instead_of_raising():
-    # pair 142 of the body's sweep set (seed 18): the landed attempt beyond the local radius meets a model
-    # Jacobian that overflows (J J^T = inf); it must be refused, and waypoints reach the goal
+def test_a_landing_whose_model_blows_up_is_refused_instead_of_raising():
+    # pair 142 of the body's sweep set (seed 18): the generic landing (the RK4 model in the chart) of the law's
+    # plan beyond the local radius meets a model Jacobian that overflows (J J^T = inf); it must be refused
+    # without a warning, and the body's exact landing (its own motion, no chart model) reaches the goal
     system = MomentumWheelBody()
     q0 = np.array([0.024610364839972542, 0.9686071813645425, 0.10616378405635549, 0.22343614100300616,
                    -0.31397774346644036, -2.4827470913175085])
     qt = np.array([-0.48487077598547085, -0.07623957582345058, -0.16535548772887332, -0.8554211947055403,
                    1.2601768470171386, 1.456357787337427])
+    lmap = map_at(system, qt)
+    seed = _law_plan(system, qt, lmap, error_state(system, lmap, q0, qt, 1e-8), 1e-2, 1.0)
     with np.errstate(all="raise"):  # no overflow warning leaks out of the landing
+        assert land_chart(system, q0, qt, sides(np.diff(seed[0]), seed[1], PIECES), 1e-8) is None
         res = crosschain.steer(system, q0, qt, tol=1e-8)
-    assert res.reached and "waypoint" in res.phases
+    assert res.reached
     assert _replayed("body", system.params, q0, qt, res) <= 1e-8

@@ -34,6 +34,8 @@ import casadi as ca
 import numpy as np
 
 from crosschain._model.rotation import quat_conj, quat_mul
+from crosschain.systems._body_map import body_end_map, body_error_state
+from crosschain.systems._machines import MomentumWheelBody
 from crosschain.systems._normal_form import PIECES, plan_of
 from crosschain.systems._sphere import RollingSphere
 from crosschain.systems._sphere_hessian import end_hessian, turn
@@ -170,25 +172,51 @@ def land_plan(system, q0, aim, holds, inputs, *, tol: float, pieces: int = PIECE
     if not np.all(np.isfinite(d0)) or not d0.any():
         return None
     seed_length = sides_length(d0)
-    landing = (_land_sphere if isinstance(system, RollingSphere) else land_chart)(system, q0, aim, d0, tol)
+    if isinstance(system, RollingSphere):
+        landing = _land_sphere(system, q0, aim, d0, tol)
+    elif isinstance(system, MomentumWheelBody):  # exact too; the generic landing where its SQP does not land
+        landing = _land_body(system, q0, aim, d0, tol) or land_chart(system, q0, aim, d0, tol)
+    else:
+        landing = land_chart(system, q0, aim, d0, tol)
     if landing is None or not landing.length <= longer_max * seed_length:
         return None
     return landing
 
 
-def _land_sphere(system: RollingSphere, q0, aim, d0, tol: float) -> Landing | None:
-    rho = system.radius
-    shot = min_energy(sphere_end_map(len(d0) // 2), error_state(system, q0, aim), d0 / rho,
-                      tol=max(LAND_TOL * tol, LAND_TOL_MIN),
-                      max_iter=MAX_ITER, stationarity=STATIONARITY)
+def _land_exact(system, q0, end_map: EndMap, start, d0, scale: float, within) -> Landing | None:
+    """The SQP on an exact end map from d0 / scale; the plan when its rollout from q0 is ``within`` tol."""
+    shot = min_energy(end_map, start, d0 / scale, tol=within.land_tol, max_iter=MAX_ITER, stationarity=STATIONARITY)
     if not shot.landed:
         return None
-    h, u = plan_of(shot.d, rho)
+    h, u = plan_of(shot.d, scale)
     states = system.rollout(q0, np.concatenate([[0.0], np.cumsum(h)]), u)
-    pos, ang = system.errors(states[-1], aim)
-    if not (pos <= tol and ang <= tol and math.isfinite(pos)):
+    if not within(states[-1]):
         return None
     return Landing(h, u, states, shot.iterations, shot.converged)
+
+
+class _Within:
+    """Whether an end state is within tol of the aim (``distance``, or the sphere's two errors)."""
+
+    def __init__(self, system, aim, tol: float) -> None:
+        self.system, self.aim, self.tol = system, aim, tol
+        self.land_tol = max(LAND_TOL * tol, LAND_TOL_MIN)
+
+    def __call__(self, end) -> bool:
+        if isinstance(self.system, RollingSphere):
+            pos, ang = self.system.errors(end, self.aim)
+            return bool(pos <= self.tol and ang <= self.tol and math.isfinite(pos))
+        return bool(float(self.system.distance(end, self.aim)) <= self.tol)
+
+
+def _land_sphere(system: RollingSphere, q0, aim, d0, tol: float) -> Landing | None:
+    return _land_exact(system, q0, sphere_end_map(len(d0) // 2), error_state(system, q0, aim), d0, system.radius,
+                       _Within(system, aim, tol))
+
+
+def _land_body(system, q0, aim, d0, tol: float) -> Landing | None:
+    return _land_exact(system, q0, body_end_map(system, len(d0) // 2), body_error_state(q0, aim), d0, 1.0,
+                       _Within(system, aim, tol))
 
 
 def land_chart(system, q0, aim, d0, tol: float) -> Landing | None:

@@ -1,0 +1,76 @@
+"""The momentum-wheel body's exact end map: its plans land by the sphere's SQP on its own motion.
+
+Under held wheel rates u the body rate omega = u1 w1 + u2 w2 is constant in the body frame
+(w_i = -I_i J^-1 b_i, zero total angular momentum), so a piece of wheel displacement (a, b) = h u
+turns the attitude by the right factor exp((a w1 + b w2) / 2) and the wheels by (a, b) exactly
+(``MomentumWheelBody.flow``). The error state e = conj(q_t) * q, r - r_t obeys the same equations
+(a left factor commutes with right products), so the end error (the vector part of e, r - r_t) is a
+product of N quaternions and a sum: zero exactly when the body is on the target (e = +-1 are the
+same attitude). ``crosschain.systems._landing`` lands a seed plan on it with ``min_energy``: a local
+shortest plan of the body itself, not a least change of its seed as on the generic RK4 model.
+"""
+
+from __future__ import annotations
+
+import math
+
+import casadi as ca
+import numpy as np
+
+from crosschain._model.rotation import quat_conj, quat_mul
+from crosschain.systems._sphere_hessian import SMALL_TURN
+from crosschain.systems._sqp import EndMap
+from crosschain.systems._system import model_of
+
+
+def body_axes(body) -> tuple[np.ndarray, np.ndarray]:
+    """(w1, w2): the body rate (body frame) per unit rate of each wheel, -I_i J^-1 b_i."""
+    inertia = np.array([body.J1, body.J2, body.J3])
+    b1 = np.array([1.0, 0.0, 0.0])
+    b2 = np.array([math.cos(body.alpha), math.sin(body.alpha), 0.0])
+    return -body.I1 * b1 / inertia, -body.I2 * b2 / inertia
+
+
+def _right_mul(q, r):
+    """The Hamilton product q * r of SX 4-vectors."""
+    return ca.vertcat(q[0] * r[0] - q[1] * r[1] - q[2] * r[2] - q[3] * r[3],
+                      q[0] * r[1] + q[1] * r[0] + q[2] * r[3] - q[3] * r[2],
+                      q[0] * r[2] - q[1] * r[3] + q[2] * r[0] + q[3] * r[1],
+                      q[0] * r[3] + q[1] * r[2] - q[2] * r[1] + q[3] * r[0])
+
+
+def _turn(phi):
+    """exp(phi / 2) as a unit quaternion (cos(|phi|/2), sin(|phi|/2) phi / |phi|), SX (Taylor near 0: no 0/0)."""
+    s = ca.sumsqr(phi)
+    big = s > SMALL_TURN
+    r = ca.sqrt(ca.if_else(big, s, 1.0))
+    c = ca.if_else(big, ca.cos(r / 2), 1 - s / 8)
+    k = ca.if_else(big, ca.sin(r / 2) / r, 0.5 - s / 48)
+    return ca.vertcat(c, k * phi)
+
+
+def body_end_map(body, pieces: int) -> EndMap:
+    """The end error (e_x, e_y, e_z, r1 - r1_t, r2 - r2_t) after ``pieces`` wheel displacements, from the
+    error state (e, r - r_t) (6,); built once per body parameters."""
+
+    def build() -> EndMap:
+        w1, w2 = (ca.DM(w) for w in body_axes(body))
+        p = ca.SX.sym("p", 6)
+        d = ca.SX.sym("d", 2 * pieces)
+        e, wheels = p[:4], p[4:]
+        for k in range(pieces):
+            a, b = d[2 * k], d[2 * k + 1]
+            e = _right_mul(e, _turn(a * w1 + b * w2))
+            wheels = wheels + ca.vertcat(a, b)
+        return EndMap(p, d, ca.vertcat(e[1], e[2], e[3], wheels))
+
+    return model_of(body, (pieces, "body end map"), build)
+
+
+def body_error_state(q, q_target) -> np.ndarray:
+    """(conj(q_t) * q, r - r_t): the start of the body's end map."""
+    q, qt = np.asarray(q, dtype=float), np.asarray(q_target, dtype=float)
+    return np.concatenate([quat_mul(quat_conj(qt[:4]), q[:4]), q[4:] - qt[4:]])
+
+
+__all__ = ["body_axes", "body_end_map", "body_error_state"]
