@@ -35,7 +35,7 @@ import numpy as np
 
 from crosschain._model.rotation import quat_conj, quat_mul
 from crosschain.systems._body_map import body_end_map, body_error_state
-from crosschain.systems._machines import MomentumWheelBody
+from crosschain.systems._machines import MomentumWheelBody, MongeSystem
 from crosschain.systems._normal_form import PIECES, plan_of
 from crosschain.systems._sphere import RollingSphere
 from crosschain.systems._sphere_hessian import end_hessian, turn
@@ -174,8 +174,9 @@ def land_plan(system, q0, aim, holds, inputs, *, tol: float, pieces: int = PIECE
     seed_length = sides_length(d0)
     if isinstance(system, RollingSphere):
         landing = _land_sphere(system, q0, aim, d0, tol)
-    elif isinstance(system, MomentumWheelBody):  # exact too; the generic landing where its SQP does not land
-        landing = _land_body(system, q0, aim, d0, tol) or land_chart(system, q0, aim, d0, tol)
+    elif isinstance(system, (MomentumWheelBody, MongeSystem)):  # exact too; else the generic landing
+        exact = _land_body if isinstance(system, MomentumWheelBody) else _land_polynomial
+        landing = exact(system, q0, aim, d0, tol) or land_chart(system, q0, aim, d0, tol)
     else:
         landing = land_chart(system, q0, aim, d0, tol)
     if landing is None or not landing.length <= longer_max * seed_length:
@@ -215,8 +216,34 @@ def _land_sphere(system: RollingSphere, q0, aim, d0, tol: float) -> Landing | No
 
 
 def _land_body(system, q0, aim, d0, tol: float) -> Landing | None:
-    return _land_exact(system, q0, body_end_map(system, len(d0) // 2), body_error_state(q0, aim), d0, 1.0,
-                       _Within(system, aim, tol))
+    return _land_two_starts(system, q0, body_end_map(system, len(d0) // 2), body_error_state(q0, aim), d0,
+                            _Within(system, aim, tol))
+
+
+def _land_polynomial(system, q0, aim, d0, tol: float) -> Landing | None:
+    """Monge's flow is a polynomial of degree <= 4 in the hold time, which RK4 in its translation chart
+    integrates to rounding: the model's SQP is its own motion's (the rollout still judges)."""
+    pieces = len(d0) // 2
+
+    def build() -> EndMap:
+        model = chart_model(system, pieces)
+        s0, aim_s, d = (ca.SX.sym(n, *model.size_in(i)) for i, n in enumerate(("s0", "aim", "d")))
+        return EndMap(ca.vertcat(s0, ca.vec(aim_s)), d, model(s0, aim_s, d))
+
+    start = np.concatenate([system.to_chart(q0, aim), np.ravel(aim, order="F")])
+    return _land_two_starts(system, q0, model_of(system, (pieces, "model end map"), build), start, d0,
+                            _Within(system, aim, tol))
+
+
+def _land_two_starts(system, q0, end_map: EndMap, start, d0, within) -> Landing | None:
+    """The SQP from the seed and from the seed first landed by least change (the generic landing's basin),
+    the shorter kept: from a far seed either may end in the longer local minimum (on 200 seeded pairs of the
+    body's sweep, each alone is > 1 % longer than the other on ~1 in 6)."""
+    landings = [_land_exact(system, q0, end_map, start, d0, 1.0, within)]
+    least = _land_model(lambda _s0, _aim, d: end_map.jacobian(start, d), None, None, np.array(d0, dtype=float))
+    if least is not None:
+        landings.append(_land_exact(system, q0, end_map, start, least[0], 1.0, within))
+    return min((x for x in landings if x is not None), key=lambda x: x.length, default=None)
 
 
 def land_chart(system, q0, aim, d0, tol: float) -> Landing | None:
