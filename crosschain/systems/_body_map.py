@@ -49,11 +49,11 @@ def _turn(phi):
     return ca.vertcat(c, k * phi)
 
 
-def body_end_map(body, pieces: int) -> EndMap:
-    """The end error (e_x, e_y, e_z, r1 - r1_t, r2 - r2_t) after ``pieces`` wheel displacements, from the
-    error state (e, r - r_t) (6,); built once per body parameters."""
+def body_end_function(body, pieces: int) -> ca.Function:
+    """(p, d) -> the end error (e_x, e_y, e_z, r1 - r1_t, r2 - r2_t) after ``pieces`` wheel displacements d,
+    from the error state p = (e, r - r_t) (6,); built once per body parameters."""
 
-    def build() -> EndMap:
+    def build() -> ca.Function:
         w1, w2 = (ca.DM(w) for w in body_axes(body))
         p = ca.SX.sym("p", 6)
         d = ca.SX.sym("d", 2 * pieces)
@@ -62,7 +62,17 @@ def body_end_map(body, pieces: int) -> EndMap:
             a, b = d[2 * k], d[2 * k + 1]
             e = _right_mul(e, _turn(a * w1 + b * w2))
             wheels = wheels + ca.vertcat(a, b)
-        return EndMap(p, d, ca.vertcat(e[1], e[2], e[3], wheels))
+        return ca.Function("body_end", [p, d], [ca.vertcat(e[1], e[2], e[3], wheels)])
+
+    return model_of(body, (pieces, "body end"), build)
+
+
+def body_end_map(body, pieces: int) -> EndMap:
+    """``body_end_function`` with its Jacobian and Hessian for ``min_energy``; built once per body parameters."""
+
+    def build() -> EndMap:
+        p, d = ca.SX.sym("p", 6), ca.SX.sym("d", 2 * pieces)
+        return EndMap(p, d, body_end_function(body, pieces)(p, d))
 
     return model_of(body, (pieces, "body end map"), build)
 
@@ -73,4 +83,4 @@ def body_error_state(q, q_target) -> np.ndarray:
     return np.concatenate([quat_mul(quat_conj(qt[:4]), q[:4]), q[4:] - qt[4:]])
 
 
-__all__ = ["body_axes", "body_end_map", "body_error_state"]
+__all__ = ["body_axes", "body_end_function", "body_end_map", "body_error_state"]

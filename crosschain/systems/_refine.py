@@ -18,13 +18,18 @@ from functools import lru_cache
 import casadi as ca
 import numpy as np
 
+from crosschain.systems._body_map import body_end_function, body_error_state
 from crosschain.systems._landing import chart_model, error_state, land_chart, roll, sides
+from crosschain.systems._machines import MomentumWheelBody
 from crosschain.systems._normal_form import plan_of
 from crosschain.systems._sphere import RollingSphere
+from crosschain.systems._system import model_of
 
 INTERVALS = 60  # as the shortest-path baseline (crosschain.optimal.shortest_path): ~1 % above the limit
 MAX_ITER = 200
 IPOPT_TOL = 1e-12
+_OPTIONS = {"print_time": False, "error_on_fail": False,
+            "ipopt": {"print_level": 0, "sb": "yes", "tol": IPOPT_TOL, "max_iter": MAX_ITER}}  # exact Hessian
 
 
 @dataclass
@@ -66,9 +71,16 @@ def _sphere_solver(intervals: int) -> ca.Function:
     for k in range(intervals):
         q = roll(q, d[2 * k], d[2 * k + 1])
     g = ca.vertcat(q[0], q[1], q[3], q[4], q[5])
-    return ca.nlpsol("refine", "ipopt", {"x": d, "p": e0, "f": 0.5 * ca.sumsqr(d), "g": g},
-                     {"print_time": False, "error_on_fail": False,
-                      "ipopt": {"print_level": 0, "sb": "yes", "tol": IPOPT_TOL, "max_iter": MAX_ITER}})
+    return ca.nlpsol("refine", "ipopt", {"x": d, "p": e0, "f": 0.5 * ca.sumsqr(d), "g": g}, _OPTIONS)
+
+
+def _body_solver(system, intervals: int) -> ca.Function:
+    def build() -> ca.Function:
+        p, d = ca.SX.sym("p", 6), ca.SX.sym("d", 2 * intervals)
+        return ca.nlpsol("refine", "ipopt", {"x": d, "p": p, "f": 0.5 * ca.sumsqr(d),
+                                             "g": body_end_function(system, intervals)(p, d)}, _OPTIONS)
+
+    return model_of(system, (intervals, "refine"), build)
 
 
 def _chart_solver(system, intervals: int) -> ca.Function:
@@ -120,9 +132,13 @@ def refine_plan(system: RollingSphere, q0, q_target, holds, inputs, *, tol: floa
     if not len(holds):
         return keep("empty plan")
     n = int(intervals)
+    exact = isinstance(system, (RollingSphere, MomentumWheelBody))  # the end map is the system's own motion
     if isinstance(system, RollingSphere):
         solver, scale = _sphere_solver(n), system.radius
         p = error_state(system, q0, q_target)
+    elif isinstance(system, MomentumWheelBody):
+        solver, scale = _body_solver(system, n), 1.0
+        p = body_error_state(q0, q_target)
     else:
         solver, scale = _chart_solver(system, n), 1.0
         p = np.concatenate([system.to_chart(q0, q_target), np.ravel(q_target, order="F")])
@@ -131,7 +147,7 @@ def refine_plan(system: RollingSphere, q0, q_target, holds, inputs, *, tol: floa
     d = np.array(sol["x"]).ravel() * scale
     if not np.all(np.isfinite(d)):
         return keep(f"{status}: not finite")
-    if not isinstance(system, RollingSphere):  # the model's solution, landed on the system's own rollout
+    if not exact:  # the model's solution, landed on the system's own rollout
         landing = land_chart(system, q0, q_target, d, tol)
         if landing is None:
             return keep(f"{status}: the polished plan does not land on the system's rollout")
