@@ -1,0 +1,89 @@
+"""The exact landings of the body and Monge's system: their end maps, and far pairs planned in one iteration.
+
+The body's end map is written from its motion under held wheel rates (crosschain.systems._body_map)
+and checked here against the system's own flow; Monge's landing is the SQP on the RK4 model in its
+translation chart, exact for its polynomial flow. The far pairs are the sweep sets' (tools/
+steer_regions.py, seed 18) whose error lies beyond the goal's local radius: before the exact
+landings they took waypoints (the body 3, 2.0-2.4x the shortest found; Monge 1, 3.7x).
+"""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import crosschain
+from crosschain._model.rotation import quat_conj, quat_mul
+from crosschain.systems import MomentumWheelBody
+from crosschain.systems._body_map import body_end_function, body_error_state
+from crosschain.systems._iteration import map_at
+from crosschain.systems._landing import land_plan
+from crosschain.systems._normal_form import PIECES, plan_of
+
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tools"))  # tools/ is not a package
+import steer_regions
+import steer_sweep
+
+SEED = 20261220
+# law / refined: the refinement is IPOPT's 60-piece polish from the law's plan (its basin or a shorter one);
+# a local shortest plan of 16 pieces is ~1 % above the 60-piece one in the same basin (docs/performance.md),
+# measured 1.004-1.013 on these pairs; the chains of waypoints these pairs took (2.0-3.7x) fail it
+LAW_OVER_REFINED = 1.05
+
+
+def _pair(name: str, k: int):
+    spec = steer_regions.SETS[name]
+    system = spec.system()
+    q0, qt = spec.draw(np.random.default_rng([18, steer_regions.SET_INDEX[name], k]), system)
+    return system, q0, qt
+
+
+@pytest.mark.parametrize("body", [MomentumWheelBody(),
+                                  MomentumWheelBody(J1=2.0, J2=1.0, J3=3.0, I1=0.3, I2=0.2, alpha=1.0)])
+def test_the_body_end_map_is_the_error_of_its_own_rollout(body):
+    rng = np.random.default_rng(SEED)
+    for _ in range(5):
+        q0 = np.concatenate([rng.normal(size=4), rng.uniform(-3, 3, 2)])
+        qt = np.concatenate([rng.normal(size=4), rng.uniform(-3, 3, 2)])
+        q0[:4] /= np.linalg.norm(q0[:4])
+        qt[:4] /= np.linalg.norm(qt[:4])
+        d = rng.normal(scale=3.0, size=2 * PIECES)  # wheel displacements of a few radians a piece, both signs
+        h, u = plan_of(d)
+        end = body.rollout(q0, np.concatenate([[0.0], np.cumsum(h)]), u)[-1]
+        e = quat_mul(quat_conj(qt[:4]), end[:4])
+        expected = np.concatenate([e[1:], end[4:] - qt[4:]])
+        F = np.asarray(body_end_function(body, PIECES)(body_error_state(q0, qt), d)).ravel()
+        # 16 quaternion products of unit factors and sums of O(10) wheel radians: rounding ~1e-14
+        np.testing.assert_allclose(F, expected, rtol=0, atol=1e-12)
+
+
+@pytest.mark.parametrize(("name", "k"), [("body", 0), ("body", 3), ("body", 4), ("body", 7), ("monge", 2)])
+def test_a_far_pair_is_one_landed_iteration_near_the_refined_length(name, k):
+    system, q0, qt = _pair(name, k)
+    res = crosschain.steer(system, q0, qt, tol=1e-8)
+    assert res.sizes[0] > map_at(system, qt).local_radius  # beyond the goal's local radius: a far pair
+    assert res.reached and res.phases == ["local"]
+    assert steer_sweep.replay_distance(name, q0, qt, res.t, res.u) <= 1e-8  # DOP853 on independent fields
+    refined = crosschain.steer(system, q0, qt, tol=1e-8, refine=True)
+    assert refined.reached and refined.path_length <= res.path_length
+    assert res.path_length <= LAW_OVER_REFINED * refined.path_length
+
+
+def test_the_body_landing_is_shorter_than_its_seed_and_ends_within_tol():
+    # the seed is the normal form's plan for pair 0's error (beyond the local radius): the landing changes
+    # it into a local shortest plan of the body, verified by the body's own rollout
+    from crosschain.systems._iteration import _law_plan, error_state
+
+    system, q0, qt = _pair("body", 0)
+    lmap = map_at(system, qt)
+    t, v = _law_plan(system, qt, lmap, error_state(system, lmap, q0, qt, 1e-8), 1e-2, 1.0)
+    landing = land_plan(system, q0, qt, np.diff(t), v, tol=1e-8)
+    assert landing is not None and landing.shortest
+    assert system.distance(landing.states[-1], qt) <= 1e-8
+    replayed = system.rollout(q0, np.concatenate([[0.0], np.cumsum(landing.holds)]), landing.inputs)[-1]
+    assert system.distance(replayed, qt) <= 1e-8
+    seed_length = float(np.sum(np.diff(t) * np.hypot(v[:, 0], v[:, 1])))
+    assert landing.length < 0.8 * seed_length  # measured 0.61: the landing shortens, not only re-aims
