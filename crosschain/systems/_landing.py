@@ -17,6 +17,10 @@ e = q * conj(q_t) obeys the same equations as the state (R -> R R_t^T commutes w
 R_dot = [omega]x R), and the end error is ((x - x_t, y - y_t) / rho, the vector part of e), zero
 exactly when the ball is on the target (e = +-1 are the same rotation).
 
+The momentum-wheel body's end map is exact in the same way (crosschain.systems._body_map), and
+Monge's RK4 model in its translation chart is exact for its polynomial flow: both land by the same
+SQP, from the seed and from the seed landed by least change, the shorter kept.
+
 Any other system of the contract (crosschain.systems.System) lands by Gauss-Newton steps of least
 change of the sides: the residual is the chart of the end of the system's own rollout at the aim
 (``to_chart``), the Jacobian that of a model, RK4 on the fields in that chart (``casadi_fields``,

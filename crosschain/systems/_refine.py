@@ -2,11 +2,11 @@
 
 The plan is split into ``intervals`` pieces (exactly: each piece into whole parts, so the start is
 the plan itself), and IPOPT solves min 1/2 |d|^2 s.t. the end error = 0 from there: on the sphere's
-exact motion (crosschain.systems._landing); for any other system on the RK4 model in the chart at
-the goal (limited-memory Hessian), then landed on the system's own rollout by Gauss-Newton steps
-(``land_chart``). The polished plan replaces the plan only when the system's own rollout of it ends
-within tol of the goal and it is shorter: a refined plan is never longer than the plan it started
-from and is verified like it.
+and the body's exact motion (crosschain.systems._landing, _body_map); for any other system on the
+RK4 model in the chart at the goal (limited-memory Hessian), then landed on the system's own rollout
+by Gauss-Newton steps (``land_chart``). The polished plan replaces the plan only when the system's
+own rollout of it ends within tol of the goal and it is shorter: a refined plan is never longer than
+the plan it started from and is verified like it.
 """
 
 from __future__ import annotations

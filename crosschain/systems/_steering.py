@@ -168,7 +168,7 @@ def steer(system, q0, q_target, *, dt: float = 1e-2, tol: float = 1e-8, max_iter
         with ``near_singular``, raise it to stop farther from the set.
     refine : bool
         Polish the plan that reached with IPOPT on the system's own kinematics (exact for the
-        sphere; the RK4 model in the chart, then landed on the system's rollout for the others),
+        sphere and the body; the RK4 model in the chart, then landed on the system's rollout for the others),
         kept only when its replay is within tol and it is shorter (``SteerResult.refinement``).
 
     Returns
