@@ -1,6 +1,6 @@
 """The exact landings of the body and Monge's system: their end maps, and far pairs planned in one iteration.
 
-The body's end map is written from its motion under held wheel rates (crosschain.systems._body_map)
+The body's end map is written from its motion under held wheel rates (crosschain.systems._exact_maps)
 and checked here against the system's own flow; Monge's landing is the SQP on the RK4 model in its
 translation chart, exact for its polynomial flow. The far pairs are the sweep sets' (tools/
 steer_regions.py, seed 18) whose error lies beyond the goal's local radius: before the exact
@@ -17,8 +17,8 @@ import pytest
 
 import crosschain
 from crosschain._model.rotation import quat_conj, quat_mul
-from crosschain.systems import MomentumWheelBody
-from crosschain.systems._body_map import body_end_function, body_error_state
+from crosschain.systems import MomentumWheelBody, MongeSystem
+from crosschain.systems._exact_maps import body_end_function, body_error_state, monge_end_function
 from crosschain.systems._iteration import map_at
 from crosschain.systems._landing import land_plan
 from crosschain.systems._normal_form import PIECES, plan_of
@@ -58,6 +58,18 @@ def test_the_body_end_map_is_the_error_of_its_own_rollout(body):
         F = np.asarray(body_end_function(body, PIECES)(body_error_state(q0, qt), d)).ravel()
         # 16 quaternion products of unit factors and sums of O(10) wheel radians: rounding ~1e-14
         np.testing.assert_allclose(F, expected, rtol=0, atol=1e-12)
+
+
+def test_the_monge_end_map_is_its_own_rollout():
+    monge, rng = MongeSystem(), np.random.default_rng(SEED + 1)
+    for _ in range(5):
+        q0, qt = rng.uniform(-1, 1, 5), rng.uniform(-1, 1, 5)
+        d = rng.normal(size=2 * PIECES)
+        h, u = plan_of(d)
+        end = monge.rollout(q0, np.concatenate([[0.0], np.cumsum(h)]), u)[-1]
+        F = np.asarray(monge_end_function(PIECES)(np.concatenate([q0, qt]), d)).ravel()
+        # the same polynomial evaluated in another order (the generated closed form): rounding ~1e-14
+        np.testing.assert_allclose(F, end - qt, rtol=0, atol=1e-12)
 
 
 @pytest.mark.parametrize(("name", "k"), [("body", 0), ("body", 3), ("body", 4), ("body", 7), ("monge", 2)])

@@ -17,9 +17,9 @@ e = q * conj(q_t) obeys the same equations as the state (R -> R R_t^T commutes w
 R_dot = [omega]x R), and the end error is ((x - x_t, y - y_t) / rho, the vector part of e), zero
 exactly when the ball is on the target (e = +-1 are the same rotation).
 
-The momentum-wheel body's end map is exact in the same way (crosschain.systems._body_map), and
-Monge's RK4 model in its translation chart is exact for its polynomial flow: both land by the same
-SQP, from the seed and from the seed landed by least change, the shorter kept.
+The momentum-wheel body's and Monge's end maps are exact in the same way (crosschain.systems.
+_exact_maps): both land by the same SQP, from the seed and from the seed landed by least change,
+the shorter kept.
 
 Any other system of the contract (crosschain.systems.System) lands by Gauss-Newton steps of least
 change of the sides: the residual is the chart of the end of the system's own rollout at the aim
@@ -38,7 +38,7 @@ import casadi as ca
 import numpy as np
 
 from crosschain._model.rotation import quat_conj, quat_mul
-from crosschain.systems._body_map import body_end_map, body_error_state
+from crosschain.systems._exact_maps import body_end_map, body_error_state, monge_end_map
 from crosschain.systems._machines import MomentumWheelBody, MongeSystem
 from crosschain.systems._normal_form import PIECES, plan_of
 from crosschain.systems._sphere import RollingSphere
@@ -179,7 +179,7 @@ def land_plan(system, q0, aim, holds, inputs, *, tol: float, pieces: int = PIECE
     if isinstance(system, RollingSphere):
         landing = _land_sphere(system, q0, aim, d0, tol)
     elif isinstance(system, (MomentumWheelBody, MongeSystem)):  # exact too; else the generic landing
-        exact = _land_body if isinstance(system, MomentumWheelBody) else _land_polynomial
+        exact = _land_body if isinstance(system, MomentumWheelBody) else _land_monge
         landing = exact(system, q0, aim, d0, tol) or land_chart(system, q0, aim, d0, tol)
     else:
         landing = land_chart(system, q0, aim, d0, tol)
@@ -224,19 +224,9 @@ def _land_body(system, q0, aim, d0, tol: float) -> Landing | None:
                             _Within(system, aim, tol))
 
 
-def _land_polynomial(system, q0, aim, d0, tol: float) -> Landing | None:
-    """Monge's flow is a polynomial of degree <= 4 in the hold time, which RK4 in its translation chart
-    integrates to rounding: the model's SQP is its own motion's (the rollout still judges)."""
-    pieces = len(d0) // 2
-
-    def build() -> EndMap:
-        model = chart_model(system, pieces)
-        s0, aim_s, d = (ca.SX.sym(n, *model.size_in(i)) for i, n in enumerate(("s0", "aim", "d")))
-        return EndMap(ca.vertcat(s0, ca.vec(aim_s)), d, model(s0, aim_s, d))
-
-    start = np.concatenate([system.to_chart(q0, aim), np.ravel(aim, order="F")])
-    return _land_two_starts(system, q0, model_of(system, (pieces, "model end map"), build), start, d0,
-                            _Within(system, aim, tol))
+def _land_monge(system, q0, aim, d0, tol: float) -> Landing | None:
+    start = np.concatenate([np.asarray(q0, dtype=float), np.asarray(aim, dtype=float)])
+    return _land_two_starts(system, q0, monge_end_map(system, len(d0) // 2), start, d0, _Within(system, aim, tol))
 
 
 def _land_two_starts(system, q0, end_map: EndMap, start, d0, within) -> Landing | None:

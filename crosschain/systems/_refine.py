@@ -2,7 +2,7 @@
 
 The plan is split into ``intervals`` pieces (exactly: each piece into whole parts, so the start is
 the plan itself), and IPOPT solves min 1/2 |d|^2 s.t. the end error = 0 from there: on the sphere's
-and the body's exact motion (crosschain.systems._landing, _body_map); for any other system on the
+and the body's exact motion (crosschain.systems._landing, _exact_maps); for any other system on the
 RK4 model in the chart at the goal (limited-memory Hessian), then landed on the system's own rollout
 by Gauss-Newton steps (``land_chart``). The polished plan replaces the plan only when the system's
 own rollout of it ends within tol of the goal and it is shorter: a refined plan is never longer than
@@ -18,7 +18,7 @@ from functools import lru_cache
 import casadi as ca
 import numpy as np
 
-from crosschain.systems._body_map import body_end_function, body_error_state
+from crosschain.systems._exact_maps import body_end_function, body_error_state
 from crosschain.systems._landing import chart_model, error_state, land_chart, roll, sides
 from crosschain.systems._machines import MomentumWheelBody
 from crosschain.systems._normal_form import plan_of

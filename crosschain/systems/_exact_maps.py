@@ -1,13 +1,19 @@
-"""The momentum-wheel body's exact end map: its plans land by the sphere's SQP on its own motion.
+"""Exact end maps of the momentum-wheel body and Monge's system: their plans land by the SQP on their own motion.
 
-Under held wheel rates u the body rate omega = u1 w1 + u2 w2 is constant in the body frame
-(w_i = -I_i J^-1 b_i, zero total angular momentum), so a piece of wheel displacement (a, b) = h u
-turns the attitude by the right factor exp((a w1 + b w2) / 2) and the wheels by (a, b) exactly
-(``MomentumWheelBody.flow``). The error state e = conj(q_t) * q, r - r_t obeys the same equations
-(a left factor commutes with right products), so the end error (the vector part of e, r - r_t) is a
-product of N quaternions and a sum: zero exactly when the body is on the target (e = +-1 are the
-same attitude). ``crosschain.systems._landing`` lands a seed plan on it with ``min_energy``: a local
-shortest plan of the body itself, not a least change of its seed as on the generic RK4 model.
+The body: under held wheel rates u the body rate omega = u1 w1 + u2 w2 is constant in the body
+frame (w_i = -I_i J^-1 b_i, zero total angular momentum), so a piece of wheel displacement
+(a, b) = h u turns the attitude by the right factor exp((a w1 + b w2) / 2) and the wheels by (a, b)
+exactly (``MomentumWheelBody.flow``). The error state e = conj(q_t) * q, r - r_t obeys the same
+equations (a left factor commutes with right products), so the end error (the vector part of e,
+r - r_t) is a product of N quaternions and a sum: zero exactly when the body is on the target
+(e = +-1 are the same attitude).
+
+Monge's system x' = u1, y' = p u1, p' = q u1, q' = u2, z' = F(q) u1, F(q) = q^2/2 + q^3/6: along a
+piece (a, b) = h u, q is linear in the piece's time, p quadratic, y cubic and z the integral of the
+cubic F(q), so the end is a polynomial of the start and the sides (integrated below by hand).
+
+``crosschain.systems._landing`` lands a seed plan on either with ``min_energy``: a local shortest
+plan of the machine itself, not a least change of its seed as on the generic RK4 model.
 """
 
 from __future__ import annotations
@@ -83,4 +89,29 @@ def body_error_state(q, q_target) -> np.ndarray:
     return np.concatenate([quat_mul(quat_conj(qt[:4]), q[:4]), q[4:] - qt[4:]])
 
 
-__all__ = ["body_axes", "body_end_function", "body_end_map", "body_error_state"]
+def monge_end_function(pieces: int) -> ca.Function:
+    """(p, d) -> end - aim after ``pieces`` sides d from p = (start, aim) (10,): Monge's exact flow."""
+    p = ca.SX.sym("p", 10)
+    d = ca.SX.sym("d", 2 * pieces)
+    x, y, pp, q, z = (p[i] for i in range(5))
+    for k in range(pieces):
+        a, b = d[2 * k], d[2 * k + 1]
+        # over the piece's unit time: q(t) = q + b t, p(t) = p + a (q t + b t^2 / 2), y' = a p(t), z' = a F(q(t))
+        y = y + a * (pp + a * (q / 2 + b / 6))
+        z = z + a * (q * q / 2 + q * b / 2 + b * b / 6 + (q**3 + 1.5 * q * q * b + q * b * b + b**3 / 4) / 6)
+        x, pp, q = x + a, pp + a * (q + b / 2), q + b
+    return ca.Function("monge_end", [p, d], [ca.vertcat(x, y, pp, q, z) - p[5:]])
+
+
+def monge_end_map(system, pieces: int) -> EndMap:
+    """``monge_end_function`` with its Jacobian and Hessian for ``min_energy``; built once."""
+
+    def build() -> EndMap:
+        p, d = ca.SX.sym("p", 10), ca.SX.sym("d", 2 * pieces)
+        return EndMap(p, d, monge_end_function(pieces)(p, d))
+
+    return model_of(system, (pieces, "monge end map"), build)
+
+
+__all__ = ["body_axes", "body_end_function", "body_end_map", "body_error_state", "monge_end_function",
+           "monge_end_map"]
