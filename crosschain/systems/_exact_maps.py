@@ -25,6 +25,7 @@ import numpy as np
 
 from crosschain._model.rotation import quat_conj, quat_mul
 from crosschain.systems._sphere_hessian import SMALL_TURN
+from crosschain.systems._sphere_hessian import _mul as hamilton  # a * b of SX 4-vectors
 from crosschain.systems._sqp import EndMap
 from crosschain.systems._system import model_of
 
@@ -35,14 +36,6 @@ def body_axes(body) -> tuple[np.ndarray, np.ndarray]:
     b1 = np.array([1.0, 0.0, 0.0])
     b2 = np.array([math.cos(body.alpha), math.sin(body.alpha), 0.0])
     return -body.I1 * b1 / inertia, -body.I2 * b2 / inertia
-
-
-def _right_mul(q, r):
-    """The Hamilton product q * r of SX 4-vectors."""
-    return ca.vertcat(q[0] * r[0] - q[1] * r[1] - q[2] * r[2] - q[3] * r[3],
-                      q[0] * r[1] + q[1] * r[0] + q[2] * r[3] - q[3] * r[2],
-                      q[0] * r[2] - q[1] * r[3] + q[2] * r[0] + q[3] * r[1],
-                      q[0] * r[3] + q[1] * r[2] - q[2] * r[1] + q[3] * r[0])
 
 
 def _turn(phi):
@@ -66,7 +59,7 @@ def body_end_function(body, pieces: int) -> ca.Function:
         e, wheels = p[:4], p[4:]
         for k in range(pieces):
             a, b = d[2 * k], d[2 * k + 1]
-            e = _right_mul(e, _turn(a * w1 + b * w2))
+            e = hamilton(e, _turn(a * w1 + b * w2))
             wheels = wheels + ca.vertcat(a, b)
         return ca.Function("body_end", [p, d], [ca.vertcat(e[1], e[2], e[3], wheels)])
 
