@@ -253,76 +253,79 @@ def crosschain_digital_step_g0_plain(x, m, t, alpha, dt, tol, u_max, theta, thet
         _c61 = (mode_ == 0.0)
         nmode_ = (nfin_ if (npend_ > 1/2) else (1.0 if (_c60 and (m2 == 2.0) and (started_b_ == 1.0)) else (2.0 if (_c61 and (floor_ < abs(xb1))) else (1.0 if (_c60 and _c61) else (6.0 if _c61 else mode_)))))
         psi0_ = (pi*branch_ if (abs(phiraw_) >= pi - epsphi_) else phiraw_)
+        _c62 = alpha*(r_*r_)
+        nsens_ = (_t89 if ((_t89 := (_t87 if ((_t87 := 4.0*_c62) > (_t88 := 12.0*_c62*abs(d_)) or _t87 != _t87) else _t88)) > (_t90 := 6.0*alpha*(r_*r_*r_)) or _t89 != _t89) else _t90)
+        narrpsi_ = ((_t91 if ((_t91 := 1/8000) > (_t92 := (1/8)*ephi_) or _t91 != _t91) else _t92)/_t93 if (_t93 := kk_) else _div((_t91 if ((_t91 := 1/8000) > (_t92 := (1/8)*ephi_) or _t91 != _t91) else _t92), _t93))
         nsign_ = ((1.0 if (xb2 >= 0.0) else (-1.0)) if (nmode_ == 1.0) else ((1.0 if (xb1 >= 0.0) else (-1.0)) if (nmode_ == 2.0) else (mu1_ if ((nmode_ == 3.0) or (nmode_ == 4.0)) else (mu2_ if (nmode_ == 5.0) else (mu1_ if (nmode_ == 7.0) else 1.0)))))
-        _c62 = 1.0/pi
+        _c63 = 1.0/pi
         if (nmode_ == 3.0):
             ntarget_ = branch_
         elif (nmode_ == 5.0):
-            _c63 = 2.0*_c62*(2.0*ephi_*nsign_ + psi0_)
-            _c64 = (1/2)*pi
-            ntarget_ = (_c64*(_floor(_c63) + 1.0) if (nsign_ > 0.0) else _c64*(_ceil(_c63) + (-1.0)))
+            _c64 = 2.0*_c63*(2.0*ephi_*nsign_ + psi0_)
+            _c65 = (1/2)*pi
+            ntarget_ = (_c65*(_floor(_c64) + 1.0) if (nsign_ > 0.0) else _c65*(_ceil(_c64) + (-1.0)))
         elif ((nmode_ == 6.0) or (nmode_ == 7.0)):
-            ntarget_ = ((_t87**(1/3) if (_t87 := (2/3)*_c62*abs(xb4)/alpha + (3/16)*abs(xb5)/(alpha*alpha)) > 0 else _pow(_t87, (1/3))) if (mode_ == 6.0) else rg_)
+            ntarget_ = ((_t94**(1/3) if (_t94 := (2/3)*_c63*abs(xb4)/alpha + (3/16)*abs(xb5)/(alpha*alpha)) > 0 else _pow(_t94, (1/3))) if (mode_ == 6.0) else rg_)
         else:
             ntarget_ = 0.0
-        _c65 = (1.0/_t88 if (_t88 := nsign_) else _div(1.0, _t88))
+        _c66 = (1.0/_t95 if (_t95 := nsign_) else _div(1.0, _t95))
         if (nmode_ == 1.0):
             tau0_ = abs(xb2)
         elif (nmode_ == 2.0):
             tau0_ = abs(xb1)
         elif (nmode_ == 3.0):
-            _c66 = (r_*r_*r_)
-            _c67 = pi*ntarget_
-            _c68 = _c67 - phiraw_
-            _c69 = _c67 + atan2(-sin(_c68), cos(_c68))
-            _c70 = _c66*alpha
-            _c71 = cos(_c69)
-            _c72 = _c70*sin(_c69)
-            tau0_ = (_c65*(-r_ + (_t90 if ((_t90 := 0.0) > (_t91 := _c66 + ((2/3)*(-3/2*_c69*_c70 - 1/3*(_c71*_c71*_c71)*_c72 - 1/6*_c71*_c72 + xb4)/_t89 if (_t89 := (pi*alpha*ntarget_)) else _div((2/3)*(-3/2*_c69*_c70 - 1/3*(_c71*_c71*_c71)*_c72 - 1/6*_c71*_c72 + xb4), _t89))) or _t90 != _t90) else _t91)**(1/3))/_t92 if (_t92 := cos_phi_) else _div(_c65*(-r_ + (_t90 if ((_t90 := 0.0) > (_t91 := _c66 + ((2/3)*(-3/2*_c69*_c70 - 1/3*(_c71*_c71*_c71)*_c72 - 1/6*_c71*_c72 + xb4)/_t89 if (_t89 := (pi*alpha*ntarget_)) else _div((2/3)*(-3/2*_c69*_c70 - 1/3*(_c71*_c71*_c71)*_c72 - 1/6*_c71*_c72 + xb4), _t89))) or _t90 != _t90) else _t91)**(1/3)), _t92))
+            _c67 = (r_*r_*r_)
+            _c68 = pi*ntarget_
+            _c69 = _c68 - phiraw_
+            _c70 = _c68 + atan2(-sin(_c69), cos(_c69))
+            _c71 = _c67*alpha
+            _c72 = cos(_c70)
+            _c73 = _c71*sin(_c70)
+            tau0_ = (_c66*(-r_ + (_t97 if ((_t97 := 0.0) > (_t98 := _c67 + ((2/3)*(-3/2*_c70*_c71 - 1/3*(_c72*_c72*_c72)*_c73 - 1/6*_c72*_c73 + xb4)/_t96 if (_t96 := (pi*alpha*ntarget_)) else _div((2/3)*(-3/2*_c70*_c71 - 1/3*(_c72*_c72*_c72)*_c73 - 1/6*_c72*_c73 + xb4), _t96))) or _t97 != _t97) else _t98)**(1/3))/_t99 if (_t99 := cos_phi_) else _div(_c66*(-r_ + (_t97 if ((_t97 := 0.0) > (_t98 := _c67 + ((2/3)*(-3/2*_c70*_c71 - 1/3*(_c72*_c72*_c72)*_c73 - 1/6*_c72*_c73 + xb4)/_t96 if (_t96 := (pi*alpha*ntarget_)) else _div((2/3)*(-3/2*_c70*_c71 - 1/3*(_c72*_c72*_c72)*_c73 - 1/6*_c72*_c73 + xb4), _t96))) or _t97 != _t97) else _t98)**(1/3)), _t99))
         elif (nmode_ == 4.0):
-            tau0_ = ((3/16)*_c65*z2_/_t93 if (_t93 := ((alpha*alpha)*(r_*r_))) else _div((3/16)*_c65*z2_, _t93))
+            tau0_ = ((3/16)*_c66*z2_/_t100 if (_t100 := ((alpha*alpha)*(r_*r_))) else _div((3/16)*_c66*z2_, _t100))
         elif (nmode_ == 5.0):
-            tau0_ = (nsign_*(ntarget_ - psi0_)/_t94 if (_t94 := kk_) else _div(nsign_*(ntarget_ - psi0_), _t94))
+            tau0_ = (nsign_*(ntarget_ - psi0_)/_t101 if (_t101 := kk_) else _div(nsign_*(ntarget_ - psi0_), _t101))
         elif (nmode_ == 6.0):
             tau0_ = ntarget_ - xb1
         elif (nmode_ == 7.0):
-            tau0_ = ((ntarget_ - r_)/_t95 if (_t95 := abs(cos_phi_)) else _div((ntarget_ - r_), _t95))
+            tau0_ = ((ntarget_ - r_)/_t102 if (_t102 := abs(cos_phi_)) else _div((ntarget_ - r_), _t102))
         else:
             tau0_ = 0.0
-        _c73 = (r_*r_)
-        nnoise_ = sighat_*(2.0 if (nmode_ == 3.0) else (((3.0*_c73 + 1.0)/_t101 if (_t101 := (_t99 if ((_t99 := floor_) > (_t100 := (16/3)*_c73*(alpha*alpha)) or _t99 != _t99) else _t100)) else _div((3.0*_c73 + 1.0), _t101)) if (nmode_ == 4.0) else ((1.0/_t98 if (_t98 := (kk_*(_t96 if ((_t96 := floor_) > (_t97 := r_) or _t96 != _t96) else _t97))) else _div(1.0, _t98)) if (nmode_ == 5.0) else 1.0)))
-        _c74 = abs(tau0_)
-        _c75 = (ez_/_t104 if (_t104 := (_t102 if ((_t102 := _c74) > (_t103 := floor_) or _t102 != _t102) else _t103)) else _div(ez_, _t104))
-        _c76 = (r_*r_*r_)
-        _c77 = pi*ntarget_
-        _c78 = _c77 - phiraw_
-        _c79 = _c77 + atan2(-sin(_c78), cos(_c78))
-        _c80 = _c76*alpha
-        _c81 = cos(_c79)
-        _c82 = _c80*sin(_c79)
-        narrive_ = (_t127 if ((_t127 := 2.0*nnoise_) > (_t128 := ((_t125 if ((_t125 := (_t123 if ((_t123 := 0.0) > (_t124 := 6.0*sighat_) or _t123 != _t123) else _t124)) > (_t126 := (_t121 if ((_t121 := (1/4)*_c74) < (_t122 := (1/8)*tol) or _t121 != _t121) else _t122)) or _t125 != _t125) else _t126) if ((nmode_ == 1.0) or (nmode_ == 2.0)) else ((ez_/_t120 if (_t120 := (_c75 + 9.0*pi*alpha*((_t114 := (_t118 if ((_t118 := r_) > (_t119 := (_t116 if ((_t116 := 0.0) > (_t117 := _c76 + ((2/3)*(-3/2*_c79*_c80 - 1/3*(_c81*_c81*_c81)*_c82 - 1/6*_c81*_c82 + xb4)/_t115 if (_t115 := (pi*alpha*ntarget_)) else _div((2/3)*(-3/2*_c79*_c80 - 1/3*(_c81*_c81*_c81)*_c82 - 1/6*_c81*_c82 + xb4), _t115))) or _t116 != _t116) else _t117)**(1/3)) or _t118 != _t118) else _t119))*_t114))) else _div(ez_, _t120)) if (nmode_ == 3.0) else ((ez_/_t108 if (_t108 := (_c75 + (32/3)*(alpha*alpha)*(r_*r_))) else _div(ez_, _t108)) if (nmode_ == 4.0) else (((_t105 if ((_t105 := 1/8000) > (_t106 := (1/8)*ephi_) or _t105 != _t105) else _t106)/_t107 if (_t107 := kk_) else _div((_t105 if ((_t105 := 1/8000) > (_t106 := (1/8)*ephi_) or _t105 != _t105) else _t106), _t107)) if (nmode_ == 5.0) else (1/1000)*_c74 + floor_))))) or _t127 != _t127) else _t128)
-        _c83 = (1/1000000)*(dt*dt)
-        det1_ = -(sa1n_*sa1n_) + (_c83 + s111n_)*(_c83 + saa1n_)
+        _c74 = (r_*r_)
+        nnoise_ = sighat_*(2.0 if (nmode_ == 3.0) else (((3.0*_c74 + 1.0)/_t108 if (_t108 := (_t106 if ((_t106 := floor_) > (_t107 := (16/3)*_c74*(alpha*alpha)) or _t106 != _t106) else _t107)) else _div((3.0*_c74 + 1.0), _t108)) if (nmode_ == 4.0) else ((1.0/_t105 if (_t105 := (kk_*(_t103 if ((_t103 := floor_) > (_t104 := r_) or _t103 != _t103) else _t104))) else _div(1.0, _t105)) if (nmode_ == 5.0) else 1.0)))
+        _c75 = abs(tau0_)
+        _c76 = (ez_/_t111 if (_t111 := (_t109 if ((_t109 := _c75) > (_t110 := floor_) or _t109 != _t109) else _t110)) else _div(ez_, _t111))
+        _c77 = (r_*r_*r_)
+        _c78 = pi*ntarget_
+        _c79 = _c78 - phiraw_
+        _c80 = _c78 + atan2(-sin(_c79), cos(_c79))
+        _c81 = _c77*alpha
+        _c82 = cos(_c80)
+        _c83 = _c81*sin(_c80)
+        narrive_ = (_t131 if ((_t131 := 2.0*nnoise_) > (_t132 := ((_t129 if ((_t129 := (_t127 if ((_t127 := 0.0) > (_t128 := 6.0*sighat_) or _t127 != _t127) else _t128)) > (_t130 := (_t125 if ((_t125 := (1/4)*_c75) < (_t126 := (1/8)*tol) or _t125 != _t125) else _t126)) or _t129 != _t129) else _t130) if ((nmode_ == 1.0) or (nmode_ == 2.0)) else ((ez_/_t124 if (_t124 := (_c76 + 9.0*pi*alpha*((_t118 := (_t122 if ((_t122 := r_) > (_t123 := (_t120 if ((_t120 := 0.0) > (_t121 := _c77 + ((2/3)*(-3/2*_c80*_c81 - 1/3*(_c82*_c82*_c82)*_c83 - 1/6*_c82*_c83 + xb4)/_t119 if (_t119 := (pi*alpha*ntarget_)) else _div((2/3)*(-3/2*_c80*_c81 - 1/3*(_c82*_c82*_c82)*_c83 - 1/6*_c82*_c83 + xb4), _t119))) or _t120 != _t120) else _t121)**(1/3)) or _t122 != _t122) else _t123))*_t118))) else _div(ez_, _t124)) if (nmode_ == 3.0) else ((ez_/_t112 if (_t112 := (_c76 + (32/3)*(alpha*alpha)*(r_*r_))) else _div(ez_, _t112)) if (nmode_ == 4.0) else (narrpsi_ if (nmode_ == 5.0) else (1/1000)*_c75 + floor_))))) or _t131 != _t131) else _t132)
         _c84 = (1/1000000)*(dt*dt)
-        graw1_ = ((-sa1n_*sx1n_ + (_c84 + s111n_)*(_c84 + sxa1n_))/_t129 if (_t129 := det1_) else _div((-sa1n_*sx1n_ + (_c84 + s111n_)*(_c84 + sxa1n_)), _t129))
+        det1_ = -(sa1n_*sa1n_) + (_c84 + s111n_)*(_c84 + saa1n_)
         _c85 = (1/1000000)*(dt*dt)
-        braw1_ = ((-sa1n_*(_c85 + sxa1n_) + sx1n_*(_c85 + saa1n_))/_t130 if (_t130 := det1_) else _div((-sa1n_*(_c85 + sxa1n_) + sx1n_*(_c85 + saa1n_)), _t130))
-        s21_ = (_t131 if ((_t131 := (1/1000000000000)*sxx1n_) > (_t132 := -braw1_*sx1n_ - graw1_*sxa1n_ + sxx1n_) or _t131 != _t131) else _t132)/(_t133 if ((_t133 := 1.0) > (_t134 := m45 + (-2.0)) or _t133 != _t133) else _t134)
-        se1_ = (sqrt(_t136) if (_t136 := (s21_*((1/1000000)*(dt*dt) + saa1n_)/_t135 if (_t135 := det1_) else _div(s21_*((1/1000000)*(dt*dt) + saa1n_), _t135))) >= 0 else nan)
-        seg1_ = (sqrt(_t138) if (_t138 := (s21_*((1/1000000)*(dt*dt) + s111n_)/_t137 if (_t137 := det1_) else _div(s21_*((1/1000000)*(dt*dt) + s111n_), _t137))) >= 0 else nan)
-        g1h_ = ((_t141 if ((_t141 := 1/2) > (_t142 := (_t139 if ((_t139 := 2.0) < (_t140 := graw1_) or _t139 != _t139) else _t140)) or _t141 != _t141) else _t142) if ((m45 >= 6.0) and (seg1_ < (1/4)*abs(graw1_ + (-1.0)))) else 1.0)
-        b1h_ = ((_t145 if ((_t145 := -1/10) > (_t146 := (_t143 if ((_t143 := 1/10) < (_t144 := braw1_) or _t143 != _t143) else _t144)) or _t145 != _t145) else _t146) if ((m45 >= 6.0) and (abs(braw1_) > (_t147 if ((_t147 := 0.0) > (_t148 := 4.0*se1_) or _t147 != _t147) else _t148))) else 0.0)
+        graw1_ = ((-sa1n_*sx1n_ + (_c85 + s111n_)*(_c85 + sxa1n_))/_t133 if (_t133 := det1_) else _div((-sa1n_*sx1n_ + (_c85 + s111n_)*(_c85 + sxa1n_)), _t133))
         _c86 = (1/1000000)*(dt*dt)
-        det2_ = -(sa2n_*sa2n_) + (_c86 + s112n_)*(_c86 + saa2n_)
+        braw1_ = ((-sa1n_*(_c86 + sxa1n_) + sx1n_*(_c86 + saa1n_))/_t134 if (_t134 := det1_) else _div((-sa1n_*(_c86 + sxa1n_) + sx1n_*(_c86 + saa1n_)), _t134))
+        s21_ = (_t135 if ((_t135 := (1/1000000000000)*sxx1n_) > (_t136 := -braw1_*sx1n_ - graw1_*sxa1n_ + sxx1n_) or _t135 != _t135) else _t136)/(_t137 if ((_t137 := 1.0) > (_t138 := m45 + (-2.0)) or _t137 != _t137) else _t138)
+        se1_ = (sqrt(_t140) if (_t140 := (s21_*((1/1000000)*(dt*dt) + saa1n_)/_t139 if (_t139 := det1_) else _div(s21_*((1/1000000)*(dt*dt) + saa1n_), _t139))) >= 0 else nan)
+        seg1_ = (sqrt(_t142) if (_t142 := (s21_*((1/1000000)*(dt*dt) + s111n_)/_t141 if (_t141 := det1_) else _div(s21_*((1/1000000)*(dt*dt) + s111n_), _t141))) >= 0 else nan)
+        g1h_ = ((_t145 if ((_t145 := 1/2) > (_t146 := (_t143 if ((_t143 := 2.0) < (_t144 := graw1_) or _t143 != _t143) else _t144)) or _t145 != _t145) else _t146) if ((m45 >= 6.0) and (seg1_ < (1/4)*abs(graw1_ + (-1.0)))) else 1.0)
+        b1h_ = ((_t149 if ((_t149 := -1/10) > (_t150 := (_t147 if ((_t147 := 1/10) < (_t148 := braw1_) or _t147 != _t147) else _t148)) or _t149 != _t149) else _t150) if ((m45 >= 6.0) and (abs(braw1_) > (_t151 if ((_t151 := 0.0) > (_t152 := 4.0*se1_) or _t151 != _t151) else _t152))) else 0.0)
         _c87 = (1/1000000)*(dt*dt)
-        graw2_ = ((-sa2n_*sx2n_ + (_c87 + s112n_)*(_c87 + sxa2n_))/_t149 if (_t149 := det2_) else _div((-sa2n_*sx2n_ + (_c87 + s112n_)*(_c87 + sxa2n_)), _t149))
+        det2_ = -(sa2n_*sa2n_) + (_c87 + s112n_)*(_c87 + saa2n_)
         _c88 = (1/1000000)*(dt*dt)
-        braw2_ = ((-sa2n_*(_c88 + sxa2n_) + sx2n_*(_c88 + saa2n_))/_t150 if (_t150 := det2_) else _div((-sa2n_*(_c88 + sxa2n_) + sx2n_*(_c88 + saa2n_)), _t150))
-        s22_ = (_t151 if ((_t151 := (1/1000000000000)*sxx2n_) > (_t152 := -braw2_*sx2n_ - graw2_*sxa2n_ + sxx2n_) or _t151 != _t151) else _t152)/(_t153 if ((_t153 := 1.0) > (_t154 := m45 + (-2.0)) or _t153 != _t153) else _t154)
-        se2_ = (sqrt(_t156) if (_t156 := (s22_*((1/1000000)*(dt*dt) + saa2n_)/_t155 if (_t155 := det2_) else _div(s22_*((1/1000000)*(dt*dt) + saa2n_), _t155))) >= 0 else nan)
-        seg2_ = (sqrt(_t158) if (_t158 := (s22_*((1/1000000)*(dt*dt) + s112n_)/_t157 if (_t157 := det2_) else _div(s22_*((1/1000000)*(dt*dt) + s112n_), _t157))) >= 0 else nan)
-        g2h_ = ((_t161 if ((_t161 := 1/2) > (_t162 := (_t159 if ((_t159 := 2.0) < (_t160 := graw2_) or _t159 != _t159) else _t160)) or _t161 != _t161) else _t162) if ((m45 >= 6.0) and (seg2_ < (1/4)*abs(graw2_ + (-1.0)))) else 1.0)
-        b2h_ = ((_t165 if ((_t165 := -1/10) > (_t166 := (_t163 if ((_t163 := 1/10) < (_t164 := braw2_) or _t163 != _t163) else _t164)) or _t165 != _t165) else _t166) if ((m45 >= 6.0) and (abs(braw2_) > (_t167 if ((_t167 := 0.0) > (_t168 := 4.0*se2_) or _t167 != _t167) else _t168))) else 0.0)
+        graw2_ = ((-sa2n_*sx2n_ + (_c88 + s112n_)*(_c88 + sxa2n_))/_t153 if (_t153 := det2_) else _div((-sa2n_*sx2n_ + (_c88 + s112n_)*(_c88 + sxa2n_)), _t153))
+        _c89 = (1/1000000)*(dt*dt)
+        braw2_ = ((-sa2n_*(_c89 + sxa2n_) + sx2n_*(_c89 + saa2n_))/_t154 if (_t154 := det2_) else _div((-sa2n_*(_c89 + sxa2n_) + sx2n_*(_c89 + saa2n_)), _t154))
+        s22_ = (_t155 if ((_t155 := (1/1000000000000)*sxx2n_) > (_t156 := -braw2_*sx2n_ - graw2_*sxa2n_ + sxx2n_) or _t155 != _t155) else _t156)/(_t157 if ((_t157 := 1.0) > (_t158 := m45 + (-2.0)) or _t157 != _t157) else _t158)
+        se2_ = (sqrt(_t160) if (_t160 := (s22_*((1/1000000)*(dt*dt) + saa2n_)/_t159 if (_t159 := det2_) else _div(s22_*((1/1000000)*(dt*dt) + saa2n_), _t159))) >= 0 else nan)
+        seg2_ = (sqrt(_t162) if (_t162 := (s22_*((1/1000000)*(dt*dt) + s112n_)/_t161 if (_t161 := det2_) else _div(s22_*((1/1000000)*(dt*dt) + s112n_), _t161))) >= 0 else nan)
+        g2h_ = ((_t165 if ((_t165 := 1/2) > (_t166 := (_t163 if ((_t163 := 2.0) < (_t164 := graw2_) or _t163 != _t163) else _t164)) or _t165 != _t165) else _t166) if ((m45 >= 6.0) and (seg2_ < (1/4)*abs(graw2_ + (-1.0)))) else 1.0)
+        b2h_ = ((_t169 if ((_t169 := -1/10) > (_t170 := (_t167 if ((_t167 := 1/10) < (_t168 := braw2_) or _t167 != _t167) else _t168)) or _t169 != _t169) else _t170) if ((m45 >= 6.0) and (abs(braw2_) > (_t171 if ((_t171 := 0.0) > (_t172 := 4.0*se2_) or _t171 != _t171) else _t172))) else 0.0)
     else:
         size_ = ez_ = need1_ = need2_ = steer1_ = steer2_ = snear_ = scon_ = choice_ = grow2_ = z1eff_ = nstall_ = npend_ = nstatus_ = nmode_ = psi0_ = nsign_ = ntarget_ = tau0_ = nnoise_ = narrive_ = g1h_ = b1h_ = g2h_ = b2h_ = 0.0
     ga1_ = (g1h_ if (over_ > 1/2) else m48 + 1.0)
@@ -335,76 +338,80 @@ def crosschain_digital_step_g0_plain(x, m, t, alpha, dt, tol, u_max, theta, thet
     taua_ = (tau0_ if (over_ > 1/2) else tauc_)
     ka_ = (kk_ if (over_ > 1/2) else m11)
     arrivea_ = (narrive_ if (over_ > 1/2) else m19)
-    speedr_ = ((abs(tau0_)/_t171 if (_t171 := (_t169 if ((_t169 := 0.0) > (_t170 := 2.0*dt) or _t169 != _t169) else _t170)) else _div(abs(tau0_), _t171)) if (over_ > 1/2) else m6)
-    speeda_ = (_t172 if ((_t172 := 1.0) < (_t173 := speedr_) or _t172 != _t172) else _t173)
+    speedr_ = ((abs(tau0_)/_t175 if (_t175 := (_t173 if ((_t173 := 0.0) > (_t174 := 2.0*dt) or _t173 != _t173) else _t174)) else _div(abs(tau0_), _t175)) if (over_ > 1/2) else m6)
+    speeda_ = (_t176 if ((_t176 := 1.0) < (_t177 := speedr_) or _t176 != _t176) else _t177)
     pseta_ = ((1/2)*pi*_floor(2.0*psi0_/pi + 1/2) if (over_ > 1/2) else m20)
     statuso_ = (m3 if (m3 > 1/2) else (1.0 if (done_b_ > 1/2) else (nstatus_ if (over_ > 1/2) else 0.0)))
     term_ = (1.0 if (statuso_ > 1/2) else 0.0)
     ub1u_ = (0.0 if (modea_ == 1.0) else (-signa_ if (modea_ == 2.0) else (-ka_*r_*signa_*sin_phi_ if (modea_ == 5.0) else (1.0 if (modea_ == 6.0) else (cos_phi_*cos_phi_)*signa_))))
-    _c90 = 6.0*signa_
-    _c91 = (2/3)*alpha
+    _c91 = 6.0*signa_
+    _c92 = (2/3)*alpha
     if (modea_ == 1.0):
         ub2u_ = -signa_
     elif (modea_ == 2.0):
         ub2u_ = 0.0
     elif (modea_ == 5.0):
-        _c89 = ka_*r_
-        ub2u_ = -_c91*(_c89*_c90*(sin_phi_*sin_phi_) - 3.0*_c89*signa_)
+        _c90 = ka_*r_
+        ub2u_ = -_c92*(_c90*_c91*(sin_phi_*sin_phi_) - 3.0*_c90*signa_)
     elif (modea_ == 6.0):
         ub2u_ = 0.0
     else:
-        ub2u_ = -_c91*(-_c90*sin_phi_ + 4.0*signa_*(sin_phi_*sin_phi_*sin_phi_))
-    umag_ = (_t176 if ((_t176 := (abs(cos_th_*ub2u_ + sin_th_*ub1u_)/_t174 if (_t174 := ga2_) else _div(abs(cos_th_*ub2u_ + sin_th_*ub1u_), _t174))) > (_t177 := (abs(cos_th_*ub1u_ - sin_th_*ub2u_)/_t175 if (_t175 := ga1_) else _div(abs(cos_th_*ub1u_ - sin_th_*ub2u_), _t175))) or _t176 != _t176) else _t177)
-    sunit_ = (_t178 if ((_t178 := 1.0) < (_t179 := speeda_) or _t178 != _t178) else _t179)
-    sig0_ = ((_t181 if ((_t181 := sunit_) < (_t182 := (u_max/_t180 if (_t180 := umag_) else _div(u_max, _t180))) or _t181 != _t181) else _t182) if ((u_max > 0.0) and (umag_ > 0.0)) else sunit_)
-    sraw_ = (taua_/_t183 if (_t183 := dt) else _div(taua_, _t183))
+        ub2u_ = -_c92*(-_c91*sin_phi_ + 4.0*signa_*(sin_phi_*sin_phi_*sin_phi_))
+    umag_ = (_t180 if ((_t180 := (abs(cos_th_*ub2u_ + sin_th_*ub1u_)/_t178 if (_t178 := ga2_) else _div(abs(cos_th_*ub2u_ + sin_th_*ub1u_), _t178))) > (_t181 := (abs(cos_th_*ub1u_ - sin_th_*ub2u_)/_t179 if (_t179 := ga1_) else _div(abs(cos_th_*ub1u_ - sin_th_*ub2u_), _t179))) or _t180 != _t180) else _t181)
+    sunit_ = (_t182 if ((_t182 := 1.0) < (_t183 := speeda_) or _t182 != _t182) else _t183)
+    sig0_ = ((_t185 if ((_t185 := sunit_) < (_t186 := (u_max/_t184 if (_t184 := umag_) else _div(u_max, _t184))) or _t185 != _t185) else _t186) if ((u_max > 0.0) and (umag_ > 0.0)) else sunit_)
+    sraw_ = (taua_/_t187 if (_t187 := dt) else _div(taua_, _t187))
     land_ = (1.0 if (abs(sraw_) <= (1000000001/1000000000)*sig0_) else 0.0)
-    sig1_ = (_t186 if ((_t186 := -sig0_) > (_t187 := (_t184 if ((_t184 := sig0_) < (_t185 := sraw_) or _t184 != _t184) else _t185)) or _t186 != _t186) else _t187)
+    sig1_ = (_t190 if ((_t190 := -sig0_) > (_t191 := (_t188 if ((_t188 := sig0_) < (_t189 := sraw_) or _t188 != _t188) else _t189)) or _t190 != _t190) else _t191)
     dpsi_ = (dt*ka_*sig1_*signa_ if (modea_ == 5.0) else 0.0)
     if ((modea_ == 3.0) or (modea_ == 4.0) or (modea_ == 7.0)):
-        _c92 = phiraw_ - pseta_
-        perr_ = atan2(sin(_c92), cos(_c92))
+        _c93 = phiraw_ - pseta_
+        perr_ = atan2(sin(_c93), cos(_c93))
     else:
         perr_ = 0.0
-    dband_ = (_t191 if ((_t191 := 1/2000) > (_t192 := (6.0*sighat_/_t190 if (_t190 := (_t188 if ((_t188 := r_) > (_t189 := tol) or _t188 != _t188) else _t189)) else _div(6.0*sighat_, _t190))) or _t191 != _t191) else _t192)
-    mu2h_ = -(_t200 if ((_t200 := (-1.0)) > (_t201 := (_t198 if ((_t198 := 1.0) < (_t199 := ((1/4000)*(perr_ - (_t195 if ((_t195 := -1/2000) > (_t196 := (_t193 if ((_t193 := 1/2000) < (_t194 := perr_) or _t193 != _t193) else _t194)) or _t195 != _t195) else _t196))/_t197 if (_t197 := (dband_*dt)) else _div((1/4000)*(perr_ - (_t195 if ((_t195 := -1/2000) > (_t196 := (_t193 if ((_t193 := 1/2000) < (_t194 := perr_) or _t193 != _t193) else _t194)) or _t195 != _t195) else _t196)), _t197))) or _t198 != _t198) else _t199)) or _t200 != _t200) else _t201)
+    dband_ = (_t195 if ((_t195 := 1/2000) > (_t196 := (6.0*sighat_/_t194 if (_t194 := (_t192 if ((_t192 := r_) > (_t193 := tol) or _t192 != _t192) else _t193)) else _div(6.0*sighat_, _t194))) or _t195 != _t195) else _t196)
+    mu2h_ = -(_t204 if ((_t204 := (-1.0)) > (_t205 := (_t202 if ((_t202 := 1.0) < (_t203 := ((1/4000)*(perr_ - (_t199 if ((_t199 := -1/2000) > (_t200 := (_t197 if ((_t197 := 1/2000) < (_t198 := perr_) or _t197 != _t197) else _t198)) or _t199 != _t199) else _t200))/_t201 if (_t201 := (dband_*dt)) else _div((1/4000)*(perr_ - (_t199 if ((_t199 := -1/2000) > (_t200 := (_t197 if ((_t197 := 1/2000) < (_t198 := perr_) or _t197 != _t197) else _t198)) or _t199 != _t199) else _t200)), _t201))) or _t202 != _t202) else _t203)) or _t204 != _t204) else _t205)
     phim_ = phiraw_ + (1/2)*(dpsi_ if (modea_ == 5.0) else dt*mu2h_)
-    _c93 = r_*sin(phim_)
-    ubf1_ = (-_c93*ka_*sig1_*signa_ if (modea_ == 5.0) else (-_c93*mu2h_ + sig1_*signa_*((_t202 := cos(phim_))*_t202) if ((modea_ == 3.0) or (modea_ == 4.0) or (modea_ == 7.0)) else sig1_*ub1u_))
-    _c94 = sig1_*signa_
-    _c96 = sin(phim_)
-    _c97 = (_c96*_c96)
-    _c98 = 6.0*_c94
-    _c99 = (2/3)*alpha
+    _c94 = r_*sin(phim_)
+    ubf1_ = (-_c94*ka_*sig1_*signa_ if (modea_ == 5.0) else (-_c94*mu2h_ + sig1_*signa_*((_t206 := cos(phim_))*_t206) if ((modea_ == 3.0) or (modea_ == 4.0) or (modea_ == 7.0)) else sig1_*ub1u_))
+    _c95 = sig1_*signa_
+    _c97 = sin(phim_)
+    _c98 = (_c97*_c97)
+    _c99 = 6.0*_c95
+    _c100 = (2/3)*alpha
     if (modea_ == 5.0):
-        _c95 = ka_*r_
-        ubf2_ = -_c99*(-3.0*_c94*_c95 + _c95*_c97*_c98)
+        _c96 = ka_*r_
+        ubf2_ = -_c100*(-3.0*_c95*_c96 + _c96*_c98*_c99)
     elif ((modea_ == 3.0) or (modea_ == 4.0) or (modea_ == 7.0)):
-        _c100 = mu2h_*r_
-        ubf2_ = -_c99*(6.0*_c100*_c97 - 3.0*_c100 + 4.0*_c94*(_c96*_c96*_c96) - _c96*_c98)
+        _c101 = mu2h_*r_
+        ubf2_ = -_c100*(6.0*_c101*_c98 - 3.0*_c101 + 4.0*_c95*(_c97*_c97*_c97) - _c97*_c99)
     else:
         ubf2_ = sig1_*ub2u_
-    _c101 = (steer1_ > 1/2)
-    plane_ = (m13 if (over_ <= 1/2) else ((-1.0) if _c101 else (0.0 if ((nmode_ == 3.0) or (nmode_ == 7.0) or (cyclen_ != m4) or ((need1_ < 1/2) and (_c101 or (ez_ >= abs(z1eff_))))) else (2.0 if ((scon_ == snear_) and (choice_ != 2.0)) else choice_ + 1.0))))
-    _c102 = (steer2_ > 1/2)
-    pland_ = (m14 if (over_ <= 1/2) else ((-1.0) if _c102 else (0.0 if ((nmode_ == 4.0) or (nmode_ == 7.0) or (cyclen_ != m4) or ((need2_ < 1/2) and (_c102 or (ez_ >= abs(z2_)))) or (not ((need1_ < 1/2) and ((steer1_ > 1/2) or (ez_ >= abs(z1eff_)))))) else grow2_ + 1.0)))
-    _c103 = 6.0*sighat_*((r_*r_) + 1.0)
-    zerr_ = -(_t205 if ((_t205 := -_c103) > (_t206 := (_t203 if ((_t203 := 0.0) < (_t204 := _c103) or _t203 != _t203) else _t204)) or _t205 != _t205) else _t206)
+    _c102 = (steer1_ > 1/2)
+    plane_ = (m13 if (over_ <= 1/2) else ((-1.0) if _c102 else (0.0 if ((nmode_ == 3.0) or (nmode_ == 7.0) or (cyclen_ != m4) or ((need1_ < 1/2) and (_c102 or (ez_ >= abs(z1eff_))))) else (2.0 if ((scon_ == snear_) and (choice_ != 2.0)) else choice_ + 1.0))))
+    _c103 = (steer2_ > 1/2)
+    pland_ = (m14 if (over_ <= 1/2) else ((-1.0) if _c103 else (0.0 if ((nmode_ == 4.0) or (nmode_ == 7.0) or (cyclen_ != m4) or ((need2_ < 1/2) and (_c103 or (ez_ >= abs(z2_)))) or (not ((need1_ < 1/2) and ((steer1_ > 1/2) or (ez_ >= abs(z1eff_)))))) else grow2_ + 1.0)))
+    _c104 = 6.0*sighat_*((r_*r_) + 1.0)
+    zerr_ = -(_t209 if ((_t209 := -_c104) > (_t210 := (_t207 if ((_t207 := 0.0) < (_t208 := _c104) or _t207 != _t207) else _t208)) or _t209 != _t209) else _t210)
+    _c105 = 6.0*sighat_*((r_*r_) + 1.0)
+    cle1_ = -(_t213 if ((_t213 := -_c105) > (_t214 := (_t211 if ((_t211 := 0.0) < (_t212 := _c105) or _t211 != _t211) else _t212)) or _t213 != _t213) else _t214)
+    _c106 = 6.0*sighat_*((r_*r_) + 1.0)
+    cle2_ = -(_t217 if ((_t217 := -_c106) > (_t218 := (_t215 if ((_t215 := 0.0) < (_t216 := _c106) or _t215 != _t215) else _t216)) or _t217 != _t217) else _t218)
     u1r_ = cos_th_*ubf1_ - sin_th_*ubf2_
     u2r_ = cos_th_*ubf2_ + sin_th_*ubf1_
-    snt1_ = ((-ba1_ + u1r_)/_t207 if (_t207 := ga1_) else _div((-ba1_ + u1r_), _t207))
-    snt2_ = ((-ba2_ + u2r_)/_t208 if (_t208 := ga2_) else _div((-ba2_ + u2r_), _t208))
-    _c104 = (_t209 if ((_t209 := abs(snt1_)) > (_t210 := abs(snt2_)) or _t209 != _t209) else _t210)
-    clamp_ = ((_t212 if ((_t212 := 1.0) < (_t213 := (u_max/_t211 if (_t211 := _c104) else _div(u_max, _t211))) or _t212 != _t212) else _t213) if ((_c104 > u_max) and (u_max > 0.0)) else 1.0)
-    _c105 = ba2_ + clamp_*ga2_*snt2_
-    _c106 = ba1_ + clamp_*ga1_*snt1_
-    _c107 = _c106*dt + x1
-    _c108 = _c105*dt + x2
-    _c109 = (m21*m21*m21)
-    _c110 = x1*x2
-    _c111 = dt*(_c105*(x1*x1) - _c106*(_c110 + x3)) + x4
-    _c112 = dt*(-_c105*(_c110 - x3) + _c106*(x2*x2)) - x5
-    leave_ = (1.0 if ((started_b_ == 1.0) and (term_ <= 1/2) and ((_c109 < (1/4096)*abs(_c111*sin_th_ + _c112*cos_th_)) or (m21 < (1/16)*abs(_c107*cos_th_ + _c108*sin_th_)) or (_c109 < (1/4096)*abs(_c111*cos_th_ - _c112*sin_th_)) or (m21 < (1/16)*abs(_c107*sin_th_ - _c108*cos_th_)) or ((m21*m21) < (1/256)*abs(dt*(_c105*x1 - _c106*x2) + x3)))) else 0.0)
+    snt1_ = ((-ba1_ + u1r_)/_t219 if (_t219 := ga1_) else _div((-ba1_ + u1r_), _t219))
+    snt2_ = ((-ba2_ + u2r_)/_t220 if (_t220 := ga2_) else _div((-ba2_ + u2r_), _t220))
+    _c107 = (_t221 if ((_t221 := abs(snt1_)) > (_t222 := abs(snt2_)) or _t221 != _t221) else _t222)
+    clamp_ = ((_t224 if ((_t224 := 1.0) < (_t225 := (u_max/_t223 if (_t223 := _c107) else _div(u_max, _t223))) or _t224 != _t224) else _t225) if ((_c107 > u_max) and (u_max > 0.0)) else 1.0)
+    _c108 = ba2_ + clamp_*ga2_*snt2_
+    _c109 = ba1_ + clamp_*ga1_*snt1_
+    _c110 = _c109*dt + x1
+    _c111 = _c108*dt + x2
+    _c112 = (m21*m21*m21)
+    _c113 = x1*x2
+    _c114 = dt*(_c108*(x1*x1) - _c109*(_c113 + x3)) + x4
+    _c115 = dt*(-_c108*(_c113 - x3) + _c109*(x2*x2)) - x5
+    leave_ = (1.0 if ((started_b_ == 1.0) and (term_ <= 1/2) and ((_c112 < (1/4096)*abs(_c114*sin_th_ + _c115*cos_th_)) or (m21 < (1/16)*abs(_c110*cos_th_ + _c111*sin_th_)) or (_c112 < (1/4096)*abs(_c114*cos_th_ - _c115*sin_th_)) or (m21 < (1/16)*abs(_c110*sin_th_ - _c111*cos_th_)) or ((m21*m21) < (1/256)*abs(dt*(_c108*x1 - _c109*x2) + x3)))) else 0.0)
     qnt1_ = clamp_*snt1_
     qnt2_ = clamp_*snt2_
     u1o_ = (0.0 if ((leave_ > 1/2) or (term_ > 1/2)) else qnt1_)
@@ -413,16 +420,16 @@ def crosschain_digital_step_g0_plain(x, m, t, alpha, dt, tol, u_max, theta, thet
     cout2_ = ba2_ + ga2_*u2o_
     modeo_ = (0.0 if ((leave_ > 1/2) or (term_ > 1/2)) else modea_)
     statusf_ = (3.0 if (leave_ > 1/2) else statuso_)
-    _c113 = (over_ > 1/2)
-    _c114 = (started_b_ == 0.0)
-    _c115 = (_c114 or (cycend_ > 1/2))
-    _c116 = (over_ <= 1/2)
-    _c117 = (steer1_ > 1/2)
-    _c118 = (nmode_ == 7.0)
-    _c119 = (cyclen_ != m4)
-    _c120 = ((need1_ < 1/2) and (_c117 or (ez_ >= abs(z1eff_))))
-    _c121 = (steer2_ > 1/2)
-    return (u1o_, u2o_, 1.0, th_, modeo_, statusf_, cyclen_, targeta_, speeda_, signa_, dpsi_ + (psi0_ if _c113 else psiu_), m9 + (1.0 if ((m2 != modeo_) and (started_b_ != 0.0)) else 0.0), (size_ if _c115 else m10), ka_, rmaxn_, (m13 if _c116 else ((-1.0) if _c117 else (0.0 if (_c118 or _c119 or _c120 or (nmode_ == 3.0)) else (2.0 if ((scon_ == snear_) and (choice_ != 2.0)) else choice_ + 1.0)))), (m14 if _c116 else ((-1.0) if _c121 else (0.0 if (_c118 or _c119 or (not _c120) or (nmode_ == 4.0) or ((need2_ < 1/2) and (_c121 or (ez_ >= abs(z2_))))) else grow2_ + 1.0))), dt*abs(sig1_) + (0.0 if _c113 else m15), (tau0_ if _c113 else m16), (0.0 if _c113 else m17) + 1.0, land_ + (0.0 if _c113 else m18), arrivea_, pseta_, (size_ if _c114 else m21), (nstall_ if _c113 else m22), m23 + (1.0 if _c113 else 0.0), ((-ba1_ + cout1_)/_t214 if (_t214 := ga1_) else _div((-ba1_ + cout1_), _t214)), ((-ba2_ + cout2_)/_t215 if (_t215 := ga2_) else _div((-ba2_ + cout2_), _t215)), m24, m25, m26, m27, t, x1, x2, saa1n_, sa1n_, s111n_, sxa1n_, sx1n_, saa2n_, sa2n_, s112n_, sxa2n_, sx2n_, sxx1n_, sxx2n_, nsamp_, cout1_, cout2_, ga1_ + (-1.0), ba1_, ga2_ + (-1.0), ba2_, (0.0 if _c115 else (1.0 if (not ((modea_ == 1.0) or (modea_ == 2.0))) else m52)), (npend_ if _c113 else m53), m54 + (1.0 if (_c113 and (npend_ > 1/2)) else 0.0), (nnoise_ if _c113 else m55), e1n_, e2n_, nc0_, nc1_, (0.0 if (_c113 and (stop_ <= 1/2)) else (m60 + 1.0 if _c113 else m60)), 0.0, 0.0)
+    _c116 = (over_ > 1/2)
+    _c117 = (started_b_ == 0.0)
+    _c118 = (_c117 or (cycend_ > 1/2))
+    _c119 = (over_ <= 1/2)
+    _c120 = (steer1_ > 1/2)
+    _c121 = (nmode_ == 7.0)
+    _c122 = (cyclen_ != m4)
+    _c123 = ((need1_ < 1/2) and (_c120 or (ez_ >= abs(z1eff_))))
+    _c124 = (steer2_ > 1/2)
+    return (u1o_, u2o_, 1.0, th_, modeo_, statusf_, cyclen_, targeta_, speeda_, signa_, dpsi_ + (psi0_ if _c116 else psiu_), m9 + (1.0 if ((m2 != modeo_) and (started_b_ != 0.0)) else 0.0), (size_ if _c118 else m10), ka_, rmaxn_, (m13 if _c119 else ((-1.0) if _c120 else (0.0 if (_c121 or _c122 or _c123 or (nmode_ == 3.0)) else (2.0 if ((scon_ == snear_) and (choice_ != 2.0)) else choice_ + 1.0)))), (m14 if _c119 else ((-1.0) if _c124 else (0.0 if (_c121 or _c122 or (not _c123) or (nmode_ == 4.0) or ((need2_ < 1/2) and (_c124 or (ez_ >= abs(z2_))))) else grow2_ + 1.0))), dt*abs(sig1_) + (0.0 if _c116 else m15), (tau0_ if _c116 else m16), (0.0 if _c116 else m17) + 1.0, land_ + (0.0 if _c116 else m18), arrivea_, pseta_, (size_ if _c117 else m21), (nstall_ if _c116 else m22), m23 + (1.0 if _c116 else 0.0), ((-ba1_ + cout1_)/_t226 if (_t226 := ga1_) else _div((-ba1_ + cout1_), _t226)), ((-ba2_ + cout2_)/_t227 if (_t227 := ga2_) else _div((-ba2_ + cout2_), _t227)), m24, m25, m26, m27, t, x1, x2, saa1n_, sa1n_, s111n_, sxa1n_, sx1n_, saa2n_, sa2n_, s112n_, sxa2n_, sx2n_, sxx1n_, sxx2n_, nsamp_, cout1_, cout2_, ga1_ + (-1.0), ba1_, ga2_ + (-1.0), ba2_, (0.0 if _c118 else (1.0 if (not ((modea_ == 1.0) or (modea_ == 2.0))) else m52)), (npend_ if _c116 else m53), m54 + (1.0 if (_c116 and (npend_ > 1/2)) else 0.0), (nnoise_ if _c116 else m55), e1n_, e2n_, nc0_, nc1_, (0.0 if (_c116 and (stop_ <= 1/2)) else (m60 + 1.0 if _c116 else m60)), 0.0, 0.0)
 
 
 def crosschain_digital_step_gpi_plain(x, m, t, alpha, dt, tol, u_max, theta, theta_fixed, direction, d2_point):
@@ -665,78 +672,81 @@ def crosschain_digital_step_gpi_plain(x, m, t, alpha, dt, tol, u_max, theta, the
         _c69 = (mode_ == 0.0)
         nmode_ = (nfin_ if (npend_ > 1/2) else (1.0 if (_c68 and (m2 == 2.0) and (started_b_ == 1.0)) else (2.0 if (_c69 and (floor_ < abs(xb1))) else (1.0 if (_c68 and _c69) else (6.0 if _c69 else mode_)))))
         psi0_ = (pi*branch_ if (abs(psi_) >= pi - epsphi_) else psi_)
+        _c70 = alpha*(r_*r_)
+        nsens_ = (_t89 if ((_t89 := (_t87 if ((_t87 := 4.0*_c70) > (_t88 := 12.0*_c70*abs(d_)) or _t87 != _t87) else _t88)) > (_t90 := 6.0*alpha*(r_*r_*r_)) or _t89 != _t89) else _t90)
+        narrpsi_ = ((_t91 if ((_t91 := 1/8000) > (_t92 := (1/8)*ephi_) or _t91 != _t91) else _t92)/_t93 if (_t93 := kk_) else _div((_t91 if ((_t91 := 1/8000) > (_t92 := (1/8)*ephi_) or _t91 != _t91) else _t92), _t93))
         nsign_ = ((1.0 if (xb2 >= 0.0) else (-1.0)) if (nmode_ == 1.0) else ((1.0 if (xb1 >= 0.0) else (-1.0)) if (nmode_ == 2.0) else (mu1_ if ((nmode_ == 3.0) or (nmode_ == 4.0)) else (mu2_ if (nmode_ == 5.0) else (mu1_ if (nmode_ == 7.0) else 1.0)))))
-        _c70 = 1.0/pi
+        _c71 = 1.0/pi
         if (nmode_ == 3.0):
             ntarget_ = branch_
         elif (nmode_ == 5.0):
-            _c71 = 2.0*_c70*(2.0*ephi_*nsign_ + psi0_)
-            _c72 = (1/2)*pi
-            ntarget_ = (_c72*(_floor(_c71) + 1.0) if (nsign_ > 0.0) else _c72*(_ceil(_c71) + (-1.0)))
+            _c72 = 2.0*_c71*(2.0*ephi_*nsign_ + psi0_)
+            _c73 = (1/2)*pi
+            ntarget_ = (_c73*(_floor(_c72) + 1.0) if (nsign_ > 0.0) else _c73*(_ceil(_c72) + (-1.0)))
         elif ((nmode_ == 6.0) or (nmode_ == 7.0)):
-            ntarget_ = ((_t87**(1/3) if (_t87 := (2/3)*_c70*abs(xb4)/alpha + (3/16)*abs(xb5)/(alpha*alpha)) > 0 else _pow(_t87, (1/3))) if (mode_ == 6.0) else rg_)
+            ntarget_ = ((_t94**(1/3) if (_t94 := (2/3)*_c71*abs(xb4)/alpha + (3/16)*abs(xb5)/(alpha*alpha)) > 0 else _pow(_t94, (1/3))) if (mode_ == 6.0) else rg_)
         else:
             ntarget_ = 0.0
-        _c73 = (1.0/_t88 if (_t88 := nsign_) else _div(1.0, _t88))
+        _c74 = (1.0/_t95 if (_t95 := nsign_) else _div(1.0, _t95))
         if (nmode_ == 1.0):
             tau0_ = abs(xb2)
         elif (nmode_ == 2.0):
             tau0_ = abs(xb1)
         elif (nmode_ == 3.0):
-            _c74 = (r_*r_*r_)
-            _c75 = _c74*alpha
-            _c76 = (3/2)*_c75
-            _c77 = pi*ntarget_
-            _c78 = _c77 - phi_
-            _c79 = _c77 + atan2(sin(_c78), -cos(_c78))
-            _c80 = cos(_c79)
-            _c81 = _c75*sin(_c79)
-            tau0_ = (_c73*(-r_ + (_t90 if ((_t90 := 0.0) > (_t91 := _c74 + ((2/3)*(-_c76*(_c79 - pi) - pi*_c76 - 1/3*(_c80*_c80*_c80)*_c81 - 1/6*_c80*_c81 + xb4)/_t89 if (_t89 := (pi*alpha*ntarget_)) else _div((2/3)*(-_c76*(_c79 - pi) - pi*_c76 - 1/3*(_c80*_c80*_c80)*_c81 - 1/6*_c80*_c81 + xb4), _t89))) or _t90 != _t90) else _t91)**(1/3))/_t92 if (_t92 := cos_phi_) else _div(_c73*(-r_ + (_t90 if ((_t90 := 0.0) > (_t91 := _c74 + ((2/3)*(-_c76*(_c79 - pi) - pi*_c76 - 1/3*(_c80*_c80*_c80)*_c81 - 1/6*_c80*_c81 + xb4)/_t89 if (_t89 := (pi*alpha*ntarget_)) else _div((2/3)*(-_c76*(_c79 - pi) - pi*_c76 - 1/3*(_c80*_c80*_c80)*_c81 - 1/6*_c80*_c81 + xb4), _t89))) or _t90 != _t90) else _t91)**(1/3)), _t92))
+            _c75 = (r_*r_*r_)
+            _c76 = _c75*alpha
+            _c77 = (3/2)*_c76
+            _c78 = pi*ntarget_
+            _c79 = _c78 - phi_
+            _c80 = _c78 + atan2(sin(_c79), -cos(_c79))
+            _c81 = cos(_c80)
+            _c82 = _c76*sin(_c80)
+            tau0_ = (_c74*(-r_ + (_t97 if ((_t97 := 0.0) > (_t98 := _c75 + ((2/3)*(-_c77*(_c80 - pi) - pi*_c77 - 1/3*(_c81*_c81*_c81)*_c82 - 1/6*_c81*_c82 + xb4)/_t96 if (_t96 := (pi*alpha*ntarget_)) else _div((2/3)*(-_c77*(_c80 - pi) - pi*_c77 - 1/3*(_c81*_c81*_c81)*_c82 - 1/6*_c81*_c82 + xb4), _t96))) or _t97 != _t97) else _t98)**(1/3))/_t99 if (_t99 := cos_phi_) else _div(_c74*(-r_ + (_t97 if ((_t97 := 0.0) > (_t98 := _c75 + ((2/3)*(-_c77*(_c80 - pi) - pi*_c77 - 1/3*(_c81*_c81*_c81)*_c82 - 1/6*_c81*_c82 + xb4)/_t96 if (_t96 := (pi*alpha*ntarget_)) else _div((2/3)*(-_c77*(_c80 - pi) - pi*_c77 - 1/3*(_c81*_c81*_c81)*_c82 - 1/6*_c81*_c82 + xb4), _t96))) or _t97 != _t97) else _t98)**(1/3)), _t99))
         elif (nmode_ == 4.0):
-            tau0_ = ((3/16)*_c73*z2_/_t93 if (_t93 := ((alpha*alpha)*(r_*r_))) else _div((3/16)*_c73*z2_, _t93))
+            tau0_ = ((3/16)*_c74*z2_/_t100 if (_t100 := ((alpha*alpha)*(r_*r_))) else _div((3/16)*_c74*z2_, _t100))
         elif (nmode_ == 5.0):
-            tau0_ = (nsign_*(ntarget_ - psi0_)/_t94 if (_t94 := kk_) else _div(nsign_*(ntarget_ - psi0_), _t94))
+            tau0_ = (nsign_*(ntarget_ - psi0_)/_t101 if (_t101 := kk_) else _div(nsign_*(ntarget_ - psi0_), _t101))
         elif (nmode_ == 6.0):
             tau0_ = ntarget_ + xb1
         elif (nmode_ == 7.0):
-            tau0_ = ((ntarget_ - r_)/_t95 if (_t95 := abs(cos_phi_)) else _div((ntarget_ - r_), _t95))
+            tau0_ = ((ntarget_ - r_)/_t102 if (_t102 := abs(cos_phi_)) else _div((ntarget_ - r_), _t102))
         else:
             tau0_ = 0.0
-        _c82 = (r_*r_)
-        nnoise_ = sighat_*(2.0 if (nmode_ == 3.0) else (((3.0*_c82 + 1.0)/_t101 if (_t101 := (_t99 if ((_t99 := floor_) > (_t100 := (16/3)*_c82*(alpha*alpha)) or _t99 != _t99) else _t100)) else _div((3.0*_c82 + 1.0), _t101)) if (nmode_ == 4.0) else ((1.0/_t98 if (_t98 := (kk_*(_t96 if ((_t96 := floor_) > (_t97 := r_) or _t96 != _t96) else _t97))) else _div(1.0, _t98)) if (nmode_ == 5.0) else 1.0)))
-        _c83 = abs(tau0_)
-        _c84 = (ez_/_t104 if (_t104 := (_t102 if ((_t102 := _c83) > (_t103 := floor_) or _t102 != _t102) else _t103)) else _div(ez_, _t104))
-        _c85 = (r_*r_*r_)
-        _c86 = pi*alpha
-        _c87 = (3/2)*_c85
-        _c88 = pi*ntarget_
-        _c89 = _c88 - phi_
-        _c90 = _c88 + atan2(sin(_c89), -cos(_c89))
-        _c91 = cos(_c90)
-        _c92 = _c85*alpha*sin(_c90)
-        narrive_ = (_t127 if ((_t127 := 2.0*nnoise_) > (_t128 := ((_t125 if ((_t125 := (_t123 if ((_t123 := 0.0) > (_t124 := 6.0*sighat_) or _t123 != _t123) else _t124)) > (_t126 := (_t121 if ((_t121 := (1/4)*_c83) < (_t122 := (1/8)*tol) or _t121 != _t121) else _t122)) or _t125 != _t125) else _t126) if ((nmode_ == 1.0) or (nmode_ == 2.0)) else ((ez_/_t120 if (_t120 := (_c84 + 9.0*_c86*((_t114 := (_t118 if ((_t118 := r_) > (_t119 := (_t116 if ((_t116 := 0.0) > (_t117 := _c85 + ((2/3)*(-_c86*_c87 - _c87*alpha*(_c90 - pi) - 1/3*(_c91*_c91*_c91)*_c92 - 1/6*_c91*_c92 + xb4)/_t115 if (_t115 := (pi*alpha*ntarget_)) else _div((2/3)*(-_c86*_c87 - _c87*alpha*(_c90 - pi) - 1/3*(_c91*_c91*_c91)*_c92 - 1/6*_c91*_c92 + xb4), _t115))) or _t116 != _t116) else _t117)**(1/3)) or _t118 != _t118) else _t119))*_t114))) else _div(ez_, _t120)) if (nmode_ == 3.0) else ((ez_/_t108 if (_t108 := (_c84 + (32/3)*(alpha*alpha)*(r_*r_))) else _div(ez_, _t108)) if (nmode_ == 4.0) else (((_t105 if ((_t105 := 1/8000) > (_t106 := (1/8)*ephi_) or _t105 != _t105) else _t106)/_t107 if (_t107 := kk_) else _div((_t105 if ((_t105 := 1/8000) > (_t106 := (1/8)*ephi_) or _t105 != _t105) else _t106), _t107)) if (nmode_ == 5.0) else (1/1000)*_c83 + floor_))))) or _t127 != _t127) else _t128)
-        _c93 = (1/1000000)*(dt*dt)
-        det1_ = -(sa1n_*sa1n_) + (_c93 + s111n_)*(_c93 + saa1n_)
+        _c83 = (r_*r_)
+        nnoise_ = sighat_*(2.0 if (nmode_ == 3.0) else (((3.0*_c83 + 1.0)/_t108 if (_t108 := (_t106 if ((_t106 := floor_) > (_t107 := (16/3)*_c83*(alpha*alpha)) or _t106 != _t106) else _t107)) else _div((3.0*_c83 + 1.0), _t108)) if (nmode_ == 4.0) else ((1.0/_t105 if (_t105 := (kk_*(_t103 if ((_t103 := floor_) > (_t104 := r_) or _t103 != _t103) else _t104))) else _div(1.0, _t105)) if (nmode_ == 5.0) else 1.0)))
+        _c84 = abs(tau0_)
+        _c85 = (ez_/_t111 if (_t111 := (_t109 if ((_t109 := _c84) > (_t110 := floor_) or _t109 != _t109) else _t110)) else _div(ez_, _t111))
+        _c86 = (r_*r_*r_)
+        _c87 = pi*alpha
+        _c88 = (3/2)*_c86
+        _c89 = pi*ntarget_
+        _c90 = _c89 - phi_
+        _c91 = _c89 + atan2(sin(_c90), -cos(_c90))
+        _c92 = cos(_c91)
+        _c93 = _c86*alpha*sin(_c91)
+        narrive_ = (_t131 if ((_t131 := 2.0*nnoise_) > (_t132 := ((_t129 if ((_t129 := (_t127 if ((_t127 := 0.0) > (_t128 := 6.0*sighat_) or _t127 != _t127) else _t128)) > (_t130 := (_t125 if ((_t125 := (1/4)*_c84) < (_t126 := (1/8)*tol) or _t125 != _t125) else _t126)) or _t129 != _t129) else _t130) if ((nmode_ == 1.0) or (nmode_ == 2.0)) else ((ez_/_t124 if (_t124 := (_c85 + 9.0*_c87*((_t118 := (_t122 if ((_t122 := r_) > (_t123 := (_t120 if ((_t120 := 0.0) > (_t121 := _c86 + ((2/3)*(-_c87*_c88 - _c88*alpha*(_c91 - pi) - 1/3*(_c92*_c92*_c92)*_c93 - 1/6*_c92*_c93 + xb4)/_t119 if (_t119 := (pi*alpha*ntarget_)) else _div((2/3)*(-_c87*_c88 - _c88*alpha*(_c91 - pi) - 1/3*(_c92*_c92*_c92)*_c93 - 1/6*_c92*_c93 + xb4), _t119))) or _t120 != _t120) else _t121)**(1/3)) or _t122 != _t122) else _t123))*_t118))) else _div(ez_, _t124)) if (nmode_ == 3.0) else ((ez_/_t112 if (_t112 := (_c85 + (32/3)*(alpha*alpha)*(r_*r_))) else _div(ez_, _t112)) if (nmode_ == 4.0) else (narrpsi_ if (nmode_ == 5.0) else (1/1000)*_c84 + floor_))))) or _t131 != _t131) else _t132)
         _c94 = (1/1000000)*(dt*dt)
-        graw1_ = ((-sa1n_*sx1n_ + (_c94 + s111n_)*(_c94 + sxa1n_))/_t129 if (_t129 := det1_) else _div((-sa1n_*sx1n_ + (_c94 + s111n_)*(_c94 + sxa1n_)), _t129))
+        det1_ = -(sa1n_*sa1n_) + (_c94 + s111n_)*(_c94 + saa1n_)
         _c95 = (1/1000000)*(dt*dt)
-        braw1_ = ((-sa1n_*(_c95 + sxa1n_) + sx1n_*(_c95 + saa1n_))/_t130 if (_t130 := det1_) else _div((-sa1n_*(_c95 + sxa1n_) + sx1n_*(_c95 + saa1n_)), _t130))
-        s21_ = (_t131 if ((_t131 := (1/1000000000000)*sxx1n_) > (_t132 := -braw1_*sx1n_ - graw1_*sxa1n_ + sxx1n_) or _t131 != _t131) else _t132)/(_t133 if ((_t133 := 1.0) > (_t134 := m45 + (-2.0)) or _t133 != _t133) else _t134)
-        se1_ = (sqrt(_t136) if (_t136 := (s21_*((1/1000000)*(dt*dt) + saa1n_)/_t135 if (_t135 := det1_) else _div(s21_*((1/1000000)*(dt*dt) + saa1n_), _t135))) >= 0 else nan)
-        seg1_ = (sqrt(_t138) if (_t138 := (s21_*((1/1000000)*(dt*dt) + s111n_)/_t137 if (_t137 := det1_) else _div(s21_*((1/1000000)*(dt*dt) + s111n_), _t137))) >= 0 else nan)
-        g1h_ = ((_t141 if ((_t141 := 1/2) > (_t142 := (_t139 if ((_t139 := 2.0) < (_t140 := graw1_) or _t139 != _t139) else _t140)) or _t141 != _t141) else _t142) if ((m45 >= 6.0) and (seg1_ < (1/4)*abs(graw1_ + (-1.0)))) else 1.0)
-        b1h_ = ((_t145 if ((_t145 := -1/10) > (_t146 := (_t143 if ((_t143 := 1/10) < (_t144 := braw1_) or _t143 != _t143) else _t144)) or _t145 != _t145) else _t146) if ((m45 >= 6.0) and (abs(braw1_) > (_t147 if ((_t147 := 0.0) > (_t148 := 4.0*se1_) or _t147 != _t147) else _t148))) else 0.0)
+        graw1_ = ((-sa1n_*sx1n_ + (_c95 + s111n_)*(_c95 + sxa1n_))/_t133 if (_t133 := det1_) else _div((-sa1n_*sx1n_ + (_c95 + s111n_)*(_c95 + sxa1n_)), _t133))
         _c96 = (1/1000000)*(dt*dt)
-        det2_ = -(sa2n_*sa2n_) + (_c96 + s112n_)*(_c96 + saa2n_)
+        braw1_ = ((-sa1n_*(_c96 + sxa1n_) + sx1n_*(_c96 + saa1n_))/_t134 if (_t134 := det1_) else _div((-sa1n_*(_c96 + sxa1n_) + sx1n_*(_c96 + saa1n_)), _t134))
+        s21_ = (_t135 if ((_t135 := (1/1000000000000)*sxx1n_) > (_t136 := -braw1_*sx1n_ - graw1_*sxa1n_ + sxx1n_) or _t135 != _t135) else _t136)/(_t137 if ((_t137 := 1.0) > (_t138 := m45 + (-2.0)) or _t137 != _t137) else _t138)
+        se1_ = (sqrt(_t140) if (_t140 := (s21_*((1/1000000)*(dt*dt) + saa1n_)/_t139 if (_t139 := det1_) else _div(s21_*((1/1000000)*(dt*dt) + saa1n_), _t139))) >= 0 else nan)
+        seg1_ = (sqrt(_t142) if (_t142 := (s21_*((1/1000000)*(dt*dt) + s111n_)/_t141 if (_t141 := det1_) else _div(s21_*((1/1000000)*(dt*dt) + s111n_), _t141))) >= 0 else nan)
+        g1h_ = ((_t145 if ((_t145 := 1/2) > (_t146 := (_t143 if ((_t143 := 2.0) < (_t144 := graw1_) or _t143 != _t143) else _t144)) or _t145 != _t145) else _t146) if ((m45 >= 6.0) and (seg1_ < (1/4)*abs(graw1_ + (-1.0)))) else 1.0)
+        b1h_ = ((_t149 if ((_t149 := -1/10) > (_t150 := (_t147 if ((_t147 := 1/10) < (_t148 := braw1_) or _t147 != _t147) else _t148)) or _t149 != _t149) else _t150) if ((m45 >= 6.0) and (abs(braw1_) > (_t151 if ((_t151 := 0.0) > (_t152 := 4.0*se1_) or _t151 != _t151) else _t152))) else 0.0)
         _c97 = (1/1000000)*(dt*dt)
-        graw2_ = ((-sa2n_*sx2n_ + (_c97 + s112n_)*(_c97 + sxa2n_))/_t149 if (_t149 := det2_) else _div((-sa2n_*sx2n_ + (_c97 + s112n_)*(_c97 + sxa2n_)), _t149))
+        det2_ = -(sa2n_*sa2n_) + (_c97 + s112n_)*(_c97 + saa2n_)
         _c98 = (1/1000000)*(dt*dt)
-        braw2_ = ((-sa2n_*(_c98 + sxa2n_) + sx2n_*(_c98 + saa2n_))/_t150 if (_t150 := det2_) else _div((-sa2n_*(_c98 + sxa2n_) + sx2n_*(_c98 + saa2n_)), _t150))
-        s22_ = (_t151 if ((_t151 := (1/1000000000000)*sxx2n_) > (_t152 := -braw2_*sx2n_ - graw2_*sxa2n_ + sxx2n_) or _t151 != _t151) else _t152)/(_t153 if ((_t153 := 1.0) > (_t154 := m45 + (-2.0)) or _t153 != _t153) else _t154)
-        se2_ = (sqrt(_t156) if (_t156 := (s22_*((1/1000000)*(dt*dt) + saa2n_)/_t155 if (_t155 := det2_) else _div(s22_*((1/1000000)*(dt*dt) + saa2n_), _t155))) >= 0 else nan)
-        seg2_ = (sqrt(_t158) if (_t158 := (s22_*((1/1000000)*(dt*dt) + s112n_)/_t157 if (_t157 := det2_) else _div(s22_*((1/1000000)*(dt*dt) + s112n_), _t157))) >= 0 else nan)
-        g2h_ = ((_t161 if ((_t161 := 1/2) > (_t162 := (_t159 if ((_t159 := 2.0) < (_t160 := graw2_) or _t159 != _t159) else _t160)) or _t161 != _t161) else _t162) if ((m45 >= 6.0) and (seg2_ < (1/4)*abs(graw2_ + (-1.0)))) else 1.0)
-        b2h_ = ((_t165 if ((_t165 := -1/10) > (_t166 := (_t163 if ((_t163 := 1/10) < (_t164 := braw2_) or _t163 != _t163) else _t164)) or _t165 != _t165) else _t166) if ((m45 >= 6.0) and (abs(braw2_) > (_t167 if ((_t167 := 0.0) > (_t168 := 4.0*se2_) or _t167 != _t167) else _t168))) else 0.0)
+        graw2_ = ((-sa2n_*sx2n_ + (_c98 + s112n_)*(_c98 + sxa2n_))/_t153 if (_t153 := det2_) else _div((-sa2n_*sx2n_ + (_c98 + s112n_)*(_c98 + sxa2n_)), _t153))
+        _c99 = (1/1000000)*(dt*dt)
+        braw2_ = ((-sa2n_*(_c99 + sxa2n_) + sx2n_*(_c99 + saa2n_))/_t154 if (_t154 := det2_) else _div((-sa2n_*(_c99 + sxa2n_) + sx2n_*(_c99 + saa2n_)), _t154))
+        s22_ = (_t155 if ((_t155 := (1/1000000000000)*sxx2n_) > (_t156 := -braw2_*sx2n_ - graw2_*sxa2n_ + sxx2n_) or _t155 != _t155) else _t156)/(_t157 if ((_t157 := 1.0) > (_t158 := m45 + (-2.0)) or _t157 != _t157) else _t158)
+        se2_ = (sqrt(_t160) if (_t160 := (s22_*((1/1000000)*(dt*dt) + saa2n_)/_t159 if (_t159 := det2_) else _div(s22_*((1/1000000)*(dt*dt) + saa2n_), _t159))) >= 0 else nan)
+        seg2_ = (sqrt(_t162) if (_t162 := (s22_*((1/1000000)*(dt*dt) + s112n_)/_t161 if (_t161 := det2_) else _div(s22_*((1/1000000)*(dt*dt) + s112n_), _t161))) >= 0 else nan)
+        g2h_ = ((_t165 if ((_t165 := 1/2) > (_t166 := (_t163 if ((_t163 := 2.0) < (_t164 := graw2_) or _t163 != _t163) else _t164)) or _t165 != _t165) else _t166) if ((m45 >= 6.0) and (seg2_ < (1/4)*abs(graw2_ + (-1.0)))) else 1.0)
+        b2h_ = ((_t169 if ((_t169 := -1/10) > (_t170 := (_t167 if ((_t167 := 1/10) < (_t168 := braw2_) or _t167 != _t167) else _t168)) or _t169 != _t169) else _t170) if ((m45 >= 6.0) and (abs(braw2_) > (_t171 if ((_t171 := 0.0) > (_t172 := 4.0*se2_) or _t171 != _t171) else _t172))) else 0.0)
     else:
         size_ = ez_ = need1_ = need2_ = steer1_ = steer2_ = snear_ = scon_ = choice_ = grow2_ = z1eff_ = nstall_ = npend_ = nstatus_ = nmode_ = psi0_ = nsign_ = ntarget_ = tau0_ = nnoise_ = narrive_ = g1h_ = b1h_ = g2h_ = b2h_ = 0.0
     ga1_ = (g1h_ if (over_ > 1/2) else m48 + 1.0)
@@ -749,76 +759,80 @@ def crosschain_digital_step_gpi_plain(x, m, t, alpha, dt, tol, u_max, theta, the
     taua_ = (tau0_ if (over_ > 1/2) else tauc_)
     ka_ = (kk_ if (over_ > 1/2) else m11)
     arrivea_ = (narrive_ if (over_ > 1/2) else m19)
-    speedr_ = ((abs(tau0_)/_t171 if (_t171 := (_t169 if ((_t169 := 0.0) > (_t170 := 2.0*dt) or _t169 != _t169) else _t170)) else _div(abs(tau0_), _t171)) if (over_ > 1/2) else m6)
-    speeda_ = (_t172 if ((_t172 := 1.0) < (_t173 := speedr_) or _t172 != _t172) else _t173)
+    speedr_ = ((abs(tau0_)/_t175 if (_t175 := (_t173 if ((_t173 := 0.0) > (_t174 := 2.0*dt) or _t173 != _t173) else _t174)) else _div(abs(tau0_), _t175)) if (over_ > 1/2) else m6)
+    speeda_ = (_t176 if ((_t176 := 1.0) < (_t177 := speedr_) or _t176 != _t176) else _t177)
     pseta_ = ((1/2)*pi*_floor(2.0*psi0_/pi + 1/2) if (over_ > 1/2) else m20)
     statuso_ = (m3 if (m3 > 1/2) else (1.0 if (done_b_ > 1/2) else (nstatus_ if (over_ > 1/2) else 0.0)))
     term_ = (1.0 if (statuso_ > 1/2) else 0.0)
     ub1u_ = (0.0 if (modea_ == 1.0) else (-signa_ if (modea_ == 2.0) else (-ka_*r_*signa_*sin_phi_ if (modea_ == 5.0) else ((-1.0) if (modea_ == 6.0) else (cos_phi_*cos_phi_)*signa_))))
-    _c100 = 6.0*signa_
-    _c101 = (2/3)*alpha
+    _c101 = 6.0*signa_
+    _c102 = (2/3)*alpha
     if (modea_ == 1.0):
         ub2u_ = -signa_
     elif (modea_ == 2.0):
         ub2u_ = 0.0
     elif (modea_ == 5.0):
-        _c99 = ka_*r_
-        ub2u_ = -_c101*(_c100*_c99*(sin_phi_*sin_phi_) - 3.0*_c99*signa_)
+        _c100 = ka_*r_
+        ub2u_ = -_c102*(_c100*_c101*(sin_phi_*sin_phi_) - 3.0*_c100*signa_)
     elif (modea_ == 6.0):
         ub2u_ = 0.0
     else:
-        ub2u_ = -_c101*(-_c100*sin_phi_ + 4.0*signa_*(sin_phi_*sin_phi_*sin_phi_))
-    umag_ = (_t176 if ((_t176 := (abs(cos_th_*ub2u_ + sin_th_*ub1u_)/_t174 if (_t174 := ga2_) else _div(abs(cos_th_*ub2u_ + sin_th_*ub1u_), _t174))) > (_t177 := (abs(cos_th_*ub1u_ - sin_th_*ub2u_)/_t175 if (_t175 := ga1_) else _div(abs(cos_th_*ub1u_ - sin_th_*ub2u_), _t175))) or _t176 != _t176) else _t177)
-    sunit_ = (_t178 if ((_t178 := 1.0) < (_t179 := speeda_) or _t178 != _t178) else _t179)
-    sig0_ = ((_t181 if ((_t181 := sunit_) < (_t182 := (u_max/_t180 if (_t180 := umag_) else _div(u_max, _t180))) or _t181 != _t181) else _t182) if ((u_max > 0.0) and (umag_ > 0.0)) else sunit_)
-    sraw_ = (taua_/_t183 if (_t183 := dt) else _div(taua_, _t183))
+        ub2u_ = -_c102*(-_c101*sin_phi_ + 4.0*signa_*(sin_phi_*sin_phi_*sin_phi_))
+    umag_ = (_t180 if ((_t180 := (abs(cos_th_*ub2u_ + sin_th_*ub1u_)/_t178 if (_t178 := ga2_) else _div(abs(cos_th_*ub2u_ + sin_th_*ub1u_), _t178))) > (_t181 := (abs(cos_th_*ub1u_ - sin_th_*ub2u_)/_t179 if (_t179 := ga1_) else _div(abs(cos_th_*ub1u_ - sin_th_*ub2u_), _t179))) or _t180 != _t180) else _t181)
+    sunit_ = (_t182 if ((_t182 := 1.0) < (_t183 := speeda_) or _t182 != _t182) else _t183)
+    sig0_ = ((_t185 if ((_t185 := sunit_) < (_t186 := (u_max/_t184 if (_t184 := umag_) else _div(u_max, _t184))) or _t185 != _t185) else _t186) if ((u_max > 0.0) and (umag_ > 0.0)) else sunit_)
+    sraw_ = (taua_/_t187 if (_t187 := dt) else _div(taua_, _t187))
     land_ = (1.0 if (abs(sraw_) <= (1000000001/1000000000)*sig0_) else 0.0)
-    sig1_ = (_t186 if ((_t186 := -sig0_) > (_t187 := (_t184 if ((_t184 := sig0_) < (_t185 := sraw_) or _t184 != _t184) else _t185)) or _t186 != _t186) else _t187)
+    sig1_ = (_t190 if ((_t190 := -sig0_) > (_t191 := (_t188 if ((_t188 := sig0_) < (_t189 := sraw_) or _t188 != _t188) else _t189)) or _t190 != _t190) else _t191)
     dpsi_ = (dt*ka_*sig1_*signa_ if (modea_ == 5.0) else 0.0)
     if ((modea_ == 3.0) or (modea_ == 4.0) or (modea_ == 7.0)):
-        _c102 = phi_ - pseta_
-        perr_ = atan2(-sin(_c102), -cos(_c102))
+        _c103 = phi_ - pseta_
+        perr_ = atan2(-sin(_c103), -cos(_c103))
     else:
         perr_ = 0.0
-    dband_ = (_t191 if ((_t191 := 1/2000) > (_t192 := (6.0*sighat_/_t190 if (_t190 := (_t188 if ((_t188 := r_) > (_t189 := tol) or _t188 != _t188) else _t189)) else _div(6.0*sighat_, _t190))) or _t191 != _t191) else _t192)
-    mu2h_ = -(_t200 if ((_t200 := (-1.0)) > (_t201 := (_t198 if ((_t198 := 1.0) < (_t199 := ((1/4000)*(perr_ - (_t195 if ((_t195 := -1/2000) > (_t196 := (_t193 if ((_t193 := 1/2000) < (_t194 := perr_) or _t193 != _t193) else _t194)) or _t195 != _t195) else _t196))/_t197 if (_t197 := (dband_*dt)) else _div((1/4000)*(perr_ - (_t195 if ((_t195 := -1/2000) > (_t196 := (_t193 if ((_t193 := 1/2000) < (_t194 := perr_) or _t193 != _t193) else _t194)) or _t195 != _t195) else _t196)), _t197))) or _t198 != _t198) else _t199)) or _t200 != _t200) else _t201)
+    dband_ = (_t195 if ((_t195 := 1/2000) > (_t196 := (6.0*sighat_/_t194 if (_t194 := (_t192 if ((_t192 := r_) > (_t193 := tol) or _t192 != _t192) else _t193)) else _div(6.0*sighat_, _t194))) or _t195 != _t195) else _t196)
+    mu2h_ = -(_t204 if ((_t204 := (-1.0)) > (_t205 := (_t202 if ((_t202 := 1.0) < (_t203 := ((1/4000)*(perr_ - (_t199 if ((_t199 := -1/2000) > (_t200 := (_t197 if ((_t197 := 1/2000) < (_t198 := perr_) or _t197 != _t197) else _t198)) or _t199 != _t199) else _t200))/_t201 if (_t201 := (dband_*dt)) else _div((1/4000)*(perr_ - (_t199 if ((_t199 := -1/2000) > (_t200 := (_t197 if ((_t197 := 1/2000) < (_t198 := perr_) or _t197 != _t197) else _t198)) or _t199 != _t199) else _t200)), _t201))) or _t202 != _t202) else _t203)) or _t204 != _t204) else _t205)
     phim_ = phi_ + (1/2)*(dpsi_ if (modea_ == 5.0) else dt*mu2h_)
-    _c103 = r_*sin(phim_)
-    ubf1_ = (-_c103*ka_*sig1_*signa_ if (modea_ == 5.0) else (-_c103*mu2h_ + sig1_*signa_*((_t202 := cos(phim_))*_t202) if ((modea_ == 3.0) or (modea_ == 4.0) or (modea_ == 7.0)) else sig1_*ub1u_))
-    _c104 = sig1_*signa_
-    _c106 = sin(phim_)
-    _c107 = (_c106*_c106)
-    _c108 = 6.0*_c104
-    _c109 = (2/3)*alpha
+    _c104 = r_*sin(phim_)
+    ubf1_ = (-_c104*ka_*sig1_*signa_ if (modea_ == 5.0) else (-_c104*mu2h_ + sig1_*signa_*((_t206 := cos(phim_))*_t206) if ((modea_ == 3.0) or (modea_ == 4.0) or (modea_ == 7.0)) else sig1_*ub1u_))
+    _c105 = sig1_*signa_
+    _c107 = sin(phim_)
+    _c108 = (_c107*_c107)
+    _c109 = 6.0*_c105
+    _c110 = (2/3)*alpha
     if (modea_ == 5.0):
-        _c105 = ka_*r_
-        ubf2_ = -_c109*(-3.0*_c104*_c105 + _c105*_c107*_c108)
+        _c106 = ka_*r_
+        ubf2_ = -_c110*(-3.0*_c105*_c106 + _c106*_c108*_c109)
     elif ((modea_ == 3.0) or (modea_ == 4.0) or (modea_ == 7.0)):
-        _c110 = mu2h_*r_
-        ubf2_ = -_c109*(4.0*_c104*(_c106*_c106*_c106) - _c106*_c108 + 6.0*_c107*_c110 - 3.0*_c110)
+        _c111 = mu2h_*r_
+        ubf2_ = -_c110*(4.0*_c105*(_c107*_c107*_c107) - _c107*_c109 + 6.0*_c108*_c111 - 3.0*_c111)
     else:
         ubf2_ = sig1_*ub2u_
-    _c111 = (steer1_ > 1/2)
-    plane_ = (m13 if (over_ <= 1/2) else ((-1.0) if _c111 else (0.0 if ((nmode_ == 3.0) or (nmode_ == 7.0) or (cyclen_ != m4) or ((need1_ < 1/2) and (_c111 or (ez_ >= abs(z1eff_))))) else (2.0 if ((scon_ == snear_) and (choice_ != 2.0)) else choice_ + 1.0))))
-    _c112 = (steer2_ > 1/2)
-    pland_ = (m14 if (over_ <= 1/2) else ((-1.0) if _c112 else (0.0 if ((nmode_ == 4.0) or (nmode_ == 7.0) or (cyclen_ != m4) or ((need2_ < 1/2) and (_c112 or (ez_ >= abs(z2_)))) or (not ((need1_ < 1/2) and ((steer1_ > 1/2) or (ez_ >= abs(z1eff_)))))) else grow2_ + 1.0)))
-    _c113 = 6.0*sighat_*((r_*r_) + 1.0)
-    zerr_ = -(_t205 if ((_t205 := -_c113) > (_t206 := (_t203 if ((_t203 := 0.0) < (_t204 := _c113) or _t203 != _t203) else _t204)) or _t205 != _t205) else _t206)
+    _c112 = (steer1_ > 1/2)
+    plane_ = (m13 if (over_ <= 1/2) else ((-1.0) if _c112 else (0.0 if ((nmode_ == 3.0) or (nmode_ == 7.0) or (cyclen_ != m4) or ((need1_ < 1/2) and (_c112 or (ez_ >= abs(z1eff_))))) else (2.0 if ((scon_ == snear_) and (choice_ != 2.0)) else choice_ + 1.0))))
+    _c113 = (steer2_ > 1/2)
+    pland_ = (m14 if (over_ <= 1/2) else ((-1.0) if _c113 else (0.0 if ((nmode_ == 4.0) or (nmode_ == 7.0) or (cyclen_ != m4) or ((need2_ < 1/2) and (_c113 or (ez_ >= abs(z2_)))) or (not ((need1_ < 1/2) and ((steer1_ > 1/2) or (ez_ >= abs(z1eff_)))))) else grow2_ + 1.0)))
+    _c114 = 6.0*sighat_*((r_*r_) + 1.0)
+    zerr_ = -(_t209 if ((_t209 := -_c114) > (_t210 := (_t207 if ((_t207 := 0.0) < (_t208 := _c114) or _t207 != _t207) else _t208)) or _t209 != _t209) else _t210)
+    _c115 = 6.0*sighat_*((r_*r_) + 1.0)
+    cle1_ = -(_t213 if ((_t213 := -_c115) > (_t214 := (_t211 if ((_t211 := 0.0) < (_t212 := _c115) or _t211 != _t211) else _t212)) or _t213 != _t213) else _t214)
+    _c116 = 6.0*sighat_*((r_*r_) + 1.0)
+    cle2_ = -(_t217 if ((_t217 := -_c116) > (_t218 := (_t215 if ((_t215 := 0.0) < (_t216 := _c116) or _t215 != _t215) else _t216)) or _t217 != _t217) else _t218)
     u1r_ = cos_th_*ubf1_ - sin_th_*ubf2_
     u2r_ = cos_th_*ubf2_ + sin_th_*ubf1_
-    snt1_ = ((-ba1_ + u1r_)/_t207 if (_t207 := ga1_) else _div((-ba1_ + u1r_), _t207))
-    snt2_ = ((-ba2_ + u2r_)/_t208 if (_t208 := ga2_) else _div((-ba2_ + u2r_), _t208))
-    _c114 = (_t209 if ((_t209 := abs(snt1_)) > (_t210 := abs(snt2_)) or _t209 != _t209) else _t210)
-    clamp_ = ((_t212 if ((_t212 := 1.0) < (_t213 := (u_max/_t211 if (_t211 := _c114) else _div(u_max, _t211))) or _t212 != _t212) else _t213) if ((_c114 > u_max) and (u_max > 0.0)) else 1.0)
-    _c115 = ba2_ + clamp_*ga2_*snt2_
-    _c116 = ba1_ + clamp_*ga1_*snt1_
-    _c117 = _c116*dt + x1
-    _c118 = _c115*dt + x2
-    _c119 = (m21*m21*m21)
-    _c120 = x1*x2
-    _c121 = dt*(_c115*(x1*x1) - _c116*(_c120 + x3)) + x4
-    _c122 = dt*(-_c115*(_c120 - x3) + _c116*(x2*x2)) - x5
-    leave_ = (1.0 if ((started_b_ == 1.0) and (term_ <= 1/2) and ((_c119 < (1/4096)*abs(_c121*sin_th_ + _c122*cos_th_)) or (m21 < (1/16)*abs(_c117*cos_th_ + _c118*sin_th_)) or (_c119 < (1/4096)*abs(_c121*cos_th_ - _c122*sin_th_)) or (m21 < (1/16)*abs(_c117*sin_th_ - _c118*cos_th_)) or ((m21*m21) < (1/256)*abs(dt*(_c115*x1 - _c116*x2) + x3)))) else 0.0)
+    snt1_ = ((-ba1_ + u1r_)/_t219 if (_t219 := ga1_) else _div((-ba1_ + u1r_), _t219))
+    snt2_ = ((-ba2_ + u2r_)/_t220 if (_t220 := ga2_) else _div((-ba2_ + u2r_), _t220))
+    _c117 = (_t221 if ((_t221 := abs(snt1_)) > (_t222 := abs(snt2_)) or _t221 != _t221) else _t222)
+    clamp_ = ((_t224 if ((_t224 := 1.0) < (_t225 := (u_max/_t223 if (_t223 := _c117) else _div(u_max, _t223))) or _t224 != _t224) else _t225) if ((_c117 > u_max) and (u_max > 0.0)) else 1.0)
+    _c118 = ba2_ + clamp_*ga2_*snt2_
+    _c119 = ba1_ + clamp_*ga1_*snt1_
+    _c120 = _c119*dt + x1
+    _c121 = _c118*dt + x2
+    _c122 = (m21*m21*m21)
+    _c123 = x1*x2
+    _c124 = dt*(_c118*(x1*x1) - _c119*(_c123 + x3)) + x4
+    _c125 = dt*(-_c118*(_c123 - x3) + _c119*(x2*x2)) - x5
+    leave_ = (1.0 if ((started_b_ == 1.0) and (term_ <= 1/2) and ((_c122 < (1/4096)*abs(_c124*sin_th_ + _c125*cos_th_)) or (m21 < (1/16)*abs(_c120*cos_th_ + _c121*sin_th_)) or (_c122 < (1/4096)*abs(_c124*cos_th_ - _c125*sin_th_)) or (m21 < (1/16)*abs(_c120*sin_th_ - _c121*cos_th_)) or ((m21*m21) < (1/256)*abs(dt*(_c118*x1 - _c119*x2) + x3)))) else 0.0)
     qnt1_ = clamp_*snt1_
     qnt2_ = clamp_*snt2_
     u1o_ = (0.0 if ((leave_ > 1/2) or (term_ > 1/2)) else qnt1_)
@@ -827,16 +841,16 @@ def crosschain_digital_step_gpi_plain(x, m, t, alpha, dt, tol, u_max, theta, the
     cout2_ = ba2_ + ga2_*u2o_
     modeo_ = (0.0 if ((leave_ > 1/2) or (term_ > 1/2)) else modea_)
     statusf_ = (3.0 if (leave_ > 1/2) else statuso_)
-    _c123 = (over_ > 1/2)
-    _c124 = (started_b_ == 0.0)
-    _c125 = (_c124 or (cycend_ > 1/2))
-    _c126 = (over_ <= 1/2)
-    _c127 = (steer1_ > 1/2)
-    _c128 = (nmode_ == 7.0)
-    _c129 = (cyclen_ != m4)
-    _c130 = ((need1_ < 1/2) and (_c127 or (ez_ >= abs(z1eff_))))
-    _c131 = (steer2_ > 1/2)
-    return (u1o_, u2o_, 1.0, th_, modeo_, statusf_, cyclen_, targeta_, speeda_, signa_, dpsi_ + (psi0_ if _c123 else psiu_), m9 + (1.0 if ((m2 != modeo_) and (started_b_ != 0.0)) else 0.0), (size_ if _c125 else m10), ka_, rmaxn_, (m13 if _c126 else ((-1.0) if _c127 else (0.0 if (_c128 or _c129 or _c130 or (nmode_ == 3.0)) else (2.0 if ((scon_ == snear_) and (choice_ != 2.0)) else choice_ + 1.0)))), (m14 if _c126 else ((-1.0) if _c131 else (0.0 if (_c128 or _c129 or (not _c130) or (nmode_ == 4.0) or ((need2_ < 1/2) and (_c131 or (ez_ >= abs(z2_))))) else grow2_ + 1.0))), dt*abs(sig1_) + (0.0 if _c123 else m15), (tau0_ if _c123 else m16), (0.0 if _c123 else m17) + 1.0, land_ + (0.0 if _c123 else m18), arrivea_, pseta_, (size_ if _c124 else m21), (nstall_ if _c123 else m22), m23 + (1.0 if _c123 else 0.0), ((-ba1_ + cout1_)/_t214 if (_t214 := ga1_) else _div((-ba1_ + cout1_), _t214)), ((-ba2_ + cout2_)/_t215 if (_t215 := ga2_) else _div((-ba2_ + cout2_), _t215)), m24, m25, m26, m27, t, x1, x2, saa1n_, sa1n_, s111n_, sxa1n_, sx1n_, saa2n_, sa2n_, s112n_, sxa2n_, sx2n_, sxx1n_, sxx2n_, nsamp_, cout1_, cout2_, ga1_ + (-1.0), ba1_, ga2_ + (-1.0), ba2_, (0.0 if _c125 else (1.0 if (not ((modea_ == 1.0) or (modea_ == 2.0))) else m52)), (npend_ if _c123 else m53), m54 + (1.0 if (_c123 and (npend_ > 1/2)) else 0.0), (nnoise_ if _c123 else m55), e1n_, e2n_, nc0_, nc1_, (0.0 if (_c123 and (stop_ <= 1/2)) else (m60 + 1.0 if _c123 else m60)), 0.0, 0.0)
+    _c126 = (over_ > 1/2)
+    _c127 = (started_b_ == 0.0)
+    _c128 = (_c127 or (cycend_ > 1/2))
+    _c129 = (over_ <= 1/2)
+    _c130 = (steer1_ > 1/2)
+    _c131 = (nmode_ == 7.0)
+    _c132 = (cyclen_ != m4)
+    _c133 = ((need1_ < 1/2) and (_c130 or (ez_ >= abs(z1eff_))))
+    _c134 = (steer2_ > 1/2)
+    return (u1o_, u2o_, 1.0, th_, modeo_, statusf_, cyclen_, targeta_, speeda_, signa_, dpsi_ + (psi0_ if _c126 else psiu_), m9 + (1.0 if ((m2 != modeo_) and (started_b_ != 0.0)) else 0.0), (size_ if _c128 else m10), ka_, rmaxn_, (m13 if _c129 else ((-1.0) if _c130 else (0.0 if (_c131 or _c132 or _c133 or (nmode_ == 3.0)) else (2.0 if ((scon_ == snear_) and (choice_ != 2.0)) else choice_ + 1.0)))), (m14 if _c129 else ((-1.0) if _c134 else (0.0 if (_c131 or _c132 or (not _c133) or (nmode_ == 4.0) or ((need2_ < 1/2) and (_c134 or (ez_ >= abs(z2_))))) else grow2_ + 1.0))), dt*abs(sig1_) + (0.0 if _c126 else m15), (tau0_ if _c126 else m16), (0.0 if _c126 else m17) + 1.0, land_ + (0.0 if _c126 else m18), arrivea_, pseta_, (size_ if _c127 else m21), (nstall_ if _c126 else m22), m23 + (1.0 if _c126 else 0.0), ((-ba1_ + cout1_)/_t226 if (_t226 := ga1_) else _div((-ba1_ + cout1_), _t226)), ((-ba2_ + cout2_)/_t227 if (_t227 := ga2_) else _div((-ba2_ + cout2_), _t227)), m24, m25, m26, m27, t, x1, x2, saa1n_, sa1n_, s111n_, sxa1n_, sx1n_, saa2n_, sa2n_, s112n_, sxa2n_, sx2n_, sxx1n_, sxx2n_, nsamp_, cout1_, cout2_, ga1_ + (-1.0), ba1_, ga2_ + (-1.0), ba2_, (0.0 if _c128 else (1.0 if (not ((modea_ == 1.0) or (modea_ == 2.0))) else m52)), (npend_ if _c126 else m53), m54 + (1.0 if (_c126 and (npend_ > 1/2)) else 0.0), (nnoise_ if _c126 else m55), e1n_, e2n_, nc0_, nc1_, (0.0 if (_c126 and (stop_ <= 1/2)) else (m60 + 1.0 if _c126 else m60)), 0.0, 0.0)
 
 
 def crosschain_digital_step_g0_plain_unit(x, m, t, alpha, dt, tol, u_max, theta, theta_fixed, direction, d2_point):
@@ -1069,76 +1083,80 @@ def crosschain_digital_step_g0_plain_unit(x, m, t, alpha, dt, tol, u_max, theta,
         _c61 = (mode_ == 0.0)
         nmode_ = (nfin_ if (npend_ > 1/2) else (1.0 if (_c60 and (m2 == 2.0) and (started_b_ == 1.0)) else (2.0 if (_c61 and (floor_ < abs(xb1))) else (1.0 if (_c60 and _c61) else (6.0 if _c61 else mode_)))))
         psi0_ = (pi*branch_ if (abs(phiraw_) >= pi - epsphi_) else phiraw_)
+        _c62 = alpha*(r_*r_)
+        nsens_ = (_t89 if ((_t89 := (_t87 if ((_t87 := 4.0*_c62) > (_t88 := 12.0*_c62*abs(d_)) or _t87 != _t87) else _t88)) > (_t90 := 6.0*alpha*(r_*r_*r_)) or _t89 != _t89) else _t90)
+        nclose_ = (1.0 if ((nsens_ > 0.0) and (steer1_ > 1/2) and (steer2_ > 1/2)) else 0.0)
+        narrpsi_ = ((_t91 if ((_t91 := 1/8000) > (_t92 := (1/8)*ephi_) or _t91 != _t91) else _t92)/_t93 if (_t93 := kk_) else _div((_t91 if ((_t91 := 1/8000) > (_t92 := (1/8)*ephi_) or _t91 != _t91) else _t92), _t93))
         nsign_ = ((1.0 if (xb2 >= 0.0) else (-1.0)) if (nmode_ == 1.0) else ((1.0 if (xb1 >= 0.0) else (-1.0)) if (nmode_ == 2.0) else (mu1_ if ((nmode_ == 3.0) or (nmode_ == 4.0)) else (mu2_ if (nmode_ == 5.0) else (mu1_ if (nmode_ == 7.0) else 1.0)))))
-        _c62 = 1.0/pi
+        _c63 = 1.0/pi
         if (nmode_ == 3.0):
             ntarget_ = branch_
         elif (nmode_ == 5.0):
-            _c63 = 2.0*_c62*(2.0*ephi_*nsign_ + psi0_)
-            _c64 = (1/2)*pi
-            ntarget_ = (_c64*(_floor(_c63) + 1.0) if (nsign_ > 0.0) else _c64*(_ceil(_c63) + (-1.0)))
+            _c64 = 2.0*_c63*(2.0*ephi_*nsign_ + psi0_)
+            _c65 = (1/2)*pi
+            ntarget_ = (_c65*(_floor(_c64) + 1.0) if (nsign_ > 0.0) else _c65*(_ceil(_c64) + (-1.0)))
         elif ((nmode_ == 6.0) or (nmode_ == 7.0)):
-            ntarget_ = ((_t87**(1/3) if (_t87 := (2/3)*_c62*abs(xb4)/alpha + (3/16)*abs(xb5)/(alpha*alpha)) > 0 else _pow(_t87, (1/3))) if (mode_ == 6.0) else rg_)
+            ntarget_ = ((_t94**(1/3) if (_t94 := (2/3)*_c63*abs(xb4)/alpha + (3/16)*abs(xb5)/(alpha*alpha)) > 0 else _pow(_t94, (1/3))) if (mode_ == 6.0) else rg_)
         else:
             ntarget_ = 0.0
-        _c65 = (1.0/_t88 if (_t88 := nsign_) else _div(1.0, _t88))
+        _c66 = (1.0/_t95 if (_t95 := nsign_) else _div(1.0, _t95))
         if (nmode_ == 1.0):
             tau0_ = abs(xb2)
         elif (nmode_ == 2.0):
             tau0_ = abs(xb1)
         elif (nmode_ == 3.0):
-            _c66 = (r_*r_*r_)
-            _c67 = pi*ntarget_
-            _c68 = _c67 - phiraw_
-            _c69 = _c67 + atan2(-sin(_c68), cos(_c68))
-            _c70 = _c66*alpha
-            _c71 = cos(_c69)
-            _c72 = _c70*sin(_c69)
-            tau0_ = (_c65*(-r_ + (_t90 if ((_t90 := 0.0) > (_t91 := _c66 + ((2/3)*(-3/2*_c69*_c70 - 1/3*(_c71*_c71*_c71)*_c72 - 1/6*_c71*_c72 + xb4)/_t89 if (_t89 := (pi*alpha*ntarget_)) else _div((2/3)*(-3/2*_c69*_c70 - 1/3*(_c71*_c71*_c71)*_c72 - 1/6*_c71*_c72 + xb4), _t89))) or _t90 != _t90) else _t91)**(1/3))/_t92 if (_t92 := cos_phi_) else _div(_c65*(-r_ + (_t90 if ((_t90 := 0.0) > (_t91 := _c66 + ((2/3)*(-3/2*_c69*_c70 - 1/3*(_c71*_c71*_c71)*_c72 - 1/6*_c71*_c72 + xb4)/_t89 if (_t89 := (pi*alpha*ntarget_)) else _div((2/3)*(-3/2*_c69*_c70 - 1/3*(_c71*_c71*_c71)*_c72 - 1/6*_c71*_c72 + xb4), _t89))) or _t90 != _t90) else _t91)**(1/3)), _t92))
+            _c67 = (r_*r_*r_)
+            _c68 = pi*ntarget_
+            _c69 = _c68 - phiraw_
+            _c70 = _c68 + atan2(-sin(_c69), cos(_c69))
+            _c71 = _c67*alpha
+            _c72 = cos(_c70)
+            _c73 = _c71*sin(_c70)
+            tau0_ = (_c66*(-r_ + (_t97 if ((_t97 := 0.0) > (_t98 := _c67 + ((2/3)*(-3/2*_c70*_c71 - 1/3*(_c72*_c72*_c72)*_c73 - 1/6*_c72*_c73 + xb4)/_t96 if (_t96 := (pi*alpha*ntarget_)) else _div((2/3)*(-3/2*_c70*_c71 - 1/3*(_c72*_c72*_c72)*_c73 - 1/6*_c72*_c73 + xb4), _t96))) or _t97 != _t97) else _t98)**(1/3))/_t99 if (_t99 := cos_phi_) else _div(_c66*(-r_ + (_t97 if ((_t97 := 0.0) > (_t98 := _c67 + ((2/3)*(-3/2*_c70*_c71 - 1/3*(_c72*_c72*_c72)*_c73 - 1/6*_c72*_c73 + xb4)/_t96 if (_t96 := (pi*alpha*ntarget_)) else _div((2/3)*(-3/2*_c70*_c71 - 1/3*(_c72*_c72*_c72)*_c73 - 1/6*_c72*_c73 + xb4), _t96))) or _t97 != _t97) else _t98)**(1/3)), _t99))
         elif (nmode_ == 4.0):
-            tau0_ = ((3/16)*_c65*z2_/_t93 if (_t93 := ((alpha*alpha)*(r_*r_))) else _div((3/16)*_c65*z2_, _t93))
+            tau0_ = ((3/16)*_c66*z2_/_t100 if (_t100 := ((alpha*alpha)*(r_*r_))) else _div((3/16)*_c66*z2_, _t100))
         elif (nmode_ == 5.0):
-            tau0_ = (nsign_*(ntarget_ - psi0_)/_t94 if (_t94 := kk_) else _div(nsign_*(ntarget_ - psi0_), _t94))
+            tau0_ = (nsign_*(ntarget_ - psi0_)/_t101 if (_t101 := kk_) else _div(nsign_*(ntarget_ - psi0_), _t101))
         elif (nmode_ == 6.0):
             tau0_ = ntarget_ - xb1
         elif (nmode_ == 7.0):
-            tau0_ = ((ntarget_ - r_)/_t95 if (_t95 := abs(cos_phi_)) else _div((ntarget_ - r_), _t95))
+            tau0_ = ((ntarget_ - r_)/_t102 if (_t102 := abs(cos_phi_)) else _div((ntarget_ - r_), _t102))
         else:
             tau0_ = 0.0
-        _c73 = (r_*r_)
-        nnoise_ = sighat_*(2.0 if (nmode_ == 3.0) else (((3.0*_c73 + 1.0)/_t101 if (_t101 := (_t99 if ((_t99 := floor_) > (_t100 := (16/3)*_c73*(alpha*alpha)) or _t99 != _t99) else _t100)) else _div((3.0*_c73 + 1.0), _t101)) if (nmode_ == 4.0) else ((1.0/_t98 if (_t98 := (kk_*(_t96 if ((_t96 := floor_) > (_t97 := r_) or _t96 != _t96) else _t97))) else _div(1.0, _t98)) if (nmode_ == 5.0) else 1.0)))
-        _c74 = abs(tau0_)
-        _c75 = (ez_/_t104 if (_t104 := (_t102 if ((_t102 := _c74) > (_t103 := floor_) or _t102 != _t102) else _t103)) else _div(ez_, _t104))
-        _c76 = (r_*r_*r_)
-        _c77 = pi*ntarget_
-        _c78 = _c77 - phiraw_
-        _c79 = _c77 + atan2(-sin(_c78), cos(_c78))
-        _c80 = _c76*alpha
-        _c81 = cos(_c79)
-        _c82 = _c80*sin(_c79)
-        narrive_ = (_t127 if ((_t127 := 2.0*nnoise_) > (_t128 := ((_t125 if ((_t125 := (_t123 if ((_t123 := 0.0) > (_t124 := 6.0*sighat_) or _t123 != _t123) else _t124)) > (_t126 := (_t121 if ((_t121 := (1/4)*_c74) < (_t122 := (1/8)*tol) or _t121 != _t121) else _t122)) or _t125 != _t125) else _t126) if ((nmode_ == 1.0) or (nmode_ == 2.0)) else ((ez_/_t120 if (_t120 := (_c75 + 9.0*pi*alpha*((_t114 := (_t118 if ((_t118 := r_) > (_t119 := (_t116 if ((_t116 := 0.0) > (_t117 := _c76 + ((2/3)*(-3/2*_c79*_c80 - 1/3*(_c81*_c81*_c81)*_c82 - 1/6*_c81*_c82 + xb4)/_t115 if (_t115 := (pi*alpha*ntarget_)) else _div((2/3)*(-3/2*_c79*_c80 - 1/3*(_c81*_c81*_c81)*_c82 - 1/6*_c81*_c82 + xb4), _t115))) or _t116 != _t116) else _t117)**(1/3)) or _t118 != _t118) else _t119))*_t114))) else _div(ez_, _t120)) if (nmode_ == 3.0) else ((ez_/_t108 if (_t108 := (_c75 + (32/3)*(alpha*alpha)*(r_*r_))) else _div(ez_, _t108)) if (nmode_ == 4.0) else (((_t105 if ((_t105 := 1/8000) > (_t106 := (1/8)*ephi_) or _t105 != _t105) else _t106)/_t107 if (_t107 := kk_) else _div((_t105 if ((_t105 := 1/8000) > (_t106 := (1/8)*ephi_) or _t105 != _t105) else _t106), _t107)) if (nmode_ == 5.0) else (1/1000)*_c74 + floor_))))) or _t127 != _t127) else _t128)
-        _c83 = (1/1000000)*(dt*dt)
-        det1_ = -(sa1n_*sa1n_) + (_c83 + s111n_)*(_c83 + saa1n_)
+        _c74 = (r_*r_)
+        nnoise_ = sighat_*(2.0 if (nmode_ == 3.0) else (((3.0*_c74 + 1.0)/_t108 if (_t108 := (_t106 if ((_t106 := floor_) > (_t107 := (16/3)*_c74*(alpha*alpha)) or _t106 != _t106) else _t107)) else _div((3.0*_c74 + 1.0), _t108)) if (nmode_ == 4.0) else ((1.0/_t105 if (_t105 := (kk_*(_t103 if ((_t103 := floor_) > (_t104 := r_) or _t103 != _t103) else _t104))) else _div(1.0, _t105)) if (nmode_ == 5.0) else 1.0)))
+        _c75 = abs(tau0_)
+        _c76 = (ez_/_t111 if (_t111 := (_t109 if ((_t109 := _c75) > (_t110 := floor_) or _t109 != _t109) else _t110)) else _div(ez_, _t111))
+        _c77 = (r_*r_*r_)
+        _c78 = pi*ntarget_
+        _c79 = _c78 - phiraw_
+        _c80 = _c78 + atan2(-sin(_c79), cos(_c79))
+        _c81 = _c77*alpha
+        _c82 = cos(_c80)
+        _c83 = _c81*sin(_c80)
+        narrive_ = (_t134 if ((_t134 := 2.0*nnoise_) > (_t135 := ((_t132 if ((_t132 := (_t130 if ((_t130 := 0.0) > (_t131 := 6.0*sighat_) or _t130 != _t130) else _t131)) > (_t133 := (_t128 if ((_t128 := (1/4)*_c75) < (_t129 := (1/8)*tol) or _t128 != _t128) else _t129)) or _t132 != _t132) else _t133) if ((nmode_ == 1.0) or (nmode_ == 2.0)) else ((ez_/_t127 if (_t127 := (_c76 + 9.0*pi*alpha*((_t121 := (_t125 if ((_t125 := r_) > (_t126 := (_t123 if ((_t123 := 0.0) > (_t124 := _c77 + ((2/3)*(-3/2*_c80*_c81 - 1/3*(_c82*_c82*_c82)*_c83 - 1/6*_c82*_c83 + xb4)/_t122 if (_t122 := (pi*alpha*ntarget_)) else _div((2/3)*(-3/2*_c80*_c81 - 1/3*(_c82*_c82*_c82)*_c83 - 1/6*_c82*_c83 + xb4), _t122))) or _t123 != _t123) else _t124)**(1/3)) or _t125 != _t125) else _t126))*_t121))) else _div(ez_, _t127)) if (nmode_ == 3.0) else ((ez_/_t115 if (_t115 := (_c76 + (32/3)*(alpha*alpha)*(r_*r_))) else _div(ez_, _t115)) if (nmode_ == 4.0) else (((_t113 if ((_t113 := narrpsi_) < (_t114 := (floor_/_t112 if (_t112 := (kk_*nsens_)) else _div(floor_, _t112))) or _t113 != _t113) else _t114) if ((nclose_ > 1/2) and (cos(ntarget_) > 1/2)) else narrpsi_) if (nmode_ == 5.0) else (1/1000)*_c75 + floor_))))) or _t134 != _t134) else _t135)
         _c84 = (1/1000000)*(dt*dt)
-        graw1_ = ((-sa1n_*sx1n_ + (_c84 + s111n_)*(_c84 + sxa1n_))/_t129 if (_t129 := det1_) else _div((-sa1n_*sx1n_ + (_c84 + s111n_)*(_c84 + sxa1n_)), _t129))
+        det1_ = -(sa1n_*sa1n_) + (_c84 + s111n_)*(_c84 + saa1n_)
         _c85 = (1/1000000)*(dt*dt)
-        braw1_ = ((-sa1n_*(_c85 + sxa1n_) + sx1n_*(_c85 + saa1n_))/_t130 if (_t130 := det1_) else _div((-sa1n_*(_c85 + sxa1n_) + sx1n_*(_c85 + saa1n_)), _t130))
-        s21_ = (_t131 if ((_t131 := (1/1000000000000)*sxx1n_) > (_t132 := -braw1_*sx1n_ - graw1_*sxa1n_ + sxx1n_) or _t131 != _t131) else _t132)/(_t133 if ((_t133 := 1.0) > (_t134 := m45 + (-2.0)) or _t133 != _t133) else _t134)
-        se1_ = (sqrt(_t136) if (_t136 := (s21_*((1/1000000)*(dt*dt) + saa1n_)/_t135 if (_t135 := det1_) else _div(s21_*((1/1000000)*(dt*dt) + saa1n_), _t135))) >= 0 else nan)
-        seg1_ = (sqrt(_t138) if (_t138 := (s21_*((1/1000000)*(dt*dt) + s111n_)/_t137 if (_t137 := det1_) else _div(s21_*((1/1000000)*(dt*dt) + s111n_), _t137))) >= 0 else nan)
-        g1h_ = ((_t141 if ((_t141 := 1/2) > (_t142 := (_t139 if ((_t139 := 2.0) < (_t140 := graw1_) or _t139 != _t139) else _t140)) or _t141 != _t141) else _t142) if ((m45 >= 6.0) and (seg1_ < (1/4)*abs(graw1_ + (-1.0)))) else 1.0)
-        b1h_ = ((_t145 if ((_t145 := -1/10) > (_t146 := (_t143 if ((_t143 := 1/10) < (_t144 := braw1_) or _t143 != _t143) else _t144)) or _t145 != _t145) else _t146) if ((m45 >= 6.0) and (abs(braw1_) > (_t147 if ((_t147 := 0.0) > (_t148 := 4.0*se1_) or _t147 != _t147) else _t148))) else 0.0)
+        graw1_ = ((-sa1n_*sx1n_ + (_c85 + s111n_)*(_c85 + sxa1n_))/_t136 if (_t136 := det1_) else _div((-sa1n_*sx1n_ + (_c85 + s111n_)*(_c85 + sxa1n_)), _t136))
         _c86 = (1/1000000)*(dt*dt)
-        det2_ = -(sa2n_*sa2n_) + (_c86 + s112n_)*(_c86 + saa2n_)
+        braw1_ = ((-sa1n_*(_c86 + sxa1n_) + sx1n_*(_c86 + saa1n_))/_t137 if (_t137 := det1_) else _div((-sa1n_*(_c86 + sxa1n_) + sx1n_*(_c86 + saa1n_)), _t137))
+        s21_ = (_t138 if ((_t138 := (1/1000000000000)*sxx1n_) > (_t139 := -braw1_*sx1n_ - graw1_*sxa1n_ + sxx1n_) or _t138 != _t138) else _t139)/(_t140 if ((_t140 := 1.0) > (_t141 := m45 + (-2.0)) or _t140 != _t140) else _t141)
+        se1_ = (sqrt(_t143) if (_t143 := (s21_*((1/1000000)*(dt*dt) + saa1n_)/_t142 if (_t142 := det1_) else _div(s21_*((1/1000000)*(dt*dt) + saa1n_), _t142))) >= 0 else nan)
+        seg1_ = (sqrt(_t145) if (_t145 := (s21_*((1/1000000)*(dt*dt) + s111n_)/_t144 if (_t144 := det1_) else _div(s21_*((1/1000000)*(dt*dt) + s111n_), _t144))) >= 0 else nan)
+        g1h_ = ((_t148 if ((_t148 := 1/2) > (_t149 := (_t146 if ((_t146 := 2.0) < (_t147 := graw1_) or _t146 != _t146) else _t147)) or _t148 != _t148) else _t149) if ((m45 >= 6.0) and (seg1_ < (1/4)*abs(graw1_ + (-1.0)))) else 1.0)
+        b1h_ = ((_t152 if ((_t152 := -1/10) > (_t153 := (_t150 if ((_t150 := 1/10) < (_t151 := braw1_) or _t150 != _t150) else _t151)) or _t152 != _t152) else _t153) if ((m45 >= 6.0) and (abs(braw1_) > (_t154 if ((_t154 := 0.0) > (_t155 := 4.0*se1_) or _t154 != _t154) else _t155))) else 0.0)
         _c87 = (1/1000000)*(dt*dt)
-        graw2_ = ((-sa2n_*sx2n_ + (_c87 + s112n_)*(_c87 + sxa2n_))/_t149 if (_t149 := det2_) else _div((-sa2n_*sx2n_ + (_c87 + s112n_)*(_c87 + sxa2n_)), _t149))
+        det2_ = -(sa2n_*sa2n_) + (_c87 + s112n_)*(_c87 + saa2n_)
         _c88 = (1/1000000)*(dt*dt)
-        braw2_ = ((-sa2n_*(_c88 + sxa2n_) + sx2n_*(_c88 + saa2n_))/_t150 if (_t150 := det2_) else _div((-sa2n_*(_c88 + sxa2n_) + sx2n_*(_c88 + saa2n_)), _t150))
-        s22_ = (_t151 if ((_t151 := (1/1000000000000)*sxx2n_) > (_t152 := -braw2_*sx2n_ - graw2_*sxa2n_ + sxx2n_) or _t151 != _t151) else _t152)/(_t153 if ((_t153 := 1.0) > (_t154 := m45 + (-2.0)) or _t153 != _t153) else _t154)
-        se2_ = (sqrt(_t156) if (_t156 := (s22_*((1/1000000)*(dt*dt) + saa2n_)/_t155 if (_t155 := det2_) else _div(s22_*((1/1000000)*(dt*dt) + saa2n_), _t155))) >= 0 else nan)
-        seg2_ = (sqrt(_t158) if (_t158 := (s22_*((1/1000000)*(dt*dt) + s112n_)/_t157 if (_t157 := det2_) else _div(s22_*((1/1000000)*(dt*dt) + s112n_), _t157))) >= 0 else nan)
-        g2h_ = ((_t161 if ((_t161 := 1/2) > (_t162 := (_t159 if ((_t159 := 2.0) < (_t160 := graw2_) or _t159 != _t159) else _t160)) or _t161 != _t161) else _t162) if ((m45 >= 6.0) and (seg2_ < (1/4)*abs(graw2_ + (-1.0)))) else 1.0)
-        b2h_ = ((_t165 if ((_t165 := -1/10) > (_t166 := (_t163 if ((_t163 := 1/10) < (_t164 := braw2_) or _t163 != _t163) else _t164)) or _t165 != _t165) else _t166) if ((m45 >= 6.0) and (abs(braw2_) > (_t167 if ((_t167 := 0.0) > (_t168 := 4.0*se2_) or _t167 != _t167) else _t168))) else 0.0)
+        graw2_ = ((-sa2n_*sx2n_ + (_c88 + s112n_)*(_c88 + sxa2n_))/_t156 if (_t156 := det2_) else _div((-sa2n_*sx2n_ + (_c88 + s112n_)*(_c88 + sxa2n_)), _t156))
+        _c89 = (1/1000000)*(dt*dt)
+        braw2_ = ((-sa2n_*(_c89 + sxa2n_) + sx2n_*(_c89 + saa2n_))/_t157 if (_t157 := det2_) else _div((-sa2n_*(_c89 + sxa2n_) + sx2n_*(_c89 + saa2n_)), _t157))
+        s22_ = (_t158 if ((_t158 := (1/1000000000000)*sxx2n_) > (_t159 := -braw2_*sx2n_ - graw2_*sxa2n_ + sxx2n_) or _t158 != _t158) else _t159)/(_t160 if ((_t160 := 1.0) > (_t161 := m45 + (-2.0)) or _t160 != _t160) else _t161)
+        se2_ = (sqrt(_t163) if (_t163 := (s22_*((1/1000000)*(dt*dt) + saa2n_)/_t162 if (_t162 := det2_) else _div(s22_*((1/1000000)*(dt*dt) + saa2n_), _t162))) >= 0 else nan)
+        seg2_ = (sqrt(_t165) if (_t165 := (s22_*((1/1000000)*(dt*dt) + s112n_)/_t164 if (_t164 := det2_) else _div(s22_*((1/1000000)*(dt*dt) + s112n_), _t164))) >= 0 else nan)
+        g2h_ = ((_t168 if ((_t168 := 1/2) > (_t169 := (_t166 if ((_t166 := 2.0) < (_t167 := graw2_) or _t166 != _t166) else _t167)) or _t168 != _t168) else _t169) if ((m45 >= 6.0) and (seg2_ < (1/4)*abs(graw2_ + (-1.0)))) else 1.0)
+        b2h_ = ((_t172 if ((_t172 := -1/10) > (_t173 := (_t170 if ((_t170 := 1/10) < (_t171 := braw2_) or _t170 != _t170) else _t171)) or _t172 != _t172) else _t173) if ((m45 >= 6.0) and (abs(braw2_) > (_t174 if ((_t174 := 0.0) > (_t175 := 4.0*se2_) or _t174 != _t174) else _t175))) else 0.0)
     else:
         size_ = ez_ = need1_ = need2_ = steer1_ = steer2_ = snear_ = scon_ = choice_ = grow2_ = z1eff_ = nstall_ = npend_ = nstatus_ = nmode_ = psi0_ = nsign_ = ntarget_ = tau0_ = nnoise_ = narrive_ = g1h_ = b1h_ = g2h_ = b2h_ = 0.0
     ga1_ = (g1h_ if (over_ > 1/2) else m48 + 1.0)
@@ -1151,79 +1169,594 @@ def crosschain_digital_step_g0_plain_unit(x, m, t, alpha, dt, tol, u_max, theta,
     taua_ = (tau0_ if (over_ > 1/2) else tauc_)
     ka_ = (kk_ if (over_ > 1/2) else m11)
     arrivea_ = (narrive_ if (over_ > 1/2) else m19)
-    speedr_ = ((abs(tau0_)/_t171 if (_t171 := (_t169 if ((_t169 := 0.0) > (_t170 := 2.0*dt) or _t169 != _t169) else _t170)) else _div(abs(tau0_), _t171)) if (over_ > 1/2) else m6)
+    speedr_ = ((abs(tau0_)/_t178 if (_t178 := (_t176 if ((_t176 := 0.0) > (_t177 := 2.0*dt) or _t176 != _t176) else _t177)) else _div(abs(tau0_), _t178)) if (over_ > 1/2) else m6)
     pseta_ = ((1/2)*pi*_floor(2.0*psi0_/pi + 1/2) if (over_ > 1/2) else m20)
     statuso_ = (m3 if (m3 > 1/2) else (1.0 if (done_b_ > 1/2) else (nstatus_ if (over_ > 1/2) else 0.0)))
     term_ = (1.0 if (statuso_ > 1/2) else 0.0)
     ub1u_ = (0.0 if (modea_ == 1.0) else (-signa_ if (modea_ == 2.0) else (-ka_*r_*signa_*sin_phi_ if (modea_ == 5.0) else (1.0 if (modea_ == 6.0) else (cos_phi_*cos_phi_)*signa_))))
-    _c90 = 6.0*signa_
-    _c91 = (2/3)*alpha
+    _c91 = 6.0*signa_
+    _c92 = (2/3)*alpha
     if (modea_ == 1.0):
         ub2u_ = -signa_
     elif (modea_ == 2.0):
         ub2u_ = 0.0
     elif (modea_ == 5.0):
-        _c89 = ka_*r_
-        ub2u_ = -_c91*(_c89*_c90*(sin_phi_*sin_phi_) - 3.0*_c89*signa_)
+        _c90 = ka_*r_
+        ub2u_ = -_c92*(_c90*_c91*(sin_phi_*sin_phi_) - 3.0*_c90*signa_)
     elif (modea_ == 6.0):
         ub2u_ = 0.0
     else:
-        ub2u_ = -_c91*(-_c90*sin_phi_ + 4.0*signa_*(sin_phi_*sin_phi_*sin_phi_))
-    umag_ = (_t174 if ((_t174 := (abs(cos_th_*ub2u_ + sin_th_*ub1u_)/_t172 if (_t172 := ga2_) else _div(abs(cos_th_*ub2u_ + sin_th_*ub1u_), _t172))) > (_t175 := (abs(cos_th_*ub1u_ - sin_th_*ub2u_)/_t173 if (_t173 := ga1_) else _div(abs(cos_th_*ub1u_ - sin_th_*ub2u_), _t173))) or _t174 != _t174) else _t175)
+        ub2u_ = -_c92*(-_c91*sin_phi_ + 4.0*signa_*(sin_phi_*sin_phi_*sin_phi_))
+    umag_ = (_t181 if ((_t181 := (abs(cos_th_*ub2u_ + sin_th_*ub1u_)/_t179 if (_t179 := ga2_) else _div(abs(cos_th_*ub2u_ + sin_th_*ub1u_), _t179))) > (_t182 := (abs(cos_th_*ub1u_ - sin_th_*ub2u_)/_t180 if (_t180 := ga1_) else _div(abs(cos_th_*ub1u_ - sin_th_*ub2u_), _t180))) or _t181 != _t181) else _t182)
     unorm_ = sqrt((ub1u_*ub1u_) + (ub2u_*ub2u_))
-    uinv_ = ((1.0/_t176 if (_t176 := unorm_) else _div(1.0, _t176)) if (unorm_ > 0.0) else 0.0)
-    tcap_ = ((_t178 if ((_t178 := uinv_) < (_t179 := ((1/5)/_t177 if (_t177 := (dt*abs(ka_))) else _div((1/5), _t177))) or _t178 != _t178) else _t179) if ((modea_ == 5.0) and (unorm_ > 0.0)) else uinv_)
-    sunit_ = ((_t182 if ((_t182 := speedr_) < (_t183 := tcap_) or _t182 != _t182) else _t183) if (unorm_ > 0.0) else (_t180 if ((_t180 := 1.0) < (_t181 := speedr_) or _t180 != _t180) else _t181))
-    sig0_ = ((_t185 if ((_t185 := sunit_) < (_t186 := (u_max/_t184 if (_t184 := umag_) else _div(u_max, _t184))) or _t185 != _t185) else _t186) if ((u_max > 0.0) and (umag_ > 0.0)) else sunit_)
-    sraw_ = (taua_/_t187 if (_t187 := dt) else _div(taua_, _t187))
+    uinv_ = ((1.0/_t183 if (_t183 := unorm_) else _div(1.0, _t183)) if (unorm_ > 0.0) else 0.0)
+    tcap_ = ((_t185 if ((_t185 := uinv_) < (_t186 := ((1/5)/_t184 if (_t184 := (dt*abs(ka_))) else _div((1/5), _t184))) or _t185 != _t185) else _t186) if ((modea_ == 5.0) and (unorm_ > 0.0)) else uinv_)
+    sunit_ = ((_t189 if ((_t189 := speedr_) < (_t190 := tcap_) or _t189 != _t189) else _t190) if (unorm_ > 0.0) else (_t187 if ((_t187 := 1.0) < (_t188 := speedr_) or _t187 != _t187) else _t188))
+    sig0_ = ((_t192 if ((_t192 := sunit_) < (_t193 := (u_max/_t191 if (_t191 := umag_) else _div(u_max, _t191))) or _t192 != _t192) else _t193) if ((u_max > 0.0) and (umag_ > 0.0)) else sunit_)
+    sraw_ = (taua_/_t194 if (_t194 := dt) else _div(taua_, _t194))
     land_ = (1.0 if (abs(sraw_) <= (1000000001/1000000000)*sig0_) else 0.0)
-    sig1_ = (_t190 if ((_t190 := -sig0_) > (_t191 := (_t188 if ((_t188 := sig0_) < (_t189 := sraw_) or _t188 != _t188) else _t189)) or _t190 != _t190) else _t191)
+    sig1_ = (_t197 if ((_t197 := -sig0_) > (_t198 := (_t195 if ((_t195 := sig0_) < (_t196 := sraw_) or _t195 != _t195) else _t196)) or _t197 != _t197) else _t198)
     dpsi_ = (dt*ka_*sig1_*signa_ if (modea_ == 5.0) else 0.0)
     if ((modea_ == 3.0) or (modea_ == 4.0) or (modea_ == 7.0)):
-        _c92 = phiraw_ - pseta_
-        perr_ = atan2(sin(_c92), cos(_c92))
+        _c93 = phiraw_ - pseta_
+        perr_ = atan2(sin(_c93), cos(_c93))
     else:
         perr_ = 0.0
-    dband_ = (_t195 if ((_t195 := 1/2000) > (_t196 := (6.0*sighat_/_t194 if (_t194 := (_t192 if ((_t192 := r_) > (_t193 := tol) or _t192 != _t192) else _t193)) else _div(6.0*sighat_, _t194))) or _t195 != _t195) else _t196)
-    mu2h_ = -(_t204 if ((_t204 := (-1.0)) > (_t205 := (_t202 if ((_t202 := 1.0) < (_t203 := ((1/4000)*(perr_ - (_t199 if ((_t199 := -1/2000) > (_t200 := (_t197 if ((_t197 := 1/2000) < (_t198 := perr_) or _t197 != _t197) else _t198)) or _t199 != _t199) else _t200))/_t201 if (_t201 := (dband_*dt)) else _div((1/4000)*(perr_ - (_t199 if ((_t199 := -1/2000) > (_t200 := (_t197 if ((_t197 := 1/2000) < (_t198 := perr_) or _t197 != _t197) else _t198)) or _t199 != _t199) else _t200)), _t201))) or _t202 != _t202) else _t203)) or _t204 != _t204) else _t205)
+    dband_ = (_t202 if ((_t202 := 1/2000) > (_t203 := (6.0*sighat_/_t201 if (_t201 := (_t199 if ((_t199 := r_) > (_t200 := tol) or _t199 != _t199) else _t200)) else _div(6.0*sighat_, _t201))) or _t202 != _t202) else _t203)
+    mu2h_ = -(_t211 if ((_t211 := (-1.0)) > (_t212 := (_t209 if ((_t209 := 1.0) < (_t210 := ((1/4000)*(perr_ - (_t206 if ((_t206 := -1/2000) > (_t207 := (_t204 if ((_t204 := 1/2000) < (_t205 := perr_) or _t204 != _t204) else _t205)) or _t206 != _t206) else _t207))/_t208 if (_t208 := (dband_*dt)) else _div((1/4000)*(perr_ - (_t206 if ((_t206 := -1/2000) > (_t207 := (_t204 if ((_t204 := 1/2000) < (_t205 := perr_) or _t204 != _t204) else _t205)) or _t206 != _t206) else _t207)), _t208))) or _t209 != _t209) else _t210)) or _t211 != _t211) else _t212)
     phim_ = phiraw_ + (1/2)*(dpsi_ if (modea_ == 5.0) else dt*mu2h_)
-    _c93 = r_*sin(phim_)
-    ubf1_ = (-_c93*ka_*sig1_*signa_ if (modea_ == 5.0) else (-_c93*mu2h_ + sig1_*signa_*((_t206 := cos(phim_))*_t206) if ((modea_ == 3.0) or (modea_ == 4.0) or (modea_ == 7.0)) else sig1_*ub1u_))
-    _c94 = sig1_*signa_
-    _c96 = sin(phim_)
-    _c97 = (_c96*_c96)
-    _c98 = 6.0*_c94
-    _c99 = (2/3)*alpha
+    _c94 = r_*sin(phim_)
+    ubf1_ = (-_c94*ka_*sig1_*signa_ if (modea_ == 5.0) else (-_c94*mu2h_ + sig1_*signa_*((_t213 := cos(phim_))*_t213) if ((modea_ == 3.0) or (modea_ == 4.0) or (modea_ == 7.0)) else sig1_*ub1u_))
+    _c95 = sig1_*signa_
+    _c97 = sin(phim_)
+    _c98 = (_c97*_c97)
+    _c99 = 6.0*_c95
+    _c100 = (2/3)*alpha
     if (modea_ == 5.0):
-        _c95 = ka_*r_
-        ubf2_ = -_c99*(-3.0*_c94*_c95 + _c95*_c97*_c98)
+        _c96 = ka_*r_
+        ubf2_ = -_c100*(-3.0*_c95*_c96 + _c96*_c98*_c99)
     elif ((modea_ == 3.0) or (modea_ == 4.0) or (modea_ == 7.0)):
-        _c100 = mu2h_*r_
-        ubf2_ = -_c99*(6.0*_c100*_c97 - 3.0*_c100 + 4.0*_c94*(_c96*_c96*_c96) - _c96*_c98)
+        _c101 = mu2h_*r_
+        ubf2_ = -_c100*(6.0*_c101*_c98 - 3.0*_c101 + 4.0*_c95*(_c97*_c97*_c97) - _c97*_c99)
     else:
         ubf2_ = sig1_*ub2u_
-    _c101 = (steer1_ > 1/2)
-    plane_ = (m13 if (over_ <= 1/2) else ((-1.0) if _c101 else (0.0 if ((nmode_ == 3.0) or (nmode_ == 7.0) or (cyclen_ != m4) or ((need1_ < 1/2) and (_c101 or (ez_ >= abs(z1eff_))))) else (2.0 if ((scon_ == snear_) and (choice_ != 2.0)) else choice_ + 1.0))))
-    _c102 = (steer2_ > 1/2)
-    pland_ = (m14 if (over_ <= 1/2) else ((-1.0) if _c102 else (0.0 if ((nmode_ == 4.0) or (nmode_ == 7.0) or (cyclen_ != m4) or ((need2_ < 1/2) and (_c102 or (ez_ >= abs(z2_)))) or (not ((need1_ < 1/2) and ((steer1_ > 1/2) or (ez_ >= abs(z1eff_)))))) else grow2_ + 1.0)))
+    _c102 = (steer1_ > 1/2)
+    plane_ = (m13 if (over_ <= 1/2) else ((-1.0) if _c102 else (0.0 if ((nmode_ == 3.0) or (nmode_ == 7.0) or (cyclen_ != m4) or ((need1_ < 1/2) and (_c102 or (ez_ >= abs(z1eff_))))) else (2.0 if ((scon_ == snear_) and (choice_ != 2.0)) else choice_ + 1.0))))
+    _c103 = (steer2_ > 1/2)
+    pland_ = (m14 if (over_ <= 1/2) else ((-1.0) if _c103 else (0.0 if ((nmode_ == 4.0) or (nmode_ == 7.0) or (cyclen_ != m4) or ((need2_ < 1/2) and (_c103 or (ez_ >= abs(z2_)))) or (not ((need1_ < 1/2) and ((steer1_ > 1/2) or (ez_ >= abs(z1eff_)))))) else grow2_ + 1.0)))
     zfix_ = (1.0 if ((modea_ == 5.0) and (r_ > 0.0) and (plane_ < -1/2)) else 0.0)
     zsel_ = (2.0 if ((zfix_ > 1/2) and (pland_ < -1/2)) else 1.0)
-    _c103 = (r_*r_)
-    _c104 = 9.0*cos_phi_
-    g1z_ = (0.0 if (zfix_ <= 1/2) else (-8/15*_c103*(alpha*alpha)*(_c104 + 4.0*(sin_phi_*sin_phi_*sin_phi_*sin_phi_*sin_phi_*sin_phi_) - 12.0*(sin_phi_*sin_phi_*sin_phi_*sin_phi_) + 27.0*(sin_phi_*sin_phi_) + (-9.0)) if (zsel_ > 3/2) else -1/2*_c103*alpha*(_c104*phiraw_ + 2.0*(sin_phi_*sin_phi_*sin_phi_*sin_phi_*sin_phi_) - 5.0*(sin_phi_*sin_phi_*sin_phi_) + 3.0*sin_phi_)))
+    g1z_ = (0.0 if (zfix_ <= 1/2) else -1/2*alpha*(r_*r_)*(9.0*cos_phi_*phiraw_ + 2.0*(sin_phi_*sin_phi_*sin_phi_*sin_phi_*sin_phi_) - 5.0*(sin_phi_*sin_phi_*sin_phi_) + 3.0*sin_phi_))
     zjump_ = (3.0*pi*alpha*(r_*r_*r_) if (zfix_ > 1/2) else 1.0)
-    z1c_ = (0.0 if (zfix_ <= 1/2) else (z2_ if (zsel_ > 3/2) else z1_ - zjump_*_floor((z1_/_t207 if (_t207 := zjump_) else _div(z1_, _t207)) + 1/2)))
-    _c105 = 6.0*sighat_*((r_*r_) + 1.0)
-    zerr_ = z1c_ - (_t210 if ((_t210 := -_c105) > (_t211 := (_t208 if ((_t208 := _c105) < (_t209 := z1c_) or _t208 != _t208) else _t209)) or _t210 != _t210) else _t211)
-    if ((zfix_ > 1/2) and (g1z_ != 0.0)):
-        _c106 = (1/2)*r_*abs(ka_*sig1_)
-        muz_ = -(_t215 if ((_t215 := -_c106) > (_t216 := (_t213 if ((_t213 := _c106) < (_t214 := ((1/2)*zerr_/_t212 if (_t212 := (dt*g1z_)) else _div((1/2)*zerr_, _t212))) or _t213 != _t213) else _t214)) or _t215 != _t215) else _t216)
+    z1c_ = (0.0 if (zfix_ <= 1/2) else z1_ - zjump_*_floor((z1_/_t214 if (_t214 := zjump_) else _div(z1_, _t214)) + 1/2))
+    _c104 = 6.0*sighat_*((r_*r_) + 1.0)
+    zerr_ = z1c_ - (_t217 if ((_t217 := -_c104) > (_t218 := (_t215 if ((_t215 := _c104) < (_t216 := z1c_) or _t215 != _t215) else _t216)) or _t217 != _t217) else _t218)
+    zclose_ = (1.0 if ((zfix_ > 1/2) and (zsel_ > 3/2)) else 0.0)
+    if (zclose_ > 1/2):
+        _c105 = (_t219 if ((_t219 := 0.0) > (_t220 := ka_*taua_) or _t219 != _t219) else _t220)
+        _c106 = _c105*signa_
+        _c107 = 0.069431844202973712388*_c106 + phiraw_
+        _c108 = sin(_c107)
+        _c109 = (r_*r_)
+        _c110 = (_c108*_c108)
+        _c111 = -3.0*r_
+        _c112 = 6.0*r_
+        _c113 = (alpha*alpha)
+        _c114 = (4/9)*_c113
+        _c115 = _c113*dt*(r_*r_*r_*r_)
+        _c116 = 0.086963711284363464343*_c115
+        _c117 = 0.3300094782075718676*_c106 + phiraw_
+        _c118 = sin(_c117)
+        _c119 = (_c118*_c118)
+        _c120 = 0.16303628871563653566*_c115
+        _c121 = 0.6699905217924281324*_c106 + phiraw_
+        _c122 = sin(_c121)
+        _c123 = (_c122*_c122)
+        _c124 = 0.93056815579702628761*_c106 + phiraw_
+        _c125 = sin(_c124)
+        _c126 = (_c125*_c125)
+        clg11_ = (1/2)*_c105*((_c116*((_t221 := 9.0*_c107*cos(_c107) + 2.0*(_c108*_c108*_c108*_c108*_c108) - 5.0*(_c108*_c108*_c108) + 3.0*_c108)*_t221)/_t227 if (_t227 := (_t225 if ((_t225 := 1/5) < (_t226 := (dt/_t224 if (_t224 := (sqrt(_t223) if (_t223 := _c109*_c110 + _c114*((_t222 := _c110*_c112 + _c111)*_t222)) >= 0 else nan)) else _div(dt, _t224))) or _t225 != _t225) else _t226)) else _div(_c116*((_t221 := 9.0*_c107*cos(_c107) + 2.0*(_c108*_c108*_c108*_c108*_c108) - 5.0*(_c108*_c108*_c108) + 3.0*_c108)*_t221), _t227)) + (_c116*((_t228 := 9.0*_c124*cos(_c124) + 2.0*(_c125*_c125*_c125*_c125*_c125) - 5.0*(_c125*_c125*_c125) + 3.0*_c125)*_t228)/_t234 if (_t234 := (_t232 if ((_t232 := 1/5) < (_t233 := (dt/_t231 if (_t231 := (sqrt(_t230) if (_t230 := _c109*_c126 + _c114*((_t229 := _c111 + _c112*_c126)*_t229)) >= 0 else nan)) else _div(dt, _t231))) or _t232 != _t232) else _t233)) else _div(_c116*((_t228 := 9.0*_c124*cos(_c124) + 2.0*(_c125*_c125*_c125*_c125*_c125) - 5.0*(_c125*_c125*_c125) + 3.0*_c125)*_t228), _t234)) + (_c120*((_t235 := 9.0*_c117*cos(_c117) + 2.0*(_c118*_c118*_c118*_c118*_c118) - 5.0*(_c118*_c118*_c118) + 3.0*_c118)*_t235)/_t241 if (_t241 := (_t239 if ((_t239 := 1/5) < (_t240 := (dt/_t238 if (_t238 := (sqrt(_t237) if (_t237 := _c109*_c119 + _c114*((_t236 := _c111 + _c112*_c119)*_t236)) >= 0 else nan)) else _div(dt, _t238))) or _t239 != _t239) else _t240)) else _div(_c120*((_t235 := 9.0*_c117*cos(_c117) + 2.0*(_c118*_c118*_c118*_c118*_c118) - 5.0*(_c118*_c118*_c118) + 3.0*_c118)*_t235), _t241)) + (_c120*((_t242 := 9.0*_c121*cos(_c121) + 2.0*(_c122*_c122*_c122*_c122*_c122) - 5.0*(_c122*_c122*_c122) + 3.0*_c122)*_t242)/_t248 if (_t248 := (_t246 if ((_t246 := 1/5) < (_t247 := (dt/_t245 if (_t245 := (sqrt(_t244) if (_t244 := _c109*_c123 + _c114*((_t243 := _c111 + _c112*_c123)*_t243)) >= 0 else nan)) else _div(dt, _t245))) or _t246 != _t246) else _t247)) else _div(_c120*((_t242 := 9.0*_c121*cos(_c121) + 2.0*(_c122*_c122*_c122*_c122*_c122) - 5.0*(_c122*_c122*_c122) + 3.0*_c122)*_t242), _t248)))
     else:
-        muz_ = 0.0
-    uz1_ = (muz_*((_t217 := cos(phim_))*_t217) if (zfix_ > 1/2) else 0.0)
+        clg11_ = 0.0
+    if (zclose_ > 1/2):
+        _c127 = (_t249 if ((_t249 := 0.0) > (_t250 := ka_*taua_) or _t249 != _t249) else _t250)
+        _c128 = (r_*r_)
+        _c129 = _c127*signa_
+        _c130 = 0.069431844202973712388*_c129 + phiraw_
+        _c131 = sin(_c130)
+        _c132 = (_c131*_c131)
+        _c133 = -3.0*r_
+        _c134 = 6.0*r_
+        _c135 = (4/9)*(alpha*alpha)
+        _c136 = 9.0*cos(_c130)
+        _c137 = (alpha*alpha*alpha)*dt*(r_*r_*r_*r_)
+        _c138 = 0.092761292036654361966*_c137
+        _c139 = 0.3300094782075718676*_c129 + phiraw_
+        _c140 = sin(_c139)
+        _c141 = (_c140*_c140)
+        _c142 = 9.0*cos(_c139)
+        _c143 = 0.1739053746300123047*_c137
+        _c144 = 0.6699905217924281324*_c129 + phiraw_
+        _c145 = sin(_c144)
+        _c146 = (_c145*_c145)
+        _c147 = 9.0*cos(_c144)
+        _c148 = 0.93056815579702628761*_c129 + phiraw_
+        _c149 = sin(_c148)
+        _c150 = (_c149*_c149)
+        _c151 = 9.0*cos(_c148)
+        clg12_ = (1/2)*_c127*((_c138*(_c130*_c136 + 2.0*(_c131*_c131*_c131*_c131*_c131) - 5.0*(_c131*_c131*_c131) + 3.0*_c131)*(4.0*(_c131*_c131*_c131*_c131*_c131*_c131) - 12.0*(_c131*_c131*_c131*_c131) + 27.0*_c132 + _c136 + (-9.0))/_t256 if (_t256 := (_t254 if ((_t254 := 1/5) < (_t255 := (dt/_t253 if (_t253 := (sqrt(_t252) if (_t252 := _c128*_c132 + _c135*((_t251 := _c132*_c134 + _c133)*_t251)) >= 0 else nan)) else _div(dt, _t253))) or _t254 != _t254) else _t255)) else _div(_c138*(_c130*_c136 + 2.0*(_c131*_c131*_c131*_c131*_c131) - 5.0*(_c131*_c131*_c131) + 3.0*_c131)*(4.0*(_c131*_c131*_c131*_c131*_c131*_c131) - 12.0*(_c131*_c131*_c131*_c131) + 27.0*_c132 + _c136 + (-9.0)), _t256)) + (_c138*(_c148*_c151 + 2.0*(_c149*_c149*_c149*_c149*_c149) - 5.0*(_c149*_c149*_c149) + 3.0*_c149)*(4.0*(_c149*_c149*_c149*_c149*_c149*_c149) - 12.0*(_c149*_c149*_c149*_c149) + 27.0*_c150 + _c151 + (-9.0))/_t262 if (_t262 := (_t260 if ((_t260 := 1/5) < (_t261 := (dt/_t259 if (_t259 := (sqrt(_t258) if (_t258 := _c128*_c150 + _c135*((_t257 := _c133 + _c134*_c150)*_t257)) >= 0 else nan)) else _div(dt, _t259))) or _t260 != _t260) else _t261)) else _div(_c138*(_c148*_c151 + 2.0*(_c149*_c149*_c149*_c149*_c149) - 5.0*(_c149*_c149*_c149) + 3.0*_c149)*(4.0*(_c149*_c149*_c149*_c149*_c149*_c149) - 12.0*(_c149*_c149*_c149*_c149) + 27.0*_c150 + _c151 + (-9.0)), _t262)) + (_c143*(_c139*_c142 + 2.0*(_c140*_c140*_c140*_c140*_c140) - 5.0*(_c140*_c140*_c140) + 3.0*_c140)*(4.0*(_c140*_c140*_c140*_c140*_c140*_c140) - 12.0*(_c140*_c140*_c140*_c140) + 27.0*_c141 + _c142 + (-9.0))/_t268 if (_t268 := (_t266 if ((_t266 := 1/5) < (_t267 := (dt/_t265 if (_t265 := (sqrt(_t264) if (_t264 := _c128*_c141 + _c135*((_t263 := _c133 + _c134*_c141)*_t263)) >= 0 else nan)) else _div(dt, _t265))) or _t266 != _t266) else _t267)) else _div(_c143*(_c139*_c142 + 2.0*(_c140*_c140*_c140*_c140*_c140) - 5.0*(_c140*_c140*_c140) + 3.0*_c140)*(4.0*(_c140*_c140*_c140*_c140*_c140*_c140) - 12.0*(_c140*_c140*_c140*_c140) + 27.0*_c141 + _c142 + (-9.0)), _t268)) + (_c143*(_c144*_c147 + 2.0*(_c145*_c145*_c145*_c145*_c145) - 5.0*(_c145*_c145*_c145) + 3.0*_c145)*(4.0*(_c145*_c145*_c145*_c145*_c145*_c145) - 12.0*(_c145*_c145*_c145*_c145) + 27.0*_c146 + _c147 + (-9.0))/_t274 if (_t274 := (_t272 if ((_t272 := 1/5) < (_t273 := (dt/_t271 if (_t271 := (sqrt(_t270) if (_t270 := _c128*_c146 + _c135*((_t269 := _c133 + _c134*_c146)*_t269)) >= 0 else nan)) else _div(dt, _t271))) or _t272 != _t272) else _t273)) else _div(_c143*(_c144*_c147 + 2.0*(_c145*_c145*_c145*_c145*_c145) - 5.0*(_c145*_c145*_c145) + 3.0*_c145)*(4.0*(_c145*_c145*_c145*_c145*_c145*_c145) - 12.0*(_c145*_c145*_c145*_c145) + 27.0*_c146 + _c147 + (-9.0)), _t274)))
+    else:
+        clg12_ = 0.0
+    if (zclose_ > 1/2):
+        _c152 = (_t275 if ((_t275 := 0.0) > (_t276 := ka_*taua_) or _t275 != _t275) else _t276)
+        _c153 = _c152*signa_
+        _c154 = 0.069431844202973712388*_c153 + phiraw_
+        _c155 = sin(_c154)
+        _c156 = (_c155*_c155)
+        _c157 = (r_*r_)
+        _c158 = -3.0*r_
+        _c159 = 6.0*r_
+        _c160 = (4/9)*(alpha*alpha)
+        _c161 = (alpha*alpha*alpha*alpha)*dt*(r_*r_*r_*r_)
+        _c162 = 0.09894537817243131943*_c161
+        _c163 = 0.3300094782075718676*_c153 + phiraw_
+        _c164 = sin(_c163)
+        _c165 = (_c164*_c164)
+        _c166 = 0.18549906627201312501*_c161
+        _c167 = 0.6699905217924281324*_c153 + phiraw_
+        _c168 = sin(_c167)
+        _c169 = (_c168*_c168)
+        _c170 = 0.93056815579702628761*_c153 + phiraw_
+        _c171 = sin(_c170)
+        _c172 = (_c171*_c171)
+        clg22_ = (1/2)*_c152*((_c162*((_t277 := 4.0*(_c155*_c155*_c155*_c155*_c155*_c155) - 12.0*(_c155*_c155*_c155*_c155) + 27.0*_c156 + 9.0*cos(_c154) + (-9.0))*_t277)/_t283 if (_t283 := (_t281 if ((_t281 := 1/5) < (_t282 := (dt/_t280 if (_t280 := (sqrt(_t279) if (_t279 := _c156*_c157 + _c160*((_t278 := _c156*_c159 + _c158)*_t278)) >= 0 else nan)) else _div(dt, _t280))) or _t281 != _t281) else _t282)) else _div(_c162*((_t277 := 4.0*(_c155*_c155*_c155*_c155*_c155*_c155) - 12.0*(_c155*_c155*_c155*_c155) + 27.0*_c156 + 9.0*cos(_c154) + (-9.0))*_t277), _t283)) + (_c162*((_t284 := 4.0*(_c171*_c171*_c171*_c171*_c171*_c171) - 12.0*(_c171*_c171*_c171*_c171) + 27.0*_c172 + 9.0*cos(_c170) + (-9.0))*_t284)/_t290 if (_t290 := (_t288 if ((_t288 := 1/5) < (_t289 := (dt/_t287 if (_t287 := (sqrt(_t286) if (_t286 := _c157*_c172 + _c160*((_t285 := _c158 + _c159*_c172)*_t285)) >= 0 else nan)) else _div(dt, _t287))) or _t288 != _t288) else _t289)) else _div(_c162*((_t284 := 4.0*(_c171*_c171*_c171*_c171*_c171*_c171) - 12.0*(_c171*_c171*_c171*_c171) + 27.0*_c172 + 9.0*cos(_c170) + (-9.0))*_t284), _t290)) + (_c166*((_t291 := 4.0*(_c164*_c164*_c164*_c164*_c164*_c164) - 12.0*(_c164*_c164*_c164*_c164) + 27.0*_c165 + 9.0*cos(_c163) + (-9.0))*_t291)/_t297 if (_t297 := (_t295 if ((_t295 := 1/5) < (_t296 := (dt/_t294 if (_t294 := (sqrt(_t293) if (_t293 := _c157*_c165 + _c160*((_t292 := _c158 + _c159*_c165)*_t292)) >= 0 else nan)) else _div(dt, _t294))) or _t295 != _t295) else _t296)) else _div(_c166*((_t291 := 4.0*(_c164*_c164*_c164*_c164*_c164*_c164) - 12.0*(_c164*_c164*_c164*_c164) + 27.0*_c165 + 9.0*cos(_c163) + (-9.0))*_t291), _t297)) + (_c166*((_t298 := 4.0*(_c168*_c168*_c168*_c168*_c168*_c168) - 12.0*(_c168*_c168*_c168*_c168) + 27.0*_c169 + 9.0*cos(_c167) + (-9.0))*_t298)/_t304 if (_t304 := (_t302 if ((_t302 := 1/5) < (_t303 := (dt/_t301 if (_t301 := (sqrt(_t300) if (_t300 := _c157*_c169 + _c160*((_t299 := _c158 + _c159*_c169)*_t299)) >= 0 else nan)) else _div(dt, _t301))) or _t302 != _t302) else _t303)) else _div(_c166*((_t298 := 4.0*(_c168*_c168*_c168*_c168*_c168*_c168) - 12.0*(_c168*_c168*_c168*_c168) + 27.0*_c169 + 9.0*cos(_c167) + (-9.0))*_t298), _t304)))
+    else:
+        clg22_ = 0.0
+    if (zclose_ > 1/2):
+        _c173 = (_t305 if ((_t305 := 0.0) > (_t306 := ka_*taua_) or _t305 != _t305) else _t306)
+        _c174 = (r_*r_)
+        _c175 = _c173*signa_
+        _c176 = 0.069431844202973712388*_c175 + phiraw_
+        _c177 = sin(_c176)
+        _c178 = (_c177*_c177)
+        _c179 = _c174*_c178
+        _c180 = -3.0*r_
+        _c181 = 6.0*r_
+        _c182 = (4/9)*(alpha*alpha)
+        _c183 = (_t310 if ((_t310 := 1/5) < (_t311 := (dt/_t309 if (_t309 := (sqrt(_t308) if (_t308 := _c179 + _c182*((_t307 := _c178*_c181 + _c180)*_t307)) >= 0 else nan)) else _div(dt, _t309))) or _t310 != _t310) else _t311)
+        _c184 = cos(_c176)
+        _c185 = _c177*_c184
+        _c186 = (r_*r_*r_)
+        _c187 = _c186*alpha
+        _c188 = (11/72)*_c187
+        _c189 = (_c184*_c184*_c184)
+        _c190 = (11/9)*_c187
+        _c191 = (_c177*_c177*_c177)
+        _c192 = (_c184*_c184)
+        _c193 = 2.0*phiraw_
+        _c194 = 0.13886368840594742478*_c175 + _c193
+        _c195 = sin(_c194)
+        _c196 = (1/48)*_c195
+        _c197 = (3/2)*_c187
+        _c198 = (1/6)*_c187
+        _c199 = (_c184*_c184*_c184*_c184)
+        _c200 = (1/3)*_c187
+        _c201 = _c178*_c187
+        _c202 = _c192*_c201
+        _c203 = -_c178*_c198 + _c192*_c198 + _c197 + _c199*_c200 - _c202
+        _c204 = alpha*r_
+        _c205 = _c195*_c204
+        _c206 = _c177*r_
+        _c207 = _c184*alpha
+        _c208 = -2/3*_c205 + (2/3)*_c206*_c207
+        _c209 = _c192*r_
+        _c210 = 4.0*alpha
+        _c211 = (4/3)*_c204
+        _c212 = -_c184*_c205 + _c184*d_ + _c191*_c211 - _c206*_c210
+        _c213 = (1/48)*r_
+        _c214 = _c184*_c213
+        _c215 = _c174*alpha
+        _c216 = _c177*_c215
+        _c217 = (7/12)*_c174*_c191*alpha - _c184*_c196*_c215 + (1/48)*_c184*d_*r_ - _c192*_c216 - 1/12*_c216
+        _c218 = (9/2)*_c215
+        _c219 = _c176*_c218 + (1/2)*_c184*_c216 + _c189*_c216
+        _c220 = _c174*_c185
+        _c221 = 2.0*_c215
+        _c222 = _c184*_c221
+        _c223 = _c179*_c207
+        _c224 = cos(_c194)
+        _c225 = _c206*d_ + _c222*_c224 + _c222 - 2.0*_c223
+        _c226 = ((3/4)/_t312 if (_t312 := (_c174*alpha)) else _div((3/4), _t312))
+        _c227 = (_c226/_t313 if (_t313 := (-_c192 + 2.0*_c199 + 2.0)) else _div(_c226, _t313))
+        _c228 = 0.3300094782075718676*_c175 + phiraw_
+        _c229 = sin(_c228)
+        _c230 = (_c229*_c229)
+        _c231 = _c174*_c230
+        _c232 = (_t317 if ((_t317 := 1/5) < (_t318 := (dt/_t316 if (_t316 := (sqrt(_t315) if (_t315 := _c182*((_t314 := _c180 + _c181*_c230)*_t314) + _c231) >= 0 else nan)) else _div(dt, _t316))) or _t317 != _t317) else _t318)
+        _c233 = cos(_c228)
+        _c234 = _c229*_c233
+        _c235 = (_c233*_c233*_c233)
+        _c236 = (_c229*_c229*_c229)
+        _c237 = (_c233*_c233)
+        _c238 = 0.6600189564151437352*_c175 + _c193
+        _c239 = sin(_c238)
+        _c240 = (1/48)*_c239
+        _c241 = (_c233*_c233*_c233*_c233)
+        _c242 = _c187*_c230
+        _c243 = _c237*_c242
+        _c244 = _c197 - _c198*_c230 + _c198*_c237 + _c200*_c241 - _c243
+        _c245 = _c204*_c239
+        _c246 = _c229*r_
+        _c247 = _c233*alpha
+        _c248 = -2/3*_c245 + (2/3)*_c246*_c247
+        _c249 = _c237*r_
+        _c250 = -_c210*_c246 + _c211*_c236 - _c233*_c245 + _c233*d_
+        _c251 = _c213*_c233
+        _c252 = _c215*_c229
+        _c253 = (7/12)*_c174*_c236*alpha - _c215*_c233*_c240 + (1/48)*_c233*d_*r_ - _c237*_c252 - 1/12*_c252
+        _c254 = _c218*_c228 + (1/2)*_c233*_c252 + _c235*_c252
+        _c255 = _c174*_c234
+        _c256 = _c221*_c233
+        _c257 = _c231*_c247
+        _c258 = cos(_c238)
+        _c259 = _c246*d_ + _c256*_c258 + _c256 - 2.0*_c257
+        _c260 = (_c226/_t319 if (_t319 := (-_c237 + 2.0*_c241 + 2.0)) else _div(_c226, _t319))
+        _c261 = 0.6699905217924281324*_c175 + phiraw_
+        _c262 = sin(_c261)
+        _c263 = (_c262*_c262)
+        _c264 = _c174*_c263
+        _c265 = (_t323 if ((_t323 := 1/5) < (_t324 := (dt/_t322 if (_t322 := (sqrt(_t321) if (_t321 := _c182*((_t320 := _c180 + _c181*_c263)*_t320) + _c264) >= 0 else nan)) else _div(dt, _t322))) or _t323 != _t323) else _t324)
+        _c266 = cos(_c261)
+        _c267 = _c262*_c266
+        _c268 = (_c266*_c266*_c266)
+        _c269 = (_c262*_c262*_c262)
+        _c270 = (_c266*_c266)
+        _c271 = 1.3399810435848562648*_c175 + _c193
+        _c272 = sin(_c271)
+        _c273 = (1/48)*_c272
+        _c274 = (_c266*_c266*_c266*_c266)
+        _c275 = _c187*_c263
+        _c276 = _c270*_c275
+        _c277 = _c197 - _c198*_c263 + _c198*_c270 + _c200*_c274 - _c276
+        _c278 = _c204*_c272
+        _c279 = _c262*r_
+        _c280 = _c266*alpha
+        _c281 = -2/3*_c278 + (2/3)*_c279*_c280
+        _c282 = _c270*r_
+        _c283 = -_c210*_c279 + _c211*_c269 - _c266*_c278 + _c266*d_
+        _c284 = _c213*_c266
+        _c285 = _c215*_c262
+        _c286 = (7/12)*_c174*_c269*alpha - _c215*_c266*_c273 + (1/48)*_c266*d_*r_ - _c270*_c285 - 1/12*_c285
+        _c287 = _c218*_c261 + (1/2)*_c266*_c285 + _c268*_c285
+        _c288 = _c174*_c267
+        _c289 = _c221*_c266
+        _c290 = _c264*_c280
+        _c291 = cos(_c271)
+        _c292 = _c279*d_ + _c289*_c291 + _c289 - 2.0*_c290
+        _c293 = (_c226/_t325 if (_t325 := (-_c270 + 2.0*_c274 + 2.0)) else _div(_c226, _t325))
+        _c294 = 0.93056815579702628761*_c175 + phiraw_
+        _c295 = sin(_c294)
+        _c296 = (_c295*_c295)
+        _c297 = _c174*_c296
+        _c298 = (_t329 if ((_t329 := 1/5) < (_t330 := (dt/_t328 if (_t328 := (sqrt(_t327) if (_t327 := _c182*((_t326 := _c180 + _c181*_c296)*_t326) + _c297) >= 0 else nan)) else _div(dt, _t328))) or _t329 != _t329) else _t330)
+        _c299 = cos(_c294)
+        _c300 = _c295*_c299
+        _c301 = (_c299*_c299*_c299)
+        _c302 = (_c295*_c295*_c295)
+        _c303 = (_c299*_c299)
+        _c304 = 1.8611363115940525752*_c175 + _c193
+        _c305 = sin(_c304)
+        _c306 = (1/48)*_c305
+        _c307 = (_c299*_c299*_c299*_c299)
+        _c308 = _c187*_c296
+        _c309 = _c303*_c308
+        _c310 = _c197 - _c198*_c296 + _c198*_c303 + _c200*_c307 - _c309
+        _c311 = _c204*_c305
+        _c312 = _c295*r_
+        _c313 = _c299*alpha
+        _c314 = -2/3*_c311 + (2/3)*_c312*_c313
+        _c315 = _c303*r_
+        _c316 = -_c210*_c312 + _c211*_c302 - _c299*_c311 + _c299*d_
+        _c317 = _c213*_c299
+        _c318 = _c215*_c295
+        _c319 = (7/12)*_c174*_c302*alpha - _c215*_c299*_c306 + (1/48)*_c299*d_*r_ - _c303*_c318 - 1/12*_c318
+        _c320 = _c218*_c294 + (1/2)*_c299*_c318 + _c301*_c318
+        _c321 = _c174*_c300
+        _c322 = _c221*_c299
+        _c323 = _c297*_c313
+        _c324 = cos(_c304)
+        _c325 = _c312*d_ + _c322*_c324 + _c322 - 2.0*_c323
+        _c326 = (_c226/_t331 if (_t331 := (-_c303 + 2.0*_c307 + 2.0)) else _div(_c226, _t331))
+        _c327 = (4/9)*_c187
+        _c328 = (1/8)*_c195
+        _c329 = _c178*_c204 - _c209*alpha + _c211*_c224
+        _c330 = (1/24)*_c206
+        _c331 = (1/3)*_c215
+        _c332 = (1/3)*_c174*_c184*alpha + (1/24)*_c177*d_*r_ - _c189*_c331 - _c216*_c328 - 4/3*_c223
+        _c333 = 0.34785484513745385737*signa_
+        _c334 = (1/8)*_c239
+        _c335 = _c204*_c230 + _c211*_c258 - _c249*alpha
+        _c336 = (1/24)*_c246
+        _c337 = (1/3)*_c174*_c233*alpha + (1/24)*_c229*d_*r_ - _c235*_c331 - _c252*_c334 - 4/3*_c257
+        _c338 = 0.65214515486254614263*signa_
+        _c339 = (1/8)*_c272
+        _c340 = _c204*_c263 + _c211*_c291 - _c282*alpha
+        _c341 = (1/24)*_c279
+        _c342 = (1/3)*_c174*_c266*alpha + (1/24)*_c262*d_*r_ - _c268*_c331 - _c285*_c339 - 4/3*_c290
+        _c343 = (1/8)*_c305
+        _c344 = _c204*_c296 + _c211*_c324 - _c315*alpha
+        _c345 = (1/24)*_c312
+        _c346 = (1/3)*_c174*_c299*alpha + (1/24)*_c295*d_*r_ - _c301*_c331 - _c318*_c343 - 4/3*_c323
+        clz1_ = (1/2)*_c173*(0.34785484513745385737*(_c183*_c183*_c183)*(-_c177*_c189*_c190 + (121/72)*_c184*_c186*_c191*alpha - _c185*_c188 - _c187*_c192*_c196 - _c227*(_c203*(_c184*_c217 + _c208*_c209 - _c212*_c214) + _c219*(_c206*_c217 + _c208*_c220 - _c214*_c225))) + (_c183*_c183)*_c333*((5/12)*(_c177*_c177*_c177*_c177)*_c186*alpha - _c185*_c187*_c328 + (1/9)*_c186*_c192*alpha - _c199*_c327 - 13/36*_c201 - 5/3*_c202 - _c227*(_c203*(_c184*_c332 + _c209*_c329 - _c212*_c330) + _c219*(_c206*_c332 + _c220*_c329 - _c225*_c330))) + 0.65214515486254614263*(_c232*_c232*_c232)*((121/72)*_c186*_c233*_c236*alpha - _c187*_c237*_c240 - _c188*_c234 - _c190*_c229*_c235 - _c260*(_c244*(_c233*_c253 + _c248*_c249 - _c250*_c251) + _c254*(_c246*_c253 + _c248*_c255 - _c251*_c259))) + (_c232*_c232)*_c338*((5/12)*_c186*(_c229*_c229*_c229*_c229)*alpha + (1/9)*_c186*_c237*alpha - _c187*_c234*_c334 - _c241*_c327 - 13/36*_c242 - 5/3*_c243 - _c260*(_c244*(_c233*_c337 + _c249*_c335 - _c250*_c336) + _c254*(_c246*_c337 + _c255*_c335 - _c259*_c336))) + 0.65214515486254614263*(_c265*_c265*_c265)*((121/72)*_c186*_c266*_c269*alpha - _c187*_c270*_c273 - _c188*_c267 - _c190*_c262*_c268 - _c293*(_c277*(_c266*_c286 + _c281*_c282 - _c283*_c284) + _c287*(_c279*_c286 + _c281*_c288 - _c284*_c292))) + (_c265*_c265)*_c338*((5/12)*_c186*(_c262*_c262*_c262*_c262)*alpha + (1/9)*_c186*_c270*alpha - _c187*_c267*_c339 - _c274*_c327 - 13/36*_c275 - 5/3*_c276 - _c293*(_c277*(_c266*_c342 + _c282*_c340 - _c283*_c341) + _c287*(_c279*_c342 + _c288*_c340 - _c292*_c341))) + 0.34785484513745385737*(_c298*_c298*_c298)*((121/72)*_c186*_c299*_c302*alpha - _c187*_c303*_c306 - _c188*_c300 - _c190*_c295*_c301 - _c326*(_c310*(_c299*_c319 + _c314*_c315 - _c316*_c317) + _c320*(_c312*_c319 + _c314*_c321 - _c317*_c325))) + (_c298*_c298)*_c333*((5/12)*_c186*(_c295*_c295*_c295*_c295)*alpha + (1/9)*_c186*_c303*alpha - _c187*_c300*_c343 - _c307*_c327 - 13/36*_c308 - 5/3*_c309 - _c326*(_c310*(_c299*_c346 + _c315*_c344 - _c316*_c345) + _c320*(_c312*_c346 + _c321*_c344 - _c325*_c345)))) + z1c_
+    else:
+        clz1_ = 0.0
+    if (zclose_ > 1/2):
+        _c347 = (_t332 if ((_t332 := 0.0) > (_t333 := ka_*taua_) or _t332 != _t332) else _t333)
+        _c348 = (r_*r_)
+        _c349 = _c347*signa_
+        _c350 = 0.069431844202973712388*_c349 + phiraw_
+        _c351 = sin(_c350)
+        _c352 = (_c351*_c351)
+        _c353 = _c348*_c352
+        _c354 = -3.0*r_
+        _c355 = 6.0*r_
+        _c356 = (alpha*alpha)
+        _c357 = (4/9)*_c356
+        _c358 = (_t337 if ((_t337 := 1/5) < (_t338 := (dt/_t336 if (_t336 := (sqrt(_t335) if (_t335 := _c353 + _c357*((_t334 := _c352*_c355 + _c354)*_t334)) >= 0 else nan)) else _div(dt, _t336))) or _t337 != _t337) else _t338)
+        _c359 = (d_*d_)
+        _c360 = cos(_c350)
+        _c361 = _c359*_c360
+        _c362 = (1/48)*r_
+        _c363 = _c348*alpha
+        _c364 = _c351*_c363
+        _c365 = (1/6)*d_
+        _c366 = (r_*r_*r_)
+        _c367 = _c356*_c366
+        _c368 = (1/9)*_c367
+        _c369 = (_c351*_c351*_c351)
+        _c370 = _c363*d_
+        _c371 = (7/6)*_c370
+        _c372 = (_c360*_c360*_c360)
+        _c373 = (7/6)*_c367
+        _c374 = (_c360*_c360*_c360*_c360*_c360)
+        _c375 = (13/18)*_c367
+        _c376 = (_c360*_c360)
+        _c377 = 2.0*_c363
+        _c378 = _c360*d_
+        _c379 = 2.0*phiraw_
+        _c380 = 0.13886368840594742478*_c349 + _c379
+        _c381 = sin(_c380)
+        _c382 = _c363*_c381
+        _c383 = 2.0*_c360
+        _c384 = (_c351*_c351*_c351*_c351)
+        _c385 = (16/9)*_c367
+        _c386 = _c367*_c372
+        _c387 = (_c381*_c381)
+        _c388 = (1/48)*_c360
+        _c389 = (2/3)*_c367
+        _c390 = _c351*r_
+        _c391 = 4.0*_c363
+        _c392 = (8/3)*_c367
+        _c393 = _c351*_c392
+        _c394 = 4.0*alpha
+        _c395 = _c351*_c367
+        _c396 = (_c360*_c360*_c360*_c360)
+        _c397 = -_c353*_c378*_c394 + _c359*_c390 - 4.0*_c376*_c395 + _c378*_c391 + _c393 + (4/3)*_c395*_c396
+        _c398 = alpha*r_
+        _c399 = _c381*_c398
+        _c400 = _c390*alpha
+        _c401 = (2/3)*_c360*_c400 - 2/3*_c399
+        _c402 = _c376*r_
+        _c403 = (4/3)*_c398
+        _c404 = -_c360*_c399 + _c369*_c403 + _c378 - _c390*_c394
+        _c405 = _c360*_c362
+        _c406 = (7/12)*_c348*_c369*alpha + (1/48)*_c360*d_*r_ - _c364*_c376 - 1/12*_c364 - _c382*_c388
+        _c407 = -24/5*_c348*_c356
+        _c408 = _c398*d_
+        _c409 = (8/3)*_c369
+        _c410 = _c348*_c356
+        _c411 = 8.0*_c410
+        _c412 = (4/5)*_c410
+        _c413 = 4.0*_c348*_c356*_c372 + 8.0*_c351*alpha*d_*r_ - _c360*_c411 - _c361 - _c374*_c412 - _c407 - _c408*_c409
+        _c414 = _c348*_c351*_c360
+        _c415 = _c390*d_
+        _c416 = _c360*_c377
+        _c417 = _c353*alpha
+        _c418 = cos(_c380)
+        _c419 = -_c383*_c417 + _c415 + _c416*_c418 + _c416
+        _c420 = 2.0*r_
+        _c421 = (4/3)*_c363
+        _c422 = 4.0*_c348*_c351*alpha - _c369*_c421 - _c378*_c420
+        _c423 = 4.0*_c348*_c352*alpha + 2.0*_c348*_c376*alpha - 2.0*_c376*_c417 - _c384*_c421
+        _c424 = _c398*_c418
+        _c425 = -_c381*_c400 - _c383*_c424
+        _c426 = 8.0*_c348*_c351*_c356*_c418 + 2.0*_c348*_c352*_c356*_c360*_c381 - 2.0*_c378*_c424 - _c381*_c383*_c410 - _c381*_c415*alpha - _c409*_c410*_c418
+        _c427 = ((3/4)/_t339 if (_t339 := (_c348*alpha)) else _div((3/4), _t339))
+        _c428 = (_c427/_t340 if (_t340 := (-_c376 + 2.0*_c396 + 2.0)) else _div(_c427, _t340))
+        _c429 = 0.3300094782075718676*_c349 + phiraw_
+        _c430 = sin(_c429)
+        _c431 = (_c430*_c430)
+        _c432 = _c348*_c431
+        _c433 = (_t344 if ((_t344 := 1/5) < (_t345 := (dt/_t343 if (_t343 := (sqrt(_t342) if (_t342 := _c357*((_t341 := _c354 + _c355*_c431)*_t341) + _c432) >= 0 else nan)) else _div(dt, _t343))) or _t344 != _t344) else _t345)
+        _c434 = cos(_c429)
+        _c435 = _c359*_c434
+        _c436 = _c363*_c430
+        _c437 = (_c430*_c430*_c430)
+        _c438 = (_c434*_c434*_c434)
+        _c439 = (_c434*_c434*_c434*_c434*_c434)
+        _c440 = (_c434*_c434)
+        _c441 = _c363*_c440
+        _c442 = _c434*d_
+        _c443 = 0.6600189564151437352*_c349 + _c379
+        _c444 = sin(_c443)
+        _c445 = _c363*_c444
+        _c446 = 2.0*_c434
+        _c447 = (_c430*_c430*_c430*_c430)
+        _c448 = _c367*_c438
+        _c449 = (_c444*_c444)
+        _c450 = (1/48)*_c434
+        _c451 = _c430*r_
+        _c452 = _c392*_c430
+        _c453 = _c367*_c430
+        _c454 = (_c434*_c434*_c434*_c434)
+        _c455 = _c359*_c451 + _c391*_c442 - _c394*_c432*_c442 - 4.0*_c440*_c453 + _c452 + (4/3)*_c453*_c454
+        _c456 = _c398*_c444
+        _c457 = _c451*alpha
+        _c458 = (2/3)*_c434*_c457 - 2/3*_c456
+        _c459 = _c440*r_
+        _c460 = -_c394*_c451 + _c403*_c437 - _c434*_c456 + _c442
+        _c461 = _c362*_c434
+        _c462 = (7/12)*_c348*_c437*alpha - _c430*_c441 + (1/48)*_c434*d_*r_ - 1/12*_c436 - _c445*_c450
+        _c463 = (8/3)*_c437
+        _c464 = 4.0*_c348*_c356*_c438 - _c407 - _c408*_c463 - _c411*_c434 - _c412*_c439 + 8.0*_c430*alpha*d_*r_ - _c435
+        _c465 = _c348*_c430*_c434
+        _c466 = _c451*d_
+        _c467 = _c377*_c434
+        _c468 = _c432*alpha
+        _c469 = cos(_c443)
+        _c470 = -_c446*_c468 + _c466 + _c467*_c469 + _c467
+        _c471 = 4.0*_c348*_c430*alpha - _c420*_c442 - _c421*_c437
+        _c472 = 4.0*_c348*_c431*alpha + 2.0*_c348*_c440*alpha - _c421*_c447 - 2.0*_c440*_c468
+        _c473 = _c398*_c469
+        _c474 = -_c444*_c457 - _c446*_c473
+        _c475 = 8.0*_c348*_c356*_c430*_c469 + 2.0*_c348*_c356*_c431*_c434*_c444 - _c410*_c444*_c446 - _c410*_c463*_c469 - 2.0*_c442*_c473 - _c444*_c466*alpha
+        _c476 = (_c427/_t346 if (_t346 := (-_c440 + 2.0*_c454 + 2.0)) else _div(_c427, _t346))
+        _c477 = 0.6699905217924281324*_c349 + phiraw_
+        _c478 = sin(_c477)
+        _c479 = (_c478*_c478)
+        _c480 = _c348*_c479
+        _c481 = (_t350 if ((_t350 := 1/5) < (_t351 := (dt/_t349 if (_t349 := (sqrt(_t348) if (_t348 := _c357*((_t347 := _c354 + _c355*_c479)*_t347) + _c480) >= 0 else nan)) else _div(dt, _t349))) or _t350 != _t350) else _t351)
+        _c482 = cos(_c477)
+        _c483 = _c359*_c482
+        _c484 = _c363*_c478
+        _c485 = (_c478*_c478*_c478)
+        _c486 = (_c482*_c482*_c482)
+        _c487 = (_c482*_c482*_c482*_c482*_c482)
+        _c488 = (_c482*_c482)
+        _c489 = _c482*d_
+        _c490 = 1.3399810435848562648*_c349 + _c379
+        _c491 = sin(_c490)
+        _c492 = _c363*_c491
+        _c493 = 2.0*_c482
+        _c494 = (_c478*_c478*_c478*_c478)
+        _c495 = _c367*_c486
+        _c496 = (_c491*_c491)
+        _c497 = (1/48)*_c482
+        _c498 = _c478*r_
+        _c499 = _c392*_c478
+        _c500 = _c367*_c478
+        _c501 = (_c482*_c482*_c482*_c482)
+        _c502 = _c359*_c498 + _c391*_c489 - _c394*_c480*_c489 - 4.0*_c488*_c500 + _c499 + (4/3)*_c500*_c501
+        _c503 = _c398*_c491
+        _c504 = _c498*alpha
+        _c505 = (2/3)*_c482*_c504 - 2/3*_c503
+        _c506 = _c488*r_
+        _c507 = -_c394*_c498 + _c403*_c485 - _c482*_c503 + _c489
+        _c508 = _c362*_c482
+        _c509 = (7/12)*_c348*_c485*alpha + (1/48)*_c482*d_*r_ - _c484*_c488 - 1/12*_c484 - _c492*_c497
+        _c510 = (8/3)*_c485
+        _c511 = 4.0*_c348*_c356*_c486 - _c407 - _c408*_c510 - _c411*_c482 - _c412*_c487 + 8.0*_c478*alpha*d_*r_ - _c483
+        _c512 = _c348*_c478*_c482
+        _c513 = _c498*d_
+        _c514 = _c377*_c482
+        _c515 = _c480*alpha
+        _c516 = cos(_c490)
+        _c517 = -_c493*_c515 + _c513 + _c514*_c516 + _c514
+        _c518 = 4.0*_c348*_c478*alpha - _c420*_c489 - _c421*_c485
+        _c519 = 4.0*_c348*_c479*alpha + 2.0*_c348*_c488*alpha - _c421*_c494 - 2.0*_c488*_c515
+        _c520 = _c398*_c516
+        _c521 = -_c491*_c504 - _c493*_c520
+        _c522 = 8.0*_c348*_c356*_c478*_c516 + 2.0*_c348*_c356*_c479*_c482*_c491 - _c410*_c491*_c493 - _c410*_c510*_c516 - 2.0*_c489*_c520 - _c491*_c513*alpha
+        _c523 = (_c427/_t352 if (_t352 := (-_c488 + 2.0*_c501 + 2.0)) else _div(_c427, _t352))
+        _c524 = 0.93056815579702628761*_c349 + phiraw_
+        _c525 = sin(_c524)
+        _c526 = (_c525*_c525)
+        _c527 = _c348*_c526
+        _c528 = (_t356 if ((_t356 := 1/5) < (_t357 := (dt/_t355 if (_t355 := (sqrt(_t354) if (_t354 := _c357*((_t353 := _c354 + _c355*_c526)*_t353) + _c527) >= 0 else nan)) else _div(dt, _t355))) or _t356 != _t356) else _t357)
+        _c529 = cos(_c524)
+        _c530 = _c359*_c529
+        _c531 = _c363*_c525
+        _c532 = (_c525*_c525*_c525)
+        _c533 = (_c529*_c529*_c529)
+        _c534 = (_c529*_c529*_c529*_c529*_c529)
+        _c535 = (_c529*_c529)
+        _c536 = _c529*d_
+        _c537 = 1.8611363115940525752*_c349 + _c379
+        _c538 = sin(_c537)
+        _c539 = _c363*_c538
+        _c540 = 2.0*_c529
+        _c541 = (_c525*_c525*_c525*_c525)
+        _c542 = _c367*_c533
+        _c543 = (_c538*_c538)
+        _c544 = (1/48)*_c529
+        _c545 = _c525*r_
+        _c546 = _c392*_c525
+        _c547 = _c367*_c525
+        _c548 = (_c529*_c529*_c529*_c529)
+        _c549 = _c359*_c545 + _c391*_c536 - _c394*_c527*_c536 - 4.0*_c535*_c547 + _c546 + (4/3)*_c547*_c548
+        _c550 = _c398*_c538
+        _c551 = _c545*alpha
+        _c552 = (2/3)*_c529*_c551 - 2/3*_c550
+        _c553 = _c535*r_
+        _c554 = -_c394*_c545 + _c403*_c532 - _c529*_c550 + _c536
+        _c555 = _c362*_c529
+        _c556 = (7/12)*_c348*_c532*alpha + (1/48)*_c529*d_*r_ - _c531*_c535 - 1/12*_c531 - _c539*_c544
+        _c557 = (8/3)*_c532
+        _c558 = 4.0*_c348*_c356*_c533 - _c407 - _c408*_c557 - _c411*_c529 - _c412*_c534 + 8.0*_c525*alpha*d_*r_ - _c530
+        _c559 = _c348*_c525*_c529
+        _c560 = _c545*d_
+        _c561 = _c377*_c529
+        _c562 = _c527*alpha
+        _c563 = cos(_c537)
+        _c564 = -_c540*_c562 + _c560 + _c561*_c563 + _c561
+        _c565 = 4.0*_c348*_c525*alpha - _c420*_c536 - _c421*_c532
+        _c566 = 4.0*_c348*_c526*alpha + 2.0*_c348*_c535*alpha - _c421*_c541 - 2.0*_c535*_c562
+        _c567 = _c398*_c563
+        _c568 = -_c538*_c551 - _c540*_c567
+        _c569 = 8.0*_c348*_c356*_c525*_c563 + 2.0*_c348*_c356*_c526*_c529*_c538 - _c410*_c538*_c540 - _c410*_c557*_c563 - 2.0*_c536*_c567 - _c538*_c560*alpha
+        _c570 = (_c427/_t358 if (_t358 := (-_c535 + 2.0*_c548 + 2.0)) else _div(_c427, _t358))
+        _c571 = (2/3)*_c370
+        _c572 = _c364*_c381
+        _c573 = (1/4)*d_
+        _c574 = (10/3)*_c367
+        _c575 = _c352*_c398 - _c402*alpha + _c403*_c418
+        _c576 = (1/24)*_c390
+        _c577 = (1/3)*_c363
+        _c578 = (1/3)*_c348*_c360*alpha + (1/24)*_c351*d_*r_ - 4/3*_c360*_c417 - _c372*_c577 - 1/8*_c572
+        _c579 = 0.34785484513745385737*signa_
+        _c580 = _c436*_c444
+        _c581 = _c398*_c431 + _c403*_c469 - _c459*alpha
+        _c582 = (1/24)*_c451
+        _c583 = (1/3)*_c348*_c434*alpha + (1/24)*_c430*d_*r_ - 4/3*_c434*_c468 - _c438*_c577 - 1/8*_c580
+        _c584 = 0.65214515486254614263*signa_
+        _c585 = _c484*_c491
+        _c586 = _c398*_c479 + _c403*_c516 - _c506*alpha
+        _c587 = (1/24)*_c498
+        _c588 = (1/3)*_c348*_c482*alpha + (1/24)*_c478*d_*r_ - 4/3*_c482*_c515 - _c486*_c577 - 1/8*_c585
+        _c589 = _c531*_c538
+        _c590 = _c398*_c526 + _c403*_c563 - _c553*alpha
+        _c591 = (1/24)*_c545
+        _c592 = (1/3)*_c348*_c529*alpha + (1/24)*_c525*d_*r_ - 4/3*_c529*_c562 - _c533*_c577 - 1/8*_c589
+        clz2_ = (1/2)*_c347*(0.34785484513745385737*(_c358*_c358*_c358)*(-_c351*_c376*_c377*d_ + _c351*_c376*_c381*_c389 + _c352*_c367*_c383 - 44/9*_c352*_c386 + _c360*_c368 + _c360*_c384*_c385 + _c361*_c362 - _c364*_c365 - _c367*_c387*_c388 + _c369*_c371 - _c372*_c373 + _c374*_c375 - 1/24*_c378*_c382 - _c428*(_c397*(_c360*_c406 + _c401*_c402 - _c404*_c405) + _c413*(_c390*_c406 + _c401*_c414 - _c405*_c419) + _c422*(_c401*_c423 - _c405*_c426 + _c406*_c425))) + (_c358*_c358)*_c579*((2/3)*_c348*_c360*alpha*d_ + (2/3)*(_c351*_c351*_c351*_c351*_c351)*_c356*_c366 + (26/9)*_c351*_c356*_c366*_c396 + (4/9)*_c351*_c356*_c366 + (1/24)*_c351*_c359*r_ + _c352*_c356*_c360*_c366*_c381 - _c369*_c376*_c574 - _c369*_c389 - _c372*_c571 - _c376*_c393 - 8/3*_c378*_c417 - _c381*_c386 - 1/8*_c387*_c395 - _c428*(_c397*(_c360*_c578 + _c402*_c575 - _c404*_c576) + _c413*(_c390*_c578 + _c414*_c575 - _c419*_c576) + _c422*(_c423*_c575 + _c425*_c578 - _c426*_c576)) - _c572*_c573) + 0.65214515486254614263*(_c433*_c433*_c433)*(_c362*_c435 - _c365*_c436 + _c367*_c431*_c446 - _c367*_c449*_c450 + _c368*_c434 + _c371*_c437 - _c373*_c438 + _c375*_c439 + _c385*_c434*_c447 + _c389*_c430*_c440*_c444 - 2.0*_c430*_c441*d_ - 44/9*_c431*_c448 - 1/24*_c442*_c445 - _c476*(_c455*(_c434*_c462 + _c458*_c459 - _c460*_c461) + _c464*(_c451*_c462 + _c458*_c465 - _c461*_c470) + _c471*(_c458*_c472 - _c461*_c475 + _c462*_c474))) + (_c433*_c433)*_c584*((2/3)*_c348*_c434*alpha*d_ + (2/3)*_c356*_c366*(_c430*_c430*_c430*_c430*_c430) + (26/9)*_c356*_c366*_c430*_c454 + (4/9)*_c356*_c366*_c430 + _c356*_c366*_c431*_c434*_c444 + (1/24)*_c359*_c430*r_ - _c389*_c437 - _c437*_c440*_c574 - _c438*_c571 - _c440*_c452 - 8/3*_c442*_c468 - _c444*_c448 - 1/8*_c449*_c453 - _c476*(_c455*(_c434*_c583 + _c459*_c581 - _c460*_c582) + _c464*(_c451*_c583 + _c465*_c581 - _c470*_c582) + _c471*(_c472*_c581 + _c474*_c583 - _c475*_c582)) - _c573*_c580) + 0.65214515486254614263*(_c481*_c481*_c481)*(_c362*_c483 - _c365*_c484 + _c367*_c479*_c493 - _c367*_c496*_c497 + _c368*_c482 + _c371*_c485 - _c373*_c486 + _c375*_c487 - _c377*_c478*_c488*d_ + _c385*_c482*_c494 + _c389*_c478*_c488*_c491 - 44/9*_c479*_c495 - 1/24*_c489*_c492 - _c523*(_c502*(_c482*_c509 + _c505*_c506 - _c507*_c508) + _c511*(_c498*_c509 + _c505*_c512 - _c508*_c517) + _c518*(_c505*_c519 - _c508*_c522 + _c509*_c521))) + (_c481*_c481)*_c584*((2/3)*_c348*_c482*alpha*d_ + (2/3)*_c356*_c366*(_c478*_c478*_c478*_c478*_c478) + (26/9)*_c356*_c366*_c478*_c501 + (4/9)*_c356*_c366*_c478 + _c356*_c366*_c479*_c482*_c491 + (1/24)*_c359*_c478*r_ - _c389*_c485 - _c485*_c488*_c574 - _c486*_c571 - _c488*_c499 - 8/3*_c489*_c515 - _c491*_c495 - 1/8*_c496*_c500 - _c523*(_c502*(_c482*_c588 + _c506*_c586 - _c507*_c587) + _c511*(_c498*_c588 + _c512*_c586 - _c517*_c587) + _c518*(_c519*_c586 + _c521*_c588 - _c522*_c587)) - _c573*_c585) + 0.34785484513745385737*(_c528*_c528*_c528)*(_c362*_c530 - _c365*_c531 + _c367*_c526*_c540 - _c367*_c543*_c544 + _c368*_c529 + _c371*_c532 - _c373*_c533 + _c375*_c534 - _c377*_c525*_c535*d_ + _c385*_c529*_c541 + _c389*_c525*_c535*_c538 - 44/9*_c526*_c542 - 1/24*_c536*_c539 - _c570*(_c549*(_c529*_c556 + _c552*_c553 - _c554*_c555) + _c558*(_c545*_c556 + _c552*_c559 - _c555*_c564) + _c565*(_c552*_c566 - _c555*_c569 + _c556*_c568))) + (_c528*_c528)*_c579*((2/3)*_c348*_c529*alpha*d_ + (2/3)*_c356*_c366*(_c525*_c525*_c525*_c525*_c525) + (26/9)*_c356*_c366*_c525*_c548 + (4/9)*_c356*_c366*_c525 + _c356*_c366*_c526*_c529*_c538 + (1/24)*_c359*_c525*r_ - _c389*_c532 - _c532*_c535*_c574 - _c533*_c571 - _c535*_c546 - 8/3*_c536*_c562 - _c538*_c542 - 1/8*_c543*_c547 - _c570*(_c549*(_c529*_c592 + _c553*_c590 - _c554*_c591) + _c558*(_c545*_c592 + _c559*_c590 - _c564*_c591) + _c565*(_c566*_c590 + _c568*_c592 - _c569*_c591)) - _c573*_c589)) + z2_
+    else:
+        clz2_ = 0.0
+    _c593 = 6.0*sighat_*((r_*r_) + 1.0)
+    cle1_ = clz1_ - (_t361 if ((_t361 := -_c593) > (_t362 := (_t359 if ((_t359 := _c593) < (_t360 := clz1_) or _t359 != _t359) else _t360)) or _t361 != _t361) else _t362)
+    _c594 = 6.0*sighat_*((r_*r_) + 1.0)
+    cle2_ = clz2_ - (_t365 if ((_t365 := -_c594) > (_t366 := (_t363 if ((_t363 := _c594) < (_t364 := clz2_) or _t363 != _t363) else _t364)) or _t365 != _t365) else _t366)
+    cldet_ = clg11_*clg22_ - (clg12_*clg12_)
+    _c595 = (r_*r_)
+    _c596 = 9.0*cos_phi_
+    _c597 = (1/2)*_c595*alpha*(_c596*phiraw_ + 2.0*(sin_phi_*sin_phi_*sin_phi_*sin_phi_*sin_phi_) - 5.0*(sin_phi_*sin_phi_*sin_phi_) + 3.0*sin_phi_)
+    _c598 = (zclose_ > 1/2)
+    clmu_ = ((((8/15)*_c595*(alpha*alpha)*(-cle1_*clg12_ + cle2_*clg11_)*(_c596 + 4.0*(sin_phi_*sin_phi_*sin_phi_*sin_phi_*sin_phi_*sin_phi_) - 12.0*(sin_phi_*sin_phi_*sin_phi_*sin_phi_) + 27.0*(sin_phi_*sin_phi_) + (-9.0)) + _c597*(cle1_*clg22_ - cle2_*clg12_))/_t368 if (_t368 := cldet_) else _div(((8/15)*_c595*(alpha*alpha)*(-cle1_*clg12_ + cle2_*clg11_)*(_c596 + 4.0*(sin_phi_*sin_phi_*sin_phi_*sin_phi_*sin_phi_*sin_phi_) - 12.0*(sin_phi_*sin_phi_*sin_phi_*sin_phi_) + 27.0*(sin_phi_*sin_phi_) + (-9.0)) + _c597*(cle1_*clg22_ - cle2_*clg12_)), _t368)) if (_c598 and (cldet_ > (1/100)*clg11_*clg22_)) else ((_c597*cle1_/_t367 if (_t367 := clg11_) else _div(_c597*cle1_, _t367)) if (_c598 and (clg11_ > 0.0)) else 0.0))
+    _c599 = (1/2)*r_*abs(ka_*sig1_)
+    _c600 = -_c599
+    muz_ = ((_t376 if ((_t376 := _c600) > (_t377 := (_t374 if ((_t374 := _c599) < (_t375 := clmu_) or _t374 != _t374) else _t375)) or _t376 != _t376) else _t377) if (zclose_ > 1/2) else (-(_t372 if ((_t372 := _c600) > (_t373 := (_t370 if ((_t370 := _c599) < (_t371 := ((1/2)*zerr_/_t369 if (_t369 := (dt*g1z_)) else _div((1/2)*zerr_, _t369))) or _t370 != _t370) else _t371)) or _t372 != _t372) else _t373) if ((zfix_ > 1/2) and (g1z_ != 0.0)) else 0.0))
+    uz1_ = (muz_*((_t378 := cos(phim_))*_t378) if (zfix_ > 1/2) else 0.0)
     if (zfix_ > 1/2):
-        _c107 = sin(phim_)
-        uz2_ = -2/3*alpha*muz_*(4.0*(_c107*_c107*_c107) - 6.0*_c107)
+        _c601 = sin(phim_)
+        uz2_ = -2/3*alpha*muz_*(4.0*(_c601*_c601*_c601) - 6.0*_c601)
     else:
         uz2_ = 0.0
     ubz1_ = ubf1_ + uz1_
@@ -1231,21 +1764,21 @@ def crosschain_digital_step_g0_plain_unit(x, m, t, alpha, dt, tol, u_max, theta,
     u1r_ = cos_th_*ubz1_ - sin_th_*ubz2_
     u2r_ = cos_th_*ubz2_ + sin_th_*ubz1_
     nsent_ = sqrt((u1r_*u1r_) + (u2r_*u2r_))
-    u1s_ = ((u1r_/_t218 if (_t218 := nsent_) else _div(u1r_, _t218)) if (nsent_ > 1.0) else u1r_)
-    u2s_ = ((u2r_/_t219 if (_t219 := nsent_) else _div(u2r_, _t219)) if (nsent_ > 1.0) else u2r_)
-    snt1_ = ((-ba1_ + u1s_)/_t220 if (_t220 := ga1_) else _div((-ba1_ + u1s_), _t220))
-    snt2_ = ((-ba2_ + u2s_)/_t221 if (_t221 := ga2_) else _div((-ba2_ + u2s_), _t221))
-    _c108 = (_t222 if ((_t222 := abs(snt1_)) > (_t223 := abs(snt2_)) or _t222 != _t222) else _t223)
-    clamp_ = ((_t225 if ((_t225 := 1.0) < (_t226 := (u_max/_t224 if (_t224 := _c108) else _div(u_max, _t224))) or _t225 != _t225) else _t226) if ((_c108 > u_max) and (u_max > 0.0)) else 1.0)
-    _c109 = ba2_ + clamp_*ga2_*snt2_
-    _c110 = ba1_ + clamp_*ga1_*snt1_
-    _c111 = _c110*dt + x1
-    _c112 = _c109*dt + x2
-    _c113 = (m21*m21*m21)
-    _c114 = x1*x2
-    _c115 = dt*(_c109*(x1*x1) - _c110*(_c114 + x3)) + x4
-    _c116 = dt*(-_c109*(_c114 - x3) + _c110*(x2*x2)) - x5
-    leave_ = (1.0 if ((started_b_ == 1.0) and (term_ <= 1/2) and ((_c113 < (1/4096)*abs(_c115*sin_th_ + _c116*cos_th_)) or (m21 < (1/16)*abs(_c111*cos_th_ + _c112*sin_th_)) or (_c113 < (1/4096)*abs(_c115*cos_th_ - _c116*sin_th_)) or (m21 < (1/16)*abs(_c111*sin_th_ - _c112*cos_th_)) or ((m21*m21) < (1/256)*abs(dt*(_c109*x1 - _c110*x2) + x3)))) else 0.0)
+    u1s_ = ((u1r_/_t379 if (_t379 := nsent_) else _div(u1r_, _t379)) if (nsent_ > 1.0) else u1r_)
+    u2s_ = ((u2r_/_t380 if (_t380 := nsent_) else _div(u2r_, _t380)) if (nsent_ > 1.0) else u2r_)
+    snt1_ = ((-ba1_ + u1s_)/_t381 if (_t381 := ga1_) else _div((-ba1_ + u1s_), _t381))
+    snt2_ = ((-ba2_ + u2s_)/_t382 if (_t382 := ga2_) else _div((-ba2_ + u2s_), _t382))
+    _c602 = (_t383 if ((_t383 := abs(snt1_)) > (_t384 := abs(snt2_)) or _t383 != _t383) else _t384)
+    clamp_ = ((_t386 if ((_t386 := 1.0) < (_t387 := (u_max/_t385 if (_t385 := _c602) else _div(u_max, _t385))) or _t386 != _t386) else _t387) if ((_c602 > u_max) and (u_max > 0.0)) else 1.0)
+    _c603 = ba2_ + clamp_*ga2_*snt2_
+    _c604 = ba1_ + clamp_*ga1_*snt1_
+    _c605 = _c604*dt + x1
+    _c606 = _c603*dt + x2
+    _c607 = (m21*m21*m21)
+    _c608 = x1*x2
+    _c609 = dt*(_c603*(x1*x1) - _c604*(_c608 + x3)) + x4
+    _c610 = dt*(-_c603*(_c608 - x3) + _c604*(x2*x2)) - x5
+    leave_ = (1.0 if ((started_b_ == 1.0) and (term_ <= 1/2) and ((_c607 < (1/4096)*abs(_c609*sin_th_ + _c610*cos_th_)) or (m21 < (1/16)*abs(_c605*cos_th_ + _c606*sin_th_)) or (_c607 < (1/4096)*abs(_c609*cos_th_ - _c610*sin_th_)) or (m21 < (1/16)*abs(_c605*sin_th_ - _c606*cos_th_)) or ((m21*m21) < (1/256)*abs(dt*(_c603*x1 - _c604*x2) + x3)))) else 0.0)
     qnt1_ = clamp_*snt1_
     qnt2_ = clamp_*snt2_
     u1o_ = (0.0 if ((leave_ > 1/2) or (term_ > 1/2)) else qnt1_)
@@ -1254,16 +1787,16 @@ def crosschain_digital_step_g0_plain_unit(x, m, t, alpha, dt, tol, u_max, theta,
     cout2_ = ba2_ + ga2_*u2o_
     modeo_ = (0.0 if ((leave_ > 1/2) or (term_ > 1/2)) else modea_)
     statusf_ = (3.0 if (leave_ > 1/2) else statuso_)
-    _c117 = (over_ > 1/2)
-    _c118 = (started_b_ == 0.0)
-    _c119 = (_c118 or (cycend_ > 1/2))
-    _c120 = (over_ <= 1/2)
-    _c121 = (steer1_ > 1/2)
-    _c122 = (nmode_ == 7.0)
-    _c123 = (cyclen_ != m4)
-    _c124 = ((need1_ < 1/2) and (_c121 or (ez_ >= abs(z1eff_))))
-    _c125 = (steer2_ > 1/2)
-    return (u1o_, u2o_, 1.0, th_, modeo_, statusf_, cyclen_, targeta_, speedr_, signa_, dpsi_ + (psi0_ if _c117 else psiu_), m9 + (1.0 if ((m2 != modeo_) and (started_b_ != 0.0)) else 0.0), (size_ if _c119 else m10), ka_, rmaxn_, (m13 if _c120 else ((-1.0) if _c121 else (0.0 if (_c122 or _c123 or _c124 or (nmode_ == 3.0)) else (2.0 if ((scon_ == snear_) and (choice_ != 2.0)) else choice_ + 1.0)))), (m14 if _c120 else ((-1.0) if _c125 else (0.0 if (_c122 or _c123 or (not _c124) or (nmode_ == 4.0) or ((need2_ < 1/2) and (_c125 or (ez_ >= abs(z2_))))) else grow2_ + 1.0))), dt*abs(sig1_) + (0.0 if _c117 else m15), (tau0_ if _c117 else m16), (0.0 if _c117 else m17) + 1.0, land_ + (0.0 if _c117 else m18), arrivea_, pseta_, (size_ if _c118 else m21), (nstall_ if _c117 else m22), m23 + (1.0 if _c117 else 0.0), ((-ba1_ + cout1_)/_t227 if (_t227 := ga1_) else _div((-ba1_ + cout1_), _t227)), ((-ba2_ + cout2_)/_t228 if (_t228 := ga2_) else _div((-ba2_ + cout2_), _t228)), m24, m25, m26, m27, t, x1, x2, saa1n_, sa1n_, s111n_, sxa1n_, sx1n_, saa2n_, sa2n_, s112n_, sxa2n_, sx2n_, sxx1n_, sxx2n_, nsamp_, cout1_, cout2_, ga1_ + (-1.0), ba1_, ga2_ + (-1.0), ba2_, (0.0 if _c119 else (1.0 if (not ((modea_ == 1.0) or (modea_ == 2.0))) else m52)), (npend_ if _c117 else m53), m54 + (1.0 if (_c117 and (npend_ > 1/2)) else 0.0), (nnoise_ if _c117 else m55), e1n_, e2n_, nc0_, nc1_, (0.0 if (_c117 and (stop_ <= 1/2)) else (m60 + 1.0 if _c117 else m60)), 0.0, 0.0)
+    _c611 = (over_ > 1/2)
+    _c612 = (started_b_ == 0.0)
+    _c613 = (_c612 or (cycend_ > 1/2))
+    _c614 = (over_ <= 1/2)
+    _c615 = (steer1_ > 1/2)
+    _c616 = (nmode_ == 7.0)
+    _c617 = (cyclen_ != m4)
+    _c618 = ((need1_ < 1/2) and (_c615 or (ez_ >= abs(z1eff_))))
+    _c619 = (steer2_ > 1/2)
+    return (u1o_, u2o_, 1.0, th_, modeo_, statusf_, cyclen_, targeta_, speedr_, signa_, dpsi_ + (psi0_ if _c611 else psiu_), m9 + (1.0 if ((m2 != modeo_) and (started_b_ != 0.0)) else 0.0), (size_ if _c613 else m10), ka_, rmaxn_, (m13 if _c614 else ((-1.0) if _c615 else (0.0 if (_c616 or _c617 or _c618 or (nmode_ == 3.0)) else (2.0 if ((scon_ == snear_) and (choice_ != 2.0)) else choice_ + 1.0)))), (m14 if _c614 else ((-1.0) if _c619 else (0.0 if (_c616 or _c617 or (not _c618) or (nmode_ == 4.0) or ((need2_ < 1/2) and (_c619 or (ez_ >= abs(z2_))))) else grow2_ + 1.0))), dt*abs(sig1_) + (0.0 if _c611 else m15), (tau0_ if _c611 else m16), (0.0 if _c611 else m17) + 1.0, land_ + (0.0 if _c611 else m18), arrivea_, pseta_, (size_ if _c612 else m21), (nstall_ if _c611 else m22), m23 + (1.0 if _c611 else 0.0), ((-ba1_ + cout1_)/_t388 if (_t388 := ga1_) else _div((-ba1_ + cout1_), _t388)), ((-ba2_ + cout2_)/_t389 if (_t389 := ga2_) else _div((-ba2_ + cout2_), _t389)), m24, m25, m26, m27, t, x1, x2, saa1n_, sa1n_, s111n_, sxa1n_, sx1n_, saa2n_, sa2n_, s112n_, sxa2n_, sx2n_, sxx1n_, sxx2n_, nsamp_, cout1_, cout2_, ga1_ + (-1.0), ba1_, ga2_ + (-1.0), ba2_, (0.0 if _c613 else (1.0 if (not ((modea_ == 1.0) or (modea_ == 2.0))) else m52)), (npend_ if _c611 else m53), m54 + (1.0 if (_c611 and (npend_ > 1/2)) else 0.0), (nnoise_ if _c611 else m55), e1n_, e2n_, nc0_, nc1_, (0.0 if (_c611 and (stop_ <= 1/2)) else (m60 + 1.0 if _c611 else m60)), 0.0, 0.0)
 
 
 def crosschain_digital_step_gpi_plain_unit(x, m, t, alpha, dt, tol, u_max, theta, theta_fixed, direction, d2_point):
@@ -1506,78 +2039,82 @@ def crosschain_digital_step_gpi_plain_unit(x, m, t, alpha, dt, tol, u_max, theta
         _c69 = (mode_ == 0.0)
         nmode_ = (nfin_ if (npend_ > 1/2) else (1.0 if (_c68 and (m2 == 2.0) and (started_b_ == 1.0)) else (2.0 if (_c69 and (floor_ < abs(xb1))) else (1.0 if (_c68 and _c69) else (6.0 if _c69 else mode_)))))
         psi0_ = (pi*branch_ if (abs(psi_) >= pi - epsphi_) else psi_)
+        _c70 = alpha*(r_*r_)
+        nsens_ = (_t89 if ((_t89 := (_t87 if ((_t87 := 4.0*_c70) > (_t88 := 12.0*_c70*abs(d_)) or _t87 != _t87) else _t88)) > (_t90 := 6.0*alpha*(r_*r_*r_)) or _t89 != _t89) else _t90)
+        nclose_ = (1.0 if ((nsens_ > 0.0) and (steer1_ > 1/2) and (steer2_ > 1/2)) else 0.0)
+        narrpsi_ = ((_t91 if ((_t91 := 1/8000) > (_t92 := (1/8)*ephi_) or _t91 != _t91) else _t92)/_t93 if (_t93 := kk_) else _div((_t91 if ((_t91 := 1/8000) > (_t92 := (1/8)*ephi_) or _t91 != _t91) else _t92), _t93))
         nsign_ = ((1.0 if (xb2 >= 0.0) else (-1.0)) if (nmode_ == 1.0) else ((1.0 if (xb1 >= 0.0) else (-1.0)) if (nmode_ == 2.0) else (mu1_ if ((nmode_ == 3.0) or (nmode_ == 4.0)) else (mu2_ if (nmode_ == 5.0) else (mu1_ if (nmode_ == 7.0) else 1.0)))))
-        _c70 = 1.0/pi
+        _c71 = 1.0/pi
         if (nmode_ == 3.0):
             ntarget_ = branch_
         elif (nmode_ == 5.0):
-            _c71 = 2.0*_c70*(2.0*ephi_*nsign_ + psi0_)
-            _c72 = (1/2)*pi
-            ntarget_ = (_c72*(_floor(_c71) + 1.0) if (nsign_ > 0.0) else _c72*(_ceil(_c71) + (-1.0)))
+            _c72 = 2.0*_c71*(2.0*ephi_*nsign_ + psi0_)
+            _c73 = (1/2)*pi
+            ntarget_ = (_c73*(_floor(_c72) + 1.0) if (nsign_ > 0.0) else _c73*(_ceil(_c72) + (-1.0)))
         elif ((nmode_ == 6.0) or (nmode_ == 7.0)):
-            ntarget_ = ((_t87**(1/3) if (_t87 := (2/3)*_c70*abs(xb4)/alpha + (3/16)*abs(xb5)/(alpha*alpha)) > 0 else _pow(_t87, (1/3))) if (mode_ == 6.0) else rg_)
+            ntarget_ = ((_t94**(1/3) if (_t94 := (2/3)*_c71*abs(xb4)/alpha + (3/16)*abs(xb5)/(alpha*alpha)) > 0 else _pow(_t94, (1/3))) if (mode_ == 6.0) else rg_)
         else:
             ntarget_ = 0.0
-        _c73 = (1.0/_t88 if (_t88 := nsign_) else _div(1.0, _t88))
+        _c74 = (1.0/_t95 if (_t95 := nsign_) else _div(1.0, _t95))
         if (nmode_ == 1.0):
             tau0_ = abs(xb2)
         elif (nmode_ == 2.0):
             tau0_ = abs(xb1)
         elif (nmode_ == 3.0):
-            _c74 = (r_*r_*r_)
-            _c75 = _c74*alpha
-            _c76 = (3/2)*_c75
-            _c77 = pi*ntarget_
-            _c78 = _c77 - phi_
-            _c79 = _c77 + atan2(sin(_c78), -cos(_c78))
-            _c80 = cos(_c79)
-            _c81 = _c75*sin(_c79)
-            tau0_ = (_c73*(-r_ + (_t90 if ((_t90 := 0.0) > (_t91 := _c74 + ((2/3)*(-_c76*(_c79 - pi) - pi*_c76 - 1/3*(_c80*_c80*_c80)*_c81 - 1/6*_c80*_c81 + xb4)/_t89 if (_t89 := (pi*alpha*ntarget_)) else _div((2/3)*(-_c76*(_c79 - pi) - pi*_c76 - 1/3*(_c80*_c80*_c80)*_c81 - 1/6*_c80*_c81 + xb4), _t89))) or _t90 != _t90) else _t91)**(1/3))/_t92 if (_t92 := cos_phi_) else _div(_c73*(-r_ + (_t90 if ((_t90 := 0.0) > (_t91 := _c74 + ((2/3)*(-_c76*(_c79 - pi) - pi*_c76 - 1/3*(_c80*_c80*_c80)*_c81 - 1/6*_c80*_c81 + xb4)/_t89 if (_t89 := (pi*alpha*ntarget_)) else _div((2/3)*(-_c76*(_c79 - pi) - pi*_c76 - 1/3*(_c80*_c80*_c80)*_c81 - 1/6*_c80*_c81 + xb4), _t89))) or _t90 != _t90) else _t91)**(1/3)), _t92))
+            _c75 = (r_*r_*r_)
+            _c76 = _c75*alpha
+            _c77 = (3/2)*_c76
+            _c78 = pi*ntarget_
+            _c79 = _c78 - phi_
+            _c80 = _c78 + atan2(sin(_c79), -cos(_c79))
+            _c81 = cos(_c80)
+            _c82 = _c76*sin(_c80)
+            tau0_ = (_c74*(-r_ + (_t97 if ((_t97 := 0.0) > (_t98 := _c75 + ((2/3)*(-_c77*(_c80 - pi) - pi*_c77 - 1/3*(_c81*_c81*_c81)*_c82 - 1/6*_c81*_c82 + xb4)/_t96 if (_t96 := (pi*alpha*ntarget_)) else _div((2/3)*(-_c77*(_c80 - pi) - pi*_c77 - 1/3*(_c81*_c81*_c81)*_c82 - 1/6*_c81*_c82 + xb4), _t96))) or _t97 != _t97) else _t98)**(1/3))/_t99 if (_t99 := cos_phi_) else _div(_c74*(-r_ + (_t97 if ((_t97 := 0.0) > (_t98 := _c75 + ((2/3)*(-_c77*(_c80 - pi) - pi*_c77 - 1/3*(_c81*_c81*_c81)*_c82 - 1/6*_c81*_c82 + xb4)/_t96 if (_t96 := (pi*alpha*ntarget_)) else _div((2/3)*(-_c77*(_c80 - pi) - pi*_c77 - 1/3*(_c81*_c81*_c81)*_c82 - 1/6*_c81*_c82 + xb4), _t96))) or _t97 != _t97) else _t98)**(1/3)), _t99))
         elif (nmode_ == 4.0):
-            tau0_ = ((3/16)*_c73*z2_/_t93 if (_t93 := ((alpha*alpha)*(r_*r_))) else _div((3/16)*_c73*z2_, _t93))
+            tau0_ = ((3/16)*_c74*z2_/_t100 if (_t100 := ((alpha*alpha)*(r_*r_))) else _div((3/16)*_c74*z2_, _t100))
         elif (nmode_ == 5.0):
-            tau0_ = (nsign_*(ntarget_ - psi0_)/_t94 if (_t94 := kk_) else _div(nsign_*(ntarget_ - psi0_), _t94))
+            tau0_ = (nsign_*(ntarget_ - psi0_)/_t101 if (_t101 := kk_) else _div(nsign_*(ntarget_ - psi0_), _t101))
         elif (nmode_ == 6.0):
             tau0_ = ntarget_ + xb1
         elif (nmode_ == 7.0):
-            tau0_ = ((ntarget_ - r_)/_t95 if (_t95 := abs(cos_phi_)) else _div((ntarget_ - r_), _t95))
+            tau0_ = ((ntarget_ - r_)/_t102 if (_t102 := abs(cos_phi_)) else _div((ntarget_ - r_), _t102))
         else:
             tau0_ = 0.0
-        _c82 = (r_*r_)
-        nnoise_ = sighat_*(2.0 if (nmode_ == 3.0) else (((3.0*_c82 + 1.0)/_t101 if (_t101 := (_t99 if ((_t99 := floor_) > (_t100 := (16/3)*_c82*(alpha*alpha)) or _t99 != _t99) else _t100)) else _div((3.0*_c82 + 1.0), _t101)) if (nmode_ == 4.0) else ((1.0/_t98 if (_t98 := (kk_*(_t96 if ((_t96 := floor_) > (_t97 := r_) or _t96 != _t96) else _t97))) else _div(1.0, _t98)) if (nmode_ == 5.0) else 1.0)))
-        _c83 = abs(tau0_)
-        _c84 = (ez_/_t104 if (_t104 := (_t102 if ((_t102 := _c83) > (_t103 := floor_) or _t102 != _t102) else _t103)) else _div(ez_, _t104))
-        _c85 = (r_*r_*r_)
-        _c86 = pi*alpha
-        _c87 = (3/2)*_c85
-        _c88 = pi*ntarget_
-        _c89 = _c88 - phi_
-        _c90 = _c88 + atan2(sin(_c89), -cos(_c89))
-        _c91 = cos(_c90)
-        _c92 = _c85*alpha*sin(_c90)
-        narrive_ = (_t127 if ((_t127 := 2.0*nnoise_) > (_t128 := ((_t125 if ((_t125 := (_t123 if ((_t123 := 0.0) > (_t124 := 6.0*sighat_) or _t123 != _t123) else _t124)) > (_t126 := (_t121 if ((_t121 := (1/4)*_c83) < (_t122 := (1/8)*tol) or _t121 != _t121) else _t122)) or _t125 != _t125) else _t126) if ((nmode_ == 1.0) or (nmode_ == 2.0)) else ((ez_/_t120 if (_t120 := (_c84 + 9.0*_c86*((_t114 := (_t118 if ((_t118 := r_) > (_t119 := (_t116 if ((_t116 := 0.0) > (_t117 := _c85 + ((2/3)*(-_c86*_c87 - _c87*alpha*(_c90 - pi) - 1/3*(_c91*_c91*_c91)*_c92 - 1/6*_c91*_c92 + xb4)/_t115 if (_t115 := (pi*alpha*ntarget_)) else _div((2/3)*(-_c86*_c87 - _c87*alpha*(_c90 - pi) - 1/3*(_c91*_c91*_c91)*_c92 - 1/6*_c91*_c92 + xb4), _t115))) or _t116 != _t116) else _t117)**(1/3)) or _t118 != _t118) else _t119))*_t114))) else _div(ez_, _t120)) if (nmode_ == 3.0) else ((ez_/_t108 if (_t108 := (_c84 + (32/3)*(alpha*alpha)*(r_*r_))) else _div(ez_, _t108)) if (nmode_ == 4.0) else (((_t105 if ((_t105 := 1/8000) > (_t106 := (1/8)*ephi_) or _t105 != _t105) else _t106)/_t107 if (_t107 := kk_) else _div((_t105 if ((_t105 := 1/8000) > (_t106 := (1/8)*ephi_) or _t105 != _t105) else _t106), _t107)) if (nmode_ == 5.0) else (1/1000)*_c83 + floor_))))) or _t127 != _t127) else _t128)
-        _c93 = (1/1000000)*(dt*dt)
-        det1_ = -(sa1n_*sa1n_) + (_c93 + s111n_)*(_c93 + saa1n_)
+        _c83 = (r_*r_)
+        nnoise_ = sighat_*(2.0 if (nmode_ == 3.0) else (((3.0*_c83 + 1.0)/_t108 if (_t108 := (_t106 if ((_t106 := floor_) > (_t107 := (16/3)*_c83*(alpha*alpha)) or _t106 != _t106) else _t107)) else _div((3.0*_c83 + 1.0), _t108)) if (nmode_ == 4.0) else ((1.0/_t105 if (_t105 := (kk_*(_t103 if ((_t103 := floor_) > (_t104 := r_) or _t103 != _t103) else _t104))) else _div(1.0, _t105)) if (nmode_ == 5.0) else 1.0)))
+        _c84 = abs(tau0_)
+        _c85 = (ez_/_t111 if (_t111 := (_t109 if ((_t109 := _c84) > (_t110 := floor_) or _t109 != _t109) else _t110)) else _div(ez_, _t111))
+        _c86 = (r_*r_*r_)
+        _c87 = pi*alpha
+        _c88 = (3/2)*_c86
+        _c89 = pi*ntarget_
+        _c90 = _c89 - phi_
+        _c91 = _c89 + atan2(sin(_c90), -cos(_c90))
+        _c92 = cos(_c91)
+        _c93 = _c86*alpha*sin(_c91)
+        narrive_ = (_t134 if ((_t134 := 2.0*nnoise_) > (_t135 := ((_t132 if ((_t132 := (_t130 if ((_t130 := 0.0) > (_t131 := 6.0*sighat_) or _t130 != _t130) else _t131)) > (_t133 := (_t128 if ((_t128 := (1/4)*_c84) < (_t129 := (1/8)*tol) or _t128 != _t128) else _t129)) or _t132 != _t132) else _t133) if ((nmode_ == 1.0) or (nmode_ == 2.0)) else ((ez_/_t127 if (_t127 := (_c85 + 9.0*_c87*((_t121 := (_t125 if ((_t125 := r_) > (_t126 := (_t123 if ((_t123 := 0.0) > (_t124 := _c86 + ((2/3)*(-_c87*_c88 - _c88*alpha*(_c91 - pi) - 1/3*(_c92*_c92*_c92)*_c93 - 1/6*_c92*_c93 + xb4)/_t122 if (_t122 := (pi*alpha*ntarget_)) else _div((2/3)*(-_c87*_c88 - _c88*alpha*(_c91 - pi) - 1/3*(_c92*_c92*_c92)*_c93 - 1/6*_c92*_c93 + xb4), _t122))) or _t123 != _t123) else _t124)**(1/3)) or _t125 != _t125) else _t126))*_t121))) else _div(ez_, _t127)) if (nmode_ == 3.0) else ((ez_/_t115 if (_t115 := (_c85 + (32/3)*(alpha*alpha)*(r_*r_))) else _div(ez_, _t115)) if (nmode_ == 4.0) else (((_t113 if ((_t113 := narrpsi_) < (_t114 := (floor_/_t112 if (_t112 := (kk_*nsens_)) else _div(floor_, _t112))) or _t113 != _t113) else _t114) if ((nclose_ > 1/2) and (cos(ntarget_) > 1/2)) else narrpsi_) if (nmode_ == 5.0) else (1/1000)*_c84 + floor_))))) or _t134 != _t134) else _t135)
         _c94 = (1/1000000)*(dt*dt)
-        graw1_ = ((-sa1n_*sx1n_ + (_c94 + s111n_)*(_c94 + sxa1n_))/_t129 if (_t129 := det1_) else _div((-sa1n_*sx1n_ + (_c94 + s111n_)*(_c94 + sxa1n_)), _t129))
+        det1_ = -(sa1n_*sa1n_) + (_c94 + s111n_)*(_c94 + saa1n_)
         _c95 = (1/1000000)*(dt*dt)
-        braw1_ = ((-sa1n_*(_c95 + sxa1n_) + sx1n_*(_c95 + saa1n_))/_t130 if (_t130 := det1_) else _div((-sa1n_*(_c95 + sxa1n_) + sx1n_*(_c95 + saa1n_)), _t130))
-        s21_ = (_t131 if ((_t131 := (1/1000000000000)*sxx1n_) > (_t132 := -braw1_*sx1n_ - graw1_*sxa1n_ + sxx1n_) or _t131 != _t131) else _t132)/(_t133 if ((_t133 := 1.0) > (_t134 := m45 + (-2.0)) or _t133 != _t133) else _t134)
-        se1_ = (sqrt(_t136) if (_t136 := (s21_*((1/1000000)*(dt*dt) + saa1n_)/_t135 if (_t135 := det1_) else _div(s21_*((1/1000000)*(dt*dt) + saa1n_), _t135))) >= 0 else nan)
-        seg1_ = (sqrt(_t138) if (_t138 := (s21_*((1/1000000)*(dt*dt) + s111n_)/_t137 if (_t137 := det1_) else _div(s21_*((1/1000000)*(dt*dt) + s111n_), _t137))) >= 0 else nan)
-        g1h_ = ((_t141 if ((_t141 := 1/2) > (_t142 := (_t139 if ((_t139 := 2.0) < (_t140 := graw1_) or _t139 != _t139) else _t140)) or _t141 != _t141) else _t142) if ((m45 >= 6.0) and (seg1_ < (1/4)*abs(graw1_ + (-1.0)))) else 1.0)
-        b1h_ = ((_t145 if ((_t145 := -1/10) > (_t146 := (_t143 if ((_t143 := 1/10) < (_t144 := braw1_) or _t143 != _t143) else _t144)) or _t145 != _t145) else _t146) if ((m45 >= 6.0) and (abs(braw1_) > (_t147 if ((_t147 := 0.0) > (_t148 := 4.0*se1_) or _t147 != _t147) else _t148))) else 0.0)
+        graw1_ = ((-sa1n_*sx1n_ + (_c95 + s111n_)*(_c95 + sxa1n_))/_t136 if (_t136 := det1_) else _div((-sa1n_*sx1n_ + (_c95 + s111n_)*(_c95 + sxa1n_)), _t136))
         _c96 = (1/1000000)*(dt*dt)
-        det2_ = -(sa2n_*sa2n_) + (_c96 + s112n_)*(_c96 + saa2n_)
+        braw1_ = ((-sa1n_*(_c96 + sxa1n_) + sx1n_*(_c96 + saa1n_))/_t137 if (_t137 := det1_) else _div((-sa1n_*(_c96 + sxa1n_) + sx1n_*(_c96 + saa1n_)), _t137))
+        s21_ = (_t138 if ((_t138 := (1/1000000000000)*sxx1n_) > (_t139 := -braw1_*sx1n_ - graw1_*sxa1n_ + sxx1n_) or _t138 != _t138) else _t139)/(_t140 if ((_t140 := 1.0) > (_t141 := m45 + (-2.0)) or _t140 != _t140) else _t141)
+        se1_ = (sqrt(_t143) if (_t143 := (s21_*((1/1000000)*(dt*dt) + saa1n_)/_t142 if (_t142 := det1_) else _div(s21_*((1/1000000)*(dt*dt) + saa1n_), _t142))) >= 0 else nan)
+        seg1_ = (sqrt(_t145) if (_t145 := (s21_*((1/1000000)*(dt*dt) + s111n_)/_t144 if (_t144 := det1_) else _div(s21_*((1/1000000)*(dt*dt) + s111n_), _t144))) >= 0 else nan)
+        g1h_ = ((_t148 if ((_t148 := 1/2) > (_t149 := (_t146 if ((_t146 := 2.0) < (_t147 := graw1_) or _t146 != _t146) else _t147)) or _t148 != _t148) else _t149) if ((m45 >= 6.0) and (seg1_ < (1/4)*abs(graw1_ + (-1.0)))) else 1.0)
+        b1h_ = ((_t152 if ((_t152 := -1/10) > (_t153 := (_t150 if ((_t150 := 1/10) < (_t151 := braw1_) or _t150 != _t150) else _t151)) or _t152 != _t152) else _t153) if ((m45 >= 6.0) and (abs(braw1_) > (_t154 if ((_t154 := 0.0) > (_t155 := 4.0*se1_) or _t154 != _t154) else _t155))) else 0.0)
         _c97 = (1/1000000)*(dt*dt)
-        graw2_ = ((-sa2n_*sx2n_ + (_c97 + s112n_)*(_c97 + sxa2n_))/_t149 if (_t149 := det2_) else _div((-sa2n_*sx2n_ + (_c97 + s112n_)*(_c97 + sxa2n_)), _t149))
+        det2_ = -(sa2n_*sa2n_) + (_c97 + s112n_)*(_c97 + saa2n_)
         _c98 = (1/1000000)*(dt*dt)
-        braw2_ = ((-sa2n_*(_c98 + sxa2n_) + sx2n_*(_c98 + saa2n_))/_t150 if (_t150 := det2_) else _div((-sa2n_*(_c98 + sxa2n_) + sx2n_*(_c98 + saa2n_)), _t150))
-        s22_ = (_t151 if ((_t151 := (1/1000000000000)*sxx2n_) > (_t152 := -braw2_*sx2n_ - graw2_*sxa2n_ + sxx2n_) or _t151 != _t151) else _t152)/(_t153 if ((_t153 := 1.0) > (_t154 := m45 + (-2.0)) or _t153 != _t153) else _t154)
-        se2_ = (sqrt(_t156) if (_t156 := (s22_*((1/1000000)*(dt*dt) + saa2n_)/_t155 if (_t155 := det2_) else _div(s22_*((1/1000000)*(dt*dt) + saa2n_), _t155))) >= 0 else nan)
-        seg2_ = (sqrt(_t158) if (_t158 := (s22_*((1/1000000)*(dt*dt) + s112n_)/_t157 if (_t157 := det2_) else _div(s22_*((1/1000000)*(dt*dt) + s112n_), _t157))) >= 0 else nan)
-        g2h_ = ((_t161 if ((_t161 := 1/2) > (_t162 := (_t159 if ((_t159 := 2.0) < (_t160 := graw2_) or _t159 != _t159) else _t160)) or _t161 != _t161) else _t162) if ((m45 >= 6.0) and (seg2_ < (1/4)*abs(graw2_ + (-1.0)))) else 1.0)
-        b2h_ = ((_t165 if ((_t165 := -1/10) > (_t166 := (_t163 if ((_t163 := 1/10) < (_t164 := braw2_) or _t163 != _t163) else _t164)) or _t165 != _t165) else _t166) if ((m45 >= 6.0) and (abs(braw2_) > (_t167 if ((_t167 := 0.0) > (_t168 := 4.0*se2_) or _t167 != _t167) else _t168))) else 0.0)
+        graw2_ = ((-sa2n_*sx2n_ + (_c98 + s112n_)*(_c98 + sxa2n_))/_t156 if (_t156 := det2_) else _div((-sa2n_*sx2n_ + (_c98 + s112n_)*(_c98 + sxa2n_)), _t156))
+        _c99 = (1/1000000)*(dt*dt)
+        braw2_ = ((-sa2n_*(_c99 + sxa2n_) + sx2n_*(_c99 + saa2n_))/_t157 if (_t157 := det2_) else _div((-sa2n_*(_c99 + sxa2n_) + sx2n_*(_c99 + saa2n_)), _t157))
+        s22_ = (_t158 if ((_t158 := (1/1000000000000)*sxx2n_) > (_t159 := -braw2_*sx2n_ - graw2_*sxa2n_ + sxx2n_) or _t158 != _t158) else _t159)/(_t160 if ((_t160 := 1.0) > (_t161 := m45 + (-2.0)) or _t160 != _t160) else _t161)
+        se2_ = (sqrt(_t163) if (_t163 := (s22_*((1/1000000)*(dt*dt) + saa2n_)/_t162 if (_t162 := det2_) else _div(s22_*((1/1000000)*(dt*dt) + saa2n_), _t162))) >= 0 else nan)
+        seg2_ = (sqrt(_t165) if (_t165 := (s22_*((1/1000000)*(dt*dt) + s112n_)/_t164 if (_t164 := det2_) else _div(s22_*((1/1000000)*(dt*dt) + s112n_), _t164))) >= 0 else nan)
+        g2h_ = ((_t168 if ((_t168 := 1/2) > (_t169 := (_t166 if ((_t166 := 2.0) < (_t167 := graw2_) or _t166 != _t166) else _t167)) or _t168 != _t168) else _t169) if ((m45 >= 6.0) and (seg2_ < (1/4)*abs(graw2_ + (-1.0)))) else 1.0)
+        b2h_ = ((_t172 if ((_t172 := -1/10) > (_t173 := (_t170 if ((_t170 := 1/10) < (_t171 := braw2_) or _t170 != _t170) else _t171)) or _t172 != _t172) else _t173) if ((m45 >= 6.0) and (abs(braw2_) > (_t174 if ((_t174 := 0.0) > (_t175 := 4.0*se2_) or _t174 != _t174) else _t175))) else 0.0)
     else:
         size_ = ez_ = need1_ = need2_ = steer1_ = steer2_ = snear_ = scon_ = choice_ = grow2_ = z1eff_ = nstall_ = npend_ = nstatus_ = nmode_ = psi0_ = nsign_ = ntarget_ = tau0_ = nnoise_ = narrive_ = g1h_ = b1h_ = g2h_ = b2h_ = 0.0
     ga1_ = (g1h_ if (over_ > 1/2) else m48 + 1.0)
@@ -1590,79 +2127,603 @@ def crosschain_digital_step_gpi_plain_unit(x, m, t, alpha, dt, tol, u_max, theta
     taua_ = (tau0_ if (over_ > 1/2) else tauc_)
     ka_ = (kk_ if (over_ > 1/2) else m11)
     arrivea_ = (narrive_ if (over_ > 1/2) else m19)
-    speedr_ = ((abs(tau0_)/_t171 if (_t171 := (_t169 if ((_t169 := 0.0) > (_t170 := 2.0*dt) or _t169 != _t169) else _t170)) else _div(abs(tau0_), _t171)) if (over_ > 1/2) else m6)
+    speedr_ = ((abs(tau0_)/_t178 if (_t178 := (_t176 if ((_t176 := 0.0) > (_t177 := 2.0*dt) or _t176 != _t176) else _t177)) else _div(abs(tau0_), _t178)) if (over_ > 1/2) else m6)
     pseta_ = ((1/2)*pi*_floor(2.0*psi0_/pi + 1/2) if (over_ > 1/2) else m20)
     statuso_ = (m3 if (m3 > 1/2) else (1.0 if (done_b_ > 1/2) else (nstatus_ if (over_ > 1/2) else 0.0)))
     term_ = (1.0 if (statuso_ > 1/2) else 0.0)
     ub1u_ = (0.0 if (modea_ == 1.0) else (-signa_ if (modea_ == 2.0) else (-ka_*r_*signa_*sin_phi_ if (modea_ == 5.0) else ((-1.0) if (modea_ == 6.0) else (cos_phi_*cos_phi_)*signa_))))
-    _c100 = 6.0*signa_
-    _c101 = (2/3)*alpha
+    _c101 = 6.0*signa_
+    _c102 = (2/3)*alpha
     if (modea_ == 1.0):
         ub2u_ = -signa_
     elif (modea_ == 2.0):
         ub2u_ = 0.0
     elif (modea_ == 5.0):
-        _c99 = ka_*r_
-        ub2u_ = -_c101*(_c100*_c99*(sin_phi_*sin_phi_) - 3.0*_c99*signa_)
+        _c100 = ka_*r_
+        ub2u_ = -_c102*(_c100*_c101*(sin_phi_*sin_phi_) - 3.0*_c100*signa_)
     elif (modea_ == 6.0):
         ub2u_ = 0.0
     else:
-        ub2u_ = -_c101*(-_c100*sin_phi_ + 4.0*signa_*(sin_phi_*sin_phi_*sin_phi_))
-    umag_ = (_t174 if ((_t174 := (abs(cos_th_*ub2u_ + sin_th_*ub1u_)/_t172 if (_t172 := ga2_) else _div(abs(cos_th_*ub2u_ + sin_th_*ub1u_), _t172))) > (_t175 := (abs(cos_th_*ub1u_ - sin_th_*ub2u_)/_t173 if (_t173 := ga1_) else _div(abs(cos_th_*ub1u_ - sin_th_*ub2u_), _t173))) or _t174 != _t174) else _t175)
+        ub2u_ = -_c102*(-_c101*sin_phi_ + 4.0*signa_*(sin_phi_*sin_phi_*sin_phi_))
+    umag_ = (_t181 if ((_t181 := (abs(cos_th_*ub2u_ + sin_th_*ub1u_)/_t179 if (_t179 := ga2_) else _div(abs(cos_th_*ub2u_ + sin_th_*ub1u_), _t179))) > (_t182 := (abs(cos_th_*ub1u_ - sin_th_*ub2u_)/_t180 if (_t180 := ga1_) else _div(abs(cos_th_*ub1u_ - sin_th_*ub2u_), _t180))) or _t181 != _t181) else _t182)
     unorm_ = sqrt((ub1u_*ub1u_) + (ub2u_*ub2u_))
-    uinv_ = ((1.0/_t176 if (_t176 := unorm_) else _div(1.0, _t176)) if (unorm_ > 0.0) else 0.0)
-    tcap_ = ((_t178 if ((_t178 := uinv_) < (_t179 := ((1/5)/_t177 if (_t177 := (dt*abs(ka_))) else _div((1/5), _t177))) or _t178 != _t178) else _t179) if ((modea_ == 5.0) and (unorm_ > 0.0)) else uinv_)
-    sunit_ = ((_t182 if ((_t182 := speedr_) < (_t183 := tcap_) or _t182 != _t182) else _t183) if (unorm_ > 0.0) else (_t180 if ((_t180 := 1.0) < (_t181 := speedr_) or _t180 != _t180) else _t181))
-    sig0_ = ((_t185 if ((_t185 := sunit_) < (_t186 := (u_max/_t184 if (_t184 := umag_) else _div(u_max, _t184))) or _t185 != _t185) else _t186) if ((u_max > 0.0) and (umag_ > 0.0)) else sunit_)
-    sraw_ = (taua_/_t187 if (_t187 := dt) else _div(taua_, _t187))
+    uinv_ = ((1.0/_t183 if (_t183 := unorm_) else _div(1.0, _t183)) if (unorm_ > 0.0) else 0.0)
+    tcap_ = ((_t185 if ((_t185 := uinv_) < (_t186 := ((1/5)/_t184 if (_t184 := (dt*abs(ka_))) else _div((1/5), _t184))) or _t185 != _t185) else _t186) if ((modea_ == 5.0) and (unorm_ > 0.0)) else uinv_)
+    sunit_ = ((_t189 if ((_t189 := speedr_) < (_t190 := tcap_) or _t189 != _t189) else _t190) if (unorm_ > 0.0) else (_t187 if ((_t187 := 1.0) < (_t188 := speedr_) or _t187 != _t187) else _t188))
+    sig0_ = ((_t192 if ((_t192 := sunit_) < (_t193 := (u_max/_t191 if (_t191 := umag_) else _div(u_max, _t191))) or _t192 != _t192) else _t193) if ((u_max > 0.0) and (umag_ > 0.0)) else sunit_)
+    sraw_ = (taua_/_t194 if (_t194 := dt) else _div(taua_, _t194))
     land_ = (1.0 if (abs(sraw_) <= (1000000001/1000000000)*sig0_) else 0.0)
-    sig1_ = (_t190 if ((_t190 := -sig0_) > (_t191 := (_t188 if ((_t188 := sig0_) < (_t189 := sraw_) or _t188 != _t188) else _t189)) or _t190 != _t190) else _t191)
+    sig1_ = (_t197 if ((_t197 := -sig0_) > (_t198 := (_t195 if ((_t195 := sig0_) < (_t196 := sraw_) or _t195 != _t195) else _t196)) or _t197 != _t197) else _t198)
     dpsi_ = (dt*ka_*sig1_*signa_ if (modea_ == 5.0) else 0.0)
     if ((modea_ == 3.0) or (modea_ == 4.0) or (modea_ == 7.0)):
-        _c102 = phi_ - pseta_
-        perr_ = atan2(-sin(_c102), -cos(_c102))
+        _c103 = phi_ - pseta_
+        perr_ = atan2(-sin(_c103), -cos(_c103))
     else:
         perr_ = 0.0
-    dband_ = (_t195 if ((_t195 := 1/2000) > (_t196 := (6.0*sighat_/_t194 if (_t194 := (_t192 if ((_t192 := r_) > (_t193 := tol) or _t192 != _t192) else _t193)) else _div(6.0*sighat_, _t194))) or _t195 != _t195) else _t196)
-    mu2h_ = -(_t204 if ((_t204 := (-1.0)) > (_t205 := (_t202 if ((_t202 := 1.0) < (_t203 := ((1/4000)*(perr_ - (_t199 if ((_t199 := -1/2000) > (_t200 := (_t197 if ((_t197 := 1/2000) < (_t198 := perr_) or _t197 != _t197) else _t198)) or _t199 != _t199) else _t200))/_t201 if (_t201 := (dband_*dt)) else _div((1/4000)*(perr_ - (_t199 if ((_t199 := -1/2000) > (_t200 := (_t197 if ((_t197 := 1/2000) < (_t198 := perr_) or _t197 != _t197) else _t198)) or _t199 != _t199) else _t200)), _t201))) or _t202 != _t202) else _t203)) or _t204 != _t204) else _t205)
+    dband_ = (_t202 if ((_t202 := 1/2000) > (_t203 := (6.0*sighat_/_t201 if (_t201 := (_t199 if ((_t199 := r_) > (_t200 := tol) or _t199 != _t199) else _t200)) else _div(6.0*sighat_, _t201))) or _t202 != _t202) else _t203)
+    mu2h_ = -(_t211 if ((_t211 := (-1.0)) > (_t212 := (_t209 if ((_t209 := 1.0) < (_t210 := ((1/4000)*(perr_ - (_t206 if ((_t206 := -1/2000) > (_t207 := (_t204 if ((_t204 := 1/2000) < (_t205 := perr_) or _t204 != _t204) else _t205)) or _t206 != _t206) else _t207))/_t208 if (_t208 := (dband_*dt)) else _div((1/4000)*(perr_ - (_t206 if ((_t206 := -1/2000) > (_t207 := (_t204 if ((_t204 := 1/2000) < (_t205 := perr_) or _t204 != _t204) else _t205)) or _t206 != _t206) else _t207)), _t208))) or _t209 != _t209) else _t210)) or _t211 != _t211) else _t212)
     phim_ = phi_ + (1/2)*(dpsi_ if (modea_ == 5.0) else dt*mu2h_)
-    _c103 = r_*sin(phim_)
-    ubf1_ = (-_c103*ka_*sig1_*signa_ if (modea_ == 5.0) else (-_c103*mu2h_ + sig1_*signa_*((_t206 := cos(phim_))*_t206) if ((modea_ == 3.0) or (modea_ == 4.0) or (modea_ == 7.0)) else sig1_*ub1u_))
-    _c104 = sig1_*signa_
-    _c106 = sin(phim_)
-    _c107 = (_c106*_c106)
-    _c108 = 6.0*_c104
-    _c109 = (2/3)*alpha
+    _c104 = r_*sin(phim_)
+    ubf1_ = (-_c104*ka_*sig1_*signa_ if (modea_ == 5.0) else (-_c104*mu2h_ + sig1_*signa_*((_t213 := cos(phim_))*_t213) if ((modea_ == 3.0) or (modea_ == 4.0) or (modea_ == 7.0)) else sig1_*ub1u_))
+    _c105 = sig1_*signa_
+    _c107 = sin(phim_)
+    _c108 = (_c107*_c107)
+    _c109 = 6.0*_c105
+    _c110 = (2/3)*alpha
     if (modea_ == 5.0):
-        _c105 = ka_*r_
-        ubf2_ = -_c109*(-3.0*_c104*_c105 + _c105*_c107*_c108)
+        _c106 = ka_*r_
+        ubf2_ = -_c110*(-3.0*_c105*_c106 + _c106*_c108*_c109)
     elif ((modea_ == 3.0) or (modea_ == 4.0) or (modea_ == 7.0)):
-        _c110 = mu2h_*r_
-        ubf2_ = -_c109*(4.0*_c104*(_c106*_c106*_c106) - _c106*_c108 + 6.0*_c107*_c110 - 3.0*_c110)
+        _c111 = mu2h_*r_
+        ubf2_ = -_c110*(4.0*_c105*(_c107*_c107*_c107) - _c107*_c109 + 6.0*_c108*_c111 - 3.0*_c111)
     else:
         ubf2_ = sig1_*ub2u_
-    _c111 = (steer1_ > 1/2)
-    plane_ = (m13 if (over_ <= 1/2) else ((-1.0) if _c111 else (0.0 if ((nmode_ == 3.0) or (nmode_ == 7.0) or (cyclen_ != m4) or ((need1_ < 1/2) and (_c111 or (ez_ >= abs(z1eff_))))) else (2.0 if ((scon_ == snear_) and (choice_ != 2.0)) else choice_ + 1.0))))
-    _c112 = (steer2_ > 1/2)
-    pland_ = (m14 if (over_ <= 1/2) else ((-1.0) if _c112 else (0.0 if ((nmode_ == 4.0) or (nmode_ == 7.0) or (cyclen_ != m4) or ((need2_ < 1/2) and (_c112 or (ez_ >= abs(z2_)))) or (not ((need1_ < 1/2) and ((steer1_ > 1/2) or (ez_ >= abs(z1eff_)))))) else grow2_ + 1.0)))
+    _c112 = (steer1_ > 1/2)
+    plane_ = (m13 if (over_ <= 1/2) else ((-1.0) if _c112 else (0.0 if ((nmode_ == 3.0) or (nmode_ == 7.0) or (cyclen_ != m4) or ((need1_ < 1/2) and (_c112 or (ez_ >= abs(z1eff_))))) else (2.0 if ((scon_ == snear_) and (choice_ != 2.0)) else choice_ + 1.0))))
+    _c113 = (steer2_ > 1/2)
+    pland_ = (m14 if (over_ <= 1/2) else ((-1.0) if _c113 else (0.0 if ((nmode_ == 4.0) or (nmode_ == 7.0) or (cyclen_ != m4) or ((need2_ < 1/2) and (_c113 or (ez_ >= abs(z2_)))) or (not ((need1_ < 1/2) and ((steer1_ > 1/2) or (ez_ >= abs(z1eff_)))))) else grow2_ + 1.0)))
     zfix_ = (1.0 if ((modea_ == 5.0) and (r_ > 0.0) and (plane_ < -1/2)) else 0.0)
     zsel_ = (2.0 if ((zfix_ > 1/2) and (pland_ < -1/2)) else 1.0)
-    _c113 = (r_*r_)
-    _c114 = 9.0*cos_phi_
-    g1z_ = (0.0 if (zfix_ <= 1/2) else ((8/15)*_c113*(alpha*alpha)*(_c114 - 4.0*(sin_phi_*sin_phi_*sin_phi_*sin_phi_*sin_phi_*sin_phi_) + 12.0*(sin_phi_*sin_phi_*sin_phi_*sin_phi_) - 27.0*(sin_phi_*sin_phi_) + 9.0) if (zsel_ > 3/2) else -1/2*_c113*alpha*(_c114*phi_ + pi*_c114 + 2.0*(sin_phi_*sin_phi_*sin_phi_*sin_phi_*sin_phi_) - 5.0*(sin_phi_*sin_phi_*sin_phi_) + 3.0*sin_phi_)))
-    zjump_ = (3.0*pi*alpha*(r_*r_*r_) if (zfix_ > 1/2) else 1.0)
-    z1c_ = (0.0 if (zfix_ <= 1/2) else (z2_ if (zsel_ > 3/2) else z1_ - zjump_*_floor((z1_/_t207 if (_t207 := zjump_) else _div(z1_, _t207)) + 1/2)))
-    _c115 = 6.0*sighat_*((r_*r_) + 1.0)
-    zerr_ = z1c_ - (_t210 if ((_t210 := -_c115) > (_t211 := (_t208 if ((_t208 := _c115) < (_t209 := z1c_) or _t208 != _t208) else _t209)) or _t210 != _t210) else _t211)
-    if ((zfix_ > 1/2) and (g1z_ != 0.0)):
-        _c116 = (1/2)*r_*abs(ka_*sig1_)
-        muz_ = -(_t215 if ((_t215 := -_c116) > (_t216 := (_t213 if ((_t213 := _c116) < (_t214 := ((1/2)*zerr_/_t212 if (_t212 := (dt*g1z_)) else _div((1/2)*zerr_, _t212))) or _t213 != _t213) else _t214)) or _t215 != _t215) else _t216)
+    if (zfix_ <= 1/2):
+        g1z_ = 0.0
     else:
-        muz_ = 0.0
-    uz1_ = (muz_*((_t217 := cos(phim_))*_t217) if (zfix_ > 1/2) else 0.0)
+        _c114 = 9.0*cos_phi_
+        g1z_ = -1/2*alpha*(r_*r_)*(_c114*phi_ + pi*_c114 + 2.0*(sin_phi_*sin_phi_*sin_phi_*sin_phi_*sin_phi_) - 5.0*(sin_phi_*sin_phi_*sin_phi_) + 3.0*sin_phi_)
+    zjump_ = (3.0*pi*alpha*(r_*r_*r_) if (zfix_ > 1/2) else 1.0)
+    z1c_ = (0.0 if (zfix_ <= 1/2) else z1_ - zjump_*_floor((z1_/_t214 if (_t214 := zjump_) else _div(z1_, _t214)) + 1/2))
+    _c115 = 6.0*sighat_*((r_*r_) + 1.0)
+    zerr_ = z1c_ - (_t217 if ((_t217 := -_c115) > (_t218 := (_t215 if ((_t215 := _c115) < (_t216 := z1c_) or _t215 != _t215) else _t216)) or _t217 != _t217) else _t218)
+    zclose_ = (1.0 if ((zfix_ > 1/2) and (zsel_ > 3/2)) else 0.0)
+    if (zclose_ > 1/2):
+        _c116 = (_t219 if ((_t219 := 0.0) > (_t220 := ka_*taua_) or _t219 != _t219) else _t220)
+        _c117 = _c116*signa_
+        _c118 = 0.069431844202973712388*_c117 + phi_
+        _c119 = sin(_c118)
+        _c120 = 9.0*cos(_c118)
+        _c121 = (r_*r_)
+        _c122 = (_c119*_c119)
+        _c123 = -3.0*r_
+        _c124 = 6.0*r_
+        _c125 = (alpha*alpha)
+        _c126 = (4/9)*_c125
+        _c127 = _c125*dt*(r_*r_*r_*r_)
+        _c128 = 0.086963711284363464343*_c127
+        _c129 = 0.3300094782075718676*_c117 + phi_
+        _c130 = sin(_c129)
+        _c131 = 9.0*cos(_c129)
+        _c132 = (_c130*_c130)
+        _c133 = 0.16303628871563653566*_c127
+        _c134 = 0.6699905217924281324*_c117 + phi_
+        _c135 = sin(_c134)
+        _c136 = 9.0*cos(_c134)
+        _c137 = (_c135*_c135)
+        _c138 = 0.93056815579702628761*_c117 + phi_
+        _c139 = sin(_c138)
+        _c140 = 9.0*cos(_c138)
+        _c141 = (_c139*_c139)
+        clg11_ = (1/2)*_c116*((_c128*((_t221 := _c118*_c120 + 2.0*(_c119*_c119*_c119*_c119*_c119) - 5.0*(_c119*_c119*_c119) + 3.0*_c119 + pi*_c120)*_t221)/_t227 if (_t227 := (_t225 if ((_t225 := 1/5) < (_t226 := (dt/_t224 if (_t224 := (sqrt(_t223) if (_t223 := _c121*_c122 + _c126*((_t222 := _c122*_c124 + _c123)*_t222)) >= 0 else nan)) else _div(dt, _t224))) or _t225 != _t225) else _t226)) else _div(_c128*((_t221 := _c118*_c120 + 2.0*(_c119*_c119*_c119*_c119*_c119) - 5.0*(_c119*_c119*_c119) + 3.0*_c119 + pi*_c120)*_t221), _t227)) + (_c128*((_t228 := _c138*_c140 + 2.0*(_c139*_c139*_c139*_c139*_c139) - 5.0*(_c139*_c139*_c139) + 3.0*_c139 + pi*_c140)*_t228)/_t234 if (_t234 := (_t232 if ((_t232 := 1/5) < (_t233 := (dt/_t231 if (_t231 := (sqrt(_t230) if (_t230 := _c121*_c141 + _c126*((_t229 := _c123 + _c124*_c141)*_t229)) >= 0 else nan)) else _div(dt, _t231))) or _t232 != _t232) else _t233)) else _div(_c128*((_t228 := _c138*_c140 + 2.0*(_c139*_c139*_c139*_c139*_c139) - 5.0*(_c139*_c139*_c139) + 3.0*_c139 + pi*_c140)*_t228), _t234)) + (_c133*((_t235 := _c129*_c131 + 2.0*(_c130*_c130*_c130*_c130*_c130) - 5.0*(_c130*_c130*_c130) + 3.0*_c130 + pi*_c131)*_t235)/_t241 if (_t241 := (_t239 if ((_t239 := 1/5) < (_t240 := (dt/_t238 if (_t238 := (sqrt(_t237) if (_t237 := _c121*_c132 + _c126*((_t236 := _c123 + _c124*_c132)*_t236)) >= 0 else nan)) else _div(dt, _t238))) or _t239 != _t239) else _t240)) else _div(_c133*((_t235 := _c129*_c131 + 2.0*(_c130*_c130*_c130*_c130*_c130) - 5.0*(_c130*_c130*_c130) + 3.0*_c130 + pi*_c131)*_t235), _t241)) + (_c133*((_t242 := _c134*_c136 + 2.0*(_c135*_c135*_c135*_c135*_c135) - 5.0*(_c135*_c135*_c135) + 3.0*_c135 + pi*_c136)*_t242)/_t248 if (_t248 := (_t246 if ((_t246 := 1/5) < (_t247 := (dt/_t245 if (_t245 := (sqrt(_t244) if (_t244 := _c121*_c137 + _c126*((_t243 := _c123 + _c124*_c137)*_t243)) >= 0 else nan)) else _div(dt, _t245))) or _t246 != _t246) else _t247)) else _div(_c133*((_t242 := _c134*_c136 + 2.0*(_c135*_c135*_c135*_c135*_c135) - 5.0*(_c135*_c135*_c135) + 3.0*_c135 + pi*_c136)*_t242), _t248)))
+    else:
+        clg11_ = 0.0
+    if (zclose_ > 1/2):
+        _c142 = (_t249 if ((_t249 := 0.0) > (_t250 := ka_*taua_) or _t249 != _t249) else _t250)
+        _c143 = (r_*r_)
+        _c144 = _c142*signa_
+        _c145 = 0.069431844202973712388*_c144 + phi_
+        _c146 = sin(_c145)
+        _c147 = (_c146*_c146)
+        _c148 = -3.0*r_
+        _c149 = 6.0*r_
+        _c150 = (4/9)*(alpha*alpha)
+        _c151 = 9.0*cos(_c145)
+        _c152 = (alpha*alpha*alpha)*dt*(r_*r_*r_*r_)
+        _c153 = 0.092761292036654361966*_c152
+        _c154 = 0.3300094782075718676*_c144 + phi_
+        _c155 = sin(_c154)
+        _c156 = (_c155*_c155)
+        _c157 = 9.0*cos(_c154)
+        _c158 = 0.1739053746300123047*_c152
+        _c159 = 0.6699905217924281324*_c144 + phi_
+        _c160 = sin(_c159)
+        _c161 = (_c160*_c160)
+        _c162 = 9.0*cos(_c159)
+        _c163 = 0.93056815579702628761*_c144 + phi_
+        _c164 = sin(_c163)
+        _c165 = (_c164*_c164)
+        _c166 = 9.0*cos(_c163)
+        clg12_ = (1/2)*_c142*((-_c153*(-4.0*(_c146*_c146*_c146*_c146*_c146*_c146) + 12.0*(_c146*_c146*_c146*_c146) - 27.0*_c147 + _c151 + 9.0)*(_c145*_c151 + 2.0*(_c146*_c146*_c146*_c146*_c146) - 5.0*(_c146*_c146*_c146) + 3.0*_c146 + pi*_c151)/_t256 if (_t256 := (_t254 if ((_t254 := 1/5) < (_t255 := (dt/_t253 if (_t253 := (sqrt(_t252) if (_t252 := _c143*_c147 + _c150*((_t251 := _c147*_c149 + _c148)*_t251)) >= 0 else nan)) else _div(dt, _t253))) or _t254 != _t254) else _t255)) else _div(-_c153*(-4.0*(_c146*_c146*_c146*_c146*_c146*_c146) + 12.0*(_c146*_c146*_c146*_c146) - 27.0*_c147 + _c151 + 9.0)*(_c145*_c151 + 2.0*(_c146*_c146*_c146*_c146*_c146) - 5.0*(_c146*_c146*_c146) + 3.0*_c146 + pi*_c151), _t256)) + (-_c153*(-4.0*(_c164*_c164*_c164*_c164*_c164*_c164) + 12.0*(_c164*_c164*_c164*_c164) - 27.0*_c165 + _c166 + 9.0)*(_c163*_c166 + 2.0*(_c164*_c164*_c164*_c164*_c164) - 5.0*(_c164*_c164*_c164) + 3.0*_c164 + pi*_c166)/_t262 if (_t262 := (_t260 if ((_t260 := 1/5) < (_t261 := (dt/_t259 if (_t259 := (sqrt(_t258) if (_t258 := _c143*_c165 + _c150*((_t257 := _c148 + _c149*_c165)*_t257)) >= 0 else nan)) else _div(dt, _t259))) or _t260 != _t260) else _t261)) else _div(-_c153*(-4.0*(_c164*_c164*_c164*_c164*_c164*_c164) + 12.0*(_c164*_c164*_c164*_c164) - 27.0*_c165 + _c166 + 9.0)*(_c163*_c166 + 2.0*(_c164*_c164*_c164*_c164*_c164) - 5.0*(_c164*_c164*_c164) + 3.0*_c164 + pi*_c166), _t262)) + (-_c158*(-4.0*(_c155*_c155*_c155*_c155*_c155*_c155) + 12.0*(_c155*_c155*_c155*_c155) - 27.0*_c156 + _c157 + 9.0)*(_c154*_c157 + 2.0*(_c155*_c155*_c155*_c155*_c155) - 5.0*(_c155*_c155*_c155) + 3.0*_c155 + pi*_c157)/_t268 if (_t268 := (_t266 if ((_t266 := 1/5) < (_t267 := (dt/_t265 if (_t265 := (sqrt(_t264) if (_t264 := _c143*_c156 + _c150*((_t263 := _c148 + _c149*_c156)*_t263)) >= 0 else nan)) else _div(dt, _t265))) or _t266 != _t266) else _t267)) else _div(-_c158*(-4.0*(_c155*_c155*_c155*_c155*_c155*_c155) + 12.0*(_c155*_c155*_c155*_c155) - 27.0*_c156 + _c157 + 9.0)*(_c154*_c157 + 2.0*(_c155*_c155*_c155*_c155*_c155) - 5.0*(_c155*_c155*_c155) + 3.0*_c155 + pi*_c157), _t268)) + (-_c158*(-4.0*(_c160*_c160*_c160*_c160*_c160*_c160) + 12.0*(_c160*_c160*_c160*_c160) - 27.0*_c161 + _c162 + 9.0)*(_c159*_c162 + 2.0*(_c160*_c160*_c160*_c160*_c160) - 5.0*(_c160*_c160*_c160) + 3.0*_c160 + pi*_c162)/_t274 if (_t274 := (_t272 if ((_t272 := 1/5) < (_t273 := (dt/_t271 if (_t271 := (sqrt(_t270) if (_t270 := _c143*_c161 + _c150*((_t269 := _c148 + _c149*_c161)*_t269)) >= 0 else nan)) else _div(dt, _t271))) or _t272 != _t272) else _t273)) else _div(-_c158*(-4.0*(_c160*_c160*_c160*_c160*_c160*_c160) + 12.0*(_c160*_c160*_c160*_c160) - 27.0*_c161 + _c162 + 9.0)*(_c159*_c162 + 2.0*(_c160*_c160*_c160*_c160*_c160) - 5.0*(_c160*_c160*_c160) + 3.0*_c160 + pi*_c162), _t274)))
+    else:
+        clg12_ = 0.0
+    if (zclose_ > 1/2):
+        _c167 = (_t275 if ((_t275 := 0.0) > (_t276 := ka_*taua_) or _t275 != _t275) else _t276)
+        _c168 = _c167*signa_
+        _c169 = 0.069431844202973712388*_c168 + phi_
+        _c170 = sin(_c169)
+        _c171 = (_c170*_c170)
+        _c172 = (r_*r_)
+        _c173 = -3.0*r_
+        _c174 = 6.0*r_
+        _c175 = (4/9)*(alpha*alpha)
+        _c176 = (alpha*alpha*alpha*alpha)*dt*(r_*r_*r_*r_)
+        _c177 = 0.09894537817243131943*_c176
+        _c178 = 0.3300094782075718676*_c168 + phi_
+        _c179 = sin(_c178)
+        _c180 = (_c179*_c179)
+        _c181 = 0.18549906627201312501*_c176
+        _c182 = 0.6699905217924281324*_c168 + phi_
+        _c183 = sin(_c182)
+        _c184 = (_c183*_c183)
+        _c185 = 0.93056815579702628761*_c168 + phi_
+        _c186 = sin(_c185)
+        _c187 = (_c186*_c186)
+        clg22_ = (1/2)*_c167*((_c177*((_t277 := -4.0*(_c170*_c170*_c170*_c170*_c170*_c170) + 12.0*(_c170*_c170*_c170*_c170) - 27.0*_c171 + 9.0*cos(_c169) + 9.0)*_t277)/_t283 if (_t283 := (_t281 if ((_t281 := 1/5) < (_t282 := (dt/_t280 if (_t280 := (sqrt(_t279) if (_t279 := _c171*_c172 + _c175*((_t278 := _c171*_c174 + _c173)*_t278)) >= 0 else nan)) else _div(dt, _t280))) or _t281 != _t281) else _t282)) else _div(_c177*((_t277 := -4.0*(_c170*_c170*_c170*_c170*_c170*_c170) + 12.0*(_c170*_c170*_c170*_c170) - 27.0*_c171 + 9.0*cos(_c169) + 9.0)*_t277), _t283)) + (_c177*((_t284 := -4.0*(_c186*_c186*_c186*_c186*_c186*_c186) + 12.0*(_c186*_c186*_c186*_c186) - 27.0*_c187 + 9.0*cos(_c185) + 9.0)*_t284)/_t290 if (_t290 := (_t288 if ((_t288 := 1/5) < (_t289 := (dt/_t287 if (_t287 := (sqrt(_t286) if (_t286 := _c172*_c187 + _c175*((_t285 := _c173 + _c174*_c187)*_t285)) >= 0 else nan)) else _div(dt, _t287))) or _t288 != _t288) else _t289)) else _div(_c177*((_t284 := -4.0*(_c186*_c186*_c186*_c186*_c186*_c186) + 12.0*(_c186*_c186*_c186*_c186) - 27.0*_c187 + 9.0*cos(_c185) + 9.0)*_t284), _t290)) + (_c181*((_t291 := -4.0*(_c179*_c179*_c179*_c179*_c179*_c179) + 12.0*(_c179*_c179*_c179*_c179) - 27.0*_c180 + 9.0*cos(_c178) + 9.0)*_t291)/_t297 if (_t297 := (_t295 if ((_t295 := 1/5) < (_t296 := (dt/_t294 if (_t294 := (sqrt(_t293) if (_t293 := _c172*_c180 + _c175*((_t292 := _c173 + _c174*_c180)*_t292)) >= 0 else nan)) else _div(dt, _t294))) or _t295 != _t295) else _t296)) else _div(_c181*((_t291 := -4.0*(_c179*_c179*_c179*_c179*_c179*_c179) + 12.0*(_c179*_c179*_c179*_c179) - 27.0*_c180 + 9.0*cos(_c178) + 9.0)*_t291), _t297)) + (_c181*((_t298 := -4.0*(_c183*_c183*_c183*_c183*_c183*_c183) + 12.0*(_c183*_c183*_c183*_c183) - 27.0*_c184 + 9.0*cos(_c182) + 9.0)*_t298)/_t304 if (_t304 := (_t302 if ((_t302 := 1/5) < (_t303 := (dt/_t301 if (_t301 := (sqrt(_t300) if (_t300 := _c172*_c184 + _c175*((_t299 := _c173 + _c174*_c184)*_t299)) >= 0 else nan)) else _div(dt, _t301))) or _t302 != _t302) else _t303)) else _div(_c181*((_t298 := -4.0*(_c183*_c183*_c183*_c183*_c183*_c183) + 12.0*(_c183*_c183*_c183*_c183) - 27.0*_c184 + 9.0*cos(_c182) + 9.0)*_t298), _t304)))
+    else:
+        clg22_ = 0.0
+    if (zclose_ > 1/2):
+        _c188 = (_t305 if ((_t305 := 0.0) > (_t306 := ka_*taua_) or _t305 != _t305) else _t306)
+        _c189 = (r_*r_)
+        _c190 = _c188*signa_
+        _c191 = 0.069431844202973712388*_c190 + phi_
+        _c192 = sin(_c191)
+        _c193 = (_c192*_c192)
+        _c194 = _c189*_c193
+        _c195 = -3.0*r_
+        _c196 = 6.0*r_
+        _c197 = (4/9)*(alpha*alpha)
+        _c198 = (_t310 if ((_t310 := 1/5) < (_t311 := (dt/_t309 if (_t309 := (sqrt(_t308) if (_t308 := _c194 + _c197*((_t307 := _c193*_c196 + _c195)*_t307)) >= 0 else nan)) else _div(dt, _t309))) or _t310 != _t310) else _t311)
+        _c199 = cos(_c191)
+        _c200 = _c192*_c199
+        _c201 = (r_*r_*r_)
+        _c202 = _c201*alpha
+        _c203 = (11/72)*_c202
+        _c204 = (_c199*_c199*_c199)
+        _c205 = (11/9)*_c202
+        _c206 = (_c192*_c192*_c192)
+        _c207 = (_c199*_c199)
+        _c208 = 2.0*phi_
+        _c209 = 0.13886368840594742478*_c190 + _c208
+        _c210 = sin(_c209)
+        _c211 = (1/48)*_c210
+        _c212 = (3/2)*_c202
+        _c213 = (1/6)*_c202
+        _c214 = (_c199*_c199*_c199*_c199)
+        _c215 = (1/3)*_c202
+        _c216 = _c193*_c202
+        _c217 = _c207*_c216
+        _c218 = -_c193*_c213 + _c207*_c213 + _c212 + _c214*_c215 - _c217
+        _c219 = alpha*r_
+        _c220 = _c210*_c219
+        _c221 = _c192*r_
+        _c222 = _c199*alpha
+        _c223 = -2/3*_c220 + (2/3)*_c221*_c222
+        _c224 = _c207*r_
+        _c225 = 4.0*alpha
+        _c226 = (4/3)*_c219
+        _c227 = -_c199*_c220 + _c199*d_ + _c206*_c226 - _c221*_c225
+        _c228 = (1/48)*r_
+        _c229 = _c199*_c228
+        _c230 = _c189*alpha
+        _c231 = _c192*_c230
+        _c232 = (7/12)*_c189*_c206*alpha - _c199*_c211*_c230 + (1/48)*_c199*d_*r_ - _c207*_c231 - 1/12*_c231
+        _c233 = (9/2)*_c230
+        _c234 = pi*_c233
+        _c235 = _c191*_c233 + (1/2)*_c199*_c231 + _c204*_c231 + _c234
+        _c236 = _c189*_c200
+        _c237 = 2.0*_c230
+        _c238 = _c199*_c237
+        _c239 = _c194*_c222
+        _c240 = cos(_c209)
+        _c241 = _c221*d_ + _c238*_c240 + _c238 - 2.0*_c239
+        _c242 = ((3/4)/_t312 if (_t312 := (_c189*alpha)) else _div((3/4), _t312))
+        _c243 = (_c242/_t313 if (_t313 := (-_c207 + 2.0*_c214 + 2.0)) else _div(_c242, _t313))
+        _c244 = 0.3300094782075718676*_c190 + phi_
+        _c245 = sin(_c244)
+        _c246 = (_c245*_c245)
+        _c247 = _c189*_c246
+        _c248 = (_t317 if ((_t317 := 1/5) < (_t318 := (dt/_t316 if (_t316 := (sqrt(_t315) if (_t315 := _c197*((_t314 := _c195 + _c196*_c246)*_t314) + _c247) >= 0 else nan)) else _div(dt, _t316))) or _t317 != _t317) else _t318)
+        _c249 = cos(_c244)
+        _c250 = _c245*_c249
+        _c251 = (_c249*_c249*_c249)
+        _c252 = (_c245*_c245*_c245)
+        _c253 = (_c249*_c249)
+        _c254 = 0.6600189564151437352*_c190 + _c208
+        _c255 = sin(_c254)
+        _c256 = (1/48)*_c255
+        _c257 = (_c249*_c249*_c249*_c249)
+        _c258 = _c202*_c246
+        _c259 = _c253*_c258
+        _c260 = _c212 - _c213*_c246 + _c213*_c253 + _c215*_c257 - _c259
+        _c261 = _c219*_c255
+        _c262 = _c245*r_
+        _c263 = _c249*alpha
+        _c264 = -2/3*_c261 + (2/3)*_c262*_c263
+        _c265 = _c253*r_
+        _c266 = -_c225*_c262 + _c226*_c252 - _c249*_c261 + _c249*d_
+        _c267 = _c228*_c249
+        _c268 = _c230*_c245
+        _c269 = (7/12)*_c189*_c252*alpha - _c230*_c249*_c256 + (1/48)*_c249*d_*r_ - _c253*_c268 - 1/12*_c268
+        _c270 = _c233*_c244 + _c234 + (1/2)*_c249*_c268 + _c251*_c268
+        _c271 = _c189*_c250
+        _c272 = _c237*_c249
+        _c273 = _c247*_c263
+        _c274 = cos(_c254)
+        _c275 = _c262*d_ + _c272*_c274 + _c272 - 2.0*_c273
+        _c276 = (_c242/_t319 if (_t319 := (-_c253 + 2.0*_c257 + 2.0)) else _div(_c242, _t319))
+        _c277 = 0.6699905217924281324*_c190 + phi_
+        _c278 = sin(_c277)
+        _c279 = (_c278*_c278)
+        _c280 = _c189*_c279
+        _c281 = (_t323 if ((_t323 := 1/5) < (_t324 := (dt/_t322 if (_t322 := (sqrt(_t321) if (_t321 := _c197*((_t320 := _c195 + _c196*_c279)*_t320) + _c280) >= 0 else nan)) else _div(dt, _t322))) or _t323 != _t323) else _t324)
+        _c282 = cos(_c277)
+        _c283 = _c278*_c282
+        _c284 = (_c282*_c282*_c282)
+        _c285 = (_c278*_c278*_c278)
+        _c286 = (_c282*_c282)
+        _c287 = 1.3399810435848562648*_c190 + _c208
+        _c288 = sin(_c287)
+        _c289 = (1/48)*_c288
+        _c290 = (_c282*_c282*_c282*_c282)
+        _c291 = _c202*_c279
+        _c292 = _c286*_c291
+        _c293 = _c212 - _c213*_c279 + _c213*_c286 + _c215*_c290 - _c292
+        _c294 = _c219*_c288
+        _c295 = _c278*r_
+        _c296 = _c282*alpha
+        _c297 = -2/3*_c294 + (2/3)*_c295*_c296
+        _c298 = _c286*r_
+        _c299 = -_c225*_c295 + _c226*_c285 - _c282*_c294 + _c282*d_
+        _c300 = _c228*_c282
+        _c301 = _c230*_c278
+        _c302 = (7/12)*_c189*_c285*alpha - _c230*_c282*_c289 + (1/48)*_c282*d_*r_ - _c286*_c301 - 1/12*_c301
+        _c303 = _c233*_c277 + _c234 + (1/2)*_c282*_c301 + _c284*_c301
+        _c304 = _c189*_c283
+        _c305 = _c237*_c282
+        _c306 = _c280*_c296
+        _c307 = cos(_c287)
+        _c308 = _c295*d_ + _c305*_c307 + _c305 - 2.0*_c306
+        _c309 = (_c242/_t325 if (_t325 := (-_c286 + 2.0*_c290 + 2.0)) else _div(_c242, _t325))
+        _c310 = 0.93056815579702628761*_c190 + phi_
+        _c311 = sin(_c310)
+        _c312 = (_c311*_c311)
+        _c313 = _c189*_c312
+        _c314 = (_t329 if ((_t329 := 1/5) < (_t330 := (dt/_t328 if (_t328 := (sqrt(_t327) if (_t327 := _c197*((_t326 := _c195 + _c196*_c312)*_t326) + _c313) >= 0 else nan)) else _div(dt, _t328))) or _t329 != _t329) else _t330)
+        _c315 = cos(_c310)
+        _c316 = _c311*_c315
+        _c317 = (_c315*_c315*_c315)
+        _c318 = (_c311*_c311*_c311)
+        _c319 = (_c315*_c315)
+        _c320 = 1.8611363115940525752*_c190 + _c208
+        _c321 = sin(_c320)
+        _c322 = (1/48)*_c321
+        _c323 = (_c315*_c315*_c315*_c315)
+        _c324 = _c202*_c312
+        _c325 = _c319*_c324
+        _c326 = _c212 - _c213*_c312 + _c213*_c319 + _c215*_c323 - _c325
+        _c327 = _c219*_c321
+        _c328 = _c311*r_
+        _c329 = _c315*alpha
+        _c330 = -2/3*_c327 + (2/3)*_c328*_c329
+        _c331 = _c319*r_
+        _c332 = -_c225*_c328 + _c226*_c318 - _c315*_c327 + _c315*d_
+        _c333 = _c228*_c315
+        _c334 = _c230*_c311
+        _c335 = (7/12)*_c189*_c318*alpha - _c230*_c315*_c322 + (1/48)*_c315*d_*r_ - _c319*_c334 - 1/12*_c334
+        _c336 = _c233*_c310 + _c234 + (1/2)*_c315*_c334 + _c317*_c334
+        _c337 = _c189*_c316
+        _c338 = _c237*_c315
+        _c339 = _c313*_c329
+        _c340 = cos(_c320)
+        _c341 = _c328*d_ + _c338*_c340 + _c338 - 2.0*_c339
+        _c342 = (_c242/_t331 if (_t331 := (-_c319 + 2.0*_c323 + 2.0)) else _div(_c242, _t331))
+        _c343 = (4/9)*_c202
+        _c344 = (1/8)*_c210
+        _c345 = _c193*_c219 - _c224*alpha + _c226*_c240
+        _c346 = (1/24)*_c221
+        _c347 = (1/3)*_c230
+        _c348 = (1/3)*_c189*_c199*alpha + (1/24)*_c192*d_*r_ - _c204*_c347 - _c231*_c344 - 4/3*_c239
+        _c349 = 0.34785484513745385737*signa_
+        _c350 = (1/8)*_c255
+        _c351 = _c219*_c246 + _c226*_c274 - _c265*alpha
+        _c352 = (1/24)*_c262
+        _c353 = (1/3)*_c189*_c249*alpha + (1/24)*_c245*d_*r_ - _c251*_c347 - _c268*_c350 - 4/3*_c273
+        _c354 = 0.65214515486254614263*signa_
+        _c355 = (1/8)*_c288
+        _c356 = _c219*_c279 + _c226*_c307 - _c298*alpha
+        _c357 = (1/24)*_c295
+        _c358 = (1/3)*_c189*_c282*alpha + (1/24)*_c278*d_*r_ - _c284*_c347 - _c301*_c355 - 4/3*_c306
+        _c359 = (1/8)*_c321
+        _c360 = _c219*_c312 + _c226*_c340 - _c331*alpha
+        _c361 = (1/24)*_c328
+        _c362 = (1/3)*_c189*_c315*alpha + (1/24)*_c311*d_*r_ - _c317*_c347 - _c334*_c359 - 4/3*_c339
+        clz1_ = (1/2)*_c188*(0.34785484513745385737*(_c198*_c198*_c198)*(-_c192*_c204*_c205 + (121/72)*_c199*_c201*_c206*alpha - _c200*_c203 - _c202*_c207*_c211 - _c243*(_c218*(_c199*_c232 + _c223*_c224 - _c227*_c229) + _c235*(_c221*_c232 + _c223*_c236 - _c229*_c241))) + (_c198*_c198)*_c349*((5/12)*(_c192*_c192*_c192*_c192)*_c201*alpha - _c200*_c202*_c344 + (1/9)*_c201*_c207*alpha - _c214*_c343 - 13/36*_c216 - 5/3*_c217 - _c243*(_c218*(_c199*_c348 + _c224*_c345 - _c227*_c346) + _c235*(_c221*_c348 + _c236*_c345 - _c241*_c346))) + 0.65214515486254614263*(_c248*_c248*_c248)*((121/72)*_c201*_c249*_c252*alpha - _c202*_c253*_c256 - _c203*_c250 - _c205*_c245*_c251 - _c276*(_c260*(_c249*_c269 + _c264*_c265 - _c266*_c267) + _c270*(_c262*_c269 + _c264*_c271 - _c267*_c275))) + (_c248*_c248)*_c354*((5/12)*_c201*(_c245*_c245*_c245*_c245)*alpha + (1/9)*_c201*_c253*alpha - _c202*_c250*_c350 - _c257*_c343 - 13/36*_c258 - 5/3*_c259 - _c276*(_c260*(_c249*_c353 + _c265*_c351 - _c266*_c352) + _c270*(_c262*_c353 + _c271*_c351 - _c275*_c352))) + 0.65214515486254614263*(_c281*_c281*_c281)*((121/72)*_c201*_c282*_c285*alpha - _c202*_c286*_c289 - _c203*_c283 - _c205*_c278*_c284 - _c309*(_c293*(_c282*_c302 + _c297*_c298 - _c299*_c300) + _c303*(_c295*_c302 + _c297*_c304 - _c300*_c308))) + (_c281*_c281)*_c354*((5/12)*_c201*(_c278*_c278*_c278*_c278)*alpha + (1/9)*_c201*_c286*alpha - _c202*_c283*_c355 - _c290*_c343 - 13/36*_c291 - 5/3*_c292 - _c309*(_c293*(_c282*_c358 + _c298*_c356 - _c299*_c357) + _c303*(_c295*_c358 + _c304*_c356 - _c308*_c357))) + 0.34785484513745385737*(_c314*_c314*_c314)*((121/72)*_c201*_c315*_c318*alpha - _c202*_c319*_c322 - _c203*_c316 - _c205*_c311*_c317 - _c342*(_c326*(_c315*_c335 + _c330*_c331 - _c332*_c333) + _c336*(_c328*_c335 + _c330*_c337 - _c333*_c341))) + (_c314*_c314)*_c349*((5/12)*_c201*(_c311*_c311*_c311*_c311)*alpha + (1/9)*_c201*_c319*alpha - _c202*_c316*_c359 - _c323*_c343 - 13/36*_c324 - 5/3*_c325 - _c342*(_c326*(_c315*_c362 + _c331*_c360 - _c332*_c361) + _c336*(_c328*_c362 + _c337*_c360 - _c341*_c361)))) + z1c_
+    else:
+        clz1_ = 0.0
+    if (zclose_ > 1/2):
+        _c363 = (_t332 if ((_t332 := 0.0) > (_t333 := ka_*taua_) or _t332 != _t332) else _t333)
+        _c364 = (r_*r_)
+        _c365 = _c363*signa_
+        _c366 = 0.069431844202973712388*_c365 + phi_
+        _c367 = sin(_c366)
+        _c368 = (_c367*_c367)
+        _c369 = _c364*_c368
+        _c370 = -3.0*r_
+        _c371 = 6.0*r_
+        _c372 = (alpha*alpha)
+        _c373 = (4/9)*_c372
+        _c374 = (_t337 if ((_t337 := 1/5) < (_t338 := (dt/_t336 if (_t336 := (sqrt(_t335) if (_t335 := _c369 + _c373*((_t334 := _c368*_c371 + _c370)*_t334)) >= 0 else nan)) else _div(dt, _t336))) or _t337 != _t337) else _t338)
+        _c375 = (d_*d_)
+        _c376 = cos(_c366)
+        _c377 = _c375*_c376
+        _c378 = (1/48)*r_
+        _c379 = _c364*alpha
+        _c380 = _c367*_c379
+        _c381 = (1/6)*d_
+        _c382 = (r_*r_*r_)
+        _c383 = _c372*_c382
+        _c384 = (1/9)*_c383
+        _c385 = (_c367*_c367*_c367)
+        _c386 = _c379*d_
+        _c387 = (7/6)*_c386
+        _c388 = (_c376*_c376*_c376)
+        _c389 = (7/6)*_c383
+        _c390 = (_c376*_c376*_c376*_c376*_c376)
+        _c391 = (13/18)*_c383
+        _c392 = (_c376*_c376)
+        _c393 = 2.0*_c379
+        _c394 = _c376*d_
+        _c395 = 2.0*phi_
+        _c396 = 0.13886368840594742478*_c365 + _c395
+        _c397 = sin(_c396)
+        _c398 = _c379*_c397
+        _c399 = 2.0*_c376
+        _c400 = (_c367*_c367*_c367*_c367)
+        _c401 = (16/9)*_c383
+        _c402 = _c383*_c388
+        _c403 = (_c397*_c397)
+        _c404 = (1/48)*_c376
+        _c405 = (2/3)*_c383
+        _c406 = _c367*r_
+        _c407 = 4.0*_c379
+        _c408 = (8/3)*_c383
+        _c409 = _c367*_c408
+        _c410 = 4.0*alpha
+        _c411 = _c367*_c383
+        _c412 = (_c376*_c376*_c376*_c376)
+        _c413 = -_c369*_c394*_c410 + _c375*_c406 - 4.0*_c392*_c411 + _c394*_c407 + _c409 + (4/3)*_c411*_c412
+        _c414 = alpha*r_
+        _c415 = _c397*_c414
+        _c416 = _c406*alpha
+        _c417 = (2/3)*_c376*_c416 - 2/3*_c415
+        _c418 = _c392*r_
+        _c419 = (4/3)*_c414
+        _c420 = -_c376*_c415 + _c385*_c419 + _c394 - _c406*_c410
+        _c421 = _c376*_c378
+        _c422 = (7/12)*_c364*_c385*alpha + (1/48)*_c376*d_*r_ - _c380*_c392 - 1/12*_c380 - _c398*_c404
+        _c423 = _c364*_c372
+        _c424 = (24/5)*_c423
+        _c425 = _c414*d_
+        _c426 = (8/3)*_c385
+        _c427 = 8.0*_c423
+        _c428 = (4/5)*_c423
+        _c429 = 4.0*_c364*_c372*_c388 + 8.0*_c367*alpha*d_*r_ - _c376*_c427 - _c377 - _c390*_c428 - _c424 - _c425*_c426
+        _c430 = _c364*_c367*_c376
+        _c431 = _c406*d_
+        _c432 = _c376*_c393
+        _c433 = _c369*alpha
+        _c434 = cos(_c396)
+        _c435 = -_c399*_c433 + _c431 + _c432*_c434 + _c432
+        _c436 = 2.0*r_
+        _c437 = (4/3)*_c379
+        _c438 = 4.0*_c364*_c367*alpha - _c385*_c437 - _c394*_c436
+        _c439 = 4.0*_c364*_c368*alpha + 2.0*_c364*_c392*alpha - 2.0*_c392*_c433 - _c400*_c437
+        _c440 = _c414*_c434
+        _c441 = -_c397*_c416 - _c399*_c440
+        _c442 = 8.0*_c364*_c367*_c372*_c434 + 2.0*_c364*_c368*_c372*_c376*_c397 - 2.0*_c394*_c440 - _c397*_c399*_c423 - _c397*_c431*alpha - _c423*_c426*_c434
+        _c443 = ((3/4)/_t339 if (_t339 := (_c364*alpha)) else _div((3/4), _t339))
+        _c444 = (_c443/_t340 if (_t340 := (-_c392 + 2.0*_c412 + 2.0)) else _div(_c443, _t340))
+        _c445 = 0.3300094782075718676*_c365 + phi_
+        _c446 = sin(_c445)
+        _c447 = (_c446*_c446)
+        _c448 = _c364*_c447
+        _c449 = (_t344 if ((_t344 := 1/5) < (_t345 := (dt/_t343 if (_t343 := (sqrt(_t342) if (_t342 := _c373*((_t341 := _c370 + _c371*_c447)*_t341) + _c448) >= 0 else nan)) else _div(dt, _t343))) or _t344 != _t344) else _t345)
+        _c450 = cos(_c445)
+        _c451 = _c375*_c450
+        _c452 = _c379*_c446
+        _c453 = (_c446*_c446*_c446)
+        _c454 = (_c450*_c450*_c450)
+        _c455 = (_c450*_c450*_c450*_c450*_c450)
+        _c456 = (_c450*_c450)
+        _c457 = _c379*_c456
+        _c458 = _c450*d_
+        _c459 = 0.6600189564151437352*_c365 + _c395
+        _c460 = sin(_c459)
+        _c461 = _c379*_c460
+        _c462 = 2.0*_c450
+        _c463 = (_c446*_c446*_c446*_c446)
+        _c464 = _c383*_c454
+        _c465 = (_c460*_c460)
+        _c466 = (1/48)*_c450
+        _c467 = _c446*r_
+        _c468 = _c408*_c446
+        _c469 = _c383*_c446
+        _c470 = (_c450*_c450*_c450*_c450)
+        _c471 = _c375*_c467 + _c407*_c458 - _c410*_c448*_c458 - 4.0*_c456*_c469 + _c468 + (4/3)*_c469*_c470
+        _c472 = _c414*_c460
+        _c473 = _c467*alpha
+        _c474 = (2/3)*_c450*_c473 - 2/3*_c472
+        _c475 = _c456*r_
+        _c476 = -_c410*_c467 + _c419*_c453 - _c450*_c472 + _c458
+        _c477 = _c378*_c450
+        _c478 = (7/12)*_c364*_c453*alpha - _c446*_c457 + (1/48)*_c450*d_*r_ - 1/12*_c452 - _c461*_c466
+        _c479 = (8/3)*_c453
+        _c480 = 4.0*_c364*_c372*_c454 - _c424 - _c425*_c479 - _c427*_c450 - _c428*_c455 + 8.0*_c446*alpha*d_*r_ - _c451
+        _c481 = _c364*_c446*_c450
+        _c482 = _c467*d_
+        _c483 = _c393*_c450
+        _c484 = _c448*alpha
+        _c485 = cos(_c459)
+        _c486 = -_c462*_c484 + _c482 + _c483*_c485 + _c483
+        _c487 = 4.0*_c364*_c446*alpha - _c436*_c458 - _c437*_c453
+        _c488 = 4.0*_c364*_c447*alpha + 2.0*_c364*_c456*alpha - _c437*_c463 - 2.0*_c456*_c484
+        _c489 = _c414*_c485
+        _c490 = -_c460*_c473 - _c462*_c489
+        _c491 = 8.0*_c364*_c372*_c446*_c485 + 2.0*_c364*_c372*_c447*_c450*_c460 - _c423*_c460*_c462 - _c423*_c479*_c485 - 2.0*_c458*_c489 - _c460*_c482*alpha
+        _c492 = (_c443/_t346 if (_t346 := (-_c456 + 2.0*_c470 + 2.0)) else _div(_c443, _t346))
+        _c493 = 0.6699905217924281324*_c365 + phi_
+        _c494 = sin(_c493)
+        _c495 = (_c494*_c494)
+        _c496 = _c364*_c495
+        _c497 = (_t350 if ((_t350 := 1/5) < (_t351 := (dt/_t349 if (_t349 := (sqrt(_t348) if (_t348 := _c373*((_t347 := _c370 + _c371*_c495)*_t347) + _c496) >= 0 else nan)) else _div(dt, _t349))) or _t350 != _t350) else _t351)
+        _c498 = cos(_c493)
+        _c499 = _c375*_c498
+        _c500 = _c379*_c494
+        _c501 = (_c494*_c494*_c494)
+        _c502 = (_c498*_c498*_c498)
+        _c503 = (_c498*_c498*_c498*_c498*_c498)
+        _c504 = (_c498*_c498)
+        _c505 = _c498*d_
+        _c506 = 1.3399810435848562648*_c365 + _c395
+        _c507 = sin(_c506)
+        _c508 = _c379*_c507
+        _c509 = 2.0*_c498
+        _c510 = (_c494*_c494*_c494*_c494)
+        _c511 = _c383*_c502
+        _c512 = (_c507*_c507)
+        _c513 = (1/48)*_c498
+        _c514 = _c494*r_
+        _c515 = _c408*_c494
+        _c516 = _c383*_c494
+        _c517 = (_c498*_c498*_c498*_c498)
+        _c518 = _c375*_c514 + _c407*_c505 - _c410*_c496*_c505 - 4.0*_c504*_c516 + _c515 + (4/3)*_c516*_c517
+        _c519 = _c414*_c507
+        _c520 = _c514*alpha
+        _c521 = (2/3)*_c498*_c520 - 2/3*_c519
+        _c522 = _c504*r_
+        _c523 = -_c410*_c514 + _c419*_c501 - _c498*_c519 + _c505
+        _c524 = _c378*_c498
+        _c525 = (7/12)*_c364*_c501*alpha + (1/48)*_c498*d_*r_ - _c500*_c504 - 1/12*_c500 - _c508*_c513
+        _c526 = (8/3)*_c501
+        _c527 = 4.0*_c364*_c372*_c502 - _c424 - _c425*_c526 - _c427*_c498 - _c428*_c503 + 8.0*_c494*alpha*d_*r_ - _c499
+        _c528 = _c364*_c494*_c498
+        _c529 = _c514*d_
+        _c530 = _c393*_c498
+        _c531 = _c496*alpha
+        _c532 = cos(_c506)
+        _c533 = -_c509*_c531 + _c529 + _c530*_c532 + _c530
+        _c534 = 4.0*_c364*_c494*alpha - _c436*_c505 - _c437*_c501
+        _c535 = 4.0*_c364*_c495*alpha + 2.0*_c364*_c504*alpha - _c437*_c510 - 2.0*_c504*_c531
+        _c536 = _c414*_c532
+        _c537 = -_c507*_c520 - _c509*_c536
+        _c538 = 8.0*_c364*_c372*_c494*_c532 + 2.0*_c364*_c372*_c495*_c498*_c507 - _c423*_c507*_c509 - _c423*_c526*_c532 - 2.0*_c505*_c536 - _c507*_c529*alpha
+        _c539 = (_c443/_t352 if (_t352 := (-_c504 + 2.0*_c517 + 2.0)) else _div(_c443, _t352))
+        _c540 = 0.93056815579702628761*_c365 + phi_
+        _c541 = sin(_c540)
+        _c542 = (_c541*_c541)
+        _c543 = _c364*_c542
+        _c544 = (_t356 if ((_t356 := 1/5) < (_t357 := (dt/_t355 if (_t355 := (sqrt(_t354) if (_t354 := _c373*((_t353 := _c370 + _c371*_c542)*_t353) + _c543) >= 0 else nan)) else _div(dt, _t355))) or _t356 != _t356) else _t357)
+        _c545 = cos(_c540)
+        _c546 = _c375*_c545
+        _c547 = _c379*_c541
+        _c548 = (_c541*_c541*_c541)
+        _c549 = (_c545*_c545*_c545)
+        _c550 = (_c545*_c545*_c545*_c545*_c545)
+        _c551 = (_c545*_c545)
+        _c552 = _c545*d_
+        _c553 = 1.8611363115940525752*_c365 + _c395
+        _c554 = sin(_c553)
+        _c555 = _c379*_c554
+        _c556 = 2.0*_c545
+        _c557 = (_c541*_c541*_c541*_c541)
+        _c558 = _c383*_c549
+        _c559 = (_c554*_c554)
+        _c560 = (1/48)*_c545
+        _c561 = _c541*r_
+        _c562 = _c408*_c541
+        _c563 = _c383*_c541
+        _c564 = (_c545*_c545*_c545*_c545)
+        _c565 = _c375*_c561 + _c407*_c552 - _c410*_c543*_c552 - 4.0*_c551*_c563 + _c562 + (4/3)*_c563*_c564
+        _c566 = _c414*_c554
+        _c567 = _c561*alpha
+        _c568 = (2/3)*_c545*_c567 - 2/3*_c566
+        _c569 = _c551*r_
+        _c570 = -_c410*_c561 + _c419*_c548 - _c545*_c566 + _c552
+        _c571 = _c378*_c545
+        _c572 = (7/12)*_c364*_c548*alpha + (1/48)*_c545*d_*r_ - _c547*_c551 - 1/12*_c547 - _c555*_c560
+        _c573 = (8/3)*_c548
+        _c574 = 4.0*_c364*_c372*_c549 - _c424 - _c425*_c573 - _c427*_c545 - _c428*_c550 + 8.0*_c541*alpha*d_*r_ - _c546
+        _c575 = _c364*_c541*_c545
+        _c576 = _c561*d_
+        _c577 = _c393*_c545
+        _c578 = _c543*alpha
+        _c579 = cos(_c553)
+        _c580 = -_c556*_c578 + _c576 + _c577*_c579 + _c577
+        _c581 = 4.0*_c364*_c541*alpha - _c436*_c552 - _c437*_c548
+        _c582 = 4.0*_c364*_c542*alpha + 2.0*_c364*_c551*alpha - _c437*_c557 - 2.0*_c551*_c578
+        _c583 = _c414*_c579
+        _c584 = -_c554*_c567 - _c556*_c583
+        _c585 = 8.0*_c364*_c372*_c541*_c579 + 2.0*_c364*_c372*_c542*_c545*_c554 - _c423*_c554*_c556 - _c423*_c573*_c579 - 2.0*_c552*_c583 - _c554*_c576*alpha
+        _c586 = (_c443/_t358 if (_t358 := (-_c551 + 2.0*_c564 + 2.0)) else _div(_c443, _t358))
+        _c587 = (2/3)*_c386
+        _c588 = _c380*_c397
+        _c589 = (1/4)*d_
+        _c590 = (10/3)*_c383
+        _c591 = _c368*_c414 - _c418*alpha + _c419*_c434
+        _c592 = (1/24)*_c406
+        _c593 = (1/3)*_c379
+        _c594 = (1/3)*_c364*_c376*alpha + (1/24)*_c367*d_*r_ - 4/3*_c376*_c433 - _c388*_c593 - 1/8*_c588
+        _c595 = 0.34785484513745385737*signa_
+        _c596 = _c452*_c460
+        _c597 = _c414*_c447 + _c419*_c485 - _c475*alpha
+        _c598 = (1/24)*_c467
+        _c599 = (1/3)*_c364*_c450*alpha + (1/24)*_c446*d_*r_ - 4/3*_c450*_c484 - _c454*_c593 - 1/8*_c596
+        _c600 = 0.65214515486254614263*signa_
+        _c601 = _c500*_c507
+        _c602 = _c414*_c495 + _c419*_c532 - _c522*alpha
+        _c603 = (1/24)*_c514
+        _c604 = (1/3)*_c364*_c498*alpha + (1/24)*_c494*d_*r_ - 4/3*_c498*_c531 - _c502*_c593 - 1/8*_c601
+        _c605 = _c547*_c554
+        _c606 = _c414*_c542 + _c419*_c579 - _c569*alpha
+        _c607 = (1/24)*_c561
+        _c608 = (1/3)*_c364*_c545*alpha + (1/24)*_c541*d_*r_ - 4/3*_c545*_c578 - _c549*_c593 - 1/8*_c605
+        clz2_ = (1/2)*_c363*(0.34785484513745385737*(_c374*_c374*_c374)*(-_c367*_c392*_c393*d_ + _c367*_c392*_c397*_c405 + _c368*_c383*_c399 - 44/9*_c368*_c402 + _c376*_c384 + _c376*_c400*_c401 + _c377*_c378 - _c380*_c381 - _c383*_c403*_c404 + _c385*_c387 - _c388*_c389 + _c390*_c391 - 1/24*_c394*_c398 - _c444*(_c413*(_c376*_c422 + _c417*_c418 - _c420*_c421) + _c429*(_c406*_c422 + _c417*_c430 - _c421*_c435) + _c438*(_c417*_c439 - _c421*_c442 + _c422*_c441))) + (_c374*_c374)*_c595*((2/3)*_c364*_c376*alpha*d_ + (2/3)*(_c367*_c367*_c367*_c367*_c367)*_c372*_c382 + (26/9)*_c367*_c372*_c382*_c412 + (4/9)*_c367*_c372*_c382 + (1/24)*_c367*_c375*r_ + _c368*_c372*_c376*_c382*_c397 - _c385*_c392*_c590 - _c385*_c405 - _c388*_c587 - _c392*_c409 - 8/3*_c394*_c433 - _c397*_c402 - 1/8*_c403*_c411 - _c444*(_c413*(_c376*_c594 + _c418*_c591 - _c420*_c592) + _c429*(_c406*_c594 + _c430*_c591 - _c435*_c592) + _c438*(_c439*_c591 + _c441*_c594 - _c442*_c592)) - _c588*_c589) + 0.65214515486254614263*(_c449*_c449*_c449)*(_c378*_c451 - _c381*_c452 + _c383*_c447*_c462 - _c383*_c465*_c466 + _c384*_c450 + _c387*_c453 - _c389*_c454 + _c391*_c455 + _c401*_c450*_c463 + _c405*_c446*_c456*_c460 - 2.0*_c446*_c457*d_ - 44/9*_c447*_c464 - 1/24*_c458*_c461 - _c492*(_c471*(_c450*_c478 + _c474*_c475 - _c476*_c477) + _c480*(_c467*_c478 + _c474*_c481 - _c477*_c486) + _c487*(_c474*_c488 - _c477*_c491 + _c478*_c490))) + (_c449*_c449)*_c600*((2/3)*_c364*_c450*alpha*d_ + (2/3)*_c372*_c382*(_c446*_c446*_c446*_c446*_c446) + (26/9)*_c372*_c382*_c446*_c470 + (4/9)*_c372*_c382*_c446 + _c372*_c382*_c447*_c450*_c460 + (1/24)*_c375*_c446*r_ - _c405*_c453 - _c453*_c456*_c590 - _c454*_c587 - _c456*_c468 - 8/3*_c458*_c484 - _c460*_c464 - 1/8*_c465*_c469 - _c492*(_c471*(_c450*_c599 + _c475*_c597 - _c476*_c598) + _c480*(_c467*_c599 + _c481*_c597 - _c486*_c598) + _c487*(_c488*_c597 + _c490*_c599 - _c491*_c598)) - _c589*_c596) + 0.65214515486254614263*(_c497*_c497*_c497)*(_c378*_c499 - _c381*_c500 + _c383*_c495*_c509 - _c383*_c512*_c513 + _c384*_c498 + _c387*_c501 - _c389*_c502 + _c391*_c503 - _c393*_c494*_c504*d_ + _c401*_c498*_c510 + _c405*_c494*_c504*_c507 - 44/9*_c495*_c511 - 1/24*_c505*_c508 - _c539*(_c518*(_c498*_c525 + _c521*_c522 - _c523*_c524) + _c527*(_c514*_c525 + _c521*_c528 - _c524*_c533) + _c534*(_c521*_c535 - _c524*_c538 + _c525*_c537))) + (_c497*_c497)*_c600*((2/3)*_c364*_c498*alpha*d_ + (2/3)*_c372*_c382*(_c494*_c494*_c494*_c494*_c494) + (26/9)*_c372*_c382*_c494*_c517 + (4/9)*_c372*_c382*_c494 + _c372*_c382*_c495*_c498*_c507 + (1/24)*_c375*_c494*r_ - _c405*_c501 - _c501*_c504*_c590 - _c502*_c587 - _c504*_c515 - 8/3*_c505*_c531 - _c507*_c511 - 1/8*_c512*_c516 - _c539*(_c518*(_c498*_c604 + _c522*_c602 - _c523*_c603) + _c527*(_c514*_c604 + _c528*_c602 - _c533*_c603) + _c534*(_c535*_c602 + _c537*_c604 - _c538*_c603)) - _c589*_c601) + 0.34785484513745385737*(_c544*_c544*_c544)*(_c378*_c546 - _c381*_c547 + _c383*_c542*_c556 - _c383*_c559*_c560 + _c384*_c545 + _c387*_c548 - _c389*_c549 + _c391*_c550 - _c393*_c541*_c551*d_ + _c401*_c545*_c557 + _c405*_c541*_c551*_c554 - 44/9*_c542*_c558 - 1/24*_c552*_c555 - _c586*(_c565*(_c545*_c572 + _c568*_c569 - _c570*_c571) + _c574*(_c561*_c572 + _c568*_c575 - _c571*_c580) + _c581*(_c568*_c582 - _c571*_c585 + _c572*_c584))) + (_c544*_c544)*_c595*((2/3)*_c364*_c545*alpha*d_ + (2/3)*_c372*_c382*(_c541*_c541*_c541*_c541*_c541) + (26/9)*_c372*_c382*_c541*_c564 + (4/9)*_c372*_c382*_c541 + _c372*_c382*_c542*_c545*_c554 + (1/24)*_c375*_c541*r_ - _c405*_c548 - _c548*_c551*_c590 - _c549*_c587 - _c551*_c562 - 8/3*_c552*_c578 - _c554*_c558 - 1/8*_c559*_c563 - _c586*(_c565*(_c545*_c608 + _c569*_c606 - _c570*_c607) + _c574*(_c561*_c608 + _c575*_c606 - _c580*_c607) + _c581*(_c582*_c606 + _c584*_c608 - _c585*_c607)) - _c589*_c605)) + z2_
+    else:
+        clz2_ = 0.0
+    _c609 = 6.0*sighat_*((r_*r_) + 1.0)
+    cle1_ = clz1_ - (_t361 if ((_t361 := -_c609) > (_t362 := (_t359 if ((_t359 := _c609) < (_t360 := clz1_) or _t359 != _t359) else _t360)) or _t361 != _t361) else _t362)
+    _c610 = 6.0*sighat_*((r_*r_) + 1.0)
+    cle2_ = clz2_ - (_t365 if ((_t365 := -_c610) > (_t366 := (_t363 if ((_t363 := _c610) < (_t364 := clz2_) or _t363 != _t363) else _t364)) or _t365 != _t365) else _t366)
+    cldet_ = clg11_*clg22_ - (clg12_*clg12_)
+    _c611 = (r_*r_)
+    _c612 = 9.0*cos_phi_
+    _c613 = _c612*phi_ + pi*_c612 + 2.0*(sin_phi_*sin_phi_*sin_phi_*sin_phi_*sin_phi_) - 5.0*(sin_phi_*sin_phi_*sin_phi_) + 3.0*sin_phi_
+    _c614 = (zclose_ > 1/2)
+    clmu_ = ((((1/2)*_c611*_c613*alpha*(cle1_*clg22_ - cle2_*clg12_) - 8/15*_c611*(alpha*alpha)*(-cle1_*clg12_ + cle2_*clg11_)*(_c612 - 4.0*(sin_phi_*sin_phi_*sin_phi_*sin_phi_*sin_phi_*sin_phi_) + 12.0*(sin_phi_*sin_phi_*sin_phi_*sin_phi_) - 27.0*(sin_phi_*sin_phi_) + 9.0))/_t368 if (_t368 := cldet_) else _div(((1/2)*_c611*_c613*alpha*(cle1_*clg22_ - cle2_*clg12_) - 8/15*_c611*(alpha*alpha)*(-cle1_*clg12_ + cle2_*clg11_)*(_c612 - 4.0*(sin_phi_*sin_phi_*sin_phi_*sin_phi_*sin_phi_*sin_phi_) + 12.0*(sin_phi_*sin_phi_*sin_phi_*sin_phi_) - 27.0*(sin_phi_*sin_phi_) + 9.0)), _t368)) if (_c614 and (cldet_ > (1/100)*clg11_*clg22_)) else (((1/2)*_c611*_c613*alpha*cle1_/_t367 if (_t367 := clg11_) else _div((1/2)*_c611*_c613*alpha*cle1_, _t367)) if (_c614 and (clg11_ > 0.0)) else 0.0))
+    _c615 = (1/2)*r_*abs(ka_*sig1_)
+    _c616 = -_c615
+    muz_ = ((_t376 if ((_t376 := _c616) > (_t377 := (_t374 if ((_t374 := _c615) < (_t375 := clmu_) or _t374 != _t374) else _t375)) or _t376 != _t376) else _t377) if (zclose_ > 1/2) else (-(_t372 if ((_t372 := _c616) > (_t373 := (_t370 if ((_t370 := _c615) < (_t371 := ((1/2)*zerr_/_t369 if (_t369 := (dt*g1z_)) else _div((1/2)*zerr_, _t369))) or _t370 != _t370) else _t371)) or _t372 != _t372) else _t373) if ((zfix_ > 1/2) and (g1z_ != 0.0)) else 0.0))
+    uz1_ = (muz_*((_t378 := cos(phim_))*_t378) if (zfix_ > 1/2) else 0.0)
     if (zfix_ > 1/2):
-        _c117 = sin(phim_)
-        uz2_ = -2/3*alpha*muz_*(4.0*(_c117*_c117*_c117) - 6.0*_c117)
+        _c617 = sin(phim_)
+        uz2_ = -2/3*alpha*muz_*(4.0*(_c617*_c617*_c617) - 6.0*_c617)
     else:
         uz2_ = 0.0
     ubz1_ = ubf1_ + uz1_
@@ -1670,21 +2731,21 @@ def crosschain_digital_step_gpi_plain_unit(x, m, t, alpha, dt, tol, u_max, theta
     u1r_ = cos_th_*ubz1_ - sin_th_*ubz2_
     u2r_ = cos_th_*ubz2_ + sin_th_*ubz1_
     nsent_ = sqrt((u1r_*u1r_) + (u2r_*u2r_))
-    u1s_ = ((u1r_/_t218 if (_t218 := nsent_) else _div(u1r_, _t218)) if (nsent_ > 1.0) else u1r_)
-    u2s_ = ((u2r_/_t219 if (_t219 := nsent_) else _div(u2r_, _t219)) if (nsent_ > 1.0) else u2r_)
-    snt1_ = ((-ba1_ + u1s_)/_t220 if (_t220 := ga1_) else _div((-ba1_ + u1s_), _t220))
-    snt2_ = ((-ba2_ + u2s_)/_t221 if (_t221 := ga2_) else _div((-ba2_ + u2s_), _t221))
-    _c118 = (_t222 if ((_t222 := abs(snt1_)) > (_t223 := abs(snt2_)) or _t222 != _t222) else _t223)
-    clamp_ = ((_t225 if ((_t225 := 1.0) < (_t226 := (u_max/_t224 if (_t224 := _c118) else _div(u_max, _t224))) or _t225 != _t225) else _t226) if ((_c118 > u_max) and (u_max > 0.0)) else 1.0)
-    _c119 = ba2_ + clamp_*ga2_*snt2_
-    _c120 = ba1_ + clamp_*ga1_*snt1_
-    _c121 = _c120*dt + x1
-    _c122 = _c119*dt + x2
-    _c123 = (m21*m21*m21)
-    _c124 = x1*x2
-    _c125 = dt*(_c119*(x1*x1) - _c120*(_c124 + x3)) + x4
-    _c126 = dt*(-_c119*(_c124 - x3) + _c120*(x2*x2)) - x5
-    leave_ = (1.0 if ((started_b_ == 1.0) and (term_ <= 1/2) and ((_c123 < (1/4096)*abs(_c125*sin_th_ + _c126*cos_th_)) or (m21 < (1/16)*abs(_c121*cos_th_ + _c122*sin_th_)) or (_c123 < (1/4096)*abs(_c125*cos_th_ - _c126*sin_th_)) or (m21 < (1/16)*abs(_c121*sin_th_ - _c122*cos_th_)) or ((m21*m21) < (1/256)*abs(dt*(_c119*x1 - _c120*x2) + x3)))) else 0.0)
+    u1s_ = ((u1r_/_t379 if (_t379 := nsent_) else _div(u1r_, _t379)) if (nsent_ > 1.0) else u1r_)
+    u2s_ = ((u2r_/_t380 if (_t380 := nsent_) else _div(u2r_, _t380)) if (nsent_ > 1.0) else u2r_)
+    snt1_ = ((-ba1_ + u1s_)/_t381 if (_t381 := ga1_) else _div((-ba1_ + u1s_), _t381))
+    snt2_ = ((-ba2_ + u2s_)/_t382 if (_t382 := ga2_) else _div((-ba2_ + u2s_), _t382))
+    _c618 = (_t383 if ((_t383 := abs(snt1_)) > (_t384 := abs(snt2_)) or _t383 != _t383) else _t384)
+    clamp_ = ((_t386 if ((_t386 := 1.0) < (_t387 := (u_max/_t385 if (_t385 := _c618) else _div(u_max, _t385))) or _t386 != _t386) else _t387) if ((_c618 > u_max) and (u_max > 0.0)) else 1.0)
+    _c619 = ba2_ + clamp_*ga2_*snt2_
+    _c620 = ba1_ + clamp_*ga1_*snt1_
+    _c621 = _c620*dt + x1
+    _c622 = _c619*dt + x2
+    _c623 = (m21*m21*m21)
+    _c624 = x1*x2
+    _c625 = dt*(_c619*(x1*x1) - _c620*(_c624 + x3)) + x4
+    _c626 = dt*(-_c619*(_c624 - x3) + _c620*(x2*x2)) - x5
+    leave_ = (1.0 if ((started_b_ == 1.0) and (term_ <= 1/2) and ((_c623 < (1/4096)*abs(_c625*sin_th_ + _c626*cos_th_)) or (m21 < (1/16)*abs(_c621*cos_th_ + _c622*sin_th_)) or (_c623 < (1/4096)*abs(_c625*cos_th_ - _c626*sin_th_)) or (m21 < (1/16)*abs(_c621*sin_th_ - _c622*cos_th_)) or ((m21*m21) < (1/256)*abs(dt*(_c619*x1 - _c620*x2) + x3)))) else 0.0)
     qnt1_ = clamp_*snt1_
     qnt2_ = clamp_*snt2_
     u1o_ = (0.0 if ((leave_ > 1/2) or (term_ > 1/2)) else qnt1_)
@@ -1693,13 +2754,13 @@ def crosschain_digital_step_gpi_plain_unit(x, m, t, alpha, dt, tol, u_max, theta
     cout2_ = ba2_ + ga2_*u2o_
     modeo_ = (0.0 if ((leave_ > 1/2) or (term_ > 1/2)) else modea_)
     statusf_ = (3.0 if (leave_ > 1/2) else statuso_)
-    _c127 = (over_ > 1/2)
-    _c128 = (started_b_ == 0.0)
-    _c129 = (_c128 or (cycend_ > 1/2))
-    _c130 = (over_ <= 1/2)
-    _c131 = (steer1_ > 1/2)
-    _c132 = (nmode_ == 7.0)
-    _c133 = (cyclen_ != m4)
-    _c134 = ((need1_ < 1/2) and (_c131 or (ez_ >= abs(z1eff_))))
-    _c135 = (steer2_ > 1/2)
-    return (u1o_, u2o_, 1.0, th_, modeo_, statusf_, cyclen_, targeta_, speedr_, signa_, dpsi_ + (psi0_ if _c127 else psiu_), m9 + (1.0 if ((m2 != modeo_) and (started_b_ != 0.0)) else 0.0), (size_ if _c129 else m10), ka_, rmaxn_, (m13 if _c130 else ((-1.0) if _c131 else (0.0 if (_c132 or _c133 or _c134 or (nmode_ == 3.0)) else (2.0 if ((scon_ == snear_) and (choice_ != 2.0)) else choice_ + 1.0)))), (m14 if _c130 else ((-1.0) if _c135 else (0.0 if (_c132 or _c133 or (not _c134) or (nmode_ == 4.0) or ((need2_ < 1/2) and (_c135 or (ez_ >= abs(z2_))))) else grow2_ + 1.0))), dt*abs(sig1_) + (0.0 if _c127 else m15), (tau0_ if _c127 else m16), (0.0 if _c127 else m17) + 1.0, land_ + (0.0 if _c127 else m18), arrivea_, pseta_, (size_ if _c128 else m21), (nstall_ if _c127 else m22), m23 + (1.0 if _c127 else 0.0), ((-ba1_ + cout1_)/_t227 if (_t227 := ga1_) else _div((-ba1_ + cout1_), _t227)), ((-ba2_ + cout2_)/_t228 if (_t228 := ga2_) else _div((-ba2_ + cout2_), _t228)), m24, m25, m26, m27, t, x1, x2, saa1n_, sa1n_, s111n_, sxa1n_, sx1n_, saa2n_, sa2n_, s112n_, sxa2n_, sx2n_, sxx1n_, sxx2n_, nsamp_, cout1_, cout2_, ga1_ + (-1.0), ba1_, ga2_ + (-1.0), ba2_, (0.0 if _c129 else (1.0 if (not ((modea_ == 1.0) or (modea_ == 2.0))) else m52)), (npend_ if _c127 else m53), m54 + (1.0 if (_c127 and (npend_ > 1/2)) else 0.0), (nnoise_ if _c127 else m55), e1n_, e2n_, nc0_, nc1_, (0.0 if (_c127 and (stop_ <= 1/2)) else (m60 + 1.0 if _c127 else m60)), 0.0, 0.0)
+    _c627 = (over_ > 1/2)
+    _c628 = (started_b_ == 0.0)
+    _c629 = (_c628 or (cycend_ > 1/2))
+    _c630 = (over_ <= 1/2)
+    _c631 = (steer1_ > 1/2)
+    _c632 = (nmode_ == 7.0)
+    _c633 = (cyclen_ != m4)
+    _c634 = ((need1_ < 1/2) and (_c631 or (ez_ >= abs(z1eff_))))
+    _c635 = (steer2_ > 1/2)
+    return (u1o_, u2o_, 1.0, th_, modeo_, statusf_, cyclen_, targeta_, speedr_, signa_, dpsi_ + (psi0_ if _c627 else psiu_), m9 + (1.0 if ((m2 != modeo_) and (started_b_ != 0.0)) else 0.0), (size_ if _c629 else m10), ka_, rmaxn_, (m13 if _c630 else ((-1.0) if _c631 else (0.0 if (_c632 or _c633 or _c634 or (nmode_ == 3.0)) else (2.0 if ((scon_ == snear_) and (choice_ != 2.0)) else choice_ + 1.0)))), (m14 if _c630 else ((-1.0) if _c635 else (0.0 if (_c632 or _c633 or (not _c634) or (nmode_ == 4.0) or ((need2_ < 1/2) and (_c635 or (ez_ >= abs(z2_))))) else grow2_ + 1.0))), dt*abs(sig1_) + (0.0 if _c627 else m15), (tau0_ if _c627 else m16), (0.0 if _c627 else m17) + 1.0, land_ + (0.0 if _c627 else m18), arrivea_, pseta_, (size_ if _c628 else m21), (nstall_ if _c627 else m22), m23 + (1.0 if _c627 else 0.0), ((-ba1_ + cout1_)/_t388 if (_t388 := ga1_) else _div((-ba1_ + cout1_), _t388)), ((-ba2_ + cout2_)/_t389 if (_t389 := ga2_) else _div((-ba2_ + cout2_), _t389)), m24, m25, m26, m27, t, x1, x2, saa1n_, sa1n_, s111n_, sxa1n_, sx1n_, saa2n_, sa2n_, s112n_, sxa2n_, sx2n_, sxx1n_, sxx2n_, nsamp_, cout1_, cout2_, ga1_ + (-1.0), ba1_, ga2_ + (-1.0), ba2_, (0.0 if _c629 else (1.0 if (not ((modea_ == 1.0) or (modea_ == 2.0))) else m52)), (npend_ if _c627 else m53), m54 + (1.0 if (_c627 and (npend_ > 1/2)) else 0.0), (nnoise_ if _c627 else m55), e1n_, e2n_, nc0_, nc1_, (0.0 if (_c627 and (stop_ <= 1/2)) else (m60 + 1.0 if _c627 else m60)), 0.0, 0.0)

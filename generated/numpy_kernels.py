@@ -2315,49 +2315,53 @@ def crosschain_digital_step_g0(x, m, t, alpha, dt, tol, u_max, u_min, theta, the
         _c61 = numpy.equal(mode_, 0)
         nmode_ = numpy.select([numpy.greater(npend_, 1/2),numpy.logical_and(numpy.logical_and(_c60, numpy.equal(m2, 2)), numpy.equal(started_b_, 1)),numpy.logical_and(_c61, numpy.less(floor_, abs(xb1))),numpy.logical_and(_c60, _c61),_c61,True], [nfin_,1,2,1,6,mode_], default=numpy.nan)
         psi0_ = numpy.select([numpy.greater_equal(abs(psi_), numpy.pi - epsphi_),True], [numpy.pi*branch_,psi_], default=numpy.nan)
+        _c62 = alpha*r_**2
+        nsens_ = numpy.maximum(numpy.maximum(4*_c62, 12*_c62*abs(d_)), 6*alpha*(r_*r_*r_))
+        nclose_ = numpy.select([numpy.logical_and(numpy.logical_and(numpy.logical_and(numpy.greater(nsens_, 0), numpy.greater(steer1_, 1/2)), numpy.greater(steer2_, 1/2)), numpy.greater(unit_input, 1/2)),True], [1,0], default=numpy.nan)
+        narrpsi_ = numpy.maximum(1/8000, (1/8)*ephi_)/kk_
         nsign_ = numpy.select([numpy.equal(nmode_, 1),numpy.equal(nmode_, 2),numpy.logical_or(numpy.equal(nmode_, 3), numpy.equal(nmode_, 4)),numpy.equal(nmode_, 5),numpy.equal(nmode_, 7),True], [numpy.select([numpy.greater_equal(xb2, 0),True], [1,-1], default=numpy.nan),numpy.select([numpy.greater_equal(xb1, 0),True], [1,-1], default=numpy.nan),mu1_,mu2_,mu1_,1], default=numpy.nan)
-        _c62 = numpy.pi**(-1.0)
-        _c63 = 2*_c62*(2*ephi_*nsign_ + psi0_)
-        _c64 = (1/2)*numpy.pi
-        ntarget_ = numpy.select([numpy.equal(nmode_, 3),numpy.equal(nmode_, 5),numpy.logical_or(numpy.equal(nmode_, 6), numpy.equal(nmode_, 7)),True], [branch_,numpy.select([numpy.greater(nsign_, 0),True], [_c64*(numpy.floor(_c63) + 1),_c64*(numpy.ceil(_c63) - 1)], default=numpy.nan),numpy.select([numpy.equal(mode_, 6),True], [((2/3)*_c62*abs(xb4)/alpha + (3/16)*abs(xb5)/alpha**2)**(1/3),rg_], default=numpy.nan),0], default=numpy.nan)
-        _c65 = nsign_**(-1.0)
-        _c66 = (r_*r_*r_)
-        _c67 = numpy.pi*ntarget_
-        _c68 = _c67 - phi_
-        _c69 = _c67 + numpy.arctan2(-numpy.sin(_c68), numpy.cos(_c68))
-        _c70 = _c66*alpha
-        _c71 = numpy.cos(_c69)
-        _c72 = _c70*numpy.sin(_c69)
-        tau0_ = numpy.select([numpy.equal(nmode_, 1),numpy.equal(nmode_, 2),numpy.equal(nmode_, 3),numpy.equal(nmode_, 4),numpy.equal(nmode_, 5),numpy.equal(nmode_, 6),numpy.equal(nmode_, 7),True], [abs(xb2),abs(xb1),_c65*(-r_ + numpy.maximum(0, _c66 + (2/3)*(-3/2*_c69*_c70 - 1/3*(_c71*_c71*_c71)*_c72 - 1/6*_c71*_c72 + xb4)/(numpy.pi*alpha*ntarget_))**(1/3))/cos_phi_,(3/16)*_c65*z2_/(alpha**2*r_**2),nsign_*(ntarget_ - psi0_)/kk_,ntarget_ - xb1,(ntarget_ - r_)/abs(cos_phi_),0], default=numpy.nan)
-        _c73 = r_**2
-        nnoise_ = sighat_*numpy.select([numpy.equal(nmode_, 3),numpy.equal(nmode_, 4),numpy.equal(nmode_, 5),True], [2,(3*_c73 + 1)/numpy.maximum(floor_, (16/3)*_c73*alpha**2),1/(kk_*numpy.maximum(floor_, r_)),1], default=numpy.nan)
-        _c74 = abs(tau0_)
-        _c75 = ez_/numpy.maximum(_c74, floor_)
-        _c76 = (r_*r_*r_)
-        _c77 = numpy.pi*ntarget_
-        _c78 = _c77 - phi_
-        _c79 = _c77 + numpy.arctan2(-numpy.sin(_c78), numpy.cos(_c78))
-        _c80 = _c76*alpha
-        _c81 = numpy.cos(_c79)
-        _c82 = _c80*numpy.sin(_c79)
-        narrive_ = numpy.maximum(2*nnoise_, numpy.select([numpy.logical_or(numpy.equal(nmode_, 1), numpy.equal(nmode_, 2)),numpy.equal(nmode_, 3),numpy.equal(nmode_, 4),numpy.equal(nmode_, 5),True], [numpy.maximum(numpy.maximum(6*sighat_, dt*u_min), numpy.minimum((1/4)*_c74, (1/8)*tol)),ez_/(_c75 + 9*numpy.pi*alpha*numpy.maximum(r_, numpy.maximum(0, _c76 + (2/3)*(-3/2*_c79*_c80 - 1/3*(_c81*_c81*_c81)*_c82 - 1/6*_c81*_c82 + xb4)/(numpy.pi*alpha*ntarget_))**(1/3))**2),ez_/(_c75 + (32/3)*alpha**2*r_**2),numpy.maximum(1/8000, (1/8)*ephi_)/kk_,(1/1000)*_c74 + floor_], default=numpy.nan))
-        _c83 = (1/1000000)*dt**2
-        det1_ = -sa1n_**2 + (_c83 + s111n_)*(_c83 + saa1n_)
+        _c63 = numpy.pi**(-1.0)
+        _c64 = 2*_c63*(2*ephi_*nsign_ + psi0_)
+        _c65 = (1/2)*numpy.pi
+        ntarget_ = numpy.select([numpy.equal(nmode_, 3),numpy.equal(nmode_, 5),numpy.logical_or(numpy.equal(nmode_, 6), numpy.equal(nmode_, 7)),True], [branch_,numpy.select([numpy.greater(nsign_, 0),True], [_c65*(numpy.floor(_c64) + 1),_c65*(numpy.ceil(_c64) - 1)], default=numpy.nan),numpy.select([numpy.equal(mode_, 6),True], [((2/3)*_c63*abs(xb4)/alpha + (3/16)*abs(xb5)/alpha**2)**(1/3),rg_], default=numpy.nan),0], default=numpy.nan)
+        _c66 = nsign_**(-1.0)
+        _c67 = (r_*r_*r_)
+        _c68 = numpy.pi*ntarget_
+        _c69 = _c68 - phi_
+        _c70 = _c68 + numpy.arctan2(-numpy.sin(_c69), numpy.cos(_c69))
+        _c71 = _c67*alpha
+        _c72 = numpy.cos(_c70)
+        _c73 = _c71*numpy.sin(_c70)
+        tau0_ = numpy.select([numpy.equal(nmode_, 1),numpy.equal(nmode_, 2),numpy.equal(nmode_, 3),numpy.equal(nmode_, 4),numpy.equal(nmode_, 5),numpy.equal(nmode_, 6),numpy.equal(nmode_, 7),True], [abs(xb2),abs(xb1),_c66*(-r_ + numpy.maximum(0, _c67 + (2/3)*(-3/2*_c70*_c71 - 1/3*(_c72*_c72*_c72)*_c73 - 1/6*_c72*_c73 + xb4)/(numpy.pi*alpha*ntarget_))**(1/3))/cos_phi_,(3/16)*_c66*z2_/(alpha**2*r_**2),nsign_*(ntarget_ - psi0_)/kk_,ntarget_ - xb1,(ntarget_ - r_)/abs(cos_phi_),0], default=numpy.nan)
+        _c74 = r_**2
+        nnoise_ = sighat_*numpy.select([numpy.equal(nmode_, 3),numpy.equal(nmode_, 4),numpy.equal(nmode_, 5),True], [2,(3*_c74 + 1)/numpy.maximum(floor_, (16/3)*_c74*alpha**2),1/(kk_*numpy.maximum(floor_, r_)),1], default=numpy.nan)
+        _c75 = abs(tau0_)
+        _c76 = ez_/numpy.maximum(_c75, floor_)
+        _c77 = (r_*r_*r_)
+        _c78 = numpy.pi*ntarget_
+        _c79 = _c78 - phi_
+        _c80 = _c78 + numpy.arctan2(-numpy.sin(_c79), numpy.cos(_c79))
+        _c81 = _c77*alpha
+        _c82 = numpy.cos(_c80)
+        _c83 = _c81*numpy.sin(_c80)
+        narrive_ = numpy.maximum(2*nnoise_, numpy.select([numpy.logical_or(numpy.equal(nmode_, 1), numpy.equal(nmode_, 2)),numpy.equal(nmode_, 3),numpy.equal(nmode_, 4),numpy.equal(nmode_, 5),True], [numpy.maximum(numpy.maximum(6*sighat_, dt*u_min), numpy.minimum((1/4)*_c75, (1/8)*tol)),ez_/(_c76 + 9*numpy.pi*alpha*numpy.maximum(r_, numpy.maximum(0, _c77 + (2/3)*(-3/2*_c80*_c81 - 1/3*(_c82*_c82*_c82)*_c83 - 1/6*_c82*_c83 + xb4)/(numpy.pi*alpha*ntarget_))**(1/3))**2),ez_/(_c76 + (32/3)*alpha**2*r_**2),numpy.select([numpy.logical_and(numpy.greater(nclose_, 1/2), numpy.greater(numpy.cos(ntarget_), 1/2)),True], [numpy.minimum(narrpsi_, floor_/(kk_*nsens_)),narrpsi_], default=numpy.nan),(1/1000)*_c75 + floor_], default=numpy.nan))
         _c84 = (1/1000000)*dt**2
-        graw1_ = (-sa1n_*sx1n_ + (_c84 + s111n_)*(_c84 + sxa1n_))/det1_
+        det1_ = -sa1n_**2 + (_c84 + s111n_)*(_c84 + saa1n_)
         _c85 = (1/1000000)*dt**2
-        braw1_ = (-sa1n_*(_c85 + sxa1n_) + sx1n_*(_c85 + saa1n_))/det1_
+        graw1_ = (-sa1n_*sx1n_ + (_c85 + s111n_)*(_c85 + sxa1n_))/det1_
+        _c86 = (1/1000000)*dt**2
+        braw1_ = (-sa1n_*(_c86 + sxa1n_) + sx1n_*(_c86 + saa1n_))/det1_
         s21_ = numpy.maximum((1/1000000000000)*sxx1n_, -braw1_*sx1n_ - graw1_*sxa1n_ + sxx1n_)/numpy.maximum(1, m45 - 2)
         se1_ = numpy.sqrt(s21_*((1/1000000)*dt**2 + saa1n_)/det1_)
         seg1_ = numpy.sqrt(s21_*((1/1000000)*dt**2 + s111n_)/det1_)
         g1h_ = numpy.select([numpy.logical_and(numpy.greater_equal(m45, 6), numpy.less(seg1_, (1/4)*abs(graw1_ - 1))),True], [numpy.maximum(1/2, numpy.minimum(2, graw1_)),1], default=numpy.nan)
         b1h_ = numpy.select([numpy.logical_and(numpy.greater_equal(m45, 6), numpy.greater(abs(braw1_), numpy.maximum(4*se1_, (1/2)*u_min))),True], [numpy.maximum(-1/10, numpy.minimum(1/10, braw1_)),0], default=numpy.nan)
-        _c86 = (1/1000000)*dt**2
-        det2_ = -sa2n_**2 + (_c86 + s112n_)*(_c86 + saa2n_)
         _c87 = (1/1000000)*dt**2
-        graw2_ = (-sa2n_*sx2n_ + (_c87 + s112n_)*(_c87 + sxa2n_))/det2_
+        det2_ = -sa2n_**2 + (_c87 + s112n_)*(_c87 + saa2n_)
         _c88 = (1/1000000)*dt**2
-        braw2_ = (-sa2n_*(_c88 + sxa2n_) + sx2n_*(_c88 + saa2n_))/det2_
+        graw2_ = (-sa2n_*sx2n_ + (_c88 + s112n_)*(_c88 + sxa2n_))/det2_
+        _c89 = (1/1000000)*dt**2
+        braw2_ = (-sa2n_*(_c89 + sxa2n_) + sx2n_*(_c89 + saa2n_))/det2_
         s22_ = numpy.maximum((1/1000000000000)*sxx2n_, -braw2_*sx2n_ - graw2_*sxa2n_ + sxx2n_)/numpy.maximum(1, m45 - 2)
         se2_ = numpy.sqrt(s22_*((1/1000000)*dt**2 + saa2n_)/det2_)
         seg2_ = numpy.sqrt(s22_*((1/1000000)*dt**2 + s112n_)/det2_)
@@ -2379,10 +2383,10 @@ def crosschain_digital_step_g0(x, m, t, alpha, dt, tol, u_max, u_min, theta, the
         statuso_ = numpy.select([numpy.greater(m3, 1/2),numpy.greater(done_b_, 1/2),numpy.greater(over_, 1/2),True], [m3,1,nstatus_,0], default=numpy.nan)
         term_ = numpy.select([numpy.greater(statuso_, 1/2),True], [1,0], default=numpy.nan)
         ub1u_ = numpy.select([numpy.equal(modea_, 1),numpy.equal(modea_, 2),numpy.equal(modea_, 5),numpy.equal(modea_, 6),True], [0,-signa_,-ka_*r_*signa_*sin_phi_,1,cos_phi_**2*signa_], default=numpy.nan)
-        _c89 = ka_*r_
-        _c90 = 6*signa_
-        _c91 = (2/3)*alpha
-        ub2u_ = numpy.select([numpy.equal(modea_, 1),numpy.equal(modea_, 2),numpy.equal(modea_, 5),numpy.equal(modea_, 6),True], [-signa_,0,-_c91*(_c89*_c90*sin_phi_**2 - 3*_c89*signa_),0,-_c91*(-_c90*sin_phi_ + 4*signa_*(sin_phi_*sin_phi_*sin_phi_))], default=numpy.nan)
+        _c90 = ka_*r_
+        _c91 = 6*signa_
+        _c92 = (2/3)*alpha
+        ub2u_ = numpy.select([numpy.equal(modea_, 1),numpy.equal(modea_, 2),numpy.equal(modea_, 5),numpy.equal(modea_, 6),True], [-signa_,0,-_c92*(_c90*_c91*sin_phi_**2 - 3*_c90*signa_),0,-_c92*(-_c91*sin_phi_ + 4*signa_*(sin_phi_*sin_phi_*sin_phi_))], default=numpy.nan)
         umag_ = numpy.maximum(abs(cos_th_*ub2u_ + sin_th_*ub1u_)/ga2_, abs(cos_th_*ub1u_ - sin_th_*ub2u_)/ga1_)
         unorm_ = numpy.select([numpy.greater(unit_input, 1/2),True], [numpy.sqrt(ub1u_**2 + ub2u_**2),0], default=numpy.nan)
         uinv_ = numpy.select([numpy.greater(unorm_, 0),True], [unorm_**(-1.0),0], default=numpy.nan)
@@ -2395,39 +2399,543 @@ def crosschain_digital_step_g0(x, m, t, alpha, dt, tol, u_max, u_min, theta, the
         smin_ = numpy.select([numpy.logical_and(numpy.greater(u_min, 0), numpy.greater(umag_, 0)),True], [numpy.minimum(sig0_, u_min/umag_),0], default=numpy.nan)
         sig_ = numpy.select([numpy.greater(smin_, abs(sig1_)),True], [smin_*numpy.select([numpy.greater_equal(sig1_, 0),True], [1,-1], default=numpy.nan),sig1_], default=numpy.nan)
         dpsi_ = numpy.select([numpy.equal(modea_, 5),True], [dt*ka_*sig_*signa_,0], default=numpy.nan)
-        _c92 = phi_ - pseta_
-        perr_ = numpy.select([numpy.logical_or(numpy.logical_or(numpy.equal(modea_, 3), numpy.equal(modea_, 4)), numpy.equal(modea_, 7)),True], [numpy.arctan2(numpy.sin(_c92), numpy.cos(_c92)),0], default=numpy.nan)
+        _c93 = phi_ - pseta_
+        perr_ = numpy.select([numpy.logical_or(numpy.logical_or(numpy.equal(modea_, 3), numpy.equal(modea_, 4)), numpy.equal(modea_, 7)),True], [numpy.arctan2(numpy.sin(_c93), numpy.cos(_c93)),0], default=numpy.nan)
         dband_ = numpy.maximum(1/2000, 6*sighat_/numpy.maximum(r_, tol))
         mu2h_ = -numpy.maximum(-1, numpy.minimum(1, (1/4000)*(perr_ - numpy.maximum(-1/2000, numpy.minimum(1/2000, perr_)))/(dband_*dt)))
         phim_ = phi_ + (1/2)*numpy.select([numpy.equal(modea_, 5),True], [dpsi_,dt*mu2h_], default=numpy.nan)
-        _c93 = r_*numpy.sin(phim_)
-        ubf1_ = numpy.select([numpy.equal(modea_, 5),numpy.logical_or(numpy.logical_or(numpy.equal(modea_, 3), numpy.equal(modea_, 4)), numpy.equal(modea_, 7)),True], [-_c93*ka_*sig_*signa_,-_c93*mu2h_ + sig_*signa_*numpy.cos(phim_)**2,sig_*ub1u_], default=numpy.nan)
-        _c94 = sig_*signa_
-        _c95 = ka_*r_
-        _c96 = numpy.sin(phim_)
-        _c97 = _c96**2
-        _c98 = 6*_c94
-        _c99 = (2/3)*alpha
-        _c100 = mu2h_*r_
-        ubf2_ = numpy.select([numpy.equal(modea_, 5),numpy.logical_or(numpy.logical_or(numpy.equal(modea_, 3), numpy.equal(modea_, 4)), numpy.equal(modea_, 7)),True], [-_c99*(-3*_c94*_c95 + _c95*_c97*_c98),-_c99*(6*_c100*_c97 - 3*_c100 + 4*_c94*(_c96*_c96*_c96) - _c96*_c98),sig_*ub2u_], default=numpy.nan)
-        _c101 = numpy.greater(steer1_, 1/2)
-        plane_ = numpy.select([numpy.less_equal(over_, 1/2),_c101,numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.equal(nmode_, 3), numpy.equal(nmode_, 7)), numpy.not_equal(cyclen_, m4)), numpy.logical_and(numpy.less(need1_, 1/2), numpy.logical_or(_c101, numpy.greater_equal(ez_, abs(z1eff_))))),numpy.logical_and(numpy.equal(scon_, snear_), numpy.not_equal(choice_, 2)),True], [m13,-1,0,2,choice_ + 1], default=numpy.nan)
-        _c102 = numpy.greater(steer2_, 1/2)
-        pland_ = numpy.select([numpy.less_equal(over_, 1/2),_c102,numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.equal(nmode_, 4), numpy.equal(nmode_, 7)), numpy.not_equal(cyclen_, m4)), numpy.logical_and(numpy.less(need2_, 1/2), numpy.logical_or(_c102, numpy.greater_equal(ez_, abs(z2_))))), numpy.logical_not(numpy.logical_and(numpy.less(need1_, 1/2), numpy.logical_or(numpy.greater(steer1_, 1/2), numpy.greater_equal(ez_, abs(z1eff_)))))),True], [m14,-1,0,grow2_ + 1], default=numpy.nan)
+        _c94 = r_*numpy.sin(phim_)
+        ubf1_ = numpy.select([numpy.equal(modea_, 5),numpy.logical_or(numpy.logical_or(numpy.equal(modea_, 3), numpy.equal(modea_, 4)), numpy.equal(modea_, 7)),True], [-_c94*ka_*sig_*signa_,-_c94*mu2h_ + sig_*signa_*numpy.cos(phim_)**2,sig_*ub1u_], default=numpy.nan)
+        _c95 = sig_*signa_
+        _c96 = ka_*r_
+        _c97 = numpy.sin(phim_)
+        _c98 = _c97**2
+        _c99 = 6*_c95
+        _c100 = (2/3)*alpha
+        _c101 = mu2h_*r_
+        ubf2_ = numpy.select([numpy.equal(modea_, 5),numpy.logical_or(numpy.logical_or(numpy.equal(modea_, 3), numpy.equal(modea_, 4)), numpy.equal(modea_, 7)),True], [-_c100*(-3*_c95*_c96 + _c96*_c98*_c99),-_c100*(6*_c101*_c98 - 3*_c101 + 4*_c95*(_c97*_c97*_c97) - _c97*_c99),sig_*ub2u_], default=numpy.nan)
+        _c102 = numpy.greater(steer1_, 1/2)
+        plane_ = numpy.select([numpy.less_equal(over_, 1/2),_c102,numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.equal(nmode_, 3), numpy.equal(nmode_, 7)), numpy.not_equal(cyclen_, m4)), numpy.logical_and(numpy.less(need1_, 1/2), numpy.logical_or(_c102, numpy.greater_equal(ez_, abs(z1eff_))))),numpy.logical_and(numpy.equal(scon_, snear_), numpy.not_equal(choice_, 2)),True], [m13,-1,0,2,choice_ + 1], default=numpy.nan)
+        _c103 = numpy.greater(steer2_, 1/2)
+        pland_ = numpy.select([numpy.less_equal(over_, 1/2),_c103,numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.equal(nmode_, 4), numpy.equal(nmode_, 7)), numpy.not_equal(cyclen_, m4)), numpy.logical_and(numpy.less(need2_, 1/2), numpy.logical_or(_c103, numpy.greater_equal(ez_, abs(z2_))))), numpy.logical_not(numpy.logical_and(numpy.less(need1_, 1/2), numpy.logical_or(numpy.greater(steer1_, 1/2), numpy.greater_equal(ez_, abs(z1eff_)))))),True], [m14,-1,0,grow2_ + 1], default=numpy.nan)
         zfix_ = numpy.select([numpy.logical_and(numpy.logical_and(numpy.logical_and(numpy.equal(modea_, 5), numpy.greater(r_, 0)), numpy.greater(unit_input, 1/2)), numpy.less(plane_, -1/2)),True], [1,0], default=numpy.nan)
         zsel_ = numpy.select([numpy.logical_and(numpy.greater(zfix_, 1/2), numpy.less(pland_, -1/2)),True], [2,1], default=numpy.nan)
-        _c103 = r_**2
-        _c104 = 9*cos_phi_
-        g1z_ = numpy.select([numpy.less_equal(zfix_, 1/2),numpy.greater(zsel_, 3/2),True], [0,-8/15*_c103*alpha**2*(_c104 + 4*(sin_phi_*sin_phi_*sin_phi_*sin_phi_*sin_phi_*sin_phi_) - 12*(sin_phi_*sin_phi_*sin_phi_*sin_phi_) + 27*sin_phi_**2 - 9),-1/2*_c103*alpha*(_c104*phi_ + 2*(sin_phi_*sin_phi_*sin_phi_*sin_phi_*sin_phi_) - 5*(sin_phi_*sin_phi_*sin_phi_) + 3*sin_phi_)], default=numpy.nan)
+        g1z_ = numpy.select([numpy.less_equal(zfix_, 1/2),True], [0,-1/2*alpha*r_**2*(9*cos_phi_*phi_ + 2*(sin_phi_*sin_phi_*sin_phi_*sin_phi_*sin_phi_) - 5*(sin_phi_*sin_phi_*sin_phi_) + 3*sin_phi_)], default=numpy.nan)
         zjump_ = numpy.select([numpy.greater(zfix_, 1/2),True], [3*numpy.pi*alpha*(r_*r_*r_),1], default=numpy.nan)
-        z1c_ = numpy.select([numpy.less_equal(zfix_, 1/2),numpy.greater(zsel_, 3/2),True], [0,z2_,z1_ - zjump_*numpy.floor(z1_/zjump_ + 1/2)], default=numpy.nan)
-        _c105 = 6*sighat_*(r_**2 + 1)
-        zerr_ = z1c_ - numpy.maximum(-_c105, numpy.minimum(_c105, z1c_))
-        _c106 = (1/2)*r_*abs(ka_*sig_)
-        muz_ = numpy.select([numpy.logical_and(numpy.greater(zfix_, 1/2), numpy.not_equal(g1z_, 0)),True], [-numpy.maximum(-_c106, numpy.minimum(_c106, (1/2)*zerr_/(dt*g1z_))),0], default=numpy.nan)
+        z1c_ = numpy.select([numpy.less_equal(zfix_, 1/2),True], [0,z1_ - zjump_*numpy.floor(z1_/zjump_ + 1/2)], default=numpy.nan)
+        _c104 = 6*sighat_*(r_**2 + 1)
+        zerr_ = z1c_ - numpy.maximum(-_c104, numpy.minimum(_c104, z1c_))
+        zclose_ = numpy.select([numpy.logical_and(numpy.greater(zfix_, 1/2), numpy.greater(zsel_, 3/2)),True], [1,0], default=numpy.nan)
+        _c105 = numpy.maximum(0, ka_*taua_)
+        _c106 = _c105*signa_
+        _c107 = 0.069431844202973712388*_c106 + phi_
+        _c108 = numpy.sin(_c107)
+        _c109 = r_**2
+        _c110 = _c108**2
+        _c111 = -3*r_
+        _c112 = 6*r_
+        _c113 = alpha**2
+        _c114 = (4/9)*_c113
+        _c115 = _c113*dt*(r_*r_*r_*r_)
+        _c116 = 0.086963711284363464343*_c115
+        _c117 = 0.3300094782075718676*_c106 + phi_
+        _c118 = numpy.sin(_c117)
+        _c119 = _c118**2
+        _c120 = 0.16303628871563653566*_c115
+        _c121 = 0.6699905217924281324*_c106 + phi_
+        _c122 = numpy.sin(_c121)
+        _c123 = _c122**2
+        _c124 = 0.93056815579702628761*_c106 + phi_
+        _c125 = numpy.sin(_c124)
+        _c126 = _c125**2
+        clg11_ = numpy.select([numpy.greater(zclose_, 1/2),True], [(1/2)*_c105*(_c116*(9*_c107*numpy.cos(_c107) + 2*(_c108*_c108*_c108*_c108*_c108) - 5*(_c108*_c108*_c108) + 3*_c108)**2/numpy.minimum(1/5, dt/numpy.sqrt(_c109*_c110 + _c114*(_c110*_c112 + _c111)**2)) + _c116*(9*_c124*numpy.cos(_c124) + 2*(_c125*_c125*_c125*_c125*_c125) - 5*(_c125*_c125*_c125) + 3*_c125)**2/numpy.minimum(1/5, dt/numpy.sqrt(_c109*_c126 + _c114*(_c111 + _c112*_c126)**2)) + _c120*(9*_c117*numpy.cos(_c117) + 2*(_c118*_c118*_c118*_c118*_c118) - 5*(_c118*_c118*_c118) + 3*_c118)**2/numpy.minimum(1/5, dt/numpy.sqrt(_c109*_c119 + _c114*(_c111 + _c112*_c119)**2)) + _c120*(9*_c121*numpy.cos(_c121) + 2*(_c122*_c122*_c122*_c122*_c122) - 5*(_c122*_c122*_c122) + 3*_c122)**2/numpy.minimum(1/5, dt/numpy.sqrt(_c109*_c123 + _c114*(_c111 + _c112*_c123)**2))),0], default=numpy.nan)
+        _c127 = numpy.maximum(0, ka_*taua_)
+        _c128 = r_**2
+        _c129 = _c127*signa_
+        _c130 = 0.069431844202973712388*_c129 + phi_
+        _c131 = numpy.sin(_c130)
+        _c132 = _c131**2
+        _c133 = -3*r_
+        _c134 = 6*r_
+        _c135 = (4/9)*alpha**2
+        _c136 = 9*numpy.cos(_c130)
+        _c137 = (alpha*alpha*alpha)*dt*(r_*r_*r_*r_)
+        _c138 = 0.092761292036654361966*_c137
+        _c139 = 0.3300094782075718676*_c129 + phi_
+        _c140 = numpy.sin(_c139)
+        _c141 = _c140**2
+        _c142 = 9*numpy.cos(_c139)
+        _c143 = 0.1739053746300123047*_c137
+        _c144 = 0.6699905217924281324*_c129 + phi_
+        _c145 = numpy.sin(_c144)
+        _c146 = _c145**2
+        _c147 = 9*numpy.cos(_c144)
+        _c148 = 0.93056815579702628761*_c129 + phi_
+        _c149 = numpy.sin(_c148)
+        _c150 = _c149**2
+        _c151 = 9*numpy.cos(_c148)
+        clg12_ = numpy.select([numpy.greater(zclose_, 1/2),True], [(1/2)*_c127*(_c138*(_c130*_c136 + 2*(_c131*_c131*_c131*_c131*_c131) - 5*(_c131*_c131*_c131) + 3*_c131)*(4*(_c131*_c131*_c131*_c131*_c131*_c131) - 12*(_c131*_c131*_c131*_c131) + 27*_c132 + _c136 - 9)/numpy.minimum(1/5, dt/numpy.sqrt(_c128*_c132 + _c135*(_c132*_c134 + _c133)**2)) + _c138*(_c148*_c151 + 2*(_c149*_c149*_c149*_c149*_c149) - 5*(_c149*_c149*_c149) + 3*_c149)*(4*(_c149*_c149*_c149*_c149*_c149*_c149) - 12*(_c149*_c149*_c149*_c149) + 27*_c150 + _c151 - 9)/numpy.minimum(1/5, dt/numpy.sqrt(_c128*_c150 + _c135*(_c133 + _c134*_c150)**2)) + _c143*(_c139*_c142 + 2*(_c140*_c140*_c140*_c140*_c140) - 5*(_c140*_c140*_c140) + 3*_c140)*(4*(_c140*_c140*_c140*_c140*_c140*_c140) - 12*(_c140*_c140*_c140*_c140) + 27*_c141 + _c142 - 9)/numpy.minimum(1/5, dt/numpy.sqrt(_c128*_c141 + _c135*(_c133 + _c134*_c141)**2)) + _c143*(_c144*_c147 + 2*(_c145*_c145*_c145*_c145*_c145) - 5*(_c145*_c145*_c145) + 3*_c145)*(4*(_c145*_c145*_c145*_c145*_c145*_c145) - 12*(_c145*_c145*_c145*_c145) + 27*_c146 + _c147 - 9)/numpy.minimum(1/5, dt/numpy.sqrt(_c128*_c146 + _c135*(_c133 + _c134*_c146)**2))),0], default=numpy.nan)
+        _c152 = numpy.maximum(0, ka_*taua_)
+        _c153 = _c152*signa_
+        _c154 = 0.069431844202973712388*_c153 + phi_
+        _c155 = numpy.sin(_c154)
+        _c156 = _c155**2
+        _c157 = r_**2
+        _c158 = -3*r_
+        _c159 = 6*r_
+        _c160 = (4/9)*alpha**2
+        _c161 = (alpha*alpha*alpha*alpha)*dt*(r_*r_*r_*r_)
+        _c162 = 0.09894537817243131943*_c161
+        _c163 = 0.3300094782075718676*_c153 + phi_
+        _c164 = numpy.sin(_c163)
+        _c165 = _c164**2
+        _c166 = 0.18549906627201312501*_c161
+        _c167 = 0.6699905217924281324*_c153 + phi_
+        _c168 = numpy.sin(_c167)
+        _c169 = _c168**2
+        _c170 = 0.93056815579702628761*_c153 + phi_
+        _c171 = numpy.sin(_c170)
+        _c172 = _c171**2
+        clg22_ = numpy.select([numpy.greater(zclose_, 1/2),True], [(1/2)*_c152*(_c162*(4*(_c155*_c155*_c155*_c155*_c155*_c155) - 12*(_c155*_c155*_c155*_c155) + 27*_c156 + 9*numpy.cos(_c154) - 9)**2/numpy.minimum(1/5, dt/numpy.sqrt(_c156*_c157 + _c160*(_c156*_c159 + _c158)**2)) + _c162*(4*(_c171*_c171*_c171*_c171*_c171*_c171) - 12*(_c171*_c171*_c171*_c171) + 27*_c172 + 9*numpy.cos(_c170) - 9)**2/numpy.minimum(1/5, dt/numpy.sqrt(_c157*_c172 + _c160*(_c158 + _c159*_c172)**2)) + _c166*(4*(_c164*_c164*_c164*_c164*_c164*_c164) - 12*(_c164*_c164*_c164*_c164) + 27*_c165 + 9*numpy.cos(_c163) - 9)**2/numpy.minimum(1/5, dt/numpy.sqrt(_c157*_c165 + _c160*(_c158 + _c159*_c165)**2)) + _c166*(4*(_c168*_c168*_c168*_c168*_c168*_c168) - 12*(_c168*_c168*_c168*_c168) + 27*_c169 + 9*numpy.cos(_c167) - 9)**2/numpy.minimum(1/5, dt/numpy.sqrt(_c157*_c169 + _c160*(_c158 + _c159*_c169)**2))),0], default=numpy.nan)
+        _c173 = numpy.maximum(0, ka_*taua_)
+        _c174 = r_**2
+        _c175 = _c173*signa_
+        _c176 = 0.069431844202973712388*_c175 + phi_
+        _c177 = numpy.sin(_c176)
+        _c178 = _c177**2
+        _c179 = _c174*_c178
+        _c180 = -3*r_
+        _c181 = 6*r_
+        _c182 = (4/9)*alpha**2
+        _c183 = numpy.minimum(1/5, dt/numpy.sqrt(_c179 + _c182*(_c178*_c181 + _c180)**2))
+        _c184 = numpy.cos(_c176)
+        _c185 = _c177*_c184
+        _c186 = (r_*r_*r_)
+        _c187 = _c186*alpha
+        _c188 = (11/72)*_c187
+        _c189 = (_c184*_c184*_c184)
+        _c190 = (11/9)*_c187
+        _c191 = (_c177*_c177*_c177)
+        _c192 = _c184**2
+        _c193 = 2*phi_
+        _c194 = 0.13886368840594742478*_c175 + _c193
+        _c195 = numpy.sin(_c194)
+        _c196 = (1/48)*_c195
+        _c197 = (3/2)*_c187
+        _c198 = (1/6)*_c187
+        _c199 = (_c184*_c184*_c184*_c184)
+        _c200 = (1/3)*_c187
+        _c201 = _c178*_c187
+        _c202 = _c192*_c201
+        _c203 = -_c178*_c198 + _c192*_c198 + _c197 + _c199*_c200 - _c202
+        _c204 = alpha*r_
+        _c205 = _c195*_c204
+        _c206 = _c177*r_
+        _c207 = _c184*alpha
+        _c208 = -2/3*_c205 + (2/3)*_c206*_c207
+        _c209 = _c192*r_
+        _c210 = 4*alpha
+        _c211 = (4/3)*_c204
+        _c212 = -_c184*_c205 + _c184*d_ + _c191*_c211 - _c206*_c210
+        _c213 = (1/48)*r_
+        _c214 = _c184*_c213
+        _c215 = _c174*alpha
+        _c216 = _c177*_c215
+        _c217 = (7/12)*_c174*_c191*alpha - _c184*_c196*_c215 + (1/48)*_c184*d_*r_ - _c192*_c216 - 1/12*_c216
+        _c218 = (9/2)*_c215
+        _c219 = _c176*_c218 + (1/2)*_c184*_c216 + _c189*_c216
+        _c220 = _c174*_c185
+        _c221 = 2*_c215
+        _c222 = _c184*_c221
+        _c223 = _c179*_c207
+        _c224 = numpy.cos(_c194)
+        _c225 = _c206*d_ + _c222*_c224 + _c222 - 2*_c223
+        _c226 = (3/4)/(_c174*alpha)
+        _c227 = _c226/(-_c192 + 2*_c199 + 2)
+        _c228 = 0.3300094782075718676*_c175 + phi_
+        _c229 = numpy.sin(_c228)
+        _c230 = _c229**2
+        _c231 = _c174*_c230
+        _c232 = numpy.minimum(1/5, dt/numpy.sqrt(_c182*(_c180 + _c181*_c230)**2 + _c231))
+        _c233 = numpy.cos(_c228)
+        _c234 = _c229*_c233
+        _c235 = (_c233*_c233*_c233)
+        _c236 = (_c229*_c229*_c229)
+        _c237 = _c233**2
+        _c238 = 0.6600189564151437352*_c175 + _c193
+        _c239 = numpy.sin(_c238)
+        _c240 = (1/48)*_c239
+        _c241 = (_c233*_c233*_c233*_c233)
+        _c242 = _c187*_c230
+        _c243 = _c237*_c242
+        _c244 = _c197 - _c198*_c230 + _c198*_c237 + _c200*_c241 - _c243
+        _c245 = _c204*_c239
+        _c246 = _c229*r_
+        _c247 = _c233*alpha
+        _c248 = -2/3*_c245 + (2/3)*_c246*_c247
+        _c249 = _c237*r_
+        _c250 = -_c210*_c246 + _c211*_c236 - _c233*_c245 + _c233*d_
+        _c251 = _c213*_c233
+        _c252 = _c215*_c229
+        _c253 = (7/12)*_c174*_c236*alpha - _c215*_c233*_c240 + (1/48)*_c233*d_*r_ - _c237*_c252 - 1/12*_c252
+        _c254 = _c218*_c228 + (1/2)*_c233*_c252 + _c235*_c252
+        _c255 = _c174*_c234
+        _c256 = _c221*_c233
+        _c257 = _c231*_c247
+        _c258 = numpy.cos(_c238)
+        _c259 = _c246*d_ + _c256*_c258 + _c256 - 2*_c257
+        _c260 = _c226/(-_c237 + 2*_c241 + 2)
+        _c261 = 0.6699905217924281324*_c175 + phi_
+        _c262 = numpy.sin(_c261)
+        _c263 = _c262**2
+        _c264 = _c174*_c263
+        _c265 = numpy.minimum(1/5, dt/numpy.sqrt(_c182*(_c180 + _c181*_c263)**2 + _c264))
+        _c266 = numpy.cos(_c261)
+        _c267 = _c262*_c266
+        _c268 = (_c266*_c266*_c266)
+        _c269 = (_c262*_c262*_c262)
+        _c270 = _c266**2
+        _c271 = 1.3399810435848562648*_c175 + _c193
+        _c272 = numpy.sin(_c271)
+        _c273 = (1/48)*_c272
+        _c274 = (_c266*_c266*_c266*_c266)
+        _c275 = _c187*_c263
+        _c276 = _c270*_c275
+        _c277 = _c197 - _c198*_c263 + _c198*_c270 + _c200*_c274 - _c276
+        _c278 = _c204*_c272
+        _c279 = _c262*r_
+        _c280 = _c266*alpha
+        _c281 = -2/3*_c278 + (2/3)*_c279*_c280
+        _c282 = _c270*r_
+        _c283 = -_c210*_c279 + _c211*_c269 - _c266*_c278 + _c266*d_
+        _c284 = _c213*_c266
+        _c285 = _c215*_c262
+        _c286 = (7/12)*_c174*_c269*alpha - _c215*_c266*_c273 + (1/48)*_c266*d_*r_ - _c270*_c285 - 1/12*_c285
+        _c287 = _c218*_c261 + (1/2)*_c266*_c285 + _c268*_c285
+        _c288 = _c174*_c267
+        _c289 = _c221*_c266
+        _c290 = _c264*_c280
+        _c291 = numpy.cos(_c271)
+        _c292 = _c279*d_ + _c289*_c291 + _c289 - 2*_c290
+        _c293 = _c226/(-_c270 + 2*_c274 + 2)
+        _c294 = 0.93056815579702628761*_c175 + phi_
+        _c295 = numpy.sin(_c294)
+        _c296 = _c295**2
+        _c297 = _c174*_c296
+        _c298 = numpy.minimum(1/5, dt/numpy.sqrt(_c182*(_c180 + _c181*_c296)**2 + _c297))
+        _c299 = numpy.cos(_c294)
+        _c300 = _c295*_c299
+        _c301 = (_c299*_c299*_c299)
+        _c302 = (_c295*_c295*_c295)
+        _c303 = _c299**2
+        _c304 = 1.8611363115940525752*_c175 + _c193
+        _c305 = numpy.sin(_c304)
+        _c306 = (1/48)*_c305
+        _c307 = (_c299*_c299*_c299*_c299)
+        _c308 = _c187*_c296
+        _c309 = _c303*_c308
+        _c310 = _c197 - _c198*_c296 + _c198*_c303 + _c200*_c307 - _c309
+        _c311 = _c204*_c305
+        _c312 = _c295*r_
+        _c313 = _c299*alpha
+        _c314 = -2/3*_c311 + (2/3)*_c312*_c313
+        _c315 = _c303*r_
+        _c316 = -_c210*_c312 + _c211*_c302 - _c299*_c311 + _c299*d_
+        _c317 = _c213*_c299
+        _c318 = _c215*_c295
+        _c319 = (7/12)*_c174*_c302*alpha - _c215*_c299*_c306 + (1/48)*_c299*d_*r_ - _c303*_c318 - 1/12*_c318
+        _c320 = _c218*_c294 + (1/2)*_c299*_c318 + _c301*_c318
+        _c321 = _c174*_c300
+        _c322 = _c221*_c299
+        _c323 = _c297*_c313
+        _c324 = numpy.cos(_c304)
+        _c325 = _c312*d_ + _c322*_c324 + _c322 - 2*_c323
+        _c326 = _c226/(-_c303 + 2*_c307 + 2)
+        _c327 = (4/9)*_c187
+        _c328 = (1/8)*_c195
+        _c329 = _c178*_c204 - _c209*alpha + _c211*_c224
+        _c330 = (1/24)*_c206
+        _c331 = (1/3)*_c215
+        _c332 = (1/3)*_c174*_c184*alpha + (1/24)*_c177*d_*r_ - _c189*_c331 - _c216*_c328 - 4/3*_c223
+        _c333 = 0.34785484513745385737*signa_
+        _c334 = (1/8)*_c239
+        _c335 = _c204*_c230 + _c211*_c258 - _c249*alpha
+        _c336 = (1/24)*_c246
+        _c337 = (1/3)*_c174*_c233*alpha + (1/24)*_c229*d_*r_ - _c235*_c331 - _c252*_c334 - 4/3*_c257
+        _c338 = 0.65214515486254614263*signa_
+        _c339 = (1/8)*_c272
+        _c340 = _c204*_c263 + _c211*_c291 - _c282*alpha
+        _c341 = (1/24)*_c279
+        _c342 = (1/3)*_c174*_c266*alpha + (1/24)*_c262*d_*r_ - _c268*_c331 - _c285*_c339 - 4/3*_c290
+        _c343 = (1/8)*_c305
+        _c344 = _c204*_c296 + _c211*_c324 - _c315*alpha
+        _c345 = (1/24)*_c312
+        _c346 = (1/3)*_c174*_c299*alpha + (1/24)*_c295*d_*r_ - _c301*_c331 - _c318*_c343 - 4/3*_c323
+        clz1_ = numpy.select([numpy.greater(zclose_, 1/2),True], [(1/2)*_c173*(0.34785484513745385737*(_c183*_c183*_c183)*(-_c177*_c189*_c190 + (121/72)*_c184*_c186*_c191*alpha - _c185*_c188 - _c187*_c192*_c196 - _c227*(_c203*(_c184*_c217 + _c208*_c209 - _c212*_c214) + _c219*(_c206*_c217 + _c208*_c220 - _c214*_c225))) + _c183**2*_c333*((5/12)*(_c177*_c177*_c177*_c177)*_c186*alpha - _c185*_c187*_c328 + (1/9)*_c186*_c192*alpha - _c199*_c327 - 13/36*_c201 - 5/3*_c202 - _c227*(_c203*(_c184*_c332 + _c209*_c329 - _c212*_c330) + _c219*(_c206*_c332 + _c220*_c329 - _c225*_c330))) + 0.65214515486254614263*(_c232*_c232*_c232)*((121/72)*_c186*_c233*_c236*alpha - _c187*_c237*_c240 - _c188*_c234 - _c190*_c229*_c235 - _c260*(_c244*(_c233*_c253 + _c248*_c249 - _c250*_c251) + _c254*(_c246*_c253 + _c248*_c255 - _c251*_c259))) + _c232**2*_c338*((5/12)*_c186*(_c229*_c229*_c229*_c229)*alpha + (1/9)*_c186*_c237*alpha - _c187*_c234*_c334 - _c241*_c327 - 13/36*_c242 - 5/3*_c243 - _c260*(_c244*(_c233*_c337 + _c249*_c335 - _c250*_c336) + _c254*(_c246*_c337 + _c255*_c335 - _c259*_c336))) + 0.65214515486254614263*(_c265*_c265*_c265)*((121/72)*_c186*_c266*_c269*alpha - _c187*_c270*_c273 - _c188*_c267 - _c190*_c262*_c268 - _c293*(_c277*(_c266*_c286 + _c281*_c282 - _c283*_c284) + _c287*(_c279*_c286 + _c281*_c288 - _c284*_c292))) + _c265**2*_c338*((5/12)*_c186*(_c262*_c262*_c262*_c262)*alpha + (1/9)*_c186*_c270*alpha - _c187*_c267*_c339 - _c274*_c327 - 13/36*_c275 - 5/3*_c276 - _c293*(_c277*(_c266*_c342 + _c282*_c340 - _c283*_c341) + _c287*(_c279*_c342 + _c288*_c340 - _c292*_c341))) + 0.34785484513745385737*(_c298*_c298*_c298)*((121/72)*_c186*_c299*_c302*alpha - _c187*_c303*_c306 - _c188*_c300 - _c190*_c295*_c301 - _c326*(_c310*(_c299*_c319 + _c314*_c315 - _c316*_c317) + _c320*(_c312*_c319 + _c314*_c321 - _c317*_c325))) + _c298**2*_c333*((5/12)*_c186*(_c295*_c295*_c295*_c295)*alpha + (1/9)*_c186*_c303*alpha - _c187*_c300*_c343 - _c307*_c327 - 13/36*_c308 - 5/3*_c309 - _c326*(_c310*(_c299*_c346 + _c315*_c344 - _c316*_c345) + _c320*(_c312*_c346 + _c321*_c344 - _c325*_c345)))) + z1c_,0], default=numpy.nan)
+        _c347 = numpy.maximum(0, ka_*taua_)
+        _c348 = r_**2
+        _c349 = _c347*signa_
+        _c350 = 0.069431844202973712388*_c349 + phi_
+        _c351 = numpy.sin(_c350)
+        _c352 = _c351**2
+        _c353 = _c348*_c352
+        _c354 = -3*r_
+        _c355 = 6*r_
+        _c356 = alpha**2
+        _c357 = (4/9)*_c356
+        _c358 = numpy.minimum(1/5, dt/numpy.sqrt(_c353 + _c357*(_c352*_c355 + _c354)**2))
+        _c359 = d_**2
+        _c360 = numpy.cos(_c350)
+        _c361 = _c359*_c360
+        _c362 = (1/48)*r_
+        _c363 = _c348*alpha
+        _c364 = _c351*_c363
+        _c365 = (1/6)*d_
+        _c366 = (r_*r_*r_)
+        _c367 = _c356*_c366
+        _c368 = (1/9)*_c367
+        _c369 = (_c351*_c351*_c351)
+        _c370 = _c363*d_
+        _c371 = (7/6)*_c370
+        _c372 = (_c360*_c360*_c360)
+        _c373 = (7/6)*_c367
+        _c374 = (_c360*_c360*_c360*_c360*_c360)
+        _c375 = (13/18)*_c367
+        _c376 = _c360**2
+        _c377 = 2*_c363
+        _c378 = _c360*d_
+        _c379 = 2*phi_
+        _c380 = 0.13886368840594742478*_c349 + _c379
+        _c381 = numpy.sin(_c380)
+        _c382 = _c363*_c381
+        _c383 = 2*_c360
+        _c384 = (_c351*_c351*_c351*_c351)
+        _c385 = (16/9)*_c367
+        _c386 = _c367*_c372
+        _c387 = _c381**2
+        _c388 = (1/48)*_c360
+        _c389 = (2/3)*_c367
+        _c390 = _c351*r_
+        _c391 = 4*_c363
+        _c392 = (8/3)*_c367
+        _c393 = _c351*_c392
+        _c394 = 4*alpha
+        _c395 = _c351*_c367
+        _c396 = (_c360*_c360*_c360*_c360)
+        _c397 = -_c353*_c378*_c394 + _c359*_c390 - 4*_c376*_c395 + _c378*_c391 + _c393 + (4/3)*_c395*_c396
+        _c398 = alpha*r_
+        _c399 = _c381*_c398
+        _c400 = _c390*alpha
+        _c401 = (2/3)*_c360*_c400 - 2/3*_c399
+        _c402 = _c376*r_
+        _c403 = (4/3)*_c398
+        _c404 = -_c360*_c399 + _c369*_c403 + _c378 - _c390*_c394
+        _c405 = _c360*_c362
+        _c406 = (7/12)*_c348*_c369*alpha + (1/48)*_c360*d_*r_ - _c364*_c376 - 1/12*_c364 - _c382*_c388
+        _c407 = -24/5*_c348*_c356
+        _c408 = _c398*d_
+        _c409 = (8/3)*_c369
+        _c410 = _c348*_c356
+        _c411 = 8*_c410
+        _c412 = (4/5)*_c410
+        _c413 = 4*_c348*_c356*_c372 + 8*_c351*alpha*d_*r_ - _c360*_c411 - _c361 - _c374*_c412 - _c407 - _c408*_c409
+        _c414 = _c348*_c351*_c360
+        _c415 = _c390*d_
+        _c416 = _c360*_c377
+        _c417 = _c353*alpha
+        _c418 = numpy.cos(_c380)
+        _c419 = -_c383*_c417 + _c415 + _c416*_c418 + _c416
+        _c420 = 2*r_
+        _c421 = (4/3)*_c363
+        _c422 = 4*_c348*_c351*alpha - _c369*_c421 - _c378*_c420
+        _c423 = 4*_c348*_c352*alpha + 2*_c348*_c376*alpha - 2*_c376*_c417 - _c384*_c421
+        _c424 = _c398*_c418
+        _c425 = -_c381*_c400 - _c383*_c424
+        _c426 = 8*_c348*_c351*_c356*_c418 + 2*_c348*_c352*_c356*_c360*_c381 - 2*_c378*_c424 - _c381*_c383*_c410 - _c381*_c415*alpha - _c409*_c410*_c418
+        _c427 = (3/4)/(_c348*alpha)
+        _c428 = _c427/(-_c376 + 2*_c396 + 2)
+        _c429 = 0.3300094782075718676*_c349 + phi_
+        _c430 = numpy.sin(_c429)
+        _c431 = _c430**2
+        _c432 = _c348*_c431
+        _c433 = numpy.minimum(1/5, dt/numpy.sqrt(_c357*(_c354 + _c355*_c431)**2 + _c432))
+        _c434 = numpy.cos(_c429)
+        _c435 = _c359*_c434
+        _c436 = _c363*_c430
+        _c437 = (_c430*_c430*_c430)
+        _c438 = (_c434*_c434*_c434)
+        _c439 = (_c434*_c434*_c434*_c434*_c434)
+        _c440 = _c434**2
+        _c441 = _c363*_c440
+        _c442 = _c434*d_
+        _c443 = 0.6600189564151437352*_c349 + _c379
+        _c444 = numpy.sin(_c443)
+        _c445 = _c363*_c444
+        _c446 = 2*_c434
+        _c447 = (_c430*_c430*_c430*_c430)
+        _c448 = _c367*_c438
+        _c449 = _c444**2
+        _c450 = (1/48)*_c434
+        _c451 = _c430*r_
+        _c452 = _c392*_c430
+        _c453 = _c367*_c430
+        _c454 = (_c434*_c434*_c434*_c434)
+        _c455 = _c359*_c451 + _c391*_c442 - _c394*_c432*_c442 - 4*_c440*_c453 + _c452 + (4/3)*_c453*_c454
+        _c456 = _c398*_c444
+        _c457 = _c451*alpha
+        _c458 = (2/3)*_c434*_c457 - 2/3*_c456
+        _c459 = _c440*r_
+        _c460 = -_c394*_c451 + _c403*_c437 - _c434*_c456 + _c442
+        _c461 = _c362*_c434
+        _c462 = (7/12)*_c348*_c437*alpha - _c430*_c441 + (1/48)*_c434*d_*r_ - 1/12*_c436 - _c445*_c450
+        _c463 = (8/3)*_c437
+        _c464 = 4*_c348*_c356*_c438 - _c407 - _c408*_c463 - _c411*_c434 - _c412*_c439 + 8*_c430*alpha*d_*r_ - _c435
+        _c465 = _c348*_c430*_c434
+        _c466 = _c451*d_
+        _c467 = _c377*_c434
+        _c468 = _c432*alpha
+        _c469 = numpy.cos(_c443)
+        _c470 = -_c446*_c468 + _c466 + _c467*_c469 + _c467
+        _c471 = 4*_c348*_c430*alpha - _c420*_c442 - _c421*_c437
+        _c472 = 4*_c348*_c431*alpha + 2*_c348*_c440*alpha - _c421*_c447 - 2*_c440*_c468
+        _c473 = _c398*_c469
+        _c474 = -_c444*_c457 - _c446*_c473
+        _c475 = 8*_c348*_c356*_c430*_c469 + 2*_c348*_c356*_c431*_c434*_c444 - _c410*_c444*_c446 - _c410*_c463*_c469 - 2*_c442*_c473 - _c444*_c466*alpha
+        _c476 = _c427/(-_c440 + 2*_c454 + 2)
+        _c477 = 0.6699905217924281324*_c349 + phi_
+        _c478 = numpy.sin(_c477)
+        _c479 = _c478**2
+        _c480 = _c348*_c479
+        _c481 = numpy.minimum(1/5, dt/numpy.sqrt(_c357*(_c354 + _c355*_c479)**2 + _c480))
+        _c482 = numpy.cos(_c477)
+        _c483 = _c359*_c482
+        _c484 = _c363*_c478
+        _c485 = (_c478*_c478*_c478)
+        _c486 = (_c482*_c482*_c482)
+        _c487 = (_c482*_c482*_c482*_c482*_c482)
+        _c488 = _c482**2
+        _c489 = _c482*d_
+        _c490 = 1.3399810435848562648*_c349 + _c379
+        _c491 = numpy.sin(_c490)
+        _c492 = _c363*_c491
+        _c493 = 2*_c482
+        _c494 = (_c478*_c478*_c478*_c478)
+        _c495 = _c367*_c486
+        _c496 = _c491**2
+        _c497 = (1/48)*_c482
+        _c498 = _c478*r_
+        _c499 = _c392*_c478
+        _c500 = _c367*_c478
+        _c501 = (_c482*_c482*_c482*_c482)
+        _c502 = _c359*_c498 + _c391*_c489 - _c394*_c480*_c489 - 4*_c488*_c500 + _c499 + (4/3)*_c500*_c501
+        _c503 = _c398*_c491
+        _c504 = _c498*alpha
+        _c505 = (2/3)*_c482*_c504 - 2/3*_c503
+        _c506 = _c488*r_
+        _c507 = -_c394*_c498 + _c403*_c485 - _c482*_c503 + _c489
+        _c508 = _c362*_c482
+        _c509 = (7/12)*_c348*_c485*alpha + (1/48)*_c482*d_*r_ - _c484*_c488 - 1/12*_c484 - _c492*_c497
+        _c510 = (8/3)*_c485
+        _c511 = 4*_c348*_c356*_c486 - _c407 - _c408*_c510 - _c411*_c482 - _c412*_c487 + 8*_c478*alpha*d_*r_ - _c483
+        _c512 = _c348*_c478*_c482
+        _c513 = _c498*d_
+        _c514 = _c377*_c482
+        _c515 = _c480*alpha
+        _c516 = numpy.cos(_c490)
+        _c517 = -_c493*_c515 + _c513 + _c514*_c516 + _c514
+        _c518 = 4*_c348*_c478*alpha - _c420*_c489 - _c421*_c485
+        _c519 = 4*_c348*_c479*alpha + 2*_c348*_c488*alpha - _c421*_c494 - 2*_c488*_c515
+        _c520 = _c398*_c516
+        _c521 = -_c491*_c504 - _c493*_c520
+        _c522 = 8*_c348*_c356*_c478*_c516 + 2*_c348*_c356*_c479*_c482*_c491 - _c410*_c491*_c493 - _c410*_c510*_c516 - 2*_c489*_c520 - _c491*_c513*alpha
+        _c523 = _c427/(-_c488 + 2*_c501 + 2)
+        _c524 = 0.93056815579702628761*_c349 + phi_
+        _c525 = numpy.sin(_c524)
+        _c526 = _c525**2
+        _c527 = _c348*_c526
+        _c528 = numpy.minimum(1/5, dt/numpy.sqrt(_c357*(_c354 + _c355*_c526)**2 + _c527))
+        _c529 = numpy.cos(_c524)
+        _c530 = _c359*_c529
+        _c531 = _c363*_c525
+        _c532 = (_c525*_c525*_c525)
+        _c533 = (_c529*_c529*_c529)
+        _c534 = (_c529*_c529*_c529*_c529*_c529)
+        _c535 = _c529**2
+        _c536 = _c529*d_
+        _c537 = 1.8611363115940525752*_c349 + _c379
+        _c538 = numpy.sin(_c537)
+        _c539 = _c363*_c538
+        _c540 = 2*_c529
+        _c541 = (_c525*_c525*_c525*_c525)
+        _c542 = _c367*_c533
+        _c543 = _c538**2
+        _c544 = (1/48)*_c529
+        _c545 = _c525*r_
+        _c546 = _c392*_c525
+        _c547 = _c367*_c525
+        _c548 = (_c529*_c529*_c529*_c529)
+        _c549 = _c359*_c545 + _c391*_c536 - _c394*_c527*_c536 - 4*_c535*_c547 + _c546 + (4/3)*_c547*_c548
+        _c550 = _c398*_c538
+        _c551 = _c545*alpha
+        _c552 = (2/3)*_c529*_c551 - 2/3*_c550
+        _c553 = _c535*r_
+        _c554 = -_c394*_c545 + _c403*_c532 - _c529*_c550 + _c536
+        _c555 = _c362*_c529
+        _c556 = (7/12)*_c348*_c532*alpha + (1/48)*_c529*d_*r_ - _c531*_c535 - 1/12*_c531 - _c539*_c544
+        _c557 = (8/3)*_c532
+        _c558 = 4*_c348*_c356*_c533 - _c407 - _c408*_c557 - _c411*_c529 - _c412*_c534 + 8*_c525*alpha*d_*r_ - _c530
+        _c559 = _c348*_c525*_c529
+        _c560 = _c545*d_
+        _c561 = _c377*_c529
+        _c562 = _c527*alpha
+        _c563 = numpy.cos(_c537)
+        _c564 = -_c540*_c562 + _c560 + _c561*_c563 + _c561
+        _c565 = 4*_c348*_c525*alpha - _c420*_c536 - _c421*_c532
+        _c566 = 4*_c348*_c526*alpha + 2*_c348*_c535*alpha - _c421*_c541 - 2*_c535*_c562
+        _c567 = _c398*_c563
+        _c568 = -_c538*_c551 - _c540*_c567
+        _c569 = 8*_c348*_c356*_c525*_c563 + 2*_c348*_c356*_c526*_c529*_c538 - _c410*_c538*_c540 - _c410*_c557*_c563 - 2*_c536*_c567 - _c538*_c560*alpha
+        _c570 = _c427/(-_c535 + 2*_c548 + 2)
+        _c571 = (2/3)*_c370
+        _c572 = _c364*_c381
+        _c573 = (1/4)*d_
+        _c574 = (10/3)*_c367
+        _c575 = _c352*_c398 - _c402*alpha + _c403*_c418
+        _c576 = (1/24)*_c390
+        _c577 = (1/3)*_c363
+        _c578 = (1/3)*_c348*_c360*alpha + (1/24)*_c351*d_*r_ - 4/3*_c360*_c417 - _c372*_c577 - 1/8*_c572
+        _c579 = 0.34785484513745385737*signa_
+        _c580 = _c436*_c444
+        _c581 = _c398*_c431 + _c403*_c469 - _c459*alpha
+        _c582 = (1/24)*_c451
+        _c583 = (1/3)*_c348*_c434*alpha + (1/24)*_c430*d_*r_ - 4/3*_c434*_c468 - _c438*_c577 - 1/8*_c580
+        _c584 = 0.65214515486254614263*signa_
+        _c585 = _c484*_c491
+        _c586 = _c398*_c479 + _c403*_c516 - _c506*alpha
+        _c587 = (1/24)*_c498
+        _c588 = (1/3)*_c348*_c482*alpha + (1/24)*_c478*d_*r_ - 4/3*_c482*_c515 - _c486*_c577 - 1/8*_c585
+        _c589 = _c531*_c538
+        _c590 = _c398*_c526 + _c403*_c563 - _c553*alpha
+        _c591 = (1/24)*_c545
+        _c592 = (1/3)*_c348*_c529*alpha + (1/24)*_c525*d_*r_ - 4/3*_c529*_c562 - _c533*_c577 - 1/8*_c589
+        clz2_ = numpy.select([numpy.greater(zclose_, 1/2),True], [(1/2)*_c347*(0.34785484513745385737*(_c358*_c358*_c358)*(-_c351*_c376*_c377*d_ + _c351*_c376*_c381*_c389 + _c352*_c367*_c383 - 44/9*_c352*_c386 + _c360*_c368 + _c360*_c384*_c385 + _c361*_c362 - _c364*_c365 - _c367*_c387*_c388 + _c369*_c371 - _c372*_c373 + _c374*_c375 - 1/24*_c378*_c382 - _c428*(_c397*(_c360*_c406 + _c401*_c402 - _c404*_c405) + _c413*(_c390*_c406 + _c401*_c414 - _c405*_c419) + _c422*(_c401*_c423 - _c405*_c426 + _c406*_c425))) + _c358**2*_c579*((2/3)*_c348*_c360*alpha*d_ + (2/3)*(_c351*_c351*_c351*_c351*_c351)*_c356*_c366 + (26/9)*_c351*_c356*_c366*_c396 + (4/9)*_c351*_c356*_c366 + (1/24)*_c351*_c359*r_ + _c352*_c356*_c360*_c366*_c381 - _c369*_c376*_c574 - _c369*_c389 - _c372*_c571 - _c376*_c393 - 8/3*_c378*_c417 - _c381*_c386 - 1/8*_c387*_c395 - _c428*(_c397*(_c360*_c578 + _c402*_c575 - _c404*_c576) + _c413*(_c390*_c578 + _c414*_c575 - _c419*_c576) + _c422*(_c423*_c575 + _c425*_c578 - _c426*_c576)) - _c572*_c573) + 0.65214515486254614263*(_c433*_c433*_c433)*(_c362*_c435 - _c365*_c436 + _c367*_c431*_c446 - _c367*_c449*_c450 + _c368*_c434 + _c371*_c437 - _c373*_c438 + _c375*_c439 + _c385*_c434*_c447 + _c389*_c430*_c440*_c444 - 2*_c430*_c441*d_ - 44/9*_c431*_c448 - 1/24*_c442*_c445 - _c476*(_c455*(_c434*_c462 + _c458*_c459 - _c460*_c461) + _c464*(_c451*_c462 + _c458*_c465 - _c461*_c470) + _c471*(_c458*_c472 - _c461*_c475 + _c462*_c474))) + _c433**2*_c584*((2/3)*_c348*_c434*alpha*d_ + (2/3)*_c356*_c366*(_c430*_c430*_c430*_c430*_c430) + (26/9)*_c356*_c366*_c430*_c454 + (4/9)*_c356*_c366*_c430 + _c356*_c366*_c431*_c434*_c444 + (1/24)*_c359*_c430*r_ - _c389*_c437 - _c437*_c440*_c574 - _c438*_c571 - _c440*_c452 - 8/3*_c442*_c468 - _c444*_c448 - 1/8*_c449*_c453 - _c476*(_c455*(_c434*_c583 + _c459*_c581 - _c460*_c582) + _c464*(_c451*_c583 + _c465*_c581 - _c470*_c582) + _c471*(_c472*_c581 + _c474*_c583 - _c475*_c582)) - _c573*_c580) + 0.65214515486254614263*(_c481*_c481*_c481)*(_c362*_c483 - _c365*_c484 + _c367*_c479*_c493 - _c367*_c496*_c497 + _c368*_c482 + _c371*_c485 - _c373*_c486 + _c375*_c487 - _c377*_c478*_c488*d_ + _c385*_c482*_c494 + _c389*_c478*_c488*_c491 - 44/9*_c479*_c495 - 1/24*_c489*_c492 - _c523*(_c502*(_c482*_c509 + _c505*_c506 - _c507*_c508) + _c511*(_c498*_c509 + _c505*_c512 - _c508*_c517) + _c518*(_c505*_c519 - _c508*_c522 + _c509*_c521))) + _c481**2*_c584*((2/3)*_c348*_c482*alpha*d_ + (2/3)*_c356*_c366*(_c478*_c478*_c478*_c478*_c478) + (26/9)*_c356*_c366*_c478*_c501 + (4/9)*_c356*_c366*_c478 + _c356*_c366*_c479*_c482*_c491 + (1/24)*_c359*_c478*r_ - _c389*_c485 - _c485*_c488*_c574 - _c486*_c571 - _c488*_c499 - 8/3*_c489*_c515 - _c491*_c495 - 1/8*_c496*_c500 - _c523*(_c502*(_c482*_c588 + _c506*_c586 - _c507*_c587) + _c511*(_c498*_c588 + _c512*_c586 - _c517*_c587) + _c518*(_c519*_c586 + _c521*_c588 - _c522*_c587)) - _c573*_c585) + 0.34785484513745385737*(_c528*_c528*_c528)*(_c362*_c530 - _c365*_c531 + _c367*_c526*_c540 - _c367*_c543*_c544 + _c368*_c529 + _c371*_c532 - _c373*_c533 + _c375*_c534 - _c377*_c525*_c535*d_ + _c385*_c529*_c541 + _c389*_c525*_c535*_c538 - 44/9*_c526*_c542 - 1/24*_c536*_c539 - _c570*(_c549*(_c529*_c556 + _c552*_c553 - _c554*_c555) + _c558*(_c545*_c556 + _c552*_c559 - _c555*_c564) + _c565*(_c552*_c566 - _c555*_c569 + _c556*_c568))) + _c528**2*_c579*((2/3)*_c348*_c529*alpha*d_ + (2/3)*_c356*_c366*(_c525*_c525*_c525*_c525*_c525) + (26/9)*_c356*_c366*_c525*_c548 + (4/9)*_c356*_c366*_c525 + _c356*_c366*_c526*_c529*_c538 + (1/24)*_c359*_c525*r_ - _c389*_c532 - _c532*_c535*_c574 - _c533*_c571 - _c535*_c546 - 8/3*_c536*_c562 - _c538*_c542 - 1/8*_c543*_c547 - _c570*(_c549*(_c529*_c592 + _c553*_c590 - _c554*_c591) + _c558*(_c545*_c592 + _c559*_c590 - _c564*_c591) + _c565*(_c566*_c590 + _c568*_c592 - _c569*_c591)) - _c573*_c589)) + z2_,0], default=numpy.nan)
+        _c593 = 6*sighat_*(r_**2 + 1)
+        cle1_ = clz1_ - numpy.maximum(-_c593, numpy.minimum(_c593, clz1_))
+        _c594 = 6*sighat_*(r_**2 + 1)
+        cle2_ = clz2_ - numpy.maximum(-_c594, numpy.minimum(_c594, clz2_))
+        cldet_ = clg11_*clg22_ - clg12_**2
+        _c595 = r_**2
+        _c596 = 9*cos_phi_
+        _c597 = (1/2)*_c595*alpha*(_c596*phi_ + 2*(sin_phi_*sin_phi_*sin_phi_*sin_phi_*sin_phi_) - 5*(sin_phi_*sin_phi_*sin_phi_) + 3*sin_phi_)
+        _c598 = numpy.greater(zclose_, 1/2)
+        clmu_ = numpy.select([numpy.logical_and(_c598, numpy.greater(cldet_, (1/100)*clg11_*clg22_)),numpy.logical_and(_c598, numpy.greater(clg11_, 0)),True], [((8/15)*_c595*alpha**2*(-cle1_*clg12_ + cle2_*clg11_)*(_c596 + 4*(sin_phi_*sin_phi_*sin_phi_*sin_phi_*sin_phi_*sin_phi_) - 12*(sin_phi_*sin_phi_*sin_phi_*sin_phi_) + 27*sin_phi_**2 - 9) + _c597*(cle1_*clg22_ - cle2_*clg12_))/cldet_,_c597*cle1_/clg11_,0], default=numpy.nan)
+        muc_ = clmu_
+        _c599 = (1/2)*r_*abs(ka_*sig_)
+        _c600 = -_c599
+        muz_ = numpy.select([numpy.greater(zclose_, 1/2),numpy.logical_and(numpy.greater(zfix_, 1/2), numpy.not_equal(g1z_, 0)),True], [numpy.maximum(_c600, numpy.minimum(_c599, muc_)),-numpy.maximum(_c600, numpy.minimum(_c599, (1/2)*zerr_/(dt*g1z_))),0], default=numpy.nan)
         uz1_ = numpy.select([numpy.greater(zfix_, 1/2),True], [muz_*numpy.cos(phim_)**2,0], default=numpy.nan)
-        _c107 = numpy.sin(phim_)
-        uz2_ = numpy.select([numpy.greater(zfix_, 1/2),True], [-2/3*alpha*muz_*(4*(_c107*_c107*_c107) - 6*_c107),0], default=numpy.nan)
+        _c601 = numpy.sin(phim_)
+        uz2_ = numpy.select([numpy.greater(zfix_, 1/2),True], [-2/3*alpha*muz_*(4*(_c601*_c601*_c601) - 6*_c601),0], default=numpy.nan)
         ubz1_ = ubf1_ + uz1_
         ubz2_ = ubf2_ + uz2_
         u1r_ = cos_th_*ubz1_ - sin_th_*ubz2_
@@ -2441,27 +2949,27 @@ def crosschain_digital_step_g0(x, m, t, alpha, dt, tol, u_max, u_min, theta, the
         snt1_ = (-ba1_ + cmd1_)/ga1_
         cmd2_ = (-lagr_*m47 + u2s_)/(1 - lagr_)
         snt2_ = (-ba2_ + cmd2_)/ga2_
-        _c108 = numpy.maximum(abs(snt1_), abs(snt2_))
-        clamp_ = numpy.select([numpy.logical_and(numpy.greater(_c108, u_max), numpy.greater(u_max, 0)),True], [numpy.minimum(1, u_max/_c108),1], default=numpy.nan)
-        _c109 = lagr_*m47
-        _c110 = lagr_ - 1
-        _c111 = ba2_ + clamp_*ga2_*snt2_
-        _c112 = _c109 - _c110*_c111
-        _c113 = lagr_*m46
-        _c114 = ba1_ + clamp_*ga1_*snt1_
-        _c115 = -_c110*_c114 + _c113
-        _c116 = -_c110
-        _c117 = _c109 + _c111*_c116
-        _c118 = _c113 + _c114*_c116
-        _c119 = (m21*m21*m21)
-        _c120 = xp1*xp2
-        _c121 = dt*(_c112*xp1**2 - _c115*(_c120 + xp3)) + xp4
-        _c122 = dt*(-_c112*(_c120 - xp3) + _c115*xp2**2) - xp5
-        leave_ = numpy.select([numpy.logical_and(numpy.logical_and(numpy.equal(started_b_, 1), numpy.less_equal(term_, 1/2)), numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.less(_c119, (1/4096)*abs(_c121*sin_th_ + _c122*cos_th_)), numpy.less(_c119, (1/4096)*abs(_c121*cos_th_ - _c122*sin_th_))), numpy.less(m21**2, (1/256)*abs(dt*(_c117*xp1 - _c118*xp2) + xp3))), numpy.less(m21, (1/16)*abs(cos_th_*(_c118*dt + xp1) + sin_th_*(_c117*dt + xp2)))), numpy.less(m21, (1/16)*abs(cos_th_*(_c112*dt + xp2) - sin_th_*(_c115*dt + xp1))))),True], [1,0], default=numpy.nan)
-        _c123 = clamp_*snt1_
-        qnt1_ = numpy.select([numpy.greater(u_min, 0),True], [u_min*numpy.floor(1/2 + (_c123 + m61)/u_min),_c123], default=numpy.nan)
-        _c124 = clamp_*snt2_
-        qnt2_ = numpy.select([numpy.greater(u_min, 0),True], [u_min*numpy.floor(1/2 + (_c124 + m62)/u_min),_c124], default=numpy.nan)
+        _c602 = numpy.maximum(abs(snt1_), abs(snt2_))
+        clamp_ = numpy.select([numpy.logical_and(numpy.greater(_c602, u_max), numpy.greater(u_max, 0)),True], [numpy.minimum(1, u_max/_c602),1], default=numpy.nan)
+        _c603 = lagr_*m47
+        _c604 = lagr_ - 1
+        _c605 = ba2_ + clamp_*ga2_*snt2_
+        _c606 = _c603 - _c604*_c605
+        _c607 = lagr_*m46
+        _c608 = ba1_ + clamp_*ga1_*snt1_
+        _c609 = -_c604*_c608 + _c607
+        _c610 = -_c604
+        _c611 = _c603 + _c605*_c610
+        _c612 = _c607 + _c608*_c610
+        _c613 = (m21*m21*m21)
+        _c614 = xp1*xp2
+        _c615 = dt*(_c606*xp1**2 - _c609*(_c614 + xp3)) + xp4
+        _c616 = dt*(-_c606*(_c614 - xp3) + _c609*xp2**2) - xp5
+        leave_ = numpy.select([numpy.logical_and(numpy.logical_and(numpy.equal(started_b_, 1), numpy.less_equal(term_, 1/2)), numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.less(_c613, (1/4096)*abs(_c615*sin_th_ + _c616*cos_th_)), numpy.less(_c613, (1/4096)*abs(_c615*cos_th_ - _c616*sin_th_))), numpy.less(m21**2, (1/256)*abs(dt*(_c611*xp1 - _c612*xp2) + xp3))), numpy.less(m21, (1/16)*abs(cos_th_*(_c612*dt + xp1) + sin_th_*(_c611*dt + xp2)))), numpy.less(m21, (1/16)*abs(cos_th_*(_c606*dt + xp2) - sin_th_*(_c609*dt + xp1))))),True], [1,0], default=numpy.nan)
+        _c617 = clamp_*snt1_
+        qnt1_ = numpy.select([numpy.greater(u_min, 0),True], [u_min*numpy.floor(1/2 + (_c617 + m61)/u_min),_c617], default=numpy.nan)
+        _c618 = clamp_*snt2_
+        qnt2_ = numpy.select([numpy.greater(u_min, 0),True], [u_min*numpy.floor(1/2 + (_c618 + m62)/u_min),_c618], default=numpy.nan)
         u1o_ = numpy.select([numpy.logical_or(numpy.greater(leave_, 1/2), numpy.greater(term_, 1/2)),True], [0,qnt1_], default=numpy.nan)
         u2o_ = numpy.select([numpy.logical_or(numpy.greater(leave_, 1/2), numpy.greater(term_, 1/2)),True], [0,qnt2_], default=numpy.nan)
         car1_ = numpy.select([numpy.logical_and(numpy.logical_and(numpy.less_equal(leave_, 1/2), numpy.less_equal(term_, 1/2)), numpy.greater(u_min, 0)),True], [clamp_*snt1_ + m61 - qnt1_,0], default=numpy.nan)
@@ -2470,17 +2978,17 @@ def crosschain_digital_step_g0(x, m, t, alpha, dt, tol, u_max, u_min, theta, the
         cout2_ = ba2_ + ga2_*u2o_
         modeo_ = numpy.select([numpy.logical_or(numpy.greater(leave_, 1/2), numpy.greater(term_, 1/2)),True], [0,modea_], default=numpy.nan)
         statusf_ = numpy.select([numpy.greater(leave_, 1/2),True], [3,statuso_], default=numpy.nan)
-        _c125 = numpy.greater(over_, 1/2)
-        _c126 = numpy.equal(started_b_, 0)
-        _c127 = numpy.logical_or(_c126, numpy.greater(cycend_, 1/2))
-        _c128 = numpy.less_equal(over_, 1/2)
-        _c129 = numpy.greater(steer1_, 1/2)
-        _c130 = numpy.equal(nmode_, 7)
-        _c131 = numpy.not_equal(cyclen_, m4)
-        _c132 = numpy.logical_and(numpy.less(need1_, 1/2), numpy.logical_or(_c129, numpy.greater_equal(ez_, abs(z1eff_))))
-        _c133 = numpy.greater(steer2_, 1/2)
-        _c134 = 1 - lagr_
-        _out = numpy.broadcast_arrays(u1o_, u2o_, 1, th_, modeo_, statusf_, cyclen_, targeta_, speeda_, signa_, dpsi_ + numpy.select([_c125,True], [psi0_,psiu_], default=numpy.nan), m9 + numpy.select([numpy.logical_and(numpy.not_equal(m2, modeo_), numpy.not_equal(started_b_, 0)),True], [1,0], default=numpy.nan), numpy.select([_c127,True], [size_,m10], default=numpy.nan), ka_, rmaxn_, numpy.select([_c128,_c129,numpy.logical_or(numpy.logical_or(numpy.logical_or(_c130, _c131), _c132), numpy.equal(nmode_, 3)),numpy.logical_and(numpy.equal(scon_, snear_), numpy.not_equal(choice_, 2)),True], [m13,-1,0,2,choice_ + 1], default=numpy.nan), numpy.select([_c128,_c133,numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.logical_or(_c130, _c131), numpy.logical_not(_c132)), numpy.equal(nmode_, 4)), numpy.logical_and(numpy.less(need2_, 1/2), numpy.logical_or(_c133, numpy.greater_equal(ez_, abs(z2_))))),True], [m14,-1,0,grow2_ + 1], default=numpy.nan), dt*abs(sig_) + numpy.select([_c125,True], [0,m15], default=numpy.nan), numpy.select([_c125,True], [tau0_,m16], default=numpy.nan), numpy.select([_c125,True], [0,m17], default=numpy.nan) + 1, land_ + numpy.select([_c125,True], [0,m18], default=numpy.nan), arrivea_, pseta_, numpy.select([_c126,True], [size_,m21], default=numpy.nan), numpy.select([_c125,True], [nstall_,m22], default=numpy.nan), m23 + numpy.select([_c125,True], [1,0], default=numpy.nan), (_c134*cout1_ - ba1_ + lagr_*m46)/ga1_, (_c134*cout2_ - ba2_ + lagr_*m47)/ga2_, m24, m25, m26, m27, t, x1, x2, saa1n_, sa1n_, s111n_, sxa1n_, sx1n_, saa2n_, sa2n_, s112n_, sxa2n_, sx2n_, sxx1n_, sxx2n_, nsamp_, cout1_ + lage_*(-cout1_ + m46), cout2_ + lage_*(-cout2_ + m47), ga1_ - 1, ba1_, ga2_ - 1, ba2_, numpy.select([_c127,numpy.logical_not(numpy.logical_or(numpy.equal(modea_, 1), numpy.equal(modea_, 2))),True], [0,1,m52], default=numpy.nan), numpy.select([_c125,True], [npend_,m53], default=numpy.nan), m54 + numpy.select([numpy.logical_and(_c125, numpy.greater(npend_, 1/2)),True], [1,0], default=numpy.nan), numpy.select([_c125,True], [nnoise_,m55], default=numpy.nan), e1n_, e2n_, nc0_, nc1_, numpy.select([numpy.logical_and(_c125, numpy.less_equal(stop_, 1/2)),_c125,True], [0,m60 + 1,m60], default=numpy.nan), car1_, car2_, 0.0 * x1 + 0.0 * m0 + 0.0 * t + 0.0 * alpha + 0.0 * dt + 0.0 * tol + 0.0 * u_max + 0.0 * u_min + 0.0 * theta_in + 0.0 * theta_fixed + 0.0 * direction + 0.0 * d2_point + 0.0 * delay + 0.0 * lag + 0.0 * unit_input)[:-1]
+        _c619 = numpy.greater(over_, 1/2)
+        _c620 = numpy.equal(started_b_, 0)
+        _c621 = numpy.logical_or(_c620, numpy.greater(cycend_, 1/2))
+        _c622 = numpy.less_equal(over_, 1/2)
+        _c623 = numpy.greater(steer1_, 1/2)
+        _c624 = numpy.equal(nmode_, 7)
+        _c625 = numpy.not_equal(cyclen_, m4)
+        _c626 = numpy.logical_and(numpy.less(need1_, 1/2), numpy.logical_or(_c623, numpy.greater_equal(ez_, abs(z1eff_))))
+        _c627 = numpy.greater(steer2_, 1/2)
+        _c628 = 1 - lagr_
+        _out = numpy.broadcast_arrays(u1o_, u2o_, 1, th_, modeo_, statusf_, cyclen_, targeta_, speeda_, signa_, dpsi_ + numpy.select([_c619,True], [psi0_,psiu_], default=numpy.nan), m9 + numpy.select([numpy.logical_and(numpy.not_equal(m2, modeo_), numpy.not_equal(started_b_, 0)),True], [1,0], default=numpy.nan), numpy.select([_c621,True], [size_,m10], default=numpy.nan), ka_, rmaxn_, numpy.select([_c622,_c623,numpy.logical_or(numpy.logical_or(numpy.logical_or(_c624, _c625), _c626), numpy.equal(nmode_, 3)),numpy.logical_and(numpy.equal(scon_, snear_), numpy.not_equal(choice_, 2)),True], [m13,-1,0,2,choice_ + 1], default=numpy.nan), numpy.select([_c622,_c627,numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.logical_or(_c624, _c625), numpy.logical_not(_c626)), numpy.equal(nmode_, 4)), numpy.logical_and(numpy.less(need2_, 1/2), numpy.logical_or(_c627, numpy.greater_equal(ez_, abs(z2_))))),True], [m14,-1,0,grow2_ + 1], default=numpy.nan), dt*abs(sig_) + numpy.select([_c619,True], [0,m15], default=numpy.nan), numpy.select([_c619,True], [tau0_,m16], default=numpy.nan), numpy.select([_c619,True], [0,m17], default=numpy.nan) + 1, land_ + numpy.select([_c619,True], [0,m18], default=numpy.nan), arrivea_, pseta_, numpy.select([_c620,True], [size_,m21], default=numpy.nan), numpy.select([_c619,True], [nstall_,m22], default=numpy.nan), m23 + numpy.select([_c619,True], [1,0], default=numpy.nan), (_c628*cout1_ - ba1_ + lagr_*m46)/ga1_, (_c628*cout2_ - ba2_ + lagr_*m47)/ga2_, m24, m25, m26, m27, t, x1, x2, saa1n_, sa1n_, s111n_, sxa1n_, sx1n_, saa2n_, sa2n_, s112n_, sxa2n_, sx2n_, sxx1n_, sxx2n_, nsamp_, cout1_ + lage_*(-cout1_ + m46), cout2_ + lage_*(-cout2_ + m47), ga1_ - 1, ba1_, ga2_ - 1, ba2_, numpy.select([_c621,numpy.logical_not(numpy.logical_or(numpy.equal(modea_, 1), numpy.equal(modea_, 2))),True], [0,1,m52], default=numpy.nan), numpy.select([_c619,True], [npend_,m53], default=numpy.nan), m54 + numpy.select([numpy.logical_and(_c619, numpy.greater(npend_, 1/2)),True], [1,0], default=numpy.nan), numpy.select([_c619,True], [nnoise_,m55], default=numpy.nan), e1n_, e2n_, nc0_, nc1_, numpy.select([numpy.logical_and(_c619, numpy.less_equal(stop_, 1/2)),_c619,True], [0,m60 + 1,m60], default=numpy.nan), car1_, car2_, 0.0 * x1 + 0.0 * m0 + 0.0 * t + 0.0 * alpha + 0.0 * dt + 0.0 * tol + 0.0 * u_max + 0.0 * u_min + 0.0 * theta_in + 0.0 * theta_fixed + 0.0 * direction + 0.0 * d2_point + 0.0 * delay + 0.0 * lag + 0.0 * unit_input)[:-1]
         return numpy.stack(_out, axis=-1).reshape(_out[0].shape + (65,))
 
 
@@ -2802,51 +3310,55 @@ def crosschain_digital_step_gpi(x, m, t, alpha, dt, tol, u_max, u_min, theta, th
         _c69 = numpy.equal(mode_, 0)
         nmode_ = numpy.select([numpy.greater(npend_, 1/2),numpy.logical_and(numpy.logical_and(_c68, numpy.equal(m2, 2)), numpy.equal(started_b_, 1)),numpy.logical_and(_c69, numpy.less(floor_, abs(xb1))),numpy.logical_and(_c68, _c69),_c69,True], [nfin_,1,2,1,6,mode_], default=numpy.nan)
         psi0_ = numpy.select([numpy.greater_equal(abs(psi_), numpy.pi - epsphi_),True], [numpy.pi*branch_,psi_], default=numpy.nan)
+        _c70 = alpha*r_**2
+        nsens_ = numpy.maximum(numpy.maximum(4*_c70, 12*_c70*abs(d_)), 6*alpha*(r_*r_*r_))
+        nclose_ = numpy.select([numpy.logical_and(numpy.logical_and(numpy.logical_and(numpy.greater(nsens_, 0), numpy.greater(steer1_, 1/2)), numpy.greater(steer2_, 1/2)), numpy.greater(unit_input, 1/2)),True], [1,0], default=numpy.nan)
+        narrpsi_ = numpy.maximum(1/8000, (1/8)*ephi_)/kk_
         nsign_ = numpy.select([numpy.equal(nmode_, 1),numpy.equal(nmode_, 2),numpy.logical_or(numpy.equal(nmode_, 3), numpy.equal(nmode_, 4)),numpy.equal(nmode_, 5),numpy.equal(nmode_, 7),True], [numpy.select([numpy.greater_equal(xb2, 0),True], [1,-1], default=numpy.nan),numpy.select([numpy.greater_equal(xb1, 0),True], [1,-1], default=numpy.nan),mu1_,mu2_,mu1_,1], default=numpy.nan)
-        _c70 = numpy.pi**(-1.0)
-        _c71 = 2*_c70*(2*ephi_*nsign_ + psi0_)
-        _c72 = (1/2)*numpy.pi
-        ntarget_ = numpy.select([numpy.equal(nmode_, 3),numpy.equal(nmode_, 5),numpy.logical_or(numpy.equal(nmode_, 6), numpy.equal(nmode_, 7)),True], [branch_,numpy.select([numpy.greater(nsign_, 0),True], [_c72*(numpy.floor(_c71) + 1),_c72*(numpy.ceil(_c71) - 1)], default=numpy.nan),numpy.select([numpy.equal(mode_, 6),True], [((2/3)*_c70*abs(xb4)/alpha + (3/16)*abs(xb5)/alpha**2)**(1/3),rg_], default=numpy.nan),0], default=numpy.nan)
-        _c73 = nsign_**(-1.0)
-        _c74 = (r_*r_*r_)
-        _c75 = _c74*alpha
-        _c76 = (3/2)*_c75
-        _c77 = numpy.pi*ntarget_
-        _c78 = _c77 - phi_
-        _c79 = _c77 + numpy.arctan2(numpy.sin(_c78), -numpy.cos(_c78))
-        _c80 = numpy.cos(_c79)
-        _c81 = _c75*numpy.sin(_c79)
-        tau0_ = numpy.select([numpy.equal(nmode_, 1),numpy.equal(nmode_, 2),numpy.equal(nmode_, 3),numpy.equal(nmode_, 4),numpy.equal(nmode_, 5),numpy.equal(nmode_, 6),numpy.equal(nmode_, 7),True], [abs(xb2),abs(xb1),_c73*(-r_ + numpy.maximum(0, _c74 + (2/3)*(-_c76*(_c79 - numpy.pi) - numpy.pi*_c76 - 1/3*(_c80*_c80*_c80)*_c81 - 1/6*_c80*_c81 + xb4)/(numpy.pi*alpha*ntarget_))**(1/3))/cos_phi_,(3/16)*_c73*z2_/(alpha**2*r_**2),nsign_*(ntarget_ - psi0_)/kk_,ntarget_ + xb1,(ntarget_ - r_)/abs(cos_phi_),0], default=numpy.nan)
-        _c82 = r_**2
-        nnoise_ = sighat_*numpy.select([numpy.equal(nmode_, 3),numpy.equal(nmode_, 4),numpy.equal(nmode_, 5),True], [2,(3*_c82 + 1)/numpy.maximum(floor_, (16/3)*_c82*alpha**2),1/(kk_*numpy.maximum(floor_, r_)),1], default=numpy.nan)
-        _c83 = abs(tau0_)
-        _c84 = ez_/numpy.maximum(_c83, floor_)
-        _c85 = (r_*r_*r_)
-        _c86 = numpy.pi*alpha
-        _c87 = (3/2)*_c85
-        _c88 = numpy.pi*ntarget_
-        _c89 = _c88 - phi_
-        _c90 = _c88 + numpy.arctan2(numpy.sin(_c89), -numpy.cos(_c89))
-        _c91 = numpy.cos(_c90)
-        _c92 = _c85*alpha*numpy.sin(_c90)
-        narrive_ = numpy.maximum(2*nnoise_, numpy.select([numpy.logical_or(numpy.equal(nmode_, 1), numpy.equal(nmode_, 2)),numpy.equal(nmode_, 3),numpy.equal(nmode_, 4),numpy.equal(nmode_, 5),True], [numpy.maximum(numpy.maximum(6*sighat_, dt*u_min), numpy.minimum((1/4)*_c83, (1/8)*tol)),ez_/(_c84 + 9*_c86*numpy.maximum(r_, numpy.maximum(0, _c85 + (2/3)*(-_c86*_c87 - _c87*alpha*(_c90 - numpy.pi) - 1/3*(_c91*_c91*_c91)*_c92 - 1/6*_c91*_c92 + xb4)/(numpy.pi*alpha*ntarget_))**(1/3))**2),ez_/(_c84 + (32/3)*alpha**2*r_**2),numpy.maximum(1/8000, (1/8)*ephi_)/kk_,(1/1000)*_c83 + floor_], default=numpy.nan))
-        _c93 = (1/1000000)*dt**2
-        det1_ = -sa1n_**2 + (_c93 + s111n_)*(_c93 + saa1n_)
+        _c71 = numpy.pi**(-1.0)
+        _c72 = 2*_c71*(2*ephi_*nsign_ + psi0_)
+        _c73 = (1/2)*numpy.pi
+        ntarget_ = numpy.select([numpy.equal(nmode_, 3),numpy.equal(nmode_, 5),numpy.logical_or(numpy.equal(nmode_, 6), numpy.equal(nmode_, 7)),True], [branch_,numpy.select([numpy.greater(nsign_, 0),True], [_c73*(numpy.floor(_c72) + 1),_c73*(numpy.ceil(_c72) - 1)], default=numpy.nan),numpy.select([numpy.equal(mode_, 6),True], [((2/3)*_c71*abs(xb4)/alpha + (3/16)*abs(xb5)/alpha**2)**(1/3),rg_], default=numpy.nan),0], default=numpy.nan)
+        _c74 = nsign_**(-1.0)
+        _c75 = (r_*r_*r_)
+        _c76 = _c75*alpha
+        _c77 = (3/2)*_c76
+        _c78 = numpy.pi*ntarget_
+        _c79 = _c78 - phi_
+        _c80 = _c78 + numpy.arctan2(numpy.sin(_c79), -numpy.cos(_c79))
+        _c81 = numpy.cos(_c80)
+        _c82 = _c76*numpy.sin(_c80)
+        tau0_ = numpy.select([numpy.equal(nmode_, 1),numpy.equal(nmode_, 2),numpy.equal(nmode_, 3),numpy.equal(nmode_, 4),numpy.equal(nmode_, 5),numpy.equal(nmode_, 6),numpy.equal(nmode_, 7),True], [abs(xb2),abs(xb1),_c74*(-r_ + numpy.maximum(0, _c75 + (2/3)*(-_c77*(_c80 - numpy.pi) - numpy.pi*_c77 - 1/3*(_c81*_c81*_c81)*_c82 - 1/6*_c81*_c82 + xb4)/(numpy.pi*alpha*ntarget_))**(1/3))/cos_phi_,(3/16)*_c74*z2_/(alpha**2*r_**2),nsign_*(ntarget_ - psi0_)/kk_,ntarget_ + xb1,(ntarget_ - r_)/abs(cos_phi_),0], default=numpy.nan)
+        _c83 = r_**2
+        nnoise_ = sighat_*numpy.select([numpy.equal(nmode_, 3),numpy.equal(nmode_, 4),numpy.equal(nmode_, 5),True], [2,(3*_c83 + 1)/numpy.maximum(floor_, (16/3)*_c83*alpha**2),1/(kk_*numpy.maximum(floor_, r_)),1], default=numpy.nan)
+        _c84 = abs(tau0_)
+        _c85 = ez_/numpy.maximum(_c84, floor_)
+        _c86 = (r_*r_*r_)
+        _c87 = numpy.pi*alpha
+        _c88 = (3/2)*_c86
+        _c89 = numpy.pi*ntarget_
+        _c90 = _c89 - phi_
+        _c91 = _c89 + numpy.arctan2(numpy.sin(_c90), -numpy.cos(_c90))
+        _c92 = numpy.cos(_c91)
+        _c93 = _c86*alpha*numpy.sin(_c91)
+        narrive_ = numpy.maximum(2*nnoise_, numpy.select([numpy.logical_or(numpy.equal(nmode_, 1), numpy.equal(nmode_, 2)),numpy.equal(nmode_, 3),numpy.equal(nmode_, 4),numpy.equal(nmode_, 5),True], [numpy.maximum(numpy.maximum(6*sighat_, dt*u_min), numpy.minimum((1/4)*_c84, (1/8)*tol)),ez_/(_c85 + 9*_c87*numpy.maximum(r_, numpy.maximum(0, _c86 + (2/3)*(-_c87*_c88 - _c88*alpha*(_c91 - numpy.pi) - 1/3*(_c92*_c92*_c92)*_c93 - 1/6*_c92*_c93 + xb4)/(numpy.pi*alpha*ntarget_))**(1/3))**2),ez_/(_c85 + (32/3)*alpha**2*r_**2),numpy.select([numpy.logical_and(numpy.greater(nclose_, 1/2), numpy.greater(numpy.cos(ntarget_), 1/2)),True], [numpy.minimum(narrpsi_, floor_/(kk_*nsens_)),narrpsi_], default=numpy.nan),(1/1000)*_c84 + floor_], default=numpy.nan))
         _c94 = (1/1000000)*dt**2
-        graw1_ = (-sa1n_*sx1n_ + (_c94 + s111n_)*(_c94 + sxa1n_))/det1_
+        det1_ = -sa1n_**2 + (_c94 + s111n_)*(_c94 + saa1n_)
         _c95 = (1/1000000)*dt**2
-        braw1_ = (-sa1n_*(_c95 + sxa1n_) + sx1n_*(_c95 + saa1n_))/det1_
+        graw1_ = (-sa1n_*sx1n_ + (_c95 + s111n_)*(_c95 + sxa1n_))/det1_
+        _c96 = (1/1000000)*dt**2
+        braw1_ = (-sa1n_*(_c96 + sxa1n_) + sx1n_*(_c96 + saa1n_))/det1_
         s21_ = numpy.maximum((1/1000000000000)*sxx1n_, -braw1_*sx1n_ - graw1_*sxa1n_ + sxx1n_)/numpy.maximum(1, m45 - 2)
         se1_ = numpy.sqrt(s21_*((1/1000000)*dt**2 + saa1n_)/det1_)
         seg1_ = numpy.sqrt(s21_*((1/1000000)*dt**2 + s111n_)/det1_)
         g1h_ = numpy.select([numpy.logical_and(numpy.greater_equal(m45, 6), numpy.less(seg1_, (1/4)*abs(graw1_ - 1))),True], [numpy.maximum(1/2, numpy.minimum(2, graw1_)),1], default=numpy.nan)
         b1h_ = numpy.select([numpy.logical_and(numpy.greater_equal(m45, 6), numpy.greater(abs(braw1_), numpy.maximum(4*se1_, (1/2)*u_min))),True], [numpy.maximum(-1/10, numpy.minimum(1/10, braw1_)),0], default=numpy.nan)
-        _c96 = (1/1000000)*dt**2
-        det2_ = -sa2n_**2 + (_c96 + s112n_)*(_c96 + saa2n_)
         _c97 = (1/1000000)*dt**2
-        graw2_ = (-sa2n_*sx2n_ + (_c97 + s112n_)*(_c97 + sxa2n_))/det2_
+        det2_ = -sa2n_**2 + (_c97 + s112n_)*(_c97 + saa2n_)
         _c98 = (1/1000000)*dt**2
-        braw2_ = (-sa2n_*(_c98 + sxa2n_) + sx2n_*(_c98 + saa2n_))/det2_
+        graw2_ = (-sa2n_*sx2n_ + (_c98 + s112n_)*(_c98 + sxa2n_))/det2_
+        _c99 = (1/1000000)*dt**2
+        braw2_ = (-sa2n_*(_c99 + sxa2n_) + sx2n_*(_c99 + saa2n_))/det2_
         s22_ = numpy.maximum((1/1000000000000)*sxx2n_, -braw2_*sx2n_ - graw2_*sxa2n_ + sxx2n_)/numpy.maximum(1, m45 - 2)
         se2_ = numpy.sqrt(s22_*((1/1000000)*dt**2 + saa2n_)/det2_)
         seg2_ = numpy.sqrt(s22_*((1/1000000)*dt**2 + s112n_)/det2_)
@@ -2868,10 +3380,10 @@ def crosschain_digital_step_gpi(x, m, t, alpha, dt, tol, u_max, u_min, theta, th
         statuso_ = numpy.select([numpy.greater(m3, 1/2),numpy.greater(done_b_, 1/2),numpy.greater(over_, 1/2),True], [m3,1,nstatus_,0], default=numpy.nan)
         term_ = numpy.select([numpy.greater(statuso_, 1/2),True], [1,0], default=numpy.nan)
         ub1u_ = numpy.select([numpy.equal(modea_, 1),numpy.equal(modea_, 2),numpy.equal(modea_, 5),numpy.equal(modea_, 6),True], [0,-signa_,-ka_*r_*signa_*sin_phi_,-1,cos_phi_**2*signa_], default=numpy.nan)
-        _c99 = ka_*r_
-        _c100 = 6*signa_
-        _c101 = (2/3)*alpha
-        ub2u_ = numpy.select([numpy.equal(modea_, 1),numpy.equal(modea_, 2),numpy.equal(modea_, 5),numpy.equal(modea_, 6),True], [-signa_,0,-_c101*(_c100*_c99*sin_phi_**2 - 3*_c99*signa_),0,-_c101*(-_c100*sin_phi_ + 4*signa_*(sin_phi_*sin_phi_*sin_phi_))], default=numpy.nan)
+        _c100 = ka_*r_
+        _c101 = 6*signa_
+        _c102 = (2/3)*alpha
+        ub2u_ = numpy.select([numpy.equal(modea_, 1),numpy.equal(modea_, 2),numpy.equal(modea_, 5),numpy.equal(modea_, 6),True], [-signa_,0,-_c102*(_c100*_c101*sin_phi_**2 - 3*_c100*signa_),0,-_c102*(-_c101*sin_phi_ + 4*signa_*(sin_phi_*sin_phi_*sin_phi_))], default=numpy.nan)
         umag_ = numpy.maximum(abs(cos_th_*ub2u_ + sin_th_*ub1u_)/ga2_, abs(cos_th_*ub1u_ - sin_th_*ub2u_)/ga1_)
         unorm_ = numpy.select([numpy.greater(unit_input, 1/2),True], [numpy.sqrt(ub1u_**2 + ub2u_**2),0], default=numpy.nan)
         uinv_ = numpy.select([numpy.greater(unorm_, 0),True], [unorm_**(-1.0),0], default=numpy.nan)
@@ -2884,39 +3396,549 @@ def crosschain_digital_step_gpi(x, m, t, alpha, dt, tol, u_max, u_min, theta, th
         smin_ = numpy.select([numpy.logical_and(numpy.greater(u_min, 0), numpy.greater(umag_, 0)),True], [numpy.minimum(sig0_, u_min/umag_),0], default=numpy.nan)
         sig_ = numpy.select([numpy.greater(smin_, abs(sig1_)),True], [smin_*numpy.select([numpy.greater_equal(sig1_, 0),True], [1,-1], default=numpy.nan),sig1_], default=numpy.nan)
         dpsi_ = numpy.select([numpy.equal(modea_, 5),True], [dt*ka_*sig_*signa_,0], default=numpy.nan)
-        _c102 = phi_ - pseta_
-        perr_ = numpy.select([numpy.logical_or(numpy.logical_or(numpy.equal(modea_, 3), numpy.equal(modea_, 4)), numpy.equal(modea_, 7)),True], [numpy.arctan2(-numpy.sin(_c102), -numpy.cos(_c102)),0], default=numpy.nan)
+        _c103 = phi_ - pseta_
+        perr_ = numpy.select([numpy.logical_or(numpy.logical_or(numpy.equal(modea_, 3), numpy.equal(modea_, 4)), numpy.equal(modea_, 7)),True], [numpy.arctan2(-numpy.sin(_c103), -numpy.cos(_c103)),0], default=numpy.nan)
         dband_ = numpy.maximum(1/2000, 6*sighat_/numpy.maximum(r_, tol))
         mu2h_ = -numpy.maximum(-1, numpy.minimum(1, (1/4000)*(perr_ - numpy.maximum(-1/2000, numpy.minimum(1/2000, perr_)))/(dband_*dt)))
         phim_ = phi_ + (1/2)*numpy.select([numpy.equal(modea_, 5),True], [dpsi_,dt*mu2h_], default=numpy.nan)
-        _c103 = r_*numpy.sin(phim_)
-        ubf1_ = numpy.select([numpy.equal(modea_, 5),numpy.logical_or(numpy.logical_or(numpy.equal(modea_, 3), numpy.equal(modea_, 4)), numpy.equal(modea_, 7)),True], [-_c103*ka_*sig_*signa_,-_c103*mu2h_ + sig_*signa_*numpy.cos(phim_)**2,sig_*ub1u_], default=numpy.nan)
-        _c104 = sig_*signa_
-        _c105 = ka_*r_
-        _c106 = numpy.sin(phim_)
-        _c107 = _c106**2
-        _c108 = 6*_c104
-        _c109 = (2/3)*alpha
-        _c110 = mu2h_*r_
-        ubf2_ = numpy.select([numpy.equal(modea_, 5),numpy.logical_or(numpy.logical_or(numpy.equal(modea_, 3), numpy.equal(modea_, 4)), numpy.equal(modea_, 7)),True], [-_c109*(-3*_c104*_c105 + _c105*_c107*_c108),-_c109*(4*_c104*(_c106*_c106*_c106) - _c106*_c108 + 6*_c107*_c110 - 3*_c110),sig_*ub2u_], default=numpy.nan)
-        _c111 = numpy.greater(steer1_, 1/2)
-        plane_ = numpy.select([numpy.less_equal(over_, 1/2),_c111,numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.equal(nmode_, 3), numpy.equal(nmode_, 7)), numpy.not_equal(cyclen_, m4)), numpy.logical_and(numpy.less(need1_, 1/2), numpy.logical_or(_c111, numpy.greater_equal(ez_, abs(z1eff_))))),numpy.logical_and(numpy.equal(scon_, snear_), numpy.not_equal(choice_, 2)),True], [m13,-1,0,2,choice_ + 1], default=numpy.nan)
-        _c112 = numpy.greater(steer2_, 1/2)
-        pland_ = numpy.select([numpy.less_equal(over_, 1/2),_c112,numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.equal(nmode_, 4), numpy.equal(nmode_, 7)), numpy.not_equal(cyclen_, m4)), numpy.logical_and(numpy.less(need2_, 1/2), numpy.logical_or(_c112, numpy.greater_equal(ez_, abs(z2_))))), numpy.logical_not(numpy.logical_and(numpy.less(need1_, 1/2), numpy.logical_or(numpy.greater(steer1_, 1/2), numpy.greater_equal(ez_, abs(z1eff_)))))),True], [m14,-1,0,grow2_ + 1], default=numpy.nan)
+        _c104 = r_*numpy.sin(phim_)
+        ubf1_ = numpy.select([numpy.equal(modea_, 5),numpy.logical_or(numpy.logical_or(numpy.equal(modea_, 3), numpy.equal(modea_, 4)), numpy.equal(modea_, 7)),True], [-_c104*ka_*sig_*signa_,-_c104*mu2h_ + sig_*signa_*numpy.cos(phim_)**2,sig_*ub1u_], default=numpy.nan)
+        _c105 = sig_*signa_
+        _c106 = ka_*r_
+        _c107 = numpy.sin(phim_)
+        _c108 = _c107**2
+        _c109 = 6*_c105
+        _c110 = (2/3)*alpha
+        _c111 = mu2h_*r_
+        ubf2_ = numpy.select([numpy.equal(modea_, 5),numpy.logical_or(numpy.logical_or(numpy.equal(modea_, 3), numpy.equal(modea_, 4)), numpy.equal(modea_, 7)),True], [-_c110*(-3*_c105*_c106 + _c106*_c108*_c109),-_c110*(4*_c105*(_c107*_c107*_c107) - _c107*_c109 + 6*_c108*_c111 - 3*_c111),sig_*ub2u_], default=numpy.nan)
+        _c112 = numpy.greater(steer1_, 1/2)
+        plane_ = numpy.select([numpy.less_equal(over_, 1/2),_c112,numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.equal(nmode_, 3), numpy.equal(nmode_, 7)), numpy.not_equal(cyclen_, m4)), numpy.logical_and(numpy.less(need1_, 1/2), numpy.logical_or(_c112, numpy.greater_equal(ez_, abs(z1eff_))))),numpy.logical_and(numpy.equal(scon_, snear_), numpy.not_equal(choice_, 2)),True], [m13,-1,0,2,choice_ + 1], default=numpy.nan)
+        _c113 = numpy.greater(steer2_, 1/2)
+        pland_ = numpy.select([numpy.less_equal(over_, 1/2),_c113,numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.equal(nmode_, 4), numpy.equal(nmode_, 7)), numpy.not_equal(cyclen_, m4)), numpy.logical_and(numpy.less(need2_, 1/2), numpy.logical_or(_c113, numpy.greater_equal(ez_, abs(z2_))))), numpy.logical_not(numpy.logical_and(numpy.less(need1_, 1/2), numpy.logical_or(numpy.greater(steer1_, 1/2), numpy.greater_equal(ez_, abs(z1eff_)))))),True], [m14,-1,0,grow2_ + 1], default=numpy.nan)
         zfix_ = numpy.select([numpy.logical_and(numpy.logical_and(numpy.logical_and(numpy.equal(modea_, 5), numpy.greater(r_, 0)), numpy.greater(unit_input, 1/2)), numpy.less(plane_, -1/2)),True], [1,0], default=numpy.nan)
         zsel_ = numpy.select([numpy.logical_and(numpy.greater(zfix_, 1/2), numpy.less(pland_, -1/2)),True], [2,1], default=numpy.nan)
-        _c113 = r_**2
         _c114 = 9*cos_phi_
-        g1z_ = numpy.select([numpy.less_equal(zfix_, 1/2),numpy.greater(zsel_, 3/2),True], [0,(8/15)*_c113*alpha**2*(_c114 - 4*(sin_phi_*sin_phi_*sin_phi_*sin_phi_*sin_phi_*sin_phi_) + 12*(sin_phi_*sin_phi_*sin_phi_*sin_phi_) - 27*sin_phi_**2 + 9),-1/2*_c113*alpha*(_c114*phi_ + numpy.pi*_c114 + 2*(sin_phi_*sin_phi_*sin_phi_*sin_phi_*sin_phi_) - 5*(sin_phi_*sin_phi_*sin_phi_) + 3*sin_phi_)], default=numpy.nan)
+        g1z_ = numpy.select([numpy.less_equal(zfix_, 1/2),True], [0,-1/2*alpha*r_**2*(_c114*phi_ + numpy.pi*_c114 + 2*(sin_phi_*sin_phi_*sin_phi_*sin_phi_*sin_phi_) - 5*(sin_phi_*sin_phi_*sin_phi_) + 3*sin_phi_)], default=numpy.nan)
         zjump_ = numpy.select([numpy.greater(zfix_, 1/2),True], [3*numpy.pi*alpha*(r_*r_*r_),1], default=numpy.nan)
-        z1c_ = numpy.select([numpy.less_equal(zfix_, 1/2),numpy.greater(zsel_, 3/2),True], [0,z2_,z1_ - zjump_*numpy.floor(z1_/zjump_ + 1/2)], default=numpy.nan)
+        z1c_ = numpy.select([numpy.less_equal(zfix_, 1/2),True], [0,z1_ - zjump_*numpy.floor(z1_/zjump_ + 1/2)], default=numpy.nan)
         _c115 = 6*sighat_*(r_**2 + 1)
         zerr_ = z1c_ - numpy.maximum(-_c115, numpy.minimum(_c115, z1c_))
-        _c116 = (1/2)*r_*abs(ka_*sig_)
-        muz_ = numpy.select([numpy.logical_and(numpy.greater(zfix_, 1/2), numpy.not_equal(g1z_, 0)),True], [-numpy.maximum(-_c116, numpy.minimum(_c116, (1/2)*zerr_/(dt*g1z_))),0], default=numpy.nan)
+        zclose_ = numpy.select([numpy.logical_and(numpy.greater(zfix_, 1/2), numpy.greater(zsel_, 3/2)),True], [1,0], default=numpy.nan)
+        _c116 = numpy.maximum(0, ka_*taua_)
+        _c117 = _c116*signa_
+        _c118 = 0.069431844202973712388*_c117 + phi_
+        _c119 = numpy.sin(_c118)
+        _c120 = 9*numpy.cos(_c118)
+        _c121 = r_**2
+        _c122 = _c119**2
+        _c123 = -3*r_
+        _c124 = 6*r_
+        _c125 = alpha**2
+        _c126 = (4/9)*_c125
+        _c127 = _c125*dt*(r_*r_*r_*r_)
+        _c128 = 0.086963711284363464343*_c127
+        _c129 = 0.3300094782075718676*_c117 + phi_
+        _c130 = numpy.sin(_c129)
+        _c131 = 9*numpy.cos(_c129)
+        _c132 = _c130**2
+        _c133 = 0.16303628871563653566*_c127
+        _c134 = 0.6699905217924281324*_c117 + phi_
+        _c135 = numpy.sin(_c134)
+        _c136 = 9*numpy.cos(_c134)
+        _c137 = _c135**2
+        _c138 = 0.93056815579702628761*_c117 + phi_
+        _c139 = numpy.sin(_c138)
+        _c140 = 9*numpy.cos(_c138)
+        _c141 = _c139**2
+        clg11_ = numpy.select([numpy.greater(zclose_, 1/2),True], [(1/2)*_c116*(_c128*(_c118*_c120 + 2*(_c119*_c119*_c119*_c119*_c119) - 5*(_c119*_c119*_c119) + 3*_c119 + numpy.pi*_c120)**2/numpy.minimum(1/5, dt/numpy.sqrt(_c121*_c122 + _c126*(_c122*_c124 + _c123)**2)) + _c128*(_c138*_c140 + 2*(_c139*_c139*_c139*_c139*_c139) - 5*(_c139*_c139*_c139) + 3*_c139 + numpy.pi*_c140)**2/numpy.minimum(1/5, dt/numpy.sqrt(_c121*_c141 + _c126*(_c123 + _c124*_c141)**2)) + _c133*(_c129*_c131 + 2*(_c130*_c130*_c130*_c130*_c130) - 5*(_c130*_c130*_c130) + 3*_c130 + numpy.pi*_c131)**2/numpy.minimum(1/5, dt/numpy.sqrt(_c121*_c132 + _c126*(_c123 + _c124*_c132)**2)) + _c133*(_c134*_c136 + 2*(_c135*_c135*_c135*_c135*_c135) - 5*(_c135*_c135*_c135) + 3*_c135 + numpy.pi*_c136)**2/numpy.minimum(1/5, dt/numpy.sqrt(_c121*_c137 + _c126*(_c123 + _c124*_c137)**2))),0], default=numpy.nan)
+        _c142 = numpy.maximum(0, ka_*taua_)
+        _c143 = r_**2
+        _c144 = _c142*signa_
+        _c145 = 0.069431844202973712388*_c144 + phi_
+        _c146 = numpy.sin(_c145)
+        _c147 = _c146**2
+        _c148 = -3*r_
+        _c149 = 6*r_
+        _c150 = (4/9)*alpha**2
+        _c151 = 9*numpy.cos(_c145)
+        _c152 = (alpha*alpha*alpha)*dt*(r_*r_*r_*r_)
+        _c153 = 0.092761292036654361966*_c152
+        _c154 = 0.3300094782075718676*_c144 + phi_
+        _c155 = numpy.sin(_c154)
+        _c156 = _c155**2
+        _c157 = 9*numpy.cos(_c154)
+        _c158 = 0.1739053746300123047*_c152
+        _c159 = 0.6699905217924281324*_c144 + phi_
+        _c160 = numpy.sin(_c159)
+        _c161 = _c160**2
+        _c162 = 9*numpy.cos(_c159)
+        _c163 = 0.93056815579702628761*_c144 + phi_
+        _c164 = numpy.sin(_c163)
+        _c165 = _c164**2
+        _c166 = 9*numpy.cos(_c163)
+        clg12_ = numpy.select([numpy.greater(zclose_, 1/2),True], [(1/2)*_c142*(-_c153*(-4*(_c146*_c146*_c146*_c146*_c146*_c146) + 12*(_c146*_c146*_c146*_c146) - 27*_c147 + _c151 + 9)*(_c145*_c151 + 2*(_c146*_c146*_c146*_c146*_c146) - 5*(_c146*_c146*_c146) + 3*_c146 + numpy.pi*_c151)/numpy.minimum(1/5, dt/numpy.sqrt(_c143*_c147 + _c150*(_c147*_c149 + _c148)**2)) - _c153*(-4*(_c164*_c164*_c164*_c164*_c164*_c164) + 12*(_c164*_c164*_c164*_c164) - 27*_c165 + _c166 + 9)*(_c163*_c166 + 2*(_c164*_c164*_c164*_c164*_c164) - 5*(_c164*_c164*_c164) + 3*_c164 + numpy.pi*_c166)/numpy.minimum(1/5, dt/numpy.sqrt(_c143*_c165 + _c150*(_c148 + _c149*_c165)**2)) - _c158*(-4*(_c155*_c155*_c155*_c155*_c155*_c155) + 12*(_c155*_c155*_c155*_c155) - 27*_c156 + _c157 + 9)*(_c154*_c157 + 2*(_c155*_c155*_c155*_c155*_c155) - 5*(_c155*_c155*_c155) + 3*_c155 + numpy.pi*_c157)/numpy.minimum(1/5, dt/numpy.sqrt(_c143*_c156 + _c150*(_c148 + _c149*_c156)**2)) - _c158*(-4*(_c160*_c160*_c160*_c160*_c160*_c160) + 12*(_c160*_c160*_c160*_c160) - 27*_c161 + _c162 + 9)*(_c159*_c162 + 2*(_c160*_c160*_c160*_c160*_c160) - 5*(_c160*_c160*_c160) + 3*_c160 + numpy.pi*_c162)/numpy.minimum(1/5, dt/numpy.sqrt(_c143*_c161 + _c150*(_c148 + _c149*_c161)**2))),0], default=numpy.nan)
+        _c167 = numpy.maximum(0, ka_*taua_)
+        _c168 = _c167*signa_
+        _c169 = 0.069431844202973712388*_c168 + phi_
+        _c170 = numpy.sin(_c169)
+        _c171 = _c170**2
+        _c172 = r_**2
+        _c173 = -3*r_
+        _c174 = 6*r_
+        _c175 = (4/9)*alpha**2
+        _c176 = (alpha*alpha*alpha*alpha)*dt*(r_*r_*r_*r_)
+        _c177 = 0.09894537817243131943*_c176
+        _c178 = 0.3300094782075718676*_c168 + phi_
+        _c179 = numpy.sin(_c178)
+        _c180 = _c179**2
+        _c181 = 0.18549906627201312501*_c176
+        _c182 = 0.6699905217924281324*_c168 + phi_
+        _c183 = numpy.sin(_c182)
+        _c184 = _c183**2
+        _c185 = 0.93056815579702628761*_c168 + phi_
+        _c186 = numpy.sin(_c185)
+        _c187 = _c186**2
+        clg22_ = numpy.select([numpy.greater(zclose_, 1/2),True], [(1/2)*_c167*(_c177*(-4*(_c170*_c170*_c170*_c170*_c170*_c170) + 12*(_c170*_c170*_c170*_c170) - 27*_c171 + 9*numpy.cos(_c169) + 9)**2/numpy.minimum(1/5, dt/numpy.sqrt(_c171*_c172 + _c175*(_c171*_c174 + _c173)**2)) + _c177*(-4*(_c186*_c186*_c186*_c186*_c186*_c186) + 12*(_c186*_c186*_c186*_c186) - 27*_c187 + 9*numpy.cos(_c185) + 9)**2/numpy.minimum(1/5, dt/numpy.sqrt(_c172*_c187 + _c175*(_c173 + _c174*_c187)**2)) + _c181*(-4*(_c179*_c179*_c179*_c179*_c179*_c179) + 12*(_c179*_c179*_c179*_c179) - 27*_c180 + 9*numpy.cos(_c178) + 9)**2/numpy.minimum(1/5, dt/numpy.sqrt(_c172*_c180 + _c175*(_c173 + _c174*_c180)**2)) + _c181*(-4*(_c183*_c183*_c183*_c183*_c183*_c183) + 12*(_c183*_c183*_c183*_c183) - 27*_c184 + 9*numpy.cos(_c182) + 9)**2/numpy.minimum(1/5, dt/numpy.sqrt(_c172*_c184 + _c175*(_c173 + _c174*_c184)**2))),0], default=numpy.nan)
+        _c188 = numpy.maximum(0, ka_*taua_)
+        _c189 = r_**2
+        _c190 = _c188*signa_
+        _c191 = 0.069431844202973712388*_c190 + phi_
+        _c192 = numpy.sin(_c191)
+        _c193 = _c192**2
+        _c194 = _c189*_c193
+        _c195 = -3*r_
+        _c196 = 6*r_
+        _c197 = (4/9)*alpha**2
+        _c198 = numpy.minimum(1/5, dt/numpy.sqrt(_c194 + _c197*(_c193*_c196 + _c195)**2))
+        _c199 = numpy.cos(_c191)
+        _c200 = _c192*_c199
+        _c201 = (r_*r_*r_)
+        _c202 = _c201*alpha
+        _c203 = (11/72)*_c202
+        _c204 = (_c199*_c199*_c199)
+        _c205 = (11/9)*_c202
+        _c206 = (_c192*_c192*_c192)
+        _c207 = _c199**2
+        _c208 = 2*phi_
+        _c209 = 0.13886368840594742478*_c190 + _c208
+        _c210 = numpy.sin(_c209)
+        _c211 = (1/48)*_c210
+        _c212 = (3/2)*_c202
+        _c213 = (1/6)*_c202
+        _c214 = (_c199*_c199*_c199*_c199)
+        _c215 = (1/3)*_c202
+        _c216 = _c193*_c202
+        _c217 = _c207*_c216
+        _c218 = -_c193*_c213 + _c207*_c213 + _c212 + _c214*_c215 - _c217
+        _c219 = alpha*r_
+        _c220 = _c210*_c219
+        _c221 = _c192*r_
+        _c222 = _c199*alpha
+        _c223 = -2/3*_c220 + (2/3)*_c221*_c222
+        _c224 = _c207*r_
+        _c225 = 4*alpha
+        _c226 = (4/3)*_c219
+        _c227 = -_c199*_c220 + _c199*d_ + _c206*_c226 - _c221*_c225
+        _c228 = (1/48)*r_
+        _c229 = _c199*_c228
+        _c230 = _c189*alpha
+        _c231 = _c192*_c230
+        _c232 = (7/12)*_c189*_c206*alpha - _c199*_c211*_c230 + (1/48)*_c199*d_*r_ - _c207*_c231 - 1/12*_c231
+        _c233 = (9/2)*_c230
+        _c234 = numpy.pi*_c233
+        _c235 = _c191*_c233 + (1/2)*_c199*_c231 + _c204*_c231 + _c234
+        _c236 = _c189*_c200
+        _c237 = 2*_c230
+        _c238 = _c199*_c237
+        _c239 = _c194*_c222
+        _c240 = numpy.cos(_c209)
+        _c241 = _c221*d_ + _c238*_c240 + _c238 - 2*_c239
+        _c242 = (3/4)/(_c189*alpha)
+        _c243 = _c242/(-_c207 + 2*_c214 + 2)
+        _c244 = 0.3300094782075718676*_c190 + phi_
+        _c245 = numpy.sin(_c244)
+        _c246 = _c245**2
+        _c247 = _c189*_c246
+        _c248 = numpy.minimum(1/5, dt/numpy.sqrt(_c197*(_c195 + _c196*_c246)**2 + _c247))
+        _c249 = numpy.cos(_c244)
+        _c250 = _c245*_c249
+        _c251 = (_c249*_c249*_c249)
+        _c252 = (_c245*_c245*_c245)
+        _c253 = _c249**2
+        _c254 = 0.6600189564151437352*_c190 + _c208
+        _c255 = numpy.sin(_c254)
+        _c256 = (1/48)*_c255
+        _c257 = (_c249*_c249*_c249*_c249)
+        _c258 = _c202*_c246
+        _c259 = _c253*_c258
+        _c260 = _c212 - _c213*_c246 + _c213*_c253 + _c215*_c257 - _c259
+        _c261 = _c219*_c255
+        _c262 = _c245*r_
+        _c263 = _c249*alpha
+        _c264 = -2/3*_c261 + (2/3)*_c262*_c263
+        _c265 = _c253*r_
+        _c266 = -_c225*_c262 + _c226*_c252 - _c249*_c261 + _c249*d_
+        _c267 = _c228*_c249
+        _c268 = _c230*_c245
+        _c269 = (7/12)*_c189*_c252*alpha - _c230*_c249*_c256 + (1/48)*_c249*d_*r_ - _c253*_c268 - 1/12*_c268
+        _c270 = _c233*_c244 + _c234 + (1/2)*_c249*_c268 + _c251*_c268
+        _c271 = _c189*_c250
+        _c272 = _c237*_c249
+        _c273 = _c247*_c263
+        _c274 = numpy.cos(_c254)
+        _c275 = _c262*d_ + _c272*_c274 + _c272 - 2*_c273
+        _c276 = _c242/(-_c253 + 2*_c257 + 2)
+        _c277 = 0.6699905217924281324*_c190 + phi_
+        _c278 = numpy.sin(_c277)
+        _c279 = _c278**2
+        _c280 = _c189*_c279
+        _c281 = numpy.minimum(1/5, dt/numpy.sqrt(_c197*(_c195 + _c196*_c279)**2 + _c280))
+        _c282 = numpy.cos(_c277)
+        _c283 = _c278*_c282
+        _c284 = (_c282*_c282*_c282)
+        _c285 = (_c278*_c278*_c278)
+        _c286 = _c282**2
+        _c287 = 1.3399810435848562648*_c190 + _c208
+        _c288 = numpy.sin(_c287)
+        _c289 = (1/48)*_c288
+        _c290 = (_c282*_c282*_c282*_c282)
+        _c291 = _c202*_c279
+        _c292 = _c286*_c291
+        _c293 = _c212 - _c213*_c279 + _c213*_c286 + _c215*_c290 - _c292
+        _c294 = _c219*_c288
+        _c295 = _c278*r_
+        _c296 = _c282*alpha
+        _c297 = -2/3*_c294 + (2/3)*_c295*_c296
+        _c298 = _c286*r_
+        _c299 = -_c225*_c295 + _c226*_c285 - _c282*_c294 + _c282*d_
+        _c300 = _c228*_c282
+        _c301 = _c230*_c278
+        _c302 = (7/12)*_c189*_c285*alpha - _c230*_c282*_c289 + (1/48)*_c282*d_*r_ - _c286*_c301 - 1/12*_c301
+        _c303 = _c233*_c277 + _c234 + (1/2)*_c282*_c301 + _c284*_c301
+        _c304 = _c189*_c283
+        _c305 = _c237*_c282
+        _c306 = _c280*_c296
+        _c307 = numpy.cos(_c287)
+        _c308 = _c295*d_ + _c305*_c307 + _c305 - 2*_c306
+        _c309 = _c242/(-_c286 + 2*_c290 + 2)
+        _c310 = 0.93056815579702628761*_c190 + phi_
+        _c311 = numpy.sin(_c310)
+        _c312 = _c311**2
+        _c313 = _c189*_c312
+        _c314 = numpy.minimum(1/5, dt/numpy.sqrt(_c197*(_c195 + _c196*_c312)**2 + _c313))
+        _c315 = numpy.cos(_c310)
+        _c316 = _c311*_c315
+        _c317 = (_c315*_c315*_c315)
+        _c318 = (_c311*_c311*_c311)
+        _c319 = _c315**2
+        _c320 = 1.8611363115940525752*_c190 + _c208
+        _c321 = numpy.sin(_c320)
+        _c322 = (1/48)*_c321
+        _c323 = (_c315*_c315*_c315*_c315)
+        _c324 = _c202*_c312
+        _c325 = _c319*_c324
+        _c326 = _c212 - _c213*_c312 + _c213*_c319 + _c215*_c323 - _c325
+        _c327 = _c219*_c321
+        _c328 = _c311*r_
+        _c329 = _c315*alpha
+        _c330 = -2/3*_c327 + (2/3)*_c328*_c329
+        _c331 = _c319*r_
+        _c332 = -_c225*_c328 + _c226*_c318 - _c315*_c327 + _c315*d_
+        _c333 = _c228*_c315
+        _c334 = _c230*_c311
+        _c335 = (7/12)*_c189*_c318*alpha - _c230*_c315*_c322 + (1/48)*_c315*d_*r_ - _c319*_c334 - 1/12*_c334
+        _c336 = _c233*_c310 + _c234 + (1/2)*_c315*_c334 + _c317*_c334
+        _c337 = _c189*_c316
+        _c338 = _c237*_c315
+        _c339 = _c313*_c329
+        _c340 = numpy.cos(_c320)
+        _c341 = _c328*d_ + _c338*_c340 + _c338 - 2*_c339
+        _c342 = _c242/(-_c319 + 2*_c323 + 2)
+        _c343 = (4/9)*_c202
+        _c344 = (1/8)*_c210
+        _c345 = _c193*_c219 - _c224*alpha + _c226*_c240
+        _c346 = (1/24)*_c221
+        _c347 = (1/3)*_c230
+        _c348 = (1/3)*_c189*_c199*alpha + (1/24)*_c192*d_*r_ - _c204*_c347 - _c231*_c344 - 4/3*_c239
+        _c349 = 0.34785484513745385737*signa_
+        _c350 = (1/8)*_c255
+        _c351 = _c219*_c246 + _c226*_c274 - _c265*alpha
+        _c352 = (1/24)*_c262
+        _c353 = (1/3)*_c189*_c249*alpha + (1/24)*_c245*d_*r_ - _c251*_c347 - _c268*_c350 - 4/3*_c273
+        _c354 = 0.65214515486254614263*signa_
+        _c355 = (1/8)*_c288
+        _c356 = _c219*_c279 + _c226*_c307 - _c298*alpha
+        _c357 = (1/24)*_c295
+        _c358 = (1/3)*_c189*_c282*alpha + (1/24)*_c278*d_*r_ - _c284*_c347 - _c301*_c355 - 4/3*_c306
+        _c359 = (1/8)*_c321
+        _c360 = _c219*_c312 + _c226*_c340 - _c331*alpha
+        _c361 = (1/24)*_c328
+        _c362 = (1/3)*_c189*_c315*alpha + (1/24)*_c311*d_*r_ - _c317*_c347 - _c334*_c359 - 4/3*_c339
+        clz1_ = numpy.select([numpy.greater(zclose_, 1/2),True], [(1/2)*_c188*(0.34785484513745385737*(_c198*_c198*_c198)*(-_c192*_c204*_c205 + (121/72)*_c199*_c201*_c206*alpha - _c200*_c203 - _c202*_c207*_c211 - _c243*(_c218*(_c199*_c232 + _c223*_c224 - _c227*_c229) + _c235*(_c221*_c232 + _c223*_c236 - _c229*_c241))) + _c198**2*_c349*((5/12)*(_c192*_c192*_c192*_c192)*_c201*alpha - _c200*_c202*_c344 + (1/9)*_c201*_c207*alpha - _c214*_c343 - 13/36*_c216 - 5/3*_c217 - _c243*(_c218*(_c199*_c348 + _c224*_c345 - _c227*_c346) + _c235*(_c221*_c348 + _c236*_c345 - _c241*_c346))) + 0.65214515486254614263*(_c248*_c248*_c248)*((121/72)*_c201*_c249*_c252*alpha - _c202*_c253*_c256 - _c203*_c250 - _c205*_c245*_c251 - _c276*(_c260*(_c249*_c269 + _c264*_c265 - _c266*_c267) + _c270*(_c262*_c269 + _c264*_c271 - _c267*_c275))) + _c248**2*_c354*((5/12)*_c201*(_c245*_c245*_c245*_c245)*alpha + (1/9)*_c201*_c253*alpha - _c202*_c250*_c350 - _c257*_c343 - 13/36*_c258 - 5/3*_c259 - _c276*(_c260*(_c249*_c353 + _c265*_c351 - _c266*_c352) + _c270*(_c262*_c353 + _c271*_c351 - _c275*_c352))) + 0.65214515486254614263*(_c281*_c281*_c281)*((121/72)*_c201*_c282*_c285*alpha - _c202*_c286*_c289 - _c203*_c283 - _c205*_c278*_c284 - _c309*(_c293*(_c282*_c302 + _c297*_c298 - _c299*_c300) + _c303*(_c295*_c302 + _c297*_c304 - _c300*_c308))) + _c281**2*_c354*((5/12)*_c201*(_c278*_c278*_c278*_c278)*alpha + (1/9)*_c201*_c286*alpha - _c202*_c283*_c355 - _c290*_c343 - 13/36*_c291 - 5/3*_c292 - _c309*(_c293*(_c282*_c358 + _c298*_c356 - _c299*_c357) + _c303*(_c295*_c358 + _c304*_c356 - _c308*_c357))) + 0.34785484513745385737*(_c314*_c314*_c314)*((121/72)*_c201*_c315*_c318*alpha - _c202*_c319*_c322 - _c203*_c316 - _c205*_c311*_c317 - _c342*(_c326*(_c315*_c335 + _c330*_c331 - _c332*_c333) + _c336*(_c328*_c335 + _c330*_c337 - _c333*_c341))) + _c314**2*_c349*((5/12)*_c201*(_c311*_c311*_c311*_c311)*alpha + (1/9)*_c201*_c319*alpha - _c202*_c316*_c359 - _c323*_c343 - 13/36*_c324 - 5/3*_c325 - _c342*(_c326*(_c315*_c362 + _c331*_c360 - _c332*_c361) + _c336*(_c328*_c362 + _c337*_c360 - _c341*_c361)))) + z1c_,0], default=numpy.nan)
+        _c363 = numpy.maximum(0, ka_*taua_)
+        _c364 = r_**2
+        _c365 = _c363*signa_
+        _c366 = 0.069431844202973712388*_c365 + phi_
+        _c367 = numpy.sin(_c366)
+        _c368 = _c367**2
+        _c369 = _c364*_c368
+        _c370 = -3*r_
+        _c371 = 6*r_
+        _c372 = alpha**2
+        _c373 = (4/9)*_c372
+        _c374 = numpy.minimum(1/5, dt/numpy.sqrt(_c369 + _c373*(_c368*_c371 + _c370)**2))
+        _c375 = d_**2
+        _c376 = numpy.cos(_c366)
+        _c377 = _c375*_c376
+        _c378 = (1/48)*r_
+        _c379 = _c364*alpha
+        _c380 = _c367*_c379
+        _c381 = (1/6)*d_
+        _c382 = (r_*r_*r_)
+        _c383 = _c372*_c382
+        _c384 = (1/9)*_c383
+        _c385 = (_c367*_c367*_c367)
+        _c386 = _c379*d_
+        _c387 = (7/6)*_c386
+        _c388 = (_c376*_c376*_c376)
+        _c389 = (7/6)*_c383
+        _c390 = (_c376*_c376*_c376*_c376*_c376)
+        _c391 = (13/18)*_c383
+        _c392 = _c376**2
+        _c393 = 2*_c379
+        _c394 = _c376*d_
+        _c395 = 2*phi_
+        _c396 = 0.13886368840594742478*_c365 + _c395
+        _c397 = numpy.sin(_c396)
+        _c398 = _c379*_c397
+        _c399 = 2*_c376
+        _c400 = (_c367*_c367*_c367*_c367)
+        _c401 = (16/9)*_c383
+        _c402 = _c383*_c388
+        _c403 = _c397**2
+        _c404 = (1/48)*_c376
+        _c405 = (2/3)*_c383
+        _c406 = _c367*r_
+        _c407 = 4*_c379
+        _c408 = (8/3)*_c383
+        _c409 = _c367*_c408
+        _c410 = 4*alpha
+        _c411 = _c367*_c383
+        _c412 = (_c376*_c376*_c376*_c376)
+        _c413 = -_c369*_c394*_c410 + _c375*_c406 - 4*_c392*_c411 + _c394*_c407 + _c409 + (4/3)*_c411*_c412
+        _c414 = alpha*r_
+        _c415 = _c397*_c414
+        _c416 = _c406*alpha
+        _c417 = (2/3)*_c376*_c416 - 2/3*_c415
+        _c418 = _c392*r_
+        _c419 = (4/3)*_c414
+        _c420 = -_c376*_c415 + _c385*_c419 + _c394 - _c406*_c410
+        _c421 = _c376*_c378
+        _c422 = (7/12)*_c364*_c385*alpha + (1/48)*_c376*d_*r_ - _c380*_c392 - 1/12*_c380 - _c398*_c404
+        _c423 = _c364*_c372
+        _c424 = (24/5)*_c423
+        _c425 = _c414*d_
+        _c426 = (8/3)*_c385
+        _c427 = 8*_c423
+        _c428 = (4/5)*_c423
+        _c429 = 4*_c364*_c372*_c388 + 8*_c367*alpha*d_*r_ - _c376*_c427 - _c377 - _c390*_c428 - _c424 - _c425*_c426
+        _c430 = _c364*_c367*_c376
+        _c431 = _c406*d_
+        _c432 = _c376*_c393
+        _c433 = _c369*alpha
+        _c434 = numpy.cos(_c396)
+        _c435 = -_c399*_c433 + _c431 + _c432*_c434 + _c432
+        _c436 = 2*r_
+        _c437 = (4/3)*_c379
+        _c438 = 4*_c364*_c367*alpha - _c385*_c437 - _c394*_c436
+        _c439 = 4*_c364*_c368*alpha + 2*_c364*_c392*alpha - 2*_c392*_c433 - _c400*_c437
+        _c440 = _c414*_c434
+        _c441 = -_c397*_c416 - _c399*_c440
+        _c442 = 8*_c364*_c367*_c372*_c434 + 2*_c364*_c368*_c372*_c376*_c397 - 2*_c394*_c440 - _c397*_c399*_c423 - _c397*_c431*alpha - _c423*_c426*_c434
+        _c443 = (3/4)/(_c364*alpha)
+        _c444 = _c443/(-_c392 + 2*_c412 + 2)
+        _c445 = 0.3300094782075718676*_c365 + phi_
+        _c446 = numpy.sin(_c445)
+        _c447 = _c446**2
+        _c448 = _c364*_c447
+        _c449 = numpy.minimum(1/5, dt/numpy.sqrt(_c373*(_c370 + _c371*_c447)**2 + _c448))
+        _c450 = numpy.cos(_c445)
+        _c451 = _c375*_c450
+        _c452 = _c379*_c446
+        _c453 = (_c446*_c446*_c446)
+        _c454 = (_c450*_c450*_c450)
+        _c455 = (_c450*_c450*_c450*_c450*_c450)
+        _c456 = _c450**2
+        _c457 = _c379*_c456
+        _c458 = _c450*d_
+        _c459 = 0.6600189564151437352*_c365 + _c395
+        _c460 = numpy.sin(_c459)
+        _c461 = _c379*_c460
+        _c462 = 2*_c450
+        _c463 = (_c446*_c446*_c446*_c446)
+        _c464 = _c383*_c454
+        _c465 = _c460**2
+        _c466 = (1/48)*_c450
+        _c467 = _c446*r_
+        _c468 = _c408*_c446
+        _c469 = _c383*_c446
+        _c470 = (_c450*_c450*_c450*_c450)
+        _c471 = _c375*_c467 + _c407*_c458 - _c410*_c448*_c458 - 4*_c456*_c469 + _c468 + (4/3)*_c469*_c470
+        _c472 = _c414*_c460
+        _c473 = _c467*alpha
+        _c474 = (2/3)*_c450*_c473 - 2/3*_c472
+        _c475 = _c456*r_
+        _c476 = -_c410*_c467 + _c419*_c453 - _c450*_c472 + _c458
+        _c477 = _c378*_c450
+        _c478 = (7/12)*_c364*_c453*alpha - _c446*_c457 + (1/48)*_c450*d_*r_ - 1/12*_c452 - _c461*_c466
+        _c479 = (8/3)*_c453
+        _c480 = 4*_c364*_c372*_c454 - _c424 - _c425*_c479 - _c427*_c450 - _c428*_c455 + 8*_c446*alpha*d_*r_ - _c451
+        _c481 = _c364*_c446*_c450
+        _c482 = _c467*d_
+        _c483 = _c393*_c450
+        _c484 = _c448*alpha
+        _c485 = numpy.cos(_c459)
+        _c486 = -_c462*_c484 + _c482 + _c483*_c485 + _c483
+        _c487 = 4*_c364*_c446*alpha - _c436*_c458 - _c437*_c453
+        _c488 = 4*_c364*_c447*alpha + 2*_c364*_c456*alpha - _c437*_c463 - 2*_c456*_c484
+        _c489 = _c414*_c485
+        _c490 = -_c460*_c473 - _c462*_c489
+        _c491 = 8*_c364*_c372*_c446*_c485 + 2*_c364*_c372*_c447*_c450*_c460 - _c423*_c460*_c462 - _c423*_c479*_c485 - 2*_c458*_c489 - _c460*_c482*alpha
+        _c492 = _c443/(-_c456 + 2*_c470 + 2)
+        _c493 = 0.6699905217924281324*_c365 + phi_
+        _c494 = numpy.sin(_c493)
+        _c495 = _c494**2
+        _c496 = _c364*_c495
+        _c497 = numpy.minimum(1/5, dt/numpy.sqrt(_c373*(_c370 + _c371*_c495)**2 + _c496))
+        _c498 = numpy.cos(_c493)
+        _c499 = _c375*_c498
+        _c500 = _c379*_c494
+        _c501 = (_c494*_c494*_c494)
+        _c502 = (_c498*_c498*_c498)
+        _c503 = (_c498*_c498*_c498*_c498*_c498)
+        _c504 = _c498**2
+        _c505 = _c498*d_
+        _c506 = 1.3399810435848562648*_c365 + _c395
+        _c507 = numpy.sin(_c506)
+        _c508 = _c379*_c507
+        _c509 = 2*_c498
+        _c510 = (_c494*_c494*_c494*_c494)
+        _c511 = _c383*_c502
+        _c512 = _c507**2
+        _c513 = (1/48)*_c498
+        _c514 = _c494*r_
+        _c515 = _c408*_c494
+        _c516 = _c383*_c494
+        _c517 = (_c498*_c498*_c498*_c498)
+        _c518 = _c375*_c514 + _c407*_c505 - _c410*_c496*_c505 - 4*_c504*_c516 + _c515 + (4/3)*_c516*_c517
+        _c519 = _c414*_c507
+        _c520 = _c514*alpha
+        _c521 = (2/3)*_c498*_c520 - 2/3*_c519
+        _c522 = _c504*r_
+        _c523 = -_c410*_c514 + _c419*_c501 - _c498*_c519 + _c505
+        _c524 = _c378*_c498
+        _c525 = (7/12)*_c364*_c501*alpha + (1/48)*_c498*d_*r_ - _c500*_c504 - 1/12*_c500 - _c508*_c513
+        _c526 = (8/3)*_c501
+        _c527 = 4*_c364*_c372*_c502 - _c424 - _c425*_c526 - _c427*_c498 - _c428*_c503 + 8*_c494*alpha*d_*r_ - _c499
+        _c528 = _c364*_c494*_c498
+        _c529 = _c514*d_
+        _c530 = _c393*_c498
+        _c531 = _c496*alpha
+        _c532 = numpy.cos(_c506)
+        _c533 = -_c509*_c531 + _c529 + _c530*_c532 + _c530
+        _c534 = 4*_c364*_c494*alpha - _c436*_c505 - _c437*_c501
+        _c535 = 4*_c364*_c495*alpha + 2*_c364*_c504*alpha - _c437*_c510 - 2*_c504*_c531
+        _c536 = _c414*_c532
+        _c537 = -_c507*_c520 - _c509*_c536
+        _c538 = 8*_c364*_c372*_c494*_c532 + 2*_c364*_c372*_c495*_c498*_c507 - _c423*_c507*_c509 - _c423*_c526*_c532 - 2*_c505*_c536 - _c507*_c529*alpha
+        _c539 = _c443/(-_c504 + 2*_c517 + 2)
+        _c540 = 0.93056815579702628761*_c365 + phi_
+        _c541 = numpy.sin(_c540)
+        _c542 = _c541**2
+        _c543 = _c364*_c542
+        _c544 = numpy.minimum(1/5, dt/numpy.sqrt(_c373*(_c370 + _c371*_c542)**2 + _c543))
+        _c545 = numpy.cos(_c540)
+        _c546 = _c375*_c545
+        _c547 = _c379*_c541
+        _c548 = (_c541*_c541*_c541)
+        _c549 = (_c545*_c545*_c545)
+        _c550 = (_c545*_c545*_c545*_c545*_c545)
+        _c551 = _c545**2
+        _c552 = _c545*d_
+        _c553 = 1.8611363115940525752*_c365 + _c395
+        _c554 = numpy.sin(_c553)
+        _c555 = _c379*_c554
+        _c556 = 2*_c545
+        _c557 = (_c541*_c541*_c541*_c541)
+        _c558 = _c383*_c549
+        _c559 = _c554**2
+        _c560 = (1/48)*_c545
+        _c561 = _c541*r_
+        _c562 = _c408*_c541
+        _c563 = _c383*_c541
+        _c564 = (_c545*_c545*_c545*_c545)
+        _c565 = _c375*_c561 + _c407*_c552 - _c410*_c543*_c552 - 4*_c551*_c563 + _c562 + (4/3)*_c563*_c564
+        _c566 = _c414*_c554
+        _c567 = _c561*alpha
+        _c568 = (2/3)*_c545*_c567 - 2/3*_c566
+        _c569 = _c551*r_
+        _c570 = -_c410*_c561 + _c419*_c548 - _c545*_c566 + _c552
+        _c571 = _c378*_c545
+        _c572 = (7/12)*_c364*_c548*alpha + (1/48)*_c545*d_*r_ - _c547*_c551 - 1/12*_c547 - _c555*_c560
+        _c573 = (8/3)*_c548
+        _c574 = 4*_c364*_c372*_c549 - _c424 - _c425*_c573 - _c427*_c545 - _c428*_c550 + 8*_c541*alpha*d_*r_ - _c546
+        _c575 = _c364*_c541*_c545
+        _c576 = _c561*d_
+        _c577 = _c393*_c545
+        _c578 = _c543*alpha
+        _c579 = numpy.cos(_c553)
+        _c580 = -_c556*_c578 + _c576 + _c577*_c579 + _c577
+        _c581 = 4*_c364*_c541*alpha - _c436*_c552 - _c437*_c548
+        _c582 = 4*_c364*_c542*alpha + 2*_c364*_c551*alpha - _c437*_c557 - 2*_c551*_c578
+        _c583 = _c414*_c579
+        _c584 = -_c554*_c567 - _c556*_c583
+        _c585 = 8*_c364*_c372*_c541*_c579 + 2*_c364*_c372*_c542*_c545*_c554 - _c423*_c554*_c556 - _c423*_c573*_c579 - 2*_c552*_c583 - _c554*_c576*alpha
+        _c586 = _c443/(-_c551 + 2*_c564 + 2)
+        _c587 = (2/3)*_c386
+        _c588 = _c380*_c397
+        _c589 = (1/4)*d_
+        _c590 = (10/3)*_c383
+        _c591 = _c368*_c414 - _c418*alpha + _c419*_c434
+        _c592 = (1/24)*_c406
+        _c593 = (1/3)*_c379
+        _c594 = (1/3)*_c364*_c376*alpha + (1/24)*_c367*d_*r_ - 4/3*_c376*_c433 - _c388*_c593 - 1/8*_c588
+        _c595 = 0.34785484513745385737*signa_
+        _c596 = _c452*_c460
+        _c597 = _c414*_c447 + _c419*_c485 - _c475*alpha
+        _c598 = (1/24)*_c467
+        _c599 = (1/3)*_c364*_c450*alpha + (1/24)*_c446*d_*r_ - 4/3*_c450*_c484 - _c454*_c593 - 1/8*_c596
+        _c600 = 0.65214515486254614263*signa_
+        _c601 = _c500*_c507
+        _c602 = _c414*_c495 + _c419*_c532 - _c522*alpha
+        _c603 = (1/24)*_c514
+        _c604 = (1/3)*_c364*_c498*alpha + (1/24)*_c494*d_*r_ - 4/3*_c498*_c531 - _c502*_c593 - 1/8*_c601
+        _c605 = _c547*_c554
+        _c606 = _c414*_c542 + _c419*_c579 - _c569*alpha
+        _c607 = (1/24)*_c561
+        _c608 = (1/3)*_c364*_c545*alpha + (1/24)*_c541*d_*r_ - 4/3*_c545*_c578 - _c549*_c593 - 1/8*_c605
+        clz2_ = numpy.select([numpy.greater(zclose_, 1/2),True], [(1/2)*_c363*(0.34785484513745385737*(_c374*_c374*_c374)*(-_c367*_c392*_c393*d_ + _c367*_c392*_c397*_c405 + _c368*_c383*_c399 - 44/9*_c368*_c402 + _c376*_c384 + _c376*_c400*_c401 + _c377*_c378 - _c380*_c381 - _c383*_c403*_c404 + _c385*_c387 - _c388*_c389 + _c390*_c391 - 1/24*_c394*_c398 - _c444*(_c413*(_c376*_c422 + _c417*_c418 - _c420*_c421) + _c429*(_c406*_c422 + _c417*_c430 - _c421*_c435) + _c438*(_c417*_c439 - _c421*_c442 + _c422*_c441))) + _c374**2*_c595*((2/3)*_c364*_c376*alpha*d_ + (2/3)*(_c367*_c367*_c367*_c367*_c367)*_c372*_c382 + (26/9)*_c367*_c372*_c382*_c412 + (4/9)*_c367*_c372*_c382 + (1/24)*_c367*_c375*r_ + _c368*_c372*_c376*_c382*_c397 - _c385*_c392*_c590 - _c385*_c405 - _c388*_c587 - _c392*_c409 - 8/3*_c394*_c433 - _c397*_c402 - 1/8*_c403*_c411 - _c444*(_c413*(_c376*_c594 + _c418*_c591 - _c420*_c592) + _c429*(_c406*_c594 + _c430*_c591 - _c435*_c592) + _c438*(_c439*_c591 + _c441*_c594 - _c442*_c592)) - _c588*_c589) + 0.65214515486254614263*(_c449*_c449*_c449)*(_c378*_c451 - _c381*_c452 + _c383*_c447*_c462 - _c383*_c465*_c466 + _c384*_c450 + _c387*_c453 - _c389*_c454 + _c391*_c455 + _c401*_c450*_c463 + _c405*_c446*_c456*_c460 - 2*_c446*_c457*d_ - 44/9*_c447*_c464 - 1/24*_c458*_c461 - _c492*(_c471*(_c450*_c478 + _c474*_c475 - _c476*_c477) + _c480*(_c467*_c478 + _c474*_c481 - _c477*_c486) + _c487*(_c474*_c488 - _c477*_c491 + _c478*_c490))) + _c449**2*_c600*((2/3)*_c364*_c450*alpha*d_ + (2/3)*_c372*_c382*(_c446*_c446*_c446*_c446*_c446) + (26/9)*_c372*_c382*_c446*_c470 + (4/9)*_c372*_c382*_c446 + _c372*_c382*_c447*_c450*_c460 + (1/24)*_c375*_c446*r_ - _c405*_c453 - _c453*_c456*_c590 - _c454*_c587 - _c456*_c468 - 8/3*_c458*_c484 - _c460*_c464 - 1/8*_c465*_c469 - _c492*(_c471*(_c450*_c599 + _c475*_c597 - _c476*_c598) + _c480*(_c467*_c599 + _c481*_c597 - _c486*_c598) + _c487*(_c488*_c597 + _c490*_c599 - _c491*_c598)) - _c589*_c596) + 0.65214515486254614263*(_c497*_c497*_c497)*(_c378*_c499 - _c381*_c500 + _c383*_c495*_c509 - _c383*_c512*_c513 + _c384*_c498 + _c387*_c501 - _c389*_c502 + _c391*_c503 - _c393*_c494*_c504*d_ + _c401*_c498*_c510 + _c405*_c494*_c504*_c507 - 44/9*_c495*_c511 - 1/24*_c505*_c508 - _c539*(_c518*(_c498*_c525 + _c521*_c522 - _c523*_c524) + _c527*(_c514*_c525 + _c521*_c528 - _c524*_c533) + _c534*(_c521*_c535 - _c524*_c538 + _c525*_c537))) + _c497**2*_c600*((2/3)*_c364*_c498*alpha*d_ + (2/3)*_c372*_c382*(_c494*_c494*_c494*_c494*_c494) + (26/9)*_c372*_c382*_c494*_c517 + (4/9)*_c372*_c382*_c494 + _c372*_c382*_c495*_c498*_c507 + (1/24)*_c375*_c494*r_ - _c405*_c501 - _c501*_c504*_c590 - _c502*_c587 - _c504*_c515 - 8/3*_c505*_c531 - _c507*_c511 - 1/8*_c512*_c516 - _c539*(_c518*(_c498*_c604 + _c522*_c602 - _c523*_c603) + _c527*(_c514*_c604 + _c528*_c602 - _c533*_c603) + _c534*(_c535*_c602 + _c537*_c604 - _c538*_c603)) - _c589*_c601) + 0.34785484513745385737*(_c544*_c544*_c544)*(_c378*_c546 - _c381*_c547 + _c383*_c542*_c556 - _c383*_c559*_c560 + _c384*_c545 + _c387*_c548 - _c389*_c549 + _c391*_c550 - _c393*_c541*_c551*d_ + _c401*_c545*_c557 + _c405*_c541*_c551*_c554 - 44/9*_c542*_c558 - 1/24*_c552*_c555 - _c586*(_c565*(_c545*_c572 + _c568*_c569 - _c570*_c571) + _c574*(_c561*_c572 + _c568*_c575 - _c571*_c580) + _c581*(_c568*_c582 - _c571*_c585 + _c572*_c584))) + _c544**2*_c595*((2/3)*_c364*_c545*alpha*d_ + (2/3)*_c372*_c382*(_c541*_c541*_c541*_c541*_c541) + (26/9)*_c372*_c382*_c541*_c564 + (4/9)*_c372*_c382*_c541 + _c372*_c382*_c542*_c545*_c554 + (1/24)*_c375*_c541*r_ - _c405*_c548 - _c548*_c551*_c590 - _c549*_c587 - _c551*_c562 - 8/3*_c552*_c578 - _c554*_c558 - 1/8*_c559*_c563 - _c586*(_c565*(_c545*_c608 + _c569*_c606 - _c570*_c607) + _c574*(_c561*_c608 + _c575*_c606 - _c580*_c607) + _c581*(_c582*_c606 + _c584*_c608 - _c585*_c607)) - _c589*_c605)) + z2_,0], default=numpy.nan)
+        _c609 = 6*sighat_*(r_**2 + 1)
+        cle1_ = clz1_ - numpy.maximum(-_c609, numpy.minimum(_c609, clz1_))
+        _c610 = 6*sighat_*(r_**2 + 1)
+        cle2_ = clz2_ - numpy.maximum(-_c610, numpy.minimum(_c610, clz2_))
+        cldet_ = clg11_*clg22_ - clg12_**2
+        _c611 = r_**2
+        _c612 = 9*cos_phi_
+        _c613 = _c612*phi_ + numpy.pi*_c612 + 2*(sin_phi_*sin_phi_*sin_phi_*sin_phi_*sin_phi_) - 5*(sin_phi_*sin_phi_*sin_phi_) + 3*sin_phi_
+        _c614 = numpy.greater(zclose_, 1/2)
+        clmu_ = numpy.select([numpy.logical_and(_c614, numpy.greater(cldet_, (1/100)*clg11_*clg22_)),numpy.logical_and(_c614, numpy.greater(clg11_, 0)),True], [((1/2)*_c611*_c613*alpha*(cle1_*clg22_ - cle2_*clg12_) - 8/15*_c611*alpha**2*(-cle1_*clg12_ + cle2_*clg11_)*(_c612 - 4*(sin_phi_*sin_phi_*sin_phi_*sin_phi_*sin_phi_*sin_phi_) + 12*(sin_phi_*sin_phi_*sin_phi_*sin_phi_) - 27*sin_phi_**2 + 9))/cldet_,(1/2)*_c611*_c613*alpha*cle1_/clg11_,0], default=numpy.nan)
+        muc_ = clmu_
+        _c615 = (1/2)*r_*abs(ka_*sig_)
+        _c616 = -_c615
+        muz_ = numpy.select([numpy.greater(zclose_, 1/2),numpy.logical_and(numpy.greater(zfix_, 1/2), numpy.not_equal(g1z_, 0)),True], [numpy.maximum(_c616, numpy.minimum(_c615, muc_)),-numpy.maximum(_c616, numpy.minimum(_c615, (1/2)*zerr_/(dt*g1z_))),0], default=numpy.nan)
         uz1_ = numpy.select([numpy.greater(zfix_, 1/2),True], [muz_*numpy.cos(phim_)**2,0], default=numpy.nan)
-        _c117 = numpy.sin(phim_)
-        uz2_ = numpy.select([numpy.greater(zfix_, 1/2),True], [-2/3*alpha*muz_*(4*(_c117*_c117*_c117) - 6*_c117),0], default=numpy.nan)
+        _c617 = numpy.sin(phim_)
+        uz2_ = numpy.select([numpy.greater(zfix_, 1/2),True], [-2/3*alpha*muz_*(4*(_c617*_c617*_c617) - 6*_c617),0], default=numpy.nan)
         ubz1_ = ubf1_ + uz1_
         ubz2_ = ubf2_ + uz2_
         u1r_ = cos_th_*ubz1_ - sin_th_*ubz2_
@@ -2930,27 +3952,27 @@ def crosschain_digital_step_gpi(x, m, t, alpha, dt, tol, u_max, u_min, theta, th
         snt1_ = (-ba1_ + cmd1_)/ga1_
         cmd2_ = (-lagr_*m47 + u2s_)/(1 - lagr_)
         snt2_ = (-ba2_ + cmd2_)/ga2_
-        _c118 = numpy.maximum(abs(snt1_), abs(snt2_))
-        clamp_ = numpy.select([numpy.logical_and(numpy.greater(_c118, u_max), numpy.greater(u_max, 0)),True], [numpy.minimum(1, u_max/_c118),1], default=numpy.nan)
-        _c119 = lagr_*m47
-        _c120 = lagr_ - 1
-        _c121 = ba2_ + clamp_*ga2_*snt2_
-        _c122 = _c119 - _c120*_c121
-        _c123 = lagr_*m46
-        _c124 = ba1_ + clamp_*ga1_*snt1_
-        _c125 = -_c120*_c124 + _c123
-        _c126 = -_c120
-        _c127 = _c119 + _c121*_c126
-        _c128 = _c123 + _c124*_c126
-        _c129 = (m21*m21*m21)
-        _c130 = xp1*xp2
-        _c131 = dt*(_c122*xp1**2 - _c125*(_c130 + xp3)) + xp4
-        _c132 = dt*(-_c122*(_c130 - xp3) + _c125*xp2**2) - xp5
-        leave_ = numpy.select([numpy.logical_and(numpy.logical_and(numpy.equal(started_b_, 1), numpy.less_equal(term_, 1/2)), numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.less(_c129, (1/4096)*abs(_c131*sin_th_ + _c132*cos_th_)), numpy.less(_c129, (1/4096)*abs(_c131*cos_th_ - _c132*sin_th_))), numpy.less(m21**2, (1/256)*abs(dt*(_c127*xp1 - _c128*xp2) + xp3))), numpy.less(m21, (1/16)*abs(cos_th_*(_c128*dt + xp1) + sin_th_*(_c127*dt + xp2)))), numpy.less(m21, (1/16)*abs(cos_th_*(_c122*dt + xp2) - sin_th_*(_c125*dt + xp1))))),True], [1,0], default=numpy.nan)
-        _c133 = clamp_*snt1_
-        qnt1_ = numpy.select([numpy.greater(u_min, 0),True], [u_min*numpy.floor(1/2 + (_c133 + m61)/u_min),_c133], default=numpy.nan)
-        _c134 = clamp_*snt2_
-        qnt2_ = numpy.select([numpy.greater(u_min, 0),True], [u_min*numpy.floor(1/2 + (_c134 + m62)/u_min),_c134], default=numpy.nan)
+        _c618 = numpy.maximum(abs(snt1_), abs(snt2_))
+        clamp_ = numpy.select([numpy.logical_and(numpy.greater(_c618, u_max), numpy.greater(u_max, 0)),True], [numpy.minimum(1, u_max/_c618),1], default=numpy.nan)
+        _c619 = lagr_*m47
+        _c620 = lagr_ - 1
+        _c621 = ba2_ + clamp_*ga2_*snt2_
+        _c622 = _c619 - _c620*_c621
+        _c623 = lagr_*m46
+        _c624 = ba1_ + clamp_*ga1_*snt1_
+        _c625 = -_c620*_c624 + _c623
+        _c626 = -_c620
+        _c627 = _c619 + _c621*_c626
+        _c628 = _c623 + _c624*_c626
+        _c629 = (m21*m21*m21)
+        _c630 = xp1*xp2
+        _c631 = dt*(_c622*xp1**2 - _c625*(_c630 + xp3)) + xp4
+        _c632 = dt*(-_c622*(_c630 - xp3) + _c625*xp2**2) - xp5
+        leave_ = numpy.select([numpy.logical_and(numpy.logical_and(numpy.equal(started_b_, 1), numpy.less_equal(term_, 1/2)), numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.less(_c629, (1/4096)*abs(_c631*sin_th_ + _c632*cos_th_)), numpy.less(_c629, (1/4096)*abs(_c631*cos_th_ - _c632*sin_th_))), numpy.less(m21**2, (1/256)*abs(dt*(_c627*xp1 - _c628*xp2) + xp3))), numpy.less(m21, (1/16)*abs(cos_th_*(_c628*dt + xp1) + sin_th_*(_c627*dt + xp2)))), numpy.less(m21, (1/16)*abs(cos_th_*(_c622*dt + xp2) - sin_th_*(_c625*dt + xp1))))),True], [1,0], default=numpy.nan)
+        _c633 = clamp_*snt1_
+        qnt1_ = numpy.select([numpy.greater(u_min, 0),True], [u_min*numpy.floor(1/2 + (_c633 + m61)/u_min),_c633], default=numpy.nan)
+        _c634 = clamp_*snt2_
+        qnt2_ = numpy.select([numpy.greater(u_min, 0),True], [u_min*numpy.floor(1/2 + (_c634 + m62)/u_min),_c634], default=numpy.nan)
         u1o_ = numpy.select([numpy.logical_or(numpy.greater(leave_, 1/2), numpy.greater(term_, 1/2)),True], [0,qnt1_], default=numpy.nan)
         u2o_ = numpy.select([numpy.logical_or(numpy.greater(leave_, 1/2), numpy.greater(term_, 1/2)),True], [0,qnt2_], default=numpy.nan)
         car1_ = numpy.select([numpy.logical_and(numpy.logical_and(numpy.less_equal(leave_, 1/2), numpy.less_equal(term_, 1/2)), numpy.greater(u_min, 0)),True], [clamp_*snt1_ + m61 - qnt1_,0], default=numpy.nan)
@@ -2959,17 +3981,17 @@ def crosschain_digital_step_gpi(x, m, t, alpha, dt, tol, u_max, u_min, theta, th
         cout2_ = ba2_ + ga2_*u2o_
         modeo_ = numpy.select([numpy.logical_or(numpy.greater(leave_, 1/2), numpy.greater(term_, 1/2)),True], [0,modea_], default=numpy.nan)
         statusf_ = numpy.select([numpy.greater(leave_, 1/2),True], [3,statuso_], default=numpy.nan)
-        _c135 = numpy.greater(over_, 1/2)
-        _c136 = numpy.equal(started_b_, 0)
-        _c137 = numpy.logical_or(_c136, numpy.greater(cycend_, 1/2))
-        _c138 = numpy.less_equal(over_, 1/2)
-        _c139 = numpy.greater(steer1_, 1/2)
-        _c140 = numpy.equal(nmode_, 7)
-        _c141 = numpy.not_equal(cyclen_, m4)
-        _c142 = numpy.logical_and(numpy.less(need1_, 1/2), numpy.logical_or(_c139, numpy.greater_equal(ez_, abs(z1eff_))))
-        _c143 = numpy.greater(steer2_, 1/2)
-        _c144 = 1 - lagr_
-        _out = numpy.broadcast_arrays(u1o_, u2o_, 1, th_, modeo_, statusf_, cyclen_, targeta_, speeda_, signa_, dpsi_ + numpy.select([_c135,True], [psi0_,psiu_], default=numpy.nan), m9 + numpy.select([numpy.logical_and(numpy.not_equal(m2, modeo_), numpy.not_equal(started_b_, 0)),True], [1,0], default=numpy.nan), numpy.select([_c137,True], [size_,m10], default=numpy.nan), ka_, rmaxn_, numpy.select([_c138,_c139,numpy.logical_or(numpy.logical_or(numpy.logical_or(_c140, _c141), _c142), numpy.equal(nmode_, 3)),numpy.logical_and(numpy.equal(scon_, snear_), numpy.not_equal(choice_, 2)),True], [m13,-1,0,2,choice_ + 1], default=numpy.nan), numpy.select([_c138,_c143,numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.logical_or(_c140, _c141), numpy.logical_not(_c142)), numpy.equal(nmode_, 4)), numpy.logical_and(numpy.less(need2_, 1/2), numpy.logical_or(_c143, numpy.greater_equal(ez_, abs(z2_))))),True], [m14,-1,0,grow2_ + 1], default=numpy.nan), dt*abs(sig_) + numpy.select([_c135,True], [0,m15], default=numpy.nan), numpy.select([_c135,True], [tau0_,m16], default=numpy.nan), numpy.select([_c135,True], [0,m17], default=numpy.nan) + 1, land_ + numpy.select([_c135,True], [0,m18], default=numpy.nan), arrivea_, pseta_, numpy.select([_c136,True], [size_,m21], default=numpy.nan), numpy.select([_c135,True], [nstall_,m22], default=numpy.nan), m23 + numpy.select([_c135,True], [1,0], default=numpy.nan), (_c144*cout1_ - ba1_ + lagr_*m46)/ga1_, (_c144*cout2_ - ba2_ + lagr_*m47)/ga2_, m24, m25, m26, m27, t, x1, x2, saa1n_, sa1n_, s111n_, sxa1n_, sx1n_, saa2n_, sa2n_, s112n_, sxa2n_, sx2n_, sxx1n_, sxx2n_, nsamp_, cout1_ + lage_*(-cout1_ + m46), cout2_ + lage_*(-cout2_ + m47), ga1_ - 1, ba1_, ga2_ - 1, ba2_, numpy.select([_c137,numpy.logical_not(numpy.logical_or(numpy.equal(modea_, 1), numpy.equal(modea_, 2))),True], [0,1,m52], default=numpy.nan), numpy.select([_c135,True], [npend_,m53], default=numpy.nan), m54 + numpy.select([numpy.logical_and(_c135, numpy.greater(npend_, 1/2)),True], [1,0], default=numpy.nan), numpy.select([_c135,True], [nnoise_,m55], default=numpy.nan), e1n_, e2n_, nc0_, nc1_, numpy.select([numpy.logical_and(_c135, numpy.less_equal(stop_, 1/2)),_c135,True], [0,m60 + 1,m60], default=numpy.nan), car1_, car2_, 0.0 * x1 + 0.0 * m0 + 0.0 * t + 0.0 * alpha + 0.0 * dt + 0.0 * tol + 0.0 * u_max + 0.0 * u_min + 0.0 * theta_in + 0.0 * theta_fixed + 0.0 * direction + 0.0 * d2_point + 0.0 * delay + 0.0 * lag + 0.0 * unit_input)[:-1]
+        _c635 = numpy.greater(over_, 1/2)
+        _c636 = numpy.equal(started_b_, 0)
+        _c637 = numpy.logical_or(_c636, numpy.greater(cycend_, 1/2))
+        _c638 = numpy.less_equal(over_, 1/2)
+        _c639 = numpy.greater(steer1_, 1/2)
+        _c640 = numpy.equal(nmode_, 7)
+        _c641 = numpy.not_equal(cyclen_, m4)
+        _c642 = numpy.logical_and(numpy.less(need1_, 1/2), numpy.logical_or(_c639, numpy.greater_equal(ez_, abs(z1eff_))))
+        _c643 = numpy.greater(steer2_, 1/2)
+        _c644 = 1 - lagr_
+        _out = numpy.broadcast_arrays(u1o_, u2o_, 1, th_, modeo_, statusf_, cyclen_, targeta_, speeda_, signa_, dpsi_ + numpy.select([_c635,True], [psi0_,psiu_], default=numpy.nan), m9 + numpy.select([numpy.logical_and(numpy.not_equal(m2, modeo_), numpy.not_equal(started_b_, 0)),True], [1,0], default=numpy.nan), numpy.select([_c637,True], [size_,m10], default=numpy.nan), ka_, rmaxn_, numpy.select([_c638,_c639,numpy.logical_or(numpy.logical_or(numpy.logical_or(_c640, _c641), _c642), numpy.equal(nmode_, 3)),numpy.logical_and(numpy.equal(scon_, snear_), numpy.not_equal(choice_, 2)),True], [m13,-1,0,2,choice_ + 1], default=numpy.nan), numpy.select([_c638,_c643,numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.logical_or(_c640, _c641), numpy.logical_not(_c642)), numpy.equal(nmode_, 4)), numpy.logical_and(numpy.less(need2_, 1/2), numpy.logical_or(_c643, numpy.greater_equal(ez_, abs(z2_))))),True], [m14,-1,0,grow2_ + 1], default=numpy.nan), dt*abs(sig_) + numpy.select([_c635,True], [0,m15], default=numpy.nan), numpy.select([_c635,True], [tau0_,m16], default=numpy.nan), numpy.select([_c635,True], [0,m17], default=numpy.nan) + 1, land_ + numpy.select([_c635,True], [0,m18], default=numpy.nan), arrivea_, pseta_, numpy.select([_c636,True], [size_,m21], default=numpy.nan), numpy.select([_c635,True], [nstall_,m22], default=numpy.nan), m23 + numpy.select([_c635,True], [1,0], default=numpy.nan), (_c644*cout1_ - ba1_ + lagr_*m46)/ga1_, (_c644*cout2_ - ba2_ + lagr_*m47)/ga2_, m24, m25, m26, m27, t, x1, x2, saa1n_, sa1n_, s111n_, sxa1n_, sx1n_, saa2n_, sa2n_, s112n_, sxa2n_, sx2n_, sxx1n_, sxx2n_, nsamp_, cout1_ + lage_*(-cout1_ + m46), cout2_ + lage_*(-cout2_ + m47), ga1_ - 1, ba1_, ga2_ - 1, ba2_, numpy.select([_c637,numpy.logical_not(numpy.logical_or(numpy.equal(modea_, 1), numpy.equal(modea_, 2))),True], [0,1,m52], default=numpy.nan), numpy.select([_c635,True], [npend_,m53], default=numpy.nan), m54 + numpy.select([numpy.logical_and(_c635, numpy.greater(npend_, 1/2)),True], [1,0], default=numpy.nan), numpy.select([_c635,True], [nnoise_,m55], default=numpy.nan), e1n_, e2n_, nc0_, nc1_, numpy.select([numpy.logical_and(_c635, numpy.less_equal(stop_, 1/2)),_c635,True], [0,m60 + 1,m60], default=numpy.nan), car1_, car2_, 0.0 * x1 + 0.0 * m0 + 0.0 * t + 0.0 * alpha + 0.0 * dt + 0.0 * tol + 0.0 * u_max + 0.0 * u_min + 0.0 * theta_in + 0.0 * theta_fixed + 0.0 * direction + 0.0 * d2_point + 0.0 * delay + 0.0 * lag + 0.0 * unit_input)[:-1]
         return numpy.stack(_out, axis=-1).reshape(_out[0].shape + (65,))
 
 

@@ -35,12 +35,13 @@ from derive.digital._base import (
     _syms,
     dt,
     tol,
+    unit_input,
     x_floor,
 )
 from derive.digital._clock import Clock
 from derive.digital._progress import Coords, Progress, _ball, far_end_radius
 from derive.law import eps_phi, eps_r, eps_z
-from derive.model import alpha, r
+from derive.model import X, alpha, d, h1, h2, phi, r, z1, z2
 from derive.transform import Figure8, Steps
 
 # --- stage 4: where a phase is over, the law decides the next one -----------------------------
@@ -143,6 +144,27 @@ def _next_set(p, s, e_phi):
     return _pw(((sp.floor(q) + 1) * sp.pi / 2, s > 0), ((sp.ceiling(q) - 1) * sp.pi / 2, True))
 
 
+def close_sensitivity(fig: Figure8) -> sp.Expr:
+    """max_i |dE_i / dphi| at phi = gamma, E = (x3, x4, x5) where Case 2 then Case 1 end from x(r, d, phi, 0, 0).
+
+    Case 2 runs h1 of (1) until x1 = 0, Case 1 h2 until x2 = 0 (both straight in x1, x2): from phi = gamma
+    they end on the origin for every r and d (E = (0, z1, z2) there, which is checked), from a travel that
+    lands delta off gamma at E ~ dE/dphi delta, which no later phase of the cycle removes.
+    """
+    s = sp.Symbol("s_", real=True)
+    x1, x2, x3, x4, x5 = X
+    x3s = x3 + h1[2] * (s - x1)  # along h1 x2 is constant, x3' = -x2
+    x3e = x3s.subs(s, 0)
+    x4e = x4 + sp.integrate(h1[3].subs({x1: s, x3: x3s}, simultaneous=True), (s, x1, 0))
+    x5e = x5 + sp.integrate(h1[4], (s, x1, 0)) + sp.integrate(h2[4].subs({x1: 0, x2: s, x3: x3e}), (s, x2, 0))
+    on = dict(zip(X, fig.x, strict=True))
+    end = [sp.expand(e.subs(on, simultaneous=True)) for e in (x3e, x4e, x5e)]
+    at = {phi: fig.gamma_c}
+    if [sp.simplify(e.subs(at)) for e in end] != [0, z1, z2]:
+        raise ValueError("Case 2 then Case 1 from phi = gamma do not end on (0, z1, z2)")
+    return sp.Max(*[sp.Abs(sp.factor(sp.simplify(sp.diff(e, phi).subs(at)))) for e in end])
+
+
 def _decide(c: Coords, p: Progress, clk: Clock, lo: dict, tols, hyst, fig: Figure8, k4,
             g2_d2) -> tuple[Steps, Decision]:
     m = MEM
@@ -158,7 +180,7 @@ def _decide(c: Coords, p: Progress, clk: Clock, lo: dict, tols, hyst, fig: Figur
     x_arrive = x_floor(clk.sigma, sp.Min(TOL_FLOOR * tol, sp.Abs(tau0) / 4))
     rz = far_end_radius(fig, c, new_target, k4)
     g2 = g2_d2.subs(r, r_x)
-    pending, finish = _syms("npend_ nfin_")
+    pending, finish, sens, closing, arr_psi = _syms("npend_ nfin_ nsens_ nclose_ narrpsi_")
     steps: Steps = [
         # a cycle that did not contract (its start above CONTRACT x the previous start) is counted;
         # (a cycle of Case 2 / Case 1 alone, that only removes x1 / x2, is not judged)
@@ -189,6 +211,12 @@ def _decide(c: Coords, p: Progress, clk: Clock, lo: dict, tols, hyst, fig: Figur
                        (MODE["D_TO_ZERO"], sp.Eq(law_mode, 0) & (sp.Abs(xb[1]) > floor)),
                        (MODE["EXIT_D"], sp.Eq(law_mode, 0)), (law_mode, True))),
         (psi0, lo["psi"]),
+        # the unit-input law's travel onto gamma once both z are steered: Case 2 and Case 1 follow, and end
+        # within the floor only if it lands within floor / |dE/dphi| (close_sensitivity); no loop of the
+        # cycle is left to remove the rest
+        (sens, close_sensitivity(fig).subs({r: r_x, d: c.d}, simultaneous=True)),
+        (closing, _pw((1, _is(unit_input) & _is(steer1) & _is(steer2) & (sens > 0)), (0, True))),
+        (arr_psi, sp.Max(EPS_ARRIVE, tols.phi / 8) / p.kk),
         (new_sign, _by_mode(new_mode, {"D_TO_ZERO": _sgn(xb[1]), "R_TO_ZERO": _sgn(xb[0]), "Z1_AT_FAR_END": law_mu1,
                                        "Z2_AT_D2": law_mu1, "TRAVEL": law_mu2, "ENLARGE_R": law_mu1}, 1)),
         (new_target, _by_mode(new_mode, {"Z1_AT_FAR_END": c.sym["branch_"],
@@ -217,7 +245,9 @@ def _decide(c: Coords, p: Progress, clk: Clock, lo: dict, tols, hyst, fig: Figur
             "D_TO_ZERO": x_arrive, "R_TO_ZERO": x_arrive,
             "Z1_AT_FAR_END": e_z / (6 * k4 * sp.Max(rz, r_x) ** 2 + e_z / sp.Max(sp.Abs(tau0), floor)),
             "Z2_AT_D2": e_z / (2 * sp.Abs(g2) + e_z / sp.Max(sp.Abs(tau0), floor)),
-            "TRAVEL": sp.Max(EPS_ARRIVE, tols.phi / 8) / p.kk}, ARR_REL * sp.Abs(tau0) + floor),
+            "TRAVEL": _pw((sp.Min(arr_psi, floor / (sens * p.kk)), _is(closing) & (sp.cos(new_target) > HALF)),
+                          (arr_psi, True))},
+            ARR_REL * sp.Abs(tau0) + floor),
             ARR_SIG * noise_tau)),
     ]
     return steps, Decision(new_mode, new_sign, new_target, tau0, arrive, psi0, size, stall, status, steer1,
