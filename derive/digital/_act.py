@@ -156,7 +156,7 @@ def _phase_input(c: Coords, clk: Clock, fig: Figure8, dyn: MuDynamics, a: Active
         (ub1, _by_mode(a.mode, {"TRAVEL": u_trav_mid[0], **{n: u_mu1_mid[0] for n in MU1_MODES}}, sig * ub1u)),
         (ub2, _by_mode(a.mode, {"TRAVEL": u_trav_mid[1], **{n: u_mu1_mid[1] for n in MU1_MODES}}, sig * ub2u)),
     ]
-    hold_steps, uz = _z_hold(c, clk, fig, dyn, a, sig, phim, plans)
+    hold_steps, uz = _z_hold(c, clk, fig, dyn, a, sig, sig0, phim, plans)
     ubz = _syms("ubz1_ ubz2_")
     # (after the steps above: their CSE temporaries keep their names, and so their terms' order and the
     # paper's law its rounding)
@@ -174,7 +174,7 @@ def _phase_input(c: Coords, clk: Clock, fig: Figure8, dyn: MuDynamics, a: Active
     return steps, {"sig": sig, "land": land, "dpsi": dpsi, "u": (u1s, u2s)}
 
 
-def _z_hold(c: Coords, clk: Clock, fig: Figure8, dyn: MuDynamics, a: Active, sig, phim,
+def _z_hold(c: Coords, clk: Clock, fig: Figure8, dyn: MuDynamics, a: Active, sig, sig0, phim,
             plans: dict) -> tuple[Steps, tuple]:
     """The unit-input law's travels after the cycle's z1 phase hold a z on 0 with mu1 (as mu1 phases hold
     psi with mu2): the part (uz1, uz2) of u it adds, exactly 0 for the paper's law.
@@ -186,7 +186,8 @@ def _z_hold(c: Coords, clk: Clock, fig: Figure8, dyn: MuDynamics, a: Active, sig
     on the branch nearest 0 (it jumps by 3 pi alpha r^3 across the cut at the far end).
     """
     r_x = c.r
-    zfix, zsel, g1z, jump, z1c, zerr, muz, close, mu_c = _syms("zfix_ zsel_ g1z_ zjump_ z1c_ zerr_ muz_ zclose_ muc_")
+    zfix, zsel, g1z, jump, z1w, z1c, zerr, muz = _syms("zfix_ zsel_ g1z_ zjump_ z1w_ z1c_ zerr_ muz_")
+    close, mu_c = _syms("zclose_ muc_")
     uz = _syms("uz1_ uz2_")
     z1m = c.sym["z1_"]
     at = {r: r_x, d: c.d}
@@ -194,30 +195,34 @@ def _z_hold(c: Coords, clk: Clock, fig: Figure8, dyn: MuDynamics, a: Active, sig
     g2 = sp.diff(dyn.xi_dot[4], mu1).subs({**at, phi: c.phi}, simultaneous=True)  # z2_dot / mu1
     zband = N_SIG * clk.sigma * (1 + r_x**2)  # z's noise: x4's or x5's and F's through x1, x2
     lim = MUZ_MAX * r_x * sp.Abs(a.k * sig)
+    lim_c = MUZ_MAX * r_x * sp.Abs(a.k * sig0)
     travel = sp.Eq(a.mode, MODE["TRAVEL"])
     # u of (27) is linear in mu: the hold's part, at the travel's mid-sample phi
     u_hold = sp.diff(dyn.u_of_mu, mu1).subs({**at, phi: phim}, simultaneous=True)
     steps: Steps = [
         *plans["steps"],
+        # the closing travel: the unit-input law's travel onto gamma (Case 2 and Case 1 follow)
+        (close, _pw((1, _is(unit_input) & travel & (sp.cos(a.target) > HALF) & (r_x > 0)), (0, True))),
         (zfix, _pw((1, _is(unit_input) & travel & (plans["plan_end"] < -HALF) & (r_x > 0)), (0, True))),
         (zsel, _pw((2, _is(zfix) & (plans["plan_d2"] < -HALF)), (1, True))),
-        (g1z, _pw((0, ~_is(zfix)), (g1, True))),
-        (jump, _pw((3 * sp.pi * alpha * r_x**3, _is(zfix)), (1, True))),
-        (z1c, _pw((0, ~_is(zfix)), (z1m - jump * sp.floor(z1m / jump + HALF), True))),
+        (g1z, _pw((0, ~_is(zfix)), (g2, zsel > 1 + HALF), (g1, True))),
+        (jump, _pw((3 * sp.pi * alpha * r_x**3, _is(zfix) | _is(close)), (1, True))),
+        (z1w, _pw((z1m - jump * sp.floor(z1m / jump + HALF), _is(zfix) | _is(close)), (0, True))),
+        (z1c, _pw((0, ~_is(zfix)), (c.z2, zsel > 1 + HALF), (z1w, True))),
         (zerr, z1c - _clip(z1c, -zband, zband)),
-        (close, _pw((1, _is(zfix) & (zsel > 1 + HALF)), (0, True))),
     ]
     # after the z2 phase: the closing travel's hold (derive/digital/_drift.py) ends both z on 0
     close_steps, mu_close = closing_hold(fig, dyn, _is(close), at, c.phi, sp.Max(a.tau * a.k, 0), a.sign,
-                                         (z1c, c.z2), zband, (g1, g2))
+                                         (z1w, c.z2), zband, (g1, g2))
     steps += [
         *close_steps,
         (mu_c, mu_close),
         # before it, K_Z of z1 a sample; within MUZ_MAX of the travel (z1_dot / mu1 vanishes at D2,
         # z2_dot / mu1 at D)
-        (muz, _pw((_clip(mu_c, -lim, lim), _is(close)),
+        # (the closing hold's limit at the sample's speed before landing: its landing samples still hold)
+        (muz, _pw((_clip(mu_c, -lim_c, lim_c), _is(close)),
                   (-_clip(K_Z * zerr / (g1z * dt), -lim, lim), _is(zfix) & sp.Ne(g1z, 0)), (0, True))),
-        *[(uz[i], _pw((muz * u_hold[i], _is(zfix)), (0, True))) for i in range(2)],
+        *[(uz[i], _pw((muz * u_hold[i], _is(zfix) | _is(close)), (0, True))) for i in range(2)],
     ]
     return steps, uz
 

@@ -211,11 +211,11 @@ def _decide(c: Coords, p: Progress, clk: Clock, lo: dict, tols, hyst, fig: Figur
                        (MODE["D_TO_ZERO"], sp.Eq(law_mode, 0) & (sp.Abs(xb[1]) > floor)),
                        (MODE["EXIT_D"], sp.Eq(law_mode, 0)), (law_mode, True))),
         (psi0, lo["psi"]),
-        # the unit-input law's travel onto gamma once both z are steered: Case 2 and Case 1 follow, and end
-        # within the floor only if it lands within floor / |dE/dphi| (close_sensitivity); no loop of the
-        # cycle is left to remove the rest
+        # the unit-input law's travel onto gamma (the law travels there once z1 = 0): Case 2 and Case 1
+        # follow, and end within the floor only if it lands within floor / |dE/dphi| (close_sensitivity);
+        # no loop of the cycle is left to remove the rest
         (sens, close_sensitivity(fig).subs({r: r_x, d: c.d}, simultaneous=True)),
-        (closing, _pw((1, _is(unit_input) & _is(steer1) & _is(steer2) & (sens > 0)), (0, True))),
+        (closing, _pw((1, _is(unit_input) & (sens > 0)), (0, True))),
         (arr_psi, sp.Max(EPS_ARRIVE, tols.phi / 8) / p.kk),
         (new_sign, _by_mode(new_mode, {"D_TO_ZERO": _sgn(xb[1]), "R_TO_ZERO": _sgn(xb[0]), "Z1_AT_FAR_END": law_mu1,
                                        "Z2_AT_D2": law_mu1, "TRAVEL": law_mu2, "ENLARGE_R": law_mu1}, 1)),
