@@ -174,6 +174,9 @@ def _phase_input(c: Coords, clk: Clock, fig: Figure8, dyn: MuDynamics, a: Active
     return steps, {"sig": sig, "land": land, "dpsi": dpsi, "u": (u1s, u2s)}
 
 
+ANGLE_MIN = sp.Rational(1, 10**12)
+
+
 def _z_hold(c: Coords, clk: Clock, fig: Figure8, dyn: MuDynamics, a: Active, sig, sig0, phim,
             plans: dict) -> tuple[Steps, tuple]:
     """The unit-input law's travels after the cycle's z1 phase hold a z on 0 with mu1 (as mu1 phases hold
@@ -195,7 +198,6 @@ def _z_hold(c: Coords, clk: Clock, fig: Figure8, dyn: MuDynamics, a: Active, sig
     g2 = sp.diff(dyn.xi_dot[4], mu1).subs({**at, phi: c.phi}, simultaneous=True)  # z2_dot / mu1
     zband = N_SIG * clk.sigma * (1 + r_x**2)  # z's noise: x4's or x5's and F's through x1, x2
     lim = MUZ_MAX * r_x * sp.Abs(a.k * sig)
-    lim_c = MUZ_MAX * r_x * sp.Abs(a.k * sig0)
     travel = sp.Eq(a.mode, MODE["TRAVEL"])
     # u of (27) is linear in mu: the hold's part, at the travel's mid-sample phi
     u_hold = sp.diff(dyn.u_of_mu, mu1).subs({**at, phi: phim}, simultaneous=True)
@@ -212,15 +214,16 @@ def _z_hold(c: Coords, clk: Clock, fig: Figure8, dyn: MuDynamics, a: Active, sig
         (zerr, z1c - _clip(z1c, -zband, zband)),
     ]
     # after the z2 phase: the closing travel's hold (derive/digital/_drift.py) ends both z on 0
-    close_steps, mu_close = closing_hold(fig, dyn, _is(close), at, c.phi, sp.Max(a.tau * a.k, 0), a.sign,
+    # (the angle left floored at 1e-12 rad: the landing sample counts as one, never as 0 / 0)
+    close_steps, mu_close = closing_hold(fig, dyn, _is(close), at, c.phi, sp.Max(a.tau * a.k, ANGLE_MIN), a.sign,
                                          (z1w, c.z2), zband, (g1, g2))
     steps += [
         *close_steps,
         (mu_c, mu_close),
         # before it, K_Z of z1 a sample; within MUZ_MAX of the travel (z1_dot / mu1 vanishes at D2,
         # z2_dot / mu1 at D)
-        # (the closing hold's limit at the sample's speed before landing: its landing samples still hold)
-        (muz, _pw((_clip(mu_c, -lim_c, lim_c), _is(close)),
+        # (not on the samples that land on gamma: z_dot / mu1 vanishes there, and the plan counts them out)
+        (muz, _pw((_clip(mu_c, -lim, lim), _is(close) & (sp.Abs(sig) >= sig0)), (0, _is(close)),
                   (-_clip(K_Z * zerr / (g1z * dt), -lim, lim), _is(zfix) & sp.Ne(g1z, 0)), (0, True))),
         *[(uz[i], _pw((muz * u_hold[i], _is(zfix) | _is(close)), (0, True))) for i in range(2)],
     ]

@@ -68,7 +68,9 @@ def closing_hold(fig: Figure8, dyn: MuDynamics, on, at: dict, phi_now, rem, sign
     drift, gram = [0, 0], [0, 0, 0]
     for x_j, w_j in zip(nodes, weights, strict=True):
         p_j = {**at, phi: phi_now + sign * rem * (1 + x_j) / 2}
-        h_j = sp.Min(dt / n_u.subs(p_j, simultaneous=True), H_UNIT)  # the sample's angle there
+        # the sample's angle there, and no more than what is left: the sample that lands is one sample
+        # (of mu1 over a whole dt, of drift c h^3 over its own angle) however short its travel
+        h_j = sp.Min(dt / n_u.subs(p_j, simultaneous=True), H_UNIT, rem)
         gj = [e.subs(p_j, simultaneous=True) for e in g]
         for i in range(2):
             drift[i] += w_j * (sign * c3[i].subs(p_j, simultaneous=True) * h_j**2
@@ -78,15 +80,8 @@ def closing_hold(fig: Figure8, dyn: MuDynamics, on, at: dict, phi_now, rem, sign
     gm = sp.symbols("clg11_ clg12_ clg22_", real=True)
     zp, e = sp.symbols("clz1_ clz2_", real=True), sp.symbols("cle1_ cle2_", real=True)
     det, mu = sp.symbols("cldet_ clmu_", real=True)
-    # the integral counts rem / h samples; the sample that lands holds mu1 over a whole dt however short
-    # its travel: up to one sample of the present g is added as rem falls below h
-    h_now = sp.Min(dt / n_u.subs({**at, phi: phi_now}, simultaneous=True), H_UNIT)
-    last = sp.Symbol("cllast_", real=True)
-    g_pairs = ((0, 0), (0, 1), (1, 1))
     steps = [
-        (last, _pw((dt * sp.Max(0, 1 - rem / h_now), on), (0, True))),
-        *[(gm[k], _pw((rem / 2 * gram[k] + last * g_now[i] * g_now[j], on), (0, True)))
-          for k, (i, j) in enumerate(g_pairs)],
+        *[(gm[k], _pw((rem / 2 * gram[k], on), (0, True))) for k in range(3)],
         # what the cycle would leave: z now and the drift still to come, beyond the noise
         *[(zp[i], _pw((z_now[i] + rem / 2 * drift[i], on), (0, True))) for i in range(2)],
         *[(e[i], zp[i] - _clip(zp[i], -band, band)) for i in range(2)],
