@@ -67,8 +67,10 @@ def test_bad_unit_input_is_a_value_error_naming_it():
 
 
 def test_the_c_struct_and_the_numpy_batch_give_the_same_inputs():
-    """Printed from one SymPy program: the same u along a unit-input run (1e-12: the same formulas
-    rounded in another order), the batch row by row as the Python step."""
+    """Printed from one SymPy program: the same u along a unit-input run, the batch row by row as the
+    Python step (C: 1e-12, the same formulas rounded in another order; the batch 1e-10: its closing
+    hold solves the 2x2 Gramian of derive/digital/_drift.py, whose determinant may fall to KAPPA = 1e-2
+    of its diagonal's product, so the batch's other rounding order is amplified up to 1e2; 4e-12 measured)."""
     from crosschain._law.cdigital import CDigitalController
 
     dt = 1e-2
@@ -80,4 +82,4 @@ def test_the_c_struct_and_the_numpy_batch_give_the_same_inputs():
         ub, mb = crosschain.digital_step_batch(x[None], m[None], dt=dt, unit_input=True)
         err_b, m = max(err_b, float(np.abs(ub[0] - u).max())), mb[0]
         x = flow_constant_input(x, u, dt)
-    assert c.reached and err_c <= 1e-12 and err_b <= 1e-12
+    assert c.reached and err_c <= 1e-12 and err_b <= 1e-10
