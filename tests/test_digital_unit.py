@@ -83,3 +83,25 @@ def test_the_c_struct_and_the_numpy_batch_give_the_same_inputs():
         err_b, m = max(err_b, float(np.abs(ub[0] - u).max())), mb[0]
         x = flow_constant_input(x, u, dt)
     assert c.reached and err_c <= 1e-12 and err_b <= 1e-10
+
+
+@pytest.mark.parametrize("i", range(3))
+def test_the_closing_travel_ends_the_run_in_its_first_cycle(i):
+    """On make bench's states (seed 20240, [-2, 2]^5) and their fine-tuned unit-input designs at
+    dt = 1e-2: the closing travel holds both z on 0 onto gamma (the derived drift pre-aimed) and lands
+    there within the floor, so Case 2 and Case 1 end the run to tol without a residual cycle (memory
+    "cycle" is 2: the run ends on the second cycle's first sample), within 20 samples of the
+    continuous-time unit-input law's reach time on the same design (6-8 measured on these three: the
+    phases' last samples; a residual cycle alone costs ~50)."""
+    from crosschain._law.digital import MEMORY_FIELDS
+    from crosschain.montecarlo import draw_states
+    from crosschain.tuning import tune
+
+    x0 = draw_states(100, 20240, 2.0)[i]
+    choice = tune(x0, objective="normalized", search="fine", unit_input=True)
+    dt = 1e-2
+    ctrl = DigitalController(dt, design=choice.design)
+    n, peak, x, _ = _run(ctrl, x0)
+    assert ctrl.reached and np.abs(x).max() <= 1e-6
+    assert ctrl.memory[MEMORY_FIELDS.index("cycle")] == 2
+    assert n * dt <= choice.t_final + 20 * dt and peak <= 1 + 1e-12

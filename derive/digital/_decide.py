@@ -165,6 +165,21 @@ def close_sensitivity(fig: Figure8) -> sp.Expr:
     return sp.Max(*[sp.Abs(sp.factor(sp.simplify(sp.diff(e, phi).subs(at)))) for e in end])
 
 
+def _travel_arrival(c: Coords, fig: Figure8, tols, kk, target) -> tuple[Steps, sp.Expr]:
+    """A travel's arrival tolerance (in its remaining time): psi within EPS_ARRIVE or eps_phi / 8; the
+    unit-input law's travel onto gamma (the law travels there once z1 = 0) within floor / max|dE/dphi|:
+    Case 2 and Case 1 follow, and end within the floor only from there (close_sensitivity); no loop of
+    the cycle is left to remove the rest."""
+    sens, closing, arr_psi = _syms("nsens_ nclose_ narrpsi_")
+    steps: Steps = [
+        (sens, close_sensitivity(fig).subs({r: c.r, d: c.d}, simultaneous=True)),
+        (closing, _pw((1, _is(unit_input) & (sens > 0)), (0, True))),
+        (arr_psi, sp.Max(EPS_ARRIVE, tols.phi / 8) / kk),
+    ]
+    on_gamma = _is(closing) & (sp.cos(target) > HALF)
+    return steps, _pw((sp.Min(arr_psi, tols.floor / (sens * kk)), on_gamma), (arr_psi, True))
+
+
 def _decide(c: Coords, p: Progress, clk: Clock, lo: dict, tols, hyst, fig: Figure8, k4,
             g2_d2) -> tuple[Steps, Decision]:
     m = MEM
@@ -180,7 +195,8 @@ def _decide(c: Coords, p: Progress, clk: Clock, lo: dict, tols, hyst, fig: Figur
     x_arrive = x_floor(clk.sigma, sp.Min(TOL_FLOOR * tol, sp.Abs(tau0) / 4))
     rz = far_end_radius(fig, c, new_target, k4)
     g2 = g2_d2.subs(r, r_x)
-    pending, finish, sens, closing, arr_psi = _syms("npend_ nfin_ nsens_ nclose_ narrpsi_")
+    arr_steps, arr_travel = _travel_arrival(c, fig, tols, p.kk, new_target)
+    pending, finish = _syms("npend_ nfin_")
     steps: Steps = [
         # a cycle that did not contract (its start above CONTRACT x the previous start) is counted;
         # (a cycle of Case 2 / Case 1 alone, that only removes x1 / x2, is not judged)
@@ -211,12 +227,7 @@ def _decide(c: Coords, p: Progress, clk: Clock, lo: dict, tols, hyst, fig: Figur
                        (MODE["D_TO_ZERO"], sp.Eq(law_mode, 0) & (sp.Abs(xb[1]) > floor)),
                        (MODE["EXIT_D"], sp.Eq(law_mode, 0)), (law_mode, True))),
         (psi0, lo["psi"]),
-        # the unit-input law's travel onto gamma (the law travels there once z1 = 0): Case 2 and Case 1
-        # follow, and end within the floor only if it lands within floor / |dE/dphi| (close_sensitivity);
-        # no loop of the cycle is left to remove the rest
-        (sens, close_sensitivity(fig).subs({r: r_x, d: c.d}, simultaneous=True)),
-        (closing, _pw((1, _is(unit_input) & (sens > 0)), (0, True))),
-        (arr_psi, sp.Max(EPS_ARRIVE, tols.phi / 8) / p.kk),
+        *arr_steps,
         (new_sign, _by_mode(new_mode, {"D_TO_ZERO": _sgn(xb[1]), "R_TO_ZERO": _sgn(xb[0]), "Z1_AT_FAR_END": law_mu1,
                                        "Z2_AT_D2": law_mu1, "TRAVEL": law_mu2, "ENLARGE_R": law_mu1}, 1)),
         (new_target, _by_mode(new_mode, {"Z1_AT_FAR_END": c.sym["branch_"],
@@ -245,8 +256,7 @@ def _decide(c: Coords, p: Progress, clk: Clock, lo: dict, tols, hyst, fig: Figur
             "D_TO_ZERO": x_arrive, "R_TO_ZERO": x_arrive,
             "Z1_AT_FAR_END": e_z / (6 * k4 * sp.Max(rz, r_x) ** 2 + e_z / sp.Max(sp.Abs(tau0), floor)),
             "Z2_AT_D2": e_z / (2 * sp.Abs(g2) + e_z / sp.Max(sp.Abs(tau0), floor)),
-            "TRAVEL": _pw((sp.Min(arr_psi, floor / (sens * p.kk)), _is(closing) & (sp.cos(new_target) > HALF)),
-                          (arr_psi, True))},
+            "TRAVEL": arr_travel},
             ARR_REL * sp.Abs(tau0) + floor),
             ARR_SIG * noise_tau)),
     ]
