@@ -253,76 +253,79 @@ def crosschain_digital_step_g0_plain(x, m, t, alpha, dt, tol, u_max, theta, thet
         _c61 = (mode_ == 0.0)
         nmode_ = (nfin_ if (npend_ > 1/2) else (1.0 if (_c60 and (m2 == 2.0) and (started_b_ == 1.0)) else (2.0 if (_c61 and (floor_ < abs(xb1))) else (1.0 if (_c60 and _c61) else (6.0 if _c61 else mode_)))))
         psi0_ = (pi*branch_ if (abs(phiraw_) >= pi - epsphi_) else phiraw_)
+        _c62 = alpha*(r_*r_)
+        nsens_ = (_t89 if ((_t89 := (_t87 if ((_t87 := 4.0*_c62) > (_t88 := 12.0*_c62*abs(d_)) or _t87 != _t87) else _t88)) > (_t90 := 6.0*alpha*(r_*r_*r_)) or _t89 != _t89) else _t90)
+        narrpsi_ = ((_t91 if ((_t91 := 1/8000) > (_t92 := (1/8)*ephi_) or _t91 != _t91) else _t92)/_t93 if (_t93 := kk_) else _div((_t91 if ((_t91 := 1/8000) > (_t92 := (1/8)*ephi_) or _t91 != _t91) else _t92), _t93))
         nsign_ = ((1.0 if (xb2 >= 0.0) else (-1.0)) if (nmode_ == 1.0) else ((1.0 if (xb1 >= 0.0) else (-1.0)) if (nmode_ == 2.0) else (mu1_ if ((nmode_ == 3.0) or (nmode_ == 4.0)) else (mu2_ if (nmode_ == 5.0) else (mu1_ if (nmode_ == 7.0) else 1.0)))))
-        _c62 = 1.0/pi
+        _c63 = 1.0/pi
         if (nmode_ == 3.0):
             ntarget_ = branch_
         elif (nmode_ == 5.0):
-            _c63 = 2.0*_c62*(2.0*ephi_*nsign_ + psi0_)
-            _c64 = (1/2)*pi
-            ntarget_ = (_c64*(_floor(_c63) + 1.0) if (nsign_ > 0.0) else _c64*(_ceil(_c63) + (-1.0)))
+            _c64 = 2.0*_c63*(2.0*ephi_*nsign_ + psi0_)
+            _c65 = (1/2)*pi
+            ntarget_ = (_c65*(_floor(_c64) + 1.0) if (nsign_ > 0.0) else _c65*(_ceil(_c64) + (-1.0)))
         elif ((nmode_ == 6.0) or (nmode_ == 7.0)):
-            ntarget_ = ((_t87**(1/3) if (_t87 := (2/3)*_c62*abs(xb4)/alpha + (3/16)*abs(xb5)/(alpha*alpha)) > 0 else _pow(_t87, (1/3))) if (mode_ == 6.0) else rg_)
+            ntarget_ = ((_t94**(1/3) if (_t94 := (2/3)*_c63*abs(xb4)/alpha + (3/16)*abs(xb5)/(alpha*alpha)) > 0 else _pow(_t94, (1/3))) if (mode_ == 6.0) else rg_)
         else:
             ntarget_ = 0.0
-        _c65 = (1.0/_t88 if (_t88 := nsign_) else _div(1.0, _t88))
+        _c66 = (1.0/_t95 if (_t95 := nsign_) else _div(1.0, _t95))
         if (nmode_ == 1.0):
             tau0_ = abs(xb2)
         elif (nmode_ == 2.0):
             tau0_ = abs(xb1)
         elif (nmode_ == 3.0):
-            _c66 = (r_*r_*r_)
-            _c67 = pi*ntarget_
-            _c68 = _c67 - phiraw_
-            _c69 = _c67 + atan2(-sin(_c68), cos(_c68))
-            _c70 = _c66*alpha
-            _c71 = cos(_c69)
-            _c72 = _c70*sin(_c69)
-            tau0_ = (_c65*(-r_ + (_t90 if ((_t90 := 0.0) > (_t91 := _c66 + ((2/3)*(-3/2*_c69*_c70 - 1/3*(_c71*_c71*_c71)*_c72 - 1/6*_c71*_c72 + xb4)/_t89 if (_t89 := (pi*alpha*ntarget_)) else _div((2/3)*(-3/2*_c69*_c70 - 1/3*(_c71*_c71*_c71)*_c72 - 1/6*_c71*_c72 + xb4), _t89))) or _t90 != _t90) else _t91)**(1/3))/_t92 if (_t92 := cos_phi_) else _div(_c65*(-r_ + (_t90 if ((_t90 := 0.0) > (_t91 := _c66 + ((2/3)*(-3/2*_c69*_c70 - 1/3*(_c71*_c71*_c71)*_c72 - 1/6*_c71*_c72 + xb4)/_t89 if (_t89 := (pi*alpha*ntarget_)) else _div((2/3)*(-3/2*_c69*_c70 - 1/3*(_c71*_c71*_c71)*_c72 - 1/6*_c71*_c72 + xb4), _t89))) or _t90 != _t90) else _t91)**(1/3)), _t92))
+            _c67 = (r_*r_*r_)
+            _c68 = pi*ntarget_
+            _c69 = _c68 - phiraw_
+            _c70 = _c68 + atan2(-sin(_c69), cos(_c69))
+            _c71 = _c67*alpha
+            _c72 = cos(_c70)
+            _c73 = _c71*sin(_c70)
+            tau0_ = (_c66*(-r_ + (_t97 if ((_t97 := 0.0) > (_t98 := _c67 + ((2/3)*(-3/2*_c70*_c71 - 1/3*(_c72*_c72*_c72)*_c73 - 1/6*_c72*_c73 + xb4)/_t96 if (_t96 := (pi*alpha*ntarget_)) else _div((2/3)*(-3/2*_c70*_c71 - 1/3*(_c72*_c72*_c72)*_c73 - 1/6*_c72*_c73 + xb4), _t96))) or _t97 != _t97) else _t98)**(1/3))/_t99 if (_t99 := cos_phi_) else _div(_c66*(-r_ + (_t97 if ((_t97 := 0.0) > (_t98 := _c67 + ((2/3)*(-3/2*_c70*_c71 - 1/3*(_c72*_c72*_c72)*_c73 - 1/6*_c72*_c73 + xb4)/_t96 if (_t96 := (pi*alpha*ntarget_)) else _div((2/3)*(-3/2*_c70*_c71 - 1/3*(_c72*_c72*_c72)*_c73 - 1/6*_c72*_c73 + xb4), _t96))) or _t97 != _t97) else _t98)**(1/3)), _t99))
         elif (nmode_ == 4.0):
-            tau0_ = ((3/16)*_c65*z2_/_t93 if (_t93 := ((alpha*alpha)*(r_*r_))) else _div((3/16)*_c65*z2_, _t93))
+            tau0_ = ((3/16)*_c66*z2_/_t100 if (_t100 := ((alpha*alpha)*(r_*r_))) else _div((3/16)*_c66*z2_, _t100))
         elif (nmode_ == 5.0):
-            tau0_ = (nsign_*(ntarget_ - psi0_)/_t94 if (_t94 := kk_) else _div(nsign_*(ntarget_ - psi0_), _t94))
+            tau0_ = (nsign_*(ntarget_ - psi0_)/_t101 if (_t101 := kk_) else _div(nsign_*(ntarget_ - psi0_), _t101))
         elif (nmode_ == 6.0):
             tau0_ = ntarget_ - xb1
         elif (nmode_ == 7.0):
-            tau0_ = ((ntarget_ - r_)/_t95 if (_t95 := abs(cos_phi_)) else _div((ntarget_ - r_), _t95))
+            tau0_ = ((ntarget_ - r_)/_t102 if (_t102 := abs(cos_phi_)) else _div((ntarget_ - r_), _t102))
         else:
             tau0_ = 0.0
-        _c73 = (r_*r_)
-        nnoise_ = sighat_*(2.0 if (nmode_ == 3.0) else (((3.0*_c73 + 1.0)/_t101 if (_t101 := (_t99 if ((_t99 := floor_) > (_t100 := (16/3)*_c73*(alpha*alpha)) or _t99 != _t99) else _t100)) else _div((3.0*_c73 + 1.0), _t101)) if (nmode_ == 4.0) else ((1.0/_t98 if (_t98 := (kk_*(_t96 if ((_t96 := floor_) > (_t97 := r_) or _t96 != _t96) else _t97))) else _div(1.0, _t98)) if (nmode_ == 5.0) else 1.0)))
-        _c74 = abs(tau0_)
-        _c75 = (ez_/_t104 if (_t104 := (_t102 if ((_t102 := _c74) > (_t103 := floor_) or _t102 != _t102) else _t103)) else _div(ez_, _t104))
-        _c76 = (r_*r_*r_)
-        _c77 = pi*ntarget_
-        _c78 = _c77 - phiraw_
-        _c79 = _c77 + atan2(-sin(_c78), cos(_c78))
-        _c80 = _c76*alpha
-        _c81 = cos(_c79)
-        _c82 = _c80*sin(_c79)
-        narrive_ = (_t127 if ((_t127 := 2.0*nnoise_) > (_t128 := ((_t125 if ((_t125 := (_t123 if ((_t123 := 0.0) > (_t124 := 6.0*sighat_) or _t123 != _t123) else _t124)) > (_t126 := (_t121 if ((_t121 := (1/4)*_c74) < (_t122 := (1/8)*tol) or _t121 != _t121) else _t122)) or _t125 != _t125) else _t126) if ((nmode_ == 1.0) or (nmode_ == 2.0)) else ((ez_/_t120 if (_t120 := (_c75 + 9.0*pi*alpha*((_t114 := (_t118 if ((_t118 := r_) > (_t119 := (_t116 if ((_t116 := 0.0) > (_t117 := _c76 + ((2/3)*(-3/2*_c79*_c80 - 1/3*(_c81*_c81*_c81)*_c82 - 1/6*_c81*_c82 + xb4)/_t115 if (_t115 := (pi*alpha*ntarget_)) else _div((2/3)*(-3/2*_c79*_c80 - 1/3*(_c81*_c81*_c81)*_c82 - 1/6*_c81*_c82 + xb4), _t115))) or _t116 != _t116) else _t117)**(1/3)) or _t118 != _t118) else _t119))*_t114))) else _div(ez_, _t120)) if (nmode_ == 3.0) else ((ez_/_t108 if (_t108 := (_c75 + (32/3)*(alpha*alpha)*(r_*r_))) else _div(ez_, _t108)) if (nmode_ == 4.0) else (((_t105 if ((_t105 := 1/8000) > (_t106 := (1/8)*ephi_) or _t105 != _t105) else _t106)/_t107 if (_t107 := kk_) else _div((_t105 if ((_t105 := 1/8000) > (_t106 := (1/8)*ephi_) or _t105 != _t105) else _t106), _t107)) if (nmode_ == 5.0) else (1/1000)*_c74 + floor_))))) or _t127 != _t127) else _t128)
-        _c83 = (1/1000000)*(dt*dt)
-        det1_ = -(sa1n_*sa1n_) + (_c83 + s111n_)*(_c83 + saa1n_)
+        _c74 = (r_*r_)
+        nnoise_ = sighat_*(2.0 if (nmode_ == 3.0) else (((3.0*_c74 + 1.0)/_t108 if (_t108 := (_t106 if ((_t106 := floor_) > (_t107 := (16/3)*_c74*(alpha*alpha)) or _t106 != _t106) else _t107)) else _div((3.0*_c74 + 1.0), _t108)) if (nmode_ == 4.0) else ((1.0/_t105 if (_t105 := (kk_*(_t103 if ((_t103 := floor_) > (_t104 := r_) or _t103 != _t103) else _t104))) else _div(1.0, _t105)) if (nmode_ == 5.0) else 1.0)))
+        _c75 = abs(tau0_)
+        _c76 = (ez_/_t111 if (_t111 := (_t109 if ((_t109 := _c75) > (_t110 := floor_) or _t109 != _t109) else _t110)) else _div(ez_, _t111))
+        _c77 = (r_*r_*r_)
+        _c78 = pi*ntarget_
+        _c79 = _c78 - phiraw_
+        _c80 = _c78 + atan2(-sin(_c79), cos(_c79))
+        _c81 = _c77*alpha
+        _c82 = cos(_c80)
+        _c83 = _c81*sin(_c80)
+        narrive_ = (_t131 if ((_t131 := 2.0*nnoise_) > (_t132 := ((_t129 if ((_t129 := (_t127 if ((_t127 := 0.0) > (_t128 := 6.0*sighat_) or _t127 != _t127) else _t128)) > (_t130 := (_t125 if ((_t125 := (1/4)*_c75) < (_t126 := (1/8)*tol) or _t125 != _t125) else _t126)) or _t129 != _t129) else _t130) if ((nmode_ == 1.0) or (nmode_ == 2.0)) else ((ez_/_t124 if (_t124 := (_c76 + 9.0*pi*alpha*((_t118 := (_t122 if ((_t122 := r_) > (_t123 := (_t120 if ((_t120 := 0.0) > (_t121 := _c77 + ((2/3)*(-3/2*_c80*_c81 - 1/3*(_c82*_c82*_c82)*_c83 - 1/6*_c82*_c83 + xb4)/_t119 if (_t119 := (pi*alpha*ntarget_)) else _div((2/3)*(-3/2*_c80*_c81 - 1/3*(_c82*_c82*_c82)*_c83 - 1/6*_c82*_c83 + xb4), _t119))) or _t120 != _t120) else _t121)**(1/3)) or _t122 != _t122) else _t123))*_t118))) else _div(ez_, _t124)) if (nmode_ == 3.0) else ((ez_/_t112 if (_t112 := (_c76 + (32/3)*(alpha*alpha)*(r_*r_))) else _div(ez_, _t112)) if (nmode_ == 4.0) else (narrpsi_ if (nmode_ == 5.0) else (1/1000)*_c75 + floor_))))) or _t131 != _t131) else _t132)
         _c84 = (1/1000000)*(dt*dt)
-        graw1_ = ((-sa1n_*sx1n_ + (_c84 + s111n_)*(_c84 + sxa1n_))/_t129 if (_t129 := det1_) else _div((-sa1n_*sx1n_ + (_c84 + s111n_)*(_c84 + sxa1n_)), _t129))
+        det1_ = -(sa1n_*sa1n_) + (_c84 + s111n_)*(_c84 + saa1n_)
         _c85 = (1/1000000)*(dt*dt)
-        braw1_ = ((-sa1n_*(_c85 + sxa1n_) + sx1n_*(_c85 + saa1n_))/_t130 if (_t130 := det1_) else _div((-sa1n_*(_c85 + sxa1n_) + sx1n_*(_c85 + saa1n_)), _t130))
-        s21_ = (_t131 if ((_t131 := (1/1000000000000)*sxx1n_) > (_t132 := -braw1_*sx1n_ - graw1_*sxa1n_ + sxx1n_) or _t131 != _t131) else _t132)/(_t133 if ((_t133 := 1.0) > (_t134 := m45 + (-2.0)) or _t133 != _t133) else _t134)
-        se1_ = (sqrt(_t136) if (_t136 := (s21_*((1/1000000)*(dt*dt) + saa1n_)/_t135 if (_t135 := det1_) else _div(s21_*((1/1000000)*(dt*dt) + saa1n_), _t135))) >= 0 else nan)
-        seg1_ = (sqrt(_t138) if (_t138 := (s21_*((1/1000000)*(dt*dt) + s111n_)/_t137 if (_t137 := det1_) else _div(s21_*((1/1000000)*(dt*dt) + s111n_), _t137))) >= 0 else nan)
-        g1h_ = ((_t141 if ((_t141 := 1/2) > (_t142 := (_t139 if ((_t139 := 2.0) < (_t140 := graw1_) or _t139 != _t139) else _t140)) or _t141 != _t141) else _t142) if ((m45 >= 6.0) and (seg1_ < (1/4)*abs(graw1_ + (-1.0)))) else 1.0)
-        b1h_ = ((_t145 if ((_t145 := -1/10) > (_t146 := (_t143 if ((_t143 := 1/10) < (_t144 := braw1_) or _t143 != _t143) else _t144)) or _t145 != _t145) else _t146) if ((m45 >= 6.0) and (abs(braw1_) > (_t147 if ((_t147 := 0.0) > (_t148 := 4.0*se1_) or _t147 != _t147) else _t148))) else 0.0)
+        graw1_ = ((-sa1n_*sx1n_ + (_c85 + s111n_)*(_c85 + sxa1n_))/_t133 if (_t133 := det1_) else _div((-sa1n_*sx1n_ + (_c85 + s111n_)*(_c85 + sxa1n_)), _t133))
         _c86 = (1/1000000)*(dt*dt)
-        det2_ = -(sa2n_*sa2n_) + (_c86 + s112n_)*(_c86 + saa2n_)
+        braw1_ = ((-sa1n_*(_c86 + sxa1n_) + sx1n_*(_c86 + saa1n_))/_t134 if (_t134 := det1_) else _div((-sa1n_*(_c86 + sxa1n_) + sx1n_*(_c86 + saa1n_)), _t134))
+        s21_ = (_t135 if ((_t135 := (1/1000000000000)*sxx1n_) > (_t136 := -braw1_*sx1n_ - graw1_*sxa1n_ + sxx1n_) or _t135 != _t135) else _t136)/(_t137 if ((_t137 := 1.0) > (_t138 := m45 + (-2.0)) or _t137 != _t137) else _t138)
+        se1_ = (sqrt(_t140) if (_t140 := (s21_*((1/1000000)*(dt*dt) + saa1n_)/_t139 if (_t139 := det1_) else _div(s21_*((1/1000000)*(dt*dt) + saa1n_), _t139))) >= 0 else nan)
+        seg1_ = (sqrt(_t142) if (_t142 := (s21_*((1/1000000)*(dt*dt) + s111n_)/_t141 if (_t141 := det1_) else _div(s21_*((1/1000000)*(dt*dt) + s111n_), _t141))) >= 0 else nan)
+        g1h_ = ((_t145 if ((_t145 := 1/2) > (_t146 := (_t143 if ((_t143 := 2.0) < (_t144 := graw1_) or _t143 != _t143) else _t144)) or _t145 != _t145) else _t146) if ((m45 >= 6.0) and (seg1_ < (1/4)*abs(graw1_ + (-1.0)))) else 1.0)
+        b1h_ = ((_t149 if ((_t149 := -1/10) > (_t150 := (_t147 if ((_t147 := 1/10) < (_t148 := braw1_) or _t147 != _t147) else _t148)) or _t149 != _t149) else _t150) if ((m45 >= 6.0) and (abs(braw1_) > (_t151 if ((_t151 := 0.0) > (_t152 := 4.0*se1_) or _t151 != _t151) else _t152))) else 0.0)
         _c87 = (1/1000000)*(dt*dt)
-        graw2_ = ((-sa2n_*sx2n_ + (_c87 + s112n_)*(_c87 + sxa2n_))/_t149 if (_t149 := det2_) else _div((-sa2n_*sx2n_ + (_c87 + s112n_)*(_c87 + sxa2n_)), _t149))
+        det2_ = -(sa2n_*sa2n_) + (_c87 + s112n_)*(_c87 + saa2n_)
         _c88 = (1/1000000)*(dt*dt)
-        braw2_ = ((-sa2n_*(_c88 + sxa2n_) + sx2n_*(_c88 + saa2n_))/_t150 if (_t150 := det2_) else _div((-sa2n_*(_c88 + sxa2n_) + sx2n_*(_c88 + saa2n_)), _t150))
-        s22_ = (_t151 if ((_t151 := (1/1000000000000)*sxx2n_) > (_t152 := -braw2_*sx2n_ - graw2_*sxa2n_ + sxx2n_) or _t151 != _t151) else _t152)/(_t153 if ((_t153 := 1.0) > (_t154 := m45 + (-2.0)) or _t153 != _t153) else _t154)
-        se2_ = (sqrt(_t156) if (_t156 := (s22_*((1/1000000)*(dt*dt) + saa2n_)/_t155 if (_t155 := det2_) else _div(s22_*((1/1000000)*(dt*dt) + saa2n_), _t155))) >= 0 else nan)
-        seg2_ = (sqrt(_t158) if (_t158 := (s22_*((1/1000000)*(dt*dt) + s112n_)/_t157 if (_t157 := det2_) else _div(s22_*((1/1000000)*(dt*dt) + s112n_), _t157))) >= 0 else nan)
-        g2h_ = ((_t161 if ((_t161 := 1/2) > (_t162 := (_t159 if ((_t159 := 2.0) < (_t160 := graw2_) or _t159 != _t159) else _t160)) or _t161 != _t161) else _t162) if ((m45 >= 6.0) and (seg2_ < (1/4)*abs(graw2_ + (-1.0)))) else 1.0)
-        b2h_ = ((_t165 if ((_t165 := -1/10) > (_t166 := (_t163 if ((_t163 := 1/10) < (_t164 := braw2_) or _t163 != _t163) else _t164)) or _t165 != _t165) else _t166) if ((m45 >= 6.0) and (abs(braw2_) > (_t167 if ((_t167 := 0.0) > (_t168 := 4.0*se2_) or _t167 != _t167) else _t168))) else 0.0)
+        graw2_ = ((-sa2n_*sx2n_ + (_c88 + s112n_)*(_c88 + sxa2n_))/_t153 if (_t153 := det2_) else _div((-sa2n_*sx2n_ + (_c88 + s112n_)*(_c88 + sxa2n_)), _t153))
+        _c89 = (1/1000000)*(dt*dt)
+        braw2_ = ((-sa2n_*(_c89 + sxa2n_) + sx2n_*(_c89 + saa2n_))/_t154 if (_t154 := det2_) else _div((-sa2n_*(_c89 + sxa2n_) + sx2n_*(_c89 + saa2n_)), _t154))
+        s22_ = (_t155 if ((_t155 := (1/1000000000000)*sxx2n_) > (_t156 := -braw2_*sx2n_ - graw2_*sxa2n_ + sxx2n_) or _t155 != _t155) else _t156)/(_t157 if ((_t157 := 1.0) > (_t158 := m45 + (-2.0)) or _t157 != _t157) else _t158)
+        se2_ = (sqrt(_t160) if (_t160 := (s22_*((1/1000000)*(dt*dt) + saa2n_)/_t159 if (_t159 := det2_) else _div(s22_*((1/1000000)*(dt*dt) + saa2n_), _t159))) >= 0 else nan)
+        seg2_ = (sqrt(_t162) if (_t162 := (s22_*((1/1000000)*(dt*dt) + s112n_)/_t161 if (_t161 := det2_) else _div(s22_*((1/1000000)*(dt*dt) + s112n_), _t161))) >= 0 else nan)
+        g2h_ = ((_t165 if ((_t165 := 1/2) > (_t166 := (_t163 if ((_t163 := 2.0) < (_t164 := graw2_) or _t163 != _t163) else _t164)) or _t165 != _t165) else _t166) if ((m45 >= 6.0) and (seg2_ < (1/4)*abs(graw2_ + (-1.0)))) else 1.0)
+        b2h_ = ((_t169 if ((_t169 := -1/10) > (_t170 := (_t167 if ((_t167 := 1/10) < (_t168 := braw2_) or _t167 != _t167) else _t168)) or _t169 != _t169) else _t170) if ((m45 >= 6.0) and (abs(braw2_) > (_t171 if ((_t171 := 0.0) > (_t172 := 4.0*se2_) or _t171 != _t171) else _t172))) else 0.0)
     else:
         size_ = ez_ = need1_ = need2_ = steer1_ = steer2_ = snear_ = scon_ = choice_ = grow2_ = z1eff_ = nstall_ = npend_ = nstatus_ = nmode_ = psi0_ = nsign_ = ntarget_ = tau0_ = nnoise_ = narrive_ = g1h_ = b1h_ = g2h_ = b2h_ = 0.0
     ga1_ = (g1h_ if (over_ > 1/2) else m48 + 1.0)
@@ -335,76 +338,80 @@ def crosschain_digital_step_g0_plain(x, m, t, alpha, dt, tol, u_max, theta, thet
     taua_ = (tau0_ if (over_ > 1/2) else tauc_)
     ka_ = (kk_ if (over_ > 1/2) else m11)
     arrivea_ = (narrive_ if (over_ > 1/2) else m19)
-    speedr_ = ((abs(tau0_)/_t171 if (_t171 := (_t169 if ((_t169 := 0.0) > (_t170 := 2.0*dt) or _t169 != _t169) else _t170)) else _div(abs(tau0_), _t171)) if (over_ > 1/2) else m6)
-    speeda_ = (_t172 if ((_t172 := 1.0) < (_t173 := speedr_) or _t172 != _t172) else _t173)
+    speedr_ = ((abs(tau0_)/_t175 if (_t175 := (_t173 if ((_t173 := 0.0) > (_t174 := 2.0*dt) or _t173 != _t173) else _t174)) else _div(abs(tau0_), _t175)) if (over_ > 1/2) else m6)
+    speeda_ = (_t176 if ((_t176 := 1.0) < (_t177 := speedr_) or _t176 != _t176) else _t177)
     pseta_ = ((1/2)*pi*_floor(2.0*psi0_/pi + 1/2) if (over_ > 1/2) else m20)
     statuso_ = (m3 if (m3 > 1/2) else (1.0 if (done_b_ > 1/2) else (nstatus_ if (over_ > 1/2) else 0.0)))
     term_ = (1.0 if (statuso_ > 1/2) else 0.0)
     ub1u_ = (0.0 if (modea_ == 1.0) else (-signa_ if (modea_ == 2.0) else (-ka_*r_*signa_*sin_phi_ if (modea_ == 5.0) else (1.0 if (modea_ == 6.0) else (cos_phi_*cos_phi_)*signa_))))
-    _c90 = 6.0*signa_
-    _c91 = (2/3)*alpha
+    _c91 = 6.0*signa_
+    _c92 = (2/3)*alpha
     if (modea_ == 1.0):
         ub2u_ = -signa_
     elif (modea_ == 2.0):
         ub2u_ = 0.0
     elif (modea_ == 5.0):
-        _c89 = ka_*r_
-        ub2u_ = -_c91*(_c89*_c90*(sin_phi_*sin_phi_) - 3.0*_c89*signa_)
+        _c90 = ka_*r_
+        ub2u_ = -_c92*(_c90*_c91*(sin_phi_*sin_phi_) - 3.0*_c90*signa_)
     elif (modea_ == 6.0):
         ub2u_ = 0.0
     else:
-        ub2u_ = -_c91*(-_c90*sin_phi_ + 4.0*signa_*(sin_phi_*sin_phi_*sin_phi_))
-    umag_ = (_t176 if ((_t176 := (abs(cos_th_*ub2u_ + sin_th_*ub1u_)/_t174 if (_t174 := ga2_) else _div(abs(cos_th_*ub2u_ + sin_th_*ub1u_), _t174))) > (_t177 := (abs(cos_th_*ub1u_ - sin_th_*ub2u_)/_t175 if (_t175 := ga1_) else _div(abs(cos_th_*ub1u_ - sin_th_*ub2u_), _t175))) or _t176 != _t176) else _t177)
-    sunit_ = (_t178 if ((_t178 := 1.0) < (_t179 := speeda_) or _t178 != _t178) else _t179)
-    sig0_ = ((_t181 if ((_t181 := sunit_) < (_t182 := (u_max/_t180 if (_t180 := umag_) else _div(u_max, _t180))) or _t181 != _t181) else _t182) if ((u_max > 0.0) and (umag_ > 0.0)) else sunit_)
-    sraw_ = (taua_/_t183 if (_t183 := dt) else _div(taua_, _t183))
+        ub2u_ = -_c92*(-_c91*sin_phi_ + 4.0*signa_*(sin_phi_*sin_phi_*sin_phi_))
+    umag_ = (_t180 if ((_t180 := (abs(cos_th_*ub2u_ + sin_th_*ub1u_)/_t178 if (_t178 := ga2_) else _div(abs(cos_th_*ub2u_ + sin_th_*ub1u_), _t178))) > (_t181 := (abs(cos_th_*ub1u_ - sin_th_*ub2u_)/_t179 if (_t179 := ga1_) else _div(abs(cos_th_*ub1u_ - sin_th_*ub2u_), _t179))) or _t180 != _t180) else _t181)
+    sunit_ = (_t182 if ((_t182 := 1.0) < (_t183 := speeda_) or _t182 != _t182) else _t183)
+    sig0_ = ((_t185 if ((_t185 := sunit_) < (_t186 := (u_max/_t184 if (_t184 := umag_) else _div(u_max, _t184))) or _t185 != _t185) else _t186) if ((u_max > 0.0) and (umag_ > 0.0)) else sunit_)
+    sraw_ = (taua_/_t187 if (_t187 := dt) else _div(taua_, _t187))
     land_ = (1.0 if (abs(sraw_) <= (1000000001/1000000000)*sig0_) else 0.0)
-    sig1_ = (_t186 if ((_t186 := -sig0_) > (_t187 := (_t184 if ((_t184 := sig0_) < (_t185 := sraw_) or _t184 != _t184) else _t185)) or _t186 != _t186) else _t187)
+    sig1_ = (_t190 if ((_t190 := -sig0_) > (_t191 := (_t188 if ((_t188 := sig0_) < (_t189 := sraw_) or _t188 != _t188) else _t189)) or _t190 != _t190) else _t191)
     dpsi_ = (dt*ka_*sig1_*signa_ if (modea_ == 5.0) else 0.0)
     if ((modea_ == 3.0) or (modea_ == 4.0) or (modea_ == 7.0)):
-        _c92 = phiraw_ - pseta_
-        perr_ = atan2(sin(_c92), cos(_c92))
+        _c93 = phiraw_ - pseta_
+        perr_ = atan2(sin(_c93), cos(_c93))
     else:
         perr_ = 0.0
-    dband_ = (_t191 if ((_t191 := 1/2000) > (_t192 := (6.0*sighat_/_t190 if (_t190 := (_t188 if ((_t188 := r_) > (_t189 := tol) or _t188 != _t188) else _t189)) else _div(6.0*sighat_, _t190))) or _t191 != _t191) else _t192)
-    mu2h_ = -(_t200 if ((_t200 := (-1.0)) > (_t201 := (_t198 if ((_t198 := 1.0) < (_t199 := ((1/4000)*(perr_ - (_t195 if ((_t195 := -1/2000) > (_t196 := (_t193 if ((_t193 := 1/2000) < (_t194 := perr_) or _t193 != _t193) else _t194)) or _t195 != _t195) else _t196))/_t197 if (_t197 := (dband_*dt)) else _div((1/4000)*(perr_ - (_t195 if ((_t195 := -1/2000) > (_t196 := (_t193 if ((_t193 := 1/2000) < (_t194 := perr_) or _t193 != _t193) else _t194)) or _t195 != _t195) else _t196)), _t197))) or _t198 != _t198) else _t199)) or _t200 != _t200) else _t201)
+    dband_ = (_t195 if ((_t195 := 1/2000) > (_t196 := (6.0*sighat_/_t194 if (_t194 := (_t192 if ((_t192 := r_) > (_t193 := tol) or _t192 != _t192) else _t193)) else _div(6.0*sighat_, _t194))) or _t195 != _t195) else _t196)
+    mu2h_ = -(_t204 if ((_t204 := (-1.0)) > (_t205 := (_t202 if ((_t202 := 1.0) < (_t203 := ((1/4000)*(perr_ - (_t199 if ((_t199 := -1/2000) > (_t200 := (_t197 if ((_t197 := 1/2000) < (_t198 := perr_) or _t197 != _t197) else _t198)) or _t199 != _t199) else _t200))/_t201 if (_t201 := (dband_*dt)) else _div((1/4000)*(perr_ - (_t199 if ((_t199 := -1/2000) > (_t200 := (_t197 if ((_t197 := 1/2000) < (_t198 := perr_) or _t197 != _t197) else _t198)) or _t199 != _t199) else _t200)), _t201))) or _t202 != _t202) else _t203)) or _t204 != _t204) else _t205)
     phim_ = phiraw_ + (1/2)*(dpsi_ if (modea_ == 5.0) else dt*mu2h_)
-    _c93 = r_*sin(phim_)
-    ubf1_ = (-_c93*ka_*sig1_*signa_ if (modea_ == 5.0) else (-_c93*mu2h_ + sig1_*signa_*((_t202 := cos(phim_))*_t202) if ((modea_ == 3.0) or (modea_ == 4.0) or (modea_ == 7.0)) else sig1_*ub1u_))
-    _c94 = sig1_*signa_
-    _c96 = sin(phim_)
-    _c97 = (_c96*_c96)
-    _c98 = 6.0*_c94
-    _c99 = (2/3)*alpha
+    _c94 = r_*sin(phim_)
+    ubf1_ = (-_c94*ka_*sig1_*signa_ if (modea_ == 5.0) else (-_c94*mu2h_ + sig1_*signa_*((_t206 := cos(phim_))*_t206) if ((modea_ == 3.0) or (modea_ == 4.0) or (modea_ == 7.0)) else sig1_*ub1u_))
+    _c95 = sig1_*signa_
+    _c97 = sin(phim_)
+    _c98 = (_c97*_c97)
+    _c99 = 6.0*_c95
+    _c100 = (2/3)*alpha
     if (modea_ == 5.0):
-        _c95 = ka_*r_
-        ubf2_ = -_c99*(-3.0*_c94*_c95 + _c95*_c97*_c98)
+        _c96 = ka_*r_
+        ubf2_ = -_c100*(-3.0*_c95*_c96 + _c96*_c98*_c99)
     elif ((modea_ == 3.0) or (modea_ == 4.0) or (modea_ == 7.0)):
-        _c100 = mu2h_*r_
-        ubf2_ = -_c99*(6.0*_c100*_c97 - 3.0*_c100 + 4.0*_c94*(_c96*_c96*_c96) - _c96*_c98)
+        _c101 = mu2h_*r_
+        ubf2_ = -_c100*(6.0*_c101*_c98 - 3.0*_c101 + 4.0*_c95*(_c97*_c97*_c97) - _c97*_c99)
     else:
         ubf2_ = sig1_*ub2u_
-    _c101 = (steer1_ > 1/2)
-    plane_ = (m13 if (over_ <= 1/2) else ((-1.0) if _c101 else (0.0 if ((nmode_ == 3.0) or (nmode_ == 7.0) or (cyclen_ != m4) or ((need1_ < 1/2) and (_c101 or (ez_ >= abs(z1eff_))))) else (2.0 if ((scon_ == snear_) and (choice_ != 2.0)) else choice_ + 1.0))))
-    _c102 = (steer2_ > 1/2)
-    pland_ = (m14 if (over_ <= 1/2) else ((-1.0) if _c102 else (0.0 if ((nmode_ == 4.0) or (nmode_ == 7.0) or (cyclen_ != m4) or ((need2_ < 1/2) and (_c102 or (ez_ >= abs(z2_)))) or (not ((need1_ < 1/2) and ((steer1_ > 1/2) or (ez_ >= abs(z1eff_)))))) else grow2_ + 1.0)))
-    _c103 = 6.0*sighat_*((r_*r_) + 1.0)
-    zerr_ = -(_t205 if ((_t205 := -_c103) > (_t206 := (_t203 if ((_t203 := 0.0) < (_t204 := _c103) or _t203 != _t203) else _t204)) or _t205 != _t205) else _t206)
+    _c102 = (steer1_ > 1/2)
+    plane_ = (m13 if (over_ <= 1/2) else ((-1.0) if _c102 else (0.0 if ((nmode_ == 3.0) or (nmode_ == 7.0) or (cyclen_ != m4) or ((need1_ < 1/2) and (_c102 or (ez_ >= abs(z1eff_))))) else (2.0 if ((scon_ == snear_) and (choice_ != 2.0)) else choice_ + 1.0))))
+    _c103 = (steer2_ > 1/2)
+    pland_ = (m14 if (over_ <= 1/2) else ((-1.0) if _c103 else (0.0 if ((nmode_ == 4.0) or (nmode_ == 7.0) or (cyclen_ != m4) or ((need2_ < 1/2) and (_c103 or (ez_ >= abs(z2_)))) or (not ((need1_ < 1/2) and ((steer1_ > 1/2) or (ez_ >= abs(z1eff_)))))) else grow2_ + 1.0)))
+    _c104 = 6.0*sighat_*((r_*r_) + 1.0)
+    zerr_ = -(_t209 if ((_t209 := -_c104) > (_t210 := (_t207 if ((_t207 := 0.0) < (_t208 := _c104) or _t207 != _t207) else _t208)) or _t209 != _t209) else _t210)
+    _c105 = 6.0*sighat_*((r_*r_) + 1.0)
+    cle1_ = -(_t213 if ((_t213 := -_c105) > (_t214 := (_t211 if ((_t211 := 0.0) < (_t212 := _c105) or _t211 != _t211) else _t212)) or _t213 != _t213) else _t214)
+    _c106 = 6.0*sighat_*((r_*r_) + 1.0)
+    cle2_ = -(_t217 if ((_t217 := -_c106) > (_t218 := (_t215 if ((_t215 := 0.0) < (_t216 := _c106) or _t215 != _t215) else _t216)) or _t217 != _t217) else _t218)
     u1r_ = cos_th_*ubf1_ - sin_th_*ubf2_
     u2r_ = cos_th_*ubf2_ + sin_th_*ubf1_
-    snt1_ = ((-ba1_ + u1r_)/_t207 if (_t207 := ga1_) else _div((-ba1_ + u1r_), _t207))
-    snt2_ = ((-ba2_ + u2r_)/_t208 if (_t208 := ga2_) else _div((-ba2_ + u2r_), _t208))
-    _c104 = (_t209 if ((_t209 := abs(snt1_)) > (_t210 := abs(snt2_)) or _t209 != _t209) else _t210)
-    clamp_ = ((_t212 if ((_t212 := 1.0) < (_t213 := (u_max/_t211 if (_t211 := _c104) else _div(u_max, _t211))) or _t212 != _t212) else _t213) if ((_c104 > u_max) and (u_max > 0.0)) else 1.0)
-    _c105 = ba2_ + clamp_*ga2_*snt2_
-    _c106 = ba1_ + clamp_*ga1_*snt1_
-    _c107 = _c106*dt + x1
-    _c108 = _c105*dt + x2
-    _c109 = (m21*m21*m21)
-    _c110 = x1*x2
-    _c111 = dt*(_c105*(x1*x1) - _c106*(_c110 + x3)) + x4
-    _c112 = dt*(-_c105*(_c110 - x3) + _c106*(x2*x2)) - x5
-    leave_ = (1.0 if ((started_b_ == 1.0) and (term_ <= 1/2) and ((_c109 < (1/4096)*abs(_c111*sin_th_ + _c112*cos_th_)) or (m21 < (1/16)*abs(_c107*cos_th_ + _c108*sin_th_)) or (_c109 < (1/4096)*abs(_c111*cos_th_ - _c112*sin_th_)) or (m21 < (1/16)*abs(_c107*sin_th_ - _c108*cos_th_)) or ((m21*m21) < (1/256)*abs(dt*(_c105*x1 - _c106*x2) + x3)))) else 0.0)
+    snt1_ = ((-ba1_ + u1r_)/_t219 if (_t219 := ga1_) else _div((-ba1_ + u1r_), _t219))
+    snt2_ = ((-ba2_ + u2r_)/_t220 if (_t220 := ga2_) else _div((-ba2_ + u2r_), _t220))
+    _c107 = (_t221 if ((_t221 := abs(snt1_)) > (_t222 := abs(snt2_)) or _t221 != _t221) else _t222)
+    clamp_ = ((_t224 if ((_t224 := 1.0) < (_t225 := (u_max/_t223 if (_t223 := _c107) else _div(u_max, _t223))) or _t224 != _t224) else _t225) if ((_c107 > u_max) and (u_max > 0.0)) else 1.0)
+    _c108 = ba2_ + clamp_*ga2_*snt2_
+    _c109 = ba1_ + clamp_*ga1_*snt1_
+    _c110 = _c109*dt + x1
+    _c111 = _c108*dt + x2
+    _c112 = (m21*m21*m21)
+    _c113 = x1*x2
+    _c114 = dt*(_c108*(x1*x1) - _c109*(_c113 + x3)) + x4
+    _c115 = dt*(-_c108*(_c113 - x3) + _c109*(x2*x2)) - x5
+    leave_ = (1.0 if ((started_b_ == 1.0) and (term_ <= 1/2) and ((_c112 < (1/4096)*abs(_c114*sin_th_ + _c115*cos_th_)) or (m21 < (1/16)*abs(_c110*cos_th_ + _c111*sin_th_)) or (_c112 < (1/4096)*abs(_c114*cos_th_ - _c115*sin_th_)) or (m21 < (1/16)*abs(_c110*sin_th_ - _c111*cos_th_)) or ((m21*m21) < (1/256)*abs(dt*(_c108*x1 - _c109*x2) + x3)))) else 0.0)
     qnt1_ = clamp_*snt1_
     qnt2_ = clamp_*snt2_
     u1o_ = (0.0 if ((leave_ > 1/2) or (term_ > 1/2)) else qnt1_)
@@ -413,16 +420,16 @@ def crosschain_digital_step_g0_plain(x, m, t, alpha, dt, tol, u_max, theta, thet
     cout2_ = ba2_ + ga2_*u2o_
     modeo_ = (0.0 if ((leave_ > 1/2) or (term_ > 1/2)) else modea_)
     statusf_ = (3.0 if (leave_ > 1/2) else statuso_)
-    _c113 = (over_ > 1/2)
-    _c114 = (started_b_ == 0.0)
-    _c115 = (_c114 or (cycend_ > 1/2))
-    _c116 = (over_ <= 1/2)
-    _c117 = (steer1_ > 1/2)
-    _c118 = (nmode_ == 7.0)
-    _c119 = (cyclen_ != m4)
-    _c120 = ((need1_ < 1/2) and (_c117 or (ez_ >= abs(z1eff_))))
-    _c121 = (steer2_ > 1/2)
-    return (u1o_, u2o_, 1.0, th_, modeo_, statusf_, cyclen_, targeta_, speeda_, signa_, dpsi_ + (psi0_ if _c113 else psiu_), m9 + (1.0 if ((m2 != modeo_) and (started_b_ != 0.0)) else 0.0), (size_ if _c115 else m10), ka_, rmaxn_, (m13 if _c116 else ((-1.0) if _c117 else (0.0 if (_c118 or _c119 or _c120 or (nmode_ == 3.0)) else (2.0 if ((scon_ == snear_) and (choice_ != 2.0)) else choice_ + 1.0)))), (m14 if _c116 else ((-1.0) if _c121 else (0.0 if (_c118 or _c119 or (not _c120) or (nmode_ == 4.0) or ((need2_ < 1/2) and (_c121 or (ez_ >= abs(z2_))))) else grow2_ + 1.0))), dt*abs(sig1_) + (0.0 if _c113 else m15), (tau0_ if _c113 else m16), (0.0 if _c113 else m17) + 1.0, land_ + (0.0 if _c113 else m18), arrivea_, pseta_, (size_ if _c114 else m21), (nstall_ if _c113 else m22), m23 + (1.0 if _c113 else 0.0), ((-ba1_ + cout1_)/_t214 if (_t214 := ga1_) else _div((-ba1_ + cout1_), _t214)), ((-ba2_ + cout2_)/_t215 if (_t215 := ga2_) else _div((-ba2_ + cout2_), _t215)), m24, m25, m26, m27, t, x1, x2, saa1n_, sa1n_, s111n_, sxa1n_, sx1n_, saa2n_, sa2n_, s112n_, sxa2n_, sx2n_, sxx1n_, sxx2n_, nsamp_, cout1_, cout2_, ga1_ + (-1.0), ba1_, ga2_ + (-1.0), ba2_, (0.0 if _c115 else (1.0 if (not ((modea_ == 1.0) or (modea_ == 2.0))) else m52)), (npend_ if _c113 else m53), m54 + (1.0 if (_c113 and (npend_ > 1/2)) else 0.0), (nnoise_ if _c113 else m55), e1n_, e2n_, nc0_, nc1_, (0.0 if (_c113 and (stop_ <= 1/2)) else (m60 + 1.0 if _c113 else m60)), 0.0, 0.0)
+    _c116 = (over_ > 1/2)
+    _c117 = (started_b_ == 0.0)
+    _c118 = (_c117 or (cycend_ > 1/2))
+    _c119 = (over_ <= 1/2)
+    _c120 = (steer1_ > 1/2)
+    _c121 = (nmode_ == 7.0)
+    _c122 = (cyclen_ != m4)
+    _c123 = ((need1_ < 1/2) and (_c120 or (ez_ >= abs(z1eff_))))
+    _c124 = (steer2_ > 1/2)
+    return (u1o_, u2o_, 1.0, th_, modeo_, statusf_, cyclen_, targeta_, speeda_, signa_, dpsi_ + (psi0_ if _c116 else psiu_), m9 + (1.0 if ((m2 != modeo_) and (started_b_ != 0.0)) else 0.0), (size_ if _c118 else m10), ka_, rmaxn_, (m13 if _c119 else ((-1.0) if _c120 else (0.0 if (_c121 or _c122 or _c123 or (nmode_ == 3.0)) else (2.0 if ((scon_ == snear_) and (choice_ != 2.0)) else choice_ + 1.0)))), (m14 if _c119 else ((-1.0) if _c124 else (0.0 if (_c121 or _c122 or (not _c123) or (nmode_ == 4.0) or ((need2_ < 1/2) and (_c124 or (ez_ >= abs(z2_))))) else grow2_ + 1.0))), dt*abs(sig1_) + (0.0 if _c116 else m15), (tau0_ if _c116 else m16), (0.0 if _c116 else m17) + 1.0, land_ + (0.0 if _c116 else m18), arrivea_, pseta_, (size_ if _c117 else m21), (nstall_ if _c116 else m22), m23 + (1.0 if _c116 else 0.0), ((-ba1_ + cout1_)/_t226 if (_t226 := ga1_) else _div((-ba1_ + cout1_), _t226)), ((-ba2_ + cout2_)/_t227 if (_t227 := ga2_) else _div((-ba2_ + cout2_), _t227)), m24, m25, m26, m27, t, x1, x2, saa1n_, sa1n_, s111n_, sxa1n_, sx1n_, saa2n_, sa2n_, s112n_, sxa2n_, sx2n_, sxx1n_, sxx2n_, nsamp_, cout1_, cout2_, ga1_ + (-1.0), ba1_, ga2_ + (-1.0), ba2_, (0.0 if _c118 else (1.0 if (not ((modea_ == 1.0) or (modea_ == 2.0))) else m52)), (npend_ if _c116 else m53), m54 + (1.0 if (_c116 and (npend_ > 1/2)) else 0.0), (nnoise_ if _c116 else m55), e1n_, e2n_, nc0_, nc1_, (0.0 if (_c116 and (stop_ <= 1/2)) else (m60 + 1.0 if _c116 else m60)), 0.0, 0.0)
 
 
 def crosschain_digital_step_gpi_plain(x, m, t, alpha, dt, tol, u_max, theta, theta_fixed, direction, d2_point):
@@ -665,78 +672,81 @@ def crosschain_digital_step_gpi_plain(x, m, t, alpha, dt, tol, u_max, theta, the
         _c69 = (mode_ == 0.0)
         nmode_ = (nfin_ if (npend_ > 1/2) else (1.0 if (_c68 and (m2 == 2.0) and (started_b_ == 1.0)) else (2.0 if (_c69 and (floor_ < abs(xb1))) else (1.0 if (_c68 and _c69) else (6.0 if _c69 else mode_)))))
         psi0_ = (pi*branch_ if (abs(psi_) >= pi - epsphi_) else psi_)
+        _c70 = alpha*(r_*r_)
+        nsens_ = (_t89 if ((_t89 := (_t87 if ((_t87 := 4.0*_c70) > (_t88 := 12.0*_c70*abs(d_)) or _t87 != _t87) else _t88)) > (_t90 := 6.0*alpha*(r_*r_*r_)) or _t89 != _t89) else _t90)
+        narrpsi_ = ((_t91 if ((_t91 := 1/8000) > (_t92 := (1/8)*ephi_) or _t91 != _t91) else _t92)/_t93 if (_t93 := kk_) else _div((_t91 if ((_t91 := 1/8000) > (_t92 := (1/8)*ephi_) or _t91 != _t91) else _t92), _t93))
         nsign_ = ((1.0 if (xb2 >= 0.0) else (-1.0)) if (nmode_ == 1.0) else ((1.0 if (xb1 >= 0.0) else (-1.0)) if (nmode_ == 2.0) else (mu1_ if ((nmode_ == 3.0) or (nmode_ == 4.0)) else (mu2_ if (nmode_ == 5.0) else (mu1_ if (nmode_ == 7.0) else 1.0)))))
-        _c70 = 1.0/pi
+        _c71 = 1.0/pi
         if (nmode_ == 3.0):
             ntarget_ = branch_
         elif (nmode_ == 5.0):
-            _c71 = 2.0*_c70*(2.0*ephi_*nsign_ + psi0_)
-            _c72 = (1/2)*pi
-            ntarget_ = (_c72*(_floor(_c71) + 1.0) if (nsign_ > 0.0) else _c72*(_ceil(_c71) + (-1.0)))
+            _c72 = 2.0*_c71*(2.0*ephi_*nsign_ + psi0_)
+            _c73 = (1/2)*pi
+            ntarget_ = (_c73*(_floor(_c72) + 1.0) if (nsign_ > 0.0) else _c73*(_ceil(_c72) + (-1.0)))
         elif ((nmode_ == 6.0) or (nmode_ == 7.0)):
-            ntarget_ = ((_t87**(1/3) if (_t87 := (2/3)*_c70*abs(xb4)/alpha + (3/16)*abs(xb5)/(alpha*alpha)) > 0 else _pow(_t87, (1/3))) if (mode_ == 6.0) else rg_)
+            ntarget_ = ((_t94**(1/3) if (_t94 := (2/3)*_c71*abs(xb4)/alpha + (3/16)*abs(xb5)/(alpha*alpha)) > 0 else _pow(_t94, (1/3))) if (mode_ == 6.0) else rg_)
         else:
             ntarget_ = 0.0
-        _c73 = (1.0/_t88 if (_t88 := nsign_) else _div(1.0, _t88))
+        _c74 = (1.0/_t95 if (_t95 := nsign_) else _div(1.0, _t95))
         if (nmode_ == 1.0):
             tau0_ = abs(xb2)
         elif (nmode_ == 2.0):
             tau0_ = abs(xb1)
         elif (nmode_ == 3.0):
-            _c74 = (r_*r_*r_)
-            _c75 = _c74*alpha
-            _c76 = (3/2)*_c75
-            _c77 = pi*ntarget_
-            _c78 = _c77 - phi_
-            _c79 = _c77 + atan2(sin(_c78), -cos(_c78))
-            _c80 = cos(_c79)
-            _c81 = _c75*sin(_c79)
-            tau0_ = (_c73*(-r_ + (_t90 if ((_t90 := 0.0) > (_t91 := _c74 + ((2/3)*(-_c76*(_c79 - pi) - pi*_c76 - 1/3*(_c80*_c80*_c80)*_c81 - 1/6*_c80*_c81 + xb4)/_t89 if (_t89 := (pi*alpha*ntarget_)) else _div((2/3)*(-_c76*(_c79 - pi) - pi*_c76 - 1/3*(_c80*_c80*_c80)*_c81 - 1/6*_c80*_c81 + xb4), _t89))) or _t90 != _t90) else _t91)**(1/3))/_t92 if (_t92 := cos_phi_) else _div(_c73*(-r_ + (_t90 if ((_t90 := 0.0) > (_t91 := _c74 + ((2/3)*(-_c76*(_c79 - pi) - pi*_c76 - 1/3*(_c80*_c80*_c80)*_c81 - 1/6*_c80*_c81 + xb4)/_t89 if (_t89 := (pi*alpha*ntarget_)) else _div((2/3)*(-_c76*(_c79 - pi) - pi*_c76 - 1/3*(_c80*_c80*_c80)*_c81 - 1/6*_c80*_c81 + xb4), _t89))) or _t90 != _t90) else _t91)**(1/3)), _t92))
+            _c75 = (r_*r_*r_)
+            _c76 = _c75*alpha
+            _c77 = (3/2)*_c76
+            _c78 = pi*ntarget_
+            _c79 = _c78 - phi_
+            _c80 = _c78 + atan2(sin(_c79), -cos(_c79))
+            _c81 = cos(_c80)
+            _c82 = _c76*sin(_c80)
+            tau0_ = (_c74*(-r_ + (_t97 if ((_t97 := 0.0) > (_t98 := _c75 + ((2/3)*(-_c77*(_c80 - pi) - pi*_c77 - 1/3*(_c81*_c81*_c81)*_c82 - 1/6*_c81*_c82 + xb4)/_t96 if (_t96 := (pi*alpha*ntarget_)) else _div((2/3)*(-_c77*(_c80 - pi) - pi*_c77 - 1/3*(_c81*_c81*_c81)*_c82 - 1/6*_c81*_c82 + xb4), _t96))) or _t97 != _t97) else _t98)**(1/3))/_t99 if (_t99 := cos_phi_) else _div(_c74*(-r_ + (_t97 if ((_t97 := 0.0) > (_t98 := _c75 + ((2/3)*(-_c77*(_c80 - pi) - pi*_c77 - 1/3*(_c81*_c81*_c81)*_c82 - 1/6*_c81*_c82 + xb4)/_t96 if (_t96 := (pi*alpha*ntarget_)) else _div((2/3)*(-_c77*(_c80 - pi) - pi*_c77 - 1/3*(_c81*_c81*_c81)*_c82 - 1/6*_c81*_c82 + xb4), _t96))) or _t97 != _t97) else _t98)**(1/3)), _t99))
         elif (nmode_ == 4.0):
-            tau0_ = ((3/16)*_c73*z2_/_t93 if (_t93 := ((alpha*alpha)*(r_*r_))) else _div((3/16)*_c73*z2_, _t93))
+            tau0_ = ((3/16)*_c74*z2_/_t100 if (_t100 := ((alpha*alpha)*(r_*r_))) else _div((3/16)*_c74*z2_, _t100))
         elif (nmode_ == 5.0):
-            tau0_ = (nsign_*(ntarget_ - psi0_)/_t94 if (_t94 := kk_) else _div(nsign_*(ntarget_ - psi0_), _t94))
+            tau0_ = (nsign_*(ntarget_ - psi0_)/_t101 if (_t101 := kk_) else _div(nsign_*(ntarget_ - psi0_), _t101))
         elif (nmode_ == 6.0):
             tau0_ = ntarget_ + xb1
         elif (nmode_ == 7.0):
-            tau0_ = ((ntarget_ - r_)/_t95 if (_t95 := abs(cos_phi_)) else _div((ntarget_ - r_), _t95))
+            tau0_ = ((ntarget_ - r_)/_t102 if (_t102 := abs(cos_phi_)) else _div((ntarget_ - r_), _t102))
         else:
             tau0_ = 0.0
-        _c82 = (r_*r_)
-        nnoise_ = sighat_*(2.0 if (nmode_ == 3.0) else (((3.0*_c82 + 1.0)/_t101 if (_t101 := (_t99 if ((_t99 := floor_) > (_t100 := (16/3)*_c82*(alpha*alpha)) or _t99 != _t99) else _t100)) else _div((3.0*_c82 + 1.0), _t101)) if (nmode_ == 4.0) else ((1.0/_t98 if (_t98 := (kk_*(_t96 if ((_t96 := floor_) > (_t97 := r_) or _t96 != _t96) else _t97))) else _div(1.0, _t98)) if (nmode_ == 5.0) else 1.0)))
-        _c83 = abs(tau0_)
-        _c84 = (ez_/_t104 if (_t104 := (_t102 if ((_t102 := _c83) > (_t103 := floor_) or _t102 != _t102) else _t103)) else _div(ez_, _t104))
-        _c85 = (r_*r_*r_)
-        _c86 = pi*alpha
-        _c87 = (3/2)*_c85
-        _c88 = pi*ntarget_
-        _c89 = _c88 - phi_
-        _c90 = _c88 + atan2(sin(_c89), -cos(_c89))
-        _c91 = cos(_c90)
-        _c92 = _c85*alpha*sin(_c90)
-        narrive_ = (_t127 if ((_t127 := 2.0*nnoise_) > (_t128 := ((_t125 if ((_t125 := (_t123 if ((_t123 := 0.0) > (_t124 := 6.0*sighat_) or _t123 != _t123) else _t124)) > (_t126 := (_t121 if ((_t121 := (1/4)*_c83) < (_t122 := (1/8)*tol) or _t121 != _t121) else _t122)) or _t125 != _t125) else _t126) if ((nmode_ == 1.0) or (nmode_ == 2.0)) else ((ez_/_t120 if (_t120 := (_c84 + 9.0*_c86*((_t114 := (_t118 if ((_t118 := r_) > (_t119 := (_t116 if ((_t116 := 0.0) > (_t117 := _c85 + ((2/3)*(-_c86*_c87 - _c87*alpha*(_c90 - pi) - 1/3*(_c91*_c91*_c91)*_c92 - 1/6*_c91*_c92 + xb4)/_t115 if (_t115 := (pi*alpha*ntarget_)) else _div((2/3)*(-_c86*_c87 - _c87*alpha*(_c90 - pi) - 1/3*(_c91*_c91*_c91)*_c92 - 1/6*_c91*_c92 + xb4), _t115))) or _t116 != _t116) else _t117)**(1/3)) or _t118 != _t118) else _t119))*_t114))) else _div(ez_, _t120)) if (nmode_ == 3.0) else ((ez_/_t108 if (_t108 := (_c84 + (32/3)*(alpha*alpha)*(r_*r_))) else _div(ez_, _t108)) if (nmode_ == 4.0) else (((_t105 if ((_t105 := 1/8000) > (_t106 := (1/8)*ephi_) or _t105 != _t105) else _t106)/_t107 if (_t107 := kk_) else _div((_t105 if ((_t105 := 1/8000) > (_t106 := (1/8)*ephi_) or _t105 != _t105) else _t106), _t107)) if (nmode_ == 5.0) else (1/1000)*_c83 + floor_))))) or _t127 != _t127) else _t128)
-        _c93 = (1/1000000)*(dt*dt)
-        det1_ = -(sa1n_*sa1n_) + (_c93 + s111n_)*(_c93 + saa1n_)
+        _c83 = (r_*r_)
+        nnoise_ = sighat_*(2.0 if (nmode_ == 3.0) else (((3.0*_c83 + 1.0)/_t108 if (_t108 := (_t106 if ((_t106 := floor_) > (_t107 := (16/3)*_c83*(alpha*alpha)) or _t106 != _t106) else _t107)) else _div((3.0*_c83 + 1.0), _t108)) if (nmode_ == 4.0) else ((1.0/_t105 if (_t105 := (kk_*(_t103 if ((_t103 := floor_) > (_t104 := r_) or _t103 != _t103) else _t104))) else _div(1.0, _t105)) if (nmode_ == 5.0) else 1.0)))
+        _c84 = abs(tau0_)
+        _c85 = (ez_/_t111 if (_t111 := (_t109 if ((_t109 := _c84) > (_t110 := floor_) or _t109 != _t109) else _t110)) else _div(ez_, _t111))
+        _c86 = (r_*r_*r_)
+        _c87 = pi*alpha
+        _c88 = (3/2)*_c86
+        _c89 = pi*ntarget_
+        _c90 = _c89 - phi_
+        _c91 = _c89 + atan2(sin(_c90), -cos(_c90))
+        _c92 = cos(_c91)
+        _c93 = _c86*alpha*sin(_c91)
+        narrive_ = (_t131 if ((_t131 := 2.0*nnoise_) > (_t132 := ((_t129 if ((_t129 := (_t127 if ((_t127 := 0.0) > (_t128 := 6.0*sighat_) or _t127 != _t127) else _t128)) > (_t130 := (_t125 if ((_t125 := (1/4)*_c84) < (_t126 := (1/8)*tol) or _t125 != _t125) else _t126)) or _t129 != _t129) else _t130) if ((nmode_ == 1.0) or (nmode_ == 2.0)) else ((ez_/_t124 if (_t124 := (_c85 + 9.0*_c87*((_t118 := (_t122 if ((_t122 := r_) > (_t123 := (_t120 if ((_t120 := 0.0) > (_t121 := _c86 + ((2/3)*(-_c87*_c88 - _c88*alpha*(_c91 - pi) - 1/3*(_c92*_c92*_c92)*_c93 - 1/6*_c92*_c93 + xb4)/_t119 if (_t119 := (pi*alpha*ntarget_)) else _div((2/3)*(-_c87*_c88 - _c88*alpha*(_c91 - pi) - 1/3*(_c92*_c92*_c92)*_c93 - 1/6*_c92*_c93 + xb4), _t119))) or _t120 != _t120) else _t121)**(1/3)) or _t122 != _t122) else _t123))*_t118))) else _div(ez_, _t124)) if (nmode_ == 3.0) else ((ez_/_t112 if (_t112 := (_c85 + (32/3)*(alpha*alpha)*(r_*r_))) else _div(ez_, _t112)) if (nmode_ == 4.0) else (narrpsi_ if (nmode_ == 5.0) else (1/1000)*_c84 + floor_))))) or _t131 != _t131) else _t132)
         _c94 = (1/1000000)*(dt*dt)
-        graw1_ = ((-sa1n_*sx1n_ + (_c94 + s111n_)*(_c94 + sxa1n_))/_t129 if (_t129 := det1_) else _div((-sa1n_*sx1n_ + (_c94 + s111n_)*(_c94 + sxa1n_)), _t129))
+        det1_ = -(sa1n_*sa1n_) + (_c94 + s111n_)*(_c94 + saa1n_)
         _c95 = (1/1000000)*(dt*dt)
-        braw1_ = ((-sa1n_*(_c95 + sxa1n_) + sx1n_*(_c95 + saa1n_))/_t130 if (_t130 := det1_) else _div((-sa1n_*(_c95 + sxa1n_) + sx1n_*(_c95 + saa1n_)), _t130))
-        s21_ = (_t131 if ((_t131 := (1/1000000000000)*sxx1n_) > (_t132 := -braw1_*sx1n_ - graw1_*sxa1n_ + sxx1n_) or _t131 != _t131) else _t132)/(_t133 if ((_t133 := 1.0) > (_t134 := m45 + (-2.0)) or _t133 != _t133) else _t134)
-        se1_ = (sqrt(_t136) if (_t136 := (s21_*((1/1000000)*(dt*dt) + saa1n_)/_t135 if (_t135 := det1_) else _div(s21_*((1/1000000)*(dt*dt) + saa1n_), _t135))) >= 0 else nan)
-        seg1_ = (sqrt(_t138) if (_t138 := (s21_*((1/1000000)*(dt*dt) + s111n_)/_t137 if (_t137 := det1_) else _div(s21_*((1/1000000)*(dt*dt) + s111n_), _t137))) >= 0 else nan)
-        g1h_ = ((_t141 if ((_t141 := 1/2) > (_t142 := (_t139 if ((_t139 := 2.0) < (_t140 := graw1_) or _t139 != _t139) else _t140)) or _t141 != _t141) else _t142) if ((m45 >= 6.0) and (seg1_ < (1/4)*abs(graw1_ + (-1.0)))) else 1.0)
-        b1h_ = ((_t145 if ((_t145 := -1/10) > (_t146 := (_t143 if ((_t143 := 1/10) < (_t144 := braw1_) or _t143 != _t143) else _t144)) or _t145 != _t145) else _t146) if ((m45 >= 6.0) and (abs(braw1_) > (_t147 if ((_t147 := 0.0) > (_t148 := 4.0*se1_) or _t147 != _t147) else _t148))) else 0.0)
+        graw1_ = ((-sa1n_*sx1n_ + (_c95 + s111n_)*(_c95 + sxa1n_))/_t133 if (_t133 := det1_) else _div((-sa1n_*sx1n_ + (_c95 + s111n_)*(_c95 + sxa1n_)), _t133))
         _c96 = (1/1000000)*(dt*dt)
-        det2_ = -(sa2n_*sa2n_) + (_c96 + s112n_)*(_c96 + saa2n_)
+        braw1_ = ((-sa1n_*(_c96 + sxa1n_) + sx1n_*(_c96 + saa1n_))/_t134 if (_t134 := det1_) else _div((-sa1n_*(_c96 + sxa1n_) + sx1n_*(_c96 + saa1n_)), _t134))
+        s21_ = (_t135 if ((_t135 := (1/1000000000000)*sxx1n_) > (_t136 := -braw1_*sx1n_ - graw1_*sxa1n_ + sxx1n_) or _t135 != _t135) else _t136)/(_t137 if ((_t137 := 1.0) > (_t138 := m45 + (-2.0)) or _t137 != _t137) else _t138)
+        se1_ = (sqrt(_t140) if (_t140 := (s21_*((1/1000000)*(dt*dt) + saa1n_)/_t139 if (_t139 := det1_) else _div(s21_*((1/1000000)*(dt*dt) + saa1n_), _t139))) >= 0 else nan)
+        seg1_ = (sqrt(_t142) if (_t142 := (s21_*((1/1000000)*(dt*dt) + s111n_)/_t141 if (_t141 := det1_) else _div(s21_*((1/1000000)*(dt*dt) + s111n_), _t141))) >= 0 else nan)
+        g1h_ = ((_t145 if ((_t145 := 1/2) > (_t146 := (_t143 if ((_t143 := 2.0) < (_t144 := graw1_) or _t143 != _t143) else _t144)) or _t145 != _t145) else _t146) if ((m45 >= 6.0) and (seg1_ < (1/4)*abs(graw1_ + (-1.0)))) else 1.0)
+        b1h_ = ((_t149 if ((_t149 := -1/10) > (_t150 := (_t147 if ((_t147 := 1/10) < (_t148 := braw1_) or _t147 != _t147) else _t148)) or _t149 != _t149) else _t150) if ((m45 >= 6.0) and (abs(braw1_) > (_t151 if ((_t151 := 0.0) > (_t152 := 4.0*se1_) or _t151 != _t151) else _t152))) else 0.0)
         _c97 = (1/1000000)*(dt*dt)
-        graw2_ = ((-sa2n_*sx2n_ + (_c97 + s112n_)*(_c97 + sxa2n_))/_t149 if (_t149 := det2_) else _div((-sa2n_*sx2n_ + (_c97 + s112n_)*(_c97 + sxa2n_)), _t149))
+        det2_ = -(sa2n_*sa2n_) + (_c97 + s112n_)*(_c97 + saa2n_)
         _c98 = (1/1000000)*(dt*dt)
-        braw2_ = ((-sa2n_*(_c98 + sxa2n_) + sx2n_*(_c98 + saa2n_))/_t150 if (_t150 := det2_) else _div((-sa2n_*(_c98 + sxa2n_) + sx2n_*(_c98 + saa2n_)), _t150))
-        s22_ = (_t151 if ((_t151 := (1/1000000000000)*sxx2n_) > (_t152 := -braw2_*sx2n_ - graw2_*sxa2n_ + sxx2n_) or _t151 != _t151) else _t152)/(_t153 if ((_t153 := 1.0) > (_t154 := m45 + (-2.0)) or _t153 != _t153) else _t154)
-        se2_ = (sqrt(_t156) if (_t156 := (s22_*((1/1000000)*(dt*dt) + saa2n_)/_t155 if (_t155 := det2_) else _div(s22_*((1/1000000)*(dt*dt) + saa2n_), _t155))) >= 0 else nan)
-        seg2_ = (sqrt(_t158) if (_t158 := (s22_*((1/1000000)*(dt*dt) + s112n_)/_t157 if (_t157 := det2_) else _div(s22_*((1/1000000)*(dt*dt) + s112n_), _t157))) >= 0 else nan)
-        g2h_ = ((_t161 if ((_t161 := 1/2) > (_t162 := (_t159 if ((_t159 := 2.0) < (_t160 := graw2_) or _t159 != _t159) else _t160)) or _t161 != _t161) else _t162) if ((m45 >= 6.0) and (seg2_ < (1/4)*abs(graw2_ + (-1.0)))) else 1.0)
-        b2h_ = ((_t165 if ((_t165 := -1/10) > (_t166 := (_t163 if ((_t163 := 1/10) < (_t164 := braw2_) or _t163 != _t163) else _t164)) or _t165 != _t165) else _t166) if ((m45 >= 6.0) and (abs(braw2_) > (_t167 if ((_t167 := 0.0) > (_t168 := 4.0*se2_) or _t167 != _t167) else _t168))) else 0.0)
+        graw2_ = ((-sa2n_*sx2n_ + (_c98 + s112n_)*(_c98 + sxa2n_))/_t153 if (_t153 := det2_) else _div((-sa2n_*sx2n_ + (_c98 + s112n_)*(_c98 + sxa2n_)), _t153))
+        _c99 = (1/1000000)*(dt*dt)
+        braw2_ = ((-sa2n_*(_c99 + sxa2n_) + sx2n_*(_c99 + saa2n_))/_t154 if (_t154 := det2_) else _div((-sa2n_*(_c99 + sxa2n_) + sx2n_*(_c99 + saa2n_)), _t154))
+        s22_ = (_t155 if ((_t155 := (1/1000000000000)*sxx2n_) > (_t156 := -braw2_*sx2n_ - graw2_*sxa2n_ + sxx2n_) or _t155 != _t155) else _t156)/(_t157 if ((_t157 := 1.0) > (_t158 := m45 + (-2.0)) or _t157 != _t157) else _t158)
+        se2_ = (sqrt(_t160) if (_t160 := (s22_*((1/1000000)*(dt*dt) + saa2n_)/_t159 if (_t159 := det2_) else _div(s22_*((1/1000000)*(dt*dt) + saa2n_), _t159))) >= 0 else nan)
+        seg2_ = (sqrt(_t162) if (_t162 := (s22_*((1/1000000)*(dt*dt) + s112n_)/_t161 if (_t161 := det2_) else _div(s22_*((1/1000000)*(dt*dt) + s112n_), _t161))) >= 0 else nan)
+        g2h_ = ((_t165 if ((_t165 := 1/2) > (_t166 := (_t163 if ((_t163 := 2.0) < (_t164 := graw2_) or _t163 != _t163) else _t164)) or _t165 != _t165) else _t166) if ((m45 >= 6.0) and (seg2_ < (1/4)*abs(graw2_ + (-1.0)))) else 1.0)
+        b2h_ = ((_t169 if ((_t169 := -1/10) > (_t170 := (_t167 if ((_t167 := 1/10) < (_t168 := braw2_) or _t167 != _t167) else _t168)) or _t169 != _t169) else _t170) if ((m45 >= 6.0) and (abs(braw2_) > (_t171 if ((_t171 := 0.0) > (_t172 := 4.0*se2_) or _t171 != _t171) else _t172))) else 0.0)
     else:
         size_ = ez_ = need1_ = need2_ = steer1_ = steer2_ = snear_ = scon_ = choice_ = grow2_ = z1eff_ = nstall_ = npend_ = nstatus_ = nmode_ = psi0_ = nsign_ = ntarget_ = tau0_ = nnoise_ = narrive_ = g1h_ = b1h_ = g2h_ = b2h_ = 0.0
     ga1_ = (g1h_ if (over_ > 1/2) else m48 + 1.0)
@@ -749,76 +759,80 @@ def crosschain_digital_step_gpi_plain(x, m, t, alpha, dt, tol, u_max, theta, the
     taua_ = (tau0_ if (over_ > 1/2) else tauc_)
     ka_ = (kk_ if (over_ > 1/2) else m11)
     arrivea_ = (narrive_ if (over_ > 1/2) else m19)
-    speedr_ = ((abs(tau0_)/_t171 if (_t171 := (_t169 if ((_t169 := 0.0) > (_t170 := 2.0*dt) or _t169 != _t169) else _t170)) else _div(abs(tau0_), _t171)) if (over_ > 1/2) else m6)
-    speeda_ = (_t172 if ((_t172 := 1.0) < (_t173 := speedr_) or _t172 != _t172) else _t173)
+    speedr_ = ((abs(tau0_)/_t175 if (_t175 := (_t173 if ((_t173 := 0.0) > (_t174 := 2.0*dt) or _t173 != _t173) else _t174)) else _div(abs(tau0_), _t175)) if (over_ > 1/2) else m6)
+    speeda_ = (_t176 if ((_t176 := 1.0) < (_t177 := speedr_) or _t176 != _t176) else _t177)
     pseta_ = ((1/2)*pi*_floor(2.0*psi0_/pi + 1/2) if (over_ > 1/2) else m20)
     statuso_ = (m3 if (m3 > 1/2) else (1.0 if (done_b_ > 1/2) else (nstatus_ if (over_ > 1/2) else 0.0)))
     term_ = (1.0 if (statuso_ > 1/2) else 0.0)
     ub1u_ = (0.0 if (modea_ == 1.0) else (-signa_ if (modea_ == 2.0) else (-ka_*r_*signa_*sin_phi_ if (modea_ == 5.0) else ((-1.0) if (modea_ == 6.0) else (cos_phi_*cos_phi_)*signa_))))
-    _c100 = 6.0*signa_
-    _c101 = (2/3)*alpha
+    _c101 = 6.0*signa_
+    _c102 = (2/3)*alpha
     if (modea_ == 1.0):
         ub2u_ = -signa_
     elif (modea_ == 2.0):
         ub2u_ = 0.0
     elif (modea_ == 5.0):
-        _c99 = ka_*r_
-        ub2u_ = -_c101*(_c100*_c99*(sin_phi_*sin_phi_) - 3.0*_c99*signa_)
+        _c100 = ka_*r_
+        ub2u_ = -_c102*(_c100*_c101*(sin_phi_*sin_phi_) - 3.0*_c100*signa_)
     elif (modea_ == 6.0):
         ub2u_ = 0.0
     else:
-        ub2u_ = -_c101*(-_c100*sin_phi_ + 4.0*signa_*(sin_phi_*sin_phi_*sin_phi_))
-    umag_ = (_t176 if ((_t176 := (abs(cos_th_*ub2u_ + sin_th_*ub1u_)/_t174 if (_t174 := ga2_) else _div(abs(cos_th_*ub2u_ + sin_th_*ub1u_), _t174))) > (_t177 := (abs(cos_th_*ub1u_ - sin_th_*ub2u_)/_t175 if (_t175 := ga1_) else _div(abs(cos_th_*ub1u_ - sin_th_*ub2u_), _t175))) or _t176 != _t176) else _t177)
-    sunit_ = (_t178 if ((_t178 := 1.0) < (_t179 := speeda_) or _t178 != _t178) else _t179)
-    sig0_ = ((_t181 if ((_t181 := sunit_) < (_t182 := (u_max/_t180 if (_t180 := umag_) else _div(u_max, _t180))) or _t181 != _t181) else _t182) if ((u_max > 0.0) and (umag_ > 0.0)) else sunit_)
-    sraw_ = (taua_/_t183 if (_t183 := dt) else _div(taua_, _t183))
+        ub2u_ = -_c102*(-_c101*sin_phi_ + 4.0*signa_*(sin_phi_*sin_phi_*sin_phi_))
+    umag_ = (_t180 if ((_t180 := (abs(cos_th_*ub2u_ + sin_th_*ub1u_)/_t178 if (_t178 := ga2_) else _div(abs(cos_th_*ub2u_ + sin_th_*ub1u_), _t178))) > (_t181 := (abs(cos_th_*ub1u_ - sin_th_*ub2u_)/_t179 if (_t179 := ga1_) else _div(abs(cos_th_*ub1u_ - sin_th_*ub2u_), _t179))) or _t180 != _t180) else _t181)
+    sunit_ = (_t182 if ((_t182 := 1.0) < (_t183 := speeda_) or _t182 != _t182) else _t183)
+    sig0_ = ((_t185 if ((_t185 := sunit_) < (_t186 := (u_max/_t184 if (_t184 := umag_) else _div(u_max, _t184))) or _t185 != _t185) else _t186) if ((u_max > 0.0) and (umag_ > 0.0)) else sunit_)
+    sraw_ = (taua_/_t187 if (_t187 := dt) else _div(taua_, _t187))
     land_ = (1.0 if (abs(sraw_) <= (1000000001/1000000000)*sig0_) else 0.0)
-    sig1_ = (_t186 if ((_t186 := -sig0_) > (_t187 := (_t184 if ((_t184 := sig0_) < (_t185 := sraw_) or _t184 != _t184) else _t185)) or _t186 != _t186) else _t187)
+    sig1_ = (_t190 if ((_t190 := -sig0_) > (_t191 := (_t188 if ((_t188 := sig0_) < (_t189 := sraw_) or _t188 != _t188) else _t189)) or _t190 != _t190) else _t191)
     dpsi_ = (dt*ka_*sig1_*signa_ if (modea_ == 5.0) else 0.0)
     if ((modea_ == 3.0) or (modea_ == 4.0) or (modea_ == 7.0)):
-        _c102 = phi_ - pseta_
-        perr_ = atan2(-sin(_c102), -cos(_c102))
+        _c103 = phi_ - pseta_
+        perr_ = atan2(-sin(_c103), -cos(_c103))
     else:
         perr_ = 0.0
-    dband_ = (_t191 if ((_t191 := 1/2000) > (_t192 := (6.0*sighat_/_t190 if (_t190 := (_t188 if ((_t188 := r_) > (_t189 := tol) or _t188 != _t188) else _t189)) else _div(6.0*sighat_, _t190))) or _t191 != _t191) else _t192)
-    mu2h_ = -(_t200 if ((_t200 := (-1.0)) > (_t201 := (_t198 if ((_t198 := 1.0) < (_t199 := ((1/4000)*(perr_ - (_t195 if ((_t195 := -1/2000) > (_t196 := (_t193 if ((_t193 := 1/2000) < (_t194 := perr_) or _t193 != _t193) else _t194)) or _t195 != _t195) else _t196))/_t197 if (_t197 := (dband_*dt)) else _div((1/4000)*(perr_ - (_t195 if ((_t195 := -1/2000) > (_t196 := (_t193 if ((_t193 := 1/2000) < (_t194 := perr_) or _t193 != _t193) else _t194)) or _t195 != _t195) else _t196)), _t197))) or _t198 != _t198) else _t199)) or _t200 != _t200) else _t201)
+    dband_ = (_t195 if ((_t195 := 1/2000) > (_t196 := (6.0*sighat_/_t194 if (_t194 := (_t192 if ((_t192 := r_) > (_t193 := tol) or _t192 != _t192) else _t193)) else _div(6.0*sighat_, _t194))) or _t195 != _t195) else _t196)
+    mu2h_ = -(_t204 if ((_t204 := (-1.0)) > (_t205 := (_t202 if ((_t202 := 1.0) < (_t203 := ((1/4000)*(perr_ - (_t199 if ((_t199 := -1/2000) > (_t200 := (_t197 if ((_t197 := 1/2000) < (_t198 := perr_) or _t197 != _t197) else _t198)) or _t199 != _t199) else _t200))/_t201 if (_t201 := (dband_*dt)) else _div((1/4000)*(perr_ - (_t199 if ((_t199 := -1/2000) > (_t200 := (_t197 if ((_t197 := 1/2000) < (_t198 := perr_) or _t197 != _t197) else _t198)) or _t199 != _t199) else _t200)), _t201))) or _t202 != _t202) else _t203)) or _t204 != _t204) else _t205)
     phim_ = phi_ + (1/2)*(dpsi_ if (modea_ == 5.0) else dt*mu2h_)
-    _c103 = r_*sin(phim_)
-    ubf1_ = (-_c103*ka_*sig1_*signa_ if (modea_ == 5.0) else (-_c103*mu2h_ + sig1_*signa_*((_t202 := cos(phim_))*_t202) if ((modea_ == 3.0) or (modea_ == 4.0) or (modea_ == 7.0)) else sig1_*ub1u_))
-    _c104 = sig1_*signa_
-    _c106 = sin(phim_)
-    _c107 = (_c106*_c106)
-    _c108 = 6.0*_c104
-    _c109 = (2/3)*alpha
+    _c104 = r_*sin(phim_)
+    ubf1_ = (-_c104*ka_*sig1_*signa_ if (modea_ == 5.0) else (-_c104*mu2h_ + sig1_*signa_*((_t206 := cos(phim_))*_t206) if ((modea_ == 3.0) or (modea_ == 4.0) or (modea_ == 7.0)) else sig1_*ub1u_))
+    _c105 = sig1_*signa_
+    _c107 = sin(phim_)
+    _c108 = (_c107*_c107)
+    _c109 = 6.0*_c105
+    _c110 = (2/3)*alpha
     if (modea_ == 5.0):
-        _c105 = ka_*r_
-        ubf2_ = -_c109*(-3.0*_c104*_c105 + _c105*_c107*_c108)
+        _c106 = ka_*r_
+        ubf2_ = -_c110*(-3.0*_c105*_c106 + _c106*_c108*_c109)
     elif ((modea_ == 3.0) or (modea_ == 4.0) or (modea_ == 7.0)):
-        _c110 = mu2h_*r_
-        ubf2_ = -_c109*(4.0*_c104*(_c106*_c106*_c106) - _c106*_c108 + 6.0*_c107*_c110 - 3.0*_c110)
+        _c111 = mu2h_*r_
+        ubf2_ = -_c110*(4.0*_c105*(_c107*_c107*_c107) - _c107*_c109 + 6.0*_c108*_c111 - 3.0*_c111)
     else:
         ubf2_ = sig1_*ub2u_
-    _c111 = (steer1_ > 1/2)
-    plane_ = (m13 if (over_ <= 1/2) else ((-1.0) if _c111 else (0.0 if ((nmode_ == 3.0) or (nmode_ == 7.0) or (cyclen_ != m4) or ((need1_ < 1/2) and (_c111 or (ez_ >= abs(z1eff_))))) else (2.0 if ((scon_ == snear_) and (choice_ != 2.0)) else choice_ + 1.0))))
-    _c112 = (steer2_ > 1/2)
-    pland_ = (m14 if (over_ <= 1/2) else ((-1.0) if _c112 else (0.0 if ((nmode_ == 4.0) or (nmode_ == 7.0) or (cyclen_ != m4) or ((need2_ < 1/2) and (_c112 or (ez_ >= abs(z2_)))) or (not ((need1_ < 1/2) and ((steer1_ > 1/2) or (ez_ >= abs(z1eff_)))))) else grow2_ + 1.0)))
-    _c113 = 6.0*sighat_*((r_*r_) + 1.0)
-    zerr_ = -(_t205 if ((_t205 := -_c113) > (_t206 := (_t203 if ((_t203 := 0.0) < (_t204 := _c113) or _t203 != _t203) else _t204)) or _t205 != _t205) else _t206)
+    _c112 = (steer1_ > 1/2)
+    plane_ = (m13 if (over_ <= 1/2) else ((-1.0) if _c112 else (0.0 if ((nmode_ == 3.0) or (nmode_ == 7.0) or (cyclen_ != m4) or ((need1_ < 1/2) and (_c112 or (ez_ >= abs(z1eff_))))) else (2.0 if ((scon_ == snear_) and (choice_ != 2.0)) else choice_ + 1.0))))
+    _c113 = (steer2_ > 1/2)
+    pland_ = (m14 if (over_ <= 1/2) else ((-1.0) if _c113 else (0.0 if ((nmode_ == 4.0) or (nmode_ == 7.0) or (cyclen_ != m4) or ((need2_ < 1/2) and (_c113 or (ez_ >= abs(z2_)))) or (not ((need1_ < 1/2) and ((steer1_ > 1/2) or (ez_ >= abs(z1eff_)))))) else grow2_ + 1.0)))
+    _c114 = 6.0*sighat_*((r_*r_) + 1.0)
+    zerr_ = -(_t209 if ((_t209 := -_c114) > (_t210 := (_t207 if ((_t207 := 0.0) < (_t208 := _c114) or _t207 != _t207) else _t208)) or _t209 != _t209) else _t210)
+    _c115 = 6.0*sighat_*((r_*r_) + 1.0)
+    cle1_ = -(_t213 if ((_t213 := -_c115) > (_t214 := (_t211 if ((_t211 := 0.0) < (_t212 := _c115) or _t211 != _t211) else _t212)) or _t213 != _t213) else _t214)
+    _c116 = 6.0*sighat_*((r_*r_) + 1.0)
+    cle2_ = -(_t217 if ((_t217 := -_c116) > (_t218 := (_t215 if ((_t215 := 0.0) < (_t216 := _c116) or _t215 != _t215) else _t216)) or _t217 != _t217) else _t218)
     u1r_ = cos_th_*ubf1_ - sin_th_*ubf2_
     u2r_ = cos_th_*ubf2_ + sin_th_*ubf1_
-    snt1_ = ((-ba1_ + u1r_)/_t207 if (_t207 := ga1_) else _div((-ba1_ + u1r_), _t207))
-    snt2_ = ((-ba2_ + u2r_)/_t208 if (_t208 := ga2_) else _div((-ba2_ + u2r_), _t208))
-    _c114 = (_t209 if ((_t209 := abs(snt1_)) > (_t210 := abs(snt2_)) or _t209 != _t209) else _t210)
-    clamp_ = ((_t212 if ((_t212 := 1.0) < (_t213 := (u_max/_t211 if (_t211 := _c114) else _div(u_max, _t211))) or _t212 != _t212) else _t213) if ((_c114 > u_max) and (u_max > 0.0)) else 1.0)
-    _c115 = ba2_ + clamp_*ga2_*snt2_
-    _c116 = ba1_ + clamp_*ga1_*snt1_
-    _c117 = _c116*dt + x1
-    _c118 = _c115*dt + x2
-    _c119 = (m21*m21*m21)
-    _c120 = x1*x2
-    _c121 = dt*(_c115*(x1*x1) - _c116*(_c120 + x3)) + x4
-    _c122 = dt*(-_c115*(_c120 - x3) + _c116*(x2*x2)) - x5
-    leave_ = (1.0 if ((started_b_ == 1.0) and (term_ <= 1/2) and ((_c119 < (1/4096)*abs(_c121*sin_th_ + _c122*cos_th_)) or (m21 < (1/16)*abs(_c117*cos_th_ + _c118*sin_th_)) or (_c119 < (1/4096)*abs(_c121*cos_th_ - _c122*sin_th_)) or (m21 < (1/16)*abs(_c117*sin_th_ - _c118*cos_th_)) or ((m21*m21) < (1/256)*abs(dt*(_c115*x1 - _c116*x2) + x3)))) else 0.0)
+    snt1_ = ((-ba1_ + u1r_)/_t219 if (_t219 := ga1_) else _div((-ba1_ + u1r_), _t219))
+    snt2_ = ((-ba2_ + u2r_)/_t220 if (_t220 := ga2_) else _div((-ba2_ + u2r_), _t220))
+    _c117 = (_t221 if ((_t221 := abs(snt1_)) > (_t222 := abs(snt2_)) or _t221 != _t221) else _t222)
+    clamp_ = ((_t224 if ((_t224 := 1.0) < (_t225 := (u_max/_t223 if (_t223 := _c117) else _div(u_max, _t223))) or _t224 != _t224) else _t225) if ((_c117 > u_max) and (u_max > 0.0)) else 1.0)
+    _c118 = ba2_ + clamp_*ga2_*snt2_
+    _c119 = ba1_ + clamp_*ga1_*snt1_
+    _c120 = _c119*dt + x1
+    _c121 = _c118*dt + x2
+    _c122 = (m21*m21*m21)
+    _c123 = x1*x2
+    _c124 = dt*(_c118*(x1*x1) - _c119*(_c123 + x3)) + x4
+    _c125 = dt*(-_c118*(_c123 - x3) + _c119*(x2*x2)) - x5
+    leave_ = (1.0 if ((started_b_ == 1.0) and (term_ <= 1/2) and ((_c122 < (1/4096)*abs(_c124*sin_th_ + _c125*cos_th_)) or (m21 < (1/16)*abs(_c120*cos_th_ + _c121*sin_th_)) or (_c122 < (1/4096)*abs(_c124*cos_th_ - _c125*sin_th_)) or (m21 < (1/16)*abs(_c120*sin_th_ - _c121*cos_th_)) or ((m21*m21) < (1/256)*abs(dt*(_c118*x1 - _c119*x2) + x3)))) else 0.0)
     qnt1_ = clamp_*snt1_
     qnt2_ = clamp_*snt2_
     u1o_ = (0.0 if ((leave_ > 1/2) or (term_ > 1/2)) else qnt1_)
@@ -827,16 +841,16 @@ def crosschain_digital_step_gpi_plain(x, m, t, alpha, dt, tol, u_max, theta, the
     cout2_ = ba2_ + ga2_*u2o_
     modeo_ = (0.0 if ((leave_ > 1/2) or (term_ > 1/2)) else modea_)
     statusf_ = (3.0 if (leave_ > 1/2) else statuso_)
-    _c123 = (over_ > 1/2)
-    _c124 = (started_b_ == 0.0)
-    _c125 = (_c124 or (cycend_ > 1/2))
-    _c126 = (over_ <= 1/2)
-    _c127 = (steer1_ > 1/2)
-    _c128 = (nmode_ == 7.0)
-    _c129 = (cyclen_ != m4)
-    _c130 = ((need1_ < 1/2) and (_c127 or (ez_ >= abs(z1eff_))))
-    _c131 = (steer2_ > 1/2)
-    return (u1o_, u2o_, 1.0, th_, modeo_, statusf_, cyclen_, targeta_, speeda_, signa_, dpsi_ + (psi0_ if _c123 else psiu_), m9 + (1.0 if ((m2 != modeo_) and (started_b_ != 0.0)) else 0.0), (size_ if _c125 else m10), ka_, rmaxn_, (m13 if _c126 else ((-1.0) if _c127 else (0.0 if (_c128 or _c129 or _c130 or (nmode_ == 3.0)) else (2.0 if ((scon_ == snear_) and (choice_ != 2.0)) else choice_ + 1.0)))), (m14 if _c126 else ((-1.0) if _c131 else (0.0 if (_c128 or _c129 or (not _c130) or (nmode_ == 4.0) or ((need2_ < 1/2) and (_c131 or (ez_ >= abs(z2_))))) else grow2_ + 1.0))), dt*abs(sig1_) + (0.0 if _c123 else m15), (tau0_ if _c123 else m16), (0.0 if _c123 else m17) + 1.0, land_ + (0.0 if _c123 else m18), arrivea_, pseta_, (size_ if _c124 else m21), (nstall_ if _c123 else m22), m23 + (1.0 if _c123 else 0.0), ((-ba1_ + cout1_)/_t214 if (_t214 := ga1_) else _div((-ba1_ + cout1_), _t214)), ((-ba2_ + cout2_)/_t215 if (_t215 := ga2_) else _div((-ba2_ + cout2_), _t215)), m24, m25, m26, m27, t, x1, x2, saa1n_, sa1n_, s111n_, sxa1n_, sx1n_, saa2n_, sa2n_, s112n_, sxa2n_, sx2n_, sxx1n_, sxx2n_, nsamp_, cout1_, cout2_, ga1_ + (-1.0), ba1_, ga2_ + (-1.0), ba2_, (0.0 if _c125 else (1.0 if (not ((modea_ == 1.0) or (modea_ == 2.0))) else m52)), (npend_ if _c123 else m53), m54 + (1.0 if (_c123 and (npend_ > 1/2)) else 0.0), (nnoise_ if _c123 else m55), e1n_, e2n_, nc0_, nc1_, (0.0 if (_c123 and (stop_ <= 1/2)) else (m60 + 1.0 if _c123 else m60)), 0.0, 0.0)
+    _c126 = (over_ > 1/2)
+    _c127 = (started_b_ == 0.0)
+    _c128 = (_c127 or (cycend_ > 1/2))
+    _c129 = (over_ <= 1/2)
+    _c130 = (steer1_ > 1/2)
+    _c131 = (nmode_ == 7.0)
+    _c132 = (cyclen_ != m4)
+    _c133 = ((need1_ < 1/2) and (_c130 or (ez_ >= abs(z1eff_))))
+    _c134 = (steer2_ > 1/2)
+    return (u1o_, u2o_, 1.0, th_, modeo_, statusf_, cyclen_, targeta_, speeda_, signa_, dpsi_ + (psi0_ if _c126 else psiu_), m9 + (1.0 if ((m2 != modeo_) and (started_b_ != 0.0)) else 0.0), (size_ if _c128 else m10), ka_, rmaxn_, (m13 if _c129 else ((-1.0) if _c130 else (0.0 if (_c131 or _c132 or _c133 or (nmode_ == 3.0)) else (2.0 if ((scon_ == snear_) and (choice_ != 2.0)) else choice_ + 1.0)))), (m14 if _c129 else ((-1.0) if _c134 else (0.0 if (_c131 or _c132 or (not _c133) or (nmode_ == 4.0) or ((need2_ < 1/2) and (_c134 or (ez_ >= abs(z2_))))) else grow2_ + 1.0))), dt*abs(sig1_) + (0.0 if _c126 else m15), (tau0_ if _c126 else m16), (0.0 if _c126 else m17) + 1.0, land_ + (0.0 if _c126 else m18), arrivea_, pseta_, (size_ if _c127 else m21), (nstall_ if _c126 else m22), m23 + (1.0 if _c126 else 0.0), ((-ba1_ + cout1_)/_t226 if (_t226 := ga1_) else _div((-ba1_ + cout1_), _t226)), ((-ba2_ + cout2_)/_t227 if (_t227 := ga2_) else _div((-ba2_ + cout2_), _t227)), m24, m25, m26, m27, t, x1, x2, saa1n_, sa1n_, s111n_, sxa1n_, sx1n_, saa2n_, sa2n_, s112n_, sxa2n_, sx2n_, sxx1n_, sxx2n_, nsamp_, cout1_, cout2_, ga1_ + (-1.0), ba1_, ga2_ + (-1.0), ba2_, (0.0 if _c128 else (1.0 if (not ((modea_ == 1.0) or (modea_ == 2.0))) else m52)), (npend_ if _c126 else m53), m54 + (1.0 if (_c126 and (npend_ > 1/2)) else 0.0), (nnoise_ if _c126 else m55), e1n_, e2n_, nc0_, nc1_, (0.0 if (_c126 and (stop_ <= 1/2)) else (m60 + 1.0 if _c126 else m60)), 0.0, 0.0)
 
 
 def crosschain_digital_step_g0_plain_unit(x, m, t, alpha, dt, tol, u_max, theta, theta_fixed, direction, d2_point):
@@ -1069,76 +1083,80 @@ def crosschain_digital_step_g0_plain_unit(x, m, t, alpha, dt, tol, u_max, theta,
         _c61 = (mode_ == 0.0)
         nmode_ = (nfin_ if (npend_ > 1/2) else (1.0 if (_c60 and (m2 == 2.0) and (started_b_ == 1.0)) else (2.0 if (_c61 and (floor_ < abs(xb1))) else (1.0 if (_c60 and _c61) else (6.0 if _c61 else mode_)))))
         psi0_ = (pi*branch_ if (abs(phiraw_) >= pi - epsphi_) else phiraw_)
+        _c62 = alpha*(r_*r_)
+        nsens_ = (_t89 if ((_t89 := (_t87 if ((_t87 := 4.0*_c62) > (_t88 := 12.0*_c62*abs(d_)) or _t87 != _t87) else _t88)) > (_t90 := 6.0*alpha*(r_*r_*r_)) or _t89 != _t89) else _t90)
+        nclose_ = (1.0 if (nsens_ > 0.0) else 0.0)
+        narrpsi_ = ((_t91 if ((_t91 := 1/8000) > (_t92 := (1/8)*ephi_) or _t91 != _t91) else _t92)/_t93 if (_t93 := kk_) else _div((_t91 if ((_t91 := 1/8000) > (_t92 := (1/8)*ephi_) or _t91 != _t91) else _t92), _t93))
         nsign_ = ((1.0 if (xb2 >= 0.0) else (-1.0)) if (nmode_ == 1.0) else ((1.0 if (xb1 >= 0.0) else (-1.0)) if (nmode_ == 2.0) else (mu1_ if ((nmode_ == 3.0) or (nmode_ == 4.0)) else (mu2_ if (nmode_ == 5.0) else (mu1_ if (nmode_ == 7.0) else 1.0)))))
-        _c62 = 1.0/pi
+        _c63 = 1.0/pi
         if (nmode_ == 3.0):
             ntarget_ = branch_
         elif (nmode_ == 5.0):
-            _c63 = 2.0*_c62*(2.0*ephi_*nsign_ + psi0_)
-            _c64 = (1/2)*pi
-            ntarget_ = (_c64*(_floor(_c63) + 1.0) if (nsign_ > 0.0) else _c64*(_ceil(_c63) + (-1.0)))
+            _c64 = 2.0*_c63*(2.0*ephi_*nsign_ + psi0_)
+            _c65 = (1/2)*pi
+            ntarget_ = (_c65*(_floor(_c64) + 1.0) if (nsign_ > 0.0) else _c65*(_ceil(_c64) + (-1.0)))
         elif ((nmode_ == 6.0) or (nmode_ == 7.0)):
-            ntarget_ = ((_t87**(1/3) if (_t87 := (2/3)*_c62*abs(xb4)/alpha + (3/16)*abs(xb5)/(alpha*alpha)) > 0 else _pow(_t87, (1/3))) if (mode_ == 6.0) else rg_)
+            ntarget_ = ((_t94**(1/3) if (_t94 := (2/3)*_c63*abs(xb4)/alpha + (3/16)*abs(xb5)/(alpha*alpha)) > 0 else _pow(_t94, (1/3))) if (mode_ == 6.0) else rg_)
         else:
             ntarget_ = 0.0
-        _c65 = (1.0/_t88 if (_t88 := nsign_) else _div(1.0, _t88))
+        _c66 = (1.0/_t95 if (_t95 := nsign_) else _div(1.0, _t95))
         if (nmode_ == 1.0):
             tau0_ = abs(xb2)
         elif (nmode_ == 2.0):
             tau0_ = abs(xb1)
         elif (nmode_ == 3.0):
-            _c66 = (r_*r_*r_)
-            _c67 = pi*ntarget_
-            _c68 = _c67 - phiraw_
-            _c69 = _c67 + atan2(-sin(_c68), cos(_c68))
-            _c70 = _c66*alpha
-            _c71 = cos(_c69)
-            _c72 = _c70*sin(_c69)
-            tau0_ = (_c65*(-r_ + (_t90 if ((_t90 := 0.0) > (_t91 := _c66 + ((2/3)*(-3/2*_c69*_c70 - 1/3*(_c71*_c71*_c71)*_c72 - 1/6*_c71*_c72 + xb4)/_t89 if (_t89 := (pi*alpha*ntarget_)) else _div((2/3)*(-3/2*_c69*_c70 - 1/3*(_c71*_c71*_c71)*_c72 - 1/6*_c71*_c72 + xb4), _t89))) or _t90 != _t90) else _t91)**(1/3))/_t92 if (_t92 := cos_phi_) else _div(_c65*(-r_ + (_t90 if ((_t90 := 0.0) > (_t91 := _c66 + ((2/3)*(-3/2*_c69*_c70 - 1/3*(_c71*_c71*_c71)*_c72 - 1/6*_c71*_c72 + xb4)/_t89 if (_t89 := (pi*alpha*ntarget_)) else _div((2/3)*(-3/2*_c69*_c70 - 1/3*(_c71*_c71*_c71)*_c72 - 1/6*_c71*_c72 + xb4), _t89))) or _t90 != _t90) else _t91)**(1/3)), _t92))
+            _c67 = (r_*r_*r_)
+            _c68 = pi*ntarget_
+            _c69 = _c68 - phiraw_
+            _c70 = _c68 + atan2(-sin(_c69), cos(_c69))
+            _c71 = _c67*alpha
+            _c72 = cos(_c70)
+            _c73 = _c71*sin(_c70)
+            tau0_ = (_c66*(-r_ + (_t97 if ((_t97 := 0.0) > (_t98 := _c67 + ((2/3)*(-3/2*_c70*_c71 - 1/3*(_c72*_c72*_c72)*_c73 - 1/6*_c72*_c73 + xb4)/_t96 if (_t96 := (pi*alpha*ntarget_)) else _div((2/3)*(-3/2*_c70*_c71 - 1/3*(_c72*_c72*_c72)*_c73 - 1/6*_c72*_c73 + xb4), _t96))) or _t97 != _t97) else _t98)**(1/3))/_t99 if (_t99 := cos_phi_) else _div(_c66*(-r_ + (_t97 if ((_t97 := 0.0) > (_t98 := _c67 + ((2/3)*(-3/2*_c70*_c71 - 1/3*(_c72*_c72*_c72)*_c73 - 1/6*_c72*_c73 + xb4)/_t96 if (_t96 := (pi*alpha*ntarget_)) else _div((2/3)*(-3/2*_c70*_c71 - 1/3*(_c72*_c72*_c72)*_c73 - 1/6*_c72*_c73 + xb4), _t96))) or _t97 != _t97) else _t98)**(1/3)), _t99))
         elif (nmode_ == 4.0):
-            tau0_ = ((3/16)*_c65*z2_/_t93 if (_t93 := ((alpha*alpha)*(r_*r_))) else _div((3/16)*_c65*z2_, _t93))
+            tau0_ = ((3/16)*_c66*z2_/_t100 if (_t100 := ((alpha*alpha)*(r_*r_))) else _div((3/16)*_c66*z2_, _t100))
         elif (nmode_ == 5.0):
-            tau0_ = (nsign_*(ntarget_ - psi0_)/_t94 if (_t94 := kk_) else _div(nsign_*(ntarget_ - psi0_), _t94))
+            tau0_ = (nsign_*(ntarget_ - psi0_)/_t101 if (_t101 := kk_) else _div(nsign_*(ntarget_ - psi0_), _t101))
         elif (nmode_ == 6.0):
             tau0_ = ntarget_ - xb1
         elif (nmode_ == 7.0):
-            tau0_ = ((ntarget_ - r_)/_t95 if (_t95 := abs(cos_phi_)) else _div((ntarget_ - r_), _t95))
+            tau0_ = ((ntarget_ - r_)/_t102 if (_t102 := abs(cos_phi_)) else _div((ntarget_ - r_), _t102))
         else:
             tau0_ = 0.0
-        _c73 = (r_*r_)
-        nnoise_ = sighat_*(2.0 if (nmode_ == 3.0) else (((3.0*_c73 + 1.0)/_t101 if (_t101 := (_t99 if ((_t99 := floor_) > (_t100 := (16/3)*_c73*(alpha*alpha)) or _t99 != _t99) else _t100)) else _div((3.0*_c73 + 1.0), _t101)) if (nmode_ == 4.0) else ((1.0/_t98 if (_t98 := (kk_*(_t96 if ((_t96 := floor_) > (_t97 := r_) or _t96 != _t96) else _t97))) else _div(1.0, _t98)) if (nmode_ == 5.0) else 1.0)))
-        _c74 = abs(tau0_)
-        _c75 = (ez_/_t104 if (_t104 := (_t102 if ((_t102 := _c74) > (_t103 := floor_) or _t102 != _t102) else _t103)) else _div(ez_, _t104))
-        _c76 = (r_*r_*r_)
-        _c77 = pi*ntarget_
-        _c78 = _c77 - phiraw_
-        _c79 = _c77 + atan2(-sin(_c78), cos(_c78))
-        _c80 = _c76*alpha
-        _c81 = cos(_c79)
-        _c82 = _c80*sin(_c79)
-        narrive_ = (_t127 if ((_t127 := 2.0*nnoise_) > (_t128 := ((_t125 if ((_t125 := (_t123 if ((_t123 := 0.0) > (_t124 := 6.0*sighat_) or _t123 != _t123) else _t124)) > (_t126 := (_t121 if ((_t121 := (1/4)*_c74) < (_t122 := (1/8)*tol) or _t121 != _t121) else _t122)) or _t125 != _t125) else _t126) if ((nmode_ == 1.0) or (nmode_ == 2.0)) else ((ez_/_t120 if (_t120 := (_c75 + 9.0*pi*alpha*((_t114 := (_t118 if ((_t118 := r_) > (_t119 := (_t116 if ((_t116 := 0.0) > (_t117 := _c76 + ((2/3)*(-3/2*_c79*_c80 - 1/3*(_c81*_c81*_c81)*_c82 - 1/6*_c81*_c82 + xb4)/_t115 if (_t115 := (pi*alpha*ntarget_)) else _div((2/3)*(-3/2*_c79*_c80 - 1/3*(_c81*_c81*_c81)*_c82 - 1/6*_c81*_c82 + xb4), _t115))) or _t116 != _t116) else _t117)**(1/3)) or _t118 != _t118) else _t119))*_t114))) else _div(ez_, _t120)) if (nmode_ == 3.0) else ((ez_/_t108 if (_t108 := (_c75 + (32/3)*(alpha*alpha)*(r_*r_))) else _div(ez_, _t108)) if (nmode_ == 4.0) else (((_t105 if ((_t105 := 1/8000) > (_t106 := (1/8)*ephi_) or _t105 != _t105) else _t106)/_t107 if (_t107 := kk_) else _div((_t105 if ((_t105 := 1/8000) > (_t106 := (1/8)*ephi_) or _t105 != _t105) else _t106), _t107)) if (nmode_ == 5.0) else (1/1000)*_c74 + floor_))))) or _t127 != _t127) else _t128)
-        _c83 = (1/1000000)*(dt*dt)
-        det1_ = -(sa1n_*sa1n_) + (_c83 + s111n_)*(_c83 + saa1n_)
+        _c74 = (r_*r_)
+        nnoise_ = sighat_*(2.0 if (nmode_ == 3.0) else (((3.0*_c74 + 1.0)/_t108 if (_t108 := (_t106 if ((_t106 := floor_) > (_t107 := (16/3)*_c74*(alpha*alpha)) or _t106 != _t106) else _t107)) else _div((3.0*_c74 + 1.0), _t108)) if (nmode_ == 4.0) else ((1.0/_t105 if (_t105 := (kk_*(_t103 if ((_t103 := floor_) > (_t104 := r_) or _t103 != _t103) else _t104))) else _div(1.0, _t105)) if (nmode_ == 5.0) else 1.0)))
+        _c75 = abs(tau0_)
+        _c76 = (ez_/_t111 if (_t111 := (_t109 if ((_t109 := _c75) > (_t110 := floor_) or _t109 != _t109) else _t110)) else _div(ez_, _t111))
+        _c77 = (r_*r_*r_)
+        _c78 = pi*ntarget_
+        _c79 = _c78 - phiraw_
+        _c80 = _c78 + atan2(-sin(_c79), cos(_c79))
+        _c81 = _c77*alpha
+        _c82 = cos(_c80)
+        _c83 = _c81*sin(_c80)
+        narrive_ = (_t134 if ((_t134 := 2.0*nnoise_) > (_t135 := ((_t132 if ((_t132 := (_t130 if ((_t130 := 0.0) > (_t131 := 6.0*sighat_) or _t130 != _t130) else _t131)) > (_t133 := (_t128 if ((_t128 := (1/4)*_c75) < (_t129 := (1/8)*tol) or _t128 != _t128) else _t129)) or _t132 != _t132) else _t133) if ((nmode_ == 1.0) or (nmode_ == 2.0)) else ((ez_/_t127 if (_t127 := (_c76 + 9.0*pi*alpha*((_t121 := (_t125 if ((_t125 := r_) > (_t126 := (_t123 if ((_t123 := 0.0) > (_t124 := _c77 + ((2/3)*(-3/2*_c80*_c81 - 1/3*(_c82*_c82*_c82)*_c83 - 1/6*_c82*_c83 + xb4)/_t122 if (_t122 := (pi*alpha*ntarget_)) else _div((2/3)*(-3/2*_c80*_c81 - 1/3*(_c82*_c82*_c82)*_c83 - 1/6*_c82*_c83 + xb4), _t122))) or _t123 != _t123) else _t124)**(1/3)) or _t125 != _t125) else _t126))*_t121))) else _div(ez_, _t127)) if (nmode_ == 3.0) else ((ez_/_t115 if (_t115 := (_c76 + (32/3)*(alpha*alpha)*(r_*r_))) else _div(ez_, _t115)) if (nmode_ == 4.0) else (((_t113 if ((_t113 := narrpsi_) < (_t114 := (floor_/_t112 if (_t112 := (kk_*nsens_)) else _div(floor_, _t112))) or _t113 != _t113) else _t114) if ((nclose_ > 1/2) and (cos(ntarget_) > 1/2)) else narrpsi_) if (nmode_ == 5.0) else (1/1000)*_c75 + floor_))))) or _t134 != _t134) else _t135)
         _c84 = (1/1000000)*(dt*dt)
-        graw1_ = ((-sa1n_*sx1n_ + (_c84 + s111n_)*(_c84 + sxa1n_))/_t129 if (_t129 := det1_) else _div((-sa1n_*sx1n_ + (_c84 + s111n_)*(_c84 + sxa1n_)), _t129))
+        det1_ = -(sa1n_*sa1n_) + (_c84 + s111n_)*(_c84 + saa1n_)
         _c85 = (1/1000000)*(dt*dt)
-        braw1_ = ((-sa1n_*(_c85 + sxa1n_) + sx1n_*(_c85 + saa1n_))/_t130 if (_t130 := det1_) else _div((-sa1n_*(_c85 + sxa1n_) + sx1n_*(_c85 + saa1n_)), _t130))
-        s21_ = (_t131 if ((_t131 := (1/1000000000000)*sxx1n_) > (_t132 := -braw1_*sx1n_ - graw1_*sxa1n_ + sxx1n_) or _t131 != _t131) else _t132)/(_t133 if ((_t133 := 1.0) > (_t134 := m45 + (-2.0)) or _t133 != _t133) else _t134)
-        se1_ = (sqrt(_t136) if (_t136 := (s21_*((1/1000000)*(dt*dt) + saa1n_)/_t135 if (_t135 := det1_) else _div(s21_*((1/1000000)*(dt*dt) + saa1n_), _t135))) >= 0 else nan)
-        seg1_ = (sqrt(_t138) if (_t138 := (s21_*((1/1000000)*(dt*dt) + s111n_)/_t137 if (_t137 := det1_) else _div(s21_*((1/1000000)*(dt*dt) + s111n_), _t137))) >= 0 else nan)
-        g1h_ = ((_t141 if ((_t141 := 1/2) > (_t142 := (_t139 if ((_t139 := 2.0) < (_t140 := graw1_) or _t139 != _t139) else _t140)) or _t141 != _t141) else _t142) if ((m45 >= 6.0) and (seg1_ < (1/4)*abs(graw1_ + (-1.0)))) else 1.0)
-        b1h_ = ((_t145 if ((_t145 := -1/10) > (_t146 := (_t143 if ((_t143 := 1/10) < (_t144 := braw1_) or _t143 != _t143) else _t144)) or _t145 != _t145) else _t146) if ((m45 >= 6.0) and (abs(braw1_) > (_t147 if ((_t147 := 0.0) > (_t148 := 4.0*se1_) or _t147 != _t147) else _t148))) else 0.0)
+        graw1_ = ((-sa1n_*sx1n_ + (_c85 + s111n_)*(_c85 + sxa1n_))/_t136 if (_t136 := det1_) else _div((-sa1n_*sx1n_ + (_c85 + s111n_)*(_c85 + sxa1n_)), _t136))
         _c86 = (1/1000000)*(dt*dt)
-        det2_ = -(sa2n_*sa2n_) + (_c86 + s112n_)*(_c86 + saa2n_)
+        braw1_ = ((-sa1n_*(_c86 + sxa1n_) + sx1n_*(_c86 + saa1n_))/_t137 if (_t137 := det1_) else _div((-sa1n_*(_c86 + sxa1n_) + sx1n_*(_c86 + saa1n_)), _t137))
+        s21_ = (_t138 if ((_t138 := (1/1000000000000)*sxx1n_) > (_t139 := -braw1_*sx1n_ - graw1_*sxa1n_ + sxx1n_) or _t138 != _t138) else _t139)/(_t140 if ((_t140 := 1.0) > (_t141 := m45 + (-2.0)) or _t140 != _t140) else _t141)
+        se1_ = (sqrt(_t143) if (_t143 := (s21_*((1/1000000)*(dt*dt) + saa1n_)/_t142 if (_t142 := det1_) else _div(s21_*((1/1000000)*(dt*dt) + saa1n_), _t142))) >= 0 else nan)
+        seg1_ = (sqrt(_t145) if (_t145 := (s21_*((1/1000000)*(dt*dt) + s111n_)/_t144 if (_t144 := det1_) else _div(s21_*((1/1000000)*(dt*dt) + s111n_), _t144))) >= 0 else nan)
+        g1h_ = ((_t148 if ((_t148 := 1/2) > (_t149 := (_t146 if ((_t146 := 2.0) < (_t147 := graw1_) or _t146 != _t146) else _t147)) or _t148 != _t148) else _t149) if ((m45 >= 6.0) and (seg1_ < (1/4)*abs(graw1_ + (-1.0)))) else 1.0)
+        b1h_ = ((_t152 if ((_t152 := -1/10) > (_t153 := (_t150 if ((_t150 := 1/10) < (_t151 := braw1_) or _t150 != _t150) else _t151)) or _t152 != _t152) else _t153) if ((m45 >= 6.0) and (abs(braw1_) > (_t154 if ((_t154 := 0.0) > (_t155 := 4.0*se1_) or _t154 != _t154) else _t155))) else 0.0)
         _c87 = (1/1000000)*(dt*dt)
-        graw2_ = ((-sa2n_*sx2n_ + (_c87 + s112n_)*(_c87 + sxa2n_))/_t149 if (_t149 := det2_) else _div((-sa2n_*sx2n_ + (_c87 + s112n_)*(_c87 + sxa2n_)), _t149))
+        det2_ = -(sa2n_*sa2n_) + (_c87 + s112n_)*(_c87 + saa2n_)
         _c88 = (1/1000000)*(dt*dt)
-        braw2_ = ((-sa2n_*(_c88 + sxa2n_) + sx2n_*(_c88 + saa2n_))/_t150 if (_t150 := det2_) else _div((-sa2n_*(_c88 + sxa2n_) + sx2n_*(_c88 + saa2n_)), _t150))
-        s22_ = (_t151 if ((_t151 := (1/1000000000000)*sxx2n_) > (_t152 := -braw2_*sx2n_ - graw2_*sxa2n_ + sxx2n_) or _t151 != _t151) else _t152)/(_t153 if ((_t153 := 1.0) > (_t154 := m45 + (-2.0)) or _t153 != _t153) else _t154)
-        se2_ = (sqrt(_t156) if (_t156 := (s22_*((1/1000000)*(dt*dt) + saa2n_)/_t155 if (_t155 := det2_) else _div(s22_*((1/1000000)*(dt*dt) + saa2n_), _t155))) >= 0 else nan)
-        seg2_ = (sqrt(_t158) if (_t158 := (s22_*((1/1000000)*(dt*dt) + s112n_)/_t157 if (_t157 := det2_) else _div(s22_*((1/1000000)*(dt*dt) + s112n_), _t157))) >= 0 else nan)
-        g2h_ = ((_t161 if ((_t161 := 1/2) > (_t162 := (_t159 if ((_t159 := 2.0) < (_t160 := graw2_) or _t159 != _t159) else _t160)) or _t161 != _t161) else _t162) if ((m45 >= 6.0) and (seg2_ < (1/4)*abs(graw2_ + (-1.0)))) else 1.0)
-        b2h_ = ((_t165 if ((_t165 := -1/10) > (_t166 := (_t163 if ((_t163 := 1/10) < (_t164 := braw2_) or _t163 != _t163) else _t164)) or _t165 != _t165) else _t166) if ((m45 >= 6.0) and (abs(braw2_) > (_t167 if ((_t167 := 0.0) > (_t168 := 4.0*se2_) or _t167 != _t167) else _t168))) else 0.0)
+        graw2_ = ((-sa2n_*sx2n_ + (_c88 + s112n_)*(_c88 + sxa2n_))/_t156 if (_t156 := det2_) else _div((-sa2n_*sx2n_ + (_c88 + s112n_)*(_c88 + sxa2n_)), _t156))
+        _c89 = (1/1000000)*(dt*dt)
+        braw2_ = ((-sa2n_*(_c89 + sxa2n_) + sx2n_*(_c89 + saa2n_))/_t157 if (_t157 := det2_) else _div((-sa2n_*(_c89 + sxa2n_) + sx2n_*(_c89 + saa2n_)), _t157))
+        s22_ = (_t158 if ((_t158 := (1/1000000000000)*sxx2n_) > (_t159 := -braw2_*sx2n_ - graw2_*sxa2n_ + sxx2n_) or _t158 != _t158) else _t159)/(_t160 if ((_t160 := 1.0) > (_t161 := m45 + (-2.0)) or _t160 != _t160) else _t161)
+        se2_ = (sqrt(_t163) if (_t163 := (s22_*((1/1000000)*(dt*dt) + saa2n_)/_t162 if (_t162 := det2_) else _div(s22_*((1/1000000)*(dt*dt) + saa2n_), _t162))) >= 0 else nan)
+        seg2_ = (sqrt(_t165) if (_t165 := (s22_*((1/1000000)*(dt*dt) + s112n_)/_t164 if (_t164 := det2_) else _div(s22_*((1/1000000)*(dt*dt) + s112n_), _t164))) >= 0 else nan)
+        g2h_ = ((_t168 if ((_t168 := 1/2) > (_t169 := (_t166 if ((_t166 := 2.0) < (_t167 := graw2_) or _t166 != _t166) else _t167)) or _t168 != _t168) else _t169) if ((m45 >= 6.0) and (seg2_ < (1/4)*abs(graw2_ + (-1.0)))) else 1.0)
+        b2h_ = ((_t172 if ((_t172 := -1/10) > (_t173 := (_t170 if ((_t170 := 1/10) < (_t171 := braw2_) or _t170 != _t170) else _t171)) or _t172 != _t172) else _t173) if ((m45 >= 6.0) and (abs(braw2_) > (_t174 if ((_t174 := 0.0) > (_t175 := 4.0*se2_) or _t174 != _t174) else _t175))) else 0.0)
     else:
         size_ = ez_ = need1_ = need2_ = steer1_ = steer2_ = snear_ = scon_ = choice_ = grow2_ = z1eff_ = nstall_ = npend_ = nstatus_ = nmode_ = psi0_ = nsign_ = ntarget_ = tau0_ = nnoise_ = narrive_ = g1h_ = b1h_ = g2h_ = b2h_ = 0.0
     ga1_ = (g1h_ if (over_ > 1/2) else m48 + 1.0)
@@ -1151,79 +1169,598 @@ def crosschain_digital_step_g0_plain_unit(x, m, t, alpha, dt, tol, u_max, theta,
     taua_ = (tau0_ if (over_ > 1/2) else tauc_)
     ka_ = (kk_ if (over_ > 1/2) else m11)
     arrivea_ = (narrive_ if (over_ > 1/2) else m19)
-    speedr_ = ((abs(tau0_)/_t171 if (_t171 := (_t169 if ((_t169 := 0.0) > (_t170 := 2.0*dt) or _t169 != _t169) else _t170)) else _div(abs(tau0_), _t171)) if (over_ > 1/2) else m6)
+    speedr_ = ((abs(tau0_)/_t178 if (_t178 := (_t176 if ((_t176 := 0.0) > (_t177 := 2.0*dt) or _t176 != _t176) else _t177)) else _div(abs(tau0_), _t178)) if (over_ > 1/2) else m6)
     pseta_ = ((1/2)*pi*_floor(2.0*psi0_/pi + 1/2) if (over_ > 1/2) else m20)
     statuso_ = (m3 if (m3 > 1/2) else (1.0 if (done_b_ > 1/2) else (nstatus_ if (over_ > 1/2) else 0.0)))
     term_ = (1.0 if (statuso_ > 1/2) else 0.0)
     ub1u_ = (0.0 if (modea_ == 1.0) else (-signa_ if (modea_ == 2.0) else (-ka_*r_*signa_*sin_phi_ if (modea_ == 5.0) else (1.0 if (modea_ == 6.0) else (cos_phi_*cos_phi_)*signa_))))
-    _c90 = 6.0*signa_
-    _c91 = (2/3)*alpha
+    _c91 = 6.0*signa_
+    _c92 = (2/3)*alpha
     if (modea_ == 1.0):
         ub2u_ = -signa_
     elif (modea_ == 2.0):
         ub2u_ = 0.0
     elif (modea_ == 5.0):
-        _c89 = ka_*r_
-        ub2u_ = -_c91*(_c89*_c90*(sin_phi_*sin_phi_) - 3.0*_c89*signa_)
+        _c90 = ka_*r_
+        ub2u_ = -_c92*(_c90*_c91*(sin_phi_*sin_phi_) - 3.0*_c90*signa_)
     elif (modea_ == 6.0):
         ub2u_ = 0.0
     else:
-        ub2u_ = -_c91*(-_c90*sin_phi_ + 4.0*signa_*(sin_phi_*sin_phi_*sin_phi_))
-    umag_ = (_t174 if ((_t174 := (abs(cos_th_*ub2u_ + sin_th_*ub1u_)/_t172 if (_t172 := ga2_) else _div(abs(cos_th_*ub2u_ + sin_th_*ub1u_), _t172))) > (_t175 := (abs(cos_th_*ub1u_ - sin_th_*ub2u_)/_t173 if (_t173 := ga1_) else _div(abs(cos_th_*ub1u_ - sin_th_*ub2u_), _t173))) or _t174 != _t174) else _t175)
+        ub2u_ = -_c92*(-_c91*sin_phi_ + 4.0*signa_*(sin_phi_*sin_phi_*sin_phi_))
+    umag_ = (_t181 if ((_t181 := (abs(cos_th_*ub2u_ + sin_th_*ub1u_)/_t179 if (_t179 := ga2_) else _div(abs(cos_th_*ub2u_ + sin_th_*ub1u_), _t179))) > (_t182 := (abs(cos_th_*ub1u_ - sin_th_*ub2u_)/_t180 if (_t180 := ga1_) else _div(abs(cos_th_*ub1u_ - sin_th_*ub2u_), _t180))) or _t181 != _t181) else _t182)
     unorm_ = sqrt((ub1u_*ub1u_) + (ub2u_*ub2u_))
-    uinv_ = ((1.0/_t176 if (_t176 := unorm_) else _div(1.0, _t176)) if (unorm_ > 0.0) else 0.0)
-    tcap_ = ((_t178 if ((_t178 := uinv_) < (_t179 := ((1/5)/_t177 if (_t177 := (dt*abs(ka_))) else _div((1/5), _t177))) or _t178 != _t178) else _t179) if ((modea_ == 5.0) and (unorm_ > 0.0)) else uinv_)
-    sunit_ = ((_t182 if ((_t182 := speedr_) < (_t183 := tcap_) or _t182 != _t182) else _t183) if (unorm_ > 0.0) else (_t180 if ((_t180 := 1.0) < (_t181 := speedr_) or _t180 != _t180) else _t181))
-    sig0_ = ((_t185 if ((_t185 := sunit_) < (_t186 := (u_max/_t184 if (_t184 := umag_) else _div(u_max, _t184))) or _t185 != _t185) else _t186) if ((u_max > 0.0) and (umag_ > 0.0)) else sunit_)
-    sraw_ = (taua_/_t187 if (_t187 := dt) else _div(taua_, _t187))
+    uinv_ = ((1.0/_t183 if (_t183 := unorm_) else _div(1.0, _t183)) if (unorm_ > 0.0) else 0.0)
+    tcap_ = ((_t185 if ((_t185 := uinv_) < (_t186 := ((1/5)/_t184 if (_t184 := (dt*abs(ka_))) else _div((1/5), _t184))) or _t185 != _t185) else _t186) if ((modea_ == 5.0) and (unorm_ > 0.0)) else uinv_)
+    sunit_ = ((_t189 if ((_t189 := speedr_) < (_t190 := tcap_) or _t189 != _t189) else _t190) if (unorm_ > 0.0) else (_t187 if ((_t187 := 1.0) < (_t188 := speedr_) or _t187 != _t187) else _t188))
+    sig0_ = ((_t192 if ((_t192 := sunit_) < (_t193 := (u_max/_t191 if (_t191 := umag_) else _div(u_max, _t191))) or _t192 != _t192) else _t193) if ((u_max > 0.0) and (umag_ > 0.0)) else sunit_)
+    sraw_ = (taua_/_t194 if (_t194 := dt) else _div(taua_, _t194))
     land_ = (1.0 if (abs(sraw_) <= (1000000001/1000000000)*sig0_) else 0.0)
-    sig1_ = (_t190 if ((_t190 := -sig0_) > (_t191 := (_t188 if ((_t188 := sig0_) < (_t189 := sraw_) or _t188 != _t188) else _t189)) or _t190 != _t190) else _t191)
+    sig1_ = (_t197 if ((_t197 := -sig0_) > (_t198 := (_t195 if ((_t195 := sig0_) < (_t196 := sraw_) or _t195 != _t195) else _t196)) or _t197 != _t197) else _t198)
     dpsi_ = (dt*ka_*sig1_*signa_ if (modea_ == 5.0) else 0.0)
     if ((modea_ == 3.0) or (modea_ == 4.0) or (modea_ == 7.0)):
-        _c92 = phiraw_ - pseta_
-        perr_ = atan2(sin(_c92), cos(_c92))
+        _c93 = phiraw_ - pseta_
+        perr_ = atan2(sin(_c93), cos(_c93))
     else:
         perr_ = 0.0
-    dband_ = (_t195 if ((_t195 := 1/2000) > (_t196 := (6.0*sighat_/_t194 if (_t194 := (_t192 if ((_t192 := r_) > (_t193 := tol) or _t192 != _t192) else _t193)) else _div(6.0*sighat_, _t194))) or _t195 != _t195) else _t196)
-    mu2h_ = -(_t204 if ((_t204 := (-1.0)) > (_t205 := (_t202 if ((_t202 := 1.0) < (_t203 := ((1/4000)*(perr_ - (_t199 if ((_t199 := -1/2000) > (_t200 := (_t197 if ((_t197 := 1/2000) < (_t198 := perr_) or _t197 != _t197) else _t198)) or _t199 != _t199) else _t200))/_t201 if (_t201 := (dband_*dt)) else _div((1/4000)*(perr_ - (_t199 if ((_t199 := -1/2000) > (_t200 := (_t197 if ((_t197 := 1/2000) < (_t198 := perr_) or _t197 != _t197) else _t198)) or _t199 != _t199) else _t200)), _t201))) or _t202 != _t202) else _t203)) or _t204 != _t204) else _t205)
+    dband_ = (_t202 if ((_t202 := 1/2000) > (_t203 := (6.0*sighat_/_t201 if (_t201 := (_t199 if ((_t199 := r_) > (_t200 := tol) or _t199 != _t199) else _t200)) else _div(6.0*sighat_, _t201))) or _t202 != _t202) else _t203)
+    mu2h_ = -(_t211 if ((_t211 := (-1.0)) > (_t212 := (_t209 if ((_t209 := 1.0) < (_t210 := ((1/4000)*(perr_ - (_t206 if ((_t206 := -1/2000) > (_t207 := (_t204 if ((_t204 := 1/2000) < (_t205 := perr_) or _t204 != _t204) else _t205)) or _t206 != _t206) else _t207))/_t208 if (_t208 := (dband_*dt)) else _div((1/4000)*(perr_ - (_t206 if ((_t206 := -1/2000) > (_t207 := (_t204 if ((_t204 := 1/2000) < (_t205 := perr_) or _t204 != _t204) else _t205)) or _t206 != _t206) else _t207)), _t208))) or _t209 != _t209) else _t210)) or _t211 != _t211) else _t212)
     phim_ = phiraw_ + (1/2)*(dpsi_ if (modea_ == 5.0) else dt*mu2h_)
-    _c93 = r_*sin(phim_)
-    ubf1_ = (-_c93*ka_*sig1_*signa_ if (modea_ == 5.0) else (-_c93*mu2h_ + sig1_*signa_*((_t206 := cos(phim_))*_t206) if ((modea_ == 3.0) or (modea_ == 4.0) or (modea_ == 7.0)) else sig1_*ub1u_))
-    _c94 = sig1_*signa_
-    _c96 = sin(phim_)
-    _c97 = (_c96*_c96)
-    _c98 = 6.0*_c94
-    _c99 = (2/3)*alpha
+    _c94 = r_*sin(phim_)
+    ubf1_ = (-_c94*ka_*sig1_*signa_ if (modea_ == 5.0) else (-_c94*mu2h_ + sig1_*signa_*((_t213 := cos(phim_))*_t213) if ((modea_ == 3.0) or (modea_ == 4.0) or (modea_ == 7.0)) else sig1_*ub1u_))
+    _c95 = sig1_*signa_
+    _c97 = sin(phim_)
+    _c98 = (_c97*_c97)
+    _c99 = 6.0*_c95
+    _c100 = (2/3)*alpha
     if (modea_ == 5.0):
-        _c95 = ka_*r_
-        ubf2_ = -_c99*(-3.0*_c94*_c95 + _c95*_c97*_c98)
+        _c96 = ka_*r_
+        ubf2_ = -_c100*(-3.0*_c95*_c96 + _c96*_c98*_c99)
     elif ((modea_ == 3.0) or (modea_ == 4.0) or (modea_ == 7.0)):
-        _c100 = mu2h_*r_
-        ubf2_ = -_c99*(6.0*_c100*_c97 - 3.0*_c100 + 4.0*_c94*(_c96*_c96*_c96) - _c96*_c98)
+        _c101 = mu2h_*r_
+        ubf2_ = -_c100*(6.0*_c101*_c98 - 3.0*_c101 + 4.0*_c95*(_c97*_c97*_c97) - _c97*_c99)
     else:
         ubf2_ = sig1_*ub2u_
-    _c101 = (steer1_ > 1/2)
-    plane_ = (m13 if (over_ <= 1/2) else ((-1.0) if _c101 else (0.0 if ((nmode_ == 3.0) or (nmode_ == 7.0) or (cyclen_ != m4) or ((need1_ < 1/2) and (_c101 or (ez_ >= abs(z1eff_))))) else (2.0 if ((scon_ == snear_) and (choice_ != 2.0)) else choice_ + 1.0))))
-    _c102 = (steer2_ > 1/2)
-    pland_ = (m14 if (over_ <= 1/2) else ((-1.0) if _c102 else (0.0 if ((nmode_ == 4.0) or (nmode_ == 7.0) or (cyclen_ != m4) or ((need2_ < 1/2) and (_c102 or (ez_ >= abs(z2_)))) or (not ((need1_ < 1/2) and ((steer1_ > 1/2) or (ez_ >= abs(z1eff_)))))) else grow2_ + 1.0)))
+    _c102 = (steer1_ > 1/2)
+    plane_ = (m13 if (over_ <= 1/2) else ((-1.0) if _c102 else (0.0 if ((nmode_ == 3.0) or (nmode_ == 7.0) or (cyclen_ != m4) or ((need1_ < 1/2) and (_c102 or (ez_ >= abs(z1eff_))))) else (2.0 if ((scon_ == snear_) and (choice_ != 2.0)) else choice_ + 1.0))))
+    _c103 = (steer2_ > 1/2)
+    pland_ = (m14 if (over_ <= 1/2) else ((-1.0) if _c103 else (0.0 if ((nmode_ == 4.0) or (nmode_ == 7.0) or (cyclen_ != m4) or ((need2_ < 1/2) and (_c103 or (ez_ >= abs(z2_)))) or (not ((need1_ < 1/2) and ((steer1_ > 1/2) or (ez_ >= abs(z1eff_)))))) else grow2_ + 1.0)))
+    zclose_ = (1.0 if ((modea_ == 5.0) and (r_ > 0.0) and (cos(targeta_) > 1/2)) else 0.0)
     zfix_ = (1.0 if ((modea_ == 5.0) and (r_ > 0.0) and (plane_ < -1/2)) else 0.0)
     zsel_ = (2.0 if ((zfix_ > 1/2) and (pland_ < -1/2)) else 1.0)
-    _c103 = (r_*r_)
-    _c104 = 9.0*cos_phi_
-    g1z_ = (0.0 if (zfix_ <= 1/2) else (-8/15*_c103*(alpha*alpha)*(_c104 + 4.0*(sin_phi_*sin_phi_*sin_phi_*sin_phi_*sin_phi_*sin_phi_) - 12.0*(sin_phi_*sin_phi_*sin_phi_*sin_phi_) + 27.0*(sin_phi_*sin_phi_) + (-9.0)) if (zsel_ > 3/2) else -1/2*_c103*alpha*(_c104*phiraw_ + 2.0*(sin_phi_*sin_phi_*sin_phi_*sin_phi_*sin_phi_) - 5.0*(sin_phi_*sin_phi_*sin_phi_) + 3.0*sin_phi_)))
-    zjump_ = (3.0*pi*alpha*(r_*r_*r_) if (zfix_ > 1/2) else 1.0)
-    z1c_ = (0.0 if (zfix_ <= 1/2) else (z2_ if (zsel_ > 3/2) else z1_ - zjump_*_floor((z1_/_t207 if (_t207 := zjump_) else _div(z1_, _t207)) + 1/2)))
-    _c105 = 6.0*sighat_*((r_*r_) + 1.0)
-    zerr_ = z1c_ - (_t210 if ((_t210 := -_c105) > (_t211 := (_t208 if ((_t208 := _c105) < (_t209 := z1c_) or _t208 != _t208) else _t209)) or _t210 != _t210) else _t211)
-    if ((zfix_ > 1/2) and (g1z_ != 0.0)):
-        _c106 = (1/2)*r_*abs(ka_*sig1_)
-        muz_ = -(_t215 if ((_t215 := -_c106) > (_t216 := (_t213 if ((_t213 := _c106) < (_t214 := ((1/2)*zerr_/_t212 if (_t212 := (dt*g1z_)) else _div((1/2)*zerr_, _t212))) or _t213 != _t213) else _t214)) or _t215 != _t215) else _t216)
+    _c104 = (r_*r_)
+    _c105 = 9.0*cos_phi_
+    g1z_ = (0.0 if (zfix_ <= 1/2) else (-8/15*_c104*(alpha*alpha)*(_c105 + 4.0*(sin_phi_*sin_phi_*sin_phi_*sin_phi_*sin_phi_*sin_phi_) - 12.0*(sin_phi_*sin_phi_*sin_phi_*sin_phi_) + 27.0*(sin_phi_*sin_phi_) + (-9.0)) if (zsel_ > 3/2) else -1/2*_c104*alpha*(_c105*phiraw_ + 2.0*(sin_phi_*sin_phi_*sin_phi_*sin_phi_*sin_phi_) - 5.0*(sin_phi_*sin_phi_*sin_phi_) + 3.0*sin_phi_)))
+    zjump_ = (3.0*pi*alpha*(r_*r_*r_) if ((zclose_ > 1/2) or (zfix_ > 1/2)) else 1.0)
+    z1w_ = (z1_ - zjump_*_floor((z1_/_t214 if (_t214 := zjump_) else _div(z1_, _t214)) + 1/2) if ((zclose_ > 1/2) or (zfix_ > 1/2)) else 0.0)
+    z1c_ = (0.0 if (zfix_ <= 1/2) else (z2_ if (zsel_ > 3/2) else z1w_))
+    _c106 = 6.0*sighat_*((r_*r_) + 1.0)
+    zerr_ = z1c_ - (_t217 if ((_t217 := -_c106) > (_t218 := (_t215 if ((_t215 := _c106) < (_t216 := z1c_) or _t215 != _t215) else _t216)) or _t217 != _t217) else _t218)
+    if (zclose_ > 1/2):
+        _c107 = (_t219 if ((_t219 := 1/1000000000000) > (_t220 := ka_*taua_) or _t219 != _t219) else _t220)
+        _c108 = _c107*signa_
+        _c109 = 0.069431844202973712388*_c108 + phiraw_
+        _c110 = sin(_c109)
+        _c111 = (r_*r_)
+        _c112 = (_c110*_c110)
+        _c113 = -3.0*r_
+        _c114 = 6.0*r_
+        _c115 = (alpha*alpha)
+        _c116 = (4/9)*_c115
+        _c117 = _c115*dt*(r_*r_*r_*r_)
+        _c118 = 0.086963711284363464343*_c117
+        _c119 = 0.3300094782075718676*_c108 + phiraw_
+        _c120 = sin(_c119)
+        _c121 = (_c120*_c120)
+        _c122 = 0.16303628871563653566*_c117
+        _c123 = 0.6699905217924281324*_c108 + phiraw_
+        _c124 = sin(_c123)
+        _c125 = (_c124*_c124)
+        _c126 = 0.93056815579702628761*_c108 + phiraw_
+        _c127 = sin(_c126)
+        _c128 = (_c127*_c127)
+        clg11_ = (1/2)*_c107*((_c118*((_t221 := 9.0*_c109*cos(_c109) + 2.0*(_c110*_c110*_c110*_c110*_c110) - 5.0*(_c110*_c110*_c110) + 3.0*_c110)*_t221)/_t229 if (_t229 := (_t227 if ((_t227 := (_t225 if ((_t225 := 1/5) < (_t226 := _c107) or _t225 != _t225) else _t226)) < (_t228 := (dt/_t224 if (_t224 := (sqrt(_t223) if (_t223 := _c111*_c112 + _c116*((_t222 := _c112*_c114 + _c113)*_t222)) >= 0 else nan)) else _div(dt, _t224))) or _t227 != _t227) else _t228)) else _div(_c118*((_t221 := 9.0*_c109*cos(_c109) + 2.0*(_c110*_c110*_c110*_c110*_c110) - 5.0*(_c110*_c110*_c110) + 3.0*_c110)*_t221), _t229)) + (_c118*((_t230 := 9.0*_c126*cos(_c126) + 2.0*(_c127*_c127*_c127*_c127*_c127) - 5.0*(_c127*_c127*_c127) + 3.0*_c127)*_t230)/_t238 if (_t238 := (_t236 if ((_t236 := (_t234 if ((_t234 := 1/5) < (_t235 := _c107) or _t234 != _t234) else _t235)) < (_t237 := (dt/_t233 if (_t233 := (sqrt(_t232) if (_t232 := _c111*_c128 + _c116*((_t231 := _c113 + _c114*_c128)*_t231)) >= 0 else nan)) else _div(dt, _t233))) or _t236 != _t236) else _t237)) else _div(_c118*((_t230 := 9.0*_c126*cos(_c126) + 2.0*(_c127*_c127*_c127*_c127*_c127) - 5.0*(_c127*_c127*_c127) + 3.0*_c127)*_t230), _t238)) + (_c122*((_t239 := 9.0*_c119*cos(_c119) + 2.0*(_c120*_c120*_c120*_c120*_c120) - 5.0*(_c120*_c120*_c120) + 3.0*_c120)*_t239)/_t247 if (_t247 := (_t245 if ((_t245 := (_t243 if ((_t243 := 1/5) < (_t244 := _c107) or _t243 != _t243) else _t244)) < (_t246 := (dt/_t242 if (_t242 := (sqrt(_t241) if (_t241 := _c111*_c121 + _c116*((_t240 := _c113 + _c114*_c121)*_t240)) >= 0 else nan)) else _div(dt, _t242))) or _t245 != _t245) else _t246)) else _div(_c122*((_t239 := 9.0*_c119*cos(_c119) + 2.0*(_c120*_c120*_c120*_c120*_c120) - 5.0*(_c120*_c120*_c120) + 3.0*_c120)*_t239), _t247)) + (_c122*((_t248 := 9.0*_c123*cos(_c123) + 2.0*(_c124*_c124*_c124*_c124*_c124) - 5.0*(_c124*_c124*_c124) + 3.0*_c124)*_t248)/_t256 if (_t256 := (_t254 if ((_t254 := (_t252 if ((_t252 := 1/5) < (_t253 := _c107) or _t252 != _t252) else _t253)) < (_t255 := (dt/_t251 if (_t251 := (sqrt(_t250) if (_t250 := _c111*_c125 + _c116*((_t249 := _c113 + _c114*_c125)*_t249)) >= 0 else nan)) else _div(dt, _t251))) or _t254 != _t254) else _t255)) else _div(_c122*((_t248 := 9.0*_c123*cos(_c123) + 2.0*(_c124*_c124*_c124*_c124*_c124) - 5.0*(_c124*_c124*_c124) + 3.0*_c124)*_t248), _t256)))
     else:
-        muz_ = 0.0
-    uz1_ = (muz_*((_t217 := cos(phim_))*_t217) if (zfix_ > 1/2) else 0.0)
-    if (zfix_ > 1/2):
-        _c107 = sin(phim_)
-        uz2_ = -2/3*alpha*muz_*(4.0*(_c107*_c107*_c107) - 6.0*_c107)
+        clg11_ = 0.0
+    if (zclose_ > 1/2):
+        _c129 = (_t257 if ((_t257 := 1/1000000000000) > (_t258 := ka_*taua_) or _t257 != _t257) else _t258)
+        _c130 = (r_*r_)
+        _c131 = _c129*signa_
+        _c132 = 0.069431844202973712388*_c131 + phiraw_
+        _c133 = sin(_c132)
+        _c134 = (_c133*_c133)
+        _c135 = -3.0*r_
+        _c136 = 6.0*r_
+        _c137 = (4/9)*(alpha*alpha)
+        _c138 = 9.0*cos(_c132)
+        _c139 = (alpha*alpha*alpha)*dt*(r_*r_*r_*r_)
+        _c140 = 0.092761292036654361966*_c139
+        _c141 = 0.3300094782075718676*_c131 + phiraw_
+        _c142 = sin(_c141)
+        _c143 = (_c142*_c142)
+        _c144 = 9.0*cos(_c141)
+        _c145 = 0.1739053746300123047*_c139
+        _c146 = 0.6699905217924281324*_c131 + phiraw_
+        _c147 = sin(_c146)
+        _c148 = (_c147*_c147)
+        _c149 = 9.0*cos(_c146)
+        _c150 = 0.93056815579702628761*_c131 + phiraw_
+        _c151 = sin(_c150)
+        _c152 = (_c151*_c151)
+        _c153 = 9.0*cos(_c150)
+        clg12_ = (1/2)*_c129*((_c140*(_c132*_c138 + 2.0*(_c133*_c133*_c133*_c133*_c133) - 5.0*(_c133*_c133*_c133) + 3.0*_c133)*(4.0*(_c133*_c133*_c133*_c133*_c133*_c133) - 12.0*(_c133*_c133*_c133*_c133) + 27.0*_c134 + _c138 + (-9.0))/_t266 if (_t266 := (_t264 if ((_t264 := (_t262 if ((_t262 := 1/5) < (_t263 := _c129) or _t262 != _t262) else _t263)) < (_t265 := (dt/_t261 if (_t261 := (sqrt(_t260) if (_t260 := _c130*_c134 + _c137*((_t259 := _c134*_c136 + _c135)*_t259)) >= 0 else nan)) else _div(dt, _t261))) or _t264 != _t264) else _t265)) else _div(_c140*(_c132*_c138 + 2.0*(_c133*_c133*_c133*_c133*_c133) - 5.0*(_c133*_c133*_c133) + 3.0*_c133)*(4.0*(_c133*_c133*_c133*_c133*_c133*_c133) - 12.0*(_c133*_c133*_c133*_c133) + 27.0*_c134 + _c138 + (-9.0)), _t266)) + (_c140*(_c150*_c153 + 2.0*(_c151*_c151*_c151*_c151*_c151) - 5.0*(_c151*_c151*_c151) + 3.0*_c151)*(4.0*(_c151*_c151*_c151*_c151*_c151*_c151) - 12.0*(_c151*_c151*_c151*_c151) + 27.0*_c152 + _c153 + (-9.0))/_t274 if (_t274 := (_t272 if ((_t272 := (_t270 if ((_t270 := 1/5) < (_t271 := _c129) or _t270 != _t270) else _t271)) < (_t273 := (dt/_t269 if (_t269 := (sqrt(_t268) if (_t268 := _c130*_c152 + _c137*((_t267 := _c135 + _c136*_c152)*_t267)) >= 0 else nan)) else _div(dt, _t269))) or _t272 != _t272) else _t273)) else _div(_c140*(_c150*_c153 + 2.0*(_c151*_c151*_c151*_c151*_c151) - 5.0*(_c151*_c151*_c151) + 3.0*_c151)*(4.0*(_c151*_c151*_c151*_c151*_c151*_c151) - 12.0*(_c151*_c151*_c151*_c151) + 27.0*_c152 + _c153 + (-9.0)), _t274)) + (_c145*(_c141*_c144 + 2.0*(_c142*_c142*_c142*_c142*_c142) - 5.0*(_c142*_c142*_c142) + 3.0*_c142)*(4.0*(_c142*_c142*_c142*_c142*_c142*_c142) - 12.0*(_c142*_c142*_c142*_c142) + 27.0*_c143 + _c144 + (-9.0))/_t282 if (_t282 := (_t280 if ((_t280 := (_t278 if ((_t278 := 1/5) < (_t279 := _c129) or _t278 != _t278) else _t279)) < (_t281 := (dt/_t277 if (_t277 := (sqrt(_t276) if (_t276 := _c130*_c143 + _c137*((_t275 := _c135 + _c136*_c143)*_t275)) >= 0 else nan)) else _div(dt, _t277))) or _t280 != _t280) else _t281)) else _div(_c145*(_c141*_c144 + 2.0*(_c142*_c142*_c142*_c142*_c142) - 5.0*(_c142*_c142*_c142) + 3.0*_c142)*(4.0*(_c142*_c142*_c142*_c142*_c142*_c142) - 12.0*(_c142*_c142*_c142*_c142) + 27.0*_c143 + _c144 + (-9.0)), _t282)) + (_c145*(_c146*_c149 + 2.0*(_c147*_c147*_c147*_c147*_c147) - 5.0*(_c147*_c147*_c147) + 3.0*_c147)*(4.0*(_c147*_c147*_c147*_c147*_c147*_c147) - 12.0*(_c147*_c147*_c147*_c147) + 27.0*_c148 + _c149 + (-9.0))/_t290 if (_t290 := (_t288 if ((_t288 := (_t286 if ((_t286 := 1/5) < (_t287 := _c129) or _t286 != _t286) else _t287)) < (_t289 := (dt/_t285 if (_t285 := (sqrt(_t284) if (_t284 := _c130*_c148 + _c137*((_t283 := _c135 + _c136*_c148)*_t283)) >= 0 else nan)) else _div(dt, _t285))) or _t288 != _t288) else _t289)) else _div(_c145*(_c146*_c149 + 2.0*(_c147*_c147*_c147*_c147*_c147) - 5.0*(_c147*_c147*_c147) + 3.0*_c147)*(4.0*(_c147*_c147*_c147*_c147*_c147*_c147) - 12.0*(_c147*_c147*_c147*_c147) + 27.0*_c148 + _c149 + (-9.0)), _t290)))
+    else:
+        clg12_ = 0.0
+    if (zclose_ > 1/2):
+        _c154 = (_t291 if ((_t291 := 1/1000000000000) > (_t292 := ka_*taua_) or _t291 != _t291) else _t292)
+        _c155 = _c154*signa_
+        _c156 = 0.069431844202973712388*_c155 + phiraw_
+        _c157 = sin(_c156)
+        _c158 = (_c157*_c157)
+        _c159 = (r_*r_)
+        _c160 = -3.0*r_
+        _c161 = 6.0*r_
+        _c162 = (4/9)*(alpha*alpha)
+        _c163 = (alpha*alpha*alpha*alpha)*dt*(r_*r_*r_*r_)
+        _c164 = 0.09894537817243131943*_c163
+        _c165 = 0.3300094782075718676*_c155 + phiraw_
+        _c166 = sin(_c165)
+        _c167 = (_c166*_c166)
+        _c168 = 0.18549906627201312501*_c163
+        _c169 = 0.6699905217924281324*_c155 + phiraw_
+        _c170 = sin(_c169)
+        _c171 = (_c170*_c170)
+        _c172 = 0.93056815579702628761*_c155 + phiraw_
+        _c173 = sin(_c172)
+        _c174 = (_c173*_c173)
+        clg22_ = (1/2)*_c154*((_c164*((_t293 := 4.0*(_c157*_c157*_c157*_c157*_c157*_c157) - 12.0*(_c157*_c157*_c157*_c157) + 27.0*_c158 + 9.0*cos(_c156) + (-9.0))*_t293)/_t301 if (_t301 := (_t299 if ((_t299 := (_t297 if ((_t297 := 1/5) < (_t298 := _c154) or _t297 != _t297) else _t298)) < (_t300 := (dt/_t296 if (_t296 := (sqrt(_t295) if (_t295 := _c158*_c159 + _c162*((_t294 := _c158*_c161 + _c160)*_t294)) >= 0 else nan)) else _div(dt, _t296))) or _t299 != _t299) else _t300)) else _div(_c164*((_t293 := 4.0*(_c157*_c157*_c157*_c157*_c157*_c157) - 12.0*(_c157*_c157*_c157*_c157) + 27.0*_c158 + 9.0*cos(_c156) + (-9.0))*_t293), _t301)) + (_c164*((_t302 := 4.0*(_c173*_c173*_c173*_c173*_c173*_c173) - 12.0*(_c173*_c173*_c173*_c173) + 27.0*_c174 + 9.0*cos(_c172) + (-9.0))*_t302)/_t310 if (_t310 := (_t308 if ((_t308 := (_t306 if ((_t306 := 1/5) < (_t307 := _c154) or _t306 != _t306) else _t307)) < (_t309 := (dt/_t305 if (_t305 := (sqrt(_t304) if (_t304 := _c159*_c174 + _c162*((_t303 := _c160 + _c161*_c174)*_t303)) >= 0 else nan)) else _div(dt, _t305))) or _t308 != _t308) else _t309)) else _div(_c164*((_t302 := 4.0*(_c173*_c173*_c173*_c173*_c173*_c173) - 12.0*(_c173*_c173*_c173*_c173) + 27.0*_c174 + 9.0*cos(_c172) + (-9.0))*_t302), _t310)) + (_c168*((_t311 := 4.0*(_c166*_c166*_c166*_c166*_c166*_c166) - 12.0*(_c166*_c166*_c166*_c166) + 27.0*_c167 + 9.0*cos(_c165) + (-9.0))*_t311)/_t319 if (_t319 := (_t317 if ((_t317 := (_t315 if ((_t315 := 1/5) < (_t316 := _c154) or _t315 != _t315) else _t316)) < (_t318 := (dt/_t314 if (_t314 := (sqrt(_t313) if (_t313 := _c159*_c167 + _c162*((_t312 := _c160 + _c161*_c167)*_t312)) >= 0 else nan)) else _div(dt, _t314))) or _t317 != _t317) else _t318)) else _div(_c168*((_t311 := 4.0*(_c166*_c166*_c166*_c166*_c166*_c166) - 12.0*(_c166*_c166*_c166*_c166) + 27.0*_c167 + 9.0*cos(_c165) + (-9.0))*_t311), _t319)) + (_c168*((_t320 := 4.0*(_c170*_c170*_c170*_c170*_c170*_c170) - 12.0*(_c170*_c170*_c170*_c170) + 27.0*_c171 + 9.0*cos(_c169) + (-9.0))*_t320)/_t328 if (_t328 := (_t326 if ((_t326 := (_t324 if ((_t324 := 1/5) < (_t325 := _c154) or _t324 != _t324) else _t325)) < (_t327 := (dt/_t323 if (_t323 := (sqrt(_t322) if (_t322 := _c159*_c171 + _c162*((_t321 := _c160 + _c161*_c171)*_t321)) >= 0 else nan)) else _div(dt, _t323))) or _t326 != _t326) else _t327)) else _div(_c168*((_t320 := 4.0*(_c170*_c170*_c170*_c170*_c170*_c170) - 12.0*(_c170*_c170*_c170*_c170) + 27.0*_c171 + 9.0*cos(_c169) + (-9.0))*_t320), _t328)))
+    else:
+        clg22_ = 0.0
+    if (zclose_ > 1/2):
+        _c175 = (_t329 if ((_t329 := 1/1000000000000) > (_t330 := ka_*taua_) or _t329 != _t329) else _t330)
+        _c176 = (r_*r_)
+        _c177 = _c175*signa_
+        _c178 = 0.069431844202973712388*_c177 + phiraw_
+        _c179 = sin(_c178)
+        _c180 = (_c179*_c179)
+        _c181 = _c176*_c180
+        _c182 = -3.0*r_
+        _c183 = 6.0*r_
+        _c184 = (4/9)*(alpha*alpha)
+        _c185 = (_t336 if ((_t336 := (_t334 if ((_t334 := 1/5) < (_t335 := _c175) or _t334 != _t334) else _t335)) < (_t337 := (dt/_t333 if (_t333 := (sqrt(_t332) if (_t332 := _c181 + _c184*((_t331 := _c180*_c183 + _c182)*_t331)) >= 0 else nan)) else _div(dt, _t333))) or _t336 != _t336) else _t337)
+        _c186 = cos(_c178)
+        _c187 = _c179*_c186
+        _c188 = (r_*r_*r_)
+        _c189 = _c188*alpha
+        _c190 = (11/72)*_c189
+        _c191 = (_c186*_c186*_c186)
+        _c192 = (11/9)*_c189
+        _c193 = (_c179*_c179*_c179)
+        _c194 = (_c186*_c186)
+        _c195 = 2.0*phiraw_
+        _c196 = 0.13886368840594742478*_c177 + _c195
+        _c197 = sin(_c196)
+        _c198 = (1/48)*_c197
+        _c199 = (3/2)*_c189
+        _c200 = (1/6)*_c189
+        _c201 = (_c186*_c186*_c186*_c186)
+        _c202 = (1/3)*_c189
+        _c203 = _c180*_c189
+        _c204 = _c194*_c203
+        _c205 = -_c180*_c200 + _c194*_c200 + _c199 + _c201*_c202 - _c204
+        _c206 = alpha*r_
+        _c207 = _c197*_c206
+        _c208 = _c179*r_
+        _c209 = _c186*alpha
+        _c210 = -2/3*_c207 + (2/3)*_c208*_c209
+        _c211 = _c194*r_
+        _c212 = 4.0*alpha
+        _c213 = (4/3)*_c206
+        _c214 = -_c186*_c207 + _c186*d_ + _c193*_c213 - _c208*_c212
+        _c215 = (1/48)*r_
+        _c216 = _c186*_c215
+        _c217 = _c176*alpha
+        _c218 = _c179*_c217
+        _c219 = (7/12)*_c176*_c193*alpha - _c186*_c198*_c217 + (1/48)*_c186*d_*r_ - _c194*_c218 - 1/12*_c218
+        _c220 = (9/2)*_c217
+        _c221 = _c178*_c220 + (1/2)*_c186*_c218 + _c191*_c218
+        _c222 = _c176*_c187
+        _c223 = 2.0*_c217
+        _c224 = _c186*_c223
+        _c225 = _c181*_c209
+        _c226 = cos(_c196)
+        _c227 = _c208*d_ + _c224*_c226 + _c224 - 2.0*_c225
+        _c228 = ((3/4)/_t338 if (_t338 := (_c176*alpha)) else _div((3/4), _t338))
+        _c229 = (_c228/_t339 if (_t339 := (-_c194 + 2.0*_c201 + 2.0)) else _div(_c228, _t339))
+        _c230 = 0.3300094782075718676*_c177 + phiraw_
+        _c231 = sin(_c230)
+        _c232 = (_c231*_c231)
+        _c233 = _c176*_c232
+        _c234 = (_t345 if ((_t345 := (_t343 if ((_t343 := 1/5) < (_t344 := _c175) or _t343 != _t343) else _t344)) < (_t346 := (dt/_t342 if (_t342 := (sqrt(_t341) if (_t341 := _c184*((_t340 := _c182 + _c183*_c232)*_t340) + _c233) >= 0 else nan)) else _div(dt, _t342))) or _t345 != _t345) else _t346)
+        _c235 = cos(_c230)
+        _c236 = _c231*_c235
+        _c237 = (_c235*_c235*_c235)
+        _c238 = (_c231*_c231*_c231)
+        _c239 = (_c235*_c235)
+        _c240 = 0.6600189564151437352*_c177 + _c195
+        _c241 = sin(_c240)
+        _c242 = (1/48)*_c241
+        _c243 = (_c235*_c235*_c235*_c235)
+        _c244 = _c189*_c232
+        _c245 = _c239*_c244
+        _c246 = _c199 - _c200*_c232 + _c200*_c239 + _c202*_c243 - _c245
+        _c247 = _c206*_c241
+        _c248 = _c231*r_
+        _c249 = _c235*alpha
+        _c250 = -2/3*_c247 + (2/3)*_c248*_c249
+        _c251 = _c239*r_
+        _c252 = -_c212*_c248 + _c213*_c238 - _c235*_c247 + _c235*d_
+        _c253 = _c215*_c235
+        _c254 = _c217*_c231
+        _c255 = (7/12)*_c176*_c238*alpha - _c217*_c235*_c242 + (1/48)*_c235*d_*r_ - _c239*_c254 - 1/12*_c254
+        _c256 = _c220*_c230 + (1/2)*_c235*_c254 + _c237*_c254
+        _c257 = _c176*_c236
+        _c258 = _c223*_c235
+        _c259 = _c233*_c249
+        _c260 = cos(_c240)
+        _c261 = _c248*d_ + _c258*_c260 + _c258 - 2.0*_c259
+        _c262 = (_c228/_t347 if (_t347 := (-_c239 + 2.0*_c243 + 2.0)) else _div(_c228, _t347))
+        _c263 = 0.6699905217924281324*_c177 + phiraw_
+        _c264 = sin(_c263)
+        _c265 = (_c264*_c264)
+        _c266 = _c176*_c265
+        _c267 = (_t353 if ((_t353 := (_t351 if ((_t351 := 1/5) < (_t352 := _c175) or _t351 != _t351) else _t352)) < (_t354 := (dt/_t350 if (_t350 := (sqrt(_t349) if (_t349 := _c184*((_t348 := _c182 + _c183*_c265)*_t348) + _c266) >= 0 else nan)) else _div(dt, _t350))) or _t353 != _t353) else _t354)
+        _c268 = cos(_c263)
+        _c269 = _c264*_c268
+        _c270 = (_c268*_c268*_c268)
+        _c271 = (_c264*_c264*_c264)
+        _c272 = (_c268*_c268)
+        _c273 = 1.3399810435848562648*_c177 + _c195
+        _c274 = sin(_c273)
+        _c275 = (1/48)*_c274
+        _c276 = (_c268*_c268*_c268*_c268)
+        _c277 = _c189*_c265
+        _c278 = _c272*_c277
+        _c279 = _c199 - _c200*_c265 + _c200*_c272 + _c202*_c276 - _c278
+        _c280 = _c206*_c274
+        _c281 = _c264*r_
+        _c282 = _c268*alpha
+        _c283 = -2/3*_c280 + (2/3)*_c281*_c282
+        _c284 = _c272*r_
+        _c285 = -_c212*_c281 + _c213*_c271 - _c268*_c280 + _c268*d_
+        _c286 = _c215*_c268
+        _c287 = _c217*_c264
+        _c288 = (7/12)*_c176*_c271*alpha - _c217*_c268*_c275 + (1/48)*_c268*d_*r_ - _c272*_c287 - 1/12*_c287
+        _c289 = _c220*_c263 + (1/2)*_c268*_c287 + _c270*_c287
+        _c290 = _c176*_c269
+        _c291 = _c223*_c268
+        _c292 = _c266*_c282
+        _c293 = cos(_c273)
+        _c294 = _c281*d_ + _c291*_c293 + _c291 - 2.0*_c292
+        _c295 = (_c228/_t355 if (_t355 := (-_c272 + 2.0*_c276 + 2.0)) else _div(_c228, _t355))
+        _c296 = 0.93056815579702628761*_c177 + phiraw_
+        _c297 = sin(_c296)
+        _c298 = (_c297*_c297)
+        _c299 = _c176*_c298
+        _c300 = (_t361 if ((_t361 := (_t359 if ((_t359 := 1/5) < (_t360 := _c175) or _t359 != _t359) else _t360)) < (_t362 := (dt/_t358 if (_t358 := (sqrt(_t357) if (_t357 := _c184*((_t356 := _c182 + _c183*_c298)*_t356) + _c299) >= 0 else nan)) else _div(dt, _t358))) or _t361 != _t361) else _t362)
+        _c301 = cos(_c296)
+        _c302 = _c297*_c301
+        _c303 = (_c301*_c301*_c301)
+        _c304 = (_c297*_c297*_c297)
+        _c305 = (_c301*_c301)
+        _c306 = 1.8611363115940525752*_c177 + _c195
+        _c307 = sin(_c306)
+        _c308 = (1/48)*_c307
+        _c309 = (_c301*_c301*_c301*_c301)
+        _c310 = _c189*_c298
+        _c311 = _c305*_c310
+        _c312 = _c199 - _c200*_c298 + _c200*_c305 + _c202*_c309 - _c311
+        _c313 = _c206*_c307
+        _c314 = _c297*r_
+        _c315 = _c301*alpha
+        _c316 = -2/3*_c313 + (2/3)*_c314*_c315
+        _c317 = _c305*r_
+        _c318 = -_c212*_c314 + _c213*_c304 - _c301*_c313 + _c301*d_
+        _c319 = _c215*_c301
+        _c320 = _c217*_c297
+        _c321 = (7/12)*_c176*_c304*alpha - _c217*_c301*_c308 + (1/48)*_c301*d_*r_ - _c305*_c320 - 1/12*_c320
+        _c322 = _c220*_c296 + (1/2)*_c301*_c320 + _c303*_c320
+        _c323 = _c176*_c302
+        _c324 = _c223*_c301
+        _c325 = _c299*_c315
+        _c326 = cos(_c306)
+        _c327 = _c314*d_ + _c324*_c326 + _c324 - 2.0*_c325
+        _c328 = (_c228/_t363 if (_t363 := (-_c305 + 2.0*_c309 + 2.0)) else _div(_c228, _t363))
+        _c329 = (4/9)*_c189
+        _c330 = (1/8)*_c197
+        _c331 = _c180*_c206 - _c211*alpha + _c213*_c226
+        _c332 = (1/24)*_c208
+        _c333 = (1/3)*_c217
+        _c334 = (1/3)*_c176*_c186*alpha + (1/24)*_c179*d_*r_ - _c191*_c333 - _c218*_c330 - 4/3*_c225
+        _c335 = 0.34785484513745385737*signa_
+        _c336 = (1/8)*_c241
+        _c337 = _c206*_c232 + _c213*_c260 - _c251*alpha
+        _c338 = (1/24)*_c248
+        _c339 = (1/3)*_c176*_c235*alpha + (1/24)*_c231*d_*r_ - _c237*_c333 - _c254*_c336 - 4/3*_c259
+        _c340 = 0.65214515486254614263*signa_
+        _c341 = (1/8)*_c274
+        _c342 = _c206*_c265 + _c213*_c293 - _c284*alpha
+        _c343 = (1/24)*_c281
+        _c344 = (1/3)*_c176*_c268*alpha + (1/24)*_c264*d_*r_ - _c270*_c333 - _c287*_c341 - 4/3*_c292
+        _c345 = (1/8)*_c307
+        _c346 = _c206*_c298 + _c213*_c326 - _c317*alpha
+        _c347 = (1/24)*_c314
+        _c348 = (1/3)*_c176*_c301*alpha + (1/24)*_c297*d_*r_ - _c303*_c333 - _c320*_c345 - 4/3*_c325
+        clz1_ = (1/2)*_c175*(0.34785484513745385737*(_c185*_c185*_c185)*(-_c179*_c191*_c192 + (121/72)*_c186*_c188*_c193*alpha - _c187*_c190 - _c189*_c194*_c198 - _c229*(_c205*(_c186*_c219 + _c210*_c211 - _c214*_c216) + _c221*(_c208*_c219 + _c210*_c222 - _c216*_c227))) + (_c185*_c185)*_c335*((5/12)*(_c179*_c179*_c179*_c179)*_c188*alpha - _c187*_c189*_c330 + (1/9)*_c188*_c194*alpha - _c201*_c329 - 13/36*_c203 - 5/3*_c204 - _c229*(_c205*(_c186*_c334 + _c211*_c331 - _c214*_c332) + _c221*(_c208*_c334 + _c222*_c331 - _c227*_c332))) + 0.65214515486254614263*(_c234*_c234*_c234)*((121/72)*_c188*_c235*_c238*alpha - _c189*_c239*_c242 - _c190*_c236 - _c192*_c231*_c237 - _c262*(_c246*(_c235*_c255 + _c250*_c251 - _c252*_c253) + _c256*(_c248*_c255 + _c250*_c257 - _c253*_c261))) + (_c234*_c234)*_c340*((5/12)*_c188*(_c231*_c231*_c231*_c231)*alpha + (1/9)*_c188*_c239*alpha - _c189*_c236*_c336 - _c243*_c329 - 13/36*_c244 - 5/3*_c245 - _c262*(_c246*(_c235*_c339 + _c251*_c337 - _c252*_c338) + _c256*(_c248*_c339 + _c257*_c337 - _c261*_c338))) + 0.65214515486254614263*(_c267*_c267*_c267)*((121/72)*_c188*_c268*_c271*alpha - _c189*_c272*_c275 - _c190*_c269 - _c192*_c264*_c270 - _c295*(_c279*(_c268*_c288 + _c283*_c284 - _c285*_c286) + _c289*(_c281*_c288 + _c283*_c290 - _c286*_c294))) + (_c267*_c267)*_c340*((5/12)*_c188*(_c264*_c264*_c264*_c264)*alpha + (1/9)*_c188*_c272*alpha - _c189*_c269*_c341 - _c276*_c329 - 13/36*_c277 - 5/3*_c278 - _c295*(_c279*(_c268*_c344 + _c284*_c342 - _c285*_c343) + _c289*(_c281*_c344 + _c290*_c342 - _c294*_c343))) + 0.34785484513745385737*(_c300*_c300*_c300)*((121/72)*_c188*_c301*_c304*alpha - _c189*_c305*_c308 - _c190*_c302 - _c192*_c297*_c303 - _c328*(_c312*(_c301*_c321 + _c316*_c317 - _c318*_c319) + _c322*(_c314*_c321 + _c316*_c323 - _c319*_c327))) + (_c300*_c300)*_c335*((5/12)*_c188*(_c297*_c297*_c297*_c297)*alpha + (1/9)*_c188*_c305*alpha - _c189*_c302*_c345 - _c309*_c329 - 13/36*_c310 - 5/3*_c311 - _c328*(_c312*(_c301*_c348 + _c317*_c346 - _c318*_c347) + _c322*(_c314*_c348 + _c323*_c346 - _c327*_c347)))) + z1w_
+    else:
+        clz1_ = 0.0
+    if (zclose_ > 1/2):
+        _c349 = (_t364 if ((_t364 := 1/1000000000000) > (_t365 := ka_*taua_) or _t364 != _t364) else _t365)
+        _c350 = (r_*r_)
+        _c351 = _c349*signa_
+        _c352 = 0.069431844202973712388*_c351 + phiraw_
+        _c353 = sin(_c352)
+        _c354 = (_c353*_c353)
+        _c355 = _c350*_c354
+        _c356 = -3.0*r_
+        _c357 = 6.0*r_
+        _c358 = (alpha*alpha)
+        _c359 = (4/9)*_c358
+        _c360 = (_t371 if ((_t371 := (_t369 if ((_t369 := 1/5) < (_t370 := _c349) or _t369 != _t369) else _t370)) < (_t372 := (dt/_t368 if (_t368 := (sqrt(_t367) if (_t367 := _c355 + _c359*((_t366 := _c354*_c357 + _c356)*_t366)) >= 0 else nan)) else _div(dt, _t368))) or _t371 != _t371) else _t372)
+        _c361 = (d_*d_)
+        _c362 = cos(_c352)
+        _c363 = _c361*_c362
+        _c364 = (1/48)*r_
+        _c365 = _c350*alpha
+        _c366 = _c353*_c365
+        _c367 = (1/6)*d_
+        _c368 = (r_*r_*r_)
+        _c369 = _c358*_c368
+        _c370 = (1/9)*_c369
+        _c371 = (_c353*_c353*_c353)
+        _c372 = _c365*d_
+        _c373 = (7/6)*_c372
+        _c374 = (_c362*_c362*_c362)
+        _c375 = (7/6)*_c369
+        _c376 = (_c362*_c362*_c362*_c362*_c362)
+        _c377 = (13/18)*_c369
+        _c378 = (_c362*_c362)
+        _c379 = 2.0*_c365
+        _c380 = _c362*d_
+        _c381 = 2.0*phiraw_
+        _c382 = 0.13886368840594742478*_c351 + _c381
+        _c383 = sin(_c382)
+        _c384 = _c365*_c383
+        _c385 = 2.0*_c362
+        _c386 = (_c353*_c353*_c353*_c353)
+        _c387 = (16/9)*_c369
+        _c388 = _c369*_c374
+        _c389 = (_c383*_c383)
+        _c390 = (1/48)*_c362
+        _c391 = (2/3)*_c369
+        _c392 = _c353*r_
+        _c393 = 4.0*_c365
+        _c394 = (8/3)*_c369
+        _c395 = _c353*_c394
+        _c396 = 4.0*alpha
+        _c397 = _c353*_c369
+        _c398 = (_c362*_c362*_c362*_c362)
+        _c399 = -_c355*_c380*_c396 + _c361*_c392 - 4.0*_c378*_c397 + _c380*_c393 + _c395 + (4/3)*_c397*_c398
+        _c400 = alpha*r_
+        _c401 = _c383*_c400
+        _c402 = _c392*alpha
+        _c403 = (2/3)*_c362*_c402 - 2/3*_c401
+        _c404 = _c378*r_
+        _c405 = (4/3)*_c400
+        _c406 = -_c362*_c401 + _c371*_c405 + _c380 - _c392*_c396
+        _c407 = _c362*_c364
+        _c408 = (7/12)*_c350*_c371*alpha + (1/48)*_c362*d_*r_ - _c366*_c378 - 1/12*_c366 - _c384*_c390
+        _c409 = -24/5*_c350*_c358
+        _c410 = _c400*d_
+        _c411 = (8/3)*_c371
+        _c412 = _c350*_c358
+        _c413 = 8.0*_c412
+        _c414 = (4/5)*_c412
+        _c415 = 4.0*_c350*_c358*_c374 + 8.0*_c353*alpha*d_*r_ - _c362*_c413 - _c363 - _c376*_c414 - _c409 - _c410*_c411
+        _c416 = _c350*_c353*_c362
+        _c417 = _c392*d_
+        _c418 = _c362*_c379
+        _c419 = _c355*alpha
+        _c420 = cos(_c382)
+        _c421 = -_c385*_c419 + _c417 + _c418*_c420 + _c418
+        _c422 = 2.0*r_
+        _c423 = (4/3)*_c365
+        _c424 = 4.0*_c350*_c353*alpha - _c371*_c423 - _c380*_c422
+        _c425 = 4.0*_c350*_c354*alpha + 2.0*_c350*_c378*alpha - 2.0*_c378*_c419 - _c386*_c423
+        _c426 = _c400*_c420
+        _c427 = -_c383*_c402 - _c385*_c426
+        _c428 = 8.0*_c350*_c353*_c358*_c420 + 2.0*_c350*_c354*_c358*_c362*_c383 - 2.0*_c380*_c426 - _c383*_c385*_c412 - _c383*_c417*alpha - _c411*_c412*_c420
+        _c429 = ((3/4)/_t373 if (_t373 := (_c350*alpha)) else _div((3/4), _t373))
+        _c430 = (_c429/_t374 if (_t374 := (-_c378 + 2.0*_c398 + 2.0)) else _div(_c429, _t374))
+        _c431 = 0.3300094782075718676*_c351 + phiraw_
+        _c432 = sin(_c431)
+        _c433 = (_c432*_c432)
+        _c434 = _c350*_c433
+        _c435 = (_t380 if ((_t380 := (_t378 if ((_t378 := 1/5) < (_t379 := _c349) or _t378 != _t378) else _t379)) < (_t381 := (dt/_t377 if (_t377 := (sqrt(_t376) if (_t376 := _c359*((_t375 := _c356 + _c357*_c433)*_t375) + _c434) >= 0 else nan)) else _div(dt, _t377))) or _t380 != _t380) else _t381)
+        _c436 = cos(_c431)
+        _c437 = _c361*_c436
+        _c438 = _c365*_c432
+        _c439 = (_c432*_c432*_c432)
+        _c440 = (_c436*_c436*_c436)
+        _c441 = (_c436*_c436*_c436*_c436*_c436)
+        _c442 = (_c436*_c436)
+        _c443 = _c365*_c442
+        _c444 = _c436*d_
+        _c445 = 0.6600189564151437352*_c351 + _c381
+        _c446 = sin(_c445)
+        _c447 = _c365*_c446
+        _c448 = 2.0*_c436
+        _c449 = (_c432*_c432*_c432*_c432)
+        _c450 = _c369*_c440
+        _c451 = (_c446*_c446)
+        _c452 = (1/48)*_c436
+        _c453 = _c432*r_
+        _c454 = _c394*_c432
+        _c455 = _c369*_c432
+        _c456 = (_c436*_c436*_c436*_c436)
+        _c457 = _c361*_c453 + _c393*_c444 - _c396*_c434*_c444 - 4.0*_c442*_c455 + _c454 + (4/3)*_c455*_c456
+        _c458 = _c400*_c446
+        _c459 = _c453*alpha
+        _c460 = (2/3)*_c436*_c459 - 2/3*_c458
+        _c461 = _c442*r_
+        _c462 = -_c396*_c453 + _c405*_c439 - _c436*_c458 + _c444
+        _c463 = _c364*_c436
+        _c464 = (7/12)*_c350*_c439*alpha - _c432*_c443 + (1/48)*_c436*d_*r_ - 1/12*_c438 - _c447*_c452
+        _c465 = (8/3)*_c439
+        _c466 = 4.0*_c350*_c358*_c440 - _c409 - _c410*_c465 - _c413*_c436 - _c414*_c441 + 8.0*_c432*alpha*d_*r_ - _c437
+        _c467 = _c350*_c432*_c436
+        _c468 = _c453*d_
+        _c469 = _c379*_c436
+        _c470 = _c434*alpha
+        _c471 = cos(_c445)
+        _c472 = -_c448*_c470 + _c468 + _c469*_c471 + _c469
+        _c473 = 4.0*_c350*_c432*alpha - _c422*_c444 - _c423*_c439
+        _c474 = 4.0*_c350*_c433*alpha + 2.0*_c350*_c442*alpha - _c423*_c449 - 2.0*_c442*_c470
+        _c475 = _c400*_c471
+        _c476 = -_c446*_c459 - _c448*_c475
+        _c477 = 8.0*_c350*_c358*_c432*_c471 + 2.0*_c350*_c358*_c433*_c436*_c446 - _c412*_c446*_c448 - _c412*_c465*_c471 - 2.0*_c444*_c475 - _c446*_c468*alpha
+        _c478 = (_c429/_t382 if (_t382 := (-_c442 + 2.0*_c456 + 2.0)) else _div(_c429, _t382))
+        _c479 = 0.6699905217924281324*_c351 + phiraw_
+        _c480 = sin(_c479)
+        _c481 = (_c480*_c480)
+        _c482 = _c350*_c481
+        _c483 = (_t388 if ((_t388 := (_t386 if ((_t386 := 1/5) < (_t387 := _c349) or _t386 != _t386) else _t387)) < (_t389 := (dt/_t385 if (_t385 := (sqrt(_t384) if (_t384 := _c359*((_t383 := _c356 + _c357*_c481)*_t383) + _c482) >= 0 else nan)) else _div(dt, _t385))) or _t388 != _t388) else _t389)
+        _c484 = cos(_c479)
+        _c485 = _c361*_c484
+        _c486 = _c365*_c480
+        _c487 = (_c480*_c480*_c480)
+        _c488 = (_c484*_c484*_c484)
+        _c489 = (_c484*_c484*_c484*_c484*_c484)
+        _c490 = (_c484*_c484)
+        _c491 = _c484*d_
+        _c492 = 1.3399810435848562648*_c351 + _c381
+        _c493 = sin(_c492)
+        _c494 = _c365*_c493
+        _c495 = 2.0*_c484
+        _c496 = (_c480*_c480*_c480*_c480)
+        _c497 = _c369*_c488
+        _c498 = (_c493*_c493)
+        _c499 = (1/48)*_c484
+        _c500 = _c480*r_
+        _c501 = _c394*_c480
+        _c502 = _c369*_c480
+        _c503 = (_c484*_c484*_c484*_c484)
+        _c504 = _c361*_c500 + _c393*_c491 - _c396*_c482*_c491 - 4.0*_c490*_c502 + _c501 + (4/3)*_c502*_c503
+        _c505 = _c400*_c493
+        _c506 = _c500*alpha
+        _c507 = (2/3)*_c484*_c506 - 2/3*_c505
+        _c508 = _c490*r_
+        _c509 = -_c396*_c500 + _c405*_c487 - _c484*_c505 + _c491
+        _c510 = _c364*_c484
+        _c511 = (7/12)*_c350*_c487*alpha + (1/48)*_c484*d_*r_ - _c486*_c490 - 1/12*_c486 - _c494*_c499
+        _c512 = (8/3)*_c487
+        _c513 = 4.0*_c350*_c358*_c488 - _c409 - _c410*_c512 - _c413*_c484 - _c414*_c489 + 8.0*_c480*alpha*d_*r_ - _c485
+        _c514 = _c350*_c480*_c484
+        _c515 = _c500*d_
+        _c516 = _c379*_c484
+        _c517 = _c482*alpha
+        _c518 = cos(_c492)
+        _c519 = -_c495*_c517 + _c515 + _c516*_c518 + _c516
+        _c520 = 4.0*_c350*_c480*alpha - _c422*_c491 - _c423*_c487
+        _c521 = 4.0*_c350*_c481*alpha + 2.0*_c350*_c490*alpha - _c423*_c496 - 2.0*_c490*_c517
+        _c522 = _c400*_c518
+        _c523 = -_c493*_c506 - _c495*_c522
+        _c524 = 8.0*_c350*_c358*_c480*_c518 + 2.0*_c350*_c358*_c481*_c484*_c493 - _c412*_c493*_c495 - _c412*_c512*_c518 - 2.0*_c491*_c522 - _c493*_c515*alpha
+        _c525 = (_c429/_t390 if (_t390 := (-_c490 + 2.0*_c503 + 2.0)) else _div(_c429, _t390))
+        _c526 = 0.93056815579702628761*_c351 + phiraw_
+        _c527 = sin(_c526)
+        _c528 = (_c527*_c527)
+        _c529 = _c350*_c528
+        _c530 = (_t396 if ((_t396 := (_t394 if ((_t394 := 1/5) < (_t395 := _c349) or _t394 != _t394) else _t395)) < (_t397 := (dt/_t393 if (_t393 := (sqrt(_t392) if (_t392 := _c359*((_t391 := _c356 + _c357*_c528)*_t391) + _c529) >= 0 else nan)) else _div(dt, _t393))) or _t396 != _t396) else _t397)
+        _c531 = cos(_c526)
+        _c532 = _c361*_c531
+        _c533 = _c365*_c527
+        _c534 = (_c527*_c527*_c527)
+        _c535 = (_c531*_c531*_c531)
+        _c536 = (_c531*_c531*_c531*_c531*_c531)
+        _c537 = (_c531*_c531)
+        _c538 = _c531*d_
+        _c539 = 1.8611363115940525752*_c351 + _c381
+        _c540 = sin(_c539)
+        _c541 = _c365*_c540
+        _c542 = 2.0*_c531
+        _c543 = (_c527*_c527*_c527*_c527)
+        _c544 = _c369*_c535
+        _c545 = (_c540*_c540)
+        _c546 = (1/48)*_c531
+        _c547 = _c527*r_
+        _c548 = _c394*_c527
+        _c549 = _c369*_c527
+        _c550 = (_c531*_c531*_c531*_c531)
+        _c551 = _c361*_c547 + _c393*_c538 - _c396*_c529*_c538 - 4.0*_c537*_c549 + _c548 + (4/3)*_c549*_c550
+        _c552 = _c400*_c540
+        _c553 = _c547*alpha
+        _c554 = (2/3)*_c531*_c553 - 2/3*_c552
+        _c555 = _c537*r_
+        _c556 = -_c396*_c547 + _c405*_c534 - _c531*_c552 + _c538
+        _c557 = _c364*_c531
+        _c558 = (7/12)*_c350*_c534*alpha + (1/48)*_c531*d_*r_ - _c533*_c537 - 1/12*_c533 - _c541*_c546
+        _c559 = (8/3)*_c534
+        _c560 = 4.0*_c350*_c358*_c535 - _c409 - _c410*_c559 - _c413*_c531 - _c414*_c536 + 8.0*_c527*alpha*d_*r_ - _c532
+        _c561 = _c350*_c527*_c531
+        _c562 = _c547*d_
+        _c563 = _c379*_c531
+        _c564 = _c529*alpha
+        _c565 = cos(_c539)
+        _c566 = -_c542*_c564 + _c562 + _c563*_c565 + _c563
+        _c567 = 4.0*_c350*_c527*alpha - _c422*_c538 - _c423*_c534
+        _c568 = 4.0*_c350*_c528*alpha + 2.0*_c350*_c537*alpha - _c423*_c543 - 2.0*_c537*_c564
+        _c569 = _c400*_c565
+        _c570 = -_c540*_c553 - _c542*_c569
+        _c571 = 8.0*_c350*_c358*_c527*_c565 + 2.0*_c350*_c358*_c528*_c531*_c540 - _c412*_c540*_c542 - _c412*_c559*_c565 - 2.0*_c538*_c569 - _c540*_c562*alpha
+        _c572 = (_c429/_t398 if (_t398 := (-_c537 + 2.0*_c550 + 2.0)) else _div(_c429, _t398))
+        _c573 = (2/3)*_c372
+        _c574 = _c366*_c383
+        _c575 = (1/4)*d_
+        _c576 = (10/3)*_c369
+        _c577 = _c354*_c400 - _c404*alpha + _c405*_c420
+        _c578 = (1/24)*_c392
+        _c579 = (1/3)*_c365
+        _c580 = (1/3)*_c350*_c362*alpha + (1/24)*_c353*d_*r_ - 4/3*_c362*_c419 - _c374*_c579 - 1/8*_c574
+        _c581 = 0.34785484513745385737*signa_
+        _c582 = _c438*_c446
+        _c583 = _c400*_c433 + _c405*_c471 - _c461*alpha
+        _c584 = (1/24)*_c453
+        _c585 = (1/3)*_c350*_c436*alpha + (1/24)*_c432*d_*r_ - 4/3*_c436*_c470 - _c440*_c579 - 1/8*_c582
+        _c586 = 0.65214515486254614263*signa_
+        _c587 = _c486*_c493
+        _c588 = _c400*_c481 + _c405*_c518 - _c508*alpha
+        _c589 = (1/24)*_c500
+        _c590 = (1/3)*_c350*_c484*alpha + (1/24)*_c480*d_*r_ - 4/3*_c484*_c517 - _c488*_c579 - 1/8*_c587
+        _c591 = _c533*_c540
+        _c592 = _c400*_c528 + _c405*_c565 - _c555*alpha
+        _c593 = (1/24)*_c547
+        _c594 = (1/3)*_c350*_c531*alpha + (1/24)*_c527*d_*r_ - 4/3*_c531*_c564 - _c535*_c579 - 1/8*_c591
+        clz2_ = (1/2)*_c349*(0.34785484513745385737*(_c360*_c360*_c360)*(-_c353*_c378*_c379*d_ + _c353*_c378*_c383*_c391 + _c354*_c369*_c385 - 44/9*_c354*_c388 + _c362*_c370 + _c362*_c386*_c387 + _c363*_c364 - _c366*_c367 - _c369*_c389*_c390 + _c371*_c373 - _c374*_c375 + _c376*_c377 - 1/24*_c380*_c384 - _c430*(_c399*(_c362*_c408 + _c403*_c404 - _c406*_c407) + _c415*(_c392*_c408 + _c403*_c416 - _c407*_c421) + _c424*(_c403*_c425 - _c407*_c428 + _c408*_c427))) + (_c360*_c360)*_c581*((2/3)*_c350*_c362*alpha*d_ + (2/3)*(_c353*_c353*_c353*_c353*_c353)*_c358*_c368 + (26/9)*_c353*_c358*_c368*_c398 + (4/9)*_c353*_c358*_c368 + (1/24)*_c353*_c361*r_ + _c354*_c358*_c362*_c368*_c383 - _c371*_c378*_c576 - _c371*_c391 - _c374*_c573 - _c378*_c395 - 8/3*_c380*_c419 - _c383*_c388 - 1/8*_c389*_c397 - _c430*(_c399*(_c362*_c580 + _c404*_c577 - _c406*_c578) + _c415*(_c392*_c580 + _c416*_c577 - _c421*_c578) + _c424*(_c425*_c577 + _c427*_c580 - _c428*_c578)) - _c574*_c575) + 0.65214515486254614263*(_c435*_c435*_c435)*(_c364*_c437 - _c367*_c438 + _c369*_c433*_c448 - _c369*_c451*_c452 + _c370*_c436 + _c373*_c439 - _c375*_c440 + _c377*_c441 + _c387*_c436*_c449 + _c391*_c432*_c442*_c446 - 2.0*_c432*_c443*d_ - 44/9*_c433*_c450 - 1/24*_c444*_c447 - _c478*(_c457*(_c436*_c464 + _c460*_c461 - _c462*_c463) + _c466*(_c453*_c464 + _c460*_c467 - _c463*_c472) + _c473*(_c460*_c474 - _c463*_c477 + _c464*_c476))) + (_c435*_c435)*_c586*((2/3)*_c350*_c436*alpha*d_ + (2/3)*_c358*_c368*(_c432*_c432*_c432*_c432*_c432) + (26/9)*_c358*_c368*_c432*_c456 + (4/9)*_c358*_c368*_c432 + _c358*_c368*_c433*_c436*_c446 + (1/24)*_c361*_c432*r_ - _c391*_c439 - _c439*_c442*_c576 - _c440*_c573 - _c442*_c454 - 8/3*_c444*_c470 - _c446*_c450 - 1/8*_c451*_c455 - _c478*(_c457*(_c436*_c585 + _c461*_c583 - _c462*_c584) + _c466*(_c453*_c585 + _c467*_c583 - _c472*_c584) + _c473*(_c474*_c583 + _c476*_c585 - _c477*_c584)) - _c575*_c582) + 0.65214515486254614263*(_c483*_c483*_c483)*(_c364*_c485 - _c367*_c486 + _c369*_c481*_c495 - _c369*_c498*_c499 + _c370*_c484 + _c373*_c487 - _c375*_c488 + _c377*_c489 - _c379*_c480*_c490*d_ + _c387*_c484*_c496 + _c391*_c480*_c490*_c493 - 44/9*_c481*_c497 - 1/24*_c491*_c494 - _c525*(_c504*(_c484*_c511 + _c507*_c508 - _c509*_c510) + _c513*(_c500*_c511 + _c507*_c514 - _c510*_c519) + _c520*(_c507*_c521 - _c510*_c524 + _c511*_c523))) + (_c483*_c483)*_c586*((2/3)*_c350*_c484*alpha*d_ + (2/3)*_c358*_c368*(_c480*_c480*_c480*_c480*_c480) + (26/9)*_c358*_c368*_c480*_c503 + (4/9)*_c358*_c368*_c480 + _c358*_c368*_c481*_c484*_c493 + (1/24)*_c361*_c480*r_ - _c391*_c487 - _c487*_c490*_c576 - _c488*_c573 - _c490*_c501 - 8/3*_c491*_c517 - _c493*_c497 - 1/8*_c498*_c502 - _c525*(_c504*(_c484*_c590 + _c508*_c588 - _c509*_c589) + _c513*(_c500*_c590 + _c514*_c588 - _c519*_c589) + _c520*(_c521*_c588 + _c523*_c590 - _c524*_c589)) - _c575*_c587) + 0.34785484513745385737*(_c530*_c530*_c530)*(_c364*_c532 - _c367*_c533 + _c369*_c528*_c542 - _c369*_c545*_c546 + _c370*_c531 + _c373*_c534 - _c375*_c535 + _c377*_c536 - _c379*_c527*_c537*d_ + _c387*_c531*_c543 + _c391*_c527*_c537*_c540 - 44/9*_c528*_c544 - 1/24*_c538*_c541 - _c572*(_c551*(_c531*_c558 + _c554*_c555 - _c556*_c557) + _c560*(_c547*_c558 + _c554*_c561 - _c557*_c566) + _c567*(_c554*_c568 - _c557*_c571 + _c558*_c570))) + (_c530*_c530)*_c581*((2/3)*_c350*_c531*alpha*d_ + (2/3)*_c358*_c368*(_c527*_c527*_c527*_c527*_c527) + (26/9)*_c358*_c368*_c527*_c550 + (4/9)*_c358*_c368*_c527 + _c358*_c368*_c528*_c531*_c540 + (1/24)*_c361*_c527*r_ - _c391*_c534 - _c534*_c537*_c576 - _c535*_c573 - _c537*_c548 - 8/3*_c538*_c564 - _c540*_c544 - 1/8*_c545*_c549 - _c572*(_c551*(_c531*_c594 + _c555*_c592 - _c556*_c593) + _c560*(_c547*_c594 + _c561*_c592 - _c566*_c593) + _c567*(_c568*_c592 + _c570*_c594 - _c571*_c593)) - _c575*_c591)) + z2_
+    else:
+        clz2_ = 0.0
+    _c595 = 6.0*sighat_*((r_*r_) + 1.0)
+    cle1_ = clz1_ - (_t401 if ((_t401 := -_c595) > (_t402 := (_t399 if ((_t399 := _c595) < (_t400 := clz1_) or _t399 != _t399) else _t400)) or _t401 != _t401) else _t402)
+    _c596 = 6.0*sighat_*((r_*r_) + 1.0)
+    cle2_ = clz2_ - (_t405 if ((_t405 := -_c596) > (_t406 := (_t403 if ((_t403 := _c596) < (_t404 := clz2_) or _t403 != _t403) else _t404)) or _t405 != _t405) else _t406)
+    cldet_ = clg11_*clg22_ - (clg12_*clg12_)
+    _c597 = (r_*r_)
+    _c598 = 9.0*cos_phi_
+    _c599 = (1/2)*_c597*alpha*(_c598*phiraw_ + 2.0*(sin_phi_*sin_phi_*sin_phi_*sin_phi_*sin_phi_) - 5.0*(sin_phi_*sin_phi_*sin_phi_) + 3.0*sin_phi_)
+    _c600 = (zclose_ > 1/2)
+    clmu_ = ((((8/15)*_c597*(alpha*alpha)*(-cle1_*clg12_ + cle2_*clg11_)*(_c598 + 4.0*(sin_phi_*sin_phi_*sin_phi_*sin_phi_*sin_phi_*sin_phi_) - 12.0*(sin_phi_*sin_phi_*sin_phi_*sin_phi_) + 27.0*(sin_phi_*sin_phi_) + (-9.0)) + _c599*(cle1_*clg22_ - cle2_*clg12_))/_t408 if (_t408 := cldet_) else _div(((8/15)*_c597*(alpha*alpha)*(-cle1_*clg12_ + cle2_*clg11_)*(_c598 + 4.0*(sin_phi_*sin_phi_*sin_phi_*sin_phi_*sin_phi_*sin_phi_) - 12.0*(sin_phi_*sin_phi_*sin_phi_*sin_phi_) + 27.0*(sin_phi_*sin_phi_) + (-9.0)) + _c599*(cle1_*clg22_ - cle2_*clg12_)), _t408)) if (_c600 and (cldet_ > (1/100)*clg11_*clg22_)) else ((_c599*cle1_/_t407 if (_t407 := clg11_) else _div(_c599*cle1_, _t407)) if (_c600 and (clg11_ > 0.0)) else 0.0))
+    _c601 = (1/2)*r_*abs(ka_*sig1_)
+    _c602 = -_c601
+    _c603 = (zclose_ > 1/2)
+    muz_ = ((_t416 if ((_t416 := _c602) > (_t417 := (_t414 if ((_t414 := _c601) < (_t415 := clmu_) or _t414 != _t414) else _t415)) or _t416 != _t416) else _t417) if (_c603 and (sig0_ <= abs(sig1_))) else (0.0 if _c603 else (-(_t412 if ((_t412 := _c602) > (_t413 := (_t410 if ((_t410 := _c601) < (_t411 := ((1/2)*zerr_/_t409 if (_t409 := (dt*g1z_)) else _div((1/2)*zerr_, _t409))) or _t410 != _t410) else _t411)) or _t412 != _t412) else _t413) if ((zfix_ > 1/2) and (g1z_ != 0.0)) else 0.0)))
+    uz1_ = (muz_*((_t418 := cos(phim_))*_t418) if ((zclose_ > 1/2) or (zfix_ > 1/2)) else 0.0)
+    if ((zclose_ > 1/2) or (zfix_ > 1/2)):
+        _c604 = sin(phim_)
+        uz2_ = -2/3*alpha*muz_*(4.0*(_c604*_c604*_c604) - 6.0*_c604)
     else:
         uz2_ = 0.0
     ubz1_ = ubf1_ + uz1_
@@ -1231,21 +1768,21 @@ def crosschain_digital_step_g0_plain_unit(x, m, t, alpha, dt, tol, u_max, theta,
     u1r_ = cos_th_*ubz1_ - sin_th_*ubz2_
     u2r_ = cos_th_*ubz2_ + sin_th_*ubz1_
     nsent_ = sqrt((u1r_*u1r_) + (u2r_*u2r_))
-    u1s_ = ((u1r_/_t218 if (_t218 := nsent_) else _div(u1r_, _t218)) if (nsent_ > 1.0) else u1r_)
-    u2s_ = ((u2r_/_t219 if (_t219 := nsent_) else _div(u2r_, _t219)) if (nsent_ > 1.0) else u2r_)
-    snt1_ = ((-ba1_ + u1s_)/_t220 if (_t220 := ga1_) else _div((-ba1_ + u1s_), _t220))
-    snt2_ = ((-ba2_ + u2s_)/_t221 if (_t221 := ga2_) else _div((-ba2_ + u2s_), _t221))
-    _c108 = (_t222 if ((_t222 := abs(snt1_)) > (_t223 := abs(snt2_)) or _t222 != _t222) else _t223)
-    clamp_ = ((_t225 if ((_t225 := 1.0) < (_t226 := (u_max/_t224 if (_t224 := _c108) else _div(u_max, _t224))) or _t225 != _t225) else _t226) if ((_c108 > u_max) and (u_max > 0.0)) else 1.0)
-    _c109 = ba2_ + clamp_*ga2_*snt2_
-    _c110 = ba1_ + clamp_*ga1_*snt1_
-    _c111 = _c110*dt + x1
-    _c112 = _c109*dt + x2
-    _c113 = (m21*m21*m21)
-    _c114 = x1*x2
-    _c115 = dt*(_c109*(x1*x1) - _c110*(_c114 + x3)) + x4
-    _c116 = dt*(-_c109*(_c114 - x3) + _c110*(x2*x2)) - x5
-    leave_ = (1.0 if ((started_b_ == 1.0) and (term_ <= 1/2) and ((_c113 < (1/4096)*abs(_c115*sin_th_ + _c116*cos_th_)) or (m21 < (1/16)*abs(_c111*cos_th_ + _c112*sin_th_)) or (_c113 < (1/4096)*abs(_c115*cos_th_ - _c116*sin_th_)) or (m21 < (1/16)*abs(_c111*sin_th_ - _c112*cos_th_)) or ((m21*m21) < (1/256)*abs(dt*(_c109*x1 - _c110*x2) + x3)))) else 0.0)
+    u1s_ = ((u1r_/_t419 if (_t419 := nsent_) else _div(u1r_, _t419)) if (nsent_ > 1.0) else u1r_)
+    u2s_ = ((u2r_/_t420 if (_t420 := nsent_) else _div(u2r_, _t420)) if (nsent_ > 1.0) else u2r_)
+    snt1_ = ((-ba1_ + u1s_)/_t421 if (_t421 := ga1_) else _div((-ba1_ + u1s_), _t421))
+    snt2_ = ((-ba2_ + u2s_)/_t422 if (_t422 := ga2_) else _div((-ba2_ + u2s_), _t422))
+    _c605 = (_t423 if ((_t423 := abs(snt1_)) > (_t424 := abs(snt2_)) or _t423 != _t423) else _t424)
+    clamp_ = ((_t426 if ((_t426 := 1.0) < (_t427 := (u_max/_t425 if (_t425 := _c605) else _div(u_max, _t425))) or _t426 != _t426) else _t427) if ((_c605 > u_max) and (u_max > 0.0)) else 1.0)
+    _c606 = ba2_ + clamp_*ga2_*snt2_
+    _c607 = ba1_ + clamp_*ga1_*snt1_
+    _c608 = _c607*dt + x1
+    _c609 = _c606*dt + x2
+    _c610 = (m21*m21*m21)
+    _c611 = x1*x2
+    _c612 = dt*(_c606*(x1*x1) - _c607*(_c611 + x3)) + x4
+    _c613 = dt*(-_c606*(_c611 - x3) + _c607*(x2*x2)) - x5
+    leave_ = (1.0 if ((started_b_ == 1.0) and (term_ <= 1/2) and ((_c610 < (1/4096)*abs(_c612*sin_th_ + _c613*cos_th_)) or (m21 < (1/16)*abs(_c608*cos_th_ + _c609*sin_th_)) or (_c610 < (1/4096)*abs(_c612*cos_th_ - _c613*sin_th_)) or (m21 < (1/16)*abs(_c608*sin_th_ - _c609*cos_th_)) or ((m21*m21) < (1/256)*abs(dt*(_c606*x1 - _c607*x2) + x3)))) else 0.0)
     qnt1_ = clamp_*snt1_
     qnt2_ = clamp_*snt2_
     u1o_ = (0.0 if ((leave_ > 1/2) or (term_ > 1/2)) else qnt1_)
@@ -1254,16 +1791,16 @@ def crosschain_digital_step_g0_plain_unit(x, m, t, alpha, dt, tol, u_max, theta,
     cout2_ = ba2_ + ga2_*u2o_
     modeo_ = (0.0 if ((leave_ > 1/2) or (term_ > 1/2)) else modea_)
     statusf_ = (3.0 if (leave_ > 1/2) else statuso_)
-    _c117 = (over_ > 1/2)
-    _c118 = (started_b_ == 0.0)
-    _c119 = (_c118 or (cycend_ > 1/2))
-    _c120 = (over_ <= 1/2)
-    _c121 = (steer1_ > 1/2)
-    _c122 = (nmode_ == 7.0)
-    _c123 = (cyclen_ != m4)
-    _c124 = ((need1_ < 1/2) and (_c121 or (ez_ >= abs(z1eff_))))
-    _c125 = (steer2_ > 1/2)
-    return (u1o_, u2o_, 1.0, th_, modeo_, statusf_, cyclen_, targeta_, speedr_, signa_, dpsi_ + (psi0_ if _c117 else psiu_), m9 + (1.0 if ((m2 != modeo_) and (started_b_ != 0.0)) else 0.0), (size_ if _c119 else m10), ka_, rmaxn_, (m13 if _c120 else ((-1.0) if _c121 else (0.0 if (_c122 or _c123 or _c124 or (nmode_ == 3.0)) else (2.0 if ((scon_ == snear_) and (choice_ != 2.0)) else choice_ + 1.0)))), (m14 if _c120 else ((-1.0) if _c125 else (0.0 if (_c122 or _c123 or (not _c124) or (nmode_ == 4.0) or ((need2_ < 1/2) and (_c125 or (ez_ >= abs(z2_))))) else grow2_ + 1.0))), dt*abs(sig1_) + (0.0 if _c117 else m15), (tau0_ if _c117 else m16), (0.0 if _c117 else m17) + 1.0, land_ + (0.0 if _c117 else m18), arrivea_, pseta_, (size_ if _c118 else m21), (nstall_ if _c117 else m22), m23 + (1.0 if _c117 else 0.0), ((-ba1_ + cout1_)/_t227 if (_t227 := ga1_) else _div((-ba1_ + cout1_), _t227)), ((-ba2_ + cout2_)/_t228 if (_t228 := ga2_) else _div((-ba2_ + cout2_), _t228)), m24, m25, m26, m27, t, x1, x2, saa1n_, sa1n_, s111n_, sxa1n_, sx1n_, saa2n_, sa2n_, s112n_, sxa2n_, sx2n_, sxx1n_, sxx2n_, nsamp_, cout1_, cout2_, ga1_ + (-1.0), ba1_, ga2_ + (-1.0), ba2_, (0.0 if _c119 else (1.0 if (not ((modea_ == 1.0) or (modea_ == 2.0))) else m52)), (npend_ if _c117 else m53), m54 + (1.0 if (_c117 and (npend_ > 1/2)) else 0.0), (nnoise_ if _c117 else m55), e1n_, e2n_, nc0_, nc1_, (0.0 if (_c117 and (stop_ <= 1/2)) else (m60 + 1.0 if _c117 else m60)), 0.0, 0.0)
+    _c614 = (over_ > 1/2)
+    _c615 = (started_b_ == 0.0)
+    _c616 = (_c615 or (cycend_ > 1/2))
+    _c617 = (over_ <= 1/2)
+    _c618 = (steer1_ > 1/2)
+    _c619 = (nmode_ == 7.0)
+    _c620 = (cyclen_ != m4)
+    _c621 = ((need1_ < 1/2) and (_c618 or (ez_ >= abs(z1eff_))))
+    _c622 = (steer2_ > 1/2)
+    return (u1o_, u2o_, 1.0, th_, modeo_, statusf_, cyclen_, targeta_, speedr_, signa_, dpsi_ + (psi0_ if _c614 else psiu_), m9 + (1.0 if ((m2 != modeo_) and (started_b_ != 0.0)) else 0.0), (size_ if _c616 else m10), ka_, rmaxn_, (m13 if _c617 else ((-1.0) if _c618 else (0.0 if (_c619 or _c620 or _c621 or (nmode_ == 3.0)) else (2.0 if ((scon_ == snear_) and (choice_ != 2.0)) else choice_ + 1.0)))), (m14 if _c617 else ((-1.0) if _c622 else (0.0 if (_c619 or _c620 or (not _c621) or (nmode_ == 4.0) or ((need2_ < 1/2) and (_c622 or (ez_ >= abs(z2_))))) else grow2_ + 1.0))), dt*abs(sig1_) + (0.0 if _c614 else m15), (tau0_ if _c614 else m16), (0.0 if _c614 else m17) + 1.0, land_ + (0.0 if _c614 else m18), arrivea_, pseta_, (size_ if _c615 else m21), (nstall_ if _c614 else m22), m23 + (1.0 if _c614 else 0.0), ((-ba1_ + cout1_)/_t428 if (_t428 := ga1_) else _div((-ba1_ + cout1_), _t428)), ((-ba2_ + cout2_)/_t429 if (_t429 := ga2_) else _div((-ba2_ + cout2_), _t429)), m24, m25, m26, m27, t, x1, x2, saa1n_, sa1n_, s111n_, sxa1n_, sx1n_, saa2n_, sa2n_, s112n_, sxa2n_, sx2n_, sxx1n_, sxx2n_, nsamp_, cout1_, cout2_, ga1_ + (-1.0), ba1_, ga2_ + (-1.0), ba2_, (0.0 if _c616 else (1.0 if (not ((modea_ == 1.0) or (modea_ == 2.0))) else m52)), (npend_ if _c614 else m53), m54 + (1.0 if (_c614 and (npend_ > 1/2)) else 0.0), (nnoise_ if _c614 else m55), e1n_, e2n_, nc0_, nc1_, (0.0 if (_c614 and (stop_ <= 1/2)) else (m60 + 1.0 if _c614 else m60)), 0.0, 0.0)
 
 
 def crosschain_digital_step_gpi_plain_unit(x, m, t, alpha, dt, tol, u_max, theta, theta_fixed, direction, d2_point):
@@ -1506,78 +2043,82 @@ def crosschain_digital_step_gpi_plain_unit(x, m, t, alpha, dt, tol, u_max, theta
         _c69 = (mode_ == 0.0)
         nmode_ = (nfin_ if (npend_ > 1/2) else (1.0 if (_c68 and (m2 == 2.0) and (started_b_ == 1.0)) else (2.0 if (_c69 and (floor_ < abs(xb1))) else (1.0 if (_c68 and _c69) else (6.0 if _c69 else mode_)))))
         psi0_ = (pi*branch_ if (abs(psi_) >= pi - epsphi_) else psi_)
+        _c70 = alpha*(r_*r_)
+        nsens_ = (_t89 if ((_t89 := (_t87 if ((_t87 := 4.0*_c70) > (_t88 := 12.0*_c70*abs(d_)) or _t87 != _t87) else _t88)) > (_t90 := 6.0*alpha*(r_*r_*r_)) or _t89 != _t89) else _t90)
+        nclose_ = (1.0 if (nsens_ > 0.0) else 0.0)
+        narrpsi_ = ((_t91 if ((_t91 := 1/8000) > (_t92 := (1/8)*ephi_) or _t91 != _t91) else _t92)/_t93 if (_t93 := kk_) else _div((_t91 if ((_t91 := 1/8000) > (_t92 := (1/8)*ephi_) or _t91 != _t91) else _t92), _t93))
         nsign_ = ((1.0 if (xb2 >= 0.0) else (-1.0)) if (nmode_ == 1.0) else ((1.0 if (xb1 >= 0.0) else (-1.0)) if (nmode_ == 2.0) else (mu1_ if ((nmode_ == 3.0) or (nmode_ == 4.0)) else (mu2_ if (nmode_ == 5.0) else (mu1_ if (nmode_ == 7.0) else 1.0)))))
-        _c70 = 1.0/pi
+        _c71 = 1.0/pi
         if (nmode_ == 3.0):
             ntarget_ = branch_
         elif (nmode_ == 5.0):
-            _c71 = 2.0*_c70*(2.0*ephi_*nsign_ + psi0_)
-            _c72 = (1/2)*pi
-            ntarget_ = (_c72*(_floor(_c71) + 1.0) if (nsign_ > 0.0) else _c72*(_ceil(_c71) + (-1.0)))
+            _c72 = 2.0*_c71*(2.0*ephi_*nsign_ + psi0_)
+            _c73 = (1/2)*pi
+            ntarget_ = (_c73*(_floor(_c72) + 1.0) if (nsign_ > 0.0) else _c73*(_ceil(_c72) + (-1.0)))
         elif ((nmode_ == 6.0) or (nmode_ == 7.0)):
-            ntarget_ = ((_t87**(1/3) if (_t87 := (2/3)*_c70*abs(xb4)/alpha + (3/16)*abs(xb5)/(alpha*alpha)) > 0 else _pow(_t87, (1/3))) if (mode_ == 6.0) else rg_)
+            ntarget_ = ((_t94**(1/3) if (_t94 := (2/3)*_c71*abs(xb4)/alpha + (3/16)*abs(xb5)/(alpha*alpha)) > 0 else _pow(_t94, (1/3))) if (mode_ == 6.0) else rg_)
         else:
             ntarget_ = 0.0
-        _c73 = (1.0/_t88 if (_t88 := nsign_) else _div(1.0, _t88))
+        _c74 = (1.0/_t95 if (_t95 := nsign_) else _div(1.0, _t95))
         if (nmode_ == 1.0):
             tau0_ = abs(xb2)
         elif (nmode_ == 2.0):
             tau0_ = abs(xb1)
         elif (nmode_ == 3.0):
-            _c74 = (r_*r_*r_)
-            _c75 = _c74*alpha
-            _c76 = (3/2)*_c75
-            _c77 = pi*ntarget_
-            _c78 = _c77 - phi_
-            _c79 = _c77 + atan2(sin(_c78), -cos(_c78))
-            _c80 = cos(_c79)
-            _c81 = _c75*sin(_c79)
-            tau0_ = (_c73*(-r_ + (_t90 if ((_t90 := 0.0) > (_t91 := _c74 + ((2/3)*(-_c76*(_c79 - pi) - pi*_c76 - 1/3*(_c80*_c80*_c80)*_c81 - 1/6*_c80*_c81 + xb4)/_t89 if (_t89 := (pi*alpha*ntarget_)) else _div((2/3)*(-_c76*(_c79 - pi) - pi*_c76 - 1/3*(_c80*_c80*_c80)*_c81 - 1/6*_c80*_c81 + xb4), _t89))) or _t90 != _t90) else _t91)**(1/3))/_t92 if (_t92 := cos_phi_) else _div(_c73*(-r_ + (_t90 if ((_t90 := 0.0) > (_t91 := _c74 + ((2/3)*(-_c76*(_c79 - pi) - pi*_c76 - 1/3*(_c80*_c80*_c80)*_c81 - 1/6*_c80*_c81 + xb4)/_t89 if (_t89 := (pi*alpha*ntarget_)) else _div((2/3)*(-_c76*(_c79 - pi) - pi*_c76 - 1/3*(_c80*_c80*_c80)*_c81 - 1/6*_c80*_c81 + xb4), _t89))) or _t90 != _t90) else _t91)**(1/3)), _t92))
+            _c75 = (r_*r_*r_)
+            _c76 = _c75*alpha
+            _c77 = (3/2)*_c76
+            _c78 = pi*ntarget_
+            _c79 = _c78 - phi_
+            _c80 = _c78 + atan2(sin(_c79), -cos(_c79))
+            _c81 = cos(_c80)
+            _c82 = _c76*sin(_c80)
+            tau0_ = (_c74*(-r_ + (_t97 if ((_t97 := 0.0) > (_t98 := _c75 + ((2/3)*(-_c77*(_c80 - pi) - pi*_c77 - 1/3*(_c81*_c81*_c81)*_c82 - 1/6*_c81*_c82 + xb4)/_t96 if (_t96 := (pi*alpha*ntarget_)) else _div((2/3)*(-_c77*(_c80 - pi) - pi*_c77 - 1/3*(_c81*_c81*_c81)*_c82 - 1/6*_c81*_c82 + xb4), _t96))) or _t97 != _t97) else _t98)**(1/3))/_t99 if (_t99 := cos_phi_) else _div(_c74*(-r_ + (_t97 if ((_t97 := 0.0) > (_t98 := _c75 + ((2/3)*(-_c77*(_c80 - pi) - pi*_c77 - 1/3*(_c81*_c81*_c81)*_c82 - 1/6*_c81*_c82 + xb4)/_t96 if (_t96 := (pi*alpha*ntarget_)) else _div((2/3)*(-_c77*(_c80 - pi) - pi*_c77 - 1/3*(_c81*_c81*_c81)*_c82 - 1/6*_c81*_c82 + xb4), _t96))) or _t97 != _t97) else _t98)**(1/3)), _t99))
         elif (nmode_ == 4.0):
-            tau0_ = ((3/16)*_c73*z2_/_t93 if (_t93 := ((alpha*alpha)*(r_*r_))) else _div((3/16)*_c73*z2_, _t93))
+            tau0_ = ((3/16)*_c74*z2_/_t100 if (_t100 := ((alpha*alpha)*(r_*r_))) else _div((3/16)*_c74*z2_, _t100))
         elif (nmode_ == 5.0):
-            tau0_ = (nsign_*(ntarget_ - psi0_)/_t94 if (_t94 := kk_) else _div(nsign_*(ntarget_ - psi0_), _t94))
+            tau0_ = (nsign_*(ntarget_ - psi0_)/_t101 if (_t101 := kk_) else _div(nsign_*(ntarget_ - psi0_), _t101))
         elif (nmode_ == 6.0):
             tau0_ = ntarget_ + xb1
         elif (nmode_ == 7.0):
-            tau0_ = ((ntarget_ - r_)/_t95 if (_t95 := abs(cos_phi_)) else _div((ntarget_ - r_), _t95))
+            tau0_ = ((ntarget_ - r_)/_t102 if (_t102 := abs(cos_phi_)) else _div((ntarget_ - r_), _t102))
         else:
             tau0_ = 0.0
-        _c82 = (r_*r_)
-        nnoise_ = sighat_*(2.0 if (nmode_ == 3.0) else (((3.0*_c82 + 1.0)/_t101 if (_t101 := (_t99 if ((_t99 := floor_) > (_t100 := (16/3)*_c82*(alpha*alpha)) or _t99 != _t99) else _t100)) else _div((3.0*_c82 + 1.0), _t101)) if (nmode_ == 4.0) else ((1.0/_t98 if (_t98 := (kk_*(_t96 if ((_t96 := floor_) > (_t97 := r_) or _t96 != _t96) else _t97))) else _div(1.0, _t98)) if (nmode_ == 5.0) else 1.0)))
-        _c83 = abs(tau0_)
-        _c84 = (ez_/_t104 if (_t104 := (_t102 if ((_t102 := _c83) > (_t103 := floor_) or _t102 != _t102) else _t103)) else _div(ez_, _t104))
-        _c85 = (r_*r_*r_)
-        _c86 = pi*alpha
-        _c87 = (3/2)*_c85
-        _c88 = pi*ntarget_
-        _c89 = _c88 - phi_
-        _c90 = _c88 + atan2(sin(_c89), -cos(_c89))
-        _c91 = cos(_c90)
-        _c92 = _c85*alpha*sin(_c90)
-        narrive_ = (_t127 if ((_t127 := 2.0*nnoise_) > (_t128 := ((_t125 if ((_t125 := (_t123 if ((_t123 := 0.0) > (_t124 := 6.0*sighat_) or _t123 != _t123) else _t124)) > (_t126 := (_t121 if ((_t121 := (1/4)*_c83) < (_t122 := (1/8)*tol) or _t121 != _t121) else _t122)) or _t125 != _t125) else _t126) if ((nmode_ == 1.0) or (nmode_ == 2.0)) else ((ez_/_t120 if (_t120 := (_c84 + 9.0*_c86*((_t114 := (_t118 if ((_t118 := r_) > (_t119 := (_t116 if ((_t116 := 0.0) > (_t117 := _c85 + ((2/3)*(-_c86*_c87 - _c87*alpha*(_c90 - pi) - 1/3*(_c91*_c91*_c91)*_c92 - 1/6*_c91*_c92 + xb4)/_t115 if (_t115 := (pi*alpha*ntarget_)) else _div((2/3)*(-_c86*_c87 - _c87*alpha*(_c90 - pi) - 1/3*(_c91*_c91*_c91)*_c92 - 1/6*_c91*_c92 + xb4), _t115))) or _t116 != _t116) else _t117)**(1/3)) or _t118 != _t118) else _t119))*_t114))) else _div(ez_, _t120)) if (nmode_ == 3.0) else ((ez_/_t108 if (_t108 := (_c84 + (32/3)*(alpha*alpha)*(r_*r_))) else _div(ez_, _t108)) if (nmode_ == 4.0) else (((_t105 if ((_t105 := 1/8000) > (_t106 := (1/8)*ephi_) or _t105 != _t105) else _t106)/_t107 if (_t107 := kk_) else _div((_t105 if ((_t105 := 1/8000) > (_t106 := (1/8)*ephi_) or _t105 != _t105) else _t106), _t107)) if (nmode_ == 5.0) else (1/1000)*_c83 + floor_))))) or _t127 != _t127) else _t128)
-        _c93 = (1/1000000)*(dt*dt)
-        det1_ = -(sa1n_*sa1n_) + (_c93 + s111n_)*(_c93 + saa1n_)
+        _c83 = (r_*r_)
+        nnoise_ = sighat_*(2.0 if (nmode_ == 3.0) else (((3.0*_c83 + 1.0)/_t108 if (_t108 := (_t106 if ((_t106 := floor_) > (_t107 := (16/3)*_c83*(alpha*alpha)) or _t106 != _t106) else _t107)) else _div((3.0*_c83 + 1.0), _t108)) if (nmode_ == 4.0) else ((1.0/_t105 if (_t105 := (kk_*(_t103 if ((_t103 := floor_) > (_t104 := r_) or _t103 != _t103) else _t104))) else _div(1.0, _t105)) if (nmode_ == 5.0) else 1.0)))
+        _c84 = abs(tau0_)
+        _c85 = (ez_/_t111 if (_t111 := (_t109 if ((_t109 := _c84) > (_t110 := floor_) or _t109 != _t109) else _t110)) else _div(ez_, _t111))
+        _c86 = (r_*r_*r_)
+        _c87 = pi*alpha
+        _c88 = (3/2)*_c86
+        _c89 = pi*ntarget_
+        _c90 = _c89 - phi_
+        _c91 = _c89 + atan2(sin(_c90), -cos(_c90))
+        _c92 = cos(_c91)
+        _c93 = _c86*alpha*sin(_c91)
+        narrive_ = (_t134 if ((_t134 := 2.0*nnoise_) > (_t135 := ((_t132 if ((_t132 := (_t130 if ((_t130 := 0.0) > (_t131 := 6.0*sighat_) or _t130 != _t130) else _t131)) > (_t133 := (_t128 if ((_t128 := (1/4)*_c84) < (_t129 := (1/8)*tol) or _t128 != _t128) else _t129)) or _t132 != _t132) else _t133) if ((nmode_ == 1.0) or (nmode_ == 2.0)) else ((ez_/_t127 if (_t127 := (_c85 + 9.0*_c87*((_t121 := (_t125 if ((_t125 := r_) > (_t126 := (_t123 if ((_t123 := 0.0) > (_t124 := _c86 + ((2/3)*(-_c87*_c88 - _c88*alpha*(_c91 - pi) - 1/3*(_c92*_c92*_c92)*_c93 - 1/6*_c92*_c93 + xb4)/_t122 if (_t122 := (pi*alpha*ntarget_)) else _div((2/3)*(-_c87*_c88 - _c88*alpha*(_c91 - pi) - 1/3*(_c92*_c92*_c92)*_c93 - 1/6*_c92*_c93 + xb4), _t122))) or _t123 != _t123) else _t124)**(1/3)) or _t125 != _t125) else _t126))*_t121))) else _div(ez_, _t127)) if (nmode_ == 3.0) else ((ez_/_t115 if (_t115 := (_c85 + (32/3)*(alpha*alpha)*(r_*r_))) else _div(ez_, _t115)) if (nmode_ == 4.0) else (((_t113 if ((_t113 := narrpsi_) < (_t114 := (floor_/_t112 if (_t112 := (kk_*nsens_)) else _div(floor_, _t112))) or _t113 != _t113) else _t114) if ((nclose_ > 1/2) and (cos(ntarget_) > 1/2)) else narrpsi_) if (nmode_ == 5.0) else (1/1000)*_c84 + floor_))))) or _t134 != _t134) else _t135)
         _c94 = (1/1000000)*(dt*dt)
-        graw1_ = ((-sa1n_*sx1n_ + (_c94 + s111n_)*(_c94 + sxa1n_))/_t129 if (_t129 := det1_) else _div((-sa1n_*sx1n_ + (_c94 + s111n_)*(_c94 + sxa1n_)), _t129))
+        det1_ = -(sa1n_*sa1n_) + (_c94 + s111n_)*(_c94 + saa1n_)
         _c95 = (1/1000000)*(dt*dt)
-        braw1_ = ((-sa1n_*(_c95 + sxa1n_) + sx1n_*(_c95 + saa1n_))/_t130 if (_t130 := det1_) else _div((-sa1n_*(_c95 + sxa1n_) + sx1n_*(_c95 + saa1n_)), _t130))
-        s21_ = (_t131 if ((_t131 := (1/1000000000000)*sxx1n_) > (_t132 := -braw1_*sx1n_ - graw1_*sxa1n_ + sxx1n_) or _t131 != _t131) else _t132)/(_t133 if ((_t133 := 1.0) > (_t134 := m45 + (-2.0)) or _t133 != _t133) else _t134)
-        se1_ = (sqrt(_t136) if (_t136 := (s21_*((1/1000000)*(dt*dt) + saa1n_)/_t135 if (_t135 := det1_) else _div(s21_*((1/1000000)*(dt*dt) + saa1n_), _t135))) >= 0 else nan)
-        seg1_ = (sqrt(_t138) if (_t138 := (s21_*((1/1000000)*(dt*dt) + s111n_)/_t137 if (_t137 := det1_) else _div(s21_*((1/1000000)*(dt*dt) + s111n_), _t137))) >= 0 else nan)
-        g1h_ = ((_t141 if ((_t141 := 1/2) > (_t142 := (_t139 if ((_t139 := 2.0) < (_t140 := graw1_) or _t139 != _t139) else _t140)) or _t141 != _t141) else _t142) if ((m45 >= 6.0) and (seg1_ < (1/4)*abs(graw1_ + (-1.0)))) else 1.0)
-        b1h_ = ((_t145 if ((_t145 := -1/10) > (_t146 := (_t143 if ((_t143 := 1/10) < (_t144 := braw1_) or _t143 != _t143) else _t144)) or _t145 != _t145) else _t146) if ((m45 >= 6.0) and (abs(braw1_) > (_t147 if ((_t147 := 0.0) > (_t148 := 4.0*se1_) or _t147 != _t147) else _t148))) else 0.0)
+        graw1_ = ((-sa1n_*sx1n_ + (_c95 + s111n_)*(_c95 + sxa1n_))/_t136 if (_t136 := det1_) else _div((-sa1n_*sx1n_ + (_c95 + s111n_)*(_c95 + sxa1n_)), _t136))
         _c96 = (1/1000000)*(dt*dt)
-        det2_ = -(sa2n_*sa2n_) + (_c96 + s112n_)*(_c96 + saa2n_)
+        braw1_ = ((-sa1n_*(_c96 + sxa1n_) + sx1n_*(_c96 + saa1n_))/_t137 if (_t137 := det1_) else _div((-sa1n_*(_c96 + sxa1n_) + sx1n_*(_c96 + saa1n_)), _t137))
+        s21_ = (_t138 if ((_t138 := (1/1000000000000)*sxx1n_) > (_t139 := -braw1_*sx1n_ - graw1_*sxa1n_ + sxx1n_) or _t138 != _t138) else _t139)/(_t140 if ((_t140 := 1.0) > (_t141 := m45 + (-2.0)) or _t140 != _t140) else _t141)
+        se1_ = (sqrt(_t143) if (_t143 := (s21_*((1/1000000)*(dt*dt) + saa1n_)/_t142 if (_t142 := det1_) else _div(s21_*((1/1000000)*(dt*dt) + saa1n_), _t142))) >= 0 else nan)
+        seg1_ = (sqrt(_t145) if (_t145 := (s21_*((1/1000000)*(dt*dt) + s111n_)/_t144 if (_t144 := det1_) else _div(s21_*((1/1000000)*(dt*dt) + s111n_), _t144))) >= 0 else nan)
+        g1h_ = ((_t148 if ((_t148 := 1/2) > (_t149 := (_t146 if ((_t146 := 2.0) < (_t147 := graw1_) or _t146 != _t146) else _t147)) or _t148 != _t148) else _t149) if ((m45 >= 6.0) and (seg1_ < (1/4)*abs(graw1_ + (-1.0)))) else 1.0)
+        b1h_ = ((_t152 if ((_t152 := -1/10) > (_t153 := (_t150 if ((_t150 := 1/10) < (_t151 := braw1_) or _t150 != _t150) else _t151)) or _t152 != _t152) else _t153) if ((m45 >= 6.0) and (abs(braw1_) > (_t154 if ((_t154 := 0.0) > (_t155 := 4.0*se1_) or _t154 != _t154) else _t155))) else 0.0)
         _c97 = (1/1000000)*(dt*dt)
-        graw2_ = ((-sa2n_*sx2n_ + (_c97 + s112n_)*(_c97 + sxa2n_))/_t149 if (_t149 := det2_) else _div((-sa2n_*sx2n_ + (_c97 + s112n_)*(_c97 + sxa2n_)), _t149))
+        det2_ = -(sa2n_*sa2n_) + (_c97 + s112n_)*(_c97 + saa2n_)
         _c98 = (1/1000000)*(dt*dt)
-        braw2_ = ((-sa2n_*(_c98 + sxa2n_) + sx2n_*(_c98 + saa2n_))/_t150 if (_t150 := det2_) else _div((-sa2n_*(_c98 + sxa2n_) + sx2n_*(_c98 + saa2n_)), _t150))
-        s22_ = (_t151 if ((_t151 := (1/1000000000000)*sxx2n_) > (_t152 := -braw2_*sx2n_ - graw2_*sxa2n_ + sxx2n_) or _t151 != _t151) else _t152)/(_t153 if ((_t153 := 1.0) > (_t154 := m45 + (-2.0)) or _t153 != _t153) else _t154)
-        se2_ = (sqrt(_t156) if (_t156 := (s22_*((1/1000000)*(dt*dt) + saa2n_)/_t155 if (_t155 := det2_) else _div(s22_*((1/1000000)*(dt*dt) + saa2n_), _t155))) >= 0 else nan)
-        seg2_ = (sqrt(_t158) if (_t158 := (s22_*((1/1000000)*(dt*dt) + s112n_)/_t157 if (_t157 := det2_) else _div(s22_*((1/1000000)*(dt*dt) + s112n_), _t157))) >= 0 else nan)
-        g2h_ = ((_t161 if ((_t161 := 1/2) > (_t162 := (_t159 if ((_t159 := 2.0) < (_t160 := graw2_) or _t159 != _t159) else _t160)) or _t161 != _t161) else _t162) if ((m45 >= 6.0) and (seg2_ < (1/4)*abs(graw2_ + (-1.0)))) else 1.0)
-        b2h_ = ((_t165 if ((_t165 := -1/10) > (_t166 := (_t163 if ((_t163 := 1/10) < (_t164 := braw2_) or _t163 != _t163) else _t164)) or _t165 != _t165) else _t166) if ((m45 >= 6.0) and (abs(braw2_) > (_t167 if ((_t167 := 0.0) > (_t168 := 4.0*se2_) or _t167 != _t167) else _t168))) else 0.0)
+        graw2_ = ((-sa2n_*sx2n_ + (_c98 + s112n_)*(_c98 + sxa2n_))/_t156 if (_t156 := det2_) else _div((-sa2n_*sx2n_ + (_c98 + s112n_)*(_c98 + sxa2n_)), _t156))
+        _c99 = (1/1000000)*(dt*dt)
+        braw2_ = ((-sa2n_*(_c99 + sxa2n_) + sx2n_*(_c99 + saa2n_))/_t157 if (_t157 := det2_) else _div((-sa2n_*(_c99 + sxa2n_) + sx2n_*(_c99 + saa2n_)), _t157))
+        s22_ = (_t158 if ((_t158 := (1/1000000000000)*sxx2n_) > (_t159 := -braw2_*sx2n_ - graw2_*sxa2n_ + sxx2n_) or _t158 != _t158) else _t159)/(_t160 if ((_t160 := 1.0) > (_t161 := m45 + (-2.0)) or _t160 != _t160) else _t161)
+        se2_ = (sqrt(_t163) if (_t163 := (s22_*((1/1000000)*(dt*dt) + saa2n_)/_t162 if (_t162 := det2_) else _div(s22_*((1/1000000)*(dt*dt) + saa2n_), _t162))) >= 0 else nan)
+        seg2_ = (sqrt(_t165) if (_t165 := (s22_*((1/1000000)*(dt*dt) + s112n_)/_t164 if (_t164 := det2_) else _div(s22_*((1/1000000)*(dt*dt) + s112n_), _t164))) >= 0 else nan)
+        g2h_ = ((_t168 if ((_t168 := 1/2) > (_t169 := (_t166 if ((_t166 := 2.0) < (_t167 := graw2_) or _t166 != _t166) else _t167)) or _t168 != _t168) else _t169) if ((m45 >= 6.0) and (seg2_ < (1/4)*abs(graw2_ + (-1.0)))) else 1.0)
+        b2h_ = ((_t172 if ((_t172 := -1/10) > (_t173 := (_t170 if ((_t170 := 1/10) < (_t171 := braw2_) or _t170 != _t170) else _t171)) or _t172 != _t172) else _t173) if ((m45 >= 6.0) and (abs(braw2_) > (_t174 if ((_t174 := 0.0) > (_t175 := 4.0*se2_) or _t174 != _t174) else _t175))) else 0.0)
     else:
         size_ = ez_ = need1_ = need2_ = steer1_ = steer2_ = snear_ = scon_ = choice_ = grow2_ = z1eff_ = nstall_ = npend_ = nstatus_ = nmode_ = psi0_ = nsign_ = ntarget_ = tau0_ = nnoise_ = narrive_ = g1h_ = b1h_ = g2h_ = b2h_ = 0.0
     ga1_ = (g1h_ if (over_ > 1/2) else m48 + 1.0)
@@ -1590,79 +2131,603 @@ def crosschain_digital_step_gpi_plain_unit(x, m, t, alpha, dt, tol, u_max, theta
     taua_ = (tau0_ if (over_ > 1/2) else tauc_)
     ka_ = (kk_ if (over_ > 1/2) else m11)
     arrivea_ = (narrive_ if (over_ > 1/2) else m19)
-    speedr_ = ((abs(tau0_)/_t171 if (_t171 := (_t169 if ((_t169 := 0.0) > (_t170 := 2.0*dt) or _t169 != _t169) else _t170)) else _div(abs(tau0_), _t171)) if (over_ > 1/2) else m6)
+    speedr_ = ((abs(tau0_)/_t178 if (_t178 := (_t176 if ((_t176 := 0.0) > (_t177 := 2.0*dt) or _t176 != _t176) else _t177)) else _div(abs(tau0_), _t178)) if (over_ > 1/2) else m6)
     pseta_ = ((1/2)*pi*_floor(2.0*psi0_/pi + 1/2) if (over_ > 1/2) else m20)
     statuso_ = (m3 if (m3 > 1/2) else (1.0 if (done_b_ > 1/2) else (nstatus_ if (over_ > 1/2) else 0.0)))
     term_ = (1.0 if (statuso_ > 1/2) else 0.0)
     ub1u_ = (0.0 if (modea_ == 1.0) else (-signa_ if (modea_ == 2.0) else (-ka_*r_*signa_*sin_phi_ if (modea_ == 5.0) else ((-1.0) if (modea_ == 6.0) else (cos_phi_*cos_phi_)*signa_))))
-    _c100 = 6.0*signa_
-    _c101 = (2/3)*alpha
+    _c101 = 6.0*signa_
+    _c102 = (2/3)*alpha
     if (modea_ == 1.0):
         ub2u_ = -signa_
     elif (modea_ == 2.0):
         ub2u_ = 0.0
     elif (modea_ == 5.0):
-        _c99 = ka_*r_
-        ub2u_ = -_c101*(_c100*_c99*(sin_phi_*sin_phi_) - 3.0*_c99*signa_)
+        _c100 = ka_*r_
+        ub2u_ = -_c102*(_c100*_c101*(sin_phi_*sin_phi_) - 3.0*_c100*signa_)
     elif (modea_ == 6.0):
         ub2u_ = 0.0
     else:
-        ub2u_ = -_c101*(-_c100*sin_phi_ + 4.0*signa_*(sin_phi_*sin_phi_*sin_phi_))
-    umag_ = (_t174 if ((_t174 := (abs(cos_th_*ub2u_ + sin_th_*ub1u_)/_t172 if (_t172 := ga2_) else _div(abs(cos_th_*ub2u_ + sin_th_*ub1u_), _t172))) > (_t175 := (abs(cos_th_*ub1u_ - sin_th_*ub2u_)/_t173 if (_t173 := ga1_) else _div(abs(cos_th_*ub1u_ - sin_th_*ub2u_), _t173))) or _t174 != _t174) else _t175)
+        ub2u_ = -_c102*(-_c101*sin_phi_ + 4.0*signa_*(sin_phi_*sin_phi_*sin_phi_))
+    umag_ = (_t181 if ((_t181 := (abs(cos_th_*ub2u_ + sin_th_*ub1u_)/_t179 if (_t179 := ga2_) else _div(abs(cos_th_*ub2u_ + sin_th_*ub1u_), _t179))) > (_t182 := (abs(cos_th_*ub1u_ - sin_th_*ub2u_)/_t180 if (_t180 := ga1_) else _div(abs(cos_th_*ub1u_ - sin_th_*ub2u_), _t180))) or _t181 != _t181) else _t182)
     unorm_ = sqrt((ub1u_*ub1u_) + (ub2u_*ub2u_))
-    uinv_ = ((1.0/_t176 if (_t176 := unorm_) else _div(1.0, _t176)) if (unorm_ > 0.0) else 0.0)
-    tcap_ = ((_t178 if ((_t178 := uinv_) < (_t179 := ((1/5)/_t177 if (_t177 := (dt*abs(ka_))) else _div((1/5), _t177))) or _t178 != _t178) else _t179) if ((modea_ == 5.0) and (unorm_ > 0.0)) else uinv_)
-    sunit_ = ((_t182 if ((_t182 := speedr_) < (_t183 := tcap_) or _t182 != _t182) else _t183) if (unorm_ > 0.0) else (_t180 if ((_t180 := 1.0) < (_t181 := speedr_) or _t180 != _t180) else _t181))
-    sig0_ = ((_t185 if ((_t185 := sunit_) < (_t186 := (u_max/_t184 if (_t184 := umag_) else _div(u_max, _t184))) or _t185 != _t185) else _t186) if ((u_max > 0.0) and (umag_ > 0.0)) else sunit_)
-    sraw_ = (taua_/_t187 if (_t187 := dt) else _div(taua_, _t187))
+    uinv_ = ((1.0/_t183 if (_t183 := unorm_) else _div(1.0, _t183)) if (unorm_ > 0.0) else 0.0)
+    tcap_ = ((_t185 if ((_t185 := uinv_) < (_t186 := ((1/5)/_t184 if (_t184 := (dt*abs(ka_))) else _div((1/5), _t184))) or _t185 != _t185) else _t186) if ((modea_ == 5.0) and (unorm_ > 0.0)) else uinv_)
+    sunit_ = ((_t189 if ((_t189 := speedr_) < (_t190 := tcap_) or _t189 != _t189) else _t190) if (unorm_ > 0.0) else (_t187 if ((_t187 := 1.0) < (_t188 := speedr_) or _t187 != _t187) else _t188))
+    sig0_ = ((_t192 if ((_t192 := sunit_) < (_t193 := (u_max/_t191 if (_t191 := umag_) else _div(u_max, _t191))) or _t192 != _t192) else _t193) if ((u_max > 0.0) and (umag_ > 0.0)) else sunit_)
+    sraw_ = (taua_/_t194 if (_t194 := dt) else _div(taua_, _t194))
     land_ = (1.0 if (abs(sraw_) <= (1000000001/1000000000)*sig0_) else 0.0)
-    sig1_ = (_t190 if ((_t190 := -sig0_) > (_t191 := (_t188 if ((_t188 := sig0_) < (_t189 := sraw_) or _t188 != _t188) else _t189)) or _t190 != _t190) else _t191)
+    sig1_ = (_t197 if ((_t197 := -sig0_) > (_t198 := (_t195 if ((_t195 := sig0_) < (_t196 := sraw_) or _t195 != _t195) else _t196)) or _t197 != _t197) else _t198)
     dpsi_ = (dt*ka_*sig1_*signa_ if (modea_ == 5.0) else 0.0)
     if ((modea_ == 3.0) or (modea_ == 4.0) or (modea_ == 7.0)):
-        _c102 = phi_ - pseta_
-        perr_ = atan2(-sin(_c102), -cos(_c102))
+        _c103 = phi_ - pseta_
+        perr_ = atan2(-sin(_c103), -cos(_c103))
     else:
         perr_ = 0.0
-    dband_ = (_t195 if ((_t195 := 1/2000) > (_t196 := (6.0*sighat_/_t194 if (_t194 := (_t192 if ((_t192 := r_) > (_t193 := tol) or _t192 != _t192) else _t193)) else _div(6.0*sighat_, _t194))) or _t195 != _t195) else _t196)
-    mu2h_ = -(_t204 if ((_t204 := (-1.0)) > (_t205 := (_t202 if ((_t202 := 1.0) < (_t203 := ((1/4000)*(perr_ - (_t199 if ((_t199 := -1/2000) > (_t200 := (_t197 if ((_t197 := 1/2000) < (_t198 := perr_) or _t197 != _t197) else _t198)) or _t199 != _t199) else _t200))/_t201 if (_t201 := (dband_*dt)) else _div((1/4000)*(perr_ - (_t199 if ((_t199 := -1/2000) > (_t200 := (_t197 if ((_t197 := 1/2000) < (_t198 := perr_) or _t197 != _t197) else _t198)) or _t199 != _t199) else _t200)), _t201))) or _t202 != _t202) else _t203)) or _t204 != _t204) else _t205)
+    dband_ = (_t202 if ((_t202 := 1/2000) > (_t203 := (6.0*sighat_/_t201 if (_t201 := (_t199 if ((_t199 := r_) > (_t200 := tol) or _t199 != _t199) else _t200)) else _div(6.0*sighat_, _t201))) or _t202 != _t202) else _t203)
+    mu2h_ = -(_t211 if ((_t211 := (-1.0)) > (_t212 := (_t209 if ((_t209 := 1.0) < (_t210 := ((1/4000)*(perr_ - (_t206 if ((_t206 := -1/2000) > (_t207 := (_t204 if ((_t204 := 1/2000) < (_t205 := perr_) or _t204 != _t204) else _t205)) or _t206 != _t206) else _t207))/_t208 if (_t208 := (dband_*dt)) else _div((1/4000)*(perr_ - (_t206 if ((_t206 := -1/2000) > (_t207 := (_t204 if ((_t204 := 1/2000) < (_t205 := perr_) or _t204 != _t204) else _t205)) or _t206 != _t206) else _t207)), _t208))) or _t209 != _t209) else _t210)) or _t211 != _t211) else _t212)
     phim_ = phi_ + (1/2)*(dpsi_ if (modea_ == 5.0) else dt*mu2h_)
-    _c103 = r_*sin(phim_)
-    ubf1_ = (-_c103*ka_*sig1_*signa_ if (modea_ == 5.0) else (-_c103*mu2h_ + sig1_*signa_*((_t206 := cos(phim_))*_t206) if ((modea_ == 3.0) or (modea_ == 4.0) or (modea_ == 7.0)) else sig1_*ub1u_))
-    _c104 = sig1_*signa_
-    _c106 = sin(phim_)
-    _c107 = (_c106*_c106)
-    _c108 = 6.0*_c104
-    _c109 = (2/3)*alpha
+    _c104 = r_*sin(phim_)
+    ubf1_ = (-_c104*ka_*sig1_*signa_ if (modea_ == 5.0) else (-_c104*mu2h_ + sig1_*signa_*((_t213 := cos(phim_))*_t213) if ((modea_ == 3.0) or (modea_ == 4.0) or (modea_ == 7.0)) else sig1_*ub1u_))
+    _c105 = sig1_*signa_
+    _c107 = sin(phim_)
+    _c108 = (_c107*_c107)
+    _c109 = 6.0*_c105
+    _c110 = (2/3)*alpha
     if (modea_ == 5.0):
-        _c105 = ka_*r_
-        ubf2_ = -_c109*(-3.0*_c104*_c105 + _c105*_c107*_c108)
+        _c106 = ka_*r_
+        ubf2_ = -_c110*(-3.0*_c105*_c106 + _c106*_c108*_c109)
     elif ((modea_ == 3.0) or (modea_ == 4.0) or (modea_ == 7.0)):
-        _c110 = mu2h_*r_
-        ubf2_ = -_c109*(4.0*_c104*(_c106*_c106*_c106) - _c106*_c108 + 6.0*_c107*_c110 - 3.0*_c110)
+        _c111 = mu2h_*r_
+        ubf2_ = -_c110*(4.0*_c105*(_c107*_c107*_c107) - _c107*_c109 + 6.0*_c108*_c111 - 3.0*_c111)
     else:
         ubf2_ = sig1_*ub2u_
-    _c111 = (steer1_ > 1/2)
-    plane_ = (m13 if (over_ <= 1/2) else ((-1.0) if _c111 else (0.0 if ((nmode_ == 3.0) or (nmode_ == 7.0) or (cyclen_ != m4) or ((need1_ < 1/2) and (_c111 or (ez_ >= abs(z1eff_))))) else (2.0 if ((scon_ == snear_) and (choice_ != 2.0)) else choice_ + 1.0))))
-    _c112 = (steer2_ > 1/2)
-    pland_ = (m14 if (over_ <= 1/2) else ((-1.0) if _c112 else (0.0 if ((nmode_ == 4.0) or (nmode_ == 7.0) or (cyclen_ != m4) or ((need2_ < 1/2) and (_c112 or (ez_ >= abs(z2_)))) or (not ((need1_ < 1/2) and ((steer1_ > 1/2) or (ez_ >= abs(z1eff_)))))) else grow2_ + 1.0)))
+    _c112 = (steer1_ > 1/2)
+    plane_ = (m13 if (over_ <= 1/2) else ((-1.0) if _c112 else (0.0 if ((nmode_ == 3.0) or (nmode_ == 7.0) or (cyclen_ != m4) or ((need1_ < 1/2) and (_c112 or (ez_ >= abs(z1eff_))))) else (2.0 if ((scon_ == snear_) and (choice_ != 2.0)) else choice_ + 1.0))))
+    _c113 = (steer2_ > 1/2)
+    pland_ = (m14 if (over_ <= 1/2) else ((-1.0) if _c113 else (0.0 if ((nmode_ == 4.0) or (nmode_ == 7.0) or (cyclen_ != m4) or ((need2_ < 1/2) and (_c113 or (ez_ >= abs(z2_)))) or (not ((need1_ < 1/2) and ((steer1_ > 1/2) or (ez_ >= abs(z1eff_)))))) else grow2_ + 1.0)))
+    zclose_ = (1.0 if ((modea_ == 5.0) and (r_ > 0.0) and (cos(targeta_) > 1/2)) else 0.0)
     zfix_ = (1.0 if ((modea_ == 5.0) and (r_ > 0.0) and (plane_ < -1/2)) else 0.0)
     zsel_ = (2.0 if ((zfix_ > 1/2) and (pland_ < -1/2)) else 1.0)
-    _c113 = (r_*r_)
-    _c114 = 9.0*cos_phi_
-    g1z_ = (0.0 if (zfix_ <= 1/2) else ((8/15)*_c113*(alpha*alpha)*(_c114 - 4.0*(sin_phi_*sin_phi_*sin_phi_*sin_phi_*sin_phi_*sin_phi_) + 12.0*(sin_phi_*sin_phi_*sin_phi_*sin_phi_) - 27.0*(sin_phi_*sin_phi_) + 9.0) if (zsel_ > 3/2) else -1/2*_c113*alpha*(_c114*phi_ + pi*_c114 + 2.0*(sin_phi_*sin_phi_*sin_phi_*sin_phi_*sin_phi_) - 5.0*(sin_phi_*sin_phi_*sin_phi_) + 3.0*sin_phi_)))
-    zjump_ = (3.0*pi*alpha*(r_*r_*r_) if (zfix_ > 1/2) else 1.0)
-    z1c_ = (0.0 if (zfix_ <= 1/2) else (z2_ if (zsel_ > 3/2) else z1_ - zjump_*_floor((z1_/_t207 if (_t207 := zjump_) else _div(z1_, _t207)) + 1/2)))
-    _c115 = 6.0*sighat_*((r_*r_) + 1.0)
-    zerr_ = z1c_ - (_t210 if ((_t210 := -_c115) > (_t211 := (_t208 if ((_t208 := _c115) < (_t209 := z1c_) or _t208 != _t208) else _t209)) or _t210 != _t210) else _t211)
-    if ((zfix_ > 1/2) and (g1z_ != 0.0)):
-        _c116 = (1/2)*r_*abs(ka_*sig1_)
-        muz_ = -(_t215 if ((_t215 := -_c116) > (_t216 := (_t213 if ((_t213 := _c116) < (_t214 := ((1/2)*zerr_/_t212 if (_t212 := (dt*g1z_)) else _div((1/2)*zerr_, _t212))) or _t213 != _t213) else _t214)) or _t215 != _t215) else _t216)
+    _c114 = (r_*r_)
+    _c115 = 9.0*cos_phi_
+    g1z_ = (0.0 if (zfix_ <= 1/2) else ((8/15)*_c114*(alpha*alpha)*(_c115 - 4.0*(sin_phi_*sin_phi_*sin_phi_*sin_phi_*sin_phi_*sin_phi_) + 12.0*(sin_phi_*sin_phi_*sin_phi_*sin_phi_) - 27.0*(sin_phi_*sin_phi_) + 9.0) if (zsel_ > 3/2) else -1/2*_c114*alpha*(_c115*phi_ + pi*_c115 + 2.0*(sin_phi_*sin_phi_*sin_phi_*sin_phi_*sin_phi_) - 5.0*(sin_phi_*sin_phi_*sin_phi_) + 3.0*sin_phi_)))
+    zjump_ = (3.0*pi*alpha*(r_*r_*r_) if ((zclose_ > 1/2) or (zfix_ > 1/2)) else 1.0)
+    z1w_ = (z1_ - zjump_*_floor((z1_/_t214 if (_t214 := zjump_) else _div(z1_, _t214)) + 1/2) if ((zclose_ > 1/2) or (zfix_ > 1/2)) else 0.0)
+    z1c_ = (0.0 if (zfix_ <= 1/2) else (z2_ if (zsel_ > 3/2) else z1w_))
+    _c116 = 6.0*sighat_*((r_*r_) + 1.0)
+    zerr_ = z1c_ - (_t217 if ((_t217 := -_c116) > (_t218 := (_t215 if ((_t215 := _c116) < (_t216 := z1c_) or _t215 != _t215) else _t216)) or _t217 != _t217) else _t218)
+    if (zclose_ > 1/2):
+        _c117 = (_t219 if ((_t219 := 1/1000000000000) > (_t220 := ka_*taua_) or _t219 != _t219) else _t220)
+        _c118 = _c117*signa_
+        _c119 = 0.069431844202973712388*_c118 + phi_
+        _c120 = sin(_c119)
+        _c121 = 9.0*cos(_c119)
+        _c122 = (r_*r_)
+        _c123 = (_c120*_c120)
+        _c124 = -3.0*r_
+        _c125 = 6.0*r_
+        _c126 = (alpha*alpha)
+        _c127 = (4/9)*_c126
+        _c128 = _c126*dt*(r_*r_*r_*r_)
+        _c129 = 0.086963711284363464343*_c128
+        _c130 = 0.3300094782075718676*_c118 + phi_
+        _c131 = sin(_c130)
+        _c132 = 9.0*cos(_c130)
+        _c133 = (_c131*_c131)
+        _c134 = 0.16303628871563653566*_c128
+        _c135 = 0.6699905217924281324*_c118 + phi_
+        _c136 = sin(_c135)
+        _c137 = 9.0*cos(_c135)
+        _c138 = (_c136*_c136)
+        _c139 = 0.93056815579702628761*_c118 + phi_
+        _c140 = sin(_c139)
+        _c141 = 9.0*cos(_c139)
+        _c142 = (_c140*_c140)
+        clg11_ = (1/2)*_c117*((_c129*((_t221 := _c119*_c121 + 2.0*(_c120*_c120*_c120*_c120*_c120) - 5.0*(_c120*_c120*_c120) + 3.0*_c120 + pi*_c121)*_t221)/_t229 if (_t229 := (_t227 if ((_t227 := (_t225 if ((_t225 := 1/5) < (_t226 := _c117) or _t225 != _t225) else _t226)) < (_t228 := (dt/_t224 if (_t224 := (sqrt(_t223) if (_t223 := _c122*_c123 + _c127*((_t222 := _c123*_c125 + _c124)*_t222)) >= 0 else nan)) else _div(dt, _t224))) or _t227 != _t227) else _t228)) else _div(_c129*((_t221 := _c119*_c121 + 2.0*(_c120*_c120*_c120*_c120*_c120) - 5.0*(_c120*_c120*_c120) + 3.0*_c120 + pi*_c121)*_t221), _t229)) + (_c129*((_t230 := _c139*_c141 + 2.0*(_c140*_c140*_c140*_c140*_c140) - 5.0*(_c140*_c140*_c140) + 3.0*_c140 + pi*_c141)*_t230)/_t238 if (_t238 := (_t236 if ((_t236 := (_t234 if ((_t234 := 1/5) < (_t235 := _c117) or _t234 != _t234) else _t235)) < (_t237 := (dt/_t233 if (_t233 := (sqrt(_t232) if (_t232 := _c122*_c142 + _c127*((_t231 := _c124 + _c125*_c142)*_t231)) >= 0 else nan)) else _div(dt, _t233))) or _t236 != _t236) else _t237)) else _div(_c129*((_t230 := _c139*_c141 + 2.0*(_c140*_c140*_c140*_c140*_c140) - 5.0*(_c140*_c140*_c140) + 3.0*_c140 + pi*_c141)*_t230), _t238)) + (_c134*((_t239 := _c130*_c132 + 2.0*(_c131*_c131*_c131*_c131*_c131) - 5.0*(_c131*_c131*_c131) + 3.0*_c131 + pi*_c132)*_t239)/_t247 if (_t247 := (_t245 if ((_t245 := (_t243 if ((_t243 := 1/5) < (_t244 := _c117) or _t243 != _t243) else _t244)) < (_t246 := (dt/_t242 if (_t242 := (sqrt(_t241) if (_t241 := _c122*_c133 + _c127*((_t240 := _c124 + _c125*_c133)*_t240)) >= 0 else nan)) else _div(dt, _t242))) or _t245 != _t245) else _t246)) else _div(_c134*((_t239 := _c130*_c132 + 2.0*(_c131*_c131*_c131*_c131*_c131) - 5.0*(_c131*_c131*_c131) + 3.0*_c131 + pi*_c132)*_t239), _t247)) + (_c134*((_t248 := _c135*_c137 + 2.0*(_c136*_c136*_c136*_c136*_c136) - 5.0*(_c136*_c136*_c136) + 3.0*_c136 + pi*_c137)*_t248)/_t256 if (_t256 := (_t254 if ((_t254 := (_t252 if ((_t252 := 1/5) < (_t253 := _c117) or _t252 != _t252) else _t253)) < (_t255 := (dt/_t251 if (_t251 := (sqrt(_t250) if (_t250 := _c122*_c138 + _c127*((_t249 := _c124 + _c125*_c138)*_t249)) >= 0 else nan)) else _div(dt, _t251))) or _t254 != _t254) else _t255)) else _div(_c134*((_t248 := _c135*_c137 + 2.0*(_c136*_c136*_c136*_c136*_c136) - 5.0*(_c136*_c136*_c136) + 3.0*_c136 + pi*_c137)*_t248), _t256)))
     else:
-        muz_ = 0.0
-    uz1_ = (muz_*((_t217 := cos(phim_))*_t217) if (zfix_ > 1/2) else 0.0)
-    if (zfix_ > 1/2):
-        _c117 = sin(phim_)
-        uz2_ = -2/3*alpha*muz_*(4.0*(_c117*_c117*_c117) - 6.0*_c117)
+        clg11_ = 0.0
+    if (zclose_ > 1/2):
+        _c143 = (_t257 if ((_t257 := 1/1000000000000) > (_t258 := ka_*taua_) or _t257 != _t257) else _t258)
+        _c144 = (r_*r_)
+        _c145 = _c143*signa_
+        _c146 = 0.069431844202973712388*_c145 + phi_
+        _c147 = sin(_c146)
+        _c148 = (_c147*_c147)
+        _c149 = -3.0*r_
+        _c150 = 6.0*r_
+        _c151 = (4/9)*(alpha*alpha)
+        _c152 = 9.0*cos(_c146)
+        _c153 = (alpha*alpha*alpha)*dt*(r_*r_*r_*r_)
+        _c154 = 0.092761292036654361966*_c153
+        _c155 = 0.3300094782075718676*_c145 + phi_
+        _c156 = sin(_c155)
+        _c157 = (_c156*_c156)
+        _c158 = 9.0*cos(_c155)
+        _c159 = 0.1739053746300123047*_c153
+        _c160 = 0.6699905217924281324*_c145 + phi_
+        _c161 = sin(_c160)
+        _c162 = (_c161*_c161)
+        _c163 = 9.0*cos(_c160)
+        _c164 = 0.93056815579702628761*_c145 + phi_
+        _c165 = sin(_c164)
+        _c166 = (_c165*_c165)
+        _c167 = 9.0*cos(_c164)
+        clg12_ = (1/2)*_c143*((-_c154*(-4.0*(_c147*_c147*_c147*_c147*_c147*_c147) + 12.0*(_c147*_c147*_c147*_c147) - 27.0*_c148 + _c152 + 9.0)*(_c146*_c152 + 2.0*(_c147*_c147*_c147*_c147*_c147) - 5.0*(_c147*_c147*_c147) + 3.0*_c147 + pi*_c152)/_t266 if (_t266 := (_t264 if ((_t264 := (_t262 if ((_t262 := 1/5) < (_t263 := _c143) or _t262 != _t262) else _t263)) < (_t265 := (dt/_t261 if (_t261 := (sqrt(_t260) if (_t260 := _c144*_c148 + _c151*((_t259 := _c148*_c150 + _c149)*_t259)) >= 0 else nan)) else _div(dt, _t261))) or _t264 != _t264) else _t265)) else _div(-_c154*(-4.0*(_c147*_c147*_c147*_c147*_c147*_c147) + 12.0*(_c147*_c147*_c147*_c147) - 27.0*_c148 + _c152 + 9.0)*(_c146*_c152 + 2.0*(_c147*_c147*_c147*_c147*_c147) - 5.0*(_c147*_c147*_c147) + 3.0*_c147 + pi*_c152), _t266)) + (-_c154*(-4.0*(_c165*_c165*_c165*_c165*_c165*_c165) + 12.0*(_c165*_c165*_c165*_c165) - 27.0*_c166 + _c167 + 9.0)*(_c164*_c167 + 2.0*(_c165*_c165*_c165*_c165*_c165) - 5.0*(_c165*_c165*_c165) + 3.0*_c165 + pi*_c167)/_t274 if (_t274 := (_t272 if ((_t272 := (_t270 if ((_t270 := 1/5) < (_t271 := _c143) or _t270 != _t270) else _t271)) < (_t273 := (dt/_t269 if (_t269 := (sqrt(_t268) if (_t268 := _c144*_c166 + _c151*((_t267 := _c149 + _c150*_c166)*_t267)) >= 0 else nan)) else _div(dt, _t269))) or _t272 != _t272) else _t273)) else _div(-_c154*(-4.0*(_c165*_c165*_c165*_c165*_c165*_c165) + 12.0*(_c165*_c165*_c165*_c165) - 27.0*_c166 + _c167 + 9.0)*(_c164*_c167 + 2.0*(_c165*_c165*_c165*_c165*_c165) - 5.0*(_c165*_c165*_c165) + 3.0*_c165 + pi*_c167), _t274)) + (-_c159*(-4.0*(_c156*_c156*_c156*_c156*_c156*_c156) + 12.0*(_c156*_c156*_c156*_c156) - 27.0*_c157 + _c158 + 9.0)*(_c155*_c158 + 2.0*(_c156*_c156*_c156*_c156*_c156) - 5.0*(_c156*_c156*_c156) + 3.0*_c156 + pi*_c158)/_t282 if (_t282 := (_t280 if ((_t280 := (_t278 if ((_t278 := 1/5) < (_t279 := _c143) or _t278 != _t278) else _t279)) < (_t281 := (dt/_t277 if (_t277 := (sqrt(_t276) if (_t276 := _c144*_c157 + _c151*((_t275 := _c149 + _c150*_c157)*_t275)) >= 0 else nan)) else _div(dt, _t277))) or _t280 != _t280) else _t281)) else _div(-_c159*(-4.0*(_c156*_c156*_c156*_c156*_c156*_c156) + 12.0*(_c156*_c156*_c156*_c156) - 27.0*_c157 + _c158 + 9.0)*(_c155*_c158 + 2.0*(_c156*_c156*_c156*_c156*_c156) - 5.0*(_c156*_c156*_c156) + 3.0*_c156 + pi*_c158), _t282)) + (-_c159*(-4.0*(_c161*_c161*_c161*_c161*_c161*_c161) + 12.0*(_c161*_c161*_c161*_c161) - 27.0*_c162 + _c163 + 9.0)*(_c160*_c163 + 2.0*(_c161*_c161*_c161*_c161*_c161) - 5.0*(_c161*_c161*_c161) + 3.0*_c161 + pi*_c163)/_t290 if (_t290 := (_t288 if ((_t288 := (_t286 if ((_t286 := 1/5) < (_t287 := _c143) or _t286 != _t286) else _t287)) < (_t289 := (dt/_t285 if (_t285 := (sqrt(_t284) if (_t284 := _c144*_c162 + _c151*((_t283 := _c149 + _c150*_c162)*_t283)) >= 0 else nan)) else _div(dt, _t285))) or _t288 != _t288) else _t289)) else _div(-_c159*(-4.0*(_c161*_c161*_c161*_c161*_c161*_c161) + 12.0*(_c161*_c161*_c161*_c161) - 27.0*_c162 + _c163 + 9.0)*(_c160*_c163 + 2.0*(_c161*_c161*_c161*_c161*_c161) - 5.0*(_c161*_c161*_c161) + 3.0*_c161 + pi*_c163), _t290)))
+    else:
+        clg12_ = 0.0
+    if (zclose_ > 1/2):
+        _c168 = (_t291 if ((_t291 := 1/1000000000000) > (_t292 := ka_*taua_) or _t291 != _t291) else _t292)
+        _c169 = _c168*signa_
+        _c170 = 0.069431844202973712388*_c169 + phi_
+        _c171 = sin(_c170)
+        _c172 = (_c171*_c171)
+        _c173 = (r_*r_)
+        _c174 = -3.0*r_
+        _c175 = 6.0*r_
+        _c176 = (4/9)*(alpha*alpha)
+        _c177 = (alpha*alpha*alpha*alpha)*dt*(r_*r_*r_*r_)
+        _c178 = 0.09894537817243131943*_c177
+        _c179 = 0.3300094782075718676*_c169 + phi_
+        _c180 = sin(_c179)
+        _c181 = (_c180*_c180)
+        _c182 = 0.18549906627201312501*_c177
+        _c183 = 0.6699905217924281324*_c169 + phi_
+        _c184 = sin(_c183)
+        _c185 = (_c184*_c184)
+        _c186 = 0.93056815579702628761*_c169 + phi_
+        _c187 = sin(_c186)
+        _c188 = (_c187*_c187)
+        clg22_ = (1/2)*_c168*((_c178*((_t293 := -4.0*(_c171*_c171*_c171*_c171*_c171*_c171) + 12.0*(_c171*_c171*_c171*_c171) - 27.0*_c172 + 9.0*cos(_c170) + 9.0)*_t293)/_t301 if (_t301 := (_t299 if ((_t299 := (_t297 if ((_t297 := 1/5) < (_t298 := _c168) or _t297 != _t297) else _t298)) < (_t300 := (dt/_t296 if (_t296 := (sqrt(_t295) if (_t295 := _c172*_c173 + _c176*((_t294 := _c172*_c175 + _c174)*_t294)) >= 0 else nan)) else _div(dt, _t296))) or _t299 != _t299) else _t300)) else _div(_c178*((_t293 := -4.0*(_c171*_c171*_c171*_c171*_c171*_c171) + 12.0*(_c171*_c171*_c171*_c171) - 27.0*_c172 + 9.0*cos(_c170) + 9.0)*_t293), _t301)) + (_c178*((_t302 := -4.0*(_c187*_c187*_c187*_c187*_c187*_c187) + 12.0*(_c187*_c187*_c187*_c187) - 27.0*_c188 + 9.0*cos(_c186) + 9.0)*_t302)/_t310 if (_t310 := (_t308 if ((_t308 := (_t306 if ((_t306 := 1/5) < (_t307 := _c168) or _t306 != _t306) else _t307)) < (_t309 := (dt/_t305 if (_t305 := (sqrt(_t304) if (_t304 := _c173*_c188 + _c176*((_t303 := _c174 + _c175*_c188)*_t303)) >= 0 else nan)) else _div(dt, _t305))) or _t308 != _t308) else _t309)) else _div(_c178*((_t302 := -4.0*(_c187*_c187*_c187*_c187*_c187*_c187) + 12.0*(_c187*_c187*_c187*_c187) - 27.0*_c188 + 9.0*cos(_c186) + 9.0)*_t302), _t310)) + (_c182*((_t311 := -4.0*(_c180*_c180*_c180*_c180*_c180*_c180) + 12.0*(_c180*_c180*_c180*_c180) - 27.0*_c181 + 9.0*cos(_c179) + 9.0)*_t311)/_t319 if (_t319 := (_t317 if ((_t317 := (_t315 if ((_t315 := 1/5) < (_t316 := _c168) or _t315 != _t315) else _t316)) < (_t318 := (dt/_t314 if (_t314 := (sqrt(_t313) if (_t313 := _c173*_c181 + _c176*((_t312 := _c174 + _c175*_c181)*_t312)) >= 0 else nan)) else _div(dt, _t314))) or _t317 != _t317) else _t318)) else _div(_c182*((_t311 := -4.0*(_c180*_c180*_c180*_c180*_c180*_c180) + 12.0*(_c180*_c180*_c180*_c180) - 27.0*_c181 + 9.0*cos(_c179) + 9.0)*_t311), _t319)) + (_c182*((_t320 := -4.0*(_c184*_c184*_c184*_c184*_c184*_c184) + 12.0*(_c184*_c184*_c184*_c184) - 27.0*_c185 + 9.0*cos(_c183) + 9.0)*_t320)/_t328 if (_t328 := (_t326 if ((_t326 := (_t324 if ((_t324 := 1/5) < (_t325 := _c168) or _t324 != _t324) else _t325)) < (_t327 := (dt/_t323 if (_t323 := (sqrt(_t322) if (_t322 := _c173*_c185 + _c176*((_t321 := _c174 + _c175*_c185)*_t321)) >= 0 else nan)) else _div(dt, _t323))) or _t326 != _t326) else _t327)) else _div(_c182*((_t320 := -4.0*(_c184*_c184*_c184*_c184*_c184*_c184) + 12.0*(_c184*_c184*_c184*_c184) - 27.0*_c185 + 9.0*cos(_c183) + 9.0)*_t320), _t328)))
+    else:
+        clg22_ = 0.0
+    if (zclose_ > 1/2):
+        _c189 = (_t329 if ((_t329 := 1/1000000000000) > (_t330 := ka_*taua_) or _t329 != _t329) else _t330)
+        _c190 = (r_*r_)
+        _c191 = _c189*signa_
+        _c192 = 0.069431844202973712388*_c191 + phi_
+        _c193 = sin(_c192)
+        _c194 = (_c193*_c193)
+        _c195 = _c190*_c194
+        _c196 = -3.0*r_
+        _c197 = 6.0*r_
+        _c198 = (4/9)*(alpha*alpha)
+        _c199 = (_t336 if ((_t336 := (_t334 if ((_t334 := 1/5) < (_t335 := _c189) or _t334 != _t334) else _t335)) < (_t337 := (dt/_t333 if (_t333 := (sqrt(_t332) if (_t332 := _c195 + _c198*((_t331 := _c194*_c197 + _c196)*_t331)) >= 0 else nan)) else _div(dt, _t333))) or _t336 != _t336) else _t337)
+        _c200 = cos(_c192)
+        _c201 = _c193*_c200
+        _c202 = (r_*r_*r_)
+        _c203 = _c202*alpha
+        _c204 = (11/72)*_c203
+        _c205 = (_c200*_c200*_c200)
+        _c206 = (11/9)*_c203
+        _c207 = (_c193*_c193*_c193)
+        _c208 = (_c200*_c200)
+        _c209 = 2.0*phi_
+        _c210 = 0.13886368840594742478*_c191 + _c209
+        _c211 = sin(_c210)
+        _c212 = (1/48)*_c211
+        _c213 = (3/2)*_c203
+        _c214 = (1/6)*_c203
+        _c215 = (_c200*_c200*_c200*_c200)
+        _c216 = (1/3)*_c203
+        _c217 = _c194*_c203
+        _c218 = _c208*_c217
+        _c219 = -_c194*_c214 + _c208*_c214 + _c213 + _c215*_c216 - _c218
+        _c220 = alpha*r_
+        _c221 = _c211*_c220
+        _c222 = _c193*r_
+        _c223 = _c200*alpha
+        _c224 = -2/3*_c221 + (2/3)*_c222*_c223
+        _c225 = _c208*r_
+        _c226 = 4.0*alpha
+        _c227 = (4/3)*_c220
+        _c228 = -_c200*_c221 + _c200*d_ + _c207*_c227 - _c222*_c226
+        _c229 = (1/48)*r_
+        _c230 = _c200*_c229
+        _c231 = _c190*alpha
+        _c232 = _c193*_c231
+        _c233 = (7/12)*_c190*_c207*alpha - _c200*_c212*_c231 + (1/48)*_c200*d_*r_ - _c208*_c232 - 1/12*_c232
+        _c234 = (9/2)*_c231
+        _c235 = pi*_c234
+        _c236 = _c192*_c234 + (1/2)*_c200*_c232 + _c205*_c232 + _c235
+        _c237 = _c190*_c201
+        _c238 = 2.0*_c231
+        _c239 = _c200*_c238
+        _c240 = _c195*_c223
+        _c241 = cos(_c210)
+        _c242 = _c222*d_ + _c239*_c241 + _c239 - 2.0*_c240
+        _c243 = ((3/4)/_t338 if (_t338 := (_c190*alpha)) else _div((3/4), _t338))
+        _c244 = (_c243/_t339 if (_t339 := (-_c208 + 2.0*_c215 + 2.0)) else _div(_c243, _t339))
+        _c245 = 0.3300094782075718676*_c191 + phi_
+        _c246 = sin(_c245)
+        _c247 = (_c246*_c246)
+        _c248 = _c190*_c247
+        _c249 = (_t345 if ((_t345 := (_t343 if ((_t343 := 1/5) < (_t344 := _c189) or _t343 != _t343) else _t344)) < (_t346 := (dt/_t342 if (_t342 := (sqrt(_t341) if (_t341 := _c198*((_t340 := _c196 + _c197*_c247)*_t340) + _c248) >= 0 else nan)) else _div(dt, _t342))) or _t345 != _t345) else _t346)
+        _c250 = cos(_c245)
+        _c251 = _c246*_c250
+        _c252 = (_c250*_c250*_c250)
+        _c253 = (_c246*_c246*_c246)
+        _c254 = (_c250*_c250)
+        _c255 = 0.6600189564151437352*_c191 + _c209
+        _c256 = sin(_c255)
+        _c257 = (1/48)*_c256
+        _c258 = (_c250*_c250*_c250*_c250)
+        _c259 = _c203*_c247
+        _c260 = _c254*_c259
+        _c261 = _c213 - _c214*_c247 + _c214*_c254 + _c216*_c258 - _c260
+        _c262 = _c220*_c256
+        _c263 = _c246*r_
+        _c264 = _c250*alpha
+        _c265 = -2/3*_c262 + (2/3)*_c263*_c264
+        _c266 = _c254*r_
+        _c267 = -_c226*_c263 + _c227*_c253 - _c250*_c262 + _c250*d_
+        _c268 = _c229*_c250
+        _c269 = _c231*_c246
+        _c270 = (7/12)*_c190*_c253*alpha - _c231*_c250*_c257 + (1/48)*_c250*d_*r_ - _c254*_c269 - 1/12*_c269
+        _c271 = _c234*_c245 + _c235 + (1/2)*_c250*_c269 + _c252*_c269
+        _c272 = _c190*_c251
+        _c273 = _c238*_c250
+        _c274 = _c248*_c264
+        _c275 = cos(_c255)
+        _c276 = _c263*d_ + _c273*_c275 + _c273 - 2.0*_c274
+        _c277 = (_c243/_t347 if (_t347 := (-_c254 + 2.0*_c258 + 2.0)) else _div(_c243, _t347))
+        _c278 = 0.6699905217924281324*_c191 + phi_
+        _c279 = sin(_c278)
+        _c280 = (_c279*_c279)
+        _c281 = _c190*_c280
+        _c282 = (_t353 if ((_t353 := (_t351 if ((_t351 := 1/5) < (_t352 := _c189) or _t351 != _t351) else _t352)) < (_t354 := (dt/_t350 if (_t350 := (sqrt(_t349) if (_t349 := _c198*((_t348 := _c196 + _c197*_c280)*_t348) + _c281) >= 0 else nan)) else _div(dt, _t350))) or _t353 != _t353) else _t354)
+        _c283 = cos(_c278)
+        _c284 = _c279*_c283
+        _c285 = (_c283*_c283*_c283)
+        _c286 = (_c279*_c279*_c279)
+        _c287 = (_c283*_c283)
+        _c288 = 1.3399810435848562648*_c191 + _c209
+        _c289 = sin(_c288)
+        _c290 = (1/48)*_c289
+        _c291 = (_c283*_c283*_c283*_c283)
+        _c292 = _c203*_c280
+        _c293 = _c287*_c292
+        _c294 = _c213 - _c214*_c280 + _c214*_c287 + _c216*_c291 - _c293
+        _c295 = _c220*_c289
+        _c296 = _c279*r_
+        _c297 = _c283*alpha
+        _c298 = -2/3*_c295 + (2/3)*_c296*_c297
+        _c299 = _c287*r_
+        _c300 = -_c226*_c296 + _c227*_c286 - _c283*_c295 + _c283*d_
+        _c301 = _c229*_c283
+        _c302 = _c231*_c279
+        _c303 = (7/12)*_c190*_c286*alpha - _c231*_c283*_c290 + (1/48)*_c283*d_*r_ - _c287*_c302 - 1/12*_c302
+        _c304 = _c234*_c278 + _c235 + (1/2)*_c283*_c302 + _c285*_c302
+        _c305 = _c190*_c284
+        _c306 = _c238*_c283
+        _c307 = _c281*_c297
+        _c308 = cos(_c288)
+        _c309 = _c296*d_ + _c306*_c308 + _c306 - 2.0*_c307
+        _c310 = (_c243/_t355 if (_t355 := (-_c287 + 2.0*_c291 + 2.0)) else _div(_c243, _t355))
+        _c311 = 0.93056815579702628761*_c191 + phi_
+        _c312 = sin(_c311)
+        _c313 = (_c312*_c312)
+        _c314 = _c190*_c313
+        _c315 = (_t361 if ((_t361 := (_t359 if ((_t359 := 1/5) < (_t360 := _c189) or _t359 != _t359) else _t360)) < (_t362 := (dt/_t358 if (_t358 := (sqrt(_t357) if (_t357 := _c198*((_t356 := _c196 + _c197*_c313)*_t356) + _c314) >= 0 else nan)) else _div(dt, _t358))) or _t361 != _t361) else _t362)
+        _c316 = cos(_c311)
+        _c317 = _c312*_c316
+        _c318 = (_c316*_c316*_c316)
+        _c319 = (_c312*_c312*_c312)
+        _c320 = (_c316*_c316)
+        _c321 = 1.8611363115940525752*_c191 + _c209
+        _c322 = sin(_c321)
+        _c323 = (1/48)*_c322
+        _c324 = (_c316*_c316*_c316*_c316)
+        _c325 = _c203*_c313
+        _c326 = _c320*_c325
+        _c327 = _c213 - _c214*_c313 + _c214*_c320 + _c216*_c324 - _c326
+        _c328 = _c220*_c322
+        _c329 = _c312*r_
+        _c330 = _c316*alpha
+        _c331 = -2/3*_c328 + (2/3)*_c329*_c330
+        _c332 = _c320*r_
+        _c333 = -_c226*_c329 + _c227*_c319 - _c316*_c328 + _c316*d_
+        _c334 = _c229*_c316
+        _c335 = _c231*_c312
+        _c336 = (7/12)*_c190*_c319*alpha - _c231*_c316*_c323 + (1/48)*_c316*d_*r_ - _c320*_c335 - 1/12*_c335
+        _c337 = _c234*_c311 + _c235 + (1/2)*_c316*_c335 + _c318*_c335
+        _c338 = _c190*_c317
+        _c339 = _c238*_c316
+        _c340 = _c314*_c330
+        _c341 = cos(_c321)
+        _c342 = _c329*d_ + _c339*_c341 + _c339 - 2.0*_c340
+        _c343 = (_c243/_t363 if (_t363 := (-_c320 + 2.0*_c324 + 2.0)) else _div(_c243, _t363))
+        _c344 = (4/9)*_c203
+        _c345 = (1/8)*_c211
+        _c346 = _c194*_c220 - _c225*alpha + _c227*_c241
+        _c347 = (1/24)*_c222
+        _c348 = (1/3)*_c231
+        _c349 = (1/3)*_c190*_c200*alpha + (1/24)*_c193*d_*r_ - _c205*_c348 - _c232*_c345 - 4/3*_c240
+        _c350 = 0.34785484513745385737*signa_
+        _c351 = (1/8)*_c256
+        _c352 = _c220*_c247 + _c227*_c275 - _c266*alpha
+        _c353 = (1/24)*_c263
+        _c354 = (1/3)*_c190*_c250*alpha + (1/24)*_c246*d_*r_ - _c252*_c348 - _c269*_c351 - 4/3*_c274
+        _c355 = 0.65214515486254614263*signa_
+        _c356 = (1/8)*_c289
+        _c357 = _c220*_c280 + _c227*_c308 - _c299*alpha
+        _c358 = (1/24)*_c296
+        _c359 = (1/3)*_c190*_c283*alpha + (1/24)*_c279*d_*r_ - _c285*_c348 - _c302*_c356 - 4/3*_c307
+        _c360 = (1/8)*_c322
+        _c361 = _c220*_c313 + _c227*_c341 - _c332*alpha
+        _c362 = (1/24)*_c329
+        _c363 = (1/3)*_c190*_c316*alpha + (1/24)*_c312*d_*r_ - _c318*_c348 - _c335*_c360 - 4/3*_c340
+        clz1_ = (1/2)*_c189*(0.34785484513745385737*(_c199*_c199*_c199)*(-_c193*_c205*_c206 + (121/72)*_c200*_c202*_c207*alpha - _c201*_c204 - _c203*_c208*_c212 - _c244*(_c219*(_c200*_c233 + _c224*_c225 - _c228*_c230) + _c236*(_c222*_c233 + _c224*_c237 - _c230*_c242))) + (_c199*_c199)*_c350*((5/12)*(_c193*_c193*_c193*_c193)*_c202*alpha - _c201*_c203*_c345 + (1/9)*_c202*_c208*alpha - _c215*_c344 - 13/36*_c217 - 5/3*_c218 - _c244*(_c219*(_c200*_c349 + _c225*_c346 - _c228*_c347) + _c236*(_c222*_c349 + _c237*_c346 - _c242*_c347))) + 0.65214515486254614263*(_c249*_c249*_c249)*((121/72)*_c202*_c250*_c253*alpha - _c203*_c254*_c257 - _c204*_c251 - _c206*_c246*_c252 - _c277*(_c261*(_c250*_c270 + _c265*_c266 - _c267*_c268) + _c271*(_c263*_c270 + _c265*_c272 - _c268*_c276))) + (_c249*_c249)*_c355*((5/12)*_c202*(_c246*_c246*_c246*_c246)*alpha + (1/9)*_c202*_c254*alpha - _c203*_c251*_c351 - _c258*_c344 - 13/36*_c259 - 5/3*_c260 - _c277*(_c261*(_c250*_c354 + _c266*_c352 - _c267*_c353) + _c271*(_c263*_c354 + _c272*_c352 - _c276*_c353))) + 0.65214515486254614263*(_c282*_c282*_c282)*((121/72)*_c202*_c283*_c286*alpha - _c203*_c287*_c290 - _c204*_c284 - _c206*_c279*_c285 - _c310*(_c294*(_c283*_c303 + _c298*_c299 - _c300*_c301) + _c304*(_c296*_c303 + _c298*_c305 - _c301*_c309))) + (_c282*_c282)*_c355*((5/12)*_c202*(_c279*_c279*_c279*_c279)*alpha + (1/9)*_c202*_c287*alpha - _c203*_c284*_c356 - _c291*_c344 - 13/36*_c292 - 5/3*_c293 - _c310*(_c294*(_c283*_c359 + _c299*_c357 - _c300*_c358) + _c304*(_c296*_c359 + _c305*_c357 - _c309*_c358))) + 0.34785484513745385737*(_c315*_c315*_c315)*((121/72)*_c202*_c316*_c319*alpha - _c203*_c320*_c323 - _c204*_c317 - _c206*_c312*_c318 - _c343*(_c327*(_c316*_c336 + _c331*_c332 - _c333*_c334) + _c337*(_c329*_c336 + _c331*_c338 - _c334*_c342))) + (_c315*_c315)*_c350*((5/12)*_c202*(_c312*_c312*_c312*_c312)*alpha + (1/9)*_c202*_c320*alpha - _c203*_c317*_c360 - _c324*_c344 - 13/36*_c325 - 5/3*_c326 - _c343*(_c327*(_c316*_c363 + _c332*_c361 - _c333*_c362) + _c337*(_c329*_c363 + _c338*_c361 - _c342*_c362)))) + z1w_
+    else:
+        clz1_ = 0.0
+    if (zclose_ > 1/2):
+        _c364 = (_t364 if ((_t364 := 1/1000000000000) > (_t365 := ka_*taua_) or _t364 != _t364) else _t365)
+        _c365 = (r_*r_)
+        _c366 = _c364*signa_
+        _c367 = 0.069431844202973712388*_c366 + phi_
+        _c368 = sin(_c367)
+        _c369 = (_c368*_c368)
+        _c370 = _c365*_c369
+        _c371 = -3.0*r_
+        _c372 = 6.0*r_
+        _c373 = (alpha*alpha)
+        _c374 = (4/9)*_c373
+        _c375 = (_t371 if ((_t371 := (_t369 if ((_t369 := 1/5) < (_t370 := _c364) or _t369 != _t369) else _t370)) < (_t372 := (dt/_t368 if (_t368 := (sqrt(_t367) if (_t367 := _c370 + _c374*((_t366 := _c369*_c372 + _c371)*_t366)) >= 0 else nan)) else _div(dt, _t368))) or _t371 != _t371) else _t372)
+        _c376 = (d_*d_)
+        _c377 = cos(_c367)
+        _c378 = _c376*_c377
+        _c379 = (1/48)*r_
+        _c380 = _c365*alpha
+        _c381 = _c368*_c380
+        _c382 = (1/6)*d_
+        _c383 = (r_*r_*r_)
+        _c384 = _c373*_c383
+        _c385 = (1/9)*_c384
+        _c386 = (_c368*_c368*_c368)
+        _c387 = _c380*d_
+        _c388 = (7/6)*_c387
+        _c389 = (_c377*_c377*_c377)
+        _c390 = (7/6)*_c384
+        _c391 = (_c377*_c377*_c377*_c377*_c377)
+        _c392 = (13/18)*_c384
+        _c393 = (_c377*_c377)
+        _c394 = 2.0*_c380
+        _c395 = _c377*d_
+        _c396 = 2.0*phi_
+        _c397 = 0.13886368840594742478*_c366 + _c396
+        _c398 = sin(_c397)
+        _c399 = _c380*_c398
+        _c400 = 2.0*_c377
+        _c401 = (_c368*_c368*_c368*_c368)
+        _c402 = (16/9)*_c384
+        _c403 = _c384*_c389
+        _c404 = (_c398*_c398)
+        _c405 = (1/48)*_c377
+        _c406 = (2/3)*_c384
+        _c407 = _c368*r_
+        _c408 = 4.0*_c380
+        _c409 = (8/3)*_c384
+        _c410 = _c368*_c409
+        _c411 = 4.0*alpha
+        _c412 = _c368*_c384
+        _c413 = (_c377*_c377*_c377*_c377)
+        _c414 = -_c370*_c395*_c411 + _c376*_c407 - 4.0*_c393*_c412 + _c395*_c408 + _c410 + (4/3)*_c412*_c413
+        _c415 = alpha*r_
+        _c416 = _c398*_c415
+        _c417 = _c407*alpha
+        _c418 = (2/3)*_c377*_c417 - 2/3*_c416
+        _c419 = _c393*r_
+        _c420 = (4/3)*_c415
+        _c421 = -_c377*_c416 + _c386*_c420 + _c395 - _c407*_c411
+        _c422 = _c377*_c379
+        _c423 = (7/12)*_c365*_c386*alpha + (1/48)*_c377*d_*r_ - _c381*_c393 - 1/12*_c381 - _c399*_c405
+        _c424 = _c365*_c373
+        _c425 = (24/5)*_c424
+        _c426 = _c415*d_
+        _c427 = (8/3)*_c386
+        _c428 = 8.0*_c424
+        _c429 = (4/5)*_c424
+        _c430 = 4.0*_c365*_c373*_c389 + 8.0*_c368*alpha*d_*r_ - _c377*_c428 - _c378 - _c391*_c429 - _c425 - _c426*_c427
+        _c431 = _c365*_c368*_c377
+        _c432 = _c407*d_
+        _c433 = _c377*_c394
+        _c434 = _c370*alpha
+        _c435 = cos(_c397)
+        _c436 = -_c400*_c434 + _c432 + _c433*_c435 + _c433
+        _c437 = 2.0*r_
+        _c438 = (4/3)*_c380
+        _c439 = 4.0*_c365*_c368*alpha - _c386*_c438 - _c395*_c437
+        _c440 = 4.0*_c365*_c369*alpha + 2.0*_c365*_c393*alpha - 2.0*_c393*_c434 - _c401*_c438
+        _c441 = _c415*_c435
+        _c442 = -_c398*_c417 - _c400*_c441
+        _c443 = 8.0*_c365*_c368*_c373*_c435 + 2.0*_c365*_c369*_c373*_c377*_c398 - 2.0*_c395*_c441 - _c398*_c400*_c424 - _c398*_c432*alpha - _c424*_c427*_c435
+        _c444 = ((3/4)/_t373 if (_t373 := (_c365*alpha)) else _div((3/4), _t373))
+        _c445 = (_c444/_t374 if (_t374 := (-_c393 + 2.0*_c413 + 2.0)) else _div(_c444, _t374))
+        _c446 = 0.3300094782075718676*_c366 + phi_
+        _c447 = sin(_c446)
+        _c448 = (_c447*_c447)
+        _c449 = _c365*_c448
+        _c450 = (_t380 if ((_t380 := (_t378 if ((_t378 := 1/5) < (_t379 := _c364) or _t378 != _t378) else _t379)) < (_t381 := (dt/_t377 if (_t377 := (sqrt(_t376) if (_t376 := _c374*((_t375 := _c371 + _c372*_c448)*_t375) + _c449) >= 0 else nan)) else _div(dt, _t377))) or _t380 != _t380) else _t381)
+        _c451 = cos(_c446)
+        _c452 = _c376*_c451
+        _c453 = _c380*_c447
+        _c454 = (_c447*_c447*_c447)
+        _c455 = (_c451*_c451*_c451)
+        _c456 = (_c451*_c451*_c451*_c451*_c451)
+        _c457 = (_c451*_c451)
+        _c458 = _c380*_c457
+        _c459 = _c451*d_
+        _c460 = 0.6600189564151437352*_c366 + _c396
+        _c461 = sin(_c460)
+        _c462 = _c380*_c461
+        _c463 = 2.0*_c451
+        _c464 = (_c447*_c447*_c447*_c447)
+        _c465 = _c384*_c455
+        _c466 = (_c461*_c461)
+        _c467 = (1/48)*_c451
+        _c468 = _c447*r_
+        _c469 = _c409*_c447
+        _c470 = _c384*_c447
+        _c471 = (_c451*_c451*_c451*_c451)
+        _c472 = _c376*_c468 + _c408*_c459 - _c411*_c449*_c459 - 4.0*_c457*_c470 + _c469 + (4/3)*_c470*_c471
+        _c473 = _c415*_c461
+        _c474 = _c468*alpha
+        _c475 = (2/3)*_c451*_c474 - 2/3*_c473
+        _c476 = _c457*r_
+        _c477 = -_c411*_c468 + _c420*_c454 - _c451*_c473 + _c459
+        _c478 = _c379*_c451
+        _c479 = (7/12)*_c365*_c454*alpha - _c447*_c458 + (1/48)*_c451*d_*r_ - 1/12*_c453 - _c462*_c467
+        _c480 = (8/3)*_c454
+        _c481 = 4.0*_c365*_c373*_c455 - _c425 - _c426*_c480 - _c428*_c451 - _c429*_c456 + 8.0*_c447*alpha*d_*r_ - _c452
+        _c482 = _c365*_c447*_c451
+        _c483 = _c468*d_
+        _c484 = _c394*_c451
+        _c485 = _c449*alpha
+        _c486 = cos(_c460)
+        _c487 = -_c463*_c485 + _c483 + _c484*_c486 + _c484
+        _c488 = 4.0*_c365*_c447*alpha - _c437*_c459 - _c438*_c454
+        _c489 = 4.0*_c365*_c448*alpha + 2.0*_c365*_c457*alpha - _c438*_c464 - 2.0*_c457*_c485
+        _c490 = _c415*_c486
+        _c491 = -_c461*_c474 - _c463*_c490
+        _c492 = 8.0*_c365*_c373*_c447*_c486 + 2.0*_c365*_c373*_c448*_c451*_c461 - _c424*_c461*_c463 - _c424*_c480*_c486 - 2.0*_c459*_c490 - _c461*_c483*alpha
+        _c493 = (_c444/_t382 if (_t382 := (-_c457 + 2.0*_c471 + 2.0)) else _div(_c444, _t382))
+        _c494 = 0.6699905217924281324*_c366 + phi_
+        _c495 = sin(_c494)
+        _c496 = (_c495*_c495)
+        _c497 = _c365*_c496
+        _c498 = (_t388 if ((_t388 := (_t386 if ((_t386 := 1/5) < (_t387 := _c364) or _t386 != _t386) else _t387)) < (_t389 := (dt/_t385 if (_t385 := (sqrt(_t384) if (_t384 := _c374*((_t383 := _c371 + _c372*_c496)*_t383) + _c497) >= 0 else nan)) else _div(dt, _t385))) or _t388 != _t388) else _t389)
+        _c499 = cos(_c494)
+        _c500 = _c376*_c499
+        _c501 = _c380*_c495
+        _c502 = (_c495*_c495*_c495)
+        _c503 = (_c499*_c499*_c499)
+        _c504 = (_c499*_c499*_c499*_c499*_c499)
+        _c505 = (_c499*_c499)
+        _c506 = _c499*d_
+        _c507 = 1.3399810435848562648*_c366 + _c396
+        _c508 = sin(_c507)
+        _c509 = _c380*_c508
+        _c510 = 2.0*_c499
+        _c511 = (_c495*_c495*_c495*_c495)
+        _c512 = _c384*_c503
+        _c513 = (_c508*_c508)
+        _c514 = (1/48)*_c499
+        _c515 = _c495*r_
+        _c516 = _c409*_c495
+        _c517 = _c384*_c495
+        _c518 = (_c499*_c499*_c499*_c499)
+        _c519 = _c376*_c515 + _c408*_c506 - _c411*_c497*_c506 - 4.0*_c505*_c517 + _c516 + (4/3)*_c517*_c518
+        _c520 = _c415*_c508
+        _c521 = _c515*alpha
+        _c522 = (2/3)*_c499*_c521 - 2/3*_c520
+        _c523 = _c505*r_
+        _c524 = -_c411*_c515 + _c420*_c502 - _c499*_c520 + _c506
+        _c525 = _c379*_c499
+        _c526 = (7/12)*_c365*_c502*alpha + (1/48)*_c499*d_*r_ - _c501*_c505 - 1/12*_c501 - _c509*_c514
+        _c527 = (8/3)*_c502
+        _c528 = 4.0*_c365*_c373*_c503 - _c425 - _c426*_c527 - _c428*_c499 - _c429*_c504 + 8.0*_c495*alpha*d_*r_ - _c500
+        _c529 = _c365*_c495*_c499
+        _c530 = _c515*d_
+        _c531 = _c394*_c499
+        _c532 = _c497*alpha
+        _c533 = cos(_c507)
+        _c534 = -_c510*_c532 + _c530 + _c531*_c533 + _c531
+        _c535 = 4.0*_c365*_c495*alpha - _c437*_c506 - _c438*_c502
+        _c536 = 4.0*_c365*_c496*alpha + 2.0*_c365*_c505*alpha - _c438*_c511 - 2.0*_c505*_c532
+        _c537 = _c415*_c533
+        _c538 = -_c508*_c521 - _c510*_c537
+        _c539 = 8.0*_c365*_c373*_c495*_c533 + 2.0*_c365*_c373*_c496*_c499*_c508 - _c424*_c508*_c510 - _c424*_c527*_c533 - 2.0*_c506*_c537 - _c508*_c530*alpha
+        _c540 = (_c444/_t390 if (_t390 := (-_c505 + 2.0*_c518 + 2.0)) else _div(_c444, _t390))
+        _c541 = 0.93056815579702628761*_c366 + phi_
+        _c542 = sin(_c541)
+        _c543 = (_c542*_c542)
+        _c544 = _c365*_c543
+        _c545 = (_t396 if ((_t396 := (_t394 if ((_t394 := 1/5) < (_t395 := _c364) or _t394 != _t394) else _t395)) < (_t397 := (dt/_t393 if (_t393 := (sqrt(_t392) if (_t392 := _c374*((_t391 := _c371 + _c372*_c543)*_t391) + _c544) >= 0 else nan)) else _div(dt, _t393))) or _t396 != _t396) else _t397)
+        _c546 = cos(_c541)
+        _c547 = _c376*_c546
+        _c548 = _c380*_c542
+        _c549 = (_c542*_c542*_c542)
+        _c550 = (_c546*_c546*_c546)
+        _c551 = (_c546*_c546*_c546*_c546*_c546)
+        _c552 = (_c546*_c546)
+        _c553 = _c546*d_
+        _c554 = 1.8611363115940525752*_c366 + _c396
+        _c555 = sin(_c554)
+        _c556 = _c380*_c555
+        _c557 = 2.0*_c546
+        _c558 = (_c542*_c542*_c542*_c542)
+        _c559 = _c384*_c550
+        _c560 = (_c555*_c555)
+        _c561 = (1/48)*_c546
+        _c562 = _c542*r_
+        _c563 = _c409*_c542
+        _c564 = _c384*_c542
+        _c565 = (_c546*_c546*_c546*_c546)
+        _c566 = _c376*_c562 + _c408*_c553 - _c411*_c544*_c553 - 4.0*_c552*_c564 + _c563 + (4/3)*_c564*_c565
+        _c567 = _c415*_c555
+        _c568 = _c562*alpha
+        _c569 = (2/3)*_c546*_c568 - 2/3*_c567
+        _c570 = _c552*r_
+        _c571 = -_c411*_c562 + _c420*_c549 - _c546*_c567 + _c553
+        _c572 = _c379*_c546
+        _c573 = (7/12)*_c365*_c549*alpha + (1/48)*_c546*d_*r_ - _c548*_c552 - 1/12*_c548 - _c556*_c561
+        _c574 = (8/3)*_c549
+        _c575 = 4.0*_c365*_c373*_c550 - _c425 - _c426*_c574 - _c428*_c546 - _c429*_c551 + 8.0*_c542*alpha*d_*r_ - _c547
+        _c576 = _c365*_c542*_c546
+        _c577 = _c562*d_
+        _c578 = _c394*_c546
+        _c579 = _c544*alpha
+        _c580 = cos(_c554)
+        _c581 = -_c557*_c579 + _c577 + _c578*_c580 + _c578
+        _c582 = 4.0*_c365*_c542*alpha - _c437*_c553 - _c438*_c549
+        _c583 = 4.0*_c365*_c543*alpha + 2.0*_c365*_c552*alpha - _c438*_c558 - 2.0*_c552*_c579
+        _c584 = _c415*_c580
+        _c585 = -_c555*_c568 - _c557*_c584
+        _c586 = 8.0*_c365*_c373*_c542*_c580 + 2.0*_c365*_c373*_c543*_c546*_c555 - _c424*_c555*_c557 - _c424*_c574*_c580 - 2.0*_c553*_c584 - _c555*_c577*alpha
+        _c587 = (_c444/_t398 if (_t398 := (-_c552 + 2.0*_c565 + 2.0)) else _div(_c444, _t398))
+        _c588 = (2/3)*_c387
+        _c589 = _c381*_c398
+        _c590 = (1/4)*d_
+        _c591 = (10/3)*_c384
+        _c592 = _c369*_c415 - _c419*alpha + _c420*_c435
+        _c593 = (1/24)*_c407
+        _c594 = (1/3)*_c380
+        _c595 = (1/3)*_c365*_c377*alpha + (1/24)*_c368*d_*r_ - 4/3*_c377*_c434 - _c389*_c594 - 1/8*_c589
+        _c596 = 0.34785484513745385737*signa_
+        _c597 = _c453*_c461
+        _c598 = _c415*_c448 + _c420*_c486 - _c476*alpha
+        _c599 = (1/24)*_c468
+        _c600 = (1/3)*_c365*_c451*alpha + (1/24)*_c447*d_*r_ - 4/3*_c451*_c485 - _c455*_c594 - 1/8*_c597
+        _c601 = 0.65214515486254614263*signa_
+        _c602 = _c501*_c508
+        _c603 = _c415*_c496 + _c420*_c533 - _c523*alpha
+        _c604 = (1/24)*_c515
+        _c605 = (1/3)*_c365*_c499*alpha + (1/24)*_c495*d_*r_ - 4/3*_c499*_c532 - _c503*_c594 - 1/8*_c602
+        _c606 = _c548*_c555
+        _c607 = _c415*_c543 + _c420*_c580 - _c570*alpha
+        _c608 = (1/24)*_c562
+        _c609 = (1/3)*_c365*_c546*alpha + (1/24)*_c542*d_*r_ - 4/3*_c546*_c579 - _c550*_c594 - 1/8*_c606
+        clz2_ = (1/2)*_c364*(0.34785484513745385737*(_c375*_c375*_c375)*(-_c368*_c393*_c394*d_ + _c368*_c393*_c398*_c406 + _c369*_c384*_c400 - 44/9*_c369*_c403 + _c377*_c385 + _c377*_c401*_c402 + _c378*_c379 - _c381*_c382 - _c384*_c404*_c405 + _c386*_c388 - _c389*_c390 + _c391*_c392 - 1/24*_c395*_c399 - _c445*(_c414*(_c377*_c423 + _c418*_c419 - _c421*_c422) + _c430*(_c407*_c423 + _c418*_c431 - _c422*_c436) + _c439*(_c418*_c440 - _c422*_c443 + _c423*_c442))) + (_c375*_c375)*_c596*((2/3)*_c365*_c377*alpha*d_ + (2/3)*(_c368*_c368*_c368*_c368*_c368)*_c373*_c383 + (26/9)*_c368*_c373*_c383*_c413 + (4/9)*_c368*_c373*_c383 + (1/24)*_c368*_c376*r_ + _c369*_c373*_c377*_c383*_c398 - _c386*_c393*_c591 - _c386*_c406 - _c389*_c588 - _c393*_c410 - 8/3*_c395*_c434 - _c398*_c403 - 1/8*_c404*_c412 - _c445*(_c414*(_c377*_c595 + _c419*_c592 - _c421*_c593) + _c430*(_c407*_c595 + _c431*_c592 - _c436*_c593) + _c439*(_c440*_c592 + _c442*_c595 - _c443*_c593)) - _c589*_c590) + 0.65214515486254614263*(_c450*_c450*_c450)*(_c379*_c452 - _c382*_c453 + _c384*_c448*_c463 - _c384*_c466*_c467 + _c385*_c451 + _c388*_c454 - _c390*_c455 + _c392*_c456 + _c402*_c451*_c464 + _c406*_c447*_c457*_c461 - 2.0*_c447*_c458*d_ - 44/9*_c448*_c465 - 1/24*_c459*_c462 - _c493*(_c472*(_c451*_c479 + _c475*_c476 - _c477*_c478) + _c481*(_c468*_c479 + _c475*_c482 - _c478*_c487) + _c488*(_c475*_c489 - _c478*_c492 + _c479*_c491))) + (_c450*_c450)*_c601*((2/3)*_c365*_c451*alpha*d_ + (2/3)*_c373*_c383*(_c447*_c447*_c447*_c447*_c447) + (26/9)*_c373*_c383*_c447*_c471 + (4/9)*_c373*_c383*_c447 + _c373*_c383*_c448*_c451*_c461 + (1/24)*_c376*_c447*r_ - _c406*_c454 - _c454*_c457*_c591 - _c455*_c588 - _c457*_c469 - 8/3*_c459*_c485 - _c461*_c465 - 1/8*_c466*_c470 - _c493*(_c472*(_c451*_c600 + _c476*_c598 - _c477*_c599) + _c481*(_c468*_c600 + _c482*_c598 - _c487*_c599) + _c488*(_c489*_c598 + _c491*_c600 - _c492*_c599)) - _c590*_c597) + 0.65214515486254614263*(_c498*_c498*_c498)*(_c379*_c500 - _c382*_c501 + _c384*_c496*_c510 - _c384*_c513*_c514 + _c385*_c499 + _c388*_c502 - _c390*_c503 + _c392*_c504 - _c394*_c495*_c505*d_ + _c402*_c499*_c511 + _c406*_c495*_c505*_c508 - 44/9*_c496*_c512 - 1/24*_c506*_c509 - _c540*(_c519*(_c499*_c526 + _c522*_c523 - _c524*_c525) + _c528*(_c515*_c526 + _c522*_c529 - _c525*_c534) + _c535*(_c522*_c536 - _c525*_c539 + _c526*_c538))) + (_c498*_c498)*_c601*((2/3)*_c365*_c499*alpha*d_ + (2/3)*_c373*_c383*(_c495*_c495*_c495*_c495*_c495) + (26/9)*_c373*_c383*_c495*_c518 + (4/9)*_c373*_c383*_c495 + _c373*_c383*_c496*_c499*_c508 + (1/24)*_c376*_c495*r_ - _c406*_c502 - _c502*_c505*_c591 - _c503*_c588 - _c505*_c516 - 8/3*_c506*_c532 - _c508*_c512 - 1/8*_c513*_c517 - _c540*(_c519*(_c499*_c605 + _c523*_c603 - _c524*_c604) + _c528*(_c515*_c605 + _c529*_c603 - _c534*_c604) + _c535*(_c536*_c603 + _c538*_c605 - _c539*_c604)) - _c590*_c602) + 0.34785484513745385737*(_c545*_c545*_c545)*(_c379*_c547 - _c382*_c548 + _c384*_c543*_c557 - _c384*_c560*_c561 + _c385*_c546 + _c388*_c549 - _c390*_c550 + _c392*_c551 - _c394*_c542*_c552*d_ + _c402*_c546*_c558 + _c406*_c542*_c552*_c555 - 44/9*_c543*_c559 - 1/24*_c553*_c556 - _c587*(_c566*(_c546*_c573 + _c569*_c570 - _c571*_c572) + _c575*(_c562*_c573 + _c569*_c576 - _c572*_c581) + _c582*(_c569*_c583 - _c572*_c586 + _c573*_c585))) + (_c545*_c545)*_c596*((2/3)*_c365*_c546*alpha*d_ + (2/3)*_c373*_c383*(_c542*_c542*_c542*_c542*_c542) + (26/9)*_c373*_c383*_c542*_c565 + (4/9)*_c373*_c383*_c542 + _c373*_c383*_c543*_c546*_c555 + (1/24)*_c376*_c542*r_ - _c406*_c549 - _c549*_c552*_c591 - _c550*_c588 - _c552*_c563 - 8/3*_c553*_c579 - _c555*_c559 - 1/8*_c560*_c564 - _c587*(_c566*(_c546*_c609 + _c570*_c607 - _c571*_c608) + _c575*(_c562*_c609 + _c576*_c607 - _c581*_c608) + _c582*(_c583*_c607 + _c585*_c609 - _c586*_c608)) - _c590*_c606)) + z2_
+    else:
+        clz2_ = 0.0
+    _c610 = 6.0*sighat_*((r_*r_) + 1.0)
+    cle1_ = clz1_ - (_t401 if ((_t401 := -_c610) > (_t402 := (_t399 if ((_t399 := _c610) < (_t400 := clz1_) or _t399 != _t399) else _t400)) or _t401 != _t401) else _t402)
+    _c611 = 6.0*sighat_*((r_*r_) + 1.0)
+    cle2_ = clz2_ - (_t405 if ((_t405 := -_c611) > (_t406 := (_t403 if ((_t403 := _c611) < (_t404 := clz2_) or _t403 != _t403) else _t404)) or _t405 != _t405) else _t406)
+    cldet_ = clg11_*clg22_ - (clg12_*clg12_)
+    _c612 = (r_*r_)
+    _c613 = 9.0*cos_phi_
+    _c614 = _c613*phi_ + pi*_c613 + 2.0*(sin_phi_*sin_phi_*sin_phi_*sin_phi_*sin_phi_) - 5.0*(sin_phi_*sin_phi_*sin_phi_) + 3.0*sin_phi_
+    _c615 = (zclose_ > 1/2)
+    clmu_ = ((((1/2)*_c612*_c614*alpha*(cle1_*clg22_ - cle2_*clg12_) - 8/15*_c612*(alpha*alpha)*(-cle1_*clg12_ + cle2_*clg11_)*(_c613 - 4.0*(sin_phi_*sin_phi_*sin_phi_*sin_phi_*sin_phi_*sin_phi_) + 12.0*(sin_phi_*sin_phi_*sin_phi_*sin_phi_) - 27.0*(sin_phi_*sin_phi_) + 9.0))/_t408 if (_t408 := cldet_) else _div(((1/2)*_c612*_c614*alpha*(cle1_*clg22_ - cle2_*clg12_) - 8/15*_c612*(alpha*alpha)*(-cle1_*clg12_ + cle2_*clg11_)*(_c613 - 4.0*(sin_phi_*sin_phi_*sin_phi_*sin_phi_*sin_phi_*sin_phi_) + 12.0*(sin_phi_*sin_phi_*sin_phi_*sin_phi_) - 27.0*(sin_phi_*sin_phi_) + 9.0)), _t408)) if (_c615 and (cldet_ > (1/100)*clg11_*clg22_)) else (((1/2)*_c612*_c614*alpha*cle1_/_t407 if (_t407 := clg11_) else _div((1/2)*_c612*_c614*alpha*cle1_, _t407)) if (_c615 and (clg11_ > 0.0)) else 0.0))
+    _c616 = (1/2)*r_*abs(ka_*sig1_)
+    _c617 = -_c616
+    _c618 = (zclose_ > 1/2)
+    muz_ = ((_t416 if ((_t416 := _c617) > (_t417 := (_t414 if ((_t414 := _c616) < (_t415 := clmu_) or _t414 != _t414) else _t415)) or _t416 != _t416) else _t417) if (_c618 and (sig0_ <= abs(sig1_))) else (0.0 if _c618 else (-(_t412 if ((_t412 := _c617) > (_t413 := (_t410 if ((_t410 := _c616) < (_t411 := ((1/2)*zerr_/_t409 if (_t409 := (dt*g1z_)) else _div((1/2)*zerr_, _t409))) or _t410 != _t410) else _t411)) or _t412 != _t412) else _t413) if ((zfix_ > 1/2) and (g1z_ != 0.0)) else 0.0)))
+    uz1_ = (muz_*((_t418 := cos(phim_))*_t418) if ((zclose_ > 1/2) or (zfix_ > 1/2)) else 0.0)
+    if ((zclose_ > 1/2) or (zfix_ > 1/2)):
+        _c619 = sin(phim_)
+        uz2_ = -2/3*alpha*muz_*(4.0*(_c619*_c619*_c619) - 6.0*_c619)
     else:
         uz2_ = 0.0
     ubz1_ = ubf1_ + uz1_
@@ -1670,21 +2735,21 @@ def crosschain_digital_step_gpi_plain_unit(x, m, t, alpha, dt, tol, u_max, theta
     u1r_ = cos_th_*ubz1_ - sin_th_*ubz2_
     u2r_ = cos_th_*ubz2_ + sin_th_*ubz1_
     nsent_ = sqrt((u1r_*u1r_) + (u2r_*u2r_))
-    u1s_ = ((u1r_/_t218 if (_t218 := nsent_) else _div(u1r_, _t218)) if (nsent_ > 1.0) else u1r_)
-    u2s_ = ((u2r_/_t219 if (_t219 := nsent_) else _div(u2r_, _t219)) if (nsent_ > 1.0) else u2r_)
-    snt1_ = ((-ba1_ + u1s_)/_t220 if (_t220 := ga1_) else _div((-ba1_ + u1s_), _t220))
-    snt2_ = ((-ba2_ + u2s_)/_t221 if (_t221 := ga2_) else _div((-ba2_ + u2s_), _t221))
-    _c118 = (_t222 if ((_t222 := abs(snt1_)) > (_t223 := abs(snt2_)) or _t222 != _t222) else _t223)
-    clamp_ = ((_t225 if ((_t225 := 1.0) < (_t226 := (u_max/_t224 if (_t224 := _c118) else _div(u_max, _t224))) or _t225 != _t225) else _t226) if ((_c118 > u_max) and (u_max > 0.0)) else 1.0)
-    _c119 = ba2_ + clamp_*ga2_*snt2_
-    _c120 = ba1_ + clamp_*ga1_*snt1_
-    _c121 = _c120*dt + x1
-    _c122 = _c119*dt + x2
-    _c123 = (m21*m21*m21)
-    _c124 = x1*x2
-    _c125 = dt*(_c119*(x1*x1) - _c120*(_c124 + x3)) + x4
-    _c126 = dt*(-_c119*(_c124 - x3) + _c120*(x2*x2)) - x5
-    leave_ = (1.0 if ((started_b_ == 1.0) and (term_ <= 1/2) and ((_c123 < (1/4096)*abs(_c125*sin_th_ + _c126*cos_th_)) or (m21 < (1/16)*abs(_c121*cos_th_ + _c122*sin_th_)) or (_c123 < (1/4096)*abs(_c125*cos_th_ - _c126*sin_th_)) or (m21 < (1/16)*abs(_c121*sin_th_ - _c122*cos_th_)) or ((m21*m21) < (1/256)*abs(dt*(_c119*x1 - _c120*x2) + x3)))) else 0.0)
+    u1s_ = ((u1r_/_t419 if (_t419 := nsent_) else _div(u1r_, _t419)) if (nsent_ > 1.0) else u1r_)
+    u2s_ = ((u2r_/_t420 if (_t420 := nsent_) else _div(u2r_, _t420)) if (nsent_ > 1.0) else u2r_)
+    snt1_ = ((-ba1_ + u1s_)/_t421 if (_t421 := ga1_) else _div((-ba1_ + u1s_), _t421))
+    snt2_ = ((-ba2_ + u2s_)/_t422 if (_t422 := ga2_) else _div((-ba2_ + u2s_), _t422))
+    _c620 = (_t423 if ((_t423 := abs(snt1_)) > (_t424 := abs(snt2_)) or _t423 != _t423) else _t424)
+    clamp_ = ((_t426 if ((_t426 := 1.0) < (_t427 := (u_max/_t425 if (_t425 := _c620) else _div(u_max, _t425))) or _t426 != _t426) else _t427) if ((_c620 > u_max) and (u_max > 0.0)) else 1.0)
+    _c621 = ba2_ + clamp_*ga2_*snt2_
+    _c622 = ba1_ + clamp_*ga1_*snt1_
+    _c623 = _c622*dt + x1
+    _c624 = _c621*dt + x2
+    _c625 = (m21*m21*m21)
+    _c626 = x1*x2
+    _c627 = dt*(_c621*(x1*x1) - _c622*(_c626 + x3)) + x4
+    _c628 = dt*(-_c621*(_c626 - x3) + _c622*(x2*x2)) - x5
+    leave_ = (1.0 if ((started_b_ == 1.0) and (term_ <= 1/2) and ((_c625 < (1/4096)*abs(_c627*sin_th_ + _c628*cos_th_)) or (m21 < (1/16)*abs(_c623*cos_th_ + _c624*sin_th_)) or (_c625 < (1/4096)*abs(_c627*cos_th_ - _c628*sin_th_)) or (m21 < (1/16)*abs(_c623*sin_th_ - _c624*cos_th_)) or ((m21*m21) < (1/256)*abs(dt*(_c621*x1 - _c622*x2) + x3)))) else 0.0)
     qnt1_ = clamp_*snt1_
     qnt2_ = clamp_*snt2_
     u1o_ = (0.0 if ((leave_ > 1/2) or (term_ > 1/2)) else qnt1_)
@@ -1693,13 +2758,13 @@ def crosschain_digital_step_gpi_plain_unit(x, m, t, alpha, dt, tol, u_max, theta
     cout2_ = ba2_ + ga2_*u2o_
     modeo_ = (0.0 if ((leave_ > 1/2) or (term_ > 1/2)) else modea_)
     statusf_ = (3.0 if (leave_ > 1/2) else statuso_)
-    _c127 = (over_ > 1/2)
-    _c128 = (started_b_ == 0.0)
-    _c129 = (_c128 or (cycend_ > 1/2))
-    _c130 = (over_ <= 1/2)
-    _c131 = (steer1_ > 1/2)
-    _c132 = (nmode_ == 7.0)
-    _c133 = (cyclen_ != m4)
-    _c134 = ((need1_ < 1/2) and (_c131 or (ez_ >= abs(z1eff_))))
-    _c135 = (steer2_ > 1/2)
-    return (u1o_, u2o_, 1.0, th_, modeo_, statusf_, cyclen_, targeta_, speedr_, signa_, dpsi_ + (psi0_ if _c127 else psiu_), m9 + (1.0 if ((m2 != modeo_) and (started_b_ != 0.0)) else 0.0), (size_ if _c129 else m10), ka_, rmaxn_, (m13 if _c130 else ((-1.0) if _c131 else (0.0 if (_c132 or _c133 or _c134 or (nmode_ == 3.0)) else (2.0 if ((scon_ == snear_) and (choice_ != 2.0)) else choice_ + 1.0)))), (m14 if _c130 else ((-1.0) if _c135 else (0.0 if (_c132 or _c133 or (not _c134) or (nmode_ == 4.0) or ((need2_ < 1/2) and (_c135 or (ez_ >= abs(z2_))))) else grow2_ + 1.0))), dt*abs(sig1_) + (0.0 if _c127 else m15), (tau0_ if _c127 else m16), (0.0 if _c127 else m17) + 1.0, land_ + (0.0 if _c127 else m18), arrivea_, pseta_, (size_ if _c128 else m21), (nstall_ if _c127 else m22), m23 + (1.0 if _c127 else 0.0), ((-ba1_ + cout1_)/_t227 if (_t227 := ga1_) else _div((-ba1_ + cout1_), _t227)), ((-ba2_ + cout2_)/_t228 if (_t228 := ga2_) else _div((-ba2_ + cout2_), _t228)), m24, m25, m26, m27, t, x1, x2, saa1n_, sa1n_, s111n_, sxa1n_, sx1n_, saa2n_, sa2n_, s112n_, sxa2n_, sx2n_, sxx1n_, sxx2n_, nsamp_, cout1_, cout2_, ga1_ + (-1.0), ba1_, ga2_ + (-1.0), ba2_, (0.0 if _c129 else (1.0 if (not ((modea_ == 1.0) or (modea_ == 2.0))) else m52)), (npend_ if _c127 else m53), m54 + (1.0 if (_c127 and (npend_ > 1/2)) else 0.0), (nnoise_ if _c127 else m55), e1n_, e2n_, nc0_, nc1_, (0.0 if (_c127 and (stop_ <= 1/2)) else (m60 + 1.0 if _c127 else m60)), 0.0, 0.0)
+    _c629 = (over_ > 1/2)
+    _c630 = (started_b_ == 0.0)
+    _c631 = (_c630 or (cycend_ > 1/2))
+    _c632 = (over_ <= 1/2)
+    _c633 = (steer1_ > 1/2)
+    _c634 = (nmode_ == 7.0)
+    _c635 = (cyclen_ != m4)
+    _c636 = ((need1_ < 1/2) and (_c633 or (ez_ >= abs(z1eff_))))
+    _c637 = (steer2_ > 1/2)
+    return (u1o_, u2o_, 1.0, th_, modeo_, statusf_, cyclen_, targeta_, speedr_, signa_, dpsi_ + (psi0_ if _c629 else psiu_), m9 + (1.0 if ((m2 != modeo_) and (started_b_ != 0.0)) else 0.0), (size_ if _c631 else m10), ka_, rmaxn_, (m13 if _c632 else ((-1.0) if _c633 else (0.0 if (_c634 or _c635 or _c636 or (nmode_ == 3.0)) else (2.0 if ((scon_ == snear_) and (choice_ != 2.0)) else choice_ + 1.0)))), (m14 if _c632 else ((-1.0) if _c637 else (0.0 if (_c634 or _c635 or (not _c636) or (nmode_ == 4.0) or ((need2_ < 1/2) and (_c637 or (ez_ >= abs(z2_))))) else grow2_ + 1.0))), dt*abs(sig1_) + (0.0 if _c629 else m15), (tau0_ if _c629 else m16), (0.0 if _c629 else m17) + 1.0, land_ + (0.0 if _c629 else m18), arrivea_, pseta_, (size_ if _c630 else m21), (nstall_ if _c629 else m22), m23 + (1.0 if _c629 else 0.0), ((-ba1_ + cout1_)/_t428 if (_t428 := ga1_) else _div((-ba1_ + cout1_), _t428)), ((-ba2_ + cout2_)/_t429 if (_t429 := ga2_) else _div((-ba2_ + cout2_), _t429)), m24, m25, m26, m27, t, x1, x2, saa1n_, sa1n_, s111n_, sxa1n_, sx1n_, saa2n_, sa2n_, s112n_, sxa2n_, sx2n_, sxx1n_, sxx2n_, nsamp_, cout1_, cout2_, ga1_ + (-1.0), ba1_, ga2_ + (-1.0), ba2_, (0.0 if _c631 else (1.0 if (not ((modea_ == 1.0) or (modea_ == 2.0))) else m52)), (npend_ if _c629 else m53), m54 + (1.0 if (_c629 and (npend_ > 1/2)) else 0.0), (nnoise_ if _c629 else m55), e1n_, e2n_, nc0_, nc1_, (0.0 if (_c629 and (stop_ <= 1/2)) else (m60 + 1.0 if _c629 else m60)), 0.0, 0.0)

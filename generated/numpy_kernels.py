@@ -2315,49 +2315,53 @@ def crosschain_digital_step_g0(x, m, t, alpha, dt, tol, u_max, u_min, theta, the
         _c61 = numpy.equal(mode_, 0)
         nmode_ = numpy.select([numpy.greater(npend_, 1/2),numpy.logical_and(numpy.logical_and(_c60, numpy.equal(m2, 2)), numpy.equal(started_b_, 1)),numpy.logical_and(_c61, numpy.less(floor_, abs(xb1))),numpy.logical_and(_c60, _c61),_c61,True], [nfin_,1,2,1,6,mode_], default=numpy.nan)
         psi0_ = numpy.select([numpy.greater_equal(abs(psi_), numpy.pi - epsphi_),True], [numpy.pi*branch_,psi_], default=numpy.nan)
+        _c62 = alpha*r_**2
+        nsens_ = numpy.maximum(numpy.maximum(4*_c62, 12*_c62*abs(d_)), 6*alpha*(r_*r_*r_))
+        nclose_ = numpy.select([numpy.logical_and(numpy.greater(nsens_, 0), numpy.greater(unit_input, 1/2)),True], [1,0], default=numpy.nan)
+        narrpsi_ = numpy.maximum(1/8000, (1/8)*ephi_)/kk_
         nsign_ = numpy.select([numpy.equal(nmode_, 1),numpy.equal(nmode_, 2),numpy.logical_or(numpy.equal(nmode_, 3), numpy.equal(nmode_, 4)),numpy.equal(nmode_, 5),numpy.equal(nmode_, 7),True], [numpy.select([numpy.greater_equal(xb2, 0),True], [1,-1], default=numpy.nan),numpy.select([numpy.greater_equal(xb1, 0),True], [1,-1], default=numpy.nan),mu1_,mu2_,mu1_,1], default=numpy.nan)
-        _c62 = numpy.pi**(-1.0)
-        _c63 = 2*_c62*(2*ephi_*nsign_ + psi0_)
-        _c64 = (1/2)*numpy.pi
-        ntarget_ = numpy.select([numpy.equal(nmode_, 3),numpy.equal(nmode_, 5),numpy.logical_or(numpy.equal(nmode_, 6), numpy.equal(nmode_, 7)),True], [branch_,numpy.select([numpy.greater(nsign_, 0),True], [_c64*(numpy.floor(_c63) + 1),_c64*(numpy.ceil(_c63) - 1)], default=numpy.nan),numpy.select([numpy.equal(mode_, 6),True], [((2/3)*_c62*abs(xb4)/alpha + (3/16)*abs(xb5)/alpha**2)**(1/3),rg_], default=numpy.nan),0], default=numpy.nan)
-        _c65 = nsign_**(-1.0)
-        _c66 = (r_*r_*r_)
-        _c67 = numpy.pi*ntarget_
-        _c68 = _c67 - phi_
-        _c69 = _c67 + numpy.arctan2(-numpy.sin(_c68), numpy.cos(_c68))
-        _c70 = _c66*alpha
-        _c71 = numpy.cos(_c69)
-        _c72 = _c70*numpy.sin(_c69)
-        tau0_ = numpy.select([numpy.equal(nmode_, 1),numpy.equal(nmode_, 2),numpy.equal(nmode_, 3),numpy.equal(nmode_, 4),numpy.equal(nmode_, 5),numpy.equal(nmode_, 6),numpy.equal(nmode_, 7),True], [abs(xb2),abs(xb1),_c65*(-r_ + numpy.maximum(0, _c66 + (2/3)*(-3/2*_c69*_c70 - 1/3*(_c71*_c71*_c71)*_c72 - 1/6*_c71*_c72 + xb4)/(numpy.pi*alpha*ntarget_))**(1/3))/cos_phi_,(3/16)*_c65*z2_/(alpha**2*r_**2),nsign_*(ntarget_ - psi0_)/kk_,ntarget_ - xb1,(ntarget_ - r_)/abs(cos_phi_),0], default=numpy.nan)
-        _c73 = r_**2
-        nnoise_ = sighat_*numpy.select([numpy.equal(nmode_, 3),numpy.equal(nmode_, 4),numpy.equal(nmode_, 5),True], [2,(3*_c73 + 1)/numpy.maximum(floor_, (16/3)*_c73*alpha**2),1/(kk_*numpy.maximum(floor_, r_)),1], default=numpy.nan)
-        _c74 = abs(tau0_)
-        _c75 = ez_/numpy.maximum(_c74, floor_)
-        _c76 = (r_*r_*r_)
-        _c77 = numpy.pi*ntarget_
-        _c78 = _c77 - phi_
-        _c79 = _c77 + numpy.arctan2(-numpy.sin(_c78), numpy.cos(_c78))
-        _c80 = _c76*alpha
-        _c81 = numpy.cos(_c79)
-        _c82 = _c80*numpy.sin(_c79)
-        narrive_ = numpy.maximum(2*nnoise_, numpy.select([numpy.logical_or(numpy.equal(nmode_, 1), numpy.equal(nmode_, 2)),numpy.equal(nmode_, 3),numpy.equal(nmode_, 4),numpy.equal(nmode_, 5),True], [numpy.maximum(numpy.maximum(6*sighat_, dt*u_min), numpy.minimum((1/4)*_c74, (1/8)*tol)),ez_/(_c75 + 9*numpy.pi*alpha*numpy.maximum(r_, numpy.maximum(0, _c76 + (2/3)*(-3/2*_c79*_c80 - 1/3*(_c81*_c81*_c81)*_c82 - 1/6*_c81*_c82 + xb4)/(numpy.pi*alpha*ntarget_))**(1/3))**2),ez_/(_c75 + (32/3)*alpha**2*r_**2),numpy.maximum(1/8000, (1/8)*ephi_)/kk_,(1/1000)*_c74 + floor_], default=numpy.nan))
-        _c83 = (1/1000000)*dt**2
-        det1_ = -sa1n_**2 + (_c83 + s111n_)*(_c83 + saa1n_)
+        _c63 = numpy.pi**(-1.0)
+        _c64 = 2*_c63*(2*ephi_*nsign_ + psi0_)
+        _c65 = (1/2)*numpy.pi
+        ntarget_ = numpy.select([numpy.equal(nmode_, 3),numpy.equal(nmode_, 5),numpy.logical_or(numpy.equal(nmode_, 6), numpy.equal(nmode_, 7)),True], [branch_,numpy.select([numpy.greater(nsign_, 0),True], [_c65*(numpy.floor(_c64) + 1),_c65*(numpy.ceil(_c64) - 1)], default=numpy.nan),numpy.select([numpy.equal(mode_, 6),True], [((2/3)*_c63*abs(xb4)/alpha + (3/16)*abs(xb5)/alpha**2)**(1/3),rg_], default=numpy.nan),0], default=numpy.nan)
+        _c66 = nsign_**(-1.0)
+        _c67 = (r_*r_*r_)
+        _c68 = numpy.pi*ntarget_
+        _c69 = _c68 - phi_
+        _c70 = _c68 + numpy.arctan2(-numpy.sin(_c69), numpy.cos(_c69))
+        _c71 = _c67*alpha
+        _c72 = numpy.cos(_c70)
+        _c73 = _c71*numpy.sin(_c70)
+        tau0_ = numpy.select([numpy.equal(nmode_, 1),numpy.equal(nmode_, 2),numpy.equal(nmode_, 3),numpy.equal(nmode_, 4),numpy.equal(nmode_, 5),numpy.equal(nmode_, 6),numpy.equal(nmode_, 7),True], [abs(xb2),abs(xb1),_c66*(-r_ + numpy.maximum(0, _c67 + (2/3)*(-3/2*_c70*_c71 - 1/3*(_c72*_c72*_c72)*_c73 - 1/6*_c72*_c73 + xb4)/(numpy.pi*alpha*ntarget_))**(1/3))/cos_phi_,(3/16)*_c66*z2_/(alpha**2*r_**2),nsign_*(ntarget_ - psi0_)/kk_,ntarget_ - xb1,(ntarget_ - r_)/abs(cos_phi_),0], default=numpy.nan)
+        _c74 = r_**2
+        nnoise_ = sighat_*numpy.select([numpy.equal(nmode_, 3),numpy.equal(nmode_, 4),numpy.equal(nmode_, 5),True], [2,(3*_c74 + 1)/numpy.maximum(floor_, (16/3)*_c74*alpha**2),1/(kk_*numpy.maximum(floor_, r_)),1], default=numpy.nan)
+        _c75 = abs(tau0_)
+        _c76 = ez_/numpy.maximum(_c75, floor_)
+        _c77 = (r_*r_*r_)
+        _c78 = numpy.pi*ntarget_
+        _c79 = _c78 - phi_
+        _c80 = _c78 + numpy.arctan2(-numpy.sin(_c79), numpy.cos(_c79))
+        _c81 = _c77*alpha
+        _c82 = numpy.cos(_c80)
+        _c83 = _c81*numpy.sin(_c80)
+        narrive_ = numpy.maximum(2*nnoise_, numpy.select([numpy.logical_or(numpy.equal(nmode_, 1), numpy.equal(nmode_, 2)),numpy.equal(nmode_, 3),numpy.equal(nmode_, 4),numpy.equal(nmode_, 5),True], [numpy.maximum(numpy.maximum(6*sighat_, dt*u_min), numpy.minimum((1/4)*_c75, (1/8)*tol)),ez_/(_c76 + 9*numpy.pi*alpha*numpy.maximum(r_, numpy.maximum(0, _c77 + (2/3)*(-3/2*_c80*_c81 - 1/3*(_c82*_c82*_c82)*_c83 - 1/6*_c82*_c83 + xb4)/(numpy.pi*alpha*ntarget_))**(1/3))**2),ez_/(_c76 + (32/3)*alpha**2*r_**2),numpy.select([numpy.logical_and(numpy.greater(nclose_, 1/2), numpy.greater(numpy.cos(ntarget_), 1/2)),True], [numpy.minimum(narrpsi_, floor_/(kk_*nsens_)),narrpsi_], default=numpy.nan),(1/1000)*_c75 + floor_], default=numpy.nan))
         _c84 = (1/1000000)*dt**2
-        graw1_ = (-sa1n_*sx1n_ + (_c84 + s111n_)*(_c84 + sxa1n_))/det1_
+        det1_ = -sa1n_**2 + (_c84 + s111n_)*(_c84 + saa1n_)
         _c85 = (1/1000000)*dt**2
-        braw1_ = (-sa1n_*(_c85 + sxa1n_) + sx1n_*(_c85 + saa1n_))/det1_
+        graw1_ = (-sa1n_*sx1n_ + (_c85 + s111n_)*(_c85 + sxa1n_))/det1_
+        _c86 = (1/1000000)*dt**2
+        braw1_ = (-sa1n_*(_c86 + sxa1n_) + sx1n_*(_c86 + saa1n_))/det1_
         s21_ = numpy.maximum((1/1000000000000)*sxx1n_, -braw1_*sx1n_ - graw1_*sxa1n_ + sxx1n_)/numpy.maximum(1, m45 - 2)
         se1_ = numpy.sqrt(s21_*((1/1000000)*dt**2 + saa1n_)/det1_)
         seg1_ = numpy.sqrt(s21_*((1/1000000)*dt**2 + s111n_)/det1_)
         g1h_ = numpy.select([numpy.logical_and(numpy.greater_equal(m45, 6), numpy.less(seg1_, (1/4)*abs(graw1_ - 1))),True], [numpy.maximum(1/2, numpy.minimum(2, graw1_)),1], default=numpy.nan)
         b1h_ = numpy.select([numpy.logical_and(numpy.greater_equal(m45, 6), numpy.greater(abs(braw1_), numpy.maximum(4*se1_, (1/2)*u_min))),True], [numpy.maximum(-1/10, numpy.minimum(1/10, braw1_)),0], default=numpy.nan)
-        _c86 = (1/1000000)*dt**2
-        det2_ = -sa2n_**2 + (_c86 + s112n_)*(_c86 + saa2n_)
         _c87 = (1/1000000)*dt**2
-        graw2_ = (-sa2n_*sx2n_ + (_c87 + s112n_)*(_c87 + sxa2n_))/det2_
+        det2_ = -sa2n_**2 + (_c87 + s112n_)*(_c87 + saa2n_)
         _c88 = (1/1000000)*dt**2
-        braw2_ = (-sa2n_*(_c88 + sxa2n_) + sx2n_*(_c88 + saa2n_))/det2_
+        graw2_ = (-sa2n_*sx2n_ + (_c88 + s112n_)*(_c88 + sxa2n_))/det2_
+        _c89 = (1/1000000)*dt**2
+        braw2_ = (-sa2n_*(_c89 + sxa2n_) + sx2n_*(_c89 + saa2n_))/det2_
         s22_ = numpy.maximum((1/1000000000000)*sxx2n_, -braw2_*sx2n_ - graw2_*sxa2n_ + sxx2n_)/numpy.maximum(1, m45 - 2)
         se2_ = numpy.sqrt(s22_*((1/1000000)*dt**2 + saa2n_)/det2_)
         seg2_ = numpy.sqrt(s22_*((1/1000000)*dt**2 + s112n_)/det2_)
@@ -2379,10 +2383,10 @@ def crosschain_digital_step_g0(x, m, t, alpha, dt, tol, u_max, u_min, theta, the
         statuso_ = numpy.select([numpy.greater(m3, 1/2),numpy.greater(done_b_, 1/2),numpy.greater(over_, 1/2),True], [m3,1,nstatus_,0], default=numpy.nan)
         term_ = numpy.select([numpy.greater(statuso_, 1/2),True], [1,0], default=numpy.nan)
         ub1u_ = numpy.select([numpy.equal(modea_, 1),numpy.equal(modea_, 2),numpy.equal(modea_, 5),numpy.equal(modea_, 6),True], [0,-signa_,-ka_*r_*signa_*sin_phi_,1,cos_phi_**2*signa_], default=numpy.nan)
-        _c89 = ka_*r_
-        _c90 = 6*signa_
-        _c91 = (2/3)*alpha
-        ub2u_ = numpy.select([numpy.equal(modea_, 1),numpy.equal(modea_, 2),numpy.equal(modea_, 5),numpy.equal(modea_, 6),True], [-signa_,0,-_c91*(_c89*_c90*sin_phi_**2 - 3*_c89*signa_),0,-_c91*(-_c90*sin_phi_ + 4*signa_*(sin_phi_*sin_phi_*sin_phi_))], default=numpy.nan)
+        _c90 = ka_*r_
+        _c91 = 6*signa_
+        _c92 = (2/3)*alpha
+        ub2u_ = numpy.select([numpy.equal(modea_, 1),numpy.equal(modea_, 2),numpy.equal(modea_, 5),numpy.equal(modea_, 6),True], [-signa_,0,-_c92*(_c90*_c91*sin_phi_**2 - 3*_c90*signa_),0,-_c92*(-_c91*sin_phi_ + 4*signa_*(sin_phi_*sin_phi_*sin_phi_))], default=numpy.nan)
         umag_ = numpy.maximum(abs(cos_th_*ub2u_ + sin_th_*ub1u_)/ga2_, abs(cos_th_*ub1u_ - sin_th_*ub2u_)/ga1_)
         unorm_ = numpy.select([numpy.greater(unit_input, 1/2),True], [numpy.sqrt(ub1u_**2 + ub2u_**2),0], default=numpy.nan)
         uinv_ = numpy.select([numpy.greater(unorm_, 0),True], [unorm_**(-1.0),0], default=numpy.nan)
@@ -2395,39 +2399,547 @@ def crosschain_digital_step_g0(x, m, t, alpha, dt, tol, u_max, u_min, theta, the
         smin_ = numpy.select([numpy.logical_and(numpy.greater(u_min, 0), numpy.greater(umag_, 0)),True], [numpy.minimum(sig0_, u_min/umag_),0], default=numpy.nan)
         sig_ = numpy.select([numpy.greater(smin_, abs(sig1_)),True], [smin_*numpy.select([numpy.greater_equal(sig1_, 0),True], [1,-1], default=numpy.nan),sig1_], default=numpy.nan)
         dpsi_ = numpy.select([numpy.equal(modea_, 5),True], [dt*ka_*sig_*signa_,0], default=numpy.nan)
-        _c92 = phi_ - pseta_
-        perr_ = numpy.select([numpy.logical_or(numpy.logical_or(numpy.equal(modea_, 3), numpy.equal(modea_, 4)), numpy.equal(modea_, 7)),True], [numpy.arctan2(numpy.sin(_c92), numpy.cos(_c92)),0], default=numpy.nan)
+        _c93 = phi_ - pseta_
+        perr_ = numpy.select([numpy.logical_or(numpy.logical_or(numpy.equal(modea_, 3), numpy.equal(modea_, 4)), numpy.equal(modea_, 7)),True], [numpy.arctan2(numpy.sin(_c93), numpy.cos(_c93)),0], default=numpy.nan)
         dband_ = numpy.maximum(1/2000, 6*sighat_/numpy.maximum(r_, tol))
         mu2h_ = -numpy.maximum(-1, numpy.minimum(1, (1/4000)*(perr_ - numpy.maximum(-1/2000, numpy.minimum(1/2000, perr_)))/(dband_*dt)))
         phim_ = phi_ + (1/2)*numpy.select([numpy.equal(modea_, 5),True], [dpsi_,dt*mu2h_], default=numpy.nan)
-        _c93 = r_*numpy.sin(phim_)
-        ubf1_ = numpy.select([numpy.equal(modea_, 5),numpy.logical_or(numpy.logical_or(numpy.equal(modea_, 3), numpy.equal(modea_, 4)), numpy.equal(modea_, 7)),True], [-_c93*ka_*sig_*signa_,-_c93*mu2h_ + sig_*signa_*numpy.cos(phim_)**2,sig_*ub1u_], default=numpy.nan)
-        _c94 = sig_*signa_
-        _c95 = ka_*r_
-        _c96 = numpy.sin(phim_)
-        _c97 = _c96**2
-        _c98 = 6*_c94
-        _c99 = (2/3)*alpha
-        _c100 = mu2h_*r_
-        ubf2_ = numpy.select([numpy.equal(modea_, 5),numpy.logical_or(numpy.logical_or(numpy.equal(modea_, 3), numpy.equal(modea_, 4)), numpy.equal(modea_, 7)),True], [-_c99*(-3*_c94*_c95 + _c95*_c97*_c98),-_c99*(6*_c100*_c97 - 3*_c100 + 4*_c94*(_c96*_c96*_c96) - _c96*_c98),sig_*ub2u_], default=numpy.nan)
-        _c101 = numpy.greater(steer1_, 1/2)
-        plane_ = numpy.select([numpy.less_equal(over_, 1/2),_c101,numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.equal(nmode_, 3), numpy.equal(nmode_, 7)), numpy.not_equal(cyclen_, m4)), numpy.logical_and(numpy.less(need1_, 1/2), numpy.logical_or(_c101, numpy.greater_equal(ez_, abs(z1eff_))))),numpy.logical_and(numpy.equal(scon_, snear_), numpy.not_equal(choice_, 2)),True], [m13,-1,0,2,choice_ + 1], default=numpy.nan)
-        _c102 = numpy.greater(steer2_, 1/2)
-        pland_ = numpy.select([numpy.less_equal(over_, 1/2),_c102,numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.equal(nmode_, 4), numpy.equal(nmode_, 7)), numpy.not_equal(cyclen_, m4)), numpy.logical_and(numpy.less(need2_, 1/2), numpy.logical_or(_c102, numpy.greater_equal(ez_, abs(z2_))))), numpy.logical_not(numpy.logical_and(numpy.less(need1_, 1/2), numpy.logical_or(numpy.greater(steer1_, 1/2), numpy.greater_equal(ez_, abs(z1eff_)))))),True], [m14,-1,0,grow2_ + 1], default=numpy.nan)
+        _c94 = r_*numpy.sin(phim_)
+        ubf1_ = numpy.select([numpy.equal(modea_, 5),numpy.logical_or(numpy.logical_or(numpy.equal(modea_, 3), numpy.equal(modea_, 4)), numpy.equal(modea_, 7)),True], [-_c94*ka_*sig_*signa_,-_c94*mu2h_ + sig_*signa_*numpy.cos(phim_)**2,sig_*ub1u_], default=numpy.nan)
+        _c95 = sig_*signa_
+        _c96 = ka_*r_
+        _c97 = numpy.sin(phim_)
+        _c98 = _c97**2
+        _c99 = 6*_c95
+        _c100 = (2/3)*alpha
+        _c101 = mu2h_*r_
+        ubf2_ = numpy.select([numpy.equal(modea_, 5),numpy.logical_or(numpy.logical_or(numpy.equal(modea_, 3), numpy.equal(modea_, 4)), numpy.equal(modea_, 7)),True], [-_c100*(-3*_c95*_c96 + _c96*_c98*_c99),-_c100*(6*_c101*_c98 - 3*_c101 + 4*_c95*(_c97*_c97*_c97) - _c97*_c99),sig_*ub2u_], default=numpy.nan)
+        _c102 = numpy.greater(steer1_, 1/2)
+        plane_ = numpy.select([numpy.less_equal(over_, 1/2),_c102,numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.equal(nmode_, 3), numpy.equal(nmode_, 7)), numpy.not_equal(cyclen_, m4)), numpy.logical_and(numpy.less(need1_, 1/2), numpy.logical_or(_c102, numpy.greater_equal(ez_, abs(z1eff_))))),numpy.logical_and(numpy.equal(scon_, snear_), numpy.not_equal(choice_, 2)),True], [m13,-1,0,2,choice_ + 1], default=numpy.nan)
+        _c103 = numpy.greater(steer2_, 1/2)
+        pland_ = numpy.select([numpy.less_equal(over_, 1/2),_c103,numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.equal(nmode_, 4), numpy.equal(nmode_, 7)), numpy.not_equal(cyclen_, m4)), numpy.logical_and(numpy.less(need2_, 1/2), numpy.logical_or(_c103, numpy.greater_equal(ez_, abs(z2_))))), numpy.logical_not(numpy.logical_and(numpy.less(need1_, 1/2), numpy.logical_or(numpy.greater(steer1_, 1/2), numpy.greater_equal(ez_, abs(z1eff_)))))),True], [m14,-1,0,grow2_ + 1], default=numpy.nan)
+        zclose_ = numpy.select([numpy.logical_and(numpy.logical_and(numpy.logical_and(numpy.equal(modea_, 5), numpy.greater(r_, 0)), numpy.greater(unit_input, 1/2)), numpy.greater(numpy.cos(targeta_), 1/2)),True], [1,0], default=numpy.nan)
         zfix_ = numpy.select([numpy.logical_and(numpy.logical_and(numpy.logical_and(numpy.equal(modea_, 5), numpy.greater(r_, 0)), numpy.greater(unit_input, 1/2)), numpy.less(plane_, -1/2)),True], [1,0], default=numpy.nan)
         zsel_ = numpy.select([numpy.logical_and(numpy.greater(zfix_, 1/2), numpy.less(pland_, -1/2)),True], [2,1], default=numpy.nan)
-        _c103 = r_**2
-        _c104 = 9*cos_phi_
-        g1z_ = numpy.select([numpy.less_equal(zfix_, 1/2),numpy.greater(zsel_, 3/2),True], [0,-8/15*_c103*alpha**2*(_c104 + 4*(sin_phi_*sin_phi_*sin_phi_*sin_phi_*sin_phi_*sin_phi_) - 12*(sin_phi_*sin_phi_*sin_phi_*sin_phi_) + 27*sin_phi_**2 - 9),-1/2*_c103*alpha*(_c104*phi_ + 2*(sin_phi_*sin_phi_*sin_phi_*sin_phi_*sin_phi_) - 5*(sin_phi_*sin_phi_*sin_phi_) + 3*sin_phi_)], default=numpy.nan)
-        zjump_ = numpy.select([numpy.greater(zfix_, 1/2),True], [3*numpy.pi*alpha*(r_*r_*r_),1], default=numpy.nan)
-        z1c_ = numpy.select([numpy.less_equal(zfix_, 1/2),numpy.greater(zsel_, 3/2),True], [0,z2_,z1_ - zjump_*numpy.floor(z1_/zjump_ + 1/2)], default=numpy.nan)
-        _c105 = 6*sighat_*(r_**2 + 1)
-        zerr_ = z1c_ - numpy.maximum(-_c105, numpy.minimum(_c105, z1c_))
-        _c106 = (1/2)*r_*abs(ka_*sig_)
-        muz_ = numpy.select([numpy.logical_and(numpy.greater(zfix_, 1/2), numpy.not_equal(g1z_, 0)),True], [-numpy.maximum(-_c106, numpy.minimum(_c106, (1/2)*zerr_/(dt*g1z_))),0], default=numpy.nan)
-        uz1_ = numpy.select([numpy.greater(zfix_, 1/2),True], [muz_*numpy.cos(phim_)**2,0], default=numpy.nan)
-        _c107 = numpy.sin(phim_)
-        uz2_ = numpy.select([numpy.greater(zfix_, 1/2),True], [-2/3*alpha*muz_*(4*(_c107*_c107*_c107) - 6*_c107),0], default=numpy.nan)
+        _c104 = r_**2
+        _c105 = 9*cos_phi_
+        g1z_ = numpy.select([numpy.less_equal(zfix_, 1/2),numpy.greater(zsel_, 3/2),True], [0,-8/15*_c104*alpha**2*(_c105 + 4*(sin_phi_*sin_phi_*sin_phi_*sin_phi_*sin_phi_*sin_phi_) - 12*(sin_phi_*sin_phi_*sin_phi_*sin_phi_) + 27*sin_phi_**2 - 9),-1/2*_c104*alpha*(_c105*phi_ + 2*(sin_phi_*sin_phi_*sin_phi_*sin_phi_*sin_phi_) - 5*(sin_phi_*sin_phi_*sin_phi_) + 3*sin_phi_)], default=numpy.nan)
+        zjump_ = numpy.select([numpy.logical_or(numpy.greater(zclose_, 1/2), numpy.greater(zfix_, 1/2)),True], [3*numpy.pi*alpha*(r_*r_*r_),1], default=numpy.nan)
+        z1w_ = numpy.select([numpy.logical_or(numpy.greater(zclose_, 1/2), numpy.greater(zfix_, 1/2)),True], [z1_ - zjump_*numpy.floor(z1_/zjump_ + 1/2),0], default=numpy.nan)
+        z1c_ = numpy.select([numpy.less_equal(zfix_, 1/2),numpy.greater(zsel_, 3/2),True], [0,z2_,z1w_], default=numpy.nan)
+        _c106 = 6*sighat_*(r_**2 + 1)
+        zerr_ = z1c_ - numpy.maximum(-_c106, numpy.minimum(_c106, z1c_))
+        _c107 = numpy.maximum(1/1000000000000, ka_*taua_)
+        _c108 = _c107*signa_
+        _c109 = 0.069431844202973712388*_c108 + phi_
+        _c110 = numpy.sin(_c109)
+        _c111 = r_**2
+        _c112 = _c110**2
+        _c113 = -3*r_
+        _c114 = 6*r_
+        _c115 = alpha**2
+        _c116 = (4/9)*_c115
+        _c117 = _c115*dt*(r_*r_*r_*r_)
+        _c118 = 0.086963711284363464343*_c117
+        _c119 = 0.3300094782075718676*_c108 + phi_
+        _c120 = numpy.sin(_c119)
+        _c121 = _c120**2
+        _c122 = 0.16303628871563653566*_c117
+        _c123 = 0.6699905217924281324*_c108 + phi_
+        _c124 = numpy.sin(_c123)
+        _c125 = _c124**2
+        _c126 = 0.93056815579702628761*_c108 + phi_
+        _c127 = numpy.sin(_c126)
+        _c128 = _c127**2
+        clg11_ = numpy.select([numpy.greater(zclose_, 1/2),True], [(1/2)*_c107*(_c118*(9*_c109*numpy.cos(_c109) + 2*(_c110*_c110*_c110*_c110*_c110) - 5*(_c110*_c110*_c110) + 3*_c110)**2/numpy.minimum(numpy.minimum(1/5, _c107), dt/numpy.sqrt(_c111*_c112 + _c116*(_c112*_c114 + _c113)**2)) + _c118*(9*_c126*numpy.cos(_c126) + 2*(_c127*_c127*_c127*_c127*_c127) - 5*(_c127*_c127*_c127) + 3*_c127)**2/numpy.minimum(numpy.minimum(1/5, _c107), dt/numpy.sqrt(_c111*_c128 + _c116*(_c113 + _c114*_c128)**2)) + _c122*(9*_c119*numpy.cos(_c119) + 2*(_c120*_c120*_c120*_c120*_c120) - 5*(_c120*_c120*_c120) + 3*_c120)**2/numpy.minimum(numpy.minimum(1/5, _c107), dt/numpy.sqrt(_c111*_c121 + _c116*(_c113 + _c114*_c121)**2)) + _c122*(9*_c123*numpy.cos(_c123) + 2*(_c124*_c124*_c124*_c124*_c124) - 5*(_c124*_c124*_c124) + 3*_c124)**2/numpy.minimum(numpy.minimum(1/5, _c107), dt/numpy.sqrt(_c111*_c125 + _c116*(_c113 + _c114*_c125)**2))),0], default=numpy.nan)
+        _c129 = numpy.maximum(1/1000000000000, ka_*taua_)
+        _c130 = r_**2
+        _c131 = _c129*signa_
+        _c132 = 0.069431844202973712388*_c131 + phi_
+        _c133 = numpy.sin(_c132)
+        _c134 = _c133**2
+        _c135 = -3*r_
+        _c136 = 6*r_
+        _c137 = (4/9)*alpha**2
+        _c138 = 9*numpy.cos(_c132)
+        _c139 = (alpha*alpha*alpha)*dt*(r_*r_*r_*r_)
+        _c140 = 0.092761292036654361966*_c139
+        _c141 = 0.3300094782075718676*_c131 + phi_
+        _c142 = numpy.sin(_c141)
+        _c143 = _c142**2
+        _c144 = 9*numpy.cos(_c141)
+        _c145 = 0.1739053746300123047*_c139
+        _c146 = 0.6699905217924281324*_c131 + phi_
+        _c147 = numpy.sin(_c146)
+        _c148 = _c147**2
+        _c149 = 9*numpy.cos(_c146)
+        _c150 = 0.93056815579702628761*_c131 + phi_
+        _c151 = numpy.sin(_c150)
+        _c152 = _c151**2
+        _c153 = 9*numpy.cos(_c150)
+        clg12_ = numpy.select([numpy.greater(zclose_, 1/2),True], [(1/2)*_c129*(_c140*(_c132*_c138 + 2*(_c133*_c133*_c133*_c133*_c133) - 5*(_c133*_c133*_c133) + 3*_c133)*(4*(_c133*_c133*_c133*_c133*_c133*_c133) - 12*(_c133*_c133*_c133*_c133) + 27*_c134 + _c138 - 9)/numpy.minimum(numpy.minimum(1/5, _c129), dt/numpy.sqrt(_c130*_c134 + _c137*(_c134*_c136 + _c135)**2)) + _c140*(_c150*_c153 + 2*(_c151*_c151*_c151*_c151*_c151) - 5*(_c151*_c151*_c151) + 3*_c151)*(4*(_c151*_c151*_c151*_c151*_c151*_c151) - 12*(_c151*_c151*_c151*_c151) + 27*_c152 + _c153 - 9)/numpy.minimum(numpy.minimum(1/5, _c129), dt/numpy.sqrt(_c130*_c152 + _c137*(_c135 + _c136*_c152)**2)) + _c145*(_c141*_c144 + 2*(_c142*_c142*_c142*_c142*_c142) - 5*(_c142*_c142*_c142) + 3*_c142)*(4*(_c142*_c142*_c142*_c142*_c142*_c142) - 12*(_c142*_c142*_c142*_c142) + 27*_c143 + _c144 - 9)/numpy.minimum(numpy.minimum(1/5, _c129), dt/numpy.sqrt(_c130*_c143 + _c137*(_c135 + _c136*_c143)**2)) + _c145*(_c146*_c149 + 2*(_c147*_c147*_c147*_c147*_c147) - 5*(_c147*_c147*_c147) + 3*_c147)*(4*(_c147*_c147*_c147*_c147*_c147*_c147) - 12*(_c147*_c147*_c147*_c147) + 27*_c148 + _c149 - 9)/numpy.minimum(numpy.minimum(1/5, _c129), dt/numpy.sqrt(_c130*_c148 + _c137*(_c135 + _c136*_c148)**2))),0], default=numpy.nan)
+        _c154 = numpy.maximum(1/1000000000000, ka_*taua_)
+        _c155 = _c154*signa_
+        _c156 = 0.069431844202973712388*_c155 + phi_
+        _c157 = numpy.sin(_c156)
+        _c158 = _c157**2
+        _c159 = r_**2
+        _c160 = -3*r_
+        _c161 = 6*r_
+        _c162 = (4/9)*alpha**2
+        _c163 = (alpha*alpha*alpha*alpha)*dt*(r_*r_*r_*r_)
+        _c164 = 0.09894537817243131943*_c163
+        _c165 = 0.3300094782075718676*_c155 + phi_
+        _c166 = numpy.sin(_c165)
+        _c167 = _c166**2
+        _c168 = 0.18549906627201312501*_c163
+        _c169 = 0.6699905217924281324*_c155 + phi_
+        _c170 = numpy.sin(_c169)
+        _c171 = _c170**2
+        _c172 = 0.93056815579702628761*_c155 + phi_
+        _c173 = numpy.sin(_c172)
+        _c174 = _c173**2
+        clg22_ = numpy.select([numpy.greater(zclose_, 1/2),True], [(1/2)*_c154*(_c164*(4*(_c157*_c157*_c157*_c157*_c157*_c157) - 12*(_c157*_c157*_c157*_c157) + 27*_c158 + 9*numpy.cos(_c156) - 9)**2/numpy.minimum(numpy.minimum(1/5, _c154), dt/numpy.sqrt(_c158*_c159 + _c162*(_c158*_c161 + _c160)**2)) + _c164*(4*(_c173*_c173*_c173*_c173*_c173*_c173) - 12*(_c173*_c173*_c173*_c173) + 27*_c174 + 9*numpy.cos(_c172) - 9)**2/numpy.minimum(numpy.minimum(1/5, _c154), dt/numpy.sqrt(_c159*_c174 + _c162*(_c160 + _c161*_c174)**2)) + _c168*(4*(_c166*_c166*_c166*_c166*_c166*_c166) - 12*(_c166*_c166*_c166*_c166) + 27*_c167 + 9*numpy.cos(_c165) - 9)**2/numpy.minimum(numpy.minimum(1/5, _c154), dt/numpy.sqrt(_c159*_c167 + _c162*(_c160 + _c161*_c167)**2)) + _c168*(4*(_c170*_c170*_c170*_c170*_c170*_c170) - 12*(_c170*_c170*_c170*_c170) + 27*_c171 + 9*numpy.cos(_c169) - 9)**2/numpy.minimum(numpy.minimum(1/5, _c154), dt/numpy.sqrt(_c159*_c171 + _c162*(_c160 + _c161*_c171)**2))),0], default=numpy.nan)
+        _c175 = numpy.maximum(1/1000000000000, ka_*taua_)
+        _c176 = r_**2
+        _c177 = _c175*signa_
+        _c178 = 0.069431844202973712388*_c177 + phi_
+        _c179 = numpy.sin(_c178)
+        _c180 = _c179**2
+        _c181 = _c176*_c180
+        _c182 = -3*r_
+        _c183 = 6*r_
+        _c184 = (4/9)*alpha**2
+        _c185 = numpy.minimum(numpy.minimum(1/5, _c175), dt/numpy.sqrt(_c181 + _c184*(_c180*_c183 + _c182)**2))
+        _c186 = numpy.cos(_c178)
+        _c187 = _c179*_c186
+        _c188 = (r_*r_*r_)
+        _c189 = _c188*alpha
+        _c190 = (11/72)*_c189
+        _c191 = (_c186*_c186*_c186)
+        _c192 = (11/9)*_c189
+        _c193 = (_c179*_c179*_c179)
+        _c194 = _c186**2
+        _c195 = 2*phi_
+        _c196 = 0.13886368840594742478*_c177 + _c195
+        _c197 = numpy.sin(_c196)
+        _c198 = (1/48)*_c197
+        _c199 = (3/2)*_c189
+        _c200 = (1/6)*_c189
+        _c201 = (_c186*_c186*_c186*_c186)
+        _c202 = (1/3)*_c189
+        _c203 = _c180*_c189
+        _c204 = _c194*_c203
+        _c205 = -_c180*_c200 + _c194*_c200 + _c199 + _c201*_c202 - _c204
+        _c206 = alpha*r_
+        _c207 = _c197*_c206
+        _c208 = _c179*r_
+        _c209 = _c186*alpha
+        _c210 = -2/3*_c207 + (2/3)*_c208*_c209
+        _c211 = _c194*r_
+        _c212 = 4*alpha
+        _c213 = (4/3)*_c206
+        _c214 = -_c186*_c207 + _c186*d_ + _c193*_c213 - _c208*_c212
+        _c215 = (1/48)*r_
+        _c216 = _c186*_c215
+        _c217 = _c176*alpha
+        _c218 = _c179*_c217
+        _c219 = (7/12)*_c176*_c193*alpha - _c186*_c198*_c217 + (1/48)*_c186*d_*r_ - _c194*_c218 - 1/12*_c218
+        _c220 = (9/2)*_c217
+        _c221 = _c178*_c220 + (1/2)*_c186*_c218 + _c191*_c218
+        _c222 = _c176*_c187
+        _c223 = 2*_c217
+        _c224 = _c186*_c223
+        _c225 = _c181*_c209
+        _c226 = numpy.cos(_c196)
+        _c227 = _c208*d_ + _c224*_c226 + _c224 - 2*_c225
+        _c228 = (3/4)/(_c176*alpha)
+        _c229 = _c228/(-_c194 + 2*_c201 + 2)
+        _c230 = 0.3300094782075718676*_c177 + phi_
+        _c231 = numpy.sin(_c230)
+        _c232 = _c231**2
+        _c233 = _c176*_c232
+        _c234 = numpy.minimum(numpy.minimum(1/5, _c175), dt/numpy.sqrt(_c184*(_c182 + _c183*_c232)**2 + _c233))
+        _c235 = numpy.cos(_c230)
+        _c236 = _c231*_c235
+        _c237 = (_c235*_c235*_c235)
+        _c238 = (_c231*_c231*_c231)
+        _c239 = _c235**2
+        _c240 = 0.6600189564151437352*_c177 + _c195
+        _c241 = numpy.sin(_c240)
+        _c242 = (1/48)*_c241
+        _c243 = (_c235*_c235*_c235*_c235)
+        _c244 = _c189*_c232
+        _c245 = _c239*_c244
+        _c246 = _c199 - _c200*_c232 + _c200*_c239 + _c202*_c243 - _c245
+        _c247 = _c206*_c241
+        _c248 = _c231*r_
+        _c249 = _c235*alpha
+        _c250 = -2/3*_c247 + (2/3)*_c248*_c249
+        _c251 = _c239*r_
+        _c252 = -_c212*_c248 + _c213*_c238 - _c235*_c247 + _c235*d_
+        _c253 = _c215*_c235
+        _c254 = _c217*_c231
+        _c255 = (7/12)*_c176*_c238*alpha - _c217*_c235*_c242 + (1/48)*_c235*d_*r_ - _c239*_c254 - 1/12*_c254
+        _c256 = _c220*_c230 + (1/2)*_c235*_c254 + _c237*_c254
+        _c257 = _c176*_c236
+        _c258 = _c223*_c235
+        _c259 = _c233*_c249
+        _c260 = numpy.cos(_c240)
+        _c261 = _c248*d_ + _c258*_c260 + _c258 - 2*_c259
+        _c262 = _c228/(-_c239 + 2*_c243 + 2)
+        _c263 = 0.6699905217924281324*_c177 + phi_
+        _c264 = numpy.sin(_c263)
+        _c265 = _c264**2
+        _c266 = _c176*_c265
+        _c267 = numpy.minimum(numpy.minimum(1/5, _c175), dt/numpy.sqrt(_c184*(_c182 + _c183*_c265)**2 + _c266))
+        _c268 = numpy.cos(_c263)
+        _c269 = _c264*_c268
+        _c270 = (_c268*_c268*_c268)
+        _c271 = (_c264*_c264*_c264)
+        _c272 = _c268**2
+        _c273 = 1.3399810435848562648*_c177 + _c195
+        _c274 = numpy.sin(_c273)
+        _c275 = (1/48)*_c274
+        _c276 = (_c268*_c268*_c268*_c268)
+        _c277 = _c189*_c265
+        _c278 = _c272*_c277
+        _c279 = _c199 - _c200*_c265 + _c200*_c272 + _c202*_c276 - _c278
+        _c280 = _c206*_c274
+        _c281 = _c264*r_
+        _c282 = _c268*alpha
+        _c283 = -2/3*_c280 + (2/3)*_c281*_c282
+        _c284 = _c272*r_
+        _c285 = -_c212*_c281 + _c213*_c271 - _c268*_c280 + _c268*d_
+        _c286 = _c215*_c268
+        _c287 = _c217*_c264
+        _c288 = (7/12)*_c176*_c271*alpha - _c217*_c268*_c275 + (1/48)*_c268*d_*r_ - _c272*_c287 - 1/12*_c287
+        _c289 = _c220*_c263 + (1/2)*_c268*_c287 + _c270*_c287
+        _c290 = _c176*_c269
+        _c291 = _c223*_c268
+        _c292 = _c266*_c282
+        _c293 = numpy.cos(_c273)
+        _c294 = _c281*d_ + _c291*_c293 + _c291 - 2*_c292
+        _c295 = _c228/(-_c272 + 2*_c276 + 2)
+        _c296 = 0.93056815579702628761*_c177 + phi_
+        _c297 = numpy.sin(_c296)
+        _c298 = _c297**2
+        _c299 = _c176*_c298
+        _c300 = numpy.minimum(numpy.minimum(1/5, _c175), dt/numpy.sqrt(_c184*(_c182 + _c183*_c298)**2 + _c299))
+        _c301 = numpy.cos(_c296)
+        _c302 = _c297*_c301
+        _c303 = (_c301*_c301*_c301)
+        _c304 = (_c297*_c297*_c297)
+        _c305 = _c301**2
+        _c306 = 1.8611363115940525752*_c177 + _c195
+        _c307 = numpy.sin(_c306)
+        _c308 = (1/48)*_c307
+        _c309 = (_c301*_c301*_c301*_c301)
+        _c310 = _c189*_c298
+        _c311 = _c305*_c310
+        _c312 = _c199 - _c200*_c298 + _c200*_c305 + _c202*_c309 - _c311
+        _c313 = _c206*_c307
+        _c314 = _c297*r_
+        _c315 = _c301*alpha
+        _c316 = -2/3*_c313 + (2/3)*_c314*_c315
+        _c317 = _c305*r_
+        _c318 = -_c212*_c314 + _c213*_c304 - _c301*_c313 + _c301*d_
+        _c319 = _c215*_c301
+        _c320 = _c217*_c297
+        _c321 = (7/12)*_c176*_c304*alpha - _c217*_c301*_c308 + (1/48)*_c301*d_*r_ - _c305*_c320 - 1/12*_c320
+        _c322 = _c220*_c296 + (1/2)*_c301*_c320 + _c303*_c320
+        _c323 = _c176*_c302
+        _c324 = _c223*_c301
+        _c325 = _c299*_c315
+        _c326 = numpy.cos(_c306)
+        _c327 = _c314*d_ + _c324*_c326 + _c324 - 2*_c325
+        _c328 = _c228/(-_c305 + 2*_c309 + 2)
+        _c329 = (4/9)*_c189
+        _c330 = (1/8)*_c197
+        _c331 = _c180*_c206 - _c211*alpha + _c213*_c226
+        _c332 = (1/24)*_c208
+        _c333 = (1/3)*_c217
+        _c334 = (1/3)*_c176*_c186*alpha + (1/24)*_c179*d_*r_ - _c191*_c333 - _c218*_c330 - 4/3*_c225
+        _c335 = 0.34785484513745385737*signa_
+        _c336 = (1/8)*_c241
+        _c337 = _c206*_c232 + _c213*_c260 - _c251*alpha
+        _c338 = (1/24)*_c248
+        _c339 = (1/3)*_c176*_c235*alpha + (1/24)*_c231*d_*r_ - _c237*_c333 - _c254*_c336 - 4/3*_c259
+        _c340 = 0.65214515486254614263*signa_
+        _c341 = (1/8)*_c274
+        _c342 = _c206*_c265 + _c213*_c293 - _c284*alpha
+        _c343 = (1/24)*_c281
+        _c344 = (1/3)*_c176*_c268*alpha + (1/24)*_c264*d_*r_ - _c270*_c333 - _c287*_c341 - 4/3*_c292
+        _c345 = (1/8)*_c307
+        _c346 = _c206*_c298 + _c213*_c326 - _c317*alpha
+        _c347 = (1/24)*_c314
+        _c348 = (1/3)*_c176*_c301*alpha + (1/24)*_c297*d_*r_ - _c303*_c333 - _c320*_c345 - 4/3*_c325
+        clz1_ = numpy.select([numpy.greater(zclose_, 1/2),True], [(1/2)*_c175*(0.34785484513745385737*(_c185*_c185*_c185)*(-_c179*_c191*_c192 + (121/72)*_c186*_c188*_c193*alpha - _c187*_c190 - _c189*_c194*_c198 - _c229*(_c205*(_c186*_c219 + _c210*_c211 - _c214*_c216) + _c221*(_c208*_c219 + _c210*_c222 - _c216*_c227))) + _c185**2*_c335*((5/12)*(_c179*_c179*_c179*_c179)*_c188*alpha - _c187*_c189*_c330 + (1/9)*_c188*_c194*alpha - _c201*_c329 - 13/36*_c203 - 5/3*_c204 - _c229*(_c205*(_c186*_c334 + _c211*_c331 - _c214*_c332) + _c221*(_c208*_c334 + _c222*_c331 - _c227*_c332))) + 0.65214515486254614263*(_c234*_c234*_c234)*((121/72)*_c188*_c235*_c238*alpha - _c189*_c239*_c242 - _c190*_c236 - _c192*_c231*_c237 - _c262*(_c246*(_c235*_c255 + _c250*_c251 - _c252*_c253) + _c256*(_c248*_c255 + _c250*_c257 - _c253*_c261))) + _c234**2*_c340*((5/12)*_c188*(_c231*_c231*_c231*_c231)*alpha + (1/9)*_c188*_c239*alpha - _c189*_c236*_c336 - _c243*_c329 - 13/36*_c244 - 5/3*_c245 - _c262*(_c246*(_c235*_c339 + _c251*_c337 - _c252*_c338) + _c256*(_c248*_c339 + _c257*_c337 - _c261*_c338))) + 0.65214515486254614263*(_c267*_c267*_c267)*((121/72)*_c188*_c268*_c271*alpha - _c189*_c272*_c275 - _c190*_c269 - _c192*_c264*_c270 - _c295*(_c279*(_c268*_c288 + _c283*_c284 - _c285*_c286) + _c289*(_c281*_c288 + _c283*_c290 - _c286*_c294))) + _c267**2*_c340*((5/12)*_c188*(_c264*_c264*_c264*_c264)*alpha + (1/9)*_c188*_c272*alpha - _c189*_c269*_c341 - _c276*_c329 - 13/36*_c277 - 5/3*_c278 - _c295*(_c279*(_c268*_c344 + _c284*_c342 - _c285*_c343) + _c289*(_c281*_c344 + _c290*_c342 - _c294*_c343))) + 0.34785484513745385737*(_c300*_c300*_c300)*((121/72)*_c188*_c301*_c304*alpha - _c189*_c305*_c308 - _c190*_c302 - _c192*_c297*_c303 - _c328*(_c312*(_c301*_c321 + _c316*_c317 - _c318*_c319) + _c322*(_c314*_c321 + _c316*_c323 - _c319*_c327))) + _c300**2*_c335*((5/12)*_c188*(_c297*_c297*_c297*_c297)*alpha + (1/9)*_c188*_c305*alpha - _c189*_c302*_c345 - _c309*_c329 - 13/36*_c310 - 5/3*_c311 - _c328*(_c312*(_c301*_c348 + _c317*_c346 - _c318*_c347) + _c322*(_c314*_c348 + _c323*_c346 - _c327*_c347)))) + z1w_,0], default=numpy.nan)
+        _c349 = numpy.maximum(1/1000000000000, ka_*taua_)
+        _c350 = r_**2
+        _c351 = _c349*signa_
+        _c352 = 0.069431844202973712388*_c351 + phi_
+        _c353 = numpy.sin(_c352)
+        _c354 = _c353**2
+        _c355 = _c350*_c354
+        _c356 = -3*r_
+        _c357 = 6*r_
+        _c358 = alpha**2
+        _c359 = (4/9)*_c358
+        _c360 = numpy.minimum(numpy.minimum(1/5, _c349), dt/numpy.sqrt(_c355 + _c359*(_c354*_c357 + _c356)**2))
+        _c361 = d_**2
+        _c362 = numpy.cos(_c352)
+        _c363 = _c361*_c362
+        _c364 = (1/48)*r_
+        _c365 = _c350*alpha
+        _c366 = _c353*_c365
+        _c367 = (1/6)*d_
+        _c368 = (r_*r_*r_)
+        _c369 = _c358*_c368
+        _c370 = (1/9)*_c369
+        _c371 = (_c353*_c353*_c353)
+        _c372 = _c365*d_
+        _c373 = (7/6)*_c372
+        _c374 = (_c362*_c362*_c362)
+        _c375 = (7/6)*_c369
+        _c376 = (_c362*_c362*_c362*_c362*_c362)
+        _c377 = (13/18)*_c369
+        _c378 = _c362**2
+        _c379 = 2*_c365
+        _c380 = _c362*d_
+        _c381 = 2*phi_
+        _c382 = 0.13886368840594742478*_c351 + _c381
+        _c383 = numpy.sin(_c382)
+        _c384 = _c365*_c383
+        _c385 = 2*_c362
+        _c386 = (_c353*_c353*_c353*_c353)
+        _c387 = (16/9)*_c369
+        _c388 = _c369*_c374
+        _c389 = _c383**2
+        _c390 = (1/48)*_c362
+        _c391 = (2/3)*_c369
+        _c392 = _c353*r_
+        _c393 = 4*_c365
+        _c394 = (8/3)*_c369
+        _c395 = _c353*_c394
+        _c396 = 4*alpha
+        _c397 = _c353*_c369
+        _c398 = (_c362*_c362*_c362*_c362)
+        _c399 = -_c355*_c380*_c396 + _c361*_c392 - 4*_c378*_c397 + _c380*_c393 + _c395 + (4/3)*_c397*_c398
+        _c400 = alpha*r_
+        _c401 = _c383*_c400
+        _c402 = _c392*alpha
+        _c403 = (2/3)*_c362*_c402 - 2/3*_c401
+        _c404 = _c378*r_
+        _c405 = (4/3)*_c400
+        _c406 = -_c362*_c401 + _c371*_c405 + _c380 - _c392*_c396
+        _c407 = _c362*_c364
+        _c408 = (7/12)*_c350*_c371*alpha + (1/48)*_c362*d_*r_ - _c366*_c378 - 1/12*_c366 - _c384*_c390
+        _c409 = -24/5*_c350*_c358
+        _c410 = _c400*d_
+        _c411 = (8/3)*_c371
+        _c412 = _c350*_c358
+        _c413 = 8*_c412
+        _c414 = (4/5)*_c412
+        _c415 = 4*_c350*_c358*_c374 + 8*_c353*alpha*d_*r_ - _c362*_c413 - _c363 - _c376*_c414 - _c409 - _c410*_c411
+        _c416 = _c350*_c353*_c362
+        _c417 = _c392*d_
+        _c418 = _c362*_c379
+        _c419 = _c355*alpha
+        _c420 = numpy.cos(_c382)
+        _c421 = -_c385*_c419 + _c417 + _c418*_c420 + _c418
+        _c422 = 2*r_
+        _c423 = (4/3)*_c365
+        _c424 = 4*_c350*_c353*alpha - _c371*_c423 - _c380*_c422
+        _c425 = 4*_c350*_c354*alpha + 2*_c350*_c378*alpha - 2*_c378*_c419 - _c386*_c423
+        _c426 = _c400*_c420
+        _c427 = -_c383*_c402 - _c385*_c426
+        _c428 = 8*_c350*_c353*_c358*_c420 + 2*_c350*_c354*_c358*_c362*_c383 - 2*_c380*_c426 - _c383*_c385*_c412 - _c383*_c417*alpha - _c411*_c412*_c420
+        _c429 = (3/4)/(_c350*alpha)
+        _c430 = _c429/(-_c378 + 2*_c398 + 2)
+        _c431 = 0.3300094782075718676*_c351 + phi_
+        _c432 = numpy.sin(_c431)
+        _c433 = _c432**2
+        _c434 = _c350*_c433
+        _c435 = numpy.minimum(numpy.minimum(1/5, _c349), dt/numpy.sqrt(_c359*(_c356 + _c357*_c433)**2 + _c434))
+        _c436 = numpy.cos(_c431)
+        _c437 = _c361*_c436
+        _c438 = _c365*_c432
+        _c439 = (_c432*_c432*_c432)
+        _c440 = (_c436*_c436*_c436)
+        _c441 = (_c436*_c436*_c436*_c436*_c436)
+        _c442 = _c436**2
+        _c443 = _c365*_c442
+        _c444 = _c436*d_
+        _c445 = 0.6600189564151437352*_c351 + _c381
+        _c446 = numpy.sin(_c445)
+        _c447 = _c365*_c446
+        _c448 = 2*_c436
+        _c449 = (_c432*_c432*_c432*_c432)
+        _c450 = _c369*_c440
+        _c451 = _c446**2
+        _c452 = (1/48)*_c436
+        _c453 = _c432*r_
+        _c454 = _c394*_c432
+        _c455 = _c369*_c432
+        _c456 = (_c436*_c436*_c436*_c436)
+        _c457 = _c361*_c453 + _c393*_c444 - _c396*_c434*_c444 - 4*_c442*_c455 + _c454 + (4/3)*_c455*_c456
+        _c458 = _c400*_c446
+        _c459 = _c453*alpha
+        _c460 = (2/3)*_c436*_c459 - 2/3*_c458
+        _c461 = _c442*r_
+        _c462 = -_c396*_c453 + _c405*_c439 - _c436*_c458 + _c444
+        _c463 = _c364*_c436
+        _c464 = (7/12)*_c350*_c439*alpha - _c432*_c443 + (1/48)*_c436*d_*r_ - 1/12*_c438 - _c447*_c452
+        _c465 = (8/3)*_c439
+        _c466 = 4*_c350*_c358*_c440 - _c409 - _c410*_c465 - _c413*_c436 - _c414*_c441 + 8*_c432*alpha*d_*r_ - _c437
+        _c467 = _c350*_c432*_c436
+        _c468 = _c453*d_
+        _c469 = _c379*_c436
+        _c470 = _c434*alpha
+        _c471 = numpy.cos(_c445)
+        _c472 = -_c448*_c470 + _c468 + _c469*_c471 + _c469
+        _c473 = 4*_c350*_c432*alpha - _c422*_c444 - _c423*_c439
+        _c474 = 4*_c350*_c433*alpha + 2*_c350*_c442*alpha - _c423*_c449 - 2*_c442*_c470
+        _c475 = _c400*_c471
+        _c476 = -_c446*_c459 - _c448*_c475
+        _c477 = 8*_c350*_c358*_c432*_c471 + 2*_c350*_c358*_c433*_c436*_c446 - _c412*_c446*_c448 - _c412*_c465*_c471 - 2*_c444*_c475 - _c446*_c468*alpha
+        _c478 = _c429/(-_c442 + 2*_c456 + 2)
+        _c479 = 0.6699905217924281324*_c351 + phi_
+        _c480 = numpy.sin(_c479)
+        _c481 = _c480**2
+        _c482 = _c350*_c481
+        _c483 = numpy.minimum(numpy.minimum(1/5, _c349), dt/numpy.sqrt(_c359*(_c356 + _c357*_c481)**2 + _c482))
+        _c484 = numpy.cos(_c479)
+        _c485 = _c361*_c484
+        _c486 = _c365*_c480
+        _c487 = (_c480*_c480*_c480)
+        _c488 = (_c484*_c484*_c484)
+        _c489 = (_c484*_c484*_c484*_c484*_c484)
+        _c490 = _c484**2
+        _c491 = _c484*d_
+        _c492 = 1.3399810435848562648*_c351 + _c381
+        _c493 = numpy.sin(_c492)
+        _c494 = _c365*_c493
+        _c495 = 2*_c484
+        _c496 = (_c480*_c480*_c480*_c480)
+        _c497 = _c369*_c488
+        _c498 = _c493**2
+        _c499 = (1/48)*_c484
+        _c500 = _c480*r_
+        _c501 = _c394*_c480
+        _c502 = _c369*_c480
+        _c503 = (_c484*_c484*_c484*_c484)
+        _c504 = _c361*_c500 + _c393*_c491 - _c396*_c482*_c491 - 4*_c490*_c502 + _c501 + (4/3)*_c502*_c503
+        _c505 = _c400*_c493
+        _c506 = _c500*alpha
+        _c507 = (2/3)*_c484*_c506 - 2/3*_c505
+        _c508 = _c490*r_
+        _c509 = -_c396*_c500 + _c405*_c487 - _c484*_c505 + _c491
+        _c510 = _c364*_c484
+        _c511 = (7/12)*_c350*_c487*alpha + (1/48)*_c484*d_*r_ - _c486*_c490 - 1/12*_c486 - _c494*_c499
+        _c512 = (8/3)*_c487
+        _c513 = 4*_c350*_c358*_c488 - _c409 - _c410*_c512 - _c413*_c484 - _c414*_c489 + 8*_c480*alpha*d_*r_ - _c485
+        _c514 = _c350*_c480*_c484
+        _c515 = _c500*d_
+        _c516 = _c379*_c484
+        _c517 = _c482*alpha
+        _c518 = numpy.cos(_c492)
+        _c519 = -_c495*_c517 + _c515 + _c516*_c518 + _c516
+        _c520 = 4*_c350*_c480*alpha - _c422*_c491 - _c423*_c487
+        _c521 = 4*_c350*_c481*alpha + 2*_c350*_c490*alpha - _c423*_c496 - 2*_c490*_c517
+        _c522 = _c400*_c518
+        _c523 = -_c493*_c506 - _c495*_c522
+        _c524 = 8*_c350*_c358*_c480*_c518 + 2*_c350*_c358*_c481*_c484*_c493 - _c412*_c493*_c495 - _c412*_c512*_c518 - 2*_c491*_c522 - _c493*_c515*alpha
+        _c525 = _c429/(-_c490 + 2*_c503 + 2)
+        _c526 = 0.93056815579702628761*_c351 + phi_
+        _c527 = numpy.sin(_c526)
+        _c528 = _c527**2
+        _c529 = _c350*_c528
+        _c530 = numpy.minimum(numpy.minimum(1/5, _c349), dt/numpy.sqrt(_c359*(_c356 + _c357*_c528)**2 + _c529))
+        _c531 = numpy.cos(_c526)
+        _c532 = _c361*_c531
+        _c533 = _c365*_c527
+        _c534 = (_c527*_c527*_c527)
+        _c535 = (_c531*_c531*_c531)
+        _c536 = (_c531*_c531*_c531*_c531*_c531)
+        _c537 = _c531**2
+        _c538 = _c531*d_
+        _c539 = 1.8611363115940525752*_c351 + _c381
+        _c540 = numpy.sin(_c539)
+        _c541 = _c365*_c540
+        _c542 = 2*_c531
+        _c543 = (_c527*_c527*_c527*_c527)
+        _c544 = _c369*_c535
+        _c545 = _c540**2
+        _c546 = (1/48)*_c531
+        _c547 = _c527*r_
+        _c548 = _c394*_c527
+        _c549 = _c369*_c527
+        _c550 = (_c531*_c531*_c531*_c531)
+        _c551 = _c361*_c547 + _c393*_c538 - _c396*_c529*_c538 - 4*_c537*_c549 + _c548 + (4/3)*_c549*_c550
+        _c552 = _c400*_c540
+        _c553 = _c547*alpha
+        _c554 = (2/3)*_c531*_c553 - 2/3*_c552
+        _c555 = _c537*r_
+        _c556 = -_c396*_c547 + _c405*_c534 - _c531*_c552 + _c538
+        _c557 = _c364*_c531
+        _c558 = (7/12)*_c350*_c534*alpha + (1/48)*_c531*d_*r_ - _c533*_c537 - 1/12*_c533 - _c541*_c546
+        _c559 = (8/3)*_c534
+        _c560 = 4*_c350*_c358*_c535 - _c409 - _c410*_c559 - _c413*_c531 - _c414*_c536 + 8*_c527*alpha*d_*r_ - _c532
+        _c561 = _c350*_c527*_c531
+        _c562 = _c547*d_
+        _c563 = _c379*_c531
+        _c564 = _c529*alpha
+        _c565 = numpy.cos(_c539)
+        _c566 = -_c542*_c564 + _c562 + _c563*_c565 + _c563
+        _c567 = 4*_c350*_c527*alpha - _c422*_c538 - _c423*_c534
+        _c568 = 4*_c350*_c528*alpha + 2*_c350*_c537*alpha - _c423*_c543 - 2*_c537*_c564
+        _c569 = _c400*_c565
+        _c570 = -_c540*_c553 - _c542*_c569
+        _c571 = 8*_c350*_c358*_c527*_c565 + 2*_c350*_c358*_c528*_c531*_c540 - _c412*_c540*_c542 - _c412*_c559*_c565 - 2*_c538*_c569 - _c540*_c562*alpha
+        _c572 = _c429/(-_c537 + 2*_c550 + 2)
+        _c573 = (2/3)*_c372
+        _c574 = _c366*_c383
+        _c575 = (1/4)*d_
+        _c576 = (10/3)*_c369
+        _c577 = _c354*_c400 - _c404*alpha + _c405*_c420
+        _c578 = (1/24)*_c392
+        _c579 = (1/3)*_c365
+        _c580 = (1/3)*_c350*_c362*alpha + (1/24)*_c353*d_*r_ - 4/3*_c362*_c419 - _c374*_c579 - 1/8*_c574
+        _c581 = 0.34785484513745385737*signa_
+        _c582 = _c438*_c446
+        _c583 = _c400*_c433 + _c405*_c471 - _c461*alpha
+        _c584 = (1/24)*_c453
+        _c585 = (1/3)*_c350*_c436*alpha + (1/24)*_c432*d_*r_ - 4/3*_c436*_c470 - _c440*_c579 - 1/8*_c582
+        _c586 = 0.65214515486254614263*signa_
+        _c587 = _c486*_c493
+        _c588 = _c400*_c481 + _c405*_c518 - _c508*alpha
+        _c589 = (1/24)*_c500
+        _c590 = (1/3)*_c350*_c484*alpha + (1/24)*_c480*d_*r_ - 4/3*_c484*_c517 - _c488*_c579 - 1/8*_c587
+        _c591 = _c533*_c540
+        _c592 = _c400*_c528 + _c405*_c565 - _c555*alpha
+        _c593 = (1/24)*_c547
+        _c594 = (1/3)*_c350*_c531*alpha + (1/24)*_c527*d_*r_ - 4/3*_c531*_c564 - _c535*_c579 - 1/8*_c591
+        clz2_ = numpy.select([numpy.greater(zclose_, 1/2),True], [(1/2)*_c349*(0.34785484513745385737*(_c360*_c360*_c360)*(-_c353*_c378*_c379*d_ + _c353*_c378*_c383*_c391 + _c354*_c369*_c385 - 44/9*_c354*_c388 + _c362*_c370 + _c362*_c386*_c387 + _c363*_c364 - _c366*_c367 - _c369*_c389*_c390 + _c371*_c373 - _c374*_c375 + _c376*_c377 - 1/24*_c380*_c384 - _c430*(_c399*(_c362*_c408 + _c403*_c404 - _c406*_c407) + _c415*(_c392*_c408 + _c403*_c416 - _c407*_c421) + _c424*(_c403*_c425 - _c407*_c428 + _c408*_c427))) + _c360**2*_c581*((2/3)*_c350*_c362*alpha*d_ + (2/3)*(_c353*_c353*_c353*_c353*_c353)*_c358*_c368 + (26/9)*_c353*_c358*_c368*_c398 + (4/9)*_c353*_c358*_c368 + (1/24)*_c353*_c361*r_ + _c354*_c358*_c362*_c368*_c383 - _c371*_c378*_c576 - _c371*_c391 - _c374*_c573 - _c378*_c395 - 8/3*_c380*_c419 - _c383*_c388 - 1/8*_c389*_c397 - _c430*(_c399*(_c362*_c580 + _c404*_c577 - _c406*_c578) + _c415*(_c392*_c580 + _c416*_c577 - _c421*_c578) + _c424*(_c425*_c577 + _c427*_c580 - _c428*_c578)) - _c574*_c575) + 0.65214515486254614263*(_c435*_c435*_c435)*(_c364*_c437 - _c367*_c438 + _c369*_c433*_c448 - _c369*_c451*_c452 + _c370*_c436 + _c373*_c439 - _c375*_c440 + _c377*_c441 + _c387*_c436*_c449 + _c391*_c432*_c442*_c446 - 2*_c432*_c443*d_ - 44/9*_c433*_c450 - 1/24*_c444*_c447 - _c478*(_c457*(_c436*_c464 + _c460*_c461 - _c462*_c463) + _c466*(_c453*_c464 + _c460*_c467 - _c463*_c472) + _c473*(_c460*_c474 - _c463*_c477 + _c464*_c476))) + _c435**2*_c586*((2/3)*_c350*_c436*alpha*d_ + (2/3)*_c358*_c368*(_c432*_c432*_c432*_c432*_c432) + (26/9)*_c358*_c368*_c432*_c456 + (4/9)*_c358*_c368*_c432 + _c358*_c368*_c433*_c436*_c446 + (1/24)*_c361*_c432*r_ - _c391*_c439 - _c439*_c442*_c576 - _c440*_c573 - _c442*_c454 - 8/3*_c444*_c470 - _c446*_c450 - 1/8*_c451*_c455 - _c478*(_c457*(_c436*_c585 + _c461*_c583 - _c462*_c584) + _c466*(_c453*_c585 + _c467*_c583 - _c472*_c584) + _c473*(_c474*_c583 + _c476*_c585 - _c477*_c584)) - _c575*_c582) + 0.65214515486254614263*(_c483*_c483*_c483)*(_c364*_c485 - _c367*_c486 + _c369*_c481*_c495 - _c369*_c498*_c499 + _c370*_c484 + _c373*_c487 - _c375*_c488 + _c377*_c489 - _c379*_c480*_c490*d_ + _c387*_c484*_c496 + _c391*_c480*_c490*_c493 - 44/9*_c481*_c497 - 1/24*_c491*_c494 - _c525*(_c504*(_c484*_c511 + _c507*_c508 - _c509*_c510) + _c513*(_c500*_c511 + _c507*_c514 - _c510*_c519) + _c520*(_c507*_c521 - _c510*_c524 + _c511*_c523))) + _c483**2*_c586*((2/3)*_c350*_c484*alpha*d_ + (2/3)*_c358*_c368*(_c480*_c480*_c480*_c480*_c480) + (26/9)*_c358*_c368*_c480*_c503 + (4/9)*_c358*_c368*_c480 + _c358*_c368*_c481*_c484*_c493 + (1/24)*_c361*_c480*r_ - _c391*_c487 - _c487*_c490*_c576 - _c488*_c573 - _c490*_c501 - 8/3*_c491*_c517 - _c493*_c497 - 1/8*_c498*_c502 - _c525*(_c504*(_c484*_c590 + _c508*_c588 - _c509*_c589) + _c513*(_c500*_c590 + _c514*_c588 - _c519*_c589) + _c520*(_c521*_c588 + _c523*_c590 - _c524*_c589)) - _c575*_c587) + 0.34785484513745385737*(_c530*_c530*_c530)*(_c364*_c532 - _c367*_c533 + _c369*_c528*_c542 - _c369*_c545*_c546 + _c370*_c531 + _c373*_c534 - _c375*_c535 + _c377*_c536 - _c379*_c527*_c537*d_ + _c387*_c531*_c543 + _c391*_c527*_c537*_c540 - 44/9*_c528*_c544 - 1/24*_c538*_c541 - _c572*(_c551*(_c531*_c558 + _c554*_c555 - _c556*_c557) + _c560*(_c547*_c558 + _c554*_c561 - _c557*_c566) + _c567*(_c554*_c568 - _c557*_c571 + _c558*_c570))) + _c530**2*_c581*((2/3)*_c350*_c531*alpha*d_ + (2/3)*_c358*_c368*(_c527*_c527*_c527*_c527*_c527) + (26/9)*_c358*_c368*_c527*_c550 + (4/9)*_c358*_c368*_c527 + _c358*_c368*_c528*_c531*_c540 + (1/24)*_c361*_c527*r_ - _c391*_c534 - _c534*_c537*_c576 - _c535*_c573 - _c537*_c548 - 8/3*_c538*_c564 - _c540*_c544 - 1/8*_c545*_c549 - _c572*(_c551*(_c531*_c594 + _c555*_c592 - _c556*_c593) + _c560*(_c547*_c594 + _c561*_c592 - _c566*_c593) + _c567*(_c568*_c592 + _c570*_c594 - _c571*_c593)) - _c575*_c591)) + z2_,0], default=numpy.nan)
+        _c595 = 6*sighat_*(r_**2 + 1)
+        cle1_ = clz1_ - numpy.maximum(-_c595, numpy.minimum(_c595, clz1_))
+        _c596 = 6*sighat_*(r_**2 + 1)
+        cle2_ = clz2_ - numpy.maximum(-_c596, numpy.minimum(_c596, clz2_))
+        cldet_ = clg11_*clg22_ - clg12_**2
+        _c597 = r_**2
+        _c598 = 9*cos_phi_
+        _c599 = (1/2)*_c597*alpha*(_c598*phi_ + 2*(sin_phi_*sin_phi_*sin_phi_*sin_phi_*sin_phi_) - 5*(sin_phi_*sin_phi_*sin_phi_) + 3*sin_phi_)
+        _c600 = numpy.greater(zclose_, 1/2)
+        clmu_ = numpy.select([numpy.logical_and(_c600, numpy.greater(cldet_, (1/100)*clg11_*clg22_)),numpy.logical_and(_c600, numpy.greater(clg11_, 0)),True], [((8/15)*_c597*alpha**2*(-cle1_*clg12_ + cle2_*clg11_)*(_c598 + 4*(sin_phi_*sin_phi_*sin_phi_*sin_phi_*sin_phi_*sin_phi_) - 12*(sin_phi_*sin_phi_*sin_phi_*sin_phi_) + 27*sin_phi_**2 - 9) + _c599*(cle1_*clg22_ - cle2_*clg12_))/cldet_,_c599*cle1_/clg11_,0], default=numpy.nan)
+        muc_ = clmu_
+        _c601 = (1/2)*r_*abs(ka_*sig_)
+        _c602 = -_c601
+        _c603 = numpy.greater(zclose_, 1/2)
+        muz_ = numpy.select([numpy.logical_and(_c603, numpy.less_equal(sig0_, abs(sig_))),_c603,numpy.logical_and(numpy.greater(zfix_, 1/2), numpy.not_equal(g1z_, 0)),True], [numpy.maximum(_c602, numpy.minimum(_c601, muc_)),0,-numpy.maximum(_c602, numpy.minimum(_c601, (1/2)*zerr_/(dt*g1z_))),0], default=numpy.nan)
+        uz1_ = numpy.select([numpy.logical_or(numpy.greater(zclose_, 1/2), numpy.greater(zfix_, 1/2)),True], [muz_*numpy.cos(phim_)**2,0], default=numpy.nan)
+        _c604 = numpy.sin(phim_)
+        uz2_ = numpy.select([numpy.logical_or(numpy.greater(zclose_, 1/2), numpy.greater(zfix_, 1/2)),True], [-2/3*alpha*muz_*(4*(_c604*_c604*_c604) - 6*_c604),0], default=numpy.nan)
         ubz1_ = ubf1_ + uz1_
         ubz2_ = ubf2_ + uz2_
         u1r_ = cos_th_*ubz1_ - sin_th_*ubz2_
@@ -2441,27 +2953,27 @@ def crosschain_digital_step_g0(x, m, t, alpha, dt, tol, u_max, u_min, theta, the
         snt1_ = (-ba1_ + cmd1_)/ga1_
         cmd2_ = (-lagr_*m47 + u2s_)/(1 - lagr_)
         snt2_ = (-ba2_ + cmd2_)/ga2_
-        _c108 = numpy.maximum(abs(snt1_), abs(snt2_))
-        clamp_ = numpy.select([numpy.logical_and(numpy.greater(_c108, u_max), numpy.greater(u_max, 0)),True], [numpy.minimum(1, u_max/_c108),1], default=numpy.nan)
-        _c109 = lagr_*m47
-        _c110 = lagr_ - 1
-        _c111 = ba2_ + clamp_*ga2_*snt2_
-        _c112 = _c109 - _c110*_c111
-        _c113 = lagr_*m46
-        _c114 = ba1_ + clamp_*ga1_*snt1_
-        _c115 = -_c110*_c114 + _c113
-        _c116 = -_c110
-        _c117 = _c109 + _c111*_c116
-        _c118 = _c113 + _c114*_c116
-        _c119 = (m21*m21*m21)
-        _c120 = xp1*xp2
-        _c121 = dt*(_c112*xp1**2 - _c115*(_c120 + xp3)) + xp4
-        _c122 = dt*(-_c112*(_c120 - xp3) + _c115*xp2**2) - xp5
-        leave_ = numpy.select([numpy.logical_and(numpy.logical_and(numpy.equal(started_b_, 1), numpy.less_equal(term_, 1/2)), numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.less(_c119, (1/4096)*abs(_c121*sin_th_ + _c122*cos_th_)), numpy.less(_c119, (1/4096)*abs(_c121*cos_th_ - _c122*sin_th_))), numpy.less(m21**2, (1/256)*abs(dt*(_c117*xp1 - _c118*xp2) + xp3))), numpy.less(m21, (1/16)*abs(cos_th_*(_c118*dt + xp1) + sin_th_*(_c117*dt + xp2)))), numpy.less(m21, (1/16)*abs(cos_th_*(_c112*dt + xp2) - sin_th_*(_c115*dt + xp1))))),True], [1,0], default=numpy.nan)
-        _c123 = clamp_*snt1_
-        qnt1_ = numpy.select([numpy.greater(u_min, 0),True], [u_min*numpy.floor(1/2 + (_c123 + m61)/u_min),_c123], default=numpy.nan)
-        _c124 = clamp_*snt2_
-        qnt2_ = numpy.select([numpy.greater(u_min, 0),True], [u_min*numpy.floor(1/2 + (_c124 + m62)/u_min),_c124], default=numpy.nan)
+        _c605 = numpy.maximum(abs(snt1_), abs(snt2_))
+        clamp_ = numpy.select([numpy.logical_and(numpy.greater(_c605, u_max), numpy.greater(u_max, 0)),True], [numpy.minimum(1, u_max/_c605),1], default=numpy.nan)
+        _c606 = lagr_*m47
+        _c607 = lagr_ - 1
+        _c608 = ba2_ + clamp_*ga2_*snt2_
+        _c609 = _c606 - _c607*_c608
+        _c610 = lagr_*m46
+        _c611 = ba1_ + clamp_*ga1_*snt1_
+        _c612 = -_c607*_c611 + _c610
+        _c613 = -_c607
+        _c614 = _c606 + _c608*_c613
+        _c615 = _c610 + _c611*_c613
+        _c616 = (m21*m21*m21)
+        _c617 = xp1*xp2
+        _c618 = dt*(_c609*xp1**2 - _c612*(_c617 + xp3)) + xp4
+        _c619 = dt*(-_c609*(_c617 - xp3) + _c612*xp2**2) - xp5
+        leave_ = numpy.select([numpy.logical_and(numpy.logical_and(numpy.equal(started_b_, 1), numpy.less_equal(term_, 1/2)), numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.less(_c616, (1/4096)*abs(_c618*sin_th_ + _c619*cos_th_)), numpy.less(_c616, (1/4096)*abs(_c618*cos_th_ - _c619*sin_th_))), numpy.less(m21**2, (1/256)*abs(dt*(_c614*xp1 - _c615*xp2) + xp3))), numpy.less(m21, (1/16)*abs(cos_th_*(_c615*dt + xp1) + sin_th_*(_c614*dt + xp2)))), numpy.less(m21, (1/16)*abs(cos_th_*(_c609*dt + xp2) - sin_th_*(_c612*dt + xp1))))),True], [1,0], default=numpy.nan)
+        _c620 = clamp_*snt1_
+        qnt1_ = numpy.select([numpy.greater(u_min, 0),True], [u_min*numpy.floor(1/2 + (_c620 + m61)/u_min),_c620], default=numpy.nan)
+        _c621 = clamp_*snt2_
+        qnt2_ = numpy.select([numpy.greater(u_min, 0),True], [u_min*numpy.floor(1/2 + (_c621 + m62)/u_min),_c621], default=numpy.nan)
         u1o_ = numpy.select([numpy.logical_or(numpy.greater(leave_, 1/2), numpy.greater(term_, 1/2)),True], [0,qnt1_], default=numpy.nan)
         u2o_ = numpy.select([numpy.logical_or(numpy.greater(leave_, 1/2), numpy.greater(term_, 1/2)),True], [0,qnt2_], default=numpy.nan)
         car1_ = numpy.select([numpy.logical_and(numpy.logical_and(numpy.less_equal(leave_, 1/2), numpy.less_equal(term_, 1/2)), numpy.greater(u_min, 0)),True], [clamp_*snt1_ + m61 - qnt1_,0], default=numpy.nan)
@@ -2470,17 +2982,17 @@ def crosschain_digital_step_g0(x, m, t, alpha, dt, tol, u_max, u_min, theta, the
         cout2_ = ba2_ + ga2_*u2o_
         modeo_ = numpy.select([numpy.logical_or(numpy.greater(leave_, 1/2), numpy.greater(term_, 1/2)),True], [0,modea_], default=numpy.nan)
         statusf_ = numpy.select([numpy.greater(leave_, 1/2),True], [3,statuso_], default=numpy.nan)
-        _c125 = numpy.greater(over_, 1/2)
-        _c126 = numpy.equal(started_b_, 0)
-        _c127 = numpy.logical_or(_c126, numpy.greater(cycend_, 1/2))
-        _c128 = numpy.less_equal(over_, 1/2)
-        _c129 = numpy.greater(steer1_, 1/2)
-        _c130 = numpy.equal(nmode_, 7)
-        _c131 = numpy.not_equal(cyclen_, m4)
-        _c132 = numpy.logical_and(numpy.less(need1_, 1/2), numpy.logical_or(_c129, numpy.greater_equal(ez_, abs(z1eff_))))
-        _c133 = numpy.greater(steer2_, 1/2)
-        _c134 = 1 - lagr_
-        _out = numpy.broadcast_arrays(u1o_, u2o_, 1, th_, modeo_, statusf_, cyclen_, targeta_, speeda_, signa_, dpsi_ + numpy.select([_c125,True], [psi0_,psiu_], default=numpy.nan), m9 + numpy.select([numpy.logical_and(numpy.not_equal(m2, modeo_), numpy.not_equal(started_b_, 0)),True], [1,0], default=numpy.nan), numpy.select([_c127,True], [size_,m10], default=numpy.nan), ka_, rmaxn_, numpy.select([_c128,_c129,numpy.logical_or(numpy.logical_or(numpy.logical_or(_c130, _c131), _c132), numpy.equal(nmode_, 3)),numpy.logical_and(numpy.equal(scon_, snear_), numpy.not_equal(choice_, 2)),True], [m13,-1,0,2,choice_ + 1], default=numpy.nan), numpy.select([_c128,_c133,numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.logical_or(_c130, _c131), numpy.logical_not(_c132)), numpy.equal(nmode_, 4)), numpy.logical_and(numpy.less(need2_, 1/2), numpy.logical_or(_c133, numpy.greater_equal(ez_, abs(z2_))))),True], [m14,-1,0,grow2_ + 1], default=numpy.nan), dt*abs(sig_) + numpy.select([_c125,True], [0,m15], default=numpy.nan), numpy.select([_c125,True], [tau0_,m16], default=numpy.nan), numpy.select([_c125,True], [0,m17], default=numpy.nan) + 1, land_ + numpy.select([_c125,True], [0,m18], default=numpy.nan), arrivea_, pseta_, numpy.select([_c126,True], [size_,m21], default=numpy.nan), numpy.select([_c125,True], [nstall_,m22], default=numpy.nan), m23 + numpy.select([_c125,True], [1,0], default=numpy.nan), (_c134*cout1_ - ba1_ + lagr_*m46)/ga1_, (_c134*cout2_ - ba2_ + lagr_*m47)/ga2_, m24, m25, m26, m27, t, x1, x2, saa1n_, sa1n_, s111n_, sxa1n_, sx1n_, saa2n_, sa2n_, s112n_, sxa2n_, sx2n_, sxx1n_, sxx2n_, nsamp_, cout1_ + lage_*(-cout1_ + m46), cout2_ + lage_*(-cout2_ + m47), ga1_ - 1, ba1_, ga2_ - 1, ba2_, numpy.select([_c127,numpy.logical_not(numpy.logical_or(numpy.equal(modea_, 1), numpy.equal(modea_, 2))),True], [0,1,m52], default=numpy.nan), numpy.select([_c125,True], [npend_,m53], default=numpy.nan), m54 + numpy.select([numpy.logical_and(_c125, numpy.greater(npend_, 1/2)),True], [1,0], default=numpy.nan), numpy.select([_c125,True], [nnoise_,m55], default=numpy.nan), e1n_, e2n_, nc0_, nc1_, numpy.select([numpy.logical_and(_c125, numpy.less_equal(stop_, 1/2)),_c125,True], [0,m60 + 1,m60], default=numpy.nan), car1_, car2_, 0.0 * x1 + 0.0 * m0 + 0.0 * t + 0.0 * alpha + 0.0 * dt + 0.0 * tol + 0.0 * u_max + 0.0 * u_min + 0.0 * theta_in + 0.0 * theta_fixed + 0.0 * direction + 0.0 * d2_point + 0.0 * delay + 0.0 * lag + 0.0 * unit_input)[:-1]
+        _c622 = numpy.greater(over_, 1/2)
+        _c623 = numpy.equal(started_b_, 0)
+        _c624 = numpy.logical_or(_c623, numpy.greater(cycend_, 1/2))
+        _c625 = numpy.less_equal(over_, 1/2)
+        _c626 = numpy.greater(steer1_, 1/2)
+        _c627 = numpy.equal(nmode_, 7)
+        _c628 = numpy.not_equal(cyclen_, m4)
+        _c629 = numpy.logical_and(numpy.less(need1_, 1/2), numpy.logical_or(_c626, numpy.greater_equal(ez_, abs(z1eff_))))
+        _c630 = numpy.greater(steer2_, 1/2)
+        _c631 = 1 - lagr_
+        _out = numpy.broadcast_arrays(u1o_, u2o_, 1, th_, modeo_, statusf_, cyclen_, targeta_, speeda_, signa_, dpsi_ + numpy.select([_c622,True], [psi0_,psiu_], default=numpy.nan), m9 + numpy.select([numpy.logical_and(numpy.not_equal(m2, modeo_), numpy.not_equal(started_b_, 0)),True], [1,0], default=numpy.nan), numpy.select([_c624,True], [size_,m10], default=numpy.nan), ka_, rmaxn_, numpy.select([_c625,_c626,numpy.logical_or(numpy.logical_or(numpy.logical_or(_c627, _c628), _c629), numpy.equal(nmode_, 3)),numpy.logical_and(numpy.equal(scon_, snear_), numpy.not_equal(choice_, 2)),True], [m13,-1,0,2,choice_ + 1], default=numpy.nan), numpy.select([_c625,_c630,numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.logical_or(_c627, _c628), numpy.logical_not(_c629)), numpy.equal(nmode_, 4)), numpy.logical_and(numpy.less(need2_, 1/2), numpy.logical_or(_c630, numpy.greater_equal(ez_, abs(z2_))))),True], [m14,-1,0,grow2_ + 1], default=numpy.nan), dt*abs(sig_) + numpy.select([_c622,True], [0,m15], default=numpy.nan), numpy.select([_c622,True], [tau0_,m16], default=numpy.nan), numpy.select([_c622,True], [0,m17], default=numpy.nan) + 1, land_ + numpy.select([_c622,True], [0,m18], default=numpy.nan), arrivea_, pseta_, numpy.select([_c623,True], [size_,m21], default=numpy.nan), numpy.select([_c622,True], [nstall_,m22], default=numpy.nan), m23 + numpy.select([_c622,True], [1,0], default=numpy.nan), (_c631*cout1_ - ba1_ + lagr_*m46)/ga1_, (_c631*cout2_ - ba2_ + lagr_*m47)/ga2_, m24, m25, m26, m27, t, x1, x2, saa1n_, sa1n_, s111n_, sxa1n_, sx1n_, saa2n_, sa2n_, s112n_, sxa2n_, sx2n_, sxx1n_, sxx2n_, nsamp_, cout1_ + lage_*(-cout1_ + m46), cout2_ + lage_*(-cout2_ + m47), ga1_ - 1, ba1_, ga2_ - 1, ba2_, numpy.select([_c624,numpy.logical_not(numpy.logical_or(numpy.equal(modea_, 1), numpy.equal(modea_, 2))),True], [0,1,m52], default=numpy.nan), numpy.select([_c622,True], [npend_,m53], default=numpy.nan), m54 + numpy.select([numpy.logical_and(_c622, numpy.greater(npend_, 1/2)),True], [1,0], default=numpy.nan), numpy.select([_c622,True], [nnoise_,m55], default=numpy.nan), e1n_, e2n_, nc0_, nc1_, numpy.select([numpy.logical_and(_c622, numpy.less_equal(stop_, 1/2)),_c622,True], [0,m60 + 1,m60], default=numpy.nan), car1_, car2_, 0.0 * x1 + 0.0 * m0 + 0.0 * t + 0.0 * alpha + 0.0 * dt + 0.0 * tol + 0.0 * u_max + 0.0 * u_min + 0.0 * theta_in + 0.0 * theta_fixed + 0.0 * direction + 0.0 * d2_point + 0.0 * delay + 0.0 * lag + 0.0 * unit_input)[:-1]
         return numpy.stack(_out, axis=-1).reshape(_out[0].shape + (65,))
 
 
@@ -2802,51 +3314,55 @@ def crosschain_digital_step_gpi(x, m, t, alpha, dt, tol, u_max, u_min, theta, th
         _c69 = numpy.equal(mode_, 0)
         nmode_ = numpy.select([numpy.greater(npend_, 1/2),numpy.logical_and(numpy.logical_and(_c68, numpy.equal(m2, 2)), numpy.equal(started_b_, 1)),numpy.logical_and(_c69, numpy.less(floor_, abs(xb1))),numpy.logical_and(_c68, _c69),_c69,True], [nfin_,1,2,1,6,mode_], default=numpy.nan)
         psi0_ = numpy.select([numpy.greater_equal(abs(psi_), numpy.pi - epsphi_),True], [numpy.pi*branch_,psi_], default=numpy.nan)
+        _c70 = alpha*r_**2
+        nsens_ = numpy.maximum(numpy.maximum(4*_c70, 12*_c70*abs(d_)), 6*alpha*(r_*r_*r_))
+        nclose_ = numpy.select([numpy.logical_and(numpy.greater(nsens_, 0), numpy.greater(unit_input, 1/2)),True], [1,0], default=numpy.nan)
+        narrpsi_ = numpy.maximum(1/8000, (1/8)*ephi_)/kk_
         nsign_ = numpy.select([numpy.equal(nmode_, 1),numpy.equal(nmode_, 2),numpy.logical_or(numpy.equal(nmode_, 3), numpy.equal(nmode_, 4)),numpy.equal(nmode_, 5),numpy.equal(nmode_, 7),True], [numpy.select([numpy.greater_equal(xb2, 0),True], [1,-1], default=numpy.nan),numpy.select([numpy.greater_equal(xb1, 0),True], [1,-1], default=numpy.nan),mu1_,mu2_,mu1_,1], default=numpy.nan)
-        _c70 = numpy.pi**(-1.0)
-        _c71 = 2*_c70*(2*ephi_*nsign_ + psi0_)
-        _c72 = (1/2)*numpy.pi
-        ntarget_ = numpy.select([numpy.equal(nmode_, 3),numpy.equal(nmode_, 5),numpy.logical_or(numpy.equal(nmode_, 6), numpy.equal(nmode_, 7)),True], [branch_,numpy.select([numpy.greater(nsign_, 0),True], [_c72*(numpy.floor(_c71) + 1),_c72*(numpy.ceil(_c71) - 1)], default=numpy.nan),numpy.select([numpy.equal(mode_, 6),True], [((2/3)*_c70*abs(xb4)/alpha + (3/16)*abs(xb5)/alpha**2)**(1/3),rg_], default=numpy.nan),0], default=numpy.nan)
-        _c73 = nsign_**(-1.0)
-        _c74 = (r_*r_*r_)
-        _c75 = _c74*alpha
-        _c76 = (3/2)*_c75
-        _c77 = numpy.pi*ntarget_
-        _c78 = _c77 - phi_
-        _c79 = _c77 + numpy.arctan2(numpy.sin(_c78), -numpy.cos(_c78))
-        _c80 = numpy.cos(_c79)
-        _c81 = _c75*numpy.sin(_c79)
-        tau0_ = numpy.select([numpy.equal(nmode_, 1),numpy.equal(nmode_, 2),numpy.equal(nmode_, 3),numpy.equal(nmode_, 4),numpy.equal(nmode_, 5),numpy.equal(nmode_, 6),numpy.equal(nmode_, 7),True], [abs(xb2),abs(xb1),_c73*(-r_ + numpy.maximum(0, _c74 + (2/3)*(-_c76*(_c79 - numpy.pi) - numpy.pi*_c76 - 1/3*(_c80*_c80*_c80)*_c81 - 1/6*_c80*_c81 + xb4)/(numpy.pi*alpha*ntarget_))**(1/3))/cos_phi_,(3/16)*_c73*z2_/(alpha**2*r_**2),nsign_*(ntarget_ - psi0_)/kk_,ntarget_ + xb1,(ntarget_ - r_)/abs(cos_phi_),0], default=numpy.nan)
-        _c82 = r_**2
-        nnoise_ = sighat_*numpy.select([numpy.equal(nmode_, 3),numpy.equal(nmode_, 4),numpy.equal(nmode_, 5),True], [2,(3*_c82 + 1)/numpy.maximum(floor_, (16/3)*_c82*alpha**2),1/(kk_*numpy.maximum(floor_, r_)),1], default=numpy.nan)
-        _c83 = abs(tau0_)
-        _c84 = ez_/numpy.maximum(_c83, floor_)
-        _c85 = (r_*r_*r_)
-        _c86 = numpy.pi*alpha
-        _c87 = (3/2)*_c85
-        _c88 = numpy.pi*ntarget_
-        _c89 = _c88 - phi_
-        _c90 = _c88 + numpy.arctan2(numpy.sin(_c89), -numpy.cos(_c89))
-        _c91 = numpy.cos(_c90)
-        _c92 = _c85*alpha*numpy.sin(_c90)
-        narrive_ = numpy.maximum(2*nnoise_, numpy.select([numpy.logical_or(numpy.equal(nmode_, 1), numpy.equal(nmode_, 2)),numpy.equal(nmode_, 3),numpy.equal(nmode_, 4),numpy.equal(nmode_, 5),True], [numpy.maximum(numpy.maximum(6*sighat_, dt*u_min), numpy.minimum((1/4)*_c83, (1/8)*tol)),ez_/(_c84 + 9*_c86*numpy.maximum(r_, numpy.maximum(0, _c85 + (2/3)*(-_c86*_c87 - _c87*alpha*(_c90 - numpy.pi) - 1/3*(_c91*_c91*_c91)*_c92 - 1/6*_c91*_c92 + xb4)/(numpy.pi*alpha*ntarget_))**(1/3))**2),ez_/(_c84 + (32/3)*alpha**2*r_**2),numpy.maximum(1/8000, (1/8)*ephi_)/kk_,(1/1000)*_c83 + floor_], default=numpy.nan))
-        _c93 = (1/1000000)*dt**2
-        det1_ = -sa1n_**2 + (_c93 + s111n_)*(_c93 + saa1n_)
+        _c71 = numpy.pi**(-1.0)
+        _c72 = 2*_c71*(2*ephi_*nsign_ + psi0_)
+        _c73 = (1/2)*numpy.pi
+        ntarget_ = numpy.select([numpy.equal(nmode_, 3),numpy.equal(nmode_, 5),numpy.logical_or(numpy.equal(nmode_, 6), numpy.equal(nmode_, 7)),True], [branch_,numpy.select([numpy.greater(nsign_, 0),True], [_c73*(numpy.floor(_c72) + 1),_c73*(numpy.ceil(_c72) - 1)], default=numpy.nan),numpy.select([numpy.equal(mode_, 6),True], [((2/3)*_c71*abs(xb4)/alpha + (3/16)*abs(xb5)/alpha**2)**(1/3),rg_], default=numpy.nan),0], default=numpy.nan)
+        _c74 = nsign_**(-1.0)
+        _c75 = (r_*r_*r_)
+        _c76 = _c75*alpha
+        _c77 = (3/2)*_c76
+        _c78 = numpy.pi*ntarget_
+        _c79 = _c78 - phi_
+        _c80 = _c78 + numpy.arctan2(numpy.sin(_c79), -numpy.cos(_c79))
+        _c81 = numpy.cos(_c80)
+        _c82 = _c76*numpy.sin(_c80)
+        tau0_ = numpy.select([numpy.equal(nmode_, 1),numpy.equal(nmode_, 2),numpy.equal(nmode_, 3),numpy.equal(nmode_, 4),numpy.equal(nmode_, 5),numpy.equal(nmode_, 6),numpy.equal(nmode_, 7),True], [abs(xb2),abs(xb1),_c74*(-r_ + numpy.maximum(0, _c75 + (2/3)*(-_c77*(_c80 - numpy.pi) - numpy.pi*_c77 - 1/3*(_c81*_c81*_c81)*_c82 - 1/6*_c81*_c82 + xb4)/(numpy.pi*alpha*ntarget_))**(1/3))/cos_phi_,(3/16)*_c74*z2_/(alpha**2*r_**2),nsign_*(ntarget_ - psi0_)/kk_,ntarget_ + xb1,(ntarget_ - r_)/abs(cos_phi_),0], default=numpy.nan)
+        _c83 = r_**2
+        nnoise_ = sighat_*numpy.select([numpy.equal(nmode_, 3),numpy.equal(nmode_, 4),numpy.equal(nmode_, 5),True], [2,(3*_c83 + 1)/numpy.maximum(floor_, (16/3)*_c83*alpha**2),1/(kk_*numpy.maximum(floor_, r_)),1], default=numpy.nan)
+        _c84 = abs(tau0_)
+        _c85 = ez_/numpy.maximum(_c84, floor_)
+        _c86 = (r_*r_*r_)
+        _c87 = numpy.pi*alpha
+        _c88 = (3/2)*_c86
+        _c89 = numpy.pi*ntarget_
+        _c90 = _c89 - phi_
+        _c91 = _c89 + numpy.arctan2(numpy.sin(_c90), -numpy.cos(_c90))
+        _c92 = numpy.cos(_c91)
+        _c93 = _c86*alpha*numpy.sin(_c91)
+        narrive_ = numpy.maximum(2*nnoise_, numpy.select([numpy.logical_or(numpy.equal(nmode_, 1), numpy.equal(nmode_, 2)),numpy.equal(nmode_, 3),numpy.equal(nmode_, 4),numpy.equal(nmode_, 5),True], [numpy.maximum(numpy.maximum(6*sighat_, dt*u_min), numpy.minimum((1/4)*_c84, (1/8)*tol)),ez_/(_c85 + 9*_c87*numpy.maximum(r_, numpy.maximum(0, _c86 + (2/3)*(-_c87*_c88 - _c88*alpha*(_c91 - numpy.pi) - 1/3*(_c92*_c92*_c92)*_c93 - 1/6*_c92*_c93 + xb4)/(numpy.pi*alpha*ntarget_))**(1/3))**2),ez_/(_c85 + (32/3)*alpha**2*r_**2),numpy.select([numpy.logical_and(numpy.greater(nclose_, 1/2), numpy.greater(numpy.cos(ntarget_), 1/2)),True], [numpy.minimum(narrpsi_, floor_/(kk_*nsens_)),narrpsi_], default=numpy.nan),(1/1000)*_c84 + floor_], default=numpy.nan))
         _c94 = (1/1000000)*dt**2
-        graw1_ = (-sa1n_*sx1n_ + (_c94 + s111n_)*(_c94 + sxa1n_))/det1_
+        det1_ = -sa1n_**2 + (_c94 + s111n_)*(_c94 + saa1n_)
         _c95 = (1/1000000)*dt**2
-        braw1_ = (-sa1n_*(_c95 + sxa1n_) + sx1n_*(_c95 + saa1n_))/det1_
+        graw1_ = (-sa1n_*sx1n_ + (_c95 + s111n_)*(_c95 + sxa1n_))/det1_
+        _c96 = (1/1000000)*dt**2
+        braw1_ = (-sa1n_*(_c96 + sxa1n_) + sx1n_*(_c96 + saa1n_))/det1_
         s21_ = numpy.maximum((1/1000000000000)*sxx1n_, -braw1_*sx1n_ - graw1_*sxa1n_ + sxx1n_)/numpy.maximum(1, m45 - 2)
         se1_ = numpy.sqrt(s21_*((1/1000000)*dt**2 + saa1n_)/det1_)
         seg1_ = numpy.sqrt(s21_*((1/1000000)*dt**2 + s111n_)/det1_)
         g1h_ = numpy.select([numpy.logical_and(numpy.greater_equal(m45, 6), numpy.less(seg1_, (1/4)*abs(graw1_ - 1))),True], [numpy.maximum(1/2, numpy.minimum(2, graw1_)),1], default=numpy.nan)
         b1h_ = numpy.select([numpy.logical_and(numpy.greater_equal(m45, 6), numpy.greater(abs(braw1_), numpy.maximum(4*se1_, (1/2)*u_min))),True], [numpy.maximum(-1/10, numpy.minimum(1/10, braw1_)),0], default=numpy.nan)
-        _c96 = (1/1000000)*dt**2
-        det2_ = -sa2n_**2 + (_c96 + s112n_)*(_c96 + saa2n_)
         _c97 = (1/1000000)*dt**2
-        graw2_ = (-sa2n_*sx2n_ + (_c97 + s112n_)*(_c97 + sxa2n_))/det2_
+        det2_ = -sa2n_**2 + (_c97 + s112n_)*(_c97 + saa2n_)
         _c98 = (1/1000000)*dt**2
-        braw2_ = (-sa2n_*(_c98 + sxa2n_) + sx2n_*(_c98 + saa2n_))/det2_
+        graw2_ = (-sa2n_*sx2n_ + (_c98 + s112n_)*(_c98 + sxa2n_))/det2_
+        _c99 = (1/1000000)*dt**2
+        braw2_ = (-sa2n_*(_c99 + sxa2n_) + sx2n_*(_c99 + saa2n_))/det2_
         s22_ = numpy.maximum((1/1000000000000)*sxx2n_, -braw2_*sx2n_ - graw2_*sxa2n_ + sxx2n_)/numpy.maximum(1, m45 - 2)
         se2_ = numpy.sqrt(s22_*((1/1000000)*dt**2 + saa2n_)/det2_)
         seg2_ = numpy.sqrt(s22_*((1/1000000)*dt**2 + s112n_)/det2_)
@@ -2868,10 +3384,10 @@ def crosschain_digital_step_gpi(x, m, t, alpha, dt, tol, u_max, u_min, theta, th
         statuso_ = numpy.select([numpy.greater(m3, 1/2),numpy.greater(done_b_, 1/2),numpy.greater(over_, 1/2),True], [m3,1,nstatus_,0], default=numpy.nan)
         term_ = numpy.select([numpy.greater(statuso_, 1/2),True], [1,0], default=numpy.nan)
         ub1u_ = numpy.select([numpy.equal(modea_, 1),numpy.equal(modea_, 2),numpy.equal(modea_, 5),numpy.equal(modea_, 6),True], [0,-signa_,-ka_*r_*signa_*sin_phi_,-1,cos_phi_**2*signa_], default=numpy.nan)
-        _c99 = ka_*r_
-        _c100 = 6*signa_
-        _c101 = (2/3)*alpha
-        ub2u_ = numpy.select([numpy.equal(modea_, 1),numpy.equal(modea_, 2),numpy.equal(modea_, 5),numpy.equal(modea_, 6),True], [-signa_,0,-_c101*(_c100*_c99*sin_phi_**2 - 3*_c99*signa_),0,-_c101*(-_c100*sin_phi_ + 4*signa_*(sin_phi_*sin_phi_*sin_phi_))], default=numpy.nan)
+        _c100 = ka_*r_
+        _c101 = 6*signa_
+        _c102 = (2/3)*alpha
+        ub2u_ = numpy.select([numpy.equal(modea_, 1),numpy.equal(modea_, 2),numpy.equal(modea_, 5),numpy.equal(modea_, 6),True], [-signa_,0,-_c102*(_c100*_c101*sin_phi_**2 - 3*_c100*signa_),0,-_c102*(-_c101*sin_phi_ + 4*signa_*(sin_phi_*sin_phi_*sin_phi_))], default=numpy.nan)
         umag_ = numpy.maximum(abs(cos_th_*ub2u_ + sin_th_*ub1u_)/ga2_, abs(cos_th_*ub1u_ - sin_th_*ub2u_)/ga1_)
         unorm_ = numpy.select([numpy.greater(unit_input, 1/2),True], [numpy.sqrt(ub1u_**2 + ub2u_**2),0], default=numpy.nan)
         uinv_ = numpy.select([numpy.greater(unorm_, 0),True], [unorm_**(-1.0),0], default=numpy.nan)
@@ -2884,39 +3400,552 @@ def crosschain_digital_step_gpi(x, m, t, alpha, dt, tol, u_max, u_min, theta, th
         smin_ = numpy.select([numpy.logical_and(numpy.greater(u_min, 0), numpy.greater(umag_, 0)),True], [numpy.minimum(sig0_, u_min/umag_),0], default=numpy.nan)
         sig_ = numpy.select([numpy.greater(smin_, abs(sig1_)),True], [smin_*numpy.select([numpy.greater_equal(sig1_, 0),True], [1,-1], default=numpy.nan),sig1_], default=numpy.nan)
         dpsi_ = numpy.select([numpy.equal(modea_, 5),True], [dt*ka_*sig_*signa_,0], default=numpy.nan)
-        _c102 = phi_ - pseta_
-        perr_ = numpy.select([numpy.logical_or(numpy.logical_or(numpy.equal(modea_, 3), numpy.equal(modea_, 4)), numpy.equal(modea_, 7)),True], [numpy.arctan2(-numpy.sin(_c102), -numpy.cos(_c102)),0], default=numpy.nan)
+        _c103 = phi_ - pseta_
+        perr_ = numpy.select([numpy.logical_or(numpy.logical_or(numpy.equal(modea_, 3), numpy.equal(modea_, 4)), numpy.equal(modea_, 7)),True], [numpy.arctan2(-numpy.sin(_c103), -numpy.cos(_c103)),0], default=numpy.nan)
         dband_ = numpy.maximum(1/2000, 6*sighat_/numpy.maximum(r_, tol))
         mu2h_ = -numpy.maximum(-1, numpy.minimum(1, (1/4000)*(perr_ - numpy.maximum(-1/2000, numpy.minimum(1/2000, perr_)))/(dband_*dt)))
         phim_ = phi_ + (1/2)*numpy.select([numpy.equal(modea_, 5),True], [dpsi_,dt*mu2h_], default=numpy.nan)
-        _c103 = r_*numpy.sin(phim_)
-        ubf1_ = numpy.select([numpy.equal(modea_, 5),numpy.logical_or(numpy.logical_or(numpy.equal(modea_, 3), numpy.equal(modea_, 4)), numpy.equal(modea_, 7)),True], [-_c103*ka_*sig_*signa_,-_c103*mu2h_ + sig_*signa_*numpy.cos(phim_)**2,sig_*ub1u_], default=numpy.nan)
-        _c104 = sig_*signa_
-        _c105 = ka_*r_
-        _c106 = numpy.sin(phim_)
-        _c107 = _c106**2
-        _c108 = 6*_c104
-        _c109 = (2/3)*alpha
-        _c110 = mu2h_*r_
-        ubf2_ = numpy.select([numpy.equal(modea_, 5),numpy.logical_or(numpy.logical_or(numpy.equal(modea_, 3), numpy.equal(modea_, 4)), numpy.equal(modea_, 7)),True], [-_c109*(-3*_c104*_c105 + _c105*_c107*_c108),-_c109*(4*_c104*(_c106*_c106*_c106) - _c106*_c108 + 6*_c107*_c110 - 3*_c110),sig_*ub2u_], default=numpy.nan)
-        _c111 = numpy.greater(steer1_, 1/2)
-        plane_ = numpy.select([numpy.less_equal(over_, 1/2),_c111,numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.equal(nmode_, 3), numpy.equal(nmode_, 7)), numpy.not_equal(cyclen_, m4)), numpy.logical_and(numpy.less(need1_, 1/2), numpy.logical_or(_c111, numpy.greater_equal(ez_, abs(z1eff_))))),numpy.logical_and(numpy.equal(scon_, snear_), numpy.not_equal(choice_, 2)),True], [m13,-1,0,2,choice_ + 1], default=numpy.nan)
-        _c112 = numpy.greater(steer2_, 1/2)
-        pland_ = numpy.select([numpy.less_equal(over_, 1/2),_c112,numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.equal(nmode_, 4), numpy.equal(nmode_, 7)), numpy.not_equal(cyclen_, m4)), numpy.logical_and(numpy.less(need2_, 1/2), numpy.logical_or(_c112, numpy.greater_equal(ez_, abs(z2_))))), numpy.logical_not(numpy.logical_and(numpy.less(need1_, 1/2), numpy.logical_or(numpy.greater(steer1_, 1/2), numpy.greater_equal(ez_, abs(z1eff_)))))),True], [m14,-1,0,grow2_ + 1], default=numpy.nan)
+        _c104 = r_*numpy.sin(phim_)
+        ubf1_ = numpy.select([numpy.equal(modea_, 5),numpy.logical_or(numpy.logical_or(numpy.equal(modea_, 3), numpy.equal(modea_, 4)), numpy.equal(modea_, 7)),True], [-_c104*ka_*sig_*signa_,-_c104*mu2h_ + sig_*signa_*numpy.cos(phim_)**2,sig_*ub1u_], default=numpy.nan)
+        _c105 = sig_*signa_
+        _c106 = ka_*r_
+        _c107 = numpy.sin(phim_)
+        _c108 = _c107**2
+        _c109 = 6*_c105
+        _c110 = (2/3)*alpha
+        _c111 = mu2h_*r_
+        ubf2_ = numpy.select([numpy.equal(modea_, 5),numpy.logical_or(numpy.logical_or(numpy.equal(modea_, 3), numpy.equal(modea_, 4)), numpy.equal(modea_, 7)),True], [-_c110*(-3*_c105*_c106 + _c106*_c108*_c109),-_c110*(4*_c105*(_c107*_c107*_c107) - _c107*_c109 + 6*_c108*_c111 - 3*_c111),sig_*ub2u_], default=numpy.nan)
+        _c112 = numpy.greater(steer1_, 1/2)
+        plane_ = numpy.select([numpy.less_equal(over_, 1/2),_c112,numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.equal(nmode_, 3), numpy.equal(nmode_, 7)), numpy.not_equal(cyclen_, m4)), numpy.logical_and(numpy.less(need1_, 1/2), numpy.logical_or(_c112, numpy.greater_equal(ez_, abs(z1eff_))))),numpy.logical_and(numpy.equal(scon_, snear_), numpy.not_equal(choice_, 2)),True], [m13,-1,0,2,choice_ + 1], default=numpy.nan)
+        _c113 = numpy.greater(steer2_, 1/2)
+        pland_ = numpy.select([numpy.less_equal(over_, 1/2),_c113,numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.equal(nmode_, 4), numpy.equal(nmode_, 7)), numpy.not_equal(cyclen_, m4)), numpy.logical_and(numpy.less(need2_, 1/2), numpy.logical_or(_c113, numpy.greater_equal(ez_, abs(z2_))))), numpy.logical_not(numpy.logical_and(numpy.less(need1_, 1/2), numpy.logical_or(numpy.greater(steer1_, 1/2), numpy.greater_equal(ez_, abs(z1eff_)))))),True], [m14,-1,0,grow2_ + 1], default=numpy.nan)
+        zclose_ = numpy.select([numpy.logical_and(numpy.logical_and(numpy.logical_and(numpy.equal(modea_, 5), numpy.greater(r_, 0)), numpy.greater(unit_input, 1/2)), numpy.greater(numpy.cos(targeta_), 1/2)),True], [1,0], default=numpy.nan)
         zfix_ = numpy.select([numpy.logical_and(numpy.logical_and(numpy.logical_and(numpy.equal(modea_, 5), numpy.greater(r_, 0)), numpy.greater(unit_input, 1/2)), numpy.less(plane_, -1/2)),True], [1,0], default=numpy.nan)
         zsel_ = numpy.select([numpy.logical_and(numpy.greater(zfix_, 1/2), numpy.less(pland_, -1/2)),True], [2,1], default=numpy.nan)
-        _c113 = r_**2
-        _c114 = 9*cos_phi_
-        g1z_ = numpy.select([numpy.less_equal(zfix_, 1/2),numpy.greater(zsel_, 3/2),True], [0,(8/15)*_c113*alpha**2*(_c114 - 4*(sin_phi_*sin_phi_*sin_phi_*sin_phi_*sin_phi_*sin_phi_) + 12*(sin_phi_*sin_phi_*sin_phi_*sin_phi_) - 27*sin_phi_**2 + 9),-1/2*_c113*alpha*(_c114*phi_ + numpy.pi*_c114 + 2*(sin_phi_*sin_phi_*sin_phi_*sin_phi_*sin_phi_) - 5*(sin_phi_*sin_phi_*sin_phi_) + 3*sin_phi_)], default=numpy.nan)
-        zjump_ = numpy.select([numpy.greater(zfix_, 1/2),True], [3*numpy.pi*alpha*(r_*r_*r_),1], default=numpy.nan)
-        z1c_ = numpy.select([numpy.less_equal(zfix_, 1/2),numpy.greater(zsel_, 3/2),True], [0,z2_,z1_ - zjump_*numpy.floor(z1_/zjump_ + 1/2)], default=numpy.nan)
-        _c115 = 6*sighat_*(r_**2 + 1)
-        zerr_ = z1c_ - numpy.maximum(-_c115, numpy.minimum(_c115, z1c_))
-        _c116 = (1/2)*r_*abs(ka_*sig_)
-        muz_ = numpy.select([numpy.logical_and(numpy.greater(zfix_, 1/2), numpy.not_equal(g1z_, 0)),True], [-numpy.maximum(-_c116, numpy.minimum(_c116, (1/2)*zerr_/(dt*g1z_))),0], default=numpy.nan)
-        uz1_ = numpy.select([numpy.greater(zfix_, 1/2),True], [muz_*numpy.cos(phim_)**2,0], default=numpy.nan)
-        _c117 = numpy.sin(phim_)
-        uz2_ = numpy.select([numpy.greater(zfix_, 1/2),True], [-2/3*alpha*muz_*(4*(_c117*_c117*_c117) - 6*_c117),0], default=numpy.nan)
+        _c114 = r_**2
+        _c115 = 9*cos_phi_
+        g1z_ = numpy.select([numpy.less_equal(zfix_, 1/2),numpy.greater(zsel_, 3/2),True], [0,(8/15)*_c114*alpha**2*(_c115 - 4*(sin_phi_*sin_phi_*sin_phi_*sin_phi_*sin_phi_*sin_phi_) + 12*(sin_phi_*sin_phi_*sin_phi_*sin_phi_) - 27*sin_phi_**2 + 9),-1/2*_c114*alpha*(_c115*phi_ + numpy.pi*_c115 + 2*(sin_phi_*sin_phi_*sin_phi_*sin_phi_*sin_phi_) - 5*(sin_phi_*sin_phi_*sin_phi_) + 3*sin_phi_)], default=numpy.nan)
+        zjump_ = numpy.select([numpy.logical_or(numpy.greater(zclose_, 1/2), numpy.greater(zfix_, 1/2)),True], [3*numpy.pi*alpha*(r_*r_*r_),1], default=numpy.nan)
+        z1w_ = numpy.select([numpy.logical_or(numpy.greater(zclose_, 1/2), numpy.greater(zfix_, 1/2)),True], [z1_ - zjump_*numpy.floor(z1_/zjump_ + 1/2),0], default=numpy.nan)
+        z1c_ = numpy.select([numpy.less_equal(zfix_, 1/2),numpy.greater(zsel_, 3/2),True], [0,z2_,z1w_], default=numpy.nan)
+        _c116 = 6*sighat_*(r_**2 + 1)
+        zerr_ = z1c_ - numpy.maximum(-_c116, numpy.minimum(_c116, z1c_))
+        _c117 = numpy.maximum(1/1000000000000, ka_*taua_)
+        _c118 = _c117*signa_
+        _c119 = 0.069431844202973712388*_c118 + phi_
+        _c120 = numpy.sin(_c119)
+        _c121 = 9*numpy.cos(_c119)
+        _c122 = r_**2
+        _c123 = _c120**2
+        _c124 = -3*r_
+        _c125 = 6*r_
+        _c126 = alpha**2
+        _c127 = (4/9)*_c126
+        _c128 = _c126*dt*(r_*r_*r_*r_)
+        _c129 = 0.086963711284363464343*_c128
+        _c130 = 0.3300094782075718676*_c118 + phi_
+        _c131 = numpy.sin(_c130)
+        _c132 = 9*numpy.cos(_c130)
+        _c133 = _c131**2
+        _c134 = 0.16303628871563653566*_c128
+        _c135 = 0.6699905217924281324*_c118 + phi_
+        _c136 = numpy.sin(_c135)
+        _c137 = 9*numpy.cos(_c135)
+        _c138 = _c136**2
+        _c139 = 0.93056815579702628761*_c118 + phi_
+        _c140 = numpy.sin(_c139)
+        _c141 = 9*numpy.cos(_c139)
+        _c142 = _c140**2
+        clg11_ = numpy.select([numpy.greater(zclose_, 1/2),True], [(1/2)*_c117*(_c129*(_c119*_c121 + 2*(_c120*_c120*_c120*_c120*_c120) - 5*(_c120*_c120*_c120) + 3*_c120 + numpy.pi*_c121)**2/numpy.minimum(numpy.minimum(1/5, _c117), dt/numpy.sqrt(_c122*_c123 + _c127*(_c123*_c125 + _c124)**2)) + _c129*(_c139*_c141 + 2*(_c140*_c140*_c140*_c140*_c140) - 5*(_c140*_c140*_c140) + 3*_c140 + numpy.pi*_c141)**2/numpy.minimum(numpy.minimum(1/5, _c117), dt/numpy.sqrt(_c122*_c142 + _c127*(_c124 + _c125*_c142)**2)) + _c134*(_c130*_c132 + 2*(_c131*_c131*_c131*_c131*_c131) - 5*(_c131*_c131*_c131) + 3*_c131 + numpy.pi*_c132)**2/numpy.minimum(numpy.minimum(1/5, _c117), dt/numpy.sqrt(_c122*_c133 + _c127*(_c124 + _c125*_c133)**2)) + _c134*(_c135*_c137 + 2*(_c136*_c136*_c136*_c136*_c136) - 5*(_c136*_c136*_c136) + 3*_c136 + numpy.pi*_c137)**2/numpy.minimum(numpy.minimum(1/5, _c117), dt/numpy.sqrt(_c122*_c138 + _c127*(_c124 + _c125*_c138)**2))),0], default=numpy.nan)
+        _c143 = numpy.maximum(1/1000000000000, ka_*taua_)
+        _c144 = r_**2
+        _c145 = _c143*signa_
+        _c146 = 0.069431844202973712388*_c145 + phi_
+        _c147 = numpy.sin(_c146)
+        _c148 = _c147**2
+        _c149 = -3*r_
+        _c150 = 6*r_
+        _c151 = (4/9)*alpha**2
+        _c152 = 9*numpy.cos(_c146)
+        _c153 = (alpha*alpha*alpha)*dt*(r_*r_*r_*r_)
+        _c154 = 0.092761292036654361966*_c153
+        _c155 = 0.3300094782075718676*_c145 + phi_
+        _c156 = numpy.sin(_c155)
+        _c157 = _c156**2
+        _c158 = 9*numpy.cos(_c155)
+        _c159 = 0.1739053746300123047*_c153
+        _c160 = 0.6699905217924281324*_c145 + phi_
+        _c161 = numpy.sin(_c160)
+        _c162 = _c161**2
+        _c163 = 9*numpy.cos(_c160)
+        _c164 = 0.93056815579702628761*_c145 + phi_
+        _c165 = numpy.sin(_c164)
+        _c166 = _c165**2
+        _c167 = 9*numpy.cos(_c164)
+        clg12_ = numpy.select([numpy.greater(zclose_, 1/2),True], [(1/2)*_c143*(-_c154*(-4*(_c147*_c147*_c147*_c147*_c147*_c147) + 12*(_c147*_c147*_c147*_c147) - 27*_c148 + _c152 + 9)*(_c146*_c152 + 2*(_c147*_c147*_c147*_c147*_c147) - 5*(_c147*_c147*_c147) + 3*_c147 + numpy.pi*_c152)/numpy.minimum(numpy.minimum(1/5, _c143), dt/numpy.sqrt(_c144*_c148 + _c151*(_c148*_c150 + _c149)**2)) - _c154*(-4*(_c165*_c165*_c165*_c165*_c165*_c165) + 12*(_c165*_c165*_c165*_c165) - 27*_c166 + _c167 + 9)*(_c164*_c167 + 2*(_c165*_c165*_c165*_c165*_c165) - 5*(_c165*_c165*_c165) + 3*_c165 + numpy.pi*_c167)/numpy.minimum(numpy.minimum(1/5, _c143), dt/numpy.sqrt(_c144*_c166 + _c151*(_c149 + _c150*_c166)**2)) - _c159*(-4*(_c156*_c156*_c156*_c156*_c156*_c156) + 12*(_c156*_c156*_c156*_c156) - 27*_c157 + _c158 + 9)*(_c155*_c158 + 2*(_c156*_c156*_c156*_c156*_c156) - 5*(_c156*_c156*_c156) + 3*_c156 + numpy.pi*_c158)/numpy.minimum(numpy.minimum(1/5, _c143), dt/numpy.sqrt(_c144*_c157 + _c151*(_c149 + _c150*_c157)**2)) - _c159*(-4*(_c161*_c161*_c161*_c161*_c161*_c161) + 12*(_c161*_c161*_c161*_c161) - 27*_c162 + _c163 + 9)*(_c160*_c163 + 2*(_c161*_c161*_c161*_c161*_c161) - 5*(_c161*_c161*_c161) + 3*_c161 + numpy.pi*_c163)/numpy.minimum(numpy.minimum(1/5, _c143), dt/numpy.sqrt(_c144*_c162 + _c151*(_c149 + _c150*_c162)**2))),0], default=numpy.nan)
+        _c168 = numpy.maximum(1/1000000000000, ka_*taua_)
+        _c169 = _c168*signa_
+        _c170 = 0.069431844202973712388*_c169 + phi_
+        _c171 = numpy.sin(_c170)
+        _c172 = _c171**2
+        _c173 = r_**2
+        _c174 = -3*r_
+        _c175 = 6*r_
+        _c176 = (4/9)*alpha**2
+        _c177 = (alpha*alpha*alpha*alpha)*dt*(r_*r_*r_*r_)
+        _c178 = 0.09894537817243131943*_c177
+        _c179 = 0.3300094782075718676*_c169 + phi_
+        _c180 = numpy.sin(_c179)
+        _c181 = _c180**2
+        _c182 = 0.18549906627201312501*_c177
+        _c183 = 0.6699905217924281324*_c169 + phi_
+        _c184 = numpy.sin(_c183)
+        _c185 = _c184**2
+        _c186 = 0.93056815579702628761*_c169 + phi_
+        _c187 = numpy.sin(_c186)
+        _c188 = _c187**2
+        clg22_ = numpy.select([numpy.greater(zclose_, 1/2),True], [(1/2)*_c168*(_c178*(-4*(_c171*_c171*_c171*_c171*_c171*_c171) + 12*(_c171*_c171*_c171*_c171) - 27*_c172 + 9*numpy.cos(_c170) + 9)**2/numpy.minimum(numpy.minimum(1/5, _c168), dt/numpy.sqrt(_c172*_c173 + _c176*(_c172*_c175 + _c174)**2)) + _c178*(-4*(_c187*_c187*_c187*_c187*_c187*_c187) + 12*(_c187*_c187*_c187*_c187) - 27*_c188 + 9*numpy.cos(_c186) + 9)**2/numpy.minimum(numpy.minimum(1/5, _c168), dt/numpy.sqrt(_c173*_c188 + _c176*(_c174 + _c175*_c188)**2)) + _c182*(-4*(_c180*_c180*_c180*_c180*_c180*_c180) + 12*(_c180*_c180*_c180*_c180) - 27*_c181 + 9*numpy.cos(_c179) + 9)**2/numpy.minimum(numpy.minimum(1/5, _c168), dt/numpy.sqrt(_c173*_c181 + _c176*(_c174 + _c175*_c181)**2)) + _c182*(-4*(_c184*_c184*_c184*_c184*_c184*_c184) + 12*(_c184*_c184*_c184*_c184) - 27*_c185 + 9*numpy.cos(_c183) + 9)**2/numpy.minimum(numpy.minimum(1/5, _c168), dt/numpy.sqrt(_c173*_c185 + _c176*(_c174 + _c175*_c185)**2))),0], default=numpy.nan)
+        _c189 = numpy.maximum(1/1000000000000, ka_*taua_)
+        _c190 = r_**2
+        _c191 = _c189*signa_
+        _c192 = 0.069431844202973712388*_c191 + phi_
+        _c193 = numpy.sin(_c192)
+        _c194 = _c193**2
+        _c195 = _c190*_c194
+        _c196 = -3*r_
+        _c197 = 6*r_
+        _c198 = (4/9)*alpha**2
+        _c199 = numpy.minimum(numpy.minimum(1/5, _c189), dt/numpy.sqrt(_c195 + _c198*(_c194*_c197 + _c196)**2))
+        _c200 = numpy.cos(_c192)
+        _c201 = _c193*_c200
+        _c202 = (r_*r_*r_)
+        _c203 = _c202*alpha
+        _c204 = (11/72)*_c203
+        _c205 = (_c200*_c200*_c200)
+        _c206 = (11/9)*_c203
+        _c207 = (_c193*_c193*_c193)
+        _c208 = _c200**2
+        _c209 = 2*phi_
+        _c210 = 0.13886368840594742478*_c191 + _c209
+        _c211 = numpy.sin(_c210)
+        _c212 = (1/48)*_c211
+        _c213 = (3/2)*_c203
+        _c214 = (1/6)*_c203
+        _c215 = (_c200*_c200*_c200*_c200)
+        _c216 = (1/3)*_c203
+        _c217 = _c194*_c203
+        _c218 = _c208*_c217
+        _c219 = -_c194*_c214 + _c208*_c214 + _c213 + _c215*_c216 - _c218
+        _c220 = alpha*r_
+        _c221 = _c211*_c220
+        _c222 = _c193*r_
+        _c223 = _c200*alpha
+        _c224 = -2/3*_c221 + (2/3)*_c222*_c223
+        _c225 = _c208*r_
+        _c226 = 4*alpha
+        _c227 = (4/3)*_c220
+        _c228 = -_c200*_c221 + _c200*d_ + _c207*_c227 - _c222*_c226
+        _c229 = (1/48)*r_
+        _c230 = _c200*_c229
+        _c231 = _c190*alpha
+        _c232 = _c193*_c231
+        _c233 = (7/12)*_c190*_c207*alpha - _c200*_c212*_c231 + (1/48)*_c200*d_*r_ - _c208*_c232 - 1/12*_c232
+        _c234 = (9/2)*_c231
+        _c235 = numpy.pi*_c234
+        _c236 = _c192*_c234 + (1/2)*_c200*_c232 + _c205*_c232 + _c235
+        _c237 = _c190*_c201
+        _c238 = 2*_c231
+        _c239 = _c200*_c238
+        _c240 = _c195*_c223
+        _c241 = numpy.cos(_c210)
+        _c242 = _c222*d_ + _c239*_c241 + _c239 - 2*_c240
+        _c243 = (3/4)/(_c190*alpha)
+        _c244 = _c243/(-_c208 + 2*_c215 + 2)
+        _c245 = 0.3300094782075718676*_c191 + phi_
+        _c246 = numpy.sin(_c245)
+        _c247 = _c246**2
+        _c248 = _c190*_c247
+        _c249 = numpy.minimum(numpy.minimum(1/5, _c189), dt/numpy.sqrt(_c198*(_c196 + _c197*_c247)**2 + _c248))
+        _c250 = numpy.cos(_c245)
+        _c251 = _c246*_c250
+        _c252 = (_c250*_c250*_c250)
+        _c253 = (_c246*_c246*_c246)
+        _c254 = _c250**2
+        _c255 = 0.6600189564151437352*_c191 + _c209
+        _c256 = numpy.sin(_c255)
+        _c257 = (1/48)*_c256
+        _c258 = (_c250*_c250*_c250*_c250)
+        _c259 = _c203*_c247
+        _c260 = _c254*_c259
+        _c261 = _c213 - _c214*_c247 + _c214*_c254 + _c216*_c258 - _c260
+        _c262 = _c220*_c256
+        _c263 = _c246*r_
+        _c264 = _c250*alpha
+        _c265 = -2/3*_c262 + (2/3)*_c263*_c264
+        _c266 = _c254*r_
+        _c267 = -_c226*_c263 + _c227*_c253 - _c250*_c262 + _c250*d_
+        _c268 = _c229*_c250
+        _c269 = _c231*_c246
+        _c270 = (7/12)*_c190*_c253*alpha - _c231*_c250*_c257 + (1/48)*_c250*d_*r_ - _c254*_c269 - 1/12*_c269
+        _c271 = _c234*_c245 + _c235 + (1/2)*_c250*_c269 + _c252*_c269
+        _c272 = _c190*_c251
+        _c273 = _c238*_c250
+        _c274 = _c248*_c264
+        _c275 = numpy.cos(_c255)
+        _c276 = _c263*d_ + _c273*_c275 + _c273 - 2*_c274
+        _c277 = _c243/(-_c254 + 2*_c258 + 2)
+        _c278 = 0.6699905217924281324*_c191 + phi_
+        _c279 = numpy.sin(_c278)
+        _c280 = _c279**2
+        _c281 = _c190*_c280
+        _c282 = numpy.minimum(numpy.minimum(1/5, _c189), dt/numpy.sqrt(_c198*(_c196 + _c197*_c280)**2 + _c281))
+        _c283 = numpy.cos(_c278)
+        _c284 = _c279*_c283
+        _c285 = (_c283*_c283*_c283)
+        _c286 = (_c279*_c279*_c279)
+        _c287 = _c283**2
+        _c288 = 1.3399810435848562648*_c191 + _c209
+        _c289 = numpy.sin(_c288)
+        _c290 = (1/48)*_c289
+        _c291 = (_c283*_c283*_c283*_c283)
+        _c292 = _c203*_c280
+        _c293 = _c287*_c292
+        _c294 = _c213 - _c214*_c280 + _c214*_c287 + _c216*_c291 - _c293
+        _c295 = _c220*_c289
+        _c296 = _c279*r_
+        _c297 = _c283*alpha
+        _c298 = -2/3*_c295 + (2/3)*_c296*_c297
+        _c299 = _c287*r_
+        _c300 = -_c226*_c296 + _c227*_c286 - _c283*_c295 + _c283*d_
+        _c301 = _c229*_c283
+        _c302 = _c231*_c279
+        _c303 = (7/12)*_c190*_c286*alpha - _c231*_c283*_c290 + (1/48)*_c283*d_*r_ - _c287*_c302 - 1/12*_c302
+        _c304 = _c234*_c278 + _c235 + (1/2)*_c283*_c302 + _c285*_c302
+        _c305 = _c190*_c284
+        _c306 = _c238*_c283
+        _c307 = _c281*_c297
+        _c308 = numpy.cos(_c288)
+        _c309 = _c296*d_ + _c306*_c308 + _c306 - 2*_c307
+        _c310 = _c243/(-_c287 + 2*_c291 + 2)
+        _c311 = 0.93056815579702628761*_c191 + phi_
+        _c312 = numpy.sin(_c311)
+        _c313 = _c312**2
+        _c314 = _c190*_c313
+        _c315 = numpy.minimum(numpy.minimum(1/5, _c189), dt/numpy.sqrt(_c198*(_c196 + _c197*_c313)**2 + _c314))
+        _c316 = numpy.cos(_c311)
+        _c317 = _c312*_c316
+        _c318 = (_c316*_c316*_c316)
+        _c319 = (_c312*_c312*_c312)
+        _c320 = _c316**2
+        _c321 = 1.8611363115940525752*_c191 + _c209
+        _c322 = numpy.sin(_c321)
+        _c323 = (1/48)*_c322
+        _c324 = (_c316*_c316*_c316*_c316)
+        _c325 = _c203*_c313
+        _c326 = _c320*_c325
+        _c327 = _c213 - _c214*_c313 + _c214*_c320 + _c216*_c324 - _c326
+        _c328 = _c220*_c322
+        _c329 = _c312*r_
+        _c330 = _c316*alpha
+        _c331 = -2/3*_c328 + (2/3)*_c329*_c330
+        _c332 = _c320*r_
+        _c333 = -_c226*_c329 + _c227*_c319 - _c316*_c328 + _c316*d_
+        _c334 = _c229*_c316
+        _c335 = _c231*_c312
+        _c336 = (7/12)*_c190*_c319*alpha - _c231*_c316*_c323 + (1/48)*_c316*d_*r_ - _c320*_c335 - 1/12*_c335
+        _c337 = _c234*_c311 + _c235 + (1/2)*_c316*_c335 + _c318*_c335
+        _c338 = _c190*_c317
+        _c339 = _c238*_c316
+        _c340 = _c314*_c330
+        _c341 = numpy.cos(_c321)
+        _c342 = _c329*d_ + _c339*_c341 + _c339 - 2*_c340
+        _c343 = _c243/(-_c320 + 2*_c324 + 2)
+        _c344 = (4/9)*_c203
+        _c345 = (1/8)*_c211
+        _c346 = _c194*_c220 - _c225*alpha + _c227*_c241
+        _c347 = (1/24)*_c222
+        _c348 = (1/3)*_c231
+        _c349 = (1/3)*_c190*_c200*alpha + (1/24)*_c193*d_*r_ - _c205*_c348 - _c232*_c345 - 4/3*_c240
+        _c350 = 0.34785484513745385737*signa_
+        _c351 = (1/8)*_c256
+        _c352 = _c220*_c247 + _c227*_c275 - _c266*alpha
+        _c353 = (1/24)*_c263
+        _c354 = (1/3)*_c190*_c250*alpha + (1/24)*_c246*d_*r_ - _c252*_c348 - _c269*_c351 - 4/3*_c274
+        _c355 = 0.65214515486254614263*signa_
+        _c356 = (1/8)*_c289
+        _c357 = _c220*_c280 + _c227*_c308 - _c299*alpha
+        _c358 = (1/24)*_c296
+        _c359 = (1/3)*_c190*_c283*alpha + (1/24)*_c279*d_*r_ - _c285*_c348 - _c302*_c356 - 4/3*_c307
+        _c360 = (1/8)*_c322
+        _c361 = _c220*_c313 + _c227*_c341 - _c332*alpha
+        _c362 = (1/24)*_c329
+        _c363 = (1/3)*_c190*_c316*alpha + (1/24)*_c312*d_*r_ - _c318*_c348 - _c335*_c360 - 4/3*_c340
+        clz1_ = numpy.select([numpy.greater(zclose_, 1/2),True], [(1/2)*_c189*(0.34785484513745385737*(_c199*_c199*_c199)*(-_c193*_c205*_c206 + (121/72)*_c200*_c202*_c207*alpha - _c201*_c204 - _c203*_c208*_c212 - _c244*(_c219*(_c200*_c233 + _c224*_c225 - _c228*_c230) + _c236*(_c222*_c233 + _c224*_c237 - _c230*_c242))) + _c199**2*_c350*((5/12)*(_c193*_c193*_c193*_c193)*_c202*alpha - _c201*_c203*_c345 + (1/9)*_c202*_c208*alpha - _c215*_c344 - 13/36*_c217 - 5/3*_c218 - _c244*(_c219*(_c200*_c349 + _c225*_c346 - _c228*_c347) + _c236*(_c222*_c349 + _c237*_c346 - _c242*_c347))) + 0.65214515486254614263*(_c249*_c249*_c249)*((121/72)*_c202*_c250*_c253*alpha - _c203*_c254*_c257 - _c204*_c251 - _c206*_c246*_c252 - _c277*(_c261*(_c250*_c270 + _c265*_c266 - _c267*_c268) + _c271*(_c263*_c270 + _c265*_c272 - _c268*_c276))) + _c249**2*_c355*((5/12)*_c202*(_c246*_c246*_c246*_c246)*alpha + (1/9)*_c202*_c254*alpha - _c203*_c251*_c351 - _c258*_c344 - 13/36*_c259 - 5/3*_c260 - _c277*(_c261*(_c250*_c354 + _c266*_c352 - _c267*_c353) + _c271*(_c263*_c354 + _c272*_c352 - _c276*_c353))) + 0.65214515486254614263*(_c282*_c282*_c282)*((121/72)*_c202*_c283*_c286*alpha - _c203*_c287*_c290 - _c204*_c284 - _c206*_c279*_c285 - _c310*(_c294*(_c283*_c303 + _c298*_c299 - _c300*_c301) + _c304*(_c296*_c303 + _c298*_c305 - _c301*_c309))) + _c282**2*_c355*((5/12)*_c202*(_c279*_c279*_c279*_c279)*alpha + (1/9)*_c202*_c287*alpha - _c203*_c284*_c356 - _c291*_c344 - 13/36*_c292 - 5/3*_c293 - _c310*(_c294*(_c283*_c359 + _c299*_c357 - _c300*_c358) + _c304*(_c296*_c359 + _c305*_c357 - _c309*_c358))) + 0.34785484513745385737*(_c315*_c315*_c315)*((121/72)*_c202*_c316*_c319*alpha - _c203*_c320*_c323 - _c204*_c317 - _c206*_c312*_c318 - _c343*(_c327*(_c316*_c336 + _c331*_c332 - _c333*_c334) + _c337*(_c329*_c336 + _c331*_c338 - _c334*_c342))) + _c315**2*_c350*((5/12)*_c202*(_c312*_c312*_c312*_c312)*alpha + (1/9)*_c202*_c320*alpha - _c203*_c317*_c360 - _c324*_c344 - 13/36*_c325 - 5/3*_c326 - _c343*(_c327*(_c316*_c363 + _c332*_c361 - _c333*_c362) + _c337*(_c329*_c363 + _c338*_c361 - _c342*_c362)))) + z1w_,0], default=numpy.nan)
+        _c364 = numpy.maximum(1/1000000000000, ka_*taua_)
+        _c365 = r_**2
+        _c366 = _c364*signa_
+        _c367 = 0.069431844202973712388*_c366 + phi_
+        _c368 = numpy.sin(_c367)
+        _c369 = _c368**2
+        _c370 = _c365*_c369
+        _c371 = -3*r_
+        _c372 = 6*r_
+        _c373 = alpha**2
+        _c374 = (4/9)*_c373
+        _c375 = numpy.minimum(numpy.minimum(1/5, _c364), dt/numpy.sqrt(_c370 + _c374*(_c369*_c372 + _c371)**2))
+        _c376 = d_**2
+        _c377 = numpy.cos(_c367)
+        _c378 = _c376*_c377
+        _c379 = (1/48)*r_
+        _c380 = _c365*alpha
+        _c381 = _c368*_c380
+        _c382 = (1/6)*d_
+        _c383 = (r_*r_*r_)
+        _c384 = _c373*_c383
+        _c385 = (1/9)*_c384
+        _c386 = (_c368*_c368*_c368)
+        _c387 = _c380*d_
+        _c388 = (7/6)*_c387
+        _c389 = (_c377*_c377*_c377)
+        _c390 = (7/6)*_c384
+        _c391 = (_c377*_c377*_c377*_c377*_c377)
+        _c392 = (13/18)*_c384
+        _c393 = _c377**2
+        _c394 = 2*_c380
+        _c395 = _c377*d_
+        _c396 = 2*phi_
+        _c397 = 0.13886368840594742478*_c366 + _c396
+        _c398 = numpy.sin(_c397)
+        _c399 = _c380*_c398
+        _c400 = 2*_c377
+        _c401 = (_c368*_c368*_c368*_c368)
+        _c402 = (16/9)*_c384
+        _c403 = _c384*_c389
+        _c404 = _c398**2
+        _c405 = (1/48)*_c377
+        _c406 = (2/3)*_c384
+        _c407 = _c368*r_
+        _c408 = 4*_c380
+        _c409 = (8/3)*_c384
+        _c410 = _c368*_c409
+        _c411 = 4*alpha
+        _c412 = _c368*_c384
+        _c413 = (_c377*_c377*_c377*_c377)
+        _c414 = -_c370*_c395*_c411 + _c376*_c407 - 4*_c393*_c412 + _c395*_c408 + _c410 + (4/3)*_c412*_c413
+        _c415 = alpha*r_
+        _c416 = _c398*_c415
+        _c417 = _c407*alpha
+        _c418 = (2/3)*_c377*_c417 - 2/3*_c416
+        _c419 = _c393*r_
+        _c420 = (4/3)*_c415
+        _c421 = -_c377*_c416 + _c386*_c420 + _c395 - _c407*_c411
+        _c422 = _c377*_c379
+        _c423 = (7/12)*_c365*_c386*alpha + (1/48)*_c377*d_*r_ - _c381*_c393 - 1/12*_c381 - _c399*_c405
+        _c424 = _c365*_c373
+        _c425 = (24/5)*_c424
+        _c426 = _c415*d_
+        _c427 = (8/3)*_c386
+        _c428 = 8*_c424
+        _c429 = (4/5)*_c424
+        _c430 = 4*_c365*_c373*_c389 + 8*_c368*alpha*d_*r_ - _c377*_c428 - _c378 - _c391*_c429 - _c425 - _c426*_c427
+        _c431 = _c365*_c368*_c377
+        _c432 = _c407*d_
+        _c433 = _c377*_c394
+        _c434 = _c370*alpha
+        _c435 = numpy.cos(_c397)
+        _c436 = -_c400*_c434 + _c432 + _c433*_c435 + _c433
+        _c437 = 2*r_
+        _c438 = (4/3)*_c380
+        _c439 = 4*_c365*_c368*alpha - _c386*_c438 - _c395*_c437
+        _c440 = 4*_c365*_c369*alpha + 2*_c365*_c393*alpha - 2*_c393*_c434 - _c401*_c438
+        _c441 = _c415*_c435
+        _c442 = -_c398*_c417 - _c400*_c441
+        _c443 = 8*_c365*_c368*_c373*_c435 + 2*_c365*_c369*_c373*_c377*_c398 - 2*_c395*_c441 - _c398*_c400*_c424 - _c398*_c432*alpha - _c424*_c427*_c435
+        _c444 = (3/4)/(_c365*alpha)
+        _c445 = _c444/(-_c393 + 2*_c413 + 2)
+        _c446 = 0.3300094782075718676*_c366 + phi_
+        _c447 = numpy.sin(_c446)
+        _c448 = _c447**2
+        _c449 = _c365*_c448
+        _c450 = numpy.minimum(numpy.minimum(1/5, _c364), dt/numpy.sqrt(_c374*(_c371 + _c372*_c448)**2 + _c449))
+        _c451 = numpy.cos(_c446)
+        _c452 = _c376*_c451
+        _c453 = _c380*_c447
+        _c454 = (_c447*_c447*_c447)
+        _c455 = (_c451*_c451*_c451)
+        _c456 = (_c451*_c451*_c451*_c451*_c451)
+        _c457 = _c451**2
+        _c458 = _c380*_c457
+        _c459 = _c451*d_
+        _c460 = 0.6600189564151437352*_c366 + _c396
+        _c461 = numpy.sin(_c460)
+        _c462 = _c380*_c461
+        _c463 = 2*_c451
+        _c464 = (_c447*_c447*_c447*_c447)
+        _c465 = _c384*_c455
+        _c466 = _c461**2
+        _c467 = (1/48)*_c451
+        _c468 = _c447*r_
+        _c469 = _c409*_c447
+        _c470 = _c384*_c447
+        _c471 = (_c451*_c451*_c451*_c451)
+        _c472 = _c376*_c468 + _c408*_c459 - _c411*_c449*_c459 - 4*_c457*_c470 + _c469 + (4/3)*_c470*_c471
+        _c473 = _c415*_c461
+        _c474 = _c468*alpha
+        _c475 = (2/3)*_c451*_c474 - 2/3*_c473
+        _c476 = _c457*r_
+        _c477 = -_c411*_c468 + _c420*_c454 - _c451*_c473 + _c459
+        _c478 = _c379*_c451
+        _c479 = (7/12)*_c365*_c454*alpha - _c447*_c458 + (1/48)*_c451*d_*r_ - 1/12*_c453 - _c462*_c467
+        _c480 = (8/3)*_c454
+        _c481 = 4*_c365*_c373*_c455 - _c425 - _c426*_c480 - _c428*_c451 - _c429*_c456 + 8*_c447*alpha*d_*r_ - _c452
+        _c482 = _c365*_c447*_c451
+        _c483 = _c468*d_
+        _c484 = _c394*_c451
+        _c485 = _c449*alpha
+        _c486 = numpy.cos(_c460)
+        _c487 = -_c463*_c485 + _c483 + _c484*_c486 + _c484
+        _c488 = 4*_c365*_c447*alpha - _c437*_c459 - _c438*_c454
+        _c489 = 4*_c365*_c448*alpha + 2*_c365*_c457*alpha - _c438*_c464 - 2*_c457*_c485
+        _c490 = _c415*_c486
+        _c491 = -_c461*_c474 - _c463*_c490
+        _c492 = 8*_c365*_c373*_c447*_c486 + 2*_c365*_c373*_c448*_c451*_c461 - _c424*_c461*_c463 - _c424*_c480*_c486 - 2*_c459*_c490 - _c461*_c483*alpha
+        _c493 = _c444/(-_c457 + 2*_c471 + 2)
+        _c494 = 0.6699905217924281324*_c366 + phi_
+        _c495 = numpy.sin(_c494)
+        _c496 = _c495**2
+        _c497 = _c365*_c496
+        _c498 = numpy.minimum(numpy.minimum(1/5, _c364), dt/numpy.sqrt(_c374*(_c371 + _c372*_c496)**2 + _c497))
+        _c499 = numpy.cos(_c494)
+        _c500 = _c376*_c499
+        _c501 = _c380*_c495
+        _c502 = (_c495*_c495*_c495)
+        _c503 = (_c499*_c499*_c499)
+        _c504 = (_c499*_c499*_c499*_c499*_c499)
+        _c505 = _c499**2
+        _c506 = _c499*d_
+        _c507 = 1.3399810435848562648*_c366 + _c396
+        _c508 = numpy.sin(_c507)
+        _c509 = _c380*_c508
+        _c510 = 2*_c499
+        _c511 = (_c495*_c495*_c495*_c495)
+        _c512 = _c384*_c503
+        _c513 = _c508**2
+        _c514 = (1/48)*_c499
+        _c515 = _c495*r_
+        _c516 = _c409*_c495
+        _c517 = _c384*_c495
+        _c518 = (_c499*_c499*_c499*_c499)
+        _c519 = _c376*_c515 + _c408*_c506 - _c411*_c497*_c506 - 4*_c505*_c517 + _c516 + (4/3)*_c517*_c518
+        _c520 = _c415*_c508
+        _c521 = _c515*alpha
+        _c522 = (2/3)*_c499*_c521 - 2/3*_c520
+        _c523 = _c505*r_
+        _c524 = -_c411*_c515 + _c420*_c502 - _c499*_c520 + _c506
+        _c525 = _c379*_c499
+        _c526 = (7/12)*_c365*_c502*alpha + (1/48)*_c499*d_*r_ - _c501*_c505 - 1/12*_c501 - _c509*_c514
+        _c527 = (8/3)*_c502
+        _c528 = 4*_c365*_c373*_c503 - _c425 - _c426*_c527 - _c428*_c499 - _c429*_c504 + 8*_c495*alpha*d_*r_ - _c500
+        _c529 = _c365*_c495*_c499
+        _c530 = _c515*d_
+        _c531 = _c394*_c499
+        _c532 = _c497*alpha
+        _c533 = numpy.cos(_c507)
+        _c534 = -_c510*_c532 + _c530 + _c531*_c533 + _c531
+        _c535 = 4*_c365*_c495*alpha - _c437*_c506 - _c438*_c502
+        _c536 = 4*_c365*_c496*alpha + 2*_c365*_c505*alpha - _c438*_c511 - 2*_c505*_c532
+        _c537 = _c415*_c533
+        _c538 = -_c508*_c521 - _c510*_c537
+        _c539 = 8*_c365*_c373*_c495*_c533 + 2*_c365*_c373*_c496*_c499*_c508 - _c424*_c508*_c510 - _c424*_c527*_c533 - 2*_c506*_c537 - _c508*_c530*alpha
+        _c540 = _c444/(-_c505 + 2*_c518 + 2)
+        _c541 = 0.93056815579702628761*_c366 + phi_
+        _c542 = numpy.sin(_c541)
+        _c543 = _c542**2
+        _c544 = _c365*_c543
+        _c545 = numpy.minimum(numpy.minimum(1/5, _c364), dt/numpy.sqrt(_c374*(_c371 + _c372*_c543)**2 + _c544))
+        _c546 = numpy.cos(_c541)
+        _c547 = _c376*_c546
+        _c548 = _c380*_c542
+        _c549 = (_c542*_c542*_c542)
+        _c550 = (_c546*_c546*_c546)
+        _c551 = (_c546*_c546*_c546*_c546*_c546)
+        _c552 = _c546**2
+        _c553 = _c546*d_
+        _c554 = 1.8611363115940525752*_c366 + _c396
+        _c555 = numpy.sin(_c554)
+        _c556 = _c380*_c555
+        _c557 = 2*_c546
+        _c558 = (_c542*_c542*_c542*_c542)
+        _c559 = _c384*_c550
+        _c560 = _c555**2
+        _c561 = (1/48)*_c546
+        _c562 = _c542*r_
+        _c563 = _c409*_c542
+        _c564 = _c384*_c542
+        _c565 = (_c546*_c546*_c546*_c546)
+        _c566 = _c376*_c562 + _c408*_c553 - _c411*_c544*_c553 - 4*_c552*_c564 + _c563 + (4/3)*_c564*_c565
+        _c567 = _c415*_c555
+        _c568 = _c562*alpha
+        _c569 = (2/3)*_c546*_c568 - 2/3*_c567
+        _c570 = _c552*r_
+        _c571 = -_c411*_c562 + _c420*_c549 - _c546*_c567 + _c553
+        _c572 = _c379*_c546
+        _c573 = (7/12)*_c365*_c549*alpha + (1/48)*_c546*d_*r_ - _c548*_c552 - 1/12*_c548 - _c556*_c561
+        _c574 = (8/3)*_c549
+        _c575 = 4*_c365*_c373*_c550 - _c425 - _c426*_c574 - _c428*_c546 - _c429*_c551 + 8*_c542*alpha*d_*r_ - _c547
+        _c576 = _c365*_c542*_c546
+        _c577 = _c562*d_
+        _c578 = _c394*_c546
+        _c579 = _c544*alpha
+        _c580 = numpy.cos(_c554)
+        _c581 = -_c557*_c579 + _c577 + _c578*_c580 + _c578
+        _c582 = 4*_c365*_c542*alpha - _c437*_c553 - _c438*_c549
+        _c583 = 4*_c365*_c543*alpha + 2*_c365*_c552*alpha - _c438*_c558 - 2*_c552*_c579
+        _c584 = _c415*_c580
+        _c585 = -_c555*_c568 - _c557*_c584
+        _c586 = 8*_c365*_c373*_c542*_c580 + 2*_c365*_c373*_c543*_c546*_c555 - _c424*_c555*_c557 - _c424*_c574*_c580 - 2*_c553*_c584 - _c555*_c577*alpha
+        _c587 = _c444/(-_c552 + 2*_c565 + 2)
+        _c588 = (2/3)*_c387
+        _c589 = _c381*_c398
+        _c590 = (1/4)*d_
+        _c591 = (10/3)*_c384
+        _c592 = _c369*_c415 - _c419*alpha + _c420*_c435
+        _c593 = (1/24)*_c407
+        _c594 = (1/3)*_c380
+        _c595 = (1/3)*_c365*_c377*alpha + (1/24)*_c368*d_*r_ - 4/3*_c377*_c434 - _c389*_c594 - 1/8*_c589
+        _c596 = 0.34785484513745385737*signa_
+        _c597 = _c453*_c461
+        _c598 = _c415*_c448 + _c420*_c486 - _c476*alpha
+        _c599 = (1/24)*_c468
+        _c600 = (1/3)*_c365*_c451*alpha + (1/24)*_c447*d_*r_ - 4/3*_c451*_c485 - _c455*_c594 - 1/8*_c597
+        _c601 = 0.65214515486254614263*signa_
+        _c602 = _c501*_c508
+        _c603 = _c415*_c496 + _c420*_c533 - _c523*alpha
+        _c604 = (1/24)*_c515
+        _c605 = (1/3)*_c365*_c499*alpha + (1/24)*_c495*d_*r_ - 4/3*_c499*_c532 - _c503*_c594 - 1/8*_c602
+        _c606 = _c548*_c555
+        _c607 = _c415*_c543 + _c420*_c580 - _c570*alpha
+        _c608 = (1/24)*_c562
+        _c609 = (1/3)*_c365*_c546*alpha + (1/24)*_c542*d_*r_ - 4/3*_c546*_c579 - _c550*_c594 - 1/8*_c606
+        clz2_ = numpy.select([numpy.greater(zclose_, 1/2),True], [(1/2)*_c364*(0.34785484513745385737*(_c375*_c375*_c375)*(-_c368*_c393*_c394*d_ + _c368*_c393*_c398*_c406 + _c369*_c384*_c400 - 44/9*_c369*_c403 + _c377*_c385 + _c377*_c401*_c402 + _c378*_c379 - _c381*_c382 - _c384*_c404*_c405 + _c386*_c388 - _c389*_c390 + _c391*_c392 - 1/24*_c395*_c399 - _c445*(_c414*(_c377*_c423 + _c418*_c419 - _c421*_c422) + _c430*(_c407*_c423 + _c418*_c431 - _c422*_c436) + _c439*(_c418*_c440 - _c422*_c443 + _c423*_c442))) + _c375**2*_c596*((2/3)*_c365*_c377*alpha*d_ + (2/3)*(_c368*_c368*_c368*_c368*_c368)*_c373*_c383 + (26/9)*_c368*_c373*_c383*_c413 + (4/9)*_c368*_c373*_c383 + (1/24)*_c368*_c376*r_ + _c369*_c373*_c377*_c383*_c398 - _c386*_c393*_c591 - _c386*_c406 - _c389*_c588 - _c393*_c410 - 8/3*_c395*_c434 - _c398*_c403 - 1/8*_c404*_c412 - _c445*(_c414*(_c377*_c595 + _c419*_c592 - _c421*_c593) + _c430*(_c407*_c595 + _c431*_c592 - _c436*_c593) + _c439*(_c440*_c592 + _c442*_c595 - _c443*_c593)) - _c589*_c590) + 0.65214515486254614263*(_c450*_c450*_c450)*(_c379*_c452 - _c382*_c453 + _c384*_c448*_c463 - _c384*_c466*_c467 + _c385*_c451 + _c388*_c454 - _c390*_c455 + _c392*_c456 + _c402*_c451*_c464 + _c406*_c447*_c457*_c461 - 2*_c447*_c458*d_ - 44/9*_c448*_c465 - 1/24*_c459*_c462 - _c493*(_c472*(_c451*_c479 + _c475*_c476 - _c477*_c478) + _c481*(_c468*_c479 + _c475*_c482 - _c478*_c487) + _c488*(_c475*_c489 - _c478*_c492 + _c479*_c491))) + _c450**2*_c601*((2/3)*_c365*_c451*alpha*d_ + (2/3)*_c373*_c383*(_c447*_c447*_c447*_c447*_c447) + (26/9)*_c373*_c383*_c447*_c471 + (4/9)*_c373*_c383*_c447 + _c373*_c383*_c448*_c451*_c461 + (1/24)*_c376*_c447*r_ - _c406*_c454 - _c454*_c457*_c591 - _c455*_c588 - _c457*_c469 - 8/3*_c459*_c485 - _c461*_c465 - 1/8*_c466*_c470 - _c493*(_c472*(_c451*_c600 + _c476*_c598 - _c477*_c599) + _c481*(_c468*_c600 + _c482*_c598 - _c487*_c599) + _c488*(_c489*_c598 + _c491*_c600 - _c492*_c599)) - _c590*_c597) + 0.65214515486254614263*(_c498*_c498*_c498)*(_c379*_c500 - _c382*_c501 + _c384*_c496*_c510 - _c384*_c513*_c514 + _c385*_c499 + _c388*_c502 - _c390*_c503 + _c392*_c504 - _c394*_c495*_c505*d_ + _c402*_c499*_c511 + _c406*_c495*_c505*_c508 - 44/9*_c496*_c512 - 1/24*_c506*_c509 - _c540*(_c519*(_c499*_c526 + _c522*_c523 - _c524*_c525) + _c528*(_c515*_c526 + _c522*_c529 - _c525*_c534) + _c535*(_c522*_c536 - _c525*_c539 + _c526*_c538))) + _c498**2*_c601*((2/3)*_c365*_c499*alpha*d_ + (2/3)*_c373*_c383*(_c495*_c495*_c495*_c495*_c495) + (26/9)*_c373*_c383*_c495*_c518 + (4/9)*_c373*_c383*_c495 + _c373*_c383*_c496*_c499*_c508 + (1/24)*_c376*_c495*r_ - _c406*_c502 - _c502*_c505*_c591 - _c503*_c588 - _c505*_c516 - 8/3*_c506*_c532 - _c508*_c512 - 1/8*_c513*_c517 - _c540*(_c519*(_c499*_c605 + _c523*_c603 - _c524*_c604) + _c528*(_c515*_c605 + _c529*_c603 - _c534*_c604) + _c535*(_c536*_c603 + _c538*_c605 - _c539*_c604)) - _c590*_c602) + 0.34785484513745385737*(_c545*_c545*_c545)*(_c379*_c547 - _c382*_c548 + _c384*_c543*_c557 - _c384*_c560*_c561 + _c385*_c546 + _c388*_c549 - _c390*_c550 + _c392*_c551 - _c394*_c542*_c552*d_ + _c402*_c546*_c558 + _c406*_c542*_c552*_c555 - 44/9*_c543*_c559 - 1/24*_c553*_c556 - _c587*(_c566*(_c546*_c573 + _c569*_c570 - _c571*_c572) + _c575*(_c562*_c573 + _c569*_c576 - _c572*_c581) + _c582*(_c569*_c583 - _c572*_c586 + _c573*_c585))) + _c545**2*_c596*((2/3)*_c365*_c546*alpha*d_ + (2/3)*_c373*_c383*(_c542*_c542*_c542*_c542*_c542) + (26/9)*_c373*_c383*_c542*_c565 + (4/9)*_c373*_c383*_c542 + _c373*_c383*_c543*_c546*_c555 + (1/24)*_c376*_c542*r_ - _c406*_c549 - _c549*_c552*_c591 - _c550*_c588 - _c552*_c563 - 8/3*_c553*_c579 - _c555*_c559 - 1/8*_c560*_c564 - _c587*(_c566*(_c546*_c609 + _c570*_c607 - _c571*_c608) + _c575*(_c562*_c609 + _c576*_c607 - _c581*_c608) + _c582*(_c583*_c607 + _c585*_c609 - _c586*_c608)) - _c590*_c606)) + z2_,0], default=numpy.nan)
+        _c610 = 6*sighat_*(r_**2 + 1)
+        cle1_ = clz1_ - numpy.maximum(-_c610, numpy.minimum(_c610, clz1_))
+        _c611 = 6*sighat_*(r_**2 + 1)
+        cle2_ = clz2_ - numpy.maximum(-_c611, numpy.minimum(_c611, clz2_))
+        cldet_ = clg11_*clg22_ - clg12_**2
+        _c612 = r_**2
+        _c613 = 9*cos_phi_
+        _c614 = _c613*phi_ + numpy.pi*_c613 + 2*(sin_phi_*sin_phi_*sin_phi_*sin_phi_*sin_phi_) - 5*(sin_phi_*sin_phi_*sin_phi_) + 3*sin_phi_
+        _c615 = numpy.greater(zclose_, 1/2)
+        clmu_ = numpy.select([numpy.logical_and(_c615, numpy.greater(cldet_, (1/100)*clg11_*clg22_)),numpy.logical_and(_c615, numpy.greater(clg11_, 0)),True], [((1/2)*_c612*_c614*alpha*(cle1_*clg22_ - cle2_*clg12_) - 8/15*_c612*alpha**2*(-cle1_*clg12_ + cle2_*clg11_)*(_c613 - 4*(sin_phi_*sin_phi_*sin_phi_*sin_phi_*sin_phi_*sin_phi_) + 12*(sin_phi_*sin_phi_*sin_phi_*sin_phi_) - 27*sin_phi_**2 + 9))/cldet_,(1/2)*_c612*_c614*alpha*cle1_/clg11_,0], default=numpy.nan)
+        muc_ = clmu_
+        _c616 = (1/2)*r_*abs(ka_*sig_)
+        _c617 = -_c616
+        _c618 = numpy.greater(zclose_, 1/2)
+        muz_ = numpy.select([numpy.logical_and(_c618, numpy.less_equal(sig0_, abs(sig_))),_c618,numpy.logical_and(numpy.greater(zfix_, 1/2), numpy.not_equal(g1z_, 0)),True], [numpy.maximum(_c617, numpy.minimum(_c616, muc_)),0,-numpy.maximum(_c617, numpy.minimum(_c616, (1/2)*zerr_/(dt*g1z_))),0], default=numpy.nan)
+        uz1_ = numpy.select([numpy.logical_or(numpy.greater(zclose_, 1/2), numpy.greater(zfix_, 1/2)),True], [muz_*numpy.cos(phim_)**2,0], default=numpy.nan)
+        _c619 = numpy.sin(phim_)
+        uz2_ = numpy.select([numpy.logical_or(numpy.greater(zclose_, 1/2), numpy.greater(zfix_, 1/2)),True], [-2/3*alpha*muz_*(4*(_c619*_c619*_c619) - 6*_c619),0], default=numpy.nan)
         ubz1_ = ubf1_ + uz1_
         ubz2_ = ubf2_ + uz2_
         u1r_ = cos_th_*ubz1_ - sin_th_*ubz2_
@@ -2930,27 +3959,27 @@ def crosschain_digital_step_gpi(x, m, t, alpha, dt, tol, u_max, u_min, theta, th
         snt1_ = (-ba1_ + cmd1_)/ga1_
         cmd2_ = (-lagr_*m47 + u2s_)/(1 - lagr_)
         snt2_ = (-ba2_ + cmd2_)/ga2_
-        _c118 = numpy.maximum(abs(snt1_), abs(snt2_))
-        clamp_ = numpy.select([numpy.logical_and(numpy.greater(_c118, u_max), numpy.greater(u_max, 0)),True], [numpy.minimum(1, u_max/_c118),1], default=numpy.nan)
-        _c119 = lagr_*m47
-        _c120 = lagr_ - 1
-        _c121 = ba2_ + clamp_*ga2_*snt2_
-        _c122 = _c119 - _c120*_c121
-        _c123 = lagr_*m46
-        _c124 = ba1_ + clamp_*ga1_*snt1_
-        _c125 = -_c120*_c124 + _c123
-        _c126 = -_c120
-        _c127 = _c119 + _c121*_c126
-        _c128 = _c123 + _c124*_c126
-        _c129 = (m21*m21*m21)
-        _c130 = xp1*xp2
-        _c131 = dt*(_c122*xp1**2 - _c125*(_c130 + xp3)) + xp4
-        _c132 = dt*(-_c122*(_c130 - xp3) + _c125*xp2**2) - xp5
-        leave_ = numpy.select([numpy.logical_and(numpy.logical_and(numpy.equal(started_b_, 1), numpy.less_equal(term_, 1/2)), numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.less(_c129, (1/4096)*abs(_c131*sin_th_ + _c132*cos_th_)), numpy.less(_c129, (1/4096)*abs(_c131*cos_th_ - _c132*sin_th_))), numpy.less(m21**2, (1/256)*abs(dt*(_c127*xp1 - _c128*xp2) + xp3))), numpy.less(m21, (1/16)*abs(cos_th_*(_c128*dt + xp1) + sin_th_*(_c127*dt + xp2)))), numpy.less(m21, (1/16)*abs(cos_th_*(_c122*dt + xp2) - sin_th_*(_c125*dt + xp1))))),True], [1,0], default=numpy.nan)
-        _c133 = clamp_*snt1_
-        qnt1_ = numpy.select([numpy.greater(u_min, 0),True], [u_min*numpy.floor(1/2 + (_c133 + m61)/u_min),_c133], default=numpy.nan)
-        _c134 = clamp_*snt2_
-        qnt2_ = numpy.select([numpy.greater(u_min, 0),True], [u_min*numpy.floor(1/2 + (_c134 + m62)/u_min),_c134], default=numpy.nan)
+        _c620 = numpy.maximum(abs(snt1_), abs(snt2_))
+        clamp_ = numpy.select([numpy.logical_and(numpy.greater(_c620, u_max), numpy.greater(u_max, 0)),True], [numpy.minimum(1, u_max/_c620),1], default=numpy.nan)
+        _c621 = lagr_*m47
+        _c622 = lagr_ - 1
+        _c623 = ba2_ + clamp_*ga2_*snt2_
+        _c624 = _c621 - _c622*_c623
+        _c625 = lagr_*m46
+        _c626 = ba1_ + clamp_*ga1_*snt1_
+        _c627 = -_c622*_c626 + _c625
+        _c628 = -_c622
+        _c629 = _c621 + _c623*_c628
+        _c630 = _c625 + _c626*_c628
+        _c631 = (m21*m21*m21)
+        _c632 = xp1*xp2
+        _c633 = dt*(_c624*xp1**2 - _c627*(_c632 + xp3)) + xp4
+        _c634 = dt*(-_c624*(_c632 - xp3) + _c627*xp2**2) - xp5
+        leave_ = numpy.select([numpy.logical_and(numpy.logical_and(numpy.equal(started_b_, 1), numpy.less_equal(term_, 1/2)), numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.less(_c631, (1/4096)*abs(_c633*sin_th_ + _c634*cos_th_)), numpy.less(_c631, (1/4096)*abs(_c633*cos_th_ - _c634*sin_th_))), numpy.less(m21**2, (1/256)*abs(dt*(_c629*xp1 - _c630*xp2) + xp3))), numpy.less(m21, (1/16)*abs(cos_th_*(_c630*dt + xp1) + sin_th_*(_c629*dt + xp2)))), numpy.less(m21, (1/16)*abs(cos_th_*(_c624*dt + xp2) - sin_th_*(_c627*dt + xp1))))),True], [1,0], default=numpy.nan)
+        _c635 = clamp_*snt1_
+        qnt1_ = numpy.select([numpy.greater(u_min, 0),True], [u_min*numpy.floor(1/2 + (_c635 + m61)/u_min),_c635], default=numpy.nan)
+        _c636 = clamp_*snt2_
+        qnt2_ = numpy.select([numpy.greater(u_min, 0),True], [u_min*numpy.floor(1/2 + (_c636 + m62)/u_min),_c636], default=numpy.nan)
         u1o_ = numpy.select([numpy.logical_or(numpy.greater(leave_, 1/2), numpy.greater(term_, 1/2)),True], [0,qnt1_], default=numpy.nan)
         u2o_ = numpy.select([numpy.logical_or(numpy.greater(leave_, 1/2), numpy.greater(term_, 1/2)),True], [0,qnt2_], default=numpy.nan)
         car1_ = numpy.select([numpy.logical_and(numpy.logical_and(numpy.less_equal(leave_, 1/2), numpy.less_equal(term_, 1/2)), numpy.greater(u_min, 0)),True], [clamp_*snt1_ + m61 - qnt1_,0], default=numpy.nan)
@@ -2959,17 +3988,17 @@ def crosschain_digital_step_gpi(x, m, t, alpha, dt, tol, u_max, u_min, theta, th
         cout2_ = ba2_ + ga2_*u2o_
         modeo_ = numpy.select([numpy.logical_or(numpy.greater(leave_, 1/2), numpy.greater(term_, 1/2)),True], [0,modea_], default=numpy.nan)
         statusf_ = numpy.select([numpy.greater(leave_, 1/2),True], [3,statuso_], default=numpy.nan)
-        _c135 = numpy.greater(over_, 1/2)
-        _c136 = numpy.equal(started_b_, 0)
-        _c137 = numpy.logical_or(_c136, numpy.greater(cycend_, 1/2))
-        _c138 = numpy.less_equal(over_, 1/2)
-        _c139 = numpy.greater(steer1_, 1/2)
-        _c140 = numpy.equal(nmode_, 7)
-        _c141 = numpy.not_equal(cyclen_, m4)
-        _c142 = numpy.logical_and(numpy.less(need1_, 1/2), numpy.logical_or(_c139, numpy.greater_equal(ez_, abs(z1eff_))))
-        _c143 = numpy.greater(steer2_, 1/2)
-        _c144 = 1 - lagr_
-        _out = numpy.broadcast_arrays(u1o_, u2o_, 1, th_, modeo_, statusf_, cyclen_, targeta_, speeda_, signa_, dpsi_ + numpy.select([_c135,True], [psi0_,psiu_], default=numpy.nan), m9 + numpy.select([numpy.logical_and(numpy.not_equal(m2, modeo_), numpy.not_equal(started_b_, 0)),True], [1,0], default=numpy.nan), numpy.select([_c137,True], [size_,m10], default=numpy.nan), ka_, rmaxn_, numpy.select([_c138,_c139,numpy.logical_or(numpy.logical_or(numpy.logical_or(_c140, _c141), _c142), numpy.equal(nmode_, 3)),numpy.logical_and(numpy.equal(scon_, snear_), numpy.not_equal(choice_, 2)),True], [m13,-1,0,2,choice_ + 1], default=numpy.nan), numpy.select([_c138,_c143,numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.logical_or(_c140, _c141), numpy.logical_not(_c142)), numpy.equal(nmode_, 4)), numpy.logical_and(numpy.less(need2_, 1/2), numpy.logical_or(_c143, numpy.greater_equal(ez_, abs(z2_))))),True], [m14,-1,0,grow2_ + 1], default=numpy.nan), dt*abs(sig_) + numpy.select([_c135,True], [0,m15], default=numpy.nan), numpy.select([_c135,True], [tau0_,m16], default=numpy.nan), numpy.select([_c135,True], [0,m17], default=numpy.nan) + 1, land_ + numpy.select([_c135,True], [0,m18], default=numpy.nan), arrivea_, pseta_, numpy.select([_c136,True], [size_,m21], default=numpy.nan), numpy.select([_c135,True], [nstall_,m22], default=numpy.nan), m23 + numpy.select([_c135,True], [1,0], default=numpy.nan), (_c144*cout1_ - ba1_ + lagr_*m46)/ga1_, (_c144*cout2_ - ba2_ + lagr_*m47)/ga2_, m24, m25, m26, m27, t, x1, x2, saa1n_, sa1n_, s111n_, sxa1n_, sx1n_, saa2n_, sa2n_, s112n_, sxa2n_, sx2n_, sxx1n_, sxx2n_, nsamp_, cout1_ + lage_*(-cout1_ + m46), cout2_ + lage_*(-cout2_ + m47), ga1_ - 1, ba1_, ga2_ - 1, ba2_, numpy.select([_c137,numpy.logical_not(numpy.logical_or(numpy.equal(modea_, 1), numpy.equal(modea_, 2))),True], [0,1,m52], default=numpy.nan), numpy.select([_c135,True], [npend_,m53], default=numpy.nan), m54 + numpy.select([numpy.logical_and(_c135, numpy.greater(npend_, 1/2)),True], [1,0], default=numpy.nan), numpy.select([_c135,True], [nnoise_,m55], default=numpy.nan), e1n_, e2n_, nc0_, nc1_, numpy.select([numpy.logical_and(_c135, numpy.less_equal(stop_, 1/2)),_c135,True], [0,m60 + 1,m60], default=numpy.nan), car1_, car2_, 0.0 * x1 + 0.0 * m0 + 0.0 * t + 0.0 * alpha + 0.0 * dt + 0.0 * tol + 0.0 * u_max + 0.0 * u_min + 0.0 * theta_in + 0.0 * theta_fixed + 0.0 * direction + 0.0 * d2_point + 0.0 * delay + 0.0 * lag + 0.0 * unit_input)[:-1]
+        _c637 = numpy.greater(over_, 1/2)
+        _c638 = numpy.equal(started_b_, 0)
+        _c639 = numpy.logical_or(_c638, numpy.greater(cycend_, 1/2))
+        _c640 = numpy.less_equal(over_, 1/2)
+        _c641 = numpy.greater(steer1_, 1/2)
+        _c642 = numpy.equal(nmode_, 7)
+        _c643 = numpy.not_equal(cyclen_, m4)
+        _c644 = numpy.logical_and(numpy.less(need1_, 1/2), numpy.logical_or(_c641, numpy.greater_equal(ez_, abs(z1eff_))))
+        _c645 = numpy.greater(steer2_, 1/2)
+        _c646 = 1 - lagr_
+        _out = numpy.broadcast_arrays(u1o_, u2o_, 1, th_, modeo_, statusf_, cyclen_, targeta_, speeda_, signa_, dpsi_ + numpy.select([_c637,True], [psi0_,psiu_], default=numpy.nan), m9 + numpy.select([numpy.logical_and(numpy.not_equal(m2, modeo_), numpy.not_equal(started_b_, 0)),True], [1,0], default=numpy.nan), numpy.select([_c639,True], [size_,m10], default=numpy.nan), ka_, rmaxn_, numpy.select([_c640,_c641,numpy.logical_or(numpy.logical_or(numpy.logical_or(_c642, _c643), _c644), numpy.equal(nmode_, 3)),numpy.logical_and(numpy.equal(scon_, snear_), numpy.not_equal(choice_, 2)),True], [m13,-1,0,2,choice_ + 1], default=numpy.nan), numpy.select([_c640,_c645,numpy.logical_or(numpy.logical_or(numpy.logical_or(numpy.logical_or(_c642, _c643), numpy.logical_not(_c644)), numpy.equal(nmode_, 4)), numpy.logical_and(numpy.less(need2_, 1/2), numpy.logical_or(_c645, numpy.greater_equal(ez_, abs(z2_))))),True], [m14,-1,0,grow2_ + 1], default=numpy.nan), dt*abs(sig_) + numpy.select([_c637,True], [0,m15], default=numpy.nan), numpy.select([_c637,True], [tau0_,m16], default=numpy.nan), numpy.select([_c637,True], [0,m17], default=numpy.nan) + 1, land_ + numpy.select([_c637,True], [0,m18], default=numpy.nan), arrivea_, pseta_, numpy.select([_c638,True], [size_,m21], default=numpy.nan), numpy.select([_c637,True], [nstall_,m22], default=numpy.nan), m23 + numpy.select([_c637,True], [1,0], default=numpy.nan), (_c646*cout1_ - ba1_ + lagr_*m46)/ga1_, (_c646*cout2_ - ba2_ + lagr_*m47)/ga2_, m24, m25, m26, m27, t, x1, x2, saa1n_, sa1n_, s111n_, sxa1n_, sx1n_, saa2n_, sa2n_, s112n_, sxa2n_, sx2n_, sxx1n_, sxx2n_, nsamp_, cout1_ + lage_*(-cout1_ + m46), cout2_ + lage_*(-cout2_ + m47), ga1_ - 1, ba1_, ga2_ - 1, ba2_, numpy.select([_c639,numpy.logical_not(numpy.logical_or(numpy.equal(modea_, 1), numpy.equal(modea_, 2))),True], [0,1,m52], default=numpy.nan), numpy.select([_c637,True], [npend_,m53], default=numpy.nan), m54 + numpy.select([numpy.logical_and(_c637, numpy.greater(npend_, 1/2)),True], [1,0], default=numpy.nan), numpy.select([_c637,True], [nnoise_,m55], default=numpy.nan), e1n_, e2n_, nc0_, nc1_, numpy.select([numpy.logical_and(_c637, numpy.less_equal(stop_, 1/2)),_c637,True], [0,m60 + 1,m60], default=numpy.nan), car1_, car2_, 0.0 * x1 + 0.0 * m0 + 0.0 * t + 0.0 * alpha + 0.0 * dt + 0.0 * tol + 0.0 * u_max + 0.0 * u_min + 0.0 * theta_in + 0.0 * theta_fixed + 0.0 * direction + 0.0 * d2_point + 0.0 * delay + 0.0 * lag + 0.0 * unit_input)[:-1]
         return numpy.stack(_out, axis=-1).reshape(_out[0].shape + (65,))
 
 

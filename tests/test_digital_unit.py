@@ -67,8 +67,10 @@ def test_bad_unit_input_is_a_value_error_naming_it():
 
 
 def test_the_c_struct_and_the_numpy_batch_give_the_same_inputs():
-    """Printed from one SymPy program: the same u along a unit-input run (1e-12: the same formulas
-    rounded in another order), the batch row by row as the Python step."""
+    """Printed from one SymPy program: the same u along a unit-input run, the batch row by row as the
+    Python step (C: 1e-12, the same formulas rounded in another order; the batch 1e-10: its closing
+    hold solves the 2x2 Gramian of derive/digital/_drift.py, whose determinant may fall to KAPPA = 1e-2
+    of its diagonal's product, so the batch's other rounding order is amplified up to 1e2; 4e-12 measured)."""
     from crosschain._law.cdigital import CDigitalController
 
     dt = 1e-2
@@ -80,4 +82,26 @@ def test_the_c_struct_and_the_numpy_batch_give_the_same_inputs():
         ub, mb = crosschain.digital_step_batch(x[None], m[None], dt=dt, unit_input=True)
         err_b, m = max(err_b, float(np.abs(ub[0] - u).max())), mb[0]
         x = flow_constant_input(x, u, dt)
-    assert c.reached and err_c <= 1e-12 and err_b <= 1e-12
+    assert c.reached and err_c <= 1e-12 and err_b <= 1e-10
+
+
+@pytest.mark.parametrize("i", range(3))
+def test_the_closing_travel_ends_the_run_in_its_first_cycle(i):
+    """On make bench's states (seed 20240, [-2, 2]^5) and their fine-tuned unit-input designs at
+    dt = 1e-2: the closing travel holds both z on 0 onto gamma (the derived drift pre-aimed) and lands
+    there within the floor, so Case 2 and Case 1 end the run to tol without a residual cycle (memory
+    "cycle" is 2: the run ends on the second cycle's first sample), within 20 samples of the
+    continuous-time unit-input law's reach time on the same design (6-8 measured on these three: the
+    phases' last samples; a residual cycle alone costs ~50)."""
+    from crosschain._law.digital import MEMORY_FIELDS
+    from crosschain.montecarlo import draw_states
+    from crosschain.tuning import tune
+
+    x0 = draw_states(100, 20240, 2.0)[i]
+    choice = tune(x0, objective="normalized", search="fine", unit_input=True)
+    dt = 1e-2
+    ctrl = DigitalController(dt, design=choice.design)
+    n, peak, x, _ = _run(ctrl, x0)
+    assert ctrl.reached and np.abs(x).max() <= 1e-6
+    assert ctrl.memory[MEMORY_FIELDS.index("cycle")] == 2
+    assert n * dt <= choice.t_final + 20 * dt and peak <= 1 + 1e-12
