@@ -144,7 +144,12 @@ class Landing:
 
     @property
     def length(self) -> float:
-        return float(np.sum(self.holds * np.hypot(self.inputs[:, 0], self.inputs[:, 1])))
+        return plan_length(self.holds, self.inputs)
+
+
+def plan_length(holds, inputs) -> float:
+    """sum_k h_k |u_k|: the length of a plan."""
+    return float(np.sum(holds * np.hypot(inputs[:, 0], inputs[:, 1])))
 
 
 def land_plan(system, q0, aim, holds, inputs, *, tol: float, pieces: int = PIECES,
@@ -190,10 +195,22 @@ def land_plan(system, q0, aim, holds, inputs, *, tol: float, pieces: int = PIECE
 
 def _land_exact(system, q0, end_map: EndMap, start, d0, scale: float, within) -> Landing | None:
     """The SQP on an exact end map from d0 / scale; the plan when its rollout from q0 is ``within`` tol."""
+    plan = _exact_plan(end_map, start, d0, scale, within)
+    return None if plan is None else _verified(system, q0, plan, within)
+
+
+def _exact_plan(end_map: EndMap, start, d0, scale: float, within):
+    """(holds, inputs, shot) of the SQP from d0 / scale when it lands on the end map, else None (no rollout yet)."""
     shot = min_energy(end_map, start, d0 / scale, tol=within.land_tol, max_iter=MAX_ITER, stationarity=STATIONARITY)
     if not shot.landed:
         return None
     h, u = plan_of(shot.d, scale)
+    return h, u, shot
+
+
+def _verified(system, q0, plan, within) -> Landing | None:
+    """The landing of an ``_exact_plan`` when the system's own rollout of it ends ``within`` tol, else None."""
+    h, u, shot = plan
     states = system.rollout(q0, np.concatenate([[0.0], np.cumsum(h)]), u)
     if not within(states[-1]):
         return None
@@ -233,11 +250,16 @@ def _land_two_starts(system, q0, end_map: EndMap, start, d0, within) -> Landing 
     """The SQP from the seed and from the seed first landed by least change (the generic landing's basin),
     the shorter kept: from a far seed either may end in the longer local minimum (on 200 seeded pairs of the
     body's sweep, each alone is > 1 % longer than the other on ~1 in 6)."""
-    landings = [_land_exact(system, q0, end_map, start, d0, 1.0, within)]
+    plans = [_exact_plan(end_map, start, d0, 1.0, within)]
     least = _land_model(lambda _s0, _aim, d: end_map.jacobian(start, d), None, None, np.array(d0, dtype=float))
     if least is not None:
-        landings.append(_land_exact(system, q0, end_map, start, least[0], 1.0, within))
-    return min((x for x in landings if x is not None), key=lambda x: x.length, default=None)
+        plans.append(_exact_plan(end_map, start, least[0], 1.0, within))
+    # the shorter rolled out first: the other only when its rollout is not within tol
+    for plan in sorted((p for p in plans if p is not None), key=lambda p: plan_length(p[0], p[1])):
+        landing = _verified(system, q0, plan, within)
+        if landing is not None:
+            return landing
+    return None
 
 
 def land_chart(system, q0, aim, d0, tol: float) -> Landing | None:
