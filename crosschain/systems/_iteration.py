@@ -281,7 +281,7 @@ def _landed(system, q, aim, lmap: LocalMap, tol: float, plan, size: float, min_r
 
 
 def local_iteration(system, q, aim, lmap: LocalMap, dt: float, kind: str = "local", *,
-                    tol: float = 0.0, min_regularity: float = 0.0) -> Segment | None:
+                    tol: float = 0.0, min_regularity: float = 0.0, xi: np.ndarray | None = None) -> Segment | None:
     """One Lafferriere-Sussmann iteration from q to aim (None when the law cannot steer that error).
 
     The normal form's plan, landed on the system's own motion where it lands (crosschain.systems.
@@ -290,9 +290,10 @@ def local_iteration(system, q, aim, lmap: LocalMap, dt: float, kind: str = "loca
     (|x4| / a^2 b = |x5| / a b^2, a b = 1): near a weak direction (a near-singular Hall frame) that
     halves the contraction ratio typically. The plan ending nearer the aim on the model is kept.
     When both are refused (their paths leave the regular set), the first of REFUSED_SCALES whose
-    plan is not.
+    plan is not. ``xi``: the caller's ``error_state(system, lmap, q, aim, tol)``, when it has it.
     """
-    xi = error_state(system, lmap, q, aim, tol)
+    if xi is None:
+        xi = error_state(system, lmap, q, aim, tol)
     if not np.all(np.isfinite(xi)):
         return None
     size = homogeneous_size(xi)

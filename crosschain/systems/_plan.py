@@ -20,12 +20,12 @@ import math
 
 import numpy as np
 
-from crosschain._core.validate import choice, positive
+from crosschain._core.validate import choice, homogeneous_size, positive
 from crosschain.systems._iteration import (
     LOCAL_FACTOR,
     Segment,
     empty_segment,
-    error_size,
+    error_state,
     local_iteration,
     map_at,
     path_floor,
@@ -97,13 +97,14 @@ def next_segment(system, q, goal, *, dt: float, tol: float, strategy: str, min_r
     if system.distance(q, goal) <= tol:
         return empty_segment(q, "done", goal, reach=reach)
     lmap = map_at(system, goal)
-    size = error_size(system, lmap, q, goal, tol)
+    xi = None if lmap is None else error_state(system, lmap, q, goal, tol)  # error_size's, kept for the iteration
+    size = homogeneous_size(xi) if xi is not None and np.all(np.isfinite(xi)) else math.nan
     candidate = None
     local_max = math.inf if lmap is None else LOCAL_FACTOR * lmap.local_radius
     floor = path_floor(system, q, goal, min_regularity)
     phase = _system_phase(system, tol) if strategy in ("auto", "system") else None
     if math.isfinite(size) and size <= (local_max if reach is None else min(local_max, 2 * reach)):
-        candidate = local_iteration(system, q, goal, lmap, dt, tol=tol, min_regularity=floor)
+        candidate = local_iteration(system, q, goal, lmap, dt, tol=tol, min_regularity=floor, xi=xi)
         # a landed plan ends within tol even where its size in (1) does not shrink: near a weak direction
         # (an ill-conditioned Hall frame) a chart error of 2e-11 reads as a size of 4e-3 through the map
         if candidate is not None and (candidate.size_after < candidate.size_before
@@ -113,7 +114,7 @@ def next_segment(system, q, goal, *, dt: float, tol: float, strategy: str, min_r
     elif math.isfinite(size) and phase is None and lmap is not None:
         # beyond the local radius the normal form's plan may still land on the goal (the landing corrects
         # the approximation's error): one landed iteration is shorter and cheaper than waypoints
-        landed = local_iteration(system, q, goal, lmap, dt, tol=tol, min_regularity=floor)
+        landed = local_iteration(system, q, goal, lmap, dt, tol=tol, min_regularity=floor, xi=xi)
         if landed is not None and system.distance(landed.predicted, goal) <= tol:
             landed.reach = reach
             return landed

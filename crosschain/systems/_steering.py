@@ -228,7 +228,7 @@ def _refined(system, result: SteerResult) -> SteerResult:
 
 
 def _result(system, q0, qt, goal, segments, *, tol, dt, note) -> SteerResult:
-    from crosschain.systems._iteration import error_size, map_at
+    from crosschain.systems._iteration import map_at
 
     lmap = map_at(system, goal)
     holds = [np.diff(s.t) for s in segments]
@@ -236,18 +236,31 @@ def _result(system, q0, qt, goal, segments, *, tol, dt, note) -> SteerResult:
     states = [q0[None, :]] + [s.q[1:] for s in segments]
     ends = [q0] + [s.predicted for s in segments]
     errors = np.array([_errors(system, e, goal) for e in ends])
-    distances = np.array([float(system.distance(e, goal)) for e in ends])
     sphere = isinstance(system, RollingSphere)
+    distances = np.array([float(system.distance(e, goal)) for e in ends]) if sphere else errors[:, 0].copy()
     rho = system.radius if sphere else math.nan
     return SteerResult(
         t=np.concatenate([[0.0], np.cumsum(h_all)]),
         u=np.concatenate([s.u for s in segments]) if segments else np.zeros((0, 2)),
         q=np.concatenate(states), errors=errors,
-        sizes=np.array([error_size(system, lmap, e, goal, tol) for e in ends]), phases=[s.kind for s in segments],
+        sizes=_sizes(system, lmap, q0, goal, segments, tol), phases=[s.kind for s in segments],
         reached=bool(distances[-1] <= tol), position_error=errors[-1, 0] * rho if sphere else math.nan,
         angle_error=errors[-1, 1] if sphere else math.nan, q0=q0, q_target=qt, radius=rho, tol=tol, dt=dt,
         iteration_index=np.repeat(np.arange(len(holds)), [len(x) for x in holds]).astype(int), system=system,
         goal=goal, note=note, distances=distances, segments=segments)
+
+
+def _sizes(system, lmap, q0, goal, segments, tol: float) -> np.ndarray:
+    """The error sizes at q0 and at each segment's end relative to the goal: a local iteration's own (its
+    aim is the goal, its sizes those of ``error_size`` at the same tol), the others' computed."""
+    from crosschain.systems._iteration import error_size
+
+    def own(seg) -> bool:
+        return seg.kind == "local" and np.array_equal(seg.aim, goal)
+
+    first = segments[0].size_before if segments and own(segments[0]) else error_size(system, lmap, q0, goal, tol)
+    return np.array([first] + [s.size_after if own(s) else error_size(system, lmap, s.predicted, goal, tol)
+                               for s in segments])
 
 
 __all__ = ["SteerResult", "steer"]
