@@ -22,6 +22,7 @@ Lafferriere-Sussmann iteration (crosschain.systems._iteration) contracts.
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -249,14 +250,30 @@ class LocalMap:
         """Chart points of states xi of (1) (the exact polynomial inverse), shape (..., 5)."""
         xi = np.asarray(xi, dtype=float)
         z = np.zeros_like(xi)
-        for level in LEVELS:
-            M = self.psi[np.ix_(level, [_LINEAR[v] for v in level])]
-            rest = wp.monomials(z) @ self.psi[list(level)].T  # the level's own variables are still 0
-            z[..., list(level)] = np.linalg.solve(M, (xi[..., list(level)] - rest)[..., None])[..., 0]
+        for level, rows, inverse in self._levels:
+            rest = _monomial_products(z) @ rows.T  # the level's own variables are still 0
+            z[..., level] = (xi[..., level] - rest) @ inverse.T
         y = z.copy()
         quad = np.stack([z[..., 0] ** 2, z[..., 0] * z[..., 1], z[..., 1] ** 2], axis=-1)
         y[..., 3:] -= quad @ self.corrections.T
         return y @ self.A.T
+
+    @functools.cached_property
+    def _levels(self) -> list[tuple[list[int], np.ndarray, np.ndarray]]:
+        """(coordinates, their rows of psi, the inverse of their linear block) of each weight level."""
+        return [(list(level), self.psi[list(level)],
+                 np.linalg.inv(self.psi[np.ix_(level, [_LINEAR[v] for v in level])])) for level in LEVELS]
+
+
+def _monomial_products(z: np.ndarray) -> np.ndarray:
+    """``wp.monomials`` of points z (..., 5) by one product a monomial (a lower one times a variable): the
+    same values to rounding at a tenth of the cost of the powers (the inverse map's levels; to_xi keeps
+    ``wp.monomials``)."""
+    out = np.empty((*z.shape[:-1], wp.N_MONOMIALS))
+    out[..., 0] = 1.0
+    for k, (j, v) in enumerate(_LOWER, start=1):
+        out[..., k] = out[..., j] * z[..., v]
+    return out
 
 
 def map_from_jets(F, D, H) -> LocalMap:
