@@ -199,9 +199,11 @@ def _land_exact(system, q0, end_map: EndMap, start, d0, scale: float, within) ->
     return None if plan is None else _verified(system, q0, plan, within)
 
 
-def _exact_plan(end_map: EndMap, start, d0, scale: float, within):
-    """(holds, inputs, shot) of the SQP from d0 / scale when it lands on the end map, else None (no rollout yet)."""
-    shot = min_energy(end_map, start, d0 / scale, tol=within.land_tol, max_iter=MAX_ITER, stationarity=STATIONARITY)
+def _exact_plan(end_map: EndMap, start, d0, scale: float, within, join=None):
+    """(holds, inputs, shot) of the SQP from d0 / scale when it lands on the end map, else None (no rollout yet;
+    None too when it joins ``join``, another start's converged sides)."""
+    shot = min_energy(end_map, start, d0 / scale, tol=within.land_tol, max_iter=MAX_ITER, stationarity=STATIONARITY,
+                      join=join)
     if not shot.landed:
         return None
     h, u = plan_of(shot.d, scale)
@@ -249,12 +251,22 @@ def _land_monge(system, q0, aim, d0, tol: float) -> Landing | None:
 def _land_two_starts(system, q0, end_map: EndMap, start, d0, within) -> Landing | None:
     """The SQP from the seed and from the seed first landed by least change (the generic landing's basin),
     the shorter kept: from a far seed either may end in the longer local minimum (on 200 seeded pairs of the
-    body's sweep, each alone is > 1 % longer than the other on ~1 in 6)."""
-    plans = [_exact_plan(end_map, start, d0, 1.0, within)]
+    body's sweep, each alone is > 1 % longer than the other on ~1 in 6). The second start stops where it joins
+    the first's converged plan (``min_energy``'s ``join``): the same local minimum, its length to ~1e-8."""
+    first = _exact_plan(end_map, start, d0, 1.0, within)
     least = _land_model(lambda _s0, _aim, d: end_map.jacobian(start, d), None, None, np.array(d0, dtype=float))
-    if least is not None:
-        plans.append(_exact_plan(end_map, start, least[0], 1.0, within))
-    # the shorter rolled out first: the other only when its rollout is not within tol
+    if least is None:
+        return _shortest_verified(system, q0, [first], within)
+    join = first[2].d if first is not None and first[2].converged else None
+    landing = _shortest_verified(system, q0, [first, _exact_plan(end_map, start, least[0], 1.0, within, join)],
+                                 within)
+    if landing is None and join is not None:  # the first's rollout missed tol: the second start on its own
+        landing = _shortest_verified(system, q0, [_exact_plan(end_map, start, least[0], 1.0, within)], within)
+    return landing
+
+
+def _shortest_verified(system, q0, plans, within) -> Landing | None:
+    """The shortest of the ``_exact_plan``s (None: not landed) whose rollout ends within tol (shortest rolled first)."""
     for plan in sorted((p for p in plans if p is not None), key=lambda p: plan_length(p[0], p[1])):
         landing = _verified(system, q0, plan, within)
         if landing is not None:

@@ -32,6 +32,7 @@ FINISH_RESIDUAL = 1e-3  # with a stationarity tolerance met, |F| below this is l
 ENERGY_CAP = 4.0  # trial points above this times the seed's energy are refused (twice its length: another plan)
 FEASIBILITY_STEPS = 8  # Gauss-Newton steps towards F = 0 after a stall (quadratic: 1e-4 -> 1e-16 in ~3)
 RANK_TOL = 1e-10  # |R_ii| of J^T's QR below this (relative): J rank deficient, a Gauss-Newton step instead
+JOIN = 1e-4  # iterates this near (relative) another start's converged plan go on to it: in its quadratic basin
 SHIFT0 = 1e-4  # the first shift of the reduced Hessian when it is not positive definite (then x10)
 
 
@@ -53,6 +54,9 @@ class Shot:
     landed : bool
         |F| fell below its tolerance (the plan lands; ``converged`` or a stalled SQP landed by
         Gauss-Newton steps).
+    joined : bool
+        The iterates came within JOIN of ``join`` (another start's local minimum): stopped there,
+        neither ``converged`` nor ``landed``.
     """
 
     d: np.ndarray
@@ -61,6 +65,7 @@ class Shot:
     iterations: int
     residual: float
     landed: bool = False
+    joined: bool = False
 
     @property
     def length(self) -> float:
@@ -199,7 +204,7 @@ def _acceptable(f, th, filt) -> bool:
 
 
 def min_energy(problem: EndMap, p, d0, *, lam0=None, tol: float = 1e-12, max_iter: int = 80,
-               stationarity: float | None = None) -> Shot:
+               stationarity: float | None = None, join=None) -> Shot:
     """min 1/2 |d|^2 s.t. F(p, d) = 0 from d0 (a local minimum; SQP with a filter line search).
 
     Parameters
@@ -221,6 +226,9 @@ def min_energy(problem: EndMap, p, d0, *, lam0=None, tol: float = 1e-12, max_ite
         than ALPHA_STALL: a nearly flat valley of the energy, where the length changes little),
         Gauss-Newton steps towards F = 0 alone (least change of d) land the plan where it is:
         ``landed`` without ``converged``.
+    join : array_like, shape (2N,), optional
+        A local minimum already found (another start's): the SQP stops, ``joined``, once an iterate
+        is within JOIN of it (relative to max(1, |join|_inf)), instead of converging to it again.
 
     Returns
     -------
@@ -236,6 +244,9 @@ def min_energy(problem: EndMap, p, d0, *, lam0=None, tol: float = 1e-12, max_ite
     tol_s = tol if stationarity is None else stationarity
     it = stalls = 0
     shift = 0.0
+    if join is not None:
+        join = np.asarray(join, dtype=float)
+        join_tol = JOIN * max(1.0, float(np.abs(join).max()))
     while True:
         F, J, H = problem.kkt(p, d, lam)
         scale = max(1.0, float(np.abs(d).max()))
@@ -254,6 +265,8 @@ def min_energy(problem: EndMap, p, d0, *, lam0=None, tol: float = 1e-12, max_ite
             return Shot(d, lam, False, it + 1, float(np.abs(F).max()), feasible)
         lam = lam + alpha * (lam_new - lam)
         it += 1
+        if join is not None and float(np.abs(d - join).max()) <= join_tol:
+            return Shot(d, lam, False, it, float(np.abs(F).max()), False, joined=True)
         stalls = stalls + 1 if alpha < ALPHA_STALL and float(np.abs(F).max()) <= STALL_RESIDUAL * scale else 0
         if stationarity is not None and stalls >= STALL:
             d, k, F = _land(problem, p, d, tol * scale, filt[:1])
