@@ -99,3 +99,35 @@ def test_the_body_landing_is_shorter_than_its_seed_and_ends_within_tol():
     assert system.distance(replayed, qt) <= 1e-8
     seed_length = float(np.sum(np.diff(t) * np.hypot(v[:, 0], v[:, 1])))
     assert landing.length < 0.8 * seed_length  # measured 0.61: the landing shortens, not only re-aims
+
+
+def test_the_second_start_joins_only_the_first_starts_local_minimum(monkeypatch):
+    # a second SQP start that comes within JOIN of the first's converged plan stops there; the landed length
+    # must then be the one both starts run to the end give (the same minimum, to the SQP's stationarity
+    # tolerance 1e-5: measured <= 8e-8 relative in length), on far pairs where the starts join and where they
+    # part (body 3 and 7: the second start's minimum is 10-25 % shorter, lost by a join everywhere, JOIN = 10)
+    from crosschain.systems import _landing, _sqp
+    from crosschain.systems._iteration import _law_plan, error_state
+
+    joined = []
+    min_energy = _landing.min_energy
+
+    def spy(*args, **kwargs):
+        shot = min_energy(*args, **kwargs)
+        joined.append(shot.joined)
+        return shot
+
+    monkeypatch.setattr(_landing, "min_energy", spy)
+    join = _sqp.JOIN
+    for name, k in [("body", 1), ("body", 3), ("body", 7), ("monge", 2), ("monge", 9)]:
+        system, q0, qt = _pair(name, k)
+        lmap = map_at(system, qt)
+        t, v = _law_plan(system, qt, lmap, error_state(system, lmap, q0, qt, 1e-8), 1e-2, 1.0)
+        with_join = land_plan(system, q0, qt, np.diff(t), v, tol=1e-8)
+        monkeypatch.setattr(_sqp, "JOIN", 0.0)  # no joining: both starts to the end
+        both = land_plan(system, q0, qt, np.diff(t), v, tol=1e-8)
+        monkeypatch.setattr(_sqp, "JOIN", join)
+        assert with_join is not None and both is not None
+        assert system.distance(with_join.states[-1], qt) <= 1e-8
+        assert abs(with_join.length - both.length) <= 2e-7 * both.length
+    assert any(joined)  # the join is exercised
