@@ -18,7 +18,7 @@ import pytest
 import crosschain
 from crosschain._model.rotation import quat_conj, quat_mul
 from crosschain.systems import MomentumWheelBody, MongeSystem
-from crosschain.systems._exact_maps import body_end_function, body_error_state, monge_end_function
+from crosschain.systems._exact_maps import body_end_function, body_end_map, body_error_state, monge_end_function
 from crosschain.systems._iteration import map_at
 from crosschain.systems._landing import land_plan
 from crosschain.systems._normal_form import PIECES, plan_of
@@ -58,6 +58,29 @@ def test_the_body_end_map_is_the_error_of_its_own_rollout(body):
         F = np.asarray(body_end_function(body, PIECES)(body_error_state(q0, qt), d)).ravel()
         # 16 quaternion products of unit factors and sums of O(10) wheel radians: rounding ~1e-14
         np.testing.assert_allclose(F, expected, rtol=0, atol=1e-12)
+
+
+@pytest.mark.parametrize("body", [MomentumWheelBody(),
+                                  MomentumWheelBody(J1=2.0, J2=1.0, J3=3.0, I1=0.3, I2=0.2, alpha=1.0)])
+def test_the_body_end_map_hessian_is_the_automatic_one(body):
+    import casadi as ca
+
+    # the structured Hessian of lam . F (the turns' products, as the sphere's) against casadi.hessian
+    p, d, lam = ca.SX.sym("p", 6), ca.SX.sym("d", 2 * PIECES), ca.SX.sym("lam", 5)
+    F = body_end_function(body, PIECES)(p, d)
+    auto = ca.Function("auto", [p, d, lam], [ca.hessian(ca.dot(lam, F), d)[0]])
+    rng = np.random.default_rng(SEED + 2)
+    for scale in (3.0, 0.3, 1e-7):  # long turns, short ones, and turns in the Taylor branch (|phi|^2 < 1e-12)
+        q0 = np.concatenate([rng.normal(size=4), rng.uniform(-3, 3, 2)])
+        qt = np.concatenate([rng.normal(size=4), rng.uniform(-3, 3, 2)])
+        q0[:4] /= np.linalg.norm(q0[:4])
+        qt[:4] /= np.linalg.norm(qt[:4])
+        e, dd, ll = body_error_state(q0, qt), rng.normal(scale=scale, size=2 * PIECES), rng.normal(size=5)
+        H = body_end_map(body, PIECES).kkt(e, dd, ll)[2]
+        expected = np.array(auto(e, dd, ll))
+        # the same values to the rounding of ~40 products of unit quaternions (entries 1e-3 to 1e-1)
+        np.testing.assert_allclose(H, expected, rtol=0, atol=1e-15)
+        assert np.abs(expected).max() > 1e-4  # not a vacuous comparison of zeros
 
 
 def test_the_monge_end_map_is_its_own_rollout():

@@ -24,7 +24,7 @@ import casadi as ca
 import numpy as np
 
 from crosschain._model.rotation import quat_conj, quat_mul
-from crosschain.systems._sphere_hessian import SMALL_TURN
+from crosschain.systems._sphere_hessian import SMALL_TURN, _conj, product_hessian
 from crosschain.systems._sphere_hessian import _mul as hamilton  # a * b of SX 4-vectors
 from crosschain.systems._sqp import EndMap
 from crosschain.systems._system import model_of
@@ -67,11 +67,20 @@ def body_end_function(body, pieces: int) -> ca.Function:
 
 
 def body_end_map(body, pieces: int) -> EndMap:
-    """``body_end_function`` with its Jacobian and Hessian for ``min_energy``; built once per body parameters."""
+    """``body_end_function`` with its Jacobian and the Hessian of lam . F from the product structure of the turns
+    (crosschain.systems._sphere_hessian) for ``min_energy``; built once per body parameters."""
 
     def build() -> EndMap:
         p, d = ca.SX.sym("p", 6), ca.SX.sym("d", 2 * pieces)
-        return EndMap(p, d, body_end_function(body, pieces)(p, d))
+        w1, w2 = (ca.DM(w) for w in body_axes(body))
+
+        def hessian(lam):
+            # e_N = e_0 t_1 ... t_N, so conj(e_N) = conj(t_N) ... conj(t_1) conj(e_0) (the sphere's left products)
+            # and lam . vec(e_N) = <(0, -lam), conj(e_N)>; the wheels are linear in d
+            turns = [_conj(_turn(d[2 * k] * w1 + d[2 * k + 1] * w2)) for k in range(pieces)]
+            return product_hessian(turns, _conj(p[:4]), ca.vertcat(0, -lam[0], -lam[1], -lam[2]), d)
+
+        return EndMap(p, d, body_end_function(body, pieces)(p, d), hessian=hessian)
 
     return model_of(body, (pieces, "body end map"), build)
 

@@ -46,16 +46,21 @@ def _conj(r):
 def end_hessian(q0, d, lam):
     """d2 (lam . F) / d d2 (2N, 2N) of the end map F = (x, y, qx, qy, qz) of the rolls d from the
     error state q0 (6,) (crosschain.systems._landing.sphere_end_map), SX."""
+    rolls = [turn(d[2 * k], d[2 * k + 1]) for k in range(d.numel() // 2)]
+    return product_hessian(rolls, q0[2:6], ca.vertcat(0, lam[2], lam[3], lam[4]), d)
+
+
+def product_hessian(r, p0, Lam, d):
+    """d2 <Lam, r_N * ... * r_1 * p0> / d d2 (2N, 2N), r_k an SX 4-vector of the sides d[2k:2k+2] alone, SX."""
     pieces = d.numel() // 2
     ab = [d[2 * k:2 * k + 2] for k in range(pieces)]
-    r = [turn(d[2 * k], d[2 * k + 1]) for k in range(pieces)]
     dr = [ca.jacobian(r[k], ab[k]) for k in range(pieces)]  # (4, 2): the roll's own derivatives
-    P, Pi = [q0[2:6]], [ca.vertcat(1, 0, 0, 0)]  # before piece k: P[k], Pi[k]
+    P, Pi = [p0], [ca.vertcat(1, 0, 0, 0)]  # before piece k: P[k], Pi[k]
     for k in range(pieces):
         P.append(_mul(r[k], P[k]))
         Pi.append(_mul(r[k], Pi[k]))
     S = [None] * (pieces + 1)  # after piece k: S[k + 1]
-    S[pieces] = ca.vertcat(0, lam[2], lam[3], lam[4])
+    S[pieces] = Lam
     for k in range(pieces, 0, -1):
         S[k - 1] = _mul(_conj(r[k - 1]), S[k])
     X = [[_mul(_conj(Pi[k + 1]), _mul(dr[k][:, t], P[k])) for t in range(2)] for k in range(pieces)]
@@ -74,4 +79,4 @@ def end_hessian(q0, d, lam):
     return H
 
 
-__all__ = ["SMALL_TURN", "end_hessian", "turn"]
+__all__ = ["SMALL_TURN", "end_hessian", "product_hessian", "turn"]
