@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import functools
 import math
+import threading
 from dataclasses import dataclass
 
 import numpy as np
@@ -36,6 +37,7 @@ LEVELS = ((0, 1), (2,), (3, 4))  # the coordinates of weight 1, 2, 3
 JET_ROUNDING = 1e-9  # jet coefficients below this fraction of the largest are rounding of exact zeros
 FALLBACK_RADIUS = 1.5  # homogeneous size of the local domain where the 2-jet has no term beyond the approximation
 H_DEGREE = 2  # the weighted degree of the fields h_i of (1): h_i,j has degree w_j - 1 <= 2
+_JETS_LOCK = threading.Lock()
 SOLVE_RTOL = 1e-9  # residual of a level's linear system, relative to its rounding scale, above which no map exists
 
 
@@ -61,13 +63,27 @@ def jets_function(system):
     return model_of(system, ("jets",), lambda: _build_jets(system))
 
 
+def _bound_jets(system):
+    """``jets_function`` evaluated into NumPy buffers (no DM conversions), built once like it."""
+    import casadi as ca
+
+    from crosschain.systems._sqp import Bound
+
+    fn = jets_function(system)
+    args = [ca.MX.sym(f"x{i}", *fn.size_in(i)) for i in range(2)]
+    dense = ca.Function("jets_dense", args, [ca.densify(o) for o in fn(*args)])  # buffers hold dense outputs
+    return Bound(dense, [np.zeros(fn.numel_in(i)) for i in range(2)])
+
+
 def field_jets(system, q_ref) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(F (5, 2), D (2, 5, 5), H (2, 5, 5, 5)) at the target: X_i, dX_i,a/ds_b, d2X_i,a/ds_b ds_c."""
-    out = jets_function(system)(np.zeros(5), np.asarray(q_ref, dtype=float))
-    F = np.array(out[0])
-    D = np.stack([np.array(out[1]), np.array(out[3])])
+    q_ref = np.asarray(q_ref, dtype=float).ravel(order="F")
+    with _JETS_LOCK:  # one set of buffers per fields
+        out = [o.T.copy() for o in model_of(system, ("jets bound",), lambda: _bound_jets(system))(np.zeros(5), q_ref)]
+    F = out[0]
+    D = np.stack([out[1], out[3]])
     # vec(J) is column-major: row a + 5 b of the Hessian block is d/ds of J[a, b]
-    H = np.stack([np.array(out[2]).reshape(5, 5, 5, order="F"), np.array(out[4]).reshape(5, 5, 5, order="F")])
+    H = np.stack([out[2].reshape(5, 5, 5, order="F"), out[4].reshape(5, 5, 5, order="F")])
     return F, D, H
 
 
@@ -128,6 +144,9 @@ def _substituted_monomials(subs, degree_max: int = 2) -> np.ndarray:
     return out
 
 
+_CONSTANT_ONLY = _substituted_monomials(np.zeros((5, wp.N_MONOMIALS)))  # the monomials of psi = 0: the constant 1
+
+
 def approximation_radius(DY: np.ndarray, HY: np.ndarray) -> float:
     """min over the jet's terms of weighted degree d >= w_j in component j of |c|^(-1 / (d - w_j + 1)).
 
@@ -182,15 +201,16 @@ def _map_onto_normal_form(Zhat) -> np.ndarray:
         n_u, n_e = len(monos), len(rows)
         M = np.zeros((2 * len(level) * n_e, len(level) * n_u))
         b = np.zeros(2 * len(level) * n_e)
-        mono = _substituted_monomials(psi, H_DEGREE)  # the heavier components still 0: h_i,j does not involve them
+        # the heavier components still 0: h_i,j does not involve them (the first level: psi = 0, only the constant)
+        mono = _substituted_monomials(psi, H_DEGREE) if psi.any() else _CONSTANT_ONLY
         for i in range(2):
             for a, j in enumerate(level):
                 r0 = (i * len(level) + a) * n_e
                 M[r0:r0 + n_e, a * n_u:(a + 1) * n_u] = block[i].T
                 b[r0:r0 + n_e] = (_H[i][j] @ mono)[rows]
-        sol, *_ = np.linalg.lstsq(M, b, rcond=None)
+        sol, _, rank, _ = np.linalg.lstsq(M, b, rcond=None)  # rank: matrix_rank's threshold, eps max(M.shape) s_max
         scale = np.linalg.norm(M) * np.linalg.norm(sol) + np.linalg.norm(b)  # rounding of M sol: eps |M| |sol|
-        if np.linalg.matrix_rank(M) < M.shape[1] or np.linalg.norm(M @ sol - b) > SOLVE_RTOL * scale:
+        if rank < M.shape[1] or np.linalg.norm(M @ sol - b) > SOLVE_RTOL * scale:
             raise ValueError(f"no weighted-homogeneous map onto (1) at weight {w}: the point is not a regular "
                              "(2, 3, 5) point of the fields")
         for a, j in enumerate(level):
