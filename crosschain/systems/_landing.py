@@ -19,7 +19,7 @@ exactly when the ball is on the target (e = +-1 are the same rotation).
 
 The momentum-wheel body's and Monge's end maps are exact in the same way (crosschain.systems.
 _exact_maps): both land by the same SQP, from the seed and from the seed landed by least change,
-the shorter kept.
+the shorter kept (the second start stops where it joins the first's converged plan).
 
 Any other system of the contract (crosschain.systems.System) lands by Gauss-Newton steps of least
 change of the sides: the residual is the chart of the end of the system's own rollout at the aim
@@ -38,19 +38,18 @@ import casadi as ca
 import numpy as np
 
 from crosschain._model.rotation import quat_conj, quat_mul
+from crosschain.systems._chart_model import chart_jacobian, chart_model
 from crosschain.systems._exact_maps import body_end_map, body_error_state, monge_end_map
 from crosschain.systems._machines import MomentumWheelBody, MongeSystem
 from crosschain.systems._normal_form import PIECES, plan_of
 from crosschain.systems._sphere import RollingSphere
 from crosschain.systems._sphere_hessian import end_hessian, turn
 from crosschain.systems._sqp import Bound, EndMap, min_energy
-from crosschain.systems._system import model_of
 
 LAND_TOL = 1e-3  # the SQP's tolerance on the end error (radii, radians) relative to tol: the rollout well inside it
 LAND_TOL_MIN = 1e-15  # ... and no finer than the rounding of 16 rotations
 STATIONARITY = 1e-5  # the length is then within ~1e-10 / kappa (relative) of the local minimum's
 MAX_ITER = 60
-SUBSTEPS = 4  # RK4 steps a piece in the generic model (its Jacobian only: accuracy sets the rate, not the result)
 GN_STEPS = 10  # Gauss-Newton steps of the generic landing (each one rollout and one model Jacobian)
 HALVINGS = 4  # a landing step (model or rollout) that does not reduce the end error is halved at most this often
 LAND_MARGIN = 1e-3  # the generic landing stops at distance <= LAND_MARGIN tol (else at its best within tol)
@@ -367,48 +366,6 @@ def _land_model(jac, s0, aim, d) -> tuple[np.ndarray, np.ndarray | None] | None:
             return (kept, J_kept) if best < MODEL_TOL_STOP else None
         step = d - kept
     return kept, J_kept
-
-
-def chart_model(system, pieces: int) -> ca.Function:
-    """(s0, aim, d) -> s_end: RK4 (SUBSTEPS a piece) on the fields in the chart at the aim, built once per system."""
-
-    def build() -> ca.Function:
-        fields = system.casadi_fields()
-        if not fields.is_a("SXFunction"):
-            fields = fields.expand()
-        s0 = ca.SX.sym("s0", 5)
-        aim = ca.SX.sym("aim", fields.size1_in(1), fields.size2_in(1))
-        d = ca.SX.sym("d", 2 * pieces)
-
-        def rate(s, a):
-            F = fields(s, aim)
-            F = ca.reshape(F, 2, 5).T if F.shape == (10, 1) else F  # (5, 2), or its rows flattened
-            return ca.mtimes(F, a)
-
-        s, h = s0, 1.0 / SUBSTEPS
-        for k in range(pieces):
-            a = d[2 * k:2 * k + 2]
-            for _ in range(SUBSTEPS):
-                k1 = rate(s, a)
-                k2 = rate(s + 0.5 * h * k1, a)
-                k3 = rate(s + 0.5 * h * k2, a)
-                k4 = rate(s + h * k3, a)
-                s = s + (h / 6.0) * (k1 + 2 * k2 + 2 * k3 + k4)
-        return ca.Function("chart_model", [s0, aim, d], [s], {"cse": True})
-
-    return model_of(system, (pieces, "model"), build)
-
-
-def chart_jacobian(system, pieces: int) -> ca.Function:
-    """(s0, aim, d) -> (s_end, d s_end / d d) of ``chart_model``."""
-
-    def build() -> ca.Function:
-        model = chart_model(system, pieces)
-        s0, aim, d = (ca.SX.sym(n, *model.size_in(i)) for i, n in enumerate(("s0", "aim", "d")))
-        s = model(s0, aim, d)
-        return ca.Function("chart_jacobian", [s0, aim, d], [s, ca.densify(ca.jacobian(s, d))], {"cse": True})
-
-    return model_of(system, (pieces, "jacobian"), build)
 
 
 __all__ = ["LONGER_MAX", "LONGER_MAX_ROLLS", "Landing", "chart_jacobian", "chart_model", "error_state", "land_chart",
