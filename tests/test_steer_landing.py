@@ -1,10 +1,10 @@
 """The exact landings of the body and Monge's system: their end maps, and far pairs planned in one iteration.
 
 The body's end map is written from its motion under held wheel rates (crosschain.systems._exact_maps)
-and checked here against the system's own flow; Monge's landing is the SQP on the RK4 model in its
-translation chart, exact for its polynomial flow. The far pairs are the sweep sets' (tools/
-steer_regions.py, seed 18) whose error lies beyond the goal's local radius: before the exact
-landings they took waypoints (the body 3, 2.0-2.4x the shortest found; Monge 1, 3.7x).
+and checked here against the system's own flow; Monge's composes its derived closed-form flow and is
+checked against an integration of its fields. The far pairs are the sweep sets' (tools/
+steer_regions.py, seed 18) whose error lies beyond the goal's local radius: each is one landed
+iteration (a chain of waypoints, each landed on its own, makes such pairs 2.0-3.7x the shortest).
 """
 
 from __future__ import annotations
@@ -60,16 +60,23 @@ def test_the_body_end_map_is_the_error_of_its_own_rollout(body):
         np.testing.assert_allclose(F, expected, rtol=0, atol=1e-12)
 
 
-def test_the_monge_end_map_is_its_own_rollout():
+def test_the_monge_end_map_is_the_integral_of_its_fields():
+    """The end map composes the derived closed-form flow; the yardstick integrates the generated fields
+    (the right-hand side, derived apart from the flow) piece by piece with DOP853 at rtol = atol = 1e-13,
+    so agreement to 1e-10 (the sizes here are O(10)) checks the flow's derivation and its composition."""
+    from scipy.integrate import solve_ivp
+
     monge, rng = MongeSystem(), np.random.default_rng(SEED + 1)
     for _ in range(5):
         q0, qt = rng.uniform(-1, 1, 5), rng.uniform(-1, 1, 5)
         d = rng.normal(size=2 * PIECES)
-        h, u = plan_of(d)
-        end = monge.rollout(q0, np.concatenate([[0.0], np.cumsum(h)]), u)[-1]
-        F = np.asarray(monge_end_function(PIECES)(np.concatenate([q0, qt]), d)).ravel()
-        # the same polynomial evaluated in another order (the generated closed form): rounding ~1e-14
-        np.testing.assert_allclose(F, end - qt, rtol=0, atol=1e-12)
+        q = q0.copy()
+        for k in range(PIECES):
+            u = d[2 * k:2 * k + 2]
+            q = solve_ivp(lambda t, y, u=u: monge.rhs(y, u), (0.0, 1.0), q, method="DOP853",
+                          rtol=1e-13, atol=1e-13).y[:, -1]
+        F = np.asarray(monge_end_function(monge, PIECES)(np.concatenate([q0, qt]), d)).ravel()
+        np.testing.assert_allclose(F, q - qt, rtol=0, atol=1e-10)
 
 
 @pytest.mark.parametrize(("name", "k"), [("body", 0), ("body", 3), ("body", 4), ("body", 7), ("monge", 2)])

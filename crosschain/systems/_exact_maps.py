@@ -8,9 +8,10 @@ equations (a left factor commutes with right products), so the end error (the ve
 r - r_t) is a product of N quaternions and a sum: zero exactly when the body is on the target
 (e = +-1 are the same attitude).
 
-Monge's system x' = u1, y' = p u1, p' = q u1, q' = u2, z' = F(q) u1, F(q) = q^2/2 + q^3/6: along a
-piece (a, b) = h u, q is linear in the piece's time, p quadratic, y cubic and z the integral of the
-cubic F(q), so the end is a polynomial of the start and the sides (integrated below by hand).
+Monge's system x' = u1, y' = p u1, p' = q u1, q' = u2, z' = F(q) u1, F(q) = q^2/2 + q^3/6: its fields
+are triangular, so the flow of a held input is a polynomial in the hold (derived in
+derive/systems/model.py, ``triangular_flow``, and generated), and the end of a plan is that flow
+composed over its pieces: a polynomial of the start and the sides.
 
 ``crosschain.systems._landing`` lands a seed plan on either with ``min_energy``: a local shortest
 plan of the machine itself, not a least change of its seed as on the generic RK4 model.
@@ -82,18 +83,21 @@ def body_error_state(q, q_target) -> np.ndarray:
     return np.concatenate([quat_mul(quat_conj(qt[:4]), q[:4]), q[4:] - qt[4:]])
 
 
-def monge_end_function(pieces: int) -> ca.Function:
-    """(p, d) -> end - aim after ``pieces`` sides d from p = (start, aim) (10,): Monge's exact flow."""
-    p = ca.SX.sym("p", 10)
-    d = ca.SX.sym("d", 2 * pieces)
-    x, y, pp, q, z = (p[i] for i in range(5))
-    for k in range(pieces):
-        a, b = d[2 * k], d[2 * k + 1]
-        # over the piece's unit time: q(t) = q + b t, p(t) = p + a (q t + b t^2 / 2), y' = a p(t), z' = a F(q(t))
-        y = y + a * (pp + a * (q / 2 + b / 6))
-        z = z + a * (q * q / 2 + q * b / 2 + b * b / 6 + (q**3 + 1.5 * q * q * b + q * b * b + b**3 / 4) / 6)
-        x, pp, q = x + a, pp + a * (q + b / 2), q + b
-    return ca.Function("monge_end", [p, d], [ca.vertcat(x, y, pp, q, z) - p[5:]])
+def monge_end_function(system, pieces: int) -> ca.Function:
+    """(p, d) -> end - aim after ``pieces`` sides d from p = (start, aim) (10,): the derived held flow of
+    Monge's system (its generated ``flow``, a polynomial of the start, the inputs and the hold) composed
+    over the pieces, side k a unit hold of the inputs d_k; built once."""
+
+    def build() -> ca.Function:
+        flow = system._kernels.casadi("flow")
+        p = ca.SX.sym("p", 10)
+        d = ca.SX.sym("d", 2 * pieces)
+        x = p[:5]
+        for k in range(pieces):
+            x = flow(x, d[2 * k:2 * k + 2], 1.0)
+        return ca.Function("monge_end", [p, d], [x - p[5:]])
+
+    return model_of(system, (pieces, "monge end"), build)
 
 
 def monge_end_map(system, pieces: int) -> EndMap:
@@ -101,7 +105,7 @@ def monge_end_map(system, pieces: int) -> EndMap:
 
     def build() -> EndMap:
         p, d = ca.SX.sym("p", 10), ca.SX.sym("d", 2 * pieces)
-        return EndMap(p, d, monge_end_function(pieces)(p, d))
+        return EndMap(p, d, monge_end_function(system, pieces)(p, d))
 
     return model_of(system, (pieces, "monge end map"), build)
 
