@@ -19,8 +19,6 @@ plan of the machine itself, not a least change of its seed as on the generic RK4
 
 from __future__ import annotations
 
-import math
-
 import casadi as ca
 import numpy as np
 
@@ -32,11 +30,11 @@ from crosschain.systems._system import model_of
 
 
 def body_axes(body) -> tuple[np.ndarray, np.ndarray]:
-    """(w1, w2): the body rate (body frame) per unit rate of each wheel, -I_i J^-1 b_i."""
-    inertia = np.array([body.J1, body.J2, body.J3])
-    b1 = np.array([1.0, 0.0, 0.0])
-    b2 = np.array([math.cos(body.alpha), math.sin(body.alpha), 0.0])
-    return -body.I1 * b1 / inertia, -body.I2 * b2 / inertia
+    """(w1, w2): the body rate (body frame) per unit rate of each wheel, read off the generated fields:
+    at the identity attitude q' = (0, omega) / 2, so w_i is twice the vector part of field i there
+    (-I_i J^-1 b_i, zero total angular momentum)."""
+    F = np.asarray(body.fields(np.array([1.0, 0.0, 0.0, 0.0, 0.0, 0.0])), dtype=float)
+    return 2.0 * F[1:4, 0], 2.0 * F[1:4, 1]
 
 
 def _turn(phi):
