@@ -1881,26 +1881,26 @@ def crosschain_digital_step_g0(x, m, t, alpha, dt, tol, u_max, u_min, theta, the
     hprev_ = (-m30 + t if ((started_b_ == 1.0) and (m30 < t)) else dt)
     ap1 = (m28 if (delay > 3/2) else (m26 if (delay > 1/2) else m24))
     ap2 = (m29 if (delay > 3/2) else (m27 if (delay > 1/2) else m25))
-    wgt1_ = 1.0/((ap1*ap1) + 1/100)
+    wgt1_ = (1.0/_t6 if (_t6 := (((_t1 := ap1 - (m28 if (delay > 1/2) else m26))*_t1) + ((_t2 := ap1*(m48 + 1.0) + m49)*_t2) + 1/1000000 + (4.0*(_t3 if ((_t3 := 0.0) > (_t4 := -1/4*m58 - m59) or _t3 != _t3) else _t4)/_t5 if (_t5 := (dt*dt)) else _div(4.0*(_t3 if ((_t3 := 0.0) > (_t4 := -1/4*m58 - m59) or _t3 != _t3) else _t4), _t5)))) else _div(1.0, _t6))
     saa1n_ = ((ap1*ap1)*(hprev_*hprev_)*wgt1_ + m33 if (started_b_ == 1.0) else 0.0)
     sa1n_ = (ap1*(hprev_*hprev_)*wgt1_ + m34 if (started_b_ == 1.0) else 0.0)
     s111n_ = ((hprev_*hprev_)*wgt1_ + m35 if (started_b_ == 1.0) else 0.0)
     sxa1n_ = (ap1*hprev_*wgt1_*(-m31 + x1) + m36 if (started_b_ == 1.0) else 0.0)
     sx1n_ = (hprev_*wgt1_*(-m31 + x1) + m37 if (started_b_ == 1.0) else 0.0)
-    sxx1n_ = (m43 + wgt1_*((_t1 := -m31 + x1)*_t1) if (started_b_ == 1.0) else 0.0)
-    wgt2_ = 1.0/((ap2*ap2) + 1/100)
+    sxx1n_ = (m43 + wgt1_*((_t7 := -m31 + x1)*_t7) if (started_b_ == 1.0) else 0.0)
+    wgt2_ = (1.0/_t13 if (_t13 := (((_t8 := ap2 - (m29 if (delay > 1/2) else m27))*_t8) + ((_t9 := ap2*(m50 + 1.0) + m51)*_t9) + 1/1000000 + (4.0*(_t10 if ((_t10 := 0.0) > (_t11 := -1/4*m58 - m59) or _t10 != _t10) else _t11)/_t12 if (_t12 := (dt*dt)) else _div(4.0*(_t10 if ((_t10 := 0.0) > (_t11 := -1/4*m58 - m59) or _t10 != _t10) else _t11), _t12)))) else _div(1.0, _t13))
     saa2n_ = ((ap2*ap2)*(hprev_*hprev_)*wgt2_ + m38 if (started_b_ == 1.0) else 0.0)
     sa2n_ = (ap2*(hprev_*hprev_)*wgt2_ + m39 if (started_b_ == 1.0) else 0.0)
     s112n_ = ((hprev_*hprev_)*wgt2_ + m40 if (started_b_ == 1.0) else 0.0)
     sxa2n_ = (ap2*hprev_*wgt2_*(-m32 + x2) + m41 if (started_b_ == 1.0) else 0.0)
     sx2n_ = (hprev_*wgt2_*(-m32 + x2) + m42 if (started_b_ == 1.0) else 0.0)
-    sxx2n_ = (m44 + wgt2_*((_t2 := -m32 + x2)*_t2) if (started_b_ == 1.0) else 0.0)
+    sxx2n_ = (m44 + wgt2_*((_t14 := -m32 + x2)*_t14) if (started_b_ == 1.0) else 0.0)
     e1n_ = (-hprev_*(ap1*(m48 + 1.0) + m49) - m31 + x1 if (started_b_ == 1.0) else 0.0)
     e2n_ = (-hprev_*(ap2*(m50 + 1.0) + m51) - m32 + x2 if (started_b_ == 1.0) else 0.0)
     nsamp_ = (m45 + 1.0 if (started_b_ == 1.0) else 0.0)
     nc0_ = ((1/400)*(e1n_*e1n_) + (1/400)*(e2n_*e2n_) + (199/200)*m58 if (started_b_ == 1.0) else 0.0)
     nc1_ = ((1/400)*e1n_*m56 + (1/400)*e2n_*m57 + (199/200)*m59 if (started_b_ == 1.0) else 0.0)
-    sighat_ = sqrt(2.0)*sqrt((_t3 if ((_t3 := 0.0) > (_t4 := -1/4*nc0_ - nc1_) or _t3 != _t3) else _t4))
+    sighat_ = sqrt(2.0)*sqrt((_t15 if ((_t15 := 0.0) > (_t16 := -1/4*nc0_ - nc1_) or _t15 != _t15) else _t16))
     ya1 = (dt*(m26*(m48 + 1.0) + m49) + x1 if (delay > 3/2) else x1)
     ya2 = (dt*(m27*(m50 + 1.0) + m51) + x2 if (delay > 3/2) else x2)
     ya3 = (dt*(x1*(m27*(m50 + 1.0) + m51) - x2*(m26*(m48 + 1.0) + m49)) + x3 if (delay > 3/2) else x3)
@@ -1923,13 +1923,13 @@ def crosschain_digital_step_g0(x, m, t, alpha, dt, tol, u_max, u_min, theta, the
     zeta_ = (1/4)*(3.0*xb1*xb2 + 3.0*xb3)/alpha
     m_ = (a_*a_) + (1/3)*(zeta_*zeta_)
     q_ = a_*(-2.0*(a_*a_) + (zeta_*zeta_))
-    arg_ = (_t9 if ((_t9 := (-1.0)) > (_t10 := (_t7 if ((_t7 := 1.0) < (_t8 := (-1/2*q_/_t6 if (_t6 := ((_t5 := m_)*_sqrt(_t5))) else _div(-1/2*q_, _t6))) or _t7 != _t7) else _t8)) or _t9 != _t9) else _t10)
-    w0_ = (0.0 if (m_ <= 0.0) else -a_ + 2.0*(sqrt(_t11) if (_t11 := m_) >= 0 else nan)*cos((1/3)*(acos(_t12) if -1.0 <= (_t12 := arg_) <= 1.0 else nan)))
+    arg_ = (_t21 if ((_t21 := (-1.0)) > (_t22 := (_t19 if ((_t19 := 1.0) < (_t20 := (-1/2*q_/_t18 if (_t18 := ((_t17 := m_)*_sqrt(_t17))) else _div(-1/2*q_, _t18))) or _t19 != _t19) else _t20)) or _t21 != _t21) else _t22)
+    w0_ = (0.0 if (m_ <= 0.0) else -a_ + 2.0*(sqrt(_t23) if (_t23 := m_) >= 0 else nan)*cos((1/3)*(acos(_t24) if -1.0 <= (_t24 := arg_) <= 1.0 else nan)))
     dP0_ = 6.0*a_*w0_ + 3.0*(w0_*w0_) - (zeta_*zeta_)
-    w1_ = w0_ - (((-4.0*(a_*a_*a_) + 3.0*a_*(w0_*w0_) + (w0_*w0_*w0_) - w0_*(zeta_*zeta_))/_t13 if (_t13 := dP0_) else _div((-4.0*(a_*a_*a_) + 3.0*a_*(w0_*w0_) + (w0_*w0_*w0_) - w0_*(zeta_*zeta_)), _t13)) if (dP0_ > 0.0) else 0.0)
+    w1_ = w0_ - (((-4.0*(a_*a_*a_) + 3.0*a_*(w0_*w0_) + (w0_*w0_*w0_) - w0_*(zeta_*zeta_))/_t25 if (_t25 := dP0_) else _div((-4.0*(a_*a_*a_) + 3.0*a_*(w0_*w0_) + (w0_*w0_*w0_) - w0_*(zeta_*zeta_)), _t25)) if (dP0_ > 0.0) else 0.0)
     dP1_ = 6.0*a_*w1_ + 3.0*(w1_*w1_) - (zeta_*zeta_)
-    w2_ = w1_ - (((-4.0*(a_*a_*a_) + 3.0*a_*(w1_*w1_) + (w1_*w1_*w1_) - w1_*(zeta_*zeta_))/_t14 if (_t14 := dP1_) else _div((-4.0*(a_*a_*a_) + 3.0*a_*(w1_*w1_) + (w1_*w1_*w1_) - w1_*(zeta_*zeta_)), _t14)) if (dP1_ > 0.0) else 0.0)
-    r_ = sqrt((_t15 if ((_t15 := 0.0) > (_t16 := w2_) or _t15 != _t15) else _t16))
+    w2_ = w1_ - (((-4.0*(a_*a_*a_) + 3.0*a_*(w1_*w1_) + (w1_*w1_*w1_) - w1_*(zeta_*zeta_))/_t26 if (_t26 := dP1_) else _div((-4.0*(a_*a_*a_) + 3.0*a_*(w1_*w1_) + (w1_*w1_*w1_) - w1_*(zeta_*zeta_)), _t26)) if (dP1_ > 0.0) else 0.0)
+    r_ = sqrt((_t27 if ((_t27 := 0.0) > (_t28 := w2_) or _t27 != _t27) else _t28))
     phiraw_ = atan2((1/4)*r_*(3.0*xb1*xb2 + 3.0*xb3)/alpha, xb1*((r_*r_) + 2.0*(xb1*xb1)))
     phi_ = phiraw_
     cos_phi_ = cos(phi_)
@@ -1953,19 +1953,19 @@ def crosschain_digital_step_g0(x, m, t, alpha, dt, tol, u_max, u_min, theta, the
         _c6 = (r_*r_*r_)
         _c7 = _c6*alpha
         _c8 = _c7*sphib_
-        rstar_ = (_t18 if ((_t18 := 0.0) > (_t19 := _c6 + ((2/3)*(-3/2*_c7*phib_ - 1/3*_c8*(cphib_*cphib_*cphib_) - 1/6*_c8*cphib_ + xb4)/_t17 if (_t17 := (pi*alpha*m5)) else _div((2/3)*(-3/2*_c7*phib_ - 1/3*_c8*(cphib_*cphib_*cphib_) - 1/6*_c8*cphib_ + xb4), _t17))) or _t18 != _t18) else _t19)**(1/3)
+        rstar_ = (_t30 if ((_t30 := 0.0) > (_t31 := _c6 + ((2/3)*(-3/2*_c7*phib_ - 1/3*_c8*(cphib_*cphib_*cphib_) - 1/6*_c8*cphib_ + xb4)/_t29 if (_t29 := (pi*alpha*m5)) else _div((2/3)*(-3/2*_c7*phib_ - 1/3*_c8*(cphib_*cphib_*cphib_) - 1/6*_c8*cphib_ + xb4), _t29))) or _t30 != _t30) else _t31)**(1/3)
     else:
         rstar_ = 0.0
-    xinf_ = (_t26 if ((_t26 := (_t24 if ((_t24 := (_t22 if ((_t22 := (_t20 if ((_t20 := abs(xp1)) > (_t21 := abs(xp2)) or _t20 != _t20) else _t21)) > (_t23 := abs(xp3)) or _t22 != _t22) else _t23)) > (_t25 := abs(xp4)) or _t24 != _t24) else _t25)) > (_t27 := abs(xp5)) or _t26 != _t26) else _t27)
+    xinf_ = (_t38 if ((_t38 := (_t36 if ((_t36 := (_t34 if ((_t34 := (_t32 if ((_t32 := abs(xp1)) > (_t33 := abs(xp2)) or _t32 != _t32) else _t33)) > (_t35 := abs(xp3)) or _t34 != _t34) else _t35)) > (_t37 := abs(xp4)) or _t36 != _t36) else _t37)) > (_t39 := abs(xp5)) or _t38 != _t38) else _t39)
     done_b_ = (1.0 if ((tol >= xinf_) or (m3 > 1/2)) else 0.0)
     if (m2 == 5.0):
         _c9 = m8 - phi_
         psiu_ = m8 + atan2(-sin(_c9), cos(_c9))
     else:
         psiu_ = m8
-    _c10 = (1.0/_t28 if (_t28 := m7) else _div(1.0, _t28))
-    tauc_ = (m7*xb2 if (m2 == 1.0) else (m7*xb1 if (m2 == 2.0) else ((_c10*(-r_ + rstar_)/_t32 if (_t32 := cos_phi_) else _div(_c10*(-r_ + rstar_), _t32)) if (m2 == 3.0) else (((3/16)*_c10*z2_/_t31 if (_t31 := ((alpha*alpha)*(r_*r_))) else _div((3/16)*_c10*z2_, _t31)) if (m2 == 4.0) else ((m7*(m5 - psiu_)/_t30 if (_t30 := m11) else _div(m7*(m5 - psiu_), _t30)) if (m2 == 5.0) else (m5 - xb1 if (m2 == 6.0) else (((m5 - r_)/_t29 if (_t29 := abs(cos_phi_)) else _div((m5 - r_), _t29)) if (m2 == 7.0) else 0.0)))))))
-    rndtau_ = (((1/16384)*(_t33 if ((_t33 := r_) > (_t34 := rstar_) or _t33 != _t33) else _t34)/_t35 if (_t35 := abs(cos_phi_)) else _div((1/16384)*(_t33 if ((_t33 := r_) > (_t34 := rstar_) or _t33 != _t33) else _t34), _t35)) if (m2 == 3.0) else 0.0)
+    _c10 = (1.0/_t40 if (_t40 := m7) else _div(1.0, _t40))
+    tauc_ = (m7*xb2 if (m2 == 1.0) else (m7*xb1 if (m2 == 2.0) else ((_c10*(-r_ + rstar_)/_t44 if (_t44 := cos_phi_) else _div(_c10*(-r_ + rstar_), _t44)) if (m2 == 3.0) else (((3/16)*_c10*z2_/_t43 if (_t43 := ((alpha*alpha)*(r_*r_))) else _div((3/16)*_c10*z2_, _t43)) if (m2 == 4.0) else ((m7*(m5 - psiu_)/_t42 if (_t42 := m11) else _div(m7*(m5 - psiu_), _t42)) if (m2 == 5.0) else (m5 - xb1 if (m2 == 6.0) else (((m5 - r_)/_t41 if (_t41 := abs(cos_phi_)) else _div((m5 - r_), _t41)) if (m2 == 7.0) else 0.0)))))))
+    rndtau_ = (((1/16384)*(_t45 if ((_t45 := r_) > (_t46 := rstar_) or _t45 != _t45) else _t46)/_t47 if (_t47 := abs(cos_phi_)) else _div((1/16384)*(_t45 if ((_t45 := r_) > (_t46 := rstar_) or _t45 != _t45) else _t46), _t47)) if (m2 == 3.0) else 0.0)
     if ((m2 == 3.0) or (m2 == 4.0) or (m2 == 7.0)):
         _c11 = m20 - phi_
         psierr_ = atan2(-sin(_c11), cos(_c11))
@@ -1978,21 +1978,21 @@ def crosschain_digital_step_g0(x, m, t, alpha, dt, tol, u_max, u_min, theta, the
     _c15 = (m2 == 4.0)
     _c16 = (m2 == 7.0)
     _c17 = (m17 >= 3.0)
-    _c18 = (abs(psierr_) > (_t39 if ((_t39 := 1/20) > (_t40 := (12.0*sighat_/_t38 if (_t38 := (_t36 if ((_t36 := r_) > (_t37 := tol) or _t36 != _t36) else _t37)) else _div(12.0*sighat_, _t38))) or _t39 != _t39) else _t40))
+    _c18 = (abs(psierr_) > (_t51 if ((_t51 := 1/20) > (_t52 := (12.0*sighat_/_t50 if (_t50 := (_t48 if ((_t48 := r_) > (_t49 := tol) or _t48 != _t48) else _t49)) else _div(12.0*sighat_, _t50))) or _t51 != _t51) else _t52))
     _c19 = (abs(m16) - abs(tauc_) < (2/5)*m15 - m19 - 6.0*m55 - rndtau_)
     stop_ = (1.0 if ((_c17 or _c18) and (_c18 or _c19) and (_c14 or _c15 or _c16 or _c17) and (_c14 or _c15 or _c16 or _c19)) else 0.0)
     over_ = (1.0 if ((m18 >= 4.0) or (outc_ > 1/2) or (stop_ > 1/2) or (started_b_ != 1.0) or (m19 >= abs(tauc_))) else 0.0)
-    cycend_ = (1.0 if ((started_b_ == 1.0) and (over_ > 1/2) and ((m2 == 1.0) or (outc_ > 1/2) or ((m60 >= 5.0) and (stop_ > 1/2)) or ((m2 == 2.0) and (abs(xb2) <= (_t43 if ((_t43 := (_t41 if ((_t41 := 6.0*sighat_) > (_t42 := (1/8)*tol) or _t41 != _t41) else _t42)) > (_t44 := dt*u_min) or _t43 != _t43) else _t44))))) else 0.0)
+    cycend_ = (1.0 if ((started_b_ == 1.0) and (over_ > 1/2) and ((m2 == 1.0) or (outc_ > 1/2) or ((m60 >= 5.0) and (stop_ > 1/2)) or ((m2 == 2.0) and (abs(xb2) <= (_t55 if ((_t55 := (_t53 if ((_t53 := 6.0*sighat_) > (_t54 := (1/8)*tol) or _t53 != _t53) else _t54)) > (_t56 := dt*u_min) or _t55 != _t55) else _t56))))) else 0.0)
     cyclen_ = (m4 + 1.0 if ((cycend_ > 1/2) or (started_b_ != 1.0)) else m4)
-    kk_ = (1.0 if (cyclen_ <= 1.0) else (_t46 if ((_t46 := 4.0) < (_t47 := ((1/10)/_t45 if (_t45 := dt) else _div((1/10), _t45))) or _t46 != _t46) else _t47))
-    rmaxn_ = (r_ if (cyclen_ != m4) else (_t48 if ((_t48 := m12) > (_t49 := r_) or _t48 != _t48) else _t49))
+    kk_ = (1.0 if (cyclen_ <= 1.0) else (_t58 if ((_t58 := 4.0) < (_t59 := ((1/10)/_t57 if (_t57 := dt) else _div((1/10), _t57))) or _t58 != _t58) else _t59))
+    rmaxn_ = (r_ if (cyclen_ != m4) else (_t60 if ((_t60 := m12) > (_t61 := r_) or _t60 != _t60) else _t61))
     if over_ > 0.5:
-        size_ = (_t56 if ((_t56 := (_t54 if ((_t54 := (_t52 if ((_t52 := (_t50 if ((_t50 := abs(xb1)) > (_t51 := abs(xb2)) or _t50 != _t50) else _t51)) > (_t53 := sqrt(abs(xb3))) or _t52 != _t52) else _t53)) > (_t55 := abs(xb4)**(1/3)) or _t54 != _t54) else _t55)) > (_t57 := abs(xb5)**(1/3)) or _t56 != _t56) else _t57)
-        floor_ = (_t60 if ((_t60 := (_t58 if ((_t58 := 6.0*sighat_) > (_t59 := (1/8)*tol) or _t58 != _t58) else _t59)) > (_t61 := dt*u_min) or _t60 != _t60) else _t61)
-        loop_ = (_t62 if ((_t62 := rmaxn_) > (_t63 := abs(z2_)**(1/3)) or _t62 != _t62) else _t63)
-        ephi_ = (_t69 if ((_t69 := (1/8)*pi) < (_t70 := (_t67 if ((_t67 := 1/1000) > (_t68 := (6.0*sighat_/_t66 if (_t66 := (_t64 if ((_t64 := floor_) > (_t65 := r_) or _t64 != _t64) else _t65)) else _div(6.0*sighat_, _t66))) or _t67 != _t67) else _t68)) or _t69 != _t69) else _t70)
-        er_ = (_t71 if ((_t71 := floor_) > (_t72 := (1/1000)*loop_) or _t71 != _t71) else _t72)
-        ez_ = (_t73 if ((_t73 := floor_) > (_t74 := (loop_*loop_*loop_)*(8.0*(dt*dt)*(kk_*kk_)*((alpha*alpha) + alpha) + 1/1000000)) or _t73 != _t73) else _t74)
+        size_ = (_t68 if ((_t68 := (_t66 if ((_t66 := (_t64 if ((_t64 := (_t62 if ((_t62 := abs(xb1)) > (_t63 := abs(xb2)) or _t62 != _t62) else _t63)) > (_t65 := sqrt(abs(xb3))) or _t64 != _t64) else _t65)) > (_t67 := abs(xb4)**(1/3)) or _t66 != _t66) else _t67)) > (_t69 := abs(xb5)**(1/3)) or _t68 != _t68) else _t69)
+        floor_ = (_t72 if ((_t72 := (_t70 if ((_t70 := 6.0*sighat_) > (_t71 := (1/8)*tol) or _t70 != _t70) else _t71)) > (_t73 := dt*u_min) or _t72 != _t72) else _t73)
+        loop_ = (_t74 if ((_t74 := rmaxn_) > (_t75 := abs(z2_)**(1/3)) or _t74 != _t74) else _t75)
+        ephi_ = (_t81 if ((_t81 := (1/8)*pi) < (_t82 := (_t79 if ((_t79 := 1/1000) > (_t80 := (6.0*sighat_/_t78 if (_t78 := (_t76 if ((_t76 := floor_) > (_t77 := r_) or _t76 != _t76) else _t77)) else _div(6.0*sighat_, _t78))) or _t79 != _t79) else _t80)) or _t81 != _t81) else _t82)
+        er_ = (_t83 if ((_t83 := floor_) > (_t84 := (1/1000)*loop_) or _t83 != _t83) else _t84)
+        ez_ = (_t85 if ((_t85 := floor_) > (_t86 := (loop_*loop_*loop_)*(8.0*(dt*dt)*(kk_*kk_)*((alpha*alpha) + alpha) + 1/1000000)) or _t85 != _t85) else _t86)
         need1_ = (1.0 if ((cyclen_ == m4) and (m13 > 1/2)) else 0.0)
         need2_ = (1.0 if ((cyclen_ == m4) and (m14 > 1/2)) else 0.0)
         steer1_ = (1.0 if ((cyclen_ == m4) and (started_b_ == 1.0) and ((m2 == 3.0) or (m13 < -1/2))) else 0.0)
@@ -2003,29 +2003,29 @@ def crosschain_digital_step_g0(x, m, t, alpha, dt, tol, u_max, u_min, theta, the
         rn_ = (1/3)*2.0**(1/3)*3.0**(2/3)*abs((3/2)*pi*alpha*(r_*r_*r_)*snear_ + z1_)**(1/3)/(pi**(1/3)*alpha**(1/3))
         rc_ = ((r_*r_*r_) + (2/3)*abs(z1_)/(pi*alpha))**(1/3)
         rg_ = (1/4)*2.0**(2/3)*3.0**(1/3)*abs(z2_)**(1/3)/alpha**(2/3)
-        rgc_ = (_t75**(1/3) if (_t75 := (rg_*rg_*rg_) + (2/3)*abs(z1_)/(pi*alpha)) > 0 else _pow(_t75, (1/3)))
+        rgc_ = (_t87**(1/3) if (_t87 := (rg_*rg_*rg_) + (2/3)*abs(z1_)/(pi*alpha)) > 0 else _pow(_t87, (1/3)))
         _c20 = (alpha*alpha)
-        costn_ = rn_ + (((3/16)*abs(-16/5*_c20*(-(r_*r_*r_) + (rn_*rn_*rn_)) + z2_)/_t76 if (_t76 := (_c20*(rn_*rn_))) else _div((3/16)*abs(-16/5*_c20*(-(r_*r_*r_) + (rn_*rn_*rn_)) + z2_), _t76)) if (rn_ > 0.0) else inf) + abs(psi_ - pi*snear_) + abs(r_ - rn_)
+        costn_ = rn_ + (((3/16)*abs(-16/5*_c20*(-(r_*r_*r_) + (rn_*rn_*rn_)) + z2_)/_t88 if (_t88 := (_c20*(rn_*rn_))) else _div((3/16)*abs(-16/5*_c20*(-(r_*r_*r_) + (rn_*rn_*rn_)) + z2_), _t88)) if (rn_ > 0.0) else inf) + abs(psi_ - pi*snear_) + abs(r_ - rn_)
         _c21 = (alpha*alpha)
-        costc_ = rc_ + (((3/16)*abs(-16/5*_c21*(-(r_*r_*r_) + (rc_*rc_*rc_)) + z2_)/_t77 if (_t77 := (_c21*(rc_*rc_))) else _div((3/16)*abs(-16/5*_c21*(-(r_*r_*r_) + (rc_*rc_*rc_)) + z2_), _t77)) if (rc_ > 0.0) else inf) + abs(psi_ - pi*scon_) + abs(r_ - rc_)
+        costc_ = rc_ + (((3/16)*abs(-16/5*_c21*(-(r_*r_*r_) + (rc_*rc_*rc_)) + z2_)/_t89 if (_t89 := (_c21*(rc_*rc_))) else _div((3/16)*abs(-16/5*_c21*(-(r_*r_*r_) + (rc_*rc_*rc_)) + z2_), _t89)) if (rc_ > 0.0) else inf) + abs(psi_ - pi*scon_) + abs(r_ - rc_)
         if (rg_ > (1000000001/1000000000)*r_):
             _c22 = (alpha*alpha)
-            costg_ = -r_ + 2.0*rgc_ + (((3/16)*abs(-16/5*_c22*(-(rg_*rg_*rg_) + (rgc_*rgc_*rgc_)) + z2_)/_t78 if (_t78 := (_c22*(rgc_*rgc_))) else _div((3/16)*abs(-16/5*_c22*(-(rg_*rg_*rg_) + (rgc_*rgc_*rgc_)) + z2_), _t78)) if (rgc_ > 0.0) else inf) + abs(psi_) + pi
+            costg_ = -r_ + 2.0*rgc_ + (((3/16)*abs(-16/5*_c22*(-(rg_*rg_*rg_) + (rgc_*rgc_*rgc_)) + z2_)/_t90 if (_t90 := (_c22*(rgc_*rgc_))) else _div((3/16)*abs(-16/5*_c22*(-(rg_*rg_*rg_) + (rgc_*rgc_*rgc_)) + z2_), _t90)) if (rgc_ > 0.0) else inf) + abs(psi_) + pi
         else:
             costg_ = inf
-        choice_ = (m13 + (-1.0) if ((cyclen_ == m4) and (m13 > 1/2) and ((costg_ < 1.0e+300) or (m13 < 5/2))) else (2.0 if (costg_ < (_t79 if ((_t79 := costc_) < (_t80 := costn_) or _t79 != _t79) else _t80)) else (0.0 if (costc_ >= costn_) else 1.0)))
+        choice_ = (m13 + (-1.0) if ((cyclen_ == m4) and (m13 > 1/2) and ((costg_ < 1.0e+300) or (m13 < 5/2))) else (2.0 if (costg_ < (_t91 if ((_t91 := costc_) < (_t92 := costn_) or _t91 != _t91) else _t92)) else (0.0 if (costc_ >= costn_) else 1.0)))
         _c23 = (1/2)*pi
         _c24 = abs(psi_)
         _c25 = -_c23 + _c24
-        costd_ = r_ + (((3/16)*abs(z2_)/_t81 if (_t81 := ((alpha*alpha)*(r_*r_))) else _div((3/16)*abs(z2_), _t81)) if (r_ > 0.0) else inf) + (abs(_c23*d2_point - psi_) if (d2_point != 0.0) else (_c25 if (_c23 < _c24) else -_c25))
-        costgd_ = (-r_ + 2.0*rg_ + (((3/16)*abs(z2_)/_t82 if (_t82 := ((alpha*alpha)*(rg_*rg_))) else _div((3/16)*abs(z2_), _t82)) if (rg_ > 0.0) else inf) + abs(psi_) + (1/2)*pi if (rg_ > (1000000001/1000000000)*r_) else inf)
+        costd_ = r_ + (((3/16)*abs(z2_)/_t93 if (_t93 := ((alpha*alpha)*(r_*r_))) else _div((3/16)*abs(z2_), _t93)) if (r_ > 0.0) else inf) + (abs(_c23*d2_point - psi_) if (d2_point != 0.0) else (_c25 if (_c23 < _c24) else -_c25))
+        costgd_ = (-r_ + 2.0*rg_ + (((3/16)*abs(z2_)/_t94 if (_t94 := ((alpha*alpha)*(rg_*rg_))) else _div((3/16)*abs(z2_), _t94)) if (rg_ > 0.0) else inf) + abs(psi_) + (1/2)*pi if (rg_ > (1000000001/1000000000)*r_) else inf)
         grow2_ = (m14 + (-1.0) if ((cyclen_ == m4) and (m14 > 1/2) and ((costgd_ < 1.0e+300) or (m14 < 3/2))) else (1.0 if (costd_ > costgd_) else 0.0))
         _c26 = 2.2204460492503131e-16*abs(xp1) + 2.2204460492503131e-16*abs(xp2)
         _c27 = alpha*r_
         phinum_ = _c26*(cos_phi_*cos_phi_)*r_ + _c26*abs((10/3)*_c27*(sin_phi_*sin_phi_*sin_phi_) - 6.0*_c27*sin_phi_ + cos_phi_*d_) + 2.2204460492503131e-16*(abs(xb3) + abs(xb1*xb2))*abs(cos_phi_)
         _c28 = (cos_phi_*cos_phi_)
-        phiden_ = 4.0*alpha*(r_*r_)*(_c28 + (2/3)*((_t83 := _c28 + (-1.0))*_t83))
-        epsphi_ = (ephi_ if (phinum_ <= ephi_*phiden_) else (9.9999999999999995e-7 if (phinum_ >= 9.9999999999999995e-7*phiden_) else (phinum_/_t84 if (_t84 := phiden_) else _div(phinum_, _t84))))
+        phiden_ = 4.0*alpha*(r_*r_)*(_c28 + (2/3)*((_t95 := _c28 + (-1.0))*_t95))
+        epsphi_ = (ephi_ if (phinum_ <= ephi_*phiden_) else (9.9999999999999995e-7 if (phinum_ >= 9.9999999999999995e-7*phiden_) else (phinum_/_t96 if (_t96 := phiden_) else _div(phinum_, _t96))))
         branch_ = (1.0 if (xb4 >= 0.0) else (-1.0))
         phifar_ = pi*branch_
         _c29 = alpha*(r_*r_*r_)
@@ -2043,7 +2043,7 @@ def crosschain_digital_step_g0(x, m, t, alpha, dt, tol, u_max, u_min, theta, the
         _c37 = ((ez_ >= _c36) or (steer1_ > 1/2))
         _c38 = abs(z2_)
         _c39 = ((ez_ >= _c38) or (steer2_ > 1/2))
-        _c40 = (abs(xb3) <= (sqrt(_t85) if (_t85 := er_) >= 0 else nan)*(sqrt(_t86) if (_t86 := ez_) >= 0 else nan))
+        _c40 = (abs(xb3) <= (sqrt(_t97) if (_t97 := er_) >= 0 else nan)*(sqrt(_t98) if (_t98 := ez_) >= 0 else nan))
         _c41 = abs(psi_)
         _c42 = (epsphi_ >= _c41)
         _c43 = ((need1_ > 1/2) or ((ez_ < _c36) and (steer1_ < 1/2)))
@@ -2093,10 +2093,10 @@ def crosschain_digital_step_g0(x, m, t, alpha, dt, tol, u_max, u_min, theta, the
             _c64 = (1/2)*pi
             ntarget_ = (_c64*(_floor(_c63) + 1.0) if (nsign_ > 0.0) else _c64*(_ceil(_c63) + (-1.0)))
         elif ((nmode_ == 6.0) or (nmode_ == 7.0)):
-            ntarget_ = ((_t87**(1/3) if (_t87 := (2/3)*_c62*abs(xb4)/alpha + (3/16)*abs(xb5)/(alpha*alpha)) > 0 else _pow(_t87, (1/3))) if (mode_ == 6.0) else rg_)
+            ntarget_ = ((_t99**(1/3) if (_t99 := (2/3)*_c62*abs(xb4)/alpha + (3/16)*abs(xb5)/(alpha*alpha)) > 0 else _pow(_t99, (1/3))) if (mode_ == 6.0) else rg_)
         else:
             ntarget_ = 0.0
-        _c65 = (1.0/_t88 if (_t88 := nsign_) else _div(1.0, _t88))
+        _c65 = (1.0/_t100 if (_t100 := nsign_) else _div(1.0, _t100))
         if (nmode_ == 1.0):
             tau0_ = abs(xb2)
         elif (nmode_ == 2.0):
@@ -2109,21 +2109,21 @@ def crosschain_digital_step_g0(x, m, t, alpha, dt, tol, u_max, u_min, theta, the
             _c70 = _c66*alpha
             _c71 = cos(_c69)
             _c72 = _c70*sin(_c69)
-            tau0_ = (_c65*(-r_ + (_t90 if ((_t90 := 0.0) > (_t91 := _c66 + ((2/3)*(-3/2*_c69*_c70 - 1/3*(_c71*_c71*_c71)*_c72 - 1/6*_c71*_c72 + xb4)/_t89 if (_t89 := (pi*alpha*ntarget_)) else _div((2/3)*(-3/2*_c69*_c70 - 1/3*(_c71*_c71*_c71)*_c72 - 1/6*_c71*_c72 + xb4), _t89))) or _t90 != _t90) else _t91)**(1/3))/_t92 if (_t92 := cos_phi_) else _div(_c65*(-r_ + (_t90 if ((_t90 := 0.0) > (_t91 := _c66 + ((2/3)*(-3/2*_c69*_c70 - 1/3*(_c71*_c71*_c71)*_c72 - 1/6*_c71*_c72 + xb4)/_t89 if (_t89 := (pi*alpha*ntarget_)) else _div((2/3)*(-3/2*_c69*_c70 - 1/3*(_c71*_c71*_c71)*_c72 - 1/6*_c71*_c72 + xb4), _t89))) or _t90 != _t90) else _t91)**(1/3)), _t92))
+            tau0_ = (_c65*(-r_ + (_t102 if ((_t102 := 0.0) > (_t103 := _c66 + ((2/3)*(-3/2*_c69*_c70 - 1/3*(_c71*_c71*_c71)*_c72 - 1/6*_c71*_c72 + xb4)/_t101 if (_t101 := (pi*alpha*ntarget_)) else _div((2/3)*(-3/2*_c69*_c70 - 1/3*(_c71*_c71*_c71)*_c72 - 1/6*_c71*_c72 + xb4), _t101))) or _t102 != _t102) else _t103)**(1/3))/_t104 if (_t104 := cos_phi_) else _div(_c65*(-r_ + (_t102 if ((_t102 := 0.0) > (_t103 := _c66 + ((2/3)*(-3/2*_c69*_c70 - 1/3*(_c71*_c71*_c71)*_c72 - 1/6*_c71*_c72 + xb4)/_t101 if (_t101 := (pi*alpha*ntarget_)) else _div((2/3)*(-3/2*_c69*_c70 - 1/3*(_c71*_c71*_c71)*_c72 - 1/6*_c71*_c72 + xb4), _t101))) or _t102 != _t102) else _t103)**(1/3)), _t104))
         elif (nmode_ == 4.0):
-            tau0_ = ((3/16)*_c65*z2_/_t93 if (_t93 := ((alpha*alpha)*(r_*r_))) else _div((3/16)*_c65*z2_, _t93))
+            tau0_ = ((3/16)*_c65*z2_/_t105 if (_t105 := ((alpha*alpha)*(r_*r_))) else _div((3/16)*_c65*z2_, _t105))
         elif (nmode_ == 5.0):
-            tau0_ = (nsign_*(ntarget_ - psi0_)/_t94 if (_t94 := kk_) else _div(nsign_*(ntarget_ - psi0_), _t94))
+            tau0_ = (nsign_*(ntarget_ - psi0_)/_t106 if (_t106 := kk_) else _div(nsign_*(ntarget_ - psi0_), _t106))
         elif (nmode_ == 6.0):
             tau0_ = ntarget_ - xb1
         elif (nmode_ == 7.0):
-            tau0_ = ((ntarget_ - r_)/_t95 if (_t95 := abs(cos_phi_)) else _div((ntarget_ - r_), _t95))
+            tau0_ = ((ntarget_ - r_)/_t107 if (_t107 := abs(cos_phi_)) else _div((ntarget_ - r_), _t107))
         else:
             tau0_ = 0.0
         _c73 = (r_*r_)
-        nnoise_ = sighat_*(2.0 if (nmode_ == 3.0) else (((3.0*_c73 + 1.0)/_t101 if (_t101 := (_t99 if ((_t99 := floor_) > (_t100 := (16/3)*_c73*(alpha*alpha)) or _t99 != _t99) else _t100)) else _div((3.0*_c73 + 1.0), _t101)) if (nmode_ == 4.0) else ((1.0/_t98 if (_t98 := (kk_*(_t96 if ((_t96 := floor_) > (_t97 := r_) or _t96 != _t96) else _t97))) else _div(1.0, _t98)) if (nmode_ == 5.0) else 1.0)))
+        nnoise_ = sighat_*(2.0 if (nmode_ == 3.0) else (((3.0*_c73 + 1.0)/_t113 if (_t113 := (_t111 if ((_t111 := floor_) > (_t112 := (16/3)*_c73*(alpha*alpha)) or _t111 != _t111) else _t112)) else _div((3.0*_c73 + 1.0), _t113)) if (nmode_ == 4.0) else ((1.0/_t110 if (_t110 := (kk_*(_t108 if ((_t108 := floor_) > (_t109 := r_) or _t108 != _t108) else _t109))) else _div(1.0, _t110)) if (nmode_ == 5.0) else 1.0)))
         _c74 = abs(tau0_)
-        _c75 = (ez_/_t104 if (_t104 := (_t102 if ((_t102 := _c74) > (_t103 := floor_) or _t102 != _t102) else _t103)) else _div(ez_, _t104))
+        _c75 = (ez_/_t116 if (_t116 := (_t114 if ((_t114 := _c74) > (_t115 := floor_) or _t114 != _t114) else _t115)) else _div(ez_, _t116))
         _c76 = (r_*r_*r_)
         _c77 = pi*ntarget_
         _c78 = _c77 - phi_
@@ -2131,29 +2131,29 @@ def crosschain_digital_step_g0(x, m, t, alpha, dt, tol, u_max, u_min, theta, the
         _c80 = _c76*alpha
         _c81 = cos(_c79)
         _c82 = _c80*sin(_c79)
-        narrive_ = (_t127 if ((_t127 := 2.0*nnoise_) > (_t128 := ((_t125 if ((_t125 := (_t123 if ((_t123 := 6.0*sighat_) > (_t124 := dt*u_min) or _t123 != _t123) else _t124)) > (_t126 := (_t121 if ((_t121 := (1/4)*_c74) < (_t122 := (1/8)*tol) or _t121 != _t121) else _t122)) or _t125 != _t125) else _t126) if ((nmode_ == 1.0) or (nmode_ == 2.0)) else ((ez_/_t120 if (_t120 := (_c75 + 9.0*pi*alpha*((_t114 := (_t118 if ((_t118 := r_) > (_t119 := (_t116 if ((_t116 := 0.0) > (_t117 := _c76 + ((2/3)*(-3/2*_c79*_c80 - 1/3*(_c81*_c81*_c81)*_c82 - 1/6*_c81*_c82 + xb4)/_t115 if (_t115 := (pi*alpha*ntarget_)) else _div((2/3)*(-3/2*_c79*_c80 - 1/3*(_c81*_c81*_c81)*_c82 - 1/6*_c81*_c82 + xb4), _t115))) or _t116 != _t116) else _t117)**(1/3)) or _t118 != _t118) else _t119))*_t114))) else _div(ez_, _t120)) if (nmode_ == 3.0) else ((ez_/_t108 if (_t108 := (_c75 + (32/3)*(alpha*alpha)*(r_*r_))) else _div(ez_, _t108)) if (nmode_ == 4.0) else (((_t105 if ((_t105 := 1/8000) > (_t106 := (1/8)*ephi_) or _t105 != _t105) else _t106)/_t107 if (_t107 := kk_) else _div((_t105 if ((_t105 := 1/8000) > (_t106 := (1/8)*ephi_) or _t105 != _t105) else _t106), _t107)) if (nmode_ == 5.0) else (1/1000)*_c74 + floor_))))) or _t127 != _t127) else _t128)
+        narrive_ = (_t139 if ((_t139 := 2.0*nnoise_) > (_t140 := ((_t137 if ((_t137 := (_t135 if ((_t135 := 6.0*sighat_) > (_t136 := dt*u_min) or _t135 != _t135) else _t136)) > (_t138 := (_t133 if ((_t133 := (1/4)*_c74) < (_t134 := (1/8)*tol) or _t133 != _t133) else _t134)) or _t137 != _t137) else _t138) if ((nmode_ == 1.0) or (nmode_ == 2.0)) else ((ez_/_t132 if (_t132 := (_c75 + 9.0*pi*alpha*((_t126 := (_t130 if ((_t130 := r_) > (_t131 := (_t128 if ((_t128 := 0.0) > (_t129 := _c76 + ((2/3)*(-3/2*_c79*_c80 - 1/3*(_c81*_c81*_c81)*_c82 - 1/6*_c81*_c82 + xb4)/_t127 if (_t127 := (pi*alpha*ntarget_)) else _div((2/3)*(-3/2*_c79*_c80 - 1/3*(_c81*_c81*_c81)*_c82 - 1/6*_c81*_c82 + xb4), _t127))) or _t128 != _t128) else _t129)**(1/3)) or _t130 != _t130) else _t131))*_t126))) else _div(ez_, _t132)) if (nmode_ == 3.0) else ((ez_/_t120 if (_t120 := (_c75 + (32/3)*(alpha*alpha)*(r_*r_))) else _div(ez_, _t120)) if (nmode_ == 4.0) else (((_t117 if ((_t117 := 1/8000) > (_t118 := (1/8)*ephi_) or _t117 != _t117) else _t118)/_t119 if (_t119 := kk_) else _div((_t117 if ((_t117 := 1/8000) > (_t118 := (1/8)*ephi_) or _t117 != _t117) else _t118), _t119)) if (nmode_ == 5.0) else (1/1000)*_c74 + floor_))))) or _t139 != _t139) else _t140)
         _c83 = (1/1000000)*(dt*dt)
         det1_ = -(sa1n_*sa1n_) + (_c83 + s111n_)*(_c83 + saa1n_)
         _c84 = (1/1000000)*(dt*dt)
-        graw1_ = ((-sa1n_*sx1n_ + (_c84 + s111n_)*(_c84 + sxa1n_))/_t129 if (_t129 := det1_) else _div((-sa1n_*sx1n_ + (_c84 + s111n_)*(_c84 + sxa1n_)), _t129))
+        graw1_ = ((-sa1n_*sx1n_ + (_c84 + s111n_)*(_c84 + sxa1n_))/_t141 if (_t141 := det1_) else _div((-sa1n_*sx1n_ + (_c84 + s111n_)*(_c84 + sxa1n_)), _t141))
         _c85 = (1/1000000)*(dt*dt)
-        braw1_ = ((-sa1n_*(_c85 + sxa1n_) + sx1n_*(_c85 + saa1n_))/_t130 if (_t130 := det1_) else _div((-sa1n_*(_c85 + sxa1n_) + sx1n_*(_c85 + saa1n_)), _t130))
-        s21_ = (_t131 if ((_t131 := (1/1000000000000)*sxx1n_) > (_t132 := -braw1_*sx1n_ - graw1_*sxa1n_ + sxx1n_) or _t131 != _t131) else _t132)/(_t133 if ((_t133 := 1.0) > (_t134 := m45 + (-2.0)) or _t133 != _t133) else _t134)
-        se1_ = (sqrt(_t136) if (_t136 := (s21_*((1/1000000)*(dt*dt) + saa1n_)/_t135 if (_t135 := det1_) else _div(s21_*((1/1000000)*(dt*dt) + saa1n_), _t135))) >= 0 else nan)
-        seg1_ = (sqrt(_t138) if (_t138 := (s21_*((1/1000000)*(dt*dt) + s111n_)/_t137 if (_t137 := det1_) else _div(s21_*((1/1000000)*(dt*dt) + s111n_), _t137))) >= 0 else nan)
-        g1h_ = ((_t141 if ((_t141 := 1/2) > (_t142 := (_t139 if ((_t139 := 2.0) < (_t140 := graw1_) or _t139 != _t139) else _t140)) or _t141 != _t141) else _t142) if ((m45 >= 6.0) and (seg1_ < (1/4)*abs(graw1_ + (-1.0)))) else 1.0)
-        b1h_ = ((_t145 if ((_t145 := -1/10) > (_t146 := (_t143 if ((_t143 := 1/10) < (_t144 := braw1_) or _t143 != _t143) else _t144)) or _t145 != _t145) else _t146) if ((m45 >= 6.0) and (abs(braw1_) > (_t147 if ((_t147 := 4.0*se1_) > (_t148 := (1/2)*u_min) or _t147 != _t147) else _t148))) else 0.0)
+        braw1_ = ((-sa1n_*(_c85 + sxa1n_) + sx1n_*(_c85 + saa1n_))/_t142 if (_t142 := det1_) else _div((-sa1n_*(_c85 + sxa1n_) + sx1n_*(_c85 + saa1n_)), _t142))
+        s21_ = (_t143 if ((_t143 := (1/1000000000000)*sxx1n_) > (_t144 := -braw1_*sx1n_ - graw1_*sxa1n_ + sxx1n_) or _t143 != _t143) else _t144)/(_t145 if ((_t145 := 1.0) > (_t146 := m45 + (-2.0)) or _t145 != _t145) else _t146)
+        se1_ = (sqrt(_t148) if (_t148 := (s21_*((1/1000000)*(dt*dt) + saa1n_)/_t147 if (_t147 := det1_) else _div(s21_*((1/1000000)*(dt*dt) + saa1n_), _t147))) >= 0 else nan)
+        seg1_ = (sqrt(_t150) if (_t150 := (s21_*((1/1000000)*(dt*dt) + s111n_)/_t149 if (_t149 := det1_) else _div(s21_*((1/1000000)*(dt*dt) + s111n_), _t149))) >= 0 else nan)
+        g1h_ = ((_t153 if ((_t153 := 1/2) > (_t154 := (_t151 if ((_t151 := 2.0) < (_t152 := graw1_) or _t151 != _t151) else _t152)) or _t153 != _t153) else _t154) if ((m45 >= 6.0) and (seg1_ < (1/4)*abs(graw1_ + (-1.0)))) else 1.0)
+        b1h_ = ((_t157 if ((_t157 := -1/10) > (_t158 := (_t155 if ((_t155 := 1/10) < (_t156 := braw1_) or _t155 != _t155) else _t156)) or _t157 != _t157) else _t158) if ((m45 >= 6.0) and (abs(braw1_) > (_t159 if ((_t159 := 4.0*se1_) > (_t160 := (1/2)*u_min) or _t159 != _t159) else _t160))) else 0.0)
         _c86 = (1/1000000)*(dt*dt)
         det2_ = -(sa2n_*sa2n_) + (_c86 + s112n_)*(_c86 + saa2n_)
         _c87 = (1/1000000)*(dt*dt)
-        graw2_ = ((-sa2n_*sx2n_ + (_c87 + s112n_)*(_c87 + sxa2n_))/_t149 if (_t149 := det2_) else _div((-sa2n_*sx2n_ + (_c87 + s112n_)*(_c87 + sxa2n_)), _t149))
+        graw2_ = ((-sa2n_*sx2n_ + (_c87 + s112n_)*(_c87 + sxa2n_))/_t161 if (_t161 := det2_) else _div((-sa2n_*sx2n_ + (_c87 + s112n_)*(_c87 + sxa2n_)), _t161))
         _c88 = (1/1000000)*(dt*dt)
-        braw2_ = ((-sa2n_*(_c88 + sxa2n_) + sx2n_*(_c88 + saa2n_))/_t150 if (_t150 := det2_) else _div((-sa2n_*(_c88 + sxa2n_) + sx2n_*(_c88 + saa2n_)), _t150))
-        s22_ = (_t151 if ((_t151 := (1/1000000000000)*sxx2n_) > (_t152 := -braw2_*sx2n_ - graw2_*sxa2n_ + sxx2n_) or _t151 != _t151) else _t152)/(_t153 if ((_t153 := 1.0) > (_t154 := m45 + (-2.0)) or _t153 != _t153) else _t154)
-        se2_ = (sqrt(_t156) if (_t156 := (s22_*((1/1000000)*(dt*dt) + saa2n_)/_t155 if (_t155 := det2_) else _div(s22_*((1/1000000)*(dt*dt) + saa2n_), _t155))) >= 0 else nan)
-        seg2_ = (sqrt(_t158) if (_t158 := (s22_*((1/1000000)*(dt*dt) + s112n_)/_t157 if (_t157 := det2_) else _div(s22_*((1/1000000)*(dt*dt) + s112n_), _t157))) >= 0 else nan)
-        g2h_ = ((_t161 if ((_t161 := 1/2) > (_t162 := (_t159 if ((_t159 := 2.0) < (_t160 := graw2_) or _t159 != _t159) else _t160)) or _t161 != _t161) else _t162) if ((m45 >= 6.0) and (seg2_ < (1/4)*abs(graw2_ + (-1.0)))) else 1.0)
-        b2h_ = ((_t165 if ((_t165 := -1/10) > (_t166 := (_t163 if ((_t163 := 1/10) < (_t164 := braw2_) or _t163 != _t163) else _t164)) or _t165 != _t165) else _t166) if ((m45 >= 6.0) and (abs(braw2_) > (_t167 if ((_t167 := 4.0*se2_) > (_t168 := (1/2)*u_min) or _t167 != _t167) else _t168))) else 0.0)
+        braw2_ = ((-sa2n_*(_c88 + sxa2n_) + sx2n_*(_c88 + saa2n_))/_t162 if (_t162 := det2_) else _div((-sa2n_*(_c88 + sxa2n_) + sx2n_*(_c88 + saa2n_)), _t162))
+        s22_ = (_t163 if ((_t163 := (1/1000000000000)*sxx2n_) > (_t164 := -braw2_*sx2n_ - graw2_*sxa2n_ + sxx2n_) or _t163 != _t163) else _t164)/(_t165 if ((_t165 := 1.0) > (_t166 := m45 + (-2.0)) or _t165 != _t165) else _t166)
+        se2_ = (sqrt(_t168) if (_t168 := (s22_*((1/1000000)*(dt*dt) + saa2n_)/_t167 if (_t167 := det2_) else _div(s22_*((1/1000000)*(dt*dt) + saa2n_), _t167))) >= 0 else nan)
+        seg2_ = (sqrt(_t170) if (_t170 := (s22_*((1/1000000)*(dt*dt) + s112n_)/_t169 if (_t169 := det2_) else _div(s22_*((1/1000000)*(dt*dt) + s112n_), _t169))) >= 0 else nan)
+        g2h_ = ((_t173 if ((_t173 := 1/2) > (_t174 := (_t171 if ((_t171 := 2.0) < (_t172 := graw2_) or _t171 != _t171) else _t172)) or _t173 != _t173) else _t174) if ((m45 >= 6.0) and (seg2_ < (1/4)*abs(graw2_ + (-1.0)))) else 1.0)
+        b2h_ = ((_t177 if ((_t177 := -1/10) > (_t178 := (_t175 if ((_t175 := 1/10) < (_t176 := braw2_) or _t175 != _t175) else _t176)) or _t177 != _t177) else _t178) if ((m45 >= 6.0) and (abs(braw2_) > (_t179 if ((_t179 := 4.0*se2_) > (_t180 := (1/2)*u_min) or _t179 != _t179) else _t180))) else 0.0)
     else:
         size_ = ez_ = need1_ = need2_ = steer1_ = steer2_ = snear_ = scon_ = choice_ = grow2_ = z1eff_ = nstall_ = npend_ = nstatus_ = nmode_ = psi0_ = nsign_ = ntarget_ = tau0_ = nnoise_ = narrive_ = g1h_ = b1h_ = g2h_ = b2h_ = 0.0
     ga1_ = (g1h_ if (over_ > 1/2) else m48 + 1.0)
@@ -2166,8 +2166,8 @@ def crosschain_digital_step_g0(x, m, t, alpha, dt, tol, u_max, u_min, theta, the
     taua_ = (tau0_ if (over_ > 1/2) else tauc_)
     ka_ = (kk_ if (over_ > 1/2) else m11)
     arrivea_ = (narrive_ if (over_ > 1/2) else m19)
-    speedr_ = ((abs(tau0_)/_t171 if (_t171 := (_t169 if ((_t169 := 2.0*dt) > (_t170 := 20.0*lag) or _t169 != _t169) else _t170)) else _div(abs(tau0_), _t171)) if (over_ > 1/2) else m6)
-    speeda_ = (speedr_ if (unit_input > 1/2) else (_t172 if ((_t172 := 1.0) < (_t173 := speedr_) or _t172 != _t172) else _t173))
+    speedr_ = ((abs(tau0_)/_t183 if (_t183 := (_t181 if ((_t181 := 2.0*dt) > (_t182 := 20.0*lag) or _t181 != _t181) else _t182)) else _div(abs(tau0_), _t183)) if (over_ > 1/2) else m6)
+    speeda_ = (speedr_ if (unit_input > 1/2) else (_t184 if ((_t184 := 1.0) < (_t185 := speedr_) or _t184 != _t184) else _t185))
     pseta_ = ((1/2)*pi*_floor(2.0*psi0_/pi + 1/2) if (over_ > 1/2) else m20)
     statuso_ = (m3 if (m3 > 1/2) else (1.0 if (done_b_ > 1/2) else (nstatus_ if (over_ > 1/2) else 0.0)))
     term_ = (1.0 if (statuso_ > 1/2) else 0.0)
@@ -2185,16 +2185,16 @@ def crosschain_digital_step_g0(x, m, t, alpha, dt, tol, u_max, u_min, theta, the
         ub2u_ = 0.0
     else:
         ub2u_ = -_c91*(-_c90*sin_phi_ + 4.0*signa_*(sin_phi_*sin_phi_*sin_phi_))
-    umag_ = (_t176 if ((_t176 := (abs(cos_th_*ub2u_ + sin_th_*ub1u_)/_t174 if (_t174 := ga2_) else _div(abs(cos_th_*ub2u_ + sin_th_*ub1u_), _t174))) > (_t177 := (abs(cos_th_*ub1u_ - sin_th_*ub2u_)/_t175 if (_t175 := ga1_) else _div(abs(cos_th_*ub1u_ - sin_th_*ub2u_), _t175))) or _t176 != _t176) else _t177)
+    umag_ = (_t188 if ((_t188 := (abs(cos_th_*ub2u_ + sin_th_*ub1u_)/_t186 if (_t186 := ga2_) else _div(abs(cos_th_*ub2u_ + sin_th_*ub1u_), _t186))) > (_t189 := (abs(cos_th_*ub1u_ - sin_th_*ub2u_)/_t187 if (_t187 := ga1_) else _div(abs(cos_th_*ub1u_ - sin_th_*ub2u_), _t187))) or _t188 != _t188) else _t189)
     unorm_ = (sqrt((ub1u_*ub1u_) + (ub2u_*ub2u_)) if (unit_input > 1/2) else 0.0)
-    uinv_ = ((1.0/_t178 if (_t178 := unorm_) else _div(1.0, _t178)) if (unorm_ > 0.0) else 0.0)
-    tcap_ = ((_t180 if ((_t180 := uinv_) < (_t181 := ((1/5)/_t179 if (_t179 := (dt*abs(ka_))) else _div((1/5), _t179))) or _t180 != _t180) else _t181) if ((modea_ == 5.0) and (unorm_ > 0.0)) else uinv_)
-    sunit_ = ((_t184 if ((_t184 := speeda_) < (_t185 := tcap_) or _t184 != _t184) else _t185) if ((unit_input > 1/2) and (unorm_ > 0.0)) else (_t182 if ((_t182 := 1.0) < (_t183 := speeda_) or _t182 != _t182) else _t183))
-    sig0_ = ((_t187 if ((_t187 := sunit_) < (_t188 := (u_max/_t186 if (_t186 := umag_) else _div(u_max, _t186))) or _t187 != _t187) else _t188) if ((u_max > 0.0) and (umag_ > 0.0)) else sunit_)
-    sraw_ = (taua_/_t189 if (_t189 := dt) else _div(taua_, _t189))
+    uinv_ = ((1.0/_t190 if (_t190 := unorm_) else _div(1.0, _t190)) if (unorm_ > 0.0) else 0.0)
+    tcap_ = ((_t192 if ((_t192 := uinv_) < (_t193 := ((1/5)/_t191 if (_t191 := (dt*abs(ka_))) else _div((1/5), _t191))) or _t192 != _t192) else _t193) if ((modea_ == 5.0) and (unorm_ > 0.0)) else uinv_)
+    sunit_ = ((_t196 if ((_t196 := speeda_) < (_t197 := tcap_) or _t196 != _t196) else _t197) if ((unit_input > 1/2) and (unorm_ > 0.0)) else (_t194 if ((_t194 := 1.0) < (_t195 := speeda_) or _t194 != _t194) else _t195))
+    sig0_ = ((_t199 if ((_t199 := sunit_) < (_t200 := (u_max/_t198 if (_t198 := umag_) else _div(u_max, _t198))) or _t199 != _t199) else _t200) if ((u_max > 0.0) and (umag_ > 0.0)) else sunit_)
+    sraw_ = (taua_/_t201 if (_t201 := dt) else _div(taua_, _t201))
     land_ = (1.0 if (abs(sraw_) <= (1000000001/1000000000)*sig0_) else 0.0)
-    sig1_ = (_t192 if ((_t192 := -sig0_) > (_t193 := (_t190 if ((_t190 := sig0_) < (_t191 := sraw_) or _t190 != _t190) else _t191)) or _t192 != _t192) else _t193)
-    smin_ = ((_t195 if ((_t195 := sig0_) < (_t196 := (u_min/_t194 if (_t194 := umag_) else _div(u_min, _t194))) or _t195 != _t195) else _t196) if ((u_min > 0.0) and (umag_ > 0.0)) else 0.0)
+    sig1_ = (_t204 if ((_t204 := -sig0_) > (_t205 := (_t202 if ((_t202 := sig0_) < (_t203 := sraw_) or _t202 != _t202) else _t203)) or _t204 != _t204) else _t205)
+    smin_ = ((_t207 if ((_t207 := sig0_) < (_t208 := (u_min/_t206 if (_t206 := umag_) else _div(u_min, _t206))) or _t207 != _t207) else _t208) if ((u_min > 0.0) and (umag_ > 0.0)) else 0.0)
     sig_ = (smin_*(1.0 if (sig1_ >= 0.0) else (-1.0)) if (smin_ > abs(sig1_)) else sig1_)
     dpsi_ = (dt*ka_*sig_*signa_ if (modea_ == 5.0) else 0.0)
     if ((modea_ == 3.0) or (modea_ == 4.0) or (modea_ == 7.0)):
@@ -2202,11 +2202,11 @@ def crosschain_digital_step_g0(x, m, t, alpha, dt, tol, u_max, u_min, theta, the
         perr_ = atan2(sin(_c92), cos(_c92))
     else:
         perr_ = 0.0
-    dband_ = (_t200 if ((_t200 := 1/2000) > (_t201 := (6.0*sighat_/_t199 if (_t199 := (_t197 if ((_t197 := r_) > (_t198 := tol) or _t197 != _t197) else _t198)) else _div(6.0*sighat_, _t199))) or _t200 != _t200) else _t201)
-    mu2h_ = -(_t209 if ((_t209 := (-1.0)) > (_t210 := (_t207 if ((_t207 := 1.0) < (_t208 := ((1/4000)*(perr_ - (_t204 if ((_t204 := -1/2000) > (_t205 := (_t202 if ((_t202 := 1/2000) < (_t203 := perr_) or _t202 != _t202) else _t203)) or _t204 != _t204) else _t205))/_t206 if (_t206 := (dband_*dt)) else _div((1/4000)*(perr_ - (_t204 if ((_t204 := -1/2000) > (_t205 := (_t202 if ((_t202 := 1/2000) < (_t203 := perr_) or _t202 != _t202) else _t203)) or _t204 != _t204) else _t205)), _t206))) or _t207 != _t207) else _t208)) or _t209 != _t209) else _t210)
+    dband_ = (_t212 if ((_t212 := 1/2000) > (_t213 := (6.0*sighat_/_t211 if (_t211 := (_t209 if ((_t209 := r_) > (_t210 := tol) or _t209 != _t209) else _t210)) else _div(6.0*sighat_, _t211))) or _t212 != _t212) else _t213)
+    mu2h_ = -(_t221 if ((_t221 := (-1.0)) > (_t222 := (_t219 if ((_t219 := 1.0) < (_t220 := ((1/4000)*(perr_ - (_t216 if ((_t216 := -1/2000) > (_t217 := (_t214 if ((_t214 := 1/2000) < (_t215 := perr_) or _t214 != _t214) else _t215)) or _t216 != _t216) else _t217))/_t218 if (_t218 := (dband_*dt)) else _div((1/4000)*(perr_ - (_t216 if ((_t216 := -1/2000) > (_t217 := (_t214 if ((_t214 := 1/2000) < (_t215 := perr_) or _t214 != _t214) else _t215)) or _t216 != _t216) else _t217)), _t218))) or _t219 != _t219) else _t220)) or _t221 != _t221) else _t222)
     phim_ = phi_ + (1/2)*(dpsi_ if (modea_ == 5.0) else dt*mu2h_)
     _c93 = r_*sin(phim_)
-    ubf1_ = (-_c93*ka_*sig_*signa_ if (modea_ == 5.0) else (-_c93*mu2h_ + sig_*signa_*((_t211 := cos(phim_))*_t211) if ((modea_ == 3.0) or (modea_ == 4.0) or (modea_ == 7.0)) else sig_*ub1u_))
+    ubf1_ = (-_c93*ka_*sig_*signa_ if (modea_ == 5.0) else (-_c93*mu2h_ + sig_*signa_*((_t223 := cos(phim_))*_t223) if ((modea_ == 3.0) or (modea_ == 4.0) or (modea_ == 7.0)) else sig_*ub1u_))
     _c94 = sig_*signa_
     _c96 = sin(phim_)
     _c97 = (_c96*_c96)
@@ -2230,15 +2230,15 @@ def crosschain_digital_step_g0(x, m, t, alpha, dt, tol, u_max, u_min, theta, the
     _c104 = 9.0*cos_phi_
     g1z_ = (0.0 if (zfix_ <= 1/2) else (-8/15*_c103*(alpha*alpha)*(_c104 + 4.0*(sin_phi_*sin_phi_*sin_phi_*sin_phi_*sin_phi_*sin_phi_) - 12.0*(sin_phi_*sin_phi_*sin_phi_*sin_phi_) + 27.0*(sin_phi_*sin_phi_) + (-9.0)) if (zsel_ > 3/2) else -1/2*_c103*alpha*(_c104*phi_ + 2.0*(sin_phi_*sin_phi_*sin_phi_*sin_phi_*sin_phi_) - 5.0*(sin_phi_*sin_phi_*sin_phi_) + 3.0*sin_phi_)))
     zjump_ = (3.0*pi*alpha*(r_*r_*r_) if (zfix_ > 1/2) else 1.0)
-    z1c_ = (0.0 if (zfix_ <= 1/2) else (z2_ if (zsel_ > 3/2) else z1_ - zjump_*_floor((z1_/_t212 if (_t212 := zjump_) else _div(z1_, _t212)) + 1/2)))
+    z1c_ = (0.0 if (zfix_ <= 1/2) else (z2_ if (zsel_ > 3/2) else z1_ - zjump_*_floor((z1_/_t224 if (_t224 := zjump_) else _div(z1_, _t224)) + 1/2)))
     _c105 = 6.0*sighat_*((r_*r_) + 1.0)
-    zerr_ = z1c_ - (_t215 if ((_t215 := -_c105) > (_t216 := (_t213 if ((_t213 := _c105) < (_t214 := z1c_) or _t213 != _t213) else _t214)) or _t215 != _t215) else _t216)
+    zerr_ = z1c_ - (_t227 if ((_t227 := -_c105) > (_t228 := (_t225 if ((_t225 := _c105) < (_t226 := z1c_) or _t225 != _t225) else _t226)) or _t227 != _t227) else _t228)
     if ((zfix_ > 1/2) and (g1z_ != 0.0)):
         _c106 = (1/2)*r_*abs(ka_*sig_)
-        muz_ = -(_t220 if ((_t220 := -_c106) > (_t221 := (_t218 if ((_t218 := _c106) < (_t219 := ((1/2)*zerr_/_t217 if (_t217 := (dt*g1z_)) else _div((1/2)*zerr_, _t217))) or _t218 != _t218) else _t219)) or _t220 != _t220) else _t221)
+        muz_ = -(_t232 if ((_t232 := -_c106) > (_t233 := (_t230 if ((_t230 := _c106) < (_t231 := ((1/2)*zerr_/_t229 if (_t229 := (dt*g1z_)) else _div((1/2)*zerr_, _t229))) or _t230 != _t230) else _t231)) or _t232 != _t232) else _t233)
     else:
         muz_ = 0.0
-    uz1_ = (muz_*((_t222 := cos(phim_))*_t222) if (zfix_ > 1/2) else 0.0)
+    uz1_ = (muz_*((_t234 := cos(phim_))*_t234) if (zfix_ > 1/2) else 0.0)
     if (zfix_ > 1/2):
         _c107 = sin(phim_)
         uz2_ = -2/3*alpha*muz_*(4.0*(_c107*_c107*_c107) - 6.0*_c107)
@@ -2249,16 +2249,16 @@ def crosschain_digital_step_g0(x, m, t, alpha, dt, tol, u_max, u_min, theta, the
     u1r_ = cos_th_*ubz1_ - sin_th_*ubz2_
     u2r_ = cos_th_*ubz2_ + sin_th_*ubz1_
     nsent_ = (sqrt((u1r_*u1r_) + (u2r_*u2r_)) if (unit_input > 1/2) else 0.0)
-    u1s_ = ((u1r_/_t223 if (_t223 := nsent_) else _div(u1r_, _t223)) if ((nsent_ > 1.0) and (unit_input > 1/2)) else u1r_)
-    u2s_ = ((u2r_/_t224 if (_t224 := nsent_) else _div(u2r_, _t224)) if ((nsent_ > 1.0) and (unit_input > 1/2)) else u2r_)
-    lagr_ = ((lag*(1.0 - (exp(_t225) if (_t225 := (-dt/_t226 if (_t226 := lag) else _div(-dt, _t226))) <= 709.0 else inf))/_t227 if (_t227 := dt) else _div(lag*(1.0 - (exp(_t225) if (_t225 := (-dt/_t226 if (_t226 := lag) else _div(-dt, _t226))) <= 709.0 else inf)), _t227)) if (lag > 0.0) else 0.0)
-    lage_ = ((exp(_t228) if (_t228 := (-dt/_t229 if (_t229 := lag) else _div(-dt, _t229))) <= 709.0 else inf) if (lag > 0.0) else 0.0)
-    cmd1_ = ((-lagr_*m46 + u1s_)/_t230 if (_t230 := (1.0 - lagr_)) else _div((-lagr_*m46 + u1s_), _t230))
-    snt1_ = ((-ba1_ + cmd1_)/_t231 if (_t231 := ga1_) else _div((-ba1_ + cmd1_), _t231))
-    cmd2_ = ((-lagr_*m47 + u2s_)/_t232 if (_t232 := (1.0 - lagr_)) else _div((-lagr_*m47 + u2s_), _t232))
-    snt2_ = ((-ba2_ + cmd2_)/_t233 if (_t233 := ga2_) else _div((-ba2_ + cmd2_), _t233))
-    _c108 = (_t234 if ((_t234 := abs(snt1_)) > (_t235 := abs(snt2_)) or _t234 != _t234) else _t235)
-    clamp_ = ((_t237 if ((_t237 := 1.0) < (_t238 := (u_max/_t236 if (_t236 := _c108) else _div(u_max, _t236))) or _t237 != _t237) else _t238) if ((_c108 > u_max) and (u_max > 0.0)) else 1.0)
+    u1s_ = ((u1r_/_t235 if (_t235 := nsent_) else _div(u1r_, _t235)) if ((nsent_ > 1.0) and (unit_input > 1/2)) else u1r_)
+    u2s_ = ((u2r_/_t236 if (_t236 := nsent_) else _div(u2r_, _t236)) if ((nsent_ > 1.0) and (unit_input > 1/2)) else u2r_)
+    lagr_ = ((lag*(1.0 - (exp(_t237) if (_t237 := (-dt/_t238 if (_t238 := lag) else _div(-dt, _t238))) <= 709.0 else inf))/_t239 if (_t239 := dt) else _div(lag*(1.0 - (exp(_t237) if (_t237 := (-dt/_t238 if (_t238 := lag) else _div(-dt, _t238))) <= 709.0 else inf)), _t239)) if (lag > 0.0) else 0.0)
+    lage_ = ((exp(_t240) if (_t240 := (-dt/_t241 if (_t241 := lag) else _div(-dt, _t241))) <= 709.0 else inf) if (lag > 0.0) else 0.0)
+    cmd1_ = ((-lagr_*m46 + u1s_)/_t242 if (_t242 := (1.0 - lagr_)) else _div((-lagr_*m46 + u1s_), _t242))
+    snt1_ = ((-ba1_ + cmd1_)/_t243 if (_t243 := ga1_) else _div((-ba1_ + cmd1_), _t243))
+    cmd2_ = ((-lagr_*m47 + u2s_)/_t244 if (_t244 := (1.0 - lagr_)) else _div((-lagr_*m47 + u2s_), _t244))
+    snt2_ = ((-ba2_ + cmd2_)/_t245 if (_t245 := ga2_) else _div((-ba2_ + cmd2_), _t245))
+    _c108 = (_t246 if ((_t246 := abs(snt1_)) > (_t247 := abs(snt2_)) or _t246 != _t246) else _t247)
+    clamp_ = ((_t249 if ((_t249 := 1.0) < (_t250 := (u_max/_t248 if (_t248 := _c108) else _div(u_max, _t248))) or _t249 != _t249) else _t250) if ((_c108 > u_max) and (u_max > 0.0)) else 1.0)
     _c109 = lagr_*m47
     _c110 = lagr_ + (-1.0)
     _c111 = ba2_ + clamp_*ga2_*snt2_
@@ -2275,9 +2275,9 @@ def crosschain_digital_step_g0(x, m, t, alpha, dt, tol, u_max, u_min, theta, the
     _c122 = dt*(-_c112*(_c120 - xp3) + _c115*(xp2*xp2)) - xp5
     leave_ = (1.0 if ((started_b_ == 1.0) and (term_ <= 1/2) and ((_c119 < (1/4096)*abs(_c121*sin_th_ + _c122*cos_th_)) or (_c119 < (1/4096)*abs(_c121*cos_th_ - _c122*sin_th_)) or ((m21*m21) < (1/256)*abs(dt*(_c117*xp1 - _c118*xp2) + xp3)) or (m21 < (1/16)*abs(cos_th_*(_c118*dt + xp1) + sin_th_*(_c117*dt + xp2))) or (m21 < (1/16)*abs(cos_th_*(_c112*dt + xp2) - sin_th_*(_c115*dt + xp1))))) else 0.0)
     _c123 = clamp_*snt1_
-    qnt1_ = (u_min*_floor(1/2 + ((_c123 + m61)/_t239 if (_t239 := u_min) else _div((_c123 + m61), _t239))) if (u_min > 0.0) else _c123)
+    qnt1_ = (u_min*_floor(1/2 + ((_c123 + m61)/_t251 if (_t251 := u_min) else _div((_c123 + m61), _t251))) if (u_min > 0.0) else _c123)
     _c124 = clamp_*snt2_
-    qnt2_ = (u_min*_floor(1/2 + ((_c124 + m62)/_t240 if (_t240 := u_min) else _div((_c124 + m62), _t240))) if (u_min > 0.0) else _c124)
+    qnt2_ = (u_min*_floor(1/2 + ((_c124 + m62)/_t252 if (_t252 := u_min) else _div((_c124 + m62), _t252))) if (u_min > 0.0) else _c124)
     u1o_ = (0.0 if ((leave_ > 1/2) or (term_ > 1/2)) else qnt1_)
     u2o_ = (0.0 if ((leave_ > 1/2) or (term_ > 1/2)) else qnt2_)
     car1_ = (clamp_*snt1_ + m61 - qnt1_ if ((leave_ <= 1/2) and (term_ <= 1/2) and (u_min > 0.0)) else 0.0)
@@ -2296,7 +2296,7 @@ def crosschain_digital_step_g0(x, m, t, alpha, dt, tol, u_max, u_min, theta, the
     _c132 = ((need1_ < 1/2) and (_c129 or (ez_ >= abs(z1eff_))))
     _c133 = (steer2_ > 1/2)
     _c134 = 1.0 - lagr_
-    return (u1o_, u2o_, 1.0, th_, modeo_, statusf_, cyclen_, targeta_, speeda_, signa_, dpsi_ + (psi0_ if _c125 else psiu_), m9 + (1.0 if ((m2 != modeo_) and (started_b_ != 0.0)) else 0.0), (size_ if _c127 else m10), ka_, rmaxn_, (m13 if _c128 else ((-1.0) if _c129 else (0.0 if (_c130 or _c131 or _c132 or (nmode_ == 3.0)) else (2.0 if ((scon_ == snear_) and (choice_ != 2.0)) else choice_ + 1.0)))), (m14 if _c128 else ((-1.0) if _c133 else (0.0 if (_c130 or _c131 or (not _c132) or (nmode_ == 4.0) or ((need2_ < 1/2) and (_c133 or (ez_ >= abs(z2_))))) else grow2_ + 1.0))), dt*abs(sig_) + (0.0 if _c125 else m15), (tau0_ if _c125 else m16), (0.0 if _c125 else m17) + 1.0, land_ + (0.0 if _c125 else m18), arrivea_, pseta_, (size_ if _c126 else m21), (nstall_ if _c125 else m22), m23 + (1.0 if _c125 else 0.0), ((_c134*cout1_ - ba1_ + lagr_*m46)/_t241 if (_t241 := ga1_) else _div((_c134*cout1_ - ba1_ + lagr_*m46), _t241)), ((_c134*cout2_ - ba2_ + lagr_*m47)/_t242 if (_t242 := ga2_) else _div((_c134*cout2_ - ba2_ + lagr_*m47), _t242)), m24, m25, m26, m27, t, x1, x2, saa1n_, sa1n_, s111n_, sxa1n_, sx1n_, saa2n_, sa2n_, s112n_, sxa2n_, sx2n_, sxx1n_, sxx2n_, nsamp_, cout1_ + lage_*(-cout1_ + m46), cout2_ + lage_*(-cout2_ + m47), ga1_ + (-1.0), ba1_, ga2_ + (-1.0), ba2_, (0.0 if _c127 else (1.0 if (not ((modea_ == 1.0) or (modea_ == 2.0))) else m52)), (npend_ if _c125 else m53), m54 + (1.0 if (_c125 and (npend_ > 1/2)) else 0.0), (nnoise_ if _c125 else m55), e1n_, e2n_, nc0_, nc1_, (0.0 if (_c125 and (stop_ <= 1/2)) else (m60 + 1.0 if _c125 else m60)), car1_, car2_)
+    return (u1o_, u2o_, 1.0, th_, modeo_, statusf_, cyclen_, targeta_, speeda_, signa_, dpsi_ + (psi0_ if _c125 else psiu_), m9 + (1.0 if ((m2 != modeo_) and (started_b_ != 0.0)) else 0.0), (size_ if _c127 else m10), ka_, rmaxn_, (m13 if _c128 else ((-1.0) if _c129 else (0.0 if (_c130 or _c131 or _c132 or (nmode_ == 3.0)) else (2.0 if ((scon_ == snear_) and (choice_ != 2.0)) else choice_ + 1.0)))), (m14 if _c128 else ((-1.0) if _c133 else (0.0 if (_c130 or _c131 or (not _c132) or (nmode_ == 4.0) or ((need2_ < 1/2) and (_c133 or (ez_ >= abs(z2_))))) else grow2_ + 1.0))), dt*abs(sig_) + (0.0 if _c125 else m15), (tau0_ if _c125 else m16), (0.0 if _c125 else m17) + 1.0, land_ + (0.0 if _c125 else m18), arrivea_, pseta_, (size_ if _c126 else m21), (nstall_ if _c125 else m22), m23 + (1.0 if _c125 else 0.0), ((_c134*cout1_ - ba1_ + lagr_*m46)/_t253 if (_t253 := ga1_) else _div((_c134*cout1_ - ba1_ + lagr_*m46), _t253)), ((_c134*cout2_ - ba2_ + lagr_*m47)/_t254 if (_t254 := ga2_) else _div((_c134*cout2_ - ba2_ + lagr_*m47), _t254)), m24, m25, m26, m27, t, x1, x2, saa1n_, sa1n_, s111n_, sxa1n_, sx1n_, saa2n_, sa2n_, s112n_, sxa2n_, sx2n_, sxx1n_, sxx2n_, nsamp_, cout1_ + lage_*(-cout1_ + m46), cout2_ + lage_*(-cout2_ + m47), ga1_ + (-1.0), ba1_, ga2_ + (-1.0), ba2_, (0.0 if _c127 else (1.0 if (not ((modea_ == 1.0) or (modea_ == 2.0))) else m52)), (npend_ if _c125 else m53), m54 + (1.0 if (_c125 and (npend_ > 1/2)) else 0.0), (nnoise_ if _c125 else m55), e1n_, e2n_, nc0_, nc1_, (0.0 if (_c125 and (stop_ <= 1/2)) else (m60 + 1.0 if _c125 else m60)), car1_, car2_)
 
 
 def crosschain_digital_step_gpi(x, m, t, alpha, dt, tol, u_max, u_min, theta, theta_fixed, direction, d2_point, delay, lag, unit_input):
@@ -2349,26 +2349,26 @@ def crosschain_digital_step_gpi(x, m, t, alpha, dt, tol, u_max, u_min, theta, th
     hprev_ = (-m30 + t if ((started_b_ == 1.0) and (m30 < t)) else dt)
     ap1 = (m28 if (delay > 3/2) else (m26 if (delay > 1/2) else m24))
     ap2 = (m29 if (delay > 3/2) else (m27 if (delay > 1/2) else m25))
-    wgt1_ = 1.0/((ap1*ap1) + 1/100)
+    wgt1_ = (1.0/_t6 if (_t6 := (((_t1 := ap1 - (m28 if (delay > 1/2) else m26))*_t1) + ((_t2 := ap1*(m48 + 1.0) + m49)*_t2) + 1/1000000 + (4.0*(_t3 if ((_t3 := 0.0) > (_t4 := -1/4*m58 - m59) or _t3 != _t3) else _t4)/_t5 if (_t5 := (dt*dt)) else _div(4.0*(_t3 if ((_t3 := 0.0) > (_t4 := -1/4*m58 - m59) or _t3 != _t3) else _t4), _t5)))) else _div(1.0, _t6))
     saa1n_ = ((ap1*ap1)*(hprev_*hprev_)*wgt1_ + m33 if (started_b_ == 1.0) else 0.0)
     sa1n_ = (ap1*(hprev_*hprev_)*wgt1_ + m34 if (started_b_ == 1.0) else 0.0)
     s111n_ = ((hprev_*hprev_)*wgt1_ + m35 if (started_b_ == 1.0) else 0.0)
     sxa1n_ = (ap1*hprev_*wgt1_*(-m31 + x1) + m36 if (started_b_ == 1.0) else 0.0)
     sx1n_ = (hprev_*wgt1_*(-m31 + x1) + m37 if (started_b_ == 1.0) else 0.0)
-    sxx1n_ = (m43 + wgt1_*((_t1 := -m31 + x1)*_t1) if (started_b_ == 1.0) else 0.0)
-    wgt2_ = 1.0/((ap2*ap2) + 1/100)
+    sxx1n_ = (m43 + wgt1_*((_t7 := -m31 + x1)*_t7) if (started_b_ == 1.0) else 0.0)
+    wgt2_ = (1.0/_t13 if (_t13 := (((_t8 := ap2 - (m29 if (delay > 1/2) else m27))*_t8) + ((_t9 := ap2*(m50 + 1.0) + m51)*_t9) + 1/1000000 + (4.0*(_t10 if ((_t10 := 0.0) > (_t11 := -1/4*m58 - m59) or _t10 != _t10) else _t11)/_t12 if (_t12 := (dt*dt)) else _div(4.0*(_t10 if ((_t10 := 0.0) > (_t11 := -1/4*m58 - m59) or _t10 != _t10) else _t11), _t12)))) else _div(1.0, _t13))
     saa2n_ = ((ap2*ap2)*(hprev_*hprev_)*wgt2_ + m38 if (started_b_ == 1.0) else 0.0)
     sa2n_ = (ap2*(hprev_*hprev_)*wgt2_ + m39 if (started_b_ == 1.0) else 0.0)
     s112n_ = ((hprev_*hprev_)*wgt2_ + m40 if (started_b_ == 1.0) else 0.0)
     sxa2n_ = (ap2*hprev_*wgt2_*(-m32 + x2) + m41 if (started_b_ == 1.0) else 0.0)
     sx2n_ = (hprev_*wgt2_*(-m32 + x2) + m42 if (started_b_ == 1.0) else 0.0)
-    sxx2n_ = (m44 + wgt2_*((_t2 := -m32 + x2)*_t2) if (started_b_ == 1.0) else 0.0)
+    sxx2n_ = (m44 + wgt2_*((_t14 := -m32 + x2)*_t14) if (started_b_ == 1.0) else 0.0)
     e1n_ = (-hprev_*(ap1*(m48 + 1.0) + m49) - m31 + x1 if (started_b_ == 1.0) else 0.0)
     e2n_ = (-hprev_*(ap2*(m50 + 1.0) + m51) - m32 + x2 if (started_b_ == 1.0) else 0.0)
     nsamp_ = (m45 + 1.0 if (started_b_ == 1.0) else 0.0)
     nc0_ = ((1/400)*(e1n_*e1n_) + (1/400)*(e2n_*e2n_) + (199/200)*m58 if (started_b_ == 1.0) else 0.0)
     nc1_ = ((1/400)*e1n_*m56 + (1/400)*e2n_*m57 + (199/200)*m59 if (started_b_ == 1.0) else 0.0)
-    sighat_ = sqrt(2.0)*sqrt((_t3 if ((_t3 := 0.0) > (_t4 := -1/4*nc0_ - nc1_) or _t3 != _t3) else _t4))
+    sighat_ = sqrt(2.0)*sqrt((_t15 if ((_t15 := 0.0) > (_t16 := -1/4*nc0_ - nc1_) or _t15 != _t15) else _t16))
     ya1 = (dt*(m26*(m48 + 1.0) + m49) + x1 if (delay > 3/2) else x1)
     ya2 = (dt*(m27*(m50 + 1.0) + m51) + x2 if (delay > 3/2) else x2)
     ya3 = (dt*(x1*(m27*(m50 + 1.0) + m51) - x2*(m26*(m48 + 1.0) + m49)) + x3 if (delay > 3/2) else x3)
@@ -2391,13 +2391,13 @@ def crosschain_digital_step_gpi(x, m, t, alpha, dt, tol, u_max, u_min, theta, th
     zeta_ = (1/4)*(3.0*xb1*xb2 + 3.0*xb3)/alpha
     m_ = (a_*a_) + (1/3)*(zeta_*zeta_)
     q_ = a_*(-2.0*(a_*a_) + (zeta_*zeta_))
-    arg_ = (_t9 if ((_t9 := (-1.0)) > (_t10 := (_t7 if ((_t7 := 1.0) < (_t8 := (-1/2*q_/_t6 if (_t6 := ((_t5 := m_)*_sqrt(_t5))) else _div(-1/2*q_, _t6))) or _t7 != _t7) else _t8)) or _t9 != _t9) else _t10)
-    w0_ = (0.0 if (m_ <= 0.0) else -a_ + 2.0*(sqrt(_t11) if (_t11 := m_) >= 0 else nan)*cos((1/3)*(acos(_t12) if -1.0 <= (_t12 := arg_) <= 1.0 else nan)))
+    arg_ = (_t21 if ((_t21 := (-1.0)) > (_t22 := (_t19 if ((_t19 := 1.0) < (_t20 := (-1/2*q_/_t18 if (_t18 := ((_t17 := m_)*_sqrt(_t17))) else _div(-1/2*q_, _t18))) or _t19 != _t19) else _t20)) or _t21 != _t21) else _t22)
+    w0_ = (0.0 if (m_ <= 0.0) else -a_ + 2.0*(sqrt(_t23) if (_t23 := m_) >= 0 else nan)*cos((1/3)*(acos(_t24) if -1.0 <= (_t24 := arg_) <= 1.0 else nan)))
     dP0_ = 6.0*a_*w0_ + 3.0*(w0_*w0_) - (zeta_*zeta_)
-    w1_ = w0_ - (((-4.0*(a_*a_*a_) + 3.0*a_*(w0_*w0_) + (w0_*w0_*w0_) - w0_*(zeta_*zeta_))/_t13 if (_t13 := dP0_) else _div((-4.0*(a_*a_*a_) + 3.0*a_*(w0_*w0_) + (w0_*w0_*w0_) - w0_*(zeta_*zeta_)), _t13)) if (dP0_ > 0.0) else 0.0)
+    w1_ = w0_ - (((-4.0*(a_*a_*a_) + 3.0*a_*(w0_*w0_) + (w0_*w0_*w0_) - w0_*(zeta_*zeta_))/_t25 if (_t25 := dP0_) else _div((-4.0*(a_*a_*a_) + 3.0*a_*(w0_*w0_) + (w0_*w0_*w0_) - w0_*(zeta_*zeta_)), _t25)) if (dP0_ > 0.0) else 0.0)
     dP1_ = 6.0*a_*w1_ + 3.0*(w1_*w1_) - (zeta_*zeta_)
-    w2_ = w1_ - (((-4.0*(a_*a_*a_) + 3.0*a_*(w1_*w1_) + (w1_*w1_*w1_) - w1_*(zeta_*zeta_))/_t14 if (_t14 := dP1_) else _div((-4.0*(a_*a_*a_) + 3.0*a_*(w1_*w1_) + (w1_*w1_*w1_) - w1_*(zeta_*zeta_)), _t14)) if (dP1_ > 0.0) else 0.0)
-    r_ = sqrt((_t15 if ((_t15 := 0.0) > (_t16 := w2_) or _t15 != _t15) else _t16))
+    w2_ = w1_ - (((-4.0*(a_*a_*a_) + 3.0*a_*(w1_*w1_) + (w1_*w1_*w1_) - w1_*(zeta_*zeta_))/_t26 if (_t26 := dP1_) else _div((-4.0*(a_*a_*a_) + 3.0*a_*(w1_*w1_) + (w1_*w1_*w1_) - w1_*(zeta_*zeta_)), _t26)) if (dP1_ > 0.0) else 0.0)
+    r_ = sqrt((_t27 if ((_t27 := 0.0) > (_t28 := w2_) or _t27 != _t27) else _t28))
     phiraw_ = atan2((1/4)*r_*(3.0*xb1*xb2 + 3.0*xb3)/alpha, xb1*((r_*r_) + 2.0*(xb1*xb1)))
     phi_ = (phiraw_ - 2.0*pi if (phiraw_ > 0.0) else phiraw_)
     cos_phi_ = cos(phi_)
@@ -2427,19 +2427,19 @@ def crosschain_digital_step_gpi(x, m, t, alpha, dt, tol, u_max, u_min, theta, th
         _c12 = _c10 + atan2(sin(_c11), -cos(_c11))
         _c13 = cos(_c12)
         _c14 = _c8*sin(_c12)
-        rstar_ = (_t18 if ((_t18 := 0.0) > (_t19 := _c7 + ((2/3)*(-1/3*(_c13*_c13*_c13)*_c14 - 1/6*_c13*_c14 - _c9*phib_ - pi*_c9 + xb4)/_t17 if (_t17 := (pi*alpha*m5)) else _div((2/3)*(-1/3*(_c13*_c13*_c13)*_c14 - 1/6*_c13*_c14 - _c9*phib_ - pi*_c9 + xb4), _t17))) or _t18 != _t18) else _t19)**(1/3)
+        rstar_ = (_t30 if ((_t30 := 0.0) > (_t31 := _c7 + ((2/3)*(-1/3*(_c13*_c13*_c13)*_c14 - 1/6*_c13*_c14 - _c9*phib_ - pi*_c9 + xb4)/_t29 if (_t29 := (pi*alpha*m5)) else _div((2/3)*(-1/3*(_c13*_c13*_c13)*_c14 - 1/6*_c13*_c14 - _c9*phib_ - pi*_c9 + xb4), _t29))) or _t30 != _t30) else _t31)**(1/3)
     else:
         rstar_ = 0.0
-    xinf_ = (_t26 if ((_t26 := (_t24 if ((_t24 := (_t22 if ((_t22 := (_t20 if ((_t20 := abs(xp1)) > (_t21 := abs(xp2)) or _t20 != _t20) else _t21)) > (_t23 := abs(xp3)) or _t22 != _t22) else _t23)) > (_t25 := abs(xp4)) or _t24 != _t24) else _t25)) > (_t27 := abs(xp5)) or _t26 != _t26) else _t27)
+    xinf_ = (_t38 if ((_t38 := (_t36 if ((_t36 := (_t34 if ((_t34 := (_t32 if ((_t32 := abs(xp1)) > (_t33 := abs(xp2)) or _t32 != _t32) else _t33)) > (_t35 := abs(xp3)) or _t34 != _t34) else _t35)) > (_t37 := abs(xp4)) or _t36 != _t36) else _t37)) > (_t39 := abs(xp5)) or _t38 != _t38) else _t39)
     done_b_ = (1.0 if ((tol >= xinf_) or (m3 > 1/2)) else 0.0)
     if (m2 == 5.0):
         _c15 = m8 - phi_
         psiu_ = m8 + atan2(sin(_c15), -cos(_c15))
     else:
         psiu_ = m8
-    _c16 = (1.0/_t28 if (_t28 := m7) else _div(1.0, _t28))
-    tauc_ = (m7*xb2 if (m2 == 1.0) else (m7*xb1 if (m2 == 2.0) else ((_c16*(-r_ + rstar_)/_t32 if (_t32 := cos_phi_) else _div(_c16*(-r_ + rstar_), _t32)) if (m2 == 3.0) else (((3/16)*_c16*z2_/_t31 if (_t31 := ((alpha*alpha)*(r_*r_))) else _div((3/16)*_c16*z2_, _t31)) if (m2 == 4.0) else ((m7*(m5 - psiu_)/_t30 if (_t30 := m11) else _div(m7*(m5 - psiu_), _t30)) if (m2 == 5.0) else (m5 + xb1 if (m2 == 6.0) else (((m5 - r_)/_t29 if (_t29 := abs(cos_phi_)) else _div((m5 - r_), _t29)) if (m2 == 7.0) else 0.0)))))))
-    rndtau_ = (((1/16384)*(_t33 if ((_t33 := r_) > (_t34 := rstar_) or _t33 != _t33) else _t34)/_t35 if (_t35 := abs(cos_phi_)) else _div((1/16384)*(_t33 if ((_t33 := r_) > (_t34 := rstar_) or _t33 != _t33) else _t34), _t35)) if (m2 == 3.0) else 0.0)
+    _c16 = (1.0/_t40 if (_t40 := m7) else _div(1.0, _t40))
+    tauc_ = (m7*xb2 if (m2 == 1.0) else (m7*xb1 if (m2 == 2.0) else ((_c16*(-r_ + rstar_)/_t44 if (_t44 := cos_phi_) else _div(_c16*(-r_ + rstar_), _t44)) if (m2 == 3.0) else (((3/16)*_c16*z2_/_t43 if (_t43 := ((alpha*alpha)*(r_*r_))) else _div((3/16)*_c16*z2_, _t43)) if (m2 == 4.0) else ((m7*(m5 - psiu_)/_t42 if (_t42 := m11) else _div(m7*(m5 - psiu_), _t42)) if (m2 == 5.0) else (m5 + xb1 if (m2 == 6.0) else (((m5 - r_)/_t41 if (_t41 := abs(cos_phi_)) else _div((m5 - r_), _t41)) if (m2 == 7.0) else 0.0)))))))
+    rndtau_ = (((1/16384)*(_t45 if ((_t45 := r_) > (_t46 := rstar_) or _t45 != _t45) else _t46)/_t47 if (_t47 := abs(cos_phi_)) else _div((1/16384)*(_t45 if ((_t45 := r_) > (_t46 := rstar_) or _t45 != _t45) else _t46), _t47)) if (m2 == 3.0) else 0.0)
     if ((m2 == 3.0) or (m2 == 4.0) or (m2 == 7.0)):
         _c17 = m20 - phi_
         psierr_ = atan2(sin(_c17), -cos(_c17))
@@ -2452,21 +2452,21 @@ def crosschain_digital_step_gpi(x, m, t, alpha, dt, tol, u_max, u_min, theta, th
     _c21 = (m2 == 4.0)
     _c22 = (m2 == 7.0)
     _c23 = (m17 >= 3.0)
-    _c24 = (abs(psierr_) > (_t39 if ((_t39 := 1/20) > (_t40 := (12.0*sighat_/_t38 if (_t38 := (_t36 if ((_t36 := r_) > (_t37 := tol) or _t36 != _t36) else _t37)) else _div(12.0*sighat_, _t38))) or _t39 != _t39) else _t40))
+    _c24 = (abs(psierr_) > (_t51 if ((_t51 := 1/20) > (_t52 := (12.0*sighat_/_t50 if (_t50 := (_t48 if ((_t48 := r_) > (_t49 := tol) or _t48 != _t48) else _t49)) else _div(12.0*sighat_, _t50))) or _t51 != _t51) else _t52))
     _c25 = (abs(m16) - abs(tauc_) < (2/5)*m15 - m19 - 6.0*m55 - rndtau_)
     stop_ = (1.0 if ((_c23 or _c24) and (_c24 or _c25) and (_c20 or _c21 or _c22 or _c23) and (_c20 or _c21 or _c22 or _c25)) else 0.0)
     over_ = (1.0 if ((m18 >= 4.0) or (outc_ > 1/2) or (stop_ > 1/2) or (started_b_ != 1.0) or (m19 >= abs(tauc_))) else 0.0)
-    cycend_ = (1.0 if ((started_b_ == 1.0) and (over_ > 1/2) and ((m2 == 1.0) or (outc_ > 1/2) or ((m60 >= 5.0) and (stop_ > 1/2)) or ((m2 == 2.0) and (abs(xb2) <= (_t43 if ((_t43 := (_t41 if ((_t41 := 6.0*sighat_) > (_t42 := (1/8)*tol) or _t41 != _t41) else _t42)) > (_t44 := dt*u_min) or _t43 != _t43) else _t44))))) else 0.0)
+    cycend_ = (1.0 if ((started_b_ == 1.0) and (over_ > 1/2) and ((m2 == 1.0) or (outc_ > 1/2) or ((m60 >= 5.0) and (stop_ > 1/2)) or ((m2 == 2.0) and (abs(xb2) <= (_t55 if ((_t55 := (_t53 if ((_t53 := 6.0*sighat_) > (_t54 := (1/8)*tol) or _t53 != _t53) else _t54)) > (_t56 := dt*u_min) or _t55 != _t55) else _t56))))) else 0.0)
     cyclen_ = (m4 + 1.0 if ((cycend_ > 1/2) or (started_b_ != 1.0)) else m4)
-    kk_ = (1.0 if (cyclen_ <= 1.0) else (_t46 if ((_t46 := 4.0) < (_t47 := ((1/10)/_t45 if (_t45 := dt) else _div((1/10), _t45))) or _t46 != _t46) else _t47))
-    rmaxn_ = (r_ if (cyclen_ != m4) else (_t48 if ((_t48 := m12) > (_t49 := r_) or _t48 != _t48) else _t49))
+    kk_ = (1.0 if (cyclen_ <= 1.0) else (_t58 if ((_t58 := 4.0) < (_t59 := ((1/10)/_t57 if (_t57 := dt) else _div((1/10), _t57))) or _t58 != _t58) else _t59))
+    rmaxn_ = (r_ if (cyclen_ != m4) else (_t60 if ((_t60 := m12) > (_t61 := r_) or _t60 != _t60) else _t61))
     if over_ > 0.5:
-        size_ = (_t56 if ((_t56 := (_t54 if ((_t54 := (_t52 if ((_t52 := (_t50 if ((_t50 := abs(xb1)) > (_t51 := abs(xb2)) or _t50 != _t50) else _t51)) > (_t53 := sqrt(abs(xb3))) or _t52 != _t52) else _t53)) > (_t55 := abs(xb4)**(1/3)) or _t54 != _t54) else _t55)) > (_t57 := abs(xb5)**(1/3)) or _t56 != _t56) else _t57)
-        floor_ = (_t60 if ((_t60 := (_t58 if ((_t58 := 6.0*sighat_) > (_t59 := (1/8)*tol) or _t58 != _t58) else _t59)) > (_t61 := dt*u_min) or _t60 != _t60) else _t61)
-        loop_ = (_t62 if ((_t62 := rmaxn_) > (_t63 := abs(z2_)**(1/3)) or _t62 != _t62) else _t63)
-        ephi_ = (_t69 if ((_t69 := (1/8)*pi) < (_t70 := (_t67 if ((_t67 := 1/1000) > (_t68 := (6.0*sighat_/_t66 if (_t66 := (_t64 if ((_t64 := floor_) > (_t65 := r_) or _t64 != _t64) else _t65)) else _div(6.0*sighat_, _t66))) or _t67 != _t67) else _t68)) or _t69 != _t69) else _t70)
-        er_ = (_t71 if ((_t71 := floor_) > (_t72 := (1/1000)*loop_) or _t71 != _t71) else _t72)
-        ez_ = (_t73 if ((_t73 := floor_) > (_t74 := (loop_*loop_*loop_)*(8.0*(dt*dt)*(kk_*kk_)*((alpha*alpha) + alpha) + 1/1000000)) or _t73 != _t73) else _t74)
+        size_ = (_t68 if ((_t68 := (_t66 if ((_t66 := (_t64 if ((_t64 := (_t62 if ((_t62 := abs(xb1)) > (_t63 := abs(xb2)) or _t62 != _t62) else _t63)) > (_t65 := sqrt(abs(xb3))) or _t64 != _t64) else _t65)) > (_t67 := abs(xb4)**(1/3)) or _t66 != _t66) else _t67)) > (_t69 := abs(xb5)**(1/3)) or _t68 != _t68) else _t69)
+        floor_ = (_t72 if ((_t72 := (_t70 if ((_t70 := 6.0*sighat_) > (_t71 := (1/8)*tol) or _t70 != _t70) else _t71)) > (_t73 := dt*u_min) or _t72 != _t72) else _t73)
+        loop_ = (_t74 if ((_t74 := rmaxn_) > (_t75 := abs(z2_)**(1/3)) or _t74 != _t74) else _t75)
+        ephi_ = (_t81 if ((_t81 := (1/8)*pi) < (_t82 := (_t79 if ((_t79 := 1/1000) > (_t80 := (6.0*sighat_/_t78 if (_t78 := (_t76 if ((_t76 := floor_) > (_t77 := r_) or _t76 != _t76) else _t77)) else _div(6.0*sighat_, _t78))) or _t79 != _t79) else _t80)) or _t81 != _t81) else _t82)
+        er_ = (_t83 if ((_t83 := floor_) > (_t84 := (1/1000)*loop_) or _t83 != _t83) else _t84)
+        ez_ = (_t85 if ((_t85 := floor_) > (_t86 := (loop_*loop_*loop_)*(8.0*(dt*dt)*(kk_*kk_)*((alpha*alpha) + alpha) + 1/1000000)) or _t85 != _t85) else _t86)
         need1_ = (1.0 if ((cyclen_ == m4) and (m13 > 1/2)) else 0.0)
         need2_ = (1.0 if ((cyclen_ == m4) and (m14 > 1/2)) else 0.0)
         steer1_ = (1.0 if ((cyclen_ == m4) and (started_b_ == 1.0) and ((m2 == 3.0) or (m13 < -1/2))) else 0.0)
@@ -2477,29 +2477,29 @@ def crosschain_digital_step_gpi(x, m, t, alpha, dt, tol, u_max, u_min, theta, th
         rn_ = (1/3)*2.0**(1/3)*3.0**(2/3)*abs((3/2)*pi*alpha*(r_*r_*r_)*snear_ + z1_)**(1/3)/(pi**(1/3)*alpha**(1/3))
         rc_ = ((r_*r_*r_) + (2/3)*abs(z1_)/(pi*alpha))**(1/3)
         rg_ = (1/4)*2.0**(2/3)*3.0**(1/3)*abs(z2_)**(1/3)/alpha**(2/3)
-        rgc_ = (_t75**(1/3) if (_t75 := (rg_*rg_*rg_) + (2/3)*abs(z1_)/(pi*alpha)) > 0 else _pow(_t75, (1/3)))
+        rgc_ = (_t87**(1/3) if (_t87 := (rg_*rg_*rg_) + (2/3)*abs(z1_)/(pi*alpha)) > 0 else _pow(_t87, (1/3)))
         _c26 = (alpha*alpha)
-        costn_ = rn_ + (((3/16)*abs((16/5)*_c26*((r_*r_*r_) - (rn_*rn_*rn_)) - z2_)/_t76 if (_t76 := (_c26*(rn_*rn_))) else _div((3/16)*abs((16/5)*_c26*((r_*r_*r_) - (rn_*rn_*rn_)) - z2_), _t76)) if (rn_ > 0.0) else inf) + abs(psi_ - pi*snear_) + abs(r_ - rn_)
+        costn_ = rn_ + (((3/16)*abs((16/5)*_c26*((r_*r_*r_) - (rn_*rn_*rn_)) - z2_)/_t88 if (_t88 := (_c26*(rn_*rn_))) else _div((3/16)*abs((16/5)*_c26*((r_*r_*r_) - (rn_*rn_*rn_)) - z2_), _t88)) if (rn_ > 0.0) else inf) + abs(psi_ - pi*snear_) + abs(r_ - rn_)
         _c27 = (alpha*alpha)
-        costc_ = rc_ + (((3/16)*abs((16/5)*_c27*((r_*r_*r_) - (rc_*rc_*rc_)) - z2_)/_t77 if (_t77 := (_c27*(rc_*rc_))) else _div((3/16)*abs((16/5)*_c27*((r_*r_*r_) - (rc_*rc_*rc_)) - z2_), _t77)) if (rc_ > 0.0) else inf) + abs(psi_ - pi*scon_) + abs(r_ - rc_)
+        costc_ = rc_ + (((3/16)*abs((16/5)*_c27*((r_*r_*r_) - (rc_*rc_*rc_)) - z2_)/_t89 if (_t89 := (_c27*(rc_*rc_))) else _div((3/16)*abs((16/5)*_c27*((r_*r_*r_) - (rc_*rc_*rc_)) - z2_), _t89)) if (rc_ > 0.0) else inf) + abs(psi_ - pi*scon_) + abs(r_ - rc_)
         if (rg_ > (1000000001/1000000000)*r_):
             _c28 = (alpha*alpha)
-            costg_ = -r_ + 2.0*rgc_ + (((3/16)*abs((16/5)*_c28*((rg_*rg_*rg_) - (rgc_*rgc_*rgc_)) - z2_)/_t78 if (_t78 := (_c28*(rgc_*rgc_))) else _div((3/16)*abs((16/5)*_c28*((rg_*rg_*rg_) - (rgc_*rgc_*rgc_)) - z2_), _t78)) if (rgc_ > 0.0) else inf) + abs(psi_) + pi
+            costg_ = -r_ + 2.0*rgc_ + (((3/16)*abs((16/5)*_c28*((rg_*rg_*rg_) - (rgc_*rgc_*rgc_)) - z2_)/_t90 if (_t90 := (_c28*(rgc_*rgc_))) else _div((3/16)*abs((16/5)*_c28*((rg_*rg_*rg_) - (rgc_*rgc_*rgc_)) - z2_), _t90)) if (rgc_ > 0.0) else inf) + abs(psi_) + pi
         else:
             costg_ = inf
-        choice_ = (m13 + (-1.0) if ((cyclen_ == m4) and (m13 > 1/2) and ((costg_ < 1.0e+300) or (m13 < 5/2))) else (2.0 if (costg_ < (_t79 if ((_t79 := costc_) < (_t80 := costn_) or _t79 != _t79) else _t80)) else (0.0 if (costc_ >= costn_) else 1.0)))
+        choice_ = (m13 + (-1.0) if ((cyclen_ == m4) and (m13 > 1/2) and ((costg_ < 1.0e+300) or (m13 < 5/2))) else (2.0 if (costg_ < (_t91 if ((_t91 := costc_) < (_t92 := costn_) or _t91 != _t91) else _t92)) else (0.0 if (costc_ >= costn_) else 1.0)))
         _c29 = (1/2)*pi
         _c30 = abs(psi_)
         _c31 = -_c29 + _c30
-        costd_ = r_ + (((3/16)*abs(z2_)/_t81 if (_t81 := ((alpha*alpha)*(r_*r_))) else _div((3/16)*abs(z2_), _t81)) if (r_ > 0.0) else inf) + (abs(_c29*d2_point - psi_) if (d2_point != 0.0) else (_c31 if (_c29 < _c30) else -_c31))
-        costgd_ = (-r_ + 2.0*rg_ + (((3/16)*abs(z2_)/_t82 if (_t82 := ((alpha*alpha)*(rg_*rg_))) else _div((3/16)*abs(z2_), _t82)) if (rg_ > 0.0) else inf) + abs(psi_) + (1/2)*pi if (rg_ > (1000000001/1000000000)*r_) else inf)
+        costd_ = r_ + (((3/16)*abs(z2_)/_t93 if (_t93 := ((alpha*alpha)*(r_*r_))) else _div((3/16)*abs(z2_), _t93)) if (r_ > 0.0) else inf) + (abs(_c29*d2_point - psi_) if (d2_point != 0.0) else (_c31 if (_c29 < _c30) else -_c31))
+        costgd_ = (-r_ + 2.0*rg_ + (((3/16)*abs(z2_)/_t94 if (_t94 := ((alpha*alpha)*(rg_*rg_))) else _div((3/16)*abs(z2_), _t94)) if (rg_ > 0.0) else inf) + abs(psi_) + (1/2)*pi if (rg_ > (1000000001/1000000000)*r_) else inf)
         grow2_ = (m14 + (-1.0) if ((cyclen_ == m4) and (m14 > 1/2) and ((costgd_ < 1.0e+300) or (m14 < 3/2))) else (1.0 if (costd_ > costgd_) else 0.0))
         _c32 = 2.2204460492503131e-16*abs(xp1) + 2.2204460492503131e-16*abs(xp2)
         _c33 = alpha*r_
         phinum_ = _c32*(cos_phi_*cos_phi_)*r_ + _c32*abs((10/3)*_c33*(sin_phi_*sin_phi_*sin_phi_) - 6.0*_c33*sin_phi_ + cos_phi_*d_) + 2.2204460492503131e-16*(abs(xb3) + abs(xb1*xb2))*abs(cos_phi_)
         _c34 = (cos_phi_*cos_phi_)
-        phiden_ = 4.0*alpha*(r_*r_)*(_c34 + (2/3)*((_t83 := _c34 + (-1.0))*_t83))
-        epsphi_ = (ephi_ if (phinum_ <= ephi_*phiden_) else (9.9999999999999995e-7 if (phinum_ >= 9.9999999999999995e-7*phiden_) else (phinum_/_t84 if (_t84 := phiden_) else _div(phinum_, _t84))))
+        phiden_ = 4.0*alpha*(r_*r_)*(_c34 + (2/3)*((_t95 := _c34 + (-1.0))*_t95))
+        epsphi_ = (ephi_ if (phinum_ <= ephi_*phiden_) else (9.9999999999999995e-7 if (phinum_ >= 9.9999999999999995e-7*phiden_) else (phinum_/_t96 if (_t96 := phiden_) else _div(phinum_, _t96))))
         branch_ = (1.0 if (xb4 >= 0.0) else (-1.0))
         phifar_ = pi*branch_ - pi
         _c35 = alpha*(r_*r_*r_)
@@ -2519,7 +2519,7 @@ def crosschain_digital_step_gpi(x, m, t, alpha, dt, tol, u_max, u_min, theta, th
         _c45 = ((ez_ >= _c44) or (steer1_ > 1/2))
         _c46 = abs(z2_)
         _c47 = ((ez_ >= _c46) or (steer2_ > 1/2))
-        _c48 = (abs(xb3) <= (sqrt(_t85) if (_t85 := er_) >= 0 else nan)*(sqrt(_t86) if (_t86 := ez_) >= 0 else nan))
+        _c48 = (abs(xb3) <= (sqrt(_t97) if (_t97 := er_) >= 0 else nan)*(sqrt(_t98) if (_t98 := ez_) >= 0 else nan))
         _c49 = abs(psi_)
         _c50 = (epsphi_ >= _c49)
         _c51 = ((need1_ > 1/2) or ((ez_ < _c44) and (steer1_ < 1/2)))
@@ -2569,10 +2569,10 @@ def crosschain_digital_step_gpi(x, m, t, alpha, dt, tol, u_max, u_min, theta, th
             _c72 = (1/2)*pi
             ntarget_ = (_c72*(_floor(_c71) + 1.0) if (nsign_ > 0.0) else _c72*(_ceil(_c71) + (-1.0)))
         elif ((nmode_ == 6.0) or (nmode_ == 7.0)):
-            ntarget_ = ((_t87**(1/3) if (_t87 := (2/3)*_c70*abs(xb4)/alpha + (3/16)*abs(xb5)/(alpha*alpha)) > 0 else _pow(_t87, (1/3))) if (mode_ == 6.0) else rg_)
+            ntarget_ = ((_t99**(1/3) if (_t99 := (2/3)*_c70*abs(xb4)/alpha + (3/16)*abs(xb5)/(alpha*alpha)) > 0 else _pow(_t99, (1/3))) if (mode_ == 6.0) else rg_)
         else:
             ntarget_ = 0.0
-        _c73 = (1.0/_t88 if (_t88 := nsign_) else _div(1.0, _t88))
+        _c73 = (1.0/_t100 if (_t100 := nsign_) else _div(1.0, _t100))
         if (nmode_ == 1.0):
             tau0_ = abs(xb2)
         elif (nmode_ == 2.0):
@@ -2586,21 +2586,21 @@ def crosschain_digital_step_gpi(x, m, t, alpha, dt, tol, u_max, u_min, theta, th
             _c79 = _c77 + atan2(sin(_c78), -cos(_c78))
             _c80 = cos(_c79)
             _c81 = _c75*sin(_c79)
-            tau0_ = (_c73*(-r_ + (_t90 if ((_t90 := 0.0) > (_t91 := _c74 + ((2/3)*(-_c76*(_c79 - pi) - pi*_c76 - 1/3*(_c80*_c80*_c80)*_c81 - 1/6*_c80*_c81 + xb4)/_t89 if (_t89 := (pi*alpha*ntarget_)) else _div((2/3)*(-_c76*(_c79 - pi) - pi*_c76 - 1/3*(_c80*_c80*_c80)*_c81 - 1/6*_c80*_c81 + xb4), _t89))) or _t90 != _t90) else _t91)**(1/3))/_t92 if (_t92 := cos_phi_) else _div(_c73*(-r_ + (_t90 if ((_t90 := 0.0) > (_t91 := _c74 + ((2/3)*(-_c76*(_c79 - pi) - pi*_c76 - 1/3*(_c80*_c80*_c80)*_c81 - 1/6*_c80*_c81 + xb4)/_t89 if (_t89 := (pi*alpha*ntarget_)) else _div((2/3)*(-_c76*(_c79 - pi) - pi*_c76 - 1/3*(_c80*_c80*_c80)*_c81 - 1/6*_c80*_c81 + xb4), _t89))) or _t90 != _t90) else _t91)**(1/3)), _t92))
+            tau0_ = (_c73*(-r_ + (_t102 if ((_t102 := 0.0) > (_t103 := _c74 + ((2/3)*(-_c76*(_c79 - pi) - pi*_c76 - 1/3*(_c80*_c80*_c80)*_c81 - 1/6*_c80*_c81 + xb4)/_t101 if (_t101 := (pi*alpha*ntarget_)) else _div((2/3)*(-_c76*(_c79 - pi) - pi*_c76 - 1/3*(_c80*_c80*_c80)*_c81 - 1/6*_c80*_c81 + xb4), _t101))) or _t102 != _t102) else _t103)**(1/3))/_t104 if (_t104 := cos_phi_) else _div(_c73*(-r_ + (_t102 if ((_t102 := 0.0) > (_t103 := _c74 + ((2/3)*(-_c76*(_c79 - pi) - pi*_c76 - 1/3*(_c80*_c80*_c80)*_c81 - 1/6*_c80*_c81 + xb4)/_t101 if (_t101 := (pi*alpha*ntarget_)) else _div((2/3)*(-_c76*(_c79 - pi) - pi*_c76 - 1/3*(_c80*_c80*_c80)*_c81 - 1/6*_c80*_c81 + xb4), _t101))) or _t102 != _t102) else _t103)**(1/3)), _t104))
         elif (nmode_ == 4.0):
-            tau0_ = ((3/16)*_c73*z2_/_t93 if (_t93 := ((alpha*alpha)*(r_*r_))) else _div((3/16)*_c73*z2_, _t93))
+            tau0_ = ((3/16)*_c73*z2_/_t105 if (_t105 := ((alpha*alpha)*(r_*r_))) else _div((3/16)*_c73*z2_, _t105))
         elif (nmode_ == 5.0):
-            tau0_ = (nsign_*(ntarget_ - psi0_)/_t94 if (_t94 := kk_) else _div(nsign_*(ntarget_ - psi0_), _t94))
+            tau0_ = (nsign_*(ntarget_ - psi0_)/_t106 if (_t106 := kk_) else _div(nsign_*(ntarget_ - psi0_), _t106))
         elif (nmode_ == 6.0):
             tau0_ = ntarget_ + xb1
         elif (nmode_ == 7.0):
-            tau0_ = ((ntarget_ - r_)/_t95 if (_t95 := abs(cos_phi_)) else _div((ntarget_ - r_), _t95))
+            tau0_ = ((ntarget_ - r_)/_t107 if (_t107 := abs(cos_phi_)) else _div((ntarget_ - r_), _t107))
         else:
             tau0_ = 0.0
         _c82 = (r_*r_)
-        nnoise_ = sighat_*(2.0 if (nmode_ == 3.0) else (((3.0*_c82 + 1.0)/_t101 if (_t101 := (_t99 if ((_t99 := floor_) > (_t100 := (16/3)*_c82*(alpha*alpha)) or _t99 != _t99) else _t100)) else _div((3.0*_c82 + 1.0), _t101)) if (nmode_ == 4.0) else ((1.0/_t98 if (_t98 := (kk_*(_t96 if ((_t96 := floor_) > (_t97 := r_) or _t96 != _t96) else _t97))) else _div(1.0, _t98)) if (nmode_ == 5.0) else 1.0)))
+        nnoise_ = sighat_*(2.0 if (nmode_ == 3.0) else (((3.0*_c82 + 1.0)/_t113 if (_t113 := (_t111 if ((_t111 := floor_) > (_t112 := (16/3)*_c82*(alpha*alpha)) or _t111 != _t111) else _t112)) else _div((3.0*_c82 + 1.0), _t113)) if (nmode_ == 4.0) else ((1.0/_t110 if (_t110 := (kk_*(_t108 if ((_t108 := floor_) > (_t109 := r_) or _t108 != _t108) else _t109))) else _div(1.0, _t110)) if (nmode_ == 5.0) else 1.0)))
         _c83 = abs(tau0_)
-        _c84 = (ez_/_t104 if (_t104 := (_t102 if ((_t102 := _c83) > (_t103 := floor_) or _t102 != _t102) else _t103)) else _div(ez_, _t104))
+        _c84 = (ez_/_t116 if (_t116 := (_t114 if ((_t114 := _c83) > (_t115 := floor_) or _t114 != _t114) else _t115)) else _div(ez_, _t116))
         _c85 = (r_*r_*r_)
         _c86 = pi*alpha
         _c87 = (3/2)*_c85
@@ -2609,29 +2609,29 @@ def crosschain_digital_step_gpi(x, m, t, alpha, dt, tol, u_max, u_min, theta, th
         _c90 = _c88 + atan2(sin(_c89), -cos(_c89))
         _c91 = cos(_c90)
         _c92 = _c85*alpha*sin(_c90)
-        narrive_ = (_t127 if ((_t127 := 2.0*nnoise_) > (_t128 := ((_t125 if ((_t125 := (_t123 if ((_t123 := 6.0*sighat_) > (_t124 := dt*u_min) or _t123 != _t123) else _t124)) > (_t126 := (_t121 if ((_t121 := (1/4)*_c83) < (_t122 := (1/8)*tol) or _t121 != _t121) else _t122)) or _t125 != _t125) else _t126) if ((nmode_ == 1.0) or (nmode_ == 2.0)) else ((ez_/_t120 if (_t120 := (_c84 + 9.0*_c86*((_t114 := (_t118 if ((_t118 := r_) > (_t119 := (_t116 if ((_t116 := 0.0) > (_t117 := _c85 + ((2/3)*(-_c86*_c87 - _c87*alpha*(_c90 - pi) - 1/3*(_c91*_c91*_c91)*_c92 - 1/6*_c91*_c92 + xb4)/_t115 if (_t115 := (pi*alpha*ntarget_)) else _div((2/3)*(-_c86*_c87 - _c87*alpha*(_c90 - pi) - 1/3*(_c91*_c91*_c91)*_c92 - 1/6*_c91*_c92 + xb4), _t115))) or _t116 != _t116) else _t117)**(1/3)) or _t118 != _t118) else _t119))*_t114))) else _div(ez_, _t120)) if (nmode_ == 3.0) else ((ez_/_t108 if (_t108 := (_c84 + (32/3)*(alpha*alpha)*(r_*r_))) else _div(ez_, _t108)) if (nmode_ == 4.0) else (((_t105 if ((_t105 := 1/8000) > (_t106 := (1/8)*ephi_) or _t105 != _t105) else _t106)/_t107 if (_t107 := kk_) else _div((_t105 if ((_t105 := 1/8000) > (_t106 := (1/8)*ephi_) or _t105 != _t105) else _t106), _t107)) if (nmode_ == 5.0) else (1/1000)*_c83 + floor_))))) or _t127 != _t127) else _t128)
+        narrive_ = (_t139 if ((_t139 := 2.0*nnoise_) > (_t140 := ((_t137 if ((_t137 := (_t135 if ((_t135 := 6.0*sighat_) > (_t136 := dt*u_min) or _t135 != _t135) else _t136)) > (_t138 := (_t133 if ((_t133 := (1/4)*_c83) < (_t134 := (1/8)*tol) or _t133 != _t133) else _t134)) or _t137 != _t137) else _t138) if ((nmode_ == 1.0) or (nmode_ == 2.0)) else ((ez_/_t132 if (_t132 := (_c84 + 9.0*_c86*((_t126 := (_t130 if ((_t130 := r_) > (_t131 := (_t128 if ((_t128 := 0.0) > (_t129 := _c85 + ((2/3)*(-_c86*_c87 - _c87*alpha*(_c90 - pi) - 1/3*(_c91*_c91*_c91)*_c92 - 1/6*_c91*_c92 + xb4)/_t127 if (_t127 := (pi*alpha*ntarget_)) else _div((2/3)*(-_c86*_c87 - _c87*alpha*(_c90 - pi) - 1/3*(_c91*_c91*_c91)*_c92 - 1/6*_c91*_c92 + xb4), _t127))) or _t128 != _t128) else _t129)**(1/3)) or _t130 != _t130) else _t131))*_t126))) else _div(ez_, _t132)) if (nmode_ == 3.0) else ((ez_/_t120 if (_t120 := (_c84 + (32/3)*(alpha*alpha)*(r_*r_))) else _div(ez_, _t120)) if (nmode_ == 4.0) else (((_t117 if ((_t117 := 1/8000) > (_t118 := (1/8)*ephi_) or _t117 != _t117) else _t118)/_t119 if (_t119 := kk_) else _div((_t117 if ((_t117 := 1/8000) > (_t118 := (1/8)*ephi_) or _t117 != _t117) else _t118), _t119)) if (nmode_ == 5.0) else (1/1000)*_c83 + floor_))))) or _t139 != _t139) else _t140)
         _c93 = (1/1000000)*(dt*dt)
         det1_ = -(sa1n_*sa1n_) + (_c93 + s111n_)*(_c93 + saa1n_)
         _c94 = (1/1000000)*(dt*dt)
-        graw1_ = ((-sa1n_*sx1n_ + (_c94 + s111n_)*(_c94 + sxa1n_))/_t129 if (_t129 := det1_) else _div((-sa1n_*sx1n_ + (_c94 + s111n_)*(_c94 + sxa1n_)), _t129))
+        graw1_ = ((-sa1n_*sx1n_ + (_c94 + s111n_)*(_c94 + sxa1n_))/_t141 if (_t141 := det1_) else _div((-sa1n_*sx1n_ + (_c94 + s111n_)*(_c94 + sxa1n_)), _t141))
         _c95 = (1/1000000)*(dt*dt)
-        braw1_ = ((-sa1n_*(_c95 + sxa1n_) + sx1n_*(_c95 + saa1n_))/_t130 if (_t130 := det1_) else _div((-sa1n_*(_c95 + sxa1n_) + sx1n_*(_c95 + saa1n_)), _t130))
-        s21_ = (_t131 if ((_t131 := (1/1000000000000)*sxx1n_) > (_t132 := -braw1_*sx1n_ - graw1_*sxa1n_ + sxx1n_) or _t131 != _t131) else _t132)/(_t133 if ((_t133 := 1.0) > (_t134 := m45 + (-2.0)) or _t133 != _t133) else _t134)
-        se1_ = (sqrt(_t136) if (_t136 := (s21_*((1/1000000)*(dt*dt) + saa1n_)/_t135 if (_t135 := det1_) else _div(s21_*((1/1000000)*(dt*dt) + saa1n_), _t135))) >= 0 else nan)
-        seg1_ = (sqrt(_t138) if (_t138 := (s21_*((1/1000000)*(dt*dt) + s111n_)/_t137 if (_t137 := det1_) else _div(s21_*((1/1000000)*(dt*dt) + s111n_), _t137))) >= 0 else nan)
-        g1h_ = ((_t141 if ((_t141 := 1/2) > (_t142 := (_t139 if ((_t139 := 2.0) < (_t140 := graw1_) or _t139 != _t139) else _t140)) or _t141 != _t141) else _t142) if ((m45 >= 6.0) and (seg1_ < (1/4)*abs(graw1_ + (-1.0)))) else 1.0)
-        b1h_ = ((_t145 if ((_t145 := -1/10) > (_t146 := (_t143 if ((_t143 := 1/10) < (_t144 := braw1_) or _t143 != _t143) else _t144)) or _t145 != _t145) else _t146) if ((m45 >= 6.0) and (abs(braw1_) > (_t147 if ((_t147 := 4.0*se1_) > (_t148 := (1/2)*u_min) or _t147 != _t147) else _t148))) else 0.0)
+        braw1_ = ((-sa1n_*(_c95 + sxa1n_) + sx1n_*(_c95 + saa1n_))/_t142 if (_t142 := det1_) else _div((-sa1n_*(_c95 + sxa1n_) + sx1n_*(_c95 + saa1n_)), _t142))
+        s21_ = (_t143 if ((_t143 := (1/1000000000000)*sxx1n_) > (_t144 := -braw1_*sx1n_ - graw1_*sxa1n_ + sxx1n_) or _t143 != _t143) else _t144)/(_t145 if ((_t145 := 1.0) > (_t146 := m45 + (-2.0)) or _t145 != _t145) else _t146)
+        se1_ = (sqrt(_t148) if (_t148 := (s21_*((1/1000000)*(dt*dt) + saa1n_)/_t147 if (_t147 := det1_) else _div(s21_*((1/1000000)*(dt*dt) + saa1n_), _t147))) >= 0 else nan)
+        seg1_ = (sqrt(_t150) if (_t150 := (s21_*((1/1000000)*(dt*dt) + s111n_)/_t149 if (_t149 := det1_) else _div(s21_*((1/1000000)*(dt*dt) + s111n_), _t149))) >= 0 else nan)
+        g1h_ = ((_t153 if ((_t153 := 1/2) > (_t154 := (_t151 if ((_t151 := 2.0) < (_t152 := graw1_) or _t151 != _t151) else _t152)) or _t153 != _t153) else _t154) if ((m45 >= 6.0) and (seg1_ < (1/4)*abs(graw1_ + (-1.0)))) else 1.0)
+        b1h_ = ((_t157 if ((_t157 := -1/10) > (_t158 := (_t155 if ((_t155 := 1/10) < (_t156 := braw1_) or _t155 != _t155) else _t156)) or _t157 != _t157) else _t158) if ((m45 >= 6.0) and (abs(braw1_) > (_t159 if ((_t159 := 4.0*se1_) > (_t160 := (1/2)*u_min) or _t159 != _t159) else _t160))) else 0.0)
         _c96 = (1/1000000)*(dt*dt)
         det2_ = -(sa2n_*sa2n_) + (_c96 + s112n_)*(_c96 + saa2n_)
         _c97 = (1/1000000)*(dt*dt)
-        graw2_ = ((-sa2n_*sx2n_ + (_c97 + s112n_)*(_c97 + sxa2n_))/_t149 if (_t149 := det2_) else _div((-sa2n_*sx2n_ + (_c97 + s112n_)*(_c97 + sxa2n_)), _t149))
+        graw2_ = ((-sa2n_*sx2n_ + (_c97 + s112n_)*(_c97 + sxa2n_))/_t161 if (_t161 := det2_) else _div((-sa2n_*sx2n_ + (_c97 + s112n_)*(_c97 + sxa2n_)), _t161))
         _c98 = (1/1000000)*(dt*dt)
-        braw2_ = ((-sa2n_*(_c98 + sxa2n_) + sx2n_*(_c98 + saa2n_))/_t150 if (_t150 := det2_) else _div((-sa2n_*(_c98 + sxa2n_) + sx2n_*(_c98 + saa2n_)), _t150))
-        s22_ = (_t151 if ((_t151 := (1/1000000000000)*sxx2n_) > (_t152 := -braw2_*sx2n_ - graw2_*sxa2n_ + sxx2n_) or _t151 != _t151) else _t152)/(_t153 if ((_t153 := 1.0) > (_t154 := m45 + (-2.0)) or _t153 != _t153) else _t154)
-        se2_ = (sqrt(_t156) if (_t156 := (s22_*((1/1000000)*(dt*dt) + saa2n_)/_t155 if (_t155 := det2_) else _div(s22_*((1/1000000)*(dt*dt) + saa2n_), _t155))) >= 0 else nan)
-        seg2_ = (sqrt(_t158) if (_t158 := (s22_*((1/1000000)*(dt*dt) + s112n_)/_t157 if (_t157 := det2_) else _div(s22_*((1/1000000)*(dt*dt) + s112n_), _t157))) >= 0 else nan)
-        g2h_ = ((_t161 if ((_t161 := 1/2) > (_t162 := (_t159 if ((_t159 := 2.0) < (_t160 := graw2_) or _t159 != _t159) else _t160)) or _t161 != _t161) else _t162) if ((m45 >= 6.0) and (seg2_ < (1/4)*abs(graw2_ + (-1.0)))) else 1.0)
-        b2h_ = ((_t165 if ((_t165 := -1/10) > (_t166 := (_t163 if ((_t163 := 1/10) < (_t164 := braw2_) or _t163 != _t163) else _t164)) or _t165 != _t165) else _t166) if ((m45 >= 6.0) and (abs(braw2_) > (_t167 if ((_t167 := 4.0*se2_) > (_t168 := (1/2)*u_min) or _t167 != _t167) else _t168))) else 0.0)
+        braw2_ = ((-sa2n_*(_c98 + sxa2n_) + sx2n_*(_c98 + saa2n_))/_t162 if (_t162 := det2_) else _div((-sa2n_*(_c98 + sxa2n_) + sx2n_*(_c98 + saa2n_)), _t162))
+        s22_ = (_t163 if ((_t163 := (1/1000000000000)*sxx2n_) > (_t164 := -braw2_*sx2n_ - graw2_*sxa2n_ + sxx2n_) or _t163 != _t163) else _t164)/(_t165 if ((_t165 := 1.0) > (_t166 := m45 + (-2.0)) or _t165 != _t165) else _t166)
+        se2_ = (sqrt(_t168) if (_t168 := (s22_*((1/1000000)*(dt*dt) + saa2n_)/_t167 if (_t167 := det2_) else _div(s22_*((1/1000000)*(dt*dt) + saa2n_), _t167))) >= 0 else nan)
+        seg2_ = (sqrt(_t170) if (_t170 := (s22_*((1/1000000)*(dt*dt) + s112n_)/_t169 if (_t169 := det2_) else _div(s22_*((1/1000000)*(dt*dt) + s112n_), _t169))) >= 0 else nan)
+        g2h_ = ((_t173 if ((_t173 := 1/2) > (_t174 := (_t171 if ((_t171 := 2.0) < (_t172 := graw2_) or _t171 != _t171) else _t172)) or _t173 != _t173) else _t174) if ((m45 >= 6.0) and (seg2_ < (1/4)*abs(graw2_ + (-1.0)))) else 1.0)
+        b2h_ = ((_t177 if ((_t177 := -1/10) > (_t178 := (_t175 if ((_t175 := 1/10) < (_t176 := braw2_) or _t175 != _t175) else _t176)) or _t177 != _t177) else _t178) if ((m45 >= 6.0) and (abs(braw2_) > (_t179 if ((_t179 := 4.0*se2_) > (_t180 := (1/2)*u_min) or _t179 != _t179) else _t180))) else 0.0)
     else:
         size_ = ez_ = need1_ = need2_ = steer1_ = steer2_ = snear_ = scon_ = choice_ = grow2_ = z1eff_ = nstall_ = npend_ = nstatus_ = nmode_ = psi0_ = nsign_ = ntarget_ = tau0_ = nnoise_ = narrive_ = g1h_ = b1h_ = g2h_ = b2h_ = 0.0
     ga1_ = (g1h_ if (over_ > 1/2) else m48 + 1.0)
@@ -2644,8 +2644,8 @@ def crosschain_digital_step_gpi(x, m, t, alpha, dt, tol, u_max, u_min, theta, th
     taua_ = (tau0_ if (over_ > 1/2) else tauc_)
     ka_ = (kk_ if (over_ > 1/2) else m11)
     arrivea_ = (narrive_ if (over_ > 1/2) else m19)
-    speedr_ = ((abs(tau0_)/_t171 if (_t171 := (_t169 if ((_t169 := 2.0*dt) > (_t170 := 20.0*lag) or _t169 != _t169) else _t170)) else _div(abs(tau0_), _t171)) if (over_ > 1/2) else m6)
-    speeda_ = (speedr_ if (unit_input > 1/2) else (_t172 if ((_t172 := 1.0) < (_t173 := speedr_) or _t172 != _t172) else _t173))
+    speedr_ = ((abs(tau0_)/_t183 if (_t183 := (_t181 if ((_t181 := 2.0*dt) > (_t182 := 20.0*lag) or _t181 != _t181) else _t182)) else _div(abs(tau0_), _t183)) if (over_ > 1/2) else m6)
+    speeda_ = (speedr_ if (unit_input > 1/2) else (_t184 if ((_t184 := 1.0) < (_t185 := speedr_) or _t184 != _t184) else _t185))
     pseta_ = ((1/2)*pi*_floor(2.0*psi0_/pi + 1/2) if (over_ > 1/2) else m20)
     statuso_ = (m3 if (m3 > 1/2) else (1.0 if (done_b_ > 1/2) else (nstatus_ if (over_ > 1/2) else 0.0)))
     term_ = (1.0 if (statuso_ > 1/2) else 0.0)
@@ -2663,16 +2663,16 @@ def crosschain_digital_step_gpi(x, m, t, alpha, dt, tol, u_max, u_min, theta, th
         ub2u_ = 0.0
     else:
         ub2u_ = -_c101*(-_c100*sin_phi_ + 4.0*signa_*(sin_phi_*sin_phi_*sin_phi_))
-    umag_ = (_t176 if ((_t176 := (abs(cos_th_*ub2u_ + sin_th_*ub1u_)/_t174 if (_t174 := ga2_) else _div(abs(cos_th_*ub2u_ + sin_th_*ub1u_), _t174))) > (_t177 := (abs(cos_th_*ub1u_ - sin_th_*ub2u_)/_t175 if (_t175 := ga1_) else _div(abs(cos_th_*ub1u_ - sin_th_*ub2u_), _t175))) or _t176 != _t176) else _t177)
+    umag_ = (_t188 if ((_t188 := (abs(cos_th_*ub2u_ + sin_th_*ub1u_)/_t186 if (_t186 := ga2_) else _div(abs(cos_th_*ub2u_ + sin_th_*ub1u_), _t186))) > (_t189 := (abs(cos_th_*ub1u_ - sin_th_*ub2u_)/_t187 if (_t187 := ga1_) else _div(abs(cos_th_*ub1u_ - sin_th_*ub2u_), _t187))) or _t188 != _t188) else _t189)
     unorm_ = (sqrt((ub1u_*ub1u_) + (ub2u_*ub2u_)) if (unit_input > 1/2) else 0.0)
-    uinv_ = ((1.0/_t178 if (_t178 := unorm_) else _div(1.0, _t178)) if (unorm_ > 0.0) else 0.0)
-    tcap_ = ((_t180 if ((_t180 := uinv_) < (_t181 := ((1/5)/_t179 if (_t179 := (dt*abs(ka_))) else _div((1/5), _t179))) or _t180 != _t180) else _t181) if ((modea_ == 5.0) and (unorm_ > 0.0)) else uinv_)
-    sunit_ = ((_t184 if ((_t184 := speeda_) < (_t185 := tcap_) or _t184 != _t184) else _t185) if ((unit_input > 1/2) and (unorm_ > 0.0)) else (_t182 if ((_t182 := 1.0) < (_t183 := speeda_) or _t182 != _t182) else _t183))
-    sig0_ = ((_t187 if ((_t187 := sunit_) < (_t188 := (u_max/_t186 if (_t186 := umag_) else _div(u_max, _t186))) or _t187 != _t187) else _t188) if ((u_max > 0.0) and (umag_ > 0.0)) else sunit_)
-    sraw_ = (taua_/_t189 if (_t189 := dt) else _div(taua_, _t189))
+    uinv_ = ((1.0/_t190 if (_t190 := unorm_) else _div(1.0, _t190)) if (unorm_ > 0.0) else 0.0)
+    tcap_ = ((_t192 if ((_t192 := uinv_) < (_t193 := ((1/5)/_t191 if (_t191 := (dt*abs(ka_))) else _div((1/5), _t191))) or _t192 != _t192) else _t193) if ((modea_ == 5.0) and (unorm_ > 0.0)) else uinv_)
+    sunit_ = ((_t196 if ((_t196 := speeda_) < (_t197 := tcap_) or _t196 != _t196) else _t197) if ((unit_input > 1/2) and (unorm_ > 0.0)) else (_t194 if ((_t194 := 1.0) < (_t195 := speeda_) or _t194 != _t194) else _t195))
+    sig0_ = ((_t199 if ((_t199 := sunit_) < (_t200 := (u_max/_t198 if (_t198 := umag_) else _div(u_max, _t198))) or _t199 != _t199) else _t200) if ((u_max > 0.0) and (umag_ > 0.0)) else sunit_)
+    sraw_ = (taua_/_t201 if (_t201 := dt) else _div(taua_, _t201))
     land_ = (1.0 if (abs(sraw_) <= (1000000001/1000000000)*sig0_) else 0.0)
-    sig1_ = (_t192 if ((_t192 := -sig0_) > (_t193 := (_t190 if ((_t190 := sig0_) < (_t191 := sraw_) or _t190 != _t190) else _t191)) or _t192 != _t192) else _t193)
-    smin_ = ((_t195 if ((_t195 := sig0_) < (_t196 := (u_min/_t194 if (_t194 := umag_) else _div(u_min, _t194))) or _t195 != _t195) else _t196) if ((u_min > 0.0) and (umag_ > 0.0)) else 0.0)
+    sig1_ = (_t204 if ((_t204 := -sig0_) > (_t205 := (_t202 if ((_t202 := sig0_) < (_t203 := sraw_) or _t202 != _t202) else _t203)) or _t204 != _t204) else _t205)
+    smin_ = ((_t207 if ((_t207 := sig0_) < (_t208 := (u_min/_t206 if (_t206 := umag_) else _div(u_min, _t206))) or _t207 != _t207) else _t208) if ((u_min > 0.0) and (umag_ > 0.0)) else 0.0)
     sig_ = (smin_*(1.0 if (sig1_ >= 0.0) else (-1.0)) if (smin_ > abs(sig1_)) else sig1_)
     dpsi_ = (dt*ka_*sig_*signa_ if (modea_ == 5.0) else 0.0)
     if ((modea_ == 3.0) or (modea_ == 4.0) or (modea_ == 7.0)):
@@ -2680,11 +2680,11 @@ def crosschain_digital_step_gpi(x, m, t, alpha, dt, tol, u_max, u_min, theta, th
         perr_ = atan2(-sin(_c102), -cos(_c102))
     else:
         perr_ = 0.0
-    dband_ = (_t200 if ((_t200 := 1/2000) > (_t201 := (6.0*sighat_/_t199 if (_t199 := (_t197 if ((_t197 := r_) > (_t198 := tol) or _t197 != _t197) else _t198)) else _div(6.0*sighat_, _t199))) or _t200 != _t200) else _t201)
-    mu2h_ = -(_t209 if ((_t209 := (-1.0)) > (_t210 := (_t207 if ((_t207 := 1.0) < (_t208 := ((1/4000)*(perr_ - (_t204 if ((_t204 := -1/2000) > (_t205 := (_t202 if ((_t202 := 1/2000) < (_t203 := perr_) or _t202 != _t202) else _t203)) or _t204 != _t204) else _t205))/_t206 if (_t206 := (dband_*dt)) else _div((1/4000)*(perr_ - (_t204 if ((_t204 := -1/2000) > (_t205 := (_t202 if ((_t202 := 1/2000) < (_t203 := perr_) or _t202 != _t202) else _t203)) or _t204 != _t204) else _t205)), _t206))) or _t207 != _t207) else _t208)) or _t209 != _t209) else _t210)
+    dband_ = (_t212 if ((_t212 := 1/2000) > (_t213 := (6.0*sighat_/_t211 if (_t211 := (_t209 if ((_t209 := r_) > (_t210 := tol) or _t209 != _t209) else _t210)) else _div(6.0*sighat_, _t211))) or _t212 != _t212) else _t213)
+    mu2h_ = -(_t221 if ((_t221 := (-1.0)) > (_t222 := (_t219 if ((_t219 := 1.0) < (_t220 := ((1/4000)*(perr_ - (_t216 if ((_t216 := -1/2000) > (_t217 := (_t214 if ((_t214 := 1/2000) < (_t215 := perr_) or _t214 != _t214) else _t215)) or _t216 != _t216) else _t217))/_t218 if (_t218 := (dband_*dt)) else _div((1/4000)*(perr_ - (_t216 if ((_t216 := -1/2000) > (_t217 := (_t214 if ((_t214 := 1/2000) < (_t215 := perr_) or _t214 != _t214) else _t215)) or _t216 != _t216) else _t217)), _t218))) or _t219 != _t219) else _t220)) or _t221 != _t221) else _t222)
     phim_ = phi_ + (1/2)*(dpsi_ if (modea_ == 5.0) else dt*mu2h_)
     _c103 = r_*sin(phim_)
-    ubf1_ = (-_c103*ka_*sig_*signa_ if (modea_ == 5.0) else (-_c103*mu2h_ + sig_*signa_*((_t211 := cos(phim_))*_t211) if ((modea_ == 3.0) or (modea_ == 4.0) or (modea_ == 7.0)) else sig_*ub1u_))
+    ubf1_ = (-_c103*ka_*sig_*signa_ if (modea_ == 5.0) else (-_c103*mu2h_ + sig_*signa_*((_t223 := cos(phim_))*_t223) if ((modea_ == 3.0) or (modea_ == 4.0) or (modea_ == 7.0)) else sig_*ub1u_))
     _c104 = sig_*signa_
     _c106 = sin(phim_)
     _c107 = (_c106*_c106)
@@ -2708,15 +2708,15 @@ def crosschain_digital_step_gpi(x, m, t, alpha, dt, tol, u_max, u_min, theta, th
     _c114 = 9.0*cos_phi_
     g1z_ = (0.0 if (zfix_ <= 1/2) else ((8/15)*_c113*(alpha*alpha)*(_c114 - 4.0*(sin_phi_*sin_phi_*sin_phi_*sin_phi_*sin_phi_*sin_phi_) + 12.0*(sin_phi_*sin_phi_*sin_phi_*sin_phi_) - 27.0*(sin_phi_*sin_phi_) + 9.0) if (zsel_ > 3/2) else -1/2*_c113*alpha*(_c114*phi_ + pi*_c114 + 2.0*(sin_phi_*sin_phi_*sin_phi_*sin_phi_*sin_phi_) - 5.0*(sin_phi_*sin_phi_*sin_phi_) + 3.0*sin_phi_)))
     zjump_ = (3.0*pi*alpha*(r_*r_*r_) if (zfix_ > 1/2) else 1.0)
-    z1c_ = (0.0 if (zfix_ <= 1/2) else (z2_ if (zsel_ > 3/2) else z1_ - zjump_*_floor((z1_/_t212 if (_t212 := zjump_) else _div(z1_, _t212)) + 1/2)))
+    z1c_ = (0.0 if (zfix_ <= 1/2) else (z2_ if (zsel_ > 3/2) else z1_ - zjump_*_floor((z1_/_t224 if (_t224 := zjump_) else _div(z1_, _t224)) + 1/2)))
     _c115 = 6.0*sighat_*((r_*r_) + 1.0)
-    zerr_ = z1c_ - (_t215 if ((_t215 := -_c115) > (_t216 := (_t213 if ((_t213 := _c115) < (_t214 := z1c_) or _t213 != _t213) else _t214)) or _t215 != _t215) else _t216)
+    zerr_ = z1c_ - (_t227 if ((_t227 := -_c115) > (_t228 := (_t225 if ((_t225 := _c115) < (_t226 := z1c_) or _t225 != _t225) else _t226)) or _t227 != _t227) else _t228)
     if ((zfix_ > 1/2) and (g1z_ != 0.0)):
         _c116 = (1/2)*r_*abs(ka_*sig_)
-        muz_ = -(_t220 if ((_t220 := -_c116) > (_t221 := (_t218 if ((_t218 := _c116) < (_t219 := ((1/2)*zerr_/_t217 if (_t217 := (dt*g1z_)) else _div((1/2)*zerr_, _t217))) or _t218 != _t218) else _t219)) or _t220 != _t220) else _t221)
+        muz_ = -(_t232 if ((_t232 := -_c116) > (_t233 := (_t230 if ((_t230 := _c116) < (_t231 := ((1/2)*zerr_/_t229 if (_t229 := (dt*g1z_)) else _div((1/2)*zerr_, _t229))) or _t230 != _t230) else _t231)) or _t232 != _t232) else _t233)
     else:
         muz_ = 0.0
-    uz1_ = (muz_*((_t222 := cos(phim_))*_t222) if (zfix_ > 1/2) else 0.0)
+    uz1_ = (muz_*((_t234 := cos(phim_))*_t234) if (zfix_ > 1/2) else 0.0)
     if (zfix_ > 1/2):
         _c117 = sin(phim_)
         uz2_ = -2/3*alpha*muz_*(4.0*(_c117*_c117*_c117) - 6.0*_c117)
@@ -2727,16 +2727,16 @@ def crosschain_digital_step_gpi(x, m, t, alpha, dt, tol, u_max, u_min, theta, th
     u1r_ = cos_th_*ubz1_ - sin_th_*ubz2_
     u2r_ = cos_th_*ubz2_ + sin_th_*ubz1_
     nsent_ = (sqrt((u1r_*u1r_) + (u2r_*u2r_)) if (unit_input > 1/2) else 0.0)
-    u1s_ = ((u1r_/_t223 if (_t223 := nsent_) else _div(u1r_, _t223)) if ((nsent_ > 1.0) and (unit_input > 1/2)) else u1r_)
-    u2s_ = ((u2r_/_t224 if (_t224 := nsent_) else _div(u2r_, _t224)) if ((nsent_ > 1.0) and (unit_input > 1/2)) else u2r_)
-    lagr_ = ((lag*(1.0 - (exp(_t225) if (_t225 := (-dt/_t226 if (_t226 := lag) else _div(-dt, _t226))) <= 709.0 else inf))/_t227 if (_t227 := dt) else _div(lag*(1.0 - (exp(_t225) if (_t225 := (-dt/_t226 if (_t226 := lag) else _div(-dt, _t226))) <= 709.0 else inf)), _t227)) if (lag > 0.0) else 0.0)
-    lage_ = ((exp(_t228) if (_t228 := (-dt/_t229 if (_t229 := lag) else _div(-dt, _t229))) <= 709.0 else inf) if (lag > 0.0) else 0.0)
-    cmd1_ = ((-lagr_*m46 + u1s_)/_t230 if (_t230 := (1.0 - lagr_)) else _div((-lagr_*m46 + u1s_), _t230))
-    snt1_ = ((-ba1_ + cmd1_)/_t231 if (_t231 := ga1_) else _div((-ba1_ + cmd1_), _t231))
-    cmd2_ = ((-lagr_*m47 + u2s_)/_t232 if (_t232 := (1.0 - lagr_)) else _div((-lagr_*m47 + u2s_), _t232))
-    snt2_ = ((-ba2_ + cmd2_)/_t233 if (_t233 := ga2_) else _div((-ba2_ + cmd2_), _t233))
-    _c118 = (_t234 if ((_t234 := abs(snt1_)) > (_t235 := abs(snt2_)) or _t234 != _t234) else _t235)
-    clamp_ = ((_t237 if ((_t237 := 1.0) < (_t238 := (u_max/_t236 if (_t236 := _c118) else _div(u_max, _t236))) or _t237 != _t237) else _t238) if ((_c118 > u_max) and (u_max > 0.0)) else 1.0)
+    u1s_ = ((u1r_/_t235 if (_t235 := nsent_) else _div(u1r_, _t235)) if ((nsent_ > 1.0) and (unit_input > 1/2)) else u1r_)
+    u2s_ = ((u2r_/_t236 if (_t236 := nsent_) else _div(u2r_, _t236)) if ((nsent_ > 1.0) and (unit_input > 1/2)) else u2r_)
+    lagr_ = ((lag*(1.0 - (exp(_t237) if (_t237 := (-dt/_t238 if (_t238 := lag) else _div(-dt, _t238))) <= 709.0 else inf))/_t239 if (_t239 := dt) else _div(lag*(1.0 - (exp(_t237) if (_t237 := (-dt/_t238 if (_t238 := lag) else _div(-dt, _t238))) <= 709.0 else inf)), _t239)) if (lag > 0.0) else 0.0)
+    lage_ = ((exp(_t240) if (_t240 := (-dt/_t241 if (_t241 := lag) else _div(-dt, _t241))) <= 709.0 else inf) if (lag > 0.0) else 0.0)
+    cmd1_ = ((-lagr_*m46 + u1s_)/_t242 if (_t242 := (1.0 - lagr_)) else _div((-lagr_*m46 + u1s_), _t242))
+    snt1_ = ((-ba1_ + cmd1_)/_t243 if (_t243 := ga1_) else _div((-ba1_ + cmd1_), _t243))
+    cmd2_ = ((-lagr_*m47 + u2s_)/_t244 if (_t244 := (1.0 - lagr_)) else _div((-lagr_*m47 + u2s_), _t244))
+    snt2_ = ((-ba2_ + cmd2_)/_t245 if (_t245 := ga2_) else _div((-ba2_ + cmd2_), _t245))
+    _c118 = (_t246 if ((_t246 := abs(snt1_)) > (_t247 := abs(snt2_)) or _t246 != _t246) else _t247)
+    clamp_ = ((_t249 if ((_t249 := 1.0) < (_t250 := (u_max/_t248 if (_t248 := _c118) else _div(u_max, _t248))) or _t249 != _t249) else _t250) if ((_c118 > u_max) and (u_max > 0.0)) else 1.0)
     _c119 = lagr_*m47
     _c120 = lagr_ + (-1.0)
     _c121 = ba2_ + clamp_*ga2_*snt2_
@@ -2753,9 +2753,9 @@ def crosschain_digital_step_gpi(x, m, t, alpha, dt, tol, u_max, u_min, theta, th
     _c132 = dt*(-_c122*(_c130 - xp3) + _c125*(xp2*xp2)) - xp5
     leave_ = (1.0 if ((started_b_ == 1.0) and (term_ <= 1/2) and ((_c129 < (1/4096)*abs(_c131*sin_th_ + _c132*cos_th_)) or (_c129 < (1/4096)*abs(_c131*cos_th_ - _c132*sin_th_)) or ((m21*m21) < (1/256)*abs(dt*(_c127*xp1 - _c128*xp2) + xp3)) or (m21 < (1/16)*abs(cos_th_*(_c128*dt + xp1) + sin_th_*(_c127*dt + xp2))) or (m21 < (1/16)*abs(cos_th_*(_c122*dt + xp2) - sin_th_*(_c125*dt + xp1))))) else 0.0)
     _c133 = clamp_*snt1_
-    qnt1_ = (u_min*_floor(1/2 + ((_c133 + m61)/_t239 if (_t239 := u_min) else _div((_c133 + m61), _t239))) if (u_min > 0.0) else _c133)
+    qnt1_ = (u_min*_floor(1/2 + ((_c133 + m61)/_t251 if (_t251 := u_min) else _div((_c133 + m61), _t251))) if (u_min > 0.0) else _c133)
     _c134 = clamp_*snt2_
-    qnt2_ = (u_min*_floor(1/2 + ((_c134 + m62)/_t240 if (_t240 := u_min) else _div((_c134 + m62), _t240))) if (u_min > 0.0) else _c134)
+    qnt2_ = (u_min*_floor(1/2 + ((_c134 + m62)/_t252 if (_t252 := u_min) else _div((_c134 + m62), _t252))) if (u_min > 0.0) else _c134)
     u1o_ = (0.0 if ((leave_ > 1/2) or (term_ > 1/2)) else qnt1_)
     u2o_ = (0.0 if ((leave_ > 1/2) or (term_ > 1/2)) else qnt2_)
     car1_ = (clamp_*snt1_ + m61 - qnt1_ if ((leave_ <= 1/2) and (term_ <= 1/2) and (u_min > 0.0)) else 0.0)
@@ -2774,7 +2774,7 @@ def crosschain_digital_step_gpi(x, m, t, alpha, dt, tol, u_max, u_min, theta, th
     _c142 = ((need1_ < 1/2) and (_c139 or (ez_ >= abs(z1eff_))))
     _c143 = (steer2_ > 1/2)
     _c144 = 1.0 - lagr_
-    return (u1o_, u2o_, 1.0, th_, modeo_, statusf_, cyclen_, targeta_, speeda_, signa_, dpsi_ + (psi0_ if _c135 else psiu_), m9 + (1.0 if ((m2 != modeo_) and (started_b_ != 0.0)) else 0.0), (size_ if _c137 else m10), ka_, rmaxn_, (m13 if _c138 else ((-1.0) if _c139 else (0.0 if (_c140 or _c141 or _c142 or (nmode_ == 3.0)) else (2.0 if ((scon_ == snear_) and (choice_ != 2.0)) else choice_ + 1.0)))), (m14 if _c138 else ((-1.0) if _c143 else (0.0 if (_c140 or _c141 or (not _c142) or (nmode_ == 4.0) or ((need2_ < 1/2) and (_c143 or (ez_ >= abs(z2_))))) else grow2_ + 1.0))), dt*abs(sig_) + (0.0 if _c135 else m15), (tau0_ if _c135 else m16), (0.0 if _c135 else m17) + 1.0, land_ + (0.0 if _c135 else m18), arrivea_, pseta_, (size_ if _c136 else m21), (nstall_ if _c135 else m22), m23 + (1.0 if _c135 else 0.0), ((_c144*cout1_ - ba1_ + lagr_*m46)/_t241 if (_t241 := ga1_) else _div((_c144*cout1_ - ba1_ + lagr_*m46), _t241)), ((_c144*cout2_ - ba2_ + lagr_*m47)/_t242 if (_t242 := ga2_) else _div((_c144*cout2_ - ba2_ + lagr_*m47), _t242)), m24, m25, m26, m27, t, x1, x2, saa1n_, sa1n_, s111n_, sxa1n_, sx1n_, saa2n_, sa2n_, s112n_, sxa2n_, sx2n_, sxx1n_, sxx2n_, nsamp_, cout1_ + lage_*(-cout1_ + m46), cout2_ + lage_*(-cout2_ + m47), ga1_ + (-1.0), ba1_, ga2_ + (-1.0), ba2_, (0.0 if _c137 else (1.0 if (not ((modea_ == 1.0) or (modea_ == 2.0))) else m52)), (npend_ if _c135 else m53), m54 + (1.0 if (_c135 and (npend_ > 1/2)) else 0.0), (nnoise_ if _c135 else m55), e1n_, e2n_, nc0_, nc1_, (0.0 if (_c135 and (stop_ <= 1/2)) else (m60 + 1.0 if _c135 else m60)), car1_, car2_)
+    return (u1o_, u2o_, 1.0, th_, modeo_, statusf_, cyclen_, targeta_, speeda_, signa_, dpsi_ + (psi0_ if _c135 else psiu_), m9 + (1.0 if ((m2 != modeo_) and (started_b_ != 0.0)) else 0.0), (size_ if _c137 else m10), ka_, rmaxn_, (m13 if _c138 else ((-1.0) if _c139 else (0.0 if (_c140 or _c141 or _c142 or (nmode_ == 3.0)) else (2.0 if ((scon_ == snear_) and (choice_ != 2.0)) else choice_ + 1.0)))), (m14 if _c138 else ((-1.0) if _c143 else (0.0 if (_c140 or _c141 or (not _c142) or (nmode_ == 4.0) or ((need2_ < 1/2) and (_c143 or (ez_ >= abs(z2_))))) else grow2_ + 1.0))), dt*abs(sig_) + (0.0 if _c135 else m15), (tau0_ if _c135 else m16), (0.0 if _c135 else m17) + 1.0, land_ + (0.0 if _c135 else m18), arrivea_, pseta_, (size_ if _c136 else m21), (nstall_ if _c135 else m22), m23 + (1.0 if _c135 else 0.0), ((_c144*cout1_ - ba1_ + lagr_*m46)/_t253 if (_t253 := ga1_) else _div((_c144*cout1_ - ba1_ + lagr_*m46), _t253)), ((_c144*cout2_ - ba2_ + lagr_*m47)/_t254 if (_t254 := ga2_) else _div((_c144*cout2_ - ba2_ + lagr_*m47), _t254)), m24, m25, m26, m27, t, x1, x2, saa1n_, sa1n_, s111n_, sxa1n_, sx1n_, saa2n_, sa2n_, s112n_, sxa2n_, sx2n_, sxx1n_, sxx2n_, nsamp_, cout1_ + lage_*(-cout1_ + m46), cout2_ + lage_*(-cout2_ + m47), ga1_ + (-1.0), ba1_, ga2_ + (-1.0), ba2_, (0.0 if _c137 else (1.0 if (not ((modea_ == 1.0) or (modea_ == 2.0))) else m52)), (npend_ if _c135 else m53), m54 + (1.0 if (_c135 and (npend_ > 1/2)) else 0.0), (nnoise_ if _c135 else m55), e1n_, e2n_, nc0_, nc1_, (0.0 if (_c135 and (stop_ <= 1/2)) else (m60 + 1.0 if _c135 else m60)), car1_, car2_)
 
 
 def crosschain_travel_norm(phi, r, alpha):
