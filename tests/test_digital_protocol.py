@@ -122,11 +122,12 @@ def test_machine_arguments_are_value_errors_naming_them():
 def test_while_not_done_always_ends_and_never_runs_away(imp):
     """Imperfections the controller is not told and cannot serve: the loop `while not ctrl.done` ends
     (at a status that says why, unless it reached), and the state stays within K_BALL = 16 times the
-    homogeneous size of the first sample (the safety ball of derive/digital), plus one sample of what
-    an untold delay or lag still applies after the stop: 17."""
+    homogeneous size of the first sample (the safety ball of derive/digital, in the pre-rotated
+    coordinates (36)-(38) it decides in), plus one sample of what an untold delay or lag still applies
+    after the stop: 17."""
     r = run(X51, imp, dt=1e-2, t_max=3000.0, seed=5)
     assert math.isfinite(r.t_end), "the loop did not end"
-    assert r.sup_ratio <= 17.0, r.sup_ratio
+    assert r.sup_ball <= 17.0, r.sup_ball
     assert r.reached or r.status != str(int(DigitalStatus.REACHED))
 
 

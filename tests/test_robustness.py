@@ -27,7 +27,9 @@ STATES = [X51, *np.random.default_rng(1).uniform(-2.0, 2.0, (2, 5)),
 # residual livelock, which ran hundreds to thousands of cycles), and the safety ball: the run
 # ends before its next input would take |x|_hom beyond K_BALL |x0|_hom
 # (derive/digital K_BALL = 16; the law's own excursion reaches 8.6); an input it does not know is
-# still in flight (an untold delay) or the decay of an untold lag moves the plant one sample more
+# still in flight (an untold delay) or the decay of an untold lag moves the plant one sample more.
+# The ball is a homogeneous size of the pre-rotated state (36)-(38) (Run.sup_ball); in x itself the
+# rotation by theta changes that size by up to sqrt(2) either way
 CYCLE_BOUND = 15
 K_BALL = 16.0
 K_BALL_UNTOLD = 17.0
@@ -136,7 +138,7 @@ def test_what_the_controller_is_not_told_never_takes_it_away(imp):
     for i, x0 in enumerate(STATES):
         r = run(x0, imp, dt=DT, t_max=1000.0, seed=i)
         assert math.isfinite(r.t_end), (i, r.status)
-        assert r.sup_hom <= K_BALL_UNTOLD * hom_size(x0), (i, r.sup_hom)
+        assert r.sup_ball <= K_BALL_UNTOLD, (i, r.sup_ball)
 
 
 # --- measurement noise and the input limit (tools/robustness.py) -----------------------------

@@ -17,6 +17,7 @@ from dataclasses import asdict, dataclass, field, replace
 import numpy as np
 
 import crosschain
+from crosschain._law.digital import MEMORY_FIELDS
 
 
 @dataclass(frozen=True)
@@ -99,6 +100,9 @@ class Run:
     status: str
     samples: int
     trace: list = field(default_factory=list)
+    # sup over the run of the homogeneous size of the pre-rotated state (36)-(38) over that of the first
+    # sample: the norm of the controller's safety ball (derive/digital K_BALL), nan without memory
+    sup_ball: float = math.nan
 
 
 class Machine:
@@ -192,15 +196,22 @@ def run(x0, imp: Imperfection, *, dt: float = 1e-2, t_max: float = 60.0, seed: i
     sup_inf, sup_hom = max(abs(v) for v in x), h0
     min_hom, regrowth = h0, 1.0
     t_end, rows = math.nan, []
+    ball, sup_ball = None, math.nan  # (theta, size0): the safety ball's rotation and size, from the first sample
     while t <= t_max:
         y = [x[i] + imp.noise * mach.rng.standard_normal() for i in range(5)] if imp.noise else x
         u = ctrl(y, t=t) if imp.tell_time else ctrl(y)
+        if ball is None and hasattr(ctrl, "memory"):
+            mem = dict(zip(MEMORY_FIELDS, np.asarray(ctrl.memory).tolist(), strict=True))
+            ball = (mem["theta"], mem["size0"])
+            sup_ball = _ball_ratio(x, ball)
         if trace:
             rows.append((t, *x, float(u[0]), float(u[1]), int(ctrl.mode), *np.asarray(ctrl.memory).tolist()))
         if ctrl.done:
             t_end = t
             for _ in range(imp.delay):  # the inputs in flight are still applied (u = 0 after them)
                 x = mach.advance(x, (0.0, 0.0), mach.hold_time())
+                sup_inf, sup_hom = max(sup_inf, max(abs(v) for v in x)), max(sup_hom, hom_size(x))
+                sup_ball = max(sup_ball, _ball_ratio(x, ball)) if ball else sup_ball
             break
         h = mach.hold_time()
         x = mach.advance(x, u, h)
@@ -210,6 +221,7 @@ def run(x0, imp: Imperfection, *, dt: float = 1e-2, t_max: float = 60.0, seed: i
             break
         hs = hom_size(x)
         sup_inf, sup_hom = max(sup_inf, max(abs(v) for v in x)), max(sup_hom, hs)
+        sup_ball = max(sup_ball, _ball_ratio(x, ball)) if ball else sup_ball
         if hs < min_hom:
             min_hom = hs
         elif min_hom > 0:
@@ -219,7 +231,13 @@ def run(x0, imp: Imperfection, *, dt: float = 1e-2, t_max: float = 60.0, seed: i
     reached = bool(getattr(ctrl, "reached", ctrl.done) and err <= tol)
     return Run(label, [float(v) for v in x0], dt, reached, t_end, err, hom_size(x), sup_inf, sup_hom,
                sup_hom / h0 if h0 > 0 else math.inf, min_hom, regrowth, int(ctrl.cycle),
-               int(ctrl.n_mode_changes), status, k, rows)
+               int(ctrl.n_mode_changes), status, k, rows, sup_ball)
+
+
+def _ball_ratio(x, ball) -> float:
+    """|x_bar|_hom / size0: x pre-rotated by the controller's theta (36)-(38), over its first sample's size."""
+    theta, size0 = ball
+    return hom_size(crosschain.rotate(np.asarray(x, dtype=float), theta)) / size0 if size0 > 0 else math.inf
 
 
 __all__ = ["Imperfection", "Machine", "Run", "hold_flow", "hom_size", "run", "states"]

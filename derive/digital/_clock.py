@@ -62,7 +62,8 @@ def _actuator_sums(started, h_prev, applied, before) -> tuple[Steps, tuple, dict
     for i in (1, 2):
         w = sp.Symbol(f"wgt{i}_", real=True)
         a, dx = applied[i - 1], X[i - 1] - m[f"x{i}_prev"]
-        steps.append((w, 1 / (((1 + m[f"dg{i}"]) * a + m[f"b{i}"]) ** 2 + (a - before[i - 1]) ** 2 + 2 * sig2 / dt**2 + W_FLOOR**2)))
+        applied_now = (1 + m[f"dg{i}"]) * a + m[f"b{i}"]
+        steps.append((w, 1 / (applied_now**2 + (a - before[i - 1]) ** 2 + 2 * sig2 / dt**2 + W_FLOOR**2)))
         for name, inc in (("saa", (a * h_prev) ** 2), ("sa", a * h_prev**2), ("s11", h_prev**2),
                           ("sxa", dx * a * h_prev), ("sx", dx * h_prev), ("sxx", dx**2)):
             sym = sp.Symbol(f"{name}{i}n_", real=True)
@@ -78,7 +79,8 @@ def _actuator_estimate(sums: dict) -> tuple[Steps, dict]:
 
     Weighted least squares over the whole run (an actuator's gain and bias are constants, and the
     small inputs of the last cycles carry too little information to replace what the first cycle
-    measured), each sample weighted by 1 / ((g a + b)^2 + W_FLOOR^2), g and b as measured so far: an
+    measured), each sample weighted by 1 / ((g a + b)^2 + (a - a_before)^2 + 2 sigma^2 / h^2 + W_FLOOR^2),
+    g, b and sigma as measured so far: an
     untold jitter of the hold time errs in proportion to the input applied, g a + b, so the small
     applied inputs say most about b (weighted by a alone, a sample at a = 0 moved by b h and its
     jitter error, b h times the jitter, counted as one at |a| = W_FLOOR), and an untold lag or delay
