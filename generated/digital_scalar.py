@@ -63,26 +63,26 @@ def crosschain_digital_step_g0_plain(x, m, t, alpha, dt, tol, u_max, theta, thet
     theta_in = theta
     started_b_ = (1.0 if (m0 > 1/2) else 0.0)
     hprev_ = (-m30 + t if ((started_b_ == 1.0) and (m30 < t)) else dt)
-    wgt1_ = (1.0/_t6 if (_t6 := (((_t1 := m24 - m26)*_t1) + ((_t2 := m24*(m48 + 1.0) + m49)*_t2) + 1/1000000 + (4.0*(_t3 if ((_t3 := 0.0) > (_t4 := -1/4*m58 - m59) or _t3 != _t3) else _t4)/_t5 if (_t5 := (dt*dt)) else _div(4.0*(_t3 if ((_t3 := 0.0) > (_t4 := -1/4*m58 - m59) or _t3 != _t3) else _t4), _t5)))) else _div(1.0, _t6))
+    wgt1_ = 1.0/((m24*m24) + 1/100)
     saa1n_ = ((hprev_*hprev_)*(m24*m24)*wgt1_ + m33 if (started_b_ == 1.0) else 0.0)
     sa1n_ = ((hprev_*hprev_)*m24*wgt1_ + m34 if (started_b_ == 1.0) else 0.0)
     s111n_ = ((hprev_*hprev_)*wgt1_ + m35 if (started_b_ == 1.0) else 0.0)
     sxa1n_ = (hprev_*m24*wgt1_*(-m31 + x1) + m36 if (started_b_ == 1.0) else 0.0)
     sx1n_ = (hprev_*wgt1_*(-m31 + x1) + m37 if (started_b_ == 1.0) else 0.0)
-    sxx1n_ = (m43 + wgt1_*((_t7 := -m31 + x1)*_t7) if (started_b_ == 1.0) else 0.0)
-    wgt2_ = (1.0/_t13 if (_t13 := (((_t8 := m25 - m27)*_t8) + ((_t9 := m25*(m50 + 1.0) + m51)*_t9) + 1/1000000 + (4.0*(_t10 if ((_t10 := 0.0) > (_t11 := -1/4*m58 - m59) or _t10 != _t10) else _t11)/_t12 if (_t12 := (dt*dt)) else _div(4.0*(_t10 if ((_t10 := 0.0) > (_t11 := -1/4*m58 - m59) or _t10 != _t10) else _t11), _t12)))) else _div(1.0, _t13))
+    sxx1n_ = (m43 + wgt1_*((_t1 := -m31 + x1)*_t1) if (started_b_ == 1.0) else 0.0)
+    wgt2_ = 1.0/((m25*m25) + 1/100)
     saa2n_ = ((hprev_*hprev_)*(m25*m25)*wgt2_ + m38 if (started_b_ == 1.0) else 0.0)
     sa2n_ = ((hprev_*hprev_)*m25*wgt2_ + m39 if (started_b_ == 1.0) else 0.0)
     s112n_ = ((hprev_*hprev_)*wgt2_ + m40 if (started_b_ == 1.0) else 0.0)
     sxa2n_ = (hprev_*m25*wgt2_*(-m32 + x2) + m41 if (started_b_ == 1.0) else 0.0)
     sx2n_ = (hprev_*wgt2_*(-m32 + x2) + m42 if (started_b_ == 1.0) else 0.0)
-    sxx2n_ = (m44 + wgt2_*((_t14 := -m32 + x2)*_t14) if (started_b_ == 1.0) else 0.0)
+    sxx2n_ = (m44 + wgt2_*((_t2 := -m32 + x2)*_t2) if (started_b_ == 1.0) else 0.0)
     e1n_ = (-hprev_*(m24*(m48 + 1.0) + m49) - m31 + x1 if (started_b_ == 1.0) else 0.0)
     e2n_ = (-hprev_*(m25*(m50 + 1.0) + m51) - m32 + x2 if (started_b_ == 1.0) else 0.0)
     nsamp_ = (m45 + 1.0 if (started_b_ == 1.0) else 0.0)
     nc0_ = ((1/400)*(e1n_*e1n_) + (1/400)*(e2n_*e2n_) + (199/200)*m58 if (started_b_ == 1.0) else 0.0)
     nc1_ = ((1/400)*e1n_*m56 + (1/400)*e2n_*m57 + (199/200)*m59 if (started_b_ == 1.0) else 0.0)
-    sighat_ = sqrt(2.0)*sqrt((_t15 if ((_t15 := 0.0) > (_t16 := -1/4*nc0_ - nc1_) or _t15 != _t15) else _t16))
+    sighat_ = sqrt(2.0)*sqrt((_t3 if ((_t3 := 0.0) > (_t4 := -1/4*nc0_ - nc1_) or _t3 != _t3) else _t4))
     th_ = (m1 if (started_b_ == 1.0) else (theta_in if (theta_fixed > 1/2) else (atan2(x2, x1) if ((x1*x1) + (x2*x2) > 0.0) else 0.0)))
     cos_th_ = cos(th_)
     sin_th_ = sin(th_)
@@ -94,13 +94,13 @@ def crosschain_digital_step_g0_plain(x, m, t, alpha, dt, tol, u_max, theta, thet
     zeta_ = (1/4)*(3.0*x3 + 3.0*xb1*xb2)/alpha
     m_ = (a_*a_) + (1/3)*(zeta_*zeta_)
     q_ = a_*(-2.0*(a_*a_) + (zeta_*zeta_))
-    arg_ = (_t21 if ((_t21 := (-1.0)) > (_t22 := (_t19 if ((_t19 := 1.0) < (_t20 := (-1/2*q_/_t18 if (_t18 := ((_t17 := m_)*_sqrt(_t17))) else _div(-1/2*q_, _t18))) or _t19 != _t19) else _t20)) or _t21 != _t21) else _t22)
-    w0_ = (0.0 if (m_ <= 0.0) else -a_ + 2.0*(sqrt(_t23) if (_t23 := m_) >= 0 else nan)*cos((1/3)*(acos(_t24) if -1.0 <= (_t24 := arg_) <= 1.0 else nan)))
+    arg_ = (_t9 if ((_t9 := (-1.0)) > (_t10 := (_t7 if ((_t7 := 1.0) < (_t8 := (-1/2*q_/_t6 if (_t6 := ((_t5 := m_)*_sqrt(_t5))) else _div(-1/2*q_, _t6))) or _t7 != _t7) else _t8)) or _t9 != _t9) else _t10)
+    w0_ = (0.0 if (m_ <= 0.0) else -a_ + 2.0*(sqrt(_t11) if (_t11 := m_) >= 0 else nan)*cos((1/3)*(acos(_t12) if -1.0 <= (_t12 := arg_) <= 1.0 else nan)))
     dP0_ = 6.0*a_*w0_ + 3.0*(w0_*w0_) - (zeta_*zeta_)
-    w1_ = w0_ - (((-4.0*(a_*a_*a_) + 3.0*a_*(w0_*w0_) + (w0_*w0_*w0_) - w0_*(zeta_*zeta_))/_t25 if (_t25 := dP0_) else _div((-4.0*(a_*a_*a_) + 3.0*a_*(w0_*w0_) + (w0_*w0_*w0_) - w0_*(zeta_*zeta_)), _t25)) if (dP0_ > 0.0) else 0.0)
+    w1_ = w0_ - (((-4.0*(a_*a_*a_) + 3.0*a_*(w0_*w0_) + (w0_*w0_*w0_) - w0_*(zeta_*zeta_))/_t13 if (_t13 := dP0_) else _div((-4.0*(a_*a_*a_) + 3.0*a_*(w0_*w0_) + (w0_*w0_*w0_) - w0_*(zeta_*zeta_)), _t13)) if (dP0_ > 0.0) else 0.0)
     dP1_ = 6.0*a_*w1_ + 3.0*(w1_*w1_) - (zeta_*zeta_)
-    w2_ = w1_ - (((-4.0*(a_*a_*a_) + 3.0*a_*(w1_*w1_) + (w1_*w1_*w1_) - w1_*(zeta_*zeta_))/_t26 if (_t26 := dP1_) else _div((-4.0*(a_*a_*a_) + 3.0*a_*(w1_*w1_) + (w1_*w1_*w1_) - w1_*(zeta_*zeta_)), _t26)) if (dP1_ > 0.0) else 0.0)
-    r_ = sqrt((_t27 if ((_t27 := 0.0) > (_t28 := w2_) or _t27 != _t27) else _t28))
+    w2_ = w1_ - (((-4.0*(a_*a_*a_) + 3.0*a_*(w1_*w1_) + (w1_*w1_*w1_) - w1_*(zeta_*zeta_))/_t14 if (_t14 := dP1_) else _div((-4.0*(a_*a_*a_) + 3.0*a_*(w1_*w1_) + (w1_*w1_*w1_) - w1_*(zeta_*zeta_)), _t14)) if (dP1_ > 0.0) else 0.0)
+    r_ = sqrt((_t15 if ((_t15 := 0.0) > (_t16 := w2_) or _t15 != _t15) else _t16))
     phiraw_ = atan2((1/4)*r_*(3.0*x3 + 3.0*xb1*xb2)/alpha, xb1*((r_*r_) + 2.0*(xb1*xb1)))
     cos_phi_ = cos(phiraw_)
     sin_phi_ = sin(phiraw_)
@@ -123,19 +123,19 @@ def crosschain_digital_step_g0_plain(x, m, t, alpha, dt, tol, u_max, theta, thet
         _c6 = (r_*r_*r_)
         _c7 = _c6*alpha
         _c8 = _c7*sphib_
-        rstar_ = (_t30 if ((_t30 := 0.0) > (_t31 := _c6 + ((2/3)*(-3/2*_c7*phib_ - 1/3*_c8*(cphib_*cphib_*cphib_) - 1/6*_c8*cphib_ + xb4)/_t29 if (_t29 := (pi*alpha*m5)) else _div((2/3)*(-3/2*_c7*phib_ - 1/3*_c8*(cphib_*cphib_*cphib_) - 1/6*_c8*cphib_ + xb4), _t29))) or _t30 != _t30) else _t31)**(1/3)
+        rstar_ = (_t18 if ((_t18 := 0.0) > (_t19 := _c6 + ((2/3)*(-3/2*_c7*phib_ - 1/3*_c8*(cphib_*cphib_*cphib_) - 1/6*_c8*cphib_ + xb4)/_t17 if (_t17 := (pi*alpha*m5)) else _div((2/3)*(-3/2*_c7*phib_ - 1/3*_c8*(cphib_*cphib_*cphib_) - 1/6*_c8*cphib_ + xb4), _t17))) or _t18 != _t18) else _t19)**(1/3)
     else:
         rstar_ = 0.0
-    xinf_ = (_t38 if ((_t38 := (_t36 if ((_t36 := (_t34 if ((_t34 := (_t32 if ((_t32 := abs(x1)) > (_t33 := abs(x2)) or _t32 != _t32) else _t33)) > (_t35 := abs(x3)) or _t34 != _t34) else _t35)) > (_t37 := abs(x4)) or _t36 != _t36) else _t37)) > (_t39 := abs(x5)) or _t38 != _t38) else _t39)
+    xinf_ = (_t26 if ((_t26 := (_t24 if ((_t24 := (_t22 if ((_t22 := (_t20 if ((_t20 := abs(x1)) > (_t21 := abs(x2)) or _t20 != _t20) else _t21)) > (_t23 := abs(x3)) or _t22 != _t22) else _t23)) > (_t25 := abs(x4)) or _t24 != _t24) else _t25)) > (_t27 := abs(x5)) or _t26 != _t26) else _t27)
     done_b_ = (1.0 if ((tol >= xinf_) or (m3 > 1/2)) else 0.0)
     if (m2 == 5.0):
         _c9 = m8 - phiraw_
         psiu_ = m8 + atan2(-sin(_c9), cos(_c9))
     else:
         psiu_ = m8
-    _c10 = (1.0/_t40 if (_t40 := m7) else _div(1.0, _t40))
-    tauc_ = (m7*xb2 if (m2 == 1.0) else (m7*xb1 if (m2 == 2.0) else ((_c10*(-r_ + rstar_)/_t44 if (_t44 := cos_phi_) else _div(_c10*(-r_ + rstar_), _t44)) if (m2 == 3.0) else (((3/16)*_c10*z2_/_t43 if (_t43 := ((alpha*alpha)*(r_*r_))) else _div((3/16)*_c10*z2_, _t43)) if (m2 == 4.0) else ((m7*(m5 - psiu_)/_t42 if (_t42 := m11) else _div(m7*(m5 - psiu_), _t42)) if (m2 == 5.0) else (m5 - xb1 if (m2 == 6.0) else (((m5 - r_)/_t41 if (_t41 := abs(cos_phi_)) else _div((m5 - r_), _t41)) if (m2 == 7.0) else 0.0)))))))
-    rndtau_ = (((1/16384)*(_t45 if ((_t45 := r_) > (_t46 := rstar_) or _t45 != _t45) else _t46)/_t47 if (_t47 := abs(cos_phi_)) else _div((1/16384)*(_t45 if ((_t45 := r_) > (_t46 := rstar_) or _t45 != _t45) else _t46), _t47)) if (m2 == 3.0) else 0.0)
+    _c10 = (1.0/_t28 if (_t28 := m7) else _div(1.0, _t28))
+    tauc_ = (m7*xb2 if (m2 == 1.0) else (m7*xb1 if (m2 == 2.0) else ((_c10*(-r_ + rstar_)/_t32 if (_t32 := cos_phi_) else _div(_c10*(-r_ + rstar_), _t32)) if (m2 == 3.0) else (((3/16)*_c10*z2_/_t31 if (_t31 := ((alpha*alpha)*(r_*r_))) else _div((3/16)*_c10*z2_, _t31)) if (m2 == 4.0) else ((m7*(m5 - psiu_)/_t30 if (_t30 := m11) else _div(m7*(m5 - psiu_), _t30)) if (m2 == 5.0) else (m5 - xb1 if (m2 == 6.0) else (((m5 - r_)/_t29 if (_t29 := abs(cos_phi_)) else _div((m5 - r_), _t29)) if (m2 == 7.0) else 0.0)))))))
+    rndtau_ = (((1/16384)*(_t33 if ((_t33 := r_) > (_t34 := rstar_) or _t33 != _t33) else _t34)/_t35 if (_t35 := abs(cos_phi_)) else _div((1/16384)*(_t33 if ((_t33 := r_) > (_t34 := rstar_) or _t33 != _t33) else _t34), _t35)) if (m2 == 3.0) else 0.0)
     if ((m2 == 3.0) or (m2 == 4.0) or (m2 == 7.0)):
         _c11 = m20 - phiraw_
         psierr_ = atan2(-sin(_c11), cos(_c11))
@@ -148,21 +148,21 @@ def crosschain_digital_step_g0_plain(x, m, t, alpha, dt, tol, u_max, theta, thet
     _c15 = (m2 == 4.0)
     _c16 = (m2 == 7.0)
     _c17 = (m17 >= 3.0)
-    _c18 = (abs(psierr_) > (_t51 if ((_t51 := 1/20) > (_t52 := (12.0*sighat_/_t50 if (_t50 := (_t48 if ((_t48 := r_) > (_t49 := tol) or _t48 != _t48) else _t49)) else _div(12.0*sighat_, _t50))) or _t51 != _t51) else _t52))
+    _c18 = (abs(psierr_) > (_t39 if ((_t39 := 1/20) > (_t40 := (12.0*sighat_/_t38 if (_t38 := (_t36 if ((_t36 := r_) > (_t37 := tol) or _t36 != _t36) else _t37)) else _div(12.0*sighat_, _t38))) or _t39 != _t39) else _t40))
     _c19 = (abs(m16) - abs(tauc_) < (2/5)*m15 - m19 - 6.0*m55 - rndtau_)
     stop_ = (1.0 if ((_c17 or _c18) and (_c18 or _c19) and (_c14 or _c15 or _c16 or _c17) and (_c14 or _c15 or _c16 or _c19)) else 0.0)
     over_ = (1.0 if ((m18 >= 4.0) or (outc_ > 1/2) or (stop_ > 1/2) or (started_b_ != 1.0) or (m19 >= abs(tauc_))) else 0.0)
-    cycend_ = (1.0 if ((started_b_ == 1.0) and (over_ > 1/2) and ((m2 == 1.0) or (outc_ > 1/2) or ((m60 >= 5.0) and (stop_ > 1/2)) or ((m2 == 2.0) and (abs(xb2) <= (_t55 if ((_t55 := (_t53 if ((_t53 := 0.0) > (_t54 := 6.0*sighat_) or _t53 != _t53) else _t54)) > (_t56 := (1/8)*tol) or _t55 != _t55) else _t56))))) else 0.0)
+    cycend_ = (1.0 if ((started_b_ == 1.0) and (over_ > 1/2) and ((m2 == 1.0) or (outc_ > 1/2) or ((m60 >= 5.0) and (stop_ > 1/2)) or ((m2 == 2.0) and (abs(xb2) <= (_t43 if ((_t43 := (_t41 if ((_t41 := 0.0) > (_t42 := 6.0*sighat_) or _t41 != _t41) else _t42)) > (_t44 := (1/8)*tol) or _t43 != _t43) else _t44))))) else 0.0)
     cyclen_ = (m4 + 1.0 if ((cycend_ > 1/2) or (started_b_ != 1.0)) else m4)
-    kk_ = (1.0 if (cyclen_ <= 1.0) else (_t58 if ((_t58 := 4.0) < (_t59 := ((1/10)/_t57 if (_t57 := dt) else _div((1/10), _t57))) or _t58 != _t58) else _t59))
-    rmaxn_ = (r_ if (cyclen_ != m4) else (_t60 if ((_t60 := m12) > (_t61 := r_) or _t60 != _t60) else _t61))
+    kk_ = (1.0 if (cyclen_ <= 1.0) else (_t46 if ((_t46 := 4.0) < (_t47 := ((1/10)/_t45 if (_t45 := dt) else _div((1/10), _t45))) or _t46 != _t46) else _t47))
+    rmaxn_ = (r_ if (cyclen_ != m4) else (_t48 if ((_t48 := m12) > (_t49 := r_) or _t48 != _t48) else _t49))
     if over_ > 0.5:
-        size_ = (_t68 if ((_t68 := (_t66 if ((_t66 := (_t64 if ((_t64 := (_t62 if ((_t62 := abs(xb1)) > (_t63 := abs(xb2)) or _t62 != _t62) else _t63)) > (_t65 := sqrt(abs(x3))) or _t64 != _t64) else _t65)) > (_t67 := abs(xb4)**(1/3)) or _t66 != _t66) else _t67)) > (_t69 := abs(xb5)**(1/3)) or _t68 != _t68) else _t69)
-        floor_ = (_t72 if ((_t72 := (_t70 if ((_t70 := 0.0) > (_t71 := 6.0*sighat_) or _t70 != _t70) else _t71)) > (_t73 := (1/8)*tol) or _t72 != _t72) else _t73)
-        loop_ = (_t74 if ((_t74 := rmaxn_) > (_t75 := abs(z2_)**(1/3)) or _t74 != _t74) else _t75)
-        ephi_ = (_t81 if ((_t81 := (1/8)*pi) < (_t82 := (_t79 if ((_t79 := 1/1000) > (_t80 := (6.0*sighat_/_t78 if (_t78 := (_t76 if ((_t76 := floor_) > (_t77 := r_) or _t76 != _t76) else _t77)) else _div(6.0*sighat_, _t78))) or _t79 != _t79) else _t80)) or _t81 != _t81) else _t82)
-        er_ = (_t83 if ((_t83 := floor_) > (_t84 := (1/1000)*loop_) or _t83 != _t83) else _t84)
-        ez_ = (_t85 if ((_t85 := floor_) > (_t86 := (loop_*loop_*loop_)*(8.0*(dt*dt)*(kk_*kk_)*((alpha*alpha) + alpha) + 1/1000000)) or _t85 != _t85) else _t86)
+        size_ = (_t56 if ((_t56 := (_t54 if ((_t54 := (_t52 if ((_t52 := (_t50 if ((_t50 := abs(xb1)) > (_t51 := abs(xb2)) or _t50 != _t50) else _t51)) > (_t53 := sqrt(abs(x3))) or _t52 != _t52) else _t53)) > (_t55 := abs(xb4)**(1/3)) or _t54 != _t54) else _t55)) > (_t57 := abs(xb5)**(1/3)) or _t56 != _t56) else _t57)
+        floor_ = (_t60 if ((_t60 := (_t58 if ((_t58 := 0.0) > (_t59 := 6.0*sighat_) or _t58 != _t58) else _t59)) > (_t61 := (1/8)*tol) or _t60 != _t60) else _t61)
+        loop_ = (_t62 if ((_t62 := rmaxn_) > (_t63 := abs(z2_)**(1/3)) or _t62 != _t62) else _t63)
+        ephi_ = (_t69 if ((_t69 := (1/8)*pi) < (_t70 := (_t67 if ((_t67 := 1/1000) > (_t68 := (6.0*sighat_/_t66 if (_t66 := (_t64 if ((_t64 := floor_) > (_t65 := r_) or _t64 != _t64) else _t65)) else _div(6.0*sighat_, _t66))) or _t67 != _t67) else _t68)) or _t69 != _t69) else _t70)
+        er_ = (_t71 if ((_t71 := floor_) > (_t72 := (1/1000)*loop_) or _t71 != _t71) else _t72)
+        ez_ = (_t73 if ((_t73 := floor_) > (_t74 := (loop_*loop_*loop_)*(8.0*(dt*dt)*(kk_*kk_)*((alpha*alpha) + alpha) + 1/1000000)) or _t73 != _t73) else _t74)
         need1_ = (1.0 if ((cyclen_ == m4) and (m13 > 1/2)) else 0.0)
         need2_ = (1.0 if ((cyclen_ == m4) and (m14 > 1/2)) else 0.0)
         steer1_ = (1.0 if ((cyclen_ == m4) and (started_b_ == 1.0) and ((m2 == 3.0) or (m13 < -1/2))) else 0.0)
@@ -172,29 +172,29 @@ def crosschain_digital_step_g0_plain(x, m, t, alpha, dt, tol, u_max, theta, thet
         rn_ = (1/3)*2.0**(1/3)*3.0**(2/3)*abs((3/2)*pi*alpha*(r_*r_*r_)*snear_ + z1_)**(1/3)/(pi**(1/3)*alpha**(1/3))
         rc_ = ((r_*r_*r_) + (2/3)*abs(z1_)/(pi*alpha))**(1/3)
         rg_ = (1/4)*2.0**(2/3)*3.0**(1/3)*abs(z2_)**(1/3)/alpha**(2/3)
-        rgc_ = (_t87**(1/3) if (_t87 := (rg_*rg_*rg_) + (2/3)*abs(z1_)/(pi*alpha)) > 0 else _pow(_t87, (1/3)))
+        rgc_ = (_t75**(1/3) if (_t75 := (rg_*rg_*rg_) + (2/3)*abs(z1_)/(pi*alpha)) > 0 else _pow(_t75, (1/3)))
         _c20 = (alpha*alpha)
-        costn_ = rn_ + (((3/16)*abs(-16/5*_c20*(-(r_*r_*r_) + (rn_*rn_*rn_)) + z2_)/_t88 if (_t88 := (_c20*(rn_*rn_))) else _div((3/16)*abs(-16/5*_c20*(-(r_*r_*r_) + (rn_*rn_*rn_)) + z2_), _t88)) if (rn_ > 0.0) else inf) + abs(phiraw_ - pi*snear_) + abs(r_ - rn_)
+        costn_ = rn_ + (((3/16)*abs(-16/5*_c20*(-(r_*r_*r_) + (rn_*rn_*rn_)) + z2_)/_t76 if (_t76 := (_c20*(rn_*rn_))) else _div((3/16)*abs(-16/5*_c20*(-(r_*r_*r_) + (rn_*rn_*rn_)) + z2_), _t76)) if (rn_ > 0.0) else inf) + abs(phiraw_ - pi*snear_) + abs(r_ - rn_)
         _c21 = (alpha*alpha)
-        costc_ = rc_ + (((3/16)*abs(-16/5*_c21*(-(r_*r_*r_) + (rc_*rc_*rc_)) + z2_)/_t89 if (_t89 := (_c21*(rc_*rc_))) else _div((3/16)*abs(-16/5*_c21*(-(r_*r_*r_) + (rc_*rc_*rc_)) + z2_), _t89)) if (rc_ > 0.0) else inf) + abs(phiraw_ - pi*scon_) + abs(r_ - rc_)
+        costc_ = rc_ + (((3/16)*abs(-16/5*_c21*(-(r_*r_*r_) + (rc_*rc_*rc_)) + z2_)/_t77 if (_t77 := (_c21*(rc_*rc_))) else _div((3/16)*abs(-16/5*_c21*(-(r_*r_*r_) + (rc_*rc_*rc_)) + z2_), _t77)) if (rc_ > 0.0) else inf) + abs(phiraw_ - pi*scon_) + abs(r_ - rc_)
         if (rg_ > (1000000001/1000000000)*r_):
             _c22 = (alpha*alpha)
-            costg_ = -r_ + 2.0*rgc_ + (((3/16)*abs(-16/5*_c22*(-(rg_*rg_*rg_) + (rgc_*rgc_*rgc_)) + z2_)/_t90 if (_t90 := (_c22*(rgc_*rgc_))) else _div((3/16)*abs(-16/5*_c22*(-(rg_*rg_*rg_) + (rgc_*rgc_*rgc_)) + z2_), _t90)) if (rgc_ > 0.0) else inf) + abs(phiraw_) + pi
+            costg_ = -r_ + 2.0*rgc_ + (((3/16)*abs(-16/5*_c22*(-(rg_*rg_*rg_) + (rgc_*rgc_*rgc_)) + z2_)/_t78 if (_t78 := (_c22*(rgc_*rgc_))) else _div((3/16)*abs(-16/5*_c22*(-(rg_*rg_*rg_) + (rgc_*rgc_*rgc_)) + z2_), _t78)) if (rgc_ > 0.0) else inf) + abs(phiraw_) + pi
         else:
             costg_ = inf
-        choice_ = (m13 + (-1.0) if ((cyclen_ == m4) and (m13 > 1/2) and ((costg_ < 1.0e+300) or (m13 < 5/2))) else (2.0 if (costg_ < (_t91 if ((_t91 := costc_) < (_t92 := costn_) or _t91 != _t91) else _t92)) else (0.0 if (costc_ >= costn_) else 1.0)))
+        choice_ = (m13 + (-1.0) if ((cyclen_ == m4) and (m13 > 1/2) and ((costg_ < 1.0e+300) or (m13 < 5/2))) else (2.0 if (costg_ < (_t79 if ((_t79 := costc_) < (_t80 := costn_) or _t79 != _t79) else _t80)) else (0.0 if (costc_ >= costn_) else 1.0)))
         _c23 = (1/2)*pi
         _c24 = abs(phiraw_)
         _c25 = -_c23 + _c24
-        costd_ = r_ + (((3/16)*abs(z2_)/_t93 if (_t93 := ((alpha*alpha)*(r_*r_))) else _div((3/16)*abs(z2_), _t93)) if (r_ > 0.0) else inf) + (abs(_c23*d2_point - phiraw_) if (d2_point != 0.0) else (_c25 if (_c23 < _c24) else -_c25))
-        costgd_ = (-r_ + 2.0*rg_ + (((3/16)*abs(z2_)/_t94 if (_t94 := ((alpha*alpha)*(rg_*rg_))) else _div((3/16)*abs(z2_), _t94)) if (rg_ > 0.0) else inf) + abs(phiraw_) + (1/2)*pi if (rg_ > (1000000001/1000000000)*r_) else inf)
+        costd_ = r_ + (((3/16)*abs(z2_)/_t81 if (_t81 := ((alpha*alpha)*(r_*r_))) else _div((3/16)*abs(z2_), _t81)) if (r_ > 0.0) else inf) + (abs(_c23*d2_point - phiraw_) if (d2_point != 0.0) else (_c25 if (_c23 < _c24) else -_c25))
+        costgd_ = (-r_ + 2.0*rg_ + (((3/16)*abs(z2_)/_t82 if (_t82 := ((alpha*alpha)*(rg_*rg_))) else _div((3/16)*abs(z2_), _t82)) if (rg_ > 0.0) else inf) + abs(phiraw_) + (1/2)*pi if (rg_ > (1000000001/1000000000)*r_) else inf)
         grow2_ = (m14 + (-1.0) if ((cyclen_ == m4) and (m14 > 1/2) and ((costgd_ < 1.0e+300) or (m14 < 3/2))) else (1.0 if (costd_ > costgd_) else 0.0))
         _c26 = 2.2204460492503131e-16*abs(x1) + 2.2204460492503131e-16*abs(x2)
         _c27 = alpha*r_
         phinum_ = _c26*(cos_phi_*cos_phi_)*r_ + _c26*abs((10/3)*_c27*(sin_phi_*sin_phi_*sin_phi_) - 6.0*_c27*sin_phi_ + cos_phi_*d_) + 2.2204460492503131e-16*(abs(x3) + abs(xb1*xb2))*abs(cos_phi_)
         _c28 = (cos_phi_*cos_phi_)
-        phiden_ = 4.0*alpha*(r_*r_)*(_c28 + (2/3)*((_t95 := _c28 + (-1.0))*_t95))
-        epsphi_ = (ephi_ if (phinum_ <= ephi_*phiden_) else (9.9999999999999995e-7 if (phinum_ >= 9.9999999999999995e-7*phiden_) else (phinum_/_t96 if (_t96 := phiden_) else _div(phinum_, _t96))))
+        phiden_ = 4.0*alpha*(r_*r_)*(_c28 + (2/3)*((_t83 := _c28 + (-1.0))*_t83))
+        epsphi_ = (ephi_ if (phinum_ <= ephi_*phiden_) else (9.9999999999999995e-7 if (phinum_ >= 9.9999999999999995e-7*phiden_) else (phinum_/_t84 if (_t84 := phiden_) else _div(phinum_, _t84))))
         branch_ = (1.0 if (xb4 >= 0.0) else (-1.0))
         phifar_ = pi*branch_
         _c29 = alpha*(r_*r_*r_)
@@ -212,7 +212,7 @@ def crosschain_digital_step_g0_plain(x, m, t, alpha, dt, tol, u_max, theta, thet
         _c37 = ((ez_ >= _c36) or (steer1_ > 1/2))
         _c38 = abs(z2_)
         _c39 = ((ez_ >= _c38) or (steer2_ > 1/2))
-        _c40 = (abs(x3) <= (sqrt(_t97) if (_t97 := er_) >= 0 else nan)*(sqrt(_t98) if (_t98 := ez_) >= 0 else nan))
+        _c40 = (abs(x3) <= (sqrt(_t85) if (_t85 := er_) >= 0 else nan)*(sqrt(_t86) if (_t86 := ez_) >= 0 else nan))
         _c41 = abs(phiraw_)
         _c42 = (epsphi_ >= _c41)
         _c43 = ((need1_ > 1/2) or ((ez_ < _c36) and (steer1_ < 1/2)))
@@ -254,8 +254,8 @@ def crosschain_digital_step_g0_plain(x, m, t, alpha, dt, tol, u_max, theta, thet
         nmode_ = (nfin_ if (npend_ > 1/2) else (1.0 if (_c60 and (m2 == 2.0) and (started_b_ == 1.0)) else (2.0 if (_c61 and (floor_ < abs(xb1))) else (1.0 if (_c60 and _c61) else (6.0 if _c61 else mode_)))))
         psi0_ = (pi*branch_ if (abs(phiraw_) >= pi - epsphi_) else phiraw_)
         _c62 = alpha*(r_*r_)
-        nsens_ = (_t101 if ((_t101 := (_t99 if ((_t99 := 4.0*_c62) > (_t100 := 12.0*_c62*abs(d_)) or _t99 != _t99) else _t100)) > (_t102 := 6.0*alpha*(r_*r_*r_)) or _t101 != _t101) else _t102)
-        narrpsi_ = ((_t103 if ((_t103 := 1/8000) > (_t104 := (1/8)*ephi_) or _t103 != _t103) else _t104)/_t105 if (_t105 := kk_) else _div((_t103 if ((_t103 := 1/8000) > (_t104 := (1/8)*ephi_) or _t103 != _t103) else _t104), _t105))
+        nsens_ = (_t89 if ((_t89 := (_t87 if ((_t87 := 4.0*_c62) > (_t88 := 12.0*_c62*abs(d_)) or _t87 != _t87) else _t88)) > (_t90 := 6.0*alpha*(r_*r_*r_)) or _t89 != _t89) else _t90)
+        narrpsi_ = ((_t91 if ((_t91 := 1/8000) > (_t92 := (1/8)*ephi_) or _t91 != _t91) else _t92)/_t93 if (_t93 := kk_) else _div((_t91 if ((_t91 := 1/8000) > (_t92 := (1/8)*ephi_) or _t91 != _t91) else _t92), _t93))
         nsign_ = ((1.0 if (xb2 >= 0.0) else (-1.0)) if (nmode_ == 1.0) else ((1.0 if (xb1 >= 0.0) else (-1.0)) if (nmode_ == 2.0) else (mu1_ if ((nmode_ == 3.0) or (nmode_ == 4.0)) else (mu2_ if (nmode_ == 5.0) else (mu1_ if (nmode_ == 7.0) else 1.0)))))
         _c63 = 1.0/pi
         if (nmode_ == 3.0):
@@ -265,10 +265,10 @@ def crosschain_digital_step_g0_plain(x, m, t, alpha, dt, tol, u_max, theta, thet
             _c65 = (1/2)*pi
             ntarget_ = (_c65*(_floor(_c64) + 1.0) if (nsign_ > 0.0) else _c65*(_ceil(_c64) + (-1.0)))
         elif ((nmode_ == 6.0) or (nmode_ == 7.0)):
-            ntarget_ = ((_t106**(1/3) if (_t106 := (2/3)*_c63*abs(xb4)/alpha + (3/16)*abs(xb5)/(alpha*alpha)) > 0 else _pow(_t106, (1/3))) if (mode_ == 6.0) else rg_)
+            ntarget_ = ((_t94**(1/3) if (_t94 := (2/3)*_c63*abs(xb4)/alpha + (3/16)*abs(xb5)/(alpha*alpha)) > 0 else _pow(_t94, (1/3))) if (mode_ == 6.0) else rg_)
         else:
             ntarget_ = 0.0
-        _c66 = (1.0/_t107 if (_t107 := nsign_) else _div(1.0, _t107))
+        _c66 = (1.0/_t95 if (_t95 := nsign_) else _div(1.0, _t95))
         if (nmode_ == 1.0):
             tau0_ = abs(xb2)
         elif (nmode_ == 2.0):
@@ -281,21 +281,21 @@ def crosschain_digital_step_g0_plain(x, m, t, alpha, dt, tol, u_max, theta, thet
             _c71 = _c67*alpha
             _c72 = cos(_c70)
             _c73 = _c71*sin(_c70)
-            tau0_ = (_c66*(-r_ + (_t109 if ((_t109 := 0.0) > (_t110 := _c67 + ((2/3)*(-3/2*_c70*_c71 - 1/3*(_c72*_c72*_c72)*_c73 - 1/6*_c72*_c73 + xb4)/_t108 if (_t108 := (pi*alpha*ntarget_)) else _div((2/3)*(-3/2*_c70*_c71 - 1/3*(_c72*_c72*_c72)*_c73 - 1/6*_c72*_c73 + xb4), _t108))) or _t109 != _t109) else _t110)**(1/3))/_t111 if (_t111 := cos_phi_) else _div(_c66*(-r_ + (_t109 if ((_t109 := 0.0) > (_t110 := _c67 + ((2/3)*(-3/2*_c70*_c71 - 1/3*(_c72*_c72*_c72)*_c73 - 1/6*_c72*_c73 + xb4)/_t108 if (_t108 := (pi*alpha*ntarget_)) else _div((2/3)*(-3/2*_c70*_c71 - 1/3*(_c72*_c72*_c72)*_c73 - 1/6*_c72*_c73 + xb4), _t108))) or _t109 != _t109) else _t110)**(1/3)), _t111))
+            tau0_ = (_c66*(-r_ + (_t97 if ((_t97 := 0.0) > (_t98 := _c67 + ((2/3)*(-3/2*_c70*_c71 - 1/3*(_c72*_c72*_c72)*_c73 - 1/6*_c72*_c73 + xb4)/_t96 if (_t96 := (pi*alpha*ntarget_)) else _div((2/3)*(-3/2*_c70*_c71 - 1/3*(_c72*_c72*_c72)*_c73 - 1/6*_c72*_c73 + xb4), _t96))) or _t97 != _t97) else _t98)**(1/3))/_t99 if (_t99 := cos_phi_) else _div(_c66*(-r_ + (_t97 if ((_t97 := 0.0) > (_t98 := _c67 + ((2/3)*(-3/2*_c70*_c71 - 1/3*(_c72*_c72*_c72)*_c73 - 1/6*_c72*_c73 + xb4)/_t96 if (_t96 := (pi*alpha*ntarget_)) else _div((2/3)*(-3/2*_c70*_c71 - 1/3*(_c72*_c72*_c72)*_c73 - 1/6*_c72*_c73 + xb4), _t96))) or _t97 != _t97) else _t98)**(1/3)), _t99))
         elif (nmode_ == 4.0):
-            tau0_ = ((3/16)*_c66*z2_/_t112 if (_t112 := ((alpha*alpha)*(r_*r_))) else _div((3/16)*_c66*z2_, _t112))
+            tau0_ = ((3/16)*_c66*z2_/_t100 if (_t100 := ((alpha*alpha)*(r_*r_))) else _div((3/16)*_c66*z2_, _t100))
         elif (nmode_ == 5.0):
-            tau0_ = (nsign_*(ntarget_ - psi0_)/_t113 if (_t113 := kk_) else _div(nsign_*(ntarget_ - psi0_), _t113))
+            tau0_ = (nsign_*(ntarget_ - psi0_)/_t101 if (_t101 := kk_) else _div(nsign_*(ntarget_ - psi0_), _t101))
         elif (nmode_ == 6.0):
             tau0_ = ntarget_ - xb1
         elif (nmode_ == 7.0):
-            tau0_ = ((ntarget_ - r_)/_t114 if (_t114 := abs(cos_phi_)) else _div((ntarget_ - r_), _t114))
+            tau0_ = ((ntarget_ - r_)/_t102 if (_t102 := abs(cos_phi_)) else _div((ntarget_ - r_), _t102))
         else:
             tau0_ = 0.0
         _c74 = (r_*r_)
-        nnoise_ = sighat_*(2.0 if (nmode_ == 3.0) else (((3.0*_c74 + 1.0)/_t120 if (_t120 := (_t118 if ((_t118 := floor_) > (_t119 := (16/3)*_c74*(alpha*alpha)) or _t118 != _t118) else _t119)) else _div((3.0*_c74 + 1.0), _t120)) if (nmode_ == 4.0) else ((1.0/_t117 if (_t117 := (kk_*(_t115 if ((_t115 := floor_) > (_t116 := r_) or _t115 != _t115) else _t116))) else _div(1.0, _t117)) if (nmode_ == 5.0) else 1.0)))
+        nnoise_ = sighat_*(2.0 if (nmode_ == 3.0) else (((3.0*_c74 + 1.0)/_t108 if (_t108 := (_t106 if ((_t106 := floor_) > (_t107 := (16/3)*_c74*(alpha*alpha)) or _t106 != _t106) else _t107)) else _div((3.0*_c74 + 1.0), _t108)) if (nmode_ == 4.0) else ((1.0/_t105 if (_t105 := (kk_*(_t103 if ((_t103 := floor_) > (_t104 := r_) or _t103 != _t103) else _t104))) else _div(1.0, _t105)) if (nmode_ == 5.0) else 1.0)))
         _c75 = abs(tau0_)
-        _c76 = (ez_/_t123 if (_t123 := (_t121 if ((_t121 := _c75) > (_t122 := floor_) or _t121 != _t121) else _t122)) else _div(ez_, _t123))
+        _c76 = (ez_/_t111 if (_t111 := (_t109 if ((_t109 := _c75) > (_t110 := floor_) or _t109 != _t109) else _t110)) else _div(ez_, _t111))
         _c77 = (r_*r_*r_)
         _c78 = pi*ntarget_
         _c79 = _c78 - phiraw_
@@ -303,29 +303,29 @@ def crosschain_digital_step_g0_plain(x, m, t, alpha, dt, tol, u_max, theta, thet
         _c81 = _c77*alpha
         _c82 = cos(_c80)
         _c83 = _c81*sin(_c80)
-        narrive_ = (_t143 if ((_t143 := 2.0*nnoise_) > (_t144 := ((_t141 if ((_t141 := (_t139 if ((_t139 := 0.0) > (_t140 := 6.0*sighat_) or _t139 != _t139) else _t140)) > (_t142 := (_t137 if ((_t137 := (1/4)*_c75) < (_t138 := (1/8)*tol) or _t137 != _t137) else _t138)) or _t141 != _t141) else _t142) if ((nmode_ == 1.0) or (nmode_ == 2.0)) else ((ez_/_t136 if (_t136 := (_c76 + 9.0*pi*alpha*((_t130 := (_t134 if ((_t134 := r_) > (_t135 := (_t132 if ((_t132 := 0.0) > (_t133 := _c77 + ((2/3)*(-3/2*_c80*_c81 - 1/3*(_c82*_c82*_c82)*_c83 - 1/6*_c82*_c83 + xb4)/_t131 if (_t131 := (pi*alpha*ntarget_)) else _div((2/3)*(-3/2*_c80*_c81 - 1/3*(_c82*_c82*_c82)*_c83 - 1/6*_c82*_c83 + xb4), _t131))) or _t132 != _t132) else _t133)**(1/3)) or _t134 != _t134) else _t135))*_t130))) else _div(ez_, _t136)) if (nmode_ == 3.0) else ((ez_/_t124 if (_t124 := (_c76 + (32/3)*(alpha*alpha)*(r_*r_))) else _div(ez_, _t124)) if (nmode_ == 4.0) else (narrpsi_ if (nmode_ == 5.0) else (1/1000)*_c75 + floor_))))) or _t143 != _t143) else _t144)
+        narrive_ = (_t131 if ((_t131 := 2.0*nnoise_) > (_t132 := ((_t129 if ((_t129 := (_t127 if ((_t127 := 0.0) > (_t128 := 6.0*sighat_) or _t127 != _t127) else _t128)) > (_t130 := (_t125 if ((_t125 := (1/4)*_c75) < (_t126 := (1/8)*tol) or _t125 != _t125) else _t126)) or _t129 != _t129) else _t130) if ((nmode_ == 1.0) or (nmode_ == 2.0)) else ((ez_/_t124 if (_t124 := (_c76 + 9.0*pi*alpha*((_t118 := (_t122 if ((_t122 := r_) > (_t123 := (_t120 if ((_t120 := 0.0) > (_t121 := _c77 + ((2/3)*(-3/2*_c80*_c81 - 1/3*(_c82*_c82*_c82)*_c83 - 1/6*_c82*_c83 + xb4)/_t119 if (_t119 := (pi*alpha*ntarget_)) else _div((2/3)*(-3/2*_c80*_c81 - 1/3*(_c82*_c82*_c82)*_c83 - 1/6*_c82*_c83 + xb4), _t119))) or _t120 != _t120) else _t121)**(1/3)) or _t122 != _t122) else _t123))*_t118))) else _div(ez_, _t124)) if (nmode_ == 3.0) else ((ez_/_t112 if (_t112 := (_c76 + (32/3)*(alpha*alpha)*(r_*r_))) else _div(ez_, _t112)) if (nmode_ == 4.0) else (narrpsi_ if (nmode_ == 5.0) else (1/1000)*_c75 + floor_))))) or _t131 != _t131) else _t132)
         _c84 = (1/1000000)*(dt*dt)
         det1_ = -(sa1n_*sa1n_) + (_c84 + s111n_)*(_c84 + saa1n_)
         _c85 = (1/1000000)*(dt*dt)
-        graw1_ = ((-sa1n_*sx1n_ + (_c85 + s111n_)*(_c85 + sxa1n_))/_t145 if (_t145 := det1_) else _div((-sa1n_*sx1n_ + (_c85 + s111n_)*(_c85 + sxa1n_)), _t145))
+        graw1_ = ((-sa1n_*sx1n_ + (_c85 + s111n_)*(_c85 + sxa1n_))/_t133 if (_t133 := det1_) else _div((-sa1n_*sx1n_ + (_c85 + s111n_)*(_c85 + sxa1n_)), _t133))
         _c86 = (1/1000000)*(dt*dt)
-        braw1_ = ((-sa1n_*(_c86 + sxa1n_) + sx1n_*(_c86 + saa1n_))/_t146 if (_t146 := det1_) else _div((-sa1n_*(_c86 + sxa1n_) + sx1n_*(_c86 + saa1n_)), _t146))
-        s21_ = (_t147 if ((_t147 := (1/1000000000000)*sxx1n_) > (_t148 := -braw1_*sx1n_ - graw1_*sxa1n_ + sxx1n_) or _t147 != _t147) else _t148)/(_t149 if ((_t149 := 1.0) > (_t150 := m45 + (-2.0)) or _t149 != _t149) else _t150)
-        se1_ = (sqrt(_t152) if (_t152 := (s21_*((1/1000000)*(dt*dt) + saa1n_)/_t151 if (_t151 := det1_) else _div(s21_*((1/1000000)*(dt*dt) + saa1n_), _t151))) >= 0 else nan)
-        seg1_ = (sqrt(_t154) if (_t154 := (s21_*((1/1000000)*(dt*dt) + s111n_)/_t153 if (_t153 := det1_) else _div(s21_*((1/1000000)*(dt*dt) + s111n_), _t153))) >= 0 else nan)
-        g1h_ = ((_t157 if ((_t157 := 1/2) > (_t158 := (_t155 if ((_t155 := 2.0) < (_t156 := graw1_) or _t155 != _t155) else _t156)) or _t157 != _t157) else _t158) if ((m45 >= 6.0) and (seg1_ < (1/4)*abs(graw1_ + (-1.0)))) else 1.0)
-        b1h_ = ((_t161 if ((_t161 := -1/10) > (_t162 := (_t159 if ((_t159 := 1/10) < (_t160 := braw1_) or _t159 != _t159) else _t160)) or _t161 != _t161) else _t162) if ((m45 >= 6.0) and (abs(braw1_) > (_t163 if ((_t163 := 0.0) > (_t164 := 4.0*se1_) or _t163 != _t163) else _t164))) else 0.0)
+        braw1_ = ((-sa1n_*(_c86 + sxa1n_) + sx1n_*(_c86 + saa1n_))/_t134 if (_t134 := det1_) else _div((-sa1n_*(_c86 + sxa1n_) + sx1n_*(_c86 + saa1n_)), _t134))
+        s21_ = (_t135 if ((_t135 := (1/1000000000000)*sxx1n_) > (_t136 := -braw1_*sx1n_ - graw1_*sxa1n_ + sxx1n_) or _t135 != _t135) else _t136)/(_t137 if ((_t137 := 1.0) > (_t138 := m45 + (-2.0)) or _t137 != _t137) else _t138)
+        se1_ = (sqrt(_t140) if (_t140 := (s21_*((1/1000000)*(dt*dt) + saa1n_)/_t139 if (_t139 := det1_) else _div(s21_*((1/1000000)*(dt*dt) + saa1n_), _t139))) >= 0 else nan)
+        seg1_ = (sqrt(_t142) if (_t142 := (s21_*((1/1000000)*(dt*dt) + s111n_)/_t141 if (_t141 := det1_) else _div(s21_*((1/1000000)*(dt*dt) + s111n_), _t141))) >= 0 else nan)
+        g1h_ = ((_t145 if ((_t145 := 1/2) > (_t146 := (_t143 if ((_t143 := 2.0) < (_t144 := graw1_) or _t143 != _t143) else _t144)) or _t145 != _t145) else _t146) if ((m45 >= 6.0) and (seg1_ < (1/4)*abs(graw1_ + (-1.0)))) else 1.0)
+        b1h_ = ((_t149 if ((_t149 := -1/10) > (_t150 := (_t147 if ((_t147 := 1/10) < (_t148 := braw1_) or _t147 != _t147) else _t148)) or _t149 != _t149) else _t150) if ((m45 >= 6.0) and (abs(braw1_) > (_t151 if ((_t151 := 0.0) > (_t152 := 4.0*se1_) or _t151 != _t151) else _t152))) else 0.0)
         _c87 = (1/1000000)*(dt*dt)
         det2_ = -(sa2n_*sa2n_) + (_c87 + s112n_)*(_c87 + saa2n_)
         _c88 = (1/1000000)*(dt*dt)
-        graw2_ = ((-sa2n_*sx2n_ + (_c88 + s112n_)*(_c88 + sxa2n_))/_t165 if (_t165 := det2_) else _div((-sa2n_*sx2n_ + (_c88 + s112n_)*(_c88 + sxa2n_)), _t165))
+        graw2_ = ((-sa2n_*sx2n_ + (_c88 + s112n_)*(_c88 + sxa2n_))/_t153 if (_t153 := det2_) else _div((-sa2n_*sx2n_ + (_c88 + s112n_)*(_c88 + sxa2n_)), _t153))
         _c89 = (1/1000000)*(dt*dt)
-        braw2_ = ((-sa2n_*(_c89 + sxa2n_) + sx2n_*(_c89 + saa2n_))/_t166 if (_t166 := det2_) else _div((-sa2n_*(_c89 + sxa2n_) + sx2n_*(_c89 + saa2n_)), _t166))
-        s22_ = (_t167 if ((_t167 := (1/1000000000000)*sxx2n_) > (_t168 := -braw2_*sx2n_ - graw2_*sxa2n_ + sxx2n_) or _t167 != _t167) else _t168)/(_t169 if ((_t169 := 1.0) > (_t170 := m45 + (-2.0)) or _t169 != _t169) else _t170)
-        se2_ = (sqrt(_t172) if (_t172 := (s22_*((1/1000000)*(dt*dt) + saa2n_)/_t171 if (_t171 := det2_) else _div(s22_*((1/1000000)*(dt*dt) + saa2n_), _t171))) >= 0 else nan)
-        seg2_ = (sqrt(_t174) if (_t174 := (s22_*((1/1000000)*(dt*dt) + s112n_)/_t173 if (_t173 := det2_) else _div(s22_*((1/1000000)*(dt*dt) + s112n_), _t173))) >= 0 else nan)
-        g2h_ = ((_t177 if ((_t177 := 1/2) > (_t178 := (_t175 if ((_t175 := 2.0) < (_t176 := graw2_) or _t175 != _t175) else _t176)) or _t177 != _t177) else _t178) if ((m45 >= 6.0) and (seg2_ < (1/4)*abs(graw2_ + (-1.0)))) else 1.0)
-        b2h_ = ((_t181 if ((_t181 := -1/10) > (_t182 := (_t179 if ((_t179 := 1/10) < (_t180 := braw2_) or _t179 != _t179) else _t180)) or _t181 != _t181) else _t182) if ((m45 >= 6.0) and (abs(braw2_) > (_t183 if ((_t183 := 0.0) > (_t184 := 4.0*se2_) or _t183 != _t183) else _t184))) else 0.0)
+        braw2_ = ((-sa2n_*(_c89 + sxa2n_) + sx2n_*(_c89 + saa2n_))/_t154 if (_t154 := det2_) else _div((-sa2n_*(_c89 + sxa2n_) + sx2n_*(_c89 + saa2n_)), _t154))
+        s22_ = (_t155 if ((_t155 := (1/1000000000000)*sxx2n_) > (_t156 := -braw2_*sx2n_ - graw2_*sxa2n_ + sxx2n_) or _t155 != _t155) else _t156)/(_t157 if ((_t157 := 1.0) > (_t158 := m45 + (-2.0)) or _t157 != _t157) else _t158)
+        se2_ = (sqrt(_t160) if (_t160 := (s22_*((1/1000000)*(dt*dt) + saa2n_)/_t159 if (_t159 := det2_) else _div(s22_*((1/1000000)*(dt*dt) + saa2n_), _t159))) >= 0 else nan)
+        seg2_ = (sqrt(_t162) if (_t162 := (s22_*((1/1000000)*(dt*dt) + s112n_)/_t161 if (_t161 := det2_) else _div(s22_*((1/1000000)*(dt*dt) + s112n_), _t161))) >= 0 else nan)
+        g2h_ = ((_t165 if ((_t165 := 1/2) > (_t166 := (_t163 if ((_t163 := 2.0) < (_t164 := graw2_) or _t163 != _t163) else _t164)) or _t165 != _t165) else _t166) if ((m45 >= 6.0) and (seg2_ < (1/4)*abs(graw2_ + (-1.0)))) else 1.0)
+        b2h_ = ((_t169 if ((_t169 := -1/10) > (_t170 := (_t167 if ((_t167 := 1/10) < (_t168 := braw2_) or _t167 != _t167) else _t168)) or _t169 != _t169) else _t170) if ((m45 >= 6.0) and (abs(braw2_) > (_t171 if ((_t171 := 0.0) > (_t172 := 4.0*se2_) or _t171 != _t171) else _t172))) else 0.0)
     else:
         size_ = ez_ = need1_ = need2_ = steer1_ = steer2_ = snear_ = scon_ = choice_ = grow2_ = z1eff_ = nstall_ = npend_ = nstatus_ = nmode_ = psi0_ = nsign_ = ntarget_ = tau0_ = nnoise_ = narrive_ = g1h_ = b1h_ = g2h_ = b2h_ = 0.0
     ga1_ = (g1h_ if (over_ > 1/2) else m48 + 1.0)
@@ -338,8 +338,8 @@ def crosschain_digital_step_g0_plain(x, m, t, alpha, dt, tol, u_max, theta, thet
     taua_ = (tau0_ if (over_ > 1/2) else tauc_)
     ka_ = (kk_ if (over_ > 1/2) else m11)
     arrivea_ = (narrive_ if (over_ > 1/2) else m19)
-    speedr_ = ((abs(tau0_)/_t187 if (_t187 := (_t185 if ((_t185 := 0.0) > (_t186 := 2.0*dt) or _t185 != _t185) else _t186)) else _div(abs(tau0_), _t187)) if (over_ > 1/2) else m6)
-    speeda_ = (_t188 if ((_t188 := 1.0) < (_t189 := speedr_) or _t188 != _t188) else _t189)
+    speedr_ = ((abs(tau0_)/_t175 if (_t175 := (_t173 if ((_t173 := 0.0) > (_t174 := 2.0*dt) or _t173 != _t173) else _t174)) else _div(abs(tau0_), _t175)) if (over_ > 1/2) else m6)
+    speeda_ = (_t176 if ((_t176 := 1.0) < (_t177 := speedr_) or _t176 != _t176) else _t177)
     pseta_ = ((1/2)*pi*_floor(2.0*psi0_/pi + 1/2) if (over_ > 1/2) else m20)
     statuso_ = (m3 if (m3 > 1/2) else (1.0 if (done_b_ > 1/2) else (nstatus_ if (over_ > 1/2) else 0.0)))
     term_ = (1.0 if (statuso_ > 1/2) else 0.0)
@@ -357,23 +357,23 @@ def crosschain_digital_step_g0_plain(x, m, t, alpha, dt, tol, u_max, theta, thet
         ub2u_ = 0.0
     else:
         ub2u_ = -_c92*(-_c91*sin_phi_ + 4.0*signa_*(sin_phi_*sin_phi_*sin_phi_))
-    umag_ = (_t192 if ((_t192 := (abs(cos_th_*ub2u_ + sin_th_*ub1u_)/_t190 if (_t190 := ga2_) else _div(abs(cos_th_*ub2u_ + sin_th_*ub1u_), _t190))) > (_t193 := (abs(cos_th_*ub1u_ - sin_th_*ub2u_)/_t191 if (_t191 := ga1_) else _div(abs(cos_th_*ub1u_ - sin_th_*ub2u_), _t191))) or _t192 != _t192) else _t193)
-    sunit_ = (_t194 if ((_t194 := 1.0) < (_t195 := speeda_) or _t194 != _t194) else _t195)
-    sig0_ = ((_t197 if ((_t197 := sunit_) < (_t198 := (u_max/_t196 if (_t196 := umag_) else _div(u_max, _t196))) or _t197 != _t197) else _t198) if ((u_max > 0.0) and (umag_ > 0.0)) else sunit_)
-    sraw_ = (taua_/_t199 if (_t199 := dt) else _div(taua_, _t199))
+    umag_ = (_t180 if ((_t180 := (abs(cos_th_*ub2u_ + sin_th_*ub1u_)/_t178 if (_t178 := ga2_) else _div(abs(cos_th_*ub2u_ + sin_th_*ub1u_), _t178))) > (_t181 := (abs(cos_th_*ub1u_ - sin_th_*ub2u_)/_t179 if (_t179 := ga1_) else _div(abs(cos_th_*ub1u_ - sin_th_*ub2u_), _t179))) or _t180 != _t180) else _t181)
+    sunit_ = (_t182 if ((_t182 := 1.0) < (_t183 := speeda_) or _t182 != _t182) else _t183)
+    sig0_ = ((_t185 if ((_t185 := sunit_) < (_t186 := (u_max/_t184 if (_t184 := umag_) else _div(u_max, _t184))) or _t185 != _t185) else _t186) if ((u_max > 0.0) and (umag_ > 0.0)) else sunit_)
+    sraw_ = (taua_/_t187 if (_t187 := dt) else _div(taua_, _t187))
     land_ = (1.0 if (abs(sraw_) <= (1000000001/1000000000)*sig0_) else 0.0)
-    sig1_ = (_t202 if ((_t202 := -sig0_) > (_t203 := (_t200 if ((_t200 := sig0_) < (_t201 := sraw_) or _t200 != _t200) else _t201)) or _t202 != _t202) else _t203)
+    sig1_ = (_t190 if ((_t190 := -sig0_) > (_t191 := (_t188 if ((_t188 := sig0_) < (_t189 := sraw_) or _t188 != _t188) else _t189)) or _t190 != _t190) else _t191)
     dpsi_ = (dt*ka_*sig1_*signa_ if (modea_ == 5.0) else 0.0)
     if ((modea_ == 3.0) or (modea_ == 4.0) or (modea_ == 7.0)):
         _c93 = phiraw_ - pseta_
         perr_ = atan2(sin(_c93), cos(_c93))
     else:
         perr_ = 0.0
-    dband_ = (_t207 if ((_t207 := 1/2000) > (_t208 := (6.0*sighat_/_t206 if (_t206 := (_t204 if ((_t204 := r_) > (_t205 := tol) or _t204 != _t204) else _t205)) else _div(6.0*sighat_, _t206))) or _t207 != _t207) else _t208)
-    mu2h_ = -(_t216 if ((_t216 := (-1.0)) > (_t217 := (_t214 if ((_t214 := 1.0) < (_t215 := ((1/4000)*(perr_ - (_t211 if ((_t211 := -1/2000) > (_t212 := (_t209 if ((_t209 := 1/2000) < (_t210 := perr_) or _t209 != _t209) else _t210)) or _t211 != _t211) else _t212))/_t213 if (_t213 := (dband_*dt)) else _div((1/4000)*(perr_ - (_t211 if ((_t211 := -1/2000) > (_t212 := (_t209 if ((_t209 := 1/2000) < (_t210 := perr_) or _t209 != _t209) else _t210)) or _t211 != _t211) else _t212)), _t213))) or _t214 != _t214) else _t215)) or _t216 != _t216) else _t217)
+    dband_ = (_t195 if ((_t195 := 1/2000) > (_t196 := (6.0*sighat_/_t194 if (_t194 := (_t192 if ((_t192 := r_) > (_t193 := tol) or _t192 != _t192) else _t193)) else _div(6.0*sighat_, _t194))) or _t195 != _t195) else _t196)
+    mu2h_ = -(_t204 if ((_t204 := (-1.0)) > (_t205 := (_t202 if ((_t202 := 1.0) < (_t203 := ((1/4000)*(perr_ - (_t199 if ((_t199 := -1/2000) > (_t200 := (_t197 if ((_t197 := 1/2000) < (_t198 := perr_) or _t197 != _t197) else _t198)) or _t199 != _t199) else _t200))/_t201 if (_t201 := (dband_*dt)) else _div((1/4000)*(perr_ - (_t199 if ((_t199 := -1/2000) > (_t200 := (_t197 if ((_t197 := 1/2000) < (_t198 := perr_) or _t197 != _t197) else _t198)) or _t199 != _t199) else _t200)), _t201))) or _t202 != _t202) else _t203)) or _t204 != _t204) else _t205)
     phim_ = phiraw_ + (1/2)*(dpsi_ if (modea_ == 5.0) else dt*mu2h_)
     _c94 = r_*sin(phim_)
-    ubf1_ = (-_c94*ka_*sig1_*signa_ if (modea_ == 5.0) else (-_c94*mu2h_ + sig1_*signa_*((_t218 := cos(phim_))*_t218) if ((modea_ == 3.0) or (modea_ == 4.0) or (modea_ == 7.0)) else sig1_*ub1u_))
+    ubf1_ = (-_c94*ka_*sig1_*signa_ if (modea_ == 5.0) else (-_c94*mu2h_ + sig1_*signa_*((_t206 := cos(phim_))*_t206) if ((modea_ == 3.0) or (modea_ == 4.0) or (modea_ == 7.0)) else sig1_*ub1u_))
     _c95 = sig1_*signa_
     _c97 = sin(phim_)
     _c98 = (_c97*_c97)
@@ -392,17 +392,17 @@ def crosschain_digital_step_g0_plain(x, m, t, alpha, dt, tol, u_max, theta, thet
     _c103 = (steer2_ > 1/2)
     pland_ = (m14 if (over_ <= 1/2) else ((-1.0) if _c103 else (0.0 if ((nmode_ == 4.0) or (nmode_ == 7.0) or (cyclen_ != m4) or ((need2_ < 1/2) and (_c103 or (ez_ >= abs(z2_)))) or (not ((need1_ < 1/2) and ((steer1_ > 1/2) or (ez_ >= abs(z1eff_)))))) else grow2_ + 1.0)))
     _c104 = 6.0*sighat_*((r_*r_) + 1.0)
-    zerr_ = -(_t221 if ((_t221 := -_c104) > (_t222 := (_t219 if ((_t219 := 0.0) < (_t220 := _c104) or _t219 != _t219) else _t220)) or _t221 != _t221) else _t222)
+    zerr_ = -(_t209 if ((_t209 := -_c104) > (_t210 := (_t207 if ((_t207 := 0.0) < (_t208 := _c104) or _t207 != _t207) else _t208)) or _t209 != _t209) else _t210)
     _c105 = 6.0*sighat_*((r_*r_) + 1.0)
-    cle1_ = -(_t225 if ((_t225 := -_c105) > (_t226 := (_t223 if ((_t223 := 0.0) < (_t224 := _c105) or _t223 != _t223) else _t224)) or _t225 != _t225) else _t226)
+    cle1_ = -(_t213 if ((_t213 := -_c105) > (_t214 := (_t211 if ((_t211 := 0.0) < (_t212 := _c105) or _t211 != _t211) else _t212)) or _t213 != _t213) else _t214)
     _c106 = 6.0*sighat_*((r_*r_) + 1.0)
-    cle2_ = -(_t229 if ((_t229 := -_c106) > (_t230 := (_t227 if ((_t227 := 0.0) < (_t228 := _c106) or _t227 != _t227) else _t228)) or _t229 != _t229) else _t230)
+    cle2_ = -(_t217 if ((_t217 := -_c106) > (_t218 := (_t215 if ((_t215 := 0.0) < (_t216 := _c106) or _t215 != _t215) else _t216)) or _t217 != _t217) else _t218)
     u1r_ = cos_th_*ubf1_ - sin_th_*ubf2_
     u2r_ = cos_th_*ubf2_ + sin_th_*ubf1_
-    snt1_ = ((-ba1_ + u1r_)/_t231 if (_t231 := ga1_) else _div((-ba1_ + u1r_), _t231))
-    snt2_ = ((-ba2_ + u2r_)/_t232 if (_t232 := ga2_) else _div((-ba2_ + u2r_), _t232))
-    _c107 = (_t233 if ((_t233 := abs(snt1_)) > (_t234 := abs(snt2_)) or _t233 != _t233) else _t234)
-    clamp_ = ((_t236 if ((_t236 := 1.0) < (_t237 := (u_max/_t235 if (_t235 := _c107) else _div(u_max, _t235))) or _t236 != _t236) else _t237) if ((_c107 > u_max) and (u_max > 0.0)) else 1.0)
+    snt1_ = ((-ba1_ + u1r_)/_t219 if (_t219 := ga1_) else _div((-ba1_ + u1r_), _t219))
+    snt2_ = ((-ba2_ + u2r_)/_t220 if (_t220 := ga2_) else _div((-ba2_ + u2r_), _t220))
+    _c107 = (_t221 if ((_t221 := abs(snt1_)) > (_t222 := abs(snt2_)) or _t221 != _t221) else _t222)
+    clamp_ = ((_t224 if ((_t224 := 1.0) < (_t225 := (u_max/_t223 if (_t223 := _c107) else _div(u_max, _t223))) or _t224 != _t224) else _t225) if ((_c107 > u_max) and (u_max > 0.0)) else 1.0)
     _c108 = ba2_ + clamp_*ga2_*snt2_
     _c109 = ba1_ + clamp_*ga1_*snt1_
     _c110 = _c109*dt + x1
@@ -429,7 +429,7 @@ def crosschain_digital_step_g0_plain(x, m, t, alpha, dt, tol, u_max, theta, thet
     _c122 = (cyclen_ != m4)
     _c123 = ((need1_ < 1/2) and (_c120 or (ez_ >= abs(z1eff_))))
     _c124 = (steer2_ > 1/2)
-    return (u1o_, u2o_, 1.0, th_, modeo_, statusf_, cyclen_, targeta_, speeda_, signa_, dpsi_ + (psi0_ if _c116 else psiu_), m9 + (1.0 if ((m2 != modeo_) and (started_b_ != 0.0)) else 0.0), (size_ if _c118 else m10), ka_, rmaxn_, (m13 if _c119 else ((-1.0) if _c120 else (0.0 if (_c121 or _c122 or _c123 or (nmode_ == 3.0)) else (2.0 if ((scon_ == snear_) and (choice_ != 2.0)) else choice_ + 1.0)))), (m14 if _c119 else ((-1.0) if _c124 else (0.0 if (_c121 or _c122 or (not _c123) or (nmode_ == 4.0) or ((need2_ < 1/2) and (_c124 or (ez_ >= abs(z2_))))) else grow2_ + 1.0))), dt*abs(sig1_) + (0.0 if _c116 else m15), (tau0_ if _c116 else m16), (0.0 if _c116 else m17) + 1.0, land_ + (0.0 if _c116 else m18), arrivea_, pseta_, (size_ if _c117 else m21), (nstall_ if _c116 else m22), m23 + (1.0 if _c116 else 0.0), ((-ba1_ + cout1_)/_t238 if (_t238 := ga1_) else _div((-ba1_ + cout1_), _t238)), ((-ba2_ + cout2_)/_t239 if (_t239 := ga2_) else _div((-ba2_ + cout2_), _t239)), m24, m25, m26, m27, t, x1, x2, saa1n_, sa1n_, s111n_, sxa1n_, sx1n_, saa2n_, sa2n_, s112n_, sxa2n_, sx2n_, sxx1n_, sxx2n_, nsamp_, cout1_, cout2_, ga1_ + (-1.0), ba1_, ga2_ + (-1.0), ba2_, (0.0 if _c118 else (1.0 if (not ((modea_ == 1.0) or (modea_ == 2.0))) else m52)), (npend_ if _c116 else m53), m54 + (1.0 if (_c116 and (npend_ > 1/2)) else 0.0), (nnoise_ if _c116 else m55), e1n_, e2n_, nc0_, nc1_, (0.0 if (_c116 and (stop_ <= 1/2)) else (m60 + 1.0 if _c116 else m60)), 0.0, 0.0)
+    return (u1o_, u2o_, 1.0, th_, modeo_, statusf_, cyclen_, targeta_, speeda_, signa_, dpsi_ + (psi0_ if _c116 else psiu_), m9 + (1.0 if ((m2 != modeo_) and (started_b_ != 0.0)) else 0.0), (size_ if _c118 else m10), ka_, rmaxn_, (m13 if _c119 else ((-1.0) if _c120 else (0.0 if (_c121 or _c122 or _c123 or (nmode_ == 3.0)) else (2.0 if ((scon_ == snear_) and (choice_ != 2.0)) else choice_ + 1.0)))), (m14 if _c119 else ((-1.0) if _c124 else (0.0 if (_c121 or _c122 or (not _c123) or (nmode_ == 4.0) or ((need2_ < 1/2) and (_c124 or (ez_ >= abs(z2_))))) else grow2_ + 1.0))), dt*abs(sig1_) + (0.0 if _c116 else m15), (tau0_ if _c116 else m16), (0.0 if _c116 else m17) + 1.0, land_ + (0.0 if _c116 else m18), arrivea_, pseta_, (size_ if _c117 else m21), (nstall_ if _c116 else m22), m23 + (1.0 if _c116 else 0.0), ((-ba1_ + cout1_)/_t226 if (_t226 := ga1_) else _div((-ba1_ + cout1_), _t226)), ((-ba2_ + cout2_)/_t227 if (_t227 := ga2_) else _div((-ba2_ + cout2_), _t227)), m24, m25, m26, m27, t, x1, x2, saa1n_, sa1n_, s111n_, sxa1n_, sx1n_, saa2n_, sa2n_, s112n_, sxa2n_, sx2n_, sxx1n_, sxx2n_, nsamp_, cout1_, cout2_, ga1_ + (-1.0), ba1_, ga2_ + (-1.0), ba2_, (0.0 if _c118 else (1.0 if (not ((modea_ == 1.0) or (modea_ == 2.0))) else m52)), (npend_ if _c116 else m53), m54 + (1.0 if (_c116 and (npend_ > 1/2)) else 0.0), (nnoise_ if _c116 else m55), e1n_, e2n_, nc0_, nc1_, (0.0 if (_c116 and (stop_ <= 1/2)) else (m60 + 1.0 if _c116 else m60)), 0.0, 0.0)
 
 
 def crosschain_digital_step_gpi_plain(x, m, t, alpha, dt, tol, u_max, theta, theta_fixed, direction, d2_point):
@@ -472,26 +472,26 @@ def crosschain_digital_step_gpi_plain(x, m, t, alpha, dt, tol, u_max, theta, the
     theta_in = theta
     started_b_ = (1.0 if (m0 > 1/2) else 0.0)
     hprev_ = (-m30 + t if ((started_b_ == 1.0) and (m30 < t)) else dt)
-    wgt1_ = (1.0/_t6 if (_t6 := (((_t1 := m24 - m26)*_t1) + ((_t2 := m24*(m48 + 1.0) + m49)*_t2) + 1/1000000 + (4.0*(_t3 if ((_t3 := 0.0) > (_t4 := -1/4*m58 - m59) or _t3 != _t3) else _t4)/_t5 if (_t5 := (dt*dt)) else _div(4.0*(_t3 if ((_t3 := 0.0) > (_t4 := -1/4*m58 - m59) or _t3 != _t3) else _t4), _t5)))) else _div(1.0, _t6))
+    wgt1_ = 1.0/((m24*m24) + 1/100)
     saa1n_ = ((hprev_*hprev_)*(m24*m24)*wgt1_ + m33 if (started_b_ == 1.0) else 0.0)
     sa1n_ = ((hprev_*hprev_)*m24*wgt1_ + m34 if (started_b_ == 1.0) else 0.0)
     s111n_ = ((hprev_*hprev_)*wgt1_ + m35 if (started_b_ == 1.0) else 0.0)
     sxa1n_ = (hprev_*m24*wgt1_*(-m31 + x1) + m36 if (started_b_ == 1.0) else 0.0)
     sx1n_ = (hprev_*wgt1_*(-m31 + x1) + m37 if (started_b_ == 1.0) else 0.0)
-    sxx1n_ = (m43 + wgt1_*((_t7 := -m31 + x1)*_t7) if (started_b_ == 1.0) else 0.0)
-    wgt2_ = (1.0/_t13 if (_t13 := (((_t8 := m25 - m27)*_t8) + ((_t9 := m25*(m50 + 1.0) + m51)*_t9) + 1/1000000 + (4.0*(_t10 if ((_t10 := 0.0) > (_t11 := -1/4*m58 - m59) or _t10 != _t10) else _t11)/_t12 if (_t12 := (dt*dt)) else _div(4.0*(_t10 if ((_t10 := 0.0) > (_t11 := -1/4*m58 - m59) or _t10 != _t10) else _t11), _t12)))) else _div(1.0, _t13))
+    sxx1n_ = (m43 + wgt1_*((_t1 := -m31 + x1)*_t1) if (started_b_ == 1.0) else 0.0)
+    wgt2_ = 1.0/((m25*m25) + 1/100)
     saa2n_ = ((hprev_*hprev_)*(m25*m25)*wgt2_ + m38 if (started_b_ == 1.0) else 0.0)
     sa2n_ = ((hprev_*hprev_)*m25*wgt2_ + m39 if (started_b_ == 1.0) else 0.0)
     s112n_ = ((hprev_*hprev_)*wgt2_ + m40 if (started_b_ == 1.0) else 0.0)
     sxa2n_ = (hprev_*m25*wgt2_*(-m32 + x2) + m41 if (started_b_ == 1.0) else 0.0)
     sx2n_ = (hprev_*wgt2_*(-m32 + x2) + m42 if (started_b_ == 1.0) else 0.0)
-    sxx2n_ = (m44 + wgt2_*((_t14 := -m32 + x2)*_t14) if (started_b_ == 1.0) else 0.0)
+    sxx2n_ = (m44 + wgt2_*((_t2 := -m32 + x2)*_t2) if (started_b_ == 1.0) else 0.0)
     e1n_ = (-hprev_*(m24*(m48 + 1.0) + m49) - m31 + x1 if (started_b_ == 1.0) else 0.0)
     e2n_ = (-hprev_*(m25*(m50 + 1.0) + m51) - m32 + x2 if (started_b_ == 1.0) else 0.0)
     nsamp_ = (m45 + 1.0 if (started_b_ == 1.0) else 0.0)
     nc0_ = ((1/400)*(e1n_*e1n_) + (1/400)*(e2n_*e2n_) + (199/200)*m58 if (started_b_ == 1.0) else 0.0)
     nc1_ = ((1/400)*e1n_*m56 + (1/400)*e2n_*m57 + (199/200)*m59 if (started_b_ == 1.0) else 0.0)
-    sighat_ = sqrt(2.0)*sqrt((_t15 if ((_t15 := 0.0) > (_t16 := -1/4*nc0_ - nc1_) or _t15 != _t15) else _t16))
+    sighat_ = sqrt(2.0)*sqrt((_t3 if ((_t3 := 0.0) > (_t4 := -1/4*nc0_ - nc1_) or _t3 != _t3) else _t4))
     th_ = (m1 if (started_b_ == 1.0) else (theta_in if (theta_fixed > 1/2) else (atan2(x2, x1) if ((x1*x1) + (x2*x2) > 0.0) else 0.0)))
     cos_th_ = cos(th_)
     sin_th_ = sin(th_)
@@ -503,13 +503,13 @@ def crosschain_digital_step_gpi_plain(x, m, t, alpha, dt, tol, u_max, theta, the
     zeta_ = (1/4)*(3.0*x3 + 3.0*xb1*xb2)/alpha
     m_ = (a_*a_) + (1/3)*(zeta_*zeta_)
     q_ = a_*(-2.0*(a_*a_) + (zeta_*zeta_))
-    arg_ = (_t21 if ((_t21 := (-1.0)) > (_t22 := (_t19 if ((_t19 := 1.0) < (_t20 := (-1/2*q_/_t18 if (_t18 := ((_t17 := m_)*_sqrt(_t17))) else _div(-1/2*q_, _t18))) or _t19 != _t19) else _t20)) or _t21 != _t21) else _t22)
-    w0_ = (0.0 if (m_ <= 0.0) else -a_ + 2.0*(sqrt(_t23) if (_t23 := m_) >= 0 else nan)*cos((1/3)*(acos(_t24) if -1.0 <= (_t24 := arg_) <= 1.0 else nan)))
+    arg_ = (_t9 if ((_t9 := (-1.0)) > (_t10 := (_t7 if ((_t7 := 1.0) < (_t8 := (-1/2*q_/_t6 if (_t6 := ((_t5 := m_)*_sqrt(_t5))) else _div(-1/2*q_, _t6))) or _t7 != _t7) else _t8)) or _t9 != _t9) else _t10)
+    w0_ = (0.0 if (m_ <= 0.0) else -a_ + 2.0*(sqrt(_t11) if (_t11 := m_) >= 0 else nan)*cos((1/3)*(acos(_t12) if -1.0 <= (_t12 := arg_) <= 1.0 else nan)))
     dP0_ = 6.0*a_*w0_ + 3.0*(w0_*w0_) - (zeta_*zeta_)
-    w1_ = w0_ - (((-4.0*(a_*a_*a_) + 3.0*a_*(w0_*w0_) + (w0_*w0_*w0_) - w0_*(zeta_*zeta_))/_t25 if (_t25 := dP0_) else _div((-4.0*(a_*a_*a_) + 3.0*a_*(w0_*w0_) + (w0_*w0_*w0_) - w0_*(zeta_*zeta_)), _t25)) if (dP0_ > 0.0) else 0.0)
+    w1_ = w0_ - (((-4.0*(a_*a_*a_) + 3.0*a_*(w0_*w0_) + (w0_*w0_*w0_) - w0_*(zeta_*zeta_))/_t13 if (_t13 := dP0_) else _div((-4.0*(a_*a_*a_) + 3.0*a_*(w0_*w0_) + (w0_*w0_*w0_) - w0_*(zeta_*zeta_)), _t13)) if (dP0_ > 0.0) else 0.0)
     dP1_ = 6.0*a_*w1_ + 3.0*(w1_*w1_) - (zeta_*zeta_)
-    w2_ = w1_ - (((-4.0*(a_*a_*a_) + 3.0*a_*(w1_*w1_) + (w1_*w1_*w1_) - w1_*(zeta_*zeta_))/_t26 if (_t26 := dP1_) else _div((-4.0*(a_*a_*a_) + 3.0*a_*(w1_*w1_) + (w1_*w1_*w1_) - w1_*(zeta_*zeta_)), _t26)) if (dP1_ > 0.0) else 0.0)
-    r_ = sqrt((_t27 if ((_t27 := 0.0) > (_t28 := w2_) or _t27 != _t27) else _t28))
+    w2_ = w1_ - (((-4.0*(a_*a_*a_) + 3.0*a_*(w1_*w1_) + (w1_*w1_*w1_) - w1_*(zeta_*zeta_))/_t14 if (_t14 := dP1_) else _div((-4.0*(a_*a_*a_) + 3.0*a_*(w1_*w1_) + (w1_*w1_*w1_) - w1_*(zeta_*zeta_)), _t14)) if (dP1_ > 0.0) else 0.0)
+    r_ = sqrt((_t15 if ((_t15 := 0.0) > (_t16 := w2_) or _t15 != _t15) else _t16))
     phiraw_ = atan2((1/4)*r_*(3.0*x3 + 3.0*xb1*xb2)/alpha, xb1*((r_*r_) + 2.0*(xb1*xb1)))
     phi_ = (phiraw_ - 2.0*pi if (phiraw_ > 0.0) else phiraw_)
     cos_phi_ = cos(phi_)
@@ -539,19 +539,19 @@ def crosschain_digital_step_gpi_plain(x, m, t, alpha, dt, tol, u_max, theta, the
         _c12 = _c10 + atan2(sin(_c11), -cos(_c11))
         _c13 = cos(_c12)
         _c14 = _c8*sin(_c12)
-        rstar_ = (_t30 if ((_t30 := 0.0) > (_t31 := _c7 + ((2/3)*(-1/3*(_c13*_c13*_c13)*_c14 - 1/6*_c13*_c14 - _c9*phib_ - pi*_c9 + xb4)/_t29 if (_t29 := (pi*alpha*m5)) else _div((2/3)*(-1/3*(_c13*_c13*_c13)*_c14 - 1/6*_c13*_c14 - _c9*phib_ - pi*_c9 + xb4), _t29))) or _t30 != _t30) else _t31)**(1/3)
+        rstar_ = (_t18 if ((_t18 := 0.0) > (_t19 := _c7 + ((2/3)*(-1/3*(_c13*_c13*_c13)*_c14 - 1/6*_c13*_c14 - _c9*phib_ - pi*_c9 + xb4)/_t17 if (_t17 := (pi*alpha*m5)) else _div((2/3)*(-1/3*(_c13*_c13*_c13)*_c14 - 1/6*_c13*_c14 - _c9*phib_ - pi*_c9 + xb4), _t17))) or _t18 != _t18) else _t19)**(1/3)
     else:
         rstar_ = 0.0
-    xinf_ = (_t38 if ((_t38 := (_t36 if ((_t36 := (_t34 if ((_t34 := (_t32 if ((_t32 := abs(x1)) > (_t33 := abs(x2)) or _t32 != _t32) else _t33)) > (_t35 := abs(x3)) or _t34 != _t34) else _t35)) > (_t37 := abs(x4)) or _t36 != _t36) else _t37)) > (_t39 := abs(x5)) or _t38 != _t38) else _t39)
+    xinf_ = (_t26 if ((_t26 := (_t24 if ((_t24 := (_t22 if ((_t22 := (_t20 if ((_t20 := abs(x1)) > (_t21 := abs(x2)) or _t20 != _t20) else _t21)) > (_t23 := abs(x3)) or _t22 != _t22) else _t23)) > (_t25 := abs(x4)) or _t24 != _t24) else _t25)) > (_t27 := abs(x5)) or _t26 != _t26) else _t27)
     done_b_ = (1.0 if ((tol >= xinf_) or (m3 > 1/2)) else 0.0)
     if (m2 == 5.0):
         _c15 = m8 - phi_
         psiu_ = m8 + atan2(sin(_c15), -cos(_c15))
     else:
         psiu_ = m8
-    _c16 = (1.0/_t40 if (_t40 := m7) else _div(1.0, _t40))
-    tauc_ = (m7*xb2 if (m2 == 1.0) else (m7*xb1 if (m2 == 2.0) else ((_c16*(-r_ + rstar_)/_t44 if (_t44 := cos_phi_) else _div(_c16*(-r_ + rstar_), _t44)) if (m2 == 3.0) else (((3/16)*_c16*z2_/_t43 if (_t43 := ((alpha*alpha)*(r_*r_))) else _div((3/16)*_c16*z2_, _t43)) if (m2 == 4.0) else ((m7*(m5 - psiu_)/_t42 if (_t42 := m11) else _div(m7*(m5 - psiu_), _t42)) if (m2 == 5.0) else (m5 + xb1 if (m2 == 6.0) else (((m5 - r_)/_t41 if (_t41 := abs(cos_phi_)) else _div((m5 - r_), _t41)) if (m2 == 7.0) else 0.0)))))))
-    rndtau_ = (((1/16384)*(_t45 if ((_t45 := r_) > (_t46 := rstar_) or _t45 != _t45) else _t46)/_t47 if (_t47 := abs(cos_phi_)) else _div((1/16384)*(_t45 if ((_t45 := r_) > (_t46 := rstar_) or _t45 != _t45) else _t46), _t47)) if (m2 == 3.0) else 0.0)
+    _c16 = (1.0/_t28 if (_t28 := m7) else _div(1.0, _t28))
+    tauc_ = (m7*xb2 if (m2 == 1.0) else (m7*xb1 if (m2 == 2.0) else ((_c16*(-r_ + rstar_)/_t32 if (_t32 := cos_phi_) else _div(_c16*(-r_ + rstar_), _t32)) if (m2 == 3.0) else (((3/16)*_c16*z2_/_t31 if (_t31 := ((alpha*alpha)*(r_*r_))) else _div((3/16)*_c16*z2_, _t31)) if (m2 == 4.0) else ((m7*(m5 - psiu_)/_t30 if (_t30 := m11) else _div(m7*(m5 - psiu_), _t30)) if (m2 == 5.0) else (m5 + xb1 if (m2 == 6.0) else (((m5 - r_)/_t29 if (_t29 := abs(cos_phi_)) else _div((m5 - r_), _t29)) if (m2 == 7.0) else 0.0)))))))
+    rndtau_ = (((1/16384)*(_t33 if ((_t33 := r_) > (_t34 := rstar_) or _t33 != _t33) else _t34)/_t35 if (_t35 := abs(cos_phi_)) else _div((1/16384)*(_t33 if ((_t33 := r_) > (_t34 := rstar_) or _t33 != _t33) else _t34), _t35)) if (m2 == 3.0) else 0.0)
     if ((m2 == 3.0) or (m2 == 4.0) or (m2 == 7.0)):
         _c17 = m20 - phi_
         psierr_ = atan2(sin(_c17), -cos(_c17))
@@ -564,21 +564,21 @@ def crosschain_digital_step_gpi_plain(x, m, t, alpha, dt, tol, u_max, theta, the
     _c21 = (m2 == 4.0)
     _c22 = (m2 == 7.0)
     _c23 = (m17 >= 3.0)
-    _c24 = (abs(psierr_) > (_t51 if ((_t51 := 1/20) > (_t52 := (12.0*sighat_/_t50 if (_t50 := (_t48 if ((_t48 := r_) > (_t49 := tol) or _t48 != _t48) else _t49)) else _div(12.0*sighat_, _t50))) or _t51 != _t51) else _t52))
+    _c24 = (abs(psierr_) > (_t39 if ((_t39 := 1/20) > (_t40 := (12.0*sighat_/_t38 if (_t38 := (_t36 if ((_t36 := r_) > (_t37 := tol) or _t36 != _t36) else _t37)) else _div(12.0*sighat_, _t38))) or _t39 != _t39) else _t40))
     _c25 = (abs(m16) - abs(tauc_) < (2/5)*m15 - m19 - 6.0*m55 - rndtau_)
     stop_ = (1.0 if ((_c23 or _c24) and (_c24 or _c25) and (_c20 or _c21 or _c22 or _c23) and (_c20 or _c21 or _c22 or _c25)) else 0.0)
     over_ = (1.0 if ((m18 >= 4.0) or (outc_ > 1/2) or (stop_ > 1/2) or (started_b_ != 1.0) or (m19 >= abs(tauc_))) else 0.0)
-    cycend_ = (1.0 if ((started_b_ == 1.0) and (over_ > 1/2) and ((m2 == 1.0) or (outc_ > 1/2) or ((m60 >= 5.0) and (stop_ > 1/2)) or ((m2 == 2.0) and (abs(xb2) <= (_t55 if ((_t55 := (_t53 if ((_t53 := 0.0) > (_t54 := 6.0*sighat_) or _t53 != _t53) else _t54)) > (_t56 := (1/8)*tol) or _t55 != _t55) else _t56))))) else 0.0)
+    cycend_ = (1.0 if ((started_b_ == 1.0) and (over_ > 1/2) and ((m2 == 1.0) or (outc_ > 1/2) or ((m60 >= 5.0) and (stop_ > 1/2)) or ((m2 == 2.0) and (abs(xb2) <= (_t43 if ((_t43 := (_t41 if ((_t41 := 0.0) > (_t42 := 6.0*sighat_) or _t41 != _t41) else _t42)) > (_t44 := (1/8)*tol) or _t43 != _t43) else _t44))))) else 0.0)
     cyclen_ = (m4 + 1.0 if ((cycend_ > 1/2) or (started_b_ != 1.0)) else m4)
-    kk_ = (1.0 if (cyclen_ <= 1.0) else (_t58 if ((_t58 := 4.0) < (_t59 := ((1/10)/_t57 if (_t57 := dt) else _div((1/10), _t57))) or _t58 != _t58) else _t59))
-    rmaxn_ = (r_ if (cyclen_ != m4) else (_t60 if ((_t60 := m12) > (_t61 := r_) or _t60 != _t60) else _t61))
+    kk_ = (1.0 if (cyclen_ <= 1.0) else (_t46 if ((_t46 := 4.0) < (_t47 := ((1/10)/_t45 if (_t45 := dt) else _div((1/10), _t45))) or _t46 != _t46) else _t47))
+    rmaxn_ = (r_ if (cyclen_ != m4) else (_t48 if ((_t48 := m12) > (_t49 := r_) or _t48 != _t48) else _t49))
     if over_ > 0.5:
-        size_ = (_t68 if ((_t68 := (_t66 if ((_t66 := (_t64 if ((_t64 := (_t62 if ((_t62 := abs(xb1)) > (_t63 := abs(xb2)) or _t62 != _t62) else _t63)) > (_t65 := sqrt(abs(x3))) or _t64 != _t64) else _t65)) > (_t67 := abs(xb4)**(1/3)) or _t66 != _t66) else _t67)) > (_t69 := abs(xb5)**(1/3)) or _t68 != _t68) else _t69)
-        floor_ = (_t72 if ((_t72 := (_t70 if ((_t70 := 0.0) > (_t71 := 6.0*sighat_) or _t70 != _t70) else _t71)) > (_t73 := (1/8)*tol) or _t72 != _t72) else _t73)
-        loop_ = (_t74 if ((_t74 := rmaxn_) > (_t75 := abs(z2_)**(1/3)) or _t74 != _t74) else _t75)
-        ephi_ = (_t81 if ((_t81 := (1/8)*pi) < (_t82 := (_t79 if ((_t79 := 1/1000) > (_t80 := (6.0*sighat_/_t78 if (_t78 := (_t76 if ((_t76 := floor_) > (_t77 := r_) or _t76 != _t76) else _t77)) else _div(6.0*sighat_, _t78))) or _t79 != _t79) else _t80)) or _t81 != _t81) else _t82)
-        er_ = (_t83 if ((_t83 := floor_) > (_t84 := (1/1000)*loop_) or _t83 != _t83) else _t84)
-        ez_ = (_t85 if ((_t85 := floor_) > (_t86 := (loop_*loop_*loop_)*(8.0*(dt*dt)*(kk_*kk_)*((alpha*alpha) + alpha) + 1/1000000)) or _t85 != _t85) else _t86)
+        size_ = (_t56 if ((_t56 := (_t54 if ((_t54 := (_t52 if ((_t52 := (_t50 if ((_t50 := abs(xb1)) > (_t51 := abs(xb2)) or _t50 != _t50) else _t51)) > (_t53 := sqrt(abs(x3))) or _t52 != _t52) else _t53)) > (_t55 := abs(xb4)**(1/3)) or _t54 != _t54) else _t55)) > (_t57 := abs(xb5)**(1/3)) or _t56 != _t56) else _t57)
+        floor_ = (_t60 if ((_t60 := (_t58 if ((_t58 := 0.0) > (_t59 := 6.0*sighat_) or _t58 != _t58) else _t59)) > (_t61 := (1/8)*tol) or _t60 != _t60) else _t61)
+        loop_ = (_t62 if ((_t62 := rmaxn_) > (_t63 := abs(z2_)**(1/3)) or _t62 != _t62) else _t63)
+        ephi_ = (_t69 if ((_t69 := (1/8)*pi) < (_t70 := (_t67 if ((_t67 := 1/1000) > (_t68 := (6.0*sighat_/_t66 if (_t66 := (_t64 if ((_t64 := floor_) > (_t65 := r_) or _t64 != _t64) else _t65)) else _div(6.0*sighat_, _t66))) or _t67 != _t67) else _t68)) or _t69 != _t69) else _t70)
+        er_ = (_t71 if ((_t71 := floor_) > (_t72 := (1/1000)*loop_) or _t71 != _t71) else _t72)
+        ez_ = (_t73 if ((_t73 := floor_) > (_t74 := (loop_*loop_*loop_)*(8.0*(dt*dt)*(kk_*kk_)*((alpha*alpha) + alpha) + 1/1000000)) or _t73 != _t73) else _t74)
         need1_ = (1.0 if ((cyclen_ == m4) and (m13 > 1/2)) else 0.0)
         need2_ = (1.0 if ((cyclen_ == m4) and (m14 > 1/2)) else 0.0)
         steer1_ = (1.0 if ((cyclen_ == m4) and (started_b_ == 1.0) and ((m2 == 3.0) or (m13 < -1/2))) else 0.0)
@@ -589,29 +589,29 @@ def crosschain_digital_step_gpi_plain(x, m, t, alpha, dt, tol, u_max, theta, the
         rn_ = (1/3)*2.0**(1/3)*3.0**(2/3)*abs((3/2)*pi*alpha*(r_*r_*r_)*snear_ + z1_)**(1/3)/(pi**(1/3)*alpha**(1/3))
         rc_ = ((r_*r_*r_) + (2/3)*abs(z1_)/(pi*alpha))**(1/3)
         rg_ = (1/4)*2.0**(2/3)*3.0**(1/3)*abs(z2_)**(1/3)/alpha**(2/3)
-        rgc_ = (_t87**(1/3) if (_t87 := (rg_*rg_*rg_) + (2/3)*abs(z1_)/(pi*alpha)) > 0 else _pow(_t87, (1/3)))
+        rgc_ = (_t75**(1/3) if (_t75 := (rg_*rg_*rg_) + (2/3)*abs(z1_)/(pi*alpha)) > 0 else _pow(_t75, (1/3)))
         _c26 = (alpha*alpha)
-        costn_ = rn_ + (((3/16)*abs((16/5)*_c26*((r_*r_*r_) - (rn_*rn_*rn_)) - z2_)/_t88 if (_t88 := (_c26*(rn_*rn_))) else _div((3/16)*abs((16/5)*_c26*((r_*r_*r_) - (rn_*rn_*rn_)) - z2_), _t88)) if (rn_ > 0.0) else inf) + abs(psi_ - pi*snear_) + abs(r_ - rn_)
+        costn_ = rn_ + (((3/16)*abs((16/5)*_c26*((r_*r_*r_) - (rn_*rn_*rn_)) - z2_)/_t76 if (_t76 := (_c26*(rn_*rn_))) else _div((3/16)*abs((16/5)*_c26*((r_*r_*r_) - (rn_*rn_*rn_)) - z2_), _t76)) if (rn_ > 0.0) else inf) + abs(psi_ - pi*snear_) + abs(r_ - rn_)
         _c27 = (alpha*alpha)
-        costc_ = rc_ + (((3/16)*abs((16/5)*_c27*((r_*r_*r_) - (rc_*rc_*rc_)) - z2_)/_t89 if (_t89 := (_c27*(rc_*rc_))) else _div((3/16)*abs((16/5)*_c27*((r_*r_*r_) - (rc_*rc_*rc_)) - z2_), _t89)) if (rc_ > 0.0) else inf) + abs(psi_ - pi*scon_) + abs(r_ - rc_)
+        costc_ = rc_ + (((3/16)*abs((16/5)*_c27*((r_*r_*r_) - (rc_*rc_*rc_)) - z2_)/_t77 if (_t77 := (_c27*(rc_*rc_))) else _div((3/16)*abs((16/5)*_c27*((r_*r_*r_) - (rc_*rc_*rc_)) - z2_), _t77)) if (rc_ > 0.0) else inf) + abs(psi_ - pi*scon_) + abs(r_ - rc_)
         if (rg_ > (1000000001/1000000000)*r_):
             _c28 = (alpha*alpha)
-            costg_ = -r_ + 2.0*rgc_ + (((3/16)*abs((16/5)*_c28*((rg_*rg_*rg_) - (rgc_*rgc_*rgc_)) - z2_)/_t90 if (_t90 := (_c28*(rgc_*rgc_))) else _div((3/16)*abs((16/5)*_c28*((rg_*rg_*rg_) - (rgc_*rgc_*rgc_)) - z2_), _t90)) if (rgc_ > 0.0) else inf) + abs(psi_) + pi
+            costg_ = -r_ + 2.0*rgc_ + (((3/16)*abs((16/5)*_c28*((rg_*rg_*rg_) - (rgc_*rgc_*rgc_)) - z2_)/_t78 if (_t78 := (_c28*(rgc_*rgc_))) else _div((3/16)*abs((16/5)*_c28*((rg_*rg_*rg_) - (rgc_*rgc_*rgc_)) - z2_), _t78)) if (rgc_ > 0.0) else inf) + abs(psi_) + pi
         else:
             costg_ = inf
-        choice_ = (m13 + (-1.0) if ((cyclen_ == m4) and (m13 > 1/2) and ((costg_ < 1.0e+300) or (m13 < 5/2))) else (2.0 if (costg_ < (_t91 if ((_t91 := costc_) < (_t92 := costn_) or _t91 != _t91) else _t92)) else (0.0 if (costc_ >= costn_) else 1.0)))
+        choice_ = (m13 + (-1.0) if ((cyclen_ == m4) and (m13 > 1/2) and ((costg_ < 1.0e+300) or (m13 < 5/2))) else (2.0 if (costg_ < (_t79 if ((_t79 := costc_) < (_t80 := costn_) or _t79 != _t79) else _t80)) else (0.0 if (costc_ >= costn_) else 1.0)))
         _c29 = (1/2)*pi
         _c30 = abs(psi_)
         _c31 = -_c29 + _c30
-        costd_ = r_ + (((3/16)*abs(z2_)/_t93 if (_t93 := ((alpha*alpha)*(r_*r_))) else _div((3/16)*abs(z2_), _t93)) if (r_ > 0.0) else inf) + (abs(_c29*d2_point - psi_) if (d2_point != 0.0) else (_c31 if (_c29 < _c30) else -_c31))
-        costgd_ = (-r_ + 2.0*rg_ + (((3/16)*abs(z2_)/_t94 if (_t94 := ((alpha*alpha)*(rg_*rg_))) else _div((3/16)*abs(z2_), _t94)) if (rg_ > 0.0) else inf) + abs(psi_) + (1/2)*pi if (rg_ > (1000000001/1000000000)*r_) else inf)
+        costd_ = r_ + (((3/16)*abs(z2_)/_t81 if (_t81 := ((alpha*alpha)*(r_*r_))) else _div((3/16)*abs(z2_), _t81)) if (r_ > 0.0) else inf) + (abs(_c29*d2_point - psi_) if (d2_point != 0.0) else (_c31 if (_c29 < _c30) else -_c31))
+        costgd_ = (-r_ + 2.0*rg_ + (((3/16)*abs(z2_)/_t82 if (_t82 := ((alpha*alpha)*(rg_*rg_))) else _div((3/16)*abs(z2_), _t82)) if (rg_ > 0.0) else inf) + abs(psi_) + (1/2)*pi if (rg_ > (1000000001/1000000000)*r_) else inf)
         grow2_ = (m14 + (-1.0) if ((cyclen_ == m4) and (m14 > 1/2) and ((costgd_ < 1.0e+300) or (m14 < 3/2))) else (1.0 if (costd_ > costgd_) else 0.0))
         _c32 = 2.2204460492503131e-16*abs(x1) + 2.2204460492503131e-16*abs(x2)
         _c33 = alpha*r_
         phinum_ = _c32*(cos_phi_*cos_phi_)*r_ + _c32*abs((10/3)*_c33*(sin_phi_*sin_phi_*sin_phi_) - 6.0*_c33*sin_phi_ + cos_phi_*d_) + 2.2204460492503131e-16*(abs(x3) + abs(xb1*xb2))*abs(cos_phi_)
         _c34 = (cos_phi_*cos_phi_)
-        phiden_ = 4.0*alpha*(r_*r_)*(_c34 + (2/3)*((_t95 := _c34 + (-1.0))*_t95))
-        epsphi_ = (ephi_ if (phinum_ <= ephi_*phiden_) else (9.9999999999999995e-7 if (phinum_ >= 9.9999999999999995e-7*phiden_) else (phinum_/_t96 if (_t96 := phiden_) else _div(phinum_, _t96))))
+        phiden_ = 4.0*alpha*(r_*r_)*(_c34 + (2/3)*((_t83 := _c34 + (-1.0))*_t83))
+        epsphi_ = (ephi_ if (phinum_ <= ephi_*phiden_) else (9.9999999999999995e-7 if (phinum_ >= 9.9999999999999995e-7*phiden_) else (phinum_/_t84 if (_t84 := phiden_) else _div(phinum_, _t84))))
         branch_ = (1.0 if (xb4 >= 0.0) else (-1.0))
         phifar_ = pi*branch_ - pi
         _c35 = alpha*(r_*r_*r_)
@@ -631,7 +631,7 @@ def crosschain_digital_step_gpi_plain(x, m, t, alpha, dt, tol, u_max, theta, the
         _c45 = ((ez_ >= _c44) or (steer1_ > 1/2))
         _c46 = abs(z2_)
         _c47 = ((ez_ >= _c46) or (steer2_ > 1/2))
-        _c48 = (abs(x3) <= (sqrt(_t97) if (_t97 := er_) >= 0 else nan)*(sqrt(_t98) if (_t98 := ez_) >= 0 else nan))
+        _c48 = (abs(x3) <= (sqrt(_t85) if (_t85 := er_) >= 0 else nan)*(sqrt(_t86) if (_t86 := ez_) >= 0 else nan))
         _c49 = abs(psi_)
         _c50 = (epsphi_ >= _c49)
         _c51 = ((need1_ > 1/2) or ((ez_ < _c44) and (steer1_ < 1/2)))
@@ -673,8 +673,8 @@ def crosschain_digital_step_gpi_plain(x, m, t, alpha, dt, tol, u_max, theta, the
         nmode_ = (nfin_ if (npend_ > 1/2) else (1.0 if (_c68 and (m2 == 2.0) and (started_b_ == 1.0)) else (2.0 if (_c69 and (floor_ < abs(xb1))) else (1.0 if (_c68 and _c69) else (6.0 if _c69 else mode_)))))
         psi0_ = (pi*branch_ if (abs(psi_) >= pi - epsphi_) else psi_)
         _c70 = alpha*(r_*r_)
-        nsens_ = (_t101 if ((_t101 := (_t99 if ((_t99 := 4.0*_c70) > (_t100 := 12.0*_c70*abs(d_)) or _t99 != _t99) else _t100)) > (_t102 := 6.0*alpha*(r_*r_*r_)) or _t101 != _t101) else _t102)
-        narrpsi_ = ((_t103 if ((_t103 := 1/8000) > (_t104 := (1/8)*ephi_) or _t103 != _t103) else _t104)/_t105 if (_t105 := kk_) else _div((_t103 if ((_t103 := 1/8000) > (_t104 := (1/8)*ephi_) or _t103 != _t103) else _t104), _t105))
+        nsens_ = (_t89 if ((_t89 := (_t87 if ((_t87 := 4.0*_c70) > (_t88 := 12.0*_c70*abs(d_)) or _t87 != _t87) else _t88)) > (_t90 := 6.0*alpha*(r_*r_*r_)) or _t89 != _t89) else _t90)
+        narrpsi_ = ((_t91 if ((_t91 := 1/8000) > (_t92 := (1/8)*ephi_) or _t91 != _t91) else _t92)/_t93 if (_t93 := kk_) else _div((_t91 if ((_t91 := 1/8000) > (_t92 := (1/8)*ephi_) or _t91 != _t91) else _t92), _t93))
         nsign_ = ((1.0 if (xb2 >= 0.0) else (-1.0)) if (nmode_ == 1.0) else ((1.0 if (xb1 >= 0.0) else (-1.0)) if (nmode_ == 2.0) else (mu1_ if ((nmode_ == 3.0) or (nmode_ == 4.0)) else (mu2_ if (nmode_ == 5.0) else (mu1_ if (nmode_ == 7.0) else 1.0)))))
         _c71 = 1.0/pi
         if (nmode_ == 3.0):
@@ -684,10 +684,10 @@ def crosschain_digital_step_gpi_plain(x, m, t, alpha, dt, tol, u_max, theta, the
             _c73 = (1/2)*pi
             ntarget_ = (_c73*(_floor(_c72) + 1.0) if (nsign_ > 0.0) else _c73*(_ceil(_c72) + (-1.0)))
         elif ((nmode_ == 6.0) or (nmode_ == 7.0)):
-            ntarget_ = ((_t106**(1/3) if (_t106 := (2/3)*_c71*abs(xb4)/alpha + (3/16)*abs(xb5)/(alpha*alpha)) > 0 else _pow(_t106, (1/3))) if (mode_ == 6.0) else rg_)
+            ntarget_ = ((_t94**(1/3) if (_t94 := (2/3)*_c71*abs(xb4)/alpha + (3/16)*abs(xb5)/(alpha*alpha)) > 0 else _pow(_t94, (1/3))) if (mode_ == 6.0) else rg_)
         else:
             ntarget_ = 0.0
-        _c74 = (1.0/_t107 if (_t107 := nsign_) else _div(1.0, _t107))
+        _c74 = (1.0/_t95 if (_t95 := nsign_) else _div(1.0, _t95))
         if (nmode_ == 1.0):
             tau0_ = abs(xb2)
         elif (nmode_ == 2.0):
@@ -701,21 +701,21 @@ def crosschain_digital_step_gpi_plain(x, m, t, alpha, dt, tol, u_max, theta, the
             _c80 = _c78 + atan2(sin(_c79), -cos(_c79))
             _c81 = cos(_c80)
             _c82 = _c76*sin(_c80)
-            tau0_ = (_c74*(-r_ + (_t109 if ((_t109 := 0.0) > (_t110 := _c75 + ((2/3)*(-_c77*(_c80 - pi) - pi*_c77 - 1/3*(_c81*_c81*_c81)*_c82 - 1/6*_c81*_c82 + xb4)/_t108 if (_t108 := (pi*alpha*ntarget_)) else _div((2/3)*(-_c77*(_c80 - pi) - pi*_c77 - 1/3*(_c81*_c81*_c81)*_c82 - 1/6*_c81*_c82 + xb4), _t108))) or _t109 != _t109) else _t110)**(1/3))/_t111 if (_t111 := cos_phi_) else _div(_c74*(-r_ + (_t109 if ((_t109 := 0.0) > (_t110 := _c75 + ((2/3)*(-_c77*(_c80 - pi) - pi*_c77 - 1/3*(_c81*_c81*_c81)*_c82 - 1/6*_c81*_c82 + xb4)/_t108 if (_t108 := (pi*alpha*ntarget_)) else _div((2/3)*(-_c77*(_c80 - pi) - pi*_c77 - 1/3*(_c81*_c81*_c81)*_c82 - 1/6*_c81*_c82 + xb4), _t108))) or _t109 != _t109) else _t110)**(1/3)), _t111))
+            tau0_ = (_c74*(-r_ + (_t97 if ((_t97 := 0.0) > (_t98 := _c75 + ((2/3)*(-_c77*(_c80 - pi) - pi*_c77 - 1/3*(_c81*_c81*_c81)*_c82 - 1/6*_c81*_c82 + xb4)/_t96 if (_t96 := (pi*alpha*ntarget_)) else _div((2/3)*(-_c77*(_c80 - pi) - pi*_c77 - 1/3*(_c81*_c81*_c81)*_c82 - 1/6*_c81*_c82 + xb4), _t96))) or _t97 != _t97) else _t98)**(1/3))/_t99 if (_t99 := cos_phi_) else _div(_c74*(-r_ + (_t97 if ((_t97 := 0.0) > (_t98 := _c75 + ((2/3)*(-_c77*(_c80 - pi) - pi*_c77 - 1/3*(_c81*_c81*_c81)*_c82 - 1/6*_c81*_c82 + xb4)/_t96 if (_t96 := (pi*alpha*ntarget_)) else _div((2/3)*(-_c77*(_c80 - pi) - pi*_c77 - 1/3*(_c81*_c81*_c81)*_c82 - 1/6*_c81*_c82 + xb4), _t96))) or _t97 != _t97) else _t98)**(1/3)), _t99))
         elif (nmode_ == 4.0):
-            tau0_ = ((3/16)*_c74*z2_/_t112 if (_t112 := ((alpha*alpha)*(r_*r_))) else _div((3/16)*_c74*z2_, _t112))
+            tau0_ = ((3/16)*_c74*z2_/_t100 if (_t100 := ((alpha*alpha)*(r_*r_))) else _div((3/16)*_c74*z2_, _t100))
         elif (nmode_ == 5.0):
-            tau0_ = (nsign_*(ntarget_ - psi0_)/_t113 if (_t113 := kk_) else _div(nsign_*(ntarget_ - psi0_), _t113))
+            tau0_ = (nsign_*(ntarget_ - psi0_)/_t101 if (_t101 := kk_) else _div(nsign_*(ntarget_ - psi0_), _t101))
         elif (nmode_ == 6.0):
             tau0_ = ntarget_ + xb1
         elif (nmode_ == 7.0):
-            tau0_ = ((ntarget_ - r_)/_t114 if (_t114 := abs(cos_phi_)) else _div((ntarget_ - r_), _t114))
+            tau0_ = ((ntarget_ - r_)/_t102 if (_t102 := abs(cos_phi_)) else _div((ntarget_ - r_), _t102))
         else:
             tau0_ = 0.0
         _c83 = (r_*r_)
-        nnoise_ = sighat_*(2.0 if (nmode_ == 3.0) else (((3.0*_c83 + 1.0)/_t120 if (_t120 := (_t118 if ((_t118 := floor_) > (_t119 := (16/3)*_c83*(alpha*alpha)) or _t118 != _t118) else _t119)) else _div((3.0*_c83 + 1.0), _t120)) if (nmode_ == 4.0) else ((1.0/_t117 if (_t117 := (kk_*(_t115 if ((_t115 := floor_) > (_t116 := r_) or _t115 != _t115) else _t116))) else _div(1.0, _t117)) if (nmode_ == 5.0) else 1.0)))
+        nnoise_ = sighat_*(2.0 if (nmode_ == 3.0) else (((3.0*_c83 + 1.0)/_t108 if (_t108 := (_t106 if ((_t106 := floor_) > (_t107 := (16/3)*_c83*(alpha*alpha)) or _t106 != _t106) else _t107)) else _div((3.0*_c83 + 1.0), _t108)) if (nmode_ == 4.0) else ((1.0/_t105 if (_t105 := (kk_*(_t103 if ((_t103 := floor_) > (_t104 := r_) or _t103 != _t103) else _t104))) else _div(1.0, _t105)) if (nmode_ == 5.0) else 1.0)))
         _c84 = abs(tau0_)
-        _c85 = (ez_/_t123 if (_t123 := (_t121 if ((_t121 := _c84) > (_t122 := floor_) or _t121 != _t121) else _t122)) else _div(ez_, _t123))
+        _c85 = (ez_/_t111 if (_t111 := (_t109 if ((_t109 := _c84) > (_t110 := floor_) or _t109 != _t109) else _t110)) else _div(ez_, _t111))
         _c86 = (r_*r_*r_)
         _c87 = pi*alpha
         _c88 = (3/2)*_c86
@@ -724,29 +724,29 @@ def crosschain_digital_step_gpi_plain(x, m, t, alpha, dt, tol, u_max, theta, the
         _c91 = _c89 + atan2(sin(_c90), -cos(_c90))
         _c92 = cos(_c91)
         _c93 = _c86*alpha*sin(_c91)
-        narrive_ = (_t143 if ((_t143 := 2.0*nnoise_) > (_t144 := ((_t141 if ((_t141 := (_t139 if ((_t139 := 0.0) > (_t140 := 6.0*sighat_) or _t139 != _t139) else _t140)) > (_t142 := (_t137 if ((_t137 := (1/4)*_c84) < (_t138 := (1/8)*tol) or _t137 != _t137) else _t138)) or _t141 != _t141) else _t142) if ((nmode_ == 1.0) or (nmode_ == 2.0)) else ((ez_/_t136 if (_t136 := (_c85 + 9.0*_c87*((_t130 := (_t134 if ((_t134 := r_) > (_t135 := (_t132 if ((_t132 := 0.0) > (_t133 := _c86 + ((2/3)*(-_c87*_c88 - _c88*alpha*(_c91 - pi) - 1/3*(_c92*_c92*_c92)*_c93 - 1/6*_c92*_c93 + xb4)/_t131 if (_t131 := (pi*alpha*ntarget_)) else _div((2/3)*(-_c87*_c88 - _c88*alpha*(_c91 - pi) - 1/3*(_c92*_c92*_c92)*_c93 - 1/6*_c92*_c93 + xb4), _t131))) or _t132 != _t132) else _t133)**(1/3)) or _t134 != _t134) else _t135))*_t130))) else _div(ez_, _t136)) if (nmode_ == 3.0) else ((ez_/_t124 if (_t124 := (_c85 + (32/3)*(alpha*alpha)*(r_*r_))) else _div(ez_, _t124)) if (nmode_ == 4.0) else (narrpsi_ if (nmode_ == 5.0) else (1/1000)*_c84 + floor_))))) or _t143 != _t143) else _t144)
+        narrive_ = (_t131 if ((_t131 := 2.0*nnoise_) > (_t132 := ((_t129 if ((_t129 := (_t127 if ((_t127 := 0.0) > (_t128 := 6.0*sighat_) or _t127 != _t127) else _t128)) > (_t130 := (_t125 if ((_t125 := (1/4)*_c84) < (_t126 := (1/8)*tol) or _t125 != _t125) else _t126)) or _t129 != _t129) else _t130) if ((nmode_ == 1.0) or (nmode_ == 2.0)) else ((ez_/_t124 if (_t124 := (_c85 + 9.0*_c87*((_t118 := (_t122 if ((_t122 := r_) > (_t123 := (_t120 if ((_t120 := 0.0) > (_t121 := _c86 + ((2/3)*(-_c87*_c88 - _c88*alpha*(_c91 - pi) - 1/3*(_c92*_c92*_c92)*_c93 - 1/6*_c92*_c93 + xb4)/_t119 if (_t119 := (pi*alpha*ntarget_)) else _div((2/3)*(-_c87*_c88 - _c88*alpha*(_c91 - pi) - 1/3*(_c92*_c92*_c92)*_c93 - 1/6*_c92*_c93 + xb4), _t119))) or _t120 != _t120) else _t121)**(1/3)) or _t122 != _t122) else _t123))*_t118))) else _div(ez_, _t124)) if (nmode_ == 3.0) else ((ez_/_t112 if (_t112 := (_c85 + (32/3)*(alpha*alpha)*(r_*r_))) else _div(ez_, _t112)) if (nmode_ == 4.0) else (narrpsi_ if (nmode_ == 5.0) else (1/1000)*_c84 + floor_))))) or _t131 != _t131) else _t132)
         _c94 = (1/1000000)*(dt*dt)
         det1_ = -(sa1n_*sa1n_) + (_c94 + s111n_)*(_c94 + saa1n_)
         _c95 = (1/1000000)*(dt*dt)
-        graw1_ = ((-sa1n_*sx1n_ + (_c95 + s111n_)*(_c95 + sxa1n_))/_t145 if (_t145 := det1_) else _div((-sa1n_*sx1n_ + (_c95 + s111n_)*(_c95 + sxa1n_)), _t145))
+        graw1_ = ((-sa1n_*sx1n_ + (_c95 + s111n_)*(_c95 + sxa1n_))/_t133 if (_t133 := det1_) else _div((-sa1n_*sx1n_ + (_c95 + s111n_)*(_c95 + sxa1n_)), _t133))
         _c96 = (1/1000000)*(dt*dt)
-        braw1_ = ((-sa1n_*(_c96 + sxa1n_) + sx1n_*(_c96 + saa1n_))/_t146 if (_t146 := det1_) else _div((-sa1n_*(_c96 + sxa1n_) + sx1n_*(_c96 + saa1n_)), _t146))
-        s21_ = (_t147 if ((_t147 := (1/1000000000000)*sxx1n_) > (_t148 := -braw1_*sx1n_ - graw1_*sxa1n_ + sxx1n_) or _t147 != _t147) else _t148)/(_t149 if ((_t149 := 1.0) > (_t150 := m45 + (-2.0)) or _t149 != _t149) else _t150)
-        se1_ = (sqrt(_t152) if (_t152 := (s21_*((1/1000000)*(dt*dt) + saa1n_)/_t151 if (_t151 := det1_) else _div(s21_*((1/1000000)*(dt*dt) + saa1n_), _t151))) >= 0 else nan)
-        seg1_ = (sqrt(_t154) if (_t154 := (s21_*((1/1000000)*(dt*dt) + s111n_)/_t153 if (_t153 := det1_) else _div(s21_*((1/1000000)*(dt*dt) + s111n_), _t153))) >= 0 else nan)
-        g1h_ = ((_t157 if ((_t157 := 1/2) > (_t158 := (_t155 if ((_t155 := 2.0) < (_t156 := graw1_) or _t155 != _t155) else _t156)) or _t157 != _t157) else _t158) if ((m45 >= 6.0) and (seg1_ < (1/4)*abs(graw1_ + (-1.0)))) else 1.0)
-        b1h_ = ((_t161 if ((_t161 := -1/10) > (_t162 := (_t159 if ((_t159 := 1/10) < (_t160 := braw1_) or _t159 != _t159) else _t160)) or _t161 != _t161) else _t162) if ((m45 >= 6.0) and (abs(braw1_) > (_t163 if ((_t163 := 0.0) > (_t164 := 4.0*se1_) or _t163 != _t163) else _t164))) else 0.0)
+        braw1_ = ((-sa1n_*(_c96 + sxa1n_) + sx1n_*(_c96 + saa1n_))/_t134 if (_t134 := det1_) else _div((-sa1n_*(_c96 + sxa1n_) + sx1n_*(_c96 + saa1n_)), _t134))
+        s21_ = (_t135 if ((_t135 := (1/1000000000000)*sxx1n_) > (_t136 := -braw1_*sx1n_ - graw1_*sxa1n_ + sxx1n_) or _t135 != _t135) else _t136)/(_t137 if ((_t137 := 1.0) > (_t138 := m45 + (-2.0)) or _t137 != _t137) else _t138)
+        se1_ = (sqrt(_t140) if (_t140 := (s21_*((1/1000000)*(dt*dt) + saa1n_)/_t139 if (_t139 := det1_) else _div(s21_*((1/1000000)*(dt*dt) + saa1n_), _t139))) >= 0 else nan)
+        seg1_ = (sqrt(_t142) if (_t142 := (s21_*((1/1000000)*(dt*dt) + s111n_)/_t141 if (_t141 := det1_) else _div(s21_*((1/1000000)*(dt*dt) + s111n_), _t141))) >= 0 else nan)
+        g1h_ = ((_t145 if ((_t145 := 1/2) > (_t146 := (_t143 if ((_t143 := 2.0) < (_t144 := graw1_) or _t143 != _t143) else _t144)) or _t145 != _t145) else _t146) if ((m45 >= 6.0) and (seg1_ < (1/4)*abs(graw1_ + (-1.0)))) else 1.0)
+        b1h_ = ((_t149 if ((_t149 := -1/10) > (_t150 := (_t147 if ((_t147 := 1/10) < (_t148 := braw1_) or _t147 != _t147) else _t148)) or _t149 != _t149) else _t150) if ((m45 >= 6.0) and (abs(braw1_) > (_t151 if ((_t151 := 0.0) > (_t152 := 4.0*se1_) or _t151 != _t151) else _t152))) else 0.0)
         _c97 = (1/1000000)*(dt*dt)
         det2_ = -(sa2n_*sa2n_) + (_c97 + s112n_)*(_c97 + saa2n_)
         _c98 = (1/1000000)*(dt*dt)
-        graw2_ = ((-sa2n_*sx2n_ + (_c98 + s112n_)*(_c98 + sxa2n_))/_t165 if (_t165 := det2_) else _div((-sa2n_*sx2n_ + (_c98 + s112n_)*(_c98 + sxa2n_)), _t165))
+        graw2_ = ((-sa2n_*sx2n_ + (_c98 + s112n_)*(_c98 + sxa2n_))/_t153 if (_t153 := det2_) else _div((-sa2n_*sx2n_ + (_c98 + s112n_)*(_c98 + sxa2n_)), _t153))
         _c99 = (1/1000000)*(dt*dt)
-        braw2_ = ((-sa2n_*(_c99 + sxa2n_) + sx2n_*(_c99 + saa2n_))/_t166 if (_t166 := det2_) else _div((-sa2n_*(_c99 + sxa2n_) + sx2n_*(_c99 + saa2n_)), _t166))
-        s22_ = (_t167 if ((_t167 := (1/1000000000000)*sxx2n_) > (_t168 := -braw2_*sx2n_ - graw2_*sxa2n_ + sxx2n_) or _t167 != _t167) else _t168)/(_t169 if ((_t169 := 1.0) > (_t170 := m45 + (-2.0)) or _t169 != _t169) else _t170)
-        se2_ = (sqrt(_t172) if (_t172 := (s22_*((1/1000000)*(dt*dt) + saa2n_)/_t171 if (_t171 := det2_) else _div(s22_*((1/1000000)*(dt*dt) + saa2n_), _t171))) >= 0 else nan)
-        seg2_ = (sqrt(_t174) if (_t174 := (s22_*((1/1000000)*(dt*dt) + s112n_)/_t173 if (_t173 := det2_) else _div(s22_*((1/1000000)*(dt*dt) + s112n_), _t173))) >= 0 else nan)
-        g2h_ = ((_t177 if ((_t177 := 1/2) > (_t178 := (_t175 if ((_t175 := 2.0) < (_t176 := graw2_) or _t175 != _t175) else _t176)) or _t177 != _t177) else _t178) if ((m45 >= 6.0) and (seg2_ < (1/4)*abs(graw2_ + (-1.0)))) else 1.0)
-        b2h_ = ((_t181 if ((_t181 := -1/10) > (_t182 := (_t179 if ((_t179 := 1/10) < (_t180 := braw2_) or _t179 != _t179) else _t180)) or _t181 != _t181) else _t182) if ((m45 >= 6.0) and (abs(braw2_) > (_t183 if ((_t183 := 0.0) > (_t184 := 4.0*se2_) or _t183 != _t183) else _t184))) else 0.0)
+        braw2_ = ((-sa2n_*(_c99 + sxa2n_) + sx2n_*(_c99 + saa2n_))/_t154 if (_t154 := det2_) else _div((-sa2n_*(_c99 + sxa2n_) + sx2n_*(_c99 + saa2n_)), _t154))
+        s22_ = (_t155 if ((_t155 := (1/1000000000000)*sxx2n_) > (_t156 := -braw2_*sx2n_ - graw2_*sxa2n_ + sxx2n_) or _t155 != _t155) else _t156)/(_t157 if ((_t157 := 1.0) > (_t158 := m45 + (-2.0)) or _t157 != _t157) else _t158)
+        se2_ = (sqrt(_t160) if (_t160 := (s22_*((1/1000000)*(dt*dt) + saa2n_)/_t159 if (_t159 := det2_) else _div(s22_*((1/1000000)*(dt*dt) + saa2n_), _t159))) >= 0 else nan)
+        seg2_ = (sqrt(_t162) if (_t162 := (s22_*((1/1000000)*(dt*dt) + s112n_)/_t161 if (_t161 := det2_) else _div(s22_*((1/1000000)*(dt*dt) + s112n_), _t161))) >= 0 else nan)
+        g2h_ = ((_t165 if ((_t165 := 1/2) > (_t166 := (_t163 if ((_t163 := 2.0) < (_t164 := graw2_) or _t163 != _t163) else _t164)) or _t165 != _t165) else _t166) if ((m45 >= 6.0) and (seg2_ < (1/4)*abs(graw2_ + (-1.0)))) else 1.0)
+        b2h_ = ((_t169 if ((_t169 := -1/10) > (_t170 := (_t167 if ((_t167 := 1/10) < (_t168 := braw2_) or _t167 != _t167) else _t168)) or _t169 != _t169) else _t170) if ((m45 >= 6.0) and (abs(braw2_) > (_t171 if ((_t171 := 0.0) > (_t172 := 4.0*se2_) or _t171 != _t171) else _t172))) else 0.0)
     else:
         size_ = ez_ = need1_ = need2_ = steer1_ = steer2_ = snear_ = scon_ = choice_ = grow2_ = z1eff_ = nstall_ = npend_ = nstatus_ = nmode_ = psi0_ = nsign_ = ntarget_ = tau0_ = nnoise_ = narrive_ = g1h_ = b1h_ = g2h_ = b2h_ = 0.0
     ga1_ = (g1h_ if (over_ > 1/2) else m48 + 1.0)
@@ -759,8 +759,8 @@ def crosschain_digital_step_gpi_plain(x, m, t, alpha, dt, tol, u_max, theta, the
     taua_ = (tau0_ if (over_ > 1/2) else tauc_)
     ka_ = (kk_ if (over_ > 1/2) else m11)
     arrivea_ = (narrive_ if (over_ > 1/2) else m19)
-    speedr_ = ((abs(tau0_)/_t187 if (_t187 := (_t185 if ((_t185 := 0.0) > (_t186 := 2.0*dt) or _t185 != _t185) else _t186)) else _div(abs(tau0_), _t187)) if (over_ > 1/2) else m6)
-    speeda_ = (_t188 if ((_t188 := 1.0) < (_t189 := speedr_) or _t188 != _t188) else _t189)
+    speedr_ = ((abs(tau0_)/_t175 if (_t175 := (_t173 if ((_t173 := 0.0) > (_t174 := 2.0*dt) or _t173 != _t173) else _t174)) else _div(abs(tau0_), _t175)) if (over_ > 1/2) else m6)
+    speeda_ = (_t176 if ((_t176 := 1.0) < (_t177 := speedr_) or _t176 != _t176) else _t177)
     pseta_ = ((1/2)*pi*_floor(2.0*psi0_/pi + 1/2) if (over_ > 1/2) else m20)
     statuso_ = (m3 if (m3 > 1/2) else (1.0 if (done_b_ > 1/2) else (nstatus_ if (over_ > 1/2) else 0.0)))
     term_ = (1.0 if (statuso_ > 1/2) else 0.0)
@@ -778,23 +778,23 @@ def crosschain_digital_step_gpi_plain(x, m, t, alpha, dt, tol, u_max, theta, the
         ub2u_ = 0.0
     else:
         ub2u_ = -_c102*(-_c101*sin_phi_ + 4.0*signa_*(sin_phi_*sin_phi_*sin_phi_))
-    umag_ = (_t192 if ((_t192 := (abs(cos_th_*ub2u_ + sin_th_*ub1u_)/_t190 if (_t190 := ga2_) else _div(abs(cos_th_*ub2u_ + sin_th_*ub1u_), _t190))) > (_t193 := (abs(cos_th_*ub1u_ - sin_th_*ub2u_)/_t191 if (_t191 := ga1_) else _div(abs(cos_th_*ub1u_ - sin_th_*ub2u_), _t191))) or _t192 != _t192) else _t193)
-    sunit_ = (_t194 if ((_t194 := 1.0) < (_t195 := speeda_) or _t194 != _t194) else _t195)
-    sig0_ = ((_t197 if ((_t197 := sunit_) < (_t198 := (u_max/_t196 if (_t196 := umag_) else _div(u_max, _t196))) or _t197 != _t197) else _t198) if ((u_max > 0.0) and (umag_ > 0.0)) else sunit_)
-    sraw_ = (taua_/_t199 if (_t199 := dt) else _div(taua_, _t199))
+    umag_ = (_t180 if ((_t180 := (abs(cos_th_*ub2u_ + sin_th_*ub1u_)/_t178 if (_t178 := ga2_) else _div(abs(cos_th_*ub2u_ + sin_th_*ub1u_), _t178))) > (_t181 := (abs(cos_th_*ub1u_ - sin_th_*ub2u_)/_t179 if (_t179 := ga1_) else _div(abs(cos_th_*ub1u_ - sin_th_*ub2u_), _t179))) or _t180 != _t180) else _t181)
+    sunit_ = (_t182 if ((_t182 := 1.0) < (_t183 := speeda_) or _t182 != _t182) else _t183)
+    sig0_ = ((_t185 if ((_t185 := sunit_) < (_t186 := (u_max/_t184 if (_t184 := umag_) else _div(u_max, _t184))) or _t185 != _t185) else _t186) if ((u_max > 0.0) and (umag_ > 0.0)) else sunit_)
+    sraw_ = (taua_/_t187 if (_t187 := dt) else _div(taua_, _t187))
     land_ = (1.0 if (abs(sraw_) <= (1000000001/1000000000)*sig0_) else 0.0)
-    sig1_ = (_t202 if ((_t202 := -sig0_) > (_t203 := (_t200 if ((_t200 := sig0_) < (_t201 := sraw_) or _t200 != _t200) else _t201)) or _t202 != _t202) else _t203)
+    sig1_ = (_t190 if ((_t190 := -sig0_) > (_t191 := (_t188 if ((_t188 := sig0_) < (_t189 := sraw_) or _t188 != _t188) else _t189)) or _t190 != _t190) else _t191)
     dpsi_ = (dt*ka_*sig1_*signa_ if (modea_ == 5.0) else 0.0)
     if ((modea_ == 3.0) or (modea_ == 4.0) or (modea_ == 7.0)):
         _c103 = phi_ - pseta_
         perr_ = atan2(-sin(_c103), -cos(_c103))
     else:
         perr_ = 0.0
-    dband_ = (_t207 if ((_t207 := 1/2000) > (_t208 := (6.0*sighat_/_t206 if (_t206 := (_t204 if ((_t204 := r_) > (_t205 := tol) or _t204 != _t204) else _t205)) else _div(6.0*sighat_, _t206))) or _t207 != _t207) else _t208)
-    mu2h_ = -(_t216 if ((_t216 := (-1.0)) > (_t217 := (_t214 if ((_t214 := 1.0) < (_t215 := ((1/4000)*(perr_ - (_t211 if ((_t211 := -1/2000) > (_t212 := (_t209 if ((_t209 := 1/2000) < (_t210 := perr_) or _t209 != _t209) else _t210)) or _t211 != _t211) else _t212))/_t213 if (_t213 := (dband_*dt)) else _div((1/4000)*(perr_ - (_t211 if ((_t211 := -1/2000) > (_t212 := (_t209 if ((_t209 := 1/2000) < (_t210 := perr_) or _t209 != _t209) else _t210)) or _t211 != _t211) else _t212)), _t213))) or _t214 != _t214) else _t215)) or _t216 != _t216) else _t217)
+    dband_ = (_t195 if ((_t195 := 1/2000) > (_t196 := (6.0*sighat_/_t194 if (_t194 := (_t192 if ((_t192 := r_) > (_t193 := tol) or _t192 != _t192) else _t193)) else _div(6.0*sighat_, _t194))) or _t195 != _t195) else _t196)
+    mu2h_ = -(_t204 if ((_t204 := (-1.0)) > (_t205 := (_t202 if ((_t202 := 1.0) < (_t203 := ((1/4000)*(perr_ - (_t199 if ((_t199 := -1/2000) > (_t200 := (_t197 if ((_t197 := 1/2000) < (_t198 := perr_) or _t197 != _t197) else _t198)) or _t199 != _t199) else _t200))/_t201 if (_t201 := (dband_*dt)) else _div((1/4000)*(perr_ - (_t199 if ((_t199 := -1/2000) > (_t200 := (_t197 if ((_t197 := 1/2000) < (_t198 := perr_) or _t197 != _t197) else _t198)) or _t199 != _t199) else _t200)), _t201))) or _t202 != _t202) else _t203)) or _t204 != _t204) else _t205)
     phim_ = phi_ + (1/2)*(dpsi_ if (modea_ == 5.0) else dt*mu2h_)
     _c104 = r_*sin(phim_)
-    ubf1_ = (-_c104*ka_*sig1_*signa_ if (modea_ == 5.0) else (-_c104*mu2h_ + sig1_*signa_*((_t218 := cos(phim_))*_t218) if ((modea_ == 3.0) or (modea_ == 4.0) or (modea_ == 7.0)) else sig1_*ub1u_))
+    ubf1_ = (-_c104*ka_*sig1_*signa_ if (modea_ == 5.0) else (-_c104*mu2h_ + sig1_*signa_*((_t206 := cos(phim_))*_t206) if ((modea_ == 3.0) or (modea_ == 4.0) or (modea_ == 7.0)) else sig1_*ub1u_))
     _c105 = sig1_*signa_
     _c107 = sin(phim_)
     _c108 = (_c107*_c107)
@@ -813,17 +813,17 @@ def crosschain_digital_step_gpi_plain(x, m, t, alpha, dt, tol, u_max, theta, the
     _c113 = (steer2_ > 1/2)
     pland_ = (m14 if (over_ <= 1/2) else ((-1.0) if _c113 else (0.0 if ((nmode_ == 4.0) or (nmode_ == 7.0) or (cyclen_ != m4) or ((need2_ < 1/2) and (_c113 or (ez_ >= abs(z2_)))) or (not ((need1_ < 1/2) and ((steer1_ > 1/2) or (ez_ >= abs(z1eff_)))))) else grow2_ + 1.0)))
     _c114 = 6.0*sighat_*((r_*r_) + 1.0)
-    zerr_ = -(_t221 if ((_t221 := -_c114) > (_t222 := (_t219 if ((_t219 := 0.0) < (_t220 := _c114) or _t219 != _t219) else _t220)) or _t221 != _t221) else _t222)
+    zerr_ = -(_t209 if ((_t209 := -_c114) > (_t210 := (_t207 if ((_t207 := 0.0) < (_t208 := _c114) or _t207 != _t207) else _t208)) or _t209 != _t209) else _t210)
     _c115 = 6.0*sighat_*((r_*r_) + 1.0)
-    cle1_ = -(_t225 if ((_t225 := -_c115) > (_t226 := (_t223 if ((_t223 := 0.0) < (_t224 := _c115) or _t223 != _t223) else _t224)) or _t225 != _t225) else _t226)
+    cle1_ = -(_t213 if ((_t213 := -_c115) > (_t214 := (_t211 if ((_t211 := 0.0) < (_t212 := _c115) or _t211 != _t211) else _t212)) or _t213 != _t213) else _t214)
     _c116 = 6.0*sighat_*((r_*r_) + 1.0)
-    cle2_ = -(_t229 if ((_t229 := -_c116) > (_t230 := (_t227 if ((_t227 := 0.0) < (_t228 := _c116) or _t227 != _t227) else _t228)) or _t229 != _t229) else _t230)
+    cle2_ = -(_t217 if ((_t217 := -_c116) > (_t218 := (_t215 if ((_t215 := 0.0) < (_t216 := _c116) or _t215 != _t215) else _t216)) or _t217 != _t217) else _t218)
     u1r_ = cos_th_*ubf1_ - sin_th_*ubf2_
     u2r_ = cos_th_*ubf2_ + sin_th_*ubf1_
-    snt1_ = ((-ba1_ + u1r_)/_t231 if (_t231 := ga1_) else _div((-ba1_ + u1r_), _t231))
-    snt2_ = ((-ba2_ + u2r_)/_t232 if (_t232 := ga2_) else _div((-ba2_ + u2r_), _t232))
-    _c117 = (_t233 if ((_t233 := abs(snt1_)) > (_t234 := abs(snt2_)) or _t233 != _t233) else _t234)
-    clamp_ = ((_t236 if ((_t236 := 1.0) < (_t237 := (u_max/_t235 if (_t235 := _c117) else _div(u_max, _t235))) or _t236 != _t236) else _t237) if ((_c117 > u_max) and (u_max > 0.0)) else 1.0)
+    snt1_ = ((-ba1_ + u1r_)/_t219 if (_t219 := ga1_) else _div((-ba1_ + u1r_), _t219))
+    snt2_ = ((-ba2_ + u2r_)/_t220 if (_t220 := ga2_) else _div((-ba2_ + u2r_), _t220))
+    _c117 = (_t221 if ((_t221 := abs(snt1_)) > (_t222 := abs(snt2_)) or _t221 != _t221) else _t222)
+    clamp_ = ((_t224 if ((_t224 := 1.0) < (_t225 := (u_max/_t223 if (_t223 := _c117) else _div(u_max, _t223))) or _t224 != _t224) else _t225) if ((_c117 > u_max) and (u_max > 0.0)) else 1.0)
     _c118 = ba2_ + clamp_*ga2_*snt2_
     _c119 = ba1_ + clamp_*ga1_*snt1_
     _c120 = _c119*dt + x1
@@ -850,7 +850,7 @@ def crosschain_digital_step_gpi_plain(x, m, t, alpha, dt, tol, u_max, theta, the
     _c132 = (cyclen_ != m4)
     _c133 = ((need1_ < 1/2) and (_c130 or (ez_ >= abs(z1eff_))))
     _c134 = (steer2_ > 1/2)
-    return (u1o_, u2o_, 1.0, th_, modeo_, statusf_, cyclen_, targeta_, speeda_, signa_, dpsi_ + (psi0_ if _c126 else psiu_), m9 + (1.0 if ((m2 != modeo_) and (started_b_ != 0.0)) else 0.0), (size_ if _c128 else m10), ka_, rmaxn_, (m13 if _c129 else ((-1.0) if _c130 else (0.0 if (_c131 or _c132 or _c133 or (nmode_ == 3.0)) else (2.0 if ((scon_ == snear_) and (choice_ != 2.0)) else choice_ + 1.0)))), (m14 if _c129 else ((-1.0) if _c134 else (0.0 if (_c131 or _c132 or (not _c133) or (nmode_ == 4.0) or ((need2_ < 1/2) and (_c134 or (ez_ >= abs(z2_))))) else grow2_ + 1.0))), dt*abs(sig1_) + (0.0 if _c126 else m15), (tau0_ if _c126 else m16), (0.0 if _c126 else m17) + 1.0, land_ + (0.0 if _c126 else m18), arrivea_, pseta_, (size_ if _c127 else m21), (nstall_ if _c126 else m22), m23 + (1.0 if _c126 else 0.0), ((-ba1_ + cout1_)/_t238 if (_t238 := ga1_) else _div((-ba1_ + cout1_), _t238)), ((-ba2_ + cout2_)/_t239 if (_t239 := ga2_) else _div((-ba2_ + cout2_), _t239)), m24, m25, m26, m27, t, x1, x2, saa1n_, sa1n_, s111n_, sxa1n_, sx1n_, saa2n_, sa2n_, s112n_, sxa2n_, sx2n_, sxx1n_, sxx2n_, nsamp_, cout1_, cout2_, ga1_ + (-1.0), ba1_, ga2_ + (-1.0), ba2_, (0.0 if _c128 else (1.0 if (not ((modea_ == 1.0) or (modea_ == 2.0))) else m52)), (npend_ if _c126 else m53), m54 + (1.0 if (_c126 and (npend_ > 1/2)) else 0.0), (nnoise_ if _c126 else m55), e1n_, e2n_, nc0_, nc1_, (0.0 if (_c126 and (stop_ <= 1/2)) else (m60 + 1.0 if _c126 else m60)), 0.0, 0.0)
+    return (u1o_, u2o_, 1.0, th_, modeo_, statusf_, cyclen_, targeta_, speeda_, signa_, dpsi_ + (psi0_ if _c126 else psiu_), m9 + (1.0 if ((m2 != modeo_) and (started_b_ != 0.0)) else 0.0), (size_ if _c128 else m10), ka_, rmaxn_, (m13 if _c129 else ((-1.0) if _c130 else (0.0 if (_c131 or _c132 or _c133 or (nmode_ == 3.0)) else (2.0 if ((scon_ == snear_) and (choice_ != 2.0)) else choice_ + 1.0)))), (m14 if _c129 else ((-1.0) if _c134 else (0.0 if (_c131 or _c132 or (not _c133) or (nmode_ == 4.0) or ((need2_ < 1/2) and (_c134 or (ez_ >= abs(z2_))))) else grow2_ + 1.0))), dt*abs(sig1_) + (0.0 if _c126 else m15), (tau0_ if _c126 else m16), (0.0 if _c126 else m17) + 1.0, land_ + (0.0 if _c126 else m18), arrivea_, pseta_, (size_ if _c127 else m21), (nstall_ if _c126 else m22), m23 + (1.0 if _c126 else 0.0), ((-ba1_ + cout1_)/_t226 if (_t226 := ga1_) else _div((-ba1_ + cout1_), _t226)), ((-ba2_ + cout2_)/_t227 if (_t227 := ga2_) else _div((-ba2_ + cout2_), _t227)), m24, m25, m26, m27, t, x1, x2, saa1n_, sa1n_, s111n_, sxa1n_, sx1n_, saa2n_, sa2n_, s112n_, sxa2n_, sx2n_, sxx1n_, sxx2n_, nsamp_, cout1_, cout2_, ga1_ + (-1.0), ba1_, ga2_ + (-1.0), ba2_, (0.0 if _c128 else (1.0 if (not ((modea_ == 1.0) or (modea_ == 2.0))) else m52)), (npend_ if _c126 else m53), m54 + (1.0 if (_c126 and (npend_ > 1/2)) else 0.0), (nnoise_ if _c126 else m55), e1n_, e2n_, nc0_, nc1_, (0.0 if (_c126 and (stop_ <= 1/2)) else (m60 + 1.0 if _c126 else m60)), 0.0, 0.0)
 
 
 def crosschain_digital_step_g0_plain_unit(x, m, t, alpha, dt, tol, u_max, theta, theta_fixed, direction, d2_point):
@@ -893,26 +893,26 @@ def crosschain_digital_step_g0_plain_unit(x, m, t, alpha, dt, tol, u_max, theta,
     theta_in = theta
     started_b_ = (1.0 if (m0 > 1/2) else 0.0)
     hprev_ = (-m30 + t if ((started_b_ == 1.0) and (m30 < t)) else dt)
-    wgt1_ = (1.0/_t6 if (_t6 := (((_t1 := m24 - m26)*_t1) + ((_t2 := m24*(m48 + 1.0) + m49)*_t2) + 1/1000000 + (4.0*(_t3 if ((_t3 := 0.0) > (_t4 := -1/4*m58 - m59) or _t3 != _t3) else _t4)/_t5 if (_t5 := (dt*dt)) else _div(4.0*(_t3 if ((_t3 := 0.0) > (_t4 := -1/4*m58 - m59) or _t3 != _t3) else _t4), _t5)))) else _div(1.0, _t6))
+    wgt1_ = 1.0/((m24*m24) + 1/100)
     saa1n_ = ((hprev_*hprev_)*(m24*m24)*wgt1_ + m33 if (started_b_ == 1.0) else 0.0)
     sa1n_ = ((hprev_*hprev_)*m24*wgt1_ + m34 if (started_b_ == 1.0) else 0.0)
     s111n_ = ((hprev_*hprev_)*wgt1_ + m35 if (started_b_ == 1.0) else 0.0)
     sxa1n_ = (hprev_*m24*wgt1_*(-m31 + x1) + m36 if (started_b_ == 1.0) else 0.0)
     sx1n_ = (hprev_*wgt1_*(-m31 + x1) + m37 if (started_b_ == 1.0) else 0.0)
-    sxx1n_ = (m43 + wgt1_*((_t7 := -m31 + x1)*_t7) if (started_b_ == 1.0) else 0.0)
-    wgt2_ = (1.0/_t13 if (_t13 := (((_t8 := m25 - m27)*_t8) + ((_t9 := m25*(m50 + 1.0) + m51)*_t9) + 1/1000000 + (4.0*(_t10 if ((_t10 := 0.0) > (_t11 := -1/4*m58 - m59) or _t10 != _t10) else _t11)/_t12 if (_t12 := (dt*dt)) else _div(4.0*(_t10 if ((_t10 := 0.0) > (_t11 := -1/4*m58 - m59) or _t10 != _t10) else _t11), _t12)))) else _div(1.0, _t13))
+    sxx1n_ = (m43 + wgt1_*((_t1 := -m31 + x1)*_t1) if (started_b_ == 1.0) else 0.0)
+    wgt2_ = 1.0/((m25*m25) + 1/100)
     saa2n_ = ((hprev_*hprev_)*(m25*m25)*wgt2_ + m38 if (started_b_ == 1.0) else 0.0)
     sa2n_ = ((hprev_*hprev_)*m25*wgt2_ + m39 if (started_b_ == 1.0) else 0.0)
     s112n_ = ((hprev_*hprev_)*wgt2_ + m40 if (started_b_ == 1.0) else 0.0)
     sxa2n_ = (hprev_*m25*wgt2_*(-m32 + x2) + m41 if (started_b_ == 1.0) else 0.0)
     sx2n_ = (hprev_*wgt2_*(-m32 + x2) + m42 if (started_b_ == 1.0) else 0.0)
-    sxx2n_ = (m44 + wgt2_*((_t14 := -m32 + x2)*_t14) if (started_b_ == 1.0) else 0.0)
+    sxx2n_ = (m44 + wgt2_*((_t2 := -m32 + x2)*_t2) if (started_b_ == 1.0) else 0.0)
     e1n_ = (-hprev_*(m24*(m48 + 1.0) + m49) - m31 + x1 if (started_b_ == 1.0) else 0.0)
     e2n_ = (-hprev_*(m25*(m50 + 1.0) + m51) - m32 + x2 if (started_b_ == 1.0) else 0.0)
     nsamp_ = (m45 + 1.0 if (started_b_ == 1.0) else 0.0)
     nc0_ = ((1/400)*(e1n_*e1n_) + (1/400)*(e2n_*e2n_) + (199/200)*m58 if (started_b_ == 1.0) else 0.0)
     nc1_ = ((1/400)*e1n_*m56 + (1/400)*e2n_*m57 + (199/200)*m59 if (started_b_ == 1.0) else 0.0)
-    sighat_ = sqrt(2.0)*sqrt((_t15 if ((_t15 := 0.0) > (_t16 := -1/4*nc0_ - nc1_) or _t15 != _t15) else _t16))
+    sighat_ = sqrt(2.0)*sqrt((_t3 if ((_t3 := 0.0) > (_t4 := -1/4*nc0_ - nc1_) or _t3 != _t3) else _t4))
     th_ = (m1 if (started_b_ == 1.0) else (theta_in if (theta_fixed > 1/2) else (atan2(x2, x1) if ((x1*x1) + (x2*x2) > 0.0) else 0.0)))
     cos_th_ = cos(th_)
     sin_th_ = sin(th_)
@@ -924,13 +924,13 @@ def crosschain_digital_step_g0_plain_unit(x, m, t, alpha, dt, tol, u_max, theta,
     zeta_ = (1/4)*(3.0*x3 + 3.0*xb1*xb2)/alpha
     m_ = (a_*a_) + (1/3)*(zeta_*zeta_)
     q_ = a_*(-2.0*(a_*a_) + (zeta_*zeta_))
-    arg_ = (_t21 if ((_t21 := (-1.0)) > (_t22 := (_t19 if ((_t19 := 1.0) < (_t20 := (-1/2*q_/_t18 if (_t18 := ((_t17 := m_)*_sqrt(_t17))) else _div(-1/2*q_, _t18))) or _t19 != _t19) else _t20)) or _t21 != _t21) else _t22)
-    w0_ = (0.0 if (m_ <= 0.0) else -a_ + 2.0*(sqrt(_t23) if (_t23 := m_) >= 0 else nan)*cos((1/3)*(acos(_t24) if -1.0 <= (_t24 := arg_) <= 1.0 else nan)))
+    arg_ = (_t9 if ((_t9 := (-1.0)) > (_t10 := (_t7 if ((_t7 := 1.0) < (_t8 := (-1/2*q_/_t6 if (_t6 := ((_t5 := m_)*_sqrt(_t5))) else _div(-1/2*q_, _t6))) or _t7 != _t7) else _t8)) or _t9 != _t9) else _t10)
+    w0_ = (0.0 if (m_ <= 0.0) else -a_ + 2.0*(sqrt(_t11) if (_t11 := m_) >= 0 else nan)*cos((1/3)*(acos(_t12) if -1.0 <= (_t12 := arg_) <= 1.0 else nan)))
     dP0_ = 6.0*a_*w0_ + 3.0*(w0_*w0_) - (zeta_*zeta_)
-    w1_ = w0_ - (((-4.0*(a_*a_*a_) + 3.0*a_*(w0_*w0_) + (w0_*w0_*w0_) - w0_*(zeta_*zeta_))/_t25 if (_t25 := dP0_) else _div((-4.0*(a_*a_*a_) + 3.0*a_*(w0_*w0_) + (w0_*w0_*w0_) - w0_*(zeta_*zeta_)), _t25)) if (dP0_ > 0.0) else 0.0)
+    w1_ = w0_ - (((-4.0*(a_*a_*a_) + 3.0*a_*(w0_*w0_) + (w0_*w0_*w0_) - w0_*(zeta_*zeta_))/_t13 if (_t13 := dP0_) else _div((-4.0*(a_*a_*a_) + 3.0*a_*(w0_*w0_) + (w0_*w0_*w0_) - w0_*(zeta_*zeta_)), _t13)) if (dP0_ > 0.0) else 0.0)
     dP1_ = 6.0*a_*w1_ + 3.0*(w1_*w1_) - (zeta_*zeta_)
-    w2_ = w1_ - (((-4.0*(a_*a_*a_) + 3.0*a_*(w1_*w1_) + (w1_*w1_*w1_) - w1_*(zeta_*zeta_))/_t26 if (_t26 := dP1_) else _div((-4.0*(a_*a_*a_) + 3.0*a_*(w1_*w1_) + (w1_*w1_*w1_) - w1_*(zeta_*zeta_)), _t26)) if (dP1_ > 0.0) else 0.0)
-    r_ = sqrt((_t27 if ((_t27 := 0.0) > (_t28 := w2_) or _t27 != _t27) else _t28))
+    w2_ = w1_ - (((-4.0*(a_*a_*a_) + 3.0*a_*(w1_*w1_) + (w1_*w1_*w1_) - w1_*(zeta_*zeta_))/_t14 if (_t14 := dP1_) else _div((-4.0*(a_*a_*a_) + 3.0*a_*(w1_*w1_) + (w1_*w1_*w1_) - w1_*(zeta_*zeta_)), _t14)) if (dP1_ > 0.0) else 0.0)
+    r_ = sqrt((_t15 if ((_t15 := 0.0) > (_t16 := w2_) or _t15 != _t15) else _t16))
     phiraw_ = atan2((1/4)*r_*(3.0*x3 + 3.0*xb1*xb2)/alpha, xb1*((r_*r_) + 2.0*(xb1*xb1)))
     cos_phi_ = cos(phiraw_)
     sin_phi_ = sin(phiraw_)
@@ -953,19 +953,19 @@ def crosschain_digital_step_g0_plain_unit(x, m, t, alpha, dt, tol, u_max, theta,
         _c6 = (r_*r_*r_)
         _c7 = _c6*alpha
         _c8 = _c7*sphib_
-        rstar_ = (_t30 if ((_t30 := 0.0) > (_t31 := _c6 + ((2/3)*(-3/2*_c7*phib_ - 1/3*_c8*(cphib_*cphib_*cphib_) - 1/6*_c8*cphib_ + xb4)/_t29 if (_t29 := (pi*alpha*m5)) else _div((2/3)*(-3/2*_c7*phib_ - 1/3*_c8*(cphib_*cphib_*cphib_) - 1/6*_c8*cphib_ + xb4), _t29))) or _t30 != _t30) else _t31)**(1/3)
+        rstar_ = (_t18 if ((_t18 := 0.0) > (_t19 := _c6 + ((2/3)*(-3/2*_c7*phib_ - 1/3*_c8*(cphib_*cphib_*cphib_) - 1/6*_c8*cphib_ + xb4)/_t17 if (_t17 := (pi*alpha*m5)) else _div((2/3)*(-3/2*_c7*phib_ - 1/3*_c8*(cphib_*cphib_*cphib_) - 1/6*_c8*cphib_ + xb4), _t17))) or _t18 != _t18) else _t19)**(1/3)
     else:
         rstar_ = 0.0
-    xinf_ = (_t38 if ((_t38 := (_t36 if ((_t36 := (_t34 if ((_t34 := (_t32 if ((_t32 := abs(x1)) > (_t33 := abs(x2)) or _t32 != _t32) else _t33)) > (_t35 := abs(x3)) or _t34 != _t34) else _t35)) > (_t37 := abs(x4)) or _t36 != _t36) else _t37)) > (_t39 := abs(x5)) or _t38 != _t38) else _t39)
+    xinf_ = (_t26 if ((_t26 := (_t24 if ((_t24 := (_t22 if ((_t22 := (_t20 if ((_t20 := abs(x1)) > (_t21 := abs(x2)) or _t20 != _t20) else _t21)) > (_t23 := abs(x3)) or _t22 != _t22) else _t23)) > (_t25 := abs(x4)) or _t24 != _t24) else _t25)) > (_t27 := abs(x5)) or _t26 != _t26) else _t27)
     done_b_ = (1.0 if ((tol >= xinf_) or (m3 > 1/2)) else 0.0)
     if (m2 == 5.0):
         _c9 = m8 - phiraw_
         psiu_ = m8 + atan2(-sin(_c9), cos(_c9))
     else:
         psiu_ = m8
-    _c10 = (1.0/_t40 if (_t40 := m7) else _div(1.0, _t40))
-    tauc_ = (m7*xb2 if (m2 == 1.0) else (m7*xb1 if (m2 == 2.0) else ((_c10*(-r_ + rstar_)/_t44 if (_t44 := cos_phi_) else _div(_c10*(-r_ + rstar_), _t44)) if (m2 == 3.0) else (((3/16)*_c10*z2_/_t43 if (_t43 := ((alpha*alpha)*(r_*r_))) else _div((3/16)*_c10*z2_, _t43)) if (m2 == 4.0) else ((m7*(m5 - psiu_)/_t42 if (_t42 := m11) else _div(m7*(m5 - psiu_), _t42)) if (m2 == 5.0) else (m5 - xb1 if (m2 == 6.0) else (((m5 - r_)/_t41 if (_t41 := abs(cos_phi_)) else _div((m5 - r_), _t41)) if (m2 == 7.0) else 0.0)))))))
-    rndtau_ = (((1/16384)*(_t45 if ((_t45 := r_) > (_t46 := rstar_) or _t45 != _t45) else _t46)/_t47 if (_t47 := abs(cos_phi_)) else _div((1/16384)*(_t45 if ((_t45 := r_) > (_t46 := rstar_) or _t45 != _t45) else _t46), _t47)) if (m2 == 3.0) else 0.0)
+    _c10 = (1.0/_t28 if (_t28 := m7) else _div(1.0, _t28))
+    tauc_ = (m7*xb2 if (m2 == 1.0) else (m7*xb1 if (m2 == 2.0) else ((_c10*(-r_ + rstar_)/_t32 if (_t32 := cos_phi_) else _div(_c10*(-r_ + rstar_), _t32)) if (m2 == 3.0) else (((3/16)*_c10*z2_/_t31 if (_t31 := ((alpha*alpha)*(r_*r_))) else _div((3/16)*_c10*z2_, _t31)) if (m2 == 4.0) else ((m7*(m5 - psiu_)/_t30 if (_t30 := m11) else _div(m7*(m5 - psiu_), _t30)) if (m2 == 5.0) else (m5 - xb1 if (m2 == 6.0) else (((m5 - r_)/_t29 if (_t29 := abs(cos_phi_)) else _div((m5 - r_), _t29)) if (m2 == 7.0) else 0.0)))))))
+    rndtau_ = (((1/16384)*(_t33 if ((_t33 := r_) > (_t34 := rstar_) or _t33 != _t33) else _t34)/_t35 if (_t35 := abs(cos_phi_)) else _div((1/16384)*(_t33 if ((_t33 := r_) > (_t34 := rstar_) or _t33 != _t33) else _t34), _t35)) if (m2 == 3.0) else 0.0)
     if ((m2 == 3.0) or (m2 == 4.0) or (m2 == 7.0)):
         _c11 = m20 - phiraw_
         psierr_ = atan2(-sin(_c11), cos(_c11))
@@ -978,21 +978,21 @@ def crosschain_digital_step_g0_plain_unit(x, m, t, alpha, dt, tol, u_max, theta,
     _c15 = (m2 == 4.0)
     _c16 = (m2 == 7.0)
     _c17 = (m17 >= 3.0)
-    _c18 = (abs(psierr_) > (_t51 if ((_t51 := 1/20) > (_t52 := (12.0*sighat_/_t50 if (_t50 := (_t48 if ((_t48 := r_) > (_t49 := tol) or _t48 != _t48) else _t49)) else _div(12.0*sighat_, _t50))) or _t51 != _t51) else _t52))
+    _c18 = (abs(psierr_) > (_t39 if ((_t39 := 1/20) > (_t40 := (12.0*sighat_/_t38 if (_t38 := (_t36 if ((_t36 := r_) > (_t37 := tol) or _t36 != _t36) else _t37)) else _div(12.0*sighat_, _t38))) or _t39 != _t39) else _t40))
     _c19 = (abs(m16) - abs(tauc_) < (2/5)*m15 - m19 - 6.0*m55 - rndtau_)
     stop_ = (1.0 if ((_c17 or _c18) and (_c18 or _c19) and (_c14 or _c15 or _c16 or _c17) and (_c14 or _c15 or _c16 or _c19)) else 0.0)
     over_ = (1.0 if ((m18 >= 4.0) or (outc_ > 1/2) or (stop_ > 1/2) or (started_b_ != 1.0) or (m19 >= abs(tauc_))) else 0.0)
-    cycend_ = (1.0 if ((started_b_ == 1.0) and (over_ > 1/2) and ((m2 == 1.0) or (outc_ > 1/2) or ((m60 >= 5.0) and (stop_ > 1/2)) or ((m2 == 2.0) and (abs(xb2) <= (_t55 if ((_t55 := (_t53 if ((_t53 := 0.0) > (_t54 := 6.0*sighat_) or _t53 != _t53) else _t54)) > (_t56 := (1/8)*tol) or _t55 != _t55) else _t56))))) else 0.0)
+    cycend_ = (1.0 if ((started_b_ == 1.0) and (over_ > 1/2) and ((m2 == 1.0) or (outc_ > 1/2) or ((m60 >= 5.0) and (stop_ > 1/2)) or ((m2 == 2.0) and (abs(xb2) <= (_t43 if ((_t43 := (_t41 if ((_t41 := 0.0) > (_t42 := 6.0*sighat_) or _t41 != _t41) else _t42)) > (_t44 := (1/8)*tol) or _t43 != _t43) else _t44))))) else 0.0)
     cyclen_ = (m4 + 1.0 if ((cycend_ > 1/2) or (started_b_ != 1.0)) else m4)
-    kk_ = (1.0 if (cyclen_ <= 1.0) else (_t58 if ((_t58 := 4.0) < (_t59 := ((1/10)/_t57 if (_t57 := dt) else _div((1/10), _t57))) or _t58 != _t58) else _t59))
-    rmaxn_ = (r_ if (cyclen_ != m4) else (_t60 if ((_t60 := m12) > (_t61 := r_) or _t60 != _t60) else _t61))
+    kk_ = (1.0 if (cyclen_ <= 1.0) else (_t46 if ((_t46 := 4.0) < (_t47 := ((1/10)/_t45 if (_t45 := dt) else _div((1/10), _t45))) or _t46 != _t46) else _t47))
+    rmaxn_ = (r_ if (cyclen_ != m4) else (_t48 if ((_t48 := m12) > (_t49 := r_) or _t48 != _t48) else _t49))
     if over_ > 0.5:
-        size_ = (_t68 if ((_t68 := (_t66 if ((_t66 := (_t64 if ((_t64 := (_t62 if ((_t62 := abs(xb1)) > (_t63 := abs(xb2)) or _t62 != _t62) else _t63)) > (_t65 := sqrt(abs(x3))) or _t64 != _t64) else _t65)) > (_t67 := abs(xb4)**(1/3)) or _t66 != _t66) else _t67)) > (_t69 := abs(xb5)**(1/3)) or _t68 != _t68) else _t69)
-        floor_ = (_t72 if ((_t72 := (_t70 if ((_t70 := 0.0) > (_t71 := 6.0*sighat_) or _t70 != _t70) else _t71)) > (_t73 := (1/8)*tol) or _t72 != _t72) else _t73)
-        loop_ = (_t74 if ((_t74 := rmaxn_) > (_t75 := abs(z2_)**(1/3)) or _t74 != _t74) else _t75)
-        ephi_ = (_t81 if ((_t81 := (1/8)*pi) < (_t82 := (_t79 if ((_t79 := 1/1000) > (_t80 := (6.0*sighat_/_t78 if (_t78 := (_t76 if ((_t76 := floor_) > (_t77 := r_) or _t76 != _t76) else _t77)) else _div(6.0*sighat_, _t78))) or _t79 != _t79) else _t80)) or _t81 != _t81) else _t82)
-        er_ = (_t83 if ((_t83 := floor_) > (_t84 := (1/1000)*loop_) or _t83 != _t83) else _t84)
-        ez_ = (_t85 if ((_t85 := floor_) > (_t86 := (loop_*loop_*loop_)*(8.0*(dt*dt)*(kk_*kk_)*((alpha*alpha) + alpha) + 1/1000000)) or _t85 != _t85) else _t86)
+        size_ = (_t56 if ((_t56 := (_t54 if ((_t54 := (_t52 if ((_t52 := (_t50 if ((_t50 := abs(xb1)) > (_t51 := abs(xb2)) or _t50 != _t50) else _t51)) > (_t53 := sqrt(abs(x3))) or _t52 != _t52) else _t53)) > (_t55 := abs(xb4)**(1/3)) or _t54 != _t54) else _t55)) > (_t57 := abs(xb5)**(1/3)) or _t56 != _t56) else _t57)
+        floor_ = (_t60 if ((_t60 := (_t58 if ((_t58 := 0.0) > (_t59 := 6.0*sighat_) or _t58 != _t58) else _t59)) > (_t61 := (1/8)*tol) or _t60 != _t60) else _t61)
+        loop_ = (_t62 if ((_t62 := rmaxn_) > (_t63 := abs(z2_)**(1/3)) or _t62 != _t62) else _t63)
+        ephi_ = (_t69 if ((_t69 := (1/8)*pi) < (_t70 := (_t67 if ((_t67 := 1/1000) > (_t68 := (6.0*sighat_/_t66 if (_t66 := (_t64 if ((_t64 := floor_) > (_t65 := r_) or _t64 != _t64) else _t65)) else _div(6.0*sighat_, _t66))) or _t67 != _t67) else _t68)) or _t69 != _t69) else _t70)
+        er_ = (_t71 if ((_t71 := floor_) > (_t72 := (1/1000)*loop_) or _t71 != _t71) else _t72)
+        ez_ = (_t73 if ((_t73 := floor_) > (_t74 := (loop_*loop_*loop_)*(8.0*(dt*dt)*(kk_*kk_)*((alpha*alpha) + alpha) + 1/1000000)) or _t73 != _t73) else _t74)
         need1_ = (1.0 if ((cyclen_ == m4) and (m13 > 1/2)) else 0.0)
         need2_ = (1.0 if ((cyclen_ == m4) and (m14 > 1/2)) else 0.0)
         steer1_ = (1.0 if ((cyclen_ == m4) and (started_b_ == 1.0) and ((m2 == 3.0) or (m13 < -1/2))) else 0.0)
@@ -1002,29 +1002,29 @@ def crosschain_digital_step_g0_plain_unit(x, m, t, alpha, dt, tol, u_max, theta,
         rn_ = (1/3)*2.0**(1/3)*3.0**(2/3)*abs((3/2)*pi*alpha*(r_*r_*r_)*snear_ + z1_)**(1/3)/(pi**(1/3)*alpha**(1/3))
         rc_ = ((r_*r_*r_) + (2/3)*abs(z1_)/(pi*alpha))**(1/3)
         rg_ = (1/4)*2.0**(2/3)*3.0**(1/3)*abs(z2_)**(1/3)/alpha**(2/3)
-        rgc_ = (_t87**(1/3) if (_t87 := (rg_*rg_*rg_) + (2/3)*abs(z1_)/(pi*alpha)) > 0 else _pow(_t87, (1/3)))
+        rgc_ = (_t75**(1/3) if (_t75 := (rg_*rg_*rg_) + (2/3)*abs(z1_)/(pi*alpha)) > 0 else _pow(_t75, (1/3)))
         _c20 = (alpha*alpha)
-        costn_ = rn_ + (((3/16)*abs(-16/5*_c20*(-(r_*r_*r_) + (rn_*rn_*rn_)) + z2_)/_t88 if (_t88 := (_c20*(rn_*rn_))) else _div((3/16)*abs(-16/5*_c20*(-(r_*r_*r_) + (rn_*rn_*rn_)) + z2_), _t88)) if (rn_ > 0.0) else inf) + abs(phiraw_ - pi*snear_) + abs(r_ - rn_)
+        costn_ = rn_ + (((3/16)*abs(-16/5*_c20*(-(r_*r_*r_) + (rn_*rn_*rn_)) + z2_)/_t76 if (_t76 := (_c20*(rn_*rn_))) else _div((3/16)*abs(-16/5*_c20*(-(r_*r_*r_) + (rn_*rn_*rn_)) + z2_), _t76)) if (rn_ > 0.0) else inf) + abs(phiraw_ - pi*snear_) + abs(r_ - rn_)
         _c21 = (alpha*alpha)
-        costc_ = rc_ + (((3/16)*abs(-16/5*_c21*(-(r_*r_*r_) + (rc_*rc_*rc_)) + z2_)/_t89 if (_t89 := (_c21*(rc_*rc_))) else _div((3/16)*abs(-16/5*_c21*(-(r_*r_*r_) + (rc_*rc_*rc_)) + z2_), _t89)) if (rc_ > 0.0) else inf) + abs(phiraw_ - pi*scon_) + abs(r_ - rc_)
+        costc_ = rc_ + (((3/16)*abs(-16/5*_c21*(-(r_*r_*r_) + (rc_*rc_*rc_)) + z2_)/_t77 if (_t77 := (_c21*(rc_*rc_))) else _div((3/16)*abs(-16/5*_c21*(-(r_*r_*r_) + (rc_*rc_*rc_)) + z2_), _t77)) if (rc_ > 0.0) else inf) + abs(phiraw_ - pi*scon_) + abs(r_ - rc_)
         if (rg_ > (1000000001/1000000000)*r_):
             _c22 = (alpha*alpha)
-            costg_ = -r_ + 2.0*rgc_ + (((3/16)*abs(-16/5*_c22*(-(rg_*rg_*rg_) + (rgc_*rgc_*rgc_)) + z2_)/_t90 if (_t90 := (_c22*(rgc_*rgc_))) else _div((3/16)*abs(-16/5*_c22*(-(rg_*rg_*rg_) + (rgc_*rgc_*rgc_)) + z2_), _t90)) if (rgc_ > 0.0) else inf) + abs(phiraw_) + pi
+            costg_ = -r_ + 2.0*rgc_ + (((3/16)*abs(-16/5*_c22*(-(rg_*rg_*rg_) + (rgc_*rgc_*rgc_)) + z2_)/_t78 if (_t78 := (_c22*(rgc_*rgc_))) else _div((3/16)*abs(-16/5*_c22*(-(rg_*rg_*rg_) + (rgc_*rgc_*rgc_)) + z2_), _t78)) if (rgc_ > 0.0) else inf) + abs(phiraw_) + pi
         else:
             costg_ = inf
-        choice_ = (m13 + (-1.0) if ((cyclen_ == m4) and (m13 > 1/2) and ((costg_ < 1.0e+300) or (m13 < 5/2))) else (2.0 if (costg_ < (_t91 if ((_t91 := costc_) < (_t92 := costn_) or _t91 != _t91) else _t92)) else (0.0 if (costc_ >= costn_) else 1.0)))
+        choice_ = (m13 + (-1.0) if ((cyclen_ == m4) and (m13 > 1/2) and ((costg_ < 1.0e+300) or (m13 < 5/2))) else (2.0 if (costg_ < (_t79 if ((_t79 := costc_) < (_t80 := costn_) or _t79 != _t79) else _t80)) else (0.0 if (costc_ >= costn_) else 1.0)))
         _c23 = (1/2)*pi
         _c24 = abs(phiraw_)
         _c25 = -_c23 + _c24
-        costd_ = r_ + (((3/16)*abs(z2_)/_t93 if (_t93 := ((alpha*alpha)*(r_*r_))) else _div((3/16)*abs(z2_), _t93)) if (r_ > 0.0) else inf) + (abs(_c23*d2_point - phiraw_) if (d2_point != 0.0) else (_c25 if (_c23 < _c24) else -_c25))
-        costgd_ = (-r_ + 2.0*rg_ + (((3/16)*abs(z2_)/_t94 if (_t94 := ((alpha*alpha)*(rg_*rg_))) else _div((3/16)*abs(z2_), _t94)) if (rg_ > 0.0) else inf) + abs(phiraw_) + (1/2)*pi if (rg_ > (1000000001/1000000000)*r_) else inf)
+        costd_ = r_ + (((3/16)*abs(z2_)/_t81 if (_t81 := ((alpha*alpha)*(r_*r_))) else _div((3/16)*abs(z2_), _t81)) if (r_ > 0.0) else inf) + (abs(_c23*d2_point - phiraw_) if (d2_point != 0.0) else (_c25 if (_c23 < _c24) else -_c25))
+        costgd_ = (-r_ + 2.0*rg_ + (((3/16)*abs(z2_)/_t82 if (_t82 := ((alpha*alpha)*(rg_*rg_))) else _div((3/16)*abs(z2_), _t82)) if (rg_ > 0.0) else inf) + abs(phiraw_) + (1/2)*pi if (rg_ > (1000000001/1000000000)*r_) else inf)
         grow2_ = (m14 + (-1.0) if ((cyclen_ == m4) and (m14 > 1/2) and ((costgd_ < 1.0e+300) or (m14 < 3/2))) else (1.0 if (costd_ > costgd_) else 0.0))
         _c26 = 2.2204460492503131e-16*abs(x1) + 2.2204460492503131e-16*abs(x2)
         _c27 = alpha*r_
         phinum_ = _c26*(cos_phi_*cos_phi_)*r_ + _c26*abs((10/3)*_c27*(sin_phi_*sin_phi_*sin_phi_) - 6.0*_c27*sin_phi_ + cos_phi_*d_) + 2.2204460492503131e-16*(abs(x3) + abs(xb1*xb2))*abs(cos_phi_)
         _c28 = (cos_phi_*cos_phi_)
-        phiden_ = 4.0*alpha*(r_*r_)*(_c28 + (2/3)*((_t95 := _c28 + (-1.0))*_t95))
-        epsphi_ = (ephi_ if (phinum_ <= ephi_*phiden_) else (9.9999999999999995e-7 if (phinum_ >= 9.9999999999999995e-7*phiden_) else (phinum_/_t96 if (_t96 := phiden_) else _div(phinum_, _t96))))
+        phiden_ = 4.0*alpha*(r_*r_)*(_c28 + (2/3)*((_t83 := _c28 + (-1.0))*_t83))
+        epsphi_ = (ephi_ if (phinum_ <= ephi_*phiden_) else (9.9999999999999995e-7 if (phinum_ >= 9.9999999999999995e-7*phiden_) else (phinum_/_t84 if (_t84 := phiden_) else _div(phinum_, _t84))))
         branch_ = (1.0 if (xb4 >= 0.0) else (-1.0))
         phifar_ = pi*branch_
         _c29 = alpha*(r_*r_*r_)
@@ -1042,7 +1042,7 @@ def crosschain_digital_step_g0_plain_unit(x, m, t, alpha, dt, tol, u_max, theta,
         _c37 = ((ez_ >= _c36) or (steer1_ > 1/2))
         _c38 = abs(z2_)
         _c39 = ((ez_ >= _c38) or (steer2_ > 1/2))
-        _c40 = (abs(x3) <= (sqrt(_t97) if (_t97 := er_) >= 0 else nan)*(sqrt(_t98) if (_t98 := ez_) >= 0 else nan))
+        _c40 = (abs(x3) <= (sqrt(_t85) if (_t85 := er_) >= 0 else nan)*(sqrt(_t86) if (_t86 := ez_) >= 0 else nan))
         _c41 = abs(phiraw_)
         _c42 = (epsphi_ >= _c41)
         _c43 = ((need1_ > 1/2) or ((ez_ < _c36) and (steer1_ < 1/2)))
@@ -1084,9 +1084,9 @@ def crosschain_digital_step_g0_plain_unit(x, m, t, alpha, dt, tol, u_max, theta,
         nmode_ = (nfin_ if (npend_ > 1/2) else (1.0 if (_c60 and (m2 == 2.0) and (started_b_ == 1.0)) else (2.0 if (_c61 and (floor_ < abs(xb1))) else (1.0 if (_c60 and _c61) else (6.0 if _c61 else mode_)))))
         psi0_ = (pi*branch_ if (abs(phiraw_) >= pi - epsphi_) else phiraw_)
         _c62 = alpha*(r_*r_)
-        nsens_ = (_t101 if ((_t101 := (_t99 if ((_t99 := 4.0*_c62) > (_t100 := 12.0*_c62*abs(d_)) or _t99 != _t99) else _t100)) > (_t102 := 6.0*alpha*(r_*r_*r_)) or _t101 != _t101) else _t102)
+        nsens_ = (_t89 if ((_t89 := (_t87 if ((_t87 := 4.0*_c62) > (_t88 := 12.0*_c62*abs(d_)) or _t87 != _t87) else _t88)) > (_t90 := 6.0*alpha*(r_*r_*r_)) or _t89 != _t89) else _t90)
         nclose_ = (1.0 if (nsens_ > 0.0) else 0.0)
-        narrpsi_ = ((_t103 if ((_t103 := 1/8000) > (_t104 := (1/8)*ephi_) or _t103 != _t103) else _t104)/_t105 if (_t105 := kk_) else _div((_t103 if ((_t103 := 1/8000) > (_t104 := (1/8)*ephi_) or _t103 != _t103) else _t104), _t105))
+        narrpsi_ = ((_t91 if ((_t91 := 1/8000) > (_t92 := (1/8)*ephi_) or _t91 != _t91) else _t92)/_t93 if (_t93 := kk_) else _div((_t91 if ((_t91 := 1/8000) > (_t92 := (1/8)*ephi_) or _t91 != _t91) else _t92), _t93))
         nsign_ = ((1.0 if (xb2 >= 0.0) else (-1.0)) if (nmode_ == 1.0) else ((1.0 if (xb1 >= 0.0) else (-1.0)) if (nmode_ == 2.0) else (mu1_ if ((nmode_ == 3.0) or (nmode_ == 4.0)) else (mu2_ if (nmode_ == 5.0) else (mu1_ if (nmode_ == 7.0) else 1.0)))))
         _c63 = 1.0/pi
         if (nmode_ == 3.0):
@@ -1096,10 +1096,10 @@ def crosschain_digital_step_g0_plain_unit(x, m, t, alpha, dt, tol, u_max, theta,
             _c65 = (1/2)*pi
             ntarget_ = (_c65*(_floor(_c64) + 1.0) if (nsign_ > 0.0) else _c65*(_ceil(_c64) + (-1.0)))
         elif ((nmode_ == 6.0) or (nmode_ == 7.0)):
-            ntarget_ = ((_t106**(1/3) if (_t106 := (2/3)*_c63*abs(xb4)/alpha + (3/16)*abs(xb5)/(alpha*alpha)) > 0 else _pow(_t106, (1/3))) if (mode_ == 6.0) else rg_)
+            ntarget_ = ((_t94**(1/3) if (_t94 := (2/3)*_c63*abs(xb4)/alpha + (3/16)*abs(xb5)/(alpha*alpha)) > 0 else _pow(_t94, (1/3))) if (mode_ == 6.0) else rg_)
         else:
             ntarget_ = 0.0
-        _c66 = (1.0/_t107 if (_t107 := nsign_) else _div(1.0, _t107))
+        _c66 = (1.0/_t95 if (_t95 := nsign_) else _div(1.0, _t95))
         if (nmode_ == 1.0):
             tau0_ = abs(xb2)
         elif (nmode_ == 2.0):
@@ -1112,21 +1112,21 @@ def crosschain_digital_step_g0_plain_unit(x, m, t, alpha, dt, tol, u_max, theta,
             _c71 = _c67*alpha
             _c72 = cos(_c70)
             _c73 = _c71*sin(_c70)
-            tau0_ = (_c66*(-r_ + (_t109 if ((_t109 := 0.0) > (_t110 := _c67 + ((2/3)*(-3/2*_c70*_c71 - 1/3*(_c72*_c72*_c72)*_c73 - 1/6*_c72*_c73 + xb4)/_t108 if (_t108 := (pi*alpha*ntarget_)) else _div((2/3)*(-3/2*_c70*_c71 - 1/3*(_c72*_c72*_c72)*_c73 - 1/6*_c72*_c73 + xb4), _t108))) or _t109 != _t109) else _t110)**(1/3))/_t111 if (_t111 := cos_phi_) else _div(_c66*(-r_ + (_t109 if ((_t109 := 0.0) > (_t110 := _c67 + ((2/3)*(-3/2*_c70*_c71 - 1/3*(_c72*_c72*_c72)*_c73 - 1/6*_c72*_c73 + xb4)/_t108 if (_t108 := (pi*alpha*ntarget_)) else _div((2/3)*(-3/2*_c70*_c71 - 1/3*(_c72*_c72*_c72)*_c73 - 1/6*_c72*_c73 + xb4), _t108))) or _t109 != _t109) else _t110)**(1/3)), _t111))
+            tau0_ = (_c66*(-r_ + (_t97 if ((_t97 := 0.0) > (_t98 := _c67 + ((2/3)*(-3/2*_c70*_c71 - 1/3*(_c72*_c72*_c72)*_c73 - 1/6*_c72*_c73 + xb4)/_t96 if (_t96 := (pi*alpha*ntarget_)) else _div((2/3)*(-3/2*_c70*_c71 - 1/3*(_c72*_c72*_c72)*_c73 - 1/6*_c72*_c73 + xb4), _t96))) or _t97 != _t97) else _t98)**(1/3))/_t99 if (_t99 := cos_phi_) else _div(_c66*(-r_ + (_t97 if ((_t97 := 0.0) > (_t98 := _c67 + ((2/3)*(-3/2*_c70*_c71 - 1/3*(_c72*_c72*_c72)*_c73 - 1/6*_c72*_c73 + xb4)/_t96 if (_t96 := (pi*alpha*ntarget_)) else _div((2/3)*(-3/2*_c70*_c71 - 1/3*(_c72*_c72*_c72)*_c73 - 1/6*_c72*_c73 + xb4), _t96))) or _t97 != _t97) else _t98)**(1/3)), _t99))
         elif (nmode_ == 4.0):
-            tau0_ = ((3/16)*_c66*z2_/_t112 if (_t112 := ((alpha*alpha)*(r_*r_))) else _div((3/16)*_c66*z2_, _t112))
+            tau0_ = ((3/16)*_c66*z2_/_t100 if (_t100 := ((alpha*alpha)*(r_*r_))) else _div((3/16)*_c66*z2_, _t100))
         elif (nmode_ == 5.0):
-            tau0_ = (nsign_*(ntarget_ - psi0_)/_t113 if (_t113 := kk_) else _div(nsign_*(ntarget_ - psi0_), _t113))
+            tau0_ = (nsign_*(ntarget_ - psi0_)/_t101 if (_t101 := kk_) else _div(nsign_*(ntarget_ - psi0_), _t101))
         elif (nmode_ == 6.0):
             tau0_ = ntarget_ - xb1
         elif (nmode_ == 7.0):
-            tau0_ = ((ntarget_ - r_)/_t114 if (_t114 := abs(cos_phi_)) else _div((ntarget_ - r_), _t114))
+            tau0_ = ((ntarget_ - r_)/_t102 if (_t102 := abs(cos_phi_)) else _div((ntarget_ - r_), _t102))
         else:
             tau0_ = 0.0
         _c74 = (r_*r_)
-        nnoise_ = sighat_*(2.0 if (nmode_ == 3.0) else (((3.0*_c74 + 1.0)/_t120 if (_t120 := (_t118 if ((_t118 := floor_) > (_t119 := (16/3)*_c74*(alpha*alpha)) or _t118 != _t118) else _t119)) else _div((3.0*_c74 + 1.0), _t120)) if (nmode_ == 4.0) else ((1.0/_t117 if (_t117 := (kk_*(_t115 if ((_t115 := floor_) > (_t116 := r_) or _t115 != _t115) else _t116))) else _div(1.0, _t117)) if (nmode_ == 5.0) else 1.0)))
+        nnoise_ = sighat_*(2.0 if (nmode_ == 3.0) else (((3.0*_c74 + 1.0)/_t108 if (_t108 := (_t106 if ((_t106 := floor_) > (_t107 := (16/3)*_c74*(alpha*alpha)) or _t106 != _t106) else _t107)) else _div((3.0*_c74 + 1.0), _t108)) if (nmode_ == 4.0) else ((1.0/_t105 if (_t105 := (kk_*(_t103 if ((_t103 := floor_) > (_t104 := r_) or _t103 != _t103) else _t104))) else _div(1.0, _t105)) if (nmode_ == 5.0) else 1.0)))
         _c75 = abs(tau0_)
-        _c76 = (ez_/_t123 if (_t123 := (_t121 if ((_t121 := _c75) > (_t122 := floor_) or _t121 != _t121) else _t122)) else _div(ez_, _t123))
+        _c76 = (ez_/_t111 if (_t111 := (_t109 if ((_t109 := _c75) > (_t110 := floor_) or _t109 != _t109) else _t110)) else _div(ez_, _t111))
         _c77 = (r_*r_*r_)
         _c78 = pi*ntarget_
         _c79 = _c78 - phiraw_
@@ -1134,29 +1134,29 @@ def crosschain_digital_step_g0_plain_unit(x, m, t, alpha, dt, tol, u_max, theta,
         _c81 = _c77*alpha
         _c82 = cos(_c80)
         _c83 = _c81*sin(_c80)
-        narrive_ = (_t146 if ((_t146 := 2.0*nnoise_) > (_t147 := ((_t144 if ((_t144 := (_t142 if ((_t142 := 0.0) > (_t143 := 6.0*sighat_) or _t142 != _t142) else _t143)) > (_t145 := (_t140 if ((_t140 := (1/4)*_c75) < (_t141 := (1/8)*tol) or _t140 != _t140) else _t141)) or _t144 != _t144) else _t145) if ((nmode_ == 1.0) or (nmode_ == 2.0)) else ((ez_/_t139 if (_t139 := (_c76 + 9.0*pi*alpha*((_t133 := (_t137 if ((_t137 := r_) > (_t138 := (_t135 if ((_t135 := 0.0) > (_t136 := _c77 + ((2/3)*(-3/2*_c80*_c81 - 1/3*(_c82*_c82*_c82)*_c83 - 1/6*_c82*_c83 + xb4)/_t134 if (_t134 := (pi*alpha*ntarget_)) else _div((2/3)*(-3/2*_c80*_c81 - 1/3*(_c82*_c82*_c82)*_c83 - 1/6*_c82*_c83 + xb4), _t134))) or _t135 != _t135) else _t136)**(1/3)) or _t137 != _t137) else _t138))*_t133))) else _div(ez_, _t139)) if (nmode_ == 3.0) else ((ez_/_t127 if (_t127 := (_c76 + (32/3)*(alpha*alpha)*(r_*r_))) else _div(ez_, _t127)) if (nmode_ == 4.0) else (((_t125 if ((_t125 := narrpsi_) < (_t126 := (floor_/_t124 if (_t124 := (kk_*nsens_)) else _div(floor_, _t124))) or _t125 != _t125) else _t126) if ((nclose_ > 1/2) and (cos(ntarget_) > 1/2)) else narrpsi_) if (nmode_ == 5.0) else (1/1000)*_c75 + floor_))))) or _t146 != _t146) else _t147)
+        narrive_ = (_t134 if ((_t134 := 2.0*nnoise_) > (_t135 := ((_t132 if ((_t132 := (_t130 if ((_t130 := 0.0) > (_t131 := 6.0*sighat_) or _t130 != _t130) else _t131)) > (_t133 := (_t128 if ((_t128 := (1/4)*_c75) < (_t129 := (1/8)*tol) or _t128 != _t128) else _t129)) or _t132 != _t132) else _t133) if ((nmode_ == 1.0) or (nmode_ == 2.0)) else ((ez_/_t127 if (_t127 := (_c76 + 9.0*pi*alpha*((_t121 := (_t125 if ((_t125 := r_) > (_t126 := (_t123 if ((_t123 := 0.0) > (_t124 := _c77 + ((2/3)*(-3/2*_c80*_c81 - 1/3*(_c82*_c82*_c82)*_c83 - 1/6*_c82*_c83 + xb4)/_t122 if (_t122 := (pi*alpha*ntarget_)) else _div((2/3)*(-3/2*_c80*_c81 - 1/3*(_c82*_c82*_c82)*_c83 - 1/6*_c82*_c83 + xb4), _t122))) or _t123 != _t123) else _t124)**(1/3)) or _t125 != _t125) else _t126))*_t121))) else _div(ez_, _t127)) if (nmode_ == 3.0) else ((ez_/_t115 if (_t115 := (_c76 + (32/3)*(alpha*alpha)*(r_*r_))) else _div(ez_, _t115)) if (nmode_ == 4.0) else (((_t113 if ((_t113 := narrpsi_) < (_t114 := (floor_/_t112 if (_t112 := (kk_*nsens_)) else _div(floor_, _t112))) or _t113 != _t113) else _t114) if ((nclose_ > 1/2) and (cos(ntarget_) > 1/2)) else narrpsi_) if (nmode_ == 5.0) else (1/1000)*_c75 + floor_))))) or _t134 != _t134) else _t135)
         _c84 = (1/1000000)*(dt*dt)
         det1_ = -(sa1n_*sa1n_) + (_c84 + s111n_)*(_c84 + saa1n_)
         _c85 = (1/1000000)*(dt*dt)
-        graw1_ = ((-sa1n_*sx1n_ + (_c85 + s111n_)*(_c85 + sxa1n_))/_t148 if (_t148 := det1_) else _div((-sa1n_*sx1n_ + (_c85 + s111n_)*(_c85 + sxa1n_)), _t148))
+        graw1_ = ((-sa1n_*sx1n_ + (_c85 + s111n_)*(_c85 + sxa1n_))/_t136 if (_t136 := det1_) else _div((-sa1n_*sx1n_ + (_c85 + s111n_)*(_c85 + sxa1n_)), _t136))
         _c86 = (1/1000000)*(dt*dt)
-        braw1_ = ((-sa1n_*(_c86 + sxa1n_) + sx1n_*(_c86 + saa1n_))/_t149 if (_t149 := det1_) else _div((-sa1n_*(_c86 + sxa1n_) + sx1n_*(_c86 + saa1n_)), _t149))
-        s21_ = (_t150 if ((_t150 := (1/1000000000000)*sxx1n_) > (_t151 := -braw1_*sx1n_ - graw1_*sxa1n_ + sxx1n_) or _t150 != _t150) else _t151)/(_t152 if ((_t152 := 1.0) > (_t153 := m45 + (-2.0)) or _t152 != _t152) else _t153)
-        se1_ = (sqrt(_t155) if (_t155 := (s21_*((1/1000000)*(dt*dt) + saa1n_)/_t154 if (_t154 := det1_) else _div(s21_*((1/1000000)*(dt*dt) + saa1n_), _t154))) >= 0 else nan)
-        seg1_ = (sqrt(_t157) if (_t157 := (s21_*((1/1000000)*(dt*dt) + s111n_)/_t156 if (_t156 := det1_) else _div(s21_*((1/1000000)*(dt*dt) + s111n_), _t156))) >= 0 else nan)
-        g1h_ = ((_t160 if ((_t160 := 1/2) > (_t161 := (_t158 if ((_t158 := 2.0) < (_t159 := graw1_) or _t158 != _t158) else _t159)) or _t160 != _t160) else _t161) if ((m45 >= 6.0) and (seg1_ < (1/4)*abs(graw1_ + (-1.0)))) else 1.0)
-        b1h_ = ((_t164 if ((_t164 := -1/10) > (_t165 := (_t162 if ((_t162 := 1/10) < (_t163 := braw1_) or _t162 != _t162) else _t163)) or _t164 != _t164) else _t165) if ((m45 >= 6.0) and (abs(braw1_) > (_t166 if ((_t166 := 0.0) > (_t167 := 4.0*se1_) or _t166 != _t166) else _t167))) else 0.0)
+        braw1_ = ((-sa1n_*(_c86 + sxa1n_) + sx1n_*(_c86 + saa1n_))/_t137 if (_t137 := det1_) else _div((-sa1n_*(_c86 + sxa1n_) + sx1n_*(_c86 + saa1n_)), _t137))
+        s21_ = (_t138 if ((_t138 := (1/1000000000000)*sxx1n_) > (_t139 := -braw1_*sx1n_ - graw1_*sxa1n_ + sxx1n_) or _t138 != _t138) else _t139)/(_t140 if ((_t140 := 1.0) > (_t141 := m45 + (-2.0)) or _t140 != _t140) else _t141)
+        se1_ = (sqrt(_t143) if (_t143 := (s21_*((1/1000000)*(dt*dt) + saa1n_)/_t142 if (_t142 := det1_) else _div(s21_*((1/1000000)*(dt*dt) + saa1n_), _t142))) >= 0 else nan)
+        seg1_ = (sqrt(_t145) if (_t145 := (s21_*((1/1000000)*(dt*dt) + s111n_)/_t144 if (_t144 := det1_) else _div(s21_*((1/1000000)*(dt*dt) + s111n_), _t144))) >= 0 else nan)
+        g1h_ = ((_t148 if ((_t148 := 1/2) > (_t149 := (_t146 if ((_t146 := 2.0) < (_t147 := graw1_) or _t146 != _t146) else _t147)) or _t148 != _t148) else _t149) if ((m45 >= 6.0) and (seg1_ < (1/4)*abs(graw1_ + (-1.0)))) else 1.0)
+        b1h_ = ((_t152 if ((_t152 := -1/10) > (_t153 := (_t150 if ((_t150 := 1/10) < (_t151 := braw1_) or _t150 != _t150) else _t151)) or _t152 != _t152) else _t153) if ((m45 >= 6.0) and (abs(braw1_) > (_t154 if ((_t154 := 0.0) > (_t155 := 4.0*se1_) or _t154 != _t154) else _t155))) else 0.0)
         _c87 = (1/1000000)*(dt*dt)
         det2_ = -(sa2n_*sa2n_) + (_c87 + s112n_)*(_c87 + saa2n_)
         _c88 = (1/1000000)*(dt*dt)
-        graw2_ = ((-sa2n_*sx2n_ + (_c88 + s112n_)*(_c88 + sxa2n_))/_t168 if (_t168 := det2_) else _div((-sa2n_*sx2n_ + (_c88 + s112n_)*(_c88 + sxa2n_)), _t168))
+        graw2_ = ((-sa2n_*sx2n_ + (_c88 + s112n_)*(_c88 + sxa2n_))/_t156 if (_t156 := det2_) else _div((-sa2n_*sx2n_ + (_c88 + s112n_)*(_c88 + sxa2n_)), _t156))
         _c89 = (1/1000000)*(dt*dt)
-        braw2_ = ((-sa2n_*(_c89 + sxa2n_) + sx2n_*(_c89 + saa2n_))/_t169 if (_t169 := det2_) else _div((-sa2n_*(_c89 + sxa2n_) + sx2n_*(_c89 + saa2n_)), _t169))
-        s22_ = (_t170 if ((_t170 := (1/1000000000000)*sxx2n_) > (_t171 := -braw2_*sx2n_ - graw2_*sxa2n_ + sxx2n_) or _t170 != _t170) else _t171)/(_t172 if ((_t172 := 1.0) > (_t173 := m45 + (-2.0)) or _t172 != _t172) else _t173)
-        se2_ = (sqrt(_t175) if (_t175 := (s22_*((1/1000000)*(dt*dt) + saa2n_)/_t174 if (_t174 := det2_) else _div(s22_*((1/1000000)*(dt*dt) + saa2n_), _t174))) >= 0 else nan)
-        seg2_ = (sqrt(_t177) if (_t177 := (s22_*((1/1000000)*(dt*dt) + s112n_)/_t176 if (_t176 := det2_) else _div(s22_*((1/1000000)*(dt*dt) + s112n_), _t176))) >= 0 else nan)
-        g2h_ = ((_t180 if ((_t180 := 1/2) > (_t181 := (_t178 if ((_t178 := 2.0) < (_t179 := graw2_) or _t178 != _t178) else _t179)) or _t180 != _t180) else _t181) if ((m45 >= 6.0) and (seg2_ < (1/4)*abs(graw2_ + (-1.0)))) else 1.0)
-        b2h_ = ((_t184 if ((_t184 := -1/10) > (_t185 := (_t182 if ((_t182 := 1/10) < (_t183 := braw2_) or _t182 != _t182) else _t183)) or _t184 != _t184) else _t185) if ((m45 >= 6.0) and (abs(braw2_) > (_t186 if ((_t186 := 0.0) > (_t187 := 4.0*se2_) or _t186 != _t186) else _t187))) else 0.0)
+        braw2_ = ((-sa2n_*(_c89 + sxa2n_) + sx2n_*(_c89 + saa2n_))/_t157 if (_t157 := det2_) else _div((-sa2n_*(_c89 + sxa2n_) + sx2n_*(_c89 + saa2n_)), _t157))
+        s22_ = (_t158 if ((_t158 := (1/1000000000000)*sxx2n_) > (_t159 := -braw2_*sx2n_ - graw2_*sxa2n_ + sxx2n_) or _t158 != _t158) else _t159)/(_t160 if ((_t160 := 1.0) > (_t161 := m45 + (-2.0)) or _t160 != _t160) else _t161)
+        se2_ = (sqrt(_t163) if (_t163 := (s22_*((1/1000000)*(dt*dt) + saa2n_)/_t162 if (_t162 := det2_) else _div(s22_*((1/1000000)*(dt*dt) + saa2n_), _t162))) >= 0 else nan)
+        seg2_ = (sqrt(_t165) if (_t165 := (s22_*((1/1000000)*(dt*dt) + s112n_)/_t164 if (_t164 := det2_) else _div(s22_*((1/1000000)*(dt*dt) + s112n_), _t164))) >= 0 else nan)
+        g2h_ = ((_t168 if ((_t168 := 1/2) > (_t169 := (_t166 if ((_t166 := 2.0) < (_t167 := graw2_) or _t166 != _t166) else _t167)) or _t168 != _t168) else _t169) if ((m45 >= 6.0) and (seg2_ < (1/4)*abs(graw2_ + (-1.0)))) else 1.0)
+        b2h_ = ((_t172 if ((_t172 := -1/10) > (_t173 := (_t170 if ((_t170 := 1/10) < (_t171 := braw2_) or _t170 != _t170) else _t171)) or _t172 != _t172) else _t173) if ((m45 >= 6.0) and (abs(braw2_) > (_t174 if ((_t174 := 0.0) > (_t175 := 4.0*se2_) or _t174 != _t174) else _t175))) else 0.0)
     else:
         size_ = ez_ = need1_ = need2_ = steer1_ = steer2_ = snear_ = scon_ = choice_ = grow2_ = z1eff_ = nstall_ = npend_ = nstatus_ = nmode_ = psi0_ = nsign_ = ntarget_ = tau0_ = nnoise_ = narrive_ = g1h_ = b1h_ = g2h_ = b2h_ = 0.0
     ga1_ = (g1h_ if (over_ > 1/2) else m48 + 1.0)
@@ -1169,7 +1169,7 @@ def crosschain_digital_step_g0_plain_unit(x, m, t, alpha, dt, tol, u_max, theta,
     taua_ = (tau0_ if (over_ > 1/2) else tauc_)
     ka_ = (kk_ if (over_ > 1/2) else m11)
     arrivea_ = (narrive_ if (over_ > 1/2) else m19)
-    speedr_ = ((abs(tau0_)/_t190 if (_t190 := (_t188 if ((_t188 := 0.0) > (_t189 := 2.0*dt) or _t188 != _t188) else _t189)) else _div(abs(tau0_), _t190)) if (over_ > 1/2) else m6)
+    speedr_ = ((abs(tau0_)/_t178 if (_t178 := (_t176 if ((_t176 := 0.0) > (_t177 := 2.0*dt) or _t176 != _t176) else _t177)) else _div(abs(tau0_), _t178)) if (over_ > 1/2) else m6)
     pseta_ = ((1/2)*pi*_floor(2.0*psi0_/pi + 1/2) if (over_ > 1/2) else m20)
     statuso_ = (m3 if (m3 > 1/2) else (1.0 if (done_b_ > 1/2) else (nstatus_ if (over_ > 1/2) else 0.0)))
     term_ = (1.0 if (statuso_ > 1/2) else 0.0)
@@ -1187,26 +1187,26 @@ def crosschain_digital_step_g0_plain_unit(x, m, t, alpha, dt, tol, u_max, theta,
         ub2u_ = 0.0
     else:
         ub2u_ = -_c92*(-_c91*sin_phi_ + 4.0*signa_*(sin_phi_*sin_phi_*sin_phi_))
-    umag_ = (_t193 if ((_t193 := (abs(cos_th_*ub2u_ + sin_th_*ub1u_)/_t191 if (_t191 := ga2_) else _div(abs(cos_th_*ub2u_ + sin_th_*ub1u_), _t191))) > (_t194 := (abs(cos_th_*ub1u_ - sin_th_*ub2u_)/_t192 if (_t192 := ga1_) else _div(abs(cos_th_*ub1u_ - sin_th_*ub2u_), _t192))) or _t193 != _t193) else _t194)
+    umag_ = (_t181 if ((_t181 := (abs(cos_th_*ub2u_ + sin_th_*ub1u_)/_t179 if (_t179 := ga2_) else _div(abs(cos_th_*ub2u_ + sin_th_*ub1u_), _t179))) > (_t182 := (abs(cos_th_*ub1u_ - sin_th_*ub2u_)/_t180 if (_t180 := ga1_) else _div(abs(cos_th_*ub1u_ - sin_th_*ub2u_), _t180))) or _t181 != _t181) else _t182)
     unorm_ = sqrt((ub1u_*ub1u_) + (ub2u_*ub2u_))
-    uinv_ = ((1.0/_t195 if (_t195 := unorm_) else _div(1.0, _t195)) if (unorm_ > 0.0) else 0.0)
-    tcap_ = ((_t197 if ((_t197 := uinv_) < (_t198 := ((1/5)/_t196 if (_t196 := (dt*abs(ka_))) else _div((1/5), _t196))) or _t197 != _t197) else _t198) if ((modea_ == 5.0) and (unorm_ > 0.0)) else uinv_)
-    sunit_ = ((_t201 if ((_t201 := speedr_) < (_t202 := tcap_) or _t201 != _t201) else _t202) if (unorm_ > 0.0) else (_t199 if ((_t199 := 1.0) < (_t200 := speedr_) or _t199 != _t199) else _t200))
-    sig0_ = ((_t204 if ((_t204 := sunit_) < (_t205 := (u_max/_t203 if (_t203 := umag_) else _div(u_max, _t203))) or _t204 != _t204) else _t205) if ((u_max > 0.0) and (umag_ > 0.0)) else sunit_)
-    sraw_ = (taua_/_t206 if (_t206 := dt) else _div(taua_, _t206))
+    uinv_ = ((1.0/_t183 if (_t183 := unorm_) else _div(1.0, _t183)) if (unorm_ > 0.0) else 0.0)
+    tcap_ = ((_t185 if ((_t185 := uinv_) < (_t186 := ((1/5)/_t184 if (_t184 := (dt*abs(ka_))) else _div((1/5), _t184))) or _t185 != _t185) else _t186) if ((modea_ == 5.0) and (unorm_ > 0.0)) else uinv_)
+    sunit_ = ((_t189 if ((_t189 := speedr_) < (_t190 := tcap_) or _t189 != _t189) else _t190) if (unorm_ > 0.0) else (_t187 if ((_t187 := 1.0) < (_t188 := speedr_) or _t187 != _t187) else _t188))
+    sig0_ = ((_t192 if ((_t192 := sunit_) < (_t193 := (u_max/_t191 if (_t191 := umag_) else _div(u_max, _t191))) or _t192 != _t192) else _t193) if ((u_max > 0.0) and (umag_ > 0.0)) else sunit_)
+    sraw_ = (taua_/_t194 if (_t194 := dt) else _div(taua_, _t194))
     land_ = (1.0 if (abs(sraw_) <= (1000000001/1000000000)*sig0_) else 0.0)
-    sig1_ = (_t209 if ((_t209 := -sig0_) > (_t210 := (_t207 if ((_t207 := sig0_) < (_t208 := sraw_) or _t207 != _t207) else _t208)) or _t209 != _t209) else _t210)
+    sig1_ = (_t197 if ((_t197 := -sig0_) > (_t198 := (_t195 if ((_t195 := sig0_) < (_t196 := sraw_) or _t195 != _t195) else _t196)) or _t197 != _t197) else _t198)
     dpsi_ = (dt*ka_*sig1_*signa_ if (modea_ == 5.0) else 0.0)
     if ((modea_ == 3.0) or (modea_ == 4.0) or (modea_ == 7.0)):
         _c93 = phiraw_ - pseta_
         perr_ = atan2(sin(_c93), cos(_c93))
     else:
         perr_ = 0.0
-    dband_ = (_t214 if ((_t214 := 1/2000) > (_t215 := (6.0*sighat_/_t213 if (_t213 := (_t211 if ((_t211 := r_) > (_t212 := tol) or _t211 != _t211) else _t212)) else _div(6.0*sighat_, _t213))) or _t214 != _t214) else _t215)
-    mu2h_ = -(_t223 if ((_t223 := (-1.0)) > (_t224 := (_t221 if ((_t221 := 1.0) < (_t222 := ((1/4000)*(perr_ - (_t218 if ((_t218 := -1/2000) > (_t219 := (_t216 if ((_t216 := 1/2000) < (_t217 := perr_) or _t216 != _t216) else _t217)) or _t218 != _t218) else _t219))/_t220 if (_t220 := (dband_*dt)) else _div((1/4000)*(perr_ - (_t218 if ((_t218 := -1/2000) > (_t219 := (_t216 if ((_t216 := 1/2000) < (_t217 := perr_) or _t216 != _t216) else _t217)) or _t218 != _t218) else _t219)), _t220))) or _t221 != _t221) else _t222)) or _t223 != _t223) else _t224)
+    dband_ = (_t202 if ((_t202 := 1/2000) > (_t203 := (6.0*sighat_/_t201 if (_t201 := (_t199 if ((_t199 := r_) > (_t200 := tol) or _t199 != _t199) else _t200)) else _div(6.0*sighat_, _t201))) or _t202 != _t202) else _t203)
+    mu2h_ = -(_t211 if ((_t211 := (-1.0)) > (_t212 := (_t209 if ((_t209 := 1.0) < (_t210 := ((1/4000)*(perr_ - (_t206 if ((_t206 := -1/2000) > (_t207 := (_t204 if ((_t204 := 1/2000) < (_t205 := perr_) or _t204 != _t204) else _t205)) or _t206 != _t206) else _t207))/_t208 if (_t208 := (dband_*dt)) else _div((1/4000)*(perr_ - (_t206 if ((_t206 := -1/2000) > (_t207 := (_t204 if ((_t204 := 1/2000) < (_t205 := perr_) or _t204 != _t204) else _t205)) or _t206 != _t206) else _t207)), _t208))) or _t209 != _t209) else _t210)) or _t211 != _t211) else _t212)
     phim_ = phiraw_ + (1/2)*(dpsi_ if (modea_ == 5.0) else dt*mu2h_)
     _c94 = r_*sin(phim_)
-    ubf1_ = (-_c94*ka_*sig1_*signa_ if (modea_ == 5.0) else (-_c94*mu2h_ + sig1_*signa_*((_t225 := cos(phim_))*_t225) if ((modea_ == 3.0) or (modea_ == 4.0) or (modea_ == 7.0)) else sig1_*ub1u_))
+    ubf1_ = (-_c94*ka_*sig1_*signa_ if (modea_ == 5.0) else (-_c94*mu2h_ + sig1_*signa_*((_t213 := cos(phim_))*_t213) if ((modea_ == 3.0) or (modea_ == 4.0) or (modea_ == 7.0)) else sig1_*ub1u_))
     _c95 = sig1_*signa_
     _c97 = sin(phim_)
     _c98 = (_c97*_c97)
@@ -1231,12 +1231,12 @@ def crosschain_digital_step_g0_plain_unit(x, m, t, alpha, dt, tol, u_max, theta,
     _c105 = 9.0*cos_phi_
     g1z_ = (0.0 if (zfix_ <= 1/2) else (-8/15*_c104*(alpha*alpha)*(_c105 + 4.0*(sin_phi_*sin_phi_*sin_phi_*sin_phi_*sin_phi_*sin_phi_) - 12.0*(sin_phi_*sin_phi_*sin_phi_*sin_phi_) + 27.0*(sin_phi_*sin_phi_) + (-9.0)) if (zsel_ > 3/2) else -1/2*_c104*alpha*(_c105*phiraw_ + 2.0*(sin_phi_*sin_phi_*sin_phi_*sin_phi_*sin_phi_) - 5.0*(sin_phi_*sin_phi_*sin_phi_) + 3.0*sin_phi_)))
     zjump_ = (3.0*pi*alpha*(r_*r_*r_) if ((zclose_ > 1/2) or (zfix_ > 1/2)) else 1.0)
-    z1w_ = (z1_ - zjump_*_floor((z1_/_t226 if (_t226 := zjump_) else _div(z1_, _t226)) + 1/2) if ((zclose_ > 1/2) or (zfix_ > 1/2)) else 0.0)
+    z1w_ = (z1_ - zjump_*_floor((z1_/_t214 if (_t214 := zjump_) else _div(z1_, _t214)) + 1/2) if ((zclose_ > 1/2) or (zfix_ > 1/2)) else 0.0)
     z1c_ = (0.0 if (zfix_ <= 1/2) else (z2_ if (zsel_ > 3/2) else z1w_))
     _c106 = 6.0*sighat_*((r_*r_) + 1.0)
-    zerr_ = z1c_ - (_t229 if ((_t229 := -_c106) > (_t230 := (_t227 if ((_t227 := _c106) < (_t228 := z1c_) or _t227 != _t227) else _t228)) or _t229 != _t229) else _t230)
+    zerr_ = z1c_ - (_t217 if ((_t217 := -_c106) > (_t218 := (_t215 if ((_t215 := _c106) < (_t216 := z1c_) or _t215 != _t215) else _t216)) or _t217 != _t217) else _t218)
     if (zclose_ > 1/2):
-        _c107 = (_t231 if ((_t231 := 1/1000000000000) > (_t232 := ka_*taua_) or _t231 != _t231) else _t232)
+        _c107 = (_t219 if ((_t219 := 1/1000000000000) > (_t220 := ka_*taua_) or _t219 != _t219) else _t220)
         _c108 = _c107*signa_
         _c109 = 0.069431844202973712388*_c108 + phiraw_
         _c110 = sin(_c109)
@@ -1258,11 +1258,11 @@ def crosschain_digital_step_g0_plain_unit(x, m, t, alpha, dt, tol, u_max, theta,
         _c126 = 0.93056815579702628761*_c108 + phiraw_
         _c127 = sin(_c126)
         _c128 = (_c127*_c127)
-        clg11_ = (1/2)*_c107*((_c118*((_t233 := 9.0*_c109*cos(_c109) + 2.0*(_c110*_c110*_c110*_c110*_c110) - 5.0*(_c110*_c110*_c110) + 3.0*_c110)*_t233)/_t241 if (_t241 := (_t239 if ((_t239 := (_t237 if ((_t237 := 1/5) < (_t238 := _c107) or _t237 != _t237) else _t238)) < (_t240 := (dt/_t236 if (_t236 := (sqrt(_t235) if (_t235 := _c111*_c112 + _c116*((_t234 := _c112*_c114 + _c113)*_t234)) >= 0 else nan)) else _div(dt, _t236))) or _t239 != _t239) else _t240)) else _div(_c118*((_t233 := 9.0*_c109*cos(_c109) + 2.0*(_c110*_c110*_c110*_c110*_c110) - 5.0*(_c110*_c110*_c110) + 3.0*_c110)*_t233), _t241)) + (_c118*((_t242 := 9.0*_c126*cos(_c126) + 2.0*(_c127*_c127*_c127*_c127*_c127) - 5.0*(_c127*_c127*_c127) + 3.0*_c127)*_t242)/_t250 if (_t250 := (_t248 if ((_t248 := (_t246 if ((_t246 := 1/5) < (_t247 := _c107) or _t246 != _t246) else _t247)) < (_t249 := (dt/_t245 if (_t245 := (sqrt(_t244) if (_t244 := _c111*_c128 + _c116*((_t243 := _c113 + _c114*_c128)*_t243)) >= 0 else nan)) else _div(dt, _t245))) or _t248 != _t248) else _t249)) else _div(_c118*((_t242 := 9.0*_c126*cos(_c126) + 2.0*(_c127*_c127*_c127*_c127*_c127) - 5.0*(_c127*_c127*_c127) + 3.0*_c127)*_t242), _t250)) + (_c122*((_t251 := 9.0*_c119*cos(_c119) + 2.0*(_c120*_c120*_c120*_c120*_c120) - 5.0*(_c120*_c120*_c120) + 3.0*_c120)*_t251)/_t259 if (_t259 := (_t257 if ((_t257 := (_t255 if ((_t255 := 1/5) < (_t256 := _c107) or _t255 != _t255) else _t256)) < (_t258 := (dt/_t254 if (_t254 := (sqrt(_t253) if (_t253 := _c111*_c121 + _c116*((_t252 := _c113 + _c114*_c121)*_t252)) >= 0 else nan)) else _div(dt, _t254))) or _t257 != _t257) else _t258)) else _div(_c122*((_t251 := 9.0*_c119*cos(_c119) + 2.0*(_c120*_c120*_c120*_c120*_c120) - 5.0*(_c120*_c120*_c120) + 3.0*_c120)*_t251), _t259)) + (_c122*((_t260 := 9.0*_c123*cos(_c123) + 2.0*(_c124*_c124*_c124*_c124*_c124) - 5.0*(_c124*_c124*_c124) + 3.0*_c124)*_t260)/_t268 if (_t268 := (_t266 if ((_t266 := (_t264 if ((_t264 := 1/5) < (_t265 := _c107) or _t264 != _t264) else _t265)) < (_t267 := (dt/_t263 if (_t263 := (sqrt(_t262) if (_t262 := _c111*_c125 + _c116*((_t261 := _c113 + _c114*_c125)*_t261)) >= 0 else nan)) else _div(dt, _t263))) or _t266 != _t266) else _t267)) else _div(_c122*((_t260 := 9.0*_c123*cos(_c123) + 2.0*(_c124*_c124*_c124*_c124*_c124) - 5.0*(_c124*_c124*_c124) + 3.0*_c124)*_t260), _t268)))
+        clg11_ = (1/2)*_c107*((_c118*((_t221 := 9.0*_c109*cos(_c109) + 2.0*(_c110*_c110*_c110*_c110*_c110) - 5.0*(_c110*_c110*_c110) + 3.0*_c110)*_t221)/_t229 if (_t229 := (_t227 if ((_t227 := (_t225 if ((_t225 := 1/5) < (_t226 := _c107) or _t225 != _t225) else _t226)) < (_t228 := (dt/_t224 if (_t224 := (sqrt(_t223) if (_t223 := _c111*_c112 + _c116*((_t222 := _c112*_c114 + _c113)*_t222)) >= 0 else nan)) else _div(dt, _t224))) or _t227 != _t227) else _t228)) else _div(_c118*((_t221 := 9.0*_c109*cos(_c109) + 2.0*(_c110*_c110*_c110*_c110*_c110) - 5.0*(_c110*_c110*_c110) + 3.0*_c110)*_t221), _t229)) + (_c118*((_t230 := 9.0*_c126*cos(_c126) + 2.0*(_c127*_c127*_c127*_c127*_c127) - 5.0*(_c127*_c127*_c127) + 3.0*_c127)*_t230)/_t238 if (_t238 := (_t236 if ((_t236 := (_t234 if ((_t234 := 1/5) < (_t235 := _c107) or _t234 != _t234) else _t235)) < (_t237 := (dt/_t233 if (_t233 := (sqrt(_t232) if (_t232 := _c111*_c128 + _c116*((_t231 := _c113 + _c114*_c128)*_t231)) >= 0 else nan)) else _div(dt, _t233))) or _t236 != _t236) else _t237)) else _div(_c118*((_t230 := 9.0*_c126*cos(_c126) + 2.0*(_c127*_c127*_c127*_c127*_c127) - 5.0*(_c127*_c127*_c127) + 3.0*_c127)*_t230), _t238)) + (_c122*((_t239 := 9.0*_c119*cos(_c119) + 2.0*(_c120*_c120*_c120*_c120*_c120) - 5.0*(_c120*_c120*_c120) + 3.0*_c120)*_t239)/_t247 if (_t247 := (_t245 if ((_t245 := (_t243 if ((_t243 := 1/5) < (_t244 := _c107) or _t243 != _t243) else _t244)) < (_t246 := (dt/_t242 if (_t242 := (sqrt(_t241) if (_t241 := _c111*_c121 + _c116*((_t240 := _c113 + _c114*_c121)*_t240)) >= 0 else nan)) else _div(dt, _t242))) or _t245 != _t245) else _t246)) else _div(_c122*((_t239 := 9.0*_c119*cos(_c119) + 2.0*(_c120*_c120*_c120*_c120*_c120) - 5.0*(_c120*_c120*_c120) + 3.0*_c120)*_t239), _t247)) + (_c122*((_t248 := 9.0*_c123*cos(_c123) + 2.0*(_c124*_c124*_c124*_c124*_c124) - 5.0*(_c124*_c124*_c124) + 3.0*_c124)*_t248)/_t256 if (_t256 := (_t254 if ((_t254 := (_t252 if ((_t252 := 1/5) < (_t253 := _c107) or _t252 != _t252) else _t253)) < (_t255 := (dt/_t251 if (_t251 := (sqrt(_t250) if (_t250 := _c111*_c125 + _c116*((_t249 := _c113 + _c114*_c125)*_t249)) >= 0 else nan)) else _div(dt, _t251))) or _t254 != _t254) else _t255)) else _div(_c122*((_t248 := 9.0*_c123*cos(_c123) + 2.0*(_c124*_c124*_c124*_c124*_c124) - 5.0*(_c124*_c124*_c124) + 3.0*_c124)*_t248), _t256)))
     else:
         clg11_ = 0.0
     if (zclose_ > 1/2):
-        _c129 = (_t269 if ((_t269 := 1/1000000000000) > (_t270 := ka_*taua_) or _t269 != _t269) else _t270)
+        _c129 = (_t257 if ((_t257 := 1/1000000000000) > (_t258 := ka_*taua_) or _t257 != _t257) else _t258)
         _c130 = (r_*r_)
         _c131 = _c129*signa_
         _c132 = 0.069431844202973712388*_c131 + phiraw_
@@ -1287,11 +1287,11 @@ def crosschain_digital_step_g0_plain_unit(x, m, t, alpha, dt, tol, u_max, theta,
         _c151 = sin(_c150)
         _c152 = (_c151*_c151)
         _c153 = 9.0*cos(_c150)
-        clg12_ = (1/2)*_c129*((_c140*(_c132*_c138 + 2.0*(_c133*_c133*_c133*_c133*_c133) - 5.0*(_c133*_c133*_c133) + 3.0*_c133)*(4.0*(_c133*_c133*_c133*_c133*_c133*_c133) - 12.0*(_c133*_c133*_c133*_c133) + 27.0*_c134 + _c138 + (-9.0))/_t278 if (_t278 := (_t276 if ((_t276 := (_t274 if ((_t274 := 1/5) < (_t275 := _c129) or _t274 != _t274) else _t275)) < (_t277 := (dt/_t273 if (_t273 := (sqrt(_t272) if (_t272 := _c130*_c134 + _c137*((_t271 := _c134*_c136 + _c135)*_t271)) >= 0 else nan)) else _div(dt, _t273))) or _t276 != _t276) else _t277)) else _div(_c140*(_c132*_c138 + 2.0*(_c133*_c133*_c133*_c133*_c133) - 5.0*(_c133*_c133*_c133) + 3.0*_c133)*(4.0*(_c133*_c133*_c133*_c133*_c133*_c133) - 12.0*(_c133*_c133*_c133*_c133) + 27.0*_c134 + _c138 + (-9.0)), _t278)) + (_c140*(_c150*_c153 + 2.0*(_c151*_c151*_c151*_c151*_c151) - 5.0*(_c151*_c151*_c151) + 3.0*_c151)*(4.0*(_c151*_c151*_c151*_c151*_c151*_c151) - 12.0*(_c151*_c151*_c151*_c151) + 27.0*_c152 + _c153 + (-9.0))/_t286 if (_t286 := (_t284 if ((_t284 := (_t282 if ((_t282 := 1/5) < (_t283 := _c129) or _t282 != _t282) else _t283)) < (_t285 := (dt/_t281 if (_t281 := (sqrt(_t280) if (_t280 := _c130*_c152 + _c137*((_t279 := _c135 + _c136*_c152)*_t279)) >= 0 else nan)) else _div(dt, _t281))) or _t284 != _t284) else _t285)) else _div(_c140*(_c150*_c153 + 2.0*(_c151*_c151*_c151*_c151*_c151) - 5.0*(_c151*_c151*_c151) + 3.0*_c151)*(4.0*(_c151*_c151*_c151*_c151*_c151*_c151) - 12.0*(_c151*_c151*_c151*_c151) + 27.0*_c152 + _c153 + (-9.0)), _t286)) + (_c145*(_c141*_c144 + 2.0*(_c142*_c142*_c142*_c142*_c142) - 5.0*(_c142*_c142*_c142) + 3.0*_c142)*(4.0*(_c142*_c142*_c142*_c142*_c142*_c142) - 12.0*(_c142*_c142*_c142*_c142) + 27.0*_c143 + _c144 + (-9.0))/_t294 if (_t294 := (_t292 if ((_t292 := (_t290 if ((_t290 := 1/5) < (_t291 := _c129) or _t290 != _t290) else _t291)) < (_t293 := (dt/_t289 if (_t289 := (sqrt(_t288) if (_t288 := _c130*_c143 + _c137*((_t287 := _c135 + _c136*_c143)*_t287)) >= 0 else nan)) else _div(dt, _t289))) or _t292 != _t292) else _t293)) else _div(_c145*(_c141*_c144 + 2.0*(_c142*_c142*_c142*_c142*_c142) - 5.0*(_c142*_c142*_c142) + 3.0*_c142)*(4.0*(_c142*_c142*_c142*_c142*_c142*_c142) - 12.0*(_c142*_c142*_c142*_c142) + 27.0*_c143 + _c144 + (-9.0)), _t294)) + (_c145*(_c146*_c149 + 2.0*(_c147*_c147*_c147*_c147*_c147) - 5.0*(_c147*_c147*_c147) + 3.0*_c147)*(4.0*(_c147*_c147*_c147*_c147*_c147*_c147) - 12.0*(_c147*_c147*_c147*_c147) + 27.0*_c148 + _c149 + (-9.0))/_t302 if (_t302 := (_t300 if ((_t300 := (_t298 if ((_t298 := 1/5) < (_t299 := _c129) or _t298 != _t298) else _t299)) < (_t301 := (dt/_t297 if (_t297 := (sqrt(_t296) if (_t296 := _c130*_c148 + _c137*((_t295 := _c135 + _c136*_c148)*_t295)) >= 0 else nan)) else _div(dt, _t297))) or _t300 != _t300) else _t301)) else _div(_c145*(_c146*_c149 + 2.0*(_c147*_c147*_c147*_c147*_c147) - 5.0*(_c147*_c147*_c147) + 3.0*_c147)*(4.0*(_c147*_c147*_c147*_c147*_c147*_c147) - 12.0*(_c147*_c147*_c147*_c147) + 27.0*_c148 + _c149 + (-9.0)), _t302)))
+        clg12_ = (1/2)*_c129*((_c140*(_c132*_c138 + 2.0*(_c133*_c133*_c133*_c133*_c133) - 5.0*(_c133*_c133*_c133) + 3.0*_c133)*(4.0*(_c133*_c133*_c133*_c133*_c133*_c133) - 12.0*(_c133*_c133*_c133*_c133) + 27.0*_c134 + _c138 + (-9.0))/_t266 if (_t266 := (_t264 if ((_t264 := (_t262 if ((_t262 := 1/5) < (_t263 := _c129) or _t262 != _t262) else _t263)) < (_t265 := (dt/_t261 if (_t261 := (sqrt(_t260) if (_t260 := _c130*_c134 + _c137*((_t259 := _c134*_c136 + _c135)*_t259)) >= 0 else nan)) else _div(dt, _t261))) or _t264 != _t264) else _t265)) else _div(_c140*(_c132*_c138 + 2.0*(_c133*_c133*_c133*_c133*_c133) - 5.0*(_c133*_c133*_c133) + 3.0*_c133)*(4.0*(_c133*_c133*_c133*_c133*_c133*_c133) - 12.0*(_c133*_c133*_c133*_c133) + 27.0*_c134 + _c138 + (-9.0)), _t266)) + (_c140*(_c150*_c153 + 2.0*(_c151*_c151*_c151*_c151*_c151) - 5.0*(_c151*_c151*_c151) + 3.0*_c151)*(4.0*(_c151*_c151*_c151*_c151*_c151*_c151) - 12.0*(_c151*_c151*_c151*_c151) + 27.0*_c152 + _c153 + (-9.0))/_t274 if (_t274 := (_t272 if ((_t272 := (_t270 if ((_t270 := 1/5) < (_t271 := _c129) or _t270 != _t270) else _t271)) < (_t273 := (dt/_t269 if (_t269 := (sqrt(_t268) if (_t268 := _c130*_c152 + _c137*((_t267 := _c135 + _c136*_c152)*_t267)) >= 0 else nan)) else _div(dt, _t269))) or _t272 != _t272) else _t273)) else _div(_c140*(_c150*_c153 + 2.0*(_c151*_c151*_c151*_c151*_c151) - 5.0*(_c151*_c151*_c151) + 3.0*_c151)*(4.0*(_c151*_c151*_c151*_c151*_c151*_c151) - 12.0*(_c151*_c151*_c151*_c151) + 27.0*_c152 + _c153 + (-9.0)), _t274)) + (_c145*(_c141*_c144 + 2.0*(_c142*_c142*_c142*_c142*_c142) - 5.0*(_c142*_c142*_c142) + 3.0*_c142)*(4.0*(_c142*_c142*_c142*_c142*_c142*_c142) - 12.0*(_c142*_c142*_c142*_c142) + 27.0*_c143 + _c144 + (-9.0))/_t282 if (_t282 := (_t280 if ((_t280 := (_t278 if ((_t278 := 1/5) < (_t279 := _c129) or _t278 != _t278) else _t279)) < (_t281 := (dt/_t277 if (_t277 := (sqrt(_t276) if (_t276 := _c130*_c143 + _c137*((_t275 := _c135 + _c136*_c143)*_t275)) >= 0 else nan)) else _div(dt, _t277))) or _t280 != _t280) else _t281)) else _div(_c145*(_c141*_c144 + 2.0*(_c142*_c142*_c142*_c142*_c142) - 5.0*(_c142*_c142*_c142) + 3.0*_c142)*(4.0*(_c142*_c142*_c142*_c142*_c142*_c142) - 12.0*(_c142*_c142*_c142*_c142) + 27.0*_c143 + _c144 + (-9.0)), _t282)) + (_c145*(_c146*_c149 + 2.0*(_c147*_c147*_c147*_c147*_c147) - 5.0*(_c147*_c147*_c147) + 3.0*_c147)*(4.0*(_c147*_c147*_c147*_c147*_c147*_c147) - 12.0*(_c147*_c147*_c147*_c147) + 27.0*_c148 + _c149 + (-9.0))/_t290 if (_t290 := (_t288 if ((_t288 := (_t286 if ((_t286 := 1/5) < (_t287 := _c129) or _t286 != _t286) else _t287)) < (_t289 := (dt/_t285 if (_t285 := (sqrt(_t284) if (_t284 := _c130*_c148 + _c137*((_t283 := _c135 + _c136*_c148)*_t283)) >= 0 else nan)) else _div(dt, _t285))) or _t288 != _t288) else _t289)) else _div(_c145*(_c146*_c149 + 2.0*(_c147*_c147*_c147*_c147*_c147) - 5.0*(_c147*_c147*_c147) + 3.0*_c147)*(4.0*(_c147*_c147*_c147*_c147*_c147*_c147) - 12.0*(_c147*_c147*_c147*_c147) + 27.0*_c148 + _c149 + (-9.0)), _t290)))
     else:
         clg12_ = 0.0
     if (zclose_ > 1/2):
-        _c154 = (_t303 if ((_t303 := 1/1000000000000) > (_t304 := ka_*taua_) or _t303 != _t303) else _t304)
+        _c154 = (_t291 if ((_t291 := 1/1000000000000) > (_t292 := ka_*taua_) or _t291 != _t291) else _t292)
         _c155 = _c154*signa_
         _c156 = 0.069431844202973712388*_c155 + phiraw_
         _c157 = sin(_c156)
@@ -1312,11 +1312,11 @@ def crosschain_digital_step_g0_plain_unit(x, m, t, alpha, dt, tol, u_max, theta,
         _c172 = 0.93056815579702628761*_c155 + phiraw_
         _c173 = sin(_c172)
         _c174 = (_c173*_c173)
-        clg22_ = (1/2)*_c154*((_c164*((_t305 := 4.0*(_c157*_c157*_c157*_c157*_c157*_c157) - 12.0*(_c157*_c157*_c157*_c157) + 27.0*_c158 + 9.0*cos(_c156) + (-9.0))*_t305)/_t313 if (_t313 := (_t311 if ((_t311 := (_t309 if ((_t309 := 1/5) < (_t310 := _c154) or _t309 != _t309) else _t310)) < (_t312 := (dt/_t308 if (_t308 := (sqrt(_t307) if (_t307 := _c158*_c159 + _c162*((_t306 := _c158*_c161 + _c160)*_t306)) >= 0 else nan)) else _div(dt, _t308))) or _t311 != _t311) else _t312)) else _div(_c164*((_t305 := 4.0*(_c157*_c157*_c157*_c157*_c157*_c157) - 12.0*(_c157*_c157*_c157*_c157) + 27.0*_c158 + 9.0*cos(_c156) + (-9.0))*_t305), _t313)) + (_c164*((_t314 := 4.0*(_c173*_c173*_c173*_c173*_c173*_c173) - 12.0*(_c173*_c173*_c173*_c173) + 27.0*_c174 + 9.0*cos(_c172) + (-9.0))*_t314)/_t322 if (_t322 := (_t320 if ((_t320 := (_t318 if ((_t318 := 1/5) < (_t319 := _c154) or _t318 != _t318) else _t319)) < (_t321 := (dt/_t317 if (_t317 := (sqrt(_t316) if (_t316 := _c159*_c174 + _c162*((_t315 := _c160 + _c161*_c174)*_t315)) >= 0 else nan)) else _div(dt, _t317))) or _t320 != _t320) else _t321)) else _div(_c164*((_t314 := 4.0*(_c173*_c173*_c173*_c173*_c173*_c173) - 12.0*(_c173*_c173*_c173*_c173) + 27.0*_c174 + 9.0*cos(_c172) + (-9.0))*_t314), _t322)) + (_c168*((_t323 := 4.0*(_c166*_c166*_c166*_c166*_c166*_c166) - 12.0*(_c166*_c166*_c166*_c166) + 27.0*_c167 + 9.0*cos(_c165) + (-9.0))*_t323)/_t331 if (_t331 := (_t329 if ((_t329 := (_t327 if ((_t327 := 1/5) < (_t328 := _c154) or _t327 != _t327) else _t328)) < (_t330 := (dt/_t326 if (_t326 := (sqrt(_t325) if (_t325 := _c159*_c167 + _c162*((_t324 := _c160 + _c161*_c167)*_t324)) >= 0 else nan)) else _div(dt, _t326))) or _t329 != _t329) else _t330)) else _div(_c168*((_t323 := 4.0*(_c166*_c166*_c166*_c166*_c166*_c166) - 12.0*(_c166*_c166*_c166*_c166) + 27.0*_c167 + 9.0*cos(_c165) + (-9.0))*_t323), _t331)) + (_c168*((_t332 := 4.0*(_c170*_c170*_c170*_c170*_c170*_c170) - 12.0*(_c170*_c170*_c170*_c170) + 27.0*_c171 + 9.0*cos(_c169) + (-9.0))*_t332)/_t340 if (_t340 := (_t338 if ((_t338 := (_t336 if ((_t336 := 1/5) < (_t337 := _c154) or _t336 != _t336) else _t337)) < (_t339 := (dt/_t335 if (_t335 := (sqrt(_t334) if (_t334 := _c159*_c171 + _c162*((_t333 := _c160 + _c161*_c171)*_t333)) >= 0 else nan)) else _div(dt, _t335))) or _t338 != _t338) else _t339)) else _div(_c168*((_t332 := 4.0*(_c170*_c170*_c170*_c170*_c170*_c170) - 12.0*(_c170*_c170*_c170*_c170) + 27.0*_c171 + 9.0*cos(_c169) + (-9.0))*_t332), _t340)))
+        clg22_ = (1/2)*_c154*((_c164*((_t293 := 4.0*(_c157*_c157*_c157*_c157*_c157*_c157) - 12.0*(_c157*_c157*_c157*_c157) + 27.0*_c158 + 9.0*cos(_c156) + (-9.0))*_t293)/_t301 if (_t301 := (_t299 if ((_t299 := (_t297 if ((_t297 := 1/5) < (_t298 := _c154) or _t297 != _t297) else _t298)) < (_t300 := (dt/_t296 if (_t296 := (sqrt(_t295) if (_t295 := _c158*_c159 + _c162*((_t294 := _c158*_c161 + _c160)*_t294)) >= 0 else nan)) else _div(dt, _t296))) or _t299 != _t299) else _t300)) else _div(_c164*((_t293 := 4.0*(_c157*_c157*_c157*_c157*_c157*_c157) - 12.0*(_c157*_c157*_c157*_c157) + 27.0*_c158 + 9.0*cos(_c156) + (-9.0))*_t293), _t301)) + (_c164*((_t302 := 4.0*(_c173*_c173*_c173*_c173*_c173*_c173) - 12.0*(_c173*_c173*_c173*_c173) + 27.0*_c174 + 9.0*cos(_c172) + (-9.0))*_t302)/_t310 if (_t310 := (_t308 if ((_t308 := (_t306 if ((_t306 := 1/5) < (_t307 := _c154) or _t306 != _t306) else _t307)) < (_t309 := (dt/_t305 if (_t305 := (sqrt(_t304) if (_t304 := _c159*_c174 + _c162*((_t303 := _c160 + _c161*_c174)*_t303)) >= 0 else nan)) else _div(dt, _t305))) or _t308 != _t308) else _t309)) else _div(_c164*((_t302 := 4.0*(_c173*_c173*_c173*_c173*_c173*_c173) - 12.0*(_c173*_c173*_c173*_c173) + 27.0*_c174 + 9.0*cos(_c172) + (-9.0))*_t302), _t310)) + (_c168*((_t311 := 4.0*(_c166*_c166*_c166*_c166*_c166*_c166) - 12.0*(_c166*_c166*_c166*_c166) + 27.0*_c167 + 9.0*cos(_c165) + (-9.0))*_t311)/_t319 if (_t319 := (_t317 if ((_t317 := (_t315 if ((_t315 := 1/5) < (_t316 := _c154) or _t315 != _t315) else _t316)) < (_t318 := (dt/_t314 if (_t314 := (sqrt(_t313) if (_t313 := _c159*_c167 + _c162*((_t312 := _c160 + _c161*_c167)*_t312)) >= 0 else nan)) else _div(dt, _t314))) or _t317 != _t317) else _t318)) else _div(_c168*((_t311 := 4.0*(_c166*_c166*_c166*_c166*_c166*_c166) - 12.0*(_c166*_c166*_c166*_c166) + 27.0*_c167 + 9.0*cos(_c165) + (-9.0))*_t311), _t319)) + (_c168*((_t320 := 4.0*(_c170*_c170*_c170*_c170*_c170*_c170) - 12.0*(_c170*_c170*_c170*_c170) + 27.0*_c171 + 9.0*cos(_c169) + (-9.0))*_t320)/_t328 if (_t328 := (_t326 if ((_t326 := (_t324 if ((_t324 := 1/5) < (_t325 := _c154) or _t324 != _t324) else _t325)) < (_t327 := (dt/_t323 if (_t323 := (sqrt(_t322) if (_t322 := _c159*_c171 + _c162*((_t321 := _c160 + _c161*_c171)*_t321)) >= 0 else nan)) else _div(dt, _t323))) or _t326 != _t326) else _t327)) else _div(_c168*((_t320 := 4.0*(_c170*_c170*_c170*_c170*_c170*_c170) - 12.0*(_c170*_c170*_c170*_c170) + 27.0*_c171 + 9.0*cos(_c169) + (-9.0))*_t320), _t328)))
     else:
         clg22_ = 0.0
     if (zclose_ > 1/2):
-        _c175 = (_t341 if ((_t341 := 1/1000000000000) > (_t342 := ka_*taua_) or _t341 != _t341) else _t342)
+        _c175 = (_t329 if ((_t329 := 1/1000000000000) > (_t330 := ka_*taua_) or _t329 != _t329) else _t330)
         _c176 = (r_*r_)
         _c177 = _c175*signa_
         _c178 = 0.069431844202973712388*_c177 + phiraw_
@@ -1326,7 +1326,7 @@ def crosschain_digital_step_g0_plain_unit(x, m, t, alpha, dt, tol, u_max, theta,
         _c182 = -3.0*r_
         _c183 = 6.0*r_
         _c184 = (4/9)*(alpha*alpha)
-        _c185 = (_t348 if ((_t348 := (_t346 if ((_t346 := 1/5) < (_t347 := _c175) or _t346 != _t346) else _t347)) < (_t349 := (dt/_t345 if (_t345 := (sqrt(_t344) if (_t344 := _c181 + _c184*((_t343 := _c180*_c183 + _c182)*_t343)) >= 0 else nan)) else _div(dt, _t345))) or _t348 != _t348) else _t349)
+        _c185 = (_t336 if ((_t336 := (_t334 if ((_t334 := 1/5) < (_t335 := _c175) or _t334 != _t334) else _t335)) < (_t337 := (dt/_t333 if (_t333 := (sqrt(_t332) if (_t332 := _c181 + _c184*((_t331 := _c180*_c183 + _c182)*_t331)) >= 0 else nan)) else _div(dt, _t333))) or _t336 != _t336) else _t337)
         _c186 = cos(_c178)
         _c187 = _c179*_c186
         _c188 = (r_*r_*r_)
@@ -1369,13 +1369,13 @@ def crosschain_digital_step_g0_plain_unit(x, m, t, alpha, dt, tol, u_max, theta,
         _c225 = _c181*_c209
         _c226 = cos(_c196)
         _c227 = _c208*d_ + _c224*_c226 + _c224 - 2.0*_c225
-        _c228 = ((3/4)/_t350 if (_t350 := (_c176*alpha)) else _div((3/4), _t350))
-        _c229 = (_c228/_t351 if (_t351 := (-_c194 + 2.0*_c201 + 2.0)) else _div(_c228, _t351))
+        _c228 = ((3/4)/_t338 if (_t338 := (_c176*alpha)) else _div((3/4), _t338))
+        _c229 = (_c228/_t339 if (_t339 := (-_c194 + 2.0*_c201 + 2.0)) else _div(_c228, _t339))
         _c230 = 0.3300094782075718676*_c177 + phiraw_
         _c231 = sin(_c230)
         _c232 = (_c231*_c231)
         _c233 = _c176*_c232
-        _c234 = (_t357 if ((_t357 := (_t355 if ((_t355 := 1/5) < (_t356 := _c175) or _t355 != _t355) else _t356)) < (_t358 := (dt/_t354 if (_t354 := (sqrt(_t353) if (_t353 := _c184*((_t352 := _c182 + _c183*_c232)*_t352) + _c233) >= 0 else nan)) else _div(dt, _t354))) or _t357 != _t357) else _t358)
+        _c234 = (_t345 if ((_t345 := (_t343 if ((_t343 := 1/5) < (_t344 := _c175) or _t343 != _t343) else _t344)) < (_t346 := (dt/_t342 if (_t342 := (sqrt(_t341) if (_t341 := _c184*((_t340 := _c182 + _c183*_c232)*_t340) + _c233) >= 0 else nan)) else _div(dt, _t342))) or _t345 != _t345) else _t346)
         _c235 = cos(_c230)
         _c236 = _c231*_c235
         _c237 = (_c235*_c235*_c235)
@@ -1403,12 +1403,12 @@ def crosschain_digital_step_g0_plain_unit(x, m, t, alpha, dt, tol, u_max, theta,
         _c259 = _c233*_c249
         _c260 = cos(_c240)
         _c261 = _c248*d_ + _c258*_c260 + _c258 - 2.0*_c259
-        _c262 = (_c228/_t359 if (_t359 := (-_c239 + 2.0*_c243 + 2.0)) else _div(_c228, _t359))
+        _c262 = (_c228/_t347 if (_t347 := (-_c239 + 2.0*_c243 + 2.0)) else _div(_c228, _t347))
         _c263 = 0.6699905217924281324*_c177 + phiraw_
         _c264 = sin(_c263)
         _c265 = (_c264*_c264)
         _c266 = _c176*_c265
-        _c267 = (_t365 if ((_t365 := (_t363 if ((_t363 := 1/5) < (_t364 := _c175) or _t363 != _t363) else _t364)) < (_t366 := (dt/_t362 if (_t362 := (sqrt(_t361) if (_t361 := _c184*((_t360 := _c182 + _c183*_c265)*_t360) + _c266) >= 0 else nan)) else _div(dt, _t362))) or _t365 != _t365) else _t366)
+        _c267 = (_t353 if ((_t353 := (_t351 if ((_t351 := 1/5) < (_t352 := _c175) or _t351 != _t351) else _t352)) < (_t354 := (dt/_t350 if (_t350 := (sqrt(_t349) if (_t349 := _c184*((_t348 := _c182 + _c183*_c265)*_t348) + _c266) >= 0 else nan)) else _div(dt, _t350))) or _t353 != _t353) else _t354)
         _c268 = cos(_c263)
         _c269 = _c264*_c268
         _c270 = (_c268*_c268*_c268)
@@ -1436,12 +1436,12 @@ def crosschain_digital_step_g0_plain_unit(x, m, t, alpha, dt, tol, u_max, theta,
         _c292 = _c266*_c282
         _c293 = cos(_c273)
         _c294 = _c281*d_ + _c291*_c293 + _c291 - 2.0*_c292
-        _c295 = (_c228/_t367 if (_t367 := (-_c272 + 2.0*_c276 + 2.0)) else _div(_c228, _t367))
+        _c295 = (_c228/_t355 if (_t355 := (-_c272 + 2.0*_c276 + 2.0)) else _div(_c228, _t355))
         _c296 = 0.93056815579702628761*_c177 + phiraw_
         _c297 = sin(_c296)
         _c298 = (_c297*_c297)
         _c299 = _c176*_c298
-        _c300 = (_t373 if ((_t373 := (_t371 if ((_t371 := 1/5) < (_t372 := _c175) or _t371 != _t371) else _t372)) < (_t374 := (dt/_t370 if (_t370 := (sqrt(_t369) if (_t369 := _c184*((_t368 := _c182 + _c183*_c298)*_t368) + _c299) >= 0 else nan)) else _div(dt, _t370))) or _t373 != _t373) else _t374)
+        _c300 = (_t361 if ((_t361 := (_t359 if ((_t359 := 1/5) < (_t360 := _c175) or _t359 != _t359) else _t360)) < (_t362 := (dt/_t358 if (_t358 := (sqrt(_t357) if (_t357 := _c184*((_t356 := _c182 + _c183*_c298)*_t356) + _c299) >= 0 else nan)) else _div(dt, _t358))) or _t361 != _t361) else _t362)
         _c301 = cos(_c296)
         _c302 = _c297*_c301
         _c303 = (_c301*_c301*_c301)
@@ -1469,7 +1469,7 @@ def crosschain_digital_step_g0_plain_unit(x, m, t, alpha, dt, tol, u_max, theta,
         _c325 = _c299*_c315
         _c326 = cos(_c306)
         _c327 = _c314*d_ + _c324*_c326 + _c324 - 2.0*_c325
-        _c328 = (_c228/_t375 if (_t375 := (-_c305 + 2.0*_c309 + 2.0)) else _div(_c228, _t375))
+        _c328 = (_c228/_t363 if (_t363 := (-_c305 + 2.0*_c309 + 2.0)) else _div(_c228, _t363))
         _c329 = (4/9)*_c189
         _c330 = (1/8)*_c197
         _c331 = _c180*_c206 - _c211*alpha + _c213*_c226
@@ -1494,7 +1494,7 @@ def crosschain_digital_step_g0_plain_unit(x, m, t, alpha, dt, tol, u_max, theta,
     else:
         clz1_ = 0.0
     if (zclose_ > 1/2):
-        _c349 = (_t376 if ((_t376 := 1/1000000000000) > (_t377 := ka_*taua_) or _t376 != _t376) else _t377)
+        _c349 = (_t364 if ((_t364 := 1/1000000000000) > (_t365 := ka_*taua_) or _t364 != _t364) else _t365)
         _c350 = (r_*r_)
         _c351 = _c349*signa_
         _c352 = 0.069431844202973712388*_c351 + phiraw_
@@ -1505,7 +1505,7 @@ def crosschain_digital_step_g0_plain_unit(x, m, t, alpha, dt, tol, u_max, theta,
         _c357 = 6.0*r_
         _c358 = (alpha*alpha)
         _c359 = (4/9)*_c358
-        _c360 = (_t383 if ((_t383 := (_t381 if ((_t381 := 1/5) < (_t382 := _c349) or _t381 != _t381) else _t382)) < (_t384 := (dt/_t380 if (_t380 := (sqrt(_t379) if (_t379 := _c355 + _c359*((_t378 := _c354*_c357 + _c356)*_t378)) >= 0 else nan)) else _div(dt, _t380))) or _t383 != _t383) else _t384)
+        _c360 = (_t371 if ((_t371 := (_t369 if ((_t369 := 1/5) < (_t370 := _c349) or _t369 != _t369) else _t370)) < (_t372 := (dt/_t368 if (_t368 := (sqrt(_t367) if (_t367 := _c355 + _c359*((_t366 := _c354*_c357 + _c356)*_t366)) >= 0 else nan)) else _div(dt, _t368))) or _t371 != _t371) else _t372)
         _c361 = (d_*d_)
         _c362 = cos(_c352)
         _c363 = _c361*_c362
@@ -1574,13 +1574,13 @@ def crosschain_digital_step_g0_plain_unit(x, m, t, alpha, dt, tol, u_max, theta,
         _c426 = _c400*_c420
         _c427 = -_c383*_c402 - _c385*_c426
         _c428 = 8.0*_c350*_c353*_c358*_c420 + 2.0*_c350*_c354*_c358*_c362*_c383 - 2.0*_c380*_c426 - _c383*_c385*_c412 - _c383*_c417*alpha - _c411*_c412*_c420
-        _c429 = ((3/4)/_t385 if (_t385 := (_c350*alpha)) else _div((3/4), _t385))
-        _c430 = (_c429/_t386 if (_t386 := (-_c378 + 2.0*_c398 + 2.0)) else _div(_c429, _t386))
+        _c429 = ((3/4)/_t373 if (_t373 := (_c350*alpha)) else _div((3/4), _t373))
+        _c430 = (_c429/_t374 if (_t374 := (-_c378 + 2.0*_c398 + 2.0)) else _div(_c429, _t374))
         _c431 = 0.3300094782075718676*_c351 + phiraw_
         _c432 = sin(_c431)
         _c433 = (_c432*_c432)
         _c434 = _c350*_c433
-        _c435 = (_t392 if ((_t392 := (_t390 if ((_t390 := 1/5) < (_t391 := _c349) or _t390 != _t390) else _t391)) < (_t393 := (dt/_t389 if (_t389 := (sqrt(_t388) if (_t388 := _c359*((_t387 := _c356 + _c357*_c433)*_t387) + _c434) >= 0 else nan)) else _div(dt, _t389))) or _t392 != _t392) else _t393)
+        _c435 = (_t380 if ((_t380 := (_t378 if ((_t378 := 1/5) < (_t379 := _c349) or _t378 != _t378) else _t379)) < (_t381 := (dt/_t377 if (_t377 := (sqrt(_t376) if (_t376 := _c359*((_t375 := _c356 + _c357*_c433)*_t375) + _c434) >= 0 else nan)) else _div(dt, _t377))) or _t380 != _t380) else _t381)
         _c436 = cos(_c431)
         _c437 = _c361*_c436
         _c438 = _c365*_c432
@@ -1623,12 +1623,12 @@ def crosschain_digital_step_g0_plain_unit(x, m, t, alpha, dt, tol, u_max, theta,
         _c475 = _c400*_c471
         _c476 = -_c446*_c459 - _c448*_c475
         _c477 = 8.0*_c350*_c358*_c432*_c471 + 2.0*_c350*_c358*_c433*_c436*_c446 - _c412*_c446*_c448 - _c412*_c465*_c471 - 2.0*_c444*_c475 - _c446*_c468*alpha
-        _c478 = (_c429/_t394 if (_t394 := (-_c442 + 2.0*_c456 + 2.0)) else _div(_c429, _t394))
+        _c478 = (_c429/_t382 if (_t382 := (-_c442 + 2.0*_c456 + 2.0)) else _div(_c429, _t382))
         _c479 = 0.6699905217924281324*_c351 + phiraw_
         _c480 = sin(_c479)
         _c481 = (_c480*_c480)
         _c482 = _c350*_c481
-        _c483 = (_t400 if ((_t400 := (_t398 if ((_t398 := 1/5) < (_t399 := _c349) or _t398 != _t398) else _t399)) < (_t401 := (dt/_t397 if (_t397 := (sqrt(_t396) if (_t396 := _c359*((_t395 := _c356 + _c357*_c481)*_t395) + _c482) >= 0 else nan)) else _div(dt, _t397))) or _t400 != _t400) else _t401)
+        _c483 = (_t388 if ((_t388 := (_t386 if ((_t386 := 1/5) < (_t387 := _c349) or _t386 != _t386) else _t387)) < (_t389 := (dt/_t385 if (_t385 := (sqrt(_t384) if (_t384 := _c359*((_t383 := _c356 + _c357*_c481)*_t383) + _c482) >= 0 else nan)) else _div(dt, _t385))) or _t388 != _t388) else _t389)
         _c484 = cos(_c479)
         _c485 = _c361*_c484
         _c486 = _c365*_c480
@@ -1670,12 +1670,12 @@ def crosschain_digital_step_g0_plain_unit(x, m, t, alpha, dt, tol, u_max, theta,
         _c522 = _c400*_c518
         _c523 = -_c493*_c506 - _c495*_c522
         _c524 = 8.0*_c350*_c358*_c480*_c518 + 2.0*_c350*_c358*_c481*_c484*_c493 - _c412*_c493*_c495 - _c412*_c512*_c518 - 2.0*_c491*_c522 - _c493*_c515*alpha
-        _c525 = (_c429/_t402 if (_t402 := (-_c490 + 2.0*_c503 + 2.0)) else _div(_c429, _t402))
+        _c525 = (_c429/_t390 if (_t390 := (-_c490 + 2.0*_c503 + 2.0)) else _div(_c429, _t390))
         _c526 = 0.93056815579702628761*_c351 + phiraw_
         _c527 = sin(_c526)
         _c528 = (_c527*_c527)
         _c529 = _c350*_c528
-        _c530 = (_t408 if ((_t408 := (_t406 if ((_t406 := 1/5) < (_t407 := _c349) or _t406 != _t406) else _t407)) < (_t409 := (dt/_t405 if (_t405 := (sqrt(_t404) if (_t404 := _c359*((_t403 := _c356 + _c357*_c528)*_t403) + _c529) >= 0 else nan)) else _div(dt, _t405))) or _t408 != _t408) else _t409)
+        _c530 = (_t396 if ((_t396 := (_t394 if ((_t394 := 1/5) < (_t395 := _c349) or _t394 != _t394) else _t395)) < (_t397 := (dt/_t393 if (_t393 := (sqrt(_t392) if (_t392 := _c359*((_t391 := _c356 + _c357*_c528)*_t391) + _c529) >= 0 else nan)) else _div(dt, _t393))) or _t396 != _t396) else _t397)
         _c531 = cos(_c526)
         _c532 = _c361*_c531
         _c533 = _c365*_c527
@@ -1717,7 +1717,7 @@ def crosschain_digital_step_g0_plain_unit(x, m, t, alpha, dt, tol, u_max, theta,
         _c569 = _c400*_c565
         _c570 = -_c540*_c553 - _c542*_c569
         _c571 = 8.0*_c350*_c358*_c527*_c565 + 2.0*_c350*_c358*_c528*_c531*_c540 - _c412*_c540*_c542 - _c412*_c559*_c565 - 2.0*_c538*_c569 - _c540*_c562*alpha
-        _c572 = (_c429/_t410 if (_t410 := (-_c537 + 2.0*_c550 + 2.0)) else _div(_c429, _t410))
+        _c572 = (_c429/_t398 if (_t398 := (-_c537 + 2.0*_c550 + 2.0)) else _div(_c429, _t398))
         _c573 = (2/3)*_c372
         _c574 = _c366*_c383
         _c575 = (1/4)*d_
@@ -1744,20 +1744,20 @@ def crosschain_digital_step_g0_plain_unit(x, m, t, alpha, dt, tol, u_max, theta,
     else:
         clz2_ = 0.0
     _c595 = 6.0*sighat_*((r_*r_) + 1.0)
-    cle1_ = clz1_ - (_t413 if ((_t413 := -_c595) > (_t414 := (_t411 if ((_t411 := _c595) < (_t412 := clz1_) or _t411 != _t411) else _t412)) or _t413 != _t413) else _t414)
+    cle1_ = clz1_ - (_t401 if ((_t401 := -_c595) > (_t402 := (_t399 if ((_t399 := _c595) < (_t400 := clz1_) or _t399 != _t399) else _t400)) or _t401 != _t401) else _t402)
     _c596 = 6.0*sighat_*((r_*r_) + 1.0)
-    cle2_ = clz2_ - (_t417 if ((_t417 := -_c596) > (_t418 := (_t415 if ((_t415 := _c596) < (_t416 := clz2_) or _t415 != _t415) else _t416)) or _t417 != _t417) else _t418)
+    cle2_ = clz2_ - (_t405 if ((_t405 := -_c596) > (_t406 := (_t403 if ((_t403 := _c596) < (_t404 := clz2_) or _t403 != _t403) else _t404)) or _t405 != _t405) else _t406)
     cldet_ = clg11_*clg22_ - (clg12_*clg12_)
     _c597 = (r_*r_)
     _c598 = 9.0*cos_phi_
     _c599 = (1/2)*_c597*alpha*(_c598*phiraw_ + 2.0*(sin_phi_*sin_phi_*sin_phi_*sin_phi_*sin_phi_) - 5.0*(sin_phi_*sin_phi_*sin_phi_) + 3.0*sin_phi_)
     _c600 = (zclose_ > 1/2)
-    clmu_ = ((((8/15)*_c597*(alpha*alpha)*(-cle1_*clg12_ + cle2_*clg11_)*(_c598 + 4.0*(sin_phi_*sin_phi_*sin_phi_*sin_phi_*sin_phi_*sin_phi_) - 12.0*(sin_phi_*sin_phi_*sin_phi_*sin_phi_) + 27.0*(sin_phi_*sin_phi_) + (-9.0)) + _c599*(cle1_*clg22_ - cle2_*clg12_))/_t420 if (_t420 := cldet_) else _div(((8/15)*_c597*(alpha*alpha)*(-cle1_*clg12_ + cle2_*clg11_)*(_c598 + 4.0*(sin_phi_*sin_phi_*sin_phi_*sin_phi_*sin_phi_*sin_phi_) - 12.0*(sin_phi_*sin_phi_*sin_phi_*sin_phi_) + 27.0*(sin_phi_*sin_phi_) + (-9.0)) + _c599*(cle1_*clg22_ - cle2_*clg12_)), _t420)) if (_c600 and (cldet_ > (1/100)*clg11_*clg22_)) else ((_c599*cle1_/_t419 if (_t419 := clg11_) else _div(_c599*cle1_, _t419)) if (_c600 and (clg11_ > 0.0)) else 0.0))
+    clmu_ = ((((8/15)*_c597*(alpha*alpha)*(-cle1_*clg12_ + cle2_*clg11_)*(_c598 + 4.0*(sin_phi_*sin_phi_*sin_phi_*sin_phi_*sin_phi_*sin_phi_) - 12.0*(sin_phi_*sin_phi_*sin_phi_*sin_phi_) + 27.0*(sin_phi_*sin_phi_) + (-9.0)) + _c599*(cle1_*clg22_ - cle2_*clg12_))/_t408 if (_t408 := cldet_) else _div(((8/15)*_c597*(alpha*alpha)*(-cle1_*clg12_ + cle2_*clg11_)*(_c598 + 4.0*(sin_phi_*sin_phi_*sin_phi_*sin_phi_*sin_phi_*sin_phi_) - 12.0*(sin_phi_*sin_phi_*sin_phi_*sin_phi_) + 27.0*(sin_phi_*sin_phi_) + (-9.0)) + _c599*(cle1_*clg22_ - cle2_*clg12_)), _t408)) if (_c600 and (cldet_ > (1/100)*clg11_*clg22_)) else ((_c599*cle1_/_t407 if (_t407 := clg11_) else _div(_c599*cle1_, _t407)) if (_c600 and (clg11_ > 0.0)) else 0.0))
     _c601 = (1/2)*r_*abs(ka_*sig1_)
     _c602 = -_c601
     _c603 = (zclose_ > 1/2)
-    muz_ = ((_t428 if ((_t428 := _c602) > (_t429 := (_t426 if ((_t426 := _c601) < (_t427 := clmu_) or _t426 != _t426) else _t427)) or _t428 != _t428) else _t429) if (_c603 and (sig0_ <= abs(sig1_))) else (0.0 if _c603 else (-(_t424 if ((_t424 := _c602) > (_t425 := (_t422 if ((_t422 := _c601) < (_t423 := ((1/2)*zerr_/_t421 if (_t421 := (dt*g1z_)) else _div((1/2)*zerr_, _t421))) or _t422 != _t422) else _t423)) or _t424 != _t424) else _t425) if ((zfix_ > 1/2) and (g1z_ != 0.0)) else 0.0)))
-    uz1_ = (muz_*((_t430 := cos(phim_))*_t430) if ((zclose_ > 1/2) or (zfix_ > 1/2)) else 0.0)
+    muz_ = ((_t416 if ((_t416 := _c602) > (_t417 := (_t414 if ((_t414 := _c601) < (_t415 := clmu_) or _t414 != _t414) else _t415)) or _t416 != _t416) else _t417) if (_c603 and (sig0_ <= abs(sig1_))) else (0.0 if _c603 else (-(_t412 if ((_t412 := _c602) > (_t413 := (_t410 if ((_t410 := _c601) < (_t411 := ((1/2)*zerr_/_t409 if (_t409 := (dt*g1z_)) else _div((1/2)*zerr_, _t409))) or _t410 != _t410) else _t411)) or _t412 != _t412) else _t413) if ((zfix_ > 1/2) and (g1z_ != 0.0)) else 0.0)))
+    uz1_ = (muz_*((_t418 := cos(phim_))*_t418) if ((zclose_ > 1/2) or (zfix_ > 1/2)) else 0.0)
     if ((zclose_ > 1/2) or (zfix_ > 1/2)):
         _c604 = sin(phim_)
         uz2_ = -2/3*alpha*muz_*(4.0*(_c604*_c604*_c604) - 6.0*_c604)
@@ -1768,12 +1768,12 @@ def crosschain_digital_step_g0_plain_unit(x, m, t, alpha, dt, tol, u_max, theta,
     u1r_ = cos_th_*ubz1_ - sin_th_*ubz2_
     u2r_ = cos_th_*ubz2_ + sin_th_*ubz1_
     nsent_ = sqrt((u1r_*u1r_) + (u2r_*u2r_))
-    u1s_ = ((u1r_/_t431 if (_t431 := nsent_) else _div(u1r_, _t431)) if (nsent_ > 1.0) else u1r_)
-    u2s_ = ((u2r_/_t432 if (_t432 := nsent_) else _div(u2r_, _t432)) if (nsent_ > 1.0) else u2r_)
-    snt1_ = ((-ba1_ + u1s_)/_t433 if (_t433 := ga1_) else _div((-ba1_ + u1s_), _t433))
-    snt2_ = ((-ba2_ + u2s_)/_t434 if (_t434 := ga2_) else _div((-ba2_ + u2s_), _t434))
-    _c605 = (_t435 if ((_t435 := abs(snt1_)) > (_t436 := abs(snt2_)) or _t435 != _t435) else _t436)
-    clamp_ = ((_t438 if ((_t438 := 1.0) < (_t439 := (u_max/_t437 if (_t437 := _c605) else _div(u_max, _t437))) or _t438 != _t438) else _t439) if ((_c605 > u_max) and (u_max > 0.0)) else 1.0)
+    u1s_ = ((u1r_/_t419 if (_t419 := nsent_) else _div(u1r_, _t419)) if (nsent_ > 1.0) else u1r_)
+    u2s_ = ((u2r_/_t420 if (_t420 := nsent_) else _div(u2r_, _t420)) if (nsent_ > 1.0) else u2r_)
+    snt1_ = ((-ba1_ + u1s_)/_t421 if (_t421 := ga1_) else _div((-ba1_ + u1s_), _t421))
+    snt2_ = ((-ba2_ + u2s_)/_t422 if (_t422 := ga2_) else _div((-ba2_ + u2s_), _t422))
+    _c605 = (_t423 if ((_t423 := abs(snt1_)) > (_t424 := abs(snt2_)) or _t423 != _t423) else _t424)
+    clamp_ = ((_t426 if ((_t426 := 1.0) < (_t427 := (u_max/_t425 if (_t425 := _c605) else _div(u_max, _t425))) or _t426 != _t426) else _t427) if ((_c605 > u_max) and (u_max > 0.0)) else 1.0)
     _c606 = ba2_ + clamp_*ga2_*snt2_
     _c607 = ba1_ + clamp_*ga1_*snt1_
     _c608 = _c607*dt + x1
@@ -1800,7 +1800,7 @@ def crosschain_digital_step_g0_plain_unit(x, m, t, alpha, dt, tol, u_max, theta,
     _c620 = (cyclen_ != m4)
     _c621 = ((need1_ < 1/2) and (_c618 or (ez_ >= abs(z1eff_))))
     _c622 = (steer2_ > 1/2)
-    return (u1o_, u2o_, 1.0, th_, modeo_, statusf_, cyclen_, targeta_, speedr_, signa_, dpsi_ + (psi0_ if _c614 else psiu_), m9 + (1.0 if ((m2 != modeo_) and (started_b_ != 0.0)) else 0.0), (size_ if _c616 else m10), ka_, rmaxn_, (m13 if _c617 else ((-1.0) if _c618 else (0.0 if (_c619 or _c620 or _c621 or (nmode_ == 3.0)) else (2.0 if ((scon_ == snear_) and (choice_ != 2.0)) else choice_ + 1.0)))), (m14 if _c617 else ((-1.0) if _c622 else (0.0 if (_c619 or _c620 or (not _c621) or (nmode_ == 4.0) or ((need2_ < 1/2) and (_c622 or (ez_ >= abs(z2_))))) else grow2_ + 1.0))), dt*abs(sig1_) + (0.0 if _c614 else m15), (tau0_ if _c614 else m16), (0.0 if _c614 else m17) + 1.0, land_ + (0.0 if _c614 else m18), arrivea_, pseta_, (size_ if _c615 else m21), (nstall_ if _c614 else m22), m23 + (1.0 if _c614 else 0.0), ((-ba1_ + cout1_)/_t440 if (_t440 := ga1_) else _div((-ba1_ + cout1_), _t440)), ((-ba2_ + cout2_)/_t441 if (_t441 := ga2_) else _div((-ba2_ + cout2_), _t441)), m24, m25, m26, m27, t, x1, x2, saa1n_, sa1n_, s111n_, sxa1n_, sx1n_, saa2n_, sa2n_, s112n_, sxa2n_, sx2n_, sxx1n_, sxx2n_, nsamp_, cout1_, cout2_, ga1_ + (-1.0), ba1_, ga2_ + (-1.0), ba2_, (0.0 if _c616 else (1.0 if (not ((modea_ == 1.0) or (modea_ == 2.0))) else m52)), (npend_ if _c614 else m53), m54 + (1.0 if (_c614 and (npend_ > 1/2)) else 0.0), (nnoise_ if _c614 else m55), e1n_, e2n_, nc0_, nc1_, (0.0 if (_c614 and (stop_ <= 1/2)) else (m60 + 1.0 if _c614 else m60)), 0.0, 0.0)
+    return (u1o_, u2o_, 1.0, th_, modeo_, statusf_, cyclen_, targeta_, speedr_, signa_, dpsi_ + (psi0_ if _c614 else psiu_), m9 + (1.0 if ((m2 != modeo_) and (started_b_ != 0.0)) else 0.0), (size_ if _c616 else m10), ka_, rmaxn_, (m13 if _c617 else ((-1.0) if _c618 else (0.0 if (_c619 or _c620 or _c621 or (nmode_ == 3.0)) else (2.0 if ((scon_ == snear_) and (choice_ != 2.0)) else choice_ + 1.0)))), (m14 if _c617 else ((-1.0) if _c622 else (0.0 if (_c619 or _c620 or (not _c621) or (nmode_ == 4.0) or ((need2_ < 1/2) and (_c622 or (ez_ >= abs(z2_))))) else grow2_ + 1.0))), dt*abs(sig1_) + (0.0 if _c614 else m15), (tau0_ if _c614 else m16), (0.0 if _c614 else m17) + 1.0, land_ + (0.0 if _c614 else m18), arrivea_, pseta_, (size_ if _c615 else m21), (nstall_ if _c614 else m22), m23 + (1.0 if _c614 else 0.0), ((-ba1_ + cout1_)/_t428 if (_t428 := ga1_) else _div((-ba1_ + cout1_), _t428)), ((-ba2_ + cout2_)/_t429 if (_t429 := ga2_) else _div((-ba2_ + cout2_), _t429)), m24, m25, m26, m27, t, x1, x2, saa1n_, sa1n_, s111n_, sxa1n_, sx1n_, saa2n_, sa2n_, s112n_, sxa2n_, sx2n_, sxx1n_, sxx2n_, nsamp_, cout1_, cout2_, ga1_ + (-1.0), ba1_, ga2_ + (-1.0), ba2_, (0.0 if _c616 else (1.0 if (not ((modea_ == 1.0) or (modea_ == 2.0))) else m52)), (npend_ if _c614 else m53), m54 + (1.0 if (_c614 and (npend_ > 1/2)) else 0.0), (nnoise_ if _c614 else m55), e1n_, e2n_, nc0_, nc1_, (0.0 if (_c614 and (stop_ <= 1/2)) else (m60 + 1.0 if _c614 else m60)), 0.0, 0.0)
 
 
 def crosschain_digital_step_gpi_plain_unit(x, m, t, alpha, dt, tol, u_max, theta, theta_fixed, direction, d2_point):
@@ -1843,26 +1843,26 @@ def crosschain_digital_step_gpi_plain_unit(x, m, t, alpha, dt, tol, u_max, theta
     theta_in = theta
     started_b_ = (1.0 if (m0 > 1/2) else 0.0)
     hprev_ = (-m30 + t if ((started_b_ == 1.0) and (m30 < t)) else dt)
-    wgt1_ = (1.0/_t6 if (_t6 := (((_t1 := m24 - m26)*_t1) + ((_t2 := m24*(m48 + 1.0) + m49)*_t2) + 1/1000000 + (4.0*(_t3 if ((_t3 := 0.0) > (_t4 := -1/4*m58 - m59) or _t3 != _t3) else _t4)/_t5 if (_t5 := (dt*dt)) else _div(4.0*(_t3 if ((_t3 := 0.0) > (_t4 := -1/4*m58 - m59) or _t3 != _t3) else _t4), _t5)))) else _div(1.0, _t6))
+    wgt1_ = 1.0/((m24*m24) + 1/100)
     saa1n_ = ((hprev_*hprev_)*(m24*m24)*wgt1_ + m33 if (started_b_ == 1.0) else 0.0)
     sa1n_ = ((hprev_*hprev_)*m24*wgt1_ + m34 if (started_b_ == 1.0) else 0.0)
     s111n_ = ((hprev_*hprev_)*wgt1_ + m35 if (started_b_ == 1.0) else 0.0)
     sxa1n_ = (hprev_*m24*wgt1_*(-m31 + x1) + m36 if (started_b_ == 1.0) else 0.0)
     sx1n_ = (hprev_*wgt1_*(-m31 + x1) + m37 if (started_b_ == 1.0) else 0.0)
-    sxx1n_ = (m43 + wgt1_*((_t7 := -m31 + x1)*_t7) if (started_b_ == 1.0) else 0.0)
-    wgt2_ = (1.0/_t13 if (_t13 := (((_t8 := m25 - m27)*_t8) + ((_t9 := m25*(m50 + 1.0) + m51)*_t9) + 1/1000000 + (4.0*(_t10 if ((_t10 := 0.0) > (_t11 := -1/4*m58 - m59) or _t10 != _t10) else _t11)/_t12 if (_t12 := (dt*dt)) else _div(4.0*(_t10 if ((_t10 := 0.0) > (_t11 := -1/4*m58 - m59) or _t10 != _t10) else _t11), _t12)))) else _div(1.0, _t13))
+    sxx1n_ = (m43 + wgt1_*((_t1 := -m31 + x1)*_t1) if (started_b_ == 1.0) else 0.0)
+    wgt2_ = 1.0/((m25*m25) + 1/100)
     saa2n_ = ((hprev_*hprev_)*(m25*m25)*wgt2_ + m38 if (started_b_ == 1.0) else 0.0)
     sa2n_ = ((hprev_*hprev_)*m25*wgt2_ + m39 if (started_b_ == 1.0) else 0.0)
     s112n_ = ((hprev_*hprev_)*wgt2_ + m40 if (started_b_ == 1.0) else 0.0)
     sxa2n_ = (hprev_*m25*wgt2_*(-m32 + x2) + m41 if (started_b_ == 1.0) else 0.0)
     sx2n_ = (hprev_*wgt2_*(-m32 + x2) + m42 if (started_b_ == 1.0) else 0.0)
-    sxx2n_ = (m44 + wgt2_*((_t14 := -m32 + x2)*_t14) if (started_b_ == 1.0) else 0.0)
+    sxx2n_ = (m44 + wgt2_*((_t2 := -m32 + x2)*_t2) if (started_b_ == 1.0) else 0.0)
     e1n_ = (-hprev_*(m24*(m48 + 1.0) + m49) - m31 + x1 if (started_b_ == 1.0) else 0.0)
     e2n_ = (-hprev_*(m25*(m50 + 1.0) + m51) - m32 + x2 if (started_b_ == 1.0) else 0.0)
     nsamp_ = (m45 + 1.0 if (started_b_ == 1.0) else 0.0)
     nc0_ = ((1/400)*(e1n_*e1n_) + (1/400)*(e2n_*e2n_) + (199/200)*m58 if (started_b_ == 1.0) else 0.0)
     nc1_ = ((1/400)*e1n_*m56 + (1/400)*e2n_*m57 + (199/200)*m59 if (started_b_ == 1.0) else 0.0)
-    sighat_ = sqrt(2.0)*sqrt((_t15 if ((_t15 := 0.0) > (_t16 := -1/4*nc0_ - nc1_) or _t15 != _t15) else _t16))
+    sighat_ = sqrt(2.0)*sqrt((_t3 if ((_t3 := 0.0) > (_t4 := -1/4*nc0_ - nc1_) or _t3 != _t3) else _t4))
     th_ = (m1 if (started_b_ == 1.0) else (theta_in if (theta_fixed > 1/2) else (atan2(x2, x1) if ((x1*x1) + (x2*x2) > 0.0) else 0.0)))
     cos_th_ = cos(th_)
     sin_th_ = sin(th_)
@@ -1874,13 +1874,13 @@ def crosschain_digital_step_gpi_plain_unit(x, m, t, alpha, dt, tol, u_max, theta
     zeta_ = (1/4)*(3.0*x3 + 3.0*xb1*xb2)/alpha
     m_ = (a_*a_) + (1/3)*(zeta_*zeta_)
     q_ = a_*(-2.0*(a_*a_) + (zeta_*zeta_))
-    arg_ = (_t21 if ((_t21 := (-1.0)) > (_t22 := (_t19 if ((_t19 := 1.0) < (_t20 := (-1/2*q_/_t18 if (_t18 := ((_t17 := m_)*_sqrt(_t17))) else _div(-1/2*q_, _t18))) or _t19 != _t19) else _t20)) or _t21 != _t21) else _t22)
-    w0_ = (0.0 if (m_ <= 0.0) else -a_ + 2.0*(sqrt(_t23) if (_t23 := m_) >= 0 else nan)*cos((1/3)*(acos(_t24) if -1.0 <= (_t24 := arg_) <= 1.0 else nan)))
+    arg_ = (_t9 if ((_t9 := (-1.0)) > (_t10 := (_t7 if ((_t7 := 1.0) < (_t8 := (-1/2*q_/_t6 if (_t6 := ((_t5 := m_)*_sqrt(_t5))) else _div(-1/2*q_, _t6))) or _t7 != _t7) else _t8)) or _t9 != _t9) else _t10)
+    w0_ = (0.0 if (m_ <= 0.0) else -a_ + 2.0*(sqrt(_t11) if (_t11 := m_) >= 0 else nan)*cos((1/3)*(acos(_t12) if -1.0 <= (_t12 := arg_) <= 1.0 else nan)))
     dP0_ = 6.0*a_*w0_ + 3.0*(w0_*w0_) - (zeta_*zeta_)
-    w1_ = w0_ - (((-4.0*(a_*a_*a_) + 3.0*a_*(w0_*w0_) + (w0_*w0_*w0_) - w0_*(zeta_*zeta_))/_t25 if (_t25 := dP0_) else _div((-4.0*(a_*a_*a_) + 3.0*a_*(w0_*w0_) + (w0_*w0_*w0_) - w0_*(zeta_*zeta_)), _t25)) if (dP0_ > 0.0) else 0.0)
+    w1_ = w0_ - (((-4.0*(a_*a_*a_) + 3.0*a_*(w0_*w0_) + (w0_*w0_*w0_) - w0_*(zeta_*zeta_))/_t13 if (_t13 := dP0_) else _div((-4.0*(a_*a_*a_) + 3.0*a_*(w0_*w0_) + (w0_*w0_*w0_) - w0_*(zeta_*zeta_)), _t13)) if (dP0_ > 0.0) else 0.0)
     dP1_ = 6.0*a_*w1_ + 3.0*(w1_*w1_) - (zeta_*zeta_)
-    w2_ = w1_ - (((-4.0*(a_*a_*a_) + 3.0*a_*(w1_*w1_) + (w1_*w1_*w1_) - w1_*(zeta_*zeta_))/_t26 if (_t26 := dP1_) else _div((-4.0*(a_*a_*a_) + 3.0*a_*(w1_*w1_) + (w1_*w1_*w1_) - w1_*(zeta_*zeta_)), _t26)) if (dP1_ > 0.0) else 0.0)
-    r_ = sqrt((_t27 if ((_t27 := 0.0) > (_t28 := w2_) or _t27 != _t27) else _t28))
+    w2_ = w1_ - (((-4.0*(a_*a_*a_) + 3.0*a_*(w1_*w1_) + (w1_*w1_*w1_) - w1_*(zeta_*zeta_))/_t14 if (_t14 := dP1_) else _div((-4.0*(a_*a_*a_) + 3.0*a_*(w1_*w1_) + (w1_*w1_*w1_) - w1_*(zeta_*zeta_)), _t14)) if (dP1_ > 0.0) else 0.0)
+    r_ = sqrt((_t15 if ((_t15 := 0.0) > (_t16 := w2_) or _t15 != _t15) else _t16))
     phiraw_ = atan2((1/4)*r_*(3.0*x3 + 3.0*xb1*xb2)/alpha, xb1*((r_*r_) + 2.0*(xb1*xb1)))
     phi_ = (phiraw_ - 2.0*pi if (phiraw_ > 0.0) else phiraw_)
     cos_phi_ = cos(phi_)
@@ -1910,19 +1910,19 @@ def crosschain_digital_step_gpi_plain_unit(x, m, t, alpha, dt, tol, u_max, theta
         _c12 = _c10 + atan2(sin(_c11), -cos(_c11))
         _c13 = cos(_c12)
         _c14 = _c8*sin(_c12)
-        rstar_ = (_t30 if ((_t30 := 0.0) > (_t31 := _c7 + ((2/3)*(-1/3*(_c13*_c13*_c13)*_c14 - 1/6*_c13*_c14 - _c9*phib_ - pi*_c9 + xb4)/_t29 if (_t29 := (pi*alpha*m5)) else _div((2/3)*(-1/3*(_c13*_c13*_c13)*_c14 - 1/6*_c13*_c14 - _c9*phib_ - pi*_c9 + xb4), _t29))) or _t30 != _t30) else _t31)**(1/3)
+        rstar_ = (_t18 if ((_t18 := 0.0) > (_t19 := _c7 + ((2/3)*(-1/3*(_c13*_c13*_c13)*_c14 - 1/6*_c13*_c14 - _c9*phib_ - pi*_c9 + xb4)/_t17 if (_t17 := (pi*alpha*m5)) else _div((2/3)*(-1/3*(_c13*_c13*_c13)*_c14 - 1/6*_c13*_c14 - _c9*phib_ - pi*_c9 + xb4), _t17))) or _t18 != _t18) else _t19)**(1/3)
     else:
         rstar_ = 0.0
-    xinf_ = (_t38 if ((_t38 := (_t36 if ((_t36 := (_t34 if ((_t34 := (_t32 if ((_t32 := abs(x1)) > (_t33 := abs(x2)) or _t32 != _t32) else _t33)) > (_t35 := abs(x3)) or _t34 != _t34) else _t35)) > (_t37 := abs(x4)) or _t36 != _t36) else _t37)) > (_t39 := abs(x5)) or _t38 != _t38) else _t39)
+    xinf_ = (_t26 if ((_t26 := (_t24 if ((_t24 := (_t22 if ((_t22 := (_t20 if ((_t20 := abs(x1)) > (_t21 := abs(x2)) or _t20 != _t20) else _t21)) > (_t23 := abs(x3)) or _t22 != _t22) else _t23)) > (_t25 := abs(x4)) or _t24 != _t24) else _t25)) > (_t27 := abs(x5)) or _t26 != _t26) else _t27)
     done_b_ = (1.0 if ((tol >= xinf_) or (m3 > 1/2)) else 0.0)
     if (m2 == 5.0):
         _c15 = m8 - phi_
         psiu_ = m8 + atan2(sin(_c15), -cos(_c15))
     else:
         psiu_ = m8
-    _c16 = (1.0/_t40 if (_t40 := m7) else _div(1.0, _t40))
-    tauc_ = (m7*xb2 if (m2 == 1.0) else (m7*xb1 if (m2 == 2.0) else ((_c16*(-r_ + rstar_)/_t44 if (_t44 := cos_phi_) else _div(_c16*(-r_ + rstar_), _t44)) if (m2 == 3.0) else (((3/16)*_c16*z2_/_t43 if (_t43 := ((alpha*alpha)*(r_*r_))) else _div((3/16)*_c16*z2_, _t43)) if (m2 == 4.0) else ((m7*(m5 - psiu_)/_t42 if (_t42 := m11) else _div(m7*(m5 - psiu_), _t42)) if (m2 == 5.0) else (m5 + xb1 if (m2 == 6.0) else (((m5 - r_)/_t41 if (_t41 := abs(cos_phi_)) else _div((m5 - r_), _t41)) if (m2 == 7.0) else 0.0)))))))
-    rndtau_ = (((1/16384)*(_t45 if ((_t45 := r_) > (_t46 := rstar_) or _t45 != _t45) else _t46)/_t47 if (_t47 := abs(cos_phi_)) else _div((1/16384)*(_t45 if ((_t45 := r_) > (_t46 := rstar_) or _t45 != _t45) else _t46), _t47)) if (m2 == 3.0) else 0.0)
+    _c16 = (1.0/_t28 if (_t28 := m7) else _div(1.0, _t28))
+    tauc_ = (m7*xb2 if (m2 == 1.0) else (m7*xb1 if (m2 == 2.0) else ((_c16*(-r_ + rstar_)/_t32 if (_t32 := cos_phi_) else _div(_c16*(-r_ + rstar_), _t32)) if (m2 == 3.0) else (((3/16)*_c16*z2_/_t31 if (_t31 := ((alpha*alpha)*(r_*r_))) else _div((3/16)*_c16*z2_, _t31)) if (m2 == 4.0) else ((m7*(m5 - psiu_)/_t30 if (_t30 := m11) else _div(m7*(m5 - psiu_), _t30)) if (m2 == 5.0) else (m5 + xb1 if (m2 == 6.0) else (((m5 - r_)/_t29 if (_t29 := abs(cos_phi_)) else _div((m5 - r_), _t29)) if (m2 == 7.0) else 0.0)))))))
+    rndtau_ = (((1/16384)*(_t33 if ((_t33 := r_) > (_t34 := rstar_) or _t33 != _t33) else _t34)/_t35 if (_t35 := abs(cos_phi_)) else _div((1/16384)*(_t33 if ((_t33 := r_) > (_t34 := rstar_) or _t33 != _t33) else _t34), _t35)) if (m2 == 3.0) else 0.0)
     if ((m2 == 3.0) or (m2 == 4.0) or (m2 == 7.0)):
         _c17 = m20 - phi_
         psierr_ = atan2(sin(_c17), -cos(_c17))
@@ -1935,21 +1935,21 @@ def crosschain_digital_step_gpi_plain_unit(x, m, t, alpha, dt, tol, u_max, theta
     _c21 = (m2 == 4.0)
     _c22 = (m2 == 7.0)
     _c23 = (m17 >= 3.0)
-    _c24 = (abs(psierr_) > (_t51 if ((_t51 := 1/20) > (_t52 := (12.0*sighat_/_t50 if (_t50 := (_t48 if ((_t48 := r_) > (_t49 := tol) or _t48 != _t48) else _t49)) else _div(12.0*sighat_, _t50))) or _t51 != _t51) else _t52))
+    _c24 = (abs(psierr_) > (_t39 if ((_t39 := 1/20) > (_t40 := (12.0*sighat_/_t38 if (_t38 := (_t36 if ((_t36 := r_) > (_t37 := tol) or _t36 != _t36) else _t37)) else _div(12.0*sighat_, _t38))) or _t39 != _t39) else _t40))
     _c25 = (abs(m16) - abs(tauc_) < (2/5)*m15 - m19 - 6.0*m55 - rndtau_)
     stop_ = (1.0 if ((_c23 or _c24) and (_c24 or _c25) and (_c20 or _c21 or _c22 or _c23) and (_c20 or _c21 or _c22 or _c25)) else 0.0)
     over_ = (1.0 if ((m18 >= 4.0) or (outc_ > 1/2) or (stop_ > 1/2) or (started_b_ != 1.0) or (m19 >= abs(tauc_))) else 0.0)
-    cycend_ = (1.0 if ((started_b_ == 1.0) and (over_ > 1/2) and ((m2 == 1.0) or (outc_ > 1/2) or ((m60 >= 5.0) and (stop_ > 1/2)) or ((m2 == 2.0) and (abs(xb2) <= (_t55 if ((_t55 := (_t53 if ((_t53 := 0.0) > (_t54 := 6.0*sighat_) or _t53 != _t53) else _t54)) > (_t56 := (1/8)*tol) or _t55 != _t55) else _t56))))) else 0.0)
+    cycend_ = (1.0 if ((started_b_ == 1.0) and (over_ > 1/2) and ((m2 == 1.0) or (outc_ > 1/2) or ((m60 >= 5.0) and (stop_ > 1/2)) or ((m2 == 2.0) and (abs(xb2) <= (_t43 if ((_t43 := (_t41 if ((_t41 := 0.0) > (_t42 := 6.0*sighat_) or _t41 != _t41) else _t42)) > (_t44 := (1/8)*tol) or _t43 != _t43) else _t44))))) else 0.0)
     cyclen_ = (m4 + 1.0 if ((cycend_ > 1/2) or (started_b_ != 1.0)) else m4)
-    kk_ = (1.0 if (cyclen_ <= 1.0) else (_t58 if ((_t58 := 4.0) < (_t59 := ((1/10)/_t57 if (_t57 := dt) else _div((1/10), _t57))) or _t58 != _t58) else _t59))
-    rmaxn_ = (r_ if (cyclen_ != m4) else (_t60 if ((_t60 := m12) > (_t61 := r_) or _t60 != _t60) else _t61))
+    kk_ = (1.0 if (cyclen_ <= 1.0) else (_t46 if ((_t46 := 4.0) < (_t47 := ((1/10)/_t45 if (_t45 := dt) else _div((1/10), _t45))) or _t46 != _t46) else _t47))
+    rmaxn_ = (r_ if (cyclen_ != m4) else (_t48 if ((_t48 := m12) > (_t49 := r_) or _t48 != _t48) else _t49))
     if over_ > 0.5:
-        size_ = (_t68 if ((_t68 := (_t66 if ((_t66 := (_t64 if ((_t64 := (_t62 if ((_t62 := abs(xb1)) > (_t63 := abs(xb2)) or _t62 != _t62) else _t63)) > (_t65 := sqrt(abs(x3))) or _t64 != _t64) else _t65)) > (_t67 := abs(xb4)**(1/3)) or _t66 != _t66) else _t67)) > (_t69 := abs(xb5)**(1/3)) or _t68 != _t68) else _t69)
-        floor_ = (_t72 if ((_t72 := (_t70 if ((_t70 := 0.0) > (_t71 := 6.0*sighat_) or _t70 != _t70) else _t71)) > (_t73 := (1/8)*tol) or _t72 != _t72) else _t73)
-        loop_ = (_t74 if ((_t74 := rmaxn_) > (_t75 := abs(z2_)**(1/3)) or _t74 != _t74) else _t75)
-        ephi_ = (_t81 if ((_t81 := (1/8)*pi) < (_t82 := (_t79 if ((_t79 := 1/1000) > (_t80 := (6.0*sighat_/_t78 if (_t78 := (_t76 if ((_t76 := floor_) > (_t77 := r_) or _t76 != _t76) else _t77)) else _div(6.0*sighat_, _t78))) or _t79 != _t79) else _t80)) or _t81 != _t81) else _t82)
-        er_ = (_t83 if ((_t83 := floor_) > (_t84 := (1/1000)*loop_) or _t83 != _t83) else _t84)
-        ez_ = (_t85 if ((_t85 := floor_) > (_t86 := (loop_*loop_*loop_)*(8.0*(dt*dt)*(kk_*kk_)*((alpha*alpha) + alpha) + 1/1000000)) or _t85 != _t85) else _t86)
+        size_ = (_t56 if ((_t56 := (_t54 if ((_t54 := (_t52 if ((_t52 := (_t50 if ((_t50 := abs(xb1)) > (_t51 := abs(xb2)) or _t50 != _t50) else _t51)) > (_t53 := sqrt(abs(x3))) or _t52 != _t52) else _t53)) > (_t55 := abs(xb4)**(1/3)) or _t54 != _t54) else _t55)) > (_t57 := abs(xb5)**(1/3)) or _t56 != _t56) else _t57)
+        floor_ = (_t60 if ((_t60 := (_t58 if ((_t58 := 0.0) > (_t59 := 6.0*sighat_) or _t58 != _t58) else _t59)) > (_t61 := (1/8)*tol) or _t60 != _t60) else _t61)
+        loop_ = (_t62 if ((_t62 := rmaxn_) > (_t63 := abs(z2_)**(1/3)) or _t62 != _t62) else _t63)
+        ephi_ = (_t69 if ((_t69 := (1/8)*pi) < (_t70 := (_t67 if ((_t67 := 1/1000) > (_t68 := (6.0*sighat_/_t66 if (_t66 := (_t64 if ((_t64 := floor_) > (_t65 := r_) or _t64 != _t64) else _t65)) else _div(6.0*sighat_, _t66))) or _t67 != _t67) else _t68)) or _t69 != _t69) else _t70)
+        er_ = (_t71 if ((_t71 := floor_) > (_t72 := (1/1000)*loop_) or _t71 != _t71) else _t72)
+        ez_ = (_t73 if ((_t73 := floor_) > (_t74 := (loop_*loop_*loop_)*(8.0*(dt*dt)*(kk_*kk_)*((alpha*alpha) + alpha) + 1/1000000)) or _t73 != _t73) else _t74)
         need1_ = (1.0 if ((cyclen_ == m4) and (m13 > 1/2)) else 0.0)
         need2_ = (1.0 if ((cyclen_ == m4) and (m14 > 1/2)) else 0.0)
         steer1_ = (1.0 if ((cyclen_ == m4) and (started_b_ == 1.0) and ((m2 == 3.0) or (m13 < -1/2))) else 0.0)
@@ -1960,29 +1960,29 @@ def crosschain_digital_step_gpi_plain_unit(x, m, t, alpha, dt, tol, u_max, theta
         rn_ = (1/3)*2.0**(1/3)*3.0**(2/3)*abs((3/2)*pi*alpha*(r_*r_*r_)*snear_ + z1_)**(1/3)/(pi**(1/3)*alpha**(1/3))
         rc_ = ((r_*r_*r_) + (2/3)*abs(z1_)/(pi*alpha))**(1/3)
         rg_ = (1/4)*2.0**(2/3)*3.0**(1/3)*abs(z2_)**(1/3)/alpha**(2/3)
-        rgc_ = (_t87**(1/3) if (_t87 := (rg_*rg_*rg_) + (2/3)*abs(z1_)/(pi*alpha)) > 0 else _pow(_t87, (1/3)))
+        rgc_ = (_t75**(1/3) if (_t75 := (rg_*rg_*rg_) + (2/3)*abs(z1_)/(pi*alpha)) > 0 else _pow(_t75, (1/3)))
         _c26 = (alpha*alpha)
-        costn_ = rn_ + (((3/16)*abs((16/5)*_c26*((r_*r_*r_) - (rn_*rn_*rn_)) - z2_)/_t88 if (_t88 := (_c26*(rn_*rn_))) else _div((3/16)*abs((16/5)*_c26*((r_*r_*r_) - (rn_*rn_*rn_)) - z2_), _t88)) if (rn_ > 0.0) else inf) + abs(psi_ - pi*snear_) + abs(r_ - rn_)
+        costn_ = rn_ + (((3/16)*abs((16/5)*_c26*((r_*r_*r_) - (rn_*rn_*rn_)) - z2_)/_t76 if (_t76 := (_c26*(rn_*rn_))) else _div((3/16)*abs((16/5)*_c26*((r_*r_*r_) - (rn_*rn_*rn_)) - z2_), _t76)) if (rn_ > 0.0) else inf) + abs(psi_ - pi*snear_) + abs(r_ - rn_)
         _c27 = (alpha*alpha)
-        costc_ = rc_ + (((3/16)*abs((16/5)*_c27*((r_*r_*r_) - (rc_*rc_*rc_)) - z2_)/_t89 if (_t89 := (_c27*(rc_*rc_))) else _div((3/16)*abs((16/5)*_c27*((r_*r_*r_) - (rc_*rc_*rc_)) - z2_), _t89)) if (rc_ > 0.0) else inf) + abs(psi_ - pi*scon_) + abs(r_ - rc_)
+        costc_ = rc_ + (((3/16)*abs((16/5)*_c27*((r_*r_*r_) - (rc_*rc_*rc_)) - z2_)/_t77 if (_t77 := (_c27*(rc_*rc_))) else _div((3/16)*abs((16/5)*_c27*((r_*r_*r_) - (rc_*rc_*rc_)) - z2_), _t77)) if (rc_ > 0.0) else inf) + abs(psi_ - pi*scon_) + abs(r_ - rc_)
         if (rg_ > (1000000001/1000000000)*r_):
             _c28 = (alpha*alpha)
-            costg_ = -r_ + 2.0*rgc_ + (((3/16)*abs((16/5)*_c28*((rg_*rg_*rg_) - (rgc_*rgc_*rgc_)) - z2_)/_t90 if (_t90 := (_c28*(rgc_*rgc_))) else _div((3/16)*abs((16/5)*_c28*((rg_*rg_*rg_) - (rgc_*rgc_*rgc_)) - z2_), _t90)) if (rgc_ > 0.0) else inf) + abs(psi_) + pi
+            costg_ = -r_ + 2.0*rgc_ + (((3/16)*abs((16/5)*_c28*((rg_*rg_*rg_) - (rgc_*rgc_*rgc_)) - z2_)/_t78 if (_t78 := (_c28*(rgc_*rgc_))) else _div((3/16)*abs((16/5)*_c28*((rg_*rg_*rg_) - (rgc_*rgc_*rgc_)) - z2_), _t78)) if (rgc_ > 0.0) else inf) + abs(psi_) + pi
         else:
             costg_ = inf
-        choice_ = (m13 + (-1.0) if ((cyclen_ == m4) and (m13 > 1/2) and ((costg_ < 1.0e+300) or (m13 < 5/2))) else (2.0 if (costg_ < (_t91 if ((_t91 := costc_) < (_t92 := costn_) or _t91 != _t91) else _t92)) else (0.0 if (costc_ >= costn_) else 1.0)))
+        choice_ = (m13 + (-1.0) if ((cyclen_ == m4) and (m13 > 1/2) and ((costg_ < 1.0e+300) or (m13 < 5/2))) else (2.0 if (costg_ < (_t79 if ((_t79 := costc_) < (_t80 := costn_) or _t79 != _t79) else _t80)) else (0.0 if (costc_ >= costn_) else 1.0)))
         _c29 = (1/2)*pi
         _c30 = abs(psi_)
         _c31 = -_c29 + _c30
-        costd_ = r_ + (((3/16)*abs(z2_)/_t93 if (_t93 := ((alpha*alpha)*(r_*r_))) else _div((3/16)*abs(z2_), _t93)) if (r_ > 0.0) else inf) + (abs(_c29*d2_point - psi_) if (d2_point != 0.0) else (_c31 if (_c29 < _c30) else -_c31))
-        costgd_ = (-r_ + 2.0*rg_ + (((3/16)*abs(z2_)/_t94 if (_t94 := ((alpha*alpha)*(rg_*rg_))) else _div((3/16)*abs(z2_), _t94)) if (rg_ > 0.0) else inf) + abs(psi_) + (1/2)*pi if (rg_ > (1000000001/1000000000)*r_) else inf)
+        costd_ = r_ + (((3/16)*abs(z2_)/_t81 if (_t81 := ((alpha*alpha)*(r_*r_))) else _div((3/16)*abs(z2_), _t81)) if (r_ > 0.0) else inf) + (abs(_c29*d2_point - psi_) if (d2_point != 0.0) else (_c31 if (_c29 < _c30) else -_c31))
+        costgd_ = (-r_ + 2.0*rg_ + (((3/16)*abs(z2_)/_t82 if (_t82 := ((alpha*alpha)*(rg_*rg_))) else _div((3/16)*abs(z2_), _t82)) if (rg_ > 0.0) else inf) + abs(psi_) + (1/2)*pi if (rg_ > (1000000001/1000000000)*r_) else inf)
         grow2_ = (m14 + (-1.0) if ((cyclen_ == m4) and (m14 > 1/2) and ((costgd_ < 1.0e+300) or (m14 < 3/2))) else (1.0 if (costd_ > costgd_) else 0.0))
         _c32 = 2.2204460492503131e-16*abs(x1) + 2.2204460492503131e-16*abs(x2)
         _c33 = alpha*r_
         phinum_ = _c32*(cos_phi_*cos_phi_)*r_ + _c32*abs((10/3)*_c33*(sin_phi_*sin_phi_*sin_phi_) - 6.0*_c33*sin_phi_ + cos_phi_*d_) + 2.2204460492503131e-16*(abs(x3) + abs(xb1*xb2))*abs(cos_phi_)
         _c34 = (cos_phi_*cos_phi_)
-        phiden_ = 4.0*alpha*(r_*r_)*(_c34 + (2/3)*((_t95 := _c34 + (-1.0))*_t95))
-        epsphi_ = (ephi_ if (phinum_ <= ephi_*phiden_) else (9.9999999999999995e-7 if (phinum_ >= 9.9999999999999995e-7*phiden_) else (phinum_/_t96 if (_t96 := phiden_) else _div(phinum_, _t96))))
+        phiden_ = 4.0*alpha*(r_*r_)*(_c34 + (2/3)*((_t83 := _c34 + (-1.0))*_t83))
+        epsphi_ = (ephi_ if (phinum_ <= ephi_*phiden_) else (9.9999999999999995e-7 if (phinum_ >= 9.9999999999999995e-7*phiden_) else (phinum_/_t84 if (_t84 := phiden_) else _div(phinum_, _t84))))
         branch_ = (1.0 if (xb4 >= 0.0) else (-1.0))
         phifar_ = pi*branch_ - pi
         _c35 = alpha*(r_*r_*r_)
@@ -2002,7 +2002,7 @@ def crosschain_digital_step_gpi_plain_unit(x, m, t, alpha, dt, tol, u_max, theta
         _c45 = ((ez_ >= _c44) or (steer1_ > 1/2))
         _c46 = abs(z2_)
         _c47 = ((ez_ >= _c46) or (steer2_ > 1/2))
-        _c48 = (abs(x3) <= (sqrt(_t97) if (_t97 := er_) >= 0 else nan)*(sqrt(_t98) if (_t98 := ez_) >= 0 else nan))
+        _c48 = (abs(x3) <= (sqrt(_t85) if (_t85 := er_) >= 0 else nan)*(sqrt(_t86) if (_t86 := ez_) >= 0 else nan))
         _c49 = abs(psi_)
         _c50 = (epsphi_ >= _c49)
         _c51 = ((need1_ > 1/2) or ((ez_ < _c44) and (steer1_ < 1/2)))
@@ -2044,9 +2044,9 @@ def crosschain_digital_step_gpi_plain_unit(x, m, t, alpha, dt, tol, u_max, theta
         nmode_ = (nfin_ if (npend_ > 1/2) else (1.0 if (_c68 and (m2 == 2.0) and (started_b_ == 1.0)) else (2.0 if (_c69 and (floor_ < abs(xb1))) else (1.0 if (_c68 and _c69) else (6.0 if _c69 else mode_)))))
         psi0_ = (pi*branch_ if (abs(psi_) >= pi - epsphi_) else psi_)
         _c70 = alpha*(r_*r_)
-        nsens_ = (_t101 if ((_t101 := (_t99 if ((_t99 := 4.0*_c70) > (_t100 := 12.0*_c70*abs(d_)) or _t99 != _t99) else _t100)) > (_t102 := 6.0*alpha*(r_*r_*r_)) or _t101 != _t101) else _t102)
+        nsens_ = (_t89 if ((_t89 := (_t87 if ((_t87 := 4.0*_c70) > (_t88 := 12.0*_c70*abs(d_)) or _t87 != _t87) else _t88)) > (_t90 := 6.0*alpha*(r_*r_*r_)) or _t89 != _t89) else _t90)
         nclose_ = (1.0 if (nsens_ > 0.0) else 0.0)
-        narrpsi_ = ((_t103 if ((_t103 := 1/8000) > (_t104 := (1/8)*ephi_) or _t103 != _t103) else _t104)/_t105 if (_t105 := kk_) else _div((_t103 if ((_t103 := 1/8000) > (_t104 := (1/8)*ephi_) or _t103 != _t103) else _t104), _t105))
+        narrpsi_ = ((_t91 if ((_t91 := 1/8000) > (_t92 := (1/8)*ephi_) or _t91 != _t91) else _t92)/_t93 if (_t93 := kk_) else _div((_t91 if ((_t91 := 1/8000) > (_t92 := (1/8)*ephi_) or _t91 != _t91) else _t92), _t93))
         nsign_ = ((1.0 if (xb2 >= 0.0) else (-1.0)) if (nmode_ == 1.0) else ((1.0 if (xb1 >= 0.0) else (-1.0)) if (nmode_ == 2.0) else (mu1_ if ((nmode_ == 3.0) or (nmode_ == 4.0)) else (mu2_ if (nmode_ == 5.0) else (mu1_ if (nmode_ == 7.0) else 1.0)))))
         _c71 = 1.0/pi
         if (nmode_ == 3.0):
@@ -2056,10 +2056,10 @@ def crosschain_digital_step_gpi_plain_unit(x, m, t, alpha, dt, tol, u_max, theta
             _c73 = (1/2)*pi
             ntarget_ = (_c73*(_floor(_c72) + 1.0) if (nsign_ > 0.0) else _c73*(_ceil(_c72) + (-1.0)))
         elif ((nmode_ == 6.0) or (nmode_ == 7.0)):
-            ntarget_ = ((_t106**(1/3) if (_t106 := (2/3)*_c71*abs(xb4)/alpha + (3/16)*abs(xb5)/(alpha*alpha)) > 0 else _pow(_t106, (1/3))) if (mode_ == 6.0) else rg_)
+            ntarget_ = ((_t94**(1/3) if (_t94 := (2/3)*_c71*abs(xb4)/alpha + (3/16)*abs(xb5)/(alpha*alpha)) > 0 else _pow(_t94, (1/3))) if (mode_ == 6.0) else rg_)
         else:
             ntarget_ = 0.0
-        _c74 = (1.0/_t107 if (_t107 := nsign_) else _div(1.0, _t107))
+        _c74 = (1.0/_t95 if (_t95 := nsign_) else _div(1.0, _t95))
         if (nmode_ == 1.0):
             tau0_ = abs(xb2)
         elif (nmode_ == 2.0):
@@ -2073,21 +2073,21 @@ def crosschain_digital_step_gpi_plain_unit(x, m, t, alpha, dt, tol, u_max, theta
             _c80 = _c78 + atan2(sin(_c79), -cos(_c79))
             _c81 = cos(_c80)
             _c82 = _c76*sin(_c80)
-            tau0_ = (_c74*(-r_ + (_t109 if ((_t109 := 0.0) > (_t110 := _c75 + ((2/3)*(-_c77*(_c80 - pi) - pi*_c77 - 1/3*(_c81*_c81*_c81)*_c82 - 1/6*_c81*_c82 + xb4)/_t108 if (_t108 := (pi*alpha*ntarget_)) else _div((2/3)*(-_c77*(_c80 - pi) - pi*_c77 - 1/3*(_c81*_c81*_c81)*_c82 - 1/6*_c81*_c82 + xb4), _t108))) or _t109 != _t109) else _t110)**(1/3))/_t111 if (_t111 := cos_phi_) else _div(_c74*(-r_ + (_t109 if ((_t109 := 0.0) > (_t110 := _c75 + ((2/3)*(-_c77*(_c80 - pi) - pi*_c77 - 1/3*(_c81*_c81*_c81)*_c82 - 1/6*_c81*_c82 + xb4)/_t108 if (_t108 := (pi*alpha*ntarget_)) else _div((2/3)*(-_c77*(_c80 - pi) - pi*_c77 - 1/3*(_c81*_c81*_c81)*_c82 - 1/6*_c81*_c82 + xb4), _t108))) or _t109 != _t109) else _t110)**(1/3)), _t111))
+            tau0_ = (_c74*(-r_ + (_t97 if ((_t97 := 0.0) > (_t98 := _c75 + ((2/3)*(-_c77*(_c80 - pi) - pi*_c77 - 1/3*(_c81*_c81*_c81)*_c82 - 1/6*_c81*_c82 + xb4)/_t96 if (_t96 := (pi*alpha*ntarget_)) else _div((2/3)*(-_c77*(_c80 - pi) - pi*_c77 - 1/3*(_c81*_c81*_c81)*_c82 - 1/6*_c81*_c82 + xb4), _t96))) or _t97 != _t97) else _t98)**(1/3))/_t99 if (_t99 := cos_phi_) else _div(_c74*(-r_ + (_t97 if ((_t97 := 0.0) > (_t98 := _c75 + ((2/3)*(-_c77*(_c80 - pi) - pi*_c77 - 1/3*(_c81*_c81*_c81)*_c82 - 1/6*_c81*_c82 + xb4)/_t96 if (_t96 := (pi*alpha*ntarget_)) else _div((2/3)*(-_c77*(_c80 - pi) - pi*_c77 - 1/3*(_c81*_c81*_c81)*_c82 - 1/6*_c81*_c82 + xb4), _t96))) or _t97 != _t97) else _t98)**(1/3)), _t99))
         elif (nmode_ == 4.0):
-            tau0_ = ((3/16)*_c74*z2_/_t112 if (_t112 := ((alpha*alpha)*(r_*r_))) else _div((3/16)*_c74*z2_, _t112))
+            tau0_ = ((3/16)*_c74*z2_/_t100 if (_t100 := ((alpha*alpha)*(r_*r_))) else _div((3/16)*_c74*z2_, _t100))
         elif (nmode_ == 5.0):
-            tau0_ = (nsign_*(ntarget_ - psi0_)/_t113 if (_t113 := kk_) else _div(nsign_*(ntarget_ - psi0_), _t113))
+            tau0_ = (nsign_*(ntarget_ - psi0_)/_t101 if (_t101 := kk_) else _div(nsign_*(ntarget_ - psi0_), _t101))
         elif (nmode_ == 6.0):
             tau0_ = ntarget_ + xb1
         elif (nmode_ == 7.0):
-            tau0_ = ((ntarget_ - r_)/_t114 if (_t114 := abs(cos_phi_)) else _div((ntarget_ - r_), _t114))
+            tau0_ = ((ntarget_ - r_)/_t102 if (_t102 := abs(cos_phi_)) else _div((ntarget_ - r_), _t102))
         else:
             tau0_ = 0.0
         _c83 = (r_*r_)
-        nnoise_ = sighat_*(2.0 if (nmode_ == 3.0) else (((3.0*_c83 + 1.0)/_t120 if (_t120 := (_t118 if ((_t118 := floor_) > (_t119 := (16/3)*_c83*(alpha*alpha)) or _t118 != _t118) else _t119)) else _div((3.0*_c83 + 1.0), _t120)) if (nmode_ == 4.0) else ((1.0/_t117 if (_t117 := (kk_*(_t115 if ((_t115 := floor_) > (_t116 := r_) or _t115 != _t115) else _t116))) else _div(1.0, _t117)) if (nmode_ == 5.0) else 1.0)))
+        nnoise_ = sighat_*(2.0 if (nmode_ == 3.0) else (((3.0*_c83 + 1.0)/_t108 if (_t108 := (_t106 if ((_t106 := floor_) > (_t107 := (16/3)*_c83*(alpha*alpha)) or _t106 != _t106) else _t107)) else _div((3.0*_c83 + 1.0), _t108)) if (nmode_ == 4.0) else ((1.0/_t105 if (_t105 := (kk_*(_t103 if ((_t103 := floor_) > (_t104 := r_) or _t103 != _t103) else _t104))) else _div(1.0, _t105)) if (nmode_ == 5.0) else 1.0)))
         _c84 = abs(tau0_)
-        _c85 = (ez_/_t123 if (_t123 := (_t121 if ((_t121 := _c84) > (_t122 := floor_) or _t121 != _t121) else _t122)) else _div(ez_, _t123))
+        _c85 = (ez_/_t111 if (_t111 := (_t109 if ((_t109 := _c84) > (_t110 := floor_) or _t109 != _t109) else _t110)) else _div(ez_, _t111))
         _c86 = (r_*r_*r_)
         _c87 = pi*alpha
         _c88 = (3/2)*_c86
@@ -2096,29 +2096,29 @@ def crosschain_digital_step_gpi_plain_unit(x, m, t, alpha, dt, tol, u_max, theta
         _c91 = _c89 + atan2(sin(_c90), -cos(_c90))
         _c92 = cos(_c91)
         _c93 = _c86*alpha*sin(_c91)
-        narrive_ = (_t146 if ((_t146 := 2.0*nnoise_) > (_t147 := ((_t144 if ((_t144 := (_t142 if ((_t142 := 0.0) > (_t143 := 6.0*sighat_) or _t142 != _t142) else _t143)) > (_t145 := (_t140 if ((_t140 := (1/4)*_c84) < (_t141 := (1/8)*tol) or _t140 != _t140) else _t141)) or _t144 != _t144) else _t145) if ((nmode_ == 1.0) or (nmode_ == 2.0)) else ((ez_/_t139 if (_t139 := (_c85 + 9.0*_c87*((_t133 := (_t137 if ((_t137 := r_) > (_t138 := (_t135 if ((_t135 := 0.0) > (_t136 := _c86 + ((2/3)*(-_c87*_c88 - _c88*alpha*(_c91 - pi) - 1/3*(_c92*_c92*_c92)*_c93 - 1/6*_c92*_c93 + xb4)/_t134 if (_t134 := (pi*alpha*ntarget_)) else _div((2/3)*(-_c87*_c88 - _c88*alpha*(_c91 - pi) - 1/3*(_c92*_c92*_c92)*_c93 - 1/6*_c92*_c93 + xb4), _t134))) or _t135 != _t135) else _t136)**(1/3)) or _t137 != _t137) else _t138))*_t133))) else _div(ez_, _t139)) if (nmode_ == 3.0) else ((ez_/_t127 if (_t127 := (_c85 + (32/3)*(alpha*alpha)*(r_*r_))) else _div(ez_, _t127)) if (nmode_ == 4.0) else (((_t125 if ((_t125 := narrpsi_) < (_t126 := (floor_/_t124 if (_t124 := (kk_*nsens_)) else _div(floor_, _t124))) or _t125 != _t125) else _t126) if ((nclose_ > 1/2) and (cos(ntarget_) > 1/2)) else narrpsi_) if (nmode_ == 5.0) else (1/1000)*_c84 + floor_))))) or _t146 != _t146) else _t147)
+        narrive_ = (_t134 if ((_t134 := 2.0*nnoise_) > (_t135 := ((_t132 if ((_t132 := (_t130 if ((_t130 := 0.0) > (_t131 := 6.0*sighat_) or _t130 != _t130) else _t131)) > (_t133 := (_t128 if ((_t128 := (1/4)*_c84) < (_t129 := (1/8)*tol) or _t128 != _t128) else _t129)) or _t132 != _t132) else _t133) if ((nmode_ == 1.0) or (nmode_ == 2.0)) else ((ez_/_t127 if (_t127 := (_c85 + 9.0*_c87*((_t121 := (_t125 if ((_t125 := r_) > (_t126 := (_t123 if ((_t123 := 0.0) > (_t124 := _c86 + ((2/3)*(-_c87*_c88 - _c88*alpha*(_c91 - pi) - 1/3*(_c92*_c92*_c92)*_c93 - 1/6*_c92*_c93 + xb4)/_t122 if (_t122 := (pi*alpha*ntarget_)) else _div((2/3)*(-_c87*_c88 - _c88*alpha*(_c91 - pi) - 1/3*(_c92*_c92*_c92)*_c93 - 1/6*_c92*_c93 + xb4), _t122))) or _t123 != _t123) else _t124)**(1/3)) or _t125 != _t125) else _t126))*_t121))) else _div(ez_, _t127)) if (nmode_ == 3.0) else ((ez_/_t115 if (_t115 := (_c85 + (32/3)*(alpha*alpha)*(r_*r_))) else _div(ez_, _t115)) if (nmode_ == 4.0) else (((_t113 if ((_t113 := narrpsi_) < (_t114 := (floor_/_t112 if (_t112 := (kk_*nsens_)) else _div(floor_, _t112))) or _t113 != _t113) else _t114) if ((nclose_ > 1/2) and (cos(ntarget_) > 1/2)) else narrpsi_) if (nmode_ == 5.0) else (1/1000)*_c84 + floor_))))) or _t134 != _t134) else _t135)
         _c94 = (1/1000000)*(dt*dt)
         det1_ = -(sa1n_*sa1n_) + (_c94 + s111n_)*(_c94 + saa1n_)
         _c95 = (1/1000000)*(dt*dt)
-        graw1_ = ((-sa1n_*sx1n_ + (_c95 + s111n_)*(_c95 + sxa1n_))/_t148 if (_t148 := det1_) else _div((-sa1n_*sx1n_ + (_c95 + s111n_)*(_c95 + sxa1n_)), _t148))
+        graw1_ = ((-sa1n_*sx1n_ + (_c95 + s111n_)*(_c95 + sxa1n_))/_t136 if (_t136 := det1_) else _div((-sa1n_*sx1n_ + (_c95 + s111n_)*(_c95 + sxa1n_)), _t136))
         _c96 = (1/1000000)*(dt*dt)
-        braw1_ = ((-sa1n_*(_c96 + sxa1n_) + sx1n_*(_c96 + saa1n_))/_t149 if (_t149 := det1_) else _div((-sa1n_*(_c96 + sxa1n_) + sx1n_*(_c96 + saa1n_)), _t149))
-        s21_ = (_t150 if ((_t150 := (1/1000000000000)*sxx1n_) > (_t151 := -braw1_*sx1n_ - graw1_*sxa1n_ + sxx1n_) or _t150 != _t150) else _t151)/(_t152 if ((_t152 := 1.0) > (_t153 := m45 + (-2.0)) or _t152 != _t152) else _t153)
-        se1_ = (sqrt(_t155) if (_t155 := (s21_*((1/1000000)*(dt*dt) + saa1n_)/_t154 if (_t154 := det1_) else _div(s21_*((1/1000000)*(dt*dt) + saa1n_), _t154))) >= 0 else nan)
-        seg1_ = (sqrt(_t157) if (_t157 := (s21_*((1/1000000)*(dt*dt) + s111n_)/_t156 if (_t156 := det1_) else _div(s21_*((1/1000000)*(dt*dt) + s111n_), _t156))) >= 0 else nan)
-        g1h_ = ((_t160 if ((_t160 := 1/2) > (_t161 := (_t158 if ((_t158 := 2.0) < (_t159 := graw1_) or _t158 != _t158) else _t159)) or _t160 != _t160) else _t161) if ((m45 >= 6.0) and (seg1_ < (1/4)*abs(graw1_ + (-1.0)))) else 1.0)
-        b1h_ = ((_t164 if ((_t164 := -1/10) > (_t165 := (_t162 if ((_t162 := 1/10) < (_t163 := braw1_) or _t162 != _t162) else _t163)) or _t164 != _t164) else _t165) if ((m45 >= 6.0) and (abs(braw1_) > (_t166 if ((_t166 := 0.0) > (_t167 := 4.0*se1_) or _t166 != _t166) else _t167))) else 0.0)
+        braw1_ = ((-sa1n_*(_c96 + sxa1n_) + sx1n_*(_c96 + saa1n_))/_t137 if (_t137 := det1_) else _div((-sa1n_*(_c96 + sxa1n_) + sx1n_*(_c96 + saa1n_)), _t137))
+        s21_ = (_t138 if ((_t138 := (1/1000000000000)*sxx1n_) > (_t139 := -braw1_*sx1n_ - graw1_*sxa1n_ + sxx1n_) or _t138 != _t138) else _t139)/(_t140 if ((_t140 := 1.0) > (_t141 := m45 + (-2.0)) or _t140 != _t140) else _t141)
+        se1_ = (sqrt(_t143) if (_t143 := (s21_*((1/1000000)*(dt*dt) + saa1n_)/_t142 if (_t142 := det1_) else _div(s21_*((1/1000000)*(dt*dt) + saa1n_), _t142))) >= 0 else nan)
+        seg1_ = (sqrt(_t145) if (_t145 := (s21_*((1/1000000)*(dt*dt) + s111n_)/_t144 if (_t144 := det1_) else _div(s21_*((1/1000000)*(dt*dt) + s111n_), _t144))) >= 0 else nan)
+        g1h_ = ((_t148 if ((_t148 := 1/2) > (_t149 := (_t146 if ((_t146 := 2.0) < (_t147 := graw1_) or _t146 != _t146) else _t147)) or _t148 != _t148) else _t149) if ((m45 >= 6.0) and (seg1_ < (1/4)*abs(graw1_ + (-1.0)))) else 1.0)
+        b1h_ = ((_t152 if ((_t152 := -1/10) > (_t153 := (_t150 if ((_t150 := 1/10) < (_t151 := braw1_) or _t150 != _t150) else _t151)) or _t152 != _t152) else _t153) if ((m45 >= 6.0) and (abs(braw1_) > (_t154 if ((_t154 := 0.0) > (_t155 := 4.0*se1_) or _t154 != _t154) else _t155))) else 0.0)
         _c97 = (1/1000000)*(dt*dt)
         det2_ = -(sa2n_*sa2n_) + (_c97 + s112n_)*(_c97 + saa2n_)
         _c98 = (1/1000000)*(dt*dt)
-        graw2_ = ((-sa2n_*sx2n_ + (_c98 + s112n_)*(_c98 + sxa2n_))/_t168 if (_t168 := det2_) else _div((-sa2n_*sx2n_ + (_c98 + s112n_)*(_c98 + sxa2n_)), _t168))
+        graw2_ = ((-sa2n_*sx2n_ + (_c98 + s112n_)*(_c98 + sxa2n_))/_t156 if (_t156 := det2_) else _div((-sa2n_*sx2n_ + (_c98 + s112n_)*(_c98 + sxa2n_)), _t156))
         _c99 = (1/1000000)*(dt*dt)
-        braw2_ = ((-sa2n_*(_c99 + sxa2n_) + sx2n_*(_c99 + saa2n_))/_t169 if (_t169 := det2_) else _div((-sa2n_*(_c99 + sxa2n_) + sx2n_*(_c99 + saa2n_)), _t169))
-        s22_ = (_t170 if ((_t170 := (1/1000000000000)*sxx2n_) > (_t171 := -braw2_*sx2n_ - graw2_*sxa2n_ + sxx2n_) or _t170 != _t170) else _t171)/(_t172 if ((_t172 := 1.0) > (_t173 := m45 + (-2.0)) or _t172 != _t172) else _t173)
-        se2_ = (sqrt(_t175) if (_t175 := (s22_*((1/1000000)*(dt*dt) + saa2n_)/_t174 if (_t174 := det2_) else _div(s22_*((1/1000000)*(dt*dt) + saa2n_), _t174))) >= 0 else nan)
-        seg2_ = (sqrt(_t177) if (_t177 := (s22_*((1/1000000)*(dt*dt) + s112n_)/_t176 if (_t176 := det2_) else _div(s22_*((1/1000000)*(dt*dt) + s112n_), _t176))) >= 0 else nan)
-        g2h_ = ((_t180 if ((_t180 := 1/2) > (_t181 := (_t178 if ((_t178 := 2.0) < (_t179 := graw2_) or _t178 != _t178) else _t179)) or _t180 != _t180) else _t181) if ((m45 >= 6.0) and (seg2_ < (1/4)*abs(graw2_ + (-1.0)))) else 1.0)
-        b2h_ = ((_t184 if ((_t184 := -1/10) > (_t185 := (_t182 if ((_t182 := 1/10) < (_t183 := braw2_) or _t182 != _t182) else _t183)) or _t184 != _t184) else _t185) if ((m45 >= 6.0) and (abs(braw2_) > (_t186 if ((_t186 := 0.0) > (_t187 := 4.0*se2_) or _t186 != _t186) else _t187))) else 0.0)
+        braw2_ = ((-sa2n_*(_c99 + sxa2n_) + sx2n_*(_c99 + saa2n_))/_t157 if (_t157 := det2_) else _div((-sa2n_*(_c99 + sxa2n_) + sx2n_*(_c99 + saa2n_)), _t157))
+        s22_ = (_t158 if ((_t158 := (1/1000000000000)*sxx2n_) > (_t159 := -braw2_*sx2n_ - graw2_*sxa2n_ + sxx2n_) or _t158 != _t158) else _t159)/(_t160 if ((_t160 := 1.0) > (_t161 := m45 + (-2.0)) or _t160 != _t160) else _t161)
+        se2_ = (sqrt(_t163) if (_t163 := (s22_*((1/1000000)*(dt*dt) + saa2n_)/_t162 if (_t162 := det2_) else _div(s22_*((1/1000000)*(dt*dt) + saa2n_), _t162))) >= 0 else nan)
+        seg2_ = (sqrt(_t165) if (_t165 := (s22_*((1/1000000)*(dt*dt) + s112n_)/_t164 if (_t164 := det2_) else _div(s22_*((1/1000000)*(dt*dt) + s112n_), _t164))) >= 0 else nan)
+        g2h_ = ((_t168 if ((_t168 := 1/2) > (_t169 := (_t166 if ((_t166 := 2.0) < (_t167 := graw2_) or _t166 != _t166) else _t167)) or _t168 != _t168) else _t169) if ((m45 >= 6.0) and (seg2_ < (1/4)*abs(graw2_ + (-1.0)))) else 1.0)
+        b2h_ = ((_t172 if ((_t172 := -1/10) > (_t173 := (_t170 if ((_t170 := 1/10) < (_t171 := braw2_) or _t170 != _t170) else _t171)) or _t172 != _t172) else _t173) if ((m45 >= 6.0) and (abs(braw2_) > (_t174 if ((_t174 := 0.0) > (_t175 := 4.0*se2_) or _t174 != _t174) else _t175))) else 0.0)
     else:
         size_ = ez_ = need1_ = need2_ = steer1_ = steer2_ = snear_ = scon_ = choice_ = grow2_ = z1eff_ = nstall_ = npend_ = nstatus_ = nmode_ = psi0_ = nsign_ = ntarget_ = tau0_ = nnoise_ = narrive_ = g1h_ = b1h_ = g2h_ = b2h_ = 0.0
     ga1_ = (g1h_ if (over_ > 1/2) else m48 + 1.0)
@@ -2131,7 +2131,7 @@ def crosschain_digital_step_gpi_plain_unit(x, m, t, alpha, dt, tol, u_max, theta
     taua_ = (tau0_ if (over_ > 1/2) else tauc_)
     ka_ = (kk_ if (over_ > 1/2) else m11)
     arrivea_ = (narrive_ if (over_ > 1/2) else m19)
-    speedr_ = ((abs(tau0_)/_t190 if (_t190 := (_t188 if ((_t188 := 0.0) > (_t189 := 2.0*dt) or _t188 != _t188) else _t189)) else _div(abs(tau0_), _t190)) if (over_ > 1/2) else m6)
+    speedr_ = ((abs(tau0_)/_t178 if (_t178 := (_t176 if ((_t176 := 0.0) > (_t177 := 2.0*dt) or _t176 != _t176) else _t177)) else _div(abs(tau0_), _t178)) if (over_ > 1/2) else m6)
     pseta_ = ((1/2)*pi*_floor(2.0*psi0_/pi + 1/2) if (over_ > 1/2) else m20)
     statuso_ = (m3 if (m3 > 1/2) else (1.0 if (done_b_ > 1/2) else (nstatus_ if (over_ > 1/2) else 0.0)))
     term_ = (1.0 if (statuso_ > 1/2) else 0.0)
@@ -2149,26 +2149,26 @@ def crosschain_digital_step_gpi_plain_unit(x, m, t, alpha, dt, tol, u_max, theta
         ub2u_ = 0.0
     else:
         ub2u_ = -_c102*(-_c101*sin_phi_ + 4.0*signa_*(sin_phi_*sin_phi_*sin_phi_))
-    umag_ = (_t193 if ((_t193 := (abs(cos_th_*ub2u_ + sin_th_*ub1u_)/_t191 if (_t191 := ga2_) else _div(abs(cos_th_*ub2u_ + sin_th_*ub1u_), _t191))) > (_t194 := (abs(cos_th_*ub1u_ - sin_th_*ub2u_)/_t192 if (_t192 := ga1_) else _div(abs(cos_th_*ub1u_ - sin_th_*ub2u_), _t192))) or _t193 != _t193) else _t194)
+    umag_ = (_t181 if ((_t181 := (abs(cos_th_*ub2u_ + sin_th_*ub1u_)/_t179 if (_t179 := ga2_) else _div(abs(cos_th_*ub2u_ + sin_th_*ub1u_), _t179))) > (_t182 := (abs(cos_th_*ub1u_ - sin_th_*ub2u_)/_t180 if (_t180 := ga1_) else _div(abs(cos_th_*ub1u_ - sin_th_*ub2u_), _t180))) or _t181 != _t181) else _t182)
     unorm_ = sqrt((ub1u_*ub1u_) + (ub2u_*ub2u_))
-    uinv_ = ((1.0/_t195 if (_t195 := unorm_) else _div(1.0, _t195)) if (unorm_ > 0.0) else 0.0)
-    tcap_ = ((_t197 if ((_t197 := uinv_) < (_t198 := ((1/5)/_t196 if (_t196 := (dt*abs(ka_))) else _div((1/5), _t196))) or _t197 != _t197) else _t198) if ((modea_ == 5.0) and (unorm_ > 0.0)) else uinv_)
-    sunit_ = ((_t201 if ((_t201 := speedr_) < (_t202 := tcap_) or _t201 != _t201) else _t202) if (unorm_ > 0.0) else (_t199 if ((_t199 := 1.0) < (_t200 := speedr_) or _t199 != _t199) else _t200))
-    sig0_ = ((_t204 if ((_t204 := sunit_) < (_t205 := (u_max/_t203 if (_t203 := umag_) else _div(u_max, _t203))) or _t204 != _t204) else _t205) if ((u_max > 0.0) and (umag_ > 0.0)) else sunit_)
-    sraw_ = (taua_/_t206 if (_t206 := dt) else _div(taua_, _t206))
+    uinv_ = ((1.0/_t183 if (_t183 := unorm_) else _div(1.0, _t183)) if (unorm_ > 0.0) else 0.0)
+    tcap_ = ((_t185 if ((_t185 := uinv_) < (_t186 := ((1/5)/_t184 if (_t184 := (dt*abs(ka_))) else _div((1/5), _t184))) or _t185 != _t185) else _t186) if ((modea_ == 5.0) and (unorm_ > 0.0)) else uinv_)
+    sunit_ = ((_t189 if ((_t189 := speedr_) < (_t190 := tcap_) or _t189 != _t189) else _t190) if (unorm_ > 0.0) else (_t187 if ((_t187 := 1.0) < (_t188 := speedr_) or _t187 != _t187) else _t188))
+    sig0_ = ((_t192 if ((_t192 := sunit_) < (_t193 := (u_max/_t191 if (_t191 := umag_) else _div(u_max, _t191))) or _t192 != _t192) else _t193) if ((u_max > 0.0) and (umag_ > 0.0)) else sunit_)
+    sraw_ = (taua_/_t194 if (_t194 := dt) else _div(taua_, _t194))
     land_ = (1.0 if (abs(sraw_) <= (1000000001/1000000000)*sig0_) else 0.0)
-    sig1_ = (_t209 if ((_t209 := -sig0_) > (_t210 := (_t207 if ((_t207 := sig0_) < (_t208 := sraw_) or _t207 != _t207) else _t208)) or _t209 != _t209) else _t210)
+    sig1_ = (_t197 if ((_t197 := -sig0_) > (_t198 := (_t195 if ((_t195 := sig0_) < (_t196 := sraw_) or _t195 != _t195) else _t196)) or _t197 != _t197) else _t198)
     dpsi_ = (dt*ka_*sig1_*signa_ if (modea_ == 5.0) else 0.0)
     if ((modea_ == 3.0) or (modea_ == 4.0) or (modea_ == 7.0)):
         _c103 = phi_ - pseta_
         perr_ = atan2(-sin(_c103), -cos(_c103))
     else:
         perr_ = 0.0
-    dband_ = (_t214 if ((_t214 := 1/2000) > (_t215 := (6.0*sighat_/_t213 if (_t213 := (_t211 if ((_t211 := r_) > (_t212 := tol) or _t211 != _t211) else _t212)) else _div(6.0*sighat_, _t213))) or _t214 != _t214) else _t215)
-    mu2h_ = -(_t223 if ((_t223 := (-1.0)) > (_t224 := (_t221 if ((_t221 := 1.0) < (_t222 := ((1/4000)*(perr_ - (_t218 if ((_t218 := -1/2000) > (_t219 := (_t216 if ((_t216 := 1/2000) < (_t217 := perr_) or _t216 != _t216) else _t217)) or _t218 != _t218) else _t219))/_t220 if (_t220 := (dband_*dt)) else _div((1/4000)*(perr_ - (_t218 if ((_t218 := -1/2000) > (_t219 := (_t216 if ((_t216 := 1/2000) < (_t217 := perr_) or _t216 != _t216) else _t217)) or _t218 != _t218) else _t219)), _t220))) or _t221 != _t221) else _t222)) or _t223 != _t223) else _t224)
+    dband_ = (_t202 if ((_t202 := 1/2000) > (_t203 := (6.0*sighat_/_t201 if (_t201 := (_t199 if ((_t199 := r_) > (_t200 := tol) or _t199 != _t199) else _t200)) else _div(6.0*sighat_, _t201))) or _t202 != _t202) else _t203)
+    mu2h_ = -(_t211 if ((_t211 := (-1.0)) > (_t212 := (_t209 if ((_t209 := 1.0) < (_t210 := ((1/4000)*(perr_ - (_t206 if ((_t206 := -1/2000) > (_t207 := (_t204 if ((_t204 := 1/2000) < (_t205 := perr_) or _t204 != _t204) else _t205)) or _t206 != _t206) else _t207))/_t208 if (_t208 := (dband_*dt)) else _div((1/4000)*(perr_ - (_t206 if ((_t206 := -1/2000) > (_t207 := (_t204 if ((_t204 := 1/2000) < (_t205 := perr_) or _t204 != _t204) else _t205)) or _t206 != _t206) else _t207)), _t208))) or _t209 != _t209) else _t210)) or _t211 != _t211) else _t212)
     phim_ = phi_ + (1/2)*(dpsi_ if (modea_ == 5.0) else dt*mu2h_)
     _c104 = r_*sin(phim_)
-    ubf1_ = (-_c104*ka_*sig1_*signa_ if (modea_ == 5.0) else (-_c104*mu2h_ + sig1_*signa_*((_t225 := cos(phim_))*_t225) if ((modea_ == 3.0) or (modea_ == 4.0) or (modea_ == 7.0)) else sig1_*ub1u_))
+    ubf1_ = (-_c104*ka_*sig1_*signa_ if (modea_ == 5.0) else (-_c104*mu2h_ + sig1_*signa_*((_t213 := cos(phim_))*_t213) if ((modea_ == 3.0) or (modea_ == 4.0) or (modea_ == 7.0)) else sig1_*ub1u_))
     _c105 = sig1_*signa_
     _c107 = sin(phim_)
     _c108 = (_c107*_c107)
@@ -2193,12 +2193,12 @@ def crosschain_digital_step_gpi_plain_unit(x, m, t, alpha, dt, tol, u_max, theta
     _c115 = 9.0*cos_phi_
     g1z_ = (0.0 if (zfix_ <= 1/2) else ((8/15)*_c114*(alpha*alpha)*(_c115 - 4.0*(sin_phi_*sin_phi_*sin_phi_*sin_phi_*sin_phi_*sin_phi_) + 12.0*(sin_phi_*sin_phi_*sin_phi_*sin_phi_) - 27.0*(sin_phi_*sin_phi_) + 9.0) if (zsel_ > 3/2) else -1/2*_c114*alpha*(_c115*phi_ + pi*_c115 + 2.0*(sin_phi_*sin_phi_*sin_phi_*sin_phi_*sin_phi_) - 5.0*(sin_phi_*sin_phi_*sin_phi_) + 3.0*sin_phi_)))
     zjump_ = (3.0*pi*alpha*(r_*r_*r_) if ((zclose_ > 1/2) or (zfix_ > 1/2)) else 1.0)
-    z1w_ = (z1_ - zjump_*_floor((z1_/_t226 if (_t226 := zjump_) else _div(z1_, _t226)) + 1/2) if ((zclose_ > 1/2) or (zfix_ > 1/2)) else 0.0)
+    z1w_ = (z1_ - zjump_*_floor((z1_/_t214 if (_t214 := zjump_) else _div(z1_, _t214)) + 1/2) if ((zclose_ > 1/2) or (zfix_ > 1/2)) else 0.0)
     z1c_ = (0.0 if (zfix_ <= 1/2) else (z2_ if (zsel_ > 3/2) else z1w_))
     _c116 = 6.0*sighat_*((r_*r_) + 1.0)
-    zerr_ = z1c_ - (_t229 if ((_t229 := -_c116) > (_t230 := (_t227 if ((_t227 := _c116) < (_t228 := z1c_) or _t227 != _t227) else _t228)) or _t229 != _t229) else _t230)
+    zerr_ = z1c_ - (_t217 if ((_t217 := -_c116) > (_t218 := (_t215 if ((_t215 := _c116) < (_t216 := z1c_) or _t215 != _t215) else _t216)) or _t217 != _t217) else _t218)
     if (zclose_ > 1/2):
-        _c117 = (_t231 if ((_t231 := 1/1000000000000) > (_t232 := ka_*taua_) or _t231 != _t231) else _t232)
+        _c117 = (_t219 if ((_t219 := 1/1000000000000) > (_t220 := ka_*taua_) or _t219 != _t219) else _t220)
         _c118 = _c117*signa_
         _c119 = 0.069431844202973712388*_c118 + phi_
         _c120 = sin(_c119)
@@ -2224,11 +2224,11 @@ def crosschain_digital_step_gpi_plain_unit(x, m, t, alpha, dt, tol, u_max, theta
         _c140 = sin(_c139)
         _c141 = 9.0*cos(_c139)
         _c142 = (_c140*_c140)
-        clg11_ = (1/2)*_c117*((_c129*((_t233 := _c119*_c121 + 2.0*(_c120*_c120*_c120*_c120*_c120) - 5.0*(_c120*_c120*_c120) + 3.0*_c120 + pi*_c121)*_t233)/_t241 if (_t241 := (_t239 if ((_t239 := (_t237 if ((_t237 := 1/5) < (_t238 := _c117) or _t237 != _t237) else _t238)) < (_t240 := (dt/_t236 if (_t236 := (sqrt(_t235) if (_t235 := _c122*_c123 + _c127*((_t234 := _c123*_c125 + _c124)*_t234)) >= 0 else nan)) else _div(dt, _t236))) or _t239 != _t239) else _t240)) else _div(_c129*((_t233 := _c119*_c121 + 2.0*(_c120*_c120*_c120*_c120*_c120) - 5.0*(_c120*_c120*_c120) + 3.0*_c120 + pi*_c121)*_t233), _t241)) + (_c129*((_t242 := _c139*_c141 + 2.0*(_c140*_c140*_c140*_c140*_c140) - 5.0*(_c140*_c140*_c140) + 3.0*_c140 + pi*_c141)*_t242)/_t250 if (_t250 := (_t248 if ((_t248 := (_t246 if ((_t246 := 1/5) < (_t247 := _c117) or _t246 != _t246) else _t247)) < (_t249 := (dt/_t245 if (_t245 := (sqrt(_t244) if (_t244 := _c122*_c142 + _c127*((_t243 := _c124 + _c125*_c142)*_t243)) >= 0 else nan)) else _div(dt, _t245))) or _t248 != _t248) else _t249)) else _div(_c129*((_t242 := _c139*_c141 + 2.0*(_c140*_c140*_c140*_c140*_c140) - 5.0*(_c140*_c140*_c140) + 3.0*_c140 + pi*_c141)*_t242), _t250)) + (_c134*((_t251 := _c130*_c132 + 2.0*(_c131*_c131*_c131*_c131*_c131) - 5.0*(_c131*_c131*_c131) + 3.0*_c131 + pi*_c132)*_t251)/_t259 if (_t259 := (_t257 if ((_t257 := (_t255 if ((_t255 := 1/5) < (_t256 := _c117) or _t255 != _t255) else _t256)) < (_t258 := (dt/_t254 if (_t254 := (sqrt(_t253) if (_t253 := _c122*_c133 + _c127*((_t252 := _c124 + _c125*_c133)*_t252)) >= 0 else nan)) else _div(dt, _t254))) or _t257 != _t257) else _t258)) else _div(_c134*((_t251 := _c130*_c132 + 2.0*(_c131*_c131*_c131*_c131*_c131) - 5.0*(_c131*_c131*_c131) + 3.0*_c131 + pi*_c132)*_t251), _t259)) + (_c134*((_t260 := _c135*_c137 + 2.0*(_c136*_c136*_c136*_c136*_c136) - 5.0*(_c136*_c136*_c136) + 3.0*_c136 + pi*_c137)*_t260)/_t268 if (_t268 := (_t266 if ((_t266 := (_t264 if ((_t264 := 1/5) < (_t265 := _c117) or _t264 != _t264) else _t265)) < (_t267 := (dt/_t263 if (_t263 := (sqrt(_t262) if (_t262 := _c122*_c138 + _c127*((_t261 := _c124 + _c125*_c138)*_t261)) >= 0 else nan)) else _div(dt, _t263))) or _t266 != _t266) else _t267)) else _div(_c134*((_t260 := _c135*_c137 + 2.0*(_c136*_c136*_c136*_c136*_c136) - 5.0*(_c136*_c136*_c136) + 3.0*_c136 + pi*_c137)*_t260), _t268)))
+        clg11_ = (1/2)*_c117*((_c129*((_t221 := _c119*_c121 + 2.0*(_c120*_c120*_c120*_c120*_c120) - 5.0*(_c120*_c120*_c120) + 3.0*_c120 + pi*_c121)*_t221)/_t229 if (_t229 := (_t227 if ((_t227 := (_t225 if ((_t225 := 1/5) < (_t226 := _c117) or _t225 != _t225) else _t226)) < (_t228 := (dt/_t224 if (_t224 := (sqrt(_t223) if (_t223 := _c122*_c123 + _c127*((_t222 := _c123*_c125 + _c124)*_t222)) >= 0 else nan)) else _div(dt, _t224))) or _t227 != _t227) else _t228)) else _div(_c129*((_t221 := _c119*_c121 + 2.0*(_c120*_c120*_c120*_c120*_c120) - 5.0*(_c120*_c120*_c120) + 3.0*_c120 + pi*_c121)*_t221), _t229)) + (_c129*((_t230 := _c139*_c141 + 2.0*(_c140*_c140*_c140*_c140*_c140) - 5.0*(_c140*_c140*_c140) + 3.0*_c140 + pi*_c141)*_t230)/_t238 if (_t238 := (_t236 if ((_t236 := (_t234 if ((_t234 := 1/5) < (_t235 := _c117) or _t234 != _t234) else _t235)) < (_t237 := (dt/_t233 if (_t233 := (sqrt(_t232) if (_t232 := _c122*_c142 + _c127*((_t231 := _c124 + _c125*_c142)*_t231)) >= 0 else nan)) else _div(dt, _t233))) or _t236 != _t236) else _t237)) else _div(_c129*((_t230 := _c139*_c141 + 2.0*(_c140*_c140*_c140*_c140*_c140) - 5.0*(_c140*_c140*_c140) + 3.0*_c140 + pi*_c141)*_t230), _t238)) + (_c134*((_t239 := _c130*_c132 + 2.0*(_c131*_c131*_c131*_c131*_c131) - 5.0*(_c131*_c131*_c131) + 3.0*_c131 + pi*_c132)*_t239)/_t247 if (_t247 := (_t245 if ((_t245 := (_t243 if ((_t243 := 1/5) < (_t244 := _c117) or _t243 != _t243) else _t244)) < (_t246 := (dt/_t242 if (_t242 := (sqrt(_t241) if (_t241 := _c122*_c133 + _c127*((_t240 := _c124 + _c125*_c133)*_t240)) >= 0 else nan)) else _div(dt, _t242))) or _t245 != _t245) else _t246)) else _div(_c134*((_t239 := _c130*_c132 + 2.0*(_c131*_c131*_c131*_c131*_c131) - 5.0*(_c131*_c131*_c131) + 3.0*_c131 + pi*_c132)*_t239), _t247)) + (_c134*((_t248 := _c135*_c137 + 2.0*(_c136*_c136*_c136*_c136*_c136) - 5.0*(_c136*_c136*_c136) + 3.0*_c136 + pi*_c137)*_t248)/_t256 if (_t256 := (_t254 if ((_t254 := (_t252 if ((_t252 := 1/5) < (_t253 := _c117) or _t252 != _t252) else _t253)) < (_t255 := (dt/_t251 if (_t251 := (sqrt(_t250) if (_t250 := _c122*_c138 + _c127*((_t249 := _c124 + _c125*_c138)*_t249)) >= 0 else nan)) else _div(dt, _t251))) or _t254 != _t254) else _t255)) else _div(_c134*((_t248 := _c135*_c137 + 2.0*(_c136*_c136*_c136*_c136*_c136) - 5.0*(_c136*_c136*_c136) + 3.0*_c136 + pi*_c137)*_t248), _t256)))
     else:
         clg11_ = 0.0
     if (zclose_ > 1/2):
-        _c143 = (_t269 if ((_t269 := 1/1000000000000) > (_t270 := ka_*taua_) or _t269 != _t269) else _t270)
+        _c143 = (_t257 if ((_t257 := 1/1000000000000) > (_t258 := ka_*taua_) or _t257 != _t257) else _t258)
         _c144 = (r_*r_)
         _c145 = _c143*signa_
         _c146 = 0.069431844202973712388*_c145 + phi_
@@ -2253,11 +2253,11 @@ def crosschain_digital_step_gpi_plain_unit(x, m, t, alpha, dt, tol, u_max, theta
         _c165 = sin(_c164)
         _c166 = (_c165*_c165)
         _c167 = 9.0*cos(_c164)
-        clg12_ = (1/2)*_c143*((-_c154*(-4.0*(_c147*_c147*_c147*_c147*_c147*_c147) + 12.0*(_c147*_c147*_c147*_c147) - 27.0*_c148 + _c152 + 9.0)*(_c146*_c152 + 2.0*(_c147*_c147*_c147*_c147*_c147) - 5.0*(_c147*_c147*_c147) + 3.0*_c147 + pi*_c152)/_t278 if (_t278 := (_t276 if ((_t276 := (_t274 if ((_t274 := 1/5) < (_t275 := _c143) or _t274 != _t274) else _t275)) < (_t277 := (dt/_t273 if (_t273 := (sqrt(_t272) if (_t272 := _c144*_c148 + _c151*((_t271 := _c148*_c150 + _c149)*_t271)) >= 0 else nan)) else _div(dt, _t273))) or _t276 != _t276) else _t277)) else _div(-_c154*(-4.0*(_c147*_c147*_c147*_c147*_c147*_c147) + 12.0*(_c147*_c147*_c147*_c147) - 27.0*_c148 + _c152 + 9.0)*(_c146*_c152 + 2.0*(_c147*_c147*_c147*_c147*_c147) - 5.0*(_c147*_c147*_c147) + 3.0*_c147 + pi*_c152), _t278)) + (-_c154*(-4.0*(_c165*_c165*_c165*_c165*_c165*_c165) + 12.0*(_c165*_c165*_c165*_c165) - 27.0*_c166 + _c167 + 9.0)*(_c164*_c167 + 2.0*(_c165*_c165*_c165*_c165*_c165) - 5.0*(_c165*_c165*_c165) + 3.0*_c165 + pi*_c167)/_t286 if (_t286 := (_t284 if ((_t284 := (_t282 if ((_t282 := 1/5) < (_t283 := _c143) or _t282 != _t282) else _t283)) < (_t285 := (dt/_t281 if (_t281 := (sqrt(_t280) if (_t280 := _c144*_c166 + _c151*((_t279 := _c149 + _c150*_c166)*_t279)) >= 0 else nan)) else _div(dt, _t281))) or _t284 != _t284) else _t285)) else _div(-_c154*(-4.0*(_c165*_c165*_c165*_c165*_c165*_c165) + 12.0*(_c165*_c165*_c165*_c165) - 27.0*_c166 + _c167 + 9.0)*(_c164*_c167 + 2.0*(_c165*_c165*_c165*_c165*_c165) - 5.0*(_c165*_c165*_c165) + 3.0*_c165 + pi*_c167), _t286)) + (-_c159*(-4.0*(_c156*_c156*_c156*_c156*_c156*_c156) + 12.0*(_c156*_c156*_c156*_c156) - 27.0*_c157 + _c158 + 9.0)*(_c155*_c158 + 2.0*(_c156*_c156*_c156*_c156*_c156) - 5.0*(_c156*_c156*_c156) + 3.0*_c156 + pi*_c158)/_t294 if (_t294 := (_t292 if ((_t292 := (_t290 if ((_t290 := 1/5) < (_t291 := _c143) or _t290 != _t290) else _t291)) < (_t293 := (dt/_t289 if (_t289 := (sqrt(_t288) if (_t288 := _c144*_c157 + _c151*((_t287 := _c149 + _c150*_c157)*_t287)) >= 0 else nan)) else _div(dt, _t289))) or _t292 != _t292) else _t293)) else _div(-_c159*(-4.0*(_c156*_c156*_c156*_c156*_c156*_c156) + 12.0*(_c156*_c156*_c156*_c156) - 27.0*_c157 + _c158 + 9.0)*(_c155*_c158 + 2.0*(_c156*_c156*_c156*_c156*_c156) - 5.0*(_c156*_c156*_c156) + 3.0*_c156 + pi*_c158), _t294)) + (-_c159*(-4.0*(_c161*_c161*_c161*_c161*_c161*_c161) + 12.0*(_c161*_c161*_c161*_c161) - 27.0*_c162 + _c163 + 9.0)*(_c160*_c163 + 2.0*(_c161*_c161*_c161*_c161*_c161) - 5.0*(_c161*_c161*_c161) + 3.0*_c161 + pi*_c163)/_t302 if (_t302 := (_t300 if ((_t300 := (_t298 if ((_t298 := 1/5) < (_t299 := _c143) or _t298 != _t298) else _t299)) < (_t301 := (dt/_t297 if (_t297 := (sqrt(_t296) if (_t296 := _c144*_c162 + _c151*((_t295 := _c149 + _c150*_c162)*_t295)) >= 0 else nan)) else _div(dt, _t297))) or _t300 != _t300) else _t301)) else _div(-_c159*(-4.0*(_c161*_c161*_c161*_c161*_c161*_c161) + 12.0*(_c161*_c161*_c161*_c161) - 27.0*_c162 + _c163 + 9.0)*(_c160*_c163 + 2.0*(_c161*_c161*_c161*_c161*_c161) - 5.0*(_c161*_c161*_c161) + 3.0*_c161 + pi*_c163), _t302)))
+        clg12_ = (1/2)*_c143*((-_c154*(-4.0*(_c147*_c147*_c147*_c147*_c147*_c147) + 12.0*(_c147*_c147*_c147*_c147) - 27.0*_c148 + _c152 + 9.0)*(_c146*_c152 + 2.0*(_c147*_c147*_c147*_c147*_c147) - 5.0*(_c147*_c147*_c147) + 3.0*_c147 + pi*_c152)/_t266 if (_t266 := (_t264 if ((_t264 := (_t262 if ((_t262 := 1/5) < (_t263 := _c143) or _t262 != _t262) else _t263)) < (_t265 := (dt/_t261 if (_t261 := (sqrt(_t260) if (_t260 := _c144*_c148 + _c151*((_t259 := _c148*_c150 + _c149)*_t259)) >= 0 else nan)) else _div(dt, _t261))) or _t264 != _t264) else _t265)) else _div(-_c154*(-4.0*(_c147*_c147*_c147*_c147*_c147*_c147) + 12.0*(_c147*_c147*_c147*_c147) - 27.0*_c148 + _c152 + 9.0)*(_c146*_c152 + 2.0*(_c147*_c147*_c147*_c147*_c147) - 5.0*(_c147*_c147*_c147) + 3.0*_c147 + pi*_c152), _t266)) + (-_c154*(-4.0*(_c165*_c165*_c165*_c165*_c165*_c165) + 12.0*(_c165*_c165*_c165*_c165) - 27.0*_c166 + _c167 + 9.0)*(_c164*_c167 + 2.0*(_c165*_c165*_c165*_c165*_c165) - 5.0*(_c165*_c165*_c165) + 3.0*_c165 + pi*_c167)/_t274 if (_t274 := (_t272 if ((_t272 := (_t270 if ((_t270 := 1/5) < (_t271 := _c143) or _t270 != _t270) else _t271)) < (_t273 := (dt/_t269 if (_t269 := (sqrt(_t268) if (_t268 := _c144*_c166 + _c151*((_t267 := _c149 + _c150*_c166)*_t267)) >= 0 else nan)) else _div(dt, _t269))) or _t272 != _t272) else _t273)) else _div(-_c154*(-4.0*(_c165*_c165*_c165*_c165*_c165*_c165) + 12.0*(_c165*_c165*_c165*_c165) - 27.0*_c166 + _c167 + 9.0)*(_c164*_c167 + 2.0*(_c165*_c165*_c165*_c165*_c165) - 5.0*(_c165*_c165*_c165) + 3.0*_c165 + pi*_c167), _t274)) + (-_c159*(-4.0*(_c156*_c156*_c156*_c156*_c156*_c156) + 12.0*(_c156*_c156*_c156*_c156) - 27.0*_c157 + _c158 + 9.0)*(_c155*_c158 + 2.0*(_c156*_c156*_c156*_c156*_c156) - 5.0*(_c156*_c156*_c156) + 3.0*_c156 + pi*_c158)/_t282 if (_t282 := (_t280 if ((_t280 := (_t278 if ((_t278 := 1/5) < (_t279 := _c143) or _t278 != _t278) else _t279)) < (_t281 := (dt/_t277 if (_t277 := (sqrt(_t276) if (_t276 := _c144*_c157 + _c151*((_t275 := _c149 + _c150*_c157)*_t275)) >= 0 else nan)) else _div(dt, _t277))) or _t280 != _t280) else _t281)) else _div(-_c159*(-4.0*(_c156*_c156*_c156*_c156*_c156*_c156) + 12.0*(_c156*_c156*_c156*_c156) - 27.0*_c157 + _c158 + 9.0)*(_c155*_c158 + 2.0*(_c156*_c156*_c156*_c156*_c156) - 5.0*(_c156*_c156*_c156) + 3.0*_c156 + pi*_c158), _t282)) + (-_c159*(-4.0*(_c161*_c161*_c161*_c161*_c161*_c161) + 12.0*(_c161*_c161*_c161*_c161) - 27.0*_c162 + _c163 + 9.0)*(_c160*_c163 + 2.0*(_c161*_c161*_c161*_c161*_c161) - 5.0*(_c161*_c161*_c161) + 3.0*_c161 + pi*_c163)/_t290 if (_t290 := (_t288 if ((_t288 := (_t286 if ((_t286 := 1/5) < (_t287 := _c143) or _t286 != _t286) else _t287)) < (_t289 := (dt/_t285 if (_t285 := (sqrt(_t284) if (_t284 := _c144*_c162 + _c151*((_t283 := _c149 + _c150*_c162)*_t283)) >= 0 else nan)) else _div(dt, _t285))) or _t288 != _t288) else _t289)) else _div(-_c159*(-4.0*(_c161*_c161*_c161*_c161*_c161*_c161) + 12.0*(_c161*_c161*_c161*_c161) - 27.0*_c162 + _c163 + 9.0)*(_c160*_c163 + 2.0*(_c161*_c161*_c161*_c161*_c161) - 5.0*(_c161*_c161*_c161) + 3.0*_c161 + pi*_c163), _t290)))
     else:
         clg12_ = 0.0
     if (zclose_ > 1/2):
-        _c168 = (_t303 if ((_t303 := 1/1000000000000) > (_t304 := ka_*taua_) or _t303 != _t303) else _t304)
+        _c168 = (_t291 if ((_t291 := 1/1000000000000) > (_t292 := ka_*taua_) or _t291 != _t291) else _t292)
         _c169 = _c168*signa_
         _c170 = 0.069431844202973712388*_c169 + phi_
         _c171 = sin(_c170)
@@ -2278,11 +2278,11 @@ def crosschain_digital_step_gpi_plain_unit(x, m, t, alpha, dt, tol, u_max, theta
         _c186 = 0.93056815579702628761*_c169 + phi_
         _c187 = sin(_c186)
         _c188 = (_c187*_c187)
-        clg22_ = (1/2)*_c168*((_c178*((_t305 := -4.0*(_c171*_c171*_c171*_c171*_c171*_c171) + 12.0*(_c171*_c171*_c171*_c171) - 27.0*_c172 + 9.0*cos(_c170) + 9.0)*_t305)/_t313 if (_t313 := (_t311 if ((_t311 := (_t309 if ((_t309 := 1/5) < (_t310 := _c168) or _t309 != _t309) else _t310)) < (_t312 := (dt/_t308 if (_t308 := (sqrt(_t307) if (_t307 := _c172*_c173 + _c176*((_t306 := _c172*_c175 + _c174)*_t306)) >= 0 else nan)) else _div(dt, _t308))) or _t311 != _t311) else _t312)) else _div(_c178*((_t305 := -4.0*(_c171*_c171*_c171*_c171*_c171*_c171) + 12.0*(_c171*_c171*_c171*_c171) - 27.0*_c172 + 9.0*cos(_c170) + 9.0)*_t305), _t313)) + (_c178*((_t314 := -4.0*(_c187*_c187*_c187*_c187*_c187*_c187) + 12.0*(_c187*_c187*_c187*_c187) - 27.0*_c188 + 9.0*cos(_c186) + 9.0)*_t314)/_t322 if (_t322 := (_t320 if ((_t320 := (_t318 if ((_t318 := 1/5) < (_t319 := _c168) or _t318 != _t318) else _t319)) < (_t321 := (dt/_t317 if (_t317 := (sqrt(_t316) if (_t316 := _c173*_c188 + _c176*((_t315 := _c174 + _c175*_c188)*_t315)) >= 0 else nan)) else _div(dt, _t317))) or _t320 != _t320) else _t321)) else _div(_c178*((_t314 := -4.0*(_c187*_c187*_c187*_c187*_c187*_c187) + 12.0*(_c187*_c187*_c187*_c187) - 27.0*_c188 + 9.0*cos(_c186) + 9.0)*_t314), _t322)) + (_c182*((_t323 := -4.0*(_c180*_c180*_c180*_c180*_c180*_c180) + 12.0*(_c180*_c180*_c180*_c180) - 27.0*_c181 + 9.0*cos(_c179) + 9.0)*_t323)/_t331 if (_t331 := (_t329 if ((_t329 := (_t327 if ((_t327 := 1/5) < (_t328 := _c168) or _t327 != _t327) else _t328)) < (_t330 := (dt/_t326 if (_t326 := (sqrt(_t325) if (_t325 := _c173*_c181 + _c176*((_t324 := _c174 + _c175*_c181)*_t324)) >= 0 else nan)) else _div(dt, _t326))) or _t329 != _t329) else _t330)) else _div(_c182*((_t323 := -4.0*(_c180*_c180*_c180*_c180*_c180*_c180) + 12.0*(_c180*_c180*_c180*_c180) - 27.0*_c181 + 9.0*cos(_c179) + 9.0)*_t323), _t331)) + (_c182*((_t332 := -4.0*(_c184*_c184*_c184*_c184*_c184*_c184) + 12.0*(_c184*_c184*_c184*_c184) - 27.0*_c185 + 9.0*cos(_c183) + 9.0)*_t332)/_t340 if (_t340 := (_t338 if ((_t338 := (_t336 if ((_t336 := 1/5) < (_t337 := _c168) or _t336 != _t336) else _t337)) < (_t339 := (dt/_t335 if (_t335 := (sqrt(_t334) if (_t334 := _c173*_c185 + _c176*((_t333 := _c174 + _c175*_c185)*_t333)) >= 0 else nan)) else _div(dt, _t335))) or _t338 != _t338) else _t339)) else _div(_c182*((_t332 := -4.0*(_c184*_c184*_c184*_c184*_c184*_c184) + 12.0*(_c184*_c184*_c184*_c184) - 27.0*_c185 + 9.0*cos(_c183) + 9.0)*_t332), _t340)))
+        clg22_ = (1/2)*_c168*((_c178*((_t293 := -4.0*(_c171*_c171*_c171*_c171*_c171*_c171) + 12.0*(_c171*_c171*_c171*_c171) - 27.0*_c172 + 9.0*cos(_c170) + 9.0)*_t293)/_t301 if (_t301 := (_t299 if ((_t299 := (_t297 if ((_t297 := 1/5) < (_t298 := _c168) or _t297 != _t297) else _t298)) < (_t300 := (dt/_t296 if (_t296 := (sqrt(_t295) if (_t295 := _c172*_c173 + _c176*((_t294 := _c172*_c175 + _c174)*_t294)) >= 0 else nan)) else _div(dt, _t296))) or _t299 != _t299) else _t300)) else _div(_c178*((_t293 := -4.0*(_c171*_c171*_c171*_c171*_c171*_c171) + 12.0*(_c171*_c171*_c171*_c171) - 27.0*_c172 + 9.0*cos(_c170) + 9.0)*_t293), _t301)) + (_c178*((_t302 := -4.0*(_c187*_c187*_c187*_c187*_c187*_c187) + 12.0*(_c187*_c187*_c187*_c187) - 27.0*_c188 + 9.0*cos(_c186) + 9.0)*_t302)/_t310 if (_t310 := (_t308 if ((_t308 := (_t306 if ((_t306 := 1/5) < (_t307 := _c168) or _t306 != _t306) else _t307)) < (_t309 := (dt/_t305 if (_t305 := (sqrt(_t304) if (_t304 := _c173*_c188 + _c176*((_t303 := _c174 + _c175*_c188)*_t303)) >= 0 else nan)) else _div(dt, _t305))) or _t308 != _t308) else _t309)) else _div(_c178*((_t302 := -4.0*(_c187*_c187*_c187*_c187*_c187*_c187) + 12.0*(_c187*_c187*_c187*_c187) - 27.0*_c188 + 9.0*cos(_c186) + 9.0)*_t302), _t310)) + (_c182*((_t311 := -4.0*(_c180*_c180*_c180*_c180*_c180*_c180) + 12.0*(_c180*_c180*_c180*_c180) - 27.0*_c181 + 9.0*cos(_c179) + 9.0)*_t311)/_t319 if (_t319 := (_t317 if ((_t317 := (_t315 if ((_t315 := 1/5) < (_t316 := _c168) or _t315 != _t315) else _t316)) < (_t318 := (dt/_t314 if (_t314 := (sqrt(_t313) if (_t313 := _c173*_c181 + _c176*((_t312 := _c174 + _c175*_c181)*_t312)) >= 0 else nan)) else _div(dt, _t314))) or _t317 != _t317) else _t318)) else _div(_c182*((_t311 := -4.0*(_c180*_c180*_c180*_c180*_c180*_c180) + 12.0*(_c180*_c180*_c180*_c180) - 27.0*_c181 + 9.0*cos(_c179) + 9.0)*_t311), _t319)) + (_c182*((_t320 := -4.0*(_c184*_c184*_c184*_c184*_c184*_c184) + 12.0*(_c184*_c184*_c184*_c184) - 27.0*_c185 + 9.0*cos(_c183) + 9.0)*_t320)/_t328 if (_t328 := (_t326 if ((_t326 := (_t324 if ((_t324 := 1/5) < (_t325 := _c168) or _t324 != _t324) else _t325)) < (_t327 := (dt/_t323 if (_t323 := (sqrt(_t322) if (_t322 := _c173*_c185 + _c176*((_t321 := _c174 + _c175*_c185)*_t321)) >= 0 else nan)) else _div(dt, _t323))) or _t326 != _t326) else _t327)) else _div(_c182*((_t320 := -4.0*(_c184*_c184*_c184*_c184*_c184*_c184) + 12.0*(_c184*_c184*_c184*_c184) - 27.0*_c185 + 9.0*cos(_c183) + 9.0)*_t320), _t328)))
     else:
         clg22_ = 0.0
     if (zclose_ > 1/2):
-        _c189 = (_t341 if ((_t341 := 1/1000000000000) > (_t342 := ka_*taua_) or _t341 != _t341) else _t342)
+        _c189 = (_t329 if ((_t329 := 1/1000000000000) > (_t330 := ka_*taua_) or _t329 != _t329) else _t330)
         _c190 = (r_*r_)
         _c191 = _c189*signa_
         _c192 = 0.069431844202973712388*_c191 + phi_
@@ -2292,7 +2292,7 @@ def crosschain_digital_step_gpi_plain_unit(x, m, t, alpha, dt, tol, u_max, theta
         _c196 = -3.0*r_
         _c197 = 6.0*r_
         _c198 = (4/9)*(alpha*alpha)
-        _c199 = (_t348 if ((_t348 := (_t346 if ((_t346 := 1/5) < (_t347 := _c189) or _t346 != _t346) else _t347)) < (_t349 := (dt/_t345 if (_t345 := (sqrt(_t344) if (_t344 := _c195 + _c198*((_t343 := _c194*_c197 + _c196)*_t343)) >= 0 else nan)) else _div(dt, _t345))) or _t348 != _t348) else _t349)
+        _c199 = (_t336 if ((_t336 := (_t334 if ((_t334 := 1/5) < (_t335 := _c189) or _t334 != _t334) else _t335)) < (_t337 := (dt/_t333 if (_t333 := (sqrt(_t332) if (_t332 := _c195 + _c198*((_t331 := _c194*_c197 + _c196)*_t331)) >= 0 else nan)) else _div(dt, _t333))) or _t336 != _t336) else _t337)
         _c200 = cos(_c192)
         _c201 = _c193*_c200
         _c202 = (r_*r_*r_)
@@ -2336,13 +2336,13 @@ def crosschain_digital_step_gpi_plain_unit(x, m, t, alpha, dt, tol, u_max, theta
         _c240 = _c195*_c223
         _c241 = cos(_c210)
         _c242 = _c222*d_ + _c239*_c241 + _c239 - 2.0*_c240
-        _c243 = ((3/4)/_t350 if (_t350 := (_c190*alpha)) else _div((3/4), _t350))
-        _c244 = (_c243/_t351 if (_t351 := (-_c208 + 2.0*_c215 + 2.0)) else _div(_c243, _t351))
+        _c243 = ((3/4)/_t338 if (_t338 := (_c190*alpha)) else _div((3/4), _t338))
+        _c244 = (_c243/_t339 if (_t339 := (-_c208 + 2.0*_c215 + 2.0)) else _div(_c243, _t339))
         _c245 = 0.3300094782075718676*_c191 + phi_
         _c246 = sin(_c245)
         _c247 = (_c246*_c246)
         _c248 = _c190*_c247
-        _c249 = (_t357 if ((_t357 := (_t355 if ((_t355 := 1/5) < (_t356 := _c189) or _t355 != _t355) else _t356)) < (_t358 := (dt/_t354 if (_t354 := (sqrt(_t353) if (_t353 := _c198*((_t352 := _c196 + _c197*_c247)*_t352) + _c248) >= 0 else nan)) else _div(dt, _t354))) or _t357 != _t357) else _t358)
+        _c249 = (_t345 if ((_t345 := (_t343 if ((_t343 := 1/5) < (_t344 := _c189) or _t343 != _t343) else _t344)) < (_t346 := (dt/_t342 if (_t342 := (sqrt(_t341) if (_t341 := _c198*((_t340 := _c196 + _c197*_c247)*_t340) + _c248) >= 0 else nan)) else _div(dt, _t342))) or _t345 != _t345) else _t346)
         _c250 = cos(_c245)
         _c251 = _c246*_c250
         _c252 = (_c250*_c250*_c250)
@@ -2370,12 +2370,12 @@ def crosschain_digital_step_gpi_plain_unit(x, m, t, alpha, dt, tol, u_max, theta
         _c274 = _c248*_c264
         _c275 = cos(_c255)
         _c276 = _c263*d_ + _c273*_c275 + _c273 - 2.0*_c274
-        _c277 = (_c243/_t359 if (_t359 := (-_c254 + 2.0*_c258 + 2.0)) else _div(_c243, _t359))
+        _c277 = (_c243/_t347 if (_t347 := (-_c254 + 2.0*_c258 + 2.0)) else _div(_c243, _t347))
         _c278 = 0.6699905217924281324*_c191 + phi_
         _c279 = sin(_c278)
         _c280 = (_c279*_c279)
         _c281 = _c190*_c280
-        _c282 = (_t365 if ((_t365 := (_t363 if ((_t363 := 1/5) < (_t364 := _c189) or _t363 != _t363) else _t364)) < (_t366 := (dt/_t362 if (_t362 := (sqrt(_t361) if (_t361 := _c198*((_t360 := _c196 + _c197*_c280)*_t360) + _c281) >= 0 else nan)) else _div(dt, _t362))) or _t365 != _t365) else _t366)
+        _c282 = (_t353 if ((_t353 := (_t351 if ((_t351 := 1/5) < (_t352 := _c189) or _t351 != _t351) else _t352)) < (_t354 := (dt/_t350 if (_t350 := (sqrt(_t349) if (_t349 := _c198*((_t348 := _c196 + _c197*_c280)*_t348) + _c281) >= 0 else nan)) else _div(dt, _t350))) or _t353 != _t353) else _t354)
         _c283 = cos(_c278)
         _c284 = _c279*_c283
         _c285 = (_c283*_c283*_c283)
@@ -2403,12 +2403,12 @@ def crosschain_digital_step_gpi_plain_unit(x, m, t, alpha, dt, tol, u_max, theta
         _c307 = _c281*_c297
         _c308 = cos(_c288)
         _c309 = _c296*d_ + _c306*_c308 + _c306 - 2.0*_c307
-        _c310 = (_c243/_t367 if (_t367 := (-_c287 + 2.0*_c291 + 2.0)) else _div(_c243, _t367))
+        _c310 = (_c243/_t355 if (_t355 := (-_c287 + 2.0*_c291 + 2.0)) else _div(_c243, _t355))
         _c311 = 0.93056815579702628761*_c191 + phi_
         _c312 = sin(_c311)
         _c313 = (_c312*_c312)
         _c314 = _c190*_c313
-        _c315 = (_t373 if ((_t373 := (_t371 if ((_t371 := 1/5) < (_t372 := _c189) or _t371 != _t371) else _t372)) < (_t374 := (dt/_t370 if (_t370 := (sqrt(_t369) if (_t369 := _c198*((_t368 := _c196 + _c197*_c313)*_t368) + _c314) >= 0 else nan)) else _div(dt, _t370))) or _t373 != _t373) else _t374)
+        _c315 = (_t361 if ((_t361 := (_t359 if ((_t359 := 1/5) < (_t360 := _c189) or _t359 != _t359) else _t360)) < (_t362 := (dt/_t358 if (_t358 := (sqrt(_t357) if (_t357 := _c198*((_t356 := _c196 + _c197*_c313)*_t356) + _c314) >= 0 else nan)) else _div(dt, _t358))) or _t361 != _t361) else _t362)
         _c316 = cos(_c311)
         _c317 = _c312*_c316
         _c318 = (_c316*_c316*_c316)
@@ -2436,7 +2436,7 @@ def crosschain_digital_step_gpi_plain_unit(x, m, t, alpha, dt, tol, u_max, theta
         _c340 = _c314*_c330
         _c341 = cos(_c321)
         _c342 = _c329*d_ + _c339*_c341 + _c339 - 2.0*_c340
-        _c343 = (_c243/_t375 if (_t375 := (-_c320 + 2.0*_c324 + 2.0)) else _div(_c243, _t375))
+        _c343 = (_c243/_t363 if (_t363 := (-_c320 + 2.0*_c324 + 2.0)) else _div(_c243, _t363))
         _c344 = (4/9)*_c203
         _c345 = (1/8)*_c211
         _c346 = _c194*_c220 - _c225*alpha + _c227*_c241
@@ -2461,7 +2461,7 @@ def crosschain_digital_step_gpi_plain_unit(x, m, t, alpha, dt, tol, u_max, theta
     else:
         clz1_ = 0.0
     if (zclose_ > 1/2):
-        _c364 = (_t376 if ((_t376 := 1/1000000000000) > (_t377 := ka_*taua_) or _t376 != _t376) else _t377)
+        _c364 = (_t364 if ((_t364 := 1/1000000000000) > (_t365 := ka_*taua_) or _t364 != _t364) else _t365)
         _c365 = (r_*r_)
         _c366 = _c364*signa_
         _c367 = 0.069431844202973712388*_c366 + phi_
@@ -2472,7 +2472,7 @@ def crosschain_digital_step_gpi_plain_unit(x, m, t, alpha, dt, tol, u_max, theta
         _c372 = 6.0*r_
         _c373 = (alpha*alpha)
         _c374 = (4/9)*_c373
-        _c375 = (_t383 if ((_t383 := (_t381 if ((_t381 := 1/5) < (_t382 := _c364) or _t381 != _t381) else _t382)) < (_t384 := (dt/_t380 if (_t380 := (sqrt(_t379) if (_t379 := _c370 + _c374*((_t378 := _c369*_c372 + _c371)*_t378)) >= 0 else nan)) else _div(dt, _t380))) or _t383 != _t383) else _t384)
+        _c375 = (_t371 if ((_t371 := (_t369 if ((_t369 := 1/5) < (_t370 := _c364) or _t369 != _t369) else _t370)) < (_t372 := (dt/_t368 if (_t368 := (sqrt(_t367) if (_t367 := _c370 + _c374*((_t366 := _c369*_c372 + _c371)*_t366)) >= 0 else nan)) else _div(dt, _t368))) or _t371 != _t371) else _t372)
         _c376 = (d_*d_)
         _c377 = cos(_c367)
         _c378 = _c376*_c377
@@ -2541,13 +2541,13 @@ def crosschain_digital_step_gpi_plain_unit(x, m, t, alpha, dt, tol, u_max, theta
         _c441 = _c415*_c435
         _c442 = -_c398*_c417 - _c400*_c441
         _c443 = 8.0*_c365*_c368*_c373*_c435 + 2.0*_c365*_c369*_c373*_c377*_c398 - 2.0*_c395*_c441 - _c398*_c400*_c424 - _c398*_c432*alpha - _c424*_c427*_c435
-        _c444 = ((3/4)/_t385 if (_t385 := (_c365*alpha)) else _div((3/4), _t385))
-        _c445 = (_c444/_t386 if (_t386 := (-_c393 + 2.0*_c413 + 2.0)) else _div(_c444, _t386))
+        _c444 = ((3/4)/_t373 if (_t373 := (_c365*alpha)) else _div((3/4), _t373))
+        _c445 = (_c444/_t374 if (_t374 := (-_c393 + 2.0*_c413 + 2.0)) else _div(_c444, _t374))
         _c446 = 0.3300094782075718676*_c366 + phi_
         _c447 = sin(_c446)
         _c448 = (_c447*_c447)
         _c449 = _c365*_c448
-        _c450 = (_t392 if ((_t392 := (_t390 if ((_t390 := 1/5) < (_t391 := _c364) or _t390 != _t390) else _t391)) < (_t393 := (dt/_t389 if (_t389 := (sqrt(_t388) if (_t388 := _c374*((_t387 := _c371 + _c372*_c448)*_t387) + _c449) >= 0 else nan)) else _div(dt, _t389))) or _t392 != _t392) else _t393)
+        _c450 = (_t380 if ((_t380 := (_t378 if ((_t378 := 1/5) < (_t379 := _c364) or _t378 != _t378) else _t379)) < (_t381 := (dt/_t377 if (_t377 := (sqrt(_t376) if (_t376 := _c374*((_t375 := _c371 + _c372*_c448)*_t375) + _c449) >= 0 else nan)) else _div(dt, _t377))) or _t380 != _t380) else _t381)
         _c451 = cos(_c446)
         _c452 = _c376*_c451
         _c453 = _c380*_c447
@@ -2590,12 +2590,12 @@ def crosschain_digital_step_gpi_plain_unit(x, m, t, alpha, dt, tol, u_max, theta
         _c490 = _c415*_c486
         _c491 = -_c461*_c474 - _c463*_c490
         _c492 = 8.0*_c365*_c373*_c447*_c486 + 2.0*_c365*_c373*_c448*_c451*_c461 - _c424*_c461*_c463 - _c424*_c480*_c486 - 2.0*_c459*_c490 - _c461*_c483*alpha
-        _c493 = (_c444/_t394 if (_t394 := (-_c457 + 2.0*_c471 + 2.0)) else _div(_c444, _t394))
+        _c493 = (_c444/_t382 if (_t382 := (-_c457 + 2.0*_c471 + 2.0)) else _div(_c444, _t382))
         _c494 = 0.6699905217924281324*_c366 + phi_
         _c495 = sin(_c494)
         _c496 = (_c495*_c495)
         _c497 = _c365*_c496
-        _c498 = (_t400 if ((_t400 := (_t398 if ((_t398 := 1/5) < (_t399 := _c364) or _t398 != _t398) else _t399)) < (_t401 := (dt/_t397 if (_t397 := (sqrt(_t396) if (_t396 := _c374*((_t395 := _c371 + _c372*_c496)*_t395) + _c497) >= 0 else nan)) else _div(dt, _t397))) or _t400 != _t400) else _t401)
+        _c498 = (_t388 if ((_t388 := (_t386 if ((_t386 := 1/5) < (_t387 := _c364) or _t386 != _t386) else _t387)) < (_t389 := (dt/_t385 if (_t385 := (sqrt(_t384) if (_t384 := _c374*((_t383 := _c371 + _c372*_c496)*_t383) + _c497) >= 0 else nan)) else _div(dt, _t385))) or _t388 != _t388) else _t389)
         _c499 = cos(_c494)
         _c500 = _c376*_c499
         _c501 = _c380*_c495
@@ -2637,12 +2637,12 @@ def crosschain_digital_step_gpi_plain_unit(x, m, t, alpha, dt, tol, u_max, theta
         _c537 = _c415*_c533
         _c538 = -_c508*_c521 - _c510*_c537
         _c539 = 8.0*_c365*_c373*_c495*_c533 + 2.0*_c365*_c373*_c496*_c499*_c508 - _c424*_c508*_c510 - _c424*_c527*_c533 - 2.0*_c506*_c537 - _c508*_c530*alpha
-        _c540 = (_c444/_t402 if (_t402 := (-_c505 + 2.0*_c518 + 2.0)) else _div(_c444, _t402))
+        _c540 = (_c444/_t390 if (_t390 := (-_c505 + 2.0*_c518 + 2.0)) else _div(_c444, _t390))
         _c541 = 0.93056815579702628761*_c366 + phi_
         _c542 = sin(_c541)
         _c543 = (_c542*_c542)
         _c544 = _c365*_c543
-        _c545 = (_t408 if ((_t408 := (_t406 if ((_t406 := 1/5) < (_t407 := _c364) or _t406 != _t406) else _t407)) < (_t409 := (dt/_t405 if (_t405 := (sqrt(_t404) if (_t404 := _c374*((_t403 := _c371 + _c372*_c543)*_t403) + _c544) >= 0 else nan)) else _div(dt, _t405))) or _t408 != _t408) else _t409)
+        _c545 = (_t396 if ((_t396 := (_t394 if ((_t394 := 1/5) < (_t395 := _c364) or _t394 != _t394) else _t395)) < (_t397 := (dt/_t393 if (_t393 := (sqrt(_t392) if (_t392 := _c374*((_t391 := _c371 + _c372*_c543)*_t391) + _c544) >= 0 else nan)) else _div(dt, _t393))) or _t396 != _t396) else _t397)
         _c546 = cos(_c541)
         _c547 = _c376*_c546
         _c548 = _c380*_c542
@@ -2684,7 +2684,7 @@ def crosschain_digital_step_gpi_plain_unit(x, m, t, alpha, dt, tol, u_max, theta
         _c584 = _c415*_c580
         _c585 = -_c555*_c568 - _c557*_c584
         _c586 = 8.0*_c365*_c373*_c542*_c580 + 2.0*_c365*_c373*_c543*_c546*_c555 - _c424*_c555*_c557 - _c424*_c574*_c580 - 2.0*_c553*_c584 - _c555*_c577*alpha
-        _c587 = (_c444/_t410 if (_t410 := (-_c552 + 2.0*_c565 + 2.0)) else _div(_c444, _t410))
+        _c587 = (_c444/_t398 if (_t398 := (-_c552 + 2.0*_c565 + 2.0)) else _div(_c444, _t398))
         _c588 = (2/3)*_c387
         _c589 = _c381*_c398
         _c590 = (1/4)*d_
@@ -2711,20 +2711,20 @@ def crosschain_digital_step_gpi_plain_unit(x, m, t, alpha, dt, tol, u_max, theta
     else:
         clz2_ = 0.0
     _c610 = 6.0*sighat_*((r_*r_) + 1.0)
-    cle1_ = clz1_ - (_t413 if ((_t413 := -_c610) > (_t414 := (_t411 if ((_t411 := _c610) < (_t412 := clz1_) or _t411 != _t411) else _t412)) or _t413 != _t413) else _t414)
+    cle1_ = clz1_ - (_t401 if ((_t401 := -_c610) > (_t402 := (_t399 if ((_t399 := _c610) < (_t400 := clz1_) or _t399 != _t399) else _t400)) or _t401 != _t401) else _t402)
     _c611 = 6.0*sighat_*((r_*r_) + 1.0)
-    cle2_ = clz2_ - (_t417 if ((_t417 := -_c611) > (_t418 := (_t415 if ((_t415 := _c611) < (_t416 := clz2_) or _t415 != _t415) else _t416)) or _t417 != _t417) else _t418)
+    cle2_ = clz2_ - (_t405 if ((_t405 := -_c611) > (_t406 := (_t403 if ((_t403 := _c611) < (_t404 := clz2_) or _t403 != _t403) else _t404)) or _t405 != _t405) else _t406)
     cldet_ = clg11_*clg22_ - (clg12_*clg12_)
     _c612 = (r_*r_)
     _c613 = 9.0*cos_phi_
     _c614 = _c613*phi_ + pi*_c613 + 2.0*(sin_phi_*sin_phi_*sin_phi_*sin_phi_*sin_phi_) - 5.0*(sin_phi_*sin_phi_*sin_phi_) + 3.0*sin_phi_
     _c615 = (zclose_ > 1/2)
-    clmu_ = ((((1/2)*_c612*_c614*alpha*(cle1_*clg22_ - cle2_*clg12_) - 8/15*_c612*(alpha*alpha)*(-cle1_*clg12_ + cle2_*clg11_)*(_c613 - 4.0*(sin_phi_*sin_phi_*sin_phi_*sin_phi_*sin_phi_*sin_phi_) + 12.0*(sin_phi_*sin_phi_*sin_phi_*sin_phi_) - 27.0*(sin_phi_*sin_phi_) + 9.0))/_t420 if (_t420 := cldet_) else _div(((1/2)*_c612*_c614*alpha*(cle1_*clg22_ - cle2_*clg12_) - 8/15*_c612*(alpha*alpha)*(-cle1_*clg12_ + cle2_*clg11_)*(_c613 - 4.0*(sin_phi_*sin_phi_*sin_phi_*sin_phi_*sin_phi_*sin_phi_) + 12.0*(sin_phi_*sin_phi_*sin_phi_*sin_phi_) - 27.0*(sin_phi_*sin_phi_) + 9.0)), _t420)) if (_c615 and (cldet_ > (1/100)*clg11_*clg22_)) else (((1/2)*_c612*_c614*alpha*cle1_/_t419 if (_t419 := clg11_) else _div((1/2)*_c612*_c614*alpha*cle1_, _t419)) if (_c615 and (clg11_ > 0.0)) else 0.0))
+    clmu_ = ((((1/2)*_c612*_c614*alpha*(cle1_*clg22_ - cle2_*clg12_) - 8/15*_c612*(alpha*alpha)*(-cle1_*clg12_ + cle2_*clg11_)*(_c613 - 4.0*(sin_phi_*sin_phi_*sin_phi_*sin_phi_*sin_phi_*sin_phi_) + 12.0*(sin_phi_*sin_phi_*sin_phi_*sin_phi_) - 27.0*(sin_phi_*sin_phi_) + 9.0))/_t408 if (_t408 := cldet_) else _div(((1/2)*_c612*_c614*alpha*(cle1_*clg22_ - cle2_*clg12_) - 8/15*_c612*(alpha*alpha)*(-cle1_*clg12_ + cle2_*clg11_)*(_c613 - 4.0*(sin_phi_*sin_phi_*sin_phi_*sin_phi_*sin_phi_*sin_phi_) + 12.0*(sin_phi_*sin_phi_*sin_phi_*sin_phi_) - 27.0*(sin_phi_*sin_phi_) + 9.0)), _t408)) if (_c615 and (cldet_ > (1/100)*clg11_*clg22_)) else (((1/2)*_c612*_c614*alpha*cle1_/_t407 if (_t407 := clg11_) else _div((1/2)*_c612*_c614*alpha*cle1_, _t407)) if (_c615 and (clg11_ > 0.0)) else 0.0))
     _c616 = (1/2)*r_*abs(ka_*sig1_)
     _c617 = -_c616
     _c618 = (zclose_ > 1/2)
-    muz_ = ((_t428 if ((_t428 := _c617) > (_t429 := (_t426 if ((_t426 := _c616) < (_t427 := clmu_) or _t426 != _t426) else _t427)) or _t428 != _t428) else _t429) if (_c618 and (sig0_ <= abs(sig1_))) else (0.0 if _c618 else (-(_t424 if ((_t424 := _c617) > (_t425 := (_t422 if ((_t422 := _c616) < (_t423 := ((1/2)*zerr_/_t421 if (_t421 := (dt*g1z_)) else _div((1/2)*zerr_, _t421))) or _t422 != _t422) else _t423)) or _t424 != _t424) else _t425) if ((zfix_ > 1/2) and (g1z_ != 0.0)) else 0.0)))
-    uz1_ = (muz_*((_t430 := cos(phim_))*_t430) if ((zclose_ > 1/2) or (zfix_ > 1/2)) else 0.0)
+    muz_ = ((_t416 if ((_t416 := _c617) > (_t417 := (_t414 if ((_t414 := _c616) < (_t415 := clmu_) or _t414 != _t414) else _t415)) or _t416 != _t416) else _t417) if (_c618 and (sig0_ <= abs(sig1_))) else (0.0 if _c618 else (-(_t412 if ((_t412 := _c617) > (_t413 := (_t410 if ((_t410 := _c616) < (_t411 := ((1/2)*zerr_/_t409 if (_t409 := (dt*g1z_)) else _div((1/2)*zerr_, _t409))) or _t410 != _t410) else _t411)) or _t412 != _t412) else _t413) if ((zfix_ > 1/2) and (g1z_ != 0.0)) else 0.0)))
+    uz1_ = (muz_*((_t418 := cos(phim_))*_t418) if ((zclose_ > 1/2) or (zfix_ > 1/2)) else 0.0)
     if ((zclose_ > 1/2) or (zfix_ > 1/2)):
         _c619 = sin(phim_)
         uz2_ = -2/3*alpha*muz_*(4.0*(_c619*_c619*_c619) - 6.0*_c619)
@@ -2735,12 +2735,12 @@ def crosschain_digital_step_gpi_plain_unit(x, m, t, alpha, dt, tol, u_max, theta
     u1r_ = cos_th_*ubz1_ - sin_th_*ubz2_
     u2r_ = cos_th_*ubz2_ + sin_th_*ubz1_
     nsent_ = sqrt((u1r_*u1r_) + (u2r_*u2r_))
-    u1s_ = ((u1r_/_t431 if (_t431 := nsent_) else _div(u1r_, _t431)) if (nsent_ > 1.0) else u1r_)
-    u2s_ = ((u2r_/_t432 if (_t432 := nsent_) else _div(u2r_, _t432)) if (nsent_ > 1.0) else u2r_)
-    snt1_ = ((-ba1_ + u1s_)/_t433 if (_t433 := ga1_) else _div((-ba1_ + u1s_), _t433))
-    snt2_ = ((-ba2_ + u2s_)/_t434 if (_t434 := ga2_) else _div((-ba2_ + u2s_), _t434))
-    _c620 = (_t435 if ((_t435 := abs(snt1_)) > (_t436 := abs(snt2_)) or _t435 != _t435) else _t436)
-    clamp_ = ((_t438 if ((_t438 := 1.0) < (_t439 := (u_max/_t437 if (_t437 := _c620) else _div(u_max, _t437))) or _t438 != _t438) else _t439) if ((_c620 > u_max) and (u_max > 0.0)) else 1.0)
+    u1s_ = ((u1r_/_t419 if (_t419 := nsent_) else _div(u1r_, _t419)) if (nsent_ > 1.0) else u1r_)
+    u2s_ = ((u2r_/_t420 if (_t420 := nsent_) else _div(u2r_, _t420)) if (nsent_ > 1.0) else u2r_)
+    snt1_ = ((-ba1_ + u1s_)/_t421 if (_t421 := ga1_) else _div((-ba1_ + u1s_), _t421))
+    snt2_ = ((-ba2_ + u2s_)/_t422 if (_t422 := ga2_) else _div((-ba2_ + u2s_), _t422))
+    _c620 = (_t423 if ((_t423 := abs(snt1_)) > (_t424 := abs(snt2_)) or _t423 != _t423) else _t424)
+    clamp_ = ((_t426 if ((_t426 := 1.0) < (_t427 := (u_max/_t425 if (_t425 := _c620) else _div(u_max, _t425))) or _t426 != _t426) else _t427) if ((_c620 > u_max) and (u_max > 0.0)) else 1.0)
     _c621 = ba2_ + clamp_*ga2_*snt2_
     _c622 = ba1_ + clamp_*ga1_*snt1_
     _c623 = _c622*dt + x1
@@ -2767,4 +2767,4 @@ def crosschain_digital_step_gpi_plain_unit(x, m, t, alpha, dt, tol, u_max, theta
     _c635 = (cyclen_ != m4)
     _c636 = ((need1_ < 1/2) and (_c633 or (ez_ >= abs(z1eff_))))
     _c637 = (steer2_ > 1/2)
-    return (u1o_, u2o_, 1.0, th_, modeo_, statusf_, cyclen_, targeta_, speedr_, signa_, dpsi_ + (psi0_ if _c629 else psiu_), m9 + (1.0 if ((m2 != modeo_) and (started_b_ != 0.0)) else 0.0), (size_ if _c631 else m10), ka_, rmaxn_, (m13 if _c632 else ((-1.0) if _c633 else (0.0 if (_c634 or _c635 or _c636 or (nmode_ == 3.0)) else (2.0 if ((scon_ == snear_) and (choice_ != 2.0)) else choice_ + 1.0)))), (m14 if _c632 else ((-1.0) if _c637 else (0.0 if (_c634 or _c635 or (not _c636) or (nmode_ == 4.0) or ((need2_ < 1/2) and (_c637 or (ez_ >= abs(z2_))))) else grow2_ + 1.0))), dt*abs(sig1_) + (0.0 if _c629 else m15), (tau0_ if _c629 else m16), (0.0 if _c629 else m17) + 1.0, land_ + (0.0 if _c629 else m18), arrivea_, pseta_, (size_ if _c630 else m21), (nstall_ if _c629 else m22), m23 + (1.0 if _c629 else 0.0), ((-ba1_ + cout1_)/_t440 if (_t440 := ga1_) else _div((-ba1_ + cout1_), _t440)), ((-ba2_ + cout2_)/_t441 if (_t441 := ga2_) else _div((-ba2_ + cout2_), _t441)), m24, m25, m26, m27, t, x1, x2, saa1n_, sa1n_, s111n_, sxa1n_, sx1n_, saa2n_, sa2n_, s112n_, sxa2n_, sx2n_, sxx1n_, sxx2n_, nsamp_, cout1_, cout2_, ga1_ + (-1.0), ba1_, ga2_ + (-1.0), ba2_, (0.0 if _c631 else (1.0 if (not ((modea_ == 1.0) or (modea_ == 2.0))) else m52)), (npend_ if _c629 else m53), m54 + (1.0 if (_c629 and (npend_ > 1/2)) else 0.0), (nnoise_ if _c629 else m55), e1n_, e2n_, nc0_, nc1_, (0.0 if (_c629 and (stop_ <= 1/2)) else (m60 + 1.0 if _c629 else m60)), 0.0, 0.0)
+    return (u1o_, u2o_, 1.0, th_, modeo_, statusf_, cyclen_, targeta_, speedr_, signa_, dpsi_ + (psi0_ if _c629 else psiu_), m9 + (1.0 if ((m2 != modeo_) and (started_b_ != 0.0)) else 0.0), (size_ if _c631 else m10), ka_, rmaxn_, (m13 if _c632 else ((-1.0) if _c633 else (0.0 if (_c634 or _c635 or _c636 or (nmode_ == 3.0)) else (2.0 if ((scon_ == snear_) and (choice_ != 2.0)) else choice_ + 1.0)))), (m14 if _c632 else ((-1.0) if _c637 else (0.0 if (_c634 or _c635 or (not _c636) or (nmode_ == 4.0) or ((need2_ < 1/2) and (_c637 or (ez_ >= abs(z2_))))) else grow2_ + 1.0))), dt*abs(sig1_) + (0.0 if _c629 else m15), (tau0_ if _c629 else m16), (0.0 if _c629 else m17) + 1.0, land_ + (0.0 if _c629 else m18), arrivea_, pseta_, (size_ if _c630 else m21), (nstall_ if _c629 else m22), m23 + (1.0 if _c629 else 0.0), ((-ba1_ + cout1_)/_t428 if (_t428 := ga1_) else _div((-ba1_ + cout1_), _t428)), ((-ba2_ + cout2_)/_t429 if (_t429 := ga2_) else _div((-ba2_ + cout2_), _t429)), m24, m25, m26, m27, t, x1, x2, saa1n_, sa1n_, s111n_, sxa1n_, sx1n_, saa2n_, sa2n_, s112n_, sxa2n_, sx2n_, sxx1n_, sxx2n_, nsamp_, cout1_, cout2_, ga1_ + (-1.0), ba1_, ga2_ + (-1.0), ba2_, (0.0 if _c631 else (1.0 if (not ((modea_ == 1.0) or (modea_ == 2.0))) else m52)), (npend_ if _c629 else m53), m54 + (1.0 if (_c629 and (npend_ > 1/2)) else 0.0), (nnoise_ if _c629 else m55), e1n_, e2n_, nc0_, nc1_, (0.0 if (_c629 and (stop_ <= 1/2)) else (m60 + 1.0 if _c629 else m60)), 0.0, 0.0)

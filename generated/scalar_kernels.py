@@ -1881,26 +1881,26 @@ def crosschain_digital_step_g0(x, m, t, alpha, dt, tol, u_max, u_min, theta, the
     hprev_ = (-m30 + t if ((started_b_ == 1.0) and (m30 < t)) else dt)
     ap1 = (m28 if (delay > 3/2) else (m26 if (delay > 1/2) else m24))
     ap2 = (m29 if (delay > 3/2) else (m27 if (delay > 1/2) else m25))
-    wgt1_ = (1.0/_t6 if (_t6 := (((_t1 := ap1 - (m28 if (delay > 1/2) else m26))*_t1) + ((_t2 := ap1*(m48 + 1.0) + m49)*_t2) + 1/1000000 + (4.0*(_t3 if ((_t3 := 0.0) > (_t4 := -1/4*m58 - m59) or _t3 != _t3) else _t4)/_t5 if (_t5 := (dt*dt)) else _div(4.0*(_t3 if ((_t3 := 0.0) > (_t4 := -1/4*m58 - m59) or _t3 != _t3) else _t4), _t5)))) else _div(1.0, _t6))
+    wgt1_ = 1.0/((ap1*ap1) + 1/100)
     saa1n_ = ((ap1*ap1)*(hprev_*hprev_)*wgt1_ + m33 if (started_b_ == 1.0) else 0.0)
     sa1n_ = (ap1*(hprev_*hprev_)*wgt1_ + m34 if (started_b_ == 1.0) else 0.0)
     s111n_ = ((hprev_*hprev_)*wgt1_ + m35 if (started_b_ == 1.0) else 0.0)
     sxa1n_ = (ap1*hprev_*wgt1_*(-m31 + x1) + m36 if (started_b_ == 1.0) else 0.0)
     sx1n_ = (hprev_*wgt1_*(-m31 + x1) + m37 if (started_b_ == 1.0) else 0.0)
-    sxx1n_ = (m43 + wgt1_*((_t7 := -m31 + x1)*_t7) if (started_b_ == 1.0) else 0.0)
-    wgt2_ = (1.0/_t13 if (_t13 := (((_t8 := ap2 - (m29 if (delay > 1/2) else m27))*_t8) + ((_t9 := ap2*(m50 + 1.0) + m51)*_t9) + 1/1000000 + (4.0*(_t10 if ((_t10 := 0.0) > (_t11 := -1/4*m58 - m59) or _t10 != _t10) else _t11)/_t12 if (_t12 := (dt*dt)) else _div(4.0*(_t10 if ((_t10 := 0.0) > (_t11 := -1/4*m58 - m59) or _t10 != _t10) else _t11), _t12)))) else _div(1.0, _t13))
+    sxx1n_ = (m43 + wgt1_*((_t1 := -m31 + x1)*_t1) if (started_b_ == 1.0) else 0.0)
+    wgt2_ = 1.0/((ap2*ap2) + 1/100)
     saa2n_ = ((ap2*ap2)*(hprev_*hprev_)*wgt2_ + m38 if (started_b_ == 1.0) else 0.0)
     sa2n_ = (ap2*(hprev_*hprev_)*wgt2_ + m39 if (started_b_ == 1.0) else 0.0)
     s112n_ = ((hprev_*hprev_)*wgt2_ + m40 if (started_b_ == 1.0) else 0.0)
     sxa2n_ = (ap2*hprev_*wgt2_*(-m32 + x2) + m41 if (started_b_ == 1.0) else 0.0)
     sx2n_ = (hprev_*wgt2_*(-m32 + x2) + m42 if (started_b_ == 1.0) else 0.0)
-    sxx2n_ = (m44 + wgt2_*((_t14 := -m32 + x2)*_t14) if (started_b_ == 1.0) else 0.0)
+    sxx2n_ = (m44 + wgt2_*((_t2 := -m32 + x2)*_t2) if (started_b_ == 1.0) else 0.0)
     e1n_ = (-hprev_*(ap1*(m48 + 1.0) + m49) - m31 + x1 if (started_b_ == 1.0) else 0.0)
     e2n_ = (-hprev_*(ap2*(m50 + 1.0) + m51) - m32 + x2 if (started_b_ == 1.0) else 0.0)
     nsamp_ = (m45 + 1.0 if (started_b_ == 1.0) else 0.0)
     nc0_ = ((1/400)*(e1n_*e1n_) + (1/400)*(e2n_*e2n_) + (199/200)*m58 if (started_b_ == 1.0) else 0.0)
     nc1_ = ((1/400)*e1n_*m56 + (1/400)*e2n_*m57 + (199/200)*m59 if (started_b_ == 1.0) else 0.0)
-    sighat_ = sqrt(2.0)*sqrt((_t15 if ((_t15 := 0.0) > (_t16 := -1/4*nc0_ - nc1_) or _t15 != _t15) else _t16))
+    sighat_ = sqrt(2.0)*sqrt((_t3 if ((_t3 := 0.0) > (_t4 := -1/4*nc0_ - nc1_) or _t3 != _t3) else _t4))
     ya1 = (dt*(m26*(m48 + 1.0) + m49) + x1 if (delay > 3/2) else x1)
     ya2 = (dt*(m27*(m50 + 1.0) + m51) + x2 if (delay > 3/2) else x2)
     ya3 = (dt*(x1*(m27*(m50 + 1.0) + m51) - x2*(m26*(m48 + 1.0) + m49)) + x3 if (delay > 3/2) else x3)
@@ -1923,13 +1923,13 @@ def crosschain_digital_step_g0(x, m, t, alpha, dt, tol, u_max, u_min, theta, the
     zeta_ = (1/4)*(3.0*xb1*xb2 + 3.0*xb3)/alpha
     m_ = (a_*a_) + (1/3)*(zeta_*zeta_)
     q_ = a_*(-2.0*(a_*a_) + (zeta_*zeta_))
-    arg_ = (_t21 if ((_t21 := (-1.0)) > (_t22 := (_t19 if ((_t19 := 1.0) < (_t20 := (-1/2*q_/_t18 if (_t18 := ((_t17 := m_)*_sqrt(_t17))) else _div(-1/2*q_, _t18))) or _t19 != _t19) else _t20)) or _t21 != _t21) else _t22)
-    w0_ = (0.0 if (m_ <= 0.0) else -a_ + 2.0*(sqrt(_t23) if (_t23 := m_) >= 0 else nan)*cos((1/3)*(acos(_t24) if -1.0 <= (_t24 := arg_) <= 1.0 else nan)))
+    arg_ = (_t9 if ((_t9 := (-1.0)) > (_t10 := (_t7 if ((_t7 := 1.0) < (_t8 := (-1/2*q_/_t6 if (_t6 := ((_t5 := m_)*_sqrt(_t5))) else _div(-1/2*q_, _t6))) or _t7 != _t7) else _t8)) or _t9 != _t9) else _t10)
+    w0_ = (0.0 if (m_ <= 0.0) else -a_ + 2.0*(sqrt(_t11) if (_t11 := m_) >= 0 else nan)*cos((1/3)*(acos(_t12) if -1.0 <= (_t12 := arg_) <= 1.0 else nan)))
     dP0_ = 6.0*a_*w0_ + 3.0*(w0_*w0_) - (zeta_*zeta_)
-    w1_ = w0_ - (((-4.0*(a_*a_*a_) + 3.0*a_*(w0_*w0_) + (w0_*w0_*w0_) - w0_*(zeta_*zeta_))/_t25 if (_t25 := dP0_) else _div((-4.0*(a_*a_*a_) + 3.0*a_*(w0_*w0_) + (w0_*w0_*w0_) - w0_*(zeta_*zeta_)), _t25)) if (dP0_ > 0.0) else 0.0)
+    w1_ = w0_ - (((-4.0*(a_*a_*a_) + 3.0*a_*(w0_*w0_) + (w0_*w0_*w0_) - w0_*(zeta_*zeta_))/_t13 if (_t13 := dP0_) else _div((-4.0*(a_*a_*a_) + 3.0*a_*(w0_*w0_) + (w0_*w0_*w0_) - w0_*(zeta_*zeta_)), _t13)) if (dP0_ > 0.0) else 0.0)
     dP1_ = 6.0*a_*w1_ + 3.0*(w1_*w1_) - (zeta_*zeta_)
-    w2_ = w1_ - (((-4.0*(a_*a_*a_) + 3.0*a_*(w1_*w1_) + (w1_*w1_*w1_) - w1_*(zeta_*zeta_))/_t26 if (_t26 := dP1_) else _div((-4.0*(a_*a_*a_) + 3.0*a_*(w1_*w1_) + (w1_*w1_*w1_) - w1_*(zeta_*zeta_)), _t26)) if (dP1_ > 0.0) else 0.0)
-    r_ = sqrt((_t27 if ((_t27 := 0.0) > (_t28 := w2_) or _t27 != _t27) else _t28))
+    w2_ = w1_ - (((-4.0*(a_*a_*a_) + 3.0*a_*(w1_*w1_) + (w1_*w1_*w1_) - w1_*(zeta_*zeta_))/_t14 if (_t14 := dP1_) else _div((-4.0*(a_*a_*a_) + 3.0*a_*(w1_*w1_) + (w1_*w1_*w1_) - w1_*(zeta_*zeta_)), _t14)) if (dP1_ > 0.0) else 0.0)
+    r_ = sqrt((_t15 if ((_t15 := 0.0) > (_t16 := w2_) or _t15 != _t15) else _t16))
     phiraw_ = atan2((1/4)*r_*(3.0*xb1*xb2 + 3.0*xb3)/alpha, xb1*((r_*r_) + 2.0*(xb1*xb1)))
     phi_ = phiraw_
     cos_phi_ = cos(phi_)
@@ -1953,19 +1953,19 @@ def crosschain_digital_step_g0(x, m, t, alpha, dt, tol, u_max, u_min, theta, the
         _c6 = (r_*r_*r_)
         _c7 = _c6*alpha
         _c8 = _c7*sphib_
-        rstar_ = (_t30 if ((_t30 := 0.0) > (_t31 := _c6 + ((2/3)*(-3/2*_c7*phib_ - 1/3*_c8*(cphib_*cphib_*cphib_) - 1/6*_c8*cphib_ + xb4)/_t29 if (_t29 := (pi*alpha*m5)) else _div((2/3)*(-3/2*_c7*phib_ - 1/3*_c8*(cphib_*cphib_*cphib_) - 1/6*_c8*cphib_ + xb4), _t29))) or _t30 != _t30) else _t31)**(1/3)
+        rstar_ = (_t18 if ((_t18 := 0.0) > (_t19 := _c6 + ((2/3)*(-3/2*_c7*phib_ - 1/3*_c8*(cphib_*cphib_*cphib_) - 1/6*_c8*cphib_ + xb4)/_t17 if (_t17 := (pi*alpha*m5)) else _div((2/3)*(-3/2*_c7*phib_ - 1/3*_c8*(cphib_*cphib_*cphib_) - 1/6*_c8*cphib_ + xb4), _t17))) or _t18 != _t18) else _t19)**(1/3)
     else:
         rstar_ = 0.0
-    xinf_ = (_t38 if ((_t38 := (_t36 if ((_t36 := (_t34 if ((_t34 := (_t32 if ((_t32 := abs(xp1)) > (_t33 := abs(xp2)) or _t32 != _t32) else _t33)) > (_t35 := abs(xp3)) or _t34 != _t34) else _t35)) > (_t37 := abs(xp4)) or _t36 != _t36) else _t37)) > (_t39 := abs(xp5)) or _t38 != _t38) else _t39)
+    xinf_ = (_t26 if ((_t26 := (_t24 if ((_t24 := (_t22 if ((_t22 := (_t20 if ((_t20 := abs(xp1)) > (_t21 := abs(xp2)) or _t20 != _t20) else _t21)) > (_t23 := abs(xp3)) or _t22 != _t22) else _t23)) > (_t25 := abs(xp4)) or _t24 != _t24) else _t25)) > (_t27 := abs(xp5)) or _t26 != _t26) else _t27)
     done_b_ = (1.0 if ((tol >= xinf_) or (m3 > 1/2)) else 0.0)
     if (m2 == 5.0):
         _c9 = m8 - phi_
         psiu_ = m8 + atan2(-sin(_c9), cos(_c9))
     else:
         psiu_ = m8
-    _c10 = (1.0/_t40 if (_t40 := m7) else _div(1.0, _t40))
-    tauc_ = (m7*xb2 if (m2 == 1.0) else (m7*xb1 if (m2 == 2.0) else ((_c10*(-r_ + rstar_)/_t44 if (_t44 := cos_phi_) else _div(_c10*(-r_ + rstar_), _t44)) if (m2 == 3.0) else (((3/16)*_c10*z2_/_t43 if (_t43 := ((alpha*alpha)*(r_*r_))) else _div((3/16)*_c10*z2_, _t43)) if (m2 == 4.0) else ((m7*(m5 - psiu_)/_t42 if (_t42 := m11) else _div(m7*(m5 - psiu_), _t42)) if (m2 == 5.0) else (m5 - xb1 if (m2 == 6.0) else (((m5 - r_)/_t41 if (_t41 := abs(cos_phi_)) else _div((m5 - r_), _t41)) if (m2 == 7.0) else 0.0)))))))
-    rndtau_ = (((1/16384)*(_t45 if ((_t45 := r_) > (_t46 := rstar_) or _t45 != _t45) else _t46)/_t47 if (_t47 := abs(cos_phi_)) else _div((1/16384)*(_t45 if ((_t45 := r_) > (_t46 := rstar_) or _t45 != _t45) else _t46), _t47)) if (m2 == 3.0) else 0.0)
+    _c10 = (1.0/_t28 if (_t28 := m7) else _div(1.0, _t28))
+    tauc_ = (m7*xb2 if (m2 == 1.0) else (m7*xb1 if (m2 == 2.0) else ((_c10*(-r_ + rstar_)/_t32 if (_t32 := cos_phi_) else _div(_c10*(-r_ + rstar_), _t32)) if (m2 == 3.0) else (((3/16)*_c10*z2_/_t31 if (_t31 := ((alpha*alpha)*(r_*r_))) else _div((3/16)*_c10*z2_, _t31)) if (m2 == 4.0) else ((m7*(m5 - psiu_)/_t30 if (_t30 := m11) else _div(m7*(m5 - psiu_), _t30)) if (m2 == 5.0) else (m5 - xb1 if (m2 == 6.0) else (((m5 - r_)/_t29 if (_t29 := abs(cos_phi_)) else _div((m5 - r_), _t29)) if (m2 == 7.0) else 0.0)))))))
+    rndtau_ = (((1/16384)*(_t33 if ((_t33 := r_) > (_t34 := rstar_) or _t33 != _t33) else _t34)/_t35 if (_t35 := abs(cos_phi_)) else _div((1/16384)*(_t33 if ((_t33 := r_) > (_t34 := rstar_) or _t33 != _t33) else _t34), _t35)) if (m2 == 3.0) else 0.0)
     if ((m2 == 3.0) or (m2 == 4.0) or (m2 == 7.0)):
         _c11 = m20 - phi_
         psierr_ = atan2(-sin(_c11), cos(_c11))
@@ -1978,21 +1978,21 @@ def crosschain_digital_step_g0(x, m, t, alpha, dt, tol, u_max, u_min, theta, the
     _c15 = (m2 == 4.0)
     _c16 = (m2 == 7.0)
     _c17 = (m17 >= 3.0)
-    _c18 = (abs(psierr_) > (_t51 if ((_t51 := 1/20) > (_t52 := (12.0*sighat_/_t50 if (_t50 := (_t48 if ((_t48 := r_) > (_t49 := tol) or _t48 != _t48) else _t49)) else _div(12.0*sighat_, _t50))) or _t51 != _t51) else _t52))
+    _c18 = (abs(psierr_) > (_t39 if ((_t39 := 1/20) > (_t40 := (12.0*sighat_/_t38 if (_t38 := (_t36 if ((_t36 := r_) > (_t37 := tol) or _t36 != _t36) else _t37)) else _div(12.0*sighat_, _t38))) or _t39 != _t39) else _t40))
     _c19 = (abs(m16) - abs(tauc_) < (2/5)*m15 - m19 - 6.0*m55 - rndtau_)
     stop_ = (1.0 if ((_c17 or _c18) and (_c18 or _c19) and (_c14 or _c15 or _c16 or _c17) and (_c14 or _c15 or _c16 or _c19)) else 0.0)
     over_ = (1.0 if ((m18 >= 4.0) or (outc_ > 1/2) or (stop_ > 1/2) or (started_b_ != 1.0) or (m19 >= abs(tauc_))) else 0.0)
-    cycend_ = (1.0 if ((started_b_ == 1.0) and (over_ > 1/2) and ((m2 == 1.0) or (outc_ > 1/2) or ((m60 >= 5.0) and (stop_ > 1/2)) or ((m2 == 2.0) and (abs(xb2) <= (_t55 if ((_t55 := (_t53 if ((_t53 := 6.0*sighat_) > (_t54 := (1/8)*tol) or _t53 != _t53) else _t54)) > (_t56 := dt*u_min) or _t55 != _t55) else _t56))))) else 0.0)
+    cycend_ = (1.0 if ((started_b_ == 1.0) and (over_ > 1/2) and ((m2 == 1.0) or (outc_ > 1/2) or ((m60 >= 5.0) and (stop_ > 1/2)) or ((m2 == 2.0) and (abs(xb2) <= (_t43 if ((_t43 := (_t41 if ((_t41 := 6.0*sighat_) > (_t42 := (1/8)*tol) or _t41 != _t41) else _t42)) > (_t44 := dt*u_min) or _t43 != _t43) else _t44))))) else 0.0)
     cyclen_ = (m4 + 1.0 if ((cycend_ > 1/2) or (started_b_ != 1.0)) else m4)
-    kk_ = (1.0 if (cyclen_ <= 1.0) else (_t58 if ((_t58 := 4.0) < (_t59 := ((1/10)/_t57 if (_t57 := dt) else _div((1/10), _t57))) or _t58 != _t58) else _t59))
-    rmaxn_ = (r_ if (cyclen_ != m4) else (_t60 if ((_t60 := m12) > (_t61 := r_) or _t60 != _t60) else _t61))
+    kk_ = (1.0 if (cyclen_ <= 1.0) else (_t46 if ((_t46 := 4.0) < (_t47 := ((1/10)/_t45 if (_t45 := dt) else _div((1/10), _t45))) or _t46 != _t46) else _t47))
+    rmaxn_ = (r_ if (cyclen_ != m4) else (_t48 if ((_t48 := m12) > (_t49 := r_) or _t48 != _t48) else _t49))
     if over_ > 0.5:
-        size_ = (_t68 if ((_t68 := (_t66 if ((_t66 := (_t64 if ((_t64 := (_t62 if ((_t62 := abs(xb1)) > (_t63 := abs(xb2)) or _t62 != _t62) else _t63)) > (_t65 := sqrt(abs(xb3))) or _t64 != _t64) else _t65)) > (_t67 := abs(xb4)**(1/3)) or _t66 != _t66) else _t67)) > (_t69 := abs(xb5)**(1/3)) or _t68 != _t68) else _t69)
-        floor_ = (_t72 if ((_t72 := (_t70 if ((_t70 := 6.0*sighat_) > (_t71 := (1/8)*tol) or _t70 != _t70) else _t71)) > (_t73 := dt*u_min) or _t72 != _t72) else _t73)
-        loop_ = (_t74 if ((_t74 := rmaxn_) > (_t75 := abs(z2_)**(1/3)) or _t74 != _t74) else _t75)
-        ephi_ = (_t81 if ((_t81 := (1/8)*pi) < (_t82 := (_t79 if ((_t79 := 1/1000) > (_t80 := (6.0*sighat_/_t78 if (_t78 := (_t76 if ((_t76 := floor_) > (_t77 := r_) or _t76 != _t76) else _t77)) else _div(6.0*sighat_, _t78))) or _t79 != _t79) else _t80)) or _t81 != _t81) else _t82)
-        er_ = (_t83 if ((_t83 := floor_) > (_t84 := (1/1000)*loop_) or _t83 != _t83) else _t84)
-        ez_ = (_t85 if ((_t85 := floor_) > (_t86 := (loop_*loop_*loop_)*(8.0*(dt*dt)*(kk_*kk_)*((alpha*alpha) + alpha) + 1/1000000)) or _t85 != _t85) else _t86)
+        size_ = (_t56 if ((_t56 := (_t54 if ((_t54 := (_t52 if ((_t52 := (_t50 if ((_t50 := abs(xb1)) > (_t51 := abs(xb2)) or _t50 != _t50) else _t51)) > (_t53 := sqrt(abs(xb3))) or _t52 != _t52) else _t53)) > (_t55 := abs(xb4)**(1/3)) or _t54 != _t54) else _t55)) > (_t57 := abs(xb5)**(1/3)) or _t56 != _t56) else _t57)
+        floor_ = (_t60 if ((_t60 := (_t58 if ((_t58 := 6.0*sighat_) > (_t59 := (1/8)*tol) or _t58 != _t58) else _t59)) > (_t61 := dt*u_min) or _t60 != _t60) else _t61)
+        loop_ = (_t62 if ((_t62 := rmaxn_) > (_t63 := abs(z2_)**(1/3)) or _t62 != _t62) else _t63)
+        ephi_ = (_t69 if ((_t69 := (1/8)*pi) < (_t70 := (_t67 if ((_t67 := 1/1000) > (_t68 := (6.0*sighat_/_t66 if (_t66 := (_t64 if ((_t64 := floor_) > (_t65 := r_) or _t64 != _t64) else _t65)) else _div(6.0*sighat_, _t66))) or _t67 != _t67) else _t68)) or _t69 != _t69) else _t70)
+        er_ = (_t71 if ((_t71 := floor_) > (_t72 := (1/1000)*loop_) or _t71 != _t71) else _t72)
+        ez_ = (_t73 if ((_t73 := floor_) > (_t74 := (loop_*loop_*loop_)*(8.0*(dt*dt)*(kk_*kk_)*((alpha*alpha) + alpha) + 1/1000000)) or _t73 != _t73) else _t74)
         need1_ = (1.0 if ((cyclen_ == m4) and (m13 > 1/2)) else 0.0)
         need2_ = (1.0 if ((cyclen_ == m4) and (m14 > 1/2)) else 0.0)
         steer1_ = (1.0 if ((cyclen_ == m4) and (started_b_ == 1.0) and ((m2 == 3.0) or (m13 < -1/2))) else 0.0)
@@ -2003,29 +2003,29 @@ def crosschain_digital_step_g0(x, m, t, alpha, dt, tol, u_max, u_min, theta, the
         rn_ = (1/3)*2.0**(1/3)*3.0**(2/3)*abs((3/2)*pi*alpha*(r_*r_*r_)*snear_ + z1_)**(1/3)/(pi**(1/3)*alpha**(1/3))
         rc_ = ((r_*r_*r_) + (2/3)*abs(z1_)/(pi*alpha))**(1/3)
         rg_ = (1/4)*2.0**(2/3)*3.0**(1/3)*abs(z2_)**(1/3)/alpha**(2/3)
-        rgc_ = (_t87**(1/3) if (_t87 := (rg_*rg_*rg_) + (2/3)*abs(z1_)/(pi*alpha)) > 0 else _pow(_t87, (1/3)))
+        rgc_ = (_t75**(1/3) if (_t75 := (rg_*rg_*rg_) + (2/3)*abs(z1_)/(pi*alpha)) > 0 else _pow(_t75, (1/3)))
         _c20 = (alpha*alpha)
-        costn_ = rn_ + (((3/16)*abs(-16/5*_c20*(-(r_*r_*r_) + (rn_*rn_*rn_)) + z2_)/_t88 if (_t88 := (_c20*(rn_*rn_))) else _div((3/16)*abs(-16/5*_c20*(-(r_*r_*r_) + (rn_*rn_*rn_)) + z2_), _t88)) if (rn_ > 0.0) else inf) + abs(psi_ - pi*snear_) + abs(r_ - rn_)
+        costn_ = rn_ + (((3/16)*abs(-16/5*_c20*(-(r_*r_*r_) + (rn_*rn_*rn_)) + z2_)/_t76 if (_t76 := (_c20*(rn_*rn_))) else _div((3/16)*abs(-16/5*_c20*(-(r_*r_*r_) + (rn_*rn_*rn_)) + z2_), _t76)) if (rn_ > 0.0) else inf) + abs(psi_ - pi*snear_) + abs(r_ - rn_)
         _c21 = (alpha*alpha)
-        costc_ = rc_ + (((3/16)*abs(-16/5*_c21*(-(r_*r_*r_) + (rc_*rc_*rc_)) + z2_)/_t89 if (_t89 := (_c21*(rc_*rc_))) else _div((3/16)*abs(-16/5*_c21*(-(r_*r_*r_) + (rc_*rc_*rc_)) + z2_), _t89)) if (rc_ > 0.0) else inf) + abs(psi_ - pi*scon_) + abs(r_ - rc_)
+        costc_ = rc_ + (((3/16)*abs(-16/5*_c21*(-(r_*r_*r_) + (rc_*rc_*rc_)) + z2_)/_t77 if (_t77 := (_c21*(rc_*rc_))) else _div((3/16)*abs(-16/5*_c21*(-(r_*r_*r_) + (rc_*rc_*rc_)) + z2_), _t77)) if (rc_ > 0.0) else inf) + abs(psi_ - pi*scon_) + abs(r_ - rc_)
         if (rg_ > (1000000001/1000000000)*r_):
             _c22 = (alpha*alpha)
-            costg_ = -r_ + 2.0*rgc_ + (((3/16)*abs(-16/5*_c22*(-(rg_*rg_*rg_) + (rgc_*rgc_*rgc_)) + z2_)/_t90 if (_t90 := (_c22*(rgc_*rgc_))) else _div((3/16)*abs(-16/5*_c22*(-(rg_*rg_*rg_) + (rgc_*rgc_*rgc_)) + z2_), _t90)) if (rgc_ > 0.0) else inf) + abs(psi_) + pi
+            costg_ = -r_ + 2.0*rgc_ + (((3/16)*abs(-16/5*_c22*(-(rg_*rg_*rg_) + (rgc_*rgc_*rgc_)) + z2_)/_t78 if (_t78 := (_c22*(rgc_*rgc_))) else _div((3/16)*abs(-16/5*_c22*(-(rg_*rg_*rg_) + (rgc_*rgc_*rgc_)) + z2_), _t78)) if (rgc_ > 0.0) else inf) + abs(psi_) + pi
         else:
             costg_ = inf
-        choice_ = (m13 + (-1.0) if ((cyclen_ == m4) and (m13 > 1/2) and ((costg_ < 1.0e+300) or (m13 < 5/2))) else (2.0 if (costg_ < (_t91 if ((_t91 := costc_) < (_t92 := costn_) or _t91 != _t91) else _t92)) else (0.0 if (costc_ >= costn_) else 1.0)))
+        choice_ = (m13 + (-1.0) if ((cyclen_ == m4) and (m13 > 1/2) and ((costg_ < 1.0e+300) or (m13 < 5/2))) else (2.0 if (costg_ < (_t79 if ((_t79 := costc_) < (_t80 := costn_) or _t79 != _t79) else _t80)) else (0.0 if (costc_ >= costn_) else 1.0)))
         _c23 = (1/2)*pi
         _c24 = abs(psi_)
         _c25 = -_c23 + _c24
-        costd_ = r_ + (((3/16)*abs(z2_)/_t93 if (_t93 := ((alpha*alpha)*(r_*r_))) else _div((3/16)*abs(z2_), _t93)) if (r_ > 0.0) else inf) + (abs(_c23*d2_point - psi_) if (d2_point != 0.0) else (_c25 if (_c23 < _c24) else -_c25))
-        costgd_ = (-r_ + 2.0*rg_ + (((3/16)*abs(z2_)/_t94 if (_t94 := ((alpha*alpha)*(rg_*rg_))) else _div((3/16)*abs(z2_), _t94)) if (rg_ > 0.0) else inf) + abs(psi_) + (1/2)*pi if (rg_ > (1000000001/1000000000)*r_) else inf)
+        costd_ = r_ + (((3/16)*abs(z2_)/_t81 if (_t81 := ((alpha*alpha)*(r_*r_))) else _div((3/16)*abs(z2_), _t81)) if (r_ > 0.0) else inf) + (abs(_c23*d2_point - psi_) if (d2_point != 0.0) else (_c25 if (_c23 < _c24) else -_c25))
+        costgd_ = (-r_ + 2.0*rg_ + (((3/16)*abs(z2_)/_t82 if (_t82 := ((alpha*alpha)*(rg_*rg_))) else _div((3/16)*abs(z2_), _t82)) if (rg_ > 0.0) else inf) + abs(psi_) + (1/2)*pi if (rg_ > (1000000001/1000000000)*r_) else inf)
         grow2_ = (m14 + (-1.0) if ((cyclen_ == m4) and (m14 > 1/2) and ((costgd_ < 1.0e+300) or (m14 < 3/2))) else (1.0 if (costd_ > costgd_) else 0.0))
         _c26 = 2.2204460492503131e-16*abs(xp1) + 2.2204460492503131e-16*abs(xp2)
         _c27 = alpha*r_
         phinum_ = _c26*(cos_phi_*cos_phi_)*r_ + _c26*abs((10/3)*_c27*(sin_phi_*sin_phi_*sin_phi_) - 6.0*_c27*sin_phi_ + cos_phi_*d_) + 2.2204460492503131e-16*(abs(xb3) + abs(xb1*xb2))*abs(cos_phi_)
         _c28 = (cos_phi_*cos_phi_)
-        phiden_ = 4.0*alpha*(r_*r_)*(_c28 + (2/3)*((_t95 := _c28 + (-1.0))*_t95))
-        epsphi_ = (ephi_ if (phinum_ <= ephi_*phiden_) else (9.9999999999999995e-7 if (phinum_ >= 9.9999999999999995e-7*phiden_) else (phinum_/_t96 if (_t96 := phiden_) else _div(phinum_, _t96))))
+        phiden_ = 4.0*alpha*(r_*r_)*(_c28 + (2/3)*((_t83 := _c28 + (-1.0))*_t83))
+        epsphi_ = (ephi_ if (phinum_ <= ephi_*phiden_) else (9.9999999999999995e-7 if (phinum_ >= 9.9999999999999995e-7*phiden_) else (phinum_/_t84 if (_t84 := phiden_) else _div(phinum_, _t84))))
         branch_ = (1.0 if (xb4 >= 0.0) else (-1.0))
         phifar_ = pi*branch_
         _c29 = alpha*(r_*r_*r_)
@@ -2043,7 +2043,7 @@ def crosschain_digital_step_g0(x, m, t, alpha, dt, tol, u_max, u_min, theta, the
         _c37 = ((ez_ >= _c36) or (steer1_ > 1/2))
         _c38 = abs(z2_)
         _c39 = ((ez_ >= _c38) or (steer2_ > 1/2))
-        _c40 = (abs(xb3) <= (sqrt(_t97) if (_t97 := er_) >= 0 else nan)*(sqrt(_t98) if (_t98 := ez_) >= 0 else nan))
+        _c40 = (abs(xb3) <= (sqrt(_t85) if (_t85 := er_) >= 0 else nan)*(sqrt(_t86) if (_t86 := ez_) >= 0 else nan))
         _c41 = abs(psi_)
         _c42 = (epsphi_ >= _c41)
         _c43 = ((need1_ > 1/2) or ((ez_ < _c36) and (steer1_ < 1/2)))
@@ -2085,9 +2085,9 @@ def crosschain_digital_step_g0(x, m, t, alpha, dt, tol, u_max, u_min, theta, the
         nmode_ = (nfin_ if (npend_ > 1/2) else (1.0 if (_c60 and (m2 == 2.0) and (started_b_ == 1.0)) else (2.0 if (_c61 and (floor_ < abs(xb1))) else (1.0 if (_c60 and _c61) else (6.0 if _c61 else mode_)))))
         psi0_ = (pi*branch_ if (abs(psi_) >= pi - epsphi_) else psi_)
         _c62 = alpha*(r_*r_)
-        nsens_ = (_t101 if ((_t101 := (_t99 if ((_t99 := 4.0*_c62) > (_t100 := 12.0*_c62*abs(d_)) or _t99 != _t99) else _t100)) > (_t102 := 6.0*alpha*(r_*r_*r_)) or _t101 != _t101) else _t102)
+        nsens_ = (_t89 if ((_t89 := (_t87 if ((_t87 := 4.0*_c62) > (_t88 := 12.0*_c62*abs(d_)) or _t87 != _t87) else _t88)) > (_t90 := 6.0*alpha*(r_*r_*r_)) or _t89 != _t89) else _t90)
         nclose_ = (1.0 if ((nsens_ > 0.0) and (unit_input > 1/2)) else 0.0)
-        narrpsi_ = ((_t103 if ((_t103 := 1/8000) > (_t104 := (1/8)*ephi_) or _t103 != _t103) else _t104)/_t105 if (_t105 := kk_) else _div((_t103 if ((_t103 := 1/8000) > (_t104 := (1/8)*ephi_) or _t103 != _t103) else _t104), _t105))
+        narrpsi_ = ((_t91 if ((_t91 := 1/8000) > (_t92 := (1/8)*ephi_) or _t91 != _t91) else _t92)/_t93 if (_t93 := kk_) else _div((_t91 if ((_t91 := 1/8000) > (_t92 := (1/8)*ephi_) or _t91 != _t91) else _t92), _t93))
         nsign_ = ((1.0 if (xb2 >= 0.0) else (-1.0)) if (nmode_ == 1.0) else ((1.0 if (xb1 >= 0.0) else (-1.0)) if (nmode_ == 2.0) else (mu1_ if ((nmode_ == 3.0) or (nmode_ == 4.0)) else (mu2_ if (nmode_ == 5.0) else (mu1_ if (nmode_ == 7.0) else 1.0)))))
         _c63 = 1.0/pi
         if (nmode_ == 3.0):
@@ -2097,10 +2097,10 @@ def crosschain_digital_step_g0(x, m, t, alpha, dt, tol, u_max, u_min, theta, the
             _c65 = (1/2)*pi
             ntarget_ = (_c65*(_floor(_c64) + 1.0) if (nsign_ > 0.0) else _c65*(_ceil(_c64) + (-1.0)))
         elif ((nmode_ == 6.0) or (nmode_ == 7.0)):
-            ntarget_ = ((_t106**(1/3) if (_t106 := (2/3)*_c63*abs(xb4)/alpha + (3/16)*abs(xb5)/(alpha*alpha)) > 0 else _pow(_t106, (1/3))) if (mode_ == 6.0) else rg_)
+            ntarget_ = ((_t94**(1/3) if (_t94 := (2/3)*_c63*abs(xb4)/alpha + (3/16)*abs(xb5)/(alpha*alpha)) > 0 else _pow(_t94, (1/3))) if (mode_ == 6.0) else rg_)
         else:
             ntarget_ = 0.0
-        _c66 = (1.0/_t107 if (_t107 := nsign_) else _div(1.0, _t107))
+        _c66 = (1.0/_t95 if (_t95 := nsign_) else _div(1.0, _t95))
         if (nmode_ == 1.0):
             tau0_ = abs(xb2)
         elif (nmode_ == 2.0):
@@ -2113,21 +2113,21 @@ def crosschain_digital_step_g0(x, m, t, alpha, dt, tol, u_max, u_min, theta, the
             _c71 = _c67*alpha
             _c72 = cos(_c70)
             _c73 = _c71*sin(_c70)
-            tau0_ = (_c66*(-r_ + (_t109 if ((_t109 := 0.0) > (_t110 := _c67 + ((2/3)*(-3/2*_c70*_c71 - 1/3*(_c72*_c72*_c72)*_c73 - 1/6*_c72*_c73 + xb4)/_t108 if (_t108 := (pi*alpha*ntarget_)) else _div((2/3)*(-3/2*_c70*_c71 - 1/3*(_c72*_c72*_c72)*_c73 - 1/6*_c72*_c73 + xb4), _t108))) or _t109 != _t109) else _t110)**(1/3))/_t111 if (_t111 := cos_phi_) else _div(_c66*(-r_ + (_t109 if ((_t109 := 0.0) > (_t110 := _c67 + ((2/3)*(-3/2*_c70*_c71 - 1/3*(_c72*_c72*_c72)*_c73 - 1/6*_c72*_c73 + xb4)/_t108 if (_t108 := (pi*alpha*ntarget_)) else _div((2/3)*(-3/2*_c70*_c71 - 1/3*(_c72*_c72*_c72)*_c73 - 1/6*_c72*_c73 + xb4), _t108))) or _t109 != _t109) else _t110)**(1/3)), _t111))
+            tau0_ = (_c66*(-r_ + (_t97 if ((_t97 := 0.0) > (_t98 := _c67 + ((2/3)*(-3/2*_c70*_c71 - 1/3*(_c72*_c72*_c72)*_c73 - 1/6*_c72*_c73 + xb4)/_t96 if (_t96 := (pi*alpha*ntarget_)) else _div((2/3)*(-3/2*_c70*_c71 - 1/3*(_c72*_c72*_c72)*_c73 - 1/6*_c72*_c73 + xb4), _t96))) or _t97 != _t97) else _t98)**(1/3))/_t99 if (_t99 := cos_phi_) else _div(_c66*(-r_ + (_t97 if ((_t97 := 0.0) > (_t98 := _c67 + ((2/3)*(-3/2*_c70*_c71 - 1/3*(_c72*_c72*_c72)*_c73 - 1/6*_c72*_c73 + xb4)/_t96 if (_t96 := (pi*alpha*ntarget_)) else _div((2/3)*(-3/2*_c70*_c71 - 1/3*(_c72*_c72*_c72)*_c73 - 1/6*_c72*_c73 + xb4), _t96))) or _t97 != _t97) else _t98)**(1/3)), _t99))
         elif (nmode_ == 4.0):
-            tau0_ = ((3/16)*_c66*z2_/_t112 if (_t112 := ((alpha*alpha)*(r_*r_))) else _div((3/16)*_c66*z2_, _t112))
+            tau0_ = ((3/16)*_c66*z2_/_t100 if (_t100 := ((alpha*alpha)*(r_*r_))) else _div((3/16)*_c66*z2_, _t100))
         elif (nmode_ == 5.0):
-            tau0_ = (nsign_*(ntarget_ - psi0_)/_t113 if (_t113 := kk_) else _div(nsign_*(ntarget_ - psi0_), _t113))
+            tau0_ = (nsign_*(ntarget_ - psi0_)/_t101 if (_t101 := kk_) else _div(nsign_*(ntarget_ - psi0_), _t101))
         elif (nmode_ == 6.0):
             tau0_ = ntarget_ - xb1
         elif (nmode_ == 7.0):
-            tau0_ = ((ntarget_ - r_)/_t114 if (_t114 := abs(cos_phi_)) else _div((ntarget_ - r_), _t114))
+            tau0_ = ((ntarget_ - r_)/_t102 if (_t102 := abs(cos_phi_)) else _div((ntarget_ - r_), _t102))
         else:
             tau0_ = 0.0
         _c74 = (r_*r_)
-        nnoise_ = sighat_*(2.0 if (nmode_ == 3.0) else (((3.0*_c74 + 1.0)/_t120 if (_t120 := (_t118 if ((_t118 := floor_) > (_t119 := (16/3)*_c74*(alpha*alpha)) or _t118 != _t118) else _t119)) else _div((3.0*_c74 + 1.0), _t120)) if (nmode_ == 4.0) else ((1.0/_t117 if (_t117 := (kk_*(_t115 if ((_t115 := floor_) > (_t116 := r_) or _t115 != _t115) else _t116))) else _div(1.0, _t117)) if (nmode_ == 5.0) else 1.0)))
+        nnoise_ = sighat_*(2.0 if (nmode_ == 3.0) else (((3.0*_c74 + 1.0)/_t108 if (_t108 := (_t106 if ((_t106 := floor_) > (_t107 := (16/3)*_c74*(alpha*alpha)) or _t106 != _t106) else _t107)) else _div((3.0*_c74 + 1.0), _t108)) if (nmode_ == 4.0) else ((1.0/_t105 if (_t105 := (kk_*(_t103 if ((_t103 := floor_) > (_t104 := r_) or _t103 != _t103) else _t104))) else _div(1.0, _t105)) if (nmode_ == 5.0) else 1.0)))
         _c75 = abs(tau0_)
-        _c76 = (ez_/_t123 if (_t123 := (_t121 if ((_t121 := _c75) > (_t122 := floor_) or _t121 != _t121) else _t122)) else _div(ez_, _t123))
+        _c76 = (ez_/_t111 if (_t111 := (_t109 if ((_t109 := _c75) > (_t110 := floor_) or _t109 != _t109) else _t110)) else _div(ez_, _t111))
         _c77 = (r_*r_*r_)
         _c78 = pi*ntarget_
         _c79 = _c78 - phi_
@@ -2135,29 +2135,29 @@ def crosschain_digital_step_g0(x, m, t, alpha, dt, tol, u_max, u_min, theta, the
         _c81 = _c77*alpha
         _c82 = cos(_c80)
         _c83 = _c81*sin(_c80)
-        narrive_ = (_t146 if ((_t146 := 2.0*nnoise_) > (_t147 := ((_t144 if ((_t144 := (_t142 if ((_t142 := 6.0*sighat_) > (_t143 := dt*u_min) or _t142 != _t142) else _t143)) > (_t145 := (_t140 if ((_t140 := (1/4)*_c75) < (_t141 := (1/8)*tol) or _t140 != _t140) else _t141)) or _t144 != _t144) else _t145) if ((nmode_ == 1.0) or (nmode_ == 2.0)) else ((ez_/_t139 if (_t139 := (_c76 + 9.0*pi*alpha*((_t133 := (_t137 if ((_t137 := r_) > (_t138 := (_t135 if ((_t135 := 0.0) > (_t136 := _c77 + ((2/3)*(-3/2*_c80*_c81 - 1/3*(_c82*_c82*_c82)*_c83 - 1/6*_c82*_c83 + xb4)/_t134 if (_t134 := (pi*alpha*ntarget_)) else _div((2/3)*(-3/2*_c80*_c81 - 1/3*(_c82*_c82*_c82)*_c83 - 1/6*_c82*_c83 + xb4), _t134))) or _t135 != _t135) else _t136)**(1/3)) or _t137 != _t137) else _t138))*_t133))) else _div(ez_, _t139)) if (nmode_ == 3.0) else ((ez_/_t127 if (_t127 := (_c76 + (32/3)*(alpha*alpha)*(r_*r_))) else _div(ez_, _t127)) if (nmode_ == 4.0) else (((_t125 if ((_t125 := narrpsi_) < (_t126 := (floor_/_t124 if (_t124 := (kk_*nsens_)) else _div(floor_, _t124))) or _t125 != _t125) else _t126) if ((nclose_ > 1/2) and (cos(ntarget_) > 1/2)) else narrpsi_) if (nmode_ == 5.0) else (1/1000)*_c75 + floor_))))) or _t146 != _t146) else _t147)
+        narrive_ = (_t134 if ((_t134 := 2.0*nnoise_) > (_t135 := ((_t132 if ((_t132 := (_t130 if ((_t130 := 6.0*sighat_) > (_t131 := dt*u_min) or _t130 != _t130) else _t131)) > (_t133 := (_t128 if ((_t128 := (1/4)*_c75) < (_t129 := (1/8)*tol) or _t128 != _t128) else _t129)) or _t132 != _t132) else _t133) if ((nmode_ == 1.0) or (nmode_ == 2.0)) else ((ez_/_t127 if (_t127 := (_c76 + 9.0*pi*alpha*((_t121 := (_t125 if ((_t125 := r_) > (_t126 := (_t123 if ((_t123 := 0.0) > (_t124 := _c77 + ((2/3)*(-3/2*_c80*_c81 - 1/3*(_c82*_c82*_c82)*_c83 - 1/6*_c82*_c83 + xb4)/_t122 if (_t122 := (pi*alpha*ntarget_)) else _div((2/3)*(-3/2*_c80*_c81 - 1/3*(_c82*_c82*_c82)*_c83 - 1/6*_c82*_c83 + xb4), _t122))) or _t123 != _t123) else _t124)**(1/3)) or _t125 != _t125) else _t126))*_t121))) else _div(ez_, _t127)) if (nmode_ == 3.0) else ((ez_/_t115 if (_t115 := (_c76 + (32/3)*(alpha*alpha)*(r_*r_))) else _div(ez_, _t115)) if (nmode_ == 4.0) else (((_t113 if ((_t113 := narrpsi_) < (_t114 := (floor_/_t112 if (_t112 := (kk_*nsens_)) else _div(floor_, _t112))) or _t113 != _t113) else _t114) if ((nclose_ > 1/2) and (cos(ntarget_) > 1/2)) else narrpsi_) if (nmode_ == 5.0) else (1/1000)*_c75 + floor_))))) or _t134 != _t134) else _t135)
         _c84 = (1/1000000)*(dt*dt)
         det1_ = -(sa1n_*sa1n_) + (_c84 + s111n_)*(_c84 + saa1n_)
         _c85 = (1/1000000)*(dt*dt)
-        graw1_ = ((-sa1n_*sx1n_ + (_c85 + s111n_)*(_c85 + sxa1n_))/_t148 if (_t148 := det1_) else _div((-sa1n_*sx1n_ + (_c85 + s111n_)*(_c85 + sxa1n_)), _t148))
+        graw1_ = ((-sa1n_*sx1n_ + (_c85 + s111n_)*(_c85 + sxa1n_))/_t136 if (_t136 := det1_) else _div((-sa1n_*sx1n_ + (_c85 + s111n_)*(_c85 + sxa1n_)), _t136))
         _c86 = (1/1000000)*(dt*dt)
-        braw1_ = ((-sa1n_*(_c86 + sxa1n_) + sx1n_*(_c86 + saa1n_))/_t149 if (_t149 := det1_) else _div((-sa1n_*(_c86 + sxa1n_) + sx1n_*(_c86 + saa1n_)), _t149))
-        s21_ = (_t150 if ((_t150 := (1/1000000000000)*sxx1n_) > (_t151 := -braw1_*sx1n_ - graw1_*sxa1n_ + sxx1n_) or _t150 != _t150) else _t151)/(_t152 if ((_t152 := 1.0) > (_t153 := m45 + (-2.0)) or _t152 != _t152) else _t153)
-        se1_ = (sqrt(_t155) if (_t155 := (s21_*((1/1000000)*(dt*dt) + saa1n_)/_t154 if (_t154 := det1_) else _div(s21_*((1/1000000)*(dt*dt) + saa1n_), _t154))) >= 0 else nan)
-        seg1_ = (sqrt(_t157) if (_t157 := (s21_*((1/1000000)*(dt*dt) + s111n_)/_t156 if (_t156 := det1_) else _div(s21_*((1/1000000)*(dt*dt) + s111n_), _t156))) >= 0 else nan)
-        g1h_ = ((_t160 if ((_t160 := 1/2) > (_t161 := (_t158 if ((_t158 := 2.0) < (_t159 := graw1_) or _t158 != _t158) else _t159)) or _t160 != _t160) else _t161) if ((m45 >= 6.0) and (seg1_ < (1/4)*abs(graw1_ + (-1.0)))) else 1.0)
-        b1h_ = ((_t164 if ((_t164 := -1/10) > (_t165 := (_t162 if ((_t162 := 1/10) < (_t163 := braw1_) or _t162 != _t162) else _t163)) or _t164 != _t164) else _t165) if ((m45 >= 6.0) and (abs(braw1_) > (_t166 if ((_t166 := 4.0*se1_) > (_t167 := (1/2)*u_min) or _t166 != _t166) else _t167))) else 0.0)
+        braw1_ = ((-sa1n_*(_c86 + sxa1n_) + sx1n_*(_c86 + saa1n_))/_t137 if (_t137 := det1_) else _div((-sa1n_*(_c86 + sxa1n_) + sx1n_*(_c86 + saa1n_)), _t137))
+        s21_ = (_t138 if ((_t138 := (1/1000000000000)*sxx1n_) > (_t139 := -braw1_*sx1n_ - graw1_*sxa1n_ + sxx1n_) or _t138 != _t138) else _t139)/(_t140 if ((_t140 := 1.0) > (_t141 := m45 + (-2.0)) or _t140 != _t140) else _t141)
+        se1_ = (sqrt(_t143) if (_t143 := (s21_*((1/1000000)*(dt*dt) + saa1n_)/_t142 if (_t142 := det1_) else _div(s21_*((1/1000000)*(dt*dt) + saa1n_), _t142))) >= 0 else nan)
+        seg1_ = (sqrt(_t145) if (_t145 := (s21_*((1/1000000)*(dt*dt) + s111n_)/_t144 if (_t144 := det1_) else _div(s21_*((1/1000000)*(dt*dt) + s111n_), _t144))) >= 0 else nan)
+        g1h_ = ((_t148 if ((_t148 := 1/2) > (_t149 := (_t146 if ((_t146 := 2.0) < (_t147 := graw1_) or _t146 != _t146) else _t147)) or _t148 != _t148) else _t149) if ((m45 >= 6.0) and (seg1_ < (1/4)*abs(graw1_ + (-1.0)))) else 1.0)
+        b1h_ = ((_t152 if ((_t152 := -1/10) > (_t153 := (_t150 if ((_t150 := 1/10) < (_t151 := braw1_) or _t150 != _t150) else _t151)) or _t152 != _t152) else _t153) if ((m45 >= 6.0) and (abs(braw1_) > (_t154 if ((_t154 := 4.0*se1_) > (_t155 := (1/2)*u_min) or _t154 != _t154) else _t155))) else 0.0)
         _c87 = (1/1000000)*(dt*dt)
         det2_ = -(sa2n_*sa2n_) + (_c87 + s112n_)*(_c87 + saa2n_)
         _c88 = (1/1000000)*(dt*dt)
-        graw2_ = ((-sa2n_*sx2n_ + (_c88 + s112n_)*(_c88 + sxa2n_))/_t168 if (_t168 := det2_) else _div((-sa2n_*sx2n_ + (_c88 + s112n_)*(_c88 + sxa2n_)), _t168))
+        graw2_ = ((-sa2n_*sx2n_ + (_c88 + s112n_)*(_c88 + sxa2n_))/_t156 if (_t156 := det2_) else _div((-sa2n_*sx2n_ + (_c88 + s112n_)*(_c88 + sxa2n_)), _t156))
         _c89 = (1/1000000)*(dt*dt)
-        braw2_ = ((-sa2n_*(_c89 + sxa2n_) + sx2n_*(_c89 + saa2n_))/_t169 if (_t169 := det2_) else _div((-sa2n_*(_c89 + sxa2n_) + sx2n_*(_c89 + saa2n_)), _t169))
-        s22_ = (_t170 if ((_t170 := (1/1000000000000)*sxx2n_) > (_t171 := -braw2_*sx2n_ - graw2_*sxa2n_ + sxx2n_) or _t170 != _t170) else _t171)/(_t172 if ((_t172 := 1.0) > (_t173 := m45 + (-2.0)) or _t172 != _t172) else _t173)
-        se2_ = (sqrt(_t175) if (_t175 := (s22_*((1/1000000)*(dt*dt) + saa2n_)/_t174 if (_t174 := det2_) else _div(s22_*((1/1000000)*(dt*dt) + saa2n_), _t174))) >= 0 else nan)
-        seg2_ = (sqrt(_t177) if (_t177 := (s22_*((1/1000000)*(dt*dt) + s112n_)/_t176 if (_t176 := det2_) else _div(s22_*((1/1000000)*(dt*dt) + s112n_), _t176))) >= 0 else nan)
-        g2h_ = ((_t180 if ((_t180 := 1/2) > (_t181 := (_t178 if ((_t178 := 2.0) < (_t179 := graw2_) or _t178 != _t178) else _t179)) or _t180 != _t180) else _t181) if ((m45 >= 6.0) and (seg2_ < (1/4)*abs(graw2_ + (-1.0)))) else 1.0)
-        b2h_ = ((_t184 if ((_t184 := -1/10) > (_t185 := (_t182 if ((_t182 := 1/10) < (_t183 := braw2_) or _t182 != _t182) else _t183)) or _t184 != _t184) else _t185) if ((m45 >= 6.0) and (abs(braw2_) > (_t186 if ((_t186 := 4.0*se2_) > (_t187 := (1/2)*u_min) or _t186 != _t186) else _t187))) else 0.0)
+        braw2_ = ((-sa2n_*(_c89 + sxa2n_) + sx2n_*(_c89 + saa2n_))/_t157 if (_t157 := det2_) else _div((-sa2n_*(_c89 + sxa2n_) + sx2n_*(_c89 + saa2n_)), _t157))
+        s22_ = (_t158 if ((_t158 := (1/1000000000000)*sxx2n_) > (_t159 := -braw2_*sx2n_ - graw2_*sxa2n_ + sxx2n_) or _t158 != _t158) else _t159)/(_t160 if ((_t160 := 1.0) > (_t161 := m45 + (-2.0)) or _t160 != _t160) else _t161)
+        se2_ = (sqrt(_t163) if (_t163 := (s22_*((1/1000000)*(dt*dt) + saa2n_)/_t162 if (_t162 := det2_) else _div(s22_*((1/1000000)*(dt*dt) + saa2n_), _t162))) >= 0 else nan)
+        seg2_ = (sqrt(_t165) if (_t165 := (s22_*((1/1000000)*(dt*dt) + s112n_)/_t164 if (_t164 := det2_) else _div(s22_*((1/1000000)*(dt*dt) + s112n_), _t164))) >= 0 else nan)
+        g2h_ = ((_t168 if ((_t168 := 1/2) > (_t169 := (_t166 if ((_t166 := 2.0) < (_t167 := graw2_) or _t166 != _t166) else _t167)) or _t168 != _t168) else _t169) if ((m45 >= 6.0) and (seg2_ < (1/4)*abs(graw2_ + (-1.0)))) else 1.0)
+        b2h_ = ((_t172 if ((_t172 := -1/10) > (_t173 := (_t170 if ((_t170 := 1/10) < (_t171 := braw2_) or _t170 != _t170) else _t171)) or _t172 != _t172) else _t173) if ((m45 >= 6.0) and (abs(braw2_) > (_t174 if ((_t174 := 4.0*se2_) > (_t175 := (1/2)*u_min) or _t174 != _t174) else _t175))) else 0.0)
     else:
         size_ = ez_ = need1_ = need2_ = steer1_ = steer2_ = snear_ = scon_ = choice_ = grow2_ = z1eff_ = nstall_ = npend_ = nstatus_ = nmode_ = psi0_ = nsign_ = ntarget_ = tau0_ = nnoise_ = narrive_ = g1h_ = b1h_ = g2h_ = b2h_ = 0.0
     ga1_ = (g1h_ if (over_ > 1/2) else m48 + 1.0)
@@ -2170,8 +2170,8 @@ def crosschain_digital_step_g0(x, m, t, alpha, dt, tol, u_max, u_min, theta, the
     taua_ = (tau0_ if (over_ > 1/2) else tauc_)
     ka_ = (kk_ if (over_ > 1/2) else m11)
     arrivea_ = (narrive_ if (over_ > 1/2) else m19)
-    speedr_ = ((abs(tau0_)/_t190 if (_t190 := (_t188 if ((_t188 := 2.0*dt) > (_t189 := 20.0*lag) or _t188 != _t188) else _t189)) else _div(abs(tau0_), _t190)) if (over_ > 1/2) else m6)
-    speeda_ = (speedr_ if (unit_input > 1/2) else (_t191 if ((_t191 := 1.0) < (_t192 := speedr_) or _t191 != _t191) else _t192))
+    speedr_ = ((abs(tau0_)/_t178 if (_t178 := (_t176 if ((_t176 := 2.0*dt) > (_t177 := 20.0*lag) or _t176 != _t176) else _t177)) else _div(abs(tau0_), _t178)) if (over_ > 1/2) else m6)
+    speeda_ = (speedr_ if (unit_input > 1/2) else (_t179 if ((_t179 := 1.0) < (_t180 := speedr_) or _t179 != _t179) else _t180))
     pseta_ = ((1/2)*pi*_floor(2.0*psi0_/pi + 1/2) if (over_ > 1/2) else m20)
     statuso_ = (m3 if (m3 > 1/2) else (1.0 if (done_b_ > 1/2) else (nstatus_ if (over_ > 1/2) else 0.0)))
     term_ = (1.0 if (statuso_ > 1/2) else 0.0)
@@ -2189,16 +2189,16 @@ def crosschain_digital_step_g0(x, m, t, alpha, dt, tol, u_max, u_min, theta, the
         ub2u_ = 0.0
     else:
         ub2u_ = -_c92*(-_c91*sin_phi_ + 4.0*signa_*(sin_phi_*sin_phi_*sin_phi_))
-    umag_ = (_t195 if ((_t195 := (abs(cos_th_*ub2u_ + sin_th_*ub1u_)/_t193 if (_t193 := ga2_) else _div(abs(cos_th_*ub2u_ + sin_th_*ub1u_), _t193))) > (_t196 := (abs(cos_th_*ub1u_ - sin_th_*ub2u_)/_t194 if (_t194 := ga1_) else _div(abs(cos_th_*ub1u_ - sin_th_*ub2u_), _t194))) or _t195 != _t195) else _t196)
+    umag_ = (_t183 if ((_t183 := (abs(cos_th_*ub2u_ + sin_th_*ub1u_)/_t181 if (_t181 := ga2_) else _div(abs(cos_th_*ub2u_ + sin_th_*ub1u_), _t181))) > (_t184 := (abs(cos_th_*ub1u_ - sin_th_*ub2u_)/_t182 if (_t182 := ga1_) else _div(abs(cos_th_*ub1u_ - sin_th_*ub2u_), _t182))) or _t183 != _t183) else _t184)
     unorm_ = (sqrt((ub1u_*ub1u_) + (ub2u_*ub2u_)) if (unit_input > 1/2) else 0.0)
-    uinv_ = ((1.0/_t197 if (_t197 := unorm_) else _div(1.0, _t197)) if (unorm_ > 0.0) else 0.0)
-    tcap_ = ((_t199 if ((_t199 := uinv_) < (_t200 := ((1/5)/_t198 if (_t198 := (dt*abs(ka_))) else _div((1/5), _t198))) or _t199 != _t199) else _t200) if ((modea_ == 5.0) and (unorm_ > 0.0)) else uinv_)
-    sunit_ = ((_t203 if ((_t203 := speeda_) < (_t204 := tcap_) or _t203 != _t203) else _t204) if ((unit_input > 1/2) and (unorm_ > 0.0)) else (_t201 if ((_t201 := 1.0) < (_t202 := speeda_) or _t201 != _t201) else _t202))
-    sig0_ = ((_t206 if ((_t206 := sunit_) < (_t207 := (u_max/_t205 if (_t205 := umag_) else _div(u_max, _t205))) or _t206 != _t206) else _t207) if ((u_max > 0.0) and (umag_ > 0.0)) else sunit_)
-    sraw_ = (taua_/_t208 if (_t208 := dt) else _div(taua_, _t208))
+    uinv_ = ((1.0/_t185 if (_t185 := unorm_) else _div(1.0, _t185)) if (unorm_ > 0.0) else 0.0)
+    tcap_ = ((_t187 if ((_t187 := uinv_) < (_t188 := ((1/5)/_t186 if (_t186 := (dt*abs(ka_))) else _div((1/5), _t186))) or _t187 != _t187) else _t188) if ((modea_ == 5.0) and (unorm_ > 0.0)) else uinv_)
+    sunit_ = ((_t191 if ((_t191 := speeda_) < (_t192 := tcap_) or _t191 != _t191) else _t192) if ((unit_input > 1/2) and (unorm_ > 0.0)) else (_t189 if ((_t189 := 1.0) < (_t190 := speeda_) or _t189 != _t189) else _t190))
+    sig0_ = ((_t194 if ((_t194 := sunit_) < (_t195 := (u_max/_t193 if (_t193 := umag_) else _div(u_max, _t193))) or _t194 != _t194) else _t195) if ((u_max > 0.0) and (umag_ > 0.0)) else sunit_)
+    sraw_ = (taua_/_t196 if (_t196 := dt) else _div(taua_, _t196))
     land_ = (1.0 if (abs(sraw_) <= (1000000001/1000000000)*sig0_) else 0.0)
-    sig1_ = (_t211 if ((_t211 := -sig0_) > (_t212 := (_t209 if ((_t209 := sig0_) < (_t210 := sraw_) or _t209 != _t209) else _t210)) or _t211 != _t211) else _t212)
-    smin_ = ((_t214 if ((_t214 := sig0_) < (_t215 := (u_min/_t213 if (_t213 := umag_) else _div(u_min, _t213))) or _t214 != _t214) else _t215) if ((u_min > 0.0) and (umag_ > 0.0)) else 0.0)
+    sig1_ = (_t199 if ((_t199 := -sig0_) > (_t200 := (_t197 if ((_t197 := sig0_) < (_t198 := sraw_) or _t197 != _t197) else _t198)) or _t199 != _t199) else _t200)
+    smin_ = ((_t202 if ((_t202 := sig0_) < (_t203 := (u_min/_t201 if (_t201 := umag_) else _div(u_min, _t201))) or _t202 != _t202) else _t203) if ((u_min > 0.0) and (umag_ > 0.0)) else 0.0)
     sig_ = (smin_*(1.0 if (sig1_ >= 0.0) else (-1.0)) if (smin_ > abs(sig1_)) else sig1_)
     dpsi_ = (dt*ka_*sig_*signa_ if (modea_ == 5.0) else 0.0)
     if ((modea_ == 3.0) or (modea_ == 4.0) or (modea_ == 7.0)):
@@ -2206,11 +2206,11 @@ def crosschain_digital_step_g0(x, m, t, alpha, dt, tol, u_max, u_min, theta, the
         perr_ = atan2(sin(_c93), cos(_c93))
     else:
         perr_ = 0.0
-    dband_ = (_t219 if ((_t219 := 1/2000) > (_t220 := (6.0*sighat_/_t218 if (_t218 := (_t216 if ((_t216 := r_) > (_t217 := tol) or _t216 != _t216) else _t217)) else _div(6.0*sighat_, _t218))) or _t219 != _t219) else _t220)
-    mu2h_ = -(_t228 if ((_t228 := (-1.0)) > (_t229 := (_t226 if ((_t226 := 1.0) < (_t227 := ((1/4000)*(perr_ - (_t223 if ((_t223 := -1/2000) > (_t224 := (_t221 if ((_t221 := 1/2000) < (_t222 := perr_) or _t221 != _t221) else _t222)) or _t223 != _t223) else _t224))/_t225 if (_t225 := (dband_*dt)) else _div((1/4000)*(perr_ - (_t223 if ((_t223 := -1/2000) > (_t224 := (_t221 if ((_t221 := 1/2000) < (_t222 := perr_) or _t221 != _t221) else _t222)) or _t223 != _t223) else _t224)), _t225))) or _t226 != _t226) else _t227)) or _t228 != _t228) else _t229)
+    dband_ = (_t207 if ((_t207 := 1/2000) > (_t208 := (6.0*sighat_/_t206 if (_t206 := (_t204 if ((_t204 := r_) > (_t205 := tol) or _t204 != _t204) else _t205)) else _div(6.0*sighat_, _t206))) or _t207 != _t207) else _t208)
+    mu2h_ = -(_t216 if ((_t216 := (-1.0)) > (_t217 := (_t214 if ((_t214 := 1.0) < (_t215 := ((1/4000)*(perr_ - (_t211 if ((_t211 := -1/2000) > (_t212 := (_t209 if ((_t209 := 1/2000) < (_t210 := perr_) or _t209 != _t209) else _t210)) or _t211 != _t211) else _t212))/_t213 if (_t213 := (dband_*dt)) else _div((1/4000)*(perr_ - (_t211 if ((_t211 := -1/2000) > (_t212 := (_t209 if ((_t209 := 1/2000) < (_t210 := perr_) or _t209 != _t209) else _t210)) or _t211 != _t211) else _t212)), _t213))) or _t214 != _t214) else _t215)) or _t216 != _t216) else _t217)
     phim_ = phi_ + (1/2)*(dpsi_ if (modea_ == 5.0) else dt*mu2h_)
     _c94 = r_*sin(phim_)
-    ubf1_ = (-_c94*ka_*sig_*signa_ if (modea_ == 5.0) else (-_c94*mu2h_ + sig_*signa_*((_t230 := cos(phim_))*_t230) if ((modea_ == 3.0) or (modea_ == 4.0) or (modea_ == 7.0)) else sig_*ub1u_))
+    ubf1_ = (-_c94*ka_*sig_*signa_ if (modea_ == 5.0) else (-_c94*mu2h_ + sig_*signa_*((_t218 := cos(phim_))*_t218) if ((modea_ == 3.0) or (modea_ == 4.0) or (modea_ == 7.0)) else sig_*ub1u_))
     _c95 = sig_*signa_
     _c97 = sin(phim_)
     _c98 = (_c97*_c97)
@@ -2235,12 +2235,12 @@ def crosschain_digital_step_g0(x, m, t, alpha, dt, tol, u_max, u_min, theta, the
     _c105 = 9.0*cos_phi_
     g1z_ = (0.0 if (zfix_ <= 1/2) else (-8/15*_c104*(alpha*alpha)*(_c105 + 4.0*(sin_phi_*sin_phi_*sin_phi_*sin_phi_*sin_phi_*sin_phi_) - 12.0*(sin_phi_*sin_phi_*sin_phi_*sin_phi_) + 27.0*(sin_phi_*sin_phi_) + (-9.0)) if (zsel_ > 3/2) else -1/2*_c104*alpha*(_c105*phi_ + 2.0*(sin_phi_*sin_phi_*sin_phi_*sin_phi_*sin_phi_) - 5.0*(sin_phi_*sin_phi_*sin_phi_) + 3.0*sin_phi_)))
     zjump_ = (3.0*pi*alpha*(r_*r_*r_) if ((zclose_ > 1/2) or (zfix_ > 1/2)) else 1.0)
-    z1w_ = (z1_ - zjump_*_floor((z1_/_t231 if (_t231 := zjump_) else _div(z1_, _t231)) + 1/2) if ((zclose_ > 1/2) or (zfix_ > 1/2)) else 0.0)
+    z1w_ = (z1_ - zjump_*_floor((z1_/_t219 if (_t219 := zjump_) else _div(z1_, _t219)) + 1/2) if ((zclose_ > 1/2) or (zfix_ > 1/2)) else 0.0)
     z1c_ = (0.0 if (zfix_ <= 1/2) else (z2_ if (zsel_ > 3/2) else z1w_))
     _c106 = 6.0*sighat_*((r_*r_) + 1.0)
-    zerr_ = z1c_ - (_t234 if ((_t234 := -_c106) > (_t235 := (_t232 if ((_t232 := _c106) < (_t233 := z1c_) or _t232 != _t232) else _t233)) or _t234 != _t234) else _t235)
+    zerr_ = z1c_ - (_t222 if ((_t222 := -_c106) > (_t223 := (_t220 if ((_t220 := _c106) < (_t221 := z1c_) or _t220 != _t220) else _t221)) or _t222 != _t222) else _t223)
     if (zclose_ > 1/2):
-        _c107 = (_t236 if ((_t236 := 1/1000000000000) > (_t237 := ka_*taua_) or _t236 != _t236) else _t237)
+        _c107 = (_t224 if ((_t224 := 1/1000000000000) > (_t225 := ka_*taua_) or _t224 != _t224) else _t225)
         _c108 = _c107*signa_
         _c109 = 0.069431844202973712388*_c108 + phi_
         _c110 = sin(_c109)
@@ -2262,11 +2262,11 @@ def crosschain_digital_step_g0(x, m, t, alpha, dt, tol, u_max, u_min, theta, the
         _c126 = 0.93056815579702628761*_c108 + phi_
         _c127 = sin(_c126)
         _c128 = (_c127*_c127)
-        clg11_ = (1/2)*_c107*((_c118*((_t238 := 9.0*_c109*cos(_c109) + 2.0*(_c110*_c110*_c110*_c110*_c110) - 5.0*(_c110*_c110*_c110) + 3.0*_c110)*_t238)/_t246 if (_t246 := (_t244 if ((_t244 := (_t242 if ((_t242 := 1/5) < (_t243 := _c107) or _t242 != _t242) else _t243)) < (_t245 := (dt/_t241 if (_t241 := (sqrt(_t240) if (_t240 := _c111*_c112 + _c116*((_t239 := _c112*_c114 + _c113)*_t239)) >= 0 else nan)) else _div(dt, _t241))) or _t244 != _t244) else _t245)) else _div(_c118*((_t238 := 9.0*_c109*cos(_c109) + 2.0*(_c110*_c110*_c110*_c110*_c110) - 5.0*(_c110*_c110*_c110) + 3.0*_c110)*_t238), _t246)) + (_c118*((_t247 := 9.0*_c126*cos(_c126) + 2.0*(_c127*_c127*_c127*_c127*_c127) - 5.0*(_c127*_c127*_c127) + 3.0*_c127)*_t247)/_t255 if (_t255 := (_t253 if ((_t253 := (_t251 if ((_t251 := 1/5) < (_t252 := _c107) or _t251 != _t251) else _t252)) < (_t254 := (dt/_t250 if (_t250 := (sqrt(_t249) if (_t249 := _c111*_c128 + _c116*((_t248 := _c113 + _c114*_c128)*_t248)) >= 0 else nan)) else _div(dt, _t250))) or _t253 != _t253) else _t254)) else _div(_c118*((_t247 := 9.0*_c126*cos(_c126) + 2.0*(_c127*_c127*_c127*_c127*_c127) - 5.0*(_c127*_c127*_c127) + 3.0*_c127)*_t247), _t255)) + (_c122*((_t256 := 9.0*_c119*cos(_c119) + 2.0*(_c120*_c120*_c120*_c120*_c120) - 5.0*(_c120*_c120*_c120) + 3.0*_c120)*_t256)/_t264 if (_t264 := (_t262 if ((_t262 := (_t260 if ((_t260 := 1/5) < (_t261 := _c107) or _t260 != _t260) else _t261)) < (_t263 := (dt/_t259 if (_t259 := (sqrt(_t258) if (_t258 := _c111*_c121 + _c116*((_t257 := _c113 + _c114*_c121)*_t257)) >= 0 else nan)) else _div(dt, _t259))) or _t262 != _t262) else _t263)) else _div(_c122*((_t256 := 9.0*_c119*cos(_c119) + 2.0*(_c120*_c120*_c120*_c120*_c120) - 5.0*(_c120*_c120*_c120) + 3.0*_c120)*_t256), _t264)) + (_c122*((_t265 := 9.0*_c123*cos(_c123) + 2.0*(_c124*_c124*_c124*_c124*_c124) - 5.0*(_c124*_c124*_c124) + 3.0*_c124)*_t265)/_t273 if (_t273 := (_t271 if ((_t271 := (_t269 if ((_t269 := 1/5) < (_t270 := _c107) or _t269 != _t269) else _t270)) < (_t272 := (dt/_t268 if (_t268 := (sqrt(_t267) if (_t267 := _c111*_c125 + _c116*((_t266 := _c113 + _c114*_c125)*_t266)) >= 0 else nan)) else _div(dt, _t268))) or _t271 != _t271) else _t272)) else _div(_c122*((_t265 := 9.0*_c123*cos(_c123) + 2.0*(_c124*_c124*_c124*_c124*_c124) - 5.0*(_c124*_c124*_c124) + 3.0*_c124)*_t265), _t273)))
+        clg11_ = (1/2)*_c107*((_c118*((_t226 := 9.0*_c109*cos(_c109) + 2.0*(_c110*_c110*_c110*_c110*_c110) - 5.0*(_c110*_c110*_c110) + 3.0*_c110)*_t226)/_t234 if (_t234 := (_t232 if ((_t232 := (_t230 if ((_t230 := 1/5) < (_t231 := _c107) or _t230 != _t230) else _t231)) < (_t233 := (dt/_t229 if (_t229 := (sqrt(_t228) if (_t228 := _c111*_c112 + _c116*((_t227 := _c112*_c114 + _c113)*_t227)) >= 0 else nan)) else _div(dt, _t229))) or _t232 != _t232) else _t233)) else _div(_c118*((_t226 := 9.0*_c109*cos(_c109) + 2.0*(_c110*_c110*_c110*_c110*_c110) - 5.0*(_c110*_c110*_c110) + 3.0*_c110)*_t226), _t234)) + (_c118*((_t235 := 9.0*_c126*cos(_c126) + 2.0*(_c127*_c127*_c127*_c127*_c127) - 5.0*(_c127*_c127*_c127) + 3.0*_c127)*_t235)/_t243 if (_t243 := (_t241 if ((_t241 := (_t239 if ((_t239 := 1/5) < (_t240 := _c107) or _t239 != _t239) else _t240)) < (_t242 := (dt/_t238 if (_t238 := (sqrt(_t237) if (_t237 := _c111*_c128 + _c116*((_t236 := _c113 + _c114*_c128)*_t236)) >= 0 else nan)) else _div(dt, _t238))) or _t241 != _t241) else _t242)) else _div(_c118*((_t235 := 9.0*_c126*cos(_c126) + 2.0*(_c127*_c127*_c127*_c127*_c127) - 5.0*(_c127*_c127*_c127) + 3.0*_c127)*_t235), _t243)) + (_c122*((_t244 := 9.0*_c119*cos(_c119) + 2.0*(_c120*_c120*_c120*_c120*_c120) - 5.0*(_c120*_c120*_c120) + 3.0*_c120)*_t244)/_t252 if (_t252 := (_t250 if ((_t250 := (_t248 if ((_t248 := 1/5) < (_t249 := _c107) or _t248 != _t248) else _t249)) < (_t251 := (dt/_t247 if (_t247 := (sqrt(_t246) if (_t246 := _c111*_c121 + _c116*((_t245 := _c113 + _c114*_c121)*_t245)) >= 0 else nan)) else _div(dt, _t247))) or _t250 != _t250) else _t251)) else _div(_c122*((_t244 := 9.0*_c119*cos(_c119) + 2.0*(_c120*_c120*_c120*_c120*_c120) - 5.0*(_c120*_c120*_c120) + 3.0*_c120)*_t244), _t252)) + (_c122*((_t253 := 9.0*_c123*cos(_c123) + 2.0*(_c124*_c124*_c124*_c124*_c124) - 5.0*(_c124*_c124*_c124) + 3.0*_c124)*_t253)/_t261 if (_t261 := (_t259 if ((_t259 := (_t257 if ((_t257 := 1/5) < (_t258 := _c107) or _t257 != _t257) else _t258)) < (_t260 := (dt/_t256 if (_t256 := (sqrt(_t255) if (_t255 := _c111*_c125 + _c116*((_t254 := _c113 + _c114*_c125)*_t254)) >= 0 else nan)) else _div(dt, _t256))) or _t259 != _t259) else _t260)) else _div(_c122*((_t253 := 9.0*_c123*cos(_c123) + 2.0*(_c124*_c124*_c124*_c124*_c124) - 5.0*(_c124*_c124*_c124) + 3.0*_c124)*_t253), _t261)))
     else:
         clg11_ = 0.0
     if (zclose_ > 1/2):
-        _c129 = (_t274 if ((_t274 := 1/1000000000000) > (_t275 := ka_*taua_) or _t274 != _t274) else _t275)
+        _c129 = (_t262 if ((_t262 := 1/1000000000000) > (_t263 := ka_*taua_) or _t262 != _t262) else _t263)
         _c130 = (r_*r_)
         _c131 = _c129*signa_
         _c132 = 0.069431844202973712388*_c131 + phi_
@@ -2291,11 +2291,11 @@ def crosschain_digital_step_g0(x, m, t, alpha, dt, tol, u_max, u_min, theta, the
         _c151 = sin(_c150)
         _c152 = (_c151*_c151)
         _c153 = 9.0*cos(_c150)
-        clg12_ = (1/2)*_c129*((_c140*(_c132*_c138 + 2.0*(_c133*_c133*_c133*_c133*_c133) - 5.0*(_c133*_c133*_c133) + 3.0*_c133)*(4.0*(_c133*_c133*_c133*_c133*_c133*_c133) - 12.0*(_c133*_c133*_c133*_c133) + 27.0*_c134 + _c138 + (-9.0))/_t283 if (_t283 := (_t281 if ((_t281 := (_t279 if ((_t279 := 1/5) < (_t280 := _c129) or _t279 != _t279) else _t280)) < (_t282 := (dt/_t278 if (_t278 := (sqrt(_t277) if (_t277 := _c130*_c134 + _c137*((_t276 := _c134*_c136 + _c135)*_t276)) >= 0 else nan)) else _div(dt, _t278))) or _t281 != _t281) else _t282)) else _div(_c140*(_c132*_c138 + 2.0*(_c133*_c133*_c133*_c133*_c133) - 5.0*(_c133*_c133*_c133) + 3.0*_c133)*(4.0*(_c133*_c133*_c133*_c133*_c133*_c133) - 12.0*(_c133*_c133*_c133*_c133) + 27.0*_c134 + _c138 + (-9.0)), _t283)) + (_c140*(_c150*_c153 + 2.0*(_c151*_c151*_c151*_c151*_c151) - 5.0*(_c151*_c151*_c151) + 3.0*_c151)*(4.0*(_c151*_c151*_c151*_c151*_c151*_c151) - 12.0*(_c151*_c151*_c151*_c151) + 27.0*_c152 + _c153 + (-9.0))/_t291 if (_t291 := (_t289 if ((_t289 := (_t287 if ((_t287 := 1/5) < (_t288 := _c129) or _t287 != _t287) else _t288)) < (_t290 := (dt/_t286 if (_t286 := (sqrt(_t285) if (_t285 := _c130*_c152 + _c137*((_t284 := _c135 + _c136*_c152)*_t284)) >= 0 else nan)) else _div(dt, _t286))) or _t289 != _t289) else _t290)) else _div(_c140*(_c150*_c153 + 2.0*(_c151*_c151*_c151*_c151*_c151) - 5.0*(_c151*_c151*_c151) + 3.0*_c151)*(4.0*(_c151*_c151*_c151*_c151*_c151*_c151) - 12.0*(_c151*_c151*_c151*_c151) + 27.0*_c152 + _c153 + (-9.0)), _t291)) + (_c145*(_c141*_c144 + 2.0*(_c142*_c142*_c142*_c142*_c142) - 5.0*(_c142*_c142*_c142) + 3.0*_c142)*(4.0*(_c142*_c142*_c142*_c142*_c142*_c142) - 12.0*(_c142*_c142*_c142*_c142) + 27.0*_c143 + _c144 + (-9.0))/_t299 if (_t299 := (_t297 if ((_t297 := (_t295 if ((_t295 := 1/5) < (_t296 := _c129) or _t295 != _t295) else _t296)) < (_t298 := (dt/_t294 if (_t294 := (sqrt(_t293) if (_t293 := _c130*_c143 + _c137*((_t292 := _c135 + _c136*_c143)*_t292)) >= 0 else nan)) else _div(dt, _t294))) or _t297 != _t297) else _t298)) else _div(_c145*(_c141*_c144 + 2.0*(_c142*_c142*_c142*_c142*_c142) - 5.0*(_c142*_c142*_c142) + 3.0*_c142)*(4.0*(_c142*_c142*_c142*_c142*_c142*_c142) - 12.0*(_c142*_c142*_c142*_c142) + 27.0*_c143 + _c144 + (-9.0)), _t299)) + (_c145*(_c146*_c149 + 2.0*(_c147*_c147*_c147*_c147*_c147) - 5.0*(_c147*_c147*_c147) + 3.0*_c147)*(4.0*(_c147*_c147*_c147*_c147*_c147*_c147) - 12.0*(_c147*_c147*_c147*_c147) + 27.0*_c148 + _c149 + (-9.0))/_t307 if (_t307 := (_t305 if ((_t305 := (_t303 if ((_t303 := 1/5) < (_t304 := _c129) or _t303 != _t303) else _t304)) < (_t306 := (dt/_t302 if (_t302 := (sqrt(_t301) if (_t301 := _c130*_c148 + _c137*((_t300 := _c135 + _c136*_c148)*_t300)) >= 0 else nan)) else _div(dt, _t302))) or _t305 != _t305) else _t306)) else _div(_c145*(_c146*_c149 + 2.0*(_c147*_c147*_c147*_c147*_c147) - 5.0*(_c147*_c147*_c147) + 3.0*_c147)*(4.0*(_c147*_c147*_c147*_c147*_c147*_c147) - 12.0*(_c147*_c147*_c147*_c147) + 27.0*_c148 + _c149 + (-9.0)), _t307)))
+        clg12_ = (1/2)*_c129*((_c140*(_c132*_c138 + 2.0*(_c133*_c133*_c133*_c133*_c133) - 5.0*(_c133*_c133*_c133) + 3.0*_c133)*(4.0*(_c133*_c133*_c133*_c133*_c133*_c133) - 12.0*(_c133*_c133*_c133*_c133) + 27.0*_c134 + _c138 + (-9.0))/_t271 if (_t271 := (_t269 if ((_t269 := (_t267 if ((_t267 := 1/5) < (_t268 := _c129) or _t267 != _t267) else _t268)) < (_t270 := (dt/_t266 if (_t266 := (sqrt(_t265) if (_t265 := _c130*_c134 + _c137*((_t264 := _c134*_c136 + _c135)*_t264)) >= 0 else nan)) else _div(dt, _t266))) or _t269 != _t269) else _t270)) else _div(_c140*(_c132*_c138 + 2.0*(_c133*_c133*_c133*_c133*_c133) - 5.0*(_c133*_c133*_c133) + 3.0*_c133)*(4.0*(_c133*_c133*_c133*_c133*_c133*_c133) - 12.0*(_c133*_c133*_c133*_c133) + 27.0*_c134 + _c138 + (-9.0)), _t271)) + (_c140*(_c150*_c153 + 2.0*(_c151*_c151*_c151*_c151*_c151) - 5.0*(_c151*_c151*_c151) + 3.0*_c151)*(4.0*(_c151*_c151*_c151*_c151*_c151*_c151) - 12.0*(_c151*_c151*_c151*_c151) + 27.0*_c152 + _c153 + (-9.0))/_t279 if (_t279 := (_t277 if ((_t277 := (_t275 if ((_t275 := 1/5) < (_t276 := _c129) or _t275 != _t275) else _t276)) < (_t278 := (dt/_t274 if (_t274 := (sqrt(_t273) if (_t273 := _c130*_c152 + _c137*((_t272 := _c135 + _c136*_c152)*_t272)) >= 0 else nan)) else _div(dt, _t274))) or _t277 != _t277) else _t278)) else _div(_c140*(_c150*_c153 + 2.0*(_c151*_c151*_c151*_c151*_c151) - 5.0*(_c151*_c151*_c151) + 3.0*_c151)*(4.0*(_c151*_c151*_c151*_c151*_c151*_c151) - 12.0*(_c151*_c151*_c151*_c151) + 27.0*_c152 + _c153 + (-9.0)), _t279)) + (_c145*(_c141*_c144 + 2.0*(_c142*_c142*_c142*_c142*_c142) - 5.0*(_c142*_c142*_c142) + 3.0*_c142)*(4.0*(_c142*_c142*_c142*_c142*_c142*_c142) - 12.0*(_c142*_c142*_c142*_c142) + 27.0*_c143 + _c144 + (-9.0))/_t287 if (_t287 := (_t285 if ((_t285 := (_t283 if ((_t283 := 1/5) < (_t284 := _c129) or _t283 != _t283) else _t284)) < (_t286 := (dt/_t282 if (_t282 := (sqrt(_t281) if (_t281 := _c130*_c143 + _c137*((_t280 := _c135 + _c136*_c143)*_t280)) >= 0 else nan)) else _div(dt, _t282))) or _t285 != _t285) else _t286)) else _div(_c145*(_c141*_c144 + 2.0*(_c142*_c142*_c142*_c142*_c142) - 5.0*(_c142*_c142*_c142) + 3.0*_c142)*(4.0*(_c142*_c142*_c142*_c142*_c142*_c142) - 12.0*(_c142*_c142*_c142*_c142) + 27.0*_c143 + _c144 + (-9.0)), _t287)) + (_c145*(_c146*_c149 + 2.0*(_c147*_c147*_c147*_c147*_c147) - 5.0*(_c147*_c147*_c147) + 3.0*_c147)*(4.0*(_c147*_c147*_c147*_c147*_c147*_c147) - 12.0*(_c147*_c147*_c147*_c147) + 27.0*_c148 + _c149 + (-9.0))/_t295 if (_t295 := (_t293 if ((_t293 := (_t291 if ((_t291 := 1/5) < (_t292 := _c129) or _t291 != _t291) else _t292)) < (_t294 := (dt/_t290 if (_t290 := (sqrt(_t289) if (_t289 := _c130*_c148 + _c137*((_t288 := _c135 + _c136*_c148)*_t288)) >= 0 else nan)) else _div(dt, _t290))) or _t293 != _t293) else _t294)) else _div(_c145*(_c146*_c149 + 2.0*(_c147*_c147*_c147*_c147*_c147) - 5.0*(_c147*_c147*_c147) + 3.0*_c147)*(4.0*(_c147*_c147*_c147*_c147*_c147*_c147) - 12.0*(_c147*_c147*_c147*_c147) + 27.0*_c148 + _c149 + (-9.0)), _t295)))
     else:
         clg12_ = 0.0
     if (zclose_ > 1/2):
-        _c154 = (_t308 if ((_t308 := 1/1000000000000) > (_t309 := ka_*taua_) or _t308 != _t308) else _t309)
+        _c154 = (_t296 if ((_t296 := 1/1000000000000) > (_t297 := ka_*taua_) or _t296 != _t296) else _t297)
         _c155 = _c154*signa_
         _c156 = 0.069431844202973712388*_c155 + phi_
         _c157 = sin(_c156)
@@ -2316,11 +2316,11 @@ def crosschain_digital_step_g0(x, m, t, alpha, dt, tol, u_max, u_min, theta, the
         _c172 = 0.93056815579702628761*_c155 + phi_
         _c173 = sin(_c172)
         _c174 = (_c173*_c173)
-        clg22_ = (1/2)*_c154*((_c164*((_t310 := 4.0*(_c157*_c157*_c157*_c157*_c157*_c157) - 12.0*(_c157*_c157*_c157*_c157) + 27.0*_c158 + 9.0*cos(_c156) + (-9.0))*_t310)/_t318 if (_t318 := (_t316 if ((_t316 := (_t314 if ((_t314 := 1/5) < (_t315 := _c154) or _t314 != _t314) else _t315)) < (_t317 := (dt/_t313 if (_t313 := (sqrt(_t312) if (_t312 := _c158*_c159 + _c162*((_t311 := _c158*_c161 + _c160)*_t311)) >= 0 else nan)) else _div(dt, _t313))) or _t316 != _t316) else _t317)) else _div(_c164*((_t310 := 4.0*(_c157*_c157*_c157*_c157*_c157*_c157) - 12.0*(_c157*_c157*_c157*_c157) + 27.0*_c158 + 9.0*cos(_c156) + (-9.0))*_t310), _t318)) + (_c164*((_t319 := 4.0*(_c173*_c173*_c173*_c173*_c173*_c173) - 12.0*(_c173*_c173*_c173*_c173) + 27.0*_c174 + 9.0*cos(_c172) + (-9.0))*_t319)/_t327 if (_t327 := (_t325 if ((_t325 := (_t323 if ((_t323 := 1/5) < (_t324 := _c154) or _t323 != _t323) else _t324)) < (_t326 := (dt/_t322 if (_t322 := (sqrt(_t321) if (_t321 := _c159*_c174 + _c162*((_t320 := _c160 + _c161*_c174)*_t320)) >= 0 else nan)) else _div(dt, _t322))) or _t325 != _t325) else _t326)) else _div(_c164*((_t319 := 4.0*(_c173*_c173*_c173*_c173*_c173*_c173) - 12.0*(_c173*_c173*_c173*_c173) + 27.0*_c174 + 9.0*cos(_c172) + (-9.0))*_t319), _t327)) + (_c168*((_t328 := 4.0*(_c166*_c166*_c166*_c166*_c166*_c166) - 12.0*(_c166*_c166*_c166*_c166) + 27.0*_c167 + 9.0*cos(_c165) + (-9.0))*_t328)/_t336 if (_t336 := (_t334 if ((_t334 := (_t332 if ((_t332 := 1/5) < (_t333 := _c154) or _t332 != _t332) else _t333)) < (_t335 := (dt/_t331 if (_t331 := (sqrt(_t330) if (_t330 := _c159*_c167 + _c162*((_t329 := _c160 + _c161*_c167)*_t329)) >= 0 else nan)) else _div(dt, _t331))) or _t334 != _t334) else _t335)) else _div(_c168*((_t328 := 4.0*(_c166*_c166*_c166*_c166*_c166*_c166) - 12.0*(_c166*_c166*_c166*_c166) + 27.0*_c167 + 9.0*cos(_c165) + (-9.0))*_t328), _t336)) + (_c168*((_t337 := 4.0*(_c170*_c170*_c170*_c170*_c170*_c170) - 12.0*(_c170*_c170*_c170*_c170) + 27.0*_c171 + 9.0*cos(_c169) + (-9.0))*_t337)/_t345 if (_t345 := (_t343 if ((_t343 := (_t341 if ((_t341 := 1/5) < (_t342 := _c154) or _t341 != _t341) else _t342)) < (_t344 := (dt/_t340 if (_t340 := (sqrt(_t339) if (_t339 := _c159*_c171 + _c162*((_t338 := _c160 + _c161*_c171)*_t338)) >= 0 else nan)) else _div(dt, _t340))) or _t343 != _t343) else _t344)) else _div(_c168*((_t337 := 4.0*(_c170*_c170*_c170*_c170*_c170*_c170) - 12.0*(_c170*_c170*_c170*_c170) + 27.0*_c171 + 9.0*cos(_c169) + (-9.0))*_t337), _t345)))
+        clg22_ = (1/2)*_c154*((_c164*((_t298 := 4.0*(_c157*_c157*_c157*_c157*_c157*_c157) - 12.0*(_c157*_c157*_c157*_c157) + 27.0*_c158 + 9.0*cos(_c156) + (-9.0))*_t298)/_t306 if (_t306 := (_t304 if ((_t304 := (_t302 if ((_t302 := 1/5) < (_t303 := _c154) or _t302 != _t302) else _t303)) < (_t305 := (dt/_t301 if (_t301 := (sqrt(_t300) if (_t300 := _c158*_c159 + _c162*((_t299 := _c158*_c161 + _c160)*_t299)) >= 0 else nan)) else _div(dt, _t301))) or _t304 != _t304) else _t305)) else _div(_c164*((_t298 := 4.0*(_c157*_c157*_c157*_c157*_c157*_c157) - 12.0*(_c157*_c157*_c157*_c157) + 27.0*_c158 + 9.0*cos(_c156) + (-9.0))*_t298), _t306)) + (_c164*((_t307 := 4.0*(_c173*_c173*_c173*_c173*_c173*_c173) - 12.0*(_c173*_c173*_c173*_c173) + 27.0*_c174 + 9.0*cos(_c172) + (-9.0))*_t307)/_t315 if (_t315 := (_t313 if ((_t313 := (_t311 if ((_t311 := 1/5) < (_t312 := _c154) or _t311 != _t311) else _t312)) < (_t314 := (dt/_t310 if (_t310 := (sqrt(_t309) if (_t309 := _c159*_c174 + _c162*((_t308 := _c160 + _c161*_c174)*_t308)) >= 0 else nan)) else _div(dt, _t310))) or _t313 != _t313) else _t314)) else _div(_c164*((_t307 := 4.0*(_c173*_c173*_c173*_c173*_c173*_c173) - 12.0*(_c173*_c173*_c173*_c173) + 27.0*_c174 + 9.0*cos(_c172) + (-9.0))*_t307), _t315)) + (_c168*((_t316 := 4.0*(_c166*_c166*_c166*_c166*_c166*_c166) - 12.0*(_c166*_c166*_c166*_c166) + 27.0*_c167 + 9.0*cos(_c165) + (-9.0))*_t316)/_t324 if (_t324 := (_t322 if ((_t322 := (_t320 if ((_t320 := 1/5) < (_t321 := _c154) or _t320 != _t320) else _t321)) < (_t323 := (dt/_t319 if (_t319 := (sqrt(_t318) if (_t318 := _c159*_c167 + _c162*((_t317 := _c160 + _c161*_c167)*_t317)) >= 0 else nan)) else _div(dt, _t319))) or _t322 != _t322) else _t323)) else _div(_c168*((_t316 := 4.0*(_c166*_c166*_c166*_c166*_c166*_c166) - 12.0*(_c166*_c166*_c166*_c166) + 27.0*_c167 + 9.0*cos(_c165) + (-9.0))*_t316), _t324)) + (_c168*((_t325 := 4.0*(_c170*_c170*_c170*_c170*_c170*_c170) - 12.0*(_c170*_c170*_c170*_c170) + 27.0*_c171 + 9.0*cos(_c169) + (-9.0))*_t325)/_t333 if (_t333 := (_t331 if ((_t331 := (_t329 if ((_t329 := 1/5) < (_t330 := _c154) or _t329 != _t329) else _t330)) < (_t332 := (dt/_t328 if (_t328 := (sqrt(_t327) if (_t327 := _c159*_c171 + _c162*((_t326 := _c160 + _c161*_c171)*_t326)) >= 0 else nan)) else _div(dt, _t328))) or _t331 != _t331) else _t332)) else _div(_c168*((_t325 := 4.0*(_c170*_c170*_c170*_c170*_c170*_c170) - 12.0*(_c170*_c170*_c170*_c170) + 27.0*_c171 + 9.0*cos(_c169) + (-9.0))*_t325), _t333)))
     else:
         clg22_ = 0.0
     if (zclose_ > 1/2):
-        _c175 = (_t346 if ((_t346 := 1/1000000000000) > (_t347 := ka_*taua_) or _t346 != _t346) else _t347)
+        _c175 = (_t334 if ((_t334 := 1/1000000000000) > (_t335 := ka_*taua_) or _t334 != _t334) else _t335)
         _c176 = (r_*r_)
         _c177 = _c175*signa_
         _c178 = 0.069431844202973712388*_c177 + phi_
@@ -2330,7 +2330,7 @@ def crosschain_digital_step_g0(x, m, t, alpha, dt, tol, u_max, u_min, theta, the
         _c182 = -3.0*r_
         _c183 = 6.0*r_
         _c184 = (4/9)*(alpha*alpha)
-        _c185 = (_t353 if ((_t353 := (_t351 if ((_t351 := 1/5) < (_t352 := _c175) or _t351 != _t351) else _t352)) < (_t354 := (dt/_t350 if (_t350 := (sqrt(_t349) if (_t349 := _c181 + _c184*((_t348 := _c180*_c183 + _c182)*_t348)) >= 0 else nan)) else _div(dt, _t350))) or _t353 != _t353) else _t354)
+        _c185 = (_t341 if ((_t341 := (_t339 if ((_t339 := 1/5) < (_t340 := _c175) or _t339 != _t339) else _t340)) < (_t342 := (dt/_t338 if (_t338 := (sqrt(_t337) if (_t337 := _c181 + _c184*((_t336 := _c180*_c183 + _c182)*_t336)) >= 0 else nan)) else _div(dt, _t338))) or _t341 != _t341) else _t342)
         _c186 = cos(_c178)
         _c187 = _c179*_c186
         _c188 = (r_*r_*r_)
@@ -2373,13 +2373,13 @@ def crosschain_digital_step_g0(x, m, t, alpha, dt, tol, u_max, u_min, theta, the
         _c225 = _c181*_c209
         _c226 = cos(_c196)
         _c227 = _c208*d_ + _c224*_c226 + _c224 - 2.0*_c225
-        _c228 = ((3/4)/_t355 if (_t355 := (_c176*alpha)) else _div((3/4), _t355))
-        _c229 = (_c228/_t356 if (_t356 := (-_c194 + 2.0*_c201 + 2.0)) else _div(_c228, _t356))
+        _c228 = ((3/4)/_t343 if (_t343 := (_c176*alpha)) else _div((3/4), _t343))
+        _c229 = (_c228/_t344 if (_t344 := (-_c194 + 2.0*_c201 + 2.0)) else _div(_c228, _t344))
         _c230 = 0.3300094782075718676*_c177 + phi_
         _c231 = sin(_c230)
         _c232 = (_c231*_c231)
         _c233 = _c176*_c232
-        _c234 = (_t362 if ((_t362 := (_t360 if ((_t360 := 1/5) < (_t361 := _c175) or _t360 != _t360) else _t361)) < (_t363 := (dt/_t359 if (_t359 := (sqrt(_t358) if (_t358 := _c184*((_t357 := _c182 + _c183*_c232)*_t357) + _c233) >= 0 else nan)) else _div(dt, _t359))) or _t362 != _t362) else _t363)
+        _c234 = (_t350 if ((_t350 := (_t348 if ((_t348 := 1/5) < (_t349 := _c175) or _t348 != _t348) else _t349)) < (_t351 := (dt/_t347 if (_t347 := (sqrt(_t346) if (_t346 := _c184*((_t345 := _c182 + _c183*_c232)*_t345) + _c233) >= 0 else nan)) else _div(dt, _t347))) or _t350 != _t350) else _t351)
         _c235 = cos(_c230)
         _c236 = _c231*_c235
         _c237 = (_c235*_c235*_c235)
@@ -2407,12 +2407,12 @@ def crosschain_digital_step_g0(x, m, t, alpha, dt, tol, u_max, u_min, theta, the
         _c259 = _c233*_c249
         _c260 = cos(_c240)
         _c261 = _c248*d_ + _c258*_c260 + _c258 - 2.0*_c259
-        _c262 = (_c228/_t364 if (_t364 := (-_c239 + 2.0*_c243 + 2.0)) else _div(_c228, _t364))
+        _c262 = (_c228/_t352 if (_t352 := (-_c239 + 2.0*_c243 + 2.0)) else _div(_c228, _t352))
         _c263 = 0.6699905217924281324*_c177 + phi_
         _c264 = sin(_c263)
         _c265 = (_c264*_c264)
         _c266 = _c176*_c265
-        _c267 = (_t370 if ((_t370 := (_t368 if ((_t368 := 1/5) < (_t369 := _c175) or _t368 != _t368) else _t369)) < (_t371 := (dt/_t367 if (_t367 := (sqrt(_t366) if (_t366 := _c184*((_t365 := _c182 + _c183*_c265)*_t365) + _c266) >= 0 else nan)) else _div(dt, _t367))) or _t370 != _t370) else _t371)
+        _c267 = (_t358 if ((_t358 := (_t356 if ((_t356 := 1/5) < (_t357 := _c175) or _t356 != _t356) else _t357)) < (_t359 := (dt/_t355 if (_t355 := (sqrt(_t354) if (_t354 := _c184*((_t353 := _c182 + _c183*_c265)*_t353) + _c266) >= 0 else nan)) else _div(dt, _t355))) or _t358 != _t358) else _t359)
         _c268 = cos(_c263)
         _c269 = _c264*_c268
         _c270 = (_c268*_c268*_c268)
@@ -2440,12 +2440,12 @@ def crosschain_digital_step_g0(x, m, t, alpha, dt, tol, u_max, u_min, theta, the
         _c292 = _c266*_c282
         _c293 = cos(_c273)
         _c294 = _c281*d_ + _c291*_c293 + _c291 - 2.0*_c292
-        _c295 = (_c228/_t372 if (_t372 := (-_c272 + 2.0*_c276 + 2.0)) else _div(_c228, _t372))
+        _c295 = (_c228/_t360 if (_t360 := (-_c272 + 2.0*_c276 + 2.0)) else _div(_c228, _t360))
         _c296 = 0.93056815579702628761*_c177 + phi_
         _c297 = sin(_c296)
         _c298 = (_c297*_c297)
         _c299 = _c176*_c298
-        _c300 = (_t378 if ((_t378 := (_t376 if ((_t376 := 1/5) < (_t377 := _c175) or _t376 != _t376) else _t377)) < (_t379 := (dt/_t375 if (_t375 := (sqrt(_t374) if (_t374 := _c184*((_t373 := _c182 + _c183*_c298)*_t373) + _c299) >= 0 else nan)) else _div(dt, _t375))) or _t378 != _t378) else _t379)
+        _c300 = (_t366 if ((_t366 := (_t364 if ((_t364 := 1/5) < (_t365 := _c175) or _t364 != _t364) else _t365)) < (_t367 := (dt/_t363 if (_t363 := (sqrt(_t362) if (_t362 := _c184*((_t361 := _c182 + _c183*_c298)*_t361) + _c299) >= 0 else nan)) else _div(dt, _t363))) or _t366 != _t366) else _t367)
         _c301 = cos(_c296)
         _c302 = _c297*_c301
         _c303 = (_c301*_c301*_c301)
@@ -2473,7 +2473,7 @@ def crosschain_digital_step_g0(x, m, t, alpha, dt, tol, u_max, u_min, theta, the
         _c325 = _c299*_c315
         _c326 = cos(_c306)
         _c327 = _c314*d_ + _c324*_c326 + _c324 - 2.0*_c325
-        _c328 = (_c228/_t380 if (_t380 := (-_c305 + 2.0*_c309 + 2.0)) else _div(_c228, _t380))
+        _c328 = (_c228/_t368 if (_t368 := (-_c305 + 2.0*_c309 + 2.0)) else _div(_c228, _t368))
         _c329 = (4/9)*_c189
         _c330 = (1/8)*_c197
         _c331 = _c180*_c206 - _c211*alpha + _c213*_c226
@@ -2498,7 +2498,7 @@ def crosschain_digital_step_g0(x, m, t, alpha, dt, tol, u_max, u_min, theta, the
     else:
         clz1_ = 0.0
     if (zclose_ > 1/2):
-        _c349 = (_t381 if ((_t381 := 1/1000000000000) > (_t382 := ka_*taua_) or _t381 != _t381) else _t382)
+        _c349 = (_t369 if ((_t369 := 1/1000000000000) > (_t370 := ka_*taua_) or _t369 != _t369) else _t370)
         _c350 = (r_*r_)
         _c351 = _c349*signa_
         _c352 = 0.069431844202973712388*_c351 + phi_
@@ -2509,7 +2509,7 @@ def crosschain_digital_step_g0(x, m, t, alpha, dt, tol, u_max, u_min, theta, the
         _c357 = 6.0*r_
         _c358 = (alpha*alpha)
         _c359 = (4/9)*_c358
-        _c360 = (_t388 if ((_t388 := (_t386 if ((_t386 := 1/5) < (_t387 := _c349) or _t386 != _t386) else _t387)) < (_t389 := (dt/_t385 if (_t385 := (sqrt(_t384) if (_t384 := _c355 + _c359*((_t383 := _c354*_c357 + _c356)*_t383)) >= 0 else nan)) else _div(dt, _t385))) or _t388 != _t388) else _t389)
+        _c360 = (_t376 if ((_t376 := (_t374 if ((_t374 := 1/5) < (_t375 := _c349) or _t374 != _t374) else _t375)) < (_t377 := (dt/_t373 if (_t373 := (sqrt(_t372) if (_t372 := _c355 + _c359*((_t371 := _c354*_c357 + _c356)*_t371)) >= 0 else nan)) else _div(dt, _t373))) or _t376 != _t376) else _t377)
         _c361 = (d_*d_)
         _c362 = cos(_c352)
         _c363 = _c361*_c362
@@ -2578,13 +2578,13 @@ def crosschain_digital_step_g0(x, m, t, alpha, dt, tol, u_max, u_min, theta, the
         _c426 = _c400*_c420
         _c427 = -_c383*_c402 - _c385*_c426
         _c428 = 8.0*_c350*_c353*_c358*_c420 + 2.0*_c350*_c354*_c358*_c362*_c383 - 2.0*_c380*_c426 - _c383*_c385*_c412 - _c383*_c417*alpha - _c411*_c412*_c420
-        _c429 = ((3/4)/_t390 if (_t390 := (_c350*alpha)) else _div((3/4), _t390))
-        _c430 = (_c429/_t391 if (_t391 := (-_c378 + 2.0*_c398 + 2.0)) else _div(_c429, _t391))
+        _c429 = ((3/4)/_t378 if (_t378 := (_c350*alpha)) else _div((3/4), _t378))
+        _c430 = (_c429/_t379 if (_t379 := (-_c378 + 2.0*_c398 + 2.0)) else _div(_c429, _t379))
         _c431 = 0.3300094782075718676*_c351 + phi_
         _c432 = sin(_c431)
         _c433 = (_c432*_c432)
         _c434 = _c350*_c433
-        _c435 = (_t397 if ((_t397 := (_t395 if ((_t395 := 1/5) < (_t396 := _c349) or _t395 != _t395) else _t396)) < (_t398 := (dt/_t394 if (_t394 := (sqrt(_t393) if (_t393 := _c359*((_t392 := _c356 + _c357*_c433)*_t392) + _c434) >= 0 else nan)) else _div(dt, _t394))) or _t397 != _t397) else _t398)
+        _c435 = (_t385 if ((_t385 := (_t383 if ((_t383 := 1/5) < (_t384 := _c349) or _t383 != _t383) else _t384)) < (_t386 := (dt/_t382 if (_t382 := (sqrt(_t381) if (_t381 := _c359*((_t380 := _c356 + _c357*_c433)*_t380) + _c434) >= 0 else nan)) else _div(dt, _t382))) or _t385 != _t385) else _t386)
         _c436 = cos(_c431)
         _c437 = _c361*_c436
         _c438 = _c365*_c432
@@ -2627,12 +2627,12 @@ def crosschain_digital_step_g0(x, m, t, alpha, dt, tol, u_max, u_min, theta, the
         _c475 = _c400*_c471
         _c476 = -_c446*_c459 - _c448*_c475
         _c477 = 8.0*_c350*_c358*_c432*_c471 + 2.0*_c350*_c358*_c433*_c436*_c446 - _c412*_c446*_c448 - _c412*_c465*_c471 - 2.0*_c444*_c475 - _c446*_c468*alpha
-        _c478 = (_c429/_t399 if (_t399 := (-_c442 + 2.0*_c456 + 2.0)) else _div(_c429, _t399))
+        _c478 = (_c429/_t387 if (_t387 := (-_c442 + 2.0*_c456 + 2.0)) else _div(_c429, _t387))
         _c479 = 0.6699905217924281324*_c351 + phi_
         _c480 = sin(_c479)
         _c481 = (_c480*_c480)
         _c482 = _c350*_c481
-        _c483 = (_t405 if ((_t405 := (_t403 if ((_t403 := 1/5) < (_t404 := _c349) or _t403 != _t403) else _t404)) < (_t406 := (dt/_t402 if (_t402 := (sqrt(_t401) if (_t401 := _c359*((_t400 := _c356 + _c357*_c481)*_t400) + _c482) >= 0 else nan)) else _div(dt, _t402))) or _t405 != _t405) else _t406)
+        _c483 = (_t393 if ((_t393 := (_t391 if ((_t391 := 1/5) < (_t392 := _c349) or _t391 != _t391) else _t392)) < (_t394 := (dt/_t390 if (_t390 := (sqrt(_t389) if (_t389 := _c359*((_t388 := _c356 + _c357*_c481)*_t388) + _c482) >= 0 else nan)) else _div(dt, _t390))) or _t393 != _t393) else _t394)
         _c484 = cos(_c479)
         _c485 = _c361*_c484
         _c486 = _c365*_c480
@@ -2674,12 +2674,12 @@ def crosschain_digital_step_g0(x, m, t, alpha, dt, tol, u_max, u_min, theta, the
         _c522 = _c400*_c518
         _c523 = -_c493*_c506 - _c495*_c522
         _c524 = 8.0*_c350*_c358*_c480*_c518 + 2.0*_c350*_c358*_c481*_c484*_c493 - _c412*_c493*_c495 - _c412*_c512*_c518 - 2.0*_c491*_c522 - _c493*_c515*alpha
-        _c525 = (_c429/_t407 if (_t407 := (-_c490 + 2.0*_c503 + 2.0)) else _div(_c429, _t407))
+        _c525 = (_c429/_t395 if (_t395 := (-_c490 + 2.0*_c503 + 2.0)) else _div(_c429, _t395))
         _c526 = 0.93056815579702628761*_c351 + phi_
         _c527 = sin(_c526)
         _c528 = (_c527*_c527)
         _c529 = _c350*_c528
-        _c530 = (_t413 if ((_t413 := (_t411 if ((_t411 := 1/5) < (_t412 := _c349) or _t411 != _t411) else _t412)) < (_t414 := (dt/_t410 if (_t410 := (sqrt(_t409) if (_t409 := _c359*((_t408 := _c356 + _c357*_c528)*_t408) + _c529) >= 0 else nan)) else _div(dt, _t410))) or _t413 != _t413) else _t414)
+        _c530 = (_t401 if ((_t401 := (_t399 if ((_t399 := 1/5) < (_t400 := _c349) or _t399 != _t399) else _t400)) < (_t402 := (dt/_t398 if (_t398 := (sqrt(_t397) if (_t397 := _c359*((_t396 := _c356 + _c357*_c528)*_t396) + _c529) >= 0 else nan)) else _div(dt, _t398))) or _t401 != _t401) else _t402)
         _c531 = cos(_c526)
         _c532 = _c361*_c531
         _c533 = _c365*_c527
@@ -2721,7 +2721,7 @@ def crosschain_digital_step_g0(x, m, t, alpha, dt, tol, u_max, u_min, theta, the
         _c569 = _c400*_c565
         _c570 = -_c540*_c553 - _c542*_c569
         _c571 = 8.0*_c350*_c358*_c527*_c565 + 2.0*_c350*_c358*_c528*_c531*_c540 - _c412*_c540*_c542 - _c412*_c559*_c565 - 2.0*_c538*_c569 - _c540*_c562*alpha
-        _c572 = (_c429/_t415 if (_t415 := (-_c537 + 2.0*_c550 + 2.0)) else _div(_c429, _t415))
+        _c572 = (_c429/_t403 if (_t403 := (-_c537 + 2.0*_c550 + 2.0)) else _div(_c429, _t403))
         _c573 = (2/3)*_c372
         _c574 = _c366*_c383
         _c575 = (1/4)*d_
@@ -2748,21 +2748,21 @@ def crosschain_digital_step_g0(x, m, t, alpha, dt, tol, u_max, u_min, theta, the
     else:
         clz2_ = 0.0
     _c595 = 6.0*sighat_*((r_*r_) + 1.0)
-    cle1_ = clz1_ - (_t418 if ((_t418 := -_c595) > (_t419 := (_t416 if ((_t416 := _c595) < (_t417 := clz1_) or _t416 != _t416) else _t417)) or _t418 != _t418) else _t419)
+    cle1_ = clz1_ - (_t406 if ((_t406 := -_c595) > (_t407 := (_t404 if ((_t404 := _c595) < (_t405 := clz1_) or _t404 != _t404) else _t405)) or _t406 != _t406) else _t407)
     _c596 = 6.0*sighat_*((r_*r_) + 1.0)
-    cle2_ = clz2_ - (_t422 if ((_t422 := -_c596) > (_t423 := (_t420 if ((_t420 := _c596) < (_t421 := clz2_) or _t420 != _t420) else _t421)) or _t422 != _t422) else _t423)
+    cle2_ = clz2_ - (_t410 if ((_t410 := -_c596) > (_t411 := (_t408 if ((_t408 := _c596) < (_t409 := clz2_) or _t408 != _t408) else _t409)) or _t410 != _t410) else _t411)
     cldet_ = clg11_*clg22_ - (clg12_*clg12_)
     _c597 = (r_*r_)
     _c598 = 9.0*cos_phi_
     _c599 = (1/2)*_c597*alpha*(_c598*phi_ + 2.0*(sin_phi_*sin_phi_*sin_phi_*sin_phi_*sin_phi_) - 5.0*(sin_phi_*sin_phi_*sin_phi_) + 3.0*sin_phi_)
     _c600 = (zclose_ > 1/2)
-    clmu_ = ((((8/15)*_c597*(alpha*alpha)*(-cle1_*clg12_ + cle2_*clg11_)*(_c598 + 4.0*(sin_phi_*sin_phi_*sin_phi_*sin_phi_*sin_phi_*sin_phi_) - 12.0*(sin_phi_*sin_phi_*sin_phi_*sin_phi_) + 27.0*(sin_phi_*sin_phi_) + (-9.0)) + _c599*(cle1_*clg22_ - cle2_*clg12_))/_t425 if (_t425 := cldet_) else _div(((8/15)*_c597*(alpha*alpha)*(-cle1_*clg12_ + cle2_*clg11_)*(_c598 + 4.0*(sin_phi_*sin_phi_*sin_phi_*sin_phi_*sin_phi_*sin_phi_) - 12.0*(sin_phi_*sin_phi_*sin_phi_*sin_phi_) + 27.0*(sin_phi_*sin_phi_) + (-9.0)) + _c599*(cle1_*clg22_ - cle2_*clg12_)), _t425)) if (_c600 and (cldet_ > (1/100)*clg11_*clg22_)) else ((_c599*cle1_/_t424 if (_t424 := clg11_) else _div(_c599*cle1_, _t424)) if (_c600 and (clg11_ > 0.0)) else 0.0))
+    clmu_ = ((((8/15)*_c597*(alpha*alpha)*(-cle1_*clg12_ + cle2_*clg11_)*(_c598 + 4.0*(sin_phi_*sin_phi_*sin_phi_*sin_phi_*sin_phi_*sin_phi_) - 12.0*(sin_phi_*sin_phi_*sin_phi_*sin_phi_) + 27.0*(sin_phi_*sin_phi_) + (-9.0)) + _c599*(cle1_*clg22_ - cle2_*clg12_))/_t413 if (_t413 := cldet_) else _div(((8/15)*_c597*(alpha*alpha)*(-cle1_*clg12_ + cle2_*clg11_)*(_c598 + 4.0*(sin_phi_*sin_phi_*sin_phi_*sin_phi_*sin_phi_*sin_phi_) - 12.0*(sin_phi_*sin_phi_*sin_phi_*sin_phi_) + 27.0*(sin_phi_*sin_phi_) + (-9.0)) + _c599*(cle1_*clg22_ - cle2_*clg12_)), _t413)) if (_c600 and (cldet_ > (1/100)*clg11_*clg22_)) else ((_c599*cle1_/_t412 if (_t412 := clg11_) else _div(_c599*cle1_, _t412)) if (_c600 and (clg11_ > 0.0)) else 0.0))
     muc_ = clmu_
     _c601 = (1/2)*r_*abs(ka_*sig_)
     _c602 = -_c601
     _c603 = (zclose_ > 1/2)
-    muz_ = ((_t433 if ((_t433 := _c602) > (_t434 := (_t431 if ((_t431 := _c601) < (_t432 := muc_) or _t431 != _t431) else _t432)) or _t433 != _t433) else _t434) if (_c603 and (sig0_ <= abs(sig_))) else (0.0 if _c603 else (-(_t429 if ((_t429 := _c602) > (_t430 := (_t427 if ((_t427 := _c601) < (_t428 := ((1/2)*zerr_/_t426 if (_t426 := (dt*g1z_)) else _div((1/2)*zerr_, _t426))) or _t427 != _t427) else _t428)) or _t429 != _t429) else _t430) if ((zfix_ > 1/2) and (g1z_ != 0.0)) else 0.0)))
-    uz1_ = (muz_*((_t435 := cos(phim_))*_t435) if ((zclose_ > 1/2) or (zfix_ > 1/2)) else 0.0)
+    muz_ = ((_t421 if ((_t421 := _c602) > (_t422 := (_t419 if ((_t419 := _c601) < (_t420 := muc_) or _t419 != _t419) else _t420)) or _t421 != _t421) else _t422) if (_c603 and (sig0_ <= abs(sig_))) else (0.0 if _c603 else (-(_t417 if ((_t417 := _c602) > (_t418 := (_t415 if ((_t415 := _c601) < (_t416 := ((1/2)*zerr_/_t414 if (_t414 := (dt*g1z_)) else _div((1/2)*zerr_, _t414))) or _t415 != _t415) else _t416)) or _t417 != _t417) else _t418) if ((zfix_ > 1/2) and (g1z_ != 0.0)) else 0.0)))
+    uz1_ = (muz_*((_t423 := cos(phim_))*_t423) if ((zclose_ > 1/2) or (zfix_ > 1/2)) else 0.0)
     if ((zclose_ > 1/2) or (zfix_ > 1/2)):
         _c604 = sin(phim_)
         uz2_ = -2/3*alpha*muz_*(4.0*(_c604*_c604*_c604) - 6.0*_c604)
@@ -2773,16 +2773,16 @@ def crosschain_digital_step_g0(x, m, t, alpha, dt, tol, u_max, u_min, theta, the
     u1r_ = cos_th_*ubz1_ - sin_th_*ubz2_
     u2r_ = cos_th_*ubz2_ + sin_th_*ubz1_
     nsent_ = (sqrt((u1r_*u1r_) + (u2r_*u2r_)) if (unit_input > 1/2) else 0.0)
-    u1s_ = ((u1r_/_t436 if (_t436 := nsent_) else _div(u1r_, _t436)) if ((nsent_ > 1.0) and (unit_input > 1/2)) else u1r_)
-    u2s_ = ((u2r_/_t437 if (_t437 := nsent_) else _div(u2r_, _t437)) if ((nsent_ > 1.0) and (unit_input > 1/2)) else u2r_)
-    lagr_ = ((lag*(1.0 - (exp(_t438) if (_t438 := (-dt/_t439 if (_t439 := lag) else _div(-dt, _t439))) <= 709.0 else inf))/_t440 if (_t440 := dt) else _div(lag*(1.0 - (exp(_t438) if (_t438 := (-dt/_t439 if (_t439 := lag) else _div(-dt, _t439))) <= 709.0 else inf)), _t440)) if (lag > 0.0) else 0.0)
-    lage_ = ((exp(_t441) if (_t441 := (-dt/_t442 if (_t442 := lag) else _div(-dt, _t442))) <= 709.0 else inf) if (lag > 0.0) else 0.0)
-    cmd1_ = ((-lagr_*m46 + u1s_)/_t443 if (_t443 := (1.0 - lagr_)) else _div((-lagr_*m46 + u1s_), _t443))
-    snt1_ = ((-ba1_ + cmd1_)/_t444 if (_t444 := ga1_) else _div((-ba1_ + cmd1_), _t444))
-    cmd2_ = ((-lagr_*m47 + u2s_)/_t445 if (_t445 := (1.0 - lagr_)) else _div((-lagr_*m47 + u2s_), _t445))
-    snt2_ = ((-ba2_ + cmd2_)/_t446 if (_t446 := ga2_) else _div((-ba2_ + cmd2_), _t446))
-    _c605 = (_t447 if ((_t447 := abs(snt1_)) > (_t448 := abs(snt2_)) or _t447 != _t447) else _t448)
-    clamp_ = ((_t450 if ((_t450 := 1.0) < (_t451 := (u_max/_t449 if (_t449 := _c605) else _div(u_max, _t449))) or _t450 != _t450) else _t451) if ((_c605 > u_max) and (u_max > 0.0)) else 1.0)
+    u1s_ = ((u1r_/_t424 if (_t424 := nsent_) else _div(u1r_, _t424)) if ((nsent_ > 1.0) and (unit_input > 1/2)) else u1r_)
+    u2s_ = ((u2r_/_t425 if (_t425 := nsent_) else _div(u2r_, _t425)) if ((nsent_ > 1.0) and (unit_input > 1/2)) else u2r_)
+    lagr_ = ((lag*(1.0 - (exp(_t426) if (_t426 := (-dt/_t427 if (_t427 := lag) else _div(-dt, _t427))) <= 709.0 else inf))/_t428 if (_t428 := dt) else _div(lag*(1.0 - (exp(_t426) if (_t426 := (-dt/_t427 if (_t427 := lag) else _div(-dt, _t427))) <= 709.0 else inf)), _t428)) if (lag > 0.0) else 0.0)
+    lage_ = ((exp(_t429) if (_t429 := (-dt/_t430 if (_t430 := lag) else _div(-dt, _t430))) <= 709.0 else inf) if (lag > 0.0) else 0.0)
+    cmd1_ = ((-lagr_*m46 + u1s_)/_t431 if (_t431 := (1.0 - lagr_)) else _div((-lagr_*m46 + u1s_), _t431))
+    snt1_ = ((-ba1_ + cmd1_)/_t432 if (_t432 := ga1_) else _div((-ba1_ + cmd1_), _t432))
+    cmd2_ = ((-lagr_*m47 + u2s_)/_t433 if (_t433 := (1.0 - lagr_)) else _div((-lagr_*m47 + u2s_), _t433))
+    snt2_ = ((-ba2_ + cmd2_)/_t434 if (_t434 := ga2_) else _div((-ba2_ + cmd2_), _t434))
+    _c605 = (_t435 if ((_t435 := abs(snt1_)) > (_t436 := abs(snt2_)) or _t435 != _t435) else _t436)
+    clamp_ = ((_t438 if ((_t438 := 1.0) < (_t439 := (u_max/_t437 if (_t437 := _c605) else _div(u_max, _t437))) or _t438 != _t438) else _t439) if ((_c605 > u_max) and (u_max > 0.0)) else 1.0)
     _c606 = lagr_*m47
     _c607 = lagr_ + (-1.0)
     _c608 = ba2_ + clamp_*ga2_*snt2_
@@ -2799,9 +2799,9 @@ def crosschain_digital_step_g0(x, m, t, alpha, dt, tol, u_max, u_min, theta, the
     _c619 = dt*(-_c609*(_c617 - xp3) + _c612*(xp2*xp2)) - xp5
     leave_ = (1.0 if ((started_b_ == 1.0) and (term_ <= 1/2) and ((_c616 < (1/4096)*abs(_c618*sin_th_ + _c619*cos_th_)) or (_c616 < (1/4096)*abs(_c618*cos_th_ - _c619*sin_th_)) or ((m21*m21) < (1/256)*abs(dt*(_c614*xp1 - _c615*xp2) + xp3)) or (m21 < (1/16)*abs(cos_th_*(_c615*dt + xp1) + sin_th_*(_c614*dt + xp2))) or (m21 < (1/16)*abs(cos_th_*(_c609*dt + xp2) - sin_th_*(_c612*dt + xp1))))) else 0.0)
     _c620 = clamp_*snt1_
-    qnt1_ = (u_min*_floor(1/2 + ((_c620 + m61)/_t452 if (_t452 := u_min) else _div((_c620 + m61), _t452))) if (u_min > 0.0) else _c620)
+    qnt1_ = (u_min*_floor(1/2 + ((_c620 + m61)/_t440 if (_t440 := u_min) else _div((_c620 + m61), _t440))) if (u_min > 0.0) else _c620)
     _c621 = clamp_*snt2_
-    qnt2_ = (u_min*_floor(1/2 + ((_c621 + m62)/_t453 if (_t453 := u_min) else _div((_c621 + m62), _t453))) if (u_min > 0.0) else _c621)
+    qnt2_ = (u_min*_floor(1/2 + ((_c621 + m62)/_t441 if (_t441 := u_min) else _div((_c621 + m62), _t441))) if (u_min > 0.0) else _c621)
     u1o_ = (0.0 if ((leave_ > 1/2) or (term_ > 1/2)) else qnt1_)
     u2o_ = (0.0 if ((leave_ > 1/2) or (term_ > 1/2)) else qnt2_)
     car1_ = (clamp_*snt1_ + m61 - qnt1_ if ((leave_ <= 1/2) and (term_ <= 1/2) and (u_min > 0.0)) else 0.0)
@@ -2820,7 +2820,7 @@ def crosschain_digital_step_g0(x, m, t, alpha, dt, tol, u_max, u_min, theta, the
     _c629 = ((need1_ < 1/2) and (_c626 or (ez_ >= abs(z1eff_))))
     _c630 = (steer2_ > 1/2)
     _c631 = 1.0 - lagr_
-    return (u1o_, u2o_, 1.0, th_, modeo_, statusf_, cyclen_, targeta_, speeda_, signa_, dpsi_ + (psi0_ if _c622 else psiu_), m9 + (1.0 if ((m2 != modeo_) and (started_b_ != 0.0)) else 0.0), (size_ if _c624 else m10), ka_, rmaxn_, (m13 if _c625 else ((-1.0) if _c626 else (0.0 if (_c627 or _c628 or _c629 or (nmode_ == 3.0)) else (2.0 if ((scon_ == snear_) and (choice_ != 2.0)) else choice_ + 1.0)))), (m14 if _c625 else ((-1.0) if _c630 else (0.0 if (_c627 or _c628 or (not _c629) or (nmode_ == 4.0) or ((need2_ < 1/2) and (_c630 or (ez_ >= abs(z2_))))) else grow2_ + 1.0))), dt*abs(sig_) + (0.0 if _c622 else m15), (tau0_ if _c622 else m16), (0.0 if _c622 else m17) + 1.0, land_ + (0.0 if _c622 else m18), arrivea_, pseta_, (size_ if _c623 else m21), (nstall_ if _c622 else m22), m23 + (1.0 if _c622 else 0.0), ((_c631*cout1_ - ba1_ + lagr_*m46)/_t454 if (_t454 := ga1_) else _div((_c631*cout1_ - ba1_ + lagr_*m46), _t454)), ((_c631*cout2_ - ba2_ + lagr_*m47)/_t455 if (_t455 := ga2_) else _div((_c631*cout2_ - ba2_ + lagr_*m47), _t455)), m24, m25, m26, m27, t, x1, x2, saa1n_, sa1n_, s111n_, sxa1n_, sx1n_, saa2n_, sa2n_, s112n_, sxa2n_, sx2n_, sxx1n_, sxx2n_, nsamp_, cout1_ + lage_*(-cout1_ + m46), cout2_ + lage_*(-cout2_ + m47), ga1_ + (-1.0), ba1_, ga2_ + (-1.0), ba2_, (0.0 if _c624 else (1.0 if (not ((modea_ == 1.0) or (modea_ == 2.0))) else m52)), (npend_ if _c622 else m53), m54 + (1.0 if (_c622 and (npend_ > 1/2)) else 0.0), (nnoise_ if _c622 else m55), e1n_, e2n_, nc0_, nc1_, (0.0 if (_c622 and (stop_ <= 1/2)) else (m60 + 1.0 if _c622 else m60)), car1_, car2_)
+    return (u1o_, u2o_, 1.0, th_, modeo_, statusf_, cyclen_, targeta_, speeda_, signa_, dpsi_ + (psi0_ if _c622 else psiu_), m9 + (1.0 if ((m2 != modeo_) and (started_b_ != 0.0)) else 0.0), (size_ if _c624 else m10), ka_, rmaxn_, (m13 if _c625 else ((-1.0) if _c626 else (0.0 if (_c627 or _c628 or _c629 or (nmode_ == 3.0)) else (2.0 if ((scon_ == snear_) and (choice_ != 2.0)) else choice_ + 1.0)))), (m14 if _c625 else ((-1.0) if _c630 else (0.0 if (_c627 or _c628 or (not _c629) or (nmode_ == 4.0) or ((need2_ < 1/2) and (_c630 or (ez_ >= abs(z2_))))) else grow2_ + 1.0))), dt*abs(sig_) + (0.0 if _c622 else m15), (tau0_ if _c622 else m16), (0.0 if _c622 else m17) + 1.0, land_ + (0.0 if _c622 else m18), arrivea_, pseta_, (size_ if _c623 else m21), (nstall_ if _c622 else m22), m23 + (1.0 if _c622 else 0.0), ((_c631*cout1_ - ba1_ + lagr_*m46)/_t442 if (_t442 := ga1_) else _div((_c631*cout1_ - ba1_ + lagr_*m46), _t442)), ((_c631*cout2_ - ba2_ + lagr_*m47)/_t443 if (_t443 := ga2_) else _div((_c631*cout2_ - ba2_ + lagr_*m47), _t443)), m24, m25, m26, m27, t, x1, x2, saa1n_, sa1n_, s111n_, sxa1n_, sx1n_, saa2n_, sa2n_, s112n_, sxa2n_, sx2n_, sxx1n_, sxx2n_, nsamp_, cout1_ + lage_*(-cout1_ + m46), cout2_ + lage_*(-cout2_ + m47), ga1_ + (-1.0), ba1_, ga2_ + (-1.0), ba2_, (0.0 if _c624 else (1.0 if (not ((modea_ == 1.0) or (modea_ == 2.0))) else m52)), (npend_ if _c622 else m53), m54 + (1.0 if (_c622 and (npend_ > 1/2)) else 0.0), (nnoise_ if _c622 else m55), e1n_, e2n_, nc0_, nc1_, (0.0 if (_c622 and (stop_ <= 1/2)) else (m60 + 1.0 if _c622 else m60)), car1_, car2_)
 
 
 def crosschain_digital_step_gpi(x, m, t, alpha, dt, tol, u_max, u_min, theta, theta_fixed, direction, d2_point, delay, lag, unit_input):
@@ -2873,26 +2873,26 @@ def crosschain_digital_step_gpi(x, m, t, alpha, dt, tol, u_max, u_min, theta, th
     hprev_ = (-m30 + t if ((started_b_ == 1.0) and (m30 < t)) else dt)
     ap1 = (m28 if (delay > 3/2) else (m26 if (delay > 1/2) else m24))
     ap2 = (m29 if (delay > 3/2) else (m27 if (delay > 1/2) else m25))
-    wgt1_ = (1.0/_t6 if (_t6 := (((_t1 := ap1 - (m28 if (delay > 1/2) else m26))*_t1) + ((_t2 := ap1*(m48 + 1.0) + m49)*_t2) + 1/1000000 + (4.0*(_t3 if ((_t3 := 0.0) > (_t4 := -1/4*m58 - m59) or _t3 != _t3) else _t4)/_t5 if (_t5 := (dt*dt)) else _div(4.0*(_t3 if ((_t3 := 0.0) > (_t4 := -1/4*m58 - m59) or _t3 != _t3) else _t4), _t5)))) else _div(1.0, _t6))
+    wgt1_ = 1.0/((ap1*ap1) + 1/100)
     saa1n_ = ((ap1*ap1)*(hprev_*hprev_)*wgt1_ + m33 if (started_b_ == 1.0) else 0.0)
     sa1n_ = (ap1*(hprev_*hprev_)*wgt1_ + m34 if (started_b_ == 1.0) else 0.0)
     s111n_ = ((hprev_*hprev_)*wgt1_ + m35 if (started_b_ == 1.0) else 0.0)
     sxa1n_ = (ap1*hprev_*wgt1_*(-m31 + x1) + m36 if (started_b_ == 1.0) else 0.0)
     sx1n_ = (hprev_*wgt1_*(-m31 + x1) + m37 if (started_b_ == 1.0) else 0.0)
-    sxx1n_ = (m43 + wgt1_*((_t7 := -m31 + x1)*_t7) if (started_b_ == 1.0) else 0.0)
-    wgt2_ = (1.0/_t13 if (_t13 := (((_t8 := ap2 - (m29 if (delay > 1/2) else m27))*_t8) + ((_t9 := ap2*(m50 + 1.0) + m51)*_t9) + 1/1000000 + (4.0*(_t10 if ((_t10 := 0.0) > (_t11 := -1/4*m58 - m59) or _t10 != _t10) else _t11)/_t12 if (_t12 := (dt*dt)) else _div(4.0*(_t10 if ((_t10 := 0.0) > (_t11 := -1/4*m58 - m59) or _t10 != _t10) else _t11), _t12)))) else _div(1.0, _t13))
+    sxx1n_ = (m43 + wgt1_*((_t1 := -m31 + x1)*_t1) if (started_b_ == 1.0) else 0.0)
+    wgt2_ = 1.0/((ap2*ap2) + 1/100)
     saa2n_ = ((ap2*ap2)*(hprev_*hprev_)*wgt2_ + m38 if (started_b_ == 1.0) else 0.0)
     sa2n_ = (ap2*(hprev_*hprev_)*wgt2_ + m39 if (started_b_ == 1.0) else 0.0)
     s112n_ = ((hprev_*hprev_)*wgt2_ + m40 if (started_b_ == 1.0) else 0.0)
     sxa2n_ = (ap2*hprev_*wgt2_*(-m32 + x2) + m41 if (started_b_ == 1.0) else 0.0)
     sx2n_ = (hprev_*wgt2_*(-m32 + x2) + m42 if (started_b_ == 1.0) else 0.0)
-    sxx2n_ = (m44 + wgt2_*((_t14 := -m32 + x2)*_t14) if (started_b_ == 1.0) else 0.0)
+    sxx2n_ = (m44 + wgt2_*((_t2 := -m32 + x2)*_t2) if (started_b_ == 1.0) else 0.0)
     e1n_ = (-hprev_*(ap1*(m48 + 1.0) + m49) - m31 + x1 if (started_b_ == 1.0) else 0.0)
     e2n_ = (-hprev_*(ap2*(m50 + 1.0) + m51) - m32 + x2 if (started_b_ == 1.0) else 0.0)
     nsamp_ = (m45 + 1.0 if (started_b_ == 1.0) else 0.0)
     nc0_ = ((1/400)*(e1n_*e1n_) + (1/400)*(e2n_*e2n_) + (199/200)*m58 if (started_b_ == 1.0) else 0.0)
     nc1_ = ((1/400)*e1n_*m56 + (1/400)*e2n_*m57 + (199/200)*m59 if (started_b_ == 1.0) else 0.0)
-    sighat_ = sqrt(2.0)*sqrt((_t15 if ((_t15 := 0.0) > (_t16 := -1/4*nc0_ - nc1_) or _t15 != _t15) else _t16))
+    sighat_ = sqrt(2.0)*sqrt((_t3 if ((_t3 := 0.0) > (_t4 := -1/4*nc0_ - nc1_) or _t3 != _t3) else _t4))
     ya1 = (dt*(m26*(m48 + 1.0) + m49) + x1 if (delay > 3/2) else x1)
     ya2 = (dt*(m27*(m50 + 1.0) + m51) + x2 if (delay > 3/2) else x2)
     ya3 = (dt*(x1*(m27*(m50 + 1.0) + m51) - x2*(m26*(m48 + 1.0) + m49)) + x3 if (delay > 3/2) else x3)
@@ -2915,13 +2915,13 @@ def crosschain_digital_step_gpi(x, m, t, alpha, dt, tol, u_max, u_min, theta, th
     zeta_ = (1/4)*(3.0*xb1*xb2 + 3.0*xb3)/alpha
     m_ = (a_*a_) + (1/3)*(zeta_*zeta_)
     q_ = a_*(-2.0*(a_*a_) + (zeta_*zeta_))
-    arg_ = (_t21 if ((_t21 := (-1.0)) > (_t22 := (_t19 if ((_t19 := 1.0) < (_t20 := (-1/2*q_/_t18 if (_t18 := ((_t17 := m_)*_sqrt(_t17))) else _div(-1/2*q_, _t18))) or _t19 != _t19) else _t20)) or _t21 != _t21) else _t22)
-    w0_ = (0.0 if (m_ <= 0.0) else -a_ + 2.0*(sqrt(_t23) if (_t23 := m_) >= 0 else nan)*cos((1/3)*(acos(_t24) if -1.0 <= (_t24 := arg_) <= 1.0 else nan)))
+    arg_ = (_t9 if ((_t9 := (-1.0)) > (_t10 := (_t7 if ((_t7 := 1.0) < (_t8 := (-1/2*q_/_t6 if (_t6 := ((_t5 := m_)*_sqrt(_t5))) else _div(-1/2*q_, _t6))) or _t7 != _t7) else _t8)) or _t9 != _t9) else _t10)
+    w0_ = (0.0 if (m_ <= 0.0) else -a_ + 2.0*(sqrt(_t11) if (_t11 := m_) >= 0 else nan)*cos((1/3)*(acos(_t12) if -1.0 <= (_t12 := arg_) <= 1.0 else nan)))
     dP0_ = 6.0*a_*w0_ + 3.0*(w0_*w0_) - (zeta_*zeta_)
-    w1_ = w0_ - (((-4.0*(a_*a_*a_) + 3.0*a_*(w0_*w0_) + (w0_*w0_*w0_) - w0_*(zeta_*zeta_))/_t25 if (_t25 := dP0_) else _div((-4.0*(a_*a_*a_) + 3.0*a_*(w0_*w0_) + (w0_*w0_*w0_) - w0_*(zeta_*zeta_)), _t25)) if (dP0_ > 0.0) else 0.0)
+    w1_ = w0_ - (((-4.0*(a_*a_*a_) + 3.0*a_*(w0_*w0_) + (w0_*w0_*w0_) - w0_*(zeta_*zeta_))/_t13 if (_t13 := dP0_) else _div((-4.0*(a_*a_*a_) + 3.0*a_*(w0_*w0_) + (w0_*w0_*w0_) - w0_*(zeta_*zeta_)), _t13)) if (dP0_ > 0.0) else 0.0)
     dP1_ = 6.0*a_*w1_ + 3.0*(w1_*w1_) - (zeta_*zeta_)
-    w2_ = w1_ - (((-4.0*(a_*a_*a_) + 3.0*a_*(w1_*w1_) + (w1_*w1_*w1_) - w1_*(zeta_*zeta_))/_t26 if (_t26 := dP1_) else _div((-4.0*(a_*a_*a_) + 3.0*a_*(w1_*w1_) + (w1_*w1_*w1_) - w1_*(zeta_*zeta_)), _t26)) if (dP1_ > 0.0) else 0.0)
-    r_ = sqrt((_t27 if ((_t27 := 0.0) > (_t28 := w2_) or _t27 != _t27) else _t28))
+    w2_ = w1_ - (((-4.0*(a_*a_*a_) + 3.0*a_*(w1_*w1_) + (w1_*w1_*w1_) - w1_*(zeta_*zeta_))/_t14 if (_t14 := dP1_) else _div((-4.0*(a_*a_*a_) + 3.0*a_*(w1_*w1_) + (w1_*w1_*w1_) - w1_*(zeta_*zeta_)), _t14)) if (dP1_ > 0.0) else 0.0)
+    r_ = sqrt((_t15 if ((_t15 := 0.0) > (_t16 := w2_) or _t15 != _t15) else _t16))
     phiraw_ = atan2((1/4)*r_*(3.0*xb1*xb2 + 3.0*xb3)/alpha, xb1*((r_*r_) + 2.0*(xb1*xb1)))
     phi_ = (phiraw_ - 2.0*pi if (phiraw_ > 0.0) else phiraw_)
     cos_phi_ = cos(phi_)
@@ -2951,19 +2951,19 @@ def crosschain_digital_step_gpi(x, m, t, alpha, dt, tol, u_max, u_min, theta, th
         _c12 = _c10 + atan2(sin(_c11), -cos(_c11))
         _c13 = cos(_c12)
         _c14 = _c8*sin(_c12)
-        rstar_ = (_t30 if ((_t30 := 0.0) > (_t31 := _c7 + ((2/3)*(-1/3*(_c13*_c13*_c13)*_c14 - 1/6*_c13*_c14 - _c9*phib_ - pi*_c9 + xb4)/_t29 if (_t29 := (pi*alpha*m5)) else _div((2/3)*(-1/3*(_c13*_c13*_c13)*_c14 - 1/6*_c13*_c14 - _c9*phib_ - pi*_c9 + xb4), _t29))) or _t30 != _t30) else _t31)**(1/3)
+        rstar_ = (_t18 if ((_t18 := 0.0) > (_t19 := _c7 + ((2/3)*(-1/3*(_c13*_c13*_c13)*_c14 - 1/6*_c13*_c14 - _c9*phib_ - pi*_c9 + xb4)/_t17 if (_t17 := (pi*alpha*m5)) else _div((2/3)*(-1/3*(_c13*_c13*_c13)*_c14 - 1/6*_c13*_c14 - _c9*phib_ - pi*_c9 + xb4), _t17))) or _t18 != _t18) else _t19)**(1/3)
     else:
         rstar_ = 0.0
-    xinf_ = (_t38 if ((_t38 := (_t36 if ((_t36 := (_t34 if ((_t34 := (_t32 if ((_t32 := abs(xp1)) > (_t33 := abs(xp2)) or _t32 != _t32) else _t33)) > (_t35 := abs(xp3)) or _t34 != _t34) else _t35)) > (_t37 := abs(xp4)) or _t36 != _t36) else _t37)) > (_t39 := abs(xp5)) or _t38 != _t38) else _t39)
+    xinf_ = (_t26 if ((_t26 := (_t24 if ((_t24 := (_t22 if ((_t22 := (_t20 if ((_t20 := abs(xp1)) > (_t21 := abs(xp2)) or _t20 != _t20) else _t21)) > (_t23 := abs(xp3)) or _t22 != _t22) else _t23)) > (_t25 := abs(xp4)) or _t24 != _t24) else _t25)) > (_t27 := abs(xp5)) or _t26 != _t26) else _t27)
     done_b_ = (1.0 if ((tol >= xinf_) or (m3 > 1/2)) else 0.0)
     if (m2 == 5.0):
         _c15 = m8 - phi_
         psiu_ = m8 + atan2(sin(_c15), -cos(_c15))
     else:
         psiu_ = m8
-    _c16 = (1.0/_t40 if (_t40 := m7) else _div(1.0, _t40))
-    tauc_ = (m7*xb2 if (m2 == 1.0) else (m7*xb1 if (m2 == 2.0) else ((_c16*(-r_ + rstar_)/_t44 if (_t44 := cos_phi_) else _div(_c16*(-r_ + rstar_), _t44)) if (m2 == 3.0) else (((3/16)*_c16*z2_/_t43 if (_t43 := ((alpha*alpha)*(r_*r_))) else _div((3/16)*_c16*z2_, _t43)) if (m2 == 4.0) else ((m7*(m5 - psiu_)/_t42 if (_t42 := m11) else _div(m7*(m5 - psiu_), _t42)) if (m2 == 5.0) else (m5 + xb1 if (m2 == 6.0) else (((m5 - r_)/_t41 if (_t41 := abs(cos_phi_)) else _div((m5 - r_), _t41)) if (m2 == 7.0) else 0.0)))))))
-    rndtau_ = (((1/16384)*(_t45 if ((_t45 := r_) > (_t46 := rstar_) or _t45 != _t45) else _t46)/_t47 if (_t47 := abs(cos_phi_)) else _div((1/16384)*(_t45 if ((_t45 := r_) > (_t46 := rstar_) or _t45 != _t45) else _t46), _t47)) if (m2 == 3.0) else 0.0)
+    _c16 = (1.0/_t28 if (_t28 := m7) else _div(1.0, _t28))
+    tauc_ = (m7*xb2 if (m2 == 1.0) else (m7*xb1 if (m2 == 2.0) else ((_c16*(-r_ + rstar_)/_t32 if (_t32 := cos_phi_) else _div(_c16*(-r_ + rstar_), _t32)) if (m2 == 3.0) else (((3/16)*_c16*z2_/_t31 if (_t31 := ((alpha*alpha)*(r_*r_))) else _div((3/16)*_c16*z2_, _t31)) if (m2 == 4.0) else ((m7*(m5 - psiu_)/_t30 if (_t30 := m11) else _div(m7*(m5 - psiu_), _t30)) if (m2 == 5.0) else (m5 + xb1 if (m2 == 6.0) else (((m5 - r_)/_t29 if (_t29 := abs(cos_phi_)) else _div((m5 - r_), _t29)) if (m2 == 7.0) else 0.0)))))))
+    rndtau_ = (((1/16384)*(_t33 if ((_t33 := r_) > (_t34 := rstar_) or _t33 != _t33) else _t34)/_t35 if (_t35 := abs(cos_phi_)) else _div((1/16384)*(_t33 if ((_t33 := r_) > (_t34 := rstar_) or _t33 != _t33) else _t34), _t35)) if (m2 == 3.0) else 0.0)
     if ((m2 == 3.0) or (m2 == 4.0) or (m2 == 7.0)):
         _c17 = m20 - phi_
         psierr_ = atan2(sin(_c17), -cos(_c17))
@@ -2976,21 +2976,21 @@ def crosschain_digital_step_gpi(x, m, t, alpha, dt, tol, u_max, u_min, theta, th
     _c21 = (m2 == 4.0)
     _c22 = (m2 == 7.0)
     _c23 = (m17 >= 3.0)
-    _c24 = (abs(psierr_) > (_t51 if ((_t51 := 1/20) > (_t52 := (12.0*sighat_/_t50 if (_t50 := (_t48 if ((_t48 := r_) > (_t49 := tol) or _t48 != _t48) else _t49)) else _div(12.0*sighat_, _t50))) or _t51 != _t51) else _t52))
+    _c24 = (abs(psierr_) > (_t39 if ((_t39 := 1/20) > (_t40 := (12.0*sighat_/_t38 if (_t38 := (_t36 if ((_t36 := r_) > (_t37 := tol) or _t36 != _t36) else _t37)) else _div(12.0*sighat_, _t38))) or _t39 != _t39) else _t40))
     _c25 = (abs(m16) - abs(tauc_) < (2/5)*m15 - m19 - 6.0*m55 - rndtau_)
     stop_ = (1.0 if ((_c23 or _c24) and (_c24 or _c25) and (_c20 or _c21 or _c22 or _c23) and (_c20 or _c21 or _c22 or _c25)) else 0.0)
     over_ = (1.0 if ((m18 >= 4.0) or (outc_ > 1/2) or (stop_ > 1/2) or (started_b_ != 1.0) or (m19 >= abs(tauc_))) else 0.0)
-    cycend_ = (1.0 if ((started_b_ == 1.0) and (over_ > 1/2) and ((m2 == 1.0) or (outc_ > 1/2) or ((m60 >= 5.0) and (stop_ > 1/2)) or ((m2 == 2.0) and (abs(xb2) <= (_t55 if ((_t55 := (_t53 if ((_t53 := 6.0*sighat_) > (_t54 := (1/8)*tol) or _t53 != _t53) else _t54)) > (_t56 := dt*u_min) or _t55 != _t55) else _t56))))) else 0.0)
+    cycend_ = (1.0 if ((started_b_ == 1.0) and (over_ > 1/2) and ((m2 == 1.0) or (outc_ > 1/2) or ((m60 >= 5.0) and (stop_ > 1/2)) or ((m2 == 2.0) and (abs(xb2) <= (_t43 if ((_t43 := (_t41 if ((_t41 := 6.0*sighat_) > (_t42 := (1/8)*tol) or _t41 != _t41) else _t42)) > (_t44 := dt*u_min) or _t43 != _t43) else _t44))))) else 0.0)
     cyclen_ = (m4 + 1.0 if ((cycend_ > 1/2) or (started_b_ != 1.0)) else m4)
-    kk_ = (1.0 if (cyclen_ <= 1.0) else (_t58 if ((_t58 := 4.0) < (_t59 := ((1/10)/_t57 if (_t57 := dt) else _div((1/10), _t57))) or _t58 != _t58) else _t59))
-    rmaxn_ = (r_ if (cyclen_ != m4) else (_t60 if ((_t60 := m12) > (_t61 := r_) or _t60 != _t60) else _t61))
+    kk_ = (1.0 if (cyclen_ <= 1.0) else (_t46 if ((_t46 := 4.0) < (_t47 := ((1/10)/_t45 if (_t45 := dt) else _div((1/10), _t45))) or _t46 != _t46) else _t47))
+    rmaxn_ = (r_ if (cyclen_ != m4) else (_t48 if ((_t48 := m12) > (_t49 := r_) or _t48 != _t48) else _t49))
     if over_ > 0.5:
-        size_ = (_t68 if ((_t68 := (_t66 if ((_t66 := (_t64 if ((_t64 := (_t62 if ((_t62 := abs(xb1)) > (_t63 := abs(xb2)) or _t62 != _t62) else _t63)) > (_t65 := sqrt(abs(xb3))) or _t64 != _t64) else _t65)) > (_t67 := abs(xb4)**(1/3)) or _t66 != _t66) else _t67)) > (_t69 := abs(xb5)**(1/3)) or _t68 != _t68) else _t69)
-        floor_ = (_t72 if ((_t72 := (_t70 if ((_t70 := 6.0*sighat_) > (_t71 := (1/8)*tol) or _t70 != _t70) else _t71)) > (_t73 := dt*u_min) or _t72 != _t72) else _t73)
-        loop_ = (_t74 if ((_t74 := rmaxn_) > (_t75 := abs(z2_)**(1/3)) or _t74 != _t74) else _t75)
-        ephi_ = (_t81 if ((_t81 := (1/8)*pi) < (_t82 := (_t79 if ((_t79 := 1/1000) > (_t80 := (6.0*sighat_/_t78 if (_t78 := (_t76 if ((_t76 := floor_) > (_t77 := r_) or _t76 != _t76) else _t77)) else _div(6.0*sighat_, _t78))) or _t79 != _t79) else _t80)) or _t81 != _t81) else _t82)
-        er_ = (_t83 if ((_t83 := floor_) > (_t84 := (1/1000)*loop_) or _t83 != _t83) else _t84)
-        ez_ = (_t85 if ((_t85 := floor_) > (_t86 := (loop_*loop_*loop_)*(8.0*(dt*dt)*(kk_*kk_)*((alpha*alpha) + alpha) + 1/1000000)) or _t85 != _t85) else _t86)
+        size_ = (_t56 if ((_t56 := (_t54 if ((_t54 := (_t52 if ((_t52 := (_t50 if ((_t50 := abs(xb1)) > (_t51 := abs(xb2)) or _t50 != _t50) else _t51)) > (_t53 := sqrt(abs(xb3))) or _t52 != _t52) else _t53)) > (_t55 := abs(xb4)**(1/3)) or _t54 != _t54) else _t55)) > (_t57 := abs(xb5)**(1/3)) or _t56 != _t56) else _t57)
+        floor_ = (_t60 if ((_t60 := (_t58 if ((_t58 := 6.0*sighat_) > (_t59 := (1/8)*tol) or _t58 != _t58) else _t59)) > (_t61 := dt*u_min) or _t60 != _t60) else _t61)
+        loop_ = (_t62 if ((_t62 := rmaxn_) > (_t63 := abs(z2_)**(1/3)) or _t62 != _t62) else _t63)
+        ephi_ = (_t69 if ((_t69 := (1/8)*pi) < (_t70 := (_t67 if ((_t67 := 1/1000) > (_t68 := (6.0*sighat_/_t66 if (_t66 := (_t64 if ((_t64 := floor_) > (_t65 := r_) or _t64 != _t64) else _t65)) else _div(6.0*sighat_, _t66))) or _t67 != _t67) else _t68)) or _t69 != _t69) else _t70)
+        er_ = (_t71 if ((_t71 := floor_) > (_t72 := (1/1000)*loop_) or _t71 != _t71) else _t72)
+        ez_ = (_t73 if ((_t73 := floor_) > (_t74 := (loop_*loop_*loop_)*(8.0*(dt*dt)*(kk_*kk_)*((alpha*alpha) + alpha) + 1/1000000)) or _t73 != _t73) else _t74)
         need1_ = (1.0 if ((cyclen_ == m4) and (m13 > 1/2)) else 0.0)
         need2_ = (1.0 if ((cyclen_ == m4) and (m14 > 1/2)) else 0.0)
         steer1_ = (1.0 if ((cyclen_ == m4) and (started_b_ == 1.0) and ((m2 == 3.0) or (m13 < -1/2))) else 0.0)
@@ -3001,29 +3001,29 @@ def crosschain_digital_step_gpi(x, m, t, alpha, dt, tol, u_max, u_min, theta, th
         rn_ = (1/3)*2.0**(1/3)*3.0**(2/3)*abs((3/2)*pi*alpha*(r_*r_*r_)*snear_ + z1_)**(1/3)/(pi**(1/3)*alpha**(1/3))
         rc_ = ((r_*r_*r_) + (2/3)*abs(z1_)/(pi*alpha))**(1/3)
         rg_ = (1/4)*2.0**(2/3)*3.0**(1/3)*abs(z2_)**(1/3)/alpha**(2/3)
-        rgc_ = (_t87**(1/3) if (_t87 := (rg_*rg_*rg_) + (2/3)*abs(z1_)/(pi*alpha)) > 0 else _pow(_t87, (1/3)))
+        rgc_ = (_t75**(1/3) if (_t75 := (rg_*rg_*rg_) + (2/3)*abs(z1_)/(pi*alpha)) > 0 else _pow(_t75, (1/3)))
         _c26 = (alpha*alpha)
-        costn_ = rn_ + (((3/16)*abs((16/5)*_c26*((r_*r_*r_) - (rn_*rn_*rn_)) - z2_)/_t88 if (_t88 := (_c26*(rn_*rn_))) else _div((3/16)*abs((16/5)*_c26*((r_*r_*r_) - (rn_*rn_*rn_)) - z2_), _t88)) if (rn_ > 0.0) else inf) + abs(psi_ - pi*snear_) + abs(r_ - rn_)
+        costn_ = rn_ + (((3/16)*abs((16/5)*_c26*((r_*r_*r_) - (rn_*rn_*rn_)) - z2_)/_t76 if (_t76 := (_c26*(rn_*rn_))) else _div((3/16)*abs((16/5)*_c26*((r_*r_*r_) - (rn_*rn_*rn_)) - z2_), _t76)) if (rn_ > 0.0) else inf) + abs(psi_ - pi*snear_) + abs(r_ - rn_)
         _c27 = (alpha*alpha)
-        costc_ = rc_ + (((3/16)*abs((16/5)*_c27*((r_*r_*r_) - (rc_*rc_*rc_)) - z2_)/_t89 if (_t89 := (_c27*(rc_*rc_))) else _div((3/16)*abs((16/5)*_c27*((r_*r_*r_) - (rc_*rc_*rc_)) - z2_), _t89)) if (rc_ > 0.0) else inf) + abs(psi_ - pi*scon_) + abs(r_ - rc_)
+        costc_ = rc_ + (((3/16)*abs((16/5)*_c27*((r_*r_*r_) - (rc_*rc_*rc_)) - z2_)/_t77 if (_t77 := (_c27*(rc_*rc_))) else _div((3/16)*abs((16/5)*_c27*((r_*r_*r_) - (rc_*rc_*rc_)) - z2_), _t77)) if (rc_ > 0.0) else inf) + abs(psi_ - pi*scon_) + abs(r_ - rc_)
         if (rg_ > (1000000001/1000000000)*r_):
             _c28 = (alpha*alpha)
-            costg_ = -r_ + 2.0*rgc_ + (((3/16)*abs((16/5)*_c28*((rg_*rg_*rg_) - (rgc_*rgc_*rgc_)) - z2_)/_t90 if (_t90 := (_c28*(rgc_*rgc_))) else _div((3/16)*abs((16/5)*_c28*((rg_*rg_*rg_) - (rgc_*rgc_*rgc_)) - z2_), _t90)) if (rgc_ > 0.0) else inf) + abs(psi_) + pi
+            costg_ = -r_ + 2.0*rgc_ + (((3/16)*abs((16/5)*_c28*((rg_*rg_*rg_) - (rgc_*rgc_*rgc_)) - z2_)/_t78 if (_t78 := (_c28*(rgc_*rgc_))) else _div((3/16)*abs((16/5)*_c28*((rg_*rg_*rg_) - (rgc_*rgc_*rgc_)) - z2_), _t78)) if (rgc_ > 0.0) else inf) + abs(psi_) + pi
         else:
             costg_ = inf
-        choice_ = (m13 + (-1.0) if ((cyclen_ == m4) and (m13 > 1/2) and ((costg_ < 1.0e+300) or (m13 < 5/2))) else (2.0 if (costg_ < (_t91 if ((_t91 := costc_) < (_t92 := costn_) or _t91 != _t91) else _t92)) else (0.0 if (costc_ >= costn_) else 1.0)))
+        choice_ = (m13 + (-1.0) if ((cyclen_ == m4) and (m13 > 1/2) and ((costg_ < 1.0e+300) or (m13 < 5/2))) else (2.0 if (costg_ < (_t79 if ((_t79 := costc_) < (_t80 := costn_) or _t79 != _t79) else _t80)) else (0.0 if (costc_ >= costn_) else 1.0)))
         _c29 = (1/2)*pi
         _c30 = abs(psi_)
         _c31 = -_c29 + _c30
-        costd_ = r_ + (((3/16)*abs(z2_)/_t93 if (_t93 := ((alpha*alpha)*(r_*r_))) else _div((3/16)*abs(z2_), _t93)) if (r_ > 0.0) else inf) + (abs(_c29*d2_point - psi_) if (d2_point != 0.0) else (_c31 if (_c29 < _c30) else -_c31))
-        costgd_ = (-r_ + 2.0*rg_ + (((3/16)*abs(z2_)/_t94 if (_t94 := ((alpha*alpha)*(rg_*rg_))) else _div((3/16)*abs(z2_), _t94)) if (rg_ > 0.0) else inf) + abs(psi_) + (1/2)*pi if (rg_ > (1000000001/1000000000)*r_) else inf)
+        costd_ = r_ + (((3/16)*abs(z2_)/_t81 if (_t81 := ((alpha*alpha)*(r_*r_))) else _div((3/16)*abs(z2_), _t81)) if (r_ > 0.0) else inf) + (abs(_c29*d2_point - psi_) if (d2_point != 0.0) else (_c31 if (_c29 < _c30) else -_c31))
+        costgd_ = (-r_ + 2.0*rg_ + (((3/16)*abs(z2_)/_t82 if (_t82 := ((alpha*alpha)*(rg_*rg_))) else _div((3/16)*abs(z2_), _t82)) if (rg_ > 0.0) else inf) + abs(psi_) + (1/2)*pi if (rg_ > (1000000001/1000000000)*r_) else inf)
         grow2_ = (m14 + (-1.0) if ((cyclen_ == m4) and (m14 > 1/2) and ((costgd_ < 1.0e+300) or (m14 < 3/2))) else (1.0 if (costd_ > costgd_) else 0.0))
         _c32 = 2.2204460492503131e-16*abs(xp1) + 2.2204460492503131e-16*abs(xp2)
         _c33 = alpha*r_
         phinum_ = _c32*(cos_phi_*cos_phi_)*r_ + _c32*abs((10/3)*_c33*(sin_phi_*sin_phi_*sin_phi_) - 6.0*_c33*sin_phi_ + cos_phi_*d_) + 2.2204460492503131e-16*(abs(xb3) + abs(xb1*xb2))*abs(cos_phi_)
         _c34 = (cos_phi_*cos_phi_)
-        phiden_ = 4.0*alpha*(r_*r_)*(_c34 + (2/3)*((_t95 := _c34 + (-1.0))*_t95))
-        epsphi_ = (ephi_ if (phinum_ <= ephi_*phiden_) else (9.9999999999999995e-7 if (phinum_ >= 9.9999999999999995e-7*phiden_) else (phinum_/_t96 if (_t96 := phiden_) else _div(phinum_, _t96))))
+        phiden_ = 4.0*alpha*(r_*r_)*(_c34 + (2/3)*((_t83 := _c34 + (-1.0))*_t83))
+        epsphi_ = (ephi_ if (phinum_ <= ephi_*phiden_) else (9.9999999999999995e-7 if (phinum_ >= 9.9999999999999995e-7*phiden_) else (phinum_/_t84 if (_t84 := phiden_) else _div(phinum_, _t84))))
         branch_ = (1.0 if (xb4 >= 0.0) else (-1.0))
         phifar_ = pi*branch_ - pi
         _c35 = alpha*(r_*r_*r_)
@@ -3043,7 +3043,7 @@ def crosschain_digital_step_gpi(x, m, t, alpha, dt, tol, u_max, u_min, theta, th
         _c45 = ((ez_ >= _c44) or (steer1_ > 1/2))
         _c46 = abs(z2_)
         _c47 = ((ez_ >= _c46) or (steer2_ > 1/2))
-        _c48 = (abs(xb3) <= (sqrt(_t97) if (_t97 := er_) >= 0 else nan)*(sqrt(_t98) if (_t98 := ez_) >= 0 else nan))
+        _c48 = (abs(xb3) <= (sqrt(_t85) if (_t85 := er_) >= 0 else nan)*(sqrt(_t86) if (_t86 := ez_) >= 0 else nan))
         _c49 = abs(psi_)
         _c50 = (epsphi_ >= _c49)
         _c51 = ((need1_ > 1/2) or ((ez_ < _c44) and (steer1_ < 1/2)))
@@ -3085,9 +3085,9 @@ def crosschain_digital_step_gpi(x, m, t, alpha, dt, tol, u_max, u_min, theta, th
         nmode_ = (nfin_ if (npend_ > 1/2) else (1.0 if (_c68 and (m2 == 2.0) and (started_b_ == 1.0)) else (2.0 if (_c69 and (floor_ < abs(xb1))) else (1.0 if (_c68 and _c69) else (6.0 if _c69 else mode_)))))
         psi0_ = (pi*branch_ if (abs(psi_) >= pi - epsphi_) else psi_)
         _c70 = alpha*(r_*r_)
-        nsens_ = (_t101 if ((_t101 := (_t99 if ((_t99 := 4.0*_c70) > (_t100 := 12.0*_c70*abs(d_)) or _t99 != _t99) else _t100)) > (_t102 := 6.0*alpha*(r_*r_*r_)) or _t101 != _t101) else _t102)
+        nsens_ = (_t89 if ((_t89 := (_t87 if ((_t87 := 4.0*_c70) > (_t88 := 12.0*_c70*abs(d_)) or _t87 != _t87) else _t88)) > (_t90 := 6.0*alpha*(r_*r_*r_)) or _t89 != _t89) else _t90)
         nclose_ = (1.0 if ((nsens_ > 0.0) and (unit_input > 1/2)) else 0.0)
-        narrpsi_ = ((_t103 if ((_t103 := 1/8000) > (_t104 := (1/8)*ephi_) or _t103 != _t103) else _t104)/_t105 if (_t105 := kk_) else _div((_t103 if ((_t103 := 1/8000) > (_t104 := (1/8)*ephi_) or _t103 != _t103) else _t104), _t105))
+        narrpsi_ = ((_t91 if ((_t91 := 1/8000) > (_t92 := (1/8)*ephi_) or _t91 != _t91) else _t92)/_t93 if (_t93 := kk_) else _div((_t91 if ((_t91 := 1/8000) > (_t92 := (1/8)*ephi_) or _t91 != _t91) else _t92), _t93))
         nsign_ = ((1.0 if (xb2 >= 0.0) else (-1.0)) if (nmode_ == 1.0) else ((1.0 if (xb1 >= 0.0) else (-1.0)) if (nmode_ == 2.0) else (mu1_ if ((nmode_ == 3.0) or (nmode_ == 4.0)) else (mu2_ if (nmode_ == 5.0) else (mu1_ if (nmode_ == 7.0) else 1.0)))))
         _c71 = 1.0/pi
         if (nmode_ == 3.0):
@@ -3097,10 +3097,10 @@ def crosschain_digital_step_gpi(x, m, t, alpha, dt, tol, u_max, u_min, theta, th
             _c73 = (1/2)*pi
             ntarget_ = (_c73*(_floor(_c72) + 1.0) if (nsign_ > 0.0) else _c73*(_ceil(_c72) + (-1.0)))
         elif ((nmode_ == 6.0) or (nmode_ == 7.0)):
-            ntarget_ = ((_t106**(1/3) if (_t106 := (2/3)*_c71*abs(xb4)/alpha + (3/16)*abs(xb5)/(alpha*alpha)) > 0 else _pow(_t106, (1/3))) if (mode_ == 6.0) else rg_)
+            ntarget_ = ((_t94**(1/3) if (_t94 := (2/3)*_c71*abs(xb4)/alpha + (3/16)*abs(xb5)/(alpha*alpha)) > 0 else _pow(_t94, (1/3))) if (mode_ == 6.0) else rg_)
         else:
             ntarget_ = 0.0
-        _c74 = (1.0/_t107 if (_t107 := nsign_) else _div(1.0, _t107))
+        _c74 = (1.0/_t95 if (_t95 := nsign_) else _div(1.0, _t95))
         if (nmode_ == 1.0):
             tau0_ = abs(xb2)
         elif (nmode_ == 2.0):
@@ -3114,21 +3114,21 @@ def crosschain_digital_step_gpi(x, m, t, alpha, dt, tol, u_max, u_min, theta, th
             _c80 = _c78 + atan2(sin(_c79), -cos(_c79))
             _c81 = cos(_c80)
             _c82 = _c76*sin(_c80)
-            tau0_ = (_c74*(-r_ + (_t109 if ((_t109 := 0.0) > (_t110 := _c75 + ((2/3)*(-_c77*(_c80 - pi) - pi*_c77 - 1/3*(_c81*_c81*_c81)*_c82 - 1/6*_c81*_c82 + xb4)/_t108 if (_t108 := (pi*alpha*ntarget_)) else _div((2/3)*(-_c77*(_c80 - pi) - pi*_c77 - 1/3*(_c81*_c81*_c81)*_c82 - 1/6*_c81*_c82 + xb4), _t108))) or _t109 != _t109) else _t110)**(1/3))/_t111 if (_t111 := cos_phi_) else _div(_c74*(-r_ + (_t109 if ((_t109 := 0.0) > (_t110 := _c75 + ((2/3)*(-_c77*(_c80 - pi) - pi*_c77 - 1/3*(_c81*_c81*_c81)*_c82 - 1/6*_c81*_c82 + xb4)/_t108 if (_t108 := (pi*alpha*ntarget_)) else _div((2/3)*(-_c77*(_c80 - pi) - pi*_c77 - 1/3*(_c81*_c81*_c81)*_c82 - 1/6*_c81*_c82 + xb4), _t108))) or _t109 != _t109) else _t110)**(1/3)), _t111))
+            tau0_ = (_c74*(-r_ + (_t97 if ((_t97 := 0.0) > (_t98 := _c75 + ((2/3)*(-_c77*(_c80 - pi) - pi*_c77 - 1/3*(_c81*_c81*_c81)*_c82 - 1/6*_c81*_c82 + xb4)/_t96 if (_t96 := (pi*alpha*ntarget_)) else _div((2/3)*(-_c77*(_c80 - pi) - pi*_c77 - 1/3*(_c81*_c81*_c81)*_c82 - 1/6*_c81*_c82 + xb4), _t96))) or _t97 != _t97) else _t98)**(1/3))/_t99 if (_t99 := cos_phi_) else _div(_c74*(-r_ + (_t97 if ((_t97 := 0.0) > (_t98 := _c75 + ((2/3)*(-_c77*(_c80 - pi) - pi*_c77 - 1/3*(_c81*_c81*_c81)*_c82 - 1/6*_c81*_c82 + xb4)/_t96 if (_t96 := (pi*alpha*ntarget_)) else _div((2/3)*(-_c77*(_c80 - pi) - pi*_c77 - 1/3*(_c81*_c81*_c81)*_c82 - 1/6*_c81*_c82 + xb4), _t96))) or _t97 != _t97) else _t98)**(1/3)), _t99))
         elif (nmode_ == 4.0):
-            tau0_ = ((3/16)*_c74*z2_/_t112 if (_t112 := ((alpha*alpha)*(r_*r_))) else _div((3/16)*_c74*z2_, _t112))
+            tau0_ = ((3/16)*_c74*z2_/_t100 if (_t100 := ((alpha*alpha)*(r_*r_))) else _div((3/16)*_c74*z2_, _t100))
         elif (nmode_ == 5.0):
-            tau0_ = (nsign_*(ntarget_ - psi0_)/_t113 if (_t113 := kk_) else _div(nsign_*(ntarget_ - psi0_), _t113))
+            tau0_ = (nsign_*(ntarget_ - psi0_)/_t101 if (_t101 := kk_) else _div(nsign_*(ntarget_ - psi0_), _t101))
         elif (nmode_ == 6.0):
             tau0_ = ntarget_ + xb1
         elif (nmode_ == 7.0):
-            tau0_ = ((ntarget_ - r_)/_t114 if (_t114 := abs(cos_phi_)) else _div((ntarget_ - r_), _t114))
+            tau0_ = ((ntarget_ - r_)/_t102 if (_t102 := abs(cos_phi_)) else _div((ntarget_ - r_), _t102))
         else:
             tau0_ = 0.0
         _c83 = (r_*r_)
-        nnoise_ = sighat_*(2.0 if (nmode_ == 3.0) else (((3.0*_c83 + 1.0)/_t120 if (_t120 := (_t118 if ((_t118 := floor_) > (_t119 := (16/3)*_c83*(alpha*alpha)) or _t118 != _t118) else _t119)) else _div((3.0*_c83 + 1.0), _t120)) if (nmode_ == 4.0) else ((1.0/_t117 if (_t117 := (kk_*(_t115 if ((_t115 := floor_) > (_t116 := r_) or _t115 != _t115) else _t116))) else _div(1.0, _t117)) if (nmode_ == 5.0) else 1.0)))
+        nnoise_ = sighat_*(2.0 if (nmode_ == 3.0) else (((3.0*_c83 + 1.0)/_t108 if (_t108 := (_t106 if ((_t106 := floor_) > (_t107 := (16/3)*_c83*(alpha*alpha)) or _t106 != _t106) else _t107)) else _div((3.0*_c83 + 1.0), _t108)) if (nmode_ == 4.0) else ((1.0/_t105 if (_t105 := (kk_*(_t103 if ((_t103 := floor_) > (_t104 := r_) or _t103 != _t103) else _t104))) else _div(1.0, _t105)) if (nmode_ == 5.0) else 1.0)))
         _c84 = abs(tau0_)
-        _c85 = (ez_/_t123 if (_t123 := (_t121 if ((_t121 := _c84) > (_t122 := floor_) or _t121 != _t121) else _t122)) else _div(ez_, _t123))
+        _c85 = (ez_/_t111 if (_t111 := (_t109 if ((_t109 := _c84) > (_t110 := floor_) or _t109 != _t109) else _t110)) else _div(ez_, _t111))
         _c86 = (r_*r_*r_)
         _c87 = pi*alpha
         _c88 = (3/2)*_c86
@@ -3137,29 +3137,29 @@ def crosschain_digital_step_gpi(x, m, t, alpha, dt, tol, u_max, u_min, theta, th
         _c91 = _c89 + atan2(sin(_c90), -cos(_c90))
         _c92 = cos(_c91)
         _c93 = _c86*alpha*sin(_c91)
-        narrive_ = (_t146 if ((_t146 := 2.0*nnoise_) > (_t147 := ((_t144 if ((_t144 := (_t142 if ((_t142 := 6.0*sighat_) > (_t143 := dt*u_min) or _t142 != _t142) else _t143)) > (_t145 := (_t140 if ((_t140 := (1/4)*_c84) < (_t141 := (1/8)*tol) or _t140 != _t140) else _t141)) or _t144 != _t144) else _t145) if ((nmode_ == 1.0) or (nmode_ == 2.0)) else ((ez_/_t139 if (_t139 := (_c85 + 9.0*_c87*((_t133 := (_t137 if ((_t137 := r_) > (_t138 := (_t135 if ((_t135 := 0.0) > (_t136 := _c86 + ((2/3)*(-_c87*_c88 - _c88*alpha*(_c91 - pi) - 1/3*(_c92*_c92*_c92)*_c93 - 1/6*_c92*_c93 + xb4)/_t134 if (_t134 := (pi*alpha*ntarget_)) else _div((2/3)*(-_c87*_c88 - _c88*alpha*(_c91 - pi) - 1/3*(_c92*_c92*_c92)*_c93 - 1/6*_c92*_c93 + xb4), _t134))) or _t135 != _t135) else _t136)**(1/3)) or _t137 != _t137) else _t138))*_t133))) else _div(ez_, _t139)) if (nmode_ == 3.0) else ((ez_/_t127 if (_t127 := (_c85 + (32/3)*(alpha*alpha)*(r_*r_))) else _div(ez_, _t127)) if (nmode_ == 4.0) else (((_t125 if ((_t125 := narrpsi_) < (_t126 := (floor_/_t124 if (_t124 := (kk_*nsens_)) else _div(floor_, _t124))) or _t125 != _t125) else _t126) if ((nclose_ > 1/2) and (cos(ntarget_) > 1/2)) else narrpsi_) if (nmode_ == 5.0) else (1/1000)*_c84 + floor_))))) or _t146 != _t146) else _t147)
+        narrive_ = (_t134 if ((_t134 := 2.0*nnoise_) > (_t135 := ((_t132 if ((_t132 := (_t130 if ((_t130 := 6.0*sighat_) > (_t131 := dt*u_min) or _t130 != _t130) else _t131)) > (_t133 := (_t128 if ((_t128 := (1/4)*_c84) < (_t129 := (1/8)*tol) or _t128 != _t128) else _t129)) or _t132 != _t132) else _t133) if ((nmode_ == 1.0) or (nmode_ == 2.0)) else ((ez_/_t127 if (_t127 := (_c85 + 9.0*_c87*((_t121 := (_t125 if ((_t125 := r_) > (_t126 := (_t123 if ((_t123 := 0.0) > (_t124 := _c86 + ((2/3)*(-_c87*_c88 - _c88*alpha*(_c91 - pi) - 1/3*(_c92*_c92*_c92)*_c93 - 1/6*_c92*_c93 + xb4)/_t122 if (_t122 := (pi*alpha*ntarget_)) else _div((2/3)*(-_c87*_c88 - _c88*alpha*(_c91 - pi) - 1/3*(_c92*_c92*_c92)*_c93 - 1/6*_c92*_c93 + xb4), _t122))) or _t123 != _t123) else _t124)**(1/3)) or _t125 != _t125) else _t126))*_t121))) else _div(ez_, _t127)) if (nmode_ == 3.0) else ((ez_/_t115 if (_t115 := (_c85 + (32/3)*(alpha*alpha)*(r_*r_))) else _div(ez_, _t115)) if (nmode_ == 4.0) else (((_t113 if ((_t113 := narrpsi_) < (_t114 := (floor_/_t112 if (_t112 := (kk_*nsens_)) else _div(floor_, _t112))) or _t113 != _t113) else _t114) if ((nclose_ > 1/2) and (cos(ntarget_) > 1/2)) else narrpsi_) if (nmode_ == 5.0) else (1/1000)*_c84 + floor_))))) or _t134 != _t134) else _t135)
         _c94 = (1/1000000)*(dt*dt)
         det1_ = -(sa1n_*sa1n_) + (_c94 + s111n_)*(_c94 + saa1n_)
         _c95 = (1/1000000)*(dt*dt)
-        graw1_ = ((-sa1n_*sx1n_ + (_c95 + s111n_)*(_c95 + sxa1n_))/_t148 if (_t148 := det1_) else _div((-sa1n_*sx1n_ + (_c95 + s111n_)*(_c95 + sxa1n_)), _t148))
+        graw1_ = ((-sa1n_*sx1n_ + (_c95 + s111n_)*(_c95 + sxa1n_))/_t136 if (_t136 := det1_) else _div((-sa1n_*sx1n_ + (_c95 + s111n_)*(_c95 + sxa1n_)), _t136))
         _c96 = (1/1000000)*(dt*dt)
-        braw1_ = ((-sa1n_*(_c96 + sxa1n_) + sx1n_*(_c96 + saa1n_))/_t149 if (_t149 := det1_) else _div((-sa1n_*(_c96 + sxa1n_) + sx1n_*(_c96 + saa1n_)), _t149))
-        s21_ = (_t150 if ((_t150 := (1/1000000000000)*sxx1n_) > (_t151 := -braw1_*sx1n_ - graw1_*sxa1n_ + sxx1n_) or _t150 != _t150) else _t151)/(_t152 if ((_t152 := 1.0) > (_t153 := m45 + (-2.0)) or _t152 != _t152) else _t153)
-        se1_ = (sqrt(_t155) if (_t155 := (s21_*((1/1000000)*(dt*dt) + saa1n_)/_t154 if (_t154 := det1_) else _div(s21_*((1/1000000)*(dt*dt) + saa1n_), _t154))) >= 0 else nan)
-        seg1_ = (sqrt(_t157) if (_t157 := (s21_*((1/1000000)*(dt*dt) + s111n_)/_t156 if (_t156 := det1_) else _div(s21_*((1/1000000)*(dt*dt) + s111n_), _t156))) >= 0 else nan)
-        g1h_ = ((_t160 if ((_t160 := 1/2) > (_t161 := (_t158 if ((_t158 := 2.0) < (_t159 := graw1_) or _t158 != _t158) else _t159)) or _t160 != _t160) else _t161) if ((m45 >= 6.0) and (seg1_ < (1/4)*abs(graw1_ + (-1.0)))) else 1.0)
-        b1h_ = ((_t164 if ((_t164 := -1/10) > (_t165 := (_t162 if ((_t162 := 1/10) < (_t163 := braw1_) or _t162 != _t162) else _t163)) or _t164 != _t164) else _t165) if ((m45 >= 6.0) and (abs(braw1_) > (_t166 if ((_t166 := 4.0*se1_) > (_t167 := (1/2)*u_min) or _t166 != _t166) else _t167))) else 0.0)
+        braw1_ = ((-sa1n_*(_c96 + sxa1n_) + sx1n_*(_c96 + saa1n_))/_t137 if (_t137 := det1_) else _div((-sa1n_*(_c96 + sxa1n_) + sx1n_*(_c96 + saa1n_)), _t137))
+        s21_ = (_t138 if ((_t138 := (1/1000000000000)*sxx1n_) > (_t139 := -braw1_*sx1n_ - graw1_*sxa1n_ + sxx1n_) or _t138 != _t138) else _t139)/(_t140 if ((_t140 := 1.0) > (_t141 := m45 + (-2.0)) or _t140 != _t140) else _t141)
+        se1_ = (sqrt(_t143) if (_t143 := (s21_*((1/1000000)*(dt*dt) + saa1n_)/_t142 if (_t142 := det1_) else _div(s21_*((1/1000000)*(dt*dt) + saa1n_), _t142))) >= 0 else nan)
+        seg1_ = (sqrt(_t145) if (_t145 := (s21_*((1/1000000)*(dt*dt) + s111n_)/_t144 if (_t144 := det1_) else _div(s21_*((1/1000000)*(dt*dt) + s111n_), _t144))) >= 0 else nan)
+        g1h_ = ((_t148 if ((_t148 := 1/2) > (_t149 := (_t146 if ((_t146 := 2.0) < (_t147 := graw1_) or _t146 != _t146) else _t147)) or _t148 != _t148) else _t149) if ((m45 >= 6.0) and (seg1_ < (1/4)*abs(graw1_ + (-1.0)))) else 1.0)
+        b1h_ = ((_t152 if ((_t152 := -1/10) > (_t153 := (_t150 if ((_t150 := 1/10) < (_t151 := braw1_) or _t150 != _t150) else _t151)) or _t152 != _t152) else _t153) if ((m45 >= 6.0) and (abs(braw1_) > (_t154 if ((_t154 := 4.0*se1_) > (_t155 := (1/2)*u_min) or _t154 != _t154) else _t155))) else 0.0)
         _c97 = (1/1000000)*(dt*dt)
         det2_ = -(sa2n_*sa2n_) + (_c97 + s112n_)*(_c97 + saa2n_)
         _c98 = (1/1000000)*(dt*dt)
-        graw2_ = ((-sa2n_*sx2n_ + (_c98 + s112n_)*(_c98 + sxa2n_))/_t168 if (_t168 := det2_) else _div((-sa2n_*sx2n_ + (_c98 + s112n_)*(_c98 + sxa2n_)), _t168))
+        graw2_ = ((-sa2n_*sx2n_ + (_c98 + s112n_)*(_c98 + sxa2n_))/_t156 if (_t156 := det2_) else _div((-sa2n_*sx2n_ + (_c98 + s112n_)*(_c98 + sxa2n_)), _t156))
         _c99 = (1/1000000)*(dt*dt)
-        braw2_ = ((-sa2n_*(_c99 + sxa2n_) + sx2n_*(_c99 + saa2n_))/_t169 if (_t169 := det2_) else _div((-sa2n_*(_c99 + sxa2n_) + sx2n_*(_c99 + saa2n_)), _t169))
-        s22_ = (_t170 if ((_t170 := (1/1000000000000)*sxx2n_) > (_t171 := -braw2_*sx2n_ - graw2_*sxa2n_ + sxx2n_) or _t170 != _t170) else _t171)/(_t172 if ((_t172 := 1.0) > (_t173 := m45 + (-2.0)) or _t172 != _t172) else _t173)
-        se2_ = (sqrt(_t175) if (_t175 := (s22_*((1/1000000)*(dt*dt) + saa2n_)/_t174 if (_t174 := det2_) else _div(s22_*((1/1000000)*(dt*dt) + saa2n_), _t174))) >= 0 else nan)
-        seg2_ = (sqrt(_t177) if (_t177 := (s22_*((1/1000000)*(dt*dt) + s112n_)/_t176 if (_t176 := det2_) else _div(s22_*((1/1000000)*(dt*dt) + s112n_), _t176))) >= 0 else nan)
-        g2h_ = ((_t180 if ((_t180 := 1/2) > (_t181 := (_t178 if ((_t178 := 2.0) < (_t179 := graw2_) or _t178 != _t178) else _t179)) or _t180 != _t180) else _t181) if ((m45 >= 6.0) and (seg2_ < (1/4)*abs(graw2_ + (-1.0)))) else 1.0)
-        b2h_ = ((_t184 if ((_t184 := -1/10) > (_t185 := (_t182 if ((_t182 := 1/10) < (_t183 := braw2_) or _t182 != _t182) else _t183)) or _t184 != _t184) else _t185) if ((m45 >= 6.0) and (abs(braw2_) > (_t186 if ((_t186 := 4.0*se2_) > (_t187 := (1/2)*u_min) or _t186 != _t186) else _t187))) else 0.0)
+        braw2_ = ((-sa2n_*(_c99 + sxa2n_) + sx2n_*(_c99 + saa2n_))/_t157 if (_t157 := det2_) else _div((-sa2n_*(_c99 + sxa2n_) + sx2n_*(_c99 + saa2n_)), _t157))
+        s22_ = (_t158 if ((_t158 := (1/1000000000000)*sxx2n_) > (_t159 := -braw2_*sx2n_ - graw2_*sxa2n_ + sxx2n_) or _t158 != _t158) else _t159)/(_t160 if ((_t160 := 1.0) > (_t161 := m45 + (-2.0)) or _t160 != _t160) else _t161)
+        se2_ = (sqrt(_t163) if (_t163 := (s22_*((1/1000000)*(dt*dt) + saa2n_)/_t162 if (_t162 := det2_) else _div(s22_*((1/1000000)*(dt*dt) + saa2n_), _t162))) >= 0 else nan)
+        seg2_ = (sqrt(_t165) if (_t165 := (s22_*((1/1000000)*(dt*dt) + s112n_)/_t164 if (_t164 := det2_) else _div(s22_*((1/1000000)*(dt*dt) + s112n_), _t164))) >= 0 else nan)
+        g2h_ = ((_t168 if ((_t168 := 1/2) > (_t169 := (_t166 if ((_t166 := 2.0) < (_t167 := graw2_) or _t166 != _t166) else _t167)) or _t168 != _t168) else _t169) if ((m45 >= 6.0) and (seg2_ < (1/4)*abs(graw2_ + (-1.0)))) else 1.0)
+        b2h_ = ((_t172 if ((_t172 := -1/10) > (_t173 := (_t170 if ((_t170 := 1/10) < (_t171 := braw2_) or _t170 != _t170) else _t171)) or _t172 != _t172) else _t173) if ((m45 >= 6.0) and (abs(braw2_) > (_t174 if ((_t174 := 4.0*se2_) > (_t175 := (1/2)*u_min) or _t174 != _t174) else _t175))) else 0.0)
     else:
         size_ = ez_ = need1_ = need2_ = steer1_ = steer2_ = snear_ = scon_ = choice_ = grow2_ = z1eff_ = nstall_ = npend_ = nstatus_ = nmode_ = psi0_ = nsign_ = ntarget_ = tau0_ = nnoise_ = narrive_ = g1h_ = b1h_ = g2h_ = b2h_ = 0.0
     ga1_ = (g1h_ if (over_ > 1/2) else m48 + 1.0)
@@ -3172,8 +3172,8 @@ def crosschain_digital_step_gpi(x, m, t, alpha, dt, tol, u_max, u_min, theta, th
     taua_ = (tau0_ if (over_ > 1/2) else tauc_)
     ka_ = (kk_ if (over_ > 1/2) else m11)
     arrivea_ = (narrive_ if (over_ > 1/2) else m19)
-    speedr_ = ((abs(tau0_)/_t190 if (_t190 := (_t188 if ((_t188 := 2.0*dt) > (_t189 := 20.0*lag) or _t188 != _t188) else _t189)) else _div(abs(tau0_), _t190)) if (over_ > 1/2) else m6)
-    speeda_ = (speedr_ if (unit_input > 1/2) else (_t191 if ((_t191 := 1.0) < (_t192 := speedr_) or _t191 != _t191) else _t192))
+    speedr_ = ((abs(tau0_)/_t178 if (_t178 := (_t176 if ((_t176 := 2.0*dt) > (_t177 := 20.0*lag) or _t176 != _t176) else _t177)) else _div(abs(tau0_), _t178)) if (over_ > 1/2) else m6)
+    speeda_ = (speedr_ if (unit_input > 1/2) else (_t179 if ((_t179 := 1.0) < (_t180 := speedr_) or _t179 != _t179) else _t180))
     pseta_ = ((1/2)*pi*_floor(2.0*psi0_/pi + 1/2) if (over_ > 1/2) else m20)
     statuso_ = (m3 if (m3 > 1/2) else (1.0 if (done_b_ > 1/2) else (nstatus_ if (over_ > 1/2) else 0.0)))
     term_ = (1.0 if (statuso_ > 1/2) else 0.0)
@@ -3191,16 +3191,16 @@ def crosschain_digital_step_gpi(x, m, t, alpha, dt, tol, u_max, u_min, theta, th
         ub2u_ = 0.0
     else:
         ub2u_ = -_c102*(-_c101*sin_phi_ + 4.0*signa_*(sin_phi_*sin_phi_*sin_phi_))
-    umag_ = (_t195 if ((_t195 := (abs(cos_th_*ub2u_ + sin_th_*ub1u_)/_t193 if (_t193 := ga2_) else _div(abs(cos_th_*ub2u_ + sin_th_*ub1u_), _t193))) > (_t196 := (abs(cos_th_*ub1u_ - sin_th_*ub2u_)/_t194 if (_t194 := ga1_) else _div(abs(cos_th_*ub1u_ - sin_th_*ub2u_), _t194))) or _t195 != _t195) else _t196)
+    umag_ = (_t183 if ((_t183 := (abs(cos_th_*ub2u_ + sin_th_*ub1u_)/_t181 if (_t181 := ga2_) else _div(abs(cos_th_*ub2u_ + sin_th_*ub1u_), _t181))) > (_t184 := (abs(cos_th_*ub1u_ - sin_th_*ub2u_)/_t182 if (_t182 := ga1_) else _div(abs(cos_th_*ub1u_ - sin_th_*ub2u_), _t182))) or _t183 != _t183) else _t184)
     unorm_ = (sqrt((ub1u_*ub1u_) + (ub2u_*ub2u_)) if (unit_input > 1/2) else 0.0)
-    uinv_ = ((1.0/_t197 if (_t197 := unorm_) else _div(1.0, _t197)) if (unorm_ > 0.0) else 0.0)
-    tcap_ = ((_t199 if ((_t199 := uinv_) < (_t200 := ((1/5)/_t198 if (_t198 := (dt*abs(ka_))) else _div((1/5), _t198))) or _t199 != _t199) else _t200) if ((modea_ == 5.0) and (unorm_ > 0.0)) else uinv_)
-    sunit_ = ((_t203 if ((_t203 := speeda_) < (_t204 := tcap_) or _t203 != _t203) else _t204) if ((unit_input > 1/2) and (unorm_ > 0.0)) else (_t201 if ((_t201 := 1.0) < (_t202 := speeda_) or _t201 != _t201) else _t202))
-    sig0_ = ((_t206 if ((_t206 := sunit_) < (_t207 := (u_max/_t205 if (_t205 := umag_) else _div(u_max, _t205))) or _t206 != _t206) else _t207) if ((u_max > 0.0) and (umag_ > 0.0)) else sunit_)
-    sraw_ = (taua_/_t208 if (_t208 := dt) else _div(taua_, _t208))
+    uinv_ = ((1.0/_t185 if (_t185 := unorm_) else _div(1.0, _t185)) if (unorm_ > 0.0) else 0.0)
+    tcap_ = ((_t187 if ((_t187 := uinv_) < (_t188 := ((1/5)/_t186 if (_t186 := (dt*abs(ka_))) else _div((1/5), _t186))) or _t187 != _t187) else _t188) if ((modea_ == 5.0) and (unorm_ > 0.0)) else uinv_)
+    sunit_ = ((_t191 if ((_t191 := speeda_) < (_t192 := tcap_) or _t191 != _t191) else _t192) if ((unit_input > 1/2) and (unorm_ > 0.0)) else (_t189 if ((_t189 := 1.0) < (_t190 := speeda_) or _t189 != _t189) else _t190))
+    sig0_ = ((_t194 if ((_t194 := sunit_) < (_t195 := (u_max/_t193 if (_t193 := umag_) else _div(u_max, _t193))) or _t194 != _t194) else _t195) if ((u_max > 0.0) and (umag_ > 0.0)) else sunit_)
+    sraw_ = (taua_/_t196 if (_t196 := dt) else _div(taua_, _t196))
     land_ = (1.0 if (abs(sraw_) <= (1000000001/1000000000)*sig0_) else 0.0)
-    sig1_ = (_t211 if ((_t211 := -sig0_) > (_t212 := (_t209 if ((_t209 := sig0_) < (_t210 := sraw_) or _t209 != _t209) else _t210)) or _t211 != _t211) else _t212)
-    smin_ = ((_t214 if ((_t214 := sig0_) < (_t215 := (u_min/_t213 if (_t213 := umag_) else _div(u_min, _t213))) or _t214 != _t214) else _t215) if ((u_min > 0.0) and (umag_ > 0.0)) else 0.0)
+    sig1_ = (_t199 if ((_t199 := -sig0_) > (_t200 := (_t197 if ((_t197 := sig0_) < (_t198 := sraw_) or _t197 != _t197) else _t198)) or _t199 != _t199) else _t200)
+    smin_ = ((_t202 if ((_t202 := sig0_) < (_t203 := (u_min/_t201 if (_t201 := umag_) else _div(u_min, _t201))) or _t202 != _t202) else _t203) if ((u_min > 0.0) and (umag_ > 0.0)) else 0.0)
     sig_ = (smin_*(1.0 if (sig1_ >= 0.0) else (-1.0)) if (smin_ > abs(sig1_)) else sig1_)
     dpsi_ = (dt*ka_*sig_*signa_ if (modea_ == 5.0) else 0.0)
     if ((modea_ == 3.0) or (modea_ == 4.0) or (modea_ == 7.0)):
@@ -3208,11 +3208,11 @@ def crosschain_digital_step_gpi(x, m, t, alpha, dt, tol, u_max, u_min, theta, th
         perr_ = atan2(-sin(_c103), -cos(_c103))
     else:
         perr_ = 0.0
-    dband_ = (_t219 if ((_t219 := 1/2000) > (_t220 := (6.0*sighat_/_t218 if (_t218 := (_t216 if ((_t216 := r_) > (_t217 := tol) or _t216 != _t216) else _t217)) else _div(6.0*sighat_, _t218))) or _t219 != _t219) else _t220)
-    mu2h_ = -(_t228 if ((_t228 := (-1.0)) > (_t229 := (_t226 if ((_t226 := 1.0) < (_t227 := ((1/4000)*(perr_ - (_t223 if ((_t223 := -1/2000) > (_t224 := (_t221 if ((_t221 := 1/2000) < (_t222 := perr_) or _t221 != _t221) else _t222)) or _t223 != _t223) else _t224))/_t225 if (_t225 := (dband_*dt)) else _div((1/4000)*(perr_ - (_t223 if ((_t223 := -1/2000) > (_t224 := (_t221 if ((_t221 := 1/2000) < (_t222 := perr_) or _t221 != _t221) else _t222)) or _t223 != _t223) else _t224)), _t225))) or _t226 != _t226) else _t227)) or _t228 != _t228) else _t229)
+    dband_ = (_t207 if ((_t207 := 1/2000) > (_t208 := (6.0*sighat_/_t206 if (_t206 := (_t204 if ((_t204 := r_) > (_t205 := tol) or _t204 != _t204) else _t205)) else _div(6.0*sighat_, _t206))) or _t207 != _t207) else _t208)
+    mu2h_ = -(_t216 if ((_t216 := (-1.0)) > (_t217 := (_t214 if ((_t214 := 1.0) < (_t215 := ((1/4000)*(perr_ - (_t211 if ((_t211 := -1/2000) > (_t212 := (_t209 if ((_t209 := 1/2000) < (_t210 := perr_) or _t209 != _t209) else _t210)) or _t211 != _t211) else _t212))/_t213 if (_t213 := (dband_*dt)) else _div((1/4000)*(perr_ - (_t211 if ((_t211 := -1/2000) > (_t212 := (_t209 if ((_t209 := 1/2000) < (_t210 := perr_) or _t209 != _t209) else _t210)) or _t211 != _t211) else _t212)), _t213))) or _t214 != _t214) else _t215)) or _t216 != _t216) else _t217)
     phim_ = phi_ + (1/2)*(dpsi_ if (modea_ == 5.0) else dt*mu2h_)
     _c104 = r_*sin(phim_)
-    ubf1_ = (-_c104*ka_*sig_*signa_ if (modea_ == 5.0) else (-_c104*mu2h_ + sig_*signa_*((_t230 := cos(phim_))*_t230) if ((modea_ == 3.0) or (modea_ == 4.0) or (modea_ == 7.0)) else sig_*ub1u_))
+    ubf1_ = (-_c104*ka_*sig_*signa_ if (modea_ == 5.0) else (-_c104*mu2h_ + sig_*signa_*((_t218 := cos(phim_))*_t218) if ((modea_ == 3.0) or (modea_ == 4.0) or (modea_ == 7.0)) else sig_*ub1u_))
     _c105 = sig_*signa_
     _c107 = sin(phim_)
     _c108 = (_c107*_c107)
@@ -3237,12 +3237,12 @@ def crosschain_digital_step_gpi(x, m, t, alpha, dt, tol, u_max, u_min, theta, th
     _c115 = 9.0*cos_phi_
     g1z_ = (0.0 if (zfix_ <= 1/2) else ((8/15)*_c114*(alpha*alpha)*(_c115 - 4.0*(sin_phi_*sin_phi_*sin_phi_*sin_phi_*sin_phi_*sin_phi_) + 12.0*(sin_phi_*sin_phi_*sin_phi_*sin_phi_) - 27.0*(sin_phi_*sin_phi_) + 9.0) if (zsel_ > 3/2) else -1/2*_c114*alpha*(_c115*phi_ + pi*_c115 + 2.0*(sin_phi_*sin_phi_*sin_phi_*sin_phi_*sin_phi_) - 5.0*(sin_phi_*sin_phi_*sin_phi_) + 3.0*sin_phi_)))
     zjump_ = (3.0*pi*alpha*(r_*r_*r_) if ((zclose_ > 1/2) or (zfix_ > 1/2)) else 1.0)
-    z1w_ = (z1_ - zjump_*_floor((z1_/_t231 if (_t231 := zjump_) else _div(z1_, _t231)) + 1/2) if ((zclose_ > 1/2) or (zfix_ > 1/2)) else 0.0)
+    z1w_ = (z1_ - zjump_*_floor((z1_/_t219 if (_t219 := zjump_) else _div(z1_, _t219)) + 1/2) if ((zclose_ > 1/2) or (zfix_ > 1/2)) else 0.0)
     z1c_ = (0.0 if (zfix_ <= 1/2) else (z2_ if (zsel_ > 3/2) else z1w_))
     _c116 = 6.0*sighat_*((r_*r_) + 1.0)
-    zerr_ = z1c_ - (_t234 if ((_t234 := -_c116) > (_t235 := (_t232 if ((_t232 := _c116) < (_t233 := z1c_) or _t232 != _t232) else _t233)) or _t234 != _t234) else _t235)
+    zerr_ = z1c_ - (_t222 if ((_t222 := -_c116) > (_t223 := (_t220 if ((_t220 := _c116) < (_t221 := z1c_) or _t220 != _t220) else _t221)) or _t222 != _t222) else _t223)
     if (zclose_ > 1/2):
-        _c117 = (_t236 if ((_t236 := 1/1000000000000) > (_t237 := ka_*taua_) or _t236 != _t236) else _t237)
+        _c117 = (_t224 if ((_t224 := 1/1000000000000) > (_t225 := ka_*taua_) or _t224 != _t224) else _t225)
         _c118 = _c117*signa_
         _c119 = 0.069431844202973712388*_c118 + phi_
         _c120 = sin(_c119)
@@ -3268,11 +3268,11 @@ def crosschain_digital_step_gpi(x, m, t, alpha, dt, tol, u_max, u_min, theta, th
         _c140 = sin(_c139)
         _c141 = 9.0*cos(_c139)
         _c142 = (_c140*_c140)
-        clg11_ = (1/2)*_c117*((_c129*((_t238 := _c119*_c121 + 2.0*(_c120*_c120*_c120*_c120*_c120) - 5.0*(_c120*_c120*_c120) + 3.0*_c120 + pi*_c121)*_t238)/_t246 if (_t246 := (_t244 if ((_t244 := (_t242 if ((_t242 := 1/5) < (_t243 := _c117) or _t242 != _t242) else _t243)) < (_t245 := (dt/_t241 if (_t241 := (sqrt(_t240) if (_t240 := _c122*_c123 + _c127*((_t239 := _c123*_c125 + _c124)*_t239)) >= 0 else nan)) else _div(dt, _t241))) or _t244 != _t244) else _t245)) else _div(_c129*((_t238 := _c119*_c121 + 2.0*(_c120*_c120*_c120*_c120*_c120) - 5.0*(_c120*_c120*_c120) + 3.0*_c120 + pi*_c121)*_t238), _t246)) + (_c129*((_t247 := _c139*_c141 + 2.0*(_c140*_c140*_c140*_c140*_c140) - 5.0*(_c140*_c140*_c140) + 3.0*_c140 + pi*_c141)*_t247)/_t255 if (_t255 := (_t253 if ((_t253 := (_t251 if ((_t251 := 1/5) < (_t252 := _c117) or _t251 != _t251) else _t252)) < (_t254 := (dt/_t250 if (_t250 := (sqrt(_t249) if (_t249 := _c122*_c142 + _c127*((_t248 := _c124 + _c125*_c142)*_t248)) >= 0 else nan)) else _div(dt, _t250))) or _t253 != _t253) else _t254)) else _div(_c129*((_t247 := _c139*_c141 + 2.0*(_c140*_c140*_c140*_c140*_c140) - 5.0*(_c140*_c140*_c140) + 3.0*_c140 + pi*_c141)*_t247), _t255)) + (_c134*((_t256 := _c130*_c132 + 2.0*(_c131*_c131*_c131*_c131*_c131) - 5.0*(_c131*_c131*_c131) + 3.0*_c131 + pi*_c132)*_t256)/_t264 if (_t264 := (_t262 if ((_t262 := (_t260 if ((_t260 := 1/5) < (_t261 := _c117) or _t260 != _t260) else _t261)) < (_t263 := (dt/_t259 if (_t259 := (sqrt(_t258) if (_t258 := _c122*_c133 + _c127*((_t257 := _c124 + _c125*_c133)*_t257)) >= 0 else nan)) else _div(dt, _t259))) or _t262 != _t262) else _t263)) else _div(_c134*((_t256 := _c130*_c132 + 2.0*(_c131*_c131*_c131*_c131*_c131) - 5.0*(_c131*_c131*_c131) + 3.0*_c131 + pi*_c132)*_t256), _t264)) + (_c134*((_t265 := _c135*_c137 + 2.0*(_c136*_c136*_c136*_c136*_c136) - 5.0*(_c136*_c136*_c136) + 3.0*_c136 + pi*_c137)*_t265)/_t273 if (_t273 := (_t271 if ((_t271 := (_t269 if ((_t269 := 1/5) < (_t270 := _c117) or _t269 != _t269) else _t270)) < (_t272 := (dt/_t268 if (_t268 := (sqrt(_t267) if (_t267 := _c122*_c138 + _c127*((_t266 := _c124 + _c125*_c138)*_t266)) >= 0 else nan)) else _div(dt, _t268))) or _t271 != _t271) else _t272)) else _div(_c134*((_t265 := _c135*_c137 + 2.0*(_c136*_c136*_c136*_c136*_c136) - 5.0*(_c136*_c136*_c136) + 3.0*_c136 + pi*_c137)*_t265), _t273)))
+        clg11_ = (1/2)*_c117*((_c129*((_t226 := _c119*_c121 + 2.0*(_c120*_c120*_c120*_c120*_c120) - 5.0*(_c120*_c120*_c120) + 3.0*_c120 + pi*_c121)*_t226)/_t234 if (_t234 := (_t232 if ((_t232 := (_t230 if ((_t230 := 1/5) < (_t231 := _c117) or _t230 != _t230) else _t231)) < (_t233 := (dt/_t229 if (_t229 := (sqrt(_t228) if (_t228 := _c122*_c123 + _c127*((_t227 := _c123*_c125 + _c124)*_t227)) >= 0 else nan)) else _div(dt, _t229))) or _t232 != _t232) else _t233)) else _div(_c129*((_t226 := _c119*_c121 + 2.0*(_c120*_c120*_c120*_c120*_c120) - 5.0*(_c120*_c120*_c120) + 3.0*_c120 + pi*_c121)*_t226), _t234)) + (_c129*((_t235 := _c139*_c141 + 2.0*(_c140*_c140*_c140*_c140*_c140) - 5.0*(_c140*_c140*_c140) + 3.0*_c140 + pi*_c141)*_t235)/_t243 if (_t243 := (_t241 if ((_t241 := (_t239 if ((_t239 := 1/5) < (_t240 := _c117) or _t239 != _t239) else _t240)) < (_t242 := (dt/_t238 if (_t238 := (sqrt(_t237) if (_t237 := _c122*_c142 + _c127*((_t236 := _c124 + _c125*_c142)*_t236)) >= 0 else nan)) else _div(dt, _t238))) or _t241 != _t241) else _t242)) else _div(_c129*((_t235 := _c139*_c141 + 2.0*(_c140*_c140*_c140*_c140*_c140) - 5.0*(_c140*_c140*_c140) + 3.0*_c140 + pi*_c141)*_t235), _t243)) + (_c134*((_t244 := _c130*_c132 + 2.0*(_c131*_c131*_c131*_c131*_c131) - 5.0*(_c131*_c131*_c131) + 3.0*_c131 + pi*_c132)*_t244)/_t252 if (_t252 := (_t250 if ((_t250 := (_t248 if ((_t248 := 1/5) < (_t249 := _c117) or _t248 != _t248) else _t249)) < (_t251 := (dt/_t247 if (_t247 := (sqrt(_t246) if (_t246 := _c122*_c133 + _c127*((_t245 := _c124 + _c125*_c133)*_t245)) >= 0 else nan)) else _div(dt, _t247))) or _t250 != _t250) else _t251)) else _div(_c134*((_t244 := _c130*_c132 + 2.0*(_c131*_c131*_c131*_c131*_c131) - 5.0*(_c131*_c131*_c131) + 3.0*_c131 + pi*_c132)*_t244), _t252)) + (_c134*((_t253 := _c135*_c137 + 2.0*(_c136*_c136*_c136*_c136*_c136) - 5.0*(_c136*_c136*_c136) + 3.0*_c136 + pi*_c137)*_t253)/_t261 if (_t261 := (_t259 if ((_t259 := (_t257 if ((_t257 := 1/5) < (_t258 := _c117) or _t257 != _t257) else _t258)) < (_t260 := (dt/_t256 if (_t256 := (sqrt(_t255) if (_t255 := _c122*_c138 + _c127*((_t254 := _c124 + _c125*_c138)*_t254)) >= 0 else nan)) else _div(dt, _t256))) or _t259 != _t259) else _t260)) else _div(_c134*((_t253 := _c135*_c137 + 2.0*(_c136*_c136*_c136*_c136*_c136) - 5.0*(_c136*_c136*_c136) + 3.0*_c136 + pi*_c137)*_t253), _t261)))
     else:
         clg11_ = 0.0
     if (zclose_ > 1/2):
-        _c143 = (_t274 if ((_t274 := 1/1000000000000) > (_t275 := ka_*taua_) or _t274 != _t274) else _t275)
+        _c143 = (_t262 if ((_t262 := 1/1000000000000) > (_t263 := ka_*taua_) or _t262 != _t262) else _t263)
         _c144 = (r_*r_)
         _c145 = _c143*signa_
         _c146 = 0.069431844202973712388*_c145 + phi_
@@ -3297,11 +3297,11 @@ def crosschain_digital_step_gpi(x, m, t, alpha, dt, tol, u_max, u_min, theta, th
         _c165 = sin(_c164)
         _c166 = (_c165*_c165)
         _c167 = 9.0*cos(_c164)
-        clg12_ = (1/2)*_c143*((-_c154*(-4.0*(_c147*_c147*_c147*_c147*_c147*_c147) + 12.0*(_c147*_c147*_c147*_c147) - 27.0*_c148 + _c152 + 9.0)*(_c146*_c152 + 2.0*(_c147*_c147*_c147*_c147*_c147) - 5.0*(_c147*_c147*_c147) + 3.0*_c147 + pi*_c152)/_t283 if (_t283 := (_t281 if ((_t281 := (_t279 if ((_t279 := 1/5) < (_t280 := _c143) or _t279 != _t279) else _t280)) < (_t282 := (dt/_t278 if (_t278 := (sqrt(_t277) if (_t277 := _c144*_c148 + _c151*((_t276 := _c148*_c150 + _c149)*_t276)) >= 0 else nan)) else _div(dt, _t278))) or _t281 != _t281) else _t282)) else _div(-_c154*(-4.0*(_c147*_c147*_c147*_c147*_c147*_c147) + 12.0*(_c147*_c147*_c147*_c147) - 27.0*_c148 + _c152 + 9.0)*(_c146*_c152 + 2.0*(_c147*_c147*_c147*_c147*_c147) - 5.0*(_c147*_c147*_c147) + 3.0*_c147 + pi*_c152), _t283)) + (-_c154*(-4.0*(_c165*_c165*_c165*_c165*_c165*_c165) + 12.0*(_c165*_c165*_c165*_c165) - 27.0*_c166 + _c167 + 9.0)*(_c164*_c167 + 2.0*(_c165*_c165*_c165*_c165*_c165) - 5.0*(_c165*_c165*_c165) + 3.0*_c165 + pi*_c167)/_t291 if (_t291 := (_t289 if ((_t289 := (_t287 if ((_t287 := 1/5) < (_t288 := _c143) or _t287 != _t287) else _t288)) < (_t290 := (dt/_t286 if (_t286 := (sqrt(_t285) if (_t285 := _c144*_c166 + _c151*((_t284 := _c149 + _c150*_c166)*_t284)) >= 0 else nan)) else _div(dt, _t286))) or _t289 != _t289) else _t290)) else _div(-_c154*(-4.0*(_c165*_c165*_c165*_c165*_c165*_c165) + 12.0*(_c165*_c165*_c165*_c165) - 27.0*_c166 + _c167 + 9.0)*(_c164*_c167 + 2.0*(_c165*_c165*_c165*_c165*_c165) - 5.0*(_c165*_c165*_c165) + 3.0*_c165 + pi*_c167), _t291)) + (-_c159*(-4.0*(_c156*_c156*_c156*_c156*_c156*_c156) + 12.0*(_c156*_c156*_c156*_c156) - 27.0*_c157 + _c158 + 9.0)*(_c155*_c158 + 2.0*(_c156*_c156*_c156*_c156*_c156) - 5.0*(_c156*_c156*_c156) + 3.0*_c156 + pi*_c158)/_t299 if (_t299 := (_t297 if ((_t297 := (_t295 if ((_t295 := 1/5) < (_t296 := _c143) or _t295 != _t295) else _t296)) < (_t298 := (dt/_t294 if (_t294 := (sqrt(_t293) if (_t293 := _c144*_c157 + _c151*((_t292 := _c149 + _c150*_c157)*_t292)) >= 0 else nan)) else _div(dt, _t294))) or _t297 != _t297) else _t298)) else _div(-_c159*(-4.0*(_c156*_c156*_c156*_c156*_c156*_c156) + 12.0*(_c156*_c156*_c156*_c156) - 27.0*_c157 + _c158 + 9.0)*(_c155*_c158 + 2.0*(_c156*_c156*_c156*_c156*_c156) - 5.0*(_c156*_c156*_c156) + 3.0*_c156 + pi*_c158), _t299)) + (-_c159*(-4.0*(_c161*_c161*_c161*_c161*_c161*_c161) + 12.0*(_c161*_c161*_c161*_c161) - 27.0*_c162 + _c163 + 9.0)*(_c160*_c163 + 2.0*(_c161*_c161*_c161*_c161*_c161) - 5.0*(_c161*_c161*_c161) + 3.0*_c161 + pi*_c163)/_t307 if (_t307 := (_t305 if ((_t305 := (_t303 if ((_t303 := 1/5) < (_t304 := _c143) or _t303 != _t303) else _t304)) < (_t306 := (dt/_t302 if (_t302 := (sqrt(_t301) if (_t301 := _c144*_c162 + _c151*((_t300 := _c149 + _c150*_c162)*_t300)) >= 0 else nan)) else _div(dt, _t302))) or _t305 != _t305) else _t306)) else _div(-_c159*(-4.0*(_c161*_c161*_c161*_c161*_c161*_c161) + 12.0*(_c161*_c161*_c161*_c161) - 27.0*_c162 + _c163 + 9.0)*(_c160*_c163 + 2.0*(_c161*_c161*_c161*_c161*_c161) - 5.0*(_c161*_c161*_c161) + 3.0*_c161 + pi*_c163), _t307)))
+        clg12_ = (1/2)*_c143*((-_c154*(-4.0*(_c147*_c147*_c147*_c147*_c147*_c147) + 12.0*(_c147*_c147*_c147*_c147) - 27.0*_c148 + _c152 + 9.0)*(_c146*_c152 + 2.0*(_c147*_c147*_c147*_c147*_c147) - 5.0*(_c147*_c147*_c147) + 3.0*_c147 + pi*_c152)/_t271 if (_t271 := (_t269 if ((_t269 := (_t267 if ((_t267 := 1/5) < (_t268 := _c143) or _t267 != _t267) else _t268)) < (_t270 := (dt/_t266 if (_t266 := (sqrt(_t265) if (_t265 := _c144*_c148 + _c151*((_t264 := _c148*_c150 + _c149)*_t264)) >= 0 else nan)) else _div(dt, _t266))) or _t269 != _t269) else _t270)) else _div(-_c154*(-4.0*(_c147*_c147*_c147*_c147*_c147*_c147) + 12.0*(_c147*_c147*_c147*_c147) - 27.0*_c148 + _c152 + 9.0)*(_c146*_c152 + 2.0*(_c147*_c147*_c147*_c147*_c147) - 5.0*(_c147*_c147*_c147) + 3.0*_c147 + pi*_c152), _t271)) + (-_c154*(-4.0*(_c165*_c165*_c165*_c165*_c165*_c165) + 12.0*(_c165*_c165*_c165*_c165) - 27.0*_c166 + _c167 + 9.0)*(_c164*_c167 + 2.0*(_c165*_c165*_c165*_c165*_c165) - 5.0*(_c165*_c165*_c165) + 3.0*_c165 + pi*_c167)/_t279 if (_t279 := (_t277 if ((_t277 := (_t275 if ((_t275 := 1/5) < (_t276 := _c143) or _t275 != _t275) else _t276)) < (_t278 := (dt/_t274 if (_t274 := (sqrt(_t273) if (_t273 := _c144*_c166 + _c151*((_t272 := _c149 + _c150*_c166)*_t272)) >= 0 else nan)) else _div(dt, _t274))) or _t277 != _t277) else _t278)) else _div(-_c154*(-4.0*(_c165*_c165*_c165*_c165*_c165*_c165) + 12.0*(_c165*_c165*_c165*_c165) - 27.0*_c166 + _c167 + 9.0)*(_c164*_c167 + 2.0*(_c165*_c165*_c165*_c165*_c165) - 5.0*(_c165*_c165*_c165) + 3.0*_c165 + pi*_c167), _t279)) + (-_c159*(-4.0*(_c156*_c156*_c156*_c156*_c156*_c156) + 12.0*(_c156*_c156*_c156*_c156) - 27.0*_c157 + _c158 + 9.0)*(_c155*_c158 + 2.0*(_c156*_c156*_c156*_c156*_c156) - 5.0*(_c156*_c156*_c156) + 3.0*_c156 + pi*_c158)/_t287 if (_t287 := (_t285 if ((_t285 := (_t283 if ((_t283 := 1/5) < (_t284 := _c143) or _t283 != _t283) else _t284)) < (_t286 := (dt/_t282 if (_t282 := (sqrt(_t281) if (_t281 := _c144*_c157 + _c151*((_t280 := _c149 + _c150*_c157)*_t280)) >= 0 else nan)) else _div(dt, _t282))) or _t285 != _t285) else _t286)) else _div(-_c159*(-4.0*(_c156*_c156*_c156*_c156*_c156*_c156) + 12.0*(_c156*_c156*_c156*_c156) - 27.0*_c157 + _c158 + 9.0)*(_c155*_c158 + 2.0*(_c156*_c156*_c156*_c156*_c156) - 5.0*(_c156*_c156*_c156) + 3.0*_c156 + pi*_c158), _t287)) + (-_c159*(-4.0*(_c161*_c161*_c161*_c161*_c161*_c161) + 12.0*(_c161*_c161*_c161*_c161) - 27.0*_c162 + _c163 + 9.0)*(_c160*_c163 + 2.0*(_c161*_c161*_c161*_c161*_c161) - 5.0*(_c161*_c161*_c161) + 3.0*_c161 + pi*_c163)/_t295 if (_t295 := (_t293 if ((_t293 := (_t291 if ((_t291 := 1/5) < (_t292 := _c143) or _t291 != _t291) else _t292)) < (_t294 := (dt/_t290 if (_t290 := (sqrt(_t289) if (_t289 := _c144*_c162 + _c151*((_t288 := _c149 + _c150*_c162)*_t288)) >= 0 else nan)) else _div(dt, _t290))) or _t293 != _t293) else _t294)) else _div(-_c159*(-4.0*(_c161*_c161*_c161*_c161*_c161*_c161) + 12.0*(_c161*_c161*_c161*_c161) - 27.0*_c162 + _c163 + 9.0)*(_c160*_c163 + 2.0*(_c161*_c161*_c161*_c161*_c161) - 5.0*(_c161*_c161*_c161) + 3.0*_c161 + pi*_c163), _t295)))
     else:
         clg12_ = 0.0
     if (zclose_ > 1/2):
-        _c168 = (_t308 if ((_t308 := 1/1000000000000) > (_t309 := ka_*taua_) or _t308 != _t308) else _t309)
+        _c168 = (_t296 if ((_t296 := 1/1000000000000) > (_t297 := ka_*taua_) or _t296 != _t296) else _t297)
         _c169 = _c168*signa_
         _c170 = 0.069431844202973712388*_c169 + phi_
         _c171 = sin(_c170)
@@ -3322,11 +3322,11 @@ def crosschain_digital_step_gpi(x, m, t, alpha, dt, tol, u_max, u_min, theta, th
         _c186 = 0.93056815579702628761*_c169 + phi_
         _c187 = sin(_c186)
         _c188 = (_c187*_c187)
-        clg22_ = (1/2)*_c168*((_c178*((_t310 := -4.0*(_c171*_c171*_c171*_c171*_c171*_c171) + 12.0*(_c171*_c171*_c171*_c171) - 27.0*_c172 + 9.0*cos(_c170) + 9.0)*_t310)/_t318 if (_t318 := (_t316 if ((_t316 := (_t314 if ((_t314 := 1/5) < (_t315 := _c168) or _t314 != _t314) else _t315)) < (_t317 := (dt/_t313 if (_t313 := (sqrt(_t312) if (_t312 := _c172*_c173 + _c176*((_t311 := _c172*_c175 + _c174)*_t311)) >= 0 else nan)) else _div(dt, _t313))) or _t316 != _t316) else _t317)) else _div(_c178*((_t310 := -4.0*(_c171*_c171*_c171*_c171*_c171*_c171) + 12.0*(_c171*_c171*_c171*_c171) - 27.0*_c172 + 9.0*cos(_c170) + 9.0)*_t310), _t318)) + (_c178*((_t319 := -4.0*(_c187*_c187*_c187*_c187*_c187*_c187) + 12.0*(_c187*_c187*_c187*_c187) - 27.0*_c188 + 9.0*cos(_c186) + 9.0)*_t319)/_t327 if (_t327 := (_t325 if ((_t325 := (_t323 if ((_t323 := 1/5) < (_t324 := _c168) or _t323 != _t323) else _t324)) < (_t326 := (dt/_t322 if (_t322 := (sqrt(_t321) if (_t321 := _c173*_c188 + _c176*((_t320 := _c174 + _c175*_c188)*_t320)) >= 0 else nan)) else _div(dt, _t322))) or _t325 != _t325) else _t326)) else _div(_c178*((_t319 := -4.0*(_c187*_c187*_c187*_c187*_c187*_c187) + 12.0*(_c187*_c187*_c187*_c187) - 27.0*_c188 + 9.0*cos(_c186) + 9.0)*_t319), _t327)) + (_c182*((_t328 := -4.0*(_c180*_c180*_c180*_c180*_c180*_c180) + 12.0*(_c180*_c180*_c180*_c180) - 27.0*_c181 + 9.0*cos(_c179) + 9.0)*_t328)/_t336 if (_t336 := (_t334 if ((_t334 := (_t332 if ((_t332 := 1/5) < (_t333 := _c168) or _t332 != _t332) else _t333)) < (_t335 := (dt/_t331 if (_t331 := (sqrt(_t330) if (_t330 := _c173*_c181 + _c176*((_t329 := _c174 + _c175*_c181)*_t329)) >= 0 else nan)) else _div(dt, _t331))) or _t334 != _t334) else _t335)) else _div(_c182*((_t328 := -4.0*(_c180*_c180*_c180*_c180*_c180*_c180) + 12.0*(_c180*_c180*_c180*_c180) - 27.0*_c181 + 9.0*cos(_c179) + 9.0)*_t328), _t336)) + (_c182*((_t337 := -4.0*(_c184*_c184*_c184*_c184*_c184*_c184) + 12.0*(_c184*_c184*_c184*_c184) - 27.0*_c185 + 9.0*cos(_c183) + 9.0)*_t337)/_t345 if (_t345 := (_t343 if ((_t343 := (_t341 if ((_t341 := 1/5) < (_t342 := _c168) or _t341 != _t341) else _t342)) < (_t344 := (dt/_t340 if (_t340 := (sqrt(_t339) if (_t339 := _c173*_c185 + _c176*((_t338 := _c174 + _c175*_c185)*_t338)) >= 0 else nan)) else _div(dt, _t340))) or _t343 != _t343) else _t344)) else _div(_c182*((_t337 := -4.0*(_c184*_c184*_c184*_c184*_c184*_c184) + 12.0*(_c184*_c184*_c184*_c184) - 27.0*_c185 + 9.0*cos(_c183) + 9.0)*_t337), _t345)))
+        clg22_ = (1/2)*_c168*((_c178*((_t298 := -4.0*(_c171*_c171*_c171*_c171*_c171*_c171) + 12.0*(_c171*_c171*_c171*_c171) - 27.0*_c172 + 9.0*cos(_c170) + 9.0)*_t298)/_t306 if (_t306 := (_t304 if ((_t304 := (_t302 if ((_t302 := 1/5) < (_t303 := _c168) or _t302 != _t302) else _t303)) < (_t305 := (dt/_t301 if (_t301 := (sqrt(_t300) if (_t300 := _c172*_c173 + _c176*((_t299 := _c172*_c175 + _c174)*_t299)) >= 0 else nan)) else _div(dt, _t301))) or _t304 != _t304) else _t305)) else _div(_c178*((_t298 := -4.0*(_c171*_c171*_c171*_c171*_c171*_c171) + 12.0*(_c171*_c171*_c171*_c171) - 27.0*_c172 + 9.0*cos(_c170) + 9.0)*_t298), _t306)) + (_c178*((_t307 := -4.0*(_c187*_c187*_c187*_c187*_c187*_c187) + 12.0*(_c187*_c187*_c187*_c187) - 27.0*_c188 + 9.0*cos(_c186) + 9.0)*_t307)/_t315 if (_t315 := (_t313 if ((_t313 := (_t311 if ((_t311 := 1/5) < (_t312 := _c168) or _t311 != _t311) else _t312)) < (_t314 := (dt/_t310 if (_t310 := (sqrt(_t309) if (_t309 := _c173*_c188 + _c176*((_t308 := _c174 + _c175*_c188)*_t308)) >= 0 else nan)) else _div(dt, _t310))) or _t313 != _t313) else _t314)) else _div(_c178*((_t307 := -4.0*(_c187*_c187*_c187*_c187*_c187*_c187) + 12.0*(_c187*_c187*_c187*_c187) - 27.0*_c188 + 9.0*cos(_c186) + 9.0)*_t307), _t315)) + (_c182*((_t316 := -4.0*(_c180*_c180*_c180*_c180*_c180*_c180) + 12.0*(_c180*_c180*_c180*_c180) - 27.0*_c181 + 9.0*cos(_c179) + 9.0)*_t316)/_t324 if (_t324 := (_t322 if ((_t322 := (_t320 if ((_t320 := 1/5) < (_t321 := _c168) or _t320 != _t320) else _t321)) < (_t323 := (dt/_t319 if (_t319 := (sqrt(_t318) if (_t318 := _c173*_c181 + _c176*((_t317 := _c174 + _c175*_c181)*_t317)) >= 0 else nan)) else _div(dt, _t319))) or _t322 != _t322) else _t323)) else _div(_c182*((_t316 := -4.0*(_c180*_c180*_c180*_c180*_c180*_c180) + 12.0*(_c180*_c180*_c180*_c180) - 27.0*_c181 + 9.0*cos(_c179) + 9.0)*_t316), _t324)) + (_c182*((_t325 := -4.0*(_c184*_c184*_c184*_c184*_c184*_c184) + 12.0*(_c184*_c184*_c184*_c184) - 27.0*_c185 + 9.0*cos(_c183) + 9.0)*_t325)/_t333 if (_t333 := (_t331 if ((_t331 := (_t329 if ((_t329 := 1/5) < (_t330 := _c168) or _t329 != _t329) else _t330)) < (_t332 := (dt/_t328 if (_t328 := (sqrt(_t327) if (_t327 := _c173*_c185 + _c176*((_t326 := _c174 + _c175*_c185)*_t326)) >= 0 else nan)) else _div(dt, _t328))) or _t331 != _t331) else _t332)) else _div(_c182*((_t325 := -4.0*(_c184*_c184*_c184*_c184*_c184*_c184) + 12.0*(_c184*_c184*_c184*_c184) - 27.0*_c185 + 9.0*cos(_c183) + 9.0)*_t325), _t333)))
     else:
         clg22_ = 0.0
     if (zclose_ > 1/2):
-        _c189 = (_t346 if ((_t346 := 1/1000000000000) > (_t347 := ka_*taua_) or _t346 != _t346) else _t347)
+        _c189 = (_t334 if ((_t334 := 1/1000000000000) > (_t335 := ka_*taua_) or _t334 != _t334) else _t335)
         _c190 = (r_*r_)
         _c191 = _c189*signa_
         _c192 = 0.069431844202973712388*_c191 + phi_
@@ -3336,7 +3336,7 @@ def crosschain_digital_step_gpi(x, m, t, alpha, dt, tol, u_max, u_min, theta, th
         _c196 = -3.0*r_
         _c197 = 6.0*r_
         _c198 = (4/9)*(alpha*alpha)
-        _c199 = (_t353 if ((_t353 := (_t351 if ((_t351 := 1/5) < (_t352 := _c189) or _t351 != _t351) else _t352)) < (_t354 := (dt/_t350 if (_t350 := (sqrt(_t349) if (_t349 := _c195 + _c198*((_t348 := _c194*_c197 + _c196)*_t348)) >= 0 else nan)) else _div(dt, _t350))) or _t353 != _t353) else _t354)
+        _c199 = (_t341 if ((_t341 := (_t339 if ((_t339 := 1/5) < (_t340 := _c189) or _t339 != _t339) else _t340)) < (_t342 := (dt/_t338 if (_t338 := (sqrt(_t337) if (_t337 := _c195 + _c198*((_t336 := _c194*_c197 + _c196)*_t336)) >= 0 else nan)) else _div(dt, _t338))) or _t341 != _t341) else _t342)
         _c200 = cos(_c192)
         _c201 = _c193*_c200
         _c202 = (r_*r_*r_)
@@ -3380,13 +3380,13 @@ def crosschain_digital_step_gpi(x, m, t, alpha, dt, tol, u_max, u_min, theta, th
         _c240 = _c195*_c223
         _c241 = cos(_c210)
         _c242 = _c222*d_ + _c239*_c241 + _c239 - 2.0*_c240
-        _c243 = ((3/4)/_t355 if (_t355 := (_c190*alpha)) else _div((3/4), _t355))
-        _c244 = (_c243/_t356 if (_t356 := (-_c208 + 2.0*_c215 + 2.0)) else _div(_c243, _t356))
+        _c243 = ((3/4)/_t343 if (_t343 := (_c190*alpha)) else _div((3/4), _t343))
+        _c244 = (_c243/_t344 if (_t344 := (-_c208 + 2.0*_c215 + 2.0)) else _div(_c243, _t344))
         _c245 = 0.3300094782075718676*_c191 + phi_
         _c246 = sin(_c245)
         _c247 = (_c246*_c246)
         _c248 = _c190*_c247
-        _c249 = (_t362 if ((_t362 := (_t360 if ((_t360 := 1/5) < (_t361 := _c189) or _t360 != _t360) else _t361)) < (_t363 := (dt/_t359 if (_t359 := (sqrt(_t358) if (_t358 := _c198*((_t357 := _c196 + _c197*_c247)*_t357) + _c248) >= 0 else nan)) else _div(dt, _t359))) or _t362 != _t362) else _t363)
+        _c249 = (_t350 if ((_t350 := (_t348 if ((_t348 := 1/5) < (_t349 := _c189) or _t348 != _t348) else _t349)) < (_t351 := (dt/_t347 if (_t347 := (sqrt(_t346) if (_t346 := _c198*((_t345 := _c196 + _c197*_c247)*_t345) + _c248) >= 0 else nan)) else _div(dt, _t347))) or _t350 != _t350) else _t351)
         _c250 = cos(_c245)
         _c251 = _c246*_c250
         _c252 = (_c250*_c250*_c250)
@@ -3414,12 +3414,12 @@ def crosschain_digital_step_gpi(x, m, t, alpha, dt, tol, u_max, u_min, theta, th
         _c274 = _c248*_c264
         _c275 = cos(_c255)
         _c276 = _c263*d_ + _c273*_c275 + _c273 - 2.0*_c274
-        _c277 = (_c243/_t364 if (_t364 := (-_c254 + 2.0*_c258 + 2.0)) else _div(_c243, _t364))
+        _c277 = (_c243/_t352 if (_t352 := (-_c254 + 2.0*_c258 + 2.0)) else _div(_c243, _t352))
         _c278 = 0.6699905217924281324*_c191 + phi_
         _c279 = sin(_c278)
         _c280 = (_c279*_c279)
         _c281 = _c190*_c280
-        _c282 = (_t370 if ((_t370 := (_t368 if ((_t368 := 1/5) < (_t369 := _c189) or _t368 != _t368) else _t369)) < (_t371 := (dt/_t367 if (_t367 := (sqrt(_t366) if (_t366 := _c198*((_t365 := _c196 + _c197*_c280)*_t365) + _c281) >= 0 else nan)) else _div(dt, _t367))) or _t370 != _t370) else _t371)
+        _c282 = (_t358 if ((_t358 := (_t356 if ((_t356 := 1/5) < (_t357 := _c189) or _t356 != _t356) else _t357)) < (_t359 := (dt/_t355 if (_t355 := (sqrt(_t354) if (_t354 := _c198*((_t353 := _c196 + _c197*_c280)*_t353) + _c281) >= 0 else nan)) else _div(dt, _t355))) or _t358 != _t358) else _t359)
         _c283 = cos(_c278)
         _c284 = _c279*_c283
         _c285 = (_c283*_c283*_c283)
@@ -3447,12 +3447,12 @@ def crosschain_digital_step_gpi(x, m, t, alpha, dt, tol, u_max, u_min, theta, th
         _c307 = _c281*_c297
         _c308 = cos(_c288)
         _c309 = _c296*d_ + _c306*_c308 + _c306 - 2.0*_c307
-        _c310 = (_c243/_t372 if (_t372 := (-_c287 + 2.0*_c291 + 2.0)) else _div(_c243, _t372))
+        _c310 = (_c243/_t360 if (_t360 := (-_c287 + 2.0*_c291 + 2.0)) else _div(_c243, _t360))
         _c311 = 0.93056815579702628761*_c191 + phi_
         _c312 = sin(_c311)
         _c313 = (_c312*_c312)
         _c314 = _c190*_c313
-        _c315 = (_t378 if ((_t378 := (_t376 if ((_t376 := 1/5) < (_t377 := _c189) or _t376 != _t376) else _t377)) < (_t379 := (dt/_t375 if (_t375 := (sqrt(_t374) if (_t374 := _c198*((_t373 := _c196 + _c197*_c313)*_t373) + _c314) >= 0 else nan)) else _div(dt, _t375))) or _t378 != _t378) else _t379)
+        _c315 = (_t366 if ((_t366 := (_t364 if ((_t364 := 1/5) < (_t365 := _c189) or _t364 != _t364) else _t365)) < (_t367 := (dt/_t363 if (_t363 := (sqrt(_t362) if (_t362 := _c198*((_t361 := _c196 + _c197*_c313)*_t361) + _c314) >= 0 else nan)) else _div(dt, _t363))) or _t366 != _t366) else _t367)
         _c316 = cos(_c311)
         _c317 = _c312*_c316
         _c318 = (_c316*_c316*_c316)
@@ -3480,7 +3480,7 @@ def crosschain_digital_step_gpi(x, m, t, alpha, dt, tol, u_max, u_min, theta, th
         _c340 = _c314*_c330
         _c341 = cos(_c321)
         _c342 = _c329*d_ + _c339*_c341 + _c339 - 2.0*_c340
-        _c343 = (_c243/_t380 if (_t380 := (-_c320 + 2.0*_c324 + 2.0)) else _div(_c243, _t380))
+        _c343 = (_c243/_t368 if (_t368 := (-_c320 + 2.0*_c324 + 2.0)) else _div(_c243, _t368))
         _c344 = (4/9)*_c203
         _c345 = (1/8)*_c211
         _c346 = _c194*_c220 - _c225*alpha + _c227*_c241
@@ -3505,7 +3505,7 @@ def crosschain_digital_step_gpi(x, m, t, alpha, dt, tol, u_max, u_min, theta, th
     else:
         clz1_ = 0.0
     if (zclose_ > 1/2):
-        _c364 = (_t381 if ((_t381 := 1/1000000000000) > (_t382 := ka_*taua_) or _t381 != _t381) else _t382)
+        _c364 = (_t369 if ((_t369 := 1/1000000000000) > (_t370 := ka_*taua_) or _t369 != _t369) else _t370)
         _c365 = (r_*r_)
         _c366 = _c364*signa_
         _c367 = 0.069431844202973712388*_c366 + phi_
@@ -3516,7 +3516,7 @@ def crosschain_digital_step_gpi(x, m, t, alpha, dt, tol, u_max, u_min, theta, th
         _c372 = 6.0*r_
         _c373 = (alpha*alpha)
         _c374 = (4/9)*_c373
-        _c375 = (_t388 if ((_t388 := (_t386 if ((_t386 := 1/5) < (_t387 := _c364) or _t386 != _t386) else _t387)) < (_t389 := (dt/_t385 if (_t385 := (sqrt(_t384) if (_t384 := _c370 + _c374*((_t383 := _c369*_c372 + _c371)*_t383)) >= 0 else nan)) else _div(dt, _t385))) or _t388 != _t388) else _t389)
+        _c375 = (_t376 if ((_t376 := (_t374 if ((_t374 := 1/5) < (_t375 := _c364) or _t374 != _t374) else _t375)) < (_t377 := (dt/_t373 if (_t373 := (sqrt(_t372) if (_t372 := _c370 + _c374*((_t371 := _c369*_c372 + _c371)*_t371)) >= 0 else nan)) else _div(dt, _t373))) or _t376 != _t376) else _t377)
         _c376 = (d_*d_)
         _c377 = cos(_c367)
         _c378 = _c376*_c377
@@ -3585,13 +3585,13 @@ def crosschain_digital_step_gpi(x, m, t, alpha, dt, tol, u_max, u_min, theta, th
         _c441 = _c415*_c435
         _c442 = -_c398*_c417 - _c400*_c441
         _c443 = 8.0*_c365*_c368*_c373*_c435 + 2.0*_c365*_c369*_c373*_c377*_c398 - 2.0*_c395*_c441 - _c398*_c400*_c424 - _c398*_c432*alpha - _c424*_c427*_c435
-        _c444 = ((3/4)/_t390 if (_t390 := (_c365*alpha)) else _div((3/4), _t390))
-        _c445 = (_c444/_t391 if (_t391 := (-_c393 + 2.0*_c413 + 2.0)) else _div(_c444, _t391))
+        _c444 = ((3/4)/_t378 if (_t378 := (_c365*alpha)) else _div((3/4), _t378))
+        _c445 = (_c444/_t379 if (_t379 := (-_c393 + 2.0*_c413 + 2.0)) else _div(_c444, _t379))
         _c446 = 0.3300094782075718676*_c366 + phi_
         _c447 = sin(_c446)
         _c448 = (_c447*_c447)
         _c449 = _c365*_c448
-        _c450 = (_t397 if ((_t397 := (_t395 if ((_t395 := 1/5) < (_t396 := _c364) or _t395 != _t395) else _t396)) < (_t398 := (dt/_t394 if (_t394 := (sqrt(_t393) if (_t393 := _c374*((_t392 := _c371 + _c372*_c448)*_t392) + _c449) >= 0 else nan)) else _div(dt, _t394))) or _t397 != _t397) else _t398)
+        _c450 = (_t385 if ((_t385 := (_t383 if ((_t383 := 1/5) < (_t384 := _c364) or _t383 != _t383) else _t384)) < (_t386 := (dt/_t382 if (_t382 := (sqrt(_t381) if (_t381 := _c374*((_t380 := _c371 + _c372*_c448)*_t380) + _c449) >= 0 else nan)) else _div(dt, _t382))) or _t385 != _t385) else _t386)
         _c451 = cos(_c446)
         _c452 = _c376*_c451
         _c453 = _c380*_c447
@@ -3634,12 +3634,12 @@ def crosschain_digital_step_gpi(x, m, t, alpha, dt, tol, u_max, u_min, theta, th
         _c490 = _c415*_c486
         _c491 = -_c461*_c474 - _c463*_c490
         _c492 = 8.0*_c365*_c373*_c447*_c486 + 2.0*_c365*_c373*_c448*_c451*_c461 - _c424*_c461*_c463 - _c424*_c480*_c486 - 2.0*_c459*_c490 - _c461*_c483*alpha
-        _c493 = (_c444/_t399 if (_t399 := (-_c457 + 2.0*_c471 + 2.0)) else _div(_c444, _t399))
+        _c493 = (_c444/_t387 if (_t387 := (-_c457 + 2.0*_c471 + 2.0)) else _div(_c444, _t387))
         _c494 = 0.6699905217924281324*_c366 + phi_
         _c495 = sin(_c494)
         _c496 = (_c495*_c495)
         _c497 = _c365*_c496
-        _c498 = (_t405 if ((_t405 := (_t403 if ((_t403 := 1/5) < (_t404 := _c364) or _t403 != _t403) else _t404)) < (_t406 := (dt/_t402 if (_t402 := (sqrt(_t401) if (_t401 := _c374*((_t400 := _c371 + _c372*_c496)*_t400) + _c497) >= 0 else nan)) else _div(dt, _t402))) or _t405 != _t405) else _t406)
+        _c498 = (_t393 if ((_t393 := (_t391 if ((_t391 := 1/5) < (_t392 := _c364) or _t391 != _t391) else _t392)) < (_t394 := (dt/_t390 if (_t390 := (sqrt(_t389) if (_t389 := _c374*((_t388 := _c371 + _c372*_c496)*_t388) + _c497) >= 0 else nan)) else _div(dt, _t390))) or _t393 != _t393) else _t394)
         _c499 = cos(_c494)
         _c500 = _c376*_c499
         _c501 = _c380*_c495
@@ -3681,12 +3681,12 @@ def crosschain_digital_step_gpi(x, m, t, alpha, dt, tol, u_max, u_min, theta, th
         _c537 = _c415*_c533
         _c538 = -_c508*_c521 - _c510*_c537
         _c539 = 8.0*_c365*_c373*_c495*_c533 + 2.0*_c365*_c373*_c496*_c499*_c508 - _c424*_c508*_c510 - _c424*_c527*_c533 - 2.0*_c506*_c537 - _c508*_c530*alpha
-        _c540 = (_c444/_t407 if (_t407 := (-_c505 + 2.0*_c518 + 2.0)) else _div(_c444, _t407))
+        _c540 = (_c444/_t395 if (_t395 := (-_c505 + 2.0*_c518 + 2.0)) else _div(_c444, _t395))
         _c541 = 0.93056815579702628761*_c366 + phi_
         _c542 = sin(_c541)
         _c543 = (_c542*_c542)
         _c544 = _c365*_c543
-        _c545 = (_t413 if ((_t413 := (_t411 if ((_t411 := 1/5) < (_t412 := _c364) or _t411 != _t411) else _t412)) < (_t414 := (dt/_t410 if (_t410 := (sqrt(_t409) if (_t409 := _c374*((_t408 := _c371 + _c372*_c543)*_t408) + _c544) >= 0 else nan)) else _div(dt, _t410))) or _t413 != _t413) else _t414)
+        _c545 = (_t401 if ((_t401 := (_t399 if ((_t399 := 1/5) < (_t400 := _c364) or _t399 != _t399) else _t400)) < (_t402 := (dt/_t398 if (_t398 := (sqrt(_t397) if (_t397 := _c374*((_t396 := _c371 + _c372*_c543)*_t396) + _c544) >= 0 else nan)) else _div(dt, _t398))) or _t401 != _t401) else _t402)
         _c546 = cos(_c541)
         _c547 = _c376*_c546
         _c548 = _c380*_c542
@@ -3728,7 +3728,7 @@ def crosschain_digital_step_gpi(x, m, t, alpha, dt, tol, u_max, u_min, theta, th
         _c584 = _c415*_c580
         _c585 = -_c555*_c568 - _c557*_c584
         _c586 = 8.0*_c365*_c373*_c542*_c580 + 2.0*_c365*_c373*_c543*_c546*_c555 - _c424*_c555*_c557 - _c424*_c574*_c580 - 2.0*_c553*_c584 - _c555*_c577*alpha
-        _c587 = (_c444/_t415 if (_t415 := (-_c552 + 2.0*_c565 + 2.0)) else _div(_c444, _t415))
+        _c587 = (_c444/_t403 if (_t403 := (-_c552 + 2.0*_c565 + 2.0)) else _div(_c444, _t403))
         _c588 = (2/3)*_c387
         _c589 = _c381*_c398
         _c590 = (1/4)*d_
@@ -3755,21 +3755,21 @@ def crosschain_digital_step_gpi(x, m, t, alpha, dt, tol, u_max, u_min, theta, th
     else:
         clz2_ = 0.0
     _c610 = 6.0*sighat_*((r_*r_) + 1.0)
-    cle1_ = clz1_ - (_t418 if ((_t418 := -_c610) > (_t419 := (_t416 if ((_t416 := _c610) < (_t417 := clz1_) or _t416 != _t416) else _t417)) or _t418 != _t418) else _t419)
+    cle1_ = clz1_ - (_t406 if ((_t406 := -_c610) > (_t407 := (_t404 if ((_t404 := _c610) < (_t405 := clz1_) or _t404 != _t404) else _t405)) or _t406 != _t406) else _t407)
     _c611 = 6.0*sighat_*((r_*r_) + 1.0)
-    cle2_ = clz2_ - (_t422 if ((_t422 := -_c611) > (_t423 := (_t420 if ((_t420 := _c611) < (_t421 := clz2_) or _t420 != _t420) else _t421)) or _t422 != _t422) else _t423)
+    cle2_ = clz2_ - (_t410 if ((_t410 := -_c611) > (_t411 := (_t408 if ((_t408 := _c611) < (_t409 := clz2_) or _t408 != _t408) else _t409)) or _t410 != _t410) else _t411)
     cldet_ = clg11_*clg22_ - (clg12_*clg12_)
     _c612 = (r_*r_)
     _c613 = 9.0*cos_phi_
     _c614 = _c613*phi_ + pi*_c613 + 2.0*(sin_phi_*sin_phi_*sin_phi_*sin_phi_*sin_phi_) - 5.0*(sin_phi_*sin_phi_*sin_phi_) + 3.0*sin_phi_
     _c615 = (zclose_ > 1/2)
-    clmu_ = ((((1/2)*_c612*_c614*alpha*(cle1_*clg22_ - cle2_*clg12_) - 8/15*_c612*(alpha*alpha)*(-cle1_*clg12_ + cle2_*clg11_)*(_c613 - 4.0*(sin_phi_*sin_phi_*sin_phi_*sin_phi_*sin_phi_*sin_phi_) + 12.0*(sin_phi_*sin_phi_*sin_phi_*sin_phi_) - 27.0*(sin_phi_*sin_phi_) + 9.0))/_t425 if (_t425 := cldet_) else _div(((1/2)*_c612*_c614*alpha*(cle1_*clg22_ - cle2_*clg12_) - 8/15*_c612*(alpha*alpha)*(-cle1_*clg12_ + cle2_*clg11_)*(_c613 - 4.0*(sin_phi_*sin_phi_*sin_phi_*sin_phi_*sin_phi_*sin_phi_) + 12.0*(sin_phi_*sin_phi_*sin_phi_*sin_phi_) - 27.0*(sin_phi_*sin_phi_) + 9.0)), _t425)) if (_c615 and (cldet_ > (1/100)*clg11_*clg22_)) else (((1/2)*_c612*_c614*alpha*cle1_/_t424 if (_t424 := clg11_) else _div((1/2)*_c612*_c614*alpha*cle1_, _t424)) if (_c615 and (clg11_ > 0.0)) else 0.0))
+    clmu_ = ((((1/2)*_c612*_c614*alpha*(cle1_*clg22_ - cle2_*clg12_) - 8/15*_c612*(alpha*alpha)*(-cle1_*clg12_ + cle2_*clg11_)*(_c613 - 4.0*(sin_phi_*sin_phi_*sin_phi_*sin_phi_*sin_phi_*sin_phi_) + 12.0*(sin_phi_*sin_phi_*sin_phi_*sin_phi_) - 27.0*(sin_phi_*sin_phi_) + 9.0))/_t413 if (_t413 := cldet_) else _div(((1/2)*_c612*_c614*alpha*(cle1_*clg22_ - cle2_*clg12_) - 8/15*_c612*(alpha*alpha)*(-cle1_*clg12_ + cle2_*clg11_)*(_c613 - 4.0*(sin_phi_*sin_phi_*sin_phi_*sin_phi_*sin_phi_*sin_phi_) + 12.0*(sin_phi_*sin_phi_*sin_phi_*sin_phi_) - 27.0*(sin_phi_*sin_phi_) + 9.0)), _t413)) if (_c615 and (cldet_ > (1/100)*clg11_*clg22_)) else (((1/2)*_c612*_c614*alpha*cle1_/_t412 if (_t412 := clg11_) else _div((1/2)*_c612*_c614*alpha*cle1_, _t412)) if (_c615 and (clg11_ > 0.0)) else 0.0))
     muc_ = clmu_
     _c616 = (1/2)*r_*abs(ka_*sig_)
     _c617 = -_c616
     _c618 = (zclose_ > 1/2)
-    muz_ = ((_t433 if ((_t433 := _c617) > (_t434 := (_t431 if ((_t431 := _c616) < (_t432 := muc_) or _t431 != _t431) else _t432)) or _t433 != _t433) else _t434) if (_c618 and (sig0_ <= abs(sig_))) else (0.0 if _c618 else (-(_t429 if ((_t429 := _c617) > (_t430 := (_t427 if ((_t427 := _c616) < (_t428 := ((1/2)*zerr_/_t426 if (_t426 := (dt*g1z_)) else _div((1/2)*zerr_, _t426))) or _t427 != _t427) else _t428)) or _t429 != _t429) else _t430) if ((zfix_ > 1/2) and (g1z_ != 0.0)) else 0.0)))
-    uz1_ = (muz_*((_t435 := cos(phim_))*_t435) if ((zclose_ > 1/2) or (zfix_ > 1/2)) else 0.0)
+    muz_ = ((_t421 if ((_t421 := _c617) > (_t422 := (_t419 if ((_t419 := _c616) < (_t420 := muc_) or _t419 != _t419) else _t420)) or _t421 != _t421) else _t422) if (_c618 and (sig0_ <= abs(sig_))) else (0.0 if _c618 else (-(_t417 if ((_t417 := _c617) > (_t418 := (_t415 if ((_t415 := _c616) < (_t416 := ((1/2)*zerr_/_t414 if (_t414 := (dt*g1z_)) else _div((1/2)*zerr_, _t414))) or _t415 != _t415) else _t416)) or _t417 != _t417) else _t418) if ((zfix_ > 1/2) and (g1z_ != 0.0)) else 0.0)))
+    uz1_ = (muz_*((_t423 := cos(phim_))*_t423) if ((zclose_ > 1/2) or (zfix_ > 1/2)) else 0.0)
     if ((zclose_ > 1/2) or (zfix_ > 1/2)):
         _c619 = sin(phim_)
         uz2_ = -2/3*alpha*muz_*(4.0*(_c619*_c619*_c619) - 6.0*_c619)
@@ -3780,16 +3780,16 @@ def crosschain_digital_step_gpi(x, m, t, alpha, dt, tol, u_max, u_min, theta, th
     u1r_ = cos_th_*ubz1_ - sin_th_*ubz2_
     u2r_ = cos_th_*ubz2_ + sin_th_*ubz1_
     nsent_ = (sqrt((u1r_*u1r_) + (u2r_*u2r_)) if (unit_input > 1/2) else 0.0)
-    u1s_ = ((u1r_/_t436 if (_t436 := nsent_) else _div(u1r_, _t436)) if ((nsent_ > 1.0) and (unit_input > 1/2)) else u1r_)
-    u2s_ = ((u2r_/_t437 if (_t437 := nsent_) else _div(u2r_, _t437)) if ((nsent_ > 1.0) and (unit_input > 1/2)) else u2r_)
-    lagr_ = ((lag*(1.0 - (exp(_t438) if (_t438 := (-dt/_t439 if (_t439 := lag) else _div(-dt, _t439))) <= 709.0 else inf))/_t440 if (_t440 := dt) else _div(lag*(1.0 - (exp(_t438) if (_t438 := (-dt/_t439 if (_t439 := lag) else _div(-dt, _t439))) <= 709.0 else inf)), _t440)) if (lag > 0.0) else 0.0)
-    lage_ = ((exp(_t441) if (_t441 := (-dt/_t442 if (_t442 := lag) else _div(-dt, _t442))) <= 709.0 else inf) if (lag > 0.0) else 0.0)
-    cmd1_ = ((-lagr_*m46 + u1s_)/_t443 if (_t443 := (1.0 - lagr_)) else _div((-lagr_*m46 + u1s_), _t443))
-    snt1_ = ((-ba1_ + cmd1_)/_t444 if (_t444 := ga1_) else _div((-ba1_ + cmd1_), _t444))
-    cmd2_ = ((-lagr_*m47 + u2s_)/_t445 if (_t445 := (1.0 - lagr_)) else _div((-lagr_*m47 + u2s_), _t445))
-    snt2_ = ((-ba2_ + cmd2_)/_t446 if (_t446 := ga2_) else _div((-ba2_ + cmd2_), _t446))
-    _c620 = (_t447 if ((_t447 := abs(snt1_)) > (_t448 := abs(snt2_)) or _t447 != _t447) else _t448)
-    clamp_ = ((_t450 if ((_t450 := 1.0) < (_t451 := (u_max/_t449 if (_t449 := _c620) else _div(u_max, _t449))) or _t450 != _t450) else _t451) if ((_c620 > u_max) and (u_max > 0.0)) else 1.0)
+    u1s_ = ((u1r_/_t424 if (_t424 := nsent_) else _div(u1r_, _t424)) if ((nsent_ > 1.0) and (unit_input > 1/2)) else u1r_)
+    u2s_ = ((u2r_/_t425 if (_t425 := nsent_) else _div(u2r_, _t425)) if ((nsent_ > 1.0) and (unit_input > 1/2)) else u2r_)
+    lagr_ = ((lag*(1.0 - (exp(_t426) if (_t426 := (-dt/_t427 if (_t427 := lag) else _div(-dt, _t427))) <= 709.0 else inf))/_t428 if (_t428 := dt) else _div(lag*(1.0 - (exp(_t426) if (_t426 := (-dt/_t427 if (_t427 := lag) else _div(-dt, _t427))) <= 709.0 else inf)), _t428)) if (lag > 0.0) else 0.0)
+    lage_ = ((exp(_t429) if (_t429 := (-dt/_t430 if (_t430 := lag) else _div(-dt, _t430))) <= 709.0 else inf) if (lag > 0.0) else 0.0)
+    cmd1_ = ((-lagr_*m46 + u1s_)/_t431 if (_t431 := (1.0 - lagr_)) else _div((-lagr_*m46 + u1s_), _t431))
+    snt1_ = ((-ba1_ + cmd1_)/_t432 if (_t432 := ga1_) else _div((-ba1_ + cmd1_), _t432))
+    cmd2_ = ((-lagr_*m47 + u2s_)/_t433 if (_t433 := (1.0 - lagr_)) else _div((-lagr_*m47 + u2s_), _t433))
+    snt2_ = ((-ba2_ + cmd2_)/_t434 if (_t434 := ga2_) else _div((-ba2_ + cmd2_), _t434))
+    _c620 = (_t435 if ((_t435 := abs(snt1_)) > (_t436 := abs(snt2_)) or _t435 != _t435) else _t436)
+    clamp_ = ((_t438 if ((_t438 := 1.0) < (_t439 := (u_max/_t437 if (_t437 := _c620) else _div(u_max, _t437))) or _t438 != _t438) else _t439) if ((_c620 > u_max) and (u_max > 0.0)) else 1.0)
     _c621 = lagr_*m47
     _c622 = lagr_ + (-1.0)
     _c623 = ba2_ + clamp_*ga2_*snt2_
@@ -3806,9 +3806,9 @@ def crosschain_digital_step_gpi(x, m, t, alpha, dt, tol, u_max, u_min, theta, th
     _c634 = dt*(-_c624*(_c632 - xp3) + _c627*(xp2*xp2)) - xp5
     leave_ = (1.0 if ((started_b_ == 1.0) and (term_ <= 1/2) and ((_c631 < (1/4096)*abs(_c633*sin_th_ + _c634*cos_th_)) or (_c631 < (1/4096)*abs(_c633*cos_th_ - _c634*sin_th_)) or ((m21*m21) < (1/256)*abs(dt*(_c629*xp1 - _c630*xp2) + xp3)) or (m21 < (1/16)*abs(cos_th_*(_c630*dt + xp1) + sin_th_*(_c629*dt + xp2))) or (m21 < (1/16)*abs(cos_th_*(_c624*dt + xp2) - sin_th_*(_c627*dt + xp1))))) else 0.0)
     _c635 = clamp_*snt1_
-    qnt1_ = (u_min*_floor(1/2 + ((_c635 + m61)/_t452 if (_t452 := u_min) else _div((_c635 + m61), _t452))) if (u_min > 0.0) else _c635)
+    qnt1_ = (u_min*_floor(1/2 + ((_c635 + m61)/_t440 if (_t440 := u_min) else _div((_c635 + m61), _t440))) if (u_min > 0.0) else _c635)
     _c636 = clamp_*snt2_
-    qnt2_ = (u_min*_floor(1/2 + ((_c636 + m62)/_t453 if (_t453 := u_min) else _div((_c636 + m62), _t453))) if (u_min > 0.0) else _c636)
+    qnt2_ = (u_min*_floor(1/2 + ((_c636 + m62)/_t441 if (_t441 := u_min) else _div((_c636 + m62), _t441))) if (u_min > 0.0) else _c636)
     u1o_ = (0.0 if ((leave_ > 1/2) or (term_ > 1/2)) else qnt1_)
     u2o_ = (0.0 if ((leave_ > 1/2) or (term_ > 1/2)) else qnt2_)
     car1_ = (clamp_*snt1_ + m61 - qnt1_ if ((leave_ <= 1/2) and (term_ <= 1/2) and (u_min > 0.0)) else 0.0)
@@ -3827,7 +3827,7 @@ def crosschain_digital_step_gpi(x, m, t, alpha, dt, tol, u_max, u_min, theta, th
     _c644 = ((need1_ < 1/2) and (_c641 or (ez_ >= abs(z1eff_))))
     _c645 = (steer2_ > 1/2)
     _c646 = 1.0 - lagr_
-    return (u1o_, u2o_, 1.0, th_, modeo_, statusf_, cyclen_, targeta_, speeda_, signa_, dpsi_ + (psi0_ if _c637 else psiu_), m9 + (1.0 if ((m2 != modeo_) and (started_b_ != 0.0)) else 0.0), (size_ if _c639 else m10), ka_, rmaxn_, (m13 if _c640 else ((-1.0) if _c641 else (0.0 if (_c642 or _c643 or _c644 or (nmode_ == 3.0)) else (2.0 if ((scon_ == snear_) and (choice_ != 2.0)) else choice_ + 1.0)))), (m14 if _c640 else ((-1.0) if _c645 else (0.0 if (_c642 or _c643 or (not _c644) or (nmode_ == 4.0) or ((need2_ < 1/2) and (_c645 or (ez_ >= abs(z2_))))) else grow2_ + 1.0))), dt*abs(sig_) + (0.0 if _c637 else m15), (tau0_ if _c637 else m16), (0.0 if _c637 else m17) + 1.0, land_ + (0.0 if _c637 else m18), arrivea_, pseta_, (size_ if _c638 else m21), (nstall_ if _c637 else m22), m23 + (1.0 if _c637 else 0.0), ((_c646*cout1_ - ba1_ + lagr_*m46)/_t454 if (_t454 := ga1_) else _div((_c646*cout1_ - ba1_ + lagr_*m46), _t454)), ((_c646*cout2_ - ba2_ + lagr_*m47)/_t455 if (_t455 := ga2_) else _div((_c646*cout2_ - ba2_ + lagr_*m47), _t455)), m24, m25, m26, m27, t, x1, x2, saa1n_, sa1n_, s111n_, sxa1n_, sx1n_, saa2n_, sa2n_, s112n_, sxa2n_, sx2n_, sxx1n_, sxx2n_, nsamp_, cout1_ + lage_*(-cout1_ + m46), cout2_ + lage_*(-cout2_ + m47), ga1_ + (-1.0), ba1_, ga2_ + (-1.0), ba2_, (0.0 if _c639 else (1.0 if (not ((modea_ == 1.0) or (modea_ == 2.0))) else m52)), (npend_ if _c637 else m53), m54 + (1.0 if (_c637 and (npend_ > 1/2)) else 0.0), (nnoise_ if _c637 else m55), e1n_, e2n_, nc0_, nc1_, (0.0 if (_c637 and (stop_ <= 1/2)) else (m60 + 1.0 if _c637 else m60)), car1_, car2_)
+    return (u1o_, u2o_, 1.0, th_, modeo_, statusf_, cyclen_, targeta_, speeda_, signa_, dpsi_ + (psi0_ if _c637 else psiu_), m9 + (1.0 if ((m2 != modeo_) and (started_b_ != 0.0)) else 0.0), (size_ if _c639 else m10), ka_, rmaxn_, (m13 if _c640 else ((-1.0) if _c641 else (0.0 if (_c642 or _c643 or _c644 or (nmode_ == 3.0)) else (2.0 if ((scon_ == snear_) and (choice_ != 2.0)) else choice_ + 1.0)))), (m14 if _c640 else ((-1.0) if _c645 else (0.0 if (_c642 or _c643 or (not _c644) or (nmode_ == 4.0) or ((need2_ < 1/2) and (_c645 or (ez_ >= abs(z2_))))) else grow2_ + 1.0))), dt*abs(sig_) + (0.0 if _c637 else m15), (tau0_ if _c637 else m16), (0.0 if _c637 else m17) + 1.0, land_ + (0.0 if _c637 else m18), arrivea_, pseta_, (size_ if _c638 else m21), (nstall_ if _c637 else m22), m23 + (1.0 if _c637 else 0.0), ((_c646*cout1_ - ba1_ + lagr_*m46)/_t442 if (_t442 := ga1_) else _div((_c646*cout1_ - ba1_ + lagr_*m46), _t442)), ((_c646*cout2_ - ba2_ + lagr_*m47)/_t443 if (_t443 := ga2_) else _div((_c646*cout2_ - ba2_ + lagr_*m47), _t443)), m24, m25, m26, m27, t, x1, x2, saa1n_, sa1n_, s111n_, sxa1n_, sx1n_, saa2n_, sa2n_, s112n_, sxa2n_, sx2n_, sxx1n_, sxx2n_, nsamp_, cout1_ + lage_*(-cout1_ + m46), cout2_ + lage_*(-cout2_ + m47), ga1_ + (-1.0), ba1_, ga2_ + (-1.0), ba2_, (0.0 if _c639 else (1.0 if (not ((modea_ == 1.0) or (modea_ == 2.0))) else m52)), (npend_ if _c637 else m53), m54 + (1.0 if (_c637 and (npend_ > 1/2)) else 0.0), (nnoise_ if _c637 else m55), e1n_, e2n_, nc0_, nc1_, (0.0 if (_c637 and (stop_ <= 1/2)) else (m60 + 1.0 if _c637 else m60)), car1_, car2_)
 
 
 def crosschain_travel_norm(phi, r, alpha):

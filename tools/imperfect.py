@@ -210,8 +210,7 @@ def run(x0, imp: Imperfection, *, dt: float = 1e-2, t_max: float = 60.0, seed: i
             t_end = t
             for _ in range(imp.delay):  # the inputs in flight are still applied (u = 0 after them)
                 x = mach.advance(x, (0.0, 0.0), mach.hold_time())
-                sup_inf, sup_hom = max(sup_inf, max(abs(v) for v in x)), max(sup_hom, hom_size(x))
-                sup_ball = max(sup_ball, _ball_ratio(x, ball)) if ball else sup_ball
+                sup_ball = max(sup_ball, _ball_ratio(x, ball)) if ball else sup_ball  # what the ball bound counts
             break
         h = mach.hold_time()
         x = mach.advance(x, u, h)

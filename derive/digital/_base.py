@@ -74,10 +74,7 @@ N_FINISH = 4  # phases allowed to close the loop before a run ends without tol
 N_STOP = 6  # a cycle whose phases are stopped by the watchdog 6 times in a row ends (and did not contract)
 CYCLES_MAX = 60  # EXHAUSTED after this many cycles
 PHASES_MAX = 1500  # or this many phases
-# the floor of the actuator fit's variance model (derive/digital/_clock.py): a sample whose applied input
-# and its change are 0, on a noise-free plant, weighs as one at 1e-3 (the weights span 1e6 at most;
-# measured on gains, biases of 1e-3 and 2e-2 and untold jitter of 5-20 %)
-W_FLOOR = sp.Rational(1, 1000)
+W_PRIOR = sp.Rational(1, 10)  # the gain estimate's prior: gain 1, worth one sample at |u_i| = 0.1
 PRIOR_WEIGHT = sp.Rational(1, 10**6)  # the prior (g, b) = (1, 0) is worth 1e-6 of a sample (solvable, no pull)
 SUM_ROUNDING = sp.Rational(1, 10**12)  # relative rounding of a run's sums of squares (1e4 samples x 1e-16)
 N_FIT = 6  # samples before a gain or bias is judged: 4 residual degrees of freedom at least

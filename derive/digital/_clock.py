@@ -18,7 +18,7 @@ from derive.digital._base import (
     N_NOISE,
     PRIOR_WEIGHT,
     SUM_ROUNDING,
-    W_FLOOR,
+    W_PRIOR,
     _clip,
     _is,
     _pw,
@@ -50,20 +50,16 @@ class Clock:
     sigma: sp.Symbol  # the measured noise (standard deviation)
 
 
-def _actuator_sums(started, h_prev, applied, before) -> tuple[Steps, tuple, dict]:
+def _actuator_sums(started, h_prev, applied) -> tuple[Steps, tuple, dict]:
     """The sums of the actuator's least squares (see :func:`_actuator_estimate`), one sample more."""
     m = MEM
     on = sp.Eq(started, 1)
     steps: Steps = []
     sums, weights = {}, []
-    # the measurement noise so far (memory: the last sample's estimate, as in _noise) errs in x1, x2 by
-    # sqrt(2) sigma a sample whatever the input: 2 sigma^2 / h^2 in the inputs' units
-    sig2 = 2 * sp.Max(0, -m["noise_c1"] - m["noise_c0"] / 4)
     for i in (1, 2):
         w = sp.Symbol(f"wgt{i}_", real=True)
         a, dx = applied[i - 1], X[i - 1] - m[f"x{i}_prev"]
-        applied_now = (1 + m[f"dg{i}"]) * a + m[f"b{i}"]
-        steps.append((w, 1 / (applied_now**2 + (a - before[i - 1]) ** 2 + 2 * sig2 / dt**2 + W_FLOOR**2)))
+        steps.append((w, 1 / (a**2 + W_PRIOR**2)))
         for name, inc in (("saa", (a * h_prev) ** 2), ("sa", a * h_prev**2), ("s11", h_prev**2),
                           ("sxa", dx * a * h_prev), ("sx", dx * h_prev), ("sxx", dx**2)):
             sym = sp.Symbol(f"{name}{i}n_", real=True)
@@ -79,14 +75,8 @@ def _actuator_estimate(sums: dict) -> tuple[Steps, dict]:
 
     Weighted least squares over the whole run (an actuator's gain and bias are constants, and the
     small inputs of the last cycles carry too little information to replace what the first cycle
-    measured), each sample weighted by 1 / ((g a + b)^2 + (a - a_before)^2 + 2 sigma^2 / h^2 + W_FLOOR^2),
-    g, b and sigma as measured so far: an
-    untold jitter of the hold time errs in proportion to the input applied, g a + b, so the small
-    applied inputs say most about b (weighted by a alone, a sample at a = 0 moved by b h and its
-    jitter error, b h times the jitter, counted as one at |a| = W_FLOOR), and an untold lag or delay
-    errs in proportion to the change of input over the sample, a - a_before, so the samples where
-    the input changed weigh as little as their change says, and a measurement noise sigma in the
-    same measure at every input (2 sigma^2 / h^2). The prior (g, b) = (1, 0) weighs
+    measured), each sample weighted by 1 / (a^2 + W_PRIOR^2): an untold jitter of the hold time errs
+    in proportion to a, so the small inputs say most about b. The prior (g, b) = (1, 0) weighs
     PRIOR_WEIGHT of a sample: it only makes the fit solvable while the inputs have not varied (it
     picks the solution nearest to it along the direction the data do not determine), and its pull
     on what the data do determine stays below their rounding (a prior of half a sample pulled a gain
@@ -162,9 +152,7 @@ def _clock() -> tuple[Steps, Clock]:
     # the input held over the last sample: the one sent `delay` samples before it
     steps += [(applied[i], _pw((m[f"q3_u{i + 1}"], delay > sp.Rational(3, 2)), (m[f"q2_u{i + 1}"], delay > HALF),
                                (m[f"q1_u{i + 1}"], True))) for i in range(2)]
-    # ... and over the sample before it (a change of input is where an untold lag or delay errs)
-    before = [_pw((m[f"q3_u{i + 1}"], delay > HALF), (m[f"q2_u{i + 1}"], True)) for i in range(2)]
-    act_steps, _, sums = _actuator_sums(started, h_prev, applied, before)
+    act_steps, _, sums = _actuator_sums(started, h_prev, applied)
     # the actuator as measured at the last phase end (memory holds g - 1 and b: zeros are the prior)
     gain = (1 + m["dg1"], 1 + m["dg2"])
     bias = (m["b1"], m["b2"])
