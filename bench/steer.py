@@ -137,7 +137,7 @@ def run(quick: bool) -> dict:
 
 
 def _machines(quick: bool) -> dict:
-    """CPU time a plan (one call) on each other machine's sweep pairs; how many reached on the model."""
+    """CPU time a plan (best of 3 calls, as the sphere's rows) on each other machine's sweep pairs; how many reached on the model."""
     n = 3 if quick else 10  # odd: the median is a plan's, not the mean of a one-iteration and a waypoint plan
     out: dict = {}
     for name in MACHINE_SETS:
@@ -149,7 +149,7 @@ def _machines(quick: bool) -> dict:
         cpu, reached = [], 0
         t0 = time.perf_counter()
         for q0, qt in pairs[1:]:
-            c, res = _cpu(lambda s=system, q0=q0, qt=qt: crosschain.steer(s, q0, qt, tol=TOL), 1)
+            c, res = _cpu(lambda s=system, q0=q0, qt=qt: crosschain.steer(s, q0, qt, tol=TOL), 3)
             cpu.append(c)
             reached += bool(res.reached)
         log(f"  {name}: {n} plans ({time.perf_counter() - t0:.0f} s)")
