@@ -49,8 +49,36 @@ def travel_drift(fig: Figure8, dyn: MuDynamics) -> tuple[tuple[sp.Expr, sp.Expr]
     out = []
     for dx in taylor[2:]:
         dq = adj * sp.Matrix(dx[0:3])
-        out.append(tuple(dx[3 + j] - (grads[j] * dq)[0] / fig.det_jacobian for j in range(2)))
+        out.append(tuple(_trig_reduced(dx[3 + j] - (grads[j] * dq)[0] / fig.det_jacobian) for j in range(2)))
     return tuple(out)
+
+
+def _trig_reduced(e: sp.Expr) -> sp.Expr:
+    """e, a rational function of sin(phi), cos(phi), phi, in its reduced form: the numerator modulo
+    sin^2 + cos^2 = 1, expanded (d cancels from the drift): 6-15x fewer operations a quadrature node."""
+    s, c = sp.symbols("s_ c_", real=True)
+    num, den = sp.fraction(sp.together(sp.expand_trig(e).xreplace({sp.sin(phi): s, sp.cos(phi): c})))
+    gens = (s, c, *sorted(num.free_symbols - {s, c}, key=str))
+    num = sp.reduced(sp.expand(num), [s**2 + c**2 - 1], *gens, order="lex")[1]
+    return (sp.factor_terms(num) / sp.factor_terms(den)).xreplace({s: sp.sin(phi), c: sp.cos(phi)})
+
+
+def _at_node(e: sp.Expr, node: tuple, wrt: sp.Symbol) -> sp.Expr:
+    """e (of r, d, sin(phi), cos(phi), phi) at a quadrature node (at: {r, d} measured; s, c, p: the node's
+    sin, cos and angle): its monomial factor times its polynomial part by Horner in wrt."""
+    at, s, c, p = node
+    e = e.subs(at, simultaneous=True).xreplace({sp.sin(phi): s, sp.cos(phi): c}).xreplace({phi: p})
+    scale, poly = sp.factor_terms(sp.expand(e)).as_independent(s, c, p, as_Add=False)
+    return scale * sp.horner(poly, wrt=wrt)
+
+
+def _per_denominator(exprs) -> tuple[sp.Expr, list[sp.Expr]]:
+    """The common denominator q(phi) of exprs (each num / (k q)) and each num / k: a node divides once."""
+    parts = [sp.fraction(e) for e in exprs]
+    split = [den.as_content_primitive() for _, den in parts]
+    if len({q for _, q in split}) != 1:
+        raise ValueError("the travel drift's terms do not share one denominator")
+    return split[0][1], [num / k for (num, _), (k, _) in zip(parts, split, strict=True)]
 
 
 def closing_hold(fig: Figure8, dyn: MuDynamics, on, at: dict, phi_now, rem, sign, z_now, band,
@@ -61,29 +89,40 @@ def closing_hold(fig: Figure8, dyn: MuDynamics, on, at: dict, phi_now, rem, sign
     band: the dead band of z's noise; g_now: (g1, g2) = z_dot / mu1 at phi_now.
     """
     c3, c4 = travel_drift(fig, dyn)
+    q, (n31, n32, n41, n42) = _per_denominator((*c3, *c4))
     g = [sp.diff(dyn.xi_dot[3 + j], mu1) for j in range(2)]
     u_travel = [sp.diff(e, mu2) for e in dyn.u_of_mu]
     n_u = sp.sqrt(u_travel[0] ** 2 + u_travel[1] ** 2)  # ||u|| at mu2 = 1: the unit-input law's h is dt / n_u
     nodes, weights = gauss_legendre(N_QUAD, 20)
-    drift, gram = [0, 0], [0, 0, 0]
-    for x_j, w_j in zip(nodes, weights, strict=True):
-        p_j = {**at, phi: phi_now + sign * rem * (1 + x_j) / 2}
-        # the sample's angle there, and no more than what is left: the sample that lands is one sample
-        # (of mu1 over a whole dt, of drift c h^3 over its own angle) however short its travel
-        h_j = sp.Min(dt / n_u.subs(p_j, simultaneous=True), H_UNIT, rem)
-        gj = [e.subs(p_j, simultaneous=True) for e in g]
-        for i in range(2):
-            drift[i] += w_j * (sign * c3[i].subs(p_j, simultaneous=True) * h_j**2
-                               + c4[i].subs(p_j, simultaneous=True) * h_j**3)
-        for k, (i, j) in enumerate(((0, 0), (0, 1), (1, 1))):
-            gram[k] += w_j * dt / h_j * gj[i] * gj[j]
+    rm = sp.Symbol("clrem_", real=True)
+    steps, drift, gram = [(rm, _pw((rem, on), (0, True)))], [0, 0], [0, 0, 0]
+    for j, (x_j, w_j) in enumerate(zip(nodes, weights, strict=True)):
+        # a node's angle, sin, cos, sample angle, g, weight over h and 1/q once, for the five sums below
+        p_j, s_j, c_j, h_j, g1_j, g2_j, wh_j, iq_j = sp.symbols(
+            f"clp{j}_ cls{j}_ clc{j}_ clh{j}_ clga{j}_ clgb{j}_ clw{j}_ cliq{j}_", real=True)
+        node = (at, s_j, c_j, p_j)
+        steps += [(p_j, _pw((phi_now + sign * rm * (1 + x_j) / 2, on), (0, True))),
+                  (s_j, _pw((sp.sin(p_j), on), (0, True))), (c_j, _pw((sp.cos(p_j), on), (0, True))),
+                  # the sample's angle there, and no more than what is left: the sample that lands is one
+                  # sample (of mu1 over a whole dt, of drift c h^3 over its own angle) however short its travel
+                  # (H_UNIT when off: the vectorised backends evaluate dt / h_j on every row)
+                  (h_j, _pw((sp.Min(dt / sp.sqrt(_at_node(n_u**2, node, s_j)), H_UNIT, rm), on), (H_UNIT, True))),
+                  (wh_j, _pw((w_j * dt / h_j, on), (0, True))),
+                  (iq_j, _pw((1 / _at_node(q, node, c_j), on), (0, True))),
+                  (g1_j, _pw((_at_node(g[0], node, s_j), on), (0, True))),
+                  (g2_j, _pw((_at_node(g[1], node, s_j), on), (0, True)))]
+        gj = (g1_j, g2_j)
+        for i, (n3, n4) in enumerate(((n31, n41), (n32, n42))):
+            drift[i] += w_j * iq_j * h_j**2 * (sign * _at_node(n3, node, c_j) + h_j * _at_node(n4, node, c_j))
+        for k, (i, j2) in enumerate(((0, 0), (0, 1), (1, 1))):
+            gram[k] += wh_j * gj[i] * gj[j2]
     gm = sp.symbols("clg11_ clg12_ clg22_", real=True)
     zp, e = sp.symbols("clz1_ clz2_", real=True), sp.symbols("cle1_ cle2_", real=True)
     det, mu = sp.symbols("cldet_ clmu_", real=True)
-    steps = [
-        *[(gm[k], _pw((rem / 2 * gram[k], on), (0, True))) for k in range(3)],
+    steps += [
+        *[(gm[k], _pw((rm / 2 * gram[k], on), (0, True))) for k in range(3)],
         # what the cycle would leave: z now and the drift still to come, beyond the noise
-        *[(zp[i], _pw((z_now[i] + rem / 2 * drift[i], on), (0, True))) for i in range(2)],
+        *[(zp[i], _pw((z_now[i] + rm / 2 * drift[i], on), (0, True))) for i in range(2)],
         *[(e[i], zp[i] - _clip(zp[i], -band, band)) for i in range(2)],
         (det, gm[0] * gm[2] - gm[1] ** 2),
         # mu1 = g^T lambda, lambda = -G^-1 e; where G no longer tells z2 from z1 (g2 -> 0 at gamma: their
