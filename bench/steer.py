@@ -137,7 +137,7 @@ def run(quick: bool) -> dict:
 
 
 def _machines(quick: bool) -> dict:
-    """CPU time a plan (best of 3 calls, as the sphere's rows) on each other machine's sweep pairs; how many reached on the model."""
+    """CPU time a plan (best of 3 calls, as the sphere's rows) on each other machine's sweep pairs; how many reached."""
     n = 3 if quick else 10  # odd: the median is a plan's, not the mean of a one-iteration and a waypoint plan
     out: dict = {}
     for name in MACHINE_SETS:
