@@ -23,7 +23,7 @@ import casadi as ca
 import numpy as np
 
 from crosschain._model.rotation import quat_conj, quat_mul
-from crosschain.systems._sphere_hessian import SMALL_TURN, _conj, product_hessian
+from crosschain.systems._sphere_hessian import _conj, half_turn, product_hessian
 from crosschain.systems._sphere_hessian import _mul as hamilton  # a * b of SX 4-vectors
 from crosschain.systems._sqp import EndMap
 from crosschain.systems._system import model_of
@@ -37,16 +37,6 @@ def body_axes(body) -> tuple[np.ndarray, np.ndarray]:
     return 2.0 * F[1:4, 0], 2.0 * F[1:4, 1]
 
 
-def _turn(phi):
-    """exp(phi / 2) as a unit quaternion (cos(|phi|/2), sin(|phi|/2) phi / |phi|), SX (Taylor near 0: no 0/0)."""
-    s = ca.sumsqr(phi)
-    big = s > SMALL_TURN
-    r = ca.sqrt(ca.if_else(big, s, 1.0))
-    c = ca.if_else(big, ca.cos(r / 2), 1 - s / 8)
-    k = ca.if_else(big, ca.sin(r / 2) / r, 0.5 - s / 48)
-    return ca.vertcat(c, k * phi)
-
-
 def body_end_function(body, pieces: int) -> ca.Function:
     """(p, d) -> the end error (e_x, e_y, e_z, r1 - r1_t, r2 - r2_t) after ``pieces`` wheel displacements d,
     from the error state p = (e, r - r_t) (6,); built once per body parameters."""
@@ -58,7 +48,7 @@ def body_end_function(body, pieces: int) -> ca.Function:
         e, wheels = p[:4], p[4:]
         for k in range(pieces):
             a, b = d[2 * k], d[2 * k + 1]
-            e = hamilton(e, _turn(a * w1 + b * w2))
+            e = hamilton(e, half_turn(a * w1 + b * w2))
             wheels = wheels + ca.vertcat(a, b)
         return ca.Function("body_end", [p, d], [ca.vertcat(e[1], e[2], e[3], wheels)])
 
@@ -76,7 +66,7 @@ def body_end_map(body, pieces: int) -> EndMap:
         def hessian(lam):
             # e_N = e_0 t_1 ... t_N, so conj(e_N) = conj(t_N) ... conj(t_1) conj(e_0) (the sphere's left products)
             # and lam . vec(e_N) = <(0, -lam), conj(e_N)>; the wheels are linear in d
-            turns = [_conj(_turn(d[2 * k] * w1 + d[2 * k + 1] * w2)) for k in range(pieces)]
+            turns = [_conj(half_turn(d[2 * k] * w1 + d[2 * k + 1] * w2)) for k in range(pieces)]
             return product_hessian(turns, _conj(p[:4]), ca.vertcat(0, -lam[0], -lam[1], -lam[2]), d)
 
         return EndMap(p, d, body_end_function(body, pieces)(p, d), hessian=hessian)

@@ -21,14 +21,20 @@ import casadi as ca
 SMALL_TURN = 1e-12  # |d|^2 below this: the rotation's half-angle terms by their Taylor series (no 0/0)
 
 
-def turn(a, b):
-    """The unit quaternion of the roll by (a, b) (radius 1): (cos(|d|/2), sin(|d|/2) (-b, a, 0) / |d|), SX."""
-    s = a * a + b * b
+def half_turn(phi, s=None):
+    """exp(phi / 2) as a unit quaternion (cos(|phi|/2), sin(|phi|/2) phi / |phi|) of an SX 3-vector phi
+    (s: |phi|^2 when the caller has it), its half-angle terms by their Taylor series near 0 (no 0/0)."""
+    s = ca.sumsqr(phi) if s is None else s
     big = s > SMALL_TURN
     r = ca.sqrt(ca.if_else(big, s, 1.0))
     c = ca.if_else(big, ca.cos(r / 2), 1 - s / 8)
-    k = ca.if_else(big, ca.sin(r / 2) / r, 0.5 - s / 48)  # sin(|d|/2) / |d|
-    return ca.vertcat(c, -b * k, a * k, 0)
+    k = ca.if_else(big, ca.sin(r / 2) / r, 0.5 - s / 48)  # sin(|phi|/2) / |phi|
+    return ca.vertcat(c, k * phi)
+
+
+def turn(a, b):
+    """The unit quaternion of the roll by (a, b) (radius 1): the half turn about (-b, a, 0), SX."""
+    return half_turn(ca.vertcat(-b, a, 0), a * a + b * b)
 
 
 def _mul(r, q):
@@ -79,4 +85,4 @@ def product_hessian(r, p0, Lam, d):
     return H
 
 
-__all__ = ["SMALL_TURN", "end_hessian", "product_hessian", "turn"]
+__all__ = ["SMALL_TURN", "end_hessian", "half_turn", "product_hessian", "turn"]
