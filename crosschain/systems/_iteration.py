@@ -152,9 +152,11 @@ def error_state(system, lmap: LocalMap, q, aim, tol: float) -> np.ndarray:
 
 def error_size(system, lmap: LocalMap | None, q, aim, tol: float = 0.0) -> float:
     """Homogeneous size in (1) of the error of q relative to aim (nan outside the chart or the map)."""
-    if lmap is None:
-        return math.nan
-    xi = error_state(system, lmap, q, aim, tol)
+    return math.nan if lmap is None else size_of_error(error_state(system, lmap, q, aim, tol))
+
+
+def size_of_error(xi) -> float:
+    """Homogeneous size of an ``error_state`` (nan where it is: outside the chart or the map)."""
     return homogeneous_size(xi) if np.all(np.isfinite(xi)) else math.nan
 
 

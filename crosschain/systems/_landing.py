@@ -182,9 +182,10 @@ def land_plan(system, q0, aim, holds, inputs, *, tol: float, pieces: int = PIECE
     seed_length = sides_length(d0)
     if isinstance(system, RollingSphere):
         landing = _land_sphere(system, q0, aim, d0, tol)
-    elif isinstance(system, (MomentumWheelBody, MongeSystem)):  # exact too; else the generic landing
-        exact = _land_body if isinstance(system, MomentumWheelBody) else _land_monge
-        landing = exact(system, q0, aim, d0, tol) or land_chart(system, q0, aim, d0, tol)
+    elif isinstance(system, MomentumWheelBody):  # exact too, else the generic landing
+        landing = _land_body(system, q0, aim, d0, tol) or land_chart(system, q0, aim, d0, tol)
+    elif isinstance(system, MongeSystem):
+        landing = _land_monge(system, q0, aim, d0, tol) or land_chart(system, q0, aim, d0, tol)
     else:
         landing = land_chart(system, q0, aim, d0, tol)
     if landing is None or not landing.length <= longer_max * seed_length:

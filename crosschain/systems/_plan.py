@@ -20,7 +20,7 @@ import math
 
 import numpy as np
 
-from crosschain._core.validate import choice, homogeneous_size, positive
+from crosschain._core.validate import choice, positive
 from crosschain.systems._iteration import (
     LOCAL_FACTOR,
     Segment,
@@ -31,6 +31,7 @@ from crosschain.systems._iteration import (
     path_floor,
     regularity,
     rollout_segment,
+    size_of_error,
 )
 from crosschain.systems._waypoints import escape_segment, nearest_regular, waypoint_segment
 
@@ -98,7 +99,7 @@ def next_segment(system, q, goal, *, dt: float, tol: float, strategy: str, min_r
         return empty_segment(q, "done", goal, reach=reach)
     lmap = map_at(system, goal)
     xi = None if lmap is None else error_state(system, lmap, q, goal, tol)  # error_size's, kept for the iteration
-    size = homogeneous_size(xi) if xi is not None and np.all(np.isfinite(xi)) else math.nan
+    size = math.nan if xi is None else size_of_error(xi)
     candidate = None
     local_max = math.inf if lmap is None else LOCAL_FACTOR * lmap.local_radius
     floor = path_floor(system, q, goal, min_regularity)
