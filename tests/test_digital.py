@@ -244,10 +244,10 @@ def test_a_large_state_is_done_on_a_fine_clock_within_the_hybrid_time(gamma):
 @pytest.mark.parametrize("gamma", [0.0, math.pi])
 def test_a_case_1_just_above_the_floor_still_lasts_two_samples(gamma):
     """From (0, 0, 1000, 0, 0) with alpha = 2 at dt = 1e-3 the third cycle's Case 2 leaves x2_bar =
-    2.3e-7, just above the floor tol/8: Case 1, planned over 2 samples, removed half of it in the first
-    and arrived (its arrival tolerance was the floor), a phase of one sample. Its arrival is now no
-    coarser than a quarter of the phase: along the whole run no mode lasts a single sample, and the
-    run is done to 1e-6."""
+    2.3e-7, just above the floor tol/8: Case 1 is planned over 2 samples and removes half of it in the
+    first, so an arrival tolerance of the floor would end it there, a phase of one sample. Its arrival
+    is no coarser than a quarter of the phase: along the whole run no mode lasts a single sample, and
+    the run is done to 1e-6."""
     ctrl = DigitalController(1e-3, alpha=2.0, gamma=gamma)
     _, modes, _ = zoh_loop(ctrl, [0.0, 0.0, 1000.0, 0.0, 0.0], 200.0)
     assert ctrl.reached

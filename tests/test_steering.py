@@ -297,7 +297,6 @@ def test_equal_systems_share_their_casadi_models_and_other_parameters_do_not():
 
 
 def test_beyond_the_local_radius_one_landed_iteration_reaches_the_goal():
-
     system = ThreeLinkSnake(h0=0.5, h1=0.5, h2=0.5)
     qt = np.array([0.3, -0.2, 0.4, 1.0, -1.0])  # the zig-zag shape of the sweep's region (|D| >= 0.63)
     q0 = qt + np.array([0.01, -0.008, 0.009, -0.01, 0.007])
